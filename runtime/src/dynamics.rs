@@ -1,0 +1,133 @@
+//! The `Dynamics` trait: the mass matrix `J` and the bias `f` of `J q̈ = Ξ + f` (2.54) at a state.
+//!
+//! Implemented by every emitted model (`eomgen_generated`), by the IR interpreter
+//! (`eomgen_codegen::interp`) and by the numeric Newton-Euler form (`runtime::newton_euler`).
+//! The simulator is generic over it.
+
+use nalgebra::{DMatrix, DVector};
+
+/// The prescribed motion of the base body 0 at one instant (DESIGN.md, "Conventions").
+///
+/// Angles are those of `ᴳT⁰ = R_{s1}(a1) R_{s2}(a2) R_{s3}(a3)`, for the gimbal
+/// `Rx(δ) Rz(ψ) Ry(γ)` (2.11). The velocity and acceleration of point a are in **G components**.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BaseMotion {
+    /// `δ, ψ, γ` (rad), (2.11).
+    pub angles: [f64; 3],
+    /// `δ̇, ψ̇, γ̇` (rad/s), entering the base angular velocity (2.13).
+    pub rates: [f64; 3],
+    /// `δ̈, ψ̈, γ̈` (rad/s²).
+    pub accelerations: [f64; 3],
+    /// `ᴳv_a`, inertial velocity of point a in G components (m/s), (2.18).
+    pub velocity: [f64; 3],
+    /// `ᴳa_a`, inertial acceleration of point a in G components (m/s²).
+    pub acceleration: [f64; 3],
+}
+
+/// Names of the 15 base inputs in the order of [`BaseMotion::to_array`] (the IR's `base` input),
+/// for the default angle names of the thesis.
+pub const BASE_INPUT_NAMES: [&str; 15] = [
+    "delta", "psi", "gamma", "delta_dot", "psi_dot", "gamma_dot", "delta_ddot", "psi_ddot",
+    "gamma_ddot", "v_a_x", "v_a_y", "v_a_z", "a_a_x", "a_a_y", "a_a_z",
+];
+
+impl BaseMotion {
+    /// A base at rest with `ᴳT⁰ = I`.
+    pub const FIXED: BaseMotion = BaseMotion {
+        angles: [0.0; 3],
+        rates: [0.0; 3],
+        accelerations: [0.0; 3],
+        velocity: [0.0; 3],
+        acceleration: [0.0; 3],
+    };
+
+    /// The 15 numbers in IR order: angles, rates, accelerations, `v_a`, `a_a`.
+    pub fn to_array(&self) -> [f64; 15] {
+        let mut out = [0.0; 15];
+        for k in 0..3 {
+            out[k] = self.angles[k];
+            out[3 + k] = self.rates[k];
+            out[6 + k] = self.accelerations[k];
+            out[9 + k] = self.velocity[k];
+            out[12 + k] = self.acceleration[k];
+        }
+        out
+    }
+
+    /// Inverse of [`BaseMotion::to_array`].
+    pub fn from_array(v: &[f64; 15]) -> BaseMotion {
+        let take = |o: usize| [v[o], v[o + 1], v[o + 2]];
+        BaseMotion {
+            angles: take(0),
+            rates: take(3),
+            accelerations: take(6),
+            velocity: take(9),
+            acceleration: take(12),
+        }
+    }
+}
+
+/// Kinetic and potential energy of the mechanism at a state (the base motion included).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Energies {
+    /// `K`, J (joules).
+    pub kinetic: f64,
+    /// `U = Σ m g z` with the q-independent terms dropped as (2.46)-(2.49), J.
+    pub potential: f64,
+}
+
+/// Mass matrix and bias of a mechanism: `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54).
+///
+/// `f = ∂L/∂q − d/dt(∂L/∂q̇)|_{q̈=0}`: everything of the Lagrange equations but `J q̈`, moved to
+/// the right-hand side (gravity, Coriolis and centrifugal terms, and the moving-base terms).
+/// Implementations must not allocate: the caller owns the output buffers.
+pub trait Dynamics {
+    /// Number of generalized coordinates `n`.
+    fn dof(&self) -> usize;
+
+    /// Writes `J` (n × n, symmetric positive definite) and `f` (n) at `(q, q̇)` and base motion.
+    /// Row `i` of `J` and entry `i` of `f` belong to the equation of coordinate `q_i`.
+    fn mass_matrix_and_bias(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        mass_matrix: &mut DMatrix<f64>,
+        bias: &mut DVector<f64>,
+    );
+
+    /// `K` and `U` at `(q, q̇)` and base motion.
+    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies;
+}
+
+impl<D: Dynamics + ?Sized> Dynamics for Box<D> {
+    fn dof(&self) -> usize {
+        (**self).dof()
+    }
+    fn mass_matrix_and_bias(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        mass_matrix: &mut DMatrix<f64>,
+        bias: &mut DVector<f64>,
+    ) {
+        (**self).mass_matrix_and_bias(q, qd, base, mass_matrix, bias)
+    }
+    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
+        (**self).energies(q, qd, base)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base_motion_array_round_trip() {
+        let v: [f64; 15] = core::array::from_fn(|k| k as f64 * 0.5 - 3.0);
+        let b = BaseMotion::from_array(&v);
+        assert_eq!(b.to_array(), v);
+        assert_eq!(b.velocity, [1.5, 2.0, 2.5]);
+    }
+}

@@ -1,0 +1,46 @@
+//! Model-file parsing and validation: the shipped gimbal loads; each kind of bad input is refused
+//! with a message naming the file, the field, the value and the reason.
+
+use eomgen_runtime::Model;
+
+const GIMBAL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/gimbal.toml");
+
+#[test]
+fn gimbal_loads_with_44_mechanism_parameters() {
+    let m = Model::from_file(GIMBAL).unwrap();
+    assert_eq!(m.coordinates(), ["alpha", "alpha_m", "beta", "beta_m"]);
+    assert_eq!(m.mechanism_parameters().len(), 44);
+    let d = m.drivetrain(&m.default_values()).unwrap();
+    assert_eq!((d.motors.len(), d.gears.len(), d.friction.len()), (2, 2, 4));
+    assert_eq!(m.sha256.len(), 64);
+}
+
+/// Replaces `from` by `to` in the gimbal's text and returns the error message.
+fn error_after(from: &str, to: &str) -> String {
+    let text = std::fs::read_to_string(GIMBAL).unwrap();
+    assert!(text.contains(from), "test setup: {from:?} not in the gimbal model");
+    let text = text.replacen(from, to, 1);
+    Model::from_toml_str(&text, "bad.toml").expect_err("the model should be refused").to_string()
+}
+
+#[test]
+fn bad_models_are_refused_with_field_value_and_reason() {
+    let cases = [
+        ("m2 = 0.8", "m2 = -0.8", "bodies[2].mass = -0.8 (parameter m2): mass must be > 0"),
+        ("axis = \"z\", origin = [\"d_b_x\"", "axis = [0, 0, 0], origin = [\"d_b_x\"", "bodies[0].joint.axis = [0, 0, 0]: axis must not be zero"),
+        ("parent = \"body1\"", "parent = \"bdy1\"", "bodies[2].parent = \"bdy1\": no body of that name"),
+        ("mass = \"m1\"", "mas = \"m1\"", "bodies[0].mas = \"m1\": unknown field"),
+        ("mass = \"m1\"", "mass = \"m_one\"", "bodies[0].mass = \"m_one\": no parameter of that name"),
+        ("I2_xx = 4.0e-3", "I2_xx = -4.0e-3", "bodies[2].inertia"),
+        ("I1_zz = 1.5e-2", "I1_zz = 3.0e-2", "triangle inequality"),
+        ("inductance = 1.0e-3", "inductance = 0.0", "motors[0].inductance = 0: inductance L must be > 0"),
+        ("stick_velocity = 0.05", "stick_velocity = -0.05", "friction[2].stick_velocity = -0.05: stick velocity omega_min must be > 0"),
+        ("joint = \"alpha_m\"\nresistance", "joint = \"alfa_m\"\nresistance", "motors[0].joint = \"alfa_m\": no joint coordinate"),
+        ("g = 9.81", "g = nan", "parameters.g = nan: expected a finite number"),
+    ];
+    for (from, to, expected) in cases {
+        let msg = error_after(from, to);
+        assert!(msg.starts_with("bad.toml: "), "{msg}");
+        assert!(msg.contains(expected), "expected {expected:?} in {msg:?}");
+    }
+}
