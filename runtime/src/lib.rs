@@ -2,9 +2,12 @@
 //!
 //! - [`model`]: model files (`docs/model-format.md`), parsed and validated; the numeric tree.
 //! - [`dynamics`]: the [`Dynamics`] trait (mass matrix and bias at a state) and [`BaseMotion`].
+//! - [`system`]: first-order systems and switching hooks, as the integrators see them.
 
 pub mod dynamics;
 pub mod model;
+pub mod system;
 
 pub use dynamics::{BaseMotion, Dynamics, Energies, BASE_INPUT_NAMES};
 pub use model::{Model, ModelError};
+pub use system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};

@@ -1,0 +1,38 @@
+//! Subcommands and the error type they share.
+
+use std::fmt;
+use std::process::ExitCode;
+
+pub mod generate;
+
+/// A failed command: bad input (exit 2) or a failure while working (exit 1).
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad input: a file, field or argument was refused before any work started. Exit status 2.
+    Input(String),
+    /// The work itself failed (a blown-up simulation, a failed check, a failed tool). Exit 1.
+    Failed(String),
+}
+
+impl CliError {
+    pub fn exit_code(&self) -> ExitCode {
+        match self {
+            CliError::Input(_) => ExitCode::from(2),
+            CliError::Failed(_) => ExitCode::from(1),
+        }
+    }
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CliError::Input(m) | CliError::Failed(m) => f.write_str(m),
+        }
+    }
+}
+
+impl From<eomgen_runtime::ModelError> for CliError {
+    fn from(e: eomgen_runtime::ModelError) -> Self {
+        CliError::Input(e.to_string())
+    }
+}
