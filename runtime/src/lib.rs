@@ -2,12 +2,15 @@
 //!
 //! - [`model`]: model files (`docs/model-format.md`), parsed and validated; the numeric tree.
 //! - [`dynamics`]: the [`Dynamics`] trait (mass matrix and bias at a state) and [`BaseMotion`].
+//! - [`inputs`]: base motion and external torques as functions of time.
 //! - [`system`]: first-order systems and switching hooks, as the integrators see them.
 
 pub mod dynamics;
+pub mod inputs;
 pub mod model;
 pub mod system;
 
 pub use dynamics::{BaseMotion, Dynamics, Energies, BASE_INPUT_NAMES};
+pub use inputs::{BaseMotionSource, NoTorque, TorqueSource};
 pub use model::{Model, ModelError};
 pub use system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};

@@ -1,0 +1,1 @@
+//! Integration tests of eomgen: one binary, one module per concern.
