@@ -1,0 +1,117 @@
+"""From a validated model to the two CasADi Functions of one module (parametric or fixed).
+
+Symbols: `q [n]`, `qd [n]`, `base [15]` (`a1 a2 a3, ȧ1 ȧ2 ȧ3, ä1 ä2 ä3, v_a, a_a`, docs/model-format.md)
+and `params [p]`: the parameters the mechanism uses, in file order (parametric), or none (fixed:
+every parameter is its default before differentiating, so CasADi folds the constants).
+
+The derivation route is chosen by the model's `strategy`; `ROUTES` maps a route's name to its
+function `(model, symbols, resolve) -> (J, f, K, U)`. Only Lagrange exists so far.
+"""
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from . import lagrange
+from .model import Literal, Model
+
+ROUTES = {"lagrange": lagrange.mass_matrix_and_bias}
+MODES = ("parametric", "fixed")
+
+
+class DeriveError(Exception):
+    """A model the deriver cannot handle (exit status 2)."""
+
+
+@dataclass
+class Symbols:
+    q: ca.SX
+    qd: ca.SX
+    base: ca.SX
+    params: ca.SX
+
+    @property
+    def base_angles(self):
+        return self.base[0:3]
+
+    @property
+    def base_rates(self):
+        return self.base[3:6]
+
+    @property
+    def base_accelerations(self):
+        return self.base[6:9]
+
+    @property
+    def v_a(self):
+        return self.base[9:12]
+
+    @property
+    def a_a(self):
+        return self.base[12:15]
+
+
+@dataclass
+class Module:
+    """One derived module: its Functions and what the IR records about them."""
+
+    model: Model
+    name: str  # <model> or <model>_fixed
+    mode: str
+    strategy: str
+    parameters: list[tuple[str, float]]  # the params input, in order
+    functions: list[ca.Function]  # mass_matrix_and_bias, energies (after CSE)
+    inputs: list[ca.SX]  # the symbols q, qd, base, params
+    outputs: list[list[ca.SX]]  # per function, its output expressions (after CSE)
+
+
+def base_input_names(model: Model) -> list[str]:
+    a = list(model.base.angles)
+    return a + [f"{x}_dot" for x in a] + [f"{x}_ddot" for x in a] + [
+        "v_a_x", "v_a_y", "v_a_z", "a_a_x", "a_a_y", "a_a_z"
+    ]
+
+
+def symmetrize(J: ca.SX) -> ca.SX:
+    """`J` from its upper triangle only, so both halves are the same expressions."""
+    upper = ca.triu(J)
+    return upper + ca.triu(J, False).T
+
+
+def derive(model: Model, mode: str) -> Module:
+    """Derives `mass_matrix_and_bias` and `energies` of `model` in `mode` (parametric or fixed)."""
+    if model.strategy not in ROUTES:
+        raise DeriveError(
+            f'{model.source}: strategy = "{model.strategy}": only the "lagrange" route exists so far '
+            f"(the Newton-Euler route of the deriver is a later issue); use strategy = \"lagrange\""
+        )
+    route = ROUTES[model.strategy]
+    n = len(model.bodies)
+    used = model.mechanism_parameters() if mode == "parametric" else []
+    params = ca.SX.sym("params", len(used))
+    position = {p: k for k, p in enumerate(used)}
+    sym = Symbols(ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("base", 15), params)
+
+    def resolve(s):
+        if isinstance(s, Literal):
+            return s.value
+        if mode == "parametric":
+            return params[position[s.index]]
+        return model.parameters[s.index].default
+
+    J, f, K, U = route(model, sym, resolve)
+    J = symmetrize(ca.sparsify(ca.SX(J)))
+    f = ca.sparsify(ca.densify(ca.SX(f)))
+    K = ca.SX(K)
+    U = ca.SX(U)
+    J, f = ca.cse([J, f])
+    K, U = ca.cse([K, U])
+    ins = [sym.q, sym.qd, sym.base, sym.params]
+    in_names = ["q", "qd", "base", "params"]
+    functions = [
+        ca.Function("mass_matrix_and_bias", ins, [J, f], in_names, ["J", "f"]),
+        ca.Function("energies", ins, [K, U], in_names, ["K", "U"]),
+    ]
+    name = model.name if mode == "parametric" else f"{model.name}_fixed"
+    parameters = [(model.parameters[i].name, model.parameters[i].default) for i in used]
+    return Module(model, name, mode, model.strategy, parameters, functions, ins, [[J, f], [K, U]])

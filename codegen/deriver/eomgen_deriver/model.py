@@ -1,0 +1,660 @@
+"""Model files (`models/*.toml`): parsing and validation, the same rules as `runtime/src/model.rs`.
+
+The format is documented in docs/model-format.md. Every numeric field stays symbolic
+(`Literal` or `Parameter`), so one parsed model serves the parametric and the fixed derivation.
+Errors read `FILE: FIELD = VALUE: REASON`, with the same field paths, values and reasons as the
+Rust runtime, so that the two refuse a bad file with the same message.
+
+Architecture invariant: shares no code with the Rust runtime; the tests hold the two to the same
+messages (the cases of runtime/tests/model_file.rs).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from decimal import Decimal
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+DEFAULT_NUMERICAL_DAMPING = 0.5
+TRIANGLE_SLACK = 1e-9
+STRATEGIES = ("lagrange", "newton-euler", "auto")
+
+
+class ModelError(Exception):
+    """A bad model file: names the file, the field, the value and the reason."""
+
+    def __init__(self, file: str, field: str, value: str, reason: str):
+        self.file, self.field, self.value, self.reason = file, field, value, reason
+        super().__init__(f"{file}: {field} = {value}: {reason}")
+
+
+@dataclass(frozen=True)
+class Literal:
+    """A number written in the file (folded into the equations)."""
+
+    value: float
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """Index into `Model.parameters` (a runtime input in parametric mode)."""
+
+    index: int
+
+
+Scalar = Literal | Parameter
+ZERO = Literal(0.0)
+
+
+@dataclass
+class ParameterSpec:
+    name: str
+    default: float
+
+
+@dataclass
+class BaseSpec:
+    """The base body 0: `ᴳT⁰ = R_{s1}(a1) R_{s2}(a2) R_{s3}(a3)`, (2.11)."""
+
+    sequence: tuple[int, int, int]  # axes, 0 = x, 1 = y, 2 = z
+    angles: tuple[str, str, str]
+    gravity: Scalar
+
+
+@dataclass
+class BodySpec:
+    name: str
+    parent: int | None  # None: child of the base
+    massless: bool
+    mass: Scalar
+    com: tuple[Scalar, Scalar, Scalar]  # centre of mass in the body frame
+    inertia: tuple[Scalar, ...]  # xx, yy, zz, xy, xz, yz about the centre of mass, body frame
+    coordinate: str
+    axis: tuple[float, float, float]  # unit joint axis
+    origin: tuple[Scalar, Scalar, Scalar]  # joint point in parent-frame components
+
+
+@dataclass
+class Model:
+    name: str
+    description: str
+    strategy: str
+    source: str
+    sha256: str
+    parameters: list[ParameterSpec]
+    base: BaseSpec
+    bodies: list[BodySpec]
+    # drivetrain, kept as parsed tables of scalars (the deriver only validates it)
+    motors: list[dict] = field(default_factory=list)
+    gears: list[dict] = field(default_factory=list)
+    friction: list[dict] = field(default_factory=list)
+    springs: list[dict] = field(default_factory=list)
+
+    @property
+    def coordinates(self) -> list[str]:
+        return [b.coordinate for b in self.bodies]
+
+    def default_values(self) -> list[float]:
+        return [p.default for p in self.parameters]
+
+    def mechanism_parameters(self) -> list[int]:
+        """Indices of the parameters the mechanism (base and bodies) uses, in file order."""
+        used = [False] * len(self.parameters)
+
+        def mark(s: Scalar):
+            if isinstance(s, Parameter):
+                used[s.index] = True
+
+        mark(self.base.gravity)
+        for b in self.bodies:
+            if not b.massless:
+                mark(b.mass)
+                for s in (*b.com, *b.inertia):
+                    mark(s)
+            for s in b.origin:
+                mark(s)
+        return [i for i, u in enumerate(used) if u]
+
+    def unused_parameters(self) -> list[str]:
+        """Names of the parameters no field (mechanism or drivetrain) uses."""
+        used = {self.parameters[i].name for i in self.mechanism_parameters()}
+        for table in (*self.motors, *self.gears, *self.friction, *self.springs):
+            for v in table.values():
+                if isinstance(v, Parameter):
+                    used.add(self.parameters[v.index].name)
+        return [p.name for p in self.parameters if p.name not in used]
+
+    def value(self, s: Scalar, values: list[float]) -> float:
+        return s.value if isinstance(s, Literal) else values[s.index]
+
+    def describe(self, s: Scalar, values: list[float]) -> str:
+        if isinstance(s, Literal):
+            return rust_float(s.value)
+        return f"{rust_float(values[s.index])} (parameter {self.parameters[s.index].name})"
+
+    def err(self, field: str, value: str, reason: str) -> ModelError:
+        return ModelError(self.source, field, value, reason)
+
+    def check_mechanism(self, values: list[float]) -> None:
+        """Masses > 0, inertias positive definite with the triangle inequality, finite numbers."""
+        gravity = self.value(self.base.gravity, values)
+        if not math.isfinite(gravity):
+            raise self.err("base.gravity", self.describe(self.base.gravity, values), "must be finite")
+        for k, b in enumerate(self.bodies):
+
+            def vec3(v, what):
+                x = [self.value(s, values) for s in v]
+                if not all(math.isfinite(c) for c in x):
+                    shown = ", ".join(self.describe(s, values) for s in v)
+                    raise self.err(f"bodies[{k}].{what}", f"[{shown}]", "must be finite")
+
+            vec3(b.origin, "joint.origin")
+            if b.massless:
+                continue
+            mass = self.value(b.mass, values)
+            if not (mass > 0.0 and math.isfinite(mass)):
+                raise self.err(f"bodies[{k}].mass", self.describe(b.mass, values), "mass must be > 0 and finite")
+            vec3(b.com, "com")
+            xx, yy, zz, xy, xz, yz = (self.value(s, values) for s in b.inertia)
+            names = ["xx", "yy", "zz", "xy", "xz", "yz"]
+            shown = "{ " + ", ".join(f"{n} = {self.describe(s, values)}" for n, s in zip(names, b.inertia)) + " }"
+            inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+            if not np.all(np.isfinite(inertia)):
+                raise self.err(f"bodies[{k}].inertia", shown, "must be finite")
+            m = sorted(np.linalg.eigvalsh(inertia))
+            moments = ", ".join(rust_exp(x) for x in m)
+            if m[0] <= 0.0:
+                raise self.err(f"bodies[{k}].inertia", shown, f"not positive definite (principal moments {moments})")
+            if m[0] + m[1] < m[2] * (1.0 - TRIANGLE_SLACK):
+                raise self.err(
+                    f"bodies[{k}].inertia",
+                    shown,
+                    f"principal moments {moments} violate the triangle inequality I_a + I_b >= I_c",
+                )
+
+    def check_drivetrain(self, values: list[float]) -> None:
+        """R, L > 0, ω_min > 0, … (the numeric rules of the runtime)."""
+
+        def get(s, field, ok, reason):
+            x = self.value(s, values)
+            if math.isfinite(x) and ok(x):
+                return x
+            raise self.err(field, self.describe(s, values), reason)
+
+        positive = lambda x: x > 0.0  # noqa: E731
+        non_negative = lambda x: x >= 0.0  # noqa: E731
+        for k, m in enumerate(self.motors):
+            f = lambda n: f"motors[{k}].{n}"  # noqa: E731
+            get(m["resistance"], f("resistance"), positive, "resistance R must be > 0")
+            get(m["inductance"], f("inductance"), positive, "inductance L must be > 0")
+            get(m["torque_constant"], f("torque_constant"), positive, "must be > 0")
+            get(m["back_emf_constant"], f("back_emf_constant"), non_negative, "must be >= 0")
+            for key in ("current_limit", "voltage_limit"):
+                if m[key] is not None:
+                    get(m[key], f(key), positive, "must be > 0")
+        for k, g in enumerate(self.gears):
+            f = lambda n: f"gears[{k}].{n}"  # noqa: E731
+            get(g["ratio"], f("ratio"), lambda x: x != 0.0, "ratio N must not be 0")
+            get(g["stiffness"], f("stiffness"), positive, "stiffness k_s must be > 0")
+            get(g["damping"], f("damping"), non_negative, "damping c_s must be >= 0")
+            get(g["backlash"], f("backlash"), non_negative, "backlash eta must be >= 0")
+        for k, fr in enumerate(self.friction):
+            f = lambda n: f"friction[{k}].{n}"  # noqa: E731
+            get(fr["viscous"], f("viscous"), non_negative, "must be >= 0")
+            dynamic = get(fr["dynamic"], f("dynamic"), non_negative, "must be >= 0")
+            static_max = get(fr["static_max"], f("static_max"), non_negative, "must be >= 0")
+            get(fr["numerical_damping"], f("numerical_damping"), positive, "mu must be > 0")
+            if static_max < dynamic:
+                raise self.err(
+                    f("static_max"), self.describe(fr["static_max"], values), f"must be >= dynamic ({rust_float(dynamic)})"
+                )
+            if dynamic > 0.0 and static_max == 0.0:
+                raise self.err(f("static_max"), "0", "dry friction (dynamic > 0) needs static_max > 0")
+            if fr["stick_velocity"] is not None:
+                get(fr["stick_velocity"], f("stick_velocity"), positive, "stick velocity omega_min must be > 0")
+            elif static_max > 0.0:
+                raise self.err(f("stick_velocity"), "(missing)", "required when static_max > 0")
+        for k, s in enumerate(self.springs):
+            f = lambda n: f"springs[{k}].{n}"  # noqa: E731
+            get(s["stiffness"], f("stiffness"), non_negative, "stiffness must be >= 0")
+            get(s["rest"], f("rest"), lambda x: True, "must be finite")
+
+
+# ---------------------------------------------------------------------------------------------
+# Formatting of values as the Rust runtime prints them.
+
+
+def rust_float(x: float) -> str:
+    """`format!("{x}")` of an f64: shortest round-trip digits, never an exponent."""
+    if math.isnan(x):
+        return "NaN"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    text = format(Decimal(repr(x)), "f")
+    if "." in text:
+        text = text.rstrip("0").rstrip(".")
+    return text
+
+
+def rust_exp(x: float) -> str:
+    """`format!("{x:.6e}")` of an f64, e.g. `1.200000e-2`."""
+    m, _, e = f"{x:.6e}".partition("e")
+    return f"{m}e{int(e)}"
+
+
+def _debug_str(s: str) -> str:
+    """Rust's `{:?}` of a string."""
+    out = []
+    for c in s:
+        if c in '"\\':
+            out.append("\\" + c)
+        elif c == "\n":
+            out.append("\\n")
+        elif c == "\r":
+            out.append("\\r")
+        elif c == "\t":
+            out.append("\\t")
+        elif ord(c) < 0x20 or ord(c) == 0x7F:
+            out.append(f"\\u{{{ord(c):x}}}")
+        else:
+            out.append(c)
+    return '"' + "".join(out) + '"'
+
+
+def _toml_value(v) -> str:
+    """A TOML value written back as TOML (the Rust `toml::Value` display)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "-nan" if math.copysign(1.0, v) < 0 else "nan"
+        if v == 0.0:
+            return "-0.0" if math.copysign(1.0, v) < 0 else "0.0"
+        text = rust_float(v)
+        return text + ".0" if math.isfinite(v) and v % 1.0 == 0.0 else text
+    if isinstance(v, str):
+        return _debug_str(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        if not v:
+            return "{}"
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    return str(v)
+
+
+def show(v) -> str:
+    """The value as the Rust messages show it: strings quoted, the rest as TOML."""
+    return _debug_str(v) if isinstance(v, str) else _toml_value(v)
+
+
+def _is_float(v) -> bool:
+    return isinstance(v, float)
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+# ---------------------------------------------------------------------------------------------
+# Parsing: TOML values to specs, every unknown key and wrong type an error with its path.
+
+
+class _Fields:
+    """The keys of one TOML table, taken one by one; leftovers are unknown fields."""
+
+    def __init__(self, path: str, table: dict):
+        self.path, self.table = path, dict(table)
+
+    def key(self, k: str) -> str:
+        return f"{self.path}.{k}" if self.path else k
+
+
+class _Parser:
+    def __init__(self, file: str):
+        self.file = file
+
+    def err(self, field: str, value: str, reason: str) -> ModelError:
+        return ModelError(self.file, field, value, reason)
+
+    def fields(self, path: str, v) -> _Fields:
+        if isinstance(v, dict):
+            return _Fields(path, v)
+        raise self.err(path, show(v), "expected a table")
+
+    def known(self, f: _Fields, allowed: list[str]) -> None:
+        """Refuses any key not in `allowed` before the fields are read (a typo is reported as an
+        unknown field, not as a missing one)."""
+        for k, v in f.table.items():
+            if k not in allowed:
+                raise self.err(
+                    f.key(k), show(v), f"unknown field (expected one of: {', '.join(allowed)}; see docs/model-format.md)"
+                )
+
+    def finish(self, f: _Fields) -> None:
+        for k, v in f.table.items():
+            raise self.err(f.key(k), show(v), "unknown field (see docs/model-format.md)")
+
+    def required(self, f: _Fields, key: str):
+        if key not in f.table:
+            raise self.err(f.key(key), "(missing)", "required field")
+        return f.table.pop(key)
+
+    def string(self, f: _Fields, key: str) -> str | None:
+        if key not in f.table:
+            return None
+        v = f.table.pop(key)
+        if isinstance(v, str):
+            return v
+        raise self.err(f.key(key), show(v), "expected a string")
+
+    def required_string(self, f: _Fields, key: str) -> str:
+        s = self.string(f, key)
+        if s is None:
+            raise self.err(f.key(key), "(missing)", "required field")
+        return s
+
+    def scalar_value(self, path: str, v, params: list[ParameterSpec]) -> Scalar:
+        if _is_float(v):
+            if math.isfinite(v):
+                return Literal(v)
+            raise self.err(path, rust_float(v), "must be finite")
+        if _is_int(v):
+            return Literal(float(v))
+        if isinstance(v, str):
+            for i, p in enumerate(params):
+                if p.name == v:
+                    return Parameter(i)
+            raise self.err(path, _debug_str(v), "no parameter of that name in [parameters]")
+        raise self.err(path, show(v), "expected a number or a parameter name")
+
+    def scalar(self, f: _Fields, key: str, params) -> Scalar | None:
+        if key not in f.table:
+            return None
+        return self.scalar_value(f.key(key), f.table.pop(key), params)
+
+    def required_scalar(self, f: _Fields, key: str, params) -> Scalar:
+        path = f.key(key)
+        return self.scalar_value(path, self.required(f, key), params)
+
+    def vec3(self, f: _Fields, key: str, params):
+        path = f.key(key)
+        if key not in f.table:
+            return None
+        v = f.table.pop(key)
+        if isinstance(v, list) and len(v) == 3:
+            return tuple(self.scalar_value(f"{path}[{i}]", x, params) for i, x in enumerate(v))
+        raise self.err(path, show(v), "expected an array of 3 numbers or parameter names")
+
+    def coordinate(self, f: _Fields, key: str, coordinates: list[str]) -> int:
+        path = f.key(key)
+        name = self.required_string(f, key)
+        if name in coordinates:
+            return coordinates.index(name)
+        raise self.err(
+            path, _debug_str(name), f"no joint coordinate of that name (coordinates: {', '.join(coordinates)})"
+        )
+
+    def array_of_tables(self, top: _Fields, key: str) -> list[tuple[str, _Fields]]:
+        if key not in top.table:
+            return []
+        v = top.table.pop(key)
+        if not isinstance(v, list):
+            raise self.err(key, show(v), "expected an array of tables ([[...]])")
+        return [(f"{key}[{i}]", self.fields(f"{key}[{i}]", x)) for i, x in enumerate(v)]
+
+    def axis(self, path: str, v) -> tuple[float, float, float]:
+        raw = None
+        if isinstance(v, str):
+            sign, letter = (-1.0, v[1:]) if v.startswith("-") else (1.0, v)
+            if letter in ("x", "y", "z"):
+                raw = [0.0, 0.0, 0.0]
+                raw["xyz".index(letter)] = sign
+        elif isinstance(v, list) and len(v) == 3 and all(_is_float(x) or _is_int(x) for x in v):
+            raw = [float(x) for x in v]
+        if raw is None:
+            raise self.err(path, show(v), 'expected "x", "y", "z" (optionally with -) or 3 literal numbers')
+        norm = math.sqrt(raw[0] * raw[0] + raw[1] * raw[1] + raw[2] * raw[2])
+        if not math.isfinite(norm):
+            raise self.err(path, show(v), "must be finite")
+        if norm < 1e-12:
+            raise self.err(path, show(v), "axis must not be zero")
+        return tuple(c / norm for c in raw)
+
+    def model(self, table: dict) -> Model:
+        top = _Fields("", table)
+        self.known(
+            top, ["name", "description", "strategy", "parameters", "base", "bodies", "motors", "gears", "friction", "springs"]
+        )
+        name = self.required_string(top, "name")
+        valid = bool(name) and name[0].isascii() and name[0].islower() and all(
+            (c.isascii() and (c.islower() or c.isdigit())) or c == "_" for c in name
+        )
+        if not valid:
+            raise self.err("name", _debug_str(name), "must match [a-z][a-z0-9_]* (it names a Rust module)")
+        description = self.string(top, "description") or ""
+        strategy = self.string(top, "strategy")
+        strategy = "lagrange" if strategy is None else strategy
+        if strategy not in STRATEGIES:
+            raise self.err("strategy", _debug_str(strategy), 'must be "lagrange", "newton-euler" or "auto"')
+
+        # [parameters]
+        parameters: list[ParameterSpec] = []
+        if "parameters" in top.table:
+            t = top.table.pop("parameters")
+            if not isinstance(t, dict):
+                raise self.err("parameters", show(t), "expected a table of name = number")
+            for k, v in t.items():
+                fld = f"parameters.{k}"
+                valid = (
+                    bool(k)
+                    and (k[0].isascii() and (k[0].isalpha() or k[0] == "_"))
+                    and all(c.isascii() and (c.isalnum() or c == "_") for c in k)
+                )
+                if not valid:
+                    raise self.err(fld, show(v), "parameter names must match [A-Za-z_][A-Za-z0-9_]*")
+                if _is_float(v) and math.isfinite(v):
+                    default = v
+                elif _is_int(v):
+                    default = float(v)
+                else:
+                    raise self.err(fld, show(v), "expected a finite number")
+                parameters.append(ParameterSpec(k, default))
+
+        # [base]
+        bf = self.fields("base", self.required(top, "base"))
+        self.known(bf, ["sequence", "angles", "gravity"])
+        sequence = (0, 2, 1)
+        if "sequence" in bf.table:
+            v = bf.table.pop("sequence")
+            parsed = None
+            if isinstance(v, list) and len(v) == 3 and all(x in ("x", "y", "z") for x in v):
+                parsed = tuple("xyz".index(x) for x in v)
+            if parsed is None:
+                raise self.err("base.sequence", show(v), 'expected 3 axis names out of "x", "y", "z"')
+            if parsed[0] == parsed[1] or parsed[1] == parsed[2]:
+                raise self.err("base.sequence", show(v), "adjacent axes must differ")
+            sequence = parsed
+        angles = ("delta", "psi", "gamma")
+        if "angles" in bf.table:
+            v = bf.table.pop("angles")
+            if not (isinstance(v, list) and len(v) == 3 and all(isinstance(x, str) for x in v)):
+                raise self.err("base.angles", show(v), "expected 3 names")
+            angles = tuple(v)
+        gravity = self.scalar(bf, "gravity", parameters)
+        gravity = Literal(9.81) if gravity is None else gravity
+        self.finish(bf)
+        base = BaseSpec(sequence, angles, gravity)
+
+        # [[bodies]]
+        bodies: list[BodySpec] = []
+        raw_bodies = self.array_of_tables(top, "bodies")
+        if not raw_bodies:
+            raise self.err("bodies", "(missing)", "at least one [[bodies]] entry is required")
+        for path, f in raw_bodies:
+            self.known(f, ["name", "parent", "massless", "mass", "com", "inertia", "joint"])
+            bname = self.required_string(f, "name")
+            if bname == "base" or any(b.name == bname for b in bodies):
+                raise self.err(f"{path}.name", _debug_str(bname), 'body names must be unique and not "base"')
+            parent_name = self.required_string(f, "parent")
+            parent = None
+            if parent_name != "base":
+                matches = [i for i, b in enumerate(bodies) if b.name == parent_name]
+                if not matches:
+                    raise self.err(
+                        f"{path}.parent", _debug_str(parent_name), "no body of that name is listed before this one"
+                    )
+                parent = matches[0]
+            massless = False
+            if "massless" in f.table:
+                v = f.table.pop("massless")
+                if not isinstance(v, bool):
+                    raise self.err(f"{path}.massless", show(v), "expected true or false")
+                massless = v
+            if massless:
+                for key in ("mass", "com", "inertia"):
+                    if key in f.table:
+                        raise self.err(
+                            f"{path}.{key}", show(f.table[key]), "a massless body has no mass, com or inertia"
+                        )
+                mass, com, inertia = ZERO, (ZERO,) * 3, (ZERO,) * 6
+            else:
+                mass = self.required_scalar(f, "mass", parameters)
+                com = self.vec3(f, "com", parameters) or (ZERO,) * 3
+                inf = self.fields(f"{path}.inertia", self.required(f, "inertia"))
+                keys = ["xx", "yy", "zz", "xy", "xz", "yz"]
+                self.known(inf, keys)
+                inertia = tuple(self.scalar(inf, k, parameters) or ZERO for k in keys)
+                self.finish(inf)
+            jf = self.fields(f"{path}.joint", self.required(f, "joint"))
+            self.known(jf, ["coordinate", "axis", "origin"])
+            coordinate = self.required_string(jf, "coordinate")
+            if any(b.coordinate == coordinate for b in bodies) or any(p.name == coordinate for p in parameters):
+                raise self.err(
+                    f"{path}.joint.coordinate",
+                    _debug_str(coordinate),
+                    "coordinate names must be unique and differ from parameter names",
+                )
+            axis = self.axis(f"{path}.joint.axis", self.required(jf, "axis"))
+            origin = self.vec3(jf, "origin", parameters) or (ZERO,) * 3
+            self.finish(jf)
+            self.finish(f)
+            bodies.append(BodySpec(bname, parent, massless, mass, com, inertia, coordinate, axis, origin))
+        for k, b in enumerate(bodies):
+            if b.massless and not any(c.parent == k for c in bodies):
+                raise self.err(
+                    f"bodies[{k}].massless",
+                    "true",
+                    "a massless body must carry at least one child (else its coordinate has no inertia)",
+                )
+        coordinates = [b.coordinate for b in bodies]
+
+        # drivetrain (validated here, used by the runtime only)
+        motors = []
+        for path, f in self.array_of_tables(top, "motors"):
+            self.known(
+                f,
+                ["name", "joint", "resistance", "inductance", "torque_constant", "back_emf_constant",
+                 "current_limit", "voltage_limit"],
+            )
+            mname = self.required_string(f, "name")
+            if any(m["name"] == mname for m in motors):
+                raise self.err(f"{path}.name", _debug_str(mname), "motor names must be unique")
+            m = {"name": mname, "joint": self.coordinate(f, "joint", coordinates)}
+            for key in ("resistance", "inductance", "torque_constant", "back_emf_constant"):
+                m[key] = self.required_scalar(f, key, parameters)
+            for key in ("current_limit", "voltage_limit"):
+                m[key] = self.scalar(f, key, parameters)
+            if any(o["joint"] == m["joint"] for o in motors):
+                raise self.err(
+                    f"{path}.joint", _debug_str(coordinates[m["joint"]]), "another motor already drives this joint"
+                )
+            self.finish(f)
+            motors.append(m)
+        gears = []
+        for path, f in self.array_of_tables(top, "gears"):
+            self.known(f, ["name", "rotor", "load", "ratio", "stiffness", "damping", "backlash"])
+            gname = self.required_string(f, "name")
+            if any(g["name"] == gname for g in gears):
+                raise self.err(f"{path}.name", _debug_str(gname), "gear names must be unique")
+            rotor = self.coordinate(f, "rotor", coordinates)
+            load = self.coordinate(f, "load", coordinates)
+            if rotor == load:
+                raise self.err(f"{path}.load", _debug_str(coordinates[load]), "load must differ from rotor")
+            g = {"name": gname, "rotor": rotor, "load": load}
+            g["ratio"] = self.required_scalar(f, "ratio", parameters)
+            g["stiffness"] = self.required_scalar(f, "stiffness", parameters)
+            g["damping"] = self.scalar(f, "damping", parameters) or ZERO
+            g["backlash"] = self.scalar(f, "backlash", parameters) or ZERO
+            self.finish(f)
+            gears.append(g)
+        friction = []
+        for path, f in self.array_of_tables(top, "friction"):
+            self.known(f, ["joint", "viscous", "dynamic", "static_max", "stick_velocity", "numerical_damping"])
+            joint = self.coordinate(f, "joint", coordinates)
+            if any(o["joint"] == joint for o in friction):
+                raise self.err(
+                    f"{path}.joint", _debug_str(coordinates[joint]), "at most one [[friction]] entry per joint"
+                )
+            fr = {"joint": joint}
+            for key in ("viscous", "dynamic", "static_max"):
+                fr[key] = self.scalar(f, key, parameters) or ZERO
+            fr["stick_velocity"] = self.scalar(f, "stick_velocity", parameters)
+            fr["numerical_damping"] = self.scalar(f, "numerical_damping", parameters) or Literal(
+                DEFAULT_NUMERICAL_DAMPING
+            )
+            self.finish(f)
+            friction.append(fr)
+        springs = []
+        for path, f in self.array_of_tables(top, "springs"):
+            self.known(f, ["joint", "stiffness", "rest"])
+            joint = self.coordinate(f, "joint", coordinates)
+            if any(o["joint"] == joint for o in springs):
+                raise self.err(
+                    f"{path}.joint", _debug_str(coordinates[joint]), "at most one [[springs]] entry per joint"
+                )
+            s = {"joint": joint, "stiffness": self.required_scalar(f, "stiffness", parameters)}
+            s["rest"] = self.scalar(f, "rest", parameters) or ZERO
+            self.finish(f)
+            springs.append(s)
+        self.finish(top)
+        return Model(name, description, strategy, self.file, "", parameters, base, bodies, motors, gears, friction, springs)
+
+
+def load_model_text(text: str, path: str) -> Model:
+    """Parses and validates model text; `path` is used in messages and recorded as the source."""
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ModelError(path, "(syntax)", "-", str(e).strip().replace("\n", " ")) from None
+    model = _Parser(path).model(table)
+    model.sha256 = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    values = model.default_values()
+    model.check_mechanism(values)
+    model.check_drivetrain(values)
+    return model
+
+
+def load_model(path: str | Path, shown_as: str | None = None) -> Model:
+    """Reads, parses and validates a model file (parameters at their defaults).
+
+    `shown_as` is the name used in messages (default: the path as given)."""
+    shown = str(path) if shown_as is None else shown_as
+    try:
+        data = Path(path).read_bytes()
+    except OSError as e:
+        raise ModelError(shown, "(file)", "-", f"cannot read: {e.strerror or e}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ModelError(shown, "(file)", "-", "not UTF-8 text") from None
+    model = load_model_text(text, shown)
+    model.sha256 = hashlib.sha256(data).hexdigest()
+    return model
