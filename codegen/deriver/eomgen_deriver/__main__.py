@@ -20,11 +20,12 @@ from .model import ModelError, load_model
 
 
 def relative_name(path: Path, root: Path) -> str:
-    """`path` relative to `root` with `/` separators (as the IR records it), else as given."""
-    try:
-        return Path(os.path.relpath(path.resolve(), root.resolve())).as_posix()
-    except ValueError:
-        return path.as_posix()
+    """`path` relative to `root` with `/` separators (as the IR records it); a file outside
+    `root` as given."""
+    resolved, base = path.resolve(), root.resolve()
+    if resolved.is_relative_to(base):
+        return resolved.relative_to(base).as_posix()
+    return path.as_posix()
 
 
 def derive_files(models: list[Path], root: Path, out_dir: Path, c_dir: Path | None, log=print) -> list[Path]:

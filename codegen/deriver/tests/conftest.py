@@ -1,0 +1,51 @@
+"""Shared helpers of the deriver's tests: import path, repository paths, model text builders."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+DERIVER = Path(__file__).resolve().parents[1]
+ROOT = DERIVER.parents[1]
+GIMBAL = ROOT / "models" / "gimbal.toml"
+sys.path.insert(0, str(DERIVER))
+
+from eomgen_deriver.derive import derive  # noqa: E402
+from eomgen_deriver.model import load_model, load_model_text  # noqa: E402
+
+
+def regenerate_command() -> str:
+    return (
+        "PYTHONPATH=codegen/deriver python -m eomgen_deriver derive models/*.toml "
+        "--out-dir generated/ir --c-dir generated/casadi"
+    )
+
+
+@pytest.fixture(scope="session")
+def gimbal_model():
+    return load_model(GIMBAL, shown_as="models/gimbal.toml")
+
+
+@pytest.fixture(scope="session")
+def gimbal_parametric(gimbal_model):
+    return derive(gimbal_model, "parametric")
+
+
+@pytest.fixture(scope="session")
+def gimbal_fixed(gimbal_model):
+    return derive(gimbal_model, "fixed")
+
+
+def defaults(module) -> np.ndarray:
+    return np.array([d for _, d in module.parameters], dtype=float)
+
+
+def call(fn, q, qd, base, params):
+    """Numeric outputs of a module Function as numpy arrays (dense)."""
+    out = fn(np.asarray(q, float), np.asarray(qd, float), np.asarray(base, float), np.asarray(params, float))
+    return [np.array(o.full()) if hasattr(o, "full") else np.array(o) for o in out]
+
+
+def model_from_text(text: str, name: str = "test.toml"):
+    return load_model_text(text, name)
