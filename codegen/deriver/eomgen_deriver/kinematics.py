@@ -30,10 +30,6 @@ class BodyKinematics:
     com_height: ca.SX  # h_i = ẑ_G · ᴳT⁰ (r_i − o_root(i)), m
 
 
-def cross(a, b):
-    return ca.cross(a, b)
-
-
 def base_rotation(sequence, angles) -> ca.SX:
     """`ᴳT⁰ = R_{s1}(a1) R_{s2}(a2) R_{s3}(a3)`, (2.11)."""
     r1, r2, r3 = (elementary_rotation(sequence[k], angles[k]) for k in range(3))
@@ -77,8 +73,8 @@ def kinematics(model, q, qd, base_angles, base_rates, v_a, resolve) -> list[Body
             o_rel = origin_rel[b.parent] + ca.mtimes(rot_p, o_i)
         rot_i = ca.mtimes(rot_p, r)
         omega_i = ca.mtimes(r.T, omega_p) + n_i * qd[i]
-        v_i = ca.mtimes(r.T, v_p + cross(omega_p, o_i))
-        v_c = v_i + cross(omega_i, c_i)
+        v_i = ca.mtimes(r.T, v_p + ca.cross(omega_p, o_i))
+        v_c = v_i + ca.cross(omega_i, c_i)
         height = ca.mtimes(up, o_rel + ca.mtimes(rot_i, c_i))
         origin_rel.append(o_rel)
         out.append(BodyKinematics(rot_i, omega_i, v_i, v_c, height))

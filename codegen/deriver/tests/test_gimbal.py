@@ -22,7 +22,6 @@ def test_44_parameters_in_file_order(gimbal_parametric, gimbal_model):
     assert len(names) == 44
     assert names == [p.name for p in gimbal_model.parameters]
     assert gimbal_parametric.functions[0].sparsity_in(3).numel() == 44
-    assert gimbal_parametric.functions[0].sparsity_in(3).numel() == 44
 
 
 def test_mass_matrix_symmetric_positive_definite(gimbal_parametric):
