@@ -48,7 +48,7 @@ def derive_files(models: list[Path], root: Path, out_dir: Path, c_dir: Path | No
             if c_dir is not None:
                 outputs.append((c_dir / f"{module.name}.c", c_source(module)))
                 files.append(str(c_dir / f"{module.name}.c"))
-            counts = ", ".join(f"{f['name']} {f['casadi_op_count']} ops ({len(f['ops'])} IR ops)" for f in doc["functions"])
+            counts = ", ".join(f"{f['name']} {f['casadi_op_count']} CasADi ops ({len(f['ops'])} IR ops with inputs and constants)" for f in doc["functions"])
             log(f"{module.name}: {counts}; derived in {elapsed:.2f} s -> {', '.join(files)}")
     written = []
     temps = []

@@ -157,3 +157,44 @@ def test_other_strategies_exit_2_with_a_clear_message(tmp_path):
     assert r.returncode == 2
     assert 'strategy = "newton-euler": only the "lagrange" route exists so far' in r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_general_axes_and_massless_frames_go_through_the_ir():
+    # a tree with a tilted axis, a negative axis, a massless frame and literal zeros
+    from conftest import derive, model_from_text
+
+    text = """
+name = "tree"
+[parameters]
+m = 0.5
+[base]
+sequence = ["z", "y", "x"]
+angles = ["a", "b", "c"]
+[[bodies]]
+name = "hub"
+parent = "base"
+massless = true
+joint = { coordinate = "q0", axis = [1, 1, 0], origin = [0.1, 0, 0.2] }
+[[bodies]]
+name = "arm"
+parent = "hub"
+mass = "m"
+com = [0.3, 0, -0.1]
+inertia = { xx = 0.02, yy = 0.03, zz = 0.04, xz = 0.001 }
+joint = { coordinate = "q1", axis = "-z", origin = [0, 0.05, 0] }
+[[bodies]]
+name = "tip"
+parent = "base"
+mass = 0.2
+inertia = { xx = 0.001, yy = 0.001, zz = 0.001 }
+joint = { coordinate = "q2", axis = "y" }
+"""
+    model = model_from_text(text)
+    for mode in ("parametric", "fixed"):
+        doc = module_ir(derive(model, mode), "tree.toml", text.encode())
+        assert doc["base_inputs"][:6] == ["a", "b", "c", "a_dot", "b_dot", "c_dot"]
+        for fn in doc["functions"]:
+            for ref in fn["reference"]:
+                got = interpret(fn, ref["inputs"])
+                for name, want in ref["outputs"].items():
+                    np.testing.assert_allclose(got[name], np.array(want), rtol=1e-12, atol=1e-15, err_msg=name)
