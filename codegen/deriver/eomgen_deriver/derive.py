@@ -5,17 +5,20 @@ and `params [p]`: the parameters the mechanism uses, in file order (parametric),
 every parameter is its default before differentiating, so CasADi folds the constants).
 
 The derivation route is chosen by the model's `strategy`; `ROUTES` maps a route's name to its
-function `(model, symbols, resolve) -> (J, f, K, U)`. Only Lagrange exists so far.
+function `(model, symbols, resolve) -> (J, f, K, U)`: `lagrange` differentiates `L = K − U`
+(the thesis's method), `newton-euler` traces the composite-rigid-body and recursive Newton-Euler
+algorithms (`newton_euler.py`). `auto` derives both and keeps the one whose `J`+`f` function has
+fewer operations after CSE (ties go to Lagrange).
 """
 
 from dataclasses import dataclass
 
 import casadi as ca
 
-from . import lagrange
+from . import lagrange, newton_euler
 from .model import Literal, Model
 
-ROUTES = {"lagrange": lagrange.mass_matrix_and_bias}
+ROUTES = {"lagrange": lagrange.mass_matrix_and_bias, "newton-euler": newton_euler.mass_matrix_and_bias}
 MODES = ("parametric", "fixed")
 
 
@@ -79,13 +82,24 @@ def symmetrize(J: ca.SX) -> ca.SX:
 
 
 def derive(model: Model, mode: str) -> Module:
-    """Derives `mass_matrix_and_bias` and `energies` of `model` in `mode` (parametric or fixed)."""
+    """Derives `mass_matrix_and_bias` and `energies` of `model` in `mode` (parametric or fixed),
+    by the route the model's `strategy` names (`auto`: both, keeping the cheaper)."""
+    if model.strategy == "auto":
+        from .ir import casadi_op_count  # ir imports this module
+
+        candidates = [derive_by(model, mode, route) for route in ROUTES]
+        return min(candidates, key=lambda m: casadi_op_count(m.functions[0]))
     if model.strategy not in ROUTES:
         raise DeriveError(
-            f'{model.source}: strategy = "{model.strategy}": only the "lagrange" route exists so far '
-            f"(the Newton-Euler route of the deriver is a later issue); use strategy = \"lagrange\""
+            f'{model.source}: strategy = "{model.strategy}": unknown derivation route '
+            f'(use "lagrange", "newton-euler" or "auto")'
         )
-    route = ROUTES[model.strategy]
+    return derive_by(model, mode, model.strategy)
+
+
+def derive_by(model: Model, mode: str, strategy: str) -> Module:
+    """Derives one module by one route (`strategy`, a key of ROUTES)."""
+    route = ROUTES[strategy]
     n = len(model.bodies)
     used = model.mechanism_parameters() if mode == "parametric" else []
     params = ca.SX.sym("params", len(used))
@@ -114,4 +128,4 @@ def derive(model: Model, mode: str) -> Module:
     ]
     name = model.name if mode == "parametric" else f"{model.name}_fixed"
     parameters = [(model.parameters[i].name, model.parameters[i].default) for i in used]
-    return Module(model, name, mode, model.strategy, parameters, functions, ins, [[J, f], [K, U]])
+    return Module(model, name, mode, strategy, parameters, functions, ins, [[J, f], [K, U]])

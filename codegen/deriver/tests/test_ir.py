@@ -150,12 +150,12 @@ def test_bad_model_exits_2_and_writes_nothing(tmp_path):
     assert not out.exists() or list(out.iterdir()) == []
 
 
-def test_other_strategies_exit_2_with_a_clear_message(tmp_path):
-    m = tmp_path / "ne.toml"
-    m.write_text(GIMBAL.read_text().replace('name = "gimbal"', 'name = "gimbal"\nstrategy = "newton-euler"', 1))
+def test_an_unknown_strategy_exits_2_with_a_clear_message(tmp_path):
+    m = tmp_path / "bad.toml"
+    m.write_text(GIMBAL.read_text().replace('name = "gimbal"', 'name = "gimbal"\nstrategy = "hamilton"', 1))
     r = run_cli("derive", str(m), "--out-dir", str(tmp_path / "out"))
     assert r.returncode == 2
-    assert 'strategy = "newton-euler": only the "lagrange" route exists so far' in r.stderr
+    assert 'strategy = "hamilton"' in r.stderr
     assert not (tmp_path / "out").exists()
 
 
