@@ -3,8 +3,10 @@
 //! - [`model`]: model files (`docs/model-format.md`), parsed and validated; the numeric tree.
 //! - [`dynamics`]: the [`Dynamics`] trait (mass matrix and bias at a state) and [`BaseMotion`].
 //! - [`inputs`]: base motion and external torques as functions of time.
+//! - [`drivetrain`]: motors, gears, friction, stick-slip, ZOH; the switched system they make.
 //! - [`system`]: first-order systems and switching hooks, as the integrators see them.
 
+pub mod drivetrain;
 pub mod dynamics;
 pub mod inputs;
 pub mod model;

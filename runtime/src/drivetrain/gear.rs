@@ -1,0 +1,169 @@
+//! Gear with flexibility, damping and backlash, (2.74)-(2.93).
+//!
+//! `θ_d = θ_rotor/N − θ_load` (2.79), `T_E = k_s(θ_d − θ_b) + c_s(θ̇_d − θ̇_b)` (2.77), the
+//! backlash angle `θ_b ∈ [−η, η]` a state with the switching rate (2.81). Writing
+//! `v = θ̇_d + (k_s/c_s)(θ_d − θ_b)`, (2.77) is `T_E = c_s (v − θ̇_b)`: zero inside the gap
+//! (`θ̇_b = v`), `c_s max(v, 0) ≥ 0` at `θ_b = +η`, `c_s min(v, 0) ≤ 0` at `θ_b = −η`
+//! (DESIGN.md "Readings": the sides follow (2.81) itself).
+//!
+//! Limits (DESIGN.md): `η = 0` gives `θ̇_b = 0`, a plain spring-damper; `c_s = 0` is the limit of
+//! (2.81) as `c_s → 0`, where `θ_b` follows `clip(θ_d, −η, η)` at once and
+//! `T_E = k_s dz(θ_d, η)`, a dead-zone spring.
+
+use crate::model::Gear;
+
+/// Relative slack of the contact tests `θ_b ≥ η`, `θ_b ≤ −η`.
+pub const CONTACT_SLACK: f64 = 1e-10;
+
+/// Which side of the backlash gap a gear is on, decided at the start of each step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Contact {
+    /// `|θ_b| < η`: passing through the gap, `T_E = 0`.
+    #[default]
+    Free,
+    /// `θ_b = +η`: `T_E ≥ 0`, third line of (2.81) (`min(0, ·)`).
+    Upper,
+    /// `θ_b = −η`: `T_E ≤ 0`, first line of (2.81) (`max(0, ·)`).
+    Lower,
+    /// `η = 0`: no gap, always engaged, `T_E` of either sign.
+    NoGap,
+}
+
+impl Contact {
+    /// The CSV column `contact_<gear>`: 0 free, +1 upper, −1 lower, 2 no gap.
+    pub fn code(self) -> f64 {
+        match self {
+            Contact::Free => 0.0,
+            Contact::Upper => 1.0,
+            Contact::Lower => -1.0,
+            Contact::NoGap => 2.0,
+        }
+    }
+}
+
+/// Gear deflection `θ_d = θ_rotor/N − θ_load` (2.79) and its rate (2.80).
+#[doc(alias = "theta_d")]
+pub fn gear_deflection(gear: &Gear, q: &[f64], qd: &[f64]) -> (f64, f64) {
+    (q[gear.rotor] / gear.ratio - q[gear.load], qd[gear.rotor] / gear.ratio - qd[gear.load])
+}
+
+/// Dead zone `dz(x, η)`: 0 on `[−η, η]`, `x ∓ η` outside.
+pub fn dead_zone(x: f64, eta: f64) -> f64 {
+    if x > eta {
+        x - eta
+    } else if x < -eta {
+        x + eta
+    } else {
+        0.0
+    }
+}
+
+/// Shaft torque `T_E` (2.77) and backlash rate `θ̇_b` (2.81) at deflection `(θ_d, θ̇_d)`,
+/// backlash angle `θ_b` and contact mode `contact`.
+#[doc(alias = "T_E")]
+pub fn shaft_torque_and_backlash_rate(gear: &Gear, contact: Contact, theta_d: f64, theta_d_rate: f64, theta_b: f64) -> (f64, f64) {
+    let (k_s, c_s, eta) = (gear.stiffness, gear.damping, gear.backlash);
+    if eta == 0.0 {
+        return (k_s * (theta_d - theta_b) + c_s * theta_d_rate, 0.0);
+    }
+    if c_s == 0.0 {
+        // limit c_s → 0: θ_b = clip(θ_d, −η, η), θ̇_b its derivative
+        let rate = if theta_d.abs() < eta { theta_d_rate } else { 0.0 };
+        return (k_s * dead_zone(theta_d, eta), rate);
+    }
+    let v = theta_d_rate + k_s / c_s * (theta_d - theta_b);
+    let rate = match contact {
+        Contact::Free => v,
+        Contact::Upper => v.min(0.0),
+        Contact::Lower => v.max(0.0),
+        Contact::NoGap => 0.0,
+    };
+    (c_s * (v - rate), rate)
+}
+
+/// Decides the contact side at the start of a step and projects `θ_b` onto `[−η, η]`
+/// (`θ_b ≥ η` → upper, clamped; `θ_b ≤ −η` → lower, clamped; for `c_s = 0`, `θ_b` is set to
+/// `clip(θ_d)` and the side read from `θ_d`). Returns the mode and whether `θ_b` changed.
+pub fn decide_contact(gear: &Gear, theta_d: f64, theta_b: &mut f64) -> (Contact, bool) {
+    let eta = gear.backlash;
+    let before = *theta_b;
+    let contact = if eta == 0.0 {
+        *theta_b = 0.0;
+        Contact::NoGap
+    } else {
+        let x = if gear.damping == 0.0 { theta_d } else { *theta_b };
+        if x >= eta * (1.0 - CONTACT_SLACK) {
+            *theta_b = eta;
+            Contact::Upper
+        } else if x <= -eta * (1.0 - CONTACT_SLACK) {
+            *theta_b = -eta;
+            Contact::Lower
+        } else {
+            *theta_b = x;
+            Contact::Free
+        }
+    };
+    (contact, *theta_b != before)
+}
+
+/// Event function of a gear under `contact`: free, `η − |θ_b|` (zero on reaching a side);
+/// in contact on side `s`, `s v` (negative once the gear pulls away: `T_E` would change sign).
+/// For `c_s = 0` the same with `θ_d` in place of `θ_b` and `s θ_d − η` in contact. `1` if `η = 0`.
+pub fn contact_event(gear: &Gear, contact: Contact, theta_d: f64, theta_d_rate: f64, theta_b: f64) -> f64 {
+    let (k_s, c_s, eta) = (gear.stiffness, gear.damping, gear.backlash);
+    if eta == 0.0 {
+        return 1.0;
+    }
+    let side = match contact {
+        Contact::Upper => 1.0,
+        Contact::Lower => -1.0,
+        Contact::Free => return eta - if c_s == 0.0 { theta_d.abs() } else { theta_b.abs() },
+        Contact::NoGap => return 1.0,
+    };
+    if c_s == 0.0 {
+        side * theta_d - eta
+    } else {
+        side * (theta_d_rate + k_s / c_s * (theta_d - theta_b))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gear(damping: f64, backlash: f64) -> Gear {
+        Gear { name: "g".into(), rotor: 0, load: 1, ratio: 10.0, stiffness: 100.0, damping, backlash }
+    }
+
+    #[test]
+    fn torque_is_zero_in_the_gap_and_signed_at_the_sides() {
+        let g = gear(0.5, 0.01);
+        let (t, _) = shaft_torque_and_backlash_rate(&g, Contact::Free, 0.005, 3.0, 0.0);
+        assert_eq!(t, 0.0);
+        // upper side, pushing: v = 1 + 200 (0.02 − 0.01) = 3 → T_E = 0.5·3 = 1.5, θ̇_b = 0
+        let (t, r) = shaft_torque_and_backlash_rate(&g, Contact::Upper, 0.02, 1.0, 0.01);
+        assert!((t - 1.5).abs() < 1e-12 && r == 0.0);
+        // upper side, pulling away: v < 0 → T_E = 0, θ̇_b = v
+        let (t, r) = shaft_torque_and_backlash_rate(&g, Contact::Upper, 0.01, -1.0, 0.01);
+        assert!(t == 0.0 && r == -1.0);
+    }
+
+    #[test]
+    fn zero_damping_is_a_dead_zone_spring() {
+        let g = gear(0.0, 0.01);
+        let (t, r) = shaft_torque_and_backlash_rate(&g, Contact::Free, 0.03, 2.0, 0.0);
+        assert!((t - 100.0 * 0.02).abs() < 1e-12 && r == 0.0);
+        let (t, r) = shaft_torque_and_backlash_rate(&g, Contact::Free, -0.004, 2.0, 0.0);
+        assert!(t == 0.0 && r == 2.0);
+        let mut tb = 0.0;
+        assert_eq!(decide_contact(&g, -0.03, &mut tb), (Contact::Lower, true));
+        assert_eq!(tb, -0.01);
+    }
+
+    #[test]
+    fn no_backlash_is_a_spring_damper() {
+        let g = gear(0.5, 0.0);
+        let (t, r) = shaft_torque_and_backlash_rate(&g, Contact::NoGap, -0.02, 1.0, 0.0);
+        assert!((t - (-2.0 + 0.5)).abs() < 1e-12 && r == 0.0);
+    }
+}

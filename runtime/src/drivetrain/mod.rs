@@ -1,0 +1,28 @@
+//! The drivetrain physics of the gimbal thesis, sections 2.4-2.5: everything outside the
+//! Lagrangian, for any model's drivetrain and any [`crate::Dynamics`].
+//!
+//! - [`motor`]: DC motor and current limiter (2.59)-(2.69), voltage saturation (2.142)-(2.145).
+//! - [`gear`]: flexible, damped gear with backlash (2.74)-(2.93).
+//! - [`friction`]: viscous (2.94)-(2.97) and stick-slip dry friction (2.98)-(2.104).
+//! - [`stuck_solve`]: the column-replaced solve that gives `T_outros` (section 2.4.4, (2.106)).
+//! - [`linear_solve`]: the in-place dense solve both use.
+//! - [`step_checks`]: the step-size rules of the dry friction, reported as warnings.
+//! - [`zoh`]: the zero-order hold with delay of section 2.5 (i)-(v).
+//! - [`drive_system`]: state, modes, torques and right-hand side (2.117)-(2.141).
+//!
+//! Equations, readings and mode logic: `docs/drivetrain.md`.
+
+pub mod drive_system;
+pub mod friction;
+pub mod gear;
+pub mod linear_solve;
+pub mod motor;
+pub mod step_checks;
+pub mod stuck_solve;
+pub mod zoh;
+
+pub use drive_system::{DriveOutputs, DriveSetupError, DriveSystem, Modes};
+pub use gear::Contact;
+pub use motor::{saturate_voltage, Saturation};
+pub use step_checks::StepWarning;
+pub use zoh::{steps_per_control_period, ControlPeriodError, ZeroOrderHold};
