@@ -92,7 +92,7 @@ pub fn steps_per_control_period(control_period: f64, step: f64) -> Result<usize,
     }
     let ratio = control_period / step;
     let whole = ratio.round();
-    if whole < 1.0 {
+    if ratio < 1.0 - WHOLE_STEPS_TOLERANCE {
         return Err(err("the step is larger than the control period".into()));
     }
     if (ratio - whole).abs() > WHOLE_STEPS_TOLERANCE * whole {
