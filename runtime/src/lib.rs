@@ -4,9 +4,12 @@
 //! - [`dynamics`]: the [`Dynamics`] trait (mass matrix and bias at a state) and [`BaseMotion`].
 //! - [`inputs`]: base motion and external torques as functions of time.
 //! - [`system`]: first-order systems and switching hooks, as the integrators see them.
+//! - [`integrate`]: Euler, constant acceleration (4.9), Heun, RK4, RK10, Dormand–Prince 5(4);
+//!   switching policies (`docs/integrators.md`).
 
 pub mod dynamics;
 pub mod inputs;
+pub mod integrate;
 pub mod model;
 pub mod system;
 
