@@ -263,3 +263,288 @@ fn energy_drift_of_each_method_on_the_double_pendulum() {
     eprintln!("dp5 (tol 1e-10): drift {dp5:.3e}");
     assert!(dp5 < 1e-7, "dp5 drift {dp5:e}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Adaptive Dormand–Prince 5(4)
+
+/// With `rtol = atol = tol`, the global error at `t = 2` on Problem A stays within 10 tol, and
+/// tighter tolerances take more steps. Each attempt after the first costs 6 evaluations (FSAL):
+/// `evaluations = 1 + 6 (accepted + rejected)`.
+#[test]
+fn dormand_prince_error_within_tolerance_on_problem_a() {
+    let mut last_steps = 0;
+    for tol in [1e-6, 1e-8, 1e-10] {
+        let (x, stats) = run(Method::DormandPrince5(AdaptiveOptions::uniform(tol, tol)), ProblemA, &[1.0], 2.0, 100);
+        let err = (x[0] - ProblemA::Y_AT_2).abs();
+        eprintln!("dp5 tol {tol:e}: error {err:.3e}, {} steps, {} rejected", stats.steps, stats.rejected_steps);
+        assert!(err <= 10.0 * tol, "tol {tol:e}: error {err:e}");
+        assert!(stats.steps > last_steps);
+        last_steps = stats.steps;
+        assert_eq!(stats.rhs_evaluations, 1 + 6 * (stats.steps + stats.rejected_steps));
+    }
+}
+
+/// Kepler at e = 0.9: the step must shrink near the pericentre (rejections happen); after one
+/// period the state is back at the start. A per-step error controller does not bound the
+/// global error by tol; on this orbit it is 2.9e-7 at tol = 1e-10 (measured), asserted < 1e-6.
+#[test]
+fn dormand_prince_follows_an_eccentric_orbit() {
+    let x0 = Kepler::initial_state(0.9);
+    let tol = 1e-10;
+    let (x, stats) =
+        run(Method::DormandPrince5(AdaptiveOptions::uniform(tol, tol)), Kepler, &x0, 2.0 * std::f64::consts::PI, 100);
+    let err = max_abs_diff(&x, &x0);
+    eprintln!("dp5 kepler e=0.9: error {err:.3e}, {} steps, {} rejected", stats.steps, stats.rejected_steps);
+    assert!(err < 1e-6, "error {err:e}");
+    assert!(stats.rejected_steps > 0);
+}
+
+/// Per-component tolerances are used: loosening the velocity components of the oscillator
+/// takes fewer steps; a tolerance vector of the wrong length is refused with its field named.
+#[test]
+fn per_component_tolerances() {
+    let sys = HarmonicOscillator { omega: 3.0 };
+    let tight = AdaptiveOptions::uniform(1e-10, 1e-10);
+    let mut loose = tight.clone();
+    loose.absolute_tolerance = vec![1e-10, 1e-4];
+    loose.relative_tolerance = vec![1e-10, 1e-4];
+    let (_, s_tight) = run(Method::DormandPrince5(tight), sys, &[1.0, 0.0], 5.0, 100);
+    let (_, s_loose) = run(Method::DormandPrince5(loose.clone()), sys, &[1.0, 0.0], 5.0, 100);
+    assert!(s_loose.steps < s_tight.steps, "{} vs {}", s_loose.steps, s_tight.steps);
+    let err = Integrator::new(Method::DormandPrince5(loose), 3, 0).unwrap_err();
+    assert!(err.contains("absolute_tolerance has 2 entries") && err.contains("3"), "{err}");
+    let mut bad = AdaptiveOptions::uniform(1e-6, 1e-6);
+    bad.relative_tolerance = vec![f64::NAN];
+    let err = Integrator::new(Method::DormandPrince5(bad), 1, 0).unwrap_err();
+    assert!(err.contains("relative_tolerance[0] = NaN"), "{err}");
+}
+
+/// The dense output of one step of `y' = y` from `y = 1` interpolates both ends exactly and is
+/// accurate to `O(h^5)` inside (a fourth-order interpolant: halving h divides its error by ≈ 32).
+#[test]
+fn dormand_prince_dense_output_is_fourth_order() {
+    struct Growth;
+    impl OdeSystem for Growth {
+        fn dimension(&self) -> usize {
+            1
+        }
+        fn derivative(&mut self, _t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
+            dx[0] = x[0];
+            Ok(())
+        }
+    }
+    let options = AdaptiveOptions::uniform(1.0, 1.0);
+    let mut stats = Stats::default();
+    let mut interp_error = |h: f64| {
+        let mut dp = DormandPrince::new(1);
+        dp.attempt(&mut Growth, 0.0, h, &[1.0], &options, &mut stats).unwrap();
+        let mut y = [0.0];
+        dp.dense_output(0.0, &mut y);
+        assert_eq!(y[0], 1.0);
+        dp.dense_output(1.0, &mut y);
+        assert!((y[0] - dp.new_state()[0]).abs() < 1e-15);
+        [0.25, 0.5, 0.75]
+            .iter()
+            .map(|&th| {
+                dp.dense_output(th, &mut y);
+                (y[0] - (th * h).exp()).abs()
+            })
+            .fold(0.0, f64::max)
+    };
+    let (e1, e2) = (interp_error(0.4), interp_error(0.2));
+    let p = order(e1, e2);
+    eprintln!("dp5 dense: e(0.4) = {e1:.3e}, e(0.2) = {e2:.3e}, local order {p:.2}");
+    assert!((4.5..5.8).contains(&p), "dense output local order {p}");
+}
+
+/// After a run, the dense output of the last step matches the oscillator's exact solution.
+#[test]
+fn dormand_prince_dense_output_after_a_run() {
+    let osc = HarmonicOscillator { omega: 2.0 };
+    let mut sys = Unswitched(osc);
+    let tol = 1e-10;
+    let mut integ = Integrator::new(Method::DormandPrince5(AdaptiveOptions::uniform(tol, tol)), 2, 0).unwrap();
+    let mut x = vec![1.0, 0.5];
+    let mut times = Vec::new();
+    integ
+        .integrate(&mut sys, SwitchingPolicy::Thesis, 0.0, 3.0, 0.01, &mut x, &mut Stats::default(), |t, _| {
+            times.push(t)
+        })
+        .unwrap();
+    assert_eq!(*times.last().unwrap(), 3.0);
+    let t_mid = 0.5 * (times[times.len() - 2] + 3.0);
+    let mut y = [0.0; 2];
+    integ.dense_output(t_mid, &mut y).unwrap();
+    let exact = osc.exact([1.0, 0.5], t_mid);
+    assert!(max_abs_diff(&y, &exact) < 100.0 * tol, "{y:?} vs {exact:?} at {t_mid}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Switching policies
+
+/// Runs [`ThresholdSwitch`] over `[0, 1.5]` and returns the system, the final y and the
+/// observed (t, y).
+fn threshold_run(method: Method, policy: SwitchingPolicy, h: f64) -> (ThresholdSwitch, f64, Vec<(f64, f64)>) {
+    let mut sys = ThresholdSwitch::default();
+    let mut integ = Integrator::new(method, 1, 1).unwrap();
+    let mut x = vec![1.0];
+    let mut seen = vec![(0.0, 1.0)];
+    integ
+        .integrate(&mut sys, policy, 0.0, 1.5, h, &mut x, &mut Stats::default(), |t, x| seen.push((t, x[0])))
+        .unwrap();
+    (sys, x[0], seen)
+}
+
+/// Known switch time `t* = ln 2` (y' = y from 1 reaches 2). `Located` with RK4, RK10 and DP5
+/// switches within 1e-9 of it and ends at the exact `y(1.5) = 2 e^{−(1.5 − ln 2)}` to 1e-8;
+/// `Thesis` switches at the first grid point after t*, within one step, and carries the
+/// resulting `O(h)` error.
+#[test]
+fn located_switch_hits_the_known_time_thesis_within_one_step() {
+    let t_star = ThresholdSwitch::SWITCH_TIME;
+    let y_exact = ThresholdSwitch::exact(1.5);
+    let h = 0.01;
+    for method in [Method::Rk4, Method::Rk10, Method::DormandPrince5(AdaptiveOptions::uniform(1e-12, 1e-12))] {
+        let (sys, y, seen) = threshold_run(method.clone(), SwitchingPolicy::located(), h);
+        let ts = sys.switched_at.unwrap();
+        eprintln!("{} located: switch at {ts:.15} (t* = {t_star:.15}), y(1.5) error {:.2e}", method.name(), y - y_exact);
+        assert!((ts - t_star).abs() < 1e-9, "{}: switch at {ts}, t* = {t_star}", method.name());
+        assert!((y - y_exact).abs() < 1e-8, "{}: y(1.5) = {y}, exact {y_exact}", method.name());
+        if !method.is_adaptive() {
+            // Sample instants stay on the grid: 150 grid points plus the one switch instant.
+            assert_eq!(seen.len(), 1 + 150 + 1);
+            let off_grid: Vec<f64> =
+                seen.iter().map(|p| p.0).filter(|&t| t != (t / h).round() * h).collect();
+            assert_eq!(off_grid, vec![ts], "{}", method.name());
+        }
+    }
+    let (sys, y, _) = threshold_run(Method::Rk4, SwitchingPolicy::Thesis, h);
+    let ts = sys.switched_at.unwrap();
+    assert!(ts > t_star && ts - t_star <= h + 1e-15, "thesis: switch at {ts}");
+    assert!((ts / h - (ts / h).round()).abs() < 1e-9, "thesis switches on the grid: {ts}");
+    assert!((y - y_exact).abs() > 1e-4, "thesis: y(1.5) error {} should be O(h)", y - y_exact);
+}
+
+/// For Euler the located switch is where the *numerical* solution crosses: a partial Euler
+/// step of τ from `(t_k, y_k)` gives `y_k (1 + τ)`, which reaches 2 at `τ = 2/y_k − 1`.
+#[test]
+fn located_switch_with_euler_is_the_crossing_of_the_partial_step() {
+    let (sys, _, seen) = threshold_run(Method::Euler, SwitchingPolicy::located(), 0.05);
+    let ts = sys.switched_at.unwrap();
+    let &(tk, yk) = seen.iter().filter(|p| p.0 < ts).last().unwrap();
+    let expected = tk + (2.0 / yk - 1.0);
+    assert!(ts >= expected - 1e-15 && ts - expected < 2e-12, "switch at {ts}, expected {expected}");
+}
+
+/// The relay `ẋ = ∓1` chatters around `x = 0` once it gets there at t = x(0) = 0.0155. Located
+/// stops locating after `max_switches_per_step` switches in a step, holds the modes for the
+/// rest of it and counts that; the run completes and `|x|` stays within one step of motion
+/// (for DP5 the step is bounded by `max_step = h`: with held modes nothing else bounds it, the
+/// relay's slopes being integrated exactly).
+#[test]
+fn chattering_is_guarded() {
+    let h = 0.01;
+    let mut dp5 = AdaptiveOptions::uniform(1e-9, 1e-9);
+    dp5.max_step = h;
+    for method in [Method::Rk4, Method::DormandPrince5(dp5)] {
+        let mut sys = Relay::default();
+        let mut integ = Integrator::new(method.clone(), 1, 1).unwrap();
+        let mut x = vec![0.0155];
+        let mut stats = Stats::default();
+        let policy = SwitchingPolicy::Located { max_switches_per_step: 4, time_tolerance: 1e-12 };
+        let mut worst: f64 = 0.0;
+        integ
+            .integrate(&mut sys, policy, 0.0, 0.1, h, &mut x, &mut stats, |t, x| {
+                if t > 0.0156 {
+                    worst = worst.max(x[0].abs());
+                }
+            })
+            .unwrap();
+        eprintln!("{} relay: {stats:?}, max |x| = {worst:e}", method.name());
+        assert!(stats.chattering_fallbacks >= 1, "{}: {stats:?}", method.name());
+        assert!(stats.located_switches >= 4);
+        assert!(worst <= h * 1.0001, "{}: |x| = {worst}", method.name());
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Errors that stop an integration
+
+/// `t_end − t0` must be a whole number of fixed steps; the message names both numbers.
+#[test]
+fn fixed_step_interval_must_be_whole_steps() {
+    let mut integ = Integrator::new(Method::Rk4, 1, 0).unwrap();
+    let mut x = vec![1.0];
+    let err = integ
+        .integrate(&mut Unswitched(ProblemA), SwitchingPolicy::Thesis, 0.0, 1.0, 0.3, &mut x, &mut Stats::default(), |_, _| {})
+        .unwrap_err();
+    assert_eq!(err.cause, Failure::NotWholeSteps { span: 1.0, step: 0.3 });
+    let msg = err.to_string();
+    assert!(msg.contains("t_end - t0 = 1 s") && msg.contains("h = 0.3 s"), "{msg}");
+}
+
+/// `y' = y²` from 1 blows up at t = 1 (`y = 1/(1 − t)`): fixed-step RK4 stops with a
+/// non-finite state soon after; DP5 follows the pole to within its step size and stops there
+/// with a step below its minimum or a non-finite state. Both report the last good (finite)
+/// state and its time.
+#[test]
+fn blow_up_stops_with_time_state_and_cause() {
+    struct BlowUp;
+    impl OdeSystem for BlowUp {
+        fn dimension(&self) -> usize {
+            1
+        }
+        fn derivative(&mut self, _t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
+            dx[0] = x[0] * x[0];
+            Ok(())
+        }
+    }
+    let run_err = |method: Method| {
+        let mut integ = Integrator::new(method, 1, 0).unwrap();
+        let mut x = vec![1.0];
+        let err = integ
+            .integrate(&mut Unswitched(BlowUp), SwitchingPolicy::Thesis, 0.0, 2.0, 0.01, &mut x, &mut Stats::default(), |_, _| {})
+            .unwrap_err();
+        assert_eq!(err.state, x, "x holds the last good state");
+        assert!(err.state[0].is_finite());
+        err
+    };
+    let err = run_err(Method::Rk4);
+    assert!(matches!(err.cause, Failure::NonFiniteState { component: 0, .. }), "{err}");
+    assert!(err.time > 0.9 && err.time < 1.2, "{err}");
+    let mut opts = AdaptiveOptions::uniform(1e-8, 1e-8);
+    opts.min_step = 1e-10;
+    let err = run_err(Method::DormandPrince5(opts));
+    assert!(
+        matches!(err.cause, Failure::StepTooSmall { .. } | Failure::NonFiniteState { .. }),
+        "{err}"
+    );
+    assert!((err.time - 1.0).abs() < 1e-6, "{err}");
+}
+
+/// An `RhsError` stops the run at the start of the step that raised it, with that state.
+#[test]
+fn rhs_error_stops_with_time_and_state() {
+    struct FailsLate;
+    impl OdeSystem for FailsLate {
+        fn dimension(&self) -> usize {
+            1
+        }
+        fn derivative(&mut self, t: f64, _x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
+            if t >= 0.5 {
+                return Err(RhsError::Singular("test matrix".into()));
+            }
+            dx[0] = 1.0;
+            Ok(())
+        }
+    }
+    let mut integ = Integrator::new(Method::Rk4, 1, 0).unwrap();
+    let mut x = vec![0.0];
+    let err = integ
+        .integrate(&mut Unswitched(FailsLate), SwitchingPolicy::Thesis, 0.0, 1.0, 0.1, &mut x, &mut Stats::default(), |_, _| {})
+        .unwrap_err();
+    // The step from 0.4 evaluates at 0.4, 0.45, 0.45, 0.5: the last stage fails.
+    assert!((err.time - 0.4).abs() < 1e-15 && (err.state[0] - 0.4).abs() < 1e-15, "{err}");
+    assert_eq!(err.cause, Failure::Rhs(RhsError::Singular("test matrix".into())));
+    assert!(err.to_string().contains("singular system: test matrix"));
+}

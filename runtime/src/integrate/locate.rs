@@ -4,14 +4,15 @@
 //! `τ ∈ [0, h]` (a re-taken partial step, or the dense output).
 //!
 //! The bracket `[lo, hi]` keeps the invariant "no event function has changed sign (relative to
-//! the start of the step) at `lo`, at least one has at `hi`". It stops when `hi − lo ≤ tol` and
+//! the start of the step) at `lo`, at least one has at `hi`" (see [`crossed`]). It stops when `hi − lo ≤ tol` and
 //! returns `hi`: the first instant known to lie past the crossing, so that the mode decision
 //! made there sees the switch.
 
-/// An event function changed sign between `start` and `now` (a zero counts as changed unless
-/// the function started at zero).
+/// An event function changed sign between `start` and `now`: it is strictly on the other side
+/// (a zero is no side: the mode decision at an exact zero is the system's, so a cut is only
+/// made where the sign has really changed), or it left an exact zero at the start.
 pub fn crossed(start: f64, now: f64) -> bool {
-    (start < 0.0 && now >= 0.0) || (start > 0.0 && now <= 0.0)
+    (start < 0.0 && now > 0.0) || (start > 0.0 && now < 0.0) || (start == 0.0 && now != 0.0)
 }
 
 /// Buffers of the event functions at the start and end of the step and inside the bracket.
