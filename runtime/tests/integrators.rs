@@ -420,6 +420,7 @@ fn located_switch_hits_the_known_time_thesis_within_one_step() {
     }
     let (sys, y, _) = threshold_run(Method::Rk4, SwitchingPolicy::Thesis, h);
     let ts = sys.switched_at.unwrap();
+    eprintln!("rk4 thesis: switch at {ts:.15}, y(1.5) error {:.2e}", y - y_exact);
     assert!(ts > t_star && ts - t_star <= h + 1e-15, "thesis: switch at {ts}");
     assert!((ts / h - (ts / h).round()).abs() < 1e-9, "thesis switches on the grid: {ts}");
     assert!((y - y_exact).abs() > 1e-4, "thesis: y(1.5) error {} should be O(h)", y - y_exact);
