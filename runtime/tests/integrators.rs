@@ -432,7 +432,7 @@ fn located_switch_hits_the_known_time_thesis_within_one_step() {
 fn located_switch_with_euler_is_the_crossing_of_the_partial_step() {
     let (sys, _, seen) = threshold_run(Method::Euler, SwitchingPolicy::located(), 0.05);
     let ts = sys.switched_at.unwrap();
-    let &(tk, yk) = seen.iter().filter(|p| p.0 < ts).last().unwrap();
+    let &(tk, yk) = seen.iter().rfind(|p| p.0 < ts).unwrap();
     let expected = tk + (2.0 / yk - 1.0);
     assert!(ts >= expected - 1e-15 && ts - expected < 2e-12, "switch at {ts}, expected {expected}");
 }

@@ -106,9 +106,9 @@ pub struct Attempt {
 enum FirstStage {
     Unknown,
     /// `k_1` holds it (after a rejected attempt from the same start).
-    InFirstStage,
+    InFirst,
     /// `k_7` holds it (after an accepted step: first same as last).
-    InLastStage,
+    InLast,
 }
 
 /// Workspace and controller state of Dormand–Prince 5(4).
@@ -169,8 +169,8 @@ impl DormandPrince {
         let d = x.len();
         let known = match self.first_stage {
             FirstStage::Unknown => false,
-            FirstStage::InFirstStage => true,
-            FirstStage::InLastStage => {
+            FirstStage::InFirst => true,
+            FirstStage::InLast => {
                 self.rk.copy_stage(6, 0);
                 true
             }
@@ -209,14 +209,14 @@ impl DormandPrince {
             self.after_rejection = false;
             // The last stage was evaluated at (t + h, x + h Σ a_7j k_j) = (t + h, x_new): it is
             // F at the next step's start (FSAL).
-            self.first_stage = FirstStage::InLastStage;
+            self.first_stage = FirstStage::InLast;
             h * factor
         } else {
             self.after_rejection = true;
             // k_1 is still F(t, x): kept for the retry.
-            self.first_stage = FirstStage::InFirstStage;
+            self.first_stage = FirstStage::InFirst;
             stats.rejected_steps += 1;
-            h * (SAFETY * error_norm.powf(-0.2)).max(FACTOR_MIN).min(1.0)
+            h * (SAFETY * error_norm.powf(-0.2)).clamp(FACTOR_MIN, 1.0)
         };
         Ok(Attempt { error_norm, accepted, next_step })
     }
