@@ -221,22 +221,27 @@ fn double_pendulum_conserves_energy_along_its_equations() {
     }
 }
 
-/// Largest `|E(t) − E(0)|` over `[0, 10]` s with step `h`, from a large swing.
-fn energy_drift(method: Method, h: f64) -> f64 {
-    let mut sys = Unswitched(UnforcedMechanism::new(PENDULUM, BaseMotion::FIXED));
-    let mut x = vec![1.2, -0.6, 0.0, 1.5];
-    let e0 = sys.0.energy(&x);
-    let mut integ = Integrator::new(method, 4, 0).unwrap();
+/// Largest `|E(t) − E(0)|` over `[0, horizon]` of any conservative mechanism on a fixed base,
+/// from `x0 = [q, q̇]`, with step `h` (generic over `Dynamics`: runs as well on generated code).
+fn energy_drift<D: Dynamics + Clone>(dynamics: D, x0: &[f64], method: Method, h: f64, horizon: f64) -> f64 {
+    let mut sys = Unswitched(UnforcedMechanism::new(dynamics.clone(), BaseMotion::FIXED));
+    // The system is borrowed by the integrator; the observer measures energy on a copy.
+    let mut probe = UnforcedMechanism::new(dynamics, BaseMotion::FIXED);
+    let mut x = x0.to_vec();
+    let e0 = probe.energy(&x);
+    let mut integ = Integrator::new(method, x.len(), 0).unwrap();
     let mut worst: f64 = 0.0;
-    let mut stats = Stats::default();
-    // The wrapper is borrowed by the integrator; track energy with a second copy.
-    let mut probe = UnforcedMechanism::new(PENDULUM, BaseMotion::FIXED);
     integ
-        .integrate(&mut sys, SwitchingPolicy::Thesis, 0.0, 10.0, h, &mut x, &mut stats, |_, x| {
+        .integrate(&mut sys, SwitchingPolicy::Thesis, 0.0, horizon, h, &mut x, &mut Stats::default(), |_, x| {
             worst = worst.max((probe.energy(x) - e0).abs());
         })
         .unwrap();
     worst
+}
+
+/// The double pendulum from a large swing, over 10 s.
+fn pendulum_drift(method: Method, h: f64) -> f64 {
+    energy_drift(PENDULUM, &[1.2, -0.6, 0.0, 1.5], method, h, 10.0)
 }
 
 /// Energy drift of every method on the double pendulum over 10 s. A method of order p has
@@ -253,13 +258,13 @@ fn energy_drift_of_each_method_on_the_double_pendulum() {
         (Method::Rk4, 1e-2, 4.0, 5e-4),
         (Method::Rk10, 2e-2, 10.0, 2e-9),
     ] {
-        let (d1, d2) = (energy_drift(method.clone(), h), energy_drift(method.clone(), h / 2.0));
+        let (d1, d2) = (pendulum_drift(method.clone(), h), pendulum_drift(method.clone(), h / 2.0));
         let observed = order(d1, d2);
         eprintln!("{}: drift {d1:.3e} (h = {h}), {d2:.3e} (h/2), ratio order {observed:.2}", method.name());
         assert!(d1 < bound, "{}: drift {d1:e} over bound {bound:e}", method.name());
         assert!((observed - p).abs() < 0.35 * p.max(1.0), "{}: drift order {observed}, expected {p}", method.name());
     }
-    let dp5 = energy_drift(Method::DormandPrince5(AdaptiveOptions::uniform(1e-10, 1e-10)), 1e-3);
+    let dp5 = pendulum_drift(Method::DormandPrince5(AdaptiveOptions::uniform(1e-10, 1e-10)), 1e-3);
     eprintln!("dp5 (tol 1e-10): drift {dp5:.3e}");
     assert!(dp5 < 1e-7, "dp5 drift {dp5:e}");
 }
