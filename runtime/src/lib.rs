@@ -5,10 +5,13 @@
 //! - [`inputs`]: base motion and external torques as functions of time.
 //! - [`drivetrain`]: motors, gears, friction, stick-slip, ZOH; the switched system they make.
 //! - [`system`]: first-order systems and switching hooks, as the integrators see them.
+//! - [`integrate`]: Euler, constant acceleration (4.9), Heun, RK4, RK10, Dormand–Prince 5(4);
+//!   switching policies (`docs/integrators.md`).
 
 pub mod drivetrain;
 pub mod dynamics;
 pub mod inputs;
+pub mod integrate;
 pub mod model;
 pub mod system;
 
