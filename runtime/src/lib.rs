@@ -4,13 +4,20 @@
 //! - [`dynamics`]: the [`Dynamics`] trait (mass matrix and bias at a state) and [`BaseMotion`].
 //! - [`inputs`]: base motion and external torques as functions of time.
 //! - [`system`]: first-order systems and switching hooks, as the integrators see them.
+//! - [`newton_euler`]: numeric recursive Newton-Euler (the independent check of the generated code).
+//! - [`forward_dynamics`]: `q̈ = J⁻¹(Ξ + f)` by a Cholesky solve.
+//! - [`verify`]: random cases and the comparison of two backends (tests, `eomgen check`).
 
 pub mod dynamics;
+pub mod forward_dynamics;
 pub mod inputs;
 pub mod model;
+pub mod newton_euler;
 pub mod system;
+pub mod verify;
 
 pub use dynamics::{BaseMotion, Dynamics, Energies, BASE_INPUT_NAMES};
 pub use inputs::{BaseMotionSource, NoTorque, TorqueSource};
 pub use model::{Model, ModelError};
+pub use newton_euler::NewtonEuler;
 pub use system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};

@@ -1,1 +1,6 @@
 //! Integration tests of eomgen: one binary, one module per concern.
+
+/// Newton-Euler against a closed form; the backend-comparison helper.
+mod newton_euler;
+/// Physics identities of Newton-Euler on the gimbal and random trees.
+mod identities;

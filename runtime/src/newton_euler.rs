@@ -1,0 +1,360 @@
+//! Recursive Newton-Euler inverse dynamics `τ(q, q̇, q̈)` of a tree on a moving base, and the mass
+//! matrix, bias, energies and forward kinematics built from it.
+//!
+//! This is the appendix of the flexible-manipulator paper, (1.1)-(1.28), with every segment a
+//! rigid body on one revolute joint, generalized from a chain to a tree (each body has a parent
+//! index; bodies are listed parents first) and started from the thesis's moving base: the base
+//! angular velocity of (2.13) (for any `base.sequence`) and its time derivative, and the
+//! acceleration of point a with gravity entering as the acceleration `a_a + g ẑ_G`, all in
+//! frame-0 components.
+//!
+//! Frames (DESIGN.md, "Conventions"): a child turns by θ about the joint axis `e`, fixed in parent
+//! and child alike, so `ᶜʰⁱˡᵈT^parent = R_e(θ)ᵀ` ((2.7)-(2.10)); the body frame's origin is the
+//! joint point `o` (parent-frame components; for children of the base measured from point a); the
+//! centre of mass `c` and the inertia `I` about it are in the body frame.
+//!
+//! `J` is computed as the paper's first method (section 4.1): column k is `τ(q, 0, e_k)` with
+//! velocities, gravity and base motion off. `f = −τ(q, q̇, 0)` with everything on.
+//!
+//! Symbols of the recursion (body i, parent p, frame-i components):
+//!
+//! | code | paper | meaning |
+//! | --- | --- | --- |
+//! | `rot[i]` | `rot_i` | `ⁱT^p = R_e(θ_i)ᵀ` |
+//! | `w[i]` | `w_i` | angular velocity of body i |
+//! | `wd[i]` | `ẇ_i` | angular acceleration of body i |
+//! | `a[i]` | `v̇_loc,i` | linear acceleration of the body origin (gravity included) |
+//! | `acg` | `v̇_cg,i` | linear acceleration of the centre of mass |
+//! | `force[i]` | `F_tot,i` | force of the parent on body i |
+//! | `moment[i]` | `M_tot,i` | moment of the parent on body i, about its origin |
+//!
+//! Architecture invariant: this module shares no code with the Python deriver; it is the
+//! independent check of the generated code.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+use crate::dynamics::{BaseMotion, Dynamics, Energies};
+use crate::model::Mechanism;
+
+/// Active rotation by `angle` about the unit vector `axis` (Rodrigues):
+/// `R = cos θ I + sin θ [e]× + (1 − cos θ) e eᵀ`. Its transpose is the passive matrix of
+/// (2.7)-(2.10).
+pub fn axis_rotation(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
+    let (s, c) = angle.sin_cos();
+    let e = axis;
+    let cross = Matrix3::new(0.0, -e.z, e.y, e.z, 0.0, -e.x, -e.y, e.x, 0.0);
+    Matrix3::identity() * c + cross * s + (e * e.transpose()) * (1.0 - c)
+}
+
+fn unit(k: usize) -> Vector3<f64> {
+    let mut e = Vector3::zeros();
+    e[k] = 1.0;
+    e
+}
+
+/// Orientation of the base `ᴳT⁰ = R_{s1}(a1) R_{s2}(a2) R_{s3}(a3)`, (2.11), for the axis sequence
+/// `sequence` (0 = x, 1 = y, 2 = z).
+#[doc(alias = "G_T_0")]
+pub fn base_orientation(sequence: &[usize; 3], angles: &[f64; 3]) -> Matrix3<f64> {
+    axis_rotation(&unit(sequence[0]), angles[0])
+        * axis_rotation(&unit(sequence[1]), angles[1])
+        * axis_rotation(&unit(sequence[2]), angles[2])
+}
+
+/// The motion of frame 0 that the recursion starts from, all in frame-0 components.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RootMotion {
+    /// `⁰ω₀`, base angular velocity, (2.13) generalized to the model's sequence.
+    pub angular_velocity: Vector3<f64>,
+    /// `⁰ω̇₀`, its time derivative (the derivative of the frame-0 components, which equals the
+    /// frame-0 components of the inertial angular acceleration).
+    pub angular_acceleration: Vector3<f64>,
+    /// `ᴳT⁰ᵀ (a_a + g ẑ_G)`: acceleration of point a with gravity entered as an upward
+    /// acceleration of the base.
+    pub linear_acceleration: Vector3<f64>,
+}
+
+impl RootMotion {
+    /// Base at rest and no gravity: the state in which the mass matrix is computed.
+    pub const AT_REST: RootMotion = RootMotion {
+        angular_velocity: Vector3::new(0.0, 0.0, 0.0),
+        angular_acceleration: Vector3::new(0.0, 0.0, 0.0),
+        linear_acceleration: Vector3::new(0.0, 0.0, 0.0),
+    };
+
+    /// The root motion for prescribed base inputs and the mechanism's gravity.
+    ///
+    /// The three base rotations are treated as a chain of three joints about `e_{s1}, e_{s2},
+    /// e_{s3}` and run through (1.1) and (1.7), which gives (2.13) and its derivative:
+    /// `ω = R_{s3}ᵀ (R_{s2}ᵀ e_{s1} ȧ1 + e_{s2} ȧ2) + e_{s3} ȧ3`.
+    pub fn from_base(mechanism: &Mechanism, base: &BaseMotion) -> RootMotion {
+        let s = &mechanism.base_sequence;
+        let mut w = Vector3::zeros();
+        let mut wd = Vector3::zeros();
+        for k in 0..3 {
+            let e = unit(s[k]);
+            let rot = axis_rotation(&e, base.angles[k]).transpose();
+            let w_in = rot * w;
+            wd = rot * wd + w_in.cross(&(e * base.rates[k])) + e * base.accelerations[k]; // (1.7)
+            w = w_in + e * base.rates[k]; // (1.1)
+        }
+        let g_t_0 = base_orientation(s, &base.angles);
+        let up = Vector3::new(0.0, 0.0, mechanism.gravity);
+        let a_g = Vector3::from(base.acceleration) + up;
+        RootMotion { angular_velocity: w, angular_acceleration: wd, linear_acceleration: g_t_0.transpose() * a_g }
+    }
+}
+
+/// Per-evaluation scratch of the recursion, one entry per body; allocated once by
+/// [`Workspace::new`], never resized by the algorithms.
+#[derive(Clone, Debug)]
+pub struct Workspace {
+    /// `ⁱT^p = R_e(θ_i)ᵀ`, (2.7)-(2.10), (3.1) of the paper.
+    rot: Vec<Matrix3<f64>>,
+    /// `w_i`, (1.1).
+    w: Vec<Vector3<f64>>,
+    /// `ẇ_i`, (1.7).
+    wd: Vec<Vector3<f64>>,
+    /// `v̇_loc,i`, acceleration of the body origin, (1.13).
+    a: Vec<Vector3<f64>>,
+    /// Velocity of the body origin (for the kinetic energy).
+    v: Vec<Vector3<f64>>,
+    /// `F_tot,i`, (1.18)-(1.19).
+    force: Vec<Vector3<f64>>,
+    /// `M_tot,i` about the body origin, (1.20)-(1.21).
+    moment: Vec<Vector3<f64>>,
+    /// Unit acceleration vector for the columns of `J`.
+    qdd: Vec<f64>,
+    /// `τ` of one column of `J`.
+    tau: Vec<f64>,
+    /// Zero velocities for the columns of `J`.
+    zeros: Vec<f64>,
+}
+
+impl Workspace {
+    /// Scratch for `mechanism` (allocates; do it once).
+    pub fn new(mechanism: &Mechanism) -> Workspace {
+        let n = mechanism.bodies.len();
+        let v3 = vec![Vector3::zeros(); n];
+        Workspace {
+            rot: vec![Matrix3::identity(); n],
+            w: v3.clone(),
+            wd: v3.clone(),
+            a: v3.clone(),
+            v: v3.clone(),
+            force: v3.clone(),
+            moment: v3,
+            qdd: vec![0.0; n],
+            tau: vec![0.0; n],
+            zeros: vec![0.0; n],
+        }
+    }
+}
+
+/// Recursive Newton-Euler inverse dynamics: the joint torques `τ` that give accelerations `q̈` at
+/// `(q, q̇)` with the base moving as `root` (gravity included there), appendix (1.1)-(1.28).
+///
+/// Writes `tau` (n). No heap allocation.
+#[doc(alias = "DINE")]
+pub fn inverse_dynamics(
+    mechanism: &Mechanism,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    root: &RootMotion,
+    tau: &mut [f64],
+) {
+    let bodies = &mechanism.bodies;
+    let n = bodies.len();
+    assert!(q.len() == n && qd.len() == n && qdd.len() == n && tau.len() == n, "one entry per coordinate");
+    assert!(ws.w.len() == n, "workspace built for another mechanism");
+
+    // Forward pass, base to leaves: velocities and accelerations.
+    for i in 0..n {
+        let body = &bodies[i];
+        let e = body.axis;
+        let rot = axis_rotation(&e, q[i]).transpose();
+        let (w_p, wd_p, a_p) = match body.parent {
+            None => (root.angular_velocity, root.angular_acceleration, root.linear_acceleration),
+            Some(p) => (ws.w[p], ws.wd[p], ws.a[p]),
+        };
+        let o = body.origin;
+        let w_in = rot * w_p;
+        let qd_i = e * qd[i]; // (1.2)
+        let qdd_i = e * qdd[i]; // (1.10)
+        ws.w[i] = w_in + qd_i; // (1.1)
+        ws.wd[i] = rot * wd_p + w_in.cross(&qd_i) + qdd_i; // (1.7)
+        ws.a[i] = rot * (a_p + wd_p.cross(&o) + w_p.cross(&w_p.cross(&o))); // (1.13)
+        ws.rot[i] = rot;
+
+        // Forces and moments at the centre of mass.
+        let (w, wd, c) = (ws.w[i], ws.wd[i], body.com);
+        let acg = ws.a[i] + wd.cross(&c) + w.cross(&w.cross(&c)); // (1.15)
+        let f_loc = acg * body.mass; // (1.16)
+        let m_loc = body.inertia * wd + w.cross(&(body.inertia * w)); // (1.17)
+        // Start the backward-pass sums with the body's own terms of (1.18) and (1.20).
+        ws.force[i] = f_loc;
+        ws.moment[i] = c.cross(&f_loc) + m_loc;
+    }
+
+    // Backward pass, leaves to base: each body's totals are complete once all its children
+    // (listed after it) have been added; then pass them to the parent.
+    for i in (0..n).rev() {
+        let body = &bodies[i];
+        tau[i] = body.axis.dot(&ws.moment[i]); // (1.22)
+        if let Some(p) = body.parent {
+            let f_in_p = ws.rot[i].transpose() * ws.force[i];
+            let m_in_p = ws.rot[i].transpose() * ws.moment[i];
+            ws.force[p] += f_in_p; // (1.18)
+            ws.moment[p] += m_in_p + body.origin.cross(&f_in_p); // (1.20)
+        }
+    }
+}
+
+/// Mass matrix `J(q)`, (2.54), by columns: `J e_k = τ(q, 0, e_k)` with gravity and base motion
+/// off (section 4.1, first method). No heap allocation.
+#[doc(alias = "J")]
+pub fn mass_matrix(mechanism: &Mechanism, ws: &mut Workspace, q: &[f64], out: &mut DMatrix<f64>) {
+    let n = mechanism.bodies.len();
+    assert!(out.nrows() == n && out.ncols() == n, "mass matrix must be n x n");
+    let mut qdd = std::mem::take(&mut ws.qdd);
+    let mut tau = std::mem::take(&mut ws.tau);
+    let zeros = std::mem::take(&mut ws.zeros);
+    for k in 0..n {
+        qdd.iter_mut().for_each(|x| *x = 0.0);
+        qdd[k] = 1.0;
+        inverse_dynamics(mechanism, ws, q, &zeros, &qdd, &RootMotion::AT_REST, &mut tau);
+        for i in 0..n {
+            out[(i, k)] = tau[i];
+        }
+    }
+    ws.qdd = qdd;
+    ws.tau = tau;
+    ws.zeros = zeros;
+}
+
+/// Bias `f = −τ(q, q̇, q̈ = 0)` with gravity and base motion on, (2.54), (4.1)-(4.4). No heap
+/// allocation.
+#[doc(alias = "f")]
+pub fn bias(mechanism: &Mechanism, ws: &mut Workspace, q: &[f64], qd: &[f64], base: &BaseMotion, out: &mut DVector<f64>) {
+    let n = mechanism.bodies.len();
+    assert!(out.len() == n, "bias must have n entries");
+    let root = RootMotion::from_base(mechanism, base);
+    let zeros = std::mem::take(&mut ws.zeros);
+    inverse_dynamics(mechanism, ws, q, qd, &zeros, &root, out.as_mut_slice());
+    ws.zeros = zeros;
+    out.neg_mut();
+}
+
+/// Position and orientation of one body frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyPose {
+    /// Origin of the body frame (its joint point) relative to point a, G components, m.
+    pub position: Vector3<f64>,
+    /// `ᴳTⁱ`: maps body-frame components to G components.
+    pub orientation: Matrix3<f64>,
+}
+
+impl Default for BodyPose {
+    fn default() -> Self {
+        BodyPose { position: Vector3::zeros(), orientation: Matrix3::identity() }
+    }
+}
+
+/// Forward kinematics: every body frame's pose at `q` and base angles (`ᴳT⁰` of (2.11)),
+/// `ᴳTⁱ = ᴳT^p R_e(θ_i)` and `p_i = p_p + ᴳT^p o_i`. Writes `poses` (one per body). No heap
+/// allocation.
+pub fn forward_kinematics(mechanism: &Mechanism, q: &[f64], base_angles: &[f64; 3], poses: &mut [BodyPose]) {
+    let n = mechanism.bodies.len();
+    assert!(q.len() == n && poses.len() == n, "one entry per body");
+    let g_t_0 = base_orientation(&mechanism.base_sequence, base_angles);
+    for (i, body) in mechanism.bodies.iter().enumerate() {
+        let (p_p, t_p) = match body.parent {
+            None => (Vector3::zeros(), g_t_0),
+            Some(p) => (poses[p].position, poses[p].orientation),
+        };
+        poses[i] = BodyPose { position: p_p + t_p * body.origin, orientation: t_p * axis_rotation(&body.axis, q[i]) };
+    }
+}
+
+/// Kinetic and potential energy at `(q, q̇)` and base motion.
+///
+/// `K = Σ ½ m |v_c|² + ½ ωᵀ I ω` with the full base motion (inertial velocities, (2.14)-(2.32)).
+/// `U = Σ m g ẑ_G · ᴳT⁰ (r_i − o_root(i))`: heights measured from the origin of the joint by which
+/// body i's branch hangs on the base (docs/model-format.md, "Potential energy"; (2.46)-(2.49)).
+/// No heap allocation.
+pub fn energies(mechanism: &Mechanism, ws: &mut Workspace, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
+    let bodies = &mechanism.bodies;
+    let n = bodies.len();
+    assert!(q.len() == n && qd.len() == n, "one entry per coordinate");
+    let root = RootMotion::from_base(mechanism, base);
+    let g_t_0 = base_orientation(&mechanism.base_sequence, &base.angles);
+    let v_a = g_t_0.transpose() * Vector3::from(base.velocity); // (2.18), frame 0
+    // Reuse `a` for the position of the body origin relative to its root joint's origin (frame
+    // i components), and `rot` for `⁰Tⁱ`.
+    let (mut kinetic, mut potential) = (0.0, 0.0);
+    for i in 0..n {
+        let body = &bodies[i];
+        let rot = axis_rotation(&body.axis, q[i]).transpose();
+        let (w_p, v_p, r_p, t_p) = match body.parent {
+            // the root joint's origin is the reference point of the heights
+            None => (root.angular_velocity, v_a, -body.origin, Matrix3::identity()),
+            Some(p) => (ws.w[p], ws.v[p], ws.a[p], ws.rot[p]),
+        };
+        let o = body.origin;
+        ws.w[i] = rot * w_p + body.axis * qd[i]; // (2.15), (2.24)
+        ws.v[i] = rot * (v_p + w_p.cross(&o)); // (2.18), (2.26)
+        ws.a[i] = rot * (r_p + o);
+        ws.rot[i] = t_p * rot.transpose();
+        let (w, c) = (ws.w[i], body.com);
+        let v_c = ws.v[i] + w.cross(&c); // (2.17)
+        kinetic += 0.5 * body.mass * v_c.norm_squared() + 0.5 * w.dot(&(body.inertia * w)); // (2.14)
+        let height = (g_t_0 * ws.rot[i] * (ws.a[i] + c)).z; // (2.46)-(2.49)
+        potential += body.mass * mechanism.gravity * height; // (2.33)
+    }
+    Energies { kinetic, potential }
+}
+
+/// Newton-Euler as a [`Dynamics`] backend: the mechanism (model data, never modified) and its
+/// workspace.
+#[derive(Clone, Debug)]
+pub struct NewtonEuler {
+    mechanism: Mechanism,
+    workspace: Workspace,
+}
+
+impl NewtonEuler {
+    /// A backend for `mechanism` (from [`crate::Model::mechanism`]); allocates its workspace once.
+    pub fn new(mechanism: Mechanism) -> NewtonEuler {
+        let workspace = Workspace::new(&mechanism);
+        NewtonEuler { mechanism, workspace }
+    }
+
+    /// The mechanism it evaluates.
+    pub fn mechanism(&self) -> &Mechanism {
+        &self.mechanism
+    }
+}
+
+impl Dynamics for NewtonEuler {
+    fn dof(&self) -> usize {
+        self.mechanism.bodies.len()
+    }
+
+    fn mass_matrix_and_bias(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        mass_matrix_out: &mut DMatrix<f64>,
+        bias_out: &mut DVector<f64>,
+    ) {
+        mass_matrix(&self.mechanism, &mut self.workspace, q, mass_matrix_out);
+        bias(&self.mechanism, &mut self.workspace, q, qd, base, bias_out);
+    }
+
+    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
+        energies(&self.mechanism, &mut self.workspace, q, qd, base)
+    }
+}

@@ -1,0 +1,144 @@
+//! Newton-Euler (`runtime::newton_euler`) against a closed form, and the backend-comparison helper
+//! that holds the generated code to Newton-Euler.
+
+use eomgen_runtime::newton_euler::{forward_kinematics, BodyPose};
+use eomgen_runtime::verify::{self, BackendFactory};
+use eomgen_runtime::{BaseMotion, Dynamics, Model, NewtonEuler};
+use nalgebra::{DMatrix, DVector};
+
+/// A model file of the repository, from the package root.
+pub fn model_path(relative: &str) -> String {
+    format!("{}/{relative}", env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn load(relative: &str) -> Model {
+    Model::from_file(model_path(relative)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A Newton-Euler backend factory for `model` (parameters → backend).
+pub fn newton_euler_factory(model: &Model) -> impl FnMut(&[f64]) -> Result<Box<dyn Dynamics>, String> + '_ {
+    move |values: &[f64]| {
+        let mechanism = model.mechanism(values).map_err(|e| e.to_string())?;
+        Ok(Box::new(NewtonEuler::new(mechanism)) as Box<dyn Dynamics>)
+    }
+}
+
+/// Holds backend `candidate` to backend `reference` on `cases` random cases of `model` (random
+/// physical parameters, states and base motion, fixed seed): every output (J, f, K, U) within
+/// `max_rel` relative error (`verify::compare_backends` defines it). A failure prints the table and
+/// the worst case in full.
+///
+/// The lead wires the generated code here: `candidate` = params → `eomgen_generated` backend,
+/// `reference` = [`newton_euler_factory`], `cases` ≥ 1000, `max_rel` = 1e-11.
+pub fn assert_backends_agree(
+    model: &Model,
+    names: (&str, &str),
+    candidate: &mut BackendFactory<'_>,
+    reference: &mut BackendFactory<'_>,
+    cases: usize,
+    max_rel: f64,
+) {
+    let comparison = verify::compare_backends(model, names, candidate, reference, cases, verify::DEFAULT_SEED)
+        .unwrap_or_else(|e| panic!("{}: comparison failed: {e}", model.name));
+    assert!(
+        comparison.max_rel() <= max_rel,
+        "{}: {} vs {} differ beyond {max_rel:e}\n{comparison}{}",
+        model.name,
+        names.0,
+        names.1,
+        comparison.worst_case_report()
+    );
+}
+
+/// Smoke test of the comparison machinery only (not a physics check): two independent instances
+/// of Newton-Euler must agree exactly, over 1000 cases on every model.
+#[test]
+fn smoke_newton_euler_vs_second_newton_euler_instance() {
+    for file in ["models/gimbal.toml", "tests/models/tree_branching.toml", "tests/models/double_pendulum.toml"] {
+        let model = load(file);
+        let mut a = newton_euler_factory(&model);
+        let mut b = newton_euler_factory(&model);
+        assert_backends_agree(&model, ("newton-euler", "newton-euler (second instance)"), &mut a, &mut b, 1000, 0.0);
+    }
+}
+
+/// The comparison must see a wrong backend: Newton-Euler with one mass changed by 1e-6 relative
+/// against the true one fails (so the check above cannot pass by construction).
+#[test]
+fn comparison_detects_a_perturbed_backend() {
+    let model = load("models/gimbal.toml");
+    let mut reference = newton_euler_factory(&model);
+    let mut perturbed = |values: &[f64]| -> Result<Box<dyn Dynamics>, String> {
+        let mut mechanism = model.mechanism(values).map_err(|e| e.to_string())?;
+        mechanism.bodies[2].mass *= 1.0 + 1e-6;
+        Ok(Box::new(NewtonEuler::new(mechanism)) as Box<dyn Dynamics>)
+    };
+    let c = verify::compare_backends(&model, ("perturbed", "newton-euler"), &mut perturbed, &mut reference, 50, 7).unwrap();
+    for (name, s) in verify::OUTPUTS.iter().zip(&c.stats) {
+        assert!(s.max_rel > 1e-9 && s.max_rel < 1e-5, "{name}: {:e}\n{c}", s.max_rel);
+    }
+    let report = c.worst_case_report();
+    assert!(report.contains("params: m1 = ") && report.contains("delta_dot = "), "{report}");
+}
+
+/// The planar double pendulum of `tests/models/double_pendulum.toml` in closed form.
+///
+/// Source: Spong, Hutchinson, Vidyasagar, *Robot Modeling and Control* (Wiley, 2006), chapter 7,
+/// the two-link planar elbow manipulator (their `d_ij`, Christoffel symbols `c_ijk` with
+/// `h = −m2 l1 lc2 sin q2`, and gravity terms `φ_i`, angles from the horizontal). Derived again
+/// here in this model's frames:
+///
+/// Link k points along `u(φ) = (0, cos φ, sin φ)` in G with `φ1 = θ1`, `φ2 = θ1 + θ2` (both joints
+/// about x; the body y axes along the links). Centres of mass `r1 = lc1 u(φ1)`,
+/// `r2 = l1 u(φ1) + lc2 u(φ2)` (measured from joint 1), angular velocities `φ̇k x̂`. So
+/// `|ṙ1|² = lc1² θ̇1²`, `|ṙ2|² = l1² θ̇1² + lc2² (θ̇1 + θ̇2)² + 2 l1 lc2 θ̇1 (θ̇1 + θ̇2) cos θ2` and
+/// `K = ½ q̇ᵀ J q̇` with
+///   `J11 = m1 lc1² + I1 + m2 (l1² + lc2² + 2 l1 lc2 cos θ2) + I2`,
+///   `J12 = J21 = m2 (lc2² + l1 lc2 cos θ2) + I2`, `J22 = m2 lc2² + I2`;
+/// `U = g [(m1 lc1 + m2 l1) sin θ1 + m2 lc2 sin(θ1 + θ2)]` (heights from joint 1).
+/// With `s = m2 l1 lc2 sin θ2`: `∂K/∂θ2 = −s θ̇1 (θ̇1 + θ̇2)`, `d/dt ∂K/∂θ̇1 |_{q̈=0} = −s (2 θ̇1 θ̇2 + θ̇2²)`,
+/// `d/dt ∂K/∂θ̇2 |_{q̈=0} = −s θ̇1 θ̇2`, hence `f = ∂L/∂q − d/dt ∂L/∂q̇`:
+///   `f1 = s (2 θ̇1 θ̇2 + θ̇2²) − g [(m1 lc1 + m2 l1) cos θ1 + m2 lc2 cos(θ1 + θ2)]`,
+///   `f2 = −s θ̇1² − g m2 lc2 cos(θ1 + θ2)`.
+/// (Spong's `τ = D q̈ + C q̇ + φ` is `τ = J q̈ − f`.)
+#[test]
+fn double_pendulum_matches_closed_form() {
+    let model = load("tests/models/double_pendulum.toml");
+    let p = |name: &str| model.parameters[model.parameter_index(name).unwrap()].default;
+    let (m1, m2, l1, lc1, lc2, i1, i2, g) = (p("m1"), p("m2"), p("l1"), p("lc1"), p("lc2"), p("I1"), p("I2"), p("g"));
+    let mut ne = NewtonEuler::new(model.mechanism(&model.default_values()).unwrap());
+    let mut rng = verify::rng(42);
+    let (mut j, mut f) = (DMatrix::zeros(2, 2), DVector::zeros(2));
+    let mut poses = [BodyPose::default(); 2];
+    for case in 0..200 {
+        let (q, qd) = verify::random_state(2, &mut rng);
+        ne.mass_matrix_and_bias(&q, &qd, &BaseMotion::FIXED, &mut j, &mut f);
+        let (c2, s) = (q[1].cos(), m2 * l1 * lc2 * q[1].sin());
+        let j11 = m1 * lc1 * lc1 + i1 + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * c2) + i2;
+        let j12 = m2 * (lc2 * lc2 + l1 * lc2 * c2) + i2;
+        let j22 = m2 * lc2 * lc2 + i2;
+        let f1 = s * (2.0 * qd[0] * qd[1] + qd[1] * qd[1])
+            - g * ((m1 * lc1 + m2 * l1) * q[0].cos() + m2 * lc2 * (q[0] + q[1]).cos());
+        let f2 = -s * qd[0] * qd[0] - g * m2 * lc2 * (q[0] + q[1]).cos();
+        let expected_j = DMatrix::from_row_slice(2, 2, &[j11, j12, j12, j22]);
+        let expected_f = DVector::from_vec(vec![f1, f2]);
+        let ej = (&j - &expected_j).amax() / expected_j.amax();
+        let ef = (&f - &expected_f).amax() / expected_f.amax().max(g * m2 * lc2);
+        assert!(ej < 1e-12 && ef < 1e-12, "case {case}: q = {q:?}, qd = {qd:?}\nJ = {j}expected {expected_j}f = {f}expected {expected_f}");
+
+        let e = ne.energies(&q, &qd, &BaseMotion::FIXED);
+        let k = 0.5 * (j11 * qd[0] * qd[0] + 2.0 * j12 * qd[0] * qd[1] + j22 * qd[1] * qd[1]);
+        let u = g * ((m1 * lc1 + m2 * l1) * q[0].sin() + m2 * lc2 * (q[0] + q[1]).sin());
+        assert!((e.kinetic - k).abs() < 1e-12 * k.max(1e-3), "case {case}: K = {} expected {k}", e.kinetic);
+        assert!((e.potential - u).abs() < 1e-12 * (g * (m1 + m2) * (l1 + lc2)), "case {case}: U = {} expected {u}", e.potential);
+
+        // forward kinematics: joint 2 at h0 ẑ + l1 u(θ1), link 2's y axis along u(θ1 + θ2)
+        forward_kinematics(ne.mechanism(), &q, &[0.0; 3], &mut poses);
+        let h0 = p("h0");
+        let joint2 = poses[1].position;
+        assert!((joint2 - nalgebra::Vector3::new(0.0, l1 * q[0].cos(), h0 + l1 * q[0].sin())).norm() < 1e-15);
+        let y2 = poses[1].orientation.column(1).into_owned();
+        let phi2 = q[0] + q[1];
+        assert!((y2 - nalgebra::Vector3::new(0.0, phi2.cos(), phi2.sin())).norm() < 1e-15);
+    }
+}
