@@ -18,12 +18,18 @@ struct Cli {
 enum Command {
     /// Derive a model with CasADi and emit its Rust code into generated/.
     Generate(cmd::generate::Args),
+    /// Compare the backends of a model (generated, Newton-Euler, IR) on random cases.
+    Check(cmd::check::Args),
+    /// Evaluate J, f, K, U for JSON lines on stdin (docs/eval.md).
+    Eval(cmd::eval::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Generate(args) => cmd::generate::run(args),
+        Command::Check(args) => cmd::check::run(args),
+        Command::Eval(args) => cmd::eval::run(args),
     };
     match result {
         Ok(code) => code,

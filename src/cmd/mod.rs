@@ -3,6 +3,9 @@
 use std::fmt;
 use std::process::ExitCode;
 
+pub mod backend;
+pub mod check;
+pub mod eval;
 pub mod generate;
 
 /// A failed command: bad input (exit 2) or a failure while working (exit 1).

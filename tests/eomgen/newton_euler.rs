@@ -142,3 +142,90 @@ fn double_pendulum_matches_closed_form() {
         assert!((y2 - nalgebra::Vector3::new(0.0, phi2.cos(), phi2.sin())).norm() < 1e-15);
     }
 }
+
+/// `eomgen eval` prints exactly what Newton-Euler computes (shortest round-trip numbers parse back
+/// to the same f64), with parameters by name and base inputs by the model's angle names.
+#[test]
+fn eval_command_reproduces_newton_euler_bit_for_bit() {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+    let model = load("models/gimbal.toml");
+    let input = r#"{"q": [0.1, -0.2, 0.3, 1.4], "qd": [1, 2, -3, 4], "base": {"delta": 0.1, "psi": -0.7, "gamma_dot": 0.5, "psi_ddot": -2, "v_a": [1, 2, 3], "a_a": [0, 0.5, 1]}, "params": {"m2": 1.25, "d_d_y": 0.03}}"#;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_eomgen"))
+        .args(["eval", &model_path("models/gimbal.toml")])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(format!("{input}\n\n{input}\n").as_bytes()).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 2, "{text}");
+    let got: serde_json::Value = serde_json::from_str(lines[0]).unwrap();
+
+    let mut values = model.default_values();
+    values[model.parameter_index("m2").unwrap()] = 1.25;
+    values[model.parameter_index("d_d_y").unwrap()] = 0.03;
+    let mut ne = NewtonEuler::new(model.mechanism(&values).unwrap());
+    let base = BaseMotion {
+        angles: [0.1, -0.7, 0.0],
+        rates: [0.0, 0.0, 0.5],
+        accelerations: [0.0, -2.0, 0.0],
+        velocity: [1.0, 2.0, 3.0],
+        acceleration: [0.0, 0.5, 1.0],
+    };
+    let (q, qd) = ([0.1, -0.2, 0.3, 1.4], [1.0, 2.0, -3.0, 4.0]);
+    let (mut j, mut f) = (DMatrix::zeros(4, 4), DVector::zeros(4));
+    ne.mass_matrix_and_bias(&q, &qd, &base, &mut j, &mut f);
+    let e = ne.energies(&q, &qd, &base);
+    for r in 0..4 {
+        for c in 0..4 {
+            assert_eq!(got["J"][r][c].as_f64().unwrap(), j[(r, c)], "J[{r}][{c}]");
+        }
+        assert_eq!(got["f"][r].as_f64().unwrap(), f[r], "f[{r}]");
+    }
+    assert_eq!(got["K"].as_f64().unwrap(), e.kinetic);
+    assert_eq!(got["U"].as_f64().unwrap(), e.potential);
+}
+
+/// Bad input exits 2 with a message naming the line, the field and the value; `check` passes on
+/// the gimbal (exit 0) and refuses `--cases 0` (exit 2).
+#[test]
+fn eval_and_check_exit_codes() {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+    let eval = |input: &str, extra: &[&str]| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_eomgen"))
+            .args(["eval", &model_path("models/gimbal.toml")])
+            .args(extra)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+        let out = child.wait_with_output().unwrap();
+        (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    let ok = r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0]}"#;
+    for (input, extra, expected) in [
+        (format!("{ok}\n{{\"q\": [0, 0, 0], \"qd\": [0, 0, 0, 0]}}\n"), &[][..], "stdin line 2: field q = [0,0,0]"),
+        (r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "params": {"nope": 1}}"#.to_string(), &[][..], "field params.nope = 1"),
+        (r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "base": {"delta_dot": "x"}}"#.to_string(), &[][..], "field base.delta_dot = \"x\""),
+        (r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "params": {"m1": 2}}"#.to_string(), &["--fixed"][..], "--fixed"),
+        (ok.to_string(), &["--backend", "ir"][..], "not available for this model"),
+    ] {
+        let (code, stderr) = eval(&input, extra);
+        assert_eq!(code, Some(2), "{input}: {stderr}");
+        assert!(stderr.contains(expected), "{input}: expected {expected:?} in {stderr}");
+    }
+    let check = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_eomgen")).arg("check").args(args).output().unwrap();
+    let out = check(&[&model_path("models/gimbal.toml"), "--cases", "20"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("newton-euler vs newton-euler (second instance)") && stdout.contains("generated: not available"), "{stdout}");
+    assert_eq!(check(&[&model_path("models/gimbal.toml"), "--cases", "0"]).status.code(), Some(2));
+}

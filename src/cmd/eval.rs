@@ -1,0 +1,170 @@
+//! `eomgen eval MODEL [--backend generated|newton-euler|ir] [--fixed]`: evaluates `J`, `f`, `K`,
+//! `U` for JSON lines on stdin, one JSON line out per line in. Format: `docs/eval.md`.
+
+use std::io::{BufRead, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use eomgen_runtime::{BaseMotion, Dynamics, Model};
+use nalgebra::{DMatrix, DVector};
+use serde_json::{Map, Value};
+
+use super::backend::{self, BackendKind};
+use super::CliError;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Model file (TOML).
+    pub model: PathBuf,
+    /// Backend that evaluates the model.
+    #[arg(long, value_enum, default_value_t = BackendKind::NewtonEuler)]
+    pub backend: BackendKind,
+    /// Evaluate the fixed-mode model (every parameter at its default; "params" refused).
+    #[arg(long)]
+    pub fixed: bool,
+}
+
+/// One parsed input line.
+struct Request {
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    base: BaseMotion,
+    parameters: Vec<f64>,
+}
+
+pub fn run(args: Args) -> Result<ExitCode, CliError> {
+    let model = Model::from_file(&args.model)?;
+    let mut factory = backend::factory(&model, args.backend, args.fixed)
+        .map_err(|reason| CliError::Input(format!("--backend {}: {reason}", args.backend.name())))?;
+    let n = model.dof();
+    let (mut j, mut f) = (DMatrix::zeros(n, n), DVector::zeros(n));
+    let mut current: Option<(Vec<f64>, Box<dyn Dynamics>)> = None;
+    let stdin = std::io::stdin();
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    for (index, line) in stdin.lock().lines().enumerate() {
+        let number = index + 1;
+        let line = line.map_err(|e| CliError::Input(format!("stdin line {number}: cannot read: {e}")))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let bad = |m: String| CliError::Input(format!("stdin line {number}: {m}"));
+        let request = parse_line(&model, &line, args.fixed).map_err(bad)?;
+        // rebuild the backend only when the parameters change
+        if current.as_ref().is_none_or(|(values, _)| *values != request.parameters) {
+            let backend = factory(&request.parameters).map_err(|e| bad(format!("params: {e}")))?;
+            current = Some((request.parameters.clone(), backend));
+        }
+        let dynamics = &mut current.as_mut().expect("built above").1;
+        dynamics.mass_matrix_and_bias(&request.q, &request.qd, &request.base, &mut j, &mut f);
+        let e = dynamics.energies(&request.q, &request.qd, &request.base);
+        if !(j.iter().chain(f.iter()).all(|x| x.is_finite()) && e.kinetic.is_finite() && e.potential.is_finite()) {
+            return Err(CliError::Failed(format!("stdin line {number}: the result is not finite (J, f, K or U)")));
+        }
+        let rows: Vec<Vec<f64>> = (0..n).map(|r| j.row(r).iter().copied().collect()).collect();
+        writeln!(
+            out,
+            "{{\"J\": {}, \"f\": {}, \"K\": {}, \"U\": {}}}",
+            json(&rows),
+            json(f.as_slice()),
+            json(&e.kinetic),
+            json(&e.potential)
+        )
+        .map_err(|e| CliError::Failed(format!("stdout: {e}")))?;
+    }
+    out.flush().map_err(|e| CliError::Failed(format!("stdout: {e}")))?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// JSON text of numbers in shortest round-trip form (serde_json prints f64 with ryu).
+fn json<T: serde::Serialize + ?Sized>(v: &T) -> String {
+    serde_json::to_string(v).expect("finite numbers serialize")
+}
+
+fn show(v: &Value) -> String {
+    let s = v.to_string();
+    if s.len() > 60 { format!("{}…", &s[..57]) } else { s }
+}
+
+fn number(v: &Value, field: &str) -> Result<f64, String> {
+    match v.as_f64() {
+        Some(x) if x.is_finite() => Ok(x),
+        _ => Err(format!("field {field} = {}: expected a finite number", show(v))),
+    }
+}
+
+fn numbers(v: &Value, field: &str, len: usize) -> Result<Vec<f64>, String> {
+    match v.as_array() {
+        Some(a) if a.len() == len => a.iter().enumerate().map(|(i, x)| number(x, &format!("{field}[{i}]"))).collect(),
+        _ => Err(format!("field {field} = {}: expected an array of {len} numbers", show(v))),
+    }
+}
+
+fn parse_line(model: &Model, line: &str, fixed: bool) -> Result<Request, String> {
+    let value: Value = serde_json::from_str(line).map_err(|e| format!("not valid JSON: {e}"))?;
+    let Value::Object(top) = value else {
+        return Err(format!("value {}: expected a JSON object {{\"q\": [...], \"qd\": [...], ...}}", show(&value)));
+    };
+    for key in top.keys() {
+        if !["q", "qd", "base", "params"].contains(&key.as_str()) {
+            return Err(format!("field {key} = {}: unknown field (expected q, qd, base, params)", show(&top[key])));
+        }
+    }
+    let n = model.dof();
+    let coords = model.coordinates().join(", ");
+    let get = |k: &str| top.get(k).ok_or_else(|| format!("field {k}: missing (an array of {n} numbers: {coords})"));
+    let q = numbers(get("q")?, "q", n)?;
+    let qd = numbers(get("qd")?, "qd", n)?;
+    let base = match top.get("base") {
+        None => BaseMotion::FIXED,
+        Some(Value::Object(b)) => parse_base(model, b)?,
+        Some(other) => return Err(format!("field base = {}: expected an object", show(other))),
+    };
+    let mut parameters = model.default_values();
+    match top.get("params") {
+        None => {}
+        Some(Value::Object(p)) => {
+            if fixed && !p.is_empty() {
+                return Err("field params: --fixed evaluates the model's defaults; leave params out".into());
+            }
+            for (name, v) in p {
+                let i = model.parameter_index(name).ok_or_else(|| {
+                    format!("field params.{name} = {}: no parameter of that name in model {}", show(v), model.name)
+                })?;
+                parameters[i] = number(v, &format!("params.{name}"))?;
+            }
+        }
+        Some(other) => return Err(format!("field params = {}: expected an object of name: number", show(other))),
+    }
+    model.mechanism(&parameters).map_err(|e| format!("params: {e}"))?;
+    Ok(Request { q, qd, base, parameters })
+}
+
+fn parse_base(model: &Model, b: &Map<String, Value>) -> Result<BaseMotion, String> {
+    let mut base = BaseMotion::FIXED;
+    let angles = &model.base.angles;
+    for (key, v) in b {
+        let field = format!("base.{key}");
+        let slot = |suffix: &str| angles.iter().position(|a| format!("{a}{suffix}") == *key);
+        if let Some(k) = slot("") {
+            base.angles[k] = number(v, &field)?;
+        } else if let Some(k) = slot("_dot") {
+            base.rates[k] = number(v, &field)?;
+        } else if let Some(k) = slot("_ddot") {
+            base.accelerations[k] = number(v, &field)?;
+        } else if key == "v_a" {
+            let x = numbers(v, &field, 3)?;
+            base.velocity = [x[0], x[1], x[2]];
+        } else if key == "a_a" {
+            let x = numbers(v, &field, 3)?;
+            base.acceleration = [x[0], x[1], x[2]];
+        } else {
+            return Err(format!(
+                "field {field} = {}: unknown base input (expected {}, each also with _dot and _ddot, v_a, a_a)",
+                show(v),
+                angles.join(", ")
+            ));
+        }
+    }
+    Ok(base)
+}
