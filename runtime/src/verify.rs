@@ -357,3 +357,57 @@ fn potential_scale(model: &Model, case: &Case, poses: &mut [BodyPose]) -> Result
     }
     Ok(mechanism.gravity.abs() * sum)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = r#"
+name = "mixed"
+[parameters]
+m = 1.0
+Ixx = 0.01
+Iyy = 0.012
+Ixy = 0.001
+g = 9.81
+spare = 3.0
+[base]
+gravity = "g"
+[[bodies]]
+name = "b"
+parent = "base"
+mass = "m"
+inertia = { xx = "Ixx", yy = "Iyy", zz = 0.015, xy = "Ixy" }
+joint = { coordinate = "q", axis = "z" }
+"#;
+
+    /// Drawn parameters are physical, respect literal entries (zz = 0.015 stays, so only inertias
+    /// compatible with it are drawn), leave unused parameters at their defaults, and vary.
+    #[test]
+    fn random_parameters_are_physical_and_vary() {
+        let model = Model::from_toml_str(TEXT, "mixed.toml").unwrap();
+        let mut rng = rng(1);
+        let spare = model.parameter_index("spare").unwrap();
+        let mut distinct = 0;
+        for _ in 0..200 {
+            let v = random_parameters(&model, &mut rng);
+            let mechanism = model.mechanism(&v).expect("physical");
+            assert_eq!(mechanism.bodies[0].inertia[(2, 2)], 0.015);
+            assert_eq!(v[spare], 3.0);
+            if v != model.default_values() {
+                distinct += 1;
+            }
+        }
+        assert!(distinct > 190, "only {distinct} of 200 draws differ from the defaults");
+    }
+
+    #[test]
+    fn random_inertias_are_physical() {
+        let mut rng = rng(2);
+        for shrink in [0.0, 0.5, 1.0] {
+            for _ in 0..500 {
+                assert!(inertia_is_physical(&random_inertia(&mut rng, shrink)));
+            }
+        }
+    }
+}
