@@ -7,15 +7,22 @@
 //! - [`system`]: first-order systems and switching hooks, as the integrators see them.
 //! - [`integrate`]: Euler, constant acceleration (4.9), Heun, RK4, RK10, Dormand–Prince 5(4);
 //!   switching policies (`docs/integrators.md`).
+//! - [`newton_euler`]: numeric recursive Newton-Euler (the independent check of the generated code).
+//! - [`forward_dynamics`]: `q̈ = J⁻¹(Ξ + f)` by a Cholesky solve.
+//! - [`verify`]: random cases and the comparison of two backends (tests, `eomgen check`).
 
 pub mod drivetrain;
 pub mod dynamics;
+pub mod forward_dynamics;
 pub mod inputs;
 pub mod integrate;
 pub mod model;
+pub mod newton_euler;
 pub mod system;
+pub mod verify;
 
 pub use dynamics::{BaseMotion, Dynamics, Energies, BASE_INPUT_NAMES};
 pub use inputs::{BaseMotionSource, NoTorque, TorqueSource};
 pub use model::{Model, ModelError};
+pub use newton_euler::NewtonEuler;
 pub use system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};
