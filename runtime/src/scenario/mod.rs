@@ -1,0 +1,203 @@
+//! Scenario files (`scenarios/*.toml`): what to simulate, how, and for how long.
+//!
+//! The format is documented in `docs/scenario-format.md`. [`Scenario::from_file`] reads the file,
+//! loads the model it names (with the parameter and drivetrain overrides applied), reads every
+//! table file, and checks everything before any work starts; every refusal is a
+//! [`ScenarioError`] `FILE: field = value: reason`.
+
+mod parse;
+mod table;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use crate::control::ScenarioController;
+use crate::model::{Model, ModelError};
+use crate::profiles::{BaseMotionProfiles, JointTorqueProfiles};
+
+pub use table::{read_table, Table};
+
+/// A bad scenario: names the file, the field, the value and the reason.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScenarioError {
+    /// The file as given (the scenario, or the model or table file it names).
+    pub file: String,
+    /// Field path, e.g. `control.pid.alpha.kp`.
+    pub field: String,
+    /// The offending value as written.
+    pub value: String,
+    /// Why it is refused.
+    pub reason: String,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {} = {}: {}", self.file, self.field, self.value, self.reason)
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+impl From<ModelError> for ScenarioError {
+    fn from(e: ModelError) -> Self {
+        ScenarioError { file: e.file, field: e.field, value: e.value, reason: e.reason }
+    }
+}
+
+/// Which implementation of `J` and `f` the simulation uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// The emitted code of `generated/`; an error if absent or its model hash differs.
+    Generated,
+    /// The numeric Newton-Euler form (any model file).
+    NewtonEuler,
+    /// Generated code when it exists and its model hash matches, else Newton-Euler with a notice.
+    Auto,
+}
+
+/// Integration method of `[integrator] method`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IntegrationMethod {
+    /// Explicit Euler.
+    Euler,
+    /// The constant-acceleration step of the flexible-manipulator paper (4.9a)-(4.9b).
+    ConstantAcceleration,
+    /// Heun (explicit trapezoid), order 2.
+    Heun,
+    /// Classical Runge-Kutta, order 4.
+    Rk4,
+    /// The 17-stage order-10 Runge-Kutta of Hairer (1978).
+    Rk10,
+    /// Dormand-Prince 5(4), adaptive.
+    Dopri5,
+}
+
+impl IntegrationMethod {
+    /// The name used in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegrationMethod::Euler => "euler",
+            IntegrationMethod::ConstantAcceleration => "constant-acceleration",
+            IntegrationMethod::Heun => "heun",
+            IntegrationMethod::Rk4 => "rk4",
+            IntegrationMethod::Rk10 => "rk10",
+            IntegrationMethod::Dopri5 => "dopri5",
+        }
+    }
+
+    /// Whether the step size adapts (then `step` is the initial and largest step).
+    pub fn is_adaptive(self) -> bool {
+        self == IntegrationMethod::Dopri5
+    }
+}
+
+/// How mode switches (stick/slip, backlash contact, current limit) are handled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SwitchingPolicy {
+    /// Modes decided before each step and held over it (thesis, section 2.4.4).
+    Thesis,
+    /// As `Thesis`, and steps are cut where an event function changes sign.
+    Located,
+}
+
+/// `[integrator]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IntegratorSettings {
+    pub method: IntegrationMethod,
+    /// `h`, s: the fixed step; for `dopri5` the initial and largest step.
+    pub step: f64,
+    /// dopri5 only (default 1e-6).
+    pub relative_tolerance: f64,
+    /// dopri5 only (default 1e-9).
+    pub absolute_tolerance: f64,
+    pub switching: SwitchingPolicy,
+}
+
+/// `[control]` timing: the zero-order hold of section 2.5.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControlSettings {
+    /// `Δt`, s: a whole number of integration steps (fixed-step methods).
+    pub period: f64,
+    /// Delay in periods (default 1): the voltage applied during `[t, t+Δt)` was computed at
+    /// `t − delay·Δt`.
+    pub delay: usize,
+    /// Voltages (V, per motor) held before the first delayed output exists (default 0).
+    pub initial_voltages: Vec<f64>,
+}
+
+/// `[initial]`: the state at t = 0.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InitialState {
+    /// `q(0)`, rad, model order (default 0).
+    pub q: Vec<f64>,
+    /// `q̇(0)`, rad/s (default 0).
+    pub qd: Vec<f64>,
+    /// Motor currents, A, model motor order (default 0).
+    pub currents: Vec<f64>,
+    /// Backlash angles `θ_b(0)`, rad, model gear order; `None`: the drivetrain's default
+    /// `clip(θ_d(0), −η, η)`.
+    pub backlash: Vec<Option<f64>>,
+}
+
+/// `[output]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OutputSettings {
+    /// Write every k-th integration step (default 1); the first and last states are always written.
+    pub decimation: usize,
+}
+
+/// A parsed and validated scenario.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// The scenario file as given.
+    pub source: PathBuf,
+    pub description: String,
+    /// The model file, resolved against the scenario's folder.
+    pub model_path: PathBuf,
+    /// The model with the scenario's parameter and drivetrain overrides applied.
+    pub model: Model,
+    pub backend: Backend,
+    /// Simulated time, s (> 0).
+    pub duration: f64,
+    pub initial: InitialState,
+    /// `[base_motion]`: the base angles and the position of point a in G.
+    pub base_motion: BaseMotionProfiles,
+    /// `[disturbances]`: external torques per joint, N m.
+    pub disturbances: JointTorqueProfiles,
+    /// `[control.open_loop]` and `[control.pid]`.
+    pub controller: ScenarioController,
+    pub control: ControlSettings,
+    pub integrator: IntegratorSettings,
+    pub output: OutputSettings,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file and everything it names.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+            file: path.display().to_string(),
+            field: "(file)".into(),
+            value: "-".into(),
+            reason: format!("cannot read: {e}"),
+        })?;
+        Scenario::from_toml_str(&text, path)
+    }
+
+    /// Parses and validates scenario text; `path` names it in messages, and relative file names
+    /// in it (model, tables) are resolved against `path`'s folder.
+    pub fn from_toml_str(text: &str, path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
+        parse::scenario(text, path.as_ref())
+    }
+
+    /// Integration steps per control period (fixed-step methods; 1 for dopri5's bookkeeping is
+    /// not meaningful, it must land on every sample instant instead).
+    pub fn steps_per_period(&self) -> usize {
+        (self.control.period / self.integrator.step).round().max(1.0) as usize
+    }
+
+    /// Number of control periods in the run (the last may end past `duration`).
+    pub fn period_count(&self) -> usize {
+        (self.duration / self.control.period - 1e-9).ceil().max(1.0) as usize
+    }
+}
