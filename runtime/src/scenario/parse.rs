@@ -341,9 +341,10 @@ fn drivetrain_overrides(p: &Parser, model: &mut Model, f: Fields) -> R<()> {
                     _ => model.springs[k].rest = s,
                 }
             }
-        }
-        if let Err(e) = model.drivetrain(&model.default_values()) {
-            return Err(p.err(kp, "{...}", format!("the overridden drivetrain is invalid: {e}")));
+            if let Err(e) = model.drivetrain(&model.default_values()) {
+                let key = e.field.rsplit('.').next().unwrap_or("").to_string();
+                return Err(p.err(join(&ep, &key), e.value.clone(), format!("{} (model {})", e.reason, e.file)));
+            }
         }
     }
     Ok(())
