@@ -12,12 +12,19 @@
 //! - [`verify`]: random cases and the comparison of two backends (tests, `eomgen check`).
 
 pub mod drivetrain;
+//! - [`profiles`]: signals of time (constant, step, ramp, sines, spline tables) with derivatives.
+//! - [`control`]: the `Controller` trait, PID, open loop, zero-order hold with delay.
+//! - [`scenario`]: scenario files (`docs/scenario-format.md`), parsed and validated.
+
+pub mod control;
 pub mod dynamics;
 pub mod forward_dynamics;
 pub mod inputs;
 pub mod integrate;
 pub mod model;
 pub mod newton_euler;
+pub mod profiles;
+pub mod scenario;
 pub mod system;
 pub mod verify;
 
@@ -25,4 +32,5 @@ pub use dynamics::{BaseMotion, Dynamics, Energies, BASE_INPUT_NAMES};
 pub use inputs::{BaseMotionSource, NoTorque, TorqueSource};
 pub use model::{Model, ModelError};
 pub use newton_euler::NewtonEuler;
+pub use scenario::{Scenario, ScenarioError};
 pub use system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};

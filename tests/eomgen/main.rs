@@ -4,3 +4,5 @@
 mod newton_euler;
 /// Physics identities of Newton-Euler on the gimbal and random trees.
 mod identities;
+/// Scenario files refused with file, field, value and reason.
+mod scenario_errors;
