@@ -30,7 +30,8 @@ def main(argv: list[str] | None = None) -> int:
     name = args.name if args.name is not None else out.stem
     try:
         design = build_design(name=name, members=args.members, segments=args.segments,
-                              analysis=args.analysis, spec_path=args.spec)
+                              analysis=args.analysis, spec_path=args.spec,
+                              name_field="--name" if args.name is not None else "-o (file stem: the model name)")
     except SpecError as e:
         print(f"eomgen_manipulator: {e}", file=sys.stderr)
         return 2

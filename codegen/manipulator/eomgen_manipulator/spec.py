@@ -167,11 +167,14 @@ def check_member(file: str, field: str, m: Member) -> Member:
     return replace(m, static_max=static_max, stick_velocity=stick)
 
 
-def build_design(*, name: str, members: int, segments: int, analysis: str, spec_path: str | Path | None) -> Design:
-    """Validates the command-line choices and the spec file; raises SpecError."""
+def build_design(*, name: str, members: int, segments: int, analysis: str, spec_path: str | Path | None,
+                 name_field: str = "--name") -> Design:
+    """Validates the command-line choices and the spec file; raises SpecError.
+
+    `name_field` says where the name came from (for the message)."""
     cli = "command line"
     if not NAME_PATTERN.match(name):
-        raise SpecError(cli, "--name", repr(name), "model name must match [a-z][a-z0-9_]*")
+        raise SpecError(cli, name_field, repr(name), "model name must match [a-z][a-z0-9_]*")
     if members < 1:
         raise SpecError(cli, "--members", members, "need at least one member")
     if segments < 1:
