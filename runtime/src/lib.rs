@@ -10,13 +10,12 @@
 //! - [`newton_euler`]: numeric recursive Newton-Euler (the independent check of the generated code).
 //! - [`forward_dynamics`]: `q̈ = J⁻¹(Ξ + f)` by a Cholesky solve.
 //! - [`verify`]: random cases and the comparison of two backends (tests, `eomgen check`).
-
-pub mod drivetrain;
 //! - [`profiles`]: signals of time (constant, step, ramp, sines, spline tables) with derivatives.
 //! - [`control`]: the `Controller` trait, PID, open loop, zero-order hold with delay.
 //! - [`scenario`]: scenario files (`docs/scenario-format.md`), parsed and validated.
 
 pub mod control;
+pub mod drivetrain;
 pub mod dynamics;
 pub mod forward_dynamics;
 pub mod inputs;
