@@ -1,1 +1,15 @@
-//! IR, interpreter, emitter.
+//! The eomgen IR (`docs/ir.md`) and everything that reads it.
+//!
+//! - [`ir`]: serde types of schema `eomgen-ir/1`, loading with validation.
+//! - [`interp`]: the IR interpreter ([`interp::IrFunction`], [`interp::IrDynamics`]).
+//! - [`plan`]: value numbering, dead-op removal and `sin_cos` fusion; the emitted op count.
+//! - [`emit`]: the Rust emitter (`quote!` + `prettyplease`) and the registry `lib.rs`.
+
+pub mod emit;
+pub mod interp;
+pub mod ir;
+pub mod plan;
+
+pub use emit::{emit_module, emit_registry, EmitError, EmittedModule, OpCount};
+pub use interp::{IrDynamics, IrFunction};
+pub use ir::{IrError, IrFile, Mode};

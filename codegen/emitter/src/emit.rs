@@ -1,0 +1,846 @@
+//! IR → Rust: one module per IR file, and the crate root (`lib.rs`) with the model registry.
+//!
+//! Built with `quote!`, formatted with `prettyplease::unparse`. The emitted functions are
+//! straight-line `let` temporaries over fixed-size arrays: no allocation, no indexing that can
+//! fail, inputs read once (destructured at the top), constants as exact literals, dead ops
+//! dropped, `sin_cos()` wherever both the sine and the cosine of one value are taken, each
+//! symmetric pair of `J` computed once and assigned to both entries, structural zeros written
+//! as `0.0`. Before returning any source, [`emit_module`] evaluates the IR with the interpreter
+//! and the emitted statements with [`Plan::eval`] at the IR's CasADi reference points, and
+//! refuses if either disagrees beyond [`REFERENCE_TOLERANCE`].
+
+use std::collections::BTreeSet;
+use std::fmt;
+
+use proc_macro2::{Ident, Span, TokenStream};
+use quote::{format_ident, quote};
+
+use crate::interp::{check_references, relative_difference};
+use crate::ir::{BinaryOp, Function, IrFile, Mode, UnaryOp};
+use crate::plan::{Operand, Plan, Stmt};
+
+/// Largest relative disagreement, entry by entry, with CasADi's own evaluations.
+pub const REFERENCE_TOLERANCE: f64 = 1e-13;
+
+/// Arithmetic-op counts of one function.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OpCount {
+    pub function: String,
+    /// Operations in the emitted code (a fused `sin_cos` counts 2).
+    pub emitted: usize,
+    /// Fused `sin_cos` calls among them.
+    pub fused_sin_cos: usize,
+    /// Arithmetic ops of the IR as written (dead ones included).
+    pub ir: usize,
+    /// CasADi's own count (`casadi_op_count`).
+    pub casadi: usize,
+}
+
+impl fmt::Display for OpCount {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}: {} ops emitted ({} sin_cos fused, counted 2 each), CasADi {}, IR {}",
+            self.function, self.emitted, self.fused_sin_cos, self.casadi, self.ir
+        )
+    }
+}
+
+/// One emitted module.
+#[derive(Debug, Clone)]
+pub struct EmittedModule {
+    /// `<module>.rs`.
+    pub file_name: String,
+    pub source: String,
+    pub counts: Vec<OpCount>,
+}
+
+/// Why no source was emitted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EmitError {
+    pub module: String,
+    pub message: String,
+}
+
+impl fmt::Display for EmitError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "emitting `{}`: {}", self.module, self.message)
+    }
+}
+
+impl std::error::Error for EmitError {}
+
+/// The struct implementing `Dynamics`: `gimbal` → `Gimbal`, `gimbal_fixed` → `GimbalFixed`.
+pub fn struct_name(module: &str) -> String {
+    let camel: String = module
+        .split('_')
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            let mut c = s.chars();
+            c.next().map(|f| f.to_ascii_uppercase().to_string() + c.as_str()).unwrap_or_default()
+        })
+        .collect();
+    match camel.as_str() {
+        "Params" | "Energies" | "BaseMotion" | "Dynamics" | "DMatrix" | "DVector" | "" => camel + "Model",
+        _ => camel,
+    }
+}
+
+/// An exact f64 literal: the shortest round-trip form, `-` as a separate token.
+fn literal(x: f64) -> TokenStream {
+    let text = format!("{:?}", x.abs());
+    let lit = syn::LitFloat::new(&text, Span::call_site());
+    if x.is_sign_negative() { quote!(-#lit) } else { quote!(#lit) }
+}
+
+/// Identifiers of the input elements of one module's functions.
+struct Names {
+    /// `inputs[i][k]`: identifier of element `k` of input `i` (q, qd, base, params).
+    inputs: [Vec<Ident>; 4],
+}
+
+impl Names {
+    fn new(ir: &IrFile) -> Names {
+        let n = ir.dof();
+        let reserved = [
+            "p", "q", "qd", "base", "mass_matrix", "bias", "values", "self", "DOF", "PARAMETER_COUNT",
+            "MODEL_NAME", "MODEL_FILE", "MODEL_SHA256", "COORDINATES", "PARAMETER_NAMES",
+        ];
+        let mut taken: BTreeSet<String> = reserved.iter().map(|s| s.to_string()).collect();
+        taken.insert(struct_name(&ir.module));
+        let is_temp = |s: &str| s.len() > 1 && s.starts_with('w') && s[1..].bytes().all(|b| b.is_ascii_digit());
+        let mut claim = |candidates: &[String]| -> Ident {
+            for c in candidates {
+                if !is_temp(c) && syn::parse_str::<Ident>(c).is_ok() && taken.insert(c.clone()) {
+                    return Ident::new(c, Span::call_site());
+                }
+            }
+            let base = candidates.last().cloned().unwrap_or_else(|| "v".into());
+            let mut k = 1;
+            loop {
+                let c = format!("{base}_{k}");
+                if taken.insert(c.clone()) {
+                    return Ident::new(&c, Span::call_site());
+                }
+                k += 1;
+            }
+        };
+        let q = (0..n).map(|k| claim(&[format!("q{k}")])).collect();
+        let qd = (0..n).map(|k| claim(&[format!("qd{k}")])).collect();
+        let base = ir
+            .base_inputs
+            .iter()
+            .enumerate()
+            .map(|(k, name)| {
+                let lower = name.to_ascii_lowercase();
+                claim(&[lower.clone(), format!("base_{lower}"), format!("base{k}")])
+            })
+            .collect();
+        let params = ir
+            .parameters
+            .iter()
+            .map(|p| claim(&[p.name.clone(), format!("param_{}", p.name)]))
+            .collect();
+        Names { inputs: [q, qd, base, params] }
+    }
+}
+
+fn temp(i: usize) -> Ident {
+    format_ident!("w{}", i)
+}
+
+fn operand(names: &Names, o: Operand) -> TokenStream {
+    match o {
+        Operand::Input { input, index } => {
+            let id = &names.inputs[input][index];
+            quote!(#id)
+        }
+        Operand::Const(x) => literal(x),
+        Operand::Temp(i) => {
+            let id = temp(i);
+            quote!(#id)
+        }
+    }
+}
+
+/// A method call on an operand: `w3.sin()`, or `f64::sin(0.5)` on a literal.
+fn method(names: &Names, a: Operand, name: &str, extra: Option<TokenStream>) -> TokenStream {
+    let m = Ident::new(name, Span::call_site());
+    let a_tokens = operand(names, a);
+    match (a, extra) {
+        (Operand::Const(_), None) => quote!(f64::#m(#a_tokens)),
+        (Operand::Const(_), Some(b)) => quote!(f64::#m(#a_tokens, #b)),
+        (_, None) => quote!(#a_tokens.#m()),
+        (_, Some(b)) => quote!(#a_tokens.#m(#b)),
+    }
+}
+
+fn statement(names: &Names, s: &Stmt) -> TokenStream {
+    match *s {
+        Stmt::Unary { dst, op, a } => {
+            let d = temp(dst);
+            let x = operand(names, a);
+            let e = match op {
+                UnaryOp::Neg => quote!(-#x),
+                UnaryOp::Sq => quote!(#x * #x),
+                UnaryOp::Twice => quote!(2.0 * #x),
+                UnaryOp::Inv => quote!(1.0 / #x),
+                UnaryOp::Sqrt => method(names, a, "sqrt", None),
+                UnaryOp::Sin => method(names, a, "sin", None),
+                UnaryOp::Cos => method(names, a, "cos", None),
+                UnaryOp::Tan => method(names, a, "tan", None),
+                UnaryOp::Abs => method(names, a, "abs", None),
+            };
+            quote!(let #d = #e;)
+        }
+        Stmt::Binary { dst, op, a, b } => {
+            let d = temp(dst);
+            let (x, y) = (operand(names, a), operand(names, b));
+            let e = match op {
+                BinaryOp::Add => quote!(#x + #y),
+                BinaryOp::Sub => quote!(#x - #y),
+                BinaryOp::Mul => quote!(#x * #y),
+                BinaryOp::Div => quote!(#x / #y),
+                BinaryOp::Pow => method(names, a, "powf", Some(y)),
+            };
+            quote!(let #d = #e;)
+        }
+        Stmt::SinCos { sin, cos, a } => {
+            let (s, c) = (temp(sin), temp(cos));
+            let e = method(names, a, "sin_cos", None);
+            quote!(let (#s, #c) = #e;)
+        }
+    }
+}
+
+/// `let [q0, _, q2] = *q;` and the like: each used input element read once.
+fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
+    let pattern = |input: usize, range: std::ops::Range<usize>| -> Vec<TokenStream> {
+        range
+            .map(|k| {
+                if plan.used_inputs[input][k] {
+                    let id = &names.inputs[input][k];
+                    quote!(#id)
+                } else {
+                    quote!(_)
+                }
+            })
+            .collect()
+    };
+    let mut out = TokenStream::new();
+    let n = ir.dof();
+    for (input, arg) in [(0usize, quote!(q)), (1, quote!(qd))] {
+        if plan.used_inputs[input].iter().any(|&u| u) {
+            let elems = pattern(input, 0..n);
+            out.extend(quote!(let [#(#elems),*] = *#arg;));
+        } else {
+            out.extend(quote!(let _ = #arg;));
+        }
+    }
+    let fields = ["angles", "rates", "accelerations", "velocity", "acceleration"];
+    let mut any_base = false;
+    for (k, &used) in plan.used_inputs[2].iter().enumerate() {
+        if used {
+            any_base = true;
+            let field = Ident::new(fields[k / 3], Span::call_site());
+            let element = proc_macro2::Literal::usize_unsuffixed(k % 3);
+            let id = &names.inputs[2][k];
+            out.extend(quote!(let #id = base.#field[#element];));
+        }
+    }
+    if !any_base {
+        out.extend(quote!(let _ = base;));
+    }
+    if ir.mode == Mode::Parametric {
+        let used: Vec<TokenStream> = ir
+            .parameters
+            .iter()
+            .enumerate()
+            .filter(|&(k, _)| plan.used_inputs[3][k])
+            .map(|(k, p)| {
+                let field = Ident::new(&p.name, Span::call_site());
+                let id = &names.inputs[3][k];
+                if *id == field { quote!(#field) } else { quote!(#field: #id) }
+            })
+            .collect();
+        if used.is_empty() {
+            out.extend(quote!(let _ = p;));
+        } else {
+            out.extend(quote!(let Params { #(#used,)* .. } = *p;));
+        }
+    }
+    out
+}
+
+fn body(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
+    let reads = input_reads(ir, names, plan);
+    let stmts = plan.stmts.iter().map(|s| statement(names, s));
+    quote!(#reads #(#stmts)*)
+}
+
+/// Dense entries of output `o`: the operand of each listed entry (and of its mirror), `0.0`
+/// for every structural zero.
+fn dense_entries(f: &Function, plan: &Plan, names: &Names, o: usize) -> Vec<TokenStream> {
+    let spec = &f.outputs[o];
+    let mut entries: Vec<TokenStream> = vec![quote!(0.0); spec.len().max(1)];
+    for (k, &e) in plan.outputs[o].iter().enumerate() {
+        let (at, mirror) = spec.positions(k);
+        entries[at] = operand(names, e);
+        if let Some(m) = mirror {
+            entries[m] = operand(names, e);
+        }
+    }
+    entries
+}
+
+/// Checks the interpreter (the IR as written) and the plan (what is emitted) against CasADi.
+fn check_against_casadi(ir: &IrFile, plans: &[Plan]) -> Result<(), String> {
+    let check = check_references(ir);
+    if check.worst_relative > REFERENCE_TOLERANCE {
+        return Err(format!(
+            "the IR interpreter disagrees with CasADi's reference evaluation: relative {:e} > {REFERENCE_TOLERANCE:e} at {:?} (function, reference, output, entry, interpreter, CasADi)",
+            check.worst_relative, check.worst_at
+        ));
+    }
+    for (f, plan) in ir.functions.iter().zip(plans) {
+        let mut work = vec![0.0; f.ops.len()];
+        let mut outs = vec![Vec::new(); f.outputs.len()];
+        for (r, reference) in f.reference.iter().enumerate() {
+            let inputs: Vec<&[f64]> = reference.inputs.iter().map(Vec::as_slice).collect();
+            plan.eval(f, &inputs, &mut work, &mut outs);
+            for ((spec, got), want) in f.outputs.iter().zip(&outs).zip(&reference.outputs) {
+                for (k, (&a, &b)) in got.iter().zip(want).enumerate() {
+                    let d = relative_difference(a, b);
+                    if d > REFERENCE_TOLERANCE {
+                        return Err(format!(
+                            "the emitted statements disagree with CasADi: function `{}`, reference {r}, output `{}`, entry {k}: {a:e} vs {b:e} (relative {d:e})",
+                            f.name, spec.name
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The Rust module of one IR file, checked against the IR's CasADi references first.
+pub fn emit_module(ir: &IrFile) -> Result<EmittedModule, EmitError> {
+    let err = |message: String| EmitError { module: ir.module.clone(), message };
+    let plans: Vec<Plan> = ir.functions.iter().map(Plan::new).collect();
+    check_against_casadi(ir, &plans).map_err(err)?;
+    let counts: Vec<OpCount> = ir
+        .functions
+        .iter()
+        .zip(&plans)
+        .map(|(f, p)| OpCount {
+            function: f.name.clone(),
+            emitted: p.op_count(),
+            fused_sin_cos: p.fused_sin_cos(),
+            ir: f.ir_op_count(),
+            casadi: f.casadi_op_count,
+        })
+        .collect();
+    for c in &counts {
+        if c.emitted > c.casadi {
+            return Err(err(format!("{c}: more operations than CasADi's algorithm")));
+        }
+    }
+    let tokens = module_tokens(ir, &plans, &counts);
+    let file: syn::File = syn::parse2(tokens).map_err(|e| err(format!("emitted tokens do not parse: {e}")))?;
+    let header = format!("// @generated by `eomgen generate {}`. Do not edit.\n", ir.model_file);
+    Ok(EmittedModule {
+        file_name: format!("{}.rs", ir.module),
+        source: header + &prettyplease::unparse(&file),
+        counts,
+    })
+}
+
+fn doc(text: &str) -> TokenStream {
+    let text = format!(" {text}");
+    quote!(#[doc = #text])
+}
+
+fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream {
+    let names = Names::new(ir);
+    let n = ir.dof();
+    let parametric = ir.mode == Mode::Parametric;
+    let mode = if parametric { "parametric: the model's parameters are runtime inputs" } else { "fixed: every parameter baked to its default" };
+    let module_doc = [
+        format!("Equations of motion of `{}` ({mode}), emitted from the IR `generated/ir/{}.json`.", ir.model, ir.module),
+        String::new(),
+        "`J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line".into(),
+        format!("code without allocation; [`{}`] implements [`Dynamics`].", struct_name(&ir.module)),
+        String::new(),
+        format!(
+            "Derivation: {}, deriver {}, CasADi {}. Arithmetic operations (a fused `sin_cos` counts 2):",
+            ir.strategy, ir.generator.deriver, ir.generator.casadi
+        ),
+    ]
+    .into_iter()
+    .chain(counts.iter().map(|c| format!("- `{}`: {} (CasADi: {})", c.function, c.emitted, c.casadi)))
+    .map(|line| {
+        let line = if line.is_empty() { line } else { format!(" {line}") };
+        quote!(#![doc = #line])
+    });
+
+    let model_name = &ir.model;
+    let model_file = &ir.model_file;
+    let model_sha = &ir.model_sha256;
+    let coordinates = &ir.coordinates;
+    let parameter_names: Vec<&String> = ir.parameters.iter().map(|p| &p.name).collect();
+    let p_count = proc_macro2::Literal::usize_unsuffixed(parameter_names.len());
+    let n_lit = proc_macro2::Literal::usize_unsuffixed(n);
+    let struct_ident = Ident::new(&struct_name(&ir.module), Span::call_site());
+
+    let (params_items, p_arg, p_pass, struct_def) = if parametric {
+        let fields: Vec<Ident> = ir.parameters.iter().map(|p| Ident::new(&p.name, Span::call_site())).collect();
+        let bindings = &names.inputs[3];
+        let inits = fields.iter().zip(bindings).map(|(f, b)| if f == b { quote!(#f) } else { quote!(#f: #b) });
+        let field_docs = ir.parameters.iter().map(|p| doc(&format!("Default: `{:?}`.", p.default)));
+        let defaults = ir.parameters.iter().map(|p| literal(p.default));
+        let struct_doc = doc(&format!(
+            "The parameters of `{}` (the model file's `[parameters]`), in IR order.",
+            ir.model
+        ));
+        let items = quote! {
+            #struct_doc
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            pub struct Params {
+                #(#field_docs pub #fields: f64,)*
+            }
+            impl Default for Params {
+                /// The model file's values.
+                fn default() -> Params {
+                    Params { #(#fields: #defaults,)* }
+                }
+            }
+            impl Params {
+                /// From values in the order of [`PARAMETER_NAMES`].
+                pub fn from_values(values: &[f64; PARAMETER_COUNT]) -> Params {
+                    let [#(#bindings),*] = *values;
+                    Params { #(#inits,)* }
+                }
+                /// The values in the order of [`PARAMETER_NAMES`].
+                pub fn to_values(&self) -> [f64; PARAMETER_COUNT] {
+                    [#(self.#fields),*]
+                }
+            }
+        };
+        let struct_def = quote! {
+            /// The model with its parameters: a [`Dynamics`] evaluated by the emitted code.
+            #[derive(Clone, Copy, Debug, Default, PartialEq)]
+            pub struct #struct_ident {
+                pub params: Params,
+            }
+        };
+        (items, quote!(p: &Params,), quote!(&self.params,), struct_def)
+    } else {
+        let struct_def = quote! {
+            /// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
+            #[derive(Clone, Copy, Debug, Default, PartialEq)]
+            pub struct #struct_ident;
+        };
+        (TokenStream::new(), TokenStream::new(), TokenStream::new(), struct_def)
+    };
+
+    let mb = ir.mass_matrix_and_bias();
+    let en = ir.energies();
+    let mb_body = body(ir, &names, &plans[0]);
+    let en_body = body(ir, &names, &plans[1]);
+    let j = mb.output_index("J").unwrap_or(0);
+    let f = mb.output_index("f").unwrap_or(1);
+    let j_entries = dense_entries(mb, &plans[0], &names, j);
+    let j_rows = j_entries.chunks(n).map(|row| quote!([#(#row),*]));
+    let f_entries = dense_entries(mb, &plans[0], &names, f);
+    let k_entry = &dense_entries(en, &plans[1], &names, en.output_index("K").unwrap_or(0))[0];
+    let u_entry = &dense_entries(en, &plans[1], &names, en.output_index("U").unwrap_or(1))[0];
+    let dof_doc = doc(&format!("Number of generalized coordinates: {n}."));
+
+    quote! {
+        #(#module_doc)*
+        #![allow(non_snake_case, clippy::all)]
+
+        use eomgen_runtime::{BaseMotion, Dynamics, Energies};
+        use nalgebra::{DMatrix, DVector};
+
+        /// The model's name.
+        pub const MODEL_NAME: &str = #model_name;
+        /// The model file, relative to the repository root.
+        pub const MODEL_FILE: &str = #model_file;
+        /// Hex SHA-256 of the model file this module was emitted from.
+        pub const MODEL_SHA256: &str = #model_sha;
+        #dof_doc
+        pub const DOF: usize = #n_lit;
+        /// The generalized coordinates `q`, in order.
+        pub const COORDINATES: [&str; DOF] = [#(#coordinates),*];
+        /// Number of runtime parameters.
+        pub const PARAMETER_COUNT: usize = #p_count;
+        /// The runtime parameters, in IR order (empty in fixed mode).
+        pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [#(#parameter_names),*];
+
+        #params_items
+
+        /// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion.
+        pub fn mass_matrix_and_bias(
+            #p_arg
+            q: &[f64; DOF],
+            qd: &[f64; DOF],
+            base: &BaseMotion,
+            mass_matrix: &mut [[f64; DOF]; DOF],
+            bias: &mut [f64; DOF],
+        ) {
+            #mb_body
+            *mass_matrix = [#(#j_rows),*];
+            *bias = [#(#f_entries),*];
+        }
+
+        /// Kinetic and potential energy at `(q, q̇)` and the base motion.
+        pub fn energies(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+            #en_body
+            Energies { kinetic: #k_entry, potential: #u_entry }
+        }
+
+        #struct_def
+
+        /// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
+        fn to_array(v: &[f64]) -> [f64; DOF] {
+            debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
+            let mut out = [0.0; DOF];
+            for (o, x) in out.iter_mut().zip(v) {
+                *o = *x;
+            }
+            out
+        }
+
+        impl Dynamics for #struct_ident {
+            fn dof(&self) -> usize {
+                DOF
+            }
+
+            /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
+            /// only then).
+            fn mass_matrix_and_bias(
+                &mut self,
+                q: &[f64],
+                qd: &[f64],
+                base: &BaseMotion,
+                mass_matrix: &mut DMatrix<f64>,
+                bias: &mut DVector<f64>,
+            ) {
+                let mut j = [[0.0; DOF]; DOF];
+                let mut f = [0.0; DOF];
+                mass_matrix_and_bias(#p_pass &to_array(q), &to_array(qd), base, &mut j, &mut f);
+                if mass_matrix.shape() != (DOF, DOF) {
+                    mass_matrix.resize_mut(DOF, DOF, 0.0);
+                }
+                // J is symmetric, so its row-major entries are also its column-major ones.
+                for (m, x) in mass_matrix.iter_mut().zip(j.iter().flatten()) {
+                    *m = *x;
+                }
+                if bias.len() != DOF {
+                    bias.resize_vertically_mut(DOF, 0.0);
+                }
+                for (b, x) in bias.iter_mut().zip(&f) {
+                    *b = *x;
+                }
+            }
+
+            fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
+                energies(#p_pass &to_array(q), &to_array(qd), base)
+            }
+        }
+    }
+}
+
+/// `generated/src/lib.rs`: module declarations and the registry [`MODELS`] of every IR in `irs`
+/// (sorted by module name).
+pub fn emit_registry(irs: &[&IrFile]) -> Result<String, EmitError> {
+    let mut irs: Vec<&IrFile> = irs.to_vec();
+    irs.sort_by(|a, b| a.module.cmp(&b.module));
+    let modules: Vec<Ident> = irs.iter().map(|ir| Ident::new(&ir.module, Span::call_site())).collect();
+    let constructors: Vec<Ident> = irs.iter().map(|ir| format_ident!("construct_{}", ir.module)).collect();
+    let constructor_fns = irs.iter().zip(&modules).zip(&constructors).map(|((ir, m), c)| {
+        let s = Ident::new(&struct_name(&ir.module), Span::call_site());
+        let module = &ir.module;
+        match ir.mode {
+            Mode::Parametric => quote! {
+                fn #c(values: &[f64]) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
+                    let values: &[f64; #m::PARAMETER_COUNT] = values.try_into().map_err(|_| ParameterCountError {
+                        module: #module,
+                        expected: #m::PARAMETER_COUNT,
+                        found: values.len(),
+                    })?;
+                    Ok(Box::new(#m::#s { params: #m::Params::from_values(values) }))
+                }
+            },
+            Mode::Fixed => quote! {
+                fn #c(_values: &[f64]) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
+                    Ok(Box::new(#m::#s))
+                }
+            },
+        }
+    });
+    let entries = irs.iter().zip(&modules).zip(&constructors).map(|((ir, m), c)| {
+        let name = &ir.model;
+        let module = &ir.module;
+        let mode = match ir.mode {
+            Mode::Parametric => quote!(Mode::Parametric),
+            Mode::Fixed => quote!(Mode::Fixed),
+        };
+        let defaults = ir.parameters.iter().map(|p| literal(p.default));
+        quote! {
+            GeneratedModel {
+                name: #name,
+                module: #module,
+                mode: #mode,
+                model_sha256: #m::MODEL_SHA256,
+                model_file: #m::MODEL_FILE,
+                coordinates: &#m::COORDINATES,
+                parameter_names: &#m::PARAMETER_NAMES,
+                parameter_defaults: &[#(#defaults),*],
+                construct: #c,
+            }
+        }
+    });
+    let tokens = quote! {
+        //! Emitted models, one module per IR file of `generated/ir/`, and their registry
+        //! [`MODELS`], through which the simulator picks generated code for a model file whose
+        //! SHA-256 matches.
+        #![allow(clippy::all)]
+
+        use std::fmt;
+
+        use eomgen_runtime::Dynamics;
+
+        #(pub mod #modules;)*
+
+        /// Generation mode of a module.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum Mode {
+            /// The model's parameters are runtime inputs.
+            Parametric,
+            /// Every parameter baked to its default.
+            Fixed,
+        }
+
+        /// A parametric model was given the wrong number of parameter values.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub struct ParameterCountError {
+            pub module: &'static str,
+            pub expected: usize,
+            pub found: usize,
+        }
+
+        impl fmt::Display for ParameterCountError {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                write!(f, "generated model `{}` takes {} parameter values, found {}", self.module, self.expected, self.found)
+            }
+        }
+
+        impl std::error::Error for ParameterCountError {}
+
+        /// One emitted module.
+        #[derive(Clone, Copy, Debug)]
+        pub struct GeneratedModel {
+            /// The model's name (`name` of the model file).
+            pub name: &'static str,
+            /// The module: `<model>` or `<model>_fixed`.
+            pub module: &'static str,
+            pub mode: Mode,
+            /// Hex SHA-256 of the model file it was emitted from.
+            pub model_sha256: &'static str,
+            /// The model file, relative to the repository root.
+            pub model_file: &'static str,
+            /// The generalized coordinates, in order.
+            pub coordinates: &'static [&'static str],
+            /// The runtime parameters in IR order (empty in fixed mode).
+            pub parameter_names: &'static [&'static str],
+            /// Their defaults, the model file's values (empty in fixed mode).
+            pub parameter_defaults: &'static [f64],
+            /// Parametric: from parameter values in the order of `parameter_names`. Fixed: ignores them.
+            pub construct: fn(&[f64]) -> Result<Box<dyn Dynamics + Send>, ParameterCountError>,
+        }
+
+        /// Every emitted module, sorted by module name.
+        pub static MODELS: &[GeneratedModel] = &[#(#entries),*];
+
+        /// The emitted module of a model file (by the SHA-256 of its bytes) in the given mode.
+        pub fn find(model_sha256: &str, mode: Mode) -> Option<&'static GeneratedModel> {
+            MODELS.iter().find(|m| m.mode == mode && m.model_sha256.eq_ignore_ascii_case(model_sha256))
+        }
+
+        #(#constructor_fns)*
+    };
+    let file: syn::File = syn::parse2(tokens).map_err(|e| EmitError {
+        module: "lib".into(),
+        message: format!("emitted tokens do not parse: {e}"),
+    })?;
+    Ok("// @generated by `eomgen generate`. Do not edit.\n".to_string() + &prettyplease::unparse(&file))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ir::tests::tiny_ir_text;
+    use std::path::Path;
+    use syn::visit::Visit;
+
+    fn tiny() -> IrFile {
+        IrFile::parse(&tiny_ir_text(), Path::new("tiny.json")).unwrap()
+    }
+
+    /// Counts arithmetic in function bodies the way [`Plan::op_count`] claims to: each binary
+    /// `+ - * /`, each unary `-` on a non-literal, each math method call, `sin_cos` twice.
+    #[derive(Default)]
+    struct Counter {
+        ops: usize,
+        sin_cos: usize,
+    }
+
+    impl<'ast> Visit<'ast> for Counter {
+        fn visit_expr_binary(&mut self, e: &'ast syn::ExprBinary) {
+            if matches!(e.op, syn::BinOp::Add(_) | syn::BinOp::Sub(_) | syn::BinOp::Mul(_) | syn::BinOp::Div(_)) {
+                self.ops += 1;
+            }
+            syn::visit::visit_expr_binary(self, e);
+        }
+        fn visit_expr_unary(&mut self, e: &'ast syn::ExprUnary) {
+            if matches!(e.op, syn::UnOp::Neg(_)) && !matches!(*e.expr, syn::Expr::Lit(_)) {
+                self.ops += 1;
+            }
+            syn::visit::visit_expr_unary(self, e);
+        }
+        fn visit_expr_method_call(&mut self, e: &'ast syn::ExprMethodCall) {
+            let m = e.method.to_string();
+            if m == "sin_cos" {
+                self.ops += 2;
+                self.sin_cos += 1;
+            } else if ["sin", "cos", "tan", "sqrt", "abs", "powf"].contains(&m.as_str()) {
+                self.ops += 1;
+            }
+            syn::visit::visit_expr_method_call(self, e);
+        }
+    }
+
+    fn function<'a>(file: &'a syn::File, name: &str) -> &'a syn::ItemFn {
+        file.items
+            .iter()
+            .find_map(|i| match i {
+                syn::Item::Fn(f) if f.sig.ident == name => Some(f),
+                _ => None,
+            })
+            .unwrap_or_else(|| panic!("no fn {name}"))
+    }
+
+    fn text(e: &syn::Expr) -> String {
+        quote!(#e).to_string()
+    }
+
+    /// The right-hand side of `*<target> = [...]` in `f`, as the strings of its elements.
+    fn assigned_array(f: &syn::ItemFn, target: &str) -> Vec<String> {
+        for s in &f.block.stmts {
+            if let syn::Stmt::Expr(syn::Expr::Assign(a), _) = s {
+                if text(&a.left).replace(' ', "") == format!("*{target}") {
+                    if let syn::Expr::Array(arr) = &*a.right {
+                        return arr
+                            .elems
+                            .iter()
+                            .flat_map(|e| match e {
+                                syn::Expr::Array(row) => row.elems.iter().map(text).collect::<Vec<_>>(),
+                                other => vec![text(other)],
+                            })
+                            .collect();
+                    }
+                }
+            }
+        }
+        panic!("no assignment to *{target}");
+    }
+
+    #[test]
+    fn emitted_tiny_module_parses_and_is_optimized() {
+        let ir = tiny();
+        let m = emit_module(&ir).unwrap();
+        assert!(m.source.starts_with("// @generated by `eomgen generate models/tiny.toml`. Do not edit.\n"));
+        let file: syn::File = syn::parse_str(&m.source).unwrap();
+
+        // Op counts: the syntax tree holds exactly what the plan says, and no more than CasADi.
+        let mut total = 0;
+        for (name, count) in [("mass_matrix_and_bias", &m.counts[0]), ("energies", &m.counts[1])] {
+            let mut c = Counter::default();
+            c.visit_item_fn(function(&file, name));
+            assert_eq!(c.ops, count.emitted, "{name}: {}", m.source);
+            assert!(count.emitted <= count.casadi);
+            total += c.sin_cos;
+        }
+        // sin b and cos b fused once; the duplicate cos (op 21) merged, the dead tan (op 17) gone.
+        assert_eq!(total, 1, "{}", m.source);
+        assert_eq!(m.counts[0].fused_sin_cos, 1);
+        assert!(!m.source.contains("tan"), "{}", m.source);
+        // The IR of mass_matrix_and_bias holds 17 arithmetic ops (3-8, 10, 11, 13-17, 19, 21-23);
+        // the tan (17) is dead and the second cos (21) merges with the first: 15 remain, the
+        // sin/cos pair of ops 3-4 fused into one sin_cos counted 2.
+        assert_eq!(m.counts[0].ir, 17);
+        assert_eq!(m.counts[0].emitted, 15, "{}", m.source);
+
+        let mb = function(&file, "mass_matrix_and_bias");
+        let j = assigned_array(mb, "mass_matrix");
+        assert_eq!(j.len(), 9);
+        // The symmetric pair (0,1)/(1,0) is one temporary, defined once.
+        assert_eq!(j[1], j[3]);
+        assert!(j[1].starts_with('w'), "{j:?}");
+        let mb_text = quote!(#mb).to_string();
+        let defs = mb_text.matches(&format!("let {} =", j[1])).count();
+        assert_eq!(defs, 1, "{}", m.source);
+        // Structural zeros are literals.
+        for k in [2, 5, 6, 7] {
+            assert_eq!(j[k], "0.0", "entry {k}: {j:?}");
+        }
+        let f = assigned_array(mb, "bias");
+        assert_eq!(f.len(), 3);
+        // Each input element read once: q[1] (b) appears twice in the IR, once here.
+        assert_eq!(m.source.matches("let [_, q1, _] = *q;").count(), 1, "{}", m.source);
+        // The 0.5 constant is inline.
+        assert!(m.source.contains("0.5 * m"), "{}", m.source);
+    }
+
+    #[test]
+    fn literals_are_exact() {
+        for x in [0.1, -1e-7, 1.3e-5, 123456789.0, 2.0f64.sqrt(), -0.0, 5e-324, 1e300] {
+            let t = literal(x).to_string().replace(' ', "");
+            let back: f64 = t.parse().unwrap();
+            assert_eq!(back.to_bits(), x.to_bits(), "{t}");
+        }
+    }
+
+    #[test]
+    fn disagreement_with_casadi_refuses_to_emit() {
+        let mut ir = tiny();
+        ir.functions[0].reference[0].outputs[0][1] *= 1.0 + 1e-10;
+        let e = emit_module(&ir).unwrap_err();
+        assert!(e.message.contains("disagrees with CasADi"), "{e}");
+    }
+
+    #[test]
+    fn registry_lists_modules() {
+        let ir = tiny();
+        let mut fixed = tiny();
+        fixed.module = "tiny_fixed".into();
+        fixed.mode = Mode::Fixed;
+        fixed.parameters.clear();
+        let lib = emit_registry(&[&fixed, &ir]).unwrap();
+        syn::parse_str::<syn::File>(&lib).unwrap();
+        let tiny_at = lib.find("pub mod tiny;").unwrap();
+        assert!(tiny_at < lib.find("pub mod tiny_fixed;").unwrap());
+        assert!(lib.contains("construct: construct_tiny_fixed"), "{lib}");
+        assert!(lib.contains("tiny::Params::from_values(values)"), "{lib}");
+    }
+
+    #[test]
+    fn struct_names() {
+        assert_eq!(struct_name("gimbal"), "Gimbal");
+        assert_eq!(struct_name("gimbal_fixed"), "GimbalFixed");
+        assert_eq!(struct_name("params"), "ParamsModel");
+    }
+}
