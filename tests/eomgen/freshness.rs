@@ -28,9 +28,8 @@ fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     out
 }
 
-#[test]
-fn generated_files_are_fresh() {
-    let root = root();
+/// The deriver's Python; panics (the test fails) when there is none.
+fn python(root: &Path) -> PathBuf {
     let python = std::env::var_os("EOMGEN_PYTHON")
         .map(PathBuf::from)
         .unwrap_or_else(|| root.join(".venv/bin/python"));
@@ -39,6 +38,13 @@ fn generated_files_are_fresh() {
         "no Python for the deriver at {} (EOMGEN_PYTHON or <repo>/.venv/bin/python): run scripts/setup-python",
         python.display()
     );
+    python
+}
+
+#[test]
+fn generated_files_are_fresh() {
+    let root = root();
+    let python = python(&root);
     let out = tempfile::tempdir().unwrap();
     let run = Command::new(env!("CARGO_BIN_EXE_eomgen"))
         .current_dir(&root)
@@ -71,4 +77,32 @@ fn generated_files_are_fresh() {
         }
     }
     assert!(stale.is_empty(), "generated/ is stale ({}); regenerate with `{REGENERATE}`", stale.join("; "));
+}
+
+/// A bad model file: the deriver's message, exit status 2, nothing written.
+#[test]
+fn bad_model_writes_nothing() {
+    let root = root();
+    let python = python(&root);
+    let dir = tempfile::tempdir().unwrap();
+    let text = fs::read_to_string(root.join("models/gimbal.toml")).unwrap();
+    let bad = text.replacen("\nm1 = 1.2\n", "\nm1 = -1.2\n", 1);
+    assert_ne!(bad, text, "models/gimbal.toml no longer has `m1 = 1.2`");
+    let model = dir.path().join("bad.toml");
+    fs::write(&model, bad).unwrap();
+    let out = dir.path().join("out");
+    let run = Command::new(env!("CARGO_BIN_EXE_eomgen"))
+        .current_dir(&root)
+        .env("EOMGEN_PYTHON", &python)
+        .arg("generate")
+        .arg(&model)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("bad.toml") && stderr.contains("-1.2"), "{stderr}");
+    let written: Vec<_> = fs::read_dir(&out).map(|d| d.map(|e| e.unwrap().path()).collect()).unwrap_or_default();
+    assert!(written.is_empty(), "written: {written:?}");
 }

@@ -110,16 +110,14 @@ pub struct IrDynamics {
 impl IrDynamics {
     /// The IR with its parameters at their defaults.
     pub fn new(ir: &IrFile) -> IrDynamics {
-        let mut d = IrDynamics {
+        IrDynamics {
             dof: ir.dof(),
             mass_matrix_and_bias: IrFunction::new(ir.mass_matrix_and_bias()),
             energies: IrFunction::new(ir.energies()),
-            params: Vec::new(),
+            params: ir.parameter_values(),
             j: vec![0.0; ir.dof() * ir.dof()],
             f: vec![0.0; ir.dof()],
-        };
-        d.params = ir.parameter_values();
-        d
+        }
     }
 
     /// The IR with the given parameter values (IR order); `None` if their number is wrong.
@@ -148,6 +146,8 @@ impl Dynamics for IrDynamics {
         self.dof
     }
 
+    /// `mass_matrix` / `bias` are resized if they do not have the model's size (allocating
+    /// only then); `q`, `qd` must have length [`Dynamics::dof`] (panics otherwise).
     fn mass_matrix_and_bias(
         &mut self,
         q: &[f64],
@@ -160,6 +160,12 @@ impl Dynamics for IrDynamics {
         self.mass_matrix_and_bias
             .eval(&[q, qd, &b, &self.params], &mut [&mut self.j, &mut self.f]);
         let n = self.dof;
+        if mass_matrix.shape() != (n, n) {
+            mass_matrix.resize_mut(n, n, 0.0);
+        }
+        if bias.len() != n {
+            bias.resize_vertically_mut(n, 0.0);
+        }
         for i in 0..n {
             for k in 0..n {
                 mass_matrix[(i, k)] = self.j[i * n + k];
