@@ -6,3 +6,7 @@ mod newton_euler;
 mod identities;
 /// Scenario files refused with file, field, value and reason.
 mod scenario_errors;
+/// Regenerating from `models/` reproduces `generated/` byte for byte.
+mod freshness;
+/// Compiled gimbal modules vs the IR interpreter vs CasADi's reference evaluations.
+mod generated_vs_reference;
