@@ -7,6 +7,10 @@ use std::fmt;
 use eomgen_runtime::Dynamics;
 pub mod gimbal;
 pub mod gimbal_fixed;
+pub mod pendulum_t1;
+pub mod pendulum_t1_fixed;
+pub mod pendulum_t3;
+pub mod pendulum_t3_fixed;
 /// Generation mode of a module.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -121,6 +125,78 @@ pub static MODELS: &[GeneratedModel] = &[
         parameter_defaults: &[],
         construct: construct_gimbal_fixed,
     },
+    GeneratedModel {
+        name: "pendulum_t1",
+        module: "pendulum_t1",
+        mode: Mode::Parametric,
+        model_sha256: pendulum_t1::MODEL_SHA256,
+        model_file: pendulum_t1::MODEL_FILE,
+        coordinates: &pendulum_t1::COORDINATES,
+        parameter_names: &pendulum_t1::PARAMETER_NAMES,
+        parameter_defaults: &[
+            9.81,
+            0.016875,
+            2.28515625e-5,
+            2.197828125e-5,
+            8.8453125e-7,
+            -0.0625,
+            -0.125,
+            0.016875,
+            2.28515625e-5,
+            2.197828125e-5,
+            8.8453125e-7,
+            -0.0625,
+            -0.125,
+        ],
+        construct: construct_pendulum_t1,
+    },
+    GeneratedModel {
+        name: "pendulum_t1",
+        module: "pendulum_t1_fixed",
+        mode: Mode::Fixed,
+        model_sha256: pendulum_t1_fixed::MODEL_SHA256,
+        model_file: pendulum_t1_fixed::MODEL_FILE,
+        coordinates: &pendulum_t1_fixed::COORDINATES,
+        parameter_names: &pendulum_t1_fixed::PARAMETER_NAMES,
+        parameter_defaults: &[],
+        construct: construct_pendulum_t1_fixed,
+    },
+    GeneratedModel {
+        name: "pendulum_t3",
+        module: "pendulum_t3",
+        mode: Mode::Parametric,
+        model_sha256: pendulum_t3::MODEL_SHA256,
+        model_file: pendulum_t3::MODEL_FILE,
+        coordinates: &pendulum_t3::COORDINATES,
+        parameter_names: &pendulum_t3::PARAMETER_NAMES,
+        parameter_defaults: &[
+            9.81,
+            0.016875,
+            2.28515625e-5,
+            2.197828125e-5,
+            8.8453125e-7,
+            -0.0625,
+            -0.125,
+            0.016875,
+            2.28515625e-5,
+            2.197828125e-5,
+            8.8453125e-7,
+            -0.0625,
+            -0.125,
+        ],
+        construct: construct_pendulum_t3,
+    },
+    GeneratedModel {
+        name: "pendulum_t3",
+        module: "pendulum_t3_fixed",
+        mode: Mode::Fixed,
+        model_sha256: pendulum_t3_fixed::MODEL_SHA256,
+        model_file: pendulum_t3_fixed::MODEL_FILE,
+        coordinates: &pendulum_t3_fixed::COORDINATES,
+        parameter_names: &pendulum_t3_fixed::PARAMETER_NAMES,
+        parameter_defaults: &[],
+        construct: construct_pendulum_t3_fixed,
+    },
 ];
 /// The emitted module of a model file (by the SHA-256 of its bytes) in the given mode.
 pub fn find(model_sha256: &str, mode: Mode) -> Option<&'static GeneratedModel> {
@@ -148,4 +224,46 @@ fn construct_gimbal_fixed(
     _values: &[f64],
 ) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
     Ok(Box::new(gimbal_fixed::GimbalFixed))
+}
+fn construct_pendulum_t1(
+    values: &[f64],
+) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
+    let values: &[f64; pendulum_t1::PARAMETER_COUNT] = values
+        .try_into()
+        .map_err(|_| ParameterCountError {
+            module: "pendulum_t1",
+            expected: pendulum_t1::PARAMETER_COUNT,
+            found: values.len(),
+        })?;
+    Ok(
+        Box::new(pendulum_t1::PendulumT1 {
+            params: pendulum_t1::Params::from_values(values),
+        }),
+    )
+}
+fn construct_pendulum_t1_fixed(
+    _values: &[f64],
+) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
+    Ok(Box::new(pendulum_t1_fixed::PendulumT1Fixed))
+}
+fn construct_pendulum_t3(
+    values: &[f64],
+) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
+    let values: &[f64; pendulum_t3::PARAMETER_COUNT] = values
+        .try_into()
+        .map_err(|_| ParameterCountError {
+            module: "pendulum_t3",
+            expected: pendulum_t3::PARAMETER_COUNT,
+            found: values.len(),
+        })?;
+    Ok(
+        Box::new(pendulum_t3::PendulumT3 {
+            params: pendulum_t3::Params::from_values(values),
+        }),
+    )
+}
+fn construct_pendulum_t3_fixed(
+    _values: &[f64],
+) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
+    Ok(Box::new(pendulum_t3_fixed::PendulumT3Fixed))
 }

@@ -290,14 +290,43 @@ pub fn compare_backends(
     cases: usize,
     seed: u64,
 ) -> Result<Comparison, String> {
+    compare(model, names, candidate, reference, cases, seed, true)
+}
+
+/// As [`compare_backends`], with the parameters at the model's defaults in every case (random
+/// states and base motion only): the comparison for fixed-mode backends.
+pub fn compare_backends_at_defaults(
+    model: &Model,
+    names: (&str, &str),
+    candidate: &mut BackendFactory<'_>,
+    reference: &mut BackendFactory<'_>,
+    cases: usize,
+    seed: u64,
+) -> Result<Comparison, String> {
+    compare(model, names, candidate, reference, cases, seed, false)
+}
+
+fn compare(
+    model: &Model,
+    names: (&str, &str),
+    candidate: &mut BackendFactory<'_>,
+    reference: &mut BackendFactory<'_>,
+    cases: usize,
+    seed: u64,
+    random_parameters: bool,
+) -> Result<Comparison, String> {
     let n = model.dof();
+    let defaults = model.default_values();
     let mut rng = rng(seed);
     let mut stats: [ErrorStats; 4] = Default::default();
     let (mut ja, mut jb) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
     let (mut fa, mut fb) = (DVector::zeros(n), DVector::zeros(n));
     let mut poses = vec![BodyPose::default(); n];
     for index in 0..cases {
-        let case = random_case(model, &mut rng);
+        let mut case = random_case(model, &mut rng);
+        if !random_parameters {
+            case.parameters.clone_from(&defaults);
+        }
         let mut a = candidate(&case.parameters).map_err(|e| format!("{}: {e}", names.0))?;
         let mut b = reference(&case.parameters).map_err(|e| format!("{}: {e}", names.1))?;
         if a.dof() != n || b.dof() != n {

@@ -1,6 +1,9 @@
 //! The backends that evaluate a model's `J`, `f`, `K`, `U`: the one place where they are wired
 //! (used by `eomgen check` and `eomgen eval`).
 
+use eomgen_codegen::interp::IrDynamics;
+use eomgen_codegen::ir::IrFile;
+use eomgen_generated::Mode;
 use eomgen_runtime::verify::BackendFactory;
 use eomgen_runtime::{Dynamics, Model, NewtonEuler};
 
@@ -46,14 +49,56 @@ pub fn factory<'m>(model: &'m Model, kind: BackendKind, fixed: bool) -> Result<B
                 Ok(Box::new(NewtonEuler::new(mechanism)) as Box<dyn Dynamics>)
             }))
         }
-        // Wire here: look up `eomgen_generated::MODELS` by `model.name` and `model.sha256` (and the
-        // fixed/parametric variant), map `values` to the generated `Params` by
-        // `model.mechanism_parameters()`.
-        BackendKind::Generated => Err(format!(
-            "not available for this model: no generated code registered for model {:?} (sha256 {})",
-            model.name, model.sha256
-        )),
-        // Wire here: load `generated/ir/<model>.json`, check its sha256 against the model file.
-        BackendKind::Ir => Err(format!("not available for this model: the IR interpreter is not wired yet (model {:?})", model.name)),
+        BackendKind::Generated => {
+            let mode = if fixed { Mode::Fixed } else { Mode::Parametric };
+            let generated = eomgen_generated::find(&model.sha256, mode).ok_or_else(|| {
+                format!(
+                    "not available for this model: no {} generated code for model {:?} with this file's sha256 {} \
+                     (run `cargo run --release -- generate {}`)",
+                    if fixed { "fixed" } else { "parametric" },
+                    model.name,
+                    model.sha256,
+                    model.source.display()
+                )
+            })?;
+            let used = model.mechanism_parameters();
+            let defaults = model.default_values();
+            Ok(Box::new(move |values: &[f64]| {
+                if fixed && values != defaults.as_slice() {
+                    return Err("fixed mode evaluates the model's default parameters only".to_string());
+                }
+                let params: Vec<f64> = used.iter().map(|&i| values[i]).collect();
+                let dynamics = (generated.construct)(&params).map_err(|e| e.to_string())?;
+                Ok(dynamics as Box<dyn Dynamics>)
+            }))
+        }
+        BackendKind::Ir => {
+            let module = if fixed { format!("{}_fixed", model.name) } else { model.name.clone() };
+            let path = super::generate::repo_root().join("generated").join("ir").join(format!("{module}.json"));
+            if !path.exists() {
+                return Err(format!("not available for this model: no IR file {}", path.display()));
+            }
+            let ir = IrFile::load(&path).map_err(|e| e.to_string())?;
+            if ir.model_sha256 != model.sha256 {
+                return Err(format!(
+                    "not available for this model: {} was derived from another version of {} (sha256 {} vs {})",
+                    path.display(),
+                    model.source.display(),
+                    ir.model_sha256,
+                    model.sha256
+                ));
+            }
+            let used = model.mechanism_parameters();
+            let defaults = model.default_values();
+            Ok(Box::new(move |values: &[f64]| {
+                if fixed && values != defaults.as_slice() {
+                    return Err("fixed mode evaluates the model's default parameters only".to_string());
+                }
+                let params: Vec<f64> = if fixed { Vec::new() } else { used.iter().map(|&i| values[i]).collect() };
+                IrDynamics::with_parameters(&ir, &params)
+                    .map(|d| Box::new(d) as Box<dyn Dynamics>)
+                    .ok_or_else(|| format!("the IR {} expects another number of parameters", path.display()))
+            }))
+        }
     }
 }

@@ -50,6 +50,16 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             ),
         }
     }
+    // fixed-mode code is compared at the model's default parameters (random states and base motion)
+    for kind in [BackendKind::Generated, BackendKind::Ir] {
+        if let Ok(mut candidate) = backend::factory(&model, kind, true) {
+            let name = format!("{} (fixed, default parameters)", kind.name());
+            comparisons.push(
+                verify::compare_backends_at_defaults(&model, (&name, reference.name()), &mut *candidate, &mut *reference_factory, args.cases, args.seed)
+                    .map_err(CliError::Failed)?,
+            );
+        }
+    }
     if comparisons.is_empty() {
         println!("only {} is available: comparing it with a second instance of itself (a smoke test of the check)", reference.name());
         let mut second = backend::factory(&model, reference, false).map_err(CliError::Failed)?;

@@ -10,3 +10,7 @@ mod scenario_errors;
 mod freshness;
 /// Compiled gimbal modules vs the IR interpreter vs CasADi's reference evaluations.
 mod generated_vs_reference;
+/// Generated code of every model in models/ against Newton-Euler, 1000 random cases.
+mod generated_vs_newton_euler;
+/// Energy drift of every integrator on the conservative generated gimbal.
+mod gimbal_energy_drift;

@@ -198,8 +198,9 @@ fn eval_and_check_exit_codes() {
     use std::io::Write;
     use std::process::{Command, Stdio};
     let eval = |input: &str, extra: &[&str]| {
+        let model = if extra.contains(&"ir") { "tests/models/double_pendulum.toml" } else { "models/gimbal.toml" };
         let mut child = Command::new(env!("CARGO_BIN_EXE_eomgen"))
-            .args(["eval", &model_path("models/gimbal.toml")])
+            .args(["eval", &model_path(model)])
             .args(extra)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
@@ -216,7 +217,8 @@ fn eval_and_check_exit_codes() {
         (r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "params": {"nope": 1}}"#.to_string(), &[][..], "field params.nope = 1"),
         (r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "base": {"delta_dot": "x"}}"#.to_string(), &[][..], "field base.delta_dot = \"x\""),
         (r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "params": {"m1": 2}}"#.to_string(), &["--fixed"][..], "--fixed"),
-        (ok.to_string(), &["--backend", "ir"][..], "not available for this model"),
+        // a model that has not been generated: no IR for it
+        (r#"{"q": [0, 0], "qd": [0, 0]}"#.to_string(), &["--backend", "ir"][..], "not available for this model"),
     ] {
         let (code, stderr) = eval(&input, extra);
         assert_eq!(code, Some(2), "{input}: {stderr}");
@@ -224,6 +226,13 @@ fn eval_and_check_exit_codes() {
     }
     let check = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_eomgen")).arg("check").args(args).output().unwrap();
     let out = check(&[&model_path("models/gimbal.toml"), "--cases", "20"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    for pair in ["generated vs newton-euler", "ir vs newton-euler", "generated (fixed, default parameters) vs newton-euler"] {
+        assert!(stdout.contains(pair), "{pair:?} missing in {stdout}");
+    }
+    // a model without generated code: Newton-Euler against a second instance of itself
+    let out = check(&[&model_path("tests/models/double_pendulum.toml"), "--cases", "20"]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{stdout}");
     assert!(stdout.contains("newton-euler vs newton-euler (second instance)") && stdout.contains("generated: not available"), "{stdout}");

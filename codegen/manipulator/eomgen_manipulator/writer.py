@@ -101,6 +101,8 @@ def write_model(design: Design, command: str) -> str:
     add("")
     add(f'name = "{design.name}"')
     add(f'description = "{design.description}"')
+    add("# a chain of many joints: let the deriver keep the cheaper route (Newton-Euler on long chains)")
+    add('strategy = "auto"')
     add("")
     add("[parameters]")
     add("# per member i, all its segments alike: m{i} segment mass, kg; I{i}_* inertia about the segment's")
