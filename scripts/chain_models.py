@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Writes the serial-chain models of the performance benches (issue 7): benches/models/chain_<n>.toml.
+"""Writes the serial-chain models of the performance benches (issue 7): models/chain_<n>.toml.
 
-    python3 scripts/chain_models.py [--out benches/models] [--seed 2024] [N ...]   (default N: 4 8 16 24)
+    python3 scripts/chain_models.py [--out models] [--seed 2024] [N ...]   (default N: 4 8 16 24)
 
 Chain of n links on the moving base, link k a child of link k-1, revolute joints q1..qn about
 z, y, z, y, ... (alternating, so the chain is fully spatial). Each link is a solid box of random
@@ -62,6 +62,8 @@ def chain_model(n: int, seed: int) -> str:
         "",
         f'name = "chain_{n}"',
         f'description = "Serial chain of {n} revolute links, axes z, y, z, ... (bench model)"',
+        "# the deriver keeps the cheaper of its two routes (Newton-Euler on long chains)",
+        'strategy = "auto"',
         "",
         "[parameters]",
         "g = 9.81",
@@ -103,7 +105,7 @@ def write_atomic(path: Path, text: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("sizes", nargs="*", type=int, default=list(DEFAULT_SIZES), help="chain lengths n")
-    parser.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "benches" / "models"))
+    parser.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "models"))
     parser.add_argument("--seed", type=int, default=2024)
     args = parser.parse_args(argv)
     out = Path(args.out)

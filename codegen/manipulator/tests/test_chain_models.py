@@ -18,13 +18,13 @@ def test_committed_chains_are_fresh(tmp_path):
     assert proc.returncode == 0, proc.stderr
     for n in SIZES:
         fresh = (tmp_path / f"chain_{n}.toml").read_text()
-        assert fresh == (REPO_ROOT / f"benches/models/chain_{n}.toml").read_text(), (
-            f"benches/models/chain_{n}.toml is stale; regenerate with: python3 scripts/chain_models.py")
+        assert fresh == (REPO_ROOT / f"models/chain_{n}.toml").read_text(), (
+            f"models/chain_{n}.toml is stale; regenerate with: python3 scripts/chain_models.py")
 
 
 @pytest.mark.parametrize("n", SIZES)
 def test_chain_structure_and_inertia(n):
-    model = tomllib.loads((REPO_ROOT / f"benches/models/chain_{n}.toml").read_text())
+    model = tomllib.loads((REPO_ROOT / f"models/chain_{n}.toml").read_text())
     p = model["parameters"]
     bodies = model["bodies"]
     assert model["name"] == f"chain_{n}" and len(bodies) == n
