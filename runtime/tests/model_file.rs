@@ -5,11 +5,22 @@ use eomgen_runtime::Model;
 
 const GIMBAL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/gimbal.toml");
 
+/// The gimbal's parameters that some field names (quoted after `[base]`), read off the text
+/// independently of the parser: the 44 of DESIGN.md for the shipped file, fewer when a field is
+/// made a literal.
+fn referenced_parameters(m: &Model) -> Vec<String> {
+    let text = std::fs::read_to_string(GIMBAL).unwrap();
+    let body = &text[text.find("[base]").unwrap()..];
+    m.parameters.iter().map(|p| p.name.clone()).filter(|n| body.contains(&format!("\"{n}\""))).collect()
+}
+
 #[test]
-fn gimbal_loads_with_44_mechanism_parameters() {
+fn gimbal_loads_with_the_parameters_its_fields_use() {
     let m = Model::from_file(GIMBAL).unwrap();
     assert_eq!(m.coordinates(), ["alpha", "alpha_m", "beta", "beta_m"]);
-    assert_eq!(m.mechanism_parameters().len(), 44);
+    assert_eq!(m.parameters.len(), 44, "DESIGN.md's 44 parameter names");
+    let used: Vec<String> = m.mechanism_parameters().iter().map(|&i| m.parameters[i].name.clone()).collect();
+    assert_eq!(used, referenced_parameters(&m));
     let d = m.drivetrain(&m.default_values()).unwrap();
     assert_eq!((d.motors.len(), d.gears.len(), d.friction.len()), (2, 2, 4));
     assert_eq!(m.sha256.len(), 64);

@@ -49,3 +49,23 @@ def call(fn, q, qd, base, params):
 
 def model_from_text(text: str, name: str = "test.toml"):
     return load_model_text(text, name)
+
+
+# The gimbal's parameter names as DESIGN.md fixes them (44 with every body field a parameter).
+GIMBAL_PARAMETER_NAMES = (
+    ["m1", "m2", "mR1", "mR2"]
+    + [f"{b}_{e}" for b in ("I1", "I2", "IR1", "IR2") for e in ("xx", "yy", "zz", "xy", "xz", "yz")]
+    + [f"d_{p}_{c}" for p in "bcdef" for c in "xyz"]
+    + ["g"]
+)
+
+
+def referenced_gimbal_parameters() -> list[str]:
+    """The gimbal file's parameters that some field names (quoted outside `[parameters]`), in file
+    order: read off the text, independently of the parser. 44 for the shipped file; fewer when a
+    field is made a literal (e.g. a product of inertia set to 0)."""
+    import tomllib
+
+    text = GIMBAL.read_text()
+    body = text[text.index("[base]"):]
+    return [n for n in tomllib.loads(text)["parameters"] if f'"{n}"' in body]

@@ -66,7 +66,7 @@ def test_gimbal_energies_on_a_moving_base(gimbal_model, gimbal_parametric):
     rng = np.random.default_rng(5)
     used = gimbal_model.mechanism_parameters()
     for _ in range(5):
-        p = defaults(gimbal_parametric) * (1 + 0.2 * rng.uniform(-1, 1, 44))
+        p = defaults(gimbal_parametric) * (1 + 0.2 * rng.uniform(-1, 1, len(gimbal_parametric.parameters)))
         values = gimbal_model.default_values()
         for k, i in enumerate(used):
             values[i] = p[k]

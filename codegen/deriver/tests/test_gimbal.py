@@ -3,7 +3,7 @@
 import casadi as ca
 import numpy as np
 import pytest
-from conftest import call, defaults
+from conftest import GIMBAL_PARAMETER_NAMES, call, defaults, referenced_gimbal_parameters
 
 from eomgen_deriver.ir import casadi_op_count
 from eomgen_deriver.kinematics import base_angular_velocity
@@ -17,18 +17,18 @@ def random_state(rng, n=4):
     return q, qd, base
 
 
-def test_44_parameters_in_file_order(gimbal_parametric, gimbal_model):
+def test_parameters_are_the_referenced_ones_in_file_order(gimbal_parametric):
     names = [n for n, _ in gimbal_parametric.parameters]
-    assert len(names) == 44
-    assert names == [p.name for p in gimbal_model.parameters]
-    assert gimbal_parametric.functions[0].sparsity_in(3).numel() == 44
+    assert names == referenced_gimbal_parameters()
+    assert set(names) <= set(GIMBAL_PARAMETER_NAMES)
+    assert gimbal_parametric.functions[0].sparsity_in(3).numel() == len(names)
 
 
 def test_mass_matrix_symmetric_positive_definite(gimbal_parametric):
     rng = np.random.default_rng(1)
     for _ in range(20):
         q, qd, base = random_state(rng)
-        p = defaults(gimbal_parametric) * (1 + 0.2 * rng.uniform(-1, 1, 44))
+        p = defaults(gimbal_parametric) * (1 + 0.2 * rng.uniform(-1, 1, len(gimbal_parametric.parameters)))
         J, _ = call(gimbal_parametric.functions[0], q, qd, base, p)
         np.testing.assert_array_equal(J, J.T)
         assert np.linalg.eigvalsh(J).min() > 0
@@ -100,7 +100,7 @@ def test_bias_against_finite_differences_of_the_lagrangian(gimbal_parametric):
     # q(t) = q + q̇ t, a(t) = a + ȧ t + ½ ä t², ȧ(t) = ȧ + ä t, v_a(t) = v_a + a_a t, by a
     # fourth-order central difference in t; ∂L/∂q by central differences.
     rng = np.random.default_rng(4)
-    p = defaults(gimbal_parametric) * (1 + 0.2 * rng.uniform(-1, 1, 44))
+    p = defaults(gimbal_parametric) * (1 + 0.2 * rng.uniform(-1, 1, len(gimbal_parametric.parameters)))
     L = lagrangian(gimbal_parametric, p)
     for _ in range(3):
         q, qd, base = random_state(rng)

@@ -10,7 +10,7 @@ import sys
 import casadi as ca
 import numpy as np
 import pytest
-from conftest import DERIVER, GIMBAL, ROOT, regenerate_command
+from conftest import DERIVER, GIMBAL, ROOT, referenced_gimbal_parameters, regenerate_command
 
 from eomgen_deriver.ir import IrError, function_ir, ir_text, module_ir
 
@@ -65,7 +65,8 @@ def test_schema_header(gimbal_ir, gimbal_fixed_ir):
     assert (gimbal_ir["module"], gimbal_ir["mode"], gimbal_ir["strategy"]) == ("gimbal", "parametric", "lagrange")
     assert (gimbal_fixed_ir["module"], gimbal_fixed_ir["mode"]) == ("gimbal_fixed", "fixed")
     assert gimbal_ir["model_file"] == "models/gimbal.toml"
-    assert len(gimbal_ir["parameters"]) == 44 and gimbal_fixed_ir["parameters"] == []
+    assert [p["name"] for p in gimbal_ir["parameters"]] == referenced_gimbal_parameters()
+    assert gimbal_fixed_ir["parameters"] == []
     assert gimbal_ir["base_inputs"][:3] == ["delta", "psi", "gamma"] and len(gimbal_ir["base_inputs"]) == 15
     assert [f["name"] for f in gimbal_ir["functions"]] == ["mass_matrix_and_bias", "energies"]
     shapes = [i["shape"] for i in gimbal_fixed_ir["functions"][0]["inputs"]]

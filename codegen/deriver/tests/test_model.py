@@ -2,7 +2,7 @@
 (the cases of runtime/tests/model_file.rs, plus more of the rules)."""
 
 import pytest
-from conftest import GIMBAL, load_model, load_model_text
+from conftest import GIMBAL, GIMBAL_PARAMETER_NAMES, load_model, load_model_text, referenced_gimbal_parameters
 
 from eomgen_deriver.model import ModelError, rust_exp, rust_float
 
@@ -56,8 +56,9 @@ def test_bad_models_are_refused_with_field_value_and_reason(old, new, expected):
 
 def test_gimbal_loads_with_44_mechanism_parameters(gimbal_model):
     assert gimbal_model.coordinates == ["alpha", "alpha_m", "beta", "beta_m"]
-    assert len(gimbal_model.mechanism_parameters()) == 44
-    assert gimbal_model.unused_parameters() == []
+    used = [gimbal_model.parameters[i].name for i in gimbal_model.mechanism_parameters()]
+    assert used == referenced_gimbal_parameters()
+    assert [gimbal_model.parameters[i].name for i in range(len(gimbal_model.parameters))] == GIMBAL_PARAMETER_NAMES
     assert (len(gimbal_model.motors), len(gimbal_model.gears), len(gimbal_model.friction)) == (2, 2, 4)
     assert len(gimbal_model.sha256) == 64
 
