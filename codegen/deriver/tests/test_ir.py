@@ -112,7 +112,8 @@ def test_floats_shortest_round_trip_and_one_op_per_line(gimbal_ir):
     text = ir_text(gimbal_ir)
     assert json.loads(text) == json.loads(json.dumps(gimbal_ir))
     assert '      "ops": [\n        ["input", ' in text
-    assert '{"name": "I1_xy", "default": 0.0004}' in text
+    for p in gimbal_ir["parameters"]:
+        assert f'{{"name": "{p["name"]}", "default": {p["default"]!r}}}' in text
 
 
 def test_derivation_is_deterministic(tmp_path):

@@ -35,7 +35,7 @@ MORE_CASES = [
     ('joint = "beta"\nviscous', 'joint = "alpha"\nviscous', 'friction[1].joint = "alpha": at most one [[friction]] entry per joint'),
     ("resistance = 2.0 ", "resistance = 2.0\nbrushes = 2\n", 'motors[0].brushes = 2: unknown field'),
     ("d_b_z = 0.15", "d_b_z = 0.15\n1bad = 2.0", "parameters.1bad = 2.0: parameter names must match"),
-    ("I1_xy = 4.0e-4", "I1_xy = 4.0e-2", "bodies[0].inertia = { xx = 0.012 (parameter I1_xx), yy = 0.01 (parameter I1_yy), zz = 0.015 (parameter I1_zz), xy = 0.04 (parameter I1_xy)"),
+    ("I1_yy = 1.0e-2", "I1_yy = 1.0e-5", "bodies[0].inertia = { xx = 0.012 (parameter I1_xx), yy = 0.00001 (parameter I1_yy), zz = 0.015 (parameter I1_zz), xy = "),
 ]
 
 
