@@ -22,6 +22,8 @@ enum Command {
     Check(cmd::check::Args),
     /// Evaluate J, f, K, U for JSON lines on stdin (docs/eval.md).
     Eval(cmd::eval::Args),
+    /// Run a scenario: CSV, plot and JSON summary of the simulation (docs/scenario-format.md).
+    Simulate(cmd::simulate::Args),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +32,7 @@ fn main() -> ExitCode {
         Command::Generate(args) => cmd::generate::run(args),
         Command::Check(args) => cmd::check::run(args),
         Command::Eval(args) => cmd::eval::run(args),
+        Command::Simulate(args) => cmd::simulate::run(args),
     };
     match result {
         Ok(code) => code,

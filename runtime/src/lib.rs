@@ -13,6 +13,7 @@
 //! - [`profiles`]: signals of time (constant, step, ramp, sines, spline tables) with derivatives.
 //! - [`control`]: the `Controller` trait, PID, open loop, zero-order hold with delay.
 //! - [`scenario`]: scenario files (`docs/scenario-format.md`), parsed and validated.
+//! - [`simulation`]: the simulation loop (section 2.5): control samples, hold, integration, rows.
 
 pub mod control;
 pub mod drivetrain;
@@ -24,6 +25,7 @@ pub mod model;
 pub mod newton_euler;
 pub mod profiles;
 pub mod scenario;
+pub mod simulation;
 pub mod system;
 pub mod verify;
 

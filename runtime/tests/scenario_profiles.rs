@@ -2,7 +2,7 @@
 
 use std::f64::consts::PI;
 
-use eomgen_runtime::control::{AntiWindup, Controller, DelayedHold, Measurement, Pid, PidGains};
+use eomgen_runtime::control::{AntiWindup, Controller, Measurement, Pid, PidGains};
 use eomgen_runtime::profiles::{BaseMotionProfiles, CubicSpline, Profile, SineTerm};
 use eomgen_runtime::BaseMotionSource;
 
@@ -149,17 +149,6 @@ fn pid_derivative_uses_the_rate_and_its_filter_converges() {
         let u = c.update(0.0, 1.0);
         assert!((u - 0.5 * (1.0 - a.powi(k))).abs() < 1e-12, "k = {k}");
     }
-}
-
-#[test]
-fn delayed_hold_applies_the_output_of_delay_periods_before() {
-    let mut h = DelayedHold::new(2, 2, &[0.5, 0.5]);
-    assert_eq!(h.push(&[1.0, 10.0]), &[0.5, 0.5]);
-    assert_eq!(h.push(&[2.0, 20.0]), &[0.5, 0.5]);
-    assert_eq!(h.push(&[3.0, 30.0]), &[1.0, 10.0]);
-    assert_eq!(h.push(&[4.0, 40.0]), &[2.0, 20.0]);
-    let mut h0 = DelayedHold::new(1, 0, &[0.0]);
-    assert_eq!(h0.push(&[7.0]), &[7.0]);
 }
 
 #[test]

@@ -1,8 +1,9 @@
 //! The backends that evaluate a model's `J`, `f`, `K`, `U`: the one place where they are wired
-//! (used by `eomgen check` and `eomgen eval`).
+//! (used by `eomgen check`, `eomgen eval` and `eomgen simulate`).
 
 use eomgen_runtime::verify::BackendFactory;
-use eomgen_runtime::{Dynamics, Model, NewtonEuler};
+use eomgen_runtime::scenario::Backend;
+use eomgen_runtime::{Dynamics, Model, NewtonEuler, Scenario};
 
 /// A backend for `--backend`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -56,4 +57,50 @@ pub fn factory<'m>(model: &'m Model, kind: BackendKind, fixed: bool) -> Result<B
         // Wire here: load `generated/ir/<model>.json`, check its sha256 against the model file.
         BackendKind::Ir => Err(format!("not available for this model: the IR interpreter is not wired yet (model {:?})", model.name)),
     }
+}
+
+/// The mechanism a simulation runs on, and how it was chosen.
+pub struct SimulationBackend {
+    pub dynamics: Box<dyn Dynamics>,
+    /// `generated (fixed)`, `generated (parametric)` or `newton-euler`: for the summary.
+    pub name: String,
+    /// One line for stderr when `auto` fell back to Newton-Euler.
+    pub notice: Option<String>,
+}
+
+/// Chooses the backend of a simulation (`requested` is the scenario's `backend` or `--backend`):
+/// - `generated`: the generated code of the model (matched by name and sha256 of the model file);
+///   fixed mode when no mechanism parameter is overridden by the scenario (drivetrain-only
+///   parameters do not enter `J`, `f`), else parametric; unavailable → an error (exit 2);
+/// - `newton-euler`: the numeric Newton-Euler form, any model;
+/// - `auto`: `generated` when available, else Newton-Euler with a one-line notice.
+///
+/// Everything goes through [`factory`]: wiring `BackendKind::Generated` there wires this too.
+pub fn simulation_backend(scenario: &Scenario, requested: Backend) -> Result<SimulationBackend, String> {
+    let model = &scenario.model;
+    let values = model.default_values();
+    if requested != Backend::NewtonEuler {
+        // the file as written: the generated code was derived from it (its sha256 is the file's)
+        let original = Model::from_file(&scenario.model_path).map_err(|e| e.to_string())?;
+        let defaults = original.default_values();
+        let fixed = original.mechanism_parameters().iter().all(|&i| defaults[i] == values[i]);
+        let generated = factory(&original, BackendKind::Generated, fixed).and_then(|mut make| {
+            let args = if fixed { defaults.clone() } else { values.clone() };
+            make(&args)
+        });
+        match (generated, requested) {
+            (Ok(dynamics), _) => {
+                let name = if fixed { "generated (fixed)" } else { "generated (parametric)" };
+                return Ok(SimulationBackend { dynamics, name: name.into(), notice: None });
+            }
+            (Err(reason), Backend::Generated) => return Err(format!("backend generated: {reason}")),
+            (Err(reason), _) => {
+                let notice = format!("eomgen: notice: backend auto: generated code {reason}; using newton-euler (slower)");
+                let dynamics = factory(model, BackendKind::NewtonEuler, false)?(&values)?;
+                return Ok(SimulationBackend { dynamics, name: "newton-euler".into(), notice: Some(notice) });
+            }
+        }
+    }
+    let dynamics = factory(model, BackendKind::NewtonEuler, false)?(&values)?;
+    Ok(SimulationBackend { dynamics, name: "newton-euler".into(), notice: None })
 }

@@ -7,6 +7,7 @@ pub mod backend;
 pub mod check;
 pub mod eval;
 pub mod generate;
+pub mod simulate;
 
 /// A failed command: bad input (exit 2) or a failure while working (exit 1).
 #[derive(Debug)]

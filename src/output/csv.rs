@@ -79,7 +79,7 @@ impl CsvWriter {
 }
 
 /// `dir/run.csv` → `dir/run.partial.csv`.
-pub(crate) fn partial_path(path: &Path) -> PathBuf {
+pub fn partial_path(path: &Path) -> PathBuf {
     let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
     let name = match path.extension() {
         Some(ext) => format!("{stem}.partial.{}", ext.to_string_lossy()),

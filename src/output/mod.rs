@@ -10,7 +10,7 @@ mod progress;
 mod summary;
 
 pub use atomic::AtomicFile;
-pub use csv::{format_number, CsvWriter};
+pub use csv::{format_number, partial_path, CsvWriter};
 pub use plot::{plot_run, ModeBand, Panel, PlotData, Series};
 pub use progress::Progress;
 pub use summary::write_summary;

@@ -1,18 +1,16 @@
-//! Digital control: the [`Controller`] trait, the PID of a load axis, the open-loop voltages, and
-//! the zero-order hold with delay of section 2.5.
+//! Digital control: the [`Controller`] trait, the PID of a load axis, the open-loop voltages (the
+//! zero-order hold with delay of section 2.5 is `crate::drivetrain::ZeroOrderHold`).
 //!
 //! The simulation loop samples the state every control period `Δt` (an integer number of
-//! integration steps), calls [`Controller::sample`], and pushes the voltages into a
-//! [`DelayedHold`]; the voltages applied during `[t, t+Δt)` are those computed `delay` periods
-//! earlier (DESIGN.md, "Zero-order hold"). Voltage saturation at the motor (2.142)-(2.145) belongs to
+//! integration steps), calls [`Controller::sample`], and pushes the voltages into the
+//! [`crate::drivetrain::ZeroOrderHold`] (the one hold of the crate); the voltages applied during
+//! `[t, t+Δt)` are those computed `delay` periods earlier (DESIGN.md, "Zero-order hold"). Voltage saturation at the motor (2.142)-(2.145) belongs to
 //! the drivetrain; a controller may limit its own output before that.
 
-mod hold;
 mod open_loop;
 mod pid;
 mod scenario;
 
-pub use hold::DelayedHold;
 pub use open_loop::OpenLoop;
 pub use pid::{AntiWindup, Pid, PidGains};
 pub use scenario::{PidAxis, ScenarioController};

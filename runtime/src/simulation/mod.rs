@@ -1,0 +1,306 @@
+//! The simulation loop: a scenario's mechanism, drivetrain, controller and integrator run
+//! together, the digital control of the gimbal thesis, section 2.5 (i)-(v).
+//!
+//! At each control sample instant `t_k = k Δt`:
+//! 1. the controller samples the state `x(t_k)` and computes the motor voltages (i)-(ii);
+//! 2. the zero-order hold ([`crate::drivetrain::ZeroOrderHold`]) gives the voltages applied over
+//!    `[t_k, t_k + Δt)`: those computed `delay` periods earlier (default 1, the thesis), or the
+//!    scenario's initial voltages (0 by default) before any exists (iii);
+//! 3. the drivetrain saturates them to `±u_max` (2.142)-(2.145) and the integrator advances the
+//!    state over the period with the modes decided before every step (iv)-(v): fixed-step methods
+//!    take `Δt/h` whole steps, `dopri5` runs to the next sample instant with `max_step = h ≤ Δt`.
+//!
+//! Output rows are written every `decimation` integration steps (`dopri5`: every `decimation`
+//! control periods), and always at t = 0 and at the end. Columns: [`Simulation::columns`].
+//! A row at time t shows the state at t and the voltages and modes held over the step that ends
+//! at t (the first row: those applied from t = 0).
+//!
+//! Generic over [`Dynamics`] (monomorphized; `Box<dyn Dynamics>` works too). No allocation per
+//! step: every buffer is made in [`Simulation::new`].
+
+mod run;
+mod switch_log;
+mod tracking;
+
+use crate::control::Controller;
+use crate::drivetrain::{steps_per_control_period, DriveSystem, StepWarning, ZeroOrderHold};
+use crate::dynamics::Dynamics;
+use crate::integrate::{AdaptiveOptions, Integrator, Method, Stats, SwitchingPolicy};
+use crate::scenario::{IntegrationMethod, Scenario, SwitchingPolicy as ScenarioSwitching};
+use crate::system::{OdeSystem, SwitchedSystem};
+
+pub use switch_log::{SwitchCounts, SwitchKind, SwitchLog, SwitchRecord};
+pub use tracking::TrackingError;
+
+/// Most mode switches kept in the log of a run (all are counted).
+pub const SWITCH_LOG_CAPACITY: usize = 10_000;
+
+/// A scenario that cannot be set up on its mechanism (bad input: nothing has run).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct SetupError(pub String);
+
+/// What a run did (complete or stopped).
+#[derive(Clone, Debug)]
+pub struct RunReport {
+    /// The run reached the end of the scenario.
+    pub completed: bool,
+    /// Time of the last state, s.
+    pub t_end: f64,
+    /// `(name, value)` of every state component at `t_end` (names as the output columns).
+    pub final_state: Vec<(String, f64)>,
+    /// Per controlled axis (a controller reference on a coordinate).
+    pub tracking: Vec<TrackingError>,
+    /// Mode switches per kind.
+    pub switches: SwitchCounts,
+    /// The first [`SWITCH_LOG_CAPACITY`] switches, in time order.
+    pub switch_log: Vec<SwitchRecord>,
+    /// Switches not in the log (it was full).
+    pub switches_not_logged: u64,
+    /// Integrator work: steps, evaluations, rejected steps, located switches, chattering fallbacks.
+    pub stats: Stats,
+    /// Output rows handed to the sink.
+    pub rows: u64,
+    /// Wall time of the run, s.
+    pub wall_time: f64,
+}
+
+/// A run that blew up: the last good time and state, the cause, and what was done until then.
+#[derive(Clone, Debug)]
+pub struct RunFailure {
+    /// s.
+    pub time: f64,
+    /// `(name, value)` of the last good state.
+    pub state: Vec<(String, f64)>,
+    pub cause: String,
+    pub report: RunReport,
+}
+
+impl std::fmt::Display for RunFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let state: Vec<String> = self.state.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+        write!(f, "simulation stopped at t = {} s: {}; state: {}", self.time, self.cause, state.join(", "))
+    }
+}
+
+impl std::error::Error for RunFailure {}
+
+/// A scenario ready to run on the mechanism `D`.
+pub struct Simulation<D: Dynamics> {
+    system: DriveSystem<D>,
+    controller: Box<dyn Controller>,
+    hold: ZeroOrderHold,
+    integrator: Integrator,
+    policy: SwitchingPolicy,
+    adaptive: bool,
+    /// `h`, s (dopri5: the initial and largest step).
+    step: f64,
+    /// `Δt`, s.
+    period: f64,
+    /// Fixed-step methods: steps per control period.
+    steps_per_period: usize,
+    duration: f64,
+    decimation: usize,
+    x: Vec<f64>,
+    columns: Vec<String>,
+    state_names: Vec<String>,
+    warnings: Vec<StepWarning>,
+    log: SwitchLog,
+    tracking: Vec<TrackingError>,
+    /// Column index of the first `ref_` column.
+    reference_column: usize,
+    /// Column index of the first drivetrain column.
+    drive_column: usize,
+    row: Vec<f64>,
+    computed: Vec<f64>,
+    references: Vec<f64>,
+    stats: Stats,
+    rows: u64,
+}
+
+impl<D: Dynamics> Simulation<D> {
+    /// Sets `scenario` up on `dynamics` (which must evaluate the scenario's model at the
+    /// scenario's parameter values): the drivetrain, the initial state, the hold, the integrator,
+    /// the initial modes, and the step-size checks of the dry friction at t = 0.
+    pub fn new(scenario: &Scenario, dynamics: D) -> Result<Simulation<D>, SetupError> {
+        let model = &scenario.model;
+        if dynamics.dof() != model.dof() {
+            return Err(SetupError(format!("the backend has {} coordinates, model {} has {}", dynamics.dof(), model.name, model.dof())));
+        }
+        let values = model.default_values();
+        let mut system = DriveSystem::from_model(
+            model,
+            &values,
+            dynamics,
+            Box::new(scenario.base_motion.clone()),
+            Box::new(scenario.disturbances.clone()),
+        )
+        .map_err(|e| SetupError(e.to_string()))?;
+        let n = system.dof();
+        let motors = system.drivetrain().motors.len();
+        let init = &scenario.initial;
+        let mut x = system.initial_state(&init.q, &init.qd);
+        for (k, &i) in init.currents.iter().enumerate() {
+            x[system.current_index(k)] = i;
+        }
+        for (k, b) in init.backlash.iter().enumerate() {
+            if let Some(b) = b {
+                x[system.backlash_index(k)] = *b;
+            }
+        }
+        let settings = &scenario.integrator;
+        let step = settings.step;
+        let period = scenario.control.period;
+        let method = match settings.method {
+            IntegrationMethod::Euler => Method::Euler,
+            IntegrationMethod::ConstantAcceleration => Method::ConstantAcceleration,
+            IntegrationMethod::Heun => Method::Heun,
+            IntegrationMethod::Rk4 => Method::Rk4,
+            IntegrationMethod::Rk10 => Method::Rk10,
+            IntegrationMethod::Dopri5 => Method::DormandPrince5(AdaptiveOptions {
+                absolute_tolerance: vec![settings.absolute_tolerance],
+                relative_tolerance: vec![settings.relative_tolerance],
+                min_step: 1e-14,
+                // docs/integrators.md: bound the step by the control period
+                max_step: step.min(period),
+            }),
+        };
+        let adaptive = method.is_adaptive();
+        let steps_per_period = if adaptive {
+            1
+        } else {
+            steps_per_control_period(period, step).map_err(|e| SetupError(format!("{}: {e}", scenario.source.display())))?
+        };
+        let policy = match settings.switching {
+            ScenarioSwitching::Thesis => SwitchingPolicy::Thesis,
+            ScenarioSwitching::Located => SwitchingPolicy::located(),
+        };
+        let integrator = Integrator::new(method, system.dimension(), system.event_count()).map_err(SetupError)?;
+        let hold = ZeroOrderHold::new(motors, scenario.control.delay, &scenario.control.initial_voltages);
+        system.set_voltages(&scenario.control.initial_voltages);
+        system.update_modes(0.0, &mut x);
+        let log = SwitchLog::new(system.modes(), SWITCH_LOG_CAPACITY);
+        // a failed evaluation here is reported by the run itself, at t = 0, with the state
+        let warnings = system.check_step_size(0.0, &x, step).unwrap_or_default();
+
+        let controller: Box<dyn Controller> = Box::new(scenario.controller.clone());
+        let coordinates: Vec<String> = system.coordinates().to_vec();
+        let mut state_names: Vec<String> = coordinates.clone();
+        state_names.extend(coordinates.iter().map(|c| format!("{c}_dot")));
+        state_names.extend(system.drivetrain().motors.iter().map(|m| format!("i_{}", m.name)));
+        state_names.extend(system.drivetrain().gears.iter().map(|g| format!("theta_b_{}", g.name)));
+        let mut columns = vec!["t".to_string()];
+        columns.extend(state_names[..2 * n].iter().cloned());
+        let drive_column = columns.len();
+        columns.extend(system.output_names());
+        let reference_column = columns.len();
+        let reference_names = controller.reference_names();
+        columns.extend(reference_names.iter().map(|r| format!("ref_{r}")));
+        let tracking = reference_names
+            .iter()
+            .filter_map(|r| coordinates.iter().position(|c| c == r).map(|j| TrackingError::new(r.clone(), j)))
+            .collect();
+        Ok(Simulation {
+            row: vec![0.0; columns.len()],
+            computed: vec![0.0; motors],
+            references: vec![0.0; reference_names.len()],
+            system,
+            controller,
+            hold,
+            integrator,
+            policy,
+            adaptive,
+            step,
+            period,
+            steps_per_period,
+            duration: scenario.duration,
+            decimation: scenario.output.decimation,
+            x,
+            columns,
+            state_names,
+            warnings,
+            log,
+            tracking,
+            reference_column,
+            drive_column,
+            stats: Stats::default(),
+            rows: 0,
+        })
+    }
+
+    /// Replaces the scenario's controller by `controller` (a user's own, e.g. from Rust code).
+    /// Call before [`Simulation::run`]; the `ref_` columns follow the new controller.
+    pub fn set_controller(&mut self, controller: Box<dyn Controller>) {
+        let names = controller.reference_names();
+        self.columns.truncate(self.reference_column);
+        self.columns.extend(names.iter().map(|r| format!("ref_{r}")));
+        let coordinates = self.system.coordinates();
+        self.tracking = names
+            .iter()
+            .filter_map(|r| coordinates.iter().position(|c| c == r).map(|j| TrackingError::new(r.clone(), j)))
+            .collect();
+        self.row = vec![0.0; self.columns.len()];
+        self.references = vec![0.0; names.len()];
+        self.controller = controller;
+    }
+
+    /// Names of the output columns, in order: `t`; each coordinate (`alpha`, …) then each rate
+    /// (`alpha_dot`, …); `i_<motor>`, `theta_b_<gear>`, `u_cmd_<motor>` (held, before
+    /// saturation), `u_<motor>` (applied), `T_ele_<motor>`, `T_E_<gear>`, `T_as_<joint>`,
+    /// `T_outros_<joint>`, `stuck_<joint>` (dry-friction joints), `saturated_<motor>`,
+    /// `contact_<gear>`; `ref_<coordinate>` per controller reference.
+    pub fn columns(&self) -> &[String] {
+        &self.columns
+    }
+
+    /// Index of the first drivetrain column (`i_…`) in [`Simulation::columns`].
+    pub fn drive_column(&self) -> usize {
+        self.drive_column
+    }
+
+    /// Names of the state components (`alpha`, …, `alpha_dot`, …, `i_<motor>`, `theta_b_<gear>`).
+    pub fn state_names(&self) -> &[String] {
+        &self.state_names
+    }
+
+    /// The step-size warnings of the dry friction at t = 0 (`DriveSystem::check_step_size`).
+    pub fn step_warnings(&self) -> &[StepWarning] {
+        &self.warnings
+    }
+
+    /// The drive system (its drivetrain, coordinates, modes).
+    pub fn system(&self) -> &DriveSystem<D> {
+        &self.system
+    }
+
+    /// Simulated time of the run, s.
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// Number of rows the run will write (when it completes).
+    pub fn expected_rows(&self) -> u64 {
+        let units = if self.adaptive { self.period_count() } else { self.total_steps() };
+        units.div_ceil(self.decimation as u64) + 1
+    }
+
+    /// The name of the element a switch record is about (a coordinate, motor or gear name).
+    pub fn switch_element_name(&self, record: &SwitchRecord) -> &str {
+        let d = self.system.drivetrain();
+        match record.kind {
+            SwitchKind::Stuck => &self.system.coordinates()[record.element],
+            SwitchKind::CurrentLimit => &d.motors[record.element].name,
+            SwitchKind::Contact => &d.gears[record.element].name,
+        }
+    }
+
+    /// Fixed-step methods: the number of steps, `duration / h` rounded up.
+    fn total_steps(&self) -> u64 {
+        ((self.duration / self.step) - 1e-9).ceil().max(1.0) as u64
+    }
+
+    /// Number of control periods, `duration / Δt` rounded up (the last may be shorter, dopri5).
+    fn period_count(&self) -> u64 {
+        ((self.duration / self.period) - 1e-9).ceil().max(1.0) as u64
+    }
+}

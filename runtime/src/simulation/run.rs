@@ -1,0 +1,155 @@
+//! [`Simulation::run`]: the loop over control periods, section 2.5 (i)-(v).
+
+use std::time::Instant;
+
+use super::switch_log::Logged;
+use super::{RunFailure, RunReport, Simulation};
+use crate::control::Measurement;
+use crate::dynamics::Dynamics;
+
+/// Why a period stopped: `(time, cause)`; the state is the simulation's `x`.
+type Stop = (f64, String);
+
+impl<D: Dynamics> Simulation<D> {
+    /// Runs the scenario to its end. `sink(row)` receives every output row (one value per
+    /// [`Simulation::columns`]); an error from it stops the run. `progress(t)` is called once per
+    /// control period with the simulated time.
+    ///
+    /// On a blow-up (an integration error: non-finite state, singular `J`, …) the run stops with
+    /// the last good time and state and the cause; the rows handed to `sink` so far stand.
+    pub fn run<S, P>(&mut self, mut sink: S, mut progress: P) -> Result<RunReport, RunFailure>
+    where
+        S: FnMut(&[f64]) -> Result<(), String>,
+        P: FnMut(f64),
+    {
+        let started = Instant::now();
+        let result = if self.adaptive { self.run_adaptive(&mut sink, &mut progress) } else { self.run_fixed(&mut sink, &mut progress) };
+        let wall_time = started.elapsed().as_secs_f64();
+        match result {
+            Ok(t_end) => Ok(self.report(true, t_end, wall_time)),
+            Err((time, cause)) => {
+                let report = self.report(false, time, wall_time);
+                Err(RunFailure { time, state: report.final_state.clone(), cause, report })
+            }
+        }
+    }
+
+    fn report(&self, completed: bool, t_end: f64, wall_time: f64) -> RunReport {
+        RunReport {
+            completed,
+            t_end,
+            final_state: self.state_names.iter().cloned().zip(self.x.iter().copied()).collect(),
+            tracking: self.tracking.clone(),
+            switches: self.log.counts,
+            switch_log: self.log.records.clone(),
+            switches_not_logged: self.log.dropped,
+            stats: self.stats,
+            rows: self.rows,
+            wall_time,
+        }
+    }
+
+    /// Steps (i)-(iii) at the sample instant `t`: sample, compute, hold, apply.
+    fn control_sample(&mut self, t: f64) {
+        let n = self.system.dof();
+        let m = self.computed.len();
+        let measurement = Measurement {
+            t,
+            q: &self.x[..n],
+            qd: &self.x[n..2 * n],
+            currents: &self.x[2 * n..2 * n + m],
+            backlash: &self.x[2 * n + m..],
+        };
+        self.controller.sample(&measurement, &mut self.computed);
+        let applied = self.hold.push(&self.computed);
+        self.system.set_voltages(applied);
+        if !self.tracking.is_empty() {
+            self.controller.references(t, &mut self.references);
+            for (axis, r) in self.tracking.iter_mut().zip(&self.references) {
+                axis.add(t, r - self.x[axis.coordinate]);
+            }
+        }
+    }
+
+    /// Writes the row of time `t` to `sink`.
+    fn write_row<S: FnMut(&[f64]) -> Result<(), String>>(&mut self, t: f64, sink: &mut S) -> Result<(), Stop> {
+        let n = self.system.dof();
+        self.row[0] = t;
+        self.row[1..1 + 2 * n].copy_from_slice(&self.x[..2 * n]);
+        let (drive, references) = self.row[self.drive_column..].split_at_mut(self.reference_column - self.drive_column);
+        self.system.write_outputs(t, &self.x, drive).map_err(|e| (t, e.to_string()))?;
+        self.controller.references(t, references);
+        sink(&self.row).map_err(|e| (t, format!("output: {e}")))?;
+        self.rows += 1;
+        Ok(())
+    }
+
+    /// Integrates over `[t0, t1]` (one fixed step, or one control period for dopri5).
+    fn advance(&mut self, t0: f64, t1: f64, h: f64) -> Result<(), Stop> {
+        let mut logged = Logged { system: &mut self.system, log: &mut self.log };
+        self.integrator
+            .integrate(&mut logged, self.policy, t0, t1, h, &mut self.x, &mut self.stats, |_, _| {})
+            .map_err(|e| (e.time, e.cause.to_string()))
+    }
+
+    fn run_fixed<S, P>(&mut self, sink: &mut S, progress: &mut P) -> Result<f64, Stop>
+    where
+        S: FnMut(&[f64]) -> Result<(), String>,
+        P: FnMut(f64),
+    {
+        let h = self.step;
+        let total = self.total_steps();
+        let per = self.steps_per_period as u64;
+        // grid instants are computed from the step index, never accumulated
+        let time = |i: u64| i as f64 * h;
+        self.control_sample(0.0);
+        self.write_row(0.0, sink)?;
+        let mut since_row = 0;
+        let mut start = 0;
+        while start < total {
+            if start > 0 {
+                self.control_sample(time(start));
+            }
+            let end = (start + per).min(total);
+            for i in start..end {
+                let (t0, t1) = (time(i), time(i + 1));
+                self.advance(t0, t1, t1 - t0)?;
+                since_row += 1;
+                if since_row == self.decimation || i + 1 == total {
+                    self.write_row(t1, sink)?;
+                    since_row = 0;
+                }
+            }
+            progress(time(end));
+            start = end;
+        }
+        Ok(time(total))
+    }
+
+    fn run_adaptive<S, P>(&mut self, sink: &mut S, progress: &mut P) -> Result<f64, Stop>
+    where
+        S: FnMut(&[f64]) -> Result<(), String>,
+        P: FnMut(f64),
+    {
+        let periods = self.period_count();
+        let time = |k: u64, period: f64, duration: f64| (k as f64 * period).min(duration);
+        let (period, duration) = (self.period, self.duration);
+        self.control_sample(0.0);
+        self.write_row(0.0, sink)?;
+        let mut since_row = 0;
+        for k in 0..periods {
+            let (t0, t1) = (time(k, period, duration), time(k + 1, period, duration));
+            if k > 0 {
+                self.control_sample(t0);
+            }
+            self.advance(t0, t1, self.step)?;
+            since_row += 1;
+            if since_row == self.decimation || k + 1 == periods {
+                self.write_row(t1, sink)?;
+                since_row = 0;
+            }
+            progress(t1);
+        }
+        Ok(duration)
+    }
+}
