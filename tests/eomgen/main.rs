@@ -6,3 +6,7 @@ mod newton_euler;
 mod identities;
 /// Scenario files refused with file, field, value and reason.
 mod scenario_errors;
+/// Helpers of the `eomgen simulate` tests.
+mod simulate_support;
+/// `eomgen simulate`: shipped scenarios, determinism, closed-form drivetrain cases, the ZOH.
+mod simulate;
