@@ -10,3 +10,5 @@ mod scenario_errors;
 mod simulate_support;
 /// `eomgen simulate`: shipped scenarios, determinism, closed-form drivetrain cases, the ZOH.
 mod simulate;
+/// `eomgen simulate` on bad input (exit 2, nothing written) and on a blow-up (exit 1, partial file).
+mod simulate_errors;
