@@ -36,10 +36,10 @@ fn default_gimbal_scenario_reads_back() {
     assert_eq!(s.period_count(), 5000);
     assert_eq!(s.control.delay, 1);
     assert_eq!(s.output.decimation, 10);
-    // [initial] in degrees: alpha_deg = 2, alpha_m_deg = 80 (index order alpha, alpha_m, beta, beta_m)
+    // [initial] in degrees: alpha_deg = -1.5, alpha_m_deg = -60 (index order alpha, alpha_m, beta, beta_m)
     let deg = std::f64::consts::PI / 180.0;
-    assert!((s.initial.q[0] - 2.0 * deg).abs() < 1e-15);
-    assert!((s.initial.q[1] - 80.0 * deg).abs() < 1e-15);
+    assert!((s.initial.q[0] + 1.5 * deg).abs() < 1e-15);
+    assert!((s.initial.q[1] + 60.0 * deg).abs() < 1e-15);
     assert_eq!(s.initial.backlash, vec![None, None]);
     // PID axes: alpha (coordinate 0) drives R1 (motor 0) through gear1 (N = 40 > 0), beta drives R2
     let axes: Vec<(usize, usize, f64)> = s.controller.axes.iter().map(|a| (a.joint, a.motor, a.sign)).collect();
@@ -62,7 +62,7 @@ fn overrides_and_tables_are_applied() {
     let s = load("stick_slip.toml");
     let d = s.model.drivetrain(&s.model.default_values()).unwrap();
     assert_eq!(d.friction[0].static_max, 0.12, "override of drivetrain.friction.theta.static_max");
-    assert!(matches!(s.controller.open_loop.voltages[0], Some(Profile::Constant(v)) if v == 0.6));
+    assert!(matches!(s.controller.open_loop.voltages[0], Some(Profile::Constant(v)) if v == 0.4));
     let t = load("gimbal_table_base.toml");
     assert_eq!(t.integrator.method, IntegrationMethod::Dopri5);
     assert_eq!(t.backend, Backend::NewtonEuler);
