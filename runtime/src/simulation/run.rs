@@ -17,6 +17,8 @@ impl<D: Dynamics> Simulation<D> {
     ///
     /// On a blow-up (an integration error: non-finite state, singular `J`, …) the run stops with
     /// the last good time and state and the cause; the rows handed to `sink` so far stand.
+    // the failure carries the whole report of the run so far, once per run
+    #[allow(clippy::result_large_err)]
     pub fn run<S, P>(&mut self, mut sink: S, mut progress: P) -> Result<RunReport, RunFailure>
     where
         S: FnMut(&[f64]) -> Result<(), String>,
