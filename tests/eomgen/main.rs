@@ -14,3 +14,9 @@ mod generated_vs_reference;
 mod generated_vs_newton_euler;
 /// Energy drift of every integrator on the conservative generated gimbal.
 mod gimbal_energy_drift;
+/// Helpers of the `eomgen simulate` tests.
+mod simulate_support;
+/// `eomgen simulate`: shipped scenarios, determinism, closed-form drivetrain cases, the ZOH.
+mod simulate;
+/// `eomgen simulate` on bad input (exit 2, nothing written) and on a blow-up (exit 1, partial file).
+mod simulate_errors;
