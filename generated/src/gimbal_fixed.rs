@@ -15,7 +15,7 @@ pub const MODEL_NAME: &str = "gimbal";
 /// The model file, relative to the repository root.
 pub const MODEL_FILE: &str = "models/gimbal.toml";
 /// Hex SHA-256 of the model file this module was emitted from.
-pub const MODEL_SHA256: &str = "452f190ae2bdbf73351919f274ec48817df949a55d5a06b250a0969546aaba1a";
+pub const MODEL_SHA256: &str = "119d4dd998087b2c53ea8a40abc02bf6478d3bcc54cc9adf7e090bdbed19154f";
 /// Number of generalized coordinates: 4.
 pub const DOF: usize = 4;
 /// The generalized coordinates `q`, in order.

@@ -34,13 +34,13 @@ impl fmt::Display for StepWarning {
         match self {
             StepWarning::NumericalDamping { joint, effective_inertia, numerical_damping, time_constant, step } => write!(
                 f,
-                "joint {joint}: numerical damping time constant J_eff/c_numerico = {effective_inertia:e}/{numerical_damping:e} = {time_constant:e} s \
+                "joint {joint}: numerical damping time constant J_eff/c_numerico = {effective_inertia:.4e} kg m2 / {numerical_damping:.4e} N m s/rad = {time_constant:.4e} s \
                  is below {NUMERICAL_DAMPING_MARGIN} steps of {step:e} s (rule for mu, (2.104)); lower mu or the step"
             ),
             StepWarning::StickBand { joint, acceleration, stick_velocity, step, cause } => write!(
                 f,
-                "joint {joint}: one step of {step:e} s changes the rate by {:e} rad/s ({cause}, |acceleration| = {:e} rad/s2), \
-                 not less than the stick band 2 omega_min = {:e} rad/s; the stick decision can jump the band",
+                "joint {joint}: one step of {step:e} s changes the rate by {:.4e} rad/s ({cause}, |acceleration| = {:.4e} rad/s2), \
+                 not less than the stick band 2 omega_min = {:.4e} rad/s; the stick decision can jump the band",
                 step * acceleration.abs(),
                 acceleration.abs(),
                 2.0 * stick_velocity
