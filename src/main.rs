@@ -22,6 +22,8 @@ enum Command {
     Check(cmd::check::Args),
     /// Evaluate J, f, K, U for JSON lines on stdin (docs/eval.md).
     Eval(cmd::eval::Args),
+    /// Compare integrators (error, work) on a scenario or model (docs/integrator-comparison.md).
+    Compare(cmd::compare::Args),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +32,7 @@ fn main() -> ExitCode {
         Command::Generate(args) => cmd::generate::run(args),
         Command::Check(args) => cmd::check::run(args),
         Command::Eval(args) => cmd::eval::run(args),
+        Command::Compare(args) => cmd::compare::run(args),
     };
     match result {
         Ok(code) => code,

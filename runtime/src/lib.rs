@@ -8,6 +8,8 @@
 //! - [`integrate`]: Euler, constant acceleration (4.9), Heun, RK4, RK10, Dormand–Prince 5(4);
 //!   switching policies (`docs/integrators.md`).
 //! - [`newton_euler`]: numeric recursive Newton-Euler (the independent check of the generated code).
+//! - [`manipulator`]: flexible manipulators: end frames, energy with springs, free runs,
+//!   linear modes, stability limits, work–precision runs (`docs/flexible-manipulators.md`).
 //! - [`forward_dynamics`]: `q̈ = J⁻¹(Ξ + f)` by a Cholesky solve.
 //! - [`verify`]: random cases and the comparison of two backends (tests, `eomgen check`).
 //! - [`profiles`]: signals of time (constant, step, ramp, sines, spline tables) with derivatives.
@@ -19,6 +21,7 @@ pub mod drivetrain;
 pub mod dynamics;
 pub mod forward_dynamics;
 pub mod inputs;
+pub mod manipulator;
 pub mod integrate;
 pub mod model;
 pub mod newton_euler;

@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 pub mod backend;
 pub mod check;
+pub mod compare;
 pub mod eval;
 pub mod generate;
 

@@ -8,12 +8,16 @@ mod csv;
 mod plot;
 mod progress;
 mod summary;
+mod xy_plot;
+mod manipulator_figures;
 
 pub use atomic::AtomicFile;
 pub use csv::{format_number, CsvWriter};
 pub use plot::{plot_run, ModeBand, Panel, PlotData, Series};
 pub use progress::Progress;
 pub use summary::write_summary;
+pub use xy_plot::{plot_xy, XyPanel, XySeries};
+pub use manipulator_figures::ManipulatorRecord;
 
 /// A failed output: names the file and the cause.
 #[derive(Debug, thiserror::Error)]

@@ -46,7 +46,7 @@ pub struct PlotData {
     pub modes: Vec<ModeBand>,
 }
 
-const COLOURS: [RGBColor; 6] = [
+pub(crate) const COLOURS: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -57,7 +57,7 @@ const COLOURS: [RGBColor; 6] = [
 
 const FONT: &[u8] = include_bytes!("fonts/DejaVuSans.ttf");
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // the shipped font is valid; a failure would only lose the text

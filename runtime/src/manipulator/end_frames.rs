@@ -1,0 +1,147 @@
+//! The end frame of each member (the paper's "referencial terminal", Fig. 6c): the distal end of
+//! the member's last segment, in G components, along a run.
+//!
+//! Members and segments are found by the generator's body names (`docs/flexible-manipulators.md`,
+//! "Names"): segment `j` of member `i` is the body `m{i}s{j}`, massless frames `m{i}s{j}_{k}` are
+//! not segments. The end frame of member `i` is the body frame of its last segment moved by the
+//! segment's length along the member, `(0, 0, −l)` at rest: every segment of a member is alike, so
+//! `l` is read from the origin of any joint that hangs on a segment of member `i` (the next passive
+//! joint, or the next member's active joint); for a member of one segment with nothing after it,
+//! from twice its centre of mass (`c = −l/2`, uniform segment).
+//!
+//! Output columns, per member in order: `x_end_m{i}`, `y_end_m{i}`, `z_end_m{i}` (m), the end
+//! point relative to point a (the base's reference point), G components: `p_end = p_last +
+//! ᴳT^last · tip`. The structure swings in the x-z plane; `y` leaves it only for T2/T3.
+
+use nalgebra::Vector3;
+
+use crate::model::Mechanism;
+use crate::newton_euler::{forward_kinematics, BodyPose};
+
+/// One member's end: the body of its last segment and the end point in that body's frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MemberEnd {
+    /// Member name as in the columns, `m{i}`.
+    pub name: String,
+    /// Index of the last segment's body (= its coordinate) in the mechanism.
+    pub last_segment: usize,
+    /// The end point in the last segment's frame, m (`(0, 0, −l)` for the generator's models).
+    pub tip: Vector3<f64>,
+}
+
+/// The end frames of a flexible manipulator, with the forward-kinematics scratch (allocated once).
+#[derive(Clone, Debug)]
+pub struct EndFrames {
+    mechanism: Mechanism,
+    members: Vec<MemberEnd>,
+    poses: Vec<BodyPose>,
+}
+
+/// `Some((i, j))` for a segment body `m{i}s{j}` (digits only, no suffix).
+fn segment_indices(name: &str) -> Option<(usize, usize)> {
+    let rest = name.strip_prefix('m')?;
+    let (i, j) = rest.split_once('s')?;
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    if !digits(i) || !digits(j) {
+        return None;
+    }
+    Some((i.parse().ok()?, j.parse().ok()?))
+}
+
+/// Member index `i` of a body named `m{i}s{j}` or `m{i}s{j}_{k}`.
+fn member_of(name: &str) -> Option<usize> {
+    let base = name.split_once('_').map_or(name, |(b, _)| b);
+    segment_indices(base).map(|(i, _)| i)
+}
+
+impl EndFrames {
+    /// Finds the members of `mechanism` by body names; an error names what is missing.
+    pub fn new(mechanism: &Mechanism) -> Result<EndFrames, String> {
+        let bodies = &mechanism.bodies;
+        // last segment per member: the body m{i}s{j} with the largest j
+        let mut last: Vec<(usize, usize, usize)> = Vec::new(); // (i, j, body)
+        for (b, body) in bodies.iter().enumerate() {
+            if let Some((i, j)) = segment_indices(&body.name) {
+                match last.iter_mut().find(|e| e.0 == i) {
+                    Some(e) if j > e.1 => *e = (i, j, b),
+                    Some(_) => {}
+                    None => last.push((i, j, b)),
+                }
+            }
+        }
+        if last.is_empty() {
+            return Err("not a flexible-manipulator model: no body named m{i}s{j} (docs/flexible-manipulators.md, \"Names\")".into());
+        }
+        last.sort_by_key(|e| e.0);
+        let mut members = Vec::with_capacity(last.len());
+        for &(i, _, b) in &last {
+            // a joint hanging on a segment of member i, away from its parent's origin
+            let hanging = bodies.iter().find(|c| {
+                c.parent.is_some_and(|p| member_of(&bodies[p].name) == Some(i)) && c.origin.norm() > 0.0
+            });
+            let tip = match hanging {
+                Some(c) => c.origin,
+                None => bodies[b].com * 2.0,
+            };
+            if tip.norm() == 0.0 {
+                return Err(format!("member m{i}: segment length is 0 (no joint offset, centre of mass at the joint)"));
+            }
+            members.push(MemberEnd { name: format!("m{i}"), last_segment: b, tip });
+        }
+        Ok(EndFrames { mechanism: mechanism.clone(), members, poses: vec![BodyPose::default(); bodies.len()] })
+    }
+
+    /// The members, in order of their index.
+    pub fn members(&self) -> &[MemberEnd] {
+        &self.members
+    }
+
+    /// Number of columns of [`EndFrames::write_columns`]: three per member.
+    pub fn column_count(&self) -> usize {
+        3 * self.members.len()
+    }
+
+    /// Column names: per member `x_end_m{i}`, `y_end_m{i}`, `z_end_m{i}`.
+    pub fn column_names(&self) -> Vec<String> {
+        self.members.iter().flat_map(|m| ["x", "y", "z"].map(|c| format!("{c}_end_{}", m.name))).collect()
+    }
+
+    /// Positions of the end frames relative to point a, G components (m), one per member, at
+    /// coordinates `q` and base angles (`ᴳT⁰` of (2.11)). No heap allocation.
+    pub fn positions(&mut self, q: &[f64], base_angles: &[f64; 3], out: &mut [Vector3<f64>]) {
+        assert_eq!(out.len(), self.members.len(), "one position per member");
+        forward_kinematics(&self.mechanism, q, base_angles, &mut self.poses);
+        for (o, m) in out.iter_mut().zip(&self.members) {
+            let pose = &self.poses[m.last_segment];
+            *o = pose.position + pose.orientation * m.tip;
+        }
+    }
+
+    /// Writes the columns named by [`EndFrames::column_names`] into `row` (length
+    /// [`EndFrames::column_count`]). No heap allocation.
+    pub fn write_columns(&mut self, q: &[f64], base_angles: &[f64; 3], row: &mut [f64]) {
+        assert_eq!(row.len(), self.column_count(), "three columns per member");
+        forward_kinematics(&self.mechanism, q, base_angles, &mut self.poses);
+        for (k, m) in self.members.iter().enumerate() {
+            let pose = &self.poses[m.last_segment];
+            let p = pose.position + pose.orientation * m.tip;
+            row[3 * k..3 * k + 3].copy_from_slice(p.as_slice());
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segment_names() {
+        assert_eq!(segment_indices("m1s0"), Some((1, 0)));
+        assert_eq!(segment_indices("m12s3"), Some((12, 3)));
+        assert_eq!(segment_indices("m1s1_x"), None);
+        assert_eq!(segment_indices("ms1"), None);
+        assert_eq!(segment_indices("base"), None);
+        assert_eq!(member_of("m2s1_y"), Some(2));
+        assert_eq!(member_of("rotor"), None);
+    }
+}

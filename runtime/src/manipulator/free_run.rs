@@ -1,0 +1,133 @@
+//! A scenario without control loops, integrated as one piece: the simulation loop of the
+//! flexible-manipulator paper (section 4.2, Fig. 5) with the actuator torques `T_EX` (4.7) given as
+//! profiles (`[disturbances]` of the scenario) instead of a controller.
+//!
+//! Steps 4-8 of section 4.2 are the drivetrain's right-hand side (`J`, `f` from the [`Dynamics`]
+//! backend, springs, friction, `T_EX`, then the solve of (4.8)) and one step of the chosen method;
+//! the loop (step 9) is [`Integrator::integrate`]. The backend is a parameter, so the same run goes
+//! through Newton-Euler or generated code.
+
+use crate::drivetrain::DriveSystem;
+use crate::dynamics::Dynamics;
+use crate::integrate::{AdaptiveOptions, IntegrationError, Integrator, Method, Stats, SwitchingPolicy};
+use crate::system::SwitchedSystem;
+use crate::scenario::{self, IntegrationMethod, Scenario};
+use crate::system::OdeSystem;
+
+/// A scenario's mechanism, drivetrain, inputs and initial state, ready to integrate.
+pub struct FreeRun<D: Dynamics> {
+    /// The mechanism with its drivetrain and inputs (base motion, `T_EX`).
+    pub system: DriveSystem<D>,
+    /// `x(0) = [q, q̇, i, θ_b]` of the scenario.
+    pub initial_state: Vec<f64>,
+    /// Simulated time of the scenario, s.
+    pub duration: f64,
+    /// The scenario's switching policy.
+    pub policy: SwitchingPolicy,
+    /// The scenario's own method and step.
+    pub method: Method,
+    /// The scenario's step (for dopri5: the initial and largest step), s.
+    pub step: f64,
+}
+
+/// The integrator method of a scenario's `[integrator]` (tolerances for dopri5).
+pub fn method_of(settings: &scenario::IntegratorSettings) -> Method {
+    match settings.method {
+        IntegrationMethod::Euler => Method::Euler,
+        IntegrationMethod::ConstantAcceleration => Method::ConstantAcceleration,
+        IntegrationMethod::Heun => Method::Heun,
+        IntegrationMethod::Rk4 => Method::Rk4,
+        IntegrationMethod::Rk10 => Method::Rk10,
+        IntegrationMethod::Dopri5 => {
+            let mut options = AdaptiveOptions::uniform(settings.absolute_tolerance, settings.relative_tolerance);
+            options.max_step = settings.step;
+            Method::DormandPrince5(options)
+        }
+    }
+}
+
+impl<D: Dynamics> FreeRun<D> {
+    /// Puts the scenario's drivetrain and inputs on `dynamics` (which must evaluate the
+    /// scenario's model at its parameter values). Refuses a scenario with open-loop voltages or
+    /// PID loops: a free run has no controller (the message says so, naming the file).
+    pub fn from_scenario(scenario: &Scenario, dynamics: D) -> Result<FreeRun<D>, String> {
+        let file = scenario.source.display();
+        if scenario.controller.open_loop.voltages.iter().any(Option::is_some) || !scenario.controller.axes.is_empty() {
+            return Err(format!(
+                "{file}: control = [control.open_loop]/[control.pid]: a free run has no controller; give the actuator torques T_EX as [disturbances] profiles"
+            ));
+        }
+        if dynamics.dof() != scenario.model.dof() {
+            return Err(format!("{file}: backend has {} coordinates, model {} has {}", dynamics.dof(), scenario.model.name, scenario.model.dof()));
+        }
+        let values = scenario.model.default_values();
+        let system = DriveSystem::from_model(
+            &scenario.model,
+            &values,
+            dynamics,
+            Box::new(scenario.base_motion.clone()),
+            Box::new(scenario.disturbances.clone()),
+        )
+        .map_err(|e| format!("{file}: {e}"))?;
+        let initial = &scenario.initial;
+        let mut x = system.initial_state(&initial.q, &initial.qd);
+        for (k, &i) in initial.currents.iter().enumerate() {
+            x[system.current_index(k)] = i;
+        }
+        for (k, b) in initial.backlash.iter().enumerate() {
+            if let Some(b) = b {
+                x[system.backlash_index(k)] = *b;
+            }
+        }
+        let policy = match scenario.integrator.switching {
+            scenario::SwitchingPolicy::Thesis => SwitchingPolicy::Thesis,
+            scenario::SwitchingPolicy::Located => SwitchingPolicy::located(),
+        };
+        Ok(FreeRun {
+            system,
+            initial_state: x,
+            duration: scenario.duration,
+            policy,
+            method: method_of(&scenario.integrator),
+            step: scenario.integrator.step,
+        })
+    }
+
+    /// Integrates `x` (start it from [`FreeRun::initial_state`]) over `[0, t_end]` with `method`
+    /// and step `h` (for the adaptive method the initial step), calling `observer(t, x)` after
+    /// every accepted step. `stats` counts the work even when the run fails; on failure `x` holds
+    /// the last good state.
+    pub fn integrate<O: FnMut(f64, &[f64])>(
+        &mut self,
+        method: Method,
+        h: f64,
+        t_end: f64,
+        x: &mut [f64],
+        stats: &mut Stats,
+        observer: O,
+    ) -> Result<(), RunFailure> {
+        let events = SwitchedSystem::event_count(&self.system);
+        let mut integrator = Integrator::new(method, self.system.dimension(), events).map_err(RunFailure::Setup)?;
+        integrator.integrate(&mut self.system, self.policy, 0.0, t_end, h, x, stats, observer).map_err(RunFailure::Integration)
+    }
+}
+
+/// Why a free run stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunFailure {
+    /// The method could not be set up (invalid adaptive options); names the field.
+    Setup(String),
+    /// The integration stopped (non-finite state, singular `J`, …), with time and state.
+    Integration(IntegrationError),
+}
+
+impl std::fmt::Display for RunFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunFailure::Setup(m) => f.write_str(m),
+            RunFailure::Integration(e) => write!(f, "integration stopped at t = {} s: {}", e.time, e.cause),
+        }
+    }
+}
+
+impl std::error::Error for RunFailure {}

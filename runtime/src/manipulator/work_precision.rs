@@ -1,0 +1,79 @@
+//! One point of a work–precision study: a method at a step size (or tolerance), run over the
+//! horizon, with its work (steps, right-hand-side evaluations, wall time) and its final state.
+//! The comparison of the flexible-manipulator paper (section 4.3, conclusion in section 5) is a
+//! set of these against a reference run.
+
+use std::time::{Duration, Instant};
+
+use super::free_run::{FreeRun, RunFailure};
+use crate::dynamics::Dynamics;
+use crate::integrate::{AdaptiveOptions, Method, Stats};
+
+/// A method with its step size or tolerance.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Candidate {
+    /// A fixed-step method (`Method::DormandPrince5` is not one) at step `h`, s.
+    Fixed { method: Method, step: f64 },
+    /// Dormand–Prince 5(4) with `rtol = atol = tolerance`, starting at `initial_step` (s).
+    Adaptive { tolerance: f64, initial_step: f64 },
+}
+
+impl Candidate {
+    /// The method's name as on the command line: `euler`, `constant-acceleration`, `heun`,
+    /// `rk4`, `rk10`, `dopri5`.
+    pub fn method_name(&self) -> &'static str {
+        match self {
+            Candidate::Fixed { method, .. } => match method {
+                Method::Euler => "euler",
+                Method::ConstantAcceleration => "constant-acceleration",
+                Method::Heun => "heun",
+                Method::Rk4 => "rk4",
+                Method::Rk10 => "rk10",
+                Method::DormandPrince5(_) => "dopri5",
+            },
+            Candidate::Adaptive { .. } => "dopri5",
+        }
+    }
+
+    /// The integrator method and the step it starts with.
+    pub fn method_and_step(&self) -> (Method, f64) {
+        match self {
+            Candidate::Fixed { method, step } => (method.clone(), *step),
+            Candidate::Adaptive { tolerance, initial_step } => {
+                (Method::DormandPrince5(AdaptiveOptions::uniform(*tolerance, *tolerance)), *initial_step)
+            }
+        }
+    }
+}
+
+/// What one run gave.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outcome {
+    pub candidate: Candidate,
+    /// Steps and right-hand-side evaluations (counted up to a failure, if any).
+    pub stats: Stats,
+    /// Wall time of the integration (setup excluded).
+    pub wall_time: Duration,
+    /// The state at the end of the horizon, or why the run stopped (with its time).
+    pub final_state: Result<Vec<f64>, RunFailure>,
+}
+
+/// Runs `candidate` from the initial state of `run` over `[0, t_end]`.
+pub fn run_candidate<D: Dynamics>(run: &mut FreeRun<D>, candidate: &Candidate, t_end: f64) -> Outcome {
+    let (method, h) = candidate.method_and_step();
+    let mut x = run.initial_state.clone();
+    let mut stats = Stats::default();
+    let start = Instant::now();
+    let result = run.integrate(method, h, t_end, &mut x, &mut stats, |_, _| {});
+    let wall_time = start.elapsed();
+    Outcome { candidate: candidate.clone(), stats, wall_time, final_state: result.map(|()| x) }
+}
+
+/// `[max_i |q_i − q_ref,i|, max_i |q̇_i − q̇_ref,i|]` over the `n` coordinates of `x = [q, q̇, …]`
+/// (rad, rad/s). NaN in either state gives NaN.
+pub fn state_error(x: &[f64], reference: &[f64], n: usize) -> [f64; 2] {
+    let max_diff = |r: std::ops::Range<usize>| {
+        r.map(|i| (x[i] - reference[i]).abs()).fold(0.0, |m: f64, d| if d.is_nan() || m.is_nan() { f64::NAN } else { m.max(d) })
+    };
+    [max_diff(0..n), max_diff(n..2 * n)]
+}
