@@ -6,3 +6,5 @@ mod newton_euler;
 mod identities;
 /// Scenario files refused with file, field, value and reason.
 mod scenario_errors;
+/// Flexible manipulators: scenarios, end frames, energy, compare, generated-vs-NE helper.
+mod manipulator;
