@@ -329,7 +329,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     // ---- outputs ----
     let name = args.input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| model.name.clone());
     if let Some(path) = &args.plot {
-        let title = format!("Work–precision: {name} ({}, T = {horizon} s, reference rk10 h = {reference_step:.2e} s)", args.backend.name());
+        let title = format!("Work–precision: {name}, T = {horizon} s ({})", args.backend.name());
         let series: Vec<XySeries> = methods
             .iter()
             .map(|&m| XySeries {
@@ -337,14 +337,15 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 points: rows
                     .iter()
                     .filter(|r| r.outcome.candidate.method_name() == m)
+                    .filter(|r| r.error[0].is_finite() && r.error[0] < 0.1)
+                    // an error of exactly 0 drawn at the f64 roundoff level
                     .map(|r| (r.outcome.stats.rhs_evaluations as f64, r.error[0].max(1e-16)))
-                    .filter(|p| p.1 < 1.0)
                     .collect(),
                 markers: true,
             })
             .collect();
         let panel = XyPanel {
-            title: "max abs error of q at T against f evaluations (diverged runs left out)".into(),
+            title: format!("error at T against rk10 h = {reference_step:.2e} s; diverged runs left out"),
             x_label: "right-hand-side evaluations".into(),
             y_label: "max |q - q_ref| at T (rad)".into(),
             log_x: true,

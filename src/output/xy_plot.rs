@@ -34,7 +34,7 @@ pub struct XyPanel {
     pub series: Vec<XySeries>,
 }
 
-const PANEL_WIDTH: u32 = 620;
+const PANEL_WIDTH: u32 = 760;
 const PANEL_HEIGHT: u32 = 560;
 const X_LABEL_AREA: u32 = 40;
 const Y_LABEL_AREA: u32 = 80;
@@ -149,14 +149,21 @@ where
         .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(Y_LABEL_AREA)
         .build_cartesian_2d(x, y)?;
-    chart
-        .configure_mesh()
-        .x_desc(panel.x_label.as_str())
+    let decade = |v: &f64| format!("{v:.0e}");
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(panel.x_label.as_str())
         .y_desc(panel.y_label.as_str())
         .label_style(("sans-serif", 13))
         .axis_desc_style(("sans-serif", 14))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()?;
+        .light_line_style(RGBColor(235, 235, 235));
+    // powers of ten as 1e-8, not 0.00000001 or 9.999999e-9
+    if panel.log_x {
+        mesh.x_label_formatter(&decade);
+    }
+    if panel.log_y {
+        mesh.y_label_formatter(&decade);
+    }
+    mesh.draw()?;
     for (k, s) in panel.series.iter().enumerate() {
         let c = COLOURS[k % COLOURS.len()];
         let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|p| keep(panel.log_x, p.0) && keep(panel.log_y, p.1)).collect();
