@@ -24,6 +24,8 @@ enum Command {
     Eval(cmd::eval::Args),
     /// Run a scenario: CSV, plot and JSON summary of the simulation (docs/scenario-format.md).
     Simulate(cmd::simulate::Args),
+    /// Compare integrators (error, work) on a scenario or model (docs/integrator-comparison.md).
+    Compare(cmd::compare::Args),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +35,7 @@ fn main() -> ExitCode {
         Command::Check(args) => cmd::check::run(args),
         Command::Eval(args) => cmd::eval::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Compare(args) => cmd::compare::run(args),
     };
     match result {
         Ok(code) => code,

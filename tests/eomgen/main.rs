@@ -20,3 +20,5 @@ mod simulate_support;
 mod simulate;
 /// `eomgen simulate` on bad input (exit 2, nothing written) and on a blow-up (exit 1, partial file).
 mod simulate_errors;
+/// Flexible manipulators: scenarios, end frames, energy, compare, generated-vs-NE helper.
+mod manipulator;
