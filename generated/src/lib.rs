@@ -15,6 +15,8 @@ pub mod chain_8;
 pub mod chain_8_fixed;
 pub mod gimbal;
 pub mod gimbal_fixed;
+pub mod manip_t2;
+pub mod manip_t2_fixed;
 pub mod pendulum_t1;
 pub mod pendulum_t1_fixed;
 pub mod pendulum_t3;
@@ -906,6 +908,42 @@ pub static MODELS: &[GeneratedModel] = &[
         construct: construct_gimbal_fixed,
     },
     GeneratedModel {
+        name: "manip_t2",
+        module: "manip_t2",
+        mode: Mode::Parametric,
+        model_sha256: manip_t2::MODEL_SHA256,
+        model_file: manip_t2::MODEL_FILE,
+        coordinates: &manip_t2::COORDINATES,
+        parameter_names: &manip_t2::PARAMETER_NAMES,
+        parameter_defaults: &[
+            9.81,
+            0.118375211187,
+            0.000180224066899,
+            0.000180224066899,
+            9.70676731736e-6,
+            -0.0666666666667,
+            -0.133333333333,
+            0.0216,
+            1.872e-5,
+            1.80288e-5,
+            7.488e-7,
+            -0.05,
+            -0.1,
+        ],
+        construct: construct_manip_t2,
+    },
+    GeneratedModel {
+        name: "manip_t2",
+        module: "manip_t2_fixed",
+        mode: Mode::Fixed,
+        model_sha256: manip_t2_fixed::MODEL_SHA256,
+        model_file: manip_t2_fixed::MODEL_FILE,
+        coordinates: &manip_t2_fixed::COORDINATES,
+        parameter_names: &manip_t2_fixed::PARAMETER_NAMES,
+        parameter_defaults: &[],
+        construct: construct_manip_t2_fixed,
+    },
+    GeneratedModel {
         name: "pendulum_t1",
         module: "pendulum_t1",
         mode: Mode::Parametric,
@@ -1088,6 +1126,27 @@ fn construct_gimbal_fixed(
     _values: &[f64],
 ) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
     Ok(Box::new(gimbal_fixed::GimbalFixed))
+}
+fn construct_manip_t2(
+    values: &[f64],
+) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
+    let values: &[f64; manip_t2::PARAMETER_COUNT] = values
+        .try_into()
+        .map_err(|_| ParameterCountError {
+            module: "manip_t2",
+            expected: manip_t2::PARAMETER_COUNT,
+            found: values.len(),
+        })?;
+    Ok(
+        Box::new(manip_t2::ManipT2 {
+            params: manip_t2::Params::from_values(values),
+        }),
+    )
+}
+fn construct_manip_t2_fixed(
+    _values: &[f64],
+) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
+    Ok(Box::new(manip_t2_fixed::ManipT2Fixed))
 }
 fn construct_pendulum_t1(
     values: &[f64],

@@ -14,7 +14,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use super::newton_euler::{assert_backends_agree, load, model_path, newton_euler_factory};
 
 /// The flexible-manipulator models: T1 and T3 of the example, the T2 test model.
-pub const MANIPULATOR_MODELS: [&str; 3] = ["models/pendulum_t1.toml", "tests/models/manip_t2.toml", "models/pendulum_t3.toml"];
+pub const MANIPULATOR_MODELS: [&str; 3] = ["models/pendulum_t1.toml", "models/manip_t2.toml", "models/pendulum_t3.toml"];
 
 /// The section-5 scenarios.
 pub const PENDULUM_SCENARIOS: [&str; 3] = ["scenarios/pendulum_t1.toml", "scenarios/pendulum_t3.toml", "scenarios/pendulum_t1_torque.toml"];
@@ -325,16 +325,19 @@ pub fn assert_generated_matches_newton_euler_on_manipulators(
     }
 }
 
-/// The helper above on Newton-Euler against itself (until generated code exists): it runs, and
-/// the trajectory part is exact for identical backends.
+/// The generated segment models (T1, T2, T3) against Newton-Euler: 1000 random cases each, then
+/// the free-pendulum trajectories over 0.1 s.
 #[test]
-fn generated_vs_newton_euler_helper_runs_on_newton_euler() {
-    let mut ne_for = |model: &Model| -> Box<BackendFactory<'static>> {
-        let model = model.clone();
+fn generated_segment_models_match_newton_euler() {
+    let mut generated_for = |model: &Model| -> Box<BackendFactory<'static>> {
+        let g = eomgen_generated::find(&model.sha256, eomgen_generated::Mode::Parametric).unwrap_or_else(|| {
+            panic!("{}: no generated code for this file; run `cargo run --release -- generate`", model.source.display())
+        });
+        let used = model.mechanism_parameters();
         Box::new(move |values: &[f64]| {
-            let mechanism = model.mechanism(values).map_err(|e| e.to_string())?;
-            Ok(Box::new(NewtonEuler::new(mechanism)) as Box<dyn Dynamics>)
+            let params: Vec<f64> = used.iter().map(|&i| values[i]).collect();
+            (g.construct)(&params).map(|d| d as Box<dyn Dynamics>).map_err(|e| e.to_string())
         })
     };
-    assert_generated_matches_newton_euler_on_manipulators(&mut ne_for, 20, 0.0, 0.01, 0.0);
+    assert_generated_matches_newton_euler_on_manipulators(&mut generated_for, 1000, 1e-11, 0.1, 1e-9);
 }

@@ -100,7 +100,7 @@ def test_friction_entries(tmp_path):
     assert fr["a1"] == {"joint": "a1", "viscous": 0.02, "dynamic": 0.05, "static_max": 0.05, "stick_velocity": 0.001}
 
 
-COMMITTED = ["models/pendulum_t1.toml", "models/pendulum_t3.toml", "tests/models/manip_t2.toml"]
+COMMITTED = ["models/pendulum_t1.toml", "models/pendulum_t3.toml", "models/manip_t2.toml"]
 
 
 @pytest.mark.parametrize("path", COMMITTED)

@@ -26,6 +26,8 @@ use crate::control::Controller;
 use crate::drivetrain::{steps_per_control_period, DriveSystem, StepWarning, ZeroOrderHold};
 use crate::dynamics::Dynamics;
 use crate::integrate::{AdaptiveOptions, Integrator, Method, Stats, SwitchingPolicy};
+use crate::manipulator::EndFrames;
+use crate::profiles::BaseMotionProfiles;
 use crate::scenario::{IntegrationMethod, Scenario, SwitchingPolicy as ScenarioSwitching};
 use crate::system::{OdeSystem, SwitchedSystem};
 
@@ -111,6 +113,13 @@ pub struct Simulation<D: Dynamics> {
     reference_column: usize,
     /// Column index of the first drivetrain column.
     drive_column: usize,
+    /// Column index of the first end-frame column (`x_end_m1`, …; none unless the model is a
+    /// segment model of docs/flexible-manipulators.md).
+    end_column: usize,
+    /// Forward kinematics of the members' end frames, for segment models.
+    end_frames: Option<EndFrames>,
+    /// The base motion, for the base angles of the end-frame positions.
+    base: BaseMotionProfiles,
     row: Vec<f64>,
     computed: Vec<f64>,
     references: Vec<f64>,
@@ -193,6 +202,12 @@ impl<D: Dynamics> Simulation<D> {
         columns.extend(state_names[..2 * n].iter().cloned());
         let drive_column = columns.len();
         columns.extend(system.output_names());
+        let end_column = columns.len();
+        // segment models (bodies m{i}s{j}): the Cartesian path of each member's end frame
+        let end_frames = model.mechanism(&values).ok().and_then(|m| EndFrames::new(&m).ok());
+        if let Some(ends) = &end_frames {
+            columns.extend(ends.column_names());
+        }
         let reference_column = columns.len();
         let reference_names = controller.reference_names();
         columns.extend(reference_names.iter().map(|r| format!("ref_{r}")));
@@ -223,6 +238,9 @@ impl<D: Dynamics> Simulation<D> {
             tracking,
             reference_column,
             drive_column,
+            end_column,
+            end_frames,
+            base: scenario.base_motion.clone(),
             stats: Stats::default(),
             rows: 0,
         })

@@ -6,6 +6,7 @@ use super::switch_log::Logged;
 use super::{RunFailure, RunReport, Simulation};
 use crate::control::Measurement;
 use crate::dynamics::Dynamics;
+use crate::inputs::BaseMotionSource;
 
 /// Why a period stopped: `(time, cause)`; the state is the simulation's `x`.
 type Stop = (f64, String);
@@ -78,8 +79,12 @@ impl<D: Dynamics> Simulation<D> {
         let n = self.system.dof();
         self.row[0] = t;
         self.row[1..1 + 2 * n].copy_from_slice(&self.x[..2 * n]);
-        let (drive, references) = self.row[self.drive_column..].split_at_mut(self.reference_column - self.drive_column);
+        let (drive, rest) = self.row[self.drive_column..].split_at_mut(self.end_column - self.drive_column);
+        let (ends, references) = rest.split_at_mut(self.reference_column - self.end_column);
         self.system.write_outputs(t, &self.x, drive).map_err(|e| (t, e.to_string()))?;
+        if let Some(end_frames) = &mut self.end_frames {
+            end_frames.write_columns(&self.x[..n], &self.base.base_motion(t).angles, ends);
+        }
         self.controller.references(t, references);
         sink(&self.row).map_err(|e| (t, format!("output: {e}")))?;
         self.rows += 1;
