@@ -1,0 +1,307 @@
+//! Criterion benches of the equations of motion and the drivetrain (issue 7; `benches/README.md`).
+//!
+//! Groups are named `model/function`; each bench function is one backend or variant. Inputs are
+//! drawn before timing: 16 distinct states (and moving-base inputs) cycled through, so that no
+//! backend is timed on one memorized state; every input and output passes `black_box`.
+//!
+//! In-run baselines: CasADi's own generated C (`eomgen-casadi-baseline`, gcc `-O3 -march=native`).
+
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
+use criterion::measurement::WallTime;
+use eomgen_casadi_baseline::Function as CasadiFunction;
+use eomgen_codegen::interp::IrDynamics;
+use eomgen_codegen::ir::IrFile;
+use eomgen_generated as generated;
+use eomgen_runtime::drivetrain::DriveSystem;
+use eomgen_runtime::integrate::tableau::{RK10, RK4};
+use eomgen_runtime::integrate::{ExplicitRk, Integrator, Method, Stats, SwitchingPolicy};
+use eomgen_runtime::{BaseMotion, BaseMotionSource, Dynamics, Model, NewtonEuler, NoTorque, SwitchedSystem};
+use nalgebra::{DMatrix, DVector};
+
+/// Number of distinct states cycled through in each bench.
+const STATES: usize = 16;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn model(name: &str) -> Model {
+    let path = root().join("models").join(format!("{name}.toml"));
+    Model::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn ir(module: &str) -> IrFile {
+    let path = root().join("generated/ir").join(format!("{module}.json"));
+    IrFile::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// splitmix64: deterministic draws without depending on a random crate's API.
+struct Draw(u64);
+
+impl Draw {
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+/// One input of `mass_matrix_and_bias`: coordinates, rates, a moving base.
+#[derive(Clone, Copy)]
+struct State<const N: usize> {
+    q: [f64; N],
+    qd: [f64; N],
+    base: BaseMotion,
+    base_array: [f64; 15],
+}
+
+fn states<const N: usize>(seed: u64) -> Vec<State<N>> {
+    let mut d = Draw(seed);
+    (0..STATES)
+        .map(|_| {
+            let q = std::array::from_fn(|_| d.uniform(-3.0, 3.0));
+            let qd = std::array::from_fn(|_| d.uniform(-2.0, 2.0));
+            // a ship-like moving base: angles of a few degrees, their rates and accelerations,
+            // forward speed and heave of point a
+            let base_array: [f64; 15] = std::array::from_fn(|k| match k {
+                0..3 => d.uniform(-0.1, 0.1),
+                3..9 => d.uniform(-0.3, 0.3),
+                9..12 => d.uniform(-4.0, 4.0),
+                _ => d.uniform(-2.0, 2.0),
+            });
+            State { q, qd, base: BaseMotion::from_array(&base_array), base_array }
+        })
+        .collect()
+}
+
+/// Benches a [`Dynamics`] through the trait (Newton-Euler, the interpreter).
+fn bench_dynamics<const N: usize>(group: &mut BenchmarkGroup<WallTime>, name: &str, dynamics: &mut dyn Dynamics, states: &[State<N>]) {
+    let (mut j, mut f) = (DMatrix::zeros(N, N), DVector::zeros(N));
+    let mut i = 0;
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            let s = &states[i % STATES];
+            i += 1;
+            dynamics.mass_matrix_and_bias(black_box(&s.q), black_box(&s.qd), black_box(&s.base), &mut j, &mut f);
+            black_box((&j, &f));
+        })
+    });
+}
+
+/// Benches CasADi's C code of `module` at parameter values `params` (IR order).
+fn bench_casadi<const N: usize>(group: &mut BenchmarkGroup<WallTime>, name: &str, module: &str, params: &[f64], states: &[State<N>]) {
+    let mut c = CasadiFunction::new(module).unwrap();
+    let mut nonzeros = vec![0.0; c.mass_matrix_sparsity().entries.len()];
+    let mut f = [0.0; N];
+    let mut i = 0;
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            let s = &states[i % STATES];
+            i += 1;
+            c.call(black_box(&s.q), black_box(&s.qd), black_box(&s.base_array), black_box(params), &mut nonzeros, &mut f);
+            black_box((&nonzeros, &f));
+        })
+    });
+}
+
+/// `J` and `f` of `$module` (parametric) and `${module}_fixed` against Newton-Euler and CasADi's
+/// C code; the gimbal adds the IR interpreter.
+macro_rules! mass_matrix_and_bias_group {
+    ($c:expr, $name:literal, $module:ident, $fixed:ident, $interpreter:expr) => {{
+        const N: usize = generated::$module::DOF;
+        let states = states::<N>(0x5eed ^ N as u64);
+        let mut group = $c.benchmark_group(concat!($name, "/mass_matrix_and_bias"));
+        let params = generated::$module::Params::default();
+        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+        let mut i = 0;
+        group.bench_function("generated", |b| {
+            b.iter(|| {
+                let s = &states[i % STATES];
+                i += 1;
+                generated::$module::mass_matrix_and_bias(black_box(&params), black_box(&s.q), black_box(&s.qd), black_box(&s.base), &mut j, &mut f);
+                black_box((&j, &f));
+            })
+        });
+        group.bench_function("generated_fixed", |b| {
+            b.iter(|| {
+                let s = &states[i % STATES];
+                i += 1;
+                generated::$fixed::mass_matrix_and_bias(black_box(&s.q), black_box(&s.qd), black_box(&s.base), &mut j, &mut f);
+                black_box((&j, &f));
+            })
+        });
+        let m = model($name);
+        let mut newton_euler = NewtonEuler::new(m.mechanism(&m.default_values()).unwrap());
+        bench_dynamics(&mut group, "newton_euler", &mut newton_euler, &states);
+        if $interpreter {
+            let mut interpreter = IrDynamics::new(&ir(stringify!($module)));
+            bench_dynamics(&mut group, "interpreter", &mut interpreter, &states);
+        }
+        bench_casadi(&mut group, "casadi_c", stringify!($module), &params.to_values(), &states);
+        bench_casadi(&mut group, "casadi_c_fixed", stringify!($fixed), &[], &states);
+        group.finish();
+    }};
+}
+
+fn gimbal_mass_matrix_and_bias(c: &mut Criterion) {
+    mass_matrix_and_bias_group!(c, "gimbal", gimbal, gimbal_fixed, true);
+}
+
+fn chains_mass_matrix_and_bias(c: &mut Criterion) {
+    mass_matrix_and_bias_group!(c, "chain_4", chain_4, chain_4_fixed, false);
+    mass_matrix_and_bias_group!(c, "chain_8", chain_8, chain_8_fixed, false);
+    mass_matrix_and_bias_group!(c, "chain_16", chain_16, chain_16_fixed, false);
+    mass_matrix_and_bias_group!(c, "chain_24", chain_24, chain_24_fixed, false);
+}
+
+/// A ship-like base motion (the shape of `scenarios/gimbal_ship_los.toml`'s: sines on the three
+/// angles, forward speed, heave), evaluated per right-hand-side call like a scenario profile.
+struct ShipBase;
+
+impl BaseMotionSource for ShipBase {
+    fn base_motion(&self, t: f64) -> BaseMotion {
+        use std::f64::consts::TAU;
+        let sine = |amplitude_deg: f64, hz: f64, phase: f64| {
+            let (a, w) = (amplitude_deg.to_radians(), TAU * hz);
+            let (s, c) = (w * t + phase).sin_cos();
+            [a * s, a * w * c, -a * w * w * s]
+        };
+        let (d, p, g) = (sine(3.0, 0.125, 0.0), sine(1.5, 0.08, TAU / 4.0), sine(5.0, 0.1, 0.0));
+        let heave_w = TAU * 0.11;
+        let (hs, hc) = (heave_w * t).sin_cos();
+        BaseMotion {
+            angles: [d[0], p[0], g[0]],
+            rates: [d[1], p[1], g[1]],
+            accelerations: [d[2], p[2], g[2]],
+            velocity: [4.0, 0.0, 0.6 * heave_w * hc],
+            acceleration: [0.0, 0.0, -0.6 * heave_w * heave_w * hs],
+        }
+    }
+}
+
+type GimbalDrive = DriveSystem<generated::gimbal::Gimbal>;
+
+/// The gimbal on generated code with its full drivetrain, fixed voltages.
+fn gimbal_drive() -> GimbalDrive {
+    let m = model("gimbal");
+    let dynamics = generated::gimbal::Gimbal { params: generated::gimbal::Params::default() };
+    let mut system = DriveSystem::from_model(&m, &m.default_values(), dynamics, Box::new(ShipBase), Box::new(NoTorque)).unwrap();
+    system.set_voltages(&[3.0, -2.0]);
+    system
+}
+
+/// Drivetrain states `[q, q̇, i, θ_b]` near gear contact; rotor rates below `ω_min = 0.05` rad/s
+/// if `stuck` (both rotors then in the stuck set), well above it otherwise.
+fn drive_states(system: &GimbalDrive, stuck: bool, seed: u64) -> Vec<Vec<f64>> {
+    let mut d = Draw(seed);
+    (0..STATES)
+        .map(|_| {
+            let (alpha, beta) = (d.uniform(-0.5, 0.5), d.uniform(-0.5, 0.5));
+            // rotor = N · load (N = 40) plus a deflection of the order of the backlash
+            let q = [alpha, 40.0 * alpha + d.uniform(-0.05, 0.05), beta, 40.0 * beta + d.uniform(-0.05, 0.05)];
+            let rotor_rate = |d: &mut Draw| if stuck { d.uniform(-0.04, 0.04) } else { d.uniform(1.0, 20.0) };
+            let qd = [d.uniform(-0.5, 0.5), rotor_rate(&mut d), d.uniform(-0.5, 0.5), rotor_rate(&mut d)];
+            let mut x = system.initial_state(&q, &qd);
+            x[8] = d.uniform(-1.0, 1.0);
+            x[9] = d.uniform(-1.0, 1.0);
+            x
+        })
+        .collect()
+}
+
+fn gimbal_drivetrain(c: &mut Criterion) {
+    let mut group = c.benchmark_group("gimbal/drive_rhs");
+    for (name, stuck) in [("slipping", false), ("stuck", true)] {
+        let mut system = gimbal_drive();
+        let mut states = drive_states(&system, stuck, 7);
+        system.update_modes(0.0, &mut states[0]);
+        assert_eq!(system.modes().stuck, [false, stuck, false, stuck], "stuck set of the {name} states");
+        let mut dx = vec![0.0; states[0].len()];
+        let mut i = 0;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let x = &states[i % STATES];
+                i += 1;
+                system.derivative_checked(black_box(0.3), black_box(x), &mut dx);
+                black_box(&dx);
+            })
+        });
+    }
+    group.finish();
+
+    for (group_name, tableau) in [("gimbal/rk4_step", RK4), ("gimbal/rk10_step", RK10)] {
+        let mut group = c.benchmark_group(group_name);
+        let mut system = gimbal_drive();
+        let states = drive_states(&system, true, 11);
+        let mut rk = ExplicitRk::new(tableau, states[0].len());
+        let (mut x, mut out) = (states[0].clone(), states[0].clone());
+        let mut stats = Stats::default();
+        let mut i = 0;
+        // one step as the integrator takes it: decide the modes, then the stages and the update
+        group.bench_function("generated", |b| {
+            b.iter(|| {
+                x.copy_from_slice(&states[i % STATES]);
+                i += 1;
+                system.update_modes(0.3, &mut x);
+                rk.step(&mut system, black_box(0.3), black_box(1e-4), black_box(&x), &mut out, &mut stats).unwrap();
+                black_box(&out);
+            })
+        });
+        group.finish();
+    }
+}
+
+/// 1 s of the gimbal: RK4, h = 1e-4, the thesis switching policy, full drivetrain, moving base,
+/// fixed voltages (no controller), from rest with both rotors in the stuck set.
+fn gimbal_simulate(c: &mut Criterion) {
+    let mut group = c.benchmark_group("gimbal/simulate_1s");
+    group.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3));
+    let mut system = gimbal_drive();
+    let x0 = system.initial_state(&[0.0; 4], &[0.0; 4]);
+    let mut integrator = Integrator::new(Method::Rk4, x0.len(), system.event_count()).unwrap();
+    let mut x = x0.clone();
+    group.bench_function("generated_rk4", |b| {
+        b.iter(|| {
+            x.copy_from_slice(&x0);
+            let mut stats = Stats::default();
+            integrator
+                .integrate(&mut system, SwitchingPolicy::Thesis, 0.0, 1.0, 1e-4, &mut x, &mut stats, |_, _| {})
+                .unwrap();
+            black_box((&x, stats.steps));
+        })
+    });
+    group.finish();
+}
+
+/// Unwraps a right-hand side that must succeed on the bench states.
+trait CheckedDerivative {
+    fn derivative_checked(&mut self, t: f64, x: &[f64], dx: &mut [f64]);
+}
+
+impl<S: eomgen_runtime::OdeSystem> CheckedDerivative for S {
+    #[inline]
+    fn derivative_checked(&mut self, t: f64, x: &[f64], dx: &mut [f64]) {
+        self.derivative(t, x, dx).unwrap();
+    }
+}
+
+fn config() -> Criterion {
+    Criterion::default()
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(2))
+        .sample_size(50)
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets = gimbal_mass_matrix_and_bias, gimbal_drivetrain, gimbal_simulate, chains_mass_matrix_and_bias
+}
+criterion_main!(benches);
