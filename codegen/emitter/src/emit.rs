@@ -5,9 +5,11 @@
 //! fail, inputs read once (destructured at the top), constants as exact literals, dead ops
 //! dropped, `sin_cos()` wherever both the sine and the cosine of one value are taken, each
 //! symmetric pair of `J` computed once and assigned to both entries, structural zeros written
-//! as `0.0`. Before returning any source, [`emit_module`] evaluates the IR with the interpreter
-//! and the emitted statements with [`Plan::eval`] at the IR's CasADi reference points, and
-//! refuses if either disagrees beyond [`REFERENCE_TOLERANCE`].
+//! as `0.0`, a product used once paired with its sum into a multiply-add helper (fused where
+//! the target has FMA). Before returning any source, [`emit_module`] evaluates the IR with the
+//! interpreter and the emitted statements with [`Plan::eval`] at the IR's CasADi reference
+//! points, and refuses if either disagrees beyond [`REFERENCE_TOLERANCE`] entry by entry, or if
+//! the statements with fused multiply-adds disagree beyond [`FUSED_TOLERANCE`].
 
 use std::collections::BTreeSet;
 use std::fmt;
@@ -17,10 +19,16 @@ use quote::{format_ident, quote};
 
 use crate::interp::{check_references, relative_difference};
 use crate::ir::{BinaryOp, Function, IrFile, Mode, UnaryOp};
-use crate::plan::{Operand, Plan, Stmt};
+use crate::plan::{Fused, Operand, Plan, Stmt};
 
 /// Largest relative disagreement, entry by entry, with CasADi's own evaluations.
 pub const REFERENCE_TOLERANCE: f64 = 1e-13;
+
+/// Largest disagreement with CasADi's evaluations of the statements evaluated with fused
+/// multiply-adds (one rounding instead of two, what an FMA build computes), relative to the
+/// largest magnitude of the output: a fused op moves a result by rounding only, but an entry
+/// that is a near-cancellation of larger terms carries that rounding relative to the terms.
+pub const FUSED_TOLERANCE: f64 = 1e-13;
 
 /// Arithmetic-op counts of one function.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -30,6 +38,8 @@ pub struct OpCount {
     pub emitted: usize,
     /// Fused `sin_cos` calls among them.
     pub fused_sin_cos: usize,
+    /// Multiply-add pairs among them (counted 2 each).
+    pub fused_mul_add: usize,
     /// Arithmetic ops of the IR as written (dead ones included).
     pub ir: usize,
     /// CasADi's own count (`casadi_op_count`).
@@ -40,8 +50,8 @@ impl fmt::Display for OpCount {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{}: {} ops emitted ({} sin_cos fused, counted 2 each), CasADi {}, IR {}",
-            self.function, self.emitted, self.fused_sin_cos, self.casadi, self.ir
+            "{}: {} ops emitted ({} sin_cos fused, {} multiply-adds, counted 2 each), CasADi {}, IR {}",
+            self.function, self.emitted, self.fused_sin_cos, self.fused_mul_add, self.casadi, self.ir
         )
     }
 }
@@ -210,7 +220,41 @@ fn statement(names: &Names, s: &Stmt) -> TokenStream {
             let e = method(names, a, "sin_cos", None);
             quote!(let (#s, #c) = #e;)
         }
+        Stmt::MulAdd { dst, kind, a, b, c } => {
+            let d = temp(dst);
+            let h = Ident::new(kind.helper(), Span::call_site());
+            let (x, y, z) = (operand(names, a), operand(names, b), operand(names, c));
+            quote!(let #d = #h(#x, #y, #z);)
+        }
     }
+}
+
+/// The multiply-add helpers: one rounding on a target with FMA, else exactly the IR's two.
+fn multiply_add_helpers(plans: &[Plan]) -> TokenStream {
+    let mut out = TokenStream::new();
+    for kind in [Fused::MulAdd, Fused::MulSub, Fused::NegMulAdd] {
+        let used = plans.iter().flat_map(|p| &p.stmts).any(|s| matches!(s, Stmt::MulAdd { kind: k, .. } if *k == kind));
+        if !used {
+            continue;
+        }
+        let h = Ident::new(kind.helper(), Span::call_site());
+        let (fused, unfused, text) = match kind {
+            Fused::MulAdd => (quote!(a.mul_add(b, c)), quote!(a * b + c), "`a b + c`"),
+            Fused::MulSub => (quote!(a.mul_add(b, -c)), quote!(a * b - c), "`a b − c`"),
+            Fused::NegMulAdd => (quote!((-a).mul_add(b, c)), quote!(c - a * b), "`c − a b`"),
+        };
+        let d = doc(&format!(
+            "{text}: one fused rounding where the target has FMA (`-C target-cpu=native`), else two, bit for bit the IR's value."
+        ));
+        out.extend(quote! {
+            #d
+            #[inline(always)]
+            fn #h(a: f64, b: f64, c: f64) -> f64 {
+                if cfg!(target_feature = "fma") { #fused } else { #unfused }
+            }
+        });
+    }
+    out
 }
 
 /// `let [q0, _, q2] = *q;` and the like: each used input element read once.
@@ -307,13 +351,26 @@ fn check_against_casadi(ir: &IrFile, plans: &[Plan]) -> Result<(), String> {
         let mut outs = vec![Vec::new(); f.outputs.len()];
         for (r, reference) in f.reference.iter().enumerate() {
             let inputs: Vec<&[f64]> = reference.inputs.iter().map(Vec::as_slice).collect();
-            plan.eval(f, &inputs, &mut work, &mut outs);
+            plan.eval(f, &inputs, false, &mut work, &mut outs);
             for ((spec, got), want) in f.outputs.iter().zip(&outs).zip(&reference.outputs) {
                 for (k, (&a, &b)) in got.iter().zip(want).enumerate() {
                     let d = relative_difference(a, b);
                     if d > REFERENCE_TOLERANCE {
                         return Err(format!(
                             "the emitted statements disagree with CasADi: function `{}`, reference {r}, output `{}`, entry {k}: {a:e} vs {b:e} (relative {d:e})",
+                            f.name, spec.name
+                        ));
+                    }
+                }
+            }
+            plan.eval(f, &inputs, true, &mut work, &mut outs);
+            for ((spec, got), want) in f.outputs.iter().zip(&outs).zip(&reference.outputs) {
+                let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for (k, (&a, &b)) in got.iter().zip(want).enumerate() {
+                    let d = if a == b { 0.0 } else { (a - b).abs() / scale };
+                    if !(d <= FUSED_TOLERANCE) {
+                        return Err(format!(
+                            "the emitted statements with fused multiply-adds disagree with CasADi: function `{}`, reference {r}, output `{}`, entry {k}: {a:e} vs {b:e} ({d:e} of the output's largest entry {scale:e})",
                             f.name, spec.name
                         ));
                     }
@@ -337,6 +394,7 @@ pub fn emit_module(ir: &IrFile) -> Result<EmittedModule, EmitError> {
             function: f.name.clone(),
             emitted: p.op_count(),
             fused_sin_cos: p.fused_sin_cos(),
+            fused_mul_add: p.fused_mul_add(),
             ir: f.ir_op_count(),
             casadi: f.casadi_op_count,
         })
@@ -363,6 +421,7 @@ fn doc(text: &str) -> TokenStream {
 
 fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream {
     let names = Names::new(ir);
+    let helpers = multiply_add_helpers(plans);
     let n = ir.dof();
     let parametric = ir.mode == Mode::Parametric;
     let mode = if parametric { "parametric: the model's parameters are runtime inputs" } else { "fixed: every parameter baked to its default" };
@@ -373,12 +432,14 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         format!("code without allocation; [`{}`] implements [`Dynamics`].", struct_name(&ir.module)),
         String::new(),
         format!(
-            "Derivation: {}, deriver {}, CasADi {}. Arithmetic operations (a fused `sin_cos` counts 2):",
+            "Derivation: {}, deriver {}, CasADi {}. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):",
             ir.strategy, ir.generator.deriver, ir.generator.casadi
         ),
     ]
     .into_iter()
-    .chain(counts.iter().map(|c| format!("- `{}`: {} (CasADi: {})", c.function, c.emitted, c.casadi)))
+    .chain(counts.iter().map(|c| {
+        format!("- `{}`: {} (CasADi: {}), of which {} in {} multiply-adds", c.function, c.emitted, c.casadi, 2 * c.fused_mul_add, c.fused_mul_add)
+    }))
     .map(|line| {
         let line = if line.is_empty() { line } else { format!(" {line}") };
         quote!(#![doc = #line])
@@ -502,6 +563,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         }
 
         #struct_def
+        #helpers
 
         /// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
         fn to_array(v: &[f64]) -> [f64; DOF] {
@@ -696,6 +758,7 @@ mod tests {
     struct Counter {
         ops: usize,
         sin_cos: usize,
+        mul_add: usize,
     }
 
     impl<'ast> Visit<'ast> for Counter {
@@ -710,6 +773,14 @@ mod tests {
                 self.ops += 1;
             }
             syn::visit::visit_expr_unary(self, e);
+        }
+        fn visit_expr_call(&mut self, e: &'ast syn::ExprCall) {
+            let f = text(&e.func);
+            if ["mul_add", "mul_sub", "neg_mul_add"].contains(&f.as_str()) {
+                self.ops += 2;
+                self.mul_add += 1;
+            }
+            syn::visit::visit_expr_call(self, e);
         }
         fn visit_expr_method_call(&mut self, e: &'ast syn::ExprMethodCall) {
             let m = e.method.to_string();
@@ -777,6 +848,12 @@ mod tests {
         // sin b and cos b fused once; the duplicate cos (op 21) merged, the dead tan (op 17) gone.
         assert_eq!(total, 1, "{}", m.source);
         assert_eq!(m.counts[0].fused_sin_cos, 1);
+        // op 23 = op 19 + op 22, both products used once: the first is paired with the sum
+        // (`mul_add`, counted 2 like the pair), the second stays a product.
+        assert_eq!(m.counts[0].fused_mul_add, 1, "{}", m.source);
+        assert_eq!(m.counts[1].fused_mul_add, 0, "{}", m.source);
+        assert!(m.source.contains("fn mul_add(a: f64, b: f64, c: f64)"), "{}", m.source);
+        assert!(!m.source.contains("fn mul_sub("), "only the helpers in use: {}", m.source);
         assert!(!m.source.contains("tan"), "{}", m.source);
         // The IR of mass_matrix_and_bias holds 17 arithmetic ops (3-8, 10, 11, 13-17, 19, 21-23);
         // the tan (17) is dead and the second cos (21) merges with the first: 15 remain, the

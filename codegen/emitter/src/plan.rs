@@ -1,9 +1,16 @@
-//! From an IR function to the statements the emitter writes: value numbering, dead-op removal
-//! and `sin_cos` fusion, with the arithmetic-op count of the result.
+//! From an IR function to the statements the emitter writes: value numbering, dead-op removal,
+//! `sin_cos` fusion and multiply-add pairing, with the arithmetic-op count of the result.
 //!
 //! Every rewrite keeps the value bit for bit: value numbering only merges ops that compute the
 //! same operation on the same values (`a + b` and `b + a` are the same IEEE result), fusion
 //! replaces `sin x` and `cos x` by `x.sin_cos()`, which returns exactly both.
+//!
+//! Multiply-add pairing ([`Stmt::MulAdd`]) joins a product used once with the sum or difference
+//! that uses it. The emitted helper computes it with two roundings (`a * b + c`, bit for bit the
+//! interpreter's value) unless the target has FMA (`-C target-cpu=native` or
+//! `-C target-feature=+fma`), where it is one fused operation with one rounding: that build's
+//! values differ from the interpreter's by rounding only (the emitter bounds it, see
+//! `emit::FUSED_TOLERANCE`).
 
 use std::collections::HashMap;
 
@@ -28,13 +35,56 @@ pub enum Stmt {
     Binary { dst: usize, op: BinaryOp, a: Operand, b: Operand },
     /// `let (sin, cos) = a.sin_cos();`: counts as two operations.
     SinCos { sin: usize, cos: usize, a: Operand },
+    /// `let dst = mul_add(a, b, c);` and its sign variants ([`Fused`]): a product and the sum or
+    /// difference that was its only use. Counts as two operations, like the pair it replaces.
+    MulAdd { dst: usize, kind: Fused, a: Operand, b: Operand, c: Operand },
+}
+
+/// The three shapes of a product paired with a sum or difference.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fused {
+    /// `a b + c` (from `a*b + c` or `c + a*b`).
+    MulAdd,
+    /// `a b − c` (from `a*b - c`).
+    MulSub,
+    /// `c − a b` (from `c - a*b`).
+    NegMulAdd,
+}
+
+impl Fused {
+    /// The helper function the emitted code calls.
+    pub fn helper(self) -> &'static str {
+        match self {
+            Fused::MulAdd => "mul_add",
+            Fused::MulSub => "mul_sub",
+            Fused::NegMulAdd => "neg_mul_add",
+        }
+    }
+
+    /// With two roundings, as the IR computes it.
+    pub fn unfused(self, a: f64, b: f64, c: f64) -> f64 {
+        match self {
+            Fused::MulAdd => a * b + c,
+            Fused::MulSub => a * b - c,
+            Fused::NegMulAdd => c - a * b,
+        }
+    }
+
+    /// With one rounding, as an FMA computes it (negations are exact).
+    pub fn fused(self, a: f64, b: f64, c: f64) -> f64 {
+        match self {
+            Fused::MulAdd => a.mul_add(b, c),
+            Fused::MulSub => a.mul_add(b, -c),
+            Fused::NegMulAdd => (-a).mul_add(b, c),
+        }
+    }
 }
 
 impl Stmt {
     /// Arithmetic operations of the statement (a fused `sin_cos` counts 2).
     pub fn op_count(&self) -> usize {
         match self {
-            Stmt::SinCos { .. } => 2,
+            Stmt::SinCos { .. } | Stmt::MulAdd { .. } => 2,
             _ => 1,
         }
     }
@@ -59,6 +109,11 @@ impl Plan {
     /// Number of `sin_cos` fusions.
     pub fn fused_sin_cos(&self) -> usize {
         self.stmts.iter().filter(|s| matches!(s, Stmt::SinCos { .. })).count()
+    }
+
+    /// Number of multiply-add pairs.
+    pub fn fused_mul_add(&self) -> usize {
+        self.stmts.iter().filter(|s| matches!(s, Stmt::MulAdd { .. })).count()
     }
 
     /// Builds the plan of `f` (validated by [`crate::ir::IrFile::load`]).
@@ -145,7 +200,8 @@ impl Plan {
             }
         }
 
-        let outputs = f.outputs.iter().map(|o| o.values.iter().map(|&v| operand(v)).collect()).collect();
+        let outputs: Vec<Vec<Operand>> = f.outputs.iter().map(|o| o.values.iter().map(|&v| operand(v)).collect()).collect();
+        let stmts = pair_multiply_adds(stmts, &outputs);
         let mut used_inputs: Vec<Vec<bool>> =
             f.inputs.iter().map(|i| vec![false; i.shape.iter().product()]).collect();
         for (i, op) in f.ops.iter().enumerate() {
@@ -159,9 +215,10 @@ impl Plan {
     }
 
     /// Evaluates the plan as the emitted code does (dense row-major outputs, like
-    /// [`crate::interp::IrFunction::eval`]); `work` needs one slot per IR op. For checks, not
-    /// for speed.
-    pub fn eval(&self, f: &Function, inputs: &[&[f64]], work: &mut [f64], outputs: &mut [Vec<f64>]) {
+    /// [`crate::interp::IrFunction::eval`]); `work` needs one slot per IR op. `fused`: the
+    /// multiply-adds with one rounding (a build with FMA) instead of two. For checks, not for
+    /// speed.
+    pub fn eval(&self, f: &Function, inputs: &[&[f64]], fused: bool, work: &mut [f64], outputs: &mut [Vec<f64>]) {
         let value = |work: &[f64], o: Operand| match o {
             Operand::Input { input, index } => inputs[input][index],
             Operand::Const(x) => x,
@@ -176,6 +233,10 @@ impl Plan {
                     work[sin] = s;
                     work[cos] = c;
                 }
+                Stmt::MulAdd { dst, kind, a, b, c } => {
+                    let (a, b, c) = (value(work, a), value(work, b), value(work, c));
+                    work[dst] = if fused { kind.fused(a, b, c) } else { kind.unfused(a, b, c) };
+                }
             }
         }
         for ((spec, entries), out) in f.outputs.iter().zip(&self.outputs).zip(outputs.iter_mut()) {
@@ -189,5 +250,98 @@ impl Plan {
                 }
             }
         }
+    }
+}
+
+/// Joins each product whose only use is a sum or difference with that use into one
+/// [`Stmt::MulAdd`]; the product's own statement goes.
+fn pair_multiply_adds(stmts: Vec<Stmt>, outputs: &[Vec<Operand>]) -> Vec<Stmt> {
+    let mut uses: HashMap<usize, usize> = HashMap::new();
+    let mut count = |o: Operand| {
+        if let Operand::Temp(t) = o {
+            *uses.entry(t).or_insert(0) += 1;
+        }
+    };
+    for s in &stmts {
+        match *s {
+            Stmt::Unary { a, .. } | Stmt::SinCos { a, .. } => count(a),
+            Stmt::Binary { a, b, .. } => {
+                count(a);
+                count(b);
+            }
+            Stmt::MulAdd { a, b, c, .. } => {
+                count(a);
+                count(b);
+                count(c);
+            }
+        }
+    }
+    outputs.iter().flatten().for_each(|&o| count(o));
+
+    // the products that may be paired: defined by a Mul statement, used exactly once
+    let products: HashMap<usize, (Operand, Operand)> = stmts
+        .iter()
+        .filter_map(|s| match *s {
+            Stmt::Binary { dst, op: BinaryOp::Mul, a, b } if uses.get(&dst) == Some(&1) => Some((dst, (a, b))),
+            _ => None,
+        })
+        .collect();
+    let product = |o: Operand| match o {
+        Operand::Temp(t) => products.get(&t).map(|&(a, b)| (t, a, b)),
+        _ => None,
+    };
+    let mut paired: Vec<usize> = Vec::new();
+    let mut out: Vec<Stmt> = stmts
+        .iter()
+        .map(|s| match *s {
+            Stmt::Binary { dst, op: BinaryOp::Add, a, b } => match (product(a), product(b)) {
+                (Some((t, x, y)), _) => {
+                    paired.push(t);
+                    Stmt::MulAdd { dst, kind: Fused::MulAdd, a: x, b: y, c: b }
+                }
+                (None, Some((t, x, y))) => {
+                    paired.push(t);
+                    Stmt::MulAdd { dst, kind: Fused::MulAdd, a: x, b: y, c: a }
+                }
+                _ => *s,
+            },
+            Stmt::Binary { dst, op: BinaryOp::Sub, a, b } => match (product(a), product(b)) {
+                (Some((t, x, y)), _) => {
+                    paired.push(t);
+                    Stmt::MulAdd { dst, kind: Fused::MulSub, a: x, b: y, c: b }
+                }
+                (None, Some((t, x, y))) => {
+                    paired.push(t);
+                    Stmt::MulAdd { dst, kind: Fused::NegMulAdd, a: x, b: y, c: a }
+                }
+                _ => *s,
+            },
+            _ => *s,
+        })
+        .collect();
+    paired.sort_unstable();
+    out.retain(|s| !matches!(*s, Stmt::Binary { dst, op: BinaryOp::Mul, .. } if paired.binary_search(&dst).is_ok()));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Fused;
+
+    /// `a = 1 + 2⁻³⁰`, `b = 1 − 2⁻³⁰`: `a b = 1 − 2⁻⁶⁰` exactly, which rounds to 1. With
+    /// `c = −1` the unfused forms give exactly 0, the fused ones keep `∓2⁻⁶⁰`.
+    #[test]
+    fn fused_and_unfused_differ_by_the_product_rounding_only() {
+        let e = 2f64.powi(-30);
+        let (a, b) = (1.0 + e, 1.0 - e);
+        let tiny = 2f64.powi(-60);
+        assert_eq!(Fused::MulAdd.unfused(a, b, -1.0), 0.0);
+        assert_eq!(Fused::MulAdd.fused(a, b, -1.0), -tiny);
+        assert_eq!(Fused::MulSub.unfused(a, b, 1.0), 0.0);
+        assert_eq!(Fused::MulSub.fused(a, b, 1.0), -tiny);
+        assert_eq!(Fused::NegMulAdd.unfused(a, b, 1.0), 0.0);
+        assert_eq!(Fused::NegMulAdd.fused(a, b, 1.0), tiny);
+        // away from cancellation both agree with the plain expression
+        assert_eq!(Fused::NegMulAdd.unfused(3.0, 0.5, 2.0), 2.0 - 3.0 * 0.5);
     }
 }
