@@ -6,6 +6,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::base_motion_cache::BaseMotionCache;
 use super::friction::{has_dry_friction, is_stuck, numerical_damping_coefficient, slip_torque, stuck_torque, viscous_torque};
 use super::gear::{contact_event, decide_contact, gear_deflection, shaft_torque_and_backlash_rate, Contact};
 use super::linear_solve::solve_in_place;
@@ -118,6 +119,7 @@ pub struct DriveSystem<D: Dynamics> {
     commanded: Vec<f64>,
     applied: Vec<f64>,
     modes: Modes,
+    base_cache: BaseMotionCache,
     // workspace
     mass_matrix: DMatrix<f64>,
     bias: DVector<f64>,
@@ -171,6 +173,7 @@ impl<D: Dynamics> DriveSystem<D> {
             commanded: vec![0.0; m],
             applied: vec![0.0; m],
             modes: Modes { stuck: vec![false; n], saturation: vec![Saturation::Off; m], contact: vec![Contact::Free; g] },
+            base_cache: BaseMotionCache::default(),
             mass_matrix: DMatrix::zeros(n, n),
             bias: DVector::zeros(n),
             scratch_matrix: vec![0.0; n * n],
@@ -286,8 +289,8 @@ impl<D: Dynamics> DriveSystem<D> {
         let qd = &x[n..2 * n];
         let currents = &x[2 * n..2 * n + m];
         let backlash = &x[2 * n + m..];
-        let base = self.base.base_motion(t);
-        self.dynamics.mass_matrix_and_bias(q, qd, &base, &mut self.mass_matrix, &mut self.bias);
+        let base = self.base_cache.get(self.base.as_ref(), t);
+        self.dynamics.mass_matrix_and_bias(q, qd, base, &mut self.mass_matrix, &mut self.bias);
         if self.mass_matrix.iter().any(|v| !v.is_finite()) {
             return Err(RhsError::NonFinite(format!("mass matrix J at t = {t}")));
         }

@@ -5,6 +5,7 @@
 //! - [`gear`]: flexible, damped gear with backlash (2.74)-(2.93).
 //! - [`friction`]: viscous (2.94)-(2.97) and stick-slip dry friction (2.98)-(2.104).
 //! - [`stuck_solve`]: the column-replaced solve that gives `T_outros` (section 2.4.4, (2.106)).
+//! - [`base_motion_cache`]: the base motion remembered at the last two instants.
 //! - [`linear_solve`]: the in-place dense solve both use.
 //! - [`step_checks`]: the step-size rules of the dry friction, reported as warnings.
 //! - [`zoh`]: the zero-order hold with delay of section 2.5 (i)-(v).
@@ -12,6 +13,7 @@
 //!
 //! Equations, readings and mode logic: `docs/drivetrain.md`.
 
+pub mod base_motion_cache;
 pub mod drive_system;
 pub mod friction;
 pub mod gear;
