@@ -6,7 +6,7 @@
 //! doubles as the check of that property: a `J` that is not positive definite is a wrong model or
 //! a wrong derivation, and is reported as an error instead of being solved by a fallback.
 
-use nalgebra::{Cholesky, DMatrix, DVector};
+use nalgebra::{DMatrix, DVector};
 
 /// `J` was not positive definite, so `J q̈ = Ξ + f` has no physical solution.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -19,14 +19,15 @@ pub struct NotPositiveDefinite {
 /// Preallocated solver of `J q̈ = Ξ + f`, (4.8).
 #[derive(Clone, Debug)]
 pub struct ForwardDynamics {
-    /// Holds the copy of `J` that the factorization overwrites with its factor `L`.
-    factor: DMatrix<f64>,
+    n: usize,
+    /// The Cholesky factor `L` of the last `J` (`J = L Lᵀ`), row-major, lower triangle used.
+    factor: Vec<f64>,
 }
 
 impl ForwardDynamics {
     /// A solver for `n` coordinates (allocates once).
     pub fn new(n: usize) -> ForwardDynamics {
-        ForwardDynamics { factor: DMatrix::zeros(n, n) }
+        ForwardDynamics { n, factor: vec![0.0; n * n] }
     }
 
     /// Writes `q̈` solving `J q̈ = Ξ + f` ((2.54), (4.8)). Reads only the lower triangle of `J`.
@@ -39,7 +40,7 @@ impl ForwardDynamics {
         bias: &DVector<f64>,
         accelerations: &mut DVector<f64>,
     ) -> Result<(), NotPositiveDefinite> {
-        let n = self.factor.nrows();
+        let n = self.n;
         assert!(
             mass_matrix.nrows() == n && mass_matrix.ncols() == n && generalized_torque.len() == n && bias.len() == n && accelerations.len() == n,
             "forward dynamics built for {n} coordinates"
@@ -47,21 +48,59 @@ impl ForwardDynamics {
         for i in 0..n {
             accelerations[i] = generalized_torque[i] + bias[i]; // Ξ + f, (4.8)
         }
-        // The factorization consumes its matrix; take ours out (an empty matrix does not
-        // allocate) and put it back after the solve.
-        let mut factor = std::mem::replace(&mut self.factor, DMatrix::zeros(0, 0));
-        factor.copy_from(mass_matrix);
-        match Cholesky::new(factor) {
-            Some(cholesky) => {
-                cholesky.solve_mut(accelerations);
-                self.factor = cholesky.unpack_dirty();
-                Ok(())
-            }
-            None => {
-                self.factor = DMatrix::zeros(n, n);
-                Err(NotPositiveDefinite { diagonal: mass_matrix.diagonal().iter().copied().collect() })
-            }
+        self.solve_in_place(mass_matrix, accelerations.as_mut_slice())
+    }
+
+    /// Solves `J y = b` in place: `rhs` holds `b` on entry and `y` on return. Reads only the
+    /// lower triangle of `J`. No heap allocation when `J` is positive definite.
+    pub fn solve_in_place(&mut self, mass_matrix: &DMatrix<f64>, rhs: &mut [f64]) -> Result<(), NotPositiveDefinite> {
+        let n = self.n;
+        assert!(
+            mass_matrix.nrows() == n && mass_matrix.ncols() == n && rhs.len() == n,
+            "forward dynamics built for {n} coordinates"
+        );
+        if !factorize(mass_matrix.as_slice(), n, &mut self.factor) {
+            return Err(NotPositiveDefinite { diagonal: mass_matrix.diagonal().iter().copied().collect() });
         }
+        substitute(&self.factor, n, rhs);
+        Ok(())
+    }
+}
+
+/// Cholesky factorization `J = L Lᵀ` (Cholesky-Banachiewicz, row by row) of the column-major
+/// `j` (nalgebra's storage; `J_ik = j[k n + i]`, only `i ≥ k` read) into the row-major lower
+/// triangle of `l`. False when a pivot `J_ii − Σ_k L_ik²` is not positive (or not a number).
+fn factorize(j: &[f64], n: usize, l: &mut [f64]) -> bool {
+    for i in 0..n {
+        let (done, rest) = l.split_at_mut(i * n);
+        let row_i = &mut rest[..n];
+        for k in 0..i {
+            let row_k = &done[k * n..k * n + k + 1];
+            let dot: f64 = row_i[..k].iter().zip(&row_k[..k]).map(|(a, b)| a * b).sum();
+            row_i[k] = (j[k * n + i] - dot) / row_k[k];
+        }
+        let pivot = j[i * n + i] - row_i[..i].iter().map(|a| a * a).sum::<f64>();
+        if !(pivot > 0.0) {
+            return false;
+        }
+        row_i[i] = pivot.sqrt();
+    }
+    true
+}
+
+/// Solves `L Lᵀ y = b` in place: forward substitution with `L`, then back substitution with `Lᵀ`.
+fn substitute(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let row = &l[i * n..i * n + i + 1];
+        let dot: f64 = row[..i].iter().zip(&b[..i]).map(|(a, y)| a * y).sum();
+        b[i] = (b[i] - dot) / row[i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * b[k];
+        }
+        b[i] = s / l[i * n + i];
     }
 }
 

@@ -14,6 +14,7 @@ use super::motor::{decide_saturation, electric_torque_and_current_rate, saturate
 use super::step_checks::{StepWarning, NUMERICAL_DAMPING_MARGIN};
 use super::stuck_solve::solve_with_stuck_joints;
 use crate::dynamics::Dynamics;
+use crate::forward_dynamics::ForwardDynamics;
 use crate::inputs::{BaseMotionSource, TorqueSource};
 use crate::model::{Drivetrain, Model, ModelError};
 use crate::system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};
@@ -123,6 +124,7 @@ pub struct DriveSystem<D: Dynamics> {
     // workspace
     mass_matrix: DMatrix<f64>,
     bias: DVector<f64>,
+    forward: ForwardDynamics,
     scratch_matrix: Vec<f64>,
     scratch_vector: Vec<f64>,
     out: DriveOutputs,
@@ -176,6 +178,7 @@ impl<D: Dynamics> DriveSystem<D> {
             base_cache: BaseMotionCache::default(),
             mass_matrix: DMatrix::zeros(n, n),
             bias: DVector::zeros(n),
+            forward: ForwardDynamics::new(n),
             scratch_matrix: vec![0.0; n * n],
             scratch_vector: vec![0.0; n],
             out: DriveOutputs::new(n, m, g),
@@ -349,8 +352,18 @@ impl<D: Dynamics> DriveSystem<D> {
                 out.coupling_torque[j] + out.viscous_torque[j] + out.spring_torque[j] + out.dry_friction_torque[j];
             rhs[j] = out.generalized_torque[j] + out.bias[j];
         }
-        // stuck joints: T_outros from the column-replaced solve, then T_as (2.99)-(2.104)
+        // q̈ = J⁻¹ (F + T_as)  (2.121), by a Cholesky solve (J is symmetric positive definite).
         if self.dry.iter().any(|&k| self.modes.stuck[self.drivetrain.friction[k].joint]) {
+            // Stuck joints: T_outros from the column-replaced solve, then T_as (2.99)-(2.104).
+            // The column-replaced solve z gives J [z_M; 0] = F − Σ_s T_outros,s e_s (rows of the
+            // moving joints M and of the stuck joints s), so with r_s = T_as,s + T_outros,s
+            //   q̈ = J⁻¹ (F + Σ_s T_as,s e_s) = [z_M; 0] + J⁻¹ Σ_s r_s e_s,
+            // which is (2.121) itself, written so that the stuck joints' accelerations come from
+            // the same solve as their T_outros: a joint held exactly (r_s = 0, i.e. ω = 0 and no
+            // clipping) gets q̈_s = 0 exactly and the moving joints exactly the accelerations the
+            // column-replaced solve implies. A separate solve of J q̈ = F + T_as would leave
+            // roundoff in q̈_s, which grows when μ violates the (2.104) rule. J is factored even
+            // when every r_s is 0, so that a J that is not positive definite is always reported.
             solve_with_stuck_joints(
                 self.mass_matrix.as_slice(),
                 &self.modes.stuck,
@@ -359,6 +372,7 @@ impl<D: Dynamics> DriveSystem<D> {
                 &mut out.acceleration,
             )
             .map_err(|_| RhsError::Singular(format!("column-replaced system of the stuck joints (2.106) at t = {t}")))?;
+            rhs.fill(0.0);
             for &k in &self.dry {
                 let friction = &self.drivetrain.friction[k];
                 let j = friction.joint;
@@ -369,19 +383,22 @@ impl<D: Dynamics> DriveSystem<D> {
                     out.breaking_away[j] = away;
                     out.dry_friction_torque[j] = t_as;
                     out.generalized_torque[j] += t_as;
-                    rhs[j] += t_as;
+                    out.acceleration[j] = 0.0;
+                    rhs[j] = t_as + t_outros;
                 }
             }
-        }
-        // q̈ = J⁻¹ (Ξ + f)  (2.121)
-        for i in 0..n {
-            for j in 0..n {
-                self.scratch_matrix[i * n + j] = self.mass_matrix[(i, j)];
+            self.forward
+                .solve_in_place(&self.mass_matrix, rhs)
+                .map_err(|_| RhsError::Singular(format!("mass matrix J (2.121) not positive definite at t = {t}")))?;
+            for (a, r) in out.acceleration.iter_mut().zip(rhs.iter()) {
+                *a += r;
             }
+        } else {
+            out.acceleration.copy_from_slice(rhs);
+            self.forward
+                .solve_in_place(&self.mass_matrix, &mut out.acceleration)
+                .map_err(|_| RhsError::Singular(format!("mass matrix J (2.121) not positive definite at t = {t}")))?;
         }
-        out.acceleration.copy_from_slice(rhs);
-        solve_in_place(&mut self.scratch_matrix, &mut out.acceleration, n)
-            .map_err(|_| RhsError::Singular(format!("mass matrix J (2.121) at t = {t}")))?;
         if let Some(j) = out.acceleration.iter().position(|v| !v.is_finite()) {
             return Err(RhsError::NonFinite(format!("acceleration of {} at t = {t}", self.coordinates[j])));
         }
