@@ -3,6 +3,12 @@
 //! Numbers are printed in Rust's shortest round-trip form (`{}` for 1e-4 ≤ |x| < 1e15 and 0, `{:e}`
 //! otherwise): the same value gives the same bytes on every run and machine, and parses back to
 //! the same `f64`. Non-finite values print as `NaN`, `inf`, `-inf`.
+//!
+//! The shortest digits come from the `zmij` crate (Schubfach, several times faster than the
+//! standard library's formatting), laid out as `{}` / `{:e}`. The bytes are the standard
+//! library's (tested on random values) except at an exact tie, a value midway between its two
+//! shortest candidates (e.g. 1 + 2⁻¹⁷ = 1.00000762939453125): zmij takes the even last digit
+//! (`1.0000076293945312`), the standard library the upper one (`…313`); both round-trip.
 
 use std::fmt::Write as _;
 use std::io::Write;
@@ -10,14 +16,37 @@ use std::path::{Path, PathBuf};
 
 use super::{AtomicFile, OutputError};
 
-/// Appends the deterministic text of `x` to `out` (no allocation once `out` has capacity).
+/// Appends the deterministic text of `x` to `out` (no allocation once `out` has capacity): the
+/// bytes of `{x}` for 1e-4 ≤ |x| < 1e15, `0` for ±0, `{x:e}` otherwise.
 pub fn format_number(out: &mut String, x: f64) {
-    let a = x.abs();
     if x == 0.0 {
         out.push('0');
-    } else if !x.is_finite() || (1e-4..1e15).contains(&a) {
+        return;
+    }
+    if !x.is_finite() {
         let _ = write!(out, "{x}");
+        return;
+    }
+    let mut buffer = zmij::Buffer::new();
+    let a = x.abs();
+    if (1e-4..1e15).contains(&a) {
+        // zmij prints fixed notation here too, as `{}` but with `.0` after a whole number
+        let text = buffer.format_finite(x);
+        out.push_str(text.strip_suffix(".0").unwrap_or(text));
+    } else if !(1e-5..1e16).contains(&a) {
+        // zmij prints `{:e}` here but with `e+` before a positive exponent
+        let text = buffer.format_finite(x);
+        match text.split_once("e+") {
+            Some((mantissa, exponent)) => {
+                out.push_str(mantissa);
+                out.push('e');
+                out.push_str(exponent);
+            }
+            None => out.push_str(text),
+        }
     } else {
+        // 1e-5 ≤ |x| < 1e-4 and 1e15 ≤ |x| < 1e16, where zmij prints fixed notation and we
+        // want `{:e}`: rare in a run, so the standard library prints these
         let _ = write!(out, "{x:e}");
     }
 }
@@ -105,6 +134,56 @@ mod tests {
             s.push(' ');
         }
         assert_eq!(s, "0.5 1e-7 NaN -inf ");
+    }
+
+    /// The old formatter, the standard library's: the reference for the bytes.
+    fn std_format(x: f64) -> String {
+        let a = x.abs();
+        if x == 0.0 {
+            "0".into()
+        } else if !x.is_finite() || (1e-4..1e15).contains(&a) {
+            format!("{x}")
+        } else {
+            format!("{x:e}")
+        }
+    }
+
+    #[test]
+    fn bytes_are_those_of_the_standard_library() {
+        // random bit patterns (every exponent), random values in the ranges a run prints, and
+        // the edges of the fixed-notation range
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut values = vec![1e-4, 1e15, 999999999999999.9, 9.999999999999999e-5, 1e-5, 1e16, 123.0, -0.0, 5e-324, 1e21, -1.5e15, 2.5e-5];
+        values.extend([1e-4_f64, 1e15, 1e-5, 1e16].iter().flat_map(|&v| [f64::from_bits(v.to_bits() - 1), f64::from_bits(v.to_bits() + 1)]));
+        for _ in 0..200_000 {
+            let bits = next();
+            values.push(f64::from_bits(bits));
+            // |x| in [1e-12, 1e6) with a random sign, and short decimals like 0.001·k
+            let u = (bits >> 11) as f64 / (1u64 << 53) as f64;
+            values.push(if bits & 1 == 0 { 1.0 } else { -1.0 } * 10f64.powf(-12.0 + 18.0 * u));
+            values.push((bits % 100_000) as f64 * 1e-3);
+        }
+        let mut s = String::new();
+        let mut ties = 0;
+        for x in values {
+            s.clear();
+            format_number(&mut s, x);
+            let reference = std_format(x);
+            if s != reference {
+                // only an exact tie: same length, both round-trip, ours ends in the even digit
+                let last = s.as_bytes()[s.len() - s.trim_start_matches(|c: char| c != 'e').len() - 1];
+                let ok = s.len() == reference.len() && s.parse::<f64>() == Ok(x) && reference.parse::<f64>() == Ok(x);
+                assert!(ok && last % 2 == 0, "bits {:#x}: {s} vs {reference}", x.to_bits());
+                ties += 1;
+            }
+        }
+        assert!(ties < 1000, "{ties} ties");
     }
 
     #[test]
