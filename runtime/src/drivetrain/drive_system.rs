@@ -294,10 +294,10 @@ impl<D: Dynamics> DriveSystem<D> {
         let backlash = &x[2 * n + m..];
         let base = self.base_cache.get(self.base.as_ref(), t);
         self.dynamics.mass_matrix_and_bias(q, qd, base, &mut self.mass_matrix, &mut self.bias);
-        if self.mass_matrix.iter().any(|v| !v.is_finite()) {
+        if self.mass_matrix.as_slice().iter().any(|v| !v.is_finite()) {
             return Err(RhsError::NonFinite(format!("mass matrix J at t = {t}")));
         }
-        if self.bias.iter().any(|v| !v.is_finite()) {
+        if self.bias.as_slice().iter().any(|v| !v.is_finite()) {
             return Err(RhsError::NonFinite(format!("bias f at t = {t}")));
         }
         let out = &mut self.out;
