@@ -4162,9 +4162,8 @@ fn neg_mul_add(a: f64, b: f64, c: f64) -> f64 {
 fn to_array(v: &[f64]) -> [f64; DOF] {
     debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
     let mut out = [0.0; DOF];
-    for (o, x) in out.iter_mut().zip(v) {
-        *o = *x;
-    }
+    let k = v.len().min(DOF);
+    out[..k].copy_from_slice(&v[..k]);
     out
 }
 impl Dynamics for PendulumT3Fixed {
@@ -4187,15 +4186,11 @@ impl Dynamics for PendulumT3Fixed {
         if mass_matrix.shape() != (DOF, DOF) {
             mass_matrix.resize_mut(DOF, DOF, 0.0);
         }
-        for (m, x) in mass_matrix.iter_mut().zip(j.iter().flatten()) {
-            *m = *x;
-        }
+        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
         if bias.len() != DOF {
             bias.resize_vertically_mut(DOF, 0.0);
         }
-        for (b, x) in bias.iter_mut().zip(&f) {
-            *b = *x;
-        }
+        bias.as_mut_slice().copy_from_slice(&f);
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&to_array(q), &to_array(qd), base)

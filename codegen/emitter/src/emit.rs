@@ -569,9 +569,9 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         fn to_array(v: &[f64]) -> [f64; DOF] {
             debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
             let mut out = [0.0; DOF];
-            for (o, x) in out.iter_mut().zip(v) {
-                *o = *x;
-            }
+            // a short slice (a caller's bug) leaves the rest 0 rather than panicking
+            let k = v.len().min(DOF);
+            out[..k].copy_from_slice(&v[..k]);
             out
         }
 
@@ -597,15 +597,11 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
                     mass_matrix.resize_mut(DOF, DOF, 0.0);
                 }
                 // J is symmetric, so its row-major entries are also its column-major ones.
-                for (m, x) in mass_matrix.iter_mut().zip(j.iter().flatten()) {
-                    *m = *x;
-                }
+                mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
                 if bias.len() != DOF {
                     bias.resize_vertically_mut(DOF, 0.0);
                 }
-                for (b, x) in bias.iter_mut().zip(&f) {
-                    *b = *x;
-                }
+                bias.as_mut_slice().copy_from_slice(&f);
             }
 
             fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
