@@ -9,9 +9,9 @@
 
 use crate::drivetrain::DriveSystem;
 use crate::dynamics::Dynamics;
-use crate::integrate::{AdaptiveOptions, IntegrationError, Integrator, Method, Stats, SwitchingPolicy};
+use crate::integrate::{IntegrationError, Integrator, Method, Stats, SwitchingPolicy};
 use crate::system::SwitchedSystem;
-use crate::scenario::{self, IntegrationMethod, Scenario};
+use crate::scenario::{self, Scenario};
 use crate::system::OdeSystem;
 
 /// A scenario's mechanism, drivetrain, inputs and initial state, ready to integrate.
@@ -28,22 +28,6 @@ pub struct FreeRun<D: Dynamics> {
     pub method: Method,
     /// The scenario's step (for dopri5: the initial and largest step), s.
     pub step: f64,
-}
-
-/// The integrator method of a scenario's `[integrator]` (tolerances for dopri5).
-pub fn method_of(settings: &scenario::IntegratorSettings) -> Method {
-    match settings.method {
-        IntegrationMethod::Euler => Method::Euler,
-        IntegrationMethod::ConstantAcceleration => Method::ConstantAcceleration,
-        IntegrationMethod::Heun => Method::Heun,
-        IntegrationMethod::Rk4 => Method::Rk4,
-        IntegrationMethod::Rk10 => Method::Rk10,
-        IntegrationMethod::Dopri5 => {
-            let mut options = AdaptiveOptions::uniform(settings.absolute_tolerance, settings.relative_tolerance);
-            options.max_step = settings.step;
-            Method::DormandPrince5(options)
-        }
-    }
 }
 
 impl<D: Dynamics> FreeRun<D> {
@@ -88,7 +72,7 @@ impl<D: Dynamics> FreeRun<D> {
             initial_state: x,
             duration: scenario.duration,
             policy,
-            method: method_of(&scenario.integrator),
+            method: scenario.integrator.method(scenario.integrator.step),
             step: scenario.integrator.step,
         })
     }

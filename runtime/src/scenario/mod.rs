@@ -113,6 +113,26 @@ pub struct IntegratorSettings {
     pub switching: SwitchingPolicy,
 }
 
+impl IntegratorSettings {
+    /// The integrator of these settings; `dopri5`'s largest step is `max_step` (the simulator
+    /// bounds it by the control period, docs/integrators.md).
+    pub fn method(&self, max_step: f64) -> crate::integrate::Method {
+        use crate::integrate::{AdaptiveOptions, Method};
+        match self.method {
+            IntegrationMethod::Euler => Method::Euler,
+            IntegrationMethod::ConstantAcceleration => Method::ConstantAcceleration,
+            IntegrationMethod::Heun => Method::Heun,
+            IntegrationMethod::Rk4 => Method::Rk4,
+            IntegrationMethod::Rk10 => Method::Rk10,
+            IntegrationMethod::Dopri5 => {
+                let mut options = AdaptiveOptions::uniform(self.absolute_tolerance, self.relative_tolerance);
+                options.max_step = max_step;
+                Method::DormandPrince5(options)
+            }
+        }
+    }
+}
+
 /// `[control]` timing: the zero-order hold of section 2.5.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControlSettings {

@@ -25,10 +25,10 @@ mod tracking;
 use crate::control::Controller;
 use crate::drivetrain::{steps_per_control_period, DriveSystem, StepWarning, ZeroOrderHold};
 use crate::dynamics::Dynamics;
-use crate::integrate::{AdaptiveOptions, Integrator, Method, Stats, SwitchingPolicy};
+use crate::integrate::{Integrator, Stats, SwitchingPolicy};
 use crate::manipulator::EndFrames;
 use crate::profiles::BaseMotionProfiles;
-use crate::scenario::{IntegrationMethod, Scenario, SwitchingPolicy as ScenarioSwitching};
+use crate::scenario::{Scenario, SwitchingPolicy as ScenarioSwitching};
 use crate::system::{OdeSystem, SwitchedSystem};
 
 pub use switch_log::{SwitchCounts, SwitchKind, SwitchLog, SwitchRecord};
@@ -160,20 +160,8 @@ impl<D: Dynamics> Simulation<D> {
         let settings = &scenario.integrator;
         let step = settings.step;
         let period = scenario.control.period;
-        let method = match settings.method {
-            IntegrationMethod::Euler => Method::Euler,
-            IntegrationMethod::ConstantAcceleration => Method::ConstantAcceleration,
-            IntegrationMethod::Heun => Method::Heun,
-            IntegrationMethod::Rk4 => Method::Rk4,
-            IntegrationMethod::Rk10 => Method::Rk10,
-            IntegrationMethod::Dopri5 => Method::DormandPrince5(AdaptiveOptions {
-                absolute_tolerance: vec![settings.absolute_tolerance],
-                relative_tolerance: vec![settings.relative_tolerance],
-                min_step: 1e-14,
-                // docs/integrators.md: bound the step by the control period
-                max_step: step.min(period),
-            }),
-        };
+        // dopri5: the step bounded by the control period (docs/integrators.md)
+        let method = settings.method(step.min(period));
         let adaptive = method.is_adaptive();
         let steps_per_period = if adaptive {
             1
