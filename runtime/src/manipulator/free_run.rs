@@ -11,7 +11,7 @@ use crate::drivetrain::DriveSystem;
 use crate::dynamics::Dynamics;
 use crate::integrate::{IntegrationError, Integrator, Method, Stats, SwitchingPolicy};
 use crate::system::SwitchedSystem;
-use crate::scenario::{self, Scenario};
+use crate::scenario::Scenario;
 use crate::system::OdeSystem;
 
 /// A scenario's mechanism, drivetrain, inputs and initial state, ready to integrate.
@@ -63,10 +63,7 @@ impl<D: Dynamics> FreeRun<D> {
                 x[system.backlash_index(k)] = *b;
             }
         }
-        let policy = match scenario.integrator.switching {
-            scenario::SwitchingPolicy::Thesis => SwitchingPolicy::Thesis,
-            scenario::SwitchingPolicy::Located => SwitchingPolicy::located(),
-        };
+        let policy = scenario.integrator.switching.policy();
         Ok(FreeRun {
             system,
             initial_state: x,

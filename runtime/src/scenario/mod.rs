@@ -100,6 +100,16 @@ pub enum SwitchingPolicy {
     Located,
 }
 
+impl SwitchingPolicy {
+    /// The integrator's policy (`located`: the default switch guard and time tolerance).
+    pub fn policy(self) -> crate::integrate::SwitchingPolicy {
+        match self {
+            SwitchingPolicy::Thesis => crate::integrate::SwitchingPolicy::Thesis,
+            SwitchingPolicy::Located => crate::integrate::SwitchingPolicy::located(),
+        }
+    }
+}
+
 /// `[integrator]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IntegratorSettings {

@@ -28,7 +28,7 @@ use crate::dynamics::Dynamics;
 use crate::integrate::{Integrator, Stats, SwitchingPolicy};
 use crate::manipulator::EndFrames;
 use crate::profiles::BaseMotionProfiles;
-use crate::scenario::{Scenario, SwitchingPolicy as ScenarioSwitching};
+use crate::scenario::Scenario;
 use crate::system::{OdeSystem, SwitchedSystem};
 
 pub use switch_log::{SwitchCounts, SwitchKind, SwitchLog, SwitchRecord};
@@ -168,10 +168,7 @@ impl<D: Dynamics> Simulation<D> {
         } else {
             steps_per_control_period(period, step).map_err(|e| SetupError(format!("{}: {e}", scenario.source.display())))?
         };
-        let policy = match settings.switching {
-            ScenarioSwitching::Thesis => SwitchingPolicy::Thesis,
-            ScenarioSwitching::Located => SwitchingPolicy::located(),
-        };
+        let policy = settings.switching.policy();
         let integrator = Integrator::new(method, system.dimension(), system.event_count()).map_err(SetupError)?;
         let hold = ZeroOrderHold::new(motors, scenario.control.delay, &scenario.control.initial_voltages);
         system.set_voltages(&scenario.control.initial_voltages);
