@@ -22,3 +22,5 @@ mod simulate;
 mod simulate_errors;
 /// Flexible manipulators: scenarios, end frames, energy, compare, generated-vs-NE helper.
 mod manipulator;
+/// Held-out models and scenarios written from the format docs only (tests/heldout/).
+mod heldout;
