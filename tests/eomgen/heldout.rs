@@ -345,3 +345,25 @@ fn csv_columns_follow_the_documented_order() {
         ]
     );
 }
+
+/// A blow-up (forward Euler at h R/L = 20 on the electrical mode: the current multiplies by
+/// about −19 per step) exits 1, and the message gives the last state in readable numbers:
+/// values of 1e300 print as `1.69e305`-style exponents (as in the CSV), not as 300 digits,
+/// and each parses back.
+#[test]
+fn blow_up_message_prints_the_state_in_exponent_form() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = simulate(dir.path(), &[&heldout("rotor_blowup.toml"), "-o", "run.csv", "--no-plot"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    let state = &err[err.find("; state: ").expect("state in message") + 9..];
+    let state = state.lines().next().unwrap();
+    for part in state.split(", ") {
+        let (name, value) = part.split_once(" = ").unwrap_or_else(|| panic!("{part}"));
+        assert!(value.len() < 30, "{name} printed as {} characters: {value}", value.len());
+        let v: f64 = value.parse().unwrap_or_else(|e| panic!("{name} = {value}: {e}"));
+        assert!(v.is_finite());
+    }
+    assert!(dir.path().join("run.partial.csv").exists());
+    assert!(!dir.path().join("run.csv").exists());
+}

@@ -80,9 +80,15 @@ pub struct RunFailure {
 
 impl std::fmt::Display for RunFailure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let state: Vec<String> = self.state.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+        let state: Vec<String> = self.state.iter().map(|(n, v)| format!("{n} = {}", readable(*v))).collect();
         write!(f, "simulation stopped at t = {} s: {}; state: {}", self.time, self.cause, state.join(", "))
     }
+}
+
+/// `{}` for 0 and 1e-4 ≤ |x| < 1e15, else `{:e}`: a blown-up state of 1e300 prints as `1e300`,
+/// not as 301 digits (the CSV's rule); both forms parse back to the same f64.
+fn readable(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&x.abs()) { format!("{x}") } else { format!("{x:e}") }
 }
 
 impl std::error::Error for RunFailure {}
