@@ -181,7 +181,9 @@ impl<D: Dynamics> Simulation<D> {
         system.update_modes(0.0, &mut x);
         let log = SwitchLog::new(system.modes(), SWITCH_LOG_CAPACITY);
         // a failed evaluation here is reported by the run itself, at t = 0, with the state
-        let warnings = system.check_step_size(0.0, &x, step).unwrap_or_default();
+        // The rules of (2.104) and of the stick band concern a fixed step; dopri5's error control
+        // shrinks its step where the numerical damping or the band need it.
+        let warnings = if adaptive { Vec::new() } else { system.check_step_size(0.0, &x, step).unwrap_or_default() };
 
         let controller: Box<dyn Controller> = Box::new(scenario.controller.clone());
         let coordinates: Vec<String> = system.coordinates().to_vec();
