@@ -367,3 +367,18 @@ fn blow_up_message_prints_the_state_in_exponent_form() {
     assert!(dir.path().join("run.partial.csv").exists());
     assert!(!dir.path().join("run.csv").exists());
 }
+
+/// Regression: under the thesis policy a step may end beyond the current limit (the modes are
+/// held over it); the next mode decision clamps the current to ±i_L and the run continues from
+/// there. The CSV records that state: |i| ≤ i_L in every row, here with i_L = 1 A and a step so
+/// coarse that every step overshoots.
+#[test]
+fn no_row_shows_a_current_beyond_the_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, _) = run_ok(dir.path(), &heldout("rotor_limited_coarse.toml"), &[]);
+    let i = csv.col("i_M");
+    assert!(i.iter().any(|v| v.abs() == 1.0), "the run should reach the limit: {i:?}");
+    for (t, v) in csv.col("t").iter().zip(&i) {
+        assert!(v.abs() <= 1.0, "|i_M| = {} > i_L at t = {t}", v.abs());
+    }
+}

@@ -227,6 +227,25 @@ impl<D: Dynamics> DriveSystem<D> {
         2 * self.n + self.drivetrain.motors.len() + k
     }
 
+    /// Projects a state onto the limits that the next mode decision enforces: each current into
+    /// `[−i_L, i_L]`, each backlash angle into `[−η, η]` — exactly the clamps of
+    /// [`SwitchedSystem::update_modes`], without changing any mode. A fixed step under the
+    /// `thesis` policy may end beyond a limit (the modes are held over it); the next step starts
+    /// from the projected state, and the simulator records that one, so no output row shows
+    /// `|i| > i_L` or `|θ_b| > η`.
+    pub fn project_onto_limits(&self, x: &mut [f64]) {
+        for (k, motor) in self.drivetrain.motors.iter().enumerate() {
+            if let Some(i_l) = motor.current_limit {
+                let i = &mut x[self.current_index(k)];
+                *i = i.clamp(-i_l, i_l);
+            }
+        }
+        for (k, gear) in self.drivetrain.gears.iter().enumerate() {
+            let b = &mut x[self.backlash_index(k)];
+            *b = b.clamp(-gear.backlash, gear.backlash);
+        }
+    }
+
     /// The modes decided by the last [`SwitchedSystem::update_modes`].
     pub fn modes(&self) -> &Modes {
         &self.modes

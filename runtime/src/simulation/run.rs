@@ -77,6 +77,8 @@ impl<D: Dynamics> Simulation<D> {
     /// Writes the row of time `t` to `sink`.
     fn write_row<S: FnMut(&[f64]) -> Result<(), String>>(&mut self, t: f64, sink: &mut S) -> Result<(), Stop> {
         let n = self.system.dof();
+        // the state the next step starts from (the limits' clamps of the coming mode decision)
+        self.system.project_onto_limits(&mut self.x);
         self.row[0] = t;
         self.row[1..1 + 2 * n].copy_from_slice(&self.x[..2 * n]);
         let (drive, rest) = self.row[self.drive_column..].split_at_mut(self.end_column - self.drive_column);
