@@ -324,7 +324,7 @@ fn plot_data<D: Dynamics>(scenario: &Scenario, sim: &Simulation<D>, kept: &[f64]
     let mut panels = Vec::new();
     let lines = |suffix: &str, scale: f64| -> Vec<Series> { shown.iter().filter_map(|c| series(&format!("{c}{suffix}"), scale, &format!("{c}{suffix}"))).collect() };
     panels.push(Panel {
-        title: "Angles (dashed: references)".into(),
+        title: if references.is_empty() { "Angles".into() } else { "Angles (dashed: references)".into() },
         y_label: "angle (deg)".into(),
         lines: lines("", deg),
         dashed: references.iter().filter_map(|r| series(&format!("ref_{r}"), deg, &format!("ref {r}"))).collect(),
