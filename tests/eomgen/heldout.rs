@@ -375,7 +375,10 @@ fn blow_up_message_prints_the_state_in_exponent_form() {
 #[test]
 fn no_row_shows_a_current_beyond_the_limit() {
     let dir = tempfile::tempdir().unwrap();
-    let (csv, _) = run_ok(dir.path(), &heldout("rotor_limited_coarse.toml"), &[]);
+    let (csv, summary) = run_ok(dir.path(), &heldout("rotor_limited_coarse.toml"), &[]);
+    // the start-up check names the broken rule: h = 1e-2 s against L/R = 5e-4 s
+    let warnings = summary["step_warnings"].to_string();
+    assert!(warnings.contains("motor M: electrical time constant L/R = 5.0000e-4 s"), "{warnings}");
     let i = csv.col("i_M");
     assert!(i.iter().any(|v| v.abs() == 1.0), "the run should reach the limit: {i:?}");
     for (t, v) in csv.col("t").iter().zip(&i) {

@@ -481,9 +481,10 @@ impl<D: Dynamics> DriveSystem<D> {
         Ok(())
     }
 
-    /// Checks the step-size rules of the dry friction (μ rule of (2.104) with the effective
-    /// inertia, band rule `h|ω̇| < 2ω_min`) at `(t, x)` under the current modes (call after
-    /// [`SwitchedSystem::update_modes`]). For start-up: allocates.
+    /// Checks the step-size rules (`step_checks.rs`) at `(t, x)` under the current modes (call
+    /// after [`SwitchedSystem::update_modes`]): of the dry friction (μ rule of (2.104) with the
+    /// effective inertia, band rule `h|ω̇| < 2ω_min`) and of the motors (`h < L/R`). For
+    /// start-up: allocates.
     pub fn check_step_size(&mut self, t: f64, x: &[f64], step: f64) -> Result<Vec<StepWarning>, RhsError> {
         self.evaluate(t, x)?;
         let n = self.n;
@@ -533,6 +534,12 @@ impl<D: Dynamics> DriveSystem<D> {
                     step,
                     cause: "acceleration at the initial state",
                 });
+            }
+        }
+        for motor in &self.drivetrain.motors {
+            let time_constant = motor.inductance / motor.resistance;
+            if time_constant <= step {
+                warnings.push(StepWarning::ElectricalTimeConstant { motor: motor.name.clone(), time_constant, step });
             }
         }
         Ok(warnings)

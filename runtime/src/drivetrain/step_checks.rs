@@ -8,6 +8,10 @@
 //! - band rule: a per-step stick decision sees the band `|ω| < ω_min` only if one step cannot
 //!   jump it, `h |ω̇| < 2 ω_min`; checked with the dry-friction deceleration alone
 //!   (`T_din / J_eff`) and with the acceleration at the given state.
+//! - electrical rule: a motor's current relaxes with the time constant `L/R` (2.62); an explicit
+//!   step longer than it is inaccurate and, beyond about 2 `L/R` (Euler) or 2.8 `L/R` (RK4),
+//!   unstable — and a current limiter would hide that instability by clamping the current back
+//!   onto `±i_L` at every step. Warned when `h ≥ L/R`.
 
 use std::fmt;
 
@@ -27,6 +31,8 @@ pub enum StepWarning {
     },
     /// band rule: `h |ω̇| ≥ 2 ω_min`; `cause` says which acceleration.
     StickBand { joint: String, acceleration: f64, stick_velocity: f64, step: f64, cause: &'static str },
+    /// electrical rule: `L/R ≤ h` for a motor.
+    ElectricalTimeConstant { motor: String, time_constant: f64, step: f64 },
 }
 
 impl fmt::Display for StepWarning {
@@ -44,6 +50,11 @@ impl fmt::Display for StepWarning {
                 step * acceleration.abs(),
                 acceleration.abs(),
                 2.0 * stick_velocity
+            ),
+            StepWarning::ElectricalTimeConstant { motor, time_constant, step } => write!(
+                f,
+                "motor {motor}: electrical time constant L/R = {time_constant:.4e} s is not above the step {step:e} s (2.62): \
+                 the current is inaccurate or unstable under an explicit step (a current limiter would hide it); lower the step"
             ),
         }
     }
