@@ -10,16 +10,18 @@ use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, Criterion, criterion_group, criterion_main};
 use eomgen_casadi_baseline::Function as CasadiFunction;
 use eomgen_codegen::interp::IrDynamics;
 use eomgen_codegen::ir::IrFile;
 use eomgen_generated as generated;
 use eomgen_runtime::drivetrain::DriveSystem;
-use eomgen_runtime::integrate::tableau::{RK10, RK4};
+use eomgen_runtime::integrate::tableau::{RK4, RK10};
 use eomgen_runtime::integrate::{ExplicitRk, Integrator, Method, Stats, SwitchingPolicy};
-use eomgen_runtime::{BaseMotion, BaseMotionSource, Dynamics, Model, NewtonEuler, NoTorque, SwitchedSystem};
+use eomgen_runtime::{
+    BaseMotion, BaseMotionSource, Dynamics, Model, NewtonEuler, NoTorque, SwitchedSystem,
+};
 use nalgebra::{DMatrix, DVector};
 
 /// Number of distinct states cycled through in each bench.
@@ -76,27 +78,49 @@ fn states<const N: usize>(seed: u64) -> Vec<State<N>> {
                 9..12 => d.uniform(-4.0, 4.0),
                 _ => d.uniform(-2.0, 2.0),
             });
-            State { q, qd, base: BaseMotion::from_array(&base_array), base_array }
+            State {
+                q,
+                qd,
+                base: BaseMotion::from_array(&base_array),
+                base_array,
+            }
         })
         .collect()
 }
 
 /// Benches a [`Dynamics`] through the trait (Newton-Euler, the interpreter).
-fn bench_dynamics<const N: usize>(group: &mut BenchmarkGroup<WallTime>, name: &str, dynamics: &mut dyn Dynamics, states: &[State<N>]) {
+fn bench_dynamics<const N: usize>(
+    group: &mut BenchmarkGroup<WallTime>,
+    name: &str,
+    dynamics: &mut dyn Dynamics,
+    states: &[State<N>],
+) {
     let (mut j, mut f) = (DMatrix::zeros(N, N), DVector::zeros(N));
     let mut i = 0;
     group.bench_function(name, |b| {
         b.iter(|| {
             let s = &states[i % STATES];
             i += 1;
-            dynamics.mass_matrix_and_bias(black_box(&s.q), black_box(&s.qd), black_box(&s.base), &mut j, &mut f);
+            dynamics.mass_matrix_and_bias(
+                black_box(&s.q),
+                black_box(&s.qd),
+                black_box(&s.base),
+                &mut j,
+                &mut f,
+            );
             black_box((&j, &f));
         })
     });
 }
 
 /// Benches CasADi's C code of `module` at parameter values `params` (IR order).
-fn bench_casadi<const N: usize>(group: &mut BenchmarkGroup<WallTime>, name: &str, module: &str, params: &[f64], states: &[State<N>]) {
+fn bench_casadi<const N: usize>(
+    group: &mut BenchmarkGroup<WallTime>,
+    name: &str,
+    module: &str,
+    params: &[f64],
+    states: &[State<N>],
+) {
     let mut c = CasadiFunction::new(module).unwrap();
     let mut nonzeros = vec![0.0; c.mass_matrix_sparsity().entries.len()];
     let mut f = [0.0; N];
@@ -105,7 +129,14 @@ fn bench_casadi<const N: usize>(group: &mut BenchmarkGroup<WallTime>, name: &str
         b.iter(|| {
             let s = &states[i % STATES];
             i += 1;
-            c.call(black_box(&s.q), black_box(&s.qd), black_box(&s.base_array), black_box(params), &mut nonzeros, &mut f);
+            c.call(
+                black_box(&s.q),
+                black_box(&s.qd),
+                black_box(&s.base_array),
+                black_box(params),
+                &mut nonzeros,
+                &mut f,
+            );
             black_box((&nonzeros, &f));
         })
     });
@@ -125,7 +156,14 @@ macro_rules! mass_matrix_and_bias_group {
             b.iter(|| {
                 let s = &states[i % STATES];
                 i += 1;
-                generated::$module::mass_matrix_and_bias(black_box(&params), black_box(&s.q), black_box(&s.qd), black_box(&s.base), &mut j, &mut f);
+                generated::$module::mass_matrix_and_bias(
+                    black_box(&params),
+                    black_box(&s.q),
+                    black_box(&s.qd),
+                    black_box(&s.base),
+                    &mut j,
+                    &mut f,
+                );
                 black_box((&j, &f));
             })
         });
@@ -133,7 +171,13 @@ macro_rules! mass_matrix_and_bias_group {
             b.iter(|| {
                 let s = &states[i % STATES];
                 i += 1;
-                generated::$fixed::mass_matrix_and_bias(black_box(&s.q), black_box(&s.qd), black_box(&s.base), &mut j, &mut f);
+                generated::$fixed::mass_matrix_and_bias(
+                    black_box(&s.q),
+                    black_box(&s.qd),
+                    black_box(&s.base),
+                    &mut j,
+                    &mut f,
+                );
                 black_box((&j, &f));
             })
         });
@@ -144,8 +188,20 @@ macro_rules! mass_matrix_and_bias_group {
             let mut interpreter = IrDynamics::new(&ir(stringify!($module)));
             bench_dynamics(&mut group, "interpreter", &mut interpreter, &states);
         }
-        bench_casadi(&mut group, "casadi_c", stringify!($module), &params.to_values(), &states);
-        bench_casadi(&mut group, "casadi_c_fixed", stringify!($fixed), &[], &states);
+        bench_casadi(
+            &mut group,
+            "casadi_c",
+            stringify!($module),
+            &params.to_values(),
+            &states,
+        );
+        bench_casadi(
+            &mut group,
+            "casadi_c_fixed",
+            stringify!($fixed),
+            &[],
+            &states,
+        );
         group.finish();
     }};
 }
@@ -173,7 +229,11 @@ impl BaseMotionSource for ShipBase {
             let (s, c) = (w * t + phase).sin_cos();
             [a * s, a * w * c, -a * w * w * s]
         };
-        let (d, p, g) = (sine(3.0, 0.125, 0.0), sine(1.5, 0.08, TAU / 4.0), sine(5.0, 0.1, 0.0));
+        let (d, p, g) = (
+            sine(3.0, 0.125, 0.0),
+            sine(1.5, 0.08, TAU / 4.0),
+            sine(5.0, 0.1, 0.0),
+        );
         let heave_w = TAU * 0.11;
         let (hs, hc) = (heave_w * t).sin_cos();
         BaseMotion {
@@ -191,8 +251,17 @@ type GimbalDrive = DriveSystem<generated::gimbal::Gimbal>;
 /// The gimbal on generated code with its full drivetrain, fixed voltages.
 fn gimbal_drive() -> GimbalDrive {
     let m = model("gimbal");
-    let dynamics = generated::gimbal::Gimbal { params: generated::gimbal::Params::default() };
-    let mut system = DriveSystem::from_model(&m, &m.default_values(), dynamics, Box::new(ShipBase), Box::new(NoTorque)).unwrap();
+    let dynamics = generated::gimbal::Gimbal {
+        params: generated::gimbal::Params::default(),
+    };
+    let mut system = DriveSystem::from_model(
+        &m,
+        &m.default_values(),
+        dynamics,
+        Box::new(ShipBase),
+        Box::new(NoTorque),
+    )
+    .unwrap();
     system.set_voltages(&[3.0, -2.0]);
     system
 }
@@ -205,9 +274,25 @@ fn drive_states(system: &GimbalDrive, stuck: bool, seed: u64) -> Vec<Vec<f64>> {
         .map(|_| {
             let (alpha, beta) = (d.uniform(-0.5, 0.5), d.uniform(-0.5, 0.5));
             // rotor = N · load (N = 40) plus a deflection of the order of the backlash
-            let q = [alpha, 40.0 * alpha + d.uniform(-0.05, 0.05), beta, 40.0 * beta + d.uniform(-0.05, 0.05)];
-            let rotor_rate = |d: &mut Draw| if stuck { d.uniform(-0.04, 0.04) } else { d.uniform(1.0, 20.0) };
-            let qd = [d.uniform(-0.5, 0.5), rotor_rate(&mut d), d.uniform(-0.5, 0.5), rotor_rate(&mut d)];
+            let q = [
+                alpha,
+                40.0 * alpha + d.uniform(-0.05, 0.05),
+                beta,
+                40.0 * beta + d.uniform(-0.05, 0.05),
+            ];
+            let rotor_rate = |d: &mut Draw| {
+                if stuck {
+                    d.uniform(-0.04, 0.04)
+                } else {
+                    d.uniform(1.0, 20.0)
+                }
+            };
+            let qd = [
+                d.uniform(-0.5, 0.5),
+                rotor_rate(&mut d),
+                d.uniform(-0.5, 0.5),
+                rotor_rate(&mut d),
+            ];
             let mut x = system.initial_state(&q, &qd);
             x[8] = d.uniform(-1.0, 1.0);
             x[9] = d.uniform(-1.0, 1.0);
@@ -222,7 +307,11 @@ fn gimbal_drivetrain(c: &mut Criterion) {
         let mut system = gimbal_drive();
         let mut states = drive_states(&system, stuck, 7);
         system.update_modes(0.0, &mut states[0]);
-        assert_eq!(system.modes().stuck, [false, stuck, false, stuck], "stuck set of the {name} states");
+        assert_eq!(
+            system.modes().stuck,
+            [false, stuck, false, stuck],
+            "stuck set of the {name} states"
+        );
         let mut dx = vec![0.0; states[0].len()];
         let mut i = 0;
         group.bench_function(name, |b| {
@@ -250,7 +339,15 @@ fn gimbal_drivetrain(c: &mut Criterion) {
                 x.copy_from_slice(&states[i % STATES]);
                 i += 1;
                 system.update_modes(0.3, &mut x);
-                rk.step(&mut system, black_box(0.3), black_box(1e-4), black_box(&x), &mut out, &mut stats).unwrap();
+                rk.step(
+                    &mut system,
+                    black_box(0.3),
+                    black_box(1e-4),
+                    black_box(&x),
+                    &mut out,
+                    &mut stats,
+                )
+                .unwrap();
                 black_box(&out);
             })
         });
@@ -262,7 +359,10 @@ fn gimbal_drivetrain(c: &mut Criterion) {
 /// fixed voltages (no controller), from rest with both rotors in the stuck set.
 fn gimbal_simulate(c: &mut Criterion) {
     let mut group = c.benchmark_group("gimbal/simulate_1s");
-    group.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3));
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3));
     let mut system = gimbal_drive();
     let x0 = system.initial_state(&[0.0; 4], &[0.0; 4]);
     let mut integrator = Integrator::new(Method::Rk4, x0.len(), system.event_count()).unwrap();
@@ -272,7 +372,16 @@ fn gimbal_simulate(c: &mut Criterion) {
             x.copy_from_slice(&x0);
             let mut stats = Stats::default();
             integrator
-                .integrate(&mut system, SwitchingPolicy::Thesis, 0.0, 1.0, 1e-4, &mut x, &mut stats, |_, _| {})
+                .integrate(
+                    &mut system,
+                    SwitchingPolicy::Thesis,
+                    0.0,
+                    1.0,
+                    1e-4,
+                    &mut x,
+                    &mut stats,
+                    |_, _| {},
+                )
                 .unwrap();
             black_box((&x, stats.steps));
         })

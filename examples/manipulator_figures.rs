@@ -32,11 +32,16 @@ fn main() -> ExitCode {
 fn run(path: &PathBuf, dir: &PathBuf) -> Result<(), String> {
     let scenario = Scenario::from_file(path).map_err(|e| e.to_string())?;
     let model = &scenario.model;
-    let mechanism = model.mechanism(&model.default_values()).map_err(|e| e.to_string())?;
+    let mechanism = model
+        .mechanism(&model.default_values())
+        .map_err(|e| e.to_string())?;
     let mut ends = EndFrames::new(&mechanism)?;
     let mut run = FreeRun::from_scenario(&scenario, NewtonEuler::new(mechanism))?;
     let n = model.dof();
-    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let mut record = ManipulatorRecord {
         name: name.clone(),
         coordinates: model.coordinates().into_iter().map(String::from).collect(),
@@ -51,7 +56,9 @@ fn run(path: &PathBuf, dir: &PathBuf) -> Result<(), String> {
         record.time.push(t);
         record.q.push(x[..n].to_vec());
         record.qd.push(x[n..2 * n].to_vec());
-        record.ends.push(positions.iter().map(|p| [p.x, p.y, p.z]).collect());
+        record
+            .ends
+            .push(positions.iter().map(|p| [p.x, p.y, p.z]).collect());
     };
     let x0 = run.initial_state.clone();
     sample(0.0, &x0, &mut record);
@@ -71,6 +78,13 @@ fn run(path: &PathBuf, dir: &PathBuf) -> Result<(), String> {
     let paths = dir.join(format!("{name}_paths.png"));
     record.plot_response(&response).map_err(|e| e.to_string())?;
     record.plot_end_paths(&paths).map_err(|e| e.to_string())?;
-    println!("{}: {} steps, {} evaluations; wrote {} and {}", path.display(), stats.steps, stats.rhs_evaluations, response.display(), paths.display());
+    println!(
+        "{}: {} steps, {} evaluations; wrote {} and {}",
+        path.display(),
+        stats.steps,
+        stats.rhs_evaluations,
+        response.display(),
+        paths.display()
+    );
     Ok(())
 }

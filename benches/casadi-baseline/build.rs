@@ -23,7 +23,10 @@ fn main() {
     assert!(!modules.is_empty(), "{}: no CasADi C files", dir.display());
 
     let mut build = cc::Build::new();
-    build.opt_level(3).flag_if_supported("-march=native").warnings(false);
+    build
+        .opt_level(3)
+        .flag_if_supported("-march=native")
+        .warnings(false);
     for m in &modules {
         let file = dir.join(format!("{m}.c"));
         println!("cargo:rerun-if-changed={}", file.display());
@@ -45,7 +48,9 @@ fn bindings(modules: &[String]) -> String {
         writeln!(s, "    fn {f}_sparsity_in(i: i64) -> *const i64;").unwrap();
         writeln!(s, "    fn {f}_sparsity_out(i: i64) -> *const i64;").unwrap();
     }
-    s.push_str("}\n\n/// Every compiled module, sorted by name.\npub static MODULES: &[Module] = &[\n");
+    s.push_str(
+        "}\n\n/// Every compiled module, sorted by name.\npub static MODULES: &[Module] = &[\n",
+    );
     for m in modules {
         let f = format!("{m}_mass_matrix_and_bias");
         writeln!(

@@ -27,8 +27,21 @@ pub struct BaseMotion {
 /// Names of the 15 base inputs in the order of [`BaseMotion::to_array`] (the IR's `base` input),
 /// for the default angle names of the thesis.
 pub const BASE_INPUT_NAMES: [&str; 15] = [
-    "delta", "psi", "gamma", "delta_dot", "psi_dot", "gamma_dot", "delta_ddot", "psi_ddot",
-    "gamma_ddot", "v_a_x", "v_a_y", "v_a_z", "a_a_x", "a_a_y", "a_a_z",
+    "delta",
+    "psi",
+    "gamma",
+    "delta_dot",
+    "psi_dot",
+    "gamma_dot",
+    "delta_ddot",
+    "psi_ddot",
+    "gamma_ddot",
+    "v_a_x",
+    "v_a_y",
+    "v_a_z",
+    "a_a_x",
+    "a_a_y",
+    "a_a_z",
 ];
 
 impl BaseMotion {

@@ -27,7 +27,10 @@ pub struct ForwardDynamics {
 impl ForwardDynamics {
     /// A solver for `n` coordinates (allocates once).
     pub fn new(n: usize) -> ForwardDynamics {
-        ForwardDynamics { n, factor: vec![0.0; n * n] }
+        ForwardDynamics {
+            n,
+            factor: vec![0.0; n * n],
+        }
     }
 
     /// Writes `q̈` solving `J q̈ = Ξ + f` ((2.54), (4.8)). Reads only the lower triangle of `J`.
@@ -42,7 +45,11 @@ impl ForwardDynamics {
     ) -> Result<(), NotPositiveDefinite> {
         let n = self.n;
         assert!(
-            mass_matrix.nrows() == n && mass_matrix.ncols() == n && generalized_torque.len() == n && bias.len() == n && accelerations.len() == n,
+            mass_matrix.nrows() == n
+                && mass_matrix.ncols() == n
+                && generalized_torque.len() == n
+                && bias.len() == n
+                && accelerations.len() == n,
             "forward dynamics built for {n} coordinates"
         );
         for i in 0..n {
@@ -53,14 +60,20 @@ impl ForwardDynamics {
 
     /// Solves `J y = b` in place: `rhs` holds `b` on entry and `y` on return. Reads only the
     /// lower triangle of `J`. No heap allocation when `J` is positive definite.
-    pub fn solve_in_place(&mut self, mass_matrix: &DMatrix<f64>, rhs: &mut [f64]) -> Result<(), NotPositiveDefinite> {
+    pub fn solve_in_place(
+        &mut self,
+        mass_matrix: &DMatrix<f64>,
+        rhs: &mut [f64],
+    ) -> Result<(), NotPositiveDefinite> {
         let n = self.n;
         assert!(
             mass_matrix.nrows() == n && mass_matrix.ncols() == n && rhs.len() == n,
             "forward dynamics built for {n} coordinates"
         );
         if !factorize(mass_matrix.as_slice(), n, &mut self.factor) {
-            return Err(NotPositiveDefinite { diagonal: mass_matrix.diagonal().iter().copied().collect() });
+            return Err(NotPositiveDefinite {
+                diagonal: mass_matrix.diagonal().iter().copied().collect(),
+            });
         }
         substitute(&self.factor, n, rhs);
         Ok(())
@@ -115,13 +128,30 @@ mod tests {
         let j = DMatrix::from_row_slice(2, 2, &[4.0, 2.0, 2.0, 3.0]);
         let mut fd = ForwardDynamics::new(2);
         let mut qdd = DVector::zeros(2);
-        fd.solve(&j, &[2.0, 1.0], &DVector::from_vec(vec![0.0, 1.0]), &mut qdd).unwrap();
-        assert!((qdd[0] - 0.25).abs() < 1e-15 && (qdd[1] - 0.5).abs() < 1e-15, "{qdd}");
+        fd.solve(
+            &j,
+            &[2.0, 1.0],
+            &DVector::from_vec(vec![0.0, 1.0]),
+            &mut qdd,
+        )
+        .unwrap();
+        assert!(
+            (qdd[0] - 0.25).abs() < 1e-15 && (qdd[1] - 0.5).abs() < 1e-15,
+            "{qdd}"
+        );
         let bad = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
-        let err = fd.solve(&bad, &[0.0, 0.0], &DVector::zeros(2), &mut qdd).unwrap_err();
+        let err = fd
+            .solve(&bad, &[0.0, 0.0], &DVector::zeros(2), &mut qdd)
+            .unwrap_err();
         assert!(err.to_string().contains("not positive definite"), "{err}");
         // and it still works afterwards
-        fd.solve(&j, &[2.0, 1.0], &DVector::from_vec(vec![0.0, 1.0]), &mut qdd).unwrap();
+        fd.solve(
+            &j,
+            &[2.0, 1.0],
+            &DVector::from_vec(vec![0.0, 1.0]),
+            &mut qdd,
+        )
+        .unwrap();
         assert!((qdd[1] - 0.5).abs() < 1e-15);
     }
 }

@@ -22,8 +22,8 @@ pub mod drivetrain;
 pub mod dynamics;
 pub mod forward_dynamics;
 pub mod inputs;
-pub mod manipulator;
 pub mod integrate;
+pub mod manipulator;
 pub mod model;
 pub mod newton_euler;
 pub mod profiles;
@@ -32,7 +32,7 @@ pub mod simulation;
 pub mod system;
 pub mod verify;
 
-pub use dynamics::{BaseMotion, Dynamics, Energies, BASE_INPUT_NAMES};
+pub use dynamics::{BASE_INPUT_NAMES, BaseMotion, Dynamics, Energies};
 pub use inputs::{BaseMotionSource, NoTorque, TorqueSource};
 pub use model::{Model, ModelError};
 pub use newton_euler::NewtonEuler;

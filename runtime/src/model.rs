@@ -361,21 +361,36 @@ impl Model {
     fn describe(&self, s: &Scalar, values: &[f64]) -> String {
         match *s {
             Scalar::Literal(x) => format!("{x}"),
-            Scalar::Parameter(i) => format!("{} (parameter {})", values[i], self.parameters[i].name),
+            Scalar::Parameter(i) => {
+                format!("{} (parameter {})", values[i], self.parameters[i].name)
+            }
         }
     }
 
     fn err(&self, field: String, value: String, reason: &str) -> ModelError {
-        ModelError { file: self.source.display().to_string(), field, value, reason: reason.into() }
+        ModelError {
+            file: self.source.display().to_string(),
+            field,
+            value,
+            reason: reason.into(),
+        }
     }
 
     /// The numeric tree at parameter values `values` (one per [`Model::parameters`]), checked:
     /// masses > 0, inertias positive definite and obeying the triangle inequality, finite numbers.
     pub fn mechanism(&self, values: &[f64]) -> Result<Mechanism, ModelError> {
-        assert_eq!(values.len(), self.parameters.len(), "one value per parameter");
+        assert_eq!(
+            values.len(),
+            self.parameters.len(),
+            "one value per parameter"
+        );
         let gravity = self.value(&self.base.gravity, values);
         if !gravity.is_finite() {
-            return Err(self.err("base.gravity".into(), self.describe(&self.base.gravity, values), "must be finite"));
+            return Err(self.err(
+                "base.gravity".into(),
+                self.describe(&self.base.gravity, values),
+                "must be finite",
+            ));
         }
         let mut bodies = Vec::with_capacity(self.bodies.len());
         for (k, b) in self.bodies.iter().enumerate() {
@@ -385,7 +400,11 @@ impl Model {
                     Ok(x)
                 } else {
                     let shown: Vec<String> = v.iter().map(|s| self.describe(s, values)).collect();
-                    Err(self.err(format!("bodies[{k}].{what}"), format!("[{}]", shown.join(", ")), "must be finite"))
+                    Err(self.err(
+                        format!("bodies[{k}].{what}"),
+                        format!("[{}]", shown.join(", ")),
+                        "must be finite",
+                    ))
                 }
             };
             let origin = vec3(&b.origin, "joint.origin")?;
@@ -394,19 +413,30 @@ impl Model {
             } else {
                 let mass = self.value(&b.mass, values);
                 if !(mass > 0.0 && mass.is_finite()) {
-                    return Err(self.err(format!("bodies[{k}].mass"), self.describe(&b.mass, values), "mass must be > 0 and finite"));
+                    return Err(self.err(
+                        format!("bodies[{k}].mass"),
+                        self.describe(&b.mass, values),
+                        "mass must be > 0 and finite",
+                    ));
                 }
                 let com = vec3(&b.com, "com")?;
                 let [xx, yy, zz, xy, xz, yz] = b.inertia.map(|s| self.value(&s, values));
                 let inertia = Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
                 let shown = || {
                     let names = ["xx", "yy", "zz", "xy", "xz", "yz"];
-                    let parts: Vec<String> =
-                        names.iter().zip(&b.inertia).map(|(n, s)| format!("{n} = {}", self.describe(s, values))).collect();
+                    let parts: Vec<String> = names
+                        .iter()
+                        .zip(&b.inertia)
+                        .map(|(n, s)| format!("{n} = {}", self.describe(s, values)))
+                        .collect();
                     format!("{{ {} }}", parts.join(", "))
                 };
                 if !inertia.iter().all(|c| c.is_finite()) {
-                    return Err(self.err(format!("bodies[{k}].inertia"), shown(), "must be finite"));
+                    return Err(self.err(
+                        format!("bodies[{k}].inertia"),
+                        shown(),
+                        "must be finite",
+                    ));
                 }
                 let mut moments = SymmetricEigen::new(inertia).eigenvalues;
                 moments.as_mut_slice().sort_by(f64::total_cmp);
@@ -414,7 +444,10 @@ impl Model {
                     return Err(self.err(
                         format!("bodies[{k}].inertia"),
                         shown(),
-                        &format!("not positive definite (principal moments {:.6e}, {:.6e}, {:.6e})", moments[0], moments[1], moments[2]),
+                        &format!(
+                            "not positive definite (principal moments {:.6e}, {:.6e}, {:.6e})",
+                            moments[0], moments[1], moments[2]
+                        ),
                     ));
                 }
                 if moments[0] + moments[1] < moments[2] * (1.0 - TRIANGLE_SLACK) {
@@ -439,15 +472,27 @@ impl Model {
                 inertia,
             });
         }
-        Ok(Mechanism { gravity, base_sequence: self.base.sequence, bodies })
+        Ok(Mechanism {
+            gravity,
+            base_sequence: self.base.sequence,
+            bodies,
+        })
     }
 
     /// The drivetrain at parameter values `values`, checked (R, L > 0, ω_min > 0, …).
     pub fn drivetrain(&self, values: &[f64]) -> Result<Drivetrain, ModelError> {
         // value, check `ok`, or an error naming the field
-        let get = |s: &Scalar, field: String, ok: fn(f64) -> bool, reason: &str| -> Result<f64, ModelError> {
+        let get = |s: &Scalar,
+                   field: String,
+                   ok: fn(f64) -> bool,
+                   reason: &str|
+         -> Result<f64, ModelError> {
             let x = self.value(s, values);
-            if x.is_finite() && ok(x) { Ok(x) } else { Err(self.err(field, self.describe(s, values), reason)) }
+            if x.is_finite() && ok(x) {
+                Ok(x)
+            } else {
+                Err(self.err(field, self.describe(s, values), reason))
+            }
         };
         let positive: fn(f64) -> bool = |x| x > 0.0;
         let non_negative: fn(f64) -> bool = |x| x >= 0.0;
@@ -456,15 +501,37 @@ impl Model {
         for (k, m) in self.motors.iter().enumerate() {
             let f = |n: &str| format!("motors[{k}].{n}");
             let opt = |s: &Option<Scalar>, n: &str| -> Result<Option<f64>, ModelError> {
-                s.as_ref().map(|s| get(s, f(n), positive, "must be > 0")).transpose()
+                s.as_ref()
+                    .map(|s| get(s, f(n), positive, "must be > 0"))
+                    .transpose()
             };
             out.motors.push(Motor {
                 name: m.name.clone(),
                 joint: m.joint,
-                resistance: get(&m.resistance, f("resistance"), positive, "resistance R must be > 0")?,
-                inductance: get(&m.inductance, f("inductance"), positive, "inductance L must be > 0")?,
-                torque_constant: get(&m.torque_constant, f("torque_constant"), positive, "must be > 0")?,
-                back_emf_constant: get(&m.back_emf_constant, f("back_emf_constant"), non_negative, "must be >= 0")?,
+                resistance: get(
+                    &m.resistance,
+                    f("resistance"),
+                    positive,
+                    "resistance R must be > 0",
+                )?,
+                inductance: get(
+                    &m.inductance,
+                    f("inductance"),
+                    positive,
+                    "inductance L must be > 0",
+                )?,
+                torque_constant: get(
+                    &m.torque_constant,
+                    f("torque_constant"),
+                    positive,
+                    "must be > 0",
+                )?,
+                back_emf_constant: get(
+                    &m.back_emf_constant,
+                    f("back_emf_constant"),
+                    non_negative,
+                    "must be >= 0",
+                )?,
                 current_limit: opt(&m.current_limit, "current_limit")?,
                 voltage_limit: opt(&m.voltage_limit, "voltage_limit")?,
             });
@@ -476,17 +543,42 @@ impl Model {
                 rotor: g.rotor,
                 load: g.load,
                 ratio: get(&g.ratio, f("ratio"), |x| x != 0.0, "ratio N must not be 0")?,
-                stiffness: get(&g.stiffness, f("stiffness"), positive, "stiffness k_s must be > 0")?,
-                damping: get(&g.damping, f("damping"), non_negative, "damping c_s must be >= 0")?,
-                backlash: get(&g.backlash, f("backlash"), non_negative, "backlash eta must be >= 0")?,
+                stiffness: get(
+                    &g.stiffness,
+                    f("stiffness"),
+                    positive,
+                    "stiffness k_s must be > 0",
+                )?,
+                damping: get(
+                    &g.damping,
+                    f("damping"),
+                    non_negative,
+                    "damping c_s must be >= 0",
+                )?,
+                backlash: get(
+                    &g.backlash,
+                    f("backlash"),
+                    non_negative,
+                    "backlash eta must be >= 0",
+                )?,
             });
         }
         for (k, fr) in self.friction.iter().enumerate() {
             let f = |n: &str| format!("friction[{k}].{n}");
             let viscous = get(&fr.viscous, f("viscous"), non_negative, "must be >= 0")?;
             let dynamic = get(&fr.dynamic, f("dynamic"), non_negative, "must be >= 0")?;
-            let static_max = get(&fr.static_max, f("static_max"), non_negative, "must be >= 0")?;
-            let numerical_damping = get(&fr.numerical_damping, f("numerical_damping"), positive, "mu must be > 0")?;
+            let static_max = get(
+                &fr.static_max,
+                f("static_max"),
+                non_negative,
+                "must be >= 0",
+            )?;
+            let numerical_damping = get(
+                &fr.numerical_damping,
+                f("numerical_damping"),
+                positive,
+                "mu must be > 0",
+            )?;
             if static_max < dynamic {
                 return Err(self.err(
                     f("static_max"),
@@ -495,22 +587,47 @@ impl Model {
                 ));
             }
             if dynamic > 0.0 && static_max == 0.0 {
-                return Err(self.err(f("static_max"), "0".into(), "dry friction (dynamic > 0) needs static_max > 0"));
+                return Err(self.err(
+                    f("static_max"),
+                    "0".into(),
+                    "dry friction (dynamic > 0) needs static_max > 0",
+                ));
             }
             let stick_velocity = match (&fr.stick_velocity, static_max > 0.0) {
-                (Some(s), _) => get(s, f("stick_velocity"), positive, "stick velocity omega_min must be > 0")?,
+                (Some(s), _) => get(
+                    s,
+                    f("stick_velocity"),
+                    positive,
+                    "stick velocity omega_min must be > 0",
+                )?,
                 (None, true) => {
-                    return Err(self.err(f("stick_velocity"), "(missing)".into(), "required when static_max > 0"));
+                    return Err(self.err(
+                        f("stick_velocity"),
+                        "(missing)".into(),
+                        "required when static_max > 0",
+                    ));
                 }
                 (None, false) => 0.0,
             };
-            out.friction.push(JointFriction { joint: fr.joint, viscous, dynamic, static_max, stick_velocity, numerical_damping });
+            out.friction.push(JointFriction {
+                joint: fr.joint,
+                viscous,
+                dynamic,
+                static_max,
+                stick_velocity,
+                numerical_damping,
+            });
         }
         for (k, s) in self.springs.iter().enumerate() {
             let f = |n: &str| format!("springs[{k}].{n}");
             out.springs.push(Spring {
                 joint: s.joint,
-                stiffness: get(&s.stiffness, f("stiffness"), non_negative, "stiffness must be >= 0")?,
+                stiffness: get(
+                    &s.stiffness,
+                    f("stiffness"),
+                    non_negative,
+                    "stiffness must be >= 0",
+                )?,
                 rest: get(&s.rest, f("rest"), any, "must be finite")?,
             });
         }
@@ -545,13 +662,26 @@ fn show(v: &Value) -> String {
 }
 
 impl Parser {
-    fn err(&self, field: impl Into<String>, value: impl Into<String>, reason: impl Into<String>) -> ModelError {
-        ModelError { file: self.file.clone(), field: field.into(), value: value.into(), reason: reason.into() }
+    fn err(
+        &self,
+        field: impl Into<String>,
+        value: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> ModelError {
+        ModelError {
+            file: self.file.clone(),
+            field: field.into(),
+            value: value.into(),
+            reason: reason.into(),
+        }
     }
 
     fn fields(&self, path: &str, v: Value) -> Result<Fields, ModelError> {
         match v {
-            Value::Table(table) => Ok(Fields { path: path.into(), table }),
+            Value::Table(table) => Ok(Fields {
+                path: path.into(),
+                table,
+            }),
             other => Err(self.err(path, show(&other), "expected a table")),
         }
     }
@@ -563,7 +693,10 @@ impl Parser {
             return Err(self.err(
                 Self::path(f, k),
                 show(v),
-                format!("unknown field (expected one of: {}; see docs/model-format.md)", allowed.join(", ")),
+                format!(
+                    "unknown field (expected one of: {}; see docs/model-format.md)",
+                    allowed.join(", ")
+                ),
             ));
         }
         Ok(())
@@ -571,18 +704,28 @@ impl Parser {
 
     fn finish(&self, f: Fields) -> Result<(), ModelError> {
         if let Some((k, v)) = f.table.into_iter().next() {
-            let field = if f.path.is_empty() { k } else { format!("{}.{k}", f.path) };
+            let field = if f.path.is_empty() {
+                k
+            } else {
+                format!("{}.{k}", f.path)
+            };
             return Err(self.err(field, show(&v), "unknown field (see docs/model-format.md)"));
         }
         Ok(())
     }
 
     fn path(f: &Fields, key: &str) -> String {
-        if f.path.is_empty() { key.into() } else { format!("{}.{key}", f.path) }
+        if f.path.is_empty() {
+            key.into()
+        } else {
+            format!("{}.{key}", f.path)
+        }
     }
 
     fn required(&self, f: &mut Fields, key: &str) -> Result<Value, ModelError> {
-        f.table.remove(key).ok_or_else(|| self.err(Self::path(f, key), "(missing)", "required field"))
+        f.table
+            .remove(key)
+            .ok_or_else(|| self.err(Self::path(f, key), "(missing)", "required field"))
     }
 
     fn string(&self, f: &mut Fields, key: &str) -> Result<Option<String>, ModelError> {
@@ -594,10 +737,16 @@ impl Parser {
     }
 
     fn required_string(&self, f: &mut Fields, key: &str) -> Result<String, ModelError> {
-        self.string(f, key)?.ok_or_else(|| self.err(Self::path(f, key), "(missing)", "required field"))
+        self.string(f, key)?
+            .ok_or_else(|| self.err(Self::path(f, key), "(missing)", "required field"))
     }
 
-    fn scalar_value(&self, path: &str, v: Value, params: &[Parameter]) -> Result<Scalar, ModelError> {
+    fn scalar_value(
+        &self,
+        path: &str,
+        v: Value,
+        params: &[Parameter],
+    ) -> Result<Scalar, ModelError> {
         match v {
             Value::Float(x) if x.is_finite() => Ok(Scalar::Literal(x)),
             Value::Float(x) => Err(self.err(path, format!("{x}"), "must be finite")),
@@ -606,23 +755,47 @@ impl Parser {
                 .iter()
                 .position(|p| p.name == name)
                 .map(Scalar::Parameter)
-                .ok_or_else(|| self.err(path, format!("{name:?}"), "no parameter of that name in [parameters]")),
+                .ok_or_else(|| {
+                    self.err(
+                        path,
+                        format!("{name:?}"),
+                        "no parameter of that name in [parameters]",
+                    )
+                }),
             other => Err(self.err(path, show(&other), "expected a number or a parameter name")),
         }
     }
 
-    fn scalar(&self, f: &mut Fields, key: &str, params: &[Parameter]) -> Result<Option<Scalar>, ModelError> {
+    fn scalar(
+        &self,
+        f: &mut Fields,
+        key: &str,
+        params: &[Parameter],
+    ) -> Result<Option<Scalar>, ModelError> {
         let path = Self::path(f, key);
-        f.table.remove(key).map(|v| self.scalar_value(&path, v, params)).transpose()
+        f.table
+            .remove(key)
+            .map(|v| self.scalar_value(&path, v, params))
+            .transpose()
     }
 
-    fn required_scalar(&self, f: &mut Fields, key: &str, params: &[Parameter]) -> Result<Scalar, ModelError> {
+    fn required_scalar(
+        &self,
+        f: &mut Fields,
+        key: &str,
+        params: &[Parameter],
+    ) -> Result<Scalar, ModelError> {
         let path = Self::path(f, key);
         let v = self.required(f, key)?;
         self.scalar_value(&path, v, params)
     }
 
-    fn vec3(&self, f: &mut Fields, key: &str, params: &[Parameter]) -> Result<Option<[Scalar; 3]>, ModelError> {
+    fn vec3(
+        &self,
+        f: &mut Fields,
+        key: &str,
+        params: &[Parameter],
+    ) -> Result<Option<[Scalar; 3]>, ModelError> {
         let path = Self::path(f, key);
         match f.table.remove(key) {
             None => Ok(None),
@@ -633,20 +806,39 @@ impl Parser {
                 }
                 Ok(Some(out))
             }
-            Some(other) => Err(self.err(path, show(&other), "expected an array of 3 numbers or parameter names")),
+            Some(other) => Err(self.err(
+                path,
+                show(&other),
+                "expected an array of 3 numbers or parameter names",
+            )),
         }
     }
 
-    fn coordinate(&self, f: &mut Fields, key: &str, coordinates: &[String]) -> Result<usize, ModelError> {
+    fn coordinate(
+        &self,
+        f: &mut Fields,
+        key: &str,
+        coordinates: &[String],
+    ) -> Result<usize, ModelError> {
         let path = Self::path(f, key);
         let name = self.required_string(f, key)?;
-        coordinates
-            .iter()
-            .position(|c| *c == name)
-            .ok_or_else(|| self.err(path, format!("{name:?}"), format!("no joint coordinate of that name (coordinates: {})", coordinates.join(", "))))
+        coordinates.iter().position(|c| *c == name).ok_or_else(|| {
+            self.err(
+                path,
+                format!("{name:?}"),
+                format!(
+                    "no joint coordinate of that name (coordinates: {})",
+                    coordinates.join(", ")
+                ),
+            )
+        })
     }
 
-    fn array_of_tables(&self, top: &mut Fields, key: &str) -> Result<Vec<(String, Fields)>, ModelError> {
+    fn array_of_tables(
+        &self,
+        top: &mut Fields,
+        key: &str,
+    ) -> Result<Vec<(String, Fields)>, ModelError> {
         match top.table.remove(key) {
             None => Ok(Vec::new()),
             Some(Value::Array(items)) => items
@@ -657,26 +849,54 @@ impl Parser {
                     self.fields(&path, v).map(|f| (path, f))
                 })
                 .collect(),
-            Some(other) => Err(self.err(key, show(&other), "expected an array of tables ([[...]])")),
+            Some(other) => {
+                Err(self.err(key, show(&other), "expected an array of tables ([[...]])"))
+            }
         }
     }
 
     fn model(&mut self, table: Table) -> Result<Model, ModelError> {
-        let mut top = Fields { path: String::new(), table };
+        let mut top = Fields {
+            path: String::new(),
+            table,
+        };
         self.known(
             &top,
-            &["name", "description", "strategy", "parameters", "base", "bodies", "motors", "gears", "friction", "springs"],
+            &[
+                "name",
+                "description",
+                "strategy",
+                "parameters",
+                "base",
+                "bodies",
+                "motors",
+                "gears",
+                "friction",
+                "springs",
+            ],
         )?;
         let name = self.required_string(&mut top, "name")?;
         let valid_name = name.chars().next().is_some_and(|c| c.is_ascii_lowercase())
-            && name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+            && name
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
         if !valid_name {
-            return Err(self.err("name", format!("{name:?}"), "must match [a-z][a-z0-9_]* (it names a Rust module)"));
+            return Err(self.err(
+                "name",
+                format!("{name:?}"),
+                "must match [a-z][a-z0-9_]* (it names a Rust module)",
+            ));
         }
         let description = self.string(&mut top, "description")?.unwrap_or_default();
-        let strategy = self.string(&mut top, "strategy")?.unwrap_or_else(|| "lagrange".into());
+        let strategy = self
+            .string(&mut top, "strategy")?
+            .unwrap_or_else(|| "lagrange".into());
         if !["lagrange", "newton-euler", "auto"].contains(&strategy.as_str()) {
-            return Err(self.err("strategy", format!("{strategy:?}"), "must be \"lagrange\", \"newton-euler\" or \"auto\""));
+            return Err(self.err(
+                "strategy",
+                format!("{strategy:?}"),
+                "must be \"lagrange\", \"newton-euler\" or \"auto\"",
+            ));
         }
 
         // [parameters]
@@ -687,10 +907,17 @@ impl Parser {
             };
             for (k, v) in t {
                 let field = format!("parameters.{k}");
-                let valid = k.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                let valid = k
+                    .chars()
+                    .next()
+                    .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
                     && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
                 if !valid {
-                    return Err(self.err(field, show(&v), "parameter names must match [A-Za-z_][A-Za-z0-9_]*"));
+                    return Err(self.err(
+                        field,
+                        show(&v),
+                        "parameter names must match [A-Za-z_][A-Za-z0-9_]*",
+                    ));
                 }
                 let default = match v {
                     Value::Float(x) if x.is_finite() => x,
@@ -721,7 +948,11 @@ impl Parser {
                     _ => None,
                 };
                 let Some(s) = parsed else {
-                    return Err(self.err("base.sequence", show(&v), "expected 3 axis names out of \"x\", \"y\", \"z\""));
+                    return Err(self.err(
+                        "base.sequence",
+                        show(&v),
+                        "expected 3 axis names out of \"x\", \"y\", \"z\"",
+                    ));
                 };
                 if s[0] == s[1] || s[1] == s[2] {
                     return Err(self.err("base.sequence", show(&v), "adjacent axes must differ"));
@@ -733,46 +964,87 @@ impl Parser {
             None => ["delta".to_string(), "psi".to_string(), "gamma".to_string()],
             Some(v) => match &v {
                 Value::Array(a) if a.len() == 3 && a.iter().all(|x| x.is_str()) => {
-                    let n: Vec<String> = a.iter().map(|x| x.as_str().unwrap_or_default().to_string()).collect();
+                    let n: Vec<String> = a
+                        .iter()
+                        .map(|x| x.as_str().unwrap_or_default().to_string())
+                        .collect();
                     [n[0].clone(), n[1].clone(), n[2].clone()]
                 }
                 _ => return Err(self.err("base.angles", show(&v), "expected 3 names")),
             },
         };
-        let gravity = self.scalar(&mut bf, "gravity", &parameters)?.unwrap_or(Scalar::Literal(9.81));
+        let gravity = self
+            .scalar(&mut bf, "gravity", &parameters)?
+            .unwrap_or(Scalar::Literal(9.81));
         self.finish(bf)?;
-        let base = BaseSpec { sequence, angles, gravity };
+        let base = BaseSpec {
+            sequence,
+            angles,
+            gravity,
+        };
 
         // [[bodies]]
         let mut bodies: Vec<BodySpec> = Vec::new();
         let raw_bodies = self.array_of_tables(&mut top, "bodies")?;
         if raw_bodies.is_empty() {
-            return Err(self.err("bodies", "(missing)", "at least one [[bodies]] entry is required"));
+            return Err(self.err(
+                "bodies",
+                "(missing)",
+                "at least one [[bodies]] entry is required",
+            ));
         }
         for (path, mut f) in raw_bodies {
-            self.known(&f, &["name", "parent", "massless", "mass", "com", "inertia", "joint"])?;
+            self.known(
+                &f,
+                &[
+                    "name", "parent", "massless", "mass", "com", "inertia", "joint",
+                ],
+            )?;
             let name = self.required_string(&mut f, "name")?;
             if name == "base" || bodies.iter().any(|b| b.name == name) {
-                return Err(self.err(format!("{path}.name"), format!("{name:?}"), "body names must be unique and not \"base\""));
+                return Err(self.err(
+                    format!("{path}.name"),
+                    format!("{name:?}"),
+                    "body names must be unique and not \"base\"",
+                ));
             }
             let parent_name = self.required_string(&mut f, "parent")?;
             let parent = if parent_name == "base" {
                 None
             } else {
-                Some(bodies.iter().position(|b| b.name == parent_name).ok_or_else(|| {
-                    self.err(format!("{path}.parent"), format!("{parent_name:?}"), "no body of that name is listed before this one")
-                })?)
+                Some(
+                    bodies
+                        .iter()
+                        .position(|b| b.name == parent_name)
+                        .ok_or_else(|| {
+                            self.err(
+                                format!("{path}.parent"),
+                                format!("{parent_name:?}"),
+                                "no body of that name is listed before this one",
+                            )
+                        })?,
+                )
             };
             let massless = match f.table.remove("massless") {
                 None => false,
                 Some(Value::Boolean(b)) => b,
-                Some(other) => return Err(self.err(format!("{path}.massless"), show(&other), "expected true or false")),
+                Some(other) => {
+                    return Err(self.err(
+                        format!("{path}.massless"),
+                        show(&other),
+                        "expected true or false",
+                    ));
+                }
             };
             let zero = Scalar::Literal(0.0);
             let (mass, com, inertia) = if massless {
                 for key in ["mass", "com", "inertia"] {
                     if let Some(v) = f.table.remove(key) {
-                        return Err(self.err(format!("{path}.{key}"), show(&v), "a massless body has no mass, com or inertia"));
+                        return Err(self.err(
+                            format!("{path}.{key}"),
+                            show(&v),
+                            "a massless body has no mass, com or inertia",
+                        ));
                     }
                 }
                 (zero, [zero; 3], [zero; 6])
@@ -793,7 +1065,9 @@ impl Parser {
             let mut jf = self.fields(&format!("{path}.joint"), joint_value)?;
             self.known(&jf, &["coordinate", "axis", "origin"])?;
             let coordinate = self.required_string(&mut jf, "coordinate")?;
-            if bodies.iter().any(|b| b.coordinate == coordinate) || parameters.iter().any(|p| p.name == coordinate) {
+            if bodies.iter().any(|b| b.coordinate == coordinate)
+                || parameters.iter().any(|p| p.name == coordinate)
+            {
                 return Err(self.err(
                     format!("{path}.joint.coordinate"),
                     format!("{coordinate:?}"),
@@ -802,10 +1076,22 @@ impl Parser {
             }
             let axis_value = self.required(&mut jf, "axis")?;
             let axis = self.axis(&format!("{path}.joint.axis"), axis_value)?;
-            let origin = self.vec3(&mut jf, "origin", &parameters)?.unwrap_or([zero; 3]);
+            let origin = self
+                .vec3(&mut jf, "origin", &parameters)?
+                .unwrap_or([zero; 3]);
             self.finish(jf)?;
             self.finish(f)?;
-            bodies.push(BodySpec { name, parent, massless, mass, com, inertia, coordinate, axis, origin });
+            bodies.push(BodySpec {
+                name,
+                parent,
+                massless,
+                mass,
+                com,
+                inertia,
+                coordinate,
+                axis,
+                origin,
+            });
         }
         for (k, b) in bodies.iter().enumerate() {
             if b.massless && !bodies.iter().any(|c| c.parent == Some(k)) {
@@ -823,11 +1109,24 @@ impl Parser {
         for (path, mut f) in self.array_of_tables(&mut top, "motors")? {
             self.known(
                 &f,
-                &["name", "joint", "resistance", "inductance", "torque_constant", "back_emf_constant", "current_limit", "voltage_limit"],
+                &[
+                    "name",
+                    "joint",
+                    "resistance",
+                    "inductance",
+                    "torque_constant",
+                    "back_emf_constant",
+                    "current_limit",
+                    "voltage_limit",
+                ],
             )?;
             let name = self.required_string(&mut f, "name")?;
             if motors.iter().any(|m: &MotorSpec| m.name == name) {
-                return Err(self.err(format!("{path}.name"), format!("{name:?}"), "motor names must be unique"));
+                return Err(self.err(
+                    format!("{path}.name"),
+                    format!("{name:?}"),
+                    "motor names must be unique",
+                ));
             }
             let m = MotorSpec {
                 name,
@@ -835,27 +1134,54 @@ impl Parser {
                 resistance: self.required_scalar(&mut f, "resistance", &parameters)?,
                 inductance: self.required_scalar(&mut f, "inductance", &parameters)?,
                 torque_constant: self.required_scalar(&mut f, "torque_constant", &parameters)?,
-                back_emf_constant: self.required_scalar(&mut f, "back_emf_constant", &parameters)?,
+                back_emf_constant: self.required_scalar(
+                    &mut f,
+                    "back_emf_constant",
+                    &parameters,
+                )?,
                 current_limit: self.scalar(&mut f, "current_limit", &parameters)?,
                 voltage_limit: self.scalar(&mut f, "voltage_limit", &parameters)?,
             };
             if motors.iter().any(|o: &MotorSpec| o.joint == m.joint) {
-                return Err(self.err(format!("{path}.joint"), format!("{:?}", coordinates[m.joint]), "another motor already drives this joint"));
+                return Err(self.err(
+                    format!("{path}.joint"),
+                    format!("{:?}", coordinates[m.joint]),
+                    "another motor already drives this joint",
+                ));
             }
             self.finish(f)?;
             motors.push(m);
         }
         let mut gears = Vec::new();
         for (path, mut f) in self.array_of_tables(&mut top, "gears")? {
-            self.known(&f, &["name", "rotor", "load", "ratio", "stiffness", "damping", "backlash"])?;
+            self.known(
+                &f,
+                &[
+                    "name",
+                    "rotor",
+                    "load",
+                    "ratio",
+                    "stiffness",
+                    "damping",
+                    "backlash",
+                ],
+            )?;
             let name = self.required_string(&mut f, "name")?;
             if gears.iter().any(|g: &GearSpec| g.name == name) {
-                return Err(self.err(format!("{path}.name"), format!("{name:?}"), "gear names must be unique"));
+                return Err(self.err(
+                    format!("{path}.name"),
+                    format!("{name:?}"),
+                    "gear names must be unique",
+                ));
             }
             let rotor = self.coordinate(&mut f, "rotor", &coordinates)?;
             let load = self.coordinate(&mut f, "load", &coordinates)?;
             if rotor == load {
-                return Err(self.err(format!("{path}.load"), format!("{:?}", coordinates[load]), "load must differ from rotor"));
+                return Err(self.err(
+                    format!("{path}.load"),
+                    format!("{:?}", coordinates[load]),
+                    "load must differ from rotor",
+                ));
             }
             let g = GearSpec {
                 name,
@@ -863,25 +1189,45 @@ impl Parser {
                 load,
                 ratio: self.required_scalar(&mut f, "ratio", &parameters)?,
                 stiffness: self.required_scalar(&mut f, "stiffness", &parameters)?,
-                damping: self.scalar(&mut f, "damping", &parameters)?.unwrap_or(Scalar::Literal(0.0)),
-                backlash: self.scalar(&mut f, "backlash", &parameters)?.unwrap_or(Scalar::Literal(0.0)),
+                damping: self
+                    .scalar(&mut f, "damping", &parameters)?
+                    .unwrap_or(Scalar::Literal(0.0)),
+                backlash: self
+                    .scalar(&mut f, "backlash", &parameters)?
+                    .unwrap_or(Scalar::Literal(0.0)),
             };
             self.finish(f)?;
             gears.push(g);
         }
         let mut friction = Vec::new();
         for (path, mut f) in self.array_of_tables(&mut top, "friction")? {
-            self.known(&f, &["joint", "viscous", "dynamic", "static_max", "stick_velocity", "numerical_damping"])?;
+            self.known(
+                &f,
+                &[
+                    "joint",
+                    "viscous",
+                    "dynamic",
+                    "static_max",
+                    "stick_velocity",
+                    "numerical_damping",
+                ],
+            )?;
             let joint = self.coordinate(&mut f, "joint", &coordinates)?;
             if friction.iter().any(|o: &FrictionSpec| o.joint == joint) {
-                return Err(self.err(format!("{path}.joint"), format!("{:?}", coordinates[joint]), "at most one [[friction]] entry per joint"));
+                return Err(self.err(
+                    format!("{path}.joint"),
+                    format!("{:?}", coordinates[joint]),
+                    "at most one [[friction]] entry per joint",
+                ));
             }
             let zero = Scalar::Literal(0.0);
             let fr = FrictionSpec {
                 joint,
                 viscous: self.scalar(&mut f, "viscous", &parameters)?.unwrap_or(zero),
                 dynamic: self.scalar(&mut f, "dynamic", &parameters)?.unwrap_or(zero),
-                static_max: self.scalar(&mut f, "static_max", &parameters)?.unwrap_or(zero),
+                static_max: self
+                    .scalar(&mut f, "static_max", &parameters)?
+                    .unwrap_or(zero),
                 stick_velocity: self.scalar(&mut f, "stick_velocity", &parameters)?,
                 numerical_damping: self
                     .scalar(&mut f, "numerical_damping", &parameters)?
@@ -895,12 +1241,18 @@ impl Parser {
             self.known(&f, &["joint", "stiffness", "rest"])?;
             let joint = self.coordinate(&mut f, "joint", &coordinates)?;
             if springs.iter().any(|o: &SpringSpec| o.joint == joint) {
-                return Err(self.err(format!("{path}.joint"), format!("{:?}", coordinates[joint]), "at most one [[springs]] entry per joint"));
+                return Err(self.err(
+                    format!("{path}.joint"),
+                    format!("{:?}", coordinates[joint]),
+                    "at most one [[springs]] entry per joint",
+                ));
             }
             let s = SpringSpec {
                 joint,
                 stiffness: self.required_scalar(&mut f, "stiffness", &parameters)?,
-                rest: self.scalar(&mut f, "rest", &parameters)?.unwrap_or(Scalar::Literal(0.0)),
+                rest: self
+                    .scalar(&mut f, "rest", &parameters)?
+                    .unwrap_or(Scalar::Literal(0.0)),
             };
             self.finish(f)?;
             springs.push(s);
@@ -952,7 +1304,11 @@ impl Parser {
             _ => None,
         };
         let Some(a) = raw else {
-            return Err(self.err(path, show(&v), "expected \"x\", \"y\", \"z\" (optionally with -) or 3 literal numbers"));
+            return Err(self.err(
+                path,
+                show(&v),
+                "expected \"x\", \"y\", \"z\" (optionally with -) or 3 literal numbers",
+            ));
         };
         let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
         if !norm.is_finite() {

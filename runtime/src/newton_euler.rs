@@ -101,7 +101,11 @@ impl RootMotion {
         let g_t_0 = base_orientation(s, &base.angles);
         let up = Vector3::new(0.0, 0.0, mechanism.gravity);
         let a_g = Vector3::from(base.acceleration) + up;
-        RootMotion { angular_velocity: w, angular_acceleration: wd, linear_acceleration: g_t_0.transpose() * a_g }
+        RootMotion {
+            angular_velocity: w,
+            angular_acceleration: wd,
+            linear_acceleration: g_t_0.transpose() * a_g,
+        }
     }
 }
 
@@ -167,7 +171,10 @@ pub fn inverse_dynamics(
 ) {
     let bodies = &mechanism.bodies;
     let n = bodies.len();
-    assert!(q.len() == n && qd.len() == n && qdd.len() == n && tau.len() == n, "one entry per coordinate");
+    assert!(
+        q.len() == n && qd.len() == n && qdd.len() == n && tau.len() == n,
+        "one entry per coordinate"
+    );
     assert!(ws.w.len() == n, "workspace built for another mechanism");
 
     // Forward pass, base to leaves: velocities and accelerations.
@@ -176,7 +183,11 @@ pub fn inverse_dynamics(
         let e = body.axis;
         let rot = axis_rotation(&e, q[i]).transpose();
         let (w_p, wd_p, a_p) = match body.parent {
-            None => (root.angular_velocity, root.angular_acceleration, root.linear_acceleration),
+            None => (
+                root.angular_velocity,
+                root.angular_acceleration,
+                root.linear_acceleration,
+            ),
             Some(p) => (ws.w[p], ws.wd[p], ws.a[p]),
         };
         let o = body.origin;
@@ -217,14 +228,25 @@ pub fn inverse_dynamics(
 #[doc(alias = "J")]
 pub fn mass_matrix(mechanism: &Mechanism, ws: &mut Workspace, q: &[f64], out: &mut DMatrix<f64>) {
     let n = mechanism.bodies.len();
-    assert!(out.nrows() == n && out.ncols() == n, "mass matrix must be n x n");
+    assert!(
+        out.nrows() == n && out.ncols() == n,
+        "mass matrix must be n x n"
+    );
     let mut qdd = std::mem::take(&mut ws.qdd);
     let mut tau = std::mem::take(&mut ws.tau);
     let zeros = std::mem::take(&mut ws.zeros);
     for k in 0..n {
         qdd.iter_mut().for_each(|x| *x = 0.0);
         qdd[k] = 1.0;
-        inverse_dynamics(mechanism, ws, q, &zeros, &qdd, &RootMotion::AT_REST, &mut tau);
+        inverse_dynamics(
+            mechanism,
+            ws,
+            q,
+            &zeros,
+            &qdd,
+            &RootMotion::AT_REST,
+            &mut tau,
+        );
         for i in 0..n {
             out[(i, k)] = tau[i];
         }
@@ -237,7 +259,14 @@ pub fn mass_matrix(mechanism: &Mechanism, ws: &mut Workspace, q: &[f64], out: &m
 /// Bias `f = −τ(q, q̇, q̈ = 0)` with gravity and base motion on, (2.54), (4.1)-(4.4). No heap
 /// allocation.
 #[doc(alias = "f")]
-pub fn bias(mechanism: &Mechanism, ws: &mut Workspace, q: &[f64], qd: &[f64], base: &BaseMotion, out: &mut DVector<f64>) {
+pub fn bias(
+    mechanism: &Mechanism,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    base: &BaseMotion,
+    out: &mut DVector<f64>,
+) {
     let n = mechanism.bodies.len();
     assert!(out.len() == n, "bias must have n entries");
     let root = RootMotion::from_base(mechanism, base);
@@ -258,14 +287,22 @@ pub struct BodyPose {
 
 impl Default for BodyPose {
     fn default() -> Self {
-        BodyPose { position: Vector3::zeros(), orientation: Matrix3::identity() }
+        BodyPose {
+            position: Vector3::zeros(),
+            orientation: Matrix3::identity(),
+        }
     }
 }
 
 /// Forward kinematics: every body frame's pose at `q` and base angles (`ᴳT⁰` of (2.11)),
 /// `ᴳTⁱ = ᴳT^p R_e(θ_i)` and `p_i = p_p + ᴳT^p o_i`. Writes `poses` (one per body). No heap
 /// allocation.
-pub fn forward_kinematics(mechanism: &Mechanism, q: &[f64], base_angles: &[f64; 3], poses: &mut [BodyPose]) {
+pub fn forward_kinematics(
+    mechanism: &Mechanism,
+    q: &[f64],
+    base_angles: &[f64; 3],
+    poses: &mut [BodyPose],
+) {
     let n = mechanism.bodies.len();
     assert!(q.len() == n && poses.len() == n, "one entry per body");
     let g_t_0 = base_orientation(&mechanism.base_sequence, base_angles);
@@ -274,7 +311,10 @@ pub fn forward_kinematics(mechanism: &Mechanism, q: &[f64], base_angles: &[f64; 
             None => (Vector3::zeros(), g_t_0),
             Some(p) => (poses[p].position, poses[p].orientation),
         };
-        poses[i] = BodyPose { position: p_p + t_p * body.origin, orientation: t_p * axis_rotation(&body.axis, q[i]) };
+        poses[i] = BodyPose {
+            position: p_p + t_p * body.origin,
+            orientation: t_p * axis_rotation(&body.axis, q[i]),
+        };
     }
 }
 
@@ -284,7 +324,13 @@ pub fn forward_kinematics(mechanism: &Mechanism, q: &[f64], base_angles: &[f64; 
 /// `U = Σ m g ẑ_G · ᴳT⁰ (r_i − o_root(i))`: heights measured from the origin of the joint by which
 /// body i's branch hangs on the base (docs/model-format.md, "Potential energy"; (2.46)-(2.49)).
 /// No heap allocation.
-pub fn energies(mechanism: &Mechanism, ws: &mut Workspace, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
+pub fn energies(
+    mechanism: &Mechanism,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    base: &BaseMotion,
+) -> Energies {
     let bodies = &mechanism.bodies;
     let n = bodies.len();
     assert!(q.len() == n && qd.len() == n, "one entry per coordinate");
@@ -299,7 +345,12 @@ pub fn energies(mechanism: &Mechanism, ws: &mut Workspace, q: &[f64], qd: &[f64]
         let rot = axis_rotation(&body.axis, q[i]).transpose();
         let (w_p, v_p, r_p, t_p) = match body.parent {
             // the root joint's origin is the reference point of the heights
-            None => (root.angular_velocity, v_a, -body.origin, Matrix3::identity()),
+            None => (
+                root.angular_velocity,
+                v_a,
+                -body.origin,
+                Matrix3::identity(),
+            ),
             Some(p) => (ws.w[p], ws.v[p], ws.a[p], ws.rot[p]),
         };
         let o = body.origin;
@@ -328,7 +379,10 @@ impl NewtonEuler {
     /// A backend for `mechanism` (from [`crate::Model::mechanism`]); allocates its workspace once.
     pub fn new(mechanism: Mechanism) -> NewtonEuler {
         let workspace = Workspace::new(&mechanism);
-        NewtonEuler { mechanism, workspace }
+        NewtonEuler {
+            mechanism,
+            workspace,
+        }
     }
 
     /// The mechanism it evaluates.

@@ -127,7 +127,8 @@ impl CubicSpline {
         let b = (t - self.t[i]) / h;
         let (m0, m1, y0, y1) = (self.m[i], self.m[i + 1], self.y[i], self.y[i + 1]);
         let value = a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
-        let rate = (y1 - y0) / h - (3.0 * a * a - 1.0) / 6.0 * h * m0 + (3.0 * b * b - 1.0) / 6.0 * h * m1;
+        let rate =
+            (y1 - y0) / h - (3.0 * a * a - 1.0) / 6.0 * h * m0 + (3.0 * b * b - 1.0) / 6.0 * h * m1;
         let accel = a * m0 + b * m1;
         [value, rate, accel]
     }
@@ -141,9 +142,18 @@ pub enum Profile {
     /// `before` for `t < time`, `after` from `time` on.
     Step { before: f64, after: f64, time: f64 },
     /// `from` until `start`, linear to `to` at `end`, then `to`.
-    Ramp { from: f64, to: f64, start: f64, end: f64 },
+    Ramp {
+        from: f64,
+        to: f64,
+        start: f64,
+        end: f64,
+    },
     /// `offset + rate·t + Σ A sin(2π f t + φ)`.
-    Sines { offset: f64, rate: f64, terms: Vec<SineTerm> },
+    Sines {
+        offset: f64,
+        rate: f64,
+        terms: Vec<SineTerm>,
+    },
     /// A natural cubic spline through a table, times `scale` (e.g. degrees to radians).
     Table { spline: CubicSpline, scale: f64 },
 }
@@ -153,14 +163,45 @@ impl Profile {
     pub fn scaled(self, k: f64) -> Profile {
         match self {
             Profile::Constant(c) => Profile::Constant(c * k),
-            Profile::Step { before, after, time } => Profile::Step { before: before * k, after: after * k, time },
-            Profile::Ramp { from, to, start, end } => Profile::Ramp { from: from * k, to: to * k, start, end },
-            Profile::Sines { offset, rate, terms } => Profile::Sines {
+            Profile::Step {
+                before,
+                after,
+                time,
+            } => Profile::Step {
+                before: before * k,
+                after: after * k,
+                time,
+            },
+            Profile::Ramp {
+                from,
+                to,
+                start,
+                end,
+            } => Profile::Ramp {
+                from: from * k,
+                to: to * k,
+                start,
+                end,
+            },
+            Profile::Sines {
+                offset,
+                rate,
+                terms,
+            } => Profile::Sines {
                 offset: offset * k,
                 rate: rate * k,
-                terms: terms.into_iter().map(|s| SineTerm { amplitude: s.amplitude * k, ..s }).collect(),
+                terms: terms
+                    .into_iter()
+                    .map(|s| SineTerm {
+                        amplitude: s.amplitude * k,
+                        ..s
+                    })
+                    .collect(),
             },
-            Profile::Table { spline, scale } => Profile::Table { spline, scale: scale * k },
+            Profile::Table { spline, scale } => Profile::Table {
+                spline,
+                scale: scale * k,
+            },
         }
     }
 
@@ -173,8 +214,17 @@ impl Profile {
     pub fn evaluate(&self, t: f64) -> [f64; 3] {
         match self {
             Profile::Constant(c) => [*c, 0.0, 0.0],
-            Profile::Step { before, after, time } => [if t < *time { *before } else { *after }, 0.0, 0.0],
-            Profile::Ramp { from, to, start, end } => {
+            Profile::Step {
+                before,
+                after,
+                time,
+            } => [if t < *time { *before } else { *after }, 0.0, 0.0],
+            Profile::Ramp {
+                from,
+                to,
+                start,
+                end,
+            } => {
                 if t <= *start {
                     [*from, 0.0, 0.0]
                 } else if t >= *end {
@@ -184,7 +234,11 @@ impl Profile {
                     [from + slope * (t - start), slope, 0.0]
                 }
             }
-            Profile::Sines { offset, rate, terms } => {
+            Profile::Sines {
+                offset,
+                rate,
+                terms,
+            } => {
                 let mut out = [offset + rate * t, *rate, 0.0];
                 for s in terms {
                     let w = 2.0 * PI * s.frequency;
@@ -205,7 +259,10 @@ impl Profile {
     /// Whether the first and second derivatives are those of the value everywhere (constant, sines,
     /// table): required of base motion, whose rates and accelerations enter the dynamics.
     pub fn is_smooth(&self) -> bool {
-        matches!(self, Profile::Constant(_) | Profile::Sines { .. } | Profile::Table { .. })
+        matches!(
+            self,
+            Profile::Constant(_) | Profile::Sines { .. } | Profile::Table { .. }
+        )
     }
 }
 
@@ -223,7 +280,10 @@ impl BaseMotionProfiles {
     /// A base at rest with `ᴳT⁰ = I`.
     pub fn fixed() -> BaseMotionProfiles {
         let c = || Profile::Constant(0.0);
-        BaseMotionProfiles { angles: [c(), c(), c()], position: [c(), c(), c()] }
+        BaseMotionProfiles {
+            angles: [c(), c(), c()],
+            position: [c(), c(), c()],
+        }
     }
 }
 

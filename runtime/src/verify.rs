@@ -8,13 +8,13 @@
 
 use std::fmt;
 
-use nalgebra::{DMatrix, DVector, Matrix3, SymmetricEigen, UnitQuaternion, Quaternion, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Quaternion, SymmetricEigen, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::dynamics::{BaseMotion, Dynamics};
 use crate::model::{Model, ModelError, Scalar};
-use crate::newton_euler::{forward_kinematics, BodyPose};
+use crate::newton_euler::{BodyPose, forward_kinematics};
 
 /// The fixed seed of the verification suite (tests and `eomgen check`).
 pub const DEFAULT_SEED: u64 = 0x5eed_e0e6_2024;
@@ -92,7 +92,11 @@ fn draw_parameters(model: &Model, rng: &mut ChaCha8Rng) -> Vec<f64> {
                     values[i] = rng.random_range(-0.3..0.3);
                 }
             }
-            let mine: Vec<Option<usize>> = body.inertia.iter().map(|s| claim(s, Role::Inertia, &mut role)).collect();
+            let mine: Vec<Option<usize>> = body
+                .inertia
+                .iter()
+                .map(|s| claim(s, Role::Inertia, &mut role))
+                .collect();
             if mine.iter().any(Option::is_some) {
                 draw_inertia(model, &body.inertia, &mine, &mut values, rng);
             }
@@ -107,11 +111,24 @@ fn draw_parameters(model: &Model, rng: &mut ChaCha8Rng) -> Vec<f64> {
 }
 
 /// Draws the parameter entries `mine` of one inertia `entries` (`xx yy zz xy xz yz`).
-fn draw_inertia(model: &Model, entries: &[Scalar; 6], mine: &[Option<usize>], values: &mut [f64], rng: &mut ChaCha8Rng) {
+fn draw_inertia(
+    model: &Model,
+    entries: &[Scalar; 6],
+    mine: &[Option<usize>],
+    values: &mut [f64],
+    rng: &mut ChaCha8Rng,
+) {
     let mut shrink = 1.0;
     for _ in 0..60 {
         let full = random_inertia(rng, shrink);
-        let drawn = [full[(0, 0)], full[(1, 1)], full[(2, 2)], full[(0, 1)], full[(0, 2)], full[(1, 2)]];
+        let drawn = [
+            full[(0, 0)],
+            full[(1, 1)],
+            full[(2, 2)],
+            full[(0, 1)],
+            full[(0, 2)],
+            full[(1, 2)],
+        ];
         for (k, slot) in mine.iter().enumerate() {
             if let Some(i) = slot {
                 values[*i] = drawn[k];
@@ -176,7 +193,13 @@ pub fn random_state(n: usize, rng: &mut ChaCha8Rng) -> (Vec<f64>, Vec<f64>) {
 pub fn random_base_motion(rng: &mut ChaCha8Rng) -> BaseMotion {
     let pi = std::f64::consts::PI;
     let mut draw = |r: f64| -> [f64; 3] { std::array::from_fn(|_| rng.random_range(-r..r)) };
-    BaseMotion { angles: draw(pi), rates: draw(2.0), accelerations: draw(5.0), velocity: draw(2.0), acceleration: draw(5.0) }
+    BaseMotion {
+        angles: draw(pi),
+        rates: draw(2.0),
+        accelerations: draw(5.0),
+        velocity: draw(2.0),
+        acceleration: draw(5.0),
+    }
 }
 
 /// A whole random case: parameters, state and base motion.
@@ -184,7 +207,12 @@ pub fn random_case(model: &Model, rng: &mut ChaCha8Rng) -> Case {
     let parameters = random_parameters(model, rng);
     let (q, qd) = random_state(model.dof(), rng);
     let base = random_base_motion(rng);
-    Case { parameters, q, qd, base }
+    Case {
+        parameters,
+        q,
+        qd,
+        base,
+    }
 }
 
 /// The outputs compared: `J`, `f`, `K`, `U`.
@@ -223,14 +251,27 @@ impl Comparison {
 
     /// The output with the largest relative error and its worst case, printed in full.
     pub fn worst_case_report(&self) -> String {
-        let (k, s) = self.stats.iter().enumerate().max_by(|a, b| a.1.max_rel.total_cmp(&b.1.max_rel)).unwrap_or((0, &self.stats[0]));
+        let (k, s) = self
+            .stats
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.max_rel.total_cmp(&b.1.max_rel))
+            .unwrap_or((0, &self.stats[0]));
         match &s.worst {
             None => "no cases".into(),
             Some((index, case)) => {
-                let params: Vec<String> =
-                    self.parameter_names.iter().zip(&case.parameters).map(|(n, v)| format!("{n} = {v:e}")).collect();
-                let base: Vec<String> =
-                    self.base_names.iter().zip(case.base.to_array()).map(|(n, v)| format!("{n} = {v:e}")).collect();
+                let params: Vec<String> = self
+                    .parameter_names
+                    .iter()
+                    .zip(&case.parameters)
+                    .map(|(n, v)| format!("{n} = {v:e}"))
+                    .collect();
+                let base: Vec<String> = self
+                    .base_names
+                    .iter()
+                    .zip(case.base.to_array())
+                    .map(|(n, v)| format!("{n} = {v:e}"))
+                    .collect();
                 format!(
                     "worst {} (rel {:.3e}, abs {:.3e}) at case {index} of seed {:#x}:\n  q = {:?}\n  qd = {:?}\n  base: {}\n  params: {}",
                     OUTPUTS[k],
@@ -249,7 +290,11 @@ impl Comparison {
 
 impl fmt::Display for Comparison {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "{} vs {}: {} cases, seed {:#x}", self.pair.0, self.pair.1, self.cases, self.seed)?;
+        writeln!(
+            f,
+            "{} vs {}: {} cases, seed {:#x}",
+            self.pair.0, self.pair.1, self.cases, self.seed
+        )?;
         writeln!(f, "  output    max abs      max rel")?;
         for (name, s) in OUTPUTS.iter().zip(&self.stats) {
             writeln!(f, "  {name:<6} {:>11.3e}  {:>11.3e}", s.max_abs, s.max_rel)?;
@@ -330,7 +375,11 @@ fn compare(
         let mut a = candidate(&case.parameters).map_err(|e| format!("{}: {e}", names.0))?;
         let mut b = reference(&case.parameters).map_err(|e| format!("{}: {e}", names.1))?;
         if a.dof() != n || b.dof() != n {
-            return Err(format!("backends have {} and {} coordinates, the model {n}", a.dof(), b.dof()));
+            return Err(format!(
+                "backends have {} and {} coordinates, the model {n}",
+                a.dof(),
+                b.dof()
+            ));
         }
         a.mass_matrix_and_bias(&case.q, &case.qd, &case.base, &mut ja, &mut fa);
         b.mass_matrix_and_bias(&case.q, &case.qd, &case.base, &mut jb, &mut fb);
@@ -427,7 +476,10 @@ joint = { coordinate = "q", axis = "z" }
                 distinct += 1;
             }
         }
-        assert!(distinct > 190, "only {distinct} of 200 draws differ from the defaults");
+        assert!(
+            distinct > 190,
+            "only {distinct} of 200 draws differ from the defaults"
+        );
     }
 
     #[test]

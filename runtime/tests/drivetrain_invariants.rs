@@ -27,24 +27,48 @@ struct Case {
 
 fn case() -> impl Strategy<Value = Case> {
     (
-        (1e-4..1e-3f64, 1e-3..1e-2f64, 5.0..20.0f64, 1.0..20.0f64, prop_oneof![Just(0.0), 0.01..0.1f64], prop_oneof![Just(0.0), 1e-3..0.02f64]),
-        (0.3..2.0f64, 1e-3..1e-2f64, 0.0..1e-2f64, 0.05..0.2f64, 0.1..0.5f64),
-        (prop::collection::vec(-12.0..12.0f64, 8), -20.0..20.0f64, -2.0..2.0f64, -0.05..0.05f64),
+        (
+            1e-4..1e-3f64,
+            1e-3..1e-2f64,
+            5.0..20.0f64,
+            1.0..20.0f64,
+            prop_oneof![Just(0.0), 0.01..0.1f64],
+            prop_oneof![Just(0.0), 1e-3..0.02f64],
+        ),
+        (
+            0.3..2.0f64,
+            1e-3..1e-2f64,
+            0.0..1e-2f64,
+            0.05..0.2f64,
+            0.1..0.5f64,
+        ),
+        (
+            prop::collection::vec(-12.0..12.0f64, 8),
+            -20.0..20.0f64,
+            -2.0..2.0f64,
+            -0.05..0.05f64,
+        ),
     )
-        .prop_map(|((jr, jl, ratio, stiffness, damping, backlash), (il, tm0, tm1, wmin, mu), (voltages, wr, wl, tl))| Case {
-            inertias: [jr, jl],
-            ratio,
-            stiffness,
-            damping,
-            backlash,
-            current_limit: il,
-            t_max: [tm0, tm1],
-            stick_velocity: wmin,
-            mu,
-            voltages,
-            rates: [wr, wl],
-            load_torque: tl,
-        })
+        .prop_map(
+            |(
+                (jr, jl, ratio, stiffness, damping, backlash),
+                (il, tm0, tm1, wmin, mu),
+                (voltages, wr, wl, tl),
+            )| Case {
+                inertias: [jr, jl],
+                ratio,
+                stiffness,
+                damping,
+                backlash,
+                current_limit: il,
+                t_max: [tm0, tm1],
+                stick_velocity: wmin,
+                mu,
+                voltages,
+                rates: [wr, wl],
+                load_torque: tl,
+            },
+        )
 }
 
 proptest! {

@@ -18,8 +18,17 @@ use eomgen_runtime::{OdeSystem, SwitchedSystem};
 fn motor_step_response_and_steady_state_speed() {
     let (j, c, u) = (1e-4, 1e-4, 6.0);
     let m = motor(0, None);
-    let (r, l, kt, ke) = (m.resistance, m.inductance, m.torque_constant, m.back_emf_constant);
-    let drivetrain = Drivetrain { motors: vec![m], friction: vec![friction(0, c, 0.0, 0.0, 0.0, 0.5)], ..Default::default() };
+    let (r, l, kt, ke) = (
+        m.resistance,
+        m.inductance,
+        m.torque_constant,
+        m.back_emf_constant,
+    );
+    let drivetrain = Drivetrain {
+        motors: vec![m],
+        friction: vec![friction(0, c, 0.0, 0.0, 0.0, 0.5)],
+        ..Default::default()
+    };
     let mut sys = system(ConstantMassMatrix::diagonal(&[j]), drivetrain, no_torque());
     sys.set_voltages(&[u]);
     let a = c / j + r / l;
@@ -29,7 +38,9 @@ fn motor_step_response_and_steady_state_speed() {
     let w_ss = kt * u / (c * r + kt * ke);
     let omega = |t: f64| w_ss * (1.0 + (l2 * (l1 * t).exp() - l1 * (l2 * t).exp()) / (l1 - l2));
     // i = (J ω̇ + c ω)/k_t with ω̇ = ω_ss λ1 λ2 (e^{λ1 t} − e^{λ2 t})/(λ1 − λ2)
-    let current = |t: f64| (j * w_ss * l1 * l2 * ((l1 * t).exp() - (l2 * t).exp()) / (l1 - l2) + c * omega(t)) / kt;
+    let current = |t: f64| {
+        (j * w_ss * l1 * l2 * ((l1 * t).exp() - (l2 * t).exp()) / (l1 - l2) + c * omega(t)) / kt
+    };
     let mut x = sys.initial_state(&[0.0], &[0.0]);
     let h = 1e-4;
     let (mut worst_w, mut worst_i): (f64, f64) = (0.0, 0.0);
@@ -39,12 +50,23 @@ fn motor_step_response_and_steady_state_speed() {
             worst_i = worst_i.max((x[2] - current(t)).abs());
         }
     });
-    assert!(worst_w < 1e-8, "ω(t) off the closed form by {worst_w:e} of ω_ss");
+    assert!(
+        worst_w < 1e-8,
+        "ω(t) off the closed form by {worst_w:e} of ω_ss"
+    );
     assert!(worst_i < 1e-8, "i(t) off the closed form by {worst_i:e} A");
     // after 1 s = 14.5 slow time constants (|λ1| = 14.5/s): the steady state to 1e-5
-    assert!((x[1] - w_ss).abs() < 1e-5 * w_ss, "ω = {} vs ω_ss = {w_ss}", x[1]);
+    assert!(
+        (x[1] - w_ss).abs() < 1e-5 * w_ss,
+        "ω = {} vs ω_ss = {w_ss}",
+        x[1]
+    );
     let i_ss = c * w_ss / kt;
-    assert!((x[2] - i_ss).abs() < 1e-4 * i_ss, "i = {} vs i_ss = {i_ss}", x[2]);
+    assert!(
+        (x[2] - i_ss).abs() < 1e-4 * i_ss,
+        "i = {} vs i_ss = {i_ss}",
+        x[2]
+    );
 }
 
 /// Current-limit plateau: rotor J without friction, 12 V from rest, i_L = 2 A.
@@ -59,8 +81,16 @@ fn motor_step_response_and_steady_state_speed() {
 fn current_limit_plateau_starts_and_ends_on_time() {
     let (j, u, i_l) = (1e-3, 12.0, 2.0);
     let m = motor(0, Some(i_l));
-    let (r, l, kt, ke) = (m.resistance, m.inductance, m.torque_constant, m.back_emf_constant);
-    let drivetrain = Drivetrain { motors: vec![m], ..Default::default() };
+    let (r, l, kt, ke) = (
+        m.resistance,
+        m.inductance,
+        m.torque_constant,
+        m.back_emf_constant,
+    );
+    let drivetrain = Drivetrain {
+        motors: vec![m],
+        ..Default::default()
+    };
     let mut sys = system(ConstantMassMatrix::diagonal(&[j]), drivetrain, no_torque());
     sys.set_voltages(&[u]);
     let a = r / l;
@@ -68,11 +98,17 @@ fn current_limit_plateau_starts_and_ends_on_time() {
     let disc = (a * a - 4.0 * b).sqrt();
     let (l1, l2) = ((-a + disc) / 2.0, (-a - disc) / 2.0);
     let current = |t: f64| u / l * ((l1 * t).exp() - (l2 * t).exp()) / (l1 - l2);
-    let omega = |t: f64| kt * u / (j * l * (l1 - l2)) * (((l1 * t).exp() - 1.0) / l1 - ((l2 * t).exp() - 1.0) / l2);
+    let omega = |t: f64| {
+        kt * u / (j * l * (l1 - l2)) * (((l1 * t).exp() - 1.0) / l1 - ((l2 * t).exp() - 1.0) / l2)
+    };
     let (mut lo, mut hi) = (0.0, 0.01);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
-        if current(mid) < i_l { lo = mid } else { hi = mid }
+        if current(mid) < i_l {
+            lo = mid
+        } else {
+            hi = mid
+        }
     }
     let t_s = lo;
     let w_exit = (u - r * i_l) / ke;
@@ -91,9 +127,18 @@ fn current_limit_plateau_starts_and_ends_on_time() {
             end = Some(t);
         }
     });
-    let (start, end) = (start.expect("the current never saturated"), end.expect("the plateau never ended"));
-    assert!(start >= t_s && start <= t_s + h * 1.0001, "plateau starts at {start}, closed form {t_s}");
-    assert!((end - t_e).abs() <= 3.0 * h, "plateau ends at {end}, closed form {t_e}");
+    let (start, end) = (
+        start.expect("the current never saturated"),
+        end.expect("the plateau never ended"),
+    );
+    assert!(
+        start >= t_s && start <= t_s + h * 1.0001,
+        "plateau starts at {start}, closed form {t_s}"
+    );
+    assert!(
+        (end - t_e).abs() <= 3.0 * h,
+        "plateau ends at {end}, closed form {t_e}"
+    );
 }
 
 /// Backlash gap crossing: rotor (J_r) spinning at ω0, load (J_l) at rest, gear N with gap ±η.
@@ -106,8 +151,15 @@ fn backlash_gap_crossing_reaches_contact_at_n_eta_over_omega() {
     for damping in [0.1, 0.0] {
         let (omega0, ratio, eta) = (5.0, 10.0, 0.01);
         let t_c = ratio * eta / omega0;
-        let drivetrain = Drivetrain { gears: vec![gear(0, 1, ratio, 50.0, damping, eta)], ..Default::default() };
-        let mut sys = system(ConstantMassMatrix::diagonal(&[1e-4, 1e-2]), drivetrain, no_torque());
+        let drivetrain = Drivetrain {
+            gears: vec![gear(0, 1, ratio, 50.0, damping, eta)],
+            ..Default::default()
+        };
+        let mut sys = system(
+            ConstantMassMatrix::diagonal(&[1e-4, 1e-2]),
+            drivetrain,
+            no_torque(),
+        );
         let mut x = sys.initial_state(&[0.0, 0.0], &[omega0, 0.0]);
         let h = 1e-4;
         let mut contact_at = None;
@@ -116,7 +168,11 @@ fn backlash_gap_crossing_reaches_contact_at_n_eta_over_omega() {
             let contact = sys.modes().contact[0];
             if contact == Contact::Free {
                 assert!(contact_at.is_none(), "left contact at {t}");
-                assert_eq!((x[1], x[3]), (0.0, 0.0), "load moved inside the gap at t = {t}");
+                assert_eq!(
+                    (x[1], x[3]),
+                    (0.0, 0.0),
+                    "load moved inside the gap at t = {t}"
+                );
                 assert_eq!(x[2], omega0, "rotor slowed inside the gap at t = {t}");
             } else {
                 assert_eq!(contact, Contact::Upper);
@@ -126,7 +182,10 @@ fn backlash_gap_crossing_reaches_contact_at_n_eta_over_omega() {
             }
         });
         let at = contact_at.expect("never reached contact");
-        assert!((at - t_c).abs() <= 1.0001 * h, "c_s = {damping}: contact at {at}, closed form {t_c}");
+        assert!(
+            (at - t_c).abs() <= 1.0001 * h,
+            "c_s = {damping}: contact at {at}, closed form {t_c}"
+        );
         assert!(x[3] > 0.0, "the load is driven after contact");
     }
 }
@@ -139,9 +198,19 @@ fn backlash_gap_crossing_reaches_contact_at_n_eta_over_omega() {
 fn torque_ramp_breaks_away_at_t_max_over_slope() {
     let (j, t_max, slope) = (0.01, 0.5, 1.0);
     let t_b = t_max / slope;
-    let drivetrain = Drivetrain { friction: vec![friction(0, 0.0, t_max, t_max, 1e-3, 0.5)], ..Default::default() };
-    let torque = LinearTorque { slope: [slope, 0.0, 0.0, 0.0], ..Default::default() };
-    let mut sys = system(ConstantMassMatrix::diagonal(&[j]), drivetrain, Box::new(torque));
+    let drivetrain = Drivetrain {
+        friction: vec![friction(0, 0.0, t_max, t_max, 1e-3, 0.5)],
+        ..Default::default()
+    };
+    let torque = LinearTorque {
+        slope: [slope, 0.0, 0.0, 0.0],
+        ..Default::default()
+    };
+    let mut sys = system(
+        ConstantMassMatrix::diagonal(&[j]),
+        drivetrain,
+        Box::new(torque),
+    );
     let mut x = sys.initial_state(&[0.0], &[0.0]);
     let h = 1.0 / 1024.0; // t_b = 512 h exactly
     run(&mut sys, &mut x, h, 700, |_, t, x, sys| {
@@ -152,7 +221,11 @@ fn torque_ramp_breaks_away_at_t_max_over_slope() {
             assert!(sys.modes().stuck[0]);
         } else {
             let expected = slope * (t - t_b).powi(2) / (2.0 * j);
-            assert!((x[1] - expected).abs() < 1e-12, "ω({t}) = {} vs {expected}", x[1]);
+            assert!(
+                (x[1] - expected).abs() < 1e-12,
+                "ω({t}) = {} vs {expected}",
+                x[1]
+            );
         }
     });
     assert!(!sys.modes().stuck[0], "slipping at the end");
@@ -166,7 +239,10 @@ fn torque_ramp_breaks_away_at_t_max_over_slope() {
 #[test]
 fn spin_down_sticks_on_time_and_the_residual_rate_decays() {
     let (j, c, t_din, t_max, w_min, mu, omega0) = (0.01, 0.02, 0.05, 0.08, 0.01, 0.5, 10.0);
-    let drivetrain = Drivetrain { friction: vec![friction(0, c, t_din, t_max, w_min, mu)], ..Default::default() };
+    let drivetrain = Drivetrain {
+        friction: vec![friction(0, c, t_din, t_max, w_min, mu)],
+        ..Default::default()
+    };
     let mut sys = system(ConstantMassMatrix::diagonal(&[j]), drivetrain, no_torque());
     let mut x = sys.initial_state(&[0.0], &[omega0]);
     let slip = |t: f64| (omega0 + t_din / c) * (-c * t / j).exp() - t_din / c;
@@ -178,38 +254,73 @@ fn spin_down_sticks_on_time_and_the_residual_rate_decays() {
     sys.update_modes(0.0, &mut x);
     assert!(sys.check_step_size(0.0, &x, h).unwrap().is_empty());
     let mut stuck_at: Option<(f64, f64)> = None;
-    run(&mut sys, &mut x, h, ((t_stop + 0.06) / h) as usize, |_, t, x, sys| {
-        let out = sys.outputs(t, x).unwrap();
-        assert!(out.dry_friction_torque[0].abs() <= t_max);
-        match (sys.modes().stuck[0], stuck_at) {
-            (false, None) => assert!((x[1] - slip(t)).abs() < 1e-9, "ω({t}) = {} vs {}", x[1], slip(t)),
-            (true, None) => stuck_at = Some((t, x[1])),
-            (true, Some((t0, w0))) => {
-                let expected = w0 * (-c_num * (t - t0) / j).exp();
-                assert!((x[1] - expected).abs() < 1e-6 * w0, "residual ω({t}) = {} vs {expected}", x[1]);
+    run(
+        &mut sys,
+        &mut x,
+        h,
+        ((t_stop + 0.06) / h) as usize,
+        |_, t, x, sys| {
+            let out = sys.outputs(t, x).unwrap();
+            assert!(out.dry_friction_torque[0].abs() <= t_max);
+            match (sys.modes().stuck[0], stuck_at) {
+                (false, None) => assert!(
+                    (x[1] - slip(t)).abs() < 1e-9,
+                    "ω({t}) = {} vs {}",
+                    x[1],
+                    slip(t)
+                ),
+                (true, None) => stuck_at = Some((t, x[1])),
+                (true, Some((t0, w0))) => {
+                    let expected = w0 * (-c_num * (t - t0) / j).exp();
+                    assert!(
+                        (x[1] - expected).abs() < 1e-6 * w0,
+                        "residual ω({t}) = {} vs {expected}",
+                        x[1]
+                    );
+                }
+                (false, Some(_)) => panic!("unstuck again at {t}"),
             }
-            (false, Some(_)) => panic!("unstuck again at {t}"),
-        }
-    });
+        },
+    );
     let (t0, _) = stuck_at.expect("never stuck");
-    assert!(t0 > t_stick && t0 <= t_stick + 1.0001 * h, "stuck at {t0}, closed form {t_stick}");
+    assert!(
+        t0 > t_stick && t0 <= t_stick + 1.0001 * h,
+        "stuck at {t0}, closed form {t_stick}"
+    );
     // ≥ 0.058 s stuck = 23 time constants J/c_num = 2.5 ms: ω < e^{-23} ω_min ≈ 1e-10 ω_min
-    assert!(x[1].abs() < 1e-9 * w_min, "residual rate {} not damped out", x[1]);
+    assert!(
+        x[1].abs() < 1e-9 * w_min,
+        "residual rate {} not damped out",
+        x[1]
+    );
 }
 
 /// The step-size rules are reported: `J_eff/c_num = 0.01/4 = 2.5 ms`, below 10 steps of 1 ms;
 /// `h T_din/J = 5e-3 · 5 = 0.025 ≥ 2 ω_min = 0.02` for h = 5 ms.
 #[test]
 fn step_size_rules_are_reported() {
-    let drivetrain = Drivetrain { friction: vec![friction(0, 0.0, 0.05, 0.08, 0.01, 0.5)], ..Default::default() };
-    let mut sys = system(ConstantMassMatrix::diagonal(&[0.01]), drivetrain, no_torque());
+    let drivetrain = Drivetrain {
+        friction: vec![friction(0, 0.0, 0.05, 0.08, 0.01, 0.5)],
+        ..Default::default()
+    };
+    let mut sys = system(
+        ConstantMassMatrix::diagonal(&[0.01]),
+        drivetrain,
+        no_torque(),
+    );
     let mut x = sys.initial_state(&[0.0], &[1.0]);
     sys.update_modes(0.0, &mut x);
     let w = sys.check_step_size(0.0, &x, 1e-3).unwrap();
     assert_eq!(w.len(), 1, "{w:?}");
     assert!(w[0].to_string().contains("(2.104)"), "{}", w[0]);
     let w = sys.check_step_size(0.0, &x, 5e-3).unwrap();
-    assert!(w.iter().filter(|w| w.to_string().contains("stick band")).count() == 2, "{w:?}");
+    assert!(
+        w.iter()
+            .filter(|w| w.to_string().contains("stick band"))
+            .count()
+            == 2,
+        "{w:?}"
+    );
 }
 
 /// μ rule with coupling: J = [[a, b], [b, d]]; the numerical damping on joint 0 acts with joint 1
@@ -218,15 +329,27 @@ fn step_size_rules_are_reported() {
 /// passes with J_ii (5 ms/0.2 = 25 steps) but fails with J_eff (7 steps < 10).
 #[test]
 fn numerical_damping_rule_uses_the_effective_inertia() {
-    let drivetrain = Drivetrain { friction: vec![friction(0, 0.0, 0.05, 0.08, 0.01, 0.5)], ..Default::default() };
-    let mut sys = system(ConstantMassMatrix::rows(2, &[0.02, 0.012, 0.012, 0.01]), drivetrain, no_torque());
+    let drivetrain = Drivetrain {
+        friction: vec![friction(0, 0.0, 0.05, 0.08, 0.01, 0.5)],
+        ..Default::default()
+    };
+    let mut sys = system(
+        ConstantMassMatrix::rows(2, &[0.02, 0.012, 0.012, 0.01]),
+        drivetrain,
+        no_torque(),
+    );
     let mut x = sys.initial_state(&[0.0, 0.0], &[0.0, 0.0]);
     sys.update_modes(0.0, &mut x);
     let w = sys.check_step_size(0.0, &x, 2e-4).unwrap();
     assert_eq!(w.len(), 1, "{w:?}");
     match &w[0] {
-        eomgen_runtime::drivetrain::StepWarning::NumericalDamping { effective_inertia, .. } => {
-            assert!((effective_inertia - 0.0056).abs() < 1e-12, "J_eff = {effective_inertia}")
+        eomgen_runtime::drivetrain::StepWarning::NumericalDamping {
+            effective_inertia, ..
+        } => {
+            assert!(
+                (effective_inertia - 0.0056).abs() < 1e-12,
+                "J_eff = {effective_inertia}"
+            )
         }
         other => panic!("{other}"),
     }
@@ -242,26 +365,53 @@ fn numerical_damping_rule_uses_the_effective_inertia() {
 fn stuck_joint_other_torque_includes_the_inertial_coupling() {
     let (a, b, d, tau) = (0.02, 0.005, 0.01, 0.2);
     for t_max in [1.0, 0.05] {
-        let drivetrain = Drivetrain { friction: vec![friction(0, 0.0, t_max, t_max, 1e-3, 0.5)], ..Default::default() };
-        let torque = LinearTorque { offset: [0.0, tau, 0.0, 0.0], ..Default::default() };
-        let mut sys = system(ConstantMassMatrix::rows(2, &[a, b, b, d]), drivetrain, Box::new(torque));
+        let drivetrain = Drivetrain {
+            friction: vec![friction(0, 0.0, t_max, t_max, 1e-3, 0.5)],
+            ..Default::default()
+        };
+        let torque = LinearTorque {
+            offset: [0.0, tau, 0.0, 0.0],
+            ..Default::default()
+        };
+        let mut sys = system(
+            ConstantMassMatrix::rows(2, &[a, b, b, d]),
+            drivetrain,
+            Box::new(torque),
+        );
         let mut x = sys.initial_state(&[0.0, 0.0], &[0.0, 0.0]);
         sys.update_modes(0.0, &mut x);
         assert!(sys.modes().stuck[0] && !sys.modes().stuck[1]);
         let out = sys.outputs(0.0, &x).unwrap();
-        assert!((out.other_torque[0] + b * tau / d).abs() < 1e-15, "T_outros = {}", out.other_torque[0]);
+        assert!(
+            (out.other_torque[0] + b * tau / d).abs() < 1e-15,
+            "T_outros = {}",
+            out.other_torque[0]
+        );
         if t_max == 1.0 {
             assert!((out.dry_friction_torque[0] - b * tau / d).abs() < 1e-15);
-            assert!(out.acceleration[0].abs() < 1e-12 && (out.acceleration[1] - tau / d).abs() < 1e-12);
+            assert!(
+                out.acceleration[0].abs() < 1e-12 && (out.acceleration[1] - tau / d).abs() < 1e-12
+            );
             let t_end = 1.0;
             run(&mut sys, &mut x, 1e-3, 1000, |_, _, _, _| {});
-            assert!(x[0].abs() < 1e-12 && x[2].abs() < 1e-12, "joint 0 moved: {x:?}");
-            assert!((x[1] - tau * t_end * t_end / (2.0 * d)).abs() < 1e-10, "q_1 = {}", x[1]);
+            assert!(
+                x[0].abs() < 1e-12 && x[2].abs() < 1e-12,
+                "joint 0 moved: {x:?}"
+            );
+            assert!(
+                (x[1] - tau * t_end * t_end / (2.0 * d)).abs() < 1e-10,
+                "q_1 = {}",
+                x[1]
+            );
         } else {
             assert!(out.breaking_away[0]);
             assert_eq!(out.dry_friction_torque[0], t_max);
             let expected = (d * t_max - b * tau) / (a * d - b * b);
-            assert!((out.acceleration[0] - expected).abs() < 1e-12, "q̈_0 = {} vs {expected}", out.acceleration[0]);
+            assert!(
+                (out.acceleration[0] - expected).abs() < 1e-12,
+                "q̈_0 = {} vs {expected}",
+                out.acceleration[0]
+            );
         }
     }
 }
@@ -274,11 +424,21 @@ fn several_stuck_joints_are_held_in_one_solve() {
     let (b, e, g, j11, tau) = (0.004, -0.003, 0.002, 0.01, 0.3);
     let jm = [0.02, b, g, b, j11, e, g, e, 0.03];
     let drivetrain = Drivetrain {
-        friction: vec![friction(0, 0.0, 1.0, 1.0, 1e-3, 0.5), friction(2, 0.0, 1.0, 1.0, 1e-3, 0.5)],
+        friction: vec![
+            friction(0, 0.0, 1.0, 1.0, 1e-3, 0.5),
+            friction(2, 0.0, 1.0, 1.0, 1e-3, 0.5),
+        ],
         ..Default::default()
     };
-    let torque = LinearTorque { offset: [0.0, tau, 0.0, 0.0], ..Default::default() };
-    let mut sys = system(ConstantMassMatrix::rows(3, &jm), drivetrain, Box::new(torque));
+    let torque = LinearTorque {
+        offset: [0.0, tau, 0.0, 0.0],
+        ..Default::default()
+    };
+    let mut sys = system(
+        ConstantMassMatrix::rows(3, &jm),
+        drivetrain,
+        Box::new(torque),
+    );
     let mut x = sys.initial_state(&[0.0; 3], &[0.0; 3]);
     sys.update_modes(0.0, &mut x);
     let out = sys.outputs(0.0, &x).unwrap();
@@ -296,7 +456,11 @@ fn state_layout_is_q_qdot_currents_backlash() {
         gears: vec![gear(0, 1, 4.0, 10.0, 0.1, 0.02)],
         ..Default::default()
     };
-    let mut sys = system(ConstantMassMatrix::diagonal(&[1e-3, 1e-2]), drivetrain, no_torque());
+    let mut sys = system(
+        ConstantMassMatrix::diagonal(&[1e-3, 1e-2]),
+        drivetrain,
+        no_torque(),
+    );
     assert_eq!((sys.dimension(), sys.second_order_dimension()), (6, 2));
     assert_eq!((sys.current_index(0), sys.backlash_index(0)), (4, 5));
     // θ_d(0) = 0.2/4 − 0.01 = 0.04 → θ_b(0) = clip(0.04, ±0.02) = 0.02

@@ -3,7 +3,7 @@
 mod drivetrain_support;
 
 use drivetrain_support::*;
-use eomgen_runtime::drivetrain::{steps_per_control_period, ZeroOrderHold};
+use eomgen_runtime::drivetrain::{ZeroOrderHold, steps_per_control_period};
 use eomgen_runtime::model::Drivetrain;
 
 #[test]
@@ -16,8 +16,18 @@ fn hold_returns_the_output_of_delay_periods_earlier() {
         assert_eq!(applied, if k == 0 { 0.0 } else { k as f64 });
     }
     let mut zoh = ZeroOrderHold::new(2, 2, &[0.5, -0.5]);
-    let got: Vec<Vec<f64>> = (0..4).map(|k| zoh.push(&[k as f64, -(k as f64)]).to_vec()).collect();
-    assert_eq!(got, vec![vec![0.5, -0.5], vec![0.5, -0.5], vec![0.0, 0.0], vec![1.0, -1.0]]);
+    let got: Vec<Vec<f64>> = (0..4)
+        .map(|k| zoh.push(&[k as f64, -(k as f64)]).to_vec())
+        .collect();
+    assert_eq!(
+        got,
+        vec![
+            vec![0.5, -0.5],
+            vec![0.5, -0.5],
+            vec![0.0, 0.0],
+            vec![1.0, -1.0]
+        ]
+    );
     let mut zoh = ZeroOrderHold::new(1, 0, &[0.0]);
     assert_eq!(zoh.push(&[3.0]), &[3.0]);
 }
@@ -31,7 +41,14 @@ fn one_period_delay_is_exact_at_the_sample_instants() {
     let mut m = motor(0, None);
     m.back_emf_constant = 0.0;
     let (r, l) = (m.resistance, m.inductance);
-    let mut sys = system(ConstantMassMatrix::diagonal(&[1e-3]), Drivetrain { motors: vec![m], ..Default::default() }, no_torque());
+    let mut sys = system(
+        ConstantMassMatrix::diagonal(&[1e-3]),
+        Drivetrain {
+            motors: vec![m],
+            ..Default::default()
+        },
+        no_torque(),
+    );
     let (period, h) = (1e-3, 1e-5);
     let steps = steps_per_control_period(period, h).unwrap();
     assert_eq!(steps, 100);
@@ -41,9 +58,16 @@ fn one_period_delay_is_exact_at_the_sample_instants() {
     let (mut delayed, mut undelayed) = (0.0_f64, 0.0_f64);
     let mut rk = Rk4::new(x.len());
     for k in 0..20 {
-        assert!((x[2] - delayed).abs() < 1e-9, "i(t_{k}) = {} vs delayed recursion {delayed}", x[2]);
+        assert!(
+            (x[2] - delayed).abs() < 1e-9,
+            "i(t_{k}) = {} vs delayed recursion {delayed}",
+            x[2]
+        );
         if k > 1 {
-            assert!((x[2] - undelayed).abs() > 1e-2, "indistinguishable from no delay at k = {k}");
+            assert!(
+                (x[2] - undelayed).abs() > 1e-2,
+                "indistinguishable from no delay at k = {k}"
+            );
         }
         let y = 1.0 + k as f64;
         let u = zoh.push(&[y])[0];
@@ -61,9 +85,16 @@ fn one_period_delay_is_exact_at_the_sample_instants() {
 #[test]
 fn control_period_must_be_a_whole_number_of_steps() {
     assert_eq!(steps_per_control_period(0.01, 0.001).unwrap(), 10);
-    let e = steps_per_control_period(1e-3, 3e-4).unwrap_err().to_string();
-    assert!(e.contains("0.001") && e.contains("0.0003") && e.contains("not a whole number"), "{e}");
-    let e = steps_per_control_period(1e-3, 2e-3).unwrap_err().to_string();
+    let e = steps_per_control_period(1e-3, 3e-4)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("0.001") && e.contains("0.0003") && e.contains("not a whole number"),
+        "{e}"
+    );
+    let e = steps_per_control_period(1e-3, 2e-3)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("larger than the control period"), "{e}");
     assert!(steps_per_control_period(f64::NAN, 1e-3).is_err());
 }

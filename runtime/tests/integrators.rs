@@ -6,8 +6,8 @@ use eomgen_runtime::integrate::problems::{
     DoublePendulum, HarmonicOscillator, Kepler, ProblemA, Relay, ThresholdSwitch, UnforcedMechanism,
 };
 use eomgen_runtime::integrate::{
-    rk10_tableau, AdaptiveOptions, DormandPrince, Failure, Integrator, Method, Stats,
-    SwitchingPolicy, Unswitched,
+    AdaptiveOptions, DormandPrince, Failure, Integrator, Method, Stats, SwitchingPolicy,
+    Unswitched, rk10_tableau,
 };
 use eomgen_runtime::{BaseMotion, Dynamics, OdeSystem, RhsError};
 use nalgebra::{DMatrix, DVector};
@@ -16,19 +16,37 @@ const TABLEAU: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/rk10_tableau.to
 
 /// Integrates a plain ODE from `x0` over `[0, t_end]` in `n` fixed steps (or adaptively with
 /// first step `t_end / n`).
-fn run<S: OdeSystem>(method: Method, system: S, x0: &[f64], t_end: f64, n: u32) -> (Vec<f64>, Stats) {
+fn run<S: OdeSystem>(
+    method: Method,
+    system: S,
+    x0: &[f64],
+    t_end: f64,
+    n: u32,
+) -> (Vec<f64>, Stats) {
     let mut sys = Unswitched(system);
     let mut integ = Integrator::new(method, x0.len(), 0).unwrap();
     let mut x = x0.to_vec();
     let mut stats = Stats::default();
     integ
-        .integrate(&mut sys, SwitchingPolicy::Thesis, 0.0, t_end, t_end / n as f64, &mut x, &mut stats, |_, _| {})
+        .integrate(
+            &mut sys,
+            SwitchingPolicy::Thesis,
+            0.0,
+            t_end,
+            t_end / n as f64,
+            &mut x,
+            &mut stats,
+            |_, _| {},
+        )
         .unwrap();
     (x, stats)
 }
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Observed order `log2(e(N) / e(2N))`.
@@ -40,7 +58,11 @@ fn order(e_coarse: f64, e_fine: f64) -> f64 {
 // RK10 constants
 
 fn strings(v: &toml::Value) -> Vec<String> {
-    v.as_array().unwrap().iter().map(|s| s.as_str().unwrap().to_owned()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap().to_owned())
+        .collect()
 }
 
 /// Every generated constant is bit-identical to its 85-digit decimal string rounded to f64
@@ -53,11 +75,18 @@ fn rk10_constants_equal_the_toml_strings_rounded_to_f64() {
     assert_eq!(table["order"].as_integer(), Some(10));
     let check = |what: &str, s: &str, value: f64| {
         let parsed: f64 = s.parse().unwrap();
-        assert_eq!(parsed.to_bits(), value.to_bits(), "{what}: {value:e} != {s} rounded ({parsed:e})");
+        assert_eq!(
+            parsed.to_bits(),
+            value.to_bits(),
+            "{what}: {value:e} != {s} rounded ({parsed:e})"
+        );
     };
     let c = strings(&table["c"]);
     let b = strings(&table["b"]);
-    assert_eq!((c.len(), b.len()), (rk10_tableau::C.len(), rk10_tableau::B.len()));
+    assert_eq!(
+        (c.len(), b.len()),
+        (rk10_tableau::C.len(), rk10_tableau::B.len())
+    );
     for i in 0..17 {
         check(&format!("c[{i}]"), &c[i], rk10_tableau::C[i]);
         check(&format!("b[{i}]"), &b[i], rk10_tableau::B[i]);
@@ -69,7 +98,11 @@ fn rk10_constants_equal_the_toml_strings_rounded_to_f64() {
         let row = strings(row);
         assert_eq!(row.len(), i, "a[{i}]");
         for (j, s) in row.iter().enumerate() {
-            check(&format!("a[{i}][{j}]"), s, rk10_tableau::A[i * (i.max(1) - 1) / 2 + j]);
+            check(
+                &format!("a[{i}][{j}]"),
+                s,
+                rk10_tableau::A[i * (i.max(1) - 1) / 2 + j],
+            );
             count += 1;
         }
     }
@@ -89,7 +122,10 @@ fn rk10_generated_file_is_fresh() {
         .arg("--check")
         .status()
         .unwrap();
-    assert!(status.success(), "stale: regenerate with python3 scripts/rk10_constants.py");
+    assert!(
+        status.success(),
+        "stale: regenerate with python3 scripts/rk10_constants.py"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -111,10 +147,21 @@ fn low_order_methods_converge_at_their_order_on_the_oscillator() {
         (Method::Heun, 200, 2.0),
         (Method::Rk4, 50, 4.0),
     ] {
-        let (e1, e2) = (oscillator_error(method.clone(), n), oscillator_error(method.clone(), 2 * n));
+        let (e1, e2) = (
+            oscillator_error(method.clone(), n),
+            oscillator_error(method.clone(), 2 * n),
+        );
         let observed = order(e1, e2);
-        eprintln!("{}: e({n}) = {e1:.3e}, e({}) = {e2:.3e}, order {observed:.3}", method.name(), 2 * n);
-        assert!((observed - p).abs() < 0.1, "{}: observed order {observed}, expected {p}", method.name());
+        eprintln!(
+            "{}: e({n}) = {e1:.3e}, e({}) = {e2:.3e}, order {observed:.3}",
+            method.name(),
+            2 * n
+        );
+        assert!(
+            (observed - p).abs() < 0.1,
+            "{}: observed order {observed}, expected {p}",
+            method.name()
+        );
     }
 }
 
@@ -140,7 +187,10 @@ fn constant_acceleration_is_exact_in_free_fall() {
     let (x, _) = run(Method::ConstantAcceleration, FreeFall, &[2.0, 3.0], 1.5, 3);
     assert!(max_abs_diff(&x, &exact) < 1e-14, "{x:?} vs {exact:?}");
     let (x, _) = run(Method::Euler, FreeFall, &[2.0, 3.0], 1.5, 3);
-    assert!(max_abs_diff(&x, &exact) > 1.0, "Euler should miss the parabola: {x:?}");
+    assert!(
+        max_abs_diff(&x, &exact) > 1.0,
+        "Euler should miss the parabola: {x:?}"
+    );
 }
 
 /// RK10 on Problem A (`/work/shared/data/README.md`): errors match the README's mpmath table
@@ -163,11 +213,19 @@ fn rk10_converges_at_order_10_on_problem_a() {
 #[test]
 fn rk10_converges_at_order_10_on_kepler() {
     let x0 = Kepler::initial_state(0.5);
-    let err = |n| max_abs_diff(&run(Method::Rk10, Kepler, &x0, 2.0 * std::f64::consts::PI, n).0, &x0);
+    let err = |n| {
+        max_abs_diff(
+            &run(Method::Rk10, Kepler, &x0, 2.0 * std::f64::consts::PI, n).0,
+            &x0,
+        )
+    };
     let (e64, e128) = (err(64), err(128));
     let p = order(e64, e128);
     eprintln!("rk10 kepler: e(64) = {e64:.3e}, e(128) = {e128:.3e}, order {p:.3}");
-    assert!((e64 / 4.5e-9 - 1.0).abs() < 0.2 && (e128 / 5.1e-12 - 1.0).abs() < 0.2, "{e64:e} {e128:e}");
+    assert!(
+        (e64 / 4.5e-9 - 1.0).abs() < 0.2 && (e128 / 5.1e-12 - 1.0).abs() < 0.2,
+        "{e64:e} {e128:e}"
+    );
     assert!((9.0..11.0).contains(&p), "observed order {p}");
 }
 
@@ -177,16 +235,24 @@ fn rk4_and_heun_converge_on_problem_a() {
     for (method, n, p) in [(Method::Heun, 100, 2.0), (Method::Rk4, 20, 4.0)] {
         let err = |n| (run(method.clone(), ProblemA, &[1.0], 2.0, n).0[0] - ProblemA::Y_AT_2).abs();
         let observed = order(err(n), err(2 * n));
-        assert!((observed - p).abs() < 0.15, "{}: order {observed}", method.name());
+        assert!(
+            (observed - p).abs() < 0.15,
+            "{}: order {observed}",
+            method.name()
+        );
     }
 }
 
 /// Work counts: `s` evaluations per fixed step.
 #[test]
 fn fixed_step_methods_count_steps_and_evaluations() {
-    for (method, s) in
-        [(Method::Euler, 1), (Method::ConstantAcceleration, 1), (Method::Heun, 2), (Method::Rk4, 4), (Method::Rk10, 17)]
-    {
+    for (method, s) in [
+        (Method::Euler, 1),
+        (Method::ConstantAcceleration, 1),
+        (Method::Heun, 2),
+        (Method::Rk4, 4),
+        (Method::Rk10, 17),
+    ] {
         let (_, stats) = run(method.clone(), ProblemA, &[1.0], 2.0, 40);
         assert_eq!(stats.steps, 40, "{}", method.name());
         assert_eq!(stats.rhs_evaluations, 40 * s, "{}", method.name());
@@ -196,7 +262,11 @@ fn fixed_step_methods_count_steps_and_evaluations() {
 // ---------------------------------------------------------------------------------------------
 // Energy drift on a conservative mechanism
 
-const PENDULUM: DoublePendulum = DoublePendulum { masses: [1.0, 0.7], lengths: [0.8, 0.5], gravity: 9.81 };
+const PENDULUM: DoublePendulum = DoublePendulum {
+    masses: [1.0, 0.7],
+    lengths: [0.8, 0.5],
+    gravity: 9.81,
+};
 
 /// The closed-form double pendulum is right: `J` symmetric positive definite, and along
 /// `q̈ = J⁻¹ f` the energy is conserved, `dE/dt = ∂E/∂q · q̇ + ∂E/∂q̇ · q̈ = 0` (checked by
@@ -206,7 +276,11 @@ fn double_pendulum_conserves_energy_along_its_equations() {
     let mut d = PENDULUM;
     let mut mech = UnforcedMechanism::new(PENDULUM, BaseMotion::FIXED);
     let (mut j, mut f) = (DMatrix::zeros(2, 2), DVector::zeros(2));
-    for x in [[0.3, -1.1, 0.7, 2.0], [2.0, 0.5, -1.5, 0.4], [-0.9, 2.8, 3.0, -2.5]] {
+    for x in [
+        [0.3, -1.1, 0.7, 2.0],
+        [2.0, 0.5, -1.5, 0.4],
+        [-0.9, 2.8, 3.0, -2.5],
+    ] {
         d.mass_matrix_and_bias(&x[..2], &x[2..], &BaseMotion::FIXED, &mut j, &mut f);
         assert_eq!(j[(0, 1)], j[(1, 0)]);
         assert!(j[(0, 0)] > 0.0 && j.determinant() > 0.0);
@@ -223,7 +297,13 @@ fn double_pendulum_conserves_energy_along_its_equations() {
 
 /// Largest `|E(t) − E(0)|` over `[0, horizon]` of any conservative mechanism on a fixed base,
 /// from `x0 = [q, q̇]`, with step `h` (generic over `Dynamics`: runs as well on generated code).
-fn energy_drift<D: Dynamics + Clone>(dynamics: D, x0: &[f64], method: Method, h: f64, horizon: f64) -> f64 {
+fn energy_drift<D: Dynamics + Clone>(
+    dynamics: D,
+    x0: &[f64],
+    method: Method,
+    h: f64,
+    horizon: f64,
+) -> f64 {
     let mut sys = Unswitched(UnforcedMechanism::new(dynamics.clone(), BaseMotion::FIXED));
     // The system is borrowed by the integrator; the observer measures energy on a copy.
     let mut probe = UnforcedMechanism::new(dynamics, BaseMotion::FIXED);
@@ -232,9 +312,18 @@ fn energy_drift<D: Dynamics + Clone>(dynamics: D, x0: &[f64], method: Method, h:
     let mut integ = Integrator::new(method, x.len(), 0).unwrap();
     let mut worst: f64 = 0.0;
     integ
-        .integrate(&mut sys, SwitchingPolicy::Thesis, 0.0, horizon, h, &mut x, &mut Stats::default(), |_, x| {
-            worst = worst.max((probe.energy(x) - e0).abs());
-        })
+        .integrate(
+            &mut sys,
+            SwitchingPolicy::Thesis,
+            0.0,
+            horizon,
+            h,
+            &mut x,
+            &mut Stats::default(),
+            |_, x| {
+                worst = worst.max((probe.energy(x) - e0).abs());
+            },
+        )
         .unwrap();
     worst
 }
@@ -258,13 +347,30 @@ fn energy_drift_of_each_method_on_the_double_pendulum() {
         (Method::Rk4, 1e-2, 4.0, 5e-4),
         (Method::Rk10, 2e-2, 10.0, 2e-9),
     ] {
-        let (d1, d2) = (pendulum_drift(method.clone(), h), pendulum_drift(method.clone(), h / 2.0));
+        let (d1, d2) = (
+            pendulum_drift(method.clone(), h),
+            pendulum_drift(method.clone(), h / 2.0),
+        );
         let observed = order(d1, d2);
-        eprintln!("{}: drift {d1:.3e} (h = {h}), {d2:.3e} (h/2), ratio order {observed:.2}", method.name());
-        assert!(d1 < bound, "{}: drift {d1:e} over bound {bound:e}", method.name());
-        assert!((observed - p).abs() < 0.35 * p.max(1.0), "{}: drift order {observed}, expected {p}", method.name());
+        eprintln!(
+            "{}: drift {d1:.3e} (h = {h}), {d2:.3e} (h/2), ratio order {observed:.2}",
+            method.name()
+        );
+        assert!(
+            d1 < bound,
+            "{}: drift {d1:e} over bound {bound:e}",
+            method.name()
+        );
+        assert!(
+            (observed - p).abs() < 0.35 * p.max(1.0),
+            "{}: drift order {observed}, expected {p}",
+            method.name()
+        );
     }
-    let dp5 = pendulum_drift(Method::DormandPrince5(AdaptiveOptions::uniform(1e-10, 1e-10)), 1e-3);
+    let dp5 = pendulum_drift(
+        Method::DormandPrince5(AdaptiveOptions::uniform(1e-10, 1e-10)),
+        1e-3,
+    );
     eprintln!("dp5 (tol 1e-10): drift {dp5:.3e}");
     assert!(dp5 < 1e-7, "dp5 drift {dp5:e}");
 }
@@ -279,13 +385,25 @@ fn energy_drift_of_each_method_on_the_double_pendulum() {
 fn dormand_prince_error_within_tolerance_on_problem_a() {
     let mut last_steps = 0;
     for tol in [1e-6, 1e-8, 1e-10] {
-        let (x, stats) = run(Method::DormandPrince5(AdaptiveOptions::uniform(tol, tol)), ProblemA, &[1.0], 2.0, 100);
+        let (x, stats) = run(
+            Method::DormandPrince5(AdaptiveOptions::uniform(tol, tol)),
+            ProblemA,
+            &[1.0],
+            2.0,
+            100,
+        );
         let err = (x[0] - ProblemA::Y_AT_2).abs();
-        eprintln!("dp5 tol {tol:e}: error {err:.3e}, {} steps, {} rejected", stats.steps, stats.rejected_steps);
+        eprintln!(
+            "dp5 tol {tol:e}: error {err:.3e}, {} steps, {} rejected",
+            stats.steps, stats.rejected_steps
+        );
         assert!(err <= 10.0 * tol, "tol {tol:e}: error {err:e}");
         assert!(stats.steps > last_steps);
         last_steps = stats.steps;
-        assert_eq!(stats.rhs_evaluations, 1 + 6 * (stats.steps + stats.rejected_steps));
+        assert_eq!(
+            stats.rhs_evaluations,
+            1 + 6 * (stats.steps + stats.rejected_steps)
+        );
     }
 }
 
@@ -296,10 +414,18 @@ fn dormand_prince_error_within_tolerance_on_problem_a() {
 fn dormand_prince_follows_an_eccentric_orbit() {
     let x0 = Kepler::initial_state(0.9);
     let tol = 1e-10;
-    let (x, stats) =
-        run(Method::DormandPrince5(AdaptiveOptions::uniform(tol, tol)), Kepler, &x0, 2.0 * std::f64::consts::PI, 100);
+    let (x, stats) = run(
+        Method::DormandPrince5(AdaptiveOptions::uniform(tol, tol)),
+        Kepler,
+        &x0,
+        2.0 * std::f64::consts::PI,
+        100,
+    );
     let err = max_abs_diff(&x, &x0);
-    eprintln!("dp5 kepler e=0.9: error {err:.3e}, {} steps, {} rejected", stats.steps, stats.rejected_steps);
+    eprintln!(
+        "dp5 kepler e=0.9: error {err:.3e}, {} steps, {} rejected",
+        stats.steps, stats.rejected_steps
+    );
     assert!(err < 1e-6, "error {err:e}");
     assert!(stats.rejected_steps > 0);
 }
@@ -314,10 +440,24 @@ fn per_component_tolerances() {
     loose.absolute_tolerance = vec![1e-10, 1e-4];
     loose.relative_tolerance = vec![1e-10, 1e-4];
     let (_, s_tight) = run(Method::DormandPrince5(tight), sys, &[1.0, 0.0], 5.0, 100);
-    let (_, s_loose) = run(Method::DormandPrince5(loose.clone()), sys, &[1.0, 0.0], 5.0, 100);
-    assert!(s_loose.steps < s_tight.steps, "{} vs {}", s_loose.steps, s_tight.steps);
+    let (_, s_loose) = run(
+        Method::DormandPrince5(loose.clone()),
+        sys,
+        &[1.0, 0.0],
+        5.0,
+        100,
+    );
+    assert!(
+        s_loose.steps < s_tight.steps,
+        "{} vs {}",
+        s_loose.steps,
+        s_tight.steps
+    );
     let err = Integrator::new(Method::DormandPrince5(loose), 3, 0).unwrap_err();
-    assert!(err.contains("absolute_tolerance has 2 entries") && err.contains("3"), "{err}");
+    assert!(
+        err.contains("absolute_tolerance has 2 entries") && err.contains("3"),
+        "{err}"
+    );
     let mut bad = AdaptiveOptions::uniform(1e-6, 1e-6);
     bad.relative_tolerance = vec![f64::NAN];
     let err = Integrator::new(Method::DormandPrince5(bad), 1, 0).unwrap_err();
@@ -342,7 +482,8 @@ fn dormand_prince_dense_output_is_fourth_order() {
     let mut stats = Stats::default();
     let mut interp_error = |h: f64| {
         let mut dp = DormandPrince::new(1);
-        dp.attempt(&mut Growth, 0.0, h, &[1.0], &options, &mut stats).unwrap();
+        dp.attempt(&mut Growth, 0.0, h, &[1.0], &options, &mut stats)
+            .unwrap();
         let mut y = [0.0];
         dp.dense_output(0.0, &mut y);
         assert_eq!(y[0], 1.0);
@@ -368,20 +509,35 @@ fn dormand_prince_dense_output_after_a_run() {
     let osc = HarmonicOscillator { omega: 2.0 };
     let mut sys = Unswitched(osc);
     let tol = 1e-10;
-    let mut integ = Integrator::new(Method::DormandPrince5(AdaptiveOptions::uniform(tol, tol)), 2, 0).unwrap();
+    let mut integ = Integrator::new(
+        Method::DormandPrince5(AdaptiveOptions::uniform(tol, tol)),
+        2,
+        0,
+    )
+    .unwrap();
     let mut x = vec![1.0, 0.5];
     let mut times = Vec::new();
     integ
-        .integrate(&mut sys, SwitchingPolicy::Thesis, 0.0, 3.0, 0.01, &mut x, &mut Stats::default(), |t, _| {
-            times.push(t)
-        })
+        .integrate(
+            &mut sys,
+            SwitchingPolicy::Thesis,
+            0.0,
+            3.0,
+            0.01,
+            &mut x,
+            &mut Stats::default(),
+            |t, _| times.push(t),
+        )
         .unwrap();
     assert_eq!(*times.last().unwrap(), 3.0);
     let t_mid = 0.5 * (times[times.len() - 2] + 3.0);
     let mut y = [0.0; 2];
     integ.dense_output(t_mid, &mut y).unwrap();
     let exact = osc.exact([1.0, 0.5], t_mid);
-    assert!(max_abs_diff(&y, &exact) < 100.0 * tol, "{y:?} vs {exact:?} at {t_mid}");
+    assert!(
+        max_abs_diff(&y, &exact) < 100.0 * tol,
+        "{y:?} vs {exact:?} at {t_mid}"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -389,13 +545,26 @@ fn dormand_prince_dense_output_after_a_run() {
 
 /// Runs [`ThresholdSwitch`] over `[0, 1.5]` and returns the system, the final y and the
 /// observed (t, y).
-fn threshold_run(method: Method, policy: SwitchingPolicy, h: f64) -> (ThresholdSwitch, f64, Vec<(f64, f64)>) {
+fn threshold_run(
+    method: Method,
+    policy: SwitchingPolicy,
+    h: f64,
+) -> (ThresholdSwitch, f64, Vec<(f64, f64)>) {
     let mut sys = ThresholdSwitch::default();
     let mut integ = Integrator::new(method, 1, 1).unwrap();
     let mut x = vec![1.0];
     let mut seen = vec![(0.0, 1.0)];
     integ
-        .integrate(&mut sys, policy, 0.0, 1.5, h, &mut x, &mut Stats::default(), |t, x| seen.push((t, x[0])))
+        .integrate(
+            &mut sys,
+            policy,
+            0.0,
+            1.5,
+            h,
+            &mut x,
+            &mut Stats::default(),
+            |t, x| seen.push((t, x[0])),
+        )
         .unwrap();
     (sys, x[0], seen)
 }
@@ -409,26 +578,58 @@ fn located_switch_hits_the_known_time_thesis_within_one_step() {
     let t_star = ThresholdSwitch::SWITCH_TIME;
     let y_exact = ThresholdSwitch::exact(1.5);
     let h = 0.01;
-    for method in [Method::Rk4, Method::Rk10, Method::DormandPrince5(AdaptiveOptions::uniform(1e-12, 1e-12))] {
+    for method in [
+        Method::Rk4,
+        Method::Rk10,
+        Method::DormandPrince5(AdaptiveOptions::uniform(1e-12, 1e-12)),
+    ] {
         let (sys, y, seen) = threshold_run(method.clone(), SwitchingPolicy::located(), h);
         let ts = sys.switched_at.unwrap();
-        eprintln!("{} located: switch at {ts:.15} (t* = {t_star:.15}), y(1.5) error {:.2e}", method.name(), y - y_exact);
-        assert!((ts - t_star).abs() < 1e-9, "{}: switch at {ts}, t* = {t_star}", method.name());
-        assert!((y - y_exact).abs() < 1e-8, "{}: y(1.5) = {y}, exact {y_exact}", method.name());
+        eprintln!(
+            "{} located: switch at {ts:.15} (t* = {t_star:.15}), y(1.5) error {:.2e}",
+            method.name(),
+            y - y_exact
+        );
+        assert!(
+            (ts - t_star).abs() < 1e-9,
+            "{}: switch at {ts}, t* = {t_star}",
+            method.name()
+        );
+        assert!(
+            (y - y_exact).abs() < 1e-8,
+            "{}: y(1.5) = {y}, exact {y_exact}",
+            method.name()
+        );
         if !method.is_adaptive() {
             // Sample instants stay on the grid: 150 grid points plus the one switch instant.
             assert_eq!(seen.len(), 1 + 150 + 1);
-            let off_grid: Vec<f64> =
-                seen.iter().map(|p| p.0).filter(|&t| t != (t / h).round() * h).collect();
+            let off_grid: Vec<f64> = seen
+                .iter()
+                .map(|p| p.0)
+                .filter(|&t| t != (t / h).round() * h)
+                .collect();
             assert_eq!(off_grid, vec![ts], "{}", method.name());
         }
     }
     let (sys, y, _) = threshold_run(Method::Rk4, SwitchingPolicy::Thesis, h);
     let ts = sys.switched_at.unwrap();
-    eprintln!("rk4 thesis: switch at {ts:.15}, y(1.5) error {:.2e}", y - y_exact);
-    assert!(ts > t_star && ts - t_star <= h + 1e-15, "thesis: switch at {ts}");
-    assert!((ts / h - (ts / h).round()).abs() < 1e-9, "thesis switches on the grid: {ts}");
-    assert!((y - y_exact).abs() > 1e-4, "thesis: y(1.5) error {} should be O(h)", y - y_exact);
+    eprintln!(
+        "rk4 thesis: switch at {ts:.15}, y(1.5) error {:.2e}",
+        y - y_exact
+    );
+    assert!(
+        ts > t_star && ts - t_star <= h + 1e-15,
+        "thesis: switch at {ts}"
+    );
+    assert!(
+        (ts / h - (ts / h).round()).abs() < 1e-9,
+        "thesis switches on the grid: {ts}"
+    );
+    assert!(
+        (y - y_exact).abs() > 1e-4,
+        "thesis: y(1.5) error {} should be O(h)",
+        y - y_exact
+    );
 }
 
 /// For Euler the located switch is where the *numerical* solution crosses: a partial Euler
@@ -439,7 +640,10 @@ fn located_switch_with_euler_is_the_crossing_of_the_partial_step() {
     let ts = sys.switched_at.unwrap();
     let &(tk, yk) = seen.iter().rfind(|p| p.0 < ts).unwrap();
     let expected = tk + (2.0 / yk - 1.0);
-    assert!(ts >= expected - 1e-15 && ts - expected < 2e-12, "switch at {ts}, expected {expected}");
+    assert!(
+        ts >= expected - 1e-15 && ts - expected < 2e-12,
+        "switch at {ts}, expected {expected}"
+    );
 }
 
 /// The relay `ẋ = ∓1` chatters around `x = 0` once it gets there at t = x(0) = 0.0155. Located
@@ -457,7 +661,10 @@ fn chattering_is_guarded() {
         let mut integ = Integrator::new(method.clone(), 1, 1).unwrap();
         let mut x = vec![0.0155];
         let mut stats = Stats::default();
-        let policy = SwitchingPolicy::Located { max_switches_per_step: 4, time_tolerance: 1e-12 };
+        let policy = SwitchingPolicy::Located {
+            max_switches_per_step: 4,
+            time_tolerance: 1e-12,
+        };
         let mut worst: f64 = 0.0;
         integ
             .integrate(&mut sys, policy, 0.0, 0.1, h, &mut x, &mut stats, |t, x| {
@@ -467,7 +674,11 @@ fn chattering_is_guarded() {
             })
             .unwrap();
         eprintln!("{} relay: {stats:?}, max |x| = {worst:e}", method.name());
-        assert!(stats.chattering_fallbacks >= 1, "{}: {stats:?}", method.name());
+        assert!(
+            stats.chattering_fallbacks >= 1,
+            "{}: {stats:?}",
+            method.name()
+        );
         assert!(stats.located_switches >= 4);
         assert!(worst <= h * 1.0001, "{}: |x| = {worst}", method.name());
     }
@@ -482,11 +693,29 @@ fn fixed_step_interval_must_be_whole_steps() {
     let mut integ = Integrator::new(Method::Rk4, 1, 0).unwrap();
     let mut x = vec![1.0];
     let err = integ
-        .integrate(&mut Unswitched(ProblemA), SwitchingPolicy::Thesis, 0.0, 1.0, 0.3, &mut x, &mut Stats::default(), |_, _| {})
+        .integrate(
+            &mut Unswitched(ProblemA),
+            SwitchingPolicy::Thesis,
+            0.0,
+            1.0,
+            0.3,
+            &mut x,
+            &mut Stats::default(),
+            |_, _| {},
+        )
         .unwrap_err();
-    assert_eq!(err.cause, Failure::NotWholeSteps { span: 1.0, step: 0.3 });
+    assert_eq!(
+        err.cause,
+        Failure::NotWholeSteps {
+            span: 1.0,
+            step: 0.3
+        }
+    );
     let msg = err.to_string();
-    assert!(msg.contains("t_end - t0 = 1 s") && msg.contains("h = 0.3 s"), "{msg}");
+    assert!(
+        msg.contains("t_end - t0 = 1 s") && msg.contains("h = 0.3 s"),
+        "{msg}"
+    );
 }
 
 /// `y' = y²` from 1 blows up at t = 1 (`y = 1/(1 − t)`): fixed-step RK4 stops with a
@@ -509,20 +738,35 @@ fn blow_up_stops_with_time_state_and_cause() {
         let mut integ = Integrator::new(method, 1, 0).unwrap();
         let mut x = vec![1.0];
         let err = integ
-            .integrate(&mut Unswitched(BlowUp), SwitchingPolicy::Thesis, 0.0, 2.0, 0.01, &mut x, &mut Stats::default(), |_, _| {})
+            .integrate(
+                &mut Unswitched(BlowUp),
+                SwitchingPolicy::Thesis,
+                0.0,
+                2.0,
+                0.01,
+                &mut x,
+                &mut Stats::default(),
+                |_, _| {},
+            )
             .unwrap_err();
         assert_eq!(err.state, x, "x holds the last good state");
         assert!(err.state[0].is_finite());
         err
     };
     let err = run_err(Method::Rk4);
-    assert!(matches!(err.cause, Failure::NonFiniteState { component: 0, .. }), "{err}");
+    assert!(
+        matches!(err.cause, Failure::NonFiniteState { component: 0, .. }),
+        "{err}"
+    );
     assert!(err.time > 0.9 && err.time < 1.2, "{err}");
     let mut opts = AdaptiveOptions::uniform(1e-8, 1e-8);
     opts.min_step = 1e-10;
     let err = run_err(Method::DormandPrince5(opts));
     assert!(
-        matches!(err.cause, Failure::StepTooSmall { .. } | Failure::NonFiniteState { .. }),
+        matches!(
+            err.cause,
+            Failure::StepTooSmall { .. } | Failure::NonFiniteState { .. }
+        ),
         "{err}"
     );
     assert!((err.time - 1.0).abs() < 1e-6, "{err}");
@@ -547,10 +791,25 @@ fn rhs_error_stops_with_time_and_state() {
     let mut integ = Integrator::new(Method::Rk4, 1, 0).unwrap();
     let mut x = vec![0.0];
     let err = integ
-        .integrate(&mut Unswitched(FailsLate), SwitchingPolicy::Thesis, 0.0, 1.0, 0.1, &mut x, &mut Stats::default(), |_, _| {})
+        .integrate(
+            &mut Unswitched(FailsLate),
+            SwitchingPolicy::Thesis,
+            0.0,
+            1.0,
+            0.1,
+            &mut x,
+            &mut Stats::default(),
+            |_, _| {},
+        )
         .unwrap_err();
     // The step from 0.4 evaluates at 0.4, 0.45, 0.45, 0.5: the last stage fails.
-    assert!((err.time - 0.4).abs() < 1e-15 && (err.state[0] - 0.4).abs() < 1e-15, "{err}");
-    assert_eq!(err.cause, Failure::Rhs(RhsError::Singular("test matrix".into())));
+    assert!(
+        (err.time - 0.4).abs() < 1e-15 && (err.state[0] - 0.4).abs() < 1e-15,
+        "{err}"
+    );
+    assert_eq!(
+        err.cause,
+        Failure::Rhs(RhsError::Singular("test matrix".into()))
+    );
     assert!(err.to_string().contains("singular system: test matrix"));
 }

@@ -2,9 +2,13 @@
 //! method, under both switching policies, allocates nothing (a counting global allocator; a
 //! test binary of its own so that no other test's allocations are counted).
 
-use eomgen_runtime::integrate::problems::{DoublePendulum, Relay, ThresholdSwitch, UnforcedMechanism};
-use eomgen_runtime::integrate::{AdaptiveOptions, Integrator, Method, Stats, SwitchingPolicy, Unswitched};
 use eomgen_runtime::BaseMotion;
+use eomgen_runtime::integrate::problems::{
+    DoublePendulum, Relay, ThresholdSwitch, UnforcedMechanism,
+};
+use eomgen_runtime::integrate::{
+    AdaptiveOptions, Integrator, Method, Stats, SwitchingPolicy, Unswitched,
+};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -31,12 +35,23 @@ static GLOBAL: Counting = Counting;
 fn methods() -> Vec<Method> {
     let mut dp5 = AdaptiveOptions::uniform(1e-9, 1e-9);
     dp5.max_step = 0.01;
-    vec![Method::Euler, Method::ConstantAcceleration, Method::Heun, Method::Rk4, Method::Rk10, Method::DormandPrince5(dp5)]
+    vec![
+        Method::Euler,
+        Method::ConstantAcceleration,
+        Method::Heun,
+        Method::Rk4,
+        Method::Rk10,
+        Method::DormandPrince5(dp5),
+    ]
 }
 
 #[test]
 fn integrate_does_not_allocate() {
-    let pendulum = DoublePendulum { masses: [1.0, 0.7], lengths: [0.8, 0.5], gravity: 9.81 };
+    let pendulum = DoublePendulum {
+        masses: [1.0, 0.7],
+        lengths: [0.8, 0.5],
+        gravity: 9.81,
+    };
     for method in methods() {
         for policy in [SwitchingPolicy::Thesis, SwitchingPolicy::located()] {
             let name = method.name();
@@ -46,8 +61,23 @@ fn integrate_does_not_allocate() {
             let mut x = vec![1.2, -0.6, 0.0, 1.5];
             let mut stats = Stats::default();
             let before = ALLOCATIONS.load(Ordering::SeqCst);
-            integ.integrate(&mut sys, policy, 0.0, 0.5, 0.01, &mut x, &mut stats, |_, _| {}).unwrap();
-            assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "{name} {policy:?}: pendulum allocated");
+            integ
+                .integrate(
+                    &mut sys,
+                    policy,
+                    0.0,
+                    0.5,
+                    0.01,
+                    &mut x,
+                    &mut stats,
+                    |_, _| {},
+                )
+                .unwrap();
+            assert_eq!(
+                ALLOCATIONS.load(Ordering::SeqCst),
+                before,
+                "{name} {policy:?}: pendulum allocated"
+            );
             // Located switches (ThresholdSwitch) and chattering (Relay).
             let mut sw = ThresholdSwitch::default();
             let mut integ = Integrator::new(method.clone(), 1, 1).unwrap();
@@ -55,9 +85,35 @@ fn integrate_does_not_allocate() {
             let mut relay = Relay::default();
             let mut r = vec![0.0155];
             let before = ALLOCATIONS.load(Ordering::SeqCst);
-            integ.integrate(&mut sw, policy, 0.0, 1.0, 0.01, &mut y, &mut stats, |_, _| {}).unwrap();
-            integ.integrate(&mut relay, policy, 0.0, 0.1, 0.01, &mut r, &mut stats, |_, _| {}).unwrap();
-            assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "{name} {policy:?}: switching allocated");
+            integ
+                .integrate(
+                    &mut sw,
+                    policy,
+                    0.0,
+                    1.0,
+                    0.01,
+                    &mut y,
+                    &mut stats,
+                    |_, _| {},
+                )
+                .unwrap();
+            integ
+                .integrate(
+                    &mut relay,
+                    policy,
+                    0.0,
+                    0.1,
+                    0.01,
+                    &mut r,
+                    &mut stats,
+                    |_, _| {},
+                )
+                .unwrap();
+            assert_eq!(
+                ALLOCATIONS.load(Ordering::SeqCst),
+                before,
+                "{name} {policy:?}: switching allocated"
+            );
             assert!(stats.steps > 0);
         }
     }

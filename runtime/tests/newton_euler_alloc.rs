@@ -7,7 +7,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use eomgen_runtime::forward_dynamics::ForwardDynamics;
-use eomgen_runtime::newton_euler::{forward_kinematics, BodyPose};
+use eomgen_runtime::newton_euler::{BodyPose, forward_kinematics};
 use eomgen_runtime::{BaseMotion, Dynamics, Model, NewtonEuler};
 use nalgebra::{DMatrix, DVector};
 
@@ -42,8 +42,18 @@ fn hot_paths_do_not_allocate() {
     let (mut j, mut f, mut qdd) = (DMatrix::zeros(4, 4), DVector::zeros(4), DVector::zeros(4));
     let mut solver = ForwardDynamics::new(4);
     let mut poses = [BodyPose::default(); 4];
-    let (q, qd, xi) = ([0.1, 0.2, 0.3, 0.4], [1.0, -2.0, 0.5, 3.0], [0.01, 0.0, -0.02, 0.0]);
-    let base = BaseMotion { angles: [0.1, 0.2, 0.3], rates: [0.4, 0.5, 0.6], accelerations: [1.0, 2.0, 3.0], velocity: [1.0; 3], acceleration: [2.0; 3] };
+    let (q, qd, xi) = (
+        [0.1, 0.2, 0.3, 0.4],
+        [1.0, -2.0, 0.5, 3.0],
+        [0.01, 0.0, -0.02, 0.0],
+    );
+    let base = BaseMotion {
+        angles: [0.1, 0.2, 0.3],
+        rates: [0.4, 0.5, 0.6],
+        accelerations: [1.0, 2.0, 3.0],
+        velocity: [1.0; 3],
+        acceleration: [2.0; 3],
+    };
     // the counter sees allocations at all
     let probe = allocations();
     let v = std::hint::black_box(vec![1u8; 16]);
@@ -56,6 +66,10 @@ fn hot_paths_do_not_allocate() {
         forward_kinematics(ne.mechanism(), &q, &base.angles, &mut poses);
         solver.solve(&j, &xi, &f, &mut qdd).unwrap();
     }
-    assert_eq!(allocations() - before, 0, "heap allocations in the hot path");
+    assert_eq!(
+        allocations() - before,
+        0,
+        "heap allocations in the hot path"
+    );
     assert!(qdd.iter().all(|x| x.is_finite()));
 }

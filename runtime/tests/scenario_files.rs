@@ -1,9 +1,9 @@
 //! Every shipped scenario (`scenarios/*.toml`) parses and validates, and its contents read back as
 //! written (names resolved, degrees converted, PID motors and signs found).
 
+use eomgen_runtime::BaseMotionSource;
 use eomgen_runtime::profiles::Profile;
 use eomgen_runtime::scenario::{Backend, IntegrationMethod, Scenario, SwitchingPolicy};
-use eomgen_runtime::BaseMotionSource;
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios");
 
@@ -42,9 +42,17 @@ fn default_gimbal_scenario_reads_back() {
     assert!((s.initial.q[1] + 60.0 * deg).abs() < 1e-15);
     assert_eq!(s.initial.backlash, vec![None, None]);
     // PID axes: alpha (coordinate 0) drives R1 (motor 0) through gear1 (N = 40 > 0), beta drives R2
-    let axes: Vec<(usize, usize, f64)> = s.controller.axes.iter().map(|a| (a.joint, a.motor, a.sign)).collect();
+    let axes: Vec<(usize, usize, f64)> = s
+        .controller
+        .axes
+        .iter()
+        .map(|a| (a.joint, a.motor, a.sign))
+        .collect();
     assert_eq!(axes, vec![(0, 0, 1.0), (2, 1, 1.0)]);
-    assert_eq!(s.controller.axes[0].pid.output_limit, 24.0, "defaults to the motor's voltage_limit");
+    assert_eq!(
+        s.controller.axes[0].pid.output_limit, 24.0,
+        "defaults to the motor's voltage_limit"
+    );
     // base motion: x drifts at 4 m/s: v_a = (4, 0, 0) + heave rate on z
     let b = s.base_motion.base_motion(1.0);
     assert_eq!(b.velocity[0], 4.0);
@@ -61,7 +69,10 @@ fn default_gimbal_scenario_reads_back() {
 fn overrides_and_tables_are_applied() {
     let s = load("stick_slip.toml");
     let d = s.model.drivetrain(&s.model.default_values()).unwrap();
-    assert_eq!(d.friction[0].static_max, 0.12, "override of drivetrain.friction.theta.static_max");
+    assert_eq!(
+        d.friction[0].static_max, 0.12,
+        "override of drivetrain.friction.theta.static_max"
+    );
     assert!(matches!(s.controller.open_loop.voltages[0], Some(Profile::Constant(v)) if v == 0.4));
     let t = load("gimbal_table_base.toml");
     assert_eq!(t.integrator.method, IntegrationMethod::Dopri5);
@@ -73,5 +84,8 @@ fn overrides_and_tables_are_applied() {
     let f = load("friction_ramp.toml");
     assert!(f.disturbances.per_joint[0].is_some());
     assert_eq!(f.controller.axes.len(), 0);
-    assert_eq!(f.control.period, f.integrator.step, "no [control]: period = step");
+    assert_eq!(
+        f.control.period, f.integrator.step,
+        "no [control]: period = step"
+    );
 }

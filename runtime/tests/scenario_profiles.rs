@@ -2,19 +2,30 @@
 
 use std::f64::consts::PI;
 
+use eomgen_runtime::BaseMotionSource;
 use eomgen_runtime::control::{AntiWindup, Controller, Measurement, Pid, PidGains};
 use eomgen_runtime::profiles::{BaseMotionProfiles, CubicSpline, Profile, SineTerm};
-use eomgen_runtime::BaseMotionSource;
 
 /// Central differences of `f` at `t` with step `h`: first and second derivative.
 fn finite_differences(f: impl Fn(f64) -> f64, t: f64, h: f64) -> (f64, f64) {
-    ((f(t + h) - f(t - h)) / (2.0 * h), (f(t + h) - 2.0 * f(t) + f(t - h)) / (h * h))
+    (
+        (f(t + h) - f(t - h)) / (2.0 * h),
+        (f(t + h) - 2.0 * f(t) + f(t - h)) / (h * h),
+    )
 }
 
 #[test]
 fn sines_and_their_derivatives_are_exact() {
     // y = 0.3 + 0.5 t + 2 sin(2π 0.7 t + 0.4): y' = 0.5 + 2 w cos(.), y'' = −2 w² sin(.), w = 2π 0.7
-    let p = Profile::Sines { offset: 0.3, rate: 0.5, terms: vec![SineTerm { amplitude: 2.0, frequency: 0.7, phase: 0.4 }] };
+    let p = Profile::Sines {
+        offset: 0.3,
+        rate: 0.5,
+        terms: vec![SineTerm {
+            amplitude: 2.0,
+            frequency: 0.7,
+            phase: 0.4,
+        }],
+    };
     let w = 2.0 * PI * 0.7;
     for t in [0.0, 0.37, 2.9] {
         let [y, yd, ydd] = p.evaluate(t);
@@ -27,7 +38,9 @@ fn sines_and_their_derivatives_are_exact() {
 
 #[test]
 fn spline_interpolates_and_its_derivatives_match_finite_differences() {
-    let t: Vec<f64> = (0..=30).map(|k| k as f64 * 0.1 + 0.01 * (k as f64).sin()).collect();
+    let t: Vec<f64> = (0..=30)
+        .map(|k| k as f64 * 0.1 + 0.01 * (k as f64).sin())
+        .collect();
     let y: Vec<f64> = t.iter().map(|&t| (1.3 * t).sin() + 0.2 * t * t).collect();
     let s = CubicSpline::natural(t.clone(), y.clone()).unwrap();
     // passes through every knot
@@ -40,7 +53,10 @@ fn spline_interpolates_and_its_derivatives_match_finite_differences() {
         let (d, dd) = finite_differences(|x| s.evaluate(x)[0], tt, 1e-5);
         let [_, sd, sdd] = s.evaluate(tt);
         assert!((sd - d).abs() < 1e-6, "rate at t = {tt}: {sd} vs {d}");
-        assert!((sdd - dd).abs() < 1e-3, "acceleration at t = {tt}: {sdd} vs {dd}");
+        assert!(
+            (sdd - dd).abs() < 1e-3,
+            "acceleration at t = {tt}: {sdd} vs {dd}"
+        );
     }
     // C²: the second derivative is continuous across a knot
     let knot = t[10];
@@ -56,17 +72,35 @@ fn spline_interpolates_and_its_derivatives_match_finite_differences() {
 #[test]
 fn spline_refuses_bad_tables() {
     use eomgen_runtime::profiles::SplineError;
-    assert_eq!(CubicSpline::natural(vec![0.0], vec![1.0]), Err(SplineError::TooFewPoints));
-    assert_eq!(CubicSpline::natural(vec![0.0, 1.0, 1.0], vec![1.0, 2.0, 3.0]), Err(SplineError::NotIncreasing(2)));
-    assert_eq!(CubicSpline::natural(vec![0.0, 1.0], vec![1.0, f64::NAN]), Err(SplineError::NonFinite(1)));
+    assert_eq!(
+        CubicSpline::natural(vec![0.0], vec![1.0]),
+        Err(SplineError::TooFewPoints)
+    );
+    assert_eq!(
+        CubicSpline::natural(vec![0.0, 1.0, 1.0], vec![1.0, 2.0, 3.0]),
+        Err(SplineError::NotIncreasing(2))
+    );
+    assert_eq!(
+        CubicSpline::natural(vec![0.0, 1.0], vec![1.0, f64::NAN]),
+        Err(SplineError::NonFinite(1))
+    );
 }
 
 #[test]
 fn step_ramp_and_scaling() {
-    let step = Profile::Step { before: 1.0, after: 3.0, time: 0.5 };
+    let step = Profile::Step {
+        before: 1.0,
+        after: 3.0,
+        time: 0.5,
+    };
     assert_eq!(step.evaluate(0.49), [1.0, 0.0, 0.0]);
     assert_eq!(step.evaluate(0.5), [3.0, 0.0, 0.0]);
-    let ramp = Profile::Ramp { from: 0.0, to: 2.0, start: 1.0, end: 2.0 };
+    let ramp = Profile::Ramp {
+        from: 0.0,
+        to: 2.0,
+        start: 1.0,
+        end: 2.0,
+    };
     assert_eq!(ramp.evaluate(0.5), [0.0, 0.0, 0.0]);
     assert_eq!(ramp.evaluate(1.25), [0.5, 2.0, 0.0]);
     assert_eq!(ramp.evaluate(3.0), [2.0, 0.0, 0.0]);
@@ -78,9 +112,29 @@ fn step_ramp_and_scaling() {
 #[test]
 fn base_motion_velocity_and_acceleration_are_the_derivatives_of_the_position() {
     let mut bm = BaseMotionProfiles::fixed();
-    bm.position[2] = Profile::Sines { offset: 0.0, rate: 0.0, terms: vec![SineTerm { amplitude: 0.5, frequency: 0.2, phase: 0.1 }] };
-    bm.position[0] = Profile::Sines { offset: 1.0, rate: 3.0, terms: vec![] };
-    bm.angles[0] = Profile::Sines { offset: 0.0, rate: 0.0, terms: vec![SineTerm { amplitude: 0.05, frequency: 0.1, phase: 0.0 }] };
+    bm.position[2] = Profile::Sines {
+        offset: 0.0,
+        rate: 0.0,
+        terms: vec![SineTerm {
+            amplitude: 0.5,
+            frequency: 0.2,
+            phase: 0.1,
+        }],
+    };
+    bm.position[0] = Profile::Sines {
+        offset: 1.0,
+        rate: 3.0,
+        terms: vec![],
+    };
+    bm.angles[0] = Profile::Sines {
+        offset: 0.0,
+        rate: 0.0,
+        terms: vec![SineTerm {
+            amplitude: 0.05,
+            frequency: 0.1,
+            phase: 0.0,
+        }],
+    };
     for t in [0.3, 1.7] {
         let b = bm.base_motion(t);
         let (v, a) = finite_differences(|x| bm.position[2].value(x), t, 1e-4);
@@ -93,7 +147,17 @@ fn base_motion_velocity_and_acceleration_are_the_derivatives_of_the_position() {
 }
 
 fn pid(ki: f64, limit: f64, aw: AntiWindup) -> Pid {
-    Pid::new(PidGains { kp: 2.0, ki, kd: 0.0, derivative_filter: 0.0 }, limit, aw, 0.01)
+    Pid::new(
+        PidGains {
+            kp: 2.0,
+            ki,
+            kd: 0.0,
+            derivative_filter: 0.0,
+        },
+        limit,
+        aw,
+        0.01,
+    )
 }
 
 #[test]
@@ -102,7 +166,10 @@ fn pid_unlimited_is_p_plus_forward_euler_integral() {
     let mut c = pid(5.0, f64::INFINITY, AntiWindup::ConditionalIntegration);
     for k in 0..10 {
         let u = c.update(1.0, 0.0);
-        assert!((u - (2.0 + 5.0 * 0.01 * k as f64)).abs() < 1e-12, "k = {k}: {u}");
+        assert!(
+            (u - (2.0 + 5.0 * 0.01 * k as f64)).abs() < 1e-12,
+            "k = {k}: {u}"
+        );
     }
 }
 
@@ -127,7 +194,13 @@ fn pid_output_is_limited_and_conditional_integration_freezes_the_integral() {
 fn pid_back_calculation_settles_at_its_closed_form_integral() {
     // Saturated steady state of I += (ki e + (u − v)/Tt) Δt with v = kp e + I:
     // ki e + (u − kp e − I*)/Tt = 0  =>  I* = u − kp e + ki e Tt = 3 − 20 + 50·10·0.05 = 8.
-    let mut c = pid(50.0, 3.0, AntiWindup::BackCalculation { tracking_time: 0.05 });
+    let mut c = pid(
+        50.0,
+        3.0,
+        AntiWindup::BackCalculation {
+            tracking_time: 0.05,
+        },
+    );
     for _ in 0..5000 {
         assert_eq!(c.update(10.0, 0.0), 3.0);
     }
@@ -137,11 +210,19 @@ fn pid_back_calculation_settles_at_its_closed_form_integral() {
 #[test]
 fn pid_derivative_uses_the_rate_and_its_filter_converges() {
     // unfiltered: u = kd ė exactly
-    let g = PidGains { kp: 0.0, ki: 0.0, kd: 0.5, derivative_filter: 0.0 };
+    let g = PidGains {
+        kp: 0.0,
+        ki: 0.0,
+        kd: 0.5,
+        derivative_filter: 0.0,
+    };
     let mut c = Pid::new(g, f64::INFINITY, AntiWindup::ConditionalIntegration, 1e-3);
     assert_eq!(c.update(0.0, 4.0), 2.0);
     // filtered, T_f = 9 Δt: after a jump of ė from 0 to 1, D_k = kd (1 − (T_f/(T_f+Δt))^k)
-    let g = PidGains { derivative_filter: 9e-3, ..g };
+    let g = PidGains {
+        derivative_filter: 9e-3,
+        ..g
+    };
     let mut c = Pid::new(g, f64::INFINITY, AntiWindup::ConditionalIntegration, 1e-3);
     c.update(0.0, 0.0);
     let a: f64 = 0.9;
@@ -154,13 +235,38 @@ fn pid_derivative_uses_the_rate_and_its_filter_converges() {
 #[test]
 fn scenario_pid_drives_its_motor_with_the_gear_sign() {
     use eomgen_runtime::control::{OpenLoop, PidAxis, ScenarioController};
-    let p = Pid::new(PidGains { kp: 10.0, ki: 0.0, kd: 1.0, derivative_filter: 0.0 }, 24.0, AntiWindup::ConditionalIntegration, 1e-3);
+    let p = Pid::new(
+        PidGains {
+            kp: 10.0,
+            ki: 0.0,
+            kd: 1.0,
+            derivative_filter: 0.0,
+        },
+        24.0,
+        AntiWindup::ConditionalIntegration,
+        1e-3,
+    );
     let mut c = ScenarioController {
-        open_loop: OpenLoop { voltages: vec![Some(Profile::Constant(1.5)), None] },
-        axes: vec![PidAxis { joint: 0, joint_name: "alpha".into(), motor: 1, sign: -1.0, reference: Profile::Constant(0.2), pid: p }],
+        open_loop: OpenLoop {
+            voltages: vec![Some(Profile::Constant(1.5)), None],
+        },
+        axes: vec![PidAxis {
+            joint: 0,
+            joint_name: "alpha".into(),
+            motor: 1,
+            sign: -1.0,
+            reference: Profile::Constant(0.2),
+            pid: p,
+        }],
     };
     let (q, qd) = ([0.1, 0.0], [0.3, 0.0]);
-    let m = Measurement { t: 0.0, q: &q, qd: &qd, currents: &[0.0, 0.0], backlash: &[] };
+    let m = Measurement {
+        t: 0.0,
+        q: &q,
+        qd: &qd,
+        currents: &[0.0, 0.0],
+        backlash: &[],
+    };
     let mut u = [0.0; 2];
     c.sample(&m, &mut u);
     // u_PID = 10 (0.2 − 0.1) + 1 (0 − 0.3) = 0.7, times sign(N) = −1
@@ -168,5 +274,8 @@ fn scenario_pid_drives_its_motor_with_the_gear_sign() {
     assert!((u[1] + 0.7).abs() < 1e-12);
     let mut r = [0.0];
     c.references(0.0, &mut r);
-    assert_eq!((c.reference_names(), r[0]), (vec!["alpha".to_string()], 0.2));
+    assert_eq!(
+        (c.reference_names(), r[0]),
+        (vec!["alpha".to_string()], 0.2)
+    );
 }

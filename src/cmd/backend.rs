@@ -4,8 +4,8 @@
 use eomgen_codegen::interp::IrDynamics;
 use eomgen_codegen::ir::IrFile;
 use eomgen_generated::Mode;
-use eomgen_runtime::verify::BackendFactory;
 use eomgen_runtime::scenario::Backend;
+use eomgen_runtime::verify::BackendFactory;
 use eomgen_runtime::{Dynamics, Model, NewtonEuler, Scenario};
 
 /// A backend for `--backend`.
@@ -21,7 +21,11 @@ pub enum BackendKind {
 
 impl BackendKind {
     /// Every backend, in the order `eomgen check` tries them.
-    pub const ALL: [BackendKind; 3] = [BackendKind::Generated, BackendKind::NewtonEuler, BackendKind::Ir];
+    pub const ALL: [BackendKind; 3] = [
+        BackendKind::Generated,
+        BackendKind::NewtonEuler,
+        BackendKind::Ir,
+    ];
 
     /// The name used on the command line and in reports.
     pub fn name(self) -> &'static str {
@@ -38,13 +42,19 @@ impl BackendKind {
 ///
 /// `fixed`: the backend evaluates the model at its default parameter values only (the fixed-mode
 /// generated code); the factory refuses other values. Newton-Euler evaluates any values either way.
-pub fn factory<'m>(model: &'m Model, kind: BackendKind, fixed: bool) -> Result<Box<BackendFactory<'m>>, String> {
+pub fn factory<'m>(
+    model: &'m Model,
+    kind: BackendKind,
+    fixed: bool,
+) -> Result<Box<BackendFactory<'m>>, String> {
     match kind {
         BackendKind::NewtonEuler => {
             let defaults = model.default_values();
             Ok(Box::new(move |values: &[f64]| {
                 if fixed && values != defaults.as_slice() {
-                    return Err("fixed mode evaluates the model's default parameters only".to_string());
+                    return Err(
+                        "fixed mode evaluates the model's default parameters only".to_string()
+                    );
                 }
                 let mechanism = model.mechanism(values).map_err(|e| e.to_string())?;
                 Ok(Box::new(NewtonEuler::new(mechanism)) as Box<dyn Dynamics>)
@@ -66,7 +76,9 @@ pub fn factory<'m>(model: &'m Model, kind: BackendKind, fixed: bool) -> Result<B
             let defaults = model.default_values();
             Ok(Box::new(move |values: &[f64]| {
                 if fixed && values != defaults.as_slice() {
-                    return Err("fixed mode evaluates the model's default parameters only".to_string());
+                    return Err(
+                        "fixed mode evaluates the model's default parameters only".to_string()
+                    );
                 }
                 let params: Vec<f64> = used.iter().map(|&i| values[i]).collect();
                 let dynamics = (generated.construct)(&params).map_err(|e| e.to_string())?;
@@ -74,10 +86,20 @@ pub fn factory<'m>(model: &'m Model, kind: BackendKind, fixed: bool) -> Result<B
             }))
         }
         BackendKind::Ir => {
-            let module = if fixed { format!("{}_fixed", model.name) } else { model.name.clone() };
-            let path = super::generate::repo_root().join("generated").join("ir").join(format!("{module}.json"));
+            let module = if fixed {
+                format!("{}_fixed", model.name)
+            } else {
+                model.name.clone()
+            };
+            let path = super::generate::repo_root()
+                .join("generated")
+                .join("ir")
+                .join(format!("{module}.json"));
             if !path.exists() {
-                return Err(format!("not available for this model: no IR file {}", path.display()));
+                return Err(format!(
+                    "not available for this model: no IR file {}",
+                    path.display()
+                ));
             }
             let ir = IrFile::load(&path).map_err(|e| e.to_string())?;
             if ir.model_sha256 != model.sha256 {
@@ -93,12 +115,23 @@ pub fn factory<'m>(model: &'m Model, kind: BackendKind, fixed: bool) -> Result<B
             let defaults = model.default_values();
             Ok(Box::new(move |values: &[f64]| {
                 if fixed && values != defaults.as_slice() {
-                    return Err("fixed mode evaluates the model's default parameters only".to_string());
+                    return Err(
+                        "fixed mode evaluates the model's default parameters only".to_string()
+                    );
                 }
-                let params: Vec<f64> = if fixed { Vec::new() } else { used.iter().map(|&i| values[i]).collect() };
+                let params: Vec<f64> = if fixed {
+                    Vec::new()
+                } else {
+                    used.iter().map(|&i| values[i]).collect()
+                };
                 IrDynamics::with_parameters(&ir, &params)
                     .map(|d| Box::new(d) as Box<dyn Dynamics>)
-                    .ok_or_else(|| format!("the IR {} expects another number of parameters", path.display()))
+                    .ok_or_else(|| {
+                        format!(
+                            "the IR {} expects another number of parameters",
+                            path.display()
+                        )
+                    })
             }))
         }
     }
@@ -121,31 +154,61 @@ pub struct SimulationBackend {
 /// - `auto`: `generated` when available, else Newton-Euler with a one-line notice.
 ///
 /// Everything goes through [`factory`]: wiring `BackendKind::Generated` there wires this too.
-pub fn simulation_backend(scenario: &Scenario, requested: Backend) -> Result<SimulationBackend, String> {
+pub fn simulation_backend(
+    scenario: &Scenario,
+    requested: Backend,
+) -> Result<SimulationBackend, String> {
     let model = &scenario.model;
     let values = model.default_values();
     if requested != Backend::NewtonEuler {
         // the file as written: the generated code was derived from it (its sha256 is the file's)
         let original = Model::from_file(&scenario.model_path).map_err(|e| e.to_string())?;
         let defaults = original.default_values();
-        let fixed = original.mechanism_parameters().iter().all(|&i| defaults[i] == values[i]);
+        let fixed = original
+            .mechanism_parameters()
+            .iter()
+            .all(|&i| defaults[i] == values[i]);
         let generated = factory(&original, BackendKind::Generated, fixed).and_then(|mut make| {
-            let args = if fixed { defaults.clone() } else { values.clone() };
+            let args = if fixed {
+                defaults.clone()
+            } else {
+                values.clone()
+            };
             make(&args)
         });
         match (generated, requested) {
             (Ok(dynamics), _) => {
-                let name = if fixed { "generated (fixed)" } else { "generated (parametric)" };
-                return Ok(SimulationBackend { dynamics, name: name.into(), notice: None });
+                let name = if fixed {
+                    "generated (fixed)"
+                } else {
+                    "generated (parametric)"
+                };
+                return Ok(SimulationBackend {
+                    dynamics,
+                    name: name.into(),
+                    notice: None,
+                });
             }
-            (Err(reason), Backend::Generated) => return Err(format!("backend generated: {reason}")),
+            (Err(reason), Backend::Generated) => {
+                return Err(format!("backend generated: {reason}"));
+            }
             (Err(reason), _) => {
-                let notice = format!("eomgen: notice: backend auto: generated code {reason}; using newton-euler (slower)");
+                let notice = format!(
+                    "eomgen: notice: backend auto: generated code {reason}; using newton-euler (slower)"
+                );
                 let dynamics = factory(model, BackendKind::NewtonEuler, false)?(&values)?;
-                return Ok(SimulationBackend { dynamics, name: "newton-euler".into(), notice: Some(notice) });
+                return Ok(SimulationBackend {
+                    dynamics,
+                    name: "newton-euler".into(),
+                    notice: Some(notice),
+                });
             }
         }
     }
     let dynamics = factory(model, BackendKind::NewtonEuler, false)?(&values)?;
-    Ok(SimulationBackend { dynamics, name: "newton-euler".into(), notice: None })
+    Ok(SimulationBackend {
+        dynamics,
+        name: "newton-euler".into(),
+        notice: None,
+    })
 }

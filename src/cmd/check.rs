@@ -4,11 +4,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use eomgen_runtime::verify::{self, Comparison};
 use eomgen_runtime::Model;
+use eomgen_runtime::verify::{self, Comparison};
 
-use super::backend::{self, BackendKind};
 use super::CliError;
+use super::backend::{self, BackendKind};
 
 /// Largest relative error accepted between two backends.
 pub const TOLERANCE: f64 = 1e-11;
@@ -27,7 +27,9 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     if args.cases == 0 {
-        return Err(CliError::Input("--cases = 0: need at least one case".into()));
+        return Err(CliError::Input(
+            "--cases = 0: need at least one case".into(),
+        ));
     }
     let model = Model::from_file(&args.model)?;
     let reference = BackendKind::NewtonEuler;
@@ -40,13 +42,21 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         args.seed
     );
     let mut comparisons: Vec<Comparison> = Vec::new();
-    let mut reference_factory = backend::factory(&model, reference, false).map_err(CliError::Failed)?;
+    let mut reference_factory =
+        backend::factory(&model, reference, false).map_err(CliError::Failed)?;
     for kind in BackendKind::ALL.into_iter().filter(|k| *k != reference) {
         match backend::factory(&model, kind, false) {
             Err(reason) => println!("{}: {reason}", kind.name()),
             Ok(mut candidate) => comparisons.push(
-                verify::compare_backends(&model, (kind.name(), reference.name()), &mut *candidate, &mut *reference_factory, args.cases, args.seed)
-                    .map_err(CliError::Failed)?,
+                verify::compare_backends(
+                    &model,
+                    (kind.name(), reference.name()),
+                    &mut *candidate,
+                    &mut *reference_factory,
+                    args.cases,
+                    args.seed,
+                )
+                .map_err(CliError::Failed)?,
             ),
         }
     }
@@ -55,34 +65,71 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         if let Ok(mut candidate) = backend::factory(&model, kind, true) {
             let name = format!("{} (fixed, default parameters)", kind.name());
             comparisons.push(
-                verify::compare_backends_at_defaults(&model, (&name, reference.name()), &mut *candidate, &mut *reference_factory, args.cases, args.seed)
-                    .map_err(CliError::Failed)?,
+                verify::compare_backends_at_defaults(
+                    &model,
+                    (&name, reference.name()),
+                    &mut *candidate,
+                    &mut *reference_factory,
+                    args.cases,
+                    args.seed,
+                )
+                .map_err(CliError::Failed)?,
             );
         }
     }
     if comparisons.is_empty() {
-        println!("only {} is available: comparing it with a second instance of itself (a smoke test of the check)", reference.name());
+        println!(
+            "only {} is available: comparing it with a second instance of itself (a smoke test of the check)",
+            reference.name()
+        );
         let mut second = backend::factory(&model, reference, false).map_err(CliError::Failed)?;
         let names = (reference.name(), "newton-euler (second instance)");
         comparisons.push(
-            verify::compare_backends(&model, names, &mut *second, &mut *reference_factory, args.cases, args.seed).map_err(CliError::Failed)?,
+            verify::compare_backends(
+                &model,
+                names,
+                &mut *second,
+                &mut *reference_factory,
+                args.cases,
+                args.seed,
+            )
+            .map_err(CliError::Failed)?,
         );
     }
     println!();
-    println!("{:<48} {:<6} {:>11} {:>11}", "pair", "output", "max abs", "max rel");
+    println!(
+        "{:<48} {:<6} {:>11} {:>11}",
+        "pair", "output", "max abs", "max rel"
+    );
     for c in &comparisons {
         let pair = format!("{} vs {}", c.pair.0, c.pair.1);
         for (name, s) in verify::OUTPUTS.iter().zip(&c.stats) {
-            println!("{pair:<48} {name:<6} {:>11.3e} {:>11.3e}", s.max_abs, s.max_rel);
+            println!(
+                "{pair:<48} {name:<6} {:>11.3e} {:>11.3e}",
+                s.max_abs, s.max_rel
+            );
         }
     }
-    let failed: Vec<&Comparison> = comparisons.iter().filter(|c| !(c.max_rel() <= TOLERANCE)).collect();
+    let failed: Vec<&Comparison> = comparisons
+        .iter()
+        .filter(|c| !(c.max_rel() <= TOLERANCE))
+        .collect();
     if failed.is_empty() {
         println!("\nok: every pair within {TOLERANCE:e}");
         return Ok(ExitCode::SUCCESS);
     }
     for c in &failed {
-        println!("\nFAILED {} vs {}: max rel {:.3e} > {TOLERANCE:e}\n{}", c.pair.0, c.pair.1, c.max_rel(), c.worst_case_report());
+        println!(
+            "\nFAILED {} vs {}: max rel {:.3e} > {TOLERANCE:e}\n{}",
+            c.pair.0,
+            c.pair.1,
+            c.max_rel(),
+            c.worst_case_report()
+        );
     }
-    Err(CliError::Failed(format!("{}: {} pair(s) differ beyond {TOLERANCE:e}", args.model.display(), failed.len())))
+    Err(CliError::Failed(format!(
+        "{}: {} pair(s) differ beyond {TOLERANCE:e}",
+        args.model.display(),
+        failed.len()
+    )))
 }

@@ -10,19 +10,27 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use eomgen::output::{plot_xy, AtomicFile, XyPanel, XySeries};
-use eomgen_runtime::integrate::tableau::{DORMAND_PRINCE_5, EULER, HEUN, RK10, RK4};
+use eomgen::output::{AtomicFile, XyPanel, XySeries, plot_xy};
+use eomgen_runtime::integrate::tableau::{DORMAND_PRINCE_5, EULER, HEUN, RK4, RK10};
 use eomgen_runtime::integrate::{Failure, Method};
 use eomgen_runtime::manipulator::{
-    imaginary_stability_limit, mechanical_energy, natural_frequencies, run_candidate, state_error, Candidate, FreeRun, Outcome, RunFailure,
+    Candidate, FreeRun, Outcome, RunFailure, imaginary_stability_limit, mechanical_energy,
+    natural_frequencies, run_candidate, state_error,
 };
 use eomgen_runtime::{BaseMotion, BaseMotionSource, Dynamics, Model, Scenario};
 
-use super::backend::{self, BackendKind};
 use super::CliError;
+use super::backend::{self, BackendKind};
 
 /// Methods in the order of the table.
-pub const METHODS: [&str; 6] = ["euler", "constant-acceleration", "heun", "rk4", "rk10", "dopri5"];
+pub const METHODS: [&str; 6] = [
+    "euler",
+    "constant-acceleration",
+    "heun",
+    "rk4",
+    "rk10",
+    "dopri5",
+];
 
 /// Imaginary stability limits below this are reported as none (Heun's `|R(iy)|² = 1 + y⁴/4`
 /// exceeds 1 by less than the scan's slack near 0).
@@ -37,7 +45,11 @@ pub struct Args {
     /// --initial).
     pub input: PathBuf,
     /// Methods to compare, comma-separated: euler, constant-acceleration, heun, rk4, rk10, dopri5.
-    #[arg(long, value_delimiter = ',', default_value = "euler,constant-acceleration,heun,rk4,rk10,dopri5")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "euler,constant-acceleration,heun,rk4,rk10,dopri5"
+    )]
     pub methods: Vec<String>,
     /// Fixed step sizes (s), comma-separated; each must divide the horizon into whole steps.
     /// Default: h = T/N for N = N0, 2 N0, … (--halvings), N0 the first power of 2 with
@@ -88,8 +100,11 @@ fn input_error(msg: impl Into<String>) -> CliError {
 /// A scenario from the input: a scenario file as is, or a model file with --duration/--initial.
 fn load_scenario(args: &Args) -> Result<Scenario, CliError> {
     let path = &args.input;
-    let text = std::fs::read_to_string(path).map_err(|e| input_error(format!("{}: cannot read: {e}", path.display())))?;
-    let table: toml::Table = text.parse().map_err(|e| input_error(format!("{}: not TOML: {e}", path.display())))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| input_error(format!("{}: cannot read: {e}", path.display())))?;
+    let table: toml::Table = text
+        .parse()
+        .map_err(|e| input_error(format!("{}: not TOML: {e}", path.display())))?;
     if table.contains_key("model") {
         if !args.initial.is_empty() {
             return Err(input_error(format!(
@@ -102,12 +117,26 @@ fn load_scenario(args: &Args) -> Result<Scenario, CliError> {
     }
     // A model: check it loads (its own errors name it), then wrap it in a scenario.
     Model::from_file(path)?;
-    let duration = args.duration.ok_or_else(|| input_error(format!("{}: a model input needs --duration (s)", path.display())))?;
-    let absolute = std::fs::canonicalize(path).map_err(|e| input_error(format!("{}: {e}", path.display())))?;
-    let mut text = format!("model = {:?}\nduration = {duration:?}\n[initial]\n", absolute.display().to_string());
+    let duration = args.duration.ok_or_else(|| {
+        input_error(format!(
+            "{}: a model input needs --duration (s)",
+            path.display()
+        ))
+    })?;
+    let absolute =
+        std::fs::canonicalize(path).map_err(|e| input_error(format!("{}: {e}", path.display())))?;
+    let mut text = format!(
+        "model = {:?}\nduration = {duration:?}\n[initial]\n",
+        absolute.display().to_string()
+    );
     for entry in &args.initial {
-        let (name, value) = entry.split_once('=').ok_or_else(|| input_error(format!("--initial = {entry}: expected NAME=VALUE")))?;
-        let value: f64 = value.trim().parse().map_err(|_| input_error(format!("--initial = {entry}: {value:?} is not a number")))?;
+        let (name, value) = entry
+            .split_once('=')
+            .ok_or_else(|| input_error(format!("--initial = {entry}: expected NAME=VALUE")))?;
+        let value: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| input_error(format!("--initial = {entry}: {value:?} is not a number")))?;
         writeln!(text, "{} = {value:?}", name.trim()).unwrap();
     }
     // the step is a placeholder: compare chooses its own
@@ -125,10 +154,14 @@ fn whole_steps(span: f64, h: f64) -> bool {
 
 fn check_step(what: &str, h: f64, horizon: f64) -> Result<(), CliError> {
     if !(h.is_finite() && h > 0.0) {
-        return Err(input_error(format!("{what} = {h}: must be a positive number of seconds")));
+        return Err(input_error(format!(
+            "{what} = {h}: must be a positive number of seconds"
+        )));
     }
     if h > horizon {
-        return Err(input_error(format!("{what} = {h}: larger than the horizon T = {horizon} s")));
+        return Err(input_error(format!(
+            "{what} = {h}: larger than the horizon T = {horizon} s"
+        )));
     }
     if !whole_steps(horizon, h) {
         return Err(input_error(format!(
@@ -158,11 +191,21 @@ fn backend_dynamics(model: &Model, kind: BackendKind) -> Result<Box<dyn Dynamics
 fn energy_at(run: &mut FreeRun<Box<dyn Dynamics>>, base: &BaseMotion, x: &[f64]) -> f64 {
     let n = run.system.dof();
     let springs = run.system.drivetrain().springs.clone();
-    mechanical_energy(run.system.dynamics_mut(), &springs, &x[..n], &x[n..2 * n], base)
+    mechanical_energy(
+        run.system.dynamics_mut(),
+        &springs,
+        &x[..n],
+        &x[n..2 * n],
+        base,
+    )
 }
 
 fn sci(v: f64) -> String {
-    if v.is_nan() { "-".into() } else { format!("{v:.2e}") }
+    if v.is_nan() {
+        "-".into()
+    } else {
+        format!("{v:.2e}")
+    }
 }
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
@@ -170,7 +213,10 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let mut methods: Vec<&'static str> = Vec::new();
     for m in &args.methods {
         let known = METHODS.iter().find(|k| **k == m.trim()).ok_or_else(|| {
-            input_error(format!("--methods = {m}: unknown method (known: {})", METHODS.join(", ")))
+            input_error(format!(
+                "--methods = {m}: unknown method (known: {})",
+                METHODS.join(", ")
+            ))
         })?;
         if !methods.contains(known) {
             methods.push(known);
@@ -178,19 +224,24 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     }
     for &tol in &args.tolerances {
         if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
-            return Err(input_error(format!("--tolerances = {tol}: must be in (0, 1)")));
+            return Err(input_error(format!(
+                "--tolerances = {tol}: must be in (0, 1)"
+            )));
         }
     }
     let scenario = load_scenario(&args)?;
     let horizon = args.duration.unwrap_or(scenario.duration);
     if !(horizon.is_finite() && horizon > 0.0) {
-        return Err(input_error(format!("--duration = {horizon}: must be a positive number of seconds")));
+        return Err(input_error(format!(
+            "--duration = {horizon}: must be a positive number of seconds"
+        )));
     }
     for &h in &args.steps {
         check_step("--steps", h, horizon)?;
     }
     let model = &scenario.model;
-    let dynamics = backend_dynamics(model, args.backend).map_err(|e| input_error(format!("--backend {}: {e}", args.backend.name())))?;
+    let dynamics = backend_dynamics(model, args.backend)
+        .map_err(|e| input_error(format!("--backend {}: {e}", args.backend.name())))?;
     let mut run = FreeRun::from_scenario(&scenario, dynamics).map_err(input_error)?;
     let n = model.dof();
     let base0 = scenario.base_motion.base_motion(0.0);
@@ -198,17 +249,31 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
 
     // ---- the fastest linear mode and the stability limits ----
     let springs = run.system.drivetrain().springs.clone();
-    let w2 = natural_frequencies(run.system.dynamics_mut(), &springs, &vec![0.0; n], &BaseMotion::FIXED).map_err(CliError::Failed)?;
+    let w2 = natural_frequencies(
+        run.system.dynamics_mut(),
+        &springs,
+        &vec![0.0; n],
+        &BaseMotion::FIXED,
+    )
+    .map_err(CliError::Failed)?;
     let omega_max = w2.last().copied().unwrap_or(0.0).max(0.0).sqrt();
     let omega_min = w2.iter().copied().find(|&v| v > 0.0).unwrap_or(0.0).sqrt();
-    let limits: Vec<(&str, f64)> = [("euler", &EULER), ("heun", &HEUN), ("rk4", &RK4), ("rk10", &RK10), ("dopri5", &DORMAND_PRINCE_5)]
-        .into_iter()
-        .map(|(name, t)| (name, imaginary_stability_limit(t, 1e-4, 30.0)))
-        .collect();
+    let limits: Vec<(&str, f64)> = [
+        ("euler", &EULER),
+        ("heun", &HEUN),
+        ("rk4", &RK4),
+        ("rk10", &RK10),
+        ("dopri5", &DORMAND_PRINCE_5),
+    ]
+    .into_iter()
+    .map(|(name, t)| (name, imaginary_stability_limit(t, 1e-4, 30.0)))
+    .collect();
 
     let steps: Vec<f64> = if args.steps.is_empty() {
         let n0 = ((horizon * omega_max / 2.0).ceil().max(16.0) as u64).next_power_of_two();
-        (0..=args.halvings).map(|k| horizon / (n0 << k) as f64).collect()
+        (0..=args.halvings)
+            .map(|k| horizon / (n0 << k) as f64)
+            .collect()
     } else {
         args.steps.clone()
     };
@@ -219,8 +284,21 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let mut header = String::new();
     let x0 = run.initial_state.clone();
     let e0 = energy_at(&mut run, &base0, &x0);
-    writeln!(header, "input: {} (model {}, {} coordinates, sha256 {})", args.input.display(), model.name, n, &model.sha256[..12.min(model.sha256.len())]).unwrap();
-    writeln!(header, "backend: {}; horizon T = {horizon} s; E(0) = K + U + spring energy = {e0:.6e} J", args.backend.name()).unwrap();
+    writeln!(
+        header,
+        "input: {} (model {}, {} coordinates, sha256 {})",
+        args.input.display(),
+        model.name,
+        n,
+        &model.sha256[..12.min(model.sha256.len())]
+    )
+    .unwrap();
+    writeln!(
+        header,
+        "backend: {}; horizon T = {horizon} s; E(0) = K + U + spring energy = {e0:.6e} J",
+        args.backend.name()
+    )
+    .unwrap();
     writeln!(
         header,
         "linear modes about q = 0: slowest {:.3} Hz, fastest {:.1} Hz (omega_max = {:.4e} rad/s)",
@@ -229,21 +307,35 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         omega_max
     )
     .unwrap();
-    let mut limit_text = String::from("stability on the imaginary axis, h_max = y0 / omega_max: constant-acceleration none (|det| = 1 + (omega h)^2/2 > 1)");
+    let mut limit_text = String::from(
+        "stability on the imaginary axis, h_max = y0 / omega_max: constant-acceleration none (|det| = 1 + (omega h)^2/2 > 1)",
+    );
     for (name, y0) in &limits {
         if *y0 < MIN_STABILITY_LIMIT {
             write!(limit_text, "; {name} none (|R(iy)| > 1 for every y > 0)").unwrap();
         } else {
-            write!(limit_text, "; {name} y0 = {y0:.3}, h_max = {:.3e} s", y0 / omega_max).unwrap();
+            write!(
+                limit_text,
+                "; {name} y0 = {y0:.3}, h_max = {:.3e} s",
+                y0 / omega_max
+            )
+            .unwrap();
         }
     }
     writeln!(header, "{limit_text}").unwrap();
     print!("{header}");
 
     // ---- reference ----
-    let reference_candidate = Candidate::Fixed { method: Method::Rk10, step: reference_step };
+    let reference_candidate = Candidate::Fixed {
+        method: Method::Rk10,
+        step: reference_step,
+    };
     let reference = run_candidate(&mut run, &reference_candidate, horizon);
-    let x_ref = reference.final_state.clone().map_err(|e| CliError::Failed(format!("reference run (rk10, h = {reference_step} s) failed: {e}")))?;
+    let x_ref = reference.final_state.clone().map_err(|e| {
+        CliError::Failed(format!(
+            "reference run (rk10, h = {reference_step} s) failed: {e}"
+        ))
+    })?;
     let mut reference_text = format!(
         "reference: rk10, h = {reference_step:.4e} s ({} steps, {} evaluations, {:.0} ms)",
         reference.stats.steps,
@@ -258,9 +350,18 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 match o.final_state {
                     Ok(x) => {
                         let d = state_error(&x, &x_ref, n);
-                        write!(reference_text, "; {} backend agrees to {} rad, {} rad/s", kind.name(), sci(d[0]), sci(d[1])).unwrap()
+                        write!(
+                            reference_text,
+                            "; {} backend agrees to {} rad, {} rad/s",
+                            kind.name(),
+                            sci(d[0]),
+                            sci(d[1])
+                        )
+                        .unwrap()
                     }
-                    Err(e) => write!(reference_text, "; {} backend failed: {e}", kind.name()).unwrap(),
+                    Err(e) => {
+                        write!(reference_text, "; {} backend failed: {e}", kind.name()).unwrap()
+                    }
                 }
             }
         }
@@ -270,8 +371,20 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let mut candidates = Vec::new();
     for &m in &methods {
         match fixed_method(m) {
-            Some(method) => candidates.extend(steps.iter().map(|&step| Candidate::Fixed { method: method.clone(), step })),
-            None => candidates.extend(args.tolerances.iter().map(|&tolerance| Candidate::Adaptive { tolerance, initial_step: steps[0] })),
+            Some(method) => candidates.extend(steps.iter().map(|&step| Candidate::Fixed {
+                method: method.clone(),
+                step,
+            })),
+            None => {
+                candidates.extend(
+                    args.tolerances
+                        .iter()
+                        .map(|&tolerance| Candidate::Adaptive {
+                            tolerance,
+                            initial_step: steps[0],
+                        }),
+                )
+            }
         }
     }
     let table_head = "| method | h (s) or tol | steps | f evals | wall (ms) | max abs err q (rad) | max abs err q̇ (rad/s) | abs ΔE (J) | note |\n| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |\n";
@@ -284,15 +397,25 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             Ok(x) => {
                 let error = state_error(x, &x_ref, n);
                 let de = (energy_at(&mut run, &base_end, x) - e0).abs();
-                let note = if error[0] > 0.1 { "diverged".to_string() } else { String::new() };
+                let note = if error[0] > 0.1 {
+                    "diverged".to_string()
+                } else {
+                    String::new()
+                };
                 (error, de, note)
             }
             Err(RunFailure::Integration(e)) => {
                 let cause = match &e.cause {
-                    Failure::Rhs(_) | Failure::NonFiniteState { .. } => "diverged: non-finite".to_string(),
+                    Failure::Rhs(_) | Failure::NonFiniteState { .. } => {
+                        "diverged: non-finite".to_string()
+                    }
                     other => other.to_string(),
                 };
-                ([f64::NAN; 2], f64::NAN, format!("{cause} at t = {} s", e.time))
+                (
+                    [f64::NAN; 2],
+                    f64::NAN,
+                    format!("{cause} at t = {} s", e.time),
+                )
             }
             Err(e) => ([f64::NAN; 2], f64::NAN, format!("failed: {e}")),
         };
@@ -316,20 +439,38 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     }
 
     // the reference's own accuracy: rk10 at twice its step (a row of the table, or run now)
-    let twice = Candidate::Fixed { method: Method::Rk10, step: 2.0 * reference_step };
+    let twice = Candidate::Fixed {
+        method: Method::Rk10,
+        step: 2.0 * reference_step,
+    };
     let check_state = match rows.iter().find(|r| r.outcome.candidate == twice) {
         Some(r) => r.outcome.final_state.clone(),
         None => run_candidate(&mut run, &twice, horizon).final_state,
     };
-    let accuracy = check_state.map(|x| state_error(&x, &x_ref, n)).unwrap_or([f64::NAN; 2]);
-    write!(reference_text, "; rk10 at 2h differs by {} rad, {} rad/s (the reference's accuracy)", sci(accuracy[0]), sci(accuracy[1])).unwrap();
+    let accuracy = check_state
+        .map(|x| state_error(&x, &x_ref, n))
+        .unwrap_or([f64::NAN; 2]);
+    write!(
+        reference_text,
+        "; rk10 at 2h differs by {} rad, {} rad/s (the reference's accuracy)",
+        sci(accuracy[0]),
+        sci(accuracy[1])
+    )
+    .unwrap();
     println!("{reference_text}");
     writeln!(header, "{reference_text}").unwrap();
 
     // ---- outputs ----
-    let name = args.input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| model.name.clone());
+    let name = args
+        .input
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| model.name.clone());
     if let Some(path) = &args.plot {
-        let title = format!("Work–precision: {name}, T = {horizon} s ({})", args.backend.name());
+        let title = format!(
+            "Work–precision: {name}, T = {horizon} s ({})",
+            args.backend.name()
+        );
         let series: Vec<XySeries> = methods
             .iter()
             .map(|&m| XySeries {
@@ -339,13 +480,20 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                     .filter(|r| r.outcome.candidate.method_name() == m)
                     .filter(|r| r.error[0].is_finite() && r.error[0] < 0.1)
                     // an error of exactly 0 drawn at the f64 roundoff level
-                    .map(|r| (r.outcome.stats.rhs_evaluations as f64, r.error[0].max(1e-16)))
+                    .map(|r| {
+                        (
+                            r.outcome.stats.rhs_evaluations as f64,
+                            r.error[0].max(1e-16),
+                        )
+                    })
                     .collect(),
                 markers: true,
             })
             .collect();
         let panel = XyPanel {
-            title: format!("error at T against rk10 h = {reference_step:.2e} s; diverged runs left out"),
+            title: format!(
+                "error at T against rk10 h = {reference_step:.2e} s; diverged runs left out"
+            ),
             x_label: "right-hand-side evaluations".into(),
             y_label: "max |q - q_ref| at T (rad)".into(),
             log_x: true,
@@ -357,7 +505,10 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         println!("wrote {}", path.display());
     }
     if let Some(path) = &args.markdown {
-        let command = std::iter::once("eomgen".to_string()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
+        let command = std::iter::once("eomgen".to_string())
+            .chain(std::env::args().skip(1))
+            .collect::<Vec<_>>()
+            .join(" ");
         let mut section = format!("Command: `{command}`\n\n```\n{header}```\n\n{table}");
         if section.ends_with('\n') {
             section.pop();
@@ -376,17 +527,29 @@ pub fn write_markdown_section(path: &Path, name: &str, section: &str) -> Result<
     let old = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
-        Err(e) => return Err(CliError::Failed(format!("{}: cannot read: {e}", path.display()))),
+        Err(e) => {
+            return Err(CliError::Failed(format!(
+                "{}: cannot read: {e}",
+                path.display()
+            )));
+        }
     };
     let block = format!("{begin}\n{section}\n{end}");
     let new = match (old.find(&begin), old.find(&end)) {
         (Some(b), Some(e)) if e > b => format!("{}{block}{}", &old[..b], &old[e + end.len()..]),
         _ => {
-            let sep = if old.is_empty() || old.ends_with("\n\n") { "" } else if old.ends_with('\n') { "\n" } else { "\n\n" };
+            let sep = if old.is_empty() || old.ends_with("\n\n") {
+                ""
+            } else if old.ends_with('\n') {
+                "\n"
+            } else {
+                "\n\n"
+            };
             format!("{old}{sep}{block}\n")
         }
     };
     let mut f = AtomicFile::create(path).map_err(|e| CliError::Failed(e.to_string()))?;
-    std::io::Write::write_all(&mut f, new.as_bytes()).map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))?;
+    std::io::Write::write_all(&mut f, new.as_bytes())
+        .map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))?;
     f.commit().map_err(|e| CliError::Failed(e.to_string()))
 }

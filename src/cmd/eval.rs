@@ -9,8 +9,8 @@ use eomgen_runtime::{BaseMotion, Dynamics, Model};
 use nalgebra::{DMatrix, DVector};
 use serde_json::{Map, Value};
 
-use super::backend::{self, BackendKind};
 use super::CliError;
+use super::backend::{self, BackendKind};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -34,8 +34,9 @@ struct Request {
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let model = Model::from_file(&args.model)?;
-    let mut factory = backend::factory(&model, args.backend, args.fixed)
-        .map_err(|reason| CliError::Input(format!("--backend {}: {reason}", args.backend.name())))?;
+    let mut factory = backend::factory(&model, args.backend, args.fixed).map_err(|reason| {
+        CliError::Input(format!("--backend {}: {reason}", args.backend.name()))
+    })?;
     let n = model.dof();
     let (mut j, mut f) = (DMatrix::zeros(n, n), DVector::zeros(n));
     let mut current: Option<(Vec<f64>, Box<dyn Dynamics>)> = None;
@@ -44,22 +45,31 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let mut out = stdout.lock();
     for (index, line) in stdin.lock().lines().enumerate() {
         let number = index + 1;
-        let line = line.map_err(|e| CliError::Input(format!("stdin line {number}: cannot read: {e}")))?;
+        let line =
+            line.map_err(|e| CliError::Input(format!("stdin line {number}: cannot read: {e}")))?;
         if line.trim().is_empty() {
             continue;
         }
         let bad = |m: String| CliError::Input(format!("stdin line {number}: {m}"));
         let request = parse_line(&model, &line, args.fixed).map_err(bad)?;
         // rebuild the backend only when the parameters change
-        if current.as_ref().is_none_or(|(values, _)| *values != request.parameters) {
+        if current
+            .as_ref()
+            .is_none_or(|(values, _)| *values != request.parameters)
+        {
             let backend = factory(&request.parameters).map_err(|e| bad(format!("params: {e}")))?;
             current = Some((request.parameters.clone(), backend));
         }
         let dynamics = &mut current.as_mut().expect("built above").1;
         dynamics.mass_matrix_and_bias(&request.q, &request.qd, &request.base, &mut j, &mut f);
         let e = dynamics.energies(&request.q, &request.qd, &request.base);
-        if !(j.iter().chain(f.iter()).all(|x| x.is_finite()) && e.kinetic.is_finite() && e.potential.is_finite()) {
-            return Err(CliError::Failed(format!("stdin line {number}: the result is not finite (J, f, K or U)")));
+        if !(j.iter().chain(f.iter()).all(|x| x.is_finite())
+            && e.kinetic.is_finite()
+            && e.potential.is_finite())
+        {
+            return Err(CliError::Failed(format!(
+                "stdin line {number}: the result is not finite (J, f, K or U)"
+            )));
         }
         let rows: Vec<Vec<f64>> = (0..n).map(|r| j.row(r).iter().copied().collect()).collect();
         writeln!(
@@ -72,7 +82,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         )
         .map_err(|e| CliError::Failed(format!("stdout: {e}")))?;
     }
-    out.flush().map_err(|e| CliError::Failed(format!("stdout: {e}")))?;
+    out.flush()
+        .map_err(|e| CliError::Failed(format!("stdout: {e}")))?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -83,36 +94,59 @@ fn json<T: serde::Serialize + ?Sized>(v: &T) -> String {
 
 fn show(v: &Value) -> String {
     let s = v.to_string();
-    if s.len() > 60 { format!("{}…", &s[..57]) } else { s }
+    if s.len() > 60 {
+        format!("{}…", &s[..57])
+    } else {
+        s
+    }
 }
 
 fn number(v: &Value, field: &str) -> Result<f64, String> {
     match v.as_f64() {
         Some(x) if x.is_finite() => Ok(x),
-        _ => Err(format!("field {field} = {}: expected a finite number", show(v))),
+        _ => Err(format!(
+            "field {field} = {}: expected a finite number",
+            show(v)
+        )),
     }
 }
 
 fn numbers(v: &Value, field: &str, len: usize) -> Result<Vec<f64>, String> {
     match v.as_array() {
-        Some(a) if a.len() == len => a.iter().enumerate().map(|(i, x)| number(x, &format!("{field}[{i}]"))).collect(),
-        _ => Err(format!("field {field} = {}: expected an array of {len} numbers", show(v))),
+        Some(a) if a.len() == len => a
+            .iter()
+            .enumerate()
+            .map(|(i, x)| number(x, &format!("{field}[{i}]")))
+            .collect(),
+        _ => Err(format!(
+            "field {field} = {}: expected an array of {len} numbers",
+            show(v)
+        )),
     }
 }
 
 fn parse_line(model: &Model, line: &str, fixed: bool) -> Result<Request, String> {
     let value: Value = serde_json::from_str(line).map_err(|e| format!("not valid JSON: {e}"))?;
     let Value::Object(top) = value else {
-        return Err(format!("value {}: expected a JSON object {{\"q\": [...], \"qd\": [...], ...}}", show(&value)));
+        return Err(format!(
+            "value {}: expected a JSON object {{\"q\": [...], \"qd\": [...], ...}}",
+            show(&value)
+        ));
     };
     for key in top.keys() {
         if !["q", "qd", "base", "params"].contains(&key.as_str()) {
-            return Err(format!("field {key} = {}: unknown field (expected q, qd, base, params)", show(&top[key])));
+            return Err(format!(
+                "field {key} = {}: unknown field (expected q, qd, base, params)",
+                show(&top[key])
+            ));
         }
     }
     let n = model.dof();
     let coords = model.coordinates().join(", ");
-    let get = |k: &str| top.get(k).ok_or_else(|| format!("field {k}: missing (an array of {n} numbers: {coords})"));
+    let get = |k: &str| {
+        top.get(k)
+            .ok_or_else(|| format!("field {k}: missing (an array of {n} numbers: {coords})"))
+    };
     let q = numbers(get("q")?, "q", n)?;
     let qd = numbers(get("qd")?, "qd", n)?;
     let base = match top.get("base") {
@@ -125,19 +159,37 @@ fn parse_line(model: &Model, line: &str, fixed: bool) -> Result<Request, String>
         None => {}
         Some(Value::Object(p)) => {
             if fixed && !p.is_empty() {
-                return Err("field params: --fixed evaluates the model's defaults; leave params out".into());
+                return Err(
+                    "field params: --fixed evaluates the model's defaults; leave params out".into(),
+                );
             }
             for (name, v) in p {
                 let i = model.parameter_index(name).ok_or_else(|| {
-                    format!("field params.{name} = {}: no parameter of that name in model {}", show(v), model.name)
+                    format!(
+                        "field params.{name} = {}: no parameter of that name in model {}",
+                        show(v),
+                        model.name
+                    )
                 })?;
                 parameters[i] = number(v, &format!("params.{name}"))?;
             }
         }
-        Some(other) => return Err(format!("field params = {}: expected an object of name: number", show(other))),
+        Some(other) => {
+            return Err(format!(
+                "field params = {}: expected an object of name: number",
+                show(other)
+            ));
+        }
     }
-    model.mechanism(&parameters).map_err(|e| format!("params: {e}"))?;
-    Ok(Request { q, qd, base, parameters })
+    model
+        .mechanism(&parameters)
+        .map_err(|e| format!("params: {e}"))?;
+    Ok(Request {
+        q,
+        qd,
+        base,
+        parameters,
+    })
 }
 
 fn parse_base(model: &Model, b: &Map<String, Value>) -> Result<BaseMotion, String> {

@@ -13,7 +13,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
-use eomgen_codegen::{emit_module, emit_registry, IrFile};
+use eomgen_codegen::{IrFile, emit_module, emit_registry};
 
 use super::CliError;
 
@@ -93,16 +93,24 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let root = repo_root();
     let all_models = args.models.is_empty();
     let models: Vec<PathBuf> = if all_models {
-        files_with_extension(&root.join("models"), "toml")?.into_values().collect()
+        files_with_extension(&root.join("models"), "toml")?
+            .into_values()
+            .collect()
     } else {
         args.models.clone()
     };
     if models.is_empty() {
-        return Err(CliError::Input(format!("no model files in {}", root.join("models").display())));
+        return Err(CliError::Input(format!(
+            "no model files in {}",
+            root.join("models").display()
+        )));
     }
     for m in &models {
         if !m.is_file() {
-            return Err(CliError::Input(format!("{}: no such model file", m.display())));
+            return Err(CliError::Input(format!(
+                "{}: no such model file",
+                m.display()
+            )));
         }
     }
     let target = args.out.clone().unwrap_or_else(|| root.join("generated"));
@@ -116,7 +124,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         .map_err(|e| io_error("cannot create a staging directory in", &target, e))?;
     let staged = |part: &str| stage.path().join(part);
     for (part, _) in PARTS {
-        fs::create_dir_all(staged(part)).map_err(|e| io_error("cannot create", &staged(part), e))?;
+        fs::create_dir_all(staged(part))
+            .map_err(|e| io_error("cannot create", &staged(part), e))?;
     }
 
     // 1. The deriver: model files -> IR + CasADi C.
@@ -183,7 +192,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         if all_models {
             for (name, path) in files_with_extension(&dir, ext)? {
                 if !fresh.contains_key(&name) {
-                    fs::remove_file(&path).map_err(|e| io_error("cannot remove stale", &path, e))?;
+                    fs::remove_file(&path)
+                        .map_err(|e| io_error("cannot remove stale", &path, e))?;
                     println!("removed {}", path.display());
                 }
             }

@@ -8,14 +8,16 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use eomgen::output::{partial_path, plot_run, write_summary, CsvWriter, ModeBand, Panel, PlotData, Progress, Series};
+use eomgen::output::{
+    CsvWriter, ModeBand, Panel, PlotData, Progress, Series, partial_path, plot_run, write_summary,
+};
 use eomgen_runtime::scenario::Backend;
 use eomgen_runtime::simulation::{RunReport, Simulation};
 use eomgen_runtime::{Dynamics, Scenario};
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 
-use super::backend::{simulation_backend, SimulationBackend};
 use super::CliError;
+use super::backend::{SimulationBackend, simulation_backend};
 
 /// Most rows kept in memory for the plot (the CSV has them all).
 const PLOT_POINTS: u64 = 4000;
@@ -72,20 +74,45 @@ fn outputs(args: &Args) -> Result<Outputs, CliError> {
     let csv = match &args.output {
         Some(p) => p.clone(),
         None => {
-            let stem = args.scenario.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "run".into());
+            let stem = args
+                .scenario
+                .file_stem()
+                .map(|s| s.to_string_lossy().to_string())
+                .unwrap_or_else(|| "run".into());
             let dir = PathBuf::from("out");
             if !dir.is_dir() {
-                std::fs::create_dir_all(&dir).map_err(|e| input(format!("out/: cannot create the default output folder: {e}")))?;
+                std::fs::create_dir_all(&dir).map_err(|e| {
+                    input(format!(
+                        "out/: cannot create the default output folder: {e}"
+                    ))
+                })?;
             }
             dir.join(format!("{stem}.csv"))
         }
     };
-    let summary = args.summary.clone().unwrap_or_else(|| with_extension(&csv, "json"));
-    let plot = if args.no_plot { None } else { Some(args.plot.clone().unwrap_or_else(|| with_extension(&csv, "png"))) };
+    let summary = args
+        .summary
+        .clone()
+        .unwrap_or_else(|| with_extension(&csv, "json"));
+    let plot = if args.no_plot {
+        None
+    } else {
+        Some(
+            args.plot
+                .clone()
+                .unwrap_or_else(|| with_extension(&csv, "png")),
+        )
+    };
     if let Some(p) = &plot {
-        let ext = p.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+        let ext = p
+            .extension()
+            .map(|e| e.to_string_lossy().to_lowercase())
+            .unwrap_or_default();
         if ext != "png" && ext != "svg" {
-            return Err(input(format!("--plot {}: unknown plot format {ext:?}: use .png or .svg", p.display())));
+            return Err(input(format!(
+                "--plot {}: unknown plot format {ext:?}: use .png or .svg",
+                p.display()
+            )));
         }
     }
     let mut named: Vec<(&str, &Path)> = vec![("-o", &csv), ("--summary", &summary)];
@@ -94,17 +121,30 @@ fn outputs(args: &Args) -> Result<Outputs, CliError> {
     }
     for (i, (flag, path)) in named.iter().enumerate() {
         if let Some((other, _)) = named[..i].iter().find(|(_, q)| q == path) {
-            return Err(input(format!("{flag} {}: the same file as {other}", path.display())));
+            return Err(input(format!(
+                "{flag} {}: the same file as {other}",
+                path.display()
+            )));
         }
-        let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let dir = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
         if !dir.is_dir() {
-            return Err(input(format!("{flag} {}: folder {} does not exist", path.display(), dir.display())));
+            return Err(input(format!(
+                "{flag} {}: folder {} does not exist",
+                path.display(),
+                dir.display()
+            )));
         }
         if path.is_dir() {
             return Err(input(format!("{flag} {}: is a folder", path.display())));
         }
         if *path == args.scenario.as_path() {
-            return Err(input(format!("{flag} {}: would overwrite the scenario file", path.display())));
+            return Err(input(format!(
+                "{flag} {}: would overwrite the scenario file",
+                path.display()
+            )));
         }
     }
     Ok(Outputs { csv, plot, summary })
@@ -115,7 +155,9 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let mut scenario = Scenario::from_file(&args.scenario).map_err(|e| input(e.to_string()))?;
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0) {
-            return Err(input(format!("--duration {d}: must be a finite number > 0 (s)")));
+            return Err(input(format!(
+                "--duration {d}: must be a finite number > 0 (s)"
+            )));
         }
         if d > scenario.duration {
             return Err(input(format!(
@@ -124,7 +166,10 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             )));
         }
         if d < scenario.integrator.step {
-            return Err(input(format!("--duration {d}: shorter than one integration step ({} s)", scenario.integrator.step)));
+            return Err(input(format!(
+                "--duration {d}: shorter than one integration step ({} s)",
+                scenario.integrator.step
+            )));
         }
         scenario.duration = d;
     }
@@ -135,9 +180,15 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         Some(BackendChoice::NewtonEuler) => Backend::NewtonEuler,
     };
     let outputs = outputs(&args)?;
-    let SimulationBackend { dynamics, name: backend_name, notice } = simulation_backend(&scenario, requested).map_err(input)?;
-    let mut sim = Simulation::new(&scenario, dynamics).map_err(|e| input(format!("{}: {e}", args.scenario.display())))?;
-    let mut csv = CsvWriter::create(&outputs.csv, sim.columns()).map_err(|e| input(e.to_string()))?;
+    let SimulationBackend {
+        dynamics,
+        name: backend_name,
+        notice,
+    } = simulation_backend(&scenario, requested).map_err(input)?;
+    let mut sim = Simulation::new(&scenario, dynamics)
+        .map_err(|e| input(format!("{}: {e}", args.scenario.display())))?;
+    let mut csv =
+        CsvWriter::create(&outputs.csv, sim.columns()).map_err(|e| input(e.to_string()))?;
 
     // --- start-up messages
     if let Some(n) = notice {
@@ -180,16 +231,35 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 let data = plot_data(&scenario, &sim, &kept);
                 plot_run(plot, &data).map_err(|e| CliError::Failed(e.to_string()))?;
             }
-            let summary = summary(&args, &scenario, &sim, &report, &backend_name, &outputs, None);
-            write_summary(&outputs.summary, &summary).map_err(|e| CliError::Failed(e.to_string()))?;
+            let summary = summary(
+                &args,
+                &scenario,
+                &sim,
+                &report,
+                &backend_name,
+                &outputs,
+                None,
+            );
+            write_summary(&outputs.summary, &summary)
+                .map_err(|e| CliError::Failed(e.to_string()))?;
             print_report(&args, &report, &backend_name, &csv_path, &outputs);
             Ok(ExitCode::SUCCESS)
         }
         Err(failure) => {
             let reason = failure.to_string();
-            let partial = csv.finish_partial(&reason).map_err(|e| CliError::Failed(format!("{reason}; and the partial file failed: {e}")))?;
+            let partial = csv.finish_partial(&reason).map_err(|e| {
+                CliError::Failed(format!("{reason}; and the partial file failed: {e}"))
+            })?;
             let summary_path = partial_path(&outputs.summary);
-            let summary = summary(&args, &scenario, &sim, &failure.report, &backend_name, &outputs, Some(&failure));
+            let summary = summary(
+                &args,
+                &scenario,
+                &sim,
+                &failure.report,
+                &backend_name,
+                &outputs,
+                Some(&failure),
+            );
             let _ = write_summary(&summary_path, &summary);
             Err(CliError::Failed(format!(
                 "{}: {reason}\nthe {} rows computed so far are in {} (summary {})",
@@ -219,9 +289,19 @@ fn print_report(args: &Args, r: &RunReport, backend: &str, csv: &Path, outputs: 
         r.stats.located_switches
     );
     for a in &r.tracking {
-        println!("  tracking {}: rms {:.4e} rad ({:.4} deg), max {:.4e} rad at t = {} s", a.name, a.rms, a.rms.to_degrees(), a.max_abs, a.time_of_max);
+        println!(
+            "  tracking {}: rms {:.4e} rad ({:.4} deg), max {:.4e} rad at t = {} s",
+            a.name,
+            a.rms,
+            a.rms.to_degrees(),
+            a.max_abs,
+            a.time_of_max
+        );
     }
-    let mut written = vec![csv.display().to_string(), outputs.summary.display().to_string()];
+    let mut written = vec![
+        csv.display().to_string(),
+        outputs.summary.display().to_string(),
+    ];
     if let Some(p) = &outputs.plot {
         written.push(p.display().to_string());
     }
@@ -237,7 +317,11 @@ fn summary<D: Dynamics>(
     outputs: &Outputs,
     failure: Option<&eomgen_runtime::simulation::RunFailure>,
 ) -> Value {
-    let final_state: serde_json::Map<String, Value> = r.final_state.iter().map(|(n, v)| (n.clone(), json!(v))).collect();
+    let final_state: serde_json::Map<String, Value> = r
+        .final_state
+        .iter()
+        .map(|(n, v)| (n.clone(), json!(v)))
+        .collect();
     let tracking: Vec<Value> = r
         .tracking
         .iter()
@@ -306,53 +390,130 @@ fn plot_data<D: Dynamics>(scenario: &Scenario, sim: &Simulation<D>, kept: &[f64]
     let width = columns.len();
     let rows = kept.len() / width;
     let col = |name: &str| columns.iter().position(|c| c == name);
-    let values = |j: usize, scale: f64| -> Vec<f64> { (0..rows).map(|r| kept[r * width + j] * scale).collect() };
-    let series = |name: &str, scale: f64, label: &str| col(name).map(|j| Series { name: label.to_string(), values: values(j, scale) });
+    let values = |j: usize, scale: f64| -> Vec<f64> {
+        (0..rows).map(|r| kept[r * width + j] * scale).collect()
+    };
+    let series = |name: &str, scale: f64, label: &str| {
+        col(name).map(|j| Series {
+            name: label.to_string(),
+            values: values(j, scale),
+        })
+    };
     let deg = 180.0 / std::f64::consts::PI;
     let system = sim.system();
     let drivetrain = system.drivetrain();
     let coordinates = system.coordinates();
     // rotor angles are N times their loads: show the coordinates that are not a gear's rotor,
     // the controlled ones first so that each reference (dashed) takes its angle's colour
-    let references: Vec<&str> = columns.iter().filter_map(|c| c.strip_prefix("ref_")).collect();
-    let mut shown: Vec<&str> = references.iter().copied().filter(|r| coordinates.iter().any(|c| c == r)).collect();
+    let references: Vec<&str> = columns
+        .iter()
+        .filter_map(|c| c.strip_prefix("ref_"))
+        .collect();
+    let mut shown: Vec<&str> = references
+        .iter()
+        .copied()
+        .filter(|r| coordinates.iter().any(|c| c == r))
+        .collect();
     for (j, c) in coordinates.iter().enumerate() {
         if !drivetrain.gears.iter().any(|g| g.rotor == j) && !shown.contains(&c.as_str()) {
             shown.push(c);
         }
     }
     let mut panels = Vec::new();
-    let lines = |suffix: &str, scale: f64| -> Vec<Series> { shown.iter().filter_map(|c| series(&format!("{c}{suffix}"), scale, &format!("{c}{suffix}"))).collect() };
+    let lines = |suffix: &str, scale: f64| -> Vec<Series> {
+        shown
+            .iter()
+            .filter_map(|c| series(&format!("{c}{suffix}"), scale, &format!("{c}{suffix}")))
+            .collect()
+    };
     panels.push(Panel {
-        title: if references.is_empty() { "Angles".into() } else { "Angles (dashed: references)".into() },
+        title: if references.is_empty() {
+            "Angles".into()
+        } else {
+            "Angles (dashed: references)".into()
+        },
         y_label: "angle (deg)".into(),
         lines: lines("", deg),
-        dashed: references.iter().filter_map(|r| series(&format!("ref_{r}"), deg, &format!("ref {r}"))).collect(),
+        dashed: references
+            .iter()
+            .filter_map(|r| series(&format!("ref_{r}"), deg, &format!("ref {r}")))
+            .collect(),
     });
     if !references.is_empty() {
         let errors: Vec<Series> = references
             .iter()
             .filter_map(|r| {
                 let (jr, jq) = (col(&format!("ref_{r}"))?, col(r)?);
-                Some(Series { name: format!("{r} error"), values: (0..rows).map(|k| (kept[k * width + jr] - kept[k * width + jq]) * deg).collect() })
+                Some(Series {
+                    name: format!("{r} error"),
+                    values: (0..rows)
+                        .map(|k| (kept[k * width + jr] - kept[k * width + jq]) * deg)
+                        .collect(),
+                })
             })
             .collect();
-        panels.push(Panel { title: "Tracking error r - q".into(), y_label: "error (deg)".into(), lines: errors, dashed: vec![] });
+        panels.push(Panel {
+            title: "Tracking error r - q".into(),
+            y_label: "error (deg)".into(),
+            lines: errors,
+            dashed: vec![],
+        });
     }
-    panels.push(Panel { title: "Rates".into(), y_label: "rate (deg/s)".into(), lines: lines("_dot", deg), dashed: vec![] });
-    let per_motor = |prefix: &str| -> Vec<Series> { drivetrain.motors.iter().filter_map(|m| series(&format!("{prefix}_{}", m.name), 1.0, &format!("{prefix}_{}", m.name))).collect() };
+    panels.push(Panel {
+        title: "Rates".into(),
+        y_label: "rate (deg/s)".into(),
+        lines: lines("_dot", deg),
+        dashed: vec![],
+    });
+    let per_motor = |prefix: &str| -> Vec<Series> {
+        drivetrain
+            .motors
+            .iter()
+            .filter_map(|m| {
+                series(
+                    &format!("{prefix}_{}", m.name),
+                    1.0,
+                    &format!("{prefix}_{}", m.name),
+                )
+            })
+            .collect()
+    };
     if !drivetrain.motors.is_empty() {
-        panels.push(Panel { title: "Motor currents".into(), y_label: "current (A)".into(), lines: per_motor("i"), dashed: vec![] });
-        panels.push(Panel { title: "Applied motor voltages".into(), y_label: "voltage (V)".into(), lines: per_motor("u"), dashed: vec![] });
+        panels.push(Panel {
+            title: "Motor currents".into(),
+            y_label: "current (A)".into(),
+            lines: per_motor("i"),
+            dashed: vec![],
+        });
+        panels.push(Panel {
+            title: "Applied motor voltages".into(),
+            y_label: "voltage (V)".into(),
+            lines: per_motor("u"),
+            dashed: vec![],
+        });
     }
     if !drivetrain.gears.is_empty() {
-        let lines = drivetrain.gears.iter().filter_map(|g| series(&format!("T_E_{}", g.name), 1.0, &format!("T_E_{}", g.name))).collect();
-        panels.push(Panel { title: "Gear shaft torques".into(), y_label: "torque (N m)".into(), lines, dashed: vec![] });
+        let lines = drivetrain
+            .gears
+            .iter()
+            .filter_map(|g| series(&format!("T_E_{}", g.name), 1.0, &format!("T_E_{}", g.name)))
+            .collect();
+        panels.push(Panel {
+            title: "Gear shaft torques".into(),
+            y_label: "torque (N m)".into(),
+            lines,
+            dashed: vec![],
+        });
     }
     let dry: Vec<&String> = columns.iter().filter(|c| c.starts_with("T_as_")).collect();
     if !dry.is_empty() {
         let lines = dry.iter().filter_map(|c| series(c, 1.0, c)).collect();
-        panels.push(Panel { title: "Dry friction torques".into(), y_label: "torque (N m)".into(), lines, dashed: vec![] });
+        panels.push(Panel {
+            title: "Dry friction torques".into(),
+            y_label: "torque (N m)".into(),
+            lines,
+            dashed: vec![],
+        });
     }
     let mut modes = Vec::new();
     for (j, c) in columns.iter().enumerate() {
@@ -369,9 +530,25 @@ fn plot_data<D: Dynamics>(scenario: &Scenario, sim: &Simulation<D>, kept: &[f64]
         } else {
             continue;
         };
-        modes.push(ModeBand { name: label, active: (0..rows).map(|r| kept[r * width + j] != 0.0).collect() });
+        modes.push(ModeBand {
+            name: label,
+            active: (0..rows).map(|r| kept[r * width + j] != 0.0).collect(),
+        });
     }
-    let name = scenario.source.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-    let title = if scenario.description.is_empty() { name } else { format!("{name}: {}", scenario.description) };
-    PlotData { title, time: values(0, 1.0), panels, modes }
+    let name = scenario
+        .source
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let title = if scenario.description.is_empty() {
+        name
+    } else {
+        format!("{name}: {}", scenario.description)
+    };
+    PlotData {
+        title,
+        time: values(0, 1.0),
+        panels,
+        modes,
+    }
 }

@@ -19,13 +19,24 @@ impl AtomicFile {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),
         };
-        let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default();
         let tmp = tempfile::Builder::new()
             .prefix(&format!(".{name}."))
             .suffix(".tmp")
             .tempfile_in(&dir)
-            .map_err(|e| OutputError::new(path, format!("cannot create a temporary file in {}: {e}", dir.display())))?;
-        Ok(AtomicFile { path: path.to_path_buf(), writer: BufWriter::with_capacity(1 << 16, tmp) })
+            .map_err(|e| {
+                OutputError::new(
+                    path,
+                    format!("cannot create a temporary file in {}: {e}", dir.display()),
+                )
+            })?;
+        Ok(AtomicFile {
+            path: path.to_path_buf(),
+            writer: BufWriter::with_capacity(1 << 16, tmp),
+        })
     }
 
     /// The final path.
@@ -35,9 +46,15 @@ impl AtomicFile {
 
     /// Flushes and renames the file to `target` (normally [`AtomicFile::path`]).
     pub fn commit_as(self, target: &Path) -> Result<(), OutputError> {
-        let tmp = self.writer.into_inner().map_err(|e| OutputError::new(target, e.error()))?;
-        tmp.as_file().sync_all().map_err(|e| OutputError::new(target, e))?;
-        tmp.persist(target).map_err(|e| OutputError::new(target, e.error))?;
+        let tmp = self
+            .writer
+            .into_inner()
+            .map_err(|e| OutputError::new(target, e.error()))?;
+        tmp.as_file()
+            .sync_all()
+            .map_err(|e| OutputError::new(target, e))?;
+        tmp.persist(target)
+            .map_err(|e| OutputError::new(target, e.error))?;
         Ok(())
     }
 

@@ -66,7 +66,12 @@ impl CsvWriter {
         let mut file = AtomicFile::create(path)?;
         let header = columns.join(",");
         writeln!(file, "{header}").map_err(|e| OutputError::new(path, e))?;
-        Ok(CsvWriter { file, columns: columns.len(), line: String::with_capacity(32 * columns.len()), rows: 0 })
+        Ok(CsvWriter {
+            file,
+            columns: columns.len(),
+            line: String::with_capacity(32 * columns.len()),
+            rows: 0,
+        })
     }
 
     /// Writes one row (one value per column). Does not allocate after the first rows.
@@ -81,7 +86,9 @@ impl CsvWriter {
         }
         self.line.push('\n');
         self.rows += 1;
-        self.file.write_all(self.line.as_bytes()).map_err(|e| OutputError::new(self.file.path(), e))
+        self.file
+            .write_all(self.line.as_bytes())
+            .map_err(|e| OutputError::new(self.file.path(), e))
     }
 
     /// Rows written so far.
@@ -109,7 +116,10 @@ impl CsvWriter {
 
 /// `dir/run.csv` → `dir/run.partial.csv`.
 pub fn partial_path(path: &Path) -> PathBuf {
-    let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
     let name = match path.extension() {
         Some(ext) => format!("{stem}.partial.{}", ext.to_string_lossy()),
         None => format!("{stem}.partial"),
@@ -123,7 +133,19 @@ mod tests {
 
     #[test]
     fn numbers_round_trip_and_are_deterministic() {
-        for x in [0.0, 1.0, -2.5, 1e-4, 9.99e-5, 123456.789, 1e15, -3.0e-300, 0.1 + 0.2, f64::MAX, f64::MIN_POSITIVE] {
+        for x in [
+            0.0,
+            1.0,
+            -2.5,
+            1e-4,
+            9.99e-5,
+            123456.789,
+            1e15,
+            -3.0e-300,
+            0.1 + 0.2,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+        ] {
             let mut s = String::new();
             format_number(&mut s, x);
             assert_eq!(s.parse::<f64>().unwrap(), x, "{s}");
@@ -159,8 +181,26 @@ mod tests {
             state ^= state << 17;
             state
         };
-        let mut values = vec![1e-4, 1e15, 999999999999999.9, 9.999999999999999e-5, 1e-5, 1e16, 123.0, -0.0, 5e-324, 1e21, -1.5e15, 2.5e-5];
-        values.extend([1e-4_f64, 1e15, 1e-5, 1e16].iter().flat_map(|&v| [f64::from_bits(v.to_bits() - 1), f64::from_bits(v.to_bits() + 1)]));
+        let mut values = vec![
+            1e-4,
+            1e15,
+            999999999999999.9,
+            9.999999999999999e-5,
+            1e-5,
+            1e16,
+            123.0,
+            -0.0,
+            5e-324,
+            1e21,
+            -1.5e15,
+            2.5e-5,
+        ];
+        values.extend([1e-4_f64, 1e15, 1e-5, 1e16].iter().flat_map(|&v| {
+            [
+                f64::from_bits(v.to_bits() - 1),
+                f64::from_bits(v.to_bits() + 1),
+            ]
+        }));
         for _ in 0..200_000 {
             let bits = next();
             values.push(f64::from_bits(bits));
@@ -177,9 +217,16 @@ mod tests {
             let reference = std_format(x);
             if s != reference {
                 // only an exact tie: same length, both round-trip, ours ends in the even digit
-                let last = s.as_bytes()[s.len() - s.trim_start_matches(|c: char| c != 'e').len() - 1];
-                let ok = s.len() == reference.len() && s.parse::<f64>() == Ok(x) && reference.parse::<f64>() == Ok(x);
-                assert!(ok && last % 2 == 0, "bits {:#x}: {s} vs {reference}", x.to_bits());
+                let last =
+                    s.as_bytes()[s.len() - s.trim_start_matches(|c: char| c != 'e').len() - 1];
+                let ok = s.len() == reference.len()
+                    && s.parse::<f64>() == Ok(x)
+                    && reference.parse::<f64>() == Ok(x);
+                assert!(
+                    ok && last % 2 == 0,
+                    "bits {:#x}: {s} vs {reference}",
+                    x.to_bits()
+                );
                 ties += 1;
             }
         }
@@ -195,24 +242,40 @@ mod tests {
         w.write_row(&[1e-3, -1e-9]).unwrap();
         assert!(!path.exists(), "not visible before finish");
         w.finish().unwrap();
-        assert_eq!(std::fs::read_to_string(&path).unwrap(), "t,alpha\n0,0.25\n0.001,-1e-9\n");
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            "t,alpha\n0,0.25\n0.001,-1e-9\n"
+        );
         // same bytes again
         let mut w = CsvWriter::create(&path, &["t".into(), "alpha".into()]).unwrap();
         w.write_row(&[0.0, 0.25]).unwrap();
         w.write_row(&[1e-3, -1e-9]).unwrap();
         w.finish().unwrap();
-        assert_eq!(std::fs::read_to_string(&path).unwrap(), "t,alpha\n0,0.25\n0.001,-1e-9\n");
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            "t,alpha\n0,0.25\n0.001,-1e-9\n"
+        );
         // partial
         let mut w = CsvWriter::create(&path, &["t".into()]).unwrap();
         w.write_row(&[0.5]).unwrap();
         let p = w.finish_partial("non-finite state at t = 0.5").unwrap();
         assert_eq!(p, dir.path().join("run.partial.csv"));
-        assert_eq!(std::fs::read_to_string(&p).unwrap(), "t\n0.5\n# PARTIAL RUN: non-finite state at t = 0.5\n");
-        assert_eq!(std::fs::read_to_string(&path).unwrap(), "t,alpha\n0,0.25\n0.001,-1e-9\n", "the complete file is untouched");
+        assert_eq!(
+            std::fs::read_to_string(&p).unwrap(),
+            "t\n0.5\n# PARTIAL RUN: non-finite state at t = 0.5\n"
+        );
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            "t,alpha\n0,0.25\n0.001,-1e-9\n",
+            "the complete file is untouched"
+        );
         // a dropped writer leaves nothing behind
         let other = dir.path().join("dropped.csv");
         drop(CsvWriter::create(&other, &["t".into()]).unwrap());
-        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names.len(), 2, "{names:?}");
     }
 }

@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use super::{plot_run, plot_xy, OutputError, Panel, PlotData, Series, XyPanel, XySeries};
+use super::{OutputError, Panel, PlotData, Series, XyPanel, XySeries, plot_run, plot_xy};
 
 /// A recorded run: samples of `q`, `q̇` and the end-frame positions.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -47,7 +47,9 @@ impl ManipulatorRecord {
     /// coordinates x and z (m). Written to `path` (.png or .svg).
     pub fn plot_response(&self, path: &Path) -> Result<(), OutputError> {
         let deg = 180.0 / std::f64::consts::PI;
-        let active: Vec<usize> = (0..self.coordinates.len()).filter(|&k| self.coordinates[k].starts_with('a')).collect();
+        let active: Vec<usize> = (0..self.coordinates.len())
+            .filter(|&k| self.coordinates[k].starts_with('a'))
+            .collect();
         let series = |k: usize, of: &[Vec<f64>], scale: f64, suffix: &str| Series {
             name: format!("{}{suffix}", self.coordinates[k]),
             values: self.column(k, of, scale),
@@ -56,13 +58,19 @@ impl ManipulatorRecord {
             Panel {
                 title: "Active joint angles (Fig. 6a)".into(),
                 y_label: "angle (deg)".into(),
-                lines: active.iter().map(|&k| series(k, &self.q, deg, "")).collect(),
+                lines: active
+                    .iter()
+                    .map(|&k| series(k, &self.q, deg, ""))
+                    .collect(),
                 dashed: vec![],
             },
             Panel {
                 title: "Active joint rates (Fig. 6a)".into(),
                 y_label: "rate (deg/s)".into(),
-                lines: active.iter().map(|&k| series(k, &self.qd, deg, "_dot")).collect(),
+                lines: active
+                    .iter()
+                    .map(|&k| series(k, &self.qd, deg, "_dot"))
+                    .collect(),
                 dashed: vec![],
             },
         ];
@@ -79,7 +87,9 @@ impl ManipulatorRecord {
             }
             if !in_plane.is_empty() {
                 panels.push(Panel {
-                    title: format!("Passive joint angles of member {number}, in-plane bending (Fig. 6b)"),
+                    title: format!(
+                        "Passive joint angles of member {number}, in-plane bending (Fig. 6b)"
+                    ),
                     y_label: "angle (mrad)".into(),
                     lines: in_plane,
                     dashed: vec![],
@@ -97,20 +107,46 @@ impl ManipulatorRecord {
         let mut coordinates = Vec::new();
         for (m, member) in self.members.iter().enumerate() {
             for (axis, label) in [(0, "x"), (2, "z")] {
-                coordinates.push(Series { name: format!("{label}_end_{member}"), values: self.ends.iter().map(|e| e[m][axis]).collect() });
+                coordinates.push(Series {
+                    name: format!("{label}_end_{member}"),
+                    values: self.ends.iter().map(|e| e[m][axis]).collect(),
+                });
             }
         }
-        panels.push(Panel { title: "End frames, Cartesian coordinates (Fig. 6c)".into(), y_label: "position (m)".into(), lines: coordinates, dashed: vec![] });
-        let data = PlotData { title: format!("{}: response", self.name), time: self.time.clone(), panels, modes: vec![] };
+        panels.push(Panel {
+            title: "End frames, Cartesian coordinates (Fig. 6c)".into(),
+            y_label: "position (m)".into(),
+            lines: coordinates,
+            dashed: vec![],
+        });
+        let data = PlotData {
+            title: format!("{}: response", self.name),
+            time: self.time.clone(),
+            panels,
+            modes: vec![],
+        };
         plot_run(path, &data)
     }
 
     /// Fig. 6c as a path: each member's end frame in the x–z plane (equal scales), and the
     /// out-of-plane coordinate y over x (only if it moves by more than 1 µm).
     pub fn plot_end_paths(&self, path: &Path) -> Result<(), OutputError> {
-        let path_of = |m: usize, a: usize, b: usize| self.ends.iter().map(|e| (e[m][a], e[m][b])).collect::<Vec<_>>();
+        let path_of = |m: usize, a: usize, b: usize| {
+            self.ends
+                .iter()
+                .map(|e| (e[m][a], e[m][b]))
+                .collect::<Vec<_>>()
+        };
         let series = |a: usize, b: usize| {
-            self.members.iter().enumerate().map(|(m, name)| XySeries { name: format!("end of {name}"), points: path_of(m, a, b), markers: false }).collect()
+            self.members
+                .iter()
+                .enumerate()
+                .map(|(m, name)| XySeries {
+                    name: format!("end of {name}"),
+                    points: path_of(m, a, b),
+                    markers: false,
+                })
+                .collect()
         };
         let mut panels = vec![XyPanel {
             title: "End frames in the plane of the swing".into(),
@@ -133,6 +169,10 @@ impl ManipulatorRecord {
                 series: series(0, 1),
             });
         }
-        plot_xy(path, &format!("{}: end-frame paths (Fig. 6c)", self.name), &panels)
+        plot_xy(
+            path,
+            &format!("{}: end-frame paths (Fig. 6c)", self.name),
+            &panels,
+        )
     }
 }

@@ -5,19 +5,19 @@
 
 mod atomic;
 mod csv;
+mod manipulator_figures;
 mod plot;
 mod progress;
 mod summary;
 mod xy_plot;
-mod manipulator_figures;
 
 pub use atomic::AtomicFile;
-pub use csv::{format_number, partial_path, CsvWriter};
-pub use plot::{plot_run, ModeBand, Panel, PlotData, Series};
+pub use csv::{CsvWriter, format_number, partial_path};
+pub use manipulator_figures::ManipulatorRecord;
+pub use plot::{ModeBand, Panel, PlotData, Series, plot_run};
 pub use progress::Progress;
 pub use summary::write_summary;
-pub use xy_plot::{plot_xy, XyPanel, XySeries};
-pub use manipulator_figures::ManipulatorRecord;
+pub use xy_plot::{XyPanel, XySeries, plot_xy};
 
 /// A failed output: names the file and the cause.
 #[derive(Debug, thiserror::Error)]
@@ -29,6 +29,9 @@ pub struct OutputError {
 
 impl OutputError {
     pub(crate) fn new(path: &std::path::Path, reason: impl std::fmt::Display) -> OutputError {
-        OutputError { file: path.display().to_string(), reason: reason.to_string() }
+        OutputError {
+            file: path.display().to_string(),
+            reason: reason.to_string(),
+        }
     }
 }

@@ -71,17 +71,36 @@ pub fn plot_run(path: &Path, data: &PlotData) -> Result<(), OutputError> {
     for p in &data.panels {
         for s in p.lines.iter().chain(&p.dashed) {
             if s.values.len() != n {
-                return Err(OutputError::new(path, format!("series {} has {} values for {n} times", s.name, s.values.len())));
+                return Err(OutputError::new(
+                    path,
+                    format!(
+                        "series {} has {} values for {n} times",
+                        s.name,
+                        s.values.len()
+                    ),
+                ));
             }
         }
     }
     if data.modes.iter().any(|m| m.active.len() != n) {
-        return Err(OutputError::new(path, "a mode band has not one value per time"));
+        return Err(OutputError::new(
+            path,
+            "a mode band has not one value per time",
+        ));
     }
-    let height = 40 + 260 * data.panels.len() as u32 + if data.modes.is_empty() { 0 } else { 40 + 28 * data.modes.len() as u32 };
+    let height = 40
+        + 260 * data.panels.len() as u32
+        + if data.modes.is_empty() {
+            0
+        } else {
+            40 + 28 * data.modes.len() as u32
+        };
     let size = (1100, height.max(300));
     register_font();
-    let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
     match ext.as_str() {
         "svg" => {
             let mut text = String::new();
@@ -91,12 +110,16 @@ pub fn plot_run(path: &Path, data: &PlotData) -> Result<(), OutputError> {
                 root.present().map_err(|e| OutputError::new(path, e))?;
             }
             let mut f = AtomicFile::create(path)?;
-            std::io::Write::write_all(&mut f, text.as_bytes()).map_err(|e| OutputError::new(path, e))?;
+            std::io::Write::write_all(&mut f, text.as_bytes())
+                .map_err(|e| OutputError::new(path, e))?;
             f.commit()
         }
         "png" => {
             // drawn into a temporary file of the target folder, then renamed
-            let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+            let dir = path
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
             let tmp = tempfile::Builder::new()
                 .prefix(".plot.")
                 .suffix(".png")
@@ -107,10 +130,14 @@ pub fn plot_run(path: &Path, data: &PlotData) -> Result<(), OutputError> {
                 draw(&root, data).map_err(|e| OutputError::new(path, e))?;
                 root.present().map_err(|e| OutputError::new(path, e))?;
             }
-            tmp.persist(path).map_err(|e| OutputError::new(path, e.error))?;
+            tmp.persist(path)
+                .map_err(|e| OutputError::new(path, e.error))?;
             Ok(())
         }
-        other => Err(OutputError::new(path, format!("unknown plot format {other:?}: use .svg or .png"))),
+        other => Err(OutputError::new(
+            path,
+            format!("unknown plot format {other:?}: use .svg or .png"),
+        )),
     }
 }
 
@@ -123,7 +150,11 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() {
         return (-1.0, 1.0);
     }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 * lo.abs().max(1e-9) };
+    let pad = if hi > lo {
+        0.05 * (hi - lo)
+    } else {
+        0.5 * lo.abs().max(1e-9)
+    };
     (lo - pad, hi + pad)
 }
 
@@ -140,11 +171,21 @@ where
         (Some(&a), _) => (a, a + 1.0),
         _ => (0.0, 1.0),
     };
-    let band_height = if data.modes.is_empty() { 0 } else { 40 + 28 * data.modes.len() as u32 };
+    let band_height = if data.modes.is_empty() {
+        0
+    } else {
+        40 + 28 * data.modes.len() as u32
+    };
     let (panels_area, band_area) = root.split_vertically(root.dim_in_pixel().1 - band_height);
     let areas = panels_area.split_evenly((data.panels.len().max(1), 1));
     for (panel, area) in data.panels.iter().zip(&areas) {
-        let (lo, hi) = range(panel.lines.iter().chain(&panel.dashed).flat_map(|s| s.values.iter().copied()));
+        let (lo, hi) = range(
+            panel
+                .lines
+                .iter()
+                .chain(&panel.dashed)
+                .flat_map(|s| s.values.iter().copied()),
+        );
         let mut chart = ChartBuilder::on(area)
             .caption(&panel.title, ("sans-serif", 16))
             .margin(8)
@@ -162,17 +203,32 @@ where
         for (k, s) in panel.lines.iter().enumerate() {
             let c = COLOURS[k % COLOURS.len()];
             chart
-                .draw_series(LineSeries::new(data.time.iter().copied().zip(s.values.iter().copied()), c.stroke_width(2)))?
+                .draw_series(LineSeries::new(
+                    data.time.iter().copied().zip(s.values.iter().copied()),
+                    c.stroke_width(2),
+                ))?
                 .label(s.name.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
         }
         for (k, s) in panel.dashed.iter().enumerate() {
             let c = COLOURS[k % COLOURS.len()];
-            let pts: Vec<(f64, f64)> = data.time.iter().copied().zip(s.values.iter().copied()).collect();
+            let pts: Vec<(f64, f64)> = data
+                .time
+                .iter()
+                .copied()
+                .zip(s.values.iter().copied())
+                .collect();
             chart
                 .draw_series(DashedLineSeries::new(pts, 6, 4, c.stroke_width(1)))?
                 .label(s.name.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 6, y), (x + 10, y), (x + 16, y)], c.stroke_width(1)));
+                .legend(move |(x, y)| {
+                    PathElement::new(
+                        vec![(x, y), (x + 6, y), (x + 10, y), (x + 16, y)],
+                        c.stroke_width(1),
+                    )
+                });
         }
         if !panel.lines.is_empty() || !panel.dashed.is_empty() {
             chart
@@ -210,13 +266,20 @@ where
                     (true, None) => start = Some(i),
                     (false, Some(s)) => {
                         let end = data.time[i.min(data.time.len() - 1)];
-                        chart.draw_series(std::iter::once(Rectangle::new([(data.time[s], y0 + 0.15), (end, y0 + 0.85)], c.mix(0.45).filled())))?;
+                        chart.draw_series(std::iter::once(Rectangle::new(
+                            [(data.time[s], y0 + 0.15), (end, y0 + 0.85)],
+                            c.mix(0.45).filled(),
+                        )))?;
                         start = None;
                     }
                     _ => {}
                 }
             }
-            chart.draw_series(std::iter::once(Text::new(band.name.clone(), (t0, y0 + 0.5), ("sans-serif", 13).into_font().color(&BLACK))))?;
+            chart.draw_series(std::iter::once(Text::new(
+                band.name.clone(),
+                (t0, y0 + 0.5),
+                ("sans-serif", 13).into_font().color(&BLACK),
+            )))?;
         }
     }
     Ok(())
@@ -229,30 +292,77 @@ mod tests {
     /// Synthetic run: a step response with its reference, rates, currents, voltages, two modes.
     pub(crate) fn synthetic() -> PlotData {
         let time: Vec<f64> = (0..=500).map(|k| k as f64 * 0.004).collect();
-        let resp = |t: f64, a: f64| if t < 0.1 { 0.0 } else { a * (1.0 - (-(t - 0.1) / 0.08).exp() * (12.0 * (t - 0.1)).cos()) };
-        let series = |name: &str, f: &dyn Fn(f64) -> f64| Series { name: name.into(), values: time.iter().map(|&t| f(t)).collect() };
+        let resp = |t: f64, a: f64| {
+            if t < 0.1 {
+                0.0
+            } else {
+                a * (1.0 - (-(t - 0.1) / 0.08).exp() * (12.0 * (t - 0.1)).cos())
+            }
+        };
+        let series = |name: &str, f: &dyn Fn(f64) -> f64| Series {
+            name: name.into(),
+            values: time.iter().map(|&t| f(t)).collect(),
+        };
         PlotData {
             title: "gimbal_step: synthetic data".into(),
             panels: vec![
                 Panel {
                     title: "Load angles".into(),
                     y_label: "angle (deg)".into(),
-                    lines: vec![series("alpha", &|t| resp(t, 10.0)), series("beta", &|t| resp(t, -5.0))],
-                    dashed: vec![series("ref alpha", &|t| if t < 0.1 { 0.0 } else { 10.0 }), series("ref beta", &|t| if t < 0.1 { 0.0 } else { -5.0 })],
+                    lines: vec![
+                        series("alpha", &|t| resp(t, 10.0)),
+                        series("beta", &|t| resp(t, -5.0)),
+                    ],
+                    dashed: vec![
+                        series("ref alpha", &|t| if t < 0.1 { 0.0 } else { 10.0 }),
+                        series("ref beta", &|t| if t < 0.1 { 0.0 } else { -5.0 }),
+                    ],
                 },
                 Panel {
                     title: "Rates".into(),
                     y_label: "rate (deg/s)".into(),
-                    lines: vec![series("alpha_dot", &|t| (resp(t + 1e-4, 10.0) - resp(t, 10.0)) / 1e-4)],
+                    lines: vec![series("alpha_dot", &|t| {
+                        (resp(t + 1e-4, 10.0) - resp(t, 10.0)) / 1e-4
+                    })],
                     dashed: vec![],
                 },
-                Panel { title: "Motor currents".into(), y_label: "current (A)".into(), lines: vec![series("i_R1", &|t| (2.5 * (-(t - 0.1).abs() / 0.05).exp()).min(2.0))], dashed: vec![] },
-                Panel { title: "Motor voltages".into(), y_label: "voltage (V)".into(), lines: vec![series("u_R1", &|t| if (0.1..0.2).contains(&t) { 24.0 } else { 3.0 * (-t).exp() })], dashed: vec![] },
+                Panel {
+                    title: "Motor currents".into(),
+                    y_label: "current (A)".into(),
+                    lines: vec![series("i_R1", &|t| {
+                        (2.5 * (-(t - 0.1).abs() / 0.05).exp()).min(2.0)
+                    })],
+                    dashed: vec![],
+                },
+                Panel {
+                    title: "Motor voltages".into(),
+                    y_label: "voltage (V)".into(),
+                    lines: vec![series("u_R1", &|t| {
+                        if (0.1..0.2).contains(&t) {
+                            24.0
+                        } else {
+                            3.0 * (-t).exp()
+                        }
+                    })],
+                    dashed: vec![],
+                },
             ],
             modes: vec![
-                ModeBand { name: "alpha_m stuck".into(), active: time.iter().map(|&t| t < 0.1 || t > 1.4).collect() },
-                ModeBand { name: "R1 current limited".into(), active: time.iter().map(|&t| (0.1..0.16).contains(&t)).collect() },
-                ModeBand { name: "gear1 contact".into(), active: time.iter().map(|&t| t > 0.12 && ((t * 7.0) as i64) % 2 == 0).collect() },
+                ModeBand {
+                    name: "alpha_m stuck".into(),
+                    active: time.iter().map(|&t| t < 0.1 || t > 1.4).collect(),
+                },
+                ModeBand {
+                    name: "R1 current limited".into(),
+                    active: time.iter().map(|&t| (0.1..0.16).contains(&t)).collect(),
+                },
+                ModeBand {
+                    name: "gear1 contact".into(),
+                    active: time
+                        .iter()
+                        .map(|&t| t > 0.12 && ((t * 7.0) as i64) % 2 == 0)
+                        .collect(),
+                },
             ],
             time,
         }
@@ -267,15 +377,27 @@ mod tests {
         let svg = dir.join("synthetic.svg");
         plot_run(&svg, &data).unwrap();
         let text = std::fs::read_to_string(&svg).unwrap();
-        assert!(text.starts_with("<svg") && text.contains("angle (deg)") && text.contains("R1 current limited"));
+        assert!(
+            text.starts_with("<svg")
+                && text.contains("angle (deg)")
+                && text.contains("R1 current limited")
+        );
         let png = dir.join("synthetic.png");
         plot_run(&png, &data).unwrap();
         let bytes = std::fs::read(&png).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
-        let bad = Series { name: "short".into(), values: vec![0.0] };
+        let bad = Series {
+            name: "short".into(),
+            values: vec![0.0],
+        };
         let mut broken = data.clone();
         broken.panels[0].lines.push(bad);
-        assert!(plot_run(&dir.join("x.svg"), &broken).unwrap_err().to_string().contains("series short has 1 values"));
+        assert!(
+            plot_run(&dir.join("x.svg"), &broken)
+                .unwrap_err()
+                .to_string()
+                .contains("series short has 1 values")
+        );
         assert!(plot_run(&dir.join("x.pdf"), &data).is_err());
     }
 }

@@ -22,10 +22,18 @@ impl Progress {
     /// A bar for a run of `duration` simulated seconds.
     pub fn new(duration: f64) -> Progress {
         let bar = ProgressBar::with_draw_target(Some(TICKS), ProgressDrawTarget::hidden());
-        if let Ok(style) = ProgressStyle::with_template("{spinner} [{bar:40}] {percent:>3}% t = {msg} s  eta {eta}") {
+        if let Ok(style) = ProgressStyle::with_template(
+            "{spinner} [{bar:40}] {percent:>3}% t = {msg} s  eta {eta}",
+        ) {
             bar.set_style(style.progress_chars("=> "));
         }
-        Progress { bar, started: Instant::now(), shown: false, enabled: std::io::stderr().is_terminal(), duration }
+        Progress {
+            bar,
+            started: Instant::now(),
+            shown: false,
+            enabled: std::io::stderr().is_terminal(),
+            duration,
+        }
     }
 
     /// Reports simulated time `t`. Cheap; call it as often as convenient (e.g. every period).

@@ -5,11 +5,11 @@
 
 use std::path::Path;
 
-use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 
-use super::plot::{register_font, COLOURS};
+use super::plot::{COLOURS, register_font};
 use super::{AtomicFile, OutputError};
 
 /// One curve: points `(x, y)`; non-finite points (and non-positive ones on a log axis) are left out.
@@ -48,7 +48,10 @@ pub fn plot_xy(path: &Path, title: &str, panels: &[XyPanel]) -> Result<(), Outpu
     }
     let size = (PANEL_WIDTH * panels.len() as u32, PANEL_HEIGHT + 40);
     register_font();
-    let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
     match ext.as_str() {
         "svg" => {
             let mut text = String::new();
@@ -58,21 +61,33 @@ pub fn plot_xy(path: &Path, title: &str, panels: &[XyPanel]) -> Result<(), Outpu
                 root.present().map_err(|e| OutputError::new(path, e))?;
             }
             let mut f = AtomicFile::create(path)?;
-            std::io::Write::write_all(&mut f, text.as_bytes()).map_err(|e| OutputError::new(path, e))?;
+            std::io::Write::write_all(&mut f, text.as_bytes())
+                .map_err(|e| OutputError::new(path, e))?;
             f.commit()
         }
         "png" => {
-            let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-            let tmp = tempfile::Builder::new().prefix(".plot.").suffix(".png").tempfile_in(dir).map_err(|e| OutputError::new(path, e))?;
+            let dir = path
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            let tmp = tempfile::Builder::new()
+                .prefix(".plot.")
+                .suffix(".png")
+                .tempfile_in(dir)
+                .map_err(|e| OutputError::new(path, e))?;
             {
                 let root = BitMapBackend::new(tmp.path(), size).into_drawing_area();
                 draw(&root, title, panels).map_err(|e| OutputError::new(path, e))?;
                 root.present().map_err(|e| OutputError::new(path, e))?;
             }
-            tmp.persist(path).map_err(|e| OutputError::new(path, e.error))?;
+            tmp.persist(path)
+                .map_err(|e| OutputError::new(path, e.error))?;
             Ok(())
         }
-        other => Err(OutputError::new(path, format!("unknown plot format {other:?}: use .svg or .png"))),
+        other => Err(OutputError::new(
+            path,
+            format!("unknown plot format {other:?}: use .svg or .png"),
+        )),
     }
 }
 
@@ -97,12 +112,20 @@ fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
         let b = if b <= a { a + 1.0 } else { b };
         (10f64.powf(a), 10f64.powf(b))
     } else {
-        let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 * lo.abs().max(1e-9) };
+        let pad = if hi > lo {
+            0.05 * (hi - lo)
+        } else {
+            0.5 * lo.abs().max(1e-9)
+        };
         (lo - pad, hi + pad)
     }
 }
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, panels: &[XyPanel]) -> DrawResult
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[XyPanel],
+) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
@@ -110,8 +133,18 @@ where
     let root = root.titled(title, ("sans-serif", 22))?;
     let areas = root.split_evenly((1, panels.len()));
     for (panel, area) in panels.iter().zip(&areas) {
-        let xs = panel.series.iter().flat_map(|s| s.points.iter().filter(|p| keep(panel.log_y, p.1)).map(|p| p.0));
-        let ys = panel.series.iter().flat_map(|s| s.points.iter().filter(|p| keep(panel.log_x, p.0)).map(|p| p.1));
+        let xs = panel.series.iter().flat_map(|s| {
+            s.points
+                .iter()
+                .filter(|p| keep(panel.log_y, p.1))
+                .map(|p| p.0)
+        });
+        let ys = panel.series.iter().flat_map(|s| {
+            s.points
+                .iter()
+                .filter(|p| keep(panel.log_x, p.0))
+                .map(|p| p.1)
+        });
         let (mut x0, mut x1) = axis_range(xs, panel.log_x);
         let (mut y0, mut y1) = axis_range(ys, panel.log_y);
         if panel.equal_scales && !panel.log_x && !panel.log_y {
@@ -166,13 +199,20 @@ where
     mesh.draw()?;
     for (k, s) in panel.series.iter().enumerate() {
         let c = COLOURS[k % COLOURS.len()];
-        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|p| keep(panel.log_x, p.0) && keep(panel.log_y, p.1)).collect();
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|p| keep(panel.log_x, p.0) && keep(panel.log_y, p.1))
+            .collect();
         let markers = s.markers;
         chart
             .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?
             .label(s.name.as_str())
             .legend(move |(x, y)| {
-                EmptyElement::at((x, y)) + PathElement::new(vec![(0, 0), (18, 0)], c.stroke_width(2)) + Circle::new((9, 0), if markers { 4 } else { 0 }, c.filled())
+                EmptyElement::at((x, y))
+                    + PathElement::new(vec![(0, 0), (18, 0)], c.stroke_width(2))
+                    + Circle::new((9, 0), if markers { 4 } else { 0 }, c.filled())
             });
         if markers {
             chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?;
@@ -197,7 +237,10 @@ mod tests {
     #[test]
     fn renders_paths_and_log_log() {
         let tmp = tempfile::tempdir().unwrap();
-        let circle: Vec<(f64, f64)> = (0..=100).map(|k| (k as f64 * 0.0628).cos()).zip((0..=100).map(|k| (k as f64 * 0.0628).sin())).collect();
+        let circle: Vec<(f64, f64)> = (0..=100)
+            .map(|k| (k as f64 * 0.0628).cos())
+            .zip((0..=100).map(|k| (k as f64 * 0.0628).sin()))
+            .collect();
         let path = XyPanel {
             title: "path".into(),
             x_label: "x (m)".into(),
@@ -205,7 +248,11 @@ mod tests {
             log_x: false,
             log_y: false,
             equal_scales: true,
-            series: vec![XySeries { name: "circle".into(), points: circle, markers: false }],
+            series: vec![XySeries {
+                name: "circle".into(),
+                points: circle,
+                markers: false,
+            }],
         };
         let wp = XyPanel {
             title: "work".into(),
@@ -215,7 +262,11 @@ mod tests {
             log_y: true,
             equal_scales: false,
             // the 0 and the NaN are left out on the log axes
-            series: vec![XySeries { name: "rk4".into(), points: vec![(1e3, 1e-4), (2e3, 6e-6), (4e3, 0.0), (8e3, f64::NAN)], markers: true }],
+            series: vec![XySeries {
+                name: "rk4".into(),
+                points: vec![(1e3, 1e-4), (2e3, 6e-6), (4e3, 0.0), (8e3, f64::NAN)],
+                markers: true,
+            }],
         };
         let svg = tmp.path().join("xy.svg");
         plot_xy(&svg, "test", &[path.clone(), wp.clone()]).unwrap();

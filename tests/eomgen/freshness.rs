@@ -64,7 +64,10 @@ fn generated_files_are_fresh() {
     );
     let mut stale = Vec::new();
     for part in ["ir", "casadi", "src"] {
-        let (fresh, checked_in) = (files(&out.path().join(part)), files(&root.join("generated").join(part)));
+        let (fresh, checked_in) = (
+            files(&out.path().join(part)),
+            files(&root.join("generated").join(part)),
+        );
         for (name, bytes) in &fresh {
             match checked_in.get(name) {
                 None => stale.push(format!("generated/{part}/{name} is missing")),
@@ -76,7 +79,11 @@ fn generated_files_are_fresh() {
             stale.push(format!("generated/{part}/{name} is not generated any more"));
         }
     }
-    assert!(stale.is_empty(), "generated/ is stale ({}); regenerate with `{REGENERATE}`", stale.join("; "));
+    assert!(
+        stale.is_empty(),
+        "generated/ is stale ({}); regenerate with `{REGENERATE}`",
+        stale.join("; ")
+    );
 }
 
 /// A bad model file: the deriver's message, exit status 2, nothing written.
@@ -102,7 +109,12 @@ fn bad_model_writes_nothing() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert_eq!(run.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("bad.toml") && stderr.contains("-1.2"), "{stderr}");
-    let written: Vec<_> = fs::read_dir(&out).map(|d| d.map(|e| e.unwrap().path()).collect()).unwrap_or_default();
+    assert!(
+        stderr.contains("bad.toml") && stderr.contains("-1.2"),
+        "{stderr}"
+    );
+    let written: Vec<_> = fs::read_dir(&out)
+        .map(|d| d.map(|e| e.unwrap().path()).collect())
+        .unwrap_or_default();
     assert!(written.is_empty(), "written: {written:?}");
 }

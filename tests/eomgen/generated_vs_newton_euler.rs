@@ -14,11 +14,17 @@ const MAX_REL: f64 = 1e-11;
 
 fn models() -> Vec<Model> {
     let dir = format!("{}/models", env!("CARGO_MANIFEST_DIR"));
-    let mut paths: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     paths.retain(|p| p.extension().is_some_and(|e| e == "toml"));
     paths.sort();
     assert!(!paths.is_empty(), "no model files in {dir}");
-    paths.iter().map(|p| Model::from_file(p).unwrap_or_else(|e| panic!("{e}"))).collect()
+    paths
+        .iter()
+        .map(|p| Model::from_file(p).unwrap_or_else(|e| panic!("{e}")))
+        .collect()
 }
 
 fn generated(model: &Model, mode: Mode) -> &'static GeneratedModel {
@@ -30,16 +36,28 @@ fn generated(model: &Model, mode: Mode) -> &'static GeneratedModel {
     })
 }
 
-fn generated_factory(model: &Model, g: &'static GeneratedModel) -> impl FnMut(&[f64]) -> Result<Box<dyn Dynamics>, String> {
+fn generated_factory(
+    model: &Model,
+    g: &'static GeneratedModel,
+) -> impl FnMut(&[f64]) -> Result<Box<dyn Dynamics>, String> {
     let used = model.mechanism_parameters();
     move |values: &[f64]| {
         let params: Vec<f64> = used.iter().map(|&i| values[i]).collect();
-        (g.construct)(&params).map(|d| d as Box<dyn Dynamics>).map_err(|e| e.to_string())
+        (g.construct)(&params)
+            .map(|d| d as Box<dyn Dynamics>)
+            .map_err(|e| e.to_string())
     }
 }
 
 fn assert_within(c: &verify::Comparison) {
-    assert!(c.max_rel() <= MAX_REL, "{} vs {}: max rel {:.3e} > {MAX_REL:e}\n{c}\n{}", c.pair.0, c.pair.1, c.max_rel(), c.worst_case_report());
+    assert!(
+        c.max_rel() <= MAX_REL,
+        "{} vs {}: max rel {:.3e} > {MAX_REL:e}\n{c}\n{}",
+        c.pair.0,
+        c.pair.1,
+        c.max_rel(),
+        c.worst_case_report()
+    );
 }
 
 #[test]
@@ -49,8 +67,15 @@ fn parametric_generated_code_equals_newton_euler_on_every_model() {
         let mut candidate = generated_factory(&model, g);
         let mut reference = newton_euler_factory(&model);
         let names = ("generated", "newton-euler");
-        let c = verify::compare_backends(&model, names, &mut candidate as &mut BackendFactory<'_>, &mut reference, CASES, verify::DEFAULT_SEED)
-            .unwrap_or_else(|e| panic!("{}: {e}", model.name));
+        let c = verify::compare_backends(
+            &model,
+            names,
+            &mut candidate as &mut BackendFactory<'_>,
+            &mut reference,
+            CASES,
+            verify::DEFAULT_SEED,
+        )
+        .unwrap_or_else(|e| panic!("{}: {e}", model.name));
         assert_within(&c);
     }
 }
@@ -62,8 +87,15 @@ fn fixed_generated_code_equals_newton_euler_at_the_defaults_on_every_model() {
         let mut candidate = generated_factory(&model, g);
         let mut reference = newton_euler_factory(&model);
         let names = ("generated (fixed)", "newton-euler");
-        let c = verify::compare_backends_at_defaults(&model, names, &mut candidate as &mut BackendFactory<'_>, &mut reference, CASES, verify::DEFAULT_SEED)
-            .unwrap_or_else(|e| panic!("{}: {e}", model.name));
+        let c = verify::compare_backends_at_defaults(
+            &model,
+            names,
+            &mut candidate as &mut BackendFactory<'_>,
+            &mut reference,
+            CASES,
+            verify::DEFAULT_SEED,
+        )
+        .unwrap_or_else(|e| panic!("{}: {e}", model.name));
         assert_within(&c);
     }
 }

@@ -32,7 +32,10 @@ fn assert_close(what: &str, got: &[f64], want: &[f64]) {
     assert_eq!(got.len(), want.len(), "{what}: lengths");
     for (k, (&a, &b)) in got.iter().zip(want).enumerate() {
         let d = relative_difference(a, b);
-        assert!(d <= TOLERANCE, "{what}: entry {k}: {a:e} vs {b:e} (relative {d:e})");
+        assert!(
+            d <= TOLERANCE,
+            "{what}: entry {k}: {a:e} vs {b:e} (relative {d:e})"
+        );
     }
 }
 
@@ -41,7 +44,10 @@ fn assert_close(what: &str, got: &[f64], want: &[f64]) {
 fn assert_close_normwise(what: &str, got: &[f64], want: &[f64], tol: f64) {
     let scale = want.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
     for (k, (&a, &b)) in got.iter().zip(want).enumerate() {
-        assert!((a - b).abs() <= tol * scale, "{what}: entry {k}: {a:e} vs {b:e} (scale {scale:e})");
+        assert!(
+            (a - b).abs() <= tol * scale,
+            "{what}: entry {k}: {a:e} vs {b:e} (scale {scale:e})"
+        );
     }
 }
 
@@ -69,21 +75,41 @@ fn interpreter_matches_casadi_references() {
 fn compiled_gimbal_matches_casadi_references() {
     let ir = load_ir("gimbal");
     for (r, reference) in ir.mass_matrix_and_bias().reference.iter().enumerate() {
-        let [q, qd, base, params] = &reference.inputs[..] else { panic!("four inputs") };
+        let [q, qd, base, params] = &reference.inputs[..] else {
+            panic!("four inputs")
+        };
         let p = gimbal::Params::from_values(params.as_slice().try_into().unwrap());
         let (mut j, mut f) = ([[0.0; 4]; 4], [0.0; 4]);
-        gimbal::mass_matrix_and_bias(&p, &array4(q), &array4(qd), &base_from(base), &mut j, &mut f);
-        assert_close(&format!("gimbal J, reference {r}"), &dense_row_major(&j), &reference.outputs[0]);
-        assert_close(&format!("gimbal f, reference {r}"), &f, &reference.outputs[1]);
+        gimbal::mass_matrix_and_bias(
+            &p,
+            &array4(q),
+            &array4(qd),
+            &base_from(base),
+            &mut j,
+            &mut f,
+        );
+        assert_close(
+            &format!("gimbal J, reference {r}"),
+            &dense_row_major(&j),
+            &reference.outputs[0],
+        );
+        assert_close(
+            &format!("gimbal f, reference {r}"),
+            &f,
+            &reference.outputs[1],
+        );
     }
     for (r, reference) in ir.energies().reference.iter().enumerate() {
-        let [q, qd, base, params] = &reference.inputs[..] else { panic!("four inputs") };
+        let [q, qd, base, params] = &reference.inputs[..] else {
+            panic!("four inputs")
+        };
         let p = gimbal::Params::from_values(params.as_slice().try_into().unwrap());
         let e = gimbal::energies(&p, &array4(q), &array4(qd), &base_from(base));
-        assert_close(&format!("gimbal K, U, reference {r}"), &[e.kinetic, e.potential], &[
-            reference.outputs[0][0],
-            reference.outputs[1][0],
-        ]);
+        assert_close(
+            &format!("gimbal K, U, reference {r}"),
+            &[e.kinetic, e.potential],
+            &[reference.outputs[0][0], reference.outputs[1][0]],
+        );
     }
 }
 
@@ -91,19 +117,38 @@ fn compiled_gimbal_matches_casadi_references() {
 fn compiled_gimbal_fixed_matches_casadi_references() {
     let ir = load_ir("gimbal_fixed");
     for (r, reference) in ir.mass_matrix_and_bias().reference.iter().enumerate() {
-        let [q, qd, base, _] = &reference.inputs[..] else { panic!("four inputs") };
+        let [q, qd, base, _] = &reference.inputs[..] else {
+            panic!("four inputs")
+        };
         let (mut j, mut f) = ([[0.0; 4]; 4], [0.0; 4]);
-        gimbal_fixed::mass_matrix_and_bias(&array4(q), &array4(qd), &base_from(base), &mut j, &mut f);
-        assert_close(&format!("gimbal_fixed J, reference {r}"), &dense_row_major(&j), &reference.outputs[0]);
-        assert_close(&format!("gimbal_fixed f, reference {r}"), &f, &reference.outputs[1]);
+        gimbal_fixed::mass_matrix_and_bias(
+            &array4(q),
+            &array4(qd),
+            &base_from(base),
+            &mut j,
+            &mut f,
+        );
+        assert_close(
+            &format!("gimbal_fixed J, reference {r}"),
+            &dense_row_major(&j),
+            &reference.outputs[0],
+        );
+        assert_close(
+            &format!("gimbal_fixed f, reference {r}"),
+            &f,
+            &reference.outputs[1],
+        );
     }
     for (r, reference) in ir.energies().reference.iter().enumerate() {
-        let [q, qd, base, _] = &reference.inputs[..] else { panic!("four inputs") };
+        let [q, qd, base, _] = &reference.inputs[..] else {
+            panic!("four inputs")
+        };
         let e = gimbal_fixed::energies(&array4(q), &array4(qd), &base_from(base));
-        assert_close(&format!("gimbal_fixed K, U, reference {r}"), &[e.kinetic, e.potential], &[
-            reference.outputs[0][0],
-            reference.outputs[1][0],
-        ]);
+        assert_close(
+            &format!("gimbal_fixed K, U, reference {r}"),
+            &[e.kinetic, e.potential],
+            &[reference.outputs[0][0], reference.outputs[1][0]],
+        );
     }
 }
 
@@ -122,7 +167,14 @@ fn random_state(rng: &mut ChaCha8Rng) -> ([f64; 4], [f64; 4], BaseMotion) {
 }
 
 /// Runs `a` and `b` (two `Dynamics` of the same model) at one state and compares J, f, K, U.
-fn compare(what: &str, a: &mut dyn Dynamics, b: &mut dyn Dynamics, q: &[f64; 4], qd: &[f64; 4], base: &BaseMotion) {
+fn compare(
+    what: &str,
+    a: &mut dyn Dynamics,
+    b: &mut dyn Dynamics,
+    q: &[f64; 4],
+    qd: &[f64; 4],
+    base: &BaseMotion,
+) {
     let (mut ja, mut fa) = (DMatrix::zeros(4, 4), DVector::zeros(4));
     let (mut jb, mut fb) = (DMatrix::zeros(4, 4), DVector::zeros(4));
     a.mass_matrix_and_bias(q, qd, base, &mut ja, &mut fa);
@@ -130,7 +182,11 @@ fn compare(what: &str, a: &mut dyn Dynamics, b: &mut dyn Dynamics, q: &[f64; 4],
     assert_close(&format!("{what}: J"), ja.as_slice(), jb.as_slice());
     assert_close(&format!("{what}: f"), fa.as_slice(), fb.as_slice());
     let (ea, eb) = (a.energies(q, qd, base), b.energies(q, qd, base));
-    assert_close(&format!("{what}: K, U"), &[ea.kinetic, ea.potential], &[eb.kinetic, eb.potential]);
+    assert_close(
+        &format!("{what}: K, U"),
+        &[ea.kinetic, ea.potential],
+        &[eb.kinetic, eb.potential],
+    );
 }
 
 #[test]
@@ -141,17 +197,36 @@ fn compiled_matches_interpreter_at_random_states_and_parameters() {
     for case in 0..200 {
         // Every parameter scaled by its own factor in [0.5, 1.5] (physical or not: both sides
         // evaluate the same formulas).
-        let params: Vec<f64> = defaults.iter().map(|d| d * rng.random_range(0.5..1.5)).collect();
+        let params: Vec<f64> = defaults
+            .iter()
+            .map(|d| d * rng.random_range(0.5..1.5))
+            .collect();
         let mut interpreted = IrDynamics::with_parameters(&ir, &params).unwrap();
-        let mut compiled = gimbal::Gimbal { params: gimbal::Params::from_values(params.as_slice().try_into().unwrap()) };
+        let mut compiled = gimbal::Gimbal {
+            params: gimbal::Params::from_values(params.as_slice().try_into().unwrap()),
+        };
         let (q, qd, base) = random_state(&mut rng);
-        compare(&format!("gimbal, case {case}"), &mut compiled, &mut interpreted, &q, &qd, &base);
+        compare(
+            &format!("gimbal, case {case}"),
+            &mut compiled,
+            &mut interpreted,
+            &q,
+            &qd,
+            &base,
+        );
     }
     let ir = load_ir("gimbal_fixed");
     let mut interpreted = IrDynamics::new(&ir);
     for case in 0..200 {
         let (q, qd, base) = random_state(&mut rng);
-        compare(&format!("gimbal_fixed, case {case}"), &mut gimbal_fixed::GimbalFixed, &mut interpreted, &q, &qd, &base);
+        compare(
+            &format!("gimbal_fixed, case {case}"),
+            &mut gimbal_fixed::GimbalFixed,
+            &mut interpreted,
+            &q,
+            &qd,
+            &base,
+        );
     }
 }
 
@@ -167,11 +242,34 @@ fn fixed_equals_parametric_at_defaults() {
         let (mut jb, mut fb) = (DMatrix::zeros(4, 4), DVector::zeros(4));
         fixed.mass_matrix_and_bias(&q, &qd, &base, &mut ja, &mut fa);
         parametric.mass_matrix_and_bias(&q, &qd, &base, &mut jb, &mut fb);
-        assert_close_normwise(&format!("case {case}: J"), ja.as_slice(), jb.as_slice(), 1e-12);
-        assert_close_normwise(&format!("case {case}: f"), fa.as_slice(), fb.as_slice(), 1e-12);
-        let (ea, eb) = (fixed.energies(&q, &qd, &base), parametric.energies(&q, &qd, &base));
-        assert_close_normwise(&format!("case {case}: K"), &[ea.kinetic], &[eb.kinetic], 1e-12);
-        assert_close_normwise(&format!("case {case}: U"), &[ea.potential], &[eb.potential], 1e-12);
+        assert_close_normwise(
+            &format!("case {case}: J"),
+            ja.as_slice(),
+            jb.as_slice(),
+            1e-12,
+        );
+        assert_close_normwise(
+            &format!("case {case}: f"),
+            fa.as_slice(),
+            fb.as_slice(),
+            1e-12,
+        );
+        let (ea, eb) = (
+            fixed.energies(&q, &qd, &base),
+            parametric.energies(&q, &qd, &base),
+        );
+        assert_close_normwise(
+            &format!("case {case}: K"),
+            &[ea.kinetic],
+            &[eb.kinetic],
+            1e-12,
+        );
+        assert_close_normwise(
+            &format!("case {case}: U"),
+            &[ea.potential],
+            &[eb.potential],
+            1e-12,
+        );
     }
 }
 
@@ -181,20 +279,28 @@ fn fixed_equals_parametric_at_defaults() {
 #[test]
 fn mass_matrix_is_symmetric_positive_definite() {
     let mut rng = ChaCha8Rng::seed_from_u64(22);
-    let models: [(&str, &mut dyn Dynamics); 2] =
-        [("gimbal", &mut gimbal::Gimbal::default()), ("gimbal_fixed", &mut gimbal_fixed::GimbalFixed)];
+    let models: [(&str, &mut dyn Dynamics); 2] = [
+        ("gimbal", &mut gimbal::Gimbal::default()),
+        ("gimbal_fixed", &mut gimbal_fixed::GimbalFixed),
+    ];
     for (name, d) in models {
         for case in 0..200 {
             let (q, qd, base) = random_state(&mut rng);
             let (mut j, mut f) = (DMatrix::zeros(4, 4), DVector::zeros(4));
             d.mass_matrix_and_bias(&q, &qd, &base, &mut j, &mut f);
             assert_eq!(j, j.transpose(), "{name}, case {case}: J not symmetric");
-            assert!(j.clone().cholesky().is_some(), "{name}, case {case}: J not positive definite: {j}");
+            assert!(
+                j.clone().cholesky().is_some(),
+                "{name}, case {case}: J not positive definite: {j}"
+            );
             d.mass_matrix_and_bias(&q, &qd, &BaseMotion::FIXED, &mut j, &mut f);
             let qd_v = DVector::from_column_slice(&qd);
             let half_qd_j_qd = 0.5 * qd_v.dot(&(&j * &qd_v));
             let k = d.energies(&q, &qd, &BaseMotion::FIXED).kinetic;
-            assert!((k - half_qd_j_qd).abs() <= 1e-12 * k.abs(), "{name}, case {case}: K {k} vs ½q̇ᵀJq̇ {half_qd_j_qd}");
+            assert!(
+                (k - half_qd_j_qd).abs() <= 1e-12 * k.abs(),
+                "{name}, case {case}: K {k} vs ½q̇ᵀJq̇ {half_qd_j_qd}"
+            );
         }
     }
 }
@@ -205,9 +311,16 @@ fn registry_finds_the_gimbal_by_model_hash() {
     let parametric = eomgen_generated::find(&model.sha256, eomgen_generated::Mode::Parametric)
         .expect("generated/ is stale: run `cargo run --release -- generate`");
     assert_eq!(parametric.module, "gimbal");
-    assert_eq!(parametric.coordinates, ["alpha", "alpha_m", "beta", "beta_m"]);
+    assert_eq!(
+        parametric.coordinates,
+        ["alpha", "alpha_m", "beta", "beta_m"]
+    );
     // The parametric inputs are the mechanism's parameters, in file order.
-    let names: Vec<&str> = model.mechanism_parameters().iter().map(|&i| model.parameters[i].name.as_str()).collect();
+    let names: Vec<&str> = model
+        .mechanism_parameters()
+        .iter()
+        .map(|&i| model.parameters[i].name.as_str())
+        .collect();
     assert_eq!(parametric.parameter_names, names.as_slice());
     assert!((parametric.construct)(&[1.0; 3]).is_err());
     let mut from_registry = (parametric.construct)(parametric.parameter_defaults).unwrap();
@@ -215,7 +328,21 @@ fn registry_finds_the_gimbal_by_model_hash() {
     let mut fixed_from_registry = (fixed.construct)(&[]).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(23);
     let (q, qd, base) = random_state(&mut rng);
-    compare("registry parametric", &mut from_registry, &mut gimbal::Gimbal::default(), &q, &qd, &base);
-    compare("registry fixed", &mut fixed_from_registry, &mut gimbal_fixed::GimbalFixed, &q, &qd, &base);
+    compare(
+        "registry parametric",
+        &mut from_registry,
+        &mut gimbal::Gimbal::default(),
+        &q,
+        &qd,
+        &base,
+    );
+    compare(
+        "registry fixed",
+        &mut fixed_from_registry,
+        &mut gimbal_fixed::GimbalFixed,
+        &q,
+        &qd,
+        &base,
+    );
     assert!(Path::new(&root().join(parametric.model_file)).is_file());
 }

@@ -4,9 +4,11 @@
 //! those measured when the test was written, with a margin of about 3.
 
 use eomgen_generated::gimbal_fixed::GimbalFixed;
-use eomgen_runtime::integrate::problems::UnforcedMechanism;
-use eomgen_runtime::integrate::{AdaptiveOptions, Integrator, Method, Stats, SwitchingPolicy, Unswitched};
 use eomgen_runtime::BaseMotion;
+use eomgen_runtime::integrate::problems::UnforcedMechanism;
+use eomgen_runtime::integrate::{
+    AdaptiveOptions, Integrator, Method, Stats, SwitchingPolicy, Unswitched,
+};
 
 /// A large motion of all four joints: the frames swing through ±0.6 rad, the rotors spin.
 const X0: [f64; 8] = [0.2, 1.0, -0.3, 0.5, 1.5, 30.0, -2.0, 20.0];
@@ -21,9 +23,18 @@ fn drift(method: Method, h: f64) -> (f64, f64) {
     let mut integrator = Integrator::new(method, x.len(), 0).unwrap();
     let mut worst: f64 = 0.0;
     integrator
-        .integrate(&mut sys, SwitchingPolicy::Thesis, 0.0, HORIZON, h, &mut x, &mut Stats::default(), |_, x| {
-            worst = worst.max((probe.energy(x) - e0).abs());
-        })
+        .integrate(
+            &mut sys,
+            SwitchingPolicy::Thesis,
+            0.0,
+            HORIZON,
+            h,
+            &mut x,
+            &mut Stats::default(),
+            |_, x| {
+                worst = worst.max((probe.energy(x) - e0).abs());
+            },
+        )
         .unwrap();
     (worst, e0.abs())
 }
@@ -42,12 +53,29 @@ fn energy_drift_of_each_method_on_the_conservative_gimbal() {
         let (d1, e0) = drift(method.clone(), h);
         let (d2, _) = drift(method.clone(), h / 2.0);
         let observed = (d1 / d2).log2();
-        eprintln!("{}: relative drift {:.3e} (h = {h}), {:.3e} (h/2), order {observed:.2}", method.name(), d1 / e0, d2 / e0);
-        assert!(d1 / e0 < bound, "{}: relative drift {:e} over {bound:e}", method.name(), d1 / e0);
-        assert!((observed - p).abs() < 0.35 * p.max(1.0), "{}: drift order {observed:.2}, expected {p}", method.name());
+        eprintln!(
+            "{}: relative drift {:.3e} (h = {h}), {:.3e} (h/2), order {observed:.2}",
+            method.name(),
+            d1 / e0,
+            d2 / e0
+        );
+        assert!(
+            d1 / e0 < bound,
+            "{}: relative drift {:e} over {bound:e}",
+            method.name(),
+            d1 / e0
+        );
+        assert!(
+            (observed - p).abs() < 0.35 * p.max(1.0),
+            "{}: drift order {observed:.2}, expected {p}",
+            method.name()
+        );
     }
     // measured 2.4e-11
-    let (d, e0) = drift(Method::DormandPrince5(AdaptiveOptions::uniform(1e-10, 1e-10)), 1e-3);
+    let (d, e0) = drift(
+        Method::DormandPrince5(AdaptiveOptions::uniform(1e-10, 1e-10)),
+        1e-3,
+    );
     eprintln!("dopri5 (tol 1e-10): relative drift {:.3e}", d / e0);
     assert!(d / e0 < 1e-9, "dopri5 relative drift {:e}", d / e0);
 }

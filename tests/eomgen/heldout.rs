@@ -353,15 +353,24 @@ fn csv_columns_follow_the_documented_order() {
 #[test]
 fn blow_up_message_prints_the_state_in_exponent_form() {
     let dir = tempfile::tempdir().unwrap();
-    let o = simulate(dir.path(), &[&heldout("rotor_blowup.toml"), "-o", "run.csv", "--no-plot"]);
+    let o = simulate(
+        dir.path(),
+        &[&heldout("rotor_blowup.toml"), "-o", "run.csv", "--no-plot"],
+    );
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let err = stderr(&o);
     let state = &err[err.find("; state: ").expect("state in message") + 9..];
     let state = state.lines().next().unwrap();
     for part in state.split(", ") {
         let (name, value) = part.split_once(" = ").unwrap_or_else(|| panic!("{part}"));
-        assert!(value.len() < 30, "{name} printed as {} characters: {value}", value.len());
-        let v: f64 = value.parse().unwrap_or_else(|e| panic!("{name} = {value}: {e}"));
+        assert!(
+            value.len() < 30,
+            "{name} printed as {} characters: {value}",
+            value.len()
+        );
+        let v: f64 = value
+            .parse()
+            .unwrap_or_else(|e| panic!("{name} = {value}: {e}"));
         assert!(v.is_finite());
     }
     assert!(dir.path().join("run.partial.csv").exists());
@@ -378,9 +387,15 @@ fn no_row_shows_a_current_beyond_the_limit() {
     let (csv, summary) = run_ok(dir.path(), &heldout("rotor_limited_coarse.toml"), &[]);
     // the start-up check names the broken rule: h = 1e-2 s against L/R = 5e-4 s
     let warnings = summary["step_warnings"].to_string();
-    assert!(warnings.contains("motor M: electrical time constant L/R = 5.0000e-4 s"), "{warnings}");
+    assert!(
+        warnings.contains("motor M: electrical time constant L/R = 5.0000e-4 s"),
+        "{warnings}"
+    );
     let i = csv.col("i_M");
-    assert!(i.iter().any(|v| v.abs() == 1.0), "the run should reach the limit: {i:?}");
+    assert!(
+        i.iter().any(|v| v.abs() == 1.0),
+        "the run should reach the limit: {i:?}"
+    );
     for (t, v) in csv.col("t").iter().zip(&i) {
         assert!(v.abs() <= 1.0, "|i_M| = {} > i_L at t = {t}", v.abs());
     }

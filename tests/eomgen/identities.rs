@@ -4,7 +4,7 @@
 //! base kinematics (2.13), and the structure of the gimbal's `J` (DESIGN.md).
 
 use eomgen_runtime::forward_dynamics::ForwardDynamics;
-use eomgen_runtime::newton_euler::{base_orientation, RootMotion};
+use eomgen_runtime::newton_euler::{RootMotion, base_orientation};
 use eomgen_runtime::verify::{self, random_inertia};
 use eomgen_runtime::{BaseMotion, Dynamics, Model, NewtonEuler};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -13,8 +13,12 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::newton_euler::load;
 
-const FILES: [&str; 4] =
-    ["models/gimbal.toml", "tests/models/single_body.toml", "tests/models/tree_branching.toml", "tests/models/double_pendulum.toml"];
+const FILES: [&str; 4] = [
+    "models/gimbal.toml",
+    "tests/models/single_body.toml",
+    "tests/models/tree_branching.toml",
+    "tests/models/double_pendulum.toml",
+];
 
 /// A random tree as model text: 2-6 bodies, random parents (base or an earlier body), named or
 /// general axes, random joint origins and centres of mass, masses as parameters, random physical
@@ -22,21 +26,33 @@ const FILES: [&str; 4] =
 /// a random base sequence.
 fn random_tree_toml(rng: &mut ChaCha8Rng, index: usize) -> String {
     let n = rng.random_range(2..=6usize);
-    let parents: Vec<Option<usize>> =
-        (0..n).map(|k| if k == 0 || rng.random_range(0.0..1.0) < 0.3 { None } else { Some(rng.random_range(0..k)) }).collect();
+    let parents: Vec<Option<usize>> = (0..n)
+        .map(|k| {
+            if k == 0 || rng.random_range(0.0..1.0) < 0.3 {
+                None
+            } else {
+                Some(rng.random_range(0..k))
+            }
+        })
+        .collect();
     let axes = ["x", "y", "z"];
     let s1 = rng.random_range(0..3usize);
     let s2 = (s1 + rng.random_range(1..3usize)) % 3;
     let s3 = (s2 + rng.random_range(1..3usize)) % 3;
     let mut text = format!(
         "name = \"random_tree_{index}\"\n[parameters]\ng = 9.81\n{}\n[base]\nsequence = [\"{}\", \"{}\", \"{}\"]\ngravity = \"g\"\n",
-        (0..n).map(|k| format!("m{k} = {}", rng.random_range(0.2..2.0))).collect::<Vec<_>>().join("\n"),
+        (0..n)
+            .map(|k| format!("m{k} = {}", rng.random_range(0.2..2.0)))
+            .collect::<Vec<_>>()
+            .join("\n"),
         axes[s1],
         axes[s2],
         axes[s3]
     );
     let v3 = |rng: &mut ChaCha8Rng| -> String {
-        let v: Vec<String> = (0..3).map(|_| format!("{}", rng.random_range(-0.2..0.2))).collect();
+        let v: Vec<String> = (0..3)
+            .map(|_| format!("{}", rng.random_range(-0.2..0.2)))
+            .collect();
         format!("[{}]", v.join(", "))
     };
     for k in 0..n {
@@ -56,7 +72,12 @@ fn random_tree_toml(rng: &mut ChaCha8Rng, index: usize) -> String {
             let diagonal = rng.random_range(0.0..1.0) < 0.3;
             let i = random_inertia(rng, if diagonal { 0.0 } else { 1.0 });
             let inertia = if diagonal {
-                format!("{{ xx = {}, yy = {}, zz = {} }}", i[(0, 0)], i[(1, 1)], i[(2, 2)])
+                format!(
+                    "{{ xx = {}, yy = {}, zz = {} }}",
+                    i[(0, 0)],
+                    i[(1, 1)],
+                    i[(2, 2)]
+                )
             } else {
                 format!(
                     "{{ xx = {}, yy = {}, zz = {}, xy = {}, xz = {}, yz = {} }}",
@@ -81,7 +102,8 @@ fn all_models() -> Vec<Model> {
     let mut rng = verify::rng(2024);
     for index in 0..8 {
         let text = random_tree_toml(&mut rng, index);
-        let model = Model::from_toml_str(&text, format!("random_tree_{index}.toml")).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let model = Model::from_toml_str(&text, format!("random_tree_{index}.toml"))
+            .unwrap_or_else(|e| panic!("{e}\n{text}"));
         models.push(model);
     }
     models
@@ -150,7 +172,12 @@ fn bias_by_lagrangian(ne: &mut NewtonEuler, q: &[f64], qd: &[f64], base: &BaseMo
 }
 
 /// `J_ij = ∂²K/∂q̇_i ∂q̇_j` by second differences of `L` with unit steps (exact for a quadratic).
-fn mass_matrix_by_lagrangian(ne: &mut NewtonEuler, q: &[f64], qd: &[f64], base: &BaseMotion) -> DMatrix<f64> {
+fn mass_matrix_by_lagrangian(
+    ne: &mut NewtonEuler,
+    q: &[f64],
+    qd: &[f64],
+    base: &BaseMotion,
+) -> DMatrix<f64> {
     let n = q.len();
     let mut l = |di: (usize, f64), dj: (usize, f64)| {
         let mut v = qd.to_vec();
@@ -158,7 +185,11 @@ fn mass_matrix_by_lagrangian(ne: &mut NewtonEuler, q: &[f64], qd: &[f64], base: 
         v[dj.0] += dj.1;
         lagrangian(ne, q, &v, base)
     };
-    DMatrix::from_fn(n, n, |i, j| (l((i, 1.0), (j, 1.0)) - l((i, 1.0), (j, -1.0)) - l((i, -1.0), (j, 1.0)) + l((i, -1.0), (j, -1.0))) / 4.0)
+    DMatrix::from_fn(n, n, |i, j| {
+        (l((i, 1.0), (j, 1.0)) - l((i, 1.0), (j, -1.0)) - l((i, -1.0), (j, 1.0))
+            + l((i, -1.0), (j, -1.0)))
+            / 4.0
+    })
 }
 
 #[test]
@@ -169,11 +200,20 @@ fn mass_matrix_is_symmetric_positive_definite() {
         let (mut j, mut f) = (DMatrix::zeros(n, n), DVector::zeros(n));
         for case in 0..100 {
             let c = verify::random_case(&model, &mut rng);
-            backend(&model, &c.parameters).mass_matrix_and_bias(&c.q, &c.qd, &c.base, &mut j, &mut f);
+            backend(&model, &c.parameters)
+                .mass_matrix_and_bias(&c.q, &c.qd, &c.base, &mut j, &mut f);
             let asym = (&j - j.transpose()).amax() / j.amax();
-            assert!(asym < 1e-14, "{} case {case}: asymmetry {asym:e}\n{j}", model.name);
+            assert!(
+                asym < 1e-14,
+                "{} case {case}: asymmetry {asym:e}\n{j}",
+                model.name
+            );
             let eigen = j.clone().symmetric_eigen().eigenvalues;
-            assert!(eigen.min() > 0.0, "{} case {case}: eigenvalues {eigen}", model.name);
+            assert!(
+                eigen.min() > 0.0,
+                "{} case {case}: eigenvalues {eigen}",
+                model.name
+            );
         }
     }
 }
@@ -186,13 +226,20 @@ fn kinetic_energy_is_half_qd_j_qd_on_fixed_base() {
         let (mut j, mut f) = (DMatrix::zeros(n, n), DVector::zeros(n));
         for case in 0..100 {
             let c = verify::random_case(&model, &mut rng);
-            let base = BaseMotion { angles: c.base.angles, ..BaseMotion::FIXED };
+            let base = BaseMotion {
+                angles: c.base.angles,
+                ..BaseMotion::FIXED
+            };
             let mut ne = backend(&model, &c.parameters);
             ne.mass_matrix_and_bias(&c.q, &c.qd, &base, &mut j, &mut f);
             let qd = DVector::from_column_slice(&c.qd);
             let expected = 0.5 * qd.dot(&(&j * &qd));
             let k = ne.energies(&c.q, &c.qd, &base).kinetic;
-            assert!((k - expected).abs() <= 1e-13 * expected, "{} case {case}: K = {k}, ½ q̇ᵀJq̇ = {expected}", model.name);
+            assert!(
+                (k - expected).abs() <= 1e-13 * expected,
+                "{} case {case}: K = {k}, ½ q̇ᵀJq̇ = {expected}",
+                model.name
+            );
         }
     }
 }
@@ -205,14 +252,30 @@ fn bias_matches_lagrangian_finite_differences_fixed_and_moving_base() {
         let (mut j, mut f) = (DMatrix::zeros(n, n), DVector::zeros(n));
         for case in 0..12 {
             let c = verify::random_case(&model, &mut rng);
-            let fixed = BaseMotion { angles: c.base.angles, ..BaseMotion::FIXED };
+            let fixed = BaseMotion {
+                angles: c.base.angles,
+                ..BaseMotion::FIXED
+            };
             for (what, base) in [("fixed base", fixed), ("moving base", c.base)] {
                 let mut ne = backend(&model, &c.parameters);
                 ne.mass_matrix_and_bias(&c.q, &c.qd, &base, &mut j, &mut f);
                 let expected = bias_by_lagrangian(&mut ne, &c.q, &c.qd, &base);
                 let scale = f.amax().max(j.amax());
-                let err = f.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale;
-                assert!(err < 1e-8, "{} case {case}, {what}: rel error {err:e}\nf = {f}\nLagrangian: {expected:?}\nq = {:?}\nqd = {:?}\nbase = {:?}\nparams = {:?}", model.name, c.q, c.qd, base, c.parameters);
+                let err = f
+                    .iter()
+                    .zip(&expected)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max)
+                    / scale;
+                assert!(
+                    err < 1e-8,
+                    "{} case {case}, {what}: rel error {err:e}\nf = {f}\nLagrangian: {expected:?}\nq = {:?}\nqd = {:?}\nbase = {:?}\nparams = {:?}",
+                    model.name,
+                    c.q,
+                    c.qd,
+                    base,
+                    c.parameters
+                );
             }
         }
     }
@@ -232,17 +295,29 @@ fn mass_matrix_is_independent_of_base_motion_and_root_origin() {
             let mut ne = NewtonEuler::new(mechanism.clone());
             ne.mass_matrix_and_bias(&c.q, &c.qd, &c.base, &mut j, &mut f);
             // move every root joint (the gimbal's d_b) by a random offset
-            let shift = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let shift = Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
             for body in mechanism.bodies.iter_mut().filter(|b| b.parent.is_none()) {
                 body.origin += shift;
             }
             let mut shifted = NewtonEuler::new(mechanism);
             let hessian = mass_matrix_by_lagrangian(&mut shifted, &c.q, &c.qd, &c.base);
             let err = (&hessian - &j).amax() / j.amax();
-            assert!(err < 1e-9, "{} case {case}: rel error {err:e}\nNE J = {j}Hessian of K (moving base, shifted d_b) = {hessian}", model.name);
+            assert!(
+                err < 1e-9,
+                "{} case {case}: rel error {err:e}\nNE J = {j}Hessian of K (moving base, shifted d_b) = {hessian}",
+                model.name
+            );
             let (mut j2, mut f2) = (DMatrix::zeros(n, n), DVector::zeros(n));
             shifted.mass_matrix_and_bias(&c.q, &c.qd, &BaseMotion::FIXED, &mut j2, &mut f2);
-            assert!((&j2 - &j).amax() <= 1e-14 * j.amax(), "{} case {case}: J changed with d_b / base motion", model.name);
+            assert!(
+                (&j2 - &j).amax() <= 1e-14 * j.amax(),
+                "{} case {case}: J changed with d_b / base motion",
+                model.name
+            );
         }
     }
 }
@@ -256,12 +331,17 @@ fn power_balance_on_fixed_base() {
         let n = model.dof();
         let mut rng = verify::rng(5);
         let mut ne = backend(&model, &model.default_values());
-        let base = BaseMotion { angles: [0.3, -0.2, 0.5], ..BaseMotion::FIXED };
+        let base = BaseMotion {
+            angles: [0.3, -0.2, 0.5],
+            ..BaseMotion::FIXED
+        };
         let (q0, qd0) = verify::random_state(n, &mut rng);
         let qd0: Vec<f64> = qd0.iter().map(|v| v / 3.0).collect();
         let (mut j, mut f) = (DMatrix::zeros(n, n), DVector::zeros(n));
         ne.mass_matrix_and_bias(&q0, &qd0, &base, &mut j, &mut f);
-        let amplitude: Vec<f64> = (0..n).map(|i| j[(i, i)] * rng.random_range(-3.0..3.0)).collect();
+        let amplitude: Vec<f64> = (0..n)
+            .map(|i| j[(i, i)] * rng.random_range(-3.0..3.0))
+            .collect();
         let omega: Vec<f64> = (0..n).map(|_| rng.random_range(1.0..6.0)).collect();
         let phase: Vec<f64> = (0..n).map(|_| rng.random_range(0.0..6.0)).collect();
         let torque = |t: f64, i: usize| amplitude[i] * (omega[i] * t + phase[i]).sin();
@@ -280,7 +360,13 @@ fn power_balance_on_fixed_base() {
         let mut y: Vec<f64> = q0.iter().chain(&qd0).copied().chain([0.0]).collect();
         let (h, steps) = (5e-4, 2000);
         let m = y.len();
-        let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
+            vec![0.0; m],
+            vec![0.0; m],
+            vec![0.0; m],
+            vec![0.0; m],
+            vec![0.0; m],
+        );
         for step in 0..steps {
             let t = step as f64 * h;
             rhs(t, &y, &mut k1);
@@ -294,10 +380,21 @@ fn power_balance_on_fixed_base() {
         }
         let e0 = ne.energies(&q0, &qd0, &base);
         let e1 = ne.energies(&y[..n], &y[n..2 * n], &base);
-        let (delta, work) = ((e1.kinetic + e1.potential) - (e0.kinetic + e0.potential), y[2 * n]);
+        let (delta, work) = (
+            (e1.kinetic + e1.potential) - (e0.kinetic + e0.potential),
+            y[2 * n],
+        );
         let scale = work.abs().max(delta.abs()).max(e0.kinetic + e1.kinetic);
-        assert!((delta - work).abs() < 1e-9 * scale, "{}: ΔE = {delta:e}, ∫q̇·Ξ = {work:e}, scale {scale:e}", model.name);
-        assert!(work.abs() > 1e-6 * scale, "{}: the torques did no work ({work:e}); the test would be empty", model.name);
+        assert!(
+            (delta - work).abs() < 1e-9 * scale,
+            "{}: ΔE = {delta:e}, ∫q̇·Ξ = {work:e}, scale {scale:e}",
+            model.name
+        );
+        assert!(
+            work.abs() > 1e-6 * scale,
+            "{}: the torques did no work ({work:e}); the test would be empty",
+            model.name
+        );
     }
 }
 
@@ -333,12 +430,19 @@ fn base_angular_velocity_matches_thesis_2_13_and_finite_differences() {
             let t_dot = (t(h) - t(-h)) / (2.0 * h);
             let skew: Matrix3<f64> = t(0.0).transpose() * t_dot;
             let w_fd = Vector3::new(skew[(2, 1)], skew[(0, 2)], skew[(1, 0)]);
-            assert!((w - w_fd).norm() < 1e-8 * (1.0 + w.norm()), "sequence {sequence:?}: {w} vs {w_fd}");
+            assert!(
+                (w - w_fd).norm() < 1e-8 * (1.0 + w.norm()),
+                "sequence {sequence:?}: {w} vs {w_fd}"
+            );
             let wd_fd = (RootMotion::from_base(&mechanism, &base_along(&base, h)).angular_velocity
                 - RootMotion::from_base(&mechanism, &base_along(&base, -h)).angular_velocity)
                 / (2.0 * h);
-            assert!((root.angular_acceleration - wd_fd).norm() < 1e-7 * (1.0 + wd_fd.norm()), "sequence {sequence:?}");
-            let a = t(0.0).transpose() * (Vector3::from(base.acceleration) + Vector3::new(0.0, 0.0, 9.81));
+            assert!(
+                (root.angular_acceleration - wd_fd).norm() < 1e-7 * (1.0 + wd_fd.norm()),
+                "sequence {sequence:?}"
+            );
+            let a = t(0.0).transpose()
+                * (Vector3::from(base.acceleration) + Vector3::new(0.0, 0.0, 9.81));
             assert!((root.linear_acceleration - a).norm() < 1e-13 * a.norm());
         }
     }
@@ -350,7 +454,11 @@ fn base_angular_velocity_matches_thesis_2_13_and_finite_differences() {
 fn gimbal_mass_matrix_structure() {
     let model = load("models/gimbal.toml");
     let mut rng = verify::rng(7);
-    let (mut j, mut f, mut j2) = (DMatrix::zeros(4, 4), DVector::zeros(4), DMatrix::zeros(4, 4));
+    let (mut j, mut f, mut j2) = (
+        DMatrix::zeros(4, 4),
+        DVector::zeros(4),
+        DMatrix::zeros(4, 4),
+    );
     for _ in 0..50 {
         let c = verify::random_case(&model, &mut rng);
         let mut ne = backend(&model, &c.parameters);
@@ -363,6 +471,9 @@ fn gimbal_mass_matrix_structure() {
         q[0] += rng.random_range(-3.0..3.0);
         q[1] += rng.random_range(-3.0..3.0);
         ne.mass_matrix_and_bias(&q, &c.qd, &c.base, &mut j2, &mut f);
-        assert!((&j2 - &j).amax() < 1e-14 * j.amax(), "J changed with alpha, alpha_m");
+        assert!(
+            (&j2 - &j).amax() < 1e-14 * j.amax(),
+            "J changed with alpha, alpha_m"
+        );
     }
 }

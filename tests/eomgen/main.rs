@@ -1,26 +1,26 @@
 //! Integration tests of eomgen: one binary, one module per concern.
 
-/// Newton-Euler against a closed form; the backend-comparison helper.
-mod newton_euler;
-/// Physics identities of Newton-Euler on the gimbal and random trees.
-mod identities;
-/// Scenario files refused with file, field, value and reason.
-mod scenario_errors;
 /// Regenerating from `models/` reproduces `generated/` byte for byte.
 mod freshness;
-/// Compiled gimbal modules vs the IR interpreter vs CasADi's reference evaluations.
-mod generated_vs_reference;
 /// Generated code of every model in models/ against Newton-Euler, 1000 random cases.
 mod generated_vs_newton_euler;
+/// Compiled gimbal modules vs the IR interpreter vs CasADi's reference evaluations.
+mod generated_vs_reference;
 /// Energy drift of every integrator on the conservative generated gimbal.
 mod gimbal_energy_drift;
-/// Helpers of the `eomgen simulate` tests.
-mod simulate_support;
+/// Held-out models and scenarios written from the format docs only (tests/heldout/).
+mod heldout;
+/// Physics identities of Newton-Euler on the gimbal and random trees.
+mod identities;
+/// Flexible manipulators: scenarios, end frames, energy, compare, generated-vs-NE helper.
+mod manipulator;
+/// Newton-Euler against a closed form; the backend-comparison helper.
+mod newton_euler;
+/// Scenario files refused with file, field, value and reason.
+mod scenario_errors;
 /// `eomgen simulate`: shipped scenarios, determinism, closed-form drivetrain cases, the ZOH.
 mod simulate;
 /// `eomgen simulate` on bad input (exit 2, nothing written) and on a blow-up (exit 1, partial file).
 mod simulate_errors;
-/// Flexible manipulators: scenarios, end frames, energy, compare, generated-vs-NE helper.
-mod manipulator;
-/// Held-out models and scenarios written from the format docs only (tests/heldout/).
-mod heldout;
+/// Helpers of the `eomgen simulate` tests.
+mod simulate_support;

@@ -6,7 +6,9 @@
 use std::process::Command;
 
 use eomgen_runtime::integrate::Method;
-use eomgen_runtime::manipulator::{mechanical_energy, natural_frequencies, run_candidate, Candidate, EndFrames, FreeRun};
+use eomgen_runtime::manipulator::{
+    Candidate, EndFrames, FreeRun, mechanical_energy, natural_frequencies, run_candidate,
+};
 use eomgen_runtime::verify::{self, BackendFactory};
 use eomgen_runtime::{BaseMotion, Dynamics, Model, NewtonEuler, Scenario};
 use nalgebra::{DMatrix, DVector, Vector3};
@@ -14,10 +16,18 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use super::newton_euler::{assert_backends_agree, load, model_path, newton_euler_factory};
 
 /// The flexible-manipulator models: T1 and T3 of the example, the T2 test model.
-pub const MANIPULATOR_MODELS: [&str; 3] = ["models/pendulum_t1.toml", "models/manip_t2.toml", "models/pendulum_t3.toml"];
+pub const MANIPULATOR_MODELS: [&str; 3] = [
+    "models/pendulum_t1.toml",
+    "models/manip_t2.toml",
+    "models/pendulum_t3.toml",
+];
 
 /// The section-5 scenarios.
-pub const PENDULUM_SCENARIOS: [&str; 3] = ["scenarios/pendulum_t1.toml", "scenarios/pendulum_t3.toml", "scenarios/pendulum_t1_torque.toml"];
+pub const PENDULUM_SCENARIOS: [&str; 3] = [
+    "scenarios/pendulum_t1.toml",
+    "scenarios/pendulum_t3.toml",
+    "scenarios/pendulum_t1_torque.toml",
+];
 
 fn scenario(relative: &str) -> Scenario {
     Scenario::from_file(model_path(relative)).unwrap_or_else(|e| panic!("{e}"))
@@ -46,13 +56,24 @@ fn section_5_scenarios_parse_with_the_papers_initial_state() {
                 ("a2", false) => (-10f64).to_radians(),
                 _ => 0.0,
             };
-            assert!((s.initial.q[k] - expected).abs() < 1e-15, "{relative}: {name} = {}", s.initial.q[k]);
+            assert!(
+                (s.initial.q[k] - expected).abs() < 1e-15,
+                "{relative}: {name} = {}",
+                s.initial.q[k]
+            );
             assert_eq!(s.initial.qd[k], 0.0, "{relative}: {name}_dot");
             // T_EX only on the active joints, and only in the driven scenario
             let driven = s.disturbances.per_joint.get(k).is_some_and(|p| p.is_some());
-            assert_eq!(driven, torque && name.starts_with('a'), "{relative}: T_EX on {name}");
+            assert_eq!(
+                driven,
+                torque && name.starts_with('a'),
+                "{relative}: T_EX on {name}"
+            );
         }
-        assert!(s.model.friction.is_empty(), "{relative}: the example has no friction (T_FR = 0)");
+        assert!(
+            s.model.friction.is_empty(),
+            "{relative}: the example has no friction (T_FR = 0)"
+        );
         assert!(s.controller.axes.is_empty());
     }
     assert_eq!(scenario("scenarios/pendulum_t1.toml").model.dof(), 8);
@@ -72,10 +93,19 @@ fn t1_t2_t3_models_load_and_their_mass_matrices_are_spd() {
             let (q, qd) = verify::random_state(dof, &mut rng);
             ne.mass_matrix_and_bias(&q, &qd, &BaseMotion::FIXED, &mut j, &mut f);
             let asym = (&j - j.transpose()).amax();
-            assert!(asym <= 1e-14 * j.amax(), "{relative} case {case}: J not symmetric ({asym:e})");
+            assert!(
+                asym <= 1e-14 * j.amax(),
+                "{relative} case {case}: J not symmetric ({asym:e})"
+            );
             let eig = nalgebra::SymmetricEigen::new(j.clone()).eigenvalues;
-            assert!(eig.min() > 0.0, "{relative} case {case}: J not positive definite, eigenvalues {eig}");
-            assert!(nalgebra::Cholesky::new(j.clone()).is_some(), "{relative} case {case}");
+            assert!(
+                eig.min() > 0.0,
+                "{relative} case {case}: J not positive definite, eigenvalues {eig}"
+            );
+            assert!(
+                nalgebra::Cholesky::new(j.clone()).is_some(),
+                "{relative} case {case}"
+            );
         }
     }
 }
@@ -102,7 +132,12 @@ fn planar_ends(q: &[f64]) -> [Vector3<f64>; 2] {
 fn end_frames_against_the_planar_chain() {
     let model = load("models/pendulum_t1.toml");
     let mut ends = EndFrames::new(&model.mechanism(&model.default_values()).unwrap()).unwrap();
-    assert_eq!(ends.column_names(), ["x_end_m1", "y_end_m1", "z_end_m1", "x_end_m2", "y_end_m2", "z_end_m2"]);
+    assert_eq!(
+        ends.column_names(),
+        [
+            "x_end_m1", "y_end_m1", "z_end_m1", "x_end_m2", "y_end_m2", "z_end_m2"
+        ]
+    );
     let mut p = [Vector3::zeros(); 2];
     // all passive angles 0: the ends at the member lengths, rotated by the active angles
     let (a1, a2) = (10f64.to_radians(), (-10f64).to_radians());
@@ -111,7 +146,10 @@ fn end_frames_against_the_planar_chain() {
     ends.positions(&q, &[0.0; 3], &mut p);
     let e1 = MEMBER_LENGTH * Vector3::new(-a1.sin(), 0.0, -a1.cos());
     let e2 = e1 + MEMBER_LENGTH * Vector3::new(-(a1 + a2).sin(), 0.0, -(a1 + a2).cos());
-    assert!((p[0] - e1).norm() < 1e-15 && (p[1] - e2).norm() < 1e-15, "{p:?} vs {e1}, {e2}");
+    assert!(
+        (p[0] - e1).norm() < 1e-15 && (p[1] - e2).norm() < 1e-15,
+        "{p:?} vs {e1}, {e2}"
+    );
     // random bent configurations against the planar chain, through write_columns
     let mut rng = verify::rng(88);
     let mut row = [0.0; 6];
@@ -121,7 +159,11 @@ fn end_frames_against_the_planar_chain() {
         let expected = planar_ends(&q);
         for m in 0..2 {
             let got = Vector3::new(row[3 * m], row[3 * m + 1], row[3 * m + 2]);
-            assert!((got - expected[m]).norm() < 1e-14, "q = {q:?}: member {m} end {got} vs {}", expected[m]);
+            assert!(
+                (got - expected[m]).norm() < 1e-14,
+                "q = {q:?}: member {m} end {got} vs {}",
+                expected[m]
+            );
         }
     }
     // a base turned by γ about y (the base's last angle, sequence x, z, y) adds γ to every angle
@@ -149,8 +191,16 @@ fn end_frames_of_t3_follow_the_torsion_of_member_1() {
     let mut p = [Vector3::zeros(); 2];
     ends.positions(&q, &[0.0; 3], &mut p);
     let l = MEMBER_LENGTH;
-    let e2 = Vector3::new(-l * tau.cos() * beta.sin(), l * tau.sin() * beta.sin(), -l - l * beta.cos());
-    assert!((p[0] - Vector3::new(0.0, 0.0, -l)).norm() < 1e-15, "{}", p[0]);
+    let e2 = Vector3::new(
+        -l * tau.cos() * beta.sin(),
+        l * tau.sin() * beta.sin(),
+        -l - l * beta.cos(),
+    );
+    assert!(
+        (p[0] - Vector3::new(0.0, 0.0, -l)).norm() < 1e-15,
+        "{}",
+        p[0]
+    );
     assert!((p[1] - e2).norm() < 1e-15, "{} vs {e2}", p[1]);
     // and the non-manipulator models are refused with a reason
     let gimbal = load("models/gimbal.toml");
@@ -163,10 +213,29 @@ fn rk4_energy_drift(run: &mut FreeRun<NewtonEuler>, h: f64, t_end: f64) -> f64 {
     let n = run.system.dof();
     let springs = run.system.drivetrain().springs.clone();
     let x0 = run.initial_state.clone();
-    let e0 = mechanical_energy(run.system.dynamics_mut(), &springs, &x0[..n], &x0[n..2 * n], &BaseMotion::FIXED);
-    let out = run_candidate(run, &Candidate::Fixed { method: Method::Rk4, step: h }, t_end);
+    let e0 = mechanical_energy(
+        run.system.dynamics_mut(),
+        &springs,
+        &x0[..n],
+        &x0[n..2 * n],
+        &BaseMotion::FIXED,
+    );
+    let out = run_candidate(
+        run,
+        &Candidate::Fixed {
+            method: Method::Rk4,
+            step: h,
+        },
+        t_end,
+    );
     let x = out.final_state.unwrap();
-    let e = mechanical_energy(run.system.dynamics_mut(), &springs, &x[..n], &x[n..2 * n], &BaseMotion::FIXED);
+    let e = mechanical_energy(
+        run.system.dynamics_mut(),
+        &springs,
+        &x[..n],
+        &x[n..2 * n],
+        &BaseMotion::FIXED,
+    );
     (e - e0).abs()
 }
 
@@ -189,15 +258,33 @@ fn free_pendulum_conserves_energy_at_rk4_order() {
     let n = model.dof();
     let (t_end, h) = (0.25, 2.5e-4);
     let x0 = run.initial_state.clone();
-    let hanging = run.system.dynamics_mut().energies(&vec![0.0; n], &vec![0.0; n], &BaseMotion::FIXED).potential;
-    let start = run.system.dynamics_mut().energies(&x0[..n], &vec![0.0; n], &BaseMotion::FIXED).potential;
+    let hanging = run
+        .system
+        .dynamics_mut()
+        .energies(&vec![0.0; n], &vec![0.0; n], &BaseMotion::FIXED)
+        .potential;
+    let start = run
+        .system
+        .dynamics_mut()
+        .energies(&x0[..n], &vec![0.0; n], &BaseMotion::FIXED)
+        .potential;
     let exchanged = start - hanging;
     assert!(exchanged > 1e-3, "swing energy {exchanged}");
     let coarse = rk4_energy_drift(&mut run, h, t_end);
     let fine = rk4_energy_drift(&mut run, h / 2.0, t_end);
-    assert!(coarse < 1e-6 * exchanged, "drift {coarse:e} J at h = {h} (swing energy {exchanged:e} J)");
-    eprintln!("energy drift {coarse:e} J at h = {h}, {fine:e} J at h/2, ratio {}", coarse / fine);
-    assert!(coarse / fine > 8.0, "drift ratio {} (drifts {coarse:e}, {fine:e} J): expected ≈ 16 for order 4", coarse / fine);
+    assert!(
+        coarse < 1e-6 * exchanged,
+        "drift {coarse:e} J at h = {h} (swing energy {exchanged:e} J)"
+    );
+    eprintln!(
+        "energy drift {coarse:e} J at h = {h}, {fine:e} J at h/2, ratio {}",
+        coarse / fine
+    );
+    assert!(
+        coarse / fine > 8.0,
+        "drift ratio {} (drifts {coarse:e}, {fine:e} J): expected ≈ 16 for order 4",
+        coarse / fine
+    );
 }
 
 #[test]
@@ -208,8 +295,14 @@ fn the_fastest_t1_mode_is_the_documented_one() {
     let mut ne = newton_euler(&model);
     let springs = model.drivetrain(&model.default_values()).unwrap().springs;
     let w2 = natural_frequencies(&mut ne, &springs, &[0.0; 8], &BaseMotion::FIXED).unwrap();
-    let hz: Vec<f64> = w2.iter().map(|w| w.sqrt() / std::f64::consts::TAU).collect();
-    for (got, want) in hz.iter().zip([0.60, 1.62, 21.6, 37.1, 79.0, 104.0, 160.0, 178.0]) {
+    let hz: Vec<f64> = w2
+        .iter()
+        .map(|w| w.sqrt() / std::f64::consts::TAU)
+        .collect();
+    for (got, want) in hz
+        .iter()
+        .zip([0.60, 1.62, 21.6, 37.1, 79.0, 104.0, 160.0, 178.0])
+    {
         assert!((got - want).abs() < 0.006 * want.max(1.0), "{hz:?}");
     }
 }
@@ -217,12 +310,29 @@ fn the_fastest_t1_mode_is_the_documented_one() {
 fn compare_table(dir: &std::path::Path, name: &str) -> String {
     let md = dir.join(format!("{name}.md"));
     let out = Command::new(env!("CARGO_BIN_EXE_eomgen"))
-        .args(["compare", &model_path("scenarios/pendulum_t1.toml"), "--duration", "0.05", "--halvings", "1"])
-        .args(["--methods", "heun,rk4,rk10,dopri5", "--tolerances", "1e-6", "--markdown"])
+        .args([
+            "compare",
+            &model_path("scenarios/pendulum_t1.toml"),
+            "--duration",
+            "0.05",
+            "--halvings",
+            "1",
+        ])
+        .args([
+            "--methods",
+            "heun,rk4,rk10,dopri5",
+            "--tolerances",
+            "1e-6",
+            "--markdown",
+        ])
         .arg(&md)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     std::fs::read_to_string(&md).unwrap()
 }
 
@@ -244,53 +354,110 @@ fn compare_table_is_reproducible_and_refuses_bad_input() {
     let tmp = tempfile::tempdir().unwrap();
     let first = compare_table(tmp.path(), "a");
     let second = compare_table(tmp.path(), "b");
-    let (a, b) = (deterministic_columns(&first), deterministic_columns(&second));
+    let (a, b) = (
+        deterministic_columns(&first),
+        deterministic_columns(&second),
+    );
     assert_eq!(a.len(), 2 * 3 + 1, "{first}");
     assert_eq!(a, b);
-    assert!(first.contains("<!-- eomgen compare: pendulum_t1 begin -->") && first.contains("reference: rk10"));
+    assert!(
+        first.contains("<!-- eomgen compare: pendulum_t1 begin -->")
+            && first.contains("reference: rk10")
+    );
     // rk4 converges: its error falls when h halves
-    let rk4: Vec<f64> = a.iter().filter(|r| r.starts_with("rk4")).map(|r| r.split(" | ").nth(4).unwrap().parse().unwrap()).collect();
+    let rk4: Vec<f64> = a
+        .iter()
+        .filter(|r| r.starts_with("rk4"))
+        .map(|r| r.split(" | ").nth(4).unwrap().parse().unwrap())
+        .collect();
     assert!(rk4[1] < rk4[0] / 4.0, "{rk4:?}");
     // a second run into the same file replaces its section instead of adding one
     let md = tmp.path().join("a.md");
     std::fs::write(&md, format!("# title\n\n{first}\nprose after\n")).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_eomgen"))
-        .args(["compare", &model_path("scenarios/pendulum_t1.toml"), "--duration", "0.05", "--halvings", "0", "--methods", "rk4", "--markdown"])
+        .args([
+            "compare",
+            &model_path("scenarios/pendulum_t1.toml"),
+            "--duration",
+            "0.05",
+            "--halvings",
+            "0",
+            "--methods",
+            "rk4",
+            "--markdown",
+        ])
         .arg(&md)
         .output()
         .unwrap();
     assert!(out.status.success());
     let text = std::fs::read_to_string(&md).unwrap();
-    assert_eq!(text.matches("eomgen compare: pendulum_t1 begin").count(), 1, "{text}");
+    assert_eq!(
+        text.matches("eomgen compare: pendulum_t1 begin").count(),
+        1,
+        "{text}"
+    );
     assert!(text.starts_with("# title") && text.ends_with("prose after\n"));
 
     let refused = |args: &[&str], needle: &str| {
-        let out = Command::new(env!("CARGO_BIN_EXE_eomgen")).arg("compare").args(args).output().unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_eomgen"))
+            .arg("compare")
+            .args(args)
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err}");
     };
     let t1 = model_path("scenarios/pendulum_t1.toml");
-    refused(&[&t1, "--duration", "1", "--steps", "0.3"], "does not divide the horizon");
+    refused(
+        &[&t1, "--duration", "1", "--steps", "0.3"],
+        "does not divide the horizon",
+    );
     refused(&[&t1, "--methods", "rk5"], "unknown method");
     refused(&[&t1, "--steps=-1e-3"], "must be a positive number");
     refused(&[&t1, "--steps=0"], "must be a positive number");
     refused(&[&t1, "--tolerances", "2"], "must be in (0, 1)");
-    refused(&[&model_path("models/pendulum_t1.toml")], "needs --duration");
-    refused(&[&model_path("models/pendulum_t1.toml"), "--duration", "0.1", "--initial", "b7=1"], "b7");
+    refused(
+        &[&model_path("models/pendulum_t1.toml")],
+        "needs --duration",
+    );
+    refused(
+        &[
+            &model_path("models/pendulum_t1.toml"),
+            "--duration",
+            "0.1",
+            "--initial",
+            "b7=1",
+        ],
+        "b7",
+    );
     refused(&[&t1, "--initial", "a1=0.1"], "only for a model input");
 }
 
 #[test]
 fn compare_runs_a_model_with_an_initial_state() {
     let out = Command::new(env!("CARGO_BIN_EXE_eomgen"))
-        .args(["compare", &model_path("models/pendulum_t1.toml"), "--duration", "0.02", "--halvings", "0"])
+        .args([
+            "compare",
+            &model_path("models/pendulum_t1.toml"),
+            "--duration",
+            "0.02",
+            "--halvings",
+            "0",
+        ])
         .args(["--initial", "a1_deg=10,a2_deg=-10", "--methods", "rk4"])
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(text.contains("| rk4 |") && text.contains("fastest 178.2 Hz"), "{text}");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("| rk4 |") && text.contains("fastest 178.2 Hz"),
+        "{text}"
+    );
 }
 
 /// For the lead, once generated code exists: holds a backend factory (params → generated
@@ -311,17 +478,42 @@ pub fn assert_generated_matches_newton_euler_on_manipulators(
         let model = load(relative);
         let mut candidate = candidate_for(&model);
         let mut reference = newton_euler_factory(&model);
-        assert_backends_agree(&model, ("generated", "newton-euler"), &mut *candidate, &mut reference, cases, max_rel);
+        assert_backends_agree(
+            &model,
+            ("generated", "newton-euler"),
+            &mut *candidate,
+            &mut reference,
+            cases,
+            max_rel,
+        );
     }
     for relative in ["scenarios/pendulum_t1.toml", "scenarios/pendulum_t3.toml"] {
         let s = scenario(relative);
         let mut factory = candidate_for(&s.model);
         let generated = factory(&s.model.default_values()).unwrap();
-        let step = Candidate::Fixed { method: Method::Rk4, step: 1e-4 };
-        let a = run_candidate(&mut FreeRun::from_scenario(&s, generated).unwrap(), &step, trajectory_time).final_state.unwrap();
-        let b = run_candidate(&mut FreeRun::from_scenario(&s, newton_euler(&s.model)).unwrap(), &step, trajectory_time).final_state.unwrap();
+        let step = Candidate::Fixed {
+            method: Method::Rk4,
+            step: 1e-4,
+        };
+        let a = run_candidate(
+            &mut FreeRun::from_scenario(&s, generated).unwrap(),
+            &step,
+            trajectory_time,
+        )
+        .final_state
+        .unwrap();
+        let b = run_candidate(
+            &mut FreeRun::from_scenario(&s, newton_euler(&s.model)).unwrap(),
+            &step,
+            trajectory_time,
+        )
+        .final_state
+        .unwrap();
         let d = eomgen_runtime::manipulator::state_error(&a, &b, s.model.dof());
-        assert!(d[0] <= trajectory_tolerance && d[1] <= trajectory_tolerance, "{relative}: generated vs Newton-Euler after {trajectory_time} s: {d:?}");
+        assert!(
+            d[0] <= trajectory_tolerance && d[1] <= trajectory_tolerance,
+            "{relative}: generated vs Newton-Euler after {trajectory_time} s: {d:?}"
+        );
     }
 }
 
@@ -330,14 +522,26 @@ pub fn assert_generated_matches_newton_euler_on_manipulators(
 #[test]
 fn generated_segment_models_match_newton_euler() {
     let mut generated_for = |model: &Model| -> Box<BackendFactory<'static>> {
-        let g = eomgen_generated::find(&model.sha256, eomgen_generated::Mode::Parametric).unwrap_or_else(|| {
-            panic!("{}: no generated code for this file; run `cargo run --release -- generate`", model.source.display())
-        });
+        let g = eomgen_generated::find(&model.sha256, eomgen_generated::Mode::Parametric)
+            .unwrap_or_else(|| {
+                panic!(
+                    "{}: no generated code for this file; run `cargo run --release -- generate`",
+                    model.source.display()
+                )
+            });
         let used = model.mechanism_parameters();
         Box::new(move |values: &[f64]| {
             let params: Vec<f64> = used.iter().map(|&i| values[i]).collect();
-            (g.construct)(&params).map(|d| d as Box<dyn Dynamics>).map_err(|e| e.to_string())
+            (g.construct)(&params)
+                .map(|d| d as Box<dyn Dynamics>)
+                .map_err(|e| e.to_string())
         })
     };
-    assert_generated_matches_newton_euler_on_manipulators(&mut generated_for, 1000, 1e-11, 0.1, 1e-9);
+    assert_generated_matches_newton_euler_on_manipulators(
+        &mut generated_for,
+        1000,
+        1e-11,
+        0.1,
+        1e-9,
+    );
 }

@@ -1,7 +1,7 @@
 //! Newton-Euler (`runtime::newton_euler`) against a closed form, and the backend-comparison helper
 //! that holds the generated code to Newton-Euler.
 
-use eomgen_runtime::newton_euler::{forward_kinematics, BodyPose};
+use eomgen_runtime::newton_euler::{BodyPose, forward_kinematics};
 use eomgen_runtime::verify::{self, BackendFactory};
 use eomgen_runtime::{BaseMotion, Dynamics, Model, NewtonEuler};
 use nalgebra::{DMatrix, DVector};
@@ -16,7 +16,9 @@ pub fn load(relative: &str) -> Model {
 }
 
 /// A Newton-Euler backend factory for `model` (parameters → backend).
-pub fn newton_euler_factory(model: &Model) -> impl FnMut(&[f64]) -> Result<Box<dyn Dynamics>, String> + '_ {
+pub fn newton_euler_factory(
+    model: &Model,
+) -> impl FnMut(&[f64]) -> Result<Box<dyn Dynamics>, String> + '_ {
     move |values: &[f64]| {
         let mechanism = model.mechanism(values).map_err(|e| e.to_string())?;
         Ok(Box::new(NewtonEuler::new(mechanism)) as Box<dyn Dynamics>)
@@ -38,8 +40,15 @@ pub fn assert_backends_agree(
     cases: usize,
     max_rel: f64,
 ) {
-    let comparison = verify::compare_backends(model, names, candidate, reference, cases, verify::DEFAULT_SEED)
-        .unwrap_or_else(|e| panic!("{}: comparison failed: {e}", model.name));
+    let comparison = verify::compare_backends(
+        model,
+        names,
+        candidate,
+        reference,
+        cases,
+        verify::DEFAULT_SEED,
+    )
+    .unwrap_or_else(|e| panic!("{}: comparison failed: {e}", model.name));
     assert!(
         comparison.max_rel() <= max_rel,
         "{}: {} vs {} differ beyond {max_rel:e}\n{comparison}{}",
@@ -54,11 +63,22 @@ pub fn assert_backends_agree(
 /// of Newton-Euler must agree exactly, over 1000 cases on every model.
 #[test]
 fn smoke_newton_euler_vs_second_newton_euler_instance() {
-    for file in ["models/gimbal.toml", "tests/models/tree_branching.toml", "tests/models/double_pendulum.toml"] {
+    for file in [
+        "models/gimbal.toml",
+        "tests/models/tree_branching.toml",
+        "tests/models/double_pendulum.toml",
+    ] {
         let model = load(file);
         let mut a = newton_euler_factory(&model);
         let mut b = newton_euler_factory(&model);
-        assert_backends_agree(&model, ("newton-euler", "newton-euler (second instance)"), &mut a, &mut b, 1000, 0.0);
+        assert_backends_agree(
+            &model,
+            ("newton-euler", "newton-euler (second instance)"),
+            &mut a,
+            &mut b,
+            1000,
+            0.0,
+        );
     }
 }
 
@@ -73,12 +93,27 @@ fn comparison_detects_a_perturbed_backend() {
         mechanism.bodies[2].mass *= 1.0 + 1e-6;
         Ok(Box::new(NewtonEuler::new(mechanism)) as Box<dyn Dynamics>)
     };
-    let c = verify::compare_backends(&model, ("perturbed", "newton-euler"), &mut perturbed, &mut reference, 50, 7).unwrap();
+    let c = verify::compare_backends(
+        &model,
+        ("perturbed", "newton-euler"),
+        &mut perturbed,
+        &mut reference,
+        50,
+        7,
+    )
+    .unwrap();
     for (name, s) in verify::OUTPUTS.iter().zip(&c.stats) {
-        assert!(s.max_rel > 1e-9 && s.max_rel < 1e-5, "{name}: {:e}\n{c}", s.max_rel);
+        assert!(
+            s.max_rel > 1e-9 && s.max_rel < 1e-5,
+            "{name}: {:e}\n{c}",
+            s.max_rel
+        );
     }
     let report = c.worst_case_report();
-    assert!(report.contains("params: m1 = ") && report.contains("delta_dot = "), "{report}");
+    assert!(
+        report.contains("params: m1 = ") && report.contains("delta_dot = "),
+        "{report}"
+    );
 }
 
 /// The planar double pendulum of `tests/models/double_pendulum.toml` in closed form.
@@ -105,7 +140,16 @@ fn comparison_detects_a_perturbed_backend() {
 fn double_pendulum_matches_closed_form() {
     let model = load("tests/models/double_pendulum.toml");
     let p = |name: &str| model.parameters[model.parameter_index(name).unwrap()].default;
-    let (m1, m2, l1, lc1, lc2, i1, i2, g) = (p("m1"), p("m2"), p("l1"), p("lc1"), p("lc2"), p("I1"), p("I2"), p("g"));
+    let (m1, m2, l1, lc1, lc2, i1, i2, g) = (
+        p("m1"),
+        p("m2"),
+        p("l1"),
+        p("lc1"),
+        p("lc2"),
+        p("I1"),
+        p("I2"),
+        p("g"),
+    );
     let mut ne = NewtonEuler::new(model.mechanism(&model.default_values()).unwrap());
     let mut rng = verify::rng(42);
     let (mut j, mut f) = (DMatrix::zeros(2, 2), DVector::zeros(2));
@@ -124,19 +168,33 @@ fn double_pendulum_matches_closed_form() {
         let expected_f = DVector::from_vec(vec![f1, f2]);
         let ej = (&j - &expected_j).amax() / expected_j.amax();
         let ef = (&f - &expected_f).amax() / expected_f.amax().max(g * m2 * lc2);
-        assert!(ej < 1e-12 && ef < 1e-12, "case {case}: q = {q:?}, qd = {qd:?}\nJ = {j}expected {expected_j}f = {f}expected {expected_f}");
+        assert!(
+            ej < 1e-12 && ef < 1e-12,
+            "case {case}: q = {q:?}, qd = {qd:?}\nJ = {j}expected {expected_j}f = {f}expected {expected_f}"
+        );
 
         let e = ne.energies(&q, &qd, &BaseMotion::FIXED);
         let k = 0.5 * (j11 * qd[0] * qd[0] + 2.0 * j12 * qd[0] * qd[1] + j22 * qd[1] * qd[1]);
         let u = g * ((m1 * lc1 + m2 * l1) * q[0].sin() + m2 * lc2 * (q[0] + q[1]).sin());
-        assert!((e.kinetic - k).abs() < 1e-12 * k.max(1e-3), "case {case}: K = {} expected {k}", e.kinetic);
-        assert!((e.potential - u).abs() < 1e-12 * (g * (m1 + m2) * (l1 + lc2)), "case {case}: U = {} expected {u}", e.potential);
+        assert!(
+            (e.kinetic - k).abs() < 1e-12 * k.max(1e-3),
+            "case {case}: K = {} expected {k}",
+            e.kinetic
+        );
+        assert!(
+            (e.potential - u).abs() < 1e-12 * (g * (m1 + m2) * (l1 + lc2)),
+            "case {case}: U = {} expected {u}",
+            e.potential
+        );
 
         // forward kinematics: joint 2 at h0 ẑ + l1 u(θ1), link 2's y axis along u(θ1 + θ2)
         forward_kinematics(ne.mechanism(), &q, &[0.0; 3], &mut poses);
         let h0 = p("h0");
         let joint2 = poses[1].position;
-        assert!((joint2 - nalgebra::Vector3::new(0.0, l1 * q[0].cos(), h0 + l1 * q[0].sin())).norm() < 1e-15);
+        assert!(
+            (joint2 - nalgebra::Vector3::new(0.0, l1 * q[0].cos(), h0 + l1 * q[0].sin())).norm()
+                < 1e-15
+        );
         let y2 = poses[1].orientation.column(1).into_owned();
         let phi2 = q[0] + q[1];
         assert!((y2 - nalgebra::Vector3::new(0.0, phi2.cos(), phi2.sin())).norm() < 1e-15);
@@ -158,9 +216,18 @@ fn eval_command_reproduces_newton_euler_bit_for_bit() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    child.stdin.take().unwrap().write_all(format!("{input}\n\n{input}\n").as_bytes()).unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(format!("{input}\n\n{input}\n").as_bytes())
+        .unwrap();
     let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8(out.stdout).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 2, "{text}");
@@ -198,7 +265,11 @@ fn eval_and_check_exit_codes() {
     use std::io::Write;
     use std::process::{Command, Stdio};
     let eval = |input: &str, extra: &[&str]| {
-        let model = if extra.contains(&"ir") { "tests/models/double_pendulum.toml" } else { "models/gimbal.toml" };
+        let model = if extra.contains(&"ir") {
+            "tests/models/double_pendulum.toml"
+        } else {
+            "models/gimbal.toml"
+        };
         let mut child = Command::new(env!("CARGO_BIN_EXE_eomgen"))
             .args(["eval", &model_path(model)])
             .args(extra)
@@ -210,32 +281,81 @@ fn eval_and_check_exit_codes() {
         // eval may refuse its arguments and exit before reading stdin: a broken pipe is fine here
         let _ = child.stdin.take().unwrap().write_all(input.as_bytes());
         let out = child.wait_with_output().unwrap();
-        (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
     };
     let ok = r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0]}"#;
     for (input, extra, expected) in [
-        (format!("{ok}\n{{\"q\": [0, 0, 0], \"qd\": [0, 0, 0, 0]}}\n"), &[][..], "stdin line 2: field q = [0,0,0]"),
-        (r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "params": {"nope": 1}}"#.to_string(), &[][..], "field params.nope = 1"),
-        (r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "base": {"delta_dot": "x"}}"#.to_string(), &[][..], "field base.delta_dot = \"x\""),
-        (r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "params": {"m1": 2}}"#.to_string(), &["--fixed"][..], "--fixed"),
+        (
+            format!("{ok}\n{{\"q\": [0, 0, 0], \"qd\": [0, 0, 0, 0]}}\n"),
+            &[][..],
+            "stdin line 2: field q = [0,0,0]",
+        ),
+        (
+            r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "params": {"nope": 1}}"#.to_string(),
+            &[][..],
+            "field params.nope = 1",
+        ),
+        (
+            r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "base": {"delta_dot": "x"}}"#.to_string(),
+            &[][..],
+            "field base.delta_dot = \"x\"",
+        ),
+        (
+            r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "params": {"m1": 2}}"#.to_string(),
+            &["--fixed"][..],
+            "--fixed",
+        ),
         // a model that has not been generated: no IR for it
-        (r#"{"q": [0, 0], "qd": [0, 0]}"#.to_string(), &["--backend", "ir"][..], "not available for this model"),
+        (
+            r#"{"q": [0, 0], "qd": [0, 0]}"#.to_string(),
+            &["--backend", "ir"][..],
+            "not available for this model",
+        ),
     ] {
         let (code, stderr) = eval(&input, extra);
         assert_eq!(code, Some(2), "{input}: {stderr}");
-        assert!(stderr.contains(expected), "{input}: expected {expected:?} in {stderr}");
+        assert!(
+            stderr.contains(expected),
+            "{input}: expected {expected:?} in {stderr}"
+        );
     }
-    let check = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_eomgen")).arg("check").args(args).output().unwrap();
+    let check = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_eomgen"))
+            .arg("check")
+            .args(args)
+            .output()
+            .unwrap()
+    };
     let out = check(&[&model_path("models/gimbal.toml"), "--cases", "20"]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{stdout}");
-    for pair in ["generated vs newton-euler", "ir vs newton-euler", "generated (fixed, default parameters) vs newton-euler"] {
+    for pair in [
+        "generated vs newton-euler",
+        "ir vs newton-euler",
+        "generated (fixed, default parameters) vs newton-euler",
+    ] {
         assert!(stdout.contains(pair), "{pair:?} missing in {stdout}");
     }
     // a model without generated code: Newton-Euler against a second instance of itself
-    let out = check(&[&model_path("tests/models/double_pendulum.toml"), "--cases", "20"]);
+    let out = check(&[
+        &model_path("tests/models/double_pendulum.toml"),
+        "--cases",
+        "20",
+    ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{stdout}");
-    assert!(stdout.contains("newton-euler vs newton-euler (second instance)") && stdout.contains("generated: not available"), "{stdout}");
-    assert_eq!(check(&[&model_path("models/gimbal.toml"), "--cases", "0"]).status.code(), Some(2));
+    assert!(
+        stdout.contains("newton-euler vs newton-euler (second instance)")
+            && stdout.contains("generated: not available"),
+        "{stdout}"
+    );
+    assert_eq!(
+        check(&[&model_path("models/gimbal.toml"), "--cases", "0"])
+            .status
+            .code(),
+        Some(2)
+    );
 }

@@ -8,7 +8,10 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 #[test]
 fn shipped_scenarios_load_through_the_facade() {
     let s = Scenario::from_file(format!("{ROOT}/scenarios/gimbal_ship_los.toml")).unwrap();
-    assert_eq!(s.model.coordinates(), ["alpha", "alpha_m", "beta", "beta_m"]);
+    assert_eq!(
+        s.model.coordinates(),
+        ["alpha", "alpha_m", "beta", "beta_m"]
+    );
     assert!(s.model_path.ends_with("models/gimbal.toml"));
 }
 
@@ -16,6 +19,13 @@ fn shipped_scenarios_load_through_the_facade() {
 fn missing_model_file_is_named_with_the_scenario() {
     let text = "model = \"../models/nothere.toml\"\nduration = 1.0\n[integrator]\nstep = 1e-3\n";
     let path = format!("{ROOT}/scenarios/case.toml");
-    let msg = Scenario::from_toml_str(text, &path).unwrap_err().to_string();
-    assert!(msg.starts_with(&format!("{path}: model = \"../models/nothere.toml\": model file not found")), "{msg}");
+    let msg = Scenario::from_toml_str(text, &path)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.starts_with(&format!(
+            "{path}: model = \"../models/nothere.toml\": model file not found"
+        )),
+        "{msg}"
+    );
 }

@@ -11,20 +11,46 @@ use crate::simulate_support::*;
 fn shipped(name: &str, duration: &str) -> (Csv, serde_json::Value) {
     let dir = tempfile::tempdir().unwrap();
     let scenario = format!("{ROOT}/scenarios/{name}.toml");
-    let (csv, s) = run_ok(dir.path(), &scenario, &["--duration", duration, "--backend", "newton-euler"]);
+    let (csv, s) = run_ok(
+        dir.path(),
+        &scenario,
+        &["--duration", duration, "--backend", "newton-euler"],
+    );
     assert_eq!(s["completed"], true);
     assert!(csv.rows.len() >= 2 && csv.names[0] == "t");
-    assert!(csv.rows.iter().flatten().all(|v| v.is_finite()), "{name}: non-finite value in the CSV");
+    assert!(
+        csv.rows.iter().flatten().all(|v| v.is_finite()),
+        "{name}: non-finite value in the CSV"
+    );
     let t = csv.col("t");
     let d: f64 = duration.parse().unwrap();
-    assert!((t[t.len() - 1] - d).abs() < 1e-9, "{name}: last row at t = {}", t[t.len() - 1]);
+    assert!(
+        (t[t.len() - 1] - d).abs() < 1e-9,
+        "{name}: last row at t = {}",
+        t[t.len() - 1]
+    );
     (csv, s)
 }
 
 #[test]
 fn default_scenario_holds_the_line_of_sight() {
     let (csv, s) = shipped("gimbal_ship_los", "1.0");
-    for c in ["alpha", "alpha_dot", "beta_m_dot", "i_R1", "theta_b_gear2", "u_R1", "T_ele_R2", "T_E_gear1", "T_as_alpha_m", "stuck_beta_m", "saturated_R1", "contact_gear1", "ref_alpha", "ref_beta"] {
+    for c in [
+        "alpha",
+        "alpha_dot",
+        "beta_m_dot",
+        "i_R1",
+        "theta_b_gear2",
+        "u_R1",
+        "T_ele_R2",
+        "T_E_gear1",
+        "T_as_alpha_m",
+        "stuck_beta_m",
+        "saturated_R1",
+        "contact_gear1",
+        "ref_alpha",
+        "ref_beta",
+    ] {
         csv.col(c);
     }
     // the gains are tuned for a tracking error well below 1 mrad (0.057 deg)
@@ -52,9 +78,17 @@ fn motor_step_scenario_reaches_its_steady_speed() {
     let (csv, s) = shipped("motor_step", "0.2");
     let w = csv.col("theta_dot");
     let expected = 0.04 * 6.0 / (0.04 * 0.04 + 2.0 * 1e-5);
-    assert!((w[w.len() - 1] - expected).abs() < 1e-3 * expected, "{} vs {expected}", w[w.len() - 1]);
+    assert!(
+        (w[w.len() - 1] - expected).abs() < 1e-3 * expected,
+        "{} vs {expected}",
+        w[w.len() - 1]
+    );
     let sat = switches(&s, "saturated_M");
-    assert_eq!(sat.iter().map(|x| x.1).collect::<Vec<_>>(), [1.0, 0.0], "{sat:?}");
+    assert_eq!(
+        sat.iter().map(|x| x.1).collect::<Vec<_>>(),
+        [1.0, 0.0],
+        "{sat:?}"
+    );
     assert!(csv.col("i_M").iter().all(|i| *i <= 2.0 + 1e-9));
 }
 
@@ -74,7 +108,10 @@ fn stick_slip_scenario_sticks_and_slips_repeatedly() {
     let st = switches(&s, "stuck_theta");
     assert!(st.len() >= 10, "{st:?}");
     let theta = csv.col("theta");
-    assert!(theta.windows(2).all(|w| w[1] >= w[0] - 1e-6), "the load only moves forward");
+    assert!(
+        theta.windows(2).all(|w| w[1] >= w[0] - 1e-6),
+        "the load only moves forward"
+    );
 }
 
 #[test]
@@ -83,7 +120,10 @@ fn same_scenario_twice_gives_the_same_bytes() {
     let scenario = format!("{ROOT}/scenarios/stick_slip.toml");
     let mut bytes = Vec::new();
     for out in ["a.csv", "b.csv"] {
-        let o = simulate(dir.path(), &[&scenario, "-o", out, "--no-plot", "--duration", "0.8"]);
+        let o = simulate(
+            dir.path(),
+            &[&scenario, "-o", out, "--no-plot", "--duration", "0.8"],
+        );
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         bytes.push(std::fs::read(dir.path().join(out)).unwrap());
     }
@@ -95,17 +135,39 @@ fn same_scenario_twice_gives_the_same_bytes() {
 fn plot_and_summary_are_written_where_asked() {
     let dir = tempfile::tempdir().unwrap();
     let scenario = format!("{ROOT}/scenarios/motor_step.toml");
-    let o = simulate(dir.path(), &[&scenario, "-o", "m.csv", "--plot", "m.svg", "--summary", "s.json", "--duration", "0.05"]);
+    let o = simulate(
+        dir.path(),
+        &[
+            &scenario,
+            "-o",
+            "m.csv",
+            "--plot",
+            "m.svg",
+            "--summary",
+            "s.json",
+            "--duration",
+            "0.05",
+        ],
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let svg = std::fs::read_to_string(dir.path().join("m.svg")).unwrap();
-    assert!(svg.starts_with("<svg") && svg.contains("current (A)") && svg.contains("M current limited"));
+    assert!(
+        svg.starts_with("<svg") && svg.contains("current (A)") && svg.contains("M current limited")
+    );
     let s = summary(&dir.path().join("s.json"));
     assert_eq!(s["backend"], "newton-euler");
-    assert!(s["integrator"]["steps"].as_u64().unwrap() == 5000 && s["integrator"]["rhs_evaluations"].as_u64().unwrap() == 20000);
+    assert!(
+        s["integrator"]["steps"].as_u64().unwrap() == 5000
+            && s["integrator"]["rhs_evaluations"].as_u64().unwrap() == 20000
+    );
     // default names: out/<scenario>.csv, .json, .png in the working folder
     let o = simulate(dir.path(), &[&scenario, "--duration", "0.02"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    for f in ["out/motor_step.csv", "out/motor_step.json", "out/motor_step.png"] {
+    for f in [
+        "out/motor_step.csv",
+        "out/motor_step.json",
+        "out/motor_step.png",
+    ] {
         assert!(dir.path().join(f).is_file(), "{f}");
     }
 }
@@ -157,11 +219,22 @@ impl MotorClosedForm {
         let v = lambda.map(|lm| [a[0][1], lm - a[0][0]]);
         let d = v[0][0] * v[1][1] - v[1][0] * v[0][1];
         let (rw, ri) = (-omega_ss, -i_ss);
-        let alpha = [(rw * v[1][1] - v[1][0] * ri) / d, (v[0][0] * ri - rw * v[0][1]) / d];
-        MotorClosedForm { lambda, w: [alpha[0] * v[0][0], alpha[1] * v[1][0]], i: [alpha[0] * v[0][1], alpha[1] * v[1][1]], omega_ss, i_ss }
+        let alpha = [
+            (rw * v[1][1] - v[1][0] * ri) / d,
+            (v[0][0] * ri - rw * v[0][1]) / d,
+        ];
+        MotorClosedForm {
+            lambda,
+            w: [alpha[0] * v[0][0], alpha[1] * v[1][0]],
+            i: [alpha[0] * v[0][1], alpha[1] * v[1][1]],
+            omega_ss,
+            i_ss,
+        }
     }
     fn omega(&self, t: f64) -> f64 {
-        self.omega_ss + self.w[0] * (self.lambda[0] * t).exp() + self.w[1] * (self.lambda[1] * t).exp()
+        self.omega_ss
+            + self.w[0] * (self.lambda[0] * t).exp()
+            + self.w[1] * (self.lambda[1] * t).exp()
     }
     fn current(&self, t: f64) -> f64 {
         self.i_ss + self.i[0] * (self.lambda[0] * t).exp() + self.i[1] * (self.lambda[1] * t).exp()
@@ -174,19 +247,38 @@ impl MotorClosedForm {
 #[test]
 fn motor_step_response_matches_the_closed_form() {
     let (j, r, l, k, c, u) = (2e-5, 2.0, 1e-3, 0.04, 1e-5, 6.0);
-    let dir = folder(&[("model.toml", &motor_model(j, r, l, k, c, "")), ("s.toml", &voltage_scenario(u, 0.2, 1e-5, "thesis", 100))]);
+    let dir = folder(&[
+        ("model.toml", &motor_model(j, r, l, k, c, "")),
+        ("s.toml", &voltage_scenario(u, 0.2, 1e-5, "thesis", 100)),
+    ]);
     let (csv, _) = run_ok(dir.path(), "s.toml", &[]);
     let cf = MotorClosedForm::new(j, r, l, k, c, u);
     let (t, w, i) = (csv.col("t"), csv.col("theta_dot"), csv.col("i_M"));
     for n in 0..t.len() {
-        assert!((w[n] - cf.omega(t[n])).abs() < 1e-8 * cf.omega_ss, "omega at t = {}: {} vs {}", t[n], w[n], cf.omega(t[n]));
-        assert!((i[n] - cf.current(t[n])).abs() < 1e-8 * 3.0, "i at t = {}", t[n]);
+        assert!(
+            (w[n] - cf.omega(t[n])).abs() < 1e-8 * cf.omega_ss,
+            "omega at t = {}: {} vs {}",
+            t[n],
+            w[n],
+            cf.omega(t[n])
+        );
+        assert!(
+            (i[n] - cf.current(t[n])).abs() < 1e-8 * 3.0,
+            "i at t = {}",
+            t[n]
+        );
     }
     let tau = -1.0 / cf.lambda[1];
     let tau_mech = j * r / (k * k + r * c);
-    assert!((tau - tau_mech).abs() < 0.03 * tau_mech, "slow time constant {tau} vs J R/(k^2 + R c) = {tau_mech}");
+    assert!(
+        (tau - tau_mech).abs() < 0.03 * tau_mech,
+        "slow time constant {tau} vs J R/(k^2 + R c) = {tau_mech}"
+    );
     // after 0.2 s = 8.1 time constants the speed is within e^-8.1 = 3e-4 of omega_ss
-    assert!((w[w.len() - 1] - cf.omega_ss).abs() < 4e-4 * cf.omega_ss, "omega_ss");
+    assert!(
+        (w[w.len() - 1] - cf.omega_ss).abs() < 4e-4 * cf.omega_ss,
+        "omega_ss"
+    );
     assert!((cf.omega_ss - 0.04 * 6.0 / (0.0016 + 2e-5)).abs() < 1e-12);
 }
 
@@ -199,14 +291,21 @@ fn motor_step_response_matches_the_closed_form() {
 fn current_limit_plateau_starts_and_ends_at_the_closed_form_times() {
     let (j, r, l, k, u, il) = (2e-5, 2.0, 1e-3, 0.04, 6.0, 2.0);
     let model = motor_model(j, r, l, k, 0.0, &format!("current_limit = {il}"));
-    let dir = folder(&[("model.toml", &model), ("s.toml", &voltage_scenario(u, 0.05, 1e-5, "located", 100))]);
+    let dir = folder(&[
+        ("model.toml", &model),
+        ("s.toml", &voltage_scenario(u, 0.05, 1e-5, "located", 100)),
+    ]);
     let (_, s) = run_ok(dir.path(), "s.toml", &[]);
     let cf = MotorClosedForm::new(j, r, l, k, 0.0, u);
     let (mut lo, mut hi) = (0.0, 2e-3);
     assert!(cf.current(hi) > il);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
-        if cf.current(mid) < il { lo = mid } else { hi = mid }
+        if cf.current(mid) < il {
+            lo = mid
+        } else {
+            hi = mid
+        }
     }
     let t_s = 0.5 * (lo + hi);
     let omega_e = (u - r * il) / k;
@@ -214,8 +313,16 @@ fn current_limit_plateau_starts_and_ends_at_the_closed_form_times() {
     let sat = switches(&s, "saturated_M");
     assert_eq!(sat.len(), 2, "{sat:?}");
     assert_eq!((sat[0].1, sat[1].1), (1.0, 0.0));
-    assert!((sat[0].0 - t_s).abs() < 1e-9, "plateau start {} vs {t_s}", sat[0].0);
-    assert!((sat[1].0 - t_e).abs() < 1e-9, "plateau end {} vs {t_e}", sat[1].0);
+    assert!(
+        (sat[0].0 - t_s).abs() < 1e-9,
+        "plateau start {} vs {t_s}",
+        sat[0].0
+    );
+    assert!(
+        (sat[1].0 - t_e).abs() < 1e-9,
+        "plateau end {} vs {t_e}",
+        sat[1].0
+    );
 }
 
 /// A wheel with dry friction only (no viscous friction): inertia J about z.
@@ -242,22 +349,38 @@ fn friction_ramp_breaks_away_at_t_max_over_slope() {
          [integrator]\nmethod = \"rk4\"\nstep = 1e-3\nswitching = \"located\"\n",
         2.0 * slope
     );
-    let dir = folder(&[("model.toml", &wheel_model(j, 0.0, t_din, t_max, w_min)), ("s.toml", &scenario)]);
+    let dir = folder(&[
+        ("model.toml", &wheel_model(j, 0.0, t_din, t_max, w_min)),
+        ("s.toml", &scenario),
+    ]);
     let (csv, s) = run_ok(dir.path(), "s.toml", &[]);
     let t_b = t_max / slope;
     let t_slip = t_b + (2.0 * j * w_min / slope).sqrt();
     let st = switches(&s, "stuck_phi");
     assert_eq!(st.len(), 1, "{st:?}");
-    assert!((st[0].0 - t_slip).abs() < 1e-9, "slip at {} vs {t_slip}", st[0].0);
+    assert!(
+        (st[0].0 - t_slip).abs() < 1e-9,
+        "slip at {} vs {t_slip}",
+        st[0].0
+    );
     let (t, w, tas) = (csv.col("t"), csv.col("phi_dot"), csv.col("T_as_phi"));
     for n in 0..t.len() {
         if t[n] < t_b - 1e-9 {
             assert_eq!(w[n], 0.0, "held at t = {}", t[n]);
-            assert!((tas[n] + slope * t[n]).abs() < 1e-12, "T_as = -T_ext at t = {}", t[n]);
+            assert!(
+                (tas[n] + slope * t[n]).abs() < 1e-12,
+                "T_as = -T_ext at t = {}",
+                t[n]
+            );
         }
         if t[n] > t_b + 1e-9 && t[n] < t_slip {
             let expected = slope * (t[n] - t_b).powi(2) / (2.0 * j);
-            assert!((w[n] - expected).abs() < 1e-9, "omega at t = {}: {} vs {expected}", t[n], w[n]);
+            assert!(
+                (w[n] - expected).abs() < 1e-9,
+                "omega at t = {}: {} vs {expected}",
+                t[n],
+                w[n]
+            );
         }
     }
 }
@@ -270,14 +393,21 @@ fn spin_down_stops_at_the_closed_form_time() {
     let (j, c, t_din, t_max, w_min, w0) = (2e-3, 1e-3, 0.03, 0.05, 0.01, 20.0);
     let scenario = "model = \"model.toml\"\nbackend = \"newton-euler\"\nduration = 2.0\n[initial]\nphi_dot = 20.0\n\
                     [integrator]\nmethod = \"rk4\"\nstep = 1e-4\nswitching = \"located\"\n[output]\ndecimation = 100\n";
-    let dir = folder(&[("model.toml", &wheel_model(j, c, t_din, t_max, w_min)), ("s.toml", scenario)]);
+    let dir = folder(&[
+        ("model.toml", &wheel_model(j, c, t_din, t_max, w_min)),
+        ("s.toml", scenario),
+    ]);
     let (csv, s) = run_ok(dir.path(), "s.toml", &[]);
     let b = t_din / c;
     let t_stop = (j / c) * ((w0 + b) / (w_min + b)).ln();
     let st = switches(&s, "stuck_phi");
     assert_eq!(st.len(), 1, "{st:?}");
     assert_eq!(st[0].1, 1.0);
-    assert!((st[0].0 - t_stop).abs() < 1e-9, "stop at {} vs {t_stop}", st[0].0);
+    assert!(
+        (st[0].0 - t_stop).abs() < 1e-9,
+        "stop at {} vs {t_stop}",
+        st[0].0
+    );
     let w = csv.col("phi_dot");
     assert!(w[w.len() - 1].abs() < w_min, "stays stuck");
 }
@@ -305,7 +435,11 @@ fn backlash_contact_at_n_eta_over_omega() {
     assert!(!contact.is_empty(), "no contact");
     assert_eq!(contact[0].1, 1.0, "upper side: theta_b = +eta");
     let expected = n * eta / w0;
-    assert!((contact[0].0 - expected).abs() < 1e-9, "contact at {} vs {expected}", contact[0].0);
+    assert!(
+        (contact[0].0 - expected).abs() < 1e-9,
+        "contact at {} vs {expected}",
+        contact[0].0
+    );
     // before contact the load has not moved and T_E = 0
     let (t, load, te) = (csv.col("t"), csv.col("theta"), csv.col("T_E_g"));
     for k in 0..t.len() {
@@ -322,22 +456,41 @@ fn backlash_contact_at_n_eta_over_omega() {
 #[test]
 fn zero_order_hold_delays_by_whole_periods() {
     let (period, h) = (1e-3, 1e-4);
-    let ramp = |t: f64| if t <= 0.002 { 0.0 } else if t >= 0.012 { 5.0 } else { 5.0 * (t - 0.002) / 0.010 };
+    let ramp = |t: f64| {
+        if t <= 0.002 {
+            0.0
+        } else if t >= 0.012 {
+            5.0
+        } else {
+            5.0 * (t - 0.002) / 0.010
+        }
+    };
     for delay in [0usize, 1, 2] {
         let scenario = format!(
             "model = \"model.toml\"\nbackend = \"newton-euler\"\nduration = 0.015\n[control]\nperiod = {period:e}\ndelay = {delay}\n\
              [control.open_loop]\nM = {{ kind = \"ramp\", from = 0.0, to = 5.0, start = 0.002, end = 0.012 }}\n\
              [integrator]\nmethod = \"rk4\"\nstep = {h:e}\n"
         );
-        let dir = folder(&[("model.toml", &motor_model(2e-5, 2.0, 1e-3, 0.04, 1e-5, "")), ("s.toml", &scenario)]);
+        let dir = folder(&[
+            ("model.toml", &motor_model(2e-5, 2.0, 1e-3, 0.04, 1e-5, "")),
+            ("s.toml", &scenario),
+        ]);
         let (csv, _) = run_ok(dir.path(), "s.toml", &[]);
         let (u, ucmd) = (csv.col("u_M"), csv.col("u_cmd_M"));
         assert_eq!(csv.rows.len(), 151);
         for k in 0..15 {
             // row index of t_k + h is 10 k + 1
-            let expected = if k >= delay { ramp((k - delay) as f64 * period) } else { 0.0 };
+            let expected = if k >= delay {
+                ramp((k - delay) as f64 * period)
+            } else {
+                0.0
+            };
             let row = 10 * k + 1;
-            assert!((u[row] - expected).abs() < 1e-12, "delay {delay}, period {k}: u = {} vs {expected}", u[row]);
+            assert!(
+                (u[row] - expected).abs() < 1e-12,
+                "delay {delay}, period {k}: u = {} vs {expected}",
+                u[row]
+            );
             // held constant over the whole period
             for r in row..row + 10 {
                 assert_eq!(u[r], u[row], "delay {delay}: not held over period {k}");

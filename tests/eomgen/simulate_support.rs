@@ -24,8 +24,16 @@ pub fn run_ok(dir: &Path, scenario: &str, extra: &[&str]) -> (Csv, serde_json::V
     let mut args = vec![scenario, "-o", "run.csv", "--no-plot"];
     args.extend_from_slice(extra);
     let o = simulate(dir, &args);
-    assert_eq!(o.status.code(), Some(0), "eomgen simulate {args:?} failed: {}", stderr(&o));
-    (Csv::read(&dir.join("run.csv")), summary(&dir.join("run.json")))
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "eomgen simulate {args:?} failed: {}",
+        stderr(&o)
+    );
+    (
+        Csv::read(&dir.join("run.csv")),
+        summary(&dir.join("run.json")),
+    )
 }
 
 pub fn summary(path: &Path) -> serde_json::Value {
@@ -40,16 +48,23 @@ pub struct Csv {
 
 impl Csv {
     pub fn read(path: &Path) -> Csv {
-        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let text =
+            std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let mut lines = text.lines().filter(|l| !l.starts_with('#'));
         let names = lines.next().unwrap().split(',').map(String::from).collect();
-        let rows = lines.map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap()).collect()).collect();
+        let rows = lines
+            .map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap()).collect())
+            .collect();
         Csv { names, rows }
     }
 
     /// The column of that name.
     pub fn col(&self, name: &str) -> Vec<f64> {
-        let j = self.names.iter().position(|n| n == name).unwrap_or_else(|| panic!("no column {name} in {:?}", self.names));
+        let j = self
+            .names
+            .iter()
+            .position(|n| n == name)
+            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.names));
         self.rows.iter().map(|r| r[j]).collect()
     }
 }
@@ -76,7 +91,10 @@ pub fn switches(summary: &serde_json::Value, column: &str) -> Vec<(f64, f64)> {
 
 /// Every file in `dir`.
 pub fn files_in(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     v.sort();
     v
 }

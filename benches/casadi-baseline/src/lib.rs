@@ -9,7 +9,8 @@
 
 use std::fmt;
 
-type EvalFn = unsafe extern "C" fn(*const *const f64, *const *mut f64, *mut i64, *mut f64, i32) -> i32;
+type EvalFn =
+    unsafe extern "C" fn(*const *const f64, *const *mut f64, *mut i64, *mut f64, i32) -> i32;
 type WorkFn = unsafe extern "C" fn(*mut i64, *mut i64, *mut i64, *mut i64) -> i32;
 type SparsityFn = unsafe extern "C" fn(i64) -> *const i64;
 
@@ -25,7 +26,9 @@ pub struct Module {
 
 impl fmt::Debug for Module {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Module").field("name", &self.name).finish_non_exhaustive()
+        f.debug_struct("Module")
+            .field("name", &self.name)
+            .finish_non_exhaustive()
     }
 }
 
@@ -67,7 +70,11 @@ impl Sparsity {
                     }
                 }
             }
-            Sparsity { rows, columns, entries }
+            Sparsity {
+                rows,
+                columns,
+                entries,
+            }
         }
     }
 }
@@ -99,7 +106,10 @@ impl Function {
     pub fn new(name: &str) -> Result<Function, BaselineError> {
         let module = MODULES.iter().find(|m| m.name == name).ok_or_else(|| {
             let known: Vec<&str> = MODULES.iter().map(|m| m.name).collect();
-            BaselineError(format!("no CasADi C module `{name}` (generated/casadi/ has: {})", known.join(", ")))
+            BaselineError(format!(
+                "no CasADi C module `{name}` (generated/casadi/ has: {})",
+                known.join(", ")
+            ))
         })?;
         let (mut n_arg, mut n_res, mut n_iw, mut n_w) = (0i64, 0i64, 0i64, 0i64);
         // SAFETY: CasADi's `_work` writes four integers through the pointers it is given, and its
@@ -115,11 +125,18 @@ impl Function {
         };
         let bad = |what: String| Err(BaselineError(format!("generated/casadi/{name}.c: {what}")));
         if n_arg != 4 || n_res != 2 {
-            return bad(format!("expected 4 inputs and 2 outputs, found {n_arg} and {n_res}"));
+            return bad(format!(
+                "expected 4 inputs and 2 outputs, found {n_arg} and {n_res}"
+            ));
         }
         let dof = q.rows;
         if mass_matrix.rows != dof || mass_matrix.columns != dof || bias.entries.len() != dof {
-            return bad(format!("J is {}x{} and f has {} entries for {dof} coordinates", mass_matrix.rows, mass_matrix.columns, bias.entries.len()));
+            return bad(format!(
+                "J is {}x{} and f has {} entries for {dof} coordinates",
+                mass_matrix.rows,
+                mass_matrix.columns,
+                bias.entries.len()
+            ));
         }
         Ok(Function {
             module,
@@ -155,15 +172,45 @@ impl Function {
     ///
     /// Panics if a slice has the wrong length.
     #[inline]
-    pub fn call(&mut self, q: &[f64], qd: &[f64], base: &[f64; 15], params: &[f64], mass_matrix_nonzeros: &mut [f64], bias: &mut [f64]) {
-        assert!(q.len() == self.dof && qd.len() == self.dof && bias.len() == self.dof, "q, q̇, f need {} entries", self.dof);
-        assert_eq!(params.len(), self.parameter_count, "parameter count of {}", self.module.name);
-        assert_eq!(mass_matrix_nonzeros.len(), self.mass_matrix.entries.len(), "nonzeros of J in {}", self.module.name);
+    pub fn call(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[f64; 15],
+        params: &[f64],
+        mass_matrix_nonzeros: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        assert!(
+            q.len() == self.dof && qd.len() == self.dof && bias.len() == self.dof,
+            "q, q̇, f need {} entries",
+            self.dof
+        );
+        assert_eq!(
+            params.len(),
+            self.parameter_count,
+            "parameter count of {}",
+            self.module.name
+        );
+        assert_eq!(
+            mass_matrix_nonzeros.len(),
+            self.mass_matrix.entries.len(),
+            "nonzeros of J in {}",
+            self.module.name
+        );
         let arg = [q.as_ptr(), qd.as_ptr(), base.as_ptr(), params.as_ptr()];
         let res = [mass_matrix_nonzeros.as_mut_ptr(), bias.as_mut_ptr()];
         // SAFETY: every pointer covers the length CasADi's sparsity declares (checked above), the
         // work arrays have the sizes its `_work` asked for, and the function keeps no pointer.
-        let status = unsafe { (self.module.eval)(arg.as_ptr(), res.as_ptr(), self.iw.as_mut_ptr(), self.w.as_mut_ptr(), 0) };
+        let status = unsafe {
+            (self.module.eval)(
+                arg.as_ptr(),
+                res.as_ptr(),
+                self.iw.as_mut_ptr(),
+                self.w.as_mut_ptr(),
+                0,
+            )
+        };
         debug_assert_eq!(status, 0, "{} returned {status}", self.module.name);
     }
 

@@ -23,7 +23,12 @@ fn every_module_matches_its_generated_rust() {
         let n = c.dof();
         let mut rust = (model.construct)(model.parameter_defaults).unwrap();
         assert_eq!(rust.dof(), n, "{}", model.module);
-        assert_eq!(c.parameter_count(), model.parameter_defaults.len(), "{}", model.module);
+        assert_eq!(
+            c.parameter_count(),
+            model.parameter_defaults.len(),
+            "{}",
+            model.module
+        );
         let (mut j, mut f) = (DMatrix::zeros(n, n), DVector::zeros(n));
         let mut nonzeros = vec![0.0; c.mass_matrix_sparsity().entries.len()];
         let (mut dense, mut bias) = (vec![0.0; n * n], vec![0.0; n]);
@@ -32,16 +37,35 @@ fn every_module_matches_its_generated_rust() {
             let qd: Vec<f64> = (0..n).map(|_| uniform(&mut seed, -2.0, 2.0)).collect();
             let b: [f64; 15] = std::array::from_fn(|_| uniform(&mut seed, -0.5, 0.5));
             rust.mass_matrix_and_bias(&q, &qd, &BaseMotion::from_array(&b), &mut j, &mut f);
-            c.call(&q, &qd, &b, model.parameter_defaults, &mut nonzeros, &mut bias);
+            c.call(
+                &q,
+                &qd,
+                &b,
+                model.parameter_defaults,
+                &mut nonzeros,
+                &mut bias,
+            );
             c.scatter(&nonzeros, &mut dense);
             let scale = j.amax().max(f.amax()).max(1e-300);
             for r in 0..n {
                 for k in 0..n {
                     let d = (dense[r * n + k] - j[(r, k)]).abs();
-                    assert!(d <= 1e-10 * scale, "{}: J[{r}][{k}] C {} vs Rust {}", model.module, dense[r * n + k], j[(r, k)]);
+                    assert!(
+                        d <= 1e-10 * scale,
+                        "{}: J[{r}][{k}] C {} vs Rust {}",
+                        model.module,
+                        dense[r * n + k],
+                        j[(r, k)]
+                    );
                 }
                 let d = (bias[r] - f[r]).abs();
-                assert!(d <= 1e-10 * scale, "{}: f[{r}] C {} vs Rust {}", model.module, bias[r], f[r]);
+                assert!(
+                    d <= 1e-10 * scale,
+                    "{}: f[{r}] C {} vs Rust {}",
+                    model.module,
+                    bias[r],
+                    f[r]
+                );
             }
         }
     }

@@ -51,7 +51,12 @@ impl fmt::Display for OpCount {
         write!(
             f,
             "{}: {} ops emitted ({} sin_cos fused, {} multiply-adds, counted 2 each), CasADi {}, IR {}",
-            self.function, self.emitted, self.fused_sin_cos, self.fused_mul_add, self.casadi, self.ir
+            self.function,
+            self.emitted,
+            self.fused_sin_cos,
+            self.fused_mul_add,
+            self.casadi,
+            self.ir
         )
     }
 }
@@ -87,11 +92,15 @@ pub fn struct_name(module: &str) -> String {
         .filter(|s| !s.is_empty())
         .map(|s| {
             let mut c = s.chars();
-            c.next().map(|f| f.to_ascii_uppercase().to_string() + c.as_str()).unwrap_or_default()
+            c.next()
+                .map(|f| f.to_ascii_uppercase().to_string() + c.as_str())
+                .unwrap_or_default()
         })
         .collect();
     match camel.as_str() {
-        "Params" | "Energies" | "BaseMotion" | "Dynamics" | "DMatrix" | "DVector" | "" => camel + "Model",
+        "Params" | "Energies" | "BaseMotion" | "Dynamics" | "DMatrix" | "DVector" | "" => {
+            camel + "Model"
+        }
         _ => camel,
     }
 }
@@ -100,7 +109,11 @@ pub fn struct_name(module: &str) -> String {
 fn literal(x: f64) -> TokenStream {
     let text = format!("{:?}", x.abs());
     let lit = syn::LitFloat::new(&text, Span::call_site());
-    if x.is_sign_negative() { quote!(-#lit) } else { quote!(#lit) }
+    if x.is_sign_negative() {
+        quote!(-#lit)
+    } else {
+        quote!(#lit)
+    }
 }
 
 /// Identifiers of the input elements of one module's functions.
@@ -113,12 +126,27 @@ impl Names {
     fn new(ir: &IrFile) -> Names {
         let n = ir.dof();
         let reserved = [
-            "p", "q", "qd", "base", "mass_matrix", "bias", "values", "self", "DOF", "PARAMETER_COUNT",
-            "MODEL_NAME", "MODEL_FILE", "MODEL_SHA256", "COORDINATES", "PARAMETER_NAMES",
+            "p",
+            "q",
+            "qd",
+            "base",
+            "mass_matrix",
+            "bias",
+            "values",
+            "self",
+            "DOF",
+            "PARAMETER_COUNT",
+            "MODEL_NAME",
+            "MODEL_FILE",
+            "MODEL_SHA256",
+            "COORDINATES",
+            "PARAMETER_NAMES",
         ];
         let mut taken: BTreeSet<String> = reserved.iter().map(|s| s.to_string()).collect();
         taken.insert(struct_name(&ir.module));
-        let is_temp = |s: &str| s.len() > 1 && s.starts_with('w') && s[1..].bytes().all(|b| b.is_ascii_digit());
+        let is_temp = |s: &str| {
+            s.len() > 1 && s.starts_with('w') && s[1..].bytes().all(|b| b.is_ascii_digit())
+        };
         let mut claim = |candidates: &[String]| -> Ident {
             for c in candidates {
                 if !is_temp(c) && syn::parse_str::<Ident>(c).is_ok() && taken.insert(c.clone()) {
@@ -151,7 +179,9 @@ impl Names {
             .iter()
             .map(|p| claim(&[p.name.clone(), format!("param_{}", p.name)]))
             .collect();
-        Names { inputs: [q, qd, base, params] }
+        Names {
+            inputs: [q, qd, base, params],
+        }
     }
 }
 
@@ -233,7 +263,10 @@ fn statement(names: &Names, s: &Stmt) -> TokenStream {
 fn multiply_add_helpers(plans: &[Plan]) -> TokenStream {
     let mut out = TokenStream::new();
     for kind in [Fused::MulAdd, Fused::MulSub, Fused::NegMulAdd] {
-        let used = plans.iter().flat_map(|p| &p.stmts).any(|s| matches!(s, Stmt::MulAdd { kind: k, .. } if *k == kind));
+        let used = plans
+            .iter()
+            .flat_map(|p| &p.stmts)
+            .any(|s| matches!(s, Stmt::MulAdd { kind: k, .. } if *k == kind));
         if !used {
             continue;
         }
@@ -281,7 +314,13 @@ fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
             out.extend(quote!(let _ = #arg;));
         }
     }
-    let fields = ["angles", "rates", "accelerations", "velocity", "acceleration"];
+    let fields = [
+        "angles",
+        "rates",
+        "accelerations",
+        "velocity",
+        "acceleration",
+    ];
     let mut any_base = false;
     for (k, &used) in plan.used_inputs[2].iter().enumerate() {
         if used {
@@ -304,7 +343,11 @@ fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
             .map(|(k, p)| {
                 let field = Ident::new(&p.name, Span::call_site());
                 let id = &names.inputs[3][k];
-                if *id == field { quote!(#field) } else { quote!(#field: #id) }
+                if *id == field {
+                    quote!(#field)
+                } else {
+                    quote!(#field: #id)
+                }
             })
             .collect();
         if used.is_empty() {
@@ -383,7 +426,10 @@ fn check_against_casadi(ir: &IrFile, plans: &[Plan]) -> Result<(), String> {
 
 /// The Rust module of one IR file, checked against the IR's CasADi references first.
 pub fn emit_module(ir: &IrFile) -> Result<EmittedModule, EmitError> {
-    let err = |message: String| EmitError { module: ir.module.clone(), message };
+    let err = |message: String| EmitError {
+        module: ir.module.clone(),
+        message,
+    };
     let plans: Vec<Plan> = ir.functions.iter().map(Plan::new).collect();
     check_against_casadi(ir, &plans).map_err(err)?;
     let counts: Vec<OpCount> = ir
@@ -405,8 +451,12 @@ pub fn emit_module(ir: &IrFile) -> Result<EmittedModule, EmitError> {
         }
     }
     let tokens = module_tokens(ir, &plans, &counts);
-    let file: syn::File = syn::parse2(tokens).map_err(|e| err(format!("emitted tokens do not parse: {e}")))?;
-    let header = format!("// @generated by `eomgen generate {}`. Do not edit.\n", ir.model_file);
+    let file: syn::File =
+        syn::parse2(tokens).map_err(|e| err(format!("emitted tokens do not parse: {e}")))?;
+    let header = format!(
+        "// @generated by `eomgen generate {}`. Do not edit.\n",
+        ir.model_file
+    );
     Ok(EmittedModule {
         file_name: format!("{}.rs", ir.module),
         source: header + &prettyplease::unparse(&file),
@@ -424,7 +474,11 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let helpers = multiply_add_helpers(plans);
     let n = ir.dof();
     let parametric = ir.mode == Mode::Parametric;
-    let mode = if parametric { "parametric: the model's parameters are runtime inputs" } else { "fixed: every parameter baked to its default" };
+    let mode = if parametric {
+        "parametric: the model's parameters are runtime inputs"
+    } else {
+        "fixed: every parameter baked to its default"
+    };
     let module_doc = [
         format!("Equations of motion of `{}` ({mode}), emitted from the IR `generated/ir/{}.json`.", ir.model, ir.module),
         String::new(),
@@ -455,10 +509,20 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let struct_ident = Ident::new(&struct_name(&ir.module), Span::call_site());
 
     let (params_items, p_arg, p_pass, struct_def) = if parametric {
-        let fields: Vec<Ident> = ir.parameters.iter().map(|p| Ident::new(&p.name, Span::call_site())).collect();
+        let fields: Vec<Ident> = ir
+            .parameters
+            .iter()
+            .map(|p| Ident::new(&p.name, Span::call_site()))
+            .collect();
         let bindings = &names.inputs[3];
-        let inits = fields.iter().zip(bindings).map(|(f, b)| if f == b { quote!(#f) } else { quote!(#f: #b) });
-        let field_docs = ir.parameters.iter().map(|p| doc(&format!("Default: `{:?}`.", p.default)));
+        let inits = fields
+            .iter()
+            .zip(bindings)
+            .map(|(f, b)| if f == b { quote!(#f) } else { quote!(#f: #b) });
+        let field_docs = ir
+            .parameters
+            .iter()
+            .map(|p| doc(&format!("Default: `{:?}`.", p.default)));
         let defaults = ir.parameters.iter().map(|p| literal(p.default));
         let struct_doc = doc(&format!(
             "The parameters of `{}` (the model file's `[parameters]`), in IR order.",
@@ -495,14 +559,24 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
                 pub params: Params,
             }
         };
-        (items, quote!(p: &Params,), quote!(&self.params,), struct_def)
+        (
+            items,
+            quote!(p: &Params,),
+            quote!(&self.params,),
+            struct_def,
+        )
     } else {
         let struct_def = quote! {
             /// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
             #[derive(Clone, Copy, Debug, Default, PartialEq)]
             pub struct #struct_ident;
         };
-        (TokenStream::new(), TokenStream::new(), TokenStream::new(), struct_def)
+        (
+            TokenStream::new(),
+            TokenStream::new(),
+            TokenStream::new(),
+            struct_def,
+        )
     };
 
     let mb = ir.mass_matrix_and_bias();
@@ -616,8 +690,14 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
 pub fn emit_registry(irs: &[&IrFile]) -> Result<String, EmitError> {
     let mut irs: Vec<&IrFile> = irs.to_vec();
     irs.sort_by(|a, b| a.module.cmp(&b.module));
-    let modules: Vec<Ident> = irs.iter().map(|ir| Ident::new(&ir.module, Span::call_site())).collect();
-    let constructors: Vec<Ident> = irs.iter().map(|ir| format_ident!("construct_{}", ir.module)).collect();
+    let modules: Vec<Ident> = irs
+        .iter()
+        .map(|ir| Ident::new(&ir.module, Span::call_site()))
+        .collect();
+    let constructors: Vec<Ident> = irs
+        .iter()
+        .map(|ir| format_ident!("construct_{}", ir.module))
+        .collect();
     let constructor_fns = irs.iter().zip(&modules).zip(&constructors).map(|((ir, m), c)| {
         let s = Ident::new(&struct_name(&ir.module), Span::call_site());
         let module = &ir.module;
@@ -639,28 +719,32 @@ pub fn emit_registry(irs: &[&IrFile]) -> Result<String, EmitError> {
             },
         }
     });
-    let entries = irs.iter().zip(&modules).zip(&constructors).map(|((ir, m), c)| {
-        let name = &ir.model;
-        let module = &ir.module;
-        let mode = match ir.mode {
-            Mode::Parametric => quote!(Mode::Parametric),
-            Mode::Fixed => quote!(Mode::Fixed),
-        };
-        let defaults = ir.parameters.iter().map(|p| literal(p.default));
-        quote! {
-            GeneratedModel {
-                name: #name,
-                module: #module,
-                mode: #mode,
-                model_sha256: #m::MODEL_SHA256,
-                model_file: #m::MODEL_FILE,
-                coordinates: &#m::COORDINATES,
-                parameter_names: &#m::PARAMETER_NAMES,
-                parameter_defaults: &[#(#defaults),*],
-                construct: #c,
+    let entries = irs
+        .iter()
+        .zip(&modules)
+        .zip(&constructors)
+        .map(|((ir, m), c)| {
+            let name = &ir.model;
+            let module = &ir.module;
+            let mode = match ir.mode {
+                Mode::Parametric => quote!(Mode::Parametric),
+                Mode::Fixed => quote!(Mode::Fixed),
+            };
+            let defaults = ir.parameters.iter().map(|p| literal(p.default));
+            quote! {
+                GeneratedModel {
+                    name: #name,
+                    module: #module,
+                    mode: #mode,
+                    model_sha256: #m::MODEL_SHA256,
+                    model_file: #m::MODEL_FILE,
+                    coordinates: &#m::COORDINATES,
+                    parameter_names: &#m::PARAMETER_NAMES,
+                    parameter_defaults: &[#(#defaults),*],
+                    construct: #c,
+                }
             }
-        }
-    });
+        });
     let tokens = quote! {
         //! Emitted models, one module per IR file of `generated/ir/`, and their registry
         //! [`MODELS`], through which the simulator picks generated code for a model file whose
@@ -734,7 +818,10 @@ pub fn emit_registry(irs: &[&IrFile]) -> Result<String, EmitError> {
         module: "lib".into(),
         message: format!("emitted tokens do not parse: {e}"),
     })?;
-    Ok("// @generated by `eomgen generate`. Do not edit.\n".to_string() + &prettyplease::unparse(&file))
+    Ok(
+        "// @generated by `eomgen generate`. Do not edit.\n".to_string()
+            + &prettyplease::unparse(&file),
+    )
 }
 
 #[cfg(test)]
@@ -759,7 +846,10 @@ mod tests {
 
     impl<'ast> Visit<'ast> for Counter {
         fn visit_expr_binary(&mut self, e: &'ast syn::ExprBinary) {
-            if matches!(e.op, syn::BinOp::Add(_) | syn::BinOp::Sub(_) | syn::BinOp::Mul(_) | syn::BinOp::Div(_)) {
+            if matches!(
+                e.op,
+                syn::BinOp::Add(_) | syn::BinOp::Sub(_) | syn::BinOp::Mul(_) | syn::BinOp::Div(_)
+            ) {
                 self.ops += 1;
             }
             syn::visit::visit_expr_binary(self, e);
@@ -814,7 +904,9 @@ mod tests {
                             .elems
                             .iter()
                             .flat_map(|e| match e {
-                                syn::Expr::Array(row) => row.elems.iter().map(text).collect::<Vec<_>>(),
+                                syn::Expr::Array(row) => {
+                                    row.elems.iter().map(text).collect::<Vec<_>>()
+                                }
                                 other => vec![text(other)],
                             })
                             .collect();
@@ -829,12 +921,18 @@ mod tests {
     fn emitted_tiny_module_parses_and_is_optimized() {
         let ir = tiny();
         let m = emit_module(&ir).unwrap();
-        assert!(m.source.starts_with("// @generated by `eomgen generate models/tiny.toml`. Do not edit.\n"));
+        assert!(
+            m.source
+                .starts_with("// @generated by `eomgen generate models/tiny.toml`. Do not edit.\n")
+        );
         let file: syn::File = syn::parse_str(&m.source).unwrap();
 
         // Op counts: the syntax tree holds exactly what the plan says, and no more than CasADi.
         let mut total = 0;
-        for (name, count) in [("mass_matrix_and_bias", &m.counts[0]), ("energies", &m.counts[1])] {
+        for (name, count) in [
+            ("mass_matrix_and_bias", &m.counts[0]),
+            ("energies", &m.counts[1]),
+        ] {
             let mut c = Counter::default();
             c.visit_item_fn(function(&file, name));
             assert_eq!(c.ops, count.emitted, "{name}: {}", m.source);
@@ -848,8 +946,16 @@ mod tests {
         // (`mul_add`, counted 2 like the pair), the second stays a product.
         assert_eq!(m.counts[0].fused_mul_add, 1, "{}", m.source);
         assert_eq!(m.counts[1].fused_mul_add, 0, "{}", m.source);
-        assert!(m.source.contains("fn mul_add(a: f64, b: f64, c: f64)"), "{}", m.source);
-        assert!(!m.source.contains("fn mul_sub("), "only the helpers in use: {}", m.source);
+        assert!(
+            m.source.contains("fn mul_add(a: f64, b: f64, c: f64)"),
+            "{}",
+            m.source
+        );
+        assert!(
+            !m.source.contains("fn mul_sub("),
+            "only the helpers in use: {}",
+            m.source
+        );
         assert!(!m.source.contains("tan"), "{}", m.source);
         // The IR of mass_matrix_and_bias holds 17 arithmetic ops (3-8, 10, 11, 13-17, 19, 21-23);
         // the tan (17) is dead and the second cos (21) merges with the first: 15 remain, the
@@ -873,14 +979,28 @@ mod tests {
         let f = assigned_array(mb, "bias");
         assert_eq!(f.len(), 3);
         // Each input element read once: q[1] (b) appears twice in the IR, once here.
-        assert_eq!(m.source.matches("let [_, q1, _] = *q;").count(), 1, "{}", m.source);
+        assert_eq!(
+            m.source.matches("let [_, q1, _] = *q;").count(),
+            1,
+            "{}",
+            m.source
+        );
         // The 0.5 constant is inline.
         assert!(m.source.contains("0.5 * m"), "{}", m.source);
     }
 
     #[test]
     fn literals_are_exact() {
-        for x in [0.1, -1e-7, 1.3e-5, 123456789.0, 2.0f64.sqrt(), -0.0, 5e-324, 1e300] {
+        for x in [
+            0.1,
+            -1e-7,
+            1.3e-5,
+            123456789.0,
+            2.0f64.sqrt(),
+            -0.0,
+            5e-324,
+            1e300,
+        ] {
             let t = literal(x).to_string().replace(' ', "");
             let back: f64 = t.parse().unwrap();
             assert_eq!(back.to_bits(), x.to_bits(), "{t}");

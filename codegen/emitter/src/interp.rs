@@ -50,7 +50,11 @@ impl IrFunction {
         IrFunction {
             ops: function.ops.clone(),
             outputs: function.outputs.clone(),
-            input_lens: function.inputs.iter().map(|i| i.shape.iter().product()).collect(),
+            input_lens: function
+                .inputs
+                .iter()
+                .map(|i| i.shape.iter().product())
+                .collect(),
             work: vec![0.0; function.ops.len()],
         }
     }
@@ -67,11 +71,19 @@ impl IrFunction {
     /// # Panics
     /// If the number or lengths of `inputs` / `outputs` differ from the function's shapes.
     pub fn eval(&mut self, inputs: &[&[f64]], outputs: &mut [&mut [f64]]) {
-        assert_eq!(inputs.len(), self.input_lens.len(), "IR function: number of inputs");
+        assert_eq!(
+            inputs.len(),
+            self.input_lens.len(),
+            "IR function: number of inputs"
+        );
         for (k, (input, &len)) in inputs.iter().zip(&self.input_lens).enumerate() {
             assert_eq!(input.len(), len, "IR function: length of input {k}");
         }
-        assert_eq!(outputs.len(), self.outputs.len(), "IR function: number of outputs");
+        assert_eq!(
+            outputs.len(),
+            self.outputs.len(),
+            "IR function: number of outputs"
+        );
         for (i, op) in self.ops.iter().enumerate() {
             let value = match *op {
                 Op::Input { input, index } => inputs[input][index],
@@ -82,7 +94,12 @@ impl IrFunction {
             self.work[i] = value;
         }
         for (spec, out) in self.outputs.iter().zip(outputs.iter_mut()) {
-            assert_eq!(out.len(), spec.len(), "IR function: length of output `{}`", spec.name);
+            assert_eq!(
+                out.len(),
+                spec.len(),
+                "IR function: length of output `{}`",
+                spec.name
+            );
             out.fill(0.0);
             for (k, &v) in spec.values.iter().enumerate() {
                 let (at, mirror) = spec.positions(k);
@@ -135,9 +152,17 @@ impl IrDynamics {
     }
 
     /// Dense row-major `J` and `f` into plain slices (`n·n` and `n`).
-    pub fn eval_dense(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion, j: &mut [f64], f: &mut [f64]) {
+    pub fn eval_dense(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        j: &mut [f64],
+        f: &mut [f64],
+    ) {
         let b = base.to_array();
-        self.mass_matrix_and_bias.eval(&[q, qd, &b, &self.params], &mut [j, f]);
+        self.mass_matrix_and_bias
+            .eval(&[q, qd, &b, &self.params], &mut [j, f]);
     }
 }
 
@@ -177,8 +202,12 @@ impl Dynamics for IrDynamics {
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         let b = base.to_array();
         let (mut k, mut u) = ([0.0], [0.0]);
-        self.energies.eval(&[q, qd, &b, &self.params], &mut [&mut k, &mut u]);
-        Energies { kinetic: k[0], potential: u[0] }
+        self.energies
+            .eval(&[q, qd, &b, &self.params], &mut [&mut k, &mut u]);
+        Energies {
+            kinetic: k[0],
+            potential: u[0],
+        }
     }
 }
 
@@ -202,7 +231,10 @@ pub fn relative_difference(a: f64, b: f64) -> f64 {
 
 /// Evaluates every function of `ir` at its reference points and compares entry by entry.
 pub fn check_references(ir: &IrFile) -> ReferenceCheck {
-    let mut check = ReferenceCheck { worst_relative: 0.0, worst_at: None };
+    let mut check = ReferenceCheck {
+        worst_relative: 0.0,
+        worst_at: None,
+    };
     for function in &ir.functions {
         let mut f = IrFunction::new(function);
         let mut outs: Vec<Vec<f64>> = f.output_lens().into_iter().map(|n| vec![0.0; n]).collect();
@@ -215,7 +247,8 @@ pub fn check_references(ir: &IrFile) -> ReferenceCheck {
                     let d = relative_difference(a, b);
                     if d > check.worst_relative || (d.is_infinite() && check.worst_at.is_none()) {
                         check.worst_relative = d;
-                        check.worst_at = Some((function.name.clone(), r, spec.name.clone(), k, a, b));
+                        check.worst_at =
+                            Some((function.name.clone(), r, spec.name.clone(), k, a, b));
                     }
                 }
             }
@@ -260,7 +293,10 @@ mod tests {
         assert_eq!(j[(0, 0)], m * l * l);
         assert_eq!(j[(0, 1)], j[(1, 0)]);
         assert!((j[(1, 0)] - m * l * b.cos()).abs() < 1e-15);
-        assert_eq!((j[(0, 2)], j[(2, 0)], j[(1, 2)], j[(2, 1)]), (0.0, 0.0, 0.0, 0.0));
+        assert_eq!(
+            (j[(0, 2)], j[(2, 0)], j[(1, 2)], j[(2, 1)]),
+            (0.0, 0.0, 0.0, 0.0)
+        );
         assert_eq!(j[(2, 2)], 2.0 * m);
         assert!((f[0] - m * l * b.sin()).abs() < 1e-15 && f[1] == -f[0]);
         assert!((f[2] - (0.5 * m + m * b.cos())).abs() < 1e-15);

@@ -157,7 +157,10 @@ pub enum UnaryOp {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Op {
     /// Element `index` (flat, row-major) of input `input`.
-    Input { input: usize, index: usize },
+    Input {
+        input: usize,
+        index: usize,
+    },
     /// A literal.
     Const(f64),
     Binary(BinaryOp, usize, usize),
@@ -284,13 +287,21 @@ fn parse_op(op: &[serde_json::Value]) -> Result<Op, String> {
         op.get(k)
             .and_then(|v| v.as_u64())
             .and_then(|v| usize::try_from(v).ok())
-            .ok_or_else(|| format!("`{name}`: argument {k} must be a non-negative integer, found {}", show(op)))
+            .ok_or_else(|| {
+                format!(
+                    "`{name}`: argument {k} must be a non-negative integer, found {}",
+                    show(op)
+                )
+            })
     };
     let arity = |n: usize| -> Result<(), String> {
         if op.len() == n + 1 {
             Ok(())
         } else {
-            Err(format!("`{name}` takes {n} argument(s), found {}", show(op)))
+            Err(format!(
+                "`{name}` takes {n} argument(s), found {}",
+                show(op)
+            ))
         }
     };
     let binary = |b: BinaryOp| -> Result<Op, String> {
@@ -304,7 +315,10 @@ fn parse_op(op: &[serde_json::Value]) -> Result<Op, String> {
     match name {
         "input" => {
             arity(2)?;
-            Ok(Op::Input { input: index(1)?, index: index(2)? })
+            Ok(Op::Input {
+                input: index(1)?,
+                index: index(2)?,
+            })
         }
         "const" => {
             arity(1)?;
@@ -327,7 +341,9 @@ fn parse_op(op: &[serde_json::Value]) -> Result<Op, String> {
         "cos" => unary(UnaryOp::Cos),
         "tan" => unary(UnaryOp::Tan),
         "abs" => unary(UnaryOp::Abs),
-        other => Err(format!("unknown op `{other}` (docs/ir.md lists the ops of eomgen-ir/1)")),
+        other => Err(format!(
+            "unknown op `{other}` (docs/ir.md lists the ops of eomgen-ir/1)"
+        )),
     }
 }
 
@@ -351,7 +367,9 @@ fn dense_values<T>(
         .iter()
         .map(|p| {
             let (name, shape) = name_shape(p);
-            let value = values.get(name).ok_or_else(|| format!("`{name}` is missing"))?;
+            let value = values
+                .get(name)
+                .ok_or_else(|| format!("`{name}` is missing"))?;
             let mut out = Vec::with_capacity(shape.iter().product());
             flatten(value, shape, &mut out).map_err(|e| format!("`{name}`: {e}"))?;
             Ok(out)
@@ -370,7 +388,9 @@ fn flatten(value: &serde_json::Value, shape: &[usize], out: &mut Vec<f64>) -> Re
         (Some((&len, rest)), serde_json::Value::Array(a)) if a.len() == len => {
             a.iter().try_for_each(|v| flatten(v, rest, out))
         }
-        _ => Err(format!("expected a dense value of shape {shape:?}, found {value}")),
+        _ => Err(format!(
+            "expected a dense value of shape {shape:?}, found {value}"
+        )),
     }
 }
 
@@ -386,7 +406,10 @@ impl IrFile {
 
     /// Parses and validates IR text; `path` is used in error messages only.
     pub fn parse(text: &str, path: &Path) -> Result<IrFile, IrError> {
-        let err = |message: String| IrError { file: path.to_path_buf(), message };
+        let err = |message: String| IrError {
+            file: path.to_path_buf(),
+            message,
+        };
         let ir: IrFile = serde_json::from_str(text).map_err(|e| err(e.to_string()))?;
         ir.validate().map_err(err)?;
         Ok(ir)
@@ -417,8 +440,13 @@ impl IrFile {
             return Err(format!("schema: `{}` is not `{SCHEMA}`", self.schema));
         }
         check_identifier("module", &self.module)?;
-        if self.model_sha256.len() != 64 || !self.model_sha256.bytes().all(|b| b.is_ascii_hexdigit()) {
-            return Err(format!("model_sha256: `{}` is not 64 hex digits", self.model_sha256));
+        if self.model_sha256.len() != 64
+            || !self.model_sha256.bytes().all(|b| b.is_ascii_hexdigit())
+        {
+            return Err(format!(
+                "model_sha256: `{}` is not 64 hex digits",
+                self.model_sha256
+            ));
         }
         let n = self.dof();
         if n == 0 {
@@ -440,7 +468,10 @@ impl IrFile {
         for p in &self.parameters {
             check_identifier("parameters", &p.name)?;
             if !p.default.is_finite() {
-                return Err(format!("parameters: `{}` default {} is not finite", p.name, p.default));
+                return Err(format!(
+                    "parameters: `{}` default {} is not finite",
+                    p.name, p.default
+                ));
             }
         }
         unique("parameters", self.parameters.iter().map(|p| &p.name))?;
@@ -451,13 +482,19 @@ impl IrFile {
                 "functions: expected [mass_matrix_and_bias, energies], found {names:?}"
             ));
         }
-        let inputs = [("q", vec![n]), ("qd", vec![n]), ("base", vec![BASE_INPUTS]), ("params", vec![p])];
+        let inputs = [
+            ("q", vec![n]),
+            ("qd", vec![n]),
+            ("base", vec![BASE_INPUTS]),
+            ("params", vec![p]),
+        ];
         let outputs: [&[(&str, Vec<usize>, bool)]; 2] = [
             &[("J", vec![n, n], true), ("f", vec![n], false)],
             &[("K", vec![], false), ("U", vec![], false)],
         ];
         for (f, outputs) in self.functions.iter().zip(outputs) {
-            validate_function(f, &inputs, outputs).map_err(|e| format!("function `{}`: {e}", f.name))?;
+            validate_function(f, &inputs, outputs)
+                .map_err(|e| format!("function `{}`: {e}", f.name))?;
         }
         Ok(())
     }
@@ -476,10 +513,14 @@ fn unique<'a>(field: &str, names: impl Iterator<Item = &'a String>) -> Result<()
 /// Parameter and module names become Rust identifiers in the emitted code.
 fn check_identifier(field: &str, name: &str) -> Result<(), String> {
     let mut chars = name.chars();
-    let first_ok = chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_');
+    let first_ok = chars
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_');
     let rest_ok = chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
     if !first_ok || !rest_ok || name == "_" || syn::parse_str::<syn::Ident>(name).is_err() {
-        return Err(format!("{field}: `{name}` is not a Rust identifier (ASCII letters, digits, `_`; no keyword)"));
+        return Err(format!(
+            "{field}: `{name}` is not a Rust identifier (ASCII letters, digits, `_`; no keyword)"
+        ));
     }
     Ok(())
 }
@@ -489,29 +530,47 @@ fn validate_function(
     inputs: &[(&str, Vec<usize>)],
     outputs: &[(&str, Vec<usize>, bool)],
 ) -> Result<(), String> {
-    let found: Vec<(&str, &Vec<usize>)> = f.inputs.iter().map(|i| (i.name.as_str(), &i.shape)).collect();
+    let found: Vec<(&str, &Vec<usize>)> = f
+        .inputs
+        .iter()
+        .map(|i| (i.name.as_str(), &i.shape))
+        .collect();
     let want: Vec<(&str, &Vec<usize>)> = inputs.iter().map(|(n, s)| (*n, s)).collect();
     if found != want {
         return Err(format!("inputs: expected {want:?}, found {found:?}"));
     }
-    let found: Vec<_> = f.outputs.iter().map(|o| (o.name.as_str(), &o.shape, o.symmetric)).collect();
+    let found: Vec<_> = f
+        .outputs
+        .iter()
+        .map(|o| (o.name.as_str(), &o.shape, o.symmetric))
+        .collect();
     let want: Vec<_> = outputs.iter().map(|(n, s, y)| (*n, s, *y)).collect();
     if found != want {
-        return Err(format!("outputs (name, shape, symmetric): expected {want:?}, found {found:?}"));
+        return Err(format!(
+            "outputs (name, shape, symmetric): expected {want:?}, found {found:?}"
+        ));
     }
     for (i, op) in f.ops.iter().enumerate() {
         if let Op::Input { input, index } = *op {
             let Some(port) = f.inputs.get(input) else {
-                return Err(format!("op {i}: input {input} does not exist ({} inputs)", f.inputs.len()));
+                return Err(format!(
+                    "op {i}: input {input} does not exist ({} inputs)",
+                    f.inputs.len()
+                ));
             };
             let len: usize = port.shape.iter().product();
             if index >= len {
-                return Err(format!("op {i}: element {index} of input `{}` (length {len})", port.name));
+                return Err(format!(
+                    "op {i}: element {index} of input `{}` (length {len})",
+                    port.name
+                ));
             }
         }
         for a in op.args() {
             if a >= i {
-                return Err(format!("op {i}: argument {a} is not an earlier op (SSA order)"));
+                return Err(format!(
+                    "op {i}: argument {a} is not an earlier op (SSA order)"
+                ));
             }
         }
     }
@@ -535,24 +594,40 @@ fn validate_output(o: &Output, n_ops: usize) -> Result<(), String> {
     let mut previous: Option<&Vec<usize>> = None;
     for (k, index) in o.nonzeros.iter().enumerate() {
         if index.len() != o.shape.len() {
-            return Err(format!("nonzeros[{k}] = {index:?} does not index shape {:?}", o.shape));
+            return Err(format!(
+                "nonzeros[{k}] = {index:?} does not index shape {:?}",
+                o.shape
+            ));
         }
         if index.iter().zip(&o.shape).any(|(i, len)| i >= len) {
-            return Err(format!("nonzeros[{k}] = {index:?} is outside shape {:?}", o.shape));
+            return Err(format!(
+                "nonzeros[{k}] = {index:?} is outside shape {:?}",
+                o.shape
+            ));
         }
         if o.symmetric && index[0] > index[1] {
-            return Err(format!("nonzeros[{k}] = {index:?}: a symmetric output lists only i ≤ j"));
+            return Err(format!(
+                "nonzeros[{k}] = {index:?}: a symmetric output lists only i ≤ j"
+            ));
         }
         if previous.is_some_and(|p| p >= index) {
-            return Err(format!("nonzeros[{k}] = {index:?}: not in increasing row-major order"));
+            return Err(format!(
+                "nonzeros[{k}] = {index:?}: not in increasing row-major order"
+            ));
         }
         previous = Some(index);
         if o.values[k] >= n_ops {
-            return Err(format!("values[{k}] = {} is not an op ({n_ops} ops)", o.values[k]));
+            return Err(format!(
+                "values[{k}] = {} is not an op ({n_ops} ops)",
+                o.values[k]
+            ));
         }
     }
     if o.symmetric && (o.shape.len() != 2 || o.shape[0] != o.shape[1]) {
-        return Err(format!("symmetric output of non-square shape {:?}", o.shape));
+        return Err(format!(
+            "symmetric output of non-square shape {:?}",
+            o.shape
+        ));
     }
     Ok(())
 }
@@ -597,14 +672,19 @@ pub(crate) mod tests {
         assert!(s.contains("unknown op `exp`"), "{s}");
         let s = refused(|v| v["functions"][0]["outputs"][0]["values"] = serde_json::json!([1]));
         assert!(s.contains("output `J`: 4 nonzeros but 1 values"), "{s}");
-        let s = refused(|v| v["functions"][0]["outputs"][0]["nonzeros"] = serde_json::json!([[0, 0], [1, 0], [1, 1], [2, 2]]));
+        let s = refused(|v| {
+            v["functions"][0]["outputs"][0]["nonzeros"] =
+                serde_json::json!([[0, 0], [1, 0], [1, 1], [2, 2]])
+        });
         assert!(s.contains("lists only i ≤ j"), "{s}");
         let s = refused(|v| {
             v["functions"][0]["inputs"][0]["shape"] = serde_json::json!([2]);
             v["functions"][0]["reference"] = serde_json::json!([]);
         });
         assert!(s.contains("inputs: expected"), "{s}");
-        let s = refused(|v| v["functions"][0]["reference"][0]["outputs"]["f"] = serde_json::json!([1.0]));
+        let s = refused(|v| {
+            v["functions"][0]["reference"][0]["outputs"]["f"] = serde_json::json!([1.0])
+        });
         assert!(s.contains("reference 0, outputs: `f`"), "{s}");
         let s = refused(|v| v["parameters"][0]["name"] = serde_json::json!("fn"));
         assert!(s.contains("`fn` is not a Rust identifier"), "{s}");

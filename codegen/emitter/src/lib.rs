@@ -10,6 +10,6 @@ pub mod interp;
 pub mod ir;
 pub mod plan;
 
-pub use emit::{emit_module, emit_registry, EmitError, EmittedModule, OpCount};
+pub use emit::{EmitError, EmittedModule, OpCount, emit_module, emit_registry};
 pub use interp::{IrDynamics, IrFunction};
 pub use ir::{IrError, IrFile, Mode};

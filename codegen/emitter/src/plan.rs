@@ -31,13 +31,32 @@ pub enum Operand {
 /// One `let` of the emitted code.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Stmt {
-    Unary { dst: usize, op: UnaryOp, a: Operand },
-    Binary { dst: usize, op: BinaryOp, a: Operand, b: Operand },
+    Unary {
+        dst: usize,
+        op: UnaryOp,
+        a: Operand,
+    },
+    Binary {
+        dst: usize,
+        op: BinaryOp,
+        a: Operand,
+        b: Operand,
+    },
     /// `let (sin, cos) = a.sin_cos();`: counts as two operations.
-    SinCos { sin: usize, cos: usize, a: Operand },
+    SinCos {
+        sin: usize,
+        cos: usize,
+        a: Operand,
+    },
     /// `let dst = mul_add(a, b, c);` and its sign variants ([`Fused`]): a product and the sum or
     /// difference that was its only use. Counts as two operations, like the pair it replaces.
-    MulAdd { dst: usize, kind: Fused, a: Operand, b: Operand, c: Operand },
+    MulAdd {
+        dst: usize,
+        kind: Fused,
+        a: Operand,
+        b: Operand,
+        c: Operand,
+    },
 }
 
 /// The three shapes of a product paired with a sum or difference.
@@ -108,12 +127,18 @@ impl Plan {
 
     /// Number of `sin_cos` fusions.
     pub fn fused_sin_cos(&self) -> usize {
-        self.stmts.iter().filter(|s| matches!(s, Stmt::SinCos { .. })).count()
+        self.stmts
+            .iter()
+            .filter(|s| matches!(s, Stmt::SinCos { .. }))
+            .count()
     }
 
     /// Number of multiply-add pairs.
     pub fn fused_mul_add(&self) -> usize {
-        self.stmts.iter().filter(|s| matches!(s, Stmt::MulAdd { .. })).count()
+        self.stmts
+            .iter()
+            .filter(|s| matches!(s, Stmt::MulAdd { .. }))
+            .count()
     }
 
     /// Builds the plan of `f` (validated by [`crate::ir::IrFile::load`]).
@@ -135,7 +160,11 @@ impl Plan {
                 Op::Binary(b, x, y) => {
                     let (x, y) = (canon[x], canon[y]);
                     let commutes = matches!(b, BinaryOp::Add | BinaryOp::Mul);
-                    if commutes && y < x { Key::Binary(b, y, x) } else { Key::Binary(b, x, y) }
+                    if commutes && y < x {
+                        Key::Binary(b, y, x)
+                    } else {
+                        Key::Binary(b, x, y)
+                    }
                 }
                 Op::Unary(u, x) => Key::Unary(u, canon[x]),
             };
@@ -144,7 +173,11 @@ impl Plan {
 
         // Liveness, from the output entries back.
         let mut live = vec![false; f.ops.len()];
-        let mut stack: Vec<usize> = f.outputs.iter().flat_map(|o| o.values.iter().map(|&v| canon[v])).collect();
+        let mut stack: Vec<usize> = f
+            .outputs
+            .iter()
+            .flat_map(|o| o.values.iter().map(|&v| canon[v]))
+            .collect();
         while let Some(i) = stack.pop() {
             if !live[i] {
                 live[i] = true;
@@ -186,24 +219,44 @@ impl Plan {
                 Op::Unary(u @ (UnaryOp::Sin | UnaryOp::Cos), a) => {
                     let (s, c) = (sin_of.get(&canon[a]), cos_of.get(&canon[a]));
                     match (s, c) {
-                        (Some(&s), Some(&c)) if s.min(c) == i => {
-                            stmts.push(Stmt::SinCos { sin: s, cos: c, a: operand(a) })
-                        }
+                        (Some(&s), Some(&c)) if s.min(c) == i => stmts.push(Stmt::SinCos {
+                            sin: s,
+                            cos: c,
+                            a: operand(a),
+                        }),
                         (Some(_), Some(_)) => {} // emitted with its partner
-                        _ => stmts.push(Stmt::Unary { dst: i, op: u, a: operand(a) }),
+                        _ => stmts.push(Stmt::Unary {
+                            dst: i,
+                            op: u,
+                            a: operand(a),
+                        }),
                     }
                 }
-                Op::Unary(u, a) => stmts.push(Stmt::Unary { dst: i, op: u, a: operand(a) }),
-                Op::Binary(b, x, y) => {
-                    stmts.push(Stmt::Binary { dst: i, op: b, a: operand(x), b: operand(y) })
-                }
+                Op::Unary(u, a) => stmts.push(Stmt::Unary {
+                    dst: i,
+                    op: u,
+                    a: operand(a),
+                }),
+                Op::Binary(b, x, y) => stmts.push(Stmt::Binary {
+                    dst: i,
+                    op: b,
+                    a: operand(x),
+                    b: operand(y),
+                }),
             }
         }
 
-        let outputs: Vec<Vec<Operand>> = f.outputs.iter().map(|o| o.values.iter().map(|&v| operand(v)).collect()).collect();
+        let outputs: Vec<Vec<Operand>> = f
+            .outputs
+            .iter()
+            .map(|o| o.values.iter().map(|&v| operand(v)).collect())
+            .collect();
         let stmts = pair_multiply_adds(stmts, &outputs);
-        let mut used_inputs: Vec<Vec<bool>> =
-            f.inputs.iter().map(|i| vec![false; i.shape.iter().product()]).collect();
+        let mut used_inputs: Vec<Vec<bool>> = f
+            .inputs
+            .iter()
+            .map(|i| vec![false; i.shape.iter().product()])
+            .collect();
         for (i, op) in f.ops.iter().enumerate() {
             if let Op::Input { input, index } = *op {
                 if live[i] && canon[i] == i {
@@ -211,14 +264,25 @@ impl Plan {
                 }
             }
         }
-        Plan { stmts, outputs, used_inputs }
+        Plan {
+            stmts,
+            outputs,
+            used_inputs,
+        }
     }
 
     /// Evaluates the plan as the emitted code does (dense row-major outputs, like
     /// [`crate::interp::IrFunction::eval`]); `work` needs one slot per IR op. `fused`: the
     /// multiply-adds with one rounding (a build with FMA) instead of two. For checks, not for
     /// speed.
-    pub fn eval(&self, f: &Function, inputs: &[&[f64]], fused: bool, work: &mut [f64], outputs: &mut [Vec<f64>]) {
+    pub fn eval(
+        &self,
+        f: &Function,
+        inputs: &[&[f64]],
+        fused: bool,
+        work: &mut [f64],
+        outputs: &mut [Vec<f64>],
+    ) {
         let value = |work: &[f64], o: Operand| match o {
             Operand::Input { input, index } => inputs[input][index],
             Operand::Const(x) => x,
@@ -227,7 +291,9 @@ impl Plan {
         for s in &self.stmts {
             match *s {
                 Stmt::Unary { dst, op, a } => work[dst] = unary(op, value(work, a)),
-                Stmt::Binary { dst, op, a, b } => work[dst] = binary(op, value(work, a), value(work, b)),
+                Stmt::Binary { dst, op, a, b } => {
+                    work[dst] = binary(op, value(work, a), value(work, b))
+                }
                 Stmt::SinCos { sin, cos, a } => {
                     let (s, c) = value(work, a).sin_cos();
                     work[sin] = s;
@@ -235,7 +301,11 @@ impl Plan {
                 }
                 Stmt::MulAdd { dst, kind, a, b, c } => {
                     let (a, b, c) = (value(work, a), value(work, b), value(work, c));
-                    work[dst] = if fused { kind.fused(a, b, c) } else { kind.unfused(a, b, c) };
+                    work[dst] = if fused {
+                        kind.fused(a, b, c)
+                    } else {
+                        kind.unfused(a, b, c)
+                    };
                 }
             }
         }
@@ -282,7 +352,12 @@ fn pair_multiply_adds(stmts: Vec<Stmt>, outputs: &[Vec<Operand>]) -> Vec<Stmt> {
     let products: HashMap<usize, (Operand, Operand)> = stmts
         .iter()
         .filter_map(|s| match *s {
-            Stmt::Binary { dst, op: BinaryOp::Mul, a, b } if uses.get(&dst) == Some(&1) => Some((dst, (a, b))),
+            Stmt::Binary {
+                dst,
+                op: BinaryOp::Mul,
+                a,
+                b,
+            } if uses.get(&dst) == Some(&1) => Some((dst, (a, b))),
             _ => None,
         })
         .collect();
@@ -294,25 +369,59 @@ fn pair_multiply_adds(stmts: Vec<Stmt>, outputs: &[Vec<Operand>]) -> Vec<Stmt> {
     let mut out: Vec<Stmt> = stmts
         .iter()
         .map(|s| match *s {
-            Stmt::Binary { dst, op: BinaryOp::Add, a, b } => match (product(a), product(b)) {
+            Stmt::Binary {
+                dst,
+                op: BinaryOp::Add,
+                a,
+                b,
+            } => match (product(a), product(b)) {
                 (Some((t, x, y)), _) => {
                     paired.push(t);
-                    Stmt::MulAdd { dst, kind: Fused::MulAdd, a: x, b: y, c: b }
+                    Stmt::MulAdd {
+                        dst,
+                        kind: Fused::MulAdd,
+                        a: x,
+                        b: y,
+                        c: b,
+                    }
                 }
                 (None, Some((t, x, y))) => {
                     paired.push(t);
-                    Stmt::MulAdd { dst, kind: Fused::MulAdd, a: x, b: y, c: a }
+                    Stmt::MulAdd {
+                        dst,
+                        kind: Fused::MulAdd,
+                        a: x,
+                        b: y,
+                        c: a,
+                    }
                 }
                 _ => *s,
             },
-            Stmt::Binary { dst, op: BinaryOp::Sub, a, b } => match (product(a), product(b)) {
+            Stmt::Binary {
+                dst,
+                op: BinaryOp::Sub,
+                a,
+                b,
+            } => match (product(a), product(b)) {
                 (Some((t, x, y)), _) => {
                     paired.push(t);
-                    Stmt::MulAdd { dst, kind: Fused::MulSub, a: x, b: y, c: b }
+                    Stmt::MulAdd {
+                        dst,
+                        kind: Fused::MulSub,
+                        a: x,
+                        b: y,
+                        c: b,
+                    }
                 }
                 (None, Some((t, x, y))) => {
                     paired.push(t);
-                    Stmt::MulAdd { dst, kind: Fused::NegMulAdd, a: x, b: y, c: a }
+                    Stmt::MulAdd {
+                        dst,
+                        kind: Fused::NegMulAdd,
+                        a: x,
+                        b: y,
+                        c: a,
+                    }
                 }
                 _ => *s,
             },

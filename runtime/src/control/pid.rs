@@ -59,7 +59,15 @@ impl Pid {
     /// A PID at rest (zero integral).
     pub fn new(gains: PidGains, output_limit: f64, anti_windup: AntiWindup, period: f64) -> Pid {
         assert!(period > 0.0 && output_limit > 0.0);
-        Pid { gains, output_limit, anti_windup, period, integral: 0.0, derivative: 0.0, started: false }
+        Pid {
+            gains,
+            output_limit,
+            anti_windup,
+            period,
+            integral: 0.0,
+            derivative: 0.0,
+            started: false,
+        }
     }
 
     /// Back to rest.

@@ -21,7 +21,11 @@ pub struct BaseMotionCache {
 
 impl Default for BaseMotionCache {
     fn default() -> BaseMotionCache {
-        BaseMotionCache { times: [None; 2], motions: [BaseMotion::FIXED; 2], older: 0 }
+        BaseMotionCache {
+            times: [None; 2],
+            motions: [BaseMotion::FIXED; 2],
+            older: 0,
+        }
     }
 }
 
@@ -51,7 +55,10 @@ mod tests {
     impl BaseMotionSource for Counting {
         fn base_motion(&self, t: f64) -> BaseMotion {
             self.0.fetch_add(1, Ordering::Relaxed);
-            BaseMotion { angles: [t, 0.0, 0.0], ..BaseMotion::FIXED }
+            BaseMotion {
+                angles: [t, 0.0, 0.0],
+                ..BaseMotion::FIXED
+            }
         }
     }
 
@@ -64,7 +71,11 @@ mod tests {
         for t in [0.0, 0.125, 0.125, h, h, 0.375, 0.375, 2.0 * h] {
             assert_eq!(cache.get(&source, t).angles[0], t);
         }
-        assert_eq!(source.0.load(Ordering::Relaxed), 5, "0, 0.125, 0.25, 0.375, 0.5");
+        assert_eq!(
+            source.0.load(Ordering::Relaxed),
+            5,
+            "0, 0.125, 0.25, 0.375, 0.5"
+        );
         // an older instant than the last two is evaluated again, and gives its own value
         assert_eq!(cache.get(&source, 0.0).angles[0], 0.0);
         assert_eq!(source.0.load(Ordering::Relaxed), 6);

@@ -7,11 +7,19 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::base_motion_cache::BaseMotionCache;
-use super::friction::{has_dry_friction, is_stuck, numerical_damping_coefficient, slip_torque, stuck_torque, viscous_torque};
-use super::gear::{contact_event, decide_contact, gear_deflection, shaft_torque_and_backlash_rate, Contact};
+use super::friction::{
+    has_dry_friction, is_stuck, numerical_damping_coefficient, slip_torque, stuck_torque,
+    viscous_torque,
+};
+use super::gear::{
+    Contact, contact_event, decide_contact, gear_deflection, shaft_torque_and_backlash_rate,
+};
 use super::linear_solve::solve_in_place;
-use super::motor::{decide_saturation, electric_torque_and_current_rate, saturate_voltage, saturation_event, Saturation};
-use super::step_checks::{StepWarning, NUMERICAL_DAMPING_MARGIN};
+use super::motor::{
+    Saturation, decide_saturation, electric_torque_and_current_rate, saturate_voltage,
+    saturation_event,
+};
+use super::step_checks::{NUMERICAL_DAMPING_MARGIN, StepWarning};
 use super::stuck_solve::solve_with_stuck_joints;
 use crate::dynamics::Dynamics;
 use crate::forward_dynamics::ForwardDynamics;
@@ -142,10 +150,19 @@ impl<D: Dynamics> DriveSystem<D> {
         let n = dynamics.dof();
         let bad = |s: String| Err(DriveSetupError::Mismatch(s));
         if coordinates.len() != n {
-            return bad(format!("{} coordinate names for a mechanism of {n} coordinates", coordinates.len()));
+            return bad(format!(
+                "{} coordinate names for a mechanism of {n} coordinates",
+                coordinates.len()
+            ));
         }
         let check = |what: String, j: usize| {
-            if j < n { Ok(()) } else { Err(DriveSetupError::Mismatch(format!("{what}: joint index {j} out of range 0..{n}"))) }
+            if j < n {
+                Ok(())
+            } else {
+                Err(DriveSetupError::Mismatch(format!(
+                    "{what}: joint index {j} out of range 0..{n}"
+                )))
+            }
         };
         for m in &drivetrain.motors {
             check(format!("motor {}", m.name), m.joint)?;
@@ -157,13 +174,18 @@ impl<D: Dynamics> DriveSystem<D> {
         for (k, f) in drivetrain.friction.iter().enumerate() {
             check(format!("friction[{k}]"), f.joint)?;
             if drivetrain.friction[..k].iter().any(|o| o.joint == f.joint) {
-                return bad(format!("friction[{k}]: a second friction entry on joint {}", coordinates[f.joint]));
+                return bad(format!(
+                    "friction[{k}]: a second friction entry on joint {}",
+                    coordinates[f.joint]
+                ));
             }
         }
         for (k, s) in drivetrain.springs.iter().enumerate() {
             check(format!("springs[{k}]"), s.joint)?;
         }
-        let dry: Vec<usize> = (0..drivetrain.friction.len()).filter(|&k| has_dry_friction(&drivetrain.friction[k])).collect();
+        let dry: Vec<usize> = (0..drivetrain.friction.len())
+            .filter(|&k| has_dry_friction(&drivetrain.friction[k]))
+            .collect();
         let (m, g) = (drivetrain.motors.len(), drivetrain.gears.len());
         Ok(DriveSystem {
             dynamics,
@@ -174,7 +196,11 @@ impl<D: Dynamics> DriveSystem<D> {
             dry,
             commanded: vec![0.0; m],
             applied: vec![0.0; m],
-            modes: Modes { stuck: vec![false; n], saturation: vec![Saturation::Off; m], contact: vec![Contact::Free; g] },
+            modes: Modes {
+                stuck: vec![false; n],
+                saturation: vec![Saturation::Off; m],
+                contact: vec![Contact::Free; g],
+            },
             base_cache: BaseMotionCache::default(),
             mass_matrix: DMatrix::zeros(n, n),
             bias: DVector::zeros(n),
@@ -254,7 +280,11 @@ impl<D: Dynamics> DriveSystem<D> {
     /// Sets the commanded motor voltages (one per motor, model order) for the coming control
     /// period; the applied ones are saturated to `±u_max` (2.142)-(2.145).
     pub fn set_voltages(&mut self, commanded: &[f64]) {
-        assert_eq!(commanded.len(), self.commanded.len(), "one voltage per motor");
+        assert_eq!(
+            commanded.len(),
+            self.commanded.len(),
+            "one voltage per motor"
+        );
         for (k, motor) in self.drivetrain.motors.iter().enumerate() {
             self.commanded[k] = commanded[k];
             self.applied[k] = saturate_voltage(commanded[k], motor.voltage_limit);
@@ -274,7 +304,11 @@ impl<D: Dynamics> DriveSystem<D> {
     /// The initial state for coordinates `q` and rates `qd`: currents 0 and, per DESIGN.md,
     /// `θ_b(0) = clip(θ_d(0), −η, η)` so that no hidden deflection relaxes at t = 0.
     pub fn initial_state(&self, q: &[f64], qd: &[f64]) -> Vec<f64> {
-        assert!(q.len() == self.n && qd.len() == self.n, "q and q̇ need {} entries", self.n);
+        assert!(
+            q.len() == self.n && qd.len() == self.n,
+            "q and q̇ need {} entries",
+            self.n
+        );
         let mut x = Vec::with_capacity(self.dimension());
         x.extend_from_slice(q);
         x.extend_from_slice(qd);
@@ -305,14 +339,19 @@ impl<D: Dynamics> DriveSystem<D> {
         let n = self.n;
         let m = self.drivetrain.motors.len();
         if let Some(k) = x.iter().position(|v| !v.is_finite()) {
-            return Err(RhsError::NonFinite(format!("state {} = {}", self.state_name(k), x[k])));
+            return Err(RhsError::NonFinite(format!(
+                "state {} = {}",
+                self.state_name(k),
+                x[k]
+            )));
         }
         let q = &x[..n];
         let qd = &x[n..2 * n];
         let currents = &x[2 * n..2 * n + m];
         let backlash = &x[2 * n + m..];
         let base = self.base_cache.get(self.base.as_ref(), t);
-        self.dynamics.mass_matrix_and_bias(q, qd, base, &mut self.mass_matrix, &mut self.bias);
+        self.dynamics
+            .mass_matrix_and_bias(q, qd, base, &mut self.mass_matrix, &mut self.bias);
         if self.mass_matrix.as_slice().iter().any(|v| !v.is_finite()) {
             return Err(RhsError::NonFinite(format!("mass matrix J at t = {t}")));
         }
@@ -322,7 +361,10 @@ impl<D: Dynamics> DriveSystem<D> {
         let out = &mut self.out;
         self.external.torques(t, &mut out.external_torque);
         if let Some(j) = out.external_torque.iter().position(|v| !v.is_finite()) {
-            return Err(RhsError::NonFinite(format!("external torque on {} at t = {t}", self.coordinates[j])));
+            return Err(RhsError::NonFinite(format!(
+                "external torque on {} at t = {t}",
+                self.coordinates[j]
+            )));
         }
         for j in 0..n {
             out.coupling_torque[j] = 0.0;
@@ -336,8 +378,13 @@ impl<D: Dynamics> DriveSystem<D> {
         }
         // motors (2.59)-(2.69)
         for (k, motor) in self.drivetrain.motors.iter().enumerate() {
-            let (t_ele, di) =
-                electric_torque_and_current_rate(motor, self.modes.saturation[k], currents[k], self.applied[k], qd[motor.joint]);
+            let (t_ele, di) = electric_torque_and_current_rate(
+                motor,
+                self.modes.saturation[k],
+                currents[k],
+                self.applied[k],
+                qd[motor.joint],
+            );
             out.electric_torque[k] = t_ele;
             out.current_rate[k] = di;
             out.generalized_torque[motor.joint] += t_ele;
@@ -345,7 +392,13 @@ impl<D: Dynamics> DriveSystem<D> {
         // gears (2.74)-(2.93)
         for (k, gear) in self.drivetrain.gears.iter().enumerate() {
             let (theta_d, theta_d_rate) = gear_deflection(gear, q, qd);
-            let (t_e, rate) = shaft_torque_and_backlash_rate(gear, self.modes.contact[k], theta_d, theta_d_rate, backlash[k]);
+            let (t_e, rate) = shaft_torque_and_backlash_rate(
+                gear,
+                self.modes.contact[k],
+                theta_d,
+                theta_d_rate,
+                backlash[k],
+            );
             out.gear_deflection[k] = theta_d;
             out.shaft_torque[k] = t_e;
             out.backlash_rate[k] = rate;
@@ -367,12 +420,18 @@ impl<D: Dynamics> DriveSystem<D> {
         // F + T_as(slipping): the right-hand side of (2.106) with the stuck joints' T_as left out
         let rhs = &mut self.scratch_vector;
         for j in 0..n {
-            out.generalized_torque[j] +=
-                out.coupling_torque[j] + out.viscous_torque[j] + out.spring_torque[j] + out.dry_friction_torque[j];
+            out.generalized_torque[j] += out.coupling_torque[j]
+                + out.viscous_torque[j]
+                + out.spring_torque[j]
+                + out.dry_friction_torque[j];
             rhs[j] = out.generalized_torque[j] + out.bias[j];
         }
         // q̈ = J⁻¹ (F + T_as)  (2.121), by a Cholesky solve (J is symmetric positive definite).
-        if self.dry.iter().any(|&k| self.modes.stuck[self.drivetrain.friction[k].joint]) {
+        if self
+            .dry
+            .iter()
+            .any(|&k| self.modes.stuck[self.drivetrain.friction[k].joint])
+        {
             // Stuck joints: T_outros from the column-replaced solve, then T_as (2.99)-(2.104).
             // The column-replaced solve z gives J [z_M; 0] = F − Σ_s T_outros,s e_s (rows of the
             // moving joints M and of the stuck joints s), so with r_s = T_as,s + T_outros,s
@@ -390,7 +449,11 @@ impl<D: Dynamics> DriveSystem<D> {
                 &mut self.scratch_matrix,
                 &mut out.acceleration,
             )
-            .map_err(|_| RhsError::Singular(format!("column-replaced system of the stuck joints (2.106) at t = {t}")))?;
+            .map_err(|_| {
+                RhsError::Singular(format!(
+                    "column-replaced system of the stuck joints (2.106) at t = {t}"
+                ))
+            })?;
             rhs.fill(0.0);
             for &k in &self.dry {
                 let friction = &self.drivetrain.friction[k];
@@ -408,7 +471,11 @@ impl<D: Dynamics> DriveSystem<D> {
             }
             self.forward
                 .solve_in_place(&self.mass_matrix, rhs)
-                .map_err(|_| RhsError::Singular(format!("mass matrix J (2.121) not positive definite at t = {t}")))?;
+                .map_err(|_| {
+                    RhsError::Singular(format!(
+                        "mass matrix J (2.121) not positive definite at t = {t}"
+                    ))
+                })?;
             for (a, r) in out.acceleration.iter_mut().zip(rhs.iter()) {
                 *a += r;
             }
@@ -416,10 +483,17 @@ impl<D: Dynamics> DriveSystem<D> {
             out.acceleration.copy_from_slice(rhs);
             self.forward
                 .solve_in_place(&self.mass_matrix, &mut out.acceleration)
-                .map_err(|_| RhsError::Singular(format!("mass matrix J (2.121) not positive definite at t = {t}")))?;
+                .map_err(|_| {
+                    RhsError::Singular(format!(
+                        "mass matrix J (2.121) not positive definite at t = {t}"
+                    ))
+                })?;
         }
         if let Some(j) = out.acceleration.iter().position(|v| !v.is_finite()) {
-            return Err(RhsError::NonFinite(format!("acceleration of {} at t = {t}", self.coordinates[j])));
+            return Err(RhsError::NonFinite(format!(
+                "acceleration of {} at t = {t}",
+                self.coordinates[j]
+            )));
         }
         Ok(())
     }
@@ -435,11 +509,27 @@ impl<D: Dynamics> DriveSystem<D> {
     /// `T_as_<joint>`, `T_outros_<joint>`, `stuck_<joint>` (dry-friction joints),
     /// `saturated_<motor>`, `contact_<gear>`.
     pub fn output_names(&self) -> Vec<String> {
-        let motors: Vec<&str> = self.drivetrain.motors.iter().map(|m| m.name.as_str()).collect();
-        let gears: Vec<&str> = self.drivetrain.gears.iter().map(|g| g.name.as_str()).collect();
-        let dry: Vec<&str> = self.dry.iter().map(|&k| self.coordinates[self.drivetrain.friction[k].joint].as_str()).collect();
+        let motors: Vec<&str> = self
+            .drivetrain
+            .motors
+            .iter()
+            .map(|m| m.name.as_str())
+            .collect();
+        let gears: Vec<&str> = self
+            .drivetrain
+            .gears
+            .iter()
+            .map(|g| g.name.as_str())
+            .collect();
+        let dry: Vec<&str> = self
+            .dry
+            .iter()
+            .map(|&k| self.coordinates[self.drivetrain.friction[k].joint].as_str())
+            .collect();
         let mut names = Vec::new();
-        let mut add = |prefix: &str, list: &[&str]| names.extend(list.iter().map(|s| format!("{prefix}_{s}")));
+        let mut add = |prefix: &str, list: &[&str]| {
+            names.extend(list.iter().map(|s| format!("{prefix}_{s}")))
+        };
         add("i", &motors);
         add("theta_b", &gears);
         add("u_cmd", &motors);
@@ -473,7 +563,9 @@ impl<D: Dynamics> DriveSystem<D> {
         self.out.electric_torque.iter().for_each(|&v| put(v));
         self.out.shaft_torque.iter().for_each(|&v| put(v));
         let joints = self.dry.iter().map(|&k| self.drivetrain.friction[k].joint);
-        joints.clone().for_each(|j| put(self.out.dry_friction_torque[j]));
+        joints
+            .clone()
+            .for_each(|j| put(self.out.dry_friction_torque[j]));
         joints.clone().for_each(|j| put(self.out.other_torque[j]));
         joints.for_each(|j| put(if self.modes.stuck[j] { 1.0 } else { 0.0 }));
         self.modes.saturation.iter().for_each(|s| put(s.sign()));
@@ -485,7 +577,12 @@ impl<D: Dynamics> DriveSystem<D> {
     /// after [`SwitchedSystem::update_modes`]): of the dry friction (μ rule of (2.104) with the
     /// effective inertia, band rule `h|ω̇| < 2ω_min`) and of the motors (`h < L/R`). For
     /// start-up: allocates.
-    pub fn check_step_size(&mut self, t: f64, x: &[f64], step: f64) -> Result<Vec<StepWarning>, RhsError> {
+    pub fn check_step_size(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        step: f64,
+    ) -> Result<Vec<StepWarning>, RhsError> {
         self.evaluate(t, x)?;
         let n = self.n;
         let mut warnings = Vec::new();
@@ -539,7 +636,11 @@ impl<D: Dynamics> DriveSystem<D> {
         for motor in &self.drivetrain.motors {
             let time_constant = motor.inductance / motor.resistance;
             if time_constant <= step {
-                warnings.push(StepWarning::ElectricalTimeConstant { motor: motor.name.clone(), time_constant, step });
+                warnings.push(StepWarning::ElectricalTimeConstant {
+                    motor: motor.name.clone(),
+                    time_constant,
+                    step,
+                });
             }
         }
         Ok(warnings)
@@ -565,7 +666,10 @@ impl<D: Dynamics> OdeSystem for DriveSystem<D> {
         dx[2 * n..2 * n + m].copy_from_slice(&self.out.current_rate);
         dx[2 * n + m..].copy_from_slice(&self.out.backlash_rate);
         if let Some(k) = dx.iter().position(|v| !v.is_finite()) {
-            return Err(RhsError::NonFinite(format!("derivative of {} at t = {t}", self.state_name(k))));
+            return Err(RhsError::NonFinite(format!(
+                "derivative of {} at t = {t}",
+                self.state_name(k)
+            )));
         }
         Ok(())
     }
@@ -588,7 +692,8 @@ impl<D: Dynamics> SwitchedSystem for DriveSystem<D> {
         }
         for (k, motor) in self.drivetrain.motors.iter().enumerate() {
             let rate = x[n + motor.joint];
-            let (mode, changed) = decide_saturation(motor, &mut x[2 * n + k], self.applied[k], rate);
+            let (mode, changed) =
+                decide_saturation(motor, &mut x[2 * n + k], self.applied[k], rate);
             update.switches += usize::from(mode != self.modes.saturation[k]);
             update.state_changed |= changed;
             self.modes.saturation[k] = mode;
@@ -614,7 +719,10 @@ impl<D: Dynamics> SwitchedSystem for DriveSystem<D> {
         let n = self.n;
         let m = self.drivetrain.motors.len();
         let d = self.dry.len();
-        let any_stuck = self.dry.iter().any(|&k| self.modes.stuck[self.drivetrain.friction[k].joint]);
+        let any_stuck = self
+            .dry
+            .iter()
+            .any(|&k| self.modes.stuck[self.drivetrain.friction[k].joint]);
         let ok = !any_stuck || self.evaluate(t, x).is_ok();
         for (e, &k) in self.dry.iter().enumerate() {
             let friction = &self.drivetrain.friction[k];
@@ -629,11 +737,23 @@ impl<D: Dynamics> SwitchedSystem for DriveSystem<D> {
         let mut c = 2 * d;
         for (k, gear) in self.drivetrain.gears.iter().enumerate() {
             let (theta_d, theta_d_rate) = gear_deflection(gear, &x[..n], &x[n..2 * n]);
-            g[c] = contact_event(gear, self.modes.contact[k], theta_d, theta_d_rate, x[2 * n + m + k]);
+            g[c] = contact_event(
+                gear,
+                self.modes.contact[k],
+                theta_d,
+                theta_d_rate,
+                x[2 * n + m + k],
+            );
             c += 1;
         }
         for (k, motor) in self.drivetrain.motors.iter().enumerate() {
-            g[c] = saturation_event(motor, self.modes.saturation[k], x[2 * n + k], self.applied[k], x[n + motor.joint]);
+            g[c] = saturation_event(
+                motor,
+                self.modes.saturation[k],
+                x[2 * n + k],
+                self.applied[k],
+                x[n + motor.joint],
+            );
             c += 1;
         }
     }

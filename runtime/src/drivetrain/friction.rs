@@ -59,7 +59,14 @@ mod tests {
     use super::*;
 
     fn fr() -> JointFriction {
-        JointFriction { joint: 0, viscous: 0.1, dynamic: 0.2, static_max: 0.3, stick_velocity: 1e-3, numerical_damping: 0.5 }
+        JointFriction {
+            joint: 0,
+            viscous: 0.1,
+            dynamic: 0.2,
+            static_max: 0.3,
+            stick_velocity: 1e-3,
+            numerical_damping: 0.5,
+        }
     }
 
     #[test]

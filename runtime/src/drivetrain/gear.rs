@@ -44,7 +44,10 @@ impl Contact {
 /// Gear deflection `θ_d = θ_rotor/N − θ_load` (2.79) and its rate (2.80).
 #[doc(alias = "theta_d")]
 pub fn gear_deflection(gear: &Gear, q: &[f64], qd: &[f64]) -> (f64, f64) {
-    (q[gear.rotor] / gear.ratio - q[gear.load], qd[gear.rotor] / gear.ratio - qd[gear.load])
+    (
+        q[gear.rotor] / gear.ratio - q[gear.load],
+        qd[gear.rotor] / gear.ratio - qd[gear.load],
+    )
 }
 
 /// Dead zone `dz(x, η)`: 0 on `[−η, η]`, `x ∓ η` outside.
@@ -61,14 +64,24 @@ pub fn dead_zone(x: f64, eta: f64) -> f64 {
 /// Shaft torque `T_E` (2.77) and backlash rate `θ̇_b` (2.81) at deflection `(θ_d, θ̇_d)`,
 /// backlash angle `θ_b` and contact mode `contact`.
 #[doc(alias = "T_E")]
-pub fn shaft_torque_and_backlash_rate(gear: &Gear, contact: Contact, theta_d: f64, theta_d_rate: f64, theta_b: f64) -> (f64, f64) {
+pub fn shaft_torque_and_backlash_rate(
+    gear: &Gear,
+    contact: Contact,
+    theta_d: f64,
+    theta_d_rate: f64,
+    theta_b: f64,
+) -> (f64, f64) {
     let (k_s, c_s, eta) = (gear.stiffness, gear.damping, gear.backlash);
     if eta == 0.0 {
         return (k_s * (theta_d - theta_b) + c_s * theta_d_rate, 0.0);
     }
     if c_s == 0.0 {
         // limit c_s → 0: θ_b = clip(θ_d, −η, η), θ̇_b its derivative
-        let rate = if theta_d.abs() < eta { theta_d_rate } else { 0.0 };
+        let rate = if theta_d.abs() < eta {
+            theta_d_rate
+        } else {
+            0.0
+        };
         return (k_s * dead_zone(theta_d, eta), rate);
     }
     let v = theta_d_rate + k_s / c_s * (theta_d - theta_b);
@@ -91,7 +104,11 @@ pub fn decide_contact(gear: &Gear, theta_d: f64, theta_b: &mut f64) -> (Contact,
         *theta_b = 0.0;
         Contact::NoGap
     } else {
-        let x = if gear.damping == 0.0 { theta_d } else { *theta_b };
+        let x = if gear.damping == 0.0 {
+            theta_d
+        } else {
+            *theta_b
+        };
         if x >= eta * (1.0 - CONTACT_SLACK) {
             *theta_b = eta;
             Contact::Upper
@@ -109,7 +126,13 @@ pub fn decide_contact(gear: &Gear, theta_d: f64, theta_b: &mut f64) -> (Contact,
 /// Event function of a gear under `contact`: free, `η − |θ_b|` (zero on reaching a side);
 /// in contact on side `s`, `s v` (negative once the gear pulls away: `T_E` would change sign).
 /// For `c_s = 0` the same with `θ_d` in place of `θ_b` and `s θ_d − η` in contact. `1` if `η = 0`.
-pub fn contact_event(gear: &Gear, contact: Contact, theta_d: f64, theta_d_rate: f64, theta_b: f64) -> f64 {
+pub fn contact_event(
+    gear: &Gear,
+    contact: Contact,
+    theta_d: f64,
+    theta_d_rate: f64,
+    theta_b: f64,
+) -> f64 {
     let (k_s, c_s, eta) = (gear.stiffness, gear.damping, gear.backlash);
     if eta == 0.0 {
         return 1.0;
@@ -117,7 +140,14 @@ pub fn contact_event(gear: &Gear, contact: Contact, theta_d: f64, theta_d_rate: 
     let side = match contact {
         Contact::Upper => 1.0,
         Contact::Lower => -1.0,
-        Contact::Free => return eta - if c_s == 0.0 { theta_d.abs() } else { theta_b.abs() },
+        Contact::Free => {
+            return eta
+                - if c_s == 0.0 {
+                    theta_d.abs()
+                } else {
+                    theta_b.abs()
+                };
+        }
         Contact::NoGap => return 1.0,
     };
     if c_s == 0.0 {
@@ -132,7 +162,15 @@ mod tests {
     use super::*;
 
     fn gear(damping: f64, backlash: f64) -> Gear {
-        Gear { name: "g".into(), rotor: 0, load: 1, ratio: 10.0, stiffness: 100.0, damping, backlash }
+        Gear {
+            name: "g".into(),
+            rotor: 0,
+            load: 1,
+            ratio: 10.0,
+            stiffness: 100.0,
+            damping,
+            backlash,
+        }
     }
 
     #[test]

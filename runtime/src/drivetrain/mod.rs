@@ -25,6 +25,6 @@ pub mod zoh;
 
 pub use drive_system::{DriveOutputs, DriveSetupError, DriveSystem, Modes};
 pub use gear::Contact;
-pub use motor::{saturate_voltage, Saturation};
+pub use motor::{Saturation, saturate_voltage};
 pub use step_checks::StepWarning;
-pub use zoh::{steps_per_control_period, ControlPeriodError, ZeroOrderHold};
+pub use zoh::{ControlPeriodError, ZeroOrderHold, steps_per_control_period};

@@ -81,7 +81,12 @@ pub fn electric_torque_and_current_rate(
 /// Enter (or stay in) saturation on the side `s` when `s i ≥ i_L` and `s (u − k_fcm ω)/R ≥ i_L`
 /// (2.66)/(2.67); otherwise off. A current found beyond the limit is clamped in either case, so
 /// the state never holds `|i| > i_L`. Returns the mode and whether `current` was changed.
-pub fn decide_saturation(motor: &Motor, current: &mut f64, voltage: f64, rotor_rate: f64) -> (Saturation, bool) {
+pub fn decide_saturation(
+    motor: &Motor,
+    current: &mut f64,
+    voltage: f64,
+    rotor_rate: f64,
+) -> (Saturation, bool) {
     let Some(i_l) = motor.current_limit else {
         return (Saturation::Off, false);
     };
@@ -93,7 +98,11 @@ pub fn decide_saturation(motor: &Motor, current: &mut f64, voltage: f64, rotor_r
         *current = side * i_l;
     }
     let mode = if at_limit && side * steady >= i_l {
-        if side > 0.0 { Saturation::Upper } else { Saturation::Lower }
+        if side > 0.0 {
+            Saturation::Upper
+        } else {
+            Saturation::Lower
+        }
     } else {
         Saturation::Off
     };
@@ -103,7 +112,13 @@ pub fn decide_saturation(motor: &Motor, current: &mut f64, voltage: f64, rotor_r
 /// Event function of the limiter under mode `mode`: off, `i_L − |i|` (zero when the limit is
 /// reached); saturated on side `s`, `s (u − k_fcm ω)/R − i_L` (negative once (2.66)/(2.67)
 /// fails). `1` for a motor without a limiter.
-pub fn saturation_event(motor: &Motor, mode: Saturation, current: f64, voltage: f64, rotor_rate: f64) -> f64 {
+pub fn saturation_event(
+    motor: &Motor,
+    mode: Saturation,
+    current: f64,
+    voltage: f64,
+    rotor_rate: f64,
+) -> f64 {
     let Some(i_l) = motor.current_limit else {
         return 1.0;
     };
@@ -143,17 +158,26 @@ mod tests {
         let m = motor();
         // u = 10 V at rest: steady state 5 A > 1.5 A, current overshot to 1.6 A → clamp, Upper
         let mut i = 1.6;
-        assert_eq!(decide_saturation(&m, &mut i, 10.0, 0.0), (Saturation::Upper, true));
+        assert_eq!(
+            decide_saturation(&m, &mut i, 10.0, 0.0),
+            (Saturation::Upper, true)
+        );
         assert_eq!(i, 1.5);
         let (t, di) = electric_torque_and_current_rate(&m, Saturation::Upper, i, 10.0, 0.0);
         assert_eq!((t, di), (0.05 * 1.5, 0.0));
         // voltage drops to 2 V: steady state 1 A < 1.5 A → leaves; di/dt = (2 − 3)/1e-3 < 0
-        assert_eq!(decide_saturation(&m, &mut i, 2.0, 0.0), (Saturation::Off, false));
+        assert_eq!(
+            decide_saturation(&m, &mut i, 2.0, 0.0),
+            (Saturation::Off, false)
+        );
         let (_, di) = electric_torque_and_current_rate(&m, Saturation::Off, i, 2.0, 0.0);
         assert!((di + 1000.0).abs() < 1e-9);
         // negative side
         let mut i = -1.5;
-        assert_eq!(decide_saturation(&m, &mut i, -10.0, 0.0).0, Saturation::Lower);
+        assert_eq!(
+            decide_saturation(&m, &mut i, -10.0, 0.0).0,
+            Saturation::Lower
+        );
         assert!(saturation_event(&m, Saturation::Lower, i, -10.0, 0.0) > 0.0);
         assert!(saturation_event(&m, Saturation::Lower, i, -2.0, 0.0) < 0.0);
     }

@@ -30,20 +30,42 @@ pub enum StepWarning {
         step: f64,
     },
     /// band rule: `h |ω̇| ≥ 2 ω_min`; `cause` says which acceleration.
-    StickBand { joint: String, acceleration: f64, stick_velocity: f64, step: f64, cause: &'static str },
+    StickBand {
+        joint: String,
+        acceleration: f64,
+        stick_velocity: f64,
+        step: f64,
+        cause: &'static str,
+    },
     /// electrical rule: `L/R ≤ h` for a motor.
-    ElectricalTimeConstant { motor: String, time_constant: f64, step: f64 },
+    ElectricalTimeConstant {
+        motor: String,
+        time_constant: f64,
+        step: f64,
+    },
 }
 
 impl fmt::Display for StepWarning {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            StepWarning::NumericalDamping { joint, effective_inertia, numerical_damping, time_constant, step } => write!(
+            StepWarning::NumericalDamping {
+                joint,
+                effective_inertia,
+                numerical_damping,
+                time_constant,
+                step,
+            } => write!(
                 f,
                 "joint {joint}: numerical damping time constant J_eff/c_numerico = {effective_inertia:.4e} kg m2 / {numerical_damping:.4e} N m s/rad = {time_constant:.4e} s \
                  is below {NUMERICAL_DAMPING_MARGIN} steps of {step:e} s (rule for mu, (2.104)); lower mu or the step"
             ),
-            StepWarning::StickBand { joint, acceleration, stick_velocity, step, cause } => write!(
+            StepWarning::StickBand {
+                joint,
+                acceleration,
+                stick_velocity,
+                step,
+                cause,
+            } => write!(
                 f,
                 "joint {joint}: one step of {step:e} s changes the rate by {:.4e} rad/s ({cause}, |acceleration| = {:.4e} rad/s2), \
                  not less than the stick band 2 omega_min = {:.4e} rad/s; the stick decision can jump the band",
@@ -51,7 +73,11 @@ impl fmt::Display for StepWarning {
                 acceleration.abs(),
                 2.0 * stick_velocity
             ),
-            StepWarning::ElectricalTimeConstant { motor, time_constant, step } => write!(
+            StepWarning::ElectricalTimeConstant {
+                motor,
+                time_constant,
+                step,
+            } => write!(
                 f,
                 "motor {motor}: electrical time constant L/R = {time_constant:.4e} s is not above the step {step:e} s (2.62): \
                  the current is inaccurate or unstable under an explicit step (a current limiter would hide it); lower the step"

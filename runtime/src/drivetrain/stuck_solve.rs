@@ -47,7 +47,10 @@ mod tests {
         let mut a = [0.0; 4];
         let mut z = [0.0; 2];
         solve_with_stuck_joints(&j, &[true, false], &[0.0, 3.0], &mut a, &mut z).unwrap();
-        assert!((z[0] + 1.5).abs() < 1e-14 && (z[1] - 3.0).abs() < 1e-14, "{z:?}");
+        assert!(
+            (z[0] + 1.5).abs() < 1e-14 && (z[1] - 3.0).abs() < 1e-14,
+            "{z:?}"
+        );
     }
 
     #[test]

@@ -31,7 +31,13 @@ impl ZeroOrderHold {
         for _ in 0..delay {
             pending.extend_from_slice(initial);
         }
-        ZeroOrderHold { channels, delay, pending, head: 0, applied: initial.to_vec() }
+        ZeroOrderHold {
+            channels,
+            delay,
+            pending,
+            head: 0,
+            applied: initial.to_vec(),
+        }
     }
 
     /// The thesis's hold: one period of delay, 0 V before the first output.
@@ -77,7 +83,11 @@ pub struct ControlPeriodError {
 
 impl fmt::Display for ControlPeriodError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "control period {} s and integration step {} s: {}", self.control_period, self.step, self.reason)
+        write!(
+            f,
+            "control period {} s and integration step {} s: {}",
+            self.control_period, self.step, self.reason
+        )
     }
 }
 
@@ -85,8 +95,15 @@ impl std::error::Error for ControlPeriodError {}
 
 /// The number of integration steps per control period; an error naming both numbers when the
 /// period is not a whole number (≥ 1) of steps, or either is not finite and positive.
-pub fn steps_per_control_period(control_period: f64, step: f64) -> Result<usize, ControlPeriodError> {
-    let err = |reason: String| ControlPeriodError { control_period, step, reason };
+pub fn steps_per_control_period(
+    control_period: f64,
+    step: f64,
+) -> Result<usize, ControlPeriodError> {
+    let err = |reason: String| ControlPeriodError {
+        control_period,
+        step,
+        reason,
+    };
     if !(control_period.is_finite() && control_period > 0.0 && step.is_finite() && step > 0.0) {
         return Err(err("both must be finite and > 0".into()));
     }
@@ -96,7 +113,9 @@ pub fn steps_per_control_period(control_period: f64, step: f64) -> Result<usize,
         return Err(err("the step is larger than the control period".into()));
     }
     if (ratio - whole).abs() > WHOLE_STEPS_TOLERANCE * whole {
-        return Err(err(format!("the period is {ratio} steps, not a whole number")));
+        return Err(err(format!(
+            "the period is {ratio} steps, not a whole number"
+        )));
     }
     Ok(whole as usize)
 }

@@ -24,7 +24,9 @@ pub struct ConstantAcceleration {
 impl ConstantAcceleration {
     /// Allocates the buffer for a state of length `dimension`.
     pub fn new(dimension: usize) -> ConstantAcceleration {
-        ConstantAcceleration { dx: vec![0.0; dimension] }
+        ConstantAcceleration {
+            dx: vec![0.0; dimension],
+        }
     }
 
     /// One step of size `h` from `(t, x)` into `out`, (4.9a)-(4.9b).

@@ -18,9 +18,9 @@
 //! `r2 = x_new − x`, `r3 = h k_1 − r2`, `r4 = r2 − h k_7 − r3`, `r5 = h Σ d_i k_i`.
 //! It interpolates `x`, `x_new` and both end slopes, fourth order in between.
 
+use super::Stats;
 use super::explicit_rk::ExplicitRk;
 use super::tableau::{DORMAND_PRINCE_5, DORMAND_PRINCE_5_DENSE, DORMAND_PRINCE_5_ERROR};
-use super::Stats;
 use crate::system::{OdeSystem, RhsError};
 
 /// Safety factor of the step-size proposal.
@@ -59,29 +59,41 @@ impl AdaptiveOptions {
     /// Checks the options for a state of length `dimension`; the message names the field,
     /// the value and the reason.
     pub fn validate(&self, dimension: usize) -> Result<(), String> {
-        for (name, v) in
-            [("absolute_tolerance", &self.absolute_tolerance), ("relative_tolerance", &self.relative_tolerance)]
-        {
+        for (name, v) in [
+            ("absolute_tolerance", &self.absolute_tolerance),
+            ("relative_tolerance", &self.relative_tolerance),
+        ] {
             if v.len() != 1 && v.len() != dimension {
                 return Err(format!(
                     "{name} has {} entries: expected 1 or the state dimension {dimension}",
                     v.len()
                 ));
             }
-            if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !(**x >= 0.0 && x.is_finite())) {
+            if let Some((i, x)) = v
+                .iter()
+                .enumerate()
+                .find(|(_, x)| !(**x >= 0.0 && x.is_finite()))
+            {
                 return Err(format!("{name}[{i}] = {x}: must be finite and >= 0"));
             }
         }
         for i in 0..dimension {
-            if tolerance(&self.absolute_tolerance, i) == 0.0 && tolerance(&self.relative_tolerance, i) == 0.0 {
-                return Err(format!("component {i}: absolute and relative tolerance are both 0"));
+            if tolerance(&self.absolute_tolerance, i) == 0.0
+                && tolerance(&self.relative_tolerance, i) == 0.0
+            {
+                return Err(format!(
+                    "component {i}: absolute and relative tolerance are both 0"
+                ));
             }
         }
         if !(self.min_step > 0.0) {
             return Err(format!("min_step = {}: must be > 0", self.min_step));
         }
         if !(self.max_step >= self.min_step) {
-            return Err(format!("max_step = {} < min_step = {}", self.max_step, self.min_step));
+            return Err(format!(
+                "max_step = {} < min_step = {}",
+                self.max_step, self.min_step
+            ));
         }
         Ok(())
     }
@@ -218,7 +230,11 @@ impl DormandPrince {
             stats.rejected_steps += 1;
             h * (SAFETY * error_norm.powf(-0.2)).clamp(FACTOR_MIN, 1.0)
         };
-        Ok(Attempt { error_norm, accepted, next_step })
+        Ok(Attempt {
+            error_norm,
+            accepted,
+            next_step,
+        })
     }
 
     /// Dense output at `t_old + θ h`, `θ ∈ [0, 1]`, over the last attempted step.

@@ -4,8 +4,8 @@
 use super::constant_acceleration::ConstantAcceleration;
 use super::dormand_prince::{AdaptiveOptions, DormandPrince};
 use super::explicit_rk::ExplicitRk;
-use super::locate::{locate, EventBuffers};
-use super::tableau::{EULER, HEUN, RK10, RK4};
+use super::locate::{EventBuffers, locate};
+use super::tableau::{EULER, HEUN, RK4, RK10};
 use super::{Failure, IntegrationError, Method, Stats, SwitchingPolicy};
 use crate::system::{OdeSystem, RhsError, SwitchedSystem};
 
@@ -56,11 +56,18 @@ pub struct Integrator {
 }
 
 fn stopped(t: f64, x: &[f64], cause: Failure) -> IntegrationError {
-    IntegrationError { time: t, state: x.to_vec(), cause }
+    IntegrationError {
+        time: t,
+        state: x.to_vec(),
+        cause,
+    }
 }
 
 fn first_non_finite(x: &[f64]) -> Option<(usize, f64)> {
-    x.iter().enumerate().find(|(_, v)| !v.is_finite()).map(|(i, v)| (i, *v))
+    x.iter()
+        .enumerate()
+        .find(|(_, v)| !v.is_finite())
+        .map(|(i, v)| (i, *v))
 }
 
 impl Integrator {
@@ -76,7 +83,9 @@ impl Integrator {
                 Stepper::ConstantAcceleration(ConstantAcceleration::new(dimension))
             }
             Method::DormandPrince5(options) => {
-                options.validate(dimension).map_err(|e| format!("integrator dp5: {e}"))?;
+                options
+                    .validate(dimension)
+                    .map_err(|e| format!("integrator dp5: {e}"))?;
                 Stepper::DormandPrince(DormandPrince::new(dimension), options.clone())
             }
         };
@@ -147,7 +156,15 @@ impl Integrator {
             ("event count", self.event_count, system.event_count()),
         ] {
             if expected != found {
-                return Err(stopped(t0, x, Failure::DimensionMismatch { what, expected, found }));
+                return Err(stopped(
+                    t0,
+                    x,
+                    Failure::DimensionMismatch {
+                        what,
+                        expected,
+                        found,
+                    },
+                ));
             }
         }
         if !(h > 0.0 && h.is_finite() && t_end >= t0 && t_end.is_finite() && t0.is_finite()) {
@@ -186,12 +203,19 @@ impl Integrator {
         }
         let steps = steps as u64;
         let (max_switches, tol) = match policy {
-            SwitchingPolicy::Located { max_switches_per_step, time_tolerance } if self.event_count > 0 => {
-                (max_switches_per_step, time_tolerance)
-            }
+            SwitchingPolicy::Located {
+                max_switches_per_step,
+                time_tolerance,
+            } if self.event_count > 0 => (max_switches_per_step, time_tolerance),
             _ => (0, 0.0),
         };
-        let Integrator { stepper, x_trial, x_probe, events, .. } = self;
+        let Integrator {
+            stepper,
+            x_trial,
+            x_probe,
+            events,
+            ..
+        } = self;
         let mut t = t0;
         for k in 1..=steps {
             // Grid instants are computed, not accumulated, so sample times stay on the grid.
@@ -205,9 +229,19 @@ impl Integrator {
                     system.events(t, x, &mut events.start);
                     stats.event_evaluations += 1;
                 }
-                stepper.fixed_step(system, t, hs, x, x_trial, stats).map_err(|e| stopped(t, x, Failure::Rhs(e)))?;
+                stepper
+                    .fixed_step(system, t, hs, x, x_trial, stats)
+                    .map_err(|e| stopped(t, x, Failure::Rhs(e)))?;
                 if let Some((component, value)) = first_non_finite(x_trial) {
-                    return Err(stopped(t, x, Failure::NonFiniteState { component, value, step_end: target }));
+                    return Err(stopped(
+                        t,
+                        x,
+                        Failure::NonFiniteState {
+                            component,
+                            value,
+                            step_end: target,
+                        },
+                    ));
                 }
                 if watch {
                     system.events(target, x_trial, &mut events.end);
@@ -227,7 +261,15 @@ impl Integrator {
                                 .fixed_step(system, t, tau, x, x_probe, stats)
                                 .map_err(|e| stopped(t, x, Failure::Rhs(e)))?;
                             if let Some((component, value)) = first_non_finite(x_probe) {
-                                return Err(stopped(t, x, Failure::NonFiniteState { component, value, step_end: t + tau }));
+                                return Err(stopped(
+                                    t,
+                                    x,
+                                    Failure::NonFiniteState {
+                                        component,
+                                        value,
+                                        step_end: t + tau,
+                                    },
+                                ));
                             }
                             x.copy_from_slice(x_probe);
                             t += tau;
@@ -270,15 +312,26 @@ impl Integrator {
         O: FnMut(f64, &[f64]),
     {
         let (max_switches, tol) = match policy {
-            SwitchingPolicy::Located { max_switches_per_step, time_tolerance } if self.event_count > 0 => {
-                (max_switches_per_step, time_tolerance)
-            }
+            SwitchingPolicy::Located {
+                max_switches_per_step,
+                time_tolerance,
+            } if self.event_count > 0 => (max_switches_per_step, time_tolerance),
             _ => (0, 0.0),
         };
         let watch = max_switches > 0;
-        let Integrator { stepper, x_probe, events, next_step, .. } = self;
-        let Stepper::DormandPrince(dp, options) = stepper else { unreachable!() };
-        let mut h = next_step.unwrap_or(h_initial).clamp(options.min_step, options.max_step);
+        let Integrator {
+            stepper,
+            x_probe,
+            events,
+            next_step,
+            ..
+        } = self;
+        let Stepper::DormandPrince(dp, options) = stepper else {
+            unreachable!()
+        };
+        let mut h = next_step
+            .unwrap_or(h_initial)
+            .clamp(options.min_step, options.max_step);
         // Inputs (e.g. the held control voltage) may have changed since the last call.
         dp.invalidate_first_stage();
         let mut t = t0;
@@ -298,23 +351,52 @@ impl Integrator {
             // Attempt until accepted.
             let (hs, last) = loop {
                 let remaining = t_end - t;
-                let (hs, last) = if h >= remaining { (remaining, true) } else { (h, false) };
-                let attempt =
-                    dp.attempt(system, t, hs, x, options, stats).map_err(|e| stopped(t, x, Failure::Rhs(e)))?;
+                let (hs, last) = if h >= remaining {
+                    (remaining, true)
+                } else {
+                    (h, false)
+                };
+                let attempt = dp
+                    .attempt(system, t, hs, x, options, stats)
+                    .map_err(|e| stopped(t, x, Failure::Rhs(e)))?;
                 if !attempt.error_norm.is_finite() {
-                    let (component, value) = first_non_finite(dp.new_state()).unwrap_or((0, attempt.error_norm));
-                    return Err(stopped(t, x, Failure::NonFiniteState { component, value, step_end: t + hs }));
+                    let (component, value) =
+                        first_non_finite(dp.new_state()).unwrap_or((0, attempt.error_norm));
+                    return Err(stopped(
+                        t,
+                        x,
+                        Failure::NonFiniteState {
+                            component,
+                            value,
+                            step_end: t + hs,
+                        },
+                    ));
                 }
                 h = attempt.next_step.min(options.max_step);
                 if attempt.accepted {
                     break (hs, last);
                 }
                 if h < options.min_step {
-                    return Err(stopped(t, x, Failure::StepTooSmall { step: h, min_step: options.min_step }));
+                    return Err(stopped(
+                        t,
+                        x,
+                        Failure::StepTooSmall {
+                            step: h,
+                            min_step: options.min_step,
+                        },
+                    ));
                 }
             };
             if let Some((component, value)) = first_non_finite(dp.new_state()) {
-                return Err(stopped(t, x, Failure::NonFiniteState { component, value, step_end: t + hs }));
+                return Err(stopped(
+                    t,
+                    x,
+                    Failure::NonFiniteState {
+                        component,
+                        value,
+                        step_end: t + hs,
+                    },
+                ));
             }
             if watch {
                 system.events(t + hs, dp.new_state(), &mut events.end);

@@ -4,8 +4,8 @@
 //! `k_i = F(t + c_i h, x + h Σ_{j<i} a_ij k_j)`, `x_new = x + h Σ_i b_i k_i`
 //! (Hairer–Nørsett–Wanner, Solving ODEs I, section II.1, (1.8)).
 
-use super::tableau::ButcherTableau;
 use super::Stats;
+use super::tableau::ButcherTableau;
 use crate::system::{OdeSystem, RhsError};
 
 /// Stage buffers of an explicit Runge-Kutta method for a state of fixed dimension.

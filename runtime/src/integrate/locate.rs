@@ -31,7 +31,13 @@ impl EventBuffers {
     /// Buffers for `count` event functions.
     pub fn new(count: usize) -> EventBuffers {
         let v = vec![0.0; count];
-        EventBuffers { start: v.clone(), end: v.clone(), lo: v.clone(), hi: v.clone(), probe: v }
+        EventBuffers {
+            start: v.clone(),
+            end: v.clone(),
+            lo: v.clone(),
+            hi: v.clone(),
+            probe: v,
+        }
     }
 
     /// The event function that changed sign over the step, first by linear interpolation, if any.
@@ -47,7 +53,11 @@ fn earliest(start: &[f64], lo: &[f64], hi: &[f64]) -> Option<usize> {
     for k in 0..start.len() {
         if crossed(start[k], hi[k]) {
             let denom = lo[k] - hi[k];
-            let s = if denom != 0.0 { (lo[k] / denom).clamp(0.0, 1.0) } else { 0.0 };
+            let s = if denom != 0.0 {
+                (lo[k] / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             if best.is_none_or(|(_, b)| s < b) {
                 best = Some((k, s));
             }
@@ -75,12 +85,22 @@ pub fn locate<E>(
     tol: f64,
     mut eval: impl FnMut(f64, &mut [f64]) -> Result<(), E>,
 ) -> Result<Crossing, E> {
-    let EventBuffers { start, end, lo: g_lo, hi: g_hi, probe } = buffers;
+    let EventBuffers {
+        start,
+        end,
+        lo: g_lo,
+        hi: g_hi,
+        probe,
+    } = buffers;
     g_lo.copy_from_slice(start);
     g_hi.copy_from_slice(end);
     let (mut lo, mut hi) = (0.0, h);
     let Some(mut k) = earliest(start, g_lo, g_hi) else {
-        return Ok(Crossing { offset: h, event: 0, evaluations: 0 });
+        return Ok(Crossing {
+            offset: h,
+            event: 0,
+            evaluations: 0,
+        });
     };
     // Illinois: the value at the end that stayed put twice in a row is halved.
     let (mut w_lo, mut w_hi) = (g_lo[k], g_hi[k]);
@@ -120,7 +140,11 @@ pub fn locate<E>(
             last_moved = -1;
         }
     }
-    Ok(Crossing { offset: hi, event: k, evaluations })
+    Ok(Crossing {
+        offset: hi,
+        event: k,
+        evaluations,
+    })
 }
 
 #[cfg(test)]
@@ -141,7 +165,11 @@ mod tests {
         f(1.0, &mut b.end).unwrap();
         let c = locate(&mut b, 1.0, 1e-12, f).unwrap();
         assert_eq!(c.event, 0);
-        assert!(c.offset >= 0.3 && c.offset - 0.3 <= 1e-12, "offset {}", c.offset);
+        assert!(
+            c.offset >= 0.3 && c.offset - 0.3 <= 1e-12,
+            "offset {}",
+            c.offset
+        );
         assert!(c.evaluations < 60, "{} evaluations", c.evaluations);
 
         // Second function alone over [0, 0.5] (cos 2.5 < 0): crossing at π/10.
@@ -155,6 +183,10 @@ mod tests {
         let c = locate(&mut b, 0.5, 1e-12, f2).unwrap();
         let root = std::f64::consts::PI / 10.0;
         assert_eq!(c.event, 1);
-        assert!(c.offset >= root - 1e-16 && c.offset - root <= 1e-12, "offset {}", c.offset);
+        assert!(
+            c.offset >= root - 1e-16 && c.offset - root <= 1e-12,
+            "offset {}",
+            c.offset
+        );
     }
 }

@@ -103,7 +103,10 @@ pub enum SwitchingPolicy {
 impl SwitchingPolicy {
     /// [`SwitchingPolicy::Located`] with 8 switches per step and [`EVENT_TIME_TOLERANCE`].
     pub const fn located() -> SwitchingPolicy {
-        SwitchingPolicy::Located { max_switches_per_step: 8, time_tolerance: EVENT_TIME_TOLERANCE }
+        SwitchingPolicy::Located {
+            max_switches_per_step: 8,
+            time_tolerance: EVENT_TIME_TOLERANCE,
+        }
     }
 }
 
@@ -185,11 +188,21 @@ impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Failure::Rhs(e) => write!(f, "right-hand side failed: {e}"),
-            Failure::NonFiniteState { component, value, step_end } => {
-                write!(f, "state component {component} became {value} in the step ending at t = {step_end} s")
+            Failure::NonFiniteState {
+                component,
+                value,
+                step_end,
+            } => {
+                write!(
+                    f,
+                    "state component {component} became {value} in the step ending at t = {step_end} s"
+                )
             }
             Failure::StepTooSmall { step, min_step } => {
-                write!(f, "step size {step:e} s fell below min_step = {min_step:e} s")
+                write!(
+                    f,
+                    "step size {step:e} s fell below min_step = {min_step:e} s"
+                )
             }
             Failure::NotWholeSteps { span, step } => write!(
                 f,
@@ -197,10 +210,20 @@ impl fmt::Display for Failure {
                 span / step
             ),
             Failure::InvalidInterval { t_end, step } => {
-                write!(f, "invalid interval: t_end = {t_end} s, step h = {step} s (need h > 0 finite, t_end >= t0)")
+                write!(
+                    f,
+                    "invalid interval: t_end = {t_end} s, step h = {step} s (need h > 0 finite, t_end >= t0)"
+                )
             }
-            Failure::DimensionMismatch { what, expected, found } => {
-                write!(f, "{what} is {found}, the integrator was built for {expected}")
+            Failure::DimensionMismatch {
+                what,
+                expected,
+                found,
+            } => {
+                write!(
+                    f,
+                    "{what} is {found}, the integrator was built for {expected}"
+                )
             }
         }
     }
@@ -220,7 +243,11 @@ pub struct IntegrationError {
 
 impl fmt::Display for IntegrationError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "integration stopped at t = {} s: {}; state = {:?}", self.time, self.cause, self.state)
+        write!(
+            f,
+            "integration stopped at t = {} s: {}; state = {:?}",
+            self.time, self.cause, self.state
+        )
     }
 }
 

@@ -162,7 +162,12 @@ impl<D: Dynamics> UnforcedMechanism<D> {
     /// Wraps `dynamics` with buffers for its `n` coordinates.
     pub fn new(dynamics: D, base: BaseMotion) -> UnforcedMechanism<D> {
         let n = dynamics.dof();
-        UnforcedMechanism { dynamics, base, mass_matrix: DMatrix::zeros(n, n), bias: DVector::zeros(n) }
+        UnforcedMechanism {
+            dynamics,
+            base,
+            mass_matrix: DMatrix::zeros(n, n),
+            bias: DVector::zeros(n),
+        }
     }
 
     /// `K + U` at the state `x = [q, q̇]`.
@@ -183,7 +188,9 @@ fn cholesky_solve(a: &mut DMatrix<f64>, b: &mut DVector<f64>) -> Result<(), RhsE
             d -= a[(j, k)] * a[(j, k)];
         }
         if !(d > 0.0) {
-            return Err(RhsError::Singular(format!("mass matrix not positive definite at pivot {j} ({d})")));
+            return Err(RhsError::Singular(format!(
+                "mass matrix not positive definite at pivot {j} ({d})"
+            )));
         }
         let d = d.sqrt();
         a[(j, j)] = d;
@@ -222,7 +229,13 @@ impl<D: Dynamics> OdeSystem for UnforcedMechanism<D> {
     fn derivative(&mut self, _t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
         let n = self.dynamics.dof();
         let (q, qd) = (&x[..n], &x[n..2 * n]);
-        self.dynamics.mass_matrix_and_bias(q, qd, &self.base, &mut self.mass_matrix, &mut self.bias);
+        self.dynamics.mass_matrix_and_bias(
+            q,
+            qd,
+            &self.base,
+            &mut self.mass_matrix,
+            &mut self.bias,
+        );
         cholesky_solve(&mut self.mass_matrix, &mut self.bias)?;
         dx[..n].copy_from_slice(qd);
         dx[n..2 * n].copy_from_slice(self.bias.as_slice());
@@ -247,7 +260,11 @@ impl ThresholdSwitch {
 
     /// Exact `y(t)` from `y(0) = 1`.
     pub fn exact(t: f64) -> f64 {
-        if t <= Self::SWITCH_TIME { t.exp() } else { 2.0 * (-(t - Self::SWITCH_TIME)).exp() }
+        if t <= Self::SWITCH_TIME {
+            t.exp()
+        } else {
+            2.0 * (-(t - Self::SWITCH_TIME)).exp()
+        }
     }
 }
 
@@ -266,7 +283,10 @@ impl SwitchedSystem for ThresholdSwitch {
         if !self.decaying && x[0] >= 2.0 {
             self.decaying = true;
             self.switched_at = Some(t);
-            return ModeUpdate { switches: 1, state_changed: false };
+            return ModeUpdate {
+                switches: 1,
+                state_changed: false,
+            };
         }
         ModeUpdate::default()
     }
@@ -302,7 +322,10 @@ impl SwitchedSystem for Relay {
         let rising = x[0] < 0.0;
         let switches = (rising != self.rising) as usize;
         self.rising = rising;
-        ModeUpdate { switches, state_changed: false }
+        ModeUpdate {
+            switches,
+            state_changed: false,
+        }
     }
     fn event_count(&self) -> usize {
         1

@@ -35,12 +35,22 @@ impl ButcherTableau {
 }
 
 /// Explicit (forward) Euler: one stage, order 1.
-pub const EULER: ButcherTableau =
-    ButcherTableau { name: "euler", order: 1, c: &[0.0], a: &[], b: &[1.0] };
+pub const EULER: ButcherTableau = ButcherTableau {
+    name: "euler",
+    order: 1,
+    c: &[0.0],
+    a: &[],
+    b: &[1.0],
+};
 
 /// Heun's method (explicit trapezoidal rule, RK2): two stages, order 2.
-pub const HEUN: ButcherTableau =
-    ButcherTableau { name: "heun", order: 2, c: &[0.0, 1.0], a: &[1.0], b: &[0.5, 0.5] };
+pub const HEUN: ButcherTableau = ButcherTableau {
+    name: "heun",
+    order: 2,
+    c: &[0.0, 1.0],
+    a: &[1.0],
+    b: &[0.5, 0.5],
+};
 
 /// The classic fourth-order Runge-Kutta method (Kutta 1901): four stages, order 4.
 pub const RK4: ButcherTableau = ButcherTableau {
@@ -72,13 +82,36 @@ pub const DORMAND_PRINCE_5: ButcherTableau = ButcherTableau {
     c: &[0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0],
     a: &[
         1.0 / 5.0,
-        3.0 / 40.0, 9.0 / 40.0,
-        44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0,
-        19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0,
-        9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0,
-        35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0,
+        3.0 / 40.0,
+        9.0 / 40.0,
+        44.0 / 45.0,
+        -56.0 / 15.0,
+        32.0 / 9.0,
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
     ],
-    b: &[35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0],
+    b: &[
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+        0.0,
+    ],
 };
 
 /// Dormand–Prince 5(4): `b − b̂`, the fifth-order minus the embedded fourth-order weights
@@ -119,7 +152,12 @@ mod tests {
             assert_eq!(t.b.len(), t.stages(), "{}", t.name);
             for i in 0..t.stages() {
                 let s: f64 = t.row(i).iter().sum();
-                assert!((s - t.c[i]).abs() < 1e-14, "{}: row {i} sums to {s}, c = {}", t.name, t.c[i]);
+                assert!(
+                    (s - t.c[i]).abs() < 1e-14,
+                    "{}: row {i} sums to {s}, c = {}",
+                    t.name,
+                    t.c[i]
+                );
             }
             let sb: f64 = t.b.iter().sum();
             assert!((sb - 1.0).abs() < 1e-14, "{}: Σb = {sb}", t.name);
@@ -135,11 +173,18 @@ mod tests {
         assert!(e.abs() < 1e-16, "Σ(b − b̂) = {e}");
         for k in 1..=5 {
             let q: f64 = (0..7).map(|i| t.b[i] * t.c[i].powi(k - 1)).sum();
-            assert!((q - 1.0 / k as f64).abs() < 1e-15, "b: order {k} quadrature {q}");
-            let q_hat: f64 =
-                (0..7).map(|i| (t.b[i] - DORMAND_PRINCE_5_ERROR[i]) * t.c[i].powi(k - 1)).sum();
+            assert!(
+                (q - 1.0 / k as f64).abs() < 1e-15,
+                "b: order {k} quadrature {q}"
+            );
+            let q_hat: f64 = (0..7)
+                .map(|i| (t.b[i] - DORMAND_PRINCE_5_ERROR[i]) * t.c[i].powi(k - 1))
+                .sum();
             if k <= 4 {
-                assert!((q_hat - 1.0 / k as f64).abs() < 1e-15, "b̂: order {k} quadrature {q_hat}");
+                assert!(
+                    (q_hat - 1.0 / k as f64).abs() < 1e-15,
+                    "b̂: order {k} quadrature {q_hat}"
+                );
             }
         }
         // The seventh row is b itself (FSAL).

@@ -16,7 +16,7 @@
 use nalgebra::Vector3;
 
 use crate::model::Mechanism;
-use crate::newton_euler::{forward_kinematics, BodyPose};
+use crate::newton_euler::{BodyPose, forward_kinematics};
 
 /// One member's end: the body of its last segment and the end point in that body's frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -77,18 +77,30 @@ impl EndFrames {
         for &(i, _, b) in &last {
             // a joint hanging on a segment of member i, away from its parent's origin
             let hanging = bodies.iter().find(|c| {
-                c.parent.is_some_and(|p| member_of(&bodies[p].name) == Some(i)) && c.origin.norm() > 0.0
+                c.parent
+                    .is_some_and(|p| member_of(&bodies[p].name) == Some(i))
+                    && c.origin.norm() > 0.0
             });
             let tip = match hanging {
                 Some(c) => c.origin,
                 None => bodies[b].com * 2.0,
             };
             if tip.norm() == 0.0 {
-                return Err(format!("member m{i}: segment length is 0 (no joint offset, centre of mass at the joint)"));
+                return Err(format!(
+                    "member m{i}: segment length is 0 (no joint offset, centre of mass at the joint)"
+                ));
             }
-            members.push(MemberEnd { name: format!("m{i}"), last_segment: b, tip });
+            members.push(MemberEnd {
+                name: format!("m{i}"),
+                last_segment: b,
+                tip,
+            });
         }
-        Ok(EndFrames { mechanism: mechanism.clone(), members, poses: vec![BodyPose::default(); bodies.len()] })
+        Ok(EndFrames {
+            mechanism: mechanism.clone(),
+            members,
+            poses: vec![BodyPose::default(); bodies.len()],
+        })
     }
 
     /// The members, in order of their index.
@@ -103,7 +115,10 @@ impl EndFrames {
 
     /// Column names: per member `x_end_m{i}`, `y_end_m{i}`, `z_end_m{i}`.
     pub fn column_names(&self) -> Vec<String> {
-        self.members.iter().flat_map(|m| ["x", "y", "z"].map(|c| format!("{c}_end_{}", m.name))).collect()
+        self.members
+            .iter()
+            .flat_map(|m| ["x", "y", "z"].map(|c| format!("{c}_end_{}", m.name)))
+            .collect()
     }
 
     /// Positions of the end frames relative to point a, G components (m), one per member, at

@@ -9,7 +9,10 @@ use crate::model::Spring;
 
 /// `½ Σ k (q_j − rest)²` over the springs, J (the elastic energy of (4.5)).
 pub fn spring_energy(springs: &[Spring], q: &[f64]) -> f64 {
-    springs.iter().map(|s| 0.5 * s.stiffness * (q[s.joint] - s.rest).powi(2)).sum()
+    springs
+        .iter()
+        .map(|s| 0.5 * s.stiffness * (q[s.joint] - s.rest).powi(2))
+        .sum()
 }
 
 /// `K + U + ½ Σ k θ²` at `(q, q̇)` and base motion, J.

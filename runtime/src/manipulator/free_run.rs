@@ -10,9 +10,9 @@
 use crate::drivetrain::DriveSystem;
 use crate::dynamics::Dynamics;
 use crate::integrate::{IntegrationError, Integrator, Method, Stats, SwitchingPolicy};
-use crate::system::SwitchedSystem;
 use crate::scenario::Scenario;
 use crate::system::OdeSystem;
+use crate::system::SwitchedSystem;
 
 /// A scenario's mechanism, drivetrain, inputs and initial state, ready to integrate.
 pub struct FreeRun<D: Dynamics> {
@@ -36,13 +36,25 @@ impl<D: Dynamics> FreeRun<D> {
     /// PID loops: a free run has no controller (the message says so, naming the file).
     pub fn from_scenario(scenario: &Scenario, dynamics: D) -> Result<FreeRun<D>, String> {
         let file = scenario.source.display();
-        if scenario.controller.open_loop.voltages.iter().any(Option::is_some) || !scenario.controller.axes.is_empty() {
+        if scenario
+            .controller
+            .open_loop
+            .voltages
+            .iter()
+            .any(Option::is_some)
+            || !scenario.controller.axes.is_empty()
+        {
             return Err(format!(
                 "{file}: control = [control.open_loop]/[control.pid]: a free run has no controller; give the actuator torques T_EX as [disturbances] profiles"
             ));
         }
         if dynamics.dof() != scenario.model.dof() {
-            return Err(format!("{file}: backend has {} coordinates, model {} has {}", dynamics.dof(), scenario.model.name, scenario.model.dof()));
+            return Err(format!(
+                "{file}: backend has {} coordinates, model {} has {}",
+                dynamics.dof(),
+                scenario.model.name,
+                scenario.model.dof()
+            ));
         }
         let values = scenario.model.default_values();
         let system = DriveSystem::from_model(
@@ -88,8 +100,20 @@ impl<D: Dynamics> FreeRun<D> {
         observer: O,
     ) -> Result<(), RunFailure> {
         let events = SwitchedSystem::event_count(&self.system);
-        let mut integrator = Integrator::new(method, self.system.dimension(), events).map_err(RunFailure::Setup)?;
-        integrator.integrate(&mut self.system, self.policy, 0.0, t_end, h, x, stats, observer).map_err(RunFailure::Integration)
+        let mut integrator =
+            Integrator::new(method, self.system.dimension(), events).map_err(RunFailure::Setup)?;
+        integrator
+            .integrate(
+                &mut self.system,
+                self.policy,
+                0.0,
+                t_end,
+                h,
+                x,
+                stats,
+                observer,
+            )
+            .map_err(RunFailure::Integration)
     }
 }
 
@@ -106,7 +130,9 @@ impl std::fmt::Display for RunFailure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             RunFailure::Setup(m) => f.write_str(m),
-            RunFailure::Integration(e) => write!(f, "integration stopped at t = {} s: {}", e.time, e.cause),
+            RunFailure::Integration(e) => {
+                write!(f, "integration stopped at t = {} s: {}", e.time, e.cause)
+            }
         }
     }
 }

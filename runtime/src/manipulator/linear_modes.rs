@@ -47,10 +47,16 @@ pub fn natural_frequencies<D: Dynamics + ?Sized>(
         k_matrix[(s.joint, s.joint)] += s.stiffness; // −∂(−k θ)/∂θ
     }
     let k_matrix = (&k_matrix + k_matrix.transpose()) * 0.5;
-    let l = nalgebra::Cholesky::new(j).ok_or("mass matrix J is not positive definite at the linearization point")?.l();
+    let l = nalgebra::Cholesky::new(j)
+        .ok_or("mass matrix J is not positive definite at the linearization point")?
+        .l();
     let l_inv = l.try_inverse().ok_or("Cholesky factor of J is singular")?;
     let s = &l_inv * k_matrix * l_inv.transpose();
-    let mut w2: Vec<f64> = SymmetricEigen::new((&s + s.transpose()) * 0.5).eigenvalues.iter().copied().collect();
+    let mut w2: Vec<f64> = SymmetricEigen::new((&s + s.transpose()) * 0.5)
+        .eigenvalues
+        .iter()
+        .copied()
+        .collect();
     w2.sort_by(f64::total_cmp);
     Ok(w2)
 }

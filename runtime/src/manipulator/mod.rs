@@ -21,4 +21,4 @@ pub use energy::{mechanical_energy, spring_energy};
 pub use free_run::{FreeRun, RunFailure};
 pub use linear_modes::natural_frequencies;
 pub use stability::imaginary_stability_limit;
-pub use work_precision::{run_candidate, state_error, Candidate, Outcome};
+pub use work_precision::{Candidate, Outcome, run_candidate, state_error};

@@ -55,7 +55,11 @@ mod tests {
         // y⁴/4 > 2e-12 from y ≈ 1.7e-3).
         assert_eq!(imaginary_stability_limit(&EULER, 1e-3, 10.0), 0.0);
         assert!(imaginary_stability_limit(&HEUN, 1e-3, 10.0) <= 2e-3);
-        assert!((amplification_on_imaginary_axis(&HEUN, 0.5).powi(2) - (1.0 + 0.5f64.powi(4) / 4.0)).abs() < 1e-14);
+        assert!(
+            (amplification_on_imaginary_axis(&HEUN, 0.5).powi(2) - (1.0 + 0.5f64.powi(4) / 4.0))
+                .abs()
+                < 1e-14
+        );
         // RK4: 1 − y⁶/72 + y⁸/576 = 1 at y² = 8
         let y0 = imaginary_stability_limit(&RK4, 1e-5, 10.0);
         assert!((y0 - 8f64.sqrt()).abs() < 2e-5, "{y0}");

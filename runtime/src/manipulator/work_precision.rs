@@ -39,9 +39,13 @@ impl Candidate {
     pub fn method_and_step(&self) -> (Method, f64) {
         match self {
             Candidate::Fixed { method, step } => (method.clone(), *step),
-            Candidate::Adaptive { tolerance, initial_step } => {
-                (Method::DormandPrince5(AdaptiveOptions::uniform(*tolerance, *tolerance)), *initial_step)
-            }
+            Candidate::Adaptive {
+                tolerance,
+                initial_step,
+            } => (
+                Method::DormandPrince5(AdaptiveOptions::uniform(*tolerance, *tolerance)),
+                *initial_step,
+            ),
         }
     }
 }
@@ -59,21 +63,37 @@ pub struct Outcome {
 }
 
 /// Runs `candidate` from the initial state of `run` over `[0, t_end]`.
-pub fn run_candidate<D: Dynamics>(run: &mut FreeRun<D>, candidate: &Candidate, t_end: f64) -> Outcome {
+pub fn run_candidate<D: Dynamics>(
+    run: &mut FreeRun<D>,
+    candidate: &Candidate,
+    t_end: f64,
+) -> Outcome {
     let (method, h) = candidate.method_and_step();
     let mut x = run.initial_state.clone();
     let mut stats = Stats::default();
     let start = Instant::now();
     let result = run.integrate(method, h, t_end, &mut x, &mut stats, |_, _| {});
     let wall_time = start.elapsed();
-    Outcome { candidate: candidate.clone(), stats, wall_time, final_state: result.map(|()| x) }
+    Outcome {
+        candidate: candidate.clone(),
+        stats,
+        wall_time,
+        final_state: result.map(|()| x),
+    }
 }
 
 /// `[max_i |q_i − q_ref,i|, max_i |q̇_i − q̇_ref,i|]` over the `n` coordinates of `x = [q, q̇, …]`
 /// (rad, rad/s). NaN in either state gives NaN.
 pub fn state_error(x: &[f64], reference: &[f64], n: usize) -> [f64; 2] {
     let max_diff = |r: std::ops::Range<usize>| {
-        r.map(|i| (x[i] - reference[i]).abs()).fold(0.0, |m: f64, d| if d.is_nan() || m.is_nan() { f64::NAN } else { m.max(d) })
+        r.map(|i| (x[i] - reference[i]).abs())
+            .fold(0.0, |m: f64, d| {
+                if d.is_nan() || m.is_nan() {
+                    f64::NAN
+                } else {
+                    m.max(d)
+                }
+            })
     };
     [max_diff(0..n), max_diff(n..2 * n)]
 }

@@ -15,7 +15,7 @@ use crate::control::ScenarioController;
 use crate::model::{Model, ModelError};
 use crate::profiles::{BaseMotionProfiles, JointTorqueProfiles};
 
-pub use table::{read_table, Table};
+pub use table::{Table, read_table};
 
 /// A bad scenario: names the file, the field, the value and the reason.
 #[derive(Clone, Debug, PartialEq)]
@@ -32,7 +32,11 @@ pub struct ScenarioError {
 
 impl fmt::Display for ScenarioError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {} = {}: {}", self.file, self.field, self.value, self.reason)
+        write!(
+            f,
+            "{}: {} = {}: {}",
+            self.file, self.field, self.value, self.reason
+        )
     }
 }
 
@@ -40,7 +44,12 @@ impl std::error::Error for ScenarioError {}
 
 impl From<ModelError> for ScenarioError {
     fn from(e: ModelError) -> Self {
-        ScenarioError { file: e.file, field: e.field, value: e.value, reason: e.reason }
+        ScenarioError {
+            file: e.file,
+            field: e.field,
+            value: e.value,
+            reason: e.reason,
+        }
     }
 }
 
@@ -135,7 +144,8 @@ impl IntegratorSettings {
             IntegrationMethod::Rk4 => Method::Rk4,
             IntegrationMethod::Rk10 => Method::Rk10,
             IntegrationMethod::Dopri5 => {
-                let mut options = AdaptiveOptions::uniform(self.absolute_tolerance, self.relative_tolerance);
+                let mut options =
+                    AdaptiveOptions::uniform(self.absolute_tolerance, self.relative_tolerance);
                 options.max_step = max_step;
                 Method::DormandPrince5(options)
             }
@@ -223,7 +233,9 @@ impl Scenario {
     /// Integration steps per control period (fixed-step methods; 1 for dopri5's bookkeeping is
     /// not meaningful, it must land on every sample instant instead).
     pub fn steps_per_period(&self) -> usize {
-        (self.control.period / self.integrator.step).round().max(1.0) as usize
+        (self.control.period / self.integrator.step)
+            .round()
+            .max(1.0) as usize
     }
 
     /// Number of control periods in the run (the last may end past `duration`).

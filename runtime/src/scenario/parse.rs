@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use toml::Value;
 
-use super::table::{read_table, Table};
+use super::table::{Table, read_table};
 use super::*;
 use crate::control::{AntiWindup, OpenLoop, Pid, PidAxis, PidGains};
 use crate::model::Scalar;
@@ -29,7 +29,11 @@ fn show(v: &Value) -> String {
 }
 
 fn join(path: &str, key: &str) -> String {
-    if path.is_empty() { key.into() } else { format!("{path}.{key}") }
+    if path.is_empty() {
+        key.into()
+    } else {
+        format!("{path}.{key}")
+    }
 }
 
 struct Parser {
@@ -41,13 +45,26 @@ struct Parser {
 type R<T> = Result<T, ScenarioError>;
 
 impl Parser {
-    fn err(&self, field: impl Into<String>, value: impl Into<String>, reason: impl Into<String>) -> ScenarioError {
-        ScenarioError { file: self.file.clone(), field: field.into(), value: value.into(), reason: reason.into() }
+    fn err(
+        &self,
+        field: impl Into<String>,
+        value: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> ScenarioError {
+        ScenarioError {
+            file: self.file.clone(),
+            field: field.into(),
+            value: value.into(),
+            reason: reason.into(),
+        }
     }
 
     fn fields(&self, path: &str, v: Value) -> R<Fields> {
         match v {
-            Value::Table(table) => Ok(Fields { path: path.into(), table }),
+            Value::Table(table) => Ok(Fields {
+                path: path.into(),
+                table,
+            }),
             other => Err(self.err(path, show(&other), "expected a table")),
         }
     }
@@ -57,7 +74,10 @@ impl Parser {
             return Err(self.err(
                 join(&f.path, k),
                 show(v),
-                format!("unknown field (expected one of: {}; {DOC})", allowed.join(", ")),
+                format!(
+                    "unknown field (expected one of: {}; {DOC})",
+                    allowed.join(", ")
+                ),
             ));
         }
         Ok(())
@@ -74,7 +94,10 @@ impl Parser {
 
     fn number(&self, f: &mut Fields, key: &str) -> R<Option<f64>> {
         let path = join(&f.path, key);
-        f.table.remove(key).map(|v| self.number_value(&path, &v)).transpose()
+        f.table
+            .remove(key)
+            .map(|v| self.number_value(&path, &v))
+            .transpose()
     }
 
     /// A number given as `key` or `key_deg` (converted to radians), not both.
@@ -83,7 +106,11 @@ impl Parser {
         let rad = self.number(f, key)?;
         let deg = self.number(f, &deg_key)?;
         match (rad, deg) {
-            (Some(_), Some(d)) => Err(self.err(join(&f.path, &deg_key), format!("{d}"), format!("give {key} or {deg_key}, not both"))),
+            (Some(_), Some(d)) => Err(self.err(
+                join(&f.path, &deg_key),
+                format!("{d}"),
+                format!("give {key} or {deg_key}, not both"),
+            )),
             (r, d) => Ok(r.or(d.map(|d| d * DEG))),
         }
     }
@@ -109,8 +136,16 @@ impl Parser {
         match f.table.remove(key) {
             None => Ok(None),
             Some(Value::Integer(i)) if i >= min => Ok(Some(i as usize)),
-            Some(Value::Integer(i)) => Err(self.err(path, format!("{i}"), format!("must be a whole number >= {min}"))),
-            Some(other) => Err(self.err(path, show(&other), format!("expected a whole number >= {min}"))),
+            Some(Value::Integer(i)) => Err(self.err(
+                path,
+                format!("{i}"),
+                format!("must be a whole number >= {min}"),
+            )),
+            Some(other) => Err(self.err(
+                path,
+                show(&other),
+                format!("expected a whole number >= {min}"),
+            )),
         }
     }
 
@@ -122,25 +157,47 @@ impl Parser {
         }
     }
 
-    fn choice<T: Copy>(&self, f: &mut Fields, key: &str, options: &[(&str, T)], default: T) -> R<T> {
+    fn choice<T: Copy>(
+        &self,
+        f: &mut Fields,
+        key: &str,
+        options: &[(&str, T)],
+        default: T,
+    ) -> R<T> {
         let path = join(&f.path, key);
         match self.string(f, key)? {
             None => Ok(default),
-            Some(s) => options.iter().find(|(n, _)| *n == s).map(|(_, t)| *t).ok_or_else(|| {
-                let names: Vec<String> = options.iter().map(|(n, _)| format!("{n:?}")).collect();
-                self.err(path, format!("{s:?}"), format!("must be one of {}", names.join(", ")))
-            }),
+            Some(s) => options
+                .iter()
+                .find(|(n, _)| *n == s)
+                .map(|(_, t)| *t)
+                .ok_or_else(|| {
+                    let names: Vec<String> =
+                        options.iter().map(|(n, _)| format!("{n:?}")).collect();
+                    self.err(
+                        path,
+                        format!("{s:?}"),
+                        format!("must be one of {}", names.join(", ")),
+                    )
+                }),
         }
     }
 
     fn sub(&self, f: &mut Fields, key: &str) -> R<Option<Fields>> {
         let path = join(&f.path, key);
-        f.table.remove(key).map(|v| self.fields(&path, v)).transpose()
+        f.table
+            .remove(key)
+            .map(|v| self.fields(&path, v))
+            .transpose()
     }
 
     fn resolve(&self, name: &str) -> PathBuf {
         let p = Path::new(name);
-        if p.is_absolute() { p.to_path_buf() } else { self.dir.join(p) }
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.dir.join(p)
+        }
     }
 
     // -----------------------------------------------------------------------------------------
@@ -156,35 +213,73 @@ impl Parser {
             reason: "expected a number or a profile table { kind = \"constant\" | \"step\" | \"ramp\" | \"sine\" | \"sines\" | \"table\", ... }".into(),
             ..e
         })?;
-        let kind = self.string(&mut f, "kind")?.ok_or_else(|| self.err(join(path, "kind"), "(missing)", "a profile table needs a kind"))?;
+        let kind = self.string(&mut f, "kind")?.ok_or_else(|| {
+            self.err(
+                join(path, "kind"),
+                "(missing)",
+                "a profile table needs a kind",
+            )
+        })?;
         let p = match kind.as_str() {
             "constant" => {
                 self.known(&f, &["value"])?;
-                Profile::Constant(self.number(&mut f, "value")?.ok_or_else(|| self.err(join(path, "value"), "(missing)", "required field"))?)
+                Profile::Constant(
+                    self.number(&mut f, "value")?.ok_or_else(|| {
+                        self.err(join(path, "value"), "(missing)", "required field")
+                    })?,
+                )
             }
             "step" => {
                 self.known(&f, &["before", "after", "time"])?;
                 let before = self.number(&mut f, "before")?.unwrap_or(0.0);
-                let after = self.number(&mut f, "after")?.ok_or_else(|| self.err(join(path, "after"), "(missing)", "required field"))?;
-                let time = self.non_negative(&mut f, "time")?.ok_or_else(|| self.err(join(path, "time"), "(missing)", "required field"))?;
-                Profile::Step { before, after, time }
+                let after = self
+                    .number(&mut f, "after")?
+                    .ok_or_else(|| self.err(join(path, "after"), "(missing)", "required field"))?;
+                let time = self
+                    .non_negative(&mut f, "time")?
+                    .ok_or_else(|| self.err(join(path, "time"), "(missing)", "required field"))?;
+                Profile::Step {
+                    before,
+                    after,
+                    time,
+                }
             }
             "ramp" => {
                 self.known(&f, &["from", "to", "start", "end"])?;
                 let from = self.number(&mut f, "from")?.unwrap_or(0.0);
-                let to = self.number(&mut f, "to")?.ok_or_else(|| self.err(join(path, "to"), "(missing)", "required field"))?;
+                let to = self
+                    .number(&mut f, "to")?
+                    .ok_or_else(|| self.err(join(path, "to"), "(missing)", "required field"))?;
                 let start = self.non_negative(&mut f, "start")?.unwrap_or(0.0);
-                let end = self.number(&mut f, "end")?.ok_or_else(|| self.err(join(path, "end"), "(missing)", "required field"))?;
+                let end = self
+                    .number(&mut f, "end")?
+                    .ok_or_else(|| self.err(join(path, "end"), "(missing)", "required field"))?;
                 if end <= start {
-                    return Err(self.err(join(path, "end"), format!("{end}"), format!("must be > start ({start})")));
+                    return Err(self.err(
+                        join(path, "end"),
+                        format!("{end}"),
+                        format!("must be > start ({start})"),
+                    ));
                 }
-                Profile::Ramp { from, to, start, end }
+                Profile::Ramp {
+                    from,
+                    to,
+                    start,
+                    end,
+                }
             }
             "sine" => {
-                self.known(&f, &["amplitude", "frequency", "phase", "phase_deg", "offset"])?;
+                self.known(
+                    &f,
+                    &["amplitude", "frequency", "phase", "phase_deg", "offset"],
+                )?;
                 let offset = self.number(&mut f, "offset")?.unwrap_or(0.0);
                 let term = self.sine_term(&mut f)?;
-                Profile::Sines { offset, rate: 0.0, terms: vec![term] }
+                Profile::Sines {
+                    offset,
+                    rate: 0.0,
+                    terms: vec![term],
+                }
             }
             "sines" => {
                 self.known(&f, &["offset", "rate", "terms"])?;
@@ -203,14 +298,28 @@ impl Parser {
                         }
                         out
                     }
-                    Some(other) => return Err(self.err(terms_path, show(&other), "expected an array of { amplitude, frequency, phase }")),
+                    Some(other) => {
+                        return Err(self.err(
+                            terms_path,
+                            show(&other),
+                            "expected an array of { amplitude, frequency, phase }",
+                        ));
+                    }
                 };
-                Profile::Sines { offset, rate, terms }
+                Profile::Sines {
+                    offset,
+                    rate,
+                    terms,
+                }
             }
             "table" => {
                 self.known(&f, &["file", "column"])?;
-                let file = self.string(&mut f, "file")?.ok_or_else(|| self.err(join(path, "file"), "(missing)", "required field"))?;
-                let column = self.string(&mut f, "column")?.ok_or_else(|| self.err(join(path, "column"), "(missing)", "required field"))?;
+                let file = self
+                    .string(&mut f, "file")?
+                    .ok_or_else(|| self.err(join(path, "file"), "(missing)", "required field"))?;
+                let column = self
+                    .string(&mut f, "column")?
+                    .ok_or_else(|| self.err(join(path, "column"), "(missing)", "required field"))?;
                 self.table_profile(path, &file, &column, duration)?
             }
             other => {
@@ -225,10 +334,22 @@ impl Parser {
     }
 
     fn sine_term(&self, f: &mut Fields) -> R<SineTerm> {
-        let amplitude = self.number(f, "amplitude")?.ok_or_else(|| self.err(join(&f.path, "amplitude"), "(missing)", "required field"))?;
-        let frequency = self.non_negative(f, "frequency")?.ok_or_else(|| self.err(join(&f.path, "frequency"), "(missing)", "required field (Hz)"))?;
+        let amplitude = self
+            .number(f, "amplitude")?
+            .ok_or_else(|| self.err(join(&f.path, "amplitude"), "(missing)", "required field"))?;
+        let frequency = self.non_negative(f, "frequency")?.ok_or_else(|| {
+            self.err(
+                join(&f.path, "frequency"),
+                "(missing)",
+                "required field (Hz)",
+            )
+        })?;
         let phase = self.number_or_deg(f, "phase")?.unwrap_or(0.0);
-        Ok(SineTerm { amplitude, frequency, phase })
+        Ok(SineTerm {
+            amplitude,
+            frequency,
+            phase,
+        })
     }
 
     fn table_profile(&mut self, path: &str, file: &str, column: &str, duration: f64) -> R<Profile> {
@@ -236,7 +357,11 @@ impl Parser {
         let field = join(path, "file");
         if !self.tables.contains_key(&full) {
             if !full.is_file() {
-                return Err(self.err(field, format!("{file:?}"), format!("table file not found ({})", full.display())));
+                return Err(self.err(
+                    field,
+                    format!("{file:?}"),
+                    format!("table file not found ({})", full.display()),
+                ));
             }
             let t = read_table(&full, &field)?;
             self.tables.insert(full.clone(), t);
@@ -246,7 +371,10 @@ impl Parser {
             return Err(self.err(
                 join(path, "column"),
                 format!("{column:?}"),
-                format!("no column of that name in {file} (columns: {})", t.names[1..].join(", ")),
+                format!(
+                    "no column of that name in {file} (columns: {})",
+                    t.names[1..].join(", ")
+                ),
             ));
         };
         let time = t.time();
@@ -258,13 +386,21 @@ impl Parser {
                 format!("table covers t = {t0} to {t1} s; it must cover the whole run, 0 to {duration} s"),
             ));
         }
-        let spline = CubicSpline::natural(time.to_vec(), y.to_vec()).expect("a validated table makes a spline");
+        let spline = CubicSpline::natural(time.to_vec(), y.to_vec())
+            .expect("a validated table makes a spline");
         Ok(Profile::Table { spline, scale: 1.0 })
     }
 
     /// Profiles keyed by name in table `f` (`NAME` or `NAME_deg` when `angles`), one per entry of
     /// `names`; an unknown key is an error listing `names`.
-    fn named_profiles(&mut self, f: Fields, names: &[String], what: &str, angles: bool, duration: f64) -> R<Vec<Option<Profile>>> {
+    fn named_profiles(
+        &mut self,
+        f: Fields,
+        names: &[String],
+        what: &str,
+        angles: bool,
+        duration: f64,
+    ) -> R<Vec<Option<Profile>>> {
         let mut out: Vec<Option<Profile>> = vec![None; names.len()];
         for (key, v) in f.table {
             let path = join(&f.path, &key);
@@ -273,11 +409,23 @@ impl Parser {
                 _ => (key.clone(), 1.0),
             };
             let Some(i) = names.iter().position(|n| *n == name) else {
-                let hint = if angles { " (a NAME_deg key takes degrees)" } else { "" };
-                return Err(self.err(path, show(&v), format!("no {what} of that name (valid: {}){hint}", names.join(", "))));
+                let hint = if angles {
+                    " (a NAME_deg key takes degrees)"
+                } else {
+                    ""
+                };
+                return Err(self.err(
+                    path,
+                    show(&v),
+                    format!("no {what} of that name (valid: {}){hint}", names.join(", ")),
+                ));
             };
             if out[i].is_some() {
-                return Err(self.err(path, show(&v), format!("{name} is given twice (as {name} and {name}_deg)")));
+                return Err(self.err(
+                    path,
+                    show(&v),
+                    format!("{name} is given twice (as {name} and {name}_deg)"),
+                ));
             }
             out[i] = Some(self.profile(&path, v, scale, duration)?);
         }
@@ -298,28 +446,65 @@ fn drivetrain_overrides(p: &Parser, model: &mut Model, f: Fields) -> R<()> {
             let index = match kind.as_str() {
                 "motors" => model.motors.iter().position(|m| m.name == name),
                 "gears" => model.gears.iter().position(|g| g.name == name),
-                "friction" => model.friction.iter().position(|fr| coords[fr.joint] == name),
+                "friction" => model
+                    .friction
+                    .iter()
+                    .position(|fr| coords[fr.joint] == name),
                 _ => model.springs.iter().position(|s| coords[s.joint] == name),
             };
             let Some(k) = index else {
                 let valid: Vec<String> = match kind.as_str() {
                     "motors" => model.motors.iter().map(|m| m.name.clone()).collect(),
                     "gears" => model.gears.iter().map(|g| g.name.clone()).collect(),
-                    "friction" => model.friction.iter().map(|fr| coords[fr.joint].clone()).collect(),
-                    _ => model.springs.iter().map(|s| coords[s.joint].clone()).collect(),
+                    "friction" => model
+                        .friction
+                        .iter()
+                        .map(|fr| coords[fr.joint].clone())
+                        .collect(),
+                    _ => model
+                        .springs
+                        .iter()
+                        .map(|s| coords[s.joint].clone())
+                        .collect(),
                 };
-                let what = if kind == "motors" || kind == "gears" { "name" } else { "joint (entries are named by their joint)" };
-                return Err(p.err(ep, "{...}", format!("the model has no {kind} entry with that {what} (valid: {})", valid.join(", "))));
+                let what = if kind == "motors" || kind == "gears" {
+                    "name"
+                } else {
+                    "joint (entries are named by their joint)"
+                };
+                return Err(p.err(
+                    ep,
+                    "{...}",
+                    format!(
+                        "the model has no {kind} entry with that {what} (valid: {})",
+                        valid.join(", ")
+                    ),
+                ));
             };
             let allowed: &[&str] = match kind.as_str() {
-                "motors" => &["resistance", "inductance", "torque_constant", "back_emf_constant", "current_limit", "voltage_limit"],
+                "motors" => &[
+                    "resistance",
+                    "inductance",
+                    "torque_constant",
+                    "back_emf_constant",
+                    "current_limit",
+                    "voltage_limit",
+                ],
                 "gears" => &["ratio", "stiffness", "damping", "backlash"],
-                "friction" => &["viscous", "dynamic", "static_max", "stick_velocity", "numerical_damping"],
+                "friction" => &[
+                    "viscous",
+                    "dynamic",
+                    "static_max",
+                    "stick_velocity",
+                    "numerical_damping",
+                ],
                 _ => &["stiffness", "rest"],
             };
             p.known(&ef, allowed)?;
             for key in allowed {
-                let Some(x) = p.number(&mut ef, key)? else { continue };
+                let Some(x) = p.number(&mut ef, key)? else {
+                    continue;
+                };
                 let s = Scalar::Literal(x);
                 match (kind.as_str(), *key) {
                     ("motors", "resistance") => model.motors[k].resistance = s,
@@ -343,7 +528,11 @@ fn drivetrain_overrides(p: &Parser, model: &mut Model, f: Fields) -> R<()> {
             }
             if let Err(e) = model.drivetrain(&model.default_values()) {
                 let key = e.field.rsplit('.').next().unwrap_or("").to_string();
-                return Err(p.err(join(&ep, &key), e.value.clone(), format!("{} (model {})", e.reason, e.file)));
+                return Err(p.err(
+                    join(&ep, &key),
+                    e.value.clone(),
+                    format!("{} (model {})", e.reason, e.file),
+                ));
             }
         }
     }
@@ -353,31 +542,62 @@ fn drivetrain_overrides(p: &Parser, model: &mut Model, f: Fields) -> R<()> {
 pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
     let file = path.display().to_string();
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let mut p = Parser { file: file.clone(), dir, tables: HashMap::new() };
-    let table: toml::Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| p.err("(syntax)", "-", e.to_string().trim().replace('\n', " ")))?;
-    let mut top = Fields { path: String::new(), table };
+    let mut p = Parser {
+        file: file.clone(),
+        dir,
+        tables: HashMap::new(),
+    };
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        p.err("(syntax)", "-", e.to_string().trim().replace('\n', " "))
+    })?;
+    let mut top = Fields {
+        path: String::new(),
+        table,
+    };
     p.known(
         &top,
         &[
-            "description", "model", "backend", "duration", "parameters", "drivetrain", "initial", "base_motion",
-            "disturbances", "control", "integrator", "output",
+            "description",
+            "model",
+            "backend",
+            "duration",
+            "parameters",
+            "drivetrain",
+            "initial",
+            "base_motion",
+            "disturbances",
+            "control",
+            "integrator",
+            "output",
         ],
     )?;
     let description = p.string(&mut top, "description")?.unwrap_or_default();
 
     // model, and its overrides
-    let model_name = p.string(&mut top, "model")?.ok_or_else(|| p.err("model", "(missing)", "required field: the model file, relative to this file"))?;
+    let model_name = p.string(&mut top, "model")?.ok_or_else(|| {
+        p.err(
+            "model",
+            "(missing)",
+            "required field: the model file, relative to this file",
+        )
+    })?;
     let model_path = p.resolve(&model_name);
     if !model_path.is_file() {
-        return Err(p.err("model", format!("{model_name:?}"), format!("model file not found ({})", model_path.display())));
+        return Err(p.err(
+            "model",
+            format!("{model_name:?}"),
+            format!("model file not found ({})", model_path.display()),
+        ));
     }
     let mut model = Model::from_file(&model_path)?;
     let backend = p.choice(
         &mut top,
         "backend",
-        &[("generated", Backend::Generated), ("newton-euler", Backend::NewtonEuler), ("auto", Backend::Auto)],
+        &[
+            ("generated", Backend::Generated),
+            ("newton-euler", Backend::NewtonEuler),
+            ("auto", Backend::Auto),
+        ],
         Backend::Auto,
     )?;
     if let Some(mut f) = p.sub(&mut top, "parameters")? {
@@ -386,9 +606,22 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
             let x = p.number_value(&path, &v)?;
             if model.parameter_index(&name).is_none() {
                 let names: Vec<&str> = model.parameters.iter().map(|q| q.name.as_str()).collect();
-                return Err(p.err(path, format!("{x}"), format!("the model has no parameter of that name (parameters: {})", names.join(", "))));
+                return Err(p.err(
+                    path,
+                    format!("{x}"),
+                    format!(
+                        "the model has no parameter of that name (parameters: {})",
+                        names.join(", ")
+                    ),
+                ));
             }
-            model.set_parameter(&name, x).map_err(|e| p.err(&path, format!("{x}"), format!("makes the model invalid: {e}")))?;
+            model.set_parameter(&name, x).map_err(|e| {
+                p.err(
+                    &path,
+                    format!("{x}"),
+                    format!("makes the model invalid: {e}"),
+                )
+            })?;
         }
     }
     if let Some(f) = p.sub(&mut top, "drivetrain")? {
@@ -401,37 +634,90 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
     let n = coords.len();
 
     // duration first: table profiles are checked against it
-    let duration = p.positive(&mut top, "duration")?.ok_or_else(|| p.err("duration", "(missing)", "required field (s)"))?;
+    let duration = p
+        .positive(&mut top, "duration")?
+        .ok_or_else(|| p.err("duration", "(missing)", "required field (s)"))?;
 
     // integrator
     let integrator = {
-        let mut f = p.sub(&mut top, "integrator")?.ok_or_else(|| p.err("integrator", "(missing)", "required table (at least step)"))?;
-        p.known(&f, &["method", "step", "relative_tolerance", "absolute_tolerance", "switching"])?;
+        let mut f = p
+            .sub(&mut top, "integrator")?
+            .ok_or_else(|| p.err("integrator", "(missing)", "required table (at least step)"))?;
+        p.known(
+            &f,
+            &[
+                "method",
+                "step",
+                "relative_tolerance",
+                "absolute_tolerance",
+                "switching",
+            ],
+        )?;
         use IntegrationMethod::*;
         let method = p.choice(
             &mut f,
             "method",
-            &[("euler", Euler), ("constant-acceleration", ConstantAcceleration), ("heun", Heun), ("rk4", Rk4), ("rk10", Rk10), ("dopri5", Dopri5)],
+            &[
+                ("euler", Euler),
+                ("constant-acceleration", ConstantAcceleration),
+                ("heun", Heun),
+                ("rk4", Rk4),
+                ("rk10", Rk10),
+                ("dopri5", Dopri5),
+            ],
             Rk4,
         )?;
-        let step = p.positive(&mut f, "step")?.ok_or_else(|| p.err("integrator.step", "(missing)", "required field (s)"))?;
+        let step = p
+            .positive(&mut f, "step")?
+            .ok_or_else(|| p.err("integrator.step", "(missing)", "required field (s)"))?;
         if step > duration {
-            return Err(p.err("integrator.step", format!("{step}"), format!("must not exceed the duration ({duration} s)")));
+            return Err(p.err(
+                "integrator.step",
+                format!("{step}"),
+                format!("must not exceed the duration ({duration} s)"),
+            ));
         }
         let rtol = p.positive(&mut f, "relative_tolerance")?;
         let atol = p.positive(&mut f, "absolute_tolerance")?;
         if !method.is_adaptive() {
             if let Some(x) = rtol.or(atol) {
-                let key = if rtol.is_some() { "relative_tolerance" } else { "absolute_tolerance" };
-                return Err(p.err(join("integrator", key), format!("{x}"), format!("tolerances apply to dopri5 only, not {}", method.name())));
+                let key = if rtol.is_some() {
+                    "relative_tolerance"
+                } else {
+                    "absolute_tolerance"
+                };
+                return Err(p.err(
+                    join("integrator", key),
+                    format!("{x}"),
+                    format!("tolerances apply to dopri5 only, not {}", method.name()),
+                ));
             }
         }
-        let switching = p.choice(&mut f, "switching", &[("thesis", SwitchingPolicy::Thesis), ("located", SwitchingPolicy::Located)], SwitchingPolicy::Thesis)?;
-        IntegratorSettings { method, step, relative_tolerance: rtol.unwrap_or(1e-6), absolute_tolerance: atol.unwrap_or(1e-9), switching }
+        let switching = p.choice(
+            &mut f,
+            "switching",
+            &[
+                ("thesis", SwitchingPolicy::Thesis),
+                ("located", SwitchingPolicy::Located),
+            ],
+            SwitchingPolicy::Thesis,
+        )?;
+        IntegratorSettings {
+            method,
+            step,
+            relative_tolerance: rtol.unwrap_or(1e-6),
+            absolute_tolerance: atol.unwrap_or(1e-9),
+            switching,
+        }
     };
 
     // initial state: q (NAME, NAME_deg), q̇ (NAME_dot, NAME_dot_deg), i_MOTOR, theta_b_GEAR(_deg)
-    let mut initial = InitialState { q: vec![0.0; n], qd: vec![0.0; n], currents: vec![0.0; motors.len()], backlash: vec![None; gears.len()] };
+    let mut initial = InitialState {
+        q: vec![0.0; n],
+        qd: vec![0.0; n],
+        currents: vec![0.0; motors.len()],
+        backlash: vec![None; gears.len()],
+    };
     if let Some(f) = p.sub(&mut top, "initial")? {
         // key -> (slot kind, index, scale)
         let mut keys: Vec<(String, u8, usize, f64)> = Vec::new();
@@ -452,13 +738,20 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
         for (key, v) in f.table {
             let path = join("initial", &key);
             let Some((_, slot, i, scale)) = keys.iter().find(|k| k.0 == key).cloned() else {
-                let mut valid: Vec<String> = coords.iter().flat_map(|c| [c.clone(), format!("{c}_dot")]).collect();
+                let mut valid: Vec<String> = coords
+                    .iter()
+                    .flat_map(|c| [c.clone(), format!("{c}_dot")])
+                    .collect();
                 valid.extend(motors.iter().map(|m| format!("i_{m}")));
                 valid.extend(gears.iter().map(|g| format!("theta_b_{g}")));
                 return Err(p.err(path, show(&v), format!("no coordinate, rate, motor current or backlash angle of that name (valid: {}; angles and rates also as NAME_deg)", valid.join(", "))));
             };
             if let Some((_, _, other)) = seen.iter().find(|s| s.0 == slot && s.1 == i) {
-                return Err(p.err(path, show(&v), format!("the same initial value is also given as {other}")));
+                return Err(p.err(
+                    path,
+                    show(&v),
+                    format!("the same initial value is also given as {other}"),
+                ));
             }
             seen.push((slot, i, key.clone()));
             let x = p.number_value(&path, &v)? * scale;
@@ -469,7 +762,14 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
                 _ => {
                     let eta = drivetrain.gears[i].backlash;
                     if x.abs() > eta {
-                        return Err(p.err(path, show(&v), format!("|theta_b| must be <= the backlash eta = {eta} rad of gear {}", gears[i])));
+                        return Err(p.err(
+                            path,
+                            show(&v),
+                            format!(
+                                "|theta_b| must be <= the backlash eta = {eta} rad of gear {}",
+                                gears[i]
+                            ),
+                        ));
                     }
                     initial.backlash[i] = Some(x);
                 }
@@ -494,7 +794,11 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
                     return Err(p.err(path, show(&v), format!("no base-motion channel of that name (valid: {}; angles also as NAME_deg)", channels.join(", "))));
                 };
                 if given[i] {
-                    return Err(p.err(path, show(&v), format!("{name} is given twice (as {name} and {name}_deg)")));
+                    return Err(p.err(
+                        path,
+                        show(&v),
+                        format!("{name} is given twice (as {name} and {name}_deg)"),
+                    ));
                 }
                 given[i] = true;
                 let shown = show(&v);
@@ -502,7 +806,11 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
                 if !prof.is_smooth() {
                     return Err(p.err(path, shown, "base motion needs consistent rates and accelerations: use a constant, \"sine\", \"sines\" or \"table\""));
                 }
-                if i < 3 { bm.angles[i] = prof } else { bm.position[i - 3] = prof }
+                if i < 3 {
+                    bm.angles[i] = prof
+                } else {
+                    bm.position[i - 3] = prof
+                }
             }
         }
         bm
@@ -510,26 +818,50 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
 
     // disturbances, N m per joint
     let disturbances = match p.sub(&mut top, "disturbances")? {
-        None => JointTorqueProfiles { per_joint: vec![None; n] },
-        Some(f) => JointTorqueProfiles { per_joint: p.named_profiles(f, &coords, "joint coordinate", false, duration)? },
+        None => JointTorqueProfiles {
+            per_joint: vec![None; n],
+        },
+        Some(f) => JointTorqueProfiles {
+            per_joint: p.named_profiles(f, &coords, "joint coordinate", false, duration)?,
+        },
     };
 
     // control
-    let mut control = ControlSettings { period: integrator.step, delay: 1, initial_voltages: vec![0.0; motors.len()] };
-    let mut controller = crate::control::ScenarioController { open_loop: OpenLoop { voltages: vec![None; motors.len()] }, axes: Vec::new() };
+    let mut control = ControlSettings {
+        period: integrator.step,
+        delay: 1,
+        initial_voltages: vec![0.0; motors.len()],
+    };
+    let mut controller = crate::control::ScenarioController {
+        open_loop: OpenLoop {
+            voltages: vec![None; motors.len()],
+        },
+        axes: Vec::new(),
+    };
     if let Some(mut f) = p.sub(&mut top, "control")? {
-        p.known(&f, &["period", "delay", "initial_voltage", "open_loop", "pid"])?;
-        control.period = p.positive(&mut f, "period")?.ok_or_else(|| p.err("control.period", "(missing)", "required field (s)"))?;
+        p.known(
+            &f,
+            &["period", "delay", "initial_voltage", "open_loop", "pid"],
+        )?;
+        control.period = p
+            .positive(&mut f, "period")?
+            .ok_or_else(|| p.err("control.period", "(missing)", "required field (s)"))?;
         let h = integrator.step;
         if h > control.period {
-            return Err(p.err("integrator.step", format!("{h}"), format!("must not exceed the control period ({} s)", control.period)));
+            return Err(p.err(
+                "integrator.step",
+                format!("{h}"),
+                format!("must not exceed the control period ({} s)", control.period),
+            ));
         }
         let ratio = control.period / h;
         if !integrator.method.is_adaptive() && (ratio - ratio.round()).abs() > 1e-9 * ratio {
             return Err(p.err(
                 "control.period",
                 format!("{}", control.period),
-                format!("must be a whole number of integration steps (step {h} s gives {ratio} steps)"),
+                format!(
+                    "must be a whole number of integration steps (step {h} s gives {ratio} steps)"
+                ),
             ));
         }
         control.delay = p.whole(&mut f, "delay", 0)?.unwrap_or(1);
@@ -538,60 +870,141 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
             for (k, v) in iv.table {
                 let fp = join(&path, &k);
                 let Some(i) = motors.iter().position(|m| *m == k) else {
-                    return Err(p.err(fp, show(&v), format!("no motor of that name (motors: {})", motors.join(", "))));
+                    return Err(p.err(
+                        fp,
+                        show(&v),
+                        format!("no motor of that name (motors: {})", motors.join(", ")),
+                    ));
                 };
                 control.initial_voltages[i] = p.number_value(&fp, &v)?;
             }
         }
         if let Some(ol) = p.sub(&mut f, "open_loop")? {
-            controller.open_loop.voltages = p.named_profiles(ol, &motors, "motor", false, duration)?;
+            controller.open_loop.voltages =
+                p.named_profiles(ol, &motors, "motor", false, duration)?;
         }
         if let Some(pid) = p.sub(&mut f, "pid")? {
             let mut driven: Vec<Option<String>> = controller
                 .open_loop
                 .voltages
                 .iter()
-                .map(|v| v.as_ref().map(|_| "an open-loop voltage (control.open_loop)".to_string()))
+                .map(|v| {
+                    v.as_ref()
+                        .map(|_| "an open-loop voltage (control.open_loop)".to_string())
+                })
                 .collect();
             for (joint_name, v) in pid.table {
                 let ap = join("control.pid", &joint_name);
                 let Some(joint) = coords.iter().position(|c| *c == joint_name) else {
-                    return Err(p.err(ap, "{...}", format!("no joint coordinate of that name (coordinates: {})", coords.join(", "))));
+                    return Err(p.err(
+                        ap,
+                        "{...}",
+                        format!(
+                            "no joint coordinate of that name (coordinates: {})",
+                            coords.join(", ")
+                        ),
+                    ));
                 };
                 // the motor: via the gear whose load is this joint, else the motor on the joint
-                let via_gear = drivetrain.gears.iter().find(|g| g.load == joint).and_then(|g| {
-                    drivetrain.motors.iter().position(|m| m.joint == g.rotor).map(|k| (k, g.ratio.signum()))
-                });
-                let direct = drivetrain.motors.iter().position(|m| m.joint == joint).map(|k| (k, 1.0));
+                let via_gear = drivetrain
+                    .gears
+                    .iter()
+                    .find(|g| g.load == joint)
+                    .and_then(|g| {
+                        drivetrain
+                            .motors
+                            .iter()
+                            .position(|m| m.joint == g.rotor)
+                            .map(|k| (k, g.ratio.signum()))
+                    });
+                let direct = drivetrain
+                    .motors
+                    .iter()
+                    .position(|m| m.joint == joint)
+                    .map(|k| (k, 1.0));
                 let Some((motor, sign)) = via_gear.or(direct) else {
                     return Err(p.err(ap, "{...}", "no motor drives this joint (neither a motor on it nor a gear whose load it is, with a motor on the rotor)"));
                 };
                 if let Some(by) = &driven[motor] {
-                    return Err(p.err(ap, "{...}", format!("motor {} is already driven by {by}", motors[motor])));
+                    return Err(p.err(
+                        ap,
+                        "{...}",
+                        format!("motor {} is already driven by {by}", motors[motor]),
+                    ));
                 }
                 driven[motor] = Some(format!("the PID of {joint_name}"));
                 let mut af = p.fields(&ap, v)?;
-                p.known(&af, &["kp", "ki", "kd", "derivative_filter", "reference", "reference_deg", "output_limit", "anti_windup", "tracking_time"])?;
-                let kp = p.non_negative(&mut af, "kp")?.ok_or_else(|| p.err(join(&ap, "kp"), "(missing)", "required field (V/rad)"))?;
+                p.known(
+                    &af,
+                    &[
+                        "kp",
+                        "ki",
+                        "kd",
+                        "derivative_filter",
+                        "reference",
+                        "reference_deg",
+                        "output_limit",
+                        "anti_windup",
+                        "tracking_time",
+                    ],
+                )?;
+                let kp = p
+                    .non_negative(&mut af, "kp")?
+                    .ok_or_else(|| p.err(join(&ap, "kp"), "(missing)", "required field (V/rad)"))?;
                 let ki = p.non_negative(&mut af, "ki")?.unwrap_or(0.0);
                 let kd = p.non_negative(&mut af, "kd")?.unwrap_or(0.0);
-                let derivative_filter = p.non_negative(&mut af, "derivative_filter")?.unwrap_or(0.0);
-                let reference = match (af.table.remove("reference"), af.table.remove("reference_deg")) {
-                    (Some(_), Some(v)) => return Err(p.err(join(&ap, "reference_deg"), show(&v), "give reference or reference_deg, not both")),
+                let derivative_filter =
+                    p.non_negative(&mut af, "derivative_filter")?.unwrap_or(0.0);
+                let reference = match (
+                    af.table.remove("reference"),
+                    af.table.remove("reference_deg"),
+                ) {
+                    (Some(_), Some(v)) => {
+                        return Err(p.err(
+                            join(&ap, "reference_deg"),
+                            show(&v),
+                            "give reference or reference_deg, not both",
+                        ));
+                    }
                     (Some(v), None) => p.profile(&join(&ap, "reference"), v, 1.0, duration)?,
                     (None, Some(v)) => p.profile(&join(&ap, "reference_deg"), v, DEG, duration)?,
                     (None, None) => Profile::Constant(0.0),
                 };
-                let output_limit = p.positive(&mut af, "output_limit")?.or(drivetrain.motors[motor].voltage_limit).unwrap_or(f64::INFINITY);
-                let kind = p.choice(&mut af, "anti_windup", &[("conditional", 0u8), ("back-calculation", 1u8)], 0)?;
+                let output_limit = p
+                    .positive(&mut af, "output_limit")?
+                    .or(drivetrain.motors[motor].voltage_limit)
+                    .unwrap_or(f64::INFINITY);
+                let kind = p.choice(
+                    &mut af,
+                    "anti_windup",
+                    &[("conditional", 0u8), ("back-calculation", 1u8)],
+                    0,
+                )?;
                 let tracking = p.positive(&mut af, "tracking_time")?;
                 let anti_windup = match (kind, tracking) {
                     (0, None) => AntiWindup::ConditionalIntegration,
-                    (0, Some(t)) => return Err(p.err(join(&ap, "tracking_time"), format!("{t}"), "applies to anti_windup = \"back-calculation\" only")),
+                    (0, Some(t)) => {
+                        return Err(p.err(
+                            join(&ap, "tracking_time"),
+                            format!("{t}"),
+                            "applies to anti_windup = \"back-calculation\" only",
+                        ));
+                    }
                     (_, Some(t)) => AntiWindup::BackCalculation { tracking_time: t },
-                    (_, None) => return Err(p.err(join(&ap, "tracking_time"), "(missing)", "required with anti_windup = \"back-calculation\" (s)")),
+                    (_, None) => {
+                        return Err(p.err(
+                            join(&ap, "tracking_time"),
+                            "(missing)",
+                            "required with anti_windup = \"back-calculation\" (s)",
+                        ));
+                    }
                 };
-                let gains = PidGains { kp, ki, kd, derivative_filter };
+                let gains = PidGains {
+                    kp,
+                    ki,
+                    kd,
+                    derivative_filter,
+                };
                 controller.axes.push(PidAxis {
                     joint,
                     joint_name: joint_name.clone(),
@@ -610,7 +1023,9 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
         None => OutputSettings { decimation: 1 },
         Some(mut f) => {
             p.known(&f, &["decimation"])?;
-            OutputSettings { decimation: p.whole(&mut f, "decimation", 1)?.unwrap_or(1) }
+            OutputSettings {
+                decimation: p.whole(&mut f, "decimation", 1)?.unwrap_or(1),
+            }
         }
     };
 

@@ -17,7 +17,10 @@ pub struct Table {
 impl Table {
     /// The column of that name.
     pub fn column(&self, name: &str) -> Option<&[f64]> {
-        self.names.iter().position(|n| n == name).map(|j| self.columns[j].as_slice())
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|j| self.columns[j].as_slice())
     }
 
     /// The time column.
@@ -30,27 +33,53 @@ impl Table {
 /// table file and its line).
 pub fn read_table(path: &Path, field: &str) -> Result<Table, ScenarioError> {
     let file = path.display().to_string();
-    let err = |field: String, value: String, reason: String| ScenarioError { file: file.clone(), field, value, reason };
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| err(field.into(), format!("{file:?}"), format!("cannot read table file: {e}")))?;
+    let err = |field: String, value: String, reason: String| ScenarioError {
+        file: file.clone(),
+        field,
+        value,
+        reason,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        err(
+            field.into(),
+            format!("{file:?}"),
+            format!("cannot read table file: {e}"),
+        )
+    })?;
     let mut lines = text
         .lines()
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim()))
         .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
     let Some((hline, header)) = lines.next() else {
-        return Err(err("(header)".into(), "-".into(), "empty table: expected a header line \"t,NAME,...\"".into()));
+        return Err(err(
+            "(header)".into(),
+            "-".into(),
+            "empty table: expected a header line \"t,NAME,...\"".into(),
+        ));
     };
     let names: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
     if names[0] != "t" {
-        return Err(err(format!("line {hline}"), format!("{:?}", names[0]), "the first column must be \"t\" (time, s)".into()));
+        return Err(err(
+            format!("line {hline}"),
+            format!("{:?}", names[0]),
+            "the first column must be \"t\" (time, s)".into(),
+        ));
     }
     if names.len() < 2 {
-        return Err(err(format!("line {hline}"), format!("{header:?}"), "expected at least one column after t".into()));
+        return Err(err(
+            format!("line {hline}"),
+            format!("{header:?}"),
+            "expected at least one column after t".into(),
+        ));
     }
     for (j, n) in names.iter().enumerate() {
         if n.is_empty() || names[..j].contains(n) {
-            return Err(err(format!("line {hline}"), format!("{n:?}"), "column names must be non-empty and unique".into()));
+            return Err(err(
+                format!("line {hline}"),
+                format!("{n:?}"),
+                "column names must be non-empty and unique".into(),
+            ));
         }
     }
     let mut columns = vec![Vec::new(); names.len()];
@@ -60,7 +89,12 @@ pub fn read_table(path: &Path, field: &str) -> Result<Table, ScenarioError> {
             return Err(err(
                 format!("line {ln}"),
                 format!("{line:?}"),
-                format!("expected {} values (columns: {}), found {}", names.len(), names.join(","), cells.len()),
+                format!(
+                    "expected {} values (columns: {}), found {}",
+                    names.len(),
+                    names.join(","),
+                    cells.len()
+                ),
             ));
         }
         for (j, c) in cells.iter().enumerate() {
@@ -68,7 +102,13 @@ pub fn read_table(path: &Path, field: &str) -> Result<Table, ScenarioError> {
                 .parse()
                 .ok()
                 .filter(|x: &f64| x.is_finite())
-                .ok_or_else(|| err(format!("line {ln}, column {}", names[j]), format!("{c:?}"), "expected a finite number".into()))?;
+                .ok_or_else(|| {
+                    err(
+                        format!("line {ln}, column {}", names[j]),
+                        format!("{c:?}"),
+                        "expected a finite number".into(),
+                    )
+                })?;
             columns[j].push(x);
         }
         let t = &columns[0];
@@ -77,12 +117,19 @@ pub fn read_table(path: &Path, field: &str) -> Result<Table, ScenarioError> {
             return Err(err(
                 format!("line {ln}, column t"),
                 format!("{}", t[k - 1]),
-                format!("t must be strictly increasing (previous row has t = {})", t[k - 2]),
+                format!(
+                    "t must be strictly increasing (previous row has t = {})",
+                    t[k - 2]
+                ),
             ));
         }
     }
     if columns[0].len() < 2 {
-        return Err(err("(rows)".into(), format!("{}", columns[0].len()), "a table needs at least 2 rows".into()));
+        return Err(err(
+            "(rows)".into(),
+            format!("{}", columns[0].len()),
+            "a table needs at least 2 rows".into(),
+        ));
     }
     Ok(Table { names, columns })
 }

@@ -23,7 +23,7 @@ mod switch_log;
 mod tracking;
 
 use crate::control::Controller;
-use crate::drivetrain::{steps_per_control_period, DriveSystem, StepWarning, ZeroOrderHold};
+use crate::drivetrain::{DriveSystem, StepWarning, ZeroOrderHold, steps_per_control_period};
 use crate::dynamics::Dynamics;
 use crate::integrate::{Integrator, Stats, SwitchingPolicy};
 use crate::manipulator::EndFrames;
@@ -80,15 +80,29 @@ pub struct RunFailure {
 
 impl std::fmt::Display for RunFailure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let state: Vec<String> = self.state.iter().map(|(n, v)| format!("{n} = {}", readable(*v))).collect();
-        write!(f, "simulation stopped at t = {} s: {}; state: {}", self.time, self.cause, state.join(", "))
+        let state: Vec<String> = self
+            .state
+            .iter()
+            .map(|(n, v)| format!("{n} = {}", readable(*v)))
+            .collect();
+        write!(
+            f,
+            "simulation stopped at t = {} s: {}; state: {}",
+            self.time,
+            self.cause,
+            state.join(", ")
+        )
     }
 }
 
 /// `{}` for 0 and 1e-4 ≤ |x| < 1e15, else `{:e}`: a blown-up state of 1e300 prints as `1e300`,
 /// not as 301 digits (the CSV's rule); both forms parse back to the same f64.
 fn readable(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&x.abs()) { format!("{x}") } else { format!("{x:e}") }
+    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
 }
 
 impl std::error::Error for RunFailure {}
@@ -140,7 +154,12 @@ impl<D: Dynamics> Simulation<D> {
     pub fn new(scenario: &Scenario, dynamics: D) -> Result<Simulation<D>, SetupError> {
         let model = &scenario.model;
         if dynamics.dof() != model.dof() {
-            return Err(SetupError(format!("the backend has {} coordinates, model {} has {}", dynamics.dof(), model.name, model.dof())));
+            return Err(SetupError(format!(
+                "the backend has {} coordinates, model {} has {}",
+                dynamics.dof(),
+                model.name,
+                model.dof()
+            )));
         }
         let values = model.default_values();
         let mut system = DriveSystem::from_model(
@@ -172,32 +191,57 @@ impl<D: Dynamics> Simulation<D> {
         let steps_per_period = if adaptive {
             1
         } else {
-            steps_per_control_period(period, step).map_err(|e| SetupError(format!("{}: {e}", scenario.source.display())))?
+            steps_per_control_period(period, step)
+                .map_err(|e| SetupError(format!("{}: {e}", scenario.source.display())))?
         };
         let policy = settings.switching.policy();
-        let integrator = Integrator::new(method, system.dimension(), system.event_count()).map_err(SetupError)?;
-        let hold = ZeroOrderHold::new(motors, scenario.control.delay, &scenario.control.initial_voltages);
+        let integrator = Integrator::new(method, system.dimension(), system.event_count())
+            .map_err(SetupError)?;
+        let hold = ZeroOrderHold::new(
+            motors,
+            scenario.control.delay,
+            &scenario.control.initial_voltages,
+        );
         system.set_voltages(&scenario.control.initial_voltages);
         system.update_modes(0.0, &mut x);
         let log = SwitchLog::new(system.modes(), SWITCH_LOG_CAPACITY);
         // a failed evaluation here is reported by the run itself, at t = 0, with the state
         // The rules of (2.104) and of the stick band concern a fixed step; dopri5's error control
         // shrinks its step where the numerical damping or the band need it.
-        let warnings = if adaptive { Vec::new() } else { system.check_step_size(0.0, &x, step).unwrap_or_default() };
+        let warnings = if adaptive {
+            Vec::new()
+        } else {
+            system.check_step_size(0.0, &x, step).unwrap_or_default()
+        };
 
         let controller: Box<dyn Controller> = Box::new(scenario.controller.clone());
         let coordinates: Vec<String> = system.coordinates().to_vec();
         let mut state_names: Vec<String> = coordinates.clone();
         state_names.extend(coordinates.iter().map(|c| format!("{c}_dot")));
-        state_names.extend(system.drivetrain().motors.iter().map(|m| format!("i_{}", m.name)));
-        state_names.extend(system.drivetrain().gears.iter().map(|g| format!("theta_b_{}", g.name)));
+        state_names.extend(
+            system
+                .drivetrain()
+                .motors
+                .iter()
+                .map(|m| format!("i_{}", m.name)),
+        );
+        state_names.extend(
+            system
+                .drivetrain()
+                .gears
+                .iter()
+                .map(|g| format!("theta_b_{}", g.name)),
+        );
         let mut columns = vec!["t".to_string()];
         columns.extend(state_names[..2 * n].iter().cloned());
         let drive_column = columns.len();
         columns.extend(system.output_names());
         let end_column = columns.len();
         // segment models (bodies m{i}s{j}): the Cartesian path of each member's end frame
-        let end_frames = model.mechanism(&values).ok().and_then(|m| EndFrames::new(&m).ok());
+        let end_frames = model
+            .mechanism(&values)
+            .ok()
+            .and_then(|m| EndFrames::new(&m).ok());
         if let Some(ends) = &end_frames {
             columns.extend(ends.column_names());
         }
@@ -206,7 +250,12 @@ impl<D: Dynamics> Simulation<D> {
         columns.extend(reference_names.iter().map(|r| format!("ref_{r}")));
         let tracking = reference_names
             .iter()
-            .filter_map(|r| coordinates.iter().position(|c| c == r).map(|j| TrackingError::new(r.clone(), j)))
+            .filter_map(|r| {
+                coordinates
+                    .iter()
+                    .position(|c| c == r)
+                    .map(|j| TrackingError::new(r.clone(), j))
+            })
             .collect();
         Ok(Simulation {
             row: vec![0.0; columns.len()],
@@ -244,11 +293,17 @@ impl<D: Dynamics> Simulation<D> {
     pub fn set_controller(&mut self, controller: Box<dyn Controller>) {
         let names = controller.reference_names();
         self.columns.truncate(self.reference_column);
-        self.columns.extend(names.iter().map(|r| format!("ref_{r}")));
+        self.columns
+            .extend(names.iter().map(|r| format!("ref_{r}")));
         let coordinates = self.system.coordinates();
         self.tracking = names
             .iter()
-            .filter_map(|r| coordinates.iter().position(|c| c == r).map(|j| TrackingError::new(r.clone(), j)))
+            .filter_map(|r| {
+                coordinates
+                    .iter()
+                    .position(|c| c == r)
+                    .map(|j| TrackingError::new(r.clone(), j))
+            })
             .collect();
         self.row = vec![0.0; self.columns.len()];
         self.references = vec![0.0; names.len()];
@@ -291,7 +346,11 @@ impl<D: Dynamics> Simulation<D> {
 
     /// Number of rows the run will write (when it completes).
     pub fn expected_rows(&self) -> u64 {
-        let units = if self.adaptive { self.period_count() } else { self.total_steps() };
+        let units = if self.adaptive {
+            self.period_count()
+        } else {
+            self.total_steps()
+        };
         units.div_ceil(self.decimation as u64) + 1
     }
 

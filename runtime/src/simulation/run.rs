@@ -26,13 +26,22 @@ impl<D: Dynamics> Simulation<D> {
         P: FnMut(f64),
     {
         let started = Instant::now();
-        let result = if self.adaptive { self.run_adaptive(&mut sink, &mut progress) } else { self.run_fixed(&mut sink, &mut progress) };
+        let result = if self.adaptive {
+            self.run_adaptive(&mut sink, &mut progress)
+        } else {
+            self.run_fixed(&mut sink, &mut progress)
+        };
         let wall_time = started.elapsed().as_secs_f64();
         match result {
             Ok(t_end) => Ok(self.report(true, t_end, wall_time)),
             Err((time, cause)) => {
                 let report = self.report(false, time, wall_time);
-                Err(RunFailure { time, state: report.final_state.clone(), cause, report })
+                Err(RunFailure {
+                    time,
+                    state: report.final_state.clone(),
+                    cause,
+                    report,
+                })
             }
         }
     }
@@ -41,7 +50,12 @@ impl<D: Dynamics> Simulation<D> {
         RunReport {
             completed,
             t_end,
-            final_state: self.state_names.iter().cloned().zip(self.x.iter().copied()).collect(),
+            final_state: self
+                .state_names
+                .iter()
+                .cloned()
+                .zip(self.x.iter().copied())
+                .collect(),
             tracking: self.tracking.clone(),
             switches: self.log.counts,
             switch_log: self.log.records.clone(),
@@ -75,15 +89,22 @@ impl<D: Dynamics> Simulation<D> {
     }
 
     /// Writes the row of time `t` to `sink`.
-    fn write_row<S: FnMut(&[f64]) -> Result<(), String>>(&mut self, t: f64, sink: &mut S) -> Result<(), Stop> {
+    fn write_row<S: FnMut(&[f64]) -> Result<(), String>>(
+        &mut self,
+        t: f64,
+        sink: &mut S,
+    ) -> Result<(), Stop> {
         let n = self.system.dof();
         // the state the next step starts from (the limits' clamps of the coming mode decision)
         self.system.project_onto_limits(&mut self.x);
         self.row[0] = t;
         self.row[1..1 + 2 * n].copy_from_slice(&self.x[..2 * n]);
-        let (drive, rest) = self.row[self.drive_column..].split_at_mut(self.end_column - self.drive_column);
+        let (drive, rest) =
+            self.row[self.drive_column..].split_at_mut(self.end_column - self.drive_column);
         let (ends, references) = rest.split_at_mut(self.reference_column - self.end_column);
-        self.system.write_outputs(t, &self.x, drive).map_err(|e| (t, e.to_string()))?;
+        self.system
+            .write_outputs(t, &self.x, drive)
+            .map_err(|e| (t, e.to_string()))?;
         if let Some(end_frames) = &mut self.end_frames {
             end_frames.write_columns(&self.x[..n], &self.base.base_motion(t).angles, ends);
         }
@@ -95,9 +116,21 @@ impl<D: Dynamics> Simulation<D> {
 
     /// Integrates over `[t0, t1]` (one fixed step, or one control period for dopri5).
     fn advance(&mut self, t0: f64, t1: f64, h: f64) -> Result<(), Stop> {
-        let mut logged = Logged { system: &mut self.system, log: &mut self.log };
+        let mut logged = Logged {
+            system: &mut self.system,
+            log: &mut self.log,
+        };
         self.integrator
-            .integrate(&mut logged, self.policy, t0, t1, h, &mut self.x, &mut self.stats, |_, _| {})
+            .integrate(
+                &mut logged,
+                self.policy,
+                t0,
+                t1,
+                h,
+                &mut self.x,
+                &mut self.stats,
+                |_, _| {},
+            )
             .map_err(|e| (e.time, e.cause.to_string()))
     }
 

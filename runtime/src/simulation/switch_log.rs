@@ -64,7 +64,12 @@ pub struct SwitchLog {
 impl SwitchLog {
     /// A log starting from `modes`, keeping at most `capacity` records.
     pub fn new(modes: &Modes, capacity: usize) -> SwitchLog {
-        SwitchLog { previous: modes.clone(), counts: SwitchCounts::default(), records: Vec::with_capacity(capacity), dropped: 0 }
+        SwitchLog {
+            previous: modes.clone(),
+            counts: SwitchCounts::default(),
+            records: Vec::with_capacity(capacity),
+            dropped: 0,
+        }
     }
 
     fn push(&mut self, record: SwitchRecord) {
@@ -80,21 +85,36 @@ impl SwitchLog {
         for j in 0..modes.stuck.len() {
             if modes.stuck[j] != self.previous.stuck[j] {
                 self.counts.stuck += 1;
-                self.push(SwitchRecord { time: t, kind: SwitchKind::Stuck, element: j, to: if modes.stuck[j] { 1.0 } else { 0.0 } });
+                self.push(SwitchRecord {
+                    time: t,
+                    kind: SwitchKind::Stuck,
+                    element: j,
+                    to: if modes.stuck[j] { 1.0 } else { 0.0 },
+                });
                 self.previous.stuck[j] = modes.stuck[j];
             }
         }
         for k in 0..modes.saturation.len() {
             if modes.saturation[k] != self.previous.saturation[k] {
                 self.counts.current_limit += 1;
-                self.push(SwitchRecord { time: t, kind: SwitchKind::CurrentLimit, element: k, to: modes.saturation[k].sign() });
+                self.push(SwitchRecord {
+                    time: t,
+                    kind: SwitchKind::CurrentLimit,
+                    element: k,
+                    to: modes.saturation[k].sign(),
+                });
                 self.previous.saturation[k] = modes.saturation[k];
             }
         }
         for k in 0..modes.contact.len() {
             if modes.contact[k] != self.previous.contact[k] {
                 self.counts.contact += 1;
-                self.push(SwitchRecord { time: t, kind: SwitchKind::Contact, element: k, to: modes.contact[k].code() });
+                self.push(SwitchRecord {
+                    time: t,
+                    kind: SwitchKind::Contact,
+                    element: k,
+                    to: modes.contact[k].code(),
+                });
                 self.previous.contact[k] = modes.contact[k];
             }
         }

@@ -19,7 +19,11 @@ pub struct TrackingError {
 
 impl TrackingError {
     pub(super) fn new(name: String, coordinate: usize) -> TrackingError {
-        TrackingError { name, coordinate, ..TrackingError::default() }
+        TrackingError {
+            name,
+            coordinate,
+            ..TrackingError::default()
+        }
     }
 
     /// Adds the error `e` sampled at `t`.

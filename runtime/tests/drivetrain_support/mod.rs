@@ -4,7 +4,10 @@
 
 use eomgen_runtime::drivetrain::DriveSystem;
 use eomgen_runtime::model::{Drivetrain, Gear, JointFriction, Motor};
-use eomgen_runtime::{BaseMotion, BaseMotionSource, Dynamics, Energies, NoTorque, OdeSystem, RhsError, SwitchedSystem, TorqueSource};
+use eomgen_runtime::{
+    BaseMotion, BaseMotionSource, Dynamics, Energies, NoTorque, OdeSystem, RhsError,
+    SwitchedSystem, TorqueSource,
+};
 use nalgebra::{DMatrix, DVector};
 
 /// A mechanism with a constant mass matrix and zero bias: `J q̈ = Ξ`.
@@ -15,11 +18,15 @@ pub struct ConstantMassMatrix {
 
 impl ConstantMassMatrix {
     pub fn diagonal(inertias: &[f64]) -> ConstantMassMatrix {
-        ConstantMassMatrix { mass_matrix: DMatrix::from_diagonal(&DVector::from_column_slice(inertias)) }
+        ConstantMassMatrix {
+            mass_matrix: DMatrix::from_diagonal(&DVector::from_column_slice(inertias)),
+        }
     }
     /// From rows.
     pub fn rows(n: usize, entries: &[f64]) -> ConstantMassMatrix {
-        ConstantMassMatrix { mass_matrix: DMatrix::from_row_slice(n, n, entries) }
+        ConstantMassMatrix {
+            mass_matrix: DMatrix::from_row_slice(n, n, entries),
+        }
     }
 }
 
@@ -27,13 +34,23 @@ impl Dynamics for ConstantMassMatrix {
     fn dof(&self) -> usize {
         self.mass_matrix.nrows()
     }
-    fn mass_matrix_and_bias(&mut self, _q: &[f64], _qd: &[f64], _base: &BaseMotion, j: &mut DMatrix<f64>, f: &mut DVector<f64>) {
+    fn mass_matrix_and_bias(
+        &mut self,
+        _q: &[f64],
+        _qd: &[f64],
+        _base: &BaseMotion,
+        j: &mut DMatrix<f64>,
+        f: &mut DVector<f64>,
+    ) {
         j.copy_from(&self.mass_matrix);
         f.fill(0.0);
     }
     fn energies(&mut self, _q: &[f64], qd: &[f64], _base: &BaseMotion) -> Energies {
         let v = DVector::from_column_slice(qd);
-        Energies { kinetic: 0.5 * v.dot(&(&self.mass_matrix * &v)), potential: 0.0 }
+        Energies {
+            kinetic: 0.5 * v.dot(&(&self.mass_matrix * &v)),
+            potential: 0.0,
+        }
     }
 }
 
@@ -65,18 +82,58 @@ pub fn motor(joint: usize, current_limit: Option<f64>) -> Motor {
     }
 }
 
-pub fn gear(rotor: usize, load: usize, ratio: f64, stiffness: f64, damping: f64, backlash: f64) -> Gear {
-    Gear { name: format!("G{rotor}{load}"), rotor, load, ratio, stiffness, damping, backlash }
+pub fn gear(
+    rotor: usize,
+    load: usize,
+    ratio: f64,
+    stiffness: f64,
+    damping: f64,
+    backlash: f64,
+) -> Gear {
+    Gear {
+        name: format!("G{rotor}{load}"),
+        rotor,
+        load,
+        ratio,
+        stiffness,
+        damping,
+        backlash,
+    }
 }
 
-pub fn friction(joint: usize, viscous: f64, dynamic: f64, static_max: f64, stick_velocity: f64, mu: f64) -> JointFriction {
-    JointFriction { joint, viscous, dynamic, static_max, stick_velocity, numerical_damping: mu }
+pub fn friction(
+    joint: usize,
+    viscous: f64,
+    dynamic: f64,
+    static_max: f64,
+    stick_velocity: f64,
+    mu: f64,
+) -> JointFriction {
+    JointFriction {
+        joint,
+        viscous,
+        dynamic,
+        static_max,
+        stick_velocity,
+        numerical_damping: mu,
+    }
 }
 
-pub fn system(dynamics: ConstantMassMatrix, drivetrain: Drivetrain, torque: Box<dyn TorqueSource>) -> DriveSystem<ConstantMassMatrix> {
+pub fn system(
+    dynamics: ConstantMassMatrix,
+    drivetrain: Drivetrain,
+    torque: Box<dyn TorqueSource>,
+) -> DriveSystem<ConstantMassMatrix> {
     let n = dynamics.dof();
     let names = (0..n).map(|j| format!("q{j}")).collect();
-    DriveSystem::new(dynamics, drivetrain, names, Box::new(BaseMotion::FIXED) as Box<dyn BaseMotionSource>, torque).unwrap()
+    DriveSystem::new(
+        dynamics,
+        drivetrain,
+        names,
+        Box::new(BaseMotion::FIXED) as Box<dyn BaseMotionSource>,
+        torque,
+    )
+    .unwrap()
 }
 
 pub fn no_torque() -> Box<dyn TorqueSource> {
@@ -91,11 +148,20 @@ pub struct Rk4 {
 
 impl Rk4 {
     pub fn new(dimension: usize) -> Rk4 {
-        Rk4 { k: std::array::from_fn(|_| vec![0.0; dimension]), stage: vec![0.0; dimension] }
+        Rk4 {
+            k: std::array::from_fn(|_| vec![0.0; dimension]),
+            stage: vec![0.0; dimension],
+        }
     }
 
     /// One step of size `h` from `(t, x)`, modes held.
-    pub fn step<S: OdeSystem>(&mut self, sys: &mut S, t: f64, x: &mut [f64], h: f64) -> Result<(), RhsError> {
+    pub fn step<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        x: &mut [f64],
+        h: f64,
+    ) -> Result<(), RhsError> {
         let n = x.len();
         let [k1, k2, k3, k4] = &mut self.k;
         sys.derivative(t, x, k1)?;
@@ -133,7 +199,8 @@ pub fn run<S: SwitchedSystem>(
         let t = k as f64 * h;
         sys.update_modes(t, x);
         observe(k, t, x, sys);
-        rk.step(sys, t, x, h).unwrap_or_else(|e| panic!("RK4 step at t = {t}: {e}"));
+        rk.step(sys, t, x, h)
+            .unwrap_or_else(|e| panic!("RK4 step at t = {t}: {e}"));
     }
     let t = steps as f64 * h;
     sys.update_modes(t, x);
