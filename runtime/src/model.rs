@@ -244,35 +244,55 @@ impl Model {
     /// Reads, parses and validates a model file (parameters at their defaults).
     pub fn from_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
         let path = path.as_ref();
+        let text = Model::read_text(path)?;
+        Model::from_toml_str(&text, path)
+    }
+
+    /// The text of a model file, or why it cannot be read.
+    pub(crate) fn read_text(path: &Path) -> Result<String, ModelError> {
         let bytes = std::fs::read(path).map_err(|e| ModelError {
             file: path.display().to_string(),
             field: "(file)".into(),
             value: "-".into(),
             reason: format!("cannot read: {e}"),
         })?;
-        let text = String::from_utf8(bytes).map_err(|_| ModelError {
+        String::from_utf8(bytes).map_err(|_| ModelError {
             file: path.display().to_string(),
             field: "(file)".into(),
             value: "-".into(),
             reason: "not UTF-8 text".into(),
-        })?;
-        Model::from_toml_str(&text, path)
+        })
     }
 
     /// Parses and validates model text; `path` is used in messages and recorded as the source.
     pub fn from_toml_str(text: &str, path: impl AsRef<Path>) -> Result<Model, ModelError> {
         let path = path.as_ref();
-        let file = path.display().to_string();
-        let table: Table = text.parse().map_err(|e: toml::de::Error| ModelError {
-            file: file.clone(),
+        let table = Model::parse_document(text, path)?;
+        Model::from_document(table, path, sha256_hex(text.as_bytes()))
+    }
+
+    /// The TOML document of model text, or its syntax error.
+    pub(crate) fn parse_document(text: &str, path: &Path) -> Result<Table, ModelError> {
+        text.parse().map_err(|e: toml::de::Error| ModelError {
+            file: path.display().to_string(),
             field: "(syntax)".into(),
             value: "-".into(),
             reason: e.to_string().trim().replace('\n', " "),
-        })?;
-        let mut p = Parser { file: file.clone() };
+        })
+    }
+
+    /// Builds and validates a model from its TOML document; `sha256` is recorded as its hash.
+    pub(crate) fn from_document(
+        table: Table,
+        path: &Path,
+        sha256: String,
+    ) -> Result<Model, ModelError> {
+        let mut p = Parser {
+            file: path.display().to_string(),
+        };
         let mut model = p.model(table)?;
         model.source = path.to_path_buf();
-        model.sha256 = sha256_hex(text.as_bytes());
+        model.sha256 = sha256;
         let values = model.default_values();
         model.mechanism(&values)?;
         model.drivetrain(&values)?;

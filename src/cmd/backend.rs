@@ -164,11 +164,26 @@ pub fn simulation_backend(
         // the file as written: the generated code was derived from it (its sha256 is the file's)
         let original = Model::from_file(&scenario.model_path).map_err(|e| e.to_string())?;
         let defaults = original.default_values();
-        let fixed = original
-            .mechanism_parameters()
-            .iter()
-            .all(|&i| defaults[i] == values[i]);
-        let generated = factory(&original, BackendKind::Generated, fixed).and_then(|mut make| {
+        // overrides of the mechanism itself (not of parameter values) change the model's hash
+        let edited = (model.sha256 != original.sha256).then(|| {
+            format!(
+                "not available: the overrides change the mechanism of {} (sha256 {} as run vs {} as written), \
+                 and generated code is derived from the file as written",
+                original.source.display(),
+                &model.sha256[..12],
+                &original.sha256[..12]
+            )
+        });
+        let fixed = edited.is_none()
+            && original
+                .mechanism_parameters()
+                .iter()
+                .all(|&i| defaults[i] == values[i]);
+        let generated = match edited {
+            Some(reason) => Err(reason),
+            None => factory(&original, BackendKind::Generated, fixed),
+        };
+        let generated = generated.and_then(|mut make| {
             let args = if fixed {
                 defaults.clone()
             } else {

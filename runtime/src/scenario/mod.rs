@@ -5,6 +5,7 @@
 //! table file, and checks everything before any work starts; every refusal is a
 //! [`ScenarioError`] `FILE: field = value: reason`.
 
+mod overrides;
 mod parse;
 mod table;
 
@@ -15,6 +16,7 @@ use crate::control::ScenarioController;
 use crate::model::{Model, ModelError};
 use crate::profiles::{BaseMotionProfiles, JointTorqueProfiles};
 
+pub use overrides::Override;
 pub use table::{Table, read_table};
 
 /// A bad scenario: names the file, the field, the value and the reason.
@@ -51,6 +53,16 @@ impl From<ModelError> for ScenarioError {
             reason: e.reason,
         }
     }
+}
+
+/// The text of a scenario file, or why it cannot be read.
+fn read_text(path: &Path) -> Result<String, ScenarioError> {
+    std::fs::read_to_string(path).map_err(|e| ScenarioError {
+        file: path.display().to_string(),
+        field: "(file)".into(),
+        value: "-".into(),
+        reason: format!("cannot read: {e}"),
+    })
 }
 
 /// Which implementation of `J` and `f` the simulation uses.
@@ -215,19 +227,15 @@ impl Scenario {
     /// Reads and validates a scenario file and everything it names.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            file: path.display().to_string(),
-            field: "(file)".into(),
-            value: "-".into(),
-            reason: format!("cannot read: {e}"),
-        })?;
-        Scenario::from_toml_str(&text, path)
+        Scenario::from_toml_str(&read_text(path)?, path)
     }
 
     /// Parses and validates scenario text; `path` names it in messages, and relative file names
     /// in it (model, tables) are resolved against `path`'s folder.
     pub fn from_toml_str(text: &str, path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
-        parse::scenario(text, path.as_ref())
+        let path = path.as_ref();
+        let table = parse::document(text, path)?;
+        parse::scenario(table, path, |model| Ok(Model::from_file(model)?))
     }
 
     /// Integration steps per control period (fixed-step methods; 1 for dopri5's bookkeeping is

@@ -539,7 +539,22 @@ fn drivetrain_overrides(p: &Parser, model: &mut Model, f: Fields) -> R<()> {
     Ok(())
 }
 
-pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
+/// The TOML document of scenario text, or its syntax error.
+pub(super) fn document(text: &str, path: &Path) -> R<toml::Table> {
+    text.parse().map_err(|e: toml::de::Error| ScenarioError {
+        file: path.display().to_string(),
+        field: "(syntax)".into(),
+        value: "-".into(),
+        reason: e.to_string().trim().replace('\n', " "),
+    })
+}
+
+/// Validates a scenario document; `load_model` reads the model file it names.
+pub(super) fn scenario(
+    table: toml::Table,
+    path: &Path,
+    load_model: impl FnOnce(&Path) -> R<Model>,
+) -> R<Scenario> {
     let file = path.display().to_string();
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut p = Parser {
@@ -547,9 +562,6 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
         dir,
         tables: HashMap::new(),
     };
-    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        p.err("(syntax)", "-", e.to_string().trim().replace('\n', " "))
-    })?;
     let mut top = Fields {
         path: String::new(),
         table,
@@ -589,7 +601,7 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
             format!("model file not found ({})", model_path.display()),
         ));
     }
-    let mut model = Model::from_file(&model_path)?;
+    let mut model = load_model(&model_path)?;
     let backend = p.choice(
         &mut top,
         "backend",
