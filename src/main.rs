@@ -26,6 +26,8 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// Compare integrators (error, work) on a scenario or model (docs/integrator-comparison.md).
     Compare(cmd::compare::Args),
+    /// Run a scenario many times with varied fields: Parquet table of metrics (docs/sweep-format.md).
+    Sweep(cmd::sweep::Args),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +38,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => cmd::eval::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Compare(args) => cmd::compare::run(args),
+        Command::Sweep(args) => cmd::sweep::run(args),
     };
     match result {
         Ok(code) => code,

@@ -9,6 +9,7 @@ pub mod compare;
 pub mod eval;
 pub mod generate;
 pub mod simulate;
+pub mod sweep;
 
 /// A failed command: bad input (exit 2) or a failure while working (exit 1).
 #[derive(Debug)]

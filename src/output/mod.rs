@@ -9,14 +9,16 @@ mod manipulator_figures;
 mod plot;
 mod progress;
 mod summary;
+mod sweep_plot;
 mod xy_plot;
 
 pub use atomic::AtomicFile;
 pub use csv::{CsvWriter, format_number, partial_path};
 pub use manipulator_figures::ManipulatorRecord;
 pub use plot::{ModeBand, Panel, PlotData, Series, plot_run};
-pub use progress::Progress;
+pub use progress::{Progress, SampleProgress};
 pub use summary::write_summary;
+pub use sweep_plot::plot_sweep;
 pub use xy_plot::{XyPanel, XySeries, plot_xy};
 
 /// A failed output: names the file and the cause.

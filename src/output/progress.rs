@@ -60,3 +60,35 @@ impl Progress {
         }
     }
 }
+
+/// Progress of a sweep: samples done of `total`, with the rate and the ETA. Shared by the worker
+/// threads; hidden when standard error is not a terminal.
+pub struct SampleProgress {
+    bar: ProgressBar,
+}
+
+impl SampleProgress {
+    pub fn new(total: u64) -> SampleProgress {
+        let target = if std::io::stderr().is_terminal() {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        };
+        let bar = ProgressBar::with_draw_target(Some(total), target);
+        if let Ok(style) = ProgressStyle::with_template(
+            "{spinner} [{bar:40}] {pos}/{len} samples  {per_sec}  eta {eta}",
+        ) {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        SampleProgress { bar }
+    }
+
+    /// One more sample done (any thread).
+    pub fn advance(&self) {
+        self.bar.inc(1);
+    }
+
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}

@@ -24,3 +24,5 @@ mod simulate;
 mod simulate_errors;
 /// Helpers of the `eomgen simulate` tests.
 mod simulate_support;
+/// `eomgen sweep`: equal tables on 1 and 2 threads, a sample against simulate, blow-ups, resume, bad files.
+mod sweep;
