@@ -18,7 +18,7 @@ use eomgen_codegen::ir::IrFile;
 use eomgen_generated as generated;
 use eomgen_runtime::drivetrain::DriveSystem;
 use eomgen_runtime::integrate::tableau::{RK4, RK10};
-use eomgen_runtime::integrate::{ExplicitRk, Integrator, Method, Stats, SwitchingPolicy};
+use eomgen_runtime::integrate::{ExplicitRk, Integrator, IntervalSettings, Method, Stats};
 use eomgen_runtime::{
     BaseMotion, BaseMotionSource, Dynamics, Model, NewtonEuler, NoTorque, SwitchedSystem,
 };
@@ -374,13 +374,10 @@ fn gimbal_simulate(c: &mut Criterion) {
             integrator
                 .integrate(
                     &mut system,
-                    SwitchingPolicy::Thesis,
-                    0.0,
-                    1.0,
-                    1e-4,
+                    IntervalSettings::new(0.0, 1.0, 1e-4),
                     &mut x,
                     &mut stats,
-                    |_, _| {},
+                    |_| {},
                 )
                 .unwrap();
             black_box((&x, stats.steps));

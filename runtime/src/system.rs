@@ -11,6 +11,8 @@
 
 use std::fmt;
 
+use crate::integrate::SwitchingPolicy;
+
 /// Why the right-hand side could not be evaluated (the simulation stops with time and state).
 #[derive(Clone, Debug, PartialEq)]
 pub enum RhsError {
@@ -70,4 +72,10 @@ pub trait SwitchedSystem: OdeSystem {
     /// marks a mode switch there (|ω| crossing ω_min, |T_outros| crossing T_max, θ_b reaching
     /// ±η, the current reaching ±i_L, …). Must not allocate.
     fn events(&mut self, _t: f64, _x: &[f64], _g: &mut [f64]) {}
+
+    /// Told by the integrator at the start of every call which policy it applies, so that a
+    /// system may decide some of its modes differently under it (the drivetrain, under
+    /// [`SwitchingPolicy::Thesis`], decides backlash contact and current limiting from the state
+    /// in every right-hand-side evaluation, docs/drivetrain.md). Default: nothing.
+    fn set_switching_policy(&mut self, _policy: SwitchingPolicy) {}
 }

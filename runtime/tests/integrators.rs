@@ -6,8 +6,8 @@ use eomgen_runtime::integrate::problems::{
     DoublePendulum, HarmonicOscillator, Kepler, ProblemA, Relay, ThresholdSwitch, UnforcedMechanism,
 };
 use eomgen_runtime::integrate::{
-    AdaptiveOptions, DormandPrince, Failure, Integrator, Method, Stats, SwitchingPolicy,
-    Unswitched, rk10_tableau,
+    AdaptiveOptions, DormandPrince, Failure, Integrator, IntervalSettings, Method, Stats,
+    SwitchingPolicy, Unswitched, rk10_tableau,
 };
 use eomgen_runtime::{BaseMotion, Dynamics, OdeSystem, RhsError};
 use nalgebra::{DMatrix, DVector};
@@ -30,13 +30,10 @@ fn run<S: OdeSystem>(
     integ
         .integrate(
             &mut sys,
-            SwitchingPolicy::Thesis,
-            0.0,
-            t_end,
-            t_end / n as f64,
+            IntervalSettings::new(0.0, t_end, t_end / n as f64),
             &mut x,
             &mut stats,
-            |_, _| {},
+            |_| {},
         )
         .unwrap();
     (x, stats)
@@ -314,13 +311,11 @@ fn energy_drift<D: Dynamics + Clone>(
     integ
         .integrate(
             &mut sys,
-            SwitchingPolicy::Thesis,
-            0.0,
-            horizon,
-            h,
+            IntervalSettings::new(0.0, horizon, h),
             &mut x,
             &mut Stats::default(),
-            |_, x| {
+            |step| {
+                let x = step.x;
                 worst = worst.max((probe.energy(x) - e0).abs());
             },
         )
@@ -379,8 +374,9 @@ fn energy_drift_of_each_method_on_the_double_pendulum() {
 // Adaptive Dormand–Prince 5(4)
 
 /// With `rtol = atol = tol`, the global error at `t = 2` on Problem A stays within 10 tol, and
-/// tighter tolerances take more steps. Each attempt after the first costs 6 evaluations (FSAL):
-/// `evaluations = 1 + 6 (accepted + rejected)`.
+/// tighter tolerances take more steps. Hairer's initial step costs 2 evaluations (`F(t0, x0)`,
+/// which also starts the first step, and one Euler probe); each attempt costs 6 (FSAL):
+/// `evaluations = 2 + 6 (accepted + rejected)`.
 #[test]
 fn dormand_prince_error_within_tolerance_on_problem_a() {
     let mut last_steps = 0;
@@ -402,7 +398,7 @@ fn dormand_prince_error_within_tolerance_on_problem_a() {
         last_steps = stats.steps;
         assert_eq!(
             stats.rhs_evaluations,
-            1 + 6 * (stats.steps + stats.rejected_steps)
+            2 + 6 * (stats.steps + stats.rejected_steps)
         );
     }
 }
@@ -520,13 +516,13 @@ fn dormand_prince_dense_output_after_a_run() {
     integ
         .integrate(
             &mut sys,
-            SwitchingPolicy::Thesis,
-            0.0,
-            3.0,
-            0.01,
+            IntervalSettings::new(0.0, 3.0, 0.01),
             &mut x,
             &mut Stats::default(),
-            |t, _| times.push(t),
+            |step| {
+                let t = step.t;
+                times.push(t)
+            },
         )
         .unwrap();
     assert_eq!(*times.last().unwrap(), 3.0);
@@ -557,13 +553,13 @@ fn threshold_run(
     integ
         .integrate(
             &mut sys,
-            policy,
-            0.0,
-            1.5,
-            h,
+            IntervalSettings::new(0.0, 1.5, h).with_policy(policy),
             &mut x,
             &mut Stats::default(),
-            |t, x| seen.push((t, x[0])),
+            |step| {
+                let (t, x) = (step.t, step.x);
+                seen.push((t, x[0]))
+            },
         )
         .unwrap();
     (sys, x[0], seen)
@@ -667,11 +663,18 @@ fn chattering_is_guarded() {
         };
         let mut worst: f64 = 0.0;
         integ
-            .integrate(&mut sys, policy, 0.0, 0.1, h, &mut x, &mut stats, |t, x| {
-                if t > 0.0156 {
-                    worst = worst.max(x[0].abs());
-                }
-            })
+            .integrate(
+                &mut sys,
+                IntervalSettings::new(0.0, 0.1, h).with_policy(policy),
+                &mut x,
+                &mut stats,
+                |step| {
+                    let (t, x) = (step.t, step.x);
+                    if t > 0.0156 {
+                        worst = worst.max(x[0].abs());
+                    }
+                },
+            )
             .unwrap();
         eprintln!("{} relay: {stats:?}, max |x| = {worst:e}", method.name());
         assert!(
@@ -695,13 +698,10 @@ fn fixed_step_interval_must_be_whole_steps() {
     let err = integ
         .integrate(
             &mut Unswitched(ProblemA),
-            SwitchingPolicy::Thesis,
-            0.0,
-            1.0,
-            0.3,
+            IntervalSettings::new(0.0, 1.0, 0.3),
             &mut x,
             &mut Stats::default(),
-            |_, _| {},
+            |_| {},
         )
         .unwrap_err();
     assert_eq!(
@@ -740,13 +740,10 @@ fn blow_up_stops_with_time_state_and_cause() {
         let err = integ
             .integrate(
                 &mut Unswitched(BlowUp),
-                SwitchingPolicy::Thesis,
-                0.0,
-                2.0,
-                0.01,
+                IntervalSettings::new(0.0, 2.0, 0.01),
                 &mut x,
                 &mut Stats::default(),
-                |_, _| {},
+                |_| {},
             )
             .unwrap_err();
         assert_eq!(err.state, x, "x holds the last good state");
@@ -793,13 +790,10 @@ fn rhs_error_stops_with_time_and_state() {
     let err = integ
         .integrate(
             &mut Unswitched(FailsLate),
-            SwitchingPolicy::Thesis,
-            0.0,
-            1.0,
-            0.1,
+            IntervalSettings::new(0.0, 1.0, 0.1),
             &mut x,
             &mut Stats::default(),
-            |_, _| {},
+            |_| {},
         )
         .unwrap_err();
     // The step from 0.4 evaluates at 0.4, 0.45, 0.45, 0.5: the last stage fails.

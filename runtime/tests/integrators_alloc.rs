@@ -7,7 +7,7 @@ use eomgen_runtime::integrate::problems::{
     DoublePendulum, Relay, ThresholdSwitch, UnforcedMechanism,
 };
 use eomgen_runtime::integrate::{
-    AdaptiveOptions, Integrator, Method, Stats, SwitchingPolicy, Unswitched,
+    AdaptiveOptions, Integrator, IntervalSettings, Method, Stats, SwitchingPolicy, Unswitched,
 };
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -15,16 +15,34 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Allocations are counted on the test's own thread only (the test harness allocates on
+    /// its main thread while a test runs, which made the count flaky).
+    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count_this_thread() {
+    COUNTED.with(|c| c.set(true));
+}
+
+fn counted() -> bool {
+    COUNTED.try_with(|c| c.get()).unwrap_or(false)
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        if counted() {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        if counted() {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -41,12 +59,14 @@ fn methods() -> Vec<Method> {
         Method::Heun,
         Method::Rk4,
         Method::Rk10,
-        Method::DormandPrince5(dp5),
+        Method::DormandPrince5(dp5.clone()),
+        Method::Dop853(dp5),
     ]
 }
 
 #[test]
 fn integrate_does_not_allocate() {
+    count_this_thread();
     let pendulum = DoublePendulum {
         masses: [1.0, 0.7],
         lengths: [0.8, 0.5],
@@ -64,13 +84,10 @@ fn integrate_does_not_allocate() {
             integ
                 .integrate(
                     &mut sys,
-                    policy,
-                    0.0,
-                    0.5,
-                    0.01,
+                    IntervalSettings::new(0.0, 0.5, 0.01).with_policy(policy),
                     &mut x,
                     &mut stats,
-                    |_, _| {},
+                    |_| {},
                 )
                 .unwrap();
             assert_eq!(
@@ -88,25 +105,19 @@ fn integrate_does_not_allocate() {
             integ
                 .integrate(
                     &mut sw,
-                    policy,
-                    0.0,
-                    1.0,
-                    0.01,
+                    IntervalSettings::new(0.0, 1.0, 0.01).with_policy(policy),
                     &mut y,
                     &mut stats,
-                    |_, _| {},
+                    |_| {},
                 )
                 .unwrap();
             integ
                 .integrate(
                     &mut relay,
-                    policy,
-                    0.0,
-                    0.1,
-                    0.01,
+                    IntervalSettings::new(0.0, 0.1, 0.01).with_policy(policy),
                     &mut r,
                     &mut stats,
-                    |_, _| {},
+                    |_| {},
                 )
                 .unwrap();
             assert_eq!(

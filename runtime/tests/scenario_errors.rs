@@ -354,12 +354,12 @@ const CASES: &[(&str, &str, &str)] = &[
     (
         "method = \"rk4\"",
         "method = \"rk45\"",
-        "integrator.method = \"rk45\": must be one of \"euler\", \"constant-acceleration\", \"heun\", \"rk4\", \"rk10\", \"dopri5\"",
+        "integrator.method = \"rk45\": must be one of \"euler\", \"constant-acceleration\", \"heun\", \"rk4\", \"rk10\", \"dopri5\", \"dop853\"",
     ),
     (
         "method = \"rk4\"",
         "method = \"rk4\"\nrelative_tolerance = 1e-6",
-        "integrator.relative_tolerance = 0.000001: tolerances apply to dopri5 only, not rk4",
+        "integrator.relative_tolerance = 0.000001: tolerances apply to dopri5 and dop853 only, not rk4",
     ),
     (
         "method = \"rk4\"",

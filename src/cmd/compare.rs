@@ -12,7 +12,7 @@ use std::process::ExitCode;
 
 use eomgen::output::{AtomicFile, XyPanel, XySeries, plot_xy};
 use eomgen_runtime::integrate::tableau::{DORMAND_PRINCE_5, EULER, HEUN, RK4, RK10};
-use eomgen_runtime::integrate::{Failure, Method};
+use eomgen_runtime::integrate::{DOP853, Failure, Method};
 use eomgen_runtime::manipulator::{
     Candidate, FreeRun, Outcome, RunFailure, imaginary_stability_limit, mechanical_energy,
     natural_frequencies, run_candidate, state_error,
@@ -23,13 +23,14 @@ use super::CliError;
 use super::backend::{self, BackendKind};
 
 /// Methods in the order of the table.
-pub const METHODS: [&str; 6] = [
+pub const METHODS: [&str; 7] = [
     "euler",
     "constant-acceleration",
     "heun",
     "rk4",
     "rk10",
     "dopri5",
+    "dop853",
 ];
 
 /// Imaginary stability limits below this are reported as none (Heun's `|R(iy)|² = 1 + y⁴/4`
@@ -44,11 +45,12 @@ pub struct Args {
     /// Scenario file (a TOML file with `model = ...`), or a model file (then give --duration and
     /// --initial).
     pub input: PathBuf,
-    /// Methods to compare, comma-separated: euler, constant-acceleration, heun, rk4, rk10, dopri5.
+    /// Methods to compare, comma-separated: euler, constant-acceleration, heun, rk4, rk10, dopri5,
+    /// dop853.
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "euler,constant-acceleration,heun,rk4,rk10,dopri5"
+        default_value = "euler,constant-acceleration,heun,rk4,rk10,dopri5,dop853"
     )]
     pub methods: Vec<String>,
     /// Fixed step sizes (s), comma-separated; each must divide the horizon into whole steps.
@@ -59,7 +61,7 @@ pub struct Args {
     /// Number of halvings of the default steps (default 4: five steps).
     #[arg(long, default_value_t = 4)]
     pub halvings: u32,
-    /// Tolerances of dopri5 (rtol = atol), comma-separated.
+    /// Tolerances of dopri5 and dop853 (rtol = atol), comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "1e-4,1e-6,1e-8,1e-10")]
     pub tolerances: Vec<f64>,
     /// Horizon T (s). Default: the scenario's duration.
@@ -264,6 +266,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         ("rk4", &RK4),
         ("rk10", &RK10),
         ("dopri5", &DORMAND_PRINCE_5),
+        ("dop853", &DOP853),
     ]
     .into_iter()
     .map(|(name, t)| (name, imaginary_stability_limit(t, 1e-4, 30.0)))
@@ -380,6 +383,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                     args.tolerances
                         .iter()
                         .map(|&tolerance| Candidate::Adaptive {
+                            dop853: m == "dop853",
                             tolerance,
                             initial_step: steps[0],
                         }),

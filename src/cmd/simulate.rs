@@ -226,6 +226,15 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
 
     match result {
         Ok(report) => {
+            if let Some((t, warnings)) = &report.first_step_rule_break {
+                for w in warnings {
+                    eprintln!(
+                        "eomgen: warning: {}: along the run ({} control periods), first at t = {t} s: {w}",
+                        args.scenario.display(),
+                        report.step_rule_breaks
+                    );
+                }
+            }
             let csv_path = csv.finish().map_err(|e| CliError::Failed(e.to_string()))?;
             if let Some(plot) = &outputs.plot {
                 let data = plot_data(&scenario, &sim, &kept);
@@ -335,7 +344,8 @@ fn summary<D: Dynamics>(
     let log: Vec<Value> = r
         .switch_log
         .iter()
-        .map(|s| json!({"t": s.time, "column": format!("{}_{}", s.kind.column_prefix(), sim.switch_element_name(s)), "to": s.to}))
+        .map(|s| json!({"t": s.time, "column": format!("{}_{}", s.kind.column_prefix(), sim.switch_element_name(s)), "to": s.to,
+            "element": sim.switch_element_name(s), "kind": s.kind.description(s.to), "state": s.state, "state_of": s.kind.state_name()}))
         .collect();
     json!({
         "scenario": args.scenario.display().to_string(),
@@ -366,6 +376,7 @@ fn summary<D: Dynamics>(
             "stuck": r.switches.stuck,
             "current_limit": r.switches.current_limit,
             "contact": r.switches.contact,
+            "breakaway": r.switches.breakaway,
         },
         "switch_log": log,
         "switches_not_logged": r.switches_not_logged,
@@ -379,6 +390,8 @@ fn summary<D: Dynamics>(
             "chattering_fallbacks": r.stats.chattering_fallbacks,
         },
         "step_warnings": sim.step_warnings().iter().map(|w| w.to_string()).collect::<Vec<_>>(),
+        "step_rule_breaks_along_run": r.step_rule_breaks,
+        "first_step_rule_break": r.first_step_rule_break.as_ref().map(|(t, w)| json!({"t": t, "warnings": w.iter().map(|w| w.to_string()).collect::<Vec<_>>()})),
         "failure": failure.map(|f| json!({"time_s": f.time, "cause": f.cause, "state": f.state.iter().map(|(n, v)| (n.clone(), json!(v))).collect::<serde_json::Map<_, _>>()})),
     })
 }

@@ -7,7 +7,7 @@ use eomgen_generated::gimbal_fixed::GimbalFixed;
 use eomgen_runtime::BaseMotion;
 use eomgen_runtime::integrate::problems::UnforcedMechanism;
 use eomgen_runtime::integrate::{
-    AdaptiveOptions, Integrator, Method, Stats, SwitchingPolicy, Unswitched,
+    AdaptiveOptions, Integrator, IntervalSettings, Method, Stats, Unswitched,
 };
 
 /// A large motion of all four joints: the frames swing through ±0.6 rad, the rotors spin.
@@ -25,13 +25,11 @@ fn drift(method: Method, h: f64) -> (f64, f64) {
     integrator
         .integrate(
             &mut sys,
-            SwitchingPolicy::Thesis,
-            0.0,
-            HORIZON,
-            h,
+            IntervalSettings::new(0.0, HORIZON, h),
             &mut x,
             &mut Stats::default(),
-            |_, x| {
+            |step| {
+                let x = step.x;
                 worst = worst.max((probe.energy(x) - e0).abs());
             },
         )

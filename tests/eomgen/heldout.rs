@@ -78,8 +78,18 @@ fn disturbance_ramp_breaks_the_joint_away_at_t_max_over_slope() {
         }
     }
     let log = summary["switch_log"].as_array().unwrap();
-    assert_eq!(log.len(), 1, "{log:?}");
+    assert_eq!(log.len(), 2, "{log:?}");
+    // the breakaway itself, located at t_b (issue 14: every switch kind is logged)
+    assert_eq!(log[0]["kind"], "breakaway");
+    assert_eq!(log[0]["element"], "theta");
+    let t_away = log[0]["t"].as_f64().unwrap();
+    assert!(
+        (t_away - t_b).abs() < 1e-9,
+        "breakaway at {t_away}, closed form {t_b}"
+    );
+    let log = &log[1..];
     assert_eq!(log[0]["column"], "stuck_theta");
+    assert_eq!(log[0]["kind"], "slip");
     // ω(τ) is increasing: bisect ω(τ) = ω_min on [0, 1e-2].
     let omega = |tau: f64| (s / c) * (tau - (j / c) * (1.0 - (-c * tau / j).exp()));
     let (mut lo, mut hi) = (0.0, 1.0e-2);

@@ -193,7 +193,7 @@ const CASES: &[(Edit, &str, &str)] = &[
     (
         Scenario("step = 1e-4", "step = 1e-4\nrelative_tolerance = 1e-6"),
         "s.toml",
-        "integrator.relative_tolerance = 0.000001: tolerances apply to dopri5 only",
+        "integrator.relative_tolerance = 0.000001: tolerances apply to dopri5 and dop853 only",
     ),
     (
         Scenario("model = \"model.toml\"", "model = \"other.toml\""),

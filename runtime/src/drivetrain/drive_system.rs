@@ -12,18 +12,20 @@ use super::friction::{
     viscous_torque,
 };
 use super::gear::{
-    Contact, contact_event, decide_contact, gear_deflection, shaft_torque_and_backlash_rate,
+    Contact, contact_event, contact_from_state, decide_contact, gear_deflection,
+    shaft_torque_and_backlash_rate,
 };
 use super::linear_solve::solve_in_place;
 use super::motor::{
     Saturation, decide_saturation, electric_torque_and_current_rate, saturate_voltage,
-    saturation_event,
+    saturation_event, saturation_from_state,
 };
 use super::step_checks::{NUMERICAL_DAMPING_MARGIN, StepWarning};
 use super::stuck_solve::solve_with_stuck_joints;
 use crate::dynamics::Dynamics;
 use crate::forward_dynamics::ForwardDynamics;
 use crate::inputs::{BaseMotionSource, TorqueSource};
+use crate::integrate::SwitchingPolicy;
 use crate::model::{Drivetrain, Model, ModelError};
 use crate::system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};
 
@@ -45,6 +47,9 @@ pub struct Modes {
     pub saturation: Vec<Saturation>,
     /// Per gear: the backlash contact side, (2.81).
     pub contact: Vec<Contact>,
+    /// Per coordinate: a stuck joint breaking away (`|T_outros| > T_max`, (2.99)) at the
+    /// state of the last mode decision (`located` policy only; else false).
+    pub breaking_away: Vec<bool>,
 }
 
 /// Every torque and rate of the drivetrain at one state (under the current modes).
@@ -88,6 +93,11 @@ pub struct DriveOutputs {
     pub bias: Vec<f64>,
     /// Per coordinate: `q̈`, rad/s² (2.121).
     pub acceleration: Vec<f64>,
+    /// Per gear: the contact side in force at this state (the held mode, or under the
+    /// `thesis` policy the side the state gives).
+    pub contact: Vec<Contact>,
+    /// Per motor: the limiter mode in force at this state (as `contact`).
+    pub saturation: Vec<Saturation>,
 }
 
 impl DriveOutputs {
@@ -109,6 +119,8 @@ impl DriveOutputs {
             generalized_torque: z(n),
             bias: z(n),
             acceleration: z(n),
+            contact: vec![Contact::Free; gears],
+            saturation: vec![Saturation::Off; motors],
         }
     }
 }
@@ -128,6 +140,8 @@ pub struct DriveSystem<D: Dynamics> {
     commanded: Vec<f64>,
     applied: Vec<f64>,
     modes: Modes,
+    /// The `thesis` policy: contact and limiter decided from the state in every evaluation.
+    modes_from_state: bool,
     base_cache: BaseMotionCache,
     // workspace
     mass_matrix: DMatrix<f64>,
@@ -200,7 +214,9 @@ impl<D: Dynamics> DriveSystem<D> {
                 stuck: vec![false; n],
                 saturation: vec![Saturation::Off; m],
                 contact: vec![Contact::Free; g],
+                breaking_away: vec![false; n],
             },
+            modes_from_state: false,
             base_cache: BaseMotionCache::default(),
             mass_matrix: DMatrix::zeros(n, n),
             bias: DVector::zeros(n),
@@ -378,9 +394,15 @@ impl<D: Dynamics> DriveSystem<D> {
         }
         // motors (2.59)-(2.69)
         for (k, motor) in self.drivetrain.motors.iter().enumerate() {
+            let mode = if self.modes_from_state {
+                saturation_from_state(motor, currents[k], self.applied[k], qd[motor.joint])
+            } else {
+                self.modes.saturation[k]
+            };
+            out.saturation[k] = mode;
             let (t_ele, di) = electric_torque_and_current_rate(
                 motor,
-                self.modes.saturation[k],
+                mode,
                 currents[k],
                 self.applied[k],
                 qd[motor.joint],
@@ -392,13 +414,14 @@ impl<D: Dynamics> DriveSystem<D> {
         // gears (2.74)-(2.93)
         for (k, gear) in self.drivetrain.gears.iter().enumerate() {
             let (theta_d, theta_d_rate) = gear_deflection(gear, q, qd);
-            let (t_e, rate) = shaft_torque_and_backlash_rate(
-                gear,
-                self.modes.contact[k],
-                theta_d,
-                theta_d_rate,
-                backlash[k],
-            );
+            let contact = if self.modes_from_state {
+                contact_from_state(gear, theta_d, backlash[k])
+            } else {
+                self.modes.contact[k]
+            };
+            out.contact[k] = contact;
+            let (t_e, rate) =
+                shaft_torque_and_backlash_rate(gear, contact, theta_d, theta_d_rate, backlash[k]);
             out.gear_deflection[k] = theta_d;
             out.shaft_torque[k] = t_e;
             out.backlash_rate[k] = rate;
@@ -545,19 +568,26 @@ impl<D: Dynamics> DriveSystem<D> {
     }
 
     /// Writes the columns named by [`DriveSystem::output_names`] at `(t, x)` into `row`.
-    /// Flags: `stuck` 1/0, `saturated` +1/−1/0, `contact` as [`Contact::code`].
+    /// Flags: `stuck` 1/0, `saturated` +1/−1/0, `contact` as [`Contact::code`], the modes in
+    /// force at that state. The state columns `i_<motor>`, `theta_b_<gear>` are the state
+    /// projected onto `[−i_L, i_L]`, `[−η, η]` ([`DriveSystem::project_onto_limits`]: what the
+    /// limiter lets through and the gap allows); the torques are those of the state itself.
     pub fn write_outputs(&mut self, t: f64, x: &[f64], row: &mut [f64]) -> Result<(), RhsError> {
         self.evaluate(t, x)?;
         let n = self.n;
         let m = self.drivetrain.motors.len();
-        let g = self.drivetrain.gears.len();
         let mut c = 0;
         let mut put = |v: f64| {
             row[c] = v;
             c += 1;
         };
-        (0..m).for_each(|k| put(x[2 * n + k]));
-        (0..g).for_each(|k| put(x[2 * n + m + k]));
+        for (k, motor) in self.drivetrain.motors.iter().enumerate() {
+            let i_l = motor.current_limit.unwrap_or(f64::INFINITY);
+            put(x[2 * n + k].clamp(-i_l, i_l));
+        }
+        for (k, gear) in self.drivetrain.gears.iter().enumerate() {
+            put(x[2 * n + m + k].clamp(-gear.backlash, gear.backlash));
+        }
         self.commanded.iter().for_each(|&v| put(v));
         self.applied.iter().for_each(|&v| put(v));
         self.out.electric_torque.iter().for_each(|&v| put(v));
@@ -568,9 +598,88 @@ impl<D: Dynamics> DriveSystem<D> {
             .for_each(|j| put(self.out.dry_friction_torque[j]));
         joints.clone().for_each(|j| put(self.out.other_torque[j]));
         joints.for_each(|j| put(if self.modes.stuck[j] { 1.0 } else { 0.0 }));
-        self.modes.saturation.iter().for_each(|s| put(s.sign()));
-        self.modes.contact.iter().for_each(|c| put(c.code()));
+        self.out.saturation.iter().for_each(|s| put(s.sign()));
+        self.out.contact.iter().for_each(|c| put(c.code()));
         Ok(())
+    }
+
+    /// The contact and limiter part of [`SwitchedSystem::update_modes`].
+    fn update_contacts_and_limiters(&mut self, x: &mut [f64]) -> ModeUpdate {
+        let n = self.n;
+        let m = self.drivetrain.motors.len();
+        let mut update = ModeUpdate::default();
+        for (k, gear) in self.drivetrain.gears.iter().enumerate() {
+            let (theta_d, theta_d_rate) = gear_deflection(gear, &x[..n], &x[n..2 * n]);
+            let theta_b = &mut x[2 * n + m + k];
+            let (contact, changed) = if self.modes_from_state {
+                (contact_from_state(gear, theta_d, *theta_b), false)
+            } else {
+                decide_contact(gear, theta_d, theta_d_rate, theta_b)
+            };
+            update.switches += usize::from(contact != self.modes.contact[k]);
+            update.state_changed |= changed;
+            self.modes.contact[k] = contact;
+        }
+        for (k, motor) in self.drivetrain.motors.iter().enumerate() {
+            let rate = x[n + motor.joint];
+            let current = &mut x[2 * n + k];
+            let (mode, changed) = if self.modes_from_state {
+                let mode = saturation_from_state(motor, *current, self.applied[k], rate);
+                (mode, false)
+            } else {
+                decide_saturation(motor, current, self.applied[k], rate)
+            };
+            update.switches += usize::from(mode != self.modes.saturation[k]);
+            update.state_changed |= changed;
+            self.modes.saturation[k] = mode;
+        }
+        update
+    }
+
+    /// `T_outros` of joint `j` at the last evaluation (0 unless stuck), N m.
+    pub fn last_other_torque(&self, j: usize) -> f64 {
+        self.out.other_torque[j]
+    }
+
+    /// `J_eff = 1/(J⁻¹)_jj` of joint `j` from the mass matrix of the last evaluation (the Schur
+    /// complement of `J` on the joint, the others free): solves `J y = e_j`.
+    fn effective_inertia(&mut self, j: usize, t: f64) -> Result<f64, RhsError> {
+        let n = self.n;
+        for r in 0..n {
+            for c in 0..n {
+                self.scratch_matrix[r * n + c] = self.mass_matrix[(r, c)];
+            }
+            self.scratch_vector[r] = if r == j { 1.0 } else { 0.0 };
+        }
+        solve_in_place(&mut self.scratch_matrix, &mut self.scratch_vector, n)
+            .map_err(|_| RhsError::Singular(format!("mass matrix J at t = {t}")))?;
+        Ok(1.0 / self.scratch_vector[j])
+    }
+
+    /// The rules of the dry friction that depend on `J` — the μ rule of (2.104) and the band
+    /// rule with the dry-friction deceleration `T_din/J_eff` — at `(t, x)` with the current `J`:
+    /// the number broken. For checks along a run (the simulator, at every control period): no
+    /// allocation.
+    pub fn count_inertia_step_rule_breaks(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        step: f64,
+    ) -> Result<u32, RhsError> {
+        if self.dry.is_empty() {
+            return Ok(0);
+        }
+        self.evaluate(t, x)?;
+        let mut broken = 0;
+        for e in 0..self.dry.len() {
+            let friction = &self.drivetrain.friction[self.dry[e]];
+            let (j, c_num) = (friction.joint, numerical_damping_coefficient(friction));
+            let (t_din, w_min) = (friction.dynamic, friction.stick_velocity);
+            let effective_inertia = self.effective_inertia(j, t)?;
+            broken += u32::from(effective_inertia / c_num < NUMERICAL_DAMPING_MARGIN * step);
+            broken += u32::from(step * t_din / effective_inertia >= 2.0 * w_min);
+        }
+        Ok(broken)
     }
 
     /// Checks the step-size rules (`step_checks.rs`) at `(t, x)` under the current modes (call
@@ -584,22 +693,14 @@ impl<D: Dynamics> DriveSystem<D> {
         step: f64,
     ) -> Result<Vec<StepWarning>, RhsError> {
         self.evaluate(t, x)?;
-        let n = self.n;
         let mut warnings = Vec::new();
-        for &k in &self.dry {
+        for e in 0..self.dry.len() {
+            let k = self.dry[e];
             let friction = &self.drivetrain.friction[k];
             let j = friction.joint;
             let name = self.coordinates[j].clone();
-            // J_eff = 1/(J⁻¹)_jj: solve J y = e_j
-            for r in 0..n {
-                for c in 0..n {
-                    self.scratch_matrix[r * n + c] = self.mass_matrix[(r, c)];
-                }
-                self.scratch_vector[r] = if r == j { 1.0 } else { 0.0 };
-            }
-            solve_in_place(&mut self.scratch_matrix, &mut self.scratch_vector, n)
-                .map_err(|_| RhsError::Singular(format!("mass matrix J at t = {t}")))?;
-            let effective_inertia = 1.0 / self.scratch_vector[j];
+            let effective_inertia = self.effective_inertia(j, t)?;
+            let friction = &self.drivetrain.friction[k];
             let c_num = numerical_damping_coefficient(friction);
             let time_constant = effective_inertia / c_num;
             if time_constant < NUMERICAL_DAMPING_MARGIN * step {
@@ -676,36 +777,38 @@ impl<D: Dynamics> OdeSystem for DriveSystem<D> {
 }
 
 impl<D: Dynamics> SwitchedSystem for DriveSystem<D> {
-    /// Decides, from the state at the start of a step: each gear's contact side (clamping `θ_b`
-    /// onto `±η`), each motor's limiter mode (clamping `i` onto `±i_L`), and the stuck set
-    /// (`|ω| < ω_min`).
-    fn update_modes(&mut self, _t: f64, x: &mut [f64]) -> ModeUpdate {
+    /// Decides, from the state at the start of a step: each gear's contact side and each
+    /// motor's limiter mode, and the stuck set (`|ω| < ω_min`). Under the `located` policy the
+    /// contact and limiter decisions project `θ_b` onto `±η` and `i` onto `±i_L`, and the stuck
+    /// joints' breakaway flags are evaluated (for the switch log); under `thesis` the contact and
+    /// limiter modes are only recorded (the right-hand side decides them from the state in every
+    /// evaluation) and nothing is projected.
+    fn update_modes(&mut self, t: f64, x: &mut [f64]) -> ModeUpdate {
+        let mut update = self.update_contacts_and_limiters(x);
         let n = self.n;
-        let m = self.drivetrain.motors.len();
-        let mut update = ModeUpdate::default();
-        for (k, gear) in self.drivetrain.gears.iter().enumerate() {
-            let (theta_d, _) = gear_deflection(gear, &x[..n], &x[n..2 * n]);
-            let (contact, changed) = decide_contact(gear, theta_d, &mut x[2 * n + m + k]);
-            update.switches += usize::from(contact != self.modes.contact[k]);
-            update.state_changed |= changed;
-            self.modes.contact[k] = contact;
-        }
-        for (k, motor) in self.drivetrain.motors.iter().enumerate() {
-            let rate = x[n + motor.joint];
-            let (mode, changed) =
-                decide_saturation(motor, &mut x[2 * n + k], self.applied[k], rate);
-            update.switches += usize::from(mode != self.modes.saturation[k]);
-            update.state_changed |= changed;
-            self.modes.saturation[k] = mode;
-        }
+        let mut any_stuck = false;
         for &k in &self.dry {
             let friction = &self.drivetrain.friction[k];
             let j = friction.joint;
             let stuck = is_stuck(friction, x[n + j]);
             update.switches += usize::from(stuck != self.modes.stuck[j]);
             self.modes.stuck[j] = stuck;
+            any_stuck |= stuck;
+        }
+        let evaluated = any_stuck && !self.modes_from_state && self.evaluate(t, x).is_ok();
+        for &k in &self.dry {
+            let j = self.drivetrain.friction[k].joint;
+            let away = evaluated && self.modes.stuck[j] && self.out.breaking_away[j];
+            // leaving the stuck set clears the flag silently (the stuck switch says it)
+            update.switches +=
+                usize::from(away != self.modes.breaking_away[j] && self.modes.stuck[j]);
+            self.modes.breaking_away[j] = away;
         }
         update
+    }
+
+    fn set_switching_policy(&mut self, policy: SwitchingPolicy) {
+        self.modes_from_state = policy == SwitchingPolicy::Thesis;
     }
 
     /// Per dry-friction joint `|ω| − ω_min`; per dry-friction joint `T_max − |T_outros|` while

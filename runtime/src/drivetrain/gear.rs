@@ -94,37 +94,85 @@ pub fn shaft_torque_and_backlash_rate(
     (c_s * (v - rate), rate)
 }
 
-/// Decides the contact side at the start of a step and projects `θ_b` onto `[−η, η]`
-/// (`θ_b ≥ η` → upper, clamped; `θ_b ≤ −η` → lower, clamped; for `c_s = 0`, `θ_b` is set to
-/// `clip(θ_d)` and the side read from `θ_d`). Returns the mode and whether `θ_b` changed.
-pub fn decide_contact(gear: &Gear, theta_d: f64, theta_b: &mut f64) -> (Contact, bool) {
+/// `v = θ̇_d + (k_s/c_s)(θ_d − θ_b)`, the rate (2.81) gives `θ_b` in the gap (`c_s > 0`).
+fn gap_rate(gear: &Gear, theta_d: f64, theta_d_rate: f64, theta_b: f64) -> f64 {
+    theta_d_rate + gear.stiffness / gear.damping * (theta_d - theta_b)
+}
+
+/// Decides the contact side at the start of a step and projects `θ_b` onto `[−η, η]` (the
+/// `located` policy). `θ_b ≥ η` → upper while the gear pushes (`v ≥ 0`), `θ_b ≤ −η` → lower
+/// while `v ≤ 0`, `θ_b` clamped onto the side; a gear at a side that pulls away (`v` of the
+/// other sign: `T_E` would change sign) is free — the sign of the contact event `s v`, so that
+/// a separation located by that event is decided where it is located. For `c_s = 0`, `θ_b` is
+/// set to `clip(θ_d)` and the side read from `θ_d`. Returns the mode and whether `θ_b` changed.
+pub fn decide_contact(
+    gear: &Gear,
+    theta_d: f64,
+    theta_d_rate: f64,
+    theta_b: &mut f64,
+) -> (Contact, bool) {
     let eta = gear.backlash;
     let before = *theta_b;
     let contact = if eta == 0.0 {
         *theta_b = 0.0;
         Contact::NoGap
-    } else {
-        let x = if gear.damping == 0.0 {
-            theta_d
-        } else {
-            *theta_b
-        };
-        if x >= eta * (1.0 - CONTACT_SLACK) {
-            *theta_b = eta;
+    } else if gear.damping == 0.0 {
+        *theta_b = theta_d.clamp(-eta, eta);
+        if theta_d >= eta * (1.0 - CONTACT_SLACK) {
             Contact::Upper
-        } else if x <= -eta * (1.0 - CONTACT_SLACK) {
-            *theta_b = -eta;
+        } else if theta_d <= -eta * (1.0 - CONTACT_SLACK) {
             Contact::Lower
         } else {
-            *theta_b = x;
             Contact::Free
+        }
+    } else {
+        let x = *theta_b;
+        let side = if x >= eta * (1.0 - CONTACT_SLACK) {
+            1.0
+        } else if x <= -eta * (1.0 - CONTACT_SLACK) {
+            -1.0
+        } else {
+            0.0
+        };
+        if side != 0.0 {
+            *theta_b = side * eta;
+        }
+        let v = gap_rate(gear, theta_d, theta_d_rate, *theta_b);
+        match side {
+            s if s > 0.0 && v >= 0.0 => Contact::Upper,
+            s if s < 0.0 && v <= 0.0 => Contact::Lower,
+            _ => Contact::Free,
         }
     };
     (contact, *theta_b != before)
 }
 
-/// Event function of a gear under `contact`: free, `η − |θ_b|` (zero on reaching a side);
-/// in contact on side `s`, `s v` (negative once the gear pulls away: `T_E` would change sign).
+/// The contact side the state gives by itself, (2.81) read in every right-hand-side evaluation
+/// (the `thesis` policy): `θ_b ≥ η` upper, `θ_b ≤ −η` lower, else free (`c_s = 0`: from `θ_d`);
+/// no projection. At a side (2.81) holds `θ_b` while the gear pushes and lets it go back into
+/// the gap when it pulls, so `θ_b` passes `±η` by no more than the entering step's overshoot.
+pub fn contact_from_state(gear: &Gear, theta_d: f64, theta_b: f64) -> Contact {
+    let eta = gear.backlash;
+    if eta == 0.0 {
+        return Contact::NoGap;
+    }
+    let x = if gear.damping == 0.0 {
+        theta_d
+    } else {
+        theta_b
+    };
+    if x >= eta {
+        Contact::Upper
+    } else if x <= -eta {
+        Contact::Lower
+    } else {
+        Contact::Free
+    }
+}
+
+/// Event function of a gear under `contact`: free, `η − |θ_b|` (zero on reaching a side; the
+/// smallest positive number when free exactly at a side and moving back in); in contact on
+/// side `s`, `s v` (negative once the gear pulls away: `T_E` would change sign).
 /// For `c_s = 0` the same with `θ_d` in place of `θ_b` and `s θ_d − η` in contact. `1` if `η = 0`.
 pub fn contact_event(
     gear: &Gear,
@@ -140,13 +188,17 @@ pub fn contact_event(
     let side = match contact {
         Contact::Upper => 1.0,
         Contact::Lower => -1.0,
+        Contact::Free if c_s == 0.0 => return eta - theta_d.abs(),
         Contact::Free => {
-            return eta
-                - if c_s == 0.0 {
-                    theta_d.abs()
-                } else {
-                    theta_b.abs()
-                };
+            let g = eta - theta_b.abs();
+            // Free exactly at a side (just separated, θ_b moving back into the gap): inside, as
+            // the mode decision says, not a zero that a located cut would take for a crossing.
+            let pulling_in = theta_b.signum() * (theta_d_rate + k_s / c_s * (theta_d - theta_b));
+            return if g == 0.0 && pulling_in < 0.0 {
+                f64::MIN_POSITIVE
+            } else {
+                g
+            };
         }
         Contact::NoGap => return 1.0,
     };
@@ -194,8 +246,27 @@ mod tests {
         let (t, r) = shaft_torque_and_backlash_rate(&g, Contact::Free, -0.004, 2.0, 0.0);
         assert!(t == 0.0 && r == 2.0);
         let mut tb = 0.0;
-        assert_eq!(decide_contact(&g, -0.03, &mut tb), (Contact::Lower, true));
+        assert_eq!(
+            decide_contact(&g, -0.03, 0.0, &mut tb),
+            (Contact::Lower, true)
+        );
         assert_eq!(tb, -0.01);
+    }
+
+    /// At a side the located decision follows the sign of `v`: pushing stays in contact,
+    /// pulling away is free (the contact event `s v` changes sign there).
+    #[test]
+    fn a_gear_pulling_away_from_a_side_is_free() {
+        let g = gear(0.5, 0.01);
+        let mut tb = 0.01;
+        // v = θ̇_d + 200 (θ_d − θ_b): θ_d = 0.01, θ̇_d = 1 → v = 1 > 0: contact
+        assert_eq!(decide_contact(&g, 0.01, 1.0, &mut tb).0, Contact::Upper);
+        assert_eq!(decide_contact(&g, 0.01, -1.0, &mut tb).0, Contact::Free);
+        assert_eq!(tb, 0.01);
+        let e = contact_event(&g, Contact::Free, 0.01, -1.0, tb);
+        assert!(e > 0.0, "free at the side moving in: event {e}");
+        assert_eq!(contact_from_state(&g, 0.0, 0.0100001), Contact::Upper);
+        assert_eq!(contact_from_state(&g, 0.0, 0.0099), Contact::Free);
     }
 
     #[test]

@@ -109,6 +109,30 @@ pub fn decide_saturation(
     (mode, *current != before)
 }
 
+/// The limiter mode the state gives by itself, (2.63)-(2.69) read in every right-hand-side
+/// evaluation (the `thesis` policy): `s i ≥ i_L` and `s (u − k_fcm ω)/R ≥ i_L` on the side `s`;
+/// no projection. A current that a step carried past the limit is held there while the push
+/// lasts (`di/dt = 0`, (2.63)) and drives the torque with `±i_L`; once the push ends (2.62)
+/// brings it back.
+pub fn saturation_from_state(
+    motor: &Motor,
+    current: f64,
+    voltage: f64,
+    rotor_rate: f64,
+) -> Saturation {
+    let Some(i_l) = motor.current_limit else {
+        return Saturation::Off;
+    };
+    let steady = steady_state_current(motor, voltage, rotor_rate);
+    if current >= i_l && steady >= i_l {
+        Saturation::Upper
+    } else if current <= -i_l && steady <= -i_l {
+        Saturation::Lower
+    } else {
+        Saturation::Off
+    }
+}
+
 /// Event function of the limiter under mode `mode`: off, `i_L − |i|` (zero when the limit is
 /// reached); saturated on side `s`, `s (u − k_fcm ω)/R − i_L` (negative once (2.66)/(2.67)
 /// fails). `1` for a motor without a limiter.
@@ -123,7 +147,17 @@ pub fn saturation_event(
         return 1.0;
     };
     match mode {
-        Saturation::Off => i_l - current.abs(),
+        Saturation::Off => {
+            let g = i_l - current.abs();
+            // Off exactly at the limit (just left it, the current falling back): inside, as the
+            // mode decision says, not a zero that a located cut would take for a crossing.
+            let inward = current.signum() * steady_state_current(motor, voltage, rotor_rate) < i_l;
+            if g == 0.0 && inward {
+                f64::MIN_POSITIVE
+            } else {
+                g
+            }
+        }
         m => m.sign() * steady_state_current(motor, voltage, rotor_rate) - i_l,
     }
 }

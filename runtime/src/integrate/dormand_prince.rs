@@ -99,7 +99,7 @@ impl AdaptiveOptions {
     }
 }
 
-fn tolerance(v: &[f64], i: usize) -> f64 {
+pub(crate) fn tolerance(v: &[f64], i: usize) -> f64 {
     if v.len() == 1 { v[0] } else { v[i] }
 }
 
@@ -160,6 +160,12 @@ impl DormandPrince {
     /// steps (the right-hand side is no longer the one `k_7` was computed with).
     pub fn invalidate_first_stage(&mut self) {
         self.first_stage = FirstStage::Unknown;
+    }
+
+    /// `F(t, x)` at the start of the next attempt, into stage 0 (then not re-evaluated).
+    pub fn first_stage_mut(&mut self) -> &mut [f64] {
+        self.first_stage = FirstStage::InFirst;
+        self.rk.stage_mut(0)
     }
 
     /// The end state of the last attempted step.

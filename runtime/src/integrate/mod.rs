@@ -1,15 +1,20 @@
 //! Integrators: explicit Euler, the constant-acceleration step (4.9), Heun, RK4, Hairer's
-//! order-10 RK, adaptive Dormand–Prince 5(4), and two policies for switching systems.
+//! order-10 RK, adaptive Dormand–Prince 5(4) and 8(5,3) (DOP853), and two policies for
+//! switching systems.
 //!
 //! One [`Integrator`] holds the method and every buffer it needs (allocated once, in
 //! [`Integrator::new`]); [`Integrator::integrate`] advances a [`SwitchedSystem`] over
 //! `[t0, t_end]` (the simulator calls it once per control period). Plain ODEs go through
 //! [`Unswitched`]. See `docs/integrators.md` for which method to use when.
 
+mod adaptive;
 mod constant_acceleration;
+mod dop853;
+pub mod dop853_tableau;
 mod dormand_prince;
 mod driver;
 mod explicit_rk;
+mod initial_step;
 pub mod locate;
 pub mod problems;
 #[rustfmt::skip]
@@ -17,8 +22,9 @@ pub mod rk10_tableau;
 pub mod tableau;
 
 pub use constant_acceleration::ConstantAcceleration;
+pub use dop853::{DOP853, Dop853};
 pub use dormand_prince::{AdaptiveOptions, Attempt, DormandPrince};
-pub use driver::Integrator;
+pub use driver::{Accepted, DenseOutputError, Integrator, IntervalSettings};
 pub use explicit_rk::ExplicitRk;
 pub use tableau::ButcherTableau;
 
@@ -46,11 +52,14 @@ pub enum Method {
     /// Adaptive Dormand–Prince 5(4) with PI control and dense output: 6 evaluations per
     /// accepted step (FSAL).
     DormandPrince5(AdaptiveOptions),
+    /// Adaptive Dormand–Prince 8(5,3) (Hairer's DOP853) with dense output of order 7: 12
+    /// evaluations per accepted step, 3 more when its dense output is asked for.
+    Dop853(AdaptiveOptions),
 }
 
 impl Method {
     /// Short name as in scenario files: `euler`, `constant_acceleration`, `heun`, `rk4`,
-    /// `rk10`, `dp5`.
+    /// `rk10`, `dp5`, `dop853`.
     pub fn name(&self) -> &'static str {
         match self {
             Method::Euler => "euler",
@@ -59,6 +68,7 @@ impl Method {
             Method::Rk4 => "rk4",
             Method::Rk10 => "rk10",
             Method::DormandPrince5(_) => "dp5",
+            Method::Dop853(_) => "dop853",
         }
     }
 
@@ -70,13 +80,14 @@ impl Method {
             Method::Rk4 => 4,
             Method::Rk10 => 10,
             Method::DormandPrince5(_) => 5,
+            Method::Dop853(_) => 8,
         }
     }
 
     /// Whether the step size is chosen by error control (then `t_end − t0` need not be a
     /// whole number of steps).
     pub fn is_adaptive(&self) -> bool {
-        matches!(self, Method::DormandPrince5(_))
+        matches!(self, Method::DormandPrince5(_) | Method::Dop853(_))
     }
 }
 

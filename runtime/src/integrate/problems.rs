@@ -87,6 +87,46 @@ impl OdeSystem for Kepler {
     }
 }
 
+/// The Arenstorf orbit of the restricted three-body problem (earth, moon and a satellite),
+/// Hairer–Nørsett–Wanner, *Solving ODEs I*, 2nd ed., section II.0, (0.1)-(0.2):
+/// `y1'' = y1 + 2 y2' − μ' (y1 + μ)/D1 − μ (y1 − μ')/D2`,
+/// `y2'' = y2 − 2 y1' − μ' y2/D1 − μ y2/D2`, `D1 = ((y1 + μ)² + y2²)^(3/2)`,
+/// `D2 = ((y1 − μ')² + y2²)^(3/2)`, `μ = 0.012277471`, `μ' = 1 − μ`; `x = [y1, y2, y1', y2']`.
+/// From [`Arenstorf::INITIAL`] the orbit is periodic with period [`Arenstorf::PERIOD`]: the exact
+/// state after one period is the initial one. A non-stiff problem whose step must vary by
+/// orders of magnitude along the orbit (the satellite passes close to both bodies).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Arenstorf;
+
+impl Arenstorf {
+    /// `μ`, the moon's share of the mass.
+    pub const MU: f64 = 0.012277471;
+    /// `y(0) = (0.994, 0)`, `y'(0) = (0, −2.00158510637908252240537862224)` (HNW I, (0.2)).
+    pub const INITIAL: [f64; 4] = [0.994, 0.0, 0.0, -2.001_585_106_379_082_522_405_378_622_24];
+    /// The period `T = 17.0652165601579625588917206249` (HNW I, (0.2)).
+    pub const PERIOD: f64 = 17.065_216_560_157_962_558_891_720_624_9;
+}
+
+impl OdeSystem for Arenstorf {
+    fn dimension(&self) -> usize {
+        4
+    }
+    fn second_order_dimension(&self) -> usize {
+        2
+    }
+    fn derivative(&mut self, _t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
+        let (mu, mu1) = (Self::MU, 1.0 - Self::MU);
+        let (y1, y2) = (x[0], x[1]);
+        let d1 = ((y1 + mu).powi(2) + y2 * y2).powf(1.5);
+        let d2 = ((y1 - mu1).powi(2) + y2 * y2).powf(1.5);
+        dx[0] = x[2];
+        dx[1] = x[3];
+        dx[2] = y1 + 2.0 * x[3] - mu1 * (y1 + mu) / d1 - mu * (y1 - mu1) / d2;
+        dx[3] = y2 - 2.0 * x[2] - mu1 * y2 / d1 - mu * y2 / d2;
+        Ok(())
+    }
+}
+
 /// Planar double pendulum of two point masses on massless rods, joints about the G y axis,
 /// angles `θ1, θ2` absolute from the downward vertical; a closed-form [`Dynamics`] on a fixed
 /// base (the base motion is ignored).

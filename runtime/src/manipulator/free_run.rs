@@ -9,7 +9,9 @@
 
 use crate::drivetrain::DriveSystem;
 use crate::dynamics::Dynamics;
-use crate::integrate::{IntegrationError, Integrator, Method, Stats, SwitchingPolicy};
+use crate::integrate::{
+    IntegrationError, Integrator, IntervalSettings, Method, Stats, SwitchingPolicy,
+};
 use crate::scenario::Scenario;
 use crate::system::OdeSystem;
 use crate::system::SwitchedSystem;
@@ -97,7 +99,7 @@ impl<D: Dynamics> FreeRun<D> {
         t_end: f64,
         x: &mut [f64],
         stats: &mut Stats,
-        observer: O,
+        mut observer: O,
     ) -> Result<(), RunFailure> {
         let events = SwitchedSystem::event_count(&self.system);
         let mut integrator =
@@ -105,13 +107,10 @@ impl<D: Dynamics> FreeRun<D> {
         integrator
             .integrate(
                 &mut self.system,
-                self.policy,
-                0.0,
-                t_end,
-                h,
+                IntervalSettings::new(0.0, t_end, h).with_policy(self.policy),
                 x,
                 stats,
-                observer,
+                |step| observer(step.t, step.x),
             )
             .map_err(RunFailure::Integration)
     }

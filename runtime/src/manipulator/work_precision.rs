@@ -12,15 +12,20 @@ use crate::integrate::{AdaptiveOptions, Method, Stats};
 /// A method with its step size or tolerance.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Candidate {
-    /// A fixed-step method (`Method::DormandPrince5` is not one) at step `h`, s.
+    /// A fixed-step method (not an adaptive one) at step `h`, s.
     Fixed { method: Method, step: f64 },
-    /// Dormand–Prince 5(4) with `rtol = atol = tolerance`, starting at `initial_step` (s).
-    Adaptive { tolerance: f64, initial_step: f64 },
+    /// An adaptive method (`dop853`: DOP853, else Dormand–Prince 5(4)) with
+    /// `rtol = atol = tolerance`, its first step at most `initial_step` (s).
+    Adaptive {
+        dop853: bool,
+        tolerance: f64,
+        initial_step: f64,
+    },
 }
 
 impl Candidate {
     /// The method's name as on the command line: `euler`, `constant-acceleration`, `heun`,
-    /// `rk4`, `rk10`, `dopri5`.
+    /// `rk4`, `rk10`, `dopri5`, `dop853`.
     pub fn method_name(&self) -> &'static str {
         match self {
             Candidate::Fixed { method, .. } => match method {
@@ -30,8 +35,10 @@ impl Candidate {
                 Method::Rk4 => "rk4",
                 Method::Rk10 => "rk10",
                 Method::DormandPrince5(_) => "dopri5",
+                Method::Dop853(_) => "dop853",
             },
-            Candidate::Adaptive { .. } => "dopri5",
+            Candidate::Adaptive { dop853: false, .. } => "dopri5",
+            Candidate::Adaptive { dop853: true, .. } => "dop853",
         }
     }
 
@@ -40,12 +47,18 @@ impl Candidate {
         match self {
             Candidate::Fixed { method, step } => (method.clone(), *step),
             Candidate::Adaptive {
+                dop853,
                 tolerance,
                 initial_step,
-            } => (
-                Method::DormandPrince5(AdaptiveOptions::uniform(*tolerance, *tolerance)),
-                *initial_step,
-            ),
+            } => {
+                let options = AdaptiveOptions::uniform(*tolerance, *tolerance);
+                let method = if *dop853 {
+                    Method::Dop853(options)
+                } else {
+                    Method::DormandPrince5(options)
+                };
+                (method, *initial_step)
+            }
         }
     }
 }

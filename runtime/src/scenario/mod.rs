@@ -79,6 +79,8 @@ pub enum IntegrationMethod {
     Rk10,
     /// Dormand-Prince 5(4), adaptive.
     Dopri5,
+    /// Dormand-Prince 8(5,3) (Hairer's DOP853), adaptive.
+    Dop853,
 }
 
 impl IntegrationMethod {
@@ -91,12 +93,13 @@ impl IntegrationMethod {
             IntegrationMethod::Rk4 => "rk4",
             IntegrationMethod::Rk10 => "rk10",
             IntegrationMethod::Dopri5 => "dopri5",
+            IntegrationMethod::Dop853 => "dop853",
         }
     }
 
     /// Whether the step size adapts (then `step` is the initial and largest step).
     pub fn is_adaptive(self) -> bool {
-        self == IntegrationMethod::Dopri5
+        matches!(self, IntegrationMethod::Dopri5 | IntegrationMethod::Dop853)
     }
 }
 
@@ -123,11 +126,12 @@ impl SwitchingPolicy {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IntegratorSettings {
     pub method: IntegrationMethod,
-    /// `h`, s: the fixed step; for `dopri5` the initial and largest step.
+    /// `h`, s: the fixed step; for `dopri5`/`dop853` the largest step (and the bound of the
+    /// first one).
     pub step: f64,
-    /// dopri5 only (default 1e-6).
+    /// dopri5 and dop853 only (default 1e-6).
     pub relative_tolerance: f64,
-    /// dopri5 only (default 1e-9).
+    /// dopri5 and dop853 only (default 1e-9).
     pub absolute_tolerance: f64,
     pub switching: SwitchingPolicy,
 }
@@ -143,11 +147,15 @@ impl IntegratorSettings {
             IntegrationMethod::Heun => Method::Heun,
             IntegrationMethod::Rk4 => Method::Rk4,
             IntegrationMethod::Rk10 => Method::Rk10,
-            IntegrationMethod::Dopri5 => {
+            IntegrationMethod::Dopri5 | IntegrationMethod::Dop853 => {
                 let mut options =
                     AdaptiveOptions::uniform(self.absolute_tolerance, self.relative_tolerance);
                 options.max_step = max_step;
-                Method::DormandPrince5(options)
+                if self.method == IntegrationMethod::Dop853 {
+                    Method::Dop853(options)
+                } else {
+                    Method::DormandPrince5(options)
+                }
             }
         }
     }

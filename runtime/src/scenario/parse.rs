@@ -664,6 +664,7 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
                 ("rk4", Rk4),
                 ("rk10", Rk10),
                 ("dopri5", Dopri5),
+                ("dop853", Dop853),
             ],
             Rk4,
         )?;
@@ -689,7 +690,10 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
                 return Err(p.err(
                     join("integrator", key),
                     format!("{x}"),
-                    format!("tolerances apply to dopri5 only, not {}", method.name()),
+                    format!(
+                        "tolerances apply to dopri5 and dop853 only, not {}",
+                        method.name()
+                    ),
                 ));
             }
         }

@@ -65,6 +65,12 @@ pub struct RunReport {
     pub rows: u64,
     /// Wall time of the run, s.
     pub wall_time: f64,
+    /// Fixed-step methods: control periods after t = 0 at whose start a step-size rule of the
+    /// dry friction that depends on `J` (μ rule, band rule) was broken, checked against the
+    /// current `J` ([`DriveSystem::count_inertia_step_rule_breaks`]).
+    pub step_rule_breaks: u64,
+    /// The first such break: its time and the broken rules.
+    pub first_step_rule_break: Option<(f64, Vec<StepWarning>)>,
 }
 
 /// A run that blew up: the last good time and state, the cause, and what was done until then.
@@ -127,6 +133,8 @@ pub struct Simulation<D: Dynamics> {
     columns: Vec<String>,
     state_names: Vec<String>,
     warnings: Vec<StepWarning>,
+    step_rule_breaks: u64,
+    first_step_rule_break: Option<(f64, Vec<StepWarning>)>,
     log: SwitchLog,
     tracking: Vec<TrackingError>,
     /// Column index of the first `ref_` column.
@@ -141,6 +149,8 @@ pub struct Simulation<D: Dynamics> {
     /// The base motion, for the base angles of the end-frame positions.
     base: BaseMotionProfiles,
     row: Vec<f64>,
+    /// The state the controller samples (projected onto the limits).
+    measured: Vec<f64>,
     computed: Vec<f64>,
     references: Vec<f64>,
     stats: Stats,
@@ -259,6 +269,7 @@ impl<D: Dynamics> Simulation<D> {
             .collect();
         Ok(Simulation {
             row: vec![0.0; columns.len()],
+            measured: vec![0.0; x.len()],
             computed: vec![0.0; motors],
             references: vec![0.0; reference_names.len()],
             system,
@@ -276,6 +287,8 @@ impl<D: Dynamics> Simulation<D> {
             columns,
             state_names,
             warnings,
+            step_rule_breaks: 0,
+            first_step_rule_break: None,
             log,
             tracking,
             reference_column,
@@ -358,7 +371,7 @@ impl<D: Dynamics> Simulation<D> {
     pub fn switch_element_name(&self, record: &SwitchRecord) -> &str {
         let d = self.system.drivetrain();
         match record.kind {
-            SwitchKind::Stuck => &self.system.coordinates()[record.element],
+            SwitchKind::Stuck | SwitchKind::Breakaway => &self.system.coordinates()[record.element],
             SwitchKind::CurrentLimit => &d.motors[record.element].name,
             SwitchKind::Contact => &d.gears[record.element].name,
         }

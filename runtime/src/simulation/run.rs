@@ -5,8 +5,10 @@ use std::time::Instant;
 use super::switch_log::Logged;
 use super::{RunFailure, RunReport, Simulation};
 use crate::control::Measurement;
+use crate::drivetrain::StepWarning;
 use crate::dynamics::Dynamics;
 use crate::inputs::BaseMotionSource;
+use crate::integrate::IntervalSettings;
 
 /// Why a period stopped: `(time, cause)`; the state is the simulation's `x`.
 type Stop = (f64, String);
@@ -63,19 +65,60 @@ impl<D: Dynamics> Simulation<D> {
             stats: self.stats,
             rows: self.rows,
             wall_time,
+            step_rule_breaks: self.step_rule_breaks,
+            first_step_rule_break: self.first_step_rule_break.clone(),
         }
     }
 
-    /// Steps (i)-(iii) at the sample instant `t`: sample, compute, hold, apply.
+    /// The step-size rules that depend on `J`, at the sample instant `t` with the current `J`
+    /// (fixed-step methods): counted; the first break is recorded with its rules (allocating
+    /// once). An evaluation error is left to the integration, which reports it.
+    fn check_step_rules(&mut self, t: f64) {
+        let broken = self
+            .system
+            .count_inertia_step_rule_breaks(t, &self.x, self.step)
+            .unwrap_or(0);
+        if broken == 0 {
+            return;
+        }
+        self.step_rule_breaks += 1;
+        if self.first_step_rule_break.is_none() {
+            let warnings = self
+                .system
+                .check_step_size(t, &self.x, self.step)
+                .unwrap_or_default()
+                .into_iter()
+                .filter(|w| {
+                    !matches!(
+                        w,
+                        StepWarning::ElectricalTimeConstant { .. }
+                            | StepWarning::StickBand {
+                                cause: "acceleration at the initial state",
+                                ..
+                            }
+                    )
+                })
+                .collect();
+            self.first_step_rule_break = Some((t, warnings));
+        }
+    }
+
+    /// Steps (i)-(iii) at the sample instant `t`: sample, compute, hold, apply. The controller
+    /// samples the state as a sensor would: currents and backlash angles projected onto their
+    /// limits ([`crate::drivetrain::DriveSystem::project_onto_limits`]), whatever the output settings (the run
+    /// itself continues from the state as integrated).
     fn control_sample(&mut self, t: f64) {
         let n = self.system.dof();
         let m = self.computed.len();
+        self.measured.copy_from_slice(&self.x);
+        self.system.project_onto_limits(&mut self.measured);
+        let x = &self.measured;
         let measurement = Measurement {
             t,
-            q: &self.x[..n],
-            qd: &self.x[n..2 * n],
-            currents: &self.x[2 * n..2 * n + m],
-            backlash: &self.x[2 * n + m..],
+            q: &x[..n],
+            qd: &x[n..2 * n],
+            currents: &x[2 * n..2 * n + m],
+            backlash: &x[2 * n + m..],
         };
         self.controller.sample(&measurement, &mut self.computed);
         let applied = self.hold.push(&self.computed);
@@ -95,8 +138,6 @@ impl<D: Dynamics> Simulation<D> {
         sink: &mut S,
     ) -> Result<(), Stop> {
         let n = self.system.dof();
-        // the state the next step starts from (the limits' clamps of the coming mode decision)
-        self.system.project_onto_limits(&mut self.x);
         self.row[0] = t;
         self.row[1..1 + 2 * n].copy_from_slice(&self.x[..2 * n]);
         let (drive, rest) =
@@ -123,13 +164,10 @@ impl<D: Dynamics> Simulation<D> {
         self.integrator
             .integrate(
                 &mut logged,
-                self.policy,
-                t0,
-                t1,
-                h,
+                IntervalSettings::new(t0, t1, h).with_policy(self.policy),
                 &mut self.x,
                 &mut self.stats,
-                |_, _| {},
+                |_| {},
             )
             .map_err(|e| (e.time, e.cause.to_string()))
     }
@@ -151,6 +189,7 @@ impl<D: Dynamics> Simulation<D> {
         while start < total {
             if start > 0 {
                 self.control_sample(time(start));
+                self.check_step_rules(time(start));
             }
             let end = (start + per).min(total);
             for i in start..end {
