@@ -6,7 +6,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-/// The prescribed motion of the base body 0 at one instant (DESIGN.md, "Conventions").
+/// The prescribed motion of the base body 0 at one instant (docs/conventions.md).
 ///
 /// Angles are those of `ᴳT⁰ = R_{s1}(a1) R_{s2}(a2) R_{s3}(a3)`, for the gimbal
 /// `Rx(δ) Rz(ψ) Ry(γ)` (2.11). The velocity and acceleration of point a are in **G components**.

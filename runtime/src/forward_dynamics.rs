@@ -1,7 +1,7 @@
 //! Forward dynamics: `q̈ = J⁻¹ (Ξ + f)` by a Cholesky solve, never an explicit inverse
 //! (flexible-manipulator paper (4.8) and step 7 of section 4.2).
 //!
-//! The paper solves (4.8) by LU decomposition. `J` is symmetric positive definite (DESIGN.md,
+//! The paper solves (4.8) by LU decomposition. `J` is symmetric positive definite (docs/conventions.md,
 //! "Conventions"), so a Cholesky factorization does the same job in half the operations and
 //! doubles as the check of that property: a `J` that is not positive definite is a wrong model or
 //! a wrong derivation, and is reported as an error instead of being solved by a fallback.

@@ -8,7 +8,7 @@
 //! acceleration of point a with gravity entering as the acceleration `a_a + g ẑ_G`, all in
 //! frame-0 components.
 //!
-//! Frames (DESIGN.md, "Conventions"): a child turns by θ about the joint axis `e`, fixed in parent
+//! Frames (docs/conventions.md): a child turns by θ about the joint axis `e`, fixed in parent
 //! and child alike, so `ᶜʰⁱˡᵈT^parent = R_e(θ)ᵀ` ((2.7)-(2.10)); the body frame's origin is the
 //! joint point `o` (parent-frame components; for children of the base measured from point a); the
 //! centre of mass `c` and the inertia `I` about it are in the body frame.

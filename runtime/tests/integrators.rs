@@ -193,7 +193,7 @@ fn constant_acceleration_is_exact_in_free_fall() {
     );
 }
 
-/// RK10 on Problem A (`/work/shared/data/README.md`): errors match the README's mpmath table
+/// RK10 on Problem A (`runtime/data/README.md`): errors match the README's mpmath table
 /// (N = 8: 4.7e-11, N = 16: 3.7e-14) within 10 %, observed order ≈ 10.3 between them.
 #[test]
 fn rk10_converges_at_order_10_on_problem_a() {

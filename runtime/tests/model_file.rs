@@ -6,7 +6,7 @@ use eomgen_runtime::Model;
 const GIMBAL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/gimbal.toml");
 
 /// The gimbal's parameters that some field names (quoted after `[base]`), read off the text
-/// independently of the parser: the 44 of DESIGN.md for the shipped file, fewer when a field is
+/// independently of the parser: the 44 of docs/conventions.md for the shipped file, fewer when a field is
 /// made a literal.
 fn referenced_parameters(m: &Model) -> Vec<String> {
     let text = std::fs::read_to_string(GIMBAL).unwrap();
@@ -22,7 +22,7 @@ fn referenced_parameters(m: &Model) -> Vec<String> {
 fn gimbal_loads_with_the_parameters_its_fields_use() {
     let m = Model::from_file(GIMBAL).unwrap();
     assert_eq!(m.coordinates(), ["alpha", "alpha_m", "beta", "beta_m"]);
-    assert_eq!(m.parameters.len(), 44, "DESIGN.md's 44 parameter names");
+    assert_eq!(m.parameters.len(), 44, "docs/conventions.md's 44 parameter names");
     let used: Vec<String> = m
         .mechanism_parameters()
         .iter()

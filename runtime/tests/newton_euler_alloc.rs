@@ -1,5 +1,5 @@
 //! Newton-Euler, energies, forward kinematics and the forward-dynamics solve allocate nothing per
-//! call after construction (STYLE.md: "Tests forbid heap allocation in hot paths").
+//! call after construction (ARCHITECTURE.md: hot paths do not allocate).
 //!
 //! A separate test binary, because it installs a counting global allocator.
 

@@ -1,7 +1,7 @@
 //! Physics identities of Newton-Euler on the gimbal, hand-written trees and random trees:
 //! `J` symmetric positive definite, `K = ½ q̇ᵀ J q̇`, power balance, `f` and `J` against finite
 //! differences of the Lagrangian `L = K − U` built from `energies` (fixed and moving base), the
-//! base kinematics (2.13), and the structure of the gimbal's `J` (DESIGN.md).
+//! base kinematics (2.13), and the structure of the gimbal's `J` (docs/conventions.md).
 
 use eomgen_runtime::forward_dynamics::ForwardDynamics;
 use eomgen_runtime::newton_euler::{RootMotion, base_orientation};
@@ -448,7 +448,7 @@ fn base_angular_velocity_matches_thesis_2_13_and_finite_differences() {
     }
 }
 
-/// DESIGN.md, "Readings of the thesis": sibling joints do not couple,
+/// docs/conventions.md, "Readings of the thesis": sibling joints do not couple,
 /// `J[α,α_m] = J[α_m,β] = J[α_m,β_m] = J[β,β_m] = 0`, and `J` depends on `β, β_m` only.
 #[test]
 fn gimbal_mass_matrix_structure() {

@@ -24,3 +24,5 @@ mod simulate;
 mod simulate_errors;
 /// Helpers of the `eomgen simulate` tests.
 mod simulate_support;
+/// The repository stands alone: no absolute paths, no outside citations, cited paths exist.
+mod tidy;

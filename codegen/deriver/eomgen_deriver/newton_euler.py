@@ -4,7 +4,7 @@ the recursive Newton-Euler algorithm, both traced on CasADi SX instead of differ
 The Lagrange route's op count grows as n² with the number of joints through the derivatives of a
 dense `L`; these recursions cost O(n) for `f` and O(n·depth) for `J`, which wins on long chains.
 The two routes are independent derivations of the same equations; the tests hold them to each
-other at roundoff. Frames and conventions are those of `kinematics.py` (DESIGN.md).
+other at roundoff. Frames and conventions are those of `kinematics.py` (docs/conventions.md).
 
 Moving base, as the flexible-manipulator paper's recursion (appendix (1.1)-(1.28)) with the base
 as body 0: `ω₀` from (2.13), `ω̇₀ = dω₀/dt` by the chain rule through the base angles and rates,

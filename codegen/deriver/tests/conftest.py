@@ -51,7 +51,7 @@ def model_from_text(text: str, name: str = "test.toml"):
     return load_model_text(text, name)
 
 
-# The gimbal's parameter names as DESIGN.md fixes them (44 with every body field a parameter).
+# The gimbal's parameter names as docs/conventions.md fixes them (44 with every body field a parameter).
 GIMBAL_PARAMETER_NAMES = (
     ["m1", "m2", "mR1", "mR2"]
     + [f"{b}_{e}" for b in ("I1", "I2", "IR1", "IR2") for e in ("xx", "yy", "zz", "xy", "xz", "yz")]

@@ -1,4 +1,4 @@
-"""The gimbal's equations: identities and the structure DESIGN.md states."""
+"""The gimbal's equations: identities and the structure docs/conventions.md states."""
 
 import casadi as ca
 import numpy as np
@@ -35,7 +35,7 @@ def test_mass_matrix_symmetric_positive_definite(gimbal_parametric):
 
 
 def test_structural_zeros_and_dependencies(gimbal_parametric):
-    # DESIGN.md: sibling joints do not couple, J[α,α_m] = J[α_m,β] = J[α_m,β_m] = J[β,β_m] = 0
+    # docs/conventions.md: sibling joints do not couple, J[α,α_m] = J[α_m,β] = J[α_m,β_m] = J[β,β_m] = 0
     # structurally; J depends on β, β_m only (not on α, α_m, q̇ or the base motion).
     fn = gimbal_parametric.functions[0]
     rows, cols = fn.sparsity_out(0).get_triplet()
@@ -51,7 +51,7 @@ def test_structural_zeros_and_dependencies(gimbal_parametric):
 
 
 def test_bias_costs_several_times_the_mass_matrix(gimbal_parametric, gimbal_fixed):
-    # DESIGN.md: f is about nine times J in operations (the moving-base terms)
+    # docs/conventions.md: f is about nine times J in operations (the moving-base terms)
     for mod in (gimbal_parametric, gimbal_fixed):
         J, f = mod.outputs[0]
         ops_J = casadi_op_count(ca.Function("J", mod.inputs, [ca.cse(J)]))

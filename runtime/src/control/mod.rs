@@ -4,7 +4,7 @@
 //! The simulation loop samples the state every control period `Δt` (an integer number of
 //! integration steps), calls [`Controller::sample`], and pushes the voltages into the
 //! [`crate::drivetrain::ZeroOrderHold`] (the one hold of the crate); the voltages applied during
-//! `[t, t+Δt)` are those computed `delay` periods earlier (DESIGN.md, "Zero-order hold"). Voltage saturation at the motor (2.142)-(2.145) belongs to
+//! `[t, t+Δt)` are those computed `delay` periods earlier (docs/conventions.md, "Zero-order hold"). Voltage saturation at the motor (2.142)-(2.145) belongs to
 //! the drivetrain; a controller may limit its own output before that.
 
 mod open_loop;

@@ -301,7 +301,7 @@ impl<D: Dynamics> DriveSystem<D> {
         &self.applied
     }
 
-    /// The initial state for coordinates `q` and rates `qd`: currents 0 and, per DESIGN.md,
+    /// The initial state for coordinates `q` and rates `qd`: currents 0 and, per docs/conventions.md,
     /// `θ_b(0) = clip(θ_d(0), −η, η)` so that no hidden deflection relaxes at t = 0.
     pub fn initial_state(&self, q: &[f64], qd: &[f64]) -> Vec<f64> {
         assert!(

@@ -4,9 +4,9 @@
 //! backlash angle `θ_b ∈ [−η, η]` a state with the switching rate (2.81). Writing
 //! `v = θ̇_d + (k_s/c_s)(θ_d − θ_b)`, (2.77) is `T_E = c_s (v − θ̇_b)`: zero inside the gap
 //! (`θ̇_b = v`), `c_s max(v, 0) ≥ 0` at `θ_b = +η`, `c_s min(v, 0) ≤ 0` at `θ_b = −η`
-//! (DESIGN.md "Readings": the sides follow (2.81) itself).
+//! (docs/conventions.md "Readings": the sides follow (2.81) itself).
 //!
-//! Limits (DESIGN.md): `η = 0` gives `θ̇_b = 0`, a plain spring-damper; `c_s = 0` is the limit of
+//! Limits (docs/conventions.md): `η = 0` gives `θ̇_b = 0`, a plain spring-damper; `c_s = 0` is the limit of
 //! (2.81) as `c_s → 0`, where `θ_b` follows `clip(θ_d, −η, η)` at once and
 //! `T_E = k_s dz(θ_d, η)`, a dead-zone spring.
 

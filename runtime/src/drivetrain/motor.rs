@@ -3,7 +3,7 @@
 //! `T_ele = k_torque i` (2.59); `di/dt = (u − R i − k_fcm ω)/L` (2.62). The limiter holds
 //! `di/dt = 0`, `T_ele = ±k_torque i_L` (2.63)-(2.64), (2.68)-(2.69) while the electrical steady
 //! state `(u − k_fcm ω)/R` pushes beyond the limit, (2.66)-(2.67). The mode is decided at the start
-//! of each step ([`decide_saturation`]); DESIGN.md "Readings": clamp `i` to `±i_L` on entry, leave
+//! of each step ([`decide_saturation`]); docs/conventions.md "Readings": clamp `i` to `±i_L` on entry, leave
 //! when the inequality fails.
 
 use crate::model::Motor;

@@ -1,4 +1,4 @@
-//! Step-size rules of the dry-friction model, checked at start-up and reported (DESIGN.md
+//! Step-size rules of the dry-friction model, checked at start-up and reported (docs/conventions.md
 //! "Readings": not silently broken).
 //!
 //! - μ rule (2.104): the numerical damping `c_numerico = μ T_max/ω_min` decays a stuck joint's

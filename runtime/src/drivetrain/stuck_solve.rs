@@ -5,7 +5,7 @@
 //! `A z = F + T_as(slipping joints)` gives the other joints' accelerations and, for each stuck
 //! joint, `T_outros,s = F_s + T_as,s(slip terms) − Σ_{j not stuck} J_sj q̈_j`: every torque on the
 //! joint but its own dry friction, the inertial coupling with the moving joints included. Any
-//! number of joints may be stuck at once; all of them are held in the same solve (DESIGN.md:
+//! number of joints may be stuck at once; all of them are held in the same solve (docs/conventions.md:
 //! while one breaks away the others' `T_outros` are computed with it still held).
 
 use super::linear_solve::solve_in_place;

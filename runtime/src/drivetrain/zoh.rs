@@ -3,7 +3,7 @@
 //! The controller computes its outputs at the sample instants `t_k = k Δt`; the voltage applied
 //! during `[t_k, t_k + Δt)` is the one computed `delay` periods earlier (the thesis: one period,
 //! "tensões constantes que foram calculadas em (t − Δt)"). Before any output exists the initial
-//! voltage (0 unless the scenario gives one, DESIGN.md) is applied.
+//! voltage (0 unless the scenario gives one, docs/conventions.md) is applied.
 
 use std::fmt;
 

@@ -5,13 +5,13 @@ use crate::dynamics::{BaseMotion, Dynamics, Energies};
 use crate::system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};
 use nalgebra::{DMatrix, DVector};
 
-/// Problem A of `/work/shared/data/README.md`: `y' = −y² + sin t`, `y(0) = 1` on `[0, 2]`.
+/// Problem A of `runtime/data/README.md`: `y' = −y² + sin t`, `y(0) = 1` on `[0, 2]`.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ProblemA;
 
 impl ProblemA {
     /// `y(2)`, from mpmath's Taylor-series `odefun` at 60 and 70 digits (agreeing to 2e-62),
-    /// as cited in `/work/shared/data/README.md`; the f64 nearest to
+    /// as cited in `runtime/data/README.md`; the f64 nearest to
     /// 0.953661621831861437452424066329….
     pub const Y_AT_2: f64 = 0.953_661_621_831_861_437_452_424_066_329;
 }
