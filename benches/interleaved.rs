@@ -1,0 +1,309 @@
+//! Backends timed side by side in one process, in short interleaved batches, reported as medians
+//! of paired ratios with their spread (`benches/README.md`, "Interleaved ratios").
+//!
+//! Criterion times one backend after another; on a shared machine whose speed drifts between
+//! seconds, the ratio of two such figures is noise. Here every round times a short batch of each
+//! backend in the order A B C … and then again in the reverse order … C B A (ABBA), so a drift
+//! within a round weighs on every backend alike; a backend's time in a round is the mean of its
+//! two batches, and its ratio to the group's reference is taken round by round. The report gives
+//! the median of those paired ratios and their quartiles and extremes over the rounds.
+//!
+//! ```sh
+//! cargo bench --bench interleaved                        # every group, ~1 min
+//! cargo bench --bench interleaved -- gimbal              # groups whose name contains "gimbal"
+//! cargo bench --bench interleaved -- --markdown out.md   # also write the tables to a file
+//! ```
+
+mod support;
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use eomgen_casadi_baseline::Function as CasadiFunction;
+use eomgen_generated as generated;
+use eomgen_runtime::{Dynamics, NewtonEuler, OdeSystem, SwitchedSystem};
+use nalgebra::{DMatrix, DVector};
+use support::{STATES, drive_states, gimbal_drive, model, states};
+
+/// Rounds per group (each round: every backend twice).
+const ROUNDS: usize = 41;
+/// Target length of one batch.
+const BATCH: Duration = Duration::from_micros(500);
+
+/// A backend under test: runs `calls` evaluations on the bench's states.
+trait Timed {
+    fn name(&self) -> &str;
+    fn run(&mut self, calls: usize) -> Duration;
+}
+
+struct Backend<F: FnMut(usize)> {
+    name: &'static str,
+    call: F,
+}
+
+impl<F: FnMut(usize)> Timed for Backend<F> {
+    fn name(&self) -> &str {
+        self.name
+    }
+    fn run(&mut self, calls: usize) -> Duration {
+        let start = Instant::now();
+        for i in 0..calls {
+            (self.call)(i);
+        }
+        start.elapsed()
+    }
+}
+
+fn backend<F: FnMut(usize) + 'static>(name: &'static str, call: F) -> Box<dyn Timed> {
+    Box::new(Backend { name, call })
+}
+
+/// Calls per batch so that a batch of `b` lasts about [`BATCH`].
+fn calibrate(b: &mut dyn Timed) -> usize {
+    let mut calls = 16;
+    loop {
+        let t = b.run(calls);
+        if t >= BATCH / 4 || calls > 1 << 24 {
+            let per_call = t.as_secs_f64() / calls as f64;
+            return ((BATCH.as_secs_f64() / per_call) as usize).max(1);
+        }
+        calls *= 4;
+    }
+}
+
+/// Quantile `p` of sorted values (linear interpolation).
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    let x = p * (sorted.len() - 1) as f64;
+    let (lo, hi) = (x.floor() as usize, x.ceil() as usize);
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (x - lo as f64)
+}
+
+struct Summary {
+    name: String,
+    /// Median time per call, ns.
+    median_ns: f64,
+    /// Paired ratios to the reference: min, 25 %, median, 75 %, max.
+    ratio: [f64; 5],
+}
+
+/// Times every backend of a group in ABBA rounds; the first backend is the reference.
+fn run_group(backends: &mut [Box<dyn Timed>]) -> Vec<Summary> {
+    let calls: Vec<usize> = backends.iter_mut().map(|b| calibrate(b.as_mut())).collect();
+    let mut per_call: Vec<Vec<f64>> = vec![Vec::with_capacity(ROUNDS); backends.len()];
+    for _ in 0..ROUNDS {
+        let mut seconds = vec![0.0; backends.len()];
+        let forward: Vec<usize> = (0..backends.len()).collect();
+        for &k in forward.iter().chain(forward.iter().rev()) {
+            seconds[k] += backends[k].run(calls[k]).as_secs_f64() / (2 * calls[k]) as f64;
+        }
+        for (k, s) in seconds.into_iter().enumerate() {
+            per_call[k].push(s);
+        }
+    }
+    let reference = per_call[0].clone();
+    backends
+        .iter()
+        .zip(&per_call)
+        .map(|(b, times)| {
+            let mut ratios: Vec<f64> = times.iter().zip(&reference).map(|(t, r)| t / r).collect();
+            ratios.sort_by(f64::total_cmp);
+            let mut sorted = times.clone();
+            sorted.sort_by(f64::total_cmp);
+            Summary {
+                name: b.name().to_string(),
+                median_ns: quantile(&sorted, 0.5) * 1e9,
+                ratio: [0.0, 0.25, 0.5, 0.75, 1.0].map(|p| quantile(&ratios, p)),
+            }
+        })
+        .collect()
+}
+
+/// `J` and `f` of a generated model (parametric and fixed) against CasADi's C of the same
+/// functions (the reference) and Newton-Euler.
+macro_rules! mass_matrix_and_bias_backends {
+    ($name:literal, $module:ident, $fixed:ident) => {{
+        const N: usize = generated::$module::DOF;
+        let s = states::<N>(0x5eed ^ N as u64);
+        let params = generated::$module::Params::default();
+        let values = params.to_values();
+        let mut list: Vec<Box<dyn Timed>> = Vec::new();
+        for (name, module, fixed) in [
+            ("casadi_c", stringify!($module), false),
+            ("casadi_c_fixed", stringify!($fixed), true),
+        ] {
+            let mut c = CasadiFunction::new(module).unwrap();
+            let mut nonzeros = vec![0.0; c.mass_matrix_sparsity().entries.len()];
+            let mut f = [0.0; N];
+            let (s, p) = (s.clone(), if fixed { Vec::new() } else { values.to_vec() });
+            list.push(backend(name, move |i| {
+                let x = &s[i % STATES];
+                c.call(
+                    black_box(&x.q),
+                    black_box(&x.qd),
+                    black_box(&x.base_array),
+                    black_box(&p),
+                    &mut nonzeros,
+                    &mut f,
+                );
+                black_box((&nonzeros, &f));
+            }));
+        }
+        let (s1, s2, s3) = (s.clone(), s.clone(), s.clone());
+        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+        list.push(backend("generated", move |i| {
+            let x = &s1[i % STATES];
+            generated::$module::mass_matrix_and_bias(
+                black_box(&params),
+                black_box(&x.q),
+                black_box(&x.qd),
+                black_box(&x.base),
+                &mut j,
+                &mut f,
+            );
+            black_box((&j, &f));
+        }));
+        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+        list.push(backend("generated_fixed", move |i| {
+            let x = &s2[i % STATES];
+            generated::$fixed::mass_matrix_and_bias(
+                black_box(&x.q),
+                black_box(&x.qd),
+                black_box(&x.base),
+                &mut j,
+                &mut f,
+            );
+            black_box((&j, &f));
+        }));
+        let m = model($name);
+        let mut ne = NewtonEuler::new(m.mechanism(&m.default_values()).unwrap());
+        let (mut j, mut f) = (DMatrix::zeros(N, N), DVector::zeros(N));
+        list.push(backend("newton_euler", move |i| {
+            let x = &s3[i % STATES];
+            ne.mass_matrix_and_bias(
+                black_box(&x.q),
+                black_box(&x.qd),
+                black_box(&x.base),
+                &mut j,
+                &mut f,
+            );
+            black_box((&j, &f));
+        }));
+        (concat!($name, " J + f"), list)
+    }};
+}
+
+/// The gimbal's right-hand side (slipping, stuck) against its generated `J + f` alone: the
+/// split between the equations of motion and everything else a right-hand side does.
+fn drive_split() -> (&'static str, Vec<Box<dyn Timed>>) {
+    const N: usize = generated::gimbal::DOF;
+    let s = states::<N>(0x5eed ^ N as u64);
+    let params = generated::gimbal::Params::default();
+    let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+    let mut list: Vec<Box<dyn Timed>> = vec![backend("generated J + f", move |i| {
+        let x = &s[i % STATES];
+        generated::gimbal::mass_matrix_and_bias(
+            black_box(&params),
+            black_box(&x.q),
+            black_box(&x.qd),
+            black_box(&x.base),
+            &mut j,
+            &mut f,
+        );
+        black_box((&j, &f));
+    })];
+    for (name, stuck) in [("rhs slipping", false), ("rhs stuck", true)] {
+        let mut system = gimbal_drive();
+        let mut xs = drive_states(&system, stuck, 7);
+        system.update_modes(0.0, &mut xs[0]);
+        let mut dx = vec![0.0; xs[0].len()];
+        list.push(backend(name, move |i| {
+            let x = &xs[i % STATES];
+            system
+                .derivative(black_box(0.3), black_box(x), &mut dx)
+                .unwrap();
+            black_box(&dx);
+        }));
+    }
+    ("gimbal right-hand side vs J + f", list)
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let load: Vec<&str> = load.split_whitespace().take(3).collect();
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    format!(
+        "{cpu}, {cores} cores, load average {} at the start; RUSTFLAGS = {:?}",
+        load.join(" "),
+        option_env!("RUSTFLAGS").unwrap_or("")
+    )
+}
+
+fn table(title: &str, rows: &[Summary]) -> String {
+    let mut out = format!(
+        "### {title}\n\nreference: `{}`; ratio = time / reference time in the same round\n\n",
+        rows[0].name
+    );
+    out.push_str("| backend | median per call | ratio median | quartiles | min – max |\n");
+    out.push_str("| --- | ---: | ---: | ---: | ---: |\n");
+    for r in rows {
+        let [lo, q1, med, q3, hi] = r.ratio;
+        let time = if r.median_ns >= 1000.0 {
+            format!("{:.2} µs", r.median_ns / 1000.0)
+        } else {
+            format!("{:.0} ns", r.median_ns)
+        };
+        out.push_str(&format!(
+            "| `{}` | {time} | {med:.3} | {q1:.3} – {q3:.3} | {lo:.3} – {hi:.3} |\n",
+            r.name
+        ));
+    }
+    out
+}
+
+fn main() {
+    // `cargo bench` passes `--bench`; the rest are group filters and `--markdown PATH`
+    let (mut markdown, mut filters) = (None, Vec::new());
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--markdown" => markdown = args.next(),
+            flag if flag.starts_with("--") => {}
+            _ => filters.push(a),
+        }
+    }
+    let groups: Vec<fn() -> (&'static str, Vec<Box<dyn Timed>>)> = vec![
+        || mass_matrix_and_bias_backends!("gimbal", gimbal, gimbal_fixed),
+        || mass_matrix_and_bias_backends!("chain_4", chain_4, chain_4_fixed),
+        || mass_matrix_and_bias_backends!("chain_8", chain_8, chain_8_fixed),
+        || mass_matrix_and_bias_backends!("chain_16", chain_16, chain_16_fixed),
+        || mass_matrix_and_bias_backends!("chain_24", chain_24, chain_24_fixed),
+        drive_split,
+    ];
+    let mut report = format!(
+        "{ROUNDS} ABBA rounds per group, batches of ~{} µs. Machine: {}\n\n",
+        BATCH.as_micros(),
+        machine()
+    );
+    for make in groups {
+        let (title, mut backends) = make();
+        if !filters.is_empty() && !filters.iter().any(|f| title.contains(f)) {
+            continue;
+        }
+        let text = table(title, &run_group(&mut backends));
+        println!("{text}");
+        report.push_str(&text);
+        report.push('\n');
+    }
+    if let Some(path) = markdown {
+        std::fs::write(&path, report).unwrap_or_else(|e| panic!("{path}: {e}"));
+        eprintln!("wrote {path}");
+    }
+}
