@@ -1,7 +1,8 @@
 //! Habits that keep the tree tidy (as rust-analyzer's `tidy` test): the repository stands alone.
 //!
-//! Over every tracked text file (`git ls-files`; the generated crate's emitted code excluded):
-//! - no absolute path of a machine (`/work/…`, `/tmp/…`, `/home/…`, `/root/…`);
+//! Over every tracked text file (`git ls-files`; the generated crate's emitted code and this file,
+//! which spells the patterns, excluded):
+//! - no absolute path of a machine (a token starting with `/` and one of `MACHINE_FOLDERS`);
 //! - no citation of a document outside the repository (the project's design notes live in
 //!   `docs/conventions.md`);
 //! - every cited repository path exists, read from the repository root or from the citing file's
@@ -44,6 +45,16 @@ const EXTERNAL: &[(&str, &str, &str)] = &[
         "file of the MATLAB copy that was not used (provenance)",
     ),
     (
+        "runtime/data/README.md",
+        "src/ode_tableaus.jl",
+        "file of the Julia package the numbers come from (provenance)",
+    ),
+    (
+        "runtime/data/README.md",
+        "src/odeRKH10.m",
+        "file of the MATLAB copy that was not used (provenance)",
+    ),
+    (
         "docs/scenario-format.md",
         "scenarios/x.toml",
         "an example error message",
@@ -73,6 +84,21 @@ const EXTERNAL: &[(&str, &str, &str)] = &[
 /// Folders of emitted files (their citations are the emitter's, tested where it is).
 const EMITTED: &[&str] = &["generated/src/", "generated/ir/", "generated/casadi/"];
 
+/// This file: it names the patterns it looks for.
+const THIS_FILE: &str = "tests/eomgen/tidy.rs";
+
+/// Top-level folders of a machine that no tracked file may name as `/FOLDER/…`.
+const MACHINE_FOLDERS: &[&str] = &["work", "tmp", "home", "root"];
+
+/// Documents outside the repository: the project's design notes and the folder beside it.
+fn outside_documents() -> [String; 3] {
+    [
+        ["..", "shared"].join("/"),
+        ["DESIGN", "md"].join("."),
+        ["STYLE", "md"].join("."),
+    ]
+}
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -89,7 +115,7 @@ fn tracked_text_files() -> Vec<(String, String)> {
     listing
         .lines()
         .filter(|f| !f.ends_with(".lock"))
-        .filter(|f| !EMITTED.iter().any(|folder| f.starts_with(folder)))
+        .filter(|f| *f != THIS_FILE && !EMITTED.iter().any(|folder| f.starts_with(folder)))
         .filter_map(|f| {
             let text = std::fs::read_to_string(root().join(f)).ok()?;
             Some((f.to_string(), text))
@@ -117,8 +143,9 @@ fn line_of(text: &str, at: usize) -> usize {
 fn no_absolute_machine_paths() {
     let mut found = Vec::new();
     for (file, text) in tracked_text_files() {
-        for prefix in ["/work/", "/tmp/", "/home/", "/root/"] {
-            for at in token_starts(&text, prefix) {
+        for folder in MACHINE_FOLDERS {
+            let prefix = format!("/{folder}/");
+            for at in token_starts(&text, &prefix) {
                 found.push(format!("{file}:{}: {prefix}…", line_of(&text, at)));
             }
         }
@@ -134,8 +161,8 @@ fn no_absolute_machine_paths() {
 fn no_citations_outside_the_repository() {
     let mut found = Vec::new();
     for (file, text) in tracked_text_files() {
-        for needle in ["../shared", "DESIGN.md", "STYLE.md"] {
-            for (at, _) in text.match_indices(needle) {
+        for needle in outside_documents() {
+            for (at, _) in text.match_indices(&needle) {
                 found.push(format!("{file}:{}: {needle}", line_of(&text, at)));
             }
         }
