@@ -890,7 +890,7 @@ impl Parser {
         let description = self.string(&mut top, "description")?.unwrap_or_default();
         let strategy = self
             .string(&mut top, "strategy")?
-            .unwrap_or_else(|| "lagrange".into());
+            .unwrap_or_else(|| "auto".into());
         if !["lagrange", "newton-euler", "auto"].contains(&strategy.as_str()) {
             return Err(self.err(
                 "strategy",

@@ -14,8 +14,8 @@ import time
 from pathlib import Path
 
 from .ccode import c_source
-from .derive import MODES, DeriveError, derive
-from .ir import IrError, ir_text, module_ir
+from .derive import MODES, DeriveError, cheapest, derive_candidates
+from .ir import IrError, casadi_op_count, ir_text, module_ir
 from .model import ModelError, load_model
 
 
@@ -40,7 +40,11 @@ def derive_files(models: list[Path], root: Path, out_dir: Path, c_dir: Path | No
             print(f"{shown}: warning: parameter {name} is not used by any field", file=sys.stderr)
         for mode in MODES:
             start = time.perf_counter()
-            module = derive(model, mode)
+            candidates = derive_candidates(model, mode)
+            module = cheapest(candidates)
+            if len(candidates) > 1:
+                routes = ", ".join(f"{m.strategy} {casadi_op_count(m.functions[0])}" for m in candidates)
+                log(f"{module.name}: routes (mass_matrix_and_bias CasADi ops): {routes}; kept {module.strategy}")
             doc = module_ir(module, shown, data)
             elapsed = time.perf_counter() - start
             outputs.append((out_dir / f"{module.name}.json", ir_text(doc)))

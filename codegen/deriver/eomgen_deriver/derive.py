@@ -83,18 +83,29 @@ def symmetrize(J: ca.SX) -> ca.SX:
 
 def derive(model: Model, mode: str) -> Module:
     """Derives `mass_matrix_and_bias` and `energies` of `model` in `mode` (parametric or fixed),
-    by the route the model's `strategy` names (`auto`: both, keeping the cheaper)."""
-    if model.strategy == "auto":
-        from .ir import casadi_op_count  # ir imports this module
+    by the route the model's `strategy` names (`auto`, the default: both, keeping the cheaper)."""
+    return cheapest(derive_candidates(model, mode))
 
-        candidates = [derive_by(model, mode, route) for route in ROUTES]
-        return min(candidates, key=lambda m: casadi_op_count(m.functions[0]))
+
+def derive_candidates(model: Model, mode: str) -> list[Module]:
+    """The modules of every route the model's `strategy` asks for: one, or all of ROUTES for
+    `auto`."""
+    if model.strategy == "auto":
+        return [derive_by(model, mode, route) for route in ROUTES]
     if model.strategy not in ROUTES:
         raise DeriveError(
             f'{model.source}: strategy = "{model.strategy}": unknown derivation route '
             f'(use "lagrange", "newton-euler" or "auto")'
         )
-    return derive_by(model, mode, model.strategy)
+    return [derive_by(model, mode, model.strategy)]
+
+
+def cheapest(candidates: list[Module]) -> Module:
+    """The module whose `mass_matrix_and_bias` takes the fewest CasADi operations (the first of
+    equals, so the Lagrange route of the thesis wins ties)."""
+    from .ir import casadi_op_count  # ir imports this module
+
+    return min(candidates, key=lambda m: casadi_op_count(m.functions[0]))
 
 
 def derive_by(model: Model, mode: str, strategy: str) -> Module:

@@ -441,7 +441,7 @@ class _Parser:
             raise self.err("name", _debug_str(name), "must match [a-z][a-z0-9_]* (it names a Rust module)")
         description = self.string(top, "description") or ""
         strategy = self.string(top, "strategy")
-        strategy = "lagrange" if strategy is None else strategy
+        strategy = "auto" if strategy is None else strategy
         if strategy not in STRATEGIES:
             raise self.err("strategy", _debug_str(strategy), 'must be "lagrange", "newton-euler" or "auto"')
 

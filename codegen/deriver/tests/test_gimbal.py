@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from conftest import GIMBAL_PARAMETER_NAMES, call, defaults, referenced_gimbal_parameters
 
+from eomgen_deriver.derive import derive_by
 from eomgen_deriver.ir import casadi_op_count
 from eomgen_deriver.kinematics import base_angular_velocity
 
@@ -50,9 +51,10 @@ def test_structural_zeros_and_dependencies(gimbal_parametric):
     assert all(ca.depends_on(f, q[k]) for k in (2, 3)) and ca.depends_on(f, base)
 
 
-def test_bias_costs_several_times_the_mass_matrix(gimbal_parametric, gimbal_fixed):
-    # docs/conventions.md: f is about nine times J in operations (the moving-base terms)
-    for mod in (gimbal_parametric, gimbal_fixed):
+def test_bias_costs_several_times_the_mass_matrix(gimbal_model):
+    # docs/conventions.md: f is about nine times J in operations (the moving-base terms), on the
+    # thesis's Lagrange route (the traced Newton-Euler route needs far fewer for f)
+    for mod in (derive_by(gimbal_model, mode, "lagrange") for mode in ("parametric", "fixed")):
         J, f = mod.outputs[0]
         ops_J = casadi_op_count(ca.Function("J", mod.inputs, [ca.cse(J)]))
         ops_f = casadi_op_count(ca.Function("f", mod.inputs, [ca.cse(f)]))

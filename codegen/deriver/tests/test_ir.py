@@ -62,7 +62,7 @@ def gimbal_fixed_ir(gimbal_fixed):
 
 def test_schema_header(gimbal_ir, gimbal_fixed_ir):
     assert gimbal_ir["schema"] == "eomgen-ir/1"
-    assert (gimbal_ir["module"], gimbal_ir["mode"], gimbal_ir["strategy"]) == ("gimbal", "parametric", "lagrange")
+    assert (gimbal_ir["module"], gimbal_ir["mode"], gimbal_ir["strategy"]) == ("gimbal", "parametric", "newton-euler")
     assert (gimbal_fixed_ir["module"], gimbal_fixed_ir["mode"]) == ("gimbal_fixed", "fixed")
     assert gimbal_ir["model_file"] == "models/gimbal.toml"
     assert [p["name"] for p in gimbal_ir["parameters"]] == referenced_gimbal_parameters()

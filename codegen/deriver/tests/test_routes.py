@@ -89,3 +89,15 @@ def test_newton_euler_route_is_cheaper_on_a_long_chain():
     lag = casadi_op_count(derive_by(model, "fixed", "lagrange").functions[0])
     ne = casadi_op_count(derive_by(model, "fixed", "newton-euler").functions[0])
     assert ne < lag, (ne, lag)
+
+
+def test_auto_keeps_the_cheaper_route_on_the_gimbal(gimbal_model):
+    """The default `strategy = "auto"` derives both routes and keeps the one with fewer
+    operations; on the gimbal that is the traced Newton-Euler route, about half the Lagrange
+    route's count (589 against 1132 in parametric mode when this was written)."""
+    for mode in ("parametric", "fixed"):
+        counts = {r: casadi_op_count(derive_by(gimbal_model, mode, r).functions[0]) for r in ("lagrange", "newton-euler")}
+        chosen = derive(gimbal_model, mode)
+        assert chosen.strategy == min(counts, key=counts.get)
+        assert casadi_op_count(chosen.functions[0]) == min(counts.values())
+        assert counts["newton-euler"] < 0.7 * counts["lagrange"], counts
