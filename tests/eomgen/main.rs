@@ -26,3 +26,5 @@ mod simulate_errors;
 mod simulate_support;
 /// `eomgen sweep`: equal tables on 1 and 2 threads, a sample against simulate, blow-ups, resume, bad files.
 mod sweep;
+/// The repository stands alone: no absolute paths, no outside citations, cited paths exist.
+mod tidy;

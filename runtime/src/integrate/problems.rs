@@ -5,13 +5,13 @@ use crate::dynamics::{BaseMotion, Dynamics, Energies};
 use crate::system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};
 use nalgebra::{DMatrix, DVector};
 
-/// Problem A of `/work/shared/data/README.md`: `y' = −y² + sin t`, `y(0) = 1` on `[0, 2]`.
+/// Problem A of `runtime/data/README.md`: `y' = −y² + sin t`, `y(0) = 1` on `[0, 2]`.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ProblemA;
 
 impl ProblemA {
     /// `y(2)`, from mpmath's Taylor-series `odefun` at 60 and 70 digits (agreeing to 2e-62),
-    /// as cited in `/work/shared/data/README.md`; the f64 nearest to
+    /// as cited in `runtime/data/README.md`; the f64 nearest to
     /// 0.953661621831861437452424066329….
     pub const Y_AT_2: f64 = 0.953_661_621_831_861_437_452_424_066_329;
 }
@@ -83,6 +83,46 @@ impl OdeSystem for Kepler {
         dx[1] = x[3];
         dx[2] = -x[0] / r3;
         dx[3] = -x[1] / r3;
+        Ok(())
+    }
+}
+
+/// The Arenstorf orbit of the restricted three-body problem (earth, moon and a satellite),
+/// Hairer–Nørsett–Wanner, *Solving ODEs I*, 2nd ed., section II.0, (0.1)-(0.2):
+/// `y1'' = y1 + 2 y2' − μ' (y1 + μ)/D1 − μ (y1 − μ')/D2`,
+/// `y2'' = y2 − 2 y1' − μ' y2/D1 − μ y2/D2`, `D1 = ((y1 + μ)² + y2²)^(3/2)`,
+/// `D2 = ((y1 − μ')² + y2²)^(3/2)`, `μ = 0.012277471`, `μ' = 1 − μ`; `x = [y1, y2, y1', y2']`.
+/// From [`Arenstorf::INITIAL`] the orbit is periodic with period [`Arenstorf::PERIOD`]: the exact
+/// state after one period is the initial one. A non-stiff problem whose step must vary by
+/// orders of magnitude along the orbit (the satellite passes close to both bodies).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Arenstorf;
+
+impl Arenstorf {
+    /// `μ`, the moon's share of the mass.
+    pub const MU: f64 = 0.012277471;
+    /// `y(0) = (0.994, 0)`, `y'(0) = (0, −2.00158510637908252240537862224)` (HNW I, (0.2)).
+    pub const INITIAL: [f64; 4] = [0.994, 0.0, 0.0, -2.001_585_106_379_082_522_405_378_622_24];
+    /// The period `T = 17.0652165601579625588917206249` (HNW I, (0.2)).
+    pub const PERIOD: f64 = 17.065_216_560_157_962_558_891_720_624_9;
+}
+
+impl OdeSystem for Arenstorf {
+    fn dimension(&self) -> usize {
+        4
+    }
+    fn second_order_dimension(&self) -> usize {
+        2
+    }
+    fn derivative(&mut self, _t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
+        let (mu, mu1) = (Self::MU, 1.0 - Self::MU);
+        let (y1, y2) = (x[0], x[1]);
+        let d1 = ((y1 + mu).powi(2) + y2 * y2).powf(1.5);
+        let d2 = ((y1 - mu1).powi(2) + y2 * y2).powf(1.5);
+        dx[0] = x[2];
+        dx[1] = x[3];
+        dx[2] = y1 + 2.0 * x[3] - mu1 * (y1 + mu) / d1 - mu * (y1 - mu1) / d2;
+        dx[3] = y2 - 2.0 * x[2] - mu1 * y2 / d1 - mu * y2 / d2;
         Ok(())
     }
 }

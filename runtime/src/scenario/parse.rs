@@ -676,6 +676,7 @@ pub(super) fn scenario(
                 ("rk4", Rk4),
                 ("rk10", Rk10),
                 ("dopri5", Dopri5),
+                ("dop853", Dop853),
             ],
             Rk4,
         )?;
@@ -701,7 +702,10 @@ pub(super) fn scenario(
                 return Err(p.err(
                     join("integrator", key),
                     format!("{x}"),
-                    format!("tolerances apply to dopri5 only, not {}", method.name()),
+                    format!(
+                        "tolerances apply to dopri5 and dop853 only, not {}",
+                        method.name()
+                    ),
                 ));
             }
         }
