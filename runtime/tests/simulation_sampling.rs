@@ -126,3 +126,75 @@ fn step_rules_are_checked_along_the_run_against_the_current_mass_matrix() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `[output] interval` gives rows at the same times `k · interval` (and the end) under every
+/// method: RK4 (a whole number of steps), dopri5 and dop853 (dense output); the adaptive runs
+/// agree with RK4 at those rows. An interval that is not a whole number of RK4 steps is refused.
+#[test]
+fn output_interval_gives_the_same_row_times_under_every_method() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/heldout/interval.toml"
+    );
+    let text = |method: &str, interval: f64| {
+        format!(
+            "model = \"rotor_limited.toml\"\nbackend = \"newton-euler\"\nduration = 0.0105\n\
+             [control]\nperiod = 1.0e-3\nopen_loop = {{ M = 1.0 }}\n\
+             [integrator]\nmethod = \"{method}\"\nstep = 1.0e-4\n\
+             [output]\ninterval = {interval:e}\n"
+        )
+    };
+    let rows = |method: &str| {
+        let scenario = Scenario::from_toml_str(&text(method, 5e-4), path).unwrap();
+        let dt = scenario.duration;
+        assert_eq!(dt, 0.0105);
+        let mechanism = scenario
+            .model
+            .mechanism(&scenario.model.default_values())
+            .unwrap();
+        let mut sim = Simulation::new(&scenario, NewtonEuler::new(mechanism)).unwrap();
+        let expected = sim.expected_rows();
+        let mut rows: Vec<Vec<f64>> = Vec::new();
+        sim.run(
+            |r| {
+                rows.push(r.to_vec());
+                Ok(())
+            },
+            |_| {},
+        )
+        .unwrap();
+        assert_eq!(rows.len() as u64, expected, "{method}");
+        rows
+    };
+    let (rk4, dp5, dp8) = (rows("rk4"), rows("dopri5"), rows("dop853"));
+    let times: Vec<f64> = rk4.iter().map(|r| r[0]).collect();
+    // 0.0105 s = 21 intervals: rows at 0, 0.5 ms, …, 10.5 ms
+    assert_eq!(times.len(), 22, "{times:?}");
+    assert!((times[21] - 0.0105).abs() < 1e-15, "{times:?}");
+    for other in [&dp5, &dp8] {
+        let t: Vec<f64> = other.iter().map(|r| r[0]).collect();
+        for (a, b) in times.iter().zip(&t) {
+            assert!((a - b).abs() < 1e-15, "{times:?} vs {t:?}");
+        }
+        for (a, b) in rk4.iter().zip(other.iter()) {
+            // theta_dot, in rad/s (~1e1): the methods agree to their accuracy
+            assert!(
+                (a[2] - b[2]).abs() < 1e-4 * (1.0 + a[2].abs()),
+                "{a:?} vs {b:?}"
+            );
+        }
+    }
+    let scenario = Scenario::from_toml_str(&text("rk4", 2.5e-4), path).unwrap();
+    let mechanism = scenario
+        .model
+        .mechanism(&scenario.model.default_values())
+        .unwrap();
+    let err = Simulation::new(&scenario, NewtonEuler::new(mechanism))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains("output.interval = 0.00025 s: must be a whole number"),
+        "{err}"
+    );
+}

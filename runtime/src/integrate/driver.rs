@@ -62,8 +62,8 @@ impl IntervalSettings {
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum DenseOutputError {
     /// A fixed-step method: only the end of each step is known.
-    #[error("{method} has no dense output: only the step end t = {end} s is known")]
-    FixedStep { method: &'static str, end: f64 },
+    #[error("{method} has no dense output: only the ends of its steps are known")]
+    FixedStep { method: &'static str },
     /// No step has been taken.
     #[error("no step has been taken yet")]
     NoStep,
@@ -107,7 +107,6 @@ impl Accepted<'_> {
         match self.dense {
             None => Err(DenseOutputError::FixedStep {
                 method: self.method,
-                end: self.t,
             }),
             Some(stepper) => dense_at(stepper, t, out),
         }
@@ -282,7 +281,6 @@ impl Integrator {
             Stepper::Adaptive(workspace, _) => dense_at(&workspace.stepper, t, out),
             _ => Err(DenseOutputError::FixedStep {
                 method: self.method.name(),
-                end: f64::NAN,
             }),
         }
     }

@@ -188,10 +188,13 @@ pub struct InitialState {
 }
 
 /// `[output]`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OutputSettings {
     /// Write every k-th integration step (default 1); the first and last states are always written.
     pub decimation: usize,
+    /// Rows at `t = k · interval` (s) under every method instead (fixed-step methods: a whole
+    /// number of steps; the adaptive methods: by their dense output).
+    pub interval: Option<f64>,
 }
 
 /// A parsed and validated scenario.

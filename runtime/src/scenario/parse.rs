@@ -1024,11 +1024,31 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
 
     // output
     let output = match p.sub(&mut top, "output")? {
-        None => OutputSettings { decimation: 1 },
+        None => OutputSettings {
+            decimation: 1,
+            interval: None,
+        },
         Some(mut f) => {
-            p.known(&f, &["decimation"])?;
+            p.known(&f, &["decimation", "interval"])?;
+            let decimation = p.whole(&mut f, "decimation", 1)?;
+            let interval = p.positive(&mut f, "interval")?;
+            if let (Some(d), Some(i)) = (decimation, interval) {
+                return Err(p.err(
+                    "output.interval",
+                    format!("{i}"),
+                    format!("give decimation ({d}) or interval, not both"),
+                ));
+            }
+            if let Some(i) = interval.filter(|&i| i > duration) {
+                return Err(p.err(
+                    "output.interval",
+                    format!("{i}"),
+                    format!("must not exceed the duration ({duration} s)"),
+                ));
+            }
             OutputSettings {
-                decimation: p.whole(&mut f, "decimation", 1)?.unwrap_or(1),
+                decimation: decimation.unwrap_or(1),
+                interval,
             }
         }
     };

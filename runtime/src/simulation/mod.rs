@@ -151,6 +151,15 @@ pub struct Simulation<D: Dynamics> {
     row: Vec<f64>,
     /// The state the controller samples (projected onto the limits).
     measured: Vec<f64>,
+    /// Adaptive methods with `[output] interval`: `(t, x)` of the rows inside the current
+    /// control period, from the dense output (preallocated).
+    pending: Vec<f64>,
+    /// Scratch: the state of a pending row.
+    row_state: Vec<f64>,
+    /// `[output] interval` of an adaptive method, s.
+    output_interval: Option<f64>,
+    /// Index `k` of the next row time `k · interval`.
+    next_output: u64,
     computed: Vec<f64>,
     references: Vec<f64>,
     stats: Stats,
@@ -205,6 +214,21 @@ impl<D: Dynamics> Simulation<D> {
                 .map_err(|e| SetupError(format!("{}: {e}", scenario.source.display())))?
         };
         let policy = settings.switching.policy();
+        let (decimation, output_interval) = match scenario.output.interval {
+            None => (scenario.output.decimation, None),
+            Some(dt) if adaptive => (1, Some(dt)),
+            Some(dt) => {
+                let k = (dt / step).round();
+                if k < 1.0 || (dt / step - k).abs() > 1e-9 * k {
+                    return Err(SetupError(format!(
+                        "{}: output.interval = {dt} s: must be a whole number of integration steps (step = {step} s)",
+                        scenario.source.display()
+                    )));
+                }
+                (k as usize, None)
+            }
+        };
+        let rows_per_period = output_interval.map_or(0, |dt| (period / dt).ceil() as usize + 2);
         let integrator = Integrator::new(method, system.dimension(), system.event_count())
             .map_err(SetupError)?;
         let hold = ZeroOrderHold::new(
@@ -270,6 +294,10 @@ impl<D: Dynamics> Simulation<D> {
         Ok(Simulation {
             row: vec![0.0; columns.len()],
             measured: vec![0.0; x.len()],
+            pending: Vec::with_capacity(rows_per_period * (x.len() + 1)),
+            row_state: vec![0.0; x.len()],
+            output_interval,
+            next_output: 1,
             computed: vec![0.0; motors],
             references: vec![0.0; reference_names.len()],
             system,
@@ -282,7 +310,7 @@ impl<D: Dynamics> Simulation<D> {
             period,
             steps_per_period,
             duration: scenario.duration,
-            decimation: scenario.output.decimation,
+            decimation,
             x,
             columns,
             state_names,
@@ -359,6 +387,11 @@ impl<D: Dynamics> Simulation<D> {
 
     /// Number of rows the run will write (when it completes).
     pub fn expected_rows(&self) -> u64 {
+        if let Some(dt) = self.output_interval {
+            let whole = (self.duration / dt * (1.0 + 1e-12)).floor() as u64;
+            let end = u64::from((whole as f64) * dt < self.duration * (1.0 - 1e-12));
+            return whole + 1 + end;
+        }
         let units = if self.adaptive {
             self.period_count()
         } else {

@@ -207,11 +207,113 @@ impl<D: Dynamics> Simulation<D> {
         Ok(time(total))
     }
 
+    /// Integrates one control period `[t0, t1]` of an adaptive method with the dense output on,
+    /// and keeps `(t, x)` of every row time `k · dt` the steps pass in `self.pending`.
+    fn advance_sampling(&mut self, t0: f64, t1: f64, dt: f64) -> Result<(), Stop> {
+        let Simulation {
+            integrator,
+            system,
+            log,
+            x,
+            stats,
+            pending,
+            next_output,
+            policy,
+            step,
+            duration,
+            ..
+        } = self;
+        let mut logged = Logged { system, log };
+        pending.clear();
+        let (dim, end) = (x.len(), *duration * (1.0 + 1e-12));
+        let settings = IntervalSettings::new(t0, t1, *step)
+            .with_policy(*policy)
+            .with_dense_output();
+        integrator
+            .integrate(&mut logged, settings, x, stats, |accepted| {
+                loop {
+                    let t = *next_output as f64 * dt;
+                    if t > accepted.t || t > end || pending.len() + 1 + dim > pending.capacity() {
+                        break;
+                    }
+                    let at = pending.len();
+                    pending.push(t);
+                    pending.resize(at + 1 + dim, 0.0);
+                    if accepted.state_at(t, &mut pending[at + 1..]).is_err() {
+                        pending.truncate(at);
+                        break;
+                    }
+                    *next_output += 1;
+                }
+            })
+            .map_err(|e| (e.time, e.cause.to_string()))
+    }
+
+    /// Writes the rows kept by [`Simulation::advance_sampling`]; returns the time of the last.
+    fn write_pending_rows<S: FnMut(&[f64]) -> Result<(), String>>(
+        &mut self,
+        sink: &mut S,
+    ) -> Result<Option<f64>, Stop> {
+        let pending = std::mem::take(&mut self.pending);
+        let mut last = None;
+        let mut result = Ok(());
+        for row in pending.chunks_exact(1 + self.x.len()) {
+            self.row_state.copy_from_slice(&row[1..]);
+            std::mem::swap(&mut self.x, &mut self.row_state);
+            result = self.write_row(row[0], sink);
+            std::mem::swap(&mut self.x, &mut self.row_state);
+            if result.is_err() {
+                break;
+            }
+            last = Some(row[0]);
+        }
+        self.pending = pending;
+        result.map(|()| last)
+    }
+
+    /// Adaptive methods with `[output] interval`: rows at `k · dt` from the dense output, and
+    /// at the end.
+    fn run_adaptive_sampled<S, P>(
+        &mut self,
+        dt: f64,
+        sink: &mut S,
+        progress: &mut P,
+    ) -> Result<f64, Stop>
+    where
+        S: FnMut(&[f64]) -> Result<(), String>,
+        P: FnMut(f64),
+    {
+        let periods = self.period_count();
+        let (period, duration) = (self.period, self.duration);
+        let time = |k: u64| (k as f64 * period).min(duration);
+        self.control_sample(0.0);
+        self.write_row(0.0, sink)?;
+        let mut last_row = 0.0;
+        for k in 0..periods {
+            let (t0, t1) = (time(k), time(k + 1));
+            if k > 0 {
+                self.control_sample(t0);
+            }
+            self.advance_sampling(t0, t1, dt)?;
+            if let Some(t) = self.write_pending_rows(sink)? {
+                last_row = t;
+            }
+            progress(t1);
+        }
+        if last_row < duration * (1.0 - 1e-12) {
+            self.write_row(duration, sink)?;
+        }
+        Ok(duration)
+    }
+
     fn run_adaptive<S, P>(&mut self, sink: &mut S, progress: &mut P) -> Result<f64, Stop>
     where
         S: FnMut(&[f64]) -> Result<(), String>,
         P: FnMut(f64),
     {
+        if let Some(dt) = self.output_interval {
+            return self.run_adaptive_sampled(dt, sink, progress);
+        }
         let periods = self.period_count();
         let time = |k: u64, period: f64, duration: f64| (k as f64 * period).min(duration);
         let (period, duration) = (self.period, self.duration);
