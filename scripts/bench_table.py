@@ -3,8 +3,9 @@
 
 Reads every `<criterion dir>/**/new/{benchmark,estimates}.json` (criterion 0.8's layout), prints
 per bench group the time per call (mean with criterion's 95% confidence interval, and the
-median), the ratios to the in-run baselines, the issue-7 targets with met / missed, and the
-machine it ran on (CPU, cores, rustc, gcc, RUSTFLAGS, date).
+median), the ratios of the sequential means (for tracking one function against its own history;
+ratios to quote come from `cargo bench --bench interleaved`), and the machine it ran on (CPU,
+cores, rustc, gcc, RUSTFLAGS, date).
 
     python3 scripts/bench_table.py                      # print
     python3 scripts/bench_table.py --out bench.md       # also write the file
@@ -86,40 +87,6 @@ def machine():
     ]
 
 
-def targets(groups):
-    """The issue-7 targets: (target, measured, met or None when a bench is missing)."""
-    rows = []
-
-    def ratio(group, a, b):
-        x, y = mean(groups, group, a), mean(groups, group, b)
-        return None if x is None or y is None else x / y
-
-    g = "gimbal/mass_matrix_and_bias"
-    r = ratio(g, "generated", "casadi_c")
-    rows.append(("gimbal J+f generated ≤ 1.0× CasADi C (aim 0.8×)", r and f"{r:.2f}×", r is not None and r <= 1.0))
-    r = ratio(g, "generated_fixed", "casadi_c_fixed")
-    rows.append(("gimbal J+f generated fixed ≤ 0.9× CasADi C fixed", r and f"{r:.2f}×", r is not None and r <= 0.9))
-    r = ratio(g, "newton_euler", "generated")
-    rows.append(("gimbal J+f generated ≥ 4× faster than Newton-Euler", r and f"{r:.1f}×", r is not None and r >= 4.0))
-    chains = sorted((k for k in groups if k.startswith("chain_") and k.endswith("/mass_matrix_and_bias")),
-                    key=lambda k: int(k.split("/")[0].split("_")[1]))
-    worst = None
-    for k in chains:
-        for variant in ("generated", "generated_fixed"):
-            r = ratio(k, variant, "newton_euler")
-            if r is not None and (worst is None or r > worst[0]):
-                worst = (r, f"{k.split('/')[0]} {variant}")
-    rows.append(("chains n = 4…24: generated never slower than Newton-Euler",
-                 worst and f"worst {worst[0]:.2f}× NE ({worst[1]})", worst is not None and worst[0] <= 1.0))
-    t = mean(groups, "chain_24/mass_matrix_and_bias", "generated")
-    rows.append(("chain_24 J+f ≤ 1.5 µs", t and fmt_time(t), t is not None and t <= 1500.0))
-    t = mean(groups, "gimbal/simulate_1s", "generated_rk4")
-    rows.append(("10 s of the gimbal (RK4, h = 1e-4, drivetrain) ≤ 0.1 s on one core",
-                 t and f"{fmt_time(10 * t)} (10 × the 1 s bench)", t is not None and 10 * t <= 1e8))
-    return [(name, measured or "not measured", "met" if ok else ("missed" if measured else "—"))
-            for name, measured, ok in rows]
-
-
 def table(groups):
     lines = ["| group | bench | mean | 95% CI of the mean | median |", "| --- | --- | ---: | ---: | ---: |"]
     for group in sorted(groups, key=group_order):
@@ -178,9 +145,8 @@ def main(argv=None):
     out = ["### Machine", "", "| | |", "| --- | --- |"]
     out += [f"| {k} | {v} |" for k, v in machine()]
     out += ["", "### Time per call", ""] + table(groups)
-    out += ["", "### Ratios of mean times (same run)", ""] + ratio_table(groups)
-    out += ["", "### Targets (issue 7)", "", "| target | measured | |", "| --- | --- | --- |"]
-    out += [f"| {name} | {measured} | {verdict} |" for name, measured, verdict in targets(groups)]
+    out += ["", "### Ratios of mean times (sequential timings: regression tracking, not a ratio to quote)", ""]
+    out += ratio_table(groups)
     text = "\n".join(out) + "\n"
     sys.stdout.write(text)
     if args.out:
