@@ -426,7 +426,7 @@ impl Scenario {
     /// validation, so that the final set of values is validated as a whole. Overrides are applied
     /// in order (a later one wins) and take precedence over everything in the files, the
     /// scenario's own `[parameters]` and `[drivetrain]` included. Errors caused by an overridden
-    /// value name it: `scenarios/x.toml (override control.pid.alpha.kp = -1): …`.
+    /// value name it: `scenarios/gimbal_step.toml (override control.pid.alpha.kp = -1): …`.
     pub fn from_file_with_overrides(
         path: impl AsRef<Path>,
         overrides: &[Override],
