@@ -21,6 +21,7 @@ pub mod control;
 pub mod drivetrain;
 pub mod dynamics;
 pub mod forward_dynamics;
+pub mod input;
 pub mod inputs;
 pub mod integrate;
 pub mod manipulator;
@@ -33,6 +34,7 @@ pub mod system;
 pub mod verify;
 
 pub use dynamics::{BASE_INPUT_NAMES, BaseMotion, Dynamics, Energies};
+pub use input::InputError;
 pub use inputs::{BaseMotionSource, NoTorque, TorqueSource};
 pub use model::{Model, ModelError};
 pub use newton_euler::NewtonEuler;

@@ -108,3 +108,58 @@ fn bad_models_are_refused_with_field_value_and_reason() {
         assert!(msg.contains(expected), "expected {expected:?} in {msg:?}");
     }
 }
+
+/// Names become CSV columns and Rust items: identifiers, not reserved, base angles distinct.
+#[test]
+fn names_must_be_identifiers_and_not_reserved() {
+    let cases = [
+        (
+            "name = \"body1\"",
+            "name = \"body,1\"",
+            "bodies[0].name = \"body,1\": names must match",
+        ),
+        (
+            "coordinate = \"alpha\"",
+            "coordinate = \"al\\\"pha\"",
+            "bodies[0].joint.coordinate = \"al\\\"pha\": names must match",
+        ),
+        (
+            "coordinate = \"alpha\"",
+            "coordinate = \"\"",
+            "bodies[0].joint.coordinate = \"\": names must match",
+        ),
+        (
+            "name = \"gear1\"",
+            "name = \"gear 1\"",
+            "gears[0].name = \"gear 1\": names must match",
+        ),
+        (
+            "name = \"R1\"\njoint",
+            "name = \"R\\n1\"\njoint",
+            "motors[0].name = \"R\\n1\": names must match",
+        ),
+        ("m1 = 1.2", "fn = 1.2", "parameters.fn = 1.2: is reserved"),
+        (
+            "coordinate = \"alpha\"",
+            "coordinate = \"self\"",
+            "bodies[0].joint.coordinate = \"self\": is reserved",
+        ),
+        (
+            "angles = [\"delta\", \"psi\", \"gamma\"]",
+            "angles = [\"delta\", \"psi\", \"delta\"]",
+            "base.angles = [\"delta\", \"psi\", \"delta\"]: the 3 base angles need 3 distinct names",
+        ),
+    ];
+    for (from, to, expected) in cases {
+        let msg = error_after(from, to);
+        assert!(msg.contains(expected), "expected {expected:?} in {msg:?}");
+    }
+}
+
+/// Every value echoed in a message is cut to about 80 characters.
+#[test]
+fn long_values_are_cut_in_messages() {
+    let long = format!("name = \"{}\"", "X".repeat(5000));
+    let msg = error_after("name = \"gimbal\"", &long);
+    assert!(msg.len() < 400, "{msg}");
+}

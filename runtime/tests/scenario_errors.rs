@@ -119,6 +119,7 @@ const CASES: &[(&str, &str, &str)] = &[
         "gimbol.toml\": model file not found",
     ),
     ("model = ", "modell = ", "modell = "),
+    ("/gimbal.toml\"", "\"", "is a folder, not a model file"),
     // parameters and drivetrain overrides
     (
         "m2 = 0.9",
@@ -269,6 +270,21 @@ const CASES: &[(&str, &str, &str)] = &[
         "delay = 1",
         "delay = -1",
         "control.delay = -1: must be a whole number >= 0",
+    ),
+    (
+        "delay = 1",
+        "delay = 9000000000000000000",
+        "control.delay = 9000000000000000000: must not exceed the run's 1000 control periods",
+    ),
+    (
+        "delay = 1",
+        "delay = 1001",
+        "control.delay = 1001: must not exceed the run's 1000 control periods",
+    ),
+    (
+        "duration = 1.0",
+        "duration = 1.0e300",
+        "integrator.step = 0.0001: the run would take duration / step = 1.000e304 steps, above the limit of 1e9",
     ),
     (
         "delay = 1",
@@ -445,5 +461,20 @@ fn a_bad_model_file_is_reported_in_the_model_file() {
     assert!(
         msg.contains("broken.toml: name = \"Broken\": must match"),
         "{msg}"
+    );
+}
+
+/// A model "file" without end is refused after at most the size limit, not read for ever.
+#[test]
+fn an_endless_model_file_is_refused() {
+    if !Path::new("/dev/zero").exists() {
+        return;
+    }
+    let dir = folder(&[]);
+    let text = base().replacen("model = \"", "model = \"/dev/zero\" # ", 1);
+    let msg = parse(&text, dir.path()).unwrap_err();
+    assert_eq!(
+        msg,
+        "/dev/zero: (file) = -: cannot read: larger than 64 MiB, the limit of input files"
     );
 }

@@ -92,13 +92,9 @@ fn json<T: serde::Serialize + ?Sized>(v: &T) -> String {
     serde_json::to_string(v).expect("finite numbers serialize")
 }
 
+/// A JSON value as messages echo it, cut to about 80 characters (on a character boundary).
 fn show(v: &Value) -> String {
-    let s = v.to_string();
-    if s.len() > 60 {
-        format!("{}…", &s[..57])
-    } else {
-        s
-    }
+    eomgen_runtime::input::shown(&v.to_string())
 }
 
 fn number(v: &Value, field: &str) -> Result<f64, String> {

@@ -9,59 +9,26 @@ mod overrides;
 mod parse;
 mod table;
 
-use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::control::ScenarioController;
-use crate::model::{Model, ModelError};
+use crate::model::Model;
 use crate::profiles::{BaseMotionProfiles, JointTorqueProfiles};
 
 pub use overrides::Override;
 pub use table::{Table, read_table};
 
-/// A bad scenario: names the file, the field, the value and the reason.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ScenarioError {
-    /// The file as given (the scenario, or the model or table file it names).
-    pub file: String,
-    /// Field path, e.g. `control.pid.alpha.kp`.
-    pub field: String,
-    /// The offending value as written.
-    pub value: String,
-    /// Why it is refused.
-    pub reason: String,
-}
-
-impl fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{}: {} = {}: {}",
-            self.file, self.field, self.value, self.reason
-        )
-    }
-}
-
-impl std::error::Error for ScenarioError {}
-
-impl From<ModelError> for ScenarioError {
-    fn from(e: ModelError) -> Self {
-        ScenarioError {
-            file: e.file,
-            field: e.field,
-            value: e.value,
-            reason: e.reason,
-        }
-    }
-}
+/// A bad scenario (or model, table file or override it names): the input error of every format
+/// (file, field, value, reason).
+pub type ScenarioError = crate::input::InputError;
 
 /// The text of a scenario file, or why it cannot be read.
 fn read_text(path: &Path) -> Result<String, ScenarioError> {
-    std::fs::read_to_string(path).map_err(|e| ScenarioError {
+    crate::input::read_input_file(path).map_err(|reason| ScenarioError {
         file: path.display().to_string(),
         field: "(file)".into(),
         value: "-".into(),
-        reason: format!("cannot read: {e}"),
+        reason,
     })
 }
 
@@ -235,7 +202,7 @@ impl Scenario {
     pub fn from_toml_str(text: &str, path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
         let path = path.as_ref();
         let table = parse::document(text, path)?;
-        parse::scenario(table, path, |model| Ok(Model::from_file(model)?))
+        parse::scenario(table, path, |model| Model::from_file(model))
     }
 
     /// Integration steps per control period (fixed-step methods; 1 for dopri5's bookkeeping is

@@ -9,10 +9,8 @@ use std::str::FromStr;
 use toml::{Table, Value};
 
 use super::{Scenario, ScenarioError, parse};
+use crate::input::{show, shown};
 use crate::model::{Model, sha256_hex};
-
-/// Longest echo of a value in a message, in characters.
-const SHOWN_VALUE_CHARS: usize = 80;
 
 /// Model sections that the generated code does not depend on (their numbers enter at run time:
 /// parameter values, and the drivetrain the runtime adds); edits confined to them keep the model
@@ -141,22 +139,6 @@ fn segments(path: &str) -> Result<Vec<Segment>, String> {
         }
     }
     Ok(out)
-}
-
-fn show(v: &Value) -> String {
-    match v {
-        Value::String(s) => shown(&format!("{s:?}")),
-        other => shown(&other.to_string()),
-    }
-}
-
-/// `text` cut to [`SHOWN_VALUE_CHARS`] characters.
-fn shown(text: &str) -> String {
-    if text.chars().count() <= SHOWN_VALUE_CHARS {
-        return text.into();
-    }
-    let cut: String = text.chars().take(SHOWN_VALUE_CHARS).collect();
-    format!("{cut}…")
 }
 
 /// Where an override landed in its document, for the messages it causes.
@@ -453,9 +435,9 @@ impl Scenario {
             landings.extend(edit.landings.iter().cloned());
         }
         let result = parse::scenario(scenario, path, |model| match edited {
-            Some(Ok(edit)) => Ok(Model::from_document(edit.doc, model, edit.sha256)?),
+            Some(Ok(edit)) => Model::from_document(edit.doc, model, edit.sha256),
             Some(Err(e)) => Err(e),
-            None => Ok(Model::from_file(model)?),
+            None => Model::from_file(model),
         });
         result.map_err(|e| annotate(e, &landings))
     }
@@ -506,6 +488,6 @@ mod tests {
     #[test]
     fn long_values_are_cut_in_messages() {
         let long = Value::String("x".repeat(500));
-        assert!(show(&long).chars().count() <= SHOWN_VALUE_CHARS + 1);
+        assert!(show(&long).chars().count() <= crate::input::SHOWN_VALUE_CHARS + 1);
     }
 }

@@ -15,6 +15,13 @@ use crate::profiles::{CubicSpline, Profile, SineTerm};
 const DEG: f64 = PI / 180.0;
 const DOC: &str = "see docs/scenario-format.md";
 
+/// Most integration steps (`duration / step`) a run may take: a step or a duration at the edge
+/// of f64 is refused rather than run for ever.
+pub const MAX_STEPS: f64 = 1e9;
+
+/// Longest hold delay, control periods (the hold keeps `delay × motors` pending voltages).
+pub const MAX_DELAY: usize = 100_000;
+
 /// The keys of one TOML table, taken one by one; what is left is unknown.
 struct Fields {
     path: String,
@@ -356,7 +363,14 @@ impl Parser {
         let full = self.resolve(file);
         let field = join(path, "file");
         if !self.tables.contains_key(&full) {
-            if !full.is_file() {
+            if full.is_dir() {
+                return Err(self.err(
+                    field,
+                    format!("{file:?}"),
+                    format!("is a folder, not a table file ({})", full.display()),
+                ));
+            }
+            if !full.exists() {
                 return Err(self.err(
                     field,
                     format!("{file:?}"),
@@ -594,7 +608,14 @@ pub(super) fn scenario(
         )
     })?;
     let model_path = p.resolve(&model_name);
-    if !model_path.is_file() {
+    if model_path.is_dir() {
+        return Err(p.err(
+            "model",
+            format!("{model_name:?}"),
+            format!("is a folder, not a model file ({})", model_path.display()),
+        ));
+    }
+    if !model_path.exists() {
         return Err(p.err(
             "model",
             format!("{model_name:?}"),
@@ -687,6 +708,17 @@ pub(super) fn scenario(
                 "integrator.step",
                 format!("{step}"),
                 format!("must not exceed the duration ({duration} s)"),
+            ));
+        }
+        let steps = duration / step;
+        if steps > MAX_STEPS {
+            return Err(p.err(
+                "integrator.step",
+                format!("{step}"),
+                format!(
+                    "the run would take duration / step = {steps:.3e} steps, above the limit of {MAX_STEPS:e} \
+                     (a larger step or a shorter duration; for a longer run, several scenarios)"
+                ),
             ));
         }
         let rtol = p.positive(&mut f, "relative_tolerance")?;
@@ -877,6 +909,17 @@ pub(super) fn scenario(
             ));
         }
         control.delay = p.whole(&mut f, "delay", 0)?.unwrap_or(1);
+        let periods = (duration / control.period).ceil();
+        if control.delay as f64 > periods.min(MAX_DELAY as f64) {
+            return Err(p.err(
+                "control.delay",
+                format!("{}", control.delay),
+                format!(
+                    "must not exceed the run's {periods} control periods nor {MAX_DELAY} \
+                     (the hold stores every pending output)"
+                ),
+            ));
+        }
         if let Some(iv) = p.sub(&mut f, "initial_voltage")? {
             let path = iv.path.clone();
             for (k, v) in iv.table {

@@ -39,11 +39,11 @@ pub fn read_table(path: &Path, field: &str) -> Result<Table, ScenarioError> {
         value,
         reason,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    let text = crate::input::read_input_file(path).map_err(|reason| {
         err(
             field.into(),
             format!("{file:?}"),
-            format!("cannot read table file: {e}"),
+            reason.replacen("cannot read: ", "cannot read table file: ", 1),
         )
     })?;
     let mut lines = text
