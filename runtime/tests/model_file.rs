@@ -163,3 +163,15 @@ fn long_values_are_cut_in_messages() {
     let msg = error_after("name = \"gimbal\"", &long);
     assert!(msg.len() < 400, "{msg}");
 }
+
+/// Names that would give two CSV columns one header are refused, naming both.
+#[test]
+fn names_sharing_the_csv_header_must_differ() {
+    let msg = error_after("name = \"R1\"\njoint", "name = \"cmd_R2\"\njoint");
+    assert!(
+        msg.contains(
+            "motors[1].name = \"R2\": makes the CSV column u_cmd_R2, which motors[0].name makes too"
+        ),
+        "{msg}"
+    );
+}

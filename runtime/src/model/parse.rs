@@ -28,14 +28,17 @@ pub(super) fn model(doc: Table, file: &str) -> R<Model> {
         parameters: &parameters,
         coordinates: &coordinates,
     };
+    let motors = p.motors(raw.motors, &scope)?;
+    let gears = p.gears(raw.gears, &scope)?;
+    p.distinct_csv_columns(&coordinates, &motors, &gears)?;
     Ok(Model {
         name,
         description: raw.description,
         strategy,
         source: PathBuf::new(),
         sha256: String::new(),
-        motors: p.motors(raw.motors, &scope)?,
-        gears: p.gears(raw.gears, &scope)?,
+        motors,
+        gears,
         friction: p.friction(raw.friction, &scope)?,
         springs: p.springs(raw.springs, &scope)?,
         parameters,
@@ -386,6 +389,58 @@ impl Resolver {
             self.vec3(&format!("{path}.com"), b.com.clone(), params)?,
             inertia,
         ))
+    }
+
+    /// The CSV columns that the names make (`runtime::simulation`: `t`, `q`, `q_dot`, `ref_q`, the
+    /// drivetrain's `i_M`, `u_M`, `theta_b_G`, `T_as_q`, …) must all differ: a clash is refused at
+    /// the later name, naming the earlier one.
+    fn distinct_csv_columns(
+        &self,
+        coordinates: &[String],
+        motors: &[MotorSpec],
+        gears: &[GearSpec],
+    ) -> R<()> {
+        let mut seen: std::collections::HashMap<String, String> = std::collections::HashMap::new();
+        seen.insert("t".into(), "the time column".into());
+        let mut named = |field: String, name: &str, columns: &[&str]| -> R<()> {
+            for prefix in columns {
+                let column = if prefix.is_empty() {
+                    name.to_string()
+                } else if let Some(suffix) = prefix.strip_prefix('*') {
+                    format!("{name}{suffix}")
+                } else {
+                    format!("{prefix}_{name}")
+                };
+                if let Some(earlier) = seen.get(&column) {
+                    return Err(self.err(
+                        field,
+                        quoted(name),
+                        format!("makes the CSV column {column}, which {earlier} makes too: names sharing the CSV header must differ"),
+                    ));
+                }
+                seen.insert(column, field.clone());
+            }
+            Ok(())
+        };
+        for (k, c) in coordinates.iter().enumerate() {
+            let field = format!("bodies[{k}].joint.coordinate");
+            named(field, c, &["", "*_dot", "ref", "T_as", "T_outros", "stuck"])?;
+        }
+        for (k, m) in motors.iter().enumerate() {
+            named(
+                format!("motors[{k}].name"),
+                &m.name,
+                &["i", "u_cmd", "u", "T_ele", "saturated"],
+            )?;
+        }
+        for (k, g) in gears.iter().enumerate() {
+            named(
+                format!("gears[{k}].name"),
+                &g.name,
+                &["theta_b", "T_E", "contact"],
+            )?;
+        }
+        Ok(())
     }
 
     /// The index of a joint coordinate named at `field`.
