@@ -17,6 +17,14 @@ fn every_shipped_scenario_parses() {
     for entry in std::fs::read_dir(DIR).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
+            // sweep files (docs/sweep-format.md) sit beside the scenarios they vary and name one
+            let text = std::fs::read_to_string(&path).unwrap();
+            if text
+                .parse::<toml::Table>()
+                .is_ok_and(|t| t.contains_key("scenario"))
+            {
+                continue;
+            }
             Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
             count += 1;
         }
