@@ -8,9 +8,9 @@ use std::path::Path;
 /// it is read whole (`/dev/zero` included).
 pub const MAX_INPUT_FILE_BYTES: u64 = 64 << 20;
 
-/// Bad user input: names the file, the field, the value and the reason.
+/// Bad user input: names the file, the field, the value and the reason, and where the value is
+/// written in the file when that is known.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{file}: {field} = {value}: {reason}")]
 pub struct InputError {
     /// The file as given (or `(override)`, `stdin line N`).
     pub file: String,
@@ -20,6 +20,89 @@ pub struct InputError {
     pub value: String,
     /// Why it is refused.
     pub reason: String,
+    /// Line and column (from 1, in characters) of the value in the file, when the field is
+    /// written there ([`InputError::located_in`]).
+    pub location: Option<Location>,
+}
+
+/// A place in a text file: line and column, both from 1, the column in characters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Location {
+    pub line: usize,
+    pub column: usize,
+}
+
+impl std::fmt::Display for InputError {
+    /// `FILE:LINE:COLUMN: field = value: reason` (`FILE: …` when the place is not known).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.file)?;
+        if let Some(Location { line, column }) = self.location {
+            write!(f, ":{line}:{column}")?;
+        }
+        write!(f, ": {} = {}: {}", self.field, self.value, self.reason)
+    }
+}
+
+impl InputError {
+    /// An error without a place in the file.
+    pub fn new(
+        file: impl Into<String>,
+        field: impl Into<String>,
+        value: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> InputError {
+        InputError {
+            file: file.into(),
+            field: field.into(),
+            value: value.into(),
+            reason: reason.into(),
+            location: None,
+        }
+    }
+
+    /// The error with the place of its field in `text`, when the error is about the file `file`
+    /// (an error about another file, or one already placed, is returned as it is). A field that
+    /// is not written (a required field left out) is placed at the table that lacks it.
+    pub fn located_in(mut self, file: &str, text: &str) -> InputError {
+        if self.file == file && self.location.is_none() {
+            self.location = locate(text, &self.field);
+        }
+        self
+    }
+}
+
+/// Where the value at a field path (`a.b[2].c`) of a TOML text is written, or the nearest
+/// table on the way to it; `None` for the whole document or a text that does not parse.
+pub fn locate(text: &str, field: &str) -> Option<Location> {
+    use toml::de::{DeTable, DeValue};
+    let root = DeTable::parse(text).ok()?;
+    let mut span = None;
+    let mut node: &DeValue = &DeValue::Table(root.into_inner());
+    for part in field.split('.') {
+        let (key, indices) = part.split_at(part.find('[').unwrap_or(part.len()));
+        let Some(child) = node.get(key) else { break };
+        span = Some(child.span());
+        node = child.get_ref();
+        for i in indices.split('[').skip(1) {
+            let index = i.strip_suffix(']').and_then(|i| i.parse::<usize>().ok());
+            let Some(item) = index.and_then(|i| node.get(i)) else {
+                return span.map(|s| location_of(text, s.start));
+            };
+            span = Some(item.span());
+            node = item.get_ref();
+        }
+    }
+    span.map(|s| location_of(text, s.start))
+}
+
+/// Line and column (from 1, in characters) of byte offset `offset` of `text`.
+pub fn location_of(text: &str, offset: usize) -> Location {
+    let before = text.get(..offset).unwrap_or(text);
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    Location {
+        line: before.matches('\n').count() + 1,
+        column: before[line_start..].chars().count() + 1,
+    }
 }
 
 /// The text of an input file, or why it cannot be had: not found, a folder, not a regular file
@@ -90,12 +173,7 @@ pub fn deserialize_document<T: serde::de::DeserializeOwned>(
         let path = if path == "." { String::new() } else { path };
         let (field, value, reason) = plain_serde_error(&path, e.inner().message(), doc_page);
         let value = value.unwrap_or_else(|| value_at(doc, &field).map_or("-".into(), show));
-        InputError {
-            file: file.into(),
-            field,
-            value,
-            reason,
-        }
+        InputError::new(file, field, value, reason)
     })
 }
 
@@ -137,6 +215,9 @@ fn plain_serde_error(
             format!("unknown field (expected {known}; see {doc_page})"),
         );
     }
+    if message.starts_with("unknown variant") {
+        return (path.to_string(), None, one_of(message));
+    }
     let reason = match expected {
         Some(e) if message.starts_with("invalid type") || message.starts_with("invalid length") => {
             format!("expected {e}")
@@ -144,6 +225,18 @@ fn plain_serde_error(
         _ => message.to_string(),
     };
     (path.to_string(), None, reason)
+}
+
+/// `must be one of "a", "b"` from serde's `unknown variant `x`, expected `a` or `b``.
+fn one_of(message: &str) -> String {
+    let expected = message.split_once("expected").map_or("", |(_, e)| e);
+    let names: Vec<String> = expected
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .map(|name| format!("{name:?}"))
+        .collect();
+    format!("must be one of {}", names.join(", "))
 }
 
 /// Serde's names of expectations in plain words.
@@ -157,6 +250,48 @@ fn plain_expectation(e: &str) -> String {
         "a boolean" => "true or false".into(),
         "f64" | "a float" => "a number".into(),
         other => other.into(),
+    }
+}
+
+/// A finite number of an input file (an integer is taken as a float); NaN and infinities are
+/// refused with the field's path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Number(pub f64);
+
+impl<'de> serde::Deserialize<'de> for Number {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Number, D::Error> {
+        let x = f64::deserialize(d)?;
+        if x.is_finite() {
+            Ok(Number(x))
+        } else {
+            Err(serde::de::Error::custom("must be a finite number"))
+        }
+    }
+}
+
+/// A whole number of an input file (any sign: the resolve functions check the range); a number
+/// with a fraction is refused as "expected a whole number".
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Whole(pub i64);
+
+impl<'de> serde::Deserialize<'de> for Whole {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Whole, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = Whole;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a whole number")
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Whole, E> {
+                Ok(Whole(v))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Whole, E> {
+                i64::try_from(v)
+                    .map(Whole)
+                    .map_err(|_| E::custom("must be at most 2^63 - 1"))
+            }
+        }
+        d.deserialize_i64(Visitor)
     }
 }
 

@@ -242,12 +242,8 @@ impl Model {
 
     /// The text of a model file, or why it cannot be read.
     pub(crate) fn read_text(path: &Path) -> Result<String, ModelError> {
-        crate::input::read_input_file(path).map_err(|reason| ModelError {
-            file: path.display().to_string(),
-            field: "(file)".into(),
-            value: "-".into(),
-            reason,
-        })
+        crate::input::read_input_file(path)
+            .map_err(|reason| ModelError::new(path.display().to_string(), "(file)", "-", reason))
     }
 
     /// Parses and validates model text; `path` is used in messages and recorded as the source.
@@ -255,15 +251,22 @@ impl Model {
         let path = path.as_ref();
         let table = Model::parse_document(text, path)?;
         Model::from_document(table, path, sha256_hex(text.as_bytes()))
+            .map_err(|e| e.located_in(&path.display().to_string(), text))
     }
 
     /// The TOML document of model text, or its syntax error.
     pub(crate) fn parse_document(text: &str, path: &Path) -> Result<Table, ModelError> {
-        text.parse().map_err(|e: toml::de::Error| ModelError {
-            file: path.display().to_string(),
-            field: "(syntax)".into(),
-            value: "-".into(),
-            reason: e.to_string().trim().replace('\n', " "),
+        text.parse().map_err(|e: toml::de::Error| {
+            let mut error = ModelError::new(
+                path.display().to_string(),
+                "(syntax)",
+                "-",
+                e.to_string().trim().replace('\n', " "),
+            );
+            error.location = e
+                .span()
+                .map(|span| crate::input::location_of(text, span.start));
+            error
         })
     }
 
@@ -332,20 +335,20 @@ impl Model {
     pub fn set_parameter(&mut self, name: &str, value: f64) -> Result<(), ModelError> {
         let file = self.source.display().to_string();
         let Some(i) = self.parameter_index(name) else {
-            return Err(ModelError {
+            return Err(ModelError::new(
                 file,
-                field: format!("parameters.{name}"),
-                value: format!("{value}"),
-                reason: "no parameter of that name in the model".into(),
-            });
+                format!("parameters.{name}"),
+                format!("{value}"),
+                "no parameter of that name in the model",
+            ));
         };
         if !value.is_finite() {
-            return Err(ModelError {
+            return Err(ModelError::new(
                 file,
-                field: format!("parameters.{name}"),
-                value: format!("{value}"),
-                reason: "must be finite".into(),
-            });
+                format!("parameters.{name}"),
+                format!("{value}"),
+                "must be finite",
+            ));
         }
         self.parameters[i].default = value;
         let values = self.default_values();
@@ -371,12 +374,7 @@ impl Model {
     }
 
     fn err(&self, field: String, value: String, reason: &str) -> ModelError {
-        ModelError {
-            file: self.source.display().to_string(),
-            field,
-            value,
-            reason: reason.into(),
-        }
+        ModelError::new(self.source.display().to_string(), field, value, reason)
     }
 
     /// The numeric tree at parameter values `values` (one per [`Model::parameters`]), checked:

@@ -104,7 +104,7 @@ fn bad_models_are_refused_with_field_value_and_reason() {
     ];
     for (from, to, expected) in cases {
         let msg = error_after(from, to);
-        assert!(msg.starts_with("bad.toml: "), "{msg}");
+        assert!(msg.starts_with("bad.toml:"), "{msg}");
         assert!(msg.contains(expected), "expected {expected:?} in {msg:?}");
     }
 }

@@ -105,7 +105,7 @@ const CASES: &[(&str, &str, &str)] = &[
     (
         "duration = 1.0",
         "duration = nan",
-        "duration = NaN: must be a finite number",
+        "case.toml:4:12: duration = nan: must be a finite number",
     ),
     ("duration = 1.0", "", "duration = (missing): required field"),
     (
@@ -459,7 +459,7 @@ fn a_bad_model_file_is_reported_in_the_model_file() {
     let text = "model = \"broken.toml\"\nduration = 1.0\n[integrator]\nstep = 1e-3\n";
     let msg = parse(text, dir.path()).unwrap_err();
     assert!(
-        msg.contains("broken.toml: name = \"Broken\": must match"),
+        msg.contains("broken.toml:1:8: name = \"Broken\": must match"),
         "{msg}"
     );
 }

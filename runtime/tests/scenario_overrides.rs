@@ -187,6 +187,44 @@ fn values_valid_only_as_a_set_are_accepted() {
     assert_eq!(parameter(&s, "I2_zz"), 1.0e-2);
 }
 
+/// The scenario file's own `[parameters]` and `[drivetrain]` are set on the model together, then
+/// the model is validated once: a set of inertias valid only together is accepted, and the first
+/// of them alone is refused at its field, with the reason.
+#[test]
+fn the_scenarios_own_parameters_are_validated_as_a_set() {
+    let gimbal = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/gimbal.toml");
+    let scenario = |parameters: &str| {
+        format!(
+            "model = {gimbal:?}\nduration = 0.01\n[integrator]\nstep = 1e-3\n\
+             [parameters]\n{parameters}\n[drivetrain.motors.R1]\nresistance = 2.0\n\
+             current_limit = 3.0\n"
+        )
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("set.toml");
+    // body2's principal moments (4, 3, 5)e-3: zz = 10e-3 first breaks I_xx + I_yy >= I_zz
+    let together = scenario("I2_zz = 1.0e-2\nI2_xx = 6.0e-3\nI2_yy = 5.0e-3");
+    let s = Scenario::from_toml_str(&together, &path).unwrap();
+    assert_eq!(
+        (
+            parameter(&s, "I2_zz"),
+            parameter(&s, "I2_xx"),
+            parameter(&s, "I2_yy")
+        ),
+        (1.0e-2, 6.0e-3, 5.0e-3)
+    );
+    assert_eq!(literal(s.model.motors[0].resistance), 2.0);
+    assert_eq!(s.model.motors[0].current_limit.map(literal), Some(3.0));
+    let alone = Scenario::from_toml_str(&scenario("I2_zz = 1.0e-2"), &path)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        alone.contains("set.toml:6:9: parameters.I2_zz = 0.01: makes the model invalid")
+            && alone.contains("triangle inequality"),
+        "{alone}"
+    );
+}
+
 #[test]
 fn errors_caused_by_an_override_name_it() {
     let e = load("gimbal_step.toml", &["control.pid.alpha.kp=-1"]).unwrap_err();
@@ -209,10 +247,11 @@ fn errors_caused_by_an_override_name_it() {
     assert!(e.contains("unknown field"), "{e}");
     // a cross-field check names the field it checks, with the overridden value in its reason
     let e = load("gimbal_step.toml", &["duration=1e-5"]).unwrap_err();
+    // (placed at the step's line and column in the file: the step is not overridden)
+    let placed = e.split_once("gimbal_step.toml:").map(|(_, rest)| rest);
     assert!(
-        e.ends_with(
-            "gimbal_step.toml: integrator.step = 0.0001: must not exceed the duration (0.00001 s)"
-        ),
+        placed.is_some_and(|rest| rest.contains(": integrator.step = 0.0001: ")
+            && rest.ends_with("must not exceed the duration (0.00001 s)")),
         "{e}"
     );
 }

@@ -64,12 +64,7 @@ impl Resolver {
         value: impl Into<String>,
         reason: impl Into<String>,
     ) -> ModelError {
-        ModelError {
-            file: self.file.clone(),
-            field: field.into(),
-            value: value.into(),
-            reason: reason.into(),
-        }
+        ModelError::new(self.file.clone(), field, value, reason)
     }
 
     /// Names that become Rust identifiers of the generated crate may not be Rust's keywords or

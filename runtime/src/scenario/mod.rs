@@ -7,6 +7,9 @@
 
 mod overrides;
 mod parse;
+mod raw;
+mod resolve_control;
+mod resolve_profiles;
 mod table;
 
 use std::path::{Path, PathBuf};
@@ -16,6 +19,7 @@ use crate::model::Model;
 use crate::profiles::{BaseMotionProfiles, JointTorqueProfiles};
 
 pub use overrides::Override;
+pub use parse::{MAX_DELAY, MAX_STEPS};
 pub use table::{Table, read_table};
 
 /// A bad scenario (or model, table file or override it names): the input error of every format
@@ -24,27 +28,26 @@ pub type ScenarioError = crate::input::InputError;
 
 /// The text of a scenario file, or why it cannot be read.
 fn read_text(path: &Path) -> Result<String, ScenarioError> {
-    crate::input::read_input_file(path).map_err(|reason| ScenarioError {
-        file: path.display().to_string(),
-        field: "(file)".into(),
-        value: "-".into(),
-        reason,
-    })
+    crate::input::read_input_file(path)
+        .map_err(|reason| ScenarioError::new(path.display().to_string(), "(file)", "-", reason))
 }
 
 /// Which implementation of `J` and `f` the simulation uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Backend {
     /// The emitted code of `generated/`; an error if absent or its model hash differs.
     Generated,
     /// The numeric Newton-Euler form (any model file).
     NewtonEuler,
     /// Generated code when it exists and its model hash matches, else Newton-Euler with a notice.
+    #[default]
     Auto,
 }
 
 /// Integration method of `[integrator] method`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum IntegrationMethod {
     /// Explicit Euler.
     Euler,
@@ -53,6 +56,7 @@ pub enum IntegrationMethod {
     /// Heun (explicit trapezoid), order 2.
     Heun,
     /// Classical Runge-Kutta, order 4.
+    #[default]
     Rk4,
     /// The 17-stage order-10 Runge-Kutta of Hairer (1978).
     Rk10,
@@ -83,9 +87,11 @@ impl IntegrationMethod {
 }
 
 /// How mode switches (stick/slip, backlash contact, current limit) are handled.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum SwitchingPolicy {
     /// Modes decided before each step and held over it (thesis, section 2.4.4).
+    #[default]
     Thesis,
     /// As `Thesis`, and steps are cut where an event function changes sign.
     Located,
@@ -204,16 +210,13 @@ pub struct Scenario {
 impl Scenario {
     /// Reads and validates a scenario file and everything it names.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
-        let path = path.as_ref();
-        Scenario::from_toml_str(&read_text(path)?, path)
+        Scenario::from_file_with_overrides(path, &[])
     }
 
     /// Parses and validates scenario text; `path` names it in messages, and relative file names
     /// in it (model, tables) are resolved against `path`'s folder.
     pub fn from_toml_str(text: &str, path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
-        let path = path.as_ref();
-        let table = parse::document(text, path)?;
-        parse::scenario(table, path, |model| Model::from_file(model))
+        overrides::load(text, path.as_ref(), &[])
     }
 
     /// Integration steps per control period (fixed-step methods; 1 for dopri5's bookkeeping is

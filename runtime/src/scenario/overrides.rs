@@ -3,13 +3,13 @@
 //! as a whole. The path grammar is documented in `docs/scenario-format.md`, section "Overrides".
 
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::str::FromStr;
 
 use toml::{Table, Value};
 
 use super::{Scenario, ScenarioError, parse};
-use crate::input::{show, shown};
+use crate::input::{Number, show, shown};
 use crate::model::{Model, sha256_hex};
 
 /// Model sections that the generated code does not depend on (their numbers enter at run time:
@@ -32,7 +32,7 @@ pub struct Override {
 
 /// One step of a path: a table key or an array index.
 #[derive(Clone, Debug, PartialEq)]
-enum Segment {
+pub(super) enum Segment {
     Key(String),
     Index(usize),
 }
@@ -41,11 +41,8 @@ impl Override {
     /// An override of `path` (checked against the grammar) to `value`.
     pub fn parse(path: &str, value: Value) -> Result<Override, ScenarioError> {
         let path = path.trim();
-        segments(path).map_err(|reason| ScenarioError {
-            file: "(override)".into(),
-            field: shown(path),
-            value: show(&value),
-            reason,
+        segments(path).map_err(|reason| {
+            ScenarioError::new("(override)", shown(path), show(&value), reason)
         })?;
         Ok(Override {
             path: path.into(),
@@ -76,12 +73,7 @@ impl FromStr for Override {
     type Err = ScenarioError;
 
     fn from_str(text: &str) -> Result<Override, ScenarioError> {
-        let error = |reason: &str| ScenarioError {
-            file: "(override)".into(),
-            field: shown(text),
-            value: "-".into(),
-            reason: reason.into(),
-        };
+        let error = |reason: &str| ScenarioError::new("(override)", shown(text), "-", reason);
         let (path, value) = text
             .split_once('=')
             .ok_or_else(|| error("expected PATH=VALUE, e.g. control.pid.alpha.kp=400"))?;
@@ -287,22 +279,21 @@ fn apply(
         names: Vec::new(),
         label: o.label(),
     };
-    set(doc, path, o.value.clone(), &mut at).map_err(|reason| ScenarioError {
-        file: format!("{} ({})", at.file, at.label),
-        field: o.path.clone(),
-        value: show(&o.value),
-        reason,
+    set(doc, path, o.value.clone(), &mut at).map_err(|reason| {
+        ScenarioError::new(
+            format!("{} ({})", at.file, at.label),
+            o.path.clone(),
+            show(&o.value),
+            reason,
+        )
     })?;
     Ok(at)
 }
 
 /// The path of `o` split, the `model.` prefix removed.
 fn split(o: &Override) -> Result<Vec<Segment>, ScenarioError> {
-    let mut path = segments(&o.path).map_err(|reason| ScenarioError {
-        file: "(override)".into(),
-        field: shown(&o.path),
-        value: show(&o.value),
-        reason,
+    let mut path = segments(&o.path).map_err(|reason| {
+        ScenarioError::new("(override)", shown(&o.path), show(&o.value), reason)
     })?;
     if o.addresses_model() {
         path.remove(0);
@@ -310,20 +301,61 @@ fn split(o: &Override) -> Result<Vec<Segment>, ScenarioError> {
     Ok(path)
 }
 
-/// The model document with the model overrides set, its sha256 and where they landed.
+/// A value the scenario file itself sets in its model (`[parameters] m2`,
+/// `[drivetrain.gears.gear1] backlash`): the model path, the value, and the scenario field.
+pub(super) struct ModelEdit {
+    /// Keys in the model document: `parameters.NAME`, or `KIND.ENTRY.FIELD` (entries by name).
+    path: Vec<String>,
+    value: f64,
+    /// The scenario field that sets it, e.g. `drivetrain.gears.gear1.backlash`.
+    field: String,
+}
+
+impl ModelEdit {
+    pub(super) fn new(path: Vec<String>, value: Number, field: String) -> ModelEdit {
+        ModelEdit {
+            path,
+            value: value.0,
+            field,
+        }
+    }
+}
+
+/// Where a scenario edit landed in the model document (`gears[0].backlash`).
+struct EditLanding {
+    model_field: String,
+    scenario_field: String,
+    value: f64,
+}
+
+/// The model document with the scenario's edits and the user's model overrides set, its sha256
+/// and where they landed.
 struct EditedModel {
+    /// The model file's text (errors not caused by an edit are placed in it).
+    text: String,
     doc: Table,
     sha256: String,
+    edits: Vec<EditLanding>,
     landings: Vec<Landing>,
 }
 
-/// Reads the model file and sets the model overrides on its document. The sha256 stays the
-/// file's when only [`RUN_TIME_SECTIONS`] changed (same parameter names in the same order);
-/// otherwise it is the hash of the edited document, which no generated code carries.
-fn edit_model(path: &Path, overrides: &[&Override]) -> Result<EditedModel, ScenarioError> {
+/// Reads the model file and sets the scenario's edits, then the user's model overrides (which
+/// win), on its document. The sha256 stays the file's when only [`RUN_TIME_SECTIONS`] changed
+/// (same parameter names in the same order); otherwise it is the hash of the edited document,
+/// which no generated code carries.
+fn edit_model(
+    path: &Path,
+    edits: &[ModelEdit],
+    overrides: &[&Override],
+    scenario: &str,
+) -> Result<EditedModel, ScenarioError> {
     let text = Model::read_text(path)?;
     let original = Model::parse_document(&text, path)?;
     let mut doc = original.clone();
+    let edits = edits
+        .iter()
+        .map(|edit| set_edit(&mut doc, edit, path, scenario))
+        .collect::<Result<Vec<EditLanding>, ScenarioError>>()?;
     let mut landings = Vec::new();
     for o in overrides {
         landings.push(apply(&mut doc, o, &split(o)?, path)?);
@@ -334,9 +366,59 @@ fn edit_model(path: &Path, overrides: &[&Override]) -> Result<EditedModel, Scena
         sha256_hex(toml::to_string(&doc).unwrap_or_default().as_bytes())
     };
     Ok(EditedModel {
+        text,
         doc,
         sha256,
+        edits,
         landings,
+    })
+}
+
+/// Sets one scenario edit on the model document; the parameter or drivetrain entry must exist
+/// (an edit changes the model's values, it adds nothing).
+fn set_edit(
+    doc: &mut Table,
+    edit: &ModelEdit,
+    path: &Path,
+    scenario: &str,
+) -> Result<EditLanding, ScenarioError> {
+    let (section, name) = (edit.path[0].as_str(), edit.path[1].as_str());
+    let names: Vec<String> = match doc.get(section) {
+        Some(Value::Table(t)) => t.keys().cloned().collect(),
+        Some(Value::Array(entries)) => entries.iter().filter_map(entry_name).collect(),
+        _ => Vec::new(),
+    };
+    if !names.iter().any(|n| n == name) {
+        let (field, value, reason) = if section == "parameters" {
+            let reason = "the model has no parameter of that name (parameters";
+            (edit.field.clone(), format!("{}", edit.value), reason.into())
+        } else {
+            let what = if section == "motors" || section == "gears" {
+                "name"
+            } else {
+                "joint (entries are named by their joint)"
+            };
+            let entry = format!("drivetrain.{section}.{name}");
+            let reason = format!("the model has no {section} entry with that {what} (valid");
+            (entry, "{...}".into(), reason)
+        };
+        let reason = format!("{reason}: {})", names.join(", "));
+        return Err(ScenarioError::new(scenario, field, value, reason));
+    }
+    let mut at = Landing {
+        file: path.display().to_string(),
+        field: String::new(),
+        names: Vec::new(),
+        label: String::new(),
+    };
+    let keys: Vec<Segment> = edit.path.iter().cloned().map(Segment::Key).collect();
+    set(doc, &keys, Value::Float(edit.value), &mut at).map_err(|reason| {
+        ScenarioError::new(scenario, &edit.field, format!("{}", edit.value), reason)
+    })?;
+    Ok(EditLanding {
+        model_field: at.field,
+        scenario_field: edit.field.clone(),
+        value: edit.value,
     })
 }
 
@@ -358,35 +440,6 @@ fn same_mechanism(a: &Table, b: &Table) -> bool {
     parameter_names(a) == parameter_names(b) && mechanism(a) == mechanism(b)
 }
 
-/// Removes the scenario's own `[parameters]` / `[drivetrain]` entries that a model override
-/// replaces, so that the user's value wins.
-fn remove_shadowed(scenario: &mut Table, landing: &Landing) {
-    let mut keys: Vec<&str> = landing.names.iter().map(String::as_str).collect();
-    match keys.first() {
-        Some(&"parameters") => {}
-        Some(kind) if RUN_TIME_SECTIONS[1..].contains(kind) => keys.insert(0, "drivetrain"),
-        _ => return,
-    }
-    let Some((last, parents)) = keys.split_last() else {
-        return;
-    };
-    let mut table = scenario;
-    for key in parents {
-        match table.get_mut(*key).and_then(Value::as_table_mut) {
-            Some(t) => table = t,
-            None => return,
-        }
-    }
-    table.remove(*last);
-}
-
-/// The model file a scenario document names, resolved against the scenario's folder.
-fn named_model(scenario: &Table, path: &Path) -> Option<PathBuf> {
-    let name = scenario.get("model")?.as_str()?;
-    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    Some(dir.join(name))
-}
-
 /// `e` with the overrides that caused it named after its file.
 fn annotate(e: ScenarioError, landings: &[Landing]) -> ScenarioError {
     let causes: Vec<&str> = landings
@@ -403,6 +456,73 @@ fn annotate(e: ScenarioError, landings: &[Landing]) -> ScenarioError {
     }
 }
 
+/// A model error caused by a scenario edit, told at the scenario field: a parameter the error
+/// names makes the model invalid; an error inside an edited drivetrain entry is that entry's.
+fn blame(e: ScenarioError, edits: &[EditLanding], scenario: &str) -> ScenarioError {
+    for edit in edits {
+        if let Some(name) = edit.model_field.strip_prefix("parameters.") {
+            let mention = format!("(parameter {name})");
+            if e.field == edit.model_field
+                || e.value.contains(&mention)
+                || e.reason.contains(&mention)
+            {
+                let reason = format!("makes the model invalid: {e}");
+                return ScenarioError::new(
+                    scenario,
+                    &edit.scenario_field,
+                    format!("{}", edit.value),
+                    reason,
+                );
+            }
+            continue;
+        }
+        let model_entry = edit
+            .model_field
+            .rsplit_once('.')
+            .map_or("", |(entry, _)| entry);
+        let scenario_entry = edit
+            .scenario_field
+            .rsplit_once('.')
+            .map_or("", |(entry, _)| entry);
+        if let Some(key) = e.field.strip_prefix(&format!("{model_entry}.")) {
+            let reason = format!("{} (model {})", e.reason, e.file);
+            return ScenarioError::new(
+                scenario,
+                format!("{scenario_entry}.{key}"),
+                e.value.clone(),
+                reason,
+            );
+        }
+    }
+    e
+}
+
+/// Loads scenario text with user overrides applied to the documents before any validation (see
+/// [`Scenario::from_file_with_overrides`]); errors are placed in the files where they can be.
+pub(super) fn load(
+    text: &str,
+    path: &Path,
+    overrides: &[Override],
+) -> Result<Scenario, ScenarioError> {
+    let mut scenario = parse::document(text, path)?;
+    let file = path.display().to_string();
+    let (model_side, scenario_side): (Vec<&Override>, Vec<&Override>) =
+        overrides.iter().partition(|o| o.addresses_model());
+    let mut landings = Vec::new();
+    for o in scenario_side {
+        landings.push(apply(&mut scenario, o, &split(o)?, path)?);
+    }
+    let result = parse::scenario(scenario, path, |model, edits| {
+        let edited = edit_model(model, &edits, &model_side, &file)?;
+        let model_file = model.display().to_string();
+        Model::from_document(edited.doc, model, edited.sha256).map_err(|e| {
+            let e = annotate(e, &edited.landings);
+            blame(e, &edited.edits, &file).located_in(&model_file, &edited.text)
+        })
+    });
+    result.map_err(|e| annotate(e, &landings).located_in(&file, text))
+}
+
 impl Scenario {
     /// Loads a scenario file with overrides applied to the files' documents before any
     /// validation, so that the final set of values is validated as a whole. Overrides are applied
@@ -414,32 +534,7 @@ impl Scenario {
         overrides: &[Override],
     ) -> Result<Scenario, ScenarioError> {
         let path = path.as_ref();
-        let text = super::read_text(path)?;
-        let mut scenario = parse::document(&text, path)?;
-        let (model_side, scenario_side): (Vec<&Override>, Vec<&Override>) =
-            overrides.iter().partition(|o| o.addresses_model());
-        let mut landings = Vec::new();
-        for o in scenario_side {
-            landings.push(apply(&mut scenario, o, &split(o)?, path)?);
-        }
-        let edited = match named_model(&scenario, path) {
-            Some(model) if !model_side.is_empty() && model.is_file() => {
-                Some(edit_model(&model, &model_side))
-            }
-            _ => None,
-        };
-        if let Some(Ok(edit)) = &edited {
-            for landing in &edit.landings {
-                remove_shadowed(&mut scenario, landing);
-            }
-            landings.extend(edit.landings.iter().cloned());
-        }
-        let result = parse::scenario(scenario, path, |model| match edited {
-            Some(Ok(edit)) => Model::from_document(edit.doc, model, edit.sha256),
-            Some(Err(e)) => Err(e),
-            None => Model::from_file(model),
-        });
-        result.map_err(|e| annotate(e, &landings))
+        load(&super::read_text(path)?, path, overrides)
     }
 }
 
