@@ -8,7 +8,7 @@ use eomgen_runtime::Model;
 use eomgen_runtime::verify::{self, Comparison};
 
 use super::CliError;
-use super::backend::{self, BackendKind};
+use eomgen::backend::{self, BackendKind};
 
 /// Largest relative error accepted between two backends.
 pub const TOLERANCE: f64 = 1e-11;

@@ -20,7 +20,7 @@ use eomgen_runtime::manipulator::{
 use eomgen_runtime::{BaseMotion, BaseMotionSource, Dynamics, Model, Scenario};
 
 use super::CliError;
-use super::backend::{self, BackendKind};
+use eomgen::backend::{self, BackendKind};
 
 /// Methods in the order of the table.
 pub const METHODS: [&str; 6] = [

@@ -5,12 +5,12 @@ use std::io::{BufRead, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use eomgen_runtime::{BaseMotion, Dynamics, Model};
-use nalgebra::{DMatrix, DVector};
+use eomgen::backend::BackendKind;
+use eomgen::evaluate::{BaseInput, Evaluator};
+use eomgen_runtime::{BaseMotion, Model};
 use serde_json::{Map, Value};
 
 use super::CliError;
-use super::backend::{self, BackendKind};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -34,12 +34,10 @@ struct Request {
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let model = Model::from_file(&args.model)?;
-    let mut factory = backend::factory(&model, args.backend, args.fixed).map_err(|reason| {
+    let mut evaluator = Evaluator::new(&model, args.backend, args.fixed).map_err(|reason| {
         CliError::Input(format!("--backend {}: {reason}", args.backend.name()))
     })?;
     let n = model.dof();
-    let (mut j, mut f) = (DMatrix::zeros(n, n), DVector::zeros(n));
-    let mut current: Option<(Vec<f64>, Box<dyn Dynamics>)> = None;
     let stdin = std::io::stdin();
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
@@ -52,18 +50,13 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         }
         let bad = |m: String| CliError::Input(format!("stdin line {number}: {m}"));
         let request = parse_line(&model, &line, args.fixed).map_err(bad)?;
-        // rebuild the backend only when the parameters change
-        if current
-            .as_ref()
-            .is_none_or(|(values, _)| *values != request.parameters)
-        {
-            let backend = factory(&request.parameters).map_err(|e| bad(format!("params: {e}")))?;
-            current = Some((request.parameters.clone(), backend));
-        }
-        let dynamics = &mut current.as_mut().expect("built above").1;
-        dynamics.mass_matrix_and_bias(&request.q, &request.qd, &request.base, &mut j, &mut f);
-        let e = dynamics.energies(&request.q, &request.qd, &request.base);
-        if !(j.iter().chain(f.iter()).all(|x| x.is_finite())
+        let (q, qd, base, parameters) =
+            (&request.q, &request.qd, &request.base, &request.parameters);
+        evaluator
+            .mass_matrix_and_bias(q, qd, base, parameters)
+            .map_err(bad)?;
+        let e = evaluator.energies(q, qd, base, parameters).map_err(bad)?;
+        if !(evaluator.mass_matrix_and_bias_finite()
             && e.kinetic.is_finite()
             && e.potential.is_finite())
         {
@@ -71,6 +64,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 "stdin line {number}: the result is not finite (J, f, K or U)"
             )));
         }
+        let (j, f) = (&evaluator.mass_matrix, &evaluator.bias);
         let rows: Vec<Vec<f64>> = (0..n).map(|r| j.row(r).iter().copied().collect()).collect();
         writeln!(
             out,
@@ -181,9 +175,6 @@ fn parse_line(model: &Model, line: &str, fixed: bool) -> Result<Request, String>
             ));
         }
     }
-    model
-        .mechanism(&parameters)
-        .map_err(|e| format!("params: {e}"))?;
     Ok(Request {
         q,
         qd,
@@ -194,29 +185,15 @@ fn parse_line(model: &Model, line: &str, fixed: bool) -> Result<Request, String>
 
 fn parse_base(model: &Model, b: &Map<String, Value>) -> Result<BaseMotion, String> {
     let mut base = BaseMotion::FIXED;
-    let angles = &model.base.angles;
     for (key, v) in b {
         let field = format!("base.{key}");
-        let slot = |suffix: &str| angles.iter().position(|a| format!("{a}{suffix}") == *key);
-        if let Some(k) = slot("") {
-            base.angles[k] = number(v, &field)?;
-        } else if let Some(k) = slot("_dot") {
-            base.rates[k] = number(v, &field)?;
-        } else if let Some(k) = slot("_ddot") {
-            base.accelerations[k] = number(v, &field)?;
-        } else if key == "v_a" {
-            let x = numbers(v, &field, 3)?;
-            base.velocity = [x[0], x[1], x[2]];
-        } else if key == "a_a" {
-            let x = numbers(v, &field, 3)?;
-            base.acceleration = [x[0], x[1], x[2]];
-        } else {
-            return Err(format!(
-                "field {field} = {}: unknown base input (expected {}, each also with _dot and _ddot, v_a, a_a)",
-                show(v),
-                angles.join(", ")
-            ));
-        }
+        let input = BaseInput::find(model, key)
+            .map_err(|reason| format!("field {field} = {}: {reason}", show(v)))?;
+        let values = match input.width() {
+            1 => vec![number(v, &field)?],
+            width => numbers(v, &field, width)?,
+        };
+        input.set(&mut base, &values);
     }
     Ok(base)
 }

@@ -29,20 +29,7 @@ pub struct Args {
 /// The three directories of a generated tree, with the extension of their files.
 const PARTS: [(&str, &str); 3] = [("ir", "json"), ("casadi", "c"), ("src", "rs")];
 
-/// The repository root: the nearest ancestor of the current directory whose Cargo.toml is the
-/// eomgen workspace, else the directory this binary was built from.
-pub fn repo_root() -> PathBuf {
-    let is_root = |d: &Path| {
-        fs::read_to_string(d.join("Cargo.toml"))
-            .is_ok_and(|t| t.contains("[workspace]") && t.contains("name = \"eomgen\""))
-    };
-    if let Ok(cwd) = std::env::current_dir() {
-        if let Some(d) = cwd.ancestors().find(|d| is_root(d)) {
-            return d.to_path_buf();
-        }
-    }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+pub use eomgen::backend::repo_root;
 
 /// The Python of the deriver: `$EOMGEN_PYTHON`, else `<root>/.venv/bin/python`.
 pub fn python(root: &Path) -> Result<PathBuf, CliError> {

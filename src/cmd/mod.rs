@@ -3,7 +3,6 @@
 use std::fmt;
 use std::process::ExitCode;
 
-pub mod backend;
 pub mod check;
 pub mod compare;
 pub mod eval;

@@ -1,5 +1,5 @@
 //! The backends that evaluate a model's `J`, `f`, `K`, `U`: the one place where they are wired
-//! (used by `eomgen check`, `eomgen eval` and `eomgen simulate`).
+//! (used by `eomgen check`, `eomgen eval`, `eomgen simulate` and the Python package).
 
 use eomgen_codegen::interp::IrDynamics;
 use eomgen_codegen::ir::IrFile;
@@ -7,6 +7,9 @@ use eomgen_generated::Mode;
 use eomgen_runtime::scenario::Backend;
 use eomgen_runtime::verify::BackendFactory;
 use eomgen_runtime::{Dynamics, Model, NewtonEuler, Scenario};
+
+use std::fs;
+use std::path::{Path, PathBuf};
 
 /// A backend for `--backend`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -91,7 +94,7 @@ pub fn factory<'m>(
             } else {
                 model.name.clone()
             };
-            let path = super::generate::repo_root()
+            let path = repo_root()
                 .join("generated")
                 .join("ir")
                 .join(format!("{module}.json"));
@@ -211,4 +214,19 @@ pub fn simulation_backend(
         name: "newton-euler".into(),
         notice: None,
     })
+}
+
+/// The repository root: the nearest ancestor of the current directory whose Cargo.toml is the
+/// eomgen workspace, else the directory this binary was built from.
+pub fn repo_root() -> PathBuf {
+    let is_root = |d: &Path| {
+        fs::read_to_string(d.join("Cargo.toml"))
+            .is_ok_and(|t| t.contains("[workspace]") && t.contains("name = \"eomgen\""))
+    };
+    if let Ok(cwd) = std::env::current_dir() {
+        if let Some(d) = cwd.ancestors().find(|d| is_root(d)) {
+            return d.to_path_buf();
+        }
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }

@@ -1,0 +1,10 @@
+"""eomgen from Python: models and simulations of motor-driven tree mechanisms, numpy in and out.
+
+The work is done by the Rust crates (the extension module ``eomgen._eomgen``), through the same
+library calls as the ``eomgen`` command line. See docs/python.md.
+"""
+
+from ._eomgen import Model, __version__, _panic_for_test
+from ._errors import InputError, InternalError, SimulationError
+
+__all__ = ["Model", "InputError", "InternalError", "SimulationError", "__version__"]
