@@ -22,7 +22,11 @@ fn referenced_parameters(m: &Model) -> Vec<String> {
 fn gimbal_loads_with_the_parameters_its_fields_use() {
     let m = Model::from_file(GIMBAL).unwrap();
     assert_eq!(m.coordinates(), ["alpha", "alpha_m", "beta", "beta_m"]);
-    assert_eq!(m.parameters.len(), 44, "docs/conventions.md's 44 parameter names");
+    assert_eq!(
+        m.parameters.len(),
+        44,
+        "docs/conventions.md's 44 parameter names"
+    );
     let used: Vec<String> = m
         .mechanism_parameters()
         .iter()
