@@ -4,7 +4,7 @@ The work is done by the Rust crates (the extension module ``eomgen._eomgen``), t
 library calls as the ``eomgen`` command line. See docs/python.md.
 """
 
-from ._eomgen import Model, __version__, _panic_for_test
+from ._eomgen import Model, Run, Scenario, __version__, _panic_for_test
 from ._errors import InputError, InternalError, SimulationError
 
-__all__ = ["Model", "InputError", "InternalError", "SimulationError", "__version__"]
+__all__ = ["Model", "Scenario", "Run", "InputError", "InternalError", "SimulationError", "__version__"]

@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 mod arrays;
 mod errors;
 mod model;
+mod scenario;
 
 /// The extension module.
 #[pymodule]
@@ -16,5 +17,6 @@ fn _eomgen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(errors::panic_for_test, m)?)?;
     model::register(m)?;
+    scenario::register(m)?;
     Ok(())
 }
