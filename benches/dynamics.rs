@@ -17,7 +17,7 @@ use eomgen_casadi_baseline::Function as CasadiFunction;
 use eomgen_codegen::interp::IrDynamics;
 use eomgen_generated as generated;
 use eomgen_runtime::integrate::tableau::{RK4, RK10};
-use eomgen_runtime::integrate::{ExplicitRk, Integrator, Method, Stats, SwitchingPolicy};
+use eomgen_runtime::integrate::{ExplicitRk, Integrator, IntervalSettings, Method, Stats};
 use eomgen_runtime::{Dynamics, NewtonEuler, SwitchedSystem};
 use nalgebra::{DMatrix, DVector};
 use support::{STATES, State, drive_states, gimbal_drive, ir, model, states};
@@ -224,13 +224,10 @@ fn gimbal_simulate(c: &mut Criterion) {
             integrator
                 .integrate(
                     &mut system,
-                    SwitchingPolicy::Thesis,
-                    0.0,
-                    1.0,
-                    1e-4,
+                    IntervalSettings::new(0.0, 1.0, 1e-4),
                     &mut x,
                     &mut stats,
-                    |_, _| {},
+                    |_| {},
                 )
                 .unwrap();
             black_box((&x, stats.steps));

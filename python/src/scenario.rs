@@ -5,7 +5,9 @@
 use std::path::PathBuf;
 
 use eomgen::output::{Progress, plot_run};
-use eomgen::run::{OutputNames, PlotLayout, PlotRows, ScenarioRun, plot_data, shorten};
+use eomgen::run::{
+    OutputNames, PlotLayout, PlotRows, ScenarioRun, plot_data, shorten, step_rule_break_warnings,
+};
 use eomgen::runtime::Scenario as RuntimeScenario;
 use eomgen::runtime::scenario::Backend;
 use numpy::IntoPyArray;
@@ -170,7 +172,10 @@ fn run_outside_gil(
     }
     let names = OutputNames::default();
     let (summary, failure) = match &result {
-        Ok(output) => (run.summary(&output.report, &names, None), None),
+        Ok(output) => {
+            messages.extend(step_rule_break_warnings(&output.report, &source));
+            (run.summary(&output.report, &names, None), None)
+        }
         Err(failed) => {
             let f = &failed.failure;
             let message = format!("{source}: {f}");

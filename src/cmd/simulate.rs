@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use eomgen::output::{CsvWriter, Progress, partial_path, plot_run, write_summary};
-use eomgen::run::{OutputNames, RunOutput, ScenarioRun, plot_data, shorten};
+use eomgen::run::{
+    OutputNames, RunOutput, ScenarioRun, plot_data, shorten, step_rule_break_warnings,
+};
 use eomgen_runtime::Scenario;
 use eomgen_runtime::scenario::Backend;
 use eomgen_runtime::simulation::RunReport;
@@ -180,6 +182,9 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let names = output_names(&outputs);
     match result {
         Ok(RunOutput { report, plot_rows }) => {
+            for line in step_rule_break_warnings(&report, &args.scenario.display().to_string()) {
+                eprintln!("{line}");
+            }
             let csv_path = csv.finish().map_err(|e| CliError::Failed(e.to_string()))?;
             if let (Some(plot), Some(kept)) = (&outputs.plot, plot_rows) {
                 let data = plot_data(&run.plot_layout(), &kept);

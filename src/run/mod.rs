@@ -48,6 +48,23 @@ pub fn shorten(scenario: &mut Scenario, duration: f64, name: &str) -> Result<(),
     Ok(())
 }
 
+/// The warnings of a completed run whose step broke a step-size rule along the way (not only at
+/// start-up): one line per broken rule, as `eomgen simulate` prints them (`source`: the scenario).
+pub fn step_rule_break_warnings(report: &RunReport, source: &str) -> Vec<String> {
+    let Some((t, warnings)) = &report.first_step_rule_break else {
+        return Vec::new();
+    };
+    warnings
+        .iter()
+        .map(|w| {
+            format!(
+                "eomgen: warning: {source}: along the run ({} control periods), first at t = {t} s: {w}",
+                report.step_rule_breaks
+            )
+        })
+        .collect()
+}
+
 /// A scenario ready to run: its backend chosen and its simulation set up.
 pub struct ScenarioRun {
     scenario: Scenario,
