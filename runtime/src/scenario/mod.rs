@@ -5,52 +5,31 @@
 //! table file, and checks everything before any work starts; every refusal is a
 //! [`ScenarioError`] `FILE: field = value: reason`.
 
+mod overrides;
 mod parse;
 mod table;
 
-use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::control::ScenarioController;
-use crate::model::{Model, ModelError};
+use crate::model::Model;
 use crate::profiles::{BaseMotionProfiles, JointTorqueProfiles};
 
+pub use overrides::Override;
 pub use table::{Table, read_table};
 
-/// A bad scenario: names the file, the field, the value and the reason.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ScenarioError {
-    /// The file as given (the scenario, or the model or table file it names).
-    pub file: String,
-    /// Field path, e.g. `control.pid.alpha.kp`.
-    pub field: String,
-    /// The offending value as written.
-    pub value: String,
-    /// Why it is refused.
-    pub reason: String,
-}
+/// A bad scenario (or model, table file or override it names): the input error of every format
+/// (file, field, value, reason).
+pub type ScenarioError = crate::input::InputError;
 
-impl fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{}: {} = {}: {}",
-            self.file, self.field, self.value, self.reason
-        )
-    }
-}
-
-impl std::error::Error for ScenarioError {}
-
-impl From<ModelError> for ScenarioError {
-    fn from(e: ModelError) -> Self {
-        ScenarioError {
-            file: e.file,
-            field: e.field,
-            value: e.value,
-            reason: e.reason,
-        }
-    }
+/// The text of a scenario file, or why it cannot be read.
+fn read_text(path: &Path) -> Result<String, ScenarioError> {
+    crate::input::read_input_file(path).map_err(|reason| ScenarioError {
+        file: path.display().to_string(),
+        field: "(file)".into(),
+        value: "-".into(),
+        reason,
+    })
 }
 
 /// Which implementation of `J` and `f` the simulation uses.
@@ -226,19 +205,15 @@ impl Scenario {
     /// Reads and validates a scenario file and everything it names.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            file: path.display().to_string(),
-            field: "(file)".into(),
-            value: "-".into(),
-            reason: format!("cannot read: {e}"),
-        })?;
-        Scenario::from_toml_str(&text, path)
+        Scenario::from_toml_str(&read_text(path)?, path)
     }
 
     /// Parses and validates scenario text; `path` names it in messages, and relative file names
     /// in it (model, tables) are resolved against `path`'s folder.
     pub fn from_toml_str(text: &str, path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
-        parse::scenario(text, path.as_ref())
+        let path = path.as_ref();
+        let table = parse::document(text, path)?;
+        parse::scenario(table, path, |model| Model::from_file(model))
     }
 
     /// Integration steps per control period (fixed-step methods; 1 for dopri5's bookkeeping is

@@ -15,6 +15,13 @@ use crate::profiles::{CubicSpline, Profile, SineTerm};
 const DEG: f64 = PI / 180.0;
 const DOC: &str = "see docs/scenario-format.md";
 
+/// Most integration steps (`duration / step`) a run may take: a step or a duration at the edge
+/// of f64 is refused rather than run for ever.
+pub const MAX_STEPS: f64 = 1e9;
+
+/// Longest hold delay, control periods (the hold keeps `delay × motors` pending voltages).
+pub const MAX_DELAY: usize = 100_000;
+
 /// The keys of one TOML table, taken one by one; what is left is unknown.
 struct Fields {
     path: String,
@@ -356,7 +363,14 @@ impl Parser {
         let full = self.resolve(file);
         let field = join(path, "file");
         if !self.tables.contains_key(&full) {
-            if !full.is_file() {
+            if full.is_dir() {
+                return Err(self.err(
+                    field,
+                    format!("{file:?}"),
+                    format!("is a folder, not a table file ({})", full.display()),
+                ));
+            }
+            if !full.exists() {
                 return Err(self.err(
                     field,
                     format!("{file:?}"),
@@ -539,7 +553,22 @@ fn drivetrain_overrides(p: &Parser, model: &mut Model, f: Fields) -> R<()> {
     Ok(())
 }
 
-pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
+/// The TOML document of scenario text, or its syntax error.
+pub(super) fn document(text: &str, path: &Path) -> R<toml::Table> {
+    text.parse().map_err(|e: toml::de::Error| ScenarioError {
+        file: path.display().to_string(),
+        field: "(syntax)".into(),
+        value: "-".into(),
+        reason: e.to_string().trim().replace('\n', " "),
+    })
+}
+
+/// Validates a scenario document; `load_model` reads the model file it names.
+pub(super) fn scenario(
+    table: toml::Table,
+    path: &Path,
+    load_model: impl FnOnce(&Path) -> R<Model>,
+) -> R<Scenario> {
     let file = path.display().to_string();
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut p = Parser {
@@ -547,9 +576,6 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
         dir,
         tables: HashMap::new(),
     };
-    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        p.err("(syntax)", "-", e.to_string().trim().replace('\n', " "))
-    })?;
     let mut top = Fields {
         path: String::new(),
         table,
@@ -582,14 +608,21 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
         )
     })?;
     let model_path = p.resolve(&model_name);
-    if !model_path.is_file() {
+    if model_path.is_dir() {
+        return Err(p.err(
+            "model",
+            format!("{model_name:?}"),
+            format!("is a folder, not a model file ({})", model_path.display()),
+        ));
+    }
+    if !model_path.exists() {
         return Err(p.err(
             "model",
             format!("{model_name:?}"),
             format!("model file not found ({})", model_path.display()),
         ));
     }
-    let mut model = Model::from_file(&model_path)?;
+    let mut model = load_model(&model_path)?;
     let backend = p.choice(
         &mut top,
         "backend",
@@ -676,6 +709,17 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
                 "integrator.step",
                 format!("{step}"),
                 format!("must not exceed the duration ({duration} s)"),
+            ));
+        }
+        let steps = duration / step;
+        if steps > MAX_STEPS {
+            return Err(p.err(
+                "integrator.step",
+                format!("{step}"),
+                format!(
+                    "the run would take duration / step = {steps:.3e} steps, above the limit of {MAX_STEPS:e} \
+                     (a larger step or a shorter duration; for a longer run, several scenarios)"
+                ),
             ));
         }
         let rtol = p.positive(&mut f, "relative_tolerance")?;
@@ -869,6 +913,17 @@ pub(super) fn scenario(text: &str, path: &Path) -> R<Scenario> {
             ));
         }
         control.delay = p.whole(&mut f, "delay", 0)?.unwrap_or(1);
+        let periods = (duration / control.period).ceil();
+        if control.delay as f64 > periods.min(MAX_DELAY as f64) {
+            return Err(p.err(
+                "control.delay",
+                format!("{}", control.delay),
+                format!(
+                    "must not exceed the run's {periods} control periods nor {MAX_DELAY} \
+                     (the hold stores every pending output)"
+                ),
+            ));
+        }
         if let Some(iv) = p.sub(&mut f, "initial_voltage")? {
             let path = iv.path.clone();
             for (k, v) in iv.table {
