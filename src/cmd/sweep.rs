@@ -23,7 +23,7 @@ use eomgen_sweep::{
 };
 
 use super::CliError;
-use super::backend::simulation_backend;
+use eomgen::backend::simulation_backend;
 
 /// Runs a sample's scenario as `eomgen simulate` does (the scenario's backend, no progress).
 struct ScenarioSimulator;
