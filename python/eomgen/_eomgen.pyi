@@ -63,8 +63,11 @@ class Scenario:
     """A scenario file (docs/scenario-format.md), loaded, overridden and checked."""
 
     @staticmethod
-    def load(path: str | PathLike[str]) -> Scenario:
-        """Loads and checks a scenario file. Raises eomgen.InputError for a bad file."""
+    def load(path: str | PathLike[str], overrides: Mapping[str, Any] | None = None) -> Scenario:
+        """Loads and checks a scenario file with `overrides` (dotted field path -> value, the
+        paths of `eomgen simulate --set`: "model.parameters.m2", "control.pid.alpha.kp",
+        "integrator.step") applied and validated as a set. Raises eomgen.InputError for a bad
+        file, path or value."""
     @property
     def path(self) -> str: ...
     @property

@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 mod arrays;
 mod errors;
 mod model;
+mod overrides;
 mod scenario;
 
 /// The extension module.

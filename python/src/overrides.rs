@@ -23,7 +23,13 @@ pub fn load_scenario(
         let shown = value.repr().map(|r| r.to_string()).unwrap_or_default();
         let Ok(key) = key.extract::<String>() else {
             let reason = "an override's key is a dotted field path (a string)";
-            return Err(input_error(py, "(override)", &key.to_string(), &shown, reason));
+            return Err(input_error(
+                py,
+                "(override)",
+                &key.to_string(),
+                &shown,
+                reason,
+            ));
         };
         let value = toml_value(&value)
             .map_err(|reason| input_error(py, "(override)", &key, &shown, &reason))?;
@@ -41,13 +47,19 @@ pub fn scenario_error(py: Python<'_>, e: ScenarioError) -> PyErr {
 /// A Python value as TOML: bool, int, float, str, list/tuple, dict of str.
 fn toml_value(value: &Bound<'_, PyAny>) -> Result<toml::Value, String> {
     if value.is_instance_of::<PyBool>() {
-        return Ok(toml::Value::Boolean(value.extract().map_err(|e| e.to_string())?));
+        return Ok(toml::Value::Boolean(
+            value.extract::<bool>().map_err(|e| e.to_string())?,
+        ));
     }
     if value.is_instance_of::<PyFloat>() {
-        return Ok(toml::Value::Float(value.extract().map_err(|e| e.to_string())?));
+        return Ok(toml::Value::Float(
+            value.extract::<f64>().map_err(|e| e.to_string())?,
+        ));
     }
     if value.is_instance_of::<PyString>() {
-        return Ok(toml::Value::String(value.extract().map_err(|e| e.to_string())?));
+        return Ok(toml::Value::String(
+            value.extract::<String>().map_err(|e| e.to_string())?,
+        ));
     }
     if value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>() {
         let items: Result<Vec<_>, _> = value
@@ -57,10 +69,12 @@ fn toml_value(value: &Bound<'_, PyAny>) -> Result<toml::Value, String> {
             .collect();
         return items.map(toml::Value::Array);
     }
-    if let Ok(table) = value.downcast::<PyDict>() {
+    if let Ok(table) = value.cast::<PyDict>() {
         let mut out = toml::Table::new();
         for (k, v) in table.iter() {
-            let k: String = k.extract().map_err(|_| "a table's keys are strings".to_string())?;
+            let k: String = k
+                .extract()
+                .map_err(|_| "a table's keys are strings".to_string())?;
             out.insert(k, toml_value(&v)?);
         }
         return Ok(toml::Value::Table(out));

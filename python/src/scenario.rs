@@ -18,6 +18,7 @@ use pyo3::types::{PyDict, PyTuple};
 
 use crate::errors::{guarded, input_error, raise, value_error};
 use crate::model::Model;
+use crate::overrides::load_scenario;
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
@@ -56,13 +57,18 @@ struct Finished {
 
 #[pymethods]
 impl Scenario {
-    /// Loads and checks a scenario file. Raises `eomgen.InputError` for a bad file.
+    /// Loads and checks a scenario file, with `overrides` (dotted field path → value, the paths
+    /// of the CLI's `--set`, docs/scenario-format.md "Overrides") applied and validated as a set.
+    /// Raises `eomgen.InputError` for a bad file, path or value.
     #[staticmethod]
-    fn load(py: Python<'_>, path: PathBuf) -> PyResult<Scenario> {
+    #[pyo3(signature = (path, overrides = None))]
+    fn load(
+        py: Python<'_>,
+        path: PathBuf,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Scenario> {
         guarded(py, || {
-            let scenario = py
-                .detach(|| RuntimeScenario::from_file(&path))
-                .map_err(|e| input_error(py, &e.file, &e.field, &e.value, &e.reason))?;
+            let scenario = load_scenario(py, &path, overrides)?;
             Ok(Scenario { scenario })
         })
     }

@@ -108,3 +108,51 @@ def test_run_options_are_checked() -> None:
         s.run(duration=-1.0)
     with pytest.raises(ValueError, match="backend"):
         s.run(backend="casadi")
+
+
+MOTOR = ROOT / "scenarios" / "motor_step.toml"
+MOTOR_SET = {
+    "duration": 0.05,
+    "integrator.step": 2.0e-5,
+    "model.motors.M.resistance": 2.5,
+    "model.parameters.J_rotor": 2.2e-5,
+    "control.open_loop.M": {"kind": "step", "before": 0.0, "after": 4.0, "time": 0.005},
+}
+
+
+def test_overrides_equal_the_cli_set_flags(tmp_path: Path) -> None:
+    flags: list[str] = []
+    for path, value in MOTOR_SET.items():
+        text = (
+            "{" + ", ".join(f"{k} = {json.dumps(v)}" for k, v in value.items()) + "}"
+            if isinstance(value, dict)
+            else repr(value)
+        )
+        flags += ["--set", f"{path}={text}"]
+    code, csv, stderr = simulate(tmp_path, MOTOR, "--no-plot", *flags)
+    assert code == 0, stderr
+    header, numbers = read_csv(csv)
+    run = eomgen.Scenario.load(str(MOTOR), overrides=MOTOR_SET).run()
+    assert run.columns == header and same_bits(run.data, numbers)
+    assert run.time[-1] == pytest.approx(0.05)
+    # the overrides took effect: not the file's run
+    plain = eomgen.Scenario.load(str(MOTOR)).run(duration=0.05)
+    assert not same_bits(plain.data, run.data)
+    assert eomgen.Scenario.load(str(MOTOR), overrides=MOTOR_SET).model.parameters["J_rotor"] == 2.2e-5
+
+
+def test_overrides_are_checked_as_a_set_and_named_in_errors() -> None:
+    # zz = 3e-5 alone breaks the triangle inequality with xx = yy = 1.2e-5; with xx raised it holds
+    with pytest.raises(eomgen.InputError, match="triangle"):
+        eomgen.Scenario.load(str(MOTOR), overrides={"model.parameters.J_rotor": 3.0e-5})
+    both = {"model.parameters.J_rotor": 3.0e-5, "model.bodies.rotor.inertia.xx": 2.0e-5}
+    assert eomgen.Scenario.load(str(MOTOR), overrides=both).model.parameters["J_rotor"] == 3.0e-5
+    with pytest.raises(eomgen.InputError) as caught:
+        eomgen.Scenario.load(str(MOTOR), overrides={"model.motors.M.resistance": -1.0})
+    assert "resistance" in caught.value.field and "override" in caught.value.file
+    with pytest.raises(eomgen.InputError, match="not a TOML value"):
+        eomgen.Scenario.load(str(MOTOR), overrides={"duration": object()})
+    with pytest.raises(eomgen.InputError):
+        eomgen.Scenario.load(str(MOTOR), overrides={"integrator.no_such_field": 1})
+    with pytest.raises(eomgen.InputError):
+        eomgen.Scenario.load(str(MOTOR), overrides={3: 1.0})

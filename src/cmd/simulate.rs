@@ -13,7 +13,7 @@ use eomgen::run::{
     OutputNames, RunOutput, ScenarioRun, plot_data, shorten, step_rule_break_warnings,
 };
 use eomgen_runtime::Scenario;
-use eomgen_runtime::scenario::Backend;
+use eomgen_runtime::scenario::{Backend, Override};
 use eomgen_runtime::simulation::RunReport;
 
 use super::CliError;
@@ -48,6 +48,11 @@ pub struct Args {
     /// Simulated time, s; overrides the scenario's `duration` (shorter runs only).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Override a field of the scenario or its model, PATH=VALUE (repeatable; `model.` paths
+    /// address the model file; validated as a set): --set control.pid.alpha.kp=400
+    /// --set model.parameters.m2=1.2 (docs/scenario-format.md "Overrides").
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub overrides: Vec<Override>,
 }
 
 /// The three output files.
@@ -148,7 +153,8 @@ fn outputs(args: &Args) -> Result<Outputs, CliError> {
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     // --- validation: nothing is written before all of it passes (except the default out/ folder)
-    let mut scenario = Scenario::from_file(&args.scenario).map_err(|e| input(e.to_string()))?;
+    let mut scenario = Scenario::from_file_with_overrides(&args.scenario, &args.overrides)
+        .map_err(|e| input(e.to_string()))?;
     if let Some(d) = args.duration {
         shorten(&mut scenario, d, "--duration").map_err(|e| input(e.0))?;
     }
