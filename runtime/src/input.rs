@@ -168,11 +168,32 @@ pub fn deserialize_document<T: serde::de::DeserializeOwned>(
     file: &str,
     doc_page: &str,
 ) -> Result<T, InputError> {
-    serde_path_to_error::deserialize(toml::Value::Table(doc.clone())).map_err(|e| {
+    let value_of = |field: &str| value_at(doc, field).map(show);
+    deserialize_with_path(toml::Value::Table(doc.clone()), file, doc_page, value_of)
+}
+
+/// Deserializes `T` from any serde deserializer (a TOML document, a JSON value); a refusal names
+/// the field by its path, the value there (`value_of(path)`, else `-`) and the reason in plain
+/// words.
+pub fn deserialize_with_path<'de, T, D>(
+    input: D,
+    file: &str,
+    doc_page: &str,
+    value_of: impl Fn(&str) -> Option<String>,
+) -> Result<T, InputError>
+where
+    T: serde::Deserialize<'de>,
+    D: serde::Deserializer<'de>,
+    D::Error: std::fmt::Display,
+{
+    serde_path_to_error::deserialize(input).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
-        let (field, value, reason) = plain_serde_error(&path, e.inner().message(), doc_page);
-        let value = value.unwrap_or_else(|| value_at(doc, &field).map_or("-".into(), show));
+        // the first line: toml's errors add the key path on a line of its own
+        let message = e.inner().to_string();
+        let message = message.lines().next().unwrap_or_default();
+        let (field, value, reason) = plain_serde_error(&path, message.trim(), doc_page);
+        let value = value.unwrap_or_else(|| value_of(&field).unwrap_or_else(|| "-".into()));
         InputError::new(file, field, value, reason)
     })
 }
@@ -261,10 +282,12 @@ pub struct Number(pub f64);
 impl<'de> serde::Deserialize<'de> for Number {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Number, D::Error> {
         let x = f64::deserialize(d)?;
-        if x.is_finite() {
-            Ok(Number(x))
-        } else {
-            Err(serde::de::Error::custom("must be a finite number"))
+        match x {
+            x if x.is_finite() => Ok(Number(x)),
+            x if x.is_nan() => Err(serde::de::Error::custom("must be a finite number, not NaN")),
+            _ => Err(serde::de::Error::custom(
+                "must be a finite number, not infinite",
+            )),
         }
     }
 }

@@ -1,14 +1,28 @@
-//! The shared table of bad model files (`tests/bad_inputs/expectations.toml`): the runtime refuses
-//! each with the field and reason listed there, as the Python deriver does
-//! (`codegen/deriver/tests/test_bad_inputs.py`).
+//! The shared table of bad inputs (`tests/bad_inputs/expectations.toml`): the runtime refuses each
+//! model file with the field and reason listed there, as the Python deriver does
+//! (`codegen/deriver/tests/test_bad_inputs.py`), and each scenario file with the field, reason and
+//! place (line and column) listed there.
 
-use eomgen_runtime::Model;
+use eomgen_runtime::input::Location;
+use eomgen_runtime::{Model, Scenario};
 
 const BAD_INPUTS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/bad_inputs");
 
 #[derive(serde::Deserialize)]
 struct Expectations {
     case: Vec<Case>,
+    scenario_case: Vec<ScenarioCase>,
+}
+
+/// A bad scenario: the field, the reason, and where the message places it (no `line`: nowhere,
+/// the field is not written in the file).
+#[derive(serde::Deserialize)]
+struct ScenarioCase {
+    file: String,
+    field: String,
+    reason: String,
+    line: Option<usize>,
+    column: Option<usize>,
 }
 
 #[derive(serde::Deserialize)]
@@ -38,6 +52,38 @@ fn each_bad_input_is_refused_naming_its_field() {
                     "{}: expected field {}, got {e}",
                     case.file, case.field
                 )),
+            Err(e) if !e.reason.contains(&case.reason) => wrong.push(format!(
+                "{}: expected reason {:?}, got {e}",
+                case.file, case.reason
+            )),
+            Err(_) => {}
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn each_bad_scenario_is_refused_naming_its_field_and_place() {
+    let text = std::fs::read_to_string(format!("{BAD_INPUTS}/expectations.toml")).unwrap();
+    let expectations: Expectations = toml::from_str(&text).unwrap();
+    let dir = format!("{BAD_INPUTS}/scenarios");
+    Scenario::from_file(format!("{dir}/valid.toml")).unwrap();
+    assert!(expectations.scenario_case.len() >= 15);
+    let mut wrong = Vec::new();
+    for case in &expectations.scenario_case {
+        let path = format!("{dir}/{}", case.file);
+        let place = case
+            .line
+            .zip(case.column)
+            .map(|(line, column)| Location { line, column });
+        match Scenario::from_file(&path) {
+            Ok(_) => wrong.push(format!("{}: accepted", case.file)),
+            Err(e) if e.file != path || e.field != case.field || e.location != place => {
+                wrong.push(format!(
+                    "{}: expected {} at {place:?}, got {e}",
+                    case.file, case.field
+                ))
+            }
             Err(e) if !e.reason.contains(&case.reason) => wrong.push(format!(
                 "{}: expected reason {:?}, got {e}",
                 case.file, case.reason

@@ -18,10 +18,10 @@ pub struct Args {
     /// Model file (TOML).
     pub model: PathBuf,
     /// Number of random cases (parameters, state, base motion).
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, allow_negative_numbers = true)]
     pub cases: usize,
     /// Seed of the random cases.
-    #[arg(long, default_value_t = verify::DEFAULT_SEED)]
+    #[arg(long, default_value_t = verify::DEFAULT_SEED, allow_negative_numbers = true)]
     pub seed: u64,
 }
 

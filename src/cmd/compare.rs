@@ -56,19 +56,24 @@ pub struct Args {
     /// Fixed step sizes (s), comma-separated; each must divide the horizon into whole steps.
     /// Default: h = T/N for N = N0, 2 N0, … (--halvings), N0 the first power of 2 with
     /// ω_max h ≤ 2 (ω_max the fastest linear mode about q = 0; RK4 is stable up to 2.83).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub steps: Vec<f64>,
     /// Number of halvings of the default steps (default 4: five steps).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, allow_negative_numbers = true)]
     pub halvings: u32,
     /// Tolerances of dopri5 and dop853 (rtol = atol), comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "1e-4,1e-6,1e-8,1e-10")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1e-4,1e-6,1e-8,1e-10",
+        allow_negative_numbers = true
+    )]
     pub tolerances: Vec<f64>,
     /// Horizon T (s). Default: the scenario's duration.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Step of the reference run (RK10), s. Default: half the smallest step.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub reference_step: Option<f64>,
     /// Backend of every run. The other backends, where available, repeat the reference run and
     /// their agreement is reported.

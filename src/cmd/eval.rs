@@ -7,8 +7,11 @@ use std::process::ExitCode;
 
 use eomgen::backend::BackendKind;
 use eomgen::evaluate::{BaseInput, Evaluator};
+use eomgen_runtime::input::{InputError, Number, deserialize_with_path};
 use eomgen_runtime::{BaseMotion, Model};
-use serde_json::{Map, Value};
+use serde::Deserialize;
+use serde_json::Value;
+use std::collections::BTreeMap;
 
 use super::CliError;
 
@@ -49,7 +52,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             continue;
         }
         let bad = |m: String| CliError::Input(format!("stdin line {number}: {m}"));
-        let request = parse_line(&model, &line, args.fixed).map_err(bad)?;
+        let request = parse_line(&model, &line, number, args.fixed)
+            .map_err(|e| CliError::Input(e.to_string()))?;
         let (q, qd, base, parameters) =
             (&request.q, &request.qd, &request.base, &request.parameters);
         evaluator
@@ -91,85 +95,99 @@ fn show(v: &Value) -> String {
     eomgen_runtime::input::shown(&v.to_string())
 }
 
-fn number(v: &Value, field: &str) -> Result<f64, String> {
-    match v.as_f64() {
-        Some(x) if x.is_finite() => Ok(x),
-        _ => Err(format!(
-            "field {field} = {}: expected a finite number",
-            show(v)
-        )),
-    }
+/// One input line as written (`docs/eval.md`); base inputs are checked by name against the model.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRequest {
+    q: Vec<Number>,
+    qd: Vec<Number>,
+    #[serde(default)]
+    base: BTreeMap<String, Value>,
+    #[serde(default)]
+    params: BTreeMap<String, Number>,
 }
 
-fn numbers(v: &Value, field: &str, len: usize) -> Result<Vec<f64>, String> {
-    match v.as_array() {
-        Some(a) if a.len() == len => a
-            .iter()
-            .enumerate()
-            .map(|(i, x)| number(x, &format!("{field}[{i}]")))
-            .collect(),
-        _ => Err(format!(
-            "field {field} = {}: expected an array of {len} numbers",
-            show(v)
-        )),
-    }
-}
-
-fn parse_line(model: &Model, line: &str, fixed: bool) -> Result<Request, String> {
-    let value: Value = serde_json::from_str(line).map_err(|e| format!("not valid JSON: {e}"))?;
-    let Value::Object(top) = value else {
-        return Err(format!(
-            "value {}: expected a JSON object {{\"q\": [...], \"qd\": [...], ...}}",
-            show(&value)
-        ));
-    };
-    for key in top.keys() {
-        if !["q", "qd", "base", "params"].contains(&key.as_str()) {
-            return Err(format!(
-                "field {key} = {}: unknown field (expected q, qd, base, params)",
-                show(&top[key])
-            ));
+/// The value at a field path (`base.v_a[1]`) of a JSON line, as messages echo it.
+fn json_at(line: &Value, field: &str) -> Option<String> {
+    let mut node = line;
+    for part in field.split('.') {
+        let (key, indices) = part.split_at(part.find('[').unwrap_or(part.len()));
+        node = node.get(key)?;
+        for i in indices.split('[').skip(1) {
+            node = node.get(i.strip_suffix(']')?.parse::<usize>().ok()?)?;
         }
     }
+    Some(show(node))
+}
+
+/// One line parsed and checked against the model; errors name `stdin line N`, the field, the
+/// value and the reason.
+fn parse_line(
+    model: &Model,
+    text: &str,
+    number: usize,
+    fixed: bool,
+) -> Result<Request, InputError> {
+    let file = format!("stdin line {number}");
+    let err =
+        |field: &str, value: String, reason: String| InputError::new(&file, field, value, reason);
+    let line: Value = serde_json::from_str(text)
+        .map_err(|e| err("(syntax)", "-".into(), format!("not valid JSON: {e}")))?;
+    if !line.is_object() {
+        let reason = "expected a JSON object {\"q\": [...], \"qd\": [...], ...}";
+        return Err(err("(line)", show(&line), reason.into()));
+    }
+    let raw: RawRequest =
+        deserialize_with_path(&line, &file, "docs/eval.md", |f| json_at(&line, f)).map_err(
+            |e| InputError {
+                reason: e.reason.replace("a table", "an object"),
+                ..e
+            },
+        )?;
     let n = model.dof();
-    let coords = model.coordinates().join(", ");
-    let get = |k: &str| {
-        top.get(k)
-            .ok_or_else(|| format!("field {k}: missing (an array of {n} numbers: {coords})"))
+    let coordinates = |field: &str, values: Vec<Number>| {
+        if values.len() == n {
+            return Ok(values.into_iter().map(|x| x.0).collect());
+        }
+        let reason = format!(
+            "expected an array of {n} numbers ({})",
+            model.coordinates().join(", ")
+        );
+        Err(err(
+            field,
+            json_at(&line, field).unwrap_or_default(),
+            reason,
+        ))
     };
-    let q = numbers(get("q")?, "q", n)?;
-    let qd = numbers(get("qd")?, "qd", n)?;
-    let base = match top.get("base") {
-        None => BaseMotion::FIXED,
-        Some(Value::Object(b)) => parse_base(model, b)?,
-        Some(other) => return Err(format!("field base = {}: expected an object", show(other))),
-    };
+    let (q, qd) = (coordinates("q", raw.q)?, coordinates("qd", raw.qd)?);
+    if fixed && !raw.params.is_empty() {
+        let reason = "--fixed evaluates the model's defaults; leave params out";
+        return Err(err(
+            "params",
+            json_at(&line, "params").unwrap_or_default(),
+            reason.into(),
+        ));
+    }
     let mut parameters = model.default_values();
-    match top.get("params") {
-        None => {}
-        Some(Value::Object(p)) => {
-            if fixed && !p.is_empty() {
-                return Err(
-                    "field params: --fixed evaluates the model's defaults; leave params out".into(),
-                );
-            }
-            for (name, v) in p {
-                let i = model.parameter_index(name).ok_or_else(|| {
-                    format!(
-                        "field params.{name} = {}: no parameter of that name in model {}",
-                        show(v),
-                        model.name
-                    )
-                })?;
-                parameters[i] = number(v, &format!("params.{name}"))?;
-            }
-        }
-        Some(other) => {
-            return Err(format!(
-                "field params = {}: expected an object of name: number",
-                show(other)
+    for (name, x) in &raw.params {
+        let field = format!("params.{name}");
+        let Some(i) = model.parameter_index(name) else {
+            let reason = format!("no parameter of that name in model {}", model.name);
+            return Err(err(
+                &field,
+                json_at(&line, &field).unwrap_or_default(),
+                reason,
             ));
-        }
+        };
+        parameters[i] = x.0;
+    }
+    let mut base = BaseMotion::FIXED;
+    for (key, v) in &raw.base {
+        let field = format!("base.{key}");
+        let input = BaseInput::find(model, key).map_err(|reason| err(&field, show(v), reason))?;
+        let values = base_values(v, input.width())
+            .ok_or_else(|| err(&field, show(v), expected_numbers(input.width())))?;
+        input.set(&mut base, &values);
     }
     Ok(Request {
         q,
@@ -179,17 +197,19 @@ fn parse_line(model: &Model, line: &str, fixed: bool) -> Result<Request, String>
     })
 }
 
-fn parse_base(model: &Model, b: &Map<String, Value>) -> Result<BaseMotion, String> {
-    let mut base = BaseMotion::FIXED;
-    for (key, v) in b {
-        let field = format!("base.{key}");
-        let input = BaseInput::find(model, key)
-            .map_err(|reason| format!("field {field} = {}: {reason}", show(v)))?;
-        let values = match input.width() {
-            1 => vec![number(v, &field)?],
-            width => numbers(v, &field, width)?,
-        };
-        input.set(&mut base, &values);
+/// A base input's numbers: one number, or an array of `width` numbers when `width > 1`.
+fn base_values(v: &Value, width: usize) -> Option<Vec<f64>> {
+    if width == 1 {
+        return v.as_f64().map(|x| vec![x]);
     }
-    Ok(base)
+    let items = v.as_array().filter(|a| a.len() == width)?;
+    items.iter().map(Value::as_f64).collect()
+}
+
+fn expected_numbers(width: usize) -> String {
+    if width == 1 {
+        "expected a finite number".into()
+    } else {
+        format!("expected an array of {width} numbers")
+    }
 }

@@ -46,7 +46,7 @@ pub struct Args {
     #[arg(long, value_enum)]
     pub backend: Option<BackendChoice>,
     /// Simulated time, s; overrides the scenario's `duration` (shorter runs only).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Override a field of the scenario or its model, PATH=VALUE (repeatable; `model.` paths
     /// address the model file; validated as a set): --set control.pid.alpha.kp=400
@@ -165,7 +165,17 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         Some(BackendChoice::NewtonEuler) => Backend::NewtonEuler,
     };
     let outputs = outputs(&args)?;
-    let mut run = ScenarioRun::new(scenario, requested).map_err(|e| input(e.0))?;
+    let origin = match args.backend {
+        Some(_) => "--backend".to_string(),
+        None => format!("{}: backend =", args.scenario.display()),
+    };
+    let mut run = ScenarioRun::new(scenario, requested).map_err(|e| {
+        // the backend's refusal names where the backend was asked for: the flag or the field
+        match e.0.strip_prefix("backend generated: ") {
+            Some(reason) => input(format!("{origin} \"generated\": {reason}")),
+            None => input(e.0),
+        }
+    })?;
     let mut csv =
         CsvWriter::create(&outputs.csv, run.columns()).map_err(|e| input(e.to_string()))?;
 

@@ -291,17 +291,32 @@ fn eval_and_check_exit_codes() {
         (
             format!("{ok}\n{{\"q\": [0, 0, 0], \"qd\": [0, 0, 0, 0]}}\n"),
             &[][..],
-            "stdin line 2: field q = [0,0,0]",
+            "stdin line 2: q = [0,0,0]: expected an array of 4 numbers",
         ),
         (
             r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "params": {"nope": 1}}"#.to_string(),
             &[][..],
-            "field params.nope = 1",
+            "stdin line 1: params.nope = 1: no parameter of that name",
         ),
         (
             r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "base": {"delta_dot": "x"}}"#.to_string(),
             &[][..],
-            "field base.delta_dot = \"x\"",
+            "base.delta_dot = \"x\": expected a finite number",
+        ),
+        (
+            r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "qdd": 1}"#.to_string(),
+            &[][..],
+            "stdin line 1: qdd = 1: unknown field (expected one of q, qd, base, params",
+        ),
+        (
+            r#"{"q": [0, 0, 0, 0], "qd": [0, 0, "x", 0]}"#.to_string(),
+            &[][..],
+            "stdin line 1: qd[2] = \"x\": expected a number",
+        ),
+        (
+            r#"{"qd": [0, 0, 0, 0]}"#.to_string(),
+            &[][..],
+            "stdin line 1: q = (missing): required field",
         ),
         (
             r#"{"q": [0, 0, 0, 0], "qd": [0, 0, 0, 0], "params": {"m1": 2}}"#.to_string(),

@@ -24,7 +24,7 @@ fn missing_model_file_is_named_with_the_scenario() {
         .to_string();
     assert!(
         msg.starts_with(&format!(
-            "{path}: model = \"../models/nothere.toml\": model file not found"
+            "{path}:1:9: model = \"../models/nothere.toml\": model file not found"
         )),
         "{msg}"
     );

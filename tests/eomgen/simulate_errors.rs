@@ -233,8 +233,19 @@ const CASES: &[(Edit, &str, &str)] = &[
     ),
     (
         Args(&["--backend", "generated"]),
-        "backend generated",
+        "--backend \"generated\"",
         "not available for this model",
+    ),
+    (
+        Scenario("backend = \"newton-euler\"", "backend = \"generated\""),
+        "s.toml: backend = \"generated\"",
+        "not available for this model",
+    ),
+    // a negative number is the flag's value, refused by its range check (not a clap error)
+    (
+        Args(&["--duration", "-1"]),
+        "--duration -1",
+        "must be a finite number > 0",
     ),
 ];
 
