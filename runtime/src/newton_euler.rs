@@ -31,19 +31,33 @@
 //! Architecture invariant: this module shares no code with the Python deriver; it is the
 //! independent check of the generated code.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{Complex, ComplexField, DMatrix, DVector, Matrix3, Vector3};
 
 use crate::dynamics::{BaseMotion, Dynamics, Energies};
 use crate::model::Mechanism;
 
+/// The numbers the recursion runs on: `f64`, and `Complex<f64>` for the complex-step
+/// derivatives of `runtime/src/newton_euler_derivatives.rs` (the recursion uses only `+`, `×`,
+/// `sin` and `cos`, all analytic, so a complex step gives exact first derivatives).
+pub trait NewtonEulerScalar: ComplexField<RealField = f64> + Copy {}
+
+impl NewtonEulerScalar for f64 {}
+
+impl NewtonEulerScalar for Complex<f64> {}
+
+fn lift<T: NewtonEulerScalar>(v: &Vector3<f64>) -> Vector3<T> {
+    v.map(T::from_real)
+}
+
 /// Active rotation by `angle` about the unit vector `axis` (Rodrigues):
 /// `R = cos θ I + sin θ [e]× + (1 − cos θ) e eᵀ`. Its transpose is the passive matrix of
 /// (2.7)-(2.10).
-pub fn axis_rotation(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
+pub fn axis_rotation<T: NewtonEulerScalar>(axis: &Vector3<f64>, angle: T) -> Matrix3<T> {
     let (s, c) = angle.sin_cos();
     let e = axis;
-    let cross = Matrix3::new(0.0, -e.z, e.y, e.z, 0.0, -e.x, -e.y, e.x, 0.0);
-    Matrix3::identity() * c + cross * s + (e * e.transpose()) * (1.0 - c)
+    let cross = Matrix3::new(0.0, -e.z, e.y, e.z, 0.0, -e.x, -e.y, e.x, 0.0).map(T::from_real);
+    let outer = (e * e.transpose()).map(T::from_real);
+    Matrix3::identity() * c + cross * s + outer * (T::one() - c)
 }
 
 fn unit(k: usize) -> Vector3<f64> {
@@ -55,7 +69,10 @@ fn unit(k: usize) -> Vector3<f64> {
 /// Orientation of the base `ᴳT⁰ = R_{s1}(a1) R_{s2}(a2) R_{s3}(a3)`, (2.11), for the axis sequence
 /// `sequence` (0 = x, 1 = y, 2 = z).
 #[doc(alias = "G_T_0")]
-pub fn base_orientation(sequence: &[usize; 3], angles: &[f64; 3]) -> Matrix3<f64> {
+pub fn base_orientation<T: NewtonEulerScalar>(
+    sequence: &[usize; 3],
+    angles: &[T; 3],
+) -> Matrix3<T> {
     axis_rotation(&unit(sequence[0]), angles[0])
         * axis_rotation(&unit(sequence[1]), angles[1])
         * axis_rotation(&unit(sequence[2]), angles[2])
@@ -63,18 +80,18 @@ pub fn base_orientation(sequence: &[usize; 3], angles: &[f64; 3]) -> Matrix3<f64
 
 /// The motion of frame 0 that the recursion starts from, all in frame-0 components.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RootMotion {
+pub struct RootMotion<T: NewtonEulerScalar = f64> {
     /// `⁰ω₀`, base angular velocity, (2.13) generalized to the model's sequence.
-    pub angular_velocity: Vector3<f64>,
+    pub angular_velocity: Vector3<T>,
     /// `⁰ω̇₀`, its time derivative (the derivative of the frame-0 components, which equals the
     /// frame-0 components of the inertial angular acceleration).
-    pub angular_acceleration: Vector3<f64>,
+    pub angular_acceleration: Vector3<T>,
     /// `ᴳT⁰ᵀ (a_a + g ẑ_G)`: acceleration of point a with gravity entered as an upward
     /// acceleration of the base.
-    pub linear_acceleration: Vector3<f64>,
+    pub linear_acceleration: Vector3<T>,
 }
 
-impl RootMotion {
+impl RootMotion<f64> {
     /// Base at rest and no gravity: the state in which the mass matrix is computed.
     pub const AT_REST: RootMotion = RootMotion {
         angular_velocity: Vector3::new(0.0, 0.0, 0.0),
@@ -88,19 +105,29 @@ impl RootMotion {
     /// e_{s3}` and run through (1.1) and (1.7), which gives (2.13) and its derivative:
     /// `ω = R_{s3}ᵀ (R_{s2}ᵀ e_{s1} ȧ1 + e_{s2} ȧ2) + e_{s3} ȧ3`.
     pub fn from_base(mechanism: &Mechanism, base: &BaseMotion) -> RootMotion {
+        RootMotion::from_base_inputs(mechanism, &base.to_array())
+    }
+}
+
+impl<T: NewtonEulerScalar> RootMotion<T> {
+    /// [`RootMotion::from_base`] from the 15 base inputs in the order of
+    /// [`BaseMotion::to_array`], in any [`NewtonEulerScalar`] (the complex step differentiates
+    /// through it).
+    pub fn from_base_inputs(mechanism: &Mechanism, base: &[T; 15]) -> RootMotion<T> {
         let s = &mechanism.base_sequence;
         let mut w = Vector3::zeros();
         let mut wd = Vector3::zeros();
         for k in 0..3 {
-            let e = unit(s[k]);
-            let rot = axis_rotation(&e, base.angles[k]).transpose();
+            let e: Vector3<T> = lift(&unit(s[k]));
+            let rot = axis_rotation(&unit(s[k]), base[k]).transpose();
             let w_in = rot * w;
-            wd = rot * wd + w_in.cross(&(e * base.rates[k])) + e * base.accelerations[k]; // (1.7)
-            w = w_in + e * base.rates[k]; // (1.1)
+            let rate = e * base[3 + k];
+            wd = rot * wd + w_in.cross(&rate) + e * base[6 + k]; // (1.7)
+            w = w_in + rate; // (1.1)
         }
-        let g_t_0 = base_orientation(s, &base.angles);
-        let up = Vector3::new(0.0, 0.0, mechanism.gravity);
-        let a_g = Vector3::from(base.acceleration) + up;
+        let g_t_0 = base_orientation(s, &[base[0], base[1], base[2]]);
+        let up = Vector3::new(T::zero(), T::zero(), T::from_real(mechanism.gravity));
+        let a_g = Vector3::new(base[12], base[13], base[14]) + up;
         RootMotion {
             angular_velocity: w,
             angular_acceleration: wd,
@@ -112,32 +139,32 @@ impl RootMotion {
 /// Per-evaluation scratch of the recursion, one entry per body; allocated once by
 /// [`Workspace::new`], never resized by the algorithms.
 #[derive(Clone, Debug)]
-pub struct Workspace {
+pub struct Workspace<T: NewtonEulerScalar = f64> {
     /// `ⁱT^p = R_e(θ_i)ᵀ`, (2.7)-(2.10), (3.1) of the paper.
-    rot: Vec<Matrix3<f64>>,
+    rot: Vec<Matrix3<T>>,
     /// `w_i`, (1.1).
-    w: Vec<Vector3<f64>>,
+    w: Vec<Vector3<T>>,
     /// `ẇ_i`, (1.7).
-    wd: Vec<Vector3<f64>>,
+    wd: Vec<Vector3<T>>,
     /// `v̇_loc,i`, acceleration of the body origin, (1.13).
-    a: Vec<Vector3<f64>>,
+    a: Vec<Vector3<T>>,
     /// Velocity of the body origin (for the kinetic energy).
-    v: Vec<Vector3<f64>>,
+    v: Vec<Vector3<T>>,
     /// `F_tot,i`, (1.18)-(1.19).
-    force: Vec<Vector3<f64>>,
+    force: Vec<Vector3<T>>,
     /// `M_tot,i` about the body origin, (1.20)-(1.21).
-    moment: Vec<Vector3<f64>>,
+    moment: Vec<Vector3<T>>,
     /// Unit acceleration vector for the columns of `J`.
-    qdd: Vec<f64>,
+    qdd: Vec<T>,
     /// `τ` of one column of `J`.
-    tau: Vec<f64>,
+    tau: Vec<T>,
     /// Zero velocities for the columns of `J`.
-    zeros: Vec<f64>,
+    zeros: Vec<T>,
 }
 
-impl Workspace {
+impl<T: NewtonEulerScalar> Workspace<T> {
     /// Scratch for `mechanism` (allocates; do it once).
-    pub fn new(mechanism: &Mechanism) -> Workspace {
+    pub fn new(mechanism: &Mechanism) -> Workspace<T> {
         let n = mechanism.bodies.len();
         let v3 = vec![Vector3::zeros(); n];
         Workspace {
@@ -148,9 +175,9 @@ impl Workspace {
             v: v3.clone(),
             force: v3.clone(),
             moment: v3,
-            qdd: vec![0.0; n],
-            tau: vec![0.0; n],
-            zeros: vec![0.0; n],
+            qdd: vec![T::zero(); n],
+            tau: vec![T::zero(); n],
+            zeros: vec![T::zero(); n],
         }
     }
 }
@@ -158,16 +185,17 @@ impl Workspace {
 /// Recursive Newton-Euler inverse dynamics: the joint torques `τ` that give accelerations `q̈` at
 /// `(q, q̇)` with the base moving as `root` (gravity included there), appendix (1.1)-(1.28).
 ///
-/// Writes `tau` (n). No heap allocation.
+/// Writes `tau` (n). No heap allocation. Runs on any [`NewtonEulerScalar`]: `f64`, or
+/// `Complex<f64>` for the complex-step derivatives.
 #[doc(alias = "DINE")]
-pub fn inverse_dynamics(
+pub fn inverse_dynamics<T: NewtonEulerScalar>(
     mechanism: &Mechanism,
-    ws: &mut Workspace,
-    q: &[f64],
-    qd: &[f64],
-    qdd: &[f64],
-    root: &RootMotion,
-    tau: &mut [f64],
+    ws: &mut Workspace<T>,
+    q: &[T],
+    qd: &[T],
+    qdd: &[T],
+    root: &RootMotion<T>,
+    tau: &mut [T],
 ) {
     let bodies = &mechanism.bodies;
     let n = bodies.len();
@@ -180,8 +208,8 @@ pub fn inverse_dynamics(
     // Forward pass, base to leaves: velocities and accelerations.
     for i in 0..n {
         let body = &bodies[i];
-        let e = body.axis;
-        let rot = axis_rotation(&e, q[i]).transpose();
+        let e: Vector3<T> = lift(&body.axis);
+        let rot = axis_rotation(&body.axis, q[i]).transpose();
         let (w_p, wd_p, a_p) = match body.parent {
             None => (
                 root.angular_velocity,
@@ -190,7 +218,7 @@ pub fn inverse_dynamics(
             ),
             Some(p) => (ws.w[p], ws.wd[p], ws.a[p]),
         };
-        let o = body.origin;
+        let o: Vector3<T> = lift(&body.origin);
         let w_in = rot * w_p;
         let qd_i = e * qd[i]; // (1.2)
         let qdd_i = e * qdd[i]; // (1.10)
@@ -200,10 +228,11 @@ pub fn inverse_dynamics(
         ws.rot[i] = rot;
 
         // Forces and moments at the centre of mass.
-        let (w, wd, c) = (ws.w[i], ws.wd[i], body.com);
+        let (w, wd, c) = (ws.w[i], ws.wd[i], lift::<T>(&body.com));
+        let inertia = body.inertia.map(T::from_real);
         let acg = ws.a[i] + wd.cross(&c) + w.cross(&w.cross(&c)); // (1.15)
-        let f_loc = acg * body.mass; // (1.16)
-        let m_loc = body.inertia * wd + w.cross(&(body.inertia * w)); // (1.17)
+        let f_loc = acg * T::from_real(body.mass); // (1.16)
+        let m_loc = inertia * wd + w.cross(&(inertia * w)); // (1.17)
         // Start the backward-pass sums with the body's own terms of (1.18) and (1.20).
         ws.force[i] = f_loc;
         ws.moment[i] = c.cross(&f_loc) + m_loc;
@@ -213,12 +242,12 @@ pub fn inverse_dynamics(
     // (listed after it) have been added; then pass them to the parent.
     for i in (0..n).rev() {
         let body = &bodies[i];
-        tau[i] = body.axis.dot(&ws.moment[i]); // (1.22)
+        tau[i] = lift::<T>(&body.axis).dot(&ws.moment[i]); // (1.22)
         if let Some(p) = body.parent {
             let f_in_p = ws.rot[i].transpose() * ws.force[i];
             let m_in_p = ws.rot[i].transpose() * ws.moment[i];
             ws.force[p] += f_in_p; // (1.18)
-            ws.moment[p] += m_in_p + body.origin.cross(&f_in_p); // (1.20)
+            ws.moment[p] += m_in_p + lift::<T>(&body.origin).cross(&f_in_p); // (1.20)
         }
     }
 }

@@ -22,7 +22,7 @@ use super::motor::{
 };
 use super::step_checks::{NUMERICAL_DAMPING_MARGIN, StepWarning};
 use super::stuck_solve::solve_with_stuck_joints;
-use crate::dynamics::Dynamics;
+use crate::dynamics::{BaseMotion, Dynamics};
 use crate::forward_dynamics::ForwardDynamics;
 use crate::inputs::{BaseMotionSource, TorqueSource};
 use crate::integrate::SwitchingPolicy;
@@ -286,6 +286,17 @@ impl<D: Dynamics> DriveSystem<D> {
             let b = &mut x[self.backlash_index(k)];
             *b = b.clamp(-gear.backlash, gear.backlash);
         }
+    }
+
+    /// The base motion at `t`, as the right-hand side sees it.
+    pub fn base_motion_at(&mut self, t: f64) -> BaseMotion {
+        *self.base_cache.get(self.base.as_ref(), t)
+    }
+
+    /// Replaces the source of the base motion (e.g. a base held at rest for an equilibrium).
+    pub fn set_base_motion_source(&mut self, base: Box<dyn BaseMotionSource>) {
+        self.base = base;
+        self.base_cache = BaseMotionCache::default();
     }
 
     /// The modes decided by the last [`SwitchedSystem::update_modes`].
