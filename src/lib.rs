@@ -1,11 +1,12 @@
 //! eomgen: equations of motion for motor-driven tree mechanisms.
 //!
 //! The library behind the `eomgen` command line and the Python package (`python/`): backends
-//! ([`backend`]), evaluation of `J`, `f`, `K`, `U` ([`evaluate`]), running a scenario ([`run`]) and
-//! the output files ([`output`]).
+//! ([`backend`]), evaluation of `J`, `f`, `K`, `U` ([`evaluate`]), running a scenario ([`run`]), running a
+//! sweep ([`sweep`]) and the output files ([`output`]).
 pub use eomgen_runtime as runtime;
 
 pub mod backend;
 pub mod evaluate;
 pub mod output;
 pub mod run;
+pub mod sweep;

@@ -6,5 +6,6 @@ library calls as the ``eomgen`` command line. See docs/python.md.
 
 from ._eomgen import Model, Run, Scenario, __version__, _panic_for_test
 from ._errors import InputError, InternalError, SimulationError
+from . import sweep  # eomgen.sweep.run: sweeps on threads or on a Ray cluster
 
-__all__ = ["Model", "Scenario", "Run", "InputError", "InternalError", "SimulationError", "__version__"]
+__all__ = ["Model", "Scenario", "Run", "InputError", "InternalError", "SimulationError", "sweep", "__version__"]

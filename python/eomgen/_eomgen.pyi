@@ -1,7 +1,7 @@
 """Type stubs of the extension module eomgen._eomgen (re-exported by eomgen)."""
 
 from os import PathLike
-from typing import Any, Literal, Mapping
+from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -107,5 +107,54 @@ class Run:
         """A pandas DataFrame of data (ImportError without pandas)."""
     def plot(self, path: str | PathLike[str]) -> None:
         """Writes the CLI's figure of the run (.png or .svg)."""
+
+# (index, values, status, failure_time, message, metrics, wall_time): a row of a sweep's table
+SweepRow = tuple[int, list[float], str, float | None, str | None, list[float | None], float]
+
+class Sweep:
+    """A sweep file (docs/sweep-format.md) read and checked; exported as eomgen.sweep.Sweep."""
+
+    @staticmethod
+    def load(path: str | PathLike[str], check: bool = True, jobs: int | None = None) -> Sweep:
+        """Reads the sweep and checks every sample (check=False: sample 0 only), GIL released.
+        Raises eomgen.InputError naming the file, the sample and field, the drawn value."""
+    @property
+    def path(self) -> str: ...
+    @property
+    def sha256(self) -> str:
+        """SHA-256 of the sweep file's text."""
+    @property
+    def samples(self) -> int: ...
+    @property
+    def fields(self) -> list[str]:
+        """Paths of the varied fields, in table order."""
+    @property
+    def metrics(self) -> list[str]:
+        """Metric names, in table order."""
+    @property
+    def columns(self) -> list[str]:
+        """Every column of the table, in order."""
+    def values(self, index: int) -> list[float]:
+        """The drawn values of sample index (fields order); IndexError beyond the sweep."""
+    def run_samples(self, indices: Sequence[int], jobs: int = 1, progress: bool = False) -> list[SweepRow]:
+        """Runs these samples (each at most once) on jobs threads, GIL released; rows in the order
+        given. Ctrl-C stops the runs and raises KeyboardInterrupt."""
+    def check_outputs(
+        self,
+        output: str | PathLike[str] | None = None,
+        csv: str | PathLike[str] | None = None,
+        plot: str | PathLike[str] | None = None,
+        plot_metric: str | None = None,
+    ) -> None:
+        """Checks the outputs as eomgen sweep does; eomgen.InputError (field: the option)."""
+    def write(
+        self,
+        rows: Sequence[SweepRow],
+        output: str | PathLike[str] | None = None,
+        csv: str | PathLike[str] | None = None,
+        plot: str | PathLike[str] | None = None,
+        plot_metric: str | None = None,
+    ) -> None:
+        """Writes the rows (every sample once) as the CLI's Parquet table, CSV and plot."""
 
 def _panic_for_test() -> None: ...

@@ -1,5 +1,6 @@
 //! The Python module `eomgen._eomgen` (re-exported by `python/eomgen/__init__.py`): models
-//! ([`model`]), scenarios and runs ([`scenario`]), errors ([`errors`]). Every call goes through the
+//! ([`model`]), scenarios and runs ([`scenario`]), sweeps
+//! ([`sweep`]), errors ([`errors`]). Every call goes through the
 //! root crate's library (`eomgen::evaluate`, `eomgen::run`), the same calls the CLI makes.
 //!
 //! A binding of another area adds its file here and one `register` line in [`_eomgen`].
@@ -11,6 +12,7 @@ mod errors;
 mod model;
 mod overrides;
 mod scenario;
+mod sweep;
 
 /// The extension module.
 #[pymodule]
@@ -19,5 +21,6 @@ fn _eomgen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(errors::panic_for_test, m)?)?;
     model::register(m)?;
     scenario::register(m)?;
+    sweep::register(m)?;
     Ok(())
 }

@@ -115,6 +115,11 @@ impl ScenarioRun {
         self.simulation.columns()
     }
 
+    /// The names of the state components (`alpha`, `alpha_dot`, `i_R1`, `theta_b_gear1`, …).
+    pub fn state_names(&self) -> &[String] {
+        self.simulation.state_names()
+    }
+
     /// `generated (fixed)`, `generated (parametric)` or `newton-euler`.
     pub fn backend_name(&self) -> &str {
         &self.backend

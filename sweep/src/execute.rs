@@ -159,21 +159,13 @@ pub fn prepare(
     jobs: usize,
 ) -> Result<Prepared, crate::SweepError> {
     let file = sweep.source.display().to_string();
-    let describe = |index: u64| -> Result<Description, crate::SweepError> {
-        let values = sweep.sample(index);
-        let scenario = sweep.scenario(index, &values)?;
-        simulator
-            .describe(&scenario)
-            .map_err(|e| sweep.sample_error(index, &values, &e))
-    };
-    let first = describe(0)?;
+    let (prepared, first) = layout_of_first_sample(sweep, simulator)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .build()
         .map_err(|e| crate::SweepError::new(&file, "--jobs", &jobs.to_string(), e.to_string()))?;
-    let total = sweep.total_samples();
     let check = |i: u64| -> Result<(), crate::SweepError> {
-        if describe(i)?.columns == first.columns {
+        if describe_sample(sweep, simulator, i)?.columns == first.columns {
             return Ok(());
         }
         Err(sweep.sample_error(
@@ -184,26 +176,58 @@ pub fn prepare(
     };
     // every sample is checked; the refused one of lowest index is reported
     let refused = pool.install(|| {
-        (1..total)
+        (1..sweep.total_samples())
             .into_par_iter()
             .filter_map(|i| check(i).err().map(|e| (i, e)))
             .min_by_key(|(i, _)| *i)
     });
-    if let Some((_, e)) = refused {
-        return Err(e);
+    match refused {
+        Some((_, e)) => Err(e),
+        None => Ok(prepared),
     }
+}
+
+/// The table layout from sample 0 alone, without checking the others: for a worker running a
+/// part of a sweep whose every sample was checked by [`prepare`] elsewhere (the Ray engine's
+/// tasks). A sample of that part that does not build is then an `error` row, not a refusal.
+pub fn prepare_from_first_sample(
+    sweep: &Sweep,
+    simulator: &dyn Simulator,
+) -> Result<Prepared, crate::SweepError> {
+    Ok(layout_of_first_sample(sweep, simulator)?.0)
+}
+
+/// Sample `index`'s scenario, built and described (set up, not run).
+fn describe_sample(
+    sweep: &Sweep,
+    simulator: &dyn Simulator,
+    index: u64,
+) -> Result<Description, crate::SweepError> {
+    let values = sweep.sample(index);
+    let scenario = sweep.scenario(index, &values)?;
+    simulator
+        .describe(&scenario)
+        .map_err(|e| sweep.sample_error(index, &values, &e))
+}
+
+/// The metric and table layouts of sample 0's outputs, and its description.
+fn layout_of_first_sample(
+    sweep: &Sweep,
+    simulator: &dyn Simulator,
+) -> Result<(Prepared, Description), crate::SweepError> {
+    let first = describe_sample(sweep, simulator, 0)?;
     let metrics = MetricLayout::new(
         &sweep.metrics,
         &first.columns,
         &first.axes,
         &first.states,
-        &file,
+        &sweep.source.display().to_string(),
     )?;
     let table = crate::table::TableLayout {
         fields: sweep.fields.iter().map(|(p, _)| p.clone()).collect(),
         metrics: metrics.names.clone(),
         sweep_sha256: sweep.sha256.clone(),
-        samples: total,
+        samples: sweep.total_samples(),
     };
-    Ok(Prepared { metrics, table })
+    Ok((Prepared { metrics, table }, first))
 }

@@ -21,7 +21,10 @@ pub use arrow_array;
 pub use arrow_schema;
 pub use parquet;
 
-pub use execute::{Description, Prepared, RowSink, RunError, Simulator, prepare, run_samples};
+pub use execute::{
+    Description, Prepared, RowSink, RunError, Simulator, prepare, prepare_from_first_sample,
+    run_samples,
+};
 pub use metrics::MetricLayout;
 pub use spec::Sweep;
 pub use table::{Row, Status};

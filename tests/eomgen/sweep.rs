@@ -233,8 +233,9 @@ fn resume_after_ctrl_c_gives_the_uninterrupted_table() {
         dir.path(),
         &["s.toml", "-o", "whole.parquet", "--jobs", "2"],
     );
-    // on one thread the same sweep takes about twice as long: interrupted about halfway
-    let halfway = started.elapsed().max(std::time::Duration::from_millis(500));
+    // on one thread the same sweep takes one to two times as long (two on free cores, one when
+    // other work loads the machine): a third of the two-thread time is before its end either way
+    let halfway = (started.elapsed() / 3).max(std::time::Duration::from_millis(300));
     let mut child = Command::new(env!("CARGO_BIN_EXE_eomgen"))
         .args(["sweep", "s.toml", "-o", "part.parquet", "--jobs", "1"])
         .current_dir(dir.path())
