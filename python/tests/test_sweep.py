@@ -79,15 +79,23 @@ def test_cli_threads_and_ray_tables_are_equal(tmp_path: Path, ray_cluster) -> No
         assert shown.equals(expected.drop(columns="wall_time_s").astype(shown.dtypes.to_dict())), shown
 
 
+def alive(pid: int) -> bool:
+    """Whether process `pid` runs (a zombie not yet reaped by its parent counts as dead)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    stat = Path(f"/proc/{pid}/stat")
+    return not (stat.exists() and stat.read_text().rsplit(")", 1)[-1].split()[0] == "Z")
+
+
 def test_a_killed_ray_worker_is_retried_and_nothing_is_lost(tmp_path: Path, ray_cluster) -> None:
     sweep = sweep_file(tmp_path)
     one = cli_table(sweep, tmp_path / "one.parquet", "--jobs", "1")
     marker = tmp_path / "killed"
     eomgen.sweep.run(sweep, engine="ray", chunk=3, output=tmp_path / "ray.parquet", _kill_once=marker)
     # a worker ran one sample of its chunk of three and was killed: its process is gone
-    pid = int(marker.read_text())
-    with pytest.raises(ProcessLookupError):
-        os.kill(pid, 0)
+    assert not alive(int(marker.read_text()))
     table = pq.read_table(tmp_path / "ray.parquet")
     assert table.column("index").to_pylist() == list(range(6))
     assert_same_rows(one, table)
