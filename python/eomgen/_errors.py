@@ -9,11 +9,14 @@ class InputError(ValueError):
     """A bad model or scenario file, field or override: what the CLI refuses with exit status 2.
 
     Attributes: ``file`` (the file as given), ``field`` (dotted field path, e.g.
-    ``control.pid.alpha.kp``), ``value`` (the offending value as written), ``reason``.
+    ``control.pid.alpha.kp``), ``value`` (the offending value as written), ``reason``, ``place``
+    (``LINE:COLUMN`` of the value in the file, or ``""`` when not known).
     """
 
-    def __init__(self, file: str, field: str, value: str, reason: str) -> None:
-        super().__init__(f"{file}: {field} = {value}: {reason}")
+    def __init__(self, file: str, field: str, value: str, reason: str, place: str = "") -> None:
+        located = f"{file}:{place}" if place else file
+        super().__init__(f"{located}: {field} = {value}: {reason}")
+        self.place = place
         self.file = file
         self.field = field
         self.value = value

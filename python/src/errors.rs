@@ -23,6 +23,18 @@ pub fn input_error(py: Python<'_>, file: &str, field: &str, value: &str, reason:
     }
 }
 
+/// `eomgen.InputError(file, field, value, reason, place)` of a runtime input error, `place` the
+/// `LINE:COLUMN` of the value in the file when known (as the CLI's message shows it).
+pub fn located_input_error(py: Python<'_>, e: &eomgen::runtime::input::InputError) -> PyErr {
+    let place = e
+        .location
+        .map_or(String::new(), |l| format!("{}:{}", l.line, l.column));
+    match PyTuple::new(py, [&e.file, &e.field, &e.value, &e.reason, &place]) {
+        Ok(args) => raise(py, "InputError", args),
+        Err(e) => e,
+    }
+}
+
 /// A `ValueError` with `message` (bad shapes, dtypes, keys of a call's arguments).
 pub fn value_error(message: impl Into<String>) -> PyErr {
     PyValueError::new_err(message.into())

@@ -68,7 +68,7 @@ impl Model {
         guarded(py, || {
             let model = py
                 .detach(|| RuntimeModel::from_file(&path))
-                .map_err(|e| input_error(py, &e.file, &e.field, &e.value, &e.reason))?;
+                .map_err(|e| crate::errors::located_input_error(py, &e))?;
             Ok(Model { model })
         })
     }

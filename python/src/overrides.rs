@@ -41,7 +41,7 @@ pub fn load_scenario(
 
 /// `eomgen.InputError` from a scenario (or model) error.
 pub fn scenario_error(py: Python<'_>, e: ScenarioError) -> PyErr {
-    input_error(py, &e.file, &e.field, &e.value, &e.reason)
+    crate::errors::located_input_error(py, &e)
 }
 
 /// A Python value as TOML: bool, int, float, str, list/tuple, dict of str.
