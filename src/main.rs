@@ -26,6 +26,8 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// Compare integrators (error, work) on a scenario or model (docs/integrator-comparison.md).
     Compare(cmd::compare::Args),
+    /// Linear model of the plant around an operating point: A, B, C, D, poles, Bode (docs/linearize.md).
+    Linearize(cmd::linearize::Args),
     /// Run a scenario many times with varied fields: Parquet table of metrics (docs/sweep-format.md).
     Sweep(cmd::sweep::Args),
 }
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Compare(args) => cmd::compare::run(args),
         Command::Sweep(args) => cmd::sweep::run(args),
+        Command::Linearize(args) => cmd::linearize::run(args),
     };
     match result {
         Ok(code) => code,

@@ -10,7 +10,7 @@ use eomgen_runtime::linearize::modal::{named_poles, poles, two_inertia_frequency
 use eomgen_runtime::linearize::{LinearModel, Selection, hold_modes, linearize};
 use eomgen_runtime::newton_euler::{Workspace, bias, mass_matrix};
 use eomgen_runtime::newton_euler_derivatives::NewtonEulerDerivatives;
-use eomgen_runtime::{BaseMotion, Model, NewtonEuler, NoTorque, OdeSystem};
+use eomgen_runtime::{BaseMotion, Model, NewtonEuler, NoTorque, OdeSystem, SwitchedSystem};
 use nalgebra::{Complex, DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -587,4 +587,118 @@ fn unknown_names_are_refused_with_the_available_ones() {
     assert!(e.contains("\"omega\"") && e.contains("theta_dot"), "{e}");
     let e = try_with(&[], &["u_cmd_M"]);
     assert!(e.contains("open-loop"), "{e}");
+}
+
+/// One RK4 step of `f` from `x` over `h`.
+fn rk4_step(x: &mut [f64], h: f64, mut f: impl FnMut(&[f64], &mut [f64])) {
+    let n = x.len();
+    let (mut k1, mut k2, mut k3, mut k4) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut y = vec![0.0; n];
+    f(x, &mut k1);
+    (0..n).for_each(|i| y[i] = x[i] + 0.5 * h * k1[i]);
+    f(&y, &mut k2);
+    (0..n).for_each(|i| y[i] = x[i] + 0.5 * h * k2[i]);
+    f(&y, &mut k3);
+    (0..n).for_each(|i| y[i] = x[i] + h * k3[i]);
+    f(&y, &mut k4);
+    (0..n).for_each(|i| x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+}
+
+/// The largest difference over the load angles between the nonlinear response to a voltage
+/// step `amplitude · [1, 1]` V from `x0` and the linear model's, both integrated by the same RK4.
+fn step_response_error(
+    system: &mut DriveSystem<NewtonEuler>,
+    lin: &LinearModel,
+    x0: &[f64],
+    amplitude: f64,
+) -> f64 {
+    let (h, steps) = (1e-5, 20_000);
+    let loads = [0usize, 2];
+    system.set_voltages(&[amplitude, amplitude]);
+    let mut x = x0.to_vec();
+    let mut dx = vec![0.0; x.len()];
+    let u = DVector::from_element(2, amplitude);
+    let mut worst: f64 = 0.0;
+    for _ in 0..steps {
+        rk4_step(&mut x, h, |y, d| system.derivative(0.0, y, d).unwrap());
+        rk4_step(&mut dx, h, |y, d| {
+            let rate = &lin.a * DVector::from_column_slice(y) + &lin.b * &u;
+            d.copy_from_slice(rate.as_slice());
+        });
+        for &j in &loads {
+            worst = worst.max((x[j] - x0[j] - dx[j]).abs());
+        }
+    }
+    // the run stayed in the operating point's mode set
+    let mut end = x.clone();
+    assert_eq!(system.update_modes(0.0, &mut end).switches, 0);
+    worst
+}
+
+#[test]
+fn the_gimbals_step_response_matches_the_nonlinear_one_to_second_order() {
+    use eomgen_runtime::Scenario;
+    use eomgen_runtime::linearize::equilibrium::find_equilibrium;
+    use eomgen_runtime::scenario::Override;
+    // the full gimbal on a fixed base, hanging at its equilibrium; without the backlash and
+    // the rotors' dry friction, whose gap and stiction any step from rest would cross
+    let overrides: Vec<Override> = [
+        "model.gears.gear1.backlash=0",
+        "model.gears.gear2.backlash=0",
+        "model.friction.alpha_m.static_max=0",
+        "model.friction.alpha_m.dynamic=0",
+        "model.friction.beta_m.static_max=0",
+        "model.friction.beta_m.dynamic=0",
+    ]
+    .iter()
+    .map(|s| s.parse().unwrap())
+    .collect();
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/gimbal_step.toml");
+    let scenario = Scenario::from_file_with_overrides(path, &overrides).unwrap();
+    let model = &scenario.model;
+    let mut system = drive_system(model, BaseMotion::FIXED);
+    system.set_voltages(&[0.0, 0.0]);
+    let start = system.initial_state(&[0.0; 4], &[0.0; 4]);
+    let mut derivatives = derivatives_of(model);
+    let eq = find_equilibrium(
+        &mut system,
+        &mut derivatives,
+        SwitchingPolicy::located(),
+        0.0,
+        &start,
+    )
+    .unwrap();
+    let selection = Selection {
+        inputs: vec!["u_R1".into(), "u_R2".into()],
+        outputs: Vec::new(),
+    };
+    let lin = linearize(
+        &mut system,
+        &mut derivatives,
+        &base_angles(model),
+        0.0,
+        &eq.state,
+        &selection,
+    )
+    .unwrap();
+    // hanging (β ≈ −1.14 rad): the stable equilibrium, every pole in the closed left half-plane
+    assert!(eq.state[2] < -1.0 && eq.state[2] > -1.3, "{:?}", eq.state);
+    assert!(poles(&lin.a).iter().all(|p| p.value.re < 1e-9));
+    check_against_central_differences(
+        model,
+        BaseMotion::FIXED,
+        &eq.state,
+        &[0.0, 0.0],
+        SwitchingPolicy::located(),
+        &["gear gear1: no gap (spring-damper)"],
+    );
+    // errors measured: 0.4 V 2.3e-4, 0.2 V 9.1e-5, 0.1 V 2.7e-5, … 0.0125 V 4.7e-7 rad: ratios
+    // 2.6, 3.4, 3.7, 3.9, 3.9 → 4 as the amplitude shrinks (the third-order terms fade)
+    let large = step_response_error(&mut system, &lin, &eq.state, 0.02);
+    let small = step_response_error(&mut system, &lin, &eq.state, 0.01);
+    let ratio = large / small;
+    assert!(
+        (3.8..4.2).contains(&ratio),
+        "errors {large:e} and {small:e}: ratio {ratio}, not second order"
+    );
 }

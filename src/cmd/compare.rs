@@ -504,6 +504,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             log_y: true,
             equal_scales: false,
             series,
+            vertical_lines: Vec::new(),
         };
         plot_xy(path, &title, &[panel]).map_err(|e| CliError::Failed(e.to_string()))?;
         println!("wrote {}", path.display());

@@ -7,6 +7,7 @@ pub mod check;
 pub mod compare;
 pub mod eval;
 pub mod generate;
+pub mod linearize;
 pub mod simulate;
 pub mod sweep;
 

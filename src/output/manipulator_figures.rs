@@ -156,6 +156,7 @@ impl ManipulatorRecord {
             log_y: false,
             equal_scales: true,
             series: series(0, 2),
+            vertical_lines: Vec::new(),
         }];
         let y_moves = self.ends.iter().flatten().any(|p| p[1].abs() > 1e-6);
         if y_moves {
@@ -167,6 +168,7 @@ impl ManipulatorRecord {
                 log_y: false,
                 equal_scales: false,
                 series: series(0, 1),
+                vertical_lines: Vec::new(),
             });
         }
         plot_xy(

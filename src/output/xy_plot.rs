@@ -32,6 +32,8 @@ pub struct XyPanel {
     /// One unit on x spans as many pixels as one unit on y (a path in a plane).
     pub equal_scales: bool,
     pub series: Vec<XySeries>,
+    /// Vertical marker lines `(x, label)` across the panel (a resonance on a Bode plot).
+    pub vertical_lines: Vec<(f64, String)>,
 }
 
 const PANEL_WIDTH: u32 = 760;
@@ -218,10 +220,34 @@ where
             chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?;
         }
     }
+    let (y_range, x_range) = (chart.y_range(), chart.x_range());
+    // labels stepped down the panel so that lines close together stay readable
+    for (k, (x, label)) in panel
+        .vertical_lines
+        .iter()
+        .filter(|(x, _)| x_range.contains(x))
+        .enumerate()
+    {
+        let grey = RGBColor(110, 110, 110);
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(*x, y_range.start), (*x, y_range.end)],
+            grey.stroke_width(1),
+        )))?;
+        let top = y_range.end - (0.03 + 0.045 * k as f64) * (y_range.end - y_range.start);
+        chart.draw_series(std::iter::once(Text::new(
+            format!(" {label}"),
+            (*x, top),
+            ("sans-serif", 12).into_font().color(&grey),
+        )))?;
+    }
     if !panel.series.is_empty() {
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(if panel.vertical_lines.is_empty() {
+                SeriesLabelPosition::UpperRight
+            } else {
+                SeriesLabelPosition::LowerLeft
+            })
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(180, 180, 180))
             .label_font(("sans-serif", 13))
@@ -253,6 +279,7 @@ mod tests {
                 points: circle,
                 markers: false,
             }],
+            vertical_lines: vec![(0.5, "marker".into())],
         };
         let wp = XyPanel {
             title: "work".into(),
@@ -267,11 +294,13 @@ mod tests {
                 points: vec![(1e3, 1e-4), (2e3, 6e-6), (4e3, 0.0), (8e3, f64::NAN)],
                 markers: true,
             }],
+            vertical_lines: Vec::new(),
         };
         let svg = tmp.path().join("xy.svg");
         plot_xy(&svg, "test", &[path.clone(), wp.clone()]).unwrap();
         let text = std::fs::read_to_string(&svg).unwrap();
         assert!(text.contains("z (m)") && text.contains("evaluations") && text.contains("rk4"));
+        assert!(text.contains("marker"));
         let png = tmp.path().join("xy.png");
         plot_xy(&png, "test", &[path, wp]).unwrap();
         assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");

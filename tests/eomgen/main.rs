@@ -12,6 +12,8 @@ mod gimbal_energy_drift;
 mod heldout;
 /// Physics identities of Newton-Euler on the gimbal and random trees.
 mod identities;
+/// `eomgen linearize`: closed forms, held-out operating points against finite differences, bad input.
+mod linearize;
 /// Flexible manipulators: scenarios, end frames, energy, compare, generated-vs-NE helper.
 mod manipulator;
 /// Newton-Euler against a closed form; the backend-comparison helper.
