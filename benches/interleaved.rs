@@ -148,20 +148,28 @@ macro_rules! mass_matrix_and_bias_backends {
                 black_box((&nonzeros, &f));
             }));
         }
-        let (s1, s2, s3) = (s.clone(), s.clone(), s.clone());
-        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
-        list.push(backend("generated", move |i| {
-            let x = &s1[i % STATES];
-            generated::$module::mass_matrix_and_bias(
-                black_box(&params),
-                black_box(&x.q),
-                black_box(&x.qd),
-                black_box(&x.base),
-                &mut j,
-                &mut f,
-            );
-            black_box((&j, &f));
-        }));
+        let (s2, s3) = (s.clone(), s.clone());
+        // the public function (fused where the CPU has FMA) and the portable variant
+        let variants: [(&'static str, fn(&_, &_, &_, &_, &mut _, &mut _)); 2] = [
+            ("generated", generated::$module::mass_matrix_and_bias),
+            ("generated_portable", generated::$module::mass_matrix_and_bias_portable),
+        ];
+        for (name, call) in variants {
+            let s = s.clone();
+            let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+            list.push(backend(name, move |i| {
+                let x = &s[i % STATES];
+                call(
+                    black_box(&params),
+                    black_box(&x.q),
+                    black_box(&x.qd),
+                    black_box(&x.base),
+                    &mut j,
+                    &mut f,
+                );
+                black_box((&j, &f));
+            }));
+        }
         let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
         list.push(backend("generated_fixed", move |i| {
             let x = &s2[i % STATES];
@@ -240,9 +248,10 @@ fn machine() -> String {
     let load: Vec<&str> = load.split_whitespace().take(3).collect();
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
     format!(
-        "{cpu}, {cores} cores, load average {} at the start; RUSTFLAGS = {:?}",
+        "{cpu}, {cores} cores, load average {} at the start; RUSTFLAGS = {:?}; generated code: {}",
         load.join(" "),
-        option_env!("RUSTFLAGS").unwrap_or("")
+        option_env!("RUSTFLAGS").unwrap_or(""),
+        eomgen_runtime::fused::variant_name()
     )
 }
 

@@ -8,6 +8,9 @@
 //! - `mass_matrix_and_bias`: 581 (CasADi: 589), of which 338 in 169 multiply-adds
 //! - `energies`: 363 (CasADi: 365), of which 216 in 108 multiply-adds
 #![allow(non_snake_case, clippy::all)]
+#[cfg(target_arch = "x86_64")]
+use eomgen_runtime::fused::Fused;
+use eomgen_runtime::fused::{MulAdd, Unfused};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -317,8 +320,51 @@ impl Params {
         ]
     }
 }
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion.
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
 pub fn mass_matrix_and_bias(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    mass_matrix: &mut [[f64; DOF]; DOF],
+    bias: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_fma(p, q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_portable(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_portable(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    mass_matrix: &mut [[f64; DOF]; DOF],
+    bias: &mut [f64; DOF],
+) {
+    mass_matrix_and_bias_with::<Unfused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_fma(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    mass_matrix: &mut [[f64; DOF]; DOF],
+    bias: &mut [f64; DOF],
+) {
+    mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_with<A: MulAdd>(
     p: &Params,
     q: &[f64; DOF],
     qd: &[f64; DOF],
@@ -390,7 +436,7 @@ pub fn mass_matrix_and_bias(
     let w3 = d_c_x * d_c_x;
     let w5 = d_c_y * d_c_y;
     let w6 = w3 + w5;
-    let w8 = mul_add(m1, w6, I1_zz);
+    let w8 = A::mul_add(m1, w6, I1_zz);
     let (w10, w25) = q3.sin_cos();
     let w14 = d_f_x * d_f_x;
     let w16 = d_f_y * d_f_y;
@@ -398,16 +444,16 @@ pub fn mass_matrix_and_bias(
     let w19 = d_f_z * d_f_z;
     let w20 = w17 + w19;
     let w21 = w20 - w16;
-    let w23 = mul_add(mR2, w21, IR2_yy);
+    let w23 = A::mul_add(mR2, w21, IR2_yy);
     let w27 = d_f_z * d_f_y;
-    let w29 = neg_mul_add(mR2, w27, IR2_yz);
+    let w29 = A::neg_mul_add(mR2, w27, IR2_yz);
     let w30 = w25 * w29;
-    let w31 = mul_add(w10, w23, w30);
-    let w39 = mul_add(mR2, w17, IR2_zz);
+    let w31 = A::mul_add(w10, w23, w30);
+    let w39 = A::mul_add(mR2, w17, IR2_zz);
     let w40 = w25 * w39;
-    let w41 = mul_add(w10, w29, w40);
+    let w41 = A::mul_add(w10, w29, w40);
     let w42 = w41 * w25;
-    let w43 = mul_add(w31, w10, w42);
+    let w43 = A::mul_add(w31, w10, w42);
     let w44 = w8 + w43;
     let (w46, w61) = q2.sin_cos();
     let w50 = d_d_x * d_d_x;
@@ -416,37 +462,37 @@ pub fn mass_matrix_and_bias(
     let w55 = d_d_z * d_d_z;
     let w56 = w53 + w55;
     let w57 = w56 - w52;
-    let w59 = mul_add(m2, w57, I2_yy);
+    let w59 = A::mul_add(m2, w57, I2_yy);
     let w63 = d_d_z * d_d_y;
-    let w65 = neg_mul_add(m2, w63, I2_yz);
+    let w65 = A::neg_mul_add(m2, w63, I2_yz);
     let w66 = w61 * w65;
-    let w67 = mul_add(w46, w59, w66);
-    let w75 = mul_add(m2, w53, I2_zz);
+    let w67 = A::mul_add(w46, w59, w66);
+    let w75 = A::mul_add(m2, w53, I2_zz);
     let w76 = w61 * w75;
-    let w77 = mul_add(w46, w65, w76);
+    let w77 = A::mul_add(w46, w65, w76);
     let w78 = w77 * w61;
-    let w79 = mul_add(w67, w46, w78);
+    let w79 = A::mul_add(w67, w46, w78);
     let w80 = w44 + w79;
     let w82 = d_d_y * d_d_x;
-    let w84 = neg_mul_add(m2, w82, I2_xy);
+    let w84 = A::neg_mul_add(m2, w82, I2_xy);
     let w87 = d_d_z * d_d_x;
-    let w89 = neg_mul_add(m2, w87, I2_xz);
+    let w89 = A::neg_mul_add(m2, w87, I2_xz);
     let w90 = w61 * w89;
-    let w91 = mul_add(w46, w84, w90);
+    let w91 = A::mul_add(w46, w84, w90);
     let w93 = d_f_y * d_f_x;
-    let w95 = neg_mul_add(mR2, w93, IR2_xy);
+    let w95 = A::neg_mul_add(mR2, w93, IR2_xy);
     let w98 = d_f_z * d_f_x;
-    let w100 = neg_mul_add(mR2, w98, IR2_xz);
+    let w100 = A::neg_mul_add(mR2, w98, IR2_xz);
     let w101 = w25 * w100;
-    let w102 = mul_add(w10, w95, w101);
+    let w102 = A::mul_add(w10, w95, w101);
     let w106 = d_e_x * d_e_x;
     let w108 = d_e_y * d_e_y;
     let w109 = w106 + w108;
-    let w111 = mul_add(mR1, w109, IR1_zz);
+    let w111 = A::mul_add(mR1, w109, IR1_zz);
     let w113 = w56 - w50;
-    let w115 = mul_add(m2, w113, I2_xx);
+    let w115 = A::mul_add(m2, w113, I2_xx);
     let w117 = w20 - w14;
-    let w119 = mul_add(mR2, w117, IR2_xx);
+    let w119 = A::mul_add(mR2, w117, IR2_xx);
     let (w149, w122) = q0.sin_cos();
     let (w131, w124) = gamma.sin_cos();
     let (w135, w126) = psi.sin_cos();
@@ -454,342 +500,342 @@ pub fn mass_matrix_and_bias(
     let w133 = w131 * gamma_dot;
     let w137 = w135 * psi_dot;
     let w138 = w124 * w137;
-    let w139 = mul_add(w126, w133, w138);
+    let w139 = A::mul_add(w126, w133, w138);
     let w140 = delta_dot * w139;
-    let w141 = mul_sub(w127, delta_ddot, w140);
+    let w141 = A::mul_sub(w127, delta_ddot, w140);
     let w142 = w124 * gamma_dot;
     let w145 = w131 * psi_ddot;
-    let w146 = mul_add(psi_dot, w142, w145);
+    let w146 = A::mul_add(psi_dot, w142, w145);
     let w147 = w141 - w146;
     let w151 = w126 * psi_dot;
     let w153 = w135 * delta_ddot;
-    let w154 = mul_add(delta_dot, w151, w153);
+    let w154 = A::mul_add(delta_dot, w151, w153);
     let w155 = gamma_ddot - w154;
     let w156 = w149 * w155;
-    let w157 = mul_add(w122, w147, w156);
-    let w159 = neg_mul_add(w135, delta_dot, gamma_dot);
+    let w157 = A::mul_add(w122, w147, w156);
+    let w159 = A::neg_mul_add(w135, delta_dot, gamma_dot);
     let w162 = w131 * psi_dot;
-    let w163 = mul_sub(w127, delta_dot, w162);
+    let w163 = A::mul_sub(w127, delta_dot, w162);
     let w164 = w149 * w163;
-    let w165 = mul_sub(w122, w159, w164);
-    let w168 = mul_add(w165, qd0, w157);
+    let w165 = A::mul_sub(w122, w159, w164);
+    let w168 = A::mul_add(w165, qd0, w157);
     let w172 = w149 * w147;
-    let w173 = mul_sub(w122, w155, w172);
+    let w173 = A::mul_sub(w122, w155, w172);
     let w175 = w149 * w159;
-    let w176 = mul_add(w122, w163, w175);
-    let w178 = neg_mul_add(w176, qd0, w173);
+    let w176 = A::mul_add(w122, w163, w175);
+    let w178 = A::neg_mul_add(w176, qd0, w173);
     let w179 = I1_yz * w178;
-    let w180 = mul_add(I1_xz, w168, w179);
+    let w180 = A::mul_add(I1_xz, w168, w179);
     let w182 = w131 * w137;
-    let w183 = mul_sub(w126, w142, w182);
+    let w183 = A::mul_sub(w126, w142, w182);
     let w185 = w131 * w126;
     let w186 = w185 * delta_ddot;
-    let w187 = mul_add(delta_dot, w183, w186);
+    let w187 = A::mul_add(delta_dot, w183, w186);
     let w189 = psi_dot * w133;
-    let w190 = mul_sub(w124, psi_ddot, w189);
+    let w190 = A::mul_sub(w124, psi_ddot, w189);
     let w191 = w187 + w190;
-    let w193 = mul_add(I1_zz, w191, w180);
+    let w193 = A::mul_add(I1_zz, w191, w180);
     let w197 = I1_yy * w165;
-    let w198 = mul_add(I1_xy, w176, w197);
+    let w198 = A::mul_add(I1_xy, w176, w197);
     let w200 = w124 * psi_dot;
-    let w201 = mul_add(w185, delta_dot, w200);
+    let w201 = A::mul_add(w185, delta_dot, w200);
     let w202 = w201 + qd0;
-    let w204 = mul_add(I1_yz, w202, w198);
+    let w204 = A::mul_add(I1_yz, w202, w198);
     let w208 = I1_xy * w165;
-    let w209 = mul_add(I1_xx, w176, w208);
-    let w211 = mul_add(I1_xz, w202, w209);
+    let w209 = A::mul_add(I1_xx, w176, w208);
+    let w211 = A::mul_add(I1_xz, w202, w209);
     let w212 = w165 * w211;
-    let w213 = mul_sub(w176, w204, w212);
+    let w213 = A::mul_sub(w176, w204, w212);
     let w214 = w193 + w213;
     let (w223, w216) = delta.sin_cos();
     let w217 = w216 * w126;
     let w221 = w135 * a_a_x;
-    let w222 = mul_sub(w217, a_a_y, w221);
+    let w222 = A::mul_sub(w217, a_a_y, w221);
     let w224 = w223 * w126;
     let w227 = a_a_z + g;
-    let w229 = mul_add(w224, w227, w222);
+    let w229 = A::mul_add(w224, w227, w222);
     let w233 = w147 * d_b_z;
-    let w234 = mul_sub(w191, d_b_x, w233);
+    let w234 = A::mul_sub(w191, d_b_x, w233);
     let w235 = w229 + w234;
     let w238 = w201 * d_b_y;
-    let w239 = mul_sub(w159, d_b_z, w238);
+    let w239 = A::mul_sub(w159, d_b_z, w238);
     let w242 = w159 * d_b_x;
-    let w243 = mul_sub(w163, d_b_y, w242);
+    let w243 = A::mul_sub(w163, d_b_y, w242);
     let w244 = w163 * w243;
-    let w245 = mul_sub(w201, w239, w244);
+    let w245 = A::mul_sub(w201, w239, w244);
     let w246 = w235 + w245;
     let w250 = w216 * w135;
     let w252 = w223 * w131;
-    let w253 = mul_add(w250, w124, w252);
+    let w253 = A::mul_add(w250, w124, w252);
     let w254 = w253 * a_a_y;
-    let w255 = mul_add(w127, a_a_x, w254);
+    let w255 = A::mul_add(w127, a_a_x, w254);
     let w256 = w223 * w135;
     let w258 = w216 * w131;
-    let w259 = mul_sub(w256, w124, w258);
-    let w261 = mul_add(w259, w227, w255);
+    let w259 = A::mul_sub(w256, w124, w258);
+    let w261 = A::mul_add(w259, w227, w255);
     let w263 = w191 * d_b_y;
-    let w264 = mul_sub(w155, d_b_z, w263);
+    let w264 = A::mul_sub(w155, d_b_z, w263);
     let w265 = w261 + w264;
     let w268 = w163 * d_b_z;
-    let w269 = mul_sub(w201, d_b_x, w268);
+    let w269 = A::mul_sub(w201, d_b_x, w268);
     let w270 = w201 * w269;
-    let w271 = mul_sub(w159, w243, w270);
+    let w271 = A::mul_sub(w159, w243, w270);
     let w272 = w265 + w271;
     let w273 = w149 * w272;
-    let w274 = mul_sub(w122, w246, w273);
+    let w274 = A::mul_sub(w122, w246, w273);
     let w277 = w168 * d_c_z;
-    let w278 = mul_sub(w191, d_c_x, w277);
+    let w278 = A::mul_sub(w191, d_c_x, w277);
     let w279 = w274 + w278;
     let w281 = w202 * d_c_y;
-    let w282 = mul_sub(w165, d_c_z, w281);
+    let w282 = A::mul_sub(w165, d_c_z, w281);
     let w285 = w165 * d_c_x;
-    let w286 = mul_sub(w176, d_c_y, w285);
+    let w286 = A::mul_sub(w176, d_c_y, w285);
     let w287 = w176 * w286;
-    let w288 = mul_sub(w202, w282, w287);
+    let w288 = A::mul_sub(w202, w282, w287);
     let w289 = w279 + w288;
     let w290 = m1 * w289;
     let w293 = w149 * w246;
-    let w294 = mul_add(w122, w272, w293);
+    let w294 = A::mul_add(w122, w272, w293);
     let w296 = w191 * d_c_y;
-    let w297 = mul_sub(w178, d_c_z, w296);
+    let w297 = A::mul_sub(w178, d_c_z, w296);
     let w298 = w294 + w297;
     let w301 = w176 * d_c_z;
-    let w302 = mul_sub(w202, d_c_x, w301);
+    let w302 = A::mul_sub(w202, d_c_x, w301);
     let w303 = w202 * w302;
-    let w304 = mul_sub(w165, w286, w303);
+    let w304 = A::mul_sub(w165, w286, w303);
     let w305 = w298 + w304;
     let w306 = m1 * w305;
     let w307 = d_c_y * w306;
-    let w308 = mul_sub(d_c_x, w290, w307);
+    let w308 = A::mul_sub(d_c_x, w290, w307);
     let w309 = w214 + w308;
     let w312 = w10 * w191;
-    let w313 = mul_add(w25, w178, w312);
+    let w313 = A::mul_add(w25, w178, w312);
     let w315 = w10 * w165;
-    let w316 = mul_sub(w25, w202, w315);
-    let w319 = mul_add(w316, qd3, w313);
+    let w316 = A::mul_sub(w25, w202, w315);
+    let w319 = A::mul_add(w316, qd3, w313);
     let w320 = IR2_yy * w319;
-    let w321 = mul_add(IR2_xy, w168, w320);
+    let w321 = A::mul_add(IR2_xy, w168, w320);
     let w323 = w10 * w178;
-    let w324 = mul_sub(w25, w191, w323);
+    let w324 = A::mul_sub(w25, w191, w323);
     let w326 = w10 * w202;
-    let w327 = mul_add(w25, w165, w326);
-    let w329 = neg_mul_add(w327, qd3, w324);
-    let w331 = mul_add(IR2_yz, w329, w321);
+    let w327 = A::mul_add(w25, w165, w326);
+    let w329 = A::neg_mul_add(w327, qd3, w324);
+    let w331 = A::mul_add(IR2_yz, w329, w321);
     let w332 = w176 + qd3;
     let w334 = IR2_xy * w327;
-    let w335 = mul_add(IR2_xx, w332, w334);
-    let w337 = mul_add(IR2_xz, w316, w335);
+    let w335 = A::mul_add(IR2_xx, w332, w334);
+    let w337 = A::mul_add(IR2_xz, w316, w335);
     let w340 = IR2_yz * w327;
-    let w341 = mul_add(IR2_xz, w332, w340);
-    let w343 = mul_add(IR2_zz, w316, w341);
+    let w341 = A::mul_add(IR2_xz, w332, w340);
+    let w343 = A::mul_add(IR2_zz, w316, w341);
     let w344 = w332 * w343;
-    let w345 = mul_sub(w316, w337, w344);
+    let w345 = A::mul_sub(w316, w337, w344);
     let w346 = w331 + w345;
     let w348 = w329 * d_f_y;
-    let w349 = mul_sub(w319, d_f_z, w348);
+    let w349 = A::mul_sub(w319, d_f_z, w348);
     let w350 = w294 + w349;
     let w352 = w327 * d_f_x;
-    let w353 = mul_sub(w332, d_f_y, w352);
+    let w353 = A::mul_sub(w332, d_f_y, w352);
     let w356 = w332 * d_f_z;
-    let w357 = mul_sub(w316, d_f_x, w356);
+    let w357 = A::mul_sub(w316, d_f_x, w356);
     let w358 = w316 * w357;
-    let w359 = mul_sub(w327, w353, w358);
+    let w359 = A::mul_sub(w327, w353, w358);
     let w360 = w350 + w359;
     let w361 = mR2 * w360;
     let w366 = w223 * w124;
-    let w367 = mul_sub(w250, w131, w366);
+    let w367 = A::mul_sub(w250, w131, w366);
     let w368 = w367 * a_a_y;
-    let w369 = mul_add(w185, a_a_x, w368);
+    let w369 = A::mul_add(w185, a_a_x, w368);
     let w371 = w216 * w124;
-    let w372 = mul_add(w256, w131, w371);
-    let w374 = mul_add(w372, w227, w369);
+    let w372 = A::mul_add(w256, w131, w371);
+    let w374 = A::mul_add(w372, w227, w369);
     let w376 = w155 * d_b_x;
-    let w377 = mul_sub(w147, d_b_y, w376);
+    let w377 = A::mul_sub(w147, d_b_y, w376);
     let w378 = w374 + w377;
     let w380 = w159 * w239;
-    let w381 = mul_sub(w163, w269, w380);
+    let w381 = A::mul_sub(w163, w269, w380);
     let w382 = w378 + w381;
     let w384 = w10 * w274;
-    let w385 = mul_sub(w25, w382, w384);
+    let w385 = A::mul_sub(w25, w382, w384);
     let w387 = w319 * d_f_x;
-    let w388 = mul_sub(w168, d_f_y, w387);
+    let w388 = A::mul_sub(w168, d_f_y, w387);
     let w389 = w385 + w388;
     let w392 = w316 * d_f_y;
-    let w393 = mul_sub(w327, d_f_z, w392);
+    let w393 = A::mul_sub(w327, d_f_z, w392);
     let w394 = w327 * w393;
-    let w395 = mul_sub(w332, w357, w394);
+    let w395 = A::mul_sub(w332, w357, w394);
     let w396 = w389 + w395;
     let w397 = mR2 * w396;
     let w398 = d_f_x * w397;
-    let w399 = mul_sub(d_f_z, w361, w398);
+    let w399 = A::mul_sub(d_f_z, w361, w398);
     let w400 = w346 + w399;
     let w403 = IR2_yz * w319;
-    let w404 = mul_add(IR2_xz, w168, w403);
-    let w406 = mul_add(IR2_zz, w329, w404);
+    let w404 = A::mul_add(IR2_xz, w168, w403);
+    let w406 = A::mul_add(IR2_zz, w329, w404);
     let w408 = IR2_yy * w327;
-    let w409 = mul_add(IR2_xy, w332, w408);
-    let w411 = mul_add(IR2_yz, w316, w409);
+    let w409 = A::mul_add(IR2_xy, w332, w408);
+    let w411 = A::mul_add(IR2_yz, w316, w409);
     let w413 = w327 * w337;
-    let w414 = mul_sub(w332, w411, w413);
+    let w414 = A::mul_sub(w332, w411, w413);
     let w415 = w406 + w414;
     let w417 = w10 * w382;
-    let w418 = mul_add(w25, w274, w417);
+    let w418 = A::mul_add(w25, w274, w417);
     let w420 = w168 * d_f_z;
-    let w421 = mul_sub(w329, d_f_x, w420);
+    let w421 = A::mul_sub(w329, d_f_x, w420);
     let w422 = w418 + w421;
     let w424 = w332 * w353;
-    let w425 = mul_sub(w316, w393, w424);
+    let w425 = A::mul_sub(w316, w393, w424);
     let w426 = w422 + w425;
     let w427 = mR2 * w426;
     let w429 = d_f_y * w361;
-    let w430 = mul_sub(d_f_x, w427, w429);
+    let w430 = A::mul_sub(d_f_x, w427, w429);
     let w431 = w415 + w430;
     let w432 = w25 * w431;
-    let w433 = mul_add(w10, w400, w432);
+    let w433 = A::mul_add(w10, w400, w432);
     let w434 = w309 + w433;
     let w437 = w46 * w191;
-    let w438 = mul_add(w61, w178, w437);
+    let w438 = A::mul_add(w61, w178, w437);
     let w440 = w46 * w165;
-    let w441 = mul_sub(w61, w202, w440);
-    let w444 = mul_add(w441, qd2, w438);
+    let w441 = A::mul_sub(w61, w202, w440);
+    let w444 = A::mul_add(w441, qd2, w438);
     let w445 = I2_yy * w444;
-    let w446 = mul_add(I2_xy, w168, w445);
+    let w446 = A::mul_add(I2_xy, w168, w445);
     let w448 = w46 * w178;
-    let w449 = mul_sub(w61, w191, w448);
+    let w449 = A::mul_sub(w61, w191, w448);
     let w451 = w46 * w202;
-    let w452 = mul_add(w61, w165, w451);
-    let w454 = neg_mul_add(w452, qd2, w449);
-    let w456 = mul_add(I2_yz, w454, w446);
+    let w452 = A::mul_add(w61, w165, w451);
+    let w454 = A::neg_mul_add(w452, qd2, w449);
+    let w456 = A::mul_add(I2_yz, w454, w446);
     let w457 = w176 + qd2;
     let w459 = I2_xy * w452;
-    let w460 = mul_add(I2_xx, w457, w459);
-    let w462 = mul_add(I2_xz, w441, w460);
+    let w460 = A::mul_add(I2_xx, w457, w459);
+    let w462 = A::mul_add(I2_xz, w441, w460);
     let w465 = I2_yz * w452;
-    let w466 = mul_add(I2_xz, w457, w465);
-    let w468 = mul_add(I2_zz, w441, w466);
+    let w466 = A::mul_add(I2_xz, w457, w465);
+    let w468 = A::mul_add(I2_zz, w441, w466);
     let w469 = w457 * w468;
-    let w470 = mul_sub(w441, w462, w469);
+    let w470 = A::mul_sub(w441, w462, w469);
     let w471 = w456 + w470;
     let w473 = w454 * d_d_y;
-    let w474 = mul_sub(w444, d_d_z, w473);
+    let w474 = A::mul_sub(w444, d_d_z, w473);
     let w475 = w294 + w474;
     let w477 = w452 * d_d_x;
-    let w478 = mul_sub(w457, d_d_y, w477);
+    let w478 = A::mul_sub(w457, d_d_y, w477);
     let w481 = w457 * d_d_z;
-    let w482 = mul_sub(w441, d_d_x, w481);
+    let w482 = A::mul_sub(w441, d_d_x, w481);
     let w483 = w441 * w482;
-    let w484 = mul_sub(w452, w478, w483);
+    let w484 = A::mul_sub(w452, w478, w483);
     let w485 = w475 + w484;
     let w486 = m2 * w485;
     let w489 = w46 * w274;
-    let w490 = mul_sub(w61, w382, w489);
+    let w490 = A::mul_sub(w61, w382, w489);
     let w492 = w444 * d_d_x;
-    let w493 = mul_sub(w168, d_d_y, w492);
+    let w493 = A::mul_sub(w168, d_d_y, w492);
     let w494 = w490 + w493;
     let w497 = w441 * d_d_y;
-    let w498 = mul_sub(w452, d_d_z, w497);
+    let w498 = A::mul_sub(w452, d_d_z, w497);
     let w499 = w452 * w498;
-    let w500 = mul_sub(w457, w482, w499);
+    let w500 = A::mul_sub(w457, w482, w499);
     let w501 = w494 + w500;
     let w502 = m2 * w501;
     let w503 = d_d_x * w502;
-    let w504 = mul_sub(d_d_z, w486, w503);
+    let w504 = A::mul_sub(d_d_z, w486, w503);
     let w505 = w471 + w504;
     let w508 = I2_yz * w444;
-    let w509 = mul_add(I2_xz, w168, w508);
-    let w511 = mul_add(I2_zz, w454, w509);
+    let w509 = A::mul_add(I2_xz, w168, w508);
+    let w511 = A::mul_add(I2_zz, w454, w509);
     let w513 = I2_yy * w452;
-    let w514 = mul_add(I2_xy, w457, w513);
-    let w516 = mul_add(I2_yz, w441, w514);
+    let w514 = A::mul_add(I2_xy, w457, w513);
+    let w516 = A::mul_add(I2_yz, w441, w514);
     let w518 = w452 * w462;
-    let w519 = mul_sub(w457, w516, w518);
+    let w519 = A::mul_sub(w457, w516, w518);
     let w520 = w511 + w519;
     let w522 = w46 * w382;
-    let w523 = mul_add(w61, w274, w522);
+    let w523 = A::mul_add(w61, w274, w522);
     let w525 = w168 * d_d_z;
-    let w526 = mul_sub(w454, d_d_x, w525);
+    let w526 = A::mul_sub(w454, d_d_x, w525);
     let w527 = w523 + w526;
     let w529 = w457 * w478;
-    let w530 = mul_sub(w441, w498, w529);
+    let w530 = A::mul_sub(w441, w498, w529);
     let w531 = w527 + w530;
     let w532 = m2 * w531;
     let w534 = d_d_y * w486;
-    let w535 = mul_sub(d_d_x, w532, w534);
+    let w535 = A::mul_sub(d_d_x, w532, w534);
     let w536 = w520 + w535;
     let w537 = w61 * w536;
-    let w538 = mul_add(w46, w505, w537);
+    let w538 = A::mul_add(w46, w505, w537);
     let w539 = w434 + w538;
     let w540 = -w539;
     let (w545, w543) = q1.sin_cos();
     let w546 = w545 * w155;
-    let w547 = mul_add(w543, w147, w546);
+    let w547 = A::mul_add(w543, w147, w546);
     let w549 = w545 * w163;
-    let w550 = mul_sub(w543, w159, w549);
-    let w553 = mul_add(w550, qd1, w547);
+    let w550 = A::mul_sub(w543, w159, w549);
+    let w553 = A::mul_add(w550, qd1, w547);
     let w557 = w545 * w147;
-    let w558 = mul_sub(w543, w155, w557);
+    let w558 = A::mul_sub(w543, w155, w557);
     let w560 = w545 * w159;
-    let w561 = mul_add(w543, w163, w560);
-    let w563 = neg_mul_add(w561, qd1, w558);
+    let w561 = A::mul_add(w543, w163, w560);
+    let w563 = A::neg_mul_add(w561, qd1, w558);
     let w564 = IR1_yz * w563;
-    let w565 = mul_add(IR1_xz, w553, w564);
-    let w567 = mul_add(IR1_zz, w191, w565);
+    let w565 = A::mul_add(IR1_xz, w553, w564);
+    let w567 = A::mul_add(IR1_zz, w191, w565);
     let w571 = IR1_yy * w550;
-    let w572 = mul_add(IR1_xy, w561, w571);
+    let w572 = A::mul_add(IR1_xy, w561, w571);
     let w573 = w201 + qd1;
-    let w575 = mul_add(IR1_yz, w573, w572);
+    let w575 = A::mul_add(IR1_yz, w573, w572);
     let w579 = IR1_xy * w550;
-    let w580 = mul_add(IR1_xx, w561, w579);
-    let w582 = mul_add(IR1_xz, w573, w580);
+    let w580 = A::mul_add(IR1_xx, w561, w579);
+    let w582 = A::mul_add(IR1_xz, w573, w580);
     let w583 = w550 * w582;
-    let w584 = mul_sub(w561, w575, w583);
+    let w584 = A::mul_sub(w561, w575, w583);
     let w585 = w567 + w584;
     let w587 = w545 * w272;
-    let w588 = mul_sub(w543, w246, w587);
+    let w588 = A::mul_sub(w543, w246, w587);
     let w591 = w553 * d_e_z;
-    let w592 = mul_sub(w191, d_e_x, w591);
+    let w592 = A::mul_sub(w191, d_e_x, w591);
     let w593 = w588 + w592;
     let w595 = w573 * d_e_y;
-    let w596 = mul_sub(w550, d_e_z, w595);
+    let w596 = A::mul_sub(w550, d_e_z, w595);
     let w599 = w550 * d_e_x;
-    let w600 = mul_sub(w561, d_e_y, w599);
+    let w600 = A::mul_sub(w561, d_e_y, w599);
     let w601 = w561 * w600;
-    let w602 = mul_sub(w573, w596, w601);
+    let w602 = A::mul_sub(w573, w596, w601);
     let w603 = w593 + w602;
     let w604 = mR1 * w603;
     let w607 = w545 * w246;
-    let w608 = mul_add(w543, w272, w607);
+    let w608 = A::mul_add(w543, w272, w607);
     let w610 = w191 * d_e_y;
-    let w611 = mul_sub(w563, d_e_z, w610);
+    let w611 = A::mul_sub(w563, d_e_z, w610);
     let w612 = w608 + w611;
     let w615 = w561 * d_e_z;
-    let w616 = mul_sub(w573, d_e_x, w615);
+    let w616 = A::mul_sub(w573, d_e_x, w615);
     let w617 = w573 * w616;
-    let w618 = mul_sub(w550, w600, w617);
+    let w618 = A::mul_sub(w550, w600, w617);
     let w619 = w612 + w618;
     let w620 = mR1 * w619;
     let w621 = d_e_y * w620;
-    let w622 = mul_sub(d_e_x, w604, w621);
+    let w622 = A::mul_sub(d_e_x, w604, w621);
     let w623 = w585 + w622;
     let w624 = -w623;
     let w626 = I2_xy * w444;
-    let w627 = mul_add(I2_xx, w168, w626);
-    let w629 = mul_add(I2_xz, w454, w627);
+    let w627 = A::mul_add(I2_xx, w168, w626);
+    let w629 = A::mul_add(I2_xz, w454, w627);
     let w631 = w441 * w516;
-    let w632 = mul_sub(w452, w468, w631);
+    let w632 = A::mul_sub(w452, w468, w631);
     let w633 = w629 + w632;
     let w635 = d_d_z * w532;
-    let w636 = mul_sub(d_d_y, w502, w635);
+    let w636 = A::mul_sub(d_d_y, w502, w635);
     let w637 = w633 + w636;
     let w638 = -w637;
     let w640 = IR2_xy * w319;
-    let w641 = mul_add(IR2_xx, w168, w640);
-    let w643 = mul_add(IR2_xz, w329, w641);
+    let w641 = A::mul_add(IR2_xx, w168, w640);
+    let w643 = A::mul_add(IR2_xz, w329, w641);
     let w645 = w316 * w411;
-    let w646 = mul_sub(w327, w343, w645);
+    let w646 = A::mul_sub(w327, w343, w645);
     let w647 = w643 + w646;
     let w649 = d_f_z * w427;
-    let w650 = mul_sub(d_f_y, w397, w649);
+    let w650 = A::mul_sub(d_f_y, w397, w649);
     let w651 = w647 + w650;
     let w652 = -w651;
     *mass_matrix = [
@@ -800,8 +846,45 @@ pub fn mass_matrix_and_bias(
     ];
     *bias = [w540, w624, w638, w652];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion.
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
 pub fn energies(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+) -> Energies {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { energies_fma(p, q, qd, base) };
+    }
+    energies_portable(p, q, qd, base)
+}
+/// [`energies`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn energies_portable(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+) -> Energies {
+    energies_with::<Unfused>(p, q, qd, base)
+}
+/// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn energies_fma(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+) -> Energies {
+    energies_with::<Fused>(p, q, qd, base)
+}
+#[inline(always)]
+fn energies_with<A: MulAdd>(
     p: &Params,
     q: &[f64; DOF],
     qd: &[f64; DOF],
@@ -873,246 +956,246 @@ pub fn energies(
     let (w17, w13) = delta.sin_cos();
     let w15 = w13 * w14;
     let w19 = w17 * w18;
-    let w20 = mul_add(w15, w8, w19);
+    let w20 = A::mul_add(w15, w8, w19);
     let w22 = w20 * v_a_y;
-    let w23 = mul_add(w9, v_a_x, w22);
+    let w23 = A::mul_add(w9, v_a_x, w22);
     let w24 = w17 * w14;
     let w26 = w13 * w18;
-    let w27 = mul_sub(w24, w8, w26);
-    let w30 = mul_add(w27, v_a_z, w23);
-    let w34 = neg_mul_add(w14, delta_dot, gamma_dot);
+    let w27 = A::mul_sub(w24, w8, w26);
+    let w30 = A::mul_add(w27, v_a_z, w23);
+    let w34 = A::neg_mul_add(w14, delta_dot, gamma_dot);
     let w37 = w18 * w6;
     let w40 = w8 * psi_dot;
-    let w41 = mul_add(w37, delta_dot, w40);
+    let w41 = A::mul_add(w37, delta_dot, w40);
     let w43 = w41 * d_b_y;
-    let w44 = mul_sub(w34, d_b_z, w43);
+    let w44 = A::mul_sub(w34, d_b_z, w43);
     let w45 = w30 + w44;
     let w48 = w13 * w6;
     let w50 = w14 * v_a_x;
-    let w51 = mul_sub(w48, v_a_y, w50);
+    let w51 = A::mul_sub(w48, v_a_y, w50);
     let w52 = w17 * w6;
-    let w54 = mul_add(w52, v_a_z, w51);
+    let w54 = A::mul_add(w52, v_a_z, w51);
     let w59 = w18 * psi_dot;
-    let w60 = mul_sub(w9, delta_dot, w59);
+    let w60 = A::mul_sub(w9, delta_dot, w59);
     let w61 = w60 * d_b_z;
-    let w62 = mul_sub(w41, d_b_x, w61);
+    let w62 = A::mul_sub(w41, d_b_x, w61);
     let w63 = w54 + w62;
     let w64 = w47 * w63;
-    let w65 = mul_add(w4, w45, w64);
+    let w65 = A::mul_add(w4, w45, w64);
     let w67 = w47 * w60;
-    let w68 = mul_sub(w4, w34, w67);
+    let w68 = A::mul_sub(w4, w34, w67);
     let w72 = w41 + qd0;
     let w74 = w72 * d_c_y;
-    let w75 = mul_sub(w68, d_c_z, w74);
+    let w75 = A::mul_sub(w68, d_c_z, w74);
     let w76 = w65 + w75;
     let w77 = w76 * w76;
     let w79 = w47 * w45;
-    let w80 = mul_sub(w4, w63, w79);
+    let w80 = A::mul_sub(w4, w63, w79);
     let w84 = w47 * w34;
-    let w85 = mul_add(w4, w60, w84);
+    let w85 = A::mul_add(w4, w60, w84);
     let w86 = w85 * d_c_z;
-    let w87 = mul_sub(w72, d_c_x, w86);
+    let w87 = A::mul_sub(w72, d_c_x, w86);
     let w88 = w80 + w87;
     let w89 = w88 * w88;
     let w90 = w77 + w89;
     let w94 = w17 * w8;
-    let w95 = mul_sub(w15, w18, w94);
+    let w95 = A::mul_sub(w15, w18, w94);
     let w96 = w95 * v_a_y;
-    let w97 = mul_add(w37, v_a_x, w96);
+    let w97 = A::mul_add(w37, v_a_x, w96);
     let w99 = w13 * w8;
-    let w100 = mul_add(w24, w18, w99);
-    let w102 = mul_add(w100, v_a_z, w97);
+    let w100 = A::mul_add(w24, w18, w99);
+    let w102 = A::mul_add(w100, v_a_z, w97);
     let w104 = w34 * d_b_x;
-    let w105 = mul_sub(w60, d_b_y, w104);
+    let w105 = A::mul_sub(w60, d_b_y, w104);
     let w106 = w102 + w105;
     let w108 = w68 * d_c_x;
-    let w109 = mul_sub(w85, d_c_y, w108);
+    let w109 = A::mul_sub(w85, d_c_y, w108);
     let w110 = w106 + w109;
     let w111 = w110 * w110;
     let w112 = w90 + w111;
     let w117 = I1_xy * w68;
-    let w118 = mul_add(I1_xx, w85, w117);
-    let w121 = mul_add(I1_xz, w72, w118);
+    let w118 = A::mul_add(I1_xx, w85, w117);
+    let w121 = A::mul_add(I1_xz, w72, w118);
     let w125 = I1_yy * w68;
-    let w126 = mul_add(I1_xy, w85, w125);
-    let w129 = mul_add(I1_yz, w72, w126);
+    let w126 = A::mul_add(I1_xy, w85, w125);
+    let w129 = A::mul_add(I1_yz, w72, w126);
     let w130 = w68 * w129;
-    let w131 = mul_add(w85, w121, w130);
+    let w131 = A::mul_add(w85, w121, w130);
     let w133 = I1_yz * w68;
-    let w134 = mul_add(I1_xz, w85, w133);
-    let w137 = mul_add(I1_zz, w72, w134);
-    let w139 = mul_add(w72, w137, w131);
+    let w134 = A::mul_add(I1_xz, w85, w133);
+    let w137 = A::mul_add(I1_zz, w72, w134);
+    let w139 = A::mul_add(w72, w137, w131);
     let w140 = 0.5 * w139;
-    let w141 = mul_add(w2, w112, w140);
+    let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * mR1;
     let (w147, w145) = q1.sin_cos();
     let w148 = w147 * w63;
-    let w149 = mul_add(w145, w45, w148);
+    let w149 = A::mul_add(w145, w45, w148);
     let w151 = w147 * w60;
-    let w152 = mul_sub(w145, w34, w151);
+    let w152 = A::mul_sub(w145, w34, w151);
     let w156 = w41 + qd1;
     let w158 = w156 * d_e_y;
-    let w159 = mul_sub(w152, d_e_z, w158);
+    let w159 = A::mul_sub(w152, d_e_z, w158);
     let w160 = w149 + w159;
     let w161 = w160 * w160;
     let w163 = w147 * w45;
-    let w164 = mul_sub(w145, w63, w163);
+    let w164 = A::mul_sub(w145, w63, w163);
     let w168 = w147 * w34;
-    let w169 = mul_add(w145, w60, w168);
+    let w169 = A::mul_add(w145, w60, w168);
     let w170 = w169 * d_e_z;
-    let w171 = mul_sub(w156, d_e_x, w170);
+    let w171 = A::mul_sub(w156, d_e_x, w170);
     let w172 = w164 + w171;
     let w173 = w172 * w172;
     let w174 = w161 + w173;
     let w176 = w152 * d_e_x;
-    let w177 = mul_sub(w169, d_e_y, w176);
+    let w177 = A::mul_sub(w169, d_e_y, w176);
     let w178 = w106 + w177;
     let w179 = w178 * w178;
     let w180 = w174 + w179;
-    let w182 = mul_add(w143, w180, w141);
+    let w182 = A::mul_add(w143, w180, w141);
     let w186 = IR1_xy * w152;
-    let w187 = mul_add(IR1_xx, w169, w186);
-    let w190 = mul_add(IR1_xz, w156, w187);
+    let w187 = A::mul_add(IR1_xx, w169, w186);
+    let w190 = A::mul_add(IR1_xz, w156, w187);
     let w194 = IR1_yy * w152;
-    let w195 = mul_add(IR1_xy, w169, w194);
-    let w198 = mul_add(IR1_yz, w156, w195);
+    let w195 = A::mul_add(IR1_xy, w169, w194);
+    let w198 = A::mul_add(IR1_yz, w156, w195);
     let w199 = w152 * w198;
-    let w200 = mul_add(w169, w190, w199);
+    let w200 = A::mul_add(w169, w190, w199);
     let w202 = IR1_yz * w152;
-    let w203 = mul_add(IR1_xz, w169, w202);
-    let w206 = mul_add(IR1_zz, w156, w203);
-    let w208 = mul_add(w156, w206, w200);
-    let w210 = mul_add(0.5, w208, w182);
+    let w203 = A::mul_add(IR1_xz, w169, w202);
+    let w206 = A::mul_add(IR1_zz, w156, w203);
+    let w208 = A::mul_add(w156, w206, w200);
+    let w210 = A::mul_add(0.5, w208, w182);
     let w212 = 0.5 * m2;
     let (w216, w214) = q2.sin_cos();
     let w217 = w216 * w72;
-    let w218 = mul_add(w214, w68, w217);
+    let w218 = A::mul_add(w214, w68, w217);
     let w222 = w216 * w68;
-    let w223 = mul_sub(w214, w72, w222);
+    let w223 = A::mul_sub(w214, w72, w222);
     let w225 = w223 * d_d_y;
-    let w226 = mul_sub(w218, d_d_z, w225);
+    let w226 = A::mul_sub(w218, d_d_z, w225);
     let w227 = w65 + w226;
     let w228 = w227 * w227;
     let w230 = w216 * w106;
-    let w231 = mul_add(w214, w80, w230);
+    let w231 = A::mul_add(w214, w80, w230);
     let w235 = w85 + qd2;
     let w236 = w235 * d_d_z;
-    let w237 = mul_sub(w223, d_d_x, w236);
+    let w237 = A::mul_sub(w223, d_d_x, w236);
     let w238 = w231 + w237;
     let w239 = w238 * w238;
     let w240 = w228 + w239;
     let w242 = w216 * w80;
-    let w243 = mul_sub(w214, w106, w242);
+    let w243 = A::mul_sub(w214, w106, w242);
     let w245 = w218 * d_d_x;
-    let w246 = mul_sub(w235, d_d_y, w245);
+    let w246 = A::mul_sub(w235, d_d_y, w245);
     let w247 = w243 + w246;
     let w248 = w247 * w247;
     let w249 = w240 + w248;
-    let w251 = mul_add(w212, w249, w210);
+    let w251 = A::mul_add(w212, w249, w210);
     let w255 = I2_xy * w218;
-    let w256 = mul_add(I2_xx, w235, w255);
-    let w259 = mul_add(I2_xz, w223, w256);
+    let w256 = A::mul_add(I2_xx, w235, w255);
+    let w259 = A::mul_add(I2_xz, w223, w256);
     let w263 = I2_yy * w218;
-    let w264 = mul_add(I2_xy, w235, w263);
-    let w267 = mul_add(I2_yz, w223, w264);
+    let w264 = A::mul_add(I2_xy, w235, w263);
+    let w267 = A::mul_add(I2_yz, w223, w264);
     let w268 = w218 * w267;
-    let w269 = mul_add(w235, w259, w268);
+    let w269 = A::mul_add(w235, w259, w268);
     let w271 = I2_yz * w218;
-    let w272 = mul_add(I2_xz, w235, w271);
-    let w275 = mul_add(I2_zz, w223, w272);
-    let w277 = mul_add(w223, w275, w269);
-    let w279 = mul_add(0.5, w277, w251);
+    let w272 = A::mul_add(I2_xz, w235, w271);
+    let w275 = A::mul_add(I2_zz, w223, w272);
+    let w277 = A::mul_add(w223, w275, w269);
+    let w279 = A::mul_add(0.5, w277, w251);
     let w281 = 0.5 * mR2;
     let (w285, w283) = q3.sin_cos();
     let w286 = w285 * w72;
-    let w287 = mul_add(w283, w68, w286);
+    let w287 = A::mul_add(w283, w68, w286);
     let w291 = w285 * w68;
-    let w292 = mul_sub(w283, w72, w291);
+    let w292 = A::mul_sub(w283, w72, w291);
     let w294 = w292 * d_f_y;
-    let w295 = mul_sub(w287, d_f_z, w294);
+    let w295 = A::mul_sub(w287, d_f_z, w294);
     let w296 = w65 + w295;
     let w297 = w296 * w296;
     let w299 = w285 * w106;
-    let w300 = mul_add(w283, w80, w299);
+    let w300 = A::mul_add(w283, w80, w299);
     let w304 = w85 + qd3;
     let w305 = w304 * d_f_z;
-    let w306 = mul_sub(w292, d_f_x, w305);
+    let w306 = A::mul_sub(w292, d_f_x, w305);
     let w307 = w300 + w306;
     let w308 = w307 * w307;
     let w309 = w297 + w308;
     let w311 = w285 * w80;
-    let w312 = mul_sub(w283, w106, w311);
+    let w312 = A::mul_sub(w283, w106, w311);
     let w314 = w287 * d_f_x;
-    let w315 = mul_sub(w304, d_f_y, w314);
+    let w315 = A::mul_sub(w304, d_f_y, w314);
     let w316 = w312 + w315;
     let w317 = w316 * w316;
     let w318 = w309 + w317;
-    let w320 = mul_add(w281, w318, w279);
+    let w320 = A::mul_add(w281, w318, w279);
     let w324 = IR2_xy * w287;
-    let w325 = mul_add(IR2_xx, w304, w324);
-    let w328 = mul_add(IR2_xz, w292, w325);
+    let w325 = A::mul_add(IR2_xx, w304, w324);
+    let w328 = A::mul_add(IR2_xz, w292, w325);
     let w332 = IR2_yy * w287;
-    let w333 = mul_add(IR2_xy, w304, w332);
-    let w336 = mul_add(IR2_yz, w292, w333);
+    let w333 = A::mul_add(IR2_xy, w304, w332);
+    let w336 = A::mul_add(IR2_yz, w292, w333);
     let w337 = w287 * w336;
-    let w338 = mul_add(w304, w328, w337);
+    let w338 = A::mul_add(w304, w328, w337);
     let w340 = IR2_yz * w287;
-    let w341 = mul_add(IR2_xz, w304, w340);
-    let w344 = mul_add(IR2_zz, w292, w341);
-    let w346 = mul_add(w292, w344, w338);
-    let w348 = mul_add(0.5, w346, w320);
+    let w341 = A::mul_add(IR2_xz, w304, w340);
+    let w344 = A::mul_add(IR2_zz, w292, w341);
+    let w346 = A::mul_add(w292, w344, w338);
+    let w348 = A::mul_add(0.5, w346, w320);
     let w350 = m1 * g;
     let w352 = w47 * d_c_y;
-    let w353 = mul_sub(w4, d_c_x, w352);
+    let w353 = A::mul_sub(w4, d_c_x, w352);
     let w356 = w4 * d_c_y;
-    let w357 = mul_add(w47, d_c_x, w356);
+    let w357 = A::mul_add(w47, d_c_x, w356);
     let w358 = w52 * w357;
-    let w359 = mul_add(w27, w353, w358);
-    let w361 = mul_add(w100, d_c_z, w359);
+    let w359 = A::mul_add(w27, w353, w358);
+    let w361 = A::mul_add(w100, d_c_z, w359);
     let w363 = mR1 * g;
     let w365 = w147 * d_e_y;
-    let w366 = mul_sub(w145, d_e_x, w365);
+    let w366 = A::mul_sub(w145, d_e_x, w365);
     let w369 = w145 * d_e_y;
-    let w370 = mul_add(w147, d_e_x, w369);
+    let w370 = A::mul_add(w147, d_e_x, w369);
     let w371 = w52 * w370;
-    let w372 = mul_add(w27, w366, w371);
-    let w374 = mul_add(w100, d_e_z, w372);
+    let w372 = A::mul_add(w27, w366, w371);
+    let w374 = A::mul_add(w100, d_e_z, w372);
     let w375 = w363 * w374;
-    let w376 = mul_add(w350, w361, w375);
+    let w376 = A::mul_add(w350, w361, w375);
     let w377 = m2 * g;
     let w379 = w47 * w214;
     let w380 = w379 * d_d_y;
-    let w381 = mul_sub(w4, d_d_x, w380);
+    let w381 = A::mul_sub(w4, d_d_x, w380);
     let w382 = w47 * w216;
-    let w384 = mul_add(w382, d_d_z, w381);
+    let w384 = A::mul_add(w382, d_d_z, w381);
     let w387 = w4 * w214;
     let w388 = w387 * d_d_y;
-    let w389 = mul_add(w47, d_d_x, w388);
+    let w389 = A::mul_add(w47, d_d_x, w388);
     let w390 = w4 * w216;
-    let w392 = neg_mul_add(w390, d_d_z, w389);
+    let w392 = A::neg_mul_add(w390, d_d_z, w389);
     let w393 = w52 * w392;
-    let w394 = mul_add(w27, w384, w393);
+    let w394 = A::mul_add(w27, w384, w393);
     let w396 = w214 * d_d_z;
-    let w397 = mul_add(w216, d_d_y, w396);
-    let w399 = mul_add(w100, w397, w394);
-    let w401 = mul_add(w377, w399, w376);
+    let w397 = A::mul_add(w216, d_d_y, w396);
+    let w399 = A::mul_add(w100, w397, w394);
+    let w401 = A::mul_add(w377, w399, w376);
     let w402 = mR2 * g;
     let w404 = w47 * w283;
     let w405 = w404 * d_f_y;
-    let w406 = mul_sub(w4, d_f_x, w405);
+    let w406 = A::mul_sub(w4, d_f_x, w405);
     let w407 = w47 * w285;
-    let w409 = mul_add(w407, d_f_z, w406);
+    let w409 = A::mul_add(w407, d_f_z, w406);
     let w412 = w4 * w283;
     let w413 = w412 * d_f_y;
-    let w414 = mul_add(w47, d_f_x, w413);
+    let w414 = A::mul_add(w47, d_f_x, w413);
     let w415 = w4 * w285;
-    let w417 = neg_mul_add(w415, d_f_z, w414);
+    let w417 = A::neg_mul_add(w415, d_f_z, w414);
     let w418 = w52 * w417;
-    let w419 = mul_add(w27, w409, w418);
+    let w419 = A::mul_add(w27, w409, w418);
     let w421 = w283 * d_f_z;
-    let w422 = mul_add(w285, d_f_y, w421);
-    let w424 = mul_add(w100, w422, w419);
-    let w426 = mul_add(w402, w424, w401);
+    let w422 = A::mul_add(w285, d_f_y, w421);
+    let w424 = A::mul_add(w100, w422, w419);
+    let w426 = A::mul_add(w402, w424, w401);
     Energies {
         kinetic: w348,
         potential: w426,
@@ -1122,21 +1205,6 @@ pub fn energies(
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Gimbal {
     pub params: Params,
-}
-/// `a b + c`: one fused rounding where the target has FMA (`-C target-cpu=native`), else two, bit for bit the IR's value.
-#[inline(always)]
-fn mul_add(a: f64, b: f64, c: f64) -> f64 {
-    if cfg!(target_feature = "fma") { a.mul_add(b, c) } else { a * b + c }
-}
-/// `a b − c`: one fused rounding where the target has FMA (`-C target-cpu=native`), else two, bit for bit the IR's value.
-#[inline(always)]
-fn mul_sub(a: f64, b: f64, c: f64) -> f64 {
-    if cfg!(target_feature = "fma") { a.mul_add(b, -c) } else { a * b - c }
-}
-/// `c − a b`: one fused rounding where the target has FMA (`-C target-cpu=native`), else two, bit for bit the IR's value.
-#[inline(always)]
-fn neg_mul_add(a: f64, b: f64, c: f64) -> f64 {
-    if cfg!(target_feature = "fma") { (-a).mul_add(b, c) } else { c - a * b }
 }
 /// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
 fn to_array(v: &[f64]) -> [f64; DOF] {

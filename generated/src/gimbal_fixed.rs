@@ -8,6 +8,9 @@
 //! - `mass_matrix_and_bias`: 517 (CasADi: 519), of which 310 in 155 multiply-adds
 //! - `energies`: 355 (CasADi: 357), of which 216 in 108 multiply-adds
 #![allow(non_snake_case, clippy::all)]
+#[cfg(target_arch = "x86_64")]
+use eomgen_runtime::fused::Fused;
+use eomgen_runtime::fused::{MulAdd, Unfused};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -24,8 +27,48 @@ pub const COORDINATES: [&str; DOF] = ["alpha", "alpha_m", "beta", "beta_m"];
 pub const PARAMETER_COUNT: usize = 0;
 /// The runtime parameters, in IR order (empty in fixed mode).
 pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [];
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion.
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
 pub fn mass_matrix_and_bias(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    mass_matrix: &mut [[f64; DOF]; DOF],
+    bias: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_fma(q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_portable(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_portable(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    mass_matrix: &mut [[f64; DOF]; DOF],
+    bias: &mut [f64; DOF],
+) {
+    mass_matrix_and_bias_with::<Unfused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_fma(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    mass_matrix: &mut [[f64; DOF]; DOF],
+    bias: &mut [f64; DOF],
+) {
+    mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_with<A: MulAdd>(
     q: &[f64; DOF],
     qd: &[f64; DOF],
     base: &BaseMotion,
@@ -48,24 +91,24 @@ pub fn mass_matrix_and_bias(
     let a_a_z = base.acceleration[2];
     let (w3, w6) = q3.sin_cos();
     let w7 = -9.28e-8 * w6;
-    let w8 = mul_add(0.0006010048, w3, w7);
+    let w8 = A::mul_add(0.0006010048, w3, w7);
     let w12 = 0.0006010108000000001 * w6;
-    let w13 = mul_add(-9.28e-8, w3, w12);
+    let w13 = A::mul_add(-9.28e-8, w3, w12);
     let w14 = w13 * w6;
-    let w15 = mul_add(w8, w3, w14);
+    let w15 = A::mul_add(w8, w3, w14);
     let w16 = 0.01503 + w15;
     let (w19, w22) = q2.sin_cos();
     let w23 = 0.0002884 * w22;
-    let w24 = mul_add(0.003016, w19, w23);
+    let w24 = A::mul_add(0.003016, w19, w23);
     let w28 = 0.0051184 * w22;
-    let w29 = mul_add(0.0002884, w19, w28);
+    let w29 = A::mul_add(0.0002884, w19, w28);
     let w30 = w29 * w22;
-    let w31 = mul_add(w24, w19, w30);
+    let w31 = A::mul_add(w24, w19, w30);
     let w32 = w16 + w31;
     let w36 = 0.00010640000000000001 * w22;
-    let w37 = mul_add(-0.0001692, w19, w36);
+    let w37 = A::mul_add(-0.0001692, w19, w36);
     let w41 = 1.8800000000000002e-6 * w6;
-    let w42 = mul_add(-2.4199999999999997e-6, w3, w41);
+    let w42 = A::mul_add(-2.4199999999999997e-6, w3, w41);
     let (w75, w48) = q0.sin_cos();
     let (w57, w50) = gamma.sin_cos();
     let (w61, w52) = psi.sin_cos();
@@ -73,332 +116,332 @@ pub fn mass_matrix_and_bias(
     let w59 = w57 * gamma_dot;
     let w63 = w61 * psi_dot;
     let w64 = w50 * w63;
-    let w65 = mul_add(w52, w59, w64);
+    let w65 = A::mul_add(w52, w59, w64);
     let w66 = delta_dot * w65;
-    let w67 = mul_sub(w53, delta_ddot, w66);
+    let w67 = A::mul_sub(w53, delta_ddot, w66);
     let w68 = w50 * gamma_dot;
     let w71 = w57 * psi_ddot;
-    let w72 = mul_add(psi_dot, w68, w71);
+    let w72 = A::mul_add(psi_dot, w68, w71);
     let w73 = w67 - w72;
     let w77 = w52 * psi_dot;
     let w79 = w61 * delta_ddot;
-    let w80 = mul_add(delta_dot, w77, w79);
+    let w80 = A::mul_add(delta_dot, w77, w79);
     let w81 = gamma_ddot - w80;
     let w82 = w75 * w81;
-    let w83 = mul_add(w48, w73, w82);
-    let w85 = neg_mul_add(w61, delta_dot, gamma_dot);
+    let w83 = A::mul_add(w48, w73, w82);
+    let w85 = A::neg_mul_add(w61, delta_dot, gamma_dot);
     let w88 = w57 * psi_dot;
-    let w89 = mul_sub(w53, delta_dot, w88);
+    let w89 = A::mul_sub(w53, delta_dot, w88);
     let w90 = w75 * w89;
-    let w91 = mul_sub(w48, w85, w90);
-    let w94 = mul_add(w91, qd0, w83);
+    let w91 = A::mul_sub(w48, w85, w90);
+    let w94 = A::mul_add(w91, qd0, w83);
     let w98 = w75 * w73;
-    let w99 = mul_sub(w48, w81, w98);
+    let w99 = A::mul_sub(w48, w81, w98);
     let w101 = w75 * w85;
-    let w102 = mul_add(w48, w89, w101);
-    let w104 = neg_mul_add(w102, qd0, w99);
+    let w102 = A::mul_add(w48, w89, w101);
+    let w104 = A::neg_mul_add(w102, qd0, w99);
     let w105 = 0.0002 * w104;
-    let w106 = mul_add(-0.0003, w94, w105);
+    let w106 = A::mul_add(-0.0003, w94, w105);
     let w109 = w57 * w63;
-    let w110 = mul_sub(w52, w68, w109);
+    let w110 = A::mul_sub(w52, w68, w109);
     let w112 = w57 * w52;
     let w113 = w112 * delta_ddot;
-    let w114 = mul_add(delta_dot, w110, w113);
+    let w114 = A::mul_add(delta_dot, w110, w113);
     let w116 = psi_dot * w59;
-    let w117 = mul_sub(w50, psi_ddot, w116);
+    let w117 = A::mul_sub(w50, psi_ddot, w116);
     let w118 = w114 + w117;
-    let w120 = mul_add(0.015, w118, w106);
+    let w120 = A::mul_add(0.015, w118, w106);
     let w124 = 0.01 * w91;
-    let w125 = mul_add(0.0004, w102, w124);
+    let w125 = A::mul_add(0.0004, w102, w124);
     let w127 = w50 * psi_dot;
-    let w128 = mul_add(w112, delta_dot, w127);
+    let w128 = A::mul_add(w112, delta_dot, w127);
     let w129 = w128 + qd0;
-    let w131 = mul_add(0.0002, w129, w125);
+    let w131 = A::mul_add(0.0002, w129, w125);
     let w135 = 0.0004 * w91;
-    let w136 = mul_add(0.012, w102, w135);
-    let w138 = mul_add(-0.0003, w129, w136);
+    let w136 = A::mul_add(0.012, w102, w135);
+    let w138 = A::mul_add(-0.0003, w129, w136);
     let w139 = w91 * w138;
-    let w140 = mul_sub(w102, w131, w139);
+    let w140 = A::mul_sub(w102, w131, w139);
     let w141 = w120 + w140;
     let (w151, w144) = delta.sin_cos();
     let w145 = w144 * w52;
     let w149 = w61 * a_a_x;
-    let w150 = mul_sub(w145, a_a_y, w149);
+    let w150 = A::mul_sub(w145, a_a_y, w149);
     let w152 = w151 * w52;
     let w155 = a_a_z + 9.81;
-    let w157 = mul_add(w152, w155, w150);
+    let w157 = A::mul_add(w152, w155, w150);
     let w161 = 0.15 * w73;
-    let w162 = mul_sub(0.02, w118, w161);
+    let w162 = A::mul_sub(0.02, w118, w161);
     let w163 = w157 + w162;
     let w166 = -0.01 * w128;
-    let w167 = mul_sub(0.15, w85, w166);
+    let w167 = A::mul_sub(0.15, w85, w166);
     let w170 = 0.02 * w85;
-    let w171 = mul_sub(-0.01, w89, w170);
+    let w171 = A::mul_sub(-0.01, w89, w170);
     let w172 = w89 * w171;
-    let w173 = mul_sub(w128, w167, w172);
+    let w173 = A::mul_sub(w128, w167, w172);
     let w174 = w163 + w173;
     let w178 = w144 * w61;
     let w180 = w151 * w57;
-    let w181 = mul_add(w178, w50, w180);
+    let w181 = A::mul_add(w178, w50, w180);
     let w182 = w181 * a_a_y;
-    let w183 = mul_add(w53, a_a_x, w182);
+    let w183 = A::mul_add(w53, a_a_x, w182);
     let w184 = w151 * w61;
     let w186 = w144 * w57;
-    let w187 = mul_sub(w184, w50, w186);
-    let w189 = mul_add(w187, w155, w183);
+    let w187 = A::mul_sub(w184, w50, w186);
+    let w189 = A::mul_add(w187, w155, w183);
     let w191 = -0.01 * w118;
-    let w192 = mul_sub(0.15, w81, w191);
+    let w192 = A::mul_sub(0.15, w81, w191);
     let w193 = w189 + w192;
     let w196 = 0.15 * w89;
-    let w197 = mul_sub(0.02, w128, w196);
+    let w197 = A::mul_sub(0.02, w128, w196);
     let w198 = w128 * w197;
-    let w199 = mul_sub(w85, w171, w198);
+    let w199 = A::mul_sub(w85, w171, w198);
     let w200 = w193 + w199;
     let w201 = w75 * w200;
-    let w202 = mul_sub(w48, w174, w201);
+    let w202 = A::mul_sub(w48, w174, w201);
     let w206 = 0.045 * w94;
-    let w207 = mul_sub(0.004, w118, w206);
+    let w207 = A::mul_sub(0.004, w118, w206);
     let w208 = w202 + w207;
     let w211 = -0.003 * w129;
-    let w212 = mul_sub(0.045, w91, w211);
+    let w212 = A::mul_sub(0.045, w91, w211);
     let w215 = 0.004 * w91;
-    let w216 = mul_sub(-0.003, w102, w215);
+    let w216 = A::mul_sub(-0.003, w102, w215);
     let w217 = w102 * w216;
-    let w218 = mul_sub(w129, w212, w217);
+    let w218 = A::mul_sub(w129, w212, w217);
     let w219 = w208 + w218;
     let w223 = w75 * w174;
-    let w224 = mul_add(w48, w200, w223);
+    let w224 = A::mul_add(w48, w200, w223);
     let w226 = -0.003 * w118;
-    let w227 = mul_sub(0.045, w104, w226);
+    let w227 = A::mul_sub(0.045, w104, w226);
     let w228 = w224 + w227;
     let w231 = 0.045 * w102;
-    let w232 = mul_sub(0.004, w129, w231);
+    let w232 = A::mul_sub(0.004, w129, w231);
     let w233 = w129 * w232;
-    let w234 = mul_sub(w91, w216, w233);
+    let w234 = A::mul_sub(w91, w216, w233);
     let w235 = w228 + w234;
     let w236 = -0.0036 * w235;
-    let w237 = mul_sub(0.0048, w219, w236);
+    let w237 = A::mul_sub(0.0048, w219, w236);
     let w238 = w141 + w237;
     let w243 = w3 * w118;
-    let w244 = mul_add(w6, w104, w243);
+    let w244 = A::mul_add(w6, w104, w243);
     let w246 = w3 * w91;
-    let w247 = mul_sub(w6, w129, w246);
-    let w250 = mul_add(w247, qd3, w244);
+    let w247 = A::mul_sub(w6, w129, w246);
+    let w250 = A::mul_add(w247, qd3, w244);
     let w251 = 1.3e-5 * w250;
-    let w252 = mul_add(1e-7, w94, w251);
+    let w252 = A::mul_add(1e-7, w94, w251);
     let w255 = w3 * w104;
-    let w256 = mul_sub(w6, w118, w255);
+    let w256 = A::mul_sub(w6, w118, w255);
     let w258 = w3 * w129;
-    let w259 = mul_add(w6, w91, w258);
-    let w261 = neg_mul_add(w259, qd3, w256);
-    let w263 = mul_add(-1e-7, w261, w252);
+    let w259 = A::mul_add(w6, w91, w258);
+    let w261 = A::neg_mul_add(w259, qd3, w256);
+    let w263 = A::mul_add(-1e-7, w261, w252);
     let w265 = w102 + qd3;
     let w267 = 1e-7 * w259;
-    let w268 = mul_add(2.2e-5, w265, w267);
-    let w271 = mul_add(2e-7, w247, w268);
+    let w268 = A::mul_add(2.2e-5, w265, w267);
+    let w271 = A::mul_add(2e-7, w247, w268);
     let w274 = -1e-7 * w259;
-    let w275 = mul_add(2e-7, w265, w274);
-    let w277 = mul_add(1.3e-5, w247, w275);
+    let w275 = A::mul_add(2e-7, w265, w274);
+    let w277 = A::mul_add(1.3e-5, w247, w275);
     let w278 = w265 * w277;
-    let w279 = mul_sub(w247, w271, w278);
+    let w279 = A::mul_sub(w247, w271, w278);
     let w280 = w263 + w279;
     let w285 = 0.0003 * w261;
-    let w286 = mul_sub(-0.0002, w250, w285);
+    let w286 = A::mul_sub(-0.0002, w250, w285);
     let w287 = w224 + w286;
     let w290 = 0.07 * w259;
-    let w291 = mul_sub(0.0003, w265, w290);
+    let w291 = A::mul_sub(0.0003, w265, w290);
     let w294 = -0.0002 * w265;
-    let w295 = mul_sub(0.07, w247, w294);
+    let w295 = A::mul_sub(0.07, w247, w294);
     let w296 = w247 * w295;
-    let w297 = mul_sub(w259, w291, w296);
+    let w297 = A::mul_sub(w259, w291, w296);
     let w298 = w287 + w297;
     let w304 = w151 * w50;
-    let w305 = mul_sub(w178, w57, w304);
+    let w305 = A::mul_sub(w178, w57, w304);
     let w306 = w305 * a_a_y;
-    let w307 = mul_add(w112, a_a_x, w306);
+    let w307 = A::mul_add(w112, a_a_x, w306);
     let w309 = w144 * w50;
-    let w310 = mul_add(w184, w57, w309);
-    let w312 = mul_add(w310, w155, w307);
+    let w310 = A::mul_add(w184, w57, w309);
+    let w312 = A::mul_add(w310, w155, w307);
     let w314 = 0.02 * w81;
-    let w315 = mul_sub(-0.01, w73, w314);
+    let w315 = A::mul_sub(-0.01, w73, w314);
     let w316 = w312 + w315;
     let w318 = w85 * w167;
-    let w319 = mul_sub(w89, w197, w318);
+    let w319 = A::mul_sub(w89, w197, w318);
     let w320 = w316 + w319;
     let w322 = w3 * w202;
-    let w323 = mul_sub(w6, w320, w322);
+    let w323 = A::mul_sub(w6, w320, w322);
     let w325 = 0.07 * w250;
-    let w326 = mul_sub(0.0003, w94, w325);
+    let w326 = A::mul_sub(0.0003, w94, w325);
     let w327 = w323 + w326;
     let w330 = 0.0003 * w247;
-    let w331 = mul_sub(-0.0002, w259, w330);
+    let w331 = A::mul_sub(-0.0002, w259, w330);
     let w332 = w259 * w331;
-    let w333 = mul_sub(w265, w295, w332);
+    let w333 = A::mul_sub(w265, w295, w332);
     let w334 = w327 + w333;
     let w335 = 0.008400000000000001 * w334;
-    let w336 = mul_sub(-2.4e-5, w298, w335);
+    let w336 = A::mul_sub(-2.4e-5, w298, w335);
     let w337 = w280 + w336;
     let w340 = -1e-7 * w250;
-    let w341 = mul_add(2e-7, w94, w340);
-    let w343 = mul_add(1.3e-5, w261, w341);
+    let w341 = A::mul_add(2e-7, w94, w340);
+    let w343 = A::mul_add(1.3e-5, w261, w341);
     let w345 = 1.3e-5 * w259;
-    let w346 = mul_add(1e-7, w265, w345);
-    let w348 = mul_add(-1e-7, w247, w346);
+    let w346 = A::mul_add(1e-7, w265, w345);
+    let w348 = A::mul_add(-1e-7, w247, w346);
     let w350 = w259 * w271;
-    let w351 = mul_sub(w265, w348, w350);
+    let w351 = A::mul_sub(w265, w348, w350);
     let w352 = w343 + w351;
     let w354 = w3 * w320;
-    let w355 = mul_add(w6, w202, w354);
+    let w355 = A::mul_add(w6, w202, w354);
     let w357 = -0.0002 * w94;
-    let w358 = mul_sub(0.07, w261, w357);
+    let w358 = A::mul_sub(0.07, w261, w357);
     let w359 = w355 + w358;
     let w361 = w265 * w291;
-    let w362 = mul_sub(w247, w331, w361);
+    let w362 = A::mul_sub(w247, w331, w361);
     let w363 = w359 + w362;
     let w366 = 3.5999999999999994e-5 * w298;
-    let w367 = mul_sub(0.008400000000000001, w363, w366);
+    let w367 = A::mul_sub(0.008400000000000001, w363, w366);
     let w368 = w352 + w367;
     let w369 = w6 * w368;
-    let w370 = mul_add(w3, w337, w369);
+    let w370 = A::mul_add(w3, w337, w369);
     let w371 = w238 + w370;
     let w376 = w19 * w118;
-    let w377 = mul_add(w22, w104, w376);
+    let w377 = A::mul_add(w22, w104, w376);
     let w379 = w19 * w91;
-    let w380 = mul_sub(w22, w129, w379);
-    let w383 = mul_add(w380, qd2, w377);
+    let w380 = A::mul_sub(w22, w129, w379);
+    let w383 = A::mul_add(w380, qd2, w377);
     let w384 = 0.003 * w383;
-    let w385 = mul_add(-0.00015, w94, w384);
+    let w385 = A::mul_add(-0.00015, w94, w384);
     let w388 = w19 * w104;
-    let w389 = mul_sub(w22, w118, w388);
+    let w389 = A::mul_sub(w22, w118, w388);
     let w391 = w19 * w129;
-    let w392 = mul_add(w22, w91, w391);
-    let w394 = neg_mul_add(w392, qd2, w389);
-    let w396 = mul_add(0.00025, w394, w385);
+    let w392 = A::mul_add(w22, w91, w391);
+    let w394 = A::neg_mul_add(w392, qd2, w389);
+    let w396 = A::mul_add(0.00025, w394, w385);
     let w397 = w102 + qd2;
     let w399 = -0.00015 * w392;
-    let w400 = mul_add(0.004, w397, w399);
-    let w403 = mul_add(0.0001, w380, w400);
+    let w400 = A::mul_add(0.004, w397, w399);
+    let w403 = A::mul_add(0.0001, w380, w400);
     let w406 = 0.00025 * w392;
-    let w407 = mul_add(0.0001, w397, w406);
-    let w410 = mul_add(0.005, w380, w407);
+    let w407 = A::mul_add(0.0001, w397, w406);
+    let w410 = A::mul_add(0.005, w380, w407);
     let w411 = w397 * w410;
-    let w412 = mul_sub(w380, w403, w411);
+    let w412 = A::mul_sub(w380, w403, w411);
     let w413 = w396 + w412;
     let w417 = 0.012 * w394;
-    let w418 = mul_sub(-0.004, w383, w417);
+    let w418 = A::mul_sub(-0.004, w383, w417);
     let w419 = w224 + w418;
     let w422 = 0.002 * w392;
-    let w423 = mul_sub(0.012, w397, w422);
+    let w423 = A::mul_sub(0.012, w397, w422);
     let w426 = -0.004 * w397;
-    let w427 = mul_sub(0.002, w380, w426);
+    let w427 = A::mul_sub(0.002, w380, w426);
     let w428 = w380 * w427;
-    let w429 = mul_sub(w392, w423, w428);
+    let w429 = A::mul_sub(w392, w423, w428);
     let w430 = w419 + w429;
     let w434 = w19 * w202;
-    let w435 = mul_sub(w22, w320, w434);
+    let w435 = A::mul_sub(w22, w320, w434);
     let w437 = 0.002 * w383;
-    let w438 = mul_sub(0.012, w94, w437);
+    let w438 = A::mul_sub(0.012, w94, w437);
     let w439 = w435 + w438;
     let w442 = 0.012 * w380;
-    let w443 = mul_sub(-0.004, w392, w442);
+    let w443 = A::mul_sub(-0.004, w392, w442);
     let w444 = w392 * w443;
-    let w445 = mul_sub(w397, w427, w444);
+    let w445 = A::mul_sub(w397, w427, w444);
     let w446 = w439 + w445;
     let w447 = 0.0016 * w446;
-    let w448 = mul_sub(-0.0032, w430, w447);
+    let w448 = A::mul_sub(-0.0032, w430, w447);
     let w449 = w413 + w448;
     let w452 = 0.00025 * w383;
-    let w453 = mul_add(0.0001, w94, w452);
-    let w455 = mul_add(0.005, w394, w453);
+    let w453 = A::mul_add(0.0001, w94, w452);
+    let w455 = A::mul_add(0.005, w394, w453);
     let w457 = 0.003 * w392;
-    let w458 = mul_add(-0.00015, w397, w457);
-    let w460 = mul_add(0.00025, w380, w458);
+    let w458 = A::mul_add(-0.00015, w397, w457);
+    let w460 = A::mul_add(0.00025, w380, w458);
     let w462 = w392 * w403;
-    let w463 = mul_sub(w397, w460, w462);
+    let w463 = A::mul_sub(w397, w460, w462);
     let w464 = w455 + w463;
     let w466 = w19 * w320;
-    let w467 = mul_add(w22, w202, w466);
+    let w467 = A::mul_add(w22, w202, w466);
     let w469 = -0.004 * w94;
-    let w470 = mul_sub(0.002, w394, w469);
+    let w470 = A::mul_sub(0.002, w394, w469);
     let w471 = w467 + w470;
     let w473 = w397 * w423;
-    let w474 = mul_sub(w380, w443, w473);
+    let w474 = A::mul_sub(w380, w443, w473);
     let w475 = w471 + w474;
     let w478 = 0.009600000000000001 * w430;
-    let w479 = mul_sub(0.0016, w475, w478);
+    let w479 = A::mul_sub(0.0016, w475, w478);
     let w480 = w464 + w479;
     let w481 = w22 * w480;
-    let w482 = mul_add(w19, w449, w481);
+    let w482 = A::mul_add(w19, w449, w481);
     let w483 = w371 + w482;
     let w484 = -w483;
     let (w488, w486) = q1.sin_cos();
     let w489 = w488 * w81;
-    let w490 = mul_add(w486, w73, w489);
+    let w490 = A::mul_add(w486, w73, w489);
     let w492 = w488 * w89;
-    let w493 = mul_sub(w486, w85, w492);
-    let w496 = mul_add(w493, qd1, w490);
+    let w493 = A::mul_sub(w486, w85, w492);
+    let w496 = A::mul_add(w493, qd1, w490);
     let w500 = w488 * w73;
-    let w501 = mul_sub(w486, w81, w500);
+    let w501 = A::mul_sub(w486, w81, w500);
     let w503 = w488 * w85;
-    let w504 = mul_add(w486, w89, w503);
-    let w506 = neg_mul_add(w504, qd1, w501);
+    let w504 = A::mul_add(w486, w89, w503);
+    let w506 = A::neg_mul_add(w504, qd1, w501);
     let w507 = 1.5e-7 * w506;
-    let w508 = mul_add(-1e-7, w496, w507);
-    let w511 = mul_add(2.8e-5, w118, w508);
+    let w508 = A::mul_add(-1e-7, w496, w507);
+    let w511 = A::mul_add(2.8e-5, w118, w508);
     let w514 = 1.6e-5 * w493;
-    let w515 = mul_add(2e-7, w504, w514);
+    let w515 = A::mul_add(2e-7, w504, w514);
     let w516 = w128 + qd1;
-    let w518 = mul_add(1.5e-7, w516, w515);
+    let w518 = A::mul_add(1.5e-7, w516, w515);
     let w521 = 2e-7 * w493;
-    let w522 = mul_add(1.6e-5, w504, w521);
-    let w524 = mul_add(-1e-7, w516, w522);
+    let w522 = A::mul_add(1.6e-5, w504, w521);
+    let w524 = A::mul_add(-1e-7, w516, w522);
     let w525 = w493 * w524;
-    let w526 = mul_sub(w504, w518, w525);
+    let w526 = A::mul_sub(w504, w518, w525);
     let w527 = w511 + w526;
     let w530 = w488 * w200;
-    let w531 = mul_sub(w486, w174, w530);
+    let w531 = A::mul_sub(w486, w174, w530);
     let w535 = -0.06 * w496;
-    let w536 = mul_sub(0.0005, w118, w535);
+    let w536 = A::mul_sub(0.0005, w118, w535);
     let w537 = w531 + w536;
     let w540 = -0.0004 * w516;
-    let w541 = mul_sub(-0.06, w493, w540);
+    let w541 = A::mul_sub(-0.06, w493, w540);
     let w544 = 0.0005 * w493;
-    let w545 = mul_sub(-0.0004, w504, w544);
+    let w545 = A::mul_sub(-0.0004, w504, w544);
     let w546 = w504 * w545;
-    let w547 = mul_sub(w516, w541, w546);
+    let w547 = A::mul_sub(w516, w541, w546);
     let w548 = w537 + w547;
     let w552 = w488 * w174;
-    let w553 = mul_add(w486, w200, w552);
+    let w553 = A::mul_add(w486, w200, w552);
     let w555 = -0.0004 * w118;
-    let w556 = mul_sub(-0.06, w506, w555);
+    let w556 = A::mul_sub(-0.06, w506, w555);
     let w557 = w553 + w556;
     let w560 = -0.06 * w504;
-    let w561 = mul_sub(0.0005, w516, w560);
+    let w561 = A::mul_sub(0.0005, w516, w560);
     let w562 = w516 * w561;
-    let w563 = mul_sub(w493, w545, w562);
+    let w563 = A::mul_sub(w493, w545, w562);
     let w564 = w557 + w563;
     let w565 = -6e-5 * w564;
-    let w566 = mul_sub(7.5e-5, w548, w565);
+    let w566 = A::mul_sub(7.5e-5, w548, w565);
     let w567 = w527 + w566;
     let w568 = -w567;
     let w570 = -0.00015 * w383;
-    let w571 = mul_add(0.004, w94, w570);
-    let w573 = mul_add(0.0001, w394, w571);
+    let w571 = A::mul_add(0.004, w94, w570);
+    let w573 = A::mul_add(0.0001, w394, w571);
     let w575 = w380 * w460;
-    let w576 = mul_sub(w392, w410, w575);
+    let w576 = A::mul_sub(w392, w410, w575);
     let w577 = w573 + w576;
     let w579 = -0.0032 * w475;
-    let w580 = mul_sub(0.009600000000000001, w446, w579);
+    let w580 = A::mul_sub(0.009600000000000001, w446, w579);
     let w581 = w577 + w580;
     let w582 = -w581;
     let w584 = 1e-7 * w250;
-    let w585 = mul_add(2.2e-5, w94, w584);
-    let w587 = mul_add(2e-7, w261, w585);
+    let w585 = A::mul_add(2.2e-5, w94, w584);
+    let w587 = A::mul_add(2e-7, w261, w585);
     let w589 = w247 * w348;
-    let w590 = mul_sub(w259, w277, w589);
+    let w590 = A::mul_sub(w259, w277, w589);
     let w591 = w587 + w590;
     let w593 = -2.4e-5 * w363;
-    let w594 = mul_sub(3.5999999999999994e-5, w334, w593);
+    let w594 = A::mul_sub(3.5999999999999994e-5, w334, w593);
     let w595 = w591 + w594;
     let w596 = -w595;
     *mass_matrix = [
@@ -409,8 +452,42 @@ pub fn mass_matrix_and_bias(
     ];
     *bias = [w484, w568, w582, w596];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion.
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { energies_fma(q, qd, base) };
+    }
+    energies_portable(q, qd, base)
+}
+/// [`energies`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn energies_portable(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+) -> Energies {
+    energies_with::<Unfused>(q, qd, base)
+}
+/// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn energies_fma(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+) -> Energies {
+    energies_with::<Fused>(q, qd, base)
+}
+#[inline(always)]
+fn energies_with<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+) -> Energies {
     let [q0, q1, q2, q3] = *q;
     let [qd0, qd1, qd2, qd3] = *qd;
     let delta = base.angles[0];
@@ -429,239 +506,239 @@ pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies 
     let (w15, w11) = delta.sin_cos();
     let w13 = w11 * w12;
     let w17 = w15 * w16;
-    let w18 = mul_add(w13, w6, w17);
+    let w18 = A::mul_add(w13, w6, w17);
     let w20 = w18 * v_a_y;
-    let w21 = mul_add(w7, v_a_x, w20);
+    let w21 = A::mul_add(w7, v_a_x, w20);
     let w22 = w15 * w12;
     let w24 = w11 * w16;
-    let w25 = mul_sub(w22, w6, w24);
-    let w28 = mul_add(w25, v_a_z, w21);
-    let w33 = neg_mul_add(w12, delta_dot, gamma_dot);
+    let w25 = A::mul_sub(w22, w6, w24);
+    let w28 = A::mul_add(w25, v_a_z, w21);
+    let w33 = A::neg_mul_add(w12, delta_dot, gamma_dot);
     let w36 = w16 * w4;
     let w39 = w6 * psi_dot;
-    let w40 = mul_add(w36, delta_dot, w39);
+    let w40 = A::mul_add(w36, delta_dot, w39);
     let w41 = -0.01 * w40;
-    let w42 = mul_sub(0.15, w33, w41);
+    let w42 = A::mul_sub(0.15, w33, w41);
     let w43 = w28 + w42;
     let w46 = w11 * w4;
     let w48 = w12 * v_a_x;
-    let w49 = mul_sub(w46, v_a_y, w48);
+    let w49 = A::mul_sub(w46, v_a_y, w48);
     let w50 = w15 * w4;
-    let w52 = mul_add(w50, v_a_z, w49);
+    let w52 = A::mul_add(w50, v_a_z, w49);
     let w57 = w16 * psi_dot;
-    let w58 = mul_sub(w7, delta_dot, w57);
+    let w58 = A::mul_sub(w7, delta_dot, w57);
     let w59 = 0.15 * w58;
-    let w60 = mul_sub(0.02, w40, w59);
+    let w60 = A::mul_sub(0.02, w40, w59);
     let w61 = w52 + w60;
     let w62 = w45 * w61;
-    let w63 = mul_add(w2, w43, w62);
+    let w63 = A::mul_add(w2, w43, w62);
     let w66 = w45 * w58;
-    let w67 = mul_sub(w2, w33, w66);
+    let w67 = A::mul_sub(w2, w33, w66);
     let w71 = w40 + qd0;
     let w72 = -0.003 * w71;
-    let w73 = mul_sub(0.045, w67, w72);
+    let w73 = A::mul_sub(0.045, w67, w72);
     let w74 = w63 + w73;
     let w75 = w74 * w74;
     let w77 = w45 * w43;
-    let w78 = mul_sub(w2, w61, w77);
+    let w78 = A::mul_sub(w2, w61, w77);
     let w82 = w45 * w33;
-    let w83 = mul_add(w2, w58, w82);
+    let w83 = A::mul_add(w2, w58, w82);
     let w84 = 0.045 * w83;
-    let w85 = mul_sub(0.004, w71, w84);
+    let w85 = A::mul_sub(0.004, w71, w84);
     let w86 = w78 + w85;
     let w87 = w86 * w86;
     let w88 = w75 + w87;
     let w92 = w15 * w6;
-    let w93 = mul_sub(w13, w16, w92);
+    let w93 = A::mul_sub(w13, w16, w92);
     let w94 = w93 * v_a_y;
-    let w95 = mul_add(w36, v_a_x, w94);
+    let w95 = A::mul_add(w36, v_a_x, w94);
     let w97 = w11 * w6;
-    let w98 = mul_add(w22, w16, w97);
-    let w100 = mul_add(w98, v_a_z, w95);
+    let w98 = A::mul_add(w22, w16, w97);
+    let w100 = A::mul_add(w98, v_a_z, w95);
     let w102 = 0.02 * w33;
-    let w103 = mul_sub(-0.01, w58, w102);
+    let w103 = A::mul_sub(-0.01, w58, w102);
     let w104 = w100 + w103;
     let w106 = 0.004 * w67;
-    let w107 = mul_sub(-0.003, w83, w106);
+    let w107 = A::mul_sub(-0.003, w83, w106);
     let w108 = w104 + w107;
     let w109 = w108 * w108;
     let w110 = w88 + w109;
     let w116 = 0.0004 * w67;
-    let w117 = mul_add(0.012, w83, w116);
-    let w120 = mul_add(-0.0003, w71, w117);
+    let w117 = A::mul_add(0.012, w83, w116);
+    let w120 = A::mul_add(-0.0003, w71, w117);
     let w124 = 0.01 * w67;
-    let w125 = mul_add(0.0004, w83, w124);
-    let w128 = mul_add(0.0002, w71, w125);
+    let w125 = A::mul_add(0.0004, w83, w124);
+    let w128 = A::mul_add(0.0002, w71, w125);
     let w129 = w67 * w128;
-    let w130 = mul_add(w83, w120, w129);
+    let w130 = A::mul_add(w83, w120, w129);
     let w132 = 0.0002 * w67;
-    let w133 = mul_add(-0.0003, w83, w132);
-    let w136 = mul_add(0.015, w71, w133);
-    let w138 = mul_add(w71, w136, w130);
+    let w133 = A::mul_add(-0.0003, w83, w132);
+    let w136 = A::mul_add(0.015, w71, w133);
+    let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
-    let w140 = mul_add(0.6, w110, w139);
+    let w140 = A::mul_add(0.6, w110, w139);
     let (w145, w143) = q1.sin_cos();
     let w146 = w145 * w61;
-    let w147 = mul_add(w143, w43, w146);
+    let w147 = A::mul_add(w143, w43, w146);
     let w150 = w145 * w58;
-    let w151 = mul_sub(w143, w33, w150);
+    let w151 = A::mul_sub(w143, w33, w150);
     let w155 = w40 + qd1;
     let w156 = -0.0004 * w155;
-    let w157 = mul_sub(-0.06, w151, w156);
+    let w157 = A::mul_sub(-0.06, w151, w156);
     let w158 = w147 + w157;
     let w159 = w158 * w158;
     let w161 = w145 * w43;
-    let w162 = mul_sub(w143, w61, w161);
+    let w162 = A::mul_sub(w143, w61, w161);
     let w166 = w145 * w33;
-    let w167 = mul_add(w143, w58, w166);
+    let w167 = A::mul_add(w143, w58, w166);
     let w168 = -0.06 * w167;
-    let w169 = mul_sub(0.0005, w155, w168);
+    let w169 = A::mul_sub(0.0005, w155, w168);
     let w170 = w162 + w169;
     let w171 = w170 * w170;
     let w172 = w159 + w171;
     let w174 = 0.0005 * w151;
-    let w175 = mul_sub(-0.0004, w167, w174);
+    let w175 = A::mul_sub(-0.0004, w167, w174);
     let w176 = w104 + w175;
     let w177 = w176 * w176;
     let w178 = w172 + w177;
-    let w180 = mul_add(0.075, w178, w140);
+    let w180 = A::mul_add(0.075, w178, w140);
     let w184 = 2e-7 * w151;
-    let w185 = mul_add(1.6e-5, w167, w184);
-    let w188 = mul_add(-1e-7, w155, w185);
+    let w185 = A::mul_add(1.6e-5, w167, w184);
+    let w188 = A::mul_add(-1e-7, w155, w185);
     let w191 = 1.6e-5 * w151;
-    let w192 = mul_add(2e-7, w167, w191);
-    let w195 = mul_add(1.5e-7, w155, w192);
+    let w192 = A::mul_add(2e-7, w167, w191);
+    let w195 = A::mul_add(1.5e-7, w155, w192);
     let w196 = w151 * w195;
-    let w197 = mul_add(w167, w188, w196);
+    let w197 = A::mul_add(w167, w188, w196);
     let w199 = 1.5e-7 * w151;
-    let w200 = mul_add(-1e-7, w167, w199);
-    let w203 = mul_add(2.8e-5, w155, w200);
-    let w205 = mul_add(w155, w203, w197);
-    let w207 = mul_add(0.5, w205, w180);
+    let w200 = A::mul_add(-1e-7, w167, w199);
+    let w203 = A::mul_add(2.8e-5, w155, w200);
+    let w205 = A::mul_add(w155, w203, w197);
+    let w207 = A::mul_add(0.5, w205, w180);
     let (w213, w211) = q2.sin_cos();
     let w214 = w213 * w71;
-    let w215 = mul_add(w211, w67, w214);
+    let w215 = A::mul_add(w211, w67, w214);
     let w218 = w213 * w67;
-    let w219 = mul_sub(w211, w71, w218);
+    let w219 = A::mul_sub(w211, w71, w218);
     let w220 = 0.012 * w219;
-    let w221 = mul_sub(-0.004, w215, w220);
+    let w221 = A::mul_sub(-0.004, w215, w220);
     let w222 = w63 + w221;
     let w223 = w222 * w222;
     let w225 = w213 * w104;
-    let w226 = mul_add(w211, w78, w225);
+    let w226 = A::mul_add(w211, w78, w225);
     let w230 = w83 + qd2;
     let w231 = -0.004 * w230;
-    let w232 = mul_sub(0.002, w219, w231);
+    let w232 = A::mul_sub(0.002, w219, w231);
     let w233 = w226 + w232;
     let w234 = w233 * w233;
     let w235 = w223 + w234;
     let w237 = w213 * w78;
-    let w238 = mul_sub(w211, w104, w237);
+    let w238 = A::mul_sub(w211, w104, w237);
     let w240 = 0.002 * w215;
-    let w241 = mul_sub(0.012, w230, w240);
+    let w241 = A::mul_sub(0.012, w230, w240);
     let w242 = w238 + w241;
     let w243 = w242 * w242;
     let w244 = w235 + w243;
-    let w246 = mul_add(0.4, w244, w207);
+    let w246 = A::mul_add(0.4, w244, w207);
     let w249 = -0.00015 * w215;
-    let w250 = mul_add(0.004, w230, w249);
-    let w253 = mul_add(0.0001, w219, w250);
+    let w250 = A::mul_add(0.004, w230, w249);
+    let w253 = A::mul_add(0.0001, w219, w250);
     let w257 = 0.003 * w215;
-    let w258 = mul_add(-0.00015, w230, w257);
-    let w261 = mul_add(0.00025, w219, w258);
+    let w258 = A::mul_add(-0.00015, w230, w257);
+    let w261 = A::mul_add(0.00025, w219, w258);
     let w262 = w215 * w261;
-    let w263 = mul_add(w230, w253, w262);
+    let w263 = A::mul_add(w230, w253, w262);
     let w265 = 0.00025 * w215;
-    let w266 = mul_add(0.0001, w230, w265);
-    let w269 = mul_add(0.005, w219, w266);
-    let w271 = mul_add(w219, w269, w263);
-    let w273 = mul_add(0.5, w271, w246);
+    let w266 = A::mul_add(0.0001, w230, w265);
+    let w269 = A::mul_add(0.005, w219, w266);
+    let w271 = A::mul_add(w219, w269, w263);
+    let w273 = A::mul_add(0.5, w271, w246);
     let (w279, w277) = q3.sin_cos();
     let w280 = w279 * w71;
-    let w281 = mul_add(w277, w67, w280);
+    let w281 = A::mul_add(w277, w67, w280);
     let w285 = w279 * w67;
-    let w286 = mul_sub(w277, w71, w285);
+    let w286 = A::mul_sub(w277, w71, w285);
     let w287 = 0.0003 * w286;
-    let w288 = mul_sub(-0.0002, w281, w287);
+    let w288 = A::mul_sub(-0.0002, w281, w287);
     let w289 = w63 + w288;
     let w290 = w289 * w289;
     let w292 = w279 * w104;
-    let w293 = mul_add(w277, w78, w292);
+    let w293 = A::mul_add(w277, w78, w292);
     let w297 = w83 + qd3;
     let w298 = -0.0002 * w297;
-    let w299 = mul_sub(0.07, w286, w298);
+    let w299 = A::mul_sub(0.07, w286, w298);
     let w300 = w293 + w299;
     let w301 = w300 * w300;
     let w302 = w290 + w301;
     let w304 = w279 * w78;
-    let w305 = mul_sub(w277, w104, w304);
+    let w305 = A::mul_sub(w277, w104, w304);
     let w307 = 0.07 * w281;
-    let w308 = mul_sub(0.0003, w297, w307);
+    let w308 = A::mul_sub(0.0003, w297, w307);
     let w309 = w305 + w308;
     let w310 = w309 * w309;
     let w311 = w302 + w310;
-    let w313 = mul_add(0.06, w311, w273);
+    let w313 = A::mul_add(0.06, w311, w273);
     let w317 = 1e-7 * w281;
-    let w318 = mul_add(2.2e-5, w297, w317);
-    let w320 = mul_add(2e-7, w286, w318);
+    let w318 = A::mul_add(2.2e-5, w297, w317);
+    let w320 = A::mul_add(2e-7, w286, w318);
     let w324 = 1.3e-5 * w281;
-    let w325 = mul_add(1e-7, w297, w324);
-    let w327 = mul_add(-1e-7, w286, w325);
+    let w325 = A::mul_add(1e-7, w297, w324);
+    let w327 = A::mul_add(-1e-7, w286, w325);
     let w328 = w281 * w327;
-    let w329 = mul_add(w297, w320, w328);
+    let w329 = A::mul_add(w297, w320, w328);
     let w331 = -1e-7 * w281;
-    let w332 = mul_add(2e-7, w297, w331);
-    let w334 = mul_add(1.3e-5, w286, w332);
-    let w336 = mul_add(w286, w334, w329);
-    let w338 = mul_add(0.5, w336, w313);
+    let w332 = A::mul_add(2e-7, w297, w331);
+    let w334 = A::mul_add(1.3e-5, w286, w332);
+    let w336 = A::mul_add(w286, w334, w329);
+    let w338 = A::mul_add(0.5, w336, w313);
     let w341 = -0.003 * w45;
-    let w342 = mul_sub(0.004, w2, w341);
+    let w342 = A::mul_sub(0.004, w2, w341);
     let w345 = -0.003 * w2;
-    let w346 = mul_add(0.004, w45, w345);
+    let w346 = A::mul_add(0.004, w45, w345);
     let w347 = w50 * w346;
-    let w348 = mul_add(w25, w342, w347);
-    let w350 = mul_add(0.045, w98, w348);
+    let w348 = A::mul_add(w25, w342, w347);
+    let w350 = A::mul_add(0.045, w98, w348);
     let w354 = -0.0004 * w145;
-    let w355 = mul_sub(0.0005, w143, w354);
+    let w355 = A::mul_sub(0.0005, w143, w354);
     let w358 = -0.0004 * w143;
-    let w359 = mul_add(0.0005, w145, w358);
+    let w359 = A::mul_add(0.0005, w145, w358);
     let w360 = w50 * w359;
-    let w361 = mul_add(w25, w355, w360);
-    let w363 = mul_add(-0.06, w98, w361);
+    let w361 = A::mul_add(w25, w355, w360);
+    let w363 = A::mul_add(-0.06, w98, w361);
     let w364 = 1.4715 * w363;
-    let w365 = mul_add(11.772, w350, w364);
+    let w365 = A::mul_add(11.772, w350, w364);
     let w368 = w45 * w211;
     let w369 = 0.012 * w368;
-    let w370 = mul_sub(0.002, w2, w369);
+    let w370 = A::mul_sub(0.002, w2, w369);
     let w371 = w45 * w213;
-    let w373 = mul_add(-0.004, w371, w370);
+    let w373 = A::mul_add(-0.004, w371, w370);
     let w376 = w2 * w211;
     let w377 = 0.012 * w376;
-    let w378 = mul_add(0.002, w45, w377);
+    let w378 = A::mul_add(0.002, w45, w377);
     let w379 = w2 * w213;
-    let w381 = neg_mul_add(-0.004, w379, w378);
+    let w381 = A::neg_mul_add(-0.004, w379, w378);
     let w382 = w50 * w381;
-    let w383 = mul_add(w25, w373, w382);
+    let w383 = A::mul_add(w25, w373, w382);
     let w385 = -0.004 * w211;
-    let w386 = mul_add(0.012, w213, w385);
-    let w388 = mul_add(w98, w386, w383);
-    let w390 = mul_add(7.848000000000001, w388, w365);
+    let w386 = A::mul_add(0.012, w213, w385);
+    let w388 = A::mul_add(w98, w386, w383);
+    let w390 = A::mul_add(7.848000000000001, w388, w365);
     let w393 = w45 * w277;
     let w394 = 0.0003 * w393;
-    let w395 = mul_sub(0.07, w2, w394);
+    let w395 = A::mul_sub(0.07, w2, w394);
     let w396 = w45 * w279;
-    let w398 = mul_add(-0.0002, w396, w395);
+    let w398 = A::mul_add(-0.0002, w396, w395);
     let w401 = w2 * w277;
     let w402 = 0.0003 * w401;
-    let w403 = mul_add(0.07, w45, w402);
+    let w403 = A::mul_add(0.07, w45, w402);
     let w404 = w2 * w279;
-    let w406 = neg_mul_add(-0.0002, w404, w403);
+    let w406 = A::neg_mul_add(-0.0002, w404, w403);
     let w407 = w50 * w406;
-    let w408 = mul_add(w25, w398, w407);
+    let w408 = A::mul_add(w25, w398, w407);
     let w410 = -0.0002 * w277;
-    let w411 = mul_add(0.0003, w279, w410);
-    let w413 = mul_add(w98, w411, w408);
-    let w415 = mul_add(1.1772, w413, w390);
+    let w411 = A::mul_add(0.0003, w279, w410);
+    let w413 = A::mul_add(w98, w411, w408);
+    let w415 = A::mul_add(1.1772, w413, w390);
     Energies {
         kinetic: w338,
         potential: w415,
@@ -670,21 +747,6 @@ pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies 
 /// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct GimbalFixed;
-/// `a b + c`: one fused rounding where the target has FMA (`-C target-cpu=native`), else two, bit for bit the IR's value.
-#[inline(always)]
-fn mul_add(a: f64, b: f64, c: f64) -> f64 {
-    if cfg!(target_feature = "fma") { a.mul_add(b, c) } else { a * b + c }
-}
-/// `a b − c`: one fused rounding where the target has FMA (`-C target-cpu=native`), else two, bit for bit the IR's value.
-#[inline(always)]
-fn mul_sub(a: f64, b: f64, c: f64) -> f64 {
-    if cfg!(target_feature = "fma") { a.mul_add(b, -c) } else { a * b - c }
-}
-/// `c − a b`: one fused rounding where the target has FMA (`-C target-cpu=native`), else two, bit for bit the IR's value.
-#[inline(always)]
-fn neg_mul_add(a: f64, b: f64, c: f64) -> f64 {
-    if cfg!(target_feature = "fma") { (-a).mul_add(b, c) } else { c - a * b }
-}
 /// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
 fn to_array(v: &[f64]) -> [f64; DOF] {
     debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);

@@ -10,6 +10,8 @@
 //! - [`newton_euler`]: numeric recursive Newton-Euler (the independent check of the generated code).
 //! - [`manipulator`]: flexible manipulators: end frames, energy with springs, free runs,
 //!   linear modes, stability limits, work–precision runs (`docs/flexible-manipulators.md`).
+//! - [`fused`]: multiply-adds fused at run time where the CPU has FMA (the emitted code's two
+//!   variants, portable and fused, and the choice between them).
 //! - [`forward_dynamics`]: `q̈ = J⁻¹(Ξ + f)` by a Cholesky solve.
 //! - [`verify`]: random cases and the comparison of two backends (tests, `eomgen check`).
 //! - [`profiles`]: signals of time (constant, step, ramp, sines, spline tables) with derivatives.
@@ -21,6 +23,7 @@ pub mod control;
 pub mod drivetrain;
 pub mod dynamics;
 pub mod forward_dynamics;
+pub mod fused;
 pub mod input;
 pub mod inputs;
 pub mod integrate;

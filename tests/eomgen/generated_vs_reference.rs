@@ -1,15 +1,21 @@
 //! The compiled gimbal modules (`eomgen_generated::gimbal`, `gimbal_fixed`) against the IR
 //! interpreter and against CasADi's own evaluations recorded in the IR (`reference`).
 //!
-//! The compiled code and the interpreter run the same operations in the same order (the
-//! emitter only merges identical operations and fuses `sin`/`cos` into `sin_cos`, which return
-//! the same values), so they agree to rounding at most; CasADi evaluated the same algorithm.
-//! Tolerance everywhere: 1e-13 relative, entry by entry.
+//! The portable variant (`*_portable`) and the interpreter run the same operations in the same
+//! order (the emitter only merges identical operations and fuses `sin`/`cos` into `sin_cos`,
+//! which return the same values): they agree bit for bit. CasADi evaluated the same algorithm:
+//! 1e-13 relative, entry by entry. The fused variant (`*_fma`, where the CPU has FMA) rounds
+//! each multiply-add once: it must lie within the emitter's rounding-error bound of each entry
+//! (`eomgen_codegen::rounding`), and the public functions must run the variant
+//! `eomgen_runtime::fused::fma_enabled` chose, bit for bit.
 
 use std::path::{Path, PathBuf};
 
+use eomgen::runtime::fused::{cpu_has_fma, fma_enabled};
 use eomgen::runtime::{BaseMotion, Dynamics, Model};
 use eomgen_codegen::interp::{check_references, relative_difference};
+use eomgen_codegen::plan::Plan;
+use eomgen_codegen::rounding::{output_bounds, within_bound};
 use eomgen_codegen::{IrDynamics, IrFile};
 use eomgen_generated::{gimbal, gimbal_fixed};
 use nalgebra::{DMatrix, DVector};
@@ -80,7 +86,7 @@ fn compiled_gimbal_matches_casadi_references() {
         };
         let p = gimbal::Params::from_values(params.as_slice().try_into().unwrap());
         let (mut j, mut f) = ([[0.0; 4]; 4], [0.0; 4]);
-        gimbal::mass_matrix_and_bias(
+        gimbal::mass_matrix_and_bias_portable(
             &p,
             &array4(q),
             &array4(qd),
@@ -104,7 +110,7 @@ fn compiled_gimbal_matches_casadi_references() {
             panic!("four inputs")
         };
         let p = gimbal::Params::from_values(params.as_slice().try_into().unwrap());
-        let e = gimbal::energies(&p, &array4(q), &array4(qd), &base_from(base));
+        let e = gimbal::energies_portable(&p, &array4(q), &array4(qd), &base_from(base));
         assert_close(
             &format!("gimbal K, U, reference {r}"),
             &[e.kinetic, e.potential],
@@ -121,7 +127,7 @@ fn compiled_gimbal_fixed_matches_casadi_references() {
             panic!("four inputs")
         };
         let (mut j, mut f) = ([[0.0; 4]; 4], [0.0; 4]);
-        gimbal_fixed::mass_matrix_and_bias(
+        gimbal_fixed::mass_matrix_and_bias_portable(
             &array4(q),
             &array4(qd),
             &base_from(base),
@@ -143,7 +149,7 @@ fn compiled_gimbal_fixed_matches_casadi_references() {
         let [q, qd, base, _] = &reference.inputs[..] else {
             panic!("four inputs")
         };
-        let e = gimbal_fixed::energies(&array4(q), &array4(qd), &base_from(base));
+        let e = gimbal_fixed::energies_portable(&array4(q), &array4(qd), &base_from(base));
         assert_close(
             &format!("gimbal_fixed K, U, reference {r}"),
             &[e.kinetic, e.potential],
@@ -189,8 +195,119 @@ fn compare(
     );
 }
 
+/// J (row-major), f, K, U of one evaluation, concatenated.
+type Outputs = Vec<f64>;
+
+/// J, f, K, U of one compiled variant, concatenated (the module's arrays flattened).
+fn outputs(j: [[f64; 4]; 4], f: [f64; 4], e: eomgen::runtime::Energies) -> Outputs {
+    let mut out = dense_row_major(&j);
+    out.extend(f);
+    out.extend([e.kinetic, e.potential]);
+    out
+}
+
+/// J, f, K, U from the emitter's plan of each function (`fused`: one rounding per multiply-add,
+/// as the `_fma` variant computes), with the rounding-error bound of each entry.
+fn planned(ir: &IrFile, inputs: &[&[f64]], fused: bool) -> (Outputs, Outputs) {
+    let (mut values, mut bounds) = (Vec::new(), Vec::new());
+    for f in [ir.mass_matrix_and_bias(), ir.energies()] {
+        let plan = Plan::new(f);
+        let (mut work, mut bound_work) = (vec![0.0; f.ops.len()], vec![0.0; f.ops.len()]);
+        let (mut outs, mut outs_bound) = (vec![Vec::new(); 2], vec![Vec::new(); 2]);
+        plan.eval(f, inputs, false, &mut work, &mut outs);
+        output_bounds(&plan, f, inputs, &work, &mut bound_work, &mut outs_bound);
+        plan.eval(f, inputs, fused, &mut work, &mut outs);
+        values.extend(outs.concat());
+        bounds.extend(outs_bound.concat());
+    }
+    (values, bounds)
+}
+
+/// The interpreter's J, f, K, U (the IR as written, two roundings per multiply-add).
+fn interpreted(
+    ir: &IrFile,
+    params: &[f64],
+    q: &[f64; 4],
+    qd: &[f64; 4],
+    base: &BaseMotion,
+) -> Outputs {
+    let mut d = IrDynamics::with_parameters(ir, params).unwrap();
+    let (mut j, mut f) = (DMatrix::zeros(4, 4), DVector::zeros(4));
+    d.mass_matrix_and_bias(q, qd, base, &mut j, &mut f);
+    let e = d.energies(q, qd, base);
+    let mut out: Vec<f64> = j.transpose().as_slice().to_vec();
+    out.extend(f.iter());
+    out.extend([e.kinetic, e.potential]);
+    out
+}
+
+fn assert_same_bits(what: &str, got: &[f64], want: &[f64]) {
+    for (k, (a, b)) in got.iter().zip(want).enumerate() {
+        assert_eq!(
+            a.to_bits(),
+            b.to_bits(),
+            "{what}: entry {k}: {a:e} vs {b:e}"
+        );
+    }
+}
+
+/// The compiled variants of one module at one state: portable = the interpreter bit for bit;
+/// fused = the plan's fused evaluation bit for bit and within the rounding bound of the
+/// interpreter; the public functions = the variant `fma_enabled` chose.
+fn check_variants(what: &str, ir: &IrFile, params: &[f64], state: &State, variants: [Outputs; 3]) {
+    let [public, portable, fma] = variants;
+    let (q, qd, base) = (&state.0, &state.1, &BaseMotion::from_array(&state.2));
+    let reference = interpreted(ir, params, q, qd, base);
+    assert_same_bits(
+        &format!("{what}: portable vs interpreter"),
+        &portable,
+        &reference,
+    );
+    let inputs: [&[f64]; 4] = [q, qd, &state.2, params];
+    let (planned_fused, bounds) = planned(ir, &inputs, true);
+    if cpu_has_fma() {
+        assert_same_bits(
+            &format!("{what}: fma vs the plan fused"),
+            &fma,
+            &planned_fused,
+        );
+        for (k, ((&a, &b), &e)) in fma.iter().zip(&reference).zip(&bounds).enumerate() {
+            assert!(
+                within_bound(a, b, e),
+                "{what}: fma vs interpreter, entry {k}: {a:e} vs {b:e}, bound {e:e}"
+            );
+        }
+    }
+    let chosen = if fma_enabled() { &fma } else { &portable };
+    assert_same_bits(
+        &format!("{what}: public vs chosen variant"),
+        &public,
+        chosen,
+    );
+}
+
+/// A random state as arrays: q, q̇ and the 15 base inputs (see [`random_state`]).
+type State = ([f64; 4], [f64; 4], [f64; 15]);
+
+fn random_arrays(rng: &mut ChaCha8Rng) -> State {
+    let (q, qd, base) = random_state(rng);
+    (q, qd, base.to_array())
+}
+
+/// Runs `eval(variant)` for the public (0), portable (1) and fma (2) variants; the fma variant
+/// only where the CPU has FMA (else the portable values stand in, unused).
+fn three(mut eval: impl FnMut(usize) -> Outputs) -> [Outputs; 3] {
+    let portable = eval(1);
+    let fma = if cpu_has_fma() {
+        eval(2)
+    } else {
+        portable.clone()
+    };
+    [eval(0), portable, fma]
+}
+
 #[test]
-fn compiled_matches_interpreter_at_random_states_and_parameters() {
+fn compiled_variants_match_interpreter_and_plan_at_random_states_and_parameters() {
     let ir = load_ir("gimbal");
     let defaults = ir.parameter_values();
     let mut rng = ChaCha8Rng::seed_from_u64(20);
@@ -201,31 +318,65 @@ fn compiled_matches_interpreter_at_random_states_and_parameters() {
             .iter()
             .map(|d| d * rng.random_range(0.5..1.5))
             .collect();
-        let mut interpreted = IrDynamics::with_parameters(&ir, &params).unwrap();
-        let mut compiled = gimbal::Gimbal {
-            params: gimbal::Params::from_values(params.as_slice().try_into().unwrap()),
-        };
-        let (q, qd, base) = random_state(&mut rng);
-        compare(
+        let p = gimbal::Params::from_values(params.as_slice().try_into().unwrap());
+        let state = random_arrays(&mut rng);
+        let (q, qd, base) = (&state.0, &state.1, &BaseMotion::from_array(&state.2));
+        let variants = three(|variant| {
+            let (mut j, mut f) = ([[0.0; 4]; 4], [0.0; 4]);
+            let e = match variant {
+                0 => {
+                    gimbal::mass_matrix_and_bias(&p, q, qd, base, &mut j, &mut f);
+                    gimbal::energies(&p, q, qd, base)
+                }
+                1 => {
+                    gimbal::mass_matrix_and_bias_portable(&p, q, qd, base, &mut j, &mut f);
+                    gimbal::energies_portable(&p, q, qd, base)
+                }
+                // SAFETY: `three` asks for the fma variant only where the CPU has FMA and AVX2.
+                _ => unsafe {
+                    gimbal::mass_matrix_and_bias_fma(&p, q, qd, base, &mut j, &mut f);
+                    gimbal::energies_fma(&p, q, qd, base)
+                },
+            };
+            outputs(j, f, e)
+        });
+        check_variants(
             &format!("gimbal, case {case}"),
-            &mut compiled,
-            &mut interpreted,
-            &q,
-            &qd,
-            &base,
+            &ir,
+            &params,
+            &state,
+            variants,
         );
     }
     let ir = load_ir("gimbal_fixed");
-    let mut interpreted = IrDynamics::new(&ir);
     for case in 0..200 {
-        let (q, qd, base) = random_state(&mut rng);
-        compare(
+        let state = random_arrays(&mut rng);
+        let (q, qd, base) = (&state.0, &state.1, &BaseMotion::from_array(&state.2));
+        let variants = three(|variant| {
+            let (mut j, mut f) = ([[0.0; 4]; 4], [0.0; 4]);
+            let e = match variant {
+                0 => {
+                    gimbal_fixed::mass_matrix_and_bias(q, qd, base, &mut j, &mut f);
+                    gimbal_fixed::energies(q, qd, base)
+                }
+                1 => {
+                    gimbal_fixed::mass_matrix_and_bias_portable(q, qd, base, &mut j, &mut f);
+                    gimbal_fixed::energies_portable(q, qd, base)
+                }
+                // SAFETY: as above.
+                _ => unsafe {
+                    gimbal_fixed::mass_matrix_and_bias_fma(q, qd, base, &mut j, &mut f);
+                    gimbal_fixed::energies_fma(q, qd, base)
+                },
+            };
+            outputs(j, f, e)
+        });
+        check_variants(
             &format!("gimbal_fixed, case {case}"),
-            &mut gimbal_fixed::GimbalFixed,
-            &mut interpreted,
-            &q,
-            &qd,
-            &base,
+            &ir,
+            &[],
+            &state,
+            variants,
         );
     }
 }

@@ -5,11 +5,16 @@
 //! fail, inputs read once (destructured at the top), constants as exact literals, dead ops
 //! dropped, `sin_cos()` wherever both the sine and the cosine of one value are taken, each
 //! symmetric pair of `J` computed once and assigned to both entries, structural zeros written
-//! as `0.0`, a product used once paired with its sum into a multiply-add helper (fused where
-//! the target has FMA). Before returning any source, [`emit_module`] evaluates the IR with the
-//! interpreter and the emitted statements with [`Plan::eval`] at the IR's CasADi reference
-//! points, and refuses if either disagrees beyond [`REFERENCE_TOLERANCE`] entry by entry, or if
-//! the statements with fused multiply-adds disagree beyond [`FUSED_TOLERANCE`].
+//! as `0.0`, a product used once paired with its sum into a multiply-add (`A::mul_add`, over
+//! `eomgen_runtime::fused::MulAdd`). Each function is emitted once as a generic body and
+//! compiled twice: `_portable` (two roundings per multiply-add, the IR's bits) and `_fma`
+//! (compiled for FMA and AVX2, one rounding), the public function choosing at run time.
+//!
+//! Before returning any source, [`emit_module`] evaluates the IR with the interpreter and the
+//! emitted statements with [`Plan::eval`] at the IR's CasADi reference points: the interpreter must agree with CasADi to [`REFERENCE_TOLERANCE`] entry by entry
+//! (it runs CasADi's own operations), and the statements, portable and fused, within a few times
+//! each entry's rounding-error bound ([`crate::rounding`]; a fixed tolerance would refuse an
+//! entry that is the near-cancellation of larger terms).
 
 use std::collections::BTreeSet;
 use std::fmt;
@@ -17,18 +22,13 @@ use std::fmt;
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{format_ident, quote};
 
-use crate::interp::{check_references, relative_difference};
+use crate::interp::check_references;
 use crate::ir::{BinaryOp, Function, IrFile, Mode, UnaryOp};
-use crate::plan::{Fused, Operand, Plan, Stmt};
+use crate::plan::{Operand, Plan, Stmt};
+use crate::rounding::{BOUND_FACTOR, output_bounds, within_bound};
 
 /// Largest relative disagreement, entry by entry, with CasADi's own evaluations.
 pub const REFERENCE_TOLERANCE: f64 = 1e-13;
-
-/// Largest disagreement with CasADi's evaluations of the statements evaluated with fused
-/// multiply-adds (one rounding instead of two, what an FMA build computes), relative to the
-/// largest magnitude of the output: a fused op moves a result by rounding only, but an entry
-/// that is a near-cancellation of larger terms carries that rounding relative to the terms.
-pub const FUSED_TOLERANCE: f64 = 1e-13;
 
 /// Arithmetic-op counts of one function.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -254,40 +254,66 @@ fn statement(names: &Names, s: &Stmt) -> TokenStream {
             let d = temp(dst);
             let h = Ident::new(kind.helper(), Span::call_site());
             let (x, y, z) = (operand(names, a), operand(names, b), operand(names, c));
-            quote!(let #d = #h(#x, #y, #z);)
+            quote!(let #d = A::#h(#x, #y, #z);)
         }
     }
 }
 
-/// The multiply-add helpers: one rounding on a target with FMA, else exactly the IR's two.
-fn multiply_add_helpers(plans: &[Plan]) -> TokenStream {
-    let mut out = TokenStream::new();
-    for kind in [Fused::MulAdd, Fused::MulSub, Fused::NegMulAdd] {
-        let used = plans
-            .iter()
-            .flat_map(|p| &p.stmts)
-            .any(|s| matches!(s, Stmt::MulAdd { kind: k, .. } if *k == kind));
-        if !used {
-            continue;
-        }
-        let h = Ident::new(kind.helper(), Span::call_site());
-        let (fused, unfused, text) = match kind {
-            Fused::MulAdd => (quote!(a.mul_add(b, c)), quote!(a * b + c), "`a b + c`"),
-            Fused::MulSub => (quote!(a.mul_add(b, -c)), quote!(a * b - c), "`a b − c`"),
-            Fused::NegMulAdd => (quote!((-a).mul_add(b, c)), quote!(c - a * b), "`c − a b`"),
-        };
-        let d = doc(&format!(
-            "{text}: one fused rounding where the target has FMA (`-C target-cpu=native`), else two, bit for bit the IR's value."
-        ));
-        out.extend(quote! {
-            #d
-            #[inline(always)]
-            fn #h(a: f64, b: f64, c: f64) -> f64 {
-                if cfg!(target_feature = "fma") { #fused } else { #unfused }
+/// One emitted function in its variants: `name` dispatches at run time to `name_fma` (compiled
+/// for FMA and AVX2, one rounding per multiply-add) where the CPU has them
+/// (`eomgen_runtime::fused::fma_enabled`), else to `name_portable` (two roundings, the IR's bits
+/// on every machine); both call the one generic body `name_with::<A: MulAdd>`, inlined.
+fn variants(
+    doc_text: &str,
+    name: &str,
+    params: &TokenStream,
+    args: &TokenStream,
+    ret: &TokenStream,
+    body: &TokenStream,
+) -> TokenStream {
+    let ident = Ident::new(name, Span::call_site());
+    let portable = format_ident!("{name}_portable");
+    let fma = format_ident!("{name}_fma");
+    let with = format_ident!("{name}_with");
+    let d = doc(&format!(
+        "{doc_text} Runs [`{name}_fma`] where the CPU has FMA and AVX2, else [`{name}_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter)."
+    ));
+    let portable_doc = doc(&format!(
+        "[`{name}`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build."
+    ));
+    let fma_doc = doc(&format!(
+        "[`{name}`] with each multiply-add rounded once, compiled for FMA and AVX2."
+    ));
+    quote! {
+        #d
+        #[inline]
+        pub fn #ident(#params) #ret {
+            #[cfg(target_arch = "x86_64")]
+            if eomgen_runtime::fused::fma_enabled() {
+                // SAFETY: `fma_enabled` is true only when the CPU has FMA and AVX2.
+                return unsafe { #fma(#args) };
             }
-        });
+            #portable(#args)
+        }
+
+        #portable_doc
+        pub fn #portable(#params) #ret {
+            #with::<Unfused>(#args)
+        }
+
+        #fma_doc
+        ///
+        /// # Safety
+        /// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        pub unsafe fn #fma(#params) #ret {
+            #with::<Fused>(#args)
+        }
+
+        #[inline(always)]
+        fn #with<A: MulAdd>(#params) #ret #body
     }
-    out
 }
 
 /// `let [q0, _, q2] = *q;` and the like: each used input element read once.
@@ -391,31 +417,32 @@ fn check_against_casadi(ir: &IrFile, plans: &[Plan]) -> Result<(), String> {
     }
     for (f, plan) in ir.functions.iter().zip(plans) {
         let mut work = vec![0.0; f.ops.len()];
+        let mut bound_work = vec![0.0; f.ops.len()];
         let mut outs = vec![Vec::new(); f.outputs.len()];
+        let mut bounds = vec![Vec::new(); f.outputs.len()];
         for (r, reference) in f.reference.iter().enumerate() {
             let inputs: Vec<&[f64]> = reference.inputs.iter().map(Vec::as_slice).collect();
-            plan.eval(f, &inputs, false, &mut work, &mut outs);
-            for ((spec, got), want) in f.outputs.iter().zip(&outs).zip(&reference.outputs) {
-                for (k, (&a, &b)) in got.iter().zip(want).enumerate() {
-                    let d = relative_difference(a, b);
-                    if d > REFERENCE_TOLERANCE {
-                        return Err(format!(
-                            "the emitted statements disagree with CasADi: function `{}`, reference {r}, output `{}`, entry {k}: {a:e} vs {b:e} (relative {d:e})",
-                            f.name, spec.name
-                        ));
-                    }
+            for fused in [false, true] {
+                plan.eval(f, &inputs, false, &mut work, &mut outs);
+                output_bounds(plan, f, &inputs, &work, &mut bound_work, &mut bounds);
+                if fused {
+                    plan.eval(f, &inputs, true, &mut work, &mut outs);
                 }
-            }
-            plan.eval(f, &inputs, true, &mut work, &mut outs);
-            for ((spec, got), want) in f.outputs.iter().zip(&outs).zip(&reference.outputs) {
-                let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                for (k, (&a, &b)) in got.iter().zip(want).enumerate() {
-                    let d = if a == b { 0.0 } else { (a - b).abs() / scale };
-                    if !(d <= FUSED_TOLERANCE) {
-                        return Err(format!(
-                            "the emitted statements with fused multiply-adds disagree with CasADi: function `{}`, reference {r}, output `{}`, entry {k}: {a:e} vs {b:e} ({d:e} of the output's largest entry {scale:e})",
-                            f.name, spec.name
-                        ));
+                let entries = f
+                    .outputs
+                    .iter()
+                    .zip(&outs)
+                    .zip(&bounds)
+                    .zip(&reference.outputs);
+                for (((spec, got), bound), want) in entries {
+                    for (k, ((&a, &e), &b)) in got.iter().zip(bound).zip(want).enumerate() {
+                        if !within_bound(a, b, e) {
+                            let variant = if fused { "fused" } else { "portable" };
+                            return Err(format!(
+                                "the emitted statements ({variant}) disagree with CasADi: function `{}`, reference {r}, output `{}`, entry {k}: {a:e} vs {b:e}, beyond {BOUND_FACTOR} times its rounding-error bound {e:e}",
+                                f.name, spec.name
+                            ));
+                        }
                     }
                 }
             }
@@ -471,7 +498,6 @@ fn doc(text: &str) -> TokenStream {
 
 fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream {
     let names = Names::new(ir);
-    let helpers = multiply_add_helpers(plans);
     let n = ir.dof();
     let parametric = ir.mode == Mode::Parametric;
     let mode = if parametric {
@@ -591,11 +617,42 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let k_entry = &dense_entries(en, &plans[1], &names, en.output_index("K").unwrap_or(0))[0];
     let u_entry = &dense_entries(en, &plans[1], &names, en.output_index("U").unwrap_or(1))[0];
     let dof_doc = doc(&format!("Number of generalized coordinates: {n}."));
+    let p_names = if parametric {
+        quote!(p,)
+    } else {
+        TokenStream::new()
+    };
+    let mass_matrix_and_bias_items = variants(
+        "Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion.",
+        "mass_matrix_and_bias",
+        &quote!(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion, mass_matrix: &mut [[f64; DOF]; DOF], bias: &mut [f64; DOF],),
+        &quote!(#p_names q, qd, base, mass_matrix, bias),
+        &TokenStream::new(),
+        &quote!({
+            #mb_body
+            *mass_matrix = [#(#j_rows),*];
+            *bias = [#(#f_entries),*];
+        }),
+    );
+    let energies_items = variants(
+        "Kinetic and potential energy at `(q, q̇)` and the base motion.",
+        "energies",
+        &quote!(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion),
+        &quote!(#p_names q, qd, base),
+        &quote!(-> Energies),
+        &quote!({
+            #en_body
+            Energies { kinetic: #k_entry, potential: #u_entry }
+        }),
+    );
 
     quote! {
         #(#module_doc)*
         #![allow(non_snake_case, clippy::all)]
 
+        #[cfg(target_arch = "x86_64")]
+        use eomgen_runtime::fused::Fused;
+        use eomgen_runtime::fused::{MulAdd, Unfused};
         use eomgen_runtime::{BaseMotion, Dynamics, Energies};
         use nalgebra::{DMatrix, DVector};
 
@@ -616,28 +673,10 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
 
         #params_items
 
-        /// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion.
-        pub fn mass_matrix_and_bias(
-            #p_arg
-            q: &[f64; DOF],
-            qd: &[f64; DOF],
-            base: &BaseMotion,
-            mass_matrix: &mut [[f64; DOF]; DOF],
-            bias: &mut [f64; DOF],
-        ) {
-            #mb_body
-            *mass_matrix = [#(#j_rows),*];
-            *bias = [#(#f_entries),*];
-        }
-
-        /// Kinetic and potential energy at `(q, q̇)` and the base motion.
-        pub fn energies(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
-            #en_body
-            Energies { kinetic: #k_entry, potential: #u_entry }
-        }
+        #mass_matrix_and_bias_items
+        #energies_items
 
         #struct_def
-        #helpers
 
         /// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
         fn to_array(v: &[f64]) -> [f64; DOF] {
@@ -862,7 +901,7 @@ mod tests {
         }
         fn visit_expr_call(&mut self, e: &'ast syn::ExprCall) {
             let f = text(&e.func);
-            if ["mul_add", "mul_sub", "neg_mul_add"].contains(&f.as_str()) {
+            if ["A :: mul_add", "A :: mul_sub", "A :: neg_mul_add"].contains(&f.as_str()) {
                 self.ops += 2;
                 self.mul_add += 1;
             }
@@ -880,7 +919,9 @@ mod tests {
         }
     }
 
+    /// The generic body of emitted function `name` (`name_with`), where the statements are.
     fn function<'a>(file: &'a syn::File, name: &str) -> &'a syn::ItemFn {
+        let name = format!("{name}_with");
         file.items
             .iter()
             .find_map(|i| match i {
@@ -946,16 +987,15 @@ mod tests {
         // (`mul_add`, counted 2 like the pair), the second stays a product.
         assert_eq!(m.counts[0].fused_mul_add, 1, "{}", m.source);
         assert_eq!(m.counts[1].fused_mul_add, 0, "{}", m.source);
-        assert!(
-            m.source.contains("fn mul_add(a: f64, b: f64, c: f64)"),
-            "{}",
-            m.source
-        );
-        assert!(
-            !m.source.contains("fn mul_sub("),
-            "only the helpers in use: {}",
-            m.source
-        );
+        assert!(m.source.contains("A::mul_add("), "{}", m.source);
+        assert!(!m.source.contains("A::mul_sub("), "{}", m.source);
+        for variant in [
+            "fn mass_matrix_and_bias_portable(",
+            "unsafe fn mass_matrix_and_bias_fma(",
+            "fn energies_with<A: MulAdd>(",
+        ] {
+            assert!(m.source.contains(variant), "{variant}: {}", m.source);
+        }
         assert!(!m.source.contains("tan"), "{}", m.source);
         // The IR of mass_matrix_and_bias holds 17 arithmetic ops (3-8, 10, 11, 13-17, 19, 21-23);
         // the tan (17) is dead and the second cos (21) merges with the first: 15 remain, the

@@ -6,11 +6,10 @@
 //! replaces `sin x` and `cos x` by `x.sin_cos()`, which returns exactly both.
 //!
 //! Multiply-add pairing ([`Stmt::MulAdd`]) joins a product used once with the sum or difference
-//! that uses it. The emitted helper computes it with two roundings (`a * b + c`, bit for bit the
-//! interpreter's value) unless the target has FMA (`-C target-cpu=native` or
-//! `-C target-feature=+fma`), where it is one fused operation with one rounding: that build's
-//! values differ from the interpreter's by rounding only (the emitter bounds it, see
-//! `emit::FUSED_TOLERANCE`).
+//! that uses it. The emitted code computes it over `eomgen_runtime::fused::MulAdd`: with two
+//! roundings in the portable variant (`a * b + c`, bit for bit the interpreter's value), with one
+//! in the variant compiled for FMA, whose values differ from the interpreter's by rounding only
+//! (the emitter bounds the difference entry by entry, [`crate::rounding`]).
 
 use std::collections::HashMap;
 
