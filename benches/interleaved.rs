@@ -152,7 +152,10 @@ macro_rules! mass_matrix_and_bias_backends {
         // the public function (fused where the CPU has FMA) and the portable variant
         let variants: [(&'static str, fn(&_, &_, &_, &_, &mut _, &mut _)); 2] = [
             ("generated", generated::$module::mass_matrix_and_bias),
-            ("generated_portable", generated::$module::mass_matrix_and_bias_portable),
+            (
+                "generated_portable",
+                generated::$module::mass_matrix_and_bias_portable,
+            ),
         ];
         for (name, call) in variants {
             let s = s.clone();

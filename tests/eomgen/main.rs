@@ -16,6 +16,8 @@ mod identities;
 mod manipulator;
 /// Newton-Euler against a closed form; the backend-comparison helper.
 mod newton_euler;
+/// `eomgen generate` on every model file of the repository and on random valid trees.
+mod random_trees;
 /// Scenario files refused with file, field, value and reason.
 mod scenario_errors;
 /// `eomgen simulate`: shipped scenarios, determinism, closed-form drivetrain cases, the ZOH.
