@@ -12,10 +12,14 @@ mod gimbal_energy_drift;
 mod heldout;
 /// Physics identities of Newton-Euler on the gimbal and random trees.
 mod identities;
+/// `eomgen linearize`: closed forms, held-out operating points against finite differences, bad input.
+mod linearize;
 /// Flexible manipulators: scenarios, end frames, energy, compare, generated-vs-NE helper.
 mod manipulator;
 /// Newton-Euler against a closed form; the backend-comparison helper.
 mod newton_euler;
+/// `eomgen generate` on every model file of the repository and on random valid trees.
+mod random_trees;
 /// Scenario files refused with file, field, value and reason.
 mod scenario_errors;
 /// `eomgen simulate`: shipped scenarios, determinism, closed-form drivetrain cases, the ZOH.
