@@ -21,6 +21,7 @@ use std::time::{Duration, Instant};
 
 use eomgen_casadi_baseline::Function as CasadiFunction;
 use eomgen_generated as generated;
+use eomgen_runtime::lanes::{BaseMotionX4, F64x4};
 use eomgen_runtime::{Dynamics, NewtonEuler, OdeSystem, SwitchedSystem};
 use nalgebra::{DMatrix, DVector};
 use support::{STATES, drive_states, gimbal_drive, model, states};
@@ -173,6 +174,34 @@ macro_rules! mass_matrix_and_bias_backends {
                 black_box((&j, &f));
             }));
         }
+        // four states per call (`mass_matrix_and_bias_x4`), timed per state: every fourth
+        // call evaluates the group of four states it starts
+        let groups: Vec<_> = (0..STATES / 4)
+            .map(|g| {
+                let x = |k: usize| &s[4 * g + k];
+                let q: [F64x4; N] =
+                    std::array::from_fn(|e| F64x4(std::array::from_fn(|k| x(k).q[e])));
+                let qd: [F64x4; N] =
+                    std::array::from_fn(|e| F64x4(std::array::from_fn(|k| x(k).qd[e])));
+                let base = BaseMotionX4::from_motions(&std::array::from_fn(|k| x(k).base));
+                (q, qd, base)
+            })
+            .collect();
+        let (mut j, mut f) = ([[F64x4::ZERO; N]; N], [F64x4::ZERO; N]);
+        list.push(backend("generated_x4", move |i| {
+            if i % 4 == 0 {
+                let (q, qd, base) = &groups[(i / 4) % groups.len()];
+                generated::$module::mass_matrix_and_bias_x4(
+                    black_box(&params),
+                    black_box(q),
+                    black_box(qd),
+                    black_box(base),
+                    &mut j,
+                    &mut f,
+                );
+                black_box((&j, &f));
+            }
+        }));
         let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
         list.push(backend("generated_fixed", move |i| {
             let x = &s2[i % STATES];

@@ -97,6 +97,13 @@ impl<'m> Evaluator<'m> {
         })
     }
 
+    /// The backend at `parameters` (one value per model parameter, file order), built on the
+    /// first call and rebuilt only when they change: for loops over many states at one set of
+    /// parameters (the Python package's batches), which call it once and then the backend.
+    pub fn dynamics_at(&mut self, parameters: &[f64]) -> Result<&mut dyn Dynamics, String> {
+        Ok(backend_at(&mut self.current, self.model, &mut self.factory, parameters)?.as_mut())
+    }
+
     /// `J` and `f` at `(q, q̇)` (rad, rad/s; n each), base motion and parameters, into
     /// [`Evaluator::mass_matrix`] and [`Evaluator::bias`].
     pub fn mass_matrix_and_bias(

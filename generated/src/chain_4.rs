@@ -11,6 +11,7 @@
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
 use eomgen_runtime::fused::{MulAdd, Unfused};
+use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -1288,6 +1289,1471 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w1191, w1213, w1214, w1215];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3] = *q;
+    let [qd0, qd1, qd2, qd3] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        c1_x,
+        c1_y,
+        c1_z,
+        o1_x,
+        o1_y,
+        o1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        ..
+    } = *p;
+    let w3 = c1_x * c1_x;
+    let w5 = c1_y * c1_y;
+    let w6 = w3 + w5;
+    let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
+    let (w135, w10) = q1.sin_cos();
+    let w14 = c2_x * c2_x;
+    let w16 = c2_y * c2_y;
+    let w17 = w14 + w16;
+    let w19 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w17), F64x4::from(I2_zz));
+    let w23 = c3_x * c3_x;
+    let w25 = c3_y * c3_y;
+    let w26 = w23 + w25;
+    let w28 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(w26), F64x4::from(I3_zz));
+    let (w41, w30) = q3.sin_cos();
+    let w34 = c4_x * c4_x;
+    let w36 = c4_y * c4_y;
+    let w37 = w34 + w36;
+    let w39 = F64x4::mul_add::<A>(F64x4::from(m4), F64x4::from(w37), F64x4::from(I4_zz));
+    let w44 = c4_x * c4_z;
+    let w46 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w44), F64x4::from(I4_xz));
+    let w47 = w41 * w46;
+    let w48 = F64x4::mul_sub::<A>(F64x4::from(w30), F64x4::from(w39), F64x4::from(w47));
+    let w53 = w30 * w46;
+    let w55 = c4_z * c4_z;
+    let w56 = w37 + w55;
+    let w57 = w56 - w34;
+    let w59 = F64x4::mul_add::<A>(F64x4::from(m4), F64x4::from(w57), F64x4::from(I4_xx));
+    let w61 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w41), F64x4::from(w59), F64x4::from(w53));
+    let w62 = w61 * w41;
+    let w63 = F64x4::mul_sub::<A>(F64x4::from(w48), F64x4::from(w30), F64x4::from(w62));
+    let w65 = o4_x * o4_x;
+    let w67 = o4_y * o4_y;
+    let w68 = w65 + w67;
+    let w70 = F64x4::mul_add::<A>(F64x4::from(m4), F64x4::from(w68), F64x4::from(w63));
+    let w71 = m4 * c4_x;
+    let w73 = m4 * c4_z;
+    let w74 = w41 * w73;
+    let w75 = F64x4::mul_add::<A>(F64x4::from(w30), F64x4::from(w71), F64x4::from(w74));
+    let w76 = o4_x * w75;
+    let w77 = m4 * c4_y;
+    let w78 = o4_y * w77;
+    let w79 = w76 + w78;
+    let w82 = w41 * w71;
+    let w83 = F64x4::mul_sub::<A>(F64x4::from(w30), F64x4::from(w73), F64x4::from(w82));
+    let w84 = o4_z * w83;
+    let w85 = w79 + w84;
+    let w86 = 2.0 * w85;
+    let w87 = w70 + w86;
+    let w88 = w87 - w84;
+    let w90 = w88 - w84;
+    let w91 = w28 + w90;
+    let w92 = m3 + m4;
+    let w94 = o3_x * o3_x;
+    let w96 = o3_y * o3_y;
+    let w97 = w94 + w96;
+    let w99 = F64x4::mul_add::<A>(F64x4::from(w92), F64x4::from(w97), F64x4::from(w91));
+    let (w107, w101) = q2.sin_cos();
+    let w103 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(c3_x), F64x4::from(w75));
+    let w105 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(o4_x), F64x4::from(w103));
+    let w109 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(c3_y), F64x4::from(w77));
+    let w111 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(o4_y), F64x4::from(w109));
+    let w112 = w107 * w111;
+    let w113 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w105), F64x4::from(w112));
+    let w114 = o3_x * w113;
+    let w116 = w101 * w111;
+    let w117 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w105), F64x4::from(w116));
+    let w118 = o3_y * w117;
+    let w119 = w114 + w118;
+    let w123 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(c3_z), F64x4::from(w83));
+    let w125 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(o4_z), F64x4::from(w123));
+    let w126 = o3_z * w125;
+    let w127 = w119 + w126;
+    let w128 = 2.0 * w127;
+    let w129 = w99 + w128;
+    let w130 = w129 - w126;
+    let w132 = w130 - w126;
+    let w133 = w19 + w132;
+    let w138 = c2_x * c2_z;
+    let w140 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w138), F64x4::from(I2_xz));
+    let w142 = c3_x * c3_z;
+    let w144 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w142), F64x4::from(I3_xz));
+    let w147 = F64x4::mul_add::<A>(F64x4::from(w41), F64x4::from(w39), F64x4::from(w53));
+    let w151 = F64x4::mul_add::<A>(F64x4::from(w30), F64x4::from(w59), F64x4::from(w47));
+    let w152 = w151 * w41;
+    let w153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w147), F64x4::from(w30), F64x4::from(w152));
+    let w154 = o4_x * o4_z;
+    let w155 = m4 * w154;
+    let w156 = w153 - w155;
+    let w157 = o4_x * w83;
+    let w158 = w156 - w157;
+    let w159 = w75 * o4_z;
+    let w160 = w158 - w159;
+    let w161 = w144 + w160;
+    let w164 = c3_y * c3_z;
+    let w166 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w164), F64x4::from(I3_yz));
+    let w168 = c4_y * c4_z;
+    let w170 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w168), F64x4::from(I4_yz));
+    let w173 = c4_y * c4_x;
+    let w175 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w173), F64x4::from(I4_xy));
+    let w176 = w175 * w41;
+    let w177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w30), F64x4::from(w176));
+    let w178 = o4_y * o4_z;
+    let w180 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w178), F64x4::from(w177));
+    let w181 = o4_y * w83;
+    let w182 = w180 - w181;
+    let w183 = w77 * o4_z;
+    let w184 = w182 - w183;
+    let w185 = w166 + w184;
+    let w186 = w107 * w185;
+    let w187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w161), F64x4::from(w186));
+    let w188 = o3_x * o3_z;
+    let w189 = w92 * w188;
+    let w190 = w187 - w189;
+    let w191 = o3_x * w125;
+    let w192 = w190 - w191;
+    let w193 = w113 * o3_z;
+    let w194 = w192 - w193;
+    let w195 = w140 + w194;
+    let w196 = w135 * w195;
+    let w197 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w133), F64x4::from(w196));
+    let w206 = w48 * w41;
+    let w207 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w30), F64x4::from(w206));
+    let w210 = w207 - w155;
+    let w212 = w210 - w159;
+    let w214 = w212 - w157;
+    let w215 = w144 + w214;
+    let w233 = w180 - w183;
+    let w235 = w233 - w181;
+    let w236 = w166 + w235;
+    let w237 = w236 * w107;
+    let w238 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w215), F64x4::from(w101), F64x4::from(w237));
+    let w241 = w238 - w189;
+    let w243 = w241 - w193;
+    let w245 = w243 - w191;
+    let w246 = w140 + w245;
+    let w249 = c2_z * c2_z;
+    let w250 = w17 + w249;
+    let w251 = w250 - w14;
+    let w253 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w251), F64x4::from(I2_xx));
+    let w255 = c3_z * c3_z;
+    let w256 = w26 + w255;
+    let w257 = w256 - w23;
+    let w259 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w257), F64x4::from(I3_xx));
+    let w261 = w147 * w41;
+    let w262 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w151), F64x4::from(w30), F64x4::from(w261));
+    let w263 = o4_z * o4_z;
+    let w264 = w68 + w263;
+    let w265 = w264 - w65;
+    let w267 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w265), F64x4::from(w262));
+    let w268 = w267 + w86;
+    let w269 = w268 - w76;
+    let w271 = w269 - w76;
+    let w272 = w259 + w271;
+    let w275 = c3_y * c3_x;
+    let w277 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w275), F64x4::from(I3_xy));
+    let w279 = w170 * w41;
+    let w280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w175), F64x4::from(w30), F64x4::from(w279));
+    let w281 = o4_y * o4_x;
+    let w283 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w281), F64x4::from(w280));
+    let w284 = o4_y * w75;
+    let w285 = w283 - w284;
+    let w286 = w77 * o4_x;
+    let w287 = w285 - w286;
+    let w288 = w277 + w287;
+    let w289 = w107 * w288;
+    let w290 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w272), F64x4::from(w289));
+    let w302 = w283 - w286;
+    let w304 = w302 - w284;
+    let w305 = w277 + w304;
+    let w308 = w256 - w25;
+    let w310 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w308), F64x4::from(I3_yy));
+    let w312 = w56 - w36;
+    let w314 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w312), F64x4::from(I4_yy));
+    let w315 = w264 - w67;
+    let w317 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w315), F64x4::from(w314));
+    let w318 = w317 + w86;
+    let w319 = w318 - w78;
+    let w321 = w319 - w78;
+    let w322 = w310 + w321;
+    let w323 = w107 * w322;
+    let w324 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w305), F64x4::from(w323));
+    let w325 = w324 * w107;
+    let w326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w290), F64x4::from(w101), F64x4::from(w325));
+    let w327 = o3_z * o3_z;
+    let w328 = w97 + w327;
+    let w329 = w328 - w94;
+    let w331 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w92), F64x4::from(w329), F64x4::from(w326));
+    let w332 = w331 + w128;
+    let w333 = w332 - w114;
+    let w335 = w333 - w114;
+    let w336 = w253 + w335;
+    let w337 = w135 * w336;
+    let w338 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w246), F64x4::from(w337));
+    let w339 = w338 * w135;
+    let w340 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w197), F64x4::from(w10), F64x4::from(w339));
+    let w341 = m2 + w92;
+    let w343 = o2_x * o2_x;
+    let w345 = o2_y * o2_y;
+    let w346 = w343 + w345;
+    let w348 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w341), F64x4::from(w346), F64x4::from(w340));
+    let w350 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(c2_x), F64x4::from(w113));
+    let w352 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w92), F64x4::from(o3_x), F64x4::from(w350));
+    let w355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(c2_z), F64x4::from(w125));
+    let w357 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w92), F64x4::from(o3_z), F64x4::from(w355));
+    let w358 = w135 * w357;
+    let w359 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w352), F64x4::from(w358));
+    let w362 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(c2_y), F64x4::from(w117));
+    let w364 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w92), F64x4::from(o3_y), F64x4::from(w362));
+    let w365 = o2_y * w364;
+    let w366 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w359), F64x4::from(w365));
+    let w369 = w135 * w352;
+    let w370 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w357), F64x4::from(w369));
+    let w371 = o2_z * w370;
+    let w372 = w366 + w371;
+    let w373 = 2.0 * w372;
+    let w374 = w348 + w373;
+    let w375 = w374 - w371;
+    let w377 = w375 - w371;
+    let w378 = w8 + w377;
+    let w380 = c2_z * c2_y;
+    let w382 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w380), F64x4::from(I2_yz));
+    let w384 = w236 * w101;
+    let w385 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w215), F64x4::from(w107), F64x4::from(w384));
+    let w386 = o3_z * o3_y;
+    let w388 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w92), F64x4::from(w386), F64x4::from(w385));
+    let w389 = o3_z * w117;
+    let w390 = w388 - w389;
+    let w392 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w125), F64x4::from(o3_y), F64x4::from(w390));
+    let w393 = w382 + w392;
+    let w396 = c2_x * c2_y;
+    let w398 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w396), F64x4::from(I2_xy));
+    let w400 = w324 * w101;
+    let w401 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w290), F64x4::from(w107), F64x4::from(w400));
+    let w402 = o3_x * o3_y;
+    let w404 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w92), F64x4::from(w402), F64x4::from(w401));
+    let w406 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w117), F64x4::from(w404));
+    let w408 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w113), F64x4::from(o3_y), F64x4::from(w406));
+    let w409 = w398 + w408;
+    let w410 = w135 * w409;
+    let w411 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w393), F64x4::from(w410));
+    let w413 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(o2_y), F64x4::from(w370), F64x4::from(w411));
+    let w417 = w91 + w119;
+    let w419 = w187 - w193;
+    let w420 = w135 * w419;
+    let w421 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w417), F64x4::from(w420));
+    let w423 = w10 * w117;
+    let w424 = o2_y * w423;
+    let w425 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w113), F64x4::from(w424));
+    let w426 = w421 + w425;
+    let w427 = w177 - w181;
+    let w428 = w107 * w83;
+    let w430 = w101 * w83;
+    let w431 = o3_y * w430;
+    let w432 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w428), F64x4::from(w431));
+    let w433 = w427 + w432;
+    let w437 = w280 - w284;
+    let w440 = w84 + w76;
+    let w441 = w314 + w440;
+    let w442 = w107 * w441;
+    let w443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w437), F64x4::from(w442));
+    let w445 = o3_z * w428;
+    let w446 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w75), F64x4::from(w445));
+    let w447 = w443 - w446;
+    let w448 = w135 * w447;
+    let w449 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w433), F64x4::from(w448));
+    let w452 = w135 * w75;
+    let w453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w430), F64x4::from(w452));
+    let w454 = o2_y * w453;
+    let w455 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w428), F64x4::from(w454));
+    let w456 = w449 + w455;
+    let w458 = w250 - w16;
+    let w460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w458), F64x4::from(I2_yy));
+    let w462 = w101 * w288;
+    let w463 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w272), F64x4::from(w462));
+    let w466 = w101 * w322;
+    let w467 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w305), F64x4::from(w466));
+    let w468 = w467 * w101;
+    let w469 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w463), F64x4::from(w107), F64x4::from(w468));
+    let w470 = w328 - w96;
+    let w472 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w92), F64x4::from(w470), F64x4::from(w469));
+    let w473 = w472 + w128;
+    let w474 = w473 - w118;
+    let w476 = w474 - w118;
+    let w477 = w460 + w476;
+    let w479 = w101 * w185;
+    let w480 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w161), F64x4::from(w479));
+    let w482 = w480 - w389;
+    let w484 = w101 * w441;
+    let w485 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w437), F64x4::from(w484));
+    let w487 = o3_x * w75;
+    let w488 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w430), F64x4::from(w487));
+    let w489 = w485 + w488;
+    let (w519, w492) = q0.sin_cos();
+    let (w501, w494) = gamma.sin_cos();
+    let (w505, w496) = psi.sin_cos();
+    let w497 = w494 * w496;
+    let w503 = w501 * gamma_dot;
+    let w507 = w505 * psi_dot;
+    let w508 = w494 * w507;
+    let w509 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w496), F64x4::from(w503), F64x4::from(w508));
+    let w510 = delta_dot * w509;
+    let w511 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w497), F64x4::from(delta_ddot), F64x4::from(w510));
+    let w512 = w494 * gamma_dot;
+    let w515 = w501 * psi_ddot;
+    let w516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w512), F64x4::from(w515));
+    let w517 = w511 - w516;
+    let w521 = w496 * psi_dot;
+    let w523 = w505 * delta_ddot;
+    let w524 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w521), F64x4::from(w523));
+    let w525 = gamma_ddot - w524;
+    let w526 = w519 * w525;
+    let w527 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w492), F64x4::from(w517), F64x4::from(w526));
+    let w529 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w505), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w532 = w501 * psi_dot;
+    let w533 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w497), F64x4::from(delta_dot), F64x4::from(w532));
+    let w534 = w519 * w533;
+    let w535 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w492), F64x4::from(w529), F64x4::from(w534));
+    let w538 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w535), F64x4::from(qd0), F64x4::from(w527));
+    let w542 = w519 * w517;
+    let w543 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w492), F64x4::from(w525), F64x4::from(w542));
+    let w545 = w519 * w529;
+    let w546 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w492), F64x4::from(w533), F64x4::from(w545));
+    let w548 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w546), F64x4::from(qd0), F64x4::from(w543));
+    let w549 = I1_yz * w548;
+    let w550 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xz), F64x4::from(w538), F64x4::from(w549));
+    let w552 = w501 * w507;
+    let w553 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w496), F64x4::from(w512), F64x4::from(w552));
+    let w555 = w501 * w496;
+    let w556 = w555 * delta_ddot;
+    let w557 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w553), F64x4::from(w556));
+    let w559 = psi_dot * w503;
+    let w560 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w494), F64x4::from(psi_ddot), F64x4::from(w559));
+    let w561 = w557 + w560;
+    let w563 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_zz), F64x4::from(w561), F64x4::from(w550));
+    let w567 = I1_yy * w535;
+    let w568 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xy), F64x4::from(w546), F64x4::from(w567));
+    let w570 = w494 * psi_dot;
+    let w571 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w555), F64x4::from(delta_dot), F64x4::from(w570));
+    let w572 = w571 + qd0;
+    let w574 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_yz), F64x4::from(w572), F64x4::from(w568));
+    let w578 = I1_xy * w535;
+    let w579 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xx), F64x4::from(w546), F64x4::from(w578));
+    let w581 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xz), F64x4::from(w572), F64x4::from(w579));
+    let w582 = w535 * w581;
+    let w583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w546), F64x4::from(w574), F64x4::from(w582));
+    let w584 = w563 + w583;
+    let (w593, w586) = delta.sin_cos();
+    let w587 = w586 * w496;
+    let w591 = w505 * a_a_x;
+    let w592 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w587), F64x4::from(a_a_y), F64x4::from(w591));
+    let w594 = w593 * w496;
+    let w597 = a_a_z + g;
+    let w599 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w594), F64x4::from(w597), F64x4::from(w592));
+    let w603 = w517 * o1_z;
+    let w604 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w561), F64x4::from(o1_x), F64x4::from(w603));
+    let w605 = w599 + w604;
+    let w608 = w571 * o1_y;
+    let w609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w529), F64x4::from(o1_z), F64x4::from(w608));
+    let w612 = w529 * o1_x;
+    let w613 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w533), F64x4::from(o1_y), F64x4::from(w612));
+    let w614 = w533 * w613;
+    let w615 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w571), F64x4::from(w609), F64x4::from(w614));
+    let w616 = w605 + w615;
+    let w620 = w586 * w505;
+    let w622 = w593 * w501;
+    let w623 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w620), F64x4::from(w494), F64x4::from(w622));
+    let w624 = w623 * a_a_y;
+    let w625 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(a_a_x), F64x4::from(w624));
+    let w626 = w593 * w505;
+    let w628 = w586 * w501;
+    let w629 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w626), F64x4::from(w494), F64x4::from(w628));
+    let w631 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w629), F64x4::from(w597), F64x4::from(w625));
+    let w633 = w561 * o1_y;
+    let w634 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w525), F64x4::from(o1_z), F64x4::from(w633));
+    let w635 = w631 + w634;
+    let w638 = w533 * o1_z;
+    let w639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w571), F64x4::from(o1_x), F64x4::from(w638));
+    let w640 = w571 * w639;
+    let w641 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w529), F64x4::from(w613), F64x4::from(w640));
+    let w642 = w635 + w641;
+    let w643 = w519 * w642;
+    let w644 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w492), F64x4::from(w616), F64x4::from(w643));
+    let w647 = w538 * c1_z;
+    let w648 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w561), F64x4::from(c1_x), F64x4::from(w647));
+    let w649 = w644 + w648;
+    let w651 = w572 * c1_y;
+    let w652 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w535), F64x4::from(c1_z), F64x4::from(w651));
+    let w655 = w535 * c1_x;
+    let w656 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w546), F64x4::from(c1_y), F64x4::from(w655));
+    let w657 = w546 * w656;
+    let w658 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w572), F64x4::from(w652), F64x4::from(w657));
+    let w659 = w649 + w658;
+    let w660 = m1 * w659;
+    let w663 = w519 * w616;
+    let w664 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w492), F64x4::from(w642), F64x4::from(w663));
+    let w666 = w561 * c1_y;
+    let w667 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w548), F64x4::from(c1_z), F64x4::from(w666));
+    let w668 = w664 + w667;
+    let w671 = w546 * c1_z;
+    let w672 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w572), F64x4::from(c1_x), F64x4::from(w671));
+    let w673 = w572 * w672;
+    let w674 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w535), F64x4::from(w656), F64x4::from(w673));
+    let w675 = w668 + w674;
+    let w676 = m1 * w675;
+    let w677 = c1_y * w676;
+    let w678 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c1_x), F64x4::from(w660), F64x4::from(w677));
+    let w679 = w584 + w678;
+    let w681 = w135 * w561;
+    let w682 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w538), F64x4::from(w681));
+    let w684 = w10 * w572;
+    let w685 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w135), F64x4::from(w546), F64x4::from(w684));
+    let w688 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w685), F64x4::from(qd1), F64x4::from(w682));
+    let w690 = I2_yz * w548;
+    let w691 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w688), F64x4::from(w690));
+    let w693 = w10 * w561;
+    let w694 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w135), F64x4::from(w538), F64x4::from(w693));
+    let w696 = w135 * w572;
+    let w697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w546), F64x4::from(w696));
+    let w699 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w697), F64x4::from(qd1), F64x4::from(w694));
+    let w701 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w699), F64x4::from(w691));
+    let w703 = w535 + qd1;
+    let w704 = I2_yy * w703;
+    let w705 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xy), F64x4::from(w697), F64x4::from(w704));
+    let w707 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yz), F64x4::from(w685), F64x4::from(w705));
+    let w710 = I2_xy * w703;
+    let w711 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w697), F64x4::from(w710));
+    let w713 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w685), F64x4::from(w711));
+    let w714 = w703 * w713;
+    let w715 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w697), F64x4::from(w707), F64x4::from(w714));
+    let w716 = w701 + w715;
+    let w718 = w538 * o2_z;
+    let w719 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w561), F64x4::from(o2_x), F64x4::from(w718));
+    let w720 = w644 + w719;
+    let w722 = w572 * o2_y;
+    let w723 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w535), F64x4::from(o2_z), F64x4::from(w722));
+    let w726 = w535 * o2_x;
+    let w727 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w546), F64x4::from(o2_y), F64x4::from(w726));
+    let w728 = w546 * w727;
+    let w729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w572), F64x4::from(w723), F64x4::from(w728));
+    let w730 = w720 + w729;
+    let w732 = w688 * c2_z;
+    let w733 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w699), F64x4::from(c2_x), F64x4::from(w732));
+    let w734 = w730 + w733;
+    let w736 = w685 * c2_y;
+    let w737 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w703), F64x4::from(c2_z), F64x4::from(w736));
+    let w740 = w703 * c2_x;
+    let w741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w697), F64x4::from(c2_y), F64x4::from(w740));
+    let w742 = w697 * w741;
+    let w743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w685), F64x4::from(w737), F64x4::from(w742));
+    let w744 = w734 + w743;
+    let w745 = m2 * w744;
+    let w748 = w561 * o2_y;
+    let w749 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w548), F64x4::from(o2_z), F64x4::from(w748));
+    let w750 = w664 + w749;
+    let w753 = w546 * o2_z;
+    let w754 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w572), F64x4::from(o2_x), F64x4::from(w753));
+    let w755 = w572 * w754;
+    let w756 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w535), F64x4::from(w727), F64x4::from(w755));
+    let w757 = w750 + w756;
+    let w762 = w593 * w494;
+    let w763 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w620), F64x4::from(w501), F64x4::from(w762));
+    let w764 = w763 * a_a_y;
+    let w765 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w555), F64x4::from(a_a_x), F64x4::from(w764));
+    let w767 = w586 * w494;
+    let w768 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w626), F64x4::from(w501), F64x4::from(w767));
+    let w770 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w768), F64x4::from(w597), F64x4::from(w765));
+    let w772 = w525 * o1_x;
+    let w773 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w517), F64x4::from(o1_y), F64x4::from(w772));
+    let w774 = w770 + w773;
+    let w776 = w529 * w609;
+    let w777 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w533), F64x4::from(w639), F64x4::from(w776));
+    let w778 = w774 + w777;
+    let w780 = w548 * o2_x;
+    let w781 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w538), F64x4::from(o2_y), F64x4::from(w780));
+    let w782 = w778 + w781;
+    let w784 = w535 * w723;
+    let w785 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w546), F64x4::from(w754), F64x4::from(w784));
+    let w786 = w782 + w785;
+    let w787 = w135 * w786;
+    let w788 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w757), F64x4::from(w787));
+    let w790 = w699 * c2_y;
+    let w791 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w548), F64x4::from(c2_z), F64x4::from(w790));
+    let w792 = w788 + w791;
+    let w795 = w697 * c2_z;
+    let w796 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w685), F64x4::from(c2_x), F64x4::from(w795));
+    let w797 = w685 * w796;
+    let w798 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w703), F64x4::from(w741), F64x4::from(w797));
+    let w799 = w792 + w798;
+    let w800 = m2 * w799;
+    let w801 = c2_y * w800;
+    let w802 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c2_x), F64x4::from(w745), F64x4::from(w801));
+    let w803 = w716 + w802;
+    let w805 = w107 * w548;
+    let w806 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w688), F64x4::from(w805));
+    let w808 = w107 * w697;
+    let w809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w703), F64x4::from(w808));
+    let w812 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w809), F64x4::from(qd2), F64x4::from(w806));
+    let w815 = w107 * w688;
+    let w816 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w548), F64x4::from(w815));
+    let w818 = w107 * w703;
+    let w819 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w697), F64x4::from(w818));
+    let w821 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w819), F64x4::from(qd2), F64x4::from(w816));
+    let w822 = I3_yz * w821;
+    let w823 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w812), F64x4::from(w822));
+    let w825 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_zz), F64x4::from(w699), F64x4::from(w823));
+    let w827 = I3_yy * w809;
+    let w828 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xy), F64x4::from(w819), F64x4::from(w827));
+    let w829 = w685 + qd2;
+    let w831 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_yz), F64x4::from(w829), F64x4::from(w828));
+    let w834 = I3_xy * w809;
+    let w835 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xx), F64x4::from(w819), F64x4::from(w834));
+    let w837 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w829), F64x4::from(w835));
+    let w838 = w809 * w837;
+    let w839 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w819), F64x4::from(w831), F64x4::from(w838));
+    let w840 = w825 + w839;
+    let w842 = w688 * o3_z;
+    let w843 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w699), F64x4::from(o3_x), F64x4::from(w842));
+    let w844 = w730 + w843;
+    let w846 = w685 * o3_y;
+    let w847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w703), F64x4::from(o3_z), F64x4::from(w846));
+    let w850 = w703 * o3_x;
+    let w851 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w697), F64x4::from(o3_y), F64x4::from(w850));
+    let w852 = w697 * w851;
+    let w853 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w685), F64x4::from(w847), F64x4::from(w852));
+    let w854 = w844 + w853;
+    let w857 = w699 * o3_y;
+    let w858 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w548), F64x4::from(o3_z), F64x4::from(w857));
+    let w859 = w788 + w858;
+    let w862 = w697 * o3_z;
+    let w863 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w685), F64x4::from(o3_x), F64x4::from(w862));
+    let w864 = w685 * w863;
+    let w865 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w703), F64x4::from(w851), F64x4::from(w864));
+    let w866 = w859 + w865;
+    let w867 = w107 * w866;
+    let w868 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w854), F64x4::from(w867));
+    let w870 = w812 * c3_z;
+    let w871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w699), F64x4::from(c3_x), F64x4::from(w870));
+    let w872 = w868 + w871;
+    let w874 = w829 * c3_y;
+    let w875 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w809), F64x4::from(c3_z), F64x4::from(w874));
+    let w878 = w809 * c3_x;
+    let w879 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w819), F64x4::from(c3_y), F64x4::from(w878));
+    let w880 = w819 * w879;
+    let w881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w829), F64x4::from(w875), F64x4::from(w880));
+    let w882 = w872 + w881;
+    let w883 = m3 * w882;
+    let w886 = w107 * w854;
+    let w887 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w866), F64x4::from(w886));
+    let w889 = w699 * c3_y;
+    let w890 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w821), F64x4::from(c3_z), F64x4::from(w889));
+    let w891 = w887 + w890;
+    let w894 = w819 * c3_z;
+    let w895 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w829), F64x4::from(c3_x), F64x4::from(w894));
+    let w896 = w829 * w895;
+    let w897 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w809), F64x4::from(w879), F64x4::from(w896));
+    let w898 = w891 + w897;
+    let w899 = m3 * w898;
+    let w900 = c3_y * w899;
+    let w901 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c3_x), F64x4::from(w883), F64x4::from(w900));
+    let w902 = w840 + w901;
+    let w904 = w41 * w699;
+    let w905 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w812), F64x4::from(w904));
+    let w907 = w30 * w829;
+    let w908 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w41), F64x4::from(w819), F64x4::from(w907));
+    let w911 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w908), F64x4::from(qd3), F64x4::from(w905));
+    let w913 = I4_yz * w821;
+    let w914 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w911), F64x4::from(w913));
+    let w916 = w30 * w699;
+    let w917 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w41), F64x4::from(w812), F64x4::from(w916));
+    let w919 = w41 * w829;
+    let w920 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w819), F64x4::from(w919));
+    let w922 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w920), F64x4::from(qd3), F64x4::from(w917));
+    let w924 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_zz), F64x4::from(w922), F64x4::from(w914));
+    let w926 = w809 + qd3;
+    let w927 = I4_yy * w926;
+    let w928 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xy), F64x4::from(w920), F64x4::from(w927));
+    let w930 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_yz), F64x4::from(w908), F64x4::from(w928));
+    let w933 = I4_xy * w926;
+    let w934 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xx), F64x4::from(w920), F64x4::from(w933));
+    let w936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w908), F64x4::from(w934));
+    let w937 = w926 * w936;
+    let w938 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w920), F64x4::from(w930), F64x4::from(w937));
+    let w939 = w924 + w938;
+    let w941 = w812 * o4_z;
+    let w942 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w699), F64x4::from(o4_x), F64x4::from(w941));
+    let w943 = w868 + w942;
+    let w945 = w829 * o4_y;
+    let w946 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w809), F64x4::from(o4_z), F64x4::from(w945));
+    let w949 = w809 * o4_x;
+    let w950 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w819), F64x4::from(o4_y), F64x4::from(w949));
+    let w951 = w819 * w950;
+    let w952 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w829), F64x4::from(w946), F64x4::from(w951));
+    let w953 = w943 + w952;
+    let w955 = w911 * c4_z;
+    let w956 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w922), F64x4::from(c4_x), F64x4::from(w955));
+    let w957 = w953 + w956;
+    let w959 = w908 * c4_y;
+    let w960 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w926), F64x4::from(c4_z), F64x4::from(w959));
+    let w963 = w926 * c4_x;
+    let w964 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w920), F64x4::from(c4_y), F64x4::from(w963));
+    let w965 = w920 * w964;
+    let w966 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w908), F64x4::from(w960), F64x4::from(w965));
+    let w967 = w957 + w966;
+    let w968 = m4 * w967;
+    let w971 = w699 * o4_y;
+    let w972 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w821), F64x4::from(o4_z), F64x4::from(w971));
+    let w973 = w887 + w972;
+    let w976 = w819 * o4_z;
+    let w977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w829), F64x4::from(o4_x), F64x4::from(w976));
+    let w978 = w829 * w977;
+    let w979 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w809), F64x4::from(w950), F64x4::from(w978));
+    let w980 = w973 + w979;
+    let w983 = w10 * w786;
+    let w984 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w135), F64x4::from(w757), F64x4::from(w983));
+    let w986 = w548 * o3_x;
+    let w987 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w688), F64x4::from(o3_y), F64x4::from(w986));
+    let w988 = w984 + w987;
+    let w990 = w703 * w847;
+    let w991 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w697), F64x4::from(w863), F64x4::from(w990));
+    let w992 = w988 + w991;
+    let w994 = w821 * o4_x;
+    let w995 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w812), F64x4::from(o4_y), F64x4::from(w994));
+    let w996 = w992 + w995;
+    let w998 = w809 * w946;
+    let w999 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w819), F64x4::from(w977), F64x4::from(w998));
+    let w1000 = w996 + w999;
+    let w1001 = w41 * w1000;
+    let w1002 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w980), F64x4::from(w1001));
+    let w1004 = w922 * c4_y;
+    let w1005 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w821), F64x4::from(c4_z), F64x4::from(w1004));
+    let w1006 = w1002 + w1005;
+    let w1009 = w920 * c4_z;
+    let w1010 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w908), F64x4::from(c4_x), F64x4::from(w1009));
+    let w1011 = w908 * w1010;
+    let w1012 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w926), F64x4::from(w964), F64x4::from(w1011));
+    let w1013 = w1006 + w1012;
+    let w1014 = m4 * w1013;
+    let w1015 = c4_y * w1014;
+    let w1016 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c4_x), F64x4::from(w968), F64x4::from(w1015));
+    let w1017 = w939 + w1016;
+    let w1020 = I4_xy * w821;
+    let w1021 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xx), F64x4::from(w911), F64x4::from(w1020));
+    let w1023 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w922), F64x4::from(w1021));
+    let w1025 = I4_yz * w926;
+    let w1026 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w920), F64x4::from(w1025));
+    let w1028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_zz), F64x4::from(w908), F64x4::from(w1026));
+    let w1030 = w908 * w930;
+    let w1031 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w926), F64x4::from(w1028), F64x4::from(w1030));
+    let w1032 = w1023 + w1031;
+    let w1034 = w30 * w1000;
+    let w1035 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w41), F64x4::from(w980), F64x4::from(w1034));
+    let w1037 = w821 * c4_x;
+    let w1038 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w911), F64x4::from(c4_y), F64x4::from(w1037));
+    let w1039 = w1035 + w1038;
+    let w1041 = w926 * w960;
+    let w1042 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w920), F64x4::from(w1010), F64x4::from(w1041));
+    let w1043 = w1039 + w1042;
+    let w1044 = m4 * w1043;
+    let w1046 = c4_z * w968;
+    let w1047 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c4_y), F64x4::from(w1044), F64x4::from(w1046));
+    let w1048 = w1032 + w1047;
+    let w1049 = w41 * w1048;
+    let w1050 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1017), F64x4::from(w1049));
+    let w1051 = w902 + w1050;
+    let w1054 = w41 * w1044;
+    let w1055 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1014), F64x4::from(w1054));
+    let w1056 = o4_y * w1055;
+    let w1057 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w968), F64x4::from(w1056));
+    let w1058 = w1051 + w1057;
+    let w1059 = w803 + w1058;
+    let w1060 = w899 + w1055;
+    let w1062 = w883 + w968;
+    let w1063 = w101 * w1062;
+    let w1064 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w1060), F64x4::from(w1063));
+    let w1067 = w107 * w1062;
+    let w1068 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w1060), F64x4::from(w1067));
+    let w1069 = o3_y * w1068;
+    let w1070 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w1064), F64x4::from(w1069));
+    let w1071 = w1059 + w1070;
+    let w1074 = I2_xy * w548;
+    let w1075 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w688), F64x4::from(w1074));
+    let w1077 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w699), F64x4::from(w1075));
+    let w1079 = I2_yz * w703;
+    let w1080 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w697), F64x4::from(w1079));
+    let w1082 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w685), F64x4::from(w1080));
+    let w1084 = w685 * w707;
+    let w1085 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w703), F64x4::from(w1082), F64x4::from(w1084));
+    let w1086 = w1077 + w1085;
+    let w1088 = w548 * c2_x;
+    let w1089 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w688), F64x4::from(c2_y), F64x4::from(w1088));
+    let w1090 = w984 + w1089;
+    let w1092 = w703 * w737;
+    let w1093 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w697), F64x4::from(w796), F64x4::from(w1092));
+    let w1094 = w1090 + w1093;
+    let w1095 = m2 * w1094;
+    let w1097 = c2_z * w745;
+    let w1098 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c2_y), F64x4::from(w1095), F64x4::from(w1097));
+    let w1099 = w1086 + w1098;
+    let w1101 = I3_xy * w821;
+    let w1102 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xx), F64x4::from(w812), F64x4::from(w1101));
+    let w1104 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w699), F64x4::from(w1102));
+    let w1106 = I3_yz * w809;
+    let w1107 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w819), F64x4::from(w1106));
+    let w1109 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_zz), F64x4::from(w829), F64x4::from(w1107));
+    let w1111 = w829 * w831;
+    let w1112 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w809), F64x4::from(w1109), F64x4::from(w1111));
+    let w1113 = w1104 + w1112;
+    let w1115 = w821 * c3_x;
+    let w1116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w812), F64x4::from(c3_y), F64x4::from(w1115));
+    let w1117 = w992 + w1116;
+    let w1119 = w809 * w875;
+    let w1120 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w819), F64x4::from(w895), F64x4::from(w1119));
+    let w1121 = w1117 + w1120;
+    let w1122 = m3 * w1121;
+    let w1124 = c3_z * w883;
+    let w1125 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c3_y), F64x4::from(w1122), F64x4::from(w1124));
+    let w1126 = w1113 + w1125;
+    let w1128 = w41 * w1017;
+    let w1129 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1048), F64x4::from(w1128));
+    let w1130 = w1126 + w1129;
+    let w1132 = w41 * w1014;
+    let w1133 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1044), F64x4::from(w1132));
+    let w1135 = o4_z * w968;
+    let w1136 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w1133), F64x4::from(w1135));
+    let w1137 = w1130 + w1136;
+    let w1140 = I3_yy * w821;
+    let w1141 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xy), F64x4::from(w812), F64x4::from(w1140));
+    let w1143 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_yz), F64x4::from(w699), F64x4::from(w1141));
+    let w1145 = w819 * w1109;
+    let w1146 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w829), F64x4::from(w837), F64x4::from(w1145));
+    let w1147 = w1143 + w1146;
+    let w1149 = c3_x * w1122;
+    let w1150 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c3_z), F64x4::from(w899), F64x4::from(w1149));
+    let w1151 = w1147 + w1150;
+    let w1153 = I4_yy * w821;
+    let w1154 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xy), F64x4::from(w911), F64x4::from(w1153));
+    let w1156 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_yz), F64x4::from(w922), F64x4::from(w1154));
+    let w1158 = w920 * w1028;
+    let w1159 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w908), F64x4::from(w936), F64x4::from(w1158));
+    let w1160 = w1156 + w1159;
+    let w1162 = c4_x * w1044;
+    let w1163 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c4_z), F64x4::from(w1014), F64x4::from(w1162));
+    let w1164 = w1160 + w1163;
+    let w1165 = w1151 + w1164;
+    let w1167 = o4_x * w1133;
+    let w1168 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w1055), F64x4::from(w1167));
+    let w1169 = w1165 + w1168;
+    let w1170 = w107 * w1169;
+    let w1171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w1137), F64x4::from(w1170));
+    let w1172 = w1099 + w1171;
+    let w1173 = w1122 + w1133;
+    let w1175 = o3_z * w1064;
+    let w1176 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w1173), F64x4::from(w1175));
+    let w1177 = w1172 + w1176;
+    let w1178 = w135 * w1177;
+    let w1179 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1071), F64x4::from(w1178));
+    let w1180 = w679 + w1179;
+    let w1181 = w745 + w1064;
+    let w1183 = w800 + w1068;
+    let w1185 = w1095 + w1173;
+    let w1186 = w135 * w1185;
+    let w1187 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1183), F64x4::from(w1186));
+    let w1188 = o2_y * w1187;
+    let w1189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w1181), F64x4::from(w1188));
+    let w1190 = w1180 + w1189;
+    let w1191 = -w1190;
+    let w1193 = I2_yy * w548;
+    let w1194 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xy), F64x4::from(w688), F64x4::from(w1193));
+    let w1196 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yz), F64x4::from(w699), F64x4::from(w1194));
+    let w1198 = w697 * w1082;
+    let w1199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w685), F64x4::from(w713), F64x4::from(w1198));
+    let w1200 = w1196 + w1199;
+    let w1202 = c2_x * w1095;
+    let w1203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w800), F64x4::from(w1202));
+    let w1204 = w1200 + w1203;
+    let w1206 = w101 * w1169;
+    let w1207 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w1137), F64x4::from(w1206));
+    let w1208 = w1204 + w1207;
+    let w1210 = o3_x * w1173;
+    let w1211 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w1068), F64x4::from(w1210));
+    let w1212 = w1208 + w1211;
+    let w1213 = -w1212;
+    let w1214 = -w1058;
+    let w1215 = -w1164;
+    *mass_matrix = [
+        [F64x4::from(w378), F64x4::from(w413), F64x4::from(w426), F64x4::from(w456)],
+        [F64x4::from(w413), F64x4::from(w477), F64x4::from(w482), F64x4::from(w489)],
+        [F64x4::from(w426), F64x4::from(w482), F64x4::from(w91), F64x4::from(w427)],
+        [F64x4::from(w456), F64x4::from(w489), F64x4::from(w427), F64x4::from(w314)],
+    ];
+    *bias = [
+        F64x4::from(w1191),
+        F64x4::from(w1213),
+        F64x4::from(w1214),
+        F64x4::from(w1215),
+    ];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
@@ -1787,5 +3253,26 @@ impl Dynamics for Chain4 {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&self.params, &to_array(q), &to_array(qd), base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let mut j = [[F64x4::ZERO; DOF]; DOF];
+        let mut f = [F64x4::ZERO; DOF];
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        mass_matrix_and_bias_x4(
+            &self.params,
+            &q,
+            &qd,
+            &BaseMotionX4::from_motions(base),
+            &mut j,
+            &mut f,
+        );
+        lanes::scatter(&j, &f, mass_matrix, bias);
     }
 }

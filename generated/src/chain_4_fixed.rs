@@ -11,6 +11,7 @@
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
 use eomgen_runtime::fused::{MulAdd, Unfused};
+use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -791,6 +792,1298 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w1068, w1090, w1091, w1092];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3] = *q;
+    let [qd0, qd1, qd2, qd3] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let (w76, w2) = q1.sin_cos();
+    let (w10, w7) = q3.sin_cos();
+    let w11 = 0.0021773890158817864 * w10;
+    let w12 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.01677080567513836), F64x4::from(w7), F64x4::from(w11));
+    let w14 = 0.0021773890158817864 * w7;
+    let w17 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.005704742045376017), F64x4::from(w10), F64x4::from(w14));
+    let w18 = w17 * w10;
+    let w19 = F64x4::mul_sub::<A>(F64x4::from(w12), F64x4::from(w7), F64x4::from(w18));
+    let w21 = w19 + 0.0436742575214415;
+    let w26 = -0.0151305877968 * w10;
+    let w27 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.130700733912), F64x4::from(w7), F64x4::from(w26));
+    let w28 = 0.158203 * w27;
+    let w30 = w28 + 0.00022951920140616935;
+    let w32 = -0.0151305877968 * w7;
+    let w34 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.130700733912), F64x4::from(w10), F64x4::from(w32));
+    let w35 = -0.0227475 * w34;
+    let w36 = w30 + w35;
+    let w37 = 2.0 * w36;
+    let w38 = w21 + w37;
+    let w39 = w38 - w35;
+    let w40 = w39 - w35;
+    let w41 = 0.006366197798290755 + w40;
+    let w43 = w41 + 0.12096252365533838;
+    let (w53, w46) = q2.sin_cos();
+    let w48 = 0.039484184022000005 + w27;
+    let w50 = w48 + 0.27136244184;
+    let w51 = w46 * w50;
+    let w55 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.0350776792512), F64x4::from(w53), F64x4::from(w51));
+    let w56 = 0.212328 * w55;
+    let w58 = w53 * w50;
+    let w60 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0350776792512), F64x4::from(w46), F64x4::from(w58));
+    let w61 = -0.0279331 * w60;
+    let w62 = w56 + w61;
+    let w65 = 0.009534868932 + w34;
+    let w67 = w65 + -0.0390183318;
+    let w68 = -0.0161931 * w67;
+    let w69 = w62 + w68;
+    let w70 = 2.0 * w69;
+    let w71 = w43 + w70;
+    let w72 = w71 - w68;
+    let w73 = w72 - w68;
+    let w74 = 0.02479029939719389 + w73;
+    let w80 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.01677080567513836), F64x4::from(w10), F64x4::from(w14));
+    let w83 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.005704742045376017), F64x4::from(w7), F64x4::from(w11));
+    let w84 = w83 * w10;
+    let w85 = F64x4::mul_sub::<A>(F64x4::from(w80), F64x4::from(w7), F64x4::from(w84));
+    let w87 = w85 + 0.0061728171457554005;
+    let w88 = 0.158203 * w34;
+    let w89 = w87 - w88;
+    let w90 = -0.0227475 * w27;
+    let w91 = w89 - w90;
+    let w92 = 0.0002320703308861288 + w91;
+    let w98 = -0.0017245771185974345 * w10;
+    let w99 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0017949115855350989), F64x4::from(w7), F64x4::from(w98));
+    let w101 = w99 + 0.00081256846523454;
+    let w103 = 0.0208253 * w34;
+    let w104 = w101 - w103;
+    let w106 = w104 - -0.000250704097131222;
+    let w107 = 0.0006116484640946544 + w106;
+    let w108 = w53 * w107;
+    let w109 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w92), F64x4::from(w108));
+    let w111 = w109 + 0.009068208603383159;
+    let w112 = 0.212328 * w67;
+    let w113 = w111 - w112;
+    let w114 = -0.0161931 * w55;
+    let w115 = w113 - w114;
+    let w116 = -0.004920988458575595 + w115;
+    let w117 = w76 * w116;
+    let w118 = F64x4::mul_sub::<A>(F64x4::from(w2), F64x4::from(w74), F64x4::from(w117));
+    let w121 = w12 * w10;
+    let w122 = F64x4::mul_add::<A>(F64x4::from(w17), F64x4::from(w7), F64x4::from(w121));
+    let w123 = w122 + 0.0061728171457554005;
+    let w124 = w123 - w90;
+    let w125 = w124 - w88;
+    let w126 = 0.0002320703308861288 + w125;
+    let w128 = w101 - -0.000250704097131222;
+    let w129 = w128 - w103;
+    let w130 = 0.0006116484640946544 + w129;
+    let w131 = w130 * w53;
+    let w132 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w46), F64x4::from(w131));
+    let w133 = w132 + 0.009068208603383159;
+    let w134 = w133 - w114;
+    let w135 = w134 - w112;
+    let w136 = -0.004920988458575595 + w135;
+    let w141 = w80 * w10;
+    let w142 = F64x4::mul_add::<A>(F64x4::from(w83), F64x4::from(w7), F64x4::from(w141));
+    let w144 = w142 + 0.0016314746376484745;
+    let w145 = w144 + w37;
+    let w146 = w145 - w28;
+    let w147 = w146 - w28;
+    let w148 = 0.006569426015503695 + w147;
+    let w152 = -0.0017949115855350989 * w10;
+    let w153 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0017245771185974345), F64x4::from(w7), F64x4::from(w152));
+    let w155 = w153 + -0.005651204260050553;
+    let w156 = 0.0208253 * w27;
+    let w157 = w155 - w156;
+    let w159 = w157 - 0.0017435823839301336;
+    let w160 = 0.0017215233405310825 + w159;
+    let w161 = w53 * w160;
+    let w162 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w148), F64x4::from(w161));
+    let w164 = w155 - 0.0017435823839301336;
+    let w165 = w164 - w156;
+    let w166 = 0.0017215233405310825 + w165;
+    let w170 = 0.06110109116437805 + w37;
+    let w171 = w170 - 0.00022951920140616935;
+    let w172 = w171 - 0.00022951920140616935;
+    let w173 = 0.008624245244405672 + w172;
+    let w174 = w53 * w173;
+    let w175 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w166), F64x4::from(w174));
+    let w176 = w175 * w53;
+    let w177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w46), F64x4::from(w176));
+    let w179 = w177 + 0.002749474536764589;
+    let w180 = w179 + w70;
+    let w181 = w180 - w56;
+    let w182 = w181 - w56;
+    let w183 = 0.010820914596041857 + w182;
+    let w184 = w76 * w183;
+    let w185 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w136), F64x4::from(w184));
+    let w186 = w185 * w76;
+    let w187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w118), F64x4::from(w2), F64x4::from(w186));
+    let w189 = w187 + 0.08208592146981356;
+    let w192 = 0.165466445417 + w55;
+    let w194 = w192 + 0.5600044836;
+    let w197 = 0.02245177844 + w67;
+    let w199 = w197 + -0.042708491594999995;
+    let w200 = w76 * w199;
+    let w201 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w194), F64x4::from(w200));
+    let w205 = -0.0059604633998000004 + w60;
+    let w207 = w205 + -0.073672154595;
+    let w208 = 0.0101712 * w207;
+    let w209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.134048), F64x4::from(w201), F64x4::from(w208));
+    let w212 = w76 * w194;
+    let w213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w199), F64x4::from(w212));
+    let w214 = -0.0121039 * w213;
+    let w215 = w209 + w214;
+    let w216 = 2.0 * w215;
+    let w217 = w189 + w216;
+    let w218 = w217 - w214;
+    let w219 = w218 - w214;
+    let w220 = 0.006230347595396302 + w219;
+    let w223 = w130 * w46;
+    let w224 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w53), F64x4::from(w223));
+    let w226 = w224 + -0.0011929805665722942;
+    let w228 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0161931), F64x4::from(w60), F64x4::from(w226));
+    let w230 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0279331), F64x4::from(w67), F64x4::from(w228));
+    let w231 = 0.0026286219425568423 + w230;
+    let w235 = w175 * w46;
+    let w236 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w53), F64x4::from(w235));
+    let w238 = w236 + 0.015642661240847157;
+    let w240 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.212328), F64x4::from(w60), F64x4::from(w238));
+    let w242 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0279331), F64x4::from(w55), F64x4::from(w240));
+    let w243 = 0.0008239826222746849 + w242;
+    let w244 = w76 * w243;
+    let w245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w231), F64x4::from(w244));
+    let w247 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.0101712), F64x4::from(w213), F64x4::from(w245));
+    let w250 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0350776792512), F64x4::from(w53), F64x4::from(w51));
+    let w253 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0350776792512), F64x4::from(w46), F64x4::from(w58));
+    let w254 = -0.0279331 * w253;
+    let w255 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.212328), F64x4::from(w250), F64x4::from(w254));
+    let w256 = w41 + w255;
+    let w259 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0161931), F64x4::from(w250), F64x4::from(w109));
+    let w260 = w76 * w259;
+    let w261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w256), F64x4::from(w260));
+    let w263 = w2 * w253;
+    let w264 = 0.0101712 * w263;
+    let w265 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.134048), F64x4::from(w250), F64x4::from(w264));
+    let w266 = w261 + w265;
+    let w269 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.130700733912), F64x4::from(w10), F64x4::from(w32));
+    let w271 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.0208253), F64x4::from(w269), F64x4::from(w99));
+    let w272 = w53 * w269;
+    let w274 = w46 * w269;
+    let w275 = -0.0279331 * w274;
+    let w276 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.212328), F64x4::from(w272), F64x4::from(w275));
+    let w277 = w271 + w276;
+    let w280 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.130700733912), F64x4::from(w7), F64x4::from(w26));
+    let w282 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0208253), F64x4::from(w280), F64x4::from(w153));
+    let w286 = 0.158203 * w280;
+    let w287 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0227475), F64x4::from(w269), F64x4::from(w286));
+    let w288 = 0.017283169275344026 + w287;
+    let w289 = w53 * w288;
+    let w290 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w282), F64x4::from(w289));
+    let w292 = -0.0161931 * w272;
+    let w293 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0279331), F64x4::from(w280), F64x4::from(w292));
+    let w294 = w290 + w293;
+    let w295 = w76 * w294;
+    let w296 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w277), F64x4::from(w295));
+    let w299 = w76 * w280;
+    let w300 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w274), F64x4::from(w299));
+    let w301 = 0.0101712 * w300;
+    let w302 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.134048), F64x4::from(w272), F64x4::from(w301));
+    let w303 = w296 + w302;
+    let w306 = w46 * w160;
+    let w307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w148), F64x4::from(w306));
+    let w310 = w46 * w173;
+    let w311 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w166), F64x4::from(w310));
+    let w312 = w311 * w46;
+    let w313 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w307), F64x4::from(w53), F64x4::from(w312));
+    let w315 = w313 + 0.11959621486906777;
+    let w316 = w315 + w70;
+    let w317 = w316 - w61;
+    let w318 = w317 - w61;
+    let w319 = 0.022955797929653472 + w318;
+    let w321 = w46 * w107;
+    let w322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w92), F64x4::from(w321));
+    let w324 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0161931), F64x4::from(w253), F64x4::from(w322));
+    let w326 = w46 * w288;
+    let w327 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w282), F64x4::from(w326));
+    let w329 = 0.212328 * w280;
+    let w330 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0161931), F64x4::from(w274), F64x4::from(w329));
+    let w331 = w327 + w330;
+    let (w361, w334) = q0.sin_cos();
+    let (w343, w336) = gamma.sin_cos();
+    let (w347, w338) = psi.sin_cos();
+    let w339 = w336 * w338;
+    let w345 = w343 * gamma_dot;
+    let w349 = w347 * psi_dot;
+    let w350 = w336 * w349;
+    let w351 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w338), F64x4::from(w345), F64x4::from(w350));
+    let w352 = delta_dot * w351;
+    let w353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w339), F64x4::from(delta_ddot), F64x4::from(w352));
+    let w354 = w336 * gamma_dot;
+    let w357 = w343 * psi_ddot;
+    let w358 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w354), F64x4::from(w357));
+    let w359 = w353 - w358;
+    let w363 = w338 * psi_dot;
+    let w365 = w347 * delta_ddot;
+    let w366 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w363), F64x4::from(w365));
+    let w367 = gamma_ddot - w366;
+    let w368 = w361 * w367;
+    let w369 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w334), F64x4::from(w359), F64x4::from(w368));
+    let w371 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w347), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w374 = w343 * psi_dot;
+    let w375 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w339), F64x4::from(delta_dot), F64x4::from(w374));
+    let w376 = w361 * w375;
+    let w377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w334), F64x4::from(w371), F64x4::from(w376));
+    let w380 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w377), F64x4::from(qd0), F64x4::from(w369));
+    let w384 = w361 * w359;
+    let w385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w334), F64x4::from(w367), F64x4::from(w384));
+    let w387 = w361 * w371;
+    let w388 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w334), F64x4::from(w375), F64x4::from(w387));
+    let w390 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w388), F64x4::from(qd0), F64x4::from(w385));
+    let w391 = -0.000261418 * w390;
+    let w392 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000352349), F64x4::from(w380), F64x4::from(w391));
+    let w395 = w343 * w349;
+    let w396 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w338), F64x4::from(w354), F64x4::from(w395));
+    let w398 = w343 * w338;
+    let w399 = w398 * delta_ddot;
+    let w400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w396), F64x4::from(w399));
+    let w402 = psi_dot * w345;
+    let w403 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w336), F64x4::from(psi_ddot), F64x4::from(w402));
+    let w404 = w400 + w403;
+    let w406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0015312), F64x4::from(w404), F64x4::from(w392));
+    let w410 = 0.0013472 * w377;
+    let w411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-2.69608e-5), F64x4::from(w388), F64x4::from(w410));
+    let w413 = w336 * psi_dot;
+    let w414 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w398), F64x4::from(delta_dot), F64x4::from(w413));
+    let w415 = w414 + qd0;
+    let w417 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000261418), F64x4::from(w415), F64x4::from(w411));
+    let w421 = -2.69608e-5 * w377;
+    let w422 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00125901), F64x4::from(w388), F64x4::from(w421));
+    let w424 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000352349), F64x4::from(w415), F64x4::from(w422));
+    let w425 = w377 * w424;
+    let w426 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w388), F64x4::from(w417), F64x4::from(w425));
+    let w427 = w406 + w426;
+    let (w437, w430) = delta.sin_cos();
+    let w431 = w430 * w338;
+    let w435 = w347 * a_a_x;
+    let w436 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w431), F64x4::from(a_a_y), F64x4::from(w435));
+    let w438 = w437 * w338;
+    let w441 = a_a_z + 9.81;
+    let w443 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w438), F64x4::from(w441), F64x4::from(w436));
+    let w447 = 0.0287689 * w359;
+    let w448 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00760779), F64x4::from(w404), F64x4::from(w447));
+    let w449 = w443 + w448;
+    let w452 = -0.0109679 * w414;
+    let w453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0287689), F64x4::from(w371), F64x4::from(w452));
+    let w456 = 0.00760779 * w371;
+    let w457 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0109679), F64x4::from(w375), F64x4::from(w456));
+    let w458 = w375 * w457;
+    let w459 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w414), F64x4::from(w453), F64x4::from(w458));
+    let w460 = w449 + w459;
+    let w464 = w430 * w347;
+    let w466 = w437 * w343;
+    let w467 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w464), F64x4::from(w336), F64x4::from(w466));
+    let w468 = w467 * a_a_y;
+    let w469 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w339), F64x4::from(a_a_x), F64x4::from(w468));
+    let w470 = w437 * w347;
+    let w472 = w430 * w343;
+    let w473 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w470), F64x4::from(w336), F64x4::from(w472));
+    let w475 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w473), F64x4::from(w441), F64x4::from(w469));
+    let w477 = -0.0109679 * w404;
+    let w478 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0287689), F64x4::from(w367), F64x4::from(w477));
+    let w479 = w475 + w478;
+    let w482 = 0.0287689 * w375;
+    let w483 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00760779), F64x4::from(w414), F64x4::from(w482));
+    let w484 = w414 * w483;
+    let w485 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w371), F64x4::from(w457), F64x4::from(w484));
+    let w486 = w479 + w485;
+    let w487 = w361 * w486;
+    let w488 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w334), F64x4::from(w460), F64x4::from(w487));
+    let w492 = -0.00398809 * w380;
+    let w493 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.107879), F64x4::from(w404), F64x4::from(w492));
+    let w494 = w488 + w493;
+    let w497 = 0.00662795 * w415;
+    let w498 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00398809), F64x4::from(w377), F64x4::from(w497));
+    let w501 = 0.107879 * w377;
+    let w502 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00662795), F64x4::from(w388), F64x4::from(w501));
+    let w503 = w388 * w502;
+    let w504 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w415), F64x4::from(w498), F64x4::from(w503));
+    let w505 = w494 + w504;
+    let w509 = w361 * w460;
+    let w510 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w334), F64x4::from(w486), F64x4::from(w509));
+    let w512 = 0.00662795 * w404;
+    let w513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00398809), F64x4::from(w390), F64x4::from(w512));
+    let w514 = w510 + w513;
+    let w517 = -0.00398809 * w388;
+    let w518 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.107879), F64x4::from(w415), F64x4::from(w517));
+    let w519 = w415 * w518;
+    let w520 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w377), F64x4::from(w502), F64x4::from(w519));
+    let w521 = w514 + w520;
+    let w522 = 0.0026661724229 * w521;
+    let w523 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.043395622298), F64x4::from(w505), F64x4::from(w522));
+    let w524 = w427 + w523;
+    let w527 = w76 * w404;
+    let w528 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w380), F64x4::from(w527));
+    let w530 = w2 * w415;
+    let w531 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w76), F64x4::from(w388), F64x4::from(w530));
+    let w534 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w531), F64x4::from(qd1), F64x4::from(w528));
+    let w537 = 0.00255836 * w390;
+    let w538 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00297047), F64x4::from(w534), F64x4::from(w537));
+    let w541 = w2 * w404;
+    let w542 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w76), F64x4::from(w380), F64x4::from(w541));
+    let w544 = w76 * w415;
+    let w545 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w388), F64x4::from(w544));
+    let w547 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w545), F64x4::from(qd1), F64x4::from(w542));
+    let w549 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0103966), F64x4::from(w547), F64x4::from(w538));
+    let w553 = w377 + qd1;
+    let w554 = 0.00831609 * w553;
+    let w555 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000306162), F64x4::from(w545), F64x4::from(w554));
+    let w557 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00255836), F64x4::from(w531), F64x4::from(w555));
+    let w561 = 0.000306162 * w553;
+    let w562 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0105376), F64x4::from(w545), F64x4::from(w561));
+    let w564 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00297047), F64x4::from(w531), F64x4::from(w562));
+    let w565 = w553 * w564;
+    let w566 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w545), F64x4::from(w557), F64x4::from(w565));
+    let w567 = w549 + w566;
+    let w569 = -0.0121039 * w380;
+    let w570 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.134048), F64x4::from(w404), F64x4::from(w569));
+    let w571 = w488 + w570;
+    let w573 = 0.0101712 * w415;
+    let w574 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0121039), F64x4::from(w377), F64x4::from(w573));
+    let w577 = 0.134048 * w377;
+    let w578 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0101712), F64x4::from(w388), F64x4::from(w577));
+    let w579 = w388 * w578;
+    let w580 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w415), F64x4::from(w574), F64x4::from(w579));
+    let w581 = w571 + w580;
+    let w585 = 0.011788 * w534;
+    let w586 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0868759), F64x4::from(w547), F64x4::from(w585));
+    let w587 = w581 + w586;
+    let w590 = -0.00312946 * w531;
+    let w591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.011788), F64x4::from(w553), F64x4::from(w590));
+    let w594 = 0.0868759 * w553;
+    let w595 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00312946), F64x4::from(w545), F64x4::from(w594));
+    let w596 = w545 * w595;
+    let w597 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w531), F64x4::from(w591), F64x4::from(w596));
+    let w598 = w587 + w597;
+    let w601 = 0.0101712 * w404;
+    let w602 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0121039), F64x4::from(w390), F64x4::from(w601));
+    let w603 = w510 + w602;
+    let w606 = -0.0121039 * w388;
+    let w607 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.134048), F64x4::from(w415), F64x4::from(w606));
+    let w608 = w415 * w607;
+    let w609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w377), F64x4::from(w578), F64x4::from(w608));
+    let w610 = w603 + w609;
+    let w615 = w437 * w336;
+    let w616 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w464), F64x4::from(w343), F64x4::from(w615));
+    let w617 = w616 * a_a_y;
+    let w618 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w398), F64x4::from(a_a_x), F64x4::from(w617));
+    let w620 = w430 * w336;
+    let w621 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w470), F64x4::from(w343), F64x4::from(w620));
+    let w623 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w621), F64x4::from(w441), F64x4::from(w618));
+    let w625 = 0.00760779 * w367;
+    let w626 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0109679), F64x4::from(w359), F64x4::from(w625));
+    let w627 = w623 + w626;
+    let w629 = w371 * w453;
+    let w630 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w375), F64x4::from(w483), F64x4::from(w629));
+    let w631 = w627 + w630;
+    let w633 = 0.134048 * w390;
+    let w634 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0101712), F64x4::from(w380), F64x4::from(w633));
+    let w635 = w631 + w634;
+    let w637 = w377 * w574;
+    let w638 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w388), F64x4::from(w607), F64x4::from(w637));
+    let w639 = w635 + w638;
+    let w640 = w76 * w639;
+    let w641 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w610), F64x4::from(w640));
+    let w643 = -0.00312946 * w547;
+    let w644 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.011788), F64x4::from(w390), F64x4::from(w643));
+    let w645 = w641 + w644;
+    let w648 = 0.011788 * w545;
+    let w649 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0868759), F64x4::from(w531), F64x4::from(w648));
+    let w650 = w531 * w649;
+    let w651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w553), F64x4::from(w595), F64x4::from(w650));
+    let w652 = w645 + w651;
+    let w653 = -0.0059604633998000004 * w652;
+    let w654 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165466445417), F64x4::from(w598), F64x4::from(w653));
+    let w655 = w567 + w654;
+    let w658 = w53 * w390;
+    let w659 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w534), F64x4::from(w658));
+    let w661 = w53 * w545;
+    let w662 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w553), F64x4::from(w661));
+    let w665 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w662), F64x4::from(qd2), F64x4::from(w659));
+    let w669 = w53 * w534;
+    let w670 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w390), F64x4::from(w669));
+    let w672 = w53 * w553;
+    let w673 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w545), F64x4::from(w672));
+    let w675 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w673), F64x4::from(qd2), F64x4::from(w670));
+    let w676 = 0.00049104 * w675;
+    let w677 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000640321), F64x4::from(w665), F64x4::from(w676));
+    let w680 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00452807), F64x4::from(w547), F64x4::from(w677));
+    let w684 = 0.00683508 * w662;
+    let w685 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00122208), F64x4::from(w673), F64x4::from(w684));
+    let w686 = w531 + qd2;
+    let w688 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00049104), F64x4::from(w686), F64x4::from(w685));
+    let w692 = 0.00122208 * w662;
+    let w693 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00632329), F64x4::from(w673), F64x4::from(w692));
+    let w695 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000640321), F64x4::from(w686), F64x4::from(w693));
+    let w696 = w662 * w695;
+    let w697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w673), F64x4::from(w688), F64x4::from(w696));
+    let w698 = w680 + w697;
+    let w700 = -0.0161931 * w534;
+    let w701 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.212328), F64x4::from(w547), F64x4::from(w700));
+    let w702 = w581 + w701;
+    let w704 = -0.0279331 * w531;
+    let w705 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0161931), F64x4::from(w553), F64x4::from(w704));
+    let w708 = 0.212328 * w553;
+    let w709 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0279331), F64x4::from(w545), F64x4::from(w708));
+    let w710 = w545 * w709;
+    let w711 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w531), F64x4::from(w705), F64x4::from(w710));
+    let w712 = w702 + w711;
+    let w715 = -0.0279331 * w547;
+    let w716 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0161931), F64x4::from(w390), F64x4::from(w715));
+    let w717 = w641 + w716;
+    let w720 = -0.0161931 * w545;
+    let w721 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.212328), F64x4::from(w531), F64x4::from(w720));
+    let w722 = w531 * w721;
+    let w723 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w553), F64x4::from(w709), F64x4::from(w722));
+    let w724 = w717 + w723;
+    let w725 = w53 * w724;
+    let w726 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w712), F64x4::from(w725));
+    let w730 = 0.0103396 * w665;
+    let w731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0428166), F64x4::from(w547), F64x4::from(w730));
+    let w732 = w726 + w731;
+    let w735 = -0.0126492 * w686;
+    let w736 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0103396), F64x4::from(w662), F64x4::from(w735));
+    let w739 = 0.0428166 * w662;
+    let w740 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0126492), F64x4::from(w673), F64x4::from(w739));
+    let w741 = w673 * w740;
+    let w742 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w686), F64x4::from(w736), F64x4::from(w741));
+    let w743 = w732 + w742;
+    let w747 = w53 * w712;
+    let w748 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w724), F64x4::from(w747));
+    let w750 = -0.0126492 * w547;
+    let w751 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0103396), F64x4::from(w675), F64x4::from(w750));
+    let w752 = w748 + w751;
+    let w755 = 0.0103396 * w673;
+    let w756 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0428166), F64x4::from(w686), F64x4::from(w755));
+    let w757 = w686 * w756;
+    let w758 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w662), F64x4::from(w740), F64x4::from(w757));
+    let w759 = w752 + w758;
+    let w760 = -0.011664712764 * w759;
+    let w761 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.039484184022000005), F64x4::from(w743), F64x4::from(w760));
+    let w762 = w698 + w761;
+    let w765 = w10 * w547;
+    let w766 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w665), F64x4::from(w765));
+    let w768 = w7 * w686;
+    let w769 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w673), F64x4::from(w768));
+    let w772 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w769), F64x4::from(qd3), F64x4::from(w766));
+    let w775 = -0.00189213 * w675;
+    let w776 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00102447), F64x4::from(w772), F64x4::from(w775));
+    let w779 = w7 * w547;
+    let w780 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w665), F64x4::from(w779));
+    let w782 = w10 * w686;
+    let w783 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w673), F64x4::from(w782));
+    let w785 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w783), F64x4::from(qd3), F64x4::from(w780));
+    let w787 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00674087), F64x4::from(w785), F64x4::from(w776));
+    let w791 = w662 + qd3;
+    let w792 = 0.00719058 * w791;
+    let w793 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000884787), F64x4::from(w783), F64x4::from(w792));
+    let w795 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00189213), F64x4::from(w769), F64x4::from(w793));
+    let w799 = -0.000884787 * w791;
+    let w800 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550046), F64x4::from(w783), F64x4::from(w799));
+    let w802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00102447), F64x4::from(w769), F64x4::from(w800));
+    let w803 = w791 * w802;
+    let w804 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w783), F64x4::from(w795), F64x4::from(w803));
+    let w805 = w787 + w804;
+    let w807 = -0.0227475 * w665;
+    let w808 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.158203), F64x4::from(w547), F64x4::from(w807));
+    let w809 = w726 + w808;
+    let w811 = 0.0208253 * w686;
+    let w812 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0227475), F64x4::from(w662), F64x4::from(w811));
+    let w815 = 0.158203 * w662;
+    let w816 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0208253), F64x4::from(w673), F64x4::from(w815));
+    let w817 = w673 * w816;
+    let w818 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w686), F64x4::from(w812), F64x4::from(w817));
+    let w819 = w809 + w818;
+    let w823 = -0.00882106 * w772;
+    let w824 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0761979), F64x4::from(w785), F64x4::from(w823));
+    let w825 = w819 + w824;
+    let w828 = 0.00642529 * w769;
+    let w829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00882106), F64x4::from(w791), F64x4::from(w828));
+    let w832 = 0.0761979 * w791;
+    let w833 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00642529), F64x4::from(w783), F64x4::from(w832));
+    let w834 = w783 * w833;
+    let w835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w769), F64x4::from(w829), F64x4::from(w834));
+    let w836 = w825 + w835;
+    let w840 = 0.0208253 * w547;
+    let w841 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0227475), F64x4::from(w675), F64x4::from(w840));
+    let w842 = w748 + w841;
+    let w845 = -0.0227475 * w673;
+    let w846 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.158203), F64x4::from(w686), F64x4::from(w845));
+    let w847 = w686 * w846;
+    let w848 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w662), F64x4::from(w816), F64x4::from(w847));
+    let w849 = w842 + w848;
+    let w852 = w2 * w639;
+    let w853 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w76), F64x4::from(w610), F64x4::from(w852));
+    let w855 = 0.212328 * w390;
+    let w856 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0279331), F64x4::from(w534), F64x4::from(w855));
+    let w857 = w853 + w856;
+    let w859 = w553 * w705;
+    let w860 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w545), F64x4::from(w721), F64x4::from(w859));
+    let w861 = w857 + w860;
+    let w863 = 0.158203 * w675;
+    let w864 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0208253), F64x4::from(w665), F64x4::from(w863));
+    let w865 = w861 + w864;
+    let w867 = w662 * w812;
+    let w868 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w673), F64x4::from(w846), F64x4::from(w867));
+    let w869 = w865 + w868;
+    let w870 = w10 * w869;
+    let w871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w849), F64x4::from(w870));
+    let w873 = 0.00642529 * w785;
+    let w874 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00882106), F64x4::from(w675), F64x4::from(w873));
+    let w875 = w871 + w874;
+    let w878 = -0.00882106 * w783;
+    let w879 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0761979), F64x4::from(w769), F64x4::from(w878));
+    let w880 = w769 * w879;
+    let w881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w791), F64x4::from(w833), F64x4::from(w880));
+    let w882 = w875 + w881;
+    let w883 = 0.011021171431199999 * w882;
+    let w884 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.130700733912), F64x4::from(w836), F64x4::from(w883));
+    let w885 = w805 + w884;
+    let w888 = -0.000884787 * w675;
+    let w889 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550046), F64x4::from(w772), F64x4::from(w888));
+    let w891 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00102447), F64x4::from(w785), F64x4::from(w889));
+    let w893 = -0.00189213 * w791;
+    let w894 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00102447), F64x4::from(w783), F64x4::from(w893));
+    let w896 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00674087), F64x4::from(w769), F64x4::from(w894));
+    let w898 = w769 * w795;
+    let w899 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w791), F64x4::from(w896), F64x4::from(w898));
+    let w900 = w891 + w899;
+    let w902 = w7 * w869;
+    let w903 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w849), F64x4::from(w902));
+    let w905 = 0.0761979 * w675;
+    let w906 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00642529), F64x4::from(w772), F64x4::from(w905));
+    let w907 = w903 + w906;
+    let w909 = w791 * w829;
+    let w910 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w783), F64x4::from(w879), F64x4::from(w909));
+    let w911 = w907 + w910;
+    let w913 = -0.0151305877968 * w836;
+    let w914 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.011021171431199999), F64x4::from(w911), F64x4::from(w913));
+    let w915 = w900 + w914;
+    let w916 = w10 * w915;
+    let w917 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w885), F64x4::from(w916));
+    let w918 = w762 + w917;
+    let w921 = 1.71528 * w882;
+    let w923 = 1.71528 * w911;
+    let w924 = w10 * w923;
+    let w925 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w921), F64x4::from(w924));
+    let w926 = 0.0208253 * w925;
+    let w927 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.27136244184), F64x4::from(w836), F64x4::from(w926));
+    let w928 = w918 + w927;
+    let w929 = w655 + w928;
+    let w932 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.92217), F64x4::from(w759), F64x4::from(w925));
+    let w935 = 1.71528 * w836;
+    let w936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.92217), F64x4::from(w743), F64x4::from(w935));
+    let w937 = w46 * w936;
+    let w938 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w932), F64x4::from(w937));
+    let w941 = w53 * w936;
+    let w942 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w932), F64x4::from(w941));
+    let w943 = -0.0279331 * w942;
+    let w944 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.212328), F64x4::from(w938), F64x4::from(w943));
+    let w945 = w929 + w944;
+    let w948 = 0.000306162 * w390;
+    let w949 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0105376), F64x4::from(w534), F64x4::from(w948));
+    let w951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00297047), F64x4::from(w547), F64x4::from(w949));
+    let w953 = 0.00255836 * w553;
+    let w954 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00297047), F64x4::from(w545), F64x4::from(w953));
+    let w956 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0103966), F64x4::from(w531), F64x4::from(w954));
+    let w958 = w531 * w557;
+    let w959 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w553), F64x4::from(w956), F64x4::from(w958));
+    let w960 = w951 + w959;
+    let w962 = 0.0868759 * w390;
+    let w963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00312946), F64x4::from(w534), F64x4::from(w962));
+    let w964 = w853 + w963;
+    let w966 = w553 * w591;
+    let w967 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w545), F64x4::from(w649), F64x4::from(w966));
+    let w968 = w964 + w967;
+    let w970 = 0.02245177844 * w598;
+    let w971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0059604633998000004), F64x4::from(w968), F64x4::from(w970));
+    let w972 = w960 + w971;
+    let w974 = 0.00122208 * w675;
+    let w975 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00632329), F64x4::from(w665), F64x4::from(w974));
+    let w977 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000640321), F64x4::from(w547), F64x4::from(w975));
+    let w979 = 0.00049104 * w662;
+    let w980 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000640321), F64x4::from(w673), F64x4::from(w979));
+    let w982 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00452807), F64x4::from(w686), F64x4::from(w980));
+    let w984 = w686 * w688;
+    let w985 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w662), F64x4::from(w982), F64x4::from(w984));
+    let w986 = w977 + w985;
+    let w988 = 0.0428166 * w675;
+    let w989 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0126492), F64x4::from(w665), F64x4::from(w988));
+    let w990 = w861 + w989;
+    let w992 = w662 * w736;
+    let w993 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w673), F64x4::from(w756), F64x4::from(w992));
+    let w994 = w990 + w993;
+    let w996 = 0.009534868932 * w743;
+    let w997 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.011664712764), F64x4::from(w994), F64x4::from(w996));
+    let w998 = w986 + w997;
+    let w1000 = w10 * w885;
+    let w1001 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w915), F64x4::from(w1000));
+    let w1002 = w998 + w1001;
+    let w1004 = w10 * w921;
+    let w1005 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w923), F64x4::from(w1004));
+    let w1007 = -0.0390183318 * w836;
+    let w1008 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0208253), F64x4::from(w1005), F64x4::from(w1007));
+    let w1009 = w1002 + w1008;
+    let w1012 = 0.00683508 * w675;
+    let w1013 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00122208), F64x4::from(w665), F64x4::from(w1012));
+    let w1015 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00049104), F64x4::from(w547), F64x4::from(w1013));
+    let w1017 = w673 * w982;
+    let w1018 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w686), F64x4::from(w695), F64x4::from(w1017));
+    let w1019 = w1015 + w1018;
+    let w1021 = 0.039484184022000005 * w994;
+    let w1022 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.009534868932), F64x4::from(w759), F64x4::from(w1021));
+    let w1023 = w1019 + w1022;
+    let w1025 = 0.00719058 * w675;
+    let w1026 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000884787), F64x4::from(w772), F64x4::from(w1025));
+    let w1028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00189213), F64x4::from(w785), F64x4::from(w1026));
+    let w1030 = w783 * w896;
+    let w1031 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w769), F64x4::from(w802), F64x4::from(w1030));
+    let w1032 = w1028 + w1031;
+    let w1034 = 0.130700733912 * w911;
+    let w1035 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0151305877968), F64x4::from(w882), F64x4::from(w1034));
+    let w1036 = w1032 + w1035;
+    let w1037 = w1023 + w1036;
+    let w1039 = 0.158203 * w1005;
+    let w1040 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0227475), F64x4::from(w925), F64x4::from(w1039));
+    let w1041 = w1037 + w1040;
+    let w1042 = w53 * w1041;
+    let w1043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w1009), F64x4::from(w1042));
+    let w1044 = w972 + w1043;
+    let w1046 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.92217), F64x4::from(w994), F64x4::from(w1005));
+    let w1048 = -0.0161931 * w938;
+    let w1049 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0279331), F64x4::from(w1046), F64x4::from(w1048));
+    let w1050 = w1044 + w1049;
+    let w1051 = w76 * w1050;
+    let w1052 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w945), F64x4::from(w1051));
+    let w1053 = w524 + w1052;
+    let w1056 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.90463), F64x4::from(w598), F64x4::from(w938));
+    let w1059 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.90463), F64x4::from(w652), F64x4::from(w942));
+    let w1062 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.90463), F64x4::from(w968), F64x4::from(w1046));
+    let w1063 = w76 * w1062;
+    let w1064 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1059), F64x4::from(w1063));
+    let w1065 = 0.0101712 * w1064;
+    let w1066 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.134048), F64x4::from(w1056), F64x4::from(w1065));
+    let w1067 = w1053 + w1066;
+    let w1068 = -w1067;
+    let w1070 = 0.00831609 * w390;
+    let w1071 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000306162), F64x4::from(w534), F64x4::from(w1070));
+    let w1073 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00255836), F64x4::from(w547), F64x4::from(w1071));
+    let w1075 = w545 * w956;
+    let w1076 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w531), F64x4::from(w564), F64x4::from(w1075));
+    let w1077 = w1073 + w1076;
+    let w1079 = 0.165466445417 * w968;
+    let w1080 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.02245177844), F64x4::from(w652), F64x4::from(w1079));
+    let w1081 = w1077 + w1080;
+    let w1083 = w46 * w1041;
+    let w1084 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w1009), F64x4::from(w1083));
+    let w1085 = w1081 + w1084;
+    let w1087 = 0.212328 * w1046;
+    let w1088 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0161931), F64x4::from(w942), F64x4::from(w1087));
+    let w1089 = w1085 + w1088;
+    let w1090 = -w1089;
+    let w1091 = -w928;
+    let w1092 = -w1036;
+    *mass_matrix = [
+        [F64x4::from(w220), F64x4::from(w247), F64x4::from(w266), F64x4::from(w303)],
+        [F64x4::from(w247), F64x4::from(w319), F64x4::from(w324), F64x4::from(w331)],
+        [F64x4::from(w266), F64x4::from(w324), F64x4::from(w41), F64x4::from(w271)],
+        [
+            F64x4::from(w303),
+            F64x4::from(w331),
+            F64x4::from(w271),
+            F64x4::from(0.017283169275344026),
+        ],
+    ];
+    *bias = [
+        F64x4::from(w1068),
+        F64x4::from(w1090),
+        F64x4::from(w1091),
+        F64x4::from(w1092),
+    ];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
@@ -1209,5 +2502,25 @@ impl Dynamics for Chain4Fixed {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&to_array(q), &to_array(qd), base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let mut j = [[F64x4::ZERO; DOF]; DOF];
+        let mut f = [F64x4::ZERO; DOF];
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        mass_matrix_and_bias_x4(
+            &q,
+            &qd,
+            &BaseMotionX4::from_motions(base),
+            &mut j,
+            &mut f,
+        );
+        lanes::scatter(&j, &f, mass_matrix, bias);
     }
 }

@@ -11,6 +11,7 @@
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
 use eomgen_runtime::fused::{MulAdd, Unfused};
+use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -2900,6 +2901,3695 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w3023, w3045, w3046, w3047, w3048, w3049, w3050, w3051];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        c1_x,
+        c1_y,
+        c1_z,
+        o1_x,
+        o1_y,
+        o1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        m5,
+        I5_xx,
+        I5_yy,
+        I5_zz,
+        I5_xy,
+        I5_xz,
+        I5_yz,
+        c5_x,
+        c5_y,
+        c5_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        m6,
+        I6_xx,
+        I6_yy,
+        I6_zz,
+        I6_xy,
+        I6_xz,
+        I6_yz,
+        c6_x,
+        c6_y,
+        c6_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        m7,
+        I7_xx,
+        I7_yy,
+        I7_zz,
+        I7_xy,
+        I7_xz,
+        I7_yz,
+        c7_x,
+        c7_y,
+        c7_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        m8,
+        I8_xx,
+        I8_yy,
+        I8_zz,
+        I8_xy,
+        I8_xz,
+        I8_yz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        ..
+    } = *p;
+    let w3 = c1_x * c1_x;
+    let w5 = c1_y * c1_y;
+    let w6 = w3 + w5;
+    let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
+    let (w810, w10) = q1.sin_cos();
+    let w14 = c2_x * c2_x;
+    let w16 = c2_y * c2_y;
+    let w17 = w14 + w16;
+    let w19 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w17), F64x4::from(I2_zz));
+    let w23 = c3_x * c3_x;
+    let w25 = c3_y * c3_y;
+    let w26 = w23 + w25;
+    let w28 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(w26), F64x4::from(I3_zz));
+    let (w462, w30) = q3.sin_cos();
+    let w34 = c4_x * c4_x;
+    let w36 = c4_y * c4_y;
+    let w37 = w34 + w36;
+    let w39 = F64x4::mul_add::<A>(F64x4::from(m4), F64x4::from(w37), F64x4::from(I4_zz));
+    let w43 = c5_x * c5_x;
+    let w45 = c5_y * c5_y;
+    let w46 = w43 + w45;
+    let w48 = F64x4::mul_add::<A>(F64x4::from(m5), F64x4::from(w46), F64x4::from(I5_zz));
+    let (w175, w50) = q5.sin_cos();
+    let w54 = c6_x * c6_x;
+    let w56 = c6_y * c6_y;
+    let w57 = w54 + w56;
+    let w59 = F64x4::mul_add::<A>(F64x4::from(m6), F64x4::from(w57), F64x4::from(I6_zz));
+    let w63 = c7_x * c7_x;
+    let w65 = c7_y * c7_y;
+    let w66 = w63 + w65;
+    let w68 = F64x4::mul_add::<A>(F64x4::from(m7), F64x4::from(w66), F64x4::from(I7_zz));
+    let (w81, w70) = q7.sin_cos();
+    let w74 = c8_x * c8_x;
+    let w76 = c8_y * c8_y;
+    let w77 = w74 + w76;
+    let w79 = F64x4::mul_add::<A>(F64x4::from(m8), F64x4::from(w77), F64x4::from(I8_zz));
+    let w84 = c8_x * c8_z;
+    let w86 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w84), F64x4::from(I8_xz));
+    let w87 = w81 * w86;
+    let w88 = F64x4::mul_sub::<A>(F64x4::from(w70), F64x4::from(w79), F64x4::from(w87));
+    let w93 = w70 * w86;
+    let w95 = c8_z * c8_z;
+    let w96 = w77 + w95;
+    let w97 = w96 - w74;
+    let w99 = F64x4::mul_add::<A>(F64x4::from(m8), F64x4::from(w97), F64x4::from(I8_xx));
+    let w101 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w81), F64x4::from(w99), F64x4::from(w93));
+    let w102 = w101 * w81;
+    let w103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w88), F64x4::from(w70), F64x4::from(w102));
+    let w105 = o8_x * o8_x;
+    let w107 = o8_y * o8_y;
+    let w108 = w105 + w107;
+    let w110 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w108), F64x4::from(w103));
+    let w111 = m8 * c8_x;
+    let w113 = m8 * c8_z;
+    let w114 = w81 * w113;
+    let w115 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w111), F64x4::from(w114));
+    let w116 = o8_x * w115;
+    let w117 = m8 * c8_y;
+    let w118 = o8_y * w117;
+    let w119 = w116 + w118;
+    let w122 = w81 * w111;
+    let w123 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w113), F64x4::from(w122));
+    let w124 = o8_z * w123;
+    let w125 = w119 + w124;
+    let w126 = 2.0 * w125;
+    let w127 = w110 + w126;
+    let w128 = w127 - w124;
+    let w130 = w128 - w124;
+    let w131 = w68 + w130;
+    let w132 = m7 + m8;
+    let w134 = o7_x * o7_x;
+    let w136 = o7_y * o7_y;
+    let w137 = w134 + w136;
+    let w139 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w132), F64x4::from(w137), F64x4::from(w131));
+    let (w147, w141) = q6.sin_cos();
+    let w143 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(c7_x), F64x4::from(w115));
+    let w145 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(o8_x), F64x4::from(w143));
+    let w149 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(c7_y), F64x4::from(w117));
+    let w151 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(o8_y), F64x4::from(w149));
+    let w152 = w147 * w151;
+    let w153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w145), F64x4::from(w152));
+    let w154 = o7_x * w153;
+    let w156 = w141 * w151;
+    let w157 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w147), F64x4::from(w145), F64x4::from(w156));
+    let w158 = o7_y * w157;
+    let w159 = w154 + w158;
+    let w163 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(c7_z), F64x4::from(w123));
+    let w165 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(o8_z), F64x4::from(w163));
+    let w166 = o7_z * w165;
+    let w167 = w159 + w166;
+    let w168 = 2.0 * w167;
+    let w169 = w139 + w168;
+    let w170 = w169 - w166;
+    let w172 = w170 - w166;
+    let w173 = w59 + w172;
+    let w178 = c6_x * c6_z;
+    let w180 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w178), F64x4::from(I6_xz));
+    let w182 = c7_x * c7_z;
+    let w184 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w182), F64x4::from(I7_xz));
+    let w187 = F64x4::mul_add::<A>(F64x4::from(w81), F64x4::from(w79), F64x4::from(w93));
+    let w191 = F64x4::mul_add::<A>(F64x4::from(w70), F64x4::from(w99), F64x4::from(w87));
+    let w192 = w191 * w81;
+    let w193 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w187), F64x4::from(w70), F64x4::from(w192));
+    let w194 = o8_x * o8_z;
+    let w195 = m8 * w194;
+    let w196 = w193 - w195;
+    let w197 = o8_x * w123;
+    let w198 = w196 - w197;
+    let w199 = w115 * o8_z;
+    let w200 = w198 - w199;
+    let w201 = w184 + w200;
+    let w204 = c7_y * c7_z;
+    let w206 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w204), F64x4::from(I7_yz));
+    let w208 = c8_y * c8_z;
+    let w210 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w208), F64x4::from(I8_yz));
+    let w213 = c8_y * c8_x;
+    let w215 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w213), F64x4::from(I8_xy));
+    let w216 = w215 * w81;
+    let w217 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w70), F64x4::from(w216));
+    let w218 = o8_y * o8_z;
+    let w220 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w218), F64x4::from(w217));
+    let w221 = o8_y * w123;
+    let w222 = w220 - w221;
+    let w223 = w117 * o8_z;
+    let w224 = w222 - w223;
+    let w225 = w206 + w224;
+    let w226 = w147 * w225;
+    let w227 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w201), F64x4::from(w226));
+    let w228 = o7_x * o7_z;
+    let w229 = w132 * w228;
+    let w230 = w227 - w229;
+    let w231 = o7_x * w165;
+    let w232 = w230 - w231;
+    let w233 = w153 * o7_z;
+    let w234 = w232 - w233;
+    let w235 = w180 + w234;
+    let w236 = w175 * w235;
+    let w237 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w173), F64x4::from(w236));
+    let w246 = w88 * w81;
+    let w247 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w70), F64x4::from(w246));
+    let w250 = w247 - w195;
+    let w252 = w250 - w199;
+    let w254 = w252 - w197;
+    let w255 = w184 + w254;
+    let w273 = w220 - w223;
+    let w275 = w273 - w221;
+    let w276 = w206 + w275;
+    let w277 = w276 * w147;
+    let w278 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w141), F64x4::from(w277));
+    let w281 = w278 - w229;
+    let w283 = w281 - w233;
+    let w285 = w283 - w231;
+    let w286 = w180 + w285;
+    let w289 = c6_z * c6_z;
+    let w290 = w57 + w289;
+    let w291 = w290 - w54;
+    let w293 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w291), F64x4::from(I6_xx));
+    let w295 = c7_z * c7_z;
+    let w296 = w66 + w295;
+    let w297 = w296 - w63;
+    let w299 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w297), F64x4::from(I7_xx));
+    let w301 = w187 * w81;
+    let w302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w191), F64x4::from(w70), F64x4::from(w301));
+    let w303 = o8_z * o8_z;
+    let w304 = w108 + w303;
+    let w305 = w304 - w105;
+    let w307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w305), F64x4::from(w302));
+    let w308 = w307 + w126;
+    let w309 = w308 - w116;
+    let w311 = w309 - w116;
+    let w312 = w299 + w311;
+    let w315 = c7_y * c7_x;
+    let w317 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w315), F64x4::from(I7_xy));
+    let w319 = w210 * w81;
+    let w320 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w215), F64x4::from(w70), F64x4::from(w319));
+    let w321 = o8_y * o8_x;
+    let w323 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w321), F64x4::from(w320));
+    let w324 = o8_y * w115;
+    let w325 = w323 - w324;
+    let w326 = w117 * o8_x;
+    let w327 = w325 - w326;
+    let w328 = w317 + w327;
+    let w329 = w147 * w328;
+    let w330 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w312), F64x4::from(w329));
+    let w342 = w323 - w326;
+    let w344 = w342 - w324;
+    let w345 = w317 + w344;
+    let w348 = w296 - w65;
+    let w350 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w348), F64x4::from(I7_yy));
+    let w352 = w96 - w76;
+    let w354 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w352), F64x4::from(I8_yy));
+    let w355 = w304 - w107;
+    let w357 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w355), F64x4::from(w354));
+    let w358 = w357 + w126;
+    let w359 = w358 - w118;
+    let w361 = w359 - w118;
+    let w362 = w350 + w361;
+    let w363 = w147 * w362;
+    let w364 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w345), F64x4::from(w363));
+    let w365 = w364 * w147;
+    let w366 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w330), F64x4::from(w141), F64x4::from(w365));
+    let w367 = o7_z * o7_z;
+    let w368 = w137 + w367;
+    let w369 = w368 - w134;
+    let w371 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w132), F64x4::from(w369), F64x4::from(w366));
+    let w372 = w371 + w168;
+    let w373 = w372 - w154;
+    let w375 = w373 - w154;
+    let w376 = w293 + w375;
+    let w377 = w175 * w376;
+    let w378 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w286), F64x4::from(w377));
+    let w379 = w378 * w175;
+    let w380 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w237), F64x4::from(w50), F64x4::from(w379));
+    let w381 = m6 + w132;
+    let w383 = o6_x * o6_x;
+    let w385 = o6_y * o6_y;
+    let w386 = w383 + w385;
+    let w388 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w381), F64x4::from(w386), F64x4::from(w380));
+    let w390 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(c6_x), F64x4::from(w153));
+    let w392 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w132), F64x4::from(o7_x), F64x4::from(w390));
+    let w395 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(c6_z), F64x4::from(w165));
+    let w397 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w132), F64x4::from(o7_z), F64x4::from(w395));
+    let w398 = w175 * w397;
+    let w399 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w392), F64x4::from(w398));
+    let w400 = o6_x * w399;
+    let w402 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(c6_y), F64x4::from(w157));
+    let w404 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w132), F64x4::from(o7_y), F64x4::from(w402));
+    let w405 = o6_y * w404;
+    let w406 = w400 + w405;
+    let w409 = w175 * w392;
+    let w410 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w397), F64x4::from(w409));
+    let w411 = o6_z * w410;
+    let w412 = w406 + w411;
+    let w413 = 2.0 * w412;
+    let w414 = w388 + w413;
+    let w415 = w414 - w411;
+    let w417 = w415 - w411;
+    let w418 = w48 + w417;
+    let w419 = m5 + w381;
+    let w421 = o5_x * o5_x;
+    let w423 = o5_y * o5_y;
+    let w424 = w421 + w423;
+    let w426 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w419), F64x4::from(w424), F64x4::from(w418));
+    let (w434, w428) = q4.sin_cos();
+    let w430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(c5_x), F64x4::from(w399));
+    let w432 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w381), F64x4::from(o6_x), F64x4::from(w430));
+    let w436 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(c5_y), F64x4::from(w404));
+    let w438 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w381), F64x4::from(o6_y), F64x4::from(w436));
+    let w439 = w434 * w438;
+    let w440 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w432), F64x4::from(w439));
+    let w441 = o5_x * w440;
+    let w443 = w428 * w438;
+    let w444 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w434), F64x4::from(w432), F64x4::from(w443));
+    let w445 = o5_y * w444;
+    let w446 = w441 + w445;
+    let w450 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(c5_z), F64x4::from(w410));
+    let w452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w381), F64x4::from(o6_z), F64x4::from(w450));
+    let w453 = o5_z * w452;
+    let w454 = w446 + w453;
+    let w455 = 2.0 * w454;
+    let w456 = w426 + w455;
+    let w457 = w456 - w453;
+    let w459 = w457 - w453;
+    let w460 = w39 + w459;
+    let w465 = c4_x * c4_z;
+    let w467 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w465), F64x4::from(I4_xz));
+    let w469 = c5_x * c5_z;
+    let w471 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w469), F64x4::from(I5_xz));
+    let w473 = w175 * w173;
+    let w474 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w235), F64x4::from(w473));
+    let w477 = w175 * w286;
+    let w478 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w376), F64x4::from(w477));
+    let w479 = w478 * w175;
+    let w480 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w474), F64x4::from(w50), F64x4::from(w479));
+    let w481 = o6_x * o6_z;
+    let w482 = w381 * w481;
+    let w483 = w480 - w482;
+    let w484 = o6_x * w410;
+    let w485 = w483 - w484;
+    let w486 = w399 * o6_z;
+    let w487 = w485 - w486;
+    let w488 = w471 + w487;
+    let w491 = c5_y * c5_z;
+    let w493 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w491), F64x4::from(I5_yz));
+    let w495 = c6_y * c6_z;
+    let w497 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w495), F64x4::from(I6_yz));
+    let w499 = w141 * w225;
+    let w500 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w147), F64x4::from(w201), F64x4::from(w499));
+    let w501 = o7_y * o7_z;
+    let w502 = w132 * w501;
+    let w503 = w500 - w502;
+    let w504 = o7_y * w165;
+    let w505 = w503 - w504;
+    let w506 = w157 * o7_z;
+    let w507 = w505 - w506;
+    let w508 = w497 + w507;
+    let w511 = c6_y * c6_x;
+    let w513 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w511), F64x4::from(I6_xy));
+    let w515 = w141 * w328;
+    let w516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w147), F64x4::from(w312), F64x4::from(w515));
+    let w519 = w141 * w362;
+    let w520 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w147), F64x4::from(w345), F64x4::from(w519));
+    let w521 = w520 * w147;
+    let w522 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w516), F64x4::from(w141), F64x4::from(w521));
+    let w523 = o7_y * o7_x;
+    let w524 = w132 * w523;
+    let w525 = w522 - w524;
+    let w526 = o7_y * w153;
+    let w527 = w525 - w526;
+    let w528 = w157 * o7_x;
+    let w529 = w527 - w528;
+    let w530 = w513 + w529;
+    let w531 = w530 * w175;
+    let w532 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w50), F64x4::from(w531));
+    let w533 = o6_y * o6_z;
+    let w534 = w381 * w533;
+    let w535 = w532 - w534;
+    let w536 = o6_y * w410;
+    let w537 = w535 - w536;
+    let w538 = w404 * o6_z;
+    let w539 = w537 - w538;
+    let w540 = w493 + w539;
+    let w541 = w434 * w540;
+    let w542 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w488), F64x4::from(w541));
+    let w543 = o5_x * o5_z;
+    let w544 = w419 * w543;
+    let w545 = w542 - w544;
+    let w546 = o5_x * w452;
+    let w547 = w545 - w546;
+    let w548 = w440 * o5_z;
+    let w549 = w547 - w548;
+    let w550 = w467 + w549;
+    let w551 = w462 * w550;
+    let w552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w460), F64x4::from(w551));
+    let w561 = w237 * w175;
+    let w562 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w378), F64x4::from(w50), F64x4::from(w561));
+    let w565 = w562 - w482;
+    let w567 = w565 - w486;
+    let w569 = w567 - w484;
+    let w570 = w471 + w569;
+    let w579 = w276 * w141;
+    let w580 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w147), F64x4::from(w579));
+    let w583 = w580 - w502;
+    let w585 = w583 - w506;
+    let w587 = w585 - w504;
+    let w588 = w497 + w587;
+    let w594 = w364 * w141;
+    let w595 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w330), F64x4::from(w147), F64x4::from(w594));
+    let w598 = w595 - w524;
+    let w600 = w598 - w528;
+    let w602 = w600 - w526;
+    let w603 = w513 + w602;
+    let w604 = w175 * w603;
+    let w605 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w588), F64x4::from(w604));
+    let w608 = w605 - w534;
+    let w610 = w608 - w538;
+    let w612 = w610 - w536;
+    let w613 = w493 + w612;
+    let w614 = w613 * w434;
+    let w615 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w570), F64x4::from(w428), F64x4::from(w614));
+    let w618 = w615 - w544;
+    let w620 = w618 - w548;
+    let w622 = w620 - w546;
+    let w623 = w467 + w622;
+    let w626 = c4_z * c4_z;
+    let w627 = w37 + w626;
+    let w628 = w627 - w34;
+    let w630 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w628), F64x4::from(I4_xx));
+    let w632 = c5_z * c5_z;
+    let w633 = w46 + w632;
+    let w634 = w633 - w43;
+    let w636 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w634), F64x4::from(I5_xx));
+    let w638 = w474 * w175;
+    let w639 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w478), F64x4::from(w50), F64x4::from(w638));
+    let w640 = o6_z * o6_z;
+    let w641 = w386 + w640;
+    let w642 = w641 - w383;
+    let w644 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w381), F64x4::from(w642), F64x4::from(w639));
+    let w645 = w644 + w413;
+    let w646 = w645 - w400;
+    let w648 = w646 - w400;
+    let w649 = w636 + w648;
+    let w652 = c5_y * c5_x;
+    let w654 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w652), F64x4::from(I5_xy));
+    let w656 = w508 * w175;
+    let w657 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w530), F64x4::from(w50), F64x4::from(w656));
+    let w658 = o6_y * o6_x;
+    let w659 = w381 * w658;
+    let w660 = w657 - w659;
+    let w661 = o6_y * w399;
+    let w662 = w660 - w661;
+    let w663 = w404 * o6_x;
+    let w664 = w662 - w663;
+    let w665 = w654 + w664;
+    let w666 = w434 * w665;
+    let w667 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w649), F64x4::from(w666));
+    let w673 = w175 * w588;
+    let w674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w603), F64x4::from(w673));
+    let w677 = w674 - w659;
+    let w679 = w677 - w663;
+    let w681 = w679 - w661;
+    let w682 = w654 + w681;
+    let w685 = w633 - w45;
+    let w687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w685), F64x4::from(I5_yy));
+    let w689 = w290 - w56;
+    let w691 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w689), F64x4::from(I6_yy));
+    let w693 = w520 * w141;
+    let w694 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w516), F64x4::from(w147), F64x4::from(w693));
+    let w695 = w368 - w136;
+    let w697 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w132), F64x4::from(w695), F64x4::from(w694));
+    let w698 = w697 + w168;
+    let w699 = w698 - w158;
+    let w701 = w699 - w158;
+    let w702 = w691 + w701;
+    let w703 = w641 - w385;
+    let w705 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w381), F64x4::from(w703), F64x4::from(w702));
+    let w706 = w705 + w413;
+    let w707 = w706 - w405;
+    let w709 = w707 - w405;
+    let w710 = w687 + w709;
+    let w711 = w434 * w710;
+    let w712 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w682), F64x4::from(w711));
+    let w713 = w712 * w434;
+    let w714 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w667), F64x4::from(w428), F64x4::from(w713));
+    let w715 = o5_z * o5_z;
+    let w716 = w424 + w715;
+    let w717 = w716 - w421;
+    let w719 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w419), F64x4::from(w717), F64x4::from(w714));
+    let w720 = w719 + w455;
+    let w721 = w720 - w441;
+    let w723 = w721 - w441;
+    let w724 = w630 + w723;
+    let w725 = w462 * w724;
+    let w726 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w623), F64x4::from(w725));
+    let w727 = w726 * w462;
+    let w728 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w552), F64x4::from(w30), F64x4::from(w727));
+    let w729 = m4 + w419;
+    let w731 = o4_x * o4_x;
+    let w733 = o4_y * o4_y;
+    let w734 = w731 + w733;
+    let w736 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w729), F64x4::from(w734), F64x4::from(w728));
+    let w738 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(c4_x), F64x4::from(w440));
+    let w740 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w419), F64x4::from(o5_x), F64x4::from(w738));
+    let w743 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(c4_z), F64x4::from(w452));
+    let w745 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w419), F64x4::from(o5_z), F64x4::from(w743));
+    let w746 = w462 * w745;
+    let w747 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w740), F64x4::from(w746));
+    let w748 = o4_x * w747;
+    let w750 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(c4_y), F64x4::from(w444));
+    let w752 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w419), F64x4::from(o5_y), F64x4::from(w750));
+    let w753 = o4_y * w752;
+    let w754 = w748 + w753;
+    let w757 = w462 * w740;
+    let w758 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w745), F64x4::from(w757));
+    let w759 = o4_z * w758;
+    let w760 = w754 + w759;
+    let w761 = 2.0 * w760;
+    let w762 = w736 + w761;
+    let w763 = w762 - w759;
+    let w765 = w763 - w759;
+    let w766 = w28 + w765;
+    let w767 = m3 + w729;
+    let w769 = o3_x * o3_x;
+    let w771 = o3_y * o3_y;
+    let w772 = w769 + w771;
+    let w774 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w767), F64x4::from(w772), F64x4::from(w766));
+    let (w782, w776) = q2.sin_cos();
+    let w778 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(c3_x), F64x4::from(w747));
+    let w780 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w729), F64x4::from(o4_x), F64x4::from(w778));
+    let w784 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(c3_y), F64x4::from(w752));
+    let w786 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w729), F64x4::from(o4_y), F64x4::from(w784));
+    let w787 = w782 * w786;
+    let w788 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w780), F64x4::from(w787));
+    let w789 = o3_x * w788;
+    let w791 = w776 * w786;
+    let w792 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w780), F64x4::from(w791));
+    let w793 = o3_y * w792;
+    let w794 = w789 + w793;
+    let w798 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(c3_z), F64x4::from(w758));
+    let w800 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w729), F64x4::from(o4_z), F64x4::from(w798));
+    let w801 = o3_z * w800;
+    let w802 = w794 + w801;
+    let w803 = 2.0 * w802;
+    let w804 = w774 + w803;
+    let w805 = w804 - w801;
+    let w807 = w805 - w801;
+    let w808 = w19 + w807;
+    let w813 = c2_x * c2_z;
+    let w815 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w813), F64x4::from(I2_xz));
+    let w817 = c3_x * c3_z;
+    let w819 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w817), F64x4::from(I3_xz));
+    let w821 = w462 * w460;
+    let w822 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w550), F64x4::from(w821));
+    let w825 = w462 * w623;
+    let w826 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w724), F64x4::from(w825));
+    let w827 = w826 * w462;
+    let w828 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w822), F64x4::from(w30), F64x4::from(w827));
+    let w829 = o4_x * o4_z;
+    let w830 = w729 * w829;
+    let w831 = w828 - w830;
+    let w832 = o4_x * w758;
+    let w833 = w831 - w832;
+    let w834 = w747 * o4_z;
+    let w835 = w833 - w834;
+    let w836 = w819 + w835;
+    let w839 = c3_y * c3_z;
+    let w841 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w839), F64x4::from(I3_yz));
+    let w843 = c4_y * c4_z;
+    let w845 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w843), F64x4::from(I4_yz));
+    let w847 = w428 * w540;
+    let w848 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w434), F64x4::from(w488), F64x4::from(w847));
+    let w849 = o5_y * o5_z;
+    let w850 = w419 * w849;
+    let w851 = w848 - w850;
+    let w852 = o5_y * w452;
+    let w853 = w851 - w852;
+    let w854 = w444 * o5_z;
+    let w855 = w853 - w854;
+    let w856 = w845 + w855;
+    let w859 = c4_y * c4_x;
+    let w861 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w859), F64x4::from(I4_xy));
+    let w863 = w428 * w665;
+    let w864 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w434), F64x4::from(w649), F64x4::from(w863));
+    let w867 = w428 * w710;
+    let w868 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w434), F64x4::from(w682), F64x4::from(w867));
+    let w869 = w868 * w434;
+    let w870 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w864), F64x4::from(w428), F64x4::from(w869));
+    let w871 = o5_y * o5_x;
+    let w872 = w419 * w871;
+    let w873 = w870 - w872;
+    let w874 = o5_y * w440;
+    let w875 = w873 - w874;
+    let w876 = w444 * o5_x;
+    let w877 = w875 - w876;
+    let w878 = w861 + w877;
+    let w879 = w878 * w462;
+    let w880 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w30), F64x4::from(w879));
+    let w881 = o4_y * o4_z;
+    let w882 = w729 * w881;
+    let w883 = w880 - w882;
+    let w884 = o4_y * w758;
+    let w885 = w883 - w884;
+    let w886 = w752 * o4_z;
+    let w887 = w885 - w886;
+    let w888 = w841 + w887;
+    let w889 = w782 * w888;
+    let w890 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w836), F64x4::from(w889));
+    let w891 = o3_x * o3_z;
+    let w892 = w767 * w891;
+    let w893 = w890 - w892;
+    let w894 = o3_x * w800;
+    let w895 = w893 - w894;
+    let w896 = w788 * o3_z;
+    let w897 = w895 - w896;
+    let w898 = w815 + w897;
+    let w899 = w810 * w898;
+    let w900 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w808), F64x4::from(w899));
+    let w909 = w552 * w462;
+    let w910 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w726), F64x4::from(w30), F64x4::from(w909));
+    let w913 = w910 - w830;
+    let w915 = w913 - w834;
+    let w917 = w915 - w832;
+    let w918 = w819 + w917;
+    let w927 = w613 * w428;
+    let w928 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w570), F64x4::from(w434), F64x4::from(w927));
+    let w931 = w928 - w850;
+    let w933 = w931 - w854;
+    let w935 = w933 - w852;
+    let w936 = w845 + w935;
+    let w942 = w712 * w428;
+    let w943 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w667), F64x4::from(w434), F64x4::from(w942));
+    let w946 = w943 - w872;
+    let w948 = w946 - w876;
+    let w950 = w948 - w874;
+    let w951 = w861 + w950;
+    let w952 = w462 * w951;
+    let w953 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w936), F64x4::from(w952));
+    let w956 = w953 - w882;
+    let w958 = w956 - w886;
+    let w960 = w958 - w884;
+    let w961 = w841 + w960;
+    let w962 = w961 * w782;
+    let w963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w918), F64x4::from(w776), F64x4::from(w962));
+    let w966 = w963 - w892;
+    let w968 = w966 - w896;
+    let w970 = w968 - w894;
+    let w971 = w815 + w970;
+    let w974 = c2_z * c2_z;
+    let w975 = w17 + w974;
+    let w976 = w975 - w14;
+    let w978 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w976), F64x4::from(I2_xx));
+    let w980 = c3_z * c3_z;
+    let w981 = w26 + w980;
+    let w982 = w981 - w23;
+    let w984 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w982), F64x4::from(I3_xx));
+    let w986 = w822 * w462;
+    let w987 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w826), F64x4::from(w30), F64x4::from(w986));
+    let w988 = o4_z * o4_z;
+    let w989 = w734 + w988;
+    let w990 = w989 - w731;
+    let w992 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w729), F64x4::from(w990), F64x4::from(w987));
+    let w993 = w992 + w761;
+    let w994 = w993 - w748;
+    let w996 = w994 - w748;
+    let w997 = w984 + w996;
+    let w1000 = c3_y * c3_x;
+    let w1002 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w1000), F64x4::from(I3_xy));
+    let w1004 = w856 * w462;
+    let w1005 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w878), F64x4::from(w30), F64x4::from(w1004));
+    let w1006 = o4_y * o4_x;
+    let w1007 = w729 * w1006;
+    let w1008 = w1005 - w1007;
+    let w1009 = o4_y * w747;
+    let w1010 = w1008 - w1009;
+    let w1011 = w752 * o4_x;
+    let w1012 = w1010 - w1011;
+    let w1013 = w1002 + w1012;
+    let w1014 = w782 * w1013;
+    let w1015 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w997), F64x4::from(w1014));
+    let w1021 = w462 * w936;
+    let w1022 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w951), F64x4::from(w1021));
+    let w1025 = w1022 - w1007;
+    let w1027 = w1025 - w1011;
+    let w1029 = w1027 - w1009;
+    let w1030 = w1002 + w1029;
+    let w1033 = w981 - w25;
+    let w1035 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w1033), F64x4::from(I3_yy));
+    let w1037 = w627 - w36;
+    let w1039 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w1037), F64x4::from(I4_yy));
+    let w1041 = w868 * w428;
+    let w1042 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w864), F64x4::from(w434), F64x4::from(w1041));
+    let w1043 = w716 - w423;
+    let w1045 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w419), F64x4::from(w1043), F64x4::from(w1042));
+    let w1046 = w1045 + w455;
+    let w1047 = w1046 - w445;
+    let w1049 = w1047 - w445;
+    let w1050 = w1039 + w1049;
+    let w1051 = w989 - w733;
+    let w1053 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w729), F64x4::from(w1051), F64x4::from(w1050));
+    let w1054 = w1053 + w761;
+    let w1055 = w1054 - w753;
+    let w1057 = w1055 - w753;
+    let w1058 = w1035 + w1057;
+    let w1059 = w782 * w1058;
+    let w1060 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1030), F64x4::from(w1059));
+    let w1061 = w1060 * w782;
+    let w1062 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1015), F64x4::from(w776), F64x4::from(w1061));
+    let w1063 = o3_z * o3_z;
+    let w1064 = w772 + w1063;
+    let w1065 = w1064 - w769;
+    let w1067 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w767), F64x4::from(w1065), F64x4::from(w1062));
+    let w1068 = w1067 + w803;
+    let w1069 = w1068 - w789;
+    let w1071 = w1069 - w789;
+    let w1072 = w978 + w1071;
+    let w1073 = w810 * w1072;
+    let w1074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w971), F64x4::from(w1073));
+    let w1075 = w1074 * w810;
+    let w1076 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w900), F64x4::from(w10), F64x4::from(w1075));
+    let w1077 = m2 + w767;
+    let w1079 = o2_x * o2_x;
+    let w1081 = o2_y * o2_y;
+    let w1082 = w1079 + w1081;
+    let w1084 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1077), F64x4::from(w1082), F64x4::from(w1076));
+    let w1086 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(c2_x), F64x4::from(w788));
+    let w1088 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w767), F64x4::from(o3_x), F64x4::from(w1086));
+    let w1091 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(c2_z), F64x4::from(w800));
+    let w1093 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w767), F64x4::from(o3_z), F64x4::from(w1091));
+    let w1094 = w810 * w1093;
+    let w1095 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1088), F64x4::from(w1094));
+    let w1098 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(c2_y), F64x4::from(w792));
+    let w1100 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w767), F64x4::from(o3_y), F64x4::from(w1098));
+    let w1101 = o2_y * w1100;
+    let w1102 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w1095), F64x4::from(w1101));
+    let w1105 = w810 * w1088;
+    let w1106 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1093), F64x4::from(w1105));
+    let w1107 = o2_z * w1106;
+    let w1108 = w1102 + w1107;
+    let w1109 = 2.0 * w1108;
+    let w1110 = w1084 + w1109;
+    let w1111 = w1110 - w1107;
+    let w1113 = w1111 - w1107;
+    let w1114 = w8 + w1113;
+    let w1116 = c2_z * c2_y;
+    let w1118 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w1116), F64x4::from(I2_yz));
+    let w1120 = w961 * w776;
+    let w1121 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w918), F64x4::from(w782), F64x4::from(w1120));
+    let w1122 = o3_z * o3_y;
+    let w1124 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w767), F64x4::from(w1122), F64x4::from(w1121));
+    let w1125 = o3_z * w792;
+    let w1126 = w1124 - w1125;
+    let w1128 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w800), F64x4::from(o3_y), F64x4::from(w1126));
+    let w1129 = w1118 + w1128;
+    let w1132 = c2_x * c2_y;
+    let w1134 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w1132), F64x4::from(I2_xy));
+    let w1136 = w1060 * w776;
+    let w1137 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1015), F64x4::from(w782), F64x4::from(w1136));
+    let w1138 = o3_x * o3_y;
+    let w1140 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w767), F64x4::from(w1138), F64x4::from(w1137));
+    let w1142 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w792), F64x4::from(w1140));
+    let w1144 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w788), F64x4::from(o3_y), F64x4::from(w1142));
+    let w1145 = w1134 + w1144;
+    let w1146 = w810 * w1145;
+    let w1147 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1129), F64x4::from(w1146));
+    let w1149 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(o2_y), F64x4::from(w1106), F64x4::from(w1147));
+    let w1153 = w766 + w794;
+    let w1155 = w890 - w896;
+    let w1156 = w810 * w1155;
+    let w1157 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1153), F64x4::from(w1156));
+    let w1159 = w10 * w792;
+    let w1160 = o2_y * w1159;
+    let w1161 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w788), F64x4::from(w1160));
+    let w1162 = w1157 + w1161;
+    let w1163 = w953 - w884;
+    let w1164 = w782 * w758;
+    let w1166 = w776 * w758;
+    let w1167 = o3_y * w1166;
+    let w1168 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w1164), F64x4::from(w1167));
+    let w1169 = w1163 + w1168;
+    let w1173 = w1022 - w1009;
+    let w1176 = w759 + w748;
+    let w1177 = w1050 + w1176;
+    let w1178 = w782 * w1177;
+    let w1179 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1173), F64x4::from(w1178));
+    let w1181 = o3_z * w1164;
+    let w1182 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w747), F64x4::from(w1181));
+    let w1183 = w1179 - w1182;
+    let w1184 = w810 * w1183;
+    let w1185 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1169), F64x4::from(w1184));
+    let w1188 = w810 * w747;
+    let w1189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1166), F64x4::from(w1188));
+    let w1190 = o2_y * w1189;
+    let w1191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w1164), F64x4::from(w1190));
+    let w1192 = w1185 + w1191;
+    let w1196 = w418 + w446;
+    let w1198 = w542 - w548;
+    let w1199 = w462 * w1198;
+    let w1200 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1196), F64x4::from(w1199));
+    let w1202 = w30 * w444;
+    let w1203 = o4_y * w1202;
+    let w1204 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w440), F64x4::from(w1203));
+    let w1205 = w1200 + w1204;
+    let w1207 = w782 * w1202;
+    let w1208 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w440), F64x4::from(w1207));
+    let w1211 = w782 * w440;
+    let w1212 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1202), F64x4::from(w1211));
+    let w1213 = o3_y * w1212;
+    let w1214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w1208), F64x4::from(w1213));
+    let w1215 = w1205 + w1214;
+    let w1218 = w462 * w1196;
+    let w1219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1198), F64x4::from(w1218));
+    let w1220 = w462 * w444;
+    let w1222 = o4_z * w440;
+    let w1223 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w1220), F64x4::from(w1222));
+    let w1224 = w1219 + w1223;
+    let w1227 = w848 - w854;
+    let w1229 = o4_x * w1220;
+    let w1230 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w1202), F64x4::from(w1229));
+    let w1231 = w1227 - w1230;
+    let w1232 = w782 * w1231;
+    let w1233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1224), F64x4::from(w1232));
+    let w1235 = o3_z * w1208;
+    let w1236 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w1220), F64x4::from(w1235));
+    let w1237 = w1233 + w1236;
+    let w1238 = w810 * w1237;
+    let w1239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1215), F64x4::from(w1238));
+    let w1242 = w10 * w1212;
+    let w1243 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w810), F64x4::from(w1220), F64x4::from(w1242));
+    let w1244 = o2_y * w1243;
+    let w1245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w1208), F64x4::from(w1244));
+    let w1246 = w1239 + w1245;
+    let w1247 = w605 - w536;
+    let w1248 = w434 * w410;
+    let w1250 = w428 * w410;
+    let w1251 = o5_y * w1250;
+    let w1252 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w1248), F64x4::from(w1251));
+    let w1253 = w1247 + w1252;
+    let w1257 = w674 - w661;
+    let w1260 = w411 + w400;
+    let w1261 = w702 + w1260;
+    let w1262 = w434 * w1261;
+    let w1263 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w1257), F64x4::from(w1262));
+    let w1265 = o5_z * w1248;
+    let w1266 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w399), F64x4::from(w1265));
+    let w1267 = w1263 - w1266;
+    let w1268 = w462 * w1267;
+    let w1269 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1253), F64x4::from(w1268));
+    let w1272 = w462 * w399;
+    let w1273 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1250), F64x4::from(w1272));
+    let w1274 = o4_y * w1273;
+    let w1275 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w1248), F64x4::from(w1274));
+    let w1276 = w1269 + w1275;
+    let w1278 = w776 * w1248;
+    let w1279 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1273), F64x4::from(w1278));
+    let w1282 = w782 * w1248;
+    let w1283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1273), F64x4::from(w1282));
+    let w1284 = o3_y * w1283;
+    let w1285 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w1279), F64x4::from(w1284));
+    let w1286 = w1276 + w1285;
+    let w1289 = w462 * w1253;
+    let w1290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1267), F64x4::from(w1289));
+    let w1292 = w30 * w399;
+    let w1293 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w462), F64x4::from(w1250), F64x4::from(w1292));
+    let w1295 = o4_z * w1248;
+    let w1296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w1293), F64x4::from(w1295));
+    let w1297 = w1290 - w1296;
+    let w1300 = w428 * w1261;
+    let w1301 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w434), F64x4::from(w1257), F64x4::from(w1300));
+    let w1303 = o5_x * w399;
+    let w1304 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w1250), F64x4::from(w1303));
+    let w1305 = w1301 + w1304;
+    let w1307 = o4_x * w1293;
+    let w1308 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w1273), F64x4::from(w1307));
+    let w1309 = w1305 + w1308;
+    let w1310 = w782 * w1309;
+    let w1311 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1297), F64x4::from(w1310));
+    let w1313 = o3_z * w1279;
+    let w1314 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w1293), F64x4::from(w1313));
+    let w1315 = w1311 - w1314;
+    let w1316 = w810 * w1315;
+    let w1317 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1286), F64x4::from(w1316));
+    let w1320 = w810 * w1293;
+    let w1321 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1283), F64x4::from(w1320));
+    let w1322 = o2_y * w1321;
+    let w1323 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w1279), F64x4::from(w1322));
+    let w1324 = w1317 + w1323;
+    let w1328 = w131 + w159;
+    let w1330 = w227 - w233;
+    let w1331 = w175 * w1330;
+    let w1332 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w1328), F64x4::from(w1331));
+    let w1334 = w50 * w157;
+    let w1335 = o6_y * w1334;
+    let w1336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w153), F64x4::from(w1335));
+    let w1337 = w1332 + w1336;
+    let w1339 = w434 * w1334;
+    let w1340 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w153), F64x4::from(w1339));
+    let w1343 = w434 * w153;
+    let w1344 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w1334), F64x4::from(w1343));
+    let w1345 = o5_y * w1344;
+    let w1346 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w1340), F64x4::from(w1345));
+    let w1347 = w1337 + w1346;
+    let w1350 = w175 * w1328;
+    let w1351 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w1330), F64x4::from(w1350));
+    let w1352 = w175 * w157;
+    let w1354 = o6_z * w153;
+    let w1355 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w1352), F64x4::from(w1354));
+    let w1356 = w1351 + w1355;
+    let w1359 = w500 - w506;
+    let w1361 = o6_x * w1352;
+    let w1362 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w1334), F64x4::from(w1361));
+    let w1363 = w1359 - w1362;
+    let w1364 = w434 * w1363;
+    let w1365 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w1356), F64x4::from(w1364));
+    let w1367 = o5_z * w1340;
+    let w1368 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w1352), F64x4::from(w1367));
+    let w1369 = w1365 + w1368;
+    let w1370 = w462 * w1369;
+    let w1371 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1347), F64x4::from(w1370));
+    let w1374 = w30 * w1344;
+    let w1375 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w462), F64x4::from(w1352), F64x4::from(w1374));
+    let w1376 = o4_y * w1375;
+    let w1377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w1340), F64x4::from(w1376));
+    let w1378 = w1371 + w1377;
+    let w1380 = w776 * w1340;
+    let w1381 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1375), F64x4::from(w1380));
+    let w1384 = w782 * w1340;
+    let w1385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1375), F64x4::from(w1384));
+    let w1386 = o3_y * w1385;
+    let w1387 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w1381), F64x4::from(w1386));
+    let w1388 = w1378 + w1387;
+    let w1391 = w462 * w1347;
+    let w1392 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1369), F64x4::from(w1391));
+    let w1394 = w30 * w1352;
+    let w1395 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w462), F64x4::from(w1344), F64x4::from(w1394));
+    let w1397 = o4_z * w1340;
+    let w1398 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w1395), F64x4::from(w1397));
+    let w1399 = w1392 + w1398;
+    let w1402 = w428 * w1363;
+    let w1403 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w434), F64x4::from(w1356), F64x4::from(w1402));
+    let w1405 = o5_x * w1352;
+    let w1406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w1344), F64x4::from(w1405));
+    let w1407 = w1403 - w1406;
+    let w1409 = o4_x * w1395;
+    let w1410 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w1375), F64x4::from(w1409));
+    let w1411 = w1407 + w1410;
+    let w1412 = w782 * w1411;
+    let w1413 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1399), F64x4::from(w1412));
+    let w1415 = o3_z * w1381;
+    let w1416 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w1395), F64x4::from(w1415));
+    let w1417 = w1413 + w1416;
+    let w1418 = w810 * w1417;
+    let w1419 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1388), F64x4::from(w1418));
+    let w1422 = w810 * w1395;
+    let w1423 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1385), F64x4::from(w1422));
+    let w1424 = o2_y * w1423;
+    let w1425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w1381), F64x4::from(w1424));
+    let w1426 = w1419 + w1425;
+    let w1427 = w217 - w221;
+    let w1428 = w147 * w123;
+    let w1430 = w141 * w123;
+    let w1431 = o7_y * w1430;
+    let w1432 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w1428), F64x4::from(w1431));
+    let w1433 = w1427 + w1432;
+    let w1437 = w320 - w324;
+    let w1440 = w124 + w116;
+    let w1441 = w354 + w1440;
+    let w1442 = w147 * w1441;
+    let w1443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w1437), F64x4::from(w1442));
+    let w1445 = o7_z * w1428;
+    let w1446 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w115), F64x4::from(w1445));
+    let w1447 = w1443 - w1446;
+    let w1448 = w175 * w1447;
+    let w1449 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w1433), F64x4::from(w1448));
+    let w1452 = w175 * w115;
+    let w1453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w1430), F64x4::from(w1452));
+    let w1454 = o6_y * w1453;
+    let w1455 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w1428), F64x4::from(w1454));
+    let w1456 = w1449 + w1455;
+    let w1458 = w428 * w1428;
+    let w1459 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w434), F64x4::from(w1453), F64x4::from(w1458));
+    let w1462 = w434 * w1428;
+    let w1463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w1453), F64x4::from(w1462));
+    let w1464 = o5_y * w1463;
+    let w1465 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w1459), F64x4::from(w1464));
+    let w1466 = w1456 + w1465;
+    let w1469 = w175 * w1433;
+    let w1470 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w1447), F64x4::from(w1469));
+    let w1472 = w50 * w115;
+    let w1473 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w175), F64x4::from(w1430), F64x4::from(w1472));
+    let w1475 = o6_z * w1428;
+    let w1476 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w1473), F64x4::from(w1475));
+    let w1477 = w1470 - w1476;
+    let w1480 = w141 * w1441;
+    let w1481 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w147), F64x4::from(w1437), F64x4::from(w1480));
+    let w1483 = o7_x * w115;
+    let w1484 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w1430), F64x4::from(w1483));
+    let w1485 = w1481 + w1484;
+    let w1487 = o6_x * w1473;
+    let w1488 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w1453), F64x4::from(w1487));
+    let w1489 = w1485 + w1488;
+    let w1490 = w434 * w1489;
+    let w1491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w1477), F64x4::from(w1490));
+    let w1493 = o5_z * w1459;
+    let w1494 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w1473), F64x4::from(w1493));
+    let w1495 = w1491 - w1494;
+    let w1496 = w462 * w1495;
+    let w1497 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1466), F64x4::from(w1496));
+    let w1500 = w462 * w1473;
+    let w1501 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1463), F64x4::from(w1500));
+    let w1502 = o4_y * w1501;
+    let w1503 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w1459), F64x4::from(w1502));
+    let w1504 = w1497 + w1503;
+    let w1506 = w776 * w1459;
+    let w1507 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1501), F64x4::from(w1506));
+    let w1510 = w782 * w1459;
+    let w1511 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1501), F64x4::from(w1510));
+    let w1512 = o3_y * w1511;
+    let w1513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w1507), F64x4::from(w1512));
+    let w1514 = w1504 + w1513;
+    let w1517 = w462 * w1466;
+    let w1518 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1495), F64x4::from(w1517));
+    let w1520 = w30 * w1473;
+    let w1521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w462), F64x4::from(w1463), F64x4::from(w1520));
+    let w1523 = o4_z * w1459;
+    let w1524 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w1521), F64x4::from(w1523));
+    let w1525 = w1518 - w1524;
+    let w1528 = w428 * w1489;
+    let w1529 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w434), F64x4::from(w1477), F64x4::from(w1528));
+    let w1531 = o5_x * w1473;
+    let w1532 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w1463), F64x4::from(w1531));
+    let w1533 = w1529 + w1532;
+    let w1535 = o4_x * w1521;
+    let w1536 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w1501), F64x4::from(w1535));
+    let w1537 = w1533 + w1536;
+    let w1538 = w782 * w1537;
+    let w1539 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1525), F64x4::from(w1538));
+    let w1541 = o3_z * w1507;
+    let w1542 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w1521), F64x4::from(w1541));
+    let w1543 = w1539 - w1542;
+    let w1544 = w810 * w1543;
+    let w1545 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1514), F64x4::from(w1544));
+    let w1548 = w810 * w1521;
+    let w1549 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1511), F64x4::from(w1548));
+    let w1550 = o2_y * w1549;
+    let w1551 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w1507), F64x4::from(w1550));
+    let w1552 = w1545 + w1551;
+    let w1554 = w975 - w16;
+    let w1556 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w1554), F64x4::from(I2_yy));
+    let w1558 = w776 * w1013;
+    let w1559 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w997), F64x4::from(w1558));
+    let w1562 = w776 * w1058;
+    let w1563 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1030), F64x4::from(w1562));
+    let w1564 = w1563 * w776;
+    let w1565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1559), F64x4::from(w782), F64x4::from(w1564));
+    let w1566 = w1064 - w771;
+    let w1568 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w767), F64x4::from(w1566), F64x4::from(w1565));
+    let w1569 = w1568 + w803;
+    let w1570 = w1569 - w793;
+    let w1572 = w1570 - w793;
+    let w1573 = w1556 + w1572;
+    let w1575 = w776 * w888;
+    let w1576 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w836), F64x4::from(w1575));
+    let w1578 = w1576 - w1125;
+    let w1580 = w776 * w1177;
+    let w1581 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1173), F64x4::from(w1580));
+    let w1583 = o3_x * w747;
+    let w1584 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w1166), F64x4::from(w1583));
+    let w1585 = w1581 + w1584;
+    let w1587 = w776 * w1231;
+    let w1588 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1224), F64x4::from(w1587));
+    let w1590 = o3_x * w1220;
+    let w1591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w1212), F64x4::from(w1590));
+    let w1592 = w1588 - w1591;
+    let w1594 = w776 * w1309;
+    let w1595 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1297), F64x4::from(w1594));
+    let w1597 = o3_x * w1293;
+    let w1598 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w1283), F64x4::from(w1597));
+    let w1599 = w1595 + w1598;
+    let w1601 = w776 * w1411;
+    let w1602 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1399), F64x4::from(w1601));
+    let w1604 = o3_x * w1395;
+    let w1605 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w1385), F64x4::from(w1604));
+    let w1606 = w1602 + w1605;
+    let w1608 = w776 * w1537;
+    let w1609 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1525), F64x4::from(w1608));
+    let w1611 = o3_x * w1521;
+    let w1612 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w1511), F64x4::from(w1611));
+    let w1613 = w1609 + w1612;
+    let (w1643, w1616) = q0.sin_cos();
+    let (w1625, w1618) = gamma.sin_cos();
+    let (w1629, w1620) = psi.sin_cos();
+    let w1621 = w1618 * w1620;
+    let w1627 = w1625 * gamma_dot;
+    let w1631 = w1629 * psi_dot;
+    let w1632 = w1618 * w1631;
+    let w1633 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1620), F64x4::from(w1627), F64x4::from(w1632));
+    let w1634 = delta_dot * w1633;
+    let w1635 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1621), F64x4::from(delta_ddot), F64x4::from(w1634));
+    let w1636 = w1618 * gamma_dot;
+    let w1639 = w1625 * psi_ddot;
+    let w1640 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w1636), F64x4::from(w1639));
+    let w1641 = w1635 - w1640;
+    let w1645 = w1620 * psi_dot;
+    let w1647 = w1629 * delta_ddot;
+    let w1648 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w1645), F64x4::from(w1647));
+    let w1649 = gamma_ddot - w1648;
+    let w1650 = w1643 * w1649;
+    let w1651 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1616), F64x4::from(w1641), F64x4::from(w1650));
+    let w1653 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1629), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w1656 = w1625 * psi_dot;
+    let w1657 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1621), F64x4::from(delta_dot), F64x4::from(w1656));
+    let w1658 = w1643 * w1657;
+    let w1659 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1616), F64x4::from(w1653), F64x4::from(w1658));
+    let w1662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1659), F64x4::from(qd0), F64x4::from(w1651));
+    let w1666 = w1643 * w1641;
+    let w1667 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1616), F64x4::from(w1649), F64x4::from(w1666));
+    let w1669 = w1643 * w1653;
+    let w1670 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1616), F64x4::from(w1657), F64x4::from(w1669));
+    let w1672 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1670), F64x4::from(qd0), F64x4::from(w1667));
+    let w1673 = I1_yz * w1672;
+    let w1674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xz), F64x4::from(w1662), F64x4::from(w1673));
+    let w1676 = w1625 * w1631;
+    let w1677 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1620), F64x4::from(w1636), F64x4::from(w1676));
+    let w1679 = w1625 * w1620;
+    let w1680 = w1679 * delta_ddot;
+    let w1681 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w1677), F64x4::from(w1680));
+    let w1683 = psi_dot * w1627;
+    let w1684 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1618), F64x4::from(psi_ddot), F64x4::from(w1683));
+    let w1685 = w1681 + w1684;
+    let w1687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_zz), F64x4::from(w1685), F64x4::from(w1674));
+    let w1691 = I1_yy * w1659;
+    let w1692 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xy), F64x4::from(w1670), F64x4::from(w1691));
+    let w1694 = w1618 * psi_dot;
+    let w1695 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1679), F64x4::from(delta_dot), F64x4::from(w1694));
+    let w1696 = w1695 + qd0;
+    let w1698 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_yz), F64x4::from(w1696), F64x4::from(w1692));
+    let w1702 = I1_xy * w1659;
+    let w1703 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xx), F64x4::from(w1670), F64x4::from(w1702));
+    let w1705 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xz), F64x4::from(w1696), F64x4::from(w1703));
+    let w1706 = w1659 * w1705;
+    let w1707 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1670), F64x4::from(w1698), F64x4::from(w1706));
+    let w1708 = w1687 + w1707;
+    let (w1717, w1710) = delta.sin_cos();
+    let w1711 = w1710 * w1620;
+    let w1715 = w1629 * a_a_x;
+    let w1716 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1711), F64x4::from(a_a_y), F64x4::from(w1715));
+    let w1718 = w1717 * w1620;
+    let w1721 = a_a_z + g;
+    let w1723 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1718), F64x4::from(w1721), F64x4::from(w1716));
+    let w1727 = w1641 * o1_z;
+    let w1728 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1685), F64x4::from(o1_x), F64x4::from(w1727));
+    let w1729 = w1723 + w1728;
+    let w1732 = w1695 * o1_y;
+    let w1733 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1653), F64x4::from(o1_z), F64x4::from(w1732));
+    let w1736 = w1653 * o1_x;
+    let w1737 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1657), F64x4::from(o1_y), F64x4::from(w1736));
+    let w1738 = w1657 * w1737;
+    let w1739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1695), F64x4::from(w1733), F64x4::from(w1738));
+    let w1740 = w1729 + w1739;
+    let w1744 = w1710 * w1629;
+    let w1746 = w1717 * w1625;
+    let w1747 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1744), F64x4::from(w1618), F64x4::from(w1746));
+    let w1748 = w1747 * a_a_y;
+    let w1749 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1621), F64x4::from(a_a_x), F64x4::from(w1748));
+    let w1750 = w1717 * w1629;
+    let w1752 = w1710 * w1625;
+    let w1753 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w1618), F64x4::from(w1752));
+    let w1755 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1753), F64x4::from(w1721), F64x4::from(w1749));
+    let w1757 = w1685 * o1_y;
+    let w1758 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1649), F64x4::from(o1_z), F64x4::from(w1757));
+    let w1759 = w1755 + w1758;
+    let w1762 = w1657 * o1_z;
+    let w1763 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1695), F64x4::from(o1_x), F64x4::from(w1762));
+    let w1764 = w1695 * w1763;
+    let w1765 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1653), F64x4::from(w1737), F64x4::from(w1764));
+    let w1766 = w1759 + w1765;
+    let w1767 = w1643 * w1766;
+    let w1768 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1616), F64x4::from(w1740), F64x4::from(w1767));
+    let w1771 = w1662 * c1_z;
+    let w1772 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1685), F64x4::from(c1_x), F64x4::from(w1771));
+    let w1773 = w1768 + w1772;
+    let w1775 = w1696 * c1_y;
+    let w1776 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1659), F64x4::from(c1_z), F64x4::from(w1775));
+    let w1779 = w1659 * c1_x;
+    let w1780 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1670), F64x4::from(c1_y), F64x4::from(w1779));
+    let w1781 = w1670 * w1780;
+    let w1782 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1696), F64x4::from(w1776), F64x4::from(w1781));
+    let w1783 = w1773 + w1782;
+    let w1784 = m1 * w1783;
+    let w1787 = w1643 * w1740;
+    let w1788 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1616), F64x4::from(w1766), F64x4::from(w1787));
+    let w1790 = w1685 * c1_y;
+    let w1791 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1672), F64x4::from(c1_z), F64x4::from(w1790));
+    let w1792 = w1788 + w1791;
+    let w1795 = w1670 * c1_z;
+    let w1796 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1696), F64x4::from(c1_x), F64x4::from(w1795));
+    let w1797 = w1696 * w1796;
+    let w1798 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1659), F64x4::from(w1780), F64x4::from(w1797));
+    let w1799 = w1792 + w1798;
+    let w1800 = m1 * w1799;
+    let w1801 = c1_y * w1800;
+    let w1802 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c1_x), F64x4::from(w1784), F64x4::from(w1801));
+    let w1803 = w1708 + w1802;
+    let w1805 = w810 * w1685;
+    let w1806 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1662), F64x4::from(w1805));
+    let w1808 = w10 * w1696;
+    let w1809 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w810), F64x4::from(w1670), F64x4::from(w1808));
+    let w1812 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1809), F64x4::from(qd1), F64x4::from(w1806));
+    let w1814 = I2_yz * w1672;
+    let w1815 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w1812), F64x4::from(w1814));
+    let w1817 = w10 * w1685;
+    let w1818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w810), F64x4::from(w1662), F64x4::from(w1817));
+    let w1820 = w810 * w1696;
+    let w1821 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1670), F64x4::from(w1820));
+    let w1823 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1821), F64x4::from(qd1), F64x4::from(w1818));
+    let w1825 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w1823), F64x4::from(w1815));
+    let w1827 = w1659 + qd1;
+    let w1828 = I2_yy * w1827;
+    let w1829 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xy), F64x4::from(w1821), F64x4::from(w1828));
+    let w1831 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yz), F64x4::from(w1809), F64x4::from(w1829));
+    let w1834 = I2_xy * w1827;
+    let w1835 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w1821), F64x4::from(w1834));
+    let w1837 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w1809), F64x4::from(w1835));
+    let w1838 = w1827 * w1837;
+    let w1839 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1821), F64x4::from(w1831), F64x4::from(w1838));
+    let w1840 = w1825 + w1839;
+    let w1842 = w1662 * o2_z;
+    let w1843 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1685), F64x4::from(o2_x), F64x4::from(w1842));
+    let w1844 = w1768 + w1843;
+    let w1846 = w1696 * o2_y;
+    let w1847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1659), F64x4::from(o2_z), F64x4::from(w1846));
+    let w1850 = w1659 * o2_x;
+    let w1851 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1670), F64x4::from(o2_y), F64x4::from(w1850));
+    let w1852 = w1670 * w1851;
+    let w1853 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1696), F64x4::from(w1847), F64x4::from(w1852));
+    let w1854 = w1844 + w1853;
+    let w1856 = w1812 * c2_z;
+    let w1857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1823), F64x4::from(c2_x), F64x4::from(w1856));
+    let w1858 = w1854 + w1857;
+    let w1860 = w1809 * c2_y;
+    let w1861 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1827), F64x4::from(c2_z), F64x4::from(w1860));
+    let w1864 = w1827 * c2_x;
+    let w1865 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1821), F64x4::from(c2_y), F64x4::from(w1864));
+    let w1866 = w1821 * w1865;
+    let w1867 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1809), F64x4::from(w1861), F64x4::from(w1866));
+    let w1868 = w1858 + w1867;
+    let w1869 = m2 * w1868;
+    let w1872 = w1685 * o2_y;
+    let w1873 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1672), F64x4::from(o2_z), F64x4::from(w1872));
+    let w1874 = w1788 + w1873;
+    let w1877 = w1670 * o2_z;
+    let w1878 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1696), F64x4::from(o2_x), F64x4::from(w1877));
+    let w1879 = w1696 * w1878;
+    let w1880 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1659), F64x4::from(w1851), F64x4::from(w1879));
+    let w1881 = w1874 + w1880;
+    let w1886 = w1717 * w1618;
+    let w1887 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1744), F64x4::from(w1625), F64x4::from(w1886));
+    let w1888 = w1887 * a_a_y;
+    let w1889 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1679), F64x4::from(a_a_x), F64x4::from(w1888));
+    let w1891 = w1710 * w1618;
+    let w1892 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w1625), F64x4::from(w1891));
+    let w1894 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1892), F64x4::from(w1721), F64x4::from(w1889));
+    let w1896 = w1649 * o1_x;
+    let w1897 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1641), F64x4::from(o1_y), F64x4::from(w1896));
+    let w1898 = w1894 + w1897;
+    let w1900 = w1653 * w1733;
+    let w1901 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1657), F64x4::from(w1763), F64x4::from(w1900));
+    let w1902 = w1898 + w1901;
+    let w1904 = w1672 * o2_x;
+    let w1905 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1662), F64x4::from(o2_y), F64x4::from(w1904));
+    let w1906 = w1902 + w1905;
+    let w1908 = w1659 * w1847;
+    let w1909 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1670), F64x4::from(w1878), F64x4::from(w1908));
+    let w1910 = w1906 + w1909;
+    let w1911 = w810 * w1910;
+    let w1912 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1881), F64x4::from(w1911));
+    let w1914 = w1823 * c2_y;
+    let w1915 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1672), F64x4::from(c2_z), F64x4::from(w1914));
+    let w1916 = w1912 + w1915;
+    let w1919 = w1821 * c2_z;
+    let w1920 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1809), F64x4::from(c2_x), F64x4::from(w1919));
+    let w1921 = w1809 * w1920;
+    let w1922 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1827), F64x4::from(w1865), F64x4::from(w1921));
+    let w1923 = w1916 + w1922;
+    let w1924 = m2 * w1923;
+    let w1925 = c2_y * w1924;
+    let w1926 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c2_x), F64x4::from(w1869), F64x4::from(w1925));
+    let w1927 = w1840 + w1926;
+    let w1929 = w782 * w1672;
+    let w1930 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1812), F64x4::from(w1929));
+    let w1932 = w782 * w1821;
+    let w1933 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1827), F64x4::from(w1932));
+    let w1936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1933), F64x4::from(qd2), F64x4::from(w1930));
+    let w1939 = w782 * w1812;
+    let w1940 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1672), F64x4::from(w1939));
+    let w1942 = w782 * w1827;
+    let w1943 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1821), F64x4::from(w1942));
+    let w1945 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1943), F64x4::from(qd2), F64x4::from(w1940));
+    let w1946 = I3_yz * w1945;
+    let w1947 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w1936), F64x4::from(w1946));
+    let w1949 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_zz), F64x4::from(w1823), F64x4::from(w1947));
+    let w1951 = I3_yy * w1933;
+    let w1952 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xy), F64x4::from(w1943), F64x4::from(w1951));
+    let w1953 = w1809 + qd2;
+    let w1955 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_yz), F64x4::from(w1953), F64x4::from(w1952));
+    let w1958 = I3_xy * w1933;
+    let w1959 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xx), F64x4::from(w1943), F64x4::from(w1958));
+    let w1961 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w1953), F64x4::from(w1959));
+    let w1962 = w1933 * w1961;
+    let w1963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1943), F64x4::from(w1955), F64x4::from(w1962));
+    let w1964 = w1949 + w1963;
+    let w1966 = w1812 * o3_z;
+    let w1967 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1823), F64x4::from(o3_x), F64x4::from(w1966));
+    let w1968 = w1854 + w1967;
+    let w1970 = w1809 * o3_y;
+    let w1971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1827), F64x4::from(o3_z), F64x4::from(w1970));
+    let w1974 = w1827 * o3_x;
+    let w1975 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1821), F64x4::from(o3_y), F64x4::from(w1974));
+    let w1976 = w1821 * w1975;
+    let w1977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1809), F64x4::from(w1971), F64x4::from(w1976));
+    let w1978 = w1968 + w1977;
+    let w1981 = w1823 * o3_y;
+    let w1982 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1672), F64x4::from(o3_z), F64x4::from(w1981));
+    let w1983 = w1912 + w1982;
+    let w1986 = w1821 * o3_z;
+    let w1987 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1809), F64x4::from(o3_x), F64x4::from(w1986));
+    let w1988 = w1809 * w1987;
+    let w1989 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1827), F64x4::from(w1975), F64x4::from(w1988));
+    let w1990 = w1983 + w1989;
+    let w1991 = w782 * w1990;
+    let w1992 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1978), F64x4::from(w1991));
+    let w1994 = w1936 * c3_z;
+    let w1995 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1823), F64x4::from(c3_x), F64x4::from(w1994));
+    let w1996 = w1992 + w1995;
+    let w1998 = w1953 * c3_y;
+    let w1999 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1933), F64x4::from(c3_z), F64x4::from(w1998));
+    let w2002 = w1933 * c3_x;
+    let w2003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1943), F64x4::from(c3_y), F64x4::from(w2002));
+    let w2004 = w1943 * w2003;
+    let w2005 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1953), F64x4::from(w1999), F64x4::from(w2004));
+    let w2006 = w1996 + w2005;
+    let w2007 = m3 * w2006;
+    let w2010 = w782 * w1978;
+    let w2011 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w1990), F64x4::from(w2010));
+    let w2013 = w1823 * c3_y;
+    let w2014 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1945), F64x4::from(c3_z), F64x4::from(w2013));
+    let w2015 = w2011 + w2014;
+    let w2018 = w1943 * c3_z;
+    let w2019 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1953), F64x4::from(c3_x), F64x4::from(w2018));
+    let w2020 = w1953 * w2019;
+    let w2021 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1933), F64x4::from(w2003), F64x4::from(w2020));
+    let w2022 = w2015 + w2021;
+    let w2023 = m3 * w2022;
+    let w2024 = c3_y * w2023;
+    let w2025 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c3_x), F64x4::from(w2007), F64x4::from(w2024));
+    let w2026 = w1964 + w2025;
+    let w2028 = w462 * w1823;
+    let w2029 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1936), F64x4::from(w2028));
+    let w2031 = w30 * w1953;
+    let w2032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w462), F64x4::from(w1943), F64x4::from(w2031));
+    let w2035 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w2032), F64x4::from(qd3), F64x4::from(w2029));
+    let w2037 = I4_yz * w1945;
+    let w2038 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w2035), F64x4::from(w2037));
+    let w2040 = w30 * w1823;
+    let w2041 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w462), F64x4::from(w1936), F64x4::from(w2040));
+    let w2043 = w462 * w1953;
+    let w2044 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1943), F64x4::from(w2043));
+    let w2046 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2044), F64x4::from(qd3), F64x4::from(w2041));
+    let w2048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_zz), F64x4::from(w2046), F64x4::from(w2038));
+    let w2050 = w1933 + qd3;
+    let w2051 = I4_yy * w2050;
+    let w2052 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xy), F64x4::from(w2044), F64x4::from(w2051));
+    let w2054 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_yz), F64x4::from(w2032), F64x4::from(w2052));
+    let w2057 = I4_xy * w2050;
+    let w2058 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xx), F64x4::from(w2044), F64x4::from(w2057));
+    let w2060 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w2032), F64x4::from(w2058));
+    let w2061 = w2050 * w2060;
+    let w2062 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2044), F64x4::from(w2054), F64x4::from(w2061));
+    let w2063 = w2048 + w2062;
+    let w2065 = w1936 * o4_z;
+    let w2066 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1823), F64x4::from(o4_x), F64x4::from(w2065));
+    let w2067 = w1992 + w2066;
+    let w2069 = w1953 * o4_y;
+    let w2070 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1933), F64x4::from(o4_z), F64x4::from(w2069));
+    let w2073 = w1933 * o4_x;
+    let w2074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1943), F64x4::from(o4_y), F64x4::from(w2073));
+    let w2075 = w1943 * w2074;
+    let w2076 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1953), F64x4::from(w2070), F64x4::from(w2075));
+    let w2077 = w2067 + w2076;
+    let w2079 = w2035 * c4_z;
+    let w2080 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2046), F64x4::from(c4_x), F64x4::from(w2079));
+    let w2081 = w2077 + w2080;
+    let w2083 = w2032 * c4_y;
+    let w2084 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2050), F64x4::from(c4_z), F64x4::from(w2083));
+    let w2087 = w2050 * c4_x;
+    let w2088 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2044), F64x4::from(c4_y), F64x4::from(w2087));
+    let w2089 = w2044 * w2088;
+    let w2090 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2032), F64x4::from(w2084), F64x4::from(w2089));
+    let w2091 = w2081 + w2090;
+    let w2092 = m4 * w2091;
+    let w2095 = w1823 * o4_y;
+    let w2096 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1945), F64x4::from(o4_z), F64x4::from(w2095));
+    let w2097 = w2011 + w2096;
+    let w2100 = w1943 * o4_z;
+    let w2101 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1953), F64x4::from(o4_x), F64x4::from(w2100));
+    let w2102 = w1953 * w2101;
+    let w2103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1933), F64x4::from(w2074), F64x4::from(w2102));
+    let w2104 = w2097 + w2103;
+    let w2107 = w10 * w1910;
+    let w2108 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w810), F64x4::from(w1881), F64x4::from(w2107));
+    let w2110 = w1672 * o3_x;
+    let w2111 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1812), F64x4::from(o3_y), F64x4::from(w2110));
+    let w2112 = w2108 + w2111;
+    let w2114 = w1827 * w1971;
+    let w2115 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1821), F64x4::from(w1987), F64x4::from(w2114));
+    let w2116 = w2112 + w2115;
+    let w2118 = w1945 * o4_x;
+    let w2119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1936), F64x4::from(o4_y), F64x4::from(w2118));
+    let w2120 = w2116 + w2119;
+    let w2122 = w1933 * w2070;
+    let w2123 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1943), F64x4::from(w2101), F64x4::from(w2122));
+    let w2124 = w2120 + w2123;
+    let w2125 = w462 * w2124;
+    let w2126 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2104), F64x4::from(w2125));
+    let w2128 = w2046 * c4_y;
+    let w2129 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1945), F64x4::from(c4_z), F64x4::from(w2128));
+    let w2130 = w2126 + w2129;
+    let w2133 = w2044 * c4_z;
+    let w2134 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2032), F64x4::from(c4_x), F64x4::from(w2133));
+    let w2135 = w2032 * w2134;
+    let w2136 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2050), F64x4::from(w2088), F64x4::from(w2135));
+    let w2137 = w2130 + w2136;
+    let w2138 = m4 * w2137;
+    let w2139 = c4_y * w2138;
+    let w2140 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c4_x), F64x4::from(w2092), F64x4::from(w2139));
+    let w2141 = w2063 + w2140;
+    let w2143 = w434 * w1945;
+    let w2144 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w2035), F64x4::from(w2143));
+    let w2146 = w434 * w2044;
+    let w2147 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w2050), F64x4::from(w2146));
+    let w2150 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2147), F64x4::from(qd4), F64x4::from(w2144));
+    let w2153 = w434 * w2035;
+    let w2154 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w1945), F64x4::from(w2153));
+    let w2156 = w434 * w2050;
+    let w2157 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w2044), F64x4::from(w2156));
+    let w2159 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w2157), F64x4::from(qd4), F64x4::from(w2154));
+    let w2160 = I5_yz * w2159;
+    let w2161 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xz), F64x4::from(w2150), F64x4::from(w2160));
+    let w2163 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_zz), F64x4::from(w2046), F64x4::from(w2161));
+    let w2165 = I5_yy * w2147;
+    let w2166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xy), F64x4::from(w2157), F64x4::from(w2165));
+    let w2167 = w2032 + qd4;
+    let w2169 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_yz), F64x4::from(w2167), F64x4::from(w2166));
+    let w2172 = I5_xy * w2147;
+    let w2173 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xx), F64x4::from(w2157), F64x4::from(w2172));
+    let w2175 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xz), F64x4::from(w2167), F64x4::from(w2173));
+    let w2176 = w2147 * w2175;
+    let w2177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2157), F64x4::from(w2169), F64x4::from(w2176));
+    let w2178 = w2163 + w2177;
+    let w2180 = w2035 * o5_z;
+    let w2181 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2046), F64x4::from(o5_x), F64x4::from(w2180));
+    let w2182 = w2077 + w2181;
+    let w2184 = w2032 * o5_y;
+    let w2185 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2050), F64x4::from(o5_z), F64x4::from(w2184));
+    let w2188 = w2050 * o5_x;
+    let w2189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2044), F64x4::from(o5_y), F64x4::from(w2188));
+    let w2190 = w2044 * w2189;
+    let w2191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2032), F64x4::from(w2185), F64x4::from(w2190));
+    let w2192 = w2182 + w2191;
+    let w2195 = w2046 * o5_y;
+    let w2196 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1945), F64x4::from(o5_z), F64x4::from(w2195));
+    let w2197 = w2126 + w2196;
+    let w2200 = w2044 * o5_z;
+    let w2201 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2032), F64x4::from(o5_x), F64x4::from(w2200));
+    let w2202 = w2032 * w2201;
+    let w2203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2050), F64x4::from(w2189), F64x4::from(w2202));
+    let w2204 = w2197 + w2203;
+    let w2205 = w434 * w2204;
+    let w2206 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w2192), F64x4::from(w2205));
+    let w2208 = w2150 * c5_z;
+    let w2209 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2046), F64x4::from(c5_x), F64x4::from(w2208));
+    let w2210 = w2206 + w2209;
+    let w2212 = w2167 * c5_y;
+    let w2213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2147), F64x4::from(c5_z), F64x4::from(w2212));
+    let w2216 = w2147 * c5_x;
+    let w2217 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2157), F64x4::from(c5_y), F64x4::from(w2216));
+    let w2218 = w2157 * w2217;
+    let w2219 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2167), F64x4::from(w2213), F64x4::from(w2218));
+    let w2220 = w2210 + w2219;
+    let w2221 = m5 * w2220;
+    let w2224 = w434 * w2192;
+    let w2225 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w2204), F64x4::from(w2224));
+    let w2227 = w2046 * c5_y;
+    let w2228 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2159), F64x4::from(c5_z), F64x4::from(w2227));
+    let w2229 = w2225 + w2228;
+    let w2232 = w2157 * c5_z;
+    let w2233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2167), F64x4::from(c5_x), F64x4::from(w2232));
+    let w2234 = w2167 * w2233;
+    let w2235 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2147), F64x4::from(w2217), F64x4::from(w2234));
+    let w2236 = w2229 + w2235;
+    let w2237 = m5 * w2236;
+    let w2238 = c5_y * w2237;
+    let w2239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c5_x), F64x4::from(w2221), F64x4::from(w2238));
+    let w2240 = w2178 + w2239;
+    let w2242 = w175 * w2046;
+    let w2243 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2150), F64x4::from(w2242));
+    let w2245 = w50 * w2167;
+    let w2246 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w175), F64x4::from(w2157), F64x4::from(w2245));
+    let w2249 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w2246), F64x4::from(qd5), F64x4::from(w2243));
+    let w2251 = I6_yz * w2159;
+    let w2252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xz), F64x4::from(w2249), F64x4::from(w2251));
+    let w2254 = w50 * w2046;
+    let w2255 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w175), F64x4::from(w2150), F64x4::from(w2254));
+    let w2257 = w175 * w2167;
+    let w2258 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2157), F64x4::from(w2257));
+    let w2260 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2258), F64x4::from(qd5), F64x4::from(w2255));
+    let w2262 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_zz), F64x4::from(w2260), F64x4::from(w2252));
+    let w2264 = w2147 + qd5;
+    let w2265 = I6_yy * w2264;
+    let w2266 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xy), F64x4::from(w2258), F64x4::from(w2265));
+    let w2268 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_yz), F64x4::from(w2246), F64x4::from(w2266));
+    let w2271 = I6_xy * w2264;
+    let w2272 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xx), F64x4::from(w2258), F64x4::from(w2271));
+    let w2274 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xz), F64x4::from(w2246), F64x4::from(w2272));
+    let w2275 = w2264 * w2274;
+    let w2276 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2258), F64x4::from(w2268), F64x4::from(w2275));
+    let w2277 = w2262 + w2276;
+    let w2279 = w2150 * o6_z;
+    let w2280 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2046), F64x4::from(o6_x), F64x4::from(w2279));
+    let w2281 = w2206 + w2280;
+    let w2283 = w2167 * o6_y;
+    let w2284 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2147), F64x4::from(o6_z), F64x4::from(w2283));
+    let w2287 = w2147 * o6_x;
+    let w2288 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2157), F64x4::from(o6_y), F64x4::from(w2287));
+    let w2289 = w2157 * w2288;
+    let w2290 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2167), F64x4::from(w2284), F64x4::from(w2289));
+    let w2291 = w2281 + w2290;
+    let w2293 = w2249 * c6_z;
+    let w2294 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2260), F64x4::from(c6_x), F64x4::from(w2293));
+    let w2295 = w2291 + w2294;
+    let w2297 = w2246 * c6_y;
+    let w2298 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2264), F64x4::from(c6_z), F64x4::from(w2297));
+    let w2301 = w2264 * c6_x;
+    let w2302 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2258), F64x4::from(c6_y), F64x4::from(w2301));
+    let w2303 = w2258 * w2302;
+    let w2304 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2246), F64x4::from(w2298), F64x4::from(w2303));
+    let w2305 = w2295 + w2304;
+    let w2306 = m6 * w2305;
+    let w2309 = w2046 * o6_y;
+    let w2310 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2159), F64x4::from(o6_z), F64x4::from(w2309));
+    let w2311 = w2225 + w2310;
+    let w2314 = w2157 * o6_z;
+    let w2315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2167), F64x4::from(o6_x), F64x4::from(w2314));
+    let w2316 = w2167 * w2315;
+    let w2317 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2147), F64x4::from(w2288), F64x4::from(w2316));
+    let w2318 = w2311 + w2317;
+    let w2321 = w30 * w2124;
+    let w2322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w462), F64x4::from(w2104), F64x4::from(w2321));
+    let w2324 = w1945 * o5_x;
+    let w2325 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2035), F64x4::from(o5_y), F64x4::from(w2324));
+    let w2326 = w2322 + w2325;
+    let w2328 = w2050 * w2185;
+    let w2329 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2044), F64x4::from(w2201), F64x4::from(w2328));
+    let w2330 = w2326 + w2329;
+    let w2332 = w2159 * o6_x;
+    let w2333 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2150), F64x4::from(o6_y), F64x4::from(w2332));
+    let w2334 = w2330 + w2333;
+    let w2336 = w2147 * w2284;
+    let w2337 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2157), F64x4::from(w2315), F64x4::from(w2336));
+    let w2338 = w2334 + w2337;
+    let w2339 = w175 * w2338;
+    let w2340 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2318), F64x4::from(w2339));
+    let w2342 = w2260 * c6_y;
+    let w2343 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2159), F64x4::from(c6_z), F64x4::from(w2342));
+    let w2344 = w2340 + w2343;
+    let w2347 = w2258 * c6_z;
+    let w2348 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2246), F64x4::from(c6_x), F64x4::from(w2347));
+    let w2349 = w2246 * w2348;
+    let w2350 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2264), F64x4::from(w2302), F64x4::from(w2349));
+    let w2351 = w2344 + w2350;
+    let w2352 = m6 * w2351;
+    let w2353 = c6_y * w2352;
+    let w2354 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c6_x), F64x4::from(w2306), F64x4::from(w2353));
+    let w2355 = w2277 + w2354;
+    let w2357 = w147 * w2159;
+    let w2358 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2249), F64x4::from(w2357));
+    let w2360 = w147 * w2258;
+    let w2361 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2264), F64x4::from(w2360));
+    let w2364 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2361), F64x4::from(qd6), F64x4::from(w2358));
+    let w2367 = w147 * w2249;
+    let w2368 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2159), F64x4::from(w2367));
+    let w2370 = w147 * w2264;
+    let w2371 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2258), F64x4::from(w2370));
+    let w2373 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w2371), F64x4::from(qd6), F64x4::from(w2368));
+    let w2374 = I7_yz * w2373;
+    let w2375 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xz), F64x4::from(w2364), F64x4::from(w2374));
+    let w2377 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_zz), F64x4::from(w2260), F64x4::from(w2375));
+    let w2379 = I7_yy * w2361;
+    let w2380 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xy), F64x4::from(w2371), F64x4::from(w2379));
+    let w2381 = w2246 + qd6;
+    let w2383 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_yz), F64x4::from(w2381), F64x4::from(w2380));
+    let w2386 = I7_xy * w2361;
+    let w2387 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xx), F64x4::from(w2371), F64x4::from(w2386));
+    let w2389 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xz), F64x4::from(w2381), F64x4::from(w2387));
+    let w2390 = w2361 * w2389;
+    let w2391 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2371), F64x4::from(w2383), F64x4::from(w2390));
+    let w2392 = w2377 + w2391;
+    let w2394 = w2249 * o7_z;
+    let w2395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2260), F64x4::from(o7_x), F64x4::from(w2394));
+    let w2396 = w2291 + w2395;
+    let w2398 = w2246 * o7_y;
+    let w2399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2264), F64x4::from(o7_z), F64x4::from(w2398));
+    let w2402 = w2264 * o7_x;
+    let w2403 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2258), F64x4::from(o7_y), F64x4::from(w2402));
+    let w2404 = w2258 * w2403;
+    let w2405 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2246), F64x4::from(w2399), F64x4::from(w2404));
+    let w2406 = w2396 + w2405;
+    let w2409 = w2260 * o7_y;
+    let w2410 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2159), F64x4::from(o7_z), F64x4::from(w2409));
+    let w2411 = w2340 + w2410;
+    let w2414 = w2258 * o7_z;
+    let w2415 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2246), F64x4::from(o7_x), F64x4::from(w2414));
+    let w2416 = w2246 * w2415;
+    let w2417 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2264), F64x4::from(w2403), F64x4::from(w2416));
+    let w2418 = w2411 + w2417;
+    let w2419 = w147 * w2418;
+    let w2420 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2406), F64x4::from(w2419));
+    let w2422 = w2364 * c7_z;
+    let w2423 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2260), F64x4::from(c7_x), F64x4::from(w2422));
+    let w2424 = w2420 + w2423;
+    let w2426 = w2381 * c7_y;
+    let w2427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2361), F64x4::from(c7_z), F64x4::from(w2426));
+    let w2430 = w2361 * c7_x;
+    let w2431 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2371), F64x4::from(c7_y), F64x4::from(w2430));
+    let w2432 = w2371 * w2431;
+    let w2433 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2381), F64x4::from(w2427), F64x4::from(w2432));
+    let w2434 = w2424 + w2433;
+    let w2435 = m7 * w2434;
+    let w2438 = w147 * w2406;
+    let w2439 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2418), F64x4::from(w2438));
+    let w2441 = w2260 * c7_y;
+    let w2442 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2373), F64x4::from(c7_z), F64x4::from(w2441));
+    let w2443 = w2439 + w2442;
+    let w2446 = w2371 * c7_z;
+    let w2447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2381), F64x4::from(c7_x), F64x4::from(w2446));
+    let w2448 = w2381 * w2447;
+    let w2449 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2361), F64x4::from(w2431), F64x4::from(w2448));
+    let w2450 = w2443 + w2449;
+    let w2451 = m7 * w2450;
+    let w2452 = c7_y * w2451;
+    let w2453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c7_x), F64x4::from(w2435), F64x4::from(w2452));
+    let w2454 = w2392 + w2453;
+    let w2456 = w81 * w2260;
+    let w2457 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2364), F64x4::from(w2456));
+    let w2459 = w70 * w2381;
+    let w2460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w81), F64x4::from(w2371), F64x4::from(w2459));
+    let w2463 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w2460), F64x4::from(qd7), F64x4::from(w2457));
+    let w2465 = I8_yz * w2373;
+    let w2466 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xz), F64x4::from(w2463), F64x4::from(w2465));
+    let w2468 = w70 * w2260;
+    let w2469 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w81), F64x4::from(w2364), F64x4::from(w2468));
+    let w2471 = w81 * w2381;
+    let w2472 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2371), F64x4::from(w2471));
+    let w2474 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2472), F64x4::from(qd7), F64x4::from(w2469));
+    let w2476 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_zz), F64x4::from(w2474), F64x4::from(w2466));
+    let w2478 = w2361 + qd7;
+    let w2479 = I8_yy * w2478;
+    let w2480 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xy), F64x4::from(w2472), F64x4::from(w2479));
+    let w2482 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_yz), F64x4::from(w2460), F64x4::from(w2480));
+    let w2485 = I8_xy * w2478;
+    let w2486 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xx), F64x4::from(w2472), F64x4::from(w2485));
+    let w2488 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xz), F64x4::from(w2460), F64x4::from(w2486));
+    let w2489 = w2478 * w2488;
+    let w2490 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2472), F64x4::from(w2482), F64x4::from(w2489));
+    let w2491 = w2476 + w2490;
+    let w2493 = w2364 * o8_z;
+    let w2494 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2260), F64x4::from(o8_x), F64x4::from(w2493));
+    let w2495 = w2420 + w2494;
+    let w2497 = w2381 * o8_y;
+    let w2498 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2361), F64x4::from(o8_z), F64x4::from(w2497));
+    let w2501 = w2361 * o8_x;
+    let w2502 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2371), F64x4::from(o8_y), F64x4::from(w2501));
+    let w2503 = w2371 * w2502;
+    let w2504 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2381), F64x4::from(w2498), F64x4::from(w2503));
+    let w2505 = w2495 + w2504;
+    let w2507 = w2463 * c8_z;
+    let w2508 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2474), F64x4::from(c8_x), F64x4::from(w2507));
+    let w2509 = w2505 + w2508;
+    let w2511 = w2460 * c8_y;
+    let w2512 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2478), F64x4::from(c8_z), F64x4::from(w2511));
+    let w2515 = w2478 * c8_x;
+    let w2516 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2472), F64x4::from(c8_y), F64x4::from(w2515));
+    let w2517 = w2472 * w2516;
+    let w2518 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2460), F64x4::from(w2512), F64x4::from(w2517));
+    let w2519 = w2509 + w2518;
+    let w2520 = m8 * w2519;
+    let w2523 = w2260 * o8_y;
+    let w2524 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2373), F64x4::from(o8_z), F64x4::from(w2523));
+    let w2525 = w2439 + w2524;
+    let w2528 = w2371 * o8_z;
+    let w2529 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2381), F64x4::from(o8_x), F64x4::from(w2528));
+    let w2530 = w2381 * w2529;
+    let w2531 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2361), F64x4::from(w2502), F64x4::from(w2530));
+    let w2532 = w2525 + w2531;
+    let w2535 = w50 * w2338;
+    let w2536 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w175), F64x4::from(w2318), F64x4::from(w2535));
+    let w2538 = w2159 * o7_x;
+    let w2539 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2249), F64x4::from(o7_y), F64x4::from(w2538));
+    let w2540 = w2536 + w2539;
+    let w2542 = w2264 * w2399;
+    let w2543 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2258), F64x4::from(w2415), F64x4::from(w2542));
+    let w2544 = w2540 + w2543;
+    let w2546 = w2373 * o8_x;
+    let w2547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2364), F64x4::from(o8_y), F64x4::from(w2546));
+    let w2548 = w2544 + w2547;
+    let w2550 = w2361 * w2498;
+    let w2551 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2371), F64x4::from(w2529), F64x4::from(w2550));
+    let w2552 = w2548 + w2551;
+    let w2553 = w81 * w2552;
+    let w2554 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2532), F64x4::from(w2553));
+    let w2556 = w2474 * c8_y;
+    let w2557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2373), F64x4::from(c8_z), F64x4::from(w2556));
+    let w2558 = w2554 + w2557;
+    let w2561 = w2472 * c8_z;
+    let w2562 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2460), F64x4::from(c8_x), F64x4::from(w2561));
+    let w2563 = w2460 * w2562;
+    let w2564 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2478), F64x4::from(w2516), F64x4::from(w2563));
+    let w2565 = w2558 + w2564;
+    let w2566 = m8 * w2565;
+    let w2567 = c8_y * w2566;
+    let w2568 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c8_x), F64x4::from(w2520), F64x4::from(w2567));
+    let w2569 = w2491 + w2568;
+    let w2572 = I8_xy * w2373;
+    let w2573 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xx), F64x4::from(w2463), F64x4::from(w2572));
+    let w2575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xz), F64x4::from(w2474), F64x4::from(w2573));
+    let w2577 = I8_yz * w2478;
+    let w2578 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xz), F64x4::from(w2472), F64x4::from(w2577));
+    let w2580 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_zz), F64x4::from(w2460), F64x4::from(w2578));
+    let w2582 = w2460 * w2482;
+    let w2583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2478), F64x4::from(w2580), F64x4::from(w2582));
+    let w2584 = w2575 + w2583;
+    let w2586 = w70 * w2552;
+    let w2587 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w81), F64x4::from(w2532), F64x4::from(w2586));
+    let w2589 = w2373 * c8_x;
+    let w2590 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2463), F64x4::from(c8_y), F64x4::from(w2589));
+    let w2591 = w2587 + w2590;
+    let w2593 = w2478 * w2512;
+    let w2594 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2472), F64x4::from(w2562), F64x4::from(w2593));
+    let w2595 = w2591 + w2594;
+    let w2596 = m8 * w2595;
+    let w2598 = c8_z * w2520;
+    let w2599 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c8_y), F64x4::from(w2596), F64x4::from(w2598));
+    let w2600 = w2584 + w2599;
+    let w2601 = w81 * w2600;
+    let w2602 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2569), F64x4::from(w2601));
+    let w2603 = w2454 + w2602;
+    let w2606 = w81 * w2596;
+    let w2607 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2566), F64x4::from(w2606));
+    let w2608 = o8_y * w2607;
+    let w2609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w2520), F64x4::from(w2608));
+    let w2610 = w2603 + w2609;
+    let w2611 = w2355 + w2610;
+    let w2612 = w2451 + w2607;
+    let w2614 = w2435 + w2520;
+    let w2615 = w141 * w2614;
+    let w2616 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w147), F64x4::from(w2612), F64x4::from(w2615));
+    let w2619 = w147 * w2614;
+    let w2620 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2612), F64x4::from(w2619));
+    let w2621 = o7_y * w2620;
+    let w2622 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w2616), F64x4::from(w2621));
+    let w2623 = w2611 + w2622;
+    let w2626 = I6_xy * w2159;
+    let w2627 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xx), F64x4::from(w2249), F64x4::from(w2626));
+    let w2629 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xz), F64x4::from(w2260), F64x4::from(w2627));
+    let w2631 = I6_yz * w2264;
+    let w2632 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xz), F64x4::from(w2258), F64x4::from(w2631));
+    let w2634 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_zz), F64x4::from(w2246), F64x4::from(w2632));
+    let w2636 = w2246 * w2268;
+    let w2637 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2264), F64x4::from(w2634), F64x4::from(w2636));
+    let w2638 = w2629 + w2637;
+    let w2640 = w2159 * c6_x;
+    let w2641 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2249), F64x4::from(c6_y), F64x4::from(w2640));
+    let w2642 = w2536 + w2641;
+    let w2644 = w2264 * w2298;
+    let w2645 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2258), F64x4::from(w2348), F64x4::from(w2644));
+    let w2646 = w2642 + w2645;
+    let w2647 = m6 * w2646;
+    let w2649 = c6_z * w2306;
+    let w2650 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c6_y), F64x4::from(w2647), F64x4::from(w2649));
+    let w2651 = w2638 + w2650;
+    let w2653 = I7_xy * w2373;
+    let w2654 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xx), F64x4::from(w2364), F64x4::from(w2653));
+    let w2656 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xz), F64x4::from(w2260), F64x4::from(w2654));
+    let w2658 = I7_yz * w2361;
+    let w2659 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xz), F64x4::from(w2371), F64x4::from(w2658));
+    let w2661 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_zz), F64x4::from(w2381), F64x4::from(w2659));
+    let w2663 = w2381 * w2383;
+    let w2664 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2361), F64x4::from(w2661), F64x4::from(w2663));
+    let w2665 = w2656 + w2664;
+    let w2667 = w2373 * c7_x;
+    let w2668 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2364), F64x4::from(c7_y), F64x4::from(w2667));
+    let w2669 = w2544 + w2668;
+    let w2671 = w2361 * w2427;
+    let w2672 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2371), F64x4::from(w2447), F64x4::from(w2671));
+    let w2673 = w2669 + w2672;
+    let w2674 = m7 * w2673;
+    let w2676 = c7_z * w2435;
+    let w2677 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c7_y), F64x4::from(w2674), F64x4::from(w2676));
+    let w2678 = w2665 + w2677;
+    let w2680 = w81 * w2569;
+    let w2681 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2600), F64x4::from(w2680));
+    let w2682 = w2678 + w2681;
+    let w2684 = w81 * w2566;
+    let w2685 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2596), F64x4::from(w2684));
+    let w2687 = o8_z * w2520;
+    let w2688 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w2685), F64x4::from(w2687));
+    let w2689 = w2682 + w2688;
+    let w2692 = I7_yy * w2373;
+    let w2693 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xy), F64x4::from(w2364), F64x4::from(w2692));
+    let w2695 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_yz), F64x4::from(w2260), F64x4::from(w2693));
+    let w2697 = w2371 * w2661;
+    let w2698 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2381), F64x4::from(w2389), F64x4::from(w2697));
+    let w2699 = w2695 + w2698;
+    let w2701 = c7_x * w2674;
+    let w2702 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c7_z), F64x4::from(w2451), F64x4::from(w2701));
+    let w2703 = w2699 + w2702;
+    let w2705 = I8_yy * w2373;
+    let w2706 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xy), F64x4::from(w2463), F64x4::from(w2705));
+    let w2708 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_yz), F64x4::from(w2474), F64x4::from(w2706));
+    let w2710 = w2472 * w2580;
+    let w2711 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2460), F64x4::from(w2488), F64x4::from(w2710));
+    let w2712 = w2708 + w2711;
+    let w2714 = c8_x * w2596;
+    let w2715 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c8_z), F64x4::from(w2566), F64x4::from(w2714));
+    let w2716 = w2712 + w2715;
+    let w2717 = w2703 + w2716;
+    let w2719 = o8_x * w2685;
+    let w2720 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w2607), F64x4::from(w2719));
+    let w2721 = w2717 + w2720;
+    let w2722 = w147 * w2721;
+    let w2723 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2689), F64x4::from(w2722));
+    let w2724 = w2651 + w2723;
+    let w2725 = w2674 + w2685;
+    let w2727 = o7_z * w2616;
+    let w2728 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w2725), F64x4::from(w2727));
+    let w2729 = w2724 + w2728;
+    let w2730 = w175 * w2729;
+    let w2731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2623), F64x4::from(w2730));
+    let w2732 = w2240 + w2731;
+    let w2733 = w2306 + w2616;
+    let w2735 = w2352 + w2620;
+    let w2737 = w2647 + w2725;
+    let w2738 = w175 * w2737;
+    let w2739 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2735), F64x4::from(w2738));
+    let w2740 = o6_y * w2739;
+    let w2741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w2733), F64x4::from(w2740));
+    let w2742 = w2732 + w2741;
+    let w2743 = w2141 + w2742;
+    let w2744 = w2237 + w2739;
+    let w2746 = w2221 + w2733;
+    let w2747 = w428 * w2746;
+    let w2748 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w434), F64x4::from(w2744), F64x4::from(w2747));
+    let w2751 = w434 * w2746;
+    let w2752 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w2744), F64x4::from(w2751));
+    let w2753 = o5_y * w2752;
+    let w2754 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w2748), F64x4::from(w2753));
+    let w2755 = w2743 + w2754;
+    let w2758 = I4_xy * w1945;
+    let w2759 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xx), F64x4::from(w2035), F64x4::from(w2758));
+    let w2761 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w2046), F64x4::from(w2759));
+    let w2763 = I4_yz * w2050;
+    let w2764 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w2044), F64x4::from(w2763));
+    let w2766 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_zz), F64x4::from(w2032), F64x4::from(w2764));
+    let w2768 = w2032 * w2054;
+    let w2769 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2050), F64x4::from(w2766), F64x4::from(w2768));
+    let w2770 = w2761 + w2769;
+    let w2772 = w1945 * c4_x;
+    let w2773 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2035), F64x4::from(c4_y), F64x4::from(w2772));
+    let w2774 = w2322 + w2773;
+    let w2776 = w2050 * w2084;
+    let w2777 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2044), F64x4::from(w2134), F64x4::from(w2776));
+    let w2778 = w2774 + w2777;
+    let w2779 = m4 * w2778;
+    let w2781 = c4_z * w2092;
+    let w2782 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c4_y), F64x4::from(w2779), F64x4::from(w2781));
+    let w2783 = w2770 + w2782;
+    let w2785 = I5_xy * w2159;
+    let w2786 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xx), F64x4::from(w2150), F64x4::from(w2785));
+    let w2788 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xz), F64x4::from(w2046), F64x4::from(w2786));
+    let w2790 = I5_yz * w2147;
+    let w2791 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xz), F64x4::from(w2157), F64x4::from(w2790));
+    let w2793 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_zz), F64x4::from(w2167), F64x4::from(w2791));
+    let w2795 = w2167 * w2169;
+    let w2796 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2147), F64x4::from(w2793), F64x4::from(w2795));
+    let w2797 = w2788 + w2796;
+    let w2799 = w2159 * c5_x;
+    let w2800 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2150), F64x4::from(c5_y), F64x4::from(w2799));
+    let w2801 = w2330 + w2800;
+    let w2803 = w2147 * w2213;
+    let w2804 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2157), F64x4::from(w2233), F64x4::from(w2803));
+    let w2805 = w2801 + w2804;
+    let w2806 = m5 * w2805;
+    let w2808 = c5_z * w2221;
+    let w2809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c5_y), F64x4::from(w2806), F64x4::from(w2808));
+    let w2810 = w2797 + w2809;
+    let w2812 = w175 * w2623;
+    let w2813 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2729), F64x4::from(w2812));
+    let w2814 = w2810 + w2813;
+    let w2816 = w175 * w2735;
+    let w2817 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2737), F64x4::from(w2816));
+    let w2819 = o6_z * w2733;
+    let w2820 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w2817), F64x4::from(w2819));
+    let w2821 = w2814 + w2820;
+    let w2824 = I5_yy * w2159;
+    let w2825 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xy), F64x4::from(w2150), F64x4::from(w2824));
+    let w2827 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_yz), F64x4::from(w2046), F64x4::from(w2825));
+    let w2829 = w2157 * w2793;
+    let w2830 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2167), F64x4::from(w2175), F64x4::from(w2829));
+    let w2831 = w2827 + w2830;
+    let w2833 = c5_x * w2806;
+    let w2834 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c5_z), F64x4::from(w2237), F64x4::from(w2833));
+    let w2835 = w2831 + w2834;
+    let w2837 = I6_yy * w2159;
+    let w2838 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xy), F64x4::from(w2249), F64x4::from(w2837));
+    let w2840 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_yz), F64x4::from(w2260), F64x4::from(w2838));
+    let w2842 = w2258 * w2634;
+    let w2843 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2246), F64x4::from(w2274), F64x4::from(w2842));
+    let w2844 = w2840 + w2843;
+    let w2846 = c6_x * w2647;
+    let w2847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c6_z), F64x4::from(w2352), F64x4::from(w2846));
+    let w2848 = w2844 + w2847;
+    let w2850 = w141 * w2721;
+    let w2851 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w147), F64x4::from(w2689), F64x4::from(w2850));
+    let w2852 = w2848 + w2851;
+    let w2854 = o7_x * w2725;
+    let w2855 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w2620), F64x4::from(w2854));
+    let w2856 = w2852 + w2855;
+    let w2857 = w2835 + w2856;
+    let w2859 = o6_x * w2817;
+    let w2860 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w2739), F64x4::from(w2859));
+    let w2861 = w2857 + w2860;
+    let w2862 = w434 * w2861;
+    let w2863 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w2821), F64x4::from(w2862));
+    let w2864 = w2783 + w2863;
+    let w2865 = w2806 + w2817;
+    let w2867 = o5_z * w2748;
+    let w2868 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w2865), F64x4::from(w2867));
+    let w2869 = w2864 + w2868;
+    let w2870 = w462 * w2869;
+    let w2871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2755), F64x4::from(w2870));
+    let w2872 = w2026 + w2871;
+    let w2873 = w2092 + w2748;
+    let w2875 = w2138 + w2752;
+    let w2877 = w2779 + w2865;
+    let w2878 = w462 * w2877;
+    let w2879 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2875), F64x4::from(w2878));
+    let w2880 = o4_y * w2879;
+    let w2881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w2873), F64x4::from(w2880));
+    let w2882 = w2872 + w2881;
+    let w2883 = w1927 + w2882;
+    let w2884 = w2023 + w2879;
+    let w2886 = w2007 + w2873;
+    let w2887 = w776 * w2886;
+    let w2888 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w2884), F64x4::from(w2887));
+    let w2891 = w782 * w2886;
+    let w2892 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w2884), F64x4::from(w2891));
+    let w2893 = o3_y * w2892;
+    let w2894 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w2888), F64x4::from(w2893));
+    let w2895 = w2883 + w2894;
+    let w2898 = I2_xy * w1672;
+    let w2899 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w1812), F64x4::from(w2898));
+    let w2901 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w1823), F64x4::from(w2899));
+    let w2903 = I2_yz * w1827;
+    let w2904 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w1821), F64x4::from(w2903));
+    let w2906 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w1809), F64x4::from(w2904));
+    let w2908 = w1809 * w1831;
+    let w2909 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1827), F64x4::from(w2906), F64x4::from(w2908));
+    let w2910 = w2901 + w2909;
+    let w2912 = w1672 * c2_x;
+    let w2913 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1812), F64x4::from(c2_y), F64x4::from(w2912));
+    let w2914 = w2108 + w2913;
+    let w2916 = w1827 * w1861;
+    let w2917 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1821), F64x4::from(w1920), F64x4::from(w2916));
+    let w2918 = w2914 + w2917;
+    let w2919 = m2 * w2918;
+    let w2921 = c2_z * w1869;
+    let w2922 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c2_y), F64x4::from(w2919), F64x4::from(w2921));
+    let w2923 = w2910 + w2922;
+    let w2925 = I3_xy * w1945;
+    let w2926 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xx), F64x4::from(w1936), F64x4::from(w2925));
+    let w2928 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w1823), F64x4::from(w2926));
+    let w2930 = I3_yz * w1933;
+    let w2931 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w1943), F64x4::from(w2930));
+    let w2933 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_zz), F64x4::from(w1953), F64x4::from(w2931));
+    let w2935 = w1953 * w1955;
+    let w2936 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1933), F64x4::from(w2933), F64x4::from(w2935));
+    let w2937 = w2928 + w2936;
+    let w2939 = w1945 * c3_x;
+    let w2940 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1936), F64x4::from(c3_y), F64x4::from(w2939));
+    let w2941 = w2116 + w2940;
+    let w2943 = w1933 * w1999;
+    let w2944 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1943), F64x4::from(w2019), F64x4::from(w2943));
+    let w2945 = w2941 + w2944;
+    let w2946 = m3 * w2945;
+    let w2948 = c3_z * w2007;
+    let w2949 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c3_y), F64x4::from(w2946), F64x4::from(w2948));
+    let w2950 = w2937 + w2949;
+    let w2952 = w462 * w2755;
+    let w2953 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2869), F64x4::from(w2952));
+    let w2954 = w2950 + w2953;
+    let w2956 = w462 * w2875;
+    let w2957 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2877), F64x4::from(w2956));
+    let w2959 = o4_z * w2873;
+    let w2960 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w2957), F64x4::from(w2959));
+    let w2961 = w2954 + w2960;
+    let w2964 = I3_yy * w1945;
+    let w2965 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xy), F64x4::from(w1936), F64x4::from(w2964));
+    let w2967 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_yz), F64x4::from(w1823), F64x4::from(w2965));
+    let w2969 = w1943 * w2933;
+    let w2970 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1953), F64x4::from(w1961), F64x4::from(w2969));
+    let w2971 = w2967 + w2970;
+    let w2973 = c3_x * w2946;
+    let w2974 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c3_z), F64x4::from(w2023), F64x4::from(w2973));
+    let w2975 = w2971 + w2974;
+    let w2977 = I4_yy * w1945;
+    let w2978 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xy), F64x4::from(w2035), F64x4::from(w2977));
+    let w2980 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_yz), F64x4::from(w2046), F64x4::from(w2978));
+    let w2982 = w2044 * w2766;
+    let w2983 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2032), F64x4::from(w2060), F64x4::from(w2982));
+    let w2984 = w2980 + w2983;
+    let w2986 = c4_x * w2779;
+    let w2987 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c4_z), F64x4::from(w2138), F64x4::from(w2986));
+    let w2988 = w2984 + w2987;
+    let w2990 = w428 * w2861;
+    let w2991 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w434), F64x4::from(w2821), F64x4::from(w2990));
+    let w2992 = w2988 + w2991;
+    let w2994 = o5_x * w2865;
+    let w2995 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w2752), F64x4::from(w2994));
+    let w2996 = w2992 + w2995;
+    let w2997 = w2975 + w2996;
+    let w2999 = o4_x * w2957;
+    let w3000 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w2879), F64x4::from(w2999));
+    let w3001 = w2997 + w3000;
+    let w3002 = w782 * w3001;
+    let w3003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w776), F64x4::from(w2961), F64x4::from(w3002));
+    let w3004 = w2923 + w3003;
+    let w3005 = w2946 + w2957;
+    let w3007 = o3_z * w2888;
+    let w3008 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w3005), F64x4::from(w3007));
+    let w3009 = w3004 + w3008;
+    let w3010 = w810 * w3009;
+    let w3011 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2895), F64x4::from(w3010));
+    let w3012 = w1803 + w3011;
+    let w3013 = w1869 + w2888;
+    let w3015 = w1924 + w2892;
+    let w3017 = w2919 + w3005;
+    let w3018 = w810 * w3017;
+    let w3019 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3015), F64x4::from(w3018));
+    let w3020 = o2_y * w3019;
+    let w3021 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w3013), F64x4::from(w3020));
+    let w3022 = w3012 + w3021;
+    let w3023 = -w3022;
+    let w3025 = I2_yy * w1672;
+    let w3026 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xy), F64x4::from(w1812), F64x4::from(w3025));
+    let w3028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yz), F64x4::from(w1823), F64x4::from(w3026));
+    let w3030 = w1821 * w2906;
+    let w3031 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1809), F64x4::from(w1837), F64x4::from(w3030));
+    let w3032 = w3028 + w3031;
+    let w3034 = c2_x * w2919;
+    let w3035 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w1924), F64x4::from(w3034));
+    let w3036 = w3032 + w3035;
+    let w3038 = w776 * w3001;
+    let w3039 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w2961), F64x4::from(w3038));
+    let w3040 = w3036 + w3039;
+    let w3042 = o3_x * w3005;
+    let w3043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w2892), F64x4::from(w3042));
+    let w3044 = w3040 + w3043;
+    let w3045 = -w3044;
+    let w3046 = -w2882;
+    let w3047 = -w2996;
+    let w3048 = -w2742;
+    let w3049 = -w2856;
+    let w3050 = -w2610;
+    let w3051 = -w2716;
+    *mass_matrix = [
+        [
+            F64x4::from(w1114),
+            F64x4::from(w1149),
+            F64x4::from(w1162),
+            F64x4::from(w1192),
+            F64x4::from(w1246),
+            F64x4::from(w1324),
+            F64x4::from(w1426),
+            F64x4::from(w1552),
+        ],
+        [
+            F64x4::from(w1149),
+            F64x4::from(w1573),
+            F64x4::from(w1578),
+            F64x4::from(w1585),
+            F64x4::from(w1592),
+            F64x4::from(w1599),
+            F64x4::from(w1606),
+            F64x4::from(w1613),
+        ],
+        [
+            F64x4::from(w1162),
+            F64x4::from(w1578),
+            F64x4::from(w766),
+            F64x4::from(w1163),
+            F64x4::from(w1205),
+            F64x4::from(w1276),
+            F64x4::from(w1378),
+            F64x4::from(w1504),
+        ],
+        [
+            F64x4::from(w1192),
+            F64x4::from(w1585),
+            F64x4::from(w1163),
+            F64x4::from(w1050),
+            F64x4::from(w1227),
+            F64x4::from(w1305),
+            F64x4::from(w1407),
+            F64x4::from(w1533),
+        ],
+        [
+            F64x4::from(w1246),
+            F64x4::from(w1592),
+            F64x4::from(w1205),
+            F64x4::from(w1227),
+            F64x4::from(w418),
+            F64x4::from(w1247),
+            F64x4::from(w1337),
+            F64x4::from(w1456),
+        ],
+        [
+            F64x4::from(w1324),
+            F64x4::from(w1599),
+            F64x4::from(w1276),
+            F64x4::from(w1305),
+            F64x4::from(w1247),
+            F64x4::from(w702),
+            F64x4::from(w1359),
+            F64x4::from(w1485),
+        ],
+        [
+            F64x4::from(w1426),
+            F64x4::from(w1606),
+            F64x4::from(w1378),
+            F64x4::from(w1407),
+            F64x4::from(w1337),
+            F64x4::from(w1359),
+            F64x4::from(w131),
+            F64x4::from(w1427),
+        ],
+        [
+            F64x4::from(w1552),
+            F64x4::from(w1613),
+            F64x4::from(w1504),
+            F64x4::from(w1533),
+            F64x4::from(w1456),
+            F64x4::from(w1485),
+            F64x4::from(w1427),
+            F64x4::from(w354),
+        ],
+    ];
+    *bias = [
+        F64x4::from(w3023),
+        F64x4::from(w3045),
+        F64x4::from(w3046),
+        F64x4::from(w3047),
+        F64x4::from(w3048),
+        F64x4::from(w3049),
+        F64x4::from(w3050),
+        F64x4::from(w3051),
+    ];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
@@ -3807,5 +7497,26 @@ impl Dynamics for Chain8 {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&self.params, &to_array(q), &to_array(qd), base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let mut j = [[F64x4::ZERO; DOF]; DOF];
+        let mut f = [F64x4::ZERO; DOF];
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        mass_matrix_and_bias_x4(
+            &self.params,
+            &q,
+            &qd,
+            &BaseMotionX4::from_motions(base),
+            &mut j,
+            &mut f,
+        );
+        lanes::scatter(&j, &f, mass_matrix, bias);
     }
 }

@@ -11,6 +11,7 @@
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
 use eomgen_runtime::fused::{MulAdd, Unfused};
+use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -1904,6 +1905,3234 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w2696, w2718, w2719, w2720, w2721, w2722, w2723, w2724];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let (w508, w2) = q1.sin_cos();
+    let (w266, w6) = q3.sin_cos();
+    let (w84, w10) = q5.sin_cos();
+    let (w18, w15) = q7.sin_cos();
+    let w19 = -0.0002390805406442464 * w18;
+    let w20 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0029223545294420955), F64x4::from(w15), F64x4::from(w19));
+    let w22 = -0.0002390805406442464 * w15;
+    let w25 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.001295466875562335), F64x4::from(w18), F64x4::from(w22));
+    let w26 = w25 * w18;
+    let w27 = F64x4::mul_sub::<A>(F64x4::from(w20), F64x4::from(w15), F64x4::from(w26));
+    let w29 = w27 + 0.019956001255174646;
+    let w34 = -0.00233342077029 * w18;
+    let w35 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.021127136436), F64x4::from(w15), F64x4::from(w34));
+    let w36 = 0.192712 * w35;
+    let w38 = w36 + -2.08073578098375e-5;
+    let w40 = -0.00233342077029 * w15;
+    let w42 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.021127136436), F64x4::from(w18), F64x4::from(w40));
+    let w43 = -0.0191503 * w42;
+    let w44 = w38 + w43;
+    let w45 = 2.0 * w44;
+    let w46 = w29 + w45;
+    let w47 = w46 - w43;
+    let w48 = w47 - w43;
+    let w49 = 0.01253708160065685 + w48;
+    let w51 = w49 + 0.10242961303943436;
+    let (w61, w54) = q6.sin_cos();
+    let w56 = 0.104496111672 + w35;
+    let w58 = w56 + 0.10290801528799999;
+    let w59 = w54 * w58;
+    let w63 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.006866018546778001), F64x4::from(w61), F64x4::from(w59));
+    let w64 = 0.241299 * w63;
+    let w66 = w61 * w58;
+    let w68 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.006866018546778001), F64x4::from(w54), F64x4::from(w66));
+    let w69 = 0.0287169 * w68;
+    let w70 = w64 + w69;
+    let w73 = -0.0031511975106 + w42;
+    let w75 = w73 + -0.0102262410497;
+    let w76 = -0.00174688 * w75;
+    let w77 = w70 + w76;
+    let w78 = 2.0 * w77;
+    let w79 = w51 + w78;
+    let w80 = w79 - w76;
+    let w81 = w80 - w76;
+    let w82 = 0.003590707550413835 + w81;
+    let w88 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0029223545294420955), F64x4::from(w18), F64x4::from(w22));
+    let w91 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.001295466875562335), F64x4::from(w15), F64x4::from(w19));
+    let w92 = w91 * w18;
+    let w93 = F64x4::mul_sub::<A>(F64x4::from(w88), F64x4::from(w15), F64x4::from(w92));
+    let w95 = w93 + 0.001970719365169786;
+    let w96 = 0.192712 * w42;
+    let w97 = w95 - w96;
+    let w98 = -0.0191503 * w35;
+    let w99 = w97 - w98;
+    let w100 = 0.00019779588461656464 + w99;
+    let w106 = 0.001009087579321108 * w18;
+    let w107 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00033111277677344965), F64x4::from(w15), F64x4::from(w106));
+    let w109 = w107 + 0.00015607800402104625;
+    let w111 = 0.0152625 * w42;
+    let w112 = w109 - w111;
+    let w114 = w112 - 2.61075933998841e-5;
+    let w115 = -5.991093965740763e-5 + w114;
+    let w116 = w61 * w115;
+    let w117 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w54), F64x4::from(w100), F64x4::from(w116));
+    let w119 = w117 + 0.0007311815049358685;
+    let w120 = 0.241299 * w75;
+    let w121 = w119 - w120;
+    let w122 = -0.00174688 * w63;
+    let w123 = w121 - w122;
+    let w124 = -0.00046765203215573374 + w123;
+    let w125 = w84 * w124;
+    let w126 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w82), F64x4::from(w125));
+    let w129 = w20 * w18;
+    let w130 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w25), F64x4::from(w15), F64x4::from(w129));
+    let w131 = w130 + 0.001970719365169786;
+    let w132 = w131 - w98;
+    let w133 = w132 - w96;
+    let w134 = 0.00019779588461656464 + w133;
+    let w136 = w109 - 2.61075933998841e-5;
+    let w137 = w136 - w111;
+    let w138 = -5.991093965740763e-5 + w137;
+    let w139 = w138 * w61;
+    let w140 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w134), F64x4::from(w54), F64x4::from(w139));
+    let w141 = w140 + 0.0007311815049358685;
+    let w142 = w141 - w122;
+    let w143 = w142 - w120;
+    let w144 = -0.00046765203215573374 + w143;
+    let w149 = w88 * w18;
+    let w150 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w91), F64x4::from(w15), F64x4::from(w149));
+    let w152 = w150 + 0.0003202273969676611;
+    let w153 = w152 + w45;
+    let w154 = w153 - w36;
+    let w155 = w154 - w36;
+    let w156 = 0.0035825159149616027 + w155;
+    let w160 = 0.00033111277677344965 * w18;
+    let w161 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.001009087579321108), F64x4::from(w15), F64x4::from(w160));
+    let w163 = w161 + -0.0015706335833331;
+    let w164 = 0.0152625 * w35;
+    let w165 = w163 - w164;
+    let w167 = w165 - -0.000262724163030264;
+    let w168 = 0.00041056550865979804 + w167;
+    let w169 = w61 * w168;
+    let w170 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w54), F64x4::from(w156), F64x4::from(w169));
+    let w172 = w163 - -0.000262724163030264;
+    let w173 = w172 - w164;
+    let w174 = 0.00041056550865979804 + w173;
+    let w178 = 0.022106425424183174 + w45;
+    let w179 = w178 - -2.08073578098375e-5;
+    let w180 = w179 - -2.08073578098375e-5;
+    let w181 = 0.012690327077715788 + w180;
+    let w182 = w61 * w181;
+    let w183 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w54), F64x4::from(w174), F64x4::from(w182));
+    let w184 = w183 * w61;
+    let w185 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w54), F64x4::from(w184));
+    let w187 = w185 + 0.0014357731266945108;
+    let w188 = w187 + w78;
+    let w189 = w188 - w64;
+    let w190 = w189 - w64;
+    let w191 = 0.0003901538266892075 + w190;
+    let w192 = w84 * w191;
+    let w193 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w144), F64x4::from(w192));
+    let w194 = w193 * w84;
+    let w195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w10), F64x4::from(w194));
+    let w197 = w195 + 0.09142594998640341;
+    let w200 = 0.0546554082042 + w63;
+    let w202 = w200 + 0.41856424307100004;
+    let w205 = 0.00781531173252 + w75;
+    let w207 = w205 + -0.0030301887075199997;
+    let w208 = w84 * w207;
+    let w209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w202), F64x4::from(w208));
+    let w210 = 0.184165 * w209;
+    let w213 = -0.00644877502266 + w68;
+    let w215 = w213 + 0.0498131675301;
+    let w216 = 0.0269378 * w215;
+    let w217 = w210 + w216;
+    let w220 = w84 * w202;
+    let w221 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w207), F64x4::from(w220));
+    let w222 = -0.0227777 * w221;
+    let w223 = w217 + w222;
+    let w224 = 2.0 * w223;
+    let w225 = w197 + w224;
+    let w226 = w225 - w222;
+    let w227 = w226 - w222;
+    let w228 = 0.004255280055998733 + w227;
+    let w230 = w228 + 0.13090440628970504;
+    let (w239, w233) = q4.sin_cos();
+    let w235 = 0.030845560159999997 + w209;
+    let w237 = w235 + 0.486036297275;
+    let w241 = 0.009691665952 + w215;
+    let w243 = w241 + 0.07109249080300001;
+    let w244 = w239 * w243;
+    let w245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w237), F64x4::from(w244));
+    let w246 = 0.201414 * w245;
+    let w249 = w233 * w243;
+    let w250 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w239), F64x4::from(w237), F64x4::from(w249));
+    let w251 = 0.000288215 * w250;
+    let w252 = w246 + w251;
+    let w255 = -0.0057161341647999995 + w221;
+    let w257 = w255 + -0.060113425289500005;
+    let w258 = 0.000649558 * w257;
+    let w259 = w252 + w258;
+    let w260 = 2.0 * w259;
+    let w261 = w230 + w260;
+    let w262 = w261 - w258;
+    let w263 = w262 - w258;
+    let w264 = 0.018598466314297686 + w263;
+    let w270 = w84 * w82;
+    let w271 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w124), F64x4::from(w270));
+    let w274 = w84 * w144;
+    let w275 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w191), F64x4::from(w274));
+    let w276 = w275 * w84;
+    let w277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w10), F64x4::from(w276));
+    let w279 = w277 + 0.011070788968440768;
+    let w280 = 0.184165 * w221;
+    let w281 = w279 - w280;
+    let w282 = -0.0227777 * w209;
+    let w283 = w281 - w282;
+    let w284 = 0.00011117573390785756 + w283;
+    let w289 = w54 * w115;
+    let w290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w100), F64x4::from(w289));
+    let w292 = w290 + 8.701762609498109e-5;
+    let w293 = 0.0287169 * w75;
+    let w294 = w292 - w293;
+    let w295 = -0.00174688 * w68;
+    let w296 = w294 - w295;
+    let w297 = 1.5660824681291913e-5 + w296;
+    let w301 = w54 * w168;
+    let w302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w156), F64x4::from(w301));
+    let w305 = w54 * w181;
+    let w306 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w174), F64x4::from(w305));
+    let w307 = w306 * w61;
+    let w308 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w302), F64x4::from(w54), F64x4::from(w307));
+    let w310 = w308 + -0.0120198675118456;
+    let w311 = 0.0287169 * w63;
+    let w312 = w310 - w311;
+    let w313 = 0.241299 * w68;
+    let w314 = w312 - w313;
+    let w315 = 0.00037212014488674635 + w314;
+    let w316 = w315 * w84;
+    let w317 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w297), F64x4::from(w10), F64x4::from(w316));
+    let w319 = w317 + 0.0016193234277634932;
+    let w320 = 0.0269378 * w221;
+    let w321 = w319 - w320;
+    let w322 = -0.0227777 * w215;
+    let w323 = w321 - w322;
+    let w324 = 0.0009881260549653827 + w323;
+    let w325 = w239 * w324;
+    let w326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w284), F64x4::from(w325));
+    let w328 = w326 + -0.0004221644484998468;
+    let w329 = 0.201414 * w257;
+    let w330 = w328 - w329;
+    let w331 = 0.000649558 * w245;
+    let w332 = w330 - w331;
+    let w333 = 1.7498962029824795e-5 + w332;
+    let w334 = w266 * w333;
+    let w335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w264), F64x4::from(w334));
+    let w338 = w126 * w84;
+    let w339 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w193), F64x4::from(w10), F64x4::from(w338));
+    let w340 = w339 + 0.011070788968440768;
+    let w341 = w340 - w282;
+    let w342 = w341 - w280;
+    let w343 = 0.00011117573390785756 + w342;
+    let w346 = w138 * w54;
+    let w347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w134), F64x4::from(w61), F64x4::from(w346));
+    let w348 = w347 + 8.701762609498109e-5;
+    let w349 = w348 - w295;
+    let w350 = w349 - w293;
+    let w351 = 1.5660824681291913e-5 + w350;
+    let w354 = w183 * w54;
+    let w355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w61), F64x4::from(w354));
+    let w356 = w355 + -0.0120198675118456;
+    let w357 = w356 - w313;
+    let w358 = w357 - w311;
+    let w359 = 0.00037212014488674635 + w358;
+    let w360 = w84 * w359;
+    let w361 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w351), F64x4::from(w360));
+    let w362 = w361 + 0.0016193234277634932;
+    let w363 = w362 - w322;
+    let w364 = w363 - w320;
+    let w365 = 0.0009881260549653827 + w364;
+    let w366 = w365 * w239;
+    let w367 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w343), F64x4::from(w233), F64x4::from(w366));
+    let w368 = w367 + -0.0004221644484998468;
+    let w369 = w368 - w331;
+    let w370 = w369 - w329;
+    let w371 = 1.7498962029824795e-5 + w370;
+    let w376 = w271 * w84;
+    let w377 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w275), F64x4::from(w10), F64x4::from(w376));
+    let w379 = w377 + 0.003284320865969694;
+    let w380 = w379 + w224;
+    let w381 = w380 - w210;
+    let w382 = w381 - w210;
+    let w383 = 0.002613947747609498 + w382;
+    let w387 = w297 * w84;
+    let w388 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w315), F64x4::from(w10), F64x4::from(w387));
+    let w390 = w388 + -0.013092748568734495;
+    let w391 = 0.0269378 * w209;
+    let w392 = w390 - w391;
+    let w393 = 0.184165 * w215;
+    let w394 = w392 - w393;
+    let w395 = -0.000193808470822624 + w394;
+    let w396 = w239 * w395;
+    let w397 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w383), F64x4::from(w396));
+    let w400 = w84 * w351;
+    let w401 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w359), F64x4::from(w400));
+    let w402 = w401 + -0.013092748568734495;
+    let w403 = w402 - w393;
+    let w404 = w403 - w391;
+    let w405 = -0.000193808470822624 + w404;
+    let w410 = w306 * w54;
+    let w411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w302), F64x4::from(w61), F64x4::from(w410));
+    let w413 = w411 + 0.10100442666483862;
+    let w414 = w413 + w78;
+    let w415 = w414 - w69;
+    let w416 = w415 - w69;
+    let w417 = 0.0036370898753244284 + w416;
+    let w419 = w417 + 0.090880120254867;
+    let w420 = w419 + w224;
+    let w421 = w420 - w216;
+    let w422 = w421 - w216;
+    let w423 = 0.0031566995238466056 + w422;
+    let w424 = w239 * w423;
+    let w425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w405), F64x4::from(w424));
+    let w426 = w425 * w239;
+    let w427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w397), F64x4::from(w233), F64x4::from(w426));
+    let w429 = w427 + 1.62952054128734e-6;
+    let w430 = w429 + w260;
+    let w431 = w430 - w246;
+    let w432 = w431 - w246;
+    let w433 = 0.003521956195473703 + w432;
+    let w434 = w266 * w433;
+    let w435 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w371), F64x4::from(w434));
+    let w436 = w435 * w266;
+    let w437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w6), F64x4::from(w436));
+    let w439 = w437 + 0.09285129341299744;
+    let w442 = 0.15190441068 + w245;
+    let w444 = w442 + 0.6499257164100001;
+    let w447 = 0.0010103478924 + w257;
+    let w449 = w447 + 0.00209600349777;
+    let w450 = w266 * w449;
+    let w451 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w444), F64x4::from(w450));
+    let w452 = 0.139394 * w451;
+    let w455 = 0.0002438356107 + w250;
+    let w457 = w455 + 0.000930016485225;
+    let w458 = -0.000684701 * w457;
+    let w459 = w452 + w458;
+    let w462 = w266 * w444;
+    let w463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w449), F64x4::from(w462));
+    let w464 = -0.00793863 * w463;
+    let w465 = w459 + w464;
+    let w466 = 2.0 * w465;
+    let w467 = w439 + w466;
+    let w468 = w467 - w464;
+    let w469 = w468 - w464;
+    let w470 = 0.0064683287567841915 + w469;
+    let w472 = w470 + 0.19790658406769704;
+    let (w481, w475) = q2.sin_cos();
+    let w477 = 0.047873648832 + w451;
+    let w479 = w477 + 0.66609074415;
+    let w483 = 0.015275487456 + w457;
+    let w485 = w483 + -0.0032718266109750004;
+    let w486 = w481 * w485;
+    let w487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w479), F64x4::from(w486));
+    let w488 = 0.181965 * w487;
+    let w491 = w475 * w485;
+    let w492 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w479), F64x4::from(w491));
+    let w493 = 0.0277725 * w492;
+    let w494 = w488 + w493;
+    let w497 = -0.015439215624000002 + w463;
+    let w499 = w497 + -0.03793454498925;
+    let w500 = -0.0213003 * w499;
+    let w501 = w494 + w500;
+    let w502 = 2.0 * w501;
+    let w503 = w472 + w502;
+    let w504 = w503 - w500;
+    let w505 = w504 - w500;
+    let w506 = 0.0034620836079475885 + w505;
+    let w512 = w266 * w264;
+    let w513 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w333), F64x4::from(w512));
+    let w516 = w266 * w371;
+    let w517 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w433), F64x4::from(w516));
+    let w518 = w517 * w266;
+    let w519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w6), F64x4::from(w518));
+    let w521 = w519 + 0.005287847964231514;
+    let w522 = 0.139394 * w463;
+    let w523 = w521 - w522;
+    let w524 = -0.00793863 * w451;
+    let w525 = w523 - w524;
+    let w526 = 0.0007893959532724416 + w525;
+    let w531 = w233 * w324;
+    let w532 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w239), F64x4::from(w284), F64x4::from(w531));
+    let w534 = w532 + -6.040996481097805e-7;
+    let w535 = 0.000288215 * w257;
+    let w536 = w534 - w535;
+    let w537 = 0.000649558 * w250;
+    let w538 = w536 - w537;
+    let w539 = 0.00031824322888044884 + w538;
+    let w543 = w233 * w395;
+    let w544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w239), F64x4::from(w383), F64x4::from(w543));
+    let w547 = w233 * w423;
+    let w548 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w239), F64x4::from(w405), F64x4::from(w547));
+    let w549 = w548 * w239;
+    let w550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w233), F64x4::from(w549));
+    let w552 = w550 + -0.00018731834035510815;
+    let w553 = 0.000288215 * w245;
+    let w554 = w552 - w553;
+    let w555 = 0.201414 * w250;
+    let w556 = w554 - w555;
+    let w557 = 0.0001198189813836914 + w556;
+    let w558 = w557 * w266;
+    let w559 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w539), F64x4::from(w6), F64x4::from(w558));
+    let w561 = w559 + -2.5973820888684468e-5;
+    let w562 = -0.000684701 * w463;
+    let w563 = w561 - w562;
+    let w564 = -0.00793863 * w457;
+    let w565 = w563 - w564;
+    let w566 = 0.0011946446908693727 + w565;
+    let w567 = w481 * w566;
+    let w568 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w526), F64x4::from(w567));
+    let w570 = w568 + 0.022639010575860475;
+    let w571 = 0.181965 * w499;
+    let w572 = w570 - w571;
+    let w573 = -0.0213003 * w487;
+    let w574 = w572 - w573;
+    let w575 = 0.0001488802496050319 + w574;
+    let w576 = w508 * w575;
+    let w577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w506), F64x4::from(w576));
+    let w580 = w335 * w266;
+    let w581 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w435), F64x4::from(w6), F64x4::from(w580));
+    let w582 = w581 + 0.005287847964231514;
+    let w583 = w582 - w524;
+    let w584 = w583 - w522;
+    let w585 = 0.0007893959532724416 + w584;
+    let w588 = w365 * w233;
+    let w589 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w343), F64x4::from(w239), F64x4::from(w588));
+    let w590 = w589 + -6.040996481097805e-7;
+    let w591 = w590 - w537;
+    let w592 = w591 - w535;
+    let w593 = 0.00031824322888044884 + w592;
+    let w596 = w425 * w233;
+    let w597 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w397), F64x4::from(w239), F64x4::from(w596));
+    let w598 = w597 + -0.00018731834035510815;
+    let w599 = w598 - w555;
+    let w600 = w599 - w553;
+    let w601 = 0.0001198189813836914 + w600;
+    let w602 = w266 * w601;
+    let w603 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w593), F64x4::from(w602));
+    let w604 = w603 + -2.5973820888684468e-5;
+    let w605 = w604 - w564;
+    let w606 = w605 - w562;
+    let w607 = 0.0011946446908693727 + w606;
+    let w608 = w607 * w481;
+    let w609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w585), F64x4::from(w475), F64x4::from(w608));
+    let w610 = w609 + 0.022639010575860475;
+    let w611 = w610 - w573;
+    let w612 = w611 - w571;
+    let w613 = 0.0001488802496050319 + w612;
+    let w618 = w513 * w266;
+    let w619 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w517), F64x4::from(w6), F64x4::from(w618));
+    let w621 = w619 + 0.0003033885398403688;
+    let w622 = w621 + w466;
+    let w623 = w622 - w452;
+    let w624 = w623 - w452;
+    let w625 = 0.0056830606122494345 + w624;
+    let w629 = w539 * w266;
+    let w630 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w557), F64x4::from(w6), F64x4::from(w629));
+    let w632 = w630 + 0.00045607299861024915;
+    let w633 = -0.000684701 * w451;
+    let w634 = w632 - w633;
+    let w635 = 0.139394 * w457;
+    let w636 = w634 - w635;
+    let w637 = -0.0008079590239874303 + w636;
+    let w638 = w481 * w637;
+    let w639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w625), F64x4::from(w638));
+    let w642 = w266 * w593;
+    let w643 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w601), F64x4::from(w642));
+    let w644 = w643 + 0.00045607299861024915;
+    let w645 = w644 - w635;
+    let w646 = w645 - w633;
+    let w647 = -0.0008079590239874303 + w646;
+    let w652 = w548 * w233;
+    let w653 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w239), F64x4::from(w652));
+    let w655 = w653 + 0.13090549972084378;
+    let w656 = w655 + w260;
+    let w657 = w656 - w251;
+    let w658 = w657 - w251;
+    let w659 = 0.018727465874677298 + w658;
+    let w661 = w659 + 0.0931502015069331;
+    let w662 = w661 + w466;
+    let w663 = w662 - w458;
+    let w664 = w663 - w458;
+    let w665 = 0.01070280189252882 + w664;
+    let w666 = w481 * w665;
+    let w667 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w647), F64x4::from(w666));
+    let w668 = w667 * w481;
+    let w669 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w639), F64x4::from(w475), F64x4::from(w668));
+    let w671 = w669 + 0.007155254781107786;
+    let w672 = w671 + w502;
+    let w673 = w672 - w488;
+    let w674 = w673 - w488;
+    let w675 = 0.0021578853007895764 + w674;
+    let w676 = w508 * w675;
+    let w677 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w613), F64x4::from(w676));
+    let w678 = w677 * w508;
+    let w679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w577), F64x4::from(w2), F64x4::from(w678));
+    let w681 = w679 + 0.052393058253351894;
+    let w684 = 0.0241055584565 + w487;
+    let w686 = w684 + 1.062849376575;
+    let w689 = -0.0030544909599 + w499;
+    let w691 = w689 + -0.12441409378650001;
+    let w692 = w508 * w691;
+    let w693 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w686), F64x4::from(w692));
+    let w697 = -0.005070952916 + w492;
+    let w699 = w697 + 0.1622179227375;
+    let w700 = 0.00743383 * w699;
+    let w701 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.090997), F64x4::from(w693), F64x4::from(w700));
+    let w704 = w508 * w686;
+    let w705 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w691), F64x4::from(w704));
+    let w706 = -0.0126972 * w705;
+    let w707 = w701 + w706;
+    let w708 = 2.0 * w707;
+    let w709 = w681 + w708;
+    let w710 = w709 - w706;
+    let w711 = w710 - w706;
+    let w712 = 0.0018132684597219639 + w711;
+    let w715 = w607 * w475;
+    let w716 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w585), F64x4::from(w481), F64x4::from(w715));
+    let w718 = w716 + 0.003455290419685571;
+    let w719 = -0.0213003 * w492;
+    let w720 = w718 - w719;
+    let w722 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.0277725), F64x4::from(w499), F64x4::from(w720));
+    let w723 = 6.945103635115704e-5 + w722;
+    let w727 = w667 * w475;
+    let w728 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w639), F64x4::from(w481), F64x4::from(w727));
+    let w730 = w728 + -0.029517984310929186;
+    let w732 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.181965), F64x4::from(w492), F64x4::from(w730));
+    let w734 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.0277725), F64x4::from(w487), F64x4::from(w732));
+    let w735 = 0.00036953966421204756 + w734;
+    let w736 = w508 * w735;
+    let w737 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w723), F64x4::from(w736));
+    let w739 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.00743383), F64x4::from(w705), F64x4::from(w737));
+    let w743 = w470 + w494;
+    let w745 = w568 - w573;
+    let w746 = w508 * w745;
+    let w747 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w743), F64x4::from(w746));
+    let w749 = w2 * w492;
+    let w750 = 0.00743383 * w749;
+    let w751 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.090997), F64x4::from(w487), F64x4::from(w750));
+    let w752 = w747 + w751;
+    let w753 = w603 - w562;
+    let w754 = w481 * w463;
+    let w756 = w475 * w463;
+    let w757 = 0.0277725 * w756;
+    let w758 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.181965), F64x4::from(w754), F64x4::from(w757));
+    let w759 = w753 + w758;
+    let w763 = w643 - w633;
+    let w766 = w464 + w452;
+    let w767 = w659 + w766;
+    let w768 = w481 * w767;
+    let w769 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w763), F64x4::from(w768));
+    let w771 = -0.0213003 * w754;
+    let w772 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0277725), F64x4::from(w451), F64x4::from(w771));
+    let w773 = w769 - w772;
+    let w774 = w508 * w773;
+    let w775 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w759), F64x4::from(w774));
+    let w778 = w508 * w451;
+    let w779 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w756), F64x4::from(w778));
+    let w780 = 0.00743383 * w779;
+    let w781 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.090997), F64x4::from(w754), F64x4::from(w780));
+    let w782 = w775 + w781;
+    let w786 = w228 + w252;
+    let w788 = w326 - w331;
+    let w789 = w266 * w788;
+    let w790 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w786), F64x4::from(w789));
+    let w792 = w6 * w250;
+    let w793 = -0.000684701 * w792;
+    let w794 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.139394), F64x4::from(w245), F64x4::from(w793));
+    let w795 = w790 + w794;
+    let w797 = w481 * w792;
+    let w798 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w245), F64x4::from(w797));
+    let w801 = w481 * w245;
+    let w802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w792), F64x4::from(w801));
+    let w803 = 0.0277725 * w802;
+    let w804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.181965), F64x4::from(w798), F64x4::from(w803));
+    let w805 = w795 + w804;
+    let w808 = w266 * w786;
+    let w809 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w788), F64x4::from(w808));
+    let w810 = w266 * w250;
+    let w812 = -0.00793863 * w245;
+    let w813 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.000684701), F64x4::from(w810), F64x4::from(w812));
+    let w814 = w809 + w813;
+    let w817 = w532 - w537;
+    let w819 = 0.139394 * w810;
+    let w820 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00793863), F64x4::from(w792), F64x4::from(w819));
+    let w821 = w817 - w820;
+    let w822 = w481 * w821;
+    let w823 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w814), F64x4::from(w822));
+    let w825 = -0.0213003 * w798;
+    let w826 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0277725), F64x4::from(w810), F64x4::from(w825));
+    let w827 = w823 + w826;
+    let w828 = w508 * w827;
+    let w829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w805), F64x4::from(w828));
+    let w832 = w2 * w802;
+    let w833 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w810), F64x4::from(w832));
+    let w834 = 0.00743383 * w833;
+    let w835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.090997), F64x4::from(w798), F64x4::from(w834));
+    let w836 = w829 + w835;
+    let w837 = w361 - w320;
+    let w838 = w239 * w221;
+    let w840 = w233 * w221;
+    let w841 = 0.000288215 * w840;
+    let w842 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.201414), F64x4::from(w838), F64x4::from(w841));
+    let w843 = w837 + w842;
+    let w847 = w401 - w391;
+    let w850 = w222 + w210;
+    let w851 = w417 + w850;
+    let w852 = w239 * w851;
+    let w853 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w847), F64x4::from(w852));
+    let w855 = 0.000649558 * w838;
+    let w856 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000288215), F64x4::from(w209), F64x4::from(w855));
+    let w857 = w853 - w856;
+    let w858 = w266 * w857;
+    let w859 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w843), F64x4::from(w858));
+    let w862 = w266 * w209;
+    let w863 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w840), F64x4::from(w862));
+    let w864 = -0.000684701 * w863;
+    let w865 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.139394), F64x4::from(w838), F64x4::from(w864));
+    let w866 = w859 + w865;
+    let w868 = w475 * w838;
+    let w869 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w863), F64x4::from(w868));
+    let w872 = w481 * w838;
+    let w873 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w863), F64x4::from(w872));
+    let w874 = 0.0277725 * w873;
+    let w875 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.181965), F64x4::from(w869), F64x4::from(w874));
+    let w876 = w866 + w875;
+    let w879 = w266 * w843;
+    let w880 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w857), F64x4::from(w879));
+    let w882 = w6 * w209;
+    let w883 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w266), F64x4::from(w840), F64x4::from(w882));
+    let w885 = -0.00793863 * w838;
+    let w886 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000684701), F64x4::from(w883), F64x4::from(w885));
+    let w887 = w880 - w886;
+    let w890 = w233 * w851;
+    let w891 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w239), F64x4::from(w847), F64x4::from(w890));
+    let w893 = 0.201414 * w209;
+    let w894 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000649558), F64x4::from(w840), F64x4::from(w893));
+    let w895 = w891 + w894;
+    let w897 = 0.139394 * w883;
+    let w898 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00793863), F64x4::from(w863), F64x4::from(w897));
+    let w899 = w895 + w898;
+    let w900 = w481 * w899;
+    let w901 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w887), F64x4::from(w900));
+    let w903 = -0.0213003 * w869;
+    let w904 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0277725), F64x4::from(w883), F64x4::from(w903));
+    let w905 = w901 - w904;
+    let w906 = w508 * w905;
+    let w907 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w876), F64x4::from(w906));
+    let w910 = w508 * w883;
+    let w911 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w873), F64x4::from(w910));
+    let w912 = 0.00743383 * w911;
+    let w913 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.090997), F64x4::from(w869), F64x4::from(w912));
+    let w914 = w907 + w913;
+    let w917 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.006866018546778001), F64x4::from(w61), F64x4::from(w59));
+    let w920 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.006866018546778001), F64x4::from(w54), F64x4::from(w66));
+    let w921 = 0.0287169 * w920;
+    let w922 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.241299), F64x4::from(w917), F64x4::from(w921));
+    let w923 = w49 + w922;
+    let w926 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.00174688), F64x4::from(w917), F64x4::from(w117));
+    let w927 = w84 * w926;
+    let w928 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w923), F64x4::from(w927));
+    let w930 = w10 * w920;
+    let w931 = 0.0269378 * w930;
+    let w932 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.184165), F64x4::from(w917), F64x4::from(w931));
+    let w933 = w928 + w932;
+    let w935 = w233 * w917;
+    let w936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w239), F64x4::from(w930), F64x4::from(w935));
+    let w939 = w239 * w917;
+    let w940 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w930), F64x4::from(w939));
+    let w941 = 0.000288215 * w940;
+    let w942 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.201414), F64x4::from(w936), F64x4::from(w941));
+    let w943 = w933 + w942;
+    let w946 = w84 * w923;
+    let w947 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w926), F64x4::from(w946));
+    let w948 = w84 * w920;
+    let w950 = -0.0227777 * w917;
+    let w951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0269378), F64x4::from(w948), F64x4::from(w950));
+    let w952 = w947 - w951;
+    let w955 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00174688), F64x4::from(w920), F64x4::from(w290));
+    let w957 = 0.184165 * w948;
+    let w958 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0227777), F64x4::from(w930), F64x4::from(w957));
+    let w959 = w955 + w958;
+    let w960 = w239 * w959;
+    let w961 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w952), F64x4::from(w960));
+    let w963 = 0.000649558 * w936;
+    let w964 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000288215), F64x4::from(w948), F64x4::from(w963));
+    let w965 = w961 - w964;
+    let w966 = w266 * w965;
+    let w967 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w943), F64x4::from(w966));
+    let w970 = w266 * w948;
+    let w971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w940), F64x4::from(w970));
+    let w972 = -0.000684701 * w971;
+    let w973 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.139394), F64x4::from(w936), F64x4::from(w972));
+    let w974 = w967 + w973;
+    let w976 = w475 * w936;
+    let w977 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w971), F64x4::from(w976));
+    let w980 = w481 * w936;
+    let w981 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w971), F64x4::from(w980));
+    let w982 = 0.0277725 * w981;
+    let w983 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.181965), F64x4::from(w977), F64x4::from(w982));
+    let w984 = w974 + w983;
+    let w987 = w266 * w943;
+    let w988 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w965), F64x4::from(w987));
+    let w990 = w6 * w948;
+    let w991 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w266), F64x4::from(w940), F64x4::from(w990));
+    let w993 = -0.00793863 * w936;
+    let w994 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000684701), F64x4::from(w991), F64x4::from(w993));
+    let w995 = w988 - w994;
+    let w998 = w233 * w959;
+    let w999 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w239), F64x4::from(w952), F64x4::from(w998));
+    let w1001 = 0.201414 * w948;
+    let w1002 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000649558), F64x4::from(w940), F64x4::from(w1001));
+    let w1003 = w999 + w1002;
+    let w1005 = 0.139394 * w991;
+    let w1006 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00793863), F64x4::from(w971), F64x4::from(w1005));
+    let w1007 = w1003 + w1006;
+    let w1008 = w481 * w1007;
+    let w1009 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w995), F64x4::from(w1008));
+    let w1011 = -0.0213003 * w977;
+    let w1012 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0277725), F64x4::from(w991), F64x4::from(w1011));
+    let w1013 = w1009 - w1012;
+    let w1014 = w508 * w1013;
+    let w1015 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w984), F64x4::from(w1014));
+    let w1018 = w508 * w991;
+    let w1019 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w981), F64x4::from(w1018));
+    let w1020 = 0.00743383 * w1019;
+    let w1021 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.090997), F64x4::from(w977), F64x4::from(w1020));
+    let w1022 = w1015 + w1021;
+    let w1025 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.021127136436), F64x4::from(w18), F64x4::from(w40));
+    let w1027 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.0152625), F64x4::from(w1025), F64x4::from(w107));
+    let w1028 = w61 * w1025;
+    let w1030 = w54 * w1025;
+    let w1031 = 0.0287169 * w1030;
+    let w1032 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.241299), F64x4::from(w1028), F64x4::from(w1031));
+    let w1033 = w1027 + w1032;
+    let w1036 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.021127136436), F64x4::from(w15), F64x4::from(w34));
+    let w1038 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0152625), F64x4::from(w1036), F64x4::from(w161));
+    let w1042 = 0.192712 * w1036;
+    let w1043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0191503), F64x4::from(w1025), F64x4::from(w1042));
+    let w1044 = 0.002078980398028048 + w1043;
+    let w1045 = w61 * w1044;
+    let w1046 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w54), F64x4::from(w1038), F64x4::from(w1045));
+    let w1048 = -0.00174688 * w1028;
+    let w1049 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0287169), F64x4::from(w1036), F64x4::from(w1048));
+    let w1050 = w1046 + w1049;
+    let w1051 = w84 * w1050;
+    let w1052 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1033), F64x4::from(w1051));
+    let w1055 = w84 * w1036;
+    let w1056 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1030), F64x4::from(w1055));
+    let w1057 = 0.0269378 * w1056;
+    let w1058 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.184165), F64x4::from(w1028), F64x4::from(w1057));
+    let w1059 = w1052 + w1058;
+    let w1061 = w233 * w1028;
+    let w1062 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w239), F64x4::from(w1056), F64x4::from(w1061));
+    let w1065 = w239 * w1028;
+    let w1066 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w1056), F64x4::from(w1065));
+    let w1067 = 0.000288215 * w1066;
+    let w1068 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.201414), F64x4::from(w1062), F64x4::from(w1067));
+    let w1069 = w1059 + w1068;
+    let w1072 = w84 * w1033;
+    let w1073 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1050), F64x4::from(w1072));
+    let w1075 = w84 * w1030;
+    let w1076 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1036), F64x4::from(w1075));
+    let w1078 = -0.0227777 * w1028;
+    let w1079 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0269378), F64x4::from(w1076), F64x4::from(w1078));
+    let w1080 = w1073 + w1079;
+    let w1083 = w54 * w1044;
+    let w1084 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w1038), F64x4::from(w1083));
+    let w1086 = 0.241299 * w1036;
+    let w1087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00174688), F64x4::from(w1030), F64x4::from(w1086));
+    let w1088 = w1084 + w1087;
+    let w1090 = 0.184165 * w1076;
+    let w1091 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0227777), F64x4::from(w1056), F64x4::from(w1090));
+    let w1092 = w1088 + w1091;
+    let w1093 = w239 * w1092;
+    let w1094 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w1080), F64x4::from(w1093));
+    let w1096 = 0.000649558 * w1062;
+    let w1097 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.000288215), F64x4::from(w1076), F64x4::from(w1096));
+    let w1098 = w1094 + w1097;
+    let w1099 = w266 * w1098;
+    let w1100 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1069), F64x4::from(w1099));
+    let w1103 = w266 * w1076;
+    let w1104 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1066), F64x4::from(w1103));
+    let w1105 = -0.000684701 * w1104;
+    let w1106 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.139394), F64x4::from(w1062), F64x4::from(w1105));
+    let w1107 = w1100 + w1106;
+    let w1109 = w475 * w1062;
+    let w1110 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w1104), F64x4::from(w1109));
+    let w1113 = w481 * w1062;
+    let w1114 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w1104), F64x4::from(w1113));
+    let w1115 = 0.0277725 * w1114;
+    let w1116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.181965), F64x4::from(w1110), F64x4::from(w1115));
+    let w1117 = w1107 + w1116;
+    let w1120 = w266 * w1069;
+    let w1121 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1098), F64x4::from(w1120));
+    let w1123 = w266 * w1066;
+    let w1124 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1076), F64x4::from(w1123));
+    let w1126 = -0.00793863 * w1062;
+    let w1127 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.000684701), F64x4::from(w1124), F64x4::from(w1126));
+    let w1128 = w1121 + w1127;
+    let w1131 = w233 * w1092;
+    let w1132 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w239), F64x4::from(w1080), F64x4::from(w1131));
+    let w1134 = 0.201414 * w1076;
+    let w1135 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.000649558), F64x4::from(w1066), F64x4::from(w1134));
+    let w1136 = w1132 + w1135;
+    let w1138 = 0.139394 * w1124;
+    let w1139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00793863), F64x4::from(w1104), F64x4::from(w1138));
+    let w1140 = w1136 + w1139;
+    let w1141 = w481 * w1140;
+    let w1142 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w1128), F64x4::from(w1141));
+    let w1144 = -0.0213003 * w1110;
+    let w1145 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0277725), F64x4::from(w1124), F64x4::from(w1144));
+    let w1146 = w1142 + w1145;
+    let w1147 = w508 * w1146;
+    let w1148 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1117), F64x4::from(w1147));
+    let w1151 = w508 * w1124;
+    let w1152 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1114), F64x4::from(w1151));
+    let w1153 = 0.00743383 * w1152;
+    let w1154 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.090997), F64x4::from(w1110), F64x4::from(w1153));
+    let w1155 = w1148 + w1154;
+    let w1158 = w475 * w637;
+    let w1159 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w625), F64x4::from(w1158));
+    let w1162 = w475 * w665;
+    let w1163 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w647), F64x4::from(w1162));
+    let w1164 = w1163 * w475;
+    let w1165 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1159), F64x4::from(w481), F64x4::from(w1164));
+    let w1167 = w1165 + 0.19605144433035043;
+    let w1168 = w1167 + w502;
+    let w1169 = w1168 - w493;
+    let w1170 = w1169 - w493;
+    let w1171 = 0.0015294237064317126 + w1170;
+    let w1173 = w475 * w566;
+    let w1174 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w526), F64x4::from(w1173));
+    let w1176 = w1174 - w719;
+    let w1178 = w475 * w767;
+    let w1179 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w763), F64x4::from(w1178));
+    let w1181 = 0.181965 * w451;
+    let w1182 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0213003), F64x4::from(w756), F64x4::from(w1181));
+    let w1183 = w1179 + w1182;
+    let w1185 = w475 * w821;
+    let w1186 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w814), F64x4::from(w1185));
+    let w1188 = 0.181965 * w810;
+    let w1189 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0213003), F64x4::from(w802), F64x4::from(w1188));
+    let w1190 = w1186 - w1189;
+    let w1192 = w475 * w899;
+    let w1193 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w887), F64x4::from(w1192));
+    let w1195 = 0.181965 * w883;
+    let w1196 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0213003), F64x4::from(w873), F64x4::from(w1195));
+    let w1197 = w1193 + w1196;
+    let w1199 = w475 * w1007;
+    let w1200 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w995), F64x4::from(w1199));
+    let w1202 = 0.181965 * w991;
+    let w1203 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0213003), F64x4::from(w981), F64x4::from(w1202));
+    let w1204 = w1200 + w1203;
+    let w1206 = w475 * w1140;
+    let w1207 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w1128), F64x4::from(w1206));
+    let w1209 = 0.181965 * w1124;
+    let w1210 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0213003), F64x4::from(w1114), F64x4::from(w1209));
+    let w1211 = w1207 + w1210;
+    let (w1241, w1214) = q0.sin_cos();
+    let (w1223, w1216) = gamma.sin_cos();
+    let (w1227, w1218) = psi.sin_cos();
+    let w1219 = w1216 * w1218;
+    let w1225 = w1223 * gamma_dot;
+    let w1229 = w1227 * psi_dot;
+    let w1230 = w1216 * w1229;
+    let w1231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1218), F64x4::from(w1225), F64x4::from(w1230));
+    let w1232 = delta_dot * w1231;
+    let w1233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1219), F64x4::from(delta_ddot), F64x4::from(w1232));
+    let w1234 = w1216 * gamma_dot;
+    let w1237 = w1223 * psi_ddot;
+    let w1238 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w1234), F64x4::from(w1237));
+    let w1239 = w1233 - w1238;
+    let w1243 = w1218 * psi_dot;
+    let w1245 = w1227 * delta_ddot;
+    let w1246 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w1243), F64x4::from(w1245));
+    let w1247 = gamma_ddot - w1246;
+    let w1248 = w1241 * w1247;
+    let w1249 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1214), F64x4::from(w1239), F64x4::from(w1248));
+    let w1251 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1227), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w1254 = w1223 * psi_dot;
+    let w1255 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1219), F64x4::from(delta_dot), F64x4::from(w1254));
+    let w1256 = w1241 * w1255;
+    let w1257 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1214), F64x4::from(w1251), F64x4::from(w1256));
+    let w1260 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1257), F64x4::from(qd0), F64x4::from(w1249));
+    let w1264 = w1241 * w1239;
+    let w1265 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1214), F64x4::from(w1247), F64x4::from(w1264));
+    let w1267 = w1241 * w1251;
+    let w1268 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1214), F64x4::from(w1255), F64x4::from(w1267));
+    let w1270 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1268), F64x4::from(qd0), F64x4::from(w1265));
+    let w1271 = -0.000674558 * w1270;
+    let w1272 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000213949), F64x4::from(w1260), F64x4::from(w1271));
+    let w1275 = w1223 * w1229;
+    let w1276 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1218), F64x4::from(w1234), F64x4::from(w1275));
+    let w1278 = w1223 * w1218;
+    let w1279 = w1278 * delta_ddot;
+    let w1280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w1276), F64x4::from(w1279));
+    let w1282 = psi_dot * w1225;
+    let w1283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1216), F64x4::from(psi_ddot), F64x4::from(w1282));
+    let w1284 = w1280 + w1283;
+    let w1286 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000641391), F64x4::from(w1284), F64x4::from(w1272));
+    let w1290 = 0.00296148 * w1257;
+    let w1291 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-5.19428e-5), F64x4::from(w1268), F64x4::from(w1290));
+    let w1293 = w1216 * psi_dot;
+    let w1294 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1278), F64x4::from(delta_dot), F64x4::from(w1293));
+    let w1295 = w1294 + qd0;
+    let w1297 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000674558), F64x4::from(w1295), F64x4::from(w1291));
+    let w1301 = -5.19428e-5 * w1257;
+    let w1302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00310656), F64x4::from(w1268), F64x4::from(w1301));
+    let w1304 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000213949), F64x4::from(w1295), F64x4::from(w1302));
+    let w1305 = w1257 * w1304;
+    let w1306 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1268), F64x4::from(w1297), F64x4::from(w1305));
+    let w1307 = w1286 + w1306;
+    let (w1317, w1310) = delta.sin_cos();
+    let w1311 = w1310 * w1218;
+    let w1315 = w1227 * a_a_x;
+    let w1316 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1311), F64x4::from(a_a_y), F64x4::from(w1315));
+    let w1318 = w1317 * w1218;
+    let w1321 = a_a_z + 9.81;
+    let w1323 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1318), F64x4::from(w1321), F64x4::from(w1316));
+    let w1327 = 0.0796128 * w1239;
+    let w1328 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0116899), F64x4::from(w1284), F64x4::from(w1327));
+    let w1329 = w1323 + w1328;
+    let w1332 = -0.00720173 * w1294;
+    let w1333 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0796128), F64x4::from(w1251), F64x4::from(w1332));
+    let w1336 = 0.0116899 * w1251;
+    let w1337 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00720173), F64x4::from(w1255), F64x4::from(w1336));
+    let w1338 = w1255 * w1337;
+    let w1339 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1294), F64x4::from(w1333), F64x4::from(w1338));
+    let w1340 = w1329 + w1339;
+    let w1344 = w1310 * w1227;
+    let w1346 = w1317 * w1223;
+    let w1347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1344), F64x4::from(w1216), F64x4::from(w1346));
+    let w1348 = w1347 * a_a_y;
+    let w1349 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1219), F64x4::from(a_a_x), F64x4::from(w1348));
+    let w1350 = w1317 * w1227;
+    let w1352 = w1310 * w1223;
+    let w1353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1350), F64x4::from(w1216), F64x4::from(w1352));
+    let w1355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1353), F64x4::from(w1321), F64x4::from(w1349));
+    let w1357 = -0.00720173 * w1284;
+    let w1358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0796128), F64x4::from(w1247), F64x4::from(w1357));
+    let w1359 = w1355 + w1358;
+    let w1362 = 0.0796128 * w1255;
+    let w1363 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0116899), F64x4::from(w1294), F64x4::from(w1362));
+    let w1364 = w1294 * w1363;
+    let w1365 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1251), F64x4::from(w1337), F64x4::from(w1364));
+    let w1366 = w1359 + w1365;
+    let w1367 = w1241 * w1366;
+    let w1368 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1214), F64x4::from(w1340), F64x4::from(w1367));
+    let w1372 = -0.0159173 * w1260;
+    let w1373 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0444395), F64x4::from(w1284), F64x4::from(w1372));
+    let w1374 = w1368 + w1373;
+    let w1377 = -0.00940796 * w1295;
+    let w1378 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0159173), F64x4::from(w1257), F64x4::from(w1377));
+    let w1381 = 0.0444395 * w1257;
+    let w1382 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00940796), F64x4::from(w1268), F64x4::from(w1381));
+    let w1383 = w1268 * w1382;
+    let w1384 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1295), F64x4::from(w1378), F64x4::from(w1383));
+    let w1385 = w1374 + w1384;
+    let w1389 = w1241 * w1340;
+    let w1390 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1214), F64x4::from(w1366), F64x4::from(w1389));
+    let w1392 = -0.00940796 * w1284;
+    let w1393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0159173), F64x4::from(w1270), F64x4::from(w1392));
+    let w1394 = w1390 + w1393;
+    let w1397 = -0.0159173 * w1268;
+    let w1398 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0444395), F64x4::from(w1295), F64x4::from(w1397));
+    let w1399 = w1295 * w1398;
+    let w1400 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1257), F64x4::from(w1382), F64x4::from(w1399));
+    let w1401 = w1394 + w1400;
+    let w1402 = -0.00534316621036 * w1401;
+    let w1403 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0252390140695), F64x4::from(w1385), F64x4::from(w1402));
+    let w1404 = w1307 + w1403;
+    let w1407 = w508 * w1284;
+    let w1408 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1260), F64x4::from(w1407));
+    let w1410 = w2 * w1295;
+    let w1411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w1268), F64x4::from(w1410));
+    let w1414 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1411), F64x4::from(qd1), F64x4::from(w1408));
+    let w1417 = 0.000104304 * w1270;
+    let w1418 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.67987e-5), F64x4::from(w1414), F64x4::from(w1417));
+    let w1421 = w2 * w1284;
+    let w1422 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w1260), F64x4::from(w1421));
+    let w1424 = w508 * w1295;
+    let w1425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1268), F64x4::from(w1424));
+    let w1427 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1425), F64x4::from(qd1), F64x4::from(w1422));
+    let w1429 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00209671), F64x4::from(w1427), F64x4::from(w1418));
+    let w1433 = w1257 + qd1;
+    let w1434 = 0.000200918 * w1433;
+    let w1435 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.44856e-5), F64x4::from(w1425), F64x4::from(w1434));
+    let w1437 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000104304), F64x4::from(w1411), F64x4::from(w1435));
+    let w1441 = 9.44856e-5 * w1433;
+    let w1442 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00207903), F64x4::from(w1425), F64x4::from(w1441));
+    let w1444 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.67987e-5), F64x4::from(w1411), F64x4::from(w1442));
+    let w1445 = w1433 * w1444;
+    let w1446 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1425), F64x4::from(w1437), F64x4::from(w1445));
+    let w1447 = w1429 + w1446;
+    let w1449 = -0.0126972 * w1260;
+    let w1450 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.090997), F64x4::from(w1284), F64x4::from(w1449));
+    let w1451 = w1368 + w1450;
+    let w1453 = 0.00743383 * w1295;
+    let w1454 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0126972), F64x4::from(w1257), F64x4::from(w1453));
+    let w1457 = 0.090997 * w1257;
+    let w1458 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00743383), F64x4::from(w1268), F64x4::from(w1457));
+    let w1459 = w1268 * w1458;
+    let w1460 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1295), F64x4::from(w1454), F64x4::from(w1459));
+    let w1461 = w1451 + w1460;
+    let w1465 = -0.00687306 * w1414;
+    let w1466 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0542411), F64x4::from(w1427), F64x4::from(w1465));
+    let w1467 = w1461 + w1466;
+    let w1470 = -0.0114104 * w1411;
+    let w1471 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00687306), F64x4::from(w1433), F64x4::from(w1470));
+    let w1474 = 0.0542411 * w1433;
+    let w1475 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0114104), F64x4::from(w1425), F64x4::from(w1474));
+    let w1476 = w1425 * w1475;
+    let w1477 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1411), F64x4::from(w1471), F64x4::from(w1476));
+    let w1478 = w1467 + w1477;
+    let w1481 = 0.00743383 * w1284;
+    let w1482 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0126972), F64x4::from(w1270), F64x4::from(w1481));
+    let w1483 = w1390 + w1482;
+    let w1486 = -0.0126972 * w1268;
+    let w1487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.090997), F64x4::from(w1295), F64x4::from(w1486));
+    let w1488 = w1295 * w1487;
+    let w1489 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1257), F64x4::from(w1458), F64x4::from(w1488));
+    let w1490 = w1483 + w1489;
+    let w1495 = w1317 * w1216;
+    let w1496 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1344), F64x4::from(w1223), F64x4::from(w1495));
+    let w1497 = w1496 * a_a_y;
+    let w1498 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1278), F64x4::from(a_a_x), F64x4::from(w1497));
+    let w1500 = w1310 * w1216;
+    let w1501 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1350), F64x4::from(w1223), F64x4::from(w1500));
+    let w1503 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1501), F64x4::from(w1321), F64x4::from(w1498));
+    let w1505 = 0.0116899 * w1247;
+    let w1506 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00720173), F64x4::from(w1239), F64x4::from(w1505));
+    let w1507 = w1503 + w1506;
+    let w1509 = w1251 * w1333;
+    let w1510 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1255), F64x4::from(w1363), F64x4::from(w1509));
+    let w1511 = w1507 + w1510;
+    let w1513 = 0.090997 * w1270;
+    let w1514 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00743383), F64x4::from(w1260), F64x4::from(w1513));
+    let w1515 = w1511 + w1514;
+    let w1517 = w1257 * w1454;
+    let w1518 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1268), F64x4::from(w1487), F64x4::from(w1517));
+    let w1519 = w1515 + w1518;
+    let w1520 = w508 * w1519;
+    let w1521 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1490), F64x4::from(w1520));
+    let w1523 = -0.0114104 * w1427;
+    let w1524 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00687306), F64x4::from(w1270), F64x4::from(w1523));
+    let w1525 = w1521 + w1524;
+    let w1528 = -0.00687306 * w1425;
+    let w1529 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0542411), F64x4::from(w1411), F64x4::from(w1528));
+    let w1530 = w1411 * w1529;
+    let w1531 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1433), F64x4::from(w1475), F64x4::from(w1530));
+    let w1532 = w1525 + w1531;
+    let w1533 = -0.005070952916 * w1532;
+    let w1534 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0241055584565), F64x4::from(w1478), F64x4::from(w1533));
+    let w1535 = w1447 + w1534;
+    let w1538 = w481 * w1270;
+    let w1539 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w1414), F64x4::from(w1538));
+    let w1541 = w481 * w1425;
+    let w1542 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w1433), F64x4::from(w1541));
+    let w1545 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1542), F64x4::from(qd2), F64x4::from(w1539));
+    let w1549 = w481 * w1414;
+    let w1550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w1270), F64x4::from(w1549));
+    let w1552 = w481 * w1433;
+    let w1553 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w1425), F64x4::from(w1552));
+    let w1555 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1553), F64x4::from(qd2), F64x4::from(w1550));
+    let w1556 = 0.000972672 * w1555;
+    let w1557 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.37296e-5), F64x4::from(w1545), F64x4::from(w1556));
+    let w1560 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0040916), F64x4::from(w1427), F64x4::from(w1557));
+    let w1564 = 0.00832134 * w1542;
+    let w1565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00011967), F64x4::from(w1553), F64x4::from(w1564));
+    let w1566 = w1411 + qd2;
+    let w1568 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000972672), F64x4::from(w1566), F64x4::from(w1565));
+    let w1572 = -0.00011967 * w1542;
+    let w1573 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00523909), F64x4::from(w1553), F64x4::from(w1572));
+    let w1575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.37296e-5), F64x4::from(w1566), F64x4::from(w1573));
+    let w1576 = w1542 * w1575;
+    let w1577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1553), F64x4::from(w1568), F64x4::from(w1576));
+    let w1578 = w1560 + w1577;
+    let w1580 = -0.0213003 * w1414;
+    let w1581 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.181965), F64x4::from(w1427), F64x4::from(w1580));
+    let w1582 = w1461 + w1581;
+    let w1584 = 0.0277725 * w1411;
+    let w1585 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0213003), F64x4::from(w1433), F64x4::from(w1584));
+    let w1588 = 0.181965 * w1433;
+    let w1589 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0277725), F64x4::from(w1425), F64x4::from(w1588));
+    let w1590 = w1425 * w1589;
+    let w1591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1411), F64x4::from(w1585), F64x4::from(w1590));
+    let w1592 = w1582 + w1591;
+    let w1595 = 0.0277725 * w1427;
+    let w1596 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0213003), F64x4::from(w1270), F64x4::from(w1595));
+    let w1597 = w1521 + w1596;
+    let w1600 = -0.0213003 * w1425;
+    let w1601 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.181965), F64x4::from(w1411), F64x4::from(w1600));
+    let w1602 = w1411 * w1601;
+    let w1603 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1433), F64x4::from(w1589), F64x4::from(w1602));
+    let w1604 = w1597 + w1603;
+    let w1605 = w481 * w1604;
+    let w1606 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w1592), F64x4::from(w1605));
+    let w1610 = -0.0145313 * w1545;
+    let w1611 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0450584), F64x4::from(w1427), F64x4::from(w1610));
+    let w1612 = w1606 + w1611;
+    let w1615 = 0.0143772 * w1566;
+    let w1616 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0145313), F64x4::from(w1542), F64x4::from(w1615));
+    let w1619 = 0.0450584 * w1542;
+    let w1620 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0143772), F64x4::from(w1553), F64x4::from(w1619));
+    let w1621 = w1553 * w1620;
+    let w1622 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1566), F64x4::from(w1616), F64x4::from(w1621));
+    let w1623 = w1612 + w1622;
+    let w1626 = w481 * w1592;
+    let w1627 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w1604), F64x4::from(w1626));
+    let w1629 = 0.0143772 * w1427;
+    let w1630 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0145313), F64x4::from(w1555), F64x4::from(w1629));
+    let w1631 = w1627 + w1630;
+    let w1634 = -0.0145313 * w1553;
+    let w1635 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0450584), F64x4::from(w1566), F64x4::from(w1634));
+    let w1636 = w1566 * w1635;
+    let w1637 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1542), F64x4::from(w1620), F64x4::from(w1636));
+    let w1638 = w1631 + w1637;
+    let w1639 = 0.015275487456 * w1638;
+    let w1640 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.047873648832), F64x4::from(w1623), F64x4::from(w1639));
+    let w1641 = w1578 + w1640;
+    let w1644 = w266 * w1427;
+    let w1645 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1545), F64x4::from(w1644));
+    let w1647 = w6 * w1566;
+    let w1648 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w266), F64x4::from(w1553), F64x4::from(w1647));
+    let w1651 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1648), F64x4::from(qd3), F64x4::from(w1645));
+    let w1654 = 0.000318402 * w1555;
+    let w1655 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00011641), F64x4::from(w1651), F64x4::from(w1654));
+    let w1658 = w6 * w1427;
+    let w1659 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w266), F64x4::from(w1545), F64x4::from(w1658));
+    let w1661 = w266 * w1566;
+    let w1662 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1553), F64x4::from(w1661));
+    let w1664 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1662), F64x4::from(qd3), F64x4::from(w1659));
+    let w1666 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00372729), F64x4::from(w1664), F64x4::from(w1655));
+    let w1670 = w1542 + qd3;
+    let w1671 = 0.00385567 * w1670;
+    let w1672 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00014369), F64x4::from(w1662), F64x4::from(w1671));
+    let w1674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000318402), F64x4::from(w1648), F64x4::from(w1672));
+    let w1678 = 0.00014369 * w1670;
+    let w1679 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00352126), F64x4::from(w1662), F64x4::from(w1678));
+    let w1681 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00011641), F64x4::from(w1648), F64x4::from(w1679));
+    let w1682 = w1670 * w1681;
+    let w1683 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1662), F64x4::from(w1674), F64x4::from(w1682));
+    let w1684 = w1666 + w1683;
+    let w1686 = -0.00793863 * w1545;
+    let w1687 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.139394), F64x4::from(w1427), F64x4::from(w1686));
+    let w1688 = w1606 + w1687;
+    let w1690 = -0.000684701 * w1566;
+    let w1691 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00793863), F64x4::from(w1542), F64x4::from(w1690));
+    let w1694 = 0.139394 * w1542;
+    let w1695 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.000684701), F64x4::from(w1553), F64x4::from(w1694));
+    let w1696 = w1553 * w1695;
+    let w1697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1566), F64x4::from(w1691), F64x4::from(w1696));
+    let w1698 = w1688 + w1697;
+    let w1702 = 0.00065114 * w1651;
+    let w1703 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.097898), F64x4::from(w1664), F64x4::from(w1702));
+    let w1704 = w1698 + w1703;
+    let w1707 = 0.000157145 * w1648;
+    let w1708 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00065114), F64x4::from(w1670), F64x4::from(w1707));
+    let w1711 = 0.097898 * w1670;
+    let w1712 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.000157145), F64x4::from(w1662), F64x4::from(w1711));
+    let w1713 = w1662 * w1712;
+    let w1714 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1648), F64x4::from(w1708), F64x4::from(w1713));
+    let w1715 = w1704 + w1714;
+    let w1718 = -0.000684701 * w1427;
+    let w1719 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00793863), F64x4::from(w1555), F64x4::from(w1718));
+    let w1720 = w1627 + w1719;
+    let w1723 = -0.00793863 * w1553;
+    let w1724 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.139394), F64x4::from(w1566), F64x4::from(w1723));
+    let w1725 = w1566 * w1724;
+    let w1726 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1542), F64x4::from(w1695), F64x4::from(w1725));
+    let w1727 = w1720 + w1726;
+    let w1730 = w2 * w1519;
+    let w1731 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w1490), F64x4::from(w1730));
+    let w1733 = 0.181965 * w1270;
+    let w1734 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0277725), F64x4::from(w1414), F64x4::from(w1733));
+    let w1735 = w1731 + w1734;
+    let w1737 = w1433 * w1585;
+    let w1738 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1425), F64x4::from(w1601), F64x4::from(w1737));
+    let w1739 = w1735 + w1738;
+    let w1741 = 0.139394 * w1555;
+    let w1742 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.000684701), F64x4::from(w1545), F64x4::from(w1741));
+    let w1743 = w1739 + w1742;
+    let w1745 = w1542 * w1691;
+    let w1746 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1553), F64x4::from(w1724), F64x4::from(w1745));
+    let w1747 = w1743 + w1746;
+    let w1748 = w266 * w1747;
+    let w1749 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1727), F64x4::from(w1748));
+    let w1751 = 0.000157145 * w1664;
+    let w1752 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00065114), F64x4::from(w1555), F64x4::from(w1751));
+    let w1753 = w1749 + w1752;
+    let w1756 = 0.00065114 * w1662;
+    let w1757 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.097898), F64x4::from(w1648), F64x4::from(w1756));
+    let w1758 = w1648 * w1757;
+    let w1759 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1670), F64x4::from(w1712), F64x4::from(w1758));
+    let w1760 = w1753 + w1759;
+    let w1761 = 0.0002438356107 * w1760;
+    let w1762 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.15190441068), F64x4::from(w1715), F64x4::from(w1761));
+    let w1763 = w1684 + w1762;
+    let w1766 = w239 * w1555;
+    let w1767 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w1651), F64x4::from(w1766));
+    let w1769 = w239 * w1662;
+    let w1770 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w1670), F64x4::from(w1769));
+    let w1773 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1770), F64x4::from(qd4), F64x4::from(w1767));
+    let w1777 = w239 * w1651;
+    let w1778 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w1555), F64x4::from(w1777));
+    let w1780 = w239 * w1670;
+    let w1781 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w1662), F64x4::from(w1780));
+    let w1783 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1781), F64x4::from(qd4), F64x4::from(w1778));
+    let w1784 = 0.000893859 * w1783;
+    let w1785 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000188847), F64x4::from(w1773), F64x4::from(w1784));
+    let w1788 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00247646), F64x4::from(w1664), F64x4::from(w1785));
+    let w1792 = 0.00148211 * w1770;
+    let w1793 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000314878), F64x4::from(w1781), F64x4::from(w1792));
+    let w1794 = w1648 + qd4;
+    let w1796 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000893859), F64x4::from(w1794), F64x4::from(w1793));
+    let w1800 = 0.000314878 * w1770;
+    let w1801 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00239852), F64x4::from(w1781), F64x4::from(w1800));
+    let w1803 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000188847), F64x4::from(w1794), F64x4::from(w1801));
+    let w1804 = w1770 * w1803;
+    let w1805 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1781), F64x4::from(w1796), F64x4::from(w1804));
+    let w1806 = w1788 + w1805;
+    let w1808 = 0.000649558 * w1651;
+    let w1809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.201414), F64x4::from(w1664), F64x4::from(w1808));
+    let w1810 = w1698 + w1809;
+    let w1812 = 0.000288215 * w1648;
+    let w1813 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.000649558), F64x4::from(w1670), F64x4::from(w1812));
+    let w1816 = 0.201414 * w1670;
+    let w1817 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.000288215), F64x4::from(w1662), F64x4::from(w1816));
+    let w1818 = w1662 * w1817;
+    let w1819 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1648), F64x4::from(w1813), F64x4::from(w1818));
+    let w1820 = w1810 + w1819;
+    let w1823 = 0.000288215 * w1664;
+    let w1824 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.000649558), F64x4::from(w1555), F64x4::from(w1823));
+    let w1825 = w1749 + w1824;
+    let w1828 = 0.000649558 * w1662;
+    let w1829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.201414), F64x4::from(w1648), F64x4::from(w1828));
+    let w1830 = w1648 * w1829;
+    let w1831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1670), F64x4::from(w1817), F64x4::from(w1830));
+    let w1832 = w1825 + w1831;
+    let w1833 = w239 * w1832;
+    let w1834 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w1820), F64x4::from(w1833));
+    let w1838 = -0.00972661 * w1773;
+    let w1839 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.052487), F64x4::from(w1664), F64x4::from(w1838));
+    let w1840 = w1834 + w1839;
+    let w1843 = 0.0164914 * w1794;
+    let w1844 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00972661), F64x4::from(w1770), F64x4::from(w1843));
+    let w1847 = 0.052487 * w1770;
+    let w1848 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0164914), F64x4::from(w1781), F64x4::from(w1847));
+    let w1849 = w1781 * w1848;
+    let w1850 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1794), F64x4::from(w1844), F64x4::from(w1849));
+    let w1851 = w1840 + w1850;
+    let w1854 = w239 * w1820;
+    let w1855 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w1832), F64x4::from(w1854));
+    let w1857 = 0.0164914 * w1664;
+    let w1858 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00972661), F64x4::from(w1783), F64x4::from(w1857));
+    let w1859 = w1855 + w1858;
+    let w1862 = -0.00972661 * w1781;
+    let w1863 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.052487), F64x4::from(w1794), F64x4::from(w1862));
+    let w1864 = w1794 * w1863;
+    let w1865 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1770), F64x4::from(w1848), F64x4::from(w1864));
+    let w1866 = w1859 + w1865;
+    let w1867 = 0.009691665952 * w1866;
+    let w1868 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.030845560159999997), F64x4::from(w1851), F64x4::from(w1867));
+    let w1869 = w1806 + w1868;
+    let w1872 = w84 * w1664;
+    let w1873 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1773), F64x4::from(w1872));
+    let w1875 = w10 * w1794;
+    let w1876 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w84), F64x4::from(w1781), F64x4::from(w1875));
+    let w1879 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1876), F64x4::from(qd5), F64x4::from(w1873));
+    let w1882 = -4.00593e-5 * w1783;
+    let w1883 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(4.59365e-6), F64x4::from(w1879), F64x4::from(w1882));
+    let w1886 = w10 * w1664;
+    let w1887 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w84), F64x4::from(w1773), F64x4::from(w1886));
+    let w1889 = w84 * w1794;
+    let w1890 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1781), F64x4::from(w1889));
+    let w1892 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1890), F64x4::from(qd5), F64x4::from(w1887));
+    let w1894 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000242139), F64x4::from(w1892), F64x4::from(w1883));
+    let w1898 = w1770 + qd5;
+    let w1899 = 0.000266971 * w1898;
+    let w1900 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.75516e-5), F64x4::from(w1890), F64x4::from(w1899));
+    let w1902 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-4.00593e-5), F64x4::from(w1876), F64x4::from(w1900));
+    let w1906 = -1.75516e-5 * w1898;
+    let w1907 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000276649), F64x4::from(w1890), F64x4::from(w1906));
+    let w1909 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(4.59365e-6), F64x4::from(w1876), F64x4::from(w1907));
+    let w1910 = w1898 * w1909;
+    let w1911 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1890), F64x4::from(w1902), F64x4::from(w1910));
+    let w1912 = w1894 + w1911;
+    let w1914 = -0.0227777 * w1773;
+    let w1915 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.184165), F64x4::from(w1664), F64x4::from(w1914));
+    let w1916 = w1834 + w1915;
+    let w1918 = 0.0269378 * w1794;
+    let w1919 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0227777), F64x4::from(w1770), F64x4::from(w1918));
+    let w1922 = 0.184165 * w1770;
+    let w1923 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0269378), F64x4::from(w1781), F64x4::from(w1922));
+    let w1924 = w1781 * w1923;
+    let w1925 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1794), F64x4::from(w1919), F64x4::from(w1924));
+    let w1926 = w1916 + w1925;
+    let w1930 = 0.00864042 * w1879;
+    let w1931 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0604257), F64x4::from(w1892), F64x4::from(w1930));
+    let w1932 = w1926 + w1931;
+    let w1935 = -0.00712961 * w1876;
+    let w1936 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00864042), F64x4::from(w1898), F64x4::from(w1935));
+    let w1939 = 0.0604257 * w1898;
+    let w1940 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00712961), F64x4::from(w1890), F64x4::from(w1939));
+    let w1941 = w1890 * w1940;
+    let w1942 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1876), F64x4::from(w1936), F64x4::from(w1941));
+    let w1943 = w1932 + w1942;
+    let w1946 = 0.0269378 * w1664;
+    let w1947 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0227777), F64x4::from(w1783), F64x4::from(w1946));
+    let w1948 = w1855 + w1947;
+    let w1951 = -0.0227777 * w1781;
+    let w1952 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.184165), F64x4::from(w1794), F64x4::from(w1951));
+    let w1953 = w1794 * w1952;
+    let w1954 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1770), F64x4::from(w1923), F64x4::from(w1953));
+    let w1955 = w1948 + w1954;
+    let w1958 = w6 * w1747;
+    let w1959 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w266), F64x4::from(w1727), F64x4::from(w1958));
+    let w1961 = 0.201414 * w1555;
+    let w1962 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.000288215), F64x4::from(w1651), F64x4::from(w1961));
+    let w1963 = w1959 + w1962;
+    let w1965 = w1670 * w1813;
+    let w1966 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1662), F64x4::from(w1829), F64x4::from(w1965));
+    let w1967 = w1963 + w1966;
+    let w1969 = 0.184165 * w1783;
+    let w1970 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0269378), F64x4::from(w1773), F64x4::from(w1969));
+    let w1971 = w1967 + w1970;
+    let w1973 = w1770 * w1919;
+    let w1974 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1781), F64x4::from(w1952), F64x4::from(w1973));
+    let w1975 = w1971 + w1974;
+    let w1976 = w84 * w1975;
+    let w1977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1955), F64x4::from(w1976));
+    let w1979 = -0.00712961 * w1892;
+    let w1980 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00864042), F64x4::from(w1783), F64x4::from(w1979));
+    let w1981 = w1977 + w1980;
+    let w1984 = 0.00864042 * w1890;
+    let w1985 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0604257), F64x4::from(w1876), F64x4::from(w1984));
+    let w1986 = w1876 * w1985;
+    let w1987 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1898), F64x4::from(w1940), F64x4::from(w1986));
+    let w1988 = w1981 + w1987;
+    let w1989 = -0.00644877502266 * w1988;
+    let w1990 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0546554082042), F64x4::from(w1943), F64x4::from(w1989));
+    let w1991 = w1912 + w1990;
+    let w1994 = w61 * w1783;
+    let w1995 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w54), F64x4::from(w1879), F64x4::from(w1994));
+    let w1997 = w61 * w1890;
+    let w1998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w54), F64x4::from(w1898), F64x4::from(w1997));
+    let w2001 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1998), F64x4::from(qd6), F64x4::from(w1995));
+    let w2005 = w61 * w1879;
+    let w2006 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w54), F64x4::from(w1783), F64x4::from(w2005));
+    let w2008 = w61 * w1898;
+    let w2009 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w54), F64x4::from(w1890), F64x4::from(w2008));
+    let w2011 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w2009), F64x4::from(qd6), F64x4::from(w2006));
+    let w2012 = -6.01187e-5 * w2011;
+    let w2013 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-7.64667e-5), F64x4::from(w2001), F64x4::from(w2012));
+    let w2016 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00344232), F64x4::from(w1892), F64x4::from(w2013));
+    let w2020 = 0.0035873 * w1998;
+    let w2021 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000417455), F64x4::from(w2009), F64x4::from(w2020));
+    let w2022 = w1876 + qd6;
+    let w2024 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-6.01187e-5), F64x4::from(w2022), F64x4::from(w2021));
+    let w2028 = 0.000417455 * w1998;
+    let w2029 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00357424), F64x4::from(w2009), F64x4::from(w2028));
+    let w2031 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-7.64667e-5), F64x4::from(w2022), F64x4::from(w2029));
+    let w2032 = w1998 * w2031;
+    let w2033 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2009), F64x4::from(w2024), F64x4::from(w2032));
+    let w2034 = w2016 + w2033;
+    let w2036 = -0.00174688 * w1879;
+    let w2037 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.241299), F64x4::from(w1892), F64x4::from(w2036));
+    let w2038 = w1926 + w2037;
+    let w2040 = 0.0287169 * w1876;
+    let w2041 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00174688), F64x4::from(w1898), F64x4::from(w2040));
+    let w2044 = 0.241299 * w1898;
+    let w2045 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0287169), F64x4::from(w1890), F64x4::from(w2044));
+    let w2046 = w1890 * w2045;
+    let w2047 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1876), F64x4::from(w2041), F64x4::from(w2046));
+    let w2048 = w2038 + w2047;
+    let w2051 = 0.0287169 * w1892;
+    let w2052 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00174688), F64x4::from(w1783), F64x4::from(w2051));
+    let w2053 = w1977 + w2052;
+    let w2056 = -0.00174688 * w1890;
+    let w2057 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.241299), F64x4::from(w1876), F64x4::from(w2056));
+    let w2058 = w1876 * w2057;
+    let w2059 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1898), F64x4::from(w2045), F64x4::from(w2058));
+    let w2060 = w2053 + w2059;
+    let w2061 = w61 * w2060;
+    let w2062 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w54), F64x4::from(w2048), F64x4::from(w2061));
+    let w2066 = -0.00262462 * w2001;
+    let w2067 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0870344), F64x4::from(w1892), F64x4::from(w2066));
+    let w2068 = w2062 + w2067;
+    let w2071 = 6.59306e-5 * w2022;
+    let w2072 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00262462), F64x4::from(w1998), F64x4::from(w2071));
+    let w2075 = 0.0870344 * w1998;
+    let w2076 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(6.59306e-5), F64x4::from(w2009), F64x4::from(w2075));
+    let w2077 = w2009 * w2076;
+    let w2078 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2022), F64x4::from(w2072), F64x4::from(w2077));
+    let w2079 = w2068 + w2078;
+    let w2083 = w61 * w2048;
+    let w2084 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w54), F64x4::from(w2060), F64x4::from(w2083));
+    let w2086 = 6.59306e-5 * w1892;
+    let w2087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00262462), F64x4::from(w2011), F64x4::from(w2086));
+    let w2088 = w2084 + w2087;
+    let w2091 = -0.00262462 * w2009;
+    let w2092 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0870344), F64x4::from(w2022), F64x4::from(w2091));
+    let w2093 = w2022 * w2092;
+    let w2094 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1998), F64x4::from(w2076), F64x4::from(w2093));
+    let w2095 = w2088 + w2094;
+    let w2096 = 7.9158256278e-5 * w2095;
+    let w2097 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.104496111672), F64x4::from(w2079), F64x4::from(w2096));
+    let w2098 = w2034 + w2097;
+    let w2101 = w18 * w1892;
+    let w2102 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w15), F64x4::from(w2001), F64x4::from(w2101));
+    let w2104 = w15 * w2022;
+    let w2105 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2009), F64x4::from(w2104));
+    let w2108 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w2105), F64x4::from(qd7), F64x4::from(w2102));
+    let w2111 = 0.00033707 * w2011;
+    let w2112 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0003314), F64x4::from(w2108), F64x4::from(w2111));
+    let w2115 = w15 * w1892;
+    let w2116 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2001), F64x4::from(w2115));
+    let w2118 = w18 * w2022;
+    let w2119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w15), F64x4::from(w2009), F64x4::from(w2118));
+    let w2121 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2119), F64x4::from(qd7), F64x4::from(w2116));
+    let w2123 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.002083), F64x4::from(w2121), F64x4::from(w2112));
+    let w2127 = w1998 + qd7;
+    let w2128 = 0.00123291 * w2127;
+    let w2129 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00095515), F64x4::from(w2119), F64x4::from(w2128));
+    let w2131 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00033707), F64x4::from(w2105), F64x4::from(w2129));
+    let w2135 = 0.00095515 * w2127;
+    let w2136 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00128179), F64x4::from(w2119), F64x4::from(w2135));
+    let w2138 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0003314), F64x4::from(w2105), F64x4::from(w2136));
+    let w2139 = w2127 * w2138;
+    let w2140 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2119), F64x4::from(w2131), F64x4::from(w2139));
+    let w2141 = w2123 + w2140;
+    let w2143 = -0.0191503 * w2001;
+    let w2144 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.192712), F64x4::from(w1892), F64x4::from(w2143));
+    let w2145 = w2062 + w2144;
+    let w2147 = 0.0152625 * w2022;
+    let w2148 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0191503), F64x4::from(w1998), F64x4::from(w2147));
+    let w2151 = 0.192712 * w1998;
+    let w2152 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0152625), F64x4::from(w2009), F64x4::from(w2151));
+    let w2153 = w2009 * w2152;
+    let w2154 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2022), F64x4::from(w2148), F64x4::from(w2153));
+    let w2155 = w2145 + w2154;
+    let w2159 = -0.00436971 * w2108;
+    let w2160 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.039564), F64x4::from(w2121), F64x4::from(w2159));
+    let w2161 = w2155 + w2160;
+    let w2164 = -0.002553 * w2105;
+    let w2165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00436971), F64x4::from(w2127), F64x4::from(w2164));
+    let w2168 = 0.039564 * w2127;
+    let w2169 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.002553), F64x4::from(w2119), F64x4::from(w2168));
+    let w2170 = w2119 * w2169;
+    let w2171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2105), F64x4::from(w2165), F64x4::from(w2170));
+    let w2172 = w2161 + w2171;
+    let w2176 = 0.0152625 * w1892;
+    let w2177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0191503), F64x4::from(w2011), F64x4::from(w2176));
+    let w2178 = w2084 + w2177;
+    let w2181 = -0.0191503 * w2009;
+    let w2182 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.192712), F64x4::from(w2022), F64x4::from(w2181));
+    let w2183 = w2022 * w2182;
+    let w2184 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1998), F64x4::from(w2152), F64x4::from(w2183));
+    let w2185 = w2178 + w2184;
+    let w2188 = w10 * w1975;
+    let w2189 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w84), F64x4::from(w1955), F64x4::from(w2188));
+    let w2191 = 0.241299 * w1783;
+    let w2192 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0287169), F64x4::from(w1879), F64x4::from(w2191));
+    let w2193 = w2189 + w2192;
+    let w2195 = w1898 * w2041;
+    let w2196 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1890), F64x4::from(w2057), F64x4::from(w2195));
+    let w2197 = w2193 + w2196;
+    let w2199 = 0.192712 * w2011;
+    let w2200 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0152625), F64x4::from(w2001), F64x4::from(w2199));
+    let w2201 = w2197 + w2200;
+    let w2203 = w1998 * w2148;
+    let w2204 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2009), F64x4::from(w2182), F64x4::from(w2203));
+    let w2205 = w2201 + w2204;
+    let w2206 = w18 * w2205;
+    let w2207 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w15), F64x4::from(w2185), F64x4::from(w2206));
+    let w2209 = -0.002553 * w2121;
+    let w2210 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00436971), F64x4::from(w2011), F64x4::from(w2209));
+    let w2211 = w2207 + w2210;
+    let w2214 = -0.00436971 * w2119;
+    let w2215 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.039564), F64x4::from(w2105), F64x4::from(w2214));
+    let w2216 = w2105 * w2215;
+    let w2217 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2127), F64x4::from(w2169), F64x4::from(w2216));
+    let w2218 = w2211 + w2217;
+    let w2219 = -0.001363299447 * w2218;
+    let w2220 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.021127136436), F64x4::from(w2172), F64x4::from(w2219));
+    let w2221 = w2141 + w2220;
+    let w2224 = 0.00095515 * w2011;
+    let w2225 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00128179), F64x4::from(w2108), F64x4::from(w2224));
+    let w2227 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0003314), F64x4::from(w2121), F64x4::from(w2225));
+    let w2229 = 0.00033707 * w2127;
+    let w2230 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0003314), F64x4::from(w2119), F64x4::from(w2229));
+    let w2232 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.002083), F64x4::from(w2105), F64x4::from(w2230));
+    let w2234 = w2105 * w2131;
+    let w2235 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2127), F64x4::from(w2232), F64x4::from(w2234));
+    let w2236 = w2227 + w2235;
+    let w2238 = w15 * w2205;
+    let w2239 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2185), F64x4::from(w2238));
+    let w2241 = 0.039564 * w2011;
+    let w2242 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.002553), F64x4::from(w2108), F64x4::from(w2241));
+    let w2243 = w2239 + w2242;
+    let w2245 = w2127 * w2165;
+    let w2246 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2119), F64x4::from(w2215), F64x4::from(w2245));
+    let w2247 = w2243 + w2246;
+    let w2249 = -0.00233342077029 * w2172;
+    let w2250 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.001363299447), F64x4::from(w2247), F64x4::from(w2249));
+    let w2251 = w2236 + w2250;
+    let w2252 = w18 * w2251;
+    let w2253 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w15), F64x4::from(w2221), F64x4::from(w2252));
+    let w2254 = w2098 + w2253;
+    let w2257 = 0.533999 * w2218;
+    let w2259 = 0.533999 * w2247;
+    let w2260 = w18 * w2259;
+    let w2261 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w15), F64x4::from(w2257), F64x4::from(w2260));
+    let w2262 = 0.0152625 * w2261;
+    let w2263 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.10290801528799999), F64x4::from(w2172), F64x4::from(w2262));
+    let w2264 = w2254 + w2263;
+    let w2265 = w1991 + w2264;
+    let w2268 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.20063), F64x4::from(w2095), F64x4::from(w2261));
+    let w2271 = 0.533999 * w2172;
+    let w2272 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.20063), F64x4::from(w2079), F64x4::from(w2271));
+    let w2273 = w54 * w2272;
+    let w2274 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w2268), F64x4::from(w2273));
+    let w2277 = w61 * w2272;
+    let w2278 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w54), F64x4::from(w2268), F64x4::from(w2277));
+    let w2279 = 0.0287169 * w2278;
+    let w2280 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.241299), F64x4::from(w2274), F64x4::from(w2279));
+    let w2281 = w2265 + w2280;
+    let w2284 = -1.75516e-5 * w1783;
+    let w2285 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000276649), F64x4::from(w1879), F64x4::from(w2284));
+    let w2287 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(4.59365e-6), F64x4::from(w1892), F64x4::from(w2285));
+    let w2289 = -4.00593e-5 * w1898;
+    let w2290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(4.59365e-6), F64x4::from(w1890), F64x4::from(w2289));
+    let w2292 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000242139), F64x4::from(w1876), F64x4::from(w2290));
+    let w2294 = w1876 * w1902;
+    let w2295 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1898), F64x4::from(w2292), F64x4::from(w2294));
+    let w2296 = w2287 + w2295;
+    let w2298 = 0.0604257 * w1783;
+    let w2299 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00712961), F64x4::from(w1879), F64x4::from(w2298));
+    let w2300 = w2189 + w2299;
+    let w2302 = w1898 * w1936;
+    let w2303 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1890), F64x4::from(w1985), F64x4::from(w2302));
+    let w2304 = w2300 + w2303;
+    let w2306 = 0.00781531173252 * w1943;
+    let w2307 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00644877502266), F64x4::from(w2304), F64x4::from(w2306));
+    let w2308 = w2296 + w2307;
+    let w2310 = 0.000417455 * w2011;
+    let w2311 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00357424), F64x4::from(w2001), F64x4::from(w2310));
+    let w2313 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-7.64667e-5), F64x4::from(w1892), F64x4::from(w2311));
+    let w2315 = -6.01187e-5 * w1998;
+    let w2316 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-7.64667e-5), F64x4::from(w2009), F64x4::from(w2315));
+    let w2318 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00344232), F64x4::from(w2022), F64x4::from(w2316));
+    let w2320 = w2022 * w2024;
+    let w2321 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1998), F64x4::from(w2318), F64x4::from(w2320));
+    let w2322 = w2313 + w2321;
+    let w2324 = 0.0870344 * w2011;
+    let w2325 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(6.59306e-5), F64x4::from(w2001), F64x4::from(w2324));
+    let w2326 = w2197 + w2325;
+    let w2328 = w1998 * w2072;
+    let w2329 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2009), F64x4::from(w2092), F64x4::from(w2328));
+    let w2330 = w2326 + w2329;
+    let w2332 = -0.0031511975106 * w2079;
+    let w2333 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(7.9158256278e-5), F64x4::from(w2330), F64x4::from(w2332));
+    let w2334 = w2322 + w2333;
+    let w2336 = w18 * w2221;
+    let w2337 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w15), F64x4::from(w2251), F64x4::from(w2336));
+    let w2338 = w2334 + w2337;
+    let w2340 = w18 * w2257;
+    let w2341 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w15), F64x4::from(w2259), F64x4::from(w2340));
+    let w2343 = -0.0102262410497 * w2172;
+    let w2344 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0152625), F64x4::from(w2341), F64x4::from(w2343));
+    let w2345 = w2338 + w2344;
+    let w2348 = 0.0035873 * w2011;
+    let w2349 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000417455), F64x4::from(w2001), F64x4::from(w2348));
+    let w2351 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-6.01187e-5), F64x4::from(w1892), F64x4::from(w2349));
+    let w2353 = w2009 * w2318;
+    let w2354 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2022), F64x4::from(w2031), F64x4::from(w2353));
+    let w2355 = w2351 + w2354;
+    let w2357 = 0.104496111672 * w2330;
+    let w2358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0031511975106), F64x4::from(w2095), F64x4::from(w2357));
+    let w2359 = w2355 + w2358;
+    let w2361 = 0.00123291 * w2011;
+    let w2362 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00095515), F64x4::from(w2108), F64x4::from(w2361));
+    let w2364 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00033707), F64x4::from(w2121), F64x4::from(w2362));
+    let w2366 = w2119 * w2232;
+    let w2367 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2105), F64x4::from(w2138), F64x4::from(w2366));
+    let w2368 = w2364 + w2367;
+    let w2370 = 0.021127136436 * w2247;
+    let w2371 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00233342077029), F64x4::from(w2218), F64x4::from(w2370));
+    let w2372 = w2368 + w2371;
+    let w2373 = w2359 + w2372;
+    let w2375 = 0.192712 * w2341;
+    let w2376 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0191503), F64x4::from(w2261), F64x4::from(w2375));
+    let w2377 = w2373 + w2376;
+    let w2378 = w61 * w2377;
+    let w2379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w54), F64x4::from(w2345), F64x4::from(w2378));
+    let w2380 = w2308 + w2379;
+    let w2382 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.20063), F64x4::from(w2330), F64x4::from(w2341));
+    let w2384 = -0.00174688 * w2274;
+    let w2385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0287169), F64x4::from(w2382), F64x4::from(w2384));
+    let w2386 = w2380 + w2385;
+    let w2387 = w84 * w2386;
+    let w2388 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2281), F64x4::from(w2387));
+    let w2389 = w1869 + w2388;
+    let w2392 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.904506), F64x4::from(w1943), F64x4::from(w2274));
+    let w2395 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.904506), F64x4::from(w1988), F64x4::from(w2278));
+    let w2398 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.904506), F64x4::from(w2304), F64x4::from(w2382));
+    let w2399 = w84 * w2398;
+    let w2400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2395), F64x4::from(w2399));
+    let w2401 = 0.0269378 * w2400;
+    let w2402 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.184165), F64x4::from(w2392), F64x4::from(w2401));
+    let w2403 = w2389 + w2402;
+    let w2404 = w1763 + w2403;
+    let w2407 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.58768), F64x4::from(w1866), F64x4::from(w2400));
+    let w2410 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.58768), F64x4::from(w1851), F64x4::from(w2392));
+    let w2411 = w233 * w2410;
+    let w2412 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w239), F64x4::from(w2407), F64x4::from(w2411));
+    let w2415 = w239 * w2410;
+    let w2416 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w2407), F64x4::from(w2415));
+    let w2417 = 0.000288215 * w2416;
+    let w2418 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.201414), F64x4::from(w2412), F64x4::from(w2417));
+    let w2419 = w2404 + w2418;
+    let w2422 = 0.00014369 * w1555;
+    let w2423 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00352126), F64x4::from(w1651), F64x4::from(w2422));
+    let w2425 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00011641), F64x4::from(w1664), F64x4::from(w2423));
+    let w2427 = 0.000318402 * w1670;
+    let w2428 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00011641), F64x4::from(w1662), F64x4::from(w2427));
+    let w2430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00372729), F64x4::from(w1648), F64x4::from(w2428));
+    let w2432 = w1648 * w1674;
+    let w2433 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1670), F64x4::from(w2430), F64x4::from(w2432));
+    let w2434 = w2425 + w2433;
+    let w2436 = 0.097898 * w1555;
+    let w2437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.000157145), F64x4::from(w1651), F64x4::from(w2436));
+    let w2438 = w1959 + w2437;
+    let w2440 = w1670 * w1708;
+    let w2441 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1662), F64x4::from(w1757), F64x4::from(w2440));
+    let w2442 = w2438 + w2441;
+    let w2444 = 0.0010103478924 * w1715;
+    let w2445 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0002438356107), F64x4::from(w2442), F64x4::from(w2444));
+    let w2446 = w2434 + w2445;
+    let w2448 = 0.000314878 * w1783;
+    let w2449 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00239852), F64x4::from(w1773), F64x4::from(w2448));
+    let w2451 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000188847), F64x4::from(w1664), F64x4::from(w2449));
+    let w2453 = 0.000893859 * w1770;
+    let w2454 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000188847), F64x4::from(w1781), F64x4::from(w2453));
+    let w2456 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00247646), F64x4::from(w1794), F64x4::from(w2454));
+    let w2458 = w1794 * w1796;
+    let w2459 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1770), F64x4::from(w2456), F64x4::from(w2458));
+    let w2460 = w2451 + w2459;
+    let w2462 = 0.052487 * w1783;
+    let w2463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0164914), F64x4::from(w1773), F64x4::from(w2462));
+    let w2464 = w1967 + w2463;
+    let w2466 = w1770 * w1844;
+    let w2467 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1781), F64x4::from(w1863), F64x4::from(w2466));
+    let w2468 = w2464 + w2467;
+    let w2470 = -0.0057161341647999995 * w1851;
+    let w2471 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.009691665952), F64x4::from(w2468), F64x4::from(w2470));
+    let w2472 = w2460 + w2471;
+    let w2474 = w84 * w2281;
+    let w2475 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2386), F64x4::from(w2474));
+    let w2476 = w2472 + w2475;
+    let w2478 = w84 * w2395;
+    let w2479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2398), F64x4::from(w2478));
+    let w2481 = -0.0227777 * w2392;
+    let w2482 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0269378), F64x4::from(w2479), F64x4::from(w2481));
+    let w2483 = w2476 + w2482;
+    let w2486 = 0.00148211 * w1783;
+    let w2487 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000314878), F64x4::from(w1773), F64x4::from(w2486));
+    let w2489 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000893859), F64x4::from(w1664), F64x4::from(w2487));
+    let w2491 = w1781 * w2456;
+    let w2492 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1794), F64x4::from(w1803), F64x4::from(w2491));
+    let w2493 = w2489 + w2492;
+    let w2495 = 0.030845560159999997 * w2468;
+    let w2496 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0057161341647999995), F64x4::from(w1866), F64x4::from(w2495));
+    let w2497 = w2493 + w2496;
+    let w2499 = 0.000266971 * w1783;
+    let w2500 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.75516e-5), F64x4::from(w1879), F64x4::from(w2499));
+    let w2502 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-4.00593e-5), F64x4::from(w1892), F64x4::from(w2500));
+    let w2504 = w1890 * w2292;
+    let w2505 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1876), F64x4::from(w1909), F64x4::from(w2504));
+    let w2506 = w2502 + w2505;
+    let w2508 = 0.0546554082042 * w2304;
+    let w2509 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00781531173252), F64x4::from(w1988), F64x4::from(w2508));
+    let w2510 = w2506 + w2509;
+    let w2512 = w54 * w2377;
+    let w2513 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w2345), F64x4::from(w2512));
+    let w2514 = w2510 + w2513;
+    let w2516 = 0.241299 * w2382;
+    let w2517 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00174688), F64x4::from(w2278), F64x4::from(w2516));
+    let w2518 = w2514 + w2517;
+    let w2519 = w2497 + w2518;
+    let w2521 = 0.184165 * w2479;
+    let w2522 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0227777), F64x4::from(w2400), F64x4::from(w2521));
+    let w2523 = w2519 + w2522;
+    let w2524 = w239 * w2523;
+    let w2525 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w233), F64x4::from(w2483), F64x4::from(w2524));
+    let w2526 = w2446 + w2525;
+    let w2528 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.58768), F64x4::from(w2468), F64x4::from(w2479));
+    let w2530 = 0.000649558 * w2412;
+    let w2531 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.000288215), F64x4::from(w2528), F64x4::from(w2530));
+    let w2532 = w2526 + w2531;
+    let w2533 = w266 * w2532;
+    let w2534 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2419), F64x4::from(w2533));
+    let w2535 = w1641 + w2534;
+    let w2538 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.55166), F64x4::from(w1715), F64x4::from(w2412));
+    let w2541 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.55166), F64x4::from(w1760), F64x4::from(w2416));
+    let w2544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.55166), F64x4::from(w2442), F64x4::from(w2528));
+    let w2545 = w266 * w2544;
+    let w2546 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2541), F64x4::from(w2545));
+    let w2547 = -0.000684701 * w2546;
+    let w2548 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.139394), F64x4::from(w2538), F64x4::from(w2547));
+    let w2549 = w2535 + w2548;
+    let w2550 = w1535 + w2549;
+    let w2553 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.06248), F64x4::from(w1638), F64x4::from(w2546));
+    let w2556 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.06248), F64x4::from(w1623), F64x4::from(w2538));
+    let w2557 = w475 * w2556;
+    let w2558 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w2553), F64x4::from(w2557));
+    let w2561 = w481 * w2556;
+    let w2562 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w2553), F64x4::from(w2561));
+    let w2563 = 0.0277725 * w2562;
+    let w2564 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.181965), F64x4::from(w2558), F64x4::from(w2563));
+    let w2565 = w2550 + w2564;
+    let w2568 = 9.44856e-5 * w1270;
+    let w2569 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00207903), F64x4::from(w1414), F64x4::from(w2568));
+    let w2571 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.67987e-5), F64x4::from(w1427), F64x4::from(w2569));
+    let w2573 = 0.000104304 * w1433;
+    let w2574 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.67987e-5), F64x4::from(w1425), F64x4::from(w2573));
+    let w2576 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00209671), F64x4::from(w1411), F64x4::from(w2574));
+    let w2578 = w1411 * w1437;
+    let w2579 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1433), F64x4::from(w2576), F64x4::from(w2578));
+    let w2580 = w2571 + w2579;
+    let w2582 = 0.0542411 * w1270;
+    let w2583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0114104), F64x4::from(w1414), F64x4::from(w2582));
+    let w2584 = w1731 + w2583;
+    let w2586 = w1433 * w1471;
+    let w2587 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1425), F64x4::from(w1529), F64x4::from(w2586));
+    let w2588 = w2584 + w2587;
+    let w2590 = -0.0030544909599 * w1478;
+    let w2591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.005070952916), F64x4::from(w2588), F64x4::from(w2590));
+    let w2592 = w2580 + w2591;
+    let w2594 = -0.00011967 * w1555;
+    let w2595 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00523909), F64x4::from(w1545), F64x4::from(w2594));
+    let w2597 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.37296e-5), F64x4::from(w1427), F64x4::from(w2595));
+    let w2599 = 0.000972672 * w1542;
+    let w2600 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.37296e-5), F64x4::from(w1553), F64x4::from(w2599));
+    let w2602 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0040916), F64x4::from(w1566), F64x4::from(w2600));
+    let w2604 = w1566 * w1568;
+    let w2605 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1542), F64x4::from(w2602), F64x4::from(w2604));
+    let w2606 = w2597 + w2605;
+    let w2608 = 0.0450584 * w1555;
+    let w2609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0143772), F64x4::from(w1545), F64x4::from(w2608));
+    let w2610 = w1739 + w2609;
+    let w2612 = w1542 * w1616;
+    let w2613 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1553), F64x4::from(w1635), F64x4::from(w2612));
+    let w2614 = w2610 + w2613;
+    let w2616 = -0.015439215624000002 * w1623;
+    let w2617 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.015275487456), F64x4::from(w2614), F64x4::from(w2616));
+    let w2618 = w2606 + w2617;
+    let w2620 = w266 * w2419;
+    let w2621 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2532), F64x4::from(w2620));
+    let w2622 = w2618 + w2621;
+    let w2624 = w266 * w2541;
+    let w2625 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2544), F64x4::from(w2624));
+    let w2627 = -0.00793863 * w2538;
+    let w2628 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.000684701), F64x4::from(w2625), F64x4::from(w2627));
+    let w2629 = w2622 + w2628;
+    let w2632 = 0.00832134 * w1555;
+    let w2633 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00011967), F64x4::from(w1545), F64x4::from(w2632));
+    let w2635 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000972672), F64x4::from(w1427), F64x4::from(w2633));
+    let w2637 = w1553 * w2602;
+    let w2638 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1566), F64x4::from(w1575), F64x4::from(w2637));
+    let w2639 = w2635 + w2638;
+    let w2641 = 0.047873648832 * w2614;
+    let w2642 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.015439215624000002), F64x4::from(w1638), F64x4::from(w2641));
+    let w2643 = w2639 + w2642;
+    let w2645 = 0.00385567 * w1555;
+    let w2646 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00014369), F64x4::from(w1651), F64x4::from(w2645));
+    let w2648 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000318402), F64x4::from(w1664), F64x4::from(w2646));
+    let w2650 = w1662 * w2430;
+    let w2651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1648), F64x4::from(w1681), F64x4::from(w2650));
+    let w2652 = w2648 + w2651;
+    let w2654 = 0.15190441068 * w2442;
+    let w2655 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0010103478924), F64x4::from(w1760), F64x4::from(w2654));
+    let w2656 = w2652 + w2655;
+    let w2658 = w233 * w2523;
+    let w2659 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w239), F64x4::from(w2483), F64x4::from(w2658));
+    let w2660 = w2656 + w2659;
+    let w2662 = 0.201414 * w2528;
+    let w2663 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.000649558), F64x4::from(w2416), F64x4::from(w2662));
+    let w2664 = w2660 + w2663;
+    let w2665 = w2643 + w2664;
+    let w2667 = 0.139394 * w2625;
+    let w2668 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00793863), F64x4::from(w2546), F64x4::from(w2667));
+    let w2669 = w2665 + w2668;
+    let w2670 = w481 * w2669;
+    let w2671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w2629), F64x4::from(w2670));
+    let w2672 = w2592 + w2671;
+    let w2674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.06248), F64x4::from(w2614), F64x4::from(w2625));
+    let w2676 = -0.0213003 * w2558;
+    let w2677 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0277725), F64x4::from(w2674), F64x4::from(w2676));
+    let w2678 = w2672 + w2677;
+    let w2679 = w508 * w2678;
+    let w2680 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2565), F64x4::from(w2679));
+    let w2681 = w1404 + w2680;
+    let w2684 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.444415), F64x4::from(w1478), F64x4::from(w2558));
+    let w2687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.444415), F64x4::from(w1532), F64x4::from(w2562));
+    let w2690 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.444415), F64x4::from(w2588), F64x4::from(w2674));
+    let w2691 = w508 * w2690;
+    let w2692 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2687), F64x4::from(w2691));
+    let w2693 = 0.00743383 * w2692;
+    let w2694 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.090997), F64x4::from(w2684), F64x4::from(w2693));
+    let w2695 = w2681 + w2694;
+    let w2696 = -w2695;
+    let w2698 = 0.000200918 * w1270;
+    let w2699 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.44856e-5), F64x4::from(w1414), F64x4::from(w2698));
+    let w2701 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000104304), F64x4::from(w1427), F64x4::from(w2699));
+    let w2703 = w1425 * w2576;
+    let w2704 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1411), F64x4::from(w1444), F64x4::from(w2703));
+    let w2705 = w2701 + w2704;
+    let w2707 = 0.0241055584565 * w2588;
+    let w2708 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0030544909599), F64x4::from(w1532), F64x4::from(w2707));
+    let w2709 = w2705 + w2708;
+    let w2711 = w475 * w2669;
+    let w2712 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w2629), F64x4::from(w2711));
+    let w2713 = w2709 + w2712;
+    let w2715 = 0.181965 * w2674;
+    let w2716 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0213003), F64x4::from(w2562), F64x4::from(w2715));
+    let w2717 = w2713 + w2716;
+    let w2718 = -w2717;
+    let w2719 = -w2549;
+    let w2720 = -w2664;
+    let w2721 = -w2403;
+    let w2722 = -w2518;
+    let w2723 = -w2264;
+    let w2724 = -w2372;
+    *mass_matrix = [
+        [
+            F64x4::from(w712),
+            F64x4::from(w739),
+            F64x4::from(w752),
+            F64x4::from(w782),
+            F64x4::from(w836),
+            F64x4::from(w914),
+            F64x4::from(w1022),
+            F64x4::from(w1155),
+        ],
+        [
+            F64x4::from(w739),
+            F64x4::from(w1171),
+            F64x4::from(w1176),
+            F64x4::from(w1183),
+            F64x4::from(w1190),
+            F64x4::from(w1197),
+            F64x4::from(w1204),
+            F64x4::from(w1211),
+        ],
+        [
+            F64x4::from(w752),
+            F64x4::from(w1176),
+            F64x4::from(w470),
+            F64x4::from(w753),
+            F64x4::from(w795),
+            F64x4::from(w866),
+            F64x4::from(w974),
+            F64x4::from(w1107),
+        ],
+        [
+            F64x4::from(w782),
+            F64x4::from(w1183),
+            F64x4::from(w753),
+            F64x4::from(w659),
+            F64x4::from(w817),
+            F64x4::from(w895),
+            F64x4::from(w1003),
+            F64x4::from(w1136),
+        ],
+        [
+            F64x4::from(w836),
+            F64x4::from(w1190),
+            F64x4::from(w795),
+            F64x4::from(w817),
+            F64x4::from(w228),
+            F64x4::from(w837),
+            F64x4::from(w933),
+            F64x4::from(w1059),
+        ],
+        [
+            F64x4::from(w914),
+            F64x4::from(w1197),
+            F64x4::from(w866),
+            F64x4::from(w895),
+            F64x4::from(w837),
+            F64x4::from(w417),
+            F64x4::from(w955),
+            F64x4::from(w1088),
+        ],
+        [
+            F64x4::from(w1022),
+            F64x4::from(w1204),
+            F64x4::from(w974),
+            F64x4::from(w1003),
+            F64x4::from(w933),
+            F64x4::from(w955),
+            F64x4::from(w49),
+            F64x4::from(w1027),
+        ],
+        [
+            F64x4::from(w1155),
+            F64x4::from(w1211),
+            F64x4::from(w1107),
+            F64x4::from(w1136),
+            F64x4::from(w1059),
+            F64x4::from(w1088),
+            F64x4::from(w1027),
+            F64x4::from(0.002078980398028048),
+        ],
+    ];
+    *bias = [
+        F64x4::from(w2696),
+        F64x4::from(w2718),
+        F64x4::from(w2719),
+        F64x4::from(w2720),
+        F64x4::from(w2721),
+        F64x4::from(w2722),
+        F64x4::from(w2723),
+        F64x4::from(w2724),
+    ];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
@@ -2670,5 +5899,25 @@ impl Dynamics for Chain8Fixed {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&to_array(q), &to_array(qd), base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let mut j = [[F64x4::ZERO; DOF]; DOF];
+        let mut f = [F64x4::ZERO; DOF];
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        mass_matrix_and_bias_x4(
+            &q,
+            &qd,
+            &BaseMotionX4::from_motions(base),
+            &mut j,
+            &mut f,
+        );
+        lanes::scatter(&j, &f, mass_matrix, bias);
     }
 }

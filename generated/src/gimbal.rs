@@ -11,6 +11,7 @@
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
 use eomgen_runtime::fused::{MulAdd, Unfused};
+use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -846,6 +847,850 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w540, w624, w638, w652];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3] = *q;
+    let [qd0, qd1, qd2, qd3] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        m1,
+        m2,
+        mR1,
+        mR2,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        IR1_xx,
+        IR1_yy,
+        IR1_zz,
+        IR1_xy,
+        IR1_xz,
+        IR1_yz,
+        IR2_xx,
+        IR2_yy,
+        IR2_zz,
+        IR2_xy,
+        IR2_xz,
+        IR2_yz,
+        d_b_x,
+        d_b_y,
+        d_b_z,
+        d_c_x,
+        d_c_y,
+        d_c_z,
+        d_d_x,
+        d_d_y,
+        d_d_z,
+        d_e_x,
+        d_e_y,
+        d_e_z,
+        d_f_x,
+        d_f_y,
+        d_f_z,
+        g,
+        ..
+    } = *p;
+    let w3 = d_c_x * d_c_x;
+    let w5 = d_c_y * d_c_y;
+    let w6 = w3 + w5;
+    let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
+    let (w10, w25) = q3.sin_cos();
+    let w14 = d_f_x * d_f_x;
+    let w16 = d_f_y * d_f_y;
+    let w17 = w14 + w16;
+    let w19 = d_f_z * d_f_z;
+    let w20 = w17 + w19;
+    let w21 = w20 - w16;
+    let w23 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(mR2), F64x4::from(w21), F64x4::from(IR2_yy));
+    let w27 = d_f_z * d_f_y;
+    let w29 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(mR2), F64x4::from(w27), F64x4::from(IR2_yz));
+    let w30 = w25 * w29;
+    let w31 = F64x4::mul_add::<A>(F64x4::from(w10), F64x4::from(w23), F64x4::from(w30));
+    let w39 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(mR2), F64x4::from(w17), F64x4::from(IR2_zz));
+    let w40 = w25 * w39;
+    let w41 = F64x4::mul_add::<A>(F64x4::from(w10), F64x4::from(w29), F64x4::from(w40));
+    let w42 = w41 * w25;
+    let w43 = F64x4::mul_add::<A>(F64x4::from(w31), F64x4::from(w10), F64x4::from(w42));
+    let w44 = w8 + w43;
+    let (w46, w61) = q2.sin_cos();
+    let w50 = d_d_x * d_d_x;
+    let w52 = d_d_y * d_d_y;
+    let w53 = w50 + w52;
+    let w55 = d_d_z * d_d_z;
+    let w56 = w53 + w55;
+    let w57 = w56 - w52;
+    let w59 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w57), F64x4::from(I2_yy));
+    let w63 = d_d_z * d_d_y;
+    let w65 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w63), F64x4::from(I2_yz));
+    let w66 = w61 * w65;
+    let w67 = F64x4::mul_add::<A>(F64x4::from(w46), F64x4::from(w59), F64x4::from(w66));
+    let w75 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w53), F64x4::from(I2_zz));
+    let w76 = w61 * w75;
+    let w77 = F64x4::mul_add::<A>(F64x4::from(w46), F64x4::from(w65), F64x4::from(w76));
+    let w78 = w77 * w61;
+    let w79 = F64x4::mul_add::<A>(F64x4::from(w67), F64x4::from(w46), F64x4::from(w78));
+    let w80 = w44 + w79;
+    let w82 = d_d_y * d_d_x;
+    let w84 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w82), F64x4::from(I2_xy));
+    let w87 = d_d_z * d_d_x;
+    let w89 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w87), F64x4::from(I2_xz));
+    let w90 = w61 * w89;
+    let w91 = F64x4::mul_add::<A>(F64x4::from(w46), F64x4::from(w84), F64x4::from(w90));
+    let w93 = d_f_y * d_f_x;
+    let w95 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(mR2), F64x4::from(w93), F64x4::from(IR2_xy));
+    let w98 = d_f_z * d_f_x;
+    let w100 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(mR2), F64x4::from(w98), F64x4::from(IR2_xz));
+    let w101 = w25 * w100;
+    let w102 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w95), F64x4::from(w101));
+    let w106 = d_e_x * d_e_x;
+    let w108 = d_e_y * d_e_y;
+    let w109 = w106 + w108;
+    let w111 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(mR1), F64x4::from(w109), F64x4::from(IR1_zz));
+    let w113 = w56 - w50;
+    let w115 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w113), F64x4::from(I2_xx));
+    let w117 = w20 - w14;
+    let w119 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(mR2), F64x4::from(w117), F64x4::from(IR2_xx));
+    let (w149, w122) = q0.sin_cos();
+    let (w131, w124) = gamma.sin_cos();
+    let (w135, w126) = psi.sin_cos();
+    let w127 = w124 * w126;
+    let w133 = w131 * gamma_dot;
+    let w137 = w135 * psi_dot;
+    let w138 = w124 * w137;
+    let w139 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w133), F64x4::from(w138));
+    let w140 = delta_dot * w139;
+    let w141 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(delta_ddot), F64x4::from(w140));
+    let w142 = w124 * gamma_dot;
+    let w145 = w131 * psi_ddot;
+    let w146 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w142), F64x4::from(w145));
+    let w147 = w141 - w146;
+    let w151 = w126 * psi_dot;
+    let w153 = w135 * delta_ddot;
+    let w154 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w151), F64x4::from(w153));
+    let w155 = gamma_ddot - w154;
+    let w156 = w149 * w155;
+    let w157 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w122), F64x4::from(w147), F64x4::from(w156));
+    let w159 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w135), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w162 = w131 * psi_dot;
+    let w163 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(delta_dot), F64x4::from(w162));
+    let w164 = w149 * w163;
+    let w165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w122), F64x4::from(w159), F64x4::from(w164));
+    let w168 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w165), F64x4::from(qd0), F64x4::from(w157));
+    let w172 = w149 * w147;
+    let w173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w122), F64x4::from(w155), F64x4::from(w172));
+    let w175 = w149 * w159;
+    let w176 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w122), F64x4::from(w163), F64x4::from(w175));
+    let w178 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w176), F64x4::from(qd0), F64x4::from(w173));
+    let w179 = I1_yz * w178;
+    let w180 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xz), F64x4::from(w168), F64x4::from(w179));
+    let w182 = w131 * w137;
+    let w183 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w142), F64x4::from(w182));
+    let w185 = w131 * w126;
+    let w186 = w185 * delta_ddot;
+    let w187 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w183), F64x4::from(w186));
+    let w189 = psi_dot * w133;
+    let w190 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w124), F64x4::from(psi_ddot), F64x4::from(w189));
+    let w191 = w187 + w190;
+    let w193 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_zz), F64x4::from(w191), F64x4::from(w180));
+    let w197 = I1_yy * w165;
+    let w198 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xy), F64x4::from(w176), F64x4::from(w197));
+    let w200 = w124 * psi_dot;
+    let w201 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w185), F64x4::from(delta_dot), F64x4::from(w200));
+    let w202 = w201 + qd0;
+    let w204 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_yz), F64x4::from(w202), F64x4::from(w198));
+    let w208 = I1_xy * w165;
+    let w209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xx), F64x4::from(w176), F64x4::from(w208));
+    let w211 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xz), F64x4::from(w202), F64x4::from(w209));
+    let w212 = w165 * w211;
+    let w213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w176), F64x4::from(w204), F64x4::from(w212));
+    let w214 = w193 + w213;
+    let (w223, w216) = delta.sin_cos();
+    let w217 = w216 * w126;
+    let w221 = w135 * a_a_x;
+    let w222 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w217), F64x4::from(a_a_y), F64x4::from(w221));
+    let w224 = w223 * w126;
+    let w227 = a_a_z + g;
+    let w229 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w224), F64x4::from(w227), F64x4::from(w222));
+    let w233 = w147 * d_b_z;
+    let w234 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w191), F64x4::from(d_b_x), F64x4::from(w233));
+    let w235 = w229 + w234;
+    let w238 = w201 * d_b_y;
+    let w239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w159), F64x4::from(d_b_z), F64x4::from(w238));
+    let w242 = w159 * d_b_x;
+    let w243 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w163), F64x4::from(d_b_y), F64x4::from(w242));
+    let w244 = w163 * w243;
+    let w245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w201), F64x4::from(w239), F64x4::from(w244));
+    let w246 = w235 + w245;
+    let w250 = w216 * w135;
+    let w252 = w223 * w131;
+    let w253 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w250), F64x4::from(w124), F64x4::from(w252));
+    let w254 = w253 * a_a_y;
+    let w255 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w127), F64x4::from(a_a_x), F64x4::from(w254));
+    let w256 = w223 * w135;
+    let w258 = w216 * w131;
+    let w259 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w256), F64x4::from(w124), F64x4::from(w258));
+    let w261 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w259), F64x4::from(w227), F64x4::from(w255));
+    let w263 = w191 * d_b_y;
+    let w264 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w155), F64x4::from(d_b_z), F64x4::from(w263));
+    let w265 = w261 + w264;
+    let w268 = w163 * d_b_z;
+    let w269 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w201), F64x4::from(d_b_x), F64x4::from(w268));
+    let w270 = w201 * w269;
+    let w271 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w159), F64x4::from(w243), F64x4::from(w270));
+    let w272 = w265 + w271;
+    let w273 = w149 * w272;
+    let w274 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w122), F64x4::from(w246), F64x4::from(w273));
+    let w277 = w168 * d_c_z;
+    let w278 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w191), F64x4::from(d_c_x), F64x4::from(w277));
+    let w279 = w274 + w278;
+    let w281 = w202 * d_c_y;
+    let w282 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w165), F64x4::from(d_c_z), F64x4::from(w281));
+    let w285 = w165 * d_c_x;
+    let w286 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w176), F64x4::from(d_c_y), F64x4::from(w285));
+    let w287 = w176 * w286;
+    let w288 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w202), F64x4::from(w282), F64x4::from(w287));
+    let w289 = w279 + w288;
+    let w290 = m1 * w289;
+    let w293 = w149 * w246;
+    let w294 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w122), F64x4::from(w272), F64x4::from(w293));
+    let w296 = w191 * d_c_y;
+    let w297 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w178), F64x4::from(d_c_z), F64x4::from(w296));
+    let w298 = w294 + w297;
+    let w301 = w176 * d_c_z;
+    let w302 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w202), F64x4::from(d_c_x), F64x4::from(w301));
+    let w303 = w202 * w302;
+    let w304 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w165), F64x4::from(w286), F64x4::from(w303));
+    let w305 = w298 + w304;
+    let w306 = m1 * w305;
+    let w307 = d_c_y * w306;
+    let w308 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(d_c_x), F64x4::from(w290), F64x4::from(w307));
+    let w309 = w214 + w308;
+    let w312 = w10 * w191;
+    let w313 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w25), F64x4::from(w178), F64x4::from(w312));
+    let w315 = w10 * w165;
+    let w316 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w25), F64x4::from(w202), F64x4::from(w315));
+    let w319 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w316), F64x4::from(qd3), F64x4::from(w313));
+    let w320 = IR2_yy * w319;
+    let w321 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR2_xy), F64x4::from(w168), F64x4::from(w320));
+    let w323 = w10 * w178;
+    let w324 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w25), F64x4::from(w191), F64x4::from(w323));
+    let w326 = w10 * w202;
+    let w327 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w25), F64x4::from(w165), F64x4::from(w326));
+    let w329 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w327), F64x4::from(qd3), F64x4::from(w324));
+    let w331 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR2_yz), F64x4::from(w329), F64x4::from(w321));
+    let w332 = w176 + qd3;
+    let w334 = IR2_xy * w327;
+    let w335 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR2_xx), F64x4::from(w332), F64x4::from(w334));
+    let w337 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR2_xz), F64x4::from(w316), F64x4::from(w335));
+    let w340 = IR2_yz * w327;
+    let w341 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR2_xz), F64x4::from(w332), F64x4::from(w340));
+    let w343 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR2_zz), F64x4::from(w316), F64x4::from(w341));
+    let w344 = w332 * w343;
+    let w345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w316), F64x4::from(w337), F64x4::from(w344));
+    let w346 = w331 + w345;
+    let w348 = w329 * d_f_y;
+    let w349 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w319), F64x4::from(d_f_z), F64x4::from(w348));
+    let w350 = w294 + w349;
+    let w352 = w327 * d_f_x;
+    let w353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w332), F64x4::from(d_f_y), F64x4::from(w352));
+    let w356 = w332 * d_f_z;
+    let w357 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w316), F64x4::from(d_f_x), F64x4::from(w356));
+    let w358 = w316 * w357;
+    let w359 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w327), F64x4::from(w353), F64x4::from(w358));
+    let w360 = w350 + w359;
+    let w361 = mR2 * w360;
+    let w366 = w223 * w124;
+    let w367 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w250), F64x4::from(w131), F64x4::from(w366));
+    let w368 = w367 * a_a_y;
+    let w369 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w185), F64x4::from(a_a_x), F64x4::from(w368));
+    let w371 = w216 * w124;
+    let w372 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w256), F64x4::from(w131), F64x4::from(w371));
+    let w374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w372), F64x4::from(w227), F64x4::from(w369));
+    let w376 = w155 * d_b_x;
+    let w377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w147), F64x4::from(d_b_y), F64x4::from(w376));
+    let w378 = w374 + w377;
+    let w380 = w159 * w239;
+    let w381 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w163), F64x4::from(w269), F64x4::from(w380));
+    let w382 = w378 + w381;
+    let w384 = w10 * w274;
+    let w385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w25), F64x4::from(w382), F64x4::from(w384));
+    let w387 = w319 * d_f_x;
+    let w388 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w168), F64x4::from(d_f_y), F64x4::from(w387));
+    let w389 = w385 + w388;
+    let w392 = w316 * d_f_y;
+    let w393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w327), F64x4::from(d_f_z), F64x4::from(w392));
+    let w394 = w327 * w393;
+    let w395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w332), F64x4::from(w357), F64x4::from(w394));
+    let w396 = w389 + w395;
+    let w397 = mR2 * w396;
+    let w398 = d_f_x * w397;
+    let w399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(d_f_z), F64x4::from(w361), F64x4::from(w398));
+    let w400 = w346 + w399;
+    let w403 = IR2_yz * w319;
+    let w404 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR2_xz), F64x4::from(w168), F64x4::from(w403));
+    let w406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR2_zz), F64x4::from(w329), F64x4::from(w404));
+    let w408 = IR2_yy * w327;
+    let w409 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR2_xy), F64x4::from(w332), F64x4::from(w408));
+    let w411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR2_yz), F64x4::from(w316), F64x4::from(w409));
+    let w413 = w327 * w337;
+    let w414 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w332), F64x4::from(w411), F64x4::from(w413));
+    let w415 = w406 + w414;
+    let w417 = w10 * w382;
+    let w418 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w25), F64x4::from(w274), F64x4::from(w417));
+    let w420 = w168 * d_f_z;
+    let w421 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w329), F64x4::from(d_f_x), F64x4::from(w420));
+    let w422 = w418 + w421;
+    let w424 = w332 * w353;
+    let w425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w316), F64x4::from(w393), F64x4::from(w424));
+    let w426 = w422 + w425;
+    let w427 = mR2 * w426;
+    let w429 = d_f_y * w361;
+    let w430 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(d_f_x), F64x4::from(w427), F64x4::from(w429));
+    let w431 = w415 + w430;
+    let w432 = w25 * w431;
+    let w433 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w400), F64x4::from(w432));
+    let w434 = w309 + w433;
+    let w437 = w46 * w191;
+    let w438 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w178), F64x4::from(w437));
+    let w440 = w46 * w165;
+    let w441 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w202), F64x4::from(w440));
+    let w444 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w441), F64x4::from(qd2), F64x4::from(w438));
+    let w445 = I2_yy * w444;
+    let w446 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xy), F64x4::from(w168), F64x4::from(w445));
+    let w448 = w46 * w178;
+    let w449 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w191), F64x4::from(w448));
+    let w451 = w46 * w202;
+    let w452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w165), F64x4::from(w451));
+    let w454 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w452), F64x4::from(qd2), F64x4::from(w449));
+    let w456 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yz), F64x4::from(w454), F64x4::from(w446));
+    let w457 = w176 + qd2;
+    let w459 = I2_xy * w452;
+    let w460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w457), F64x4::from(w459));
+    let w462 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w441), F64x4::from(w460));
+    let w465 = I2_yz * w452;
+    let w466 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w457), F64x4::from(w465));
+    let w468 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w441), F64x4::from(w466));
+    let w469 = w457 * w468;
+    let w470 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w441), F64x4::from(w462), F64x4::from(w469));
+    let w471 = w456 + w470;
+    let w473 = w454 * d_d_y;
+    let w474 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w444), F64x4::from(d_d_z), F64x4::from(w473));
+    let w475 = w294 + w474;
+    let w477 = w452 * d_d_x;
+    let w478 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w457), F64x4::from(d_d_y), F64x4::from(w477));
+    let w481 = w457 * d_d_z;
+    let w482 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w441), F64x4::from(d_d_x), F64x4::from(w481));
+    let w483 = w441 * w482;
+    let w484 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w452), F64x4::from(w478), F64x4::from(w483));
+    let w485 = w475 + w484;
+    let w486 = m2 * w485;
+    let w489 = w46 * w274;
+    let w490 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w382), F64x4::from(w489));
+    let w492 = w444 * d_d_x;
+    let w493 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w168), F64x4::from(d_d_y), F64x4::from(w492));
+    let w494 = w490 + w493;
+    let w497 = w441 * d_d_y;
+    let w498 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w452), F64x4::from(d_d_z), F64x4::from(w497));
+    let w499 = w452 * w498;
+    let w500 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w457), F64x4::from(w482), F64x4::from(w499));
+    let w501 = w494 + w500;
+    let w502 = m2 * w501;
+    let w503 = d_d_x * w502;
+    let w504 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(d_d_z), F64x4::from(w486), F64x4::from(w503));
+    let w505 = w471 + w504;
+    let w508 = I2_yz * w444;
+    let w509 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w168), F64x4::from(w508));
+    let w511 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w454), F64x4::from(w509));
+    let w513 = I2_yy * w452;
+    let w514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xy), F64x4::from(w457), F64x4::from(w513));
+    let w516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yz), F64x4::from(w441), F64x4::from(w514));
+    let w518 = w452 * w462;
+    let w519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w457), F64x4::from(w516), F64x4::from(w518));
+    let w520 = w511 + w519;
+    let w522 = w46 * w382;
+    let w523 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w274), F64x4::from(w522));
+    let w525 = w168 * d_d_z;
+    let w526 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w454), F64x4::from(d_d_x), F64x4::from(w525));
+    let w527 = w523 + w526;
+    let w529 = w457 * w478;
+    let w530 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w441), F64x4::from(w498), F64x4::from(w529));
+    let w531 = w527 + w530;
+    let w532 = m2 * w531;
+    let w534 = d_d_y * w486;
+    let w535 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(d_d_x), F64x4::from(w532), F64x4::from(w534));
+    let w536 = w520 + w535;
+    let w537 = w61 * w536;
+    let w538 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w46), F64x4::from(w505), F64x4::from(w537));
+    let w539 = w434 + w538;
+    let w540 = -w539;
+    let (w545, w543) = q1.sin_cos();
+    let w546 = w545 * w155;
+    let w547 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w543), F64x4::from(w147), F64x4::from(w546));
+    let w549 = w545 * w163;
+    let w550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w543), F64x4::from(w159), F64x4::from(w549));
+    let w553 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w550), F64x4::from(qd1), F64x4::from(w547));
+    let w557 = w545 * w147;
+    let w558 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w543), F64x4::from(w155), F64x4::from(w557));
+    let w560 = w545 * w159;
+    let w561 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w543), F64x4::from(w163), F64x4::from(w560));
+    let w563 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w561), F64x4::from(qd1), F64x4::from(w558));
+    let w564 = IR1_yz * w563;
+    let w565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR1_xz), F64x4::from(w553), F64x4::from(w564));
+    let w567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR1_zz), F64x4::from(w191), F64x4::from(w565));
+    let w571 = IR1_yy * w550;
+    let w572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR1_xy), F64x4::from(w561), F64x4::from(w571));
+    let w573 = w201 + qd1;
+    let w575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR1_yz), F64x4::from(w573), F64x4::from(w572));
+    let w579 = IR1_xy * w550;
+    let w580 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR1_xx), F64x4::from(w561), F64x4::from(w579));
+    let w582 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR1_xz), F64x4::from(w573), F64x4::from(w580));
+    let w583 = w550 * w582;
+    let w584 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w561), F64x4::from(w575), F64x4::from(w583));
+    let w585 = w567 + w584;
+    let w587 = w545 * w272;
+    let w588 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w543), F64x4::from(w246), F64x4::from(w587));
+    let w591 = w553 * d_e_z;
+    let w592 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w191), F64x4::from(d_e_x), F64x4::from(w591));
+    let w593 = w588 + w592;
+    let w595 = w573 * d_e_y;
+    let w596 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w550), F64x4::from(d_e_z), F64x4::from(w595));
+    let w599 = w550 * d_e_x;
+    let w600 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w561), F64x4::from(d_e_y), F64x4::from(w599));
+    let w601 = w561 * w600;
+    let w602 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w573), F64x4::from(w596), F64x4::from(w601));
+    let w603 = w593 + w602;
+    let w604 = mR1 * w603;
+    let w607 = w545 * w246;
+    let w608 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w543), F64x4::from(w272), F64x4::from(w607));
+    let w610 = w191 * d_e_y;
+    let w611 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w563), F64x4::from(d_e_z), F64x4::from(w610));
+    let w612 = w608 + w611;
+    let w615 = w561 * d_e_z;
+    let w616 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w573), F64x4::from(d_e_x), F64x4::from(w615));
+    let w617 = w573 * w616;
+    let w618 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w550), F64x4::from(w600), F64x4::from(w617));
+    let w619 = w612 + w618;
+    let w620 = mR1 * w619;
+    let w621 = d_e_y * w620;
+    let w622 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(d_e_x), F64x4::from(w604), F64x4::from(w621));
+    let w623 = w585 + w622;
+    let w624 = -w623;
+    let w626 = I2_xy * w444;
+    let w627 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w168), F64x4::from(w626));
+    let w629 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w454), F64x4::from(w627));
+    let w631 = w441 * w516;
+    let w632 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w452), F64x4::from(w468), F64x4::from(w631));
+    let w633 = w629 + w632;
+    let w635 = d_d_z * w532;
+    let w636 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(d_d_y), F64x4::from(w502), F64x4::from(w635));
+    let w637 = w633 + w636;
+    let w638 = -w637;
+    let w640 = IR2_xy * w319;
+    let w641 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR2_xx), F64x4::from(w168), F64x4::from(w640));
+    let w643 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(IR2_xz), F64x4::from(w329), F64x4::from(w641));
+    let w645 = w316 * w411;
+    let w646 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w327), F64x4::from(w343), F64x4::from(w645));
+    let w647 = w643 + w646;
+    let w649 = d_f_z * w427;
+    let w650 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(d_f_y), F64x4::from(w397), F64x4::from(w649));
+    let w651 = w647 + w650;
+    let w652 = -w651;
+    *mass_matrix = [
+        [F64x4::from(w80), F64x4::from(0.0), F64x4::from(w91), F64x4::from(w102)],
+        [F64x4::from(0.0), F64x4::from(w111), F64x4::from(0.0), F64x4::from(0.0)],
+        [F64x4::from(w91), F64x4::from(0.0), F64x4::from(w115), F64x4::from(0.0)],
+        [F64x4::from(w102), F64x4::from(0.0), F64x4::from(0.0), F64x4::from(w119)],
+    ];
+    *bias = [F64x4::from(w540), F64x4::from(w624), F64x4::from(w638), F64x4::from(w652)];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
@@ -1249,5 +2094,26 @@ impl Dynamics for Gimbal {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&self.params, &to_array(q), &to_array(qd), base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let mut j = [[F64x4::ZERO; DOF]; DOF];
+        let mut f = [F64x4::ZERO; DOF];
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        mass_matrix_and_bias_x4(
+            &self.params,
+            &q,
+            &qd,
+            &BaseMotionX4::from_motions(base),
+            &mut j,
+            &mut f,
+        );
+        lanes::scatter(&j, &f, mass_matrix, bias);
     }
 }

@@ -11,6 +11,7 @@
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
 use eomgen_runtime::fused::{MulAdd, Unfused};
+use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -452,6 +453,735 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w484, w568, w582, w596];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3] = *q;
+    let [qd0, qd1, qd2, qd3] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let (w3, w6) = q3.sin_cos();
+    let w7 = -9.28e-8 * w6;
+    let w8 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0006010048), F64x4::from(w3), F64x4::from(w7));
+    let w12 = 0.0006010108000000001 * w6;
+    let w13 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-9.28e-8), F64x4::from(w3), F64x4::from(w12));
+    let w14 = w13 * w6;
+    let w15 = F64x4::mul_add::<A>(F64x4::from(w8), F64x4::from(w3), F64x4::from(w14));
+    let w16 = 0.01503 + w15;
+    let (w19, w22) = q2.sin_cos();
+    let w23 = 0.0002884 * w22;
+    let w24 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.003016), F64x4::from(w19), F64x4::from(w23));
+    let w28 = 0.0051184 * w22;
+    let w29 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0002884), F64x4::from(w19), F64x4::from(w28));
+    let w30 = w29 * w22;
+    let w31 = F64x4::mul_add::<A>(F64x4::from(w24), F64x4::from(w19), F64x4::from(w30));
+    let w32 = w16 + w31;
+    let w36 = 0.00010640000000000001 * w22;
+    let w37 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0001692), F64x4::from(w19), F64x4::from(w36));
+    let w41 = 1.8800000000000002e-6 * w6;
+    let w42 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-2.4199999999999997e-6), F64x4::from(w3), F64x4::from(w41));
+    let (w75, w48) = q0.sin_cos();
+    let (w57, w50) = gamma.sin_cos();
+    let (w61, w52) = psi.sin_cos();
+    let w53 = w50 * w52;
+    let w59 = w57 * gamma_dot;
+    let w63 = w61 * psi_dot;
+    let w64 = w50 * w63;
+    let w65 = F64x4::mul_add::<A>(F64x4::from(w52), F64x4::from(w59), F64x4::from(w64));
+    let w66 = delta_dot * w65;
+    let w67 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w53), F64x4::from(delta_ddot), F64x4::from(w66));
+    let w68 = w50 * gamma_dot;
+    let w71 = w57 * psi_ddot;
+    let w72 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w68), F64x4::from(w71));
+    let w73 = w67 - w72;
+    let w77 = w52 * psi_dot;
+    let w79 = w61 * delta_ddot;
+    let w80 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w77), F64x4::from(w79));
+    let w81 = gamma_ddot - w80;
+    let w82 = w75 * w81;
+    let w83 = F64x4::mul_add::<A>(F64x4::from(w48), F64x4::from(w73), F64x4::from(w82));
+    let w85 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w88 = w57 * psi_dot;
+    let w89 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w53), F64x4::from(delta_dot), F64x4::from(w88));
+    let w90 = w75 * w89;
+    let w91 = F64x4::mul_sub::<A>(F64x4::from(w48), F64x4::from(w85), F64x4::from(w90));
+    let w94 = F64x4::mul_add::<A>(F64x4::from(w91), F64x4::from(qd0), F64x4::from(w83));
+    let w98 = w75 * w73;
+    let w99 = F64x4::mul_sub::<A>(F64x4::from(w48), F64x4::from(w81), F64x4::from(w98));
+    let w101 = w75 * w85;
+    let w102 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w89), F64x4::from(w101));
+    let w104 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w102), F64x4::from(qd0), F64x4::from(w99));
+    let w105 = 0.0002 * w104;
+    let w106 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0003), F64x4::from(w94), F64x4::from(w105));
+    let w109 = w57 * w63;
+    let w110 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w52), F64x4::from(w68), F64x4::from(w109));
+    let w112 = w57 * w52;
+    let w113 = w112 * delta_ddot;
+    let w114 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w110), F64x4::from(w113));
+    let w116 = psi_dot * w59;
+    let w117 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(psi_ddot), F64x4::from(w116));
+    let w118 = w114 + w117;
+    let w120 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.015), F64x4::from(w118), F64x4::from(w106));
+    let w124 = 0.01 * w91;
+    let w125 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0004), F64x4::from(w102), F64x4::from(w124));
+    let w127 = w50 * psi_dot;
+    let w128 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w112), F64x4::from(delta_dot), F64x4::from(w127));
+    let w129 = w128 + qd0;
+    let w131 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0002), F64x4::from(w129), F64x4::from(w125));
+    let w135 = 0.0004 * w91;
+    let w136 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012), F64x4::from(w102), F64x4::from(w135));
+    let w138 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0003), F64x4::from(w129), F64x4::from(w136));
+    let w139 = w91 * w138;
+    let w140 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w102), F64x4::from(w131), F64x4::from(w139));
+    let w141 = w120 + w140;
+    let (w151, w144) = delta.sin_cos();
+    let w145 = w144 * w52;
+    let w149 = w61 * a_a_x;
+    let w150 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(a_a_y), F64x4::from(w149));
+    let w152 = w151 * w52;
+    let w155 = a_a_z + 9.81;
+    let w157 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w152), F64x4::from(w155), F64x4::from(w150));
+    let w161 = 0.15 * w73;
+    let w162 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.02), F64x4::from(w118), F64x4::from(w161));
+    let w163 = w157 + w162;
+    let w166 = -0.01 * w128;
+    let w167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.15), F64x4::from(w85), F64x4::from(w166));
+    let w170 = 0.02 * w85;
+    let w171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.01), F64x4::from(w89), F64x4::from(w170));
+    let w172 = w89 * w171;
+    let w173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w128), F64x4::from(w167), F64x4::from(w172));
+    let w174 = w163 + w173;
+    let w178 = w144 * w61;
+    let w180 = w151 * w57;
+    let w181 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w178), F64x4::from(w50), F64x4::from(w180));
+    let w182 = w181 * a_a_y;
+    let w183 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(a_a_x), F64x4::from(w182));
+    let w184 = w151 * w61;
+    let w186 = w144 * w57;
+    let w187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w184), F64x4::from(w50), F64x4::from(w186));
+    let w189 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w187), F64x4::from(w155), F64x4::from(w183));
+    let w191 = -0.01 * w118;
+    let w192 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.15), F64x4::from(w81), F64x4::from(w191));
+    let w193 = w189 + w192;
+    let w196 = 0.15 * w89;
+    let w197 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.02), F64x4::from(w128), F64x4::from(w196));
+    let w198 = w128 * w197;
+    let w199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w85), F64x4::from(w171), F64x4::from(w198));
+    let w200 = w193 + w199;
+    let w201 = w75 * w200;
+    let w202 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w174), F64x4::from(w201));
+    let w206 = 0.045 * w94;
+    let w207 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.004), F64x4::from(w118), F64x4::from(w206));
+    let w208 = w202 + w207;
+    let w211 = -0.003 * w129;
+    let w212 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.045), F64x4::from(w91), F64x4::from(w211));
+    let w215 = 0.004 * w91;
+    let w216 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.003), F64x4::from(w102), F64x4::from(w215));
+    let w217 = w102 * w216;
+    let w218 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w129), F64x4::from(w212), F64x4::from(w217));
+    let w219 = w208 + w218;
+    let w223 = w75 * w174;
+    let w224 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w200), F64x4::from(w223));
+    let w226 = -0.003 * w118;
+    let w227 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.045), F64x4::from(w104), F64x4::from(w226));
+    let w228 = w224 + w227;
+    let w231 = 0.045 * w102;
+    let w232 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.004), F64x4::from(w129), F64x4::from(w231));
+    let w233 = w129 * w232;
+    let w234 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w91), F64x4::from(w216), F64x4::from(w233));
+    let w235 = w228 + w234;
+    let w236 = -0.0036 * w235;
+    let w237 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0048), F64x4::from(w219), F64x4::from(w236));
+    let w238 = w141 + w237;
+    let w243 = w3 * w118;
+    let w244 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w104), F64x4::from(w243));
+    let w246 = w3 * w91;
+    let w247 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w129), F64x4::from(w246));
+    let w250 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w247), F64x4::from(qd3), F64x4::from(w244));
+    let w251 = 1.3e-5 * w250;
+    let w252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1e-7), F64x4::from(w94), F64x4::from(w251));
+    let w255 = w3 * w104;
+    let w256 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w118), F64x4::from(w255));
+    let w258 = w3 * w129;
+    let w259 = F64x4::mul_add::<A>(F64x4::from(w6), F64x4::from(w91), F64x4::from(w258));
+    let w261 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w259), F64x4::from(qd3), F64x4::from(w256));
+    let w263 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1e-7), F64x4::from(w261), F64x4::from(w252));
+    let w265 = w102 + qd3;
+    let w267 = 1e-7 * w259;
+    let w268 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.2e-5), F64x4::from(w265), F64x4::from(w267));
+    let w271 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2e-7), F64x4::from(w247), F64x4::from(w268));
+    let w274 = -1e-7 * w259;
+    let w275 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2e-7), F64x4::from(w265), F64x4::from(w274));
+    let w277 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.3e-5), F64x4::from(w247), F64x4::from(w275));
+    let w278 = w265 * w277;
+    let w279 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w247), F64x4::from(w271), F64x4::from(w278));
+    let w280 = w263 + w279;
+    let w285 = 0.0003 * w261;
+    let w286 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0002), F64x4::from(w250), F64x4::from(w285));
+    let w287 = w224 + w286;
+    let w290 = 0.07 * w259;
+    let w291 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0003), F64x4::from(w265), F64x4::from(w290));
+    let w294 = -0.0002 * w265;
+    let w295 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.07), F64x4::from(w247), F64x4::from(w294));
+    let w296 = w247 * w295;
+    let w297 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w259), F64x4::from(w291), F64x4::from(w296));
+    let w298 = w287 + w297;
+    let w304 = w151 * w50;
+    let w305 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w178), F64x4::from(w57), F64x4::from(w304));
+    let w306 = w305 * a_a_y;
+    let w307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w112), F64x4::from(a_a_x), F64x4::from(w306));
+    let w309 = w144 * w50;
+    let w310 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w184), F64x4::from(w57), F64x4::from(w309));
+    let w312 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w310), F64x4::from(w155), F64x4::from(w307));
+    let w314 = 0.02 * w81;
+    let w315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.01), F64x4::from(w73), F64x4::from(w314));
+    let w316 = w312 + w315;
+    let w318 = w85 * w167;
+    let w319 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w89), F64x4::from(w197), F64x4::from(w318));
+    let w320 = w316 + w319;
+    let w322 = w3 * w202;
+    let w323 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w320), F64x4::from(w322));
+    let w325 = 0.07 * w250;
+    let w326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0003), F64x4::from(w94), F64x4::from(w325));
+    let w327 = w323 + w326;
+    let w330 = 0.0003 * w247;
+    let w331 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0002), F64x4::from(w259), F64x4::from(w330));
+    let w332 = w259 * w331;
+    let w333 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w295), F64x4::from(w332));
+    let w334 = w327 + w333;
+    let w335 = 0.008400000000000001 * w334;
+    let w336 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-2.4e-5), F64x4::from(w298), F64x4::from(w335));
+    let w337 = w280 + w336;
+    let w340 = -1e-7 * w250;
+    let w341 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2e-7), F64x4::from(w94), F64x4::from(w340));
+    let w343 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.3e-5), F64x4::from(w261), F64x4::from(w341));
+    let w345 = 1.3e-5 * w259;
+    let w346 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1e-7), F64x4::from(w265), F64x4::from(w345));
+    let w348 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1e-7), F64x4::from(w247), F64x4::from(w346));
+    let w350 = w259 * w271;
+    let w351 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w348), F64x4::from(w350));
+    let w352 = w343 + w351;
+    let w354 = w3 * w320;
+    let w355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w202), F64x4::from(w354));
+    let w357 = -0.0002 * w94;
+    let w358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.07), F64x4::from(w261), F64x4::from(w357));
+    let w359 = w355 + w358;
+    let w361 = w265 * w291;
+    let w362 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w247), F64x4::from(w331), F64x4::from(w361));
+    let w363 = w359 + w362;
+    let w366 = 3.5999999999999994e-5 * w298;
+    let w367 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.008400000000000001), F64x4::from(w363), F64x4::from(w366));
+    let w368 = w352 + w367;
+    let w369 = w6 * w368;
+    let w370 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w337), F64x4::from(w369));
+    let w371 = w238 + w370;
+    let w376 = w19 * w118;
+    let w377 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w104), F64x4::from(w376));
+    let w379 = w19 * w91;
+    let w380 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w129), F64x4::from(w379));
+    let w383 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w380), F64x4::from(qd2), F64x4::from(w377));
+    let w384 = 0.003 * w383;
+    let w385 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00015), F64x4::from(w94), F64x4::from(w384));
+    let w388 = w19 * w104;
+    let w389 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w118), F64x4::from(w388));
+    let w391 = w19 * w129;
+    let w392 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w91), F64x4::from(w391));
+    let w394 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w392), F64x4::from(qd2), F64x4::from(w389));
+    let w396 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00025), F64x4::from(w394), F64x4::from(w385));
+    let w397 = w102 + qd2;
+    let w399 = -0.00015 * w392;
+    let w400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.004), F64x4::from(w397), F64x4::from(w399));
+    let w403 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0001), F64x4::from(w380), F64x4::from(w400));
+    let w406 = 0.00025 * w392;
+    let w407 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0001), F64x4::from(w397), F64x4::from(w406));
+    let w410 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.005), F64x4::from(w380), F64x4::from(w407));
+    let w411 = w397 * w410;
+    let w412 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w380), F64x4::from(w403), F64x4::from(w411));
+    let w413 = w396 + w412;
+    let w417 = 0.012 * w394;
+    let w418 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.004), F64x4::from(w383), F64x4::from(w417));
+    let w419 = w224 + w418;
+    let w422 = 0.002 * w392;
+    let w423 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012), F64x4::from(w397), F64x4::from(w422));
+    let w426 = -0.004 * w397;
+    let w427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.002), F64x4::from(w380), F64x4::from(w426));
+    let w428 = w380 * w427;
+    let w429 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w392), F64x4::from(w423), F64x4::from(w428));
+    let w430 = w419 + w429;
+    let w434 = w19 * w202;
+    let w435 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w320), F64x4::from(w434));
+    let w437 = 0.002 * w383;
+    let w438 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012), F64x4::from(w94), F64x4::from(w437));
+    let w439 = w435 + w438;
+    let w442 = 0.012 * w380;
+    let w443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.004), F64x4::from(w392), F64x4::from(w442));
+    let w444 = w392 * w443;
+    let w445 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w397), F64x4::from(w427), F64x4::from(w444));
+    let w446 = w439 + w445;
+    let w447 = 0.0016 * w446;
+    let w448 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0032), F64x4::from(w430), F64x4::from(w447));
+    let w449 = w413 + w448;
+    let w452 = 0.00025 * w383;
+    let w453 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0001), F64x4::from(w94), F64x4::from(w452));
+    let w455 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.005), F64x4::from(w394), F64x4::from(w453));
+    let w457 = 0.003 * w392;
+    let w458 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00015), F64x4::from(w397), F64x4::from(w457));
+    let w460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00025), F64x4::from(w380), F64x4::from(w458));
+    let w462 = w392 * w403;
+    let w463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w397), F64x4::from(w460), F64x4::from(w462));
+    let w464 = w455 + w463;
+    let w466 = w19 * w320;
+    let w467 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w202), F64x4::from(w466));
+    let w469 = -0.004 * w94;
+    let w470 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.002), F64x4::from(w394), F64x4::from(w469));
+    let w471 = w467 + w470;
+    let w473 = w397 * w423;
+    let w474 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w380), F64x4::from(w443), F64x4::from(w473));
+    let w475 = w471 + w474;
+    let w478 = 0.009600000000000001 * w430;
+    let w479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0016), F64x4::from(w475), F64x4::from(w478));
+    let w480 = w464 + w479;
+    let w481 = w22 * w480;
+    let w482 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w19), F64x4::from(w449), F64x4::from(w481));
+    let w483 = w371 + w482;
+    let w484 = -w483;
+    let (w488, w486) = q1.sin_cos();
+    let w489 = w488 * w81;
+    let w490 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w486), F64x4::from(w73), F64x4::from(w489));
+    let w492 = w488 * w89;
+    let w493 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w486), F64x4::from(w85), F64x4::from(w492));
+    let w496 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w493), F64x4::from(qd1), F64x4::from(w490));
+    let w500 = w488 * w73;
+    let w501 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w486), F64x4::from(w81), F64x4::from(w500));
+    let w503 = w488 * w85;
+    let w504 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w486), F64x4::from(w89), F64x4::from(w503));
+    let w506 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w504), F64x4::from(qd1), F64x4::from(w501));
+    let w507 = 1.5e-7 * w506;
+    let w508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1e-7), F64x4::from(w496), F64x4::from(w507));
+    let w511 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.8e-5), F64x4::from(w118), F64x4::from(w508));
+    let w514 = 1.6e-5 * w493;
+    let w515 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2e-7), F64x4::from(w504), F64x4::from(w514));
+    let w516 = w128 + qd1;
+    let w518 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.5e-7), F64x4::from(w516), F64x4::from(w515));
+    let w521 = 2e-7 * w493;
+    let w522 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.6e-5), F64x4::from(w504), F64x4::from(w521));
+    let w524 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1e-7), F64x4::from(w516), F64x4::from(w522));
+    let w525 = w493 * w524;
+    let w526 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w504), F64x4::from(w518), F64x4::from(w525));
+    let w527 = w511 + w526;
+    let w530 = w488 * w200;
+    let w531 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w486), F64x4::from(w174), F64x4::from(w530));
+    let w535 = -0.06 * w496;
+    let w536 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0005), F64x4::from(w118), F64x4::from(w535));
+    let w537 = w531 + w536;
+    let w540 = -0.0004 * w516;
+    let w541 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.06), F64x4::from(w493), F64x4::from(w540));
+    let w544 = 0.0005 * w493;
+    let w545 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0004), F64x4::from(w504), F64x4::from(w544));
+    let w546 = w504 * w545;
+    let w547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w516), F64x4::from(w541), F64x4::from(w546));
+    let w548 = w537 + w547;
+    let w552 = w488 * w174;
+    let w553 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w486), F64x4::from(w200), F64x4::from(w552));
+    let w555 = -0.0004 * w118;
+    let w556 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.06), F64x4::from(w506), F64x4::from(w555));
+    let w557 = w553 + w556;
+    let w560 = -0.06 * w504;
+    let w561 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0005), F64x4::from(w516), F64x4::from(w560));
+    let w562 = w516 * w561;
+    let w563 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w493), F64x4::from(w545), F64x4::from(w562));
+    let w564 = w557 + w563;
+    let w565 = -6e-5 * w564;
+    let w566 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(7.5e-5), F64x4::from(w548), F64x4::from(w565));
+    let w567 = w527 + w566;
+    let w568 = -w567;
+    let w570 = -0.00015 * w383;
+    let w571 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.004), F64x4::from(w94), F64x4::from(w570));
+    let w573 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0001), F64x4::from(w394), F64x4::from(w571));
+    let w575 = w380 * w460;
+    let w576 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w392), F64x4::from(w410), F64x4::from(w575));
+    let w577 = w573 + w576;
+    let w579 = -0.0032 * w475;
+    let w580 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.009600000000000001), F64x4::from(w446), F64x4::from(w579));
+    let w581 = w577 + w580;
+    let w582 = -w581;
+    let w584 = 1e-7 * w250;
+    let w585 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.2e-5), F64x4::from(w94), F64x4::from(w584));
+    let w587 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2e-7), F64x4::from(w261), F64x4::from(w585));
+    let w589 = w247 * w348;
+    let w590 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w259), F64x4::from(w277), F64x4::from(w589));
+    let w591 = w587 + w590;
+    let w593 = -2.4e-5 * w363;
+    let w594 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(3.5999999999999994e-5), F64x4::from(w334), F64x4::from(w593));
+    let w595 = w591 + w594;
+    let w596 = -w595;
+    *mass_matrix = [
+        [F64x4::from(w32), F64x4::from(0.0), F64x4::from(w37), F64x4::from(w42)],
+        [
+            F64x4::from(0.0),
+            F64x4::from(2.8061500000000026e-5),
+            F64x4::from(0.0),
+            F64x4::from(0.0),
+        ],
+        [F64x4::from(w37), F64x4::from(0.0), F64x4::from(0.004128), F64x4::from(0.0)],
+        [
+            F64x4::from(w42),
+            F64x4::from(0.0),
+            F64x4::from(0.0),
+            F64x4::from(2.201560000000001e-5),
+        ],
+    ];
+    *bias = [F64x4::from(w484), F64x4::from(w568), F64x4::from(w582), F64x4::from(w596)];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
@@ -783,5 +1513,25 @@ impl Dynamics for GimbalFixed {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&to_array(q), &to_array(qd), base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let mut j = [[F64x4::ZERO; DOF]; DOF];
+        let mut f = [F64x4::ZERO; DOF];
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        mass_matrix_and_bias_x4(
+            &q,
+            &qd,
+            &BaseMotionX4::from_motions(base),
+            &mut j,
+            &mut f,
+        );
+        lanes::scatter(&j, &f, mass_matrix, bias);
     }
 }

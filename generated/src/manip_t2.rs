@@ -11,6 +11,7 @@
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
 use eomgen_runtime::fused::{MulAdd, Unfused};
+use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -1307,6 +1308,2204 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w1603, w1606, w1607, w1572, w1608, w1609, w1494, w1610, w1411, w1611];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        c1_z,
+        l1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        c2_z,
+        l2_z,
+        ..
+    } = *p;
+    let w3 = c1_z * c1_z;
+    let w4 = m1 * w3;
+    let w5 = I1_yy + w4;
+    let w7 = q1.cos();
+    let w9 = q3.cos();
+    let w13 = c2_z * c2_z;
+    let w14 = m2 * w13;
+    let w15 = I2_yy + w14;
+    let w17 = q6.cos();
+    let w19 = q8.cos();
+    let w20 = w19 * w15;
+    let w22 = -q8;
+    let w23 = w22.sin();
+    let (w25, w30) = q9.sin_cos();
+    let w27 = I2_xx + w14;
+    let w28 = w25 * w27;
+    let w32 = w30 * I2_zz;
+    let w33 = w32 * w30;
+    let w34 = F64x4::mul_add::<A>(F64x4::from(w28), F64x4::from(w25), F64x4::from(w33));
+    let w35 = w23 * w34;
+    let w36 = w35 * w23;
+    let w37 = F64x4::mul_add::<A>(F64x4::from(w20), F64x4::from(w19), F64x4::from(w36));
+    let w39 = l2_z * l2_z;
+    let w40 = m2 * w39;
+    let w41 = w37 + w40;
+    let w42 = m2 * c2_z;
+    let w43 = w30 * w42;
+    let w44 = w19 * w43;
+    let w45 = l2_z * w44;
+    let w46 = 2.0 * w45;
+    let w47 = w41 + w46;
+    let w48 = w15 + w47;
+    let w50 = -q6;
+    let w51 = w50.sin();
+    let (w53, w61) = q7.sin_cos();
+    let w54 = w25 * I2_zz;
+    let w56 = w30 * w27;
+    let w57 = w56 * w25;
+    let w58 = F64x4::mul_sub::<A>(F64x4::from(w54), F64x4::from(w30), F64x4::from(w57));
+    let w59 = w58 * w23;
+    let w62 = w23 * w15;
+    let w64 = w19 * w34;
+    let w65 = w64 * w23;
+    let w66 = F64x4::mul_sub::<A>(F64x4::from(w62), F64x4::from(w19), F64x4::from(w65));
+    let w67 = w23 * w43;
+    let w68 = l2_z * w67;
+    let w69 = w66 + w68;
+    let w70 = w61 * w69;
+    let w71 = F64x4::mul_add::<A>(F64x4::from(w53), F64x4::from(w59), F64x4::from(w70));
+    let w72 = w51 * w71;
+    let w73 = F64x4::mul_sub::<A>(F64x4::from(w17), F64x4::from(w48), F64x4::from(w72));
+    let w76 = w28 * w30;
+    let w77 = F64x4::mul_sub::<A>(F64x4::from(w32), F64x4::from(w25), F64x4::from(w76));
+    let w78 = w23 * w77;
+    let w81 = w35 * w19;
+    let w82 = F64x4::mul_sub::<A>(F64x4::from(w20), F64x4::from(w23), F64x4::from(w81));
+    let w84 = w82 + w68;
+    let w85 = w84 * w61;
+    let w86 = F64x4::mul_add::<A>(F64x4::from(w78), F64x4::from(w53), F64x4::from(w85));
+    let w89 = w64 * w19;
+    let w90 = F64x4::mul_add::<A>(F64x4::from(w62), F64x4::from(w23), F64x4::from(w89));
+    let w91 = w90 + w46;
+    let w92 = w91 - w45;
+    let w94 = w92 - w45;
+    let w95 = I2_zz + w94;
+    let w98 = w25 * w42;
+    let w99 = w98 * l2_z;
+    let w100 = F64x4::mul_sub::<A>(F64x4::from(w58), F64x4::from(w19), F64x4::from(w99));
+    let w101 = w53 * w100;
+    let w102 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w95), F64x4::from(w101));
+    let w104 = w19 * w77;
+    let w106 = w104 - w99;
+    let w109 = w54 * w25;
+    let w110 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w56), F64x4::from(w30), F64x4::from(w109));
+    let w111 = w110 + w40;
+    let w112 = w111 + w46;
+    let w113 = w27 + w112;
+    let w114 = w53 * w113;
+    let w115 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w106), F64x4::from(w114));
+    let w116 = w115 * w53;
+    let w117 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w102), F64x4::from(w61), F64x4::from(w116));
+    let w118 = w51 * w117;
+    let w119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w86), F64x4::from(w118));
+    let w120 = w119 * w51;
+    let w121 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w73), F64x4::from(w17), F64x4::from(w120));
+    let w122 = 2.0 * m2;
+    let w123 = w122 * w39;
+    let w124 = w121 + w123;
+    let w125 = w42 + w44;
+    let w127 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(l2_z), F64x4::from(w125));
+    let w129 = w53 * w98;
+    let w130 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w127), F64x4::from(w129));
+    let w132 = w51 * w67;
+    let w133 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w130), F64x4::from(w132));
+    let w134 = l2_z * w133;
+    let w135 = 2.0 * w134;
+    let w136 = w124 + w135;
+    let w137 = w15 + w136;
+    let w139 = 3.0 * m2;
+    let w141 = l1_z * l1_z;
+    let w142 = w139 * w141;
+    let w143 = w137 + w142;
+    let (w150, w145) = q5.sin_cos();
+    let w146 = w42 + w133;
+    let w148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w122), F64x4::from(l2_z), F64x4::from(w146));
+    let w152 = w53 * w127;
+    let w153 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w98), F64x4::from(w152));
+    let w154 = w150 * w153;
+    let w155 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w148), F64x4::from(w154));
+    let w156 = l1_z * w155;
+    let w157 = 2.0 * w156;
+    let w158 = w143 + w157;
+    let w159 = w5 + w158;
+    let w161 = -q3;
+    let w162 = w161.sin();
+    let (w200, w164) = q4.sin_cos();
+    let w166 = w17 * w71;
+    let w167 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w51), F64x4::from(w48), F64x4::from(w166));
+    let w170 = w17 * w117;
+    let w171 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w51), F64x4::from(w86), F64x4::from(w170));
+    let w172 = w171 * w51;
+    let w173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w167), F64x4::from(w17), F64x4::from(w172));
+    let w175 = w51 * w130;
+    let w176 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w67), F64x4::from(w175));
+    let w177 = l2_z * w176;
+    let w178 = w173 + w177;
+    let w181 = w61 * w59;
+    let w182 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w69), F64x4::from(w181));
+    let w185 = w53 * w95;
+    let w186 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w100), F64x4::from(w185));
+    let w189 = w53 * w106;
+    let w190 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w113), F64x4::from(w189));
+    let w191 = w190 * w53;
+    let w192 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w186), F64x4::from(w61), F64x4::from(w191));
+    let w193 = w192 * w51;
+    let w194 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w182), F64x4::from(w17), F64x4::from(w193));
+    let w195 = w150 * w194;
+    let w196 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w178), F64x4::from(w195));
+    let w197 = l1_z * w176;
+    let w198 = w196 + w197;
+    let w202 = w150 * w178;
+    let w203 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w194), F64x4::from(w202));
+    let w204 = w200 * w203;
+    let w205 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w198), F64x4::from(w204));
+    let w206 = w162 * w205;
+    let w207 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w159), F64x4::from(w206));
+    let w210 = w119 * w17;
+    let w211 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w73), F64x4::from(w51), F64x4::from(w210));
+    let w213 = w211 + w177;
+    let w216 = w78 * w61;
+    let w217 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w84), F64x4::from(w53), F64x4::from(w216));
+    let w218 = w17 * w217;
+    let w220 = w102 * w53;
+    let w221 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w115), F64x4::from(w61), F64x4::from(w220));
+    let w222 = w51 * w221;
+    let w223 = w218 - w222;
+    let w224 = w223 * w150;
+    let w225 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w213), F64x4::from(w145), F64x4::from(w224));
+    let w227 = w225 + w197;
+    let w230 = w213 * w150;
+    let w231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w223), F64x4::from(w145), F64x4::from(w230));
+    let w232 = w231 * w200;
+    let w233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w227), F64x4::from(w164), F64x4::from(w232));
+    let w237 = w171 * w17;
+    let w238 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w167), F64x4::from(w51), F64x4::from(w237));
+    let w239 = w238 + w135;
+    let w240 = w239 - w134;
+    let w242 = w240 - w134;
+    let w243 = I2_zz + w242;
+    let w246 = w192 * w17;
+    let w247 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w182), F64x4::from(w51), F64x4::from(w246));
+    let w248 = w153 * l2_z;
+    let w249 = w247 - w248;
+    let w250 = w150 * w249;
+    let w251 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w243), F64x4::from(w250));
+    let w254 = w17 * w221;
+    let w255 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w51), F64x4::from(w217), F64x4::from(w254));
+    let w257 = w255 - w248;
+    let w260 = w186 * w53;
+    let w261 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w61), F64x4::from(w260));
+    let w262 = w261 + w123;
+    let w263 = w262 + w135;
+    let w264 = w27 + w263;
+    let w265 = w150 * w264;
+    let w266 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w257), F64x4::from(w265));
+    let w267 = w266 * w150;
+    let w268 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w251), F64x4::from(w145), F64x4::from(w267));
+    let w269 = w268 + w157;
+    let w270 = w269 - w156;
+    let w272 = w270 - w156;
+    let w273 = I1_zz + w272;
+    let w276 = w150 * w243;
+    let w277 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w249), F64x4::from(w276));
+    let w280 = w150 * w257;
+    let w281 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w264), F64x4::from(w280));
+    let w282 = w281 * w150;
+    let w283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w277), F64x4::from(w145), F64x4::from(w282));
+    let w285 = w150 * w148;
+    let w286 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w153), F64x4::from(w285));
+    let w287 = w286 * l1_z;
+    let w288 = w283 - w287;
+    let w289 = w200 * w288;
+    let w290 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w273), F64x4::from(w289));
+    let w293 = w251 * w150;
+    let w294 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w266), F64x4::from(w145), F64x4::from(w293));
+    let w296 = w294 - w287;
+    let w299 = I1_xx + w4;
+    let w301 = w277 * w150;
+    let w302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w281), F64x4::from(w145), F64x4::from(w301));
+    let w303 = w302 + w142;
+    let w304 = w303 + w157;
+    let w305 = w299 + w304;
+    let w306 = w200 * w305;
+    let w307 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w296), F64x4::from(w306));
+    let w308 = w307 * w200;
+    let w309 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w290), F64x4::from(w164), F64x4::from(w308));
+    let w310 = w162 * w309;
+    let w311 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w233), F64x4::from(w310));
+    let w312 = w311 * w162;
+    let w313 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w207), F64x4::from(w9), F64x4::from(w312));
+    let w314 = m1 + w139;
+    let w315 = w314 * w141;
+    let w316 = w313 + w315;
+    let w317 = m1 * c1_z;
+    let w318 = w317 + w155;
+    let w320 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(l1_z), F64x4::from(w318));
+    let w322 = w200 * w286;
+    let w323 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w320), F64x4::from(w322));
+    let w325 = w162 * w176;
+    let w326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w323), F64x4::from(w325));
+    let w327 = l1_z * w326;
+    let w328 = 2.0 * w327;
+    let w329 = w316 + w328;
+    let w330 = w5 + w329;
+    let w332 = -q1;
+    let w333 = w332.sin();
+    let (w351, w335) = q2.sin_cos();
+    let w337 = w9 * w205;
+    let w338 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w159), F64x4::from(w337));
+    let w341 = w9 * w309;
+    let w342 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w233), F64x4::from(w341));
+    let w343 = w342 * w162;
+    let w344 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w338), F64x4::from(w9), F64x4::from(w343));
+    let w346 = w162 * w323;
+    let w347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w176), F64x4::from(w346));
+    let w348 = l1_z * w347;
+    let w349 = w344 + w348;
+    let w352 = w164 * w203;
+    let w354 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w200), F64x4::from(w198), F64x4::from(w352));
+    let w357 = w200 * w273;
+    let w358 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w288), F64x4::from(w357));
+    let w361 = w200 * w296;
+    let w362 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w305), F64x4::from(w361));
+    let w363 = w362 * w200;
+    let w364 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w358), F64x4::from(w164), F64x4::from(w363));
+    let w365 = w364 * w162;
+    let w366 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w354), F64x4::from(w9), F64x4::from(w365));
+    let w367 = w351 * w366;
+    let w368 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w349), F64x4::from(w367));
+    let w369 = w333 * w368;
+    let w370 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w330), F64x4::from(w369));
+    let w373 = w311 * w9;
+    let w374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w207), F64x4::from(w162), F64x4::from(w373));
+    let w376 = w374 + w348;
+    let w379 = w227 * w200;
+    let w380 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w231), F64x4::from(w164), F64x4::from(w379));
+    let w381 = w9 * w380;
+    let w383 = w290 * w200;
+    let w384 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w307), F64x4::from(w164), F64x4::from(w383));
+    let w385 = w162 * w384;
+    let w386 = w381 - w385;
+    let w387 = w386 * w351;
+    let w388 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w376), F64x4::from(w335), F64x4::from(w387));
+    let w391 = w342 * w9;
+    let w392 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w338), F64x4::from(w162), F64x4::from(w391));
+    let w393 = w392 + w328;
+    let w394 = w393 - w327;
+    let w396 = w394 - w327;
+    let w397 = I1_zz + w396;
+    let w400 = w364 * w9;
+    let w401 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w354), F64x4::from(w162), F64x4::from(w400));
+    let w402 = w164 * w286;
+    let w404 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w200), F64x4::from(w320), F64x4::from(w402));
+    let w405 = w404 * l1_z;
+    let w406 = w401 - w405;
+    let w407 = w351 * w406;
+    let w408 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w397), F64x4::from(w407));
+    let w411 = w9 * w384;
+    let w412 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w380), F64x4::from(w411));
+    let w414 = w412 - w405;
+    let w417 = w358 * w200;
+    let w418 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w362), F64x4::from(w164), F64x4::from(w417));
+    let w419 = w418 + w315;
+    let w420 = w419 + w328;
+    let w421 = w299 + w420;
+    let w422 = w351 * w421;
+    let w423 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w414), F64x4::from(w422));
+    let w424 = w423 * w351;
+    let w425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w408), F64x4::from(w335), F64x4::from(w424));
+    let w426 = w333 * w425;
+    let w427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w388), F64x4::from(w426));
+    let w428 = w427 * w333;
+    let w429 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w370), F64x4::from(w7), F64x4::from(w428));
+    let w430 = m1 + w314;
+    let w432 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w430), F64x4::from(w141), F64x4::from(w429));
+    let w433 = w317 + w326;
+    let w435 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w314), F64x4::from(l1_z), F64x4::from(w433));
+    let w437 = w351 * w404;
+    let w438 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w435), F64x4::from(w437));
+    let w440 = w333 * w347;
+    let w441 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w438), F64x4::from(w440));
+    let w442 = l1_z * w441;
+    let w443 = 2.0 * w442;
+    let w444 = w432 + w443;
+    let w445 = w5 + w444;
+    let w447 = w408 * w351;
+    let w448 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w423), F64x4::from(w335), F64x4::from(w447));
+    let w451 = w376 * w351;
+    let w452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w386), F64x4::from(w335), F64x4::from(w451));
+    let w453 = w7 * w452;
+    let w454 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w333), F64x4::from(w448), F64x4::from(w453));
+    let w456 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w438), F64x4::from(w370));
+    let w457 = w385 - w381;
+    let w459 = w418 + w327;
+    let w461 = w335 * w412;
+    let w462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w351), F64x4::from(w459), F64x4::from(w461));
+    let w463 = w333 * w462;
+    let w464 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w457), F64x4::from(w463));
+    let w466 = w351 * w347;
+    let w468 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w466), F64x4::from(w464));
+    let w470 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w323), F64x4::from(w207));
+    let w474 = w162 * w404;
+    let w476 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w474), F64x4::from(w354));
+    let w477 = w351 * w476;
+    let w478 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w338), F64x4::from(w477));
+    let w479 = w333 * w478;
+    let w480 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w470), F64x4::from(w479));
+    let w482 = w9 * w404;
+    let w483 = w351 * w482;
+    let w484 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w323), F64x4::from(w483));
+    let w486 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w484), F64x4::from(w480));
+    let w487 = w137 + w156;
+    let w490 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w196), F64x4::from(w204));
+    let w491 = w162 * w490;
+    let w492 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w487), F64x4::from(w491));
+    let w496 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w155), F64x4::from(w322));
+    let w498 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w496), F64x4::from(w492));
+    let w501 = w9 * w490;
+    let w502 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w487), F64x4::from(w501));
+    let w505 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w200), F64x4::from(w196), F64x4::from(w352));
+    let w508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w200), F64x4::from(w155), F64x4::from(w402));
+    let w509 = w162 * w508;
+    let w511 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w509), F64x4::from(w505));
+    let w512 = w351 * w511;
+    let w513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w502), F64x4::from(w512));
+    let w514 = w333 * w513;
+    let w515 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w498), F64x4::from(w514));
+    let w517 = w9 * w508;
+    let w518 = w351 * w517;
+    let w519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w496), F64x4::from(w518));
+    let w521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w519), F64x4::from(w515));
+    let w522 = w222 - w218;
+    let w524 = w150 * w176;
+    let w526 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w524), F64x4::from(w522));
+    let w528 = w261 + w134;
+    let w530 = w150 * w255;
+    let w531 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w528), F64x4::from(w530));
+    let w533 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w133), F64x4::from(w531));
+    let w536 = w145 * w255;
+    let w537 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w528), F64x4::from(w536));
+    let w538 = w164 * w537;
+    let w539 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w200), F64x4::from(w533), F64x4::from(w538));
+    let w540 = w162 * w539;
+    let w541 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w526), F64x4::from(w540));
+    let w543 = w145 * w176;
+    let w544 = w200 * w543;
+    let w545 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w524), F64x4::from(w544));
+    let w547 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w545), F64x4::from(w541));
+    let w550 = w9 * w539;
+    let w551 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w526), F64x4::from(w550));
+    let w554 = w164 * w533;
+    let w555 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w200), F64x4::from(w537), F64x4::from(w554));
+    let w558 = w200 * w524;
+    let w559 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w543), F64x4::from(w558));
+    let w560 = w162 * w559;
+    let w561 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w133), F64x4::from(w560));
+    let w563 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w561), F64x4::from(w555));
+    let w564 = w351 * w563;
+    let w565 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w551), F64x4::from(w564));
+    let w566 = w333 * w565;
+    let w567 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w547), F64x4::from(w566));
+    let w570 = w9 * w559;
+    let w571 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w133), F64x4::from(w570));
+    let w572 = w351 * w571;
+    let w573 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w545), F64x4::from(w572));
+    let w575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w573), F64x4::from(w567));
+    let w577 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w130), F64x4::from(w73));
+    let w580 = w17 * w153;
+    let w581 = w150 * w580;
+    let w582 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w130), F64x4::from(w581));
+    let w584 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w582), F64x4::from(w577));
+    let w587 = w51 * w153;
+    let w589 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w587), F64x4::from(w182));
+    let w590 = w150 * w589;
+    let w591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w167), F64x4::from(w590));
+    let w594 = w150 * w167;
+    let w595 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w589), F64x4::from(w594));
+    let w597 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w587), F64x4::from(w595));
+    let w598 = w200 * w597;
+    let w599 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w591), F64x4::from(w598));
+    let w600 = w162 * w599;
+    let w601 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w584), F64x4::from(w600));
+    let w604 = w145 * w580;
+    let w605 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w130), F64x4::from(w604));
+    let w606 = w200 * w605;
+    let w607 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w582), F64x4::from(w606));
+    let w609 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w607), F64x4::from(w601));
+    let w612 = w9 * w599;
+    let w613 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w584), F64x4::from(w612));
+    let w616 = w200 * w591;
+    let w617 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w597), F64x4::from(w616));
+    let w620 = w164 * w605;
+    let w621 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w200), F64x4::from(w582), F64x4::from(w620));
+    let w622 = w162 * w621;
+    let w623 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w587), F64x4::from(w622));
+    let w625 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w623), F64x4::from(w617));
+    let w626 = w351 * w625;
+    let w627 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w613), F64x4::from(w626));
+    let w628 = w333 * w627;
+    let w629 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w609), F64x4::from(w628));
+    let w632 = w9 * w621;
+    let w633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w587), F64x4::from(w632));
+    let w634 = w351 * w633;
+    let w635 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w607), F64x4::from(w634));
+    let w637 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w635), F64x4::from(w629));
+    let w639 = w110 + w45;
+    let w641 = w61 * w104;
+    let w642 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w639), F64x4::from(w641));
+    let w643 = w51 * w642;
+    let w644 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w78), F64x4::from(w643));
+    let w645 = w53 * w67;
+    let w647 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w645), F64x4::from(w644));
+    let w650 = w61 * w67;
+    let w651 = w17 * w650;
+    let w652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w51), F64x4::from(w44), F64x4::from(w651));
+    let w653 = w150 * w652;
+    let w654 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w645), F64x4::from(w653));
+    let w656 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w654), F64x4::from(w647));
+    let w659 = w53 * w104;
+    let w660 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w639), F64x4::from(w659));
+    let w662 = w51 * w650;
+    let w663 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w44), F64x4::from(w662));
+    let w665 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w663), F64x4::from(w660));
+    let w668 = w17 * w642;
+    let w669 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w51), F64x4::from(w78), F64x4::from(w668));
+    let w670 = w145 * w669;
+    let w671 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w665), F64x4::from(w670));
+    let w674 = w145 * w665;
+    let w675 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w669), F64x4::from(w674));
+    let w677 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w663), F64x4::from(w675));
+    let w678 = w200 * w677;
+    let w679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w671), F64x4::from(w678));
+    let w680 = w162 * w679;
+    let w681 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w656), F64x4::from(w680));
+    let w684 = w150 * w645;
+    let w685 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w652), F64x4::from(w684));
+    let w686 = w200 * w685;
+    let w687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w654), F64x4::from(w686));
+    let w689 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w687), F64x4::from(w681));
+    let w692 = w9 * w679;
+    let w693 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w656), F64x4::from(w692));
+    let w696 = w200 * w671;
+    let w697 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w677), F64x4::from(w696));
+    let w700 = w200 * w654;
+    let w701 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w685), F64x4::from(w700));
+    let w702 = w162 * w701;
+    let w703 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w663), F64x4::from(w702));
+    let w705 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w703), F64x4::from(w697));
+    let w706 = w351 * w705;
+    let w707 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w693), F64x4::from(w706));
+    let w708 = w333 * w707;
+    let w709 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w689), F64x4::from(w708));
+    let w712 = w9 * w701;
+    let w713 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w663), F64x4::from(w712));
+    let w714 = w351 * w713;
+    let w715 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w687), F64x4::from(w714));
+    let w717 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w715), F64x4::from(w709));
+    let w719 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w43), F64x4::from(w20));
+    let w721 = w23 * w98;
+    let w722 = l2_z * w721;
+    let w724 = w61 * w62;
+    let w725 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w722), F64x4::from(w724));
+    let w726 = w51 * w725;
+    let w727 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w719), F64x4::from(w726));
+    let w729 = w19 * w98;
+    let w730 = w53 * w729;
+    let w731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w43), F64x4::from(w730));
+    let w733 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w731), F64x4::from(w727));
+    let w737 = w61 * w729;
+    let w738 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w43), F64x4::from(w737));
+    let w739 = w17 * w738;
+    let w740 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w51), F64x4::from(w721), F64x4::from(w739));
+    let w741 = w150 * w740;
+    let w742 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w731), F64x4::from(w741));
+    let w744 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w742), F64x4::from(w733));
+    let w747 = w17 * w725;
+    let w748 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w51), F64x4::from(w719), F64x4::from(w747));
+    let w751 = w61 * w722;
+    let w752 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w62), F64x4::from(w751));
+    let w754 = w51 * w738;
+    let w755 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w721), F64x4::from(w754));
+    let w757 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w755), F64x4::from(w752));
+    let w758 = w150 * w757;
+    let w759 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w748), F64x4::from(w758));
+    let w762 = w150 * w748;
+    let w763 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w757), F64x4::from(w762));
+    let w765 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w755), F64x4::from(w763));
+    let w766 = w200 * w765;
+    let w767 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w759), F64x4::from(w766));
+    let w768 = w162 * w767;
+    let w769 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w744), F64x4::from(w768));
+    let w772 = w150 * w731;
+    let w773 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w740), F64x4::from(w772));
+    let w774 = w200 * w773;
+    let w775 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w742), F64x4::from(w774));
+    let w777 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w775), F64x4::from(w769));
+    let w780 = w9 * w767;
+    let w781 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w744), F64x4::from(w780));
+    let w784 = w200 * w759;
+    let w785 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w765), F64x4::from(w784));
+    let w788 = w200 * w742;
+    let w789 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w773), F64x4::from(w788));
+    let w790 = w162 * w789;
+    let w791 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w755), F64x4::from(w790));
+    let w793 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w791), F64x4::from(w785));
+    let w794 = w351 * w793;
+    let w795 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w781), F64x4::from(w794));
+    let w796 = w333 * w795;
+    let w797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w777), F64x4::from(w796));
+    let w800 = w9 * w789;
+    let w801 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w755), F64x4::from(w800));
+    let w802 = w351 * w801;
+    let w803 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w775), F64x4::from(w802));
+    let w805 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w803), F64x4::from(w797));
+    let w807 = w351 * w414;
+    let w808 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w421), F64x4::from(w807));
+    let w811 = w351 * w397;
+    let w812 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w406), F64x4::from(w811));
+    let w813 = w812 * w351;
+    let w814 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w335), F64x4::from(w813));
+    let w816 = w351 * w349;
+    let w817 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w366), F64x4::from(w816));
+    let w818 = -w817;
+    let w820 = w351 * w412;
+    let w821 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w459), F64x4::from(w820));
+    let w823 = w351 * w338;
+    let w824 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w476), F64x4::from(w823));
+    let w825 = -w824;
+    let w827 = w351 * w502;
+    let w828 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w511), F64x4::from(w827));
+    let w829 = -w828;
+    let w831 = w351 * w551;
+    let w832 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w563), F64x4::from(w831));
+    let w833 = -w832;
+    let w835 = w351 * w613;
+    let w836 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w625), F64x4::from(w835));
+    let w837 = -w836;
+    let w839 = w351 * w693;
+    let w840 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w705), F64x4::from(w839));
+    let w841 = -w840;
+    let w843 = w351 * w781;
+    let w844 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w793), F64x4::from(w843));
+    let w845 = -w844;
+    let w846 = -w354;
+    let w847 = -w505;
+    let w848 = -w555;
+    let w849 = -w617;
+    let w850 = -w697;
+    let w851 = -w785;
+    let w852 = -w182;
+    let w853 = -w752;
+    let (w861, w857) = psi.sin_cos();
+    let w859 = w857 * psi_dot;
+    let w863 = w861 * delta_ddot;
+    let w864 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w859), F64x4::from(w863));
+    let w865 = gamma_ddot - w864;
+    let (w868, w877) = q0.sin_cos();
+    let (w873, w870) = gamma.sin_cos();
+    let w871 = w870 * w857;
+    let w874 = w873 * psi_dot;
+    let w875 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w871), F64x4::from(delta_dot), F64x4::from(w874));
+    let w878 = w873 * w857;
+    let w880 = w870 * psi_dot;
+    let w881 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w878), F64x4::from(delta_dot), F64x4::from(w880));
+    let w882 = w877 * w881;
+    let w883 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w868), F64x4::from(w875), F64x4::from(w882));
+    let w885 = w868 * w881;
+    let w886 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w877), F64x4::from(w875), F64x4::from(w885));
+    let w887 = I1_xx * w886;
+    let w889 = I1_zz * w883;
+    let w890 = w886 * w889;
+    let w891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w883), F64x4::from(w887), F64x4::from(w890));
+    let w892 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_yy), F64x4::from(w865), F64x4::from(w891));
+    let (w900, w897) = delta.sin_cos();
+    let w898 = w897 * w861;
+    let w901 = w900 * w873;
+    let w902 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w898), F64x4::from(w870), F64x4::from(w901));
+    let w904 = w902 * a_a_y;
+    let w905 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w871), F64x4::from(a_a_x), F64x4::from(w904));
+    let w906 = w900 * w861;
+    let w908 = w897 * w873;
+    let w909 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w906), F64x4::from(w870), F64x4::from(w908));
+    let w912 = a_a_z + g;
+    let w914 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w909), F64x4::from(w912), F64x4::from(w905));
+    let w919 = w900 * w870;
+    let w920 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w898), F64x4::from(w873), F64x4::from(w919));
+    let w921 = w920 * a_a_y;
+    let w922 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w878), F64x4::from(a_a_x), F64x4::from(w921));
+    let w924 = w897 * w870;
+    let w925 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w906), F64x4::from(w873), F64x4::from(w924));
+    let w927 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w925), F64x4::from(w912), F64x4::from(w922));
+    let w928 = w868 * w927;
+    let w929 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w877), F64x4::from(w914), F64x4::from(w928));
+    let w931 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w865), F64x4::from(c1_z), F64x4::from(w929));
+    let w932 = w886 * c1_z;
+    let w934 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w883), F64x4::from(w932), F64x4::from(w931));
+    let w935 = m1 * w934;
+    let w937 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w935), F64x4::from(w892));
+    let w941 = w873 * gamma_dot;
+    let w943 = w861 * psi_dot;
+    let w944 = w870 * w943;
+    let w945 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w857), F64x4::from(w941), F64x4::from(w944));
+    let w946 = delta_dot * w945;
+    let w947 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w871), F64x4::from(delta_ddot), F64x4::from(w946));
+    let w948 = w870 * gamma_dot;
+    let w951 = w873 * psi_ddot;
+    let w952 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w948), F64x4::from(w951));
+    let w953 = w947 - w952;
+    let w956 = w873 * w943;
+    let w957 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w857), F64x4::from(w948), F64x4::from(w956));
+    let w959 = w878 * delta_ddot;
+    let w960 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w957), F64x4::from(w959));
+    let w962 = psi_dot * w941;
+    let w963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w870), F64x4::from(psi_ddot), F64x4::from(w962));
+    let w964 = w960 + w963;
+    let w965 = w877 * w964;
+    let w966 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w868), F64x4::from(w953), F64x4::from(w965));
+    let w969 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w886), F64x4::from(qd0), F64x4::from(w966));
+    let w970 = w333 * w969;
+    let w971 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w865), F64x4::from(w970));
+    let w974 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w861), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w975 = w974 + qd0;
+    let w976 = w333 * w975;
+    let w977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w883), F64x4::from(w976));
+    let w980 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w977), F64x4::from(qd1), F64x4::from(w971));
+    let w982 = w886 - qd1;
+    let w984 = w335 * w977;
+    let w985 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w351), F64x4::from(w982), F64x4::from(w984));
+    let w987 = w351 * w977;
+    let w988 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w982), F64x4::from(w987));
+    let w989 = I1_xx * w988;
+    let w991 = I1_zz * w985;
+    let w992 = w988 * w991;
+    let w993 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w985), F64x4::from(w989), F64x4::from(w992));
+    let w994 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_yy), F64x4::from(w980), F64x4::from(w993));
+    let w996 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w865), F64x4::from(l1_z), F64x4::from(w929));
+    let w997 = w886 * l1_z;
+    let w999 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w883), F64x4::from(w997), F64x4::from(w996));
+    let w1002 = w877 * w927;
+    let w1003 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w868), F64x4::from(w914), F64x4::from(w1002));
+    let w1005 = w975 * l1_z;
+    let w1006 = w975 * w1005;
+    let w1007 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w886), F64x4::from(w997), F64x4::from(w1006));
+    let w1008 = w1003 - w1007;
+    let w1010 = w897 * w857;
+    let w1012 = w861 * a_a_x;
+    let w1013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1010), F64x4::from(a_a_y), F64x4::from(w1012));
+    let w1014 = w900 * w857;
+    let w1016 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1014), F64x4::from(w912), F64x4::from(w1013));
+    let w1018 = w868 * w964;
+    let w1019 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w877), F64x4::from(w953), F64x4::from(w1018));
+    let w1021 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w883), F64x4::from(qd0), F64x4::from(w1019));
+    let w1023 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1021), F64x4::from(l1_z), F64x4::from(w1016));
+    let w1025 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w883), F64x4::from(w1005), F64x4::from(w1023));
+    let w1026 = w333 * w1025;
+    let w1027 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w1008), F64x4::from(w1026));
+    let w1028 = w351 * w1027;
+    let w1029 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w999), F64x4::from(w1028));
+    let w1031 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w980), F64x4::from(c1_z), F64x4::from(w1029));
+    let w1032 = w988 * c1_z;
+    let w1034 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w985), F64x4::from(w1032), F64x4::from(w1031));
+    let w1035 = m1 * w1034;
+    let w1037 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w1035), F64x4::from(w994));
+    let w1041 = w333 * w865;
+    let w1042 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w969), F64x4::from(w1041));
+    let w1044 = w333 * w883;
+    let w1045 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w975), F64x4::from(w1044));
+    let w1047 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1045), F64x4::from(qd1), F64x4::from(w1042));
+    let w1048 = w335 * w1047;
+    let w1049 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w351), F64x4::from(w1021), F64x4::from(w1048));
+    let w1052 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w988), F64x4::from(qd2), F64x4::from(w1049));
+    let w1053 = w162 * w1052;
+    let w1054 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w980), F64x4::from(w1053));
+    let w1056 = w1045 + qd2;
+    let w1057 = w162 * w1056;
+    let w1058 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w985), F64x4::from(w1057));
+    let w1061 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1058), F64x4::from(qd3), F64x4::from(w1054));
+    let w1063 = w988 - qd3;
+    let w1065 = w164 * w1058;
+    let w1066 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w200), F64x4::from(w1063), F64x4::from(w1065));
+    let w1068 = w200 * w1058;
+    let w1069 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w1063), F64x4::from(w1068));
+    let w1070 = I1_xx * w1069;
+    let w1072 = I1_zz * w1066;
+    let w1073 = w1069 * w1072;
+    let w1074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1066), F64x4::from(w1070), F64x4::from(w1073));
+    let w1075 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_yy), F64x4::from(w1061), F64x4::from(w1074));
+    let w1077 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w980), F64x4::from(l1_z), F64x4::from(w1029));
+    let w1078 = w988 * l1_z;
+    let w1080 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w985), F64x4::from(w1078), F64x4::from(w1077));
+    let w1083 = w335 * w1027;
+    let w1084 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w351), F64x4::from(w999), F64x4::from(w1083));
+    let w1086 = w1056 * l1_z;
+    let w1087 = w1056 * w1086;
+    let w1088 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w988), F64x4::from(w1078), F64x4::from(w1087));
+    let w1089 = w1084 - w1088;
+    let w1092 = w333 * w1008;
+    let w1093 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w1025), F64x4::from(w1092));
+    let w1095 = w351 * w1047;
+    let w1096 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w1021), F64x4::from(w1095));
+    let w1098 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w985), F64x4::from(qd2), F64x4::from(w1096));
+    let w1100 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1098), F64x4::from(l1_z), F64x4::from(w1093));
+    let w1102 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w985), F64x4::from(w1086), F64x4::from(w1100));
+    let w1103 = w162 * w1102;
+    let w1104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1089), F64x4::from(w1103));
+    let w1105 = w200 * w1104;
+    let w1106 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w1080), F64x4::from(w1105));
+    let w1108 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1061), F64x4::from(c1_z), F64x4::from(w1106));
+    let w1109 = w1069 * c1_z;
+    let w1111 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1066), F64x4::from(w1109), F64x4::from(w1108));
+    let w1112 = m1 * w1111;
+    let w1114 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w1112), F64x4::from(w1075));
+    let w1117 = w145 * w1066;
+    let w1118 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w1069), F64x4::from(w1117));
+    let w1120 = w150 * w1066;
+    let w1121 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1069), F64x4::from(w1120));
+    let w1122 = I2_xx * w1121;
+    let w1124 = I2_zz * w1118;
+    let w1125 = w1121 * w1124;
+    let w1126 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1118), F64x4::from(w1122), F64x4::from(w1125));
+    let w1127 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yy), F64x4::from(w1061), F64x4::from(w1126));
+    let w1129 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1061), F64x4::from(l1_z), F64x4::from(w1106));
+    let w1130 = w1069 * l1_z;
+    let w1132 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1066), F64x4::from(w1130), F64x4::from(w1129));
+    let w1135 = w164 * w1104;
+    let w1136 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w200), F64x4::from(w1080), F64x4::from(w1135));
+    let w1139 = w162 * w985;
+    let w1140 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1056), F64x4::from(w1139));
+    let w1142 = w1140 + qd4;
+    let w1143 = w1142 * l1_z;
+    let w1144 = w1142 * w1143;
+    let w1145 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1069), F64x4::from(w1130), F64x4::from(w1144));
+    let w1146 = w1136 - w1145;
+    let w1147 = w150 * w1146;
+    let w1148 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1132), F64x4::from(w1147));
+    let w1150 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1061), F64x4::from(c2_z), F64x4::from(w1148));
+    let w1151 = w1121 * c2_z;
+    let w1153 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1118), F64x4::from(w1151), F64x4::from(w1150));
+    let w1154 = m2 * w1153;
+    let w1156 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w1154), F64x4::from(w1127));
+    let w1160 = w162 * w980;
+    let w1161 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1052), F64x4::from(w1160));
+    let w1163 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1140), F64x4::from(qd3), F64x4::from(w1161));
+    let w1164 = w200 * w1163;
+    let w1165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w1098), F64x4::from(w1164));
+    let w1167 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1066), F64x4::from(qd4), F64x4::from(w1165));
+    let w1170 = w164 * w1163;
+    let w1171 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w200), F64x4::from(w1098), F64x4::from(w1170));
+    let w1173 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1069), F64x4::from(qd4), F64x4::from(w1171));
+    let w1174 = w145 * w1173;
+    let w1175 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w1167), F64x4::from(w1174));
+    let w1178 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1121), F64x4::from(qd5), F64x4::from(w1175));
+    let w1179 = w51 * w1178;
+    let w1180 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w1061), F64x4::from(w1179));
+    let w1182 = w1142 + qd5;
+    let w1183 = w51 * w1182;
+    let w1184 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w1118), F64x4::from(w1183));
+    let w1187 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1184), F64x4::from(qd6), F64x4::from(w1180));
+    let w1189 = w1121 - qd6;
+    let w1191 = w61 * w1184;
+    let w1192 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w1189), F64x4::from(w1191));
+    let w1194 = w53 * w1184;
+    let w1195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w1189), F64x4::from(w1194));
+    let w1196 = I2_xx * w1195;
+    let w1198 = I2_zz * w1192;
+    let w1199 = w1195 * w1198;
+    let w1200 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1192), F64x4::from(w1196), F64x4::from(w1199));
+    let w1201 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yy), F64x4::from(w1187), F64x4::from(w1200));
+    let w1203 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1061), F64x4::from(l2_z), F64x4::from(w1148));
+    let w1204 = w1121 * l2_z;
+    let w1206 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1118), F64x4::from(w1204), F64x4::from(w1203));
+    let w1209 = w145 * w1146;
+    let w1210 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w1132), F64x4::from(w1209));
+    let w1212 = w1182 * l2_z;
+    let w1213 = w1182 * w1212;
+    let w1214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1121), F64x4::from(w1204), F64x4::from(w1213));
+    let w1215 = w1210 - w1214;
+    let w1218 = w162 * w1089;
+    let w1219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1102), F64x4::from(w1218));
+    let w1221 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1167), F64x4::from(l1_z), F64x4::from(w1219));
+    let w1223 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1066), F64x4::from(w1143), F64x4::from(w1221));
+    let w1225 = w150 * w1173;
+    let w1226 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1167), F64x4::from(w1225));
+    let w1228 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1118), F64x4::from(qd5), F64x4::from(w1226));
+    let w1230 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1228), F64x4::from(l2_z), F64x4::from(w1223));
+    let w1232 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1118), F64x4::from(w1212), F64x4::from(w1230));
+    let w1233 = w51 * w1232;
+    let w1234 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w1215), F64x4::from(w1233));
+    let w1235 = w53 * w1234;
+    let w1236 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w1206), F64x4::from(w1235));
+    let w1238 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1187), F64x4::from(c2_z), F64x4::from(w1236));
+    let w1239 = w1195 * c2_z;
+    let w1241 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1192), F64x4::from(w1239), F64x4::from(w1238));
+    let w1242 = m2 * w1241;
+    let w1244 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w1242), F64x4::from(w1201));
+    let w1248 = w51 * w1061;
+    let w1249 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w1178), F64x4::from(w1248));
+    let w1251 = w51 * w1118;
+    let w1252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w1182), F64x4::from(w1251));
+    let w1254 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1252), F64x4::from(qd6), F64x4::from(w1249));
+    let w1255 = w61 * w1254;
+    let w1256 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w1228), F64x4::from(w1255));
+    let w1259 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(qd7), F64x4::from(w1256));
+    let w1260 = w23 * w1259;
+    let w1261 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w19), F64x4::from(w1187), F64x4::from(w1260));
+    let w1263 = w1252 + qd7;
+    let w1264 = w23 * w1263;
+    let w1265 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w19), F64x4::from(w1192), F64x4::from(w1264));
+    let w1268 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1265), F64x4::from(qd8), F64x4::from(w1261));
+    let w1270 = w1195 - qd8;
+    let w1272 = w30 * w1265;
+    let w1273 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w25), F64x4::from(w1270), F64x4::from(w1272));
+    let w1275 = w25 * w1265;
+    let w1276 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1270), F64x4::from(w1275));
+    let w1277 = I2_xx * w1276;
+    let w1279 = I2_zz * w1273;
+    let w1280 = w1276 * w1279;
+    let w1281 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1273), F64x4::from(w1277), F64x4::from(w1280));
+    let w1282 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yy), F64x4::from(w1268), F64x4::from(w1281));
+    let w1284 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1187), F64x4::from(l2_z), F64x4::from(w1236));
+    let w1285 = w1195 * l2_z;
+    let w1287 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1192), F64x4::from(w1285), F64x4::from(w1284));
+    let w1290 = w61 * w1234;
+    let w1291 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w1206), F64x4::from(w1290));
+    let w1293 = w1263 * l2_z;
+    let w1294 = w1263 * w1293;
+    let w1295 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(w1285), F64x4::from(w1294));
+    let w1296 = w1291 - w1295;
+    let w1299 = w51 * w1215;
+    let w1300 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w1232), F64x4::from(w1299));
+    let w1302 = w53 * w1254;
+    let w1303 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w1228), F64x4::from(w1302));
+    let w1305 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1192), F64x4::from(qd7), F64x4::from(w1303));
+    let w1307 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1305), F64x4::from(l2_z), F64x4::from(w1300));
+    let w1309 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1192), F64x4::from(w1293), F64x4::from(w1307));
+    let w1310 = w23 * w1309;
+    let w1311 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w19), F64x4::from(w1296), F64x4::from(w1310));
+    let w1312 = w25 * w1311;
+    let w1313 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1287), F64x4::from(w1312));
+    let w1315 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1268), F64x4::from(c2_z), F64x4::from(w1313));
+    let w1316 = w1276 * c2_z;
+    let w1318 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1273), F64x4::from(w1316), F64x4::from(w1315));
+    let w1319 = m2 * w1318;
+    let w1321 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w1319), F64x4::from(w1282));
+    let w1325 = w23 * w1187;
+    let w1326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w19), F64x4::from(w1259), F64x4::from(w1325));
+    let w1328 = w23 * w1192;
+    let w1329 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w19), F64x4::from(w1263), F64x4::from(w1328));
+    let w1331 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1329), F64x4::from(qd8), F64x4::from(w1326));
+    let w1332 = w30 * w1331;
+    let w1333 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w25), F64x4::from(w1305), F64x4::from(w1332));
+    let w1336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1276), F64x4::from(qd9), F64x4::from(w1333));
+    let w1338 = w1329 + qd9;
+    let w1339 = I2_yy * w1338;
+    let w1341 = w1338 * w1277;
+    let w1342 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1276), F64x4::from(w1339), F64x4::from(w1341));
+    let w1343 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w1336), F64x4::from(w1342));
+    let w1346 = w25 * w1331;
+    let w1347 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1305), F64x4::from(w1346));
+    let w1349 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1273), F64x4::from(qd9), F64x4::from(w1347));
+    let w1352 = w1273 * w1339;
+    let w1353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1338), F64x4::from(w1279), F64x4::from(w1352));
+    let w1354 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w1349), F64x4::from(w1353));
+    let w1356 = w23 * w1296;
+    let w1357 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w19), F64x4::from(w1309), F64x4::from(w1356));
+    let w1359 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1349), F64x4::from(c2_z), F64x4::from(w1357));
+    let w1360 = w1338 * c2_z;
+    let w1362 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1273), F64x4::from(w1360), F64x4::from(w1359));
+    let w1363 = m2 * w1362;
+    let w1365 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w1363), F64x4::from(w1354));
+    let w1366 = w25 * w1365;
+    let w1367 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1343), F64x4::from(w1366));
+    let w1368 = w23 * w1367;
+    let w1369 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w19), F64x4::from(w1321), F64x4::from(w1368));
+    let w1370 = w1244 + w1369;
+    let w1373 = w30 * w1311;
+    let w1374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w25), F64x4::from(w1287), F64x4::from(w1373));
+    let w1376 = w1338 * w1360;
+    let w1377 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1276), F64x4::from(w1316), F64x4::from(w1376));
+    let w1378 = w1374 - w1377;
+    let w1379 = m2 * w1378;
+    let w1380 = w25 * w1379;
+    let w1381 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1319), F64x4::from(w1380));
+    let w1383 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w1381), F64x4::from(w1370));
+    let w1386 = I2_yy * w1263;
+    let w1388 = w1263 * w1196;
+    let w1389 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(w1386), F64x4::from(w1388));
+    let w1390 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w1259), F64x4::from(w1389));
+    let w1392 = w19 * w1367;
+    let w1393 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w23), F64x4::from(w1321), F64x4::from(w1392));
+    let w1394 = w1390 + w1393;
+    let w1398 = w1192 * w1386;
+    let w1399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1263), F64x4::from(w1198), F64x4::from(w1398));
+    let w1400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w1305), F64x4::from(w1399));
+    let w1402 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1305), F64x4::from(c2_z), F64x4::from(w1300));
+    let w1403 = w1263 * c2_z;
+    let w1405 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1192), F64x4::from(w1403), F64x4::from(w1402));
+    let w1406 = m2 * w1405;
+    let w1408 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w1406), F64x4::from(w1400));
+    let w1410 = w25 * w1343;
+    let w1411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1365), F64x4::from(w1410));
+    let w1412 = w1408 + w1411;
+    let w1415 = w25 * w1319;
+    let w1416 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1379), F64x4::from(w1415));
+    let w1417 = w23 * w1416;
+    let w1418 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w19), F64x4::from(w1363), F64x4::from(w1417));
+    let w1420 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w1418), F64x4::from(w1412));
+    let w1421 = w53 * w1420;
+    let w1422 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w1394), F64x4::from(w1421));
+    let w1423 = w51 * w1422;
+    let w1424 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w1383), F64x4::from(w1423));
+    let w1425 = w1156 + w1424;
+    let w1426 = w1242 + w1381;
+    let w1429 = w1263 * w1403;
+    let w1430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(w1239), F64x4::from(w1429));
+    let w1431 = w1291 - w1430;
+    let w1434 = w19 * w1416;
+    let w1435 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w23), F64x4::from(w1363), F64x4::from(w1434));
+    let w1436 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w1431), F64x4::from(w1435));
+    let w1437 = w53 * w1436;
+    let w1438 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w1426), F64x4::from(w1437));
+    let w1440 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w1438), F64x4::from(w1425));
+    let w1441 = w1114 + w1440;
+    let w1442 = w1154 + w1438;
+    let w1445 = w1182 * c2_z;
+    let w1446 = w1182 * w1445;
+    let w1447 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1121), F64x4::from(w1151), F64x4::from(w1446));
+    let w1448 = w1210 - w1447;
+    let w1450 = w1406 + w1418;
+    let w1453 = w53 * w1426;
+    let w1454 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w1436), F64x4::from(w1453));
+    let w1455 = w17 * w1454;
+    let w1456 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w51), F64x4::from(w1450), F64x4::from(w1455));
+    let w1457 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w1448), F64x4::from(w1456));
+    let w1458 = w150 * w1457;
+    let w1459 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1442), F64x4::from(w1458));
+    let w1461 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1459), F64x4::from(w1441));
+    let w1464 = I1_yy * w1142;
+    let w1466 = w1142 * w1070;
+    let w1467 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1069), F64x4::from(w1464), F64x4::from(w1466));
+    let w1468 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_zz), F64x4::from(w1173), F64x4::from(w1467));
+    let w1470 = I2_yy * w1182;
+    let w1472 = w1182 * w1122;
+    let w1473 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1121), F64x4::from(w1470), F64x4::from(w1472));
+    let w1474 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w1178), F64x4::from(w1473));
+    let w1476 = w17 * w1422;
+    let w1477 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w51), F64x4::from(w1383), F64x4::from(w1476));
+    let w1478 = w1474 + w1477;
+    let w1482 = w1118 * w1470;
+    let w1483 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1182), F64x4::from(w1124), F64x4::from(w1482));
+    let w1484 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w1228), F64x4::from(w1483));
+    let w1486 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1228), F64x4::from(c2_z), F64x4::from(w1223));
+    let w1488 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1118), F64x4::from(w1445), F64x4::from(w1486));
+    let w1489 = m2 * w1488;
+    let w1491 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w1489), F64x4::from(w1484));
+    let w1493 = w53 * w1394;
+    let w1494 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w1420), F64x4::from(w1493));
+    let w1495 = w1491 + w1494;
+    let w1497 = w51 * w1454;
+    let w1498 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w1450), F64x4::from(w1497));
+    let w1500 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w1498), F64x4::from(w1495));
+    let w1501 = w150 * w1500;
+    let w1502 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1478), F64x4::from(w1501));
+    let w1503 = w1468 + w1502;
+    let w1507 = w1066 * w1464;
+    let w1508 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1142), F64x4::from(w1072), F64x4::from(w1507));
+    let w1509 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xx), F64x4::from(w1167), F64x4::from(w1508));
+    let w1511 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1167), F64x4::from(c1_z), F64x4::from(w1219));
+    let w1512 = w1142 * c1_z;
+    let w1514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1066), F64x4::from(w1512), F64x4::from(w1511));
+    let w1515 = m1 * w1514;
+    let w1517 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w1515), F64x4::from(w1509));
+    let w1519 = w150 * w1478;
+    let w1520 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1500), F64x4::from(w1519));
+    let w1521 = w1517 + w1520;
+    let w1522 = w1489 + w1498;
+    let w1524 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1522), F64x4::from(w1521));
+    let w1525 = w200 * w1524;
+    let w1526 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w1503), F64x4::from(w1525));
+    let w1527 = w162 * w1526;
+    let w1528 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1461), F64x4::from(w1527));
+    let w1529 = w1037 + w1528;
+    let w1530 = w1112 + w1459;
+    let w1533 = w1142 * w1512;
+    let w1534 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1069), F64x4::from(w1109), F64x4::from(w1533));
+    let w1535 = w1136 - w1534;
+    let w1538 = w150 * w1442;
+    let w1539 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1457), F64x4::from(w1538));
+    let w1540 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m1), F64x4::from(w1535), F64x4::from(w1539));
+    let w1541 = w200 * w1540;
+    let w1542 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w1530), F64x4::from(w1541));
+    let w1544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1542), F64x4::from(w1529));
+    let w1547 = I1_yy * w1056;
+    let w1549 = w1056 * w989;
+    let w1550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w988), F64x4::from(w1547), F64x4::from(w1549));
+    let w1551 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_zz), F64x4::from(w1052), F64x4::from(w1550));
+    let w1553 = w9 * w1526;
+    let w1554 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w1461), F64x4::from(w1553));
+    let w1555 = w1551 + w1554;
+    let w1559 = w985 * w1547;
+    let w1560 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1056), F64x4::from(w991), F64x4::from(w1559));
+    let w1561 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xx), F64x4::from(w1098), F64x4::from(w1560));
+    let w1563 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1098), F64x4::from(c1_z), F64x4::from(w1093));
+    let w1564 = w1056 * c1_z;
+    let w1566 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w985), F64x4::from(w1564), F64x4::from(w1563));
+    let w1567 = m1 * w1566;
+    let w1569 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w1567), F64x4::from(w1561));
+    let w1571 = w200 * w1503;
+    let w1572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w1524), F64x4::from(w1571));
+    let w1573 = w1569 + w1572;
+    let w1574 = w1515 + w1522;
+    let w1577 = w200 * w1530;
+    let w1578 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w1540), F64x4::from(w1577));
+    let w1579 = w162 * w1578;
+    let w1580 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1574), F64x4::from(w1579));
+    let w1582 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1580), F64x4::from(w1573));
+    let w1583 = w351 * w1582;
+    let w1584 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w1555), F64x4::from(w1583));
+    let w1585 = w333 * w1584;
+    let w1586 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w1544), F64x4::from(w1585));
+    let w1587 = w937 + w1586;
+    let w1588 = w1035 + w1542;
+    let w1591 = w1056 * w1564;
+    let w1592 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w988), F64x4::from(w1032), F64x4::from(w1591));
+    let w1593 = w1084 - w1592;
+    let w1596 = w9 * w1578;
+    let w1597 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w162), F64x4::from(w1574), F64x4::from(w1596));
+    let w1598 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m1), F64x4::from(w1593), F64x4::from(w1597));
+    let w1599 = w351 * w1598;
+    let w1600 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w1588), F64x4::from(w1599));
+    let w1602 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1600), F64x4::from(w1587));
+    let w1603 = -w1602;
+    let w1605 = w351 * w1555;
+    let w1606 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w1582), F64x4::from(w1605));
+    let w1607 = -w1544;
+    let w1608 = -w1461;
+    let w1609 = -w1440;
+    let w1610 = -w1383;
+    let w1611 = -w1321;
+    *mass_matrix = [
+        [
+            F64x4::from(w445),
+            F64x4::from(w454),
+            F64x4::from(w456),
+            F64x4::from(w468),
+            F64x4::from(w486),
+            F64x4::from(w521),
+            F64x4::from(w575),
+            F64x4::from(w637),
+            F64x4::from(w717),
+            F64x4::from(w805),
+        ],
+        [
+            F64x4::from(w454),
+            F64x4::from(w814),
+            F64x4::from(w818),
+            F64x4::from(w821),
+            F64x4::from(w825),
+            F64x4::from(w829),
+            F64x4::from(w833),
+            F64x4::from(w837),
+            F64x4::from(w841),
+            F64x4::from(w845),
+        ],
+        [
+            F64x4::from(w456),
+            F64x4::from(w818),
+            F64x4::from(w330),
+            F64x4::from(w457),
+            F64x4::from(w470),
+            F64x4::from(w498),
+            F64x4::from(w547),
+            F64x4::from(w609),
+            F64x4::from(w689),
+            F64x4::from(w777),
+        ],
+        [
+            F64x4::from(w468),
+            F64x4::from(w821),
+            F64x4::from(w457),
+            F64x4::from(w418),
+            F64x4::from(w846),
+            F64x4::from(w847),
+            F64x4::from(w848),
+            F64x4::from(w849),
+            F64x4::from(w850),
+            F64x4::from(w851),
+        ],
+        [
+            F64x4::from(w486),
+            F64x4::from(w825),
+            F64x4::from(w470),
+            F64x4::from(w846),
+            F64x4::from(w159),
+            F64x4::from(w487),
+            F64x4::from(w526),
+            F64x4::from(w584),
+            F64x4::from(w656),
+            F64x4::from(w744),
+        ],
+        [
+            F64x4::from(w521),
+            F64x4::from(w829),
+            F64x4::from(w498),
+            F64x4::from(w847),
+            F64x4::from(w487),
+            F64x4::from(w137),
+            F64x4::from(w522),
+            F64x4::from(w577),
+            F64x4::from(w647),
+            F64x4::from(w733),
+        ],
+        [
+            F64x4::from(w575),
+            F64x4::from(w833),
+            F64x4::from(w547),
+            F64x4::from(w848),
+            F64x4::from(w526),
+            F64x4::from(w522),
+            F64x4::from(w261),
+            F64x4::from(w852),
+            F64x4::from(w660),
+            F64x4::from(w853),
+        ],
+        [
+            F64x4::from(w637),
+            F64x4::from(w837),
+            F64x4::from(w609),
+            F64x4::from(w849),
+            F64x4::from(w584),
+            F64x4::from(w577),
+            F64x4::from(w852),
+            F64x4::from(w48),
+            F64x4::from(w78),
+            F64x4::from(w719),
+        ],
+        [
+            F64x4::from(w717),
+            F64x4::from(w841),
+            F64x4::from(w689),
+            F64x4::from(w850),
+            F64x4::from(w656),
+            F64x4::from(w647),
+            F64x4::from(w660),
+            F64x4::from(w78),
+            F64x4::from(w110),
+            F64x4::from(0.0),
+        ],
+        [
+            F64x4::from(w805),
+            F64x4::from(w845),
+            F64x4::from(w777),
+            F64x4::from(w851),
+            F64x4::from(w744),
+            F64x4::from(w733),
+            F64x4::from(w853),
+            F64x4::from(w719),
+            F64x4::from(0.0),
+            F64x4::from(w15),
+        ],
+    ];
+    *bias = [
+        F64x4::from(w1603),
+        F64x4::from(w1606),
+        F64x4::from(w1607),
+        F64x4::from(w1572),
+        F64x4::from(w1608),
+        F64x4::from(w1609),
+        F64x4::from(w1494),
+        F64x4::from(w1610),
+        F64x4::from(w1411),
+        F64x4::from(w1611),
+    ];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
@@ -1814,5 +4013,26 @@ impl Dynamics for ManipT2 {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&self.params, &to_array(q), &to_array(qd), base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let mut j = [[F64x4::ZERO; DOF]; DOF];
+        let mut f = [F64x4::ZERO; DOF];
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        mass_matrix_and_bias_x4(
+            &self.params,
+            &q,
+            &qd,
+            &BaseMotionX4::from_motions(base),
+            &mut j,
+            &mut f,
+        );
+        lanes::scatter(&j, &f, mass_matrix, bias);
     }
 }

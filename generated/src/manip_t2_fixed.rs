@@ -11,6 +11,7 @@
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
 use eomgen_runtime::fused::{MulAdd, Unfused};
+use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -1152,6 +1153,2145 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w1578, w1581, w1582, w1545, w1583, w1584, w1466, w1585, w1380, w1586];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let w2 = q1.cos();
+    let w4 = q3.cos();
+    let w7 = q6.cos();
+    let w9 = q8.cos();
+    let w10 = 7.202880000000001e-5 * w9;
+    let w12 = -q8;
+    let w13 = w12.sin();
+    let (w16, w20) = q9.sin_cos();
+    let w17 = 7.272000000000001e-5 * w16;
+    let w21 = 7.488e-7 * w20;
+    let w22 = w21 * w20;
+    let w23 = F64x4::mul_add::<A>(F64x4::from(w17), F64x4::from(w16), F64x4::from(w22));
+    let w24 = w13 * w23;
+    let w25 = w24 * w13;
+    let w26 = F64x4::mul_add::<A>(F64x4::from(w10), F64x4::from(w9), F64x4::from(w25));
+    let w28 = w26 + 0.00021600000000000005;
+    let w31 = -0.00108 * w20;
+    let w32 = w9 * w31;
+    let w33 = -0.2 * w32;
+    let w34 = w28 + w33;
+    let w35 = 7.202880000000001e-5 + w34;
+    let w37 = -q6;
+    let w38 = w37.sin();
+    let (w40, w48) = q7.sin_cos();
+    let w41 = 7.488e-7 * w16;
+    let w43 = 7.272000000000001e-5 * w20;
+    let w44 = w43 * w16;
+    let w45 = F64x4::mul_sub::<A>(F64x4::from(w41), F64x4::from(w20), F64x4::from(w44));
+    let w46 = w45 * w13;
+    let w49 = 7.202880000000001e-5 * w13;
+    let w51 = w9 * w23;
+    let w52 = w51 * w13;
+    let w53 = F64x4::mul_sub::<A>(F64x4::from(w49), F64x4::from(w9), F64x4::from(w52));
+    let w55 = w13 * w31;
+    let w56 = -0.1 * w55;
+    let w57 = w53 + w56;
+    let w58 = w48 * w57;
+    let w59 = F64x4::mul_add::<A>(F64x4::from(w40), F64x4::from(w46), F64x4::from(w58));
+    let w60 = w38 * w59;
+    let w61 = F64x4::mul_sub::<A>(F64x4::from(w7), F64x4::from(w35), F64x4::from(w60));
+    let w64 = w17 * w20;
+    let w65 = F64x4::mul_sub::<A>(F64x4::from(w21), F64x4::from(w16), F64x4::from(w64));
+    let w66 = w13 * w65;
+    let w69 = w24 * w9;
+    let w70 = F64x4::mul_sub::<A>(F64x4::from(w10), F64x4::from(w13), F64x4::from(w69));
+    let w71 = w70 + w56;
+    let w72 = w71 * w48;
+    let w73 = F64x4::mul_add::<A>(F64x4::from(w66), F64x4::from(w40), F64x4::from(w72));
+    let w76 = w51 * w9;
+    let w77 = F64x4::mul_add::<A>(F64x4::from(w49), F64x4::from(w13), F64x4::from(w76));
+    let w78 = w77 + w33;
+    let w79 = -0.1 * w32;
+    let w80 = w78 - w79;
+    let w81 = w80 - w79;
+    let w82 = 7.488e-7 + w81;
+    let w86 = 0.00010800000000000001 * w16;
+    let w87 = F64x4::mul_sub::<A>(F64x4::from(w45), F64x4::from(w9), F64x4::from(w86));
+    let w88 = w40 * w87;
+    let w89 = F64x4::mul_sub::<A>(F64x4::from(w48), F64x4::from(w82), F64x4::from(w88));
+    let w91 = w9 * w65;
+    let w92 = w91 - w86;
+    let w95 = w41 * w16;
+    let w96 = F64x4::mul_add::<A>(F64x4::from(w43), F64x4::from(w20), F64x4::from(w95));
+    let w97 = w96 + 0.00021600000000000005;
+    let w98 = w97 + w33;
+    let w99 = 7.272000000000001e-5 + w98;
+    let w100 = w40 * w99;
+    let w101 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w92), F64x4::from(w100));
+    let w102 = w101 * w40;
+    let w103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w89), F64x4::from(w48), F64x4::from(w102));
+    let w104 = w38 * w103;
+    let w105 = F64x4::mul_sub::<A>(F64x4::from(w7), F64x4::from(w73), F64x4::from(w104));
+    let w106 = w105 * w38;
+    let w107 = F64x4::mul_sub::<A>(F64x4::from(w61), F64x4::from(w7), F64x4::from(w106));
+    let w109 = w107 + 0.0004320000000000001;
+    let w110 = -0.00108 + w32;
+    let w112 = w110 + -0.00216;
+    let w114 = -0.00108 * w16;
+    let w115 = w40 * w114;
+    let w116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w112), F64x4::from(w115));
+    let w118 = w38 * w55;
+    let w119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w116), F64x4::from(w118));
+    let w120 = -0.2 * w119;
+    let w121 = w109 + w120;
+    let w122 = 7.202880000000001e-5 + w121;
+    let w124 = w122 + 0.0011519999999942399;
+    let (w132, w127) = q5.sin_cos();
+    let w128 = -0.00108 + w119;
+    let w130 = w128 + -0.00432;
+    let w134 = w40 * w112;
+    let w135 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w114), F64x4::from(w134));
+    let w136 = w132 * w135;
+    let w137 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w130), F64x4::from(w136));
+    let w138 = -0.266666666666 * w137;
+    let w139 = w124 + w138;
+    let w140 = 0.0007063361166195261 + w139;
+    let w142 = -q3;
+    let w143 = w142.sin();
+    let (w182, w145) = q4.sin_cos();
+    let w147 = w7 * w59;
+    let w148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w35), F64x4::from(w147));
+    let w151 = w7 * w103;
+    let w152 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w73), F64x4::from(w151));
+    let w153 = w152 * w38;
+    let w154 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w7), F64x4::from(w153));
+    let w156 = w38 * w116;
+    let w157 = F64x4::mul_add::<A>(F64x4::from(w7), F64x4::from(w55), F64x4::from(w156));
+    let w158 = -0.1 * w157;
+    let w159 = w154 + w158;
+    let w162 = w48 * w46;
+    let w163 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w57), F64x4::from(w162));
+    let w166 = w40 * w82;
+    let w167 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w87), F64x4::from(w166));
+    let w170 = w40 * w92;
+    let w171 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w99), F64x4::from(w170));
+    let w172 = w171 * w40;
+    let w173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w167), F64x4::from(w48), F64x4::from(w172));
+    let w174 = w173 * w38;
+    let w175 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w163), F64x4::from(w7), F64x4::from(w174));
+    let w176 = w132 * w175;
+    let w177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w159), F64x4::from(w176));
+    let w179 = -0.133333333333 * w157;
+    let w180 = w177 + w179;
+    let w184 = w132 * w159;
+    let w185 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w175), F64x4::from(w184));
+    let w186 = w182 * w185;
+    let w187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w180), F64x4::from(w186));
+    let w188 = w143 * w187;
+    let w189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w140), F64x4::from(w188));
+    let w192 = w105 * w7;
+    let w193 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w38), F64x4::from(w192));
+    let w194 = w193 + w158;
+    let w197 = w66 * w48;
+    let w198 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w71), F64x4::from(w40), F64x4::from(w197));
+    let w199 = w7 * w198;
+    let w201 = w89 * w40;
+    let w202 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w101), F64x4::from(w48), F64x4::from(w201));
+    let w203 = w38 * w202;
+    let w204 = w199 - w203;
+    let w205 = w204 * w132;
+    let w206 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w194), F64x4::from(w127), F64x4::from(w205));
+    let w207 = w206 + w179;
+    let w210 = w194 * w132;
+    let w211 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w204), F64x4::from(w127), F64x4::from(w210));
+    let w212 = w211 * w182;
+    let w213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w207), F64x4::from(w145), F64x4::from(w212));
+    let w217 = w152 * w7;
+    let w218 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w38), F64x4::from(w217));
+    let w219 = w218 + w120;
+    let w220 = -0.1 * w119;
+    let w221 = w219 - w220;
+    let w222 = w221 - w220;
+    let w223 = 7.488e-7 + w222;
+    let w226 = w173 * w7;
+    let w227 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w163), F64x4::from(w38), F64x4::from(w226));
+    let w228 = -0.1 * w135;
+    let w229 = w227 - w228;
+    let w230 = w132 * w229;
+    let w231 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w223), F64x4::from(w230));
+    let w234 = w7 * w202;
+    let w235 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w198), F64x4::from(w234));
+    let w236 = w235 - w228;
+    let w239 = w167 * w40;
+    let w240 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w171), F64x4::from(w48), F64x4::from(w239));
+    let w241 = w240 + 0.0004320000000000001;
+    let w242 = w241 + w120;
+    let w243 = 7.272000000000001e-5 + w242;
+    let w244 = w132 * w243;
+    let w245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w236), F64x4::from(w244));
+    let w246 = w245 * w132;
+    let w247 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w231), F64x4::from(w127), F64x4::from(w246));
+    let w248 = w247 + w138;
+    let w249 = -0.133333333333 * w137;
+    let w250 = w248 - w249;
+    let w251 = w250 - w249;
+    let w252 = 9.70676731736e-6 + w251;
+    let w255 = w132 * w223;
+    let w256 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w229), F64x4::from(w255));
+    let w259 = w132 * w236;
+    let w260 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w243), F64x4::from(w259));
+    let w261 = w260 * w132;
+    let w262 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w256), F64x4::from(w127), F64x4::from(w261));
+    let w264 = w132 * w130;
+    let w265 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w135), F64x4::from(w264));
+    let w266 = -0.133333333333 * w265;
+    let w267 = w262 - w266;
+    let w268 = w182 * w267;
+    let w269 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w252), F64x4::from(w268));
+    let w272 = w231 * w132;
+    let w273 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w245), F64x4::from(w127), F64x4::from(w272));
+    let w274 = w273 - w266;
+    let w277 = w256 * w132;
+    let w278 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w260), F64x4::from(w127), F64x4::from(w277));
+    let w279 = w278 + 0.0011519999999942399;
+    let w280 = w279 + w138;
+    let w281 = 0.0007063361166195261 + w280;
+    let w282 = w182 * w281;
+    let w283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w274), F64x4::from(w282));
+    let w284 = w283 * w182;
+    let w285 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w269), F64x4::from(w145), F64x4::from(w284));
+    let w286 = w143 * w285;
+    let w287 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w213), F64x4::from(w286));
+    let w288 = w287 * w143;
+    let w289 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w189), F64x4::from(w4), F64x4::from(w288));
+    let w291 = w289 + 0.0032564481988637175;
+    let w293 = -0.007891680745803946 + w137;
+    let w295 = w293 + -0.0086399999999784;
+    let w297 = w182 * w265;
+    let w298 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w295), F64x4::from(w297));
+    let w300 = w143 * w157;
+    let w301 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w298), F64x4::from(w300));
+    let w302 = -0.266666666666 * w301;
+    let w303 = w291 + w302;
+    let w304 = 0.0007063361166195261 + w303;
+    let w306 = -q1;
+    let w307 = w306.sin();
+    let (w325, w309) = q2.sin_cos();
+    let w311 = w4 * w187;
+    let w312 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w140), F64x4::from(w311));
+    let w315 = w4 * w285;
+    let w316 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w213), F64x4::from(w315));
+    let w317 = w316 * w143;
+    let w318 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w312), F64x4::from(w4), F64x4::from(w317));
+    let w320 = w143 * w298;
+    let w321 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w157), F64x4::from(w320));
+    let w322 = -0.133333333333 * w321;
+    let w323 = w318 + w322;
+    let w326 = w145 * w185;
+    let w328 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w182), F64x4::from(w180), F64x4::from(w326));
+    let w331 = w182 * w252;
+    let w332 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w267), F64x4::from(w331));
+    let w335 = w182 * w274;
+    let w336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w281), F64x4::from(w335));
+    let w337 = w336 * w182;
+    let w338 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w332), F64x4::from(w145), F64x4::from(w337));
+    let w339 = w338 * w143;
+    let w340 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w328), F64x4::from(w4), F64x4::from(w339));
+    let w341 = w325 * w340;
+    let w342 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w323), F64x4::from(w341));
+    let w343 = w307 * w342;
+    let w344 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w304), F64x4::from(w343));
+    let w347 = w287 * w4;
+    let w348 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w189), F64x4::from(w143), F64x4::from(w347));
+    let w349 = w348 + w322;
+    let w352 = w207 * w182;
+    let w353 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w211), F64x4::from(w145), F64x4::from(w352));
+    let w354 = w4 * w353;
+    let w356 = w269 * w182;
+    let w357 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w283), F64x4::from(w145), F64x4::from(w356));
+    let w358 = w143 * w357;
+    let w359 = w354 - w358;
+    let w360 = w359 * w325;
+    let w361 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w349), F64x4::from(w309), F64x4::from(w360));
+    let w364 = w316 * w4;
+    let w365 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w312), F64x4::from(w143), F64x4::from(w364));
+    let w366 = w365 + w302;
+    let w367 = -0.133333333333 * w301;
+    let w368 = w366 - w367;
+    let w369 = w368 - w367;
+    let w370 = 9.70676731736e-6 + w369;
+    let w373 = w338 * w4;
+    let w374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w328), F64x4::from(w143), F64x4::from(w373));
+    let w375 = w145 * w265;
+    let w377 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w182), F64x4::from(w295), F64x4::from(w375));
+    let w378 = -0.133333333333 * w377;
+    let w379 = w374 - w378;
+    let w380 = w325 * w379;
+    let w381 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w370), F64x4::from(w380));
+    let w384 = w4 * w357;
+    let w385 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w353), F64x4::from(w384));
+    let w386 = w385 - w378;
+    let w389 = w332 * w182;
+    let w390 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w336), F64x4::from(w145), F64x4::from(w389));
+    let w391 = w390 + 0.0032564481988637175;
+    let w392 = w391 + w302;
+    let w393 = 0.0007063361166195261 + w392;
+    let w394 = w325 * w393;
+    let w395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w386), F64x4::from(w394));
+    let w396 = w395 * w325;
+    let w397 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w381), F64x4::from(w309), F64x4::from(w396));
+    let w398 = w307 * w397;
+    let w399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w361), F64x4::from(w398));
+    let w400 = w399 * w307;
+    let w401 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w344), F64x4::from(w2), F64x4::from(w400));
+    let w403 = w401 + 0.005360896397733195;
+    let w404 = -0.007891680745803946 + w301;
+    let w406 = w404 + -0.02442336149153894;
+    let w408 = w325 * w377;
+    let w409 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w406), F64x4::from(w408));
+    let w411 = w307 * w321;
+    let w412 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w409), F64x4::from(w411));
+    let w414 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.266666666666), F64x4::from(w412), F64x4::from(w403));
+    let w415 = 0.0007063361166195261 + w414;
+    let w417 = w381 * w325;
+    let w418 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w395), F64x4::from(w309), F64x4::from(w417));
+    let w421 = w349 * w325;
+    let w422 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w359), F64x4::from(w309), F64x4::from(w421));
+    let w423 = w2 * w422;
+    let w424 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w307), F64x4::from(w418), F64x4::from(w423));
+    let w426 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w409), F64x4::from(w344));
+    let w427 = w358 - w354;
+    let w429 = w390 + w367;
+    let w431 = w309 * w385;
+    let w432 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w325), F64x4::from(w429), F64x4::from(w431));
+    let w433 = w307 * w432;
+    let w434 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w427), F64x4::from(w433));
+    let w436 = w325 * w321;
+    let w438 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w436), F64x4::from(w434));
+    let w440 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w298), F64x4::from(w189));
+    let w444 = w143 * w377;
+    let w446 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w444), F64x4::from(w328));
+    let w447 = w325 * w446;
+    let w448 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w312), F64x4::from(w447));
+    let w449 = w307 * w448;
+    let w450 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w440), F64x4::from(w449));
+    let w452 = w4 * w377;
+    let w453 = w325 * w452;
+    let w454 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w298), F64x4::from(w453));
+    let w456 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w454), F64x4::from(w450));
+    let w457 = w122 + w249;
+    let w460 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w177), F64x4::from(w186));
+    let w461 = w143 * w460;
+    let w462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w457), F64x4::from(w461));
+    let w466 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w137), F64x4::from(w297));
+    let w468 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w466), F64x4::from(w462));
+    let w471 = w4 * w460;
+    let w472 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w457), F64x4::from(w471));
+    let w475 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w182), F64x4::from(w177), F64x4::from(w326));
+    let w478 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w182), F64x4::from(w137), F64x4::from(w375));
+    let w479 = w143 * w478;
+    let w481 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w479), F64x4::from(w475));
+    let w482 = w325 * w481;
+    let w483 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w472), F64x4::from(w482));
+    let w484 = w307 * w483;
+    let w485 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w468), F64x4::from(w484));
+    let w487 = w4 * w478;
+    let w488 = w325 * w487;
+    let w489 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w466), F64x4::from(w488));
+    let w491 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w489), F64x4::from(w485));
+    let w492 = w203 - w199;
+    let w494 = w132 * w157;
+    let w496 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w494), F64x4::from(w492));
+    let w498 = w240 + w220;
+    let w500 = w132 * w235;
+    let w501 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w498), F64x4::from(w500));
+    let w503 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w119), F64x4::from(w501));
+    let w506 = w127 * w235;
+    let w507 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w132), F64x4::from(w498), F64x4::from(w506));
+    let w508 = w145 * w507;
+    let w509 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w182), F64x4::from(w503), F64x4::from(w508));
+    let w510 = w143 * w509;
+    let w511 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w496), F64x4::from(w510));
+    let w513 = w127 * w157;
+    let w514 = w182 * w513;
+    let w515 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w494), F64x4::from(w514));
+    let w517 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w515), F64x4::from(w511));
+    let w520 = w4 * w509;
+    let w521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w496), F64x4::from(w520));
+    let w524 = w145 * w503;
+    let w525 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w182), F64x4::from(w507), F64x4::from(w524));
+    let w528 = w182 * w494;
+    let w529 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w513), F64x4::from(w528));
+    let w530 = w143 * w529;
+    let w531 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w119), F64x4::from(w530));
+    let w533 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w531), F64x4::from(w525));
+    let w534 = w325 * w533;
+    let w535 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w521), F64x4::from(w534));
+    let w536 = w307 * w535;
+    let w537 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w517), F64x4::from(w536));
+    let w540 = w4 * w529;
+    let w541 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w119), F64x4::from(w540));
+    let w542 = w325 * w541;
+    let w543 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w515), F64x4::from(w542));
+    let w545 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w543), F64x4::from(w537));
+    let w547 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w116), F64x4::from(w61));
+    let w550 = w7 * w135;
+    let w551 = w132 * w550;
+    let w552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w116), F64x4::from(w551));
+    let w554 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w552), F64x4::from(w547));
+    let w557 = w38 * w135;
+    let w559 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w557), F64x4::from(w163));
+    let w560 = w132 * w559;
+    let w561 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w148), F64x4::from(w560));
+    let w564 = w132 * w148;
+    let w565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w559), F64x4::from(w564));
+    let w567 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w557), F64x4::from(w565));
+    let w568 = w182 * w567;
+    let w569 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w561), F64x4::from(w568));
+    let w570 = w143 * w569;
+    let w571 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w554), F64x4::from(w570));
+    let w574 = w127 * w550;
+    let w575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w132), F64x4::from(w116), F64x4::from(w574));
+    let w576 = w182 * w575;
+    let w577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w552), F64x4::from(w576));
+    let w579 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w577), F64x4::from(w571));
+    let w582 = w4 * w569;
+    let w583 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w554), F64x4::from(w582));
+    let w586 = w182 * w561;
+    let w587 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w567), F64x4::from(w586));
+    let w590 = w145 * w575;
+    let w591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w182), F64x4::from(w552), F64x4::from(w590));
+    let w592 = w143 * w591;
+    let w593 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w557), F64x4::from(w592));
+    let w595 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w593), F64x4::from(w587));
+    let w596 = w325 * w595;
+    let w597 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w583), F64x4::from(w596));
+    let w598 = w307 * w597;
+    let w599 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w579), F64x4::from(w598));
+    let w602 = w4 * w591;
+    let w603 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w557), F64x4::from(w602));
+    let w604 = w325 * w603;
+    let w605 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w577), F64x4::from(w604));
+    let w607 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w605), F64x4::from(w599));
+    let w609 = w96 + w79;
+    let w611 = w48 * w91;
+    let w612 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w609), F64x4::from(w611));
+    let w613 = w38 * w612;
+    let w614 = F64x4::mul_sub::<A>(F64x4::from(w7), F64x4::from(w66), F64x4::from(w613));
+    let w615 = w40 * w55;
+    let w617 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w615), F64x4::from(w614));
+    let w620 = w48 * w55;
+    let w621 = w7 * w620;
+    let w622 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w32), F64x4::from(w621));
+    let w623 = w132 * w622;
+    let w624 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w615), F64x4::from(w623));
+    let w626 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w624), F64x4::from(w617));
+    let w629 = w40 * w91;
+    let w630 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w609), F64x4::from(w629));
+    let w632 = w38 * w620;
+    let w633 = F64x4::mul_sub::<A>(F64x4::from(w7), F64x4::from(w32), F64x4::from(w632));
+    let w635 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w633), F64x4::from(w630));
+    let w638 = w7 * w612;
+    let w639 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w66), F64x4::from(w638));
+    let w640 = w127 * w639;
+    let w641 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w132), F64x4::from(w635), F64x4::from(w640));
+    let w644 = w127 * w635;
+    let w645 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w132), F64x4::from(w639), F64x4::from(w644));
+    let w647 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w633), F64x4::from(w645));
+    let w648 = w182 * w647;
+    let w649 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w641), F64x4::from(w648));
+    let w650 = w143 * w649;
+    let w651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w626), F64x4::from(w650));
+    let w654 = w132 * w615;
+    let w655 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w622), F64x4::from(w654));
+    let w656 = w182 * w655;
+    let w657 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w624), F64x4::from(w656));
+    let w659 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w657), F64x4::from(w651));
+    let w662 = w4 * w649;
+    let w663 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w626), F64x4::from(w662));
+    let w666 = w182 * w641;
+    let w667 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w647), F64x4::from(w666));
+    let w670 = w182 * w624;
+    let w671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w655), F64x4::from(w670));
+    let w672 = w143 * w671;
+    let w673 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w633), F64x4::from(w672));
+    let w675 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w673), F64x4::from(w667));
+    let w676 = w325 * w675;
+    let w677 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w663), F64x4::from(w676));
+    let w678 = w307 * w677;
+    let w679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w659), F64x4::from(w678));
+    let w682 = w4 * w671;
+    let w683 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w633), F64x4::from(w682));
+    let w684 = w325 * w683;
+    let w685 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w657), F64x4::from(w684));
+    let w687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w685), F64x4::from(w679));
+    let w689 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00010800000000000001), F64x4::from(w20), F64x4::from(w10));
+    let w691 = w13 * w114;
+    let w692 = -0.1 * w691;
+    let w694 = w48 * w49;
+    let w695 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w692), F64x4::from(w694));
+    let w696 = w38 * w695;
+    let w697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w689), F64x4::from(w696));
+    let w699 = w9 * w114;
+    let w700 = w40 * w699;
+    let w701 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w31), F64x4::from(w700));
+    let w703 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w701), F64x4::from(w697));
+    let w707 = w48 * w699;
+    let w708 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w31), F64x4::from(w707));
+    let w709 = w7 * w708;
+    let w710 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w691), F64x4::from(w709));
+    let w711 = w132 * w710;
+    let w712 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w701), F64x4::from(w711));
+    let w714 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w712), F64x4::from(w703));
+    let w717 = w7 * w695;
+    let w718 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w689), F64x4::from(w717));
+    let w721 = w48 * w692;
+    let w722 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w49), F64x4::from(w721));
+    let w724 = w38 * w708;
+    let w725 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w691), F64x4::from(w724));
+    let w727 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w725), F64x4::from(w722));
+    let w728 = w132 * w727;
+    let w729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w718), F64x4::from(w728));
+    let w732 = w132 * w718;
+    let w733 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w727), F64x4::from(w732));
+    let w735 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w725), F64x4::from(w733));
+    let w736 = w182 * w735;
+    let w737 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w729), F64x4::from(w736));
+    let w738 = w143 * w737;
+    let w739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w714), F64x4::from(w738));
+    let w742 = w132 * w701;
+    let w743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w710), F64x4::from(w742));
+    let w744 = w182 * w743;
+    let w745 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w712), F64x4::from(w744));
+    let w747 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w745), F64x4::from(w739));
+    let w750 = w4 * w737;
+    let w751 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w714), F64x4::from(w750));
+    let w754 = w182 * w729;
+    let w755 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w735), F64x4::from(w754));
+    let w758 = w182 * w712;
+    let w759 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w743), F64x4::from(w758));
+    let w760 = w143 * w759;
+    let w761 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w725), F64x4::from(w760));
+    let w763 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w761), F64x4::from(w755));
+    let w764 = w325 * w763;
+    let w765 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w751), F64x4::from(w764));
+    let w766 = w307 * w765;
+    let w767 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w747), F64x4::from(w766));
+    let w770 = w4 * w759;
+    let w771 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w725), F64x4::from(w770));
+    let w772 = w325 * w771;
+    let w773 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w745), F64x4::from(w772));
+    let w775 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w773), F64x4::from(w767));
+    let w777 = w325 * w386;
+    let w778 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w393), F64x4::from(w777));
+    let w781 = w325 * w370;
+    let w782 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w379), F64x4::from(w781));
+    let w783 = w782 * w325;
+    let w784 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w778), F64x4::from(w309), F64x4::from(w783));
+    let w786 = w325 * w323;
+    let w787 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w340), F64x4::from(w786));
+    let w788 = -w787;
+    let w790 = w325 * w385;
+    let w791 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w429), F64x4::from(w790));
+    let w793 = w325 * w312;
+    let w794 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w446), F64x4::from(w793));
+    let w795 = -w794;
+    let w797 = w325 * w472;
+    let w798 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w481), F64x4::from(w797));
+    let w799 = -w798;
+    let w801 = w325 * w521;
+    let w802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w533), F64x4::from(w801));
+    let w803 = -w802;
+    let w805 = w325 * w583;
+    let w806 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w595), F64x4::from(w805));
+    let w807 = -w806;
+    let w809 = w325 * w663;
+    let w810 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w675), F64x4::from(w809));
+    let w811 = -w810;
+    let w813 = w325 * w751;
+    let w814 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w763), F64x4::from(w813));
+    let w815 = -w814;
+    let w816 = -w328;
+    let w817 = -w475;
+    let w818 = -w525;
+    let w819 = -w587;
+    let w820 = -w667;
+    let w821 = -w755;
+    let w822 = -w163;
+    let w823 = -w722;
+    let (w832, w828) = psi.sin_cos();
+    let w830 = w828 * psi_dot;
+    let w834 = w832 * delta_ddot;
+    let w835 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w830), F64x4::from(w834));
+    let w836 = gamma_ddot - w835;
+    let (w839, w848) = q0.sin_cos();
+    let (w844, w841) = gamma.sin_cos();
+    let w842 = w841 * w828;
+    let w845 = w844 * psi_dot;
+    let w846 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w842), F64x4::from(delta_dot), F64x4::from(w845));
+    let w849 = w844 * w828;
+    let w851 = w841 * psi_dot;
+    let w852 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w849), F64x4::from(delta_dot), F64x4::from(w851));
+    let w853 = w848 * w852;
+    let w854 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w839), F64x4::from(w846), F64x4::from(w853));
+    let w856 = w839 * w852;
+    let w857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w846), F64x4::from(w856));
+    let w858 = 0.000180224066899 * w857;
+    let w860 = 9.70676731736e-6 * w854;
+    let w861 = w857 * w860;
+    let w862 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w854), F64x4::from(w858), F64x4::from(w861));
+    let w863 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000180224066899), F64x4::from(w836), F64x4::from(w862));
+    let (w871, w868) = delta.sin_cos();
+    let w869 = w868 * w832;
+    let w872 = w871 * w844;
+    let w873 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w869), F64x4::from(w841), F64x4::from(w872));
+    let w875 = w873 * a_a_y;
+    let w876 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w842), F64x4::from(a_a_x), F64x4::from(w875));
+    let w877 = w871 * w832;
+    let w879 = w868 * w844;
+    let w880 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w877), F64x4::from(w841), F64x4::from(w879));
+    let w883 = a_a_z + 9.81;
+    let w885 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w880), F64x4::from(w883), F64x4::from(w876));
+    let w890 = w871 * w841;
+    let w891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w869), F64x4::from(w844), F64x4::from(w890));
+    let w892 = w891 * a_a_y;
+    let w893 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w849), F64x4::from(a_a_x), F64x4::from(w892));
+    let w895 = w868 * w841;
+    let w896 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w877), F64x4::from(w844), F64x4::from(w895));
+    let w898 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w896), F64x4::from(w883), F64x4::from(w893));
+    let w899 = w839 * w898;
+    let w900 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w885), F64x4::from(w899));
+    let w903 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0666666666667), F64x4::from(w836), F64x4::from(w900));
+    let w904 = -0.0666666666667 * w857;
+    let w906 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w854), F64x4::from(w904), F64x4::from(w903));
+    let w908 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.007891680745803946), F64x4::from(w906), F64x4::from(w863));
+    let w912 = w844 * gamma_dot;
+    let w914 = w832 * psi_dot;
+    let w915 = w841 * w914;
+    let w916 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w828), F64x4::from(w912), F64x4::from(w915));
+    let w917 = delta_dot * w916;
+    let w918 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w842), F64x4::from(delta_ddot), F64x4::from(w917));
+    let w919 = w841 * gamma_dot;
+    let w922 = w844 * psi_ddot;
+    let w923 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w919), F64x4::from(w922));
+    let w924 = w918 - w923;
+    let w927 = w844 * w914;
+    let w928 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w828), F64x4::from(w919), F64x4::from(w927));
+    let w930 = w849 * delta_ddot;
+    let w931 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w928), F64x4::from(w930));
+    let w933 = psi_dot * w912;
+    let w934 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w841), F64x4::from(psi_ddot), F64x4::from(w933));
+    let w935 = w931 + w934;
+    let w936 = w848 * w935;
+    let w937 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w839), F64x4::from(w924), F64x4::from(w936));
+    let w940 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w857), F64x4::from(qd0), F64x4::from(w937));
+    let w941 = w307 * w940;
+    let w942 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w836), F64x4::from(w941));
+    let w945 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w832), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w946 = w945 + qd0;
+    let w947 = w307 * w946;
+    let w948 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w854), F64x4::from(w947));
+    let w951 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w948), F64x4::from(qd1), F64x4::from(w942));
+    let w953 = w857 - qd1;
+    let w955 = w309 * w948;
+    let w956 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w325), F64x4::from(w953), F64x4::from(w955));
+    let w958 = w325 * w948;
+    let w959 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w953), F64x4::from(w958));
+    let w960 = 0.000180224066899 * w959;
+    let w962 = 9.70676731736e-6 * w956;
+    let w963 = w959 * w962;
+    let w964 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w956), F64x4::from(w960), F64x4::from(w963));
+    let w965 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000180224066899), F64x4::from(w951), F64x4::from(w964));
+    let w967 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w836), F64x4::from(w900));
+    let w968 = -0.133333333333 * w857;
+    let w970 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w854), F64x4::from(w968), F64x4::from(w967));
+    let w973 = w848 * w898;
+    let w974 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w839), F64x4::from(w885), F64x4::from(w973));
+    let w976 = -0.133333333333 * w946;
+    let w977 = w946 * w976;
+    let w978 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w857), F64x4::from(w968), F64x4::from(w977));
+    let w979 = w974 - w978;
+    let w981 = w868 * w828;
+    let w983 = w832 * a_a_x;
+    let w984 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w981), F64x4::from(a_a_y), F64x4::from(w983));
+    let w985 = w871 * w828;
+    let w987 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w985), F64x4::from(w883), F64x4::from(w984));
+    let w989 = w839 * w935;
+    let w990 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w924), F64x4::from(w989));
+    let w992 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w854), F64x4::from(qd0), F64x4::from(w990));
+    let w994 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w992), F64x4::from(w987));
+    let w996 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w854), F64x4::from(w976), F64x4::from(w994));
+    let w997 = w307 * w996;
+    let w998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w979), F64x4::from(w997));
+    let w999 = w325 * w998;
+    let w1000 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w970), F64x4::from(w999));
+    let w1002 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0666666666667), F64x4::from(w951), F64x4::from(w1000));
+    let w1003 = -0.0666666666667 * w959;
+    let w1005 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w956), F64x4::from(w1003), F64x4::from(w1002));
+    let w1007 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.007891680745803946), F64x4::from(w1005), F64x4::from(w965));
+    let w1011 = w307 * w836;
+    let w1012 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w940), F64x4::from(w1011));
+    let w1014 = w307 * w854;
+    let w1015 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w946), F64x4::from(w1014));
+    let w1017 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1015), F64x4::from(qd1), F64x4::from(w1012));
+    let w1018 = w309 * w1017;
+    let w1019 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w325), F64x4::from(w992), F64x4::from(w1018));
+    let w1022 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w959), F64x4::from(qd2), F64x4::from(w1019));
+    let w1023 = w143 * w1022;
+    let w1024 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w951), F64x4::from(w1023));
+    let w1026 = w1015 + qd2;
+    let w1027 = w143 * w1026;
+    let w1028 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w956), F64x4::from(w1027));
+    let w1031 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1028), F64x4::from(qd3), F64x4::from(w1024));
+    let w1033 = w959 - qd3;
+    let w1035 = w145 * w1028;
+    let w1036 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w182), F64x4::from(w1033), F64x4::from(w1035));
+    let w1038 = w182 * w1028;
+    let w1039 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1033), F64x4::from(w1038));
+    let w1040 = 0.000180224066899 * w1039;
+    let w1042 = 9.70676731736e-6 * w1036;
+    let w1043 = w1039 * w1042;
+    let w1044 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1036), F64x4::from(w1040), F64x4::from(w1043));
+    let w1045 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000180224066899), F64x4::from(w1031), F64x4::from(w1044));
+    let w1047 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w951), F64x4::from(w1000));
+    let w1048 = -0.133333333333 * w959;
+    let w1050 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w956), F64x4::from(w1048), F64x4::from(w1047));
+    let w1053 = w309 * w998;
+    let w1054 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w325), F64x4::from(w970), F64x4::from(w1053));
+    let w1056 = -0.133333333333 * w1026;
+    let w1057 = w1026 * w1056;
+    let w1058 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w959), F64x4::from(w1048), F64x4::from(w1057));
+    let w1059 = w1054 - w1058;
+    let w1062 = w307 * w979;
+    let w1063 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w996), F64x4::from(w1062));
+    let w1065 = w325 * w1017;
+    let w1066 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w992), F64x4::from(w1065));
+    let w1068 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w956), F64x4::from(qd2), F64x4::from(w1066));
+    let w1070 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w1068), F64x4::from(w1063));
+    let w1072 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w956), F64x4::from(w1056), F64x4::from(w1070));
+    let w1073 = w143 * w1072;
+    let w1074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w1059), F64x4::from(w1073));
+    let w1075 = w182 * w1074;
+    let w1076 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1050), F64x4::from(w1075));
+    let w1078 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0666666666667), F64x4::from(w1031), F64x4::from(w1076));
+    let w1079 = -0.0666666666667 * w1039;
+    let w1081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1036), F64x4::from(w1079), F64x4::from(w1078));
+    let w1083 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.007891680745803946), F64x4::from(w1081), F64x4::from(w1045));
+    let w1087 = w127 * w1036;
+    let w1088 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w132), F64x4::from(w1039), F64x4::from(w1087));
+    let w1091 = w132 * w1036;
+    let w1092 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w1039), F64x4::from(w1091));
+    let w1093 = 1.872e-5 * w1092;
+    let w1095 = 7.488e-7 * w1088;
+    let w1096 = w1092 * w1095;
+    let w1097 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1088), F64x4::from(w1093), F64x4::from(w1096));
+    let w1098 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.80288e-5), F64x4::from(w1031), F64x4::from(w1097));
+    let w1100 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w1031), F64x4::from(w1076));
+    let w1101 = -0.133333333333 * w1039;
+    let w1103 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1036), F64x4::from(w1101), F64x4::from(w1100));
+    let w1106 = w145 * w1074;
+    let w1107 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w182), F64x4::from(w1050), F64x4::from(w1106));
+    let w1110 = w143 * w956;
+    let w1111 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w1026), F64x4::from(w1110));
+    let w1113 = w1111 + qd4;
+    let w1114 = -0.133333333333 * w1113;
+    let w1115 = w1113 * w1114;
+    let w1116 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1039), F64x4::from(w1101), F64x4::from(w1115));
+    let w1117 = w1107 - w1116;
+    let w1118 = w132 * w1117;
+    let w1119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w1103), F64x4::from(w1118));
+    let w1122 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.05), F64x4::from(w1031), F64x4::from(w1119));
+    let w1123 = -0.05 * w1092;
+    let w1125 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1088), F64x4::from(w1123), F64x4::from(w1122));
+    let w1127 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00108), F64x4::from(w1125), F64x4::from(w1098));
+    let w1131 = w143 * w951;
+    let w1132 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w1022), F64x4::from(w1131));
+    let w1134 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1111), F64x4::from(qd3), F64x4::from(w1132));
+    let w1135 = w182 * w1134;
+    let w1136 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1068), F64x4::from(w1135));
+    let w1138 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1036), F64x4::from(qd4), F64x4::from(w1136));
+    let w1141 = w145 * w1134;
+    let w1142 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w182), F64x4::from(w1068), F64x4::from(w1141));
+    let w1144 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1039), F64x4::from(qd4), F64x4::from(w1142));
+    let w1145 = w127 * w1144;
+    let w1146 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w132), F64x4::from(w1138), F64x4::from(w1145));
+    let w1149 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1092), F64x4::from(qd5), F64x4::from(w1146));
+    let w1150 = w38 * w1149;
+    let w1151 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w1031), F64x4::from(w1150));
+    let w1153 = w1113 + qd5;
+    let w1154 = w38 * w1153;
+    let w1155 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w1088), F64x4::from(w1154));
+    let w1158 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1155), F64x4::from(qd6), F64x4::from(w1151));
+    let w1160 = w1092 - qd6;
+    let w1162 = w48 * w1155;
+    let w1163 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w1160), F64x4::from(w1162));
+    let w1165 = w40 * w1155;
+    let w1166 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w1160), F64x4::from(w1165));
+    let w1167 = 1.872e-5 * w1166;
+    let w1169 = 7.488e-7 * w1163;
+    let w1170 = w1166 * w1169;
+    let w1171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1163), F64x4::from(w1167), F64x4::from(w1170));
+    let w1172 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.80288e-5), F64x4::from(w1158), F64x4::from(w1171));
+    let w1174 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w1031), F64x4::from(w1119));
+    let w1175 = -0.1 * w1092;
+    let w1177 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1088), F64x4::from(w1175), F64x4::from(w1174));
+    let w1180 = w127 * w1117;
+    let w1181 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w132), F64x4::from(w1103), F64x4::from(w1180));
+    let w1183 = -0.1 * w1153;
+    let w1184 = w1153 * w1183;
+    let w1185 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1092), F64x4::from(w1175), F64x4::from(w1184));
+    let w1186 = w1181 - w1185;
+    let w1189 = w143 * w1059;
+    let w1190 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w1072), F64x4::from(w1189));
+    let w1192 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w1138), F64x4::from(w1190));
+    let w1194 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1036), F64x4::from(w1114), F64x4::from(w1192));
+    let w1196 = w132 * w1144;
+    let w1197 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w1138), F64x4::from(w1196));
+    let w1199 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1088), F64x4::from(qd5), F64x4::from(w1197));
+    let w1201 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w1199), F64x4::from(w1194));
+    let w1203 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1088), F64x4::from(w1183), F64x4::from(w1201));
+    let w1204 = w38 * w1203;
+    let w1205 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w1186), F64x4::from(w1204));
+    let w1206 = w40 * w1205;
+    let w1207 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w1177), F64x4::from(w1206));
+    let w1209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.05), F64x4::from(w1158), F64x4::from(w1207));
+    let w1210 = -0.05 * w1166;
+    let w1212 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1163), F64x4::from(w1210), F64x4::from(w1209));
+    let w1214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00108), F64x4::from(w1212), F64x4::from(w1172));
+    let w1218 = w38 * w1031;
+    let w1219 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w1149), F64x4::from(w1218));
+    let w1221 = w38 * w1088;
+    let w1222 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w1153), F64x4::from(w1221));
+    let w1224 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1222), F64x4::from(qd6), F64x4::from(w1219));
+    let w1225 = w48 * w1224;
+    let w1226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w1199), F64x4::from(w1225));
+    let w1229 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1166), F64x4::from(qd7), F64x4::from(w1226));
+    let w1230 = w13 * w1229;
+    let w1231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1158), F64x4::from(w1230));
+    let w1233 = w1222 + qd7;
+    let w1234 = w13 * w1233;
+    let w1235 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1163), F64x4::from(w1234));
+    let w1238 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1235), F64x4::from(qd8), F64x4::from(w1231));
+    let w1240 = w1166 - qd8;
+    let w1242 = w20 * w1235;
+    let w1243 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1240), F64x4::from(w1242));
+    let w1245 = w16 * w1235;
+    let w1246 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1240), F64x4::from(w1245));
+    let w1247 = 1.872e-5 * w1246;
+    let w1249 = 7.488e-7 * w1243;
+    let w1250 = w1246 * w1249;
+    let w1251 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1243), F64x4::from(w1247), F64x4::from(w1250));
+    let w1252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.80288e-5), F64x4::from(w1238), F64x4::from(w1251));
+    let w1254 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w1158), F64x4::from(w1207));
+    let w1255 = -0.1 * w1166;
+    let w1257 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1163), F64x4::from(w1255), F64x4::from(w1254));
+    let w1260 = w48 * w1205;
+    let w1261 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w1177), F64x4::from(w1260));
+    let w1263 = -0.1 * w1233;
+    let w1264 = w1233 * w1263;
+    let w1265 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1166), F64x4::from(w1255), F64x4::from(w1264));
+    let w1266 = w1261 - w1265;
+    let w1269 = w38 * w1186;
+    let w1270 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w1203), F64x4::from(w1269));
+    let w1272 = w40 * w1224;
+    let w1273 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w1199), F64x4::from(w1272));
+    let w1275 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1163), F64x4::from(qd7), F64x4::from(w1273));
+    let w1277 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w1275), F64x4::from(w1270));
+    let w1279 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1163), F64x4::from(w1263), F64x4::from(w1277));
+    let w1280 = w13 * w1279;
+    let w1281 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1266), F64x4::from(w1280));
+    let w1282 = w16 * w1281;
+    let w1283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1257), F64x4::from(w1282));
+    let w1285 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.05), F64x4::from(w1238), F64x4::from(w1283));
+    let w1286 = -0.05 * w1246;
+    let w1288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1243), F64x4::from(w1286), F64x4::from(w1285));
+    let w1290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00108), F64x4::from(w1288), F64x4::from(w1252));
+    let w1294 = w13 * w1158;
+    let w1295 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1229), F64x4::from(w1294));
+    let w1297 = w13 * w1163;
+    let w1298 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1233), F64x4::from(w1297));
+    let w1300 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1298), F64x4::from(qd8), F64x4::from(w1295));
+    let w1301 = w20 * w1300;
+    let w1302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1275), F64x4::from(w1301));
+    let w1305 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1246), F64x4::from(qd9), F64x4::from(w1302));
+    let w1307 = w1298 + qd9;
+    let w1308 = 1.80288e-5 * w1307;
+    let w1310 = w1307 * w1247;
+    let w1311 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1246), F64x4::from(w1308), F64x4::from(w1310));
+    let w1312 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(7.488e-7), F64x4::from(w1305), F64x4::from(w1311));
+    let w1315 = w16 * w1300;
+    let w1316 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1275), F64x4::from(w1315));
+    let w1318 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w1243), F64x4::from(qd9), F64x4::from(w1316));
+    let w1321 = w1243 * w1308;
+    let w1322 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1307), F64x4::from(w1249), F64x4::from(w1321));
+    let w1323 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.872e-5), F64x4::from(w1318), F64x4::from(w1322));
+    let w1325 = w13 * w1266;
+    let w1326 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1279), F64x4::from(w1325));
+    let w1328 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.05), F64x4::from(w1318), F64x4::from(w1326));
+    let w1329 = -0.05 * w1307;
+    let w1331 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1243), F64x4::from(w1329), F64x4::from(w1328));
+    let w1333 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.00108), F64x4::from(w1331), F64x4::from(w1323));
+    let w1334 = w16 * w1333;
+    let w1335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1312), F64x4::from(w1334));
+    let w1336 = w13 * w1335;
+    let w1337 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1290), F64x4::from(w1336));
+    let w1338 = w1214 + w1337;
+    let w1340 = 0.0216 * w1288;
+    let w1343 = w20 * w1281;
+    let w1344 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1257), F64x4::from(w1343));
+    let w1346 = w1307 * w1329;
+    let w1347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1246), F64x4::from(w1286), F64x4::from(w1346));
+    let w1348 = w1344 - w1347;
+    let w1349 = 0.0216 * w1348;
+    let w1350 = w16 * w1349;
+    let w1351 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1340), F64x4::from(w1350));
+    let w1353 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w1351), F64x4::from(w1338));
+    let w1356 = 1.80288e-5 * w1233;
+    let w1358 = w1233 * w1167;
+    let w1359 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1166), F64x4::from(w1356), F64x4::from(w1358));
+    let w1360 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(7.488e-7), F64x4::from(w1229), F64x4::from(w1359));
+    let w1362 = w9 * w1335;
+    let w1363 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w13), F64x4::from(w1290), F64x4::from(w1362));
+    let w1364 = w1360 + w1363;
+    let w1368 = w1163 * w1356;
+    let w1369 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w1169), F64x4::from(w1368));
+    let w1370 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.872e-5), F64x4::from(w1275), F64x4::from(w1369));
+    let w1372 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.05), F64x4::from(w1275), F64x4::from(w1270));
+    let w1373 = -0.05 * w1233;
+    let w1375 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1163), F64x4::from(w1373), F64x4::from(w1372));
+    let w1377 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.00108), F64x4::from(w1375), F64x4::from(w1370));
+    let w1379 = w16 * w1312;
+    let w1380 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1333), F64x4::from(w1379));
+    let w1381 = w1377 + w1380;
+    let w1382 = 0.0216 * w1331;
+    let w1385 = w16 * w1340;
+    let w1386 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1349), F64x4::from(w1385));
+    let w1387 = w13 * w1386;
+    let w1388 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9), F64x4::from(w1382), F64x4::from(w1387));
+    let w1390 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w1388), F64x4::from(w1381));
+    let w1391 = w40 * w1390;
+    let w1392 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w1364), F64x4::from(w1391));
+    let w1393 = w38 * w1392;
+    let w1394 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w1353), F64x4::from(w1393));
+    let w1395 = w1127 + w1394;
+    let w1397 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0216), F64x4::from(w1212), F64x4::from(w1351));
+    let w1400 = w1233 * w1373;
+    let w1401 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1166), F64x4::from(w1210), F64x4::from(w1400));
+    let w1402 = w1261 - w1401;
+    let w1405 = w9 * w1386;
+    let w1406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w13), F64x4::from(w1382), F64x4::from(w1405));
+    let w1407 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0216), F64x4::from(w1402), F64x4::from(w1406));
+    let w1408 = w40 * w1407;
+    let w1409 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w1397), F64x4::from(w1408));
+    let w1411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w1409), F64x4::from(w1395));
+    let w1412 = w1083 + w1411;
+    let w1414 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0216), F64x4::from(w1125), F64x4::from(w1409));
+    let w1417 = -0.05 * w1153;
+    let w1418 = w1153 * w1417;
+    let w1419 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1092), F64x4::from(w1123), F64x4::from(w1418));
+    let w1420 = w1181 - w1419;
+    let w1423 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0216), F64x4::from(w1375), F64x4::from(w1388));
+    let w1426 = w40 * w1397;
+    let w1427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w1407), F64x4::from(w1426));
+    let w1428 = w7 * w1427;
+    let w1429 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w1423), F64x4::from(w1428));
+    let w1430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0216), F64x4::from(w1420), F64x4::from(w1429));
+    let w1431 = w132 * w1430;
+    let w1432 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w1414), F64x4::from(w1431));
+    let w1434 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w1432), F64x4::from(w1412));
+    let w1437 = 0.000180224066899 * w1113;
+    let w1439 = w1113 * w1040;
+    let w1440 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1039), F64x4::from(w1437), F64x4::from(w1439));
+    let w1441 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.70676731736e-6), F64x4::from(w1144), F64x4::from(w1440));
+    let w1443 = 1.80288e-5 * w1153;
+    let w1445 = w1153 * w1093;
+    let w1446 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1092), F64x4::from(w1443), F64x4::from(w1445));
+    let w1447 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(7.488e-7), F64x4::from(w1149), F64x4::from(w1446));
+    let w1449 = w7 * w1392;
+    let w1450 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w1353), F64x4::from(w1449));
+    let w1451 = w1447 + w1450;
+    let w1455 = w1088 * w1443;
+    let w1456 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1153), F64x4::from(w1095), F64x4::from(w1455));
+    let w1457 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.872e-5), F64x4::from(w1199), F64x4::from(w1456));
+    let w1459 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.05), F64x4::from(w1199), F64x4::from(w1194));
+    let w1461 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1088), F64x4::from(w1417), F64x4::from(w1459));
+    let w1463 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.00108), F64x4::from(w1461), F64x4::from(w1457));
+    let w1465 = w40 * w1364;
+    let w1466 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w48), F64x4::from(w1390), F64x4::from(w1465));
+    let w1467 = w1463 + w1466;
+    let w1469 = w38 * w1427;
+    let w1470 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w7), F64x4::from(w1423), F64x4::from(w1469));
+    let w1472 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.1), F64x4::from(w1470), F64x4::from(w1467));
+    let w1473 = w132 * w1472;
+    let w1474 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w1451), F64x4::from(w1473));
+    let w1475 = w1441 + w1474;
+    let w1479 = w1036 * w1437;
+    let w1480 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1113), F64x4::from(w1042), F64x4::from(w1479));
+    let w1481 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000180224066899), F64x4::from(w1138), F64x4::from(w1480));
+    let w1483 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0666666666667), F64x4::from(w1138), F64x4::from(w1190));
+    let w1484 = -0.0666666666667 * w1113;
+    let w1486 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1036), F64x4::from(w1484), F64x4::from(w1483));
+    let w1488 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.007891680745803946), F64x4::from(w1486), F64x4::from(w1481));
+    let w1490 = w132 * w1451;
+    let w1491 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w1472), F64x4::from(w1490));
+    let w1492 = w1488 + w1491;
+    let w1494 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0216), F64x4::from(w1461), F64x4::from(w1470));
+    let w1496 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w1494), F64x4::from(w1492));
+    let w1497 = w182 * w1496;
+    let w1498 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1475), F64x4::from(w1497));
+    let w1499 = w143 * w1498;
+    let w1500 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w1434), F64x4::from(w1499));
+    let w1501 = w1007 + w1500;
+    let w1504 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.118375211187), F64x4::from(w1081), F64x4::from(w1432));
+    let w1507 = w1113 * w1484;
+    let w1508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1039), F64x4::from(w1079), F64x4::from(w1507));
+    let w1509 = w1107 - w1508;
+    let w1512 = w132 * w1414;
+    let w1513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w127), F64x4::from(w1430), F64x4::from(w1512));
+    let w1514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.118375211187), F64x4::from(w1509), F64x4::from(w1513));
+    let w1515 = w182 * w1514;
+    let w1516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1504), F64x4::from(w1515));
+    let w1518 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w1516), F64x4::from(w1501));
+    let w1521 = 0.000180224066899 * w1026;
+    let w1523 = w1026 * w960;
+    let w1524 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w959), F64x4::from(w1521), F64x4::from(w1523));
+    let w1525 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.70676731736e-6), F64x4::from(w1022), F64x4::from(w1524));
+    let w1527 = w4 * w1498;
+    let w1528 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w1434), F64x4::from(w1527));
+    let w1529 = w1525 + w1528;
+    let w1533 = w956 * w1521;
+    let w1534 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1026), F64x4::from(w962), F64x4::from(w1533));
+    let w1535 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000180224066899), F64x4::from(w1068), F64x4::from(w1534));
+    let w1537 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0666666666667), F64x4::from(w1068), F64x4::from(w1063));
+    let w1538 = -0.0666666666667 * w1026;
+    let w1540 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w956), F64x4::from(w1538), F64x4::from(w1537));
+    let w1542 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.007891680745803946), F64x4::from(w1540), F64x4::from(w1535));
+    let w1544 = w182 * w1475;
+    let w1545 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1496), F64x4::from(w1544));
+    let w1546 = w1542 + w1545;
+    let w1548 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.118375211187), F64x4::from(w1486), F64x4::from(w1494));
+    let w1551 = w182 * w1504;
+    let w1552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w145), F64x4::from(w1514), F64x4::from(w1551));
+    let w1553 = w143 * w1552;
+    let w1554 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w1548), F64x4::from(w1553));
+    let w1556 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w1554), F64x4::from(w1546));
+    let w1557 = w325 * w1556;
+    let w1558 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w1529), F64x4::from(w1557));
+    let w1559 = w307 * w1558;
+    let w1560 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1518), F64x4::from(w1559));
+    let w1561 = w908 + w1560;
+    let w1563 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.118375211187), F64x4::from(w1005), F64x4::from(w1516));
+    let w1566 = w1026 * w1538;
+    let w1567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w959), F64x4::from(w1003), F64x4::from(w1566));
+    let w1568 = w1054 - w1567;
+    let w1571 = w4 * w1552;
+    let w1572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w1548), F64x4::from(w1571));
+    let w1573 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.118375211187), F64x4::from(w1568), F64x4::from(w1572));
+    let w1574 = w325 * w1573;
+    let w1575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w1563), F64x4::from(w1574));
+    let w1577 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.133333333333), F64x4::from(w1575), F64x4::from(w1561));
+    let w1578 = -w1577;
+    let w1580 = w325 * w1529;
+    let w1581 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w1556), F64x4::from(w1580));
+    let w1582 = -w1518;
+    let w1583 = -w1434;
+    let w1584 = -w1411;
+    let w1585 = -w1353;
+    let w1586 = -w1290;
+    *mass_matrix = [
+        [
+            F64x4::from(w415),
+            F64x4::from(w424),
+            F64x4::from(w426),
+            F64x4::from(w438),
+            F64x4::from(w456),
+            F64x4::from(w491),
+            F64x4::from(w545),
+            F64x4::from(w607),
+            F64x4::from(w687),
+            F64x4::from(w775),
+        ],
+        [
+            F64x4::from(w424),
+            F64x4::from(w784),
+            F64x4::from(w788),
+            F64x4::from(w791),
+            F64x4::from(w795),
+            F64x4::from(w799),
+            F64x4::from(w803),
+            F64x4::from(w807),
+            F64x4::from(w811),
+            F64x4::from(w815),
+        ],
+        [
+            F64x4::from(w426),
+            F64x4::from(w788),
+            F64x4::from(w304),
+            F64x4::from(w427),
+            F64x4::from(w440),
+            F64x4::from(w468),
+            F64x4::from(w517),
+            F64x4::from(w579),
+            F64x4::from(w659),
+            F64x4::from(w747),
+        ],
+        [
+            F64x4::from(w438),
+            F64x4::from(w791),
+            F64x4::from(w427),
+            F64x4::from(w390),
+            F64x4::from(w816),
+            F64x4::from(w817),
+            F64x4::from(w818),
+            F64x4::from(w819),
+            F64x4::from(w820),
+            F64x4::from(w821),
+        ],
+        [
+            F64x4::from(w456),
+            F64x4::from(w795),
+            F64x4::from(w440),
+            F64x4::from(w816),
+            F64x4::from(w140),
+            F64x4::from(w457),
+            F64x4::from(w496),
+            F64x4::from(w554),
+            F64x4::from(w626),
+            F64x4::from(w714),
+        ],
+        [
+            F64x4::from(w491),
+            F64x4::from(w799),
+            F64x4::from(w468),
+            F64x4::from(w817),
+            F64x4::from(w457),
+            F64x4::from(w122),
+            F64x4::from(w492),
+            F64x4::from(w547),
+            F64x4::from(w617),
+            F64x4::from(w703),
+        ],
+        [
+            F64x4::from(w545),
+            F64x4::from(w803),
+            F64x4::from(w517),
+            F64x4::from(w818),
+            F64x4::from(w496),
+            F64x4::from(w492),
+            F64x4::from(w240),
+            F64x4::from(w822),
+            F64x4::from(w630),
+            F64x4::from(w823),
+        ],
+        [
+            F64x4::from(w607),
+            F64x4::from(w807),
+            F64x4::from(w579),
+            F64x4::from(w819),
+            F64x4::from(w554),
+            F64x4::from(w547),
+            F64x4::from(w822),
+            F64x4::from(w35),
+            F64x4::from(w66),
+            F64x4::from(w689),
+        ],
+        [
+            F64x4::from(w687),
+            F64x4::from(w811),
+            F64x4::from(w659),
+            F64x4::from(w820),
+            F64x4::from(w626),
+            F64x4::from(w617),
+            F64x4::from(w630),
+            F64x4::from(w66),
+            F64x4::from(w96),
+            F64x4::from(0.0),
+        ],
+        [
+            F64x4::from(w775),
+            F64x4::from(w815),
+            F64x4::from(w747),
+            F64x4::from(w821),
+            F64x4::from(w714),
+            F64x4::from(w703),
+            F64x4::from(w823),
+            F64x4::from(w689),
+            F64x4::from(0.0),
+            F64x4::from(7.202880000000001e-5),
+        ],
+    ];
+    *bias = [
+        F64x4::from(w1578),
+        F64x4::from(w1581),
+        F64x4::from(w1582),
+        F64x4::from(w1545),
+        F64x4::from(w1583),
+        F64x4::from(w1584),
+        F64x4::from(w1466),
+        F64x4::from(w1585),
+        F64x4::from(w1380),
+        F64x4::from(w1586),
+    ];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
@@ -1622,5 +3762,25 @@ impl Dynamics for ManipT2Fixed {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&to_array(q), &to_array(qd), base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let mut j = [[F64x4::ZERO; DOF]; DOF];
+        let mut f = [F64x4::ZERO; DOF];
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        mass_matrix_and_bias_x4(
+            &q,
+            &qd,
+            &BaseMotionX4::from_motions(base),
+            &mut j,
+            &mut f,
+        );
+        lanes::scatter(&j, &f, mass_matrix, bias);
     }
 }

@@ -11,6 +11,7 @@
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
 use eomgen_runtime::fused::{MulAdd, Unfused};
+use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -742,6 +743,1035 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w767, w768, w769, w770, w771, w772, w773, w774];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        c1_z,
+        l1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        c2_z,
+        l2_z,
+        ..
+    } = *p;
+    let w3 = c1_z * c1_z;
+    let w5 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w3), F64x4::from(I1_yy));
+    let w9 = c2_z * c2_z;
+    let w11 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w9), F64x4::from(I2_yy));
+    let w13 = l2_z * l2_z;
+    let w15 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w13), F64x4::from(w11));
+    let (w34, w17) = q7.sin_cos();
+    let w18 = m2 * c2_z;
+    let w19 = w17 * w18;
+    let w20 = l2_z * w19;
+    let w21 = 2.0 * w20;
+    let w22 = w15 + w21;
+    let w23 = w11 + w22;
+    let w24 = 2.0 * m2;
+    let w26 = F64x4::mul_add::<A>(F64x4::from(w24), F64x4::from(w13), F64x4::from(w23));
+    let (w33, w28) = q6.sin_cos();
+    let w29 = w18 + w19;
+    let w31 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(l2_z), F64x4::from(w29));
+    let w35 = w34 * w18;
+    let w36 = w33 * w35;
+    let w37 = F64x4::mul_sub::<A>(F64x4::from(w28), F64x4::from(w31), F64x4::from(w36));
+    let w38 = l2_z * w37;
+    let w39 = 2.0 * w38;
+    let w40 = w26 + w39;
+    let w41 = w11 + w40;
+    let w43 = 3.0 * m2;
+    let w45 = F64x4::mul_add::<A>(F64x4::from(w43), F64x4::from(w13), F64x4::from(w41));
+    let (w52, w47) = q5.sin_cos();
+    let w48 = w18 + w37;
+    let w50 = F64x4::mul_add::<A>(F64x4::from(w24), F64x4::from(l2_z), F64x4::from(w48));
+    let w53 = w28 * w35;
+    let w55 = F64x4::mul_add::<A>(F64x4::from(w33), F64x4::from(w31), F64x4::from(w53));
+    let w56 = w52 * w55;
+    let w57 = F64x4::mul_sub::<A>(F64x4::from(w47), F64x4::from(w50), F64x4::from(w56));
+    let w58 = l2_z * w57;
+    let w59 = 2.0 * w58;
+    let w60 = w45 + w59;
+    let w61 = w11 + w60;
+    let w62 = m2 + w43;
+    let w64 = l1_z * l1_z;
+    let w66 = F64x4::mul_add::<A>(F64x4::from(w62), F64x4::from(w64), F64x4::from(w61));
+    let (w73, w68) = q4.sin_cos();
+    let w69 = w18 + w57;
+    let w71 = F64x4::mul_add::<A>(F64x4::from(w43), F64x4::from(l2_z), F64x4::from(w69));
+    let w74 = w47 * w55;
+    let w76 = F64x4::mul_add::<A>(F64x4::from(w52), F64x4::from(w50), F64x4::from(w74));
+    let w77 = w73 * w76;
+    let w78 = F64x4::mul_sub::<A>(F64x4::from(w68), F64x4::from(w71), F64x4::from(w77));
+    let w79 = l1_z * w78;
+    let w80 = 2.0 * w79;
+    let w81 = w66 + w80;
+    let w82 = w5 + w81;
+    let w83 = m1 + w62;
+    let w85 = F64x4::mul_add::<A>(F64x4::from(w83), F64x4::from(w64), F64x4::from(w82));
+    let (w93, w87) = q3.sin_cos();
+    let w88 = m1 * c1_z;
+    let w89 = w88 + w78;
+    let w91 = F64x4::mul_add::<A>(F64x4::from(w62), F64x4::from(l1_z), F64x4::from(w89));
+    let w94 = w68 * w76;
+    let w96 = F64x4::mul_add::<A>(F64x4::from(w73), F64x4::from(w71), F64x4::from(w94));
+    let w97 = w93 * w96;
+    let w98 = F64x4::mul_sub::<A>(F64x4::from(w87), F64x4::from(w91), F64x4::from(w97));
+    let w99 = l1_z * w98;
+    let w100 = 2.0 * w99;
+    let w101 = w85 + w100;
+    let w102 = w5 + w101;
+    let w103 = m1 + w83;
+    let w105 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w103), F64x4::from(w64), F64x4::from(w102));
+    let (w112, w107) = q2.sin_cos();
+    let w108 = w88 + w98;
+    let w110 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w83), F64x4::from(l1_z), F64x4::from(w108));
+    let w113 = w87 * w96;
+    let w115 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w91), F64x4::from(w113));
+    let w116 = w112 * w115;
+    let w117 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w110), F64x4::from(w116));
+    let w118 = l1_z * w117;
+    let w119 = 2.0 * w118;
+    let w120 = w105 + w119;
+    let w121 = w5 + w120;
+    let w122 = m1 + w103;
+    let w124 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w122), F64x4::from(w64), F64x4::from(w121));
+    let (w131, w126) = q1.sin_cos();
+    let w127 = w88 + w117;
+    let w129 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w103), F64x4::from(l1_z), F64x4::from(w127));
+    let w132 = w107 * w115;
+    let w134 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w112), F64x4::from(w110), F64x4::from(w132));
+    let w135 = w131 * w134;
+    let w136 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w129), F64x4::from(w135));
+    let w137 = l1_z * w136;
+    let w138 = 2.0 * w137;
+    let w139 = w124 + w138;
+    let w140 = w5 + w139;
+    let w141 = w121 + w137;
+    let w142 = w102 + w118;
+    let w146 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w117), F64x4::from(w135));
+    let w148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w146), F64x4::from(w142));
+    let w149 = w82 + w99;
+    let w153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w98), F64x4::from(w116));
+    let w155 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w153), F64x4::from(w149));
+    let w159 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w112), F64x4::from(w98), F64x4::from(w132));
+    let w160 = w131 * w159;
+    let w161 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w153), F64x4::from(w160));
+    let w163 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w161), F64x4::from(w155));
+    let w164 = w61 + w79;
+    let w168 = F64x4::mul_sub::<A>(F64x4::from(w87), F64x4::from(w78), F64x4::from(w97));
+    let w170 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w168), F64x4::from(w164));
+    let w174 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w78), F64x4::from(w113));
+    let w175 = w112 * w174;
+    let w176 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w168), F64x4::from(w175));
+    let w178 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w176), F64x4::from(w170));
+    let w181 = w107 * w174;
+    let w182 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w112), F64x4::from(w168), F64x4::from(w181));
+    let w183 = w131 * w182;
+    let w184 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w176), F64x4::from(w183));
+    let w186 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w184), F64x4::from(w178));
+    let w187 = w41 + w58;
+    let w191 = F64x4::mul_sub::<A>(F64x4::from(w68), F64x4::from(w57), F64x4::from(w77));
+    let w193 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w191), F64x4::from(w187));
+    let w197 = F64x4::mul_add::<A>(F64x4::from(w73), F64x4::from(w57), F64x4::from(w94));
+    let w198 = w93 * w197;
+    let w199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w87), F64x4::from(w191), F64x4::from(w198));
+    let w201 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w199), F64x4::from(w193));
+    let w204 = w87 * w197;
+    let w205 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w191), F64x4::from(w204));
+    let w206 = w112 * w205;
+    let w207 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w199), F64x4::from(w206));
+    let w209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w207), F64x4::from(w201));
+    let w212 = w107 * w205;
+    let w213 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w112), F64x4::from(w199), F64x4::from(w212));
+    let w214 = w131 * w213;
+    let w215 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w207), F64x4::from(w214));
+    let w217 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w215), F64x4::from(w209));
+    let w218 = w23 + w38;
+    let w222 = F64x4::mul_sub::<A>(F64x4::from(w47), F64x4::from(w37), F64x4::from(w56));
+    let w224 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w222), F64x4::from(w218));
+    let w228 = F64x4::mul_add::<A>(F64x4::from(w52), F64x4::from(w37), F64x4::from(w74));
+    let w229 = w73 * w228;
+    let w230 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w222), F64x4::from(w229));
+    let w232 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w230), F64x4::from(w224));
+    let w235 = w68 * w228;
+    let w236 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w73), F64x4::from(w222), F64x4::from(w235));
+    let w237 = w93 * w236;
+    let w238 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w87), F64x4::from(w230), F64x4::from(w237));
+    let w240 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w238), F64x4::from(w232));
+    let w243 = w87 * w236;
+    let w244 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w230), F64x4::from(w243));
+    let w245 = w112 * w244;
+    let w246 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w238), F64x4::from(w245));
+    let w248 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w246), F64x4::from(w240));
+    let w251 = w107 * w244;
+    let w252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w112), F64x4::from(w238), F64x4::from(w251));
+    let w253 = w131 * w252;
+    let w254 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w246), F64x4::from(w253));
+    let w256 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w254), F64x4::from(w248));
+    let w257 = w11 + w20;
+    let w259 = F64x4::mul_sub::<A>(F64x4::from(w28), F64x4::from(w19), F64x4::from(w36));
+    let w261 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w259), F64x4::from(w257));
+    let w264 = F64x4::mul_add::<A>(F64x4::from(w33), F64x4::from(w19), F64x4::from(w53));
+    let w265 = w52 * w264;
+    let w266 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w259), F64x4::from(w265));
+    let w268 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w266), F64x4::from(w261));
+    let w271 = w47 * w264;
+    let w272 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w52), F64x4::from(w259), F64x4::from(w271));
+    let w273 = w73 * w272;
+    let w274 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w266), F64x4::from(w273));
+    let w276 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w274), F64x4::from(w268));
+    let w279 = w68 * w272;
+    let w280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w73), F64x4::from(w266), F64x4::from(w279));
+    let w281 = w93 * w280;
+    let w282 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w87), F64x4::from(w274), F64x4::from(w281));
+    let w284 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w282), F64x4::from(w276));
+    let w287 = w87 * w280;
+    let w288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w274), F64x4::from(w287));
+    let w289 = w112 * w288;
+    let w290 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w282), F64x4::from(w289));
+    let w292 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w290), F64x4::from(w284));
+    let w295 = w107 * w288;
+    let w296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w112), F64x4::from(w282), F64x4::from(w295));
+    let w297 = w131 * w296;
+    let w298 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w290), F64x4::from(w297));
+    let w300 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w298), F64x4::from(w292));
+    let (w308, w304) = psi.sin_cos();
+    let w306 = w304 * psi_dot;
+    let w310 = w308 * delta_ddot;
+    let w311 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w306), F64x4::from(w310));
+    let w312 = gamma_ddot - w311;
+    let w313 = I1_yy * w312;
+    let (w315, w324) = q0.sin_cos();
+    let (w320, w317) = gamma.sin_cos();
+    let w318 = w317 * w304;
+    let w321 = w320 * psi_dot;
+    let w322 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w318), F64x4::from(delta_dot), F64x4::from(w321));
+    let w325 = w320 * w304;
+    let w327 = w317 * psi_dot;
+    let w328 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w325), F64x4::from(delta_dot), F64x4::from(w327));
+    let w329 = w324 * w328;
+    let w330 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w315), F64x4::from(w322), F64x4::from(w329));
+    let w333 = w315 * w328;
+    let w334 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w324), F64x4::from(w322), F64x4::from(w333));
+    let w335 = I1_xx * w334;
+    let w338 = I1_zz * w330;
+    let w339 = w334 * w338;
+    let w340 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w330), F64x4::from(w335), F64x4::from(w339));
+    let w341 = w313 + w340;
+    let (w349, w346) = delta.sin_cos();
+    let w347 = w346 * w308;
+    let w350 = w349 * w320;
+    let w351 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w347), F64x4::from(w317), F64x4::from(w350));
+    let w353 = w351 * a_a_y;
+    let w354 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w318), F64x4::from(a_a_x), F64x4::from(w353));
+    let w355 = w349 * w308;
+    let w357 = w346 * w320;
+    let w358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w355), F64x4::from(w317), F64x4::from(w357));
+    let w361 = a_a_z + g;
+    let w363 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w358), F64x4::from(w361), F64x4::from(w354));
+    let w368 = w349 * w317;
+    let w369 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w347), F64x4::from(w320), F64x4::from(w368));
+    let w370 = w369 * a_a_y;
+    let w371 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w325), F64x4::from(a_a_x), F64x4::from(w370));
+    let w373 = w346 * w317;
+    let w374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w355), F64x4::from(w320), F64x4::from(w373));
+    let w376 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w374), F64x4::from(w361), F64x4::from(w371));
+    let w377 = w315 * w376;
+    let w378 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w324), F64x4::from(w363), F64x4::from(w377));
+    let w379 = w312 * c1_z;
+    let w380 = w378 + w379;
+    let w381 = w334 * c1_z;
+    let w383 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w330), F64x4::from(w381), F64x4::from(w380));
+    let w384 = m1 * w383;
+    let w386 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w384), F64x4::from(w341));
+    let w388 = w126 * w330;
+    let w389 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w131), F64x4::from(w334), F64x4::from(w388));
+    let w391 = w131 * w330;
+    let w392 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w334), F64x4::from(w391));
+    let w393 = I1_xx * w392;
+    let w395 = I1_zz * w389;
+    let w396 = w392 * w395;
+    let w397 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w389), F64x4::from(w393), F64x4::from(w396));
+    let w398 = w313 + w397;
+    let w399 = w312 * l1_z;
+    let w400 = w378 + w399;
+    let w401 = w334 * l1_z;
+    let w403 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w330), F64x4::from(w401), F64x4::from(w400));
+    let w406 = w324 * w376;
+    let w407 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w315), F64x4::from(w363), F64x4::from(w406));
+    let w411 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w308), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w413 = w411 + qd0;
+    let w414 = w413 * l1_z;
+    let w415 = w413 * w414;
+    let w416 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w334), F64x4::from(w401), F64x4::from(w415));
+    let w417 = w407 - w416;
+    let w418 = w131 * w417;
+    let w419 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w403), F64x4::from(w418));
+    let w420 = w419 + w379;
+    let w421 = w392 * c1_z;
+    let w423 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w389), F64x4::from(w421), F64x4::from(w420));
+    let w424 = m1 * w423;
+    let w426 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w424), F64x4::from(w398));
+    let w428 = w107 * w389;
+    let w429 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w112), F64x4::from(w392), F64x4::from(w428));
+    let w431 = w112 * w389;
+    let w432 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w392), F64x4::from(w431));
+    let w433 = I1_xx * w432;
+    let w435 = I1_zz * w429;
+    let w436 = w432 * w435;
+    let w437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w429), F64x4::from(w433), F64x4::from(w436));
+    let w438 = w313 + w437;
+    let w439 = w419 + w399;
+    let w440 = w392 * l1_z;
+    let w442 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w389), F64x4::from(w440), F64x4::from(w439));
+    let w445 = w126 * w417;
+    let w446 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w131), F64x4::from(w403), F64x4::from(w445));
+    let w449 = w413 + qd1;
+    let w450 = w449 * l1_z;
+    let w451 = w449 * w450;
+    let w452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w392), F64x4::from(w440), F64x4::from(w451));
+    let w453 = w446 - w452;
+    let w454 = w112 * w453;
+    let w455 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w442), F64x4::from(w454));
+    let w456 = w455 + w379;
+    let w457 = w432 * c1_z;
+    let w459 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w429), F64x4::from(w457), F64x4::from(w456));
+    let w460 = m1 * w459;
+    let w462 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w460), F64x4::from(w438));
+    let w464 = w87 * w429;
+    let w465 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w432), F64x4::from(w464));
+    let w467 = w93 * w429;
+    let w468 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w87), F64x4::from(w432), F64x4::from(w467));
+    let w469 = I1_xx * w468;
+    let w471 = I1_zz * w465;
+    let w472 = w468 * w471;
+    let w473 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w465), F64x4::from(w469), F64x4::from(w472));
+    let w474 = w313 + w473;
+    let w475 = w455 + w399;
+    let w476 = w432 * l1_z;
+    let w478 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w429), F64x4::from(w476), F64x4::from(w475));
+    let w481 = w107 * w453;
+    let w482 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w112), F64x4::from(w442), F64x4::from(w481));
+    let w485 = w449 + qd2;
+    let w486 = w485 * l1_z;
+    let w487 = w485 * w486;
+    let w488 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w432), F64x4::from(w476), F64x4::from(w487));
+    let w489 = w482 - w488;
+    let w490 = w93 * w489;
+    let w491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w87), F64x4::from(w478), F64x4::from(w490));
+    let w492 = w491 + w379;
+    let w493 = w468 * c1_z;
+    let w495 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w465), F64x4::from(w493), F64x4::from(w492));
+    let w496 = m1 * w495;
+    let w498 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w496), F64x4::from(w474));
+    let w499 = I2_yy * w312;
+    let w501 = w68 * w465;
+    let w502 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w73), F64x4::from(w468), F64x4::from(w501));
+    let w505 = w73 * w465;
+    let w506 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w468), F64x4::from(w505));
+    let w507 = I2_xx * w506;
+    let w510 = I2_zz * w502;
+    let w511 = w506 * w510;
+    let w512 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w502), F64x4::from(w507), F64x4::from(w511));
+    let w513 = w499 + w512;
+    let w514 = w491 + w399;
+    let w515 = w468 * l1_z;
+    let w517 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w465), F64x4::from(w515), F64x4::from(w514));
+    let w520 = w87 * w489;
+    let w521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w478), F64x4::from(w520));
+    let w524 = w485 + qd3;
+    let w525 = w524 * l1_z;
+    let w526 = w524 * w525;
+    let w527 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w468), F64x4::from(w515), F64x4::from(w526));
+    let w528 = w521 - w527;
+    let w529 = w73 * w528;
+    let w530 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w517), F64x4::from(w529));
+    let w531 = w312 * c2_z;
+    let w532 = w530 + w531;
+    let w533 = w506 * c2_z;
+    let w535 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w502), F64x4::from(w533), F64x4::from(w532));
+    let w536 = m2 * w535;
+    let w538 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w536), F64x4::from(w513));
+    let w540 = w47 * w502;
+    let w541 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w52), F64x4::from(w506), F64x4::from(w540));
+    let w543 = w52 * w502;
+    let w544 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w506), F64x4::from(w543));
+    let w545 = I2_xx * w544;
+    let w547 = I2_zz * w541;
+    let w548 = w544 * w547;
+    let w549 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w541), F64x4::from(w545), F64x4::from(w548));
+    let w550 = w499 + w549;
+    let w551 = w312 * l2_z;
+    let w552 = w530 + w551;
+    let w553 = w506 * l2_z;
+    let w555 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w502), F64x4::from(w553), F64x4::from(w552));
+    let w558 = w68 * w528;
+    let w559 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w73), F64x4::from(w517), F64x4::from(w558));
+    let w562 = w524 + qd4;
+    let w563 = w562 * l2_z;
+    let w564 = w562 * w563;
+    let w565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w506), F64x4::from(w553), F64x4::from(w564));
+    let w566 = w559 - w565;
+    let w567 = w52 * w566;
+    let w568 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w555), F64x4::from(w567));
+    let w569 = w568 + w531;
+    let w570 = w544 * c2_z;
+    let w572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w541), F64x4::from(w570), F64x4::from(w569));
+    let w573 = m2 * w572;
+    let w575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w573), F64x4::from(w550));
+    let w577 = w28 * w541;
+    let w578 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w33), F64x4::from(w544), F64x4::from(w577));
+    let w580 = w33 * w541;
+    let w581 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w28), F64x4::from(w544), F64x4::from(w580));
+    let w582 = I2_xx * w581;
+    let w584 = I2_zz * w578;
+    let w585 = w581 * w584;
+    let w586 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w578), F64x4::from(w582), F64x4::from(w585));
+    let w587 = w499 + w586;
+    let w588 = w568 + w551;
+    let w589 = w544 * l2_z;
+    let w591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w541), F64x4::from(w589), F64x4::from(w588));
+    let w594 = w47 * w566;
+    let w595 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w52), F64x4::from(w555), F64x4::from(w594));
+    let w598 = w562 + qd5;
+    let w599 = w598 * l2_z;
+    let w600 = w598 * w599;
+    let w601 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w589), F64x4::from(w600));
+    let w602 = w595 - w601;
+    let w603 = w33 * w602;
+    let w604 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w28), F64x4::from(w591), F64x4::from(w603));
+    let w605 = w604 + w531;
+    let w606 = w581 * c2_z;
+    let w608 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w578), F64x4::from(w606), F64x4::from(w605));
+    let w609 = m2 * w608;
+    let w611 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w609), F64x4::from(w587));
+    let w613 = w17 * w578;
+    let w614 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w581), F64x4::from(w613));
+    let w616 = w34 * w578;
+    let w617 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w581), F64x4::from(w616));
+    let w618 = I2_xx * w617;
+    let w620 = I2_zz * w614;
+    let w621 = w617 * w620;
+    let w622 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w614), F64x4::from(w618), F64x4::from(w621));
+    let w623 = w499 + w622;
+    let w624 = w604 + w551;
+    let w625 = w581 * l2_z;
+    let w627 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w578), F64x4::from(w625), F64x4::from(w624));
+    let w630 = w28 * w602;
+    let w631 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w33), F64x4::from(w591), F64x4::from(w630));
+    let w634 = w598 + qd6;
+    let w635 = w634 * l2_z;
+    let w636 = w634 * w635;
+    let w637 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w581), F64x4::from(w625), F64x4::from(w636));
+    let w638 = w631 - w637;
+    let w639 = w34 * w638;
+    let w640 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w627), F64x4::from(w639));
+    let w641 = w640 + w531;
+    let w642 = w617 * c2_z;
+    let w644 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w614), F64x4::from(w642), F64x4::from(w641));
+    let w645 = m2 * w644;
+    let w647 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w645), F64x4::from(w623));
+    let w648 = w611 + w647;
+    let w651 = w17 * w638;
+    let w652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w627), F64x4::from(w651));
+    let w655 = w634 + qd7;
+    let w656 = w655 * c2_z;
+    let w657 = w655 * w656;
+    let w658 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w617), F64x4::from(w642), F64x4::from(w657));
+    let w659 = w652 - w658;
+    let w660 = m2 * w659;
+    let w661 = w34 * w660;
+    let w662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w645), F64x4::from(w661));
+    let w664 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w662), F64x4::from(w648));
+    let w665 = w575 + w664;
+    let w666 = w609 + w662;
+    let w669 = w634 * c2_z;
+    let w670 = w634 * w669;
+    let w671 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w581), F64x4::from(w606), F64x4::from(w670));
+    let w672 = w631 - w671;
+    let w675 = w34 * w645;
+    let w676 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w17), F64x4::from(w660), F64x4::from(w675));
+    let w677 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w672), F64x4::from(w676));
+    let w678 = w33 * w677;
+    let w679 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w28), F64x4::from(w666), F64x4::from(w678));
+    let w681 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w679), F64x4::from(w665));
+    let w682 = w538 + w681;
+    let w683 = w573 + w679;
+    let w686 = w598 * c2_z;
+    let w687 = w598 * w686;
+    let w688 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w570), F64x4::from(w687));
+    let w689 = w595 - w688;
+    let w692 = w33 * w666;
+    let w693 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w28), F64x4::from(w677), F64x4::from(w692));
+    let w694 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w689), F64x4::from(w693));
+    let w695 = w52 * w694;
+    let w696 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w683), F64x4::from(w695));
+    let w698 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w696), F64x4::from(w682));
+    let w699 = w498 + w698;
+    let w700 = w536 + w696;
+    let w703 = w562 * c2_z;
+    let w704 = w562 * w703;
+    let w705 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w506), F64x4::from(w533), F64x4::from(w704));
+    let w706 = w559 - w705;
+    let w709 = w52 * w683;
+    let w710 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w694), F64x4::from(w709));
+    let w711 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w706), F64x4::from(w710));
+    let w712 = w73 * w711;
+    let w713 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w700), F64x4::from(w712));
+    let w715 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w713), F64x4::from(w699));
+    let w716 = w462 + w715;
+    let w717 = w496 + w713;
+    let w720 = w524 * c1_z;
+    let w721 = w524 * w720;
+    let w722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w468), F64x4::from(w493), F64x4::from(w721));
+    let w723 = w521 - w722;
+    let w726 = w73 * w700;
+    let w727 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w711), F64x4::from(w726));
+    let w728 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m1), F64x4::from(w723), F64x4::from(w727));
+    let w729 = w93 * w728;
+    let w730 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w87), F64x4::from(w717), F64x4::from(w729));
+    let w732 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w730), F64x4::from(w716));
+    let w733 = w426 + w732;
+    let w734 = w460 + w730;
+    let w737 = w485 * c1_z;
+    let w738 = w485 * w737;
+    let w739 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w432), F64x4::from(w457), F64x4::from(w738));
+    let w740 = w482 - w739;
+    let w743 = w93 * w717;
+    let w744 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w87), F64x4::from(w728), F64x4::from(w743));
+    let w745 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m1), F64x4::from(w740), F64x4::from(w744));
+    let w746 = w112 * w745;
+    let w747 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w734), F64x4::from(w746));
+    let w749 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w747), F64x4::from(w733));
+    let w750 = w386 + w749;
+    let w751 = w424 + w747;
+    let w754 = w449 * c1_z;
+    let w755 = w449 * w754;
+    let w756 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w392), F64x4::from(w421), F64x4::from(w755));
+    let w757 = w446 - w756;
+    let w760 = w112 * w734;
+    let w761 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w745), F64x4::from(w760));
+    let w762 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m1), F64x4::from(w757), F64x4::from(w761));
+    let w763 = w131 * w762;
+    let w764 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w126), F64x4::from(w751), F64x4::from(w763));
+    let w766 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w764), F64x4::from(w750));
+    let w767 = -w766;
+    let w768 = -w749;
+    let w769 = -w732;
+    let w770 = -w715;
+    let w771 = -w698;
+    let w772 = -w681;
+    let w773 = -w664;
+    let w774 = -w647;
+    *mass_matrix = [
+        [
+            F64x4::from(w140),
+            F64x4::from(w141),
+            F64x4::from(w148),
+            F64x4::from(w163),
+            F64x4::from(w186),
+            F64x4::from(w217),
+            F64x4::from(w256),
+            F64x4::from(w300),
+        ],
+        [
+            F64x4::from(w141),
+            F64x4::from(w121),
+            F64x4::from(w142),
+            F64x4::from(w155),
+            F64x4::from(w178),
+            F64x4::from(w209),
+            F64x4::from(w248),
+            F64x4::from(w292),
+        ],
+        [
+            F64x4::from(w148),
+            F64x4::from(w142),
+            F64x4::from(w102),
+            F64x4::from(w149),
+            F64x4::from(w170),
+            F64x4::from(w201),
+            F64x4::from(w240),
+            F64x4::from(w284),
+        ],
+        [
+            F64x4::from(w163),
+            F64x4::from(w155),
+            F64x4::from(w149),
+            F64x4::from(w82),
+            F64x4::from(w164),
+            F64x4::from(w193),
+            F64x4::from(w232),
+            F64x4::from(w276),
+        ],
+        [
+            F64x4::from(w186),
+            F64x4::from(w178),
+            F64x4::from(w170),
+            F64x4::from(w164),
+            F64x4::from(w61),
+            F64x4::from(w187),
+            F64x4::from(w224),
+            F64x4::from(w268),
+        ],
+        [
+            F64x4::from(w217),
+            F64x4::from(w209),
+            F64x4::from(w201),
+            F64x4::from(w193),
+            F64x4::from(w187),
+            F64x4::from(w41),
+            F64x4::from(w218),
+            F64x4::from(w261),
+        ],
+        [
+            F64x4::from(w256),
+            F64x4::from(w248),
+            F64x4::from(w240),
+            F64x4::from(w232),
+            F64x4::from(w224),
+            F64x4::from(w218),
+            F64x4::from(w23),
+            F64x4::from(w257),
+        ],
+        [
+            F64x4::from(w300),
+            F64x4::from(w292),
+            F64x4::from(w284),
+            F64x4::from(w276),
+            F64x4::from(w268),
+            F64x4::from(w261),
+            F64x4::from(w257),
+            F64x4::from(w11),
+        ],
+    ];
+    *bias = [
+        F64x4::from(w767),
+        F64x4::from(w768),
+        F64x4::from(w769),
+        F64x4::from(w770),
+        F64x4::from(w771),
+        F64x4::from(w772),
+        F64x4::from(w773),
+        F64x4::from(w774),
+    ];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
@@ -1197,5 +2227,26 @@ impl Dynamics for PendulumT1 {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&self.params, &to_array(q), &to_array(qd), base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let mut j = [[F64x4::ZERO; DOF]; DOF];
+        let mut f = [F64x4::ZERO; DOF];
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        mass_matrix_and_bias_x4(
+            &self.params,
+            &q,
+            &qd,
+            &BaseMotionX4::from_motions(base),
+            &mut j,
+            &mut f,
+        );
+        lanes::scatter(&j, &f, mass_matrix, bias);
     }
 }

@@ -11,6 +11,7 @@
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
 use eomgen_runtime::fused::{MulAdd, Unfused};
+use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -579,6 +580,998 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w744, w745, w746, w747, w748, w749, w750, w751];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let (w20, w4) = q7.sin_cos();
+    let w6 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000263671875), F64x4::from(w4), F64x4::from(0.000351568125));
+    let w7 = 8.789625e-5 + w6;
+    let w9 = w7 + 0.00052734375;
+    let (w19, w12) = q6.sin_cos();
+    let w14 = -0.0010546875 * w4;
+    let w15 = -0.0010546875 + w14;
+    let w17 = w15 + -0.002109375;
+    let w21 = -0.0010546875 * w20;
+    let w22 = w19 * w21;
+    let w23 = F64x4::mul_sub::<A>(F64x4::from(w12), F64x4::from(w17), F64x4::from(w22));
+    let w25 = F64x4::mul_add::<A>(F64x4::from(-0.25), F64x4::from(w23), F64x4::from(w9));
+    let w26 = 8.789625e-5 + w25;
+    let w28 = w26 + 0.000791015625;
+    let (w35, w30) = q5.sin_cos();
+    let w31 = -0.0010546875 + w23;
+    let w33 = w31 + -0.00421875;
+    let w36 = w12 * w21;
+    let w38 = F64x4::mul_add::<A>(F64x4::from(w19), F64x4::from(w17), F64x4::from(w36));
+    let w39 = w35 * w38;
+    let w40 = F64x4::mul_sub::<A>(F64x4::from(w30), F64x4::from(w33), F64x4::from(w39));
+    let w42 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.25), F64x4::from(w40), F64x4::from(w28));
+    let w43 = 8.789625e-5 + w42;
+    let w45 = w43 + 0.0010546875;
+    let (w52, w47) = q4.sin_cos();
+    let w48 = -0.0010546875 + w40;
+    let w50 = w48 + -0.006328125;
+    let w53 = w30 * w38;
+    let w55 = F64x4::mul_add::<A>(F64x4::from(w35), F64x4::from(w33), F64x4::from(w53));
+    let w56 = w52 * w55;
+    let w57 = F64x4::mul_sub::<A>(F64x4::from(w47), F64x4::from(w50), F64x4::from(w56));
+    let w59 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.25), F64x4::from(w57), F64x4::from(w45));
+    let w60 = 8.789625e-5 + w59;
+    let w62 = w60 + 0.001318359375;
+    let (w69, w64) = q3.sin_cos();
+    let w65 = -0.0010546875 + w57;
+    let w67 = w65 + -0.0084375;
+    let w70 = w47 * w55;
+    let w72 = F64x4::mul_add::<A>(F64x4::from(w52), F64x4::from(w50), F64x4::from(w70));
+    let w73 = w69 * w72;
+    let w74 = F64x4::mul_sub::<A>(F64x4::from(w64), F64x4::from(w67), F64x4::from(w73));
+    let w76 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.25), F64x4::from(w74), F64x4::from(w62));
+    let w77 = 8.789625e-5 + w76;
+    let w79 = w77 + 0.00158203125;
+    let (w86, w81) = q2.sin_cos();
+    let w82 = -0.0010546875 + w74;
+    let w84 = w82 + -0.010546875;
+    let w87 = w64 * w72;
+    let w89 = F64x4::mul_add::<A>(F64x4::from(w69), F64x4::from(w67), F64x4::from(w87));
+    let w90 = w86 * w89;
+    let w91 = F64x4::mul_sub::<A>(F64x4::from(w81), F64x4::from(w84), F64x4::from(w90));
+    let w93 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.25), F64x4::from(w91), F64x4::from(w79));
+    let w94 = 8.789625e-5 + w93;
+    let w96 = w94 + 0.0018457031250000001;
+    let (w103, w98) = q1.sin_cos();
+    let w99 = -0.0010546875 + w91;
+    let w101 = w99 + -0.01265625;
+    let w104 = w81 * w89;
+    let w106 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w84), F64x4::from(w104));
+    let w107 = w103 * w106;
+    let w108 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w101), F64x4::from(w107));
+    let w110 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.25), F64x4::from(w108), F64x4::from(w96));
+    let w111 = 8.789625e-5 + w110;
+    let w114 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w108), F64x4::from(w94));
+    let w116 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w91), F64x4::from(w77));
+    let w120 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w91), F64x4::from(w107));
+    let w122 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w120), F64x4::from(w116));
+    let w124 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w74), F64x4::from(w60));
+    let w128 = F64x4::mul_sub::<A>(F64x4::from(w81), F64x4::from(w74), F64x4::from(w90));
+    let w130 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w128), F64x4::from(w124));
+    let w134 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w74), F64x4::from(w104));
+    let w135 = w103 * w134;
+    let w136 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w128), F64x4::from(w135));
+    let w138 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w136), F64x4::from(w130));
+    let w140 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w57), F64x4::from(w43));
+    let w144 = F64x4::mul_sub::<A>(F64x4::from(w64), F64x4::from(w57), F64x4::from(w73));
+    let w146 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w144), F64x4::from(w140));
+    let w150 = F64x4::mul_add::<A>(F64x4::from(w69), F64x4::from(w57), F64x4::from(w87));
+    let w151 = w86 * w150;
+    let w152 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w81), F64x4::from(w144), F64x4::from(w151));
+    let w154 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w152), F64x4::from(w146));
+    let w157 = w81 * w150;
+    let w158 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w144), F64x4::from(w157));
+    let w159 = w103 * w158;
+    let w160 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w152), F64x4::from(w159));
+    let w162 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w160), F64x4::from(w154));
+    let w164 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w40), F64x4::from(w26));
+    let w168 = F64x4::mul_sub::<A>(F64x4::from(w47), F64x4::from(w40), F64x4::from(w56));
+    let w170 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w168), F64x4::from(w164));
+    let w174 = F64x4::mul_add::<A>(F64x4::from(w52), F64x4::from(w40), F64x4::from(w70));
+    let w175 = w69 * w174;
+    let w176 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w64), F64x4::from(w168), F64x4::from(w175));
+    let w178 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w176), F64x4::from(w170));
+    let w181 = w64 * w174;
+    let w182 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w69), F64x4::from(w168), F64x4::from(w181));
+    let w183 = w86 * w182;
+    let w184 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w81), F64x4::from(w176), F64x4::from(w183));
+    let w186 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w184), F64x4::from(w178));
+    let w189 = w81 * w182;
+    let w190 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w176), F64x4::from(w189));
+    let w191 = w103 * w190;
+    let w192 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w184), F64x4::from(w191));
+    let w194 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w192), F64x4::from(w186));
+    let w196 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w23), F64x4::from(w7));
+    let w200 = F64x4::mul_sub::<A>(F64x4::from(w30), F64x4::from(w23), F64x4::from(w39));
+    let w202 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w200), F64x4::from(w196));
+    let w206 = F64x4::mul_add::<A>(F64x4::from(w35), F64x4::from(w23), F64x4::from(w53));
+    let w207 = w52 * w206;
+    let w208 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w200), F64x4::from(w207));
+    let w210 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w208), F64x4::from(w202));
+    let w213 = w47 * w206;
+    let w214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w52), F64x4::from(w200), F64x4::from(w213));
+    let w215 = w69 * w214;
+    let w216 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w64), F64x4::from(w208), F64x4::from(w215));
+    let w218 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w216), F64x4::from(w210));
+    let w221 = w64 * w214;
+    let w222 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w69), F64x4::from(w208), F64x4::from(w221));
+    let w223 = w86 * w222;
+    let w224 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w81), F64x4::from(w216), F64x4::from(w223));
+    let w226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w224), F64x4::from(w218));
+    let w229 = w81 * w222;
+    let w230 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w216), F64x4::from(w229));
+    let w231 = w103 * w230;
+    let w232 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w224), F64x4::from(w231));
+    let w234 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w232), F64x4::from(w226));
+    let w237 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0001318359375), F64x4::from(w4), F64x4::from(8.789625e-5));
+    let w239 = F64x4::mul_sub::<A>(F64x4::from(w12), F64x4::from(w14), F64x4::from(w22));
+    let w241 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w239), F64x4::from(w237));
+    let w244 = F64x4::mul_add::<A>(F64x4::from(w19), F64x4::from(w14), F64x4::from(w36));
+    let w245 = w35 * w244;
+    let w246 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w239), F64x4::from(w245));
+    let w248 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w246), F64x4::from(w241));
+    let w251 = w30 * w244;
+    let w252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w35), F64x4::from(w239), F64x4::from(w251));
+    let w253 = w52 * w252;
+    let w254 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w246), F64x4::from(w253));
+    let w256 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w254), F64x4::from(w248));
+    let w259 = w47 * w252;
+    let w260 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w52), F64x4::from(w246), F64x4::from(w259));
+    let w261 = w69 * w260;
+    let w262 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w64), F64x4::from(w254), F64x4::from(w261));
+    let w264 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w262), F64x4::from(w256));
+    let w267 = w64 * w260;
+    let w268 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w69), F64x4::from(w254), F64x4::from(w267));
+    let w269 = w86 * w268;
+    let w270 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w81), F64x4::from(w262), F64x4::from(w269));
+    let w272 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w270), F64x4::from(w264));
+    let w275 = w81 * w268;
+    let w276 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w262), F64x4::from(w275));
+    let w277 = w103 * w276;
+    let w278 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w270), F64x4::from(w277));
+    let w280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w278), F64x4::from(w272));
+    let (w289, w285) = psi.sin_cos();
+    let w287 = w285 * psi_dot;
+    let w291 = w289 * delta_ddot;
+    let w292 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w287), F64x4::from(w291));
+    let w293 = gamma_ddot - w292;
+    let w294 = 2.197828125e-5 * w293;
+    let (w296, w305) = q0.sin_cos();
+    let (w301, w298) = gamma.sin_cos();
+    let w299 = w298 * w285;
+    let w302 = w301 * psi_dot;
+    let w303 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w299), F64x4::from(delta_dot), F64x4::from(w302));
+    let w306 = w301 * w285;
+    let w308 = w298 * psi_dot;
+    let w309 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w306), F64x4::from(delta_dot), F64x4::from(w308));
+    let w310 = w305 * w309;
+    let w311 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w296), F64x4::from(w303), F64x4::from(w310));
+    let w314 = w296 * w309;
+    let w315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w305), F64x4::from(w303), F64x4::from(w314));
+    let w316 = 2.28515625e-5 * w315;
+    let w319 = 8.8453125e-7 * w311;
+    let w320 = w315 * w319;
+    let w321 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w311), F64x4::from(w316), F64x4::from(w320));
+    let w322 = w294 + w321;
+    let (w330, w327) = delta.sin_cos();
+    let w328 = w327 * w289;
+    let w331 = w330 * w301;
+    let w332 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w328), F64x4::from(w298), F64x4::from(w331));
+    let w334 = w332 * a_a_y;
+    let w335 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w299), F64x4::from(a_a_x), F64x4::from(w334));
+    let w336 = w330 * w289;
+    let w338 = w327 * w301;
+    let w339 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w336), F64x4::from(w298), F64x4::from(w338));
+    let w342 = a_a_z + 9.81;
+    let w344 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w339), F64x4::from(w342), F64x4::from(w335));
+    let w349 = w330 * w298;
+    let w350 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w328), F64x4::from(w301), F64x4::from(w349));
+    let w351 = w350 * a_a_y;
+    let w352 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w306), F64x4::from(a_a_x), F64x4::from(w351));
+    let w354 = w327 * w298;
+    let w355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w336), F64x4::from(w301), F64x4::from(w354));
+    let w357 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w355), F64x4::from(w342), F64x4::from(w352));
+    let w358 = w296 * w357;
+    let w359 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w305), F64x4::from(w344), F64x4::from(w358));
+    let w361 = -0.0625 * w293;
+    let w362 = w359 + w361;
+    let w363 = -0.0625 * w315;
+    let w365 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w311), F64x4::from(w363), F64x4::from(w362));
+    let w367 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w365), F64x4::from(w322));
+    let w369 = w98 * w311;
+    let w370 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w103), F64x4::from(w315), F64x4::from(w369));
+    let w372 = w103 * w311;
+    let w373 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w315), F64x4::from(w372));
+    let w374 = 2.28515625e-5 * w373;
+    let w376 = 8.8453125e-7 * w370;
+    let w377 = w373 * w376;
+    let w378 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w370), F64x4::from(w374), F64x4::from(w377));
+    let w379 = w294 + w378;
+    let w380 = -0.125 * w293;
+    let w381 = w359 + w380;
+    let w382 = -0.125 * w315;
+    let w384 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w311), F64x4::from(w382), F64x4::from(w381));
+    let w387 = w305 * w357;
+    let w388 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w296), F64x4::from(w344), F64x4::from(w387));
+    let w392 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w289), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w394 = w392 + qd0;
+    let w395 = -0.125 * w394;
+    let w396 = w394 * w395;
+    let w397 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w315), F64x4::from(w382), F64x4::from(w396));
+    let w398 = w388 - w397;
+    let w399 = w103 * w398;
+    let w400 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w384), F64x4::from(w399));
+    let w401 = w400 + w361;
+    let w402 = -0.0625 * w373;
+    let w404 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w370), F64x4::from(w402), F64x4::from(w401));
+    let w406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w404), F64x4::from(w379));
+    let w408 = w81 * w370;
+    let w409 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w373), F64x4::from(w408));
+    let w411 = w86 * w370;
+    let w412 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w81), F64x4::from(w373), F64x4::from(w411));
+    let w413 = 2.28515625e-5 * w412;
+    let w415 = 8.8453125e-7 * w409;
+    let w416 = w412 * w415;
+    let w417 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w409), F64x4::from(w413), F64x4::from(w416));
+    let w418 = w294 + w417;
+    let w419 = w400 + w380;
+    let w420 = -0.125 * w373;
+    let w422 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w370), F64x4::from(w420), F64x4::from(w419));
+    let w425 = w98 * w398;
+    let w426 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w103), F64x4::from(w384), F64x4::from(w425));
+    let w429 = w394 + qd1;
+    let w430 = -0.125 * w429;
+    let w431 = w429 * w430;
+    let w432 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w373), F64x4::from(w420), F64x4::from(w431));
+    let w433 = w426 - w432;
+    let w434 = w86 * w433;
+    let w435 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w81), F64x4::from(w422), F64x4::from(w434));
+    let w436 = w435 + w361;
+    let w437 = -0.0625 * w412;
+    let w439 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w409), F64x4::from(w437), F64x4::from(w436));
+    let w441 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w439), F64x4::from(w418));
+    let w443 = w64 * w409;
+    let w444 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w69), F64x4::from(w412), F64x4::from(w443));
+    let w446 = w69 * w409;
+    let w447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w64), F64x4::from(w412), F64x4::from(w446));
+    let w448 = 2.28515625e-5 * w447;
+    let w450 = 8.8453125e-7 * w444;
+    let w451 = w447 * w450;
+    let w452 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w444), F64x4::from(w448), F64x4::from(w451));
+    let w453 = w294 + w452;
+    let w454 = w435 + w380;
+    let w455 = -0.125 * w412;
+    let w457 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w409), F64x4::from(w455), F64x4::from(w454));
+    let w460 = w81 * w433;
+    let w461 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w422), F64x4::from(w460));
+    let w464 = w429 + qd2;
+    let w465 = -0.125 * w464;
+    let w466 = w464 * w465;
+    let w467 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w412), F64x4::from(w455), F64x4::from(w466));
+    let w468 = w461 - w467;
+    let w469 = w69 * w468;
+    let w470 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w64), F64x4::from(w457), F64x4::from(w469));
+    let w471 = w470 + w361;
+    let w472 = -0.0625 * w447;
+    let w474 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w444), F64x4::from(w472), F64x4::from(w471));
+    let w476 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w474), F64x4::from(w453));
+    let w478 = w47 * w444;
+    let w479 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w52), F64x4::from(w447), F64x4::from(w478));
+    let w481 = w52 * w444;
+    let w482 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w447), F64x4::from(w481));
+    let w483 = 2.28515625e-5 * w482;
+    let w485 = 8.8453125e-7 * w479;
+    let w486 = w482 * w485;
+    let w487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w479), F64x4::from(w483), F64x4::from(w486));
+    let w488 = w294 + w487;
+    let w489 = w470 + w380;
+    let w490 = -0.125 * w447;
+    let w492 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w444), F64x4::from(w490), F64x4::from(w489));
+    let w495 = w64 * w468;
+    let w496 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w69), F64x4::from(w457), F64x4::from(w495));
+    let w499 = w464 + qd3;
+    let w500 = -0.125 * w499;
+    let w501 = w499 * w500;
+    let w502 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w447), F64x4::from(w490), F64x4::from(w501));
+    let w503 = w496 - w502;
+    let w504 = w52 * w503;
+    let w505 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w492), F64x4::from(w504));
+    let w506 = w505 + w361;
+    let w507 = -0.0625 * w482;
+    let w509 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w479), F64x4::from(w507), F64x4::from(w506));
+    let w511 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w509), F64x4::from(w488));
+    let w513 = w30 * w479;
+    let w514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w35), F64x4::from(w482), F64x4::from(w513));
+    let w516 = w35 * w479;
+    let w517 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w482), F64x4::from(w516));
+    let w518 = 2.28515625e-5 * w517;
+    let w520 = 8.8453125e-7 * w514;
+    let w521 = w517 * w520;
+    let w522 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w518), F64x4::from(w521));
+    let w523 = w294 + w522;
+    let w524 = w505 + w380;
+    let w525 = -0.125 * w482;
+    let w527 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w479), F64x4::from(w525), F64x4::from(w524));
+    let w530 = w47 * w503;
+    let w531 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w52), F64x4::from(w492), F64x4::from(w530));
+    let w534 = w499 + qd4;
+    let w535 = -0.125 * w534;
+    let w536 = w534 * w535;
+    let w537 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w525), F64x4::from(w536));
+    let w538 = w531 - w537;
+    let w539 = w35 * w538;
+    let w540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w527), F64x4::from(w539));
+    let w541 = w540 + w361;
+    let w542 = -0.0625 * w517;
+    let w544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w542), F64x4::from(w541));
+    let w546 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w544), F64x4::from(w523));
+    let w548 = w12 * w514;
+    let w549 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w19), F64x4::from(w517), F64x4::from(w548));
+    let w551 = w19 * w514;
+    let w552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w517), F64x4::from(w551));
+    let w553 = 2.28515625e-5 * w552;
+    let w555 = 8.8453125e-7 * w549;
+    let w556 = w552 * w555;
+    let w557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w549), F64x4::from(w553), F64x4::from(w556));
+    let w558 = w294 + w557;
+    let w559 = w540 + w380;
+    let w560 = -0.125 * w517;
+    let w562 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w560), F64x4::from(w559));
+    let w565 = w30 * w538;
+    let w566 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w35), F64x4::from(w527), F64x4::from(w565));
+    let w569 = w534 + qd5;
+    let w570 = -0.125 * w569;
+    let w571 = w569 * w570;
+    let w572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w517), F64x4::from(w560), F64x4::from(w571));
+    let w573 = w566 - w572;
+    let w574 = w19 * w573;
+    let w575 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w562), F64x4::from(w574));
+    let w576 = w575 + w361;
+    let w577 = -0.0625 * w552;
+    let w579 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w549), F64x4::from(w577), F64x4::from(w576));
+    let w581 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w579), F64x4::from(w558));
+    let w583 = w4 * w549;
+    let w584 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w552), F64x4::from(w583));
+    let w586 = w20 * w549;
+    let w587 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w552), F64x4::from(w586));
+    let w588 = 2.28515625e-5 * w587;
+    let w590 = 8.8453125e-7 * w584;
+    let w591 = w587 * w590;
+    let w592 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w584), F64x4::from(w588), F64x4::from(w591));
+    let w593 = w294 + w592;
+    let w594 = w575 + w380;
+    let w595 = -0.125 * w552;
+    let w597 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w549), F64x4::from(w595), F64x4::from(w594));
+    let w600 = w12 * w573;
+    let w601 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w19), F64x4::from(w562), F64x4::from(w600));
+    let w604 = w569 + qd6;
+    let w605 = -0.125 * w604;
+    let w606 = w604 * w605;
+    let w607 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w552), F64x4::from(w595), F64x4::from(w606));
+    let w608 = w601 - w607;
+    let w609 = w20 * w608;
+    let w610 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w597), F64x4::from(w609));
+    let w611 = w610 + w361;
+    let w612 = -0.0625 * w587;
+    let w614 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w584), F64x4::from(w612), F64x4::from(w611));
+    let w616 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w614), F64x4::from(w593));
+    let w617 = w581 + w616;
+    let w619 = 0.016875 * w614;
+    let w622 = w4 * w608;
+    let w623 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w597), F64x4::from(w622));
+    let w626 = w604 + qd7;
+    let w627 = -0.0625 * w626;
+    let w628 = w626 * w627;
+    let w629 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w587), F64x4::from(w612), F64x4::from(w628));
+    let w630 = w623 - w629;
+    let w631 = 0.016875 * w630;
+    let w632 = w20 * w631;
+    let w633 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w619), F64x4::from(w632));
+    let w635 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w633), F64x4::from(w617));
+    let w636 = w546 + w635;
+    let w638 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w579), F64x4::from(w633));
+    let w641 = -0.0625 * w604;
+    let w642 = w604 * w641;
+    let w643 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w552), F64x4::from(w577), F64x4::from(w642));
+    let w644 = w601 - w643;
+    let w647 = w20 * w619;
+    let w648 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4), F64x4::from(w631), F64x4::from(w647));
+    let w649 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w644), F64x4::from(w648));
+    let w650 = w19 * w649;
+    let w651 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w638), F64x4::from(w650));
+    let w653 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w651), F64x4::from(w636));
+    let w654 = w511 + w653;
+    let w656 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w544), F64x4::from(w651));
+    let w659 = -0.0625 * w569;
+    let w660 = w569 * w659;
+    let w661 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w517), F64x4::from(w542), F64x4::from(w660));
+    let w662 = w566 - w661;
+    let w665 = w19 * w638;
+    let w666 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w649), F64x4::from(w665));
+    let w667 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w662), F64x4::from(w666));
+    let w668 = w35 * w667;
+    let w669 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w656), F64x4::from(w668));
+    let w671 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w669), F64x4::from(w654));
+    let w672 = w476 + w671;
+    let w674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w509), F64x4::from(w669));
+    let w677 = -0.0625 * w534;
+    let w678 = w534 * w677;
+    let w679 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w507), F64x4::from(w678));
+    let w680 = w531 - w679;
+    let w683 = w35 * w656;
+    let w684 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w667), F64x4::from(w683));
+    let w685 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w680), F64x4::from(w684));
+    let w686 = w52 * w685;
+    let w687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w674), F64x4::from(w686));
+    let w689 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w687), F64x4::from(w672));
+    let w690 = w441 + w689;
+    let w692 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w474), F64x4::from(w687));
+    let w695 = -0.0625 * w499;
+    let w696 = w499 * w695;
+    let w697 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w447), F64x4::from(w472), F64x4::from(w696));
+    let w698 = w496 - w697;
+    let w701 = w52 * w674;
+    let w702 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w685), F64x4::from(w701));
+    let w703 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w698), F64x4::from(w702));
+    let w704 = w69 * w703;
+    let w705 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w64), F64x4::from(w692), F64x4::from(w704));
+    let w707 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w705), F64x4::from(w690));
+    let w708 = w406 + w707;
+    let w710 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w439), F64x4::from(w705));
+    let w713 = -0.0625 * w464;
+    let w714 = w464 * w713;
+    let w715 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w412), F64x4::from(w437), F64x4::from(w714));
+    let w716 = w461 - w715;
+    let w719 = w69 * w692;
+    let w720 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w64), F64x4::from(w703), F64x4::from(w719));
+    let w721 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w716), F64x4::from(w720));
+    let w722 = w86 * w721;
+    let w723 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w81), F64x4::from(w710), F64x4::from(w722));
+    let w725 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w723), F64x4::from(w708));
+    let w726 = w367 + w725;
+    let w728 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w404), F64x4::from(w723));
+    let w731 = -0.0625 * w429;
+    let w732 = w429 * w731;
+    let w733 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w373), F64x4::from(w402), F64x4::from(w732));
+    let w734 = w426 - w733;
+    let w737 = w86 * w710;
+    let w738 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w81), F64x4::from(w721), F64x4::from(w737));
+    let w739 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w734), F64x4::from(w738));
+    let w740 = w103 * w739;
+    let w741 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w728), F64x4::from(w740));
+    let w743 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w741), F64x4::from(w726));
+    let w744 = -w743;
+    let w745 = -w725;
+    let w746 = -w707;
+    let w747 = -w689;
+    let w748 = -w671;
+    let w749 = -w653;
+    let w750 = -w635;
+    let w751 = -w616;
+    *mass_matrix = [
+        [
+            F64x4::from(w111),
+            F64x4::from(w114),
+            F64x4::from(w122),
+            F64x4::from(w138),
+            F64x4::from(w162),
+            F64x4::from(w194),
+            F64x4::from(w234),
+            F64x4::from(w280),
+        ],
+        [
+            F64x4::from(w114),
+            F64x4::from(w94),
+            F64x4::from(w116),
+            F64x4::from(w130),
+            F64x4::from(w154),
+            F64x4::from(w186),
+            F64x4::from(w226),
+            F64x4::from(w272),
+        ],
+        [
+            F64x4::from(w122),
+            F64x4::from(w116),
+            F64x4::from(w77),
+            F64x4::from(w124),
+            F64x4::from(w146),
+            F64x4::from(w178),
+            F64x4::from(w218),
+            F64x4::from(w264),
+        ],
+        [
+            F64x4::from(w138),
+            F64x4::from(w130),
+            F64x4::from(w124),
+            F64x4::from(w60),
+            F64x4::from(w140),
+            F64x4::from(w170),
+            F64x4::from(w210),
+            F64x4::from(w256),
+        ],
+        [
+            F64x4::from(w162),
+            F64x4::from(w154),
+            F64x4::from(w146),
+            F64x4::from(w140),
+            F64x4::from(w43),
+            F64x4::from(w164),
+            F64x4::from(w202),
+            F64x4::from(w248),
+        ],
+        [
+            F64x4::from(w194),
+            F64x4::from(w186),
+            F64x4::from(w178),
+            F64x4::from(w170),
+            F64x4::from(w164),
+            F64x4::from(w26),
+            F64x4::from(w196),
+            F64x4::from(w241),
+        ],
+        [
+            F64x4::from(w234),
+            F64x4::from(w226),
+            F64x4::from(w218),
+            F64x4::from(w210),
+            F64x4::from(w202),
+            F64x4::from(w196),
+            F64x4::from(w7),
+            F64x4::from(w237),
+        ],
+        [
+            F64x4::from(w280),
+            F64x4::from(w272),
+            F64x4::from(w264),
+            F64x4::from(w256),
+            F64x4::from(w248),
+            F64x4::from(w241),
+            F64x4::from(w237),
+            F64x4::from(8.789625e-5),
+        ],
+    ];
+    *bias = [
+        F64x4::from(w744),
+        F64x4::from(w745),
+        F64x4::from(w746),
+        F64x4::from(w747),
+        F64x4::from(w748),
+        F64x4::from(w749),
+        F64x4::from(w750),
+        F64x4::from(w751),
+    ];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
@@ -997,5 +1990,25 @@ impl Dynamics for PendulumT1Fixed {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&to_array(q), &to_array(qd), base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let mut j = [[F64x4::ZERO; DOF]; DOF];
+        let mut f = [F64x4::ZERO; DOF];
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        mass_matrix_and_bias_x4(
+            &q,
+            &qd,
+            &BaseMotionX4::from_motions(base),
+            &mut j,
+            &mut f,
+        );
+        lanes::scatter(&j, &f, mass_matrix, bias);
     }
 }

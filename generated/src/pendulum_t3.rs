@@ -11,6 +11,7 @@
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
 use eomgen_runtime::fused::{MulAdd, Unfused};
+use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -3646,6 +3647,6150 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w4397,
     ];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
+    q18, q19] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15, qd16, qd17, qd18, qd19] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        c1_z,
+        l1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        c2_z,
+        l2_z,
+        ..
+    } = *p;
+    let w3 = c1_z * c1_z;
+    let w4 = m1 * w3;
+    let w5 = I1_yy + w4;
+    let w7 = -q1;
+    let w8 = w7.sin();
+    let (w793, w10) = q3.sin_cos();
+    let w12 = I1_xx + w4;
+    let w14 = q4.cos();
+    let (w634, w16) = q6.sin_cos();
+    let w18 = q7.cos();
+    let (w472, w20) = q9.sin_cos();
+    let (w402, w22) = q10.sin_cos();
+    let w26 = c2_z * c2_z;
+    let w27 = m2 * w26;
+    let w28 = I2_xx + w27;
+    let w30 = q11.cos();
+    let (w242, w32) = q13.sin_cos();
+    let w34 = q14.cos();
+    let (w95, w36) = q16.sin_cos();
+    let w38 = q17.cos();
+    let (w43, w40) = q19.sin_cos();
+    let w41 = w40 * w28;
+    let w45 = w43 * I2_zz;
+    let w46 = w45 * w43;
+    let w47 = F64x4::mul_add::<A>(F64x4::from(w41), F64x4::from(w40), F64x4::from(w46));
+    let w49 = -q17;
+    let w50 = w49.sin();
+    let w52 = -q18;
+    let w53 = w52.sin();
+    let w54 = w40 * I2_zz;
+    let w56 = w43 * w28;
+    let w57 = w56 * w40;
+    let w58 = F64x4::mul_sub::<A>(F64x4::from(w54), F64x4::from(w43), F64x4::from(w57));
+    let w59 = w53 * w58;
+    let w60 = w50 * w59;
+    let w61 = F64x4::mul_add::<A>(F64x4::from(w38), F64x4::from(w47), F64x4::from(w60));
+    let w64 = w41 * w43;
+    let w65 = F64x4::mul_sub::<A>(F64x4::from(w45), F64x4::from(w40), F64x4::from(w64));
+    let w66 = w65 * w53;
+    let w68 = q18.cos();
+    let w70 = I2_yy + w27;
+    let w71 = w68 * w70;
+    let w74 = w54 * w40;
+    let w75 = F64x4::mul_add::<A>(F64x4::from(w56), F64x4::from(w43), F64x4::from(w74));
+    let w76 = w53 * w75;
+    let w77 = w76 * w53;
+    let w78 = F64x4::mul_add::<A>(F64x4::from(w71), F64x4::from(w68), F64x4::from(w77));
+    let w79 = w50 * w78;
+    let w80 = F64x4::mul_add::<A>(F64x4::from(w38), F64x4::from(w66), F64x4::from(w79));
+    let w81 = w80 * w50;
+    let w82 = F64x4::mul_add::<A>(F64x4::from(w61), F64x4::from(w38), F64x4::from(w81));
+    let w84 = l2_z * l2_z;
+    let w85 = m2 * w84;
+    let w86 = w82 + w85;
+    let w87 = m2 * c2_z;
+    let w88 = w40 * w87;
+    let w89 = w68 * w88;
+    let w90 = l2_z * w89;
+    let w91 = 2.0 * w90;
+    let w92 = w86 + w91;
+    let w93 = w28 + w92;
+    let w96 = w68 * w58;
+    let w98 = w53 * w70;
+    let w100 = w68 * w75;
+    let w101 = w100 * w53;
+    let w102 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w68), F64x4::from(w101));
+    let w103 = w102 * w50;
+    let w104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w96), F64x4::from(w38), F64x4::from(w103));
+    let w105 = w43 * w87;
+    let w107 = w53 * w88;
+    let w108 = w50 * w107;
+    let w109 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w105), F64x4::from(w108));
+    let w110 = l2_z * w109;
+    let w111 = w104 - w110;
+    let w112 = w95 * w111;
+    let w113 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w93), F64x4::from(w112));
+    let w115 = w65 * w68;
+    let w116 = w38 * w115;
+    let w118 = w76 * w68;
+    let w119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w71), F64x4::from(w53), F64x4::from(w118));
+    let w120 = w50 * w119;
+    let w121 = w116 - w120;
+    let w123 = w121 - w110;
+    let w126 = w100 * w68;
+    let w127 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w53), F64x4::from(w126));
+    let w128 = w127 + w91;
+    let w129 = w128 - w90;
+    let w131 = w129 - w90;
+    let w132 = I2_zz + w131;
+    let w133 = w95 * w132;
+    let w134 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w123), F64x4::from(w133));
+    let w135 = w134 * w95;
+    let w136 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w113), F64x4::from(w36), F64x4::from(w135));
+    let w137 = w34 * w136;
+    let w138 = -q14;
+    let w139 = w138.sin();
+    let w141 = q15.cos();
+    let w142 = w50 * w47;
+    let w143 = w38 * w59;
+    let w144 = w142 - w143;
+    let w147 = w50 * w66;
+    let w148 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w78), F64x4::from(w147));
+    let w149 = w148 * w50;
+    let w150 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w144), F64x4::from(w38), F64x4::from(w149));
+    let w153 = w38 * w119;
+    let w154 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w115), F64x4::from(w153));
+    let w156 = w38 * w107;
+    let w157 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w105), F64x4::from(w156));
+    let w158 = w157 * l2_z;
+    let w159 = w154 - w158;
+    let w160 = w159 * w95;
+    let w161 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w36), F64x4::from(w160));
+    let w162 = w141 * w161;
+    let w163 = -q15;
+    let w164 = w163.sin();
+    let w166 = w95 * w93;
+    let w167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w111), F64x4::from(w166));
+    let w170 = w95 * w123;
+    let w171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w132), F64x4::from(w170));
+    let w172 = w171 * w95;
+    let w173 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w167), F64x4::from(w36), F64x4::from(w172));
+    let w174 = w164 * w173;
+    let w175 = w162 - w174;
+    let w177 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w175), F64x4::from(w137));
+    let w180 = w80 * w38;
+    let w181 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w61), F64x4::from(w50), F64x4::from(w180));
+    let w184 = w102 * w38;
+    let w185 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w96), F64x4::from(w50), F64x4::from(w184));
+    let w187 = w185 - w158;
+    let w188 = w95 * w187;
+    let w189 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w181), F64x4::from(w188));
+    let w192 = w113 * w95;
+    let w193 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w134), F64x4::from(w36), F64x4::from(w192));
+    let w194 = w193 * w164;
+    let w195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w189), F64x4::from(w141), F64x4::from(w194));
+    let w198 = w148 * w38;
+    let w199 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w144), F64x4::from(w50), F64x4::from(w198));
+    let w200 = w199 + w85;
+    let w201 = w200 + w91;
+    let w202 = w70 + w201;
+    let w205 = w95 * w181;
+    let w206 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w187), F64x4::from(w205));
+    let w207 = w164 * w206;
+    let w208 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w202), F64x4::from(w207));
+    let w211 = w150 * w95;
+    let w212 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w159), F64x4::from(w36), F64x4::from(w211));
+    let w215 = w167 * w95;
+    let w216 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w171), F64x4::from(w36), F64x4::from(w215));
+    let w217 = w164 * w216;
+    let w218 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w212), F64x4::from(w217));
+    let w219 = w218 * w164;
+    let w220 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w208), F64x4::from(w141), F64x4::from(w219));
+    let w221 = w139 * w220;
+    let w222 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w195), F64x4::from(w221));
+    let w223 = w222 * w139;
+    let w224 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w177), F64x4::from(w34), F64x4::from(w223));
+    let w225 = 2.0 * m2;
+    let w226 = w225 * w84;
+    let w227 = w224 + w226;
+    let w229 = w87 + w89;
+    let w231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(l2_z), F64x4::from(w229));
+    let w233 = w95 * w109;
+    let w234 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w231), F64x4::from(w233));
+    let w235 = w141 * w234;
+    let w236 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w157), F64x4::from(w235));
+    let w237 = l2_z * w236;
+    let w238 = 2.0 * w237;
+    let w239 = w227 + w238;
+    let w240 = w28 + w239;
+    let w244 = w141 * w173;
+    let w245 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w161), F64x4::from(w244));
+    let w248 = w141 * w206;
+    let w249 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w202), F64x4::from(w248));
+    let w252 = w141 * w216;
+    let w253 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w212), F64x4::from(w252));
+    let w254 = w253 * w164;
+    let w255 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w141), F64x4::from(w254));
+    let w256 = w255 * w139;
+    let w257 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w245), F64x4::from(w34), F64x4::from(w256));
+    let w259 = w95 * w231;
+    let w260 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w109), F64x4::from(w259));
+    let w261 = w34 * w260;
+    let w262 = w141 * w157;
+    let w263 = w164 * w234;
+    let w264 = w262 - w263;
+    let w265 = w139 * w264;
+    let w266 = w261 - w265;
+    let w267 = l2_z * w266;
+    let w268 = w257 - w267;
+    let w269 = w242 * w268;
+    let w270 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w240), F64x4::from(w269));
+    let w273 = w193 * w141;
+    let w274 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w189), F64x4::from(w164), F64x4::from(w273));
+    let w275 = w34 * w274;
+    let w277 = w218 * w141;
+    let w278 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w208), F64x4::from(w164), F64x4::from(w277));
+    let w279 = w139 * w278;
+    let w280 = w275 - w279;
+    let w282 = w280 - w267;
+    let w285 = w253 * w141;
+    let w286 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w164), F64x4::from(w285));
+    let w287 = w286 + w238;
+    let w288 = w287 - w237;
+    let w290 = w288 - w237;
+    let w291 = I2_zz + w290;
+    let w292 = w242 * w291;
+    let w293 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w282), F64x4::from(w292));
+    let w294 = w293 * w242;
+    let w295 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w270), F64x4::from(w32), F64x4::from(w294));
+    let w296 = w30 * w295;
+    let w297 = -q11;
+    let w298 = w297.sin();
+    let w300 = q12.cos();
+    let w301 = w139 * w136;
+    let w303 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w175), F64x4::from(w301));
+    let w306 = w34 * w220;
+    let w307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w195), F64x4::from(w306));
+    let w308 = w307 * w139;
+    let w309 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w34), F64x4::from(w308));
+    let w312 = w34 * w278;
+    let w313 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w274), F64x4::from(w312));
+    let w315 = w34 * w264;
+    let w316 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w260), F64x4::from(w315));
+    let w317 = w316 * l2_z;
+    let w318 = w313 - w317;
+    let w319 = w318 * w242;
+    let w320 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w309), F64x4::from(w32), F64x4::from(w319));
+    let w321 = w300 * w320;
+    let w322 = -q12;
+    let w323 = w322.sin();
+    let w325 = w242 * w240;
+    let w326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w268), F64x4::from(w325));
+    let w329 = w242 * w282;
+    let w330 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w291), F64x4::from(w329));
+    let w331 = w330 * w242;
+    let w332 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w326), F64x4::from(w32), F64x4::from(w331));
+    let w333 = w323 * w332;
+    let w334 = w321 - w333;
+    let w336 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w334), F64x4::from(w296));
+    let w339 = w222 * w34;
+    let w340 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w177), F64x4::from(w139), F64x4::from(w339));
+    let w343 = w255 * w34;
+    let w344 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w245), F64x4::from(w139), F64x4::from(w343));
+    let w346 = w344 - w317;
+    let w347 = w242 * w346;
+    let w348 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w340), F64x4::from(w347));
+    let w351 = w270 * w242;
+    let w352 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w293), F64x4::from(w32), F64x4::from(w351));
+    let w353 = w352 * w323;
+    let w354 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w348), F64x4::from(w300), F64x4::from(w353));
+    let w357 = w307 * w34;
+    let w358 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w139), F64x4::from(w357));
+    let w359 = w358 + w226;
+    let w360 = w359 + w238;
+    let w361 = w70 + w360;
+    let w364 = w242 * w340;
+    let w365 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w346), F64x4::from(w364));
+    let w366 = w323 * w365;
+    let w367 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w361), F64x4::from(w366));
+    let w370 = w309 * w242;
+    let w371 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w318), F64x4::from(w32), F64x4::from(w370));
+    let w374 = w326 * w242;
+    let w375 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w330), F64x4::from(w32), F64x4::from(w374));
+    let w376 = w323 * w375;
+    let w377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w371), F64x4::from(w376));
+    let w378 = w377 * w323;
+    let w379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w367), F64x4::from(w300), F64x4::from(w378));
+    let w380 = w298 * w379;
+    let w381 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w354), F64x4::from(w380));
+    let w382 = w381 * w298;
+    let w383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w336), F64x4::from(w30), F64x4::from(w382));
+    let w385 = 3.0 * m2;
+    let w386 = w385 * w84;
+    let w387 = w383 + w386;
+    let w389 = w87 + w236;
+    let w391 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w225), F64x4::from(l2_z), F64x4::from(w389));
+    let w393 = w242 * w266;
+    let w394 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w391), F64x4::from(w393));
+    let w395 = w300 * w394;
+    let w396 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w316), F64x4::from(w395));
+    let w397 = l2_z * w396;
+    let w398 = 2.0 * w397;
+    let w399 = w387 + w398;
+    let w400 = w28 + w399;
+    let w404 = w300 * w332;
+    let w405 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w320), F64x4::from(w404));
+    let w408 = w300 * w365;
+    let w409 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w361), F64x4::from(w408));
+    let w412 = w300 * w375;
+    let w413 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w371), F64x4::from(w412));
+    let w414 = w413 * w323;
+    let w415 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w409), F64x4::from(w300), F64x4::from(w414));
+    let w416 = w415 * w298;
+    let w417 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w405), F64x4::from(w30), F64x4::from(w416));
+    let w419 = w242 * w391;
+    let w420 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w266), F64x4::from(w419));
+    let w421 = w30 * w420;
+    let w422 = w300 * w316;
+    let w423 = w323 * w394;
+    let w424 = w422 - w423;
+    let w425 = w298 * w424;
+    let w426 = w421 - w425;
+    let w427 = l2_z * w426;
+    let w428 = w417 - w427;
+    let w429 = w402 * w428;
+    let w430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w400), F64x4::from(w429));
+    let w433 = w352 * w300;
+    let w434 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w348), F64x4::from(w323), F64x4::from(w433));
+    let w435 = w30 * w434;
+    let w437 = w377 * w300;
+    let w438 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w367), F64x4::from(w323), F64x4::from(w437));
+    let w439 = w298 * w438;
+    let w440 = w435 - w439;
+    let w442 = w440 - w427;
+    let w445 = w413 * w300;
+    let w446 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w409), F64x4::from(w323), F64x4::from(w445));
+    let w447 = w446 + w398;
+    let w448 = w447 - w397;
+    let w450 = w448 - w397;
+    let w451 = I2_zz + w450;
+    let w452 = w402 * w451;
+    let w453 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w442), F64x4::from(w452));
+    let w454 = w453 * w402;
+    let w455 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w430), F64x4::from(w22), F64x4::from(w454));
+    let w456 = m2 + w385;
+    let w458 = l1_z * l1_z;
+    let w459 = w456 * w458;
+    let w460 = w455 + w459;
+    let w461 = w87 + w396;
+    let w463 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w385), F64x4::from(l2_z), F64x4::from(w461));
+    let w465 = w402 * w426;
+    let w466 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w463), F64x4::from(w465));
+    let w467 = l1_z * w466;
+    let w468 = 2.0 * w467;
+    let w469 = w460 + w468;
+    let w470 = w12 + w469;
+    let w474 = w402 * w400;
+    let w475 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w428), F64x4::from(w474));
+    let w478 = w402 * w442;
+    let w479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w451), F64x4::from(w478));
+    let w480 = w479 * w402;
+    let w481 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w22), F64x4::from(w480));
+    let w483 = w402 * w463;
+    let w484 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w426), F64x4::from(w483));
+    let w485 = l1_z * w484;
+    let w486 = w481 - w485;
+    let w487 = w472 * w486;
+    let w488 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w470), F64x4::from(w487));
+    let w491 = w430 * w402;
+    let w492 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w453), F64x4::from(w22), F64x4::from(w491));
+    let w494 = w492 - w485;
+    let w498 = w475 * w402;
+    let w499 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w479), F64x4::from(w22), F64x4::from(w498));
+    let w500 = w499 + w468;
+    let w501 = w500 - w467;
+    let w503 = w501 - w467;
+    let w504 = I1_zz + w503;
+    let w505 = w472 * w504;
+    let w506 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w494), F64x4::from(w505));
+    let w507 = w506 * w472;
+    let w508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w488), F64x4::from(w20), F64x4::from(w507));
+    let w509 = w18 * w508;
+    let w510 = -q7;
+    let w511 = w510.sin();
+    let w513 = q8.cos();
+    let w514 = w298 * w295;
+    let w516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w334), F64x4::from(w514));
+    let w519 = w30 * w379;
+    let w520 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w354), F64x4::from(w519));
+    let w521 = w520 * w298;
+    let w522 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w516), F64x4::from(w30), F64x4::from(w521));
+    let w525 = w30 * w438;
+    let w526 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w434), F64x4::from(w525));
+    let w528 = w30 * w424;
+    let w529 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w420), F64x4::from(w528));
+    let w530 = w529 * l2_z;
+    let w531 = w526 - w530;
+    let w532 = w531 * w402;
+    let w533 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w522), F64x4::from(w22), F64x4::from(w532));
+    let w536 = w522 * w402;
+    let w537 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w531), F64x4::from(w22), F64x4::from(w536));
+    let w538 = w529 * l1_z;
+    let w539 = w537 - w538;
+    let w540 = w539 * w472;
+    let w541 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w533), F64x4::from(w20), F64x4::from(w540));
+    let w542 = w513 * w541;
+    let w543 = -q8;
+    let w544 = w543.sin();
+    let w546 = w472 * w470;
+    let w547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w486), F64x4::from(w546));
+    let w550 = w472 * w494;
+    let w551 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w504), F64x4::from(w550));
+    let w552 = w551 * w472;
+    let w553 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w547), F64x4::from(w20), F64x4::from(w552));
+    let w554 = w544 * w553;
+    let w555 = w542 - w554;
+    let w557 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w555), F64x4::from(w509));
+    let w560 = w381 * w30;
+    let w561 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w336), F64x4::from(w298), F64x4::from(w560));
+    let w564 = w415 * w30;
+    let w565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w405), F64x4::from(w298), F64x4::from(w564));
+    let w567 = w565 - w530;
+    let w568 = w402 * w567;
+    let w569 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w561), F64x4::from(w568));
+    let w570 = w20 * w569;
+    let w572 = w402 * w561;
+    let w573 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w567), F64x4::from(w572));
+    let w575 = w573 - w538;
+    let w577 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w472), F64x4::from(w575), F64x4::from(w570));
+    let w580 = w488 * w472;
+    let w581 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w506), F64x4::from(w20), F64x4::from(w580));
+    let w582 = w581 * w544;
+    let w583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w577), F64x4::from(w513), F64x4::from(w582));
+    let w586 = w520 * w30;
+    let w587 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w516), F64x4::from(w298), F64x4::from(w586));
+    let w588 = w587 + w386;
+    let w589 = w588 + w398;
+    let w590 = w70 + w589;
+    let w591 = w590 + w459;
+    let w592 = w591 + w468;
+    let w593 = w5 + w592;
+    let w596 = w472 * w569;
+    let w597 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w575), F64x4::from(w596));
+    let w598 = w544 * w597;
+    let w599 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w593), F64x4::from(w598));
+    let w602 = w533 * w472;
+    let w603 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w539), F64x4::from(w20), F64x4::from(w602));
+    let w606 = w547 * w472;
+    let w607 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w551), F64x4::from(w20), F64x4::from(w606));
+    let w608 = w544 * w607;
+    let w609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w603), F64x4::from(w608));
+    let w610 = w609 * w544;
+    let w611 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w599), F64x4::from(w513), F64x4::from(w610));
+    let w612 = w511 * w611;
+    let w613 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w583), F64x4::from(w612));
+    let w614 = w613 * w511;
+    let w615 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w557), F64x4::from(w18), F64x4::from(w614));
+    let w616 = m1 + w456;
+    let w617 = w616 * w458;
+    let w618 = w615 + w617;
+    let w620 = m1 * c1_z;
+    let w621 = w620 + w466;
+    let w623 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w456), F64x4::from(l1_z), F64x4::from(w621));
+    let w625 = w472 * w484;
+    let w626 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w623), F64x4::from(w625));
+    let w627 = w513 * w626;
+    let w628 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w529), F64x4::from(w627));
+    let w629 = l1_z * w628;
+    let w630 = 2.0 * w629;
+    let w631 = w618 + w630;
+    let w632 = w12 + w631;
+    let w636 = w513 * w553;
+    let w637 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w541), F64x4::from(w636));
+    let w640 = w513 * w597;
+    let w641 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w593), F64x4::from(w640));
+    let w644 = w513 * w607;
+    let w645 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w603), F64x4::from(w644));
+    let w646 = w645 * w544;
+    let w647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w641), F64x4::from(w513), F64x4::from(w646));
+    let w648 = w647 * w511;
+    let w649 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w637), F64x4::from(w18), F64x4::from(w648));
+    let w650 = w20 * w484;
+    let w652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w472), F64x4::from(w623), F64x4::from(w650));
+    let w653 = w18 * w652;
+    let w654 = w513 * w529;
+    let w655 = w544 * w626;
+    let w656 = w654 - w655;
+    let w657 = w511 * w656;
+    let w658 = w653 - w657;
+    let w659 = l1_z * w658;
+    let w660 = w649 - w659;
+    let w661 = w634 * w660;
+    let w662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w632), F64x4::from(w661));
+    let w665 = w581 * w513;
+    let w666 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w577), F64x4::from(w544), F64x4::from(w665));
+    let w667 = w18 * w666;
+    let w669 = w609 * w513;
+    let w670 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w599), F64x4::from(w544), F64x4::from(w669));
+    let w671 = w511 * w670;
+    let w672 = w667 - w671;
+    let w674 = w672 - w659;
+    let w677 = w645 * w513;
+    let w678 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w641), F64x4::from(w544), F64x4::from(w677));
+    let w679 = w678 + w630;
+    let w680 = w679 - w629;
+    let w682 = w680 - w629;
+    let w683 = I1_zz + w682;
+    let w684 = w634 * w683;
+    let w685 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w674), F64x4::from(w684));
+    let w686 = w685 * w634;
+    let w687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w662), F64x4::from(w16), F64x4::from(w686));
+    let w688 = w14 * w687;
+    let w689 = -q4;
+    let w690 = w689.sin();
+    let w692 = q5.cos();
+    let w693 = w511 * w508;
+    let w695 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w555), F64x4::from(w693));
+    let w698 = w18 * w611;
+    let w699 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w583), F64x4::from(w698));
+    let w700 = w699 * w511;
+    let w701 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w695), F64x4::from(w18), F64x4::from(w700));
+    let w704 = w18 * w670;
+    let w705 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w666), F64x4::from(w704));
+    let w707 = w18 * w656;
+    let w708 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w652), F64x4::from(w707));
+    let w709 = w708 * l1_z;
+    let w710 = w705 - w709;
+    let w711 = w710 * w634;
+    let w712 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w701), F64x4::from(w16), F64x4::from(w711));
+    let w713 = w692 * w712;
+    let w714 = -q5;
+    let w715 = w714.sin();
+    let w717 = w634 * w632;
+    let w718 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w660), F64x4::from(w717));
+    let w721 = w634 * w674;
+    let w722 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w683), F64x4::from(w721));
+    let w723 = w722 * w634;
+    let w724 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w718), F64x4::from(w16), F64x4::from(w723));
+    let w725 = w715 * w724;
+    let w726 = w713 - w725;
+    let w728 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w726), F64x4::from(w688));
+    let w731 = w613 * w18;
+    let w732 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w557), F64x4::from(w511), F64x4::from(w731));
+    let w735 = w647 * w18;
+    let w736 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w637), F64x4::from(w511), F64x4::from(w735));
+    let w738 = w736 - w709;
+    let w739 = w634 * w738;
+    let w740 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w732), F64x4::from(w739));
+    let w743 = w662 * w634;
+    let w744 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w685), F64x4::from(w16), F64x4::from(w743));
+    let w745 = w744 * w715;
+    let w746 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w740), F64x4::from(w692), F64x4::from(w745));
+    let w749 = w699 * w18;
+    let w750 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w695), F64x4::from(w511), F64x4::from(w749));
+    let w751 = w750 + w617;
+    let w752 = w751 + w630;
+    let w753 = w5 + w752;
+    let w756 = w634 * w732;
+    let w757 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w738), F64x4::from(w756));
+    let w758 = w715 * w757;
+    let w759 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w753), F64x4::from(w758));
+    let w762 = w701 * w634;
+    let w763 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w710), F64x4::from(w16), F64x4::from(w762));
+    let w766 = w718 * w634;
+    let w767 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w722), F64x4::from(w16), F64x4::from(w766));
+    let w768 = w715 * w767;
+    let w769 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w763), F64x4::from(w768));
+    let w770 = w769 * w715;
+    let w771 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w759), F64x4::from(w692), F64x4::from(w770));
+    let w772 = w690 * w771;
+    let w773 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w746), F64x4::from(w772));
+    let w774 = w773 * w690;
+    let w775 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w728), F64x4::from(w14), F64x4::from(w774));
+    let w776 = m1 + w616;
+    let w777 = w776 * w458;
+    let w778 = w775 + w777;
+    let w780 = w620 + w628;
+    let w782 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w616), F64x4::from(l1_z), F64x4::from(w780));
+    let w784 = w634 * w658;
+    let w785 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w782), F64x4::from(w784));
+    let w786 = w692 * w785;
+    let w787 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w708), F64x4::from(w786));
+    let w788 = l1_z * w787;
+    let w789 = 2.0 * w788;
+    let w790 = w778 + w789;
+    let w791 = w12 + w790;
+    let w795 = w692 * w724;
+    let w796 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w712), F64x4::from(w795));
+    let w799 = w692 * w757;
+    let w800 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w753), F64x4::from(w799));
+    let w803 = w692 * w767;
+    let w804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w763), F64x4::from(w803));
+    let w805 = w804 * w715;
+    let w806 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w800), F64x4::from(w692), F64x4::from(w805));
+    let w807 = w806 * w690;
+    let w808 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w796), F64x4::from(w14), F64x4::from(w807));
+    let w810 = w634 * w782;
+    let w811 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w658), F64x4::from(w810));
+    let w812 = w14 * w811;
+    let w813 = w692 * w708;
+    let w814 = w715 * w785;
+    let w815 = w813 - w814;
+    let w816 = w690 * w815;
+    let w817 = w812 - w816;
+    let w818 = l1_z * w817;
+    let w819 = w808 - w818;
+    let w820 = w793 * w819;
+    let w821 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w791), F64x4::from(w820));
+    let w824 = w744 * w692;
+    let w825 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w740), F64x4::from(w715), F64x4::from(w824));
+    let w826 = w14 * w825;
+    let w828 = w769 * w692;
+    let w829 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w759), F64x4::from(w715), F64x4::from(w828));
+    let w830 = w690 * w829;
+    let w831 = w826 - w830;
+    let w833 = w831 - w818;
+    let w836 = w804 * w692;
+    let w837 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w800), F64x4::from(w715), F64x4::from(w836));
+    let w838 = w837 + w789;
+    let w839 = w838 - w788;
+    let w841 = w839 - w788;
+    let w842 = I1_zz + w841;
+    let w843 = w793 * w842;
+    let w844 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w833), F64x4::from(w843));
+    let w845 = w844 * w793;
+    let w846 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w821), F64x4::from(w10), F64x4::from(w845));
+    let w847 = w8 * w846;
+    let w848 = q1.cos();
+    let w850 = q2.cos();
+    let w851 = w690 * w687;
+    let w853 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w726), F64x4::from(w851));
+    let w856 = w14 * w771;
+    let w857 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w746), F64x4::from(w856));
+    let w858 = w857 * w690;
+    let w859 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w853), F64x4::from(w14), F64x4::from(w858));
+    let w862 = w14 * w829;
+    let w863 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w825), F64x4::from(w862));
+    let w865 = w14 * w815;
+    let w866 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w811), F64x4::from(w865));
+    let w867 = w866 * l1_z;
+    let w868 = w863 - w867;
+    let w869 = w868 * w793;
+    let w870 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w859), F64x4::from(w10), F64x4::from(w869));
+    let w871 = w850 * w870;
+    let w872 = -q2;
+    let w873 = w872.sin();
+    let w875 = w793 * w791;
+    let w876 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w819), F64x4::from(w875));
+    let w879 = w793 * w833;
+    let w880 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w842), F64x4::from(w879));
+    let w881 = w880 * w793;
+    let w882 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w876), F64x4::from(w10), F64x4::from(w881));
+    let w883 = w873 * w882;
+    let w884 = w871 - w883;
+    let w886 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w884), F64x4::from(w847));
+    let w889 = w773 * w14;
+    let w890 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w728), F64x4::from(w690), F64x4::from(w889));
+    let w893 = w806 * w14;
+    let w894 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w796), F64x4::from(w690), F64x4::from(w893));
+    let w896 = w894 - w867;
+    let w897 = w793 * w896;
+    let w898 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w890), F64x4::from(w897));
+    let w901 = w821 * w793;
+    let w902 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w844), F64x4::from(w10), F64x4::from(w901));
+    let w903 = w902 * w873;
+    let w904 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w898), F64x4::from(w850), F64x4::from(w903));
+    let w907 = w857 * w14;
+    let w908 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w853), F64x4::from(w690), F64x4::from(w907));
+    let w909 = w908 + w777;
+    let w910 = w909 + w789;
+    let w911 = w5 + w910;
+    let w914 = w793 * w890;
+    let w915 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w896), F64x4::from(w914));
+    let w916 = w873 * w915;
+    let w917 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w911), F64x4::from(w916));
+    let w920 = w859 * w793;
+    let w921 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w868), F64x4::from(w10), F64x4::from(w920));
+    let w924 = w876 * w793;
+    let w925 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w880), F64x4::from(w10), F64x4::from(w924));
+    let w926 = w873 * w925;
+    let w927 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w921), F64x4::from(w926));
+    let w928 = w927 * w873;
+    let w929 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w917), F64x4::from(w850), F64x4::from(w928));
+    let w930 = w848 * w929;
+    let w931 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w904), F64x4::from(w930));
+    let w932 = w931 * w848;
+    let w933 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w886), F64x4::from(w8), F64x4::from(w932));
+    let w934 = m1 + w776;
+    let w936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w934), F64x4::from(w458), F64x4::from(w933));
+    let w938 = w620 + w787;
+    let w940 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w776), F64x4::from(l1_z), F64x4::from(w938));
+    let w942 = w793 * w817;
+    let w943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w940), F64x4::from(w942));
+    let w944 = w850 * w943;
+    let w945 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w866), F64x4::from(w944));
+    let w946 = l1_z * w945;
+    let w947 = 2.0 * w946;
+    let w948 = w936 + w947;
+    let w949 = w5 + w948;
+    let w951 = w873 * w943;
+    let w952 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w866), F64x4::from(w951));
+    let w955 = w793 * w940;
+    let w956 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w817), F64x4::from(w955));
+    let w957 = w8 * w956;
+    let w958 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w952), F64x4::from(w957));
+    let w961 = w902 * w850;
+    let w962 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w898), F64x4::from(w873), F64x4::from(w961));
+    let w965 = w927 * w850;
+    let w966 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w917), F64x4::from(w873), F64x4::from(w965));
+    let w967 = w848 * w966;
+    let w968 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w962), F64x4::from(w967));
+    let w969 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w958), F64x4::from(w968));
+    let w970 = w883 - w871;
+    let w972 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w970), F64x4::from(w847));
+    let w974 = w8 * w945;
+    let w976 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w974), F64x4::from(w972));
+    let w978 = w848 * w917;
+    let w979 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w898), F64x4::from(w978));
+    let w982 = w873 * w956;
+    let w983 = w8 * w982;
+    let w984 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w943), F64x4::from(w983));
+    let w986 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w984), F64x4::from(w979));
+    let w987 = w830 - w826;
+    let w988 = w816 - w812;
+    let w990 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w988), F64x4::from(w987));
+    let w992 = w793 * w837;
+    let w993 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w990), F64x4::from(w992));
+    let w997 = w867 - w863;
+    let w1000 = w10 * w837;
+    let w1001 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w793), F64x4::from(w990), F64x4::from(w1000));
+    let w1002 = w873 * w1001;
+    let w1003 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w997), F64x4::from(w1002));
+    let w1004 = w848 * w1003;
+    let w1005 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w993), F64x4::from(w1004));
+    let w1006 = w10 * w866;
+    let w1009 = w793 * w866;
+    let w1010 = w873 * w1009;
+    let w1011 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w988), F64x4::from(w1010));
+    let w1012 = w8 * w1011;
+    let w1013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w1006), F64x4::from(w1012));
+    let w1015 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1013), F64x4::from(w1005));
+    let w1016 = w725 - w713;
+    let w1018 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1016), F64x4::from(w851));
+    let w1020 = w690 * w787;
+    let w1022 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1020), F64x4::from(w1018));
+    let w1025 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1016), F64x4::from(w688));
+    let w1026 = w14 * w787;
+    let w1028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1026), F64x4::from(w1025));
+    let w1030 = w10 * w796;
+    let w1031 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w793), F64x4::from(w1028), F64x4::from(w1030));
+    let w1032 = w873 * w1031;
+    let w1033 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1022), F64x4::from(w1032));
+    let w1036 = w793 * w796;
+    let w1037 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1028), F64x4::from(w1036));
+    let w1038 = w8 * w1037;
+    let w1039 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w1033), F64x4::from(w1038));
+    let w1040 = w814 - w813;
+    let w1042 = w10 * w1020;
+    let w1043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w793), F64x4::from(w1040), F64x4::from(w1042));
+    let w1047 = w10 * w1040;
+    let w1048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w793), F64x4::from(w1020), F64x4::from(w1047));
+    let w1049 = w873 * w1048;
+    let w1050 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1026), F64x4::from(w1049));
+    let w1051 = w8 * w1050;
+    let w1052 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w1043), F64x4::from(w1051));
+    let w1054 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1052), F64x4::from(w1039));
+    let w1056 = w690 * w759;
+    let w1057 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w740), F64x4::from(w1056));
+    let w1060 = w715 * w811;
+    let w1061 = w14 * w1060;
+    let w1062 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w785), F64x4::from(w1061));
+    let w1064 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1062), F64x4::from(w1057));
+    let w1066 = w793 * w800;
+    let w1067 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1064), F64x4::from(w1066));
+    let w1070 = w14 * w759;
+    let w1071 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w740), F64x4::from(w1070));
+    let w1073 = w690 * w1060;
+    let w1074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w785), F64x4::from(w1073));
+    let w1076 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1074), F64x4::from(w1071));
+    let w1079 = w793 * w1064;
+    let w1080 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w800), F64x4::from(w1079));
+    let w1081 = w873 * w1080;
+    let w1082 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1076), F64x4::from(w1081));
+    let w1083 = w848 * w1082;
+    let w1084 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1067), F64x4::from(w1083));
+    let w1086 = w692 * w811;
+    let w1087 = w793 * w1086;
+    let w1088 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1074), F64x4::from(w1087));
+    let w1092 = w10 * w1086;
+    let w1093 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w793), F64x4::from(w1074), F64x4::from(w1092));
+    let w1094 = w873 * w1093;
+    let w1095 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1062), F64x4::from(w1094));
+    let w1096 = w8 * w1095;
+    let w1097 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w1088), F64x4::from(w1096));
+    let w1099 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1097), F64x4::from(w1084));
+    let w1100 = w671 - w667;
+    let w1101 = w657 - w653;
+    let w1103 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1101), F64x4::from(w1100));
+    let w1105 = w634 * w678;
+    let w1106 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1103), F64x4::from(w1105));
+    let w1110 = w709 - w705;
+    let w1113 = w16 * w678;
+    let w1114 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w634), F64x4::from(w1103), F64x4::from(w1113));
+    let w1115 = w715 * w1114;
+    let w1116 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1110), F64x4::from(w1115));
+    let w1117 = w690 * w1116;
+    let w1118 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1106), F64x4::from(w1117));
+    let w1119 = w16 * w708;
+    let w1122 = w634 * w708;
+    let w1123 = w715 * w1122;
+    let w1124 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1101), F64x4::from(w1123));
+    let w1125 = w14 * w1124;
+    let w1126 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1119), F64x4::from(w1125));
+    let w1128 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1126), F64x4::from(w1118));
+    let w1131 = w692 * w1114;
+    let w1132 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1110), F64x4::from(w1131));
+    let w1133 = w793 * w1132;
+    let w1134 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1128), F64x4::from(w1133));
+    let w1137 = w14 * w1116;
+    let w1138 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1106), F64x4::from(w1137));
+    let w1140 = w690 * w1124;
+    let w1141 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1119), F64x4::from(w1140));
+    let w1143 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1141), F64x4::from(w1138));
+    let w1146 = w793 * w1128;
+    let w1147 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1132), F64x4::from(w1146));
+    let w1148 = w873 * w1147;
+    let w1149 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1143), F64x4::from(w1148));
+    let w1150 = w848 * w1149;
+    let w1151 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1134), F64x4::from(w1150));
+    let w1154 = w692 * w1122;
+    let w1155 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1101), F64x4::from(w1154));
+    let w1156 = w793 * w1155;
+    let w1157 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1141), F64x4::from(w1156));
+    let w1161 = w793 * w1141;
+    let w1162 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1155), F64x4::from(w1161));
+    let w1163 = w873 * w1162;
+    let w1164 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1126), F64x4::from(w1163));
+    let w1165 = w8 * w1164;
+    let w1166 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w1157), F64x4::from(w1165));
+    let w1168 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1166), F64x4::from(w1151));
+    let w1169 = w554 - w542;
+    let w1171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1169), F64x4::from(w693));
+    let w1173 = w511 * w628;
+    let w1175 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1173), F64x4::from(w1171));
+    let w1178 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w1169), F64x4::from(w509));
+    let w1179 = w18 * w628;
+    let w1181 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1179), F64x4::from(w1178));
+    let w1183 = w16 * w637;
+    let w1184 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w634), F64x4::from(w1181), F64x4::from(w1183));
+    let w1185 = w692 * w1184;
+    let w1186 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1175), F64x4::from(w1185));
+    let w1189 = w634 * w637;
+    let w1190 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1181), F64x4::from(w1189));
+    let w1193 = w715 * w1184;
+    let w1194 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1175), F64x4::from(w1193));
+    let w1195 = w690 * w1194;
+    let w1196 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1190), F64x4::from(w1195));
+    let w1197 = w655 - w654;
+    let w1199 = w16 * w1173;
+    let w1200 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w634), F64x4::from(w1197), F64x4::from(w1199));
+    let w1204 = w16 * w1197;
+    let w1205 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w634), F64x4::from(w1173), F64x4::from(w1204));
+    let w1206 = w715 * w1205;
+    let w1207 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1179), F64x4::from(w1206));
+    let w1208 = w14 * w1207;
+    let w1209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1200), F64x4::from(w1208));
+    let w1211 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1209), F64x4::from(w1196));
+    let w1212 = w10 * w1211;
+    let w1213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w793), F64x4::from(w1186), F64x4::from(w1212));
+    let w1216 = w690 * w1190;
+    let w1217 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1194), F64x4::from(w1216));
+    let w1219 = w690 * w1207;
+    let w1220 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1200), F64x4::from(w1219));
+    let w1222 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1220), F64x4::from(w1217));
+    let w1225 = w10 * w1186;
+    let w1226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w793), F64x4::from(w1211), F64x4::from(w1225));
+    let w1227 = w873 * w1226;
+    let w1228 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1222), F64x4::from(w1227));
+    let w1229 = w848 * w1228;
+    let w1230 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1213), F64x4::from(w1229));
+    let w1233 = w692 * w1205;
+    let w1234 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1179), F64x4::from(w1233));
+    let w1235 = w793 * w1234;
+    let w1236 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1220), F64x4::from(w1235));
+    let w1240 = w793 * w1220;
+    let w1241 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1234), F64x4::from(w1240));
+    let w1242 = w873 * w1241;
+    let w1243 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1209), F64x4::from(w1242));
+    let w1244 = w8 * w1243;
+    let w1245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w1236), F64x4::from(w1244));
+    let w1247 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1245), F64x4::from(w1230));
+    let w1249 = w511 * w599;
+    let w1250 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w577), F64x4::from(w1249));
+    let w1253 = w544 * w652;
+    let w1254 = w18 * w1253;
+    let w1255 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w626), F64x4::from(w1254));
+    let w1257 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1255), F64x4::from(w1250));
+    let w1259 = w634 * w641;
+    let w1260 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1257), F64x4::from(w1259));
+    let w1263 = w18 * w599;
+    let w1264 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w577), F64x4::from(w1263));
+    let w1266 = w511 * w1253;
+    let w1267 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w626), F64x4::from(w1266));
+    let w1269 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1267), F64x4::from(w1264));
+    let w1272 = w634 * w1257;
+    let w1273 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w641), F64x4::from(w1272));
+    let w1274 = w715 * w1273;
+    let w1275 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1269), F64x4::from(w1274));
+    let w1276 = w690 * w1275;
+    let w1277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1260), F64x4::from(w1276));
+    let w1279 = w513 * w652;
+    let w1280 = w634 * w1279;
+    let w1281 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1267), F64x4::from(w1280));
+    let w1285 = w16 * w1279;
+    let w1286 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w634), F64x4::from(w1267), F64x4::from(w1285));
+    let w1287 = w715 * w1286;
+    let w1288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1255), F64x4::from(w1287));
+    let w1289 = w14 * w1288;
+    let w1290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1281), F64x4::from(w1289));
+    let w1292 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1290), F64x4::from(w1277));
+    let w1295 = w692 * w1273;
+    let w1296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1269), F64x4::from(w1295));
+    let w1297 = w793 * w1296;
+    let w1298 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1292), F64x4::from(w1297));
+    let w1301 = w14 * w1275;
+    let w1302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1260), F64x4::from(w1301));
+    let w1304 = w690 * w1288;
+    let w1305 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1281), F64x4::from(w1304));
+    let w1307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1305), F64x4::from(w1302));
+    let w1310 = w793 * w1292;
+    let w1311 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1296), F64x4::from(w1310));
+    let w1312 = w873 * w1311;
+    let w1313 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1307), F64x4::from(w1312));
+    let w1314 = w848 * w1313;
+    let w1315 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1298), F64x4::from(w1314));
+    let w1318 = w692 * w1286;
+    let w1319 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1255), F64x4::from(w1318));
+    let w1320 = w793 * w1319;
+    let w1321 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1305), F64x4::from(w1320));
+    let w1325 = w793 * w1305;
+    let w1326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1319), F64x4::from(w1325));
+    let w1327 = w873 * w1326;
+    let w1328 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1290), F64x4::from(w1327));
+    let w1329 = w8 * w1328;
+    let w1330 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w1321), F64x4::from(w1329));
+    let w1332 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1330), F64x4::from(w1315));
+    let w1334 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w472), F64x4::from(w573), F64x4::from(w570));
+    let w1336 = w590 + w467;
+    let w1339 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w573), F64x4::from(w596));
+    let w1340 = w544 * w1339;
+    let w1341 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w1336), F64x4::from(w1340));
+    let w1342 = w511 * w1341;
+    let w1343 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1334), F64x4::from(w1342));
+    let w1347 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w466), F64x4::from(w625));
+    let w1351 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w472), F64x4::from(w466), F64x4::from(w650));
+    let w1352 = w544 * w1351;
+    let w1353 = w18 * w1352;
+    let w1354 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w1347), F64x4::from(w1353));
+    let w1356 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1354), F64x4::from(w1343));
+    let w1359 = w513 * w1339;
+    let w1360 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w1336), F64x4::from(w1359));
+    let w1361 = w634 * w1360;
+    let w1362 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1356), F64x4::from(w1361));
+    let w1365 = w18 * w1341;
+    let w1366 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w1334), F64x4::from(w1365));
+    let w1368 = w511 * w1352;
+    let w1369 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1347), F64x4::from(w1368));
+    let w1371 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1369), F64x4::from(w1366));
+    let w1374 = w634 * w1356;
+    let w1375 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1360), F64x4::from(w1374));
+    let w1376 = w715 * w1375;
+    let w1377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1371), F64x4::from(w1376));
+    let w1378 = w690 * w1377;
+    let w1379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1362), F64x4::from(w1378));
+    let w1381 = w513 * w1351;
+    let w1382 = w634 * w1381;
+    let w1383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1369), F64x4::from(w1382));
+    let w1387 = w16 * w1381;
+    let w1388 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w634), F64x4::from(w1369), F64x4::from(w1387));
+    let w1389 = w715 * w1388;
+    let w1390 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1354), F64x4::from(w1389));
+    let w1391 = w14 * w1390;
+    let w1392 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1383), F64x4::from(w1391));
+    let w1394 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1392), F64x4::from(w1379));
+    let w1397 = w692 * w1375;
+    let w1398 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1371), F64x4::from(w1397));
+    let w1399 = w793 * w1398;
+    let w1400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1394), F64x4::from(w1399));
+    let w1403 = w14 * w1377;
+    let w1404 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1362), F64x4::from(w1403));
+    let w1406 = w690 * w1390;
+    let w1407 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1383), F64x4::from(w1406));
+    let w1409 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1407), F64x4::from(w1404));
+    let w1412 = w793 * w1394;
+    let w1413 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1398), F64x4::from(w1412));
+    let w1414 = w873 * w1413;
+    let w1415 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1409), F64x4::from(w1414));
+    let w1416 = w848 * w1415;
+    let w1417 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1400), F64x4::from(w1416));
+    let w1420 = w692 * w1388;
+    let w1421 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1354), F64x4::from(w1420));
+    let w1422 = w793 * w1421;
+    let w1423 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1407), F64x4::from(w1422));
+    let w1427 = w793 * w1407;
+    let w1428 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1421), F64x4::from(w1427));
+    let w1429 = w873 * w1428;
+    let w1430 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1392), F64x4::from(w1429));
+    let w1431 = w8 * w1430;
+    let w1432 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w1423), F64x4::from(w1431));
+    let w1434 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1432), F64x4::from(w1417));
+    let w1435 = w439 - w435;
+    let w1436 = w425 - w421;
+    let w1438 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w1436), F64x4::from(w1435));
+    let w1440 = w402 * w446;
+    let w1441 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1438), F64x4::from(w1440));
+    let w1443 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1436), F64x4::from(w1441));
+    let w1446 = w22 * w446;
+    let w1447 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w402), F64x4::from(w1438), F64x4::from(w1446));
+    let w1448 = w472 * w1447;
+    let w1449 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1443), F64x4::from(w1448));
+    let w1453 = w530 - w526;
+    let w1454 = w22 * w529;
+    let w1456 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1454), F64x4::from(w1453));
+    let w1459 = w20 * w1447;
+    let w1460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w472), F64x4::from(w1443), F64x4::from(w1459));
+    let w1461 = w544 * w1460;
+    let w1462 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w1456), F64x4::from(w1461));
+    let w1463 = w511 * w1462;
+    let w1464 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1449), F64x4::from(w1463));
+    let w1466 = w402 * w529;
+    let w1467 = w472 * w1466;
+    let w1468 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1454), F64x4::from(w1467));
+    let w1472 = w20 * w1466;
+    let w1473 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w472), F64x4::from(w1454), F64x4::from(w1472));
+    let w1474 = w544 * w1473;
+    let w1475 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w1436), F64x4::from(w1474));
+    let w1476 = w18 * w1475;
+    let w1477 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w1468), F64x4::from(w1476));
+    let w1479 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1477), F64x4::from(w1464));
+    let w1482 = w513 * w1460;
+    let w1483 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w1456), F64x4::from(w1482));
+    let w1484 = w634 * w1483;
+    let w1485 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1479), F64x4::from(w1484));
+    let w1488 = w18 * w1462;
+    let w1489 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w1449), F64x4::from(w1488));
+    let w1491 = w511 * w1475;
+    let w1492 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1468), F64x4::from(w1491));
+    let w1494 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1492), F64x4::from(w1489));
+    let w1497 = w634 * w1479;
+    let w1498 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1483), F64x4::from(w1497));
+    let w1499 = w715 * w1498;
+    let w1500 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1494), F64x4::from(w1499));
+    let w1501 = w690 * w1500;
+    let w1502 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1485), F64x4::from(w1501));
+    let w1505 = w513 * w1473;
+    let w1506 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w1436), F64x4::from(w1505));
+    let w1507 = w634 * w1506;
+    let w1508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1492), F64x4::from(w1507));
+    let w1512 = w634 * w1492;
+    let w1513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1506), F64x4::from(w1512));
+    let w1514 = w715 * w1513;
+    let w1515 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1477), F64x4::from(w1514));
+    let w1516 = w14 * w1515;
+    let w1517 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1508), F64x4::from(w1516));
+    let w1519 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1517), F64x4::from(w1502));
+    let w1522 = w692 * w1498;
+    let w1523 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1494), F64x4::from(w1522));
+    let w1524 = w793 * w1523;
+    let w1525 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1519), F64x4::from(w1524));
+    let w1528 = w14 * w1500;
+    let w1529 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1485), F64x4::from(w1528));
+    let w1531 = w690 * w1515;
+    let w1532 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1508), F64x4::from(w1531));
+    let w1534 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1532), F64x4::from(w1529));
+    let w1537 = w793 * w1519;
+    let w1538 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1523), F64x4::from(w1537));
+    let w1539 = w873 * w1538;
+    let w1540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1534), F64x4::from(w1539));
+    let w1541 = w848 * w1540;
+    let w1542 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1525), F64x4::from(w1541));
+    let w1545 = w692 * w1513;
+    let w1546 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1477), F64x4::from(w1545));
+    let w1547 = w793 * w1546;
+    let w1548 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1532), F64x4::from(w1547));
+    let w1552 = w793 * w1532;
+    let w1553 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1546), F64x4::from(w1552));
+    let w1554 = w873 * w1553;
+    let w1555 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1517), F64x4::from(w1554));
+    let w1556 = w8 * w1555;
+    let w1557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w1548), F64x4::from(w1556));
+    let w1559 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1557), F64x4::from(w1542));
+    let w1560 = w333 - w321;
+    let w1562 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w1560), F64x4::from(w296));
+    let w1564 = w30 * w396;
+    let w1566 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w1564), F64x4::from(w1562));
+    let w1568 = w22 * w405;
+    let w1569 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w402), F64x4::from(w1566), F64x4::from(w1568));
+    let w1572 = w402 * w405;
+    let w1573 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1566), F64x4::from(w1572));
+    let w1575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1564), F64x4::from(w1573));
+    let w1576 = w20 * w1575;
+    let w1577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w472), F64x4::from(w1569), F64x4::from(w1576));
+    let w1580 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1560), F64x4::from(w514));
+    let w1581 = w298 * w396;
+    let w1583 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w1581), F64x4::from(w1580));
+    let w1584 = w423 - w422;
+    let w1586 = w22 * w1581;
+    let w1587 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w402), F64x4::from(w1584), F64x4::from(w1586));
+    let w1589 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1587), F64x4::from(w1583));
+    let w1592 = w20 * w1569;
+    let w1593 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w472), F64x4::from(w1575), F64x4::from(w1592));
+    let w1594 = w544 * w1593;
+    let w1595 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w1589), F64x4::from(w1594));
+    let w1596 = w511 * w1595;
+    let w1597 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1577), F64x4::from(w1596));
+    let w1600 = w22 * w1584;
+    let w1601 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w402), F64x4::from(w1581), F64x4::from(w1600));
+    let w1602 = w472 * w1601;
+    let w1603 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1587), F64x4::from(w1602));
+    let w1607 = w472 * w1587;
+    let w1608 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1601), F64x4::from(w1607));
+    let w1609 = w544 * w1608;
+    let w1610 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w1564), F64x4::from(w1609));
+    let w1611 = w18 * w1610;
+    let w1612 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w1603), F64x4::from(w1611));
+    let w1614 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1612), F64x4::from(w1597));
+    let w1617 = w513 * w1593;
+    let w1618 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w1589), F64x4::from(w1617));
+    let w1619 = w634 * w1618;
+    let w1620 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1614), F64x4::from(w1619));
+    let w1623 = w18 * w1595;
+    let w1624 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w1577), F64x4::from(w1623));
+    let w1626 = w511 * w1610;
+    let w1627 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1603), F64x4::from(w1626));
+    let w1629 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1627), F64x4::from(w1624));
+    let w1632 = w634 * w1614;
+    let w1633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1618), F64x4::from(w1632));
+    let w1634 = w715 * w1633;
+    let w1635 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1629), F64x4::from(w1634));
+    let w1636 = w690 * w1635;
+    let w1637 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1620), F64x4::from(w1636));
+    let w1640 = w513 * w1608;
+    let w1641 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w1564), F64x4::from(w1640));
+    let w1642 = w634 * w1641;
+    let w1643 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1627), F64x4::from(w1642));
+    let w1647 = w634 * w1627;
+    let w1648 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1641), F64x4::from(w1647));
+    let w1649 = w715 * w1648;
+    let w1650 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1612), F64x4::from(w1649));
+    let w1651 = w14 * w1650;
+    let w1652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1643), F64x4::from(w1651));
+    let w1654 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1652), F64x4::from(w1637));
+    let w1657 = w692 * w1633;
+    let w1658 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1629), F64x4::from(w1657));
+    let w1659 = w793 * w1658;
+    let w1660 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1654), F64x4::from(w1659));
+    let w1663 = w14 * w1635;
+    let w1664 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1620), F64x4::from(w1663));
+    let w1666 = w690 * w1650;
+    let w1667 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1643), F64x4::from(w1666));
+    let w1669 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1667), F64x4::from(w1664));
+    let w1672 = w793 * w1654;
+    let w1673 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1658), F64x4::from(w1672));
+    let w1674 = w873 * w1673;
+    let w1675 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1669), F64x4::from(w1674));
+    let w1676 = w848 * w1675;
+    let w1677 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1660), F64x4::from(w1676));
+    let w1680 = w692 * w1648;
+    let w1681 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1612), F64x4::from(w1680));
+    let w1682 = w793 * w1681;
+    let w1683 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1667), F64x4::from(w1682));
+    let w1687 = w793 * w1667;
+    let w1688 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1681), F64x4::from(w1687));
+    let w1689 = w873 * w1688;
+    let w1690 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1652), F64x4::from(w1689));
+    let w1691 = w8 * w1690;
+    let w1692 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w1683), F64x4::from(w1691));
+    let w1694 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1692), F64x4::from(w1677));
+    let w1696 = w298 * w367;
+    let w1697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w348), F64x4::from(w1696));
+    let w1700 = w323 * w420;
+    let w1701 = w30 * w1700;
+    let w1702 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w394), F64x4::from(w1701));
+    let w1704 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w1702), F64x4::from(w1697));
+    let w1706 = w402 * w409;
+    let w1707 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1704), F64x4::from(w1706));
+    let w1709 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1702), F64x4::from(w1707));
+    let w1712 = w402 * w1704;
+    let w1713 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w409), F64x4::from(w1712));
+    let w1714 = w472 * w1713;
+    let w1715 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1709), F64x4::from(w1714));
+    let w1718 = w30 * w367;
+    let w1719 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w348), F64x4::from(w1718));
+    let w1721 = w298 * w1700;
+    let w1722 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w394), F64x4::from(w1721));
+    let w1724 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w1722), F64x4::from(w1719));
+    let w1726 = w300 * w420;
+    let w1727 = w402 * w1726;
+    let w1728 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1722), F64x4::from(w1727));
+    let w1730 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1728), F64x4::from(w1724));
+    let w1733 = w472 * w1709;
+    let w1734 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1713), F64x4::from(w1733));
+    let w1735 = w544 * w1734;
+    let w1736 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w1730), F64x4::from(w1735));
+    let w1737 = w511 * w1736;
+    let w1738 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1715), F64x4::from(w1737));
+    let w1741 = w22 * w1726;
+    let w1742 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w402), F64x4::from(w1722), F64x4::from(w1741));
+    let w1743 = w472 * w1742;
+    let w1744 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1728), F64x4::from(w1743));
+    let w1748 = w20 * w1742;
+    let w1749 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w472), F64x4::from(w1728), F64x4::from(w1748));
+    let w1750 = w544 * w1749;
+    let w1751 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w1702), F64x4::from(w1750));
+    let w1752 = w18 * w1751;
+    let w1753 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w1744), F64x4::from(w1752));
+    let w1755 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1753), F64x4::from(w1738));
+    let w1758 = w513 * w1734;
+    let w1759 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w1730), F64x4::from(w1758));
+    let w1760 = w634 * w1759;
+    let w1761 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1755), F64x4::from(w1760));
+    let w1764 = w18 * w1736;
+    let w1765 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w1715), F64x4::from(w1764));
+    let w1767 = w511 * w1751;
+    let w1768 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1744), F64x4::from(w1767));
+    let w1770 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1768), F64x4::from(w1765));
+    let w1773 = w634 * w1755;
+    let w1774 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1759), F64x4::from(w1773));
+    let w1775 = w715 * w1774;
+    let w1776 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1770), F64x4::from(w1775));
+    let w1777 = w690 * w1776;
+    let w1778 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1761), F64x4::from(w1777));
+    let w1781 = w513 * w1749;
+    let w1782 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w1702), F64x4::from(w1781));
+    let w1783 = w634 * w1782;
+    let w1784 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1768), F64x4::from(w1783));
+    let w1788 = w634 * w1768;
+    let w1789 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1782), F64x4::from(w1788));
+    let w1790 = w715 * w1789;
+    let w1791 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1753), F64x4::from(w1790));
+    let w1792 = w14 * w1791;
+    let w1793 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1784), F64x4::from(w1792));
+    let w1795 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1793), F64x4::from(w1778));
+    let w1798 = w692 * w1774;
+    let w1799 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1770), F64x4::from(w1798));
+    let w1800 = w793 * w1799;
+    let w1801 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1795), F64x4::from(w1800));
+    let w1804 = w14 * w1776;
+    let w1805 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1761), F64x4::from(w1804));
+    let w1807 = w690 * w1791;
+    let w1808 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1784), F64x4::from(w1807));
+    let w1810 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1808), F64x4::from(w1805));
+    let w1813 = w793 * w1795;
+    let w1814 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1799), F64x4::from(w1813));
+    let w1815 = w873 * w1814;
+    let w1816 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1810), F64x4::from(w1815));
+    let w1817 = w848 * w1816;
+    let w1818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1801), F64x4::from(w1817));
+    let w1821 = w692 * w1789;
+    let w1822 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1753), F64x4::from(w1821));
+    let w1823 = w793 * w1822;
+    let w1824 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1808), F64x4::from(w1823));
+    let w1828 = w793 * w1808;
+    let w1829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1822), F64x4::from(w1828));
+    let w1830 = w873 * w1829;
+    let w1831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1793), F64x4::from(w1830));
+    let w1832 = w8 * w1831;
+    let w1833 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w1824), F64x4::from(w1832));
+    let w1835 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1833), F64x4::from(w1818));
+    let w1836 = w279 - w275;
+    let w1837 = w265 - w261;
+    let w1839 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w1837), F64x4::from(w1836));
+    let w1841 = w242 * w286;
+    let w1842 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w1839), F64x4::from(w1841));
+    let w1846 = w317 - w313;
+    let w1849 = w32 * w286;
+    let w1850 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w242), F64x4::from(w1839), F64x4::from(w1849));
+    let w1851 = w323 * w1850;
+    let w1852 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w1846), F64x4::from(w1851));
+    let w1853 = w298 * w1852;
+    let w1854 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1842), F64x4::from(w1853));
+    let w1855 = w32 * w316;
+    let w1858 = w242 * w316;
+    let w1859 = w323 * w1858;
+    let w1860 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w1837), F64x4::from(w1859));
+    let w1861 = w30 * w1860;
+    let w1862 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w1855), F64x4::from(w1861));
+    let w1864 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w1862), F64x4::from(w1854));
+    let w1867 = w300 * w1850;
+    let w1868 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w1846), F64x4::from(w1867));
+    let w1869 = w402 * w1868;
+    let w1870 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1864), F64x4::from(w1869));
+    let w1872 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1862), F64x4::from(w1870));
+    let w1875 = w402 * w1864;
+    let w1876 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1868), F64x4::from(w1875));
+    let w1877 = w472 * w1876;
+    let w1878 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1872), F64x4::from(w1877));
+    let w1881 = w30 * w1852;
+    let w1882 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w1842), F64x4::from(w1881));
+    let w1884 = w298 * w1860;
+    let w1885 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1855), F64x4::from(w1884));
+    let w1887 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w1885), F64x4::from(w1882));
+    let w1890 = w300 * w1858;
+    let w1891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w1837), F64x4::from(w1890));
+    let w1892 = w402 * w1891;
+    let w1893 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1885), F64x4::from(w1892));
+    let w1895 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1893), F64x4::from(w1887));
+    let w1898 = w472 * w1872;
+    let w1899 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1876), F64x4::from(w1898));
+    let w1900 = w544 * w1899;
+    let w1901 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w1895), F64x4::from(w1900));
+    let w1902 = w511 * w1901;
+    let w1903 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1878), F64x4::from(w1902));
+    let w1906 = w402 * w1885;
+    let w1907 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1891), F64x4::from(w1906));
+    let w1908 = w472 * w1907;
+    let w1909 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1893), F64x4::from(w1908));
+    let w1913 = w472 * w1893;
+    let w1914 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1907), F64x4::from(w1913));
+    let w1915 = w544 * w1914;
+    let w1916 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w1862), F64x4::from(w1915));
+    let w1917 = w18 * w1916;
+    let w1918 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w1909), F64x4::from(w1917));
+    let w1920 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1918), F64x4::from(w1903));
+    let w1923 = w513 * w1899;
+    let w1924 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w1895), F64x4::from(w1923));
+    let w1925 = w634 * w1924;
+    let w1926 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1920), F64x4::from(w1925));
+    let w1929 = w18 * w1901;
+    let w1930 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w1878), F64x4::from(w1929));
+    let w1932 = w511 * w1916;
+    let w1933 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1909), F64x4::from(w1932));
+    let w1935 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1933), F64x4::from(w1930));
+    let w1938 = w634 * w1920;
+    let w1939 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1924), F64x4::from(w1938));
+    let w1940 = w715 * w1939;
+    let w1941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1935), F64x4::from(w1940));
+    let w1942 = w690 * w1941;
+    let w1943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1926), F64x4::from(w1942));
+    let w1946 = w513 * w1914;
+    let w1947 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w1862), F64x4::from(w1946));
+    let w1948 = w634 * w1947;
+    let w1949 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1933), F64x4::from(w1948));
+    let w1953 = w634 * w1933;
+    let w1954 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1947), F64x4::from(w1953));
+    let w1955 = w715 * w1954;
+    let w1956 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w1918), F64x4::from(w1955));
+    let w1957 = w14 * w1956;
+    let w1958 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1949), F64x4::from(w1957));
+    let w1960 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1958), F64x4::from(w1943));
+    let w1963 = w692 * w1939;
+    let w1964 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1935), F64x4::from(w1963));
+    let w1965 = w793 * w1964;
+    let w1966 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1960), F64x4::from(w1965));
+    let w1969 = w14 * w1941;
+    let w1970 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w1926), F64x4::from(w1969));
+    let w1972 = w690 * w1956;
+    let w1973 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1949), F64x4::from(w1972));
+    let w1975 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1973), F64x4::from(w1970));
+    let w1978 = w793 * w1960;
+    let w1979 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1964), F64x4::from(w1978));
+    let w1980 = w873 * w1979;
+    let w1981 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1975), F64x4::from(w1980));
+    let w1982 = w848 * w1981;
+    let w1983 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1966), F64x4::from(w1982));
+    let w1986 = w692 * w1954;
+    let w1987 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w1918), F64x4::from(w1986));
+    let w1988 = w793 * w1987;
+    let w1989 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1973), F64x4::from(w1988));
+    let w1993 = w793 * w1973;
+    let w1994 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1987), F64x4::from(w1993));
+    let w1995 = w873 * w1994;
+    let w1996 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w1958), F64x4::from(w1995));
+    let w1997 = w8 * w1996;
+    let w1998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w1989), F64x4::from(w1997));
+    let w2000 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w1998), F64x4::from(w1983));
+    let w2001 = w174 - w162;
+    let w2003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w2001), F64x4::from(w301));
+    let w2005 = w139 * w236;
+    let w2007 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2005), F64x4::from(w2003));
+    let w2010 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w2001), F64x4::from(w137));
+    let w2011 = w34 * w236;
+    let w2013 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2011), F64x4::from(w2010));
+    let w2015 = w32 * w245;
+    let w2016 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w242), F64x4::from(w2013), F64x4::from(w2015));
+    let w2017 = w300 * w2016;
+    let w2018 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w2007), F64x4::from(w2017));
+    let w2021 = w242 * w245;
+    let w2022 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w2013), F64x4::from(w2021));
+    let w2025 = w323 * w2016;
+    let w2026 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w2007), F64x4::from(w2025));
+    let w2027 = w298 * w2026;
+    let w2028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2022), F64x4::from(w2027));
+    let w2029 = w263 - w262;
+    let w2031 = w32 * w2005;
+    let w2032 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w242), F64x4::from(w2029), F64x4::from(w2031));
+    let w2036 = w32 * w2029;
+    let w2037 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w242), F64x4::from(w2005), F64x4::from(w2036));
+    let w2038 = w323 * w2037;
+    let w2039 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w2011), F64x4::from(w2038));
+    let w2040 = w30 * w2039;
+    let w2041 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w2032), F64x4::from(w2040));
+    let w2043 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2041), F64x4::from(w2028));
+    let w2044 = w22 * w2043;
+    let w2045 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w402), F64x4::from(w2018), F64x4::from(w2044));
+    let w2047 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2041), F64x4::from(w2045));
+    let w2050 = w22 * w2018;
+    let w2051 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w402), F64x4::from(w2043), F64x4::from(w2050));
+    let w2052 = w472 * w2051;
+    let w2053 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2047), F64x4::from(w2052));
+    let w2056 = w298 * w2022;
+    let w2057 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2026), F64x4::from(w2056));
+    let w2059 = w298 * w2039;
+    let w2060 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2032), F64x4::from(w2059));
+    let w2062 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2060), F64x4::from(w2057));
+    let w2065 = w300 * w2037;
+    let w2066 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w2011), F64x4::from(w2065));
+    let w2067 = w402 * w2066;
+    let w2068 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2060), F64x4::from(w2067));
+    let w2070 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2068), F64x4::from(w2062));
+    let w2073 = w472 * w2047;
+    let w2074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2051), F64x4::from(w2073));
+    let w2075 = w544 * w2074;
+    let w2076 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w2070), F64x4::from(w2075));
+    let w2077 = w511 * w2076;
+    let w2078 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2053), F64x4::from(w2077));
+    let w2081 = w402 * w2060;
+    let w2082 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2066), F64x4::from(w2081));
+    let w2083 = w472 * w2082;
+    let w2084 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2068), F64x4::from(w2083));
+    let w2088 = w472 * w2068;
+    let w2089 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2082), F64x4::from(w2088));
+    let w2090 = w544 * w2089;
+    let w2091 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w2041), F64x4::from(w2090));
+    let w2092 = w18 * w2091;
+    let w2093 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w2084), F64x4::from(w2092));
+    let w2095 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2093), F64x4::from(w2078));
+    let w2098 = w513 * w2074;
+    let w2099 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w2070), F64x4::from(w2098));
+    let w2100 = w634 * w2099;
+    let w2101 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2095), F64x4::from(w2100));
+    let w2104 = w18 * w2076;
+    let w2105 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w2053), F64x4::from(w2104));
+    let w2107 = w511 * w2091;
+    let w2108 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2084), F64x4::from(w2107));
+    let w2110 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2108), F64x4::from(w2105));
+    let w2113 = w634 * w2095;
+    let w2114 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2099), F64x4::from(w2113));
+    let w2115 = w715 * w2114;
+    let w2116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w2110), F64x4::from(w2115));
+    let w2117 = w690 * w2116;
+    let w2118 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2101), F64x4::from(w2117));
+    let w2121 = w513 * w2089;
+    let w2122 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w2041), F64x4::from(w2121));
+    let w2123 = w634 * w2122;
+    let w2124 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2108), F64x4::from(w2123));
+    let w2128 = w634 * w2108;
+    let w2129 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2122), F64x4::from(w2128));
+    let w2130 = w715 * w2129;
+    let w2131 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w2093), F64x4::from(w2130));
+    let w2132 = w14 * w2131;
+    let w2133 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w2124), F64x4::from(w2132));
+    let w2135 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2133), F64x4::from(w2118));
+    let w2138 = w692 * w2114;
+    let w2139 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w2110), F64x4::from(w2138));
+    let w2140 = w793 * w2139;
+    let w2141 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2135), F64x4::from(w2140));
+    let w2144 = w14 * w2116;
+    let w2145 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w2101), F64x4::from(w2144));
+    let w2147 = w690 * w2131;
+    let w2148 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2124), F64x4::from(w2147));
+    let w2150 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2148), F64x4::from(w2145));
+    let w2153 = w793 * w2135;
+    let w2154 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2139), F64x4::from(w2153));
+    let w2155 = w873 * w2154;
+    let w2156 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w2150), F64x4::from(w2155));
+    let w2157 = w848 * w2156;
+    let w2158 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2141), F64x4::from(w2157));
+    let w2161 = w692 * w2129;
+    let w2162 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w2093), F64x4::from(w2161));
+    let w2163 = w793 * w2162;
+    let w2164 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2148), F64x4::from(w2163));
+    let w2168 = w793 * w2148;
+    let w2169 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2162), F64x4::from(w2168));
+    let w2170 = w873 * w2169;
+    let w2171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w2133), F64x4::from(w2170));
+    let w2172 = w8 * w2171;
+    let w2173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w2164), F64x4::from(w2172));
+    let w2175 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2173), F64x4::from(w2158));
+    let w2177 = w139 * w208;
+    let w2178 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w189), F64x4::from(w2177));
+    let w2181 = w164 * w260;
+    let w2182 = w34 * w2181;
+    let w2183 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w234), F64x4::from(w2182));
+    let w2185 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2183), F64x4::from(w2178));
+    let w2187 = w242 * w249;
+    let w2188 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w2185), F64x4::from(w2187));
+    let w2191 = w34 * w208;
+    let w2192 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w189), F64x4::from(w2191));
+    let w2194 = w139 * w2181;
+    let w2195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w234), F64x4::from(w2194));
+    let w2197 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2195), F64x4::from(w2192));
+    let w2200 = w242 * w2185;
+    let w2201 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w249), F64x4::from(w2200));
+    let w2202 = w323 * w2201;
+    let w2203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w2197), F64x4::from(w2202));
+    let w2204 = w298 * w2203;
+    let w2205 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2188), F64x4::from(w2204));
+    let w2207 = w141 * w260;
+    let w2208 = w242 * w2207;
+    let w2209 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w2195), F64x4::from(w2208));
+    let w2213 = w32 * w2207;
+    let w2214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w242), F64x4::from(w2195), F64x4::from(w2213));
+    let w2215 = w323 * w2214;
+    let w2216 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w2183), F64x4::from(w2215));
+    let w2217 = w30 * w2216;
+    let w2218 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w2209), F64x4::from(w2217));
+    let w2220 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2218), F64x4::from(w2205));
+    let w2223 = w300 * w2201;
+    let w2224 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w2197), F64x4::from(w2223));
+    let w2225 = w402 * w2224;
+    let w2226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2220), F64x4::from(w2225));
+    let w2228 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2218), F64x4::from(w2226));
+    let w2231 = w402 * w2220;
+    let w2232 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2224), F64x4::from(w2231));
+    let w2233 = w472 * w2232;
+    let w2234 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2228), F64x4::from(w2233));
+    let w2237 = w30 * w2203;
+    let w2238 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w2188), F64x4::from(w2237));
+    let w2240 = w298 * w2216;
+    let w2241 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2209), F64x4::from(w2240));
+    let w2243 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2241), F64x4::from(w2238));
+    let w2246 = w300 * w2214;
+    let w2247 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w2183), F64x4::from(w2246));
+    let w2248 = w402 * w2247;
+    let w2249 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2241), F64x4::from(w2248));
+    let w2251 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2249), F64x4::from(w2243));
+    let w2254 = w472 * w2228;
+    let w2255 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2232), F64x4::from(w2254));
+    let w2256 = w544 * w2255;
+    let w2257 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w2251), F64x4::from(w2256));
+    let w2258 = w511 * w2257;
+    let w2259 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2234), F64x4::from(w2258));
+    let w2262 = w402 * w2241;
+    let w2263 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2247), F64x4::from(w2262));
+    let w2264 = w472 * w2263;
+    let w2265 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2249), F64x4::from(w2264));
+    let w2269 = w472 * w2249;
+    let w2270 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2263), F64x4::from(w2269));
+    let w2271 = w544 * w2270;
+    let w2272 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w2218), F64x4::from(w2271));
+    let w2273 = w18 * w2272;
+    let w2274 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w2265), F64x4::from(w2273));
+    let w2276 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2274), F64x4::from(w2259));
+    let w2279 = w513 * w2255;
+    let w2280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w2251), F64x4::from(w2279));
+    let w2281 = w634 * w2280;
+    let w2282 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2276), F64x4::from(w2281));
+    let w2285 = w18 * w2257;
+    let w2286 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w2234), F64x4::from(w2285));
+    let w2288 = w511 * w2272;
+    let w2289 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2265), F64x4::from(w2288));
+    let w2291 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2289), F64x4::from(w2286));
+    let w2294 = w634 * w2276;
+    let w2295 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2280), F64x4::from(w2294));
+    let w2296 = w715 * w2295;
+    let w2297 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w2291), F64x4::from(w2296));
+    let w2298 = w690 * w2297;
+    let w2299 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2282), F64x4::from(w2298));
+    let w2302 = w513 * w2270;
+    let w2303 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w2218), F64x4::from(w2302));
+    let w2304 = w634 * w2303;
+    let w2305 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2289), F64x4::from(w2304));
+    let w2309 = w634 * w2289;
+    let w2310 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2303), F64x4::from(w2309));
+    let w2311 = w715 * w2310;
+    let w2312 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w2274), F64x4::from(w2311));
+    let w2313 = w14 * w2312;
+    let w2314 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w2305), F64x4::from(w2313));
+    let w2316 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2314), F64x4::from(w2299));
+    let w2319 = w692 * w2295;
+    let w2320 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w2291), F64x4::from(w2319));
+    let w2321 = w793 * w2320;
+    let w2322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2316), F64x4::from(w2321));
+    let w2325 = w14 * w2297;
+    let w2326 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w2282), F64x4::from(w2325));
+    let w2328 = w690 * w2312;
+    let w2329 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2305), F64x4::from(w2328));
+    let w2331 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2329), F64x4::from(w2326));
+    let w2334 = w793 * w2316;
+    let w2335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2320), F64x4::from(w2334));
+    let w2336 = w873 * w2335;
+    let w2337 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w2331), F64x4::from(w2336));
+    let w2338 = w848 * w2337;
+    let w2339 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2322), F64x4::from(w2338));
+    let w2342 = w692 * w2310;
+    let w2343 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w2274), F64x4::from(w2342));
+    let w2344 = w793 * w2343;
+    let w2345 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2329), F64x4::from(w2344));
+    let w2349 = w793 * w2329;
+    let w2350 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2343), F64x4::from(w2349));
+    let w2351 = w873 * w2350;
+    let w2352 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w2314), F64x4::from(w2351));
+    let w2353 = w8 * w2352;
+    let w2354 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w2345), F64x4::from(w2353));
+    let w2356 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2354), F64x4::from(w2339));
+    let w2357 = w120 - w116;
+    let w2360 = w2357 + w110;
+    let w2362 = w95 * w127;
+    let w2363 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w2360), F64x4::from(w2362));
+    let w2365 = w158 - w154;
+    let w2368 = w36 * w127;
+    let w2369 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w95), F64x4::from(w2360), F64x4::from(w2368));
+    let w2370 = w164 * w2369;
+    let w2371 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2365), F64x4::from(w2370));
+    let w2372 = w139 * w2371;
+    let w2373 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w2363), F64x4::from(w2372));
+    let w2374 = w36 * w157;
+    let w2376 = w95 * w157;
+    let w2378 = w141 * w109;
+    let w2379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w2376), F64x4::from(w2378));
+    let w2380 = w34 * w2379;
+    let w2381 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w2374), F64x4::from(w2380));
+    let w2383 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2381), F64x4::from(w2373));
+    let w2386 = w141 * w2369;
+    let w2387 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w2365), F64x4::from(w2386));
+    let w2388 = w242 * w2387;
+    let w2389 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w2383), F64x4::from(w2388));
+    let w2392 = w34 * w2371;
+    let w2393 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w2363), F64x4::from(w2392));
+    let w2395 = w139 * w2379;
+    let w2396 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w2374), F64x4::from(w2395));
+    let w2398 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2396), F64x4::from(w2393));
+    let w2401 = w242 * w2383;
+    let w2402 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w2387), F64x4::from(w2401));
+    let w2403 = w323 * w2402;
+    let w2404 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w2398), F64x4::from(w2403));
+    let w2405 = w298 * w2404;
+    let w2406 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2389), F64x4::from(w2405));
+    let w2409 = w141 * w2376;
+    let w2410 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w109), F64x4::from(w2409));
+    let w2411 = w242 * w2410;
+    let w2412 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w2396), F64x4::from(w2411));
+    let w2416 = w32 * w2410;
+    let w2417 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w242), F64x4::from(w2396), F64x4::from(w2416));
+    let w2418 = w323 * w2417;
+    let w2419 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w2381), F64x4::from(w2418));
+    let w2420 = w30 * w2419;
+    let w2421 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w2412), F64x4::from(w2420));
+    let w2423 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2421), F64x4::from(w2406));
+    let w2426 = w300 * w2402;
+    let w2427 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w2398), F64x4::from(w2426));
+    let w2428 = w402 * w2427;
+    let w2429 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2423), F64x4::from(w2428));
+    let w2431 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2421), F64x4::from(w2429));
+    let w2434 = w402 * w2423;
+    let w2435 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2427), F64x4::from(w2434));
+    let w2436 = w472 * w2435;
+    let w2437 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2431), F64x4::from(w2436));
+    let w2440 = w30 * w2404;
+    let w2441 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w2389), F64x4::from(w2440));
+    let w2443 = w298 * w2419;
+    let w2444 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2412), F64x4::from(w2443));
+    let w2446 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2444), F64x4::from(w2441));
+    let w2449 = w300 * w2417;
+    let w2450 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w2381), F64x4::from(w2449));
+    let w2451 = w402 * w2450;
+    let w2452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2444), F64x4::from(w2451));
+    let w2454 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2452), F64x4::from(w2446));
+    let w2457 = w472 * w2431;
+    let w2458 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2435), F64x4::from(w2457));
+    let w2459 = w544 * w2458;
+    let w2460 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w2454), F64x4::from(w2459));
+    let w2461 = w511 * w2460;
+    let w2462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2437), F64x4::from(w2461));
+    let w2465 = w402 * w2444;
+    let w2466 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2450), F64x4::from(w2465));
+    let w2467 = w472 * w2466;
+    let w2468 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2452), F64x4::from(w2467));
+    let w2472 = w472 * w2452;
+    let w2473 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2466), F64x4::from(w2472));
+    let w2474 = w544 * w2473;
+    let w2475 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w2421), F64x4::from(w2474));
+    let w2476 = w18 * w2475;
+    let w2477 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w2468), F64x4::from(w2476));
+    let w2479 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2477), F64x4::from(w2462));
+    let w2482 = w513 * w2458;
+    let w2483 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w2454), F64x4::from(w2482));
+    let w2484 = w634 * w2483;
+    let w2485 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2479), F64x4::from(w2484));
+    let w2488 = w18 * w2460;
+    let w2489 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w2437), F64x4::from(w2488));
+    let w2491 = w511 * w2475;
+    let w2492 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2468), F64x4::from(w2491));
+    let w2494 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2492), F64x4::from(w2489));
+    let w2497 = w634 * w2479;
+    let w2498 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2483), F64x4::from(w2497));
+    let w2499 = w715 * w2498;
+    let w2500 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w2494), F64x4::from(w2499));
+    let w2501 = w690 * w2500;
+    let w2502 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2485), F64x4::from(w2501));
+    let w2505 = w513 * w2473;
+    let w2506 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w2421), F64x4::from(w2505));
+    let w2507 = w634 * w2506;
+    let w2508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2492), F64x4::from(w2507));
+    let w2512 = w634 * w2492;
+    let w2513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2506), F64x4::from(w2512));
+    let w2514 = w715 * w2513;
+    let w2515 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w2477), F64x4::from(w2514));
+    let w2516 = w14 * w2515;
+    let w2517 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w2508), F64x4::from(w2516));
+    let w2519 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2517), F64x4::from(w2502));
+    let w2522 = w692 * w2498;
+    let w2523 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w2494), F64x4::from(w2522));
+    let w2524 = w793 * w2523;
+    let w2525 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2519), F64x4::from(w2524));
+    let w2528 = w14 * w2500;
+    let w2529 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w2485), F64x4::from(w2528));
+    let w2531 = w690 * w2515;
+    let w2532 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2508), F64x4::from(w2531));
+    let w2534 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2532), F64x4::from(w2529));
+    let w2537 = w793 * w2519;
+    let w2538 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2523), F64x4::from(w2537));
+    let w2539 = w873 * w2538;
+    let w2540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w2534), F64x4::from(w2539));
+    let w2541 = w848 * w2540;
+    let w2542 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2525), F64x4::from(w2541));
+    let w2545 = w692 * w2513;
+    let w2546 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w2477), F64x4::from(w2545));
+    let w2547 = w793 * w2546;
+    let w2548 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2532), F64x4::from(w2547));
+    let w2552 = w793 * w2532;
+    let w2553 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2546), F64x4::from(w2552));
+    let w2554 = w873 * w2553;
+    let w2555 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w2517), F64x4::from(w2554));
+    let w2556 = w8 * w2555;
+    let w2557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w2548), F64x4::from(w2556));
+    let w2559 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2557), F64x4::from(w2542));
+    let w2560 = w143 - w142;
+    let w2561 = w50 * w89;
+    let w2563 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2561), F64x4::from(w2560));
+    let w2565 = w38 * w89;
+    let w2567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2565), F64x4::from(w61));
+    let w2569 = w36 * w96;
+    let w2570 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w95), F64x4::from(w2567), F64x4::from(w2569));
+    let w2571 = w141 * w2570;
+    let w2572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w2563), F64x4::from(w2571));
+    let w2575 = w95 * w96;
+    let w2576 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w2567), F64x4::from(w2575));
+    let w2579 = w164 * w2570;
+    let w2580 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2563), F64x4::from(w2579));
+    let w2581 = w139 * w2580;
+    let w2582 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w2576), F64x4::from(w2581));
+    let w2584 = w36 * w2561;
+    let w2585 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w95), F64x4::from(w107), F64x4::from(w2584));
+    let w2589 = w36 * w107;
+    let w2590 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w95), F64x4::from(w2561), F64x4::from(w2589));
+    let w2591 = w164 * w2590;
+    let w2592 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2565), F64x4::from(w2591));
+    let w2593 = w34 * w2592;
+    let w2594 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w2585), F64x4::from(w2593));
+    let w2596 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2594), F64x4::from(w2582));
+    let w2597 = w32 * w2596;
+    let w2598 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w242), F64x4::from(w2572), F64x4::from(w2597));
+    let w2601 = w139 * w2576;
+    let w2602 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w2580), F64x4::from(w2601));
+    let w2604 = w139 * w2592;
+    let w2605 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w2585), F64x4::from(w2604));
+    let w2607 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2605), F64x4::from(w2602));
+    let w2610 = w32 * w2572;
+    let w2611 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w242), F64x4::from(w2596), F64x4::from(w2610));
+    let w2612 = w323 * w2611;
+    let w2613 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w2607), F64x4::from(w2612));
+    let w2614 = w298 * w2613;
+    let w2615 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2598), F64x4::from(w2614));
+    let w2618 = w141 * w2590;
+    let w2619 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w2565), F64x4::from(w2618));
+    let w2620 = w242 * w2619;
+    let w2621 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w2605), F64x4::from(w2620));
+    let w2625 = w242 * w2605;
+    let w2626 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w2619), F64x4::from(w2625));
+    let w2627 = w323 * w2626;
+    let w2628 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w2594), F64x4::from(w2627));
+    let w2629 = w30 * w2628;
+    let w2630 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w2621), F64x4::from(w2629));
+    let w2632 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2630), F64x4::from(w2615));
+    let w2635 = w300 * w2611;
+    let w2636 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w2607), F64x4::from(w2635));
+    let w2637 = w402 * w2636;
+    let w2638 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2632), F64x4::from(w2637));
+    let w2640 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2630), F64x4::from(w2638));
+    let w2643 = w402 * w2632;
+    let w2644 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2636), F64x4::from(w2643));
+    let w2645 = w472 * w2644;
+    let w2646 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2640), F64x4::from(w2645));
+    let w2649 = w30 * w2613;
+    let w2650 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w2598), F64x4::from(w2649));
+    let w2652 = w298 * w2628;
+    let w2653 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2621), F64x4::from(w2652));
+    let w2655 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2653), F64x4::from(w2650));
+    let w2658 = w300 * w2626;
+    let w2659 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w2594), F64x4::from(w2658));
+    let w2660 = w402 * w2659;
+    let w2661 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2653), F64x4::from(w2660));
+    let w2663 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2661), F64x4::from(w2655));
+    let w2666 = w472 * w2640;
+    let w2667 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2644), F64x4::from(w2666));
+    let w2668 = w544 * w2667;
+    let w2669 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w2663), F64x4::from(w2668));
+    let w2670 = w511 * w2669;
+    let w2671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2646), F64x4::from(w2670));
+    let w2674 = w402 * w2653;
+    let w2675 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2659), F64x4::from(w2674));
+    let w2676 = w472 * w2675;
+    let w2677 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2661), F64x4::from(w2676));
+    let w2681 = w472 * w2661;
+    let w2682 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2675), F64x4::from(w2681));
+    let w2683 = w544 * w2682;
+    let w2684 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w2630), F64x4::from(w2683));
+    let w2685 = w18 * w2684;
+    let w2686 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w2677), F64x4::from(w2685));
+    let w2688 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2686), F64x4::from(w2671));
+    let w2691 = w513 * w2667;
+    let w2692 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w2663), F64x4::from(w2691));
+    let w2693 = w634 * w2692;
+    let w2694 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2688), F64x4::from(w2693));
+    let w2697 = w18 * w2669;
+    let w2698 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w2646), F64x4::from(w2697));
+    let w2700 = w511 * w2684;
+    let w2701 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2677), F64x4::from(w2700));
+    let w2703 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2701), F64x4::from(w2698));
+    let w2706 = w634 * w2688;
+    let w2707 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2692), F64x4::from(w2706));
+    let w2708 = w715 * w2707;
+    let w2709 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w2703), F64x4::from(w2708));
+    let w2710 = w690 * w2709;
+    let w2711 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2694), F64x4::from(w2710));
+    let w2714 = w513 * w2682;
+    let w2715 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w2630), F64x4::from(w2714));
+    let w2716 = w634 * w2715;
+    let w2717 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2701), F64x4::from(w2716));
+    let w2721 = w634 * w2701;
+    let w2722 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2715), F64x4::from(w2721));
+    let w2723 = w715 * w2722;
+    let w2724 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w2686), F64x4::from(w2723));
+    let w2725 = w14 * w2724;
+    let w2726 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w2717), F64x4::from(w2725));
+    let w2728 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2726), F64x4::from(w2711));
+    let w2731 = w692 * w2707;
+    let w2732 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w2703), F64x4::from(w2731));
+    let w2733 = w793 * w2732;
+    let w2734 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2728), F64x4::from(w2733));
+    let w2737 = w14 * w2709;
+    let w2738 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w2694), F64x4::from(w2737));
+    let w2740 = w690 * w2724;
+    let w2741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2717), F64x4::from(w2740));
+    let w2743 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2741), F64x4::from(w2738));
+    let w2746 = w793 * w2728;
+    let w2747 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2732), F64x4::from(w2746));
+    let w2748 = w873 * w2747;
+    let w2749 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w2743), F64x4::from(w2748));
+    let w2750 = w848 * w2749;
+    let w2751 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2734), F64x4::from(w2750));
+    let w2754 = w692 * w2722;
+    let w2755 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w2686), F64x4::from(w2754));
+    let w2756 = w793 * w2755;
+    let w2757 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2741), F64x4::from(w2756));
+    let w2761 = w793 * w2741;
+    let w2762 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2755), F64x4::from(w2761));
+    let w2763 = w873 * w2762;
+    let w2764 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w2726), F64x4::from(w2763));
+    let w2765 = w8 * w2764;
+    let w2766 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w2757), F64x4::from(w2765));
+    let w2768 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2766), F64x4::from(w2751));
+    let w2772 = w53 * w105;
+    let w2773 = w38 * w2772;
+    let w2774 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w88), F64x4::from(w2773));
+    let w2775 = l2_z * w2774;
+    let w2776 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w71), F64x4::from(w2775));
+    let w2777 = w36 * w2776;
+    let w2778 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w95), F64x4::from(w98), F64x4::from(w2777));
+    let w2782 = w50 * w2772;
+    let w2783 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w88), F64x4::from(w2782));
+    let w2784 = l2_z * w2783;
+    let w2785 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w71), F64x4::from(w2784));
+    let w2788 = w36 * w98;
+    let w2789 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w95), F64x4::from(w2776), F64x4::from(w2788));
+    let w2790 = w164 * w2789;
+    let w2791 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2785), F64x4::from(w2790));
+    let w2792 = w139 * w2791;
+    let w2793 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w2778), F64x4::from(w2792));
+    let w2795 = w68 * w105;
+    let w2796 = w95 * w2795;
+    let w2797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w2783), F64x4::from(w2796));
+    let w2801 = w36 * w2795;
+    let w2802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w95), F64x4::from(w2783), F64x4::from(w2801));
+    let w2803 = w164 * w2802;
+    let w2804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w2774), F64x4::from(w2803));
+    let w2805 = w34 * w2804;
+    let w2806 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w2797), F64x4::from(w2805));
+    let w2808 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2806), F64x4::from(w2793));
+    let w2811 = w141 * w2789;
+    let w2812 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w2785), F64x4::from(w2811));
+    let w2813 = w242 * w2812;
+    let w2814 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w2808), F64x4::from(w2813));
+    let w2817 = w34 * w2791;
+    let w2818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w2778), F64x4::from(w2817));
+    let w2820 = w139 * w2804;
+    let w2821 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w2797), F64x4::from(w2820));
+    let w2823 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2821), F64x4::from(w2818));
+    let w2826 = w242 * w2808;
+    let w2827 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w2812), F64x4::from(w2826));
+    let w2828 = w323 * w2827;
+    let w2829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w2823), F64x4::from(w2828));
+    let w2830 = w298 * w2829;
+    let w2831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2814), F64x4::from(w2830));
+    let w2834 = w141 * w2802;
+    let w2835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w2774), F64x4::from(w2834));
+    let w2836 = w242 * w2835;
+    let w2837 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w2821), F64x4::from(w2836));
+    let w2841 = w242 * w2821;
+    let w2842 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w2835), F64x4::from(w2841));
+    let w2843 = w323 * w2842;
+    let w2844 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w2806), F64x4::from(w2843));
+    let w2845 = w30 * w2844;
+    let w2846 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w2837), F64x4::from(w2845));
+    let w2848 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2846), F64x4::from(w2831));
+    let w2851 = w300 * w2827;
+    let w2852 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w2823), F64x4::from(w2851));
+    let w2853 = w402 * w2852;
+    let w2854 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2848), F64x4::from(w2853));
+    let w2856 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2846), F64x4::from(w2854));
+    let w2859 = w402 * w2848;
+    let w2860 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2852), F64x4::from(w2859));
+    let w2861 = w472 * w2860;
+    let w2862 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2856), F64x4::from(w2861));
+    let w2865 = w30 * w2829;
+    let w2866 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w2814), F64x4::from(w2865));
+    let w2868 = w298 * w2844;
+    let w2869 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2837), F64x4::from(w2868));
+    let w2871 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w2869), F64x4::from(w2866));
+    let w2874 = w300 * w2842;
+    let w2875 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w2806), F64x4::from(w2874));
+    let w2876 = w402 * w2875;
+    let w2877 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2869), F64x4::from(w2876));
+    let w2879 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2877), F64x4::from(w2871));
+    let w2882 = w472 * w2856;
+    let w2883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2860), F64x4::from(w2882));
+    let w2884 = w544 * w2883;
+    let w2885 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w2879), F64x4::from(w2884));
+    let w2886 = w511 * w2885;
+    let w2887 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2862), F64x4::from(w2886));
+    let w2890 = w402 * w2869;
+    let w2891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2875), F64x4::from(w2890));
+    let w2892 = w472 * w2891;
+    let w2893 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2877), F64x4::from(w2892));
+    let w2897 = w472 * w2877;
+    let w2898 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2891), F64x4::from(w2897));
+    let w2899 = w544 * w2898;
+    let w2900 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w2846), F64x4::from(w2899));
+    let w2901 = w18 * w2900;
+    let w2902 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w2893), F64x4::from(w2901));
+    let w2904 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2902), F64x4::from(w2887));
+    let w2907 = w513 * w2883;
+    let w2908 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w2879), F64x4::from(w2907));
+    let w2909 = w634 * w2908;
+    let w2910 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2904), F64x4::from(w2909));
+    let w2913 = w18 * w2885;
+    let w2914 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w2862), F64x4::from(w2913));
+    let w2916 = w511 * w2900;
+    let w2917 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2893), F64x4::from(w2916));
+    let w2919 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2917), F64x4::from(w2914));
+    let w2922 = w634 * w2904;
+    let w2923 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2908), F64x4::from(w2922));
+    let w2924 = w715 * w2923;
+    let w2925 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w2919), F64x4::from(w2924));
+    let w2926 = w690 * w2925;
+    let w2927 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2910), F64x4::from(w2926));
+    let w2930 = w513 * w2898;
+    let w2931 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w2846), F64x4::from(w2930));
+    let w2932 = w634 * w2931;
+    let w2933 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2917), F64x4::from(w2932));
+    let w2937 = w634 * w2917;
+    let w2938 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2931), F64x4::from(w2937));
+    let w2939 = w715 * w2938;
+    let w2940 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w2902), F64x4::from(w2939));
+    let w2941 = w14 * w2940;
+    let w2942 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w2933), F64x4::from(w2941));
+    let w2944 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2942), F64x4::from(w2927));
+    let w2947 = w692 * w2923;
+    let w2948 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w2919), F64x4::from(w2947));
+    let w2949 = w793 * w2948;
+    let w2950 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2944), F64x4::from(w2949));
+    let w2953 = w14 * w2925;
+    let w2954 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w2910), F64x4::from(w2953));
+    let w2956 = w690 * w2940;
+    let w2957 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2933), F64x4::from(w2956));
+    let w2959 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2957), F64x4::from(w2954));
+    let w2962 = w793 * w2944;
+    let w2963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2948), F64x4::from(w2962));
+    let w2964 = w873 * w2963;
+    let w2965 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w2959), F64x4::from(w2964));
+    let w2966 = w848 * w2965;
+    let w2967 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2950), F64x4::from(w2966));
+    let w2970 = w692 * w2938;
+    let w2971 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w2902), F64x4::from(w2970));
+    let w2972 = w793 * w2971;
+    let w2973 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2957), F64x4::from(w2972));
+    let w2977 = w793 * w2957;
+    let w2978 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2971), F64x4::from(w2977));
+    let w2979 = w873 * w2978;
+    let w2980 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w2942), F64x4::from(w2979));
+    let w2981 = w8 * w2980;
+    let w2982 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w2973), F64x4::from(w2981));
+    let w2984 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w2982), F64x4::from(w2967));
+    let w2986 = w850 * w915;
+    let w2987 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w911), F64x4::from(w2986));
+    let w2990 = w850 * w925;
+    let w2991 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w921), F64x4::from(w2990));
+    let w2992 = w2991 * w850;
+    let w2993 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2987), F64x4::from(w873), F64x4::from(w2992));
+    let w2995 = w850 * w882;
+    let w2996 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w870), F64x4::from(w2995));
+    let w2997 = -w2987;
+    let w2999 = w850 * w1001;
+    let w3000 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w997), F64x4::from(w2999));
+    let w3001 = -w3000;
+    let w3003 = w850 * w1031;
+    let w3004 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1022), F64x4::from(w3003));
+    let w3005 = -w3004;
+    let w3007 = w850 * w1080;
+    let w3008 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1076), F64x4::from(w3007));
+    let w3009 = -w3008;
+    let w3011 = w850 * w1147;
+    let w3012 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1143), F64x4::from(w3011));
+    let w3013 = -w3012;
+    let w3015 = w850 * w1226;
+    let w3016 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1222), F64x4::from(w3015));
+    let w3017 = -w3016;
+    let w3019 = w850 * w1311;
+    let w3020 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1307), F64x4::from(w3019));
+    let w3021 = -w3020;
+    let w3023 = w850 * w1413;
+    let w3024 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1409), F64x4::from(w3023));
+    let w3025 = -w3024;
+    let w3027 = w850 * w1538;
+    let w3028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1534), F64x4::from(w3027));
+    let w3029 = -w3028;
+    let w3031 = w850 * w1673;
+    let w3032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1669), F64x4::from(w3031));
+    let w3033 = -w3032;
+    let w3035 = w850 * w1814;
+    let w3036 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1810), F64x4::from(w3035));
+    let w3037 = -w3036;
+    let w3039 = w850 * w1979;
+    let w3040 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1975), F64x4::from(w3039));
+    let w3041 = -w3040;
+    let w3043 = w850 * w2154;
+    let w3044 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w2150), F64x4::from(w3043));
+    let w3045 = -w3044;
+    let w3047 = w850 * w2335;
+    let w3048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w2331), F64x4::from(w3047));
+    let w3049 = -w3048;
+    let w3051 = w850 * w2538;
+    let w3052 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w2534), F64x4::from(w3051));
+    let w3053 = -w3052;
+    let w3055 = w850 * w2747;
+    let w3056 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w2743), F64x4::from(w3055));
+    let w3057 = -w3056;
+    let w3059 = w850 * w2963;
+    let w3060 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w2959), F64x4::from(w3059));
+    let w3061 = -w3060;
+    let w3062 = -w898;
+    let w3063 = -w993;
+    let w3064 = -w1067;
+    let w3065 = -w1134;
+    let w3066 = -w1213;
+    let w3067 = -w1298;
+    let w3068 = -w1400;
+    let w3069 = -w1525;
+    let w3070 = -w1660;
+    let w3071 = -w1801;
+    let w3072 = -w1966;
+    let w3073 = -w2141;
+    let w3074 = -w2322;
+    let w3075 = -w2525;
+    let w3076 = -w2734;
+    let w3077 = -w2950;
+    let w3078 = -w800;
+    let w3079 = -w1132;
+    let w3080 = -w1186;
+    let w3081 = -w1296;
+    let w3082 = -w1398;
+    let w3083 = -w1523;
+    let w3084 = -w1658;
+    let w3085 = -w1799;
+    let w3086 = -w1964;
+    let w3087 = -w2139;
+    let w3088 = -w2320;
+    let w3089 = -w2523;
+    let w3090 = -w2732;
+    let w3091 = -w2948;
+    let w3092 = -w740;
+    let w3093 = -w1106;
+    let w3094 = -w1260;
+    let w3095 = -w1362;
+    let w3096 = -w1485;
+    let w3097 = -w1620;
+    let w3098 = -w1761;
+    let w3099 = -w1926;
+    let w3100 = -w2101;
+    let w3101 = -w2282;
+    let w3102 = -w2485;
+    let w3103 = -w2694;
+    let w3104 = -w2910;
+    let w3105 = -w641;
+    let w3106 = -w1360;
+    let w3107 = -w1483;
+    let w3108 = -w1618;
+    let w3109 = -w1759;
+    let w3110 = -w1924;
+    let w3111 = -w2099;
+    let w3112 = -w2280;
+    let w3113 = -w2483;
+    let w3114 = -w2692;
+    let w3115 = -w2908;
+    let w3116 = -w577;
+    let w3117 = -w1334;
+    let w3118 = -w1449;
+    let w3119 = -w1577;
+    let w3120 = -w1715;
+    let w3121 = -w1878;
+    let w3122 = -w2053;
+    let w3123 = -w2234;
+    let w3124 = -w2437;
+    let w3125 = -w2646;
+    let w3126 = -w2862;
+    let w3127 = -w409;
+    let w3128 = -w1868;
+    let w3129 = -w2018;
+    let w3130 = -w2224;
+    let w3131 = -w2427;
+    let w3132 = -w2636;
+    let w3133 = -w2852;
+    let w3134 = -w348;
+    let w3135 = -w1842;
+    let w3136 = -w2188;
+    let w3137 = -w2389;
+    let w3138 = -w2598;
+    let w3139 = -w2814;
+    let w3140 = -w249;
+    let w3141 = -w2387;
+    let w3142 = -w2572;
+    let w3143 = -w2812;
+    let w3144 = -w189;
+    let w3145 = -w2363;
+    let w3146 = -w2778;
+    let w3147 = -w98;
+    let (w3155, w3151) = psi.sin_cos();
+    let w3153 = w3151 * psi_dot;
+    let w3157 = w3155 * delta_ddot;
+    let w3158 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w3153), F64x4::from(w3157));
+    let w3159 = gamma_ddot - w3158;
+    let (w3162, w3171) = q0.sin_cos();
+    let (w3167, w3164) = gamma.sin_cos();
+    let w3165 = w3164 * w3151;
+    let w3168 = w3167 * psi_dot;
+    let w3169 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3165), F64x4::from(delta_dot), F64x4::from(w3168));
+    let w3172 = w3167 * w3151;
+    let w3174 = w3164 * psi_dot;
+    let w3175 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3172), F64x4::from(delta_dot), F64x4::from(w3174));
+    let w3176 = w3171 * w3175;
+    let w3177 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3162), F64x4::from(w3169), F64x4::from(w3176));
+    let w3179 = w3162 * w3175;
+    let w3180 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3171), F64x4::from(w3169), F64x4::from(w3179));
+    let w3181 = I1_xx * w3180;
+    let w3183 = I1_zz * w3177;
+    let w3184 = w3180 * w3183;
+    let w3185 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3177), F64x4::from(w3181), F64x4::from(w3184));
+    let w3186 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_yy), F64x4::from(w3159), F64x4::from(w3185));
+    let (w3194, w3191) = delta.sin_cos();
+    let w3192 = w3191 * w3155;
+    let w3195 = w3194 * w3167;
+    let w3196 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3192), F64x4::from(w3164), F64x4::from(w3195));
+    let w3198 = w3196 * a_a_y;
+    let w3199 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3165), F64x4::from(a_a_x), F64x4::from(w3198));
+    let w3200 = w3194 * w3155;
+    let w3202 = w3191 * w3167;
+    let w3203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3200), F64x4::from(w3164), F64x4::from(w3202));
+    let w3206 = a_a_z + g;
+    let w3208 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3203), F64x4::from(w3206), F64x4::from(w3199));
+    let w3213 = w3194 * w3164;
+    let w3214 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3192), F64x4::from(w3167), F64x4::from(w3213));
+    let w3215 = w3214 * a_a_y;
+    let w3216 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3172), F64x4::from(a_a_x), F64x4::from(w3215));
+    let w3218 = w3191 * w3164;
+    let w3219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3200), F64x4::from(w3167), F64x4::from(w3218));
+    let w3221 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3219), F64x4::from(w3206), F64x4::from(w3216));
+    let w3222 = w3162 * w3221;
+    let w3223 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3171), F64x4::from(w3208), F64x4::from(w3222));
+    let w3225 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3159), F64x4::from(c1_z), F64x4::from(w3223));
+    let w3226 = w3180 * c1_z;
+    let w3228 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3177), F64x4::from(w3226), F64x4::from(w3225));
+    let w3229 = m1 * w3228;
+    let w3231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w3229), F64x4::from(w3186));
+    let w3234 = w3167 * gamma_dot;
+    let w3236 = w3155 * psi_dot;
+    let w3237 = w3164 * w3236;
+    let w3238 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3151), F64x4::from(w3234), F64x4::from(w3237));
+    let w3239 = delta_dot * w3238;
+    let w3240 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3165), F64x4::from(delta_ddot), F64x4::from(w3239));
+    let w3241 = w3164 * gamma_dot;
+    let w3244 = w3167 * psi_ddot;
+    let w3245 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w3241), F64x4::from(w3244));
+    let w3246 = w3240 - w3245;
+    let w3249 = w3167 * w3236;
+    let w3250 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3151), F64x4::from(w3241), F64x4::from(w3249));
+    let w3252 = w3172 * delta_ddot;
+    let w3253 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w3250), F64x4::from(w3252));
+    let w3255 = psi_dot * w3234;
+    let w3256 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3164), F64x4::from(psi_ddot), F64x4::from(w3255));
+    let w3257 = w3253 + w3256;
+    let w3258 = w3162 * w3257;
+    let w3259 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3171), F64x4::from(w3246), F64x4::from(w3258));
+    let w3262 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3177), F64x4::from(qd0), F64x4::from(w3259));
+    let w3264 = w8 * w3159;
+    let w3265 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w3262), F64x4::from(w3264));
+    let w3267 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3155), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w3268 = w3267 + qd0;
+    let w3270 = w8 * w3180;
+    let w3271 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w3268), F64x4::from(w3270));
+    let w3274 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3271), F64x4::from(qd1), F64x4::from(w3265));
+    let w3277 = w3171 * w3257;
+    let w3278 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3162), F64x4::from(w3246), F64x4::from(w3277));
+    let w3280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3180), F64x4::from(qd0), F64x4::from(w3278));
+    let w3283 = w8 * w3262;
+    let w3284 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w3159), F64x4::from(w3283));
+    let w3286 = w8 * w3268;
+    let w3287 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w3180), F64x4::from(w3286));
+    let w3289 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3287), F64x4::from(qd1), F64x4::from(w3284));
+    let w3290 = w873 * w3289;
+    let w3291 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w3280), F64x4::from(w3290));
+    let w3293 = w3177 - qd1;
+    let w3294 = w873 * w3293;
+    let w3295 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w3271), F64x4::from(w3294));
+    let w3298 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3295), F64x4::from(qd2), F64x4::from(w3291));
+    let w3299 = w793 * w3298;
+    let w3300 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3274), F64x4::from(w3299));
+    let w3301 = w3287 - qd2;
+    let w3304 = w873 * w3271;
+    let w3305 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w3293), F64x4::from(w3304));
+    let w3306 = w10 * w3305;
+    let w3307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w793), F64x4::from(w3301), F64x4::from(w3306));
+    let w3310 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3307), F64x4::from(qd3), F64x4::from(w3300));
+    let w3312 = w3295 + qd3;
+    let w3313 = I1_zz * w3307;
+    let w3315 = I1_yy * w3312;
+    let w3316 = w3307 * w3315;
+    let w3317 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3312), F64x4::from(w3313), F64x4::from(w3316));
+    let w3318 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xx), F64x4::from(w3310), F64x4::from(w3317));
+    let w3319 = w3191 * w3151;
+    let w3321 = w3155 * a_a_x;
+    let w3322 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3319), F64x4::from(a_a_y), F64x4::from(w3321));
+    let w3323 = w3194 * w3151;
+    let w3325 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3323), F64x4::from(w3206), F64x4::from(w3322));
+    let w3327 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3262), F64x4::from(l1_z), F64x4::from(w3325));
+    let w3328 = w3268 * l1_z;
+    let w3330 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3177), F64x4::from(w3328), F64x4::from(w3327));
+    let w3333 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3159), F64x4::from(l1_z), F64x4::from(w3223));
+    let w3334 = w3180 * l1_z;
+    let w3336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3177), F64x4::from(w3334), F64x4::from(w3333));
+    let w3337 = w8 * w3336;
+    let w3338 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w3330), F64x4::from(w3337));
+    let w3341 = w3171 * w3221;
+    let w3342 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3162), F64x4::from(w3208), F64x4::from(w3341));
+    let w3344 = w3268 * w3328;
+    let w3345 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3180), F64x4::from(w3334), F64x4::from(w3344));
+    let w3346 = w3342 - w3345;
+    let w3347 = w873 * w3346;
+    let w3348 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w3338), F64x4::from(w3347));
+    let w3350 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3310), F64x4::from(c1_z), F64x4::from(w3348));
+    let w3351 = w3312 * c1_z;
+    let w3353 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3307), F64x4::from(w3351), F64x4::from(w3350));
+    let w3354 = m1 * w3353;
+    let w3356 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w3354), F64x4::from(w3318));
+    let w3359 = w873 * w3280;
+    let w3360 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w3289), F64x4::from(w3359));
+    let w3362 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3305), F64x4::from(qd2), F64x4::from(w3360));
+    let w3363 = w690 * w3362;
+    let w3364 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3310), F64x4::from(w3363));
+    let w3367 = w793 * w3305;
+    let w3368 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3301), F64x4::from(w3367));
+    let w3369 = w690 * w3368;
+    let w3370 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3312), F64x4::from(w3369));
+    let w3373 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3370), F64x4::from(qd4), F64x4::from(w3364));
+    let w3376 = w10 * w3298;
+    let w3377 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w793), F64x4::from(w3274), F64x4::from(w3376));
+    let w3379 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3368), F64x4::from(qd3), F64x4::from(w3377));
+    let w3382 = w690 * w3310;
+    let w3383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3362), F64x4::from(w3382));
+    let w3385 = w690 * w3312;
+    let w3386 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3368), F64x4::from(w3385));
+    let w3388 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3386), F64x4::from(qd4), F64x4::from(w3383));
+    let w3389 = w715 * w3388;
+    let w3390 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w3379), F64x4::from(w3389));
+    let w3392 = w3307 - qd4;
+    let w3393 = w715 * w3392;
+    let w3394 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w3370), F64x4::from(w3393));
+    let w3397 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3394), F64x4::from(qd5), F64x4::from(w3390));
+    let w3398 = w634 * w3397;
+    let w3399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w3373), F64x4::from(w3398));
+    let w3400 = w3386 - qd5;
+    let w3403 = w715 * w3370;
+    let w3404 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w3392), F64x4::from(w3403));
+    let w3405 = w16 * w3404;
+    let w3406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w634), F64x4::from(w3400), F64x4::from(w3405));
+    let w3409 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(qd6), F64x4::from(w3399));
+    let w3411 = w3394 + qd6;
+    let w3412 = I1_zz * w3406;
+    let w3414 = I1_yy * w3411;
+    let w3415 = w3406 * w3414;
+    let w3416 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3411), F64x4::from(w3412), F64x4::from(w3415));
+    let w3417 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xx), F64x4::from(w3409), F64x4::from(w3416));
+    let w3419 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3310), F64x4::from(l1_z), F64x4::from(w3348));
+    let w3420 = w3312 * l1_z;
+    let w3422 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3307), F64x4::from(w3420), F64x4::from(w3419));
+    let w3425 = w8 * w3330;
+    let w3426 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w3336), F64x4::from(w3425));
+    let w3429 = w873 * w3338;
+    let w3430 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w3346), F64x4::from(w3429));
+    let w3431 = w793 * w3430;
+    let w3432 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3426), F64x4::from(w3431));
+    let w3434 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3362), F64x4::from(l1_z), F64x4::from(w3432));
+    let w3435 = w3368 * l1_z;
+    let w3437 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3307), F64x4::from(w3435), F64x4::from(w3434));
+    let w3438 = w690 * w3437;
+    let w3439 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3422), F64x4::from(w3438));
+    let w3442 = w10 * w3430;
+    let w3443 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w793), F64x4::from(w3426), F64x4::from(w3442));
+    let w3445 = w3312 * w3420;
+    let w3446 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3368), F64x4::from(w3435), F64x4::from(w3445));
+    let w3447 = w3443 - w3446;
+    let w3448 = w715 * w3447;
+    let w3449 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w3439), F64x4::from(w3448));
+    let w3451 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3409), F64x4::from(c1_z), F64x4::from(w3449));
+    let w3452 = w3411 * c1_z;
+    let w3454 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w3452), F64x4::from(w3451));
+    let w3455 = m1 * w3454;
+    let w3457 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w3455), F64x4::from(w3417));
+    let w3460 = w715 * w3379;
+    let w3461 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w3388), F64x4::from(w3460));
+    let w3463 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3404), F64x4::from(qd5), F64x4::from(w3461));
+    let w3464 = w511 * w3463;
+    let w3465 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3409), F64x4::from(w3464));
+    let w3468 = w634 * w3404;
+    let w3469 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w3400), F64x4::from(w3468));
+    let w3470 = w511 * w3469;
+    let w3471 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3411), F64x4::from(w3470));
+    let w3474 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3471), F64x4::from(qd7), F64x4::from(w3465));
+    let w3477 = w16 * w3397;
+    let w3478 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w634), F64x4::from(w3373), F64x4::from(w3477));
+    let w3480 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3469), F64x4::from(qd6), F64x4::from(w3478));
+    let w3483 = w511 * w3409;
+    let w3484 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3463), F64x4::from(w3483));
+    let w3486 = w511 * w3411;
+    let w3487 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3469), F64x4::from(w3486));
+    let w3489 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3487), F64x4::from(qd7), F64x4::from(w3484));
+    let w3490 = w544 * w3489;
+    let w3491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w3480), F64x4::from(w3490));
+    let w3493 = w3406 - qd7;
+    let w3494 = w544 * w3493;
+    let w3495 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w3471), F64x4::from(w3494));
+    let w3498 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3495), F64x4::from(qd8), F64x4::from(w3491));
+    let w3499 = w472 * w3498;
+    let w3500 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w3474), F64x4::from(w3499));
+    let w3501 = w3487 - qd8;
+    let w3504 = w544 * w3471;
+    let w3505 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w3493), F64x4::from(w3504));
+    let w3506 = w20 * w3505;
+    let w3507 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w472), F64x4::from(w3501), F64x4::from(w3506));
+    let w3510 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3507), F64x4::from(qd9), F64x4::from(w3500));
+    let w3512 = w3495 + qd9;
+    let w3513 = I1_zz * w3507;
+    let w3515 = I1_yy * w3512;
+    let w3516 = w3507 * w3515;
+    let w3517 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3512), F64x4::from(w3513), F64x4::from(w3516));
+    let w3518 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xx), F64x4::from(w3510), F64x4::from(w3517));
+    let w3520 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3409), F64x4::from(l1_z), F64x4::from(w3449));
+    let w3521 = w3411 * l1_z;
+    let w3523 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w3521), F64x4::from(w3520));
+    let w3526 = w690 * w3422;
+    let w3527 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3437), F64x4::from(w3526));
+    let w3530 = w715 * w3439;
+    let w3531 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w3447), F64x4::from(w3530));
+    let w3532 = w634 * w3531;
+    let w3533 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w3527), F64x4::from(w3532));
+    let w3535 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3463), F64x4::from(l1_z), F64x4::from(w3533));
+    let w3536 = w3469 * l1_z;
+    let w3538 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w3536), F64x4::from(w3535));
+    let w3539 = w511 * w3538;
+    let w3540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3523), F64x4::from(w3539));
+    let w3543 = w16 * w3531;
+    let w3544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w634), F64x4::from(w3527), F64x4::from(w3543));
+    let w3546 = w3411 * w3521;
+    let w3547 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3469), F64x4::from(w3536), F64x4::from(w3546));
+    let w3548 = w3544 - w3547;
+    let w3549 = w544 * w3548;
+    let w3550 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w3540), F64x4::from(w3549));
+    let w3552 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3510), F64x4::from(c1_z), F64x4::from(w3550));
+    let w3553 = w3512 * c1_z;
+    let w3555 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3507), F64x4::from(w3553), F64x4::from(w3552));
+    let w3556 = m1 * w3555;
+    let w3558 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w3556), F64x4::from(w3518));
+    let w3561 = w20 * w3498;
+    let w3562 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w472), F64x4::from(w3474), F64x4::from(w3561));
+    let w3564 = w472 * w3505;
+    let w3565 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w3501), F64x4::from(w3564));
+    let w3567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3565), F64x4::from(qd9), F64x4::from(w3562));
+    let w3568 = w402 * w3567;
+    let w3569 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3510), F64x4::from(w3568));
+    let w3571 = w22 * w3507;
+    let w3572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w402), F64x4::from(w3565), F64x4::from(w3571));
+    let w3575 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3572), F64x4::from(qd10), F64x4::from(w3569));
+    let w3577 = w3512 + qd10;
+    let w3578 = I2_zz * w3572;
+    let w3580 = I2_yy * w3577;
+    let w3581 = w3572 * w3580;
+    let w3582 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3577), F64x4::from(w3578), F64x4::from(w3581));
+    let w3583 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w3575), F64x4::from(w3582));
+    let w3585 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3510), F64x4::from(l1_z), F64x4::from(w3550));
+    let w3586 = w3512 * l1_z;
+    let w3588 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3507), F64x4::from(w3586), F64x4::from(w3585));
+    let w3590 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3575), F64x4::from(c2_z), F64x4::from(w3588));
+    let w3591 = w3577 * c2_z;
+    let w3593 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3572), F64x4::from(w3591), F64x4::from(w3590));
+    let w3594 = m2 * w3593;
+    let w3596 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w3594), F64x4::from(w3583));
+    let w3599 = w544 * w3480;
+    let w3600 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w3489), F64x4::from(w3599));
+    let w3602 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3505), F64x4::from(qd8), F64x4::from(w3600));
+    let w3603 = w298 * w3602;
+    let w3604 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3575), F64x4::from(w3603));
+    let w3607 = w402 * w3507;
+    let w3608 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3565), F64x4::from(w3607));
+    let w3609 = w298 * w3608;
+    let w3610 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3577), F64x4::from(w3609));
+    let w3613 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3610), F64x4::from(qd11), F64x4::from(w3604));
+    let w3616 = w22 * w3567;
+    let w3617 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w402), F64x4::from(w3510), F64x4::from(w3616));
+    let w3619 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3608), F64x4::from(qd10), F64x4::from(w3617));
+    let w3622 = w298 * w3575;
+    let w3623 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3602), F64x4::from(w3622));
+    let w3625 = w298 * w3577;
+    let w3626 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3608), F64x4::from(w3625));
+    let w3628 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3626), F64x4::from(qd11), F64x4::from(w3623));
+    let w3629 = w323 * w3628;
+    let w3630 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w3619), F64x4::from(w3629));
+    let w3632 = w3572 - qd11;
+    let w3633 = w323 * w3632;
+    let w3634 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w3610), F64x4::from(w3633));
+    let w3637 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3634), F64x4::from(qd12), F64x4::from(w3630));
+    let w3638 = w242 * w3637;
+    let w3639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w3613), F64x4::from(w3638));
+    let w3640 = w3626 - qd12;
+    let w3643 = w323 * w3610;
+    let w3644 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w3632), F64x4::from(w3643));
+    let w3645 = w32 * w3644;
+    let w3646 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w242), F64x4::from(w3640), F64x4::from(w3645));
+    let w3649 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3646), F64x4::from(qd13), F64x4::from(w3639));
+    let w3651 = w3634 + qd13;
+    let w3652 = I2_zz * w3646;
+    let w3654 = I2_yy * w3651;
+    let w3655 = w3646 * w3654;
+    let w3656 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3651), F64x4::from(w3652), F64x4::from(w3655));
+    let w3657 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w3649), F64x4::from(w3656));
+    let w3659 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3575), F64x4::from(l2_z), F64x4::from(w3588));
+    let w3660 = w3577 * l2_z;
+    let w3662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3572), F64x4::from(w3660), F64x4::from(w3659));
+    let w3665 = w511 * w3523;
+    let w3666 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3538), F64x4::from(w3665));
+    let w3669 = w544 * w3540;
+    let w3670 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w3548), F64x4::from(w3669));
+    let w3671 = w472 * w3670;
+    let w3672 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w3666), F64x4::from(w3671));
+    let w3674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3602), F64x4::from(l1_z), F64x4::from(w3672));
+    let w3675 = w3565 * l1_z;
+    let w3677 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3507), F64x4::from(w3675), F64x4::from(w3674));
+    let w3680 = w20 * w3670;
+    let w3681 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w472), F64x4::from(w3666), F64x4::from(w3680));
+    let w3683 = w3512 * w3586;
+    let w3684 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3565), F64x4::from(w3675), F64x4::from(w3683));
+    let w3685 = w3681 - w3684;
+    let w3686 = w402 * w3685;
+    let w3687 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3677), F64x4::from(w3686));
+    let w3689 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3602), F64x4::from(l2_z), F64x4::from(w3687));
+    let w3690 = w3608 * l2_z;
+    let w3692 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3572), F64x4::from(w3690), F64x4::from(w3689));
+    let w3693 = w298 * w3692;
+    let w3694 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3662), F64x4::from(w3693));
+    let w3697 = w22 * w3685;
+    let w3698 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w402), F64x4::from(w3677), F64x4::from(w3697));
+    let w3700 = w3577 * w3660;
+    let w3701 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3608), F64x4::from(w3690), F64x4::from(w3700));
+    let w3702 = w3698 - w3701;
+    let w3703 = w323 * w3702;
+    let w3704 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w3694), F64x4::from(w3703));
+    let w3706 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3649), F64x4::from(c2_z), F64x4::from(w3704));
+    let w3707 = w3651 * c2_z;
+    let w3709 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3646), F64x4::from(w3707), F64x4::from(w3706));
+    let w3710 = m2 * w3709;
+    let w3712 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w3710), F64x4::from(w3657));
+    let w3715 = w323 * w3619;
+    let w3716 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w3628), F64x4::from(w3715));
+    let w3718 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3644), F64x4::from(qd12), F64x4::from(w3716));
+    let w3719 = w139 * w3718;
+    let w3720 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w3649), F64x4::from(w3719));
+    let w3723 = w242 * w3644;
+    let w3724 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w3640), F64x4::from(w3723));
+    let w3725 = w139 * w3724;
+    let w3726 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w3651), F64x4::from(w3725));
+    let w3729 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(qd14), F64x4::from(w3720));
+    let w3732 = w32 * w3637;
+    let w3733 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w242), F64x4::from(w3613), F64x4::from(w3732));
+    let w3735 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3724), F64x4::from(qd13), F64x4::from(w3733));
+    let w3738 = w139 * w3649;
+    let w3739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w3718), F64x4::from(w3738));
+    let w3741 = w139 * w3651;
+    let w3742 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w3724), F64x4::from(w3741));
+    let w3744 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3742), F64x4::from(qd14), F64x4::from(w3739));
+    let w3745 = w164 * w3744;
+    let w3746 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w3735), F64x4::from(w3745));
+    let w3748 = w3646 - qd14;
+    let w3749 = w164 * w3748;
+    let w3750 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w3726), F64x4::from(w3749));
+    let w3753 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3750), F64x4::from(qd15), F64x4::from(w3746));
+    let w3754 = w95 * w3753;
+    let w3755 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w3729), F64x4::from(w3754));
+    let w3756 = w3742 - qd15;
+    let w3759 = w164 * w3726;
+    let w3760 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w3748), F64x4::from(w3759));
+    let w3761 = w36 * w3760;
+    let w3762 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w95), F64x4::from(w3756), F64x4::from(w3761));
+    let w3765 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3762), F64x4::from(qd16), F64x4::from(w3755));
+    let w3767 = w3750 + qd16;
+    let w3768 = I2_zz * w3762;
+    let w3770 = I2_yy * w3767;
+    let w3771 = w3762 * w3770;
+    let w3772 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3767), F64x4::from(w3768), F64x4::from(w3771));
+    let w3773 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w3765), F64x4::from(w3772));
+    let w3775 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3649), F64x4::from(l2_z), F64x4::from(w3704));
+    let w3776 = w3651 * l2_z;
+    let w3778 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3646), F64x4::from(w3776), F64x4::from(w3775));
+    let w3781 = w298 * w3662;
+    let w3782 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3692), F64x4::from(w3781));
+    let w3785 = w323 * w3694;
+    let w3786 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w3702), F64x4::from(w3785));
+    let w3787 = w242 * w3786;
+    let w3788 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w3782), F64x4::from(w3787));
+    let w3790 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3718), F64x4::from(l2_z), F64x4::from(w3788));
+    let w3791 = w3724 * l2_z;
+    let w3793 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3646), F64x4::from(w3791), F64x4::from(w3790));
+    let w3794 = w139 * w3793;
+    let w3795 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w3778), F64x4::from(w3794));
+    let w3798 = w32 * w3786;
+    let w3799 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w242), F64x4::from(w3782), F64x4::from(w3798));
+    let w3801 = w3651 * w3776;
+    let w3802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3724), F64x4::from(w3791), F64x4::from(w3801));
+    let w3803 = w3799 - w3802;
+    let w3804 = w164 * w3803;
+    let w3805 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w3795), F64x4::from(w3804));
+    let w3807 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3765), F64x4::from(c2_z), F64x4::from(w3805));
+    let w3808 = w3767 * c2_z;
+    let w3810 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3762), F64x4::from(w3808), F64x4::from(w3807));
+    let w3811 = m2 * w3810;
+    let w3813 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w3811), F64x4::from(w3773));
+    let w3816 = w164 * w3735;
+    let w3817 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w3744), F64x4::from(w3816));
+    let w3819 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3760), F64x4::from(qd15), F64x4::from(w3817));
+    let w3820 = w50 * w3819;
+    let w3821 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w3765), F64x4::from(w3820));
+    let w3824 = w95 * w3760;
+    let w3825 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w3756), F64x4::from(w3824));
+    let w3826 = w50 * w3825;
+    let w3827 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w3767), F64x4::from(w3826));
+    let w3830 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3827), F64x4::from(qd17), F64x4::from(w3821));
+    let w3833 = w36 * w3753;
+    let w3834 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w95), F64x4::from(w3729), F64x4::from(w3833));
+    let w3836 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3825), F64x4::from(qd16), F64x4::from(w3834));
+    let w3839 = w50 * w3765;
+    let w3840 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w3819), F64x4::from(w3839));
+    let w3842 = w50 * w3767;
+    let w3843 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w3825), F64x4::from(w3842));
+    let w3845 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3843), F64x4::from(qd17), F64x4::from(w3840));
+    let w3846 = w53 * w3845;
+    let w3847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w3836), F64x4::from(w3846));
+    let w3849 = w3762 - qd17;
+    let w3850 = w53 * w3849;
+    let w3851 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w3827), F64x4::from(w3850));
+    let w3854 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3851), F64x4::from(qd18), F64x4::from(w3847));
+    let w3855 = w43 * w3854;
+    let w3856 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w3830), F64x4::from(w3855));
+    let w3857 = w3843 - qd18;
+    let w3860 = w53 * w3827;
+    let w3861 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w3849), F64x4::from(w3860));
+    let w3862 = w40 * w3861;
+    let w3863 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w43), F64x4::from(w3857), F64x4::from(w3862));
+    let w3866 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3863), F64x4::from(qd19), F64x4::from(w3856));
+    let w3868 = w3851 + qd19;
+    let w3869 = I2_zz * w3863;
+    let w3871 = I2_yy * w3868;
+    let w3872 = w3863 * w3871;
+    let w3873 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3868), F64x4::from(w3869), F64x4::from(w3872));
+    let w3874 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w3866), F64x4::from(w3873));
+    let w3876 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3765), F64x4::from(l2_z), F64x4::from(w3805));
+    let w3877 = w3767 * l2_z;
+    let w3879 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3762), F64x4::from(w3877), F64x4::from(w3876));
+    let w3882 = w139 * w3778;
+    let w3883 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w3793), F64x4::from(w3882));
+    let w3886 = w164 * w3795;
+    let w3887 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w3803), F64x4::from(w3886));
+    let w3888 = w95 * w3887;
+    let w3889 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w3883), F64x4::from(w3888));
+    let w3891 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3819), F64x4::from(l2_z), F64x4::from(w3889));
+    let w3892 = w3825 * l2_z;
+    let w3894 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3762), F64x4::from(w3892), F64x4::from(w3891));
+    let w3895 = w50 * w3894;
+    let w3896 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w3879), F64x4::from(w3895));
+    let w3899 = w36 * w3887;
+    let w3900 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w95), F64x4::from(w3883), F64x4::from(w3899));
+    let w3902 = w3767 * w3877;
+    let w3903 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3825), F64x4::from(w3892), F64x4::from(w3902));
+    let w3904 = w3900 - w3903;
+    let w3905 = w53 * w3904;
+    let w3906 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w3896), F64x4::from(w3905));
+    let w3908 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3866), F64x4::from(c2_z), F64x4::from(w3906));
+    let w3909 = w3868 * c2_z;
+    let w3911 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3863), F64x4::from(w3909), F64x4::from(w3908));
+    let w3912 = m2 * w3911;
+    let w3914 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w3912), F64x4::from(w3874));
+    let w3917 = w40 * w3854;
+    let w3918 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w43), F64x4::from(w3830), F64x4::from(w3917));
+    let w3920 = w43 * w3861;
+    let w3921 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w3857), F64x4::from(w3920));
+    let w3923 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3921), F64x4::from(qd19), F64x4::from(w3918));
+    let w3926 = I2_xx * w3921;
+    let w3927 = w3868 * w3926;
+    let w3928 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3921), F64x4::from(w3871), F64x4::from(w3927));
+    let w3929 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w3923), F64x4::from(w3928));
+    let w3930 = w43 * w3929;
+    let w3931 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w3914), F64x4::from(w3930));
+    let w3934 = w53 * w3836;
+    let w3935 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w3845), F64x4::from(w3934));
+    let w3937 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3861), F64x4::from(qd18), F64x4::from(w3935));
+    let w3940 = w3921 * w3869;
+    let w3941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3863), F64x4::from(w3926), F64x4::from(w3940));
+    let w3942 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yy), F64x4::from(w3937), F64x4::from(w3941));
+    let w3944 = w50 * w3879;
+    let w3945 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w3894), F64x4::from(w3944));
+    let w3948 = w53 * w3896;
+    let w3949 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w3904), F64x4::from(w3948));
+    let w3950 = w43 * w3949;
+    let w3951 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w3945), F64x4::from(w3950));
+    let w3953 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3937), F64x4::from(c2_z), F64x4::from(w3951));
+    let w3954 = w3921 * c2_z;
+    let w3956 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3863), F64x4::from(w3954), F64x4::from(w3953));
+    let w3957 = m2 * w3956;
+    let w3959 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w3957), F64x4::from(w3942));
+    let w3962 = w43 * w3914;
+    let w3963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w3929), F64x4::from(w3962));
+    let w3964 = w53 * w3963;
+    let w3965 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w3959), F64x4::from(w3964));
+    let w3966 = w50 * w3965;
+    let w3967 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w3931), F64x4::from(w3966));
+    let w3968 = w3813 + w3967;
+    let w3971 = w40 * w3949;
+    let w3972 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w43), F64x4::from(w3945), F64x4::from(w3971));
+    let w3974 = w3868 * w3909;
+    let w3975 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3921), F64x4::from(w3954), F64x4::from(w3974));
+    let w3976 = w3972 - w3975;
+    let w3977 = m2 * w3976;
+    let w3978 = w43 * w3977;
+    let w3979 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w3957), F64x4::from(w3978));
+    let w3983 = w43 * w3957;
+    let w3984 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w40), F64x4::from(w3977), F64x4::from(w3983));
+    let w3985 = w53 * w3984;
+    let w3986 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w68), F64x4::from(w3912), F64x4::from(w3985));
+    let w3987 = w38 * w3986;
+    let w3988 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3979), F64x4::from(w3987));
+    let w3990 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w3988), F64x4::from(w3968));
+    let w3994 = I2_xx * w3825;
+    let w3995 = w3767 * w3994;
+    let w3996 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3825), F64x4::from(w3770), F64x4::from(w3995));
+    let w3997 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w3836), F64x4::from(w3996));
+    let w3999 = w68 * w3963;
+    let w4000 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w3959), F64x4::from(w3999));
+    let w4001 = w3997 + w4000;
+    let w4002 = w95 * w4001;
+    let w4003 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w3990), F64x4::from(w4002));
+    let w4007 = w3825 * w3768;
+    let w4008 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3762), F64x4::from(w3994), F64x4::from(w4007));
+    let w4009 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yy), F64x4::from(w3819), F64x4::from(w4008));
+    let w4011 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3819), F64x4::from(c2_z), F64x4::from(w3889));
+    let w4012 = w3825 * c2_z;
+    let w4014 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3762), F64x4::from(w4012), F64x4::from(w4011));
+    let w4015 = m2 * w4014;
+    let w4017 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w4015), F64x4::from(w4009));
+    let w4019 = w38 * w3965;
+    let w4020 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3931), F64x4::from(w4019));
+    let w4021 = w4017 + w4020;
+    let w4023 = w50 * w3986;
+    let w4024 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w3979), F64x4::from(w4023));
+    let w4026 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w4024), F64x4::from(w4021));
+    let w4029 = w95 * w3990;
+    let w4030 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w4001), F64x4::from(w4029));
+    let w4031 = w164 * w4030;
+    let w4032 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w4026), F64x4::from(w4031));
+    let w4033 = w139 * w4032;
+    let w4034 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w4003), F64x4::from(w4033));
+    let w4035 = w3712 + w4034;
+    let w4036 = w4015 + w4024;
+    let w4039 = w3767 * w3808;
+    let w4040 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3825), F64x4::from(w4012), F64x4::from(w4039));
+    let w4041 = w3900 - w4040;
+    let w4044 = w68 * w3984;
+    let w4045 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w53), F64x4::from(w3912), F64x4::from(w4044));
+    let w4046 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w4041), F64x4::from(w4045));
+    let w4047 = w95 * w4046;
+    let w4048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w4036), F64x4::from(w4047));
+    let w4050 = w3811 + w3988;
+    let w4053 = w95 * w4036;
+    let w4054 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w36), F64x4::from(w4046), F64x4::from(w4053));
+    let w4055 = w164 * w4054;
+    let w4056 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w141), F64x4::from(w4050), F64x4::from(w4055));
+    let w4057 = w34 * w4056;
+    let w4058 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w4048), F64x4::from(w4057));
+    let w4060 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w4058), F64x4::from(w4035));
+    let w4064 = I2_xx * w3724;
+    let w4065 = w3651 * w4064;
+    let w4066 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3724), F64x4::from(w3654), F64x4::from(w4065));
+    let w4067 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w3735), F64x4::from(w4066));
+    let w4069 = w141 * w4030;
+    let w4070 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w4026), F64x4::from(w4069));
+    let w4071 = w4067 + w4070;
+    let w4072 = w242 * w4071;
+    let w4073 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w4060), F64x4::from(w4072));
+    let w4077 = w3724 * w3652;
+    let w4078 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3646), F64x4::from(w4064), F64x4::from(w4077));
+    let w4079 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yy), F64x4::from(w3718), F64x4::from(w4078));
+    let w4081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3718), F64x4::from(c2_z), F64x4::from(w3788));
+    let w4082 = w3724 * c2_z;
+    let w4084 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3646), F64x4::from(w4082), F64x4::from(w4081));
+    let w4085 = m2 * w4084;
+    let w4087 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w4085), F64x4::from(w4079));
+    let w4089 = w34 * w4032;
+    let w4090 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w139), F64x4::from(w4003), F64x4::from(w4089));
+    let w4091 = w4087 + w4090;
+    let w4093 = w139 * w4056;
+    let w4094 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w4048), F64x4::from(w4093));
+    let w4096 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w4094), F64x4::from(w4091));
+    let w4099 = w242 * w4060;
+    let w4100 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w4071), F64x4::from(w4099));
+    let w4101 = w323 * w4100;
+    let w4102 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w4096), F64x4::from(w4101));
+    let w4103 = w298 * w4102;
+    let w4104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4073), F64x4::from(w4103));
+    let w4105 = w3596 + w4104;
+    let w4106 = w4085 + w4094;
+    let w4109 = w3651 * w3707;
+    let w4110 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3724), F64x4::from(w4082), F64x4::from(w4109));
+    let w4111 = w3799 - w4110;
+    let w4114 = w141 * w4054;
+    let w4115 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w164), F64x4::from(w4050), F64x4::from(w4114));
+    let w4116 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w4111), F64x4::from(w4115));
+    let w4117 = w242 * w4116;
+    let w4118 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w4106), F64x4::from(w4117));
+    let w4120 = w3710 + w4058;
+    let w4123 = w242 * w4106;
+    let w4124 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w4116), F64x4::from(w4123));
+    let w4125 = w323 * w4124;
+    let w4126 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w300), F64x4::from(w4120), F64x4::from(w4125));
+    let w4127 = w30 * w4126;
+    let w4128 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w4118), F64x4::from(w4127));
+    let w4130 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w4128), F64x4::from(w4105));
+    let w4134 = I2_xx * w3608;
+    let w4135 = w3577 * w4134;
+    let w4136 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3608), F64x4::from(w3580), F64x4::from(w4135));
+    let w4137 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w3619), F64x4::from(w4136));
+    let w4139 = w300 * w4100;
+    let w4140 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w4096), F64x4::from(w4139));
+    let w4141 = w4137 + w4140;
+    let w4142 = w402 * w4141;
+    let w4143 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w4130), F64x4::from(w4142));
+    let w4144 = w3558 + w4143;
+    let w4145 = w3594 + w4128;
+    let w4147 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w4145), F64x4::from(w4144));
+    let w4151 = I1_xx * w3565;
+    let w4152 = w3512 * w4151;
+    let w4153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3565), F64x4::from(w3515), F64x4::from(w4152));
+    let w4154 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_zz), F64x4::from(w3567), F64x4::from(w4153));
+    let w4156 = w402 * w4130;
+    let w4157 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w4141), F64x4::from(w4156));
+    let w4158 = w4154 + w4157;
+    let w4159 = w472 * w4158;
+    let w4160 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w4147), F64x4::from(w4159));
+    let w4164 = w3565 * w3513;
+    let w4165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3507), F64x4::from(w4151), F64x4::from(w4164));
+    let w4166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_yy), F64x4::from(w3602), F64x4::from(w4165));
+    let w4168 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3602), F64x4::from(c1_z), F64x4::from(w3672));
+    let w4169 = w3565 * c1_z;
+    let w4171 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3507), F64x4::from(w4169), F64x4::from(w4168));
+    let w4172 = m1 * w4171;
+    let w4174 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w4172), F64x4::from(w4166));
+    let w4177 = w3608 * w3578;
+    let w4178 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3572), F64x4::from(w4134), F64x4::from(w4177));
+    let w4179 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yy), F64x4::from(w3602), F64x4::from(w4178));
+    let w4181 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3602), F64x4::from(c2_z), F64x4::from(w3687));
+    let w4182 = w3608 * c2_z;
+    let w4184 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3572), F64x4::from(w4182), F64x4::from(w4181));
+    let w4185 = m2 * w4184;
+    let w4187 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w4185), F64x4::from(w4179));
+    let w4189 = w30 * w4102;
+    let w4190 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w4073), F64x4::from(w4189));
+    let w4191 = w4187 + w4190;
+    let w4193 = w298 * w4126;
+    let w4194 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4118), F64x4::from(w4193));
+    let w4196 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l2_z), F64x4::from(w4194), F64x4::from(w4191));
+    let w4197 = w4174 + w4196;
+    let w4198 = w4185 + w4194;
+    let w4201 = w3577 * w3591;
+    let w4202 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3608), F64x4::from(w4182), F64x4::from(w4201));
+    let w4203 = w3698 - w4202;
+    let w4206 = w300 * w4124;
+    let w4207 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w323), F64x4::from(w4120), F64x4::from(w4206));
+    let w4208 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w4203), F64x4::from(w4207));
+    let w4209 = w402 * w4208;
+    let w4210 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w4198), F64x4::from(w4209));
+    let w4212 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w4210), F64x4::from(w4197));
+    let w4215 = w472 * w4147;
+    let w4216 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w4158), F64x4::from(w4215));
+    let w4217 = w544 * w4216;
+    let w4218 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w4212), F64x4::from(w4217));
+    let w4219 = w511 * w4218;
+    let w4220 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4160), F64x4::from(w4219));
+    let w4221 = w3457 + w4220;
+    let w4222 = w4172 + w4210;
+    let w4225 = w3512 * w3553;
+    let w4226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3565), F64x4::from(w4169), F64x4::from(w4225));
+    let w4227 = w3681 - w4226;
+    let w4230 = w402 * w4198;
+    let w4231 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w4208), F64x4::from(w4230));
+    let w4232 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m1), F64x4::from(w4227), F64x4::from(w4231));
+    let w4233 = w472 * w4232;
+    let w4234 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w4222), F64x4::from(w4233));
+    let w4236 = w3556 + w4145;
+    let w4239 = w472 * w4222;
+    let w4240 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w4232), F64x4::from(w4239));
+    let w4241 = w544 * w4240;
+    let w4242 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w4236), F64x4::from(w4241));
+    let w4243 = w18 * w4242;
+    let w4244 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w4234), F64x4::from(w4243));
+    let w4246 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w4244), F64x4::from(w4221));
+    let w4250 = I1_xx * w3469;
+    let w4251 = w3411 * w4250;
+    let w4252 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3469), F64x4::from(w3414), F64x4::from(w4251));
+    let w4253 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_zz), F64x4::from(w3480), F64x4::from(w4252));
+    let w4255 = w513 * w4216;
+    let w4256 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w4212), F64x4::from(w4255));
+    let w4257 = w4253 + w4256;
+    let w4258 = w634 * w4257;
+    let w4259 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w4246), F64x4::from(w4258));
+    let w4263 = w3469 * w3412;
+    let w4264 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w4250), F64x4::from(w4263));
+    let w4265 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_yy), F64x4::from(w3463), F64x4::from(w4264));
+    let w4267 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3463), F64x4::from(c1_z), F64x4::from(w3533));
+    let w4268 = w3469 * c1_z;
+    let w4270 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w4268), F64x4::from(w4267));
+    let w4271 = m1 * w4270;
+    let w4273 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w4271), F64x4::from(w4265));
+    let w4275 = w18 * w4218;
+    let w4276 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w511), F64x4::from(w4160), F64x4::from(w4275));
+    let w4277 = w4273 + w4276;
+    let w4279 = w511 * w4242;
+    let w4280 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4234), F64x4::from(w4279));
+    let w4282 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w4280), F64x4::from(w4277));
+    let w4285 = w634 * w4246;
+    let w4286 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w4257), F64x4::from(w4285));
+    let w4287 = w715 * w4286;
+    let w4288 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w4282), F64x4::from(w4287));
+    let w4289 = w690 * w4288;
+    let w4290 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4259), F64x4::from(w4289));
+    let w4291 = w3356 + w4290;
+    let w4292 = w4271 + w4280;
+    let w4295 = w3411 * w3452;
+    let w4296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3469), F64x4::from(w4268), F64x4::from(w4295));
+    let w4297 = w3544 - w4296;
+    let w4300 = w513 * w4240;
+    let w4301 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w544), F64x4::from(w4236), F64x4::from(w4300));
+    let w4302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m1), F64x4::from(w4297), F64x4::from(w4301));
+    let w4303 = w634 * w4302;
+    let w4304 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w4292), F64x4::from(w4303));
+    let w4306 = w3455 + w4244;
+    let w4309 = w634 * w4292;
+    let w4310 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w4302), F64x4::from(w4309));
+    let w4311 = w715 * w4310;
+    let w4312 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w692), F64x4::from(w4306), F64x4::from(w4311));
+    let w4313 = w14 * w4312;
+    let w4314 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w4304), F64x4::from(w4313));
+    let w4316 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w4314), F64x4::from(w4291));
+    let w4320 = I1_xx * w3368;
+    let w4321 = w3312 * w4320;
+    let w4322 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3368), F64x4::from(w3315), F64x4::from(w4321));
+    let w4323 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_zz), F64x4::from(w3379), F64x4::from(w4322));
+    let w4325 = w692 * w4286;
+    let w4326 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w4282), F64x4::from(w4325));
+    let w4327 = w4323 + w4326;
+    let w4328 = w793 * w4327;
+    let w4329 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4316), F64x4::from(w4328));
+    let w4333 = w3368 * w3313;
+    let w4334 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3307), F64x4::from(w4320), F64x4::from(w4333));
+    let w4335 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_yy), F64x4::from(w3362), F64x4::from(w4334));
+    let w4337 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3362), F64x4::from(c1_z), F64x4::from(w3432));
+    let w4338 = w3368 * c1_z;
+    let w4340 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3307), F64x4::from(w4338), F64x4::from(w4337));
+    let w4341 = m1 * w4340;
+    let w4343 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(c1_z), F64x4::from(w4341), F64x4::from(w4335));
+    let w4345 = w14 * w4288;
+    let w4346 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w4259), F64x4::from(w4345));
+    let w4347 = w4343 + w4346;
+    let w4349 = w690 * w4312;
+    let w4350 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4304), F64x4::from(w4349));
+    let w4352 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w4350), F64x4::from(w4347));
+    let w4355 = w793 * w4316;
+    let w4356 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4327), F64x4::from(w4355));
+    let w4357 = w873 * w4356;
+    let w4358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w4352), F64x4::from(w4357));
+    let w4359 = w848 * w4358;
+    let w4360 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w4329), F64x4::from(w4359));
+    let w4361 = w3231 + w4360;
+    let w4362 = w4341 + w4350;
+    let w4365 = w3312 * w3351;
+    let w4366 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3368), F64x4::from(w4338), F64x4::from(w4365));
+    let w4367 = w3443 - w4366;
+    let w4370 = w692 * w4310;
+    let w4371 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w715), F64x4::from(w4306), F64x4::from(w4370));
+    let w4372 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m1), F64x4::from(w4367), F64x4::from(w4371));
+    let w4373 = w793 * w4372;
+    let w4374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4362), F64x4::from(w4373));
+    let w4376 = w3354 + w4314;
+    let w4379 = w793 * w4362;
+    let w4380 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4372), F64x4::from(w4379));
+    let w4381 = w873 * w4380;
+    let w4382 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w850), F64x4::from(w4376), F64x4::from(w4381));
+    let w4383 = w8 * w4382;
+    let w4384 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w848), F64x4::from(w4374), F64x4::from(w4383));
+    let w4386 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(l1_z), F64x4::from(w4384), F64x4::from(w4361));
+    let w4387 = -w4386;
+    let w4389 = w850 * w4356;
+    let w4390 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w4352), F64x4::from(w4389));
+    let w4391 = -w4352;
+    let w4392 = -w4282;
+    let w4393 = -w4212;
+    let w4394 = -w4196;
+    let w4395 = -w4096;
+    let w4396 = -w4026;
+    let w4397 = -w3959;
+    *mass_matrix = [
+        [
+            F64x4::from(w949),
+            F64x4::from(w969),
+            F64x4::from(w976),
+            F64x4::from(w986),
+            F64x4::from(w1015),
+            F64x4::from(w1054),
+            F64x4::from(w1099),
+            F64x4::from(w1168),
+            F64x4::from(w1247),
+            F64x4::from(w1332),
+            F64x4::from(w1434),
+            F64x4::from(w1559),
+            F64x4::from(w1694),
+            F64x4::from(w1835),
+            F64x4::from(w2000),
+            F64x4::from(w2175),
+            F64x4::from(w2356),
+            F64x4::from(w2559),
+            F64x4::from(w2768),
+            F64x4::from(w2984),
+        ],
+        [
+            F64x4::from(w969),
+            F64x4::from(w2993),
+            F64x4::from(w2996),
+            F64x4::from(w2997),
+            F64x4::from(w3001),
+            F64x4::from(w3005),
+            F64x4::from(w3009),
+            F64x4::from(w3013),
+            F64x4::from(w3017),
+            F64x4::from(w3021),
+            F64x4::from(w3025),
+            F64x4::from(w3029),
+            F64x4::from(w3033),
+            F64x4::from(w3037),
+            F64x4::from(w3041),
+            F64x4::from(w3045),
+            F64x4::from(w3049),
+            F64x4::from(w3053),
+            F64x4::from(w3057),
+            F64x4::from(w3061),
+        ],
+        [
+            F64x4::from(w976),
+            F64x4::from(w2996),
+            F64x4::from(w846),
+            F64x4::from(w3062),
+            F64x4::from(w3063),
+            F64x4::from(w1037),
+            F64x4::from(w3064),
+            F64x4::from(w3065),
+            F64x4::from(w3066),
+            F64x4::from(w3067),
+            F64x4::from(w3068),
+            F64x4::from(w3069),
+            F64x4::from(w3070),
+            F64x4::from(w3071),
+            F64x4::from(w3072),
+            F64x4::from(w3073),
+            F64x4::from(w3074),
+            F64x4::from(w3075),
+            F64x4::from(w3076),
+            F64x4::from(w3077),
+        ],
+        [
+            F64x4::from(w986),
+            F64x4::from(w2997),
+            F64x4::from(w3062),
+            F64x4::from(w911),
+            F64x4::from(w997),
+            F64x4::from(w1022),
+            F64x4::from(w1076),
+            F64x4::from(w1143),
+            F64x4::from(w1222),
+            F64x4::from(w1307),
+            F64x4::from(w1409),
+            F64x4::from(w1534),
+            F64x4::from(w1669),
+            F64x4::from(w1810),
+            F64x4::from(w1975),
+            F64x4::from(w2150),
+            F64x4::from(w2331),
+            F64x4::from(w2534),
+            F64x4::from(w2743),
+            F64x4::from(w2959),
+        ],
+        [
+            F64x4::from(w1015),
+            F64x4::from(w3001),
+            F64x4::from(w3063),
+            F64x4::from(w997),
+            F64x4::from(w837),
+            F64x4::from(w796),
+            F64x4::from(w3078),
+            F64x4::from(w3079),
+            F64x4::from(w3080),
+            F64x4::from(w3081),
+            F64x4::from(w3082),
+            F64x4::from(w3083),
+            F64x4::from(w3084),
+            F64x4::from(w3085),
+            F64x4::from(w3086),
+            F64x4::from(w3087),
+            F64x4::from(w3088),
+            F64x4::from(w3089),
+            F64x4::from(w3090),
+            F64x4::from(w3091),
+        ],
+        [
+            F64x4::from(w1054),
+            F64x4::from(w3005),
+            F64x4::from(w1037),
+            F64x4::from(w1022),
+            F64x4::from(w796),
+            F64x4::from(w687),
+            F64x4::from(w3092),
+            F64x4::from(w3093),
+            F64x4::from(w1190),
+            F64x4::from(w3094),
+            F64x4::from(w3095),
+            F64x4::from(w3096),
+            F64x4::from(w3097),
+            F64x4::from(w3098),
+            F64x4::from(w3099),
+            F64x4::from(w3100),
+            F64x4::from(w3101),
+            F64x4::from(w3102),
+            F64x4::from(w3103),
+            F64x4::from(w3104),
+        ],
+        [
+            F64x4::from(w1099),
+            F64x4::from(w3009),
+            F64x4::from(w3064),
+            F64x4::from(w1076),
+            F64x4::from(w3078),
+            F64x4::from(w3092),
+            F64x4::from(w753),
+            F64x4::from(w1110),
+            F64x4::from(w1175),
+            F64x4::from(w1269),
+            F64x4::from(w1371),
+            F64x4::from(w1494),
+            F64x4::from(w1629),
+            F64x4::from(w1770),
+            F64x4::from(w1935),
+            F64x4::from(w2110),
+            F64x4::from(w2291),
+            F64x4::from(w2494),
+            F64x4::from(w2703),
+            F64x4::from(w2919),
+        ],
+        [
+            F64x4::from(w1168),
+            F64x4::from(w3013),
+            F64x4::from(w3065),
+            F64x4::from(w1143),
+            F64x4::from(w3079),
+            F64x4::from(w3093),
+            F64x4::from(w1110),
+            F64x4::from(w678),
+            F64x4::from(w637),
+            F64x4::from(w3105),
+            F64x4::from(w3106),
+            F64x4::from(w3107),
+            F64x4::from(w3108),
+            F64x4::from(w3109),
+            F64x4::from(w3110),
+            F64x4::from(w3111),
+            F64x4::from(w3112),
+            F64x4::from(w3113),
+            F64x4::from(w3114),
+            F64x4::from(w3115),
+        ],
+        [
+            F64x4::from(w1247),
+            F64x4::from(w3017),
+            F64x4::from(w3066),
+            F64x4::from(w1222),
+            F64x4::from(w3080),
+            F64x4::from(w1190),
+            F64x4::from(w1175),
+            F64x4::from(w637),
+            F64x4::from(w508),
+            F64x4::from(w3116),
+            F64x4::from(w3117),
+            F64x4::from(w3118),
+            F64x4::from(w3119),
+            F64x4::from(w3120),
+            F64x4::from(w3121),
+            F64x4::from(w3122),
+            F64x4::from(w3123),
+            F64x4::from(w3124),
+            F64x4::from(w3125),
+            F64x4::from(w3126),
+        ],
+        [
+            F64x4::from(w1332),
+            F64x4::from(w3021),
+            F64x4::from(w3067),
+            F64x4::from(w1307),
+            F64x4::from(w3081),
+            F64x4::from(w3094),
+            F64x4::from(w1269),
+            F64x4::from(w3105),
+            F64x4::from(w3116),
+            F64x4::from(w593),
+            F64x4::from(w1336),
+            F64x4::from(w1456),
+            F64x4::from(w1589),
+            F64x4::from(w1730),
+            F64x4::from(w1895),
+            F64x4::from(w2070),
+            F64x4::from(w2251),
+            F64x4::from(w2454),
+            F64x4::from(w2663),
+            F64x4::from(w2879),
+        ],
+        [
+            F64x4::from(w1434),
+            F64x4::from(w3025),
+            F64x4::from(w3068),
+            F64x4::from(w1409),
+            F64x4::from(w3082),
+            F64x4::from(w3095),
+            F64x4::from(w1371),
+            F64x4::from(w3106),
+            F64x4::from(w3117),
+            F64x4::from(w1336),
+            F64x4::from(w590),
+            F64x4::from(w1453),
+            F64x4::from(w1583),
+            F64x4::from(w1724),
+            F64x4::from(w1887),
+            F64x4::from(w2062),
+            F64x4::from(w2243),
+            F64x4::from(w2446),
+            F64x4::from(w2655),
+            F64x4::from(w2871),
+        ],
+        [
+            F64x4::from(w1559),
+            F64x4::from(w3029),
+            F64x4::from(w3069),
+            F64x4::from(w1534),
+            F64x4::from(w3083),
+            F64x4::from(w3096),
+            F64x4::from(w1494),
+            F64x4::from(w3107),
+            F64x4::from(w3118),
+            F64x4::from(w1456),
+            F64x4::from(w1453),
+            F64x4::from(w446),
+            F64x4::from(w405),
+            F64x4::from(w3127),
+            F64x4::from(w3128),
+            F64x4::from(w3129),
+            F64x4::from(w3130),
+            F64x4::from(w3131),
+            F64x4::from(w3132),
+            F64x4::from(w3133),
+        ],
+        [
+            F64x4::from(w1694),
+            F64x4::from(w3033),
+            F64x4::from(w3070),
+            F64x4::from(w1669),
+            F64x4::from(w3084),
+            F64x4::from(w3097),
+            F64x4::from(w1629),
+            F64x4::from(w3108),
+            F64x4::from(w3119),
+            F64x4::from(w1589),
+            F64x4::from(w1583),
+            F64x4::from(w405),
+            F64x4::from(w295),
+            F64x4::from(w3134),
+            F64x4::from(w3135),
+            F64x4::from(w2022),
+            F64x4::from(w3136),
+            F64x4::from(w3137),
+            F64x4::from(w3138),
+            F64x4::from(w3139),
+        ],
+        [
+            F64x4::from(w1835),
+            F64x4::from(w3037),
+            F64x4::from(w3071),
+            F64x4::from(w1810),
+            F64x4::from(w3085),
+            F64x4::from(w3098),
+            F64x4::from(w1770),
+            F64x4::from(w3109),
+            F64x4::from(w3120),
+            F64x4::from(w1730),
+            F64x4::from(w1724),
+            F64x4::from(w3127),
+            F64x4::from(w3134),
+            F64x4::from(w361),
+            F64x4::from(w1846),
+            F64x4::from(w2007),
+            F64x4::from(w2197),
+            F64x4::from(w2398),
+            F64x4::from(w2607),
+            F64x4::from(w2823),
+        ],
+        [
+            F64x4::from(w2000),
+            F64x4::from(w3041),
+            F64x4::from(w3072),
+            F64x4::from(w1975),
+            F64x4::from(w3086),
+            F64x4::from(w3099),
+            F64x4::from(w1935),
+            F64x4::from(w3110),
+            F64x4::from(w3121),
+            F64x4::from(w1895),
+            F64x4::from(w1887),
+            F64x4::from(w3128),
+            F64x4::from(w3135),
+            F64x4::from(w1846),
+            F64x4::from(w286),
+            F64x4::from(w245),
+            F64x4::from(w3140),
+            F64x4::from(w3141),
+            F64x4::from(w3142),
+            F64x4::from(w3143),
+        ],
+        [
+            F64x4::from(w2175),
+            F64x4::from(w3045),
+            F64x4::from(w3073),
+            F64x4::from(w2150),
+            F64x4::from(w3087),
+            F64x4::from(w3100),
+            F64x4::from(w2110),
+            F64x4::from(w3111),
+            F64x4::from(w3122),
+            F64x4::from(w2070),
+            F64x4::from(w2062),
+            F64x4::from(w3129),
+            F64x4::from(w2022),
+            F64x4::from(w2007),
+            F64x4::from(w245),
+            F64x4::from(w136),
+            F64x4::from(w3144),
+            F64x4::from(w3145),
+            F64x4::from(w2576),
+            F64x4::from(w3146),
+        ],
+        [
+            F64x4::from(w2356),
+            F64x4::from(w3049),
+            F64x4::from(w3074),
+            F64x4::from(w2331),
+            F64x4::from(w3088),
+            F64x4::from(w3101),
+            F64x4::from(w2291),
+            F64x4::from(w3112),
+            F64x4::from(w3123),
+            F64x4::from(w2251),
+            F64x4::from(w2243),
+            F64x4::from(w3130),
+            F64x4::from(w3136),
+            F64x4::from(w2197),
+            F64x4::from(w3140),
+            F64x4::from(w3144),
+            F64x4::from(w202),
+            F64x4::from(w2365),
+            F64x4::from(w2563),
+            F64x4::from(w2785),
+        ],
+        [
+            F64x4::from(w2559),
+            F64x4::from(w3053),
+            F64x4::from(w3075),
+            F64x4::from(w2534),
+            F64x4::from(w3089),
+            F64x4::from(w3102),
+            F64x4::from(w2494),
+            F64x4::from(w3113),
+            F64x4::from(w3124),
+            F64x4::from(w2454),
+            F64x4::from(w2446),
+            F64x4::from(w3131),
+            F64x4::from(w3137),
+            F64x4::from(w2398),
+            F64x4::from(w3141),
+            F64x4::from(w3145),
+            F64x4::from(w2365),
+            F64x4::from(w127),
+            F64x4::from(w96),
+            F64x4::from(w3147),
+        ],
+        [
+            F64x4::from(w2768),
+            F64x4::from(w3057),
+            F64x4::from(w3076),
+            F64x4::from(w2743),
+            F64x4::from(w3090),
+            F64x4::from(w3103),
+            F64x4::from(w2703),
+            F64x4::from(w3114),
+            F64x4::from(w3125),
+            F64x4::from(w2663),
+            F64x4::from(w2655),
+            F64x4::from(w3132),
+            F64x4::from(w3138),
+            F64x4::from(w2607),
+            F64x4::from(w3142),
+            F64x4::from(w2576),
+            F64x4::from(w2563),
+            F64x4::from(w96),
+            F64x4::from(w47),
+            F64x4::from(0.0),
+        ],
+        [
+            F64x4::from(w2984),
+            F64x4::from(w3061),
+            F64x4::from(w3077),
+            F64x4::from(w2959),
+            F64x4::from(w3091),
+            F64x4::from(w3104),
+            F64x4::from(w2919),
+            F64x4::from(w3115),
+            F64x4::from(w3126),
+            F64x4::from(w2879),
+            F64x4::from(w2871),
+            F64x4::from(w3133),
+            F64x4::from(w3139),
+            F64x4::from(w2823),
+            F64x4::from(w3143),
+            F64x4::from(w3146),
+            F64x4::from(w2785),
+            F64x4::from(w3147),
+            F64x4::from(0.0),
+            F64x4::from(w70),
+        ],
+    ];
+    *bias = [
+        F64x4::from(w4387),
+        F64x4::from(w4390),
+        F64x4::from(w4329),
+        F64x4::from(w4391),
+        F64x4::from(w4326),
+        F64x4::from(w4259),
+        F64x4::from(w4392),
+        F64x4::from(w4256),
+        F64x4::from(w4160),
+        F64x4::from(w4393),
+        F64x4::from(w4394),
+        F64x4::from(w4140),
+        F64x4::from(w4073),
+        F64x4::from(w4395),
+        F64x4::from(w4070),
+        F64x4::from(w4003),
+        F64x4::from(w4396),
+        F64x4::from(w4000),
+        F64x4::from(w3931),
+        F64x4::from(w4397),
+    ];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
@@ -4445,5 +10590,26 @@ impl Dynamics for PendulumT3 {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&self.params, &to_array(q), &to_array(qd), base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let mut j = [[F64x4::ZERO; DOF]; DOF];
+        let mut f = [F64x4::ZERO; DOF];
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        mass_matrix_and_bias_x4(
+            &self.params,
+            &q,
+            &qd,
+            &BaseMotionX4::from_motions(base),
+            &mut j,
+            &mut f,
+        );
+        lanes::scatter(&j, &f, mass_matrix, bias);
     }
 }

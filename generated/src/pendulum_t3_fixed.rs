@@ -11,6 +11,7 @@
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
 use eomgen_runtime::fused::{MulAdd, Unfused};
+use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
 use eomgen_runtime::{BaseMotion, Dynamics, Energies};
 use nalgebra::{DMatrix, DVector};
 /// The model's name.
@@ -3494,6 +3495,6058 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w4343,
     ];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
+    }
+    mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
+    q18, q19] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15, qd16, qd17, qd18, qd19] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let w2 = -q1;
+    let w3 = w2.sin();
+    let (w752, w5) = q3.sin_cos();
+    let w8 = q4.cos();
+    let (w597, w10) = q6.sin_cos();
+    let w12 = q7.cos();
+    let (w443, w14) = q9.sin_cos();
+    let (w378, w16) = q10.sin_cos();
+    let w18 = q11.cos();
+    let (w223, w20) = q13.sin_cos();
+    let w22 = q14.cos();
+    let (w79, w24) = q16.sin_cos();
+    let w26 = q17.cos();
+    let (w32, w28) = q19.sin_cos();
+    let w29 = 8.876953125000001e-5 * w28;
+    let w33 = 8.8453125e-7 * w32;
+    let w34 = w33 * w32;
+    let w35 = F64x4::mul_add::<A>(F64x4::from(w29), F64x4::from(w28), F64x4::from(w34));
+    let w37 = -q17;
+    let w38 = w37.sin();
+    let w40 = -q18;
+    let w41 = w40.sin();
+    let w42 = 8.8453125e-7 * w28;
+    let w44 = 8.876953125000001e-5 * w32;
+    let w45 = w44 * w28;
+    let w46 = F64x4::mul_sub::<A>(F64x4::from(w42), F64x4::from(w32), F64x4::from(w45));
+    let w47 = w41 * w46;
+    let w48 = w38 * w47;
+    let w49 = F64x4::mul_add::<A>(F64x4::from(w26), F64x4::from(w35), F64x4::from(w48));
+    let w52 = w29 * w32;
+    let w53 = F64x4::mul_sub::<A>(F64x4::from(w33), F64x4::from(w28), F64x4::from(w52));
+    let w54 = w53 * w41;
+    let w56 = q18.cos();
+    let w57 = 8.789625e-5 * w56;
+    let w60 = w42 * w28;
+    let w61 = F64x4::mul_add::<A>(F64x4::from(w44), F64x4::from(w32), F64x4::from(w60));
+    let w62 = w41 * w61;
+    let w63 = w62 * w41;
+    let w64 = F64x4::mul_add::<A>(F64x4::from(w57), F64x4::from(w56), F64x4::from(w63));
+    let w65 = w38 * w64;
+    let w66 = F64x4::mul_add::<A>(F64x4::from(w26), F64x4::from(w54), F64x4::from(w65));
+    let w67 = w66 * w38;
+    let w68 = F64x4::mul_add::<A>(F64x4::from(w49), F64x4::from(w26), F64x4::from(w67));
+    let w70 = w68 + 0.000263671875;
+    let w73 = -0.0010546875 * w28;
+    let w74 = w56 * w73;
+    let w75 = -0.25 * w74;
+    let w76 = w70 + w75;
+    let w77 = 8.876953125000001e-5 + w76;
+    let w80 = w56 * w46;
+    let w82 = 8.789625e-5 * w41;
+    let w84 = w56 * w61;
+    let w85 = w84 * w41;
+    let w86 = F64x4::mul_sub::<A>(F64x4::from(w82), F64x4::from(w56), F64x4::from(w85));
+    let w87 = w86 * w38;
+    let w88 = F64x4::mul_sub::<A>(F64x4::from(w80), F64x4::from(w26), F64x4::from(w87));
+    let w90 = -0.0010546875 * w32;
+    let w92 = w41 * w73;
+    let w93 = w38 * w92;
+    let w94 = F64x4::mul_add::<A>(F64x4::from(w26), F64x4::from(w90), F64x4::from(w93));
+    let w95 = -0.125 * w94;
+    let w96 = w88 - w95;
+    let w97 = w79 * w96;
+    let w98 = F64x4::mul_add::<A>(F64x4::from(w24), F64x4::from(w77), F64x4::from(w97));
+    let w100 = w53 * w56;
+    let w101 = w26 * w100;
+    let w103 = w62 * w56;
+    let w104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w57), F64x4::from(w41), F64x4::from(w103));
+    let w105 = w38 * w104;
+    let w106 = w101 - w105;
+    let w107 = w106 - w95;
+    let w110 = w84 * w56;
+    let w111 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w82), F64x4::from(w41), F64x4::from(w110));
+    let w112 = w111 + w75;
+    let w113 = -0.125 * w74;
+    let w114 = w112 - w113;
+    let w115 = w114 - w113;
+    let w116 = 8.8453125e-7 + w115;
+    let w117 = w79 * w116;
+    let w118 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w107), F64x4::from(w117));
+    let w119 = w118 * w79;
+    let w120 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w98), F64x4::from(w24), F64x4::from(w119));
+    let w121 = w22 * w120;
+    let w122 = -q14;
+    let w123 = w122.sin();
+    let w125 = q15.cos();
+    let w126 = w38 * w35;
+    let w127 = w26 * w47;
+    let w128 = w126 - w127;
+    let w131 = w38 * w54;
+    let w132 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w64), F64x4::from(w131));
+    let w133 = w132 * w38;
+    let w134 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w128), F64x4::from(w26), F64x4::from(w133));
+    let w137 = w26 * w104;
+    let w138 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w100), F64x4::from(w137));
+    let w140 = w26 * w92;
+    let w141 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w90), F64x4::from(w140));
+    let w142 = -0.125 * w141;
+    let w143 = w138 - w142;
+    let w144 = w143 * w79;
+    let w145 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w134), F64x4::from(w24), F64x4::from(w144));
+    let w146 = w125 * w145;
+    let w147 = -q15;
+    let w148 = w147.sin();
+    let w150 = w79 * w77;
+    let w151 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w96), F64x4::from(w150));
+    let w154 = w79 * w107;
+    let w155 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w116), F64x4::from(w154));
+    let w156 = w155 * w79;
+    let w157 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w151), F64x4::from(w24), F64x4::from(w156));
+    let w158 = w148 * w157;
+    let w159 = w146 - w158;
+    let w161 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w159), F64x4::from(w121));
+    let w164 = w66 * w26;
+    let w165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w49), F64x4::from(w38), F64x4::from(w164));
+    let w168 = w86 * w26;
+    let w169 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w80), F64x4::from(w38), F64x4::from(w168));
+    let w170 = w169 - w142;
+    let w171 = w79 * w170;
+    let w172 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w165), F64x4::from(w171));
+    let w175 = w98 * w79;
+    let w176 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w118), F64x4::from(w24), F64x4::from(w175));
+    let w177 = w176 * w148;
+    let w178 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w172), F64x4::from(w125), F64x4::from(w177));
+    let w181 = w132 * w26;
+    let w182 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w128), F64x4::from(w38), F64x4::from(w181));
+    let w183 = w182 + 0.000263671875;
+    let w184 = w183 + w75;
+    let w185 = 8.789625e-5 + w184;
+    let w188 = w79 * w165;
+    let w189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w170), F64x4::from(w188));
+    let w190 = w148 * w189;
+    let w191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w185), F64x4::from(w190));
+    let w194 = w134 * w79;
+    let w195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w143), F64x4::from(w24), F64x4::from(w194));
+    let w198 = w151 * w79;
+    let w199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w155), F64x4::from(w24), F64x4::from(w198));
+    let w200 = w148 * w199;
+    let w201 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w195), F64x4::from(w200));
+    let w202 = w201 * w148;
+    let w203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w191), F64x4::from(w125), F64x4::from(w202));
+    let w204 = w123 * w203;
+    let w205 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w178), F64x4::from(w204));
+    let w206 = w205 * w123;
+    let w207 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w161), F64x4::from(w22), F64x4::from(w206));
+    let w209 = w207 + 0.00052734375;
+    let w211 = -0.0010546875 + w74;
+    let w213 = w211 + -0.002109375;
+    let w215 = w79 * w94;
+    let w216 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w213), F64x4::from(w215));
+    let w217 = w125 * w216;
+    let w218 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w141), F64x4::from(w217));
+    let w219 = -0.25 * w218;
+    let w220 = w209 + w219;
+    let w221 = 8.876953125000001e-5 + w220;
+    let w225 = w125 * w157;
+    let w226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w145), F64x4::from(w225));
+    let w229 = w125 * w189;
+    let w230 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w185), F64x4::from(w229));
+    let w233 = w125 * w199;
+    let w234 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w195), F64x4::from(w233));
+    let w235 = w234 * w148;
+    let w236 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w125), F64x4::from(w235));
+    let w237 = w236 * w123;
+    let w238 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w226), F64x4::from(w22), F64x4::from(w237));
+    let w240 = w79 * w213;
+    let w241 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w94), F64x4::from(w240));
+    let w242 = w22 * w241;
+    let w243 = w125 * w141;
+    let w244 = w148 * w216;
+    let w245 = w243 - w244;
+    let w246 = w123 * w245;
+    let w247 = w242 - w246;
+    let w248 = -0.125 * w247;
+    let w249 = w238 - w248;
+    let w250 = w223 * w249;
+    let w251 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w221), F64x4::from(w250));
+    let w254 = w176 * w125;
+    let w255 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w172), F64x4::from(w148), F64x4::from(w254));
+    let w256 = w22 * w255;
+    let w258 = w201 * w125;
+    let w259 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w191), F64x4::from(w148), F64x4::from(w258));
+    let w260 = w123 * w259;
+    let w261 = w256 - w260;
+    let w262 = w261 - w248;
+    let w265 = w234 * w125;
+    let w266 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w148), F64x4::from(w265));
+    let w267 = w266 + w219;
+    let w268 = -0.125 * w218;
+    let w269 = w267 - w268;
+    let w270 = w269 - w268;
+    let w271 = 8.8453125e-7 + w270;
+    let w272 = w223 * w271;
+    let w273 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w262), F64x4::from(w272));
+    let w274 = w273 * w223;
+    let w275 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w251), F64x4::from(w20), F64x4::from(w274));
+    let w276 = w18 * w275;
+    let w277 = -q11;
+    let w278 = w277.sin();
+    let w280 = q12.cos();
+    let w281 = w123 * w120;
+    let w283 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w159), F64x4::from(w281));
+    let w286 = w22 * w203;
+    let w287 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w178), F64x4::from(w286));
+    let w288 = w287 * w123;
+    let w289 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w283), F64x4::from(w22), F64x4::from(w288));
+    let w292 = w22 * w259;
+    let w293 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w255), F64x4::from(w292));
+    let w295 = w22 * w245;
+    let w296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w241), F64x4::from(w295));
+    let w297 = -0.125 * w296;
+    let w298 = w293 - w297;
+    let w299 = w298 * w223;
+    let w300 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w289), F64x4::from(w20), F64x4::from(w299));
+    let w301 = w280 * w300;
+    let w302 = -q12;
+    let w303 = w302.sin();
+    let w305 = w223 * w221;
+    let w306 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w249), F64x4::from(w305));
+    let w309 = w223 * w262;
+    let w310 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w271), F64x4::from(w309));
+    let w311 = w310 * w223;
+    let w312 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w306), F64x4::from(w20), F64x4::from(w311));
+    let w313 = w303 * w312;
+    let w314 = w301 - w313;
+    let w316 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w314), F64x4::from(w276));
+    let w319 = w205 * w22;
+    let w320 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w161), F64x4::from(w123), F64x4::from(w319));
+    let w323 = w236 * w22;
+    let w324 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w226), F64x4::from(w123), F64x4::from(w323));
+    let w325 = w324 - w297;
+    let w326 = w223 * w325;
+    let w327 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w320), F64x4::from(w326));
+    let w330 = w251 * w223;
+    let w331 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w273), F64x4::from(w20), F64x4::from(w330));
+    let w332 = w331 * w303;
+    let w333 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w327), F64x4::from(w280), F64x4::from(w332));
+    let w336 = w287 * w22;
+    let w337 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w283), F64x4::from(w123), F64x4::from(w336));
+    let w338 = w337 + 0.00052734375;
+    let w339 = w338 + w219;
+    let w340 = 8.789625e-5 + w339;
+    let w343 = w223 * w320;
+    let w344 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w325), F64x4::from(w343));
+    let w345 = w303 * w344;
+    let w346 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w340), F64x4::from(w345));
+    let w349 = w289 * w223;
+    let w350 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w20), F64x4::from(w349));
+    let w353 = w306 * w223;
+    let w354 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w310), F64x4::from(w20), F64x4::from(w353));
+    let w355 = w303 * w354;
+    let w356 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w350), F64x4::from(w355));
+    let w357 = w356 * w303;
+    let w358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w346), F64x4::from(w280), F64x4::from(w357));
+    let w359 = w278 * w358;
+    let w360 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w333), F64x4::from(w359));
+    let w361 = w360 * w278;
+    let w362 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w316), F64x4::from(w18), F64x4::from(w361));
+    let w364 = w362 + 0.000791015625;
+    let w366 = -0.0010546875 + w218;
+    let w368 = w366 + -0.00421875;
+    let w370 = w223 * w247;
+    let w371 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w368), F64x4::from(w370));
+    let w372 = w280 * w371;
+    let w373 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w296), F64x4::from(w372));
+    let w374 = -0.25 * w373;
+    let w375 = w364 + w374;
+    let w376 = 8.876953125000001e-5 + w375;
+    let w380 = w280 * w312;
+    let w381 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w300), F64x4::from(w380));
+    let w384 = w280 * w344;
+    let w385 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w340), F64x4::from(w384));
+    let w388 = w280 * w354;
+    let w389 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w350), F64x4::from(w388));
+    let w390 = w389 * w303;
+    let w391 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w385), F64x4::from(w280), F64x4::from(w390));
+    let w392 = w391 * w278;
+    let w393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w381), F64x4::from(w18), F64x4::from(w392));
+    let w395 = w223 * w368;
+    let w396 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w247), F64x4::from(w395));
+    let w397 = w18 * w396;
+    let w398 = w280 * w296;
+    let w399 = w303 * w371;
+    let w400 = w398 - w399;
+    let w401 = w278 * w400;
+    let w402 = w397 - w401;
+    let w403 = -0.125 * w402;
+    let w404 = w393 - w403;
+    let w405 = w378 * w404;
+    let w406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w376), F64x4::from(w405));
+    let w409 = w331 * w280;
+    let w410 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w327), F64x4::from(w303), F64x4::from(w409));
+    let w411 = w18 * w410;
+    let w413 = w356 * w280;
+    let w414 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w346), F64x4::from(w303), F64x4::from(w413));
+    let w415 = w278 * w414;
+    let w416 = w411 - w415;
+    let w417 = w416 - w403;
+    let w420 = w389 * w280;
+    let w421 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w385), F64x4::from(w303), F64x4::from(w420));
+    let w422 = w421 + w374;
+    let w423 = -0.125 * w373;
+    let w424 = w422 - w423;
+    let w425 = w424 - w423;
+    let w426 = 8.8453125e-7 + w425;
+    let w427 = w378 * w426;
+    let w428 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w417), F64x4::from(w427));
+    let w429 = w428 * w378;
+    let w430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w406), F64x4::from(w16), F64x4::from(w429));
+    let w432 = w430 + 0.0010546875;
+    let w433 = -0.0010546875 + w373;
+    let w435 = w433 + -0.006328125;
+    let w437 = w378 * w402;
+    let w438 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w435), F64x4::from(w437));
+    let w439 = -0.25 * w438;
+    let w440 = w432 + w439;
+    let w441 = 8.876953125000001e-5 + w440;
+    let w445 = w378 * w376;
+    let w446 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w404), F64x4::from(w445));
+    let w449 = w378 * w417;
+    let w450 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w426), F64x4::from(w449));
+    let w451 = w450 * w378;
+    let w452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w446), F64x4::from(w16), F64x4::from(w451));
+    let w454 = w378 * w435;
+    let w455 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w402), F64x4::from(w454));
+    let w456 = -0.125 * w455;
+    let w457 = w452 - w456;
+    let w458 = w443 * w457;
+    let w459 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w441), F64x4::from(w458));
+    let w462 = w406 * w378;
+    let w463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w16), F64x4::from(w462));
+    let w464 = w463 - w456;
+    let w467 = w446 * w378;
+    let w468 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w450), F64x4::from(w16), F64x4::from(w467));
+    let w469 = w468 + w439;
+    let w470 = -0.125 * w438;
+    let w471 = w469 - w470;
+    let w472 = w471 - w470;
+    let w473 = 8.8453125e-7 + w472;
+    let w474 = w443 * w473;
+    let w475 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w464), F64x4::from(w474));
+    let w476 = w475 * w443;
+    let w477 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w459), F64x4::from(w14), F64x4::from(w476));
+    let w478 = w12 * w477;
+    let w479 = -q7;
+    let w480 = w479.sin();
+    let w482 = q8.cos();
+    let w483 = w278 * w275;
+    let w485 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w314), F64x4::from(w483));
+    let w488 = w18 * w358;
+    let w489 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w333), F64x4::from(w488));
+    let w490 = w489 * w278;
+    let w491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w485), F64x4::from(w18), F64x4::from(w490));
+    let w494 = w18 * w414;
+    let w495 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w410), F64x4::from(w494));
+    let w497 = w18 * w400;
+    let w498 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w396), F64x4::from(w497));
+    let w499 = -0.125 * w498;
+    let w500 = w495 - w499;
+    let w501 = w500 * w378;
+    let w502 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w16), F64x4::from(w501));
+    let w505 = w491 * w378;
+    let w506 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w500), F64x4::from(w16), F64x4::from(w505));
+    let w507 = w506 - w499;
+    let w508 = w507 * w443;
+    let w509 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w502), F64x4::from(w14), F64x4::from(w508));
+    let w510 = w482 * w509;
+    let w511 = -q8;
+    let w512 = w511.sin();
+    let w514 = w443 * w441;
+    let w515 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w457), F64x4::from(w514));
+    let w518 = w443 * w464;
+    let w519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w473), F64x4::from(w518));
+    let w520 = w519 * w443;
+    let w521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w515), F64x4::from(w14), F64x4::from(w520));
+    let w522 = w512 * w521;
+    let w523 = w510 - w522;
+    let w525 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w523), F64x4::from(w478));
+    let w528 = w360 * w18;
+    let w529 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w316), F64x4::from(w278), F64x4::from(w528));
+    let w532 = w391 * w18;
+    let w533 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w381), F64x4::from(w278), F64x4::from(w532));
+    let w534 = w533 - w499;
+    let w535 = w378 * w534;
+    let w536 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w529), F64x4::from(w535));
+    let w537 = w14 * w536;
+    let w539 = w378 * w529;
+    let w540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w534), F64x4::from(w539));
+    let w541 = w540 - w499;
+    let w543 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w443), F64x4::from(w541), F64x4::from(w537));
+    let w546 = w459 * w443;
+    let w547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w475), F64x4::from(w14), F64x4::from(w546));
+    let w548 = w547 * w512;
+    let w549 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w543), F64x4::from(w482), F64x4::from(w548));
+    let w552 = w489 * w18;
+    let w553 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w485), F64x4::from(w278), F64x4::from(w552));
+    let w554 = w553 + 0.000791015625;
+    let w555 = w554 + w374;
+    let w556 = 8.789625e-5 + w555;
+    let w557 = w556 + 0.0010546875;
+    let w558 = w557 + w439;
+    let w559 = 8.789625e-5 + w558;
+    let w562 = w443 * w536;
+    let w563 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w541), F64x4::from(w562));
+    let w564 = w512 * w563;
+    let w565 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w559), F64x4::from(w564));
+    let w568 = w502 * w443;
+    let w569 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w14), F64x4::from(w568));
+    let w572 = w515 * w443;
+    let w573 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w519), F64x4::from(w14), F64x4::from(w572));
+    let w574 = w512 * w573;
+    let w575 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w569), F64x4::from(w574));
+    let w576 = w575 * w512;
+    let w577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w565), F64x4::from(w482), F64x4::from(w576));
+    let w578 = w480 * w577;
+    let w579 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w549), F64x4::from(w578));
+    let w580 = w579 * w480;
+    let w581 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w525), F64x4::from(w12), F64x4::from(w580));
+    let w583 = w581 + 0.001318359375;
+    let w585 = -0.0010546875 + w438;
+    let w587 = w585 + -0.0084375;
+    let w589 = w443 * w455;
+    let w590 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w587), F64x4::from(w589));
+    let w591 = w482 * w590;
+    let w592 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w498), F64x4::from(w591));
+    let w593 = -0.25 * w592;
+    let w594 = w583 + w593;
+    let w595 = 8.876953125000001e-5 + w594;
+    let w599 = w482 * w521;
+    let w600 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w509), F64x4::from(w599));
+    let w603 = w482 * w563;
+    let w604 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w559), F64x4::from(w603));
+    let w607 = w482 * w573;
+    let w608 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w569), F64x4::from(w607));
+    let w609 = w608 * w512;
+    let w610 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w604), F64x4::from(w482), F64x4::from(w609));
+    let w611 = w610 * w480;
+    let w612 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w600), F64x4::from(w12), F64x4::from(w611));
+    let w613 = w14 * w455;
+    let w615 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w443), F64x4::from(w587), F64x4::from(w613));
+    let w616 = w12 * w615;
+    let w617 = w482 * w498;
+    let w618 = w512 * w590;
+    let w619 = w617 - w618;
+    let w620 = w480 * w619;
+    let w621 = w616 - w620;
+    let w622 = -0.125 * w621;
+    let w623 = w612 - w622;
+    let w624 = w597 * w623;
+    let w625 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w595), F64x4::from(w624));
+    let w628 = w547 * w482;
+    let w629 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w543), F64x4::from(w512), F64x4::from(w628));
+    let w630 = w12 * w629;
+    let w632 = w575 * w482;
+    let w633 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w565), F64x4::from(w512), F64x4::from(w632));
+    let w634 = w480 * w633;
+    let w635 = w630 - w634;
+    let w636 = w635 - w622;
+    let w639 = w608 * w482;
+    let w640 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w604), F64x4::from(w512), F64x4::from(w639));
+    let w641 = w640 + w593;
+    let w642 = -0.125 * w592;
+    let w643 = w641 - w642;
+    let w644 = w643 - w642;
+    let w645 = 8.8453125e-7 + w644;
+    let w646 = w597 * w645;
+    let w647 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w636), F64x4::from(w646));
+    let w648 = w647 * w597;
+    let w649 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w625), F64x4::from(w10), F64x4::from(w648));
+    let w650 = w8 * w649;
+    let w651 = -q4;
+    let w652 = w651.sin();
+    let w654 = q5.cos();
+    let w655 = w480 * w477;
+    let w657 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w523), F64x4::from(w655));
+    let w660 = w12 * w577;
+    let w661 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w549), F64x4::from(w660));
+    let w662 = w661 * w480;
+    let w663 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w657), F64x4::from(w12), F64x4::from(w662));
+    let w666 = w12 * w633;
+    let w667 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w629), F64x4::from(w666));
+    let w669 = w12 * w619;
+    let w670 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w615), F64x4::from(w669));
+    let w671 = -0.125 * w670;
+    let w672 = w667 - w671;
+    let w673 = w672 * w597;
+    let w674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w663), F64x4::from(w10), F64x4::from(w673));
+    let w675 = w654 * w674;
+    let w676 = -q5;
+    let w677 = w676.sin();
+    let w679 = w597 * w595;
+    let w680 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w623), F64x4::from(w679));
+    let w683 = w597 * w636;
+    let w684 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w645), F64x4::from(w683));
+    let w685 = w684 * w597;
+    let w686 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w680), F64x4::from(w10), F64x4::from(w685));
+    let w687 = w677 * w686;
+    let w688 = w675 - w687;
+    let w690 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w688), F64x4::from(w650));
+    let w693 = w579 * w12;
+    let w694 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w525), F64x4::from(w480), F64x4::from(w693));
+    let w697 = w610 * w12;
+    let w698 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w600), F64x4::from(w480), F64x4::from(w697));
+    let w699 = w698 - w671;
+    let w700 = w597 * w699;
+    let w701 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w694), F64x4::from(w700));
+    let w704 = w625 * w597;
+    let w705 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w647), F64x4::from(w10), F64x4::from(w704));
+    let w706 = w705 * w677;
+    let w707 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w701), F64x4::from(w654), F64x4::from(w706));
+    let w710 = w661 * w12;
+    let w711 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w657), F64x4::from(w480), F64x4::from(w710));
+    let w712 = w711 + 0.001318359375;
+    let w713 = w712 + w593;
+    let w714 = 8.789625e-5 + w713;
+    let w717 = w597 * w694;
+    let w718 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w699), F64x4::from(w717));
+    let w719 = w677 * w718;
+    let w720 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w714), F64x4::from(w719));
+    let w723 = w663 * w597;
+    let w724 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w672), F64x4::from(w10), F64x4::from(w723));
+    let w727 = w680 * w597;
+    let w728 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w684), F64x4::from(w10), F64x4::from(w727));
+    let w729 = w677 * w728;
+    let w730 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w724), F64x4::from(w729));
+    let w731 = w730 * w677;
+    let w732 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w720), F64x4::from(w654), F64x4::from(w731));
+    let w733 = w652 * w732;
+    let w734 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w707), F64x4::from(w733));
+    let w735 = w734 * w652;
+    let w736 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w8), F64x4::from(w735));
+    let w738 = w736 + 0.00158203125;
+    let w740 = -0.0010546875 + w592;
+    let w742 = w740 + -0.010546875;
+    let w744 = w597 * w621;
+    let w745 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w742), F64x4::from(w744));
+    let w746 = w654 * w745;
+    let w747 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w670), F64x4::from(w746));
+    let w748 = -0.25 * w747;
+    let w749 = w738 + w748;
+    let w750 = 8.876953125000001e-5 + w749;
+    let w754 = w654 * w686;
+    let w755 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w674), F64x4::from(w754));
+    let w758 = w654 * w718;
+    let w759 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w714), F64x4::from(w758));
+    let w762 = w654 * w728;
+    let w763 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w724), F64x4::from(w762));
+    let w764 = w763 * w677;
+    let w765 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w759), F64x4::from(w654), F64x4::from(w764));
+    let w766 = w765 * w652;
+    let w767 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w8), F64x4::from(w766));
+    let w769 = w597 * w742;
+    let w770 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w621), F64x4::from(w769));
+    let w771 = w8 * w770;
+    let w772 = w654 * w670;
+    let w773 = w677 * w745;
+    let w774 = w772 - w773;
+    let w775 = w652 * w774;
+    let w776 = w771 - w775;
+    let w777 = -0.125 * w776;
+    let w778 = w767 - w777;
+    let w779 = w752 * w778;
+    let w780 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w750), F64x4::from(w779));
+    let w783 = w705 * w654;
+    let w784 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w701), F64x4::from(w677), F64x4::from(w783));
+    let w785 = w8 * w784;
+    let w787 = w730 * w654;
+    let w788 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w720), F64x4::from(w677), F64x4::from(w787));
+    let w789 = w652 * w788;
+    let w790 = w785 - w789;
+    let w791 = w790 - w777;
+    let w794 = w763 * w654;
+    let w795 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w759), F64x4::from(w677), F64x4::from(w794));
+    let w796 = w795 + w748;
+    let w797 = -0.125 * w747;
+    let w798 = w796 - w797;
+    let w799 = w798 - w797;
+    let w800 = 8.8453125e-7 + w799;
+    let w801 = w752 * w800;
+    let w802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w791), F64x4::from(w801));
+    let w803 = w802 * w752;
+    let w804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w780), F64x4::from(w5), F64x4::from(w803));
+    let w805 = w3 * w804;
+    let w806 = q1.cos();
+    let w808 = q2.cos();
+    let w809 = w652 * w649;
+    let w811 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w688), F64x4::from(w809));
+    let w814 = w8 * w732;
+    let w815 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w707), F64x4::from(w814));
+    let w816 = w815 * w652;
+    let w817 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w811), F64x4::from(w8), F64x4::from(w816));
+    let w820 = w8 * w788;
+    let w821 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w784), F64x4::from(w820));
+    let w823 = w8 * w774;
+    let w824 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w770), F64x4::from(w823));
+    let w825 = -0.125 * w824;
+    let w826 = w821 - w825;
+    let w827 = w826 * w752;
+    let w828 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w817), F64x4::from(w5), F64x4::from(w827));
+    let w829 = w808 * w828;
+    let w830 = -q2;
+    let w831 = w830.sin();
+    let w833 = w752 * w750;
+    let w834 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w778), F64x4::from(w833));
+    let w837 = w752 * w791;
+    let w838 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w800), F64x4::from(w837));
+    let w839 = w838 * w752;
+    let w840 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w834), F64x4::from(w5), F64x4::from(w839));
+    let w841 = w831 * w840;
+    let w842 = w829 - w841;
+    let w844 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w842), F64x4::from(w805));
+    let w847 = w734 * w8;
+    let w848 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w652), F64x4::from(w847));
+    let w851 = w765 * w8;
+    let w852 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w652), F64x4::from(w851));
+    let w853 = w852 - w825;
+    let w854 = w752 * w853;
+    let w855 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w848), F64x4::from(w854));
+    let w858 = w780 * w752;
+    let w859 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w802), F64x4::from(w5), F64x4::from(w858));
+    let w860 = w859 * w831;
+    let w861 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w855), F64x4::from(w808), F64x4::from(w860));
+    let w864 = w815 * w8;
+    let w865 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w811), F64x4::from(w652), F64x4::from(w864));
+    let w866 = w865 + 0.00158203125;
+    let w867 = w866 + w748;
+    let w868 = 8.789625e-5 + w867;
+    let w871 = w752 * w848;
+    let w872 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w853), F64x4::from(w871));
+    let w873 = w831 * w872;
+    let w874 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w868), F64x4::from(w873));
+    let w877 = w817 * w752;
+    let w878 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w826), F64x4::from(w5), F64x4::from(w877));
+    let w881 = w834 * w752;
+    let w882 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w838), F64x4::from(w5), F64x4::from(w881));
+    let w883 = w831 * w882;
+    let w884 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w878), F64x4::from(w883));
+    let w885 = w884 * w831;
+    let w886 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w874), F64x4::from(w808), F64x4::from(w885));
+    let w887 = w806 * w886;
+    let w888 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w861), F64x4::from(w887));
+    let w889 = w888 * w806;
+    let w890 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w844), F64x4::from(w3), F64x4::from(w889));
+    let w892 = w890 + 0.0018457031250000001;
+    let w894 = -0.0010546875 + w747;
+    let w896 = w894 + -0.01265625;
+    let w898 = w752 * w776;
+    let w899 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w896), F64x4::from(w898));
+    let w900 = w808 * w899;
+    let w901 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w824), F64x4::from(w900));
+    let w903 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.25), F64x4::from(w901), F64x4::from(w892));
+    let w904 = 8.789625e-5 + w903;
+    let w906 = w831 * w899;
+    let w907 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w824), F64x4::from(w906));
+    let w910 = w752 * w896;
+    let w911 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w776), F64x4::from(w910));
+    let w912 = w3 * w911;
+    let w913 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w907), F64x4::from(w912));
+    let w916 = w859 * w808;
+    let w917 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w855), F64x4::from(w831), F64x4::from(w916));
+    let w920 = w884 * w808;
+    let w921 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w874), F64x4::from(w831), F64x4::from(w920));
+    let w922 = w806 * w921;
+    let w923 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w917), F64x4::from(w922));
+    let w924 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w913), F64x4::from(w923));
+    let w925 = w841 - w829;
+    let w927 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w925), F64x4::from(w805));
+    let w929 = w3 * w901;
+    let w931 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w929), F64x4::from(w927));
+    let w933 = w806 * w874;
+    let w934 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w855), F64x4::from(w933));
+    let w937 = w831 * w911;
+    let w938 = w3 * w937;
+    let w939 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w899), F64x4::from(w938));
+    let w941 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w939), F64x4::from(w934));
+    let w942 = w789 - w785;
+    let w943 = w775 - w771;
+    let w945 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w943), F64x4::from(w942));
+    let w947 = w752 * w795;
+    let w948 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w945), F64x4::from(w947));
+    let w952 = w825 - w821;
+    let w955 = w5 * w795;
+    let w956 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w752), F64x4::from(w945), F64x4::from(w955));
+    let w957 = w831 * w956;
+    let w958 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w952), F64x4::from(w957));
+    let w959 = w806 * w958;
+    let w960 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w948), F64x4::from(w959));
+    let w961 = w5 * w824;
+    let w964 = w752 * w824;
+    let w965 = w831 * w964;
+    let w966 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w943), F64x4::from(w965));
+    let w967 = w3 * w966;
+    let w968 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w961), F64x4::from(w967));
+    let w970 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w968), F64x4::from(w960));
+    let w971 = w687 - w675;
+    let w973 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w971), F64x4::from(w809));
+    let w975 = w652 * w747;
+    let w977 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w975), F64x4::from(w973));
+    let w980 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w971), F64x4::from(w650));
+    let w981 = w8 * w747;
+    let w983 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w981), F64x4::from(w980));
+    let w985 = w5 * w755;
+    let w986 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w752), F64x4::from(w983), F64x4::from(w985));
+    let w987 = w831 * w986;
+    let w988 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w977), F64x4::from(w987));
+    let w991 = w752 * w755;
+    let w992 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w983), F64x4::from(w991));
+    let w993 = w3 * w992;
+    let w994 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w988), F64x4::from(w993));
+    let w995 = w773 - w772;
+    let w997 = w5 * w975;
+    let w998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w752), F64x4::from(w995), F64x4::from(w997));
+    let w1002 = w5 * w995;
+    let w1003 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w752), F64x4::from(w975), F64x4::from(w1002));
+    let w1004 = w831 * w1003;
+    let w1005 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w981), F64x4::from(w1004));
+    let w1006 = w3 * w1005;
+    let w1007 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w998), F64x4::from(w1006));
+    let w1009 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1007), F64x4::from(w994));
+    let w1011 = w652 * w720;
+    let w1012 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w701), F64x4::from(w1011));
+    let w1015 = w677 * w770;
+    let w1016 = w8 * w1015;
+    let w1017 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w745), F64x4::from(w1016));
+    let w1019 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1017), F64x4::from(w1012));
+    let w1021 = w752 * w759;
+    let w1022 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1019), F64x4::from(w1021));
+    let w1025 = w8 * w720;
+    let w1026 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w701), F64x4::from(w1025));
+    let w1028 = w652 * w1015;
+    let w1029 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w745), F64x4::from(w1028));
+    let w1031 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1029), F64x4::from(w1026));
+    let w1034 = w752 * w1019;
+    let w1035 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w759), F64x4::from(w1034));
+    let w1036 = w831 * w1035;
+    let w1037 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1031), F64x4::from(w1036));
+    let w1038 = w806 * w1037;
+    let w1039 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w1022), F64x4::from(w1038));
+    let w1041 = w654 * w770;
+    let w1042 = w752 * w1041;
+    let w1043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1029), F64x4::from(w1042));
+    let w1047 = w5 * w1041;
+    let w1048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w752), F64x4::from(w1029), F64x4::from(w1047));
+    let w1049 = w831 * w1048;
+    let w1050 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1017), F64x4::from(w1049));
+    let w1051 = w3 * w1050;
+    let w1052 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w1043), F64x4::from(w1051));
+    let w1054 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1052), F64x4::from(w1039));
+    let w1055 = w634 - w630;
+    let w1056 = w620 - w616;
+    let w1058 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1056), F64x4::from(w1055));
+    let w1060 = w597 * w640;
+    let w1061 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1058), F64x4::from(w1060));
+    let w1065 = w671 - w667;
+    let w1068 = w10 * w640;
+    let w1069 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w597), F64x4::from(w1058), F64x4::from(w1068));
+    let w1070 = w677 * w1069;
+    let w1071 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1065), F64x4::from(w1070));
+    let w1072 = w652 * w1071;
+    let w1073 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1061), F64x4::from(w1072));
+    let w1074 = w10 * w670;
+    let w1077 = w597 * w670;
+    let w1078 = w677 * w1077;
+    let w1079 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1056), F64x4::from(w1078));
+    let w1080 = w8 * w1079;
+    let w1081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1074), F64x4::from(w1080));
+    let w1083 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1081), F64x4::from(w1073));
+    let w1086 = w654 * w1069;
+    let w1087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1065), F64x4::from(w1086));
+    let w1088 = w752 * w1087;
+    let w1089 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1083), F64x4::from(w1088));
+    let w1092 = w8 * w1071;
+    let w1093 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1061), F64x4::from(w1092));
+    let w1095 = w652 * w1079;
+    let w1096 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1074), F64x4::from(w1095));
+    let w1098 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1096), F64x4::from(w1093));
+    let w1101 = w752 * w1083;
+    let w1102 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1087), F64x4::from(w1101));
+    let w1103 = w831 * w1102;
+    let w1104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1098), F64x4::from(w1103));
+    let w1105 = w806 * w1104;
+    let w1106 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w1089), F64x4::from(w1105));
+    let w1109 = w654 * w1077;
+    let w1110 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1056), F64x4::from(w1109));
+    let w1111 = w752 * w1110;
+    let w1112 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1096), F64x4::from(w1111));
+    let w1116 = w752 * w1096;
+    let w1117 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1110), F64x4::from(w1116));
+    let w1118 = w831 * w1117;
+    let w1119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1081), F64x4::from(w1118));
+    let w1120 = w3 * w1119;
+    let w1121 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w1112), F64x4::from(w1120));
+    let w1123 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1121), F64x4::from(w1106));
+    let w1124 = w522 - w510;
+    let w1126 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w1124), F64x4::from(w655));
+    let w1128 = w480 * w592;
+    let w1130 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1128), F64x4::from(w1126));
+    let w1133 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w1124), F64x4::from(w478));
+    let w1134 = w12 * w592;
+    let w1136 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1134), F64x4::from(w1133));
+    let w1138 = w10 * w600;
+    let w1139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w597), F64x4::from(w1136), F64x4::from(w1138));
+    let w1140 = w654 * w1139;
+    let w1141 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1130), F64x4::from(w1140));
+    let w1144 = w597 * w600;
+    let w1145 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1136), F64x4::from(w1144));
+    let w1148 = w677 * w1139;
+    let w1149 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1130), F64x4::from(w1148));
+    let w1150 = w652 * w1149;
+    let w1151 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1145), F64x4::from(w1150));
+    let w1152 = w618 - w617;
+    let w1154 = w10 * w1128;
+    let w1155 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w597), F64x4::from(w1152), F64x4::from(w1154));
+    let w1159 = w10 * w1152;
+    let w1160 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w597), F64x4::from(w1128), F64x4::from(w1159));
+    let w1161 = w677 * w1160;
+    let w1162 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1134), F64x4::from(w1161));
+    let w1163 = w8 * w1162;
+    let w1164 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1155), F64x4::from(w1163));
+    let w1166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1164), F64x4::from(w1151));
+    let w1167 = w5 * w1166;
+    let w1168 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w752), F64x4::from(w1141), F64x4::from(w1167));
+    let w1171 = w652 * w1145;
+    let w1172 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1149), F64x4::from(w1171));
+    let w1174 = w652 * w1162;
+    let w1175 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1155), F64x4::from(w1174));
+    let w1177 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1175), F64x4::from(w1172));
+    let w1180 = w5 * w1141;
+    let w1181 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w752), F64x4::from(w1166), F64x4::from(w1180));
+    let w1182 = w831 * w1181;
+    let w1183 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1177), F64x4::from(w1182));
+    let w1184 = w806 * w1183;
+    let w1185 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w1168), F64x4::from(w1184));
+    let w1188 = w654 * w1160;
+    let w1189 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1134), F64x4::from(w1188));
+    let w1190 = w752 * w1189;
+    let w1191 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1175), F64x4::from(w1190));
+    let w1195 = w752 * w1175;
+    let w1196 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1189), F64x4::from(w1195));
+    let w1197 = w831 * w1196;
+    let w1198 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1164), F64x4::from(w1197));
+    let w1199 = w3 * w1198;
+    let w1200 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w1191), F64x4::from(w1199));
+    let w1202 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1200), F64x4::from(w1185));
+    let w1204 = w480 * w565;
+    let w1205 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w543), F64x4::from(w1204));
+    let w1208 = w512 * w615;
+    let w1209 = w12 * w1208;
+    let w1210 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w590), F64x4::from(w1209));
+    let w1212 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1210), F64x4::from(w1205));
+    let w1214 = w597 * w604;
+    let w1215 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1212), F64x4::from(w1214));
+    let w1218 = w12 * w565;
+    let w1219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w543), F64x4::from(w1218));
+    let w1221 = w480 * w1208;
+    let w1222 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w590), F64x4::from(w1221));
+    let w1224 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1222), F64x4::from(w1219));
+    let w1227 = w597 * w1212;
+    let w1228 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w604), F64x4::from(w1227));
+    let w1229 = w677 * w1228;
+    let w1230 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1224), F64x4::from(w1229));
+    let w1231 = w652 * w1230;
+    let w1232 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1215), F64x4::from(w1231));
+    let w1234 = w482 * w615;
+    let w1235 = w597 * w1234;
+    let w1236 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1222), F64x4::from(w1235));
+    let w1240 = w10 * w1234;
+    let w1241 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w597), F64x4::from(w1222), F64x4::from(w1240));
+    let w1242 = w677 * w1241;
+    let w1243 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1210), F64x4::from(w1242));
+    let w1244 = w8 * w1243;
+    let w1245 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1236), F64x4::from(w1244));
+    let w1247 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1245), F64x4::from(w1232));
+    let w1250 = w654 * w1228;
+    let w1251 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1224), F64x4::from(w1250));
+    let w1252 = w752 * w1251;
+    let w1253 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1247), F64x4::from(w1252));
+    let w1256 = w8 * w1230;
+    let w1257 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1215), F64x4::from(w1256));
+    let w1259 = w652 * w1243;
+    let w1260 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1236), F64x4::from(w1259));
+    let w1262 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1260), F64x4::from(w1257));
+    let w1265 = w752 * w1247;
+    let w1266 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1251), F64x4::from(w1265));
+    let w1267 = w831 * w1266;
+    let w1268 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1262), F64x4::from(w1267));
+    let w1269 = w806 * w1268;
+    let w1270 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w1253), F64x4::from(w1269));
+    let w1273 = w654 * w1241;
+    let w1274 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1210), F64x4::from(w1273));
+    let w1275 = w752 * w1274;
+    let w1276 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1260), F64x4::from(w1275));
+    let w1280 = w752 * w1260;
+    let w1281 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1274), F64x4::from(w1280));
+    let w1282 = w831 * w1281;
+    let w1283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1245), F64x4::from(w1282));
+    let w1284 = w3 * w1283;
+    let w1285 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w1276), F64x4::from(w1284));
+    let w1287 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1285), F64x4::from(w1270));
+    let w1289 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w443), F64x4::from(w540), F64x4::from(w537));
+    let w1291 = w556 + w470;
+    let w1294 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w540), F64x4::from(w562));
+    let w1295 = w512 * w1294;
+    let w1296 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w1291), F64x4::from(w1295));
+    let w1297 = w480 * w1296;
+    let w1298 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w1289), F64x4::from(w1297));
+    let w1302 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w438), F64x4::from(w589));
+    let w1306 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w443), F64x4::from(w438), F64x4::from(w613));
+    let w1307 = w512 * w1306;
+    let w1308 = w12 * w1307;
+    let w1309 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w1302), F64x4::from(w1308));
+    let w1311 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1309), F64x4::from(w1298));
+    let w1314 = w482 * w1294;
+    let w1315 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w1291), F64x4::from(w1314));
+    let w1316 = w597 * w1315;
+    let w1317 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1311), F64x4::from(w1316));
+    let w1320 = w12 * w1296;
+    let w1321 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w1289), F64x4::from(w1320));
+    let w1323 = w480 * w1307;
+    let w1324 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w1302), F64x4::from(w1323));
+    let w1326 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1324), F64x4::from(w1321));
+    let w1329 = w597 * w1311;
+    let w1330 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1315), F64x4::from(w1329));
+    let w1331 = w677 * w1330;
+    let w1332 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1326), F64x4::from(w1331));
+    let w1333 = w652 * w1332;
+    let w1334 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1317), F64x4::from(w1333));
+    let w1336 = w482 * w1306;
+    let w1337 = w597 * w1336;
+    let w1338 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1324), F64x4::from(w1337));
+    let w1342 = w10 * w1336;
+    let w1343 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w597), F64x4::from(w1324), F64x4::from(w1342));
+    let w1344 = w677 * w1343;
+    let w1345 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1309), F64x4::from(w1344));
+    let w1346 = w8 * w1345;
+    let w1347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1338), F64x4::from(w1346));
+    let w1349 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1347), F64x4::from(w1334));
+    let w1352 = w654 * w1330;
+    let w1353 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1326), F64x4::from(w1352));
+    let w1354 = w752 * w1353;
+    let w1355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1349), F64x4::from(w1354));
+    let w1358 = w8 * w1332;
+    let w1359 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1317), F64x4::from(w1358));
+    let w1361 = w652 * w1345;
+    let w1362 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1338), F64x4::from(w1361));
+    let w1364 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1362), F64x4::from(w1359));
+    let w1367 = w752 * w1349;
+    let w1368 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1353), F64x4::from(w1367));
+    let w1369 = w831 * w1368;
+    let w1370 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1364), F64x4::from(w1369));
+    let w1371 = w806 * w1370;
+    let w1372 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w1355), F64x4::from(w1371));
+    let w1375 = w654 * w1343;
+    let w1376 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1309), F64x4::from(w1375));
+    let w1377 = w752 * w1376;
+    let w1378 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1362), F64x4::from(w1377));
+    let w1382 = w752 * w1362;
+    let w1383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1376), F64x4::from(w1382));
+    let w1384 = w831 * w1383;
+    let w1385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1347), F64x4::from(w1384));
+    let w1386 = w3 * w1385;
+    let w1387 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w1378), F64x4::from(w1386));
+    let w1389 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1387), F64x4::from(w1372));
+    let w1390 = w415 - w411;
+    let w1391 = w401 - w397;
+    let w1392 = -0.125 * w1391;
+    let w1393 = w1390 - w1392;
+    let w1395 = w378 * w421;
+    let w1396 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1393), F64x4::from(w1395));
+    let w1397 = w1396 - w1392;
+    let w1400 = w16 * w421;
+    let w1401 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w378), F64x4::from(w1393), F64x4::from(w1400));
+    let w1402 = w443 * w1401;
+    let w1403 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1397), F64x4::from(w1402));
+    let w1407 = w499 - w495;
+    let w1408 = w16 * w498;
+    let w1410 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1408), F64x4::from(w1407));
+    let w1413 = w14 * w1401;
+    let w1414 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w443), F64x4::from(w1397), F64x4::from(w1413));
+    let w1415 = w512 * w1414;
+    let w1416 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w1410), F64x4::from(w1415));
+    let w1417 = w480 * w1416;
+    let w1418 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w1403), F64x4::from(w1417));
+    let w1420 = w378 * w498;
+    let w1421 = w443 * w1420;
+    let w1422 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1408), F64x4::from(w1421));
+    let w1426 = w14 * w1420;
+    let w1427 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w443), F64x4::from(w1408), F64x4::from(w1426));
+    let w1428 = w512 * w1427;
+    let w1429 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w1391), F64x4::from(w1428));
+    let w1430 = w12 * w1429;
+    let w1431 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w1422), F64x4::from(w1430));
+    let w1433 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1431), F64x4::from(w1418));
+    let w1436 = w482 * w1414;
+    let w1437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w1410), F64x4::from(w1436));
+    let w1438 = w597 * w1437;
+    let w1439 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1433), F64x4::from(w1438));
+    let w1442 = w12 * w1416;
+    let w1443 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w1403), F64x4::from(w1442));
+    let w1445 = w480 * w1429;
+    let w1446 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w1422), F64x4::from(w1445));
+    let w1448 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1446), F64x4::from(w1443));
+    let w1451 = w597 * w1433;
+    let w1452 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1437), F64x4::from(w1451));
+    let w1453 = w677 * w1452;
+    let w1454 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1448), F64x4::from(w1453));
+    let w1455 = w652 * w1454;
+    let w1456 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1439), F64x4::from(w1455));
+    let w1459 = w482 * w1427;
+    let w1460 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w1391), F64x4::from(w1459));
+    let w1461 = w597 * w1460;
+    let w1462 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1446), F64x4::from(w1461));
+    let w1466 = w597 * w1446;
+    let w1467 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1460), F64x4::from(w1466));
+    let w1468 = w677 * w1467;
+    let w1469 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1431), F64x4::from(w1468));
+    let w1470 = w8 * w1469;
+    let w1471 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1462), F64x4::from(w1470));
+    let w1473 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1471), F64x4::from(w1456));
+    let w1476 = w654 * w1452;
+    let w1477 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1448), F64x4::from(w1476));
+    let w1478 = w752 * w1477;
+    let w1479 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1473), F64x4::from(w1478));
+    let w1482 = w8 * w1454;
+    let w1483 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1439), F64x4::from(w1482));
+    let w1485 = w652 * w1469;
+    let w1486 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1462), F64x4::from(w1485));
+    let w1488 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1486), F64x4::from(w1483));
+    let w1491 = w752 * w1473;
+    let w1492 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1477), F64x4::from(w1491));
+    let w1493 = w831 * w1492;
+    let w1494 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1488), F64x4::from(w1493));
+    let w1495 = w806 * w1494;
+    let w1496 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w1479), F64x4::from(w1495));
+    let w1499 = w654 * w1467;
+    let w1500 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1431), F64x4::from(w1499));
+    let w1501 = w752 * w1500;
+    let w1502 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1486), F64x4::from(w1501));
+    let w1506 = w752 * w1486;
+    let w1507 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1500), F64x4::from(w1506));
+    let w1508 = w831 * w1507;
+    let w1509 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1471), F64x4::from(w1508));
+    let w1510 = w3 * w1509;
+    let w1511 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w1502), F64x4::from(w1510));
+    let w1513 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1511), F64x4::from(w1496));
+    let w1514 = w313 - w301;
+    let w1516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w1514), F64x4::from(w276));
+    let w1518 = w18 * w373;
+    let w1519 = -0.125 * w1518;
+    let w1520 = w1516 + w1519;
+    let w1522 = w16 * w381;
+    let w1523 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w378), F64x4::from(w1520), F64x4::from(w1522));
+    let w1526 = w378 * w381;
+    let w1527 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1520), F64x4::from(w1526));
+    let w1528 = w1527 + w1519;
+    let w1529 = w14 * w1528;
+    let w1530 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w443), F64x4::from(w1523), F64x4::from(w1529));
+    let w1533 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1514), F64x4::from(w483));
+    let w1534 = w278 * w373;
+    let w1536 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1534), F64x4::from(w1533));
+    let w1537 = w399 - w398;
+    let w1539 = w16 * w1534;
+    let w1540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w378), F64x4::from(w1537), F64x4::from(w1539));
+    let w1542 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1540), F64x4::from(w1536));
+    let w1545 = w14 * w1523;
+    let w1546 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w443), F64x4::from(w1528), F64x4::from(w1545));
+    let w1547 = w512 * w1546;
+    let w1548 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w1542), F64x4::from(w1547));
+    let w1549 = w480 * w1548;
+    let w1550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w1530), F64x4::from(w1549));
+    let w1553 = w16 * w1537;
+    let w1554 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w378), F64x4::from(w1534), F64x4::from(w1553));
+    let w1555 = w443 * w1554;
+    let w1556 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1540), F64x4::from(w1555));
+    let w1560 = w443 * w1540;
+    let w1561 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1554), F64x4::from(w1560));
+    let w1562 = w512 * w1561;
+    let w1563 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w1518), F64x4::from(w1562));
+    let w1564 = w12 * w1563;
+    let w1565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w1556), F64x4::from(w1564));
+    let w1567 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1565), F64x4::from(w1550));
+    let w1570 = w482 * w1546;
+    let w1571 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w1542), F64x4::from(w1570));
+    let w1572 = w597 * w1571;
+    let w1573 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1567), F64x4::from(w1572));
+    let w1576 = w12 * w1548;
+    let w1577 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w1530), F64x4::from(w1576));
+    let w1579 = w480 * w1563;
+    let w1580 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w1556), F64x4::from(w1579));
+    let w1582 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1580), F64x4::from(w1577));
+    let w1585 = w597 * w1567;
+    let w1586 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1571), F64x4::from(w1585));
+    let w1587 = w677 * w1586;
+    let w1588 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1582), F64x4::from(w1587));
+    let w1589 = w652 * w1588;
+    let w1590 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1573), F64x4::from(w1589));
+    let w1593 = w482 * w1561;
+    let w1594 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w1518), F64x4::from(w1593));
+    let w1595 = w597 * w1594;
+    let w1596 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1580), F64x4::from(w1595));
+    let w1600 = w597 * w1580;
+    let w1601 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1594), F64x4::from(w1600));
+    let w1602 = w677 * w1601;
+    let w1603 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1565), F64x4::from(w1602));
+    let w1604 = w8 * w1603;
+    let w1605 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1596), F64x4::from(w1604));
+    let w1607 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1605), F64x4::from(w1590));
+    let w1610 = w654 * w1586;
+    let w1611 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1582), F64x4::from(w1610));
+    let w1612 = w752 * w1611;
+    let w1613 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1607), F64x4::from(w1612));
+    let w1616 = w8 * w1588;
+    let w1617 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1573), F64x4::from(w1616));
+    let w1619 = w652 * w1603;
+    let w1620 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1596), F64x4::from(w1619));
+    let w1622 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1620), F64x4::from(w1617));
+    let w1625 = w752 * w1607;
+    let w1626 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1611), F64x4::from(w1625));
+    let w1627 = w831 * w1626;
+    let w1628 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1622), F64x4::from(w1627));
+    let w1629 = w806 * w1628;
+    let w1630 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w1613), F64x4::from(w1629));
+    let w1633 = w654 * w1601;
+    let w1634 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1565), F64x4::from(w1633));
+    let w1635 = w752 * w1634;
+    let w1636 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1620), F64x4::from(w1635));
+    let w1640 = w752 * w1620;
+    let w1641 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1634), F64x4::from(w1640));
+    let w1642 = w831 * w1641;
+    let w1643 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1605), F64x4::from(w1642));
+    let w1644 = w3 * w1643;
+    let w1645 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w1636), F64x4::from(w1644));
+    let w1647 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1645), F64x4::from(w1630));
+    let w1649 = w278 * w346;
+    let w1650 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w327), F64x4::from(w1649));
+    let w1653 = w303 * w396;
+    let w1654 = w18 * w1653;
+    let w1655 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w371), F64x4::from(w1654));
+    let w1656 = -0.125 * w1655;
+    let w1657 = w1650 - w1656;
+    let w1659 = w378 * w385;
+    let w1660 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1657), F64x4::from(w1659));
+    let w1661 = w1660 - w1656;
+    let w1664 = w378 * w1657;
+    let w1665 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w385), F64x4::from(w1664));
+    let w1666 = w443 * w1665;
+    let w1667 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1661), F64x4::from(w1666));
+    let w1670 = w18 * w346;
+    let w1671 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w327), F64x4::from(w1670));
+    let w1673 = w278 * w1653;
+    let w1674 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w371), F64x4::from(w1673));
+    let w1676 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1674), F64x4::from(w1671));
+    let w1678 = w280 * w396;
+    let w1679 = w378 * w1678;
+    let w1680 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1674), F64x4::from(w1679));
+    let w1682 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1680), F64x4::from(w1676));
+    let w1685 = w443 * w1661;
+    let w1686 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1665), F64x4::from(w1685));
+    let w1687 = w512 * w1686;
+    let w1688 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w1682), F64x4::from(w1687));
+    let w1689 = w480 * w1688;
+    let w1690 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w1667), F64x4::from(w1689));
+    let w1693 = w16 * w1678;
+    let w1694 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w378), F64x4::from(w1674), F64x4::from(w1693));
+    let w1695 = w443 * w1694;
+    let w1696 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1680), F64x4::from(w1695));
+    let w1700 = w14 * w1694;
+    let w1701 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w443), F64x4::from(w1680), F64x4::from(w1700));
+    let w1702 = w512 * w1701;
+    let w1703 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w1655), F64x4::from(w1702));
+    let w1704 = w12 * w1703;
+    let w1705 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w1696), F64x4::from(w1704));
+    let w1707 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1705), F64x4::from(w1690));
+    let w1710 = w482 * w1686;
+    let w1711 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w1682), F64x4::from(w1710));
+    let w1712 = w597 * w1711;
+    let w1713 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1707), F64x4::from(w1712));
+    let w1716 = w12 * w1688;
+    let w1717 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w1667), F64x4::from(w1716));
+    let w1719 = w480 * w1703;
+    let w1720 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w1696), F64x4::from(w1719));
+    let w1722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1720), F64x4::from(w1717));
+    let w1725 = w597 * w1707;
+    let w1726 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1711), F64x4::from(w1725));
+    let w1727 = w677 * w1726;
+    let w1728 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1722), F64x4::from(w1727));
+    let w1729 = w652 * w1728;
+    let w1730 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1713), F64x4::from(w1729));
+    let w1733 = w482 * w1701;
+    let w1734 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w1655), F64x4::from(w1733));
+    let w1735 = w597 * w1734;
+    let w1736 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1720), F64x4::from(w1735));
+    let w1740 = w597 * w1720;
+    let w1741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1734), F64x4::from(w1740));
+    let w1742 = w677 * w1741;
+    let w1743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1705), F64x4::from(w1742));
+    let w1744 = w8 * w1743;
+    let w1745 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1736), F64x4::from(w1744));
+    let w1747 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1745), F64x4::from(w1730));
+    let w1750 = w654 * w1726;
+    let w1751 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1722), F64x4::from(w1750));
+    let w1752 = w752 * w1751;
+    let w1753 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1747), F64x4::from(w1752));
+    let w1756 = w8 * w1728;
+    let w1757 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1713), F64x4::from(w1756));
+    let w1759 = w652 * w1743;
+    let w1760 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1736), F64x4::from(w1759));
+    let w1762 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1760), F64x4::from(w1757));
+    let w1765 = w752 * w1747;
+    let w1766 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1751), F64x4::from(w1765));
+    let w1767 = w831 * w1766;
+    let w1768 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1762), F64x4::from(w1767));
+    let w1769 = w806 * w1768;
+    let w1770 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w1753), F64x4::from(w1769));
+    let w1773 = w654 * w1741;
+    let w1774 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1705), F64x4::from(w1773));
+    let w1775 = w752 * w1774;
+    let w1776 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1760), F64x4::from(w1775));
+    let w1780 = w752 * w1760;
+    let w1781 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1774), F64x4::from(w1780));
+    let w1782 = w831 * w1781;
+    let w1783 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1745), F64x4::from(w1782));
+    let w1784 = w3 * w1783;
+    let w1785 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w1776), F64x4::from(w1784));
+    let w1787 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1785), F64x4::from(w1770));
+    let w1788 = w260 - w256;
+    let w1789 = w246 - w242;
+    let w1791 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1789), F64x4::from(w1788));
+    let w1793 = w223 * w266;
+    let w1794 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1791), F64x4::from(w1793));
+    let w1798 = w297 - w293;
+    let w1801 = w20 * w266;
+    let w1802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w223), F64x4::from(w1791), F64x4::from(w1801));
+    let w1803 = w303 * w1802;
+    let w1804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w1798), F64x4::from(w1803));
+    let w1805 = w278 * w1804;
+    let w1806 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1794), F64x4::from(w1805));
+    let w1807 = w20 * w296;
+    let w1810 = w223 * w296;
+    let w1811 = w303 * w1810;
+    let w1812 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w1789), F64x4::from(w1811));
+    let w1813 = w18 * w1812;
+    let w1814 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w1807), F64x4::from(w1813));
+    let w1815 = -0.125 * w1814;
+    let w1816 = w1806 - w1815;
+    let w1819 = w280 * w1802;
+    let w1820 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w1798), F64x4::from(w1819));
+    let w1821 = w378 * w1820;
+    let w1822 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1816), F64x4::from(w1821));
+    let w1823 = w1822 - w1815;
+    let w1826 = w378 * w1816;
+    let w1827 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1820), F64x4::from(w1826));
+    let w1828 = w443 * w1827;
+    let w1829 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1823), F64x4::from(w1828));
+    let w1832 = w18 * w1804;
+    let w1833 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w1794), F64x4::from(w1832));
+    let w1835 = w278 * w1812;
+    let w1836 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1807), F64x4::from(w1835));
+    let w1838 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1836), F64x4::from(w1833));
+    let w1841 = w280 * w1810;
+    let w1842 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w1789), F64x4::from(w1841));
+    let w1843 = w378 * w1842;
+    let w1844 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1836), F64x4::from(w1843));
+    let w1846 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1844), F64x4::from(w1838));
+    let w1849 = w443 * w1823;
+    let w1850 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1827), F64x4::from(w1849));
+    let w1851 = w512 * w1850;
+    let w1852 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w1846), F64x4::from(w1851));
+    let w1853 = w480 * w1852;
+    let w1854 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w1829), F64x4::from(w1853));
+    let w1857 = w378 * w1836;
+    let w1858 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w1842), F64x4::from(w1857));
+    let w1859 = w443 * w1858;
+    let w1860 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1844), F64x4::from(w1859));
+    let w1864 = w443 * w1844;
+    let w1865 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1858), F64x4::from(w1864));
+    let w1866 = w512 * w1865;
+    let w1867 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w1814), F64x4::from(w1866));
+    let w1868 = w12 * w1867;
+    let w1869 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w1860), F64x4::from(w1868));
+    let w1871 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1869), F64x4::from(w1854));
+    let w1874 = w482 * w1850;
+    let w1875 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w1846), F64x4::from(w1874));
+    let w1876 = w597 * w1875;
+    let w1877 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1871), F64x4::from(w1876));
+    let w1880 = w12 * w1852;
+    let w1881 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w1829), F64x4::from(w1880));
+    let w1883 = w480 * w1867;
+    let w1884 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w1860), F64x4::from(w1883));
+    let w1886 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1884), F64x4::from(w1881));
+    let w1889 = w597 * w1871;
+    let w1890 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1875), F64x4::from(w1889));
+    let w1891 = w677 * w1890;
+    let w1892 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1886), F64x4::from(w1891));
+    let w1893 = w652 * w1892;
+    let w1894 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1877), F64x4::from(w1893));
+    let w1897 = w482 * w1865;
+    let w1898 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w1814), F64x4::from(w1897));
+    let w1899 = w597 * w1898;
+    let w1900 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1884), F64x4::from(w1899));
+    let w1904 = w597 * w1884;
+    let w1905 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1898), F64x4::from(w1904));
+    let w1906 = w677 * w1905;
+    let w1907 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w1869), F64x4::from(w1906));
+    let w1908 = w8 * w1907;
+    let w1909 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1900), F64x4::from(w1908));
+    let w1911 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1909), F64x4::from(w1894));
+    let w1914 = w654 * w1890;
+    let w1915 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1886), F64x4::from(w1914));
+    let w1916 = w752 * w1915;
+    let w1917 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1911), F64x4::from(w1916));
+    let w1920 = w8 * w1892;
+    let w1921 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w1877), F64x4::from(w1920));
+    let w1923 = w652 * w1907;
+    let w1924 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w1900), F64x4::from(w1923));
+    let w1926 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1924), F64x4::from(w1921));
+    let w1929 = w752 * w1911;
+    let w1930 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1915), F64x4::from(w1929));
+    let w1931 = w831 * w1930;
+    let w1932 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1926), F64x4::from(w1931));
+    let w1933 = w806 * w1932;
+    let w1934 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w1917), F64x4::from(w1933));
+    let w1937 = w654 * w1905;
+    let w1938 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w1869), F64x4::from(w1937));
+    let w1939 = w752 * w1938;
+    let w1940 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1924), F64x4::from(w1939));
+    let w1944 = w752 * w1924;
+    let w1945 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w1938), F64x4::from(w1944));
+    let w1946 = w831 * w1945;
+    let w1947 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w1909), F64x4::from(w1946));
+    let w1948 = w3 * w1947;
+    let w1949 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w1940), F64x4::from(w1948));
+    let w1951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1949), F64x4::from(w1934));
+    let w1952 = w158 - w146;
+    let w1954 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1952), F64x4::from(w281));
+    let w1956 = w123 * w218;
+    let w1958 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1956), F64x4::from(w1954));
+    let w1961 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w1952), F64x4::from(w121));
+    let w1962 = w22 * w218;
+    let w1964 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w1962), F64x4::from(w1961));
+    let w1966 = w20 * w226;
+    let w1967 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w223), F64x4::from(w1964), F64x4::from(w1966));
+    let w1968 = w280 * w1967;
+    let w1969 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w1958), F64x4::from(w1968));
+    let w1972 = w223 * w226;
+    let w1973 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w1964), F64x4::from(w1972));
+    let w1976 = w303 * w1967;
+    let w1977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w1958), F64x4::from(w1976));
+    let w1978 = w278 * w1977;
+    let w1979 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1973), F64x4::from(w1978));
+    let w1980 = w244 - w243;
+    let w1982 = w20 * w1956;
+    let w1983 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w223), F64x4::from(w1980), F64x4::from(w1982));
+    let w1987 = w20 * w1980;
+    let w1988 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w223), F64x4::from(w1956), F64x4::from(w1987));
+    let w1989 = w303 * w1988;
+    let w1990 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w1962), F64x4::from(w1989));
+    let w1991 = w18 * w1990;
+    let w1992 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w1983), F64x4::from(w1991));
+    let w1993 = -0.125 * w1992;
+    let w1994 = w1979 + w1993;
+    let w1995 = w16 * w1994;
+    let w1996 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w378), F64x4::from(w1969), F64x4::from(w1995));
+    let w1997 = w1996 - w1993;
+    let w2000 = w16 * w1969;
+    let w2001 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w378), F64x4::from(w1994), F64x4::from(w2000));
+    let w2002 = w443 * w2001;
+    let w2003 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1997), F64x4::from(w2002));
+    let w2006 = w278 * w1973;
+    let w2007 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1977), F64x4::from(w2006));
+    let w2009 = w278 * w1990;
+    let w2010 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1983), F64x4::from(w2009));
+    let w2012 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2010), F64x4::from(w2007));
+    let w2015 = w280 * w1988;
+    let w2016 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w1962), F64x4::from(w2015));
+    let w2017 = w378 * w2016;
+    let w2018 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2010), F64x4::from(w2017));
+    let w2020 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2018), F64x4::from(w2012));
+    let w2023 = w443 * w1997;
+    let w2024 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2001), F64x4::from(w2023));
+    let w2025 = w512 * w2024;
+    let w2026 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w2020), F64x4::from(w2025));
+    let w2027 = w480 * w2026;
+    let w2028 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w2003), F64x4::from(w2027));
+    let w2031 = w378 * w2010;
+    let w2032 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2016), F64x4::from(w2031));
+    let w2033 = w443 * w2032;
+    let w2034 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2018), F64x4::from(w2033));
+    let w2038 = w443 * w2018;
+    let w2039 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2032), F64x4::from(w2038));
+    let w2040 = w512 * w2039;
+    let w2041 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w1992), F64x4::from(w2040));
+    let w2042 = w12 * w2041;
+    let w2043 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w2034), F64x4::from(w2042));
+    let w2045 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2043), F64x4::from(w2028));
+    let w2048 = w482 * w2024;
+    let w2049 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w2020), F64x4::from(w2048));
+    let w2050 = w597 * w2049;
+    let w2051 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2045), F64x4::from(w2050));
+    let w2054 = w12 * w2026;
+    let w2055 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w2003), F64x4::from(w2054));
+    let w2057 = w480 * w2041;
+    let w2058 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w2034), F64x4::from(w2057));
+    let w2060 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2058), F64x4::from(w2055));
+    let w2063 = w597 * w2045;
+    let w2064 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2049), F64x4::from(w2063));
+    let w2065 = w677 * w2064;
+    let w2066 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w2060), F64x4::from(w2065));
+    let w2067 = w652 * w2066;
+    let w2068 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2051), F64x4::from(w2067));
+    let w2071 = w482 * w2039;
+    let w2072 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w1992), F64x4::from(w2071));
+    let w2073 = w597 * w2072;
+    let w2074 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2058), F64x4::from(w2073));
+    let w2078 = w597 * w2058;
+    let w2079 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2072), F64x4::from(w2078));
+    let w2080 = w677 * w2079;
+    let w2081 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w2043), F64x4::from(w2080));
+    let w2082 = w8 * w2081;
+    let w2083 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w2074), F64x4::from(w2082));
+    let w2085 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2083), F64x4::from(w2068));
+    let w2088 = w654 * w2064;
+    let w2089 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w2060), F64x4::from(w2088));
+    let w2090 = w752 * w2089;
+    let w2091 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2085), F64x4::from(w2090));
+    let w2094 = w8 * w2066;
+    let w2095 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w2051), F64x4::from(w2094));
+    let w2097 = w652 * w2081;
+    let w2098 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2074), F64x4::from(w2097));
+    let w2100 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2098), F64x4::from(w2095));
+    let w2103 = w752 * w2085;
+    let w2104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2089), F64x4::from(w2103));
+    let w2105 = w831 * w2104;
+    let w2106 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w2100), F64x4::from(w2105));
+    let w2107 = w806 * w2106;
+    let w2108 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w2091), F64x4::from(w2107));
+    let w2111 = w654 * w2079;
+    let w2112 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w2043), F64x4::from(w2111));
+    let w2113 = w752 * w2112;
+    let w2114 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2098), F64x4::from(w2113));
+    let w2118 = w752 * w2098;
+    let w2119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2112), F64x4::from(w2118));
+    let w2120 = w831 * w2119;
+    let w2121 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w2083), F64x4::from(w2120));
+    let w2122 = w3 * w2121;
+    let w2123 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w2114), F64x4::from(w2122));
+    let w2125 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2123), F64x4::from(w2108));
+    let w2127 = w123 * w191;
+    let w2128 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w172), F64x4::from(w2127));
+    let w2131 = w148 * w241;
+    let w2132 = w22 * w2131;
+    let w2133 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w216), F64x4::from(w2132));
+    let w2135 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2133), F64x4::from(w2128));
+    let w2137 = w223 * w230;
+    let w2138 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2135), F64x4::from(w2137));
+    let w2141 = w22 * w191;
+    let w2142 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w172), F64x4::from(w2141));
+    let w2144 = w123 * w2131;
+    let w2145 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w216), F64x4::from(w2144));
+    let w2147 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2145), F64x4::from(w2142));
+    let w2150 = w223 * w2135;
+    let w2151 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w230), F64x4::from(w2150));
+    let w2152 = w303 * w2151;
+    let w2153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w2147), F64x4::from(w2152));
+    let w2154 = w278 * w2153;
+    let w2155 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2138), F64x4::from(w2154));
+    let w2157 = w125 * w241;
+    let w2158 = w223 * w2157;
+    let w2159 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2145), F64x4::from(w2158));
+    let w2163 = w20 * w2157;
+    let w2164 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w223), F64x4::from(w2145), F64x4::from(w2163));
+    let w2165 = w303 * w2164;
+    let w2166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w2133), F64x4::from(w2165));
+    let w2167 = w18 * w2166;
+    let w2168 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w2159), F64x4::from(w2167));
+    let w2169 = -0.125 * w2168;
+    let w2170 = w2155 - w2169;
+    let w2173 = w280 * w2151;
+    let w2174 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w2147), F64x4::from(w2173));
+    let w2175 = w378 * w2174;
+    let w2176 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2170), F64x4::from(w2175));
+    let w2177 = w2176 - w2169;
+    let w2180 = w378 * w2170;
+    let w2181 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2174), F64x4::from(w2180));
+    let w2182 = w443 * w2181;
+    let w2183 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2177), F64x4::from(w2182));
+    let w2186 = w18 * w2153;
+    let w2187 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w2138), F64x4::from(w2186));
+    let w2189 = w278 * w2166;
+    let w2190 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2159), F64x4::from(w2189));
+    let w2192 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2190), F64x4::from(w2187));
+    let w2195 = w280 * w2164;
+    let w2196 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w2133), F64x4::from(w2195));
+    let w2197 = w378 * w2196;
+    let w2198 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2190), F64x4::from(w2197));
+    let w2200 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2198), F64x4::from(w2192));
+    let w2203 = w443 * w2177;
+    let w2204 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2181), F64x4::from(w2203));
+    let w2205 = w512 * w2204;
+    let w2206 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w2200), F64x4::from(w2205));
+    let w2207 = w480 * w2206;
+    let w2208 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w2183), F64x4::from(w2207));
+    let w2211 = w378 * w2190;
+    let w2212 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2196), F64x4::from(w2211));
+    let w2213 = w443 * w2212;
+    let w2214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2198), F64x4::from(w2213));
+    let w2218 = w443 * w2198;
+    let w2219 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2212), F64x4::from(w2218));
+    let w2220 = w512 * w2219;
+    let w2221 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w2168), F64x4::from(w2220));
+    let w2222 = w12 * w2221;
+    let w2223 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w2214), F64x4::from(w2222));
+    let w2225 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2223), F64x4::from(w2208));
+    let w2228 = w482 * w2204;
+    let w2229 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w2200), F64x4::from(w2228));
+    let w2230 = w597 * w2229;
+    let w2231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2225), F64x4::from(w2230));
+    let w2234 = w12 * w2206;
+    let w2235 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w2183), F64x4::from(w2234));
+    let w2237 = w480 * w2221;
+    let w2238 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w2214), F64x4::from(w2237));
+    let w2240 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2238), F64x4::from(w2235));
+    let w2243 = w597 * w2225;
+    let w2244 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2229), F64x4::from(w2243));
+    let w2245 = w677 * w2244;
+    let w2246 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w2240), F64x4::from(w2245));
+    let w2247 = w652 * w2246;
+    let w2248 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2231), F64x4::from(w2247));
+    let w2251 = w482 * w2219;
+    let w2252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w2168), F64x4::from(w2251));
+    let w2253 = w597 * w2252;
+    let w2254 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2238), F64x4::from(w2253));
+    let w2258 = w597 * w2238;
+    let w2259 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2252), F64x4::from(w2258));
+    let w2260 = w677 * w2259;
+    let w2261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w2223), F64x4::from(w2260));
+    let w2262 = w8 * w2261;
+    let w2263 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w2254), F64x4::from(w2262));
+    let w2265 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2263), F64x4::from(w2248));
+    let w2268 = w654 * w2244;
+    let w2269 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w2240), F64x4::from(w2268));
+    let w2270 = w752 * w2269;
+    let w2271 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2265), F64x4::from(w2270));
+    let w2274 = w8 * w2246;
+    let w2275 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w2231), F64x4::from(w2274));
+    let w2277 = w652 * w2261;
+    let w2278 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2254), F64x4::from(w2277));
+    let w2280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2278), F64x4::from(w2275));
+    let w2283 = w752 * w2265;
+    let w2284 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2269), F64x4::from(w2283));
+    let w2285 = w831 * w2284;
+    let w2286 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w2280), F64x4::from(w2285));
+    let w2287 = w806 * w2286;
+    let w2288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w2271), F64x4::from(w2287));
+    let w2291 = w654 * w2259;
+    let w2292 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w2223), F64x4::from(w2291));
+    let w2293 = w752 * w2292;
+    let w2294 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2278), F64x4::from(w2293));
+    let w2298 = w752 * w2278;
+    let w2299 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2292), F64x4::from(w2298));
+    let w2300 = w831 * w2299;
+    let w2301 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w2263), F64x4::from(w2300));
+    let w2302 = w3 * w2301;
+    let w2303 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w2294), F64x4::from(w2302));
+    let w2305 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2303), F64x4::from(w2288));
+    let w2306 = w105 - w101;
+    let w2309 = w2306 + w95;
+    let w2311 = w79 * w111;
+    let w2312 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w2309), F64x4::from(w2311));
+    let w2314 = w142 - w138;
+    let w2317 = w24 * w111;
+    let w2318 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w79), F64x4::from(w2309), F64x4::from(w2317));
+    let w2319 = w148 * w2318;
+    let w2320 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w2314), F64x4::from(w2319));
+    let w2321 = w123 * w2320;
+    let w2322 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2312), F64x4::from(w2321));
+    let w2323 = w24 * w141;
+    let w2325 = w79 * w141;
+    let w2327 = w125 * w94;
+    let w2328 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w2325), F64x4::from(w2327));
+    let w2329 = w22 * w2328;
+    let w2330 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w2323), F64x4::from(w2329));
+    let w2332 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2330), F64x4::from(w2322));
+    let w2335 = w125 * w2318;
+    let w2336 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w2314), F64x4::from(w2335));
+    let w2337 = w223 * w2336;
+    let w2338 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2332), F64x4::from(w2337));
+    let w2341 = w22 * w2320;
+    let w2342 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w2312), F64x4::from(w2341));
+    let w2344 = w123 * w2328;
+    let w2345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2323), F64x4::from(w2344));
+    let w2347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2345), F64x4::from(w2342));
+    let w2350 = w223 * w2332;
+    let w2351 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2336), F64x4::from(w2350));
+    let w2352 = w303 * w2351;
+    let w2353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w2347), F64x4::from(w2352));
+    let w2354 = w278 * w2353;
+    let w2355 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2338), F64x4::from(w2354));
+    let w2358 = w125 * w2325;
+    let w2359 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w94), F64x4::from(w2358));
+    let w2360 = w223 * w2359;
+    let w2361 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2345), F64x4::from(w2360));
+    let w2365 = w20 * w2359;
+    let w2366 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w223), F64x4::from(w2345), F64x4::from(w2365));
+    let w2367 = w303 * w2366;
+    let w2368 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w2330), F64x4::from(w2367));
+    let w2369 = w18 * w2368;
+    let w2370 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w2361), F64x4::from(w2369));
+    let w2371 = -0.125 * w2370;
+    let w2372 = w2355 - w2371;
+    let w2375 = w280 * w2351;
+    let w2376 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w2347), F64x4::from(w2375));
+    let w2377 = w378 * w2376;
+    let w2378 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2372), F64x4::from(w2377));
+    let w2379 = w2378 - w2371;
+    let w2382 = w378 * w2372;
+    let w2383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2376), F64x4::from(w2382));
+    let w2384 = w443 * w2383;
+    let w2385 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2379), F64x4::from(w2384));
+    let w2388 = w18 * w2353;
+    let w2389 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w2338), F64x4::from(w2388));
+    let w2391 = w278 * w2368;
+    let w2392 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2361), F64x4::from(w2391));
+    let w2394 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2392), F64x4::from(w2389));
+    let w2397 = w280 * w2366;
+    let w2398 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w2330), F64x4::from(w2397));
+    let w2399 = w378 * w2398;
+    let w2400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2392), F64x4::from(w2399));
+    let w2402 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2400), F64x4::from(w2394));
+    let w2405 = w443 * w2379;
+    let w2406 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2383), F64x4::from(w2405));
+    let w2407 = w512 * w2406;
+    let w2408 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w2402), F64x4::from(w2407));
+    let w2409 = w480 * w2408;
+    let w2410 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w2385), F64x4::from(w2409));
+    let w2413 = w378 * w2392;
+    let w2414 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2398), F64x4::from(w2413));
+    let w2415 = w443 * w2414;
+    let w2416 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2400), F64x4::from(w2415));
+    let w2420 = w443 * w2400;
+    let w2421 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2414), F64x4::from(w2420));
+    let w2422 = w512 * w2421;
+    let w2423 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w2370), F64x4::from(w2422));
+    let w2424 = w12 * w2423;
+    let w2425 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w2416), F64x4::from(w2424));
+    let w2427 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2425), F64x4::from(w2410));
+    let w2430 = w482 * w2406;
+    let w2431 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w2402), F64x4::from(w2430));
+    let w2432 = w597 * w2431;
+    let w2433 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2427), F64x4::from(w2432));
+    let w2436 = w12 * w2408;
+    let w2437 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w2385), F64x4::from(w2436));
+    let w2439 = w480 * w2423;
+    let w2440 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w2416), F64x4::from(w2439));
+    let w2442 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2440), F64x4::from(w2437));
+    let w2445 = w597 * w2427;
+    let w2446 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2431), F64x4::from(w2445));
+    let w2447 = w677 * w2446;
+    let w2448 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w2442), F64x4::from(w2447));
+    let w2449 = w652 * w2448;
+    let w2450 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2433), F64x4::from(w2449));
+    let w2453 = w482 * w2421;
+    let w2454 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w2370), F64x4::from(w2453));
+    let w2455 = w597 * w2454;
+    let w2456 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2440), F64x4::from(w2455));
+    let w2460 = w597 * w2440;
+    let w2461 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2454), F64x4::from(w2460));
+    let w2462 = w677 * w2461;
+    let w2463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w2425), F64x4::from(w2462));
+    let w2464 = w8 * w2463;
+    let w2465 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w2456), F64x4::from(w2464));
+    let w2467 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2465), F64x4::from(w2450));
+    let w2470 = w654 * w2446;
+    let w2471 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w2442), F64x4::from(w2470));
+    let w2472 = w752 * w2471;
+    let w2473 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2467), F64x4::from(w2472));
+    let w2476 = w8 * w2448;
+    let w2477 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w2433), F64x4::from(w2476));
+    let w2479 = w652 * w2463;
+    let w2480 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2456), F64x4::from(w2479));
+    let w2482 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2480), F64x4::from(w2477));
+    let w2485 = w752 * w2467;
+    let w2486 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2471), F64x4::from(w2485));
+    let w2487 = w831 * w2486;
+    let w2488 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w2482), F64x4::from(w2487));
+    let w2489 = w806 * w2488;
+    let w2490 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w2473), F64x4::from(w2489));
+    let w2493 = w654 * w2461;
+    let w2494 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w2425), F64x4::from(w2493));
+    let w2495 = w752 * w2494;
+    let w2496 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2480), F64x4::from(w2495));
+    let w2500 = w752 * w2480;
+    let w2501 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2494), F64x4::from(w2500));
+    let w2502 = w831 * w2501;
+    let w2503 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w2465), F64x4::from(w2502));
+    let w2504 = w3 * w2503;
+    let w2505 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w2496), F64x4::from(w2504));
+    let w2507 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2505), F64x4::from(w2490));
+    let w2508 = w127 - w126;
+    let w2509 = w38 * w74;
+    let w2511 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2509), F64x4::from(w2508));
+    let w2513 = w26 * w74;
+    let w2515 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2513), F64x4::from(w49));
+    let w2517 = w24 * w80;
+    let w2518 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w79), F64x4::from(w2515), F64x4::from(w2517));
+    let w2519 = w125 * w2518;
+    let w2520 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w2511), F64x4::from(w2519));
+    let w2523 = w79 * w80;
+    let w2524 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w2515), F64x4::from(w2523));
+    let w2527 = w148 * w2518;
+    let w2528 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w2511), F64x4::from(w2527));
+    let w2529 = w123 * w2528;
+    let w2530 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2524), F64x4::from(w2529));
+    let w2532 = w24 * w2509;
+    let w2533 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w79), F64x4::from(w92), F64x4::from(w2532));
+    let w2537 = w24 * w92;
+    let w2538 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w79), F64x4::from(w2509), F64x4::from(w2537));
+    let w2539 = w148 * w2538;
+    let w2540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w2513), F64x4::from(w2539));
+    let w2541 = w22 * w2540;
+    let w2542 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w2533), F64x4::from(w2541));
+    let w2544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2542), F64x4::from(w2530));
+    let w2545 = w20 * w2544;
+    let w2546 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w223), F64x4::from(w2520), F64x4::from(w2545));
+    let w2549 = w123 * w2524;
+    let w2550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2528), F64x4::from(w2549));
+    let w2552 = w123 * w2540;
+    let w2553 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2533), F64x4::from(w2552));
+    let w2555 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2553), F64x4::from(w2550));
+    let w2558 = w20 * w2520;
+    let w2559 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w223), F64x4::from(w2544), F64x4::from(w2558));
+    let w2560 = w303 * w2559;
+    let w2561 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w2555), F64x4::from(w2560));
+    let w2562 = w278 * w2561;
+    let w2563 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2546), F64x4::from(w2562));
+    let w2566 = w125 * w2538;
+    let w2567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w2513), F64x4::from(w2566));
+    let w2568 = w223 * w2567;
+    let w2569 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2553), F64x4::from(w2568));
+    let w2573 = w223 * w2553;
+    let w2574 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2567), F64x4::from(w2573));
+    let w2575 = w303 * w2574;
+    let w2576 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w2542), F64x4::from(w2575));
+    let w2577 = w18 * w2576;
+    let w2578 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w2569), F64x4::from(w2577));
+    let w2579 = -0.125 * w2578;
+    let w2580 = w2563 - w2579;
+    let w2583 = w280 * w2559;
+    let w2584 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w2555), F64x4::from(w2583));
+    let w2585 = w378 * w2584;
+    let w2586 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2580), F64x4::from(w2585));
+    let w2587 = w2586 - w2579;
+    let w2590 = w378 * w2580;
+    let w2591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2584), F64x4::from(w2590));
+    let w2592 = w443 * w2591;
+    let w2593 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2587), F64x4::from(w2592));
+    let w2596 = w18 * w2561;
+    let w2597 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w2546), F64x4::from(w2596));
+    let w2599 = w278 * w2576;
+    let w2600 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2569), F64x4::from(w2599));
+    let w2602 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2600), F64x4::from(w2597));
+    let w2605 = w280 * w2574;
+    let w2606 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w2542), F64x4::from(w2605));
+    let w2607 = w378 * w2606;
+    let w2608 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2600), F64x4::from(w2607));
+    let w2610 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2608), F64x4::from(w2602));
+    let w2613 = w443 * w2587;
+    let w2614 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2591), F64x4::from(w2613));
+    let w2615 = w512 * w2614;
+    let w2616 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w2610), F64x4::from(w2615));
+    let w2617 = w480 * w2616;
+    let w2618 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w2593), F64x4::from(w2617));
+    let w2621 = w378 * w2600;
+    let w2622 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2606), F64x4::from(w2621));
+    let w2623 = w443 * w2622;
+    let w2624 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2608), F64x4::from(w2623));
+    let w2628 = w443 * w2608;
+    let w2629 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2622), F64x4::from(w2628));
+    let w2630 = w512 * w2629;
+    let w2631 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w2578), F64x4::from(w2630));
+    let w2632 = w12 * w2631;
+    let w2633 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w2624), F64x4::from(w2632));
+    let w2635 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2633), F64x4::from(w2618));
+    let w2638 = w482 * w2614;
+    let w2639 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w2610), F64x4::from(w2638));
+    let w2640 = w597 * w2639;
+    let w2641 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2635), F64x4::from(w2640));
+    let w2644 = w12 * w2616;
+    let w2645 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w2593), F64x4::from(w2644));
+    let w2647 = w480 * w2631;
+    let w2648 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w2624), F64x4::from(w2647));
+    let w2650 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2648), F64x4::from(w2645));
+    let w2653 = w597 * w2635;
+    let w2654 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2639), F64x4::from(w2653));
+    let w2655 = w677 * w2654;
+    let w2656 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w2650), F64x4::from(w2655));
+    let w2657 = w652 * w2656;
+    let w2658 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2641), F64x4::from(w2657));
+    let w2661 = w482 * w2629;
+    let w2662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w2578), F64x4::from(w2661));
+    let w2663 = w597 * w2662;
+    let w2664 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2648), F64x4::from(w2663));
+    let w2668 = w597 * w2648;
+    let w2669 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2662), F64x4::from(w2668));
+    let w2670 = w677 * w2669;
+    let w2671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w2633), F64x4::from(w2670));
+    let w2672 = w8 * w2671;
+    let w2673 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w2664), F64x4::from(w2672));
+    let w2675 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2673), F64x4::from(w2658));
+    let w2678 = w654 * w2654;
+    let w2679 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w2650), F64x4::from(w2678));
+    let w2680 = w752 * w2679;
+    let w2681 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2675), F64x4::from(w2680));
+    let w2684 = w8 * w2656;
+    let w2685 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w2641), F64x4::from(w2684));
+    let w2687 = w652 * w2671;
+    let w2688 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2664), F64x4::from(w2687));
+    let w2690 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2688), F64x4::from(w2685));
+    let w2693 = w752 * w2675;
+    let w2694 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2679), F64x4::from(w2693));
+    let w2695 = w831 * w2694;
+    let w2696 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w2690), F64x4::from(w2695));
+    let w2697 = w806 * w2696;
+    let w2698 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w2681), F64x4::from(w2697));
+    let w2701 = w654 * w2669;
+    let w2702 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w2633), F64x4::from(w2701));
+    let w2703 = w752 * w2702;
+    let w2704 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2688), F64x4::from(w2703));
+    let w2708 = w752 * w2688;
+    let w2709 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2702), F64x4::from(w2708));
+    let w2710 = w831 * w2709;
+    let w2711 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w2673), F64x4::from(w2710));
+    let w2712 = w3 * w2711;
+    let w2713 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w2704), F64x4::from(w2712));
+    let w2715 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2713), F64x4::from(w2698));
+    let w2719 = w41 * w90;
+    let w2720 = w26 * w2719;
+    let w2721 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w73), F64x4::from(w2720));
+    let w2722 = -0.125 * w2721;
+    let w2723 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w57), F64x4::from(w2722));
+    let w2724 = w24 * w2723;
+    let w2725 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w79), F64x4::from(w82), F64x4::from(w2724));
+    let w2729 = w38 * w2719;
+    let w2730 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w73), F64x4::from(w2729));
+    let w2731 = -0.125 * w2730;
+    let w2732 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w57), F64x4::from(w2731));
+    let w2735 = w24 * w82;
+    let w2736 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w79), F64x4::from(w2723), F64x4::from(w2735));
+    let w2737 = w148 * w2736;
+    let w2738 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w2732), F64x4::from(w2737));
+    let w2739 = w123 * w2738;
+    let w2740 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2725), F64x4::from(w2739));
+    let w2742 = w56 * w90;
+    let w2743 = w79 * w2742;
+    let w2744 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w2730), F64x4::from(w2743));
+    let w2748 = w24 * w2742;
+    let w2749 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w79), F64x4::from(w2730), F64x4::from(w2748));
+    let w2750 = w148 * w2749;
+    let w2751 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w2721), F64x4::from(w2750));
+    let w2752 = w22 * w2751;
+    let w2753 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w2744), F64x4::from(w2752));
+    let w2755 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2753), F64x4::from(w2740));
+    let w2758 = w125 * w2736;
+    let w2759 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w2732), F64x4::from(w2758));
+    let w2760 = w223 * w2759;
+    let w2761 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2755), F64x4::from(w2760));
+    let w2764 = w22 * w2738;
+    let w2765 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w2725), F64x4::from(w2764));
+    let w2767 = w123 * w2751;
+    let w2768 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2744), F64x4::from(w2767));
+    let w2770 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2768), F64x4::from(w2765));
+    let w2773 = w223 * w2755;
+    let w2774 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2759), F64x4::from(w2773));
+    let w2775 = w303 * w2774;
+    let w2776 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w2770), F64x4::from(w2775));
+    let w2777 = w278 * w2776;
+    let w2778 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2761), F64x4::from(w2777));
+    let w2781 = w125 * w2749;
+    let w2782 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w2721), F64x4::from(w2781));
+    let w2783 = w223 * w2782;
+    let w2784 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2768), F64x4::from(w2783));
+    let w2788 = w223 * w2768;
+    let w2789 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w2782), F64x4::from(w2788));
+    let w2790 = w303 * w2789;
+    let w2791 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w2753), F64x4::from(w2790));
+    let w2792 = w18 * w2791;
+    let w2793 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w2784), F64x4::from(w2792));
+    let w2794 = -0.125 * w2793;
+    let w2795 = w2778 - w2794;
+    let w2798 = w280 * w2774;
+    let w2799 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w2770), F64x4::from(w2798));
+    let w2800 = w378 * w2799;
+    let w2801 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2795), F64x4::from(w2800));
+    let w2802 = w2801 - w2794;
+    let w2805 = w378 * w2795;
+    let w2806 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2799), F64x4::from(w2805));
+    let w2807 = w443 * w2806;
+    let w2808 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2802), F64x4::from(w2807));
+    let w2811 = w18 * w2776;
+    let w2812 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w2761), F64x4::from(w2811));
+    let w2814 = w278 * w2791;
+    let w2815 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2784), F64x4::from(w2814));
+    let w2817 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2815), F64x4::from(w2812));
+    let w2820 = w280 * w2789;
+    let w2821 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w2753), F64x4::from(w2820));
+    let w2822 = w378 * w2821;
+    let w2823 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2815), F64x4::from(w2822));
+    let w2825 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2823), F64x4::from(w2817));
+    let w2828 = w443 * w2802;
+    let w2829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2806), F64x4::from(w2828));
+    let w2830 = w512 * w2829;
+    let w2831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w2825), F64x4::from(w2830));
+    let w2832 = w480 * w2831;
+    let w2833 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w2808), F64x4::from(w2832));
+    let w2836 = w378 * w2815;
+    let w2837 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w2821), F64x4::from(w2836));
+    let w2838 = w443 * w2837;
+    let w2839 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2823), F64x4::from(w2838));
+    let w2843 = w443 * w2823;
+    let w2844 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2837), F64x4::from(w2843));
+    let w2845 = w512 * w2844;
+    let w2846 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w2793), F64x4::from(w2845));
+    let w2847 = w12 * w2846;
+    let w2848 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w2839), F64x4::from(w2847));
+    let w2850 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2848), F64x4::from(w2833));
+    let w2853 = w482 * w2829;
+    let w2854 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w2825), F64x4::from(w2853));
+    let w2855 = w597 * w2854;
+    let w2856 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2850), F64x4::from(w2855));
+    let w2859 = w12 * w2831;
+    let w2860 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w2808), F64x4::from(w2859));
+    let w2862 = w480 * w2846;
+    let w2863 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w2839), F64x4::from(w2862));
+    let w2865 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2863), F64x4::from(w2860));
+    let w2868 = w597 * w2850;
+    let w2869 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2854), F64x4::from(w2868));
+    let w2870 = w677 * w2869;
+    let w2871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w2865), F64x4::from(w2870));
+    let w2872 = w652 * w2871;
+    let w2873 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2856), F64x4::from(w2872));
+    let w2876 = w482 * w2844;
+    let w2877 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w2793), F64x4::from(w2876));
+    let w2878 = w597 * w2877;
+    let w2879 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2863), F64x4::from(w2878));
+    let w2883 = w597 * w2863;
+    let w2884 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2877), F64x4::from(w2883));
+    let w2885 = w677 * w2884;
+    let w2886 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w2848), F64x4::from(w2885));
+    let w2887 = w8 * w2886;
+    let w2888 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w2879), F64x4::from(w2887));
+    let w2890 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2888), F64x4::from(w2873));
+    let w2893 = w654 * w2869;
+    let w2894 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w2865), F64x4::from(w2893));
+    let w2895 = w752 * w2894;
+    let w2896 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2890), F64x4::from(w2895));
+    let w2899 = w8 * w2871;
+    let w2900 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w2856), F64x4::from(w2899));
+    let w2902 = w652 * w2886;
+    let w2903 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w2879), F64x4::from(w2902));
+    let w2905 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2903), F64x4::from(w2900));
+    let w2908 = w752 * w2890;
+    let w2909 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2894), F64x4::from(w2908));
+    let w2910 = w831 * w2909;
+    let w2911 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w2905), F64x4::from(w2910));
+    let w2912 = w806 * w2911;
+    let w2913 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w2896), F64x4::from(w2912));
+    let w2916 = w654 * w2884;
+    let w2917 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w2848), F64x4::from(w2916));
+    let w2918 = w752 * w2917;
+    let w2919 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2903), F64x4::from(w2918));
+    let w2923 = w752 * w2903;
+    let w2924 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w2917), F64x4::from(w2923));
+    let w2925 = w831 * w2924;
+    let w2926 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w2888), F64x4::from(w2925));
+    let w2927 = w3 * w2926;
+    let w2928 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w2919), F64x4::from(w2927));
+    let w2930 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w2928), F64x4::from(w2913));
+    let w2932 = w808 * w872;
+    let w2933 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w868), F64x4::from(w2932));
+    let w2936 = w808 * w882;
+    let w2937 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w878), F64x4::from(w2936));
+    let w2938 = w2937 * w808;
+    let w2939 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2933), F64x4::from(w831), F64x4::from(w2938));
+    let w2941 = w808 * w840;
+    let w2942 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w828), F64x4::from(w2941));
+    let w2943 = -w2933;
+    let w2945 = w808 * w956;
+    let w2946 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w952), F64x4::from(w2945));
+    let w2947 = -w2946;
+    let w2949 = w808 * w986;
+    let w2950 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w977), F64x4::from(w2949));
+    let w2951 = -w2950;
+    let w2953 = w808 * w1035;
+    let w2954 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1031), F64x4::from(w2953));
+    let w2955 = -w2954;
+    let w2957 = w808 * w1102;
+    let w2958 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1098), F64x4::from(w2957));
+    let w2959 = -w2958;
+    let w2961 = w808 * w1181;
+    let w2962 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1177), F64x4::from(w2961));
+    let w2963 = -w2962;
+    let w2965 = w808 * w1266;
+    let w2966 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1262), F64x4::from(w2965));
+    let w2967 = -w2966;
+    let w2969 = w808 * w1368;
+    let w2970 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1364), F64x4::from(w2969));
+    let w2971 = -w2970;
+    let w2973 = w808 * w1492;
+    let w2974 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1488), F64x4::from(w2973));
+    let w2975 = -w2974;
+    let w2977 = w808 * w1626;
+    let w2978 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1622), F64x4::from(w2977));
+    let w2979 = -w2978;
+    let w2981 = w808 * w1766;
+    let w2982 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1762), F64x4::from(w2981));
+    let w2983 = -w2982;
+    let w2985 = w808 * w1930;
+    let w2986 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1926), F64x4::from(w2985));
+    let w2987 = -w2986;
+    let w2989 = w808 * w2104;
+    let w2990 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w2100), F64x4::from(w2989));
+    let w2991 = -w2990;
+    let w2993 = w808 * w2284;
+    let w2994 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w2280), F64x4::from(w2993));
+    let w2995 = -w2994;
+    let w2997 = w808 * w2486;
+    let w2998 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w2482), F64x4::from(w2997));
+    let w2999 = -w2998;
+    let w3001 = w808 * w2694;
+    let w3002 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w2690), F64x4::from(w3001));
+    let w3003 = -w3002;
+    let w3005 = w808 * w2909;
+    let w3006 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w2905), F64x4::from(w3005));
+    let w3007 = -w3006;
+    let w3008 = -w855;
+    let w3009 = -w948;
+    let w3010 = -w1022;
+    let w3011 = -w1089;
+    let w3012 = -w1168;
+    let w3013 = -w1253;
+    let w3014 = -w1355;
+    let w3015 = -w1479;
+    let w3016 = -w1613;
+    let w3017 = -w1753;
+    let w3018 = -w1917;
+    let w3019 = -w2091;
+    let w3020 = -w2271;
+    let w3021 = -w2473;
+    let w3022 = -w2681;
+    let w3023 = -w2896;
+    let w3024 = -w759;
+    let w3025 = -w1087;
+    let w3026 = -w1141;
+    let w3027 = -w1251;
+    let w3028 = -w1353;
+    let w3029 = -w1477;
+    let w3030 = -w1611;
+    let w3031 = -w1751;
+    let w3032 = -w1915;
+    let w3033 = -w2089;
+    let w3034 = -w2269;
+    let w3035 = -w2471;
+    let w3036 = -w2679;
+    let w3037 = -w2894;
+    let w3038 = -w701;
+    let w3039 = -w1061;
+    let w3040 = -w1215;
+    let w3041 = -w1317;
+    let w3042 = -w1439;
+    let w3043 = -w1573;
+    let w3044 = -w1713;
+    let w3045 = -w1877;
+    let w3046 = -w2051;
+    let w3047 = -w2231;
+    let w3048 = -w2433;
+    let w3049 = -w2641;
+    let w3050 = -w2856;
+    let w3051 = -w604;
+    let w3052 = -w1315;
+    let w3053 = -w1437;
+    let w3054 = -w1571;
+    let w3055 = -w1711;
+    let w3056 = -w1875;
+    let w3057 = -w2049;
+    let w3058 = -w2229;
+    let w3059 = -w2431;
+    let w3060 = -w2639;
+    let w3061 = -w2854;
+    let w3062 = -w543;
+    let w3063 = -w1289;
+    let w3064 = -w1403;
+    let w3065 = -w1530;
+    let w3066 = -w1667;
+    let w3067 = -w1829;
+    let w3068 = -w2003;
+    let w3069 = -w2183;
+    let w3070 = -w2385;
+    let w3071 = -w2593;
+    let w3072 = -w2808;
+    let w3073 = -w385;
+    let w3074 = -w1820;
+    let w3075 = -w1969;
+    let w3076 = -w2174;
+    let w3077 = -w2376;
+    let w3078 = -w2584;
+    let w3079 = -w2799;
+    let w3080 = -w327;
+    let w3081 = -w1794;
+    let w3082 = -w2138;
+    let w3083 = -w2338;
+    let w3084 = -w2546;
+    let w3085 = -w2761;
+    let w3086 = -w230;
+    let w3087 = -w2336;
+    let w3088 = -w2520;
+    let w3089 = -w2759;
+    let w3090 = -w172;
+    let w3091 = -w2312;
+    let w3092 = -w2725;
+    let w3093 = -w82;
+    let (w3102, w3098) = psi.sin_cos();
+    let w3100 = w3098 * psi_dot;
+    let w3104 = w3102 * delta_ddot;
+    let w3105 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w3100), F64x4::from(w3104));
+    let w3106 = gamma_ddot - w3105;
+    let (w3109, w3118) = q0.sin_cos();
+    let (w3114, w3111) = gamma.sin_cos();
+    let w3112 = w3111 * w3098;
+    let w3115 = w3114 * psi_dot;
+    let w3116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3112), F64x4::from(delta_dot), F64x4::from(w3115));
+    let w3119 = w3114 * w3098;
+    let w3121 = w3111 * psi_dot;
+    let w3122 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3119), F64x4::from(delta_dot), F64x4::from(w3121));
+    let w3123 = w3118 * w3122;
+    let w3124 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3109), F64x4::from(w3116), F64x4::from(w3123));
+    let w3127 = w3109 * w3122;
+    let w3128 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3118), F64x4::from(w3116), F64x4::from(w3127));
+    let w3129 = 2.28515625e-5 * w3128;
+    let w3131 = 8.8453125e-7 * w3124;
+    let w3132 = w3128 * w3131;
+    let w3133 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3124), F64x4::from(w3129), F64x4::from(w3132));
+    let w3134 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.197828125e-5), F64x4::from(w3106), F64x4::from(w3133));
+    let (w3142, w3139) = delta.sin_cos();
+    let w3140 = w3139 * w3102;
+    let w3143 = w3142 * w3114;
+    let w3144 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3140), F64x4::from(w3111), F64x4::from(w3143));
+    let w3146 = w3144 * a_a_y;
+    let w3147 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3112), F64x4::from(a_a_x), F64x4::from(w3146));
+    let w3148 = w3142 * w3102;
+    let w3150 = w3139 * w3114;
+    let w3151 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3148), F64x4::from(w3111), F64x4::from(w3150));
+    let w3154 = a_a_z + 9.81;
+    let w3156 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3151), F64x4::from(w3154), F64x4::from(w3147));
+    let w3161 = w3142 * w3111;
+    let w3162 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3140), F64x4::from(w3114), F64x4::from(w3161));
+    let w3163 = w3162 * a_a_y;
+    let w3164 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3119), F64x4::from(a_a_x), F64x4::from(w3163));
+    let w3166 = w3139 * w3111;
+    let w3167 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3148), F64x4::from(w3114), F64x4::from(w3166));
+    let w3169 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3167), F64x4::from(w3154), F64x4::from(w3164));
+    let w3170 = w3109 * w3169;
+    let w3171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3118), F64x4::from(w3156), F64x4::from(w3170));
+    let w3174 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3106), F64x4::from(w3171));
+    let w3175 = -0.0625 * w3128;
+    let w3177 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3124), F64x4::from(w3175), F64x4::from(w3174));
+    let w3179 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w3177), F64x4::from(w3134));
+    let w3182 = w3114 * gamma_dot;
+    let w3184 = w3102 * psi_dot;
+    let w3185 = w3111 * w3184;
+    let w3186 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3098), F64x4::from(w3182), F64x4::from(w3185));
+    let w3187 = delta_dot * w3186;
+    let w3188 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3112), F64x4::from(delta_ddot), F64x4::from(w3187));
+    let w3189 = w3111 * gamma_dot;
+    let w3192 = w3114 * psi_ddot;
+    let w3193 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w3189), F64x4::from(w3192));
+    let w3194 = w3188 - w3193;
+    let w3197 = w3114 * w3184;
+    let w3198 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3098), F64x4::from(w3189), F64x4::from(w3197));
+    let w3200 = w3119 * delta_ddot;
+    let w3201 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w3198), F64x4::from(w3200));
+    let w3203 = psi_dot * w3182;
+    let w3204 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3111), F64x4::from(psi_ddot), F64x4::from(w3203));
+    let w3205 = w3201 + w3204;
+    let w3206 = w3109 * w3205;
+    let w3207 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3118), F64x4::from(w3194), F64x4::from(w3206));
+    let w3210 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3124), F64x4::from(qd0), F64x4::from(w3207));
+    let w3212 = w3 * w3106;
+    let w3213 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w3210), F64x4::from(w3212));
+    let w3215 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3102), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w3216 = w3215 + qd0;
+    let w3218 = w3 * w3128;
+    let w3219 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w3216), F64x4::from(w3218));
+    let w3222 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3219), F64x4::from(qd1), F64x4::from(w3213));
+    let w3225 = w3118 * w3205;
+    let w3226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3109), F64x4::from(w3194), F64x4::from(w3225));
+    let w3228 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3128), F64x4::from(qd0), F64x4::from(w3226));
+    let w3231 = w3 * w3210;
+    let w3232 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w3106), F64x4::from(w3231));
+    let w3234 = w3 * w3216;
+    let w3235 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w3128), F64x4::from(w3234));
+    let w3237 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3235), F64x4::from(qd1), F64x4::from(w3232));
+    let w3238 = w831 * w3237;
+    let w3239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w3228), F64x4::from(w3238));
+    let w3241 = w3124 - qd1;
+    let w3242 = w831 * w3241;
+    let w3243 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w3219), F64x4::from(w3242));
+    let w3246 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3243), F64x4::from(qd2), F64x4::from(w3239));
+    let w3247 = w752 * w3246;
+    let w3248 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w3222), F64x4::from(w3247));
+    let w3249 = w3235 - qd2;
+    let w3252 = w831 * w3219;
+    let w3253 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w3241), F64x4::from(w3252));
+    let w3254 = w5 * w3253;
+    let w3255 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w752), F64x4::from(w3249), F64x4::from(w3254));
+    let w3258 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3255), F64x4::from(qd3), F64x4::from(w3248));
+    let w3260 = w3243 + qd3;
+    let w3261 = 8.8453125e-7 * w3255;
+    let w3263 = 2.197828125e-5 * w3260;
+    let w3264 = w3255 * w3263;
+    let w3265 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3260), F64x4::from(w3261), F64x4::from(w3264));
+    let w3266 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.28515625e-5), F64x4::from(w3258), F64x4::from(w3265));
+    let w3267 = w3139 * w3098;
+    let w3269 = w3102 * a_a_x;
+    let w3270 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3267), F64x4::from(a_a_y), F64x4::from(w3269));
+    let w3271 = w3142 * w3098;
+    let w3273 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3271), F64x4::from(w3154), F64x4::from(w3270));
+    let w3275 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3210), F64x4::from(w3273));
+    let w3276 = -0.125 * w3216;
+    let w3278 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3124), F64x4::from(w3276), F64x4::from(w3275));
+    let w3281 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3106), F64x4::from(w3171));
+    let w3282 = -0.125 * w3128;
+    let w3284 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3124), F64x4::from(w3282), F64x4::from(w3281));
+    let w3285 = w3 * w3284;
+    let w3286 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w3278), F64x4::from(w3285));
+    let w3289 = w3118 * w3169;
+    let w3290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3109), F64x4::from(w3156), F64x4::from(w3289));
+    let w3292 = w3216 * w3276;
+    let w3293 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3128), F64x4::from(w3282), F64x4::from(w3292));
+    let w3294 = w3290 - w3293;
+    let w3295 = w831 * w3294;
+    let w3296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w3286), F64x4::from(w3295));
+    let w3298 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3258), F64x4::from(w3296));
+    let w3299 = -0.0625 * w3260;
+    let w3301 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3255), F64x4::from(w3299), F64x4::from(w3298));
+    let w3303 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w3301), F64x4::from(w3266));
+    let w3306 = w831 * w3228;
+    let w3307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w3237), F64x4::from(w3306));
+    let w3309 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3253), F64x4::from(qd2), F64x4::from(w3307));
+    let w3310 = w652 * w3309;
+    let w3311 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w3258), F64x4::from(w3310));
+    let w3314 = w752 * w3253;
+    let w3315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w3249), F64x4::from(w3314));
+    let w3316 = w652 * w3315;
+    let w3317 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w3260), F64x4::from(w3316));
+    let w3320 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3317), F64x4::from(qd4), F64x4::from(w3311));
+    let w3323 = w5 * w3246;
+    let w3324 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w752), F64x4::from(w3222), F64x4::from(w3323));
+    let w3326 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3315), F64x4::from(qd3), F64x4::from(w3324));
+    let w3329 = w652 * w3258;
+    let w3330 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w3309), F64x4::from(w3329));
+    let w3332 = w652 * w3260;
+    let w3333 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w3315), F64x4::from(w3332));
+    let w3335 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3333), F64x4::from(qd4), F64x4::from(w3330));
+    let w3336 = w677 * w3335;
+    let w3337 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w3326), F64x4::from(w3336));
+    let w3339 = w3255 - qd4;
+    let w3340 = w677 * w3339;
+    let w3341 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w3317), F64x4::from(w3340));
+    let w3344 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3341), F64x4::from(qd5), F64x4::from(w3337));
+    let w3345 = w597 * w3344;
+    let w3346 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3320), F64x4::from(w3345));
+    let w3347 = w3333 - qd5;
+    let w3350 = w677 * w3317;
+    let w3351 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w3339), F64x4::from(w3350));
+    let w3352 = w10 * w3351;
+    let w3353 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w597), F64x4::from(w3347), F64x4::from(w3352));
+    let w3356 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3353), F64x4::from(qd6), F64x4::from(w3346));
+    let w3358 = w3341 + qd6;
+    let w3359 = 8.8453125e-7 * w3353;
+    let w3361 = 2.197828125e-5 * w3358;
+    let w3362 = w3353 * w3361;
+    let w3363 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3358), F64x4::from(w3359), F64x4::from(w3362));
+    let w3364 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.28515625e-5), F64x4::from(w3356), F64x4::from(w3363));
+    let w3366 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3258), F64x4::from(w3296));
+    let w3367 = -0.125 * w3260;
+    let w3369 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3255), F64x4::from(w3367), F64x4::from(w3366));
+    let w3372 = w3 * w3278;
+    let w3373 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w3284), F64x4::from(w3372));
+    let w3376 = w831 * w3286;
+    let w3377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w3294), F64x4::from(w3376));
+    let w3378 = w752 * w3377;
+    let w3379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w3373), F64x4::from(w3378));
+    let w3381 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3309), F64x4::from(w3379));
+    let w3382 = -0.125 * w3315;
+    let w3384 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3255), F64x4::from(w3382), F64x4::from(w3381));
+    let w3385 = w652 * w3384;
+    let w3386 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w3369), F64x4::from(w3385));
+    let w3389 = w5 * w3377;
+    let w3390 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w752), F64x4::from(w3373), F64x4::from(w3389));
+    let w3392 = w3260 * w3367;
+    let w3393 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3315), F64x4::from(w3382), F64x4::from(w3392));
+    let w3394 = w3390 - w3393;
+    let w3395 = w677 * w3394;
+    let w3396 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w3386), F64x4::from(w3395));
+    let w3398 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3356), F64x4::from(w3396));
+    let w3399 = -0.0625 * w3358;
+    let w3401 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3353), F64x4::from(w3399), F64x4::from(w3398));
+    let w3403 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w3401), F64x4::from(w3364));
+    let w3406 = w677 * w3326;
+    let w3407 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w3335), F64x4::from(w3406));
+    let w3409 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3351), F64x4::from(qd5), F64x4::from(w3407));
+    let w3410 = w480 * w3409;
+    let w3411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w3356), F64x4::from(w3410));
+    let w3414 = w597 * w3351;
+    let w3415 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3347), F64x4::from(w3414));
+    let w3416 = w480 * w3415;
+    let w3417 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w3358), F64x4::from(w3416));
+    let w3420 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3417), F64x4::from(qd7), F64x4::from(w3411));
+    let w3423 = w10 * w3344;
+    let w3424 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w597), F64x4::from(w3320), F64x4::from(w3423));
+    let w3426 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3415), F64x4::from(qd6), F64x4::from(w3424));
+    let w3429 = w480 * w3356;
+    let w3430 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w3409), F64x4::from(w3429));
+    let w3432 = w480 * w3358;
+    let w3433 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w3415), F64x4::from(w3432));
+    let w3435 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3433), F64x4::from(qd7), F64x4::from(w3430));
+    let w3436 = w512 * w3435;
+    let w3437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w3426), F64x4::from(w3436));
+    let w3439 = w3353 - qd7;
+    let w3440 = w512 * w3439;
+    let w3441 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w3417), F64x4::from(w3440));
+    let w3444 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3441), F64x4::from(qd8), F64x4::from(w3437));
+    let w3445 = w443 * w3444;
+    let w3446 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3420), F64x4::from(w3445));
+    let w3447 = w3433 - qd8;
+    let w3450 = w512 * w3417;
+    let w3451 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w3439), F64x4::from(w3450));
+    let w3452 = w14 * w3451;
+    let w3453 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w443), F64x4::from(w3447), F64x4::from(w3452));
+    let w3456 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3453), F64x4::from(qd9), F64x4::from(w3446));
+    let w3458 = w3441 + qd9;
+    let w3459 = 8.8453125e-7 * w3453;
+    let w3461 = 2.197828125e-5 * w3458;
+    let w3462 = w3453 * w3461;
+    let w3463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3458), F64x4::from(w3459), F64x4::from(w3462));
+    let w3464 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.28515625e-5), F64x4::from(w3456), F64x4::from(w3463));
+    let w3466 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3356), F64x4::from(w3396));
+    let w3467 = -0.125 * w3358;
+    let w3469 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3353), F64x4::from(w3467), F64x4::from(w3466));
+    let w3472 = w652 * w3369;
+    let w3473 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w3384), F64x4::from(w3472));
+    let w3476 = w677 * w3386;
+    let w3477 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w3394), F64x4::from(w3476));
+    let w3478 = w597 * w3477;
+    let w3479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3473), F64x4::from(w3478));
+    let w3481 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3409), F64x4::from(w3479));
+    let w3482 = -0.125 * w3415;
+    let w3484 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3353), F64x4::from(w3482), F64x4::from(w3481));
+    let w3485 = w480 * w3484;
+    let w3486 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w3469), F64x4::from(w3485));
+    let w3489 = w10 * w3477;
+    let w3490 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w597), F64x4::from(w3473), F64x4::from(w3489));
+    let w3492 = w3358 * w3467;
+    let w3493 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3415), F64x4::from(w3482), F64x4::from(w3492));
+    let w3494 = w3490 - w3493;
+    let w3495 = w512 * w3494;
+    let w3496 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w3486), F64x4::from(w3495));
+    let w3498 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3456), F64x4::from(w3496));
+    let w3499 = -0.0625 * w3458;
+    let w3501 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3453), F64x4::from(w3499), F64x4::from(w3498));
+    let w3503 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w3501), F64x4::from(w3464));
+    let w3506 = w14 * w3444;
+    let w3507 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w443), F64x4::from(w3420), F64x4::from(w3506));
+    let w3509 = w443 * w3451;
+    let w3510 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3447), F64x4::from(w3509));
+    let w3512 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3510), F64x4::from(qd9), F64x4::from(w3507));
+    let w3513 = w378 * w3512;
+    let w3514 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w3456), F64x4::from(w3513));
+    let w3516 = w16 * w3453;
+    let w3517 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w378), F64x4::from(w3510), F64x4::from(w3516));
+    let w3520 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3517), F64x4::from(qd10), F64x4::from(w3514));
+    let w3522 = w3458 + qd10;
+    let w3523 = 8.8453125e-7 * w3517;
+    let w3525 = 2.197828125e-5 * w3522;
+    let w3526 = w3517 * w3525;
+    let w3527 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3522), F64x4::from(w3523), F64x4::from(w3526));
+    let w3528 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.28515625e-5), F64x4::from(w3520), F64x4::from(w3527));
+    let w3530 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3456), F64x4::from(w3496));
+    let w3531 = -0.125 * w3458;
+    let w3533 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3453), F64x4::from(w3531), F64x4::from(w3530));
+    let w3535 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3520), F64x4::from(w3533));
+    let w3536 = -0.0625 * w3522;
+    let w3538 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3517), F64x4::from(w3536), F64x4::from(w3535));
+    let w3540 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w3538), F64x4::from(w3528));
+    let w3543 = w512 * w3426;
+    let w3544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w3435), F64x4::from(w3543));
+    let w3546 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3451), F64x4::from(qd8), F64x4::from(w3544));
+    let w3547 = w278 * w3546;
+    let w3548 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3520), F64x4::from(w3547));
+    let w3551 = w378 * w3453;
+    let w3552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w3510), F64x4::from(w3551));
+    let w3553 = w278 * w3552;
+    let w3554 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3522), F64x4::from(w3553));
+    let w3557 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3554), F64x4::from(qd11), F64x4::from(w3548));
+    let w3560 = w16 * w3512;
+    let w3561 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w378), F64x4::from(w3456), F64x4::from(w3560));
+    let w3563 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3552), F64x4::from(qd10), F64x4::from(w3561));
+    let w3566 = w278 * w3520;
+    let w3567 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3546), F64x4::from(w3566));
+    let w3569 = w278 * w3522;
+    let w3570 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3552), F64x4::from(w3569));
+    let w3572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3570), F64x4::from(qd11), F64x4::from(w3567));
+    let w3573 = w303 * w3572;
+    let w3574 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w3563), F64x4::from(w3573));
+    let w3576 = w3517 - qd11;
+    let w3577 = w303 * w3576;
+    let w3578 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w3554), F64x4::from(w3577));
+    let w3581 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3578), F64x4::from(qd12), F64x4::from(w3574));
+    let w3582 = w223 * w3581;
+    let w3583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w3557), F64x4::from(w3582));
+    let w3584 = w3570 - qd12;
+    let w3587 = w303 * w3554;
+    let w3588 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w3576), F64x4::from(w3587));
+    let w3589 = w20 * w3588;
+    let w3590 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w223), F64x4::from(w3584), F64x4::from(w3589));
+    let w3593 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3590), F64x4::from(qd13), F64x4::from(w3583));
+    let w3595 = w3578 + qd13;
+    let w3596 = 8.8453125e-7 * w3590;
+    let w3598 = 2.197828125e-5 * w3595;
+    let w3599 = w3590 * w3598;
+    let w3600 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3595), F64x4::from(w3596), F64x4::from(w3599));
+    let w3601 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.28515625e-5), F64x4::from(w3593), F64x4::from(w3600));
+    let w3603 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3520), F64x4::from(w3533));
+    let w3604 = -0.125 * w3522;
+    let w3606 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3517), F64x4::from(w3604), F64x4::from(w3603));
+    let w3609 = w480 * w3469;
+    let w3610 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w3484), F64x4::from(w3609));
+    let w3613 = w512 * w3486;
+    let w3614 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w3494), F64x4::from(w3613));
+    let w3615 = w443 * w3614;
+    let w3616 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3610), F64x4::from(w3615));
+    let w3617 = -0.125 * w3546;
+    let w3618 = w3616 + w3617;
+    let w3619 = -0.125 * w3510;
+    let w3621 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3453), F64x4::from(w3619), F64x4::from(w3618));
+    let w3624 = w14 * w3614;
+    let w3625 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w443), F64x4::from(w3610), F64x4::from(w3624));
+    let w3627 = w3458 * w3531;
+    let w3628 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3510), F64x4::from(w3619), F64x4::from(w3627));
+    let w3629 = w3625 - w3628;
+    let w3630 = w378 * w3629;
+    let w3631 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w3621), F64x4::from(w3630));
+    let w3632 = w3631 + w3617;
+    let w3633 = -0.125 * w3552;
+    let w3635 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3517), F64x4::from(w3633), F64x4::from(w3632));
+    let w3636 = w278 * w3635;
+    let w3637 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3606), F64x4::from(w3636));
+    let w3640 = w16 * w3629;
+    let w3641 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w378), F64x4::from(w3621), F64x4::from(w3640));
+    let w3643 = w3522 * w3604;
+    let w3644 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3552), F64x4::from(w3633), F64x4::from(w3643));
+    let w3645 = w3641 - w3644;
+    let w3646 = w303 * w3645;
+    let w3647 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w3637), F64x4::from(w3646));
+    let w3649 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3593), F64x4::from(w3647));
+    let w3650 = -0.0625 * w3595;
+    let w3652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3590), F64x4::from(w3650), F64x4::from(w3649));
+    let w3654 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w3652), F64x4::from(w3601));
+    let w3657 = w303 * w3563;
+    let w3658 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w3572), F64x4::from(w3657));
+    let w3660 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3588), F64x4::from(qd12), F64x4::from(w3658));
+    let w3661 = w123 * w3660;
+    let w3662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3593), F64x4::from(w3661));
+    let w3665 = w223 * w3588;
+    let w3666 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w3584), F64x4::from(w3665));
+    let w3667 = w123 * w3666;
+    let w3668 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3595), F64x4::from(w3667));
+    let w3671 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3668), F64x4::from(qd14), F64x4::from(w3662));
+    let w3674 = w20 * w3581;
+    let w3675 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w223), F64x4::from(w3557), F64x4::from(w3674));
+    let w3677 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3666), F64x4::from(qd13), F64x4::from(w3675));
+    let w3680 = w123 * w3593;
+    let w3681 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3660), F64x4::from(w3680));
+    let w3683 = w123 * w3595;
+    let w3684 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3666), F64x4::from(w3683));
+    let w3686 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3684), F64x4::from(qd14), F64x4::from(w3681));
+    let w3687 = w148 * w3686;
+    let w3688 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w3677), F64x4::from(w3687));
+    let w3690 = w3590 - qd14;
+    let w3691 = w148 * w3690;
+    let w3692 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w3668), F64x4::from(w3691));
+    let w3695 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3692), F64x4::from(qd15), F64x4::from(w3688));
+    let w3696 = w79 * w3695;
+    let w3697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w3671), F64x4::from(w3696));
+    let w3698 = w3684 - qd15;
+    let w3701 = w148 * w3668;
+    let w3702 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w3690), F64x4::from(w3701));
+    let w3703 = w24 * w3702;
+    let w3704 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w79), F64x4::from(w3698), F64x4::from(w3703));
+    let w3707 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3704), F64x4::from(qd16), F64x4::from(w3697));
+    let w3709 = w3692 + qd16;
+    let w3710 = 8.8453125e-7 * w3704;
+    let w3712 = 2.197828125e-5 * w3709;
+    let w3713 = w3704 * w3712;
+    let w3714 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3709), F64x4::from(w3710), F64x4::from(w3713));
+    let w3715 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.28515625e-5), F64x4::from(w3707), F64x4::from(w3714));
+    let w3717 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3593), F64x4::from(w3647));
+    let w3718 = -0.125 * w3595;
+    let w3720 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3590), F64x4::from(w3718), F64x4::from(w3717));
+    let w3723 = w278 * w3606;
+    let w3724 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3635), F64x4::from(w3723));
+    let w3727 = w303 * w3637;
+    let w3728 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w3645), F64x4::from(w3727));
+    let w3729 = w223 * w3728;
+    let w3730 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w3724), F64x4::from(w3729));
+    let w3732 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3660), F64x4::from(w3730));
+    let w3733 = -0.125 * w3666;
+    let w3735 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3590), F64x4::from(w3733), F64x4::from(w3732));
+    let w3736 = w123 * w3735;
+    let w3737 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3720), F64x4::from(w3736));
+    let w3740 = w20 * w3728;
+    let w3741 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w223), F64x4::from(w3724), F64x4::from(w3740));
+    let w3743 = w3595 * w3718;
+    let w3744 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3666), F64x4::from(w3733), F64x4::from(w3743));
+    let w3745 = w3741 - w3744;
+    let w3746 = w148 * w3745;
+    let w3747 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w3737), F64x4::from(w3746));
+    let w3749 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3707), F64x4::from(w3747));
+    let w3750 = -0.0625 * w3709;
+    let w3752 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3704), F64x4::from(w3750), F64x4::from(w3749));
+    let w3754 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w3752), F64x4::from(w3715));
+    let w3757 = w148 * w3677;
+    let w3758 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w3686), F64x4::from(w3757));
+    let w3760 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3702), F64x4::from(qd15), F64x4::from(w3758));
+    let w3761 = w38 * w3760;
+    let w3762 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3707), F64x4::from(w3761));
+    let w3765 = w79 * w3702;
+    let w3766 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w3698), F64x4::from(w3765));
+    let w3767 = w38 * w3766;
+    let w3768 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3709), F64x4::from(w3767));
+    let w3771 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3768), F64x4::from(qd17), F64x4::from(w3762));
+    let w3774 = w24 * w3695;
+    let w3775 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w79), F64x4::from(w3671), F64x4::from(w3774));
+    let w3777 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3766), F64x4::from(qd16), F64x4::from(w3775));
+    let w3780 = w38 * w3707;
+    let w3781 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3760), F64x4::from(w3780));
+    let w3783 = w38 * w3709;
+    let w3784 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3766), F64x4::from(w3783));
+    let w3786 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3784), F64x4::from(qd17), F64x4::from(w3781));
+    let w3787 = w41 * w3786;
+    let w3788 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w56), F64x4::from(w3777), F64x4::from(w3787));
+    let w3790 = w3704 - qd17;
+    let w3791 = w41 * w3790;
+    let w3792 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w56), F64x4::from(w3768), F64x4::from(w3791));
+    let w3795 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3792), F64x4::from(qd18), F64x4::from(w3788));
+    let w3796 = w32 * w3795;
+    let w3797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w28), F64x4::from(w3771), F64x4::from(w3796));
+    let w3798 = w3784 - qd18;
+    let w3801 = w41 * w3768;
+    let w3802 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w56), F64x4::from(w3790), F64x4::from(w3801));
+    let w3803 = w28 * w3802;
+    let w3804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w3798), F64x4::from(w3803));
+    let w3807 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3804), F64x4::from(qd19), F64x4::from(w3797));
+    let w3809 = w3792 + qd19;
+    let w3810 = 8.8453125e-7 * w3804;
+    let w3812 = 2.197828125e-5 * w3809;
+    let w3813 = w3804 * w3812;
+    let w3814 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3809), F64x4::from(w3810), F64x4::from(w3813));
+    let w3815 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.28515625e-5), F64x4::from(w3807), F64x4::from(w3814));
+    let w3817 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3707), F64x4::from(w3747));
+    let w3818 = -0.125 * w3709;
+    let w3820 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3704), F64x4::from(w3818), F64x4::from(w3817));
+    let w3823 = w123 * w3720;
+    let w3824 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3735), F64x4::from(w3823));
+    let w3827 = w148 * w3737;
+    let w3828 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w3745), F64x4::from(w3827));
+    let w3829 = w79 * w3828;
+    let w3830 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w3824), F64x4::from(w3829));
+    let w3832 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3760), F64x4::from(w3830));
+    let w3833 = -0.125 * w3766;
+    let w3835 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3704), F64x4::from(w3833), F64x4::from(w3832));
+    let w3836 = w38 * w3835;
+    let w3837 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3820), F64x4::from(w3836));
+    let w3840 = w24 * w3828;
+    let w3841 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w79), F64x4::from(w3824), F64x4::from(w3840));
+    let w3843 = w3709 * w3818;
+    let w3844 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3766), F64x4::from(w3833), F64x4::from(w3843));
+    let w3845 = w3841 - w3844;
+    let w3846 = w41 * w3845;
+    let w3847 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w56), F64x4::from(w3837), F64x4::from(w3846));
+    let w3849 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3807), F64x4::from(w3847));
+    let w3850 = -0.0625 * w3809;
+    let w3852 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3804), F64x4::from(w3850), F64x4::from(w3849));
+    let w3854 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w3852), F64x4::from(w3815));
+    let w3857 = w28 * w3795;
+    let w3858 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w3771), F64x4::from(w3857));
+    let w3860 = w32 * w3802;
+    let w3861 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w28), F64x4::from(w3798), F64x4::from(w3860));
+    let w3863 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3861), F64x4::from(qd19), F64x4::from(w3858));
+    let w3866 = 2.28515625e-5 * w3861;
+    let w3867 = w3809 * w3866;
+    let w3868 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3861), F64x4::from(w3812), F64x4::from(w3867));
+    let w3869 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(8.8453125e-7), F64x4::from(w3863), F64x4::from(w3868));
+    let w3870 = w32 * w3869;
+    let w3871 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w28), F64x4::from(w3854), F64x4::from(w3870));
+    let w3874 = w41 * w3777;
+    let w3875 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w56), F64x4::from(w3786), F64x4::from(w3874));
+    let w3877 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3802), F64x4::from(qd18), F64x4::from(w3875));
+    let w3880 = w3861 * w3810;
+    let w3881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3804), F64x4::from(w3866), F64x4::from(w3880));
+    let w3882 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.197828125e-5), F64x4::from(w3877), F64x4::from(w3881));
+    let w3884 = w38 * w3820;
+    let w3885 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3835), F64x4::from(w3884));
+    let w3888 = w41 * w3837;
+    let w3889 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w56), F64x4::from(w3845), F64x4::from(w3888));
+    let w3890 = w32 * w3889;
+    let w3891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w28), F64x4::from(w3885), F64x4::from(w3890));
+    let w3893 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3877), F64x4::from(w3891));
+    let w3894 = -0.0625 * w3861;
+    let w3896 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3804), F64x4::from(w3894), F64x4::from(w3893));
+    let w3898 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w3896), F64x4::from(w3882));
+    let w3901 = w32 * w3854;
+    let w3902 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w28), F64x4::from(w3869), F64x4::from(w3901));
+    let w3903 = w41 * w3902;
+    let w3904 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w56), F64x4::from(w3898), F64x4::from(w3903));
+    let w3905 = w38 * w3904;
+    let w3906 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3871), F64x4::from(w3905));
+    let w3907 = w3754 + w3906;
+    let w3909 = 0.016875 * w3896;
+    let w3912 = w28 * w3889;
+    let w3913 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w32), F64x4::from(w3885), F64x4::from(w3912));
+    let w3915 = w3809 * w3850;
+    let w3916 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3861), F64x4::from(w3894), F64x4::from(w3915));
+    let w3917 = w3913 - w3916;
+    let w3918 = 0.016875 * w3917;
+    let w3919 = w32 * w3918;
+    let w3920 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w28), F64x4::from(w3909), F64x4::from(w3919));
+    let w3922 = 0.016875 * w3852;
+    let w3925 = w32 * w3909;
+    let w3926 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w28), F64x4::from(w3918), F64x4::from(w3925));
+    let w3927 = w41 * w3926;
+    let w3928 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w56), F64x4::from(w3922), F64x4::from(w3927));
+    let w3929 = w26 * w3928;
+    let w3930 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w3920), F64x4::from(w3929));
+    let w3932 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3930), F64x4::from(w3907));
+    let w3936 = 2.28515625e-5 * w3766;
+    let w3937 = w3709 * w3936;
+    let w3938 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3766), F64x4::from(w3712), F64x4::from(w3937));
+    let w3939 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(8.8453125e-7), F64x4::from(w3777), F64x4::from(w3938));
+    let w3941 = w56 * w3902;
+    let w3942 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w41), F64x4::from(w3898), F64x4::from(w3941));
+    let w3943 = w3939 + w3942;
+    let w3944 = w79 * w3943;
+    let w3945 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w3932), F64x4::from(w3944));
+    let w3949 = w3766 * w3710;
+    let w3950 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3704), F64x4::from(w3936), F64x4::from(w3949));
+    let w3951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.197828125e-5), F64x4::from(w3760), F64x4::from(w3950));
+    let w3953 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3760), F64x4::from(w3830));
+    let w3954 = -0.0625 * w3766;
+    let w3956 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3704), F64x4::from(w3954), F64x4::from(w3953));
+    let w3958 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w3956), F64x4::from(w3951));
+    let w3960 = w26 * w3904;
+    let w3961 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w3871), F64x4::from(w3960));
+    let w3962 = w3958 + w3961;
+    let w3964 = w38 * w3928;
+    let w3965 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3920), F64x4::from(w3964));
+    let w3967 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w3965), F64x4::from(w3962));
+    let w3970 = w79 * w3932;
+    let w3971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w3943), F64x4::from(w3970));
+    let w3972 = w148 * w3971;
+    let w3973 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w3967), F64x4::from(w3972));
+    let w3974 = w123 * w3973;
+    let w3975 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3945), F64x4::from(w3974));
+    let w3976 = w3654 + w3975;
+    let w3978 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w3956), F64x4::from(w3965));
+    let w3981 = w3709 * w3750;
+    let w3982 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3766), F64x4::from(w3954), F64x4::from(w3981));
+    let w3983 = w3841 - w3982;
+    let w3986 = w56 * w3926;
+    let w3987 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w41), F64x4::from(w3922), F64x4::from(w3986));
+    let w3988 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w3983), F64x4::from(w3987));
+    let w3989 = w79 * w3988;
+    let w3990 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w3978), F64x4::from(w3989));
+    let w3993 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w3752), F64x4::from(w3930));
+    let w3996 = w79 * w3978;
+    let w3997 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w24), F64x4::from(w3988), F64x4::from(w3996));
+    let w3998 = w148 * w3997;
+    let w3999 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w125), F64x4::from(w3993), F64x4::from(w3998));
+    let w4000 = w22 * w3999;
+    let w4001 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w3990), F64x4::from(w4000));
+    let w4003 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w4001), F64x4::from(w3976));
+    let w4007 = 2.28515625e-5 * w3666;
+    let w4008 = w3595 * w4007;
+    let w4009 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3666), F64x4::from(w3598), F64x4::from(w4008));
+    let w4010 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(8.8453125e-7), F64x4::from(w3677), F64x4::from(w4009));
+    let w4012 = w125 * w3971;
+    let w4013 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w3967), F64x4::from(w4012));
+    let w4014 = w4010 + w4013;
+    let w4015 = w223 * w4014;
+    let w4016 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w4003), F64x4::from(w4015));
+    let w4020 = w3666 * w3596;
+    let w4021 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3590), F64x4::from(w4007), F64x4::from(w4020));
+    let w4022 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.197828125e-5), F64x4::from(w3660), F64x4::from(w4021));
+    let w4024 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3660), F64x4::from(w3730));
+    let w4025 = -0.0625 * w3666;
+    let w4027 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3590), F64x4::from(w4025), F64x4::from(w4024));
+    let w4029 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w4027), F64x4::from(w4022));
+    let w4031 = w22 * w3973;
+    let w4032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w3945), F64x4::from(w4031));
+    let w4033 = w4029 + w4032;
+    let w4035 = w123 * w3999;
+    let w4036 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3990), F64x4::from(w4035));
+    let w4038 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w4036), F64x4::from(w4033));
+    let w4041 = w223 * w4003;
+    let w4042 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w4014), F64x4::from(w4041));
+    let w4043 = w303 * w4042;
+    let w4044 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w4038), F64x4::from(w4043));
+    let w4045 = w278 * w4044;
+    let w4046 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4016), F64x4::from(w4045));
+    let w4047 = w3540 + w4046;
+    let w4049 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w4027), F64x4::from(w4036));
+    let w4052 = w3595 * w3650;
+    let w4053 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3666), F64x4::from(w4025), F64x4::from(w4052));
+    let w4054 = w3741 - w4053;
+    let w4057 = w125 * w3997;
+    let w4058 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w148), F64x4::from(w3993), F64x4::from(w4057));
+    let w4059 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w4054), F64x4::from(w4058));
+    let w4060 = w223 * w4059;
+    let w4061 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w4049), F64x4::from(w4060));
+    let w4064 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w3652), F64x4::from(w4001));
+    let w4067 = w223 * w4049;
+    let w4068 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w20), F64x4::from(w4059), F64x4::from(w4067));
+    let w4069 = w303 * w4068;
+    let w4070 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w280), F64x4::from(w4064), F64x4::from(w4069));
+    let w4071 = w18 * w4070;
+    let w4072 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w4061), F64x4::from(w4071));
+    let w4074 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w4072), F64x4::from(w4047));
+    let w4078 = 2.28515625e-5 * w3552;
+    let w4079 = w3522 * w4078;
+    let w4080 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3552), F64x4::from(w3525), F64x4::from(w4079));
+    let w4081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(8.8453125e-7), F64x4::from(w3563), F64x4::from(w4080));
+    let w4083 = w280 * w4042;
+    let w4084 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w4038), F64x4::from(w4083));
+    let w4085 = w4081 + w4084;
+    let w4086 = w378 * w4085;
+    let w4087 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w4074), F64x4::from(w4086));
+    let w4088 = w3503 + w4087;
+    let w4090 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w3538), F64x4::from(w4072));
+    let w4092 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w4090), F64x4::from(w4088));
+    let w4096 = 2.28515625e-5 * w3510;
+    let w4097 = w3458 * w4096;
+    let w4098 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3510), F64x4::from(w3461), F64x4::from(w4097));
+    let w4099 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(8.8453125e-7), F64x4::from(w3512), F64x4::from(w4098));
+    let w4101 = w378 * w4074;
+    let w4102 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w4085), F64x4::from(w4101));
+    let w4103 = w4099 + w4102;
+    let w4104 = w443 * w4103;
+    let w4105 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4092), F64x4::from(w4104));
+    let w4107 = 2.197828125e-5 * w3546;
+    let w4109 = w3510 * w3459;
+    let w4110 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3453), F64x4::from(w4096), F64x4::from(w4109));
+    let w4111 = w4107 + w4110;
+    let w4112 = -0.0625 * w3546;
+    let w4113 = w3616 + w4112;
+    let w4114 = -0.0625 * w3510;
+    let w4116 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3453), F64x4::from(w4114), F64x4::from(w4113));
+    let w4118 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w4116), F64x4::from(w4111));
+    let w4120 = w3552 * w3523;
+    let w4121 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3517), F64x4::from(w4078), F64x4::from(w4120));
+    let w4122 = w4107 + w4121;
+    let w4123 = w3631 + w4112;
+    let w4124 = -0.0625 * w3552;
+    let w4126 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3517), F64x4::from(w4124), F64x4::from(w4123));
+    let w4128 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w4126), F64x4::from(w4122));
+    let w4130 = w18 * w4044;
+    let w4131 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w278), F64x4::from(w4016), F64x4::from(w4130));
+    let w4132 = w4128 + w4131;
+    let w4134 = w278 * w4070;
+    let w4135 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4061), F64x4::from(w4134));
+    let w4137 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w4135), F64x4::from(w4132));
+    let w4138 = w4118 + w4137;
+    let w4140 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w4126), F64x4::from(w4135));
+    let w4143 = w3522 * w3536;
+    let w4144 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3552), F64x4::from(w4124), F64x4::from(w4143));
+    let w4145 = w3641 - w4144;
+    let w4148 = w280 * w4068;
+    let w4149 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w4064), F64x4::from(w4148));
+    let w4150 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w4145), F64x4::from(w4149));
+    let w4151 = w378 * w4150;
+    let w4152 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w4140), F64x4::from(w4151));
+    let w4154 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w4152), F64x4::from(w4138));
+    let w4157 = w443 * w4092;
+    let w4158 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4103), F64x4::from(w4157));
+    let w4159 = w512 * w4158;
+    let w4160 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w4154), F64x4::from(w4159));
+    let w4161 = w480 * w4160;
+    let w4162 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w4105), F64x4::from(w4161));
+    let w4163 = w3403 + w4162;
+    let w4165 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w4116), F64x4::from(w4152));
+    let w4168 = w3458 * w3499;
+    let w4169 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3510), F64x4::from(w4114), F64x4::from(w4168));
+    let w4170 = w3625 - w4169;
+    let w4173 = w378 * w4140;
+    let w4174 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w4150), F64x4::from(w4173));
+    let w4175 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w4170), F64x4::from(w4174));
+    let w4176 = w443 * w4175;
+    let w4177 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4165), F64x4::from(w4176));
+    let w4180 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w3501), F64x4::from(w4090));
+    let w4183 = w443 * w4165;
+    let w4184 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4175), F64x4::from(w4183));
+    let w4185 = w512 * w4184;
+    let w4186 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w482), F64x4::from(w4180), F64x4::from(w4185));
+    let w4187 = w12 * w4186;
+    let w4188 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w4177), F64x4::from(w4187));
+    let w4190 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w4188), F64x4::from(w4163));
+    let w4194 = 2.28515625e-5 * w3415;
+    let w4195 = w3358 * w4194;
+    let w4196 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3415), F64x4::from(w3361), F64x4::from(w4195));
+    let w4197 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(8.8453125e-7), F64x4::from(w3426), F64x4::from(w4196));
+    let w4199 = w482 * w4158;
+    let w4200 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w4154), F64x4::from(w4199));
+    let w4201 = w4197 + w4200;
+    let w4202 = w597 * w4201;
+    let w4203 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4190), F64x4::from(w4202));
+    let w4207 = w3415 * w3359;
+    let w4208 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3353), F64x4::from(w4194), F64x4::from(w4207));
+    let w4209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.197828125e-5), F64x4::from(w3409), F64x4::from(w4208));
+    let w4211 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3409), F64x4::from(w3479));
+    let w4212 = -0.0625 * w3415;
+    let w4214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3353), F64x4::from(w4212), F64x4::from(w4211));
+    let w4216 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w4214), F64x4::from(w4209));
+    let w4218 = w12 * w4160;
+    let w4219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w4105), F64x4::from(w4218));
+    let w4220 = w4216 + w4219;
+    let w4222 = w480 * w4186;
+    let w4223 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12), F64x4::from(w4177), F64x4::from(w4222));
+    let w4225 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w4223), F64x4::from(w4220));
+    let w4228 = w597 * w4190;
+    let w4229 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4201), F64x4::from(w4228));
+    let w4230 = w677 * w4229;
+    let w4231 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w4225), F64x4::from(w4230));
+    let w4232 = w652 * w4231;
+    let w4233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w4203), F64x4::from(w4232));
+    let w4234 = w3303 + w4233;
+    let w4236 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w4214), F64x4::from(w4223));
+    let w4239 = w3358 * w3399;
+    let w4240 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3415), F64x4::from(w4212), F64x4::from(w4239));
+    let w4241 = w3490 - w4240;
+    let w4244 = w482 * w4184;
+    let w4245 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w512), F64x4::from(w4180), F64x4::from(w4244));
+    let w4246 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w4241), F64x4::from(w4245));
+    let w4247 = w597 * w4246;
+    let w4248 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4236), F64x4::from(w4247));
+    let w4251 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w3401), F64x4::from(w4188));
+    let w4254 = w597 * w4236;
+    let w4255 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4246), F64x4::from(w4254));
+    let w4256 = w677 * w4255;
+    let w4257 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w654), F64x4::from(w4251), F64x4::from(w4256));
+    let w4258 = w8 * w4257;
+    let w4259 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w4248), F64x4::from(w4258));
+    let w4261 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w4259), F64x4::from(w4234));
+    let w4265 = 2.28515625e-5 * w3315;
+    let w4266 = w3260 * w4265;
+    let w4267 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3315), F64x4::from(w3263), F64x4::from(w4266));
+    let w4268 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(8.8453125e-7), F64x4::from(w3326), F64x4::from(w4267));
+    let w4270 = w654 * w4229;
+    let w4271 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w4225), F64x4::from(w4270));
+    let w4272 = w4268 + w4271;
+    let w4273 = w752 * w4272;
+    let w4274 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w4261), F64x4::from(w4273));
+    let w4278 = w3315 * w3261;
+    let w4279 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3255), F64x4::from(w4265), F64x4::from(w4278));
+    let w4280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(2.197828125e-5), F64x4::from(w3309), F64x4::from(w4279));
+    let w4282 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0625), F64x4::from(w3309), F64x4::from(w3379));
+    let w4283 = -0.0625 * w3315;
+    let w4285 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3255), F64x4::from(w4283), F64x4::from(w4282));
+    let w4287 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010546875), F64x4::from(w4285), F64x4::from(w4280));
+    let w4289 = w8 * w4231;
+    let w4290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w652), F64x4::from(w4203), F64x4::from(w4289));
+    let w4291 = w4287 + w4290;
+    let w4293 = w652 * w4257;
+    let w4294 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8), F64x4::from(w4248), F64x4::from(w4293));
+    let w4296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w4294), F64x4::from(w4291));
+    let w4299 = w752 * w4261;
+    let w4300 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w4272), F64x4::from(w4299));
+    let w4301 = w831 * w4300;
+    let w4302 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w4296), F64x4::from(w4301));
+    let w4303 = w806 * w4302;
+    let w4304 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3), F64x4::from(w4274), F64x4::from(w4303));
+    let w4305 = w3179 + w4304;
+    let w4307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w4285), F64x4::from(w4294));
+    let w4310 = w3260 * w3299;
+    let w4311 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3315), F64x4::from(w4283), F64x4::from(w4310));
+    let w4312 = w3390 - w4311;
+    let w4315 = w654 * w4255;
+    let w4316 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w677), F64x4::from(w4251), F64x4::from(w4315));
+    let w4317 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w4312), F64x4::from(w4316));
+    let w4318 = w752 * w4317;
+    let w4319 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w4307), F64x4::from(w4318));
+    let w4322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.016875), F64x4::from(w3301), F64x4::from(w4259));
+    let w4325 = w752 * w4307;
+    let w4326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5), F64x4::from(w4317), F64x4::from(w4325));
+    let w4327 = w831 * w4326;
+    let w4328 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w808), F64x4::from(w4322), F64x4::from(w4327));
+    let w4329 = w3 * w4328;
+    let w4330 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w4319), F64x4::from(w4329));
+    let w4332 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.125), F64x4::from(w4330), F64x4::from(w4305));
+    let w4333 = -w4332;
+    let w4335 = w808 * w4300;
+    let w4336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w4296), F64x4::from(w4335));
+    let w4337 = -w4296;
+    let w4338 = -w4225;
+    let w4339 = -w4154;
+    let w4340 = -w4137;
+    let w4341 = -w4038;
+    let w4342 = -w3967;
+    let w4343 = -w3898;
+    *mass_matrix = [
+        [
+            F64x4::from(w904),
+            F64x4::from(w924),
+            F64x4::from(w931),
+            F64x4::from(w941),
+            F64x4::from(w970),
+            F64x4::from(w1009),
+            F64x4::from(w1054),
+            F64x4::from(w1123),
+            F64x4::from(w1202),
+            F64x4::from(w1287),
+            F64x4::from(w1389),
+            F64x4::from(w1513),
+            F64x4::from(w1647),
+            F64x4::from(w1787),
+            F64x4::from(w1951),
+            F64x4::from(w2125),
+            F64x4::from(w2305),
+            F64x4::from(w2507),
+            F64x4::from(w2715),
+            F64x4::from(w2930),
+        ],
+        [
+            F64x4::from(w924),
+            F64x4::from(w2939),
+            F64x4::from(w2942),
+            F64x4::from(w2943),
+            F64x4::from(w2947),
+            F64x4::from(w2951),
+            F64x4::from(w2955),
+            F64x4::from(w2959),
+            F64x4::from(w2963),
+            F64x4::from(w2967),
+            F64x4::from(w2971),
+            F64x4::from(w2975),
+            F64x4::from(w2979),
+            F64x4::from(w2983),
+            F64x4::from(w2987),
+            F64x4::from(w2991),
+            F64x4::from(w2995),
+            F64x4::from(w2999),
+            F64x4::from(w3003),
+            F64x4::from(w3007),
+        ],
+        [
+            F64x4::from(w931),
+            F64x4::from(w2942),
+            F64x4::from(w804),
+            F64x4::from(w3008),
+            F64x4::from(w3009),
+            F64x4::from(w992),
+            F64x4::from(w3010),
+            F64x4::from(w3011),
+            F64x4::from(w3012),
+            F64x4::from(w3013),
+            F64x4::from(w3014),
+            F64x4::from(w3015),
+            F64x4::from(w3016),
+            F64x4::from(w3017),
+            F64x4::from(w3018),
+            F64x4::from(w3019),
+            F64x4::from(w3020),
+            F64x4::from(w3021),
+            F64x4::from(w3022),
+            F64x4::from(w3023),
+        ],
+        [
+            F64x4::from(w941),
+            F64x4::from(w2943),
+            F64x4::from(w3008),
+            F64x4::from(w868),
+            F64x4::from(w952),
+            F64x4::from(w977),
+            F64x4::from(w1031),
+            F64x4::from(w1098),
+            F64x4::from(w1177),
+            F64x4::from(w1262),
+            F64x4::from(w1364),
+            F64x4::from(w1488),
+            F64x4::from(w1622),
+            F64x4::from(w1762),
+            F64x4::from(w1926),
+            F64x4::from(w2100),
+            F64x4::from(w2280),
+            F64x4::from(w2482),
+            F64x4::from(w2690),
+            F64x4::from(w2905),
+        ],
+        [
+            F64x4::from(w970),
+            F64x4::from(w2947),
+            F64x4::from(w3009),
+            F64x4::from(w952),
+            F64x4::from(w795),
+            F64x4::from(w755),
+            F64x4::from(w3024),
+            F64x4::from(w3025),
+            F64x4::from(w3026),
+            F64x4::from(w3027),
+            F64x4::from(w3028),
+            F64x4::from(w3029),
+            F64x4::from(w3030),
+            F64x4::from(w3031),
+            F64x4::from(w3032),
+            F64x4::from(w3033),
+            F64x4::from(w3034),
+            F64x4::from(w3035),
+            F64x4::from(w3036),
+            F64x4::from(w3037),
+        ],
+        [
+            F64x4::from(w1009),
+            F64x4::from(w2951),
+            F64x4::from(w992),
+            F64x4::from(w977),
+            F64x4::from(w755),
+            F64x4::from(w649),
+            F64x4::from(w3038),
+            F64x4::from(w3039),
+            F64x4::from(w1145),
+            F64x4::from(w3040),
+            F64x4::from(w3041),
+            F64x4::from(w3042),
+            F64x4::from(w3043),
+            F64x4::from(w3044),
+            F64x4::from(w3045),
+            F64x4::from(w3046),
+            F64x4::from(w3047),
+            F64x4::from(w3048),
+            F64x4::from(w3049),
+            F64x4::from(w3050),
+        ],
+        [
+            F64x4::from(w1054),
+            F64x4::from(w2955),
+            F64x4::from(w3010),
+            F64x4::from(w1031),
+            F64x4::from(w3024),
+            F64x4::from(w3038),
+            F64x4::from(w714),
+            F64x4::from(w1065),
+            F64x4::from(w1130),
+            F64x4::from(w1224),
+            F64x4::from(w1326),
+            F64x4::from(w1448),
+            F64x4::from(w1582),
+            F64x4::from(w1722),
+            F64x4::from(w1886),
+            F64x4::from(w2060),
+            F64x4::from(w2240),
+            F64x4::from(w2442),
+            F64x4::from(w2650),
+            F64x4::from(w2865),
+        ],
+        [
+            F64x4::from(w1123),
+            F64x4::from(w2959),
+            F64x4::from(w3011),
+            F64x4::from(w1098),
+            F64x4::from(w3025),
+            F64x4::from(w3039),
+            F64x4::from(w1065),
+            F64x4::from(w640),
+            F64x4::from(w600),
+            F64x4::from(w3051),
+            F64x4::from(w3052),
+            F64x4::from(w3053),
+            F64x4::from(w3054),
+            F64x4::from(w3055),
+            F64x4::from(w3056),
+            F64x4::from(w3057),
+            F64x4::from(w3058),
+            F64x4::from(w3059),
+            F64x4::from(w3060),
+            F64x4::from(w3061),
+        ],
+        [
+            F64x4::from(w1202),
+            F64x4::from(w2963),
+            F64x4::from(w3012),
+            F64x4::from(w1177),
+            F64x4::from(w3026),
+            F64x4::from(w1145),
+            F64x4::from(w1130),
+            F64x4::from(w600),
+            F64x4::from(w477),
+            F64x4::from(w3062),
+            F64x4::from(w3063),
+            F64x4::from(w3064),
+            F64x4::from(w3065),
+            F64x4::from(w3066),
+            F64x4::from(w3067),
+            F64x4::from(w3068),
+            F64x4::from(w3069),
+            F64x4::from(w3070),
+            F64x4::from(w3071),
+            F64x4::from(w3072),
+        ],
+        [
+            F64x4::from(w1287),
+            F64x4::from(w2967),
+            F64x4::from(w3013),
+            F64x4::from(w1262),
+            F64x4::from(w3027),
+            F64x4::from(w3040),
+            F64x4::from(w1224),
+            F64x4::from(w3051),
+            F64x4::from(w3062),
+            F64x4::from(w559),
+            F64x4::from(w1291),
+            F64x4::from(w1410),
+            F64x4::from(w1542),
+            F64x4::from(w1682),
+            F64x4::from(w1846),
+            F64x4::from(w2020),
+            F64x4::from(w2200),
+            F64x4::from(w2402),
+            F64x4::from(w2610),
+            F64x4::from(w2825),
+        ],
+        [
+            F64x4::from(w1389),
+            F64x4::from(w2971),
+            F64x4::from(w3014),
+            F64x4::from(w1364),
+            F64x4::from(w3028),
+            F64x4::from(w3041),
+            F64x4::from(w1326),
+            F64x4::from(w3052),
+            F64x4::from(w3063),
+            F64x4::from(w1291),
+            F64x4::from(w556),
+            F64x4::from(w1407),
+            F64x4::from(w1536),
+            F64x4::from(w1676),
+            F64x4::from(w1838),
+            F64x4::from(w2012),
+            F64x4::from(w2192),
+            F64x4::from(w2394),
+            F64x4::from(w2602),
+            F64x4::from(w2817),
+        ],
+        [
+            F64x4::from(w1513),
+            F64x4::from(w2975),
+            F64x4::from(w3015),
+            F64x4::from(w1488),
+            F64x4::from(w3029),
+            F64x4::from(w3042),
+            F64x4::from(w1448),
+            F64x4::from(w3053),
+            F64x4::from(w3064),
+            F64x4::from(w1410),
+            F64x4::from(w1407),
+            F64x4::from(w421),
+            F64x4::from(w381),
+            F64x4::from(w3073),
+            F64x4::from(w3074),
+            F64x4::from(w3075),
+            F64x4::from(w3076),
+            F64x4::from(w3077),
+            F64x4::from(w3078),
+            F64x4::from(w3079),
+        ],
+        [
+            F64x4::from(w1647),
+            F64x4::from(w2979),
+            F64x4::from(w3016),
+            F64x4::from(w1622),
+            F64x4::from(w3030),
+            F64x4::from(w3043),
+            F64x4::from(w1582),
+            F64x4::from(w3054),
+            F64x4::from(w3065),
+            F64x4::from(w1542),
+            F64x4::from(w1536),
+            F64x4::from(w381),
+            F64x4::from(w275),
+            F64x4::from(w3080),
+            F64x4::from(w3081),
+            F64x4::from(w1973),
+            F64x4::from(w3082),
+            F64x4::from(w3083),
+            F64x4::from(w3084),
+            F64x4::from(w3085),
+        ],
+        [
+            F64x4::from(w1787),
+            F64x4::from(w2983),
+            F64x4::from(w3017),
+            F64x4::from(w1762),
+            F64x4::from(w3031),
+            F64x4::from(w3044),
+            F64x4::from(w1722),
+            F64x4::from(w3055),
+            F64x4::from(w3066),
+            F64x4::from(w1682),
+            F64x4::from(w1676),
+            F64x4::from(w3073),
+            F64x4::from(w3080),
+            F64x4::from(w340),
+            F64x4::from(w1798),
+            F64x4::from(w1958),
+            F64x4::from(w2147),
+            F64x4::from(w2347),
+            F64x4::from(w2555),
+            F64x4::from(w2770),
+        ],
+        [
+            F64x4::from(w1951),
+            F64x4::from(w2987),
+            F64x4::from(w3018),
+            F64x4::from(w1926),
+            F64x4::from(w3032),
+            F64x4::from(w3045),
+            F64x4::from(w1886),
+            F64x4::from(w3056),
+            F64x4::from(w3067),
+            F64x4::from(w1846),
+            F64x4::from(w1838),
+            F64x4::from(w3074),
+            F64x4::from(w3081),
+            F64x4::from(w1798),
+            F64x4::from(w266),
+            F64x4::from(w226),
+            F64x4::from(w3086),
+            F64x4::from(w3087),
+            F64x4::from(w3088),
+            F64x4::from(w3089),
+        ],
+        [
+            F64x4::from(w2125),
+            F64x4::from(w2991),
+            F64x4::from(w3019),
+            F64x4::from(w2100),
+            F64x4::from(w3033),
+            F64x4::from(w3046),
+            F64x4::from(w2060),
+            F64x4::from(w3057),
+            F64x4::from(w3068),
+            F64x4::from(w2020),
+            F64x4::from(w2012),
+            F64x4::from(w3075),
+            F64x4::from(w1973),
+            F64x4::from(w1958),
+            F64x4::from(w226),
+            F64x4::from(w120),
+            F64x4::from(w3090),
+            F64x4::from(w3091),
+            F64x4::from(w2524),
+            F64x4::from(w3092),
+        ],
+        [
+            F64x4::from(w2305),
+            F64x4::from(w2995),
+            F64x4::from(w3020),
+            F64x4::from(w2280),
+            F64x4::from(w3034),
+            F64x4::from(w3047),
+            F64x4::from(w2240),
+            F64x4::from(w3058),
+            F64x4::from(w3069),
+            F64x4::from(w2200),
+            F64x4::from(w2192),
+            F64x4::from(w3076),
+            F64x4::from(w3082),
+            F64x4::from(w2147),
+            F64x4::from(w3086),
+            F64x4::from(w3090),
+            F64x4::from(w185),
+            F64x4::from(w2314),
+            F64x4::from(w2511),
+            F64x4::from(w2732),
+        ],
+        [
+            F64x4::from(w2507),
+            F64x4::from(w2999),
+            F64x4::from(w3021),
+            F64x4::from(w2482),
+            F64x4::from(w3035),
+            F64x4::from(w3048),
+            F64x4::from(w2442),
+            F64x4::from(w3059),
+            F64x4::from(w3070),
+            F64x4::from(w2402),
+            F64x4::from(w2394),
+            F64x4::from(w3077),
+            F64x4::from(w3083),
+            F64x4::from(w2347),
+            F64x4::from(w3087),
+            F64x4::from(w3091),
+            F64x4::from(w2314),
+            F64x4::from(w111),
+            F64x4::from(w80),
+            F64x4::from(w3093),
+        ],
+        [
+            F64x4::from(w2715),
+            F64x4::from(w3003),
+            F64x4::from(w3022),
+            F64x4::from(w2690),
+            F64x4::from(w3036),
+            F64x4::from(w3049),
+            F64x4::from(w2650),
+            F64x4::from(w3060),
+            F64x4::from(w3071),
+            F64x4::from(w2610),
+            F64x4::from(w2602),
+            F64x4::from(w3078),
+            F64x4::from(w3084),
+            F64x4::from(w2555),
+            F64x4::from(w3088),
+            F64x4::from(w2524),
+            F64x4::from(w2511),
+            F64x4::from(w80),
+            F64x4::from(w35),
+            F64x4::from(0.0),
+        ],
+        [
+            F64x4::from(w2930),
+            F64x4::from(w3007),
+            F64x4::from(w3023),
+            F64x4::from(w2905),
+            F64x4::from(w3037),
+            F64x4::from(w3050),
+            F64x4::from(w2865),
+            F64x4::from(w3061),
+            F64x4::from(w3072),
+            F64x4::from(w2825),
+            F64x4::from(w2817),
+            F64x4::from(w3079),
+            F64x4::from(w3085),
+            F64x4::from(w2770),
+            F64x4::from(w3089),
+            F64x4::from(w3092),
+            F64x4::from(w2732),
+            F64x4::from(w3093),
+            F64x4::from(0.0),
+            F64x4::from(8.789625e-5),
+        ],
+    ];
+    *bias = [
+        F64x4::from(w4333),
+        F64x4::from(w4336),
+        F64x4::from(w4274),
+        F64x4::from(w4337),
+        F64x4::from(w4271),
+        F64x4::from(w4203),
+        F64x4::from(w4338),
+        F64x4::from(w4200),
+        F64x4::from(w4105),
+        F64x4::from(w4339),
+        F64x4::from(w4340),
+        F64x4::from(w4084),
+        F64x4::from(w4016),
+        F64x4::from(w4341),
+        F64x4::from(w4013),
+        F64x4::from(w3945),
+        F64x4::from(w4342),
+        F64x4::from(w3942),
+        F64x4::from(w3871),
+        F64x4::from(w4343),
+    ];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
@@ -4256,5 +10309,25 @@ impl Dynamics for PendulumT3Fixed {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&to_array(q), &to_array(qd), base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let mut j = [[F64x4::ZERO; DOF]; DOF];
+        let mut f = [F64x4::ZERO; DOF];
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        mass_matrix_and_bias_x4(
+            &q,
+            &qd,
+            &BaseMotionX4::from_motions(base),
+            &mut j,
+            &mut f,
+        );
+        lanes::scatter(&j, &f, mass_matrix, bias);
     }
 }

@@ -25,15 +25,28 @@ GIMBAL = ROOT / "models" / "gimbal.toml"
 
 
 def pinocchio_model(path: Path):
-    """The model file as a Pinocchio model (revolute joints, inertias about the COM, fixed base)."""
+    """The model file as a Pinocchio model (revolute joints, inertias about the COM, fixed base),
+    and `order`: Pinocchio's coordinate `i` is the model's coordinate `order[i]`.
+
+    The joints are added depth first: Pinocchio's `crba` takes the joints of each subtree to be
+    consecutive (the model file lists body1, R1, body2, R2, where R1 sits between body1 and its
+    children; added in that order, `crba` leaves the alpha-beta_m entry of J at 0)."""
     import pinocchio as pin
 
     doc = tomllib.loads(path.read_text())
     values = doc["parameters"]
     number = lambda x: float(values[x]) if isinstance(x, str) else float(x)  # noqa: E731
+    bodies = doc["bodies"]
+    coordinate = {b["joint"]["coordinate"]: k for k, b in enumerate(bodies)}
+
+    def depth_first(parent: str) -> list[dict]:
+        children = [b for b in bodies if b["parent"] == parent]
+        return [x for b in children for x in [b, *depth_first(b["name"])]]
+
     model = pin.Model()
     joint_of = {"base": 0}
-    for body in doc["bodies"]:
+    order = []
+    for body in depth_first("base"):
         joint = body["joint"]
         axis = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}[joint["axis"]]
         origin = np.array([number(x) for x in joint.get("origin", [0, 0, 0])])
@@ -47,8 +60,9 @@ def pinocchio_model(path: Path):
         com = np.array([number(x) for x in body["com"]])
         model.appendBodyToJoint(index, pin.Inertia(number(body["mass"]), com, inertia), pin.SE3.Identity())
         joint_of[body["name"]] = index
+        order.append(coordinate[joint["coordinate"]])
     model.gravity.linear = np.array([0.0, 0.0, -number(doc["base"]["gravity"])])
-    return model
+    return model, order
 
 
 def pinocchio_eval(pin, model, data, q, qd, zero):
@@ -83,14 +97,18 @@ def main() -> None:
     rng = np.random.default_rng(2026)
     q = rng.uniform(-np.pi, np.pi, (args.states, n))
     qd = rng.uniform(-3.0, 3.0, (args.states, n))
-    model = pinocchio_model(GIMBAL)
+    model, order = pinocchio_model(GIMBAL)
     data = model.createData()
     zero = np.zeros(n)
+    # the same states in Pinocchio's coordinate order
+    q_pin, qd_pin = np.ascontiguousarray(q[:, order]), np.ascontiguousarray(qd[:, order])
 
     # the same equations: Pinocchio's J and f against eomgen's on the first states (fixed base)
     J, f = gimbal.mass_matrix_and_bias(q[:100], qd[:100], backend=args.backend)
-    Jp, fp = pinocchio_eval(pin, model, data, q[:100], qd[:100], zero)
-    print(f"check: max |J - J_pin| = {np.abs(J - Jp).max():.2e}, max |f - f_pin| = {np.abs(f - fp).max():.2e}")
+    Jp, fp = pinocchio_eval(pin, model, data, q_pin[:100], qd_pin[:100], zero)
+    J, f = J[:, order][:, :, order], f[:, order]
+    print(f"check: max |J - J_pin| / max |J| = {np.abs(J - Jp).max() / np.abs(J).max():.2e}, "
+          f"max |f - f_pin| / max |f| = {np.abs(f - fp).max() / np.abs(f).max():.2e}")
 
     loop = slice(0, args.loop_states)
 
@@ -108,8 +126,8 @@ def main() -> None:
     def pinocchio() -> float:
         t = time.perf_counter()
         for k in range(loop.stop):
-            pin.crba(model, data, q[k])
-            pin.rnea(model, data, q[k], qd[k], zero)
+            pin.crba(model, data, q_pin[k])
+            pin.rnea(model, data, q_pin[k], qd_pin[k], zero)
         return (time.perf_counter() - t) / loop.stop
 
     timed = {"batched": batched, "single calls": single_calls, "pinocchio crba+rnea": pinocchio}

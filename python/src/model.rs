@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use eomgen::backend::{self, BackendKind};
 use eomgen::evaluate::{BaseInput, Evaluator};
 use eomgen::runtime::{BaseMotion, Model as RuntimeModel};
+use nalgebra::{DMatrix, DMatrixViewMut, DVector};
 use numpy::ndarray::{Array, IxDyn};
 use numpy::{IntoPyArray, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyFloatingPointError;
@@ -13,7 +14,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays::{dims_text, float_array, require_finite, shape_text};
-use crate::errors::{guarded, input_error, value_error};
+use crate::errors::{guarded, value_error};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Model>()
@@ -375,7 +376,11 @@ enum Failure {
     NotFinite(String),
 }
 
-/// The loop over the states of a batch (no Python object touched: runs without the GIL).
+/// The loop over the states of a batch (no Python object touched: runs without the GIL). The
+/// backend is fetched once (the parameters are those of the whole batch); `J` and `f` are
+/// evaluated four states per call ([`Dynamics::mass_matrix_and_bias_x4`], the bits of four
+/// single calls), written in place into the preallocated outputs, and their finiteness checked
+/// once at the end (the first non-finite state is named).
 #[allow(clippy::too_many_arguments)]
 fn evaluate_rows(
     evaluator: &mut Evaluator<'_>,
@@ -387,48 +392,76 @@ fn evaluate_rows(
     rows: usize,
     quantity: Quantity,
 ) -> Result<(Vec<f64>, Vec<f64>), Failure> {
+    let dynamics = evaluator.dynamics_at(parameters).map_err(Failure::Value)?;
     let (first, second) = match quantity {
         Quantity::MassMatrixAndBias => (n * n, n),
         Quantity::Energies => (1, 1),
     };
-    let mut out = (
-        Vec::with_capacity(rows * first),
-        Vec::with_capacity(rows * second),
-    );
-    for row in 0..rows {
-        let mut motion = BaseMotion::FIXED;
-        for column in base {
+    let mut out = (vec![0.0; rows * first], vec![0.0; rows * second]);
+    let mut fixed_part = BaseMotion::FIXED;
+    for column in base.iter().filter(|c| !c.per_row) {
+        column.input.set(&mut fixed_part, &column.values);
+    }
+    let varying: Vec<&BaseColumn> = base.iter().filter(|c| c.per_row).collect();
+    let motion = |row: usize| {
+        let mut motion = fixed_part;
+        for column in &varying {
             let width = column.input.width();
-            let start = if column.per_row { row * width } else { 0 };
             column
                 .input
-                .set(&mut motion, &column.values[start..start + width]);
+                .set(&mut motion, &column.values[row * width..(row + 1) * width]);
         }
-        let (q, qd) = (&q[row * n..(row + 1) * n], &qd[row * n..(row + 1) * n]);
-        let finite = match quantity {
+        motion
+    };
+    // J and f four states per call (the emitted `_x4` functions: the bits of four scalar
+    // calls), the last rows one by one
+    let grouped = match quantity {
+        Quantity::MassMatrixAndBias => rows - rows % 4,
+        Quantity::Energies => 0,
+    };
+    let four_states = q[..grouped * n]
+        .chunks_exact(4 * n)
+        .zip(qd.chunks_exact(4 * n));
+    let four_outputs = out
+        .0
+        .chunks_exact_mut(4 * first)
+        .zip(out.1.chunks_exact_mut(4 * second));
+    for (group, ((q, qd), (first, second))) in four_states.zip(four_outputs).enumerate() {
+        let base = std::array::from_fn(|k| motion(4 * group + k));
+        dynamics.mass_matrix_and_bias_x4(q, qd, &base, first, second);
+    }
+    let (mut j, mut f) = (DMatrix::zeros(n, n), DVector::zeros(n));
+    let states = q.chunks_exact(n).zip(qd.chunks_exact(n));
+    let outputs = out
+        .0
+        .chunks_exact_mut(first)
+        .zip(out.1.chunks_exact_mut(second));
+    for (row, ((q, qd), (first, second))) in states.zip(outputs).enumerate().skip(grouped) {
+        let motion = motion(row);
+        match quantity {
             Quantity::MassMatrixAndBias => {
-                evaluator
-                    .mass_matrix_and_bias(q, qd, &motion, parameters)
-                    .map_err(Failure::Value)?;
-                let j = &evaluator.mass_matrix;
-                out.0.extend((0..n * n).map(|k| j[(k / n, k % n)]));
-                out.1.extend(evaluator.bias.iter());
-                evaluator.mass_matrix_and_bias_finite()
+                dynamics.mass_matrix_and_bias(q, qd, &motion, &mut j, &mut f);
+                // row-major J (entry (r, c) at r n + c) is column-major Jᵀ, nalgebra's layout
+                DMatrixViewMut::from_slice(first, n, n).tr_copy_from(&j);
+                second.copy_from_slice(f.as_slice());
             }
             Quantity::Energies => {
-                let e = evaluator
-                    .energies(q, qd, &motion, parameters)
-                    .map_err(Failure::Value)?;
-                out.0.push(e.kinetic);
-                out.1.push(e.potential);
-                e.kinetic.is_finite() && e.potential.is_finite()
+                let e = dynamics.energies(q, qd, &motion);
+                (first[0], second[0]) = (e.kinetic, e.potential);
             }
-        };
-        if !finite {
-            return Err(Failure::NotFinite(format!(
-                "state {row}: the result is not finite"
-            )));
         }
+    }
+    let finite = |values: &[f64]| values.iter().fold(true, |all, x| all & x.is_finite());
+    if !(finite(&out.0) && finite(&out.1)) {
+        let row = (0..rows)
+            .find(|&r| {
+                !(finite(&out.0[r * first..(r + 1) * first])
+                    && finite(&out.1[r * second..(r + 1) * second]))
+            })
+            .unwrap_or(0);
+        return Err(Failure::NotFinite(format!(
+            "state {row}: the result is not finite"
+        )));
     }
     Ok(out)
 }

@@ -54,25 +54,26 @@ def test_metadata(gimbal: eomgen.Model) -> None:
 
 @pytest.mark.parametrize("backend", sorted(CLI_BACKENDS))
 def test_single_and_batched_equal_cli_eval(gimbal: eomgen.Model, backend: str) -> None:
+    # 22 states: five calls of four states (the emitted `_x4` functions), then two single ones
     rng = np.random.default_rng(7)
-    q, qd = random_states(rng, 20, 4)
-    psi_dot = rng.uniform(-1, 1, 20)
-    a_a = rng.uniform(-2, 2, (20, 3))
+    q, qd = random_states(rng, 22, 4)
+    psi_dot = rng.uniform(-1, 1, 22)
+    a_a = rng.uniform(-2, 2, (22, 3))
     params = {} if backend == "generated-fixed" else {"m2": 1.7, "d_c_x": 0.013}
     lines = [
         {"q": list(q[i]), "qd": list(qd[i]), "params": params,
          "base": {"delta": 0.1, "psi_dot": psi_dot[i], "a_a": list(a_a[i])}}
-        for i in range(20)
+        for i in range(22)
     ]
     expected = cli_eval(str(GIMBAL), backend, lines)
     base = {"delta": 0.1, "psi_dot": psi_dot, "a_a": a_a}
     J, f = gimbal.mass_matrix_and_bias(q, qd, base=base, params=params, backend=backend)
     K, U = gimbal.energies(q, qd, base=base, params=params, backend=backend)
-    assert J.shape == (20, 4, 4) and f.shape == (20, 4) and K.shape == (20,)
+    assert J.shape == (22, 4, 4) and f.shape == (22, 4) and K.shape == (22,)
     assert same_bits(J, [e["J"] for e in expected])
     assert same_bits(f, [e["f"] for e in expected])
     assert same_bits(K, [e["K"] for e in expected]) and same_bits(U, [e["U"] for e in expected])
-    for i in (0, 13):
+    for i in (0, 13, 21):
         base_i = {"delta": 0.1, "psi_dot": psi_dot[i], "a_a": a_a[i]}
         J1, f1 = gimbal.mass_matrix_and_bias(q[i], qd[i], base=base_i, params=params, backend=backend)
         K1, U1 = gimbal.energies(q[i], qd[i], base=base_i, params=params, backend=backend)

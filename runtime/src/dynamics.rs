@@ -111,6 +111,32 @@ pub trait Dynamics {
 
     /// `K` and `U` at `(q, q̇)` and base motion.
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies;
+
+    /// `J` and `f` of four states at once: state `k`'s `q`, `q̇` at `q[k n ..]`, `qd[k n ..]`
+    /// (four rows of n), its base motion `base[k]`; its `J` written row-major at
+    /// `mass_matrix[k n² ..]` (4 n² entries in all), its `f` at `bias[k n ..]`. Each state gets
+    /// the bits of [`Dynamics::mass_matrix_and_bias`] at that state. The default makes the four
+    /// calls (and allocates their `J`, `f`); the generated backends override it with the emitted
+    /// `mass_matrix_and_bias_x4`, one call over the four lanes of `crate::lanes::F64x4`.
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let n = self.dof();
+        let (mut j, mut f) = (DMatrix::zeros(n, n), DVector::zeros(n));
+        for (k, base) in base.iter().enumerate() {
+            let state = k * n..(k + 1) * n;
+            self.mass_matrix_and_bias(&q[state.clone()], &qd[state.clone()], base, &mut j, &mut f);
+            // row-major J is column-major Jᵀ
+            let rows = &mut mass_matrix[k * n * n..(k + 1) * n * n];
+            nalgebra::DMatrixViewMut::from_slice(rows, n, n).tr_copy_from(&j);
+            bias[state].copy_from_slice(f.as_slice());
+        }
+    }
 }
 
 impl<D: Dynamics + ?Sized> Dynamics for Box<D> {
@@ -129,6 +155,16 @@ impl<D: Dynamics + ?Sized> Dynamics for Box<D> {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         (**self).energies(q, qd, base)
+    }
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        (**self).mass_matrix_and_bias_x4(q, qd, base, mass_matrix, bias)
     }
 }
 

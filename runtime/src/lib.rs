@@ -27,6 +27,7 @@ pub mod fused;
 pub mod input;
 pub mod inputs;
 pub mod integrate;
+pub mod lanes;
 pub mod linearize;
 pub mod manipulator;
 pub mod model;

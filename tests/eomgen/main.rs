@@ -1,5 +1,7 @@
 //! Integration tests of eomgen: one binary, one module per concern.
 
+/// The emitted four-state functions against four scalar calls, bit for bit.
+mod four_states;
 /// Regenerating from `models/` reproduces `generated/` byte for byte.
 mod freshness;
 /// Generated code of every model in models/ against Newton-Euler, 1000 random cases.

@@ -98,9 +98,8 @@ pub fn struct_name(module: &str) -> String {
         })
         .collect();
     match camel.as_str() {
-        "Params" | "Energies" | "BaseMotion" | "Dynamics" | "DMatrix" | "DVector" | "" => {
-            camel + "Model"
-        }
+        "Params" | "Energies" | "BaseMotion" | "BaseMotionX4" | "F64x4" | "Dynamics"
+        | "DMatrix" | "DVector" | "MulAdd" | "Fused" | "Unfused" | "" => camel + "Model",
         _ => camel,
     }
 }
@@ -141,6 +140,14 @@ impl Names {
             "MODEL_SHA256",
             "COORDINATES",
             "PARAMETER_NAMES",
+            // items in scope in every module: a binding of a unit or tuple struct's name would
+            // be a pattern, not a new name
+            "Fused",
+            "Unfused",
+            "F64x4",
+            "BaseMotionX4",
+            "MulAdd",
+            "lanes",
         ];
         let mut taken: BTreeSet<String> = reserved.iter().map(|s| s.to_string()).collect();
         taken.insert(struct_name(&ir.module));
@@ -215,7 +222,12 @@ fn method(names: &Names, a: Operand, name: &str, extra: Option<TokenStream>) -> 
     }
 }
 
-fn statement(names: &Names, s: &Stmt) -> TokenStream {
+/// One statement of a body. With `lanes` (the four-state `_x4` functions) the operands are
+/// [`F64x4`](eomgen_runtime::lanes::F64x4) or `f64` (values of the parameters and literals
+/// alone): the arithmetic operators and methods take either, and the multiply-adds and `powf`,
+/// which take lanes, have their operands splatted (`F64x4::from`).
+fn statement(names: &Names, s: &Stmt, lanes: bool) -> TokenStream {
+    let splat = |t: TokenStream| if lanes { quote!(F64x4::from(#t)) } else { t };
     match *s {
         Stmt::Unary { dst, op, a } => {
             let d = temp(dst);
@@ -241,6 +253,10 @@ fn statement(names: &Names, s: &Stmt) -> TokenStream {
                 BinaryOp::Sub => quote!(#x - #y),
                 BinaryOp::Mul => quote!(#x * #y),
                 BinaryOp::Div => quote!(#x / #y),
+                BinaryOp::Pow if lanes => {
+                    let (x, y) = (splat(x), splat(y));
+                    quote!(#x.powf(#y))
+                }
                 BinaryOp::Pow => method(names, a, "powf", Some(y)),
             };
             quote!(let #d = #e;)
@@ -254,7 +270,12 @@ fn statement(names: &Names, s: &Stmt) -> TokenStream {
             let d = temp(dst);
             let h = Ident::new(kind.helper(), Span::call_site());
             let (x, y, z) = (operand(names, a), operand(names, b), operand(names, c));
-            quote!(let #d = A::#h(#x, #y, #z);)
+            if lanes {
+                let (x, y, z) = (splat(x), splat(y), splat(z));
+                quote!(let #d = F64x4::#h::<A>(#x, #y, #z);)
+            } else {
+                quote!(let #d = A::#h(#x, #y, #z);)
+            }
         }
     }
 }
@@ -385,9 +406,9 @@ fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
     out
 }
 
-fn body(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
+fn body(ir: &IrFile, names: &Names, plan: &Plan, lanes: bool) -> TokenStream {
     let reads = input_reads(ir, names, plan);
-    let stmts = plan.stmts.iter().map(|s| statement(names, s));
+    let stmts = plan.stmts.iter().map(|s| statement(names, s, lanes));
     quote!(#reads #(#stmts)*)
 }
 
@@ -607,12 +628,16 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
 
     let mb = ir.mass_matrix_and_bias();
     let en = ir.energies();
-    let mb_body = body(ir, &names, &plans[0]);
-    let en_body = body(ir, &names, &plans[1]);
+    let mb_body = body(ir, &names, &plans[0], false);
+    let mb_body_x4 = body(ir, &names, &plans[0], true);
+    let en_body = body(ir, &names, &plans[1], false);
     let j = mb.output_index("J").unwrap_or(0);
     let f = mb.output_index("f").unwrap_or(1);
     let j_entries = dense_entries(mb, &plans[0], &names, j);
     let j_rows = j_entries.chunks(n).map(|row| quote!([#(#row),*]));
+    let j_rows_x4 = j_entries
+        .chunks(n)
+        .map(|row| quote!([#(F64x4::from(#row)),*]));
     let f_entries = dense_entries(mb, &plans[0], &names, f);
     let k_entry = &dense_entries(en, &plans[1], &names, en.output_index("K").unwrap_or(0))[0];
     let u_entry = &dense_entries(en, &plans[1], &names, en.output_index("U").unwrap_or(1))[0];
@@ -634,6 +659,18 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
             *bias = [#(#f_entries),*];
         }),
     );
+    let mass_matrix_and_bias_x4_items = variants(
+        "[`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`).",
+        "mass_matrix_and_bias_x4",
+        &quote!(#p_arg q: &[F64x4; DOF], qd: &[F64x4; DOF], base: &BaseMotionX4, mass_matrix: &mut [[F64x4; DOF]; DOF], bias: &mut [F64x4; DOF],),
+        &quote!(#p_names q, qd, base, mass_matrix, bias),
+        &TokenStream::new(),
+        &quote!({
+            #mb_body_x4
+            *mass_matrix = [#(#j_rows_x4),*];
+            *bias = [#(F64x4::from(#f_entries)),*];
+        }),
+    );
     let energies_items = variants(
         "Kinetic and potential energy at `(q, q̇)` and the base motion.",
         "energies",
@@ -653,6 +690,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         #[cfg(target_arch = "x86_64")]
         use eomgen_runtime::fused::Fused;
         use eomgen_runtime::fused::{MulAdd, Unfused};
+        use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
         use eomgen_runtime::{BaseMotion, Dynamics, Energies};
         use nalgebra::{DMatrix, DVector};
 
@@ -674,6 +712,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         #params_items
 
         #mass_matrix_and_bias_items
+        #mass_matrix_and_bias_x4_items
         #energies_items
 
         #struct_def
@@ -719,6 +758,21 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
 
             fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
                 energies(#p_pass &to_array(q), &to_array(qd), base)
+            }
+
+            fn mass_matrix_and_bias_x4(
+                &mut self,
+                q: &[f64],
+                qd: &[f64],
+                base: &[BaseMotion; 4],
+                mass_matrix: &mut [f64],
+                bias: &mut [f64],
+            ) {
+                let mut j = [[F64x4::ZERO; DOF]; DOF];
+                let mut f = [F64x4::ZERO; DOF];
+                let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+                mass_matrix_and_bias_x4(#p_pass &q, &qd, &BaseMotionX4::from_motions(base), &mut j, &mut f);
+                lanes::scatter(&j, &f, mass_matrix, bias);
             }
         }
     }
