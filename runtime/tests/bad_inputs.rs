@@ -10,8 +10,15 @@ const BAD_INPUTS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/bad_inpu
 
 #[derive(serde::Deserialize)]
 struct Expectations {
+    valid_case: Vec<ValidCase>,
     case: Vec<Case>,
     scenario_case: Vec<ScenarioCase>,
+}
+
+/// A valid model next to the bad ones (both parsers accept it).
+#[derive(serde::Deserialize)]
+struct ValidCase {
+    file: String,
 }
 
 /// A bad scenario: the field, the reason, and where the message places it (no `line`: nowhere,
@@ -35,6 +42,19 @@ struct Case {
 #[test]
 fn the_base_of_the_bad_inputs_is_valid() {
     Model::from_file(format!("{BAD_INPUTS}/models/valid.toml")).unwrap();
+}
+
+#[test]
+fn the_valid_variants_of_the_bad_inputs_are_accepted() {
+    let text = std::fs::read_to_string(format!("{BAD_INPUTS}/expectations.toml")).unwrap();
+    let expectations: Expectations = toml::from_str(&text).unwrap();
+    assert!(!expectations.valid_case.is_empty());
+    for case in &expectations.valid_case {
+        let path = format!("{BAD_INPUTS}/models/{}", case.file);
+        if let Err(e) = Model::from_file(&path) {
+            panic!("{}: refused: {e}", case.file);
+        }
+    }
 }
 
 #[test]

@@ -22,6 +22,8 @@ import numpy as np
 
 DEFAULT_NUMERICAL_DAMPING = 0.5
 TRIANGLE_SLACK = 1e-9
+# Largest |a x b| of two unit axes that counts as parallel (the sine of the angle between them).
+PARALLEL_AXES_SLACK = 1e-9
 STRATEGIES = ("lagrange", "newton-euler", "auto")
 
 
@@ -428,6 +430,32 @@ class _Parser:
             raise self.err(path, show(v), "axis must not be zero")
         return tuple(c / norm for c in raw)
 
+    def one_housing(self, field: str, bodies: list[BodySpec], rotor: int, load: int) -> None:
+        """The housing rule of a gear (docs/model-format.md, "Housings"): rotor and load joints turn
+        children of one body about parallel (or opposite) axes in its frame."""
+
+        def parent_name(b: BodySpec) -> str:
+            return "base" if b.parent is None else bodies[b.parent].name
+
+        r, l = bodies[rotor], bodies[load]
+        if r.parent != l.parent:
+            raise self.err(
+                field,
+                _debug_str(l.coordinate),
+                f"the load turns body {l.name}, a child of {parent_name(l)}, but the rotor turns body {r.name}, "
+                f"a child of {parent_name(r)}: a gear's rotor and load must be children of the same body (its housing)",
+            )
+        a, b = r.axis, l.axis
+        cross = (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+        if math.sqrt(sum(c * c for c in cross)) > PARALLEL_AXES_SLACK:
+            shown = lambda v: "[" + ", ".join(rust_float(c) for c in v) + "]"  # noqa: E731
+            raise self.err(
+                field,
+                _debug_str(l.coordinate),
+                f"the load axis {shown(b)} is not parallel to the rotor axis {shown(a)} in the frame of the "
+                f"housing {parent_name(r)}: a gear's rotor and load axes must be parallel (or opposite)",
+            )
+
     def model(self, table: dict) -> Model:
         top = _Fields("", table)
         self.known(
@@ -588,6 +616,7 @@ class _Parser:
             load = self.coordinate(f, "load", coordinates)
             if rotor == load:
                 raise self.err(f"{path}.load", _debug_str(coordinates[load]), "load must differ from rotor")
+            self.one_housing(f"{path}.load", bodies, rotor, load)
             g = {"name": gname, "rotor": rotor, "load": load}
             g["ratio"] = self.required_scalar(f, "ratio", parameters)
             g["stiffness"] = self.required_scalar(f, "stiffness", parameters)

@@ -9,11 +9,18 @@ from conftest import ROOT, load_model
 from eomgen_deriver.model import ModelError
 
 BAD_INPUTS = ROOT / "tests" / "bad_inputs"
-CASES = tomllib.loads((BAD_INPUTS / "expectations.toml").read_text())["case"]
+EXPECTATIONS = tomllib.loads((BAD_INPUTS / "expectations.toml").read_text())
+CASES = EXPECTATIONS["case"]
+VALID_CASES = EXPECTATIONS["valid_case"]
 
 
 def test_the_base_of_the_bad_inputs_is_valid():
     load_model(BAD_INPUTS / "models" / "valid.toml")
+
+
+@pytest.mark.parametrize("case", VALID_CASES, ids=[c["file"] for c in VALID_CASES])
+def test_the_valid_variants_of_the_bad_inputs_are_accepted(case):
+    load_model(BAD_INPUTS / "models" / case["file"])
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c["file"] for c in CASES])

@@ -12,6 +12,8 @@ use super::*;
 use crate::input::{deserialize_document, quoted, show};
 
 const DOC: &str = "docs/model-format.md";
+/// Largest `|a × b|` of two unit axes that counts as parallel (the sine of the angle between them).
+const PARALLEL_AXES_SLACK: f64 = 1e-9;
 type R<T> = Result<T, ModelError>;
 
 /// Parses a model document (checked by the caller with `mechanism` and `drivetrain`).
@@ -27,6 +29,7 @@ pub(super) fn model(doc: Table, file: &str) -> R<Model> {
     let scope = Scope {
         parameters: &parameters,
         coordinates: &coordinates,
+        bodies: &bodies,
     };
     let motors = p.motors(raw.motors, &scope)?;
     let gears = p.gears(raw.gears, &scope)?;
@@ -55,6 +58,8 @@ struct Resolver {
 struct Scope<'a> {
     parameters: &'a [Parameter],
     coordinates: &'a [String],
+    /// The bodies the coordinates turn (coordinate `k` is body `k`'s joint).
+    bodies: &'a [BodySpec],
 }
 
 impl Resolver {
@@ -500,6 +505,7 @@ impl Resolver {
             if rotor == load {
                 return Err(self.err(f("load"), quoted(&g.load), "load must differ from rotor"));
             }
+            self.one_housing(&f("load"), scope.bodies, rotor, load)?;
             let p = scope.parameters;
             gears.push(GearSpec {
                 name: g.name,
@@ -512,6 +518,45 @@ impl Resolver {
             });
         }
         Ok(gears)
+    }
+
+    /// The housing rule of a gear (`docs/model-format.md`, "Housings"): the rotor and load joints
+    /// turn children of one body, the housing, about parallel (or opposite) axes in its frame.
+    /// Only then are `−T_E/N` on the rotor coordinate and `T_E` on the load coordinate, (2.75)-(2.76),
+    /// the mesh's torques with their reaction on the housing; the format has no fixed rotation
+    /// between a parent and a child frame, so both axes are written in the housing's frame.
+    fn one_housing(&self, field: &str, bodies: &[BodySpec], rotor: usize, load: usize) -> R<()> {
+        let parent_name = |b: &BodySpec| b.parent.map_or("base", |p| bodies[p].name.as_str());
+        let (rotor, load) = (&bodies[rotor], &bodies[load]);
+        if rotor.parent != load.parent {
+            return Err(self.err(
+                field,
+                quoted(&load.coordinate),
+                format!(
+                    "the load turns body {}, a child of {}, but the rotor turns body {}, a child of {}: \
+                     a gear's rotor and load must be children of the same body (its housing)",
+                    load.name,
+                    parent_name(load),
+                    rotor.name,
+                    parent_name(rotor),
+                ),
+            ));
+        }
+        let (a, b) = (Vector3::from(rotor.axis), Vector3::from(load.axis));
+        if a.cross(&b).norm() > PARALLEL_AXES_SLACK {
+            return Err(self.err(
+                field,
+                quoted(&load.coordinate),
+                format!(
+                    "the load axis {} is not parallel to the rotor axis {} in the frame of the housing {}: \
+                     a gear's rotor and load axes must be parallel (or opposite)",
+                    shown_axis(&load.axis),
+                    shown_axis(&rotor.axis),
+                    parent_name(rotor),
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn friction(&self, raw: Vec<RawFriction>, scope: &Scope) -> R<Vec<FrictionSpec>> {
@@ -630,6 +675,11 @@ const RESERVED: &[&str] = &[
     "core",
     "alloc",
 ];
+
+/// A unit axis as messages show it: `[0, 0, 1]`.
+fn shown_axis(axis: &[f64; 3]) -> String {
+    format!("[{}, {}, {}]", axis[0], axis[1], axis[2])
+}
 
 /// `[A-Za-z_][A-Za-z0-9_]*`.
 fn is_identifier(name: &str) -> bool {
