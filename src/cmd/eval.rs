@@ -122,79 +122,92 @@ fn json_at(line: &Value, field: &str) -> Option<String> {
 
 /// One line parsed and checked against the model; errors name `stdin line N`, the field, the
 /// value and the reason.
-fn parse_line(
-    model: &Model,
-    text: &str,
-    number: usize,
-    fixed: bool,
-) -> Result<Request, InputError> {
+fn parse_line(model: &Model, text: &str, number: usize, fixed: bool) -> Checked<Request> {
     let file = format!("stdin line {number}");
-    let err =
-        |field: &str, value: String, reason: String| InputError::new(&file, field, value, reason);
-    let line: Value = serde_json::from_str(text)
-        .map_err(|e| err("(syntax)", "-".into(), format!("not valid JSON: {e}")))?;
-    if !line.is_object() {
+    let json: Value = serde_json::from_str(text)
+        .map_err(|e| InputError::new(&file, "(syntax)", "-", format!("not valid JSON: {e}")))?;
+    let line = Line { model, file, json };
+    if !line.json.is_object() {
         let reason = "expected a JSON object {\"q\": [...], \"qd\": [...], ...}";
-        return Err(err("(line)", show(&line), reason.into()));
+        return Err(line.err("(line)", show(&line.json), reason));
     }
-    let raw: RawRequest =
-        deserialize_with_path(&line, &file, "docs/eval.md", |f| json_at(&line, f)).map_err(
-            |e| InputError {
-                reason: e.reason.replace("a table", "an object"),
-                ..e
-            },
-        )?;
-    let n = model.dof();
-    let coordinates = |field: &str, values: Vec<Number>| {
-        if values.len() == n {
-            return Ok(values.into_iter().map(|x| x.0).collect());
-        }
-        let reason = format!(
-            "expected an array of {n} numbers ({})",
-            model.coordinates().join(", ")
-        );
-        Err(err(
-            field,
-            json_at(&line, field).unwrap_or_default(),
-            reason,
-        ))
-    };
-    let (q, qd) = (coordinates("q", raw.q)?, coordinates("qd", raw.qd)?);
+    let at = |field: &str| json_at(&line.json, field);
+    let raw: RawRequest = deserialize_with_path(&line.json, &line.file, "docs/eval.md", at)
+        .map_err(|e| InputError {
+            reason: e.reason.replace("a table", "an object"),
+            ..e
+        })?;
+    let (q, qd) = (
+        line.coordinates("q", raw.q)?,
+        line.coordinates("qd", raw.qd)?,
+    );
     if fixed && !raw.params.is_empty() {
         let reason = "--fixed evaluates the model's defaults; leave params out";
-        return Err(err(
-            "params",
-            json_at(&line, "params").unwrap_or_default(),
-            reason.into(),
-        ));
-    }
-    let mut parameters = model.default_values();
-    for (name, x) in &raw.params {
-        let field = format!("params.{name}");
-        let Some(i) = model.parameter_index(name) else {
-            let reason = format!("no parameter of that name in model {}", model.name);
-            return Err(err(
-                &field,
-                json_at(&line, &field).unwrap_or_default(),
-                reason,
-            ));
-        };
-        parameters[i] = x.0;
-    }
-    let mut base = BaseMotion::FIXED;
-    for (key, v) in &raw.base {
-        let field = format!("base.{key}");
-        let input = BaseInput::find(model, key).map_err(|reason| err(&field, show(v), reason))?;
-        let values = base_values(v, input.width())
-            .ok_or_else(|| err(&field, show(v), expected_numbers(input.width())))?;
-        input.set(&mut base, &values);
+        return Err(line.err_at("params", reason));
     }
     Ok(Request {
         q,
         qd,
-        base,
-        parameters,
+        parameters: line.parameters(&raw.params)?,
+        base: line.base_motion(&raw.base)?,
     })
+}
+
+type Checked<T> = Result<T, InputError>;
+
+/// An input line being checked: the model, its name in messages (`stdin line N`), its JSON.
+struct Line<'a> {
+    model: &'a Model,
+    file: String,
+    json: Value,
+}
+
+impl Line<'_> {
+    fn err(&self, field: &str, value: String, reason: impl Into<String>) -> InputError {
+        InputError::new(&self.file, field, value, reason)
+    }
+
+    /// An error at `field`, echoing the value written there.
+    fn err_at(&self, field: &str, reason: impl Into<String>) -> InputError {
+        let value = json_at(&self.json, field).unwrap_or_default();
+        self.err(field, value, reason)
+    }
+
+    /// `q` or `qd`: one number per coordinate.
+    fn coordinates(&self, field: &str, values: Vec<Number>) -> Checked<Vec<f64>> {
+        let n = self.model.dof();
+        if values.len() == n {
+            return Ok(values.into_iter().map(|x| x.0).collect());
+        }
+        let names = self.model.coordinates().join(", ");
+        Err(self.err_at(field, format!("expected an array of {n} numbers ({names})")))
+    }
+
+    /// The model's defaults with the line's `params` set by name.
+    fn parameters(&self, params: &BTreeMap<String, Number>) -> Checked<Vec<f64>> {
+        let mut parameters = self.model.default_values();
+        for (name, x) in params {
+            let Some(i) = self.model.parameter_index(name) else {
+                let reason = format!("no parameter of that name in model {}", self.model.name);
+                return Err(self.err_at(&format!("params.{name}"), reason));
+            };
+            parameters[i] = x.0;
+        }
+        Ok(parameters)
+    }
+
+    /// A fixed base with the line's `base` inputs set by name.
+    fn base_motion(&self, inputs: &BTreeMap<String, Value>) -> Checked<BaseMotion> {
+        let mut base = BaseMotion::FIXED;
+        for (key, v) in inputs {
+            let refuse = |reason: String| self.err(&format!("base.{key}"), show(v), reason);
+            let input = BaseInput::find(self.model, key).map_err(refuse)?;
+            let values = base_values(v, input.width())
+                .ok_or_else(|| refuse(expected_numbers(input.width())))?;
+            input.set(&mut base, &values);
+        }
+        Ok(base)
+    }
 }
 
 /// A base input's numbers: one number, or an array of `width` numbers when `width > 1`.

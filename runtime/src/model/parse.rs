@@ -75,7 +75,7 @@ impl Resolver {
     /// Names that become Rust identifiers of the generated crate may not be Rust's keywords or
     /// the crate's own names.
     fn not_reserved(&self, field: &str, name: &str, value: String) -> R<()> {
-        if RESERVED.contains(&name) {
+        if is_reserved(name) {
             return Err(self.err(
                 field,
                 value,
@@ -611,70 +611,23 @@ impl Resolver {
     }
 }
 
-/// Rust's keywords (strict, reserved and weak, 2024 edition) and the generated crate's own names:
+/// Rust's keywords (2024 edition: strict, reserved, weak) and the generated crate's own names,
 /// refused as names that become identifiers.
-const RESERVED: &[&str] = &[
-    "_",
-    "as",
-    "async",
-    "await",
-    "break",
-    "const",
-    "continue",
-    "crate",
-    "dyn",
-    "else",
-    "enum",
-    "extern",
-    "false",
-    "fn",
-    "for",
-    "gen",
-    "if",
-    "impl",
-    "in",
-    "let",
-    "loop",
-    "match",
-    "mod",
-    "move",
-    "mut",
-    "pub",
-    "ref",
-    "return",
-    "self",
-    "Self",
-    "static",
-    "struct",
-    "super",
-    "trait",
-    "true",
-    "type",
-    "unsafe",
-    "use",
-    "where",
-    "while",
-    "abstract",
-    "become",
-    "box",
-    "do",
-    "final",
-    "macro",
-    "override",
-    "priv",
-    "typeof",
-    "unsized",
-    "virtual",
-    "yield",
-    "try",
-    "union",
-    "macro_rules",
-    "raw",
-    "safe",
-    "std",
-    "core",
-    "alloc",
+const RESERVED: [&str; 4] = [
+    "as async await break const continue crate dyn else enum extern false fn for gen if impl in \
+     let loop match mod move mut pub ref return self Self static struct super trait true type \
+     unsafe use where while",
+    "abstract become box do final macro override priv typeof unsized virtual yield try",
+    "union macro_rules raw safe",
+    "_ std core alloc",
 ];
+
+/// Whether `name` is one of [`RESERVED`].
+fn is_reserved(name: &str) -> bool {
+    RESERVED
+        .iter()
+        .any(|kind| kind.split_whitespace().any(|word| word == name))
+}
 
 /// A unit axis as messages show it: `[0, 0, 1]`.
 fn shown_axis(axis: &[f64; 3]) -> String {

@@ -1,0 +1,245 @@
+//! The model at parameter values: the numeric tree ([`Model::mechanism`]) and the drivetrain
+//! ([`Model::drivetrain`]), one resolve function per section, each number checked where it is
+//! read (an error names its field and shows a parameter's name beside its value).
+
+use super::*;
+
+type R<T> = Result<T, ModelError>;
+
+/// A model's scalars read at given parameter values (one per [`Model::parameters`]).
+struct AtValues<'a> {
+    model: &'a Model,
+    values: &'a [f64],
+}
+
+impl Model {
+    /// The numeric tree at parameter values `values` (one per [`Model::parameters`]), checked:
+    /// masses > 0, inertias positive definite and obeying the triangle inequality, finite numbers.
+    pub fn mechanism(&self, values: &[f64]) -> Result<Mechanism, ModelError> {
+        let at = AtValues::new(self, values);
+        let base = at.entry("base".into());
+        Ok(Mechanism {
+            gravity: base.check(&self.base.gravity, "gravity", |_| true, "must be finite")?,
+            base_sequence: self.base.sequence,
+            bodies: each(self.bodies.len(), |k| at.rigid_body(k, &self.bodies[k]))?,
+        })
+    }
+
+    /// The drivetrain at parameter values `values`, checked (R, L > 0, ω_min > 0, …).
+    pub fn drivetrain(&self, values: &[f64]) -> Result<Drivetrain, ModelError> {
+        let at = AtValues::new(self, values);
+        Ok(Drivetrain {
+            motors: each(self.motors.len(), |k| at.motor(k))?,
+            gears: each(self.gears.len(), |k| at.gear(k))?,
+            friction: each(self.friction.len(), |k| at.friction(k))?,
+            springs: each(self.springs.len(), |k| at.spring(k))?,
+        })
+    }
+}
+
+/// Entries `0..n` of a section, resolved in order (the first error stops).
+fn each<T>(n: usize, resolve: impl FnMut(usize) -> R<T>) -> R<Vec<T>> {
+    (0..n).map(resolve).collect()
+}
+
+/// One entry of a section (`motors[0]`, `bodies[2]`, `base`): its fields read and checked.
+struct Entry<'a> {
+    at: &'a AtValues<'a>,
+    path: String,
+}
+
+impl Entry<'_> {
+    fn err(&self, key: &str, value: String, reason: impl Into<String>) -> ModelError {
+        let file = self.at.model.source.display().to_string();
+        ModelError::new(file, format!("{}.{key}", self.path), value, reason)
+    }
+
+    /// The value of field `key`, finite and passing `ok`, or an error with `reason`.
+    fn check(&self, s: &Scalar, key: &str, ok: fn(f64) -> bool, reason: &str) -> R<f64> {
+        let x = self.at.value(s);
+        if x.is_finite() && ok(x) {
+            Ok(x)
+        } else {
+            Err(self.err(key, self.at.describe(s), reason))
+        }
+    }
+
+    fn positive(&self, s: &Scalar, key: &str, reason: &str) -> R<f64> {
+        self.check(s, key, |x| x > 0.0, reason)
+    }
+
+    fn non_negative(&self, s: &Scalar, key: &str, reason: &str) -> R<f64> {
+        self.check(s, key, |x| x >= 0.0, reason)
+    }
+
+    /// Three finite numbers (an origin, a centre of mass).
+    fn vector(&self, v: &[Scalar; 3], key: &str) -> R<Vector3<f64>> {
+        let x = Vector3::from_fn(|i, _| self.at.value(&v[i]));
+        if x.iter().all(|c| c.is_finite()) {
+            return Ok(x);
+        }
+        let shown: Vec<String> = v.iter().map(|s| self.at.describe(s)).collect();
+        Err(self.err(key, format!("[{}]", shown.join(", ")), "must be finite"))
+    }
+}
+
+impl<'a> AtValues<'a> {
+    fn new(model: &'a Model, values: &'a [f64]) -> Self {
+        let one_each = values.len() == model.parameters.len();
+        assert!(one_each, "one value per parameter");
+        AtValues { model, values }
+    }
+
+    fn entry(&'a self, path: String) -> Entry<'a> {
+        Entry { at: self, path }
+    }
+
+    fn value(&self, s: &Scalar) -> f64 {
+        match *s {
+            Scalar::Literal(x) => x,
+            Scalar::Parameter(i) => self.values[i],
+        }
+    }
+
+    /// A scalar as messages show it: `-0.8` or `-0.8 (parameter m2)`.
+    fn describe(&self, s: &Scalar) -> String {
+        match *s {
+            Scalar::Literal(x) => format!("{x}"),
+            Scalar::Parameter(i) => {
+                format!(
+                    "{} (parameter {})",
+                    self.values[i], self.model.parameters[i].name
+                )
+            }
+        }
+    }
+
+    /// Body `k` with numbers (a massless frame has zero mass, centre of mass and inertia).
+    fn rigid_body(&self, k: usize, b: &BodySpec) -> R<RigidBody> {
+        let e = self.entry(format!("bodies[{k}]"));
+        let origin = e.vector(&b.origin, "joint.origin")?;
+        let (mass, com, inertia) = if b.massless {
+            (0.0, Vector3::zeros(), Matrix3::zeros())
+        } else {
+            let mass = e.positive(&b.mass, "mass", "mass must be > 0 and finite")?;
+            (mass, e.vector(&b.com, "com")?, self.inertia(&e, b)?)
+        };
+        Ok(RigidBody {
+            name: b.name.clone(),
+            parent: b.parent,
+            axis: Vector3::from(b.axis),
+            origin,
+            mass,
+            com,
+            inertia,
+        })
+    }
+
+    /// A body's inertia about its centre of mass: finite, positive definite, principal moments
+    /// obeying the triangle inequality `I_a + I_b ≥ I_c` (relative slack 1e-9).
+    fn inertia(&self, e: &Entry, b: &BodySpec) -> R<Matrix3<f64>> {
+        let [xx, yy, zz, xy, xz, yz] = b.inertia.map(|s| self.value(&s));
+        let inertia = Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
+        let names = ["xx", "yy", "zz", "xy", "xz", "yz"];
+        let parts: Vec<String> = (names.iter().zip(&b.inertia))
+            .map(|(n, s)| format!("{n} = {}", self.describe(s)))
+            .collect();
+        let refuse =
+            |reason: String| Err(e.err("inertia", format!("{{ {} }}", parts.join(", ")), reason));
+        if !inertia.iter().all(|c| c.is_finite()) {
+            return refuse("must be finite".into());
+        }
+        let mut m = SymmetricEigen::new(inertia).eigenvalues;
+        m.as_mut_slice().sort_by(f64::total_cmp);
+        let moments = format!("principal moments {:.6e}, {:.6e}, {:.6e}", m[0], m[1], m[2]);
+        if m[0] <= 0.0 {
+            return refuse(format!("not positive definite ({moments})"));
+        }
+        if m[0] + m[1] < m[2] * (1.0 - TRIANGLE_SLACK) {
+            return refuse(format!(
+                "{moments} violate the triangle inequality I_a + I_b >= I_c"
+            ));
+        }
+        Ok(inertia)
+    }
+
+    /// Motor `k` (2.59)-(2.69): R, L, k_torque > 0, k_fcm ≥ 0, limits > 0 where given.
+    fn motor(&self, k: usize) -> R<Motor> {
+        let (m, e) = (&self.model.motors[k], self.entry(format!("motors[{k}]")));
+        let limit = |s: &Option<Scalar>, key| s.as_ref().map(|s| e.positive(s, key, "must be > 0"));
+        let emf = &m.back_emf_constant;
+        Ok(Motor {
+            name: m.name.clone(),
+            joint: m.joint,
+            resistance: e.positive(&m.resistance, "resistance", "resistance R must be > 0")?,
+            inductance: e.positive(&m.inductance, "inductance", "inductance L must be > 0")?,
+            torque_constant: e.positive(&m.torque_constant, "torque_constant", "must be > 0")?,
+            back_emf_constant: e.non_negative(emf, "back_emf_constant", "must be >= 0")?,
+            current_limit: limit(&m.current_limit, "current_limit").transpose()?,
+            voltage_limit: limit(&m.voltage_limit, "voltage_limit").transpose()?,
+        })
+    }
+
+    /// Gear `k` (2.74)-(2.93): N ≠ 0, k_s > 0, c_s ≥ 0, η ≥ 0.
+    fn gear(&self, k: usize) -> R<Gear> {
+        let (g, e) = (&self.model.gears[k], self.entry(format!("gears[{k}]")));
+        Ok(Gear {
+            name: g.name.clone(),
+            rotor: g.rotor,
+            load: g.load,
+            ratio: e.check(&g.ratio, "ratio", |x| x != 0.0, "ratio N must not be 0")?,
+            stiffness: e.positive(&g.stiffness, "stiffness", "stiffness k_s must be > 0")?,
+            damping: e.non_negative(&g.damping, "damping", "damping c_s must be >= 0")?,
+            backlash: e.non_negative(&g.backlash, "backlash", "backlash eta must be >= 0")?,
+        })
+    }
+
+    /// Friction entry `k` (2.94)-(2.106): coefficients ≥ 0, `T_max ≥ T_din`, dry friction with
+    /// `T_max > 0` and its `ω_min > 0`, μ > 0.
+    fn friction(&self, k: usize) -> R<JointFriction> {
+        let fr = &self.model.friction[k];
+        let e = self.entry(format!("friction[{k}]"));
+        let at_least_zero = |s: &Scalar, key: &str| e.non_negative(s, key, "must be >= 0");
+        let viscous = at_least_zero(&fr.viscous, "viscous")?;
+        let dynamic = at_least_zero(&fr.dynamic, "dynamic")?;
+        let static_max = at_least_zero(&fr.static_max, "static_max")?;
+        let mu = &fr.numerical_damping;
+        let numerical_damping = e.positive(mu, "numerical_damping", "mu must be > 0")?;
+        if static_max < dynamic {
+            let reason = format!("must be >= dynamic ({dynamic})");
+            return Err(e.err("static_max", self.describe(&fr.static_max), reason));
+        }
+        if dynamic > 0.0 && static_max == 0.0 {
+            let reason = "dry friction (dynamic > 0) needs static_max > 0";
+            return Err(e.err("static_max", "0".into(), reason));
+        }
+        let stick_velocity = match (&fr.stick_velocity, static_max > 0.0) {
+            (Some(s), _) => {
+                e.positive(s, "stick_velocity", "stick velocity omega_min must be > 0")?
+            }
+            (None, true) => {
+                let reason = "required when static_max > 0";
+                return Err(e.err("stick_velocity", "(missing)".into(), reason));
+            }
+            (None, false) => 0.0,
+        };
+        Ok(JointFriction {
+            joint: fr.joint,
+            viscous,
+            dynamic,
+            static_max,
+            stick_velocity,
+            numerical_damping,
+        })
+    }
+
+    /// Spring `k` (flexible-manipulator paper (4.5)): `k ≥ 0`, a finite rest angle.
+    fn spring(&self, k: usize) -> R<Spring> {
+        let (s, e) = (&self.model.springs[k], self.entry(format!("springs[{k}]")));
+        Ok(Spring {
+            joint: s.joint,
+            stiffness: e.non_negative(&s.stiffness, "stiffness", "stiffness must be >= 0")?,
+            rest: e.check(&s.rest, "rest", |_| true, "must be finite")?,
+        })
+    }
+}
