@@ -1,5 +1,6 @@
 """The shared table of bad model files (tests/bad_inputs/expectations.toml): the deriver refuses
-each with the field and reason listed there, as the Rust runtime does (runtime/tests/bad_inputs.rs)."""
+each with the field and reason listed there and accepts the valid variants, as the Rust runtime does
+(runtime/tests/bad_inputs.rs)."""
 
 import tomllib
 
