@@ -1,8 +1,7 @@
 //! The shared table of bad inputs (`tests/bad_inputs/expectations.toml`): the runtime refuses each
 //! model file with the field and reason listed there and accepts its valid variants, as the
-//! Python deriver does
-//! (`codegen/deriver/tests/test_bad_inputs.py`), and each scenario file with the field, reason and
-//! place (line and column) listed there.
+//! Python deriver does (`codegen/deriver/tests/test_bad_inputs.py`), and each scenario file with
+//! the field, reason and place (line and column) listed there.
 
 use eomgen_runtime::input::Location;
 use eomgen_runtime::{Model, Scenario};
