@@ -1,5 +1,6 @@
 """The shared table of bad model files (tests/bad_inputs/expectations.toml): the deriver refuses
-each with the field and reason listed there, as the Rust runtime does (runtime/tests/bad_inputs.rs)."""
+each with the field and reason listed there and accepts the valid variants, as the Rust runtime does
+(runtime/tests/bad_inputs.rs)."""
 
 import tomllib
 
@@ -9,11 +10,18 @@ from conftest import ROOT, load_model
 from eomgen_deriver.model import ModelError
 
 BAD_INPUTS = ROOT / "tests" / "bad_inputs"
-CASES = tomllib.loads((BAD_INPUTS / "expectations.toml").read_text())["case"]
+EXPECTATIONS = tomllib.loads((BAD_INPUTS / "expectations.toml").read_text())
+CASES = EXPECTATIONS["case"]
+VALID_CASES = EXPECTATIONS["valid_case"]
 
 
 def test_the_base_of_the_bad_inputs_is_valid():
     load_model(BAD_INPUTS / "models" / "valid.toml")
+
+
+@pytest.mark.parametrize("case", VALID_CASES, ids=[c["file"] for c in VALID_CASES])
+def test_the_valid_variants_of_the_bad_inputs_are_accepted(case):
+    load_model(BAD_INPUTS / "models" / case["file"])
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c["file"] for c in CASES])
