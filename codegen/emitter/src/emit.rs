@@ -1042,11 +1042,14 @@ mod tests {
         assert_eq!(m.counts[0].fused_mul_add, 1, "{}", m.source);
         assert_eq!(m.counts[1].fused_mul_add, 0, "{}", m.source);
         assert!(m.source.contains("A::mul_add("), "{}", m.source);
+        assert!(m.source.contains("F64x4::mul_add::<A>("), "{}", m.source);
         assert!(!m.source.contains("A::mul_sub("), "{}", m.source);
         for variant in [
             "fn mass_matrix_and_bias_portable(",
             "unsafe fn mass_matrix_and_bias_fma(",
             "fn energies_with<A: MulAdd>(",
+            "unsafe fn mass_matrix_and_bias_x4_fma(",
+            "fn mass_matrix_and_bias_x4_with<A: MulAdd>(",
         ] {
             assert!(m.source.contains(variant), "{variant}: {}", m.source);
         }
@@ -1072,10 +1075,11 @@ mod tests {
         }
         let f = assigned_array(mb, "bias");
         assert_eq!(f.len(), 3);
-        // Each input element read once: q[1] (b) appears twice in the IR, once here.
+        // Each input element read once per body: q[1] (b) appears twice in the IR, once in the
+        // scalar body here and once in the four-state one.
         assert_eq!(
             m.source.matches("let [_, q1, _] = *q;").count(),
-            1,
+            2,
             "{}",
             m.source
         );
