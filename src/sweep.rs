@@ -21,7 +21,8 @@ use eomgen_sweep::{
 
 pub use eomgen_sweep::{Row, Status, Sweep, SweepError};
 
-use crate::output::{AtomicFile, plot_sweep};
+pub use crate::output::OutputPathError;
+use crate::output::{Format, OutputPlan, Slot, StagedFile, plot_sweep_into};
 use crate::run::ScenarioRun;
 
 /// Runs a sample's scenario as `eomgen simulate` does ([`ScenarioRun`]: the scenario's backend,
@@ -143,25 +144,6 @@ impl SweepRunner {
     }
 }
 
-/// A refused output: the option (as the caller spells it), the path given, the reason.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("{option} {path}: {reason}")]
-pub struct OutputPathError {
-    pub option: String,
-    pub path: String,
-    pub reason: String,
-}
-
-impl OutputPathError {
-    fn new(option: &str, path: &Path, reason: impl Into<String>) -> OutputPathError {
-        OutputPathError {
-            option: option.into(),
-            path: path.display().to_string(),
-            reason: reason.into(),
-        }
-    }
-}
-
 /// The files a sweep writes: the table as Parquet, and optionally as CSV and the summary plot.
 #[derive(Clone, Debug, Default)]
 pub struct Outputs {
@@ -179,7 +161,7 @@ impl Outputs {
     /// sentence naming the option (`names`: how the caller spells the parquet, csv, plot and
     /// plot-metric options).
     pub fn check_paths(&self, sweep: &Sweep, names: [&str; 4]) -> Result<(), OutputPathError> {
-        let [parquet_name, csv_name, plot_name, _] = names;
+        let [parquet_name, csv_name, _, _] = names;
         if let Some(p) = &self.parquet {
             if extension(p) != "parquet" {
                 return Err(OutputPathError::new(
@@ -191,24 +173,33 @@ impl Outputs {
                 ));
             }
         }
-        if let Some(p) = &self.plot {
-            if !matches!(extension(p).as_str(), "png" | "svg") {
-                return Err(OutputPathError::new(
-                    plot_name,
-                    p,
-                    format!("unknown plot format {:?}: use .png or .svg", extension(p)),
-                ));
+        self.plan(sweep, names).map(|_| ())
+    }
+
+    /// The output plan: the table, its CSV and the plot, checked against each other and the
+    /// sweep's inputs (the sweep file, its scenario, the scenario's model); the slots of the
+    /// planned outputs in that order.
+    fn plan(
+        &self,
+        sweep: &Sweep,
+        names: [&str; 4],
+    ) -> Result<(OutputPlan, [Option<Slot>; 3]), OutputPathError> {
+        let mut plan = OutputPlan::new();
+        plan.input("sweep file", &sweep.source);
+        plan.input("scenario file", &sweep.scenario);
+        // the scenario, its model and tables (a scenario that does not load is refused later)
+        if let Ok(scenario) = Scenario::from_file(&sweep.scenario) {
+            plan.scenario_inputs(&scenario);
+        }
+        let mut slots = [None; 3];
+        let outputs = [&self.parquet, &self.csv, &self.plot];
+        let formats = [Format::ANY, Format::ANY, Format::PLOT];
+        for (k, path) in outputs.into_iter().enumerate() {
+            if let Some(path) = path {
+                slots[k] = Some(plan.output(names[k], path, formats[k])?);
             }
         }
-        let named: Vec<(&str, &Path)> = [
-            (parquet_name, &self.parquet),
-            (csv_name, &self.csv),
-            (plot_name, &self.plot),
-        ]
-        .into_iter()
-        .filter_map(|(flag, p)| p.as_deref().map(|p| (flag, p)))
-        .collect();
-        check_paths(&named, &[&sweep.source, &sweep.scenario])
+        Ok((plan, slots))
     }
 
     /// Checks the plot's metric against the metrics of the checked sweep (`option`: how the
@@ -244,68 +235,42 @@ impl Outputs {
         Ok(chosen)
     }
 
-    /// Writes `rows` (sorted by index) to every output, each through a temporary file renamed at
-    /// the end.
+    /// Writes `rows` (sorted by index) to every output, checked again (as
+    /// [`Outputs::check_paths`]), each through a temporary file, all renamed at the end.
     pub fn write(&self, runner: &SweepRunner, rows: &[Row]) -> Result<(), String> {
         let table = &runner.table;
-        if let Some(path) = &self.parquet {
-            let mut file = AtomicFile::create(path).map_err(|e| e.to_string())?;
-            table
-                .write_parquet(rows, &mut file)
-                .map_err(|e| format!("{}: {e}", path.display()))?;
-            file.commit().map_err(|e| e.to_string())?;
+        let (plan, [parquet, csv, plot]) = self
+            .plan(&runner.sweep, ["parquet", "csv", "plot", ""])
+            .map_err(|e| e.to_string())?;
+        let metric = self.chosen_plot_metric(runner, "plot metric")?;
+        let staging = plan.start().map_err(|e| e.to_string())?;
+        if let Some(slot) = parquet {
+            write_with(staging.file(slot), |w| table.write_parquet(rows, w))?;
         }
-        if let Some(path) = &self.csv {
-            let mut file = AtomicFile::create(path).map_err(|e| e.to_string())?;
-            table
-                .write_csv(rows, &mut file)
-                .map_err(|e| format!("{}: {e}", path.display()))?;
-            file.commit().map_err(|e| e.to_string())?;
+        if let Some(slot) = csv {
+            write_with(staging.file(slot), |w| table.write_csv(rows, w))?;
         }
-        if let Some(path) = &self.plot {
-            let metric = self.chosen_plot_metric(runner, "plot metric")?;
+        if let Some(slot) = plot {
             let title = runner.sweep.source.display().to_string();
-            plot_sweep(path, &title, table, rows, metric.as_deref()).map_err(|e| e.to_string())?;
+            plot_sweep_into(staging.file(slot), &title, table, rows, metric.as_deref())
+                .map_err(|e| e.to_string())?;
         }
-        Ok(())
+        staging.commit().map_err(|e| e.to_string())
     }
+}
+
+/// Writes a staged file with `write`, flushed; the error names the file.
+fn write_with<E: std::fmt::Display>(
+    file: &StagedFile,
+    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> Result<(), E>,
+) -> Result<(), String> {
+    let mut w = file.writer().map_err(|e| e.to_string())?;
+    write(&mut w).map_err(|e| format!("{}: {e}", file.path().display()))?;
+    std::io::Write::flush(&mut w).map_err(|e| format!("{}: {e}", file.path().display()))
 }
 
 fn extension(path: &Path) -> String {
     path.extension()
         .map(|e| e.to_string_lossy().to_lowercase())
         .unwrap_or_default()
-}
-
-/// Each named output path: distinct from the others, not an input, in an existing folder, not a
-/// folder itself.
-fn check_paths(named: &[(&str, &Path)], inputs: &[&PathBuf]) -> Result<(), OutputPathError> {
-    for (i, &(flag, path)) in named.iter().enumerate() {
-        let refuse = |reason: String| Err(OutputPathError::new(flag, path, reason));
-        if let Some((other, _)) = named[..i].iter().find(|(_, q)| same_file(q, path)) {
-            return refuse(format!("the same file as {other}"));
-        }
-        if inputs.iter().any(|q| same_file(q, path)) {
-            return refuse("would overwrite an input file".into());
-        }
-        let dir = path
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        if !dir.is_dir() {
-            return refuse(format!("folder {} does not exist", dir.display()));
-        }
-        if path.is_dir() {
-            return refuse("is a folder".into());
-        }
-    }
-    Ok(())
-}
-
-/// Whether two paths name one file (by identity when both exist, else by spelling).
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => a == b,
-    }
 }

@@ -10,7 +10,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use eomgen::output::{AtomicFile, XyPanel, XySeries, plot_xy};
+use eomgen::output::{Format, OutputPlan, Slot, XyPanel, XySeries, plot_xy_into};
 use eomgen_runtime::integrate::tableau::{DORMAND_PRINCE_5, EULER, HEUN, RK4, RK10};
 use eomgen_runtime::integrate::{DOP853, Failure, Method};
 use eomgen_runtime::manipulator::{
@@ -20,6 +20,7 @@ use eomgen_runtime::manipulator::{
 use eomgen_runtime::{BaseMotion, BaseMotionSource, Dynamics, Model, Scenario};
 
 use super::CliError;
+use super::interrupt::Interrupt;
 use eomgen::backend::{self, BackendKind};
 
 /// Methods in the order of the table.
@@ -237,6 +238,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         }
     }
     let scenario = load_scenario(&args)?;
+    let (plan, slots) = output_plan(&args, &scenario)?;
     let horizon = args.duration.unwrap_or(scenario.duration);
     if !(horizon.is_finite() && horizon > 0.0) {
         return Err(input_error(format!(
@@ -334,6 +336,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     print!("{header}");
 
     // ---- reference ----
+    let interrupt = Interrupt::install()?;
     let reference_candidate = Candidate::Fixed {
         method: Method::Rk10,
         step: reference_step,
@@ -401,6 +404,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let mut table = String::from(table_head);
     let mut rows = Vec::new();
     for candidate in &candidates {
+        interrupt.check("nothing written")?;
         let outcome = run_candidate(&mut run, candidate, horizon);
         let (error, energy_change, note) = match &outcome.final_state {
             Ok(x) => {
@@ -447,6 +451,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         rows.push(Row { outcome, error });
     }
 
+    interrupt.check("nothing written")?;
     // the reference's own accuracy: rk10 at twice its step (a row of the table, or run now)
     let twice = Candidate::Fixed {
         method: Method::Rk10,
@@ -469,13 +474,15 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     println!("{reference_text}");
     writeln!(header, "{reference_text}").unwrap();
 
-    // ---- outputs ----
+    interrupt.check("nothing written")?;
+    // ---- outputs: written together ----
+    let staging = plan.start()?;
     let name = args
         .input
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| model.name.clone());
-    if let Some(path) = &args.plot {
+    if let Some(slot) = slots[0] {
         let title = format!(
             "Work–precision: {name}, T = {horizon} s ({})",
             args.backend.name()
@@ -511,10 +518,9 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             series,
             vertical_lines: Vec::new(),
         };
-        plot_xy(path, &title, &[panel]).map_err(|e| CliError::Failed(e.to_string()))?;
-        println!("wrote {}", path.display());
+        plot_xy_into(staging.file(slot), &title, &[panel])?;
     }
-    if let Some(path) = &args.markdown {
+    if let (Some(path), Some(slot)) = (&args.markdown, slots[1]) {
         let command = std::iter::once("eomgen".to_string())
             .chain(std::env::args().skip(1))
             .collect::<Vec<_>>()
@@ -523,15 +529,40 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         if section.ends_with('\n') {
             section.pop();
         }
-        write_markdown_section(path, &name, &section)?;
+        let text = markdown_with_section(path, &name, &section)?;
+        staging.file(slot).write_all(text.as_bytes())?;
+    }
+    staging.commit()?;
+    for path in args.plot.iter().chain(&args.markdown) {
         println!("wrote {}", path.display());
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// Replaces the text between `<!-- eomgen compare: NAME begin -->` and `... end -->` in `path`
-/// (appends the marked section if absent; creates the file if missing), atomically.
-pub fn write_markdown_section(path: &Path, name: &str, section: &str) -> Result<(), CliError> {
+/// The output plan of `--plot` and `--markdown` (their slots in that order), checked against
+/// each other and the input file and its model before any work.
+fn output_plan(
+    args: &Args,
+    scenario: &Scenario,
+) -> Result<(OutputPlan, [Option<Slot>; 2]), CliError> {
+    let mut plan = OutputPlan::new();
+    plan.input("input file", &args.input);
+    plan.scenario_inputs(scenario);
+    let plot = match &args.plot {
+        Some(p) => Some(plan.output("--plot", p, Format::PLOT)?),
+        None => None,
+    };
+    let markdown = match &args.markdown {
+        Some(p) => Some(plan.output("--markdown", p, Format::ANY)?),
+        None => None,
+    };
+    Ok((plan, [plot, markdown]))
+}
+
+/// The text of `path` with the text between `<!-- eomgen compare: NAME begin -->` and
+/// `... end -->` replaced by `section` (the marked section appended if absent; the file's text
+/// is empty if it is missing).
+pub fn markdown_with_section(path: &Path, name: &str, section: &str) -> Result<String, CliError> {
     let begin = format!("<!-- eomgen compare: {name} begin -->");
     let end = format!("<!-- eomgen compare: {name} end -->");
     let old = match std::fs::read_to_string(path) {
@@ -558,8 +589,5 @@ pub fn write_markdown_section(path: &Path, name: &str, section: &str) -> Result<
             format!("{old}{sep}{block}\n")
         }
     };
-    let mut f = AtomicFile::create(path).map_err(|e| CliError::Failed(e.to_string()))?;
-    std::io::Write::write_all(&mut f, new.as_bytes())
-        .map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))?;
-    f.commit().map_err(|e| CliError::Failed(e.to_string()))
+    Ok(new)
 }

@@ -13,6 +13,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
+use eomgen::output::OutputPlan;
 use eomgen_codegen::{IrFile, emit_module, emit_registry};
 
 use super::CliError;
@@ -101,8 +102,11 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         }
     }
     let target = args.out.clone().unwrap_or_else(|| root.join("generated"));
-    fs::create_dir_all(&target).map_err(|e| io_error("cannot create", &target, e))?;
+    let mut plan = OutputPlan::new();
+    plan.folder("--out", &target)?;
     let python = python(&root)?;
+    // the target folder (one level, its parent must exist) is created only now
+    plan.start()?;
 
     // Stage everything next to the target, so that installing is a rename.
     let stage = tempfile::Builder::new()

@@ -7,11 +7,13 @@
 //! work (exit 2, nothing written); a run that blows up before `T` stops with its time, state and
 //! cause (exit 1).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use eomgen::backend::simulation_backend;
-use eomgen::output::{XyPanel, XySeries, plot_xy, write_summary};
+use eomgen::output::{
+    Format, OutputPlan, Slot, StagedFile, XyPanel, XySeries, plot_xy_into, write_summary_into,
+};
 use eomgen::run::shorten;
 use eomgen_runtime::drivetrain::DriveSystem;
 use eomgen_runtime::linearize::equilibrium::{Equilibrium, find_equilibrium};
@@ -75,64 +77,24 @@ fn input(m: impl Into<String>) -> CliError {
     CliError::Input(m.into())
 }
 
-/// Refuses an output path whose folder is missing, that is a folder, or that would overwrite
-/// the scenario; `extensions`: the accepted ones.
-fn check_output(
-    flag: &str,
-    path: &Path,
-    extensions: &[&str],
-    scenario: &Path,
-) -> Result<(), CliError> {
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_lowercase())
-        .unwrap_or_default();
-    if !extensions.contains(&ext.as_str()) {
-        return Err(input(format!(
-            "{flag} {}: unknown format {ext:?}: use {}",
-            path.display(),
-            extensions
-                .iter()
-                .map(|e| format!(".{e}"))
-                .collect::<Vec<_>>()
-                .join(" or ")
-        )));
-    }
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    if !dir.is_dir() {
-        return Err(input(format!(
-            "{flag} {}: folder {} does not exist",
-            path.display(),
-            dir.display()
-        )));
-    }
-    if path.is_dir() {
-        return Err(input(format!("{flag} {}: is a folder", path.display())));
-    }
-    if path == scenario {
-        return Err(input(format!(
-            "{flag} {}: would overwrite the scenario file",
-            path.display()
-        )));
-    }
-    Ok(())
+/// The output plan of `-o` and `--bode` (the slot of `--bode`, if given), checked against each
+/// other, the scenario and its model.
+fn output_plan(
+    args: &Args,
+    scenario: &Scenario,
+) -> Result<(OutputPlan, Slot, Option<Slot>), CliError> {
+    let mut plan = OutputPlan::new();
+    plan.scenario_inputs(scenario);
+    let json = plan.output("-o", &args.output, Format::JSON)?;
+    let bode = match &args.bode {
+        Some(path) => Some(plan.output("--bode", path, Format::PLOT)?),
+        None => None,
+    };
+    Ok((plan, json, bode))
 }
 
 /// Every flag checked against the scenario: the files, `--at` within the run, the range.
 fn check_args(args: &Args, scenario: &Scenario) -> Result<(), CliError> {
-    check_output("-o", &args.output, &["json"], &args.scenario)?;
-    if let Some(bode) = &args.bode {
-        check_output("--bode", bode, &["png", "svg"], &args.scenario)?;
-        if *bode == args.output {
-            return Err(input(format!(
-                "--bode {}: the same file as -o",
-                bode.display()
-            )));
-        }
-    }
     if let Some(t) = args.at {
         if !(t.is_finite() && t >= 0.0 && t <= scenario.duration) {
             return Err(input(format!(
@@ -237,6 +199,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     // --- validation: nothing is written before all of it passes
     let mut scenario = Scenario::from_file_with_overrides(&args.scenario, &args.overrides)
         .map_err(|e| input(e.to_string()))?;
+    let (plan, json_slot, bode_slot) = output_plan(&args, &scenario)?;
     check_args(&args, &scenario)?;
     if let Some(t) = args.at.filter(|&t| t > 0.0) {
         shorten(&mut scenario, t, "--at").map_err(|e| input(e.0))?;
@@ -286,12 +249,15 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         &references,
         &drivetrain,
     );
-    if let Some(path) = &args.bode {
-        bode_plot(path, &args, &lin, &found_poles, &named)?;
+    let staging = plan.start()?;
+    if let Some(slot) = bode_slot {
+        bode_plot(staging.file(slot), &args, &lin, &found_poles, &named)?;
+    }
+    write_summary_into(staging.file(json_slot), &report)?;
+    staging.commit()?;
+    for path in args.bode.iter().chain([&args.output]) {
         println!("wrote {}", path.display());
     }
-    write_summary(&args.output, &report).map_err(|e| CliError::Failed(e.to_string()))?;
-    println!("wrote {}", args.output.display());
     print_poles(&found_poles, &named);
     Ok(ExitCode::SUCCESS)
 }
@@ -439,7 +405,7 @@ fn plant_json(
 /// Magnitude and phase of every input to every output, with the named poles marked at their
 /// natural frequencies.
 fn bode_plot(
-    path: &Path,
+    file: &StagedFile,
     args: &Args,
     lin: &LinearModel,
     found_poles: &[Pole],
@@ -501,15 +467,15 @@ fn bode_plot(
             format!("t = {} s", lin.operating_point.time)
         }
     );
-    plot_xy(
-        path,
+    plot_xy_into(
+        file,
         &title,
         &[
             panel("magnitude", "|G| (dB)", magnitude),
             panel("phase", "phase (deg)", phase),
         ],
     )
-    .map_err(|e| CliError::Failed(e.to_string()))
+    .map_err(CliError::from)
 }
 
 /// The poles on stdout, one line each.

@@ -7,6 +7,7 @@ pub mod check;
 pub mod compare;
 pub mod eval;
 pub mod generate;
+pub mod interrupt;
 pub mod linearize;
 pub mod simulate;
 pub mod sweep;
@@ -18,6 +19,11 @@ pub enum CliError {
     Input(String),
     /// The work itself failed (a blown-up simulation, a failed check, a failed tool). Exit 1.
     Failed(String),
+    /// Stopped by SIGINT or SIGTERM. Exit 130 or 143.
+    Interrupted {
+        signal: interrupt::Signal,
+        message: String,
+    },
 }
 
 impl CliError {
@@ -25,6 +31,7 @@ impl CliError {
         match self {
             CliError::Input(_) => ExitCode::from(2),
             CliError::Failed(_) => ExitCode::from(1),
+            CliError::Interrupted { signal, .. } => ExitCode::from(signal.exit_status()),
         }
     }
 }
@@ -33,7 +40,21 @@ impl fmt::Display for CliError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             CliError::Input(m) | CliError::Failed(m) => f.write_str(m),
+            CliError::Interrupted { message, .. } => f.write_str(message),
         }
+    }
+}
+
+impl From<eomgen::output::OutputPathError> for CliError {
+    fn from(e: eomgen::output::OutputPathError) -> Self {
+        CliError::Input(e.to_string())
+    }
+}
+
+impl From<eomgen::output::OutputError> for CliError {
+    /// A failure to write once the work is done (exit 1).
+    fn from(e: eomgen::output::OutputError) -> Self {
+        CliError::Failed(e.to_string())
     }
 }
 

@@ -2,21 +2,27 @@
 //! [--backend auto|generated|newton-euler] [--duration S] [--no-plot]`: runs a scenario
 //! (`docs/scenario-format.md`, "Running a simulation").
 //!
-//! Everything is validated before any work starts (exit 2, nothing written); a run that blows up
-//! stops with the time, the state and the cause (exit 1), its rows kept in `NAME.partial.csv`.
+//! Everything is validated before any work starts, the outputs included (exit 2, nothing
+//! written); a run that blows up stops with the time, the state and the cause (exit 1), its rows
+//! kept in `NAME.partial.csv` and its summary in `NAME.partial.json`. SIGINT or SIGTERM stops the
+//! run at the next output row, removes the temporary files and exits 130 or 143.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::Ordering;
 
-use eomgen::output::{CsvWriter, Progress, partial_path, plot_run, write_summary};
+use eomgen::output::{
+    CsvWriter, Format, OutputPlan, Progress, Slot, Staging, plot_run_into, write_summary_into,
+};
 use eomgen::run::{
-    OutputNames, RunOutput, ScenarioRun, plot_data, shorten, step_rule_break_warnings,
+    OutputNames, RunFailed, RunOutput, ScenarioRun, plot_data, shorten, step_rule_break_warnings,
 };
 use eomgen_runtime::Scenario;
 use eomgen_runtime::scenario::{Backend, Override};
 use eomgen_runtime::simulation::RunReport;
 
 use super::CliError;
+use super::interrupt::Interrupt;
 
 /// `--backend` of `eomgen simulate`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -55,23 +61,26 @@ pub struct Args {
     pub overrides: Vec<Override>,
 }
 
-/// The three output files.
+/// The three output files, and their slots in the output plan.
 struct Outputs {
     csv: PathBuf,
     plot: Option<PathBuf>,
     summary: PathBuf,
+    csv_slot: Slot,
+    plot_slot: Option<Slot>,
+    summary_slot: Slot,
 }
 
 fn input(m: impl Into<String>) -> CliError {
     CliError::Input(m.into())
 }
 
-fn with_extension(path: &Path, ext: &str) -> PathBuf {
-    path.with_extension(ext)
-}
-
-/// Output paths from the flags and defaults, checked: plot format, distinct names, folders exist.
-fn outputs(args: &Args) -> Result<Outputs, CliError> {
+/// The output paths from the flags and defaults, planned: checked against each other, the
+/// scenario and its model (`docs/scenario-format.md`, "Running a simulation"). The default
+/// folder `out/` is created only when the run starts.
+fn outputs(args: &Args, scenario: &Scenario) -> Result<(OutputPlan, Outputs), CliError> {
+    let mut plan = OutputPlan::new();
+    plan.scenario_inputs(scenario);
     let csv = match &args.output {
         Some(p) => p.clone(),
         None => {
@@ -80,79 +89,41 @@ fn outputs(args: &Args) -> Result<Outputs, CliError> {
                 .file_stem()
                 .map(|s| s.to_string_lossy().to_string())
                 .unwrap_or_else(|| "run".into());
-            let dir = PathBuf::from("out");
-            if !dir.is_dir() {
-                std::fs::create_dir_all(&dir).map_err(|e| {
-                    input(format!(
-                        "out/: cannot create the default output folder: {e}"
-                    ))
-                })?;
-            }
-            dir.join(format!("{stem}.csv"))
+            plan.folder("out/ (the default output folder)", Path::new("out"))?;
+            Path::new("out").join(format!("{stem}.csv"))
         }
     };
     let summary = args
         .summary
         .clone()
-        .unwrap_or_else(|| with_extension(&csv, "json"));
-    let plot = if args.no_plot {
-        None
-    } else {
-        Some(
+        .unwrap_or_else(|| csv.with_extension("json"));
+    let plot = match args.no_plot {
+        true => None,
+        false => Some(
             args.plot
                 .clone()
-                .unwrap_or_else(|| with_extension(&csv, "png")),
-        )
+                .unwrap_or_else(|| csv.with_extension("png")),
+        ),
     };
-    if let Some(p) = &plot {
-        let ext = p
-            .extension()
-            .map(|e| e.to_string_lossy().to_lowercase())
-            .unwrap_or_default();
-        if ext != "png" && ext != "svg" {
-            return Err(input(format!(
-                "--plot {}: unknown plot format {ext:?}: use .png or .svg",
-                p.display()
-            )));
-        }
-    }
-    let mut named: Vec<(&str, &Path)> = vec![("-o", &csv), ("--summary", &summary)];
-    if let Some(p) = &plot {
-        named.push(("--plot", p));
-    }
-    for (i, (flag, path)) in named.iter().enumerate() {
-        if let Some((other, _)) = named[..i].iter().find(|(_, q)| q == path) {
-            return Err(input(format!(
-                "{flag} {}: the same file as {other}",
-                path.display()
-            )));
-        }
-        let dir = path
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        if !dir.is_dir() {
-            return Err(input(format!(
-                "{flag} {}: folder {} does not exist",
-                path.display(),
-                dir.display()
-            )));
-        }
-        if path.is_dir() {
-            return Err(input(format!("{flag} {}: is a folder", path.display())));
-        }
-        if *path == args.scenario.as_path() {
-            return Err(input(format!(
-                "{flag} {}: would overwrite the scenario file",
-                path.display()
-            )));
-        }
-    }
-    Ok(Outputs { csv, plot, summary })
+    let csv_slot = plan.output_with_partial("-o", &csv, Format::ANY)?;
+    let summary_slot = plan.output_with_partial("--summary", &summary, Format::ANY)?;
+    let plot_slot = match &plot {
+        Some(p) => Some(plan.output("--plot", p, Format::PLOT)?),
+        None => None,
+    };
+    let outputs = Outputs {
+        csv,
+        plot,
+        summary,
+        csv_slot,
+        plot_slot,
+        summary_slot,
+    };
+    Ok((plan, outputs))
 }
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
-    // --- validation: nothing is written before all of it passes (except the default out/ folder)
+    // --- validation: nothing is written (no folder created) before all of it passes
     let mut scenario = Scenario::from_file_with_overrides(&args.scenario, &args.overrides)
         .map_err(|e| input(e.to_string()))?;
     if let Some(d) = args.duration {
@@ -164,7 +135,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         Some(BackendChoice::Generated) => Backend::Generated,
         Some(BackendChoice::NewtonEuler) => Backend::NewtonEuler,
     };
-    let outputs = outputs(&args)?;
+    let (plan, outputs) = outputs(&args, &scenario)?;
     let origin = match args.backend {
         Some(_) => "--backend".to_string(),
         None => format!("{}: backend =", args.scenario.display()),
@@ -176,10 +147,11 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             None => input(e.0),
         }
     })?;
-    let mut csv =
-        CsvWriter::create(&outputs.csv, run.columns()).map_err(|e| input(e.to_string()))?;
 
-    // --- start-up messages
+    // --- start-up: the signal handlers, then the temporary files
+    let interrupt = Interrupt::install()?;
+    let staging = plan.start()?;
+    let mut csv = CsvWriter::create(staging.file(outputs.csv_slot), run.columns())?;
     if let Some(n) = run.notice() {
         eprintln!("{n}");
     }
@@ -187,48 +159,77 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         eprintln!("eomgen: warning: {}: {w}", args.scenario.display());
     }
 
-    // --- the run
+    // --- the run: a signal stops it at the next output row
     let mut progress = Progress::new(run.scenario().duration);
     let result = run.execute(
-        |row| csv.write_row(row).map_err(|e| e.to_string()),
+        |row| {
+            if interrupt.flag().load(Ordering::Relaxed) {
+                return Err("interrupted".into());
+            }
+            csv.write_row(row).map_err(|e| e.to_string())
+        },
         |t| progress.update(t),
         outputs.plot.is_some(),
     );
     progress.finish();
-    let names = output_names(&outputs);
+    interrupt.check("nothing written")?;
     match result {
-        Ok(RunOutput { report, plot_rows }) => {
-            for line in step_rule_break_warnings(&report, &args.scenario.display().to_string()) {
-                eprintln!("{line}");
-            }
-            let csv_path = csv.finish().map_err(|e| CliError::Failed(e.to_string()))?;
-            if let (Some(plot), Some(kept)) = (&outputs.plot, plot_rows) {
-                let data = plot_data(&run.plot_layout(), &kept);
-                plot_run(plot, &data).map_err(|e| CliError::Failed(e.to_string()))?;
-            }
-            let summary = run.summary(&report, &names, None);
-            write_summary(&outputs.summary, &summary)
-                .map_err(|e| CliError::Failed(e.to_string()))?;
-            print_report(&args, &report, run.backend_name(), &csv_path, &outputs);
-            Ok(ExitCode::SUCCESS)
-        }
-        Err(failed) => {
-            let failure = &failed.failure;
-            let reason = failure.to_string();
-            let partial = csv.finish_partial(&reason).map_err(|e| {
-                CliError::Failed(format!("{reason}; and the partial file failed: {e}"))
-            })?;
-            let summary_path = partial_path(&outputs.summary);
-            let summary = run.summary(&failure.report, &names, Some(failure));
-            let _ = write_summary(&summary_path, &summary);
-            Err(CliError::Failed(format!(
-                "{}: {reason}\nthe {} rows computed so far are in {} (summary {})",
-                args.scenario.display(),
-                failure.report.rows,
-                partial.display(),
-                summary_path.display()
-            )))
-        }
+        Ok(output) => finish_run(&args, &run, output, csv, staging, &outputs),
+        Err(failed) => Err(finish_blow_up(&args, &run, &failed, csv, staging, &outputs)),
+    }
+}
+
+/// A completed run: the CSV, the plot and the summary written and renamed together.
+fn finish_run(
+    args: &Args,
+    run: &ScenarioRun,
+    output: RunOutput,
+    csv: CsvWriter,
+    staging: Staging,
+    outputs: &Outputs,
+) -> Result<ExitCode, CliError> {
+    let RunOutput { report, plot_rows } = output;
+    for line in step_rule_break_warnings(&report, &args.scenario.display().to_string()) {
+        eprintln!("{line}");
+    }
+    csv.finish()?;
+    if let (Some(slot), Some(kept)) = (outputs.plot_slot, plot_rows) {
+        let data = plot_data(&run.plot_layout(), &kept);
+        plot_run_into(staging.file(slot), &data)?;
+    }
+    let summary = run.summary(&report, &output_names(outputs), None);
+    write_summary_into(staging.file(outputs.summary_slot), &summary)?;
+    staging.commit()?;
+    print_report(args, &report, run.backend_name(), outputs);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A blown-up run: the rows so far and the summary with the failure, as `NAME.partial.csv` and
+/// `NAME.partial.json` (no plot); the final names are left untouched. The error to report.
+fn finish_blow_up(
+    args: &Args,
+    run: &ScenarioRun,
+    failed: &RunFailed,
+    csv: CsvWriter,
+    staging: Staging,
+    outputs: &Outputs,
+) -> CliError {
+    let failure = &failed.failure;
+    let reason = failure.to_string();
+    let summary = run.summary(&failure.report, &output_names(outputs), Some(failure));
+    let written = csv
+        .finish_partial(&reason)
+        .and_then(|()| write_summary_into(staging.file(outputs.summary_slot), &summary))
+        .and_then(|()| staging.commit_partial(&[outputs.csv_slot, outputs.summary_slot]));
+    match written {
+        Err(e) => CliError::Failed(format!("{reason}; and the partial files failed: {e}")),
+        Ok(paths) => CliError::Failed(format!(
+            "{}: {reason}\nthe {} rows computed so far are in {} (summary {})",
+            args.scenario.display(),
+            failure.report.rows,
+            paths[0].display(),
+            paths[1].display()
+        )),
     }
 }
 
@@ -241,7 +242,7 @@ fn output_names(outputs: &Outputs) -> OutputNames {
     }
 }
 
-fn print_report(args: &Args, r: &RunReport, backend: &str, csv: &Path, outputs: &Outputs) {
+fn print_report(args: &Args, r: &RunReport, backend: &str, outputs: &Outputs) {
     println!(
         "{}: simulated {} s in {:.3} s wall ({backend}): {} steps, {} evaluations, {} rejected, {} mode switches ({} located)",
         args.scenario.display(),
@@ -264,7 +265,7 @@ fn print_report(args: &Args, r: &RunReport, backend: &str, csv: &Path, outputs: 
         );
     }
     let mut written = vec![
-        csv.display().to_string(),
+        outputs.csv.display().to_string(),
         outputs.summary.display().to_string(),
     ];
     if let Some(p) = &outputs.plot {

@@ -3,21 +3,20 @@
 //! fields (`docs/sweep-format.md`), one table row per sample.
 //!
 //! Everything — the sweep file, every sample's scenario, the outputs, a resumed table — is
-//! checked before any run (exit 2, nothing written). Ctrl-C stops at the next output row of each
-//! running sample and writes the samples done so far (a valid table; exit 130); `--resume`
-//! runs the rest.
+//! checked before any run (exit 2, nothing written). SIGINT (Ctrl-C) or SIGTERM stops at the next
+//! output row of each running sample and writes the samples done so far (a valid table; exit 130
+//! or 143); `--resume` runs the rest.
 
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use eomgen::sweep::{Check, Outputs, SweepRunner};
 use eomgen_sweep::{Row, Status, Sweep};
 
 use super::CliError;
+use super::interrupt::Interrupt;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -27,7 +26,7 @@ pub struct Args {
     #[arg(short, long)]
     pub output: PathBuf,
     /// Worker threads [default: every core].
-    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u16).range(1..=1024))]
     pub jobs: Option<u16>,
     /// Keep the samples already in the table given by -o and run only the others.
     #[arg(long)]
@@ -122,14 +121,11 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     );
 
     // --- the runs
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
-        .map_err(|e| CliError::Failed(format!("cannot install the Ctrl-C handler: {e}")))?;
+    let interrupt = Interrupt::install()?;
     let progress = eomgen::output::SampleProgress::new(todo.len() as u64);
     let run_started = Instant::now();
     let new_rows = runner
-        .run_samples(&todo, jobs, &stop, &|_| progress.advance())
+        .run_samples(&todo, jobs, interrupt.flag(), &|_| progress.advance())
         .map_err(|e| CliError::Failed(e.to_string()))?;
     progress.finish();
     let elapsed = run_started.elapsed().as_secs_f64();
@@ -140,13 +136,16 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     // --- outputs
     outputs.write(&runner, &rows).map_err(CliError::Failed)?;
     report(&args, &rows, ran, elapsed, jobs);
-    if stop.load(Ordering::Relaxed) && rows.len() < samples as usize {
-        eprintln!(
-            "eomgen: interrupted: {} of {samples} samples in {}; run again with --resume for the rest",
-            rows.len(),
-            args.output.display()
-        );
-        return Ok(ExitCode::from(130));
+    if let Some(signal) = interrupt.received() {
+        if rows.len() < samples as usize {
+            eprintln!(
+                "eomgen: interrupted by {}: {} of {samples} samples in {}; run again with --resume for the rest",
+                signal.name(),
+                rows.len(),
+                args.output.display()
+            );
+            return Ok(ExitCode::from(signal.exit_status()));
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -11,10 +11,11 @@
 //! (`1.0000076293945312`), the standard library the upper one (`…313`); both round-trip.
 
 use std::fmt::Write as _;
-use std::io::Write;
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use super::{AtomicFile, OutputError};
+use super::{OutputError, StagedFile};
 
 /// Appends the deterministic text of `x` to `out` (no allocation once `out` has capacity): the
 /// bytes of `{x}` for 1e-4 ≤ |x| < 1e15, `0` for ±0, `{x:e}` otherwise.
@@ -51,9 +52,11 @@ pub fn format_number(out: &mut String, x: f64) {
     }
 }
 
-/// Writes rows of a fixed number of columns; the file appears only at [`CsvWriter::finish`].
+/// Writes rows of a fixed number of columns into a staged output (which appears under its final
+/// name only when the staging is committed).
 pub struct CsvWriter {
-    file: AtomicFile,
+    file: BufWriter<File>,
+    path: PathBuf,
     columns: usize,
     line: String,
     rows: usize,
@@ -61,13 +64,15 @@ pub struct CsvWriter {
 
 impl CsvWriter {
     /// Opens the writer and writes the header (`columns`, e.g. `t, alpha, alpha_dot, i_R1, …`).
-    pub fn create(path: &Path, columns: &[String]) -> Result<CsvWriter, OutputError> {
+    pub fn create(staged: &StagedFile, columns: &[String]) -> Result<CsvWriter, OutputError> {
         assert!(!columns.is_empty());
-        let mut file = AtomicFile::create(path)?;
+        let path = staged.path().to_path_buf();
+        let mut file = staged.writer()?;
         let header = columns.join(",");
-        writeln!(file, "{header}").map_err(|e| OutputError::new(path, e))?;
+        writeln!(file, "{header}").map_err(|e| OutputError::new(&path, e))?;
         Ok(CsvWriter {
             file,
+            path,
             columns: columns.len(),
             line: String::with_capacity(32 * columns.len()),
             rows: 0,
@@ -88,7 +93,7 @@ impl CsvWriter {
         self.rows += 1;
         self.file
             .write_all(self.line.as_bytes())
-            .map_err(|e| OutputError::new(self.file.path(), e))
+            .map_err(|e| OutputError::new(&self.path, e))
     }
 
     /// Rows written so far.
@@ -96,21 +101,20 @@ impl CsvWriter {
         self.rows
     }
 
-    /// Completes the file under its final name.
-    pub fn finish(self) -> Result<PathBuf, OutputError> {
-        let path = self.file.path().to_path_buf();
-        self.file.commit()?;
-        Ok(path)
+    /// Completes the file (flushed into its staged file).
+    pub fn finish(mut self) -> Result<(), OutputError> {
+        self.file
+            .flush()
+            .map_err(|e| OutputError::new(&self.path, e))
     }
 
-    /// Completes a run that stopped early: appends `# PARTIAL RUN: {reason}` and writes the file as
-    /// `NAME.partial.EXT` beside the final name (which is left untouched). Returns that path.
-    pub fn finish_partial(mut self, reason: &str) -> Result<PathBuf, OutputError> {
-        let path = partial_path(self.file.path());
+    /// Completes a run that stopped early: appends `# PARTIAL RUN: {reason}` (the staging then
+    /// writes the file as `NAME.partial.EXT`, [`super::Staging::commit_partial`]).
+    pub fn finish_partial(mut self, reason: &str) -> Result<(), OutputError> {
         let reason = reason.replace('\n', " ");
-        writeln!(self.file, "# PARTIAL RUN: {reason}").map_err(|e| OutputError::new(&path, e))?;
-        self.file.commit_as(&path)?;
-        Ok(path)
+        writeln!(self.file, "# PARTIAL RUN: {reason}")
+            .map_err(|e| OutputError::new(&self.path, e))?;
+        self.finish()
     }
 }
 
@@ -233,45 +237,73 @@ mod tests {
         assert!(ties < 1000, "{ties} ties");
     }
 
+    /// Writes a CSV of `rows` through a one-file plan; `partial`: as a stopped run.
+    fn write_csv(path: &Path, columns: &[&str], rows: &[&[f64]], partial: Option<&str>) {
+        let before = std::fs::read_to_string(path).ok();
+        let mut plan = crate::output::OutputPlan::new();
+        let slot = plan
+            .output_with_partial("-o", path, crate::output::Format::ANY)
+            .unwrap();
+        let staging = plan.start().unwrap();
+        let columns: Vec<String> = columns.iter().map(|c| c.to_string()).collect();
+        let mut w = CsvWriter::create(staging.file(slot), &columns).unwrap();
+        for row in rows {
+            w.write_row(row).unwrap();
+        }
+        let now = std::fs::read_to_string(path).ok();
+        assert_eq!(now, before, "not visible before the commit");
+        match partial {
+            None => {
+                w.finish().unwrap();
+                staging.commit().unwrap();
+            }
+            Some(reason) => {
+                w.finish_partial(reason).unwrap();
+                staging.commit_partial(&[slot]).unwrap();
+            }
+        }
+    }
+
     #[test]
-    fn file_appears_only_when_finished_and_partial_runs_are_marked() {
+    fn file_appears_only_when_committed_and_partial_runs_are_marked() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("run.csv");
-        let mut w = CsvWriter::create(&path, &["t".into(), "alpha".into()]).unwrap();
-        w.write_row(&[0.0, 0.25]).unwrap();
-        w.write_row(&[1e-3, -1e-9]).unwrap();
-        assert!(!path.exists(), "not visible before finish");
-        w.finish().unwrap();
-        assert_eq!(
-            std::fs::read_to_string(&path).unwrap(),
-            "t,alpha\n0,0.25\n0.001,-1e-9\n"
-        );
+        let rows: [&[f64]; 2] = [&[0.0, 0.25], &[1e-3, -1e-9]];
+        write_csv(&path, &["t", "alpha"], &rows, None);
+        let expected = "t,alpha\n0,0.25\n0.001,-1e-9\n";
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), expected);
         // same bytes again
-        let mut w = CsvWriter::create(&path, &["t".into(), "alpha".into()]).unwrap();
-        w.write_row(&[0.0, 0.25]).unwrap();
-        w.write_row(&[1e-3, -1e-9]).unwrap();
-        w.finish().unwrap();
-        assert_eq!(
-            std::fs::read_to_string(&path).unwrap(),
-            "t,alpha\n0,0.25\n0.001,-1e-9\n"
-        );
+        write_csv(&path, &["t", "alpha"], &rows, None);
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), expected);
         // partial
-        let mut w = CsvWriter::create(&path, &["t".into()]).unwrap();
-        w.write_row(&[0.5]).unwrap();
-        let p = w.finish_partial("non-finite state at t = 0.5").unwrap();
-        assert_eq!(p, dir.path().join("run.partial.csv"));
+        write_csv(
+            &path,
+            &["t"],
+            &[&[0.5]],
+            Some("non-finite state at t = 0.5"),
+        );
+        let p = dir.path().join("run.partial.csv");
         assert_eq!(
             std::fs::read_to_string(&p).unwrap(),
             "t\n0.5\n# PARTIAL RUN: non-finite state at t = 0.5\n"
         );
         assert_eq!(
             std::fs::read_to_string(&path).unwrap(),
-            "t,alpha\n0,0.25\n0.001,-1e-9\n",
+            expected,
             "the complete file is untouched"
         );
-        // a dropped writer leaves nothing behind
-        let other = dir.path().join("dropped.csv");
-        drop(CsvWriter::create(&other, &["t".into()]).unwrap());
+        // a staging dropped without commit leaves nothing behind
+        let mut plan = crate::output::OutputPlan::new();
+        let slot = plan
+            .output(
+                "-o",
+                &dir.path().join("dropped.csv"),
+                crate::output::Format::ANY,
+            )
+            .unwrap();
+        let staging = plan.start().unwrap();
+        drop(CsvWriter::create(staging.file(slot), &["t".into()]).unwrap());
+        drop(staging);
         let names: Vec<_> = std::fs::read_dir(dir.path())
             .unwrap()
             .map(|e| e.unwrap().file_name())

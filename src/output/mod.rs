@@ -1,25 +1,27 @@
-//! Outputs of `eomgen simulate`: the CSV of the run, the JSON summary, the plot, the progress bar.
+//! Outputs of the commands: the output plan (checks, staging, the final renames), the CSV of a
+//! run, the JSON summary, the plots, the progress bar.
 //!
-//! Every file is written to a temporary file in its target folder and renamed at the end, so a
-//! failed or interrupted run never leaves a half-written file under the final name.
+//! Every file is written to a temporary file in its target folder and renamed at the end
+//! ([`OutputPlan`]), so a failed or interrupted run never leaves a half-written file under the
+//! final name.
 
-mod atomic;
 mod csv;
 mod manipulator_figures;
+mod plan;
 mod plot;
 mod progress;
 mod summary;
 mod sweep_plot;
 mod xy_plot;
 
-pub use atomic::AtomicFile;
 pub use csv::{CsvWriter, format_number, partial_path};
 pub use manipulator_figures::ManipulatorRecord;
-pub use plot::{ModeBand, Panel, PlotData, Series, plot_run};
+pub use plan::{Format, OutputPathError, OutputPlan, Slot, StagedFile, Staging, write_one};
+pub use plot::{ModeBand, Panel, PlotData, Series, plot_run, plot_run_into};
 pub use progress::{Progress, SampleProgress};
-pub use summary::write_summary;
-pub use sweep_plot::plot_sweep;
-pub use xy_plot::{XyPanel, XySeries, plot_xy};
+pub use summary::{write_summary, write_summary_into};
+pub use sweep_plot::{plot_sweep, plot_sweep_into};
+pub use xy_plot::{XyPanel, XySeries, plot_xy, plot_xy_into};
 
 /// A failed output: names the file and the cause.
 #[derive(Debug, thiserror::Error)]

@@ -9,7 +9,7 @@ use std::sync::Once;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{AtomicFile, OutputError};
+use super::{OutputError, StagedFile, write_one};
 
 /// One line: its legend name and one value per time sample.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,7 +57,7 @@ pub(crate) const COLOURS: [RGBColor; 6] = [
 
 const FONT: &[u8] = include_bytes!("fonts/DejaVuSans.ttf");
 
-pub(crate) fn register_font() {
+fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // the shipped font is valid; a failure would only lose the text
@@ -67,6 +67,12 @@ pub(crate) fn register_font() {
 
 /// Draws `data` to `path` (`.svg` or `.png`, by the extension), atomically.
 pub fn plot_run(path: &Path, data: &PlotData) -> Result<(), OutputError> {
+    write_one(path, |file| plot_run_into(file, data))
+}
+
+/// Draws `data` into a staged output (`.svg` or `.png`, by its final extension).
+pub fn plot_run_into(file: &StagedFile, data: &PlotData) -> Result<(), OutputError> {
+    let path = file.path();
     let n = data.time.len();
     for p in &data.panels {
         for s in p.lines.iter().chain(&p.dashed) {
@@ -88,56 +94,66 @@ pub fn plot_run(path: &Path, data: &PlotData) -> Result<(), OutputError> {
             "a mode band has not one value per time",
         ));
     }
-    let height = 40
-        + 260 * data.panels.len() as u32
-        + if data.modes.is_empty() {
-            0
-        } else {
-            40 + 28 * data.modes.len() as u32
-        };
-    let size = (1100, height.max(300));
+    render(file, &RunFigure(data))
+}
+
+/// A figure drawable on any plotters backend (the run plot, the x–y plots, the sweep summary).
+pub(crate) trait Figure {
+    /// Width and height in pixels.
+    fn size(&self) -> (u32, u32);
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static;
+}
+
+/// Draws `figure` into `file`: SVG or PNG by the extension of its final path.
+pub(crate) fn render(file: &StagedFile, figure: &impl Figure) -> Result<(), OutputError> {
     register_font();
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_lowercase())
-        .unwrap_or_default();
-    match ext.as_str() {
+    let path = file.path();
+    let size = figure.size();
+    match file.extension().as_str() {
         "svg" => {
             let mut text = String::new();
             {
                 let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
-                draw(&root, data).map_err(|e| OutputError::new(path, e))?;
+                figure.draw(&root).map_err(|e| OutputError::new(path, e))?;
                 root.present().map_err(|e| OutputError::new(path, e))?;
             }
-            let mut f = AtomicFile::create(path)?;
-            std::io::Write::write_all(&mut f, text.as_bytes())
-                .map_err(|e| OutputError::new(path, e))?;
-            f.commit()
+            file.write_all(text.as_bytes())
         }
         "png" => {
-            // drawn into a temporary file of the target folder, then renamed
-            let dir = path
-                .parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(Path::new("."));
-            let tmp = tempfile::Builder::new()
-                .prefix(".plot.")
-                .suffix(".png")
-                .tempfile_in(dir)
-                .map_err(|e| OutputError::new(path, e))?;
-            {
-                let root = BitMapBackend::new(tmp.path(), size).into_drawing_area();
-                draw(&root, data).map_err(|e| OutputError::new(path, e))?;
-                root.present().map_err(|e| OutputError::new(path, e))?;
-            }
-            tmp.persist(path)
-                .map_err(|e| OutputError::new(path, e.error))?;
-            Ok(())
+            let root = BitMapBackend::new(file.temporary_path(), size).into_drawing_area();
+            figure.draw(&root).map_err(|e| OutputError::new(path, e))?;
+            root.present().map_err(|e| OutputError::new(path, e))
         }
         other => Err(OutputError::new(
             path,
             format!("unknown plot format {other:?}: use .svg or .png"),
         )),
+    }
+}
+
+/// The plot of a run.
+struct RunFigure<'a>(&'a PlotData);
+
+impl Figure for RunFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        let data = self.0;
+        let height = 40
+            + 260 * data.panels.len() as u32
+            + if data.modes.is_empty() {
+                0
+            } else {
+                40 + 28 * data.modes.len() as u32
+            };
+        (1100, height.max(300))
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, self.0)
     }
 }
 
@@ -158,7 +174,7 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-type DrawResult = Result<(), Box<dyn std::error::Error>>;
+pub(crate) type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, data: &PlotData) -> DrawResult
 where

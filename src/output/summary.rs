@@ -1,18 +1,23 @@
 //! The JSON summary of a run, written atomically.
 
-use std::io::Write;
 use std::path::Path;
 
-use super::{AtomicFile, OutputError};
+use super::{OutputError, StagedFile, write_one};
 
 /// Writes `summary` as pretty JSON (keys in the order the value holds them) to `path`, atomically.
 pub fn write_summary(path: &Path, summary: &impl serde::Serialize) -> Result<(), OutputError> {
-    let text = serde_json::to_string_pretty(summary).map_err(|e| OutputError::new(path, e))?;
-    let mut f = AtomicFile::create(path)?;
-    f.write_all(text.as_bytes())
-        .and_then(|_| f.write_all(b"\n"))
-        .map_err(|e| OutputError::new(path, e))?;
-    f.commit()
+    write_one(path, |file| write_summary_into(file, summary))
+}
+
+/// Writes `summary` as pretty JSON into a staged output.
+pub fn write_summary_into(
+    file: &StagedFile,
+    summary: &impl serde::Serialize,
+) -> Result<(), OutputError> {
+    let mut text =
+        serde_json::to_string_pretty(summary).map_err(|e| OutputError::new(file.path(), e))?;
+    text.push('\n');
+    file.write_all(text.as_bytes())
 }
 
 #[cfg(test)]

@@ -9,8 +9,8 @@ use eomgen_sweep::{Row, Status};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::plot::{COLOURS, register_font};
-use super::{AtomicFile, OutputError};
+use super::plot::{COLOURS, DrawResult, Figure, render};
+use super::{OutputError, StagedFile, write_one};
 
 const PANEL_WIDTH: u32 = 420;
 const PANEL_HEIGHT: u32 = 300;
@@ -38,62 +38,50 @@ pub fn plot_sweep(
     rows: &[Row],
     scatter_metric: Option<&str>,
 ) -> Result<(), OutputError> {
+    write_one(path, |file| {
+        plot_sweep_into(file, title, table, rows, scatter_metric)
+    })
+}
+
+/// Draws the summary of `rows` into a staged output, as [`plot_sweep`].
+pub fn plot_sweep_into(
+    file: &StagedFile,
+    title: &str,
+    table: &TableLayout,
+    rows: &[Row],
+    scatter_metric: Option<&str>,
+) -> Result<(), OutputError> {
     let panels = panels(table, rows, scatter_metric);
     if panels.is_empty() {
         return Err(OutputError::new(
-            path,
+            file.path(),
             "nothing to plot: the sweep keeps no metric",
         ));
     }
     let ok = rows.iter().filter(|r| r.status == Status::Ok).count();
     let title = format!("{title}: {ok} of {} samples completed", rows.len());
-    let grid_rows = panels.len().div_ceil(COLUMNS);
-    let size = (
-        PANEL_WIDTH * COLUMNS as u32,
-        PANEL_HEIGHT * grid_rows as u32 + 40,
-    );
-    register_font();
-    match path
-        .extension()
-        .map(|e| e.to_string_lossy().to_lowercase())
-        .as_deref()
+    render(file, &SweepFigure { title, panels })
+}
+
+struct SweepFigure {
+    title: String,
+    panels: Vec<Panel>,
+}
+
+impl Figure for SweepFigure {
+    fn size(&self) -> (u32, u32) {
+        let grid_rows = self.panels.len().div_ceil(COLUMNS);
+        (
+            PANEL_WIDTH * COLUMNS as u32,
+            PANEL_HEIGHT * grid_rows as u32 + 40,
+        )
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
     {
-        Some("svg") => {
-            let mut text = String::new();
-            {
-                let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
-                draw(&root, &title, &panels).map_err(|e| OutputError::new(path, e))?;
-                root.present().map_err(|e| OutputError::new(path, e))?;
-            }
-            let mut f = AtomicFile::create(path)?;
-            std::io::Write::write_all(&mut f, text.as_bytes())
-                .map_err(|e| OutputError::new(path, e))?;
-            f.commit()
-        }
-        Some("png") => {
-            // drawn into a temporary file of the target folder, then renamed
-            let dir = path
-                .parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(Path::new("."));
-            let tmp = tempfile::Builder::new()
-                .prefix(".plot.")
-                .suffix(".png")
-                .tempfile_in(dir)
-                .map_err(|e| OutputError::new(path, e))?;
-            {
-                let root = BitMapBackend::new(tmp.path(), size).into_drawing_area();
-                draw(&root, &title, &panels).map_err(|e| OutputError::new(path, e))?;
-                root.present().map_err(|e| OutputError::new(path, e))?;
-            }
-            tmp.persist(path)
-                .map_err(|e| OutputError::new(path, e.error))?;
-            Ok(())
-        }
-        other => Err(OutputError::new(
-            path,
-            format!("unknown plot format {other:?}: use .svg or .png"),
-        )),
+        draw(root, &self.title, &self.panels)
     }
 }
 
@@ -131,8 +119,6 @@ fn panels(table: &TableLayout, rows: &[Row], scatter_metric: Option<&str>) -> Ve
     }
     panels
 }
-
-type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,

@@ -9,8 +9,8 @@ use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 
-use super::plot::{COLOURS, register_font};
-use super::{AtomicFile, OutputError};
+use super::plot::{COLOURS, DrawResult, Figure, render};
+use super::{OutputError, StagedFile, write_one};
 
 /// One curve: points `(x, y)`; non-finite points (and non-positive ones on a log axis) are left out.
 #[derive(Clone, Debug, PartialEq)]
@@ -45,55 +45,34 @@ const CAPTION: u32 = 28;
 
 /// Draws `panels` side by side under `title` into `path` (`.png` or `.svg`), atomically.
 pub fn plot_xy(path: &Path, title: &str, panels: &[XyPanel]) -> Result<(), OutputError> {
-    if panels.is_empty() {
-        return Err(OutputError::new(path, "nothing to plot: no panel"));
-    }
-    let size = (PANEL_WIDTH * panels.len() as u32, PANEL_HEIGHT + 40);
-    register_font();
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_lowercase())
-        .unwrap_or_default();
-    match ext.as_str() {
-        "svg" => {
-            let mut text = String::new();
-            {
-                let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
-                draw(&root, title, panels).map_err(|e| OutputError::new(path, e))?;
-                root.present().map_err(|e| OutputError::new(path, e))?;
-            }
-            let mut f = AtomicFile::create(path)?;
-            std::io::Write::write_all(&mut f, text.as_bytes())
-                .map_err(|e| OutputError::new(path, e))?;
-            f.commit()
-        }
-        "png" => {
-            let dir = path
-                .parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(Path::new("."));
-            let tmp = tempfile::Builder::new()
-                .prefix(".plot.")
-                .suffix(".png")
-                .tempfile_in(dir)
-                .map_err(|e| OutputError::new(path, e))?;
-            {
-                let root = BitMapBackend::new(tmp.path(), size).into_drawing_area();
-                draw(&root, title, panels).map_err(|e| OutputError::new(path, e))?;
-                root.present().map_err(|e| OutputError::new(path, e))?;
-            }
-            tmp.persist(path)
-                .map_err(|e| OutputError::new(path, e.error))?;
-            Ok(())
-        }
-        other => Err(OutputError::new(
-            path,
-            format!("unknown plot format {other:?}: use .svg or .png"),
-        )),
-    }
+    write_one(path, |file| plot_xy_into(file, title, panels))
 }
 
-type DrawResult = Result<(), Box<dyn std::error::Error>>;
+/// Draws `panels` side by side under `title` into a staged output (`.png` or `.svg`).
+pub fn plot_xy_into(file: &StagedFile, title: &str, panels: &[XyPanel]) -> Result<(), OutputError> {
+    if panels.is_empty() {
+        return Err(OutputError::new(file.path(), "nothing to plot: no panel"));
+    }
+    render(file, &XyFigure { title, panels })
+}
+
+struct XyFigure<'a> {
+    title: &'a str,
+    panels: &'a [XyPanel],
+}
+
+impl Figure for XyFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (PANEL_WIDTH * self.panels.len() as u32, PANEL_HEIGHT + 40)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, self.title, self.panels)
+    }
+}
 
 fn keep(log: bool, v: f64) -> bool {
     v.is_finite() && (!log || v > 0.0)

@@ -18,6 +18,8 @@ mod linearize;
 mod manipulator;
 /// Newton-Euler against a closed form; the backend-comparison helper.
 mod newton_euler;
+/// Outputs: same file by any spelling, no final file on a late failure, SIGINT/SIGTERM.
+mod outputs;
 /// `eomgen generate` on every model file of the repository and on random valid trees.
 mod random_trees;
 /// Scenario files refused with file, field, value and reason.

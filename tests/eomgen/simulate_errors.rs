@@ -6,7 +6,7 @@
 
 use crate::simulate_support::*;
 
-const MODEL: &str = r#"name = "m"
+pub const MODEL: &str = r#"name = "m"
 [base]
 [[bodies]]
 name = "rotor"
@@ -31,7 +31,7 @@ static_max = 2e-3
 stick_velocity = 1e-3
 "#;
 
-const SCENARIO: &str = r#"model = "model.toml"
+pub const SCENARIO: &str = r#"model = "model.toml"
 backend = "newton-euler"
 duration = 0.01
 [initial]

@@ -376,3 +376,20 @@ fn resume_refuses_a_table_of_another_sweep_file() {
     );
     assert_eq!(std::fs::read(dir.path().join("t.parquet")).unwrap(), before);
 }
+
+/// `--jobs -1` is the flag's value, refused by its range check naming the flag and the range
+/// (not clap's "unexpected argument").
+#[test]
+fn a_negative_jobs_count_names_the_flag_and_its_range() {
+    let file = sweep_file(0.01, "samples = 2\nseed = 1", VARIED);
+    for jobs in ["-1", "0"] {
+        refused(
+            &[("s.toml", &file)],
+            &["s.toml", "-o", "t.parquet", "--jobs", jobs],
+            &[
+                &format!("'{jobs}' for '--jobs <JOBS>'"),
+                "is not in 1..=1024",
+            ],
+        );
+    }
+}

@@ -205,6 +205,9 @@ pub struct Scenario {
     pub control: ControlSettings,
     pub integrator: IntegratorSettings,
     pub output: OutputSettings,
+    /// The table files the profiles read, resolved against the scenario's folder (sorted): inputs
+    /// that no output of a command may overwrite.
+    pub table_files: Vec<PathBuf>,
 }
 
 impl Scenario {

@@ -144,6 +144,8 @@ pub(super) fn scenario(
     let disturbances = r.disturbances(&model, raw.disturbances)?;
     let (control, controller) = r.control(raw.control, &model, &drivetrain, &integrator)?;
     let output = r.output(raw.output)?;
+    let mut table_files: Vec<PathBuf> = r.tables.into_keys().collect();
+    table_files.sort();
     Ok(Scenario {
         source: path.to_path_buf(),
         description: raw.description,
@@ -158,6 +160,7 @@ pub(super) fn scenario(
         control,
         integrator,
         output,
+        table_files,
     })
 }
 
