@@ -232,7 +232,7 @@ fn bad_input_is_refused_and_nothing_written() {
         ),
         (
             vec![motor.as_str(), "--at", "0.01", "-o", "plant.txt"],
-            "unknown format",
+            "-o plant.txt: unknown JSON format \"txt\": use .json",
         ),
         (
             vec![
