@@ -6,6 +6,7 @@
 pub use eomgen_runtime as runtime;
 
 pub mod backend;
+pub mod eval_input;
 pub mod evaluate;
 pub mod output;
 pub mod run;

@@ -16,6 +16,8 @@ mod identities;
 mod linearize;
 /// Flexible manipulators: scenarios, end frames, energy, compare, generated-vs-NE helper.
 mod manipulator;
+/// Seeded mutations of every input format: no panic, no hang, a result or a named input error.
+mod mutations;
 /// Newton-Euler against a closed form; the backend-comparison helper.
 mod newton_euler;
 /// Outputs: same file by any spelling, no final file on a late failure, SIGINT/SIGTERM.

@@ -21,6 +21,7 @@ const TOP_LEVEL: &[&str] = &[
     "codegen/",
     "docs/",
     "examples/",
+    "fuzz/",
     "generated/",
     "models/",
     "python/",
