@@ -1,5 +1,7 @@
 //! Integration tests of eomgen: one binary, one module per concern.
 
+/// The Python package's build resolves the features of the test build (no second compile).
+mod feature_parity;
 /// The emitted four-state functions against four scalar calls, bit for bit.
 mod four_states;
 /// Regenerating from `models/` reproduces `generated/` byte for byte.
