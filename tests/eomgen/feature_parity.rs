@@ -35,7 +35,9 @@ fn features(args: &[&str]) -> BTreeMap<String, String> {
         String::from_utf8_lossy(&out.stderr)
     );
     let mut map = BTreeMap::new();
-    for line in String::from_utf8(out.stdout).expect("utf-8").lines() {
+    // a blank line separates the workspace members' trees
+    let lines = String::from_utf8(out.stdout).expect("utf-8");
+    for line in lines.lines().filter(|l| !l.trim().is_empty()) {
         let (package, features) = line.split_once('|').expect("{p}|{f}");
         // `(*)` marks a repeated subtree; `(proc-macro)` a host crate
         let package = package.trim_end_matches(" (*)").trim().to_owned();
