@@ -1624,7 +1624,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w2282, w10) = q1.sin_cos();
+    let (w2282, w10) = eomgen_runtime::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -1633,7 +1633,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = A::mul_add(m3, w26, I3_zz);
-    let (w1934, w30) = q3.sin_cos();
+    let (w1934, w30) = eomgen_runtime::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -1642,7 +1642,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w45 = c5_y * c5_y;
     let w46 = w43 + w45;
     let w48 = A::mul_add(m5, w46, I5_zz);
-    let (w1586, w50) = q5.sin_cos();
+    let (w1586, w50) = eomgen_runtime::trig::sin_cos(q5);
     let w54 = c6_x * c6_x;
     let w56 = c6_y * c6_y;
     let w57 = w54 + w56;
@@ -1651,7 +1651,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w65 = c7_y * c7_y;
     let w66 = w63 + w65;
     let w68 = A::mul_add(m7, w66, I7_zz);
-    let (w1238, w70) = q7.sin_cos();
+    let (w1238, w70) = eomgen_runtime::trig::sin_cos(q7);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
@@ -1660,7 +1660,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w85 = c9_y * c9_y;
     let w86 = w83 + w85;
     let w88 = A::mul_add(m9, w86, I9_zz);
-    let (w890, w90) = q9.sin_cos();
+    let (w890, w90) = eomgen_runtime::trig::sin_cos(q9);
     let w94 = c10_x * c10_x;
     let w96 = c10_y * c10_y;
     let w97 = w94 + w96;
@@ -1669,7 +1669,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w105 = c11_y * c11_y;
     let w106 = w103 + w105;
     let w108 = A::mul_add(m11, w106, I11_zz);
-    let (w542, w110) = q11.sin_cos();
+    let (w542, w110) = eomgen_runtime::trig::sin_cos(q11);
     let w114 = c12_x * c12_x;
     let w116 = c12_y * c12_y;
     let w117 = w114 + w116;
@@ -1678,7 +1678,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w125 = c13_y * c13_y;
     let w126 = w123 + w125;
     let w128 = A::mul_add(m13, w126, I13_zz);
-    let (w255, w130) = q13.sin_cos();
+    let (w255, w130) = eomgen_runtime::trig::sin_cos(q13);
     let w134 = c14_x * c14_x;
     let w136 = c14_y * c14_y;
     let w137 = w134 + w136;
@@ -1687,7 +1687,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w145 = c15_y * c15_y;
     let w146 = w143 + w145;
     let w148 = A::mul_add(m15, w146, I15_zz);
-    let (w161, w150) = q15.sin_cos();
+    let (w161, w150) = eomgen_runtime::trig::sin_cos(q15);
     let w154 = c16_x * c16_x;
     let w156 = c16_y * c16_y;
     let w157 = w154 + w156;
@@ -1730,7 +1730,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w216 = o15_y * o15_y;
     let w217 = w214 + w216;
     let w219 = A::mul_add(w212, w217, w211);
-    let (w227, w221) = q14.sin_cos();
+    let (w227, w221) = eomgen_runtime::trig::sin_cos(q14);
     let w223 = A::mul_add(m15, c15_x, w195);
     let w225 = A::mul_add(m16, o16_x, w223);
     let w229 = A::mul_add(m15, c15_y, w197);
@@ -1899,7 +1899,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w503 = o13_y * o13_y;
     let w504 = w501 + w503;
     let w506 = A::mul_add(w499, w504, w498);
-    let (w514, w508) = q12.sin_cos();
+    let (w514, w508) = eomgen_runtime::trig::sin_cos(q12);
     let w510 = A::mul_add(m13, c13_x, w479);
     let w512 = A::mul_add(w461, o14_x, w510);
     let w516 = A::mul_add(m13, c13_y, w484);
@@ -2122,7 +2122,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w851 = o11_y * o11_y;
     let w852 = w849 + w851;
     let w854 = A::mul_add(w847, w852, w846);
-    let (w862, w856) = q10.sin_cos();
+    let (w862, w856) = eomgen_runtime::trig::sin_cos(q10);
     let w858 = A::mul_add(m11, c11_x, w827);
     let w860 = A::mul_add(w809, o12_x, w858);
     let w864 = A::mul_add(m11, c11_y, w832);
@@ -2345,7 +2345,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1199 = o9_y * o9_y;
     let w1200 = w1197 + w1199;
     let w1202 = A::mul_add(w1195, w1200, w1194);
-    let (w1210, w1204) = q8.sin_cos();
+    let (w1210, w1204) = eomgen_runtime::trig::sin_cos(q8);
     let w1206 = A::mul_add(m9, c9_x, w1175);
     let w1208 = A::mul_add(w1157, o10_x, w1206);
     let w1212 = A::mul_add(m9, c9_y, w1180);
@@ -2568,7 +2568,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1547 = o7_y * o7_y;
     let w1548 = w1545 + w1547;
     let w1550 = A::mul_add(w1543, w1548, w1542);
-    let (w1558, w1552) = q6.sin_cos();
+    let (w1558, w1552) = eomgen_runtime::trig::sin_cos(q6);
     let w1554 = A::mul_add(m7, c7_x, w1523);
     let w1556 = A::mul_add(w1505, o8_x, w1554);
     let w1560 = A::mul_add(m7, c7_y, w1528);
@@ -2791,7 +2791,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1895 = o5_y * o5_y;
     let w1896 = w1893 + w1895;
     let w1898 = A::mul_add(w1891, w1896, w1890);
-    let (w1906, w1900) = q4.sin_cos();
+    let (w1906, w1900) = eomgen_runtime::trig::sin_cos(q4);
     let w1902 = A::mul_add(m5, c5_x, w1871);
     let w1904 = A::mul_add(w1853, o6_x, w1902);
     let w1908 = A::mul_add(m5, c5_y, w1876);
@@ -3014,7 +3014,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2243 = o3_y * o3_y;
     let w2244 = w2241 + w2243;
     let w2246 = A::mul_add(w2239, w2244, w2238);
-    let (w2254, w2248) = q2.sin_cos();
+    let (w2254, w2248) = eomgen_runtime::trig::sin_cos(q2);
     let w2250 = A::mul_add(m3, c3_x, w2219);
     let w2252 = A::mul_add(w2201, o4_x, w2250);
     let w2256 = A::mul_add(m3, c3_y, w2224);
@@ -4936,9 +4936,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5011 = o3_x * w4865;
     let w5012 = A::mul_add(o3_z, w4855, w5011);
     let w5013 = w5009 + w5012;
-    let (w5043, w5016) = q0.sin_cos();
-    let (w5025, w5018) = gamma.sin_cos();
-    let (w5029, w5020) = psi.sin_cos();
+    let (w5043, w5016) = eomgen_runtime::trig::sin_cos(q0);
+    let (w5025, w5018) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w5029, w5020) = eomgen_runtime::trig::sin_cos(psi);
     let w5021 = w5018 * w5020;
     let w5027 = w5025 * gamma_dot;
     let w5031 = w5029 * psi_dot;
@@ -4990,7 +4990,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5106 = w5059 * w5105;
     let w5107 = A::mul_sub(w5070, w5098, w5106);
     let w5108 = w5087 + w5107;
-    let (w5117, w5110) = delta.sin_cos();
+    let (w5117, w5110) = eomgen_runtime::trig::sin_cos(delta);
     let w5111 = w5110 * w5020;
     let w5115 = w5029 * a_a_x;
     let w5116 = A::mul_sub(w5111, a_a_y, w5115);
@@ -7249,7 +7249,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w7875,
     ];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -7532,7 +7532,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
-    let (w2282, w10) = q1.sin_cos();
+    let (w2282, w10) = eomgen_runtime::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -7541,7 +7541,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(w26), F64x4::from(I3_zz));
-    let (w1934, w30) = q3.sin_cos();
+    let (w1934, w30) = eomgen_runtime::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -7550,7 +7550,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w45 = c5_y * c5_y;
     let w46 = w43 + w45;
     let w48 = F64x4::mul_add::<A>(F64x4::from(m5), F64x4::from(w46), F64x4::from(I5_zz));
-    let (w1586, w50) = q5.sin_cos();
+    let (w1586, w50) = eomgen_runtime::trig::sin_cos(q5);
     let w54 = c6_x * c6_x;
     let w56 = c6_y * c6_y;
     let w57 = w54 + w56;
@@ -7559,7 +7559,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w65 = c7_y * c7_y;
     let w66 = w63 + w65;
     let w68 = F64x4::mul_add::<A>(F64x4::from(m7), F64x4::from(w66), F64x4::from(I7_zz));
-    let (w1238, w70) = q7.sin_cos();
+    let (w1238, w70) = eomgen_runtime::trig::sin_cos(q7);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
@@ -7568,7 +7568,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w85 = c9_y * c9_y;
     let w86 = w83 + w85;
     let w88 = F64x4::mul_add::<A>(F64x4::from(m9), F64x4::from(w86), F64x4::from(I9_zz));
-    let (w890, w90) = q9.sin_cos();
+    let (w890, w90) = eomgen_runtime::trig::sin_cos(q9);
     let w94 = c10_x * c10_x;
     let w96 = c10_y * c10_y;
     let w97 = w94 + w96;
@@ -7581,7 +7581,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w108 = F64x4::mul_add::<
         A,
     >(F64x4::from(m11), F64x4::from(w106), F64x4::from(I11_zz));
-    let (w542, w110) = q11.sin_cos();
+    let (w542, w110) = eomgen_runtime::trig::sin_cos(q11);
     let w114 = c12_x * c12_x;
     let w116 = c12_y * c12_y;
     let w117 = w114 + w116;
@@ -7594,7 +7594,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w128 = F64x4::mul_add::<
         A,
     >(F64x4::from(m13), F64x4::from(w126), F64x4::from(I13_zz));
-    let (w255, w130) = q13.sin_cos();
+    let (w255, w130) = eomgen_runtime::trig::sin_cos(q13);
     let w134 = c14_x * c14_x;
     let w136 = c14_y * c14_y;
     let w137 = w134 + w136;
@@ -7607,7 +7607,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w148 = F64x4::mul_add::<
         A,
     >(F64x4::from(m15), F64x4::from(w146), F64x4::from(I15_zz));
-    let (w161, w150) = q15.sin_cos();
+    let (w161, w150) = eomgen_runtime::trig::sin_cos(q15);
     let w154 = c16_x * c16_x;
     let w156 = c16_y * c16_y;
     let w157 = w154 + w156;
@@ -7670,7 +7670,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w219 = F64x4::mul_add::<
         A,
     >(F64x4::from(w212), F64x4::from(w217), F64x4::from(w211));
-    let (w227, w221) = q14.sin_cos();
+    let (w227, w221) = eomgen_runtime::trig::sin_cos(q14);
     let w223 = F64x4::mul_add::<
         A,
     >(F64x4::from(m15), F64x4::from(c15_x), F64x4::from(w195));
@@ -7935,7 +7935,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w506 = F64x4::mul_add::<
         A,
     >(F64x4::from(w499), F64x4::from(w504), F64x4::from(w498));
-    let (w514, w508) = q12.sin_cos();
+    let (w514, w508) = eomgen_runtime::trig::sin_cos(q12);
     let w510 = F64x4::mul_add::<
         A,
     >(F64x4::from(m13), F64x4::from(c13_x), F64x4::from(w479));
@@ -8270,7 +8270,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w854 = F64x4::mul_add::<
         A,
     >(F64x4::from(w847), F64x4::from(w852), F64x4::from(w846));
-    let (w862, w856) = q10.sin_cos();
+    let (w862, w856) = eomgen_runtime::trig::sin_cos(q10);
     let w858 = F64x4::mul_add::<
         A,
     >(F64x4::from(m11), F64x4::from(c11_x), F64x4::from(w827));
@@ -8605,7 +8605,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1202 = F64x4::mul_add::<
         A,
     >(F64x4::from(w1195), F64x4::from(w1200), F64x4::from(w1194));
-    let (w1210, w1204) = q8.sin_cos();
+    let (w1210, w1204) = eomgen_runtime::trig::sin_cos(q8);
     let w1206 = F64x4::mul_add::<
         A,
     >(F64x4::from(m9), F64x4::from(c9_x), F64x4::from(w1175));
@@ -8940,7 +8940,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1550 = F64x4::mul_add::<
         A,
     >(F64x4::from(w1543), F64x4::from(w1548), F64x4::from(w1542));
-    let (w1558, w1552) = q6.sin_cos();
+    let (w1558, w1552) = eomgen_runtime::trig::sin_cos(q6);
     let w1554 = F64x4::mul_add::<
         A,
     >(F64x4::from(m7), F64x4::from(c7_x), F64x4::from(w1523));
@@ -9275,7 +9275,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1898 = F64x4::mul_add::<
         A,
     >(F64x4::from(w1891), F64x4::from(w1896), F64x4::from(w1890));
-    let (w1906, w1900) = q4.sin_cos();
+    let (w1906, w1900) = eomgen_runtime::trig::sin_cos(q4);
     let w1902 = F64x4::mul_add::<
         A,
     >(F64x4::from(m5), F64x4::from(c5_x), F64x4::from(w1871));
@@ -9610,7 +9610,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w2246 = F64x4::mul_add::<
         A,
     >(F64x4::from(w2239), F64x4::from(w2244), F64x4::from(w2238));
-    let (w2254, w2248) = q2.sin_cos();
+    let (w2254, w2248) = eomgen_runtime::trig::sin_cos(q2);
     let w2250 = F64x4::mul_add::<
         A,
     >(F64x4::from(m3), F64x4::from(c3_x), F64x4::from(w2219));
@@ -12982,9 +12982,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o3_z), F64x4::from(w4855), F64x4::from(w5011));
     let w5013 = w5009 + w5012;
-    let (w5043, w5016) = q0.sin_cos();
-    let (w5025, w5018) = gamma.sin_cos();
-    let (w5029, w5020) = psi.sin_cos();
+    let (w5043, w5016) = eomgen_runtime::trig::sin_cos(q0);
+    let (w5025, w5018) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w5029, w5020) = eomgen_runtime::trig::sin_cos(psi);
     let w5021 = w5018 * w5020;
     let w5027 = w5025 * gamma_dot;
     let w5031 = w5029 * psi_dot;
@@ -13082,7 +13082,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w5070), F64x4::from(w5098), F64x4::from(w5106));
     let w5108 = w5087 + w5107;
-    let (w5117, w5110) = delta.sin_cos();
+    let (w5117, w5110) = eomgen_runtime::trig::sin_cos(delta);
     let w5111 = w5110 * w5020;
     let w5115 = w5029 * a_a_x;
     let w5116 = F64x4::mul_sub::<
@@ -17190,11 +17190,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w47, w4) = q0.sin_cos();
-    let (w14, w6) = psi.sin_cos();
-    let (w18, w8) = gamma.sin_cos();
+    let (w47, w4) = eomgen_runtime::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = delta.sin_cos();
+    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -17269,7 +17269,7 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * m2;
-    let (w153, w145) = q1.sin_cos();
+    let (w153, w145) = eomgen_runtime::trig::sin_cos(q1);
     let w149 = w72 * o2_y;
     let w150 = A::mul_sub(w68, o2_z, w149);
     let w151 = w65 + w150;
@@ -17317,7 +17317,7 @@ fn energies_with<A: MulAdd>(
     let w223 = A::mul_add(w167, w221, w215);
     let w225 = A::mul_add(0.5, w223, w197);
     let w227 = 0.5 * m3;
-    let (w237, w229) = q2.sin_cos();
+    let (w237, w229) = eomgen_runtime::trig::sin_cos(q2);
     let w233 = w167 * o3_y;
     let w234 = A::mul_sub(w162, o3_z, w233);
     let w235 = w160 + w234;
@@ -17365,7 +17365,7 @@ fn energies_with<A: MulAdd>(
     let w307 = A::mul_add(w251, w305, w299);
     let w309 = A::mul_add(0.5, w307, w281);
     let w311 = 0.5 * m4;
-    let (w321, w313) = q3.sin_cos();
+    let (w321, w313) = eomgen_runtime::trig::sin_cos(q3);
     let w317 = w251 * o4_y;
     let w318 = A::mul_sub(w247, o4_z, w317);
     let w319 = w244 + w318;
@@ -17413,7 +17413,7 @@ fn energies_with<A: MulAdd>(
     let w391 = A::mul_add(w335, w389, w383);
     let w393 = A::mul_add(0.5, w391, w365);
     let w395 = 0.5 * m5;
-    let (w405, w397) = q4.sin_cos();
+    let (w405, w397) = eomgen_runtime::trig::sin_cos(q4);
     let w401 = w335 * o5_y;
     let w402 = A::mul_sub(w330, o5_z, w401);
     let w403 = w328 + w402;
@@ -17461,7 +17461,7 @@ fn energies_with<A: MulAdd>(
     let w475 = A::mul_add(w419, w473, w467);
     let w477 = A::mul_add(0.5, w475, w449);
     let w479 = 0.5 * m6;
-    let (w489, w481) = q5.sin_cos();
+    let (w489, w481) = eomgen_runtime::trig::sin_cos(q5);
     let w485 = w419 * o6_y;
     let w486 = A::mul_sub(w415, o6_z, w485);
     let w487 = w412 + w486;
@@ -17509,7 +17509,7 @@ fn energies_with<A: MulAdd>(
     let w559 = A::mul_add(w503, w557, w551);
     let w561 = A::mul_add(0.5, w559, w533);
     let w563 = 0.5 * m7;
-    let (w573, w565) = q6.sin_cos();
+    let (w573, w565) = eomgen_runtime::trig::sin_cos(q6);
     let w569 = w503 * o7_y;
     let w570 = A::mul_sub(w498, o7_z, w569);
     let w571 = w496 + w570;
@@ -17557,7 +17557,7 @@ fn energies_with<A: MulAdd>(
     let w643 = A::mul_add(w587, w641, w635);
     let w645 = A::mul_add(0.5, w643, w617);
     let w647 = 0.5 * m8;
-    let (w657, w649) = q7.sin_cos();
+    let (w657, w649) = eomgen_runtime::trig::sin_cos(q7);
     let w653 = w587 * o8_y;
     let w654 = A::mul_sub(w583, o8_z, w653);
     let w655 = w580 + w654;
@@ -17605,7 +17605,7 @@ fn energies_with<A: MulAdd>(
     let w727 = A::mul_add(w671, w725, w719);
     let w729 = A::mul_add(0.5, w727, w701);
     let w731 = 0.5 * m9;
-    let (w741, w733) = q8.sin_cos();
+    let (w741, w733) = eomgen_runtime::trig::sin_cos(q8);
     let w737 = w671 * o9_y;
     let w738 = A::mul_sub(w666, o9_z, w737);
     let w739 = w664 + w738;
@@ -17653,7 +17653,7 @@ fn energies_with<A: MulAdd>(
     let w811 = A::mul_add(w755, w809, w803);
     let w813 = A::mul_add(0.5, w811, w785);
     let w815 = 0.5 * m10;
-    let (w825, w817) = q9.sin_cos();
+    let (w825, w817) = eomgen_runtime::trig::sin_cos(q9);
     let w821 = w755 * o10_y;
     let w822 = A::mul_sub(w751, o10_z, w821);
     let w823 = w748 + w822;
@@ -17701,7 +17701,7 @@ fn energies_with<A: MulAdd>(
     let w895 = A::mul_add(w839, w893, w887);
     let w897 = A::mul_add(0.5, w895, w869);
     let w899 = 0.5 * m11;
-    let (w909, w901) = q10.sin_cos();
+    let (w909, w901) = eomgen_runtime::trig::sin_cos(q10);
     let w905 = w839 * o11_y;
     let w906 = A::mul_sub(w834, o11_z, w905);
     let w907 = w832 + w906;
@@ -17749,7 +17749,7 @@ fn energies_with<A: MulAdd>(
     let w979 = A::mul_add(w923, w977, w971);
     let w981 = A::mul_add(0.5, w979, w953);
     let w983 = 0.5 * m12;
-    let (w993, w985) = q11.sin_cos();
+    let (w993, w985) = eomgen_runtime::trig::sin_cos(q11);
     let w989 = w923 * o12_y;
     let w990 = A::mul_sub(w919, o12_z, w989);
     let w991 = w916 + w990;
@@ -17797,7 +17797,7 @@ fn energies_with<A: MulAdd>(
     let w1063 = A::mul_add(w1007, w1061, w1055);
     let w1065 = A::mul_add(0.5, w1063, w1037);
     let w1067 = 0.5 * m13;
-    let (w1077, w1069) = q12.sin_cos();
+    let (w1077, w1069) = eomgen_runtime::trig::sin_cos(q12);
     let w1073 = w1007 * o13_y;
     let w1074 = A::mul_sub(w1002, o13_z, w1073);
     let w1075 = w1000 + w1074;
@@ -17845,7 +17845,7 @@ fn energies_with<A: MulAdd>(
     let w1147 = A::mul_add(w1091, w1145, w1139);
     let w1149 = A::mul_add(0.5, w1147, w1121);
     let w1151 = 0.5 * m14;
-    let (w1161, w1153) = q13.sin_cos();
+    let (w1161, w1153) = eomgen_runtime::trig::sin_cos(q13);
     let w1157 = w1091 * o14_y;
     let w1158 = A::mul_sub(w1087, o14_z, w1157);
     let w1159 = w1084 + w1158;
@@ -17893,7 +17893,7 @@ fn energies_with<A: MulAdd>(
     let w1231 = A::mul_add(w1175, w1229, w1223);
     let w1233 = A::mul_add(0.5, w1231, w1205);
     let w1235 = 0.5 * m15;
-    let (w1245, w1237) = q14.sin_cos();
+    let (w1245, w1237) = eomgen_runtime::trig::sin_cos(q14);
     let w1241 = w1175 * o15_y;
     let w1242 = A::mul_sub(w1170, o15_z, w1241);
     let w1243 = w1168 + w1242;
@@ -17941,7 +17941,7 @@ fn energies_with<A: MulAdd>(
     let w1315 = A::mul_add(w1259, w1313, w1307);
     let w1317 = A::mul_add(0.5, w1315, w1289);
     let w1319 = 0.5 * m16;
-    let (w1329, w1321) = q15.sin_cos();
+    let (w1329, w1321) = eomgen_runtime::trig::sin_cos(q15);
     let w1325 = w1259 * o16_y;
     let w1326 = A::mul_sub(w1255, o16_z, w1325);
     let w1327 = w1252 + w1326;

@@ -501,7 +501,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w135, w10) = q1.sin_cos();
+    let (w135, w10) = eomgen_runtime::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -510,7 +510,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = A::mul_add(m3, w26, I3_zz);
-    let (w41, w30) = q3.sin_cos();
+    let (w41, w30) = eomgen_runtime::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -553,7 +553,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w96 = o3_y * o3_y;
     let w97 = w94 + w96;
     let w99 = A::mul_add(w92, w97, w91);
-    let (w107, w101) = q2.sin_cos();
+    let (w107, w101) = eomgen_runtime::trig::sin_cos(q2);
     let w103 = A::mul_add(m3, c3_x, w75);
     let w105 = A::mul_add(m4, o4_x, w103);
     let w109 = A::mul_add(m3, c3_y, w77);
@@ -789,9 +789,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w487 = o3_x * w75;
     let w488 = A::mul_add(o3_z, w430, w487);
     let w489 = w485 + w488;
-    let (w519, w492) = q0.sin_cos();
-    let (w501, w494) = gamma.sin_cos();
-    let (w505, w496) = psi.sin_cos();
+    let (w519, w492) = eomgen_runtime::trig::sin_cos(q0);
+    let (w501, w494) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w505, w496) = eomgen_runtime::trig::sin_cos(psi);
     let w497 = w494 * w496;
     let w503 = w501 * gamma_dot;
     let w507 = w505 * psi_dot;
@@ -843,7 +843,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w582 = w535 * w581;
     let w583 = A::mul_sub(w546, w574, w582);
     let w584 = w563 + w583;
-    let (w593, w586) = delta.sin_cos();
+    let (w593, w586) = eomgen_runtime::trig::sin_cos(delta);
     let w587 = w586 * w496;
     let w591 = w505 * a_a_x;
     let w592 = A::mul_sub(w587, a_a_y, w591);
@@ -1289,7 +1289,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w1191, w1213, w1214, w1215];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -1415,7 +1415,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
-    let (w135, w10) = q1.sin_cos();
+    let (w135, w10) = eomgen_runtime::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -1424,7 +1424,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(w26), F64x4::from(I3_zz));
-    let (w41, w30) = q3.sin_cos();
+    let (w41, w30) = eomgen_runtime::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -1471,7 +1471,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w96 = o3_y * o3_y;
     let w97 = w94 + w96;
     let w99 = F64x4::mul_add::<A>(F64x4::from(w92), F64x4::from(w97), F64x4::from(w91));
-    let (w107, w101) = q2.sin_cos();
+    let (w107, w101) = eomgen_runtime::trig::sin_cos(q2);
     let w103 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(c3_x), F64x4::from(w75));
     let w105 = F64x4::mul_add::<
         A,
@@ -1847,9 +1847,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o3_z), F64x4::from(w430), F64x4::from(w487));
     let w489 = w485 + w488;
-    let (w519, w492) = q0.sin_cos();
-    let (w501, w494) = gamma.sin_cos();
-    let (w505, w496) = psi.sin_cos();
+    let (w519, w492) = eomgen_runtime::trig::sin_cos(q0);
+    let (w501, w494) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w505, w496) = eomgen_runtime::trig::sin_cos(psi);
     let w497 = w494 * w496;
     let w503 = w501 * gamma_dot;
     let w507 = w505 * psi_dot;
@@ -1947,7 +1947,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w546), F64x4::from(w574), F64x4::from(w582));
     let w584 = w563 + w583;
-    let (w593, w586) = delta.sin_cos();
+    let (w593, w586) = eomgen_runtime::trig::sin_cos(delta);
     let w587 = w586 * w496;
     let w591 = w505 * a_a_x;
     let w592 = F64x4::mul_sub::<
@@ -2866,11 +2866,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w47, w4) = q0.sin_cos();
-    let (w14, w6) = psi.sin_cos();
-    let (w18, w8) = gamma.sin_cos();
+    let (w47, w4) = eomgen_runtime::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = delta.sin_cos();
+    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -2945,7 +2945,7 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * m2;
-    let (w153, w145) = q1.sin_cos();
+    let (w153, w145) = eomgen_runtime::trig::sin_cos(q1);
     let w149 = w72 * o2_y;
     let w150 = A::mul_sub(w68, o2_z, w149);
     let w151 = w65 + w150;
@@ -2993,7 +2993,7 @@ fn energies_with<A: MulAdd>(
     let w223 = A::mul_add(w167, w221, w215);
     let w225 = A::mul_add(0.5, w223, w197);
     let w227 = 0.5 * m3;
-    let (w237, w229) = q2.sin_cos();
+    let (w237, w229) = eomgen_runtime::trig::sin_cos(q2);
     let w233 = w167 * o3_y;
     let w234 = A::mul_sub(w162, o3_z, w233);
     let w235 = w160 + w234;
@@ -3041,7 +3041,7 @@ fn energies_with<A: MulAdd>(
     let w307 = A::mul_add(w251, w305, w299);
     let w309 = A::mul_add(0.5, w307, w281);
     let w311 = 0.5 * m4;
-    let (w321, w313) = q3.sin_cos();
+    let (w321, w313) = eomgen_runtime::trig::sin_cos(q3);
     let w317 = w251 * o4_y;
     let w318 = A::mul_sub(w247, o4_z, w317);
     let w319 = w244 + w318;

@@ -90,8 +90,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w76, w2) = q1.sin_cos();
-    let (w10, w7) = q3.sin_cos();
+    let (w76, w2) = eomgen_runtime::trig::sin_cos(q1);
+    let (w10, w7) = eomgen_runtime::trig::sin_cos(q3);
     let w11 = 0.0021773890158817864 * w10;
     let w12 = A::mul_sub(0.01677080567513836, w7, w11);
     let w14 = 0.0021773890158817864 * w7;
@@ -113,7 +113,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w40 = w39 - w35;
     let w41 = 0.006366197798290755 + w40;
     let w43 = w41 + 0.12096252365533838;
-    let (w53, w46) = q2.sin_cos();
+    let (w53, w46) = eomgen_runtime::trig::sin_cos(q2);
     let w48 = 0.039484184022000005 + w27;
     let w50 = w48 + 0.27136244184;
     let w51 = w46 * w50;
@@ -300,9 +300,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w329 = 0.212328 * w280;
     let w330 = A::mul_sub(-0.0161931, w274, w329);
     let w331 = w327 + w330;
-    let (w361, w334) = q0.sin_cos();
-    let (w343, w336) = gamma.sin_cos();
-    let (w347, w338) = psi.sin_cos();
+    let (w361, w334) = eomgen_runtime::trig::sin_cos(q0);
+    let (w343, w336) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w347, w338) = eomgen_runtime::trig::sin_cos(psi);
     let w339 = w336 * w338;
     let w345 = w343 * gamma_dot;
     let w349 = w347 * psi_dot;
@@ -354,7 +354,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w425 = w377 * w424;
     let w426 = A::mul_sub(w388, w417, w425);
     let w427 = w406 + w426;
-    let (w437, w430) = delta.sin_cos();
+    let (w437, w430) = eomgen_runtime::trig::sin_cos(delta);
     let w431 = w430 * w338;
     let w435 = w347 * a_a_x;
     let w436 = A::mul_sub(w431, a_a_y, w435);
@@ -792,7 +792,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w1068, w1090, w1091, w1092];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -854,8 +854,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w76, w2) = q1.sin_cos();
-    let (w10, w7) = q3.sin_cos();
+    let (w76, w2) = eomgen_runtime::trig::sin_cos(q1);
+    let (w10, w7) = eomgen_runtime::trig::sin_cos(q3);
     let w11 = 0.0021773890158817864 * w10;
     let w12 = F64x4::mul_sub::<
         A,
@@ -885,7 +885,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w40 = w39 - w35;
     let w41 = 0.006366197798290755 + w40;
     let w43 = w41 + 0.12096252365533838;
-    let (w53, w46) = q2.sin_cos();
+    let (w53, w46) = eomgen_runtime::trig::sin_cos(q2);
     let w48 = 0.039484184022000005 + w27;
     let w50 = w48 + 0.27136244184;
     let w51 = w46 * w50;
@@ -1168,9 +1168,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(-0.0161931), F64x4::from(w274), F64x4::from(w329));
     let w331 = w327 + w330;
-    let (w361, w334) = q0.sin_cos();
-    let (w343, w336) = gamma.sin_cos();
-    let (w347, w338) = psi.sin_cos();
+    let (w361, w334) = eomgen_runtime::trig::sin_cos(q0);
+    let (w343, w336) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w347, w338) = eomgen_runtime::trig::sin_cos(psi);
     let w339 = w336 * w338;
     let w345 = w343 * gamma_dot;
     let w349 = w347 * psi_dot;
@@ -1268,7 +1268,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w388), F64x4::from(w417), F64x4::from(w425));
     let w427 = w406 + w426;
-    let (w437, w430) = delta.sin_cos();
+    let (w437, w430) = eomgen_runtime::trig::sin_cos(delta);
     let w431 = w430 * w338;
     let w435 = w347 * a_a_x;
     let w436 = F64x4::mul_sub::<
@@ -2131,11 +2131,11 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w45, w2) = q0.sin_cos();
-    let (w12, w4) = psi.sin_cos();
-    let (w16, w6) = gamma.sin_cos();
+    let (w45, w2) = eomgen_runtime::trig::sin_cos(q0);
+    let (w12, w4) = eomgen_runtime::trig::sin_cos(psi);
+    let (w16, w6) = eomgen_runtime::trig::sin_cos(gamma);
     let w7 = w4 * w6;
-    let (w15, w11) = delta.sin_cos();
+    let (w15, w11) = eomgen_runtime::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -2209,7 +2209,7 @@ fn energies_with<A: MulAdd>(
     let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
     let w140 = A::mul_add(0.201131, w110, w139);
-    let (w151, w143) = q1.sin_cos();
+    let (w151, w143) = eomgen_runtime::trig::sin_cos(q1);
     let w147 = 0.0101712 * w71;
     let w148 = A::mul_sub(-0.0121039, w67, w147);
     let w149 = w63 + w148;
@@ -2256,7 +2256,7 @@ fn energies_with<A: MulAdd>(
     let w219 = A::mul_add(0.0103966, w166, w216);
     let w221 = A::mul_add(w166, w219, w213);
     let w223 = A::mul_add(0.5, w221, w195);
-    let (w234, w226) = q2.sin_cos();
+    let (w234, w226) = eomgen_runtime::trig::sin_cos(q2);
     let w230 = -0.0279331 * w166;
     let w231 = A::mul_sub(-0.0161931, w161, w230);
     let w232 = w158 + w231;
@@ -2303,7 +2303,7 @@ fn energies_with<A: MulAdd>(
     let w302 = A::mul_add(0.00452807, w249, w299);
     let w304 = A::mul_add(w249, w302, w296);
     let w306 = A::mul_add(0.5, w304, w278);
-    let (w317, w309) = q3.sin_cos();
+    let (w317, w309) = eomgen_runtime::trig::sin_cos(q3);
     let w313 = 0.0208253 * w249;
     let w314 = A::mul_sub(-0.0227475, w245, w313);
     let w315 = w241 + w314;

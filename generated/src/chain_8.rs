@@ -869,7 +869,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w810, w10) = q1.sin_cos();
+    let (w810, w10) = eomgen_runtime::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -878,7 +878,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = A::mul_add(m3, w26, I3_zz);
-    let (w462, w30) = q3.sin_cos();
+    let (w462, w30) = eomgen_runtime::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -887,7 +887,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w45 = c5_y * c5_y;
     let w46 = w43 + w45;
     let w48 = A::mul_add(m5, w46, I5_zz);
-    let (w175, w50) = q5.sin_cos();
+    let (w175, w50) = eomgen_runtime::trig::sin_cos(q5);
     let w54 = c6_x * c6_x;
     let w56 = c6_y * c6_y;
     let w57 = w54 + w56;
@@ -896,7 +896,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w65 = c7_y * c7_y;
     let w66 = w63 + w65;
     let w68 = A::mul_add(m7, w66, I7_zz);
-    let (w81, w70) = q7.sin_cos();
+    let (w81, w70) = eomgen_runtime::trig::sin_cos(q7);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
@@ -939,7 +939,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w136 = o7_y * o7_y;
     let w137 = w134 + w136;
     let w139 = A::mul_add(w132, w137, w131);
-    let (w147, w141) = q6.sin_cos();
+    let (w147, w141) = eomgen_runtime::trig::sin_cos(q6);
     let w143 = A::mul_add(m7, c7_x, w115);
     let w145 = A::mul_add(m8, o8_x, w143);
     let w149 = A::mul_add(m7, c7_y, w117);
@@ -1108,7 +1108,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w423 = o5_y * o5_y;
     let w424 = w421 + w423;
     let w426 = A::mul_add(w419, w424, w418);
-    let (w434, w428) = q4.sin_cos();
+    let (w434, w428) = eomgen_runtime::trig::sin_cos(q4);
     let w430 = A::mul_add(m5, c5_x, w399);
     let w432 = A::mul_add(w381, o6_x, w430);
     let w436 = A::mul_add(m5, c5_y, w404);
@@ -1331,7 +1331,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w771 = o3_y * o3_y;
     let w772 = w769 + w771;
     let w774 = A::mul_add(w767, w772, w766);
-    let (w782, w776) = q2.sin_cos();
+    let (w782, w776) = eomgen_runtime::trig::sin_cos(q2);
     let w778 = A::mul_add(m3, c3_x, w747);
     let w780 = A::mul_add(w729, o4_x, w778);
     let w784 = A::mul_add(m3, c3_y, w752);
@@ -1893,9 +1893,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1611 = o3_x * w1521;
     let w1612 = A::mul_add(o3_z, w1511, w1611);
     let w1613 = w1609 + w1612;
-    let (w1643, w1616) = q0.sin_cos();
-    let (w1625, w1618) = gamma.sin_cos();
-    let (w1629, w1620) = psi.sin_cos();
+    let (w1643, w1616) = eomgen_runtime::trig::sin_cos(q0);
+    let (w1625, w1618) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w1629, w1620) = eomgen_runtime::trig::sin_cos(psi);
     let w1621 = w1618 * w1620;
     let w1627 = w1625 * gamma_dot;
     let w1631 = w1629 * psi_dot;
@@ -1947,7 +1947,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1706 = w1659 * w1705;
     let w1707 = A::mul_sub(w1670, w1698, w1706);
     let w1708 = w1687 + w1707;
-    let (w1717, w1710) = delta.sin_cos();
+    let (w1717, w1710) = eomgen_runtime::trig::sin_cos(delta);
     let w1711 = w1710 * w1620;
     let w1715 = w1629 * a_a_x;
     let w1716 = A::mul_sub(w1711, a_a_y, w1715);
@@ -2901,7 +2901,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w3023, w3045, w3046, w3047, w3048, w3049, w3050, w3051];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -3079,7 +3079,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
-    let (w810, w10) = q1.sin_cos();
+    let (w810, w10) = eomgen_runtime::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -3088,7 +3088,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(w26), F64x4::from(I3_zz));
-    let (w462, w30) = q3.sin_cos();
+    let (w462, w30) = eomgen_runtime::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -3097,7 +3097,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w45 = c5_y * c5_y;
     let w46 = w43 + w45;
     let w48 = F64x4::mul_add::<A>(F64x4::from(m5), F64x4::from(w46), F64x4::from(I5_zz));
-    let (w175, w50) = q5.sin_cos();
+    let (w175, w50) = eomgen_runtime::trig::sin_cos(q5);
     let w54 = c6_x * c6_x;
     let w56 = c6_y * c6_y;
     let w57 = w54 + w56;
@@ -3106,7 +3106,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w65 = c7_y * c7_y;
     let w66 = w63 + w65;
     let w68 = F64x4::mul_add::<A>(F64x4::from(m7), F64x4::from(w66), F64x4::from(I7_zz));
-    let (w81, w70) = q7.sin_cos();
+    let (w81, w70) = eomgen_runtime::trig::sin_cos(q7);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
@@ -3163,7 +3163,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w139 = F64x4::mul_add::<
         A,
     >(F64x4::from(w132), F64x4::from(w137), F64x4::from(w131));
-    let (w147, w141) = q6.sin_cos();
+    let (w147, w141) = eomgen_runtime::trig::sin_cos(q6);
     let w143 = F64x4::mul_add::<
         A,
     >(F64x4::from(m7), F64x4::from(c7_x), F64x4::from(w115));
@@ -3424,7 +3424,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w426 = F64x4::mul_add::<
         A,
     >(F64x4::from(w419), F64x4::from(w424), F64x4::from(w418));
-    let (w434, w428) = q4.sin_cos();
+    let (w434, w428) = eomgen_runtime::trig::sin_cos(q4);
     let w430 = F64x4::mul_add::<
         A,
     >(F64x4::from(m5), F64x4::from(c5_x), F64x4::from(w399));
@@ -3759,7 +3759,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w774 = F64x4::mul_add::<
         A,
     >(F64x4::from(w767), F64x4::from(w772), F64x4::from(w766));
-    let (w782, w776) = q2.sin_cos();
+    let (w782, w776) = eomgen_runtime::trig::sin_cos(q2);
     let w778 = F64x4::mul_add::<
         A,
     >(F64x4::from(m3), F64x4::from(c3_x), F64x4::from(w747));
@@ -4691,9 +4691,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o3_z), F64x4::from(w1511), F64x4::from(w1611));
     let w1613 = w1609 + w1612;
-    let (w1643, w1616) = q0.sin_cos();
-    let (w1625, w1618) = gamma.sin_cos();
-    let (w1629, w1620) = psi.sin_cos();
+    let (w1643, w1616) = eomgen_runtime::trig::sin_cos(q0);
+    let (w1625, w1618) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w1629, w1620) = eomgen_runtime::trig::sin_cos(psi);
     let w1621 = w1618 * w1620;
     let w1627 = w1625 * gamma_dot;
     let w1631 = w1629 * psi_dot;
@@ -4791,7 +4791,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w1670), F64x4::from(w1698), F64x4::from(w1706));
     let w1708 = w1687 + w1707;
-    let (w1717, w1710) = delta.sin_cos();
+    let (w1717, w1710) = eomgen_runtime::trig::sin_cos(delta);
     let w1711 = w1710 * w1620;
     let w1715 = w1629 * a_a_x;
     let w1716 = F64x4::mul_sub::<
@@ -6754,11 +6754,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w47, w4) = q0.sin_cos();
-    let (w14, w6) = psi.sin_cos();
-    let (w18, w8) = gamma.sin_cos();
+    let (w47, w4) = eomgen_runtime::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = delta.sin_cos();
+    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -6833,7 +6833,7 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * m2;
-    let (w153, w145) = q1.sin_cos();
+    let (w153, w145) = eomgen_runtime::trig::sin_cos(q1);
     let w149 = w72 * o2_y;
     let w150 = A::mul_sub(w68, o2_z, w149);
     let w151 = w65 + w150;
@@ -6881,7 +6881,7 @@ fn energies_with<A: MulAdd>(
     let w223 = A::mul_add(w167, w221, w215);
     let w225 = A::mul_add(0.5, w223, w197);
     let w227 = 0.5 * m3;
-    let (w237, w229) = q2.sin_cos();
+    let (w237, w229) = eomgen_runtime::trig::sin_cos(q2);
     let w233 = w167 * o3_y;
     let w234 = A::mul_sub(w162, o3_z, w233);
     let w235 = w160 + w234;
@@ -6929,7 +6929,7 @@ fn energies_with<A: MulAdd>(
     let w307 = A::mul_add(w251, w305, w299);
     let w309 = A::mul_add(0.5, w307, w281);
     let w311 = 0.5 * m4;
-    let (w321, w313) = q3.sin_cos();
+    let (w321, w313) = eomgen_runtime::trig::sin_cos(q3);
     let w317 = w251 * o4_y;
     let w318 = A::mul_sub(w247, o4_z, w317);
     let w319 = w244 + w318;
@@ -6977,7 +6977,7 @@ fn energies_with<A: MulAdd>(
     let w391 = A::mul_add(w335, w389, w383);
     let w393 = A::mul_add(0.5, w391, w365);
     let w395 = 0.5 * m5;
-    let (w405, w397) = q4.sin_cos();
+    let (w405, w397) = eomgen_runtime::trig::sin_cos(q4);
     let w401 = w335 * o5_y;
     let w402 = A::mul_sub(w330, o5_z, w401);
     let w403 = w328 + w402;
@@ -7025,7 +7025,7 @@ fn energies_with<A: MulAdd>(
     let w475 = A::mul_add(w419, w473, w467);
     let w477 = A::mul_add(0.5, w475, w449);
     let w479 = 0.5 * m6;
-    let (w489, w481) = q5.sin_cos();
+    let (w489, w481) = eomgen_runtime::trig::sin_cos(q5);
     let w485 = w419 * o6_y;
     let w486 = A::mul_sub(w415, o6_z, w485);
     let w487 = w412 + w486;
@@ -7073,7 +7073,7 @@ fn energies_with<A: MulAdd>(
     let w559 = A::mul_add(w503, w557, w551);
     let w561 = A::mul_add(0.5, w559, w533);
     let w563 = 0.5 * m7;
-    let (w573, w565) = q6.sin_cos();
+    let (w573, w565) = eomgen_runtime::trig::sin_cos(q6);
     let w569 = w503 * o7_y;
     let w570 = A::mul_sub(w498, o7_z, w569);
     let w571 = w496 + w570;
@@ -7121,7 +7121,7 @@ fn energies_with<A: MulAdd>(
     let w643 = A::mul_add(w587, w641, w635);
     let w645 = A::mul_add(0.5, w643, w617);
     let w647 = 0.5 * m8;
-    let (w657, w649) = q7.sin_cos();
+    let (w657, w649) = eomgen_runtime::trig::sin_cos(q7);
     let w653 = w587 * o8_y;
     let w654 = A::mul_sub(w583, o8_z, w653);
     let w655 = w580 + w654;

@@ -438,7 +438,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5 = d_c_y * d_c_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w10, w25) = q3.sin_cos();
+    let (w10, w25) = eomgen_runtime::trig::sin_cos(q3);
     let w14 = d_f_x * d_f_x;
     let w16 = d_f_y * d_f_y;
     let w17 = w14 + w16;
@@ -456,7 +456,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w42 = w41 * w25;
     let w43 = A::mul_add(w31, w10, w42);
     let w44 = w8 + w43;
-    let (w46, w61) = q2.sin_cos();
+    let (w46, w61) = eomgen_runtime::trig::sin_cos(q2);
     let w50 = d_d_x * d_d_x;
     let w52 = d_d_y * d_d_y;
     let w53 = w50 + w52;
@@ -494,9 +494,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w115 = A::mul_add(m2, w113, I2_xx);
     let w117 = w20 - w14;
     let w119 = A::mul_add(mR2, w117, IR2_xx);
-    let (w149, w122) = q0.sin_cos();
-    let (w131, w124) = gamma.sin_cos();
-    let (w135, w126) = psi.sin_cos();
+    let (w149, w122) = eomgen_runtime::trig::sin_cos(q0);
+    let (w131, w124) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w135, w126) = eomgen_runtime::trig::sin_cos(psi);
     let w127 = w124 * w126;
     let w133 = w131 * gamma_dot;
     let w137 = w135 * psi_dot;
@@ -548,7 +548,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w212 = w165 * w211;
     let w213 = A::mul_sub(w176, w204, w212);
     let w214 = w193 + w213;
-    let (w223, w216) = delta.sin_cos();
+    let (w223, w216) = eomgen_runtime::trig::sin_cos(delta);
     let w217 = w216 * w126;
     let w221 = w135 * a_a_x;
     let w222 = A::mul_sub(w217, a_a_y, w221);
@@ -767,7 +767,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w538 = A::mul_add(w46, w505, w537);
     let w539 = w434 + w538;
     let w540 = -w539;
-    let (w545, w543) = q1.sin_cos();
+    let (w545, w543) = eomgen_runtime::trig::sin_cos(q1);
     let w546 = w545 * w155;
     let w547 = A::mul_add(w543, w147, w546);
     let w549 = w545 * w163;
@@ -847,7 +847,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w540, w624, w638, w652];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -964,7 +964,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w5 = d_c_y * d_c_y;
     let w6 = w3 + w5;
     let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
-    let (w10, w25) = q3.sin_cos();
+    let (w10, w25) = eomgen_runtime::trig::sin_cos(q3);
     let w14 = d_f_x * d_f_x;
     let w16 = d_f_y * d_f_y;
     let w17 = w14 + w16;
@@ -988,7 +988,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w42 = w41 * w25;
     let w43 = F64x4::mul_add::<A>(F64x4::from(w31), F64x4::from(w10), F64x4::from(w42));
     let w44 = w8 + w43;
-    let (w46, w61) = q2.sin_cos();
+    let (w46, w61) = eomgen_runtime::trig::sin_cos(q2);
     let w50 = d_d_x * d_d_x;
     let w52 = d_d_y * d_d_y;
     let w53 = w50 + w52;
@@ -1044,9 +1044,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w119 = F64x4::mul_add::<
         A,
     >(F64x4::from(mR2), F64x4::from(w117), F64x4::from(IR2_xx));
-    let (w149, w122) = q0.sin_cos();
-    let (w131, w124) = gamma.sin_cos();
-    let (w135, w126) = psi.sin_cos();
+    let (w149, w122) = eomgen_runtime::trig::sin_cos(q0);
+    let (w131, w124) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w135, w126) = eomgen_runtime::trig::sin_cos(psi);
     let w127 = w124 * w126;
     let w133 = w131 * gamma_dot;
     let w137 = w135 * psi_dot;
@@ -1144,7 +1144,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w176), F64x4::from(w204), F64x4::from(w212));
     let w214 = w193 + w213;
-    let (w223, w216) = delta.sin_cos();
+    let (w223, w216) = eomgen_runtime::trig::sin_cos(delta);
     let w217 = w216 * w126;
     let w221 = w135 * a_a_x;
     let w222 = F64x4::mul_sub::<
@@ -1549,7 +1549,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w46), F64x4::from(w505), F64x4::from(w537));
     let w539 = w434 + w538;
     let w540 = -w539;
-    let (w545, w543) = q1.sin_cos();
+    let (w545, w543) = eomgen_runtime::trig::sin_cos(q1);
     let w546 = w545 * w155;
     let w547 = F64x4::mul_add::<
         A,
@@ -1794,11 +1794,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w47, w4) = q0.sin_cos();
-    let (w14, w6) = psi.sin_cos();
-    let (w18, w8) = gamma.sin_cos();
+    let (w47, w4) = eomgen_runtime::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = delta.sin_cos();
+    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -1873,7 +1873,7 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * mR1;
-    let (w147, w145) = q1.sin_cos();
+    let (w147, w145) = eomgen_runtime::trig::sin_cos(q1);
     let w148 = w147 * w63;
     let w149 = A::mul_add(w145, w45, w148);
     let w151 = w147 * w60;
@@ -1912,7 +1912,7 @@ fn energies_with<A: MulAdd>(
     let w208 = A::mul_add(w156, w206, w200);
     let w210 = A::mul_add(0.5, w208, w182);
     let w212 = 0.5 * m2;
-    let (w216, w214) = q2.sin_cos();
+    let (w216, w214) = eomgen_runtime::trig::sin_cos(q2);
     let w217 = w216 * w72;
     let w218 = A::mul_add(w214, w68, w217);
     let w222 = w216 * w68;
@@ -1951,7 +1951,7 @@ fn energies_with<A: MulAdd>(
     let w277 = A::mul_add(w223, w275, w269);
     let w279 = A::mul_add(0.5, w277, w251);
     let w281 = 0.5 * mR2;
-    let (w285, w283) = q3.sin_cos();
+    let (w285, w283) = eomgen_runtime::trig::sin_cos(q3);
     let w286 = w285 * w72;
     let w287 = A::mul_add(w283, w68, w286);
     let w291 = w285 * w68;

@@ -90,7 +90,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w3, w6) = q3.sin_cos();
+    let (w3, w6) = eomgen_runtime::trig::sin_cos(q3);
     let w7 = -9.28e-8 * w6;
     let w8 = A::mul_add(0.0006010048, w3, w7);
     let w12 = 0.0006010108000000001 * w6;
@@ -98,7 +98,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w14 = w13 * w6;
     let w15 = A::mul_add(w8, w3, w14);
     let w16 = 0.01503 + w15;
-    let (w19, w22) = q2.sin_cos();
+    let (w19, w22) = eomgen_runtime::trig::sin_cos(q2);
     let w23 = 0.0002884 * w22;
     let w24 = A::mul_add(0.003016, w19, w23);
     let w28 = 0.0051184 * w22;
@@ -110,9 +110,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w37 = A::mul_add(-0.0001692, w19, w36);
     let w41 = 1.8800000000000002e-6 * w6;
     let w42 = A::mul_add(-2.4199999999999997e-6, w3, w41);
-    let (w75, w48) = q0.sin_cos();
-    let (w57, w50) = gamma.sin_cos();
-    let (w61, w52) = psi.sin_cos();
+    let (w75, w48) = eomgen_runtime::trig::sin_cos(q0);
+    let (w57, w50) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w61, w52) = eomgen_runtime::trig::sin_cos(psi);
     let w53 = w50 * w52;
     let w59 = w57 * gamma_dot;
     let w63 = w61 * psi_dot;
@@ -164,7 +164,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w139 = w91 * w138;
     let w140 = A::mul_sub(w102, w131, w139);
     let w141 = w120 + w140;
-    let (w151, w144) = delta.sin_cos();
+    let (w151, w144) = eomgen_runtime::trig::sin_cos(delta);
     let w145 = w144 * w52;
     let w149 = w61 * a_a_x;
     let w150 = A::mul_sub(w145, a_a_y, w149);
@@ -375,7 +375,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w482 = A::mul_add(w19, w449, w481);
     let w483 = w371 + w482;
     let w484 = -w483;
-    let (w488, w486) = q1.sin_cos();
+    let (w488, w486) = eomgen_runtime::trig::sin_cos(q1);
     let w489 = w488 * w81;
     let w490 = A::mul_add(w486, w73, w489);
     let w492 = w488 * w89;
@@ -453,7 +453,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w484, w568, w582, w596];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -515,7 +515,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w3, w6) = q3.sin_cos();
+    let (w3, w6) = eomgen_runtime::trig::sin_cos(q3);
     let w7 = -9.28e-8 * w6;
     let w8 = F64x4::mul_add::<
         A,
@@ -527,7 +527,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w14 = w13 * w6;
     let w15 = F64x4::mul_add::<A>(F64x4::from(w8), F64x4::from(w3), F64x4::from(w14));
     let w16 = 0.01503 + w15;
-    let (w19, w22) = q2.sin_cos();
+    let (w19, w22) = eomgen_runtime::trig::sin_cos(q2);
     let w23 = 0.0002884 * w22;
     let w24 = F64x4::mul_add::<
         A,
@@ -547,9 +547,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w42 = F64x4::mul_add::<
         A,
     >(F64x4::from(-2.4199999999999997e-6), F64x4::from(w3), F64x4::from(w41));
-    let (w75, w48) = q0.sin_cos();
-    let (w57, w50) = gamma.sin_cos();
-    let (w61, w52) = psi.sin_cos();
+    let (w75, w48) = eomgen_runtime::trig::sin_cos(q0);
+    let (w57, w50) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w61, w52) = eomgen_runtime::trig::sin_cos(psi);
     let w53 = w50 * w52;
     let w59 = w57 * gamma_dot;
     let w63 = w61 * psi_dot;
@@ -637,7 +637,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w102), F64x4::from(w131), F64x4::from(w139));
     let w141 = w120 + w140;
-    let (w151, w144) = delta.sin_cos();
+    let (w151, w144) = eomgen_runtime::trig::sin_cos(delta);
     let w145 = w144 * w52;
     let w149 = w61 * a_a_x;
     let w150 = F64x4::mul_sub::<
@@ -1032,7 +1032,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w19), F64x4::from(w449), F64x4::from(w481));
     let w483 = w371 + w482;
     let w484 = -w483;
-    let (w488, w486) = q1.sin_cos();
+    let (w488, w486) = eomgen_runtime::trig::sin_cos(q1);
     let w489 = w488 * w81;
     let w490 = F64x4::mul_add::<
         A,
@@ -1229,11 +1229,11 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w45, w2) = q0.sin_cos();
-    let (w12, w4) = psi.sin_cos();
-    let (w16, w6) = gamma.sin_cos();
+    let (w45, w2) = eomgen_runtime::trig::sin_cos(q0);
+    let (w12, w4) = eomgen_runtime::trig::sin_cos(psi);
+    let (w16, w6) = eomgen_runtime::trig::sin_cos(gamma);
     let w7 = w4 * w6;
-    let (w15, w11) = delta.sin_cos();
+    let (w15, w11) = eomgen_runtime::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -1307,7 +1307,7 @@ fn energies_with<A: MulAdd>(
     let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
     let w140 = A::mul_add(0.6, w110, w139);
-    let (w145, w143) = q1.sin_cos();
+    let (w145, w143) = eomgen_runtime::trig::sin_cos(q1);
     let w146 = w145 * w61;
     let w147 = A::mul_add(w143, w43, w146);
     let w150 = w145 * w58;
@@ -1345,7 +1345,7 @@ fn energies_with<A: MulAdd>(
     let w203 = A::mul_add(2.8e-5, w155, w200);
     let w205 = A::mul_add(w155, w203, w197);
     let w207 = A::mul_add(0.5, w205, w180);
-    let (w213, w211) = q2.sin_cos();
+    let (w213, w211) = eomgen_runtime::trig::sin_cos(q2);
     let w214 = w213 * w71;
     let w215 = A::mul_add(w211, w67, w214);
     let w218 = w213 * w67;
@@ -1383,7 +1383,7 @@ fn energies_with<A: MulAdd>(
     let w269 = A::mul_add(0.005, w219, w266);
     let w271 = A::mul_add(w219, w269, w263);
     let w273 = A::mul_add(0.5, w271, w246);
-    let (w279, w277) = q3.sin_cos();
+    let (w279, w277) = eomgen_runtime::trig::sin_cos(q3);
     let w280 = w279 * w71;
     let w281 = A::mul_add(w277, w67, w280);
     let w285 = w279 * w67;

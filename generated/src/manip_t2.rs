@@ -228,17 +228,17 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3 = c1_z * c1_z;
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
-    let w7 = q1.cos();
-    let w9 = q3.cos();
+    let w7 = eomgen_runtime::trig::cos(q1);
+    let w9 = eomgen_runtime::trig::cos(q3);
     let w13 = c2_z * c2_z;
     let w14 = m2 * w13;
     let w15 = I2_yy + w14;
-    let w17 = q6.cos();
-    let w19 = q8.cos();
+    let w17 = eomgen_runtime::trig::cos(q6);
+    let w19 = eomgen_runtime::trig::cos(q8);
     let w20 = w19 * w15;
     let w22 = -q8;
-    let w23 = w22.sin();
-    let (w25, w30) = q9.sin_cos();
+    let w23 = eomgen_runtime::trig::sin(w22);
+    let (w25, w30) = eomgen_runtime::trig::sin_cos(q9);
     let w27 = I2_xx + w14;
     let w28 = w25 * w27;
     let w32 = w30 * I2_zz;
@@ -258,8 +258,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w47 = w41 + w46;
     let w48 = w15 + w47;
     let w50 = -q6;
-    let w51 = w50.sin();
-    let (w53, w61) = q7.sin_cos();
+    let w51 = eomgen_runtime::trig::sin(w50);
+    let (w53, w61) = eomgen_runtime::trig::sin_cos(q7);
     let w54 = w25 * I2_zz;
     let w56 = w30 * w27;
     let w57 = w56 * w25;
@@ -327,7 +327,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w141 = l1_z * l1_z;
     let w142 = w139 * w141;
     let w143 = w137 + w142;
-    let (w150, w145) = q5.sin_cos();
+    let (w150, w145) = eomgen_runtime::trig::sin_cos(q5);
     let w146 = w42 + w133;
     let w148 = A::mul_add(w122, l2_z, w146);
     let w152 = w53 * w127;
@@ -339,8 +339,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w158 = w143 + w157;
     let w159 = w5 + w158;
     let w161 = -q3;
-    let w162 = w161.sin();
-    let (w200, w164) = q4.sin_cos();
+    let w162 = eomgen_runtime::trig::sin(w161);
+    let (w200, w164) = eomgen_runtime::trig::sin_cos(q4);
     let w166 = w17 * w71;
     let w167 = A::mul_add(w51, w48, w166);
     let w170 = w17 * w117;
@@ -460,8 +460,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w329 = w316 + w328;
     let w330 = w5 + w329;
     let w332 = -q1;
-    let w333 = w332.sin();
-    let (w351, w335) = q2.sin_cos();
+    let w333 = eomgen_runtime::trig::sin(w332);
+    let (w351, w335) = eomgen_runtime::trig::sin_cos(q2);
     let w337 = w9 * w205;
     let w338 = A::mul_add(w162, w159, w337);
     let w341 = w9 * w309;
@@ -806,13 +806,13 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w851 = -w785;
     let w852 = -w182;
     let w853 = -w752;
-    let (w861, w857) = psi.sin_cos();
+    let (w861, w857) = eomgen_runtime::trig::sin_cos(psi);
     let w859 = w857 * psi_dot;
     let w863 = w861 * delta_ddot;
     let w864 = A::mul_add(delta_dot, w859, w863);
     let w865 = gamma_ddot - w864;
-    let (w868, w877) = q0.sin_cos();
-    let (w873, w870) = gamma.sin_cos();
+    let (w868, w877) = eomgen_runtime::trig::sin_cos(q0);
+    let (w873, w870) = eomgen_runtime::trig::sin_cos(gamma);
     let w871 = w870 * w857;
     let w874 = w873 * psi_dot;
     let w875 = A::mul_sub(w871, delta_dot, w874);
@@ -828,7 +828,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w890 = w886 * w889;
     let w891 = A::mul_sub(w883, w887, w890);
     let w892 = A::mul_add(I1_yy, w865, w891);
-    let (w900, w897) = delta.sin_cos();
+    let (w900, w897) = eomgen_runtime::trig::sin_cos(delta);
     let w898 = w897 * w861;
     let w901 = w900 * w873;
     let w902 = A::mul_add(w898, w870, w901);
@@ -1308,7 +1308,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w1603, w1606, w1607, w1572, w1608, w1609, w1494, w1610, w1411, w1611];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -1393,17 +1393,17 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3 = c1_z * c1_z;
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
-    let w7 = q1.cos();
-    let w9 = q3.cos();
+    let w7 = eomgen_runtime::trig::cos(q1);
+    let w9 = eomgen_runtime::trig::cos(q3);
     let w13 = c2_z * c2_z;
     let w14 = m2 * w13;
     let w15 = I2_yy + w14;
-    let w17 = q6.cos();
-    let w19 = q8.cos();
+    let w17 = eomgen_runtime::trig::cos(q6);
+    let w19 = eomgen_runtime::trig::cos(q8);
     let w20 = w19 * w15;
     let w22 = -q8;
-    let w23 = w22.sin();
-    let (w25, w30) = q9.sin_cos();
+    let w23 = eomgen_runtime::trig::sin(w22);
+    let (w25, w30) = eomgen_runtime::trig::sin_cos(q9);
     let w27 = I2_xx + w14;
     let w28 = w25 * w27;
     let w32 = w30 * I2_zz;
@@ -1423,8 +1423,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w47 = w41 + w46;
     let w48 = w15 + w47;
     let w50 = -q6;
-    let w51 = w50.sin();
-    let (w53, w61) = q7.sin_cos();
+    let w51 = eomgen_runtime::trig::sin(w50);
+    let (w53, w61) = eomgen_runtime::trig::sin_cos(q7);
     let w54 = w25 * I2_zz;
     let w56 = w30 * w27;
     let w57 = w56 * w25;
@@ -1510,7 +1510,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w141 = l1_z * l1_z;
     let w142 = w139 * w141;
     let w143 = w137 + w142;
-    let (w150, w145) = q5.sin_cos();
+    let (w150, w145) = eomgen_runtime::trig::sin_cos(q5);
     let w146 = w42 + w133;
     let w148 = F64x4::mul_add::<
         A,
@@ -1528,8 +1528,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w158 = w143 + w157;
     let w159 = w5 + w158;
     let w161 = -q3;
-    let w162 = w161.sin();
-    let (w200, w164) = q4.sin_cos();
+    let w162 = eomgen_runtime::trig::sin(w161);
+    let (w200, w164) = eomgen_runtime::trig::sin_cos(q4);
     let w166 = w17 * w71;
     let w167 = F64x4::mul_add::<
         A,
@@ -1729,8 +1729,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w329 = w316 + w328;
     let w330 = w5 + w329;
     let w332 = -q1;
-    let w333 = w332.sin();
-    let (w351, w335) = q2.sin_cos();
+    let w333 = eomgen_runtime::trig::sin(w332);
+    let (w351, w335) = eomgen_runtime::trig::sin_cos(q2);
     let w337 = w9 * w205;
     let w338 = F64x4::mul_add::<
         A,
@@ -2403,15 +2403,15 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w851 = -w785;
     let w852 = -w182;
     let w853 = -w752;
-    let (w861, w857) = psi.sin_cos();
+    let (w861, w857) = eomgen_runtime::trig::sin_cos(psi);
     let w859 = w857 * psi_dot;
     let w863 = w861 * delta_ddot;
     let w864 = F64x4::mul_add::<
         A,
     >(F64x4::from(delta_dot), F64x4::from(w859), F64x4::from(w863));
     let w865 = gamma_ddot - w864;
-    let (w868, w877) = q0.sin_cos();
-    let (w873, w870) = gamma.sin_cos();
+    let (w868, w877) = eomgen_runtime::trig::sin_cos(q0);
+    let (w873, w870) = eomgen_runtime::trig::sin_cos(gamma);
     let w871 = w870 * w857;
     let w874 = w873 * psi_dot;
     let w875 = F64x4::mul_sub::<
@@ -2439,7 +2439,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w892 = F64x4::mul_add::<
         A,
     >(F64x4::from(I1_yy), F64x4::from(w865), F64x4::from(w891));
-    let (w900, w897) = delta.sin_cos();
+    let (w900, w897) = eomgen_runtime::trig::sin_cos(delta);
     let w898 = w897 * w861;
     let w901 = w900 * w873;
     let w902 = F64x4::mul_add::<
@@ -3578,11 +3578,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w32, w4) = q0.sin_cos();
-    let (w14, w6) = psi.sin_cos();
-    let (w18, w8) = gamma.sin_cos();
+    let (w32, w4) = eomgen_runtime::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = delta.sin_cos();
+    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -3634,11 +3634,11 @@ fn energies_with<A: MulAdd>(
     let w99 = A::mul_add(w95, w97, w92);
     let w100 = 0.5 * w99;
     let w101 = A::mul_add(w2, w84, w100);
-    let (w108, w103) = q2.sin_cos();
+    let (w108, w103) = eomgen_runtime::trig::sin_cos(q2);
     let w106 = A::mul_add(w52, l1_z, w46);
-    let w110 = q1.cos();
+    let w110 = eomgen_runtime::trig::cos(q1);
     let w112 = -q1;
-    let w113 = w112.sin();
+    let w113 = eomgen_runtime::trig::sin(w112);
     let w115 = A::neg_mul_add(w75, l1_z, w63);
     let w116 = w113 * w115;
     let w117 = A::mul_sub(w110, w82, w116);
@@ -3673,11 +3673,11 @@ fn energies_with<A: MulAdd>(
     let w158 = I1_zz * w157;
     let w160 = A::mul_add(w157, w158, w154);
     let w162 = A::mul_add(0.5, w160, w149);
-    let (w168, w164) = q4.sin_cos();
+    let (w168, w164) = eomgen_runtime::trig::sin_cos(q4);
     let w166 = A::mul_add(w124, l1_z, w119);
-    let w170 = q3.cos();
+    let w170 = eomgen_runtime::trig::cos(q3);
     let w172 = -q3;
-    let w173 = w172.sin();
+    let w173 = eomgen_runtime::trig::sin(w172);
     let w175 = A::neg_mul_add(w138, l1_z, w130);
     let w176 = w173 * w175;
     let w177 = A::mul_sub(w170, w145, w176);
@@ -3713,7 +3713,7 @@ fn energies_with<A: MulAdd>(
     let w220 = A::mul_add(w217, w218, w214);
     let w222 = A::mul_add(0.5, w220, w209);
     let w224 = 0.5 * m2;
-    let (w230, w226) = q5.sin_cos();
+    let (w230, w226) = eomgen_runtime::trig::sin_cos(q5);
     let w228 = A::mul_add(w184, l1_z, w179);
     let w231 = w230 * w205;
     let w232 = A::mul_sub(w226, w228, w231);
@@ -3740,11 +3740,11 @@ fn energies_with<A: MulAdd>(
     let w266 = I2_zz * w264;
     let w268 = A::mul_add(w264, w266, w261);
     let w270 = A::mul_add(0.5, w268, w254);
-    let (w277, w272) = q7.sin_cos();
+    let (w277, w272) = eomgen_runtime::trig::sin_cos(q7);
     let w275 = A::mul_add(w234, l2_z, w232);
-    let w279 = q6.cos();
+    let w279 = eomgen_runtime::trig::cos(q6);
     let w281 = -q6;
-    let w282 = w281.sin();
+    let w282 = eomgen_runtime::trig::sin(w281);
     let w284 = A::neg_mul_add(w243, l2_z, w240);
     let w285 = w282 * w284;
     let w286 = A::mul_sub(w279, w250, w285);
@@ -3779,11 +3779,11 @@ fn energies_with<A: MulAdd>(
     let w327 = I2_zz * w326;
     let w329 = A::mul_add(w326, w327, w323);
     let w331 = A::mul_add(0.5, w329, w318);
-    let (w337, w333) = q9.sin_cos();
+    let (w337, w333) = eomgen_runtime::trig::sin_cos(q9);
     let w335 = A::mul_add(w293, l2_z, w288);
-    let w339 = q8.cos();
+    let w339 = eomgen_runtime::trig::cos(q8);
     let w341 = -q8;
-    let w342 = w341.sin();
+    let w342 = eomgen_runtime::trig::sin(w341);
     let w344 = A::neg_mul_add(w307, l2_z, w299);
     let w345 = w342 * w344;
     let w346 = A::mul_sub(w339, w314, w345);

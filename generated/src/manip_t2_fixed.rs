@@ -101,14 +101,14 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let w2 = q1.cos();
-    let w4 = q3.cos();
-    let w7 = q6.cos();
-    let w9 = q8.cos();
+    let w2 = eomgen_runtime::trig::cos(q1);
+    let w4 = eomgen_runtime::trig::cos(q3);
+    let w7 = eomgen_runtime::trig::cos(q6);
+    let w9 = eomgen_runtime::trig::cos(q8);
     let w10 = 7.202880000000001e-5 * w9;
     let w12 = -q8;
-    let w13 = w12.sin();
-    let (w16, w20) = q9.sin_cos();
+    let w13 = eomgen_runtime::trig::sin(w12);
+    let (w16, w20) = eomgen_runtime::trig::sin_cos(q9);
     let w17 = 7.272000000000001e-5 * w16;
     let w21 = 7.488e-7 * w20;
     let w22 = w21 * w20;
@@ -123,8 +123,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w34 = w28 + w33;
     let w35 = 7.202880000000001e-5 + w34;
     let w37 = -q6;
-    let w38 = w37.sin();
-    let (w40, w48) = q7.sin_cos();
+    let w38 = eomgen_runtime::trig::sin(w37);
+    let (w40, w48) = eomgen_runtime::trig::sin_cos(q7);
     let w41 = 7.488e-7 * w16;
     let w43 = 7.272000000000001e-5 * w20;
     let w44 = w43 * w16;
@@ -187,7 +187,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w121 = w109 + w120;
     let w122 = 7.202880000000001e-5 + w121;
     let w124 = w122 + 0.0011519999999942399;
-    let (w132, w127) = q5.sin_cos();
+    let (w132, w127) = eomgen_runtime::trig::sin_cos(q5);
     let w128 = -0.00108 + w119;
     let w130 = w128 + -0.00432;
     let w134 = w40 * w112;
@@ -198,8 +198,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w139 = w124 + w138;
     let w140 = 0.0007063361166195261 + w139;
     let w142 = -q3;
-    let w143 = w142.sin();
-    let (w182, w145) = q4.sin_cos();
+    let w143 = eomgen_runtime::trig::sin(w142);
+    let (w182, w145) = eomgen_runtime::trig::sin_cos(q4);
     let w147 = w7 * w59;
     let w148 = A::mul_add(w38, w35, w147);
     let w151 = w7 * w103;
@@ -316,8 +316,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w303 = w291 + w302;
     let w304 = 0.0007063361166195261 + w303;
     let w306 = -q1;
-    let w307 = w306.sin();
-    let (w325, w309) = q2.sin_cos();
+    let w307 = eomgen_runtime::trig::sin(w306);
+    let (w325, w309) = eomgen_runtime::trig::sin_cos(q2);
     let w311 = w4 * w187;
     let w312 = A::mul_add(w143, w140, w311);
     let w315 = w4 * w285;
@@ -660,13 +660,13 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w821 = -w755;
     let w822 = -w163;
     let w823 = -w722;
-    let (w832, w828) = psi.sin_cos();
+    let (w832, w828) = eomgen_runtime::trig::sin_cos(psi);
     let w830 = w828 * psi_dot;
     let w834 = w832 * delta_ddot;
     let w835 = A::mul_add(delta_dot, w830, w834);
     let w836 = gamma_ddot - w835;
-    let (w839, w848) = q0.sin_cos();
-    let (w844, w841) = gamma.sin_cos();
+    let (w839, w848) = eomgen_runtime::trig::sin_cos(q0);
+    let (w844, w841) = eomgen_runtime::trig::sin_cos(gamma);
     let w842 = w841 * w828;
     let w845 = w844 * psi_dot;
     let w846 = A::mul_sub(w842, delta_dot, w845);
@@ -682,7 +682,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w861 = w857 * w860;
     let w862 = A::mul_sub(w854, w858, w861);
     let w863 = A::mul_add(0.000180224066899, w836, w862);
-    let (w871, w868) = delta.sin_cos();
+    let (w871, w868) = eomgen_runtime::trig::sin_cos(delta);
     let w869 = w868 * w832;
     let w872 = w871 * w844;
     let w873 = A::mul_add(w869, w841, w872);
@@ -1153,7 +1153,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w1578, w1581, w1582, w1545, w1583, w1584, w1466, w1585, w1380, w1586];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -1215,14 +1215,14 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let w2 = q1.cos();
-    let w4 = q3.cos();
-    let w7 = q6.cos();
-    let w9 = q8.cos();
+    let w2 = eomgen_runtime::trig::cos(q1);
+    let w4 = eomgen_runtime::trig::cos(q3);
+    let w7 = eomgen_runtime::trig::cos(q6);
+    let w9 = eomgen_runtime::trig::cos(q8);
     let w10 = 7.202880000000001e-5 * w9;
     let w12 = -q8;
-    let w13 = w12.sin();
-    let (w16, w20) = q9.sin_cos();
+    let w13 = eomgen_runtime::trig::sin(w12);
+    let (w16, w20) = eomgen_runtime::trig::sin_cos(q9);
     let w17 = 7.272000000000001e-5 * w16;
     let w21 = 7.488e-7 * w20;
     let w22 = w21 * w20;
@@ -1237,8 +1237,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w34 = w28 + w33;
     let w35 = 7.202880000000001e-5 + w34;
     let w37 = -q6;
-    let w38 = w37.sin();
-    let (w40, w48) = q7.sin_cos();
+    let w38 = eomgen_runtime::trig::sin(w37);
+    let (w40, w48) = eomgen_runtime::trig::sin_cos(q7);
     let w41 = 7.488e-7 * w16;
     let w43 = 7.272000000000001e-5 * w20;
     let w44 = w43 * w16;
@@ -1309,7 +1309,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w121 = w109 + w120;
     let w122 = 7.202880000000001e-5 + w121;
     let w124 = w122 + 0.0011519999999942399;
-    let (w132, w127) = q5.sin_cos();
+    let (w132, w127) = eomgen_runtime::trig::sin_cos(q5);
     let w128 = -0.00108 + w119;
     let w130 = w128 + -0.00432;
     let w134 = w40 * w112;
@@ -1324,8 +1324,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w139 = w124 + w138;
     let w140 = 0.0007063361166195261 + w139;
     let w142 = -q3;
-    let w143 = w142.sin();
-    let (w182, w145) = q4.sin_cos();
+    let w143 = eomgen_runtime::trig::sin(w142);
+    let (w182, w145) = eomgen_runtime::trig::sin_cos(q4);
     let w147 = w7 * w59;
     let w148 = F64x4::mul_add::<
         A,
@@ -1518,8 +1518,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w303 = w291 + w302;
     let w304 = 0.0007063361166195261 + w303;
     let w306 = -q1;
-    let w307 = w306.sin();
-    let (w325, w309) = q2.sin_cos();
+    let w307 = eomgen_runtime::trig::sin(w306);
+    let (w325, w309) = eomgen_runtime::trig::sin_cos(q2);
     let w311 = w4 * w187;
     let w312 = F64x4::mul_add::<
         A,
@@ -2184,15 +2184,15 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w821 = -w755;
     let w822 = -w163;
     let w823 = -w722;
-    let (w832, w828) = psi.sin_cos();
+    let (w832, w828) = eomgen_runtime::trig::sin_cos(psi);
     let w830 = w828 * psi_dot;
     let w834 = w832 * delta_ddot;
     let w835 = F64x4::mul_add::<
         A,
     >(F64x4::from(delta_dot), F64x4::from(w830), F64x4::from(w834));
     let w836 = gamma_ddot - w835;
-    let (w839, w848) = q0.sin_cos();
-    let (w844, w841) = gamma.sin_cos();
+    let (w839, w848) = eomgen_runtime::trig::sin_cos(q0);
+    let (w844, w841) = eomgen_runtime::trig::sin_cos(gamma);
     let w842 = w841 * w828;
     let w845 = w844 * psi_dot;
     let w846 = F64x4::mul_sub::<
@@ -2220,7 +2220,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w863 = F64x4::mul_add::<
         A,
     >(F64x4::from(0.000180224066899), F64x4::from(w836), F64x4::from(w862));
-    let (w871, w868) = delta.sin_cos();
+    let (w871, w868) = eomgen_runtime::trig::sin_cos(delta);
     let w869 = w868 * w832;
     let w872 = w871 * w844;
     let w873 = F64x4::mul_add::<
@@ -3339,11 +3339,11 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w30, w2) = q0.sin_cos();
-    let (w12, w4) = psi.sin_cos();
-    let (w16, w6) = gamma.sin_cos();
+    let (w30, w2) = eomgen_runtime::trig::sin_cos(q0);
+    let (w12, w4) = eomgen_runtime::trig::sin_cos(psi);
+    let (w16, w6) = eomgen_runtime::trig::sin_cos(gamma);
     let w7 = w4 * w6;
-    let (w15, w11) = delta.sin_cos();
+    let (w15, w11) = eomgen_runtime::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -3395,11 +3395,11 @@ fn energies_with<A: MulAdd>(
     let w97 = A::mul_add(w93, w95, w90);
     let w98 = 0.5 * w97;
     let w99 = A::mul_add(0.0591876055935, w82, w98);
-    let (w106, w101) = q2.sin_cos();
+    let (w106, w101) = eomgen_runtime::trig::sin_cos(q2);
     let w104 = A::mul_add(-0.133333333333, w51, w44);
-    let w108 = q1.cos();
+    let w108 = eomgen_runtime::trig::cos(q1);
     let w110 = -q1;
-    let w111 = w110.sin();
+    let w111 = eomgen_runtime::trig::sin(w110);
     let w113 = A::neg_mul_add(-0.133333333333, w73, w61);
     let w114 = w111 * w113;
     let w115 = A::mul_sub(w108, w80, w114);
@@ -3434,11 +3434,11 @@ fn energies_with<A: MulAdd>(
     let w156 = 9.70676731736e-6 * w155;
     let w158 = A::mul_add(w155, w156, w152);
     let w160 = A::mul_add(0.5, w158, w147);
-    let (w166, w162) = q4.sin_cos();
+    let (w166, w162) = eomgen_runtime::trig::sin_cos(q4);
     let w164 = A::mul_add(-0.133333333333, w122, w117);
-    let w168 = q3.cos();
+    let w168 = eomgen_runtime::trig::cos(q3);
     let w170 = -q3;
-    let w171 = w170.sin();
+    let w171 = eomgen_runtime::trig::sin(w170);
     let w173 = A::neg_mul_add(-0.133333333333, w136, w128);
     let w174 = w171 * w173;
     let w175 = A::mul_sub(w168, w143, w174);
@@ -3473,7 +3473,7 @@ fn energies_with<A: MulAdd>(
     let w216 = 9.70676731736e-6 * w215;
     let w218 = A::mul_add(w215, w216, w212);
     let w220 = A::mul_add(0.5, w218, w207);
-    let (w227, w223) = q5.sin_cos();
+    let (w227, w223) = eomgen_runtime::trig::sin_cos(q5);
     let w225 = A::mul_add(-0.133333333333, w182, w177);
     let w228 = w227 * w203;
     let w229 = A::mul_sub(w223, w225, w228);
@@ -3500,11 +3500,11 @@ fn energies_with<A: MulAdd>(
     let w263 = 7.488e-7 * w261;
     let w265 = A::mul_add(w261, w263, w258);
     let w267 = A::mul_add(0.5, w265, w251);
-    let (w274, w269) = q7.sin_cos();
+    let (w274, w269) = eomgen_runtime::trig::sin_cos(q7);
     let w272 = A::mul_add(-0.1, w232, w229);
-    let w276 = q6.cos();
+    let w276 = eomgen_runtime::trig::cos(q6);
     let w278 = -q6;
-    let w279 = w278.sin();
+    let w279 = eomgen_runtime::trig::sin(w278);
     let w281 = A::neg_mul_add(-0.1, w240, w237);
     let w282 = w279 * w281;
     let w283 = A::mul_sub(w276, w247, w282);
@@ -3539,11 +3539,11 @@ fn energies_with<A: MulAdd>(
     let w324 = 7.488e-7 * w323;
     let w326 = A::mul_add(w323, w324, w320);
     let w328 = A::mul_add(0.5, w326, w315);
-    let (w334, w330) = q9.sin_cos();
+    let (w334, w330) = eomgen_runtime::trig::sin_cos(q9);
     let w332 = A::mul_add(-0.1, w290, w285);
-    let w336 = q8.cos();
+    let w336 = eomgen_runtime::trig::cos(q8);
     let w338 = -q8;
-    let w339 = w338.sin();
+    let w339 = eomgen_runtime::trig::sin(w338);
     let w341 = A::neg_mul_add(-0.1, w304, w296);
     let w342 = w339 * w341;
     let w343 = A::mul_sub(w336, w311, w342);

@@ -228,7 +228,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w11 = A::mul_add(m2, w9, I2_yy);
     let w13 = l2_z * l2_z;
     let w15 = A::mul_add(m2, w13, w11);
-    let (w34, w17) = q7.sin_cos();
+    let (w34, w17) = eomgen_runtime::trig::sin_cos(q7);
     let w18 = m2 * c2_z;
     let w19 = w17 * w18;
     let w20 = l2_z * w19;
@@ -237,7 +237,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w23 = w11 + w22;
     let w24 = 2.0 * m2;
     let w26 = A::mul_add(w24, w13, w23);
-    let (w33, w28) = q6.sin_cos();
+    let (w33, w28) = eomgen_runtime::trig::sin_cos(q6);
     let w29 = w18 + w19;
     let w31 = A::mul_add(m2, l2_z, w29);
     let w35 = w34 * w18;
@@ -249,7 +249,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w41 = w11 + w40;
     let w43 = 3.0 * m2;
     let w45 = A::mul_add(w43, w13, w41);
-    let (w52, w47) = q5.sin_cos();
+    let (w52, w47) = eomgen_runtime::trig::sin_cos(q5);
     let w48 = w18 + w37;
     let w50 = A::mul_add(w24, l2_z, w48);
     let w53 = w28 * w35;
@@ -263,7 +263,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w62 = m2 + w43;
     let w64 = l1_z * l1_z;
     let w66 = A::mul_add(w62, w64, w61);
-    let (w73, w68) = q4.sin_cos();
+    let (w73, w68) = eomgen_runtime::trig::sin_cos(q4);
     let w69 = w18 + w57;
     let w71 = A::mul_add(w43, l2_z, w69);
     let w74 = w47 * w55;
@@ -276,7 +276,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w82 = w5 + w81;
     let w83 = m1 + w62;
     let w85 = A::mul_add(w83, w64, w82);
-    let (w93, w87) = q3.sin_cos();
+    let (w93, w87) = eomgen_runtime::trig::sin_cos(q3);
     let w88 = m1 * c1_z;
     let w89 = w88 + w78;
     let w91 = A::mul_add(w62, l1_z, w89);
@@ -290,7 +290,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w102 = w5 + w101;
     let w103 = m1 + w83;
     let w105 = A::mul_add(w103, w64, w102);
-    let (w112, w107) = q2.sin_cos();
+    let (w112, w107) = eomgen_runtime::trig::sin_cos(q2);
     let w108 = w88 + w98;
     let w110 = A::mul_add(w83, l1_z, w108);
     let w113 = w87 * w96;
@@ -303,7 +303,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w121 = w5 + w120;
     let w122 = m1 + w103;
     let w124 = A::mul_add(w122, w64, w121);
-    let (w131, w126) = q1.sin_cos();
+    let (w131, w126) = eomgen_runtime::trig::sin_cos(q1);
     let w127 = w88 + w117;
     let w129 = A::mul_add(w103, l1_z, w127);
     let w132 = w107 * w115;
@@ -403,14 +403,14 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w297 = w131 * w296;
     let w298 = A::mul_sub(w126, w290, w297);
     let w300 = A::mul_add(l1_z, w298, w292);
-    let (w308, w304) = psi.sin_cos();
+    let (w308, w304) = eomgen_runtime::trig::sin_cos(psi);
     let w306 = w304 * psi_dot;
     let w310 = w308 * delta_ddot;
     let w311 = A::mul_add(delta_dot, w306, w310);
     let w312 = gamma_ddot - w311;
     let w313 = I1_yy * w312;
-    let (w315, w324) = q0.sin_cos();
-    let (w320, w317) = gamma.sin_cos();
+    let (w315, w324) = eomgen_runtime::trig::sin_cos(q0);
+    let (w320, w317) = eomgen_runtime::trig::sin_cos(gamma);
     let w318 = w317 * w304;
     let w321 = w320 * psi_dot;
     let w322 = A::mul_sub(w318, delta_dot, w321);
@@ -426,7 +426,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w339 = w334 * w338;
     let w340 = A::mul_sub(w330, w335, w339);
     let w341 = w313 + w340;
-    let (w349, w346) = delta.sin_cos();
+    let (w349, w346) = eomgen_runtime::trig::sin_cos(delta);
     let w347 = w346 * w308;
     let w350 = w349 * w320;
     let w351 = A::mul_add(w347, w317, w350);
@@ -743,7 +743,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w767, w768, w769, w770, w771, w772, w773, w774];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -830,7 +830,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w11 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w9), F64x4::from(I2_yy));
     let w13 = l2_z * l2_z;
     let w15 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w13), F64x4::from(w11));
-    let (w34, w17) = q7.sin_cos();
+    let (w34, w17) = eomgen_runtime::trig::sin_cos(q7);
     let w18 = m2 * c2_z;
     let w19 = w17 * w18;
     let w20 = l2_z * w19;
@@ -839,7 +839,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w23 = w11 + w22;
     let w24 = 2.0 * m2;
     let w26 = F64x4::mul_add::<A>(F64x4::from(w24), F64x4::from(w13), F64x4::from(w23));
-    let (w33, w28) = q6.sin_cos();
+    let (w33, w28) = eomgen_runtime::trig::sin_cos(q6);
     let w29 = w18 + w19;
     let w31 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(l2_z), F64x4::from(w29));
     let w35 = w34 * w18;
@@ -851,7 +851,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w41 = w11 + w40;
     let w43 = 3.0 * m2;
     let w45 = F64x4::mul_add::<A>(F64x4::from(w43), F64x4::from(w13), F64x4::from(w41));
-    let (w52, w47) = q5.sin_cos();
+    let (w52, w47) = eomgen_runtime::trig::sin_cos(q5);
     let w48 = w18 + w37;
     let w50 = F64x4::mul_add::<A>(F64x4::from(w24), F64x4::from(l2_z), F64x4::from(w48));
     let w53 = w28 * w35;
@@ -865,7 +865,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w62 = m2 + w43;
     let w64 = l1_z * l1_z;
     let w66 = F64x4::mul_add::<A>(F64x4::from(w62), F64x4::from(w64), F64x4::from(w61));
-    let (w73, w68) = q4.sin_cos();
+    let (w73, w68) = eomgen_runtime::trig::sin_cos(q4);
     let w69 = w18 + w57;
     let w71 = F64x4::mul_add::<A>(F64x4::from(w43), F64x4::from(l2_z), F64x4::from(w69));
     let w74 = w47 * w55;
@@ -878,7 +878,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w82 = w5 + w81;
     let w83 = m1 + w62;
     let w85 = F64x4::mul_add::<A>(F64x4::from(w83), F64x4::from(w64), F64x4::from(w82));
-    let (w93, w87) = q3.sin_cos();
+    let (w93, w87) = eomgen_runtime::trig::sin_cos(q3);
     let w88 = m1 * c1_z;
     let w89 = w88 + w78;
     let w91 = F64x4::mul_add::<A>(F64x4::from(w62), F64x4::from(l1_z), F64x4::from(w89));
@@ -894,7 +894,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w105 = F64x4::mul_add::<
         A,
     >(F64x4::from(w103), F64x4::from(w64), F64x4::from(w102));
-    let (w112, w107) = q2.sin_cos();
+    let (w112, w107) = eomgen_runtime::trig::sin_cos(q2);
     let w108 = w88 + w98;
     let w110 = F64x4::mul_add::<
         A,
@@ -915,7 +915,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w124 = F64x4::mul_add::<
         A,
     >(F64x4::from(w122), F64x4::from(w64), F64x4::from(w121));
-    let (w131, w126) = q1.sin_cos();
+    let (w131, w126) = eomgen_runtime::trig::sin_cos(q1);
     let w127 = w88 + w117;
     let w129 = F64x4::mul_add::<
         A,
@@ -1121,7 +1121,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w300 = F64x4::mul_add::<
         A,
     >(F64x4::from(l1_z), F64x4::from(w298), F64x4::from(w292));
-    let (w308, w304) = psi.sin_cos();
+    let (w308, w304) = eomgen_runtime::trig::sin_cos(psi);
     let w306 = w304 * psi_dot;
     let w310 = w308 * delta_ddot;
     let w311 = F64x4::mul_add::<
@@ -1129,8 +1129,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(delta_dot), F64x4::from(w306), F64x4::from(w310));
     let w312 = gamma_ddot - w311;
     let w313 = I1_yy * w312;
-    let (w315, w324) = q0.sin_cos();
-    let (w320, w317) = gamma.sin_cos();
+    let (w315, w324) = eomgen_runtime::trig::sin_cos(q0);
+    let (w320, w317) = eomgen_runtime::trig::sin_cos(gamma);
     let w318 = w317 * w304;
     let w321 = w320 * psi_dot;
     let w322 = F64x4::mul_sub::<
@@ -1156,7 +1156,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w330), F64x4::from(w335), F64x4::from(w339));
     let w341 = w313 + w340;
-    let (w349, w346) = delta.sin_cos();
+    let (w349, w346) = eomgen_runtime::trig::sin_cos(delta);
     let w347 = w346 * w308;
     let w350 = w349 * w320;
     let w351 = F64x4::mul_add::<
@@ -1844,11 +1844,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w32, w4) = q0.sin_cos();
-    let (w14, w6) = psi.sin_cos();
-    let (w18, w8) = gamma.sin_cos();
+    let (w32, w4) = eomgen_runtime::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = delta.sin_cos();
+    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -1900,7 +1900,7 @@ fn energies_with<A: MulAdd>(
     let w99 = A::mul_add(w95, w97, w92);
     let w100 = 0.5 * w99;
     let w101 = A::mul_add(w2, w84, w100);
-    let (w108, w103) = q1.sin_cos();
+    let (w108, w103) = eomgen_runtime::trig::sin_cos(q1);
     let w106 = A::mul_add(w52, l1_z, w46);
     let w109 = w108 * w82;
     let w110 = A::mul_sub(w103, w106, w109);
@@ -1927,7 +1927,7 @@ fn energies_with<A: MulAdd>(
     let w140 = I1_zz * w139;
     let w142 = A::mul_add(w139, w140, w136);
     let w144 = A::mul_add(0.5, w142, w131);
-    let (w150, w146) = q2.sin_cos();
+    let (w150, w146) = eomgen_runtime::trig::sin_cos(q2);
     let w148 = A::mul_add(w112, l1_z, w110);
     let w151 = w150 * w127;
     let w152 = A::mul_sub(w146, w148, w151);
@@ -1954,7 +1954,7 @@ fn energies_with<A: MulAdd>(
     let w182 = I1_zz * w181;
     let w184 = A::mul_add(w181, w182, w178);
     let w186 = A::mul_add(0.5, w184, w173);
-    let (w192, w188) = q3.sin_cos();
+    let (w192, w188) = eomgen_runtime::trig::sin_cos(q3);
     let w190 = A::mul_add(w154, l1_z, w152);
     let w193 = w192 * w169;
     let w194 = A::mul_sub(w188, w190, w193);
@@ -1982,7 +1982,7 @@ fn energies_with<A: MulAdd>(
     let w226 = A::mul_add(w223, w224, w220);
     let w228 = A::mul_add(0.5, w226, w215);
     let w230 = 0.5 * m2;
-    let (w236, w232) = q4.sin_cos();
+    let (w236, w232) = eomgen_runtime::trig::sin_cos(q4);
     let w234 = A::mul_add(w196, l1_z, w194);
     let w237 = w236 * w211;
     let w238 = A::mul_sub(w232, w234, w237);
@@ -2009,7 +2009,7 @@ fn energies_with<A: MulAdd>(
     let w272 = I2_zz * w270;
     let w274 = A::mul_add(w270, w272, w267);
     let w276 = A::mul_add(0.5, w274, w260);
-    let (w283, w278) = q5.sin_cos();
+    let (w283, w278) = eomgen_runtime::trig::sin_cos(q5);
     let w281 = A::mul_add(w240, l2_z, w238);
     let w284 = w283 * w256;
     let w285 = A::mul_sub(w278, w281, w284);
@@ -2036,7 +2036,7 @@ fn energies_with<A: MulAdd>(
     let w315 = I2_zz * w314;
     let w317 = A::mul_add(w314, w315, w311);
     let w319 = A::mul_add(0.5, w317, w306);
-    let (w325, w321) = q6.sin_cos();
+    let (w325, w321) = eomgen_runtime::trig::sin_cos(q6);
     let w323 = A::mul_add(w287, l2_z, w285);
     let w326 = w325 * w302;
     let w327 = A::mul_sub(w321, w323, w326);
@@ -2063,7 +2063,7 @@ fn energies_with<A: MulAdd>(
     let w357 = I2_zz * w356;
     let w359 = A::mul_add(w356, w357, w353);
     let w361 = A::mul_add(0.5, w359, w348);
-    let (w367, w363) = q7.sin_cos();
+    let (w367, w363) = eomgen_runtime::trig::sin_cos(q7);
     let w365 = A::mul_add(w329, l2_z, w327);
     let w368 = w367 * w344;
     let w369 = A::mul_sub(w363, w365, w368);

@@ -241,31 +241,31 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
     let w7 = -q1;
-    let w8 = w7.sin();
-    let (w793, w10) = q3.sin_cos();
+    let w8 = eomgen_runtime::trig::sin(w7);
+    let (w793, w10) = eomgen_runtime::trig::sin_cos(q3);
     let w12 = I1_xx + w4;
-    let w14 = q4.cos();
-    let (w634, w16) = q6.sin_cos();
-    let w18 = q7.cos();
-    let (w472, w20) = q9.sin_cos();
-    let (w402, w22) = q10.sin_cos();
+    let w14 = eomgen_runtime::trig::cos(q4);
+    let (w634, w16) = eomgen_runtime::trig::sin_cos(q6);
+    let w18 = eomgen_runtime::trig::cos(q7);
+    let (w472, w20) = eomgen_runtime::trig::sin_cos(q9);
+    let (w402, w22) = eomgen_runtime::trig::sin_cos(q10);
     let w26 = c2_z * c2_z;
     let w27 = m2 * w26;
     let w28 = I2_xx + w27;
-    let w30 = q11.cos();
-    let (w242, w32) = q13.sin_cos();
-    let w34 = q14.cos();
-    let (w95, w36) = q16.sin_cos();
-    let w38 = q17.cos();
-    let (w43, w40) = q19.sin_cos();
+    let w30 = eomgen_runtime::trig::cos(q11);
+    let (w242, w32) = eomgen_runtime::trig::sin_cos(q13);
+    let w34 = eomgen_runtime::trig::cos(q14);
+    let (w95, w36) = eomgen_runtime::trig::sin_cos(q16);
+    let w38 = eomgen_runtime::trig::cos(q17);
+    let (w43, w40) = eomgen_runtime::trig::sin_cos(q19);
     let w41 = w40 * w28;
     let w45 = w43 * I2_zz;
     let w46 = w45 * w43;
     let w47 = A::mul_add(w41, w40, w46);
     let w49 = -q17;
-    let w50 = w49.sin();
+    let w50 = eomgen_runtime::trig::sin(w49);
     let w52 = -q18;
-    let w53 = w52.sin();
+    let w53 = eomgen_runtime::trig::sin(w52);
     let w54 = w40 * I2_zz;
     let w56 = w43 * w28;
     let w57 = w56 * w40;
@@ -276,7 +276,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w64 = w41 * w43;
     let w65 = A::mul_sub(w45, w40, w64);
     let w66 = w65 * w53;
-    let w68 = q18.cos();
+    let w68 = eomgen_runtime::trig::cos(q18);
     let w70 = I2_yy + w27;
     let w71 = w68 * w70;
     let w74 = w54 * w40;
@@ -332,8 +332,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w136 = A::mul_add(w113, w36, w135);
     let w137 = w34 * w136;
     let w138 = -q14;
-    let w139 = w138.sin();
-    let w141 = q15.cos();
+    let w139 = eomgen_runtime::trig::sin(w138);
+    let w141 = eomgen_runtime::trig::cos(q15);
     let w142 = w50 * w47;
     let w143 = w38 * w59;
     let w144 = w142 - w143;
@@ -351,7 +351,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w161 = A::mul_add(w150, w36, w160);
     let w162 = w141 * w161;
     let w163 = -q15;
-    let w164 = w163.sin();
+    let w164 = eomgen_runtime::trig::sin(w163);
     let w166 = w95 * w93;
     let w167 = A::mul_sub(w36, w111, w166);
     let w170 = w95 * w123;
@@ -448,8 +448,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w295 = A::mul_add(w270, w32, w294);
     let w296 = w30 * w295;
     let w297 = -q11;
-    let w298 = w297.sin();
-    let w300 = q12.cos();
+    let w298 = eomgen_runtime::trig::sin(w297);
+    let w300 = eomgen_runtime::trig::cos(q12);
     let w301 = w139 * w136;
     let w303 = A::mul_add(w34, w175, w301);
     let w306 = w34 * w220;
@@ -466,7 +466,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w320 = A::mul_add(w309, w32, w319);
     let w321 = w300 * w320;
     let w322 = -q12;
-    let w323 = w322.sin();
+    let w323 = eomgen_runtime::trig::sin(w322);
     let w325 = w242 * w240;
     let w326 = A::mul_sub(w32, w268, w325);
     let w329 = w242 * w282;
@@ -600,8 +600,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w508 = A::mul_add(w488, w20, w507);
     let w509 = w18 * w508;
     let w510 = -q7;
-    let w511 = w510.sin();
-    let w513 = q8.cos();
+    let w511 = eomgen_runtime::trig::sin(w510);
+    let w513 = eomgen_runtime::trig::cos(q8);
     let w514 = w298 * w295;
     let w516 = A::mul_add(w30, w334, w514);
     let w519 = w30 * w379;
@@ -624,7 +624,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w541 = A::mul_add(w533, w20, w540);
     let w542 = w513 * w541;
     let w543 = -q8;
-    let w544 = w543.sin();
+    let w544 = eomgen_runtime::trig::sin(w543);
     let w546 = w472 * w470;
     let w547 = A::mul_sub(w20, w486, w546);
     let w550 = w472 * w494;
@@ -730,8 +730,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w687 = A::mul_add(w662, w16, w686);
     let w688 = w14 * w687;
     let w689 = -q4;
-    let w690 = w689.sin();
-    let w692 = q5.cos();
+    let w690 = eomgen_runtime::trig::sin(w689);
+    let w692 = eomgen_runtime::trig::cos(q5);
     let w693 = w511 * w508;
     let w695 = A::mul_add(w18, w555, w693);
     let w698 = w18 * w611;
@@ -748,7 +748,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w712 = A::mul_add(w701, w16, w711);
     let w713 = w692 * w712;
     let w714 = -q5;
-    let w715 = w714.sin();
+    let w715 = eomgen_runtime::trig::sin(w714);
     let w717 = w634 * w632;
     let w718 = A::mul_sub(w16, w660, w717);
     let w721 = w634 * w674;
@@ -844,8 +844,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w845 = w844 * w793;
     let w846 = A::mul_add(w821, w10, w845);
     let w847 = w8 * w846;
-    let w848 = q1.cos();
-    let w850 = q2.cos();
+    let w848 = eomgen_runtime::trig::cos(q1);
+    let w850 = eomgen_runtime::trig::cos(q2);
     let w851 = w690 * w687;
     let w853 = A::mul_add(w14, w726, w851);
     let w856 = w14 * w771;
@@ -862,7 +862,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w870 = A::mul_add(w859, w10, w869);
     let w871 = w850 * w870;
     let w872 = -q2;
-    let w873 = w872.sin();
+    let w873 = eomgen_runtime::trig::sin(w872);
     let w875 = w793 * w791;
     let w876 = A::mul_sub(w10, w819, w875);
     let w879 = w793 * w833;
@@ -2375,13 +2375,13 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3145 = -w2363;
     let w3146 = -w2778;
     let w3147 = -w98;
-    let (w3155, w3151) = psi.sin_cos();
+    let (w3155, w3151) = eomgen_runtime::trig::sin_cos(psi);
     let w3153 = w3151 * psi_dot;
     let w3157 = w3155 * delta_ddot;
     let w3158 = A::mul_add(delta_dot, w3153, w3157);
     let w3159 = gamma_ddot - w3158;
-    let (w3162, w3171) = q0.sin_cos();
-    let (w3167, w3164) = gamma.sin_cos();
+    let (w3162, w3171) = eomgen_runtime::trig::sin_cos(q0);
+    let (w3167, w3164) = eomgen_runtime::trig::sin_cos(gamma);
     let w3165 = w3164 * w3151;
     let w3168 = w3167 * psi_dot;
     let w3169 = A::mul_sub(w3165, delta_dot, w3168);
@@ -2397,7 +2397,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3184 = w3180 * w3183;
     let w3185 = A::mul_sub(w3177, w3181, w3184);
     let w3186 = A::mul_add(I1_yy, w3159, w3185);
-    let (w3194, w3191) = delta.sin_cos();
+    let (w3194, w3191) = eomgen_runtime::trig::sin_cos(delta);
     let w3192 = w3191 * w3155;
     let w3195 = w3194 * w3167;
     let w3196 = A::mul_add(w3192, w3164, w3195);
@@ -3647,7 +3647,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w4397,
     ];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -3735,31 +3735,31 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
     let w7 = -q1;
-    let w8 = w7.sin();
-    let (w793, w10) = q3.sin_cos();
+    let w8 = eomgen_runtime::trig::sin(w7);
+    let (w793, w10) = eomgen_runtime::trig::sin_cos(q3);
     let w12 = I1_xx + w4;
-    let w14 = q4.cos();
-    let (w634, w16) = q6.sin_cos();
-    let w18 = q7.cos();
-    let (w472, w20) = q9.sin_cos();
-    let (w402, w22) = q10.sin_cos();
+    let w14 = eomgen_runtime::trig::cos(q4);
+    let (w634, w16) = eomgen_runtime::trig::sin_cos(q6);
+    let w18 = eomgen_runtime::trig::cos(q7);
+    let (w472, w20) = eomgen_runtime::trig::sin_cos(q9);
+    let (w402, w22) = eomgen_runtime::trig::sin_cos(q10);
     let w26 = c2_z * c2_z;
     let w27 = m2 * w26;
     let w28 = I2_xx + w27;
-    let w30 = q11.cos();
-    let (w242, w32) = q13.sin_cos();
-    let w34 = q14.cos();
-    let (w95, w36) = q16.sin_cos();
-    let w38 = q17.cos();
-    let (w43, w40) = q19.sin_cos();
+    let w30 = eomgen_runtime::trig::cos(q11);
+    let (w242, w32) = eomgen_runtime::trig::sin_cos(q13);
+    let w34 = eomgen_runtime::trig::cos(q14);
+    let (w95, w36) = eomgen_runtime::trig::sin_cos(q16);
+    let w38 = eomgen_runtime::trig::cos(q17);
+    let (w43, w40) = eomgen_runtime::trig::sin_cos(q19);
     let w41 = w40 * w28;
     let w45 = w43 * I2_zz;
     let w46 = w45 * w43;
     let w47 = F64x4::mul_add::<A>(F64x4::from(w41), F64x4::from(w40), F64x4::from(w46));
     let w49 = -q17;
-    let w50 = w49.sin();
+    let w50 = eomgen_runtime::trig::sin(w49);
     let w52 = -q18;
-    let w53 = w52.sin();
+    let w53 = eomgen_runtime::trig::sin(w52);
     let w54 = w40 * I2_zz;
     let w56 = w43 * w28;
     let w57 = w56 * w40;
@@ -3770,7 +3770,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w64 = w41 * w43;
     let w65 = F64x4::mul_sub::<A>(F64x4::from(w45), F64x4::from(w40), F64x4::from(w64));
     let w66 = w65 * w53;
-    let w68 = q18.cos();
+    let w68 = eomgen_runtime::trig::cos(q18);
     let w70 = I2_yy + w27;
     let w71 = w68 * w70;
     let w74 = w54 * w40;
@@ -3842,8 +3842,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w113), F64x4::from(w36), F64x4::from(w135));
     let w137 = w34 * w136;
     let w138 = -q14;
-    let w139 = w138.sin();
-    let w141 = q15.cos();
+    let w139 = eomgen_runtime::trig::sin(w138);
+    let w141 = eomgen_runtime::trig::cos(q15);
     let w142 = w50 * w47;
     let w143 = w38 * w59;
     let w144 = w142 - w143;
@@ -3871,7 +3871,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w150), F64x4::from(w36), F64x4::from(w160));
     let w162 = w141 * w161;
     let w163 = -q15;
-    let w164 = w163.sin();
+    let w164 = eomgen_runtime::trig::sin(w163);
     let w166 = w95 * w93;
     let w167 = F64x4::mul_sub::<
         A,
@@ -4034,8 +4034,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w270), F64x4::from(w32), F64x4::from(w294));
     let w296 = w30 * w295;
     let w297 = -q11;
-    let w298 = w297.sin();
-    let w300 = q12.cos();
+    let w298 = eomgen_runtime::trig::sin(w297);
+    let w300 = eomgen_runtime::trig::cos(q12);
     let w301 = w139 * w136;
     let w303 = F64x4::mul_add::<
         A,
@@ -4064,7 +4064,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w309), F64x4::from(w32), F64x4::from(w319));
     let w321 = w300 * w320;
     let w322 = -q12;
-    let w323 = w322.sin();
+    let w323 = eomgen_runtime::trig::sin(w322);
     let w325 = w242 * w240;
     let w326 = F64x4::mul_sub::<
         A,
@@ -4286,8 +4286,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w488), F64x4::from(w20), F64x4::from(w507));
     let w509 = w18 * w508;
     let w510 = -q7;
-    let w511 = w510.sin();
-    let w513 = q8.cos();
+    let w511 = eomgen_runtime::trig::sin(w510);
+    let w513 = eomgen_runtime::trig::cos(q8);
     let w514 = w298 * w295;
     let w516 = F64x4::mul_add::<
         A,
@@ -4326,7 +4326,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w533), F64x4::from(w20), F64x4::from(w540));
     let w542 = w513 * w541;
     let w543 = -q8;
-    let w544 = w543.sin();
+    let w544 = eomgen_runtime::trig::sin(w543);
     let w546 = w472 * w470;
     let w547 = F64x4::mul_sub::<
         A,
@@ -4502,8 +4502,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w662), F64x4::from(w16), F64x4::from(w686));
     let w688 = w14 * w687;
     let w689 = -q4;
-    let w690 = w689.sin();
-    let w692 = q5.cos();
+    let w690 = eomgen_runtime::trig::sin(w689);
+    let w692 = eomgen_runtime::trig::cos(q5);
     let w693 = w511 * w508;
     let w695 = F64x4::mul_add::<
         A,
@@ -4532,7 +4532,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w701), F64x4::from(w16), F64x4::from(w711));
     let w713 = w692 * w712;
     let w714 = -q5;
-    let w715 = w714.sin();
+    let w715 = eomgen_runtime::trig::sin(w714);
     let w717 = w634 * w632;
     let w718 = F64x4::mul_sub::<
         A,
@@ -4694,8 +4694,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w821), F64x4::from(w10), F64x4::from(w845));
     let w847 = w8 * w846;
-    let w848 = q1.cos();
-    let w850 = q2.cos();
+    let w848 = eomgen_runtime::trig::cos(q1);
+    let w850 = eomgen_runtime::trig::cos(q2);
     let w851 = w690 * w687;
     let w853 = F64x4::mul_add::<
         A,
@@ -4724,7 +4724,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w859), F64x4::from(w10), F64x4::from(w869));
     let w871 = w850 * w870;
     let w872 = -q2;
-    let w873 = w872.sin();
+    let w873 = eomgen_runtime::trig::sin(w872);
     let w875 = w793 * w791;
     let w876 = F64x4::mul_sub::<
         A,
@@ -7713,15 +7713,15 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3145 = -w2363;
     let w3146 = -w2778;
     let w3147 = -w98;
-    let (w3155, w3151) = psi.sin_cos();
+    let (w3155, w3151) = eomgen_runtime::trig::sin_cos(psi);
     let w3153 = w3151 * psi_dot;
     let w3157 = w3155 * delta_ddot;
     let w3158 = F64x4::mul_add::<
         A,
     >(F64x4::from(delta_dot), F64x4::from(w3153), F64x4::from(w3157));
     let w3159 = gamma_ddot - w3158;
-    let (w3162, w3171) = q0.sin_cos();
-    let (w3167, w3164) = gamma.sin_cos();
+    let (w3162, w3171) = eomgen_runtime::trig::sin_cos(q0);
+    let (w3167, w3164) = eomgen_runtime::trig::sin_cos(gamma);
     let w3165 = w3164 * w3151;
     let w3168 = w3167 * psi_dot;
     let w3169 = F64x4::mul_sub::<
@@ -7749,7 +7749,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3186 = F64x4::mul_add::<
         A,
     >(F64x4::from(I1_yy), F64x4::from(w3159), F64x4::from(w3185));
-    let (w3194, w3191) = delta.sin_cos();
+    let (w3194, w3191) = eomgen_runtime::trig::sin_cos(delta);
     let w3192 = w3191 * w3155;
     let w3195 = w3194 * w3167;
     let w3196 = F64x4::mul_add::<
@@ -9865,11 +9865,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w32, w4) = q0.sin_cos();
-    let (w14, w6) = psi.sin_cos();
-    let (w18, w8) = gamma.sin_cos();
+    let (w32, w4) = eomgen_runtime::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = delta.sin_cos();
+    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -9921,17 +9921,17 @@ fn energies_with<A: MulAdd>(
     let w99 = A::mul_add(w95, w97, w92);
     let w100 = 0.5 * w99;
     let w101 = A::mul_add(w2, w84, w100);
-    let (w117, w103) = q3.sin_cos();
-    let w105 = q1.cos();
+    let (w117, w103) = eomgen_runtime::trig::sin_cos(q3);
+    let w105 = eomgen_runtime::trig::cos(q1);
     let w108 = A::mul_add(w52, l1_z, w46);
     let w110 = -q1;
-    let w111 = w110.sin();
+    let w111 = eomgen_runtime::trig::sin(w110);
     let w113 = A::neg_mul_add(w75, l1_z, w63);
     let w114 = w111 * w113;
     let w115 = A::mul_add(w105, w108, w114);
-    let w119 = q2.cos();
+    let w119 = eomgen_runtime::trig::cos(q2);
     let w121 = -q2;
-    let w122 = w121.sin();
+    let w122 = eomgen_runtime::trig::sin(w121);
     let w124 = w111 * w108;
     let w125 = A::mul_sub(w105, w113, w124);
     let w126 = w122 * w125;
@@ -9972,17 +9972,17 @@ fn energies_with<A: MulAdd>(
     let w176 = I1_zz * w175;
     let w178 = A::mul_add(w175, w176, w172);
     let w180 = A::mul_add(0.5, w178, w167);
-    let (w195, w182) = q6.sin_cos();
-    let w184 = q4.cos();
+    let (w195, w182) = eomgen_runtime::trig::sin_cos(q6);
+    let w184 = eomgen_runtime::trig::cos(q4);
     let w186 = A::mul_add(w139, l1_z, w129);
     let w188 = -q4;
-    let w189 = w188.sin();
+    let w189 = eomgen_runtime::trig::sin(w188);
     let w191 = A::neg_mul_add(w156, l1_z, w145);
     let w192 = w189 * w191;
     let w193 = A::mul_add(w184, w186, w192);
-    let w197 = q5.cos();
+    let w197 = eomgen_runtime::trig::cos(q5);
     let w199 = -q5;
-    let w200 = w199.sin();
+    let w200 = eomgen_runtime::trig::sin(w199);
     let w202 = w189 * w186;
     let w203 = A::mul_sub(w184, w191, w202);
     let w204 = w200 * w203;
@@ -10023,17 +10023,17 @@ fn energies_with<A: MulAdd>(
     let w254 = I1_zz * w253;
     let w256 = A::mul_add(w253, w254, w250);
     let w258 = A::mul_add(0.5, w256, w245);
-    let (w273, w260) = q9.sin_cos();
-    let w262 = q7.cos();
+    let (w273, w260) = eomgen_runtime::trig::sin_cos(q9);
+    let w262 = eomgen_runtime::trig::cos(q7);
     let w264 = A::mul_add(w217, l1_z, w207);
     let w266 = -q7;
-    let w267 = w266.sin();
+    let w267 = eomgen_runtime::trig::sin(w266);
     let w269 = A::neg_mul_add(w234, l1_z, w223);
     let w270 = w267 * w269;
     let w271 = A::mul_add(w262, w264, w270);
-    let w275 = q8.cos();
+    let w275 = eomgen_runtime::trig::cos(q8);
     let w277 = -q8;
-    let w278 = w277.sin();
+    let w278 = eomgen_runtime::trig::sin(w277);
     let w280 = w267 * w264;
     let w281 = A::mul_sub(w262, w269, w280);
     let w282 = w278 * w281;
@@ -10075,7 +10075,7 @@ fn energies_with<A: MulAdd>(
     let w334 = A::mul_add(w331, w332, w328);
     let w336 = A::mul_add(0.5, w334, w323);
     let w338 = 0.5 * m2;
-    let (w344, w340) = q10.sin_cos();
+    let (w344, w340) = eomgen_runtime::trig::sin_cos(q10);
     let w342 = A::mul_add(w295, l1_z, w285);
     let w345 = w344 * w319;
     let w346 = A::mul_sub(w340, w342, w345);
@@ -10102,17 +10102,17 @@ fn energies_with<A: MulAdd>(
     let w380 = I2_zz * w378;
     let w382 = A::mul_add(w378, w380, w375);
     let w384 = A::mul_add(0.5, w382, w368);
-    let (w400, w386) = q13.sin_cos();
-    let w388 = q11.cos();
+    let (w400, w386) = eomgen_runtime::trig::sin_cos(q13);
+    let w388 = eomgen_runtime::trig::cos(q11);
     let w391 = A::mul_add(w348, l2_z, w346);
     let w393 = -q11;
-    let w394 = w393.sin();
+    let w394 = eomgen_runtime::trig::sin(w393);
     let w396 = A::neg_mul_add(w357, l2_z, w354);
     let w397 = w394 * w396;
     let w398 = A::mul_add(w388, w391, w397);
-    let w402 = q12.cos();
+    let w402 = eomgen_runtime::trig::cos(q12);
     let w404 = -q12;
-    let w405 = w404.sin();
+    let w405 = eomgen_runtime::trig::sin(w404);
     let w407 = w394 * w391;
     let w408 = A::mul_sub(w388, w396, w407);
     let w409 = w405 * w408;
@@ -10153,17 +10153,17 @@ fn energies_with<A: MulAdd>(
     let w459 = I2_zz * w458;
     let w461 = A::mul_add(w458, w459, w455);
     let w463 = A::mul_add(0.5, w461, w450);
-    let (w478, w465) = q16.sin_cos();
-    let w467 = q14.cos();
+    let (w478, w465) = eomgen_runtime::trig::sin_cos(q16);
+    let w467 = eomgen_runtime::trig::cos(q14);
     let w469 = A::mul_add(w422, l2_z, w412);
     let w471 = -q14;
-    let w472 = w471.sin();
+    let w472 = eomgen_runtime::trig::sin(w471);
     let w474 = A::neg_mul_add(w439, l2_z, w428);
     let w475 = w472 * w474;
     let w476 = A::mul_add(w467, w469, w475);
-    let w480 = q15.cos();
+    let w480 = eomgen_runtime::trig::cos(q15);
     let w482 = -q15;
-    let w483 = w482.sin();
+    let w483 = eomgen_runtime::trig::sin(w482);
     let w485 = w472 * w469;
     let w486 = A::mul_sub(w467, w474, w485);
     let w487 = w483 * w486;
@@ -10204,17 +10204,17 @@ fn energies_with<A: MulAdd>(
     let w537 = I2_zz * w536;
     let w539 = A::mul_add(w536, w537, w533);
     let w541 = A::mul_add(0.5, w539, w528);
-    let (w556, w543) = q19.sin_cos();
-    let w545 = q17.cos();
+    let (w556, w543) = eomgen_runtime::trig::sin_cos(q19);
+    let w545 = eomgen_runtime::trig::cos(q17);
     let w547 = A::mul_add(w500, l2_z, w490);
     let w549 = -q17;
-    let w550 = w549.sin();
+    let w550 = eomgen_runtime::trig::sin(w549);
     let w552 = A::neg_mul_add(w517, l2_z, w506);
     let w553 = w550 * w552;
     let w554 = A::mul_add(w545, w547, w553);
-    let w558 = q18.cos();
+    let w558 = eomgen_runtime::trig::cos(q18);
     let w560 = -q18;
-    let w561 = w560.sin();
+    let w561 = eomgen_runtime::trig::sin(w560);
     let w563 = w550 * w547;
     let w564 = A::mul_sub(w545, w552, w563);
     let w565 = w561 * w564;

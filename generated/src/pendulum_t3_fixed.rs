@@ -114,27 +114,27 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let w2 = -q1;
-    let w3 = w2.sin();
-    let (w752, w5) = q3.sin_cos();
-    let w8 = q4.cos();
-    let (w597, w10) = q6.sin_cos();
-    let w12 = q7.cos();
-    let (w443, w14) = q9.sin_cos();
-    let (w378, w16) = q10.sin_cos();
-    let w18 = q11.cos();
-    let (w223, w20) = q13.sin_cos();
-    let w22 = q14.cos();
-    let (w79, w24) = q16.sin_cos();
-    let w26 = q17.cos();
-    let (w32, w28) = q19.sin_cos();
+    let w3 = eomgen_runtime::trig::sin(w2);
+    let (w752, w5) = eomgen_runtime::trig::sin_cos(q3);
+    let w8 = eomgen_runtime::trig::cos(q4);
+    let (w597, w10) = eomgen_runtime::trig::sin_cos(q6);
+    let w12 = eomgen_runtime::trig::cos(q7);
+    let (w443, w14) = eomgen_runtime::trig::sin_cos(q9);
+    let (w378, w16) = eomgen_runtime::trig::sin_cos(q10);
+    let w18 = eomgen_runtime::trig::cos(q11);
+    let (w223, w20) = eomgen_runtime::trig::sin_cos(q13);
+    let w22 = eomgen_runtime::trig::cos(q14);
+    let (w79, w24) = eomgen_runtime::trig::sin_cos(q16);
+    let w26 = eomgen_runtime::trig::cos(q17);
+    let (w32, w28) = eomgen_runtime::trig::sin_cos(q19);
     let w29 = 8.876953125000001e-5 * w28;
     let w33 = 8.8453125e-7 * w32;
     let w34 = w33 * w32;
     let w35 = A::mul_add(w29, w28, w34);
     let w37 = -q17;
-    let w38 = w37.sin();
+    let w38 = eomgen_runtime::trig::sin(w37);
     let w40 = -q18;
-    let w41 = w40.sin();
+    let w41 = eomgen_runtime::trig::sin(w40);
     let w42 = 8.8453125e-7 * w28;
     let w44 = 8.876953125000001e-5 * w32;
     let w45 = w44 * w28;
@@ -145,7 +145,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w52 = w29 * w32;
     let w53 = A::mul_sub(w33, w28, w52);
     let w54 = w53 * w41;
-    let w56 = q18.cos();
+    let w56 = eomgen_runtime::trig::cos(q18);
     let w57 = 8.789625e-5 * w56;
     let w60 = w42 * w28;
     let w61 = A::mul_add(w44, w32, w60);
@@ -197,8 +197,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w120 = A::mul_add(w98, w24, w119);
     let w121 = w22 * w120;
     let w122 = -q14;
-    let w123 = w122.sin();
-    let w125 = q15.cos();
+    let w123 = eomgen_runtime::trig::sin(w122);
+    let w125 = eomgen_runtime::trig::cos(q15);
     let w126 = w38 * w35;
     let w127 = w26 * w47;
     let w128 = w126 - w127;
@@ -216,7 +216,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w145 = A::mul_add(w134, w24, w144);
     let w146 = w125 * w145;
     let w147 = -q15;
-    let w148 = w147.sin();
+    let w148 = eomgen_runtime::trig::sin(w147);
     let w150 = w79 * w77;
     let w151 = A::mul_sub(w24, w96, w150);
     let w154 = w79 * w107;
@@ -311,8 +311,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w275 = A::mul_add(w251, w20, w274);
     let w276 = w18 * w275;
     let w277 = -q11;
-    let w278 = w277.sin();
-    let w280 = q12.cos();
+    let w278 = eomgen_runtime::trig::sin(w277);
+    let w280 = eomgen_runtime::trig::cos(q12);
     let w281 = w123 * w120;
     let w283 = A::mul_add(w22, w159, w281);
     let w286 = w22 * w203;
@@ -329,7 +329,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w300 = A::mul_add(w289, w20, w299);
     let w301 = w280 * w300;
     let w302 = -q12;
-    let w303 = w302.sin();
+    let w303 = eomgen_runtime::trig::sin(w302);
     let w305 = w223 * w221;
     let w306 = A::mul_sub(w20, w249, w305);
     let w309 = w223 * w262;
@@ -458,8 +458,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w477 = A::mul_add(w459, w14, w476);
     let w478 = w12 * w477;
     let w479 = -q7;
-    let w480 = w479.sin();
-    let w482 = q8.cos();
+    let w480 = eomgen_runtime::trig::sin(w479);
+    let w482 = eomgen_runtime::trig::cos(q8);
     let w483 = w278 * w275;
     let w485 = A::mul_add(w18, w314, w483);
     let w488 = w18 * w358;
@@ -481,7 +481,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w509 = A::mul_add(w502, w14, w508);
     let w510 = w482 * w509;
     let w511 = -q8;
-    let w512 = w511.sin();
+    let w512 = eomgen_runtime::trig::sin(w511);
     let w514 = w443 * w441;
     let w515 = A::mul_sub(w14, w457, w514);
     let w518 = w443 * w464;
@@ -584,8 +584,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w649 = A::mul_add(w625, w10, w648);
     let w650 = w8 * w649;
     let w651 = -q4;
-    let w652 = w651.sin();
-    let w654 = q5.cos();
+    let w652 = eomgen_runtime::trig::sin(w651);
+    let w654 = eomgen_runtime::trig::cos(q5);
     let w655 = w480 * w477;
     let w657 = A::mul_add(w12, w523, w655);
     let w660 = w12 * w577;
@@ -602,7 +602,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w674 = A::mul_add(w663, w10, w673);
     let w675 = w654 * w674;
     let w676 = -q5;
-    let w677 = w676.sin();
+    let w677 = eomgen_runtime::trig::sin(w676);
     let w679 = w597 * w595;
     let w680 = A::mul_sub(w10, w623, w679);
     let w683 = w597 * w636;
@@ -696,8 +696,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w803 = w802 * w752;
     let w804 = A::mul_add(w780, w5, w803);
     let w805 = w3 * w804;
-    let w806 = q1.cos();
-    let w808 = q2.cos();
+    let w806 = eomgen_runtime::trig::cos(q1);
+    let w808 = eomgen_runtime::trig::cos(q2);
     let w809 = w652 * w649;
     let w811 = A::mul_add(w8, w688, w809);
     let w814 = w8 * w732;
@@ -714,7 +714,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w828 = A::mul_add(w817, w5, w827);
     let w829 = w808 * w828;
     let w830 = -q2;
-    let w831 = w830.sin();
+    let w831 = eomgen_runtime::trig::sin(w830);
     let w833 = w752 * w750;
     let w834 = A::mul_sub(w5, w778, w833);
     let w837 = w752 * w791;
@@ -2233,13 +2233,13 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3091 = -w2312;
     let w3092 = -w2725;
     let w3093 = -w82;
-    let (w3102, w3098) = psi.sin_cos();
+    let (w3102, w3098) = eomgen_runtime::trig::sin_cos(psi);
     let w3100 = w3098 * psi_dot;
     let w3104 = w3102 * delta_ddot;
     let w3105 = A::mul_add(delta_dot, w3100, w3104);
     let w3106 = gamma_ddot - w3105;
-    let (w3109, w3118) = q0.sin_cos();
-    let (w3114, w3111) = gamma.sin_cos();
+    let (w3109, w3118) = eomgen_runtime::trig::sin_cos(q0);
+    let (w3114, w3111) = eomgen_runtime::trig::sin_cos(gamma);
     let w3112 = w3111 * w3098;
     let w3115 = w3114 * psi_dot;
     let w3116 = A::mul_sub(w3112, delta_dot, w3115);
@@ -2255,7 +2255,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3132 = w3128 * w3131;
     let w3133 = A::mul_sub(w3124, w3129, w3132);
     let w3134 = A::mul_add(2.197828125e-5, w3106, w3133);
-    let (w3142, w3139) = delta.sin_cos();
+    let (w3142, w3139) = eomgen_runtime::trig::sin_cos(delta);
     let w3140 = w3139 * w3102;
     let w3143 = w3142 * w3114;
     let w3144 = A::mul_add(w3140, w3111, w3143);
@@ -3495,7 +3495,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w4343,
     ];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -3560,27 +3560,27 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let w2 = -q1;
-    let w3 = w2.sin();
-    let (w752, w5) = q3.sin_cos();
-    let w8 = q4.cos();
-    let (w597, w10) = q6.sin_cos();
-    let w12 = q7.cos();
-    let (w443, w14) = q9.sin_cos();
-    let (w378, w16) = q10.sin_cos();
-    let w18 = q11.cos();
-    let (w223, w20) = q13.sin_cos();
-    let w22 = q14.cos();
-    let (w79, w24) = q16.sin_cos();
-    let w26 = q17.cos();
-    let (w32, w28) = q19.sin_cos();
+    let w3 = eomgen_runtime::trig::sin(w2);
+    let (w752, w5) = eomgen_runtime::trig::sin_cos(q3);
+    let w8 = eomgen_runtime::trig::cos(q4);
+    let (w597, w10) = eomgen_runtime::trig::sin_cos(q6);
+    let w12 = eomgen_runtime::trig::cos(q7);
+    let (w443, w14) = eomgen_runtime::trig::sin_cos(q9);
+    let (w378, w16) = eomgen_runtime::trig::sin_cos(q10);
+    let w18 = eomgen_runtime::trig::cos(q11);
+    let (w223, w20) = eomgen_runtime::trig::sin_cos(q13);
+    let w22 = eomgen_runtime::trig::cos(q14);
+    let (w79, w24) = eomgen_runtime::trig::sin_cos(q16);
+    let w26 = eomgen_runtime::trig::cos(q17);
+    let (w32, w28) = eomgen_runtime::trig::sin_cos(q19);
     let w29 = 8.876953125000001e-5 * w28;
     let w33 = 8.8453125e-7 * w32;
     let w34 = w33 * w32;
     let w35 = F64x4::mul_add::<A>(F64x4::from(w29), F64x4::from(w28), F64x4::from(w34));
     let w37 = -q17;
-    let w38 = w37.sin();
+    let w38 = eomgen_runtime::trig::sin(w37);
     let w40 = -q18;
-    let w41 = w40.sin();
+    let w41 = eomgen_runtime::trig::sin(w40);
     let w42 = 8.8453125e-7 * w28;
     let w44 = 8.876953125000001e-5 * w32;
     let w45 = w44 * w28;
@@ -3591,7 +3591,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w52 = w29 * w32;
     let w53 = F64x4::mul_sub::<A>(F64x4::from(w33), F64x4::from(w28), F64x4::from(w52));
     let w54 = w53 * w41;
-    let w56 = q18.cos();
+    let w56 = eomgen_runtime::trig::cos(q18);
     let w57 = 8.789625e-5 * w56;
     let w60 = w42 * w28;
     let w61 = F64x4::mul_add::<A>(F64x4::from(w44), F64x4::from(w32), F64x4::from(w60));
@@ -3651,8 +3651,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w98), F64x4::from(w24), F64x4::from(w119));
     let w121 = w22 * w120;
     let w122 = -q14;
-    let w123 = w122.sin();
-    let w125 = q15.cos();
+    let w123 = eomgen_runtime::trig::sin(w122);
+    let w125 = eomgen_runtime::trig::cos(q15);
     let w126 = w38 * w35;
     let w127 = w26 * w47;
     let w128 = w126 - w127;
@@ -3680,7 +3680,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w134), F64x4::from(w24), F64x4::from(w144));
     let w146 = w125 * w145;
     let w147 = -q15;
-    let w148 = w147.sin();
+    let w148 = eomgen_runtime::trig::sin(w147);
     let w150 = w79 * w77;
     let w151 = F64x4::mul_sub::<
         A,
@@ -3839,8 +3839,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w251), F64x4::from(w20), F64x4::from(w274));
     let w276 = w18 * w275;
     let w277 = -q11;
-    let w278 = w277.sin();
-    let w280 = q12.cos();
+    let w278 = eomgen_runtime::trig::sin(w277);
+    let w280 = eomgen_runtime::trig::cos(q12);
     let w281 = w123 * w120;
     let w283 = F64x4::mul_add::<
         A,
@@ -3869,7 +3869,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w289), F64x4::from(w20), F64x4::from(w299));
     let w301 = w280 * w300;
     let w302 = -q12;
-    let w303 = w302.sin();
+    let w303 = eomgen_runtime::trig::sin(w302);
     let w305 = w223 * w221;
     let w306 = F64x4::mul_sub::<
         A,
@@ -4082,8 +4082,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w459), F64x4::from(w14), F64x4::from(w476));
     let w478 = w12 * w477;
     let w479 = -q7;
-    let w480 = w479.sin();
-    let w482 = q8.cos();
+    let w480 = eomgen_runtime::trig::sin(w479);
+    let w482 = eomgen_runtime::trig::cos(q8);
     let w483 = w278 * w275;
     let w485 = F64x4::mul_add::<
         A,
@@ -4121,7 +4121,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w502), F64x4::from(w14), F64x4::from(w508));
     let w510 = w482 * w509;
     let w511 = -q8;
-    let w512 = w511.sin();
+    let w512 = eomgen_runtime::trig::sin(w511);
     let w514 = w443 * w441;
     let w515 = F64x4::mul_sub::<
         A,
@@ -4292,8 +4292,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w625), F64x4::from(w10), F64x4::from(w648));
     let w650 = w8 * w649;
     let w651 = -q4;
-    let w652 = w651.sin();
-    let w654 = q5.cos();
+    let w652 = eomgen_runtime::trig::sin(w651);
+    let w654 = eomgen_runtime::trig::cos(q5);
     let w655 = w480 * w477;
     let w657 = F64x4::mul_add::<
         A,
@@ -4322,7 +4322,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w663), F64x4::from(w10), F64x4::from(w673));
     let w675 = w654 * w674;
     let w676 = -q5;
-    let w677 = w676.sin();
+    let w677 = eomgen_runtime::trig::sin(w676);
     let w679 = w597 * w595;
     let w680 = F64x4::mul_sub::<
         A,
@@ -4480,8 +4480,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w780), F64x4::from(w5), F64x4::from(w803));
     let w805 = w3 * w804;
-    let w806 = q1.cos();
-    let w808 = q2.cos();
+    let w806 = eomgen_runtime::trig::cos(q1);
+    let w808 = eomgen_runtime::trig::cos(q2);
     let w809 = w652 * w649;
     let w811 = F64x4::mul_add::<
         A,
@@ -4510,7 +4510,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w817), F64x4::from(w5), F64x4::from(w827));
     let w829 = w808 * w828;
     let w830 = -q2;
-    let w831 = w830.sin();
+    let w831 = eomgen_runtime::trig::sin(w830);
     let w833 = w752 * w750;
     let w834 = F64x4::mul_sub::<
         A,
@@ -7467,15 +7467,15 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3091 = -w2312;
     let w3092 = -w2725;
     let w3093 = -w82;
-    let (w3102, w3098) = psi.sin_cos();
+    let (w3102, w3098) = eomgen_runtime::trig::sin_cos(psi);
     let w3100 = w3098 * psi_dot;
     let w3104 = w3102 * delta_ddot;
     let w3105 = F64x4::mul_add::<
         A,
     >(F64x4::from(delta_dot), F64x4::from(w3100), F64x4::from(w3104));
     let w3106 = gamma_ddot - w3105;
-    let (w3109, w3118) = q0.sin_cos();
-    let (w3114, w3111) = gamma.sin_cos();
+    let (w3109, w3118) = eomgen_runtime::trig::sin_cos(q0);
+    let (w3114, w3111) = eomgen_runtime::trig::sin_cos(gamma);
     let w3112 = w3111 * w3098;
     let w3115 = w3114 * psi_dot;
     let w3116 = F64x4::mul_sub::<
@@ -7503,7 +7503,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3134 = F64x4::mul_add::<
         A,
     >(F64x4::from(2.197828125e-5), F64x4::from(w3106), F64x4::from(w3133));
-    let (w3142, w3139) = delta.sin_cos();
+    let (w3142, w3139) = eomgen_runtime::trig::sin_cos(delta);
     let w3140 = w3139 * w3102;
     let w3143 = w3142 * w3114;
     let w3144 = F64x4::mul_add::<
@@ -9596,11 +9596,11 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w30, w2) = q0.sin_cos();
-    let (w12, w4) = psi.sin_cos();
-    let (w16, w6) = gamma.sin_cos();
+    let (w30, w2) = eomgen_runtime::trig::sin_cos(q0);
+    let (w12, w4) = eomgen_runtime::trig::sin_cos(psi);
+    let (w16, w6) = eomgen_runtime::trig::sin_cos(gamma);
     let w7 = w4 * w6;
-    let (w15, w11) = delta.sin_cos();
+    let (w15, w11) = eomgen_runtime::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -9652,17 +9652,17 @@ fn energies_with<A: MulAdd>(
     let w98 = A::mul_add(w94, w96, w91);
     let w99 = 0.5 * w98;
     let w100 = A::mul_add(0.0084375, w82, w99);
-    let (w116, w102) = q3.sin_cos();
-    let w104 = q1.cos();
+    let (w116, w102) = eomgen_runtime::trig::sin_cos(q3);
+    let w104 = eomgen_runtime::trig::cos(q1);
     let w107 = A::mul_add(-0.125, w51, w44);
     let w109 = -q1;
-    let w110 = w109.sin();
+    let w110 = eomgen_runtime::trig::sin(w109);
     let w112 = A::neg_mul_add(-0.125, w73, w61);
     let w113 = w110 * w112;
     let w114 = A::mul_add(w104, w107, w113);
-    let w118 = q2.cos();
+    let w118 = eomgen_runtime::trig::cos(q2);
     let w120 = -q2;
-    let w121 = w120.sin();
+    let w121 = eomgen_runtime::trig::sin(w120);
     let w123 = w110 * w107;
     let w124 = A::mul_sub(w104, w112, w123);
     let w125 = w121 * w124;
@@ -9703,17 +9703,17 @@ fn energies_with<A: MulAdd>(
     let w175 = 8.8453125e-7 * w174;
     let w177 = A::mul_add(w174, w175, w171);
     let w179 = A::mul_add(0.5, w177, w166);
-    let (w194, w181) = q6.sin_cos();
-    let w183 = q4.cos();
+    let (w194, w181) = eomgen_runtime::trig::sin_cos(q6);
+    let w183 = eomgen_runtime::trig::cos(q4);
     let w185 = A::mul_add(-0.125, w138, w128);
     let w187 = -q4;
-    let w188 = w187.sin();
+    let w188 = eomgen_runtime::trig::sin(w187);
     let w190 = A::neg_mul_add(-0.125, w155, w144);
     let w191 = w188 * w190;
     let w192 = A::mul_add(w183, w185, w191);
-    let w196 = q5.cos();
+    let w196 = eomgen_runtime::trig::cos(q5);
     let w198 = -q5;
-    let w199 = w198.sin();
+    let w199 = eomgen_runtime::trig::sin(w198);
     let w201 = w188 * w185;
     let w202 = A::mul_sub(w183, w190, w201);
     let w203 = w199 * w202;
@@ -9754,17 +9754,17 @@ fn energies_with<A: MulAdd>(
     let w253 = 8.8453125e-7 * w252;
     let w255 = A::mul_add(w252, w253, w249);
     let w257 = A::mul_add(0.5, w255, w244);
-    let (w272, w259) = q9.sin_cos();
-    let w261 = q7.cos();
+    let (w272, w259) = eomgen_runtime::trig::sin_cos(q9);
+    let w261 = eomgen_runtime::trig::cos(q7);
     let w263 = A::mul_add(-0.125, w216, w206);
     let w265 = -q7;
-    let w266 = w265.sin();
+    let w266 = eomgen_runtime::trig::sin(w265);
     let w268 = A::neg_mul_add(-0.125, w233, w222);
     let w269 = w266 * w268;
     let w270 = A::mul_add(w261, w263, w269);
-    let w274 = q8.cos();
+    let w274 = eomgen_runtime::trig::cos(q8);
     let w276 = -q8;
-    let w277 = w276.sin();
+    let w277 = eomgen_runtime::trig::sin(w276);
     let w279 = w266 * w263;
     let w280 = A::mul_sub(w261, w268, w279);
     let w281 = w277 * w280;
@@ -9805,7 +9805,7 @@ fn energies_with<A: MulAdd>(
     let w331 = 8.8453125e-7 * w330;
     let w333 = A::mul_add(w330, w331, w327);
     let w335 = A::mul_add(0.5, w333, w322);
-    let (w341, w337) = q10.sin_cos();
+    let (w341, w337) = eomgen_runtime::trig::sin_cos(q10);
     let w339 = A::mul_add(-0.125, w294, w284);
     let w342 = w341 * w318;
     let w343 = A::mul_sub(w337, w339, w342);
@@ -9832,17 +9832,17 @@ fn energies_with<A: MulAdd>(
     let w373 = 8.8453125e-7 * w372;
     let w375 = A::mul_add(w372, w373, w369);
     let w377 = A::mul_add(0.5, w375, w364);
-    let (w392, w379) = q13.sin_cos();
-    let w381 = q11.cos();
+    let (w392, w379) = eomgen_runtime::trig::sin_cos(q13);
+    let w381 = eomgen_runtime::trig::cos(q11);
     let w383 = A::mul_add(-0.125, w345, w343);
     let w385 = -q11;
-    let w386 = w385.sin();
+    let w386 = eomgen_runtime::trig::sin(w385);
     let w388 = A::neg_mul_add(-0.125, w353, w350);
     let w389 = w386 * w388;
     let w390 = A::mul_add(w381, w383, w389);
-    let w394 = q12.cos();
+    let w394 = eomgen_runtime::trig::cos(q12);
     let w396 = -q12;
-    let w397 = w396.sin();
+    let w397 = eomgen_runtime::trig::sin(w396);
     let w399 = w386 * w383;
     let w400 = A::mul_sub(w381, w388, w399);
     let w401 = w397 * w400;
@@ -9883,17 +9883,17 @@ fn energies_with<A: MulAdd>(
     let w451 = 8.8453125e-7 * w450;
     let w453 = A::mul_add(w450, w451, w447);
     let w455 = A::mul_add(0.5, w453, w442);
-    let (w470, w457) = q16.sin_cos();
-    let w459 = q14.cos();
+    let (w470, w457) = eomgen_runtime::trig::sin_cos(q16);
+    let w459 = eomgen_runtime::trig::cos(q14);
     let w461 = A::mul_add(-0.125, w414, w404);
     let w463 = -q14;
-    let w464 = w463.sin();
+    let w464 = eomgen_runtime::trig::sin(w463);
     let w466 = A::neg_mul_add(-0.125, w431, w420);
     let w467 = w464 * w466;
     let w468 = A::mul_add(w459, w461, w467);
-    let w472 = q15.cos();
+    let w472 = eomgen_runtime::trig::cos(q15);
     let w474 = -q15;
-    let w475 = w474.sin();
+    let w475 = eomgen_runtime::trig::sin(w474);
     let w477 = w464 * w461;
     let w478 = A::mul_sub(w459, w466, w477);
     let w479 = w475 * w478;
@@ -9934,17 +9934,17 @@ fn energies_with<A: MulAdd>(
     let w529 = 8.8453125e-7 * w528;
     let w531 = A::mul_add(w528, w529, w525);
     let w533 = A::mul_add(0.5, w531, w520);
-    let (w548, w535) = q19.sin_cos();
-    let w537 = q17.cos();
+    let (w548, w535) = eomgen_runtime::trig::sin_cos(q19);
+    let w537 = eomgen_runtime::trig::cos(q17);
     let w539 = A::mul_add(-0.125, w492, w482);
     let w541 = -q17;
-    let w542 = w541.sin();
+    let w542 = eomgen_runtime::trig::sin(w541);
     let w544 = A::neg_mul_add(-0.125, w509, w498);
     let w545 = w542 * w544;
     let w546 = A::mul_add(w537, w539, w545);
-    let w550 = q18.cos();
+    let w550 = eomgen_runtime::trig::cos(q18);
     let w552 = -q18;
-    let w553 = w552.sin();
+    let w553 = eomgen_runtime::trig::sin(w552);
     let w555 = w542 * w539;
     let w556 = A::mul_sub(w537, w544, w555);
     let w557 = w553 * w556;

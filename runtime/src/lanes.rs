@@ -6,9 +6,10 @@
 //! lanes that the compiler turns into one vector instruction (AVX2's 256-bit registers inside the
 //! emitted `_fma` variants, SSE2's pairs in the portable ones). Lane `k` of any result is
 //! therefore the bits of the scalar operation on lane `k` of the operands: the emitted four-state
-//! function gives each state the bits of the scalar function of the same variant. The
-//! transcendental functions (`sin_cos`, `tan`, `powf`) call the scalar ones of `std` lane by lane,
-//! for that reason.
+//! function gives each state the bits of the scalar function of the same variant. `tan` and
+//! `powf` call the scalar functions of `std` lane by lane; `sin_cos`, `sin` and `cos` are
+//! [`crate::trig`]'s, one generic body whose four-lane form is vectorized and whose lanes are
+//! the bits of its scalar form — the one the emitted scalar code calls.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -65,23 +66,23 @@ impl F64x4 {
         }))
     }
 
-    /// `(sin, cos)` of each lane (`f64::sin_cos`).
+    /// `(sin, cos)` of each lane: [`crate::trig::sin_cos`], the four lanes at once, each lane
+    /// the bits of the scalar [`crate::trig::sin_cos`] of it.
     #[inline(always)]
     pub fn sin_cos(self) -> (F64x4, F64x4) {
-        let pairs: [(f64, f64); LANES] = std::array::from_fn(|k| self.0[k].sin_cos());
-        (F64x4(pairs.map(|(s, _)| s)), F64x4(pairs.map(|(_, c)| c)))
+        crate::trig::sin_cos(self)
     }
 
-    /// Sine of each lane.
+    /// Sine of each lane ([`crate::trig::sin`]).
     #[inline(always)]
     pub fn sin(self) -> F64x4 {
-        self.map(f64::sin)
+        crate::trig::sin(self)
     }
 
-    /// Cosine of each lane.
+    /// Cosine of each lane ([`crate::trig::cos`]).
     #[inline(always)]
     pub fn cos(self) -> F64x4 {
-        self.map(f64::cos)
+        crate::trig::cos(self)
     }
 
     /// Tangent of each lane.
@@ -232,8 +233,6 @@ mod tests {
             assert_eq!(fused.to_bits(), x.mul_add(y, -x).to_bits());
             let unfused = F64x4::neg_mul_add::<Unfused>(a, b, b).0[k];
             assert_eq!(unfused.to_bits(), (y - x * y).to_bits());
-            let (s, c) = a.sin_cos();
-            assert_eq!((s.0[k], c.0[k]), x.sin_cos());
         }
     }
 

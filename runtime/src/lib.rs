@@ -37,6 +37,7 @@ pub mod profiles;
 pub mod scenario;
 pub mod simulation;
 pub mod system;
+pub mod trig;
 pub mod verify;
 
 pub use dynamics::{BASE_INPUT_NAMES, BaseMotion, Dynamics, Energies};

@@ -383,19 +383,22 @@ impl StagedFile {
             Some(ext) => format!(".tmp.{}", ext.to_string_lossy()),
             None => ".tmp".to_string(),
         };
-        let temp = tempfile::Builder::new()
-            .prefix(&format!(".{name}."))
-            .suffix(&suffix)
-            .tempfile_in(folder)
-            .map_err(|e| {
-                OutputError::new(
-                    path,
-                    format!(
-                        "cannot create a temporary file in {}: {e}",
-                        folder.display()
-                    ),
-                )
-            })?;
+        let mut builder = tempfile::Builder::new();
+        let prefix = format!(".{name}.");
+        builder.prefix(&prefix).suffix(&suffix);
+        // tempfile creates its files 0600; an output is a file like any other the user writes:
+        // 0666 less the umask, as `File::create` would make it (the rename keeps the mode)
+        #[cfg(unix)]
+        builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+        let temp = builder.tempfile_in(folder).map_err(|e| {
+            OutputError::new(
+                path,
+                format!(
+                    "cannot create a temporary file in {}: {e}",
+                    folder.display()
+                ),
+            )
+        })?;
         Ok(StagedFile {
             path: path.to_path_buf(),
             partial,

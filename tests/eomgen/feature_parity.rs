@@ -38,10 +38,10 @@ fn features(args: &[&str]) -> BTreeMap<String, String> {
     // a blank line separates the workspace members' trees
     let lines = String::from_utf8(out.stdout).expect("utf-8");
     for line in lines.lines().filter(|l| !l.trim().is_empty()) {
+        // ` (*)` ends the line of a subtree shown before
+        let line = line.trim_end().trim_end_matches(" (*)");
         let (package, features) = line.split_once('|').expect("{p}|{f}");
-        // `(*)` marks a repeated subtree; `(proc-macro)` a host crate
-        let package = package.trim_end_matches(" (*)").trim().to_owned();
-        map.insert(package, features.trim().to_owned());
+        map.insert(package.trim().to_owned(), features.trim().to_owned());
     }
     map
 }

@@ -3,8 +3,9 @@
 //!
 //! The portable variant (`*_portable`) and the interpreter run the same operations in the same
 //! order (the emitter only merges identical operations and fuses `sin`/`cos` into `sin_cos`,
-//! which return the same values): they agree bit for bit. CasADi evaluated the same algorithm:
-//! 1e-13 relative, entry by entry. The fused variant (`*_fma`, where the CPU has FMA) rounds
+//! which return the same values): they agree bit for bit. CasADi evaluated the same algorithm
+//! with glibc's `sin` and `cos` (`eomgen_runtime::trig` is within an ulp of them): 1e-13
+//! relative to each output's largest entry. The fused variant (`*_fma`, where the CPU has FMA) rounds
 //! each multiply-add once: it must lie within the emitter's rounding-error bound of each entry
 //! (`eomgen_codegen::rounding`), and the public functions must run the variant
 //! `eomgen_runtime::fused::fma_enabled` chose, bit for bit.
@@ -13,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use eomgen::runtime::fused::{cpu_has_fma, fma_enabled};
 use eomgen::runtime::{BaseMotion, Dynamics, Model};
-use eomgen_codegen::interp::{check_references, relative_difference};
+use eomgen_codegen::interp::check_references;
 use eomgen_codegen::plan::Plan;
 use eomgen_codegen::rounding::{output_bounds, within_bound};
 use eomgen_codegen::{IrDynamics, IrFile};
@@ -33,16 +34,10 @@ fn load_ir(module: &str) -> IrFile {
     IrFile::load(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Asserts `got` and `want` agree entry by entry to [`TOLERANCE`] relative.
+/// Asserts `got` and `want` agree to [`TOLERANCE`] relative to `want`'s largest entry.
 fn assert_close(what: &str, got: &[f64], want: &[f64]) {
     assert_eq!(got.len(), want.len(), "{what}: lengths");
-    for (k, (&a, &b)) in got.iter().zip(want).enumerate() {
-        let d = relative_difference(a, b);
-        assert!(
-            d <= TOLERANCE,
-            "{what}: entry {k}: {a:e} vs {b:e} (relative {d:e})"
-        );
-    }
+    assert_close_normwise(what, got, want, TOLERANCE);
 }
 
 /// Asserts `|got − want| ≤ tol · max_k |want_k|` entry by entry: for two different algorithms

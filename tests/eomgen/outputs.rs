@@ -224,6 +224,23 @@ fn the_default_output_folder_is_created_only_when_the_run_starts() {
     );
 }
 
+/// Outputs get the mode any file the user writes gets (0666 less the umask, as `File::create`
+/// makes it in the same folder), not the 0600 of a temporary file renamed into place.
+#[test]
+fn outputs_have_the_mode_of_an_ordinary_file() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = folder(&[("model.toml", MODEL), ("s.toml", SCENARIO)]);
+    let reference = dir.path().join("reference");
+    std::fs::File::create(&reference).unwrap();
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    let o = simulate(dir.path(), &["s.toml"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for name in ["s.csv", "s.json", "s.png"] {
+        let path = dir.path().join("out").join(name);
+        assert_eq!(mode(&path), mode(&reference), "{name}: {:o}", mode(&path));
+    }
+}
+
 /// A blow-up (late: after the outputs were planned and staged) leaves nothing at the final
 /// names, not even the plot, and no temporary file: only the documented partial CSV and summary.
 #[test]

@@ -3,7 +3,8 @@
 //! Built with `quote!`, formatted with `prettyplease::unparse`. The emitted functions are
 //! straight-line `let` temporaries over fixed-size arrays: no allocation, no indexing that can
 //! fail, inputs read once (destructured at the top), constants as exact literals, dead ops
-//! dropped, `sin_cos()` wherever both the sine and the cosine of one value are taken, each
+//! dropped, sines and cosines by `eomgen_runtime::trig` (one `sin_cos` wherever both of one
+//! value are taken; the same bits in the scalar and the four-state functions), each
 //! symmetric pair of `J` computed once and assigned to both entries, structural zeros written
 //! as `0.0`, a product used once paired with its sum into a multiply-add (`A::mul_add`, over
 //! `eomgen_runtime::fused::MulAdd`). Each function is emitted once as a generic body and
@@ -11,8 +12,8 @@
 //! (compiled for FMA and AVX2, one rounding), the public function choosing at run time.
 //!
 //! Before returning any source, [`emit_module`] evaluates the IR with the interpreter and the
-//! emitted statements with [`Plan::eval`] at the IR's CasADi reference points: the interpreter must agree with CasADi to [`REFERENCE_TOLERANCE`] entry by entry
-//! (it runs CasADi's own operations), and the statements, portable and fused, within a few times
+//! emitted statements with [`Plan::eval`] at the IR's CasADi reference points: the interpreter must agree with CasADi to [`REFERENCE_TOLERANCE`] relative to each output's
+//! largest entry (it runs CasADi's own operations, with eomgen's `sin` and `cos`), and the statements, portable and fused, within a few times
 //! each entry's rounding-error bound ([`crate::rounding`]; a fixed tolerance would refuse an
 //! entry that is the near-cancellation of larger terms).
 
@@ -27,7 +28,7 @@ use crate::ir::{BinaryOp, Function, IrFile, Mode, UnaryOp};
 use crate::plan::{Operand, Plan, Stmt};
 use crate::rounding::{BOUND_FACTOR, output_bounds, within_bound};
 
-/// Largest relative disagreement, entry by entry, with CasADi's own evaluations.
+/// Largest disagreement with CasADi's own evaluations, relative to each output's largest entry.
 pub const REFERENCE_TOLERANCE: f64 = 1e-13;
 
 /// Arithmetic-op counts of one function.
@@ -210,7 +211,15 @@ fn operand(names: &Names, o: Operand) -> TokenStream {
     }
 }
 
-/// A method call on an operand: `w3.sin()`, or `f64::sin(0.5)` on a literal.
+/// `eomgen_runtime::trig::NAME(operand)`: the sine and cosine of the emitted code, the same
+/// bits for one `f64` and in each lane of an `F64x4` (`runtime/src/trig.rs`).
+fn trig(names: &Names, a: Operand, name: &str) -> TokenStream {
+    let f = Ident::new(name, Span::call_site());
+    let x = operand(names, a);
+    quote!(eomgen_runtime::trig::#f(#x))
+}
+
+/// A method call on an operand: `w3.sqrt()`, or `f64::sqrt(0.5)` on a literal.
 fn method(names: &Names, a: Operand, name: &str, extra: Option<TokenStream>) -> TokenStream {
     let m = Ident::new(name, Span::call_site());
     let a_tokens = operand(names, a);
@@ -238,8 +247,8 @@ fn statement(names: &Names, s: &Stmt, lanes: bool) -> TokenStream {
                 UnaryOp::Twice => quote!(2.0 * #x),
                 UnaryOp::Inv => quote!(1.0 / #x),
                 UnaryOp::Sqrt => method(names, a, "sqrt", None),
-                UnaryOp::Sin => method(names, a, "sin", None),
-                UnaryOp::Cos => method(names, a, "cos", None),
+                UnaryOp::Sin => trig(names, a, "sin"),
+                UnaryOp::Cos => trig(names, a, "cos"),
                 UnaryOp::Tan => method(names, a, "tan", None),
                 UnaryOp::Abs => method(names, a, "abs", None),
             };
@@ -263,7 +272,7 @@ fn statement(names: &Names, s: &Stmt, lanes: bool) -> TokenStream {
         }
         Stmt::SinCos { sin, cos, a } => {
             let (s, c) = (temp(sin), temp(cos));
-            let e = method(names, a, "sin_cos", None);
+            let e = trig(names, a, "sin_cos");
             quote!(let (#s, #c) = #e;)
         }
         Stmt::MulAdd { dst, kind, a, b, c } => {
@@ -634,10 +643,6 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let j = mb.output_index("J").unwrap_or(0);
     let f = mb.output_index("f").unwrap_or(1);
     let j_entries = dense_entries(mb, &plans[0], &names, j);
-    let j_rows = j_entries.chunks(n).map(|row| quote!([#(#row),*]));
-    let j_rows_x4 = j_entries
-        .chunks(n)
-        .map(|row| quote!([#(F64x4::from(#row)),*]));
     let f_entries = dense_entries(mb, &plans[0], &names, f);
     let k_entry = &dense_entries(en, &plans[1], &names, en.output_index("K").unwrap_or(0))[0];
     let u_entry = &dense_entries(en, &plans[1], &names, en.output_index("U").unwrap_or(1))[0];
@@ -647,30 +652,55 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     } else {
         TokenStream::new()
     };
-    let mass_matrix_and_bias_items = variants(
-        "Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion.",
-        "mass_matrix_and_bias",
-        &quote!(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion, mass_matrix: &mut [[f64; DOF]; DOF], bias: &mut [f64; DOF],),
-        &quote!(#p_names q, qd, base, mass_matrix, bias),
-        &TokenStream::new(),
-        &quote!({
-            #mb_body
-            *mass_matrix = [#(#j_rows),*];
-            *bias = [#(#f_entries),*];
-        }),
-    );
-    let mass_matrix_and_bias_x4_items = variants(
-        "[`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`).",
-        "mass_matrix_and_bias_x4",
-        &quote!(#p_arg q: &[F64x4; DOF], qd: &[F64x4; DOF], base: &BaseMotionX4, mass_matrix: &mut [[F64x4; DOF]; DOF], bias: &mut [F64x4; DOF],),
-        &quote!(#p_names q, qd, base, mass_matrix, bias),
-        &TokenStream::new(),
-        &quote!({
-            #mb_body_x4
-            *mass_matrix = [#(#j_rows_x4),*];
-            *bias = [#(F64x4::from(#f_entries)),*];
-        }),
-    );
+    // the scalar function and its four-state form: the same statements on `f64` or on lanes
+    let mass_matrix_and_bias_variants = |lanes: bool| {
+        let (name, doc_text, scalar, statements) = if lanes {
+            (
+                "mass_matrix_and_bias_x4",
+                "[`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`).",
+                quote!(F64x4),
+                &mb_body_x4,
+            )
+        } else {
+            (
+                "mass_matrix_and_bias",
+                "Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion.",
+                quote!(f64),
+                &mb_body,
+            )
+        };
+        let base = if lanes {
+            quote!(BaseMotionX4)
+        } else {
+            quote!(BaseMotion)
+        };
+        let wrap = |entry: &TokenStream| {
+            if lanes {
+                quote!(F64x4::from(#entry))
+            } else {
+                entry.clone()
+            }
+        };
+        let j_rows = j_entries.chunks(n).map(|row| {
+            let row = row.iter().map(wrap);
+            quote!([#(#row),*])
+        });
+        let f_entries = f_entries.iter().map(wrap);
+        variants(
+            doc_text,
+            name,
+            &quote!(#p_arg q: &[#scalar; DOF], qd: &[#scalar; DOF], base: &#base, mass_matrix: &mut [[#scalar; DOF]; DOF], bias: &mut [#scalar; DOF],),
+            &quote!(#p_names q, qd, base, mass_matrix, bias),
+            &TokenStream::new(),
+            &quote!({
+                #statements
+                *mass_matrix = [#(#j_rows),*];
+                *bias = [#(#f_entries),*];
+            }),
+        )
+    };
+    let mass_matrix_and_bias_items = mass_matrix_and_bias_variants(false);
+    let mass_matrix_and_bias_x4_items = mass_matrix_and_bias_variants(true);
     let energies_items = variants(
         "Kinetic and potential energy at `(q, q̇)` and the base motion.",
         "energies",
@@ -929,7 +959,8 @@ mod tests {
     }
 
     /// Counts arithmetic in function bodies the way [`Plan::op_count`] claims to: each binary
-    /// `+ - * /`, each unary `-` on a non-literal, each math method call, `sin_cos` twice.
+    /// `+ - * /`, each unary `-` on a non-literal, each math method call and `trig` call,
+    /// `sin_cos` twice.
     #[derive(Default)]
     struct Counter {
         ops: usize,
@@ -958,15 +989,24 @@ mod tests {
             if ["A :: mul_add", "A :: mul_sub", "A :: neg_mul_add"].contains(&f.as_str()) {
                 self.ops += 2;
                 self.mul_add += 1;
+            } else if f == "eomgen_runtime :: trig :: sin_cos" {
+                self.ops += 2;
+                self.sin_cos += 1;
+            } else if ["sin", "cos"]
+                .map(|m| format!("eomgen_runtime :: trig :: {m}"))
+                .contains(&f)
+            {
+                self.ops += 1;
             }
             syn::visit::visit_expr_call(self, e);
         }
         fn visit_expr_method_call(&mut self, e: &'ast syn::ExprMethodCall) {
             let m = e.method.to_string();
-            if m == "sin_cos" {
-                self.ops += 2;
-                self.sin_cos += 1;
-            } else if ["sin", "cos", "tan", "sqrt", "abs", "powf"].contains(&m.as_str()) {
+            assert!(
+                !["sin", "cos", "sin_cos"].contains(&m.as_str()),
+                "std's {m} emitted"
+            );
+            if ["tan", "sqrt", "abs", "powf"].contains(&m.as_str()) {
                 self.ops += 1;
             }
             syn::visit::visit_expr_method_call(self, e);

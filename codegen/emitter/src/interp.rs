@@ -28,8 +28,10 @@ pub fn unary(op: UnaryOp, a: f64) -> f64 {
         UnaryOp::Twice => a + a,
         UnaryOp::Inv => 1.0 / a,
         UnaryOp::Sqrt => a.sqrt(),
-        UnaryOp::Sin => a.sin(),
-        UnaryOp::Cos => a.cos(),
+        // the emitted code's sine and cosine (`eomgen_runtime::trig`), so that the portable
+        // emitted functions are this interpreter's value bit for bit
+        UnaryOp::Sin => eomgen_runtime::trig::sin(a),
+        UnaryOp::Cos => eomgen_runtime::trig::cos(a),
         UnaryOp::Tan => a.tan(),
         UnaryOp::Abs => a.abs(),
     }
@@ -211,21 +213,25 @@ impl Dynamics for IrDynamics {
     }
 }
 
-/// Worst disagreement of the interpreter with the IR's CasADi reference evaluations.
+/// Worst disagreement of the interpreter with the IR's CasADi reference evaluations, relative
+/// to the largest entry of each output: CasADi's `sin` and `cos` are glibc's, the
+/// interpreter's `eomgen_runtime::trig`'s, an ulp apart at times, and an entry that is a
+/// cancellation of larger terms carries the terms' differences, not its own magnitude's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReferenceCheck {
-    /// Largest `|a − b| / max(|a|, |b|)` over every entry (0 where both are 0).
+    /// Largest `|a − b| / max_k max(|a_k|, |b_k|)` over every entry of an output (0 where the
+    /// output is all zeros, infinite where a value is NaN).
     pub worst_relative: f64,
     /// Where: function, reference index, output, flat entry, interpreter value, CasADi value.
     pub worst_at: Option<(String, usize, String, usize, f64, f64)>,
 }
 
-/// Relative difference `|a − b| / max(|a|, |b|)`, 0 when both are 0, infinite when one is NaN.
-pub fn relative_difference(a: f64, b: f64) -> f64 {
+/// `|a − b| / scale`, 0 when `a == b`, infinite when one is NaN.
+fn normwise_difference(a: f64, b: f64, scale: f64) -> f64 {
     if a == b {
         return 0.0;
     }
-    let d = (a - b).abs() / a.abs().max(b.abs());
+    let d = (a - b).abs() / scale;
     if d.is_nan() { f64::INFINITY } else { d }
 }
 
@@ -243,8 +249,9 @@ pub fn check_references(ir: &IrFile) -> ReferenceCheck {
             let mut out_slices: Vec<&mut [f64]> = outs.iter_mut().map(Vec::as_mut_slice).collect();
             f.eval(&inputs, &mut out_slices);
             for ((spec, got), want) in function.outputs.iter().zip(&outs).zip(&reference.outputs) {
+                let scale = got.iter().chain(want).fold(0.0f64, |m, x| m.max(x.abs()));
                 for (k, (&a, &b)) in got.iter().zip(want).enumerate() {
-                    let d = relative_difference(a, b);
+                    let d = normwise_difference(a, b, scale);
                     if d > check.worst_relative || (d.is_infinite() && check.worst_at.is_none()) {
                         check.worst_relative = d;
                         check.worst_at =

@@ -3,7 +3,8 @@
 //!
 //! Every rewrite keeps the value bit for bit: value numbering only merges ops that compute the
 //! same operation on the same values (`a + b` and `b + a` are the same IEEE result), fusion
-//! replaces `sin x` and `cos x` by `x.sin_cos()`, which returns exactly both.
+//! replaces `sin x` and `cos x` by `trig::sin_cos(x)`, which returns exactly both
+//! (`eomgen_runtime::trig`: `sin` and `cos` are its two halves, bit for bit).
 //!
 //! Multiply-add pairing ([`Stmt::MulAdd`]) joins a product used once with the sum or difference
 //! that uses it. The emitted code computes it over `eomgen_runtime::fused::MulAdd`: with two
@@ -41,7 +42,7 @@ pub enum Stmt {
         a: Operand,
         b: Operand,
     },
-    /// `let (sin, cos) = a.sin_cos();`: counts as two operations.
+    /// `let (sin, cos) = trig::sin_cos(a);`: counts as two operations.
     SinCos {
         sin: usize,
         cos: usize,
@@ -294,7 +295,7 @@ impl Plan {
                     work[dst] = binary(op, value(work, a), value(work, b))
                 }
                 Stmt::SinCos { sin, cos, a } => {
-                    let (s, c) = value(work, a).sin_cos();
+                    let (s, c) = eomgen_runtime::trig::sin_cos(value(work, a));
                     work[sin] = s;
                     work[cos] = c;
                 }
