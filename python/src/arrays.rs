@@ -50,6 +50,11 @@ pub fn dims_text(shape: &[usize]) -> String {
 
 /// Refuses a NaN or infinite entry of `values` (the CLI's eval refuses them too).
 pub fn require_finite(values: &[f64], name: &str) -> PyResult<()> {
+    // the common case in one pass without an early exit (the compiler vectorizes it); the
+    // offending entry looked for only when there is one
+    if values.iter().fold(true, |all, x| all & x.is_finite()) {
+        return Ok(());
+    }
     match values.iter().position(|x| !x.is_finite()) {
         None => Ok(()),
         Some(i) => Err(value_error(format!(
