@@ -21,11 +21,13 @@
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
+#define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -59,6 +61,7 @@ static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {13, 1, 1};
 static const casadi_int casadi_s3[3] = {8, 8, 1};
 static const casadi_int casadi_s4[3] = {1, 1, 1};
+static const casadi_int casadi_s5[3] = {12, 1, 1};
 
 /* pendulum_t1_mass_matrix_and_bias:(q[8],qd[8],base[15],params[13])->(J[8x8],f[8]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -1655,6 +1658,574 @@ CASADI_SYMBOL_EXPORT int pendulum_t1_energies_work(casadi_int *sz_arg, casadi_in
 CASADI_SYMBOL_EXPORT int pendulum_t1_energies_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* pendulum_t1_load_generalized_force:(q[8],qd[8],base[15],params[13],load[12])->(Q[8]) */
+static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=cos(a00);
+  a02=arg[0]? arg[0][1] : 0;
+  a03=cos(a02);
+  a04=arg[0]? arg[0][2] : 0;
+  a05=cos(a04);
+  a06=arg[0]? arg[0][3] : 0;
+  a07=cos(a06);
+  a08=arg[3]? arg[3][6] : 0;
+  a09=arg[2]? arg[2][0] : 0;
+  a10=sin(a09);
+  a11=arg[2]? arg[2][1] : 0;
+  a12=sin(a11);
+  a13=(a10*a12);
+  a14=arg[2]? arg[2][2] : 0;
+  a15=cos(a14);
+  a16=(a13*a15);
+  a09=cos(a09);
+  a14=sin(a14);
+  a17=(a09*a14);
+  a16=(a16-a17);
+  a17=arg[4]? arg[4][2] : 0;
+  a18=(a16*a17);
+  a19=(a09*a12);
+  a20=(a19*a15);
+  a21=(a10*a14);
+  a20=(a20+a21);
+  a21=arg[4]? arg[4][1] : 0;
+  a22=(a20*a21);
+  a18=(a18+a22);
+  a11=cos(a11);
+  a22=(a11*a15);
+  a23=arg[4]? arg[4][0] : 0;
+  a24=(a22*a23);
+  a18=(a18+a24);
+  a18=(a08*a18);
+  a24=(a07*a18);
+  a24=(a24+a18);
+  a25=(a05*a24);
+  a04=sin(a04);
+  a06=sin(a06);
+  a26=(a06*a18);
+  a27=(a04*a26);
+  a25=(a25-a27);
+  a25=(a25+a18);
+  a27=(a03*a25);
+  a13=(a13*a14);
+  a28=(a09*a15);
+  a13=(a13+a28);
+  a17=(a13*a17);
+  a19=(a19*a14);
+  a15=(a10*a15);
+  a19=(a19-a15);
+  a21=(a19*a21);
+  a17=(a17+a21);
+  a14=(a11*a14);
+  a23=(a14*a23);
+  a17=(a17+a23);
+  a17=(a08*a17);
+  a23=(a06*a17);
+  a21=(a05*a23);
+  a15=(a07*a17);
+  a15=(a15+a17);
+  a28=(a04*a15);
+  a21=(a21+a28);
+  a28=(a03*a21);
+  a02=sin(a02);
+  a29=(a05*a15);
+  a30=(a04*a23);
+  a29=(a29-a30);
+  a29=(a29+a17);
+  a30=(a02*a29);
+  a28=(a28+a30);
+  a30=(a05*a26);
+  a31=(a04*a24);
+  a30=(a30+a31);
+  a31=(a02*a30);
+  a28=(a28+a31);
+  a27=(a27-a28);
+  a27=(a27+a18);
+  a27=(a01*a27);
+  a00=sin(a00);
+  a28=(a03*a29);
+  a31=(a02*a21);
+  a28=(a28-a31);
+  a28=(a28+a17);
+  a31=(a03*a30);
+  a28=(a28+a31);
+  a31=(a02*a25);
+  a28=(a28+a31);
+  a28=(a00*a28);
+  a27=(a27-a28);
+  a10=(a10*a11);
+  a28=arg[4]? arg[4][5] : 0;
+  a28=(a10*a28);
+  a31=arg[4]? arg[4][3] : 0;
+  a31=(a12*a31);
+  a28=(a28-a31);
+  a09=(a09*a11);
+  a11=arg[4]? arg[4][4] : 0;
+  a11=(a09*a11);
+  a28=(a28+a11);
+  a27=(a27+a28);
+  a11=arg[0]? arg[0][4] : 0;
+  a31=cos(a11);
+  a32=arg[0]? arg[0][5] : 0;
+  a33=cos(a32);
+  a34=arg[0]? arg[0][6] : 0;
+  a35=cos(a34);
+  a36=arg[0]? arg[0][7] : 0;
+  a37=cos(a36);
+  a38=arg[3]? arg[3][12] : 0;
+  a39=arg[4]? arg[4][8] : 0;
+  a16=(a16*a39);
+  a40=arg[4]? arg[4][7] : 0;
+  a20=(a20*a40);
+  a16=(a16+a20);
+  a20=arg[4]? arg[4][6] : 0;
+  a22=(a22*a20);
+  a16=(a16+a22);
+  a22=(a38*a16);
+  a41=(a37*a22);
+  a41=(a41+a22);
+  a42=(a35*a41);
+  a34=sin(a34);
+  a36=sin(a36);
+  a43=(a36*a22);
+  a44=(a34*a43);
+  a42=(a42-a44);
+  a42=(a42+a22);
+  a44=(a33*a42);
+  a32=sin(a32);
+  a45=(a35*a43);
+  a46=(a34*a41);
+  a45=(a45+a46);
+  a46=(a32*a45);
+  a44=(a44-a46);
+  a44=(a44+a22);
+  a46=(a31*a44);
+  a11=sin(a11);
+  a47=(a33*a45);
+  a48=(a32*a42);
+  a47=(a47+a48);
+  a48=(a11*a47);
+  a46=(a46-a48);
+  a16=(a08*a16);
+  a46=(a46+a16);
+  a48=(a07*a46);
+  a49=(a31*a47);
+  a50=(a11*a44);
+  a49=(a49+a50);
+  a50=(a06*a49);
+  a48=(a48-a50);
+  a48=(a48+a16);
+  a50=(a05*a48);
+  a51=(a07*a49);
+  a52=(a06*a46);
+  a51=(a51+a52);
+  a52=(a04*a51);
+  a50=(a50-a52);
+  a50=(a50+a16);
+  a52=(a03*a50);
+  a13=(a13*a39);
+  a19=(a19*a40);
+  a13=(a13+a19);
+  a14=(a14*a20);
+  a13=(a13+a14);
+  a38=(a38*a13);
+  a14=(a36*a38);
+  a20=(a35*a14);
+  a19=(a37*a38);
+  a19=(a19+a38);
+  a40=(a34*a19);
+  a20=(a20+a40);
+  a40=(a33*a20);
+  a39=(a35*a19);
+  a53=(a34*a14);
+  a39=(a39-a53);
+  a39=(a39+a38);
+  a53=(a32*a39);
+  a40=(a40+a53);
+  a53=(a31*a40);
+  a54=(a33*a39);
+  a55=(a32*a20);
+  a54=(a54-a55);
+  a54=(a54+a38);
+  a55=(a11*a54);
+  a53=(a53+a55);
+  a55=(a07*a53);
+  a56=(a31*a54);
+  a57=(a11*a40);
+  a56=(a56-a57);
+  a08=(a08*a13);
+  a56=(a56+a08);
+  a13=(a06*a56);
+  a55=(a55+a13);
+  a13=(a05*a55);
+  a57=(a07*a56);
+  a58=(a06*a53);
+  a57=(a57-a58);
+  a57=(a57+a08);
+  a58=(a04*a57);
+  a13=(a13+a58);
+  a58=(a03*a13);
+  a59=(a05*a57);
+  a60=(a04*a55);
+  a59=(a59-a60);
+  a59=(a59+a08);
+  a60=(a02*a59);
+  a58=(a58+a60);
+  a60=(a05*a51);
+  a61=(a04*a48);
+  a60=(a60+a61);
+  a61=(a02*a60);
+  a58=(a58+a61);
+  a52=(a52-a58);
+  a52=(a52+a16);
+  a52=(a01*a52);
+  a16=(a03*a59);
+  a58=(a02*a13);
+  a16=(a16-a58);
+  a16=(a16+a08);
+  a08=(a03*a60);
+  a16=(a16+a08);
+  a08=(a02*a50);
+  a16=(a16+a08);
+  a16=(a00*a16);
+  a52=(a52-a16);
+  a27=(a27+a52);
+  a52=arg[4]? arg[4][11] : 0;
+  a10=(a10*a52);
+  a52=arg[4]? arg[4][9] : 0;
+  a12=(a12*a52);
+  a10=(a10-a12);
+  a12=arg[4]? arg[4][10] : 0;
+  a09=(a09*a12);
+  a10=(a10+a09);
+  a27=(a27+a10);
+  if (res[0]!=0) res[0][0]=a27;
+  a27=(a01*a25);
+  a09=(a01*a21);
+  a12=(a00*a29);
+  a09=(a09+a12);
+  a12=(a00*a30);
+  a09=(a09+a12);
+  a27=(a27-a09);
+  a27=(a03*a27);
+  a29=(a01*a29);
+  a21=(a00*a21);
+  a29=(a29-a21);
+  a30=(a01*a30);
+  a29=(a29+a30);
+  a25=(a00*a25);
+  a29=(a29+a25);
+  a29=(a02*a29);
+  a27=(a27-a29);
+  a27=(a27+a28);
+  a29=(a01*a50);
+  a25=(a01*a13);
+  a30=(a00*a59);
+  a25=(a25+a30);
+  a30=(a00*a60);
+  a25=(a25+a30);
+  a29=(a29-a25);
+  a29=(a03*a29);
+  a59=(a01*a59);
+  a13=(a00*a13);
+  a59=(a59-a13);
+  a60=(a01*a60);
+  a59=(a59+a60);
+  a50=(a00*a50);
+  a59=(a59+a50);
+  a59=(a02*a59);
+  a29=(a29-a59);
+  a27=(a27+a29);
+  a27=(a27+a10);
+  if (res[0]!=0) res[0][1]=a27;
+  a27=(a01*a03);
+  a29=(a00*a02);
+  a27=(a27-a29);
+  a29=(a27*a24);
+  a59=(a27*a23);
+  a00=(a00*a03);
+  a01=(a01*a02);
+  a02=(a00+a01);
+  a03=(a02*a15);
+  a59=(a59+a03);
+  a01=(a01+a00);
+  a00=(a01*a26);
+  a59=(a59+a00);
+  a29=(a29-a59);
+  a29=(a05*a29);
+  a15=(a27*a15);
+  a23=(a02*a23);
+  a15=(a15-a23);
+  a26=(a27*a26);
+  a15=(a15+a26);
+  a24=(a01*a24);
+  a15=(a15+a24);
+  a15=(a04*a15);
+  a29=(a29-a15);
+  a29=(a29+a28);
+  a15=(a27*a48);
+  a24=(a27*a55);
+  a26=(a02*a57);
+  a24=(a24+a26);
+  a26=(a01*a51);
+  a24=(a24+a26);
+  a15=(a15-a24);
+  a15=(a05*a15);
+  a57=(a27*a57);
+  a55=(a02*a55);
+  a57=(a57-a55);
+  a51=(a27*a51);
+  a57=(a57+a51);
+  a48=(a01*a48);
+  a57=(a57+a48);
+  a57=(a04*a57);
+  a15=(a15-a57);
+  a29=(a29+a15);
+  a29=(a29+a10);
+  if (res[0]!=0) res[0][2]=a29;
+  a29=(a27*a05);
+  a15=(a01*a04);
+  a15=(a29-a15);
+  a57=(a15*a18);
+  a48=(a02*a05);
+  a27=(a27*a04);
+  a48=(a48+a27);
+  a51=(a48*a17);
+  a57=(a57-a51);
+  a57=(a07*a57);
+  a02=(a02*a04);
+  a29=(a29-a02);
+  a17=(a29*a17);
+  a01=(a01*a05);
+  a27=(a27+a01);
+  a18=(a27*a18);
+  a17=(a17+a18);
+  a17=(a06*a17);
+  a57=(a57-a17);
+  a57=(a57+a28);
+  a28=(a15*a46);
+  a17=(a29*a53);
+  a18=(a48*a56);
+  a17=(a17+a18);
+  a18=(a27*a49);
+  a17=(a17+a18);
+  a28=(a28-a17);
+  a28=(a07*a28);
+  a56=(a29*a56);
+  a53=(a48*a53);
+  a56=(a56-a53);
+  a49=(a15*a49);
+  a56=(a56+a49);
+  a46=(a27*a46);
+  a56=(a56+a46);
+  a56=(a06*a56);
+  a28=(a28-a56);
+  a57=(a57+a28);
+  a57=(a57+a10);
+  if (res[0]!=0) res[0][3]=a57;
+  a57=(a15*a07);
+  a28=(a27*a06);
+  a57=(a57-a28);
+  a28=(a57*a44);
+  a56=(a29*a07);
+  a46=(a48*a06);
+  a56=(a56-a46);
+  a46=(a56*a40);
+  a48=(a48*a07);
+  a29=(a29*a06);
+  a48=(a48+a29);
+  a29=(a48*a54);
+  a46=(a46+a29);
+  a15=(a15*a06);
+  a27=(a27*a07);
+  a15=(a15+a27);
+  a27=(a15*a47);
+  a46=(a46+a27);
+  a28=(a28-a46);
+  a28=(a31*a28);
+  a54=(a56*a54);
+  a40=(a48*a40);
+  a54=(a54-a40);
+  a47=(a57*a47);
+  a54=(a54+a47);
+  a44=(a15*a44);
+  a54=(a54+a44);
+  a54=(a11*a54);
+  a28=(a28-a54);
+  a28=(a28+a10);
+  if (res[0]!=0) res[0][4]=a28;
+  a28=(a57*a31);
+  a54=(a15*a11);
+  a28=(a28-a54);
+  a54=(a28*a42);
+  a44=(a56*a31);
+  a47=(a48*a11);
+  a44=(a44-a47);
+  a47=(a44*a20);
+  a48=(a48*a31);
+  a56=(a56*a11);
+  a48=(a48+a56);
+  a56=(a48*a39);
+  a47=(a47+a56);
+  a57=(a57*a11);
+  a15=(a15*a31);
+  a57=(a57+a15);
+  a15=(a57*a45);
+  a47=(a47+a15);
+  a54=(a54-a47);
+  a54=(a33*a54);
+  a39=(a44*a39);
+  a20=(a48*a20);
+  a39=(a39-a20);
+  a45=(a28*a45);
+  a39=(a39+a45);
+  a42=(a57*a42);
+  a39=(a39+a42);
+  a39=(a32*a39);
+  a54=(a54-a39);
+  a54=(a54+a10);
+  if (res[0]!=0) res[0][5]=a54;
+  a54=(a28*a33);
+  a39=(a57*a32);
+  a54=(a54-a39);
+  a39=(a54*a41);
+  a42=(a44*a33);
+  a45=(a48*a32);
+  a42=(a42-a45);
+  a45=(a42*a14);
+  a48=(a48*a33);
+  a44=(a44*a32);
+  a48=(a48+a44);
+  a44=(a48*a19);
+  a45=(a45+a44);
+  a28=(a28*a32);
+  a57=(a57*a33);
+  a28=(a28+a57);
+  a57=(a28*a43);
+  a45=(a45+a57);
+  a39=(a39-a45);
+  a39=(a35*a39);
+  a19=(a42*a19);
+  a14=(a48*a14);
+  a19=(a19-a14);
+  a43=(a54*a43);
+  a19=(a19+a43);
+  a41=(a28*a41);
+  a19=(a19+a41);
+  a19=(a34*a19);
+  a39=(a39-a19);
+  a39=(a39+a10);
+  if (res[0]!=0) res[0][6]=a39;
+  a39=(a54*a35);
+  a19=(a28*a34);
+  a39=(a39-a19);
+  a39=(a39*a22);
+  a19=(a48*a35);
+  a41=(a42*a34);
+  a19=(a19+a41);
+  a19=(a19*a38);
+  a39=(a39-a19);
+  a37=(a37*a39);
+  a42=(a42*a35);
+  a48=(a48*a34);
+  a42=(a42-a48);
+  a42=(a42*a38);
+  a54=(a54*a34);
+  a28=(a28*a35);
+  a54=(a54+a28);
+  a54=(a54*a22);
+  a42=(a42+a54);
+  a36=(a36*a42);
+  a37=(a37-a36);
+  a37=(a37+a10);
+  if (res[0]!=0) res[0][7]=a37;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int pendulum_t1_load_generalized_force(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f2(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int pendulum_t1_load_generalized_force_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void pendulum_t1_load_generalized_force_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void pendulum_t1_load_generalized_force_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void pendulum_t1_load_generalized_force_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int pendulum_t1_load_generalized_force_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int pendulum_t1_load_generalized_force_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real pendulum_t1_load_generalized_force_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* pendulum_t1_load_generalized_force_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "qd";
+    case 2: return "base";
+    case 3: return "params";
+    case 4: return "load";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* pendulum_t1_load_generalized_force_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "Q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* pendulum_t1_load_generalized_force_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s2;
+    case 4: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* pendulum_t1_load_generalized_force_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int pendulum_t1_load_generalized_force_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int pendulum_t1_load_generalized_force_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

@@ -7,6 +7,7 @@
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 1517 (CasADi: 1526), of which 940 in 470 multiply-adds
 //! - `energies`: 567 (CasADi: 569), of which 358 in 179 multiply-adds
+//! - `load_generalized_force`: 749 (CasADi: 749), of which 500 in 250 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
@@ -19,7 +20,7 @@ pub const MODEL_NAME: &str = "manip_t2";
 /// The model file, relative to the repository root.
 pub const MODEL_FILE: &str = "models/manip_t2.toml";
 /// Hex SHA-256 of the model file this module was emitted from.
-pub const MODEL_SHA256: &str = "e5facd75e72726ba7b25e15fcc3f76b4e1f83b675083f0f714f8793fd8a3eda7";
+pub const MODEL_SHA256: &str = "31e527c461c0a9b50be7962f16d3bdc8ca10d6a5be2c24fab696c1a015cc7f25";
 /// Number of generalized coordinates: 10.
 pub const DOF: usize = 10;
 /// The generalized coordinates `q`, in order.
@@ -3723,6 +3724,555 @@ fn energies_with<A: MulAdd>(
         potential: w611,
     }
 }
+/// Number of load points (the model's `[[load_points]]`).
+pub const LOAD_POINT_COUNT: usize = 2;
+/// The load points, in the order of the `load` input.
+pub const LOAD_POINTS: [&str; LOAD_POINT_COUNT] = ["end_m1", "end_m2"];
+/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn load_generalized_force(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe {
+            load_generalized_force_fma(q, qd, base, load, generalized_force)
+        };
+    }
+    load_generalized_force_portable(q, qd, base, load, generalized_force)
+}
+/// [`load_generalized_force`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn load_generalized_force_portable(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    load_generalized_force_with::<Unfused>(q, qd, base, load, generalized_force)
+}
+/// [`load_generalized_force`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn load_generalized_force_fma(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    load_generalized_force_with::<Fused>(q, qd, base, load, generalized_force)
+}
+#[inline(always)]
+fn load_generalized_force_with<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9] = *q;
+    let _ = qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
+    load11] = *load;
+    let (w78, w1) = q0.sin_cos();
+    let (w281, w3) = q1.sin_cos();
+    let (w42, w5) = q2.sin_cos();
+    let (w429, w7) = q3.sin_cos();
+    let (w43, w9) = q4.sin_cos();
+    let (w12, w19) = delta.sin_cos();
+    let (w14, w32) = psi.sin_cos();
+    let w15 = w12 * w14;
+    let (w20, w17) = gamma.sin_cos();
+    let w21 = w19 * w20;
+    let w22 = A::mul_sub(w15, w17, w21);
+    let w25 = w19 * w14;
+    let w27 = w12 * w20;
+    let w28 = A::mul_add(w25, w17, w27);
+    let w30 = w28 * load1;
+    let w31 = A::mul_add(w22, load2, w30);
+    let w33 = w32 * w17;
+    let w36 = A::mul_add(w33, load0, w31);
+    let w37 = -0.133333333333 * w36;
+    let w38 = w9 * w37;
+    let w40 = A::mul_add(w7, w38, w37);
+    let w44 = w43 * w37;
+    let w45 = w42 * w44;
+    let w46 = A::mul_sub(w5, w40, w45);
+    let w49 = w19 * w17;
+    let w50 = A::mul_add(w15, w20, w49);
+    let w53 = w12 * w17;
+    let w54 = A::mul_sub(w25, w20, w53);
+    let w55 = w54 * load1;
+    let w56 = A::mul_add(w50, load2, w55);
+    let w57 = w32 * w20;
+    let w59 = A::mul_add(w57, load0, w56);
+    let w60 = -0.133333333333 * w59;
+    let w61 = w43 * w60;
+    let w63 = w9 * w60;
+    let w65 = A::mul_add(w7, w63, w60);
+    let w66 = w42 * w65;
+    let w67 = A::mul_add(w5, w61, w66);
+    let w68 = -q1;
+    let w69 = w68.sin();
+    let w70 = -q3;
+    let w71 = w70.sin();
+    let w72 = w71 * w38;
+    let w74 = A::mul_add(w69, w72, w67);
+    let w75 = A::mul_sub(w3, w46, w74);
+    let w76 = w75 + w37;
+    let w80 = w42 * w61;
+    let w81 = A::mul_sub(w5, w65, w80);
+    let w83 = w71 * w63;
+    let w84 = w69 * w83;
+    let w85 = A::mul_sub(w3, w81, w84);
+    let w86 = w85 + w60;
+    let w88 = A::mul_add(w5, w44, w86);
+    let w90 = A::mul_add(w42, w40, w88);
+    let w91 = w78 * w90;
+    let w92 = A::mul_sub(w1, w76, w91);
+    let w93 = w12 * w32;
+    let w96 = w19 * w32;
+    let w98 = w96 * load4;
+    let w99 = A::mul_add(w93, load5, w98);
+    let w102 = A::neg_mul_add(w14, load3, w99);
+    let w103 = w92 + w102;
+    let (w143, w105) = q5.sin_cos();
+    let (w623, w107) = q6.sin_cos();
+    let (w128, w109) = q7.sin_cos();
+    let (w707, w111) = q8.sin_cos();
+    let (w129, w113) = q9.sin_cos();
+    let w118 = w28 * load7;
+    let w119 = A::mul_add(w22, load8, w118);
+    let w122 = A::mul_add(w33, load6, w119);
+    let w123 = -0.1 * w122;
+    let w124 = w113 * w123;
+    let w126 = A::mul_add(w111, w124, w123);
+    let w130 = w129 * w123;
+    let w131 = w128 * w130;
+    let w132 = A::mul_sub(w109, w126, w131);
+    let w134 = -q6;
+    let w135 = w134.sin();
+    let w136 = -q8;
+    let w137 = w136.sin();
+    let w138 = w137 * w124;
+    let w139 = w135 * w138;
+    let w140 = A::mul_sub(w107, w132, w139);
+    let w141 = w140 + w123;
+    let w145 = w128 * w126;
+    let w146 = A::mul_add(w109, w130, w145);
+    let w147 = w143 * w146;
+    let w148 = A::mul_sub(w105, w141, w147);
+    let w149 = -0.133333333333 * w122;
+    let w150 = w148 + w149;
+    let w153 = w143 * w141;
+    let w154 = A::mul_add(w105, w146, w153);
+    let w155 = w43 * w154;
+    let w156 = A::mul_sub(w9, w150, w155);
+    let w159 = w135 * w132;
+    let w160 = A::mul_add(w107, w138, w159);
+    let w161 = w71 * w160;
+    let w162 = A::mul_sub(w7, w156, w161);
+    let w163 = w162 + w149;
+    let w166 = w43 * w150;
+    let w167 = A::mul_add(w9, w154, w166);
+    let w168 = w42 * w167;
+    let w169 = A::mul_sub(w5, w163, w168);
+    let w172 = w54 * load7;
+    let w173 = A::mul_add(w50, load8, w172);
+    let w175 = A::mul_add(w57, load6, w173);
+    let w176 = -0.1 * w175;
+    let w177 = w129 * w176;
+    let w179 = w113 * w176;
+    let w181 = A::mul_add(w111, w179, w176);
+    let w182 = w128 * w181;
+    let w183 = A::mul_add(w109, w177, w182);
+    let w186 = w128 * w177;
+    let w187 = A::mul_sub(w109, w181, w186);
+    let w189 = w137 * w179;
+    let w190 = w135 * w189;
+    let w191 = A::mul_sub(w107, w187, w190);
+    let w192 = w191 + w176;
+    let w193 = w143 * w192;
+    let w194 = A::mul_add(w105, w183, w193);
+    let w197 = w143 * w183;
+    let w198 = A::mul_sub(w105, w192, w197);
+    let w199 = -0.133333333333 * w175;
+    let w200 = w198 + w199;
+    let w201 = w43 * w200;
+    let w202 = A::mul_add(w9, w194, w201);
+    let w205 = w43 * w194;
+    let w206 = A::mul_sub(w9, w200, w205);
+    let w209 = w135 * w187;
+    let w210 = A::mul_add(w107, w189, w209);
+    let w211 = w71 * w210;
+    let w212 = A::mul_sub(w7, w206, w211);
+    let w213 = w212 + w199;
+    let w214 = w42 * w213;
+    let w215 = A::mul_add(w5, w202, w214);
+    let w217 = w71 * w156;
+    let w218 = A::mul_add(w7, w160, w217);
+    let w220 = A::mul_add(w69, w218, w215);
+    let w221 = A::mul_sub(w3, w169, w220);
+    let w222 = w221 + w149;
+    let w225 = w42 * w202;
+    let w226 = A::mul_sub(w5, w213, w225);
+    let w229 = w71 * w206;
+    let w230 = A::mul_add(w7, w210, w229);
+    let w231 = w69 * w230;
+    let w232 = A::mul_sub(w3, w226, w231);
+    let w233 = w232 + w199;
+    let w235 = A::mul_add(w5, w167, w233);
+    let w237 = A::mul_add(w42, w163, w235);
+    let w238 = w78 * w237;
+    let w239 = A::mul_sub(w1, w222, w238);
+    let w240 = w103 + w239;
+    let w244 = w96 * load10;
+    let w245 = A::mul_add(w93, load11, w244);
+    let w248 = A::neg_mul_add(w14, load9, w245);
+    let w249 = w240 + w248;
+    let w251 = w54 * load4;
+    let w252 = A::mul_add(w50, load5, w251);
+    let w254 = A::mul_add(w57, load3, w252);
+    let w257 = w28 * load4;
+    let w258 = A::mul_add(w22, load5, w257);
+    let w260 = A::mul_add(w33, load3, w258);
+    let w261 = w1 * w260;
+    let w262 = A::mul_sub(w78, w254, w261);
+    let w264 = w96 * load1;
+    let w265 = A::mul_add(w93, load2, w264);
+    let w267 = A::neg_mul_add(w14, load0, w265);
+    let w268 = -0.133333333333 * w267;
+    let w269 = w43 * w268;
+    let w272 = w9 * w268;
+    let w274 = A::mul_add(w7, w272, w268);
+    let w275 = w5 * w274;
+    let w276 = A::mul_add(w1, w83, w275);
+    let w277 = A::mul_sub(w42, w269, w276);
+    let w279 = A::neg_mul_add(w78, w72, w277);
+    let w283 = w71 * w272;
+    let w284 = A::mul_sub(w1, w81, w283);
+    let w286 = A::mul_add(w78, w46, w284);
+    let w287 = w281 * w286;
+    let w288 = A::mul_add(w3, w279, w287);
+    let w289 = w262 - w288;
+    let w291 = w96 * load7;
+    let w292 = A::mul_add(w93, load8, w291);
+    let w294 = A::neg_mul_add(w14, load6, w292);
+    let w295 = -0.1 * w294;
+    let w296 = w113 * w295;
+    let w297 = w137 * w296;
+    let w300 = A::mul_add(w111, w296, w295);
+    let w302 = w129 * w295;
+    let w303 = w128 * w302;
+    let w304 = A::mul_sub(w109, w300, w303);
+    let w305 = w135 * w304;
+    let w306 = A::mul_add(w107, w297, w305);
+    let w308 = -0.133333333333 * w294;
+    let w309 = A::mul_sub(w71, w306, w308);
+    let w311 = w128 * w300;
+    let w312 = A::mul_add(w109, w302, w311);
+    let w315 = w135 * w297;
+    let w316 = A::mul_sub(w107, w304, w315);
+    let w317 = w316 + w295;
+    let w318 = w143 * w317;
+    let w319 = A::mul_add(w105, w312, w318);
+    let w322 = w143 * w312;
+    let w323 = A::mul_sub(w105, w317, w322);
+    let w324 = w323 + w308;
+    let w325 = w9 * w324;
+    let w326 = A::mul_sub(w43, w319, w325);
+    let w328 = A::mul_add(w7, w326, w309);
+    let w330 = w1 * w230;
+    let w331 = A::mul_sub(w5, w328, w330);
+    let w333 = w43 * w324;
+    let w334 = A::mul_add(w9, w319, w333);
+    let w336 = A::mul_add(w42, w334, w331);
+    let w338 = A::neg_mul_add(w78, w218, w336);
+    let w341 = w7 * w306;
+    let w342 = A::mul_sub(w1, w226, w341);
+    let w344 = A::mul_add(w71, w326, w342);
+    let w346 = A::mul_add(w78, w169, w344);
+    let w347 = w281 * w346;
+    let w348 = A::mul_add(w3, w338, w347);
+    let w349 = w289 - w348;
+    let w351 = w54 * load10;
+    let w352 = A::mul_add(w50, load11, w351);
+    let w354 = A::mul_add(w57, load9, w352);
+    let w357 = w28 * load10;
+    let w358 = A::mul_add(w22, load11, w357);
+    let w360 = A::mul_add(w33, load9, w358);
+    let w361 = w1 * w360;
+    let w362 = A::mul_sub(w78, w354, w361);
+    let w363 = w349 + w362;
+    let w365 = w1 * w3;
+    let w367 = w78 * w65;
+    let w368 = A::mul_add(w365, w61, w367);
+    let w369 = A::mul_sub(w69, w269, w368);
+    let w370 = w78 * w3;
+    let w372 = A::neg_mul_add(w370, w44, w369);
+    let w374 = A::mul_add(w1, w40, w372);
+    let w377 = w78 * w61;
+    let w378 = A::mul_sub(w365, w65, w377);
+    let w380 = A::neg_mul_add(w69, w274, w378);
+    let w382 = A::mul_add(w1, w44, w380);
+    let w384 = A::mul_add(w370, w40, w382);
+    let w385 = w42 * w384;
+    let w386 = A::mul_sub(w5, w374, w385);
+    let w387 = w1 * w69;
+    let w389 = w3 * w102;
+    let w390 = A::mul_add(w387, w254, w389);
+    let w391 = w78 * w69;
+    let w393 = A::mul_add(w391, w260, w390);
+    let w394 = w386 + w393;
+    let w397 = w78 * w213;
+    let w398 = A::mul_add(w365, w202, w397);
+    let w399 = A::mul_sub(w69, w334, w398);
+    let w401 = A::neg_mul_add(w370, w167, w399);
+    let w403 = A::mul_add(w1, w163, w401);
+    let w406 = w78 * w202;
+    let w407 = A::mul_sub(w365, w213, w406);
+    let w409 = A::mul_add(w69, w328, w407);
+    let w411 = A::mul_add(w1, w167, w409);
+    let w413 = A::mul_add(w370, w163, w411);
+    let w414 = w42 * w413;
+    let w415 = A::mul_sub(w5, w403, w414);
+    let w416 = w394 + w415;
+    let w418 = w3 * w248;
+    let w419 = A::mul_add(w387, w354, w418);
+    let w421 = A::mul_add(w391, w360, w419);
+    let w422 = w416 + w421;
+    let w424 = w3 * w272;
+    let w425 = A::mul_add(w387, w63, w424);
+    let w427 = A::mul_add(w391, w38, w425);
+    let w431 = w78 * w42;
+    let w432 = A::mul_sub(w365, w5, w431);
+    let w434 = w69 * w5;
+    let w435 = w434 * w272;
+    let w436 = A::mul_sub(w432, w63, w435);
+    let w438 = w370 * w5;
+    let w439 = A::mul_add(w1, w42, w438);
+    let w441 = A::mul_add(w439, w38, w436);
+    let w442 = w429 * w441;
+    let w443 = A::mul_sub(w7, w427, w442);
+    let w445 = w365 * w42;
+    let w446 = A::mul_add(w78, w5, w445);
+    let w448 = w69 * w42;
+    let w449 = w448 * w102;
+    let w450 = A::mul_sub(w446, w254, w449);
+    let w452 = w370 * w42;
+    let w453 = A::mul_sub(w1, w5, w452);
+    let w455 = A::neg_mul_add(w453, w260, w450);
+    let w456 = w443 + w455;
+    let w459 = w387 * w206;
+    let w460 = A::mul_add(w432, w210, w459);
+    let w461 = A::mul_sub(w434, w306, w460);
+    let w463 = A::mul_add(w3, w326, w461);
+    let w465 = A::neg_mul_add(w439, w160, w463);
+    let w467 = A::neg_mul_add(w391, w156, w465);
+    let w470 = w387 * w210;
+    let w471 = A::mul_sub(w432, w206, w470);
+    let w473 = A::neg_mul_add(w3, w306, w471);
+    let w475 = A::mul_add(w434, w326, w473);
+    let w477 = A::neg_mul_add(w391, w160, w475);
+    let w479 = A::mul_add(w439, w156, w477);
+    let w480 = w429 * w479;
+    let w481 = A::mul_add(w7, w467, w480);
+    let w482 = w456 - w481;
+    let w484 = w448 * w248;
+    let w485 = A::mul_sub(w446, w354, w484);
+    let w487 = A::neg_mul_add(w453, w360, w485);
+    let w488 = w482 + w487;
+    let w490 = w446 * w60;
+    let w491 = A::mul_sub(w448, w268, w490);
+    let w493 = A::mul_add(w453, w37, w491);
+    let w496 = w387 * w71;
+    let w497 = A::mul_sub(w432, w7, w496);
+    let w500 = w434 * w7;
+    let w501 = A::mul_add(w3, w71, w500);
+    let w502 = w501 * w268;
+    let w503 = A::mul_sub(w497, w60, w502);
+    let w505 = w391 * w71;
+    let w506 = A::mul_sub(w439, w7, w505);
+    let w508 = A::mul_add(w506, w37, w503);
+    let w509 = w43 * w508;
+    let w510 = A::mul_sub(w9, w493, w509);
+    let w512 = w432 * w71;
+    let w513 = A::mul_add(w387, w7, w512);
+    let w516 = w434 * w71;
+    let w517 = A::mul_sub(w3, w7, w516);
+    let w518 = w517 * w102;
+    let w519 = A::mul_add(w513, w254, w518);
+    let w521 = w439 * w71;
+    let w522 = A::mul_add(w391, w7, w521);
+    let w524 = A::mul_add(w522, w260, w519);
+    let w525 = w510 + w524;
+    let w528 = w446 * w200;
+    let w529 = A::mul_add(w497, w194, w528);
+    let w530 = A::mul_sub(w501, w319, w529);
+    let w532 = A::mul_add(w448, w324, w530);
+    let w534 = A::neg_mul_add(w506, w154, w532);
+    let w536 = A::mul_add(w453, w150, w534);
+    let w539 = w446 * w194;
+    let w540 = A::mul_sub(w497, w200, w539);
+    let w542 = A::mul_add(w448, w319, w540);
+    let w544 = A::neg_mul_add(w501, w324, w542);
+    let w546 = A::mul_add(w453, w154, w544);
+    let w548 = A::mul_add(w506, w150, w546);
+    let w549 = w43 * w548;
+    let w550 = A::mul_sub(w9, w536, w549);
+    let w551 = w525 + w550;
+    let w553 = w517 * w248;
+    let w554 = A::mul_add(w513, w354, w553);
+    let w556 = A::mul_add(w522, w360, w554);
+    let w557 = w551 + w556;
+    let w559 = w501 * w43;
+    let w560 = A::mul_add(w448, w9, w559);
+    let w563 = w446 * w43;
+    let w564 = A::mul_sub(w497, w9, w563);
+    let w567 = w497 * w43;
+    let w568 = A::mul_add(w446, w9, w567);
+    let w569 = w568 * w192;
+    let w570 = A::mul_add(w564, w183, w569);
+    let w572 = w501 * w9;
+    let w573 = A::mul_sub(w448, w43, w572);
+    let w575 = A::mul_add(w573, w312, w570);
+    let w576 = A::mul_sub(w560, w317, w575);
+    let w578 = w506 * w9;
+    let w579 = A::mul_add(w453, w43, w578);
+    let w581 = A::neg_mul_add(w579, w146, w576);
+    let w583 = w506 * w43;
+    let w584 = A::mul_sub(w453, w9, w583);
+    let w586 = A::mul_add(w584, w141, w581);
+    let w589 = w568 * w183;
+    let w590 = A::mul_sub(w564, w192, w589);
+    let w592 = A::mul_add(w560, w312, w590);
+    let w594 = A::mul_add(w573, w317, w592);
+    let w596 = A::mul_add(w584, w146, w594);
+    let w598 = A::mul_add(w579, w141, w596);
+    let w599 = w143 * w598;
+    let w600 = A::mul_sub(w105, w586, w599);
+    let w601 = w600 + w556;
+    let w603 = w568 * w143;
+    let w604 = A::mul_sub(w564, w105, w603);
+    let w606 = w513 * w187;
+    let w607 = A::mul_add(w604, w189, w606);
+    let w609 = w573 * w105;
+    let w610 = A::mul_add(w560, w143, w609);
+    let w612 = A::mul_add(w610, w297, w607);
+    let w614 = A::mul_add(w517, w304, w612);
+    let w616 = w579 * w105;
+    let w617 = A::mul_add(w584, w143, w616);
+    let w619 = A::mul_add(w617, w138, w614);
+    let w621 = A::mul_add(w522, w132, w619);
+    let w625 = w513 * w189;
+    let w626 = A::mul_sub(w604, w187, w625);
+    let w628 = A::neg_mul_add(w517, w297, w626);
+    let w630 = A::mul_add(w610, w304, w628);
+    let w632 = A::neg_mul_add(w522, w138, w630);
+    let w634 = A::mul_add(w617, w132, w632);
+    let w635 = w623 * w634;
+    let w636 = A::mul_sub(w107, w621, w635);
+    let w638 = w564 * w143;
+    let w639 = A::mul_add(w568, w105, w638);
+    let w642 = w573 * w143;
+    let w643 = A::mul_sub(w560, w105, w642);
+    let w644 = w643 * w248;
+    let w645 = A::mul_sub(w639, w354, w644);
+    let w647 = w579 * w143;
+    let w648 = A::mul_sub(w584, w105, w647);
+    let w650 = A::neg_mul_add(w648, w360, w645);
+    let w651 = w636 + w650;
+    let w654 = w513 * w135;
+    let w655 = A::mul_sub(w604, w107, w654);
+    let w657 = w639 * w181;
+    let w658 = A::mul_add(w655, w177, w657);
+    let w660 = w517 * w135;
+    let w661 = A::mul_sub(w610, w107, w660);
+    let w663 = A::mul_add(w661, w302, w658);
+    let w664 = A::mul_sub(w643, w300, w663);
+    let w666 = w522 * w135;
+    let w667 = A::mul_sub(w617, w107, w666);
+    let w669 = A::neg_mul_add(w667, w130, w664);
+    let w671 = A::mul_add(w648, w126, w669);
+    let w674 = w639 * w177;
+    let w675 = A::mul_sub(w655, w181, w674);
+    let w677 = A::mul_add(w643, w302, w675);
+    let w679 = A::mul_add(w661, w300, w677);
+    let w681 = A::mul_add(w648, w130, w679);
+    let w683 = A::mul_add(w667, w126, w681);
+    let w684 = w128 * w683;
+    let w685 = A::mul_sub(w109, w671, w684);
+    let w687 = w604 * w135;
+    let w688 = A::mul_add(w513, w107, w687);
+    let w691 = w610 * w135;
+    let w692 = A::mul_add(w517, w107, w691);
+    let w693 = w692 * w248;
+    let w694 = A::mul_add(w688, w354, w693);
+    let w696 = w617 * w135;
+    let w697 = A::mul_add(w522, w107, w696);
+    let w699 = A::mul_add(w697, w360, w694);
+    let w700 = w685 + w699;
+    let w702 = w692 * w296;
+    let w703 = A::mul_add(w688, w179, w702);
+    let w705 = A::mul_add(w697, w124, w703);
+    let w709 = w639 * w128;
+    let w710 = A::mul_sub(w655, w109, w709);
+    let w713 = w661 * w109;
+    let w714 = A::mul_add(w643, w128, w713);
+    let w715 = w714 * w296;
+    let w716 = A::mul_add(w710, w179, w715);
+    let w718 = w667 * w109;
+    let w719 = A::mul_add(w648, w128, w718);
+    let w721 = A::mul_add(w719, w124, w716);
+    let w722 = w707 * w721;
+    let w723 = A::mul_sub(w111, w705, w722);
+    let w725 = w655 * w128;
+    let w726 = A::mul_add(w639, w109, w725);
+    let w729 = w661 * w128;
+    let w730 = A::mul_sub(w643, w109, w729);
+    let w731 = w730 * w248;
+    let w732 = A::mul_sub(w726, w354, w731);
+    let w734 = w667 * w128;
+    let w735 = A::mul_sub(w648, w109, w734);
+    let w737 = A::neg_mul_add(w735, w360, w732);
+    let w738 = w723 + w737;
+    let w740 = w726 * w176;
+    let w741 = A::mul_sub(w730, w295, w740);
+    let w743 = A::mul_add(w735, w123, w741);
+    let w746 = w688 * w137;
+    let w747 = A::mul_sub(w710, w111, w746);
+    let w750 = w692 * w137;
+    let w751 = A::mul_sub(w714, w111, w750);
+    let w752 = w751 * w295;
+    let w753 = A::mul_add(w747, w176, w752);
+    let w755 = w697 * w137;
+    let w756 = A::mul_sub(w719, w111, w755);
+    let w758 = A::mul_add(w756, w123, w753);
+    let w759 = w129 * w758;
+    let w760 = A::mul_sub(w113, w743, w759);
+    let w762 = w710 * w137;
+    let w763 = A::mul_add(w688, w111, w762);
+    let w766 = w714 * w137;
+    let w767 = A::mul_add(w692, w111, w766);
+    let w768 = w767 * w248;
+    let w769 = A::mul_add(w763, w354, w768);
+    let w771 = w719 * w137;
+    let w772 = A::mul_add(w697, w111, w771);
+    let w774 = A::mul_add(w772, w360, w769);
+    let w775 = w760 + w774;
+    *generalized_force = [w249, w363, w422, w488, w557, w601, w651, w700, w738, w775];
+}
 /// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ManipT2Fixed;
@@ -3782,5 +4332,29 @@ impl Dynamics for ManipT2Fixed {
             &mut f,
         );
         lanes::scatter(&j, &f, mass_matrix, bias);
+    }
+    fn load_point_count(&self) -> usize {
+        LOAD_POINT_COUNT
+    }
+    /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
+    fn load_generalized_force(
+        &mut self,
+        q: &[f64],
+        base: &BaseMotion,
+        load: &[f64],
+        out: &mut [f64],
+    ) {
+        let load: &[f64; 6 * LOAD_POINT_COUNT] = load
+            .try_into()
+            .expect("six load entries per load point");
+        let mut generalized_force = [0.0; DOF];
+        load_generalized_force(
+            &to_array(q),
+            &[0.0; DOF],
+            base,
+            load,
+            &mut generalized_force,
+        );
+        out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
     }
 }

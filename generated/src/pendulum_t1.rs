@@ -7,6 +7,7 @@
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 718 (CasADi: 734), of which 396 in 198 multiply-adds
 //! - `energies`: 503 (CasADi: 534), of which 322 in 161 multiply-adds
+//! - `load_generalized_force`: 416 (CasADi: 445), of which 264 in 132 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
@@ -19,7 +20,7 @@ pub const MODEL_NAME: &str = "pendulum_t1";
 /// The model file, relative to the repository root.
 pub const MODEL_FILE: &str = "models/pendulum_t1.toml";
 /// Hex SHA-256 of the model file this module was emitted from.
-pub const MODEL_SHA256: &str = "0d371f58cc908606f72b54765f0f750f12f87d8284ad6abb8cd7447f1a6f37e4";
+pub const MODEL_SHA256: &str = "855773f0f20784372bcbbe47deb5bb9222d5bf1f7ca85de75f85ca25887b9f4f";
 /// Number of generalized coordinates: 8.
 pub const DOF: usize = 8;
 /// The generalized coordinates `q`, in order.
@@ -2179,6 +2180,347 @@ fn energies_with<A: MulAdd>(
         potential: w572,
     }
 }
+/// Number of load points (the model's `[[load_points]]`).
+pub const LOAD_POINT_COUNT: usize = 2;
+/// The load points, in the order of the `load` input.
+pub const LOAD_POINTS: [&str; LOAD_POINT_COUNT] = ["end_m1", "end_m2"];
+/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn load_generalized_force(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe {
+            load_generalized_force_fma(p, q, qd, base, load, generalized_force)
+        };
+    }
+    load_generalized_force_portable(p, q, qd, base, load, generalized_force)
+}
+/// [`load_generalized_force`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn load_generalized_force_portable(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    load_generalized_force_with::<Unfused>(p, q, qd, base, load, generalized_force)
+}
+/// [`load_generalized_force`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn load_generalized_force_fma(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    load_generalized_force_with::<Fused>(p, q, qd, base, load, generalized_force)
+}
+#[inline(always)]
+fn load_generalized_force_with<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let _ = qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
+    load11] = *load;
+    let Params { l1_z, l2_z, .. } = *p;
+    let (w81, w1) = q0.sin_cos();
+    let (w66, w3) = q1.sin_cos();
+    let (w39, w5) = q2.sin_cos();
+    let (w40, w7) = q3.sin_cos();
+    let (w10, w17) = delta.sin_cos();
+    let (w12, w30) = psi.sin_cos();
+    let w13 = w10 * w12;
+    let (w18, w15) = gamma.sin_cos();
+    let w19 = w17 * w18;
+    let w20 = A::mul_sub(w13, w15, w19);
+    let w23 = w17 * w12;
+    let w25 = w10 * w18;
+    let w26 = A::mul_add(w23, w15, w25);
+    let w28 = w26 * load1;
+    let w29 = A::mul_add(w20, load2, w28);
+    let w31 = w30 * w15;
+    let w34 = A::mul_add(w31, load0, w29);
+    let w35 = l1_z * w34;
+    let w37 = A::mul_add(w7, w35, w35);
+    let w41 = w40 * w35;
+    let w42 = w39 * w41;
+    let w43 = A::mul_sub(w5, w37, w42);
+    let w44 = w43 + w35;
+    let w47 = w17 * w15;
+    let w48 = A::mul_add(w13, w18, w47);
+    let w51 = w10 * w15;
+    let w52 = A::mul_sub(w23, w18, w51);
+    let w53 = w52 * load1;
+    let w54 = A::mul_add(w48, load2, w53);
+    let w55 = w30 * w18;
+    let w57 = A::mul_add(w55, load0, w54);
+    let w58 = l1_z * w57;
+    let w59 = w40 * w58;
+    let w62 = A::mul_add(w7, w58, w58);
+    let w63 = w39 * w62;
+    let w64 = A::mul_add(w5, w59, w63);
+    let w68 = w39 * w59;
+    let w69 = A::mul_sub(w5, w62, w68);
+    let w70 = w69 + w58;
+    let w71 = w66 * w70;
+    let w72 = A::mul_add(w3, w64, w71);
+    let w74 = w39 * w37;
+    let w75 = A::mul_add(w5, w41, w74);
+    let w77 = A::mul_add(w66, w75, w72);
+    let w78 = A::mul_sub(w3, w44, w77);
+    let w79 = w78 + w35;
+    let w83 = w66 * w64;
+    let w84 = A::mul_sub(w3, w70, w83);
+    let w85 = w84 + w58;
+    let w87 = A::mul_add(w3, w75, w85);
+    let w89 = A::mul_add(w66, w44, w87);
+    let w90 = w81 * w89;
+    let w91 = A::mul_sub(w1, w79, w90);
+    let w92 = w10 * w30;
+    let w96 = w12 * load3;
+    let w97 = A::mul_sub(w92, load5, w96);
+    let w98 = w17 * w30;
+    let w101 = A::mul_add(w98, load4, w97);
+    let w102 = w91 + w101;
+    let (w139, w104) = q4.sin_cos();
+    let (w131, w106) = q5.sin_cos();
+    let (w124, w108) = q6.sin_cos();
+    let (w125, w110) = q7.sin_cos();
+    let w115 = w26 * load7;
+    let w116 = A::mul_add(w20, load8, w115);
+    let w119 = A::mul_add(w31, load6, w116);
+    let w120 = l2_z * w119;
+    let w122 = A::mul_add(w110, w120, w120);
+    let w126 = w125 * w120;
+    let w127 = w124 * w126;
+    let w128 = A::mul_sub(w108, w122, w127);
+    let w129 = w128 + w120;
+    let w133 = w124 * w122;
+    let w134 = A::mul_add(w108, w126, w133);
+    let w135 = w131 * w134;
+    let w136 = A::mul_sub(w106, w129, w135);
+    let w137 = w136 + w120;
+    let w141 = w131 * w129;
+    let w142 = A::mul_add(w106, w134, w141);
+    let w143 = w139 * w142;
+    let w144 = A::mul_sub(w104, w137, w143);
+    let w145 = l1_z * w119;
+    let w146 = w144 + w145;
+    let w149 = w139 * w137;
+    let w150 = A::mul_add(w104, w142, w149);
+    let w151 = w40 * w150;
+    let w152 = A::mul_sub(w7, w146, w151);
+    let w153 = w152 + w145;
+    let w156 = w40 * w146;
+    let w157 = A::mul_add(w7, w150, w156);
+    let w158 = w39 * w157;
+    let w159 = A::mul_sub(w5, w153, w158);
+    let w160 = w159 + w145;
+    let w163 = w52 * load7;
+    let w164 = A::mul_add(w48, load8, w163);
+    let w166 = A::mul_add(w55, load6, w164);
+    let w167 = l2_z * w166;
+    let w168 = w125 * w167;
+    let w171 = A::mul_add(w110, w167, w167);
+    let w172 = w124 * w171;
+    let w173 = A::mul_add(w108, w168, w172);
+    let w176 = w124 * w168;
+    let w177 = A::mul_sub(w108, w171, w176);
+    let w178 = w177 + w167;
+    let w179 = w131 * w178;
+    let w180 = A::mul_add(w106, w173, w179);
+    let w183 = w131 * w173;
+    let w184 = A::mul_sub(w106, w178, w183);
+    let w185 = w184 + w167;
+    let w186 = w139 * w185;
+    let w187 = A::mul_add(w104, w180, w186);
+    let w190 = w139 * w180;
+    let w191 = A::mul_sub(w104, w185, w190);
+    let w192 = l1_z * w166;
+    let w193 = w191 + w192;
+    let w194 = w40 * w193;
+    let w195 = A::mul_add(w7, w187, w194);
+    let w198 = w40 * w187;
+    let w199 = A::mul_sub(w7, w193, w198);
+    let w200 = w199 + w192;
+    let w201 = w39 * w200;
+    let w202 = A::mul_add(w5, w195, w201);
+    let w205 = w39 * w195;
+    let w206 = A::mul_sub(w5, w200, w205);
+    let w207 = w206 + w192;
+    let w208 = w66 * w207;
+    let w209 = A::mul_add(w3, w202, w208);
+    let w211 = w39 * w153;
+    let w212 = A::mul_add(w5, w157, w211);
+    let w214 = A::mul_add(w66, w212, w209);
+    let w215 = A::mul_sub(w3, w160, w214);
+    let w216 = w215 + w145;
+    let w219 = w66 * w202;
+    let w220 = A::mul_sub(w3, w207, w219);
+    let w221 = w220 + w192;
+    let w223 = A::mul_add(w3, w212, w221);
+    let w225 = A::mul_add(w66, w160, w223);
+    let w226 = w81 * w225;
+    let w227 = A::mul_sub(w1, w216, w226);
+    let w228 = w102 + w227;
+    let w232 = w12 * load9;
+    let w233 = A::mul_sub(w92, load11, w232);
+    let w236 = A::mul_add(w98, load10, w233);
+    let w237 = w228 + w236;
+    let w240 = w81 * w70;
+    let w241 = A::mul_add(w1, w64, w240);
+    let w243 = A::mul_add(w81, w75, w241);
+    let w244 = A::mul_sub(w1, w44, w243);
+    let w247 = w81 * w64;
+    let w248 = A::mul_sub(w1, w70, w247);
+    let w250 = A::mul_add(w1, w75, w248);
+    let w252 = A::mul_add(w81, w44, w250);
+    let w253 = w66 * w252;
+    let w254 = A::mul_sub(w3, w244, w253);
+    let w255 = w254 + w101;
+    let w258 = w81 * w207;
+    let w259 = A::mul_add(w1, w202, w258);
+    let w261 = A::mul_add(w81, w212, w259);
+    let w262 = A::mul_sub(w1, w160, w261);
+    let w265 = w81 * w202;
+    let w266 = A::mul_sub(w1, w207, w265);
+    let w268 = A::mul_add(w1, w212, w266);
+    let w270 = A::mul_add(w81, w160, w268);
+    let w271 = w66 * w270;
+    let w272 = A::mul_sub(w3, w262, w271);
+    let w273 = w255 + w272;
+    let w274 = w273 + w236;
+    let w276 = w81 * w66;
+    let w277 = A::mul_sub(w1, w3, w276);
+    let w281 = w1 * w66;
+    let w282 = A::mul_add(w81, w3, w281);
+    let w283 = w282 * w62;
+    let w284 = A::mul_add(w277, w59, w283);
+    let w287 = A::mul_add(w282, w41, w284);
+    let w288 = A::mul_sub(w277, w37, w287);
+    let w291 = w282 * w59;
+    let w292 = A::mul_sub(w277, w62, w291);
+    let w294 = A::mul_add(w277, w41, w292);
+    let w296 = A::mul_add(w282, w37, w294);
+    let w297 = w39 * w296;
+    let w298 = A::mul_sub(w5, w288, w297);
+    let w299 = w298 + w101;
+    let w302 = w282 * w200;
+    let w303 = A::mul_add(w277, w195, w302);
+    let w305 = A::mul_add(w282, w157, w303);
+    let w306 = A::mul_sub(w277, w153, w305);
+    let w309 = w282 * w195;
+    let w310 = A::mul_sub(w277, w200, w309);
+    let w312 = A::mul_add(w277, w157, w310);
+    let w314 = A::mul_add(w282, w153, w312);
+    let w315 = w39 * w314;
+    let w316 = A::mul_sub(w5, w306, w315);
+    let w317 = w299 + w316;
+    let w318 = w317 + w236;
+    let w320 = w282 * w39;
+    let w321 = A::mul_sub(w277, w5, w320);
+    let w324 = w277 * w39;
+    let w325 = A::mul_add(w282, w5, w324);
+    let w326 = w325 * w58;
+    let w327 = A::mul_sub(w321, w35, w326);
+    let w334 = w325 * w35;
+    let w335 = A::mul_add(w321, w58, w334);
+    let w336 = w40 * w335;
+    let w337 = A::mul_sub(w7, w327, w336);
+    let w338 = w337 + w101;
+    let w341 = w325 * w193;
+    let w342 = A::mul_add(w321, w187, w341);
+    let w344 = A::mul_add(w325, w150, w342);
+    let w345 = A::mul_sub(w321, w146, w344);
+    let w348 = w325 * w187;
+    let w349 = A::mul_sub(w321, w193, w348);
+    let w351 = A::mul_add(w321, w150, w349);
+    let w353 = A::mul_add(w325, w146, w351);
+    let w354 = w40 * w353;
+    let w355 = A::mul_sub(w7, w345, w354);
+    let w356 = w338 + w355;
+    let w357 = w356 + w236;
+    let w359 = w325 * w40;
+    let w360 = A::mul_sub(w321, w7, w359);
+    let w367 = w321 * w40;
+    let w368 = A::mul_add(w325, w7, w367);
+    let w369 = w368 * w185;
+    let w370 = A::mul_add(w360, w180, w369);
+    let w375 = A::mul_add(w368, w142, w370);
+    let w376 = A::mul_sub(w360, w137, w375);
+    let w379 = w368 * w180;
+    let w380 = A::mul_sub(w360, w185, w379);
+    let w382 = A::mul_add(w360, w142, w380);
+    let w384 = A::mul_add(w368, w137, w382);
+    let w385 = w139 * w384;
+    let w386 = A::mul_sub(w104, w376, w385);
+    let w387 = w386 + w236;
+    let w389 = w368 * w139;
+    let w390 = A::mul_sub(w360, w104, w389);
+    let w397 = w360 * w139;
+    let w398 = A::mul_add(w368, w104, w397);
+    let w399 = w398 * w178;
+    let w400 = A::mul_add(w390, w173, w399);
+    let w405 = A::mul_add(w398, w134, w400);
+    let w406 = A::mul_sub(w390, w129, w405);
+    let w409 = w398 * w173;
+    let w410 = A::mul_sub(w390, w178, w409);
+    let w412 = A::mul_add(w390, w134, w410);
+    let w414 = A::mul_add(w398, w129, w412);
+    let w415 = w131 * w414;
+    let w416 = A::mul_sub(w106, w406, w415);
+    let w417 = w416 + w236;
+    let w419 = w398 * w131;
+    let w420 = A::mul_sub(w390, w106, w419);
+    let w427 = w390 * w131;
+    let w428 = A::mul_add(w398, w106, w427);
+    let w429 = w428 * w171;
+    let w430 = A::mul_add(w420, w168, w429);
+    let w435 = A::mul_add(w428, w126, w430);
+    let w436 = A::mul_sub(w420, w122, w435);
+    let w439 = w428 * w168;
+    let w440 = A::mul_sub(w420, w171, w439);
+    let w442 = A::mul_add(w420, w126, w440);
+    let w444 = A::mul_add(w428, w122, w442);
+    let w445 = w124 * w444;
+    let w446 = A::mul_sub(w108, w436, w445);
+    let w447 = w446 + w236;
+    let w449 = w428 * w124;
+    let w450 = A::mul_sub(w420, w108, w449);
+    let w453 = w420 * w124;
+    let w454 = A::mul_add(w428, w108, w453);
+    let w455 = w454 * w167;
+    let w456 = A::mul_sub(w450, w120, w455);
+    let w465 = w454 * w120;
+    let w466 = A::mul_add(w450, w167, w465);
+    let w467 = w125 * w466;
+    let w468 = A::mul_sub(w110, w456, w467);
+    let w469 = w468 + w236;
+    *generalized_force = [w237, w274, w318, w357, w387, w417, w447, w469];
+}
 /// The model with its parameters: a [`Dynamics`] evaluated by the emitted code.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PendulumT1 {
@@ -2248,5 +2590,30 @@ impl Dynamics for PendulumT1 {
             &mut f,
         );
         lanes::scatter(&j, &f, mass_matrix, bias);
+    }
+    fn load_point_count(&self) -> usize {
+        LOAD_POINT_COUNT
+    }
+    /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
+    fn load_generalized_force(
+        &mut self,
+        q: &[f64],
+        base: &BaseMotion,
+        load: &[f64],
+        out: &mut [f64],
+    ) {
+        let load: &[f64; 6 * LOAD_POINT_COUNT] = load
+            .try_into()
+            .expect("six load entries per load point");
+        let mut generalized_force = [0.0; DOF];
+        load_generalized_force(
+            &self.params,
+            &to_array(q),
+            &[0.0; DOF],
+            base,
+            load,
+            &mut generalized_force,
+        );
+        out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
     }
 }

@@ -7,6 +7,7 @@
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 684 (CasADi: 700), of which 406 in 203 multiply-adds
 //! - `energies`: 499 (CasADi: 530), of which 322 in 161 multiply-adds
+//! - `load_generalized_force`: 414 (CasADi: 443), of which 264 in 132 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
@@ -19,7 +20,7 @@ pub const MODEL_NAME: &str = "pendulum_t1";
 /// The model file, relative to the repository root.
 pub const MODEL_FILE: &str = "models/pendulum_t1.toml";
 /// Hex SHA-256 of the model file this module was emitted from.
-pub const MODEL_SHA256: &str = "0d371f58cc908606f72b54765f0f750f12f87d8284ad6abb8cd7447f1a6f37e4";
+pub const MODEL_SHA256: &str = "855773f0f20784372bcbbe47deb5bb9222d5bf1f7ca85de75f85ca25887b9f4f";
 /// Number of generalized coordinates: 8.
 pub const DOF: usize = 8;
 /// The generalized coordinates `q`, in order.
@@ -1951,6 +1952,340 @@ fn energies_with<A: MulAdd>(
         potential: w562,
     }
 }
+/// Number of load points (the model's `[[load_points]]`).
+pub const LOAD_POINT_COUNT: usize = 2;
+/// The load points, in the order of the `load` input.
+pub const LOAD_POINTS: [&str; LOAD_POINT_COUNT] = ["end_m1", "end_m2"];
+/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn load_generalized_force(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe {
+            load_generalized_force_fma(q, qd, base, load, generalized_force)
+        };
+    }
+    load_generalized_force_portable(q, qd, base, load, generalized_force)
+}
+/// [`load_generalized_force`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn load_generalized_force_portable(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    load_generalized_force_with::<Unfused>(q, qd, base, load, generalized_force)
+}
+/// [`load_generalized_force`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn load_generalized_force_fma(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    load_generalized_force_with::<Fused>(q, qd, base, load, generalized_force)
+}
+#[inline(always)]
+fn load_generalized_force_with<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let _ = qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
+    load11] = *load;
+    let (w81, w1) = q0.sin_cos();
+    let (w66, w3) = q1.sin_cos();
+    let (w39, w5) = q2.sin_cos();
+    let (w40, w7) = q3.sin_cos();
+    let (w10, w17) = delta.sin_cos();
+    let (w12, w30) = psi.sin_cos();
+    let w13 = w10 * w12;
+    let (w18, w15) = gamma.sin_cos();
+    let w19 = w17 * w18;
+    let w20 = A::mul_sub(w13, w15, w19);
+    let w23 = w17 * w12;
+    let w25 = w10 * w18;
+    let w26 = A::mul_add(w23, w15, w25);
+    let w28 = w26 * load1;
+    let w29 = A::mul_add(w20, load2, w28);
+    let w31 = w30 * w15;
+    let w34 = A::mul_add(w31, load0, w29);
+    let w35 = -0.125 * w34;
+    let w37 = A::mul_add(w7, w35, w35);
+    let w41 = w40 * w35;
+    let w42 = w39 * w41;
+    let w43 = A::mul_sub(w5, w37, w42);
+    let w44 = w43 + w35;
+    let w47 = w17 * w15;
+    let w48 = A::mul_add(w13, w18, w47);
+    let w51 = w10 * w15;
+    let w52 = A::mul_sub(w23, w18, w51);
+    let w53 = w52 * load1;
+    let w54 = A::mul_add(w48, load2, w53);
+    let w55 = w30 * w18;
+    let w57 = A::mul_add(w55, load0, w54);
+    let w58 = -0.125 * w57;
+    let w59 = w40 * w58;
+    let w62 = A::mul_add(w7, w58, w58);
+    let w63 = w39 * w62;
+    let w64 = A::mul_add(w5, w59, w63);
+    let w68 = w39 * w59;
+    let w69 = A::mul_sub(w5, w62, w68);
+    let w70 = w69 + w58;
+    let w71 = w66 * w70;
+    let w72 = A::mul_add(w3, w64, w71);
+    let w74 = w39 * w37;
+    let w75 = A::mul_add(w5, w41, w74);
+    let w77 = A::mul_add(w66, w75, w72);
+    let w78 = A::mul_sub(w3, w44, w77);
+    let w79 = w78 + w35;
+    let w83 = w66 * w64;
+    let w84 = A::mul_sub(w3, w70, w83);
+    let w85 = w84 + w58;
+    let w87 = A::mul_add(w3, w75, w85);
+    let w89 = A::mul_add(w66, w44, w87);
+    let w90 = w81 * w89;
+    let w91 = A::mul_sub(w1, w79, w90);
+    let w92 = w10 * w30;
+    let w96 = w12 * load3;
+    let w97 = A::mul_sub(w92, load5, w96);
+    let w98 = w17 * w30;
+    let w101 = A::mul_add(w98, load4, w97);
+    let w102 = w91 + w101;
+    let (w138, w104) = q4.sin_cos();
+    let (w130, w106) = q5.sin_cos();
+    let (w123, w108) = q6.sin_cos();
+    let (w124, w110) = q7.sin_cos();
+    let w114 = w26 * load7;
+    let w115 = A::mul_add(w20, load8, w114);
+    let w118 = A::mul_add(w31, load6, w115);
+    let w119 = -0.125 * w118;
+    let w121 = A::mul_add(w110, w119, w119);
+    let w125 = w124 * w119;
+    let w126 = w123 * w125;
+    let w127 = A::mul_sub(w108, w121, w126);
+    let w128 = w127 + w119;
+    let w132 = w123 * w121;
+    let w133 = A::mul_add(w108, w125, w132);
+    let w134 = w130 * w133;
+    let w135 = A::mul_sub(w106, w128, w134);
+    let w136 = w135 + w119;
+    let w140 = w130 * w128;
+    let w141 = A::mul_add(w106, w133, w140);
+    let w142 = w138 * w141;
+    let w143 = A::mul_sub(w104, w136, w142);
+    let w144 = w143 + w119;
+    let w147 = w138 * w136;
+    let w148 = A::mul_add(w104, w141, w147);
+    let w149 = w40 * w148;
+    let w150 = A::mul_sub(w7, w144, w149);
+    let w151 = w150 + w119;
+    let w154 = w40 * w144;
+    let w155 = A::mul_add(w7, w148, w154);
+    let w156 = w39 * w155;
+    let w157 = A::mul_sub(w5, w151, w156);
+    let w158 = w157 + w119;
+    let w161 = w52 * load7;
+    let w162 = A::mul_add(w48, load8, w161);
+    let w164 = A::mul_add(w55, load6, w162);
+    let w165 = -0.125 * w164;
+    let w166 = w124 * w165;
+    let w169 = A::mul_add(w110, w165, w165);
+    let w170 = w123 * w169;
+    let w171 = A::mul_add(w108, w166, w170);
+    let w174 = w123 * w166;
+    let w175 = A::mul_sub(w108, w169, w174);
+    let w176 = w175 + w165;
+    let w177 = w130 * w176;
+    let w178 = A::mul_add(w106, w171, w177);
+    let w181 = w130 * w171;
+    let w182 = A::mul_sub(w106, w176, w181);
+    let w183 = w182 + w165;
+    let w184 = w138 * w183;
+    let w185 = A::mul_add(w104, w178, w184);
+    let w188 = w138 * w178;
+    let w189 = A::mul_sub(w104, w183, w188);
+    let w190 = w189 + w165;
+    let w191 = w40 * w190;
+    let w192 = A::mul_add(w7, w185, w191);
+    let w195 = w40 * w185;
+    let w196 = A::mul_sub(w7, w190, w195);
+    let w197 = w196 + w165;
+    let w198 = w39 * w197;
+    let w199 = A::mul_add(w5, w192, w198);
+    let w202 = w39 * w192;
+    let w203 = A::mul_sub(w5, w197, w202);
+    let w204 = w203 + w165;
+    let w205 = w66 * w204;
+    let w206 = A::mul_add(w3, w199, w205);
+    let w208 = w39 * w151;
+    let w209 = A::mul_add(w5, w155, w208);
+    let w211 = A::mul_add(w66, w209, w206);
+    let w212 = A::mul_sub(w3, w158, w211);
+    let w213 = w212 + w119;
+    let w216 = w66 * w199;
+    let w217 = A::mul_sub(w3, w204, w216);
+    let w218 = w217 + w165;
+    let w220 = A::mul_add(w3, w209, w218);
+    let w222 = A::mul_add(w66, w158, w220);
+    let w223 = w81 * w222;
+    let w224 = A::mul_sub(w1, w213, w223);
+    let w225 = w102 + w224;
+    let w229 = w12 * load9;
+    let w230 = A::mul_sub(w92, load11, w229);
+    let w233 = A::mul_add(w98, load10, w230);
+    let w234 = w225 + w233;
+    let w237 = w81 * w70;
+    let w238 = A::mul_add(w1, w64, w237);
+    let w240 = A::mul_add(w81, w75, w238);
+    let w241 = A::mul_sub(w1, w44, w240);
+    let w244 = w81 * w64;
+    let w245 = A::mul_sub(w1, w70, w244);
+    let w247 = A::mul_add(w1, w75, w245);
+    let w249 = A::mul_add(w81, w44, w247);
+    let w250 = w66 * w249;
+    let w251 = A::mul_sub(w3, w241, w250);
+    let w252 = w251 + w101;
+    let w255 = w81 * w204;
+    let w256 = A::mul_add(w1, w199, w255);
+    let w258 = A::mul_add(w81, w209, w256);
+    let w259 = A::mul_sub(w1, w158, w258);
+    let w262 = w81 * w199;
+    let w263 = A::mul_sub(w1, w204, w262);
+    let w265 = A::mul_add(w1, w209, w263);
+    let w267 = A::mul_add(w81, w158, w265);
+    let w268 = w66 * w267;
+    let w269 = A::mul_sub(w3, w259, w268);
+    let w270 = w252 + w269;
+    let w271 = w270 + w233;
+    let w273 = w81 * w66;
+    let w274 = A::mul_sub(w1, w3, w273);
+    let w278 = w1 * w66;
+    let w279 = A::mul_add(w81, w3, w278);
+    let w280 = w279 * w62;
+    let w281 = A::mul_add(w274, w59, w280);
+    let w284 = A::mul_add(w279, w41, w281);
+    let w285 = A::mul_sub(w274, w37, w284);
+    let w288 = w279 * w59;
+    let w289 = A::mul_sub(w274, w62, w288);
+    let w291 = A::mul_add(w274, w41, w289);
+    let w293 = A::mul_add(w279, w37, w291);
+    let w294 = w39 * w293;
+    let w295 = A::mul_sub(w5, w285, w294);
+    let w296 = w295 + w101;
+    let w299 = w279 * w197;
+    let w300 = A::mul_add(w274, w192, w299);
+    let w302 = A::mul_add(w279, w155, w300);
+    let w303 = A::mul_sub(w274, w151, w302);
+    let w306 = w279 * w192;
+    let w307 = A::mul_sub(w274, w197, w306);
+    let w309 = A::mul_add(w274, w155, w307);
+    let w311 = A::mul_add(w279, w151, w309);
+    let w312 = w39 * w311;
+    let w313 = A::mul_sub(w5, w303, w312);
+    let w314 = w296 + w313;
+    let w315 = w314 + w233;
+    let w317 = w279 * w39;
+    let w318 = A::mul_sub(w274, w5, w317);
+    let w321 = w274 * w39;
+    let w322 = A::mul_add(w279, w5, w321);
+    let w323 = w322 * w58;
+    let w324 = A::mul_sub(w318, w35, w323);
+    let w331 = w322 * w35;
+    let w332 = A::mul_add(w318, w58, w331);
+    let w333 = w40 * w332;
+    let w334 = A::mul_sub(w7, w324, w333);
+    let w335 = w334 + w101;
+    let w338 = w322 * w190;
+    let w339 = A::mul_add(w318, w185, w338);
+    let w341 = A::mul_add(w322, w148, w339);
+    let w342 = A::mul_sub(w318, w144, w341);
+    let w345 = w322 * w185;
+    let w346 = A::mul_sub(w318, w190, w345);
+    let w348 = A::mul_add(w318, w148, w346);
+    let w350 = A::mul_add(w322, w144, w348);
+    let w351 = w40 * w350;
+    let w352 = A::mul_sub(w7, w342, w351);
+    let w353 = w335 + w352;
+    let w354 = w353 + w233;
+    let w356 = w322 * w40;
+    let w357 = A::mul_sub(w318, w7, w356);
+    let w364 = w318 * w40;
+    let w365 = A::mul_add(w322, w7, w364);
+    let w366 = w365 * w183;
+    let w367 = A::mul_add(w357, w178, w366);
+    let w372 = A::mul_add(w365, w141, w367);
+    let w373 = A::mul_sub(w357, w136, w372);
+    let w376 = w365 * w178;
+    let w377 = A::mul_sub(w357, w183, w376);
+    let w379 = A::mul_add(w357, w141, w377);
+    let w381 = A::mul_add(w365, w136, w379);
+    let w382 = w138 * w381;
+    let w383 = A::mul_sub(w104, w373, w382);
+    let w384 = w383 + w233;
+    let w386 = w365 * w138;
+    let w387 = A::mul_sub(w357, w104, w386);
+    let w394 = w357 * w138;
+    let w395 = A::mul_add(w365, w104, w394);
+    let w396 = w395 * w176;
+    let w397 = A::mul_add(w387, w171, w396);
+    let w402 = A::mul_add(w395, w133, w397);
+    let w403 = A::mul_sub(w387, w128, w402);
+    let w406 = w395 * w171;
+    let w407 = A::mul_sub(w387, w176, w406);
+    let w409 = A::mul_add(w387, w133, w407);
+    let w411 = A::mul_add(w395, w128, w409);
+    let w412 = w130 * w411;
+    let w413 = A::mul_sub(w106, w403, w412);
+    let w414 = w413 + w233;
+    let w416 = w395 * w130;
+    let w417 = A::mul_sub(w387, w106, w416);
+    let w424 = w387 * w130;
+    let w425 = A::mul_add(w395, w106, w424);
+    let w426 = w425 * w169;
+    let w427 = A::mul_add(w417, w166, w426);
+    let w432 = A::mul_add(w425, w125, w427);
+    let w433 = A::mul_sub(w417, w121, w432);
+    let w436 = w425 * w166;
+    let w437 = A::mul_sub(w417, w169, w436);
+    let w439 = A::mul_add(w417, w125, w437);
+    let w441 = A::mul_add(w425, w121, w439);
+    let w442 = w123 * w441;
+    let w443 = A::mul_sub(w108, w433, w442);
+    let w444 = w443 + w233;
+    let w446 = w425 * w123;
+    let w447 = A::mul_sub(w417, w108, w446);
+    let w450 = w417 * w123;
+    let w451 = A::mul_add(w425, w108, w450);
+    let w452 = w451 * w165;
+    let w453 = A::mul_sub(w447, w119, w452);
+    let w462 = w451 * w119;
+    let w463 = A::mul_add(w447, w165, w462);
+    let w464 = w124 * w463;
+    let w465 = A::mul_sub(w110, w453, w464);
+    let w466 = w465 + w233;
+    *generalized_force = [w234, w271, w315, w354, w384, w414, w444, w466];
+}
 /// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PendulumT1Fixed;
@@ -2010,5 +2345,29 @@ impl Dynamics for PendulumT1Fixed {
             &mut f,
         );
         lanes::scatter(&j, &f, mass_matrix, bias);
+    }
+    fn load_point_count(&self) -> usize {
+        LOAD_POINT_COUNT
+    }
+    /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
+    fn load_generalized_force(
+        &mut self,
+        q: &[f64],
+        base: &BaseMotion,
+        load: &[f64],
+        out: &mut [f64],
+    ) {
+        let load: &[f64; 6 * LOAD_POINT_COUNT] = load
+            .try_into()
+            .expect("six load entries per load point");
+        let mut generalized_force = [0.0; DOF];
+        load_generalized_force(
+            &to_array(q),
+            &[0.0; DOF],
+            base,
+            load,
+            &mut generalized_force,
+        );
+        out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
     }
 }

@@ -112,6 +112,34 @@ pub trait Dynamics {
     /// `K` and `U` at `(q, q̇)` and base motion.
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies;
 
+    /// Number of load points (the model's `[[load_points]]`): the length of the `load` input of
+    /// [`Dynamics::load_generalized_force`] is 6 times it. The default, 0, is that of a model
+    /// without load points.
+    fn load_point_count(&self) -> usize {
+        0
+    }
+
+    /// Adds to `out` (n) the generalized force `Q = Σ_k (∂p_k/∂q)ᵀ F_k + (∂ω_k/∂q̇)ᵀ M_k` of
+    /// external forces `F_k` (N) and moments `M_k` (N m) at the load points, G components,
+    /// `load = [F_1, M_1, F_2, M_2, …]` (6 per load point, [`Dynamics::load_point_count`]); `p_k`
+    /// is the point's position, `ω_k` its body's angular velocity (docs/flexible-manipulators.md,
+    /// "End loads"). `Q` depends on `q` and the base angles only. No allocation.
+    ///
+    /// The default (a model without load points) accepts only an empty `load` and adds nothing.
+    fn load_generalized_force(
+        &mut self,
+        q: &[f64],
+        base: &BaseMotion,
+        load: &[f64],
+        out: &mut [f64],
+    ) {
+        let _ = (q, base, out);
+        assert!(
+            load.is_empty(),
+            "load_generalized_force: this backend's model has no load points"
+        );
+    }
+
     /// `J` and `f` of four states at once: state `k`'s `q`, `q̇` at `q[k n ..]`, `qd[k n ..]`
     /// (four rows of n), its base motion `base[k]`; its `J` written row-major at
     /// `mass_matrix[k n² ..]` (4 n² entries in all), its `f` at `bias[k n ..]`. Each state gets
@@ -155,6 +183,18 @@ impl<D: Dynamics + ?Sized> Dynamics for Box<D> {
     }
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         (**self).energies(q, qd, base)
+    }
+    fn load_point_count(&self) -> usize {
+        (**self).load_point_count()
+    }
+    fn load_generalized_force(
+        &mut self,
+        q: &[f64],
+        base: &BaseMotion,
+        load: &[f64],
+        out: &mut [f64],
+    ) {
+        (**self).load_generalized_force(q, base, load, out)
     }
     fn mass_matrix_and_bias_x4(
         &mut self,

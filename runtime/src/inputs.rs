@@ -33,3 +33,11 @@ impl TorqueSource for NoTorque {
         out.fill(0.0);
     }
 }
+
+/// External forces and moments at the model's load points as a function of time: six numbers per
+/// load point (`F_x F_y F_z` N, `M_x M_y M_z` N m, G components), the `load` input of
+/// [`crate::Dynamics::load_generalized_force`].
+pub trait LoadSource: Send + Sync {
+    /// Writes the loads at time `t` into `out` (length 6 × load points).
+    fn loads(&self, t: f64, out: &mut [f64]);
+}

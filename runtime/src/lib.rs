@@ -41,7 +41,7 @@ pub mod verify;
 
 pub use dynamics::{BASE_INPUT_NAMES, BaseMotion, Dynamics, Energies};
 pub use input::InputError;
-pub use inputs::{BaseMotionSource, NoTorque, TorqueSource};
+pub use inputs::{BaseMotionSource, LoadSource, NoTorque, TorqueSource};
 pub use model::{Model, ModelError};
 pub use newton_euler::NewtonEuler;
 pub use scenario::{Scenario, ScenarioError};

@@ -114,6 +114,17 @@ pub struct SpringSpec {
     pub rest: Scalar,
 }
 
+/// A point of a body where a scenario may apply an external force and moment (`[[load_points]]`,
+/// docs/model-format.md; the flexible-manipulator paper's terminal frame, (1.18)).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadPointSpec {
+    pub name: String,
+    /// Index of the body (= of its coordinate).
+    pub body: usize,
+    /// The point in the body frame, from the body-frame origin, m.
+    pub position: [Scalar; 3],
+}
+
 /// A parsed and validated model file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
@@ -132,6 +143,8 @@ pub struct Model {
     pub gears: Vec<GearSpec>,
     pub friction: Vec<FrictionSpec>,
     pub springs: Vec<SpringSpec>,
+    /// Where scenarios may apply external loads (`[[load_points]]`), in file order.
+    pub load_points: Vec<LoadPointSpec>,
 }
 
 /// A rigid body with numbers: the numeric tree that Newton-Euler walks.
@@ -157,6 +170,18 @@ pub struct Mechanism {
     pub gravity: f64,
     pub base_sequence: [usize; 3],
     pub bodies: Vec<RigidBody>,
+    /// The load points with numbers, in file order.
+    pub load_points: Vec<LoadPoint>,
+}
+
+/// A load point with numbers; see [`LoadPointSpec`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadPoint {
+    pub name: String,
+    /// Index of the body it belongs to.
+    pub body: usize,
+    /// The point in the body frame, m.
+    pub position: Vector3<f64>,
 }
 
 /// DC motor with numbers; see [`MotorSpec`].
@@ -328,6 +353,9 @@ impl Model {
                 b.inertia.iter().for_each(&mut mark);
             }
             b.origin.iter().for_each(&mut mark);
+        }
+        for p in &self.load_points {
+            p.position.iter().for_each(&mut mark);
         }
         (0..used.len()).filter(|&i| used[i]).collect()
     }

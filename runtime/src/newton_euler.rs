@@ -238,9 +238,20 @@ pub fn inverse_dynamics<T: NewtonEulerScalar>(
         ws.moment[i] = c.cross(&f_loc) + m_loc;
     }
 
-    // Backward pass, leaves to base: each body's totals are complete once all its children
-    // (listed after it) have been added; then pass them to the parent.
-    for i in (0..n).rev() {
+    backward_pass(mechanism, ws, tau);
+}
+
+/// The backward pass of the recursion, leaves to base, (1.18)-(1.22): `ws.force[i]`,
+/// `ws.moment[i]` hold body i's own terms (and any external load, negated); each body's totals
+/// are complete once all its children (listed after it) have been added; then they pass to the
+/// parent. Writes `tau`.
+fn backward_pass<T: NewtonEulerScalar>(
+    mechanism: &Mechanism,
+    ws: &mut Workspace<T>,
+    tau: &mut [T],
+) {
+    let bodies = &mechanism.bodies;
+    for i in (0..bodies.len()).rev() {
         let body = &bodies[i];
         tau[i] = lift::<T>(&body.axis).dot(&ws.moment[i]); // (1.22)
         if let Some(p) = body.parent {
@@ -250,6 +261,56 @@ pub fn inverse_dynamics<T: NewtonEulerScalar>(
             ws.moment[p] += m_in_p + lift::<T>(&body.origin).cross(&f_in_p); // (1.20)
         }
     }
+}
+
+/// Generalized force of external loads at the load points, `Q` (n, N m), by the recursion of
+/// the appendix started at the terminal frames: with `q̇ = q̈ = 0`, the base at rest and no
+/// gravity every body's own terms vanish, and a force `F` and moment `M` applied to the body at
+/// point `r` enter as the body's totals `F_tot = −F`, `M_tot = −(M + r × F)` (the force and moment
+/// the body passes on to what it carries, (1.18), (1.20), with the environment as the next
+/// segment); the backward pass (1.18)-(1.22) then gives the joint torques `τ` that balance the
+/// loads, and `Q = −τ` (the load's share of `f`). `load` holds `F_x F_y F_z M_x M_y M_z` per load
+/// point (`mechanism.load_points` order), G components, turned into each body's frame with the
+/// base angles' `ᴳT⁰` (2.11) and the joint rotations. No heap allocation.
+#[doc(alias = "T_GC")]
+pub fn load_generalized_force(
+    mechanism: &Mechanism,
+    ws: &mut Workspace,
+    q: &[f64],
+    base_angles: &[f64; 3],
+    load: &[f64],
+    out: &mut [f64],
+) {
+    let bodies = &mechanism.bodies;
+    let n = bodies.len();
+    assert!(
+        q.len() == n && out.len() == n && load.len() == 6 * mechanism.load_points.len(),
+        "one entry per coordinate, six per load point"
+    );
+    // ᴳTⁱᵀ of every body in `ws.rot` (G components to body-frame components)
+    let g_t_0 = base_orientation(&mechanism.base_sequence, base_angles);
+    for i in 0..n {
+        let rot = axis_rotation(&bodies[i].axis, q[i]).transpose();
+        ws.rot[i] = match bodies[i].parent {
+            None => rot * g_t_0.transpose(),
+            Some(p) => rot * ws.rot[p],
+        };
+        ws.force[i] = Vector3::zeros();
+        ws.moment[i] = Vector3::zeros();
+    }
+    for (k, point) in mechanism.load_points.iter().enumerate() {
+        let to_body = ws.rot[point.body];
+        let f = to_body * Vector3::new(load[6 * k], load[6 * k + 1], load[6 * k + 2]);
+        let m = to_body * Vector3::new(load[6 * k + 3], load[6 * k + 4], load[6 * k + 5]);
+        ws.force[point.body] -= f;
+        ws.moment[point.body] -= m + point.position.cross(&f);
+    }
+    // the backward pass needs the joint rotations `ⁱT^p` themselves
+    for i in 0..n {
+        ws.rot[i] = axis_rotation(&bodies[i].axis, q[i]).transpose();
+    }
+    backward_pass(mechanism, ws, out);
+    out.iter_mut().for_each(|x| *x = -*x);
 }
 
 /// Mass matrix `J(q)`, (2.54), by columns: `J e_k = τ(q, 0, e_k)` with gravity and base motion
@@ -439,5 +500,30 @@ impl Dynamics for NewtonEuler {
 
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
         energies(&self.mechanism, &mut self.workspace, q, qd, base)
+    }
+
+    fn load_point_count(&self) -> usize {
+        self.mechanism.load_points.len()
+    }
+
+    /// [`load_generalized_force`], added to `out`; uses the workspace's `tau` as scratch.
+    fn load_generalized_force(
+        &mut self,
+        q: &[f64],
+        base: &BaseMotion,
+        load: &[f64],
+        out: &mut [f64],
+    ) {
+        let mut tau = std::mem::take(&mut self.workspace.tau);
+        load_generalized_force(
+            &self.mechanism,
+            &mut self.workspace,
+            q,
+            &base.angles,
+            load,
+            &mut tau,
+        );
+        out.iter_mut().zip(&tau).for_each(|(o, t)| *o += t);
+        self.workspace.tau = tau;
     }
 }

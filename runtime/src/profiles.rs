@@ -19,7 +19,7 @@
 use std::f64::consts::PI;
 
 use crate::dynamics::BaseMotion;
-use crate::inputs::{BaseMotionSource, TorqueSource};
+use crate::inputs::{BaseMotionSource, LoadSource, TorqueSource};
 
 /// One term `A sin(2π f t + φ)` of a sum of sines.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -318,6 +318,34 @@ impl TorqueSource for JointTorqueProfiles {
                 Some(Some(p)) => p.value(t),
                 _ => 0.0,
             };
+        }
+    }
+}
+
+/// The six components of a load at a load point, in the order of the `load` input of
+/// [`crate::Dynamics::load_generalized_force`]: force (N) then moment (N m), G components.
+pub const END_LOAD_COMPONENTS: [&str; 6] = [
+    "force_x", "force_y", "force_z", "moment_x", "moment_y", "moment_z",
+];
+
+/// `[end_loads]` of a scenario: six profiles per load point of the model (`None`: 0).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EndLoadProfiles {
+    /// `6 k + c`: component `c` ([`END_LOAD_COMPONENTS`]) at load point `k`.
+    pub per_entry: Vec<Option<Profile>>,
+}
+
+impl EndLoadProfiles {
+    /// Whether any component has a profile (a scenario without `[end_loads]` has none).
+    pub fn is_active(&self) -> bool {
+        self.per_entry.iter().any(Option::is_some)
+    }
+}
+
+impl LoadSource for EndLoadProfiles {
+    fn loads(&self, t: f64, out: &mut [f64]) {
+        for (o, p) in out.iter_mut().zip(&self.per_entry) {
+            *o = p.as_ref().map_or(0.0, |p| p.value(t));
         }
     }
 }

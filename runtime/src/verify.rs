@@ -303,6 +303,75 @@ impl fmt::Display for Comparison {
     }
 }
 
+/// The result of [`compare_load_generalized_force`]: the largest relative difference of `Q` and
+/// the case where it occurred.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadComparison {
+    pub cases: usize,
+    /// Largest `max_i |Q_a,i − Q_b,i| / max_i |Q_b,i|` over the cases.
+    pub max_rel: f64,
+    /// The worst case: its index, parameters, `q`, base angles and loads.
+    pub worst: String,
+}
+
+/// Compares the generalized force of end loads, [`Dynamics::load_generalized_force`], of
+/// `candidate` against `reference` over `cases` random cases (seed `seed`): random parameters
+/// (or the defaults, for fixed-mode backends, when `random_parameters` is false), random `q` and
+/// base motion ([`random_case`]) and loads uniform in [−5, 5] N, N m per component. The relative
+/// error of a case is judged against the largest `|Q_i|` of the reference.
+pub fn compare_load_generalized_force(
+    model: &Model,
+    candidate: &mut BackendFactory<'_>,
+    reference: &mut BackendFactory<'_>,
+    cases: usize,
+    seed: u64,
+    random_parameters: bool,
+) -> Result<LoadComparison, String> {
+    let n = model.dof();
+    let points = model.load_points.len();
+    let mut rng = rng(seed);
+    let mut out = LoadComparison {
+        cases,
+        max_rel: 0.0,
+        worst: String::new(),
+    };
+    for index in 0..cases {
+        let mut case = random_case(model, &mut rng);
+        if !random_parameters {
+            case.parameters = model.default_values();
+        }
+        let load: Vec<f64> = (0..6 * points)
+            .map(|_| rng.random_range(-5.0..5.0))
+            .collect();
+        let mut a = candidate(&case.parameters)?;
+        let mut b = reference(&case.parameters)?;
+        if a.load_point_count() != points || b.load_point_count() != points {
+            return Err(format!(
+                "backends have {} and {} load points, the model {points}",
+                a.load_point_count(),
+                b.load_point_count()
+            ));
+        }
+        let (mut qa, mut qb) = (vec![0.0; n], vec![0.0; n]);
+        a.load_generalized_force(&case.q, &case.base, &load, &mut qa);
+        b.load_generalized_force(&case.q, &case.base, &load, &mut qb);
+        let scale = qb.iter().fold(f64::MIN_POSITIVE, |m, x| m.max(x.abs()));
+        let diff = qa.iter().zip(&qb).fold(0.0f64, |m, (x, y)| {
+            let d = (x - y).abs();
+            if d.is_nan() { f64::INFINITY } else { m.max(d) }
+        });
+        let rel = diff / scale;
+        if index == 0 || rel > out.max_rel {
+            out.max_rel = rel;
+            out.worst = format!(
+                "case {index}: parameters {:?}, q {:?}, base angles {:?}, load {load:?}: Q {qa:?} vs {qb:?}",
+                case.parameters, case.q, case.base.angles
+            );
+        }
+    }
+    Ok(out)
+}
+
 /// Names of the 15 base inputs for `model` (its `base.angles` names, `<name>_dot`, `<name>_ddot`,
 /// then `v_a_x … a_a_z`).
 pub fn base_input_names(model: &Model) -> Vec<String> {

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from . import lagrange, newton_euler
+from . import lagrange, load, newton_euler
 from .model import Literal, Model
 
 ROUTES = {"lagrange": lagrange.mass_matrix_and_bias, "newton-euler": newton_euler.mass_matrix_and_bias}
@@ -63,9 +63,14 @@ class Module:
     mode: str
     strategy: str
     parameters: list[tuple[str, float]]  # the params input, in order
-    functions: list[ca.Function]  # mass_matrix_and_bias, energies (after CSE)
+    functions: list[ca.Function]  # mass_matrix_and_bias, energies[, load_generalized_force] (CSE'd)
     inputs: list[ca.SX]  # the symbols q, qd, base, params
     outputs: list[list[ca.SX]]  # per function, its output expressions (after CSE)
+    load: ca.SX | None = None  # the symbol `load` (6 per load point), for a model with load points
+
+    def function_inputs(self, k: int) -> list[ca.SX]:
+        """The input symbols of function `k`: q, qd, base, params, and `load` for the third."""
+        return self.inputs + ([self.load] if k == 2 else [])
 
 
 def base_input_names(model: Model) -> list[str]:
@@ -137,6 +142,17 @@ def derive_by(model: Model, mode: str, strategy: str) -> Module:
         ca.Function("mass_matrix_and_bias", ins, [J, f], in_names, ["J", "f"]),
         ca.Function("energies", ins, [K, U], in_names, ["K", "U"]),
     ]
+    outputs = [[J, f], [K, U]]
+    load_sym = None
+    if model.load_points:
+        # only models with load points get the third function (docs/ir.md)
+        load_sym = ca.SX.sym("load", 6 * len(model.load_points))
+        Q = ca.sparsify(ca.densify(ca.SX(load.load_generalized_force(model, sym, load_sym, resolve))))
+        (Q,) = ca.cse([Q])
+        functions.append(
+            ca.Function("load_generalized_force", ins + [load_sym], [Q], in_names + ["load"], ["Q"])
+        )
+        outputs.append([Q])
     name = model.name if mode == "parametric" else f"{model.name}_fixed"
     parameters = [(model.parameters[i].name, model.parameters[i].default) for i in used]
-    return Module(model, name, mode, strategy, parameters, functions, ins, [[J, f], [K, U]])
+    return Module(model, name, mode, strategy, parameters, functions, ins, outputs, load_sym)

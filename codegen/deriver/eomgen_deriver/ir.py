@@ -63,7 +63,7 @@ def output_shape(fn: ca.Function, out: int, name: str) -> list[int]:
     sp = fn.sparsity_out(out)
     if name in ("K", "U"):
         return []
-    if name == "f":
+    if name in ("f", "Q"):
         return [sp.size1()]
     return [sp.size1(), sp.size2()]
 
@@ -176,6 +176,12 @@ def reference_points(module: Module) -> list[dict]:
         defaults = np.array([d for _, d in module.parameters], dtype=float)
         params = defaults * (1.0 + 0.2 * rng.uniform(-1.0, 1.0, len(defaults)))
         points.append({"q": q, "qd": qd, "base": base, "params": params})
+    if module.load is not None:
+        # drawn after the others (and from their own stream), so the references of the first
+        # two functions do not depend on whether the model has load points
+        loads = np.random.default_rng(REFERENCE_SEED + 1)
+        for p in points:
+            p["load"] = loads.uniform(-5.0, 5.0, module.load.numel())
     return points
 
 
@@ -190,7 +196,7 @@ def evaluate(fn: ca.Function, point: dict) -> dict:
             raise IrError(f"function {fn.name()}: output {name} is not finite at a reference point")
         if name in ("K", "U"):
             out[name] = float(value[0, 0])
-        elif name == "f":
+        elif name in ("f", "Q"):
             out[name] = [float(x) for x in value[:, 0]]
         else:
             out[name] = [[float(x) for x in row] for row in value]
@@ -203,11 +209,13 @@ def module_ir(module: Module, model_file: str, model_bytes: bytes) -> dict:
     points = reference_points(module)
     functions = []
     for fn in module.functions:
-        reference = [
-            {"inputs": {k: [float(x) for x in v] for k, v in p.items()}, "outputs": evaluate(fn, p)} for p in points
-        ]
+        names = {fn.name_in(i) for i in range(fn.n_in())}
+        reference = []
+        for p in points:
+            p = {k: v for k, v in p.items() if k in names}
+            reference.append({"inputs": {k: [float(x) for x in v] for k, v in p.items()}, "outputs": evaluate(fn, p)})
         functions.append(function_ir(fn, reference))
-    return {
+    doc = {
         "schema": SCHEMA,
         "model": model.name,
         "module": module.name,
@@ -219,8 +227,11 @@ def module_ir(module: Module, model_file: str, model_bytes: bytes) -> dict:
         "coordinates": model.coordinates,
         "base_inputs": base_input_names(model),
         "parameters": [{"name": n, "default": d} for n, d in module.parameters],
-        "functions": functions,
     }
+    if model.load_points:
+        doc["load_points"] = [p.name for p in model.load_points]
+    doc["functions"] = functions
+    return doc
 
 
 # ---------------------------------------------------------------------------------------------

@@ -82,6 +82,16 @@ class BodySpec:
 
 
 @dataclass
+class LoadPointSpec:
+    """A point of a body where a scenario may apply an external force and moment (the paper's
+    terminal frame, (1.18)): the body and the point in its frame."""
+
+    name: str
+    body: int
+    position: tuple[Scalar, Scalar, Scalar]  # body-frame components, from the body-frame origin
+
+
+@dataclass
 class Model:
     name: str
     description: str
@@ -96,6 +106,7 @@ class Model:
     gears: list[dict] = field(default_factory=list)
     friction: list[dict] = field(default_factory=list)
     springs: list[dict] = field(default_factory=list)
+    load_points: list[LoadPointSpec] = field(default_factory=list)
 
     @property
     def coordinates(self) -> list[str]:
@@ -119,6 +130,9 @@ class Model:
                 for s in (*b.com, *b.inertia):
                     mark(s)
             for s in b.origin:
+                mark(s)
+        for p in self.load_points:
+            for s in p.position:
                 mark(s)
         return [i for i, u in enumerate(used) if u]
 
@@ -178,6 +192,11 @@ class Model:
                     shown,
                     f"principal moments {moments} violate the triangle inequality I_a + I_b >= I_c",
                 )
+        for k, p in enumerate(self.load_points):
+            x = [self.value(s, values) for s in p.position]
+            if not all(math.isfinite(c) for c in x):
+                shown = ", ".join(self.describe(s, values) for s in p.position)
+                raise self.err(f"load_points[{k}].position", f"[{shown}]", "must be finite")
 
     def check_drivetrain(self, values: list[float]) -> None:
         """R, L > 0, ω_min > 0, … (the numeric rules of the runtime)."""
@@ -295,6 +314,13 @@ def _toml_value(v) -> str:
 def show(v) -> str:
     """The value as the Rust messages show it: strings quoted, the rest as TOML."""
     return _debug_str(v) if isinstance(v, str) else _toml_value(v)
+
+
+def _is_identifier(s: str) -> bool:
+    """`[A-Za-z_][A-Za-z0-9_]*`."""
+    return bool(s) and (s[0].isascii() and (s[0].isalpha() or s[0] == "_")) and all(
+        c.isascii() and (c.isalnum() or c == "_") for c in s
+    )
 
 
 def _is_float(v) -> bool:
@@ -459,7 +485,8 @@ class _Parser:
     def model(self, table: dict) -> Model:
         top = _Fields("", table)
         self.known(
-            top, ["name", "description", "strategy", "parameters", "base", "bodies", "motors", "gears", "friction", "springs"]
+            top, ["name", "description", "strategy", "parameters", "base", "bodies", "motors", "gears", "friction", "springs",
+             "load_points"]
         )
         name = self.required_string(top, "name")
         valid = bool(name) and name[0].isascii() and name[0].islower() and all(
@@ -653,8 +680,26 @@ class _Parser:
             s["rest"] = self.scalar(f, "rest", parameters) or ZERO
             self.finish(f)
             springs.append(s)
+        load_points = []
+        for path, f in self.array_of_tables(top, "load_points"):
+            self.known(f, ["name", "body", "position"])
+            pname = self.required_string(f, "name")
+            if not _is_identifier(pname):
+                raise self.err(f"{path}.name", _debug_str(pname), "load point names must match [A-Za-z_][A-Za-z0-9_]*")
+            if any(o.name == pname for o in load_points):
+                raise self.err(f"{path}.name", _debug_str(pname), "load point names must be unique")
+            bname = self.required_string(f, "body")
+            matches = [i for i, b in enumerate(bodies) if b.name == bname]
+            if not matches:
+                raise self.err(f"{path}.body", _debug_str(bname), "no body of that name")
+            position = self.vec3(f, "position", parameters) or (ZERO,) * 3
+            self.finish(f)
+            load_points.append(LoadPointSpec(pname, matches[0], position))
         self.finish(top)
-        return Model(name, description, strategy, self.file, "", parameters, base, bodies, motors, gears, friction, springs)
+        return Model(
+            name, description, strategy, self.file, "", parameters, base, bodies, motors, gears, friction, springs,
+            load_points,
+        )
 
 
 def load_model_text(text: str, path: str) -> Model:

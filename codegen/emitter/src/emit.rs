@@ -117,8 +117,9 @@ fn literal(x: f64) -> TokenStream {
 
 /// Identifiers of the input elements of one module's functions.
 struct Names {
-    /// `inputs[i][k]`: identifier of element `k` of input `i` (q, qd, base, params).
-    inputs: [Vec<Ident>; 4],
+    /// `inputs[i][k]`: identifier of element `k` of input `i` (q, qd, base, params, and the
+    /// loads of `load_generalized_force`: empty for a model without load points).
+    inputs: [Vec<Ident>; 5],
 }
 
 impl Names {
@@ -150,6 +151,17 @@ impl Names {
             "lanes",
         ];
         let mut taken: BTreeSet<String> = reserved.iter().map(|s| s.to_string()).collect();
+        if !ir.load_points.is_empty() {
+            // the arguments and items of `load_generalized_force`
+            for s in [
+                "load",
+                "generalized_force",
+                "LOAD_POINTS",
+                "LOAD_POINT_COUNT",
+            ] {
+                taken.insert(s.into());
+            }
+        }
         taken.insert(struct_name(&ir.module));
         let is_temp = |s: &str| {
             s.len() > 1 && s.starts_with('w') && s[1..].bytes().all(|b| b.is_ascii_digit())
@@ -186,8 +198,11 @@ impl Names {
             .iter()
             .map(|p| claim(&[p.name.clone(), format!("param_{}", p.name)]))
             .collect();
+        let load = (0..6 * ir.load_points.len())
+            .map(|k| claim(&[format!("load{k}")]))
+            .collect();
         Names {
-            inputs: [q, qd, base, params],
+            inputs: [q, qd, base, params, load],
         }
     }
 }
@@ -380,6 +395,14 @@ fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
     }
     if !any_base {
         out.extend(quote!(let _ = base;));
+    }
+    if let Some(used) = plan.used_inputs.get(4) {
+        if used.iter().any(|&u| u) {
+            let elems = pattern(4, 0..used.len());
+            out.extend(quote!(let [#(#elems),*] = *load;));
+        } else {
+            out.extend(quote!(let _ = load;));
+        }
     }
     if ir.mode == Mode::Parametric {
         let used: Vec<TokenStream> = ir
@@ -683,6 +706,8 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         }),
     );
 
+    let (load_items, load_impl) = load_items(ir, &names, plans, &p_arg, &p_names, &p_pass);
+
     quote! {
         #(#module_doc)*
         #![allow(non_snake_case, clippy::all)]
@@ -714,6 +739,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         #mass_matrix_and_bias_items
         #mass_matrix_and_bias_x4_items
         #energies_items
+        #load_items
 
         #struct_def
 
@@ -774,8 +800,63 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
                 mass_matrix_and_bias_x4(#p_pass &q, &qd, &BaseMotionX4::from_motions(base), &mut j, &mut f);
                 lanes::scatter(&j, &f, mass_matrix, bias);
             }
+
+            #load_impl
         }
     }
+}
+
+/// For a model with load points: the constants and the variants of `load_generalized_force`,
+/// and the methods of the `Dynamics` impl that call it. Empty for a model without (its module
+/// is then what it was before load points existed).
+fn load_items(
+    ir: &IrFile,
+    names: &Names,
+    plans: &[Plan],
+    p_arg: &TokenStream,
+    p_names: &TokenStream,
+    p_pass: &TokenStream,
+) -> (TokenStream, TokenStream) {
+    let Some(lf) = ir.load_generalized_force() else {
+        return (TokenStream::new(), TokenStream::new());
+    };
+    let plan = &plans[2];
+    let body = body(ir, names, plan, false);
+    let q_entries = dense_entries(lf, plan, names, lf.output_index("Q").unwrap_or(0));
+    let count = proc_macro2::Literal::usize_unsuffixed(ir.load_points.len());
+    let points = &ir.load_points;
+    let items = variants(
+        "Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only.",
+        "load_generalized_force",
+        &quote!(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion, load: &[f64; 6 * LOAD_POINT_COUNT], generalized_force: &mut [f64; DOF],),
+        &quote!(#p_names q, qd, base, load, generalized_force),
+        &TokenStream::new(),
+        &quote!({
+            #body
+            *generalized_force = [#(#q_entries),*];
+        }),
+    );
+    let items = quote! {
+        /// Number of load points (the model's `[[load_points]]`).
+        pub const LOAD_POINT_COUNT: usize = #count;
+        /// The load points, in the order of the `load` input.
+        pub const LOAD_POINTS: [&str; LOAD_POINT_COUNT] = [#(#points),*];
+        #items
+    };
+    let dynamics = quote! {
+        fn load_point_count(&self) -> usize {
+            LOAD_POINT_COUNT
+        }
+
+        /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
+        fn load_generalized_force(&mut self, q: &[f64], base: &BaseMotion, load: &[f64], out: &mut [f64]) {
+            let load: &[f64; 6 * LOAD_POINT_COUNT] = load.try_into().expect("six load entries per load point");
+            let mut generalized_force = [0.0; DOF];
+            load_generalized_force(#p_pass &to_array(q), &[0.0; DOF], base, load, &mut generalized_force);
+            out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
+        }
+    };
+    (items, dynamics)
 }
 
 /// `generated/src/lib.rs`: module declarations and the registry [`MODELS`] of every IR in `irs`

@@ -118,6 +118,8 @@ pub struct IrDynamics {
     dof: usize,
     mass_matrix_and_bias: IrFunction,
     energies: IrFunction,
+    /// `load_generalized_force` and its number of load points, for a model with load points.
+    load: Option<(IrFunction, usize)>,
     /// Parameter values in IR order (empty in fixed mode).
     params: Vec<f64>,
     j: Vec<f64>,
@@ -131,6 +133,9 @@ impl IrDynamics {
             dof: ir.dof(),
             mass_matrix_and_bias: IrFunction::new(ir.mass_matrix_and_bias()),
             energies: IrFunction::new(ir.energies()),
+            load: ir
+                .load_generalized_force()
+                .map(|f| (IrFunction::new(f), ir.load_points.len())),
             params: ir.parameter_values(),
             j: vec![0.0; ir.dof() * ir.dof()],
             f: vec![0.0; ir.dof()],
@@ -208,6 +213,35 @@ impl Dynamics for IrDynamics {
             kinetic: k[0],
             potential: u[0],
         }
+    }
+
+    fn load_point_count(&self) -> usize {
+        self.load.as_ref().map_or(0, |(_, m)| *m)
+    }
+
+    /// Adds `Q` to `out`; uses the `f` buffer and zero rates (`Q` does not depend on `q̇`).
+    fn load_generalized_force(
+        &mut self,
+        q: &[f64],
+        base: &BaseMotion,
+        load: &[f64],
+        out: &mut [f64],
+    ) {
+        let Some((function, _)) = self.load.as_mut() else {
+            assert!(
+                load.is_empty(),
+                "load_generalized_force: the IR has no load points"
+            );
+            return;
+        };
+        let b = base.to_array();
+        self.j.fill(0.0); // n·n ≥ n zeros for the rates
+        let n = self.dof;
+        function.eval(
+            &[q, &self.j[..n], &b, &self.params, load],
+            &mut [&mut self.f],
+        );
+        out.iter_mut().zip(&self.f).for_each(|(o, x)| *o += x);
     }
 }
 

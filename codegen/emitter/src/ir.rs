@@ -78,7 +78,11 @@ pub struct IrFile {
     pub base_inputs: Vec<String>,
     /// The `Params` fields, in IR order; empty in fixed mode.
     pub parameters: Vec<Parameter>,
-    /// Exactly `mass_matrix_and_bias`, then `energies`.
+    /// The model's load points (`[[load_points]]`), in order; absent (empty) for a model without.
+    #[serde(default)]
+    pub load_points: Vec<String>,
+    /// Exactly `mass_matrix_and_bias`, then `energies`, then — only when there are load points —
+    /// `load_generalized_force`.
     pub functions: Vec<Function>,
 }
 
@@ -430,6 +434,12 @@ impl IrFile {
         &self.functions[1]
     }
 
+    /// `load_generalized_force` (validated to be the third function), for a model with load
+    /// points.
+    pub fn load_generalized_force(&self) -> Option<&Function> {
+        self.functions.get(2)
+    }
+
     /// The parameter defaults in IR order.
     pub fn parameter_values(&self) -> Vec<f64> {
         self.parameters.iter().map(|p| p.default).collect()
@@ -476,10 +486,19 @@ impl IrFile {
         }
         unique("parameters", self.parameters.iter().map(|p| &p.name))?;
         let p = self.parameters.len();
+        for name in &self.load_points {
+            check_identifier("load_points", name)?;
+        }
+        unique("load_points", self.load_points.iter())?;
         let names: Vec<&str> = self.functions.iter().map(|f| f.name.as_str()).collect();
-        if names != ["mass_matrix_and_bias", "energies"] {
+        let mut want = vec!["mass_matrix_and_bias", "energies"];
+        if !self.load_points.is_empty() {
+            want.push("load_generalized_force");
+        }
+        if names != want {
             return Err(format!(
-                "functions: expected [mass_matrix_and_bias, energies], found {names:?}"
+                "functions: expected {want:?} ({} load points), found {names:?}",
+                self.load_points.len()
             ));
         }
         let inputs = [
@@ -487,13 +506,17 @@ impl IrFile {
             ("qd", vec![n]),
             ("base", vec![BASE_INPUTS]),
             ("params", vec![p]),
+            ("load", vec![6 * self.load_points.len()]),
         ];
-        let outputs: [&[(&str, Vec<usize>, bool)]; 2] = [
+        let outputs: [&[(&str, Vec<usize>, bool)]; 3] = [
             &[("J", vec![n, n], true), ("f", vec![n], false)],
             &[("K", vec![], false), ("U", vec![], false)],
+            &[("Q", vec![n], false)],
         ];
-        for (f, outputs) in self.functions.iter().zip(outputs) {
-            validate_function(f, &inputs, outputs)
+        for (k, (f, outputs)) in self.functions.iter().zip(outputs).enumerate() {
+            // the third function also takes the loads
+            let inputs = &inputs[..if k == 2 { 5 } else { 4 }];
+            validate_function(f, inputs, outputs)
                 .map_err(|e| format!("function `{}`: {e}", f.name))?;
         }
         Ok(())

@@ -60,10 +60,8 @@ def member_numbers(design: Design, i: int) -> dict[str, float]:
 
 
 def _used_parameters(design: Design, i: int) -> list[str]:
-    n = len(design.members)
-    used = [f"m{i}", f"I{i}_xx", f"I{i}_yy", f"I{i}_zz", f"c{i}_z"]
-    if design.segments > 1 or i < n:
-        used.append(f"l{i}_z")
+    # l{i}_z: the next joint, and the member's end frame (its load point)
+    used = [f"m{i}", f"I{i}_xx", f"I{i}_yy", f"I{i}_zz", f"c{i}_z", f"l{i}_z"]
     if design.segments > 1:
         used.extend(f"k{i}_{a}" for a in design.passive_axes)
     return used
@@ -153,6 +151,15 @@ def write_model(design: Design, command: str) -> str:
                 parent = name
                 origin = "[0, 0, 0]"
         parent_end = f'[0, 0, "l{i}_z"]'
+
+    add("")
+    add("# ---- load points: the end frame of each member, where a scenario's [end_loads] apply ----")
+    for i in range(1, n + 1):
+        add("")
+        add("[[load_points]]")
+        add(f'name = "end_m{i}"')
+        add(f'body = "m{i}s{design.segments - 1}"')
+        add(f'position = [0, 0, "l{i}_z"]')
 
     friction = [(i, m) for i, m in enumerate(design.members, start=1) if m.viscous > 0 or (m.static_max or 0) > 0]
     if springs or friction:

@@ -24,7 +24,7 @@ use super::step_checks::{NUMERICAL_DAMPING_MARGIN, StepWarning};
 use super::stuck_solve::solve_with_stuck_joints;
 use crate::dynamics::{BaseMotion, Dynamics};
 use crate::forward_dynamics::ForwardDynamics;
-use crate::inputs::{BaseMotionSource, TorqueSource};
+use crate::inputs::{BaseMotionSource, LoadSource, TorqueSource};
 use crate::integrate::SwitchingPolicy;
 use crate::model::{Drivetrain, Model, ModelError};
 use crate::system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};
@@ -84,7 +84,8 @@ pub struct DriveOutputs {
     pub other_torque: Vec<f64>,
     /// Per coordinate: the stuck joint breaks away (`|T_outros| > T_max`, (2.99)).
     pub breaking_away: Vec<bool>,
-    /// Per coordinate: external torque from the [`TorqueSource`], N m.
+    /// Per coordinate: external torque from the [`TorqueSource`], plus the generalized force of
+    /// the end loads (`Q` of [`Dynamics::load_generalized_force`]), N m.
     pub external_torque: Vec<f64>,
     /// Per coordinate: `Ξ`, the sum of all the above, N m (2.55)-(2.58).
     #[doc(alias = "Xi")]
@@ -134,6 +135,9 @@ pub struct DriveSystem<D: Dynamics> {
     coordinates: Vec<String>,
     base: Box<dyn BaseMotionSource>,
     external: Box<dyn TorqueSource>,
+    /// Forces and moments at the load points and their values at the current time (6 per
+    /// point); `None` without end loads.
+    end_loads: Option<(Box<dyn LoadSource>, Vec<f64>)>,
     n: usize,
     /// Indices into `drivetrain.friction` of the joints with dry friction.
     dry: Vec<usize>,
@@ -206,6 +210,7 @@ impl<D: Dynamics> DriveSystem<D> {
             coordinates,
             base,
             external,
+            end_loads: None,
             n,
             dry,
             commanded: vec![0.0; m],
@@ -239,6 +244,20 @@ impl<D: Dynamics> DriveSystem<D> {
         let drivetrain = model.drivetrain(values)?;
         let coordinates = model.coordinates().into_iter().map(String::from).collect();
         DriveSystem::new(dynamics, drivetrain, coordinates, base, external)
+    }
+
+    /// Applies external forces and moments at the mechanism's load points (scenario
+    /// `[end_loads]`): their generalized force is added to the external torques at every
+    /// evaluation. Refused for a backend without load points.
+    pub fn set_end_loads(&mut self, loads: Box<dyn LoadSource>) -> Result<(), DriveSetupError> {
+        let count = self.dynamics.load_point_count();
+        if count == 0 {
+            return Err(DriveSetupError::Mismatch(
+                "end loads on a mechanism without load points".into(),
+            ));
+        }
+        self.end_loads = Some((loads, vec![0.0; 6 * count]));
+        Ok(())
     }
 
     /// Number of coordinates `n`.
@@ -392,6 +411,18 @@ impl<D: Dynamics> DriveSystem<D> {
                 "external torque on {} at t = {t}",
                 self.coordinates[j]
             )));
+        }
+        if let Some((source, values)) = &mut self.end_loads {
+            source.loads(t, values);
+            if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+                return Err(RhsError::NonFinite(format!(
+                    "end load {} of load point {} at t = {t}",
+                    crate::profiles::END_LOAD_COMPONENTS[k % 6],
+                    k / 6
+                )));
+            }
+            self.dynamics
+                .load_generalized_force(q, base, values, &mut out.external_torque);
         }
         for j in 0..n {
             out.coupling_torque[j] = 0.0;

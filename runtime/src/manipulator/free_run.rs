@@ -59,7 +59,7 @@ impl<D: Dynamics> FreeRun<D> {
             ));
         }
         let values = scenario.model.default_values();
-        let system = DriveSystem::from_model(
+        let mut system = DriveSystem::from_model(
             &scenario.model,
             &values,
             dynamics,
@@ -67,6 +67,11 @@ impl<D: Dynamics> FreeRun<D> {
             Box::new(scenario.disturbances.clone()),
         )
         .map_err(|e| format!("{file}: {e}"))?;
+        if scenario.end_loads.is_active() {
+            system
+                .set_end_loads(Box::new(scenario.end_loads.clone()))
+                .map_err(|e| format!("{file}: {e}"))?;
+        }
         let initial = &scenario.initial;
         let mut x = system.initial_state(&initial.q, &initial.qd);
         for (k, &i) in initial.currents.iter().enumerate() {

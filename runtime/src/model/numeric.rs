@@ -22,6 +22,15 @@ impl Model {
             gravity: base.check(&self.base.gravity, "gravity", |_| true, "must be finite")?,
             base_sequence: self.base.sequence,
             bodies: each(self.bodies.len(), |k| at.rigid_body(k, &self.bodies[k]))?,
+            load_points: each(self.load_points.len(), |k| {
+                let p = &self.load_points[k];
+                let e = at.entry(format!("load_points[{k}]"));
+                Ok(LoadPoint {
+                    name: p.name.clone(),
+                    body: p.body,
+                    position: e.vector(&p.position, "position")?,
+                })
+            })?,
         })
     }
 

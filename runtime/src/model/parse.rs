@@ -44,6 +44,7 @@ pub(super) fn model(doc: Table, file: &str) -> R<Model> {
         gears,
         friction: p.friction(raw.friction, &scope)?,
         springs: p.springs(raw.springs, &scope)?,
+        load_points: p.load_points(raw.load_points, &scope)?,
         parameters,
         base,
         bodies,
@@ -608,6 +609,36 @@ impl Resolver {
             });
         }
         Ok(springs)
+    }
+
+    fn load_points(&self, raw: Vec<RawLoadPoint>, scope: &Scope) -> R<Vec<LoadPointSpec>> {
+        let mut points: Vec<LoadPointSpec> = Vec::new();
+        for (k, lp) in raw.into_iter().enumerate() {
+            let f = |n: &str| format!("load_points[{k}].{n}");
+            if !is_identifier(&lp.name) {
+                return Err(self.err(
+                    f("name"),
+                    quoted(&lp.name),
+                    "load point names must match [A-Za-z_][A-Za-z0-9_]*",
+                ));
+            }
+            if points.iter().any(|o| o.name == lp.name) {
+                return Err(self.err(
+                    f("name"),
+                    quoted(&lp.name),
+                    "load point names must be unique",
+                ));
+            }
+            let Some(body) = scope.bodies.iter().position(|b| b.name == lp.body) else {
+                return Err(self.err(f("body"), quoted(&lp.body), "no body of that name"));
+            };
+            points.push(LoadPointSpec {
+                name: lp.name,
+                body,
+                position: self.vec3(&f("position"), lp.position, scope.parameters)?,
+            });
+        }
+        Ok(points)
     }
 }
 

@@ -26,6 +26,8 @@ pub(super) struct RawModel {
     pub friction: Vec<RawFriction>,
     #[serde(default)]
     pub springs: Vec<RawSpring>,
+    #[serde(default)]
+    pub load_points: Vec<RawLoadPoint>,
 }
 
 #[derive(Deserialize)]
@@ -110,4 +112,12 @@ pub(super) struct RawSpring {
     pub joint: String,
     pub stiffness: Value,
     pub rest: Option<Value>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawLoadPoint {
+    pub name: String,
+    pub body: String,
+    pub position: Option<Value>,
 }

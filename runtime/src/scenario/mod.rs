@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 
 use crate::control::ScenarioController;
 use crate::model::Model;
-use crate::profiles::{BaseMotionProfiles, JointTorqueProfiles};
+use crate::profiles::{BaseMotionProfiles, EndLoadProfiles, JointTorqueProfiles};
 
 pub use overrides::Override;
 pub use parse::{MAX_DELAY, MAX_STEPS};
@@ -200,6 +200,8 @@ pub struct Scenario {
     pub base_motion: BaseMotionProfiles,
     /// `[disturbances]`: external torques per joint, N m.
     pub disturbances: JointTorqueProfiles,
+    /// `[end_loads]`: external forces and moments at the model's load points (G components).
+    pub end_loads: EndLoadProfiles,
     /// `[control.open_loop]` and `[control.pid]`.
     pub controller: ScenarioController,
     pub control: ControlSettings,

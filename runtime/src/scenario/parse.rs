@@ -142,6 +142,7 @@ pub(super) fn scenario(
     let initial = r.initial(&model, &drivetrain, raw.initial)?;
     let base_motion = r.base_motion(&model, raw.base_motion)?;
     let disturbances = r.disturbances(&model, raw.disturbances)?;
+    let end_loads = r.end_loads(&model, raw.end_loads)?;
     let (control, controller) = r.control(raw.control, &model, &drivetrain, &integrator)?;
     let output = r.output(raw.output)?;
     let mut table_files: Vec<PathBuf> = r.tables.into_keys().collect();
@@ -156,6 +157,7 @@ pub(super) fn scenario(
         initial,
         base_motion,
         disturbances,
+        end_loads,
         controller,
         control,
         integrator,

@@ -32,6 +32,9 @@ pub(super) struct RawScenario {
     pub base_motion: Named<RawProfile>,
     #[serde(default)]
     pub disturbances: Named<RawProfile>,
+    /// `[end_loads.POINT]`: `force_x … moment_z = profile` per load point of the model.
+    #[serde(default)]
+    pub end_loads: Named<Named<RawProfile>>,
     pub control: Option<RawControl>,
     pub integrator: RawIntegrator,
     pub output: Option<RawOutput>,

@@ -7,7 +7,10 @@ use super::raw::{Named, RawProfile, RawProfileTable, RawSineTerm};
 use super::table::read_table;
 use crate::input::{Number, quoted, value_at};
 use crate::model::Model;
-use crate::profiles::{BaseMotionProfiles, CubicSpline, JointTorqueProfiles, Profile, SineTerm};
+use crate::profiles::{
+    BaseMotionProfiles, CubicSpline, END_LOAD_COMPONENTS, EndLoadProfiles, JointTorqueProfiles,
+    Profile, SineTerm,
+};
 
 /// The kinds of profile tables and the fields each takes (besides `kind`).
 const KINDS: [(&str, &[&str]); 6] = [
@@ -290,6 +293,41 @@ impl Resolver {
             }
         }
         Ok(motion)
+    }
+
+    /// `[end_loads.POINT]`: per load point of the model, `force_x`, `force_y`, `force_z` (N) and
+    /// `moment_x`, `moment_y`, `moment_z` (N m), G components, each a profile (omitted: 0).
+    pub(super) fn end_loads(
+        &mut self,
+        model: &Model,
+        raw: Named<Named<RawProfile>>,
+    ) -> R<EndLoadProfiles> {
+        let points: Vec<String> = model.load_points.iter().map(|p| p.name.clone()).collect();
+        let components: Vec<String> = END_LOAD_COMPONENTS.iter().map(|c| c.to_string()).collect();
+        let mut out = EndLoadProfiles {
+            per_entry: vec![None; 6 * points.len()],
+        };
+        for (point, entries) in raw {
+            let path = format!("end_loads.{point}");
+            let Some(k) = points.iter().position(|p| *p == point) else {
+                let valid = if points.is_empty() {
+                    "the model has no [[load_points]]".to_string()
+                } else {
+                    format!("valid: {}", points.join(", "))
+                };
+                return Err(self.err(
+                    &path,
+                    self.written(&path),
+                    format!("no load point of that name ({valid})"),
+                ));
+            };
+            let profiles =
+                self.named_profiles(&path, entries, &components, "load component", false)?;
+            for (c, p) in profiles.into_iter().enumerate() {
+                out.per_entry[6 * k + c] = p;
+            }
+        }
+        Ok(out)
     }
 
     /// `[disturbances]`: an external torque profile (N m) per joint coordinate.
