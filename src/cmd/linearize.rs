@@ -126,11 +126,16 @@ enum Found {
 /// simulation; the backends agree to 1e-11).
 fn plant_system(scenario: &Scenario) -> Result<DriveSystem<NewtonEuler>, CliError> {
     let model = &scenario.model;
-    if scenario.end_loads.is_active() {
-        return Err(input(format!(
-            "{}: end_loads: the linear model does not include the generalized force of end loads; remove [end_loads] to linearize",
-            scenario.source.display()
-        )));
+    for (active, section) in [
+        (scenario.end_loads.is_active(), "end_loads"),
+        (scenario.joint_control.is_active(), "joint_control"),
+    ] {
+        if active {
+            return Err(input(format!(
+                "{}: {section}: the linear model does not include [{section}] yet; remove it to linearize",
+                scenario.source.display()
+            )));
+        }
     }
     let values = model.default_values();
     let mechanism = model.mechanism(&values).map_err(|e| input(e.to_string()))?;

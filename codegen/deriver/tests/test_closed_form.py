@@ -158,3 +158,51 @@ joint = {{ coordinate = "theta", axis = "x" }}
     J, f = call(mod.functions[0], [0.3, 0.0], [0.0, 0.0], base_inputs(), [])
     np.testing.assert_allclose(J, [[0.005, 0.0], [0.0, M * C1**2 + I1]], rtol=1e-14)
     np.testing.assert_allclose(f[:, 0], [0.0, 0.0], atol=1e-15)
+
+
+TIP = f"""
+name = "tip_pendulum"
+[parameters]
+l = {L1}
+[base]
+gravity = {G}
+[[bodies]]
+name = "link"
+parent = "base"
+mass = {M}
+com = [0, 0, {-C1}]
+inertia = {{ xx = {I1}, yy = {I1}, zz = 0.005 }}
+joint = {{ coordinate = "theta", axis = "y" }}
+[[load_points]]
+name = "tip"
+body = "link"
+position = [0, 0, {-L1}]
+"""
+
+
+@pytest.mark.parametrize("mode", ["parametric", "fixed"])
+def test_end_load_of_a_pendulum_is_its_closed_form(mode):
+    """A force F and moment M (G components) at the tip `(0, 0, −l)` of a pendulum turning about
+    y, with the base rolled by γ about y too (ᴳT⁰ = Rx(δ) Rz(ψ) Ry(γ), δ = ψ = 0): the tip is at
+    `(−l sin φ, 0, −l cos φ)`, φ = θ + γ, so `Q = −F_x l cos φ + F_z l sin φ + M_y`; F_y, M_x, M_z
+    do no work."""
+    mod = derive(model_from_text(TIP), mode)
+    fn = mod.functions[2]
+    assert fn.name() == "load_generalized_force"
+    params = np.array([d for _, d in mod.parameters])
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        theta, gamma = rng.uniform(-3, 3, 2)
+        load = rng.uniform(-5, 5, 6)
+        base = np.zeros(15)
+        base[2] = gamma
+        base[3:] = rng.uniform(-2, 2, 12)  # rates, accelerations, v_a, a_a: no effect on Q
+        q_out = float(fn(np.array([theta]), rng.uniform(-3, 3, 1), base, params, load))
+        phi = theta + gamma
+        want = -load[0] * L1 * np.cos(phi) + load[2] * L1 * np.sin(phi) + load[4]
+        assert abs(q_out - want) < 1e-14 * max(1.0, abs(want))
+
+
+def test_models_without_load_points_get_two_functions():
+    mod = derive(model_from_text(PENDULUM), "parametric")
+    assert [f.name() for f in mod.functions] == ["mass_matrix_and_bias", "energies"]

@@ -7,10 +7,12 @@
 //! `[t, t+Δt)` are those computed `delay` periods earlier (docs/conventions.md, "Zero-order hold"). Voltage saturation at the motor (2.142)-(2.145) belongs to
 //! the drivetrain; a controller may limit its own output before that.
 
+mod joint_torque;
 mod open_loop;
 mod pid;
 mod scenario;
 
+pub use joint_torque::{JointTorqueAxis, JointTorqueControl};
 pub use open_loop::OpenLoop;
 pub use pid::{AntiWindup, Pid, PidGains};
 pub use scenario::{PidAxis, ScenarioController};

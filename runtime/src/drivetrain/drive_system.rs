@@ -22,6 +22,7 @@ use super::motor::{
 };
 use super::step_checks::{NUMERICAL_DAMPING_MARGIN, StepWarning};
 use super::stuck_solve::solve_with_stuck_joints;
+use crate::control::JointTorqueControl;
 use crate::dynamics::{BaseMotion, Dynamics};
 use crate::forward_dynamics::ForwardDynamics;
 use crate::inputs::{BaseMotionSource, LoadSource, TorqueSource};
@@ -85,8 +86,11 @@ pub struct DriveOutputs {
     /// Per coordinate: the stuck joint breaks away (`|T_outros| > T_max`, (2.99)).
     pub breaking_away: Vec<bool>,
     /// Per coordinate: external torque from the [`TorqueSource`], plus the generalized force of
-    /// the end loads (`Q` of [`Dynamics::load_generalized_force`]), N m.
+    /// the end loads (`Q` of [`Dynamics::load_generalized_force`]) and the joint control
+    /// torques, N m.
     pub external_torque: Vec<f64>,
+    /// Per axis of the joint control ([`DriveSystem::set_joint_control`]): its `T_EX`, N m.
+    pub joint_control_torque: Vec<f64>,
     /// Per coordinate: `Ξ`, the sum of all the above, N m (2.55)-(2.58).
     #[doc(alias = "Xi")]
     pub generalized_torque: Vec<f64>,
@@ -117,6 +121,7 @@ impl DriveOutputs {
             other_torque: z(n),
             breaking_away: vec![false; n],
             external_torque: z(n),
+            joint_control_torque: Vec::new(),
             generalized_torque: z(n),
             bias: z(n),
             acceleration: z(n),
@@ -138,6 +143,8 @@ pub struct DriveSystem<D: Dynamics> {
     /// Forces and moments at the load points and their values at the current time (6 per
     /// point); `None` without end loads.
     end_loads: Option<(Box<dyn LoadSource>, Vec<f64>)>,
+    /// Torque laws toward trajectories on joints (scenario `[joint_control]`).
+    joint_control: JointTorqueControl,
     n: usize,
     /// Indices into `drivetrain.friction` of the joints with dry friction.
     dry: Vec<usize>,
@@ -211,6 +218,7 @@ impl<D: Dynamics> DriveSystem<D> {
             base,
             external,
             end_loads: None,
+            joint_control: JointTorqueControl::default(),
             n,
             dry,
             commanded: vec![0.0; m],
@@ -257,6 +265,24 @@ impl<D: Dynamics> DriveSystem<D> {
             ));
         }
         self.end_loads = Some((loads, vec![0.0; 6 * count]));
+        Ok(())
+    }
+
+    /// Puts torque laws toward trajectories on joints (scenario `[joint_control]`): their
+    /// `T_EX` adds to the external torques at every evaluation, and the outputs gain the columns
+    /// `T_EX_<joint>` and `ref_<joint>` per axis.
+    pub fn set_joint_control(
+        &mut self,
+        control: JointTorqueControl,
+    ) -> Result<(), DriveSetupError> {
+        if let Some(a) = control.axes.iter().find(|a| a.joint >= self.n) {
+            return Err(DriveSetupError::Mismatch(format!(
+                "joint control of {}: joint index {} out of range 0..{}",
+                a.joint_name, a.joint, self.n
+            )));
+        }
+        self.out.joint_control_torque = vec![0.0; control.axes.len()];
+        self.joint_control = control;
         Ok(())
     }
 
@@ -424,6 +450,11 @@ impl<D: Dynamics> DriveSystem<D> {
             self.dynamics
                 .load_generalized_force(q, base, values, &mut out.external_torque);
         }
+        for (k, axis) in self.joint_control.axes.iter().enumerate() {
+            let torque = axis.torque(t, q, qd);
+            out.joint_control_torque[k] = torque;
+            out.external_torque[axis.joint] += torque;
+        }
         for j in 0..n {
             out.coupling_torque[j] = 0.0;
             out.viscous_torque[j] = 0.0;
@@ -572,7 +603,8 @@ impl<D: Dynamics> DriveSystem<D> {
     /// Names of the CSV columns of [`DriveSystem::write_outputs`], in order: `i_<motor>`,
     /// `theta_b_<gear>`, `u_cmd_<motor>`, `u_<motor>`, `T_ele_<motor>`, `T_E_<gear>`,
     /// `T_as_<joint>`, `T_outros_<joint>`, `stuck_<joint>` (dry-friction joints),
-    /// `saturated_<motor>`, `contact_<gear>`.
+    /// `saturated_<motor>`, `contact_<gear>`, and per joint-control axis `T_EX_<joint>`,
+    /// `ref_<joint>`.
     pub fn output_names(&self) -> Vec<String> {
         let motors: Vec<&str> = self
             .drivetrain
@@ -606,6 +638,10 @@ impl<D: Dynamics> DriveSystem<D> {
         add("stuck", &dry);
         add("saturated", &motors);
         add("contact", &gears);
+        for axis in &self.joint_control.axes {
+            names.push(format!("T_EX_{}", axis.joint_name));
+            names.push(format!("ref_{}", axis.joint_name));
+        }
         names
     }
 
@@ -642,6 +678,10 @@ impl<D: Dynamics> DriveSystem<D> {
         joints.for_each(|j| put(if self.modes.stuck[j] { 1.0 } else { 0.0 }));
         self.out.saturation.iter().for_each(|s| put(s.sign()));
         self.out.contact.iter().for_each(|c| put(c.code()));
+        for (k, axis) in self.joint_control.axes.iter().enumerate() {
+            put(self.out.joint_control_torque[k]);
+            put(axis.reference.value(t));
+        }
         Ok(())
     }
 

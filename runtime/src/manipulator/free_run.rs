@@ -47,7 +47,7 @@ impl<D: Dynamics> FreeRun<D> {
             || !scenario.controller.axes.is_empty()
         {
             return Err(format!(
-                "{file}: control = [control.open_loop]/[control.pid]: a free run has no controller; give the actuator torques T_EX as [disturbances] profiles"
+                "{file}: control = [control.open_loop]/[control.pid]: a free run has no sampled controller; give the actuator torques T_EX as [disturbances] profiles or [joint_control] laws"
             ));
         }
         if dynamics.dof() != scenario.model.dof() {
@@ -67,11 +67,9 @@ impl<D: Dynamics> FreeRun<D> {
             Box::new(scenario.disturbances.clone()),
         )
         .map_err(|e| format!("{file}: {e}"))?;
-        if scenario.end_loads.is_active() {
-            system
-                .set_end_loads(Box::new(scenario.end_loads.clone()))
-                .map_err(|e| format!("{file}: {e}"))?;
-        }
+        scenario
+            .put_loads_and_joint_control(&mut system)
+            .map_err(|e| format!("{file}: {e}"))?;
         let initial = &scenario.initial;
         let mut x = system.initial_state(&initial.q, &initial.qd);
         for (k, &i) in initial.currents.iter().enumerate() {

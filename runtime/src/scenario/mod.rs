@@ -14,7 +14,7 @@ mod table;
 
 use std::path::{Path, PathBuf};
 
-use crate::control::ScenarioController;
+use crate::control::{JointTorqueControl, ScenarioController};
 use crate::model::Model;
 use crate::profiles::{BaseMotionProfiles, EndLoadProfiles, JointTorqueProfiles};
 
@@ -202,6 +202,9 @@ pub struct Scenario {
     pub disturbances: JointTorqueProfiles,
     /// `[end_loads]`: external forces and moments at the model's load points (G components).
     pub end_loads: EndLoadProfiles,
+    /// `[joint_control]`: torque laws toward trajectories on joints (the actuator torques
+    /// `T_EX` of the flexible manipulators, section 4.2 steps 3 and 5).
+    pub joint_control: JointTorqueControl,
     /// `[control.open_loop]` and `[control.pid]`.
     pub controller: ScenarioController,
     pub control: ControlSettings,
@@ -222,6 +225,21 @@ impl Scenario {
     /// in it (model, tables) are resolved against `path`'s folder.
     pub fn from_toml_str(text: &str, path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
         overrides::load(text, path.as_ref(), &[])
+    }
+
+    /// Puts the scenario's `[end_loads]` and `[joint_control]` (if any) on `system`, the
+    /// scenario's model on some backend.
+    pub fn put_loads_and_joint_control<D: crate::Dynamics>(
+        &self,
+        system: &mut crate::drivetrain::DriveSystem<D>,
+    ) -> Result<(), crate::drivetrain::DriveSetupError> {
+        if self.end_loads.is_active() {
+            system.set_end_loads(Box::new(self.end_loads.clone()))?;
+        }
+        if self.joint_control.is_active() {
+            system.set_joint_control(self.joint_control.clone())?;
+        }
+        Ok(())
     }
 
     /// Integration steps per control period (fixed-step methods; 1 for dopri5's bookkeeping is

@@ -144,6 +144,7 @@ pub(super) fn scenario(
     let disturbances = r.disturbances(&model, raw.disturbances)?;
     let end_loads = r.end_loads(&model, raw.end_loads)?;
     let (control, controller) = r.control(raw.control, &model, &drivetrain, &integrator)?;
+    let joint_control = r.joint_control(raw.joint_control, &model, &controller)?;
     let output = r.output(raw.output)?;
     let mut table_files: Vec<PathBuf> = r.tables.into_keys().collect();
     table_files.sort();
@@ -158,6 +159,7 @@ pub(super) fn scenario(
         base_motion,
         disturbances,
         end_loads,
+        joint_control,
         controller,
         control,
         integrator,

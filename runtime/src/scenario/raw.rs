@@ -35,6 +35,9 @@ pub(super) struct RawScenario {
     /// `[end_loads.POINT]`: `force_x … moment_z = profile` per load point of the model.
     #[serde(default)]
     pub end_loads: Named<Named<RawProfile>>,
+    /// `[joint_control.COORD]`: a torque law toward a trajectory per joint.
+    #[serde(default)]
+    pub joint_control: Named<RawJointControl>,
     pub control: Option<RawControl>,
     pub integrator: RawIntegrator,
     pub output: Option<RawOutput>,
@@ -158,6 +161,18 @@ pub(super) struct RawPid {
     #[serde(default)]
     pub anti_windup: RawAntiWindup,
     pub tracking_time: Option<Number>,
+}
+
+/// `[joint_control.COORD]`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawJointControl {
+    pub kp: Number,
+    pub kd: Option<Number>,
+    pub feedforward: Option<Number>,
+    pub torque_limit: Option<Number>,
+    pub reference: Option<RawProfile>,
+    pub reference_deg: Option<RawProfile>,
 }
 
 #[derive(Clone, Copy, Default, Deserialize, PartialEq)]

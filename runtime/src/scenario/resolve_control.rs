@@ -2,9 +2,12 @@
 //! open-loop voltages and the PID loops, each motor driven by at most one source.
 
 use super::parse::{DEG, MAX_DELAY, R, Resolver};
-use super::raw::{Named, RawAntiWindup, RawControl, RawPid};
+use super::raw::{Named, RawAntiWindup, RawControl, RawJointControl, RawPid, RawProfile};
 use super::{ControlSettings, IntegratorSettings};
-use crate::control::{AntiWindup, OpenLoop, Pid, PidAxis, PidGains, ScenarioController};
+use crate::control::{
+    AntiWindup, JointTorqueAxis, JointTorqueControl, OpenLoop, Pid, PidAxis, PidGains,
+    ScenarioController,
+};
 use crate::input::Number;
 use crate::model::{Drivetrain, Model};
 use crate::profiles::Profile;
@@ -181,6 +184,79 @@ impl Resolver {
         Ok((joint, motor, sign))
     }
 
+    /// `[joint_control.COORD]`: a torque law per joint coordinate (not one a PID loop controls:
+    /// both would write `ref_COORD`), sorted by joint.
+    pub(super) fn joint_control(
+        &mut self,
+        raw: Named<RawJointControl>,
+        model: &Model,
+        controller: &ScenarioController,
+    ) -> R<JointTorqueControl> {
+        let mut axes = Vec::new();
+        for (joint_name, c) in raw {
+            let path = format!("joint_control.{joint_name}");
+            let at = |key: &str| format!("{path}.{key}");
+            let Some(joint) = model.coordinate_index(&joint_name) else {
+                return Err(self.err(
+                    &path,
+                    "{...}",
+                    format!(
+                        "no joint coordinate of that name (coordinates: {})",
+                        model.coordinates().join(", ")
+                    ),
+                ));
+            };
+            if controller.axes.iter().any(|a| a.joint == joint) {
+                return Err(self.err(
+                    &path,
+                    "{...}",
+                    format!("control.pid.{joint_name} already controls this joint"),
+                ));
+            }
+            let gain = |key: &str, x: Option<Number>| {
+                x.map_or(Ok(0.0), |x| self.non_negative(&at(key), x))
+            };
+            let torque_limit = match c.torque_limit {
+                Some(x) => self.positive(&at("torque_limit"), x)?,
+                None => f64::INFINITY,
+            };
+            axes.push(JointTorqueAxis {
+                joint,
+                kp: self.non_negative(&at("kp"), c.kp)?,
+                kd: gain("kd", c.kd)?,
+                feedforward: gain("feedforward", c.feedforward)?,
+                torque_limit,
+                reference: self.reference(&path, c.reference, c.reference_deg)?,
+                joint_name,
+            });
+        }
+        axes.sort_by_key(|a| a.joint);
+        Ok(JointTorqueControl { axes })
+    }
+
+    /// `reference` or `reference_deg` at `path` (default 0 rad), not both.
+    fn reference(
+        &mut self,
+        path: &str,
+        radians: Option<RawProfile>,
+        degrees: Option<RawProfile>,
+    ) -> R<Profile> {
+        let at = |key: &str| format!("{path}.{key}");
+        Ok(match (radians, degrees) {
+            (Some(_), Some(_)) => {
+                let field = at("reference_deg");
+                return Err(self.err(
+                    &field,
+                    self.written(&field),
+                    "give reference or reference_deg, not both",
+                ));
+            }
+            (Some(v), None) => self.profile(&at("reference"), v, 1.0)?,
+            (None, Some(v)) => self.profile(&at("reference_deg"), v, DEG)?,
+            (None, None) => Profile::Constant(0.0),
+        })
+    }
+
     /// Gains, output limit, anti-windup and reference of one loop at `path`.
     fn pid(
         &mut self,
@@ -225,19 +301,7 @@ impl Resolver {
                 ));
             }
         };
-        let reference = match (raw.reference, raw.reference_deg) {
-            (Some(_), Some(_)) => {
-                let field = at("reference_deg");
-                return Err(self.err(
-                    &field,
-                    self.written(&field),
-                    "give reference or reference_deg, not both",
-                ));
-            }
-            (Some(v), None) => self.profile(&at("reference"), v, 1.0)?,
-            (None, Some(v)) => self.profile(&at("reference_deg"), v, DEG)?,
-            (None, None) => Profile::Constant(0.0),
-        };
+        let reference = self.reference(path, raw.reference, raw.reference_deg)?;
         Ok((gains, limit, anti_windup, reference))
     }
 }

@@ -189,11 +189,9 @@ impl<D: Dynamics> Simulation<D> {
             Box::new(scenario.disturbances.clone()),
         )
         .map_err(|e| SetupError(e.to_string()))?;
-        if scenario.end_loads.is_active() {
-            system
-                .set_end_loads(Box::new(scenario.end_loads.clone()))
-                .map_err(|e| SetupError(format!("{}: {e}", scenario.source.display())))?;
-        }
+        scenario
+            .put_loads_and_joint_control(&mut system)
+            .map_err(|e| SetupError(format!("{}: {e}", scenario.source.display())))?;
         let n = system.dof();
         let motors = system.drivetrain().motors.len();
         let init = &scenario.initial;
