@@ -333,6 +333,22 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         }
     }
     writeln!(header, "{limit_text}").unwrap();
+    // joint control and end loads do work on the structure: E is then not a first integral
+    let driving: Vec<&str> = [
+        (scenario.joint_control.is_active(), "[joint_control]"),
+        (scenario.end_loads.is_active(), "[end_loads]"),
+    ]
+    .into_iter()
+    .filter_map(|(active, name)| active.then_some(name))
+    .collect();
+    if !driving.is_empty() {
+        writeln!(
+            header,
+            "E is not conserved: {} do work; abs ΔE is each run's |E(T) − E(0)|, to be read against the reference's (below)",
+            driving.join(" and ")
+        )
+        .unwrap();
+    }
     print!("{header}");
 
     // ---- reference ----
@@ -353,6 +369,10 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         reference.stats.rhs_evaluations,
         reference.wall_time.as_secs_f64() * 1e3,
     );
+    if !driving.is_empty() {
+        let de = (energy_at(&mut run, &base_end, &x_ref) - e0).abs();
+        write!(reference_text, "; its abs ΔE = {}", sci(de)).unwrap();
+    }
     for kind in BackendKind::ALL.into_iter().filter(|k| *k != args.backend) {
         match backend_dynamics(model, kind).and_then(|d| FreeRun::from_scenario(&scenario, d)) {
             Err(reason) => write!(reference_text, "; {}: {reason}", kind.name()).unwrap(),

@@ -545,3 +545,147 @@ fn generated_segment_models_match_newton_euler() {
         1e-9,
     );
 }
+
+/// The generated `load_generalized_force` of every manipulator model (parametric with random
+/// parameters, fixed at the defaults) against Newton-Euler's recursion started with the loads at
+/// the member ends: 1000 random cases each (`q`, base angles, loads), to roundoff.
+#[test]
+fn generated_end_load_force_matches_newton_euler() {
+    for relative in MANIPULATOR_MODELS {
+        let model = load(relative);
+        assert_eq!(model.load_points.len(), 2, "{relative}: end_m1, end_m2");
+        for mode in [
+            eomgen_generated::Mode::Parametric,
+            eomgen_generated::Mode::Fixed,
+        ] {
+            let g = eomgen_generated::find(&model.sha256, mode)
+                .unwrap_or_else(|| panic!("{relative}: no {mode:?} generated code"));
+            let used = model.mechanism_parameters();
+            let parametric = mode == eomgen_generated::Mode::Parametric;
+            let mut candidate = |values: &[f64]| -> Result<Box<dyn Dynamics>, String> {
+                let params: Vec<f64> = if parametric {
+                    used.iter().map(|&i| values[i]).collect()
+                } else {
+                    Vec::new()
+                };
+                (g.construct)(&params)
+                    .map(|d| d as Box<dyn Dynamics>)
+                    .map_err(|e| e.to_string())
+            };
+            let mut reference = newton_euler_factory(&model);
+            let c = verify::compare_load_generalized_force(
+                &model,
+                &mut candidate,
+                &mut reference,
+                1000,
+                verify::DEFAULT_SEED,
+                parametric,
+            )
+            .unwrap();
+            eprintln!("{relative} {mode:?}: Q max rel {:.2e}", c.max_rel);
+            assert!(
+                c.max_rel <= 1e-12,
+                "{relative} {mode:?}: {:e}\n{}",
+                c.max_rel,
+                c.worst
+            );
+        }
+    }
+}
+
+/// `E − F₁·p₁ − F₂·p₂ − M_y Σ q` at the end of an RK4 run of the T1 arm (no friction, fixed base)
+/// under constant end loads: a constant force is the gradient of `−F·p` and a constant moment
+/// about G's y (the axis of every joint of T1) that of `−M_y φ`, φ = Σ q the angle of member 2's
+/// last segment, so this total is a first integral; its drift falls at RK4's order.
+fn loaded_energy_drift(h: f64, t_end: f64) -> f64 {
+    let overrides: Vec<eomgen_runtime::scenario::Override> = [
+        "end_loads.end_m1.force_x=0.03",
+        "end_loads.end_m1.force_z=-0.02",
+        "end_loads.end_m2.force_x=-0.05",
+        "end_loads.end_m2.force_z=-0.1",
+        "end_loads.end_m2.moment_y=0.01",
+    ]
+    .iter()
+    .map(|o| o.parse().unwrap())
+    .collect();
+    let s =
+        Scenario::from_file_with_overrides(model_path("scenarios/pendulum_t1.toml"), &overrides)
+            .unwrap_or_else(|e| panic!("{e}"));
+    let model = &s.model;
+    let n = model.dof();
+    let mechanism = model.mechanism(&model.default_values()).unwrap();
+    let mut ends = EndFrames::new(&mechanism).unwrap();
+    let mut run = FreeRun::from_scenario(&s, newton_euler(model)).unwrap();
+    let springs = run.system.drivetrain().springs.clone();
+    let mut total = |run: &mut FreeRun<NewtonEuler>, x: &[f64]| {
+        let e = mechanical_energy(
+            run.system.dynamics_mut(),
+            &springs,
+            &x[..n],
+            &x[n..2 * n],
+            &BaseMotion::FIXED,
+        );
+        let mut p = [Vector3::zeros(); 2];
+        ends.positions(&x[..n], &[0.0; 3], &mut p);
+        let work = Vector3::new(0.03, 0.0, -0.02).dot(&p[0])
+            + Vector3::new(-0.05, 0.0, -0.1).dot(&p[1])
+            + 0.01 * x[..n].iter().sum::<f64>();
+        e - work
+    };
+    let x0 = run.initial_state.clone();
+    let e0 = total(&mut run, &x0);
+    let out = run_candidate(
+        &mut run,
+        &Candidate::Fixed {
+            method: Method::Rk4,
+            step: h,
+        },
+        t_end,
+    );
+    let x = out.final_state.unwrap();
+    (total(&mut run, &x) - e0).abs()
+}
+
+#[test]
+fn constant_end_loads_conserve_energy_with_their_potential_at_rk4_order() {
+    let (t_end, h) = (0.25, 2.5e-4);
+    let coarse = loaded_energy_drift(h, t_end);
+    let fine = loaded_energy_drift(h / 2.0, t_end);
+    eprintln!("loaded drift {coarse:e} J at h = {h}, {fine:e} at h/2");
+    // the loads do work of order 1e-3 J over the run; a sign or frame error would leave that
+    assert!(coarse < 1e-8, "drift {coarse:e} J");
+    assert!(coarse / fine > 8.0, "ratio {}", coarse / fine);
+}
+
+/// `eomgen compare` on the controlled, loaded scenario: the comparison runs (joint control and
+/// end loads are part of the right-hand side) and RK4 converges.
+#[test]
+fn compare_runs_a_scenario_with_joint_control_and_end_loads() {
+    let out = Command::new(env!("CARGO_BIN_EXE_eomgen"))
+        .args([
+            "compare",
+            &model_path("scenarios/pendulum_t1_tracking.toml"),
+            "--duration",
+            "0.05",
+            "--halvings",
+            "1",
+            "--methods",
+            "rk4",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let errors: Vec<f64> = text
+        .lines()
+        .filter(|l| l.starts_with("| rk4 |"))
+        .map(|l| l.split('|').map(str::trim).nth(6).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(errors.len(), 2, "{text}");
+    assert!(errors[1] < errors[0] / 4.0, "{errors:?}\n{text}");
+    assert!(text.contains("not conserved"), "{text}");
+}
