@@ -1,11 +1,12 @@
 //! `eomgen check MODEL [--cases N]`: compares the available backends of a model on random cases
-//! and prints the max abs and rel errors per output (J, f, K, U).
+//! and prints the max abs and rel errors per output (J, f, K, U), and for a model with load points
+//! the max rel error of the generalized force `Q` of random loads at them.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use eomgen_runtime::Model;
-use eomgen_runtime::verify::{self, Comparison};
+use eomgen_runtime::verify::{self, BackendFactory, Comparison, LoadComparison};
 
 use super::CliError;
 use eomgen::backend::{self, BackendKind};
@@ -42,22 +43,47 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         args.seed
     );
     let mut comparisons: Vec<Comparison> = Vec::new();
+    let mut loads: Vec<(String, LoadComparison)> = Vec::new();
     let mut reference_factory =
         backend::factory(&model, reference, false).map_err(CliError::Failed)?;
+    // `Q` of the load points, for a model that has them
+    let mut compare_loads = |name: String,
+                             candidate: &mut BackendFactory<'_>,
+                             reference: &mut BackendFactory<'_>,
+                             random_parameters: bool|
+     -> Result<(), CliError> {
+        if !model.load_points.is_empty() {
+            let c = verify::compare_load_generalized_force(
+                &model,
+                candidate,
+                reference,
+                args.cases,
+                args.seed,
+                random_parameters,
+            )
+            .map_err(CliError::Failed)?;
+            loads.push((name, c));
+        }
+        Ok(())
+    };
     for kind in BackendKind::ALL.into_iter().filter(|k| *k != reference) {
         match backend::factory(&model, kind, false) {
             Err(reason) => println!("{}: {reason}", kind.name()),
-            Ok(mut candidate) => comparisons.push(
-                verify::compare_backends(
-                    &model,
-                    (kind.name(), reference.name()),
-                    &mut *candidate,
-                    &mut *reference_factory,
-                    args.cases,
-                    args.seed,
-                )
-                .map_err(CliError::Failed)?,
-            ),
+            Ok(mut candidate) => {
+                comparisons.push(
+                    verify::compare_backends(
+                        &model,
+                        (kind.name(), reference.name()),
+                        &mut *candidate,
+                        &mut *reference_factory,
+                        args.cases,
+                        args.seed,
+                    )
+                    .map_err(CliError::Failed)?,
+                );
+                let name = format!("{} vs {}", kind.name(), reference.name());
+                compare_loads(name, &mut *candidate, &mut *reference_factory, true)?;
+            }
         }
     }
     // fixed-mode code is compared at the model's default parameters (random states and base motion)
@@ -75,6 +101,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 )
                 .map_err(CliError::Failed)?,
             );
+            let name = format!("{name} vs {}", reference.name());
+            compare_loads(name, &mut *candidate, &mut *reference_factory, false)?;
         }
     }
     if comparisons.is_empty() {
@@ -110,11 +138,24 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             );
         }
     }
+    for (pair, c) in &loads {
+        println!("{pair:<48} {:<6} {:>11} {:>11.3e}", "Q", "-", c.max_rel);
+    }
     let failed: Vec<&Comparison> = comparisons
         .iter()
         .filter(|c| !(c.max_rel() <= TOLERANCE))
         .collect();
-    if failed.is_empty() {
+    let failed_loads: Vec<&(String, LoadComparison)> = loads
+        .iter()
+        .filter(|(_, c)| !(c.max_rel <= TOLERANCE))
+        .collect();
+    for (pair, c) in &failed_loads {
+        println!(
+            "\nFAILED {pair}, Q of the loads: max rel {:.3e} > {TOLERANCE:e}\n{}",
+            c.max_rel, c.worst
+        );
+    }
+    if failed.is_empty() && failed_loads.is_empty() {
         println!("\nok: every pair within {TOLERANCE:e}");
         return Ok(ExitCode::SUCCESS);
     }
@@ -130,6 +171,6 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     Err(CliError::Failed(format!(
         "{}: {} pair(s) differ beyond {TOLERANCE:e}",
         args.model.display(),
-        failed.len()
+        failed.len() + failed_loads.len()
     )))
 }
