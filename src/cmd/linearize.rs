@@ -115,17 +115,9 @@ fn check_args(args: &Args, scenario: &Scenario) -> Result<(), CliError> {
     Ok(())
 }
 
-/// How the operating point was found, for the report.
-enum Found {
-    Time,
-    Equilibrium(Equilibrium),
-}
-
-/// The drive system to linearize: the scenario's model on Newton-Euler with the scenario's base
-/// motion and disturbances (the derivatives are Newton-Euler's whatever backend ran the
-/// simulation; the backends agree to 1e-11).
-fn plant_system(scenario: &Scenario) -> Result<DriveSystem<NewtonEuler>, CliError> {
-    let model = &scenario.model;
+/// Refuses the sections whose partials the linear model does not have (the end loads' `Q(q)`,
+/// the joint control's feedback): linearizing without them would be silently wrong.
+fn refuse_unlinearized_sections(scenario: &Scenario) -> Result<(), CliError> {
     for (active, section) in [
         (scenario.end_loads.is_active(), "end_loads"),
         (scenario.joint_control.is_active(), "joint_control"),
@@ -137,6 +129,20 @@ fn plant_system(scenario: &Scenario) -> Result<DriveSystem<NewtonEuler>, CliErro
             )));
         }
     }
+    Ok(())
+}
+
+/// How the operating point was found, for the report.
+enum Found {
+    Time,
+    Equilibrium(Equilibrium),
+}
+
+/// The drive system to linearize: the scenario's model on Newton-Euler with the scenario's base
+/// motion and disturbances (the derivatives are Newton-Euler's whatever backend ran the
+/// simulation; the backends agree to 1e-11).
+fn plant_system(scenario: &Scenario) -> Result<DriveSystem<NewtonEuler>, CliError> {
+    let model = &scenario.model;
     let values = model.default_values();
     let mechanism = model.mechanism(&values).map_err(|e| input(e.to_string()))?;
     DriveSystem::from_model(
@@ -210,6 +216,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     // --- validation: nothing is written before all of it passes
     let mut scenario = Scenario::from_file_with_overrides(&args.scenario, &args.overrides)
         .map_err(|e| input(e.to_string()))?;
+    refuse_unlinearized_sections(&scenario)?;
     let (plan, json_slot, bode_slot) = output_plan(&args, &scenario)?;
     check_args(&args, &scenario)?;
     if let Some(t) = args.at.filter(|&t| t > 0.0) {

@@ -201,7 +201,12 @@ fn held_out_operating_points_agree_with_finite_differences_of_the_simulator() {
 fn bad_input_is_refused_and_nothing_written() {
     let tmp = tempfile::tempdir().unwrap();
     let motor = scenario("scenarios/motor_step.toml");
+    let tracking = scenario("scenarios/pendulum_t1_tracking.toml");
     for (args, expect) in [
+        (
+            vec![tracking.as_str(), "--at", "0.1", "-o", "plant.json"],
+            "end_loads: the linear model does not include [end_loads] yet",
+        ),
         (
             vec![motor.as_str(), "--at", "5", "-o", "plant.json"],
             "--at 5",
