@@ -434,26 +434,34 @@ fn compare_table_is_reproducible_and_refuses_bad_input() {
     refused(&[&t1, "--initial", "a1=0.1"], "only for a model input");
 }
 
-#[test]
-fn compare_runs_a_model_with_an_initial_state() {
+/// The standard output of `eomgen compare ARGS`, which must succeed.
+fn compare_stdout(args: &[&str]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_eomgen"))
-        .args([
-            "compare",
-            &model_path("models/pendulum_t1.toml"),
-            "--duration",
-            "0.02",
-            "--halvings",
-            "0",
-        ])
-        .args(["--initial", "a1_deg=10,a2_deg=-10", "--methods", "rk4"])
+        .arg("compare")
+        .args(args)
         .output()
         .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn compare_runs_a_model_with_an_initial_state() {
+    let text = compare_stdout(&[
+        &model_path("models/pendulum_t1.toml"),
+        "--duration",
+        "0.02",
+        "--halvings",
+        "0",
+        "--initial",
+        "a1_deg=10,a2_deg=-10",
+        "--methods",
+        "rk4",
+    ]);
     assert!(
         text.contains("| rk4 |") && text.contains("fastest 178.2 Hz"),
         "{text}"
@@ -661,25 +669,15 @@ fn constant_end_loads_conserve_energy_with_their_potential_at_rk4_order() {
 /// end loads are part of the right-hand side) and RK4 converges.
 #[test]
 fn compare_runs_a_scenario_with_joint_control_and_end_loads() {
-    let out = Command::new(env!("CARGO_BIN_EXE_eomgen"))
-        .args([
-            "compare",
-            &model_path("scenarios/pendulum_t1_tracking.toml"),
-            "--duration",
-            "0.05",
-            "--halvings",
-            "1",
-            "--methods",
-            "rk4",
-        ])
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let text = compare_stdout(&[
+        &model_path("scenarios/pendulum_t1_tracking.toml"),
+        "--duration",
+        "0.05",
+        "--halvings",
+        "1",
+        "--methods",
+        "rk4",
+    ]);
     let errors: Vec<f64> = text
         .lines()
         .filter(|l| l.starts_with("| rk4 |"))
