@@ -666,15 +666,16 @@ fn constant_end_loads_conserve_energy_with_their_potential_at_rk4_order() {
 }
 
 /// `eomgen compare` on the controlled, loaded scenario: the comparison runs (joint control and
-/// end loads are part of the right-hand side) and RK4 converges.
+/// end loads are part of the right-hand side) and RK4 converges at its order (at steps where the
+/// control's fast mode, `k_d / J` of the first segment, is resolved).
 #[test]
 fn compare_runs_a_scenario_with_joint_control_and_end_loads() {
     let text = compare_stdout(&[
         &model_path("scenarios/pendulum_t1_tracking.toml"),
         "--duration",
         "0.05",
-        "--halvings",
-        "1",
+        "--steps",
+        "2.5e-4,1.25e-4",
         "--methods",
         "rk4",
     ]);
@@ -684,6 +685,7 @@ fn compare_runs_a_scenario_with_joint_control_and_end_loads() {
         .map(|l| l.split('|').map(str::trim).nth(6).unwrap().parse().unwrap())
         .collect();
     assert_eq!(errors.len(), 2, "{text}");
-    assert!(errors[1] < errors[0] / 4.0, "{errors:?}\n{text}");
+    // fourth order: 16 per halving (measured 16.4)
+    assert!(errors[1] < errors[0] / 8.0, "{errors:?}\n{text}");
     assert!(text.contains("not conserved"), "{text}");
 }
