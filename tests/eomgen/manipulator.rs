@@ -208,18 +208,29 @@ fn end_frames_of_t3_follow_the_torsion_of_member_1() {
     assert!(err.contains("no body named m{i}s{j}"), "{err}");
 }
 
-/// `|E(T) − E(0)|` of the free T1 pendulum under RK4 at step `h`.
-fn rk4_energy_drift(run: &mut FreeRun<NewtonEuler>, h: f64, t_end: f64) -> f64 {
+/// `|Ẽ(T) − Ẽ(0)|` of a T1 run under RK4 at step `h`, with a fixed base and
+/// `Ẽ = K + U + ½ Σ k θ² − work(q)` (`work` the potential of constant loads, with its sign: 0 for
+/// the free pendulum).
+fn rk4_energy_drift(
+    run: &mut FreeRun<NewtonEuler>,
+    h: f64,
+    t_end: f64,
+    work: &mut dyn FnMut(&[f64]) -> f64,
+) -> f64 {
     let n = run.system.dof();
     let springs = run.system.drivetrain().springs.clone();
+    let mut total = |run: &mut FreeRun<NewtonEuler>, x: &[f64]| {
+        let e = mechanical_energy(
+            run.system.dynamics_mut(),
+            &springs,
+            &x[..n],
+            &x[n..2 * n],
+            &BaseMotion::FIXED,
+        );
+        e - work(&x[..n])
+    };
     let x0 = run.initial_state.clone();
-    let e0 = mechanical_energy(
-        run.system.dynamics_mut(),
-        &springs,
-        &x0[..n],
-        &x0[n..2 * n],
-        &BaseMotion::FIXED,
-    );
+    let e0 = total(run, &x0);
     let out = run_candidate(
         run,
         &Candidate::Fixed {
@@ -229,14 +240,7 @@ fn rk4_energy_drift(run: &mut FreeRun<NewtonEuler>, h: f64, t_end: f64) -> f64 {
         t_end,
     );
     let x = out.final_state.unwrap();
-    let e = mechanical_energy(
-        run.system.dynamics_mut(),
-        &springs,
-        &x[..n],
-        &x[n..2 * n],
-        &BaseMotion::FIXED,
-    );
-    (e - e0).abs()
+    (total(run, &x) - e0).abs()
 }
 
 /// The free pendulum without friction conserves `E = K + U + ½ Σ k θ²`: no friction, `T_EX = 0`,
@@ -270,8 +274,8 @@ fn free_pendulum_conserves_energy_at_rk4_order() {
         .potential;
     let exchanged = start - hanging;
     assert!(exchanged > 1e-3, "swing energy {exchanged}");
-    let coarse = rk4_energy_drift(&mut run, h, t_end);
-    let fine = rk4_energy_drift(&mut run, h / 2.0, t_end);
+    let coarse = rk4_energy_drift(&mut run, h, t_end, &mut |_| 0.0);
+    let fine = rk4_energy_drift(&mut run, h / 2.0, t_end, &mut |_| 0.0);
     assert!(
         coarse < 1e-6 * exchanged,
         "drift {coarse:e} J at h = {h} (swing energy {exchanged:e} J)"
@@ -620,38 +624,17 @@ fn loaded_energy_drift(h: f64, t_end: f64) -> f64 {
         Scenario::from_file_with_overrides(model_path("scenarios/pendulum_t1.toml"), &overrides)
             .unwrap_or_else(|e| panic!("{e}"));
     let model = &s.model;
-    let n = model.dof();
     let mechanism = model.mechanism(&model.default_values()).unwrap();
     let mut ends = EndFrames::new(&mechanism).unwrap();
     let mut run = FreeRun::from_scenario(&s, newton_euler(model)).unwrap();
-    let springs = run.system.drivetrain().springs.clone();
-    let mut total = |run: &mut FreeRun<NewtonEuler>, x: &[f64]| {
-        let e = mechanical_energy(
-            run.system.dynamics_mut(),
-            &springs,
-            &x[..n],
-            &x[n..2 * n],
-            &BaseMotion::FIXED,
-        );
+    let mut work = |q: &[f64]| {
         let mut p = [Vector3::zeros(); 2];
-        ends.positions(&x[..n], &[0.0; 3], &mut p);
-        let work = Vector3::new(0.03, 0.0, -0.02).dot(&p[0])
+        ends.positions(q, &[0.0; 3], &mut p);
+        Vector3::new(0.03, 0.0, -0.02).dot(&p[0])
             + Vector3::new(-0.05, 0.0, -0.1).dot(&p[1])
-            + 0.01 * x[..n].iter().sum::<f64>();
-        e - work
+            + 0.01 * q.iter().sum::<f64>()
     };
-    let x0 = run.initial_state.clone();
-    let e0 = total(&mut run, &x0);
-    let out = run_candidate(
-        &mut run,
-        &Candidate::Fixed {
-            method: Method::Rk4,
-            step: h,
-        },
-        t_end,
-    );
-    let x = out.final_state.unwrap();
-    (total(&mut run, &x) - e0).abs()
+    rk4_energy_drift(&mut run, h, t_end, &mut work)
 }
 
 #[test]
