@@ -2246,14 +2246,14 @@ fn load_generalized_force_with<A: MulAdd>(
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
     let Params { l1_z, l2_z, .. } = *p;
-    let (w81, w1) = q0.sin_cos();
-    let (w66, w3) = q1.sin_cos();
-    let (w39, w5) = q2.sin_cos();
-    let (w40, w7) = q3.sin_cos();
-    let (w10, w17) = delta.sin_cos();
-    let (w12, w30) = psi.sin_cos();
+    let (w81, w1) = eomgen_runtime::trig::sin_cos(q0);
+    let (w66, w3) = eomgen_runtime::trig::sin_cos(q1);
+    let (w39, w5) = eomgen_runtime::trig::sin_cos(q2);
+    let (w40, w7) = eomgen_runtime::trig::sin_cos(q3);
+    let (w10, w17) = eomgen_runtime::trig::sin_cos(delta);
+    let (w12, w30) = eomgen_runtime::trig::sin_cos(psi);
     let w13 = w10 * w12;
-    let (w18, w15) = gamma.sin_cos();
+    let (w18, w15) = eomgen_runtime::trig::sin_cos(gamma);
     let w19 = w17 * w18;
     let w20 = A::mul_sub(w13, w15, w19);
     let w23 = w17 * w12;
@@ -2305,10 +2305,10 @@ fn load_generalized_force_with<A: MulAdd>(
     let w98 = w17 * w30;
     let w101 = A::mul_add(w98, load4, w97);
     let w102 = w91 + w101;
-    let (w139, w104) = q4.sin_cos();
-    let (w131, w106) = q5.sin_cos();
-    let (w124, w108) = q6.sin_cos();
-    let (w125, w110) = q7.sin_cos();
+    let (w139, w104) = eomgen_runtime::trig::sin_cos(q4);
+    let (w131, w106) = eomgen_runtime::trig::sin_cos(q5);
+    let (w124, w108) = eomgen_runtime::trig::sin_cos(q6);
+    let (w125, w110) = eomgen_runtime::trig::sin_cos(q7);
     let w115 = w26 * load7;
     let w116 = A::mul_add(w20, load8, w115);
     let w119 = A::mul_add(w31, load6, w116);

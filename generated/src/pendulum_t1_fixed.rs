@@ -2013,14 +2013,14 @@ fn load_generalized_force_with<A: MulAdd>(
     let gamma = base.angles[2];
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
-    let (w81, w1) = q0.sin_cos();
-    let (w66, w3) = q1.sin_cos();
-    let (w39, w5) = q2.sin_cos();
-    let (w40, w7) = q3.sin_cos();
-    let (w10, w17) = delta.sin_cos();
-    let (w12, w30) = psi.sin_cos();
+    let (w81, w1) = eomgen_runtime::trig::sin_cos(q0);
+    let (w66, w3) = eomgen_runtime::trig::sin_cos(q1);
+    let (w39, w5) = eomgen_runtime::trig::sin_cos(q2);
+    let (w40, w7) = eomgen_runtime::trig::sin_cos(q3);
+    let (w10, w17) = eomgen_runtime::trig::sin_cos(delta);
+    let (w12, w30) = eomgen_runtime::trig::sin_cos(psi);
     let w13 = w10 * w12;
-    let (w18, w15) = gamma.sin_cos();
+    let (w18, w15) = eomgen_runtime::trig::sin_cos(gamma);
     let w19 = w17 * w18;
     let w20 = A::mul_sub(w13, w15, w19);
     let w23 = w17 * w12;
@@ -2072,10 +2072,10 @@ fn load_generalized_force_with<A: MulAdd>(
     let w98 = w17 * w30;
     let w101 = A::mul_add(w98, load4, w97);
     let w102 = w91 + w101;
-    let (w138, w104) = q4.sin_cos();
-    let (w130, w106) = q5.sin_cos();
-    let (w123, w108) = q6.sin_cos();
-    let (w124, w110) = q7.sin_cos();
+    let (w138, w104) = eomgen_runtime::trig::sin_cos(q4);
+    let (w130, w106) = eomgen_runtime::trig::sin_cos(q5);
+    let (w123, w108) = eomgen_runtime::trig::sin_cos(q6);
+    let (w124, w110) = eomgen_runtime::trig::sin_cos(q7);
     let w114 = w26 * load7;
     let w115 = A::mul_add(w20, load8, w114);
     let w118 = A::mul_add(w31, load6, w115);
