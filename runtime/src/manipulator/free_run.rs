@@ -47,7 +47,7 @@ impl<D: Dynamics> FreeRun<D> {
             || !scenario.controller.axes.is_empty()
         {
             return Err(format!(
-                "{file}: control = [control.open_loop]/[control.pid]: a free run has no controller; give the actuator torques T_EX as [disturbances] profiles"
+                "{file}: control = [control.open_loop]/[control.pid]: a free run has no sampled controller; give the actuator torques T_EX as [disturbances] profiles or [joint_control] laws"
             ));
         }
         if dynamics.dof() != scenario.model.dof() {
@@ -59,7 +59,7 @@ impl<D: Dynamics> FreeRun<D> {
             ));
         }
         let values = scenario.model.default_values();
-        let system = DriveSystem::from_model(
+        let mut system = DriveSystem::from_model(
             &scenario.model,
             &values,
             dynamics,
@@ -67,6 +67,9 @@ impl<D: Dynamics> FreeRun<D> {
             Box::new(scenario.disturbances.clone()),
         )
         .map_err(|e| format!("{file}: {e}"))?;
+        scenario
+            .put_loads_and_joint_control(&mut system)
+            .map_err(|e| format!("{file}: {e}"))?;
         let initial = &scenario.initial;
         let mut x = system.initial_state(&initial.q, &initial.qd);
         for (k, &i) in initial.currents.iter().enumerate() {

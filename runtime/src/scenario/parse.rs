@@ -142,7 +142,9 @@ pub(super) fn scenario(
     let initial = r.initial(&model, &drivetrain, raw.initial)?;
     let base_motion = r.base_motion(&model, raw.base_motion)?;
     let disturbances = r.disturbances(&model, raw.disturbances)?;
+    let end_loads = r.end_loads(&model, raw.end_loads)?;
     let (control, controller) = r.control(raw.control, &model, &drivetrain, &integrator)?;
+    let joint_control = r.joint_control(raw.joint_control, &model, &controller)?;
     let output = r.output(raw.output)?;
     let mut table_files: Vec<PathBuf> = r.tables.into_keys().collect();
     table_files.sort();
@@ -156,6 +158,8 @@ pub(super) fn scenario(
         initial,
         base_motion,
         disturbances,
+        end_loads,
+        joint_control,
         controller,
         control,
         integrator,
