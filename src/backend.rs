@@ -4,91 +4,61 @@
 use eomgen_codegen::interp::IrDynamics;
 use eomgen_codegen::ir::IrFile;
 use eomgen_generated::Mode;
-use eomgen_runtime::scenario::Backend;
-use eomgen_runtime::verify::BackendFactory;
-use eomgen_runtime::{Dynamics, Model, NewtonEuler, Scenario};
+use eomgen_runtime::verify::{BackendError, BackendFactory};
+use eomgen_runtime::{Backend, Dynamics, Model, NewtonEuler, Scenario};
 
 use std::fs;
 use std::path::{Path, PathBuf};
 
-/// A backend for `--backend`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum BackendKind {
-    /// The emitted Rust code (`eomgen_generated::MODELS`, matched by model name and sha256).
-    Generated,
-    /// Numeric recursive Newton-Euler on the model file (`runtime::newton_euler`), any model.
-    NewtonEuler,
-    /// The IR interpreter (`eomgen_codegen::interp`) on `generated/ir/<model>.json`.
-    Ir,
-}
-
-impl BackendKind {
-    /// Every backend, in the order `eomgen check` tries them.
-    pub const ALL: [BackendKind; 3] = [
-        BackendKind::Generated,
-        BackendKind::NewtonEuler,
-        BackendKind::Ir,
-    ];
-
-    /// The name used on the command line and in reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            BackendKind::Generated => "generated",
-            BackendKind::NewtonEuler => "newton-euler",
-            BackendKind::Ir => "ir",
-        }
-    }
-}
-
 /// A factory of `kind` backends for `model` (parameter values in file order → backend), or why
-/// that backend is not available for this model.
+/// that backend is not available for this model. `auto` is the generated code when it is
+/// available, else Newton-Euler.
 ///
 /// `fixed`: the backend evaluates the model at its default parameter values only (the fixed-mode
 /// generated code); the factory refuses other values. Newton-Euler evaluates any values either way.
 pub fn factory<'m>(
     model: &'m Model,
-    kind: BackendKind,
+    kind: Backend,
     fixed: bool,
-) -> Result<Box<BackendFactory<'m>>, String> {
+) -> Result<Box<BackendFactory<'m>>, BackendError> {
     match kind {
-        BackendKind::NewtonEuler => {
+        Backend::Auto => factory(model, Backend::Generated, fixed)
+            .or_else(|_| factory(model, Backend::NewtonEuler, fixed)),
+        Backend::NewtonEuler => {
             let defaults = model.default_values();
             Ok(Box::new(move |values: &[f64]| {
                 if fixed && values != defaults.as_slice() {
-                    return Err(
-                        "fixed mode evaluates the model's default parameters only".to_string()
-                    );
+                    return Err(BackendError::FixedDefaultsOnly);
                 }
-                let mechanism = model.mechanism(values).map_err(|e| e.to_string())?;
+                let mechanism = model.mechanism(values)?;
                 Ok(Box::new(NewtonEuler::new(mechanism)) as Box<dyn Dynamics>)
             }))
         }
-        BackendKind::Generated => {
+        Backend::Generated => {
             let mode = if fixed { Mode::Fixed } else { Mode::Parametric };
             let generated = eomgen_generated::find(&model.sha256, mode).ok_or_else(|| {
-                format!(
-                    "not available for this model: no {} generated code for model {:?} with this file's sha256 {} \
+                BackendError::Unavailable(format!(
+                    "no {} generated code for model {:?} with this file's sha256 {} \
                      (run `cargo run --release -- generate {}`)",
                     if fixed { "fixed" } else { "parametric" },
                     model.name,
                     model.sha256,
                     model.source.display()
-                )
+                ))
             })?;
             let used = model.mechanism_parameters();
             let defaults = model.default_values();
             Ok(Box::new(move |values: &[f64]| {
                 if fixed && values != defaults.as_slice() {
-                    return Err(
-                        "fixed mode evaluates the model's default parameters only".to_string()
-                    );
+                    return Err(BackendError::FixedDefaultsOnly);
                 }
                 let params: Vec<f64> = used.iter().map(|&i| values[i]).collect();
-                let dynamics = (generated.construct)(&params).map_err(|e| e.to_string())?;
+                let dynamics =
+                    (generated.construct)(&params).map_err(|e| BackendError::Failed(e.into()))?;
                 Ok(dynamics as Box<dyn Dynamics>)
             }))
         }
-        BackendKind::Ir => {
+        Backend::Ir => {
             let module = if fixed {
                 format!("{}_fixed", model.name)
             } else {
@@ -99,28 +69,26 @@ pub fn factory<'m>(
                 .join("ir")
                 .join(format!("{module}.json"));
             if !path.exists() {
-                return Err(format!(
-                    "not available for this model: no IR file {}",
+                return Err(BackendError::Unavailable(format!(
+                    "no IR file {}",
                     path.display()
-                ));
+                )));
             }
-            let ir = IrFile::load(&path).map_err(|e| e.to_string())?;
+            let ir = IrFile::load(&path).map_err(|e| BackendError::Failed(e.into()))?;
             if ir.model_sha256 != model.sha256 {
-                return Err(format!(
-                    "not available for this model: {} was derived from another version of {} (sha256 {} vs {})",
+                return Err(BackendError::Unavailable(format!(
+                    "{} was derived from another version of {} (sha256 {} vs {})",
                     path.display(),
                     model.source.display(),
                     ir.model_sha256,
                     model.sha256
-                ));
+                )));
             }
             let used = model.mechanism_parameters();
             let defaults = model.default_values();
             Ok(Box::new(move |values: &[f64]| {
                 if fixed && values != defaults.as_slice() {
-                    return Err(
-                        "fixed mode evaluates the model's default parameters only".to_string()
-                    );
+                    return Err(BackendError::FixedDefaultsOnly);
                 }
                 let params: Vec<f64> = if fixed {
                     Vec::new()
@@ -130,9 +98,12 @@ pub fn factory<'m>(
                 IrDynamics::with_parameters(&ir, &params)
                     .map(|d| Box::new(d) as Box<dyn Dynamics>)
                     .ok_or_else(|| {
-                        format!(
-                            "the IR {} expects another number of parameters",
-                            path.display()
+                        BackendError::Failed(
+                            format!(
+                                "the IR {} expects another number of parameters",
+                                path.display()
+                            )
+                            .into(),
                         )
                     })
             }))
@@ -156,26 +127,22 @@ pub struct SimulationBackend {
 /// - `newton-euler`: the numeric Newton-Euler form, any model;
 /// - `auto`: `generated` when available, else Newton-Euler with a one-line notice.
 ///
-/// Everything goes through [`factory`]: wiring `BackendKind::Generated` there wires this too.
+/// Everything goes through [`factory`]: wiring `Backend::Generated` there wires this too.
 pub fn simulation_backend(
     scenario: &Scenario,
     requested: Backend,
-) -> Result<SimulationBackend, String> {
+) -> Result<SimulationBackend, BackendError> {
     let model = &scenario.model;
     let values = model.default_values();
     if requested != Backend::NewtonEuler {
         // the file as written: the generated code was derived from it (its sha256 is the file's)
-        let original = Model::from_file(&scenario.model_path).map_err(|e| e.to_string())?;
+        let original = Model::from_file(&scenario.model_path)?;
         let defaults = original.default_values();
         // overrides of the mechanism itself (not of parameter values) change the model's hash
-        let edited = (model.sha256 != original.sha256).then(|| {
-            format!(
-                "not available: the overrides change the mechanism of {} (sha256 {} as run vs {} as written), \
-                 and generated code is derived from the file as written",
-                original.source.display(),
-                &model.sha256[..12],
-                &original.sha256[..12]
-            )
+        let edited = (model.sha256 != original.sha256).then(|| BackendError::MechanismEdited {
+            file: original.source.display().to_string(),
+            as_run: model.sha256[..12].to_string(),
+            as_written: original.sha256[..12].to_string(),
         });
         let fixed = edited.is_none()
             && original
@@ -184,7 +151,7 @@ pub fn simulation_backend(
                 .all(|&i| defaults[i] == values[i]);
         let generated = match edited {
             Some(reason) => Err(reason),
-            None => factory(&original, BackendKind::Generated, fixed),
+            None => factory(&original, Backend::Generated, fixed),
         };
         let generated = generated.and_then(|mut make| {
             let args = if fixed {
@@ -208,13 +175,16 @@ pub fn simulation_backend(
                 });
             }
             (Err(reason), Backend::Generated) => {
-                return Err(format!("backend generated: {reason}"));
+                return Err(BackendError::Requested {
+                    backend: Backend::Generated,
+                    cause: Box::new(reason),
+                });
             }
             (Err(reason), _) => {
                 let notice = format!(
                     "eomgen: notice: backend auto: generated code {reason}; using newton-euler (slower)"
                 );
-                let dynamics = factory(model, BackendKind::NewtonEuler, false)?(&values)?;
+                let dynamics = factory(model, Backend::NewtonEuler, false)?(&values)?;
                 return Ok(SimulationBackend {
                     dynamics,
                     name: "newton-euler".into(),
@@ -223,7 +193,7 @@ pub fn simulation_backend(
             }
         }
     }
-    let dynamics = factory(model, BackendKind::NewtonEuler, false)?(&values)?;
+    let dynamics = factory(model, Backend::NewtonEuler, false)?(&values)?;
     Ok(SimulationBackend {
         dynamics,
         name: "newton-euler".into(),

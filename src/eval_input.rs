@@ -137,7 +137,7 @@ impl Line<'_> {
         let mut base = BaseMotion::FIXED;
         for (key, v) in inputs {
             let refuse = |reason: String| self.err(&format!("base.{key}"), show(v), reason);
-            let input = BaseInput::find(self.model, key).map_err(refuse)?;
+            let input = BaseInput::find(self.model, key).map_err(|e| refuse(e.to_string()))?;
             let values = base_values(v, input.width())
                 .ok_or_else(|| refuse(expected_numbers(input.width())))?;
             input.set(&mut base, &values);

@@ -6,11 +6,11 @@
 //! change; [`BaseInput`] maps the base-motion input names (`delta`, `psi_dot`, `v_a`, …) of a model
 //! to the fields of [`BaseMotion`].
 
-use eomgen_runtime::verify::BackendFactory;
-use eomgen_runtime::{BaseMotion, Dynamics, Energies, Model};
+use eomgen_runtime::verify::{BackendError, BackendFactory};
+use eomgen_runtime::{Backend, BaseMotion, Dynamics, Energies, Model};
 use nalgebra::{DMatrix, DVector};
 
-use crate::backend::{self, BackendKind};
+use crate::backend;
 
 /// One base-motion input of a model, by the name the eval format uses (`docs/eval.md`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -29,7 +29,7 @@ pub enum BaseInput {
 
 impl BaseInput {
     /// The input called `key` in `model`, or the reason there is none (the expected names).
-    pub fn find(model: &Model, key: &str) -> Result<BaseInput, String> {
+    pub fn find(model: &Model, key: &str) -> Result<BaseInput, UnknownBaseInput> {
         let angles = &model.base.angles;
         let slot = |suffix: &str| angles.iter().position(|a| format!("{a}{suffix}") == key);
         if let Some(k) = slot("") {
@@ -43,10 +43,9 @@ impl BaseInput {
         } else if key == "a_a" {
             Ok(BaseInput::PointAcceleration)
         } else {
-            Err(format!(
-                "unknown base input (expected {}, each also with _dot and _ddot, v_a, a_a)",
-                angles.join(", ")
-            ))
+            Err(UnknownBaseInput {
+                angles: angles.to_vec(),
+            })
         }
     }
 
@@ -70,6 +69,22 @@ impl BaseInput {
     }
 }
 
+/// A base-input name that is none of the model's.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "unknown base input (expected {}, each also with _dot and _ddot, v_a, a_a)",
+    .angles.join(", ")
+)]
+pub struct UnknownBaseInput {
+    /// The model's base angles.
+    pub angles: Vec<String>,
+}
+
+/// Parameter values at which the backend cannot be built: `params: why`.
+#[derive(Debug, thiserror::Error)]
+#[error("params: {0}")]
+pub struct ParametersRefused(pub BackendError);
+
 /// Evaluates one model with one backend, at any states and parameter values.
 pub struct Evaluator<'m> {
     model: &'m Model,
@@ -85,7 +100,11 @@ pub struct Evaluator<'m> {
 impl<'m> Evaluator<'m> {
     /// An evaluator of `model` by `kind` (`fixed`: the fixed-mode code, default parameters
     /// only), or why that backend is not available for this model.
-    pub fn new(model: &'m Model, kind: BackendKind, fixed: bool) -> Result<Evaluator<'m>, String> {
+    pub fn new(
+        model: &'m Model,
+        kind: Backend,
+        fixed: bool,
+    ) -> Result<Evaluator<'m>, BackendError> {
         let factory = backend::factory(model, kind, fixed)?;
         let n = model.dof();
         Ok(Evaluator {
@@ -100,7 +119,10 @@ impl<'m> Evaluator<'m> {
     /// The backend at `parameters` (one value per model parameter, file order), built on the
     /// first call and rebuilt only when they change: for loops over many states at one set of
     /// parameters (the Python package's batches), which call it once and then the backend.
-    pub fn dynamics_at(&mut self, parameters: &[f64]) -> Result<&mut dyn Dynamics, String> {
+    pub fn dynamics_at(
+        &mut self,
+        parameters: &[f64],
+    ) -> Result<&mut dyn Dynamics, ParametersRefused> {
         Ok(backend_at(&mut self.current, self.model, &mut self.factory, parameters)?.as_mut())
     }
 
@@ -112,7 +134,7 @@ impl<'m> Evaluator<'m> {
         qd: &[f64],
         base: &BaseMotion,
         parameters: &[f64],
-    ) -> Result<(), String> {
+    ) -> Result<(), ParametersRefused> {
         let dynamics = backend_at(&mut self.current, self.model, &mut self.factory, parameters)?;
         dynamics.mass_matrix_and_bias(q, qd, base, &mut self.mass_matrix, &mut self.bias);
         Ok(())
@@ -125,7 +147,7 @@ impl<'m> Evaluator<'m> {
         qd: &[f64],
         base: &BaseMotion,
         parameters: &[f64],
-    ) -> Result<Energies, String> {
+    ) -> Result<Energies, ParametersRefused> {
         let dynamics = backend_at(&mut self.current, self.model, &mut self.factory, parameters)?;
         Ok(dynamics.energies(q, qd, base))
     }
@@ -146,15 +168,15 @@ fn backend_at<'a, 'm>(
     model: &Model,
     factory: &mut Box<BackendFactory<'m>>,
     parameters: &[f64],
-) -> Result<&'a mut Box<dyn Dynamics>, String> {
+) -> Result<&'a mut Box<dyn Dynamics>, ParametersRefused> {
     if current
         .as_ref()
         .is_none_or(|(values, _)| values != parameters)
     {
         model
             .mechanism(parameters)
-            .map_err(|e| format!("params: {e}"))?;
-        let backend = factory(parameters).map_err(|e| format!("params: {e}"))?;
+            .map_err(|e| ParametersRefused(e.into()))?;
+        let backend = factory(parameters).map_err(ParametersRefused)?;
         *current = Some((parameters.to_vec(), backend));
     }
     Ok(&mut current.as_mut().expect("built above").1)

@@ -15,14 +15,14 @@ use eomgen_runtime::Scenario;
 use eomgen_runtime::simulation::RunReport;
 use eomgen_sweep::table::TableLayout;
 use eomgen_sweep::{
-    Description, MetricLayout, Prepared, RowSink, RunError, Simulator, prepare,
+    Description, MetricLayout, Prepared, RowSink, RunError, SetupError, Simulator, prepare,
     prepare_from_first_sample,
 };
 
 pub use eomgen_sweep::{Row, Status, Sweep, SweepError};
 
 pub use crate::output::OutputPathError;
-use crate::output::{Format, OutputPlan, Slot, StagedFile, plot_sweep_into};
+use crate::output::{Format, OutputError, OutputPlan, Slot, StagedFile, plot_sweep_into};
 use crate::run::ScenarioRun;
 
 /// Runs a sample's scenario as `eomgen simulate` does ([`ScenarioRun`]: the scenario's backend,
@@ -30,8 +30,8 @@ use crate::run::ScenarioRun;
 pub struct ScenarioSimulator;
 
 impl Simulator for ScenarioSimulator {
-    fn describe(&self, scenario: &Scenario) -> Result<Description, String> {
-        let run = ScenarioRun::new(scenario.clone(), scenario.backend).map_err(|e| e.0)?;
+    fn describe(&self, scenario: &Scenario) -> Result<Description, SetupError> {
+        let run = ScenarioRun::new(scenario.clone(), scenario.backend)?;
         let columns = run.columns().to_vec();
         let axes = columns
             .iter()
@@ -46,7 +46,7 @@ impl Simulator for ScenarioSimulator {
 
     fn run(&self, scenario: &Scenario, sink: &mut dyn RowSink) -> Result<RunReport, RunError> {
         let mut run = ScenarioRun::new(scenario.clone(), scenario.backend)
-            .map_err(|e| RunError::Setup(e.0))?;
+            .map_err(|e| RunError::Setup(e.into()))?;
         match run.execute(|row| sink.row(row), |_| {}, false) {
             Ok(output) => Ok(output.report),
             Err(failed) => Err(RunError::Stopped(Box::new(failed.failure))),
@@ -204,7 +204,11 @@ impl Outputs {
 
     /// Checks the plot's metric against the metrics of the checked sweep (`option`: how the
     /// caller spells the plot-metric option).
-    pub fn check_plot_metric(&self, runner: &SweepRunner, option: &str) -> Result<(), String> {
+    pub fn check_plot_metric(
+        &self,
+        runner: &SweepRunner,
+        option: &str,
+    ) -> Result<(), SweepOutputError> {
         self.chosen_plot_metric(runner, option).map(|_| ())
     }
 
@@ -213,7 +217,7 @@ impl Outputs {
         &self,
         runner: &SweepRunner,
         option: &str,
-    ) -> Result<Option<String>, String> {
+    ) -> Result<Option<String>, SweepOutputError> {
         let sweep = &runner.sweep;
         let metrics = &runner.table.metrics;
         let (chosen, origin) = match (&self.plot_metric, &sweep.plot_metric) {
@@ -226,10 +230,11 @@ impl Outputs {
         };
         if let Some(m) = &chosen {
             if !origin.is_empty() && !metrics.contains(m) {
-                return Err(format!(
-                    "{origin} = {m:?}: not a metric of this sweep (metrics: {})",
-                    metrics.join(", ")
-                ));
+                return Err(SweepOutputError::UnknownPlotMetric {
+                    origin,
+                    metric: m.clone(),
+                    metrics: metrics.clone(),
+                });
             }
         }
         Ok(chosen)
@@ -237,13 +242,12 @@ impl Outputs {
 
     /// Writes `rows` (sorted by index) to every output, checked again (as
     /// [`Outputs::check_paths`]), each through a temporary file, all renamed at the end.
-    pub fn write(&self, runner: &SweepRunner, rows: &[Row]) -> Result<(), String> {
+    pub fn write(&self, runner: &SweepRunner, rows: &[Row]) -> Result<(), SweepOutputError> {
         let table = &runner.table;
-        let (plan, [parquet, csv, plot]) = self
-            .plan(&runner.sweep, ["parquet", "csv", "plot", ""])
-            .map_err(|e| e.to_string())?;
+        let (plan, [parquet, csv, plot]) =
+            self.plan(&runner.sweep, ["parquet", "csv", "plot", ""])?;
         let metric = self.chosen_plot_metric(runner, "plot metric")?;
-        let staging = plan.start().map_err(|e| e.to_string())?;
+        let staging = plan.start()?;
         if let Some(slot) = parquet {
             write_with(staging.file(slot), |w| table.write_parquet(rows, w))?;
         }
@@ -252,21 +256,46 @@ impl Outputs {
         }
         if let Some(slot) = plot {
             let title = runner.sweep.source.display().to_string();
-            plot_sweep_into(staging.file(slot), &title, table, rows, metric.as_deref())
-                .map_err(|e| e.to_string())?;
+            plot_sweep_into(staging.file(slot), &title, table, rows, metric.as_deref())?;
         }
-        staging.commit().map_err(|e| e.to_string())
+        Ok(staging.commit()?)
     }
 }
 
+/// Why a sweep's outputs cannot be written (or its plot drawn).
+#[derive(Debug, thiserror::Error)]
+pub enum SweepOutputError {
+    /// The plot's metric, as `origin` gives it, is none of the sweep's metrics.
+    #[error("{origin} = {metric:?}: not a metric of this sweep (metrics: {})", .metrics.join(", "))]
+    UnknownPlotMetric {
+        origin: String,
+        metric: String,
+        metrics: Vec<String>,
+    },
+    #[error(transparent)]
+    Path(#[from] OutputPathError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// Writing the table into `file` failed.
+    #[error("{file}: {cause}")]
+    Table {
+        file: String,
+        cause: Box<dyn std::error::Error + Send + Sync>,
+    },
+}
+
 /// Writes a staged file with `write`, flushed; the error names the file.
-fn write_with<E: std::fmt::Display>(
+fn write_with<E: Into<Box<dyn std::error::Error + Send + Sync>>>(
     file: &StagedFile,
     write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> Result<(), E>,
-) -> Result<(), String> {
-    let mut w = file.writer().map_err(|e| e.to_string())?;
-    write(&mut w).map_err(|e| format!("{}: {e}", file.path().display()))?;
-    std::io::Write::flush(&mut w).map_err(|e| format!("{}: {e}", file.path().display()))
+) -> Result<(), SweepOutputError> {
+    let mut w = file.writer()?;
+    let failed = |cause: Box<dyn std::error::Error + Send + Sync>| SweepOutputError::Table {
+        file: file.path().display().to_string(),
+        cause,
+    };
+    write(&mut w).map_err(|e| failed(e.into()))?;
+    std::io::Write::flush(&mut w).map_err(|e| failed(e.into()))
 }
 
 fn extension(path: &Path) -> String {

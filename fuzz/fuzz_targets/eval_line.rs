@@ -4,10 +4,9 @@
 
 use std::sync::OnceLock;
 
-use eomgen::backend::BackendKind;
 use eomgen::eval_input::parse_line;
 use eomgen::evaluate::Evaluator;
-use eomgen_runtime::Model;
+use eomgen_runtime::{Backend, Model};
 use libfuzzer_sys::fuzz_target;
 
 const MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/gimbal.toml");
@@ -20,7 +19,7 @@ fn model() -> &'static Model {
 fuzz_target!(|text: &str| {
     let model = model();
     if let Ok(r) = parse_line(model, text, 1, false) {
-        let mut evaluator = Evaluator::new(model, BackendKind::NewtonEuler, false).unwrap();
+        let mut evaluator = Evaluator::new(model, Backend::NewtonEuler, false).unwrap();
         let _ = evaluator.mass_matrix_and_bias(&r.q, &r.qd, &r.base, &r.parameters);
     }
 });

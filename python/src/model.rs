@@ -3,9 +3,9 @@
 
 use std::path::PathBuf;
 
-use eomgen::backend::{self, BackendKind};
+use eomgen::backend;
 use eomgen::evaluate::{BaseInput, Evaluator};
-use eomgen::runtime::{BaseMotion, Model as RuntimeModel};
+use eomgen::runtime::{Backend, BaseMotion, Model as RuntimeModel};
 use nalgebra::{DMatrix, DMatrixViewMut, DVector};
 use numpy::ndarray::{Array, IxDyn};
 use numpy::{IntoPyArray, PyReadonlyArrayDyn, PyUntypedArrayMethods};
@@ -21,12 +21,12 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 }
 
 /// The backend names of the package, as (name, kind, fixed) (`Model.backends`).
-const BACKENDS: [(&str, BackendKind, bool); 5] = [
-    ("generated", BackendKind::Generated, false),
-    ("generated-fixed", BackendKind::Generated, true),
-    ("newton-euler", BackendKind::NewtonEuler, false),
-    ("ir", BackendKind::Ir, false),
-    ("ir-fixed", BackendKind::Ir, true),
+const BACKENDS: [(&str, Backend, bool); 5] = [
+    ("generated", Backend::Generated, false),
+    ("generated-fixed", Backend::Generated, true),
+    ("newton-euler", Backend::NewtonEuler, false),
+    ("ir", Backend::Ir, false),
+    ("ir-fixed", Backend::Ir, true),
 ];
 
 /// A model file (docs/model-format.md), loaded and checked.
@@ -50,7 +50,7 @@ struct Batch<'py> {
     rows: Option<usize>,
     base: Vec<BaseColumn>,
     parameters: Vec<f64>,
-    kind: BackendKind,
+    kind: Backend,
     fixed: bool,
 }
 
@@ -313,13 +313,13 @@ impl Model {
 
     /// `backend`: a name of [`BACKENDS`], or `auto` (parametric generated code when available
     /// and current, else Newton-Euler).
-    fn backend_choice(&self, name: &str) -> PyResult<(BackendKind, bool)> {
+    fn backend_choice(&self, name: &str) -> PyResult<(Backend, bool)> {
         if name == "auto" {
-            let generated = backend::factory(&self.model, BackendKind::Generated, false).is_ok();
+            let generated = backend::factory(&self.model, Backend::Generated, false).is_ok();
             let kind = if generated {
-                BackendKind::Generated
+                Backend::Generated
             } else {
-                BackendKind::NewtonEuler
+                Backend::NewtonEuler
             };
             return Ok((kind, false));
         }
@@ -349,7 +349,7 @@ impl Model {
         let (kind, fixed, rows) = (batch.kind, batch.fixed, batch.rows.unwrap_or(1));
         let result = py.detach(|| {
             let mut evaluator = Evaluator::new(model, kind, fixed)
-                .map_err(|reason| Failure::Value(format!("backend {}: {reason}", kind.name())))?;
+                .map_err(|reason| Failure::Value(format!("backend {kind}: {reason}")))?;
             evaluate_rows(
                 &mut evaluator,
                 model.dof(),
@@ -392,7 +392,9 @@ fn evaluate_rows(
     rows: usize,
     quantity: Quantity,
 ) -> Result<(Vec<f64>, Vec<f64>), Failure> {
-    let dynamics = evaluator.dynamics_at(parameters).map_err(Failure::Value)?;
+    let dynamics = evaluator
+        .dynamics_at(parameters)
+        .map_err(|e| Failure::Value(e.to_string()))?;
     let (first, second) = match quantity {
         Quantity::MassMatrixAndBias => (n * n, n),
         Quantity::Energies => (1, 1),

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use eomgen::runtime::Scenario;
-use eomgen::runtime::scenario::{Override, ScenarioError};
+use eomgen::runtime::scenario::{InputError, Override};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyString, PyTuple};
 
@@ -40,7 +40,7 @@ pub fn load_scenario(
 }
 
 /// `eomgen.InputError` from a scenario (or model) error.
-pub fn scenario_error(py: Python<'_>, e: ScenarioError) -> PyErr {
+pub fn scenario_error(py: Python<'_>, e: InputError) -> PyErr {
     crate::errors::located_input_error(py, &e)
 }
 

@@ -182,7 +182,7 @@ impl Sweep {
             self.check(py, &outputs)?;
             let rows = self.table_rows(rows)?;
             py.detach(|| outputs.write(&self.runner, &rows))
-                .map_err(PyOSError::new_err)
+                .map_err(|e| PyOSError::new_err(e.to_string()))
         })
     }
 
@@ -204,7 +204,7 @@ impl Sweep {
             .check_plot_metric(&self.runner, OPTIONS[3])
             .map_err(|reason| {
                 let metric = outputs.plot_metric.as_deref().unwrap_or("-");
-                input_error(py, &self.path(), "plot_metric", metric, &reason)
+                input_error(py, &self.path(), "plot_metric", metric, &reason.to_string())
             })
     }
 

@@ -105,34 +105,48 @@ pub fn location_of(text: &str, offset: usize) -> Location {
     }
 }
 
+/// Why an input file cannot be had.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    #[error("cannot read: {0}")]
+    Io(#[from] std::io::Error),
+    #[error("cannot read: it is a folder, not a file")]
+    Folder,
+    #[error(
+        "cannot read: larger than {} MiB, the limit of input files",
+        MAX_INPUT_FILE_BYTES >> 20
+    )]
+    TooLarge,
+    #[error("not UTF-8 text")]
+    NotUtf8,
+}
+
 /// The text of an input file, or why it cannot be had: not found, a folder, not a regular file
-/// of at most [`MAX_INPUT_FILE_BYTES`], unreadable, or not UTF-8. The reason starts with
+/// of at most [`MAX_INPUT_FILE_BYTES`], unreadable, or not UTF-8. The message starts with
 /// `cannot read: ` (or is `not UTF-8 text`).
-pub fn read_input_file(path: &Path) -> Result<String, String> {
-    let metadata = std::fs::metadata(path).map_err(|e| format!("cannot read: {e}"))?;
+pub fn read_input_file(path: &Path) -> Result<String, ReadError> {
+    let metadata = std::fs::metadata(path)?;
     if metadata.is_dir() {
-        return Err("cannot read: it is a folder, not a file".into());
+        return Err(ReadError::Folder);
     }
     if metadata.len() > MAX_INPUT_FILE_BYTES {
-        return Err(too_large());
+        return Err(ReadError::TooLarge);
     }
-    let file = std::fs::File::open(path).map_err(|e| format!("cannot read: {e}"))?;
+    let file = std::fs::File::open(path)?;
     // a device or pipe reports no length: read at most one byte past the limit
     let mut bytes = Vec::new();
     file.take(MAX_INPUT_FILE_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| format!("cannot read: {e}"))?;
+        .read_to_end(&mut bytes)?;
     if bytes.len() as u64 > MAX_INPUT_FILE_BYTES {
-        return Err(too_large());
+        return Err(ReadError::TooLarge);
     }
-    String::from_utf8(bytes).map_err(|_| "not UTF-8 text".into())
+    String::from_utf8(bytes).map_err(|_| ReadError::NotUtf8)
 }
 
-fn too_large() -> String {
-    format!(
-        "cannot read: larger than {} MiB, the limit of input files",
-        MAX_INPUT_FILE_BYTES >> 20
-    )
+/// The text of a model or scenario file, or the input error `FILE: (file) = -: why`.
+pub fn read_input_text(path: &Path) -> Result<String, InputError> {
+    read_input_file(path)
+        .map_err(|e| InputError::new(path.display().to_string(), "(file)", "-", e.to_string()))
 }
 
 /// Longest echo of a value in a message, in characters.
@@ -347,19 +361,16 @@ mod tests {
     #[test]
     fn folders_devices_and_missing_files_are_told_apart() {
         let dir = tempfile::tempdir().unwrap();
-        assert!(
-            read_input_file(dir.path())
-                .unwrap_err()
-                .contains("is a folder")
-        );
-        let missing = read_input_file(&dir.path().join("nope.toml")).unwrap_err();
+        let message = |path: &Path| read_input_file(path).unwrap_err().to_string();
+        assert!(message(dir.path()).contains("is a folder"));
+        let missing = message(&dir.path().join("nope.toml"));
         assert!(missing.starts_with("cannot read: ") && !missing.contains("folder"));
         if Path::new("/dev/zero").exists() {
-            let zero = read_input_file(Path::new("/dev/zero")).unwrap_err();
+            let zero = message(Path::new("/dev/zero"));
             assert!(zero.contains("larger than 64 MiB"), "{zero}");
         }
         let bad = dir.path().join("latin1.toml");
         std::fs::write(&bad, b"name = \"\xe9\"").unwrap();
-        assert_eq!(read_input_file(&bad).unwrap_err(), "not UTF-8 text");
+        assert_eq!(message(&bad), "not UTF-8 text");
     }
 }

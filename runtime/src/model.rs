@@ -19,8 +19,7 @@ mod numeric;
 mod parse;
 mod raw;
 
-/// A bad model file: the input error of every format (file, field, value, reason).
-pub type ModelError = crate::input::InputError;
+pub use crate::input::InputError;
 
 /// A numeric field of a model: a literal (folded into generated code) or a parameter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -235,20 +234,14 @@ const TRIANGLE_SLACK: f64 = 1e-9;
 
 impl Model {
     /// Reads, parses and validates a model file (parameters at their defaults).
-    pub fn from_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Model, InputError> {
         let path = path.as_ref();
-        let text = Model::read_text(path)?;
+        let text = crate::input::read_input_text(path)?;
         Model::from_toml_str(&text, path)
     }
 
-    /// The text of a model file, or why it cannot be read.
-    pub(crate) fn read_text(path: &Path) -> Result<String, ModelError> {
-        crate::input::read_input_file(path)
-            .map_err(|reason| ModelError::new(path.display().to_string(), "(file)", "-", reason))
-    }
-
     /// Parses and validates model text; `path` is used in messages and recorded as the source.
-    pub fn from_toml_str(text: &str, path: impl AsRef<Path>) -> Result<Model, ModelError> {
+    pub fn from_toml_str(text: &str, path: impl AsRef<Path>) -> Result<Model, InputError> {
         let path = path.as_ref();
         let table = Model::parse_document(text, path)?;
         Model::from_document(table, path, sha256_hex(text.as_bytes()))
@@ -256,9 +249,9 @@ impl Model {
     }
 
     /// The TOML document of model text, or its syntax error.
-    pub(crate) fn parse_document(text: &str, path: &Path) -> Result<Table, ModelError> {
+    pub(crate) fn parse_document(text: &str, path: &Path) -> Result<Table, InputError> {
         text.parse().map_err(|e: toml::de::Error| {
-            let mut error = ModelError::new(
+            let mut error = InputError::new(
                 path.display().to_string(),
                 "(syntax)",
                 "-",
@@ -276,7 +269,7 @@ impl Model {
         table: Table,
         path: &Path,
         sha256: String,
-    ) -> Result<Model, ModelError> {
+    ) -> Result<Model, InputError> {
         let mut model = parse::model(table, &path.display().to_string())?;
         model.source = path.to_path_buf();
         model.sha256 = sha256;
@@ -333,10 +326,10 @@ impl Model {
     }
 
     /// Changes a parameter's default (a scenario override) and re-validates the model.
-    pub fn set_parameter(&mut self, name: &str, value: f64) -> Result<(), ModelError> {
+    pub fn set_parameter(&mut self, name: &str, value: f64) -> Result<(), InputError> {
         let file = self.source.display().to_string();
         let Some(i) = self.parameter_index(name) else {
-            return Err(ModelError::new(
+            return Err(InputError::new(
                 file,
                 format!("parameters.{name}"),
                 format!("{value}"),
@@ -344,7 +337,7 @@ impl Model {
             ));
         };
         if !value.is_finite() {
-            return Err(ModelError::new(
+            return Err(InputError::new(
                 file,
                 format!("parameters.{name}"),
                 format!("{value}"),

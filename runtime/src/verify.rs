@@ -13,7 +13,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::dynamics::{BaseMotion, Dynamics};
-use crate::model::{Model, ModelError, Scalar};
+use crate::model::{InputError, Model, Scalar};
 use crate::newton_euler::{BodyPose, forward_kinematics};
 
 /// The fixed seed of the verification suite (tests and `eomgen check`).
@@ -21,7 +21,74 @@ pub const DEFAULT_SEED: u64 = 0x5eed_e0e6_2024;
 
 /// A source of backends: parameter values (one per [`Model::parameters`], file order) → a
 /// backend evaluating the model at those values.
-pub type BackendFactory<'a> = dyn FnMut(&[f64]) -> Result<Box<dyn Dynamics>, String> + 'a;
+pub type BackendFactory<'a> = dyn FnMut(&[f64]) -> Result<Box<dyn Dynamics>, BackendError> + 'a;
+
+/// Why a backend cannot evaluate a model at given parameter values.
+#[derive(Debug, thiserror::Error)]
+pub enum BackendError {
+    /// A fixed-mode backend was asked for other values than the model's defaults.
+    #[error("fixed mode evaluates the model's default parameters only")]
+    FixedDefaultsOnly,
+    /// The model's numbers are refused at these values.
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// The backend does not exist for this model (no generated code or IR for it, or one
+    /// derived from another version of the file): why.
+    #[error("not available for this model: {0}")]
+    Unavailable(String),
+    /// The backend exists but could not be built (its IR file unreadable, another number of
+    /// parameters).
+    #[error(transparent)]
+    Failed(Box<dyn std::error::Error + Send + Sync>),
+    /// Generated code cannot run a scenario whose overrides change the mechanism itself (its
+    /// file's hash): the code was derived from the file as written.
+    #[error(
+        "not available: the overrides change the mechanism of {file} (sha256 {as_run} as run vs \
+         {as_written} as written), and generated code is derived from the file as written"
+    )]
+    MechanismEdited {
+        file: String,
+        /// The first 12 hex digits of each hash.
+        as_run: String,
+        as_written: String,
+    },
+    /// The backend a scenario or `--backend` asks for cannot run it.
+    #[error("backend {backend}: {cause}")]
+    Requested {
+        backend: crate::names::Backend,
+        cause: Box<BackendError>,
+    },
+}
+
+/// Why two backends could not be compared.
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    /// One backend could not be built for a case.
+    #[error("{backend}: {cause}")]
+    Backend {
+        backend: String,
+        cause: BackendError,
+    },
+    /// A backend has another number of coordinates than the model.
+    #[error("backends have {candidate} and {reference} coordinates, the model {model}")]
+    Coordinates {
+        candidate: usize,
+        reference: usize,
+        model: usize,
+    },
+    /// The model's numbers are refused at a case's parameter values.
+    #[error(transparent)]
+    Input(#[from] InputError),
+}
+
+impl CompareError {
+    fn backend(name: &str, cause: BackendError) -> CompareError {
+        CompareError::Backend {
+            backend: name.to_string(),
+            cause,
+        }
+    }
+}
 
 /// The seeded RNG of the suite.
 pub fn rng(seed: u64) -> ChaCha8Rng {
@@ -334,7 +401,7 @@ pub fn compare_backends(
     reference: &mut BackendFactory<'_>,
     cases: usize,
     seed: u64,
-) -> Result<Comparison, String> {
+) -> Result<Comparison, CompareError> {
     compare(model, names, candidate, reference, cases, seed, true)
 }
 
@@ -347,7 +414,7 @@ pub fn compare_backends_at_defaults(
     reference: &mut BackendFactory<'_>,
     cases: usize,
     seed: u64,
-) -> Result<Comparison, String> {
+) -> Result<Comparison, CompareError> {
     compare(model, names, candidate, reference, cases, seed, false)
 }
 
@@ -359,7 +426,7 @@ fn compare(
     cases: usize,
     seed: u64,
     random_parameters: bool,
-) -> Result<Comparison, String> {
+) -> Result<Comparison, CompareError> {
     let n = model.dof();
     let defaults = model.default_values();
     let mut rng = rng(seed);
@@ -372,20 +439,20 @@ fn compare(
         if !random_parameters {
             case.parameters.clone_from(&defaults);
         }
-        let mut a = candidate(&case.parameters).map_err(|e| format!("{}: {e}", names.0))?;
-        let mut b = reference(&case.parameters).map_err(|e| format!("{}: {e}", names.1))?;
+        let mut a = candidate(&case.parameters).map_err(|e| CompareError::backend(names.0, e))?;
+        let mut b = reference(&case.parameters).map_err(|e| CompareError::backend(names.1, e))?;
         if a.dof() != n || b.dof() != n {
-            return Err(format!(
-                "backends have {} and {} coordinates, the model {n}",
-                a.dof(),
-                b.dof()
-            ));
+            return Err(CompareError::Coordinates {
+                candidate: a.dof(),
+                reference: b.dof(),
+                model: n,
+            });
         }
         a.mass_matrix_and_bias(&case.q, &case.qd, &case.base, &mut ja, &mut fa);
         b.mass_matrix_and_bias(&case.q, &case.qd, &case.base, &mut jb, &mut fb);
         let ea = a.energies(&case.q, &case.qd, &case.base);
         let eb = b.energies(&case.q, &case.qd, &case.base);
-        let u_scale = potential_scale(model, &case, &mut poses).map_err(|e| e.to_string())?;
+        let u_scale = potential_scale(model, &case, &mut poses)?;
         let floor = f64::MIN_POSITIVE;
         let scale_j = jb.amax().max(floor);
         let scale_f = fb.amax().max(floor);
@@ -420,7 +487,7 @@ fn compare(
 }
 
 /// `g Σ m_i |r_i − o_root(i)|`: the scale of the potential energy's terms at a case.
-fn potential_scale(model: &Model, case: &Case, poses: &mut [BodyPose]) -> Result<f64, ModelError> {
+fn potential_scale(model: &Model, case: &Case, poses: &mut [BodyPose]) -> Result<f64, InputError> {
     let mechanism = model.mechanism(&case.parameters)?;
     forward_kinematics(&mechanism, &case.q, &case.base.angles, poses);
     let mut sum = 0.0;

@@ -449,14 +449,18 @@ fn per_component_tolerances() {
         s_loose.steps,
         s_tight.steps
     );
-    let err = Integrator::new(Method::DormandPrince5(loose), 3, 0).unwrap_err();
+    let err = Integrator::new(Method::DormandPrince5(loose), 3, 0)
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("absolute_tolerance has 2 entries") && err.contains("3"),
         "{err}"
     );
     let mut bad = AdaptiveOptions::uniform(1e-6, 1e-6);
     bad.relative_tolerance = vec![f64::NAN];
-    let err = Integrator::new(Method::DormandPrince5(bad), 1, 0).unwrap_err();
+    let err = Integrator::new(Method::DormandPrince5(bad), 1, 0)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("relative_tolerance[0] = NaN"), "{err}");
 }
 

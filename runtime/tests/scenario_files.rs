@@ -2,8 +2,9 @@
 //! written (names resolved, degrees converted, PID motors and signs found).
 
 use eomgen_runtime::BaseMotionSource;
+use eomgen_runtime::integrate::{AdaptiveOptions, Method, SwitchingPolicy};
 use eomgen_runtime::profiles::Profile;
-use eomgen_runtime::scenario::{Backend, IntegrationMethod, Scenario, SwitchingPolicy};
+use eomgen_runtime::scenario::{Backend, Scenario};
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios");
 
@@ -38,7 +39,7 @@ fn default_gimbal_scenario_reads_back() {
     assert_eq!(s.model.name, "gimbal");
     assert_eq!(s.backend, Backend::Auto);
     assert_eq!(s.duration, 5.0);
-    assert_eq!(s.integrator.method, IntegrationMethod::Rk4);
+    assert_eq!(s.integrator.method, Method::Rk4);
     assert_eq!(s.integrator.switching, SwitchingPolicy::Thesis);
     assert_eq!(s.steps_per_period(), 10);
     assert_eq!(s.period_count(), 5000);
@@ -83,7 +84,10 @@ fn overrides_and_tables_are_applied() {
     );
     assert!(matches!(s.controller.open_loop.voltages[0], Some(Profile::Constant(v)) if v == 0.4));
     let t = load("gimbal_table_base.toml");
-    assert_eq!(t.integrator.method, IntegrationMethod::Dopri5);
+    assert_eq!(
+        t.integrator.method,
+        Method::DormandPrince5(AdaptiveOptions::uniform(1.0e-10, 1.0e-7))
+    );
     assert_eq!(t.backend, Backend::NewtonEuler);
     // the table's roll column at a sample time: 4 sin(2 pi 0.1 t + 0.5) deg, printed to 6 decimals
     let gamma = t.base_motion.base_motion(1.0).angles[2];

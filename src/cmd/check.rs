@@ -4,11 +4,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use eomgen_runtime::Model;
 use eomgen_runtime::verify::{self, Comparison};
+use eomgen_runtime::{Backend, Model, Named};
 
 use super::CliError;
-use eomgen::backend::{self, BackendKind};
+use eomgen::backend;
 
 /// Largest relative error accepted between two backends.
 pub const TOLERANCE: f64 = 1e-11;
@@ -25,6 +25,11 @@ pub struct Args {
     pub seed: u64,
 }
 
+/// A failure of the check itself (exit 1).
+fn failed(e: impl std::fmt::Display) -> CliError {
+    CliError::Failed(e.to_string())
+}
+
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     if args.cases == 0 {
         return Err(CliError::Input(
@@ -32,7 +37,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         ));
     }
     let model = Model::from_file(&args.model)?;
-    let reference = BackendKind::NewtonEuler;
+    let reference = Backend::NewtonEuler;
     println!(
         "model {} ({}, sha256 {}): {} random cases, seed {:#x}, tolerance {TOLERANCE:e} relative",
         model.name,
@@ -42,9 +47,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         args.seed
     );
     let mut comparisons: Vec<Comparison> = Vec::new();
-    let mut reference_factory =
-        backend::factory(&model, reference, false).map_err(CliError::Failed)?;
-    for kind in BackendKind::ALL.into_iter().filter(|k| *k != reference) {
+    let mut reference_factory = backend::factory(&model, reference, false).map_err(failed)?;
+    for kind in Backend::EVALUATORS.into_iter().filter(|k| *k != reference) {
         match backend::factory(&model, kind, false) {
             Err(reason) => println!("{}: {reason}", kind.name()),
             Ok(mut candidate) => comparisons.push(
@@ -56,12 +60,12 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                     args.cases,
                     args.seed,
                 )
-                .map_err(CliError::Failed)?,
+                .map_err(failed)?,
             ),
         }
     }
     // fixed-mode code is compared at the model's default parameters (random states and base motion)
-    for kind in [BackendKind::Generated, BackendKind::Ir] {
+    for kind in [Backend::Generated, Backend::Ir] {
         if let Ok(mut candidate) = backend::factory(&model, kind, true) {
             let name = format!("{} (fixed, default parameters)", kind.name());
             comparisons.push(
@@ -73,7 +77,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                     args.cases,
                     args.seed,
                 )
-                .map_err(CliError::Failed)?,
+                .map_err(failed)?,
             );
         }
     }
@@ -82,7 +86,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             "only {} is available: comparing it with a second instance of itself (a smoke test of the check)",
             reference.name()
         );
-        let mut second = backend::factory(&model, reference, false).map_err(CliError::Failed)?;
+        let mut second = backend::factory(&model, reference, false).map_err(failed)?;
         let names = (reference.name(), "newton-euler (second instance)");
         comparisons.push(
             verify::compare_backends(
@@ -93,7 +97,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 args.cases,
                 args.seed,
             )
-            .map_err(CliError::Failed)?,
+            .map_err(failed)?,
         );
     }
     println!();

@@ -14,25 +14,16 @@ use eomgen::output::{Format, OutputPlan, Slot, XyPanel, XySeries, plot_xy_into};
 use eomgen_runtime::integrate::tableau::{DORMAND_PRINCE_5, EULER, HEUN, RK4, RK10};
 use eomgen_runtime::integrate::{DOP853, Failure, Method};
 use eomgen_runtime::manipulator::{
-    Candidate, FreeRun, Outcome, RunFailure, imaginary_stability_limit, mechanical_energy,
-    natural_frequencies, run_candidate, state_error,
+    Candidate, FreeRun, Outcome, imaginary_stability_limit, mechanical_energy, natural_frequencies,
+    run_candidate, state_error,
 };
-use eomgen_runtime::{BaseMotion, BaseMotionSource, Dynamics, Model, Scenario};
+use eomgen_runtime::names::Named;
+use eomgen_runtime::verify::BackendError;
+use eomgen_runtime::{Backend, BaseMotion, BaseMotionSource, Dynamics, Model, Scenario};
 
-use super::CliError;
 use super::interrupt::Interrupt;
-use eomgen::backend::{self, BackendKind};
-
-/// Methods in the order of the table.
-pub const METHODS: [&str; 7] = [
-    "euler",
-    "constant-acceleration",
-    "heun",
-    "rk4",
-    "rk10",
-    "dopri5",
-    "dop853",
-];
+use super::{CliError, backend_parser};
+use eomgen::backend;
 
 /// Imaginary stability limits below this are reported as none (Heun's `|R(iy)|² = 1 + y⁴/4`
 /// exceeds 1 by less than the scan's slack near 0).
@@ -78,8 +69,12 @@ pub struct Args {
     pub reference_step: Option<f64>,
     /// Backend of every run. The other backends, where available, repeat the reference run and
     /// their agreement is reported.
-    #[arg(long, value_enum, default_value_t = BackendKind::NewtonEuler)]
-    pub backend: BackendKind,
+    #[arg(
+        long,
+        value_parser = backend_parser(Backend::EVALUATOR_NAMES),
+        default_value_t = Backend::NewtonEuler
+    )]
+    pub backend: Backend,
     /// Model input only: the initial state, `NAME=VALUE` as in a scenario's [initial]
     /// (e.g. `a1_deg=10,a2_deg=-10`).
     #[arg(long, value_delimiter = ',')]
@@ -180,18 +175,7 @@ fn check_step(what: &str, h: f64, horizon: f64) -> Result<(), CliError> {
     Ok(())
 }
 
-fn fixed_method(name: &str) -> Option<Method> {
-    Some(match name {
-        "euler" => Method::Euler,
-        "constant-acceleration" => Method::ConstantAcceleration,
-        "heun" => Method::Heun,
-        "rk4" => Method::Rk4,
-        "rk10" => Method::Rk10,
-        _ => return None,
-    })
-}
-
-fn backend_dynamics(model: &Model, kind: BackendKind) -> Result<Box<dyn Dynamics>, String> {
+fn backend_dynamics(model: &Model, kind: Backend) -> Result<Box<dyn Dynamics>, BackendError> {
     let mut factory = backend::factory(model, kind, false)?;
     factory(&model.default_values())
 }
@@ -218,16 +202,16 @@ fn sci(v: f64) -> String {
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     // ---- inputs, all checked before any work ----
-    let mut methods: Vec<&'static str> = Vec::new();
+    let mut methods: Vec<Method> = Vec::new();
     for m in &args.methods {
-        let known = METHODS.iter().find(|k| **k == m.trim()).ok_or_else(|| {
+        let method: Method = m.trim().parse().map_err(|_| {
             input_error(format!(
                 "--methods = {m}: unknown method (known: {})",
-                METHODS.join(", ")
+                Method::NAMES.join(", ")
             ))
         })?;
-        if !methods.contains(known) {
-            methods.push(known);
+        if !methods.contains(&method) {
+            methods.push(method);
         }
     }
     for &tol in &args.tolerances {
@@ -250,7 +234,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     }
     let model = &scenario.model;
     let dynamics = backend_dynamics(model, args.backend)
-        .map_err(|e| input_error(format!("--backend {}: {e}", args.backend.name())))?;
+        .map_err(|e| input_error(format!("--backend {}: {e}", args.backend)))?;
     let mut run = FreeRun::from_scenario(&scenario, dynamics).map_err(input_error)?;
     let n = model.dof();
     let base0 = scenario.base_motion.base_motion(0.0);
@@ -264,20 +248,13 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         &vec![0.0; n],
         &BaseMotion::FIXED,
     )
-    .map_err(CliError::Failed)?;
+    .map_err(|e| CliError::Failed(e.to_string()))?;
     let omega_max = w2.last().copied().unwrap_or(0.0).max(0.0).sqrt();
     let omega_min = w2.iter().copied().find(|&v| v > 0.0).unwrap_or(0.0).sqrt();
-    let limits: Vec<(&str, f64)> = [
-        ("euler", &EULER),
-        ("heun", &HEUN),
-        ("rk4", &RK4),
-        ("rk10", &RK10),
-        ("dopri5", &DORMAND_PRINCE_5),
-        ("dop853", &DOP853),
-    ]
-    .into_iter()
-    .map(|(name, t)| (name, imaginary_stability_limit(t, 1e-4, 30.0)))
-    .collect();
+    let limits: Vec<(&str, f64)> = [&EULER, &HEUN, &RK4, &RK10, &DORMAND_PRINCE_5, &DOP853]
+        .into_iter()
+        .map(|t| (t.name, imaginary_stability_limit(t, 1e-4, 30.0)))
+        .collect();
 
     let steps: Vec<f64> = if args.steps.is_empty() {
         let n0 = ((horizon * omega_max / 2.0).ceil().max(16.0) as u64).next_power_of_two();
@@ -306,7 +283,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     writeln!(
         header,
         "backend: {}; horizon T = {horizon} s; E(0) = K + U + spring energy = {e0:.6e} J",
-        args.backend.name()
+        args.backend
     )
     .unwrap();
     writeln!(
@@ -344,7 +321,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let reference = run_candidate(&mut run, &reference_candidate, horizon);
     let x_ref = reference.final_state.clone().map_err(|e| {
         CliError::Failed(format!(
-            "reference run (rk10, h = {reference_step} s) failed: {e}"
+            "reference run (rk10, h = {reference_step} s) failed: {}",
+            e.without_state()
         ))
     })?;
     let mut reference_text = format!(
@@ -353,9 +331,15 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         reference.stats.rhs_evaluations,
         reference.wall_time.as_secs_f64() * 1e3,
     );
-    for kind in BackendKind::ALL.into_iter().filter(|k| *k != args.backend) {
-        match backend_dynamics(model, kind).and_then(|d| FreeRun::from_scenario(&scenario, d)) {
-            Err(reason) => write!(reference_text, "; {}: {reason}", kind.name()).unwrap(),
+    for kind in Backend::EVALUATORS
+        .into_iter()
+        .filter(|k| *k != args.backend)
+    {
+        let other = backend_dynamics(model, kind)
+            .map_err(|e| e.to_string())
+            .and_then(|d| FreeRun::from_scenario(&scenario, d));
+        match other {
+            Err(reason) => write!(reference_text, "; {}: {reason}", kind).unwrap(),
             Ok(mut other) => {
                 let o = run_candidate(&mut other, &reference_candidate, horizon);
                 match o.final_state {
@@ -364,14 +348,15 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                         write!(
                             reference_text,
                             "; {} backend agrees to {} rad, {} rad/s",
-                            kind.name(),
+                            kind,
                             sci(d[0]),
                             sci(d[1])
                         )
                         .unwrap()
                     }
                     Err(e) => {
-                        write!(reference_text, "; {} backend failed: {e}", kind.name()).unwrap()
+                        let e = e.without_state();
+                        write!(reference_text, "; {} backend failed: {e}", kind).unwrap()
                     }
                 }
             }
@@ -380,23 +365,22 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
 
     // ---- the candidates ----
     let mut candidates = Vec::new();
-    for &m in &methods {
-        match fixed_method(m) {
-            Some(method) => candidates.extend(steps.iter().map(|&step| Candidate::Fixed {
+    for method in &methods {
+        if method.is_adaptive() {
+            candidates.extend(
+                args.tolerances
+                    .iter()
+                    .map(|&tolerance| Candidate::Adaptive {
+                        dop853: matches!(method, Method::Dop853(_)),
+                        tolerance,
+                        initial_step: steps[0],
+                    }),
+            )
+        } else {
+            candidates.extend(steps.iter().map(|&step| Candidate::Fixed {
                 method: method.clone(),
                 step,
-            })),
-            None => {
-                candidates.extend(
-                    args.tolerances
-                        .iter()
-                        .map(|&tolerance| Candidate::Adaptive {
-                            dop853: m == "dop853",
-                            tolerance,
-                            initial_step: steps[0],
-                        }),
-                )
-            }
+            }))
         }
     }
     let table_head = "| method | h (s) or tol | steps | f evals | wall (ms) | max abs err q (rad) | max abs err q̇ (rad/s) | abs ΔE (J) | note |\n| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |\n";
@@ -417,7 +401,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 };
                 (error, de, note)
             }
-            Err(RunFailure::Integration(e)) => {
+            Err(e) => {
                 let cause = match &e.cause {
                     Failure::Rhs(_) | Failure::NonFiniteState { .. } => {
                         "diverged: non-finite".to_string()
@@ -430,7 +414,6 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                     format!("{cause} at t = {} s", e.time),
                 )
             }
-            Err(e) => ([f64::NAN; 2], f64::NAN, format!("failed: {e}")),
         };
         let setting = match candidate {
             Candidate::Fixed { step, .. } => format!("h = {step:.3e}"),
@@ -483,13 +466,11 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| model.name.clone());
     if let Some(slot) = slots[0] {
-        let title = format!(
-            "Work–precision: {name}, T = {horizon} s ({})",
-            args.backend.name()
-        );
+        let title = format!("Work–precision: {name}, T = {horizon} s ({})", args.backend);
         let series: Vec<XySeries> = methods
             .iter()
-            .map(|&m| XySeries {
+            .map(|method| method.name())
+            .map(|m| XySeries {
                 name: m.to_string(),
                 points: rows
                     .iter()

@@ -5,20 +5,23 @@ use std::io::{BufRead, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use eomgen::backend::BackendKind;
 use eomgen::eval_input::parse_line;
-use eomgen::evaluate::Evaluator;
-use eomgen_runtime::Model;
+use eomgen::evaluate::{Evaluator, ParametersRefused};
+use eomgen_runtime::{Backend, Model};
 
-use super::CliError;
+use super::{CliError, backend_parser};
 
 #[derive(clap::Args)]
 pub struct Args {
     /// Model file (TOML).
     pub model: PathBuf,
     /// Backend that evaluates the model.
-    #[arg(long, value_enum, default_value_t = BackendKind::NewtonEuler)]
-    pub backend: BackendKind,
+    #[arg(
+        long,
+        value_parser = backend_parser(Backend::EVALUATOR_NAMES),
+        default_value_t = Backend::NewtonEuler
+    )]
+    pub backend: Backend,
     /// Evaluate the fixed-mode model (every parameter at its default; "params" refused).
     #[arg(long)]
     pub fixed: bool,
@@ -26,9 +29,8 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let model = Model::from_file(&args.model)?;
-    let mut evaluator = Evaluator::new(&model, args.backend, args.fixed).map_err(|reason| {
-        CliError::Input(format!("--backend {}: {reason}", args.backend.name()))
-    })?;
+    let mut evaluator = Evaluator::new(&model, args.backend, args.fixed)
+        .map_err(|reason| CliError::Input(format!("--backend {}: {reason}", args.backend)))?;
     let n = model.dof();
     let stdin = std::io::stdin();
     let stdout = std::io::stdout();
@@ -40,7 +42,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         if line.trim().is_empty() {
             continue;
         }
-        let bad = |m: String| CliError::Input(format!("stdin line {number}: {m}"));
+        let bad = |e: ParametersRefused| CliError::Input(format!("stdin line {number}: {e}"));
         let request = parse_line(&model, &line, number, args.fixed)
             .map_err(|e| CliError::Input(e.to_string()))?;
         let (q, qd, base, parameters) =

@@ -15,6 +15,7 @@ use eomgen::output::{
     Format, OutputPlan, Slot, StagedFile, XyPanel, XySeries, plot_xy_into, write_summary_into,
 };
 use eomgen::run::shorten;
+use eomgen_runtime::Backend;
 use eomgen_runtime::drivetrain::DriveSystem;
 use eomgen_runtime::linearize::equilibrium::{Equilibrium, find_equilibrium};
 use eomgen_runtime::linearize::frequency::{frequency_response, grid_around};
@@ -23,13 +24,12 @@ use eomgen_runtime::linearize::modal::{
 };
 use eomgen_runtime::linearize::{LinearModel, LinearizeError, Selection, hold_modes, linearize};
 use eomgen_runtime::newton_euler_derivatives::NewtonEulerDerivatives;
-use eomgen_runtime::scenario::{Backend, Override};
+use eomgen_runtime::scenario::Override;
 use eomgen_runtime::simulation::Simulation;
 use eomgen_runtime::{BaseMotion, Dynamics, NewtonEuler, Scenario};
 use serde_json::{Map, Value, json};
 
-use super::CliError;
-use super::simulate::BackendChoice;
+use super::{CliError, backend_parser};
 
 /// Points of the Bode plot's frequency grid.
 const BODE_POINTS: usize = 600;
@@ -66,8 +66,8 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', num_args = 2)]
     pub frequency_range: Option<Vec<f64>>,
     /// Backend of J and f for the run to T; overrides the scenario's `backend`.
-    #[arg(long, value_enum)]
-    pub backend: Option<BackendChoice>,
+    #[arg(long, value_parser = backend_parser(Backend::SIMULATION_NAMES))]
+    pub backend: Option<Backend>,
     /// Override a field of the scenario or its model, PATH=VALUE (as `eomgen simulate --set`).
     #[arg(long = "set", value_name = "PATH=VALUE")]
     pub overrides: Vec<Override>,
@@ -148,7 +148,7 @@ fn operating_point(
     system: &mut DriveSystem<NewtonEuler>,
     derivatives: &mut NewtonEulerDerivatives,
 ) -> Result<(f64, Vec<f64>, Found), CliError> {
-    let policy = scenario.integrator.switching.policy();
+    let policy = scenario.integrator.switching;
     let source = args.scenario.display();
     if args.equilibrium {
         let attitude = system.base_motion_at(0.0).angles;
@@ -204,13 +204,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     if let Some(t) = args.at.filter(|&t| t > 0.0) {
         shorten(&mut scenario, t, "--at").map_err(|e| input(e.0))?;
     }
-    let requested = match args.backend {
-        None => scenario.backend,
-        Some(BackendChoice::Auto) => Backend::Auto,
-        Some(BackendChoice::Generated) => Backend::Generated,
-        Some(BackendChoice::NewtonEuler) => Backend::NewtonEuler,
-    };
-    let backend = simulation_backend(&scenario, requested).map_err(input)?;
+    let requested = args.backend.unwrap_or(scenario.backend);
+    let backend = simulation_backend(&scenario, requested).map_err(|e| input(e.to_string()))?;
     let mut sim = Simulation::new(&scenario, backend.dynamics)
         .map_err(|e| input(format!("{}: {e}", args.scenario.display())))?;
     let mut system = plant_system(&scenario)?;

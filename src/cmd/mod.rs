@@ -3,6 +3,8 @@
 use std::fmt;
 use std::process::ExitCode;
 
+use eomgen_runtime::Backend;
+
 pub mod check;
 pub mod compare;
 pub mod eval;
@@ -58,8 +60,18 @@ impl From<eomgen::output::OutputError> for CliError {
     }
 }
 
-impl From<eomgen_runtime::ModelError> for CliError {
-    fn from(e: eomgen_runtime::ModelError) -> Self {
+/// The parser of a `--backend` that accepts `names` (clap lists them in the help and in its
+/// refusals): [`Backend::SIMULATION_NAMES`] or [`Backend::EVALUATOR_NAMES`].
+pub fn backend_parser(
+    names: &'static [&'static str],
+) -> impl clap::builder::TypedValueParser<Value = Backend> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(names)
+        .map(|name| name.parse::<Backend>().expect("a name of Backend::NAMES"))
+}
+
+impl From<eomgen_runtime::InputError> for CliError {
+    fn from(e: eomgen_runtime::InputError) -> Self {
         CliError::Input(e.to_string())
     }
 }

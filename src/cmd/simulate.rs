@@ -17,20 +17,13 @@ use eomgen::output::{
 use eomgen::run::{
     OutputNames, RunFailed, RunOutput, ScenarioRun, plot_data, shorten, step_rule_break_warnings,
 };
+use eomgen_runtime::Backend;
 use eomgen_runtime::Scenario;
-use eomgen_runtime::scenario::{Backend, Override};
+use eomgen_runtime::scenario::Override;
 use eomgen_runtime::simulation::RunReport;
 
-use super::CliError;
 use super::interrupt::Interrupt;
-
-/// `--backend` of `eomgen simulate`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum BackendChoice {
-    Auto,
-    Generated,
-    NewtonEuler,
-}
+use super::{CliError, backend_parser};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -49,8 +42,8 @@ pub struct Args {
     #[arg(long)]
     pub summary: Option<PathBuf>,
     /// Backend of J and f; overrides the scenario's `backend`.
-    #[arg(long, value_enum)]
-    pub backend: Option<BackendChoice>,
+    #[arg(long, value_parser = backend_parser(Backend::SIMULATION_NAMES))]
+    pub backend: Option<Backend>,
     /// Simulated time, s; overrides the scenario's `duration` (shorter runs only).
     #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
@@ -129,12 +122,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     if let Some(d) = args.duration {
         shorten(&mut scenario, d, "--duration").map_err(|e| input(e.0))?;
     }
-    let requested = match args.backend {
-        None => scenario.backend,
-        Some(BackendChoice::Auto) => Backend::Auto,
-        Some(BackendChoice::Generated) => Backend::Generated,
-        Some(BackendChoice::NewtonEuler) => Backend::NewtonEuler,
-    };
+    let requested = args.backend.unwrap_or(scenario.backend);
     let (plan, outputs) = outputs(&args, &scenario)?;
     let origin = match args.backend {
         Some(_) => "--backend".to_string(),
@@ -166,7 +154,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             if interrupt.flag().load(Ordering::Relaxed) {
                 return Err("interrupted".into());
             }
-            csv.write_row(row).map_err(|e| e.to_string())
+            Ok(csv.write_row(row)?)
         },
         |t| progress.update(t),
         outputs.plot.is_some(),

@@ -103,7 +103,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         SweepRunner::new(sweep, Check::EverySample { jobs }).map_err(|e| input(e.to_string()))?;
     outputs
         .check_plot_metric(&runner, OUTPUT_FLAGS[3])
-        .map_err(input)?;
+        .map_err(|e| input(e.to_string()))?;
     let samples = runner.table().samples;
     let mut rows = resumed_rows(&args, &runner)?;
     let done: BTreeSet<u64> = rows.iter().map(|r| r.index).collect();
@@ -134,7 +134,9 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     rows.sort_by_key(|r| r.index);
 
     // --- outputs
-    outputs.write(&runner, &rows).map_err(CliError::Failed)?;
+    outputs
+        .write(&runner, &rows)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
     report(&args, &rows, ran, elapsed, jobs);
     if let Some(signal) = interrupt.received() {
         if rows.len() < samples as usize {

@@ -9,7 +9,7 @@ mod summary;
 
 use eomgen_runtime::drivetrain::StepWarning;
 use eomgen_runtime::scenario::Backend;
-use eomgen_runtime::simulation::{RunFailure, RunReport, Simulation};
+use eomgen_runtime::simulation::{RunFailure, RunReport, Simulation, SinkError};
 use eomgen_runtime::{Dynamics, Scenario};
 use serde_json::Value;
 
@@ -95,7 +95,7 @@ impl ScenarioRun {
             dynamics,
             name,
             notice,
-        } = simulation_backend(&scenario, requested).map_err(RunInputError)?;
+        } = simulation_backend(&scenario, requested).map_err(|e| RunInputError(e.to_string()))?;
         let simulation = Simulation::new(&scenario, dynamics)
             .map_err(|e| RunInputError(format!("{}: {e}", scenario.source.display())))?;
         Ok(ScenarioRun {
@@ -155,7 +155,7 @@ impl ScenarioRun {
         keep_plot: bool,
     ) -> Result<RunOutput, Box<RunFailed>>
     where
-        S: FnMut(&[f64]) -> Result<(), String>,
+        S: FnMut(&[f64]) -> Result<(), SinkError>,
         P: FnMut(f64),
     {
         let width = self.columns().len();

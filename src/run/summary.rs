@@ -1,7 +1,6 @@
 //! The JSON summary of a run, as a `serde_json::Value` (written by `eomgen simulate`, returned by
 //! the Python package's `Run.summary`).
 
-use eomgen_runtime::scenario::SwitchingPolicy;
 use eomgen_runtime::simulation::{RunFailure, RunReport, Simulation};
 use eomgen_runtime::{Dynamics, Scenario};
 use serde_json::{Value, json};
@@ -53,7 +52,7 @@ pub fn summary<D: Dynamics>(
         "model_sha256": scenario.model.sha256,
         "backend": backend,
         "method": scenario.integrator.method.name(),
-        "switching": match scenario.integrator.switching { SwitchingPolicy::Thesis => "thesis", _ => "located" },
+        "switching": scenario.integrator.switching.to_string(),
         "step_s": scenario.integrator.step,
         "control_period_s": scenario.control.period,
         "delay_periods": scenario.control.delay,

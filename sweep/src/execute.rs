@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use eomgen_runtime::Scenario;
-use eomgen_runtime::simulation::{RunFailure, RunReport};
+use eomgen_runtime::simulation::{RunFailure, RunReport, SinkError};
 use rayon::prelude::*;
 
 use crate::metrics::{MetricLayout, MetricSink};
@@ -20,14 +20,17 @@ use crate::table::{Row, Status};
 
 /// Receives a run's output rows; an error stops the run.
 pub trait RowSink {
-    fn row(&mut self, row: &[f64]) -> Result<(), String>;
+    fn row(&mut self, row: &[f64]) -> Result<(), SinkError>;
 }
+
+/// Why a scenario could not be set up on a backend (the root crate's run set-up errors).
+pub type SetupError = Box<dyn std::error::Error + Send + Sync>;
 
 /// Why a run did not complete.
 #[derive(Debug)]
 pub enum RunError {
     /// The scenario could not be set up on a backend: nothing ran.
-    Setup(String),
+    Setup(SetupError),
     /// The run stopped (an integration failure, or the sink stopped it).
     Stopped(Box<RunFailure>),
 }
@@ -36,7 +39,7 @@ pub enum RunError {
 pub trait Simulator: Sync {
     /// The output columns, tracked axes and state components of `scenario`, set up without
     /// running (also the check that it can be set up).
-    fn describe(&self, scenario: &Scenario) -> Result<Description, String>;
+    fn describe(&self, scenario: &Scenario) -> Result<Description, SetupError>;
 
     /// Runs `scenario`, handing every output row to `sink`.
     fn run(&self, scenario: &Scenario, sink: &mut dyn RowSink) -> Result<RunReport, RunError>;
@@ -60,7 +63,7 @@ struct StoppableSink<'a, 'l> {
 const STOPPED: &str = "stopped by the user";
 
 impl RowSink for StoppableSink<'_, '_> {
-    fn row(&mut self, row: &[f64]) -> Result<(), String> {
+    fn row(&mut self, row: &[f64]) -> Result<(), SinkError> {
         if self.stop.load(Ordering::Relaxed) {
             return Err(STOPPED.into());
         }
@@ -101,7 +104,7 @@ pub fn run_sample(
             Some(row(Status::Ok, metrics))
         }
         Err(_) if stop.load(Ordering::Relaxed) => None,
-        Err(RunError::Setup(e)) => Some(row(Status::Error(e), nulls)),
+        Err(RunError::Setup(e)) => Some(row(Status::Error(e.to_string()), nulls)),
         Err(RunError::Stopped(f)) => Some(row(
             Status::BlowUp {
                 time: f.time,
@@ -207,7 +210,7 @@ fn describe_sample(
     let scenario = sweep.scenario(index, &values)?;
     simulator
         .describe(&scenario)
-        .map_err(|e| sweep.sample_error(index, &values, &e))
+        .map_err(|e| sweep.sample_error(index, &values, &e.to_string()))
 }
 
 /// The metric and table layouts of sample 0's outputs, and its description.

@@ -22,8 +22,8 @@ pub use arrow_schema;
 pub use parquet;
 
 pub use execute::{
-    Description, Prepared, RowSink, RunError, Simulator, prepare, prepare_from_first_sample,
-    run_samples,
+    Description, Prepared, RowSink, RunError, SetupError, Simulator, prepare,
+    prepare_from_first_sample, run_samples,
 };
 pub use metrics::MetricLayout;
 pub use spec::Sweep;

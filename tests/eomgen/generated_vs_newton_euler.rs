@@ -4,7 +4,7 @@
 //! parameters. Failures print the table and the worst case in full.
 
 use eomgen_generated::{GeneratedModel, Mode};
-use eomgen_runtime::verify::{self, BackendFactory};
+use eomgen_runtime::verify::{self, BackendError, BackendFactory};
 use eomgen_runtime::{Dynamics, Model};
 
 use crate::newton_euler::newton_euler_factory;
@@ -39,13 +39,13 @@ fn generated(model: &Model, mode: Mode) -> &'static GeneratedModel {
 fn generated_factory(
     model: &Model,
     g: &'static GeneratedModel,
-) -> impl FnMut(&[f64]) -> Result<Box<dyn Dynamics>, String> {
+) -> impl FnMut(&[f64]) -> Result<Box<dyn Dynamics>, BackendError> {
     let used = model.mechanism_parameters();
     move |values: &[f64]| {
         let params: Vec<f64> = used.iter().map(|&i| values[i]).collect();
         (g.construct)(&params)
             .map(|d| d as Box<dyn Dynamics>)
-            .map_err(|e| e.to_string())
+            .map_err(|e| BackendError::Failed(e.into()))
     }
 }
 

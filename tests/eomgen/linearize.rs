@@ -145,7 +145,7 @@ fn check_against_finite_differences(path: &str, at: f64) {
     let mut sim = Simulation::new(&sc, backend.dynamics).unwrap();
     let report = sim.run(|_| Ok(()), |_| {}).unwrap();
     let mut x: Vec<f64> = report.final_state.iter().map(|(_, v)| *v).collect();
-    let policy = sc.integrator.switching.policy();
+    let policy = sc.integrator.switching;
     let values = sc.model.default_values();
     let mut drive = DriveSystem::from_model(
         &sc.model,

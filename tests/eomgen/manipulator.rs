@@ -9,7 +9,7 @@ use eomgen_runtime::integrate::Method;
 use eomgen_runtime::manipulator::{
     Candidate, EndFrames, FreeRun, mechanical_energy, natural_frequencies, run_candidate,
 };
-use eomgen_runtime::verify::{self, BackendFactory};
+use eomgen_runtime::verify::{self, BackendError, BackendFactory};
 use eomgen_runtime::{BaseMotion, Dynamics, Model, NewtonEuler, Scenario};
 use nalgebra::{DMatrix, DVector, Vector3};
 
@@ -534,7 +534,7 @@ fn generated_segment_models_match_newton_euler() {
             let params: Vec<f64> = used.iter().map(|&i| values[i]).collect();
             (g.construct)(&params)
                 .map(|d| d as Box<dyn Dynamics>)
-                .map_err(|e| e.to_string())
+                .map_err(|e| BackendError::Failed(e.into()))
         })
     };
     assert_generated_matches_newton_euler_on_manipulators(

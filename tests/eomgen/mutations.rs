@@ -10,7 +10,6 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::Duration;
 
-use eomgen::backend::BackendKind;
 use eomgen::eval_input::parse_line;
 use eomgen::evaluate::Evaluator;
 use eomgen::run::ScenarioRun;
@@ -311,7 +310,7 @@ fn check_eval_line(_: PathBuf, text: String) -> Outcome {
     match parse_line(&model, &text, 1, false) {
         Err(e) => refused(&e.file, &e.field, e.to_string()),
         Ok(r) => {
-            let mut evaluator = Evaluator::new(&model, BackendKind::NewtonEuler, false).unwrap();
+            let mut evaluator = Evaluator::new(&model, Backend::NewtonEuler, false).unwrap();
             // a state far outside the physical range may evaluate to non-finite numbers (the
             // CLI's exit 1), but without a panic
             match evaluator.mass_matrix_and_bias(&r.q, &r.qd, &r.base, &r.parameters) {

@@ -2,7 +2,7 @@
 //! that holds the generated code to Newton-Euler.
 
 use eomgen_runtime::newton_euler::{BodyPose, forward_kinematics};
-use eomgen_runtime::verify::{self, BackendFactory};
+use eomgen_runtime::verify::{self, BackendError, BackendFactory};
 use eomgen_runtime::{BaseMotion, Dynamics, Model, NewtonEuler};
 use nalgebra::{DMatrix, DVector};
 
@@ -18,9 +18,9 @@ pub fn load(relative: &str) -> Model {
 /// A Newton-Euler backend factory for `model` (parameters → backend).
 pub fn newton_euler_factory(
     model: &Model,
-) -> impl FnMut(&[f64]) -> Result<Box<dyn Dynamics>, String> + '_ {
+) -> impl FnMut(&[f64]) -> Result<Box<dyn Dynamics>, BackendError> + '_ {
     move |values: &[f64]| {
-        let mechanism = model.mechanism(values).map_err(|e| e.to_string())?;
+        let mechanism = model.mechanism(values)?;
         Ok(Box::new(NewtonEuler::new(mechanism)) as Box<dyn Dynamics>)
     }
 }
@@ -88,8 +88,8 @@ fn smoke_newton_euler_vs_second_newton_euler_instance() {
 fn comparison_detects_a_perturbed_backend() {
     let model = load("models/gimbal.toml");
     let mut reference = newton_euler_factory(&model);
-    let mut perturbed = |values: &[f64]| -> Result<Box<dyn Dynamics>, String> {
-        let mut mechanism = model.mechanism(values).map_err(|e| e.to_string())?;
+    let mut perturbed = |values: &[f64]| -> Result<Box<dyn Dynamics>, BackendError> {
+        let mut mechanism = model.mechanism(values)?;
         mechanism.bodies[2].mass *= 1.0 + 1e-6;
         Ok(Box::new(NewtonEuler::new(mechanism)) as Box<dyn Dynamics>)
     };

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use eomgen_codegen::{IrDynamics, IrFile, Mode};
-use eomgen_runtime::verify::{self, BackendFactory};
+use eomgen_runtime::verify::{self, BackendError, BackendFactory};
 use eomgen_runtime::{Dynamics, Model};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -173,7 +173,7 @@ fn every_model_file_of_the_repository_generates() {
 fn ir_factory(
     ir: &IrFile,
     model: &Model,
-) -> impl FnMut(&[f64]) -> Result<Box<dyn Dynamics>, String> {
+) -> impl FnMut(&[f64]) -> Result<Box<dyn Dynamics>, BackendError> {
     let used = model.mechanism_parameters();
     let ir = ir.clone();
     move |values: &[f64]| {
@@ -183,7 +183,11 @@ fn ir_factory(
         let params: Vec<f64> = used.iter().map(|&i| values[i]).collect();
         IrDynamics::with_parameters(&ir, &params)
             .map(|d| Box::new(d) as Box<dyn Dynamics>)
-            .ok_or_else(|| format!("{} parameters do not fit the IR", params.len()))
+            .ok_or_else(|| {
+                BackendError::Failed(
+                    format!("{} parameters do not fit the IR", params.len()).into(),
+                )
+            })
     }
 }
 

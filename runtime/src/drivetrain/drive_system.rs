@@ -26,14 +26,14 @@ use crate::dynamics::{BaseMotion, Dynamics};
 use crate::forward_dynamics::ForwardDynamics;
 use crate::inputs::{BaseMotionSource, TorqueSource};
 use crate::integrate::SwitchingPolicy;
-use crate::model::{Drivetrain, Model, ModelError};
+use crate::model::{Drivetrain, InputError, Model};
 use crate::system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};
 
 /// A drivetrain that does not fit the mechanism it is put on.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum DriveSetupError {
     #[error(transparent)]
-    Model(#[from] ModelError),
+    Model(#[from] InputError),
     #[error("drivetrain: {0}")]
     Mismatch(String),
 }

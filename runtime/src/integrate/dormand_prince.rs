@@ -45,6 +45,13 @@ pub struct AdaptiveOptions {
     pub max_step: f64,
 }
 
+impl Default for AdaptiveOptions {
+    /// `atol = 1e-9`, `rtol = 1e-6` for every component (the defaults of scenario files).
+    fn default() -> AdaptiveOptions {
+        AdaptiveOptions::uniform(1e-9, 1e-6)
+    }
+}
+
 impl AdaptiveOptions {
     /// Same absolute and relative tolerance for every component, steps in `[1e-14, ∞)`.
     pub fn uniform(absolute: f64, relative: f64) -> AdaptiveOptions {
@@ -56,47 +63,71 @@ impl AdaptiveOptions {
         }
     }
 
-    /// Checks the options for a state of length `dimension`; the message names the field,
-    /// the value and the reason.
-    pub fn validate(&self, dimension: usize) -> Result<(), String> {
+    /// Checks the options for a state of length `dimension`; the error names the field, the
+    /// value and the reason.
+    pub fn validate(&self, dimension: usize) -> Result<(), OptionsError> {
         for (name, v) in [
             ("absolute_tolerance", &self.absolute_tolerance),
             ("relative_tolerance", &self.relative_tolerance),
         ] {
             if v.len() != 1 && v.len() != dimension {
-                return Err(format!(
-                    "{name} has {} entries: expected 1 or the state dimension {dimension}",
-                    v.len()
-                ));
+                return Err(OptionsError::Length {
+                    name,
+                    entries: v.len(),
+                    dimension,
+                });
             }
-            if let Some((i, x)) = v
+            if let Some((index, &value)) = v
                 .iter()
                 .enumerate()
                 .find(|(_, x)| !(**x >= 0.0 && x.is_finite()))
             {
-                return Err(format!("{name}[{i}] = {x}: must be finite and >= 0"));
+                return Err(OptionsError::Tolerance { name, index, value });
             }
         }
         for i in 0..dimension {
             if tolerance(&self.absolute_tolerance, i) == 0.0
                 && tolerance(&self.relative_tolerance, i) == 0.0
             {
-                return Err(format!(
-                    "component {i}: absolute and relative tolerance are both 0"
-                ));
+                return Err(OptionsError::BothZero { component: i });
             }
         }
         if !(self.min_step > 0.0) {
-            return Err(format!("min_step = {}: must be > 0", self.min_step));
+            return Err(OptionsError::MinStep {
+                min_step: self.min_step,
+            });
         }
         if !(self.max_step >= self.min_step) {
-            return Err(format!(
-                "max_step = {} < min_step = {}",
-                self.max_step, self.min_step
-            ));
+            return Err(OptionsError::MaxStep {
+                max_step: self.max_step,
+                min_step: self.min_step,
+            });
         }
         Ok(())
     }
+}
+
+/// Adaptive options that cannot be used for a state of a given dimension.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum OptionsError {
+    #[error("{name} has {entries} entries: expected 1 or the state dimension {dimension}")]
+    Length {
+        name: &'static str,
+        entries: usize,
+        dimension: usize,
+    },
+    #[error("{name}[{index}] = {value}: must be finite and >= 0")]
+    Tolerance {
+        name: &'static str,
+        index: usize,
+        value: f64,
+    },
+    #[error("component {component}: absolute and relative tolerance are both 0")]
+    BothZero { component: usize },
+    #[error("min_step = {min_step}: must be > 0")]
+    MinStep { min_step: f64 },
+    #[error("max_step = {max_step} < min_step = {min_step}")]
+    MaxStep { max_step: f64, min_step: f64 },
 }
 
 pub(crate) fn tolerance(v: &[f64], i: usize) -> f64 {

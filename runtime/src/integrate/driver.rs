@@ -8,7 +8,7 @@ use super::dormand_prince::{AdaptiveOptions, DormandPrince};
 use super::explicit_rk::ExplicitRk;
 use super::locate::{EventBuffers, locate};
 use super::tableau::{EULER, HEUN, RK4, RK10};
-use super::{Failure, IntegrationError, Method, Stats, SwitchingPolicy};
+use super::{Failure, IntegrationError, InvalidMethod, Method, Stats, SwitchingPolicy};
 use crate::system::{OdeSystem, RhsError, SwitchedSystem};
 
 /// Relative slack allowed when checking that `t_end − t0` is a whole number of steps.
@@ -223,13 +223,19 @@ fn located(policy: SwitchingPolicy, event_count: usize) -> (u32, f64) {
 
 impl Integrator {
     /// Allocates the buffers of `method` for a state of length `dimension` and `event_count`
-    /// event functions. Fails (naming the field and value) on invalid adaptive options.
-    pub fn new(method: Method, dimension: usize, event_count: usize) -> Result<Integrator, String> {
+    /// event functions. Fails (naming the method, the field and value) on invalid adaptive
+    /// options.
+    pub fn new(
+        method: Method,
+        dimension: usize,
+        event_count: usize,
+    ) -> Result<Integrator, InvalidMethod> {
         let adaptive = |options: &AdaptiveOptions, stepper| {
-            options
-                .validate(dimension)
-                .map_err(|e| format!("integrator {}: {e}", method.name()))?;
-            Ok::<Stepper, String>(Stepper::Adaptive(
+            options.validate(dimension).map_err(|cause| InvalidMethod {
+                method: method.name(),
+                cause,
+            })?;
+            Ok::<Stepper, InvalidMethod>(Stepper::Adaptive(
                 AdaptiveWorkspace::new(stepper, dimension),
                 options.clone(),
             ))

@@ -23,18 +23,20 @@ pub mod tableau;
 
 pub use constant_acceleration::ConstantAcceleration;
 pub use dop853::{DOP853, Dop853};
-pub use dormand_prince::{AdaptiveOptions, Attempt, DormandPrince};
+pub use dormand_prince::{AdaptiveOptions, Attempt, DormandPrince, OptionsError};
 pub use driver::{Accepted, DenseOutputError, Integrator, IntervalSettings};
 pub use explicit_rk::ExplicitRk;
 pub use tableau::ButcherTableau;
 
+use crate::names::{Named, impl_named};
 use crate::system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};
 use std::fmt;
 
 /// Default time tolerance of located switches (s).
 pub const EVENT_TIME_TOLERANCE: f64 = 1e-12;
 
-/// An integration method.
+/// An integration method. Its name (`Display`, `FromStr`, serde) is the one of scenario files,
+/// `--methods`, summaries and docs ([`Named`]).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Method {
     /// Explicit Euler: 1 evaluation per step, order 1.
@@ -57,18 +59,60 @@ pub enum Method {
     Dop853(AdaptiveOptions),
 }
 
-impl Method {
-    /// Short name as in scenario files: `euler`, `constant_acceleration`, `heun`, `rk4`,
-    /// `rk10`, `dp5`, `dop853`.
-    pub fn name(&self) -> &'static str {
+impl Named for Method {
+    const WHAT: &'static str = "integration method";
+    const NAMES: &'static [&'static str] = &[
+        "euler",
+        "constant-acceleration",
+        "heun",
+        "rk4",
+        "rk10",
+        "dopri5",
+        "dop853",
+    ];
+
+    /// The name of scenario files, `--methods`, summaries and docs.
+    fn name(&self) -> &'static str {
         match self {
             Method::Euler => "euler",
-            Method::ConstantAcceleration => "constant_acceleration",
+            Method::ConstantAcceleration => "constant-acceleration",
             Method::Heun => "heun",
             Method::Rk4 => "rk4",
             Method::Rk10 => "rk10",
-            Method::DormandPrince5(_) => "dp5",
+            Method::DormandPrince5(_) => "dopri5",
             Method::Dop853(_) => "dop853",
+        }
+    }
+
+    /// The method of a name; the adaptive ones with [`AdaptiveOptions::default`].
+    fn from_name(name: &str) -> Option<Method> {
+        Some(match name {
+            "euler" => Method::Euler,
+            "constant-acceleration" => Method::ConstantAcceleration,
+            "heun" => Method::Heun,
+            "rk4" => Method::Rk4,
+            "rk10" => Method::Rk10,
+            "dopri5" => Method::DormandPrince5(AdaptiveOptions::default()),
+            "dop853" => Method::Dop853(AdaptiveOptions::default()),
+            _ => return None,
+        })
+    }
+}
+
+impl_named!(Method);
+
+impl Method {
+    /// The name of scenario files, `--methods`, summaries and docs: `euler`,
+    /// `constant-acceleration`, `heun`, `rk4`, `rk10`, `dopri5`, `dop853` (also `Display`).
+    pub fn name(&self) -> &'static str {
+        Named::name(self)
+    }
+
+    /// The options of an adaptive method (`None` for a fixed-step one).
+    pub fn adaptive_options_mut(&mut self) -> Option<&mut AdaptiveOptions> {
+        match self {
+            Method::DormandPrince5(options) | Method::Dop853(options) => Some(options),
+            _ => None,
         }
     }
 
@@ -91,7 +135,8 @@ impl Method {
     }
 }
 
-/// How mode switches of a [`SwitchedSystem`] are placed in time.
+/// How mode switches of a [`SwitchedSystem`] are placed in time; named `thesis` and `located` in
+/// scenario files and summaries.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SwitchingPolicy {
     /// The thesis (sections 2.4.4 and 2.5): [`SwitchedSystem::update_modes`] before each step,
@@ -109,6 +154,36 @@ pub enum SwitchingPolicy {
         /// Width of the final bracket around a crossing (s).
         time_tolerance: f64,
     },
+}
+
+impl Named for SwitchingPolicy {
+    const WHAT: &'static str = "switching policy";
+    const NAMES: &'static [&'static str] = &["thesis", "located"];
+
+    fn name(&self) -> &'static str {
+        match self {
+            SwitchingPolicy::Thesis => "thesis",
+            SwitchingPolicy::Located { .. } => "located",
+        }
+    }
+
+    /// The policy of a name; `located` with [`SwitchingPolicy::located`]'s guard and tolerance.
+    fn from_name(name: &str) -> Option<SwitchingPolicy> {
+        match name {
+            "thesis" => Some(SwitchingPolicy::Thesis),
+            "located" => Some(SwitchingPolicy::located()),
+            _ => None,
+        }
+    }
+}
+
+impl_named!(SwitchingPolicy);
+
+impl Default for SwitchingPolicy {
+    /// [`SwitchingPolicy::Thesis`], the default of scenario files.
+    fn default() -> SwitchingPolicy {
+        SwitchingPolicy::Thesis
+    }
 }
 
 impl SwitchingPolicy {
@@ -152,6 +227,9 @@ impl Stats {
 /// Why an integration stopped.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Failure {
+    /// The method's options cannot be used for this system (a run that builds its own
+    /// integrator: `manipulator::FreeRun::integrate`).
+    InvalidMethod(InvalidMethod),
     /// The right-hand side could not be evaluated.
     Rhs(RhsError),
     /// A step produced a non-finite state component.
@@ -198,6 +276,7 @@ pub enum Failure {
 impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            Failure::InvalidMethod(e) => write!(f, "{e}"),
             Failure::Rhs(e) => write!(f, "right-hand side failed: {e}"),
             Failure::NonFiniteState {
                 component,
@@ -240,6 +319,16 @@ impl fmt::Display for Failure {
     }
 }
 
+/// A method whose adaptive options cannot be used for the system's state
+/// ([`Integrator::new`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("integrator {method}: {cause}")]
+pub struct InvalidMethod {
+    /// The method's name.
+    pub method: &'static str,
+    pub cause: OptionsError,
+}
+
 /// An integration that stopped: the time and state at the start of the step that failed (the
 /// last good state), and the cause.
 #[derive(Clone, Debug, PartialEq)]
@@ -252,13 +341,16 @@ pub struct IntegrationError {
     pub cause: Failure,
 }
 
+impl IntegrationError {
+    /// `integration stopped at t = T s: CAUSE`, without the state.
+    pub fn without_state(&self) -> String {
+        format!("integration stopped at t = {} s: {}", self.time, self.cause)
+    }
+}
+
 impl fmt::Display for IntegrationError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "integration stopped at t = {} s: {}; state = {:?}",
-            self.time, self.cause, self.state
-        )
+        write!(f, "{}; state = {:?}", self.without_state(), self.state)
     }
 }
 

@@ -9,7 +9,7 @@ use super::rk10_tableau;
 /// An explicit Runge-Kutta method: nodes, coefficients, weights, and its classical order.
 #[derive(Clone, Copy, Debug)]
 pub struct ButcherTableau {
-    /// Short name, as in reports.
+    /// The method's name, as [`super::Method`] spells it (scenario files, reports).
     pub name: &'static str,
     /// Classical order `p` (global error `O(h^p)`).
     pub order: u32,
@@ -77,7 +77,7 @@ pub const RK10: ButcherTableau = ButcherTableau {
 /// 2nd ed., section II.5, Table 5.2): seven stages, the seventh is evaluated at the new point
 /// (FSAL), so an accepted step costs six evaluations. `b` is the fifth-order solution.
 pub const DORMAND_PRINCE_5: ButcherTableau = ButcherTableau {
-    name: "dp5",
+    name: "dopri5",
     order: 5,
     c: &[0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0],
     a: &[

@@ -10,7 +10,7 @@
 use crate::drivetrain::DriveSystem;
 use crate::dynamics::Dynamics;
 use crate::integrate::{
-    IntegrationError, Integrator, IntervalSettings, Method, Stats, SwitchingPolicy,
+    Failure, IntegrationError, Integrator, IntervalSettings, Method, Stats, SwitchingPolicy,
 };
 use crate::scenario::Scenario;
 use crate::system::OdeSystem;
@@ -77,7 +77,7 @@ impl<D: Dynamics> FreeRun<D> {
                 x[system.backlash_index(k)] = *b;
             }
         }
-        let policy = scenario.integrator.switching.policy();
+        let policy = scenario.integrator.switching;
         Ok(FreeRun {
             system,
             initial_state: x,
@@ -100,40 +100,22 @@ impl<D: Dynamics> FreeRun<D> {
         x: &mut [f64],
         stats: &mut Stats,
         mut observer: O,
-    ) -> Result<(), RunFailure> {
+    ) -> Result<(), IntegrationError> {
         let events = SwitchedSystem::event_count(&self.system);
         let mut integrator =
-            Integrator::new(method, self.system.dimension(), events).map_err(RunFailure::Setup)?;
-        integrator
-            .integrate(
-                &mut self.system,
-                IntervalSettings::new(0.0, t_end, h).with_policy(self.policy),
-                x,
-                stats,
-                |step| observer(step.t, step.x),
-            )
-            .map_err(RunFailure::Integration)
+            Integrator::new(method, self.system.dimension(), events).map_err(|e| {
+                IntegrationError {
+                    time: 0.0,
+                    state: x.to_vec(),
+                    cause: Failure::InvalidMethod(e),
+                }
+            })?;
+        integrator.integrate(
+            &mut self.system,
+            IntervalSettings::new(0.0, t_end, h).with_policy(self.policy),
+            x,
+            stats,
+            |step| observer(step.t, step.x),
+        )
     }
 }
-
-/// Why a free run stopped.
-#[derive(Clone, Debug, PartialEq)]
-pub enum RunFailure {
-    /// The method could not be set up (invalid adaptive options); names the field.
-    Setup(String),
-    /// The integration stopped (non-finite state, singular `J`, …), with time and state.
-    Integration(IntegrationError),
-}
-
-impl std::fmt::Display for RunFailure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            RunFailure::Setup(m) => f.write_str(m),
-            RunFailure::Integration(e) => {
-                write!(f, "integration stopped at t = {} s: {}", e.time, e.cause)
-            }
-        }
-    }
-}
-
-impl std::error::Error for RunFailure {}

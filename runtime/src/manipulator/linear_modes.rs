@@ -14,6 +14,11 @@ use crate::model::Spring;
 /// Relative step of the central differences of `f` (rad).
 const DIFFERENCE_STEP: f64 = 1e-6;
 
+/// The mass matrix has no Cholesky factor with an inverse at the linearization point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("mass matrix J is not positive definite at the linearization point")]
+pub struct NotPositiveDefinite;
+
 /// `ω_k²` (rad²/s², ascending) of the linearization about `q0` at rest with the base `base` fixed in
 /// that motion. A negative value marks an unstable direction (an inverted configuration).
 /// Allocates: for reports, not for hot paths.
@@ -22,7 +27,7 @@ pub fn natural_frequencies<D: Dynamics + ?Sized>(
     springs: &[Spring],
     q0: &[f64],
     base: &BaseMotion,
-) -> Result<Vec<f64>, String> {
+) -> Result<Vec<f64>, NotPositiveDefinite> {
     let n = dynamics.dof();
     assert_eq!(q0.len(), n, "one coordinate per degree of freedom");
     let zeros = vec![0.0; n];
@@ -47,10 +52,8 @@ pub fn natural_frequencies<D: Dynamics + ?Sized>(
         k_matrix[(s.joint, s.joint)] += s.stiffness; // −∂(−k θ)/∂θ
     }
     let k_matrix = (&k_matrix + k_matrix.transpose()) * 0.5;
-    let l = nalgebra::Cholesky::new(j)
-        .ok_or("mass matrix J is not positive definite at the linearization point")?
-        .l();
-    let l_inv = l.try_inverse().ok_or("Cholesky factor of J is singular")?;
+    let l = nalgebra::Cholesky::new(j).ok_or(NotPositiveDefinite)?.l();
+    let l_inv = l.try_inverse().ok_or(NotPositiveDefinite)?;
     let s = &l_inv * k_matrix * l_inv.transpose();
     let mut w2: Vec<f64> = SymmetricEigen::new((&s + s.transpose()) * 0.5)
         .eigenvalues

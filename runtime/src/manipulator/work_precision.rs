@@ -5,9 +5,9 @@
 
 use std::time::{Duration, Instant};
 
-use super::free_run::{FreeRun, RunFailure};
+use super::free_run::FreeRun;
 use crate::dynamics::Dynamics;
-use crate::integrate::{AdaptiveOptions, Method, Stats};
+use crate::integrate::{AdaptiveOptions, IntegrationError, Method, Stats};
 
 /// A method with its step size or tolerance.
 #[derive(Clone, Debug, PartialEq)]
@@ -28,17 +28,8 @@ impl Candidate {
     /// `rk4`, `rk10`, `dopri5`, `dop853`.
     pub fn method_name(&self) -> &'static str {
         match self {
-            Candidate::Fixed { method, .. } => match method {
-                Method::Euler => "euler",
-                Method::ConstantAcceleration => "constant-acceleration",
-                Method::Heun => "heun",
-                Method::Rk4 => "rk4",
-                Method::Rk10 => "rk10",
-                Method::DormandPrince5(_) => "dopri5",
-                Method::Dop853(_) => "dop853",
-            },
-            Candidate::Adaptive { dop853: false, .. } => "dopri5",
-            Candidate::Adaptive { dop853: true, .. } => "dop853",
+            Candidate::Fixed { method, .. } => method.name(),
+            Candidate::Adaptive { .. } => self.method_and_step().0.name(),
         }
     }
 
@@ -72,7 +63,7 @@ pub struct Outcome {
     /// Wall time of the integration (setup excluded).
     pub wall_time: Duration,
     /// The state at the end of the horizon, or why the run stopped (with its time).
-    pub final_state: Result<Vec<f64>, RunFailure>,
+    pub final_state: Result<Vec<f64>, IntegrationError>,
 }
 
 /// Runs `candidate` from the initial state of `run` over `[0, t_end]`.

@@ -4,7 +4,7 @@
 
 use super::*;
 
-type R<T> = Result<T, ModelError>;
+type R<T> = Result<T, InputError>;
 
 /// A model's scalars read at given parameter values (one per [`Model::parameters`]).
 struct AtValues<'a> {
@@ -15,7 +15,7 @@ struct AtValues<'a> {
 impl Model {
     /// The numeric tree at parameter values `values` (one per [`Model::parameters`]), checked:
     /// masses > 0, inertias positive definite and obeying the triangle inequality, finite numbers.
-    pub fn mechanism(&self, values: &[f64]) -> Result<Mechanism, ModelError> {
+    pub fn mechanism(&self, values: &[f64]) -> Result<Mechanism, InputError> {
         let at = AtValues::new(self, values);
         let base = at.entry("base".into());
         Ok(Mechanism {
@@ -26,7 +26,7 @@ impl Model {
     }
 
     /// The drivetrain at parameter values `values`, checked (R, L > 0, ω_min > 0, …).
-    pub fn drivetrain(&self, values: &[f64]) -> Result<Drivetrain, ModelError> {
+    pub fn drivetrain(&self, values: &[f64]) -> Result<Drivetrain, InputError> {
         let at = AtValues::new(self, values);
         Ok(Drivetrain {
             motors: each(self.motors.len(), |k| at.motor(k))?,
@@ -49,9 +49,9 @@ struct Entry<'a> {
 }
 
 impl Entry<'_> {
-    fn err(&self, key: &str, value: String, reason: impl Into<String>) -> ModelError {
+    fn err(&self, key: &str, value: String, reason: impl Into<String>) -> InputError {
         let file = self.at.model.source.display().to_string();
-        ModelError::new(file, format!("{}.{key}", self.path), value, reason)
+        InputError::new(file, format!("{}.{key}", self.path), value, reason)
     }
 
     /// The value of field `key`, finite and passing `ok`, or an error with `reason`.

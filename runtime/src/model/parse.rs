@@ -14,7 +14,7 @@ use crate::input::{deserialize_document, quoted, show};
 const DOC: &str = "docs/model-format.md";
 /// Largest `|a × b|` of two unit axes that counts as parallel (the sine of the angle between them).
 const PARALLEL_AXES_SLACK: f64 = 1e-9;
-type R<T> = Result<T, ModelError>;
+type R<T> = Result<T, InputError>;
 
 /// Parses a model document (checked by the caller with `mechanism` and `drivetrain`).
 pub(super) fn model(doc: Table, file: &str) -> R<Model> {
@@ -68,8 +68,8 @@ impl Resolver {
         field: impl Into<String>,
         value: impl Into<String>,
         reason: impl Into<String>,
-    ) -> ModelError {
-        ModelError::new(self.file.clone(), field, value, reason)
+    ) -> InputError {
+        InputError::new(self.file.clone(), field, value, reason)
     }
 
     /// Names that become Rust identifiers of the generated crate may not be Rust's keywords or

@@ -3,7 +3,7 @@
 //! The format is documented in `docs/scenario-format.md`. [`Scenario::from_file`] reads the file,
 //! loads the model it names (with the parameter and drivetrain overrides applied), reads every
 //! table file, and checks everything before any work starts; every refusal is a
-//! [`ScenarioError`] `FILE: field = value: reason`.
+//! [`InputError`] `FILE: field = value: reason`.
 
 mod overrides;
 mod parse;
@@ -15,134 +15,38 @@ mod table;
 use std::path::{Path, PathBuf};
 
 use crate::control::ScenarioController;
+use crate::integrate::{Method, SwitchingPolicy};
 use crate::model::Model;
 use crate::profiles::{BaseMotionProfiles, JointTorqueProfiles};
 
+pub use crate::names::Backend;
 pub use overrides::Override;
 pub use parse::{MAX_DELAY, MAX_STEPS};
 pub use table::{Table, read_table};
 
-/// A bad scenario (or model, table file or override it names): the input error of every format
-/// (file, field, value, reason).
-pub type ScenarioError = crate::input::InputError;
-
-/// The text of a scenario file, or why it cannot be read.
-fn read_text(path: &Path) -> Result<String, ScenarioError> {
-    crate::input::read_input_file(path)
-        .map_err(|reason| ScenarioError::new(path.display().to_string(), "(file)", "-", reason))
-}
-
-/// Which implementation of `J` and `f` the simulation uses.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Backend {
-    /// The emitted code of `generated/`; an error if absent or its model hash differs.
-    Generated,
-    /// The numeric Newton-Euler form (any model file).
-    NewtonEuler,
-    /// Generated code when it exists and its model hash matches, else Newton-Euler with a notice.
-    #[default]
-    Auto,
-}
-
-/// Integration method of `[integrator] method`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum IntegrationMethod {
-    /// Explicit Euler.
-    Euler,
-    /// The constant-acceleration step of the flexible-manipulator paper (4.9a)-(4.9b).
-    ConstantAcceleration,
-    /// Heun (explicit trapezoid), order 2.
-    Heun,
-    /// Classical Runge-Kutta, order 4.
-    #[default]
-    Rk4,
-    /// The 17-stage order-10 Runge-Kutta of Hairer (1978).
-    Rk10,
-    /// Dormand-Prince 5(4), adaptive.
-    Dopri5,
-    /// Dormand-Prince 8(5,3) (Hairer's DOP853), adaptive.
-    Dop853,
-}
-
-impl IntegrationMethod {
-    /// The name used in scenario files.
-    pub fn name(self) -> &'static str {
-        match self {
-            IntegrationMethod::Euler => "euler",
-            IntegrationMethod::ConstantAcceleration => "constant-acceleration",
-            IntegrationMethod::Heun => "heun",
-            IntegrationMethod::Rk4 => "rk4",
-            IntegrationMethod::Rk10 => "rk10",
-            IntegrationMethod::Dopri5 => "dopri5",
-            IntegrationMethod::Dop853 => "dop853",
-        }
-    }
-
-    /// Whether the step size adapts (then `step` is the initial and largest step).
-    pub fn is_adaptive(self) -> bool {
-        matches!(self, IntegrationMethod::Dopri5 | IntegrationMethod::Dop853)
-    }
-}
-
-/// How mode switches (stick/slip, backlash contact, current limit) are handled.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SwitchingPolicy {
-    /// Modes decided before each step and held over it (thesis, section 2.4.4).
-    #[default]
-    Thesis,
-    /// As `Thesis`, and steps are cut where an event function changes sign.
-    Located,
-}
-
-impl SwitchingPolicy {
-    /// The integrator's policy (`located`: the default switch guard and time tolerance).
-    pub fn policy(self) -> crate::integrate::SwitchingPolicy {
-        match self {
-            SwitchingPolicy::Thesis => crate::integrate::SwitchingPolicy::Thesis,
-            SwitchingPolicy::Located => crate::integrate::SwitchingPolicy::located(),
-        }
-    }
-}
+pub use crate::input::InputError;
 
 /// `[integrator]`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct IntegratorSettings {
-    pub method: IntegrationMethod,
+    /// The method; for `dopri5`/`dop853` with the file's tolerances (defaults `rtol = 1e-6`,
+    /// `atol = 1e-9`) and no bound on the step ([`IntegratorSettings::method`] sets it).
+    pub method: Method,
     /// `h`, s: the fixed step; for `dopri5`/`dop853` the largest step (and the bound of the
     /// first one).
     pub step: f64,
-    /// dopri5 and dop853 only (default 1e-6).
-    pub relative_tolerance: f64,
-    /// dopri5 and dop853 only (default 1e-9).
-    pub absolute_tolerance: f64,
     pub switching: SwitchingPolicy,
 }
 
 impl IntegratorSettings {
     /// The integrator of these settings; `dopri5`'s largest step is `max_step` (the simulator
     /// bounds it by the control period, docs/integrators.md).
-    pub fn method(&self, max_step: f64) -> crate::integrate::Method {
-        use crate::integrate::{AdaptiveOptions, Method};
-        match self.method {
-            IntegrationMethod::Euler => Method::Euler,
-            IntegrationMethod::ConstantAcceleration => Method::ConstantAcceleration,
-            IntegrationMethod::Heun => Method::Heun,
-            IntegrationMethod::Rk4 => Method::Rk4,
-            IntegrationMethod::Rk10 => Method::Rk10,
-            IntegrationMethod::Dopri5 | IntegrationMethod::Dop853 => {
-                let mut options =
-                    AdaptiveOptions::uniform(self.absolute_tolerance, self.relative_tolerance);
-                options.max_step = max_step;
-                if self.method == IntegrationMethod::Dop853 {
-                    Method::Dop853(options)
-                } else {
-                    Method::DormandPrince5(options)
-                }
-            }
+    pub fn method(&self, max_step: f64) -> Method {
+        let mut method = self.method.clone();
+        if let Some(options) = method.adaptive_options_mut() {
+            options.max_step = max_step;
         }
+        method
     }
 }
 
@@ -212,13 +116,13 @@ pub struct Scenario {
 
 impl Scenario {
     /// Reads and validates a scenario file and everything it names.
-    pub fn from_file(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Scenario, InputError> {
         Scenario::from_file_with_overrides(path, &[])
     }
 
     /// Parses and validates scenario text; `path` names it in messages, and relative file names
     /// in it (model, tables) are resolved against `path`'s folder.
-    pub fn from_toml_str(text: &str, path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
+    pub fn from_toml_str(text: &str, path: impl AsRef<Path>) -> Result<Scenario, InputError> {
         overrides::load(text, path.as_ref(), &[])
     }
 

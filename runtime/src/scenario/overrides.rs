@@ -8,7 +8,7 @@ use std::str::FromStr;
 
 use toml::{Table, Value};
 
-use super::{Scenario, ScenarioError, parse};
+use super::{InputError, Scenario, parse};
 use crate::input::{Number, show, shown};
 use crate::model::{Model, sha256_hex};
 
@@ -39,11 +39,10 @@ pub(super) enum Segment {
 
 impl Override {
     /// An override of `path` (checked against the grammar) to `value`.
-    pub fn parse(path: &str, value: Value) -> Result<Override, ScenarioError> {
+    pub fn parse(path: &str, value: Value) -> Result<Override, InputError> {
         let path = path.trim();
-        segments(path).map_err(|reason| {
-            ScenarioError::new("(override)", shown(path), show(&value), reason)
-        })?;
+        segments(path)
+            .map_err(|e| InputError::new("(override)", shown(path), show(&value), e.to_string()))?;
         Ok(Override {
             path: path.into(),
             value,
@@ -70,10 +69,10 @@ impl fmt::Display for Override {
 /// `PATH=VALUE`: VALUE is a TOML value (`1e-3`, `"rk4"`, `[1, 2]`, `{ kind = "step", … }`); a
 /// word that is not one (`rk4`) is taken as a string.
 impl FromStr for Override {
-    type Err = ScenarioError;
+    type Err = InputError;
 
-    fn from_str(text: &str) -> Result<Override, ScenarioError> {
-        let error = |reason: &str| ScenarioError::new("(override)", shown(text), "-", reason);
+    fn from_str(text: &str) -> Result<Override, InputError> {
+        let error = |reason: &str| InputError::new("(override)", shown(text), "-", reason);
         let (path, value) = text
             .split_once('=')
             .ok_or_else(|| error("expected PATH=VALUE, e.g. control.pid.alpha.kp=400"))?;
@@ -102,7 +101,7 @@ fn toml_value(text: &str) -> Option<Value> {
 
 /// The steps of a path: keys (letters, digits, `_`, `-`) joined by `.`, each optionally followed
 /// by `[index]`s.
-fn segments(path: &str) -> Result<Vec<Segment>, String> {
+fn segments(path: &str) -> Result<Vec<Segment>, PathError> {
     let mut out = Vec::new();
     for part in path.split('.') {
         let (key, mut rest) = part.split_at(part.find('[').unwrap_or(part.len()));
@@ -111,26 +110,53 @@ fn segments(path: &str) -> Result<Vec<Segment>, String> {
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
         if !valid_key {
-            return Err(format!(
-                "{:?} is not a key: a path is keys of letters, digits, _ and - joined by dots, each optionally followed by [index]",
-                shown(part)
-            ));
+            return Err(PathError::NotAKey(shown(part)));
         }
         out.push(Segment::Key(key.into()));
         while !rest.is_empty() {
             let close = rest.find(']').filter(|_| rest.starts_with('['));
             let index = close.and_then(|c| rest[1..c].parse::<usize>().ok());
             let (Some(close), Some(index)) = (close, index) else {
-                return Err(format!(
-                    "{:?}: an index is a whole number in brackets, e.g. terms[0]",
-                    shown(part)
-                ));
+                return Err(PathError::NotAnIndex(shown(part)));
             };
             out.push(Segment::Index(index));
             rest = &rest[close + 1..];
         }
     }
     Ok(out)
+}
+
+/// Why a path cannot be set in a document: its grammar, or what it meets on the way.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+enum PathError {
+    #[error(
+        "{0:?} is not a key: a path is keys of letters, digits, _ and - joined by dots, each \
+         optionally followed by [index]"
+    )]
+    NotAKey(String),
+    #[error("{0:?}: an index is a whole number in brackets, e.g. terms[0]")]
+    NotAnIndex(String),
+    #[error("{here} has {count} entries: index [{index}] is out of range")]
+    OutOfRange {
+        here: String,
+        count: usize,
+        index: usize,
+    },
+    #[error("{here} has no entry named {name:?} (entries: {entries}; or address one by [index])")]
+    NoEntry {
+        here: String,
+        name: String,
+        /// The entries' names, `none named` when none has one.
+        entries: String,
+    },
+    #[error("{here} is a table, not an array: [{index}] cannot index it")]
+    TableIndexed { here: String, index: usize },
+    #[error("{here} is a {kind} ({value}), not a table or an array: nothing can be set inside it")]
+    Leaf {
+        here: String,
+        kind: &'static str,
+        value: String,
+    },
 }
 
 /// Where an override landed in its document, for the messages it causes.
@@ -162,7 +188,7 @@ impl Landing {
 
     /// Whether an error is about this override's field (or a field inside it, or the table the
     /// override lies in), or about a parameter it sets.
-    fn caused(&self, e: &ScenarioError) -> bool {
+    fn caused(&self, e: &InputError) -> bool {
         let related = |a: &str, b: &str| {
             a == b || [".", "["].iter().any(|s| a.starts_with(&format!("{b}{s}")))
         };
@@ -189,7 +215,7 @@ fn entry_name(v: &Value) -> Option<String> {
 }
 
 /// Sets `value` at `path` (already split) in `doc`, creating missing tables and leaf keys.
-fn set(doc: &mut Table, path: &[Segment], value: Value, at: &mut Landing) -> Result<(), String> {
+fn set(doc: &mut Table, path: &[Segment], value: Value, at: &mut Landing) -> Result<(), PathError> {
     let mut root = Value::Table(std::mem::take(doc));
     let result = set_in(&mut root, path, value, at);
     if let Value::Table(t) = root {
@@ -203,7 +229,7 @@ fn set_in(
     path: &[Segment],
     value: Value,
     at: &mut Landing,
-) -> Result<(), String> {
+) -> Result<(), PathError> {
     let Some((first, rest)) = path.split_first() else {
         *node = value;
         return Ok(());
@@ -217,7 +243,7 @@ fn step<'v>(
     node: &'v mut Value,
     segment: &Segment,
     at: &mut Landing,
-) -> Result<&'v mut Value, String> {
+) -> Result<&'v mut Value, PathError> {
     let here = if at.field.is_empty() {
         "the file".to_string()
     } else {
@@ -231,8 +257,10 @@ fn step<'v>(
         }
         (Value::Array(items), Segment::Index(index)) => {
             let count = items.len();
-            let item = items.get_mut(*index).ok_or_else(|| {
-                format!("{here} has {count} entries: index [{index}] is out of range")
+            let item = items.get_mut(*index).ok_or_else(|| PathError::OutOfRange {
+                here: here.clone(),
+                count,
+                index: *index,
             })?;
             at.push_entry(*index, entry_name(item));
             Ok(item)
@@ -243,26 +271,28 @@ fn step<'v>(
                 .position(|v| entry_name(v).as_deref() == Some(name.as_str()))
             else {
                 let names: Vec<String> = items.iter().filter_map(entry_name).collect();
-                return Err(format!(
-                    "{here} has no entry named {name:?} (entries: {}; or address one by [index])",
-                    if names.is_empty() {
+                return Err(PathError::NoEntry {
+                    here,
+                    name: name.clone(),
+                    entries: if names.is_empty() {
                         "none named".into()
                     } else {
                         names.join(", ")
-                    }
-                ));
+                    },
+                });
             };
             at.push_entry(index, Some(name.clone()));
             Ok(&mut items[index])
         }
-        (Value::Table(_), Segment::Index(index)) => Err(format!(
-            "{here} is a table, not an array: [{index}] cannot index it"
-        )),
-        (other, _) => Err(format!(
-            "{here} is a {} ({}), not a table or an array: nothing can be set inside it",
-            other.type_str(),
-            show(other)
-        )),
+        (Value::Table(_), Segment::Index(index)) => Err(PathError::TableIndexed {
+            here,
+            index: *index,
+        }),
+        (other, _) => Err(PathError::Leaf {
+            here,
+            kind: other.type_str(),
+            value: show(other),
+        }),
     }
 }
 
@@ -272,28 +302,28 @@ fn apply(
     o: &Override,
     path: &[Segment],
     file: &Path,
-) -> Result<Landing, ScenarioError> {
+) -> Result<Landing, InputError> {
     let mut at = Landing {
         file: file.display().to_string(),
         field: String::new(),
         names: Vec::new(),
         label: o.label(),
     };
-    set(doc, path, o.value.clone(), &mut at).map_err(|reason| {
-        ScenarioError::new(
+    set(doc, path, o.value.clone(), &mut at).map_err(|e| {
+        InputError::new(
             format!("{} ({})", at.file, at.label),
             o.path.clone(),
             show(&o.value),
-            reason,
+            e.to_string(),
         )
     })?;
     Ok(at)
 }
 
 /// The path of `o` split, the `model.` prefix removed.
-fn split(o: &Override) -> Result<Vec<Segment>, ScenarioError> {
-    let mut path = segments(&o.path).map_err(|reason| {
-        ScenarioError::new("(override)", shown(&o.path), show(&o.value), reason)
+fn split(o: &Override) -> Result<Vec<Segment>, InputError> {
+    let mut path = segments(&o.path).map_err(|e| {
+        InputError::new("(override)", shown(&o.path), show(&o.value), e.to_string())
     })?;
     if o.addresses_model() {
         path.remove(0);
@@ -348,14 +378,14 @@ fn edit_model(
     edits: &[ModelEdit],
     overrides: &[&Override],
     scenario: &str,
-) -> Result<EditedModel, ScenarioError> {
-    let text = Model::read_text(path)?;
+) -> Result<EditedModel, InputError> {
+    let text = crate::input::read_input_text(path)?;
     let original = Model::parse_document(&text, path)?;
     let mut doc = original.clone();
     let edits = edits
         .iter()
         .map(|edit| set_edit(&mut doc, edit, path, scenario))
-        .collect::<Result<Vec<EditLanding>, ScenarioError>>()?;
+        .collect::<Result<Vec<EditLanding>, InputError>>()?;
     let mut landings = Vec::new();
     for o in overrides {
         landings.push(apply(&mut doc, o, &split(o)?, path)?);
@@ -381,7 +411,7 @@ fn set_edit(
     edit: &ModelEdit,
     path: &Path,
     scenario: &str,
-) -> Result<EditLanding, ScenarioError> {
+) -> Result<EditLanding, InputError> {
     let (section, name) = (edit.path[0].as_str(), edit.path[1].as_str());
     let names: Vec<String> = match doc.get(section) {
         Some(Value::Table(t)) => t.keys().cloned().collect(),
@@ -403,7 +433,7 @@ fn set_edit(
             (entry, "{...}".into(), reason)
         };
         let reason = format!("{reason}: {})", names.join(", "));
-        return Err(ScenarioError::new(scenario, field, value, reason));
+        return Err(InputError::new(scenario, field, value, reason));
     }
     let mut at = Landing {
         file: path.display().to_string(),
@@ -412,8 +442,13 @@ fn set_edit(
         label: String::new(),
     };
     let keys: Vec<Segment> = edit.path.iter().cloned().map(Segment::Key).collect();
-    set(doc, &keys, Value::Float(edit.value), &mut at).map_err(|reason| {
-        ScenarioError::new(scenario, &edit.field, format!("{}", edit.value), reason)
+    set(doc, &keys, Value::Float(edit.value), &mut at).map_err(|e| {
+        InputError::new(
+            scenario,
+            &edit.field,
+            format!("{}", edit.value),
+            e.to_string(),
+        )
     })?;
     Ok(EditLanding {
         model_field: at.field,
@@ -441,7 +476,7 @@ fn same_mechanism(a: &Table, b: &Table) -> bool {
 }
 
 /// `e` with the overrides that caused it named after its file.
-fn annotate(e: ScenarioError, landings: &[Landing]) -> ScenarioError {
+fn annotate(e: InputError, landings: &[Landing]) -> InputError {
     let causes: Vec<&str> = landings
         .iter()
         .filter(|l| l.caused(&e))
@@ -450,7 +485,7 @@ fn annotate(e: ScenarioError, landings: &[Landing]) -> ScenarioError {
     if causes.is_empty() {
         return e;
     }
-    ScenarioError {
+    InputError {
         file: format!("{} ({})", e.file, causes.join(", ")),
         ..e
     }
@@ -458,7 +493,7 @@ fn annotate(e: ScenarioError, landings: &[Landing]) -> ScenarioError {
 
 /// A model error caused by a scenario edit, told at the scenario field: a parameter the error
 /// names makes the model invalid; an error inside an edited drivetrain entry is that entry's.
-fn blame(e: ScenarioError, edits: &[EditLanding], scenario: &str) -> ScenarioError {
+fn blame(e: InputError, edits: &[EditLanding], scenario: &str) -> InputError {
     for edit in edits {
         if let Some(name) = edit.model_field.strip_prefix("parameters.") {
             let mention = format!("(parameter {name})");
@@ -467,7 +502,7 @@ fn blame(e: ScenarioError, edits: &[EditLanding], scenario: &str) -> ScenarioErr
                 || e.reason.contains(&mention)
             {
                 let reason = format!("makes the model invalid: {e}");
-                return ScenarioError::new(
+                return InputError::new(
                     scenario,
                     &edit.scenario_field,
                     format!("{}", edit.value),
@@ -486,7 +521,7 @@ fn blame(e: ScenarioError, edits: &[EditLanding], scenario: &str) -> ScenarioErr
             .map_or("", |(entry, _)| entry);
         if let Some(key) = e.field.strip_prefix(&format!("{model_entry}.")) {
             let reason = format!("{} (model {})", e.reason, e.file);
-            return ScenarioError::new(
+            return InputError::new(
                 scenario,
                 format!("{scenario_entry}.{key}"),
                 e.value.clone(),
@@ -503,7 +538,7 @@ pub(super) fn load(
     text: &str,
     path: &Path,
     overrides: &[Override],
-) -> Result<Scenario, ScenarioError> {
+) -> Result<Scenario, InputError> {
     let mut scenario = parse::document(text, path)?;
     let file = path.display().to_string();
     let (model_side, scenario_side): (Vec<&Override>, Vec<&Override>) =
@@ -532,9 +567,9 @@ impl Scenario {
     pub fn from_file_with_overrides(
         path: impl AsRef<Path>,
         overrides: &[Override],
-    ) -> Result<Scenario, ScenarioError> {
+    ) -> Result<Scenario, InputError> {
         let path = path.as_ref();
-        load(&super::read_text(path)?, path, overrides)
+        load(&crate::input::read_input_text(path)?, path, overrides)
     }
 }
 

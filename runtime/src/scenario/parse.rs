@@ -14,6 +14,7 @@ use super::*;
 use crate::input::{
     InputError, Number, Whole, deserialize_document, location_of, quoted, show, value_at,
 };
+use crate::integrate::AdaptiveOptions;
 use crate::model::Drivetrain;
 
 pub(super) const DEG: f64 = PI / 180.0;
@@ -26,7 +27,7 @@ pub const MAX_STEPS: f64 = 1e9;
 /// Longest hold delay, control periods (the hold keeps `delay × motors` pending voltages).
 pub const MAX_DELAY: usize = 100_000;
 
-pub(super) type R<T> = Result<T, ScenarioError>;
+pub(super) type R<T> = Result<T, InputError>;
 
 /// What the resolve functions share: the file and its document for messages, its folder for
 /// relative names, the table files read so far, and the run's duration (tables must cover it).
@@ -44,7 +45,7 @@ impl Resolver {
         field: impl Into<String>,
         value: impl Into<String>,
         reason: impl Into<String>,
-    ) -> ScenarioError {
+    ) -> InputError {
         InputError::new(self.file.clone(), field, value, reason)
     }
 
@@ -233,11 +234,24 @@ impl Resolver {
                 )),
             }
         };
+        let defaults = AdaptiveOptions::default();
+        let relative = tolerance(
+            "relative_tolerance",
+            raw.relative_tolerance,
+            defaults.relative_tolerance[0],
+        )?;
+        let absolute = tolerance(
+            "absolute_tolerance",
+            raw.absolute_tolerance,
+            defaults.absolute_tolerance[0],
+        )?;
+        let mut method = raw.method;
+        if let Some(options) = method.adaptive_options_mut() {
+            *options = AdaptiveOptions::uniform(absolute, relative);
+        }
         Ok(IntegratorSettings {
-            method: raw.method,
+            method,
             step,
-            relative_tolerance: tolerance("relative_tolerance", raw.relative_tolerance, 1e-6)?,
-            absolute_tolerance: tolerance("absolute_tolerance", raw.absolute_tolerance, 1e-9)?,
             switching: raw.switching,
         })
     }

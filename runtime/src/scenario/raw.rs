@@ -7,8 +7,9 @@ use indexmap::IndexMap;
 use serde::Deserialize;
 use serde::de::{self, MapAccess, Visitor};
 
-use super::{Backend, IntegrationMethod, SwitchingPolicy};
 use crate::input::{Number, Whole};
+use crate::integrate::{Method, SwitchingPolicy};
+use crate::names::Backend;
 
 /// Entries keyed by a name of the model, in file order.
 pub(super) type Named<T> = IndexMap<String, T>;
@@ -19,7 +20,7 @@ pub(super) struct RawScenario {
     #[serde(default)]
     pub description: String,
     pub model: String,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "Backend::deserialize_simulation")]
     pub backend: Backend,
     pub duration: Number,
     #[serde(default)]
@@ -169,13 +170,18 @@ pub(super) enum RawAntiWindup {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawIntegrator {
-    #[serde(default)]
-    pub method: IntegrationMethod,
+    #[serde(default = "default_method")]
+    pub method: Method,
     pub step: Number,
     pub relative_tolerance: Option<Number>,
     pub absolute_tolerance: Option<Number>,
     #[serde(default)]
     pub switching: SwitchingPolicy,
+}
+
+/// `[integrator] method` when not given: RK4.
+fn default_method() -> Method {
+    Method::Rk4
 }
 
 /// `[output]`.

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use super::ScenarioError;
+use super::InputError;
 use crate::input::quoted;
 
 /// A numeric table: named columns of equal length, `t` strictly increasing.
@@ -32,13 +32,15 @@ impl Table {
 
 /// Reads a table file; `field` is the scenario field that names it (for messages, which name the
 /// table file and its line).
-pub fn read_table(path: &Path, field: &str) -> Result<Table, ScenarioError> {
+pub fn read_table(path: &Path, field: &str) -> Result<Table, InputError> {
     let file = path.display().to_string();
     let err = |field: String, value: String, reason: String| {
-        ScenarioError::new(file.clone(), field, value, reason)
+        InputError::new(file.clone(), field, value, reason)
     };
-    let text = crate::input::read_input_file(path).map_err(|reason| {
-        let reason = reason.replacen("cannot read: ", "cannot read table file: ", 1);
+    let text = crate::input::read_input_file(path).map_err(|e| {
+        let reason = e
+            .to_string()
+            .replacen("cannot read: ", "cannot read table file: ", 1);
         err(field.into(), quoted(&file), reason)
     })?;
     let mut lines = text

@@ -32,6 +32,10 @@ use crate::scenario::Scenario;
 use crate::system::{OdeSystem, SwitchedSystem};
 
 pub use switch_log::{SwitchCounts, SwitchKind, SwitchLog, SwitchRecord};
+
+/// Why a row sink stopped a run (a write that failed, a stop that was asked for): its message
+/// becomes the cause of the run's [`RunFailure`].
+pub type SinkError = Box<dyn std::error::Error + Send + Sync>;
 pub use tracking::TrackingError;
 
 /// Most mode switches kept in the log of a run (all are counted).
@@ -213,7 +217,7 @@ impl<D: Dynamics> Simulation<D> {
             steps_per_control_period(period, step)
                 .map_err(|e| SetupError(format!("{}: {e}", scenario.source.display())))?
         };
-        let policy = settings.switching.policy();
+        let policy = settings.switching;
         let (decimation, output_interval) = match scenario.output.interval {
             None => (scenario.output.decimation, None),
             Some(dt) if adaptive => (1, Some(dt)),
@@ -230,7 +234,7 @@ impl<D: Dynamics> Simulation<D> {
         };
         let rows_per_period = output_interval.map_or(0, |dt| (period / dt).ceil() as usize + 2);
         let integrator = Integrator::new(method, system.dimension(), system.event_count())
-            .map_err(SetupError)?;
+            .map_err(|e| SetupError(e.to_string()))?;
         let hold = ZeroOrderHold::new(
             motors,
             scenario.control.delay,

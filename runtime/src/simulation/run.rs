@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use super::switch_log::Logged;
-use super::{RunFailure, RunReport, Simulation};
+use super::{RunFailure, RunReport, Simulation, SinkError};
 use crate::control::Measurement;
 use crate::drivetrain::StepWarning;
 use crate::dynamics::Dynamics;
@@ -24,7 +24,7 @@ impl<D: Dynamics> Simulation<D> {
     #[allow(clippy::result_large_err)]
     pub fn run<S, P>(&mut self, mut sink: S, mut progress: P) -> Result<RunReport, RunFailure>
     where
-        S: FnMut(&[f64]) -> Result<(), String>,
+        S: FnMut(&[f64]) -> Result<(), SinkError>,
         P: FnMut(f64),
     {
         let started = Instant::now();
@@ -132,7 +132,7 @@ impl<D: Dynamics> Simulation<D> {
     }
 
     /// Writes the row of time `t` to `sink`.
-    fn write_row<S: FnMut(&[f64]) -> Result<(), String>>(
+    fn write_row<S: FnMut(&[f64]) -> Result<(), SinkError>>(
         &mut self,
         t: f64,
         sink: &mut S,
@@ -174,7 +174,7 @@ impl<D: Dynamics> Simulation<D> {
 
     fn run_fixed<S, P>(&mut self, sink: &mut S, progress: &mut P) -> Result<f64, Stop>
     where
-        S: FnMut(&[f64]) -> Result<(), String>,
+        S: FnMut(&[f64]) -> Result<(), SinkError>,
         P: FnMut(f64),
     {
         let h = self.step;
@@ -250,7 +250,7 @@ impl<D: Dynamics> Simulation<D> {
     }
 
     /// Writes the rows kept by [`Simulation::advance_sampling`]; returns the time of the last.
-    fn write_pending_rows<S: FnMut(&[f64]) -> Result<(), String>>(
+    fn write_pending_rows<S: FnMut(&[f64]) -> Result<(), SinkError>>(
         &mut self,
         sink: &mut S,
     ) -> Result<Option<f64>, Stop> {
@@ -280,7 +280,7 @@ impl<D: Dynamics> Simulation<D> {
         progress: &mut P,
     ) -> Result<f64, Stop>
     where
-        S: FnMut(&[f64]) -> Result<(), String>,
+        S: FnMut(&[f64]) -> Result<(), SinkError>,
         P: FnMut(f64),
     {
         let periods = self.period_count();
@@ -308,7 +308,7 @@ impl<D: Dynamics> Simulation<D> {
 
     fn run_adaptive<S, P>(&mut self, sink: &mut S, progress: &mut P) -> Result<f64, Stop>
     where
-        S: FnMut(&[f64]) -> Result<(), String>,
+        S: FnMut(&[f64]) -> Result<(), SinkError>,
         P: FnMut(f64),
     {
         if let Some(dt) = self.output_interval {
