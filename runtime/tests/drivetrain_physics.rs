@@ -462,7 +462,12 @@ fn state_layout_is_q_qdot_currents_backlash() {
         no_torque(),
     );
     assert_eq!((sys.dimension(), sys.second_order_dimension()), (6, 2));
-    assert_eq!((sys.current_index(0), sys.backlash_index(0)), (4, 5));
+    let layout = sys.layout();
+    assert_eq!((layout.current(0), layout.backlash_angle(0)), (4, 5));
+    assert_eq!(
+        sys.state_names(),
+        ["q0", "q1", "q0_dot", "q1_dot", "i_M0", "theta_b_G01"]
+    );
     // θ_d(0) = 0.2/4 − 0.01 = 0.04 → θ_b(0) = clip(0.04, ±0.02) = 0.02
     let x = sys.initial_state(&[0.2, 0.01], &[1.0, -2.0]);
     assert_eq!(x, vec![0.2, 0.01, 1.0, -2.0, 0.0, 0.02]);

@@ -172,7 +172,7 @@ fn errors_name_the_quantity() {
         no_torque(),
     );
     match sys.derivative(0.0, &[0.0, 0.0, f64::NAN, 0.0], &mut dx) {
-        Err(RhsError::NonFinite(what)) => assert!(what.contains("q_dot[q0]"), "{what}"),
+        Err(RhsError::NonFinite(what)) => assert!(what.contains("state q0_dot = NaN"), "{what}"),
         other => panic!("{other:?}"),
     }
     // joint 0 stuck on a singular J: the column-replaced matrix [[1, 1], [0, 1]] is regular, the

@@ -181,13 +181,13 @@ fn backend_dynamics(model: &Model, kind: Backend) -> Result<Box<dyn Dynamics>, B
 }
 
 fn energy_at(run: &mut FreeRun<Box<dyn Dynamics>>, base: &BaseMotion, x: &[f64]) -> f64 {
-    let n = run.system.dof();
+    let layout = *run.system.layout();
     let springs = run.system.drivetrain().springs.clone();
     mechanical_energy(
         run.system.dynamics_mut(),
         &springs,
-        &x[..n],
-        &x[n..2 * n],
+        &x[layout.positions()],
+        &x[layout.rates()],
         base,
     )
 }

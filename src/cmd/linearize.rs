@@ -157,7 +157,7 @@ fn operating_point(
             ..BaseMotion::FIXED
         }));
         system.set_voltages(&scenario.control.initial_voltages);
-        let start = initial_state(scenario, sim);
+        let start = sim.system().scenario_initial_state(&scenario.initial);
         let eq = find_equilibrium(system, derivatives, policy, 0.0, &start)
             .map_err(|e| CliError::Failed(format!("{source}: --equilibrium: {e}")))?;
         let mut x = eq.state.clone();
@@ -166,7 +166,7 @@ fn operating_point(
     }
     let (t, mut x) = if args.at == Some(0.0) {
         system.set_voltages(&scenario.control.initial_voltages);
-        (0.0, initial_state(scenario, sim))
+        (0.0, sim.system().scenario_initial_state(&scenario.initial))
     } else {
         let report = sim
             .run(|_| Ok(()), |_| {})
@@ -177,22 +177,6 @@ fn operating_point(
     };
     hold_modes(system, policy, t, &mut x);
     Ok((t, x, Found::Time))
-}
-
-/// The scenario's initial state, as the simulation starts from it (`[initial]`: coordinates,
-/// rates, currents, backlash angles).
-fn initial_state(scenario: &Scenario, sim: &Simulation<Box<dyn Dynamics>>) -> Vec<f64> {
-    let system = sim.system();
-    let mut x = system.initial_state(&scenario.initial.q, &scenario.initial.qd);
-    for (k, &i) in scenario.initial.currents.iter().enumerate() {
-        x[system.current_index(k)] = i;
-    }
-    for (k, b) in scenario.initial.backlash.iter().enumerate() {
-        if let Some(b) = b {
-            x[system.backlash_index(k)] = *b;
-        }
-    }
-    x
 }
 
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
@@ -218,7 +202,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         inputs: args.inputs.clone(),
         outputs: args.outputs.clone(),
     };
-    let x0 = initial_state(&scenario, &sim);
+    let x0 = sim.system().scenario_initial_state(&scenario.initial);
     check_names(&mut system, &mut derivatives, &scenario, &selection, &x0)?;
     if let Some(n) = backend.notice {
         eprintln!("{n}");

@@ -1,32 +1,33 @@
-//! The whole drivetrain around a mechanism: state, modes, torques and the right-hand side
+//! The whole drivetrain around a mechanism: its state, modes and the right-hand side
 //! (2.117)-(2.141), with the stick-slip procedure of section 2.4.4.
 //!
-//! State `x = [q, q̇, i (one per motor, model order), θ_b (one per gear, model order)]`.
-//! `Ξ = T_ele + T_acopl + T_av + T_as + T_spring + T_ext` (2.55)-(2.58); `q̈ = J⁻¹(Ξ + f)` (2.121).
+//! State `x = [q, q̇, i (one per motor, model order), θ_b (one per gear, model order)]`
+//! ([`StateLayout`]). `Ξ = T_ele + T_acopl + T_av + T_as + T_spring + T_ext` (2.55)-(2.58);
+//! `q̈ = J⁻¹(Ξ + f)` (2.121). The stuck joints' solve is in [`super::stuck_solve`], the
+//! step-size rules in [`super::step_checks`], the outputs and their CSV columns in
+//! [`super::outputs`].
 
 use nalgebra::{DMatrix, DVector};
 
 use super::base_motion_cache::BaseMotionCache;
-use super::friction::{
-    has_dry_friction, is_stuck, numerical_damping_coefficient, slip_torque, stuck_torque,
-    viscous_torque,
-};
+use super::friction::{has_dry_friction, is_stuck, slip_torque, viscous_torque};
 use super::gear::{
     Contact, contact_event, contact_from_state, decide_contact, gear_deflection,
     shaft_torque_and_backlash_rate,
 };
-use super::linear_solve::solve_in_place;
 use super::motor::{
     Saturation, decide_saturation, electric_torque_and_current_rate, saturate_voltage,
     saturation_event, saturation_from_state,
 };
-use super::step_checks::{NUMERICAL_DAMPING_MARGIN, StepWarning};
-use super::stuck_solve::solve_with_stuck_joints;
+use super::outputs::DriveOutputs;
+use super::state_layout::StateLayout;
+use super::stuck_solve::{StuckSolveError, accelerations_with_stuck_joints};
 use crate::dynamics::{BaseMotion, Dynamics};
 use crate::forward_dynamics::ForwardDynamics;
 use crate::inputs::{BaseMotionSource, TorqueSource};
 use crate::integrate::SwitchingPolicy;
 use crate::model::{Drivetrain, InputError, Model};
+use crate::scenario::InitialState;
 use crate::system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};
 
 /// A drivetrain that does not fit the mechanism it is put on.
@@ -52,104 +53,33 @@ pub struct Modes {
     pub breaking_away: Vec<bool>,
 }
 
-/// Every torque and rate of the drivetrain at one state (under the current modes).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct DriveOutputs {
-    /// Per motor: `T_ele`, N m (2.59), (2.64), (2.69).
-    #[doc(alias = "T_ele")]
-    pub electric_torque: Vec<f64>,
-    /// Per motor: `di/dt`, A/s (2.62); 0 while saturated.
-    pub current_rate: Vec<f64>,
-    /// Per gear: `θ_d`, rad (2.79).
-    #[doc(alias = "theta_d")]
-    pub gear_deflection: Vec<f64>,
-    /// Per gear: `T_E`, N m (2.77).
-    #[doc(alias = "T_E")]
-    pub shaft_torque: Vec<f64>,
-    /// Per gear: `θ̇_b`, rad/s (2.81).
-    pub backlash_rate: Vec<f64>,
-    /// Per coordinate: `T_acopl`, N m: `−T_E/N` on a rotor, `T_E` on a load (2.75)-(2.76).
-    #[doc(alias = "T_acopl")]
-    pub coupling_torque: Vec<f64>,
-    /// Per coordinate: `T_av = −c ω`, N m (2.94)-(2.97).
-    #[doc(alias = "T_av")]
-    pub viscous_torque: Vec<f64>,
-    /// Per coordinate: `−k (q − rest)` of the elastic joints, N m.
-    pub spring_torque: Vec<f64>,
-    /// Per coordinate: `T_as`, N m (2.98)-(2.102); `|T_as| ≤ T_max`.
-    #[doc(alias = "T_as")]
-    pub dry_friction_torque: Vec<f64>,
-    /// Per coordinate: `T_outros` of a stuck joint, N m (section 2.4.4 step (v)); 0 when not stuck.
-    #[doc(alias = "T_outros")]
-    pub other_torque: Vec<f64>,
-    /// Per coordinate: the stuck joint breaks away (`|T_outros| > T_max`, (2.99)).
-    pub breaking_away: Vec<bool>,
-    /// Per coordinate: external torque from the [`TorqueSource`], N m.
-    pub external_torque: Vec<f64>,
-    /// Per coordinate: `Ξ`, the sum of all the above, N m (2.55)-(2.58).
-    #[doc(alias = "Xi")]
-    pub generalized_torque: Vec<f64>,
-    /// Per coordinate: `f`, N m (2.54).
-    pub bias: Vec<f64>,
-    /// Per coordinate: `q̈`, rad/s² (2.121).
-    pub acceleration: Vec<f64>,
-    /// Per gear: the contact side in force at this state (the held mode, or under the
-    /// `thesis` policy the side the state gives).
-    pub contact: Vec<Contact>,
-    /// Per motor: the limiter mode in force at this state (as `contact`).
-    pub saturation: Vec<Saturation>,
-}
-
-impl DriveOutputs {
-    fn new(n: usize, motors: usize, gears: usize) -> DriveOutputs {
-        let z = |k| vec![0.0; k];
-        DriveOutputs {
-            electric_torque: z(motors),
-            current_rate: z(motors),
-            gear_deflection: z(gears),
-            shaft_torque: z(gears),
-            backlash_rate: z(gears),
-            coupling_torque: z(n),
-            viscous_torque: z(n),
-            spring_torque: z(n),
-            dry_friction_torque: z(n),
-            other_torque: z(n),
-            breaking_away: vec![false; n],
-            external_torque: z(n),
-            generalized_torque: z(n),
-            bias: z(n),
-            acceleration: z(n),
-            contact: vec![Contact::Free; gears],
-            saturation: vec![Saturation::Off; motors],
-        }
-    }
-}
-
 /// A mechanism `D` with its drivetrain: motors, gears, friction, springs, and the inputs
 /// (base motion, external torques, applied voltages). Implements [`OdeSystem`] and
 /// [`SwitchedSystem`]; allocates nothing per right-hand-side call.
 pub struct DriveSystem<D: Dynamics> {
     dynamics: D,
-    drivetrain: Drivetrain,
-    coordinates: Vec<String>,
+    pub(super) drivetrain: Drivetrain,
+    pub(super) coordinates: Vec<String>,
     base: Box<dyn BaseMotionSource>,
     external: Box<dyn TorqueSource>,
-    n: usize,
+    pub(super) layout: StateLayout,
+    /// The name of each state component ([`StateLayout::names`]).
+    pub(super) state_names: Vec<String>,
     /// Indices into `drivetrain.friction` of the joints with dry friction.
-    dry: Vec<usize>,
-    commanded: Vec<f64>,
-    applied: Vec<f64>,
-    modes: Modes,
+    pub(super) dry: Vec<usize>,
+    pub(super) commanded: Vec<f64>,
+    pub(super) applied: Vec<f64>,
+    pub(super) modes: Modes,
     /// The `thesis` policy: contact and limiter decided from the state in every evaluation.
     modes_from_state: bool,
     base_cache: BaseMotionCache,
     // workspace
-    mass_matrix: DMatrix<f64>,
+    pub(super) mass_matrix: DMatrix<f64>,
     bias: DVector<f64>,
-    forward: ForwardDynamics,
+    pub(super) forward: ForwardDynamics,
     scratch_matrix: Vec<f64>,
-    scratch_vector: Vec<f64>,
-    out: DriveOutputs,
+    pub(super) scratch_vector: Vec<f64>,
+    pub(super) out: DriveOutputs,
 }
 
 impl<D: Dynamics> DriveSystem<D> {
@@ -201,12 +131,19 @@ impl<D: Dynamics> DriveSystem<D> {
             .filter(|&k| has_dry_friction(&drivetrain.friction[k]))
             .collect();
         let (m, g) = (drivetrain.motors.len(), drivetrain.gears.len());
+        let layout = StateLayout::new(n, m, g);
+        let state_names = layout.names(
+            &coordinates,
+            drivetrain.motors.iter().map(|m| m.name.as_str()),
+            drivetrain.gears.iter().map(|g| g.name.as_str()),
+        );
         Ok(DriveSystem {
             dynamics,
             coordinates,
             base,
             external,
-            n,
+            layout,
+            state_names,
             dry,
             commanded: vec![0.0; m],
             applied: vec![0.0; m],
@@ -243,7 +180,18 @@ impl<D: Dynamics> DriveSystem<D> {
 
     /// Number of coordinates `n`.
     pub fn dof(&self) -> usize {
-        self.n
+        self.layout.dof()
+    }
+
+    /// Where each part of the state lies.
+    pub fn layout(&self) -> &StateLayout {
+        &self.layout
+    }
+
+    /// The name of each state component: `COORD`, `COORD_dot`, `i_MOTOR`, `theta_b_GEAR` (the
+    /// output columns' and `[initial]`'s spelling).
+    pub fn state_names(&self) -> &[String] {
+        &self.state_names
     }
 
     pub fn drivetrain(&self) -> &Drivetrain {
@@ -259,16 +207,6 @@ impl<D: Dynamics> DriveSystem<D> {
         &mut self.dynamics
     }
 
-    /// Index of motor `k`'s current in the state.
-    pub fn current_index(&self, k: usize) -> usize {
-        2 * self.n + k
-    }
-
-    /// Index of gear `k`'s backlash angle in the state.
-    pub fn backlash_index(&self, k: usize) -> usize {
-        2 * self.n + self.drivetrain.motors.len() + k
-    }
-
     /// Projects a state onto the limits that the next mode decision enforces: each current into
     /// `[−i_L, i_L]`, each backlash angle into `[−η, η]` — exactly the clamps of
     /// [`SwitchedSystem::update_modes`], without changing any mode. A fixed step under the
@@ -278,12 +216,12 @@ impl<D: Dynamics> DriveSystem<D> {
     pub fn project_onto_limits(&self, x: &mut [f64]) {
         for (k, motor) in self.drivetrain.motors.iter().enumerate() {
             if let Some(i_l) = motor.current_limit {
-                let i = &mut x[self.current_index(k)];
+                let i = &mut x[self.layout.current(k)];
                 *i = i.clamp(-i_l, i_l);
             }
         }
         for (k, gear) in self.drivetrain.gears.iter().enumerate() {
-            let b = &mut x[self.backlash_index(k)];
+            let b = &mut x[self.layout.backlash_angle(k)];
             *b = b.clamp(-gear.backlash, gear.backlash);
         }
     }
@@ -331,11 +269,8 @@ impl<D: Dynamics> DriveSystem<D> {
     /// The initial state for coordinates `q` and rates `qd`: currents 0 and, per docs/conventions.md,
     /// `θ_b(0) = clip(θ_d(0), −η, η)` so that no hidden deflection relaxes at t = 0.
     pub fn initial_state(&self, q: &[f64], qd: &[f64]) -> Vec<f64> {
-        assert!(
-            q.len() == self.n && qd.len() == self.n,
-            "q and q̇ need {} entries",
-            self.n
-        );
+        let n = self.layout.dof();
+        assert!(q.len() == n && qd.len() == n, "q and q̇ need {n} entries");
         let mut x = Vec::with_capacity(self.dimension());
         x.extend_from_slice(q);
         x.extend_from_slice(qd);
@@ -347,35 +282,42 @@ impl<D: Dynamics> DriveSystem<D> {
         x
     }
 
-    fn state_name(&self, k: usize) -> String {
-        let (n, m) = (self.n, self.drivetrain.motors.len());
-        if k < n {
-            format!("q[{}]", self.coordinates[k])
-        } else if k < 2 * n {
-            format!("q_dot[{}]", self.coordinates[k - n])
-        } else if k < 2 * n + m {
-            format!("i_{}", self.drivetrain.motors[k - 2 * n].name)
-        } else {
-            format!("theta_b_{}", self.drivetrain.gears[k - 2 * n - m].name)
+    /// The state a scenario's `[initial]` gives: [`DriveSystem::initial_state`] of its `q`, `q̇`,
+    /// with its currents, and its backlash angles where given.
+    pub fn scenario_initial_state(&self, initial: &InitialState) -> Vec<f64> {
+        let mut x = self.initial_state(&initial.q, &initial.qd);
+        for (k, &i) in initial.currents.iter().enumerate() {
+            x[self.layout.current(k)] = i;
         }
+        for (k, b) in initial.backlash.iter().enumerate() {
+            if let Some(b) = b {
+                x[self.layout.backlash_angle(k)] = *b;
+            }
+        }
+        x
     }
 
     /// Evaluates every torque and the accelerations at `(t, x)` under the current modes into
-    /// `self.out`. No allocation except on error.
-    fn evaluate(&mut self, t: f64, x: &[f64]) -> Result<(), RhsError> {
-        let n = self.n;
-        let m = self.drivetrain.motors.len();
+    /// `self.out`, in the order of (2.55)-(2.58): external torques, motors, gears, friction and
+    /// springs, then `q̈` (2.121). No allocation except on error.
+    pub(super) fn evaluate(&mut self, t: f64, x: &[f64]) -> Result<(), RhsError> {
         if let Some(k) = x.iter().position(|v| !v.is_finite()) {
             return Err(RhsError::NonFinite(format!(
                 "state {} = {}",
-                self.state_name(k),
-                x[k]
+                self.state_names[k], x[k]
             )));
         }
-        let q = &x[..n];
-        let qd = &x[n..2 * n];
-        let currents = &x[2 * n..2 * n + m];
-        let backlash = &x[2 * n + m..];
+        let x = self.layout.parts(x);
+        self.mechanism(t, x.q, x.qd)?;
+        self.external_torques(t)?;
+        self.motor_torques(x.currents, x.qd);
+        self.gear_torques(x.q, x.qd, x.backlash);
+        self.friction_and_spring_torques(x.q, x.qd);
+        self.accelerations(t, x.qd)
+    }
+
+    /// `J` and `f` at `(q, q̇)` and the base motion at `t` (2.54).
+    fn mechanism(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), RhsError> {
         let base = self.base_cache.get(self.base.as_ref(), t);
         self.dynamics
             .mass_matrix_and_bias(q, qd, base, &mut self.mass_matrix, &mut self.bias);
@@ -385,6 +327,11 @@ impl<D: Dynamics> DriveSystem<D> {
         if self.bias.as_slice().iter().any(|v| !v.is_finite()) {
             return Err(RhsError::NonFinite(format!("bias f at t = {t}")));
         }
+        Ok(())
+    }
+
+    /// `T_ext` at `t`; every per-coordinate torque reset, `Ξ` starting from `T_ext`.
+    fn external_torques(&mut self, t: f64) -> Result<(), RhsError> {
         let out = &mut self.out;
         self.external.torques(t, &mut out.external_torque);
         if let Some(j) = out.external_torque.iter().position(|v| !v.is_finite()) {
@@ -393,7 +340,7 @@ impl<D: Dynamics> DriveSystem<D> {
                 self.coordinates[j]
             )));
         }
-        for j in 0..n {
+        for j in 0..self.layout.dof() {
             out.coupling_torque[j] = 0.0;
             out.viscous_torque[j] = 0.0;
             out.spring_torque[j] = 0.0;
@@ -403,7 +350,12 @@ impl<D: Dynamics> DriveSystem<D> {
             out.generalized_torque[j] = out.external_torque[j];
             out.bias[j] = self.bias[j];
         }
-        // motors (2.59)-(2.69)
+        Ok(())
+    }
+
+    /// The motors (2.59)-(2.69): `T_ele` added to `Ξ`, `di/dt`.
+    fn motor_torques(&mut self, currents: &[f64], qd: &[f64]) {
+        let out = &mut self.out;
         for (k, motor) in self.drivetrain.motors.iter().enumerate() {
             let mode = if self.modes_from_state {
                 saturation_from_state(motor, currents[k], self.applied[k], qd[motor.joint])
@@ -422,7 +374,11 @@ impl<D: Dynamics> DriveSystem<D> {
             out.current_rate[k] = di;
             out.generalized_torque[motor.joint] += t_ele;
         }
-        // gears (2.74)-(2.93)
+    }
+
+    /// The gears (2.74)-(2.93): `T_E`, `θ̇_b`, the coupling torques `T_acopl`.
+    fn gear_torques(&mut self, q: &[f64], qd: &[f64], backlash: &[f64]) {
+        let out = &mut self.out;
         for (k, gear) in self.drivetrain.gears.iter().enumerate() {
             let (theta_d, theta_d_rate) = gear_deflection(gear, q, qd);
             let contact = if self.modes_from_state {
@@ -439,7 +395,12 @@ impl<D: Dynamics> DriveSystem<D> {
             out.coupling_torque[gear.rotor] -= t_e / gear.ratio;
             out.coupling_torque[gear.load] += t_e;
         }
-        // viscous friction (2.94)-(2.97) and slip dry friction (2.98)
+    }
+
+    /// Viscous friction (2.94)-(2.97), the slipping joints' dry friction (2.98), the elastic
+    /// joints' springs.
+    fn friction_and_spring_torques(&mut self, q: &[f64], qd: &[f64]) {
+        let out = &mut self.out;
         for friction in &self.drivetrain.friction {
             let j = friction.joint;
             out.viscous_torque[j] = viscous_torque(friction, qd[j]);
@@ -447,82 +408,57 @@ impl<D: Dynamics> DriveSystem<D> {
                 out.dry_friction_torque[j] = slip_torque(friction, qd[j]);
             }
         }
-        // elastic joints
         for spring in &self.drivetrain.springs {
             out.spring_torque[spring.joint] -= spring.stiffness * (q[spring.joint] - spring.rest);
         }
+    }
+
+    /// `Ξ` summed and `q̈ = J⁻¹ (Ξ + f)` (2.121) by a Cholesky solve (`J` is symmetric positive
+    /// definite); with stuck joints, their `T_outros` and `T_as` first
+    /// ([`accelerations_with_stuck_joints`], (2.99)-(2.106)).
+    fn accelerations(&mut self, t: f64, qd: &[f64]) -> Result<(), RhsError> {
+        let out = &mut self.out;
         // F + T_as(slipping): the right-hand side of (2.106) with the stuck joints' T_as left out
         let rhs = &mut self.scratch_vector;
-        for j in 0..n {
+        for j in 0..self.layout.dof() {
             out.generalized_torque[j] += out.coupling_torque[j]
                 + out.viscous_torque[j]
                 + out.spring_torque[j]
                 + out.dry_friction_torque[j];
             rhs[j] = out.generalized_torque[j] + out.bias[j];
         }
-        // q̈ = J⁻¹ (F + T_as)  (2.121), by a Cholesky solve (J is symmetric positive definite).
-        if self
+        let any_stuck = self
             .dry
             .iter()
-            .any(|&k| self.modes.stuck[self.drivetrain.friction[k].joint])
-        {
-            // Stuck joints: T_outros from the column-replaced solve, then T_as (2.99)-(2.104).
-            // The column-replaced solve z gives J [z_M; 0] = F − Σ_s T_outros,s e_s (rows of the
-            // moving joints M and of the stuck joints s), so with r_s = T_as,s + T_outros,s
-            //   q̈ = J⁻¹ (F + Σ_s T_as,s e_s) = [z_M; 0] + J⁻¹ Σ_s r_s e_s,
-            // which is (2.121) itself, written so that the stuck joints' accelerations come from
-            // the same solve as their T_outros: a joint held exactly (r_s = 0, i.e. ω = 0 and no
-            // clipping) gets q̈_s = 0 exactly and the moving joints exactly the accelerations the
-            // column-replaced solve implies. A separate solve of J q̈ = F + T_as would leave
-            // roundoff in q̈_s, which grows when μ violates the (2.104) rule. J is factored even
-            // when every r_s is 0, so that a J that is not positive definite is always reported.
-            solve_with_stuck_joints(
-                self.mass_matrix.as_slice(),
+            .any(|&k| self.modes.stuck[self.drivetrain.friction[k].joint]);
+        let solved = if any_stuck {
+            accelerations_with_stuck_joints(
+                &self.mass_matrix,
                 &self.modes.stuck,
+                &self.dry,
+                &self.drivetrain.friction,
+                qd,
                 rhs,
                 &mut self.scratch_matrix,
-                &mut out.acceleration,
+                &mut self.forward,
+                out,
             )
-            .map_err(|_| {
-                RhsError::Singular(format!(
-                    "column-replaced system of the stuck joints (2.106) at t = {t}"
-                ))
-            })?;
-            rhs.fill(0.0);
-            for &k in &self.dry {
-                let friction = &self.drivetrain.friction[k];
-                let j = friction.joint;
-                if self.modes.stuck[j] {
-                    let t_outros = out.acceleration[j];
-                    let (t_as, away) = stuck_torque(friction, t_outros, qd[j]);
-                    out.other_torque[j] = t_outros;
-                    out.breaking_away[j] = away;
-                    out.dry_friction_torque[j] = t_as;
-                    out.generalized_torque[j] += t_as;
-                    out.acceleration[j] = 0.0;
-                    rhs[j] = t_as + t_outros;
-                }
-            }
-            self.forward
-                .solve_in_place(&self.mass_matrix, rhs)
-                .map_err(|_| {
-                    RhsError::Singular(format!(
-                        "mass matrix J (2.121) not positive definite at t = {t}"
-                    ))
-                })?;
-            for (a, r) in out.acceleration.iter_mut().zip(rhs.iter()) {
-                *a += r;
-            }
         } else {
             out.acceleration.copy_from_slice(rhs);
             self.forward
                 .solve_in_place(&self.mass_matrix, &mut out.acceleration)
-                .map_err(|_| {
-                    RhsError::Singular(format!(
-                        "mass matrix J (2.121) not positive definite at t = {t}"
-                    ))
-                })?;
-        }
+                .map_err(|_| StuckSolveError::NotPositiveDefinite)
+        };
+        solved.map_err(|e| {
+            RhsError::Singular(match e {
+                StuckSolveError::ColumnReplacedSingular { .. } => {
+                    format!("column-replaced system of the stuck joints (2.106) at t = {t}")
+                }
+                StuckSolveError::NotPositiveDefinite => {
+                    format!("mass matrix J (2.121) not positive definite at t = {t}")
+                }
+            })
+        })?;
         if let Some(j) = out.acceleration.iter().position(|v| !v.is_finite()) {
             return Err(RhsError::NonFinite(format!(
                 "acceleration of {} at t = {t}",
@@ -538,90 +474,14 @@ impl<D: Dynamics> DriveSystem<D> {
         Ok(&self.out)
     }
 
-    /// Names of the CSV columns of [`DriveSystem::write_outputs`], in order: `i_<motor>`,
-    /// `theta_b_<gear>`, `u_cmd_<motor>`, `u_<motor>`, `T_ele_<motor>`, `T_E_<gear>`,
-    /// `T_as_<joint>`, `T_outros_<joint>`, `stuck_<joint>` (dry-friction joints),
-    /// `saturated_<motor>`, `contact_<gear>`.
-    pub fn output_names(&self) -> Vec<String> {
-        let motors: Vec<&str> = self
-            .drivetrain
-            .motors
-            .iter()
-            .map(|m| m.name.as_str())
-            .collect();
-        let gears: Vec<&str> = self
-            .drivetrain
-            .gears
-            .iter()
-            .map(|g| g.name.as_str())
-            .collect();
-        let dry: Vec<&str> = self
-            .dry
-            .iter()
-            .map(|&k| self.coordinates[self.drivetrain.friction[k].joint].as_str())
-            .collect();
-        let mut names = Vec::new();
-        let mut add = |prefix: &str, list: &[&str]| {
-            names.extend(list.iter().map(|s| format!("{prefix}_{s}")))
-        };
-        add("i", &motors);
-        add("theta_b", &gears);
-        add("u_cmd", &motors);
-        add("u", &motors);
-        add("T_ele", &motors);
-        add("T_E", &gears);
-        add("T_as", &dry);
-        add("T_outros", &dry);
-        add("stuck", &dry);
-        add("saturated", &motors);
-        add("contact", &gears);
-        names
-    }
-
-    /// Writes the columns named by [`DriveSystem::output_names`] at `(t, x)` into `row`.
-    /// Flags: `stuck` 1/0, `saturated` +1/−1/0, `contact` as [`Contact::code`], the modes in
-    /// force at that state. The state columns `i_<motor>`, `theta_b_<gear>` are the state
-    /// projected onto `[−i_L, i_L]`, `[−η, η]` ([`DriveSystem::project_onto_limits`]: what the
-    /// limiter lets through and the gap allows); the torques are those of the state itself.
-    pub fn write_outputs(&mut self, t: f64, x: &[f64], row: &mut [f64]) -> Result<(), RhsError> {
-        self.evaluate(t, x)?;
-        let n = self.n;
-        let m = self.drivetrain.motors.len();
-        let mut c = 0;
-        let mut put = |v: f64| {
-            row[c] = v;
-            c += 1;
-        };
-        for (k, motor) in self.drivetrain.motors.iter().enumerate() {
-            let i_l = motor.current_limit.unwrap_or(f64::INFINITY);
-            put(x[2 * n + k].clamp(-i_l, i_l));
-        }
-        for (k, gear) in self.drivetrain.gears.iter().enumerate() {
-            put(x[2 * n + m + k].clamp(-gear.backlash, gear.backlash));
-        }
-        self.commanded.iter().for_each(|&v| put(v));
-        self.applied.iter().for_each(|&v| put(v));
-        self.out.electric_torque.iter().for_each(|&v| put(v));
-        self.out.shaft_torque.iter().for_each(|&v| put(v));
-        let joints = self.dry.iter().map(|&k| self.drivetrain.friction[k].joint);
-        joints
-            .clone()
-            .for_each(|j| put(self.out.dry_friction_torque[j]));
-        joints.clone().for_each(|j| put(self.out.other_torque[j]));
-        joints.for_each(|j| put(if self.modes.stuck[j] { 1.0 } else { 0.0 }));
-        self.out.saturation.iter().for_each(|s| put(s.sign()));
-        self.out.contact.iter().for_each(|c| put(c.code()));
-        Ok(())
-    }
-
     /// The contact and limiter part of [`SwitchedSystem::update_modes`].
     fn update_contacts_and_limiters(&mut self, x: &mut [f64]) -> ModeUpdate {
-        let n = self.n;
-        let m = self.drivetrain.motors.len();
+        let layout = self.layout;
         let mut update = ModeUpdate::default();
         for (k, gear) in self.drivetrain.gears.iter().enumerate() {
-            let (theta_d, theta_d_rate) = gear_deflection(gear, &x[..n], &x[n..2 * n]);
-            let theta_b = &mut x[2 * n + m + k];
+            let (theta_d, theta_d_rate) =
+                gear_deflection(gear, &x[layout.positions()], &x[layout.rates()]);
+            let theta_b = &mut x[layout.backlash_angle(k)];
             let (contact, changed) = if self.modes_from_state {
                 (contact_from_state(gear, theta_d, *theta_b), false)
             } else {
@@ -632,8 +492,8 @@ impl<D: Dynamics> DriveSystem<D> {
             self.modes.contact[k] = contact;
         }
         for (k, motor) in self.drivetrain.motors.iter().enumerate() {
-            let rate = x[n + motor.joint];
-            let current = &mut x[2 * n + k];
+            let rate = x[layout.rate(motor.joint)];
+            let current = &mut x[layout.current(k)];
             let (mode, changed) = if self.modes_from_state {
                 let mode = saturation_from_state(motor, *current, self.applied[k], rate);
                 (mode, false)
@@ -651,136 +511,29 @@ impl<D: Dynamics> DriveSystem<D> {
     pub fn last_other_torque(&self, j: usize) -> f64 {
         self.out.other_torque[j]
     }
-
-    /// `J_eff = 1/(J⁻¹)_jj` of joint `j` from the mass matrix of the last evaluation (the Schur
-    /// complement of `J` on the joint, the others free): solves `J y = e_j`.
-    fn effective_inertia(&mut self, j: usize, t: f64) -> Result<f64, RhsError> {
-        let n = self.n;
-        for r in 0..n {
-            for c in 0..n {
-                self.scratch_matrix[r * n + c] = self.mass_matrix[(r, c)];
-            }
-            self.scratch_vector[r] = if r == j { 1.0 } else { 0.0 };
-        }
-        solve_in_place(&mut self.scratch_matrix, &mut self.scratch_vector, n)
-            .map_err(|_| RhsError::Singular(format!("mass matrix J at t = {t}")))?;
-        Ok(1.0 / self.scratch_vector[j])
-    }
-
-    /// The rules of the dry friction that depend on `J` — the μ rule of (2.104) and the band
-    /// rule with the dry-friction deceleration `T_din/J_eff` — at `(t, x)` with the current `J`:
-    /// the number broken. For checks along a run (the simulator, at every control period): no
-    /// allocation.
-    pub fn count_inertia_step_rule_breaks(
-        &mut self,
-        t: f64,
-        x: &[f64],
-        step: f64,
-    ) -> Result<u32, RhsError> {
-        if self.dry.is_empty() {
-            return Ok(0);
-        }
-        self.evaluate(t, x)?;
-        let mut broken = 0;
-        for e in 0..self.dry.len() {
-            let friction = &self.drivetrain.friction[self.dry[e]];
-            let (j, c_num) = (friction.joint, numerical_damping_coefficient(friction));
-            let (t_din, w_min) = (friction.dynamic, friction.stick_velocity);
-            let effective_inertia = self.effective_inertia(j, t)?;
-            broken += u32::from(effective_inertia / c_num < NUMERICAL_DAMPING_MARGIN * step);
-            broken += u32::from(step * t_din / effective_inertia >= 2.0 * w_min);
-        }
-        Ok(broken)
-    }
-
-    /// Checks the step-size rules (`step_checks.rs`) at `(t, x)` under the current modes (call
-    /// after [`SwitchedSystem::update_modes`]): of the dry friction (μ rule of (2.104) with the
-    /// effective inertia, band rule `h|ω̇| < 2ω_min`) and of the motors (`h < L/R`). For
-    /// start-up: allocates.
-    pub fn check_step_size(
-        &mut self,
-        t: f64,
-        x: &[f64],
-        step: f64,
-    ) -> Result<Vec<StepWarning>, RhsError> {
-        self.evaluate(t, x)?;
-        let mut warnings = Vec::new();
-        for e in 0..self.dry.len() {
-            let k = self.dry[e];
-            let friction = &self.drivetrain.friction[k];
-            let j = friction.joint;
-            let name = self.coordinates[j].clone();
-            let effective_inertia = self.effective_inertia(j, t)?;
-            let friction = &self.drivetrain.friction[k];
-            let c_num = numerical_damping_coefficient(friction);
-            let time_constant = effective_inertia / c_num;
-            if time_constant < NUMERICAL_DAMPING_MARGIN * step {
-                warnings.push(StepWarning::NumericalDamping {
-                    joint: name.clone(),
-                    effective_inertia,
-                    numerical_damping: c_num,
-                    time_constant,
-                    step,
-                });
-            }
-            let w_min = friction.stick_velocity;
-            let dry_deceleration = friction.dynamic / effective_inertia;
-            if step * dry_deceleration >= 2.0 * w_min {
-                warnings.push(StepWarning::StickBand {
-                    joint: name.clone(),
-                    acceleration: dry_deceleration,
-                    stick_velocity: w_min,
-                    step,
-                    cause: "dry friction T_din / J_eff alone",
-                });
-            }
-            let a = self.out.acceleration[j];
-            if step * a.abs() >= 2.0 * w_min {
-                warnings.push(StepWarning::StickBand {
-                    joint: name,
-                    acceleration: a,
-                    stick_velocity: w_min,
-                    step,
-                    cause: "acceleration at the initial state",
-                });
-            }
-        }
-        for motor in &self.drivetrain.motors {
-            let time_constant = motor.inductance / motor.resistance;
-            if time_constant <= step {
-                warnings.push(StepWarning::ElectricalTimeConstant {
-                    motor: motor.name.clone(),
-                    time_constant,
-                    step,
-                });
-            }
-        }
-        Ok(warnings)
-    }
 }
 
 impl<D: Dynamics> OdeSystem for DriveSystem<D> {
     fn dimension(&self) -> usize {
-        2 * self.n + self.drivetrain.motors.len() + self.drivetrain.gears.len()
+        self.layout.dimension()
     }
 
     fn second_order_dimension(&self) -> usize {
-        self.n
+        self.layout.dof()
     }
 
     /// (2.117)-(2.141): `[q̇, q̈, di/dt, θ̇_b]` under the current modes.
     fn derivative(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
         self.evaluate(t, x)?;
-        let n = self.n;
-        let m = self.drivetrain.motors.len();
-        dx[..n].copy_from_slice(&x[n..2 * n]);
-        dx[n..2 * n].copy_from_slice(&self.out.acceleration);
-        dx[2 * n..2 * n + m].copy_from_slice(&self.out.current_rate);
-        dx[2 * n + m..].copy_from_slice(&self.out.backlash_rate);
+        let layout = self.layout;
+        dx[layout.positions()].copy_from_slice(&x[layout.rates()]);
+        dx[layout.rates()].copy_from_slice(&self.out.acceleration);
+        dx[layout.currents()].copy_from_slice(&self.out.current_rate);
+        dx[layout.backlash_angles()].copy_from_slice(&self.out.backlash_rate);
         if let Some(k) = dx.iter().position(|v| !v.is_finite()) {
             return Err(RhsError::NonFinite(format!(
                 "derivative of {} at t = {t}",
-                self.state_name(k)
+                self.state_names[k]
             )));
         }
         Ok(())
@@ -796,12 +549,11 @@ impl<D: Dynamics> SwitchedSystem for DriveSystem<D> {
     /// evaluation) and nothing is projected.
     fn update_modes(&mut self, t: f64, x: &mut [f64]) -> ModeUpdate {
         let mut update = self.update_contacts_and_limiters(x);
-        let n = self.n;
         let mut any_stuck = false;
         for &k in &self.dry {
             let friction = &self.drivetrain.friction[k];
             let j = friction.joint;
-            let stuck = is_stuck(friction, x[n + j]);
+            let stuck = is_stuck(friction, x[self.layout.rate(j)]);
             update.switches += usize::from(stuck != self.modes.stuck[j]);
             self.modes.stuck[j] = stuck;
             any_stuck |= stuck;
@@ -830,8 +582,7 @@ impl<D: Dynamics> SwitchedSystem for DriveSystem<D> {
 
     /// On an evaluation error the `T_outros` entries are NaN (the next derivative call reports it).
     fn events(&mut self, t: f64, x: &[f64], g: &mut [f64]) {
-        let n = self.n;
-        let m = self.drivetrain.motors.len();
+        let layout = self.layout;
         let d = self.dry.len();
         let any_stuck = self
             .dry
@@ -841,7 +592,7 @@ impl<D: Dynamics> SwitchedSystem for DriveSystem<D> {
         for (e, &k) in self.dry.iter().enumerate() {
             let friction = &self.drivetrain.friction[k];
             let j = friction.joint;
-            g[e] = x[n + j].abs() - friction.stick_velocity;
+            g[e] = x[layout.rate(j)].abs() - friction.stick_velocity;
             g[d + e] = match (self.modes.stuck[j], ok) {
                 (false, _) => 1.0,
                 (true, true) => friction.static_max - self.out.other_torque[j].abs(),
@@ -850,13 +601,14 @@ impl<D: Dynamics> SwitchedSystem for DriveSystem<D> {
         }
         let mut c = 2 * d;
         for (k, gear) in self.drivetrain.gears.iter().enumerate() {
-            let (theta_d, theta_d_rate) = gear_deflection(gear, &x[..n], &x[n..2 * n]);
+            let (theta_d, theta_d_rate) =
+                gear_deflection(gear, &x[layout.positions()], &x[layout.rates()]);
             g[c] = contact_event(
                 gear,
                 self.modes.contact[k],
                 theta_d,
                 theta_d_rate,
-                x[2 * n + m + k],
+                x[layout.backlash_angle(k)],
             );
             c += 1;
         }
@@ -864,9 +616,9 @@ impl<D: Dynamics> SwitchedSystem for DriveSystem<D> {
             g[c] = saturation_event(
                 motor,
                 self.modes.saturation[k],
-                x[2 * n + k],
+                x[layout.current(k)],
                 self.applied[k],
-                x[n + motor.joint],
+                x[layout.rate(motor.joint)],
             );
             c += 1;
         }

@@ -1,7 +1,8 @@
 //! Dense linear solve `A x = b` by Gaussian elimination with partial pivoting, in place.
 //!
-//! Used for the accelerations `J q̈ = Ξ + f` (2.121) and for the column-replaced system of the
-//! stuck joints (2.106), whose matrix is not symmetric. No allocation: the caller owns `a` and `b`.
+//! Used for the column-replaced system of the stuck joints (2.106), whose matrix is not
+//! symmetric (`J` itself is solved by its Cholesky factor, [`crate::forward_dynamics`]). No
+//! allocation: the caller owns `a` and `b`.
 
 /// Relative pivot threshold: a pivot below `PIVOT_TOLERANCE · max|A|` counts as singular.
 const PIVOT_TOLERANCE: f64 = 1e-13;

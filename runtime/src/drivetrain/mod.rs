@@ -4,12 +4,16 @@
 //! - [`motor`]: DC motor and current limiter (2.59)-(2.69), voltage saturation (2.142)-(2.145).
 //! - [`gear`]: flexible, damped gear with backlash (2.74)-(2.93).
 //! - [`friction`]: viscous (2.94)-(2.97) and stick-slip dry friction (2.98)-(2.104).
-//! - [`stuck_solve`]: the column-replaced solve that gives `T_outros` (section 2.4.4, (2.106)).
+//! - [`stuck_solve`]: the stuck joints, section 2.4.4 and (2.99)-(2.106) whole: `T_outros` by the
+//!   column-replaced solve, their `T_as`, the accelerations.
 //! - [`base_motion_cache`]: the base motion remembered at the last two instants.
-//! - [`linear_solve`]: the in-place dense solve both use.
-//! - [`step_checks`]: the step-size rules of the dry friction, reported as warnings.
+//! - [`linear_solve`]: the in-place Gaussian elimination of the column-replaced system.
+//! - [`step_checks`]: the step-size rules of the dry friction and the motors, reported as
+//!   warnings.
 //! - [`zoh`]: the zero-order hold with delay of section 2.5 (i)-(v).
-//! - [`drive_system`]: state, modes, torques and right-hand side (2.117)-(2.141).
+//! - [`state_layout`]: where `q`, `q̇`, `i`, `θ_b` lie in the state, and their names.
+//! - [`outputs`]: every torque and rate at a state, and the CSV columns written from them.
+//! - [`drive_system`]: modes and the right-hand side (2.117)-(2.141).
 //!
 //! Equations, readings and mode logic: `docs/drivetrain.md`.
 
@@ -19,12 +23,16 @@ pub mod friction;
 pub mod gear;
 pub mod linear_solve;
 pub mod motor;
+pub mod outputs;
+pub mod state_layout;
 pub mod step_checks;
 pub mod stuck_solve;
 pub mod zoh;
 
-pub use drive_system::{DriveOutputs, DriveSetupError, DriveSystem, Modes};
+pub use drive_system::{DriveSetupError, DriveSystem, Modes};
 pub use gear::Contact;
 pub use motor::{Saturation, saturate_voltage};
+pub use outputs::DriveOutputs;
+pub use state_layout::{StateLayout, StateParts};
 pub use step_checks::StepWarning;
 pub use zoh::{ControlPeriodError, ZeroOrderHold, steps_per_control_period};

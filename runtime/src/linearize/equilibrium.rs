@@ -69,25 +69,24 @@ pub fn find_equilibrium<D: Dynamics>(
     t: f64,
     start: &[f64],
 ) -> Result<Equilibrium, LinearizeError> {
-    let n = system.dof();
-    let size = system.dimension();
+    let layout = *system.layout();
     let mut x = start.to_vec();
-    x[n..2 * n].iter_mut().for_each(|v| *v = 0.0);
+    x[layout.rates()].iter_mut().for_each(|v| *v = 0.0);
     // z = [q, i, θ_b]: every state but the rates, and but the backlash angles that are not free
     // (no gap: θ_b ≡ 0; c_s = 0: θ_b = clip(θ_d) is set by the mode update); residual rows:
     // every rate of change but dq/dt
     let gears = &system.drivetrain().gears;
-    let first_gear = size - gears.len();
     let free_backlash = |k: usize| gears[k].backlash > 0.0 && gears[k].damping > 0.0;
-    let unknowns: Vec<usize> = (0..n)
-        .chain(2 * n..first_gear)
+    let unknowns: Vec<usize> = layout
+        .positions()
+        .chain(layout.currents())
         .chain(
             (0..gears.len())
                 .filter(|&k| free_backlash(k))
-                .map(|k| first_gear + k),
+                .map(|k| layout.backlash_angle(k)),
         )
         .collect();
-    let rows: Vec<usize> = (n..size).collect();
+    let rows: Vec<usize> = (layout.rates().start..layout.dimension()).collect();
     let (mut residual, mut norm) = residual_at(system, policy, t, &mut x, &rows)?;
     let reference = largest(&residual).max(1.0);
     for iteration in 0..=MAX_ITERATIONS {

@@ -93,17 +93,6 @@ pub fn base_input_names(angles: &[String; 3]) -> Vec<String> {
     names
 }
 
-/// The state names as the CSV writes them: `<q>`, `<q>_dot`, `i_<motor>`, `theta_b_<gear>`.
-pub fn state_names<D: Dynamics>(system: &DriveSystem<D>) -> Vec<String> {
-    let coordinates = system.coordinates();
-    let mut names: Vec<String> = coordinates.to_vec();
-    names.extend(coordinates.iter().map(|c| format!("{c}_dot")));
-    let d = system.drivetrain();
-    names.extend(d.motors.iter().map(|m| format!("i_{}", m.name)));
-    names.extend(d.gears.iter().map(|g| format!("theta_b_{}", g.name)));
-    names
-}
-
 /// Names of the input columns of `p` after the state: `u_<motor>`, `T_ext_<coordinate>`, base.
 fn input_names<D: Dynamics>(system: &DriveSystem<D>, base_angles: &[String; 3]) -> Vec<String> {
     let mut names: Vec<String> = system
@@ -119,8 +108,8 @@ fn input_names<D: Dynamics>(system: &DriveSystem<D>, base_angles: &[String; 3]) 
 
 /// The Jacobian of `τ` spread over the columns of `p` (zero in `i`, `θ_b`, `u`, `T_ext`).
 fn spread(jacobian: &InverseDynamicsJacobian, c: &Columns) -> DMatrix<f64> {
-    let mut out = DMatrix::zeros(c.n, c.total());
-    for j in 0..c.n {
+    let mut out = DMatrix::zeros(c.state.dof(), c.total());
+    for j in 0..c.state.dof() {
         out.set_column(c.q(j), &jacobian.q.column(j));
         out.set_column(c.qd(j), &jacobian.qd.column(j));
     }
@@ -197,9 +186,7 @@ pub fn plant_jacobian<D: Dynamics>(
     let d = system.drivetrain().clone();
     let n = system.dof();
     let c = Columns {
-        n,
-        motors: d.motors.len(),
-        gears: d.gears.len(),
+        state: *system.layout(),
     };
     let stuck_set: Vec<bool> = (0..n)
         .map(|j| {
@@ -210,7 +197,7 @@ pub fn plant_jacobian<D: Dynamics>(
         })
         .collect();
     let drivetrain = DrivetrainPartials::new(&d, x, &out, &c);
-    let (q, qd) = (&x[..n], &x[n..2 * n]);
+    let (q, qd) = (&x[c.state.positions()], &x[c.state.rates()]);
     let mechanism = derivatives.mechanism().clone();
     let mut mass = DMatrix::zeros(n, n);
     mass_matrix(&mechanism, &mut Workspace::new(&mechanism), q, &mut mass);
@@ -254,10 +241,10 @@ pub fn plant_jacobian<D: Dynamics>(
         derivative[(c.q(j), c.qd(j))] = 1.0;
         derivative.set_row(c.qd(j), &acceleration.row(j));
     }
-    for k in 0..c.motors {
+    for k in 0..c.state.motors() {
         derivative.set_row(c.current(k), &drivetrain.current_rate.row(k));
     }
-    for k in 0..c.gears {
+    for k in 0..c.state.gears() {
         derivative.set_row(c.backlash(k), &drivetrain.backlash_rate.row(k));
     }
     Ok(PlantJacobian {
@@ -298,7 +285,6 @@ fn describe_modes<D: Dynamics>(
         };
         modes.push((format!("gear {}", g.name), mode.to_string()));
     }
-    let n = system.dof();
     for f in d.friction.iter().filter(|f| has_dry_friction(f)) {
         let j = f.joint;
         let mode = if !jac.stuck_set[j] {
@@ -306,7 +292,8 @@ fn describe_modes<D: Dynamics>(
         } else if out.breaking_away[j] {
             "stuck, breaking away (T_as = -T_max sign T_outros)".to_string()
         } else {
-            let unclipped = -out.other_torque[j] - numerical_damping_coefficient(f) * x[n + j];
+            let rate = x[system.layout().rate(j)];
+            let unclipped = -out.other_torque[j] - numerical_damping_coefficient(f) * rate;
             if unclipped.abs() > f.static_max {
                 "stuck, T_as clipped to T_max".to_string()
             } else {
@@ -332,7 +319,7 @@ pub fn linearize<D: Dynamics>(
     let c = jac.columns;
     let all_inputs = input_names(system, base_angles);
     let inputs = if selection.inputs.is_empty() {
-        all_inputs[..c.motors].to_vec()
+        all_inputs[..c.state.motors()].to_vec()
     } else {
         selection.inputs.clone()
     };
@@ -365,7 +352,7 @@ pub fn linearize<D: Dynamics>(
         modes: describe_modes(system, &jac, x),
     };
     Ok(LinearModel {
-        state_names: state_names(system),
+        state_names: system.state_names().to_vec(),
         input_names: inputs,
         output_names: outputs,
         a: jac.derivative.select_columns(&states),
@@ -471,7 +458,7 @@ fn known_flag<D: Dynamics>(system: &DriveSystem<D>, name: &str) -> bool {
 /// Every output name the model accepts: the state columns and the drivetrain's columns except
 /// the commanded voltages.
 pub fn output_names<D: Dynamics>(system: &DriveSystem<D>) -> Vec<String> {
-    let mut names: Vec<String> = state_names(system)[..2 * system.dof()].to_vec();
+    let mut names: Vec<String> = system.state_names()[system.layout().mechanism()].to_vec();
     names.extend(
         system
             .output_names()

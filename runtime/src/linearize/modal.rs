@@ -5,6 +5,7 @@
 use nalgebra::{Complex, DMatrix};
 
 use super::LinearModel;
+use crate::drivetrain::StateLayout;
 use crate::model::Drivetrain;
 
 /// One eigenvalue `λ` of `A`.
@@ -120,10 +121,16 @@ pub fn named_poles(model: &LinearModel, drivetrain: &Drivetrain, poles: &[Pole])
             );
         }
     }
-    let names = &model.state_names;
-    let n = (names.len() - drivetrain.motors.len() - drivetrain.gears.len()) / 2;
+    let (motors, gears) = (drivetrain.motors.len(), drivetrain.gears.len());
+    let n = (model.state_names.len() - motors - gears) / 2;
+    let layout = StateLayout::new(n, motors, gears);
     for gear in &drivetrain.gears {
-        let states = [gear.rotor, n + gear.rotor, gear.load, n + gear.load];
+        let states = [
+            layout.position(gear.rotor),
+            layout.rate(gear.rotor),
+            layout.position(gear.load),
+            layout.rate(gear.load),
+        ];
         pick(
             format!("resonance of gear {}", gear.name),
             &states,

@@ -10,45 +10,44 @@
 use nalgebra::DMatrix;
 
 use crate::drivetrain::friction::numerical_damping_coefficient;
-use crate::drivetrain::{Contact, DriveOutputs, Saturation};
+use crate::drivetrain::{Contact, DriveOutputs, Saturation, StateLayout};
 use crate::model::{Drivetrain, Gear, Motor};
 
-/// Column indices of `p = [q (n), q̇ (n), i (m), θ_b (g), u (m), T_ext (n), base (15)]`.
+/// Column indices of `p = [q (n), q̇ (n), i (m), θ_b (g), u (m), T_ext (n), base (15)]`: the state
+/// as [`StateLayout`] lays it out, then the inputs.
 #[derive(Clone, Copy, Debug)]
 pub struct Columns {
-    pub n: usize,
-    pub motors: usize,
-    pub gears: usize,
+    pub state: StateLayout,
 }
 
 impl Columns {
     pub fn q(&self, j: usize) -> usize {
-        j
+        self.state.position(j)
     }
     pub fn qd(&self, j: usize) -> usize {
-        self.n + j
+        self.state.rate(j)
     }
     pub fn current(&self, k: usize) -> usize {
-        2 * self.n + k
+        self.state.current(k)
     }
     pub fn backlash(&self, k: usize) -> usize {
-        2 * self.n + self.motors + k
+        self.state.backlash_angle(k)
     }
     /// Number of state components `N = 2n + m + g`.
     pub fn states(&self) -> usize {
-        2 * self.n + self.motors + self.gears
+        self.state.dimension()
     }
     pub fn voltage(&self, k: usize) -> usize {
         self.states() + k
     }
     pub fn external(&self, j: usize) -> usize {
-        self.states() + self.motors + j
+        self.states() + self.state.motors() + j
     }
     pub fn base(&self, k: usize) -> usize {
-        self.states() + self.motors + self.n + k
+        self.states() + self.state.motors() + self.state.dof() + k
     }
     pub fn total(&self) -> usize {
-        self.states() + self.motors + self.n + 15
+        self.states() + self.state.motors() + self.state.dof() + 15
     }
 }
 
@@ -166,11 +165,11 @@ impl DrivetrainPartials {
     ) -> DrivetrainPartials {
         let p = c.total();
         let mut d = DrivetrainPartials {
-            torque: DMatrix::zeros(c.n, p),
-            electric_torque: DMatrix::zeros(c.motors, p),
-            current_rate: DMatrix::zeros(c.motors, p),
-            shaft_torque: DMatrix::zeros(c.gears, p),
-            backlash_rate: DMatrix::zeros(c.gears, p),
+            torque: DMatrix::zeros(c.state.dof(), p),
+            electric_torque: DMatrix::zeros(c.state.motors(), p),
+            current_rate: DMatrix::zeros(c.state.motors(), p),
+            shaft_torque: DMatrix::zeros(c.state.gears(), p),
+            backlash_rate: DMatrix::zeros(c.state.gears(), p),
         };
         for (k, motor) in drivetrain.motors.iter().enumerate() {
             motor_partials(motor, k, out.saturation[k], x[c.current(k)], c, &mut d);
@@ -198,7 +197,7 @@ impl DrivetrainPartials {
         for spring in &drivetrain.springs {
             d.torque[(spring.joint, c.q(spring.joint))] -= spring.stiffness;
         }
-        for j in 0..c.n {
+        for j in 0..c.state.dof() {
             d.torque[(j, c.external(j))] += 1.0;
         }
         d
@@ -243,7 +242,7 @@ pub fn stuck_partials(
     mechanics: &MechanicalPartials<'_>,
     c: &Columns,
 ) -> Option<StuckPartials> {
-    let n = c.n;
+    let n = c.state.dof();
     let p = c.total();
     let mut result = StuckPartials {
         other_torque: DMatrix::zeros(n, p),

@@ -67,16 +67,7 @@ impl<D: Dynamics> FreeRun<D> {
             Box::new(scenario.disturbances.clone()),
         )
         .map_err(|e| format!("{file}: {e}"))?;
-        let initial = &scenario.initial;
-        let mut x = system.initial_state(&initial.q, &initial.qd);
-        for (k, &i) in initial.currents.iter().enumerate() {
-            x[system.current_index(k)] = i;
-        }
-        for (k, b) in initial.backlash.iter().enumerate() {
-            if let Some(b) = b {
-                x[system.backlash_index(k)] = *b;
-            }
-        }
+        let x = system.scenario_initial_state(&scenario.initial);
         let policy = scenario.integrator.switching;
         Ok(FreeRun {
             system,

@@ -135,7 +135,6 @@ pub struct Simulation<D: Dynamics> {
     decimation: usize,
     x: Vec<f64>,
     columns: Vec<String>,
-    state_names: Vec<String>,
     warnings: Vec<StepWarning>,
     step_rule_breaks: u64,
     first_step_rule_break: Option<(f64, Vec<StepWarning>)>,
@@ -193,18 +192,8 @@ impl<D: Dynamics> Simulation<D> {
             Box::new(scenario.disturbances.clone()),
         )
         .map_err(|e| SetupError(e.to_string()))?;
-        let n = system.dof();
         let motors = system.drivetrain().motors.len();
-        let init = &scenario.initial;
-        let mut x = system.initial_state(&init.q, &init.qd);
-        for (k, &i) in init.currents.iter().enumerate() {
-            x[system.current_index(k)] = i;
-        }
-        for (k, b) in init.backlash.iter().enumerate() {
-            if let Some(b) = b {
-                x[system.backlash_index(k)] = *b;
-            }
-        }
+        let mut x = system.scenario_initial_state(&scenario.initial);
         let settings = &scenario.integrator;
         let step = settings.step;
         let period = scenario.control.period;
@@ -254,24 +243,9 @@ impl<D: Dynamics> Simulation<D> {
 
         let controller: Box<dyn Controller> = Box::new(scenario.controller.clone());
         let coordinates: Vec<String> = system.coordinates().to_vec();
-        let mut state_names: Vec<String> = coordinates.clone();
-        state_names.extend(coordinates.iter().map(|c| format!("{c}_dot")));
-        state_names.extend(
-            system
-                .drivetrain()
-                .motors
-                .iter()
-                .map(|m| format!("i_{}", m.name)),
-        );
-        state_names.extend(
-            system
-                .drivetrain()
-                .gears
-                .iter()
-                .map(|g| format!("theta_b_{}", g.name)),
-        );
+        let state_names = system.state_names();
         let mut columns = vec!["t".to_string()];
-        columns.extend(state_names[..2 * n].iter().cloned());
+        columns.extend_from_slice(&state_names[system.layout().mechanism()]);
         let drive_column = columns.len();
         columns.extend(system.output_names());
         let end_column = columns.len();
@@ -317,7 +291,6 @@ impl<D: Dynamics> Simulation<D> {
             decimation,
             x,
             columns,
-            state_names,
             warnings,
             step_rule_breaks: 0,
             first_step_rule_break: None,
@@ -371,7 +344,7 @@ impl<D: Dynamics> Simulation<D> {
 
     /// Names of the state components (`alpha`, …, `alpha_dot`, …, `i_<motor>`, `theta_b_<gear>`).
     pub fn state_names(&self) -> &[String] {
-        &self.state_names
+        self.system.state_names()
     }
 
     /// The step-size warnings of the dry friction at t = 0 (`DriveSystem::check_step_size`).

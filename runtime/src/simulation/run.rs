@@ -53,7 +53,8 @@ impl<D: Dynamics> Simulation<D> {
             completed,
             t_end,
             final_state: self
-                .state_names
+                .system
+                .state_names()
                 .iter()
                 .cloned()
                 .zip(self.x.iter().copied())
@@ -108,17 +109,15 @@ impl<D: Dynamics> Simulation<D> {
     /// limits ([`crate::drivetrain::DriveSystem::project_onto_limits`]), whatever the output settings (the run
     /// itself continues from the state as integrated).
     fn control_sample(&mut self, t: f64) {
-        let n = self.system.dof();
-        let m = self.computed.len();
         self.measured.copy_from_slice(&self.x);
         self.system.project_onto_limits(&mut self.measured);
-        let x = &self.measured;
+        let x = self.system.layout().parts(&self.measured);
         let measurement = Measurement {
             t,
-            q: &x[..n],
-            qd: &x[n..2 * n],
-            currents: &x[2 * n..2 * n + m],
-            backlash: &x[2 * n + m..],
+            q: x.q,
+            qd: x.qd,
+            currents: x.currents,
+            backlash: x.backlash,
         };
         self.controller.sample(&measurement, &mut self.computed);
         let applied = self.hold.push(&self.computed);
@@ -137,9 +136,9 @@ impl<D: Dynamics> Simulation<D> {
         t: f64,
         sink: &mut S,
     ) -> Result<(), Stop> {
-        let n = self.system.dof();
+        let mechanism = self.system.layout().mechanism();
         self.row[0] = t;
-        self.row[1..1 + 2 * n].copy_from_slice(&self.x[..2 * n]);
+        self.row[1..self.drive_column].copy_from_slice(&self.x[mechanism]);
         let (drive, rest) =
             self.row[self.drive_column..].split_at_mut(self.end_column - self.drive_column);
         let (ends, references) = rest.split_at_mut(self.reference_column - self.end_column);
@@ -147,7 +146,8 @@ impl<D: Dynamics> Simulation<D> {
             .write_outputs(t, &self.x, drive)
             .map_err(|e| (t, e.to_string()))?;
         if let Some(end_frames) = &mut self.end_frames {
-            end_frames.write_columns(&self.x[..n], &self.base.base_motion(t).angles, ends);
+            let q = &self.x[self.system.layout().positions()];
+            end_frames.write_columns(q, &self.base.base_motion(t).angles, ends);
         }
         self.controller.references(t, references);
         sink(&self.row).map_err(|e| (t, format!("output: {e}")))?;

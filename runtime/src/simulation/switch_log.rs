@@ -187,13 +187,13 @@ impl<D: Dynamics> SwitchedSystem for Logged<'_, D> {
         let update = self.system.update_modes(t, x);
         if update.switches > 0 {
             let system = &*self.system;
-            let n = system.dof();
+            let layout = system.layout();
             self.log
                 .observe(t, system.modes(), |kind, element| match kind {
-                    SwitchKind::Stuck => x[n + element],
+                    SwitchKind::Stuck => x[layout.rate(element)],
                     SwitchKind::Breakaway => system.last_other_torque(element),
-                    SwitchKind::Contact => x[system.backlash_index(element)],
-                    SwitchKind::CurrentLimit => x[system.current_index(element)],
+                    SwitchKind::Contact => x[layout.backlash_angle(element)],
+                    SwitchKind::CurrentLimit => x[layout.current(element)],
                 });
         }
         update
