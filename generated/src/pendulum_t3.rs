@@ -7,6 +7,7 @@
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 4289 (CasADi: 4332), of which 2666 in 1333 multiply-adds
 //! - `energies`: 997 (CasADi: 999), of which 626 in 313 multiply-adds
+//! - `load_generalized_force`: 1723 (CasADi: 1723), of which 1188 in 594 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
@@ -19,7 +20,7 @@ pub const MODEL_NAME: &str = "pendulum_t3";
 /// The model file, relative to the repository root.
 pub const MODEL_FILE: &str = "models/pendulum_t3.toml";
 /// Hex SHA-256 of the model file this module was emitted from.
-pub const MODEL_SHA256: &str = "d338b3dbe03bf1f309630aa4c2a706e3a00acf2d347c3a9f54a03a5d2a47d960";
+pub const MODEL_SHA256: &str = "37ec2f6c5e7772f3a483ecfa90ea4c75d8d6d1f3d4032bde75fdca5d8881a1bb";
 /// Number of generalized coordinates: 20.
 pub const DOF: usize = 20;
 /// The generalized coordinates `q`, in order.
@@ -241,31 +242,31 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
     let w7 = -q1;
-    let w8 = w7.sin();
-    let (w793, w10) = q3.sin_cos();
+    let w8 = eomgen_runtime::trig::sin(w7);
+    let (w793, w10) = eomgen_runtime::trig::sin_cos(q3);
     let w12 = I1_xx + w4;
-    let w14 = q4.cos();
-    let (w634, w16) = q6.sin_cos();
-    let w18 = q7.cos();
-    let (w472, w20) = q9.sin_cos();
-    let (w402, w22) = q10.sin_cos();
+    let w14 = eomgen_runtime::trig::cos(q4);
+    let (w634, w16) = eomgen_runtime::trig::sin_cos(q6);
+    let w18 = eomgen_runtime::trig::cos(q7);
+    let (w472, w20) = eomgen_runtime::trig::sin_cos(q9);
+    let (w402, w22) = eomgen_runtime::trig::sin_cos(q10);
     let w26 = c2_z * c2_z;
     let w27 = m2 * w26;
     let w28 = I2_xx + w27;
-    let w30 = q11.cos();
-    let (w242, w32) = q13.sin_cos();
-    let w34 = q14.cos();
-    let (w95, w36) = q16.sin_cos();
-    let w38 = q17.cos();
-    let (w43, w40) = q19.sin_cos();
+    let w30 = eomgen_runtime::trig::cos(q11);
+    let (w242, w32) = eomgen_runtime::trig::sin_cos(q13);
+    let w34 = eomgen_runtime::trig::cos(q14);
+    let (w95, w36) = eomgen_runtime::trig::sin_cos(q16);
+    let w38 = eomgen_runtime::trig::cos(q17);
+    let (w43, w40) = eomgen_runtime::trig::sin_cos(q19);
     let w41 = w40 * w28;
     let w45 = w43 * I2_zz;
     let w46 = w45 * w43;
     let w47 = A::mul_add(w41, w40, w46);
     let w49 = -q17;
-    let w50 = w49.sin();
+    let w50 = eomgen_runtime::trig::sin(w49);
     let w52 = -q18;
-    let w53 = w52.sin();
+    let w53 = eomgen_runtime::trig::sin(w52);
     let w54 = w40 * I2_zz;
     let w56 = w43 * w28;
     let w57 = w56 * w40;
@@ -276,7 +277,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w64 = w41 * w43;
     let w65 = A::mul_sub(w45, w40, w64);
     let w66 = w65 * w53;
-    let w68 = q18.cos();
+    let w68 = eomgen_runtime::trig::cos(q18);
     let w70 = I2_yy + w27;
     let w71 = w68 * w70;
     let w74 = w54 * w40;
@@ -332,8 +333,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w136 = A::mul_add(w113, w36, w135);
     let w137 = w34 * w136;
     let w138 = -q14;
-    let w139 = w138.sin();
-    let w141 = q15.cos();
+    let w139 = eomgen_runtime::trig::sin(w138);
+    let w141 = eomgen_runtime::trig::cos(q15);
     let w142 = w50 * w47;
     let w143 = w38 * w59;
     let w144 = w142 - w143;
@@ -351,7 +352,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w161 = A::mul_add(w150, w36, w160);
     let w162 = w141 * w161;
     let w163 = -q15;
-    let w164 = w163.sin();
+    let w164 = eomgen_runtime::trig::sin(w163);
     let w166 = w95 * w93;
     let w167 = A::mul_sub(w36, w111, w166);
     let w170 = w95 * w123;
@@ -448,8 +449,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w295 = A::mul_add(w270, w32, w294);
     let w296 = w30 * w295;
     let w297 = -q11;
-    let w298 = w297.sin();
-    let w300 = q12.cos();
+    let w298 = eomgen_runtime::trig::sin(w297);
+    let w300 = eomgen_runtime::trig::cos(q12);
     let w301 = w139 * w136;
     let w303 = A::mul_add(w34, w175, w301);
     let w306 = w34 * w220;
@@ -466,7 +467,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w320 = A::mul_add(w309, w32, w319);
     let w321 = w300 * w320;
     let w322 = -q12;
-    let w323 = w322.sin();
+    let w323 = eomgen_runtime::trig::sin(w322);
     let w325 = w242 * w240;
     let w326 = A::mul_sub(w32, w268, w325);
     let w329 = w242 * w282;
@@ -600,8 +601,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w508 = A::mul_add(w488, w20, w507);
     let w509 = w18 * w508;
     let w510 = -q7;
-    let w511 = w510.sin();
-    let w513 = q8.cos();
+    let w511 = eomgen_runtime::trig::sin(w510);
+    let w513 = eomgen_runtime::trig::cos(q8);
     let w514 = w298 * w295;
     let w516 = A::mul_add(w30, w334, w514);
     let w519 = w30 * w379;
@@ -624,7 +625,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w541 = A::mul_add(w533, w20, w540);
     let w542 = w513 * w541;
     let w543 = -q8;
-    let w544 = w543.sin();
+    let w544 = eomgen_runtime::trig::sin(w543);
     let w546 = w472 * w470;
     let w547 = A::mul_sub(w20, w486, w546);
     let w550 = w472 * w494;
@@ -730,8 +731,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w687 = A::mul_add(w662, w16, w686);
     let w688 = w14 * w687;
     let w689 = -q4;
-    let w690 = w689.sin();
-    let w692 = q5.cos();
+    let w690 = eomgen_runtime::trig::sin(w689);
+    let w692 = eomgen_runtime::trig::cos(q5);
     let w693 = w511 * w508;
     let w695 = A::mul_add(w18, w555, w693);
     let w698 = w18 * w611;
@@ -748,7 +749,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w712 = A::mul_add(w701, w16, w711);
     let w713 = w692 * w712;
     let w714 = -q5;
-    let w715 = w714.sin();
+    let w715 = eomgen_runtime::trig::sin(w714);
     let w717 = w634 * w632;
     let w718 = A::mul_sub(w16, w660, w717);
     let w721 = w634 * w674;
@@ -844,8 +845,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w845 = w844 * w793;
     let w846 = A::mul_add(w821, w10, w845);
     let w847 = w8 * w846;
-    let w848 = q1.cos();
-    let w850 = q2.cos();
+    let w848 = eomgen_runtime::trig::cos(q1);
+    let w850 = eomgen_runtime::trig::cos(q2);
     let w851 = w690 * w687;
     let w853 = A::mul_add(w14, w726, w851);
     let w856 = w14 * w771;
@@ -862,7 +863,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w870 = A::mul_add(w859, w10, w869);
     let w871 = w850 * w870;
     let w872 = -q2;
-    let w873 = w872.sin();
+    let w873 = eomgen_runtime::trig::sin(w872);
     let w875 = w793 * w791;
     let w876 = A::mul_sub(w10, w819, w875);
     let w879 = w793 * w833;
@@ -2375,13 +2376,13 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3145 = -w2363;
     let w3146 = -w2778;
     let w3147 = -w98;
-    let (w3155, w3151) = psi.sin_cos();
+    let (w3155, w3151) = eomgen_runtime::trig::sin_cos(psi);
     let w3153 = w3151 * psi_dot;
     let w3157 = w3155 * delta_ddot;
     let w3158 = A::mul_add(delta_dot, w3153, w3157);
     let w3159 = gamma_ddot - w3158;
-    let (w3162, w3171) = q0.sin_cos();
-    let (w3167, w3164) = gamma.sin_cos();
+    let (w3162, w3171) = eomgen_runtime::trig::sin_cos(q0);
+    let (w3167, w3164) = eomgen_runtime::trig::sin_cos(gamma);
     let w3165 = w3164 * w3151;
     let w3168 = w3167 * psi_dot;
     let w3169 = A::mul_sub(w3165, delta_dot, w3168);
@@ -2397,7 +2398,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3184 = w3180 * w3183;
     let w3185 = A::mul_sub(w3177, w3181, w3184);
     let w3186 = A::mul_add(I1_yy, w3159, w3185);
-    let (w3194, w3191) = delta.sin_cos();
+    let (w3194, w3191) = eomgen_runtime::trig::sin_cos(delta);
     let w3192 = w3191 * w3155;
     let w3195 = w3194 * w3167;
     let w3196 = A::mul_add(w3192, w3164, w3195);
@@ -3647,7 +3648,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w4397,
     ];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -3735,31 +3736,31 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
     let w7 = -q1;
-    let w8 = w7.sin();
-    let (w793, w10) = q3.sin_cos();
+    let w8 = eomgen_runtime::trig::sin(w7);
+    let (w793, w10) = eomgen_runtime::trig::sin_cos(q3);
     let w12 = I1_xx + w4;
-    let w14 = q4.cos();
-    let (w634, w16) = q6.sin_cos();
-    let w18 = q7.cos();
-    let (w472, w20) = q9.sin_cos();
-    let (w402, w22) = q10.sin_cos();
+    let w14 = eomgen_runtime::trig::cos(q4);
+    let (w634, w16) = eomgen_runtime::trig::sin_cos(q6);
+    let w18 = eomgen_runtime::trig::cos(q7);
+    let (w472, w20) = eomgen_runtime::trig::sin_cos(q9);
+    let (w402, w22) = eomgen_runtime::trig::sin_cos(q10);
     let w26 = c2_z * c2_z;
     let w27 = m2 * w26;
     let w28 = I2_xx + w27;
-    let w30 = q11.cos();
-    let (w242, w32) = q13.sin_cos();
-    let w34 = q14.cos();
-    let (w95, w36) = q16.sin_cos();
-    let w38 = q17.cos();
-    let (w43, w40) = q19.sin_cos();
+    let w30 = eomgen_runtime::trig::cos(q11);
+    let (w242, w32) = eomgen_runtime::trig::sin_cos(q13);
+    let w34 = eomgen_runtime::trig::cos(q14);
+    let (w95, w36) = eomgen_runtime::trig::sin_cos(q16);
+    let w38 = eomgen_runtime::trig::cos(q17);
+    let (w43, w40) = eomgen_runtime::trig::sin_cos(q19);
     let w41 = w40 * w28;
     let w45 = w43 * I2_zz;
     let w46 = w45 * w43;
     let w47 = F64x4::mul_add::<A>(F64x4::from(w41), F64x4::from(w40), F64x4::from(w46));
     let w49 = -q17;
-    let w50 = w49.sin();
+    let w50 = eomgen_runtime::trig::sin(w49);
     let w52 = -q18;
-    let w53 = w52.sin();
+    let w53 = eomgen_runtime::trig::sin(w52);
     let w54 = w40 * I2_zz;
     let w56 = w43 * w28;
     let w57 = w56 * w40;
@@ -3770,7 +3771,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w64 = w41 * w43;
     let w65 = F64x4::mul_sub::<A>(F64x4::from(w45), F64x4::from(w40), F64x4::from(w64));
     let w66 = w65 * w53;
-    let w68 = q18.cos();
+    let w68 = eomgen_runtime::trig::cos(q18);
     let w70 = I2_yy + w27;
     let w71 = w68 * w70;
     let w74 = w54 * w40;
@@ -3842,8 +3843,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w113), F64x4::from(w36), F64x4::from(w135));
     let w137 = w34 * w136;
     let w138 = -q14;
-    let w139 = w138.sin();
-    let w141 = q15.cos();
+    let w139 = eomgen_runtime::trig::sin(w138);
+    let w141 = eomgen_runtime::trig::cos(q15);
     let w142 = w50 * w47;
     let w143 = w38 * w59;
     let w144 = w142 - w143;
@@ -3871,7 +3872,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w150), F64x4::from(w36), F64x4::from(w160));
     let w162 = w141 * w161;
     let w163 = -q15;
-    let w164 = w163.sin();
+    let w164 = eomgen_runtime::trig::sin(w163);
     let w166 = w95 * w93;
     let w167 = F64x4::mul_sub::<
         A,
@@ -4034,8 +4035,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w270), F64x4::from(w32), F64x4::from(w294));
     let w296 = w30 * w295;
     let w297 = -q11;
-    let w298 = w297.sin();
-    let w300 = q12.cos();
+    let w298 = eomgen_runtime::trig::sin(w297);
+    let w300 = eomgen_runtime::trig::cos(q12);
     let w301 = w139 * w136;
     let w303 = F64x4::mul_add::<
         A,
@@ -4064,7 +4065,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w309), F64x4::from(w32), F64x4::from(w319));
     let w321 = w300 * w320;
     let w322 = -q12;
-    let w323 = w322.sin();
+    let w323 = eomgen_runtime::trig::sin(w322);
     let w325 = w242 * w240;
     let w326 = F64x4::mul_sub::<
         A,
@@ -4286,8 +4287,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w488), F64x4::from(w20), F64x4::from(w507));
     let w509 = w18 * w508;
     let w510 = -q7;
-    let w511 = w510.sin();
-    let w513 = q8.cos();
+    let w511 = eomgen_runtime::trig::sin(w510);
+    let w513 = eomgen_runtime::trig::cos(q8);
     let w514 = w298 * w295;
     let w516 = F64x4::mul_add::<
         A,
@@ -4326,7 +4327,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w533), F64x4::from(w20), F64x4::from(w540));
     let w542 = w513 * w541;
     let w543 = -q8;
-    let w544 = w543.sin();
+    let w544 = eomgen_runtime::trig::sin(w543);
     let w546 = w472 * w470;
     let w547 = F64x4::mul_sub::<
         A,
@@ -4502,8 +4503,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w662), F64x4::from(w16), F64x4::from(w686));
     let w688 = w14 * w687;
     let w689 = -q4;
-    let w690 = w689.sin();
-    let w692 = q5.cos();
+    let w690 = eomgen_runtime::trig::sin(w689);
+    let w692 = eomgen_runtime::trig::cos(q5);
     let w693 = w511 * w508;
     let w695 = F64x4::mul_add::<
         A,
@@ -4532,7 +4533,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w701), F64x4::from(w16), F64x4::from(w711));
     let w713 = w692 * w712;
     let w714 = -q5;
-    let w715 = w714.sin();
+    let w715 = eomgen_runtime::trig::sin(w714);
     let w717 = w634 * w632;
     let w718 = F64x4::mul_sub::<
         A,
@@ -4694,8 +4695,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w821), F64x4::from(w10), F64x4::from(w845));
     let w847 = w8 * w846;
-    let w848 = q1.cos();
-    let w850 = q2.cos();
+    let w848 = eomgen_runtime::trig::cos(q1);
+    let w850 = eomgen_runtime::trig::cos(q2);
     let w851 = w690 * w687;
     let w853 = F64x4::mul_add::<
         A,
@@ -4724,7 +4725,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w859), F64x4::from(w10), F64x4::from(w869));
     let w871 = w850 * w870;
     let w872 = -q2;
-    let w873 = w872.sin();
+    let w873 = eomgen_runtime::trig::sin(w872);
     let w875 = w793 * w791;
     let w876 = F64x4::mul_sub::<
         A,
@@ -7713,15 +7714,15 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3145 = -w2363;
     let w3146 = -w2778;
     let w3147 = -w98;
-    let (w3155, w3151) = psi.sin_cos();
+    let (w3155, w3151) = eomgen_runtime::trig::sin_cos(psi);
     let w3153 = w3151 * psi_dot;
     let w3157 = w3155 * delta_ddot;
     let w3158 = F64x4::mul_add::<
         A,
     >(F64x4::from(delta_dot), F64x4::from(w3153), F64x4::from(w3157));
     let w3159 = gamma_ddot - w3158;
-    let (w3162, w3171) = q0.sin_cos();
-    let (w3167, w3164) = gamma.sin_cos();
+    let (w3162, w3171) = eomgen_runtime::trig::sin_cos(q0);
+    let (w3167, w3164) = eomgen_runtime::trig::sin_cos(gamma);
     let w3165 = w3164 * w3151;
     let w3168 = w3167 * psi_dot;
     let w3169 = F64x4::mul_sub::<
@@ -7749,7 +7750,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3186 = F64x4::mul_add::<
         A,
     >(F64x4::from(I1_yy), F64x4::from(w3159), F64x4::from(w3185));
-    let (w3194, w3191) = delta.sin_cos();
+    let (w3194, w3191) = eomgen_runtime::trig::sin_cos(delta);
     let w3192 = w3191 * w3155;
     let w3195 = w3194 * w3167;
     let w3196 = F64x4::mul_add::<
@@ -9865,11 +9866,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w32, w4) = q0.sin_cos();
-    let (w14, w6) = psi.sin_cos();
-    let (w18, w8) = gamma.sin_cos();
+    let (w32, w4) = eomgen_runtime::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = delta.sin_cos();
+    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -9921,17 +9922,17 @@ fn energies_with<A: MulAdd>(
     let w99 = A::mul_add(w95, w97, w92);
     let w100 = 0.5 * w99;
     let w101 = A::mul_add(w2, w84, w100);
-    let (w117, w103) = q3.sin_cos();
-    let w105 = q1.cos();
+    let (w117, w103) = eomgen_runtime::trig::sin_cos(q3);
+    let w105 = eomgen_runtime::trig::cos(q1);
     let w108 = A::mul_add(w52, l1_z, w46);
     let w110 = -q1;
-    let w111 = w110.sin();
+    let w111 = eomgen_runtime::trig::sin(w110);
     let w113 = A::neg_mul_add(w75, l1_z, w63);
     let w114 = w111 * w113;
     let w115 = A::mul_add(w105, w108, w114);
-    let w119 = q2.cos();
+    let w119 = eomgen_runtime::trig::cos(q2);
     let w121 = -q2;
-    let w122 = w121.sin();
+    let w122 = eomgen_runtime::trig::sin(w121);
     let w124 = w111 * w108;
     let w125 = A::mul_sub(w105, w113, w124);
     let w126 = w122 * w125;
@@ -9972,17 +9973,17 @@ fn energies_with<A: MulAdd>(
     let w176 = I1_zz * w175;
     let w178 = A::mul_add(w175, w176, w172);
     let w180 = A::mul_add(0.5, w178, w167);
-    let (w195, w182) = q6.sin_cos();
-    let w184 = q4.cos();
+    let (w195, w182) = eomgen_runtime::trig::sin_cos(q6);
+    let w184 = eomgen_runtime::trig::cos(q4);
     let w186 = A::mul_add(w139, l1_z, w129);
     let w188 = -q4;
-    let w189 = w188.sin();
+    let w189 = eomgen_runtime::trig::sin(w188);
     let w191 = A::neg_mul_add(w156, l1_z, w145);
     let w192 = w189 * w191;
     let w193 = A::mul_add(w184, w186, w192);
-    let w197 = q5.cos();
+    let w197 = eomgen_runtime::trig::cos(q5);
     let w199 = -q5;
-    let w200 = w199.sin();
+    let w200 = eomgen_runtime::trig::sin(w199);
     let w202 = w189 * w186;
     let w203 = A::mul_sub(w184, w191, w202);
     let w204 = w200 * w203;
@@ -10023,17 +10024,17 @@ fn energies_with<A: MulAdd>(
     let w254 = I1_zz * w253;
     let w256 = A::mul_add(w253, w254, w250);
     let w258 = A::mul_add(0.5, w256, w245);
-    let (w273, w260) = q9.sin_cos();
-    let w262 = q7.cos();
+    let (w273, w260) = eomgen_runtime::trig::sin_cos(q9);
+    let w262 = eomgen_runtime::trig::cos(q7);
     let w264 = A::mul_add(w217, l1_z, w207);
     let w266 = -q7;
-    let w267 = w266.sin();
+    let w267 = eomgen_runtime::trig::sin(w266);
     let w269 = A::neg_mul_add(w234, l1_z, w223);
     let w270 = w267 * w269;
     let w271 = A::mul_add(w262, w264, w270);
-    let w275 = q8.cos();
+    let w275 = eomgen_runtime::trig::cos(q8);
     let w277 = -q8;
-    let w278 = w277.sin();
+    let w278 = eomgen_runtime::trig::sin(w277);
     let w280 = w267 * w264;
     let w281 = A::mul_sub(w262, w269, w280);
     let w282 = w278 * w281;
@@ -10075,7 +10076,7 @@ fn energies_with<A: MulAdd>(
     let w334 = A::mul_add(w331, w332, w328);
     let w336 = A::mul_add(0.5, w334, w323);
     let w338 = 0.5 * m2;
-    let (w344, w340) = q10.sin_cos();
+    let (w344, w340) = eomgen_runtime::trig::sin_cos(q10);
     let w342 = A::mul_add(w295, l1_z, w285);
     let w345 = w344 * w319;
     let w346 = A::mul_sub(w340, w342, w345);
@@ -10102,17 +10103,17 @@ fn energies_with<A: MulAdd>(
     let w380 = I2_zz * w378;
     let w382 = A::mul_add(w378, w380, w375);
     let w384 = A::mul_add(0.5, w382, w368);
-    let (w400, w386) = q13.sin_cos();
-    let w388 = q11.cos();
+    let (w400, w386) = eomgen_runtime::trig::sin_cos(q13);
+    let w388 = eomgen_runtime::trig::cos(q11);
     let w391 = A::mul_add(w348, l2_z, w346);
     let w393 = -q11;
-    let w394 = w393.sin();
+    let w394 = eomgen_runtime::trig::sin(w393);
     let w396 = A::neg_mul_add(w357, l2_z, w354);
     let w397 = w394 * w396;
     let w398 = A::mul_add(w388, w391, w397);
-    let w402 = q12.cos();
+    let w402 = eomgen_runtime::trig::cos(q12);
     let w404 = -q12;
-    let w405 = w404.sin();
+    let w405 = eomgen_runtime::trig::sin(w404);
     let w407 = w394 * w391;
     let w408 = A::mul_sub(w388, w396, w407);
     let w409 = w405 * w408;
@@ -10153,17 +10154,17 @@ fn energies_with<A: MulAdd>(
     let w459 = I2_zz * w458;
     let w461 = A::mul_add(w458, w459, w455);
     let w463 = A::mul_add(0.5, w461, w450);
-    let (w478, w465) = q16.sin_cos();
-    let w467 = q14.cos();
+    let (w478, w465) = eomgen_runtime::trig::sin_cos(q16);
+    let w467 = eomgen_runtime::trig::cos(q14);
     let w469 = A::mul_add(w422, l2_z, w412);
     let w471 = -q14;
-    let w472 = w471.sin();
+    let w472 = eomgen_runtime::trig::sin(w471);
     let w474 = A::neg_mul_add(w439, l2_z, w428);
     let w475 = w472 * w474;
     let w476 = A::mul_add(w467, w469, w475);
-    let w480 = q15.cos();
+    let w480 = eomgen_runtime::trig::cos(q15);
     let w482 = -q15;
-    let w483 = w482.sin();
+    let w483 = eomgen_runtime::trig::sin(w482);
     let w485 = w472 * w469;
     let w486 = A::mul_sub(w467, w474, w485);
     let w487 = w483 * w486;
@@ -10204,17 +10205,17 @@ fn energies_with<A: MulAdd>(
     let w537 = I2_zz * w536;
     let w539 = A::mul_add(w536, w537, w533);
     let w541 = A::mul_add(0.5, w539, w528);
-    let (w556, w543) = q19.sin_cos();
-    let w545 = q17.cos();
+    let (w556, w543) = eomgen_runtime::trig::sin_cos(q19);
+    let w545 = eomgen_runtime::trig::cos(q17);
     let w547 = A::mul_add(w500, l2_z, w490);
     let w549 = -q17;
-    let w550 = w549.sin();
+    let w550 = eomgen_runtime::trig::sin(w549);
     let w552 = A::neg_mul_add(w517, l2_z, w506);
     let w553 = w550 * w552;
     let w554 = A::mul_add(w545, w547, w553);
-    let w558 = q18.cos();
+    let w558 = eomgen_runtime::trig::cos(q18);
     let w560 = -q18;
-    let w561 = w560.sin();
+    let w561 = eomgen_runtime::trig::sin(w560);
     let w563 = w550 * w547;
     let w564 = A::mul_sub(w545, w552, w563);
     let w565 = w561 * w564;
@@ -10542,6 +10543,1202 @@ fn energies_with<A: MulAdd>(
         potential: w1061,
     }
 }
+/// Number of load points (the model's `[[load_points]]`).
+pub const LOAD_POINT_COUNT: usize = 2;
+/// The load points, in the order of the `load` input.
+pub const LOAD_POINTS: [&str; LOAD_POINT_COUNT] = ["end_m1", "end_m2"];
+/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn load_generalized_force(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe {
+            load_generalized_force_fma(p, q, qd, base, load, generalized_force)
+        };
+    }
+    load_generalized_force_portable(p, q, qd, base, load, generalized_force)
+}
+/// [`load_generalized_force`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn load_generalized_force_portable(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    load_generalized_force_with::<Unfused>(p, q, qd, base, load, generalized_force)
+}
+/// [`load_generalized_force`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn load_generalized_force_fma(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    load_generalized_force_with::<Fused>(p, q, qd, base, load, generalized_force)
+}
+#[inline(always)]
+fn load_generalized_force_with<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
+    q18, q19] = *q;
+    let _ = qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
+    load11] = *load;
+    let Params { l1_z, l2_z, .. } = *p;
+    let (w157, w1) = eomgen_runtime::trig::sin_cos(q0);
+    let (w515, w3) = eomgen_runtime::trig::sin_cos(q1);
+    let (w80, w5) = eomgen_runtime::trig::sin_cos(q3);
+    let w7 = -q4;
+    let w8 = eomgen_runtime::trig::sin(w7);
+    let (w923, w10) = eomgen_runtime::trig::sin_cos(q5);
+    let w12 = -q7;
+    let w13 = eomgen_runtime::trig::sin(w12);
+    let (w15, w50) = eomgen_runtime::trig::sin_cos(q9);
+    let (w18, w25) = eomgen_runtime::trig::sin_cos(delta);
+    let (w20, w38) = eomgen_runtime::trig::sin_cos(psi);
+    let w21 = w18 * w20;
+    let (w23, w26) = eomgen_runtime::trig::sin_cos(gamma);
+    let w27 = w25 * w26;
+    let w28 = A::mul_add(w21, w23, w27);
+    let w31 = w25 * w20;
+    let w33 = w18 * w26;
+    let w34 = A::mul_sub(w31, w23, w33);
+    let w36 = w34 * load1;
+    let w37 = A::mul_add(w28, load2, w36);
+    let w39 = w38 * w23;
+    let w42 = A::mul_add(w39, load0, w37);
+    let w43 = l1_z * w42;
+    let w44 = w15 * w43;
+    let (w1087, w46) = eomgen_runtime::trig::sin_cos(q7);
+    let w48 = -q8;
+    let w49 = eomgen_runtime::trig::sin(w48);
+    let w51 = w50 * w43;
+    let w52 = w49 * w51;
+    let w53 = w46 * w52;
+    let w54 = A::mul_sub(w13, w44, w53);
+    let w56 = -q5;
+    let w57 = eomgen_runtime::trig::sin(w56);
+    let (w64, w59) = eomgen_runtime::trig::sin_cos(q6);
+    let (w1164, w60) = eomgen_runtime::trig::sin_cos(q8);
+    let w62 = A::mul_add(w60, w51, w43);
+    let w66 = w46 * w44;
+    let w67 = A::mul_add(w13, w52, w66);
+    let w68 = w64 * w67;
+    let w69 = A::mul_sub(w59, w62, w68);
+    let w70 = w57 * w69;
+    let w71 = A::mul_sub(w10, w54, w70);
+    let (w840, w73) = eomgen_runtime::trig::sin_cos(q4);
+    let w75 = w64 * w62;
+    let w76 = A::mul_add(w59, w67, w75);
+    let w77 = w73 * w76;
+    let w78 = A::mul_sub(w8, w71, w77);
+    let w82 = w10 * w69;
+    let w83 = A::mul_add(w57, w54, w82);
+    let w84 = w83 + w43;
+    let w85 = w80 * w84;
+    let w86 = A::mul_sub(w5, w78, w85);
+    let w88 = -q1;
+    let w89 = eomgen_runtime::trig::sin(w88);
+    let (w689, w91) = eomgen_runtime::trig::sin_cos(q2);
+    let w93 = w8 * w76;
+    let w94 = A::mul_add(w73, w71, w93);
+    let w96 = -q2;
+    let w97 = eomgen_runtime::trig::sin(w96);
+    let w99 = w5 * w84;
+    let w100 = A::mul_add(w80, w78, w99);
+    let w101 = w97 * w100;
+    let w102 = A::mul_sub(w91, w94, w101);
+    let w103 = w89 * w102;
+    let w104 = A::mul_add(w3, w86, w103);
+    let w106 = w25 * w23;
+    let w107 = A::mul_sub(w21, w26, w106);
+    let w110 = w18 * w23;
+    let w111 = A::mul_add(w31, w26, w110);
+    let w112 = w111 * load1;
+    let w113 = A::mul_add(w107, load2, w112);
+    let w114 = w38 * w26;
+    let w116 = A::mul_add(w114, load0, w113);
+    let w117 = l1_z * w116;
+    let w118 = w15 * w117;
+    let w120 = w50 * w117;
+    let w121 = w49 * w120;
+    let w122 = w46 * w121;
+    let w123 = A::mul_sub(w13, w118, w122);
+    let w126 = A::mul_add(w60, w120, w117);
+    let w129 = w46 * w118;
+    let w130 = A::mul_add(w13, w121, w129);
+    let w131 = w64 * w130;
+    let w132 = A::mul_sub(w59, w126, w131);
+    let w133 = w57 * w132;
+    let w134 = A::mul_sub(w10, w123, w133);
+    let w137 = w64 * w126;
+    let w138 = A::mul_add(w59, w130, w137);
+    let w139 = w8 * w138;
+    let w140 = A::mul_add(w73, w134, w139);
+    let w142 = A::mul_add(w97, w140, w104);
+    let w144 = w10 * w132;
+    let w145 = A::mul_add(w57, w123, w144);
+    let w146 = w145 + w117;
+    let w149 = w8 * w134;
+    let w150 = A::mul_sub(w73, w138, w149);
+    let w151 = w80 * w150;
+    let w152 = A::mul_sub(w5, w146, w151);
+    let w154 = A::mul_add(w91, w152, w142);
+    let w155 = w154 + w117;
+    let w159 = w91 * w100;
+    let w160 = A::mul_add(w97, w94, w159);
+    let w161 = w160 + w43;
+    let w163 = w91 * w140;
+    let w164 = A::mul_sub(w97, w152, w163);
+    let w166 = A::mul_add(w89, w164, w161);
+    let w168 = w80 * w146;
+    let w169 = A::mul_add(w5, w150, w168);
+    let w171 = A::mul_add(w3, w169, w166);
+    let w172 = w157 * w171;
+    let w173 = A::mul_sub(w1, w155, w172);
+    let w174 = w18 * w38;
+    let w177 = w25 * w38;
+    let w179 = w177 * load4;
+    let w180 = A::mul_add(w174, load5, w179);
+    let w183 = A::neg_mul_add(w20, load3, w180);
+    let w184 = w173 + w183;
+    let (w1353, w186) = eomgen_runtime::trig::sin_cos(q11);
+    let (w1404, w188) = eomgen_runtime::trig::sin_cos(q12);
+    let (w1504, w190) = eomgen_runtime::trig::sin_cos(q14);
+    let (w1555, w192) = eomgen_runtime::trig::sin_cos(q15);
+    let w194 = -q17;
+    let w195 = eomgen_runtime::trig::sin(w194);
+    let (w197, w214) = eomgen_runtime::trig::sin_cos(q19);
+    let w202 = w34 * load7;
+    let w203 = A::mul_add(w28, load8, w202);
+    let w206 = A::mul_add(w39, load6, w203);
+    let w207 = l2_z * w206;
+    let w208 = w197 * w207;
+    let (w1655, w210) = eomgen_runtime::trig::sin_cos(q17);
+    let w212 = -q18;
+    let w213 = eomgen_runtime::trig::sin(w212);
+    let w215 = w214 * w207;
+    let w216 = w213 * w215;
+    let w217 = w210 * w216;
+    let w218 = A::mul_sub(w195, w208, w217);
+    let w220 = -q15;
+    let w221 = eomgen_runtime::trig::sin(w220);
+    let (w228, w223) = eomgen_runtime::trig::sin_cos(q16);
+    let (w1700, w224) = eomgen_runtime::trig::sin_cos(q18);
+    let w226 = A::mul_add(w224, w215, w207);
+    let w230 = w210 * w208;
+    let w231 = A::mul_add(w195, w216, w230);
+    let w232 = w228 * w231;
+    let w233 = A::mul_sub(w223, w226, w232);
+    let w234 = w221 * w233;
+    let w235 = A::mul_sub(w192, w218, w234);
+    let w237 = -q14;
+    let w238 = eomgen_runtime::trig::sin(w237);
+    let w240 = w228 * w226;
+    let w241 = A::mul_add(w223, w231, w240);
+    let w242 = w238 * w241;
+    let w243 = A::mul_add(w190, w235, w242);
+    let w245 = -q12;
+    let w246 = eomgen_runtime::trig::sin(w245);
+    let (w254, w248) = eomgen_runtime::trig::sin_cos(q13);
+    let w250 = w192 * w233;
+    let w251 = A::mul_add(w221, w218, w250);
+    let w252 = w251 + w207;
+    let w256 = w238 * w235;
+    let w257 = A::mul_sub(w190, w241, w256);
+    let w258 = w254 * w257;
+    let w259 = A::mul_sub(w248, w252, w258);
+    let w260 = w246 * w259;
+    let w261 = A::mul_sub(w188, w243, w260);
+    let w263 = -q11;
+    let w264 = eomgen_runtime::trig::sin(w263);
+    let w266 = w254 * w252;
+    let w267 = A::mul_add(w248, w257, w266);
+    let w268 = w264 * w267;
+    let w269 = A::mul_add(w186, w261, w268);
+    let (w278, w272) = eomgen_runtime::trig::sin_cos(q10);
+    let w274 = w188 * w259;
+    let w275 = A::mul_add(w246, w243, w274);
+    let w276 = w275 + w207;
+    let w280 = w264 * w261;
+    let w281 = A::mul_sub(w186, w267, w280);
+    let w282 = w278 * w281;
+    let w283 = A::mul_sub(w272, w276, w282);
+    let w284 = l1_z * w206;
+    let w285 = w283 + w284;
+    let w288 = w278 * w276;
+    let w289 = A::mul_add(w272, w281, w288);
+    let w290 = w15 * w289;
+    let w291 = A::mul_sub(w50, w285, w290);
+    let w292 = w49 * w291;
+    let w293 = A::mul_sub(w60, w269, w292);
+    let w296 = w15 * w285;
+    let w297 = A::mul_add(w50, w289, w296);
+    let w298 = w13 * w297;
+    let w299 = A::mul_add(w46, w293, w298);
+    let w302 = w60 * w291;
+    let w303 = A::mul_add(w49, w269, w302);
+    let w304 = w303 + w284;
+    let w307 = w13 * w293;
+    let w308 = A::mul_sub(w46, w297, w307);
+    let w309 = w64 * w308;
+    let w310 = A::mul_sub(w59, w304, w309);
+    let w311 = w57 * w310;
+    let w312 = A::mul_sub(w10, w299, w311);
+    let w315 = w64 * w304;
+    let w316 = A::mul_add(w59, w308, w315);
+    let w317 = w73 * w316;
+    let w318 = A::mul_sub(w8, w312, w317);
+    let w321 = w10 * w310;
+    let w322 = A::mul_add(w57, w299, w321);
+    let w323 = w322 + w284;
+    let w324 = w80 * w323;
+    let w325 = A::mul_sub(w5, w318, w324);
+    let w328 = w8 * w316;
+    let w329 = A::mul_add(w73, w312, w328);
+    let w332 = w5 * w323;
+    let w333 = A::mul_add(w80, w318, w332);
+    let w334 = w97 * w333;
+    let w335 = A::mul_sub(w91, w329, w334);
+    let w336 = w89 * w335;
+    let w337 = A::mul_add(w3, w325, w336);
+    let w339 = w111 * load7;
+    let w340 = A::mul_add(w107, load8, w339);
+    let w342 = A::mul_add(w114, load6, w340);
+    let w343 = l2_z * w342;
+    let w344 = w197 * w343;
+    let w346 = w214 * w343;
+    let w347 = w213 * w346;
+    let w348 = w210 * w347;
+    let w349 = A::mul_sub(w195, w344, w348);
+    let w352 = A::mul_add(w224, w346, w343);
+    let w355 = w210 * w344;
+    let w356 = A::mul_add(w195, w347, w355);
+    let w357 = w228 * w356;
+    let w358 = A::mul_sub(w223, w352, w357);
+    let w359 = w221 * w358;
+    let w360 = A::mul_sub(w192, w349, w359);
+    let w363 = w228 * w352;
+    let w364 = A::mul_add(w223, w356, w363);
+    let w365 = w238 * w364;
+    let w366 = A::mul_add(w190, w360, w365);
+    let w369 = w192 * w358;
+    let w370 = A::mul_add(w221, w349, w369);
+    let w371 = w370 + w343;
+    let w374 = w238 * w360;
+    let w375 = A::mul_sub(w190, w364, w374);
+    let w376 = w254 * w375;
+    let w377 = A::mul_sub(w248, w371, w376);
+    let w378 = w246 * w377;
+    let w379 = A::mul_sub(w188, w366, w378);
+    let w382 = w254 * w371;
+    let w383 = A::mul_add(w248, w375, w382);
+    let w384 = w264 * w383;
+    let w385 = A::mul_add(w186, w379, w384);
+    let w388 = w188 * w377;
+    let w389 = A::mul_add(w246, w366, w388);
+    let w390 = w389 + w343;
+    let w393 = w264 * w379;
+    let w394 = A::mul_sub(w186, w383, w393);
+    let w395 = w278 * w394;
+    let w396 = A::mul_sub(w272, w390, w395);
+    let w397 = l1_z * w342;
+    let w398 = w396 + w397;
+    let w401 = w278 * w390;
+    let w402 = A::mul_add(w272, w394, w401);
+    let w403 = w15 * w402;
+    let w404 = A::mul_sub(w50, w398, w403);
+    let w405 = w49 * w404;
+    let w406 = A::mul_sub(w60, w385, w405);
+    let w409 = w15 * w398;
+    let w410 = A::mul_add(w50, w402, w409);
+    let w411 = w13 * w410;
+    let w412 = A::mul_add(w46, w406, w411);
+    let w415 = w60 * w404;
+    let w416 = A::mul_add(w49, w385, w415);
+    let w417 = w416 + w397;
+    let w420 = w13 * w406;
+    let w421 = A::mul_sub(w46, w410, w420);
+    let w422 = w64 * w421;
+    let w423 = A::mul_sub(w59, w417, w422);
+    let w424 = w57 * w423;
+    let w425 = A::mul_sub(w10, w412, w424);
+    let w428 = w64 * w417;
+    let w429 = A::mul_add(w59, w421, w428);
+    let w430 = w8 * w429;
+    let w431 = A::mul_add(w73, w425, w430);
+    let w433 = A::mul_add(w97, w431, w337);
+    let w435 = w10 * w423;
+    let w436 = A::mul_add(w57, w412, w435);
+    let w437 = w436 + w397;
+    let w440 = w8 * w425;
+    let w441 = A::mul_sub(w73, w429, w440);
+    let w442 = w80 * w441;
+    let w443 = A::mul_sub(w5, w437, w442);
+    let w445 = A::mul_add(w91, w443, w433);
+    let w446 = w445 + w397;
+    let w449 = w91 * w333;
+    let w450 = A::mul_add(w97, w329, w449);
+    let w451 = w450 + w284;
+    let w453 = w91 * w431;
+    let w454 = A::mul_sub(w97, w443, w453);
+    let w456 = A::mul_add(w89, w454, w451);
+    let w458 = w80 * w437;
+    let w459 = A::mul_add(w5, w441, w458);
+    let w461 = A::mul_add(w3, w459, w456);
+    let w462 = w157 * w461;
+    let w463 = A::mul_sub(w1, w446, w462);
+    let w464 = w184 + w463;
+    let w468 = w177 * load10;
+    let w469 = A::mul_add(w174, load11, w468);
+    let w472 = A::neg_mul_add(w20, load9, w469);
+    let w473 = w464 + w472;
+    let w476 = w177 * load1;
+    let w477 = A::mul_add(w174, load2, w476);
+    let w479 = A::neg_mul_add(w20, load0, w477);
+    let w480 = l1_z * w479;
+    let w481 = w50 * w480;
+    let w482 = w49 * w481;
+    let w484 = w15 * w480;
+    let w485 = w46 * w484;
+    let w486 = A::mul_add(w13, w482, w485);
+    let w489 = A::mul_add(w60, w481, w480);
+    let w490 = w64 * w489;
+    let w491 = A::mul_add(w59, w486, w490);
+    let w494 = w46 * w482;
+    let w495 = A::mul_sub(w13, w484, w494);
+    let w498 = w64 * w486;
+    let w499 = A::mul_sub(w59, w489, w498);
+    let w500 = w57 * w499;
+    let w501 = A::mul_sub(w10, w495, w500);
+    let w502 = w8 * w501;
+    let w503 = A::mul_sub(w73, w491, w502);
+    let w504 = w5 * w503;
+    let w505 = A::mul_add(w157, w102, w504);
+    let w507 = w10 * w499;
+    let w508 = A::mul_add(w57, w495, w507);
+    let w509 = w508 + w480;
+    let w511 = A::mul_add(w80, w509, w505);
+    let w513 = A::mul_add(w1, w164, w511);
+    let w518 = w8 * w491;
+    let w519 = A::mul_add(w73, w501, w518);
+    let w520 = w91 * w519;
+    let w521 = A::mul_add(w157, w86, w520);
+    let w523 = w5 * w509;
+    let w524 = A::mul_sub(w80, w503, w523);
+    let w526 = A::mul_add(w97, w524, w521);
+    let w528 = A::mul_add(w1, w169, w526);
+    let w529 = w515 * w528;
+    let w530 = A::mul_add(w3, w513, w529);
+    let w532 = w34 * load4;
+    let w533 = A::mul_add(w28, load5, w532);
+    let w535 = A::mul_add(w39, load3, w533);
+    let w538 = w111 * load4;
+    let w539 = A::mul_add(w107, load5, w538);
+    let w541 = A::mul_add(w114, load3, w539);
+    let w542 = w157 * w541;
+    let w543 = A::mul_add(w1, w535, w542);
+    let w544 = w530 + w543;
+    let w547 = w177 * load7;
+    let w548 = A::mul_add(w174, load8, w547);
+    let w550 = A::neg_mul_add(w20, load6, w548);
+    let w551 = l2_z * w550;
+    let w552 = w214 * w551;
+    let w553 = w213 * w552;
+    let w555 = w197 * w551;
+    let w556 = w210 * w555;
+    let w557 = A::mul_add(w195, w553, w556);
+    let w560 = A::mul_add(w224, w552, w551);
+    let w561 = w228 * w560;
+    let w562 = A::mul_add(w223, w557, w561);
+    let w565 = w210 * w553;
+    let w566 = A::mul_sub(w195, w555, w565);
+    let w569 = w228 * w557;
+    let w570 = A::mul_sub(w223, w560, w569);
+    let w571 = w221 * w570;
+    let w572 = A::mul_sub(w192, w566, w571);
+    let w573 = w238 * w572;
+    let w574 = A::mul_sub(w190, w562, w573);
+    let w577 = w192 * w570;
+    let w578 = A::mul_add(w221, w566, w577);
+    let w579 = w578 + w551;
+    let w580 = w254 * w579;
+    let w581 = A::mul_add(w248, w574, w580);
+    let w584 = w238 * w562;
+    let w585 = A::mul_add(w190, w572, w584);
+    let w588 = w254 * w574;
+    let w589 = A::mul_sub(w248, w579, w588);
+    let w590 = w246 * w589;
+    let w591 = A::mul_sub(w188, w585, w590);
+    let w592 = w264 * w591;
+    let w593 = A::mul_sub(w186, w581, w592);
+    let w596 = w188 * w589;
+    let w597 = A::mul_add(w246, w585, w596);
+    let w598 = w597 + w551;
+    let w599 = w278 * w598;
+    let w600 = A::mul_add(w272, w593, w599);
+    let w603 = w278 * w593;
+    let w604 = A::mul_sub(w272, w598, w603);
+    let w605 = l1_z * w550;
+    let w606 = w604 + w605;
+    let w607 = w15 * w606;
+    let w608 = A::mul_add(w50, w600, w607);
+    let w611 = w264 * w581;
+    let w612 = A::mul_add(w186, w591, w611);
+    let w615 = w15 * w600;
+    let w616 = A::mul_sub(w50, w606, w615);
+    let w617 = w49 * w616;
+    let w618 = A::mul_sub(w60, w612, w617);
+    let w619 = w13 * w618;
+    let w620 = A::mul_sub(w46, w608, w619);
+    let w623 = w60 * w616;
+    let w624 = A::mul_add(w49, w612, w623);
+    let w625 = w624 + w605;
+    let w626 = w64 * w625;
+    let w627 = A::mul_add(w59, w620, w626);
+    let w630 = w13 * w608;
+    let w631 = A::mul_add(w46, w618, w630);
+    let w634 = w64 * w620;
+    let w635 = A::mul_sub(w59, w625, w634);
+    let w636 = w57 * w635;
+    let w637 = A::mul_sub(w10, w631, w636);
+    let w638 = w8 * w637;
+    let w639 = A::mul_sub(w73, w627, w638);
+    let w640 = w5 * w639;
+    let w641 = A::mul_add(w157, w335, w640);
+    let w643 = w10 * w635;
+    let w644 = A::mul_add(w57, w631, w643);
+    let w645 = w644 + w605;
+    let w647 = A::mul_add(w80, w645, w641);
+    let w649 = A::mul_add(w1, w454, w647);
+    let w653 = w8 * w627;
+    let w654 = A::mul_add(w73, w637, w653);
+    let w655 = w91 * w654;
+    let w656 = A::mul_add(w157, w325, w655);
+    let w658 = w5 * w645;
+    let w659 = A::mul_sub(w80, w639, w658);
+    let w661 = A::mul_add(w97, w659, w656);
+    let w663 = A::mul_add(w1, w459, w661);
+    let w664 = w515 * w663;
+    let w665 = A::mul_add(w3, w649, w664);
+    let w666 = w544 + w665;
+    let w668 = w34 * load10;
+    let w669 = A::mul_add(w28, load11, w668);
+    let w671 = A::mul_add(w39, load9, w669);
+    let w674 = w111 * load10;
+    let w675 = A::mul_add(w107, load11, w674);
+    let w677 = A::mul_add(w114, load9, w675);
+    let w678 = w157 * w677;
+    let w679 = A::mul_add(w1, w671, w678);
+    let w680 = w666 + w679;
+    let w681 = -w680;
+    let w682 = w157 * w3;
+    let w684 = w89 * w183;
+    let w685 = A::mul_sub(w682, w535, w684);
+    let w686 = w1 * w3;
+    let w688 = A::neg_mul_add(w686, w541, w685);
+    let w690 = w157 * w89;
+    let w692 = w1 * w100;
+    let w693 = A::mul_add(w690, w94, w692);
+    let w695 = A::mul_add(w3, w519, w693);
+    let w696 = w1 * w89;
+    let w698 = A::neg_mul_add(w696, w140, w695);
+    let w700 = A::mul_add(w157, w152, w698);
+    let w703 = w690 * w100;
+    let w704 = A::mul_sub(w1, w94, w703);
+    let w706 = A::mul_add(w3, w524, w704);
+    let w708 = A::mul_add(w157, w140, w706);
+    let w710 = A::mul_add(w696, w152, w708);
+    let w711 = w91 * w710;
+    let w712 = A::mul_add(w689, w700, w711);
+    let w713 = w688 - w712;
+    let w715 = w1 * w333;
+    let w716 = A::mul_add(w690, w329, w715);
+    let w718 = A::mul_add(w3, w654, w716);
+    let w720 = A::neg_mul_add(w696, w431, w718);
+    let w722 = A::mul_add(w157, w443, w720);
+    let w725 = w690 * w333;
+    let w726 = A::mul_sub(w1, w329, w725);
+    let w728 = A::mul_add(w3, w659, w726);
+    let w730 = A::mul_add(w157, w431, w728);
+    let w732 = A::mul_add(w696, w443, w730);
+    let w733 = w91 * w732;
+    let w734 = A::mul_add(w689, w722, w733);
+    let w735 = w713 - w734;
+    let w737 = w89 * w472;
+    let w738 = A::mul_sub(w682, w671, w737);
+    let w740 = A::neg_mul_add(w686, w677, w738);
+    let w741 = w735 + w740;
+    let w743 = w690 * w97;
+    let w744 = A::mul_sub(w1, w91, w743);
+    let w746 = w682 * w84;
+    let w747 = A::mul_sub(w744, w78, w746);
+    let w748 = w3 * w97;
+    let w750 = A::mul_add(w748, w503, w747);
+    let w752 = A::mul_add(w89, w509, w750);
+    let w754 = w157 * w91;
+    let w755 = A::mul_add(w696, w97, w754);
+    let w757 = A::neg_mul_add(w755, w150, w752);
+    let w759 = A::mul_add(w686, w146, w757);
+    let w762 = w744 * w84;
+    let w763 = A::mul_add(w682, w78, w762);
+    let w765 = A::mul_add(w89, w503, w763);
+    let w767 = A::neg_mul_add(w748, w509, w765);
+    let w769 = A::mul_add(w686, w150, w767);
+    let w771 = A::mul_add(w755, w146, w769);
+    let w772 = w80 * w771;
+    let w773 = A::mul_sub(w5, w759, w772);
+    let w775 = w1 * w97;
+    let w776 = A::mul_add(w690, w91, w775);
+    let w778 = w3 * w91;
+    let w779 = w778 * w183;
+    let w780 = A::mul_add(w776, w535, w779);
+    let w782 = w696 * w91;
+    let w783 = A::mul_sub(w157, w97, w782);
+    let w785 = A::mul_add(w783, w541, w780);
+    let w786 = w773 + w785;
+    let w788 = w682 * w323;
+    let w789 = A::mul_sub(w744, w318, w788);
+    let w791 = A::mul_add(w748, w639, w789);
+    let w793 = A::mul_add(w89, w645, w791);
+    let w795 = A::neg_mul_add(w755, w441, w793);
+    let w797 = A::mul_add(w686, w437, w795);
+    let w800 = w744 * w323;
+    let w801 = A::mul_add(w682, w318, w800);
+    let w803 = A::mul_add(w89, w639, w801);
+    let w805 = A::neg_mul_add(w748, w645, w803);
+    let w807 = A::mul_add(w686, w441, w805);
+    let w809 = A::mul_add(w755, w437, w807);
+    let w810 = w80 * w809;
+    let w811 = A::mul_sub(w5, w797, w810);
+    let w812 = w786 + w811;
+    let w814 = w778 * w472;
+    let w815 = A::mul_add(w776, w671, w814);
+    let w817 = A::mul_add(w783, w677, w815);
+    let w818 = w812 + w817;
+    let w820 = w744 * w80;
+    let w821 = A::mul_add(w682, w5, w820);
+    let w823 = w776 * w76;
+    let w824 = A::mul_add(w821, w71, w823);
+    let w826 = w748 * w80;
+    let w827 = A::mul_add(w89, w5, w826);
+    let w829 = A::neg_mul_add(w827, w501, w824);
+    let w831 = A::mul_add(w778, w491, w829);
+    let w833 = w755 * w80;
+    let w834 = A::mul_sub(w686, w5, w833);
+    let w836 = A::neg_mul_add(w834, w134, w831);
+    let w838 = A::mul_add(w783, w138, w836);
+    let w842 = w821 * w76;
+    let w843 = A::mul_sub(w776, w71, w842);
+    let w845 = A::mul_add(w778, w501, w843);
+    let w847 = A::mul_add(w827, w491, w845);
+    let w849 = A::mul_add(w783, w134, w847);
+    let w851 = A::mul_add(w834, w138, w849);
+    let w852 = w840 * w851;
+    let w853 = A::mul_add(w73, w838, w852);
+    let w855 = w682 * w80;
+    let w856 = A::mul_sub(w744, w5, w855);
+    let w859 = w748 * w5;
+    let w860 = A::mul_sub(w89, w80, w859);
+    let w861 = w860 * w183;
+    let w862 = A::mul_add(w856, w535, w861);
+    let w864 = w755 * w5;
+    let w865 = A::mul_add(w686, w80, w864);
+    let w867 = A::mul_add(w865, w541, w862);
+    let w868 = w853 + w867;
+    let w870 = w776 * w316;
+    let w871 = A::mul_add(w821, w312, w870);
+    let w873 = A::neg_mul_add(w827, w637, w871);
+    let w875 = A::mul_add(w778, w627, w873);
+    let w877 = A::neg_mul_add(w834, w425, w875);
+    let w879 = A::mul_add(w783, w429, w877);
+    let w882 = w821 * w316;
+    let w883 = A::mul_sub(w776, w312, w882);
+    let w885 = A::mul_add(w778, w637, w883);
+    let w887 = A::mul_add(w827, w627, w885);
+    let w889 = A::mul_add(w783, w425, w887);
+    let w891 = A::mul_add(w834, w429, w889);
+    let w892 = w840 * w891;
+    let w893 = A::mul_add(w73, w879, w892);
+    let w894 = w868 + w893;
+    let w896 = w860 * w472;
+    let w897 = A::mul_add(w856, w671, w896);
+    let w899 = A::mul_add(w865, w677, w897);
+    let w900 = w894 + w899;
+    let w901 = -w900;
+    let w904 = w776 * w73;
+    let w905 = A::mul_add(w821, w8, w904);
+    let w906 = w905 * w69;
+    let w907 = A::mul_sub(w856, w54, w906);
+    let w909 = A::mul_add(w860, w495, w907);
+    let w911 = w827 * w8;
+    let w912 = A::mul_sub(w778, w73, w911);
+    let w914 = A::neg_mul_add(w912, w499, w909);
+    let w916 = A::mul_add(w865, w123, w914);
+    let w918 = w834 * w8;
+    let w919 = A::mul_sub(w783, w73, w918);
+    let w921 = A::neg_mul_add(w919, w132, w916);
+    let w925 = w856 * w69;
+    let w926 = A::mul_add(w905, w54, w925);
+    let w928 = A::mul_add(w912, w495, w926);
+    let w930 = A::mul_add(w860, w499, w928);
+    let w932 = A::mul_add(w919, w123, w930);
+    let w934 = A::mul_add(w865, w132, w932);
+    let w935 = w923 * w934;
+    let w936 = A::mul_add(w10, w921, w935);
+    let w938 = w821 * w73;
+    let w939 = A::mul_sub(w776, w8, w938);
+    let w942 = w778 * w8;
+    let w943 = A::mul_add(w827, w73, w942);
+    let w944 = w943 * w183;
+    let w945 = A::mul_add(w939, w535, w944);
+    let w947 = w783 * w8;
+    let w948 = A::mul_add(w834, w73, w947);
+    let w950 = A::mul_add(w948, w541, w945);
+    let w951 = w936 + w950;
+    let w953 = w905 * w310;
+    let w954 = A::mul_sub(w856, w299, w953);
+    let w956 = A::mul_add(w860, w631, w954);
+    let w958 = A::neg_mul_add(w912, w635, w956);
+    let w960 = A::mul_add(w865, w412, w958);
+    let w962 = A::neg_mul_add(w919, w423, w960);
+    let w965 = w856 * w310;
+    let w966 = A::mul_add(w905, w299, w965);
+    let w968 = A::mul_add(w912, w631, w966);
+    let w970 = A::mul_add(w860, w635, w968);
+    let w972 = A::mul_add(w919, w412, w970);
+    let w974 = A::mul_add(w865, w423, w972);
+    let w975 = w923 * w974;
+    let w976 = A::mul_add(w10, w962, w975);
+    let w977 = w951 + w976;
+    let w979 = w943 * w472;
+    let w980 = A::mul_add(w939, w671, w979);
+    let w982 = A::mul_add(w948, w677, w980);
+    let w983 = w977 + w982;
+    let w984 = -w983;
+    let w987 = w905 * w57;
+    let w988 = A::mul_sub(w856, w10, w987);
+    let w989 = w988 * w67;
+    let w990 = A::mul_sub(w939, w62, w989);
+    let w992 = w912 * w57;
+    let w993 = A::mul_sub(w860, w10, w992);
+    let w995 = A::neg_mul_add(w993, w486, w990);
+    let w997 = A::mul_add(w943, w489, w995);
+    let w999 = w919 * w57;
+    let w1000 = A::mul_sub(w865, w10, w999);
+    let w1002 = A::neg_mul_add(w1000, w130, w997);
+    let w1004 = A::mul_add(w948, w126, w1002);
+    let w1007 = w988 * w62;
+    let w1008 = A::mul_add(w939, w67, w1007);
+    let w1010 = A::mul_add(w943, w486, w1008);
+    let w1012 = A::mul_add(w993, w489, w1010);
+    let w1014 = A::mul_add(w948, w130, w1012);
+    let w1016 = A::mul_add(w1000, w126, w1014);
+    let w1017 = w64 * w1016;
+    let w1018 = A::mul_sub(w59, w1004, w1017);
+    let w1020 = w856 * w57;
+    let w1021 = A::mul_add(w905, w10, w1020);
+    let w1024 = w860 * w57;
+    let w1025 = A::mul_add(w912, w10, w1024);
+    let w1026 = w1025 * w183;
+    let w1027 = A::mul_add(w1021, w535, w1026);
+    let w1029 = w865 * w57;
+    let w1030 = A::mul_add(w919, w10, w1029);
+    let w1032 = A::mul_add(w1030, w541, w1027);
+    let w1033 = w1018 + w1032;
+    let w1035 = w988 * w308;
+    let w1036 = A::mul_sub(w939, w304, w1035);
+    let w1038 = A::neg_mul_add(w993, w620, w1036);
+    let w1040 = A::mul_add(w943, w625, w1038);
+    let w1042 = A::neg_mul_add(w1000, w421, w1040);
+    let w1044 = A::mul_add(w948, w417, w1042);
+    let w1047 = w988 * w304;
+    let w1048 = A::mul_add(w939, w308, w1047);
+    let w1050 = A::mul_add(w943, w620, w1048);
+    let w1052 = A::mul_add(w993, w625, w1050);
+    let w1054 = A::mul_add(w948, w421, w1052);
+    let w1056 = A::mul_add(w1000, w417, w1054);
+    let w1057 = w64 * w1056;
+    let w1058 = A::mul_sub(w59, w1044, w1057);
+    let w1059 = w1033 + w1058;
+    let w1061 = w1025 * w472;
+    let w1062 = A::mul_add(w1021, w671, w1061);
+    let w1064 = A::mul_add(w1030, w677, w1062);
+    let w1065 = w1059 + w1064;
+    let w1067 = w988 * w64;
+    let w1068 = A::mul_sub(w939, w59, w1067);
+    let w1070 = w1021 * w44;
+    let w1071 = A::mul_add(w1068, w52, w1070);
+    let w1073 = w993 * w64;
+    let w1074 = A::mul_sub(w943, w59, w1073);
+    let w1076 = A::mul_add(w1074, w482, w1071);
+    let w1078 = A::mul_add(w1025, w484, w1076);
+    let w1080 = w1000 * w64;
+    let w1081 = A::mul_sub(w948, w59, w1080);
+    let w1083 = A::mul_add(w1081, w121, w1078);
+    let w1085 = A::mul_add(w1030, w118, w1083);
+    let w1089 = w1021 * w52;
+    let w1090 = A::mul_sub(w1068, w44, w1089);
+    let w1092 = A::neg_mul_add(w1025, w482, w1090);
+    let w1094 = A::mul_add(w1074, w484, w1092);
+    let w1096 = A::neg_mul_add(w1030, w121, w1094);
+    let w1098 = A::mul_add(w1081, w118, w1096);
+    let w1099 = w1087 * w1098;
+    let w1100 = A::mul_add(w46, w1085, w1099);
+    let w1102 = w988 * w59;
+    let w1103 = A::mul_add(w939, w64, w1102);
+    let w1106 = w993 * w59;
+    let w1107 = A::mul_add(w943, w64, w1106);
+    let w1108 = w1107 * w183;
+    let w1109 = A::mul_add(w1103, w535, w1108);
+    let w1111 = w1000 * w59;
+    let w1112 = A::mul_add(w948, w64, w1111);
+    let w1114 = A::mul_add(w1112, w541, w1109);
+    let w1115 = w1100 + w1114;
+    let w1117 = w1068 * w293;
+    let w1118 = A::mul_sub(w1021, w297, w1117);
+    let w1120 = A::neg_mul_add(w1074, w618, w1118);
+    let w1122 = A::mul_add(w1025, w608, w1120);
+    let w1124 = A::neg_mul_add(w1081, w406, w1122);
+    let w1126 = A::mul_add(w1030, w410, w1124);
+    let w1129 = w1068 * w297;
+    let w1130 = A::mul_add(w1021, w293, w1129);
+    let w1132 = A::mul_add(w1025, w618, w1130);
+    let w1134 = A::mul_add(w1074, w608, w1132);
+    let w1136 = A::mul_add(w1030, w406, w1134);
+    let w1138 = A::mul_add(w1081, w410, w1136);
+    let w1139 = w1087 * w1138;
+    let w1140 = A::mul_add(w46, w1126, w1139);
+    let w1141 = w1115 + w1140;
+    let w1143 = w1107 * w472;
+    let w1144 = A::mul_add(w1103, w671, w1143);
+    let w1146 = A::mul_add(w1112, w677, w1144);
+    let w1147 = w1141 + w1146;
+    let w1148 = -w1147;
+    let w1150 = w1068 * w13;
+    let w1151 = A::mul_sub(w1021, w46, w1150);
+    let w1154 = w1074 * w13;
+    let w1155 = A::mul_sub(w1025, w46, w1154);
+    let w1156 = w1155 * w481;
+    let w1157 = A::mul_add(w1151, w51, w1156);
+    let w1159 = w1081 * w13;
+    let w1160 = A::mul_sub(w1030, w46, w1159);
+    let w1162 = A::mul_add(w1160, w120, w1157);
+    let w1166 = w1107 * w481;
+    let w1167 = A::mul_add(w1103, w51, w1166);
+    let w1169 = A::mul_add(w1112, w120, w1167);
+    let w1170 = w1164 * w1169;
+    let w1171 = A::mul_sub(w60, w1162, w1170);
+    let w1173 = w1021 * w13;
+    let w1174 = A::mul_add(w1068, w46, w1173);
+    let w1177 = w1025 * w13;
+    let w1178 = A::mul_add(w1074, w46, w1177);
+    let w1179 = w1178 * w183;
+    let w1180 = A::mul_add(w1174, w535, w1179);
+    let w1182 = w1030 * w13;
+    let w1183 = A::mul_add(w1081, w46, w1182);
+    let w1185 = A::mul_add(w1183, w541, w1180);
+    let w1186 = w1171 - w1185;
+    let w1188 = w1151 * w291;
+    let w1189 = A::mul_sub(w1103, w269, w1188);
+    let w1191 = A::mul_add(w1107, w612, w1189);
+    let w1193 = A::neg_mul_add(w1155, w616, w1191);
+    let w1195 = A::mul_add(w1112, w385, w1193);
+    let w1197 = A::neg_mul_add(w1160, w404, w1195);
+    let w1200 = w1103 * w291;
+    let w1201 = A::mul_add(w1151, w269, w1200);
+    let w1203 = A::mul_add(w1155, w612, w1201);
+    let w1205 = A::mul_add(w1107, w616, w1203);
+    let w1207 = A::mul_add(w1160, w385, w1205);
+    let w1209 = A::mul_add(w1112, w404, w1207);
+    let w1210 = w1164 * w1209;
+    let w1211 = A::mul_add(w60, w1197, w1210);
+    let w1212 = w1186 - w1211;
+    let w1214 = w1178 * w472;
+    let w1215 = A::mul_add(w1174, w671, w1214);
+    let w1217 = A::mul_add(w1183, w677, w1215);
+    let w1218 = w1212 - w1217;
+    let w1220 = w1178 * w480;
+    let w1221 = A::mul_add(w1174, w43, w1220);
+    let w1223 = A::mul_add(w1183, w117, w1221);
+    let w1226 = w1151 * w49;
+    let w1227 = A::mul_sub(w1103, w60, w1226);
+    let w1230 = w1155 * w49;
+    let w1231 = A::mul_sub(w1107, w60, w1230);
+    let w1232 = w1231 * w480;
+    let w1233 = A::mul_add(w1227, w43, w1232);
+    let w1235 = w1160 * w49;
+    let w1236 = A::mul_sub(w1112, w60, w1235);
+    let w1238 = A::mul_add(w1236, w117, w1233);
+    let w1239 = w15 * w1238;
+    let w1240 = A::mul_sub(w50, w1223, w1239);
+    let w1242 = w1103 * w49;
+    let w1243 = A::mul_add(w1151, w60, w1242);
+    let w1246 = w1107 * w49;
+    let w1247 = A::mul_add(w1155, w60, w1246);
+    let w1248 = w1247 * w183;
+    let w1249 = A::mul_add(w1243, w535, w1248);
+    let w1251 = w1112 * w49;
+    let w1252 = A::mul_add(w1160, w60, w1251);
+    let w1254 = A::mul_add(w1252, w541, w1249);
+    let w1255 = w1240 + w1254;
+    let w1257 = w1227 * w289;
+    let w1258 = A::mul_sub(w1174, w285, w1257);
+    let w1260 = A::neg_mul_add(w1231, w600, w1258);
+    let w1262 = A::mul_add(w1178, w606, w1260);
+    let w1264 = A::neg_mul_add(w1236, w402, w1262);
+    let w1266 = A::mul_add(w1183, w398, w1264);
+    let w1269 = w1227 * w285;
+    let w1270 = A::mul_add(w1174, w289, w1269);
+    let w1272 = A::mul_add(w1178, w600, w1270);
+    let w1274 = A::mul_add(w1231, w606, w1272);
+    let w1276 = A::mul_add(w1183, w402, w1274);
+    let w1278 = A::mul_add(w1236, w398, w1276);
+    let w1279 = w15 * w1278;
+    let w1280 = A::mul_sub(w50, w1266, w1279);
+    let w1281 = w1255 + w1280;
+    let w1283 = w1247 * w472;
+    let w1284 = A::mul_add(w1243, w671, w1283);
+    let w1286 = A::mul_add(w1252, w677, w1284);
+    let w1287 = w1281 + w1286;
+    let w1289 = w1227 * w15;
+    let w1290 = A::mul_sub(w1174, w50, w1289);
+    let w1293 = w1227 * w50;
+    let w1294 = A::mul_add(w1174, w15, w1293);
+    let w1295 = w1294 * w281;
+    let w1296 = A::mul_sub(w1290, w276, w1295);
+    let w1298 = w1231 * w50;
+    let w1299 = A::mul_add(w1178, w15, w1298);
+    let w1301 = A::neg_mul_add(w1299, w593, w1296);
+    let w1303 = w1231 * w15;
+    let w1304 = A::mul_sub(w1178, w50, w1303);
+    let w1306 = A::mul_add(w1304, w598, w1301);
+    let w1308 = w1236 * w50;
+    let w1309 = A::mul_add(w1183, w15, w1308);
+    let w1311 = A::neg_mul_add(w1309, w394, w1306);
+    let w1313 = w1236 * w15;
+    let w1314 = A::mul_sub(w1183, w50, w1313);
+    let w1316 = A::mul_add(w1314, w390, w1311);
+    let w1319 = w1294 * w276;
+    let w1320 = A::mul_add(w1290, w281, w1319);
+    let w1322 = A::mul_add(w1304, w593, w1320);
+    let w1324 = A::mul_add(w1299, w598, w1322);
+    let w1326 = A::mul_add(w1314, w394, w1324);
+    let w1328 = A::mul_add(w1309, w390, w1326);
+    let w1329 = w278 * w1328;
+    let w1330 = A::mul_sub(w272, w1316, w1329);
+    let w1331 = w1330 + w1286;
+    let w1334 = w1294 * w278;
+    let w1335 = A::mul_sub(w1290, w272, w1334);
+    let w1336 = w1335 * w261;
+    let w1337 = A::mul_sub(w1243, w267, w1336);
+    let w1339 = w1299 * w278;
+    let w1340 = A::mul_sub(w1304, w272, w1339);
+    let w1342 = A::neg_mul_add(w1340, w591, w1337);
+    let w1344 = A::mul_add(w1247, w581, w1342);
+    let w1346 = w1309 * w278;
+    let w1347 = A::mul_sub(w1314, w272, w1346);
+    let w1349 = A::neg_mul_add(w1347, w379, w1344);
+    let w1351 = A::mul_add(w1252, w383, w1349);
+    let w1355 = w1335 * w267;
+    let w1356 = A::mul_add(w1243, w261, w1355);
+    let w1358 = A::mul_add(w1247, w591, w1356);
+    let w1360 = A::mul_add(w1340, w581, w1358);
+    let w1362 = A::mul_add(w1252, w379, w1360);
+    let w1364 = A::mul_add(w1347, w383, w1362);
+    let w1365 = w1353 * w1364;
+    let w1366 = A::mul_add(w186, w1351, w1365);
+    let w1368 = w1294 * w272;
+    let w1369 = A::mul_add(w1290, w278, w1368);
+    let w1372 = w1299 * w272;
+    let w1373 = A::mul_add(w1304, w278, w1372);
+    let w1374 = w1373 * w472;
+    let w1375 = A::mul_add(w1369, w671, w1374);
+    let w1377 = w1309 * w272;
+    let w1378 = A::mul_add(w1314, w278, w1377);
+    let w1380 = A::mul_add(w1378, w677, w1375);
+    let w1381 = w1366 + w1380;
+    let w1382 = -w1381;
+    let w1385 = w1335 * w264;
+    let w1386 = A::mul_sub(w1243, w186, w1385);
+    let w1387 = w1386 * w259;
+    let w1388 = A::mul_sub(w1369, w243, w1387);
+    let w1390 = A::mul_add(w1373, w585, w1388);
+    let w1392 = w1340 * w264;
+    let w1393 = A::mul_sub(w1247, w186, w1392);
+    let w1395 = A::neg_mul_add(w1393, w589, w1390);
+    let w1397 = A::mul_add(w1378, w366, w1395);
+    let w1399 = w1347 * w264;
+    let w1400 = A::mul_sub(w1252, w186, w1399);
+    let w1402 = A::neg_mul_add(w1400, w377, w1397);
+    let w1406 = w1369 * w259;
+    let w1407 = A::mul_add(w1386, w243, w1406);
+    let w1409 = A::mul_add(w1393, w585, w1407);
+    let w1411 = A::mul_add(w1373, w589, w1409);
+    let w1413 = A::mul_add(w1400, w366, w1411);
+    let w1415 = A::mul_add(w1378, w377, w1413);
+    let w1416 = w1404 * w1415;
+    let w1417 = A::mul_add(w188, w1402, w1416);
+    let w1419 = w1243 * w264;
+    let w1420 = A::mul_add(w1335, w186, w1419);
+    let w1423 = w1247 * w264;
+    let w1424 = A::mul_add(w1340, w186, w1423);
+    let w1425 = w1424 * w472;
+    let w1426 = A::mul_add(w1420, w671, w1425);
+    let w1428 = w1252 * w264;
+    let w1429 = A::mul_add(w1347, w186, w1428);
+    let w1431 = A::mul_add(w1429, w677, w1426);
+    let w1432 = w1417 + w1431;
+    let w1433 = -w1432;
+    let w1436 = w1386 * w246;
+    let w1437 = A::mul_sub(w1369, w188, w1436);
+    let w1438 = w1437 * w257;
+    let w1439 = A::mul_sub(w1420, w252, w1438);
+    let w1441 = w1393 * w246;
+    let w1442 = A::mul_sub(w1373, w188, w1441);
+    let w1444 = A::neg_mul_add(w1442, w574, w1439);
+    let w1446 = A::mul_add(w1424, w579, w1444);
+    let w1448 = w1400 * w246;
+    let w1449 = A::mul_sub(w1378, w188, w1448);
+    let w1451 = A::neg_mul_add(w1449, w375, w1446);
+    let w1453 = A::mul_add(w1429, w371, w1451);
+    let w1456 = w1437 * w252;
+    let w1457 = A::mul_add(w1420, w257, w1456);
+    let w1459 = A::mul_add(w1424, w574, w1457);
+    let w1461 = A::mul_add(w1442, w579, w1459);
+    let w1463 = A::mul_add(w1429, w375, w1461);
+    let w1465 = A::mul_add(w1449, w371, w1463);
+    let w1466 = w254 * w1465;
+    let w1467 = A::mul_sub(w248, w1453, w1466);
+    let w1469 = w1369 * w246;
+    let w1470 = A::mul_add(w1386, w188, w1469);
+    let w1473 = w1373 * w246;
+    let w1474 = A::mul_add(w1393, w188, w1473);
+    let w1475 = w1474 * w472;
+    let w1476 = A::mul_add(w1470, w671, w1475);
+    let w1478 = w1378 * w246;
+    let w1479 = A::mul_add(w1400, w188, w1478);
+    let w1481 = A::mul_add(w1479, w677, w1476);
+    let w1482 = w1467 + w1481;
+    let w1485 = w1437 * w254;
+    let w1486 = A::mul_sub(w1420, w248, w1485);
+    let w1487 = w1486 * w235;
+    let w1488 = A::mul_sub(w1470, w241, w1487);
+    let w1490 = w1442 * w254;
+    let w1491 = A::mul_sub(w1424, w248, w1490);
+    let w1493 = A::neg_mul_add(w1491, w572, w1488);
+    let w1495 = A::mul_add(w1474, w562, w1493);
+    let w1497 = w1449 * w254;
+    let w1498 = A::mul_sub(w1429, w248, w1497);
+    let w1500 = A::neg_mul_add(w1498, w360, w1495);
+    let w1502 = A::mul_add(w1479, w364, w1500);
+    let w1506 = w1486 * w241;
+    let w1507 = A::mul_add(w1470, w235, w1506);
+    let w1509 = A::mul_add(w1474, w572, w1507);
+    let w1511 = A::mul_add(w1491, w562, w1509);
+    let w1513 = A::mul_add(w1479, w360, w1511);
+    let w1515 = A::mul_add(w1498, w364, w1513);
+    let w1516 = w1504 * w1515;
+    let w1517 = A::mul_add(w190, w1502, w1516);
+    let w1519 = w1437 * w248;
+    let w1520 = A::mul_add(w1420, w254, w1519);
+    let w1523 = w1442 * w248;
+    let w1524 = A::mul_add(w1424, w254, w1523);
+    let w1525 = w1524 * w472;
+    let w1526 = A::mul_add(w1520, w671, w1525);
+    let w1528 = w1449 * w248;
+    let w1529 = A::mul_add(w1429, w254, w1528);
+    let w1531 = A::mul_add(w1529, w677, w1526);
+    let w1532 = w1517 + w1531;
+    let w1533 = -w1532;
+    let w1536 = w1486 * w238;
+    let w1537 = A::mul_sub(w1470, w190, w1536);
+    let w1538 = w1537 * w233;
+    let w1539 = A::mul_sub(w1520, w218, w1538);
+    let w1541 = A::mul_add(w1524, w566, w1539);
+    let w1543 = w1491 * w238;
+    let w1544 = A::mul_sub(w1474, w190, w1543);
+    let w1546 = A::neg_mul_add(w1544, w570, w1541);
+    let w1548 = A::mul_add(w1529, w349, w1546);
+    let w1550 = w1498 * w238;
+    let w1551 = A::mul_sub(w1479, w190, w1550);
+    let w1553 = A::neg_mul_add(w1551, w358, w1548);
+    let w1557 = w1520 * w233;
+    let w1558 = A::mul_add(w1537, w218, w1557);
+    let w1560 = A::mul_add(w1544, w566, w1558);
+    let w1562 = A::mul_add(w1524, w570, w1560);
+    let w1564 = A::mul_add(w1551, w349, w1562);
+    let w1566 = A::mul_add(w1529, w358, w1564);
+    let w1567 = w1555 * w1566;
+    let w1568 = A::mul_add(w192, w1553, w1567);
+    let w1570 = w1470 * w238;
+    let w1571 = A::mul_add(w1486, w190, w1570);
+    let w1574 = w1474 * w238;
+    let w1575 = A::mul_add(w1491, w190, w1574);
+    let w1576 = w1575 * w472;
+    let w1577 = A::mul_add(w1571, w671, w1576);
+    let w1579 = w1479 * w238;
+    let w1580 = A::mul_add(w1498, w190, w1579);
+    let w1582 = A::mul_add(w1580, w677, w1577);
+    let w1583 = w1568 + w1582;
+    let w1584 = -w1583;
+    let w1587 = w1537 * w221;
+    let w1588 = A::mul_sub(w1520, w192, w1587);
+    let w1589 = w1588 * w231;
+    let w1590 = A::mul_sub(w1571, w226, w1589);
+    let w1592 = w1544 * w221;
+    let w1593 = A::mul_sub(w1524, w192, w1592);
+    let w1595 = A::neg_mul_add(w1593, w557, w1590);
+    let w1597 = A::mul_add(w1575, w560, w1595);
+    let w1599 = w1551 * w221;
+    let w1600 = A::mul_sub(w1529, w192, w1599);
+    let w1602 = A::neg_mul_add(w1600, w356, w1597);
+    let w1604 = A::mul_add(w1580, w352, w1602);
+    let w1607 = w1588 * w226;
+    let w1608 = A::mul_add(w1571, w231, w1607);
+    let w1610 = A::mul_add(w1575, w557, w1608);
+    let w1612 = A::mul_add(w1593, w560, w1610);
+    let w1614 = A::mul_add(w1580, w356, w1612);
+    let w1616 = A::mul_add(w1600, w352, w1614);
+    let w1617 = w228 * w1616;
+    let w1618 = A::mul_sub(w223, w1604, w1617);
+    let w1620 = w1520 * w221;
+    let w1621 = A::mul_add(w1537, w192, w1620);
+    let w1624 = w1524 * w221;
+    let w1625 = A::mul_add(w1544, w192, w1624);
+    let w1626 = w1625 * w472;
+    let w1627 = A::mul_add(w1621, w671, w1626);
+    let w1629 = w1529 * w221;
+    let w1630 = A::mul_add(w1551, w192, w1629);
+    let w1632 = A::mul_add(w1630, w677, w1627);
+    let w1633 = w1618 + w1632;
+    let w1635 = w1588 * w228;
+    let w1636 = A::mul_sub(w1571, w223, w1635);
+    let w1638 = w1621 * w208;
+    let w1639 = A::mul_add(w1636, w216, w1638);
+    let w1641 = w1593 * w228;
+    let w1642 = A::mul_sub(w1575, w223, w1641);
+    let w1644 = A::mul_add(w1642, w553, w1639);
+    let w1646 = A::mul_add(w1625, w555, w1644);
+    let w1648 = w1600 * w228;
+    let w1649 = A::mul_sub(w1580, w223, w1648);
+    let w1651 = A::mul_add(w1649, w347, w1646);
+    let w1653 = A::mul_add(w1630, w344, w1651);
+    let w1657 = w1621 * w216;
+    let w1658 = A::mul_sub(w1636, w208, w1657);
+    let w1660 = A::neg_mul_add(w1625, w553, w1658);
+    let w1662 = A::mul_add(w1642, w555, w1660);
+    let w1664 = A::neg_mul_add(w1630, w347, w1662);
+    let w1666 = A::mul_add(w1649, w344, w1664);
+    let w1667 = w1655 * w1666;
+    let w1668 = A::mul_add(w210, w1653, w1667);
+    let w1670 = w1588 * w223;
+    let w1671 = A::mul_add(w1571, w228, w1670);
+    let w1674 = w1593 * w223;
+    let w1675 = A::mul_add(w1575, w228, w1674);
+    let w1676 = w1675 * w472;
+    let w1677 = A::mul_add(w1671, w671, w1676);
+    let w1679 = w1600 * w223;
+    let w1680 = A::mul_add(w1580, w228, w1679);
+    let w1682 = A::mul_add(w1680, w677, w1677);
+    let w1683 = w1668 + w1682;
+    let w1684 = -w1683;
+    let w1686 = w1636 * w195;
+    let w1687 = A::mul_sub(w1621, w210, w1686);
+    let w1690 = w1642 * w195;
+    let w1691 = A::mul_sub(w1625, w210, w1690);
+    let w1692 = w1691 * w552;
+    let w1693 = A::mul_add(w1687, w215, w1692);
+    let w1695 = w1649 * w195;
+    let w1696 = A::mul_sub(w1630, w210, w1695);
+    let w1698 = A::mul_add(w1696, w346, w1693);
+    let w1702 = w1675 * w552;
+    let w1703 = A::mul_add(w1671, w215, w1702);
+    let w1705 = A::mul_add(w1680, w346, w1703);
+    let w1706 = w1700 * w1705;
+    let w1707 = A::mul_sub(w224, w1698, w1706);
+    let w1709 = w1621 * w195;
+    let w1710 = A::mul_add(w1636, w210, w1709);
+    let w1713 = w1625 * w195;
+    let w1714 = A::mul_add(w1642, w210, w1713);
+    let w1715 = w1714 * w472;
+    let w1716 = A::mul_add(w1710, w671, w1715);
+    let w1718 = w1630 * w195;
+    let w1719 = A::mul_add(w1649, w210, w1718);
+    let w1721 = A::mul_add(w1719, w677, w1716);
+    let w1722 = w1707 - w1721;
+    let w1724 = w1714 * w551;
+    let w1725 = A::mul_add(w1710, w207, w1724);
+    let w1727 = A::mul_add(w1719, w343, w1725);
+    let w1730 = w1687 * w213;
+    let w1731 = A::mul_sub(w1671, w224, w1730);
+    let w1734 = w1691 * w213;
+    let w1735 = A::mul_sub(w1675, w224, w1734);
+    let w1736 = w1735 * w551;
+    let w1737 = A::mul_add(w1731, w207, w1736);
+    let w1739 = w1696 * w213;
+    let w1740 = A::mul_sub(w1680, w224, w1739);
+    let w1742 = A::mul_add(w1740, w343, w1737);
+    let w1743 = w197 * w1742;
+    let w1744 = A::mul_sub(w214, w1727, w1743);
+    let w1746 = w1671 * w213;
+    let w1747 = A::mul_add(w1687, w224, w1746);
+    let w1750 = w1675 * w213;
+    let w1751 = A::mul_add(w1691, w224, w1750);
+    let w1752 = w1751 * w472;
+    let w1753 = A::mul_add(w1747, w671, w1752);
+    let w1755 = w1680 * w213;
+    let w1756 = A::mul_add(w1696, w224, w1755);
+    let w1758 = A::mul_add(w1756, w677, w1753);
+    let w1759 = w1744 + w1758;
+    *generalized_force = [
+        w473,
+        w681,
+        w741,
+        w818,
+        w901,
+        w984,
+        w1065,
+        w1148,
+        w1218,
+        w1287,
+        w1331,
+        w1382,
+        w1433,
+        w1482,
+        w1533,
+        w1584,
+        w1633,
+        w1684,
+        w1722,
+        w1759,
+    ];
+}
 /// The model with its parameters: a [`Dynamics`] evaluated by the emitted code.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PendulumT3 {
@@ -10611,5 +11808,30 @@ impl Dynamics for PendulumT3 {
             &mut f,
         );
         lanes::scatter(&j, &f, mass_matrix, bias);
+    }
+    fn load_point_count(&self) -> usize {
+        LOAD_POINT_COUNT
+    }
+    /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
+    fn load_generalized_force(
+        &mut self,
+        q: &[f64],
+        base: &BaseMotion,
+        load: &[f64],
+        out: &mut [f64],
+    ) {
+        let load: &[f64; 6 * LOAD_POINT_COUNT] = load
+            .try_into()
+            .expect("six load entries per load point");
+        let mut generalized_force = [0.0; DOF];
+        load_generalized_force(
+            &self.params,
+            &to_array(q),
+            &[0.0; DOF],
+            base,
+            load,
+            &mut generalized_force,
+        );
+        out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
     }
 }

@@ -7,6 +7,7 @@
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 4243 (CasADi: 4268), of which 2630 in 1315 multiply-adds
 //! - `energies`: 993 (CasADi: 995), of which 626 in 313 multiply-adds
+//! - `load_generalized_force`: 1720 (CasADi: 1720), of which 1188 in 594 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
@@ -19,7 +20,7 @@ pub const MODEL_NAME: &str = "pendulum_t3";
 /// The model file, relative to the repository root.
 pub const MODEL_FILE: &str = "models/pendulum_t3.toml";
 /// Hex SHA-256 of the model file this module was emitted from.
-pub const MODEL_SHA256: &str = "d338b3dbe03bf1f309630aa4c2a706e3a00acf2d347c3a9f54a03a5d2a47d960";
+pub const MODEL_SHA256: &str = "37ec2f6c5e7772f3a483ecfa90ea4c75d8d6d1f3d4032bde75fdca5d8881a1bb";
 /// Number of generalized coordinates: 20.
 pub const DOF: usize = 20;
 /// The generalized coordinates `q`, in order.
@@ -114,27 +115,27 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let w2 = -q1;
-    let w3 = w2.sin();
-    let (w752, w5) = q3.sin_cos();
-    let w8 = q4.cos();
-    let (w597, w10) = q6.sin_cos();
-    let w12 = q7.cos();
-    let (w443, w14) = q9.sin_cos();
-    let (w378, w16) = q10.sin_cos();
-    let w18 = q11.cos();
-    let (w223, w20) = q13.sin_cos();
-    let w22 = q14.cos();
-    let (w79, w24) = q16.sin_cos();
-    let w26 = q17.cos();
-    let (w32, w28) = q19.sin_cos();
+    let w3 = eomgen_runtime::trig::sin(w2);
+    let (w752, w5) = eomgen_runtime::trig::sin_cos(q3);
+    let w8 = eomgen_runtime::trig::cos(q4);
+    let (w597, w10) = eomgen_runtime::trig::sin_cos(q6);
+    let w12 = eomgen_runtime::trig::cos(q7);
+    let (w443, w14) = eomgen_runtime::trig::sin_cos(q9);
+    let (w378, w16) = eomgen_runtime::trig::sin_cos(q10);
+    let w18 = eomgen_runtime::trig::cos(q11);
+    let (w223, w20) = eomgen_runtime::trig::sin_cos(q13);
+    let w22 = eomgen_runtime::trig::cos(q14);
+    let (w79, w24) = eomgen_runtime::trig::sin_cos(q16);
+    let w26 = eomgen_runtime::trig::cos(q17);
+    let (w32, w28) = eomgen_runtime::trig::sin_cos(q19);
     let w29 = 8.876953125000001e-5 * w28;
     let w33 = 8.8453125e-7 * w32;
     let w34 = w33 * w32;
     let w35 = A::mul_add(w29, w28, w34);
     let w37 = -q17;
-    let w38 = w37.sin();
+    let w38 = eomgen_runtime::trig::sin(w37);
     let w40 = -q18;
-    let w41 = w40.sin();
+    let w41 = eomgen_runtime::trig::sin(w40);
     let w42 = 8.8453125e-7 * w28;
     let w44 = 8.876953125000001e-5 * w32;
     let w45 = w44 * w28;
@@ -145,7 +146,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w52 = w29 * w32;
     let w53 = A::mul_sub(w33, w28, w52);
     let w54 = w53 * w41;
-    let w56 = q18.cos();
+    let w56 = eomgen_runtime::trig::cos(q18);
     let w57 = 8.789625e-5 * w56;
     let w60 = w42 * w28;
     let w61 = A::mul_add(w44, w32, w60);
@@ -197,8 +198,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w120 = A::mul_add(w98, w24, w119);
     let w121 = w22 * w120;
     let w122 = -q14;
-    let w123 = w122.sin();
-    let w125 = q15.cos();
+    let w123 = eomgen_runtime::trig::sin(w122);
+    let w125 = eomgen_runtime::trig::cos(q15);
     let w126 = w38 * w35;
     let w127 = w26 * w47;
     let w128 = w126 - w127;
@@ -216,7 +217,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w145 = A::mul_add(w134, w24, w144);
     let w146 = w125 * w145;
     let w147 = -q15;
-    let w148 = w147.sin();
+    let w148 = eomgen_runtime::trig::sin(w147);
     let w150 = w79 * w77;
     let w151 = A::mul_sub(w24, w96, w150);
     let w154 = w79 * w107;
@@ -311,8 +312,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w275 = A::mul_add(w251, w20, w274);
     let w276 = w18 * w275;
     let w277 = -q11;
-    let w278 = w277.sin();
-    let w280 = q12.cos();
+    let w278 = eomgen_runtime::trig::sin(w277);
+    let w280 = eomgen_runtime::trig::cos(q12);
     let w281 = w123 * w120;
     let w283 = A::mul_add(w22, w159, w281);
     let w286 = w22 * w203;
@@ -329,7 +330,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w300 = A::mul_add(w289, w20, w299);
     let w301 = w280 * w300;
     let w302 = -q12;
-    let w303 = w302.sin();
+    let w303 = eomgen_runtime::trig::sin(w302);
     let w305 = w223 * w221;
     let w306 = A::mul_sub(w20, w249, w305);
     let w309 = w223 * w262;
@@ -458,8 +459,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w477 = A::mul_add(w459, w14, w476);
     let w478 = w12 * w477;
     let w479 = -q7;
-    let w480 = w479.sin();
-    let w482 = q8.cos();
+    let w480 = eomgen_runtime::trig::sin(w479);
+    let w482 = eomgen_runtime::trig::cos(q8);
     let w483 = w278 * w275;
     let w485 = A::mul_add(w18, w314, w483);
     let w488 = w18 * w358;
@@ -481,7 +482,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w509 = A::mul_add(w502, w14, w508);
     let w510 = w482 * w509;
     let w511 = -q8;
-    let w512 = w511.sin();
+    let w512 = eomgen_runtime::trig::sin(w511);
     let w514 = w443 * w441;
     let w515 = A::mul_sub(w14, w457, w514);
     let w518 = w443 * w464;
@@ -584,8 +585,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w649 = A::mul_add(w625, w10, w648);
     let w650 = w8 * w649;
     let w651 = -q4;
-    let w652 = w651.sin();
-    let w654 = q5.cos();
+    let w652 = eomgen_runtime::trig::sin(w651);
+    let w654 = eomgen_runtime::trig::cos(q5);
     let w655 = w480 * w477;
     let w657 = A::mul_add(w12, w523, w655);
     let w660 = w12 * w577;
@@ -602,7 +603,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w674 = A::mul_add(w663, w10, w673);
     let w675 = w654 * w674;
     let w676 = -q5;
-    let w677 = w676.sin();
+    let w677 = eomgen_runtime::trig::sin(w676);
     let w679 = w597 * w595;
     let w680 = A::mul_sub(w10, w623, w679);
     let w683 = w597 * w636;
@@ -696,8 +697,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w803 = w802 * w752;
     let w804 = A::mul_add(w780, w5, w803);
     let w805 = w3 * w804;
-    let w806 = q1.cos();
-    let w808 = q2.cos();
+    let w806 = eomgen_runtime::trig::cos(q1);
+    let w808 = eomgen_runtime::trig::cos(q2);
     let w809 = w652 * w649;
     let w811 = A::mul_add(w8, w688, w809);
     let w814 = w8 * w732;
@@ -714,7 +715,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w828 = A::mul_add(w817, w5, w827);
     let w829 = w808 * w828;
     let w830 = -q2;
-    let w831 = w830.sin();
+    let w831 = eomgen_runtime::trig::sin(w830);
     let w833 = w752 * w750;
     let w834 = A::mul_sub(w5, w778, w833);
     let w837 = w752 * w791;
@@ -2233,13 +2234,13 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3091 = -w2312;
     let w3092 = -w2725;
     let w3093 = -w82;
-    let (w3102, w3098) = psi.sin_cos();
+    let (w3102, w3098) = eomgen_runtime::trig::sin_cos(psi);
     let w3100 = w3098 * psi_dot;
     let w3104 = w3102 * delta_ddot;
     let w3105 = A::mul_add(delta_dot, w3100, w3104);
     let w3106 = gamma_ddot - w3105;
-    let (w3109, w3118) = q0.sin_cos();
-    let (w3114, w3111) = gamma.sin_cos();
+    let (w3109, w3118) = eomgen_runtime::trig::sin_cos(q0);
+    let (w3114, w3111) = eomgen_runtime::trig::sin_cos(gamma);
     let w3112 = w3111 * w3098;
     let w3115 = w3114 * psi_dot;
     let w3116 = A::mul_sub(w3112, delta_dot, w3115);
@@ -2255,7 +2256,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3132 = w3128 * w3131;
     let w3133 = A::mul_sub(w3124, w3129, w3132);
     let w3134 = A::mul_add(2.197828125e-5, w3106, w3133);
-    let (w3142, w3139) = delta.sin_cos();
+    let (w3142, w3139) = eomgen_runtime::trig::sin_cos(delta);
     let w3140 = w3139 * w3102;
     let w3143 = w3142 * w3114;
     let w3144 = A::mul_add(w3140, w3111, w3143);
@@ -3495,7 +3496,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w4343,
     ];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -3560,27 +3561,27 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let w2 = -q1;
-    let w3 = w2.sin();
-    let (w752, w5) = q3.sin_cos();
-    let w8 = q4.cos();
-    let (w597, w10) = q6.sin_cos();
-    let w12 = q7.cos();
-    let (w443, w14) = q9.sin_cos();
-    let (w378, w16) = q10.sin_cos();
-    let w18 = q11.cos();
-    let (w223, w20) = q13.sin_cos();
-    let w22 = q14.cos();
-    let (w79, w24) = q16.sin_cos();
-    let w26 = q17.cos();
-    let (w32, w28) = q19.sin_cos();
+    let w3 = eomgen_runtime::trig::sin(w2);
+    let (w752, w5) = eomgen_runtime::trig::sin_cos(q3);
+    let w8 = eomgen_runtime::trig::cos(q4);
+    let (w597, w10) = eomgen_runtime::trig::sin_cos(q6);
+    let w12 = eomgen_runtime::trig::cos(q7);
+    let (w443, w14) = eomgen_runtime::trig::sin_cos(q9);
+    let (w378, w16) = eomgen_runtime::trig::sin_cos(q10);
+    let w18 = eomgen_runtime::trig::cos(q11);
+    let (w223, w20) = eomgen_runtime::trig::sin_cos(q13);
+    let w22 = eomgen_runtime::trig::cos(q14);
+    let (w79, w24) = eomgen_runtime::trig::sin_cos(q16);
+    let w26 = eomgen_runtime::trig::cos(q17);
+    let (w32, w28) = eomgen_runtime::trig::sin_cos(q19);
     let w29 = 8.876953125000001e-5 * w28;
     let w33 = 8.8453125e-7 * w32;
     let w34 = w33 * w32;
     let w35 = F64x4::mul_add::<A>(F64x4::from(w29), F64x4::from(w28), F64x4::from(w34));
     let w37 = -q17;
-    let w38 = w37.sin();
+    let w38 = eomgen_runtime::trig::sin(w37);
     let w40 = -q18;
-    let w41 = w40.sin();
+    let w41 = eomgen_runtime::trig::sin(w40);
     let w42 = 8.8453125e-7 * w28;
     let w44 = 8.876953125000001e-5 * w32;
     let w45 = w44 * w28;
@@ -3591,7 +3592,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w52 = w29 * w32;
     let w53 = F64x4::mul_sub::<A>(F64x4::from(w33), F64x4::from(w28), F64x4::from(w52));
     let w54 = w53 * w41;
-    let w56 = q18.cos();
+    let w56 = eomgen_runtime::trig::cos(q18);
     let w57 = 8.789625e-5 * w56;
     let w60 = w42 * w28;
     let w61 = F64x4::mul_add::<A>(F64x4::from(w44), F64x4::from(w32), F64x4::from(w60));
@@ -3651,8 +3652,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w98), F64x4::from(w24), F64x4::from(w119));
     let w121 = w22 * w120;
     let w122 = -q14;
-    let w123 = w122.sin();
-    let w125 = q15.cos();
+    let w123 = eomgen_runtime::trig::sin(w122);
+    let w125 = eomgen_runtime::trig::cos(q15);
     let w126 = w38 * w35;
     let w127 = w26 * w47;
     let w128 = w126 - w127;
@@ -3680,7 +3681,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w134), F64x4::from(w24), F64x4::from(w144));
     let w146 = w125 * w145;
     let w147 = -q15;
-    let w148 = w147.sin();
+    let w148 = eomgen_runtime::trig::sin(w147);
     let w150 = w79 * w77;
     let w151 = F64x4::mul_sub::<
         A,
@@ -3839,8 +3840,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w251), F64x4::from(w20), F64x4::from(w274));
     let w276 = w18 * w275;
     let w277 = -q11;
-    let w278 = w277.sin();
-    let w280 = q12.cos();
+    let w278 = eomgen_runtime::trig::sin(w277);
+    let w280 = eomgen_runtime::trig::cos(q12);
     let w281 = w123 * w120;
     let w283 = F64x4::mul_add::<
         A,
@@ -3869,7 +3870,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w289), F64x4::from(w20), F64x4::from(w299));
     let w301 = w280 * w300;
     let w302 = -q12;
-    let w303 = w302.sin();
+    let w303 = eomgen_runtime::trig::sin(w302);
     let w305 = w223 * w221;
     let w306 = F64x4::mul_sub::<
         A,
@@ -4082,8 +4083,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w459), F64x4::from(w14), F64x4::from(w476));
     let w478 = w12 * w477;
     let w479 = -q7;
-    let w480 = w479.sin();
-    let w482 = q8.cos();
+    let w480 = eomgen_runtime::trig::sin(w479);
+    let w482 = eomgen_runtime::trig::cos(q8);
     let w483 = w278 * w275;
     let w485 = F64x4::mul_add::<
         A,
@@ -4121,7 +4122,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w502), F64x4::from(w14), F64x4::from(w508));
     let w510 = w482 * w509;
     let w511 = -q8;
-    let w512 = w511.sin();
+    let w512 = eomgen_runtime::trig::sin(w511);
     let w514 = w443 * w441;
     let w515 = F64x4::mul_sub::<
         A,
@@ -4292,8 +4293,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w625), F64x4::from(w10), F64x4::from(w648));
     let w650 = w8 * w649;
     let w651 = -q4;
-    let w652 = w651.sin();
-    let w654 = q5.cos();
+    let w652 = eomgen_runtime::trig::sin(w651);
+    let w654 = eomgen_runtime::trig::cos(q5);
     let w655 = w480 * w477;
     let w657 = F64x4::mul_add::<
         A,
@@ -4322,7 +4323,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w663), F64x4::from(w10), F64x4::from(w673));
     let w675 = w654 * w674;
     let w676 = -q5;
-    let w677 = w676.sin();
+    let w677 = eomgen_runtime::trig::sin(w676);
     let w679 = w597 * w595;
     let w680 = F64x4::mul_sub::<
         A,
@@ -4480,8 +4481,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w780), F64x4::from(w5), F64x4::from(w803));
     let w805 = w3 * w804;
-    let w806 = q1.cos();
-    let w808 = q2.cos();
+    let w806 = eomgen_runtime::trig::cos(q1);
+    let w808 = eomgen_runtime::trig::cos(q2);
     let w809 = w652 * w649;
     let w811 = F64x4::mul_add::<
         A,
@@ -4510,7 +4511,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w817), F64x4::from(w5), F64x4::from(w827));
     let w829 = w808 * w828;
     let w830 = -q2;
-    let w831 = w830.sin();
+    let w831 = eomgen_runtime::trig::sin(w830);
     let w833 = w752 * w750;
     let w834 = F64x4::mul_sub::<
         A,
@@ -7467,15 +7468,15 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3091 = -w2312;
     let w3092 = -w2725;
     let w3093 = -w82;
-    let (w3102, w3098) = psi.sin_cos();
+    let (w3102, w3098) = eomgen_runtime::trig::sin_cos(psi);
     let w3100 = w3098 * psi_dot;
     let w3104 = w3102 * delta_ddot;
     let w3105 = F64x4::mul_add::<
         A,
     >(F64x4::from(delta_dot), F64x4::from(w3100), F64x4::from(w3104));
     let w3106 = gamma_ddot - w3105;
-    let (w3109, w3118) = q0.sin_cos();
-    let (w3114, w3111) = gamma.sin_cos();
+    let (w3109, w3118) = eomgen_runtime::trig::sin_cos(q0);
+    let (w3114, w3111) = eomgen_runtime::trig::sin_cos(gamma);
     let w3112 = w3111 * w3098;
     let w3115 = w3114 * psi_dot;
     let w3116 = F64x4::mul_sub::<
@@ -7503,7 +7504,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3134 = F64x4::mul_add::<
         A,
     >(F64x4::from(2.197828125e-5), F64x4::from(w3106), F64x4::from(w3133));
-    let (w3142, w3139) = delta.sin_cos();
+    let (w3142, w3139) = eomgen_runtime::trig::sin_cos(delta);
     let w3140 = w3139 * w3102;
     let w3143 = w3142 * w3114;
     let w3144 = F64x4::mul_add::<
@@ -9596,11 +9597,11 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w30, w2) = q0.sin_cos();
-    let (w12, w4) = psi.sin_cos();
-    let (w16, w6) = gamma.sin_cos();
+    let (w30, w2) = eomgen_runtime::trig::sin_cos(q0);
+    let (w12, w4) = eomgen_runtime::trig::sin_cos(psi);
+    let (w16, w6) = eomgen_runtime::trig::sin_cos(gamma);
     let w7 = w4 * w6;
-    let (w15, w11) = delta.sin_cos();
+    let (w15, w11) = eomgen_runtime::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -9652,17 +9653,17 @@ fn energies_with<A: MulAdd>(
     let w98 = A::mul_add(w94, w96, w91);
     let w99 = 0.5 * w98;
     let w100 = A::mul_add(0.0084375, w82, w99);
-    let (w116, w102) = q3.sin_cos();
-    let w104 = q1.cos();
+    let (w116, w102) = eomgen_runtime::trig::sin_cos(q3);
+    let w104 = eomgen_runtime::trig::cos(q1);
     let w107 = A::mul_add(-0.125, w51, w44);
     let w109 = -q1;
-    let w110 = w109.sin();
+    let w110 = eomgen_runtime::trig::sin(w109);
     let w112 = A::neg_mul_add(-0.125, w73, w61);
     let w113 = w110 * w112;
     let w114 = A::mul_add(w104, w107, w113);
-    let w118 = q2.cos();
+    let w118 = eomgen_runtime::trig::cos(q2);
     let w120 = -q2;
-    let w121 = w120.sin();
+    let w121 = eomgen_runtime::trig::sin(w120);
     let w123 = w110 * w107;
     let w124 = A::mul_sub(w104, w112, w123);
     let w125 = w121 * w124;
@@ -9703,17 +9704,17 @@ fn energies_with<A: MulAdd>(
     let w175 = 8.8453125e-7 * w174;
     let w177 = A::mul_add(w174, w175, w171);
     let w179 = A::mul_add(0.5, w177, w166);
-    let (w194, w181) = q6.sin_cos();
-    let w183 = q4.cos();
+    let (w194, w181) = eomgen_runtime::trig::sin_cos(q6);
+    let w183 = eomgen_runtime::trig::cos(q4);
     let w185 = A::mul_add(-0.125, w138, w128);
     let w187 = -q4;
-    let w188 = w187.sin();
+    let w188 = eomgen_runtime::trig::sin(w187);
     let w190 = A::neg_mul_add(-0.125, w155, w144);
     let w191 = w188 * w190;
     let w192 = A::mul_add(w183, w185, w191);
-    let w196 = q5.cos();
+    let w196 = eomgen_runtime::trig::cos(q5);
     let w198 = -q5;
-    let w199 = w198.sin();
+    let w199 = eomgen_runtime::trig::sin(w198);
     let w201 = w188 * w185;
     let w202 = A::mul_sub(w183, w190, w201);
     let w203 = w199 * w202;
@@ -9754,17 +9755,17 @@ fn energies_with<A: MulAdd>(
     let w253 = 8.8453125e-7 * w252;
     let w255 = A::mul_add(w252, w253, w249);
     let w257 = A::mul_add(0.5, w255, w244);
-    let (w272, w259) = q9.sin_cos();
-    let w261 = q7.cos();
+    let (w272, w259) = eomgen_runtime::trig::sin_cos(q9);
+    let w261 = eomgen_runtime::trig::cos(q7);
     let w263 = A::mul_add(-0.125, w216, w206);
     let w265 = -q7;
-    let w266 = w265.sin();
+    let w266 = eomgen_runtime::trig::sin(w265);
     let w268 = A::neg_mul_add(-0.125, w233, w222);
     let w269 = w266 * w268;
     let w270 = A::mul_add(w261, w263, w269);
-    let w274 = q8.cos();
+    let w274 = eomgen_runtime::trig::cos(q8);
     let w276 = -q8;
-    let w277 = w276.sin();
+    let w277 = eomgen_runtime::trig::sin(w276);
     let w279 = w266 * w263;
     let w280 = A::mul_sub(w261, w268, w279);
     let w281 = w277 * w280;
@@ -9805,7 +9806,7 @@ fn energies_with<A: MulAdd>(
     let w331 = 8.8453125e-7 * w330;
     let w333 = A::mul_add(w330, w331, w327);
     let w335 = A::mul_add(0.5, w333, w322);
-    let (w341, w337) = q10.sin_cos();
+    let (w341, w337) = eomgen_runtime::trig::sin_cos(q10);
     let w339 = A::mul_add(-0.125, w294, w284);
     let w342 = w341 * w318;
     let w343 = A::mul_sub(w337, w339, w342);
@@ -9832,17 +9833,17 @@ fn energies_with<A: MulAdd>(
     let w373 = 8.8453125e-7 * w372;
     let w375 = A::mul_add(w372, w373, w369);
     let w377 = A::mul_add(0.5, w375, w364);
-    let (w392, w379) = q13.sin_cos();
-    let w381 = q11.cos();
+    let (w392, w379) = eomgen_runtime::trig::sin_cos(q13);
+    let w381 = eomgen_runtime::trig::cos(q11);
     let w383 = A::mul_add(-0.125, w345, w343);
     let w385 = -q11;
-    let w386 = w385.sin();
+    let w386 = eomgen_runtime::trig::sin(w385);
     let w388 = A::neg_mul_add(-0.125, w353, w350);
     let w389 = w386 * w388;
     let w390 = A::mul_add(w381, w383, w389);
-    let w394 = q12.cos();
+    let w394 = eomgen_runtime::trig::cos(q12);
     let w396 = -q12;
-    let w397 = w396.sin();
+    let w397 = eomgen_runtime::trig::sin(w396);
     let w399 = w386 * w383;
     let w400 = A::mul_sub(w381, w388, w399);
     let w401 = w397 * w400;
@@ -9883,17 +9884,17 @@ fn energies_with<A: MulAdd>(
     let w451 = 8.8453125e-7 * w450;
     let w453 = A::mul_add(w450, w451, w447);
     let w455 = A::mul_add(0.5, w453, w442);
-    let (w470, w457) = q16.sin_cos();
-    let w459 = q14.cos();
+    let (w470, w457) = eomgen_runtime::trig::sin_cos(q16);
+    let w459 = eomgen_runtime::trig::cos(q14);
     let w461 = A::mul_add(-0.125, w414, w404);
     let w463 = -q14;
-    let w464 = w463.sin();
+    let w464 = eomgen_runtime::trig::sin(w463);
     let w466 = A::neg_mul_add(-0.125, w431, w420);
     let w467 = w464 * w466;
     let w468 = A::mul_add(w459, w461, w467);
-    let w472 = q15.cos();
+    let w472 = eomgen_runtime::trig::cos(q15);
     let w474 = -q15;
-    let w475 = w474.sin();
+    let w475 = eomgen_runtime::trig::sin(w474);
     let w477 = w464 * w461;
     let w478 = A::mul_sub(w459, w466, w477);
     let w479 = w475 * w478;
@@ -9934,17 +9935,17 @@ fn energies_with<A: MulAdd>(
     let w529 = 8.8453125e-7 * w528;
     let w531 = A::mul_add(w528, w529, w525);
     let w533 = A::mul_add(0.5, w531, w520);
-    let (w548, w535) = q19.sin_cos();
-    let w537 = q17.cos();
+    let (w548, w535) = eomgen_runtime::trig::sin_cos(q19);
+    let w537 = eomgen_runtime::trig::cos(q17);
     let w539 = A::mul_add(-0.125, w492, w482);
     let w541 = -q17;
-    let w542 = w541.sin();
+    let w542 = eomgen_runtime::trig::sin(w541);
     let w544 = A::neg_mul_add(-0.125, w509, w498);
     let w545 = w542 * w544;
     let w546 = A::mul_add(w537, w539, w545);
-    let w550 = q18.cos();
+    let w550 = eomgen_runtime::trig::cos(q18);
     let w552 = -q18;
-    let w553 = w552.sin();
+    let w553 = eomgen_runtime::trig::sin(w552);
     let w555 = w542 * w539;
     let w556 = A::mul_sub(w537, w544, w555);
     let w557 = w553 * w556;
@@ -10270,6 +10271,1194 @@ fn energies_with<A: MulAdd>(
         potential: w1051,
     }
 }
+/// Number of load points (the model's `[[load_points]]`).
+pub const LOAD_POINT_COUNT: usize = 2;
+/// The load points, in the order of the `load` input.
+pub const LOAD_POINTS: [&str; LOAD_POINT_COUNT] = ["end_m1", "end_m2"];
+/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn load_generalized_force(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe {
+            load_generalized_force_fma(q, qd, base, load, generalized_force)
+        };
+    }
+    load_generalized_force_portable(q, qd, base, load, generalized_force)
+}
+/// [`load_generalized_force`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn load_generalized_force_portable(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    load_generalized_force_with::<Unfused>(q, qd, base, load, generalized_force)
+}
+/// [`load_generalized_force`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn load_generalized_force_fma(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    load_generalized_force_with::<Fused>(q, qd, base, load, generalized_force)
+}
+#[inline(always)]
+fn load_generalized_force_with<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    load: &[f64; 6 * LOAD_POINT_COUNT],
+    generalized_force: &mut [f64; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
+    q18, q19] = *q;
+    let _ = qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
+    load11] = *load;
+    let (w157, w1) = eomgen_runtime::trig::sin_cos(q0);
+    let (w512, w3) = eomgen_runtime::trig::sin_cos(q1);
+    let (w80, w5) = eomgen_runtime::trig::sin_cos(q3);
+    let w7 = -q4;
+    let w8 = eomgen_runtime::trig::sin(w7);
+    let (w919, w10) = eomgen_runtime::trig::sin_cos(q5);
+    let w12 = -q7;
+    let w13 = eomgen_runtime::trig::sin(w12);
+    let (w15, w50) = eomgen_runtime::trig::sin_cos(q9);
+    let (w18, w25) = eomgen_runtime::trig::sin_cos(delta);
+    let (w20, w38) = eomgen_runtime::trig::sin_cos(psi);
+    let w21 = w18 * w20;
+    let (w23, w26) = eomgen_runtime::trig::sin_cos(gamma);
+    let w27 = w25 * w26;
+    let w28 = A::mul_add(w21, w23, w27);
+    let w31 = w25 * w20;
+    let w33 = w18 * w26;
+    let w34 = A::mul_sub(w31, w23, w33);
+    let w36 = w34 * load1;
+    let w37 = A::mul_add(w28, load2, w36);
+    let w39 = w38 * w23;
+    let w42 = A::mul_add(w39, load0, w37);
+    let w43 = -0.125 * w42;
+    let w44 = w15 * w43;
+    let (w1083, w46) = eomgen_runtime::trig::sin_cos(q7);
+    let w48 = -q8;
+    let w49 = eomgen_runtime::trig::sin(w48);
+    let w51 = w50 * w43;
+    let w52 = w49 * w51;
+    let w53 = w46 * w52;
+    let w54 = A::mul_sub(w13, w44, w53);
+    let w56 = -q5;
+    let w57 = eomgen_runtime::trig::sin(w56);
+    let (w64, w59) = eomgen_runtime::trig::sin_cos(q6);
+    let (w1160, w60) = eomgen_runtime::trig::sin_cos(q8);
+    let w62 = A::mul_add(w60, w51, w43);
+    let w66 = w46 * w44;
+    let w67 = A::mul_add(w13, w52, w66);
+    let w68 = w64 * w67;
+    let w69 = A::mul_sub(w59, w62, w68);
+    let w70 = w57 * w69;
+    let w71 = A::mul_sub(w10, w54, w70);
+    let (w836, w73) = eomgen_runtime::trig::sin_cos(q4);
+    let w75 = w64 * w62;
+    let w76 = A::mul_add(w59, w67, w75);
+    let w77 = w73 * w76;
+    let w78 = A::mul_sub(w8, w71, w77);
+    let w82 = w10 * w69;
+    let w83 = A::mul_add(w57, w54, w82);
+    let w84 = w83 + w43;
+    let w85 = w80 * w84;
+    let w86 = A::mul_sub(w5, w78, w85);
+    let w88 = -q1;
+    let w89 = eomgen_runtime::trig::sin(w88);
+    let (w685, w91) = eomgen_runtime::trig::sin_cos(q2);
+    let w93 = w8 * w76;
+    let w94 = A::mul_add(w73, w71, w93);
+    let w96 = -q2;
+    let w97 = eomgen_runtime::trig::sin(w96);
+    let w99 = w5 * w84;
+    let w100 = A::mul_add(w80, w78, w99);
+    let w101 = w97 * w100;
+    let w102 = A::mul_sub(w91, w94, w101);
+    let w103 = w89 * w102;
+    let w104 = A::mul_add(w3, w86, w103);
+    let w106 = w25 * w23;
+    let w107 = A::mul_sub(w21, w26, w106);
+    let w110 = w18 * w23;
+    let w111 = A::mul_add(w31, w26, w110);
+    let w112 = w111 * load1;
+    let w113 = A::mul_add(w107, load2, w112);
+    let w114 = w38 * w26;
+    let w116 = A::mul_add(w114, load0, w113);
+    let w117 = -0.125 * w116;
+    let w118 = w15 * w117;
+    let w120 = w50 * w117;
+    let w121 = w49 * w120;
+    let w122 = w46 * w121;
+    let w123 = A::mul_sub(w13, w118, w122);
+    let w126 = A::mul_add(w60, w120, w117);
+    let w129 = w46 * w118;
+    let w130 = A::mul_add(w13, w121, w129);
+    let w131 = w64 * w130;
+    let w132 = A::mul_sub(w59, w126, w131);
+    let w133 = w57 * w132;
+    let w134 = A::mul_sub(w10, w123, w133);
+    let w137 = w64 * w126;
+    let w138 = A::mul_add(w59, w130, w137);
+    let w139 = w8 * w138;
+    let w140 = A::mul_add(w73, w134, w139);
+    let w142 = A::mul_add(w97, w140, w104);
+    let w144 = w10 * w132;
+    let w145 = A::mul_add(w57, w123, w144);
+    let w146 = w145 + w117;
+    let w149 = w8 * w134;
+    let w150 = A::mul_sub(w73, w138, w149);
+    let w151 = w80 * w150;
+    let w152 = A::mul_sub(w5, w146, w151);
+    let w154 = A::mul_add(w91, w152, w142);
+    let w155 = w154 + w117;
+    let w159 = w91 * w100;
+    let w160 = A::mul_add(w97, w94, w159);
+    let w161 = w160 + w43;
+    let w163 = w91 * w140;
+    let w164 = A::mul_sub(w97, w152, w163);
+    let w166 = A::mul_add(w89, w164, w161);
+    let w168 = w80 * w146;
+    let w169 = A::mul_add(w5, w150, w168);
+    let w171 = A::mul_add(w3, w169, w166);
+    let w172 = w157 * w171;
+    let w173 = A::mul_sub(w1, w155, w172);
+    let w174 = w18 * w38;
+    let w177 = w25 * w38;
+    let w179 = w177 * load4;
+    let w180 = A::mul_add(w174, load5, w179);
+    let w183 = A::neg_mul_add(w20, load3, w180);
+    let w184 = w173 + w183;
+    let (w1349, w186) = eomgen_runtime::trig::sin_cos(q11);
+    let (w1400, w188) = eomgen_runtime::trig::sin_cos(q12);
+    let (w1500, w190) = eomgen_runtime::trig::sin_cos(q14);
+    let (w1551, w192) = eomgen_runtime::trig::sin_cos(q15);
+    let w194 = -q17;
+    let w195 = eomgen_runtime::trig::sin(w194);
+    let (w197, w213) = eomgen_runtime::trig::sin_cos(q19);
+    let w201 = w34 * load7;
+    let w202 = A::mul_add(w28, load8, w201);
+    let w205 = A::mul_add(w39, load6, w202);
+    let w206 = -0.125 * w205;
+    let w207 = w197 * w206;
+    let (w1651, w209) = eomgen_runtime::trig::sin_cos(q17);
+    let w211 = -q18;
+    let w212 = eomgen_runtime::trig::sin(w211);
+    let w214 = w213 * w206;
+    let w215 = w212 * w214;
+    let w216 = w209 * w215;
+    let w217 = A::mul_sub(w195, w207, w216);
+    let w219 = -q15;
+    let w220 = eomgen_runtime::trig::sin(w219);
+    let (w227, w222) = eomgen_runtime::trig::sin_cos(q16);
+    let (w1696, w223) = eomgen_runtime::trig::sin_cos(q18);
+    let w225 = A::mul_add(w223, w214, w206);
+    let w229 = w209 * w207;
+    let w230 = A::mul_add(w195, w215, w229);
+    let w231 = w227 * w230;
+    let w232 = A::mul_sub(w222, w225, w231);
+    let w233 = w220 * w232;
+    let w234 = A::mul_sub(w192, w217, w233);
+    let w236 = -q14;
+    let w237 = eomgen_runtime::trig::sin(w236);
+    let w239 = w227 * w225;
+    let w240 = A::mul_add(w222, w230, w239);
+    let w241 = w237 * w240;
+    let w242 = A::mul_add(w190, w234, w241);
+    let w244 = -q12;
+    let w245 = eomgen_runtime::trig::sin(w244);
+    let (w253, w247) = eomgen_runtime::trig::sin_cos(q13);
+    let w249 = w192 * w232;
+    let w250 = A::mul_add(w220, w217, w249);
+    let w251 = w250 + w206;
+    let w255 = w237 * w234;
+    let w256 = A::mul_sub(w190, w240, w255);
+    let w257 = w253 * w256;
+    let w258 = A::mul_sub(w247, w251, w257);
+    let w259 = w245 * w258;
+    let w260 = A::mul_sub(w188, w242, w259);
+    let w262 = -q11;
+    let w263 = eomgen_runtime::trig::sin(w262);
+    let w265 = w253 * w251;
+    let w266 = A::mul_add(w247, w256, w265);
+    let w267 = w263 * w266;
+    let w268 = A::mul_add(w186, w260, w267);
+    let (w277, w271) = eomgen_runtime::trig::sin_cos(q10);
+    let w273 = w188 * w258;
+    let w274 = A::mul_add(w245, w242, w273);
+    let w275 = w274 + w206;
+    let w279 = w263 * w260;
+    let w280 = A::mul_sub(w186, w266, w279);
+    let w281 = w277 * w280;
+    let w282 = A::mul_sub(w271, w275, w281);
+    let w283 = w282 + w206;
+    let w286 = w277 * w275;
+    let w287 = A::mul_add(w271, w280, w286);
+    let w288 = w15 * w287;
+    let w289 = A::mul_sub(w50, w283, w288);
+    let w290 = w49 * w289;
+    let w291 = A::mul_sub(w60, w268, w290);
+    let w294 = w15 * w283;
+    let w295 = A::mul_add(w50, w287, w294);
+    let w296 = w13 * w295;
+    let w297 = A::mul_add(w46, w291, w296);
+    let w300 = w60 * w289;
+    let w301 = A::mul_add(w49, w268, w300);
+    let w302 = w301 + w206;
+    let w305 = w13 * w291;
+    let w306 = A::mul_sub(w46, w295, w305);
+    let w307 = w64 * w306;
+    let w308 = A::mul_sub(w59, w302, w307);
+    let w309 = w57 * w308;
+    let w310 = A::mul_sub(w10, w297, w309);
+    let w313 = w64 * w302;
+    let w314 = A::mul_add(w59, w306, w313);
+    let w315 = w73 * w314;
+    let w316 = A::mul_sub(w8, w310, w315);
+    let w319 = w10 * w308;
+    let w320 = A::mul_add(w57, w297, w319);
+    let w321 = w320 + w206;
+    let w322 = w80 * w321;
+    let w323 = A::mul_sub(w5, w316, w322);
+    let w326 = w8 * w314;
+    let w327 = A::mul_add(w73, w310, w326);
+    let w330 = w5 * w321;
+    let w331 = A::mul_add(w80, w316, w330);
+    let w332 = w97 * w331;
+    let w333 = A::mul_sub(w91, w327, w332);
+    let w334 = w89 * w333;
+    let w335 = A::mul_add(w3, w323, w334);
+    let w337 = w111 * load7;
+    let w338 = A::mul_add(w107, load8, w337);
+    let w340 = A::mul_add(w114, load6, w338);
+    let w341 = -0.125 * w340;
+    let w342 = w197 * w341;
+    let w344 = w213 * w341;
+    let w345 = w212 * w344;
+    let w346 = w209 * w345;
+    let w347 = A::mul_sub(w195, w342, w346);
+    let w350 = A::mul_add(w223, w344, w341);
+    let w353 = w209 * w342;
+    let w354 = A::mul_add(w195, w345, w353);
+    let w355 = w227 * w354;
+    let w356 = A::mul_sub(w222, w350, w355);
+    let w357 = w220 * w356;
+    let w358 = A::mul_sub(w192, w347, w357);
+    let w361 = w227 * w350;
+    let w362 = A::mul_add(w222, w354, w361);
+    let w363 = w237 * w362;
+    let w364 = A::mul_add(w190, w358, w363);
+    let w367 = w192 * w356;
+    let w368 = A::mul_add(w220, w347, w367);
+    let w369 = w368 + w341;
+    let w372 = w237 * w358;
+    let w373 = A::mul_sub(w190, w362, w372);
+    let w374 = w253 * w373;
+    let w375 = A::mul_sub(w247, w369, w374);
+    let w376 = w245 * w375;
+    let w377 = A::mul_sub(w188, w364, w376);
+    let w380 = w253 * w369;
+    let w381 = A::mul_add(w247, w373, w380);
+    let w382 = w263 * w381;
+    let w383 = A::mul_add(w186, w377, w382);
+    let w386 = w188 * w375;
+    let w387 = A::mul_add(w245, w364, w386);
+    let w388 = w387 + w341;
+    let w391 = w263 * w377;
+    let w392 = A::mul_sub(w186, w381, w391);
+    let w393 = w277 * w392;
+    let w394 = A::mul_sub(w271, w388, w393);
+    let w395 = w394 + w341;
+    let w398 = w277 * w388;
+    let w399 = A::mul_add(w271, w392, w398);
+    let w400 = w15 * w399;
+    let w401 = A::mul_sub(w50, w395, w400);
+    let w402 = w49 * w401;
+    let w403 = A::mul_sub(w60, w383, w402);
+    let w406 = w15 * w395;
+    let w407 = A::mul_add(w50, w399, w406);
+    let w408 = w13 * w407;
+    let w409 = A::mul_add(w46, w403, w408);
+    let w412 = w60 * w401;
+    let w413 = A::mul_add(w49, w383, w412);
+    let w414 = w413 + w341;
+    let w417 = w13 * w403;
+    let w418 = A::mul_sub(w46, w407, w417);
+    let w419 = w64 * w418;
+    let w420 = A::mul_sub(w59, w414, w419);
+    let w421 = w57 * w420;
+    let w422 = A::mul_sub(w10, w409, w421);
+    let w425 = w64 * w414;
+    let w426 = A::mul_add(w59, w418, w425);
+    let w427 = w8 * w426;
+    let w428 = A::mul_add(w73, w422, w427);
+    let w430 = A::mul_add(w97, w428, w335);
+    let w432 = w10 * w420;
+    let w433 = A::mul_add(w57, w409, w432);
+    let w434 = w433 + w341;
+    let w437 = w8 * w422;
+    let w438 = A::mul_sub(w73, w426, w437);
+    let w439 = w80 * w438;
+    let w440 = A::mul_sub(w5, w434, w439);
+    let w442 = A::mul_add(w91, w440, w430);
+    let w443 = w442 + w341;
+    let w446 = w91 * w331;
+    let w447 = A::mul_add(w97, w327, w446);
+    let w448 = w447 + w206;
+    let w450 = w91 * w428;
+    let w451 = A::mul_sub(w97, w440, w450);
+    let w453 = A::mul_add(w89, w451, w448);
+    let w455 = w80 * w434;
+    let w456 = A::mul_add(w5, w438, w455);
+    let w458 = A::mul_add(w3, w456, w453);
+    let w459 = w157 * w458;
+    let w460 = A::mul_sub(w1, w443, w459);
+    let w461 = w184 + w460;
+    let w465 = w177 * load10;
+    let w466 = A::mul_add(w174, load11, w465);
+    let w469 = A::neg_mul_add(w20, load9, w466);
+    let w470 = w461 + w469;
+    let w473 = w177 * load1;
+    let w474 = A::mul_add(w174, load2, w473);
+    let w476 = A::neg_mul_add(w20, load0, w474);
+    let w477 = -0.125 * w476;
+    let w478 = w50 * w477;
+    let w479 = w49 * w478;
+    let w481 = w15 * w477;
+    let w482 = w46 * w481;
+    let w483 = A::mul_add(w13, w479, w482);
+    let w486 = A::mul_add(w60, w478, w477);
+    let w487 = w64 * w486;
+    let w488 = A::mul_add(w59, w483, w487);
+    let w491 = w46 * w479;
+    let w492 = A::mul_sub(w13, w481, w491);
+    let w495 = w64 * w483;
+    let w496 = A::mul_sub(w59, w486, w495);
+    let w497 = w57 * w496;
+    let w498 = A::mul_sub(w10, w492, w497);
+    let w499 = w8 * w498;
+    let w500 = A::mul_sub(w73, w488, w499);
+    let w501 = w5 * w500;
+    let w502 = A::mul_add(w157, w102, w501);
+    let w504 = w10 * w496;
+    let w505 = A::mul_add(w57, w492, w504);
+    let w506 = w505 + w477;
+    let w508 = A::mul_add(w80, w506, w502);
+    let w510 = A::mul_add(w1, w164, w508);
+    let w515 = w8 * w488;
+    let w516 = A::mul_add(w73, w498, w515);
+    let w517 = w91 * w516;
+    let w518 = A::mul_add(w157, w86, w517);
+    let w520 = w5 * w506;
+    let w521 = A::mul_sub(w80, w500, w520);
+    let w523 = A::mul_add(w97, w521, w518);
+    let w525 = A::mul_add(w1, w169, w523);
+    let w526 = w512 * w525;
+    let w527 = A::mul_add(w3, w510, w526);
+    let w529 = w34 * load4;
+    let w530 = A::mul_add(w28, load5, w529);
+    let w532 = A::mul_add(w39, load3, w530);
+    let w535 = w111 * load4;
+    let w536 = A::mul_add(w107, load5, w535);
+    let w538 = A::mul_add(w114, load3, w536);
+    let w539 = w157 * w538;
+    let w540 = A::mul_add(w1, w532, w539);
+    let w541 = w527 + w540;
+    let w544 = w177 * load7;
+    let w545 = A::mul_add(w174, load8, w544);
+    let w547 = A::neg_mul_add(w20, load6, w545);
+    let w548 = -0.125 * w547;
+    let w549 = w213 * w548;
+    let w550 = w212 * w549;
+    let w552 = w197 * w548;
+    let w553 = w209 * w552;
+    let w554 = A::mul_add(w195, w550, w553);
+    let w557 = A::mul_add(w223, w549, w548);
+    let w558 = w227 * w557;
+    let w559 = A::mul_add(w222, w554, w558);
+    let w562 = w209 * w550;
+    let w563 = A::mul_sub(w195, w552, w562);
+    let w566 = w227 * w554;
+    let w567 = A::mul_sub(w222, w557, w566);
+    let w568 = w220 * w567;
+    let w569 = A::mul_sub(w192, w563, w568);
+    let w570 = w237 * w569;
+    let w571 = A::mul_sub(w190, w559, w570);
+    let w574 = w192 * w567;
+    let w575 = A::mul_add(w220, w563, w574);
+    let w576 = w575 + w548;
+    let w577 = w253 * w576;
+    let w578 = A::mul_add(w247, w571, w577);
+    let w581 = w237 * w559;
+    let w582 = A::mul_add(w190, w569, w581);
+    let w585 = w253 * w571;
+    let w586 = A::mul_sub(w247, w576, w585);
+    let w587 = w245 * w586;
+    let w588 = A::mul_sub(w188, w582, w587);
+    let w589 = w263 * w588;
+    let w590 = A::mul_sub(w186, w578, w589);
+    let w593 = w188 * w586;
+    let w594 = A::mul_add(w245, w582, w593);
+    let w595 = w594 + w548;
+    let w596 = w277 * w595;
+    let w597 = A::mul_add(w271, w590, w596);
+    let w600 = w277 * w590;
+    let w601 = A::mul_sub(w271, w595, w600);
+    let w602 = w601 + w548;
+    let w603 = w15 * w602;
+    let w604 = A::mul_add(w50, w597, w603);
+    let w607 = w263 * w578;
+    let w608 = A::mul_add(w186, w588, w607);
+    let w611 = w15 * w597;
+    let w612 = A::mul_sub(w50, w602, w611);
+    let w613 = w49 * w612;
+    let w614 = A::mul_sub(w60, w608, w613);
+    let w615 = w13 * w614;
+    let w616 = A::mul_sub(w46, w604, w615);
+    let w619 = w60 * w612;
+    let w620 = A::mul_add(w49, w608, w619);
+    let w621 = w620 + w548;
+    let w622 = w64 * w621;
+    let w623 = A::mul_add(w59, w616, w622);
+    let w626 = w13 * w604;
+    let w627 = A::mul_add(w46, w614, w626);
+    let w630 = w64 * w616;
+    let w631 = A::mul_sub(w59, w621, w630);
+    let w632 = w57 * w631;
+    let w633 = A::mul_sub(w10, w627, w632);
+    let w634 = w8 * w633;
+    let w635 = A::mul_sub(w73, w623, w634);
+    let w636 = w5 * w635;
+    let w637 = A::mul_add(w157, w333, w636);
+    let w639 = w10 * w631;
+    let w640 = A::mul_add(w57, w627, w639);
+    let w641 = w640 + w548;
+    let w643 = A::mul_add(w80, w641, w637);
+    let w645 = A::mul_add(w1, w451, w643);
+    let w649 = w8 * w623;
+    let w650 = A::mul_add(w73, w633, w649);
+    let w651 = w91 * w650;
+    let w652 = A::mul_add(w157, w323, w651);
+    let w654 = w5 * w641;
+    let w655 = A::mul_sub(w80, w635, w654);
+    let w657 = A::mul_add(w97, w655, w652);
+    let w659 = A::mul_add(w1, w456, w657);
+    let w660 = w512 * w659;
+    let w661 = A::mul_add(w3, w645, w660);
+    let w662 = w541 + w661;
+    let w664 = w34 * load10;
+    let w665 = A::mul_add(w28, load11, w664);
+    let w667 = A::mul_add(w39, load9, w665);
+    let w670 = w111 * load10;
+    let w671 = A::mul_add(w107, load11, w670);
+    let w673 = A::mul_add(w114, load9, w671);
+    let w674 = w157 * w673;
+    let w675 = A::mul_add(w1, w667, w674);
+    let w676 = w662 + w675;
+    let w677 = -w676;
+    let w678 = w157 * w3;
+    let w680 = w89 * w183;
+    let w681 = A::mul_sub(w678, w532, w680);
+    let w682 = w1 * w3;
+    let w684 = A::neg_mul_add(w682, w538, w681);
+    let w686 = w157 * w89;
+    let w688 = w1 * w100;
+    let w689 = A::mul_add(w686, w94, w688);
+    let w691 = A::mul_add(w3, w516, w689);
+    let w692 = w1 * w89;
+    let w694 = A::neg_mul_add(w692, w140, w691);
+    let w696 = A::mul_add(w157, w152, w694);
+    let w699 = w686 * w100;
+    let w700 = A::mul_sub(w1, w94, w699);
+    let w702 = A::mul_add(w3, w521, w700);
+    let w704 = A::mul_add(w157, w140, w702);
+    let w706 = A::mul_add(w692, w152, w704);
+    let w707 = w91 * w706;
+    let w708 = A::mul_add(w685, w696, w707);
+    let w709 = w684 - w708;
+    let w711 = w1 * w331;
+    let w712 = A::mul_add(w686, w327, w711);
+    let w714 = A::mul_add(w3, w650, w712);
+    let w716 = A::neg_mul_add(w692, w428, w714);
+    let w718 = A::mul_add(w157, w440, w716);
+    let w721 = w686 * w331;
+    let w722 = A::mul_sub(w1, w327, w721);
+    let w724 = A::mul_add(w3, w655, w722);
+    let w726 = A::mul_add(w157, w428, w724);
+    let w728 = A::mul_add(w692, w440, w726);
+    let w729 = w91 * w728;
+    let w730 = A::mul_add(w685, w718, w729);
+    let w731 = w709 - w730;
+    let w733 = w89 * w469;
+    let w734 = A::mul_sub(w678, w667, w733);
+    let w736 = A::neg_mul_add(w682, w673, w734);
+    let w737 = w731 + w736;
+    let w739 = w686 * w97;
+    let w740 = A::mul_sub(w1, w91, w739);
+    let w742 = w678 * w84;
+    let w743 = A::mul_sub(w740, w78, w742);
+    let w744 = w3 * w97;
+    let w746 = A::mul_add(w744, w500, w743);
+    let w748 = A::mul_add(w89, w506, w746);
+    let w750 = w157 * w91;
+    let w751 = A::mul_add(w692, w97, w750);
+    let w753 = A::neg_mul_add(w751, w150, w748);
+    let w755 = A::mul_add(w682, w146, w753);
+    let w758 = w740 * w84;
+    let w759 = A::mul_add(w678, w78, w758);
+    let w761 = A::mul_add(w89, w500, w759);
+    let w763 = A::neg_mul_add(w744, w506, w761);
+    let w765 = A::mul_add(w682, w150, w763);
+    let w767 = A::mul_add(w751, w146, w765);
+    let w768 = w80 * w767;
+    let w769 = A::mul_sub(w5, w755, w768);
+    let w771 = w1 * w97;
+    let w772 = A::mul_add(w686, w91, w771);
+    let w774 = w3 * w91;
+    let w775 = w774 * w183;
+    let w776 = A::mul_add(w772, w532, w775);
+    let w778 = w692 * w91;
+    let w779 = A::mul_sub(w157, w97, w778);
+    let w781 = A::mul_add(w779, w538, w776);
+    let w782 = w769 + w781;
+    let w784 = w678 * w321;
+    let w785 = A::mul_sub(w740, w316, w784);
+    let w787 = A::mul_add(w744, w635, w785);
+    let w789 = A::mul_add(w89, w641, w787);
+    let w791 = A::neg_mul_add(w751, w438, w789);
+    let w793 = A::mul_add(w682, w434, w791);
+    let w796 = w740 * w321;
+    let w797 = A::mul_add(w678, w316, w796);
+    let w799 = A::mul_add(w89, w635, w797);
+    let w801 = A::neg_mul_add(w744, w641, w799);
+    let w803 = A::mul_add(w682, w438, w801);
+    let w805 = A::mul_add(w751, w434, w803);
+    let w806 = w80 * w805;
+    let w807 = A::mul_sub(w5, w793, w806);
+    let w808 = w782 + w807;
+    let w810 = w774 * w469;
+    let w811 = A::mul_add(w772, w667, w810);
+    let w813 = A::mul_add(w779, w673, w811);
+    let w814 = w808 + w813;
+    let w816 = w740 * w80;
+    let w817 = A::mul_add(w678, w5, w816);
+    let w819 = w772 * w76;
+    let w820 = A::mul_add(w817, w71, w819);
+    let w822 = w744 * w80;
+    let w823 = A::mul_add(w89, w5, w822);
+    let w825 = A::neg_mul_add(w823, w498, w820);
+    let w827 = A::mul_add(w774, w488, w825);
+    let w829 = w751 * w80;
+    let w830 = A::mul_sub(w682, w5, w829);
+    let w832 = A::neg_mul_add(w830, w134, w827);
+    let w834 = A::mul_add(w779, w138, w832);
+    let w838 = w817 * w76;
+    let w839 = A::mul_sub(w772, w71, w838);
+    let w841 = A::mul_add(w774, w498, w839);
+    let w843 = A::mul_add(w823, w488, w841);
+    let w845 = A::mul_add(w779, w134, w843);
+    let w847 = A::mul_add(w830, w138, w845);
+    let w848 = w836 * w847;
+    let w849 = A::mul_add(w73, w834, w848);
+    let w851 = w678 * w80;
+    let w852 = A::mul_sub(w740, w5, w851);
+    let w855 = w744 * w5;
+    let w856 = A::mul_sub(w89, w80, w855);
+    let w857 = w856 * w183;
+    let w858 = A::mul_add(w852, w532, w857);
+    let w860 = w751 * w5;
+    let w861 = A::mul_add(w682, w80, w860);
+    let w863 = A::mul_add(w861, w538, w858);
+    let w864 = w849 + w863;
+    let w866 = w772 * w314;
+    let w867 = A::mul_add(w817, w310, w866);
+    let w869 = A::neg_mul_add(w823, w633, w867);
+    let w871 = A::mul_add(w774, w623, w869);
+    let w873 = A::neg_mul_add(w830, w422, w871);
+    let w875 = A::mul_add(w779, w426, w873);
+    let w878 = w817 * w314;
+    let w879 = A::mul_sub(w772, w310, w878);
+    let w881 = A::mul_add(w774, w633, w879);
+    let w883 = A::mul_add(w823, w623, w881);
+    let w885 = A::mul_add(w779, w422, w883);
+    let w887 = A::mul_add(w830, w426, w885);
+    let w888 = w836 * w887;
+    let w889 = A::mul_add(w73, w875, w888);
+    let w890 = w864 + w889;
+    let w892 = w856 * w469;
+    let w893 = A::mul_add(w852, w667, w892);
+    let w895 = A::mul_add(w861, w673, w893);
+    let w896 = w890 + w895;
+    let w897 = -w896;
+    let w900 = w772 * w73;
+    let w901 = A::mul_add(w817, w8, w900);
+    let w902 = w901 * w69;
+    let w903 = A::mul_sub(w852, w54, w902);
+    let w905 = A::mul_add(w856, w492, w903);
+    let w907 = w823 * w8;
+    let w908 = A::mul_sub(w774, w73, w907);
+    let w910 = A::neg_mul_add(w908, w496, w905);
+    let w912 = A::mul_add(w861, w123, w910);
+    let w914 = w830 * w8;
+    let w915 = A::mul_sub(w779, w73, w914);
+    let w917 = A::neg_mul_add(w915, w132, w912);
+    let w921 = w852 * w69;
+    let w922 = A::mul_add(w901, w54, w921);
+    let w924 = A::mul_add(w908, w492, w922);
+    let w926 = A::mul_add(w856, w496, w924);
+    let w928 = A::mul_add(w915, w123, w926);
+    let w930 = A::mul_add(w861, w132, w928);
+    let w931 = w919 * w930;
+    let w932 = A::mul_add(w10, w917, w931);
+    let w934 = w817 * w73;
+    let w935 = A::mul_sub(w772, w8, w934);
+    let w938 = w774 * w8;
+    let w939 = A::mul_add(w823, w73, w938);
+    let w940 = w939 * w183;
+    let w941 = A::mul_add(w935, w532, w940);
+    let w943 = w779 * w8;
+    let w944 = A::mul_add(w830, w73, w943);
+    let w946 = A::mul_add(w944, w538, w941);
+    let w947 = w932 + w946;
+    let w949 = w901 * w308;
+    let w950 = A::mul_sub(w852, w297, w949);
+    let w952 = A::mul_add(w856, w627, w950);
+    let w954 = A::neg_mul_add(w908, w631, w952);
+    let w956 = A::mul_add(w861, w409, w954);
+    let w958 = A::neg_mul_add(w915, w420, w956);
+    let w961 = w852 * w308;
+    let w962 = A::mul_add(w901, w297, w961);
+    let w964 = A::mul_add(w908, w627, w962);
+    let w966 = A::mul_add(w856, w631, w964);
+    let w968 = A::mul_add(w915, w409, w966);
+    let w970 = A::mul_add(w861, w420, w968);
+    let w971 = w919 * w970;
+    let w972 = A::mul_add(w10, w958, w971);
+    let w973 = w947 + w972;
+    let w975 = w939 * w469;
+    let w976 = A::mul_add(w935, w667, w975);
+    let w978 = A::mul_add(w944, w673, w976);
+    let w979 = w973 + w978;
+    let w980 = -w979;
+    let w983 = w901 * w57;
+    let w984 = A::mul_sub(w852, w10, w983);
+    let w985 = w984 * w67;
+    let w986 = A::mul_sub(w935, w62, w985);
+    let w988 = w908 * w57;
+    let w989 = A::mul_sub(w856, w10, w988);
+    let w991 = A::neg_mul_add(w989, w483, w986);
+    let w993 = A::mul_add(w939, w486, w991);
+    let w995 = w915 * w57;
+    let w996 = A::mul_sub(w861, w10, w995);
+    let w998 = A::neg_mul_add(w996, w130, w993);
+    let w1000 = A::mul_add(w944, w126, w998);
+    let w1003 = w984 * w62;
+    let w1004 = A::mul_add(w935, w67, w1003);
+    let w1006 = A::mul_add(w939, w483, w1004);
+    let w1008 = A::mul_add(w989, w486, w1006);
+    let w1010 = A::mul_add(w944, w130, w1008);
+    let w1012 = A::mul_add(w996, w126, w1010);
+    let w1013 = w64 * w1012;
+    let w1014 = A::mul_sub(w59, w1000, w1013);
+    let w1016 = w852 * w57;
+    let w1017 = A::mul_add(w901, w10, w1016);
+    let w1020 = w856 * w57;
+    let w1021 = A::mul_add(w908, w10, w1020);
+    let w1022 = w1021 * w183;
+    let w1023 = A::mul_add(w1017, w532, w1022);
+    let w1025 = w861 * w57;
+    let w1026 = A::mul_add(w915, w10, w1025);
+    let w1028 = A::mul_add(w1026, w538, w1023);
+    let w1029 = w1014 + w1028;
+    let w1031 = w984 * w306;
+    let w1032 = A::mul_sub(w935, w302, w1031);
+    let w1034 = A::neg_mul_add(w989, w616, w1032);
+    let w1036 = A::mul_add(w939, w621, w1034);
+    let w1038 = A::neg_mul_add(w996, w418, w1036);
+    let w1040 = A::mul_add(w944, w414, w1038);
+    let w1043 = w984 * w302;
+    let w1044 = A::mul_add(w935, w306, w1043);
+    let w1046 = A::mul_add(w939, w616, w1044);
+    let w1048 = A::mul_add(w989, w621, w1046);
+    let w1050 = A::mul_add(w944, w418, w1048);
+    let w1052 = A::mul_add(w996, w414, w1050);
+    let w1053 = w64 * w1052;
+    let w1054 = A::mul_sub(w59, w1040, w1053);
+    let w1055 = w1029 + w1054;
+    let w1057 = w1021 * w469;
+    let w1058 = A::mul_add(w1017, w667, w1057);
+    let w1060 = A::mul_add(w1026, w673, w1058);
+    let w1061 = w1055 + w1060;
+    let w1063 = w984 * w64;
+    let w1064 = A::mul_sub(w935, w59, w1063);
+    let w1066 = w1017 * w44;
+    let w1067 = A::mul_add(w1064, w52, w1066);
+    let w1069 = w989 * w64;
+    let w1070 = A::mul_sub(w939, w59, w1069);
+    let w1072 = A::mul_add(w1070, w479, w1067);
+    let w1074 = A::mul_add(w1021, w481, w1072);
+    let w1076 = w996 * w64;
+    let w1077 = A::mul_sub(w944, w59, w1076);
+    let w1079 = A::mul_add(w1077, w121, w1074);
+    let w1081 = A::mul_add(w1026, w118, w1079);
+    let w1085 = w1017 * w52;
+    let w1086 = A::mul_sub(w1064, w44, w1085);
+    let w1088 = A::neg_mul_add(w1021, w479, w1086);
+    let w1090 = A::mul_add(w1070, w481, w1088);
+    let w1092 = A::neg_mul_add(w1026, w121, w1090);
+    let w1094 = A::mul_add(w1077, w118, w1092);
+    let w1095 = w1083 * w1094;
+    let w1096 = A::mul_add(w46, w1081, w1095);
+    let w1098 = w984 * w59;
+    let w1099 = A::mul_add(w935, w64, w1098);
+    let w1102 = w989 * w59;
+    let w1103 = A::mul_add(w939, w64, w1102);
+    let w1104 = w1103 * w183;
+    let w1105 = A::mul_add(w1099, w532, w1104);
+    let w1107 = w996 * w59;
+    let w1108 = A::mul_add(w944, w64, w1107);
+    let w1110 = A::mul_add(w1108, w538, w1105);
+    let w1111 = w1096 + w1110;
+    let w1113 = w1064 * w291;
+    let w1114 = A::mul_sub(w1017, w295, w1113);
+    let w1116 = A::neg_mul_add(w1070, w614, w1114);
+    let w1118 = A::mul_add(w1021, w604, w1116);
+    let w1120 = A::neg_mul_add(w1077, w403, w1118);
+    let w1122 = A::mul_add(w1026, w407, w1120);
+    let w1125 = w1064 * w295;
+    let w1126 = A::mul_add(w1017, w291, w1125);
+    let w1128 = A::mul_add(w1021, w614, w1126);
+    let w1130 = A::mul_add(w1070, w604, w1128);
+    let w1132 = A::mul_add(w1026, w403, w1130);
+    let w1134 = A::mul_add(w1077, w407, w1132);
+    let w1135 = w1083 * w1134;
+    let w1136 = A::mul_add(w46, w1122, w1135);
+    let w1137 = w1111 + w1136;
+    let w1139 = w1103 * w469;
+    let w1140 = A::mul_add(w1099, w667, w1139);
+    let w1142 = A::mul_add(w1108, w673, w1140);
+    let w1143 = w1137 + w1142;
+    let w1144 = -w1143;
+    let w1146 = w1064 * w13;
+    let w1147 = A::mul_sub(w1017, w46, w1146);
+    let w1150 = w1070 * w13;
+    let w1151 = A::mul_sub(w1021, w46, w1150);
+    let w1152 = w1151 * w478;
+    let w1153 = A::mul_add(w1147, w51, w1152);
+    let w1155 = w1077 * w13;
+    let w1156 = A::mul_sub(w1026, w46, w1155);
+    let w1158 = A::mul_add(w1156, w120, w1153);
+    let w1162 = w1103 * w478;
+    let w1163 = A::mul_add(w1099, w51, w1162);
+    let w1165 = A::mul_add(w1108, w120, w1163);
+    let w1166 = w1160 * w1165;
+    let w1167 = A::mul_sub(w60, w1158, w1166);
+    let w1169 = w1017 * w13;
+    let w1170 = A::mul_add(w1064, w46, w1169);
+    let w1173 = w1021 * w13;
+    let w1174 = A::mul_add(w1070, w46, w1173);
+    let w1175 = w1174 * w183;
+    let w1176 = A::mul_add(w1170, w532, w1175);
+    let w1178 = w1026 * w13;
+    let w1179 = A::mul_add(w1077, w46, w1178);
+    let w1181 = A::mul_add(w1179, w538, w1176);
+    let w1182 = w1167 - w1181;
+    let w1184 = w1147 * w289;
+    let w1185 = A::mul_sub(w1099, w268, w1184);
+    let w1187 = A::mul_add(w1103, w608, w1185);
+    let w1189 = A::neg_mul_add(w1151, w612, w1187);
+    let w1191 = A::mul_add(w1108, w383, w1189);
+    let w1193 = A::neg_mul_add(w1156, w401, w1191);
+    let w1196 = w1099 * w289;
+    let w1197 = A::mul_add(w1147, w268, w1196);
+    let w1199 = A::mul_add(w1151, w608, w1197);
+    let w1201 = A::mul_add(w1103, w612, w1199);
+    let w1203 = A::mul_add(w1156, w383, w1201);
+    let w1205 = A::mul_add(w1108, w401, w1203);
+    let w1206 = w1160 * w1205;
+    let w1207 = A::mul_add(w60, w1193, w1206);
+    let w1208 = w1182 - w1207;
+    let w1210 = w1174 * w469;
+    let w1211 = A::mul_add(w1170, w667, w1210);
+    let w1213 = A::mul_add(w1179, w673, w1211);
+    let w1214 = w1208 - w1213;
+    let w1216 = w1174 * w477;
+    let w1217 = A::mul_add(w1170, w43, w1216);
+    let w1219 = A::mul_add(w1179, w117, w1217);
+    let w1222 = w1147 * w49;
+    let w1223 = A::mul_sub(w1099, w60, w1222);
+    let w1226 = w1151 * w49;
+    let w1227 = A::mul_sub(w1103, w60, w1226);
+    let w1228 = w1227 * w477;
+    let w1229 = A::mul_add(w1223, w43, w1228);
+    let w1231 = w1156 * w49;
+    let w1232 = A::mul_sub(w1108, w60, w1231);
+    let w1234 = A::mul_add(w1232, w117, w1229);
+    let w1235 = w15 * w1234;
+    let w1236 = A::mul_sub(w50, w1219, w1235);
+    let w1238 = w1099 * w49;
+    let w1239 = A::mul_add(w1147, w60, w1238);
+    let w1242 = w1103 * w49;
+    let w1243 = A::mul_add(w1151, w60, w1242);
+    let w1244 = w1243 * w183;
+    let w1245 = A::mul_add(w1239, w532, w1244);
+    let w1247 = w1108 * w49;
+    let w1248 = A::mul_add(w1156, w60, w1247);
+    let w1250 = A::mul_add(w1248, w538, w1245);
+    let w1251 = w1236 + w1250;
+    let w1253 = w1223 * w287;
+    let w1254 = A::mul_sub(w1170, w283, w1253);
+    let w1256 = A::neg_mul_add(w1227, w597, w1254);
+    let w1258 = A::mul_add(w1174, w602, w1256);
+    let w1260 = A::neg_mul_add(w1232, w399, w1258);
+    let w1262 = A::mul_add(w1179, w395, w1260);
+    let w1265 = w1223 * w283;
+    let w1266 = A::mul_add(w1170, w287, w1265);
+    let w1268 = A::mul_add(w1174, w597, w1266);
+    let w1270 = A::mul_add(w1227, w602, w1268);
+    let w1272 = A::mul_add(w1179, w399, w1270);
+    let w1274 = A::mul_add(w1232, w395, w1272);
+    let w1275 = w15 * w1274;
+    let w1276 = A::mul_sub(w50, w1262, w1275);
+    let w1277 = w1251 + w1276;
+    let w1279 = w1243 * w469;
+    let w1280 = A::mul_add(w1239, w667, w1279);
+    let w1282 = A::mul_add(w1248, w673, w1280);
+    let w1283 = w1277 + w1282;
+    let w1285 = w1223 * w15;
+    let w1286 = A::mul_sub(w1170, w50, w1285);
+    let w1289 = w1223 * w50;
+    let w1290 = A::mul_add(w1170, w15, w1289);
+    let w1291 = w1290 * w280;
+    let w1292 = A::mul_sub(w1286, w275, w1291);
+    let w1294 = w1227 * w50;
+    let w1295 = A::mul_add(w1174, w15, w1294);
+    let w1297 = A::neg_mul_add(w1295, w590, w1292);
+    let w1299 = w1227 * w15;
+    let w1300 = A::mul_sub(w1174, w50, w1299);
+    let w1302 = A::mul_add(w1300, w595, w1297);
+    let w1304 = w1232 * w50;
+    let w1305 = A::mul_add(w1179, w15, w1304);
+    let w1307 = A::neg_mul_add(w1305, w392, w1302);
+    let w1309 = w1232 * w15;
+    let w1310 = A::mul_sub(w1179, w50, w1309);
+    let w1312 = A::mul_add(w1310, w388, w1307);
+    let w1315 = w1290 * w275;
+    let w1316 = A::mul_add(w1286, w280, w1315);
+    let w1318 = A::mul_add(w1300, w590, w1316);
+    let w1320 = A::mul_add(w1295, w595, w1318);
+    let w1322 = A::mul_add(w1310, w392, w1320);
+    let w1324 = A::mul_add(w1305, w388, w1322);
+    let w1325 = w277 * w1324;
+    let w1326 = A::mul_sub(w271, w1312, w1325);
+    let w1327 = w1326 + w1282;
+    let w1330 = w1290 * w277;
+    let w1331 = A::mul_sub(w1286, w271, w1330);
+    let w1332 = w1331 * w260;
+    let w1333 = A::mul_sub(w1239, w266, w1332);
+    let w1335 = w1295 * w277;
+    let w1336 = A::mul_sub(w1300, w271, w1335);
+    let w1338 = A::neg_mul_add(w1336, w588, w1333);
+    let w1340 = A::mul_add(w1243, w578, w1338);
+    let w1342 = w1305 * w277;
+    let w1343 = A::mul_sub(w1310, w271, w1342);
+    let w1345 = A::neg_mul_add(w1343, w377, w1340);
+    let w1347 = A::mul_add(w1248, w381, w1345);
+    let w1351 = w1331 * w266;
+    let w1352 = A::mul_add(w1239, w260, w1351);
+    let w1354 = A::mul_add(w1243, w588, w1352);
+    let w1356 = A::mul_add(w1336, w578, w1354);
+    let w1358 = A::mul_add(w1248, w377, w1356);
+    let w1360 = A::mul_add(w1343, w381, w1358);
+    let w1361 = w1349 * w1360;
+    let w1362 = A::mul_add(w186, w1347, w1361);
+    let w1364 = w1290 * w271;
+    let w1365 = A::mul_add(w1286, w277, w1364);
+    let w1368 = w1295 * w271;
+    let w1369 = A::mul_add(w1300, w277, w1368);
+    let w1370 = w1369 * w469;
+    let w1371 = A::mul_add(w1365, w667, w1370);
+    let w1373 = w1305 * w271;
+    let w1374 = A::mul_add(w1310, w277, w1373);
+    let w1376 = A::mul_add(w1374, w673, w1371);
+    let w1377 = w1362 + w1376;
+    let w1378 = -w1377;
+    let w1381 = w1331 * w263;
+    let w1382 = A::mul_sub(w1239, w186, w1381);
+    let w1383 = w1382 * w258;
+    let w1384 = A::mul_sub(w1365, w242, w1383);
+    let w1386 = A::mul_add(w1369, w582, w1384);
+    let w1388 = w1336 * w263;
+    let w1389 = A::mul_sub(w1243, w186, w1388);
+    let w1391 = A::neg_mul_add(w1389, w586, w1386);
+    let w1393 = A::mul_add(w1374, w364, w1391);
+    let w1395 = w1343 * w263;
+    let w1396 = A::mul_sub(w1248, w186, w1395);
+    let w1398 = A::neg_mul_add(w1396, w375, w1393);
+    let w1402 = w1365 * w258;
+    let w1403 = A::mul_add(w1382, w242, w1402);
+    let w1405 = A::mul_add(w1389, w582, w1403);
+    let w1407 = A::mul_add(w1369, w586, w1405);
+    let w1409 = A::mul_add(w1396, w364, w1407);
+    let w1411 = A::mul_add(w1374, w375, w1409);
+    let w1412 = w1400 * w1411;
+    let w1413 = A::mul_add(w188, w1398, w1412);
+    let w1415 = w1239 * w263;
+    let w1416 = A::mul_add(w1331, w186, w1415);
+    let w1419 = w1243 * w263;
+    let w1420 = A::mul_add(w1336, w186, w1419);
+    let w1421 = w1420 * w469;
+    let w1422 = A::mul_add(w1416, w667, w1421);
+    let w1424 = w1248 * w263;
+    let w1425 = A::mul_add(w1343, w186, w1424);
+    let w1427 = A::mul_add(w1425, w673, w1422);
+    let w1428 = w1413 + w1427;
+    let w1429 = -w1428;
+    let w1432 = w1382 * w245;
+    let w1433 = A::mul_sub(w1365, w188, w1432);
+    let w1434 = w1433 * w256;
+    let w1435 = A::mul_sub(w1416, w251, w1434);
+    let w1437 = w1389 * w245;
+    let w1438 = A::mul_sub(w1369, w188, w1437);
+    let w1440 = A::neg_mul_add(w1438, w571, w1435);
+    let w1442 = A::mul_add(w1420, w576, w1440);
+    let w1444 = w1396 * w245;
+    let w1445 = A::mul_sub(w1374, w188, w1444);
+    let w1447 = A::neg_mul_add(w1445, w373, w1442);
+    let w1449 = A::mul_add(w1425, w369, w1447);
+    let w1452 = w1433 * w251;
+    let w1453 = A::mul_add(w1416, w256, w1452);
+    let w1455 = A::mul_add(w1420, w571, w1453);
+    let w1457 = A::mul_add(w1438, w576, w1455);
+    let w1459 = A::mul_add(w1425, w373, w1457);
+    let w1461 = A::mul_add(w1445, w369, w1459);
+    let w1462 = w253 * w1461;
+    let w1463 = A::mul_sub(w247, w1449, w1462);
+    let w1465 = w1365 * w245;
+    let w1466 = A::mul_add(w1382, w188, w1465);
+    let w1469 = w1369 * w245;
+    let w1470 = A::mul_add(w1389, w188, w1469);
+    let w1471 = w1470 * w469;
+    let w1472 = A::mul_add(w1466, w667, w1471);
+    let w1474 = w1374 * w245;
+    let w1475 = A::mul_add(w1396, w188, w1474);
+    let w1477 = A::mul_add(w1475, w673, w1472);
+    let w1478 = w1463 + w1477;
+    let w1481 = w1433 * w253;
+    let w1482 = A::mul_sub(w1416, w247, w1481);
+    let w1483 = w1482 * w234;
+    let w1484 = A::mul_sub(w1466, w240, w1483);
+    let w1486 = w1438 * w253;
+    let w1487 = A::mul_sub(w1420, w247, w1486);
+    let w1489 = A::neg_mul_add(w1487, w569, w1484);
+    let w1491 = A::mul_add(w1470, w559, w1489);
+    let w1493 = w1445 * w253;
+    let w1494 = A::mul_sub(w1425, w247, w1493);
+    let w1496 = A::neg_mul_add(w1494, w358, w1491);
+    let w1498 = A::mul_add(w1475, w362, w1496);
+    let w1502 = w1482 * w240;
+    let w1503 = A::mul_add(w1466, w234, w1502);
+    let w1505 = A::mul_add(w1470, w569, w1503);
+    let w1507 = A::mul_add(w1487, w559, w1505);
+    let w1509 = A::mul_add(w1475, w358, w1507);
+    let w1511 = A::mul_add(w1494, w362, w1509);
+    let w1512 = w1500 * w1511;
+    let w1513 = A::mul_add(w190, w1498, w1512);
+    let w1515 = w1433 * w247;
+    let w1516 = A::mul_add(w1416, w253, w1515);
+    let w1519 = w1438 * w247;
+    let w1520 = A::mul_add(w1420, w253, w1519);
+    let w1521 = w1520 * w469;
+    let w1522 = A::mul_add(w1516, w667, w1521);
+    let w1524 = w1445 * w247;
+    let w1525 = A::mul_add(w1425, w253, w1524);
+    let w1527 = A::mul_add(w1525, w673, w1522);
+    let w1528 = w1513 + w1527;
+    let w1529 = -w1528;
+    let w1532 = w1482 * w237;
+    let w1533 = A::mul_sub(w1466, w190, w1532);
+    let w1534 = w1533 * w232;
+    let w1535 = A::mul_sub(w1516, w217, w1534);
+    let w1537 = A::mul_add(w1520, w563, w1535);
+    let w1539 = w1487 * w237;
+    let w1540 = A::mul_sub(w1470, w190, w1539);
+    let w1542 = A::neg_mul_add(w1540, w567, w1537);
+    let w1544 = A::mul_add(w1525, w347, w1542);
+    let w1546 = w1494 * w237;
+    let w1547 = A::mul_sub(w1475, w190, w1546);
+    let w1549 = A::neg_mul_add(w1547, w356, w1544);
+    let w1553 = w1516 * w232;
+    let w1554 = A::mul_add(w1533, w217, w1553);
+    let w1556 = A::mul_add(w1540, w563, w1554);
+    let w1558 = A::mul_add(w1520, w567, w1556);
+    let w1560 = A::mul_add(w1547, w347, w1558);
+    let w1562 = A::mul_add(w1525, w356, w1560);
+    let w1563 = w1551 * w1562;
+    let w1564 = A::mul_add(w192, w1549, w1563);
+    let w1566 = w1466 * w237;
+    let w1567 = A::mul_add(w1482, w190, w1566);
+    let w1570 = w1470 * w237;
+    let w1571 = A::mul_add(w1487, w190, w1570);
+    let w1572 = w1571 * w469;
+    let w1573 = A::mul_add(w1567, w667, w1572);
+    let w1575 = w1475 * w237;
+    let w1576 = A::mul_add(w1494, w190, w1575);
+    let w1578 = A::mul_add(w1576, w673, w1573);
+    let w1579 = w1564 + w1578;
+    let w1580 = -w1579;
+    let w1583 = w1533 * w220;
+    let w1584 = A::mul_sub(w1516, w192, w1583);
+    let w1585 = w1584 * w230;
+    let w1586 = A::mul_sub(w1567, w225, w1585);
+    let w1588 = w1540 * w220;
+    let w1589 = A::mul_sub(w1520, w192, w1588);
+    let w1591 = A::neg_mul_add(w1589, w554, w1586);
+    let w1593 = A::mul_add(w1571, w557, w1591);
+    let w1595 = w1547 * w220;
+    let w1596 = A::mul_sub(w1525, w192, w1595);
+    let w1598 = A::neg_mul_add(w1596, w354, w1593);
+    let w1600 = A::mul_add(w1576, w350, w1598);
+    let w1603 = w1584 * w225;
+    let w1604 = A::mul_add(w1567, w230, w1603);
+    let w1606 = A::mul_add(w1571, w554, w1604);
+    let w1608 = A::mul_add(w1589, w557, w1606);
+    let w1610 = A::mul_add(w1576, w354, w1608);
+    let w1612 = A::mul_add(w1596, w350, w1610);
+    let w1613 = w227 * w1612;
+    let w1614 = A::mul_sub(w222, w1600, w1613);
+    let w1616 = w1516 * w220;
+    let w1617 = A::mul_add(w1533, w192, w1616);
+    let w1620 = w1520 * w220;
+    let w1621 = A::mul_add(w1540, w192, w1620);
+    let w1622 = w1621 * w469;
+    let w1623 = A::mul_add(w1617, w667, w1622);
+    let w1625 = w1525 * w220;
+    let w1626 = A::mul_add(w1547, w192, w1625);
+    let w1628 = A::mul_add(w1626, w673, w1623);
+    let w1629 = w1614 + w1628;
+    let w1631 = w1584 * w227;
+    let w1632 = A::mul_sub(w1567, w222, w1631);
+    let w1634 = w1617 * w207;
+    let w1635 = A::mul_add(w1632, w215, w1634);
+    let w1637 = w1589 * w227;
+    let w1638 = A::mul_sub(w1571, w222, w1637);
+    let w1640 = A::mul_add(w1638, w550, w1635);
+    let w1642 = A::mul_add(w1621, w552, w1640);
+    let w1644 = w1596 * w227;
+    let w1645 = A::mul_sub(w1576, w222, w1644);
+    let w1647 = A::mul_add(w1645, w345, w1642);
+    let w1649 = A::mul_add(w1626, w342, w1647);
+    let w1653 = w1617 * w215;
+    let w1654 = A::mul_sub(w1632, w207, w1653);
+    let w1656 = A::neg_mul_add(w1621, w550, w1654);
+    let w1658 = A::mul_add(w1638, w552, w1656);
+    let w1660 = A::neg_mul_add(w1626, w345, w1658);
+    let w1662 = A::mul_add(w1645, w342, w1660);
+    let w1663 = w1651 * w1662;
+    let w1664 = A::mul_add(w209, w1649, w1663);
+    let w1666 = w1584 * w222;
+    let w1667 = A::mul_add(w1567, w227, w1666);
+    let w1670 = w1589 * w222;
+    let w1671 = A::mul_add(w1571, w227, w1670);
+    let w1672 = w1671 * w469;
+    let w1673 = A::mul_add(w1667, w667, w1672);
+    let w1675 = w1596 * w222;
+    let w1676 = A::mul_add(w1576, w227, w1675);
+    let w1678 = A::mul_add(w1676, w673, w1673);
+    let w1679 = w1664 + w1678;
+    let w1680 = -w1679;
+    let w1682 = w1632 * w195;
+    let w1683 = A::mul_sub(w1617, w209, w1682);
+    let w1686 = w1638 * w195;
+    let w1687 = A::mul_sub(w1621, w209, w1686);
+    let w1688 = w1687 * w549;
+    let w1689 = A::mul_add(w1683, w214, w1688);
+    let w1691 = w1645 * w195;
+    let w1692 = A::mul_sub(w1626, w209, w1691);
+    let w1694 = A::mul_add(w1692, w344, w1689);
+    let w1698 = w1671 * w549;
+    let w1699 = A::mul_add(w1667, w214, w1698);
+    let w1701 = A::mul_add(w1676, w344, w1699);
+    let w1702 = w1696 * w1701;
+    let w1703 = A::mul_sub(w223, w1694, w1702);
+    let w1705 = w1617 * w195;
+    let w1706 = A::mul_add(w1632, w209, w1705);
+    let w1709 = w1621 * w195;
+    let w1710 = A::mul_add(w1638, w209, w1709);
+    let w1711 = w1710 * w469;
+    let w1712 = A::mul_add(w1706, w667, w1711);
+    let w1714 = w1626 * w195;
+    let w1715 = A::mul_add(w1645, w209, w1714);
+    let w1717 = A::mul_add(w1715, w673, w1712);
+    let w1718 = w1703 - w1717;
+    let w1720 = w1710 * w548;
+    let w1721 = A::mul_add(w1706, w206, w1720);
+    let w1723 = A::mul_add(w1715, w341, w1721);
+    let w1726 = w1683 * w212;
+    let w1727 = A::mul_sub(w1667, w223, w1726);
+    let w1730 = w1687 * w212;
+    let w1731 = A::mul_sub(w1671, w223, w1730);
+    let w1732 = w1731 * w548;
+    let w1733 = A::mul_add(w1727, w206, w1732);
+    let w1735 = w1692 * w212;
+    let w1736 = A::mul_sub(w1676, w223, w1735);
+    let w1738 = A::mul_add(w1736, w341, w1733);
+    let w1739 = w197 * w1738;
+    let w1740 = A::mul_sub(w213, w1723, w1739);
+    let w1742 = w1667 * w212;
+    let w1743 = A::mul_add(w1683, w223, w1742);
+    let w1746 = w1671 * w212;
+    let w1747 = A::mul_add(w1687, w223, w1746);
+    let w1748 = w1747 * w469;
+    let w1749 = A::mul_add(w1743, w667, w1748);
+    let w1751 = w1676 * w212;
+    let w1752 = A::mul_add(w1692, w223, w1751);
+    let w1754 = A::mul_add(w1752, w673, w1749);
+    let w1755 = w1740 + w1754;
+    *generalized_force = [
+        w470,
+        w677,
+        w737,
+        w814,
+        w897,
+        w980,
+        w1061,
+        w1144,
+        w1214,
+        w1283,
+        w1327,
+        w1378,
+        w1429,
+        w1478,
+        w1529,
+        w1580,
+        w1629,
+        w1680,
+        w1718,
+        w1755,
+    ];
+}
 /// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PendulumT3Fixed;
@@ -10329,5 +11518,29 @@ impl Dynamics for PendulumT3Fixed {
             &mut f,
         );
         lanes::scatter(&j, &f, mass_matrix, bias);
+    }
+    fn load_point_count(&self) -> usize {
+        LOAD_POINT_COUNT
+    }
+    /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
+    fn load_generalized_force(
+        &mut self,
+        q: &[f64],
+        base: &BaseMotion,
+        load: &[f64],
+        out: &mut [f64],
+    ) {
+        let load: &[f64; 6 * LOAD_POINT_COUNT] = load
+            .try_into()
+            .expect("six load entries per load point");
+        let mut generalized_force = [0.0; DOF];
+        load_generalized_force(
+            &to_array(q),
+            &[0.0; DOF],
+            base,
+            load,
+            &mut generalized_force,
+        );
+        out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
     }
 }

@@ -38,11 +38,12 @@ pub mod profiles;
 pub mod scenario;
 pub mod simulation;
 pub mod system;
+pub mod trig;
 pub mod verify;
 
 pub use dynamics::{BASE_INPUT_NAMES, BaseMotion, Dynamics, Energies};
 pub use input::InputError;
-pub use inputs::{BaseMotionSource, NoTorque, TorqueSource};
+pub use inputs::{BaseMotionSource, LoadSource, NoTorque, TorqueSource};
 pub use model::Model;
 pub use names::{Backend, Named, UnknownName};
 pub use newton_euler::NewtonEuler;

@@ -115,6 +115,23 @@ fn check_args(args: &Args, scenario: &Scenario) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Refuses the sections whose partials the linear model does not have (the end loads' `Q(q)`,
+/// the joint control's feedback): linearizing without them would be silently wrong.
+fn refuse_unlinearized_sections(scenario: &Scenario) -> Result<(), CliError> {
+    for (active, section) in [
+        (scenario.end_loads.is_active(), "end_loads"),
+        (scenario.joint_control.is_active(), "joint_control"),
+    ] {
+        if active {
+            return Err(input(format!(
+                "{}: {section}: the linear model does not include [{section}] yet; remove it to linearize",
+                scenario.source.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// How the operating point was found, for the report.
 enum Found {
     Time,
@@ -183,6 +200,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     // --- validation: nothing is written before all of it passes
     let mut scenario = Scenario::from_file_with_overrides(&args.scenario, &args.overrides)
         .map_err(|e| input(e.to_string()))?;
+    refuse_unlinearized_sections(&scenario)?;
     let (plan, json_slot, bode_slot) = output_plan(&args, &scenario)?;
     check_args(&args, &scenario)?;
     if let Some(t) = args.at.filter(|&t| t > 0.0) {

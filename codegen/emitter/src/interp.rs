@@ -28,8 +28,10 @@ pub fn unary(op: UnaryOp, a: f64) -> f64 {
         UnaryOp::Twice => a + a,
         UnaryOp::Inv => 1.0 / a,
         UnaryOp::Sqrt => a.sqrt(),
-        UnaryOp::Sin => a.sin(),
-        UnaryOp::Cos => a.cos(),
+        // the emitted code's sine and cosine (`eomgen_runtime::trig`), so that the portable
+        // emitted functions are this interpreter's value bit for bit
+        UnaryOp::Sin => eomgen_runtime::trig::sin(a),
+        UnaryOp::Cos => eomgen_runtime::trig::cos(a),
         UnaryOp::Tan => a.tan(),
         UnaryOp::Abs => a.abs(),
     }
@@ -118,6 +120,8 @@ pub struct IrDynamics {
     dof: usize,
     mass_matrix_and_bias: IrFunction,
     energies: IrFunction,
+    /// `load_generalized_force` and its number of load points, for a model with load points.
+    load: Option<(IrFunction, usize)>,
     /// Parameter values in IR order (empty in fixed mode).
     params: Vec<f64>,
     j: Vec<f64>,
@@ -131,6 +135,9 @@ impl IrDynamics {
             dof: ir.dof(),
             mass_matrix_and_bias: IrFunction::new(ir.mass_matrix_and_bias()),
             energies: IrFunction::new(ir.energies()),
+            load: ir
+                .load_generalized_force()
+                .map(|f| (IrFunction::new(f), ir.load_points.len())),
             params: ir.parameter_values(),
             j: vec![0.0; ir.dof() * ir.dof()],
             f: vec![0.0; ir.dof()],
@@ -209,23 +216,56 @@ impl Dynamics for IrDynamics {
             potential: u[0],
         }
     }
+
+    fn load_point_count(&self) -> usize {
+        self.load.as_ref().map_or(0, |(_, m)| *m)
+    }
+
+    /// Adds `Q` to `out`; uses the `f` buffer and zero rates (`Q` does not depend on `q̇`).
+    fn load_generalized_force(
+        &mut self,
+        q: &[f64],
+        base: &BaseMotion,
+        load: &[f64],
+        out: &mut [f64],
+    ) {
+        let Some((function, _)) = self.load.as_mut() else {
+            assert!(
+                load.is_empty(),
+                "load_generalized_force: the IR has no load points"
+            );
+            return;
+        };
+        let b = base.to_array();
+        self.j.fill(0.0); // n·n ≥ n zeros for the rates
+        let n = self.dof;
+        function.eval(
+            &[q, &self.j[..n], &b, &self.params, load],
+            &mut [&mut self.f],
+        );
+        out.iter_mut().zip(&self.f).for_each(|(o, x)| *o += x);
+    }
 }
 
-/// Worst disagreement of the interpreter with the IR's CasADi reference evaluations.
+/// Worst disagreement of the interpreter with the IR's CasADi reference evaluations, relative
+/// to the largest entry of each output: CasADi's `sin` and `cos` are glibc's, the
+/// interpreter's `eomgen_runtime::trig`'s, an ulp apart at times, and an entry that is a
+/// cancellation of larger terms carries the terms' differences, not its own magnitude's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReferenceCheck {
-    /// Largest `|a − b| / max(|a|, |b|)` over every entry (0 where both are 0).
+    /// Largest `|a − b| / max_k max(|a_k|, |b_k|)` over every entry of an output (0 where the
+    /// output is all zeros, infinite where a value is NaN).
     pub worst_relative: f64,
     /// Where: function, reference index, output, flat entry, interpreter value, CasADi value.
     pub worst_at: Option<(String, usize, String, usize, f64, f64)>,
 }
 
-/// Relative difference `|a − b| / max(|a|, |b|)`, 0 when both are 0, infinite when one is NaN.
-pub fn relative_difference(a: f64, b: f64) -> f64 {
+/// `|a − b| / scale`, 0 when `a == b`, infinite when one is NaN.
+fn normwise_difference(a: f64, b: f64, scale: f64) -> f64 {
     if a == b {
         return 0.0;
     }
-    let d = (a - b).abs() / a.abs().max(b.abs());
+    let d = (a - b).abs() / scale;
     if d.is_nan() { f64::INFINITY } else { d }
 }
 
@@ -243,8 +283,9 @@ pub fn check_references(ir: &IrFile) -> ReferenceCheck {
             let mut out_slices: Vec<&mut [f64]> = outs.iter_mut().map(Vec::as_mut_slice).collect();
             f.eval(&inputs, &mut out_slices);
             for ((spec, got), want) in function.outputs.iter().zip(&outs).zip(&reference.outputs) {
+                let scale = got.iter().chain(want).fold(0.0f64, |m, x| m.max(x.abs()));
                 for (k, (&a, &b)) in got.iter().zip(want).enumerate() {
-                    let d = relative_difference(a, b);
+                    let d = normwise_difference(a, b, scale);
                     if d > check.worst_relative || (d.is_infinite() && check.worst_at.is_none()) {
                         check.worst_relative = d;
                         check.worst_at =

@@ -22,9 +22,10 @@ use super::motor::{
 use super::outputs::DriveOutputs;
 use super::state_layout::StateLayout;
 use super::stuck_solve::{StuckSolveError, accelerations_with_stuck_joints};
+use crate::control::JointTorqueControl;
 use crate::dynamics::{BaseMotion, Dynamics};
 use crate::forward_dynamics::ForwardDynamics;
-use crate::inputs::{BaseMotionSource, TorqueSource};
+use crate::inputs::{BaseMotionSource, LoadSource, TorqueSource};
 use crate::integrate::SwitchingPolicy;
 use crate::model::{Drivetrain, InputError, Model};
 use crate::scenario::InitialState;
@@ -65,6 +66,11 @@ pub struct DriveSystem<D: Dynamics> {
     pub(super) layout: StateLayout,
     /// The name of each state component ([`StateLayout::names`]).
     pub(super) state_names: Vec<String>,
+    /// Forces and moments at the load points and their values at the current time (6 per
+    /// point); `None` without end loads.
+    end_loads: Option<(Box<dyn LoadSource>, Vec<f64>)>,
+    /// Torque laws toward trajectories on joints (scenario `[joint_control]`).
+    pub(super) joint_control: JointTorqueControl,
     /// Indices into `drivetrain.friction` of the joints with dry friction.
     pub(super) dry: Vec<usize>,
     pub(super) commanded: Vec<f64>,
@@ -144,6 +150,8 @@ impl<D: Dynamics> DriveSystem<D> {
             external,
             layout,
             state_names,
+            end_loads: None,
+            joint_control: JointTorqueControl::default(),
             dry,
             commanded: vec![0.0; m],
             applied: vec![0.0; m],
@@ -176,6 +184,39 @@ impl<D: Dynamics> DriveSystem<D> {
         let drivetrain = model.drivetrain(values)?;
         let coordinates = model.coordinates().into_iter().map(String::from).collect();
         DriveSystem::new(dynamics, drivetrain, coordinates, base, external)
+    }
+
+    /// Applies external forces and moments at the mechanism's load points (scenario
+    /// `[end_loads]`): their generalized force is added to the external torques at every
+    /// evaluation. Refused for a backend without load points.
+    pub fn set_end_loads(&mut self, loads: Box<dyn LoadSource>) -> Result<(), DriveSetupError> {
+        let count = self.dynamics.load_point_count();
+        if count == 0 {
+            return Err(DriveSetupError::Mismatch(
+                "end loads on a mechanism without load points".into(),
+            ));
+        }
+        self.end_loads = Some((loads, vec![0.0; 6 * count]));
+        Ok(())
+    }
+
+    /// Puts torque laws toward trajectories on joints (scenario `[joint_control]`): their
+    /// `T_EX` adds to the external torques at every evaluation, and the outputs gain the columns
+    /// `T_EX_<joint>` and `ref_<joint>` per axis.
+    pub fn set_joint_control(
+        &mut self,
+        control: JointTorqueControl,
+    ) -> Result<(), DriveSetupError> {
+        let n = self.layout.dof();
+        if let Some(a) = control.axes.iter().find(|a| a.joint >= n) {
+            return Err(DriveSetupError::Mismatch(format!(
+                "joint control of {}: joint index {} out of range 0..{n}",
+                a.joint_name, a.joint
+            )));
+        }
+        self.out.joint_control_torque = vec![0.0; control.axes.len()];
+        self.joint_control = control;
+        Ok(())
     }
 
     /// Number of coordinates `n`.
@@ -309,7 +350,7 @@ impl<D: Dynamics> DriveSystem<D> {
         }
         let x = self.layout.parts(x);
         self.mechanism(t, x.q, x.qd)?;
-        self.external_torques(t)?;
+        self.external_torques(t, x.q, x.qd)?;
         self.motor_torques(x.currents, x.qd);
         self.gear_torques(x.q, x.qd, x.backlash);
         self.friction_and_spring_torques(x.q, x.qd);
@@ -330,8 +371,9 @@ impl<D: Dynamics> DriveSystem<D> {
         Ok(())
     }
 
-    /// `T_ext` at `t`; every per-coordinate torque reset, `Ξ` starting from `T_ext`.
-    fn external_torques(&mut self, t: f64) -> Result<(), RhsError> {
+    /// `T_ext` at `t`, plus the end loads' generalized force and the joint control torques at
+    /// `(q, q̇)`; every per-coordinate torque reset, `Ξ` starting from them.
+    fn external_torques(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), RhsError> {
         let out = &mut self.out;
         self.external.torques(t, &mut out.external_torque);
         if let Some(j) = out.external_torque.iter().position(|v| !v.is_finite()) {
@@ -339,6 +381,24 @@ impl<D: Dynamics> DriveSystem<D> {
                 "external torque on {} at t = {t}",
                 self.coordinates[j]
             )));
+        }
+        if let Some((source, values)) = &mut self.end_loads {
+            source.loads(t, values);
+            if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+                return Err(RhsError::NonFinite(format!(
+                    "end load {} of load point {} at t = {t}",
+                    crate::profiles::END_LOAD_COMPONENTS[k % 6],
+                    k / 6
+                )));
+            }
+            let base = self.base_cache.get(self.base.as_ref(), t);
+            self.dynamics
+                .load_generalized_force(q, base, values, &mut out.external_torque);
+        }
+        for (k, axis) in self.joint_control.axes.iter().enumerate() {
+            let torque = axis.torque(t, q, qd);
+            out.joint_control_torque[k] = torque;
+            out.external_torque[axis.joint] += torque;
         }
         for j in 0..self.layout.dof() {
             out.coupling_torque[j] = 0.0;

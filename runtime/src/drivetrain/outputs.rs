@@ -40,8 +40,12 @@ pub struct DriveOutputs {
     pub other_torque: Vec<f64>,
     /// Per coordinate: the stuck joint breaks away (`|T_outros| > T_max`, (2.99)).
     pub breaking_away: Vec<bool>,
-    /// Per coordinate: external torque from the [`crate::inputs::TorqueSource`], N m.
+    /// Per coordinate: external torque from the [`crate::inputs::TorqueSource`], plus the
+    /// generalized force of the end loads (`Q` of [`Dynamics::load_generalized_force`]) and the
+    /// joint control torques, N m.
     pub external_torque: Vec<f64>,
+    /// Per axis of the joint control ([`DriveSystem::set_joint_control`]): its `T_EX`, N m.
+    pub joint_control_torque: Vec<f64>,
     /// Per coordinate: `Ξ`, the sum of all the above, N m (2.55)-(2.58).
     #[doc(alias = "Xi")]
     pub generalized_torque: Vec<f64>,
@@ -72,6 +76,7 @@ impl DriveOutputs {
             other_torque: z(n),
             breaking_away: vec![false; n],
             external_torque: z(n),
+            joint_control_torque: Vec::new(),
             generalized_torque: z(n),
             bias: z(n),
             acceleration: z(n),
@@ -85,7 +90,8 @@ impl<D: Dynamics> DriveSystem<D> {
     /// Names of the CSV columns of [`DriveSystem::write_outputs`], in order: `i_<motor>`,
     /// `theta_b_<gear>` (the state's names), `u_cmd_<motor>`, `u_<motor>`, `T_ele_<motor>`,
     /// `T_E_<gear>`, `T_as_<joint>`, `T_outros_<joint>`, `stuck_<joint>` (dry-friction joints),
-    /// `saturated_<motor>`, `contact_<gear>`.
+    /// `saturated_<motor>`, `contact_<gear>`, and per joint-control axis `T_EX_<joint>`,
+    /// `ref_<joint>`.
     pub fn output_names(&self) -> Vec<String> {
         let motors: Vec<&str> = self
             .drivetrain
@@ -119,6 +125,10 @@ impl<D: Dynamics> DriveSystem<D> {
         add("stuck", &dry);
         add("saturated", &motors);
         add("contact", &gears);
+        for axis in &self.joint_control.axes {
+            names.push(format!("T_EX_{}", axis.joint_name));
+            names.push(format!("ref_{}", axis.joint_name));
+        }
         names
     }
 
@@ -154,6 +164,10 @@ impl<D: Dynamics> DriveSystem<D> {
         joints.for_each(|j| put(if self.modes.stuck[j] { 1.0 } else { 0.0 }));
         self.out.saturation.iter().for_each(|s| put(s.sign()));
         self.out.contact.iter().for_each(|c| put(c.code()));
+        for (k, axis) in self.joint_control.axes.iter().enumerate() {
+            put(self.out.joint_control_torque[k]);
+            put(axis.reference.value(t));
+        }
         Ok(())
     }
 }

@@ -192,6 +192,9 @@ impl<D: Dynamics> Simulation<D> {
             Box::new(scenario.disturbances.clone()),
         )
         .map_err(|e| SetupError(e.to_string()))?;
+        scenario
+            .put_loads_and_joint_control(&mut system)
+            .map_err(|e| SetupError(format!("{}: {e}", scenario.source.display())))?;
         let motors = system.drivetrain().motors.len();
         let mut x = system.scenario_initial_state(&scenario.initial);
         let settings = &scenario.integrator;
