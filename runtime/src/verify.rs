@@ -410,8 +410,9 @@ pub fn compare_load_generalized_force(
         let load: Vec<f64> = (0..6 * points)
             .map(|_| rng.random_range(-5.0..5.0))
             .collect();
-        let mut a = candidate(&case.parameters)?;
-        let mut b = reference(&case.parameters)?;
+        // the load check still reports in text (to be typed as `CompareError`)
+        let mut a = candidate(&case.parameters).map_err(|e| e.to_string())?;
+        let mut b = reference(&case.parameters).map_err(|e| e.to_string())?;
         if a.load_point_count() != points || b.load_point_count() != points {
             return Err(format!(
                 "backends have {} and {} load points, the model {points}",

@@ -49,8 +49,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     );
     let mut comparisons: Vec<Comparison> = Vec::new();
     let mut loads: Vec<(String, LoadComparison)> = Vec::new();
-    let mut reference_factory =
-        backend::factory(&model, reference, false).map_err(failed)?;
+    let mut reference_factory = backend::factory(&model, reference, false).map_err(failed)?;
     // `Q` of the load points, for a model that has them
     let mut compare_loads = |name: String,
                              candidate: &mut BackendFactory<'_>,

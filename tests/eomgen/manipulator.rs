@@ -574,7 +574,7 @@ fn generated_end_load_force_matches_newton_euler() {
                 .unwrap_or_else(|| panic!("{relative}: no {mode:?} generated code"));
             let used = model.mechanism_parameters();
             let parametric = mode == eomgen_generated::Mode::Parametric;
-            let mut candidate = |values: &[f64]| -> Result<Box<dyn Dynamics>, String> {
+            let mut candidate = |values: &[f64]| -> Result<Box<dyn Dynamics>, BackendError> {
                 let params: Vec<f64> = if parametric {
                     used.iter().map(|&i| values[i]).collect()
                 } else {
@@ -582,7 +582,7 @@ fn generated_end_load_force_matches_newton_euler() {
                 };
                 (g.construct)(&params)
                     .map(|d| d as Box<dyn Dynamics>)
-                    .map_err(|e| e.to_string())
+                    .map_err(|e| BackendError::Failed(e.into()))
             };
             let mut reference = newton_euler_factory(&model);
             let c = verify::compare_load_generalized_force(

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use eomgen_codegen::{IrDynamics, IrFile};
-use eomgen_runtime::verify::{self, BackendFactory};
+use eomgen_runtime::verify::{self, BackendError, BackendFactory};
 use eomgen_runtime::{Dynamics, Model, NewtonEuler};
 
 const CASES: usize = 300;
@@ -45,7 +45,7 @@ fn ir_load_force_equals_newton_euler() {
         assert_eq!(names, ir.load_points, "{}", ir.module);
         let used = model.mechanism_parameters();
         let parametric = !ir.parameters.is_empty();
-        let mut candidate = |values: &[f64]| -> Result<Box<dyn Dynamics>, String> {
+        let mut candidate = |values: &[f64]| -> Result<Box<dyn Dynamics>, BackendError> {
             let params: Vec<f64> = if parametric {
                 used.iter().map(|&i| values[i]).collect()
             } else {
@@ -53,10 +53,10 @@ fn ir_load_force_equals_newton_euler() {
             };
             IrDynamics::with_parameters(ir, &params)
                 .map(|d| Box::new(d) as Box<dyn Dynamics>)
-                .ok_or_else(|| "parameter count".to_string())
+                .ok_or_else(|| BackendError::Failed("parameter count".into()))
         };
-        let mut reference = |values: &[f64]| -> Result<Box<dyn Dynamics>, String> {
-            let mechanism = model.mechanism(values).map_err(|e| e.to_string())?;
+        let mut reference = |values: &[f64]| -> Result<Box<dyn Dynamics>, BackendError> {
+            let mechanism = model.mechanism(values)?;
             Ok(Box::new(NewtonEuler::new(mechanism)))
         };
         let c = verify::compare_load_generalized_force(
