@@ -5,11 +5,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use eomgen_runtime::Model;
 use eomgen_runtime::verify::{self, BackendFactory, Comparison, LoadComparison};
+use eomgen_runtime::{Backend, Model, Named};
 
 use super::CliError;
-use eomgen::backend::{self, BackendKind};
+use eomgen::backend;
 
 /// Largest relative error accepted between two backends.
 pub const TOLERANCE: f64 = 1e-11;
@@ -26,6 +26,11 @@ pub struct Args {
     pub seed: u64,
 }
 
+/// A failure of the check itself (exit 1).
+fn failed(e: impl std::fmt::Display) -> CliError {
+    CliError::Failed(e.to_string())
+}
+
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     if args.cases == 0 {
         return Err(CliError::Input(
@@ -33,7 +38,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         ));
     }
     let model = Model::from_file(&args.model)?;
-    let reference = BackendKind::NewtonEuler;
+    let reference = Backend::NewtonEuler;
     println!(
         "model {} ({}, sha256 {}): {} random cases, seed {:#x}, tolerance {TOLERANCE:e} relative",
         model.name,
@@ -44,8 +49,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     );
     let mut comparisons: Vec<Comparison> = Vec::new();
     let mut loads: Vec<(String, LoadComparison)> = Vec::new();
-    let mut reference_factory =
-        backend::factory(&model, reference, false).map_err(CliError::Failed)?;
+    let mut reference_factory = backend::factory(&model, reference, false).map_err(failed)?;
     // `Q` of the load points, for a model that has them
     let mut compare_loads = |name: String,
                              candidate: &mut BackendFactory<'_>,
@@ -61,12 +65,12 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 args.seed,
                 random_parameters,
             )
-            .map_err(CliError::Failed)?;
+            .map_err(failed)?;
             loads.push((name, c));
         }
         Ok(())
     };
-    for kind in BackendKind::ALL.into_iter().filter(|k| *k != reference) {
+    for kind in Backend::EVALUATORS.into_iter().filter(|k| *k != reference) {
         match backend::factory(&model, kind, false) {
             Err(reason) => println!("{}: {reason}", kind.name()),
             Ok(mut candidate) => {
@@ -79,7 +83,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                         args.cases,
                         args.seed,
                     )
-                    .map_err(CliError::Failed)?,
+                    .map_err(failed)?,
                 );
                 let name = format!("{} vs {}", kind.name(), reference.name());
                 compare_loads(name, &mut *candidate, &mut *reference_factory, true)?;
@@ -87,7 +91,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         }
     }
     // fixed-mode code is compared at the model's default parameters (random states and base motion)
-    for kind in [BackendKind::Generated, BackendKind::Ir] {
+    for kind in [Backend::Generated, Backend::Ir] {
         if let Ok(mut candidate) = backend::factory(&model, kind, true) {
             let name = format!("{} (fixed, default parameters)", kind.name());
             comparisons.push(
@@ -99,7 +103,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                     args.cases,
                     args.seed,
                 )
-                .map_err(CliError::Failed)?,
+                .map_err(failed)?,
             );
             let name = format!("{name} vs {}", reference.name());
             compare_loads(name, &mut *candidate, &mut *reference_factory, false)?;
@@ -110,7 +114,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
             "only {} is available: comparing it with a second instance of itself (a smoke test of the check)",
             reference.name()
         );
-        let mut second = backend::factory(&model, reference, false).map_err(CliError::Failed)?;
+        let mut second = backend::factory(&model, reference, false).map_err(failed)?;
         let names = (reference.name(), "newton-euler (second instance)");
         comparisons.push(
             verify::compare_backends(
@@ -121,7 +125,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
                 args.cases,
                 args.seed,
             )
-            .map_err(CliError::Failed)?,
+            .map_err(failed)?,
         );
     }
     println!();

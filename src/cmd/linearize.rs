@@ -15,6 +15,7 @@ use eomgen::output::{
     Format, OutputPlan, Slot, StagedFile, XyPanel, XySeries, plot_xy_into, write_summary_into,
 };
 use eomgen::run::shorten;
+use eomgen_runtime::Backend;
 use eomgen_runtime::drivetrain::DriveSystem;
 use eomgen_runtime::linearize::equilibrium::{Equilibrium, find_equilibrium};
 use eomgen_runtime::linearize::frequency::{frequency_response, grid_around};
@@ -23,13 +24,12 @@ use eomgen_runtime::linearize::modal::{
 };
 use eomgen_runtime::linearize::{LinearModel, LinearizeError, Selection, hold_modes, linearize};
 use eomgen_runtime::newton_euler_derivatives::NewtonEulerDerivatives;
-use eomgen_runtime::scenario::{Backend, Override};
+use eomgen_runtime::scenario::Override;
 use eomgen_runtime::simulation::Simulation;
 use eomgen_runtime::{BaseMotion, Dynamics, NewtonEuler, Scenario};
 use serde_json::{Map, Value, json};
 
-use super::CliError;
-use super::simulate::BackendChoice;
+use super::{CliError, backend_parser};
 
 /// Points of the Bode plot's frequency grid.
 const BODE_POINTS: usize = 600;
@@ -66,8 +66,8 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', num_args = 2)]
     pub frequency_range: Option<Vec<f64>>,
     /// Backend of J and f for the run to T; overrides the scenario's `backend`.
-    #[arg(long, value_enum)]
-    pub backend: Option<BackendChoice>,
+    #[arg(long, value_parser = backend_parser(Backend::SIMULATION_NAMES))]
+    pub backend: Option<Backend>,
     /// Override a field of the scenario or its model, PATH=VALUE (as `eomgen simulate --set`).
     #[arg(long = "set", value_name = "PATH=VALUE")]
     pub overrides: Vec<Override>,
@@ -165,7 +165,7 @@ fn operating_point(
     system: &mut DriveSystem<NewtonEuler>,
     derivatives: &mut NewtonEulerDerivatives,
 ) -> Result<(f64, Vec<f64>, Found), CliError> {
-    let policy = scenario.integrator.switching.policy();
+    let policy = scenario.integrator.switching;
     let source = args.scenario.display();
     if args.equilibrium {
         let attitude = system.base_motion_at(0.0).angles;
@@ -174,7 +174,7 @@ fn operating_point(
             ..BaseMotion::FIXED
         }));
         system.set_voltages(&scenario.control.initial_voltages);
-        let start = initial_state(scenario, sim);
+        let start = sim.system().scenario_initial_state(&scenario.initial);
         let eq = find_equilibrium(system, derivatives, policy, 0.0, &start)
             .map_err(|e| CliError::Failed(format!("{source}: --equilibrium: {e}")))?;
         let mut x = eq.state.clone();
@@ -183,7 +183,7 @@ fn operating_point(
     }
     let (t, mut x) = if args.at == Some(0.0) {
         system.set_voltages(&scenario.control.initial_voltages);
-        (0.0, initial_state(scenario, sim))
+        (0.0, sim.system().scenario_initial_state(&scenario.initial))
     } else {
         let report = sim
             .run(|_| Ok(()), |_| {})
@@ -196,22 +196,6 @@ fn operating_point(
     Ok((t, x, Found::Time))
 }
 
-/// The scenario's initial state, as the simulation starts from it (`[initial]`: coordinates,
-/// rates, currents, backlash angles).
-fn initial_state(scenario: &Scenario, sim: &Simulation<Box<dyn Dynamics>>) -> Vec<f64> {
-    let system = sim.system();
-    let mut x = system.initial_state(&scenario.initial.q, &scenario.initial.qd);
-    for (k, &i) in scenario.initial.currents.iter().enumerate() {
-        x[system.current_index(k)] = i;
-    }
-    for (k, b) in scenario.initial.backlash.iter().enumerate() {
-        if let Some(b) = b {
-            x[system.backlash_index(k)] = *b;
-        }
-    }
-    x
-}
-
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
     // --- validation: nothing is written before all of it passes
     let mut scenario = Scenario::from_file_with_overrides(&args.scenario, &args.overrides)
@@ -222,13 +206,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     if let Some(t) = args.at.filter(|&t| t > 0.0) {
         shorten(&mut scenario, t, "--at").map_err(|e| input(e.0))?;
     }
-    let requested = match args.backend {
-        None => scenario.backend,
-        Some(BackendChoice::Auto) => Backend::Auto,
-        Some(BackendChoice::Generated) => Backend::Generated,
-        Some(BackendChoice::NewtonEuler) => Backend::NewtonEuler,
-    };
-    let backend = simulation_backend(&scenario, requested).map_err(input)?;
+    let requested = args.backend.unwrap_or(scenario.backend);
+    let backend = simulation_backend(&scenario, requested).map_err(|e| input(e.to_string()))?;
     let mut sim = Simulation::new(&scenario, backend.dynamics)
         .map_err(|e| input(format!("{}: {e}", args.scenario.display())))?;
     let mut system = plant_system(&scenario)?;
@@ -241,7 +220,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         inputs: args.inputs.clone(),
         outputs: args.outputs.clone(),
     };
-    let x0 = initial_state(&scenario, &sim);
+    let x0 = sim.system().scenario_initial_state(&scenario.initial);
     check_names(&mut system, &mut derivatives, &scenario, &selection, &x0)?;
     if let Some(n) = backend.notice {
         eprintln!("{n}");
