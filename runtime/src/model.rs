@@ -48,6 +48,29 @@ pub struct BaseSpec {
     pub gravity: Scalar,
 }
 
+/// How a body moves relative to its parent (`joint.type`, docs/model-format.md "Joints").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointType {
+    /// Turns by the coordinate (rad) about the axis.
+    Revolute,
+    /// Slides by the coordinate (m) along the axis.
+    Prismatic,
+    /// No coordinate: welded to the parent (merged into the nearest moving ancestor by
+    /// [`Model::mechanism`]).
+    Fixed,
+}
+
+impl JointType {
+    /// The name in model files.
+    pub fn name(self) -> &'static str {
+        match self {
+            JointType::Revolute => "revolute",
+            JointType::Prismatic => "prismatic",
+            JointType::Fixed => "fixed",
+        }
+    }
+}
+
 /// One body of the tree, as written (symbolic).
 #[derive(Clone, Debug, PartialEq)]
 pub struct BodySpec {
@@ -61,12 +84,25 @@ pub struct BodySpec {
     pub com: [Scalar; 3],
     /// Inertia about the centre of mass, body frame: `xx, yy, zz, xy, xz, yz`.
     pub inertia: [Scalar; 6],
-    /// The joint coordinate's name.
-    pub coordinate: String,
-    /// Unit joint axis (parent and child frame components alike).
+    /// The joint coordinate's name (`None` for a fixed joint).
+    pub coordinate: Option<String>,
+    pub joint_type: JointType,
+    /// Unit joint axis in the joint frame (= the child frame's components); zero if fixed.
     pub axis: [f64; 3],
     /// Joint point in parent-frame components.
     pub origin: [Scalar; 3],
+    /// `ᵖR_joint` (joint-frame components to parent-frame components), rows; `None`: identity.
+    pub rotation: Option<[[f64; 3]; 3]>,
+}
+
+impl BodySpec {
+    /// The joint axis in the parent's frame, `ᵖR_joint e`.
+    pub fn axis_in_parent(&self) -> [f64; 3] {
+        match &self.rotation {
+            None => self.axis,
+            Some(r) => std::array::from_fn(|i| (0..3).map(|j| r[i][j] * self.axis[j]).sum()),
+        }
+    }
 }
 
 /// A DC motor, (2.59)-(2.69), (2.142)-(2.145).
@@ -146,15 +182,21 @@ pub struct Model {
     pub load_points: Vec<LoadPointSpec>,
 }
 
-/// A rigid body with numbers: the numeric tree that Newton-Euler walks.
+/// A rigid body with numbers: the numeric tree that Newton-Euler walks, one body per
+/// coordinate (fixed joints merged away, [`Model::mechanism`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RigidBody {
     pub name: String,
     pub parent: Option<usize>,
-    /// Unit joint axis.
+    /// [`JointType::Revolute`] or [`JointType::Prismatic`].
+    pub joint: JointType,
+    /// Unit joint axis, joint-frame (= body-frame) components.
     pub axis: Vector3<f64>,
     /// Joint point in the parent frame, m.
     pub origin: Vector3<f64>,
+    /// `ᵖR_joint`: the fixed rotation of the joint frame (parent-frame components of its axes),
+    /// applied before the joint's motion; `None`: the identity.
+    pub rotation: Option<Matrix3<f64>>,
     /// kg (0 for a massless frame).
     pub mass: f64,
     /// Centre of mass in the body frame, m.
@@ -304,19 +346,29 @@ impl Model {
         Ok(model)
     }
 
-    /// Number of generalized coordinates.
+    /// Number of generalized coordinates (the joints that are not fixed).
     pub fn dof(&self) -> usize {
-        self.bodies.len()
+        self.bodies.iter().filter(|b| b.coordinate.is_some()).count()
     }
 
     /// Coordinate names in state order.
     pub fn coordinates(&self) -> Vec<&str> {
-        self.bodies.iter().map(|b| b.coordinate.as_str()).collect()
+        self.bodies
+            .iter()
+            .filter_map(|b| b.coordinate.as_deref())
+            .collect()
     }
 
     /// Index of a coordinate by name.
     pub fn coordinate_index(&self, name: &str) -> Option<usize> {
-        self.bodies.iter().position(|b| b.coordinate == name)
+        self.coordinates().iter().position(|c| *c == name)
+    }
+
+    /// The body index of each coordinate, in state order.
+    pub fn coordinate_bodies(&self) -> Vec<usize> {
+        (0..self.bodies.len())
+            .filter(|&k| self.bodies[k].coordinate.is_some())
+            .collect()
     }
 
     /// Index of a parameter by name.

@@ -34,7 +34,7 @@
 use nalgebra::{Complex, ComplexField, DMatrix, DVector, Matrix3, Vector3};
 
 use crate::dynamics::{BaseMotion, Dynamics, Energies};
-use crate::model::Mechanism;
+use crate::model::{JointType, Mechanism, RigidBody};
 
 /// The numbers the recursion runs on: `f64`, and `Complex<f64>` for the complex-step
 /// derivatives of `runtime/src/newton_euler_derivatives.rs` (the recursion uses only `+`, `×`,
@@ -58,6 +58,26 @@ pub fn axis_rotation<T: NewtonEulerScalar>(axis: &Vector3<f64>, angle: T) -> Mat
     let cross = Matrix3::new(0.0, -e.z, e.y, e.z, 0.0, -e.x, -e.y, e.x, 0.0).map(T::from_real);
     let outer = (e * e.transpose()).map(T::from_real);
     Matrix3::identity() * c + cross * s + outer * (T::one() - c)
+}
+
+/// Body `body`'s joint at coordinate value `x`: `ⁱT^p` (parent-frame components to body-frame
+/// components) and the body-frame origin in parent-frame components. Revolute:
+/// `ⁱT^p = (R0 R_e(θ))ᵀ` and the joint point `o`; prismatic: `ⁱT^p = R0ᵀ` and `o + R0 e d`
+/// (`R0` the joint's fixed rotation, identity when the file gives none).
+pub fn joint_transform<T: NewtonEulerScalar>(body: &RigidBody, x: T) -> (Matrix3<T>, Vector3<T>) {
+    let o: Vector3<T> = lift(&body.origin);
+    match (body.joint, body.rotation) {
+        (JointType::Prismatic, r0) => {
+            let r0 = r0.unwrap_or_else(Matrix3::identity);
+            let slide: Vector3<T> = lift(&(r0 * body.axis));
+            (r0.transpose().map(T::from_real), o + slide * x)
+        }
+        (_, None) => (axis_rotation(&body.axis, x).transpose(), o),
+        (_, Some(r0)) => {
+            let rot = axis_rotation(&body.axis, x).transpose() * r0.transpose().map(T::from_real);
+            (rot, o)
+        }
+    }
 }
 
 fn unit(k: usize) -> Vector3<f64> {
@@ -150,6 +170,8 @@ pub struct Workspace<T: NewtonEulerScalar = f64> {
     a: Vec<Vector3<T>>,
     /// Velocity of the body origin (for the kinetic energy).
     v: Vec<Vector3<T>>,
+    /// The body origin in parent-frame components ([`joint_transform`]; moves if prismatic).
+    origin: Vec<Vector3<T>>,
     /// `F_tot,i`, (1.18)-(1.19).
     force: Vec<Vector3<T>>,
     /// `M_tot,i` about the body origin, (1.20)-(1.21).
@@ -173,6 +195,7 @@ impl<T: NewtonEulerScalar> Workspace<T> {
             wd: v3.clone(),
             a: v3.clone(),
             v: v3.clone(),
+            origin: v3.clone(),
             force: v3.clone(),
             moment: v3,
             qdd: vec![T::zero(); n],
@@ -209,7 +232,7 @@ pub fn inverse_dynamics<T: NewtonEulerScalar>(
     for i in 0..n {
         let body = &bodies[i];
         let e: Vector3<T> = lift(&body.axis);
-        let rot = axis_rotation(&body.axis, q[i]).transpose();
+        let (rot, o) = joint_transform(body, q[i]);
         let (w_p, wd_p, a_p) = match body.parent {
             None => (
                 root.angular_velocity,
@@ -218,14 +241,22 @@ pub fn inverse_dynamics<T: NewtonEulerScalar>(
             ),
             Some(p) => (ws.w[p], ws.wd[p], ws.a[p]),
         };
-        let o: Vector3<T> = lift(&body.origin);
         let w_in = rot * w_p;
         let qd_i = e * qd[i]; // (1.2)
         let qdd_i = e * qdd[i]; // (1.10)
-        ws.w[i] = w_in + qd_i; // (1.1)
-        ws.wd[i] = rot * wd_p + w_in.cross(&qd_i) + qdd_i; // (1.7)
-        ws.a[i] = rot * (a_p + wd_p.cross(&o) + w_p.cross(&w_p.cross(&o))); // (1.13)
+        let a_o = rot * (a_p + wd_p.cross(&o) + w_p.cross(&w_p.cross(&o))); // (1.13)
+        if body.joint == JointType::Prismatic {
+            // the body slides along e: no relative turn, the sliding's Coriolis and acceleration
+            ws.w[i] = w_in;
+            ws.wd[i] = rot * wd_p;
+            ws.a[i] = a_o + w_in.cross(&qd_i) * T::from_real(2.0) + qdd_i;
+        } else {
+            ws.w[i] = w_in + qd_i; // (1.1)
+            ws.wd[i] = rot * wd_p + w_in.cross(&qd_i) + qdd_i; // (1.7)
+            ws.a[i] = a_o;
+        }
         ws.rot[i] = rot;
+        ws.origin[i] = o;
 
         // Forces and moments at the centre of mass.
         let (w, wd, c) = (ws.w[i], ws.wd[i], lift::<T>(&body.com));
@@ -253,12 +284,16 @@ fn backward_pass<T: NewtonEulerScalar>(
     let bodies = &mechanism.bodies;
     for i in (0..bodies.len()).rev() {
         let body = &bodies[i];
-        tau[i] = lift::<T>(&body.axis).dot(&ws.moment[i]); // (1.22)
+        let along = match body.joint {
+            JointType::Prismatic => &ws.force[i],
+            _ => &ws.moment[i],
+        };
+        tau[i] = lift::<T>(&body.axis).dot(along); // (1.22)
         if let Some(p) = body.parent {
             let f_in_p = ws.rot[i].transpose() * ws.force[i];
             let m_in_p = ws.rot[i].transpose() * ws.moment[i];
             ws.force[p] += f_in_p; // (1.18)
-            ws.moment[p] += m_in_p + lift::<T>(&body.origin).cross(&f_in_p); // (1.20)
+            ws.moment[p] += m_in_p + ws.origin[i].cross(&f_in_p); // (1.20)
         }
     }
 }
@@ -290,7 +325,7 @@ pub fn load_generalized_force(
     // ᴳTⁱᵀ of every body in `ws.rot` (G components to body-frame components)
     let g_t_0 = base_orientation(&mechanism.base_sequence, base_angles);
     for i in 0..n {
-        let rot = axis_rotation(&bodies[i].axis, q[i]).transpose();
+        let (rot, _) = joint_transform(&bodies[i], q[i]);
         ws.rot[i] = match bodies[i].parent {
             None => rot * g_t_0.transpose(),
             Some(p) => rot * ws.rot[p],
@@ -307,7 +342,7 @@ pub fn load_generalized_force(
     }
     // the backward pass needs the joint rotations `ⁱT^p` themselves
     for i in 0..n {
-        ws.rot[i] = axis_rotation(&bodies[i].axis, q[i]).transpose();
+        (ws.rot[i], ws.origin[i]) = joint_transform(&bodies[i], q[i]);
     }
     backward_pass(mechanism, ws, out);
     out.iter_mut().for_each(|x| *x = -*x);
@@ -401,9 +436,10 @@ pub fn forward_kinematics(
             None => (Vector3::zeros(), g_t_0),
             Some(p) => (poses[p].position, poses[p].orientation),
         };
+        let (rot, origin) = joint_transform(body, q[i]);
         poses[i] = BodyPose {
-            position: p_p + t_p * body.origin,
-            orientation: t_p * axis_rotation(&body.axis, q[i]),
+            position: p_p + t_p * origin,
+            orientation: t_p * rot.transpose(),
         };
     }
 }
@@ -432,7 +468,7 @@ pub fn energies(
     let (mut kinetic, mut potential) = (0.0, 0.0);
     for i in 0..n {
         let body = &bodies[i];
-        let rot = axis_rotation(&body.axis, q[i]).transpose();
+        let (rot, o) = joint_transform(body, q[i]);
         let (w_p, v_p, r_p, t_p) = match body.parent {
             // the root joint's origin is the reference point of the heights
             None => (
@@ -443,9 +479,13 @@ pub fn energies(
             ),
             Some(p) => (ws.w[p], ws.v[p], ws.a[p], ws.rot[p]),
         };
-        let o = body.origin;
-        ws.w[i] = rot * w_p + body.axis * qd[i]; // (2.15), (2.24)
-        ws.v[i] = rot * (v_p + w_p.cross(&o)); // (2.18), (2.26)
+        if body.joint == JointType::Prismatic {
+            ws.w[i] = rot * w_p;
+            ws.v[i] = rot * (v_p + w_p.cross(&o)) + body.axis * qd[i];
+        } else {
+            ws.w[i] = rot * w_p + body.axis * qd[i]; // (2.15), (2.24)
+            ws.v[i] = rot * (v_p + w_p.cross(&o)); // (2.18), (2.26)
+        }
         ws.a[i] = rot * (r_p + o);
         ws.rot[i] = t_p * rot.transpose();
         let (w, c) = (ws.w[i], body.com);

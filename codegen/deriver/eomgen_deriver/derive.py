@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from . import lagrange, load, newton_euler
-from .model import Literal, Model
+from .model import Literal, Model, Parameter
 
 ROUTES = {"lagrange": lagrange.mass_matrix_and_bias, "newton-euler": newton_euler.mass_matrix_and_bias}
 MODES = ("parametric", "fixed")
@@ -116,7 +116,7 @@ def cheapest(candidates: list[Module]) -> Module:
 def derive_by(model: Model, mode: str, strategy: str) -> Module:
     """Derives one module by one route (`strategy`, a key of ROUTES)."""
     route = ROUTES[strategy]
-    n = len(model.bodies)
+    n = len(model.coordinates)
     used = model.mechanism_parameters() if mode == "parametric" else []
     params = ca.SX.sym("params", len(used))
     position = {p: k for k, p in enumerate(used)}
@@ -125,6 +125,8 @@ def derive_by(model: Model, mode: str, strategy: str) -> Module:
     def resolve(s):
         if isinstance(s, Literal):
             return s.value
+        if not isinstance(s, Parameter):
+            return s  # an expression of the moving tree (tree.py: merged fixed bodies)
         if mode == "parametric":
             return params[position[s.index]]
         return model.parameters[s.index].default

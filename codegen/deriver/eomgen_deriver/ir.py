@@ -164,7 +164,7 @@ def reference_points(module: Module) -> list[dict]:
     angles in [−1, 1], rates in [−2, 2], accelerations in [−5, 5], v_a in [−2, 2], a_a in [−5, 5],
     params = defaults × (1 + 0.2 U(−1, 1))."""
     rng = np.random.default_rng(REFERENCE_SEED)
-    n = len(module.model.bodies)
+    n = len(module.model.coordinates)
     points = []
     for _ in range(REFERENCE_POINTS):
         q = rng.uniform(-math.pi, math.pi, n)

@@ -12,6 +12,7 @@ Massless bodies carry the kinematics on but contribute no energy.
 import casadi as ca
 
 from .kinematics import kinematics
+from .tree import moving_tree
 
 
 def energies(model, sym, resolve):
@@ -20,7 +21,7 @@ def energies(model, sym, resolve):
     g = resolve(model.base.gravity)
     K = ca.SX(0)
     U = ca.SX(0)
-    for b, k in zip(model.bodies, kin):
+    for b, k in zip(moving_tree(model, resolve).links, kin):
         if b.massless:
             continue
         m = resolve(b.mass)

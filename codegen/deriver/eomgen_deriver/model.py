@@ -68,6 +68,9 @@ class BaseSpec:
     gravity: Scalar
 
 
+JOINT_TYPES = ("revolute", "prismatic", "fixed")
+
+
 @dataclass
 class BodySpec:
     name: str
@@ -76,9 +79,43 @@ class BodySpec:
     mass: Scalar
     com: tuple[Scalar, Scalar, Scalar]  # centre of mass in the body frame
     inertia: tuple[Scalar, ...]  # xx, yy, zz, xy, xz, yz about the centre of mass, body frame
-    coordinate: str
-    axis: tuple[float, float, float]  # unit joint axis
+    coordinate: str | None  # None for a fixed joint
+    axis: tuple[float, float, float]  # unit joint axis in the joint (= child) frame; 0 if fixed
     origin: tuple[Scalar, Scalar, Scalar]  # joint point in parent-frame components
+    joint_type: str = "revolute"  # one of JOINT_TYPES
+    # ᵖR_joint, row-major (joint-frame components -> parent-frame components); None: identity
+    rotation: tuple[tuple[float, float, float], ...] | None = None
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> tuple[tuple[float, float, float], ...]:
+    """URDF's roll-pitch-yaw about fixed axes: `R = Rz(yaw) Ry(pitch) Rx(roll)`, row-major."""
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    )
+    return (
+        (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+        (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+        (-sp, cp * sr, cp * cr),
+    )
+
+
+def quaternion_matrix(w: float, x: float, y: float, z: float) -> tuple[tuple[float, float, float], ...]:
+    """The rotation of the unit quaternion `w + x i + y j + z k`, row-major."""
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+
+
+def _axis_in_parent(self) -> tuple[float, float, float]:
+    """The joint axis in parent-frame components (`ᵖR_joint e`)."""
+    if self.rotation is None:
+        return self.axis
+    return tuple(sum(self.rotation[r][c] * self.axis[c] for c in range(3)) for r in range(3))
+
+
+BodySpec.axis_in_parent = _axis_in_parent
 
 
 @dataclass
@@ -110,7 +147,13 @@ class Model:
 
     @property
     def coordinates(self) -> list[str]:
-        return [b.coordinate for b in self.bodies]
+        """The generalized coordinates: the joints that move (not fixed), in body order."""
+        return [b.coordinate for b in self.bodies if b.coordinate is not None]
+
+    @property
+    def coordinate_bodies(self) -> list[int]:
+        """The body index of each coordinate."""
+        return [k for k, b in enumerate(self.bodies) if b.coordinate is not None]
 
     def default_values(self) -> list[float]:
         return [p.default for p in self.parameters]
@@ -456,6 +499,35 @@ class _Parser:
             raise self.err(path, show(v), "axis must not be zero")
         return tuple(c / norm for c in raw)
 
+    def rotation(self, path: str, v) -> tuple[tuple[float, float, float], ...]:
+        """`{ rpy = [r, p, y] }` (URDF: `R = Rz(y) Ry(p) Rx(r)`) or `{ quaternion = [w, x, y, z] }`
+        (normalized): the rotation matrix ᵖR_joint, row-major."""
+        expected = "expected { rpy = [r, p, y] } or { quaternion = [w, x, y, z] } (literal numbers)"
+        if not isinstance(v, dict) or len(v) != 1 or next(iter(v)) not in ("rpy", "quaternion"):
+            if isinstance(v, dict) and "rpy" in v and "quaternion" in v:
+                raise self.err(path, show(v), "give rpy or quaternion, not both")
+            if isinstance(v, dict):
+                for k in v:
+                    if k not in ("rpy", "quaternion"):
+                        raise self.err(
+                            f"{path}.{k}", show(v[k]), "unknown field (expected one of: rpy, quaternion; see docs/model-format.md)"
+                        )
+            raise self.err(path, show(v), expected)
+        key, x = next(iter(v.items()))
+        n = 3 if key == "rpy" else 4
+        if not (isinstance(x, list) and len(x) == n and all(_is_float(c) or _is_int(c) for c in x)):
+            what = "3 literal numbers [roll, pitch, yaw] (radians)" if n == 3 else "4 literal numbers [w, x, y, z]"
+            raise self.err(f"{path}.{key}", show(x), f"expected {what}")
+        c = [float(e) for e in x]
+        if not all(math.isfinite(e) for e in c):
+            raise self.err(f"{path}.{key}", show(x), "must be finite")
+        if key == "rpy":
+            return rpy_matrix(*c)
+        norm = math.sqrt(sum(e * e for e in c))
+        if norm < 1e-12:
+            raise self.err(f"{path}.{key}", show(x), "quaternion must not be zero")
+        return quaternion_matrix(*(e / norm for e in c))
+
     def one_housing(self, field: str, bodies: list[BodySpec], rotor: int, load: int) -> None:
         """The housing rule of a gear (docs/model-format.md, "Housings"): rotor and load joints turn
         children of one body about parallel (or opposite) axes in its frame."""
@@ -471,7 +543,7 @@ class _Parser:
                 f"the load turns body {l.name}, a child of {parent_name(l)}, but the rotor turns body {r.name}, "
                 f"a child of {parent_name(r)}: a gear's rotor and load must be children of the same body (its housing)",
             )
-        a, b = r.axis, l.axis
+        a, b = r.axis_in_parent(), l.axis_in_parent()
         cross = (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
         if math.sqrt(sum(c * c for c in cross)) > PARALLEL_AXES_SLACK:
             shown = lambda v: "[" + ", ".join(rust_float(c) for c in v) + "]"  # noqa: E731
@@ -589,27 +661,56 @@ class _Parser:
                 inertia = tuple(self.scalar(inf, k, parameters) or ZERO for k in keys)
                 self.finish(inf)
             jf = self.fields(f"{path}.joint", self.required(f, "joint"))
-            self.known(jf, ["coordinate", "axis", "origin"])
-            coordinate = self.required_string(jf, "coordinate")
-            if any(b.coordinate == coordinate for b in bodies) or any(p.name == coordinate for p in parameters):
+            self.known(jf, ["type", "coordinate", "axis", "origin", "rotation"])
+            joint_type = self.string(jf, "type") or "revolute"
+            if joint_type not in JOINT_TYPES:
                 raise self.err(
-                    f"{path}.joint.coordinate",
-                    _debug_str(coordinate),
-                    "coordinate names must be unique and differ from parameter names",
+                    f"{path}.joint.type",
+                    _debug_str(joint_type),
+                    'unknown joint type (expected "revolute", "prismatic" or "fixed")',
                 )
-            axis = self.axis(f"{path}.joint.axis", self.required(jf, "axis"))
+            if joint_type == "fixed":
+                for key in ("coordinate", "axis"):
+                    if key in jf.table:
+                        raise self.err(
+                            f"{path}.joint.{key}", show(jf.table[key]), f"a fixed joint has no {key}"
+                        )
+                coordinate, axis = None, (0.0, 0.0, 0.0)
+            else:
+                coordinate = self.required_string(jf, "coordinate")
+                if any(b.coordinate == coordinate for b in bodies) or any(
+                    p.name == coordinate for p in parameters
+                ):
+                    raise self.err(
+                        f"{path}.joint.coordinate",
+                        _debug_str(coordinate),
+                        "coordinate names must be unique and differ from parameter names",
+                    )
+                axis = self.axis(f"{path}.joint.axis", self.required(jf, "axis"))
             origin = self.vec3(jf, "origin", parameters) or (ZERO,) * 3
+            rotation = None
+            if "rotation" in jf.table:
+                rotation = self.rotation(f"{path}.joint.rotation", jf.table.pop("rotation"))
             self.finish(jf)
             self.finish(f)
-            bodies.append(BodySpec(bname, parent, massless, mass, com, inertia, coordinate, axis, origin))
-        for k, b in enumerate(bodies):
-            if b.massless and not any(c.parent == k for c in bodies):
-                raise self.err(
-                    f"bodies[{k}].massless",
-                    "true",
-                    "a massless body must carry at least one child (else its coordinate has no inertia)",
+            bodies.append(
+                BodySpec(
+                    bname, parent, massless, mass, com, inertia, coordinate, axis, origin, joint_type, rotation
                 )
-        coordinates = [b.coordinate for b in bodies]
+            )
+        massless_reason = "a massless body must carry at least one child (else its coordinate has no inertia)"
+        for k, b in enumerate(bodies):
+            if b.massless and b.joint_type != "fixed" and not any(c.parent == k for c in bodies):
+                raise self.err(f"bodies[{k}].massless", "true", massless_reason)
+        carries_mass = [not b.massless for b in bodies]
+        for k in reversed(range(len(bodies))):
+            if carries_mass[k] and bodies[k].parent is not None:
+                carries_mass[bodies[k].parent] = True
+        for k, b in enumerate(bodies):
+            if b.massless and b.joint_type != "fixed" and not carries_mass[k]:
+                raise self.err(f"bodies[{k}].massless", "true", massless_reason)
+        coordinates = [b.coordinate for b in bodies if b.coordinate is not None]
+        coordinate_bodies = [k for k, b in enumerate(bodies) if b.coordinate is not None]
 
         # drivetrain (validated here, used by the runtime only)
         motors = []
@@ -643,7 +744,14 @@ class _Parser:
             load = self.coordinate(f, "load", coordinates)
             if rotor == load:
                 raise self.err(f"{path}.load", _debug_str(coordinates[load]), "load must differ from rotor")
-            self.one_housing(f"{path}.load", bodies, rotor, load)
+            for key, j in (("rotor", rotor), ("load", load)):
+                if bodies[coordinate_bodies[j]].joint_type != "revolute":
+                    raise self.err(
+                        f"{path}.{key}",
+                        _debug_str(coordinates[j]),
+                        "a gear couples revolute joints; this joint is prismatic",
+                    )
+            self.one_housing(f"{path}.load", bodies, coordinate_bodies[rotor], coordinate_bodies[load])
             g = {"name": gname, "rotor": rotor, "load": load}
             g["ratio"] = self.required_scalar(f, "ratio", parameters)
             g["stiffness"] = self.required_scalar(f, "stiffness", parameters)
@@ -692,6 +800,15 @@ class _Parser:
             matches = [i for i, b in enumerate(bodies) if b.name == bname]
             if not matches:
                 raise self.err(f"{path}.body", _debug_str(bname), "no body of that name")
+            welded = matches[0]
+            while welded is not None and bodies[welded].joint_type == "fixed":
+                welded = bodies[welded].parent
+            if welded is None:
+                raise self.err(
+                    f"{path}.body",
+                    _debug_str(bname),
+                    "the body is welded to the base (fixed joints only): a load on it does no work",
+                )
             position = self.vec3(f, "position", parameters) or (ZERO,) * 3
             self.finish(f)
             load_points.append(LoadPointSpec(pname, matches[0], position))

@@ -6,6 +6,10 @@ dense `L`; these recursions cost O(n) for `f` and O(n·depth) for `J`, which win
 The two routes are independent derivations of the same equations; the tests hold them to each
 other at roundoff. Frames and conventions are those of `kinematics.py` (docs/conventions.md).
 
+Joints (docs/model-format.md): links of the moving tree (`tree.py`: fixed joints welded away);
+a prismatic link does not turn, its joint point moves along the axis, `τ_i = n_i · F_i` (the
+force, not the moment), and its column of `J` starts from the subtree sliding along the axis.
+
 Moving base, as the flexible-manipulator paper's recursion (appendix (1.1)-(1.28)) with the base
 as body 0: `ω₀` from (2.13), `ω̇₀ = dω₀/dt` by the chain rule through the base angles and rates,
 and the base point a accelerating at `⁰T^G (a_a + g ẑ_G)`, gravity entering as an upward
@@ -16,7 +20,7 @@ import casadi as ca
 
 from .kinematics import base_angular_velocity, base_rotation
 from .lagrange import energies
-from .rotations import axis_rotation
+from .tree import joint_origin, joint_rotation, moving_tree
 
 
 def _vec(resolve, v):
@@ -28,7 +32,14 @@ def _inertia(resolve, b):
     return ca.vertcat(ca.horzcat(xx, xy, xz), ca.horzcat(xy, yy, yz), ca.horzcat(xz, yz, zz))
 
 
-def bias(model, sym, resolve, rotations):
+def _origin(resolve, b, coordinate):
+    """The joint point of link `b` in its parent's frame (moved by the coordinate if prismatic)."""
+    if b.joint_type == "prismatic":
+        return joint_origin(b, coordinate, resolve)
+    return _vec(resolve, b.origin)
+
+
+def bias(model, sym, resolve, rotations, links):
     """`f = −τ(q, q̇, 0)`: RNEA with gravity and base motion on."""
     seq = model.base.sequence
     g = resolve(model.base.gravity)
@@ -40,21 +51,28 @@ def bias(model, sym, resolve, rotations):
         ca.vertcat(sym.base_rates, sym.base_accelerations),
     )
     acc_0 = ca.mtimes(g_T_0.T, sym.a_a + ca.vertcat(0, 0, g))
-    n = len(model.bodies)
+    n = len(links)
     omega, domega, acc = [None] * n, [None] * n, [None] * n
     force, moment = [None] * n, [None] * n
     # forward pass: velocities and accelerations, parents first
-    for i, b in enumerate(model.bodies):
+    for i, b in enumerate(links):
         if b.parent is None:
             w_p, dw_p, a_p = omega_0, domega_0, acc_0
         else:
             w_p, dw_p, a_p = omega[b.parent], domega[b.parent], acc[b.parent]
         r_t = rotations[i].T  # ⁱT^p
-        o = _vec(resolve, b.origin)
+        o = _origin(resolve, b, sym.q[i])
         axis_rate = ca.DM(list(b.axis)) * sym.qd[i]
-        omega[i] = ca.mtimes(r_t, w_p) + axis_rate  # angular velocity
-        domega[i] = ca.mtimes(r_t, dw_p) + ca.cross(omega[i], axis_rate)  # angular acceleration, q̈ = 0
-        acc[i] = ca.mtimes(r_t, a_p + ca.cross(dw_p, o) + ca.cross(w_p, ca.cross(w_p, o)))  # joint point
+        if b.joint_type == "prismatic":
+            omega[i] = ca.mtimes(r_t, w_p)
+            domega[i] = ca.mtimes(r_t, dw_p)
+            acc[i] = ca.mtimes(r_t, a_p + ca.cross(dw_p, o) + ca.cross(w_p, ca.cross(w_p, o))) + 2 * ca.cross(
+                omega[i], axis_rate
+            )  # joint point, Coriolis of the sliding
+        else:
+            omega[i] = ca.mtimes(r_t, w_p) + axis_rate  # angular velocity
+            domega[i] = ca.mtimes(r_t, dw_p) + ca.cross(omega[i], axis_rate)  # angular acceleration, q̈ = 0
+            acc[i] = ca.mtimes(r_t, a_p + ca.cross(dw_p, o) + ca.cross(w_p, ca.cross(w_p, o)))  # joint point
         if b.massless:
             force[i], moment[i] = ca.SX.zeros(3, 1), ca.SX.zeros(3, 1)
             continue
@@ -66,24 +84,24 @@ def bias(model, sym, resolve, rotations):
     # backward pass: forces and moments, children first; τ_i = n_i · moment_i
     tau = [None] * n
     for i in reversed(range(n)):
-        b = model.bodies[i]
-        tau[i] = ca.dot(ca.DM(list(b.axis)), moment[i])
+        b = links[i]
+        tau[i] = ca.dot(ca.DM(list(b.axis)), force[i] if b.joint_type == "prismatic" else moment[i])
         if b.parent is not None:
-            r, o = rotations[i], _vec(resolve, b.origin)
+            r, o = rotations[i], _origin(resolve, b, sym.q[i])
             f_p = ca.mtimes(r, force[i])
             force[b.parent] = force[b.parent] + f_p
             moment[b.parent] = moment[b.parent] + ca.mtimes(r, moment[i]) + ca.cross(o, f_p)
     return -ca.vertcat(*tau)
 
 
-def mass_matrix(model, sym, resolve, rotations):
+def mass_matrix(model, sym, resolve, rotations, links):
     """`J` by the composite-rigid-body algorithm: each subtree's mass, first moment and inertia about
     its joint point, then the torque that a unit acceleration of joint i needs at i and at every
     ancestor."""
-    n = len(model.bodies)
+    n = len(links)
     mass, first, inertia = [None] * n, [None] * n, [None] * n
     eye = ca.DM.eye(3)
-    for i, b in enumerate(model.bodies):
+    for i, b in enumerate(links):
         if b.massless:
             mass[i], first[i], inertia[i] = ca.SX(0), ca.SX.zeros(3, 1), ca.SX.zeros(3, 3)
             continue
@@ -93,10 +111,10 @@ def mass_matrix(model, sym, resolve, rotations):
         inertia[i] = _inertia(resolve, b) + m * (ca.dot(c, c) * eye - ca.mtimes(c, c.T))  # about the joint point
     # composite bodies, children into parents: parallel-axis theorem about the parent's joint point
     for i in reversed(range(n)):
-        p = model.bodies[i].parent
+        p = links[i].parent
         if p is None:
             continue
-        r, o = rotations[i], _vec(resolve, model.bodies[i].origin)
+        r, o = rotations[i], _origin(resolve, links[i], sym.q[i])
         h = ca.mtimes(r, first[i])
         moved = (
             ca.mtimes([r, inertia[i], r.T])
@@ -109,24 +127,36 @@ def mass_matrix(model, sym, resolve, rotations):
         first[p] = first[p] + h + mass[i] * o
         inertia[p] = inertia[p] + moved
     J = ca.SX.zeros(n, n)
-    for i, b in enumerate(model.bodies):
+    for i, b in enumerate(links):
         axis = ca.DM(list(b.axis))
-        force = ca.cross(axis, first[i])  # unit q̈_i: the subtree turns about the axis through i
-        moment = ca.mtimes(inertia[i], axis)
-        J[i, i] = ca.dot(axis, moment)
+        if b.joint_type == "prismatic":
+            force = mass[i] * axis  # unit q̈_i: the subtree slides along the axis
+            moment = ca.cross(first[i], axis)
+            J[i, i] = ca.dot(axis, force)
+        else:
+            force = ca.cross(axis, first[i])  # unit q̈_i: the subtree turns about the axis through i
+            moment = ca.mtimes(inertia[i], axis)
+            J[i, i] = ca.dot(axis, moment)
         j, k = i, b.parent
         while k is not None:
-            r, o = rotations[j], _vec(resolve, model.bodies[j].origin)
+            r, o = rotations[j], _origin(resolve, links[j], sym.q[j])
             force = ca.mtimes(r, force)
             moment = ca.mtimes(r, moment) + ca.cross(o, force)
-            J[k, i] = ca.dot(ca.DM(list(model.bodies[k].axis)), moment)
+            along = force if links[k].joint_type == "prismatic" else moment
+            J[k, i] = ca.dot(ca.DM(list(links[k].axis)), along)
             J[i, k] = J[k, i]
-            j, k = k, model.bodies[k].parent
+            j, k = k, links[k].parent
     return J
 
 
 def mass_matrix_and_bias(model, sym, resolve):
     """`(J, f, K, U)` by the composite-rigid-body and recursive Newton-Euler algorithms."""
-    rotations = [axis_rotation(b.axis, sym.q[i]) for i, b in enumerate(model.bodies)]
+    links = moving_tree(model, resolve).links
+    rotations = [joint_rotation(b, sym.q[i]) for i, b in enumerate(links)]
     K, U = energies(model, sym, resolve)
-    return mass_matrix(model, sym, resolve, rotations), bias(model, sym, resolve, rotations), K, U
+    return (
+        mass_matrix(model, sym, resolve, rotations, links),
+        bias(model, sym, resolve, rotations, links),
+        K,
+        U,
+    )

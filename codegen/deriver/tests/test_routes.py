@@ -42,7 +42,7 @@ def random_point(rng, n, p):
 
 def assert_routes_agree(model, mode, rng, points=5):
     a, b = derive_by(model, mode, "lagrange"), derive_by(model, mode, "newton-euler")
-    n = len(model.bodies)
+    n = len(model.coordinates)
     for _ in range(points):
         p = defaults(a) * (1 + 0.2 * rng.uniform(-1, 1, len(a.parameters)))
         point = random_point(rng, n, p)

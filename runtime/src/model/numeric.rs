@@ -15,20 +15,32 @@ struct AtValues<'a> {
 impl Model {
     /// The numeric tree at parameter values `values` (one per [`Model::parameters`]), checked:
     /// masses > 0, inertias positive definite and obeying the triangle inequality, finite numbers.
+    ///
+    /// Fixed joints are welded away here (docs/model-format.md, "Joints"): a body on a fixed
+    /// joint is merged into its nearest moving ancestor (mass, centre of mass, inertia by the
+    /// parallel-axis theorem, in that body's frame), a moving child of it hangs on that ancestor
+    /// with the fixed transforms composed into its joint origin and rotation, a load point on it
+    /// moves to the ancestor, and a body welded to the base drops out (the base's motion is
+    /// prescribed). The result has one body per coordinate, as the deriver's moving tree
+    /// (`codegen/deriver/eomgen_deriver/tree.py`).
     pub fn mechanism(&self, values: &[f64]) -> Result<Mechanism, InputError> {
         let at = AtValues::new(self, values);
         let base = at.entry("base".into());
+        let gravity = base.check(&self.base.gravity, "gravity", |_| true, "must be finite")?;
+        let written = each(self.bodies.len(), |k| at.rigid_body(k, &self.bodies[k]))?;
+        let (bodies, anchors) = weld(written);
         Ok(Mechanism {
-            gravity: base.check(&self.base.gravity, "gravity", |_| true, "must be finite")?,
+            gravity,
             base_sequence: self.base.sequence,
-            bodies: each(self.bodies.len(), |k| at.rigid_body(k, &self.bodies[k]))?,
+            bodies,
             load_points: each(self.load_points.len(), |k| {
                 let p = &self.load_points[k];
                 let e = at.entry(format!("load_points[{k}]"));
+                let anchor = &anchors[p.body];
                 Ok(LoadPoint {
                     name: p.name.clone(),
-                    body: p.body,
-                    position: e.vector(&p.position, "position")?,
+                    body: anchor.link.expect("the parser refuses loads welded to the base"),
+                    position: anchor.place(e.vector(&p.position, "position")?),
                 })
             })?,
         })
@@ -44,6 +56,98 @@ impl Model {
             springs: each(self.springs.len(), |k| at.spring(k))?,
         })
     }
+}
+
+/// Where a written body sits in the welded tree: the moving body it belongs to (`None`: the
+/// base), its frame's rotation into that body's frame and its origin there (`None`: identity,
+/// zero: the body itself).
+#[derive(Clone, Debug)]
+struct Anchor {
+    link: Option<usize>,
+    rotation: Option<Matrix3<f64>>,
+    offset: Option<Vector3<f64>>,
+}
+
+impl Anchor {
+    /// A point of the written body's frame in the frame of its moving body.
+    fn place(&self, v: Vector3<f64>) -> Vector3<f64> {
+        let x = self.rotation.map_or(v, |r| r * v);
+        self.offset.map_or(x, |o| o + x)
+    }
+}
+
+fn compose(a: Option<Matrix3<f64>>, b: Option<Matrix3<f64>>) -> Option<Matrix3<f64>> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(a * b),
+        (a, None) => a,
+        (None, b) => b,
+    }
+}
+
+/// The bodies of the file (parents first) with the fixed joints welded away, and the anchor of
+/// each written body; a tree without fixed joints is returned as it is.
+fn weld(written: Vec<RigidBody>) -> (Vec<RigidBody>, Vec<Anchor>) {
+    let itself = |k: usize| Anchor {
+        link: Some(k),
+        rotation: None,
+        offset: None,
+    };
+    if written.iter().all(|b| b.joint != JointType::Fixed) {
+        let anchors = (0..written.len()).map(itself).collect();
+        return (written, anchors);
+    }
+    let mut links: Vec<RigidBody> = Vec::new();
+    let mut anchors: Vec<Anchor> = Vec::new();
+    // per moving body: the masses it carries (its own first), in its frame
+    let mut parts: Vec<Vec<(f64, Vector3<f64>, Matrix3<f64>)>> = Vec::new();
+    for mut body in written {
+        let to = match body.parent {
+            None => Anchor {
+                link: None,
+                rotation: None,
+                offset: None,
+            },
+            Some(p) => anchors[p].clone(),
+        };
+        if body.joint == JointType::Fixed {
+            let here = Anchor {
+                link: to.link,
+                rotation: compose(to.rotation, body.rotation),
+                offset: Some(to.place(body.origin)),
+            };
+            if let (true, Some(l)) = (body.mass > 0.0, here.link) {
+                let r = here.rotation.unwrap_or_else(Matrix3::identity);
+                parts[l].push((body.mass, here.place(body.com), r * body.inertia * r.transpose()));
+            }
+            anchors.push(here);
+            continue;
+        }
+        body.parent = to.link;
+        if to.rotation.is_some() || to.offset.is_some() {
+            body.origin = to.place(body.origin);
+            body.rotation = compose(to.rotation, body.rotation);
+        }
+        anchors.push(itself(links.len()));
+        parts.push(if body.mass > 0.0 {
+            vec![(body.mass, body.com, body.inertia)]
+        } else {
+            Vec::new()
+        });
+        links.push(body);
+    }
+    for (link, parts) in links.iter_mut().zip(&parts) {
+        if parts.len() > usize::from(link.mass > 0.0) {
+            let mass: f64 = parts.iter().map(|p| p.0).sum();
+            let com = parts.iter().map(|p| p.1 * p.0).sum::<Vector3<f64>>() / mass;
+            let mut inertia = Matrix3::zeros();
+            for (m, c, i) in parts {
+                let d = c - com;
+                inertia += i + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * *m;
+            }
+            (link.mass, link.com, link.inertia) = (mass, com, inertia);
+        }
+    }
+    (links, anchors)
 }
 
 /// Entries `0..n` of a section, resolved in order (the first error stops).
@@ -136,8 +240,10 @@ impl<'a> AtValues<'a> {
         Ok(RigidBody {
             name: b.name.clone(),
             parent: b.parent,
+            joint: b.joint_type,
             axis: Vector3::from(b.axis),
             origin,
+            rotation: b.rotation.map(|r| Matrix3::from_fn(|i, j| r[i][j])),
             mass,
             com,
             inertia,

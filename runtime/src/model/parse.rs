@@ -25,10 +25,14 @@ pub(super) fn model(doc: Table, file: &str) -> R<Model> {
     let parameters = p.parameters(raw.parameters)?;
     let base = p.base(raw.base, &parameters)?;
     let bodies = p.bodies(raw.bodies, &parameters)?;
-    let coordinates: Vec<String> = bodies.iter().map(|b| b.coordinate.clone()).collect();
+    let coordinates: Vec<String> = bodies.iter().filter_map(|b| b.coordinate.clone()).collect();
+    let coordinate_bodies: Vec<usize> = (0..bodies.len())
+        .filter(|&k| bodies[k].coordinate.is_some())
+        .collect();
     let scope = Scope {
         parameters: &parameters,
         coordinates: &coordinates,
+        coordinate_bodies: &coordinate_bodies,
         bodies: &bodies,
     };
     let motors = p.motors(raw.motors, &scope)?;
@@ -59,7 +63,8 @@ struct Resolver {
 struct Scope<'a> {
     parameters: &'a [Parameter],
     coordinates: &'a [String],
-    /// The bodies the coordinates turn (coordinate `k` is body `k`'s joint).
+    /// The body each coordinate moves (coordinate `k` is body `coordinate_bodies[k]`'s joint).
+    coordinate_bodies: &'a [usize],
     bodies: &'a [BodySpec],
 }
 
@@ -286,14 +291,24 @@ impl Resolver {
             let body = self.body(k, b, &bodies, params)?;
             bodies.push(body);
         }
+        let reason =
+            "a massless body must carry at least one child (else its coordinate has no inertia)";
+        let moving_massless = |b: &BodySpec| b.massless && b.joint_type != JointType::Fixed;
         for (k, b) in bodies.iter().enumerate() {
-            if b.massless && !bodies.iter().any(|c| c.parent == Some(k)) {
-                return Err(self.err(
-                    format!("bodies[{k}].massless"),
-                    "true",
-                    "a massless body must carry at least one child (else its coordinate has no inertia)",
-                ));
+            if moving_massless(b) && !bodies.iter().any(|c| c.parent == Some(k)) {
+                return Err(self.err(format!("bodies[{k}].massless"), "true", reason));
             }
+        }
+        // massless fixed bodies (frames) may be leaves: a moving massless body needs mass below it
+        let mut carries_mass: Vec<bool> = bodies.iter().map(|b| !b.massless).collect();
+        for k in (0..bodies.len()).rev() {
+            if let (true, Some(p)) = (carries_mass[k], bodies[k].parent) {
+                carries_mass[p] = true;
+            }
+        }
+        if let Some(k) = (0..bodies.len()).find(|&k| moving_massless(&bodies[k]) && !carries_mass[k])
+        {
+            return Err(self.err(format!("bodies[{k}].massless"), "true", reason));
         }
         Ok(bodies)
     }
@@ -302,7 +317,10 @@ impl Resolver {
     fn body(&self, k: usize, b: RawBody, before: &[BodySpec], params: &[Parameter]) -> R<BodySpec> {
         let path = format!("bodies[{k}]");
         self.check_name(&format!("{path}.name"), &b.name)?;
-        self.check_name(&format!("{path}.joint.coordinate"), &b.joint.coordinate)?;
+        let joint_type = self.joint_type(&path, &b.joint)?;
+        if let Some(coordinate) = &b.joint.coordinate {
+            self.check_name(&format!("{path}.joint.coordinate"), coordinate)?;
+        }
         if b.name == "base" || before.iter().any(|o| o.name == b.name) {
             return Err(self.err(
                 format!("{path}.name"),
@@ -320,18 +338,41 @@ impl Resolver {
                 )
             })?),
         };
-        let coordinate = b.joint.coordinate.clone();
-        if before.iter().any(|o| o.coordinate == coordinate)
-            || params.iter().any(|p| p.name == coordinate)
-        {
-            return Err(self.err(
-                format!("{path}.joint.coordinate"),
-                quoted(&coordinate),
-                "coordinate names must be unique and differ from parameter names",
-            ));
-        }
         let massless = b.massless;
         let (mass, com, inertia) = self.mass_properties(&path, &b, params)?;
+        let (coordinate, axis) = match joint_type {
+            JointType::Fixed => (None, [0.0; 3]),
+            _ => {
+                let coordinate = b.joint.coordinate.clone().ok_or_else(|| {
+                    self.err(
+                        format!("{path}.joint.coordinate"),
+                        "(missing)",
+                        "required field",
+                    )
+                })?;
+                if before
+                    .iter()
+                    .any(|o| o.coordinate.as_ref() == Some(&coordinate))
+                    || params.iter().any(|p| p.name == coordinate)
+                {
+                    return Err(self.err(
+                        format!("{path}.joint.coordinate"),
+                        quoted(&coordinate),
+                        "coordinate names must be unique and differ from parameter names",
+                    ));
+                }
+                let field = format!("{path}.joint.axis");
+                let Some(raw_axis) = b.joint.axis.clone() else {
+                    return Err(self.err(field, "(missing)", "required field"));
+                };
+                (Some(coordinate), axis(self, &field, raw_axis)?)
+            }
+        };
+        let origin = self.vec3(&format!("{path}.joint.origin"), b.joint.origin, params)?;
+        let rotation = match b.joint.rotation {
+            None => None,
+            Some(v) => Some(self.rotation(&format!("{path}.joint.rotation"), v)?),
+        };
         Ok(BodySpec {
             name: b.name,
             parent,
@@ -340,9 +381,99 @@ impl Resolver {
             com,
             inertia,
             coordinate,
-            axis: axis(self, &format!("{path}.joint.axis"), b.joint.axis)?,
-            origin: self.vec3(&format!("{path}.joint.origin"), b.joint.origin, params)?,
+            joint_type,
+            axis,
+            origin,
+            rotation,
         })
+    }
+
+    /// `joint.type` (default revolute); a fixed joint gives neither a coordinate nor an axis.
+    fn joint_type(&self, path: &str, joint: &RawJoint) -> R<JointType> {
+        let joint_type = match joint.kind.as_deref() {
+            None | Some("revolute") => JointType::Revolute,
+            Some("prismatic") => JointType::Prismatic,
+            Some("fixed") => JointType::Fixed,
+            Some(other) => {
+                return Err(self.err(
+                    format!("{path}.joint.type"),
+                    quoted(&other),
+                    "unknown joint type (expected \"revolute\", \"prismatic\" or \"fixed\")",
+                ));
+            }
+        };
+        if joint_type == JointType::Fixed {
+            let given = [
+                ("coordinate", joint.coordinate.as_ref().map(|c| quoted(c))),
+                ("axis", joint.axis.as_ref().map(show)),
+            ];
+            if let Some((key, Some(value))) = given.into_iter().find(|(_, v)| v.is_some()) {
+                return Err(self.err(
+                    format!("{path}.joint.{key}"),
+                    value,
+                    format!("a fixed joint has no {key}"),
+                ));
+            }
+        }
+        Ok(joint_type)
+    }
+
+    /// `joint.rotation`: `{ rpy = [r, p, y] }` (URDF: `R = Rz(y) Ry(p) Rx(r)`, fixed axes) or
+    /// `{ quaternion = [w, x, y, z] }` (normalized; not zero), as the rows of `ᵖR_joint`.
+    fn rotation(&self, path: &str, v: Value) -> R<[[f64; 3]; 3]> {
+        let expected =
+            "expected { rpy = [r, p, y] } or { quaternion = [w, x, y, z] } (literal numbers)";
+        let Value::Table(t) = &v else {
+            return Err(self.err(path, show(&v), expected));
+        };
+        if t.contains_key("rpy") && t.contains_key("quaternion") {
+            return Err(self.err(path, show(&v), "give rpy or quaternion, not both"));
+        }
+        if let Some((key, value)) = t.iter().find(|(k, _)| *k != "rpy" && *k != "quaternion") {
+            return Err(self.err(
+                format!("{path}.{key}"),
+                show(value),
+                "unknown field (expected one of: rpy, quaternion; see docs/model-format.md)",
+            ));
+        }
+        let Some((key, x)) = t.iter().next() else {
+            return Err(self.err(path, show(&v), expected));
+        };
+        let n = if key == "rpy" { 3 } else { 4 };
+        let number = |x: &Value| match x {
+            Value::Float(f) => Some(*f),
+            Value::Integer(i) => Some(*i as f64),
+            _ => None,
+        };
+        let field = format!("{path}.{key}");
+        let c: Option<Vec<f64>> = match x {
+            Value::Array(a) if a.len() == n => a.iter().map(number).collect(),
+            _ => None,
+        };
+        let Some(c) = c else {
+            let what = if n == 3 {
+                "3 literal numbers [roll, pitch, yaw] (radians)"
+            } else {
+                "4 literal numbers [w, x, y, z]"
+            };
+            return Err(self.err(field, show(x), format!("expected {what}")));
+        };
+        if !c.iter().all(|e| e.is_finite()) {
+            return Err(self.err(field, show(x), "must be finite"));
+        }
+        if n == 3 {
+            return Ok(rpy_matrix(c[0], c[1], c[2]));
+        }
+        let norm = c.iter().map(|e| e * e).sum::<f64>().sqrt();
+        if norm < 1e-12 {
+            return Err(self.err(field, show(x), "quaternion must not be zero"));
+        }
+        Ok(quaternion_matrix(
+            c[0] / norm,
+            c[1] / norm,
+            c[2] / norm,
+            c[3] / norm,
+        ))
     }
 
     /// Mass, centre of mass and inertia (all zero for a massless body, which must give none).
@@ -506,7 +637,17 @@ impl Resolver {
             if rotor == load {
                 return Err(self.err(f("load"), quoted(&g.load), "load must differ from rotor"));
             }
-            self.one_housing(&f("load"), scope.bodies, rotor, load)?;
+            for (key, j) in [("rotor", rotor), ("load", load)] {
+                if scope.bodies[scope.coordinate_bodies[j]].joint_type != JointType::Revolute {
+                    return Err(self.err(
+                        f(key),
+                        quoted(&scope.coordinates[j]),
+                        "a gear couples revolute joints; this joint is prismatic",
+                    ));
+                }
+            }
+            let (rotor_body, load_body) = (scope.coordinate_bodies[rotor], scope.coordinate_bodies[load]);
+            self.one_housing(&f("load"), scope.bodies, rotor_body, load_body)?;
             let p = scope.parameters;
             gears.push(GearSpec {
                 name: g.name,
@@ -532,7 +673,7 @@ impl Resolver {
         if rotor.parent != load.parent {
             return Err(self.err(
                 field,
-                quoted(&load.coordinate),
+                quoted(load.coordinate.as_deref().unwrap_or_default()),
                 format!(
                     "the load turns body {}, a child of {}, but the rotor turns body {}, a child of {}: \
                      a gear's rotor and load must be children of the same body (its housing)",
@@ -543,16 +684,17 @@ impl Resolver {
                 ),
             ));
         }
-        let (a, b) = (Vector3::from(rotor.axis), Vector3::from(load.axis));
+        let (a, b) = (rotor.axis_in_parent(), load.axis_in_parent());
+        let (a, b) = (Vector3::from(a), Vector3::from(b));
         if a.cross(&b).norm() > PARALLEL_AXES_SLACK {
             return Err(self.err(
                 field,
-                quoted(&load.coordinate),
+                quoted(load.coordinate.as_deref().unwrap_or_default()),
                 format!(
                     "the load axis {} is not parallel to the rotor axis {} in the frame of the housing {}: \
                      a gear's rotor and load axes must be parallel (or opposite)",
-                    shown_axis(&load.axis),
-                    shown_axis(&rotor.axis),
+                    shown_axis(&load.axis_in_parent()),
+                    shown_axis(&rotor.axis_in_parent()),
                     parent_name(rotor),
                 ),
             ));
@@ -632,6 +774,17 @@ impl Resolver {
             let Some(body) = scope.bodies.iter().position(|b| b.name == lp.body) else {
                 return Err(self.err(f("body"), quoted(&lp.body), "no body of that name"));
             };
+            let mut welded = Some(body);
+            while let Some(w) = welded.filter(|&w| scope.bodies[w].joint_type == JointType::Fixed) {
+                welded = scope.bodies[w].parent;
+            }
+            if welded.is_none() {
+                return Err(self.err(
+                    f("body"),
+                    quoted(&lp.body),
+                    "the body is welded to the base (fixed joints only): a load on it does no work",
+                ));
+            }
             points.push(LoadPointSpec {
                 name: lp.name,
                 body,
@@ -671,6 +824,27 @@ fn is_identifier(name: &str) -> bool {
         .next()
         .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
         && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// URDF's roll-pitch-yaw about fixed axes, `R = Rz(yaw) Ry(pitch) Rx(roll)`, as rows.
+pub(crate) fn rpy_matrix(roll: f64, pitch: f64, yaw: f64) -> [[f64; 3]; 3] {
+    let (sr, cr) = roll.sin_cos();
+    let (sp, cp) = pitch.sin_cos();
+    let (sy, cy) = yaw.sin_cos();
+    [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
+}
+
+/// The rotation of the unit quaternion `w + x i + y j + z k`, as rows.
+pub(crate) fn quaternion_matrix(w: f64, x: f64, y: f64, z: f64) -> [[f64; 3]; 3] {
+    [
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+    ]
 }
 
 /// A joint axis: `"x"`, `"-y"`, … or 3 literal numbers, normalized.

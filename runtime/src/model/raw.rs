@@ -65,9 +65,15 @@ pub(super) struct RawInertia {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawJoint {
-    pub coordinate: String,
-    pub axis: Value,
+    /// `"revolute"` (default), `"prismatic"` or `"fixed"`.
+    #[serde(rename = "type")]
+    pub kind: Option<String>,
+    /// Required unless fixed (checked by the resolver, which names the joint type).
+    pub coordinate: Option<String>,
+    pub axis: Option<Value>,
     pub origin: Option<Value>,
+    /// `{ rpy = [r, p, y] }` or `{ quaternion = [w, x, y, z] }`, read by the resolver.
+    pub rotation: Option<Value>,
 }
 
 #[derive(Deserialize)]
