@@ -18,6 +18,8 @@ struct Cli {
 enum Command {
     /// Derive a model with CasADi and emit its Rust code into generated/.
     Generate(cmd::generate::Args),
+    /// Write a model file from a URDF file (docs/import.md).
+    Import(cmd::import::Args),
     /// Compare the backends of a model (generated, Newton-Euler, IR) on random cases.
     Check(cmd::check::Args),
     /// Evaluate J, f, K, U for JSON lines on stdin (docs/eval.md).
@@ -36,6 +38,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Generate(args) => cmd::generate::run(args),
+        Command::Import(args) => cmd::import::run(args),
         Command::Check(args) => cmd::check::run(args),
         Command::Eval(args) => cmd::eval::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),

@@ -11,7 +11,11 @@
 //! Frames (docs/conventions.md): a child turns by θ about the joint axis `e`, fixed in parent
 //! and child alike, so `ᶜʰⁱˡᵈT^parent = R_e(θ)ᵀ` ((2.7)-(2.10)); the body frame's origin is the
 //! joint point `o` (parent-frame components; for children of the base measured from point a); the
-//! centre of mass `c` and the inertia `I` about it are in the body frame.
+//! centre of mass `c` and the inertia `I` about it are in the body frame. A joint with a fixed
+//! rotation `R0` has `ᶜʰⁱˡᵈT^parent = (R0 R_e(θ))ᵀ`; a prismatic joint slides the body by d along
+//! `e` without turning it: `ᶜʰⁱˡᵈT^parent = R0ᵀ`, origin `o + R0 e d`, its force `τ = e · F`
+//! and the sliding's Coriolis term `2 ω × e ḋ` ([`joint_transform`]). Fixed joints are merged away
+//! by [`crate::Model::mechanism`]: the recursion sees one body per coordinate.
 //!
 //! `J` is computed as the paper's first method (section 4.1): column k is `τ(q, 0, e_k)` with
 //! velocities, gravity and base motion off. `f = −τ(q, q̇, 0)` with everything on.

@@ -9,6 +9,7 @@ pub mod check;
 pub mod compare;
 pub mod eval;
 pub mod generate;
+pub mod import;
 pub mod interrupt;
 pub mod linearize;
 pub mod simulate;

@@ -6,7 +6,11 @@
 //! random tree's IR (parametric and fixed) is then held to Newton-Euler as `eomgen check` holds
 //! it: `J`, `f`, `K`, `U` within 1e-11 over random cases.
 //!
-//! The suite derives [`DEFAULT_TREES`] trees (seeded); `EOMGEN_RANDOM_TREES=200` derives 200.
+//! A second suite draws trees with prismatic and fixed joints and rotated joint frames (rpy or
+//! quaternion), as URDF files have them.
+//!
+//! The suite derives [`DEFAULT_TREES`] trees (seeded; half as many of the second kind);
+//! `EOMGEN_RANDOM_TREES=200` derives 200 of each.
 //! Needs the deriver's Python (as `freshness.rs`) and fails, not skips, without it.
 
 use std::fmt::Write as _;
@@ -51,10 +55,46 @@ fn axis(rng: &mut ChaCha8Rng) -> String {
     }
 }
 
+/// A joint's type and frame rotation for the trees of [`Joints::Urdf`]: revolute, prismatic or
+/// fixed (never the first body, so every tree has a coordinate), and no rotation, a roll-pitch-yaw
+/// or a quaternion (not normalized: the parsers normalize it).
+fn urdf_joint(rng: &mut ChaCha8Rng, k: usize) -> (&'static str, String) {
+    let kind = match rng.random_range(0..20) {
+        _ if k == 0 => "revolute",
+        0..9 => "revolute",
+        9..15 => "prismatic",
+        _ => "fixed",
+    };
+    let rotation = match rng.random_range(0..10) {
+        0..3 => String::new(),
+        3..7 => {
+            let v: [f64; 3] = std::array::from_fn(|_| rng.random_range(-3.2..3.2));
+            format!(", rotation = {{ rpy = [{:?}, {:?}, {:?}] }}", v[0], v[1], v[2])
+        }
+        _ => {
+            let v: [f64; 4] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+            format!(
+                ", rotation = {{ quaternion = [{:?}, {:?}, {:?}, {:?}] }}",
+                v[0], v[1], v[2], v[3]
+            )
+        }
+    };
+    (kind, rotation)
+}
+
+/// Which joints a random tree uses.
+#[derive(Clone, Copy, PartialEq)]
+enum Joints {
+    /// Revolute joints without rotations (the trees of the first suite).
+    Revolute,
+    /// Revolute, prismatic and fixed joints, with joint-frame rotations (what URDF files hold).
+    Urdf,
+}
+
 /// The model file of random tree `index`: principal moments in [0.03, 0.05] kg m² (so the
 /// triangle inequality holds with margin) and products within ±0.001 (positive definite,
 /// still physical).
-fn random_tree(index: usize, rng: &mut ChaCha8Rng) -> String {
+fn random_tree(index: usize, rng: &mut ChaCha8Rng, joints: Joints) -> String {
     let (mut params, mut bodies) = (String::new(), String::new());
     let n = rng.random_range(1..=8);
     let sequences = [
@@ -94,14 +134,29 @@ fn random_tree(index: usize, rng: &mut ChaCha8Rng) -> String {
                 draw(-0.001..0.001, format!("I{k}_{key}"), 0.3)
             ));
         }
+        let joint = match joints {
+            Joints::Revolute => format!(
+                "coordinate = \"q{k}\", axis = {}, origin = [{}]",
+                axis(rng),
+                origin.join(", ")
+            ),
+            Joints::Urdf => match urdf_joint(rng, k) {
+                ("fixed", rotation) => {
+                    format!("type = \"fixed\", origin = [{}]{rotation}", origin.join(", "))
+                }
+                (kind, rotation) => format!(
+                    "type = \"{kind}\", coordinate = \"q{k}\", axis = {}, origin = [{}]{rotation}",
+                    axis(rng),
+                    origin.join(", ")
+                ),
+            },
+        };
         write!(
             bodies,
             "\n[[bodies]]\nname = \"b{k}\"\nparent = \"{parent}\"\nmass = {mass}\ncom = [{}]\n\
-             inertia = {{ {} }}\njoint = {{ coordinate = \"q{k}\", axis = {}, origin = [{}] }}\n",
+             inertia = {{ {} }}\njoint = {{ {joint} }}\n",
             com.join(", "),
             inertia.join(", "),
-            axis(rng),
-            origin.join(", ")
         )
         .unwrap();
     }
@@ -209,13 +264,41 @@ fn random_valid_trees_generate_and_agree_with_newton_euler() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(DEFAULT_TREES);
+    trees_generate_and_agree_with_newton_euler(trees, 0x7ee5, Joints::Revolute);
+}
+
+/// Trees with prismatic and fixed joints and rotated joint frames: the deriver's IR (its moving
+/// tree, `tree.py`) and Newton-Euler (the welded mechanism of `runtime/src/model/numeric.rs`)
+/// agree, through the IR interpreter, with no generated code.
+#[test]
+fn random_trees_with_prismatic_fixed_and_rotated_joints_agree_with_newton_euler() {
+    let trees = std::env::var("EOMGEN_RANDOM_TREES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(DEFAULT_TREES / 2);
+    trees_generate_and_agree_with_newton_euler(trees, 0x0dd5, Joints::Urdf);
+}
+
+fn trees_generate_and_agree_with_newton_euler(trees: usize, seed: u64, joints: Joints) {
     let dir = tempfile::tempdir().unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(0x7ee5);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut files = Vec::new();
     for index in 0..trees {
         let path = dir.path().join(format!("tree{index}.toml"));
-        std::fs::write(&path, random_tree(index, &mut rng)).unwrap();
+        std::fs::write(&path, random_tree(index, &mut rng, joints)).unwrap();
         files.push(path);
+    }
+    if joints == Joints::Urdf {
+        let texts: Vec<String> = files
+            .iter()
+            .map(|f| std::fs::read_to_string(f).unwrap())
+            .collect();
+        for feature in ["\"prismatic\"", "\"fixed\"", "rpy", "quaternion"] {
+            assert!(
+                texts.iter().any(|t| t.contains(feature)),
+                "no tree uses {feature}"
+            );
+        }
     }
     let out = dir.path().join("generated");
     generate(&out, &files);

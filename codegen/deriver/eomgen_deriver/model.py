@@ -227,7 +227,10 @@ class Model:
                 raise self.err(f"bodies[{k}].inertia", shown, "must be finite")
             m = sorted(np.linalg.eigvalsh(inertia))
             moments = ", ".join(rust_exp(x) for x in m)
-            if m[0] <= 0.0:
+            if b.joint_type == "fixed" and m[0] < 0.0:
+                # a welded point mass or thin rod is physical: merged into a moving body
+                raise self.err(f"bodies[{k}].inertia", shown, f"not positive semidefinite (principal moments {moments})")
+            if b.joint_type != "fixed" and m[0] <= 0.0:
                 raise self.err(f"bodies[{k}].inertia", shown, f"not positive definite (principal moments {moments})")
             if m[0] + m[1] < m[2] * (1.0 - TRIANGLE_SLACK):
                 raise self.err(

@@ -250,8 +250,9 @@ impl<'a> AtValues<'a> {
         })
     }
 
-    /// A body's inertia about its centre of mass: finite, positive definite, principal moments
-    /// obeying the triangle inequality `I_a + I_b ≥ I_c` (relative slack 1e-9).
+    /// A body's inertia about its centre of mass: finite, positive definite (semidefinite for a
+    /// body on a fixed joint: a welded point mass), principal moments obeying the triangle
+    /// inequality `I_a + I_b ≥ I_c` (relative slack 1e-9).
     fn inertia(&self, e: &Entry, b: &BodySpec) -> R<Matrix3<f64>> {
         let [xx, yy, zz, xy, xz, yz] = b.inertia.map(|s| self.value(&s));
         let inertia = Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
@@ -267,7 +268,11 @@ impl<'a> AtValues<'a> {
         let mut m = SymmetricEigen::new(inertia).eigenvalues;
         m.as_mut_slice().sort_by(f64::total_cmp);
         let moments = format!("principal moments {:.6e}, {:.6e}, {:.6e}", m[0], m[1], m[2]);
-        if m[0] <= 0.0 {
+        if b.joint_type == JointType::Fixed && m[0] < 0.0 {
+            // a welded point mass or thin rod is physical: it is merged into a moving body
+            return refuse(format!("not positive semidefinite ({moments})"));
+        }
+        if b.joint_type != JointType::Fixed && m[0] <= 0.0 {
             return refuse(format!("not positive definite ({moments})"));
         }
         if m[0] + m[1] < m[2] * (1.0 - TRIANGLE_SLACK) {

@@ -665,8 +665,8 @@ impl Resolver {
     /// The housing rule of a gear (`docs/model-format.md`, "Housings"): the rotor and load joints
     /// turn children of one body, the housing, about parallel (or opposite) axes in its frame.
     /// Only then are `−T_E/N` on the rotor coordinate and `T_E` on the load coordinate, (2.75)-(2.76),
-    /// the mesh's torques with their reaction on the housing; the format has no fixed rotation
-    /// between a parent and a child frame, so both axes are written in the housing's frame.
+    /// the mesh's torques with their reaction on the housing; both axes are compared in the
+    /// housing's frame, each turned by its joint's fixed rotation (`R0 e`).
     fn one_housing(&self, field: &str, bodies: &[BodySpec], rotor: usize, load: usize) -> R<()> {
         let parent_name = |b: &BodySpec| b.parent.map_or("base", |p| bodies[p].name.as_str());
         let (rotor, load) = (&bodies[rotor], &bodies[load]);
@@ -806,8 +806,9 @@ const RESERVED: [&str; 4] = [
     "_ std core alloc",
 ];
 
-/// Whether `name` is one of [`RESERVED`].
-fn is_reserved(name: &str) -> bool {
+/// Whether `name` is one of [`RESERVED`]: a Rust keyword or a name of the generated crate, refused
+/// as a name that becomes an identifier.
+pub fn is_reserved(name: &str) -> bool {
     RESERVED
         .iter()
         .any(|kind| kind.split_whitespace().any(|word| word == name))
