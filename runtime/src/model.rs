@@ -349,7 +349,10 @@ impl Model {
 
     /// Number of generalized coordinates (the joints that are not fixed).
     pub fn dof(&self) -> usize {
-        self.bodies.iter().filter(|b| b.coordinate.is_some()).count()
+        self.bodies
+            .iter()
+            .filter(|b| b.coordinate.is_some())
+            .count()
     }
 
     /// Coordinate names in state order.

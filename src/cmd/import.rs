@@ -69,15 +69,21 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         None => None,
         Some(s) => Some(base_sequence(s)?),
     };
-    let urdf = std::fs::read_to_string(&args.urdf)
-        .map_err(|e| refuse(format!("cannot read: {e}")))?;
+    let urdf =
+        std::fs::read_to_string(&args.urdf).map_err(|e| refuse(format!("cannot read: {e}")))?;
     let robot = urdf_rs::read_from_string(&urdf).map_err(|e| refuse(format!("not URDF: {e}")))?;
     let source: String = args
         .urdf
         .file_name()
         .map_or(file.clone(), |n| n.to_string_lossy().into_owned())
         .chars()
-        .map(|c| if c.is_ascii_graphic() || c == ' ' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_graphic() || c == ' ' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     let imported = convert(&robot, &args, sequence.as_deref(), &source).map_err(refuse)?;
     let model = Model::from_toml_str(&imported.text, &args.output).map_err(|e| {
@@ -301,10 +307,7 @@ fn convert(
         let parent = body_of[joint.parent.link.as_str()].clone();
         body_of.insert(&link.name, name.clone());
         body_links.push(link.name.clone());
-        let _ = writeln!(
-            bodies,
-            "\n[[bodies]]\nname = {name:?}\nparent = {parent:?}"
-        );
+        let _ = writeln!(bodies, "\n[[bodies]]\nname = {name:?}\nparent = {parent:?}");
         let inertial = &link.inertial;
         let mass = inertial.mass.value;
         if !(mass.is_finite() && mass >= 0.0) {
@@ -385,7 +388,11 @@ fn convert(
     }
     // parameter names must differ from the coordinates
     let coordinates = coordinate_names.taken;
-    if let Some((p, _)) = values.parameters.iter().find(|(p, _)| coordinates.contains(p)) {
+    if let Some((p, _)) = values
+        .parameters
+        .iter()
+        .find(|(p, _)| coordinates.contains(p))
+    {
         return Err(format!(
             "--parametric: the parameter name {p} is also a joint's coordinate name"
         ));
@@ -408,7 +415,13 @@ fn convert(
     let robot_name: String = robot
         .name
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || "_-. ".contains(c) { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "_-. ".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     let _ = writeln!(
         text,

@@ -16,6 +16,8 @@ mod gimbal_energy_drift;
 mod heldout;
 /// Physics identities of Newton-Euler on the gimbal and random trees.
 mod identities;
+/// `eomgen import`: URDF files to model files, refusals.
+mod import;
 /// `eomgen linearize`: closed forms, held-out operating points against finite differences, bad input.
 mod linearize;
 /// Flexible manipulators: scenarios, end frames, energy, compare, generated-vs-NE helper.

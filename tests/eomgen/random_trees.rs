@@ -69,7 +69,10 @@ fn urdf_joint(rng: &mut ChaCha8Rng, k: usize) -> (&'static str, String) {
         0..3 => String::new(),
         3..7 => {
             let v: [f64; 3] = std::array::from_fn(|_| rng.random_range(-3.2..3.2));
-            format!(", rotation = {{ rpy = [{:?}, {:?}, {:?}] }}", v[0], v[1], v[2])
+            format!(
+                ", rotation = {{ rpy = [{:?}, {:?}, {:?}] }}",
+                v[0], v[1], v[2]
+            )
         }
         _ => {
             let v: [f64; 4] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
@@ -142,7 +145,10 @@ fn random_tree(index: usize, rng: &mut ChaCha8Rng, joints: Joints) -> String {
             ),
             Joints::Urdf => match urdf_joint(rng, k) {
                 ("fixed", rotation) => {
-                    format!("type = \"fixed\", origin = [{}]{rotation}", origin.join(", "))
+                    format!(
+                        "type = \"fixed\", origin = [{}]{rotation}",
+                        origin.join(", ")
+                    )
                 }
                 (kind, rotation) => format!(
                     "type = \"{kind}\", coordinate = \"q{k}\", axis = {}, origin = [{}]{rotation}",

@@ -39,7 +39,9 @@ impl Model {
                 let anchor = &anchors[p.body];
                 Ok(LoadPoint {
                     name: p.name.clone(),
-                    body: anchor.link.expect("the parser refuses loads welded to the base"),
+                    body: anchor
+                        .link
+                        .expect("the parser refuses loads welded to the base"),
                     position: anchor.place(e.vector(&p.position, "position")?),
                 })
             })?,
@@ -117,7 +119,11 @@ fn weld(written: Vec<RigidBody>) -> (Vec<RigidBody>, Vec<Anchor>) {
             };
             if let (true, Some(l)) = (body.mass > 0.0, here.link) {
                 let r = here.rotation.unwrap_or_else(Matrix3::identity);
-                parts[l].push((body.mass, here.place(body.com), r * body.inertia * r.transpose()));
+                parts[l].push((
+                    body.mass,
+                    here.place(body.com),
+                    r * body.inertia * r.transpose(),
+                ));
             }
             anchors.push(here);
             continue;

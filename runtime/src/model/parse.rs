@@ -306,7 +306,8 @@ impl Resolver {
                 carries_mass[p] = true;
             }
         }
-        if let Some(k) = (0..bodies.len()).find(|&k| moving_massless(&bodies[k]) && !carries_mass[k])
+        if let Some(k) =
+            (0..bodies.len()).find(|&k| moving_massless(&bodies[k]) && !carries_mass[k])
         {
             return Err(self.err(format!("bodies[{k}].massless"), "true", reason));
         }
@@ -646,7 +647,10 @@ impl Resolver {
                     ));
                 }
             }
-            let (rotor_body, load_body) = (scope.coordinate_bodies[rotor], scope.coordinate_bodies[load]);
+            let (rotor_body, load_body) = (
+                scope.coordinate_bodies[rotor],
+                scope.coordinate_bodies[load],
+            );
             self.one_housing(&f("load"), scope.bodies, rotor_body, load_body)?;
             let p = scope.parameters;
             gears.push(GearSpec {
@@ -842,9 +846,21 @@ pub(crate) fn rpy_matrix(roll: f64, pitch: f64, yaw: f64) -> [[f64; 3]; 3] {
 /// The rotation of the unit quaternion `w + x i + y j + z k`, as rows.
 pub(crate) fn quaternion_matrix(w: f64, x: f64, y: f64, z: f64) -> [[f64; 3]; 3] {
     [
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+        ],
+        [
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+        ],
+        [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
     ]
 }
 
