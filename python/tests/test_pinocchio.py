@@ -39,13 +39,19 @@ def robot_urdf(name: str):
     return root / ROBOTS[name]
 
 
-@pytest.fixture(scope="module", params=sorted(ROBOTS))
-def robot(request, tmp_path_factory):
-    urdf = robot_urdf(request.param)
-    out = tmp_path_factory.mktemp(request.param) / f"{request.param}.toml"
-    done = run_cli("import", str(urdf), "-o", str(out), "--fixed-base", "--name", request.param)
+def imported(name: str, folder):
+    """`eomgen import --fixed-base` of robot `name` into `folder`: the URDF and the model file."""
+    urdf = robot_urdf(name)
+    out = folder / f"{name}.toml"
+    done = run_cli("import", str(urdf), "-o", str(out), "--fixed-base", "--name", name)
     assert done.returncode == 0, done.stderr
     assert "coordinates" in done.stdout
+    return urdf, out
+
+
+@pytest.fixture(scope="module", params=sorted(ROBOTS))
+def robot(request, tmp_path_factory):
+    urdf, out = imported(request.param, tmp_path_factory.mktemp(request.param))
     return request.param, urdf, out
 
 
@@ -87,40 +93,27 @@ def assert_close(name, what, mine, theirs):
     assert err <= TOLERANCE, f"{name}: {what} differs from Pinocchio's by {err:.3e} (relative)"
 
 
-def test_the_deriver_matches_pinocchio(robot):
-    name, urdf, path = robot
+def assert_route_matches(name, urdf, path, route, seed):
     model = load_model(path)
     names = model.coordinates
     pm = pin.buildModelFromUrdf(str(urdf))
     data = pm.createData()
     assert sorted(names) == sorted(pm.names[i] for i in range(1, pm.njoints)), "coordinates by joint name"
     assert len(names) == pm.nv
-    module = derive_by(model, "fixed", "newton-euler")
-    for q, qd in states(len(names), 1):
+    module = derive_by(model, "fixed", route)
+    for q, qd in states(len(names), seed):
         J, f = (np.array(x.full()) for x in module.functions[0](q, qd, np.zeros(15), []))
         Jp, fp = pinocchio_dynamics(pm, data, names, q, qd)
-        assert_close(name, "J", J, Jp)
-        assert_close(name, "f", f[:, 0], fp)
+        assert_close(name, f"J ({route})", J, Jp)
+        assert_close(name, f"f ({route})", f[:, 0], fp)
 
 
-def test_the_lagrange_route_matches_pinocchio_on_the_arm():
-    urdf = robot_urdf("ur5")
-    import tempfile
-    from pathlib import Path
+def test_the_deriver_matches_pinocchio(robot):
+    assert_route_matches(*robot, "newton-euler", 1)
 
-    with tempfile.TemporaryDirectory() as d:
-        out = Path(d) / "ur5.toml"
-        done = run_cli("import", str(urdf), "-o", str(out), "--fixed-base", "--name", "ur5")
-        assert done.returncode == 0, done.stderr
-        model = load_model(out)
-    pm = pin.buildModelFromUrdf(str(urdf))
-    data = pm.createData()
-    module = derive_by(model, "fixed", "lagrange")
-    for q, qd in states(len(model.coordinates), 2):
-        J, f = (np.array(x.full()) for x in module.functions[0](q, qd, np.zeros(15), []))
-        Jp, fp = pinocchio_dynamics(pm, data, model.coordinates, q, qd)
-        assert_close("ur5", "J (Lagrange)", J, Jp)
-        assert_close("ur5", "f (Lagrange)", f[:, 0], fp)
+
+def test_the_lagrange_route_matches_pinocchio_on_the_arm(tmp_path):
+    assert_route_matches("ur5", *imported("ur5", tmp_path), "lagrange", 2)
 
 
 def test_the_runtimes_newton_euler_matches_pinocchio(robot):

@@ -40,23 +40,16 @@ fn evaluate(
     (j, f)
 }
 
-const SLIDER: &str = r#"
-name = "slider"
-[base]
-gravity = 9.81
-[[bodies]]
-name = "cart"
-parent = "base"
-mass = 2.0
-com = [0.1, 0.0, 0.05]
-inertia = { xx = 0.01, yy = 0.02, zz = 0.015 }
-joint = { type = "prismatic", coordinate = "s", axis = "x", rotation = { rpy = [0.0, 0.3, 0.0] } }
-"#;
+/// A model file of `tests/models/`.
+fn shared(name: &str) -> String {
+    let path = format!("{}/../tests/models/{name}", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
 
 #[test]
 fn a_slider_on_an_incline_feels_gravity_along_it() {
     // the joint frame pitched by 0.3 about y: a positive slide goes down the incline
-    let mut ne = newton_euler(SLIDER);
+    let mut ne = newton_euler(&shared("slider_incline.toml"));
     let mut base = BaseMotion::default();
     for up in [0.0, 1.7] {
         base.acceleration = [0.0, 0.0, up];
@@ -71,52 +64,18 @@ fn a_slider_on_an_incline_feels_gravity_along_it() {
             );
         }
     }
-    let m = model(SLIDER);
+    let m = model(&shared("slider_incline.toml"));
     assert_eq!(m.dof(), 1);
     assert_eq!(m.coordinates(), ["s"]);
 }
 
-/// Upper and lower arm with a fixed massive tool between them (rotated about z by `a`, then the
-/// lower arm's joint frame by `b`), and the same mechanism written without the fixed joint: the
-/// tool merged into the upper arm by hand, the lower arm re-hung with the composed transforms.
-fn welded_and_merged(a: f64, b: f64) -> (String, String) {
-    let welded = format!(
-        r#"
-name = "welded"
-[base]
-gravity = 9.81
-[[bodies]]
-name = "upper"
-parent = "base"
-mass = 1.0
-com = [0.0, 0.1, 0.0]
-inertia = {{ xx = 0.01, yy = 0.012, zz = 0.014 }}
-joint = {{ coordinate = "q1", axis = "x" }}
-[[bodies]]
-name = "tool"
-parent = "upper"
-mass = 0.5
-com = [0.02, 0.0, 0.03]
-inertia = {{ xx = 0.002, yy = 0.003, zz = 0.004, xy = 0.0001 }}
-joint = {{ type = "fixed", origin = [0.0, 0.3, 0.0], rotation = {{ rpy = [0.0, 0.0, {a:?}] }} }}
-[[bodies]]
-name = "frame"
-parent = "tool"
-massless = true
-joint = {{ type = "fixed" }}
-[[bodies]]
-name = "lower"
-parent = "frame"
-mass = 0.8
-com = [0.0, 0.0, -0.2]
-inertia = {{ xx = 0.011, yy = 0.009, zz = 0.004 }}
-joint = {{ coordinate = "q2", axis = "y", origin = [0.05, 0.0, 0.1], rotation = {{ rpy = [0.0, 0.0, {b:?}] }} }}
-[[load_points]]
-name = "tip"
-body = "frame"
-position = [0.01, 0.02, 0.03]
-"#
-    );
+/// `tests/models/welded_tool.toml` (a massive tool welded between two arms, yawed by `a` = 0.7,
+/// the lower arm's joint frame yawed by `b` = −0.4), and the same mechanism written without the
+/// fixed joints: the tool merged into the upper arm by hand, the lower arm and the load point
+/// re-hung with the composed transforms.
+fn welded_and_merged() -> (String, String) {
+    let (a, b) = (0.7, -0.4);
+    let welded = shared("welded_tool.toml");
     let r = Rotation3::from_axis_angle(&Vector3::z_axis(), a).into_inner();
     let o = Vector3::new(0.0, 0.3, 0.0);
     let (m1, c1) = (1.0, Vector3::new(0.0, 0.1, 0.0));
@@ -180,7 +139,7 @@ position = [{:?}, {:?}, {:?}]
 
 #[test]
 fn a_fixed_joint_is_its_body_merged_into_the_parent() {
-    let (welded, merged) = welded_and_merged(0.7, -0.4);
+    let (welded, merged) = welded_and_merged();
     let (w, m) = (model(&welded), model(&merged));
     assert_eq!(w.dof(), 2);
     assert_eq!(w.coordinates(), ["q1", "q2"]);

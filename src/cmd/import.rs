@@ -199,13 +199,8 @@ impl Values {
 
 /// URDF's roll-pitch-yaw, `R = Rz(y) Ry(p) Rx(r)` (the model format's `rotation.rpy`).
 fn rpy_matrix(rpy: [f64; 3]) -> Matrix3<f64> {
-    let (sr, cr) = rpy[0].sin_cos();
-    let (sp, cp) = rpy[1].sin_cos();
-    let (sy, cy) = rpy[2].sin_cos();
-    let rz = Matrix3::new(cy, -sy, 0.0, sy, cy, 0.0, 0.0, 0.0, 1.0);
-    let ry = Matrix3::new(cp, 0.0, sp, 0.0, 1.0, 0.0, -sp, 0.0, cp);
-    let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, cr, -sr, 0.0, sr, cr);
-    rz * ry * rx
+    let rows = eomgen_runtime::model::rpy_matrix(rpy[0], rpy[1], rpy[2]);
+    Matrix3::from_fn(|i, j| rows[i][j])
 }
 
 fn convert(

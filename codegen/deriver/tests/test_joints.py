@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 import pytest
-from conftest import call, model_from_text
-from test_routes import assert_routes_agree
+from conftest import ROOT, call, load_model, model_from_text
+from test_routes import assert_routes_agree, random_mass_lines
 
 from eomgen_deriver.derive import derive_by
 
@@ -29,14 +29,7 @@ def joints_tree_text(rng: np.random.Generator, n: int) -> str:
         if kind == "fixed" and rng.uniform() < 0.3:
             lines.append("massless = true")
         else:
-            p = [float(x) for x in rng.uniform(0.7, 1.3, 3) * 1e-2]
-            mass = '"m0"' if i == 0 else repr(float(rng.uniform(0.2, 2.0)))
-            lines += [
-                f"mass = {mass}",
-                f"com = [{', '.join(repr(float(x)) for x in rng.uniform(-0.1, 0.1, 3))}]",
-                f"inertia = {{ xx = {p[0]!r}, yy = {p[1]!r}, zz = {p[2]!r}, xy = {p[0] * 0.05!r}, "
-                f"xz = {-p[1] * 0.04!r}, yz = {p[2] * 0.03!r} }}",
-            ]
+            lines += random_mass_lines(rng, '"m0"' if i == 0 else None)
         origin = ", ".join(repr(float(x)) for x in rng.uniform(-0.2, 0.2, 3))
         fields = [f'type = "{kind}"', f"origin = [{origin}]"]
         if kind != "fixed":
@@ -72,18 +65,7 @@ def test_the_random_trees_use_every_feature():
     assert seen == {"revolute", "prismatic", "fixed", "rotation", "none"}
 
 
-SLIDER = """
-name = "slider"
-[base]
-gravity = 9.81
-[[bodies]]
-name = "cart"
-parent = "base"
-mass = 2.0
-com = [0.1, 0.0, 0.05]
-inertia = { xx = 0.01, yy = 0.02, zz = 0.015 }
-joint = { type = "prismatic", coordinate = "s", axis = "x", rotation = { rpy = [0.0, %r, 0.0] } }
-"""
+MODELS = ROOT / "tests" / "models"
 
 
 @pytest.mark.parametrize("route", ROUTES)
@@ -92,7 +74,7 @@ def test_a_slider_on_an_incline_feels_gravity_along_it(route):
     # positive slide goes down (Ry(θ) x = (cos θ, 0, −sin θ)); J = m, f = m g sin θ, on a base at
     # rest; with the base accelerating upwards by a, f = m (g + a) sin θ
     theta = 0.3
-    model = model_from_text(SLIDER % theta)
+    model = load_model(MODELS / "slider_incline.toml")
     module = derive_by(model, "fixed", route)
     base = np.zeros(15)
     for a in (0.0, 1.7):
@@ -150,39 +132,12 @@ def test_a_pendulum_hung_from_a_rotated_joint_frame(route):
         assert f[0] == pytest.approx(-m * g * l * math.sin(theta), rel=1e-13, abs=1e-14)
 
 
-WELDED = """
-name = "welded"
-[base]
-gravity = 9.81
-[[bodies]]
-name = "upper"
-parent = "base"
-mass = 1.0
-com = [0.0, 0.1, 0.0]
-inertia = { xx = 0.01, yy = 0.012, zz = 0.014 }
-joint = { coordinate = "q1", axis = "x" }
-[[bodies]]
-name = "tool"
-parent = "upper"
-mass = 0.5
-com = [0.02, 0.0, 0.03]
-inertia = { xx = 0.002, yy = 0.003, zz = 0.004, xy = 0.0001 }
-joint = { type = "fixed", origin = [0.0, 0.3, 0.0], rotation = { rpy = [0.3, -0.2, 1.1] } }
-[[bodies]]
-name = "lower"
-parent = "tool"
-mass = 0.8
-com = [0.0, 0.0, -0.2]
-inertia = { xx = 0.011, yy = 0.009, zz = 0.004 }
-joint = { coordinate = "q2", axis = "y", origin = [0.05, 0.0, 0.1] }
-"""
-
-
 def merged_by_hand() -> str:
-    """WELDED with `tool` merged into `upper` numerically and `lower` re-hung on `upper`."""
+    """tests/models/welded_tool.toml with `tool` merged into `upper` numerically and `lower` re-hung
+    on `upper` (the massless frame between them is the identity)."""
     from eomgen_deriver.model import rpy_matrix
 
-    r = np.array(rpy_matrix(0.3, -0.2, 1.1))
+    r = np.array(rpy_matrix(0.0, 0.0, 0.7))
     o = np.array([0.0, 0.3, 0.0])
     m1, c1, i1 = 1.0, np.array([0.0, 0.1, 0.0]), np.diag([0.01, 0.012, 0.014])
     m2, c2 = 0.5, o + r @ np.array([0.02, 0.0, 0.03])
@@ -194,6 +149,7 @@ def merged_by_hand() -> str:
         d = ck - c
         inertia += ik + mk * (d @ d * np.eye(3) - np.outer(d, d))
     origin = o + r @ np.array([0.05, 0.0, 0.1])
+    r = r @ np.array(rpy_matrix(0.0, 0.0, -0.4))  # the lower arm's joint frame in the upper arm
     f = lambda v: ", ".join(repr(float(x)) for x in v)  # noqa: E731
     # the rotation of `lower`'s joint frame is r: written as a quaternion
     w = math.sqrt(max(0.0, 1 + r[0, 0] + r[1, 1] + r[2, 2])) / 2
@@ -223,7 +179,7 @@ joint = {{ coordinate = "q2", axis = "y", origin = [{f(origin)}], rotation = {{ 
 
 @pytest.mark.parametrize("route", ROUTES)
 def test_a_fixed_joint_is_its_body_merged_into_the_parent(route):
-    welded = derive_by(model_from_text(WELDED), "fixed", route)
+    welded = derive_by(load_model(MODELS / "welded_tool.toml"), "fixed", route)
     merged = derive_by(model_from_text(merged_by_hand()), "fixed", route)
     rng = np.random.default_rng(11)
     for _ in range(5):

@@ -12,6 +12,19 @@ from eomgen_deriver.derive import derive, derive_by
 from eomgen_deriver.ir import casadi_op_count
 
 
+def random_mass_lines(rng: np.random.Generator, mass: str | None = None) -> list[str]:
+    """`mass`, `com` and `inertia` lines of a random body (valid inertia: principal moments near
+    1e-2, small products); `mass` given (e.g. a parameter name) or drawn."""
+    p = [float(x) for x in rng.uniform(0.7, 1.3, 3) * 1e-2]
+    mass = repr(float(rng.uniform(0.2, 2.0))) if mass is None else mass
+    return [
+        f"mass = {mass}",
+        f"com = [{', '.join(repr(float(x)) for x in rng.uniform(-0.1, 0.1, 3))}]",
+        f"inertia = {{ xx = {p[0]!r}, yy = {p[1]!r}, zz = {p[2]!r}, xy = {p[0] * 0.05!r}, "
+        f"xz = {-p[1] * 0.04!r}, yz = {p[2] * 0.03!r} }}",
+    ]
+
+
 def random_tree_text(rng: np.random.Generator, n: int) -> str:
     """A model file of `n` bodies with random parents, axes (coordinate, negative and tilted),
     offsets, masses and valid inertias; one massless frame when n > 2."""
@@ -24,13 +37,7 @@ def random_tree_text(rng: np.random.Generator, n: int) -> str:
         if i == massless:
             lines.append("massless = true")
         else:
-            p = [float(x) for x in rng.uniform(0.7, 1.3, 3) * 1e-2]
-            lines += [
-                f"mass = {float(rng.uniform(0.2, 2.0))!r}",
-                f"com = [{', '.join(repr(float(x)) for x in rng.uniform(-0.1, 0.1, 3))}]",
-                f"inertia = {{ xx = {p[0]!r}, yy = {p[1]!r}, zz = {p[2]!r}, xy = {p[0] * 0.05!r}, "
-                f"xz = {-p[1] * 0.04!r}, yz = {p[2] * 0.03!r} }}",
-            ]
+            lines += random_mass_lines(rng)
         origin = ", ".join(repr(float(x)) for x in rng.uniform(-0.2, 0.2, 3))
         lines.append(f'joint = {{ coordinate = "q{i}", axis = {axes[rng.integers(0, len(axes))]}, origin = [{origin}] }}')
     return "\n".join(lines) + "\n"

@@ -832,7 +832,7 @@ fn is_identifier(name: &str) -> bool {
 }
 
 /// URDF's roll-pitch-yaw about fixed axes, `R = Rz(yaw) Ry(pitch) Rx(roll)`, as rows.
-pub(crate) fn rpy_matrix(roll: f64, pitch: f64, yaw: f64) -> [[f64; 3]; 3] {
+pub fn rpy_matrix(roll: f64, pitch: f64, yaw: f64) -> [[f64; 3]; 3] {
     let (sr, cr) = roll.sin_cos();
     let (sp, cp) = pitch.sin_cos();
     let (sy, cy) = yaw.sin_cos();
