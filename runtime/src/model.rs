@@ -214,6 +214,20 @@ pub struct Mechanism {
     pub bodies: Vec<RigidBody>,
     /// The load points with numbers, in file order.
     pub load_points: Vec<LoadPoint>,
+    /// The frames of the bodies on fixed joints (welded away from `bodies`), in file order.
+    pub frames: Vec<WeldedFrame>,
+}
+
+/// The frame of a body on a fixed joint, placed on the moving body it was merged into.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WeldedFrame {
+    pub name: String,
+    /// The moving body (index into [`Mechanism::bodies`]); `None`: welded to the base.
+    pub body: Option<usize>,
+    /// The frame's axes in that body's frame (in frame 0 for the base).
+    pub rotation: Matrix3<f64>,
+    /// The frame's origin in that body's frame, m (from point a for the base).
+    pub origin: Vector3<f64>,
 }
 
 /// A load point with numbers; see [`LoadPointSpec`].

@@ -448,6 +448,27 @@ pub fn forward_kinematics(
     }
 }
 
+/// The pose of a welded frame ([`crate::model::WeldedFrame`], a body on a fixed joint) from the
+/// poses of [`forward_kinematics`] at the same `q` and base angles.
+pub fn welded_frame_pose(
+    mechanism: &Mechanism,
+    frame: &crate::model::WeldedFrame,
+    base_angles: &[f64; 3],
+    poses: &[BodyPose],
+) -> BodyPose {
+    let on = match frame.body {
+        Some(b) => poses[b],
+        None => BodyPose {
+            position: Vector3::zeros(),
+            orientation: base_orientation(&mechanism.base_sequence, base_angles),
+        },
+    };
+    BodyPose {
+        position: on.position + on.orientation * frame.origin,
+        orientation: on.orientation * frame.rotation,
+    }
+}
+
 /// Kinetic and potential energy at `(q, q̇)` and base motion.
 ///
 /// `K = Σ ½ m |v_c|² + ½ ωᵀ I ω` with the full base motion (inertial velocities, (2.14)-(2.32)).

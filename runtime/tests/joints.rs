@@ -4,6 +4,7 @@
 //! such a tree. The deriver's IR is held to Newton-Euler on random trees with these joints in
 //! `tests/eomgen/random_trees.rs`, both to Pinocchio in `python/tests/test_pinocchio.py`.
 
+use eomgen_runtime::newton_euler::{BodyPose, forward_kinematics, welded_frame_pose};
 use eomgen_runtime::newton_euler_derivatives::NewtonEulerDerivatives;
 use eomgen_runtime::verify::{self, BackendError};
 use eomgen_runtime::{BaseMotion, Dynamics, Model, NewtonEuler};
@@ -248,4 +249,29 @@ fn the_complex_step_derivatives_hold_on_prismatic_fixed_and_rotated_joints() {
             }
         }
     }
+}
+
+#[test]
+fn the_frames_of_welded_bodies_follow_their_moving_body() {
+    // tests/models/welded_tool.toml: the tool at [0, 0.3, 0] of the upper arm, yawed by 0.7; the
+    // massless frame on it; the lower arm's joint point [0.05, 0, 0.1] in the tool's frame
+    let m = model(&shared("welded_tool.toml"));
+    let mechanism = m.mechanism(&m.default_values()).unwrap();
+    let names: Vec<&str> = mechanism.frames.iter().map(|f| f.name.as_str()).collect();
+    assert_eq!(names, ["tool", "frame"]);
+    let (q, angles) = ([0.6, -0.9], [0.2, -0.1, 0.4]);
+    let mut poses = vec![BodyPose::default(); 2];
+    forward_kinematics(&mechanism, &q, &angles, &mut poses);
+    let tool = welded_frame_pose(&mechanism, &mechanism.frames[0], &angles, &poses);
+    let upper = poses[0];
+    let expected = upper.position + upper.orientation * Vector3::new(0.0, 0.3, 0.0);
+    assert!((tool.position - expected).norm() <= 1e-15);
+    let yaw = Rotation3::from_axis_angle(&Vector3::z_axis(), 0.7).into_inner();
+    assert!((tool.orientation - upper.orientation * yaw).abs().max() <= 1e-15);
+    // the lower arm's joint point, seen from the tool frame, is its origin in the file
+    let seen = tool.orientation.transpose() * (poses[1].position - tool.position);
+    assert!(
+        (seen - Vector3::new(0.05, 0.0, 0.1)).norm() <= 1e-15,
+        "{seen}"
+    );
 }

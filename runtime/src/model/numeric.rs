@@ -29,10 +29,20 @@ impl Model {
         let gravity = base.check(&self.base.gravity, "gravity", |_| true, "must be finite")?;
         let written = each(self.bodies.len(), |k| at.rigid_body(k, &self.bodies[k]))?;
         let (bodies, anchors) = weld(written);
+        let frames = (self.bodies.iter().zip(&anchors))
+            .filter(|(b, _)| b.joint_type == JointType::Fixed)
+            .map(|(b, anchor)| WeldedFrame {
+                name: b.name.clone(),
+                body: anchor.link,
+                rotation: anchor.rotation.unwrap_or_else(Matrix3::identity),
+                origin: anchor.place(Vector3::zeros()),
+            })
+            .collect();
         Ok(Mechanism {
             gravity,
             base_sequence: self.base.sequence,
             bodies,
+            frames,
             load_points: each(self.load_points.len(), |k| {
                 let p = &self.load_points[k];
                 let e = at.entry(format!("load_points[{k}]"));
@@ -86,6 +96,9 @@ fn compose(a: Option<Matrix3<f64>>, b: Option<Matrix3<f64>>) -> Option<Matrix3<f
     }
 }
 
+/// A mass carried by a moving body: mass, centre of mass and inertia about it, in its frame.
+type MassPart = (f64, Vector3<f64>, Matrix3<f64>);
+
 /// The bodies of the file (parents first) with the fixed joints welded away, and the anchor of
 /// each written body; a tree without fixed joints is returned as it is.
 fn weld(written: Vec<RigidBody>) -> (Vec<RigidBody>, Vec<Anchor>) {
@@ -101,7 +114,7 @@ fn weld(written: Vec<RigidBody>) -> (Vec<RigidBody>, Vec<Anchor>) {
     let mut links: Vec<RigidBody> = Vec::new();
     let mut anchors: Vec<Anchor> = Vec::new();
     // per moving body: the masses it carries (its own first), in its frame
-    let mut parts: Vec<Vec<(f64, Vector3<f64>, Matrix3<f64>)>> = Vec::new();
+    let mut parts: Vec<Vec<MassPart>> = Vec::new();
     for mut body in written {
         let to = match body.parent {
             None => Anchor {

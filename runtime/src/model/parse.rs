@@ -398,7 +398,7 @@ impl Resolver {
             Some(other) => {
                 return Err(self.err(
                     format!("{path}.joint.type"),
-                    quoted(&other),
+                    quoted(other),
                     "unknown joint type (expected \"revolute\", \"prismatic\" or \"fixed\")",
                 ));
             }
