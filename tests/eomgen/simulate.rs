@@ -499,3 +499,62 @@ fn zero_order_hold_delays_by_whole_periods() {
         }
     }
 }
+
+/// A linear motor on a prismatic joint (docs/model-format.md, "Drivetrain": the torque constant
+/// a force constant N/A, the back-EMF V s/m) pushing a cart along a horizontal slider whose joint
+/// frame is yawed (gravity does not act along it) against viscous friction: the steady speed
+/// `v = k u / (k k_e + R c)`, the current `c v / k`.
+#[test]
+fn a_linear_motor_drives_a_prismatic_joint_to_its_steady_speed() {
+    let model = r#"
+name = "linear_drive"
+[base]
+gravity = 9.81
+[[bodies]]
+name = "cart"
+parent = "base"
+mass = 2.0
+com = [0.05, 0.01, 0.02]
+inertia = { xx = 0.01, yy = 0.02, zz = 0.015 }
+joint = { type = "prismatic", coordinate = "s", axis = "x", rotation = { rpy = [0.0, 0.0, 0.8] } }
+[[motors]]
+name = "L"
+joint = "s"
+resistance = 3.0
+inductance = 2.0e-3
+torque_constant = 5.0
+back_emf_constant = 5.0
+[[friction]]
+joint = "s"
+viscous = 0.3
+"#;
+    let scenario = r#"
+model = "linear_drive.toml"
+backend = "newton-euler"
+duration = 4.0
+[control]
+period = 1.0e-3
+delay = 0
+[control.open_loop]
+L = { kind = "step", before = 0.0, after = 6.0, time = 0.0 }
+[integrator]
+method = "rk4"
+step = 1.0e-4
+[output]
+decimation = 10
+"#;
+    let dir = folder(&[("linear_drive.toml", model), ("drive.toml", scenario)]);
+    let (csv, s) = run_ok(dir.path(), "drive.toml", &[]);
+    assert_eq!(s["completed"], true);
+    let (k, r, c, u) = (5.0, 3.0, 0.3, 6.0);
+    let expected = k * u / (k * k + r * c);
+    let v = csv.col("s_dot");
+    let i = csv.col("i_L");
+    let last = v.len() - 1;
+    assert!(
+        (v[last] - expected).abs() < 1e-6 * expected,
+        "{} vs {expected}",
+        v[last]
+    );
+    assert!((i[last] - c * expected / k).abs() < 1e-6, "{}", i[last]);
+}
