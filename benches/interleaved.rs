@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use eomgen_casadi_baseline::Function as CasadiFunction;
 use eomgen_generated as generated;
 use eomgen_runtime::lanes::{BaseMotionX4, F64x4};
-use eomgen_runtime::{Dynamics, NewtonEuler, OdeSystem, SwitchedSystem};
+use eomgen_runtime::{Dynamics, EmittedModel, NewtonEuler, OdeSystem, SwitchedSystem};
 use nalgebra::{DMatrix, DVector};
 use support::{STATES, drive_states, gimbal_drive, model, states};
 
@@ -119,10 +119,14 @@ fn run_group(backends: &mut [Box<dyn Timed>]) -> Vec<Summary> {
         .collect()
 }
 
+/// A group of backends timed against each other: its name and the backends, the first the
+/// reference of the ratios.
+type Group = (&'static str, Vec<Box<dyn Timed>>);
+
 /// `J` and `f` of a generated model (parametric and fixed) against CasADi's C of the same
 /// functions (the reference) and Newton-Euler.
 macro_rules! mass_matrix_and_bias_backends {
-    ($name:literal, $module:ident, $fixed:ident) => {{
+    ($name:literal, $module:ident, $model:ident, $fixed:ident) => {{
         const N: usize = generated::$module::DOF;
         let s = states::<N>(0x5eed ^ N as u64);
         let params = generated::$module::Params::default();
@@ -174,8 +178,9 @@ macro_rules! mass_matrix_and_bias_backends {
                 black_box((&j, &f));
             }));
         }
-        // four states per call (`mass_matrix_and_bias_x4`), timed per state: every fourth
-        // call evaluates the group of four states it starts
+        // four states per call (`EmittedModel::mass_matrix_and_bias_x4`: the emitted function,
+        // or for the long chains, which have none, four scalar calls), timed per state: every
+        // fourth call evaluates the group of four states it starts
         let groups: Vec<_> = (0..STATES / 4)
             .map(|g| {
                 let x = |k: usize| &s[4 * g + k];
@@ -188,11 +193,12 @@ macro_rules! mass_matrix_and_bias_backends {
             })
             .collect();
         let (mut j, mut f) = ([[F64x4::ZERO; N]; N], [F64x4::ZERO; N]);
+        let emitted = generated::$module::$model { params };
         list.push(backend("generated_x4", move |i| {
             if i % 4 == 0 {
                 let (q, qd, base) = &groups[(i / 4) % groups.len()];
-                generated::$module::mass_matrix_and_bias_x4(
-                    black_box(&params),
+                EmittedModel::<N>::mass_matrix_and_bias_x4(
+                    black_box(&emitted),
                     black_box(q),
                     black_box(qd),
                     black_box(base),
@@ -320,12 +326,12 @@ fn main() {
             _ => filters.push(a),
         }
     }
-    let groups: Vec<fn() -> (&'static str, Vec<Box<dyn Timed>>)> = vec![
-        || mass_matrix_and_bias_backends!("gimbal", gimbal, gimbal_fixed),
-        || mass_matrix_and_bias_backends!("chain_4", chain_4, chain_4_fixed),
-        || mass_matrix_and_bias_backends!("chain_8", chain_8, chain_8_fixed),
-        || mass_matrix_and_bias_backends!("chain_16", chain_16, chain_16_fixed),
-        || mass_matrix_and_bias_backends!("chain_24", chain_24, chain_24_fixed),
+    let groups: Vec<fn() -> Group> = vec![
+        || mass_matrix_and_bias_backends!("gimbal", gimbal, Gimbal, gimbal_fixed),
+        || mass_matrix_and_bias_backends!("chain_4", chain_4, Chain4, chain_4_fixed),
+        || mass_matrix_and_bias_backends!("chain_8", chain_8, Chain8, chain_8_fixed),
+        || mass_matrix_and_bias_backends!("chain_16", chain_16, Chain16, chain_16_fixed),
+        || mass_matrix_and_bias_backends!("chain_24", chain_24, Chain24, chain_24_fixed),
         drive_split,
     ];
     let mut report = format!(

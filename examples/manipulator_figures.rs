@@ -35,8 +35,9 @@ fn run(path: &PathBuf, dir: &PathBuf) -> Result<(), String> {
     let mechanism = model
         .mechanism(&model.default_values())
         .map_err(|e| e.to_string())?;
-    let mut ends = EndFrames::new(&mechanism)?;
-    let mut run = FreeRun::from_scenario(&scenario, NewtonEuler::new(mechanism))?;
+    let mut ends = EndFrames::new(&mechanism).map_err(|e| e.to_string())?;
+    let mut run = FreeRun::from_scenario(&scenario, NewtonEuler::new(mechanism))
+        .map_err(|e| e.to_string())?;
     let n = model.dof();
     let name = path
         .file_stem()

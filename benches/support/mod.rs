@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use eomgen_codegen::ir::IrFile;
 use eomgen_generated as generated;
 use eomgen_runtime::drivetrain::DriveSystem;
-use eomgen_runtime::{BaseMotion, BaseMotionSource, Model, NoTorque};
+use eomgen_runtime::{BaseMotion, BaseMotionSource, Emitted, Model, NoTorque};
 
 /// Number of distinct states cycled through in each bench.
 pub const STATES: usize = 16;
@@ -104,14 +104,14 @@ impl BaseMotionSource for ShipBase {
     }
 }
 
-pub type GimbalDrive = DriveSystem<generated::gimbal::Gimbal>;
+pub type GimbalDrive = DriveSystem<Emitted<generated::gimbal::Gimbal, { generated::gimbal::DOF }>>;
 
 /// The gimbal on generated code with its full drivetrain, fixed voltages.
 pub fn gimbal_drive() -> GimbalDrive {
     let m = model("gimbal");
-    let dynamics = generated::gimbal::Gimbal {
+    let dynamics = Emitted(generated::gimbal::Gimbal {
         params: generated::gimbal::Params::default(),
-    };
+    });
     let mut system = DriveSystem::from_model(
         &m,
         &m.default_values(),

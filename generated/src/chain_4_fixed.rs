@@ -2,18 +2,17 @@
 //! Equations of motion of `chain_4` (fixed: every parameter baked to its default), emitted from the IR `generated/ir/chain_4_fixed.json`.
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
-//! code without allocation; [`Chain4Fixed`] implements [`Dynamics`].
+//! code without allocation; [`Chain4Fixed`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 965 (CasADi: 967), of which 528 in 264 multiply-adds
 //! - `energies`: 479 (CasADi: 481), of which 290 in 145 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_runtime::fused::Fused;
-use eomgen_runtime::fused::{MulAdd, Unfused};
-use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-use nalgebra::{DMatrix, DVector};
+use eomgen_core::fused::Fused;
+use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
+use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "chain_4";
 /// The model file, relative to the repository root.
@@ -28,7 +27,7 @@ pub const COORDINATES: [&str; DOF] = ["q1", "q2", "q3", "q4"];
 pub const PARAMETER_COUNT: usize = 0;
 /// The runtime parameters, in IR order (empty in fixed mode).
 pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [];
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     q: &[f64; DOF],
@@ -38,7 +37,7 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_fma(q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(q, qd, base, mass_matrix, bias)
@@ -56,7 +55,7 @@ pub fn mass_matrix_and_bias_portable(
 /// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
@@ -90,8 +89,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w76, w2) = eomgen_runtime::trig::sin_cos(q1);
-    let (w10, w7) = eomgen_runtime::trig::sin_cos(q3);
+    let (w76, w2) = eomgen_core::trig::sin_cos(q1);
+    let (w10, w7) = eomgen_core::trig::sin_cos(q3);
     let w11 = 0.0021773890158817864 * w10;
     let w12 = A::mul_sub(0.01677080567513836, w7, w11);
     let w14 = 0.0021773890158817864 * w7;
@@ -113,7 +112,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w40 = w39 - w35;
     let w41 = 0.006366197798290755 + w40;
     let w43 = w41 + 0.12096252365533838;
-    let (w53, w46) = eomgen_runtime::trig::sin_cos(q2);
+    let (w53, w46) = eomgen_core::trig::sin_cos(q2);
     let w48 = 0.039484184022000005 + w27;
     let w50 = w48 + 0.27136244184;
     let w51 = w46 * w50;
@@ -300,9 +299,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w329 = 0.212328 * w280;
     let w330 = A::mul_sub(-0.0161931, w274, w329);
     let w331 = w327 + w330;
-    let (w361, w334) = eomgen_runtime::trig::sin_cos(q0);
-    let (w343, w336) = eomgen_runtime::trig::sin_cos(gamma);
-    let (w347, w338) = eomgen_runtime::trig::sin_cos(psi);
+    let (w361, w334) = eomgen_core::trig::sin_cos(q0);
+    let (w343, w336) = eomgen_core::trig::sin_cos(gamma);
+    let (w347, w338) = eomgen_core::trig::sin_cos(psi);
     let w339 = w336 * w338;
     let w345 = w343 * gamma_dot;
     let w349 = w347 * psi_dot;
@@ -354,7 +353,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w425 = w377 * w424;
     let w426 = A::mul_sub(w388, w417, w425);
     let w427 = w406 + w426;
-    let (w437, w430) = eomgen_runtime::trig::sin_cos(delta);
+    let (w437, w430) = eomgen_core::trig::sin_cos(delta);
     let w431 = w430 * w338;
     let w435 = w347 * a_a_x;
     let w436 = A::mul_sub(w431, a_a_y, w435);
@@ -792,7 +791,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w1068, w1090, w1091, w1092];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -802,7 +801,7 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
@@ -820,7 +819,7 @@ pub fn mass_matrix_and_bias_x4_portable(
 /// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
@@ -854,8 +853,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w76, w2) = eomgen_runtime::trig::sin_cos(q1);
-    let (w10, w7) = eomgen_runtime::trig::sin_cos(q3);
+    let (w76, w2) = eomgen_core::trig::sin_cos(q1);
+    let (w10, w7) = eomgen_core::trig::sin_cos(q3);
     let w11 = 0.0021773890158817864 * w10;
     let w12 = F64x4::mul_sub::<
         A,
@@ -885,7 +884,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w40 = w39 - w35;
     let w41 = 0.006366197798290755 + w40;
     let w43 = w41 + 0.12096252365533838;
-    let (w53, w46) = eomgen_runtime::trig::sin_cos(q2);
+    let (w53, w46) = eomgen_core::trig::sin_cos(q2);
     let w48 = 0.039484184022000005 + w27;
     let w50 = w48 + 0.27136244184;
     let w51 = w46 * w50;
@@ -1168,9 +1167,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(-0.0161931), F64x4::from(w274), F64x4::from(w329));
     let w331 = w327 + w330;
-    let (w361, w334) = eomgen_runtime::trig::sin_cos(q0);
-    let (w343, w336) = eomgen_runtime::trig::sin_cos(gamma);
-    let (w347, w338) = eomgen_runtime::trig::sin_cos(psi);
+    let (w361, w334) = eomgen_core::trig::sin_cos(q0);
+    let (w343, w336) = eomgen_core::trig::sin_cos(gamma);
+    let (w347, w338) = eomgen_core::trig::sin_cos(psi);
     let w339 = w336 * w338;
     let w345 = w343 * gamma_dot;
     let w349 = w347 * psi_dot;
@@ -1268,7 +1267,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w388), F64x4::from(w417), F64x4::from(w425));
     let w427 = w406 + w426;
-    let (w437, w430) = eomgen_runtime::trig::sin_cos(delta);
+    let (w437, w430) = eomgen_core::trig::sin_cos(delta);
     let w431 = w430 * w338;
     let w435 = w347 * a_a_x;
     let w436 = F64x4::mul_sub::<
@@ -2084,11 +2083,11 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         F64x4::from(w1092),
     ];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { energies_fma(q, qd, base) };
     }
     energies_portable(q, qd, base)
@@ -2104,7 +2103,7 @@ pub fn energies_portable(
 /// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn energies_fma(
@@ -2131,11 +2130,11 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w45, w2) = eomgen_runtime::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_runtime::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w45, w2) = eomgen_core::trig::sin_cos(q0);
+    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
+    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_runtime::trig::sin_cos(delta);
+    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -2209,7 +2208,7 @@ fn energies_with<A: MulAdd>(
     let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
     let w140 = A::mul_add(0.201131, w110, w139);
-    let (w151, w143) = eomgen_runtime::trig::sin_cos(q1);
+    let (w151, w143) = eomgen_core::trig::sin_cos(q1);
     let w147 = 0.0101712 * w71;
     let w148 = A::mul_sub(-0.0121039, w67, w147);
     let w149 = w63 + w148;
@@ -2256,7 +2255,7 @@ fn energies_with<A: MulAdd>(
     let w219 = A::mul_add(0.0103966, w166, w216);
     let w221 = A::mul_add(w166, w219, w213);
     let w223 = A::mul_add(0.5, w221, w195);
-    let (w234, w226) = eomgen_runtime::trig::sin_cos(q2);
+    let (w234, w226) = eomgen_core::trig::sin_cos(q2);
     let w230 = -0.0279331 * w166;
     let w231 = A::mul_sub(-0.0161931, w161, w230);
     let w232 = w158 + w231;
@@ -2303,7 +2302,7 @@ fn energies_with<A: MulAdd>(
     let w302 = A::mul_add(0.00452807, w249, w299);
     let w304 = A::mul_add(w249, w302, w296);
     let w306 = A::mul_add(0.5, w304, w278);
-    let (w317, w309) = eomgen_runtime::trig::sin_cos(q3);
+    let (w317, w309) = eomgen_core::trig::sin_cos(q3);
     let w313 = 0.0208253 * w249;
     let w314 = A::mul_sub(-0.0227475, w245, w313);
     let w315 = w241 + w314;
@@ -2463,64 +2462,31 @@ fn energies_with<A: MulAdd>(
         potential: w554,
     }
 }
-/// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
+/// The model with every parameter at its default, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Chain4Fixed;
-/// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-fn to_array(v: &[f64]) -> [f64; DOF] {
-    debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-    let mut out = [0.0; DOF];
-    let k = v.len().min(DOF);
-    out[..k].copy_from_slice(&v[..k]);
-    out
-}
-impl Dynamics for Chain4Fixed {
-    fn dof(&self) -> usize {
-        DOF
-    }
-    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-    /// only then).
+impl EmittedModel<DOF> for Chain4Fixed {
     fn mass_matrix_and_bias(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        mass_matrix: &mut DMatrix<f64>,
-        bias: &mut DVector<f64>,
+        mass_matrix: &mut [[f64; DOF]; DOF],
+        bias: &mut [f64; DOF],
     ) {
-        let mut j = [[0.0; DOF]; DOF];
-        let mut f = [0.0; DOF];
-        mass_matrix_and_bias(&to_array(q), &to_array(qd), base, &mut j, &mut f);
-        if mass_matrix.shape() != (DOF, DOF) {
-            mass_matrix.resize_mut(DOF, DOF, 0.0);
-        }
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-        if bias.len() != DOF {
-            bias.resize_vertically_mut(DOF, 0.0);
-        }
-        bias.as_mut_slice().copy_from_slice(&f);
+        mass_matrix_and_bias(q, qd, base, mass_matrix, bias)
     }
-    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-        energies(&to_array(q), &to_array(qd), base)
+    fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+        energies(q, qd, base)
     }
     fn mass_matrix_and_bias_x4(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        base: &[BaseMotion; 4],
-        mass_matrix: &mut [f64],
-        bias: &mut [f64],
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
     ) {
-        let mut j = [[F64x4::ZERO; DOF]; DOF];
-        let mut f = [F64x4::ZERO; DOF];
-        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-        mass_matrix_and_bias_x4(
-            &q,
-            &qd,
-            &BaseMotionX4::from_motions(base),
-            &mut j,
-            &mut f,
-        );
-        lanes::scatter(&j, &f, mass_matrix, bias);
+        mass_matrix_and_bias_x4(q, qd, base, mass_matrix, bias)
     }
 }

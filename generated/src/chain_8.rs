@@ -2,18 +2,17 @@
 //! Equations of motion of `chain_8` (parametric: the model's parameters are runtime inputs), emitted from the IR `generated/ir/chain_8.json`.
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
-//! code without allocation; [`Chain8`] implements [`Dynamics`].
+//! code without allocation; [`Chain8`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 2746 (CasADi: 2919), of which 1422 in 711 multiply-adds
 //! - `energies`: 1011 (CasADi: 1013), of which 618 in 309 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_runtime::fused::Fused;
-use eomgen_runtime::fused::{MulAdd, Unfused};
-use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-use nalgebra::{DMatrix, DVector};
+use eomgen_core::fused::Fused;
+use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
+use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "chain_8";
 /// The model file, relative to the repository root.
@@ -691,7 +690,7 @@ impl Params {
         ]
     }
 }
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     p: &Params,
@@ -702,7 +701,7 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(p, q, qd, base, mass_matrix, bias)
@@ -721,7 +720,7 @@ pub fn mass_matrix_and_bias_portable(
 /// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
@@ -869,7 +868,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w810, w10) = eomgen_runtime::trig::sin_cos(q1);
+    let (w810, w10) = eomgen_core::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -878,7 +877,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = A::mul_add(m3, w26, I3_zz);
-    let (w462, w30) = eomgen_runtime::trig::sin_cos(q3);
+    let (w462, w30) = eomgen_core::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -887,7 +886,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w45 = c5_y * c5_y;
     let w46 = w43 + w45;
     let w48 = A::mul_add(m5, w46, I5_zz);
-    let (w175, w50) = eomgen_runtime::trig::sin_cos(q5);
+    let (w175, w50) = eomgen_core::trig::sin_cos(q5);
     let w54 = c6_x * c6_x;
     let w56 = c6_y * c6_y;
     let w57 = w54 + w56;
@@ -896,7 +895,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w65 = c7_y * c7_y;
     let w66 = w63 + w65;
     let w68 = A::mul_add(m7, w66, I7_zz);
-    let (w81, w70) = eomgen_runtime::trig::sin_cos(q7);
+    let (w81, w70) = eomgen_core::trig::sin_cos(q7);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
@@ -939,7 +938,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w136 = o7_y * o7_y;
     let w137 = w134 + w136;
     let w139 = A::mul_add(w132, w137, w131);
-    let (w147, w141) = eomgen_runtime::trig::sin_cos(q6);
+    let (w147, w141) = eomgen_core::trig::sin_cos(q6);
     let w143 = A::mul_add(m7, c7_x, w115);
     let w145 = A::mul_add(m8, o8_x, w143);
     let w149 = A::mul_add(m7, c7_y, w117);
@@ -1108,7 +1107,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w423 = o5_y * o5_y;
     let w424 = w421 + w423;
     let w426 = A::mul_add(w419, w424, w418);
-    let (w434, w428) = eomgen_runtime::trig::sin_cos(q4);
+    let (w434, w428) = eomgen_core::trig::sin_cos(q4);
     let w430 = A::mul_add(m5, c5_x, w399);
     let w432 = A::mul_add(w381, o6_x, w430);
     let w436 = A::mul_add(m5, c5_y, w404);
@@ -1331,7 +1330,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w771 = o3_y * o3_y;
     let w772 = w769 + w771;
     let w774 = A::mul_add(w767, w772, w766);
-    let (w782, w776) = eomgen_runtime::trig::sin_cos(q2);
+    let (w782, w776) = eomgen_core::trig::sin_cos(q2);
     let w778 = A::mul_add(m3, c3_x, w747);
     let w780 = A::mul_add(w729, o4_x, w778);
     let w784 = A::mul_add(m3, c3_y, w752);
@@ -1893,9 +1892,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1611 = o3_x * w1521;
     let w1612 = A::mul_add(o3_z, w1511, w1611);
     let w1613 = w1609 + w1612;
-    let (w1643, w1616) = eomgen_runtime::trig::sin_cos(q0);
-    let (w1625, w1618) = eomgen_runtime::trig::sin_cos(gamma);
-    let (w1629, w1620) = eomgen_runtime::trig::sin_cos(psi);
+    let (w1643, w1616) = eomgen_core::trig::sin_cos(q0);
+    let (w1625, w1618) = eomgen_core::trig::sin_cos(gamma);
+    let (w1629, w1620) = eomgen_core::trig::sin_cos(psi);
     let w1621 = w1618 * w1620;
     let w1627 = w1625 * gamma_dot;
     let w1631 = w1629 * psi_dot;
@@ -1947,7 +1946,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1706 = w1659 * w1705;
     let w1707 = A::mul_sub(w1670, w1698, w1706);
     let w1708 = w1687 + w1707;
-    let (w1717, w1710) = eomgen_runtime::trig::sin_cos(delta);
+    let (w1717, w1710) = eomgen_core::trig::sin_cos(delta);
     let w1711 = w1710 * w1620;
     let w1715 = w1629 * a_a_x;
     let w1716 = A::mul_sub(w1711, a_a_y, w1715);
@@ -2901,7 +2900,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w3023, w3045, w3046, w3047, w3048, w3049, w3050, w3051];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -2912,7 +2911,7 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
@@ -2931,7 +2930,7 @@ pub fn mass_matrix_and_bias_x4_portable(
 /// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
@@ -3079,7 +3078,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
-    let (w810, w10) = eomgen_runtime::trig::sin_cos(q1);
+    let (w810, w10) = eomgen_core::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -3088,7 +3087,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(w26), F64x4::from(I3_zz));
-    let (w462, w30) = eomgen_runtime::trig::sin_cos(q3);
+    let (w462, w30) = eomgen_core::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -3097,7 +3096,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w45 = c5_y * c5_y;
     let w46 = w43 + w45;
     let w48 = F64x4::mul_add::<A>(F64x4::from(m5), F64x4::from(w46), F64x4::from(I5_zz));
-    let (w175, w50) = eomgen_runtime::trig::sin_cos(q5);
+    let (w175, w50) = eomgen_core::trig::sin_cos(q5);
     let w54 = c6_x * c6_x;
     let w56 = c6_y * c6_y;
     let w57 = w54 + w56;
@@ -3106,7 +3105,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w65 = c7_y * c7_y;
     let w66 = w63 + w65;
     let w68 = F64x4::mul_add::<A>(F64x4::from(m7), F64x4::from(w66), F64x4::from(I7_zz));
-    let (w81, w70) = eomgen_runtime::trig::sin_cos(q7);
+    let (w81, w70) = eomgen_core::trig::sin_cos(q7);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
@@ -3163,7 +3162,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w139 = F64x4::mul_add::<
         A,
     >(F64x4::from(w132), F64x4::from(w137), F64x4::from(w131));
-    let (w147, w141) = eomgen_runtime::trig::sin_cos(q6);
+    let (w147, w141) = eomgen_core::trig::sin_cos(q6);
     let w143 = F64x4::mul_add::<
         A,
     >(F64x4::from(m7), F64x4::from(c7_x), F64x4::from(w115));
@@ -3424,7 +3423,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w426 = F64x4::mul_add::<
         A,
     >(F64x4::from(w419), F64x4::from(w424), F64x4::from(w418));
-    let (w434, w428) = eomgen_runtime::trig::sin_cos(q4);
+    let (w434, w428) = eomgen_core::trig::sin_cos(q4);
     let w430 = F64x4::mul_add::<
         A,
     >(F64x4::from(m5), F64x4::from(c5_x), F64x4::from(w399));
@@ -3759,7 +3758,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w774 = F64x4::mul_add::<
         A,
     >(F64x4::from(w767), F64x4::from(w772), F64x4::from(w766));
-    let (w782, w776) = eomgen_runtime::trig::sin_cos(q2);
+    let (w782, w776) = eomgen_core::trig::sin_cos(q2);
     let w778 = F64x4::mul_add::<
         A,
     >(F64x4::from(m3), F64x4::from(c3_x), F64x4::from(w747));
@@ -4691,9 +4690,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o3_z), F64x4::from(w1511), F64x4::from(w1611));
     let w1613 = w1609 + w1612;
-    let (w1643, w1616) = eomgen_runtime::trig::sin_cos(q0);
-    let (w1625, w1618) = eomgen_runtime::trig::sin_cos(gamma);
-    let (w1629, w1620) = eomgen_runtime::trig::sin_cos(psi);
+    let (w1643, w1616) = eomgen_core::trig::sin_cos(q0);
+    let (w1625, w1618) = eomgen_core::trig::sin_cos(gamma);
+    let (w1629, w1620) = eomgen_core::trig::sin_cos(psi);
     let w1621 = w1618 * w1620;
     let w1627 = w1625 * gamma_dot;
     let w1631 = w1629 * psi_dot;
@@ -4791,7 +4790,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w1670), F64x4::from(w1698), F64x4::from(w1706));
     let w1708 = w1687 + w1707;
-    let (w1717, w1710) = eomgen_runtime::trig::sin_cos(delta);
+    let (w1717, w1710) = eomgen_core::trig::sin_cos(delta);
     let w1711 = w1710 * w1620;
     let w1715 = w1629 * a_a_x;
     let w1716 = F64x4::mul_sub::<
@@ -6590,7 +6589,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         F64x4::from(w3051),
     ];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
     p: &Params,
@@ -6599,7 +6598,7 @@ pub fn energies(
     base: &BaseMotion,
 ) -> Energies {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { energies_fma(p, q, qd, base) };
     }
     energies_portable(p, q, qd, base)
@@ -6616,7 +6615,7 @@ pub fn energies_portable(
 /// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn energies_fma(
@@ -6754,11 +6753,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w47, w4) = eomgen_runtime::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w47, w4) = eomgen_core::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
+    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -6833,7 +6832,7 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * m2;
-    let (w153, w145) = eomgen_runtime::trig::sin_cos(q1);
+    let (w153, w145) = eomgen_core::trig::sin_cos(q1);
     let w149 = w72 * o2_y;
     let w150 = A::mul_sub(w68, o2_z, w149);
     let w151 = w65 + w150;
@@ -6881,7 +6880,7 @@ fn energies_with<A: MulAdd>(
     let w223 = A::mul_add(w167, w221, w215);
     let w225 = A::mul_add(0.5, w223, w197);
     let w227 = 0.5 * m3;
-    let (w237, w229) = eomgen_runtime::trig::sin_cos(q2);
+    let (w237, w229) = eomgen_core::trig::sin_cos(q2);
     let w233 = w167 * o3_y;
     let w234 = A::mul_sub(w162, o3_z, w233);
     let w235 = w160 + w234;
@@ -6929,7 +6928,7 @@ fn energies_with<A: MulAdd>(
     let w307 = A::mul_add(w251, w305, w299);
     let w309 = A::mul_add(0.5, w307, w281);
     let w311 = 0.5 * m4;
-    let (w321, w313) = eomgen_runtime::trig::sin_cos(q3);
+    let (w321, w313) = eomgen_core::trig::sin_cos(q3);
     let w317 = w251 * o4_y;
     let w318 = A::mul_sub(w247, o4_z, w317);
     let w319 = w244 + w318;
@@ -6977,7 +6976,7 @@ fn energies_with<A: MulAdd>(
     let w391 = A::mul_add(w335, w389, w383);
     let w393 = A::mul_add(0.5, w391, w365);
     let w395 = 0.5 * m5;
-    let (w405, w397) = eomgen_runtime::trig::sin_cos(q4);
+    let (w405, w397) = eomgen_core::trig::sin_cos(q4);
     let w401 = w335 * o5_y;
     let w402 = A::mul_sub(w330, o5_z, w401);
     let w403 = w328 + w402;
@@ -7025,7 +7024,7 @@ fn energies_with<A: MulAdd>(
     let w475 = A::mul_add(w419, w473, w467);
     let w477 = A::mul_add(0.5, w475, w449);
     let w479 = 0.5 * m6;
-    let (w489, w481) = eomgen_runtime::trig::sin_cos(q5);
+    let (w489, w481) = eomgen_core::trig::sin_cos(q5);
     let w485 = w419 * o6_y;
     let w486 = A::mul_sub(w415, o6_z, w485);
     let w487 = w412 + w486;
@@ -7073,7 +7072,7 @@ fn energies_with<A: MulAdd>(
     let w559 = A::mul_add(w503, w557, w551);
     let w561 = A::mul_add(0.5, w559, w533);
     let w563 = 0.5 * m7;
-    let (w573, w565) = eomgen_runtime::trig::sin_cos(q6);
+    let (w573, w565) = eomgen_core::trig::sin_cos(q6);
     let w569 = w503 * o7_y;
     let w570 = A::mul_sub(w498, o7_z, w569);
     let w571 = w496 + w570;
@@ -7121,7 +7120,7 @@ fn energies_with<A: MulAdd>(
     let w643 = A::mul_add(w587, w641, w635);
     let w645 = A::mul_add(0.5, w643, w617);
     let w647 = 0.5 * m8;
-    let (w657, w649) = eomgen_runtime::trig::sin_cos(q7);
+    let (w657, w649) = eomgen_core::trig::sin_cos(q7);
     let w653 = w587 * o8_y;
     let w654 = A::mul_sub(w583, o8_z, w653);
     let w655 = w580 + w654;
@@ -7449,74 +7448,33 @@ fn energies_with<A: MulAdd>(
         potential: w1143,
     }
 }
-/// The model with its parameters: a [`Dynamics`] evaluated by the emitted code.
+/// The model with its parameters, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Chain8 {
     pub params: Params,
 }
-/// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-fn to_array(v: &[f64]) -> [f64; DOF] {
-    debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-    let mut out = [0.0; DOF];
-    let k = v.len().min(DOF);
-    out[..k].copy_from_slice(&v[..k]);
-    out
-}
-impl Dynamics for Chain8 {
-    fn dof(&self) -> usize {
-        DOF
-    }
-    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-    /// only then).
+impl EmittedModel<DOF> for Chain8 {
     fn mass_matrix_and_bias(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        mass_matrix: &mut DMatrix<f64>,
-        bias: &mut DVector<f64>,
+        mass_matrix: &mut [[f64; DOF]; DOF],
+        bias: &mut [f64; DOF],
     ) {
-        let mut j = [[0.0; DOF]; DOF];
-        let mut f = [0.0; DOF];
-        mass_matrix_and_bias(
-            &self.params,
-            &to_array(q),
-            &to_array(qd),
-            base,
-            &mut j,
-            &mut f,
-        );
-        if mass_matrix.shape() != (DOF, DOF) {
-            mass_matrix.resize_mut(DOF, DOF, 0.0);
-        }
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-        if bias.len() != DOF {
-            bias.resize_vertically_mut(DOF, 0.0);
-        }
-        bias.as_mut_slice().copy_from_slice(&f);
+        mass_matrix_and_bias(&self.params, q, qd, base, mass_matrix, bias)
     }
-    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-        energies(&self.params, &to_array(q), &to_array(qd), base)
+    fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+        energies(&self.params, q, qd, base)
     }
     fn mass_matrix_and_bias_x4(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        base: &[BaseMotion; 4],
-        mass_matrix: &mut [f64],
-        bias: &mut [f64],
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
     ) {
-        let mut j = [[F64x4::ZERO; DOF]; DOF];
-        let mut f = [F64x4::ZERO; DOF];
-        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-        mass_matrix_and_bias_x4(
-            &self.params,
-            &q,
-            &qd,
-            &BaseMotionX4::from_motions(base),
-            &mut j,
-            &mut f,
-        );
-        lanes::scatter(&j, &f, mass_matrix, bias);
+        mass_matrix_and_bias_x4(&self.params, q, qd, base, mass_matrix, bias)
     }
 }

@@ -2,18 +2,17 @@
 //! Equations of motion of `chain_8` (fixed: every parameter baked to its default), emitted from the IR `generated/ir/chain_8_fixed.json`.
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
-//! code without allocation; [`Chain8Fixed`] implements [`Dynamics`].
+//! code without allocation; [`Chain8Fixed`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 2451 (CasADi: 2467), of which 1274 in 637 multiply-adds
 //! - `energies`: 995 (CasADi: 997), of which 618 in 309 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_runtime::fused::Fused;
-use eomgen_runtime::fused::{MulAdd, Unfused};
-use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-use nalgebra::{DMatrix, DVector};
+use eomgen_core::fused::Fused;
+use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
+use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "chain_8";
 /// The model file, relative to the repository root.
@@ -28,7 +27,7 @@ pub const COORDINATES: [&str; DOF] = ["q1", "q2", "q3", "q4", "q5", "q6", "q7", 
 pub const PARAMETER_COUNT: usize = 0;
 /// The runtime parameters, in IR order (empty in fixed mode).
 pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [];
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     q: &[f64; DOF],
@@ -38,7 +37,7 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_fma(q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(q, qd, base, mass_matrix, bias)
@@ -56,7 +55,7 @@ pub fn mass_matrix_and_bias_portable(
 /// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
@@ -90,10 +89,10 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w508, w2) = eomgen_runtime::trig::sin_cos(q1);
-    let (w266, w6) = eomgen_runtime::trig::sin_cos(q3);
-    let (w84, w10) = eomgen_runtime::trig::sin_cos(q5);
-    let (w18, w15) = eomgen_runtime::trig::sin_cos(q7);
+    let (w508, w2) = eomgen_core::trig::sin_cos(q1);
+    let (w266, w6) = eomgen_core::trig::sin_cos(q3);
+    let (w84, w10) = eomgen_core::trig::sin_cos(q5);
+    let (w18, w15) = eomgen_core::trig::sin_cos(q7);
     let w19 = -0.0002390805406442464 * w18;
     let w20 = A::mul_sub(0.0029223545294420955, w15, w19);
     let w22 = -0.0002390805406442464 * w15;
@@ -115,7 +114,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w48 = w47 - w43;
     let w49 = 0.01253708160065685 + w48;
     let w51 = w49 + 0.10242961303943436;
-    let (w61, w54) = eomgen_runtime::trig::sin_cos(q6);
+    let (w61, w54) = eomgen_core::trig::sin_cos(q6);
     let w56 = 0.104496111672 + w35;
     let w58 = w56 + 0.10290801528799999;
     let w59 = w54 * w58;
@@ -234,7 +233,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w227 = w226 - w222;
     let w228 = 0.004255280055998733 + w227;
     let w230 = w228 + 0.13090440628970504;
-    let (w239, w233) = eomgen_runtime::trig::sin_cos(q4);
+    let (w239, w233) = eomgen_core::trig::sin_cos(q4);
     let w235 = 0.030845560159999997 + w209;
     let w237 = w235 + 0.486036297275;
     let w241 = 0.009691665952 + w215;
@@ -405,7 +404,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w469 = w468 - w464;
     let w470 = 0.0064683287567841915 + w469;
     let w472 = w470 + 0.19790658406769704;
-    let (w481, w475) = eomgen_runtime::trig::sin_cos(q2);
+    let (w481, w475) = eomgen_core::trig::sin_cos(q2);
     let w477 = 0.047873648832 + w451;
     let w479 = w477 + 0.66609074415;
     let w483 = 0.015275487456 + w457;
@@ -917,9 +916,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1209 = 0.181965 * w1124;
     let w1210 = A::mul_sub(-0.0213003, w1114, w1209);
     let w1211 = w1207 + w1210;
-    let (w1241, w1214) = eomgen_runtime::trig::sin_cos(q0);
-    let (w1223, w1216) = eomgen_runtime::trig::sin_cos(gamma);
-    let (w1227, w1218) = eomgen_runtime::trig::sin_cos(psi);
+    let (w1241, w1214) = eomgen_core::trig::sin_cos(q0);
+    let (w1223, w1216) = eomgen_core::trig::sin_cos(gamma);
+    let (w1227, w1218) = eomgen_core::trig::sin_cos(psi);
     let w1219 = w1216 * w1218;
     let w1225 = w1223 * gamma_dot;
     let w1229 = w1227 * psi_dot;
@@ -971,7 +970,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1305 = w1257 * w1304;
     let w1306 = A::mul_sub(w1268, w1297, w1305);
     let w1307 = w1286 + w1306;
-    let (w1317, w1310) = eomgen_runtime::trig::sin_cos(delta);
+    let (w1317, w1310) = eomgen_core::trig::sin_cos(delta);
     let w1311 = w1310 * w1218;
     let w1315 = w1227 * a_a_x;
     let w1316 = A::mul_sub(w1311, a_a_y, w1315);
@@ -1905,7 +1904,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w2696, w2718, w2719, w2720, w2721, w2722, w2723, w2724];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -1915,7 +1914,7 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
@@ -1933,7 +1932,7 @@ pub fn mass_matrix_and_bias_x4_portable(
 /// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
@@ -1967,10 +1966,10 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w508, w2) = eomgen_runtime::trig::sin_cos(q1);
-    let (w266, w6) = eomgen_runtime::trig::sin_cos(q3);
-    let (w84, w10) = eomgen_runtime::trig::sin_cos(q5);
-    let (w18, w15) = eomgen_runtime::trig::sin_cos(q7);
+    let (w508, w2) = eomgen_core::trig::sin_cos(q1);
+    let (w266, w6) = eomgen_core::trig::sin_cos(q3);
+    let (w84, w10) = eomgen_core::trig::sin_cos(q5);
+    let (w18, w15) = eomgen_core::trig::sin_cos(q7);
     let w19 = -0.0002390805406442464 * w18;
     let w20 = F64x4::mul_sub::<
         A,
@@ -2000,7 +1999,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w48 = w47 - w43;
     let w49 = 0.01253708160065685 + w48;
     let w51 = w49 + 0.10242961303943436;
-    let (w61, w54) = eomgen_runtime::trig::sin_cos(q6);
+    let (w61, w54) = eomgen_core::trig::sin_cos(q6);
     let w56 = 0.104496111672 + w35;
     let w58 = w56 + 0.10290801528799999;
     let w59 = w54 * w58;
@@ -2155,7 +2154,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w227 = w226 - w222;
     let w228 = 0.004255280055998733 + w227;
     let w230 = w228 + 0.13090440628970504;
-    let (w239, w233) = eomgen_runtime::trig::sin_cos(q4);
+    let (w239, w233) = eomgen_core::trig::sin_cos(q4);
     let w235 = 0.030845560159999997 + w209;
     let w237 = w235 + 0.486036297275;
     let w241 = 0.009691665952 + w215;
@@ -2382,7 +2381,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w469 = w468 - w464;
     let w470 = 0.0064683287567841915 + w469;
     let w472 = w470 + 0.19790658406769704;
-    let (w481, w475) = eomgen_runtime::trig::sin_cos(q2);
+    let (w481, w475) = eomgen_core::trig::sin_cos(q2);
     let w477 = 0.047873648832 + w451;
     let w479 = w477 + 0.66609074415;
     let w483 = 0.015275487456 + w457;
@@ -3218,9 +3217,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(-0.0213003), F64x4::from(w1114), F64x4::from(w1209));
     let w1211 = w1207 + w1210;
-    let (w1241, w1214) = eomgen_runtime::trig::sin_cos(q0);
-    let (w1223, w1216) = eomgen_runtime::trig::sin_cos(gamma);
-    let (w1227, w1218) = eomgen_runtime::trig::sin_cos(psi);
+    let (w1241, w1214) = eomgen_core::trig::sin_cos(q0);
+    let (w1223, w1216) = eomgen_core::trig::sin_cos(gamma);
+    let (w1227, w1218) = eomgen_core::trig::sin_cos(psi);
     let w1219 = w1216 * w1218;
     let w1225 = w1223 * gamma_dot;
     let w1229 = w1227 * psi_dot;
@@ -3318,7 +3317,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w1268), F64x4::from(w1297), F64x4::from(w1305));
     let w1307 = w1286 + w1306;
-    let (w1317, w1310) = eomgen_runtime::trig::sin_cos(delta);
+    let (w1317, w1310) = eomgen_core::trig::sin_cos(delta);
     let w1311 = w1310 * w1218;
     let w1315 = w1227 * a_a_x;
     let w1316 = F64x4::mul_sub::<
@@ -5133,11 +5132,11 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         F64x4::from(w2724),
     ];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { energies_fma(q, qd, base) };
     }
     energies_portable(q, qd, base)
@@ -5153,7 +5152,7 @@ pub fn energies_portable(
 /// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn energies_fma(
@@ -5180,11 +5179,11 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w45, w2) = eomgen_runtime::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_runtime::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w45, w2) = eomgen_core::trig::sin_cos(q0);
+    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
+    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_runtime::trig::sin_cos(delta);
+    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -5258,7 +5257,7 @@ fn energies_with<A: MulAdd>(
     let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
     let w140 = A::mul_add(0.2839705, w110, w139);
-    let (w151, w143) = eomgen_runtime::trig::sin_cos(q1);
+    let (w151, w143) = eomgen_core::trig::sin_cos(q1);
     let w147 = 0.00743383 * w71;
     let w148 = A::mul_sub(-0.0126972, w67, w147);
     let w149 = w63 + w148;
@@ -5305,7 +5304,7 @@ fn energies_with<A: MulAdd>(
     let w219 = A::mul_add(0.00209671, w166, w216);
     let w221 = A::mul_add(w166, w219, w213);
     let w223 = A::mul_add(0.5, w221, w195);
-    let (w234, w226) = eomgen_runtime::trig::sin_cos(q2);
+    let (w234, w226) = eomgen_core::trig::sin_cos(q2);
     let w230 = 0.0277725 * w166;
     let w231 = A::mul_sub(-0.0213003, w161, w230);
     let w232 = w158 + w231;
@@ -5352,7 +5351,7 @@ fn energies_with<A: MulAdd>(
     let w302 = A::mul_add(0.0040916, w249, w299);
     let w304 = A::mul_add(w249, w302, w296);
     let w306 = A::mul_add(0.5, w304, w278);
-    let (w317, w309) = eomgen_runtime::trig::sin_cos(q3);
+    let (w317, w309) = eomgen_core::trig::sin_cos(q3);
     let w313 = -0.000684701 * w249;
     let w314 = A::mul_sub(-0.00793863, w245, w313);
     let w315 = w241 + w314;
@@ -5399,7 +5398,7 @@ fn energies_with<A: MulAdd>(
     let w385 = A::mul_add(0.00372729, w332, w382);
     let w387 = A::mul_add(w332, w385, w379);
     let w389 = A::mul_add(0.5, w387, w361);
-    let (w400, w392) = eomgen_runtime::trig::sin_cos(q4);
+    let (w400, w392) = eomgen_core::trig::sin_cos(q4);
     let w396 = 0.000288215 * w332;
     let w397 = A::mul_sub(0.000649558, w327, w396);
     let w398 = w324 + w397;
@@ -5446,7 +5445,7 @@ fn energies_with<A: MulAdd>(
     let w468 = A::mul_add(0.00247646, w415, w465);
     let w470 = A::mul_add(w415, w468, w462);
     let w472 = A::mul_add(0.5, w470, w444);
-    let (w483, w475) = eomgen_runtime::trig::sin_cos(q5);
+    let (w483, w475) = eomgen_core::trig::sin_cos(q5);
     let w479 = 0.0269378 * w415;
     let w480 = A::mul_sub(-0.0227777, w411, w479);
     let w481 = w407 + w480;
@@ -5493,7 +5492,7 @@ fn energies_with<A: MulAdd>(
     let w551 = A::mul_add(0.000242139, w498, w548);
     let w553 = A::mul_add(w498, w551, w545);
     let w555 = A::mul_add(0.5, w553, w527);
-    let (w566, w558) = eomgen_runtime::trig::sin_cos(q6);
+    let (w566, w558) = eomgen_core::trig::sin_cos(q6);
     let w562 = 0.0287169 * w498;
     let w563 = A::mul_sub(-0.00174688, w493, w562);
     let w564 = w490 + w563;
@@ -5540,7 +5539,7 @@ fn energies_with<A: MulAdd>(
     let w634 = A::mul_add(0.00344232, w581, w631);
     let w636 = A::mul_add(w581, w634, w628);
     let w638 = A::mul_add(0.5, w636, w610);
-    let (w649, w641) = eomgen_runtime::trig::sin_cos(q7);
+    let (w649, w641) = eomgen_core::trig::sin_cos(q7);
     let w645 = 0.0152625 * w581;
     let w646 = A::mul_sub(-0.0191503, w577, w645);
     let w647 = w573 + w646;
@@ -5860,64 +5859,31 @@ fn energies_with<A: MulAdd>(
         potential: w1134,
     }
 }
-/// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
+/// The model with every parameter at its default, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Chain8Fixed;
-/// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-fn to_array(v: &[f64]) -> [f64; DOF] {
-    debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-    let mut out = [0.0; DOF];
-    let k = v.len().min(DOF);
-    out[..k].copy_from_slice(&v[..k]);
-    out
-}
-impl Dynamics for Chain8Fixed {
-    fn dof(&self) -> usize {
-        DOF
-    }
-    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-    /// only then).
+impl EmittedModel<DOF> for Chain8Fixed {
     fn mass_matrix_and_bias(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        mass_matrix: &mut DMatrix<f64>,
-        bias: &mut DVector<f64>,
+        mass_matrix: &mut [[f64; DOF]; DOF],
+        bias: &mut [f64; DOF],
     ) {
-        let mut j = [[0.0; DOF]; DOF];
-        let mut f = [0.0; DOF];
-        mass_matrix_and_bias(&to_array(q), &to_array(qd), base, &mut j, &mut f);
-        if mass_matrix.shape() != (DOF, DOF) {
-            mass_matrix.resize_mut(DOF, DOF, 0.0);
-        }
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-        if bias.len() != DOF {
-            bias.resize_vertically_mut(DOF, 0.0);
-        }
-        bias.as_mut_slice().copy_from_slice(&f);
+        mass_matrix_and_bias(q, qd, base, mass_matrix, bias)
     }
-    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-        energies(&to_array(q), &to_array(qd), base)
+    fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+        energies(q, qd, base)
     }
     fn mass_matrix_and_bias_x4(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        base: &[BaseMotion; 4],
-        mass_matrix: &mut [f64],
-        bias: &mut [f64],
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
     ) {
-        let mut j = [[F64x4::ZERO; DOF]; DOF];
-        let mut f = [F64x4::ZERO; DOF];
-        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-        mass_matrix_and_bias_x4(
-            &q,
-            &qd,
-            &BaseMotionX4::from_motions(base),
-            &mut j,
-            &mut f,
-        );
-        lanes::scatter(&j, &f, mass_matrix, bias);
+        mass_matrix_and_bias_x4(q, qd, base, mass_matrix, bias)
     }
 }

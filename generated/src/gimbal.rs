@@ -2,18 +2,17 @@
 //! Equations of motion of `gimbal` (parametric: the model's parameters are runtime inputs), emitted from the IR `generated/ir/gimbal.json`.
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
-//! code without allocation; [`Gimbal`] implements [`Dynamics`].
+//! code without allocation; [`Gimbal`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 581 (CasADi: 589), of which 338 in 169 multiply-adds
 //! - `energies`: 363 (CasADi: 365), of which 216 in 108 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_runtime::fused::Fused;
-use eomgen_runtime::fused::{MulAdd, Unfused};
-use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-use nalgebra::{DMatrix, DVector};
+use eomgen_core::fused::Fused;
+use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
+use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "gimbal";
 /// The model file, relative to the repository root.
@@ -321,7 +320,7 @@ impl Params {
         ]
     }
 }
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     p: &Params,
@@ -332,7 +331,7 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(p, q, qd, base, mass_matrix, bias)
@@ -351,7 +350,7 @@ pub fn mass_matrix_and_bias_portable(
 /// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
@@ -438,7 +437,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5 = d_c_y * d_c_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w10, w25) = eomgen_runtime::trig::sin_cos(q3);
+    let (w10, w25) = eomgen_core::trig::sin_cos(q3);
     let w14 = d_f_x * d_f_x;
     let w16 = d_f_y * d_f_y;
     let w17 = w14 + w16;
@@ -456,7 +455,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w42 = w41 * w25;
     let w43 = A::mul_add(w31, w10, w42);
     let w44 = w8 + w43;
-    let (w46, w61) = eomgen_runtime::trig::sin_cos(q2);
+    let (w46, w61) = eomgen_core::trig::sin_cos(q2);
     let w50 = d_d_x * d_d_x;
     let w52 = d_d_y * d_d_y;
     let w53 = w50 + w52;
@@ -494,9 +493,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w115 = A::mul_add(m2, w113, I2_xx);
     let w117 = w20 - w14;
     let w119 = A::mul_add(mR2, w117, IR2_xx);
-    let (w149, w122) = eomgen_runtime::trig::sin_cos(q0);
-    let (w131, w124) = eomgen_runtime::trig::sin_cos(gamma);
-    let (w135, w126) = eomgen_runtime::trig::sin_cos(psi);
+    let (w149, w122) = eomgen_core::trig::sin_cos(q0);
+    let (w131, w124) = eomgen_core::trig::sin_cos(gamma);
+    let (w135, w126) = eomgen_core::trig::sin_cos(psi);
     let w127 = w124 * w126;
     let w133 = w131 * gamma_dot;
     let w137 = w135 * psi_dot;
@@ -548,7 +547,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w212 = w165 * w211;
     let w213 = A::mul_sub(w176, w204, w212);
     let w214 = w193 + w213;
-    let (w223, w216) = eomgen_runtime::trig::sin_cos(delta);
+    let (w223, w216) = eomgen_core::trig::sin_cos(delta);
     let w217 = w216 * w126;
     let w221 = w135 * a_a_x;
     let w222 = A::mul_sub(w217, a_a_y, w221);
@@ -767,7 +766,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w538 = A::mul_add(w46, w505, w537);
     let w539 = w434 + w538;
     let w540 = -w539;
-    let (w545, w543) = eomgen_runtime::trig::sin_cos(q1);
+    let (w545, w543) = eomgen_core::trig::sin_cos(q1);
     let w546 = w545 * w155;
     let w547 = A::mul_add(w543, w147, w546);
     let w549 = w545 * w163;
@@ -847,7 +846,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w540, w624, w638, w652];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -858,7 +857,7 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
@@ -877,7 +876,7 @@ pub fn mass_matrix_and_bias_x4_portable(
 /// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
@@ -964,7 +963,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w5 = d_c_y * d_c_y;
     let w6 = w3 + w5;
     let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
-    let (w10, w25) = eomgen_runtime::trig::sin_cos(q3);
+    let (w10, w25) = eomgen_core::trig::sin_cos(q3);
     let w14 = d_f_x * d_f_x;
     let w16 = d_f_y * d_f_y;
     let w17 = w14 + w16;
@@ -988,7 +987,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w42 = w41 * w25;
     let w43 = F64x4::mul_add::<A>(F64x4::from(w31), F64x4::from(w10), F64x4::from(w42));
     let w44 = w8 + w43;
-    let (w46, w61) = eomgen_runtime::trig::sin_cos(q2);
+    let (w46, w61) = eomgen_core::trig::sin_cos(q2);
     let w50 = d_d_x * d_d_x;
     let w52 = d_d_y * d_d_y;
     let w53 = w50 + w52;
@@ -1044,9 +1043,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w119 = F64x4::mul_add::<
         A,
     >(F64x4::from(mR2), F64x4::from(w117), F64x4::from(IR2_xx));
-    let (w149, w122) = eomgen_runtime::trig::sin_cos(q0);
-    let (w131, w124) = eomgen_runtime::trig::sin_cos(gamma);
-    let (w135, w126) = eomgen_runtime::trig::sin_cos(psi);
+    let (w149, w122) = eomgen_core::trig::sin_cos(q0);
+    let (w131, w124) = eomgen_core::trig::sin_cos(gamma);
+    let (w135, w126) = eomgen_core::trig::sin_cos(psi);
     let w127 = w124 * w126;
     let w133 = w131 * gamma_dot;
     let w137 = w135 * psi_dot;
@@ -1144,7 +1143,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w176), F64x4::from(w204), F64x4::from(w212));
     let w214 = w193 + w213;
-    let (w223, w216) = eomgen_runtime::trig::sin_cos(delta);
+    let (w223, w216) = eomgen_core::trig::sin_cos(delta);
     let w217 = w216 * w126;
     let w221 = w135 * a_a_x;
     let w222 = F64x4::mul_sub::<
@@ -1549,7 +1548,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w46), F64x4::from(w505), F64x4::from(w537));
     let w539 = w434 + w538;
     let w540 = -w539;
-    let (w545, w543) = eomgen_runtime::trig::sin_cos(q1);
+    let (w545, w543) = eomgen_core::trig::sin_cos(q1);
     let w546 = w545 * w155;
     let w547 = F64x4::mul_add::<
         A,
@@ -1691,7 +1690,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     ];
     *bias = [F64x4::from(w540), F64x4::from(w624), F64x4::from(w638), F64x4::from(w652)];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
     p: &Params,
@@ -1700,7 +1699,7 @@ pub fn energies(
     base: &BaseMotion,
 ) -> Energies {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { energies_fma(p, q, qd, base) };
     }
     energies_portable(p, q, qd, base)
@@ -1717,7 +1716,7 @@ pub fn energies_portable(
 /// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn energies_fma(
@@ -1794,11 +1793,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w47, w4) = eomgen_runtime::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w47, w4) = eomgen_core::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
+    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -1873,7 +1872,7 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * mR1;
-    let (w147, w145) = eomgen_runtime::trig::sin_cos(q1);
+    let (w147, w145) = eomgen_core::trig::sin_cos(q1);
     let w148 = w147 * w63;
     let w149 = A::mul_add(w145, w45, w148);
     let w151 = w147 * w60;
@@ -1912,7 +1911,7 @@ fn energies_with<A: MulAdd>(
     let w208 = A::mul_add(w156, w206, w200);
     let w210 = A::mul_add(0.5, w208, w182);
     let w212 = 0.5 * m2;
-    let (w216, w214) = eomgen_runtime::trig::sin_cos(q2);
+    let (w216, w214) = eomgen_core::trig::sin_cos(q2);
     let w217 = w216 * w72;
     let w218 = A::mul_add(w214, w68, w217);
     let w222 = w216 * w68;
@@ -1951,7 +1950,7 @@ fn energies_with<A: MulAdd>(
     let w277 = A::mul_add(w223, w275, w269);
     let w279 = A::mul_add(0.5, w277, w251);
     let w281 = 0.5 * mR2;
-    let (w285, w283) = eomgen_runtime::trig::sin_cos(q3);
+    let (w285, w283) = eomgen_core::trig::sin_cos(q3);
     let w286 = w285 * w72;
     let w287 = A::mul_add(w283, w68, w286);
     let w291 = w285 * w68;
@@ -2046,74 +2045,33 @@ fn energies_with<A: MulAdd>(
         potential: w426,
     }
 }
-/// The model with its parameters: a [`Dynamics`] evaluated by the emitted code.
+/// The model with its parameters, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Gimbal {
     pub params: Params,
 }
-/// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-fn to_array(v: &[f64]) -> [f64; DOF] {
-    debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-    let mut out = [0.0; DOF];
-    let k = v.len().min(DOF);
-    out[..k].copy_from_slice(&v[..k]);
-    out
-}
-impl Dynamics for Gimbal {
-    fn dof(&self) -> usize {
-        DOF
-    }
-    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-    /// only then).
+impl EmittedModel<DOF> for Gimbal {
     fn mass_matrix_and_bias(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        mass_matrix: &mut DMatrix<f64>,
-        bias: &mut DVector<f64>,
+        mass_matrix: &mut [[f64; DOF]; DOF],
+        bias: &mut [f64; DOF],
     ) {
-        let mut j = [[0.0; DOF]; DOF];
-        let mut f = [0.0; DOF];
-        mass_matrix_and_bias(
-            &self.params,
-            &to_array(q),
-            &to_array(qd),
-            base,
-            &mut j,
-            &mut f,
-        );
-        if mass_matrix.shape() != (DOF, DOF) {
-            mass_matrix.resize_mut(DOF, DOF, 0.0);
-        }
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-        if bias.len() != DOF {
-            bias.resize_vertically_mut(DOF, 0.0);
-        }
-        bias.as_mut_slice().copy_from_slice(&f);
+        mass_matrix_and_bias(&self.params, q, qd, base, mass_matrix, bias)
     }
-    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-        energies(&self.params, &to_array(q), &to_array(qd), base)
+    fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+        energies(&self.params, q, qd, base)
     }
     fn mass_matrix_and_bias_x4(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        base: &[BaseMotion; 4],
-        mass_matrix: &mut [f64],
-        bias: &mut [f64],
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
     ) {
-        let mut j = [[F64x4::ZERO; DOF]; DOF];
-        let mut f = [F64x4::ZERO; DOF];
-        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-        mass_matrix_and_bias_x4(
-            &self.params,
-            &q,
-            &qd,
-            &BaseMotionX4::from_motions(base),
-            &mut j,
-            &mut f,
-        );
-        lanes::scatter(&j, &f, mass_matrix, bias);
+        mass_matrix_and_bias_x4(&self.params, q, qd, base, mass_matrix, bias)
     }
 }

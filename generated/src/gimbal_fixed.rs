@@ -2,18 +2,17 @@
 //! Equations of motion of `gimbal` (fixed: every parameter baked to its default), emitted from the IR `generated/ir/gimbal_fixed.json`.
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
-//! code without allocation; [`GimbalFixed`] implements [`Dynamics`].
+//! code without allocation; [`GimbalFixed`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 517 (CasADi: 519), of which 310 in 155 multiply-adds
 //! - `energies`: 355 (CasADi: 357), of which 216 in 108 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_runtime::fused::Fused;
-use eomgen_runtime::fused::{MulAdd, Unfused};
-use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-use nalgebra::{DMatrix, DVector};
+use eomgen_core::fused::Fused;
+use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
+use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "gimbal";
 /// The model file, relative to the repository root.
@@ -28,7 +27,7 @@ pub const COORDINATES: [&str; DOF] = ["alpha", "alpha_m", "beta", "beta_m"];
 pub const PARAMETER_COUNT: usize = 0;
 /// The runtime parameters, in IR order (empty in fixed mode).
 pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [];
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     q: &[f64; DOF],
@@ -38,7 +37,7 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_fma(q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(q, qd, base, mass_matrix, bias)
@@ -56,7 +55,7 @@ pub fn mass_matrix_and_bias_portable(
 /// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
@@ -90,7 +89,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w3, w6) = eomgen_runtime::trig::sin_cos(q3);
+    let (w3, w6) = eomgen_core::trig::sin_cos(q3);
     let w7 = -9.28e-8 * w6;
     let w8 = A::mul_add(0.0006010048, w3, w7);
     let w12 = 0.0006010108000000001 * w6;
@@ -98,7 +97,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w14 = w13 * w6;
     let w15 = A::mul_add(w8, w3, w14);
     let w16 = 0.01503 + w15;
-    let (w19, w22) = eomgen_runtime::trig::sin_cos(q2);
+    let (w19, w22) = eomgen_core::trig::sin_cos(q2);
     let w23 = 0.0002884 * w22;
     let w24 = A::mul_add(0.003016, w19, w23);
     let w28 = 0.0051184 * w22;
@@ -110,9 +109,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w37 = A::mul_add(-0.0001692, w19, w36);
     let w41 = 1.8800000000000002e-6 * w6;
     let w42 = A::mul_add(-2.4199999999999997e-6, w3, w41);
-    let (w75, w48) = eomgen_runtime::trig::sin_cos(q0);
-    let (w57, w50) = eomgen_runtime::trig::sin_cos(gamma);
-    let (w61, w52) = eomgen_runtime::trig::sin_cos(psi);
+    let (w75, w48) = eomgen_core::trig::sin_cos(q0);
+    let (w57, w50) = eomgen_core::trig::sin_cos(gamma);
+    let (w61, w52) = eomgen_core::trig::sin_cos(psi);
     let w53 = w50 * w52;
     let w59 = w57 * gamma_dot;
     let w63 = w61 * psi_dot;
@@ -164,7 +163,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w139 = w91 * w138;
     let w140 = A::mul_sub(w102, w131, w139);
     let w141 = w120 + w140;
-    let (w151, w144) = eomgen_runtime::trig::sin_cos(delta);
+    let (w151, w144) = eomgen_core::trig::sin_cos(delta);
     let w145 = w144 * w52;
     let w149 = w61 * a_a_x;
     let w150 = A::mul_sub(w145, a_a_y, w149);
@@ -375,7 +374,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w482 = A::mul_add(w19, w449, w481);
     let w483 = w371 + w482;
     let w484 = -w483;
-    let (w488, w486) = eomgen_runtime::trig::sin_cos(q1);
+    let (w488, w486) = eomgen_core::trig::sin_cos(q1);
     let w489 = w488 * w81;
     let w490 = A::mul_add(w486, w73, w489);
     let w492 = w488 * w89;
@@ -453,7 +452,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w484, w568, w582, w596];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -463,7 +462,7 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
@@ -481,7 +480,7 @@ pub fn mass_matrix_and_bias_x4_portable(
 /// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
@@ -515,7 +514,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w3, w6) = eomgen_runtime::trig::sin_cos(q3);
+    let (w3, w6) = eomgen_core::trig::sin_cos(q3);
     let w7 = -9.28e-8 * w6;
     let w8 = F64x4::mul_add::<
         A,
@@ -527,7 +526,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w14 = w13 * w6;
     let w15 = F64x4::mul_add::<A>(F64x4::from(w8), F64x4::from(w3), F64x4::from(w14));
     let w16 = 0.01503 + w15;
-    let (w19, w22) = eomgen_runtime::trig::sin_cos(q2);
+    let (w19, w22) = eomgen_core::trig::sin_cos(q2);
     let w23 = 0.0002884 * w22;
     let w24 = F64x4::mul_add::<
         A,
@@ -547,9 +546,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w42 = F64x4::mul_add::<
         A,
     >(F64x4::from(-2.4199999999999997e-6), F64x4::from(w3), F64x4::from(w41));
-    let (w75, w48) = eomgen_runtime::trig::sin_cos(q0);
-    let (w57, w50) = eomgen_runtime::trig::sin_cos(gamma);
-    let (w61, w52) = eomgen_runtime::trig::sin_cos(psi);
+    let (w75, w48) = eomgen_core::trig::sin_cos(q0);
+    let (w57, w50) = eomgen_core::trig::sin_cos(gamma);
+    let (w61, w52) = eomgen_core::trig::sin_cos(psi);
     let w53 = w50 * w52;
     let w59 = w57 * gamma_dot;
     let w63 = w61 * psi_dot;
@@ -637,7 +636,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w102), F64x4::from(w131), F64x4::from(w139));
     let w141 = w120 + w140;
-    let (w151, w144) = eomgen_runtime::trig::sin_cos(delta);
+    let (w151, w144) = eomgen_core::trig::sin_cos(delta);
     let w145 = w144 * w52;
     let w149 = w61 * a_a_x;
     let w150 = F64x4::mul_sub::<
@@ -1032,7 +1031,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w19), F64x4::from(w449), F64x4::from(w481));
     let w483 = w371 + w482;
     let w484 = -w483;
-    let (w488, w486) = eomgen_runtime::trig::sin_cos(q1);
+    let (w488, w486) = eomgen_core::trig::sin_cos(q1);
     let w489 = w488 * w81;
     let w490 = F64x4::mul_add::<
         A,
@@ -1182,11 +1181,11 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     ];
     *bias = [F64x4::from(w484), F64x4::from(w568), F64x4::from(w582), F64x4::from(w596)];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { energies_fma(q, qd, base) };
     }
     energies_portable(q, qd, base)
@@ -1202,7 +1201,7 @@ pub fn energies_portable(
 /// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn energies_fma(
@@ -1229,11 +1228,11 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w45, w2) = eomgen_runtime::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_runtime::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w45, w2) = eomgen_core::trig::sin_cos(q0);
+    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
+    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_runtime::trig::sin_cos(delta);
+    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -1307,7 +1306,7 @@ fn energies_with<A: MulAdd>(
     let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
     let w140 = A::mul_add(0.6, w110, w139);
-    let (w145, w143) = eomgen_runtime::trig::sin_cos(q1);
+    let (w145, w143) = eomgen_core::trig::sin_cos(q1);
     let w146 = w145 * w61;
     let w147 = A::mul_add(w143, w43, w146);
     let w150 = w145 * w58;
@@ -1345,7 +1344,7 @@ fn energies_with<A: MulAdd>(
     let w203 = A::mul_add(2.8e-5, w155, w200);
     let w205 = A::mul_add(w155, w203, w197);
     let w207 = A::mul_add(0.5, w205, w180);
-    let (w213, w211) = eomgen_runtime::trig::sin_cos(q2);
+    let (w213, w211) = eomgen_core::trig::sin_cos(q2);
     let w214 = w213 * w71;
     let w215 = A::mul_add(w211, w67, w214);
     let w218 = w213 * w67;
@@ -1383,7 +1382,7 @@ fn energies_with<A: MulAdd>(
     let w269 = A::mul_add(0.005, w219, w266);
     let w271 = A::mul_add(w219, w269, w263);
     let w273 = A::mul_add(0.5, w271, w246);
-    let (w279, w277) = eomgen_runtime::trig::sin_cos(q3);
+    let (w279, w277) = eomgen_core::trig::sin_cos(q3);
     let w280 = w279 * w71;
     let w281 = A::mul_add(w277, w67, w280);
     let w285 = w279 * w67;
@@ -1474,64 +1473,31 @@ fn energies_with<A: MulAdd>(
         potential: w415,
     }
 }
-/// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
+/// The model with every parameter at its default, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct GimbalFixed;
-/// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-fn to_array(v: &[f64]) -> [f64; DOF] {
-    debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-    let mut out = [0.0; DOF];
-    let k = v.len().min(DOF);
-    out[..k].copy_from_slice(&v[..k]);
-    out
-}
-impl Dynamics for GimbalFixed {
-    fn dof(&self) -> usize {
-        DOF
-    }
-    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-    /// only then).
+impl EmittedModel<DOF> for GimbalFixed {
     fn mass_matrix_and_bias(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        mass_matrix: &mut DMatrix<f64>,
-        bias: &mut DVector<f64>,
+        mass_matrix: &mut [[f64; DOF]; DOF],
+        bias: &mut [f64; DOF],
     ) {
-        let mut j = [[0.0; DOF]; DOF];
-        let mut f = [0.0; DOF];
-        mass_matrix_and_bias(&to_array(q), &to_array(qd), base, &mut j, &mut f);
-        if mass_matrix.shape() != (DOF, DOF) {
-            mass_matrix.resize_mut(DOF, DOF, 0.0);
-        }
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-        if bias.len() != DOF {
-            bias.resize_vertically_mut(DOF, 0.0);
-        }
-        bias.as_mut_slice().copy_from_slice(&f);
+        mass_matrix_and_bias(q, qd, base, mass_matrix, bias)
     }
-    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-        energies(&to_array(q), &to_array(qd), base)
+    fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+        energies(q, qd, base)
     }
     fn mass_matrix_and_bias_x4(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        base: &[BaseMotion; 4],
-        mass_matrix: &mut [f64],
-        bias: &mut [f64],
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
     ) {
-        let mut j = [[F64x4::ZERO; DOF]; DOF];
-        let mut f = [F64x4::ZERO; DOF];
-        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-        mass_matrix_and_bias_x4(
-            &q,
-            &qd,
-            &BaseMotionX4::from_motions(base),
-            &mut j,
-            &mut f,
-        );
-        lanes::scatter(&j, &f, mass_matrix, bias);
+        mass_matrix_and_bias_x4(q, qd, base, mass_matrix, bias)
     }
 }

@@ -4,7 +4,7 @@
 //! SHA-256 matches.
 #![allow(clippy::all)]
 use std::fmt;
-use eomgen_runtime::Dynamics;
+use eomgen_core::{Dynamics, Emitted};
 pub mod chain_16;
 pub mod chain_16_fixed;
 pub mod chain_24;
@@ -1033,15 +1033,20 @@ fn construct_chain_16(
             found: values.len(),
         })?;
     Ok(
-        Box::new(chain_16::Chain16 {
-            params: chain_16::Params::from_values(values),
-        }),
+        Box::new(
+            Emitted::<
+                _,
+                { chain_16::DOF },
+            >(chain_16::Chain16 {
+                params: chain_16::Params::from_values(values),
+            }),
+        ),
     )
 }
 fn construct_chain_16_fixed(
     _values: &[f64],
 ) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
-    Ok(Box::new(chain_16_fixed::Chain16Fixed))
+    Ok(Box::new(Emitted::<_, { chain_16_fixed::DOF }>(chain_16_fixed::Chain16Fixed)))
 }
 fn construct_chain_24(
     values: &[f64],
@@ -1054,15 +1059,20 @@ fn construct_chain_24(
             found: values.len(),
         })?;
     Ok(
-        Box::new(chain_24::Chain24 {
-            params: chain_24::Params::from_values(values),
-        }),
+        Box::new(
+            Emitted::<
+                _,
+                { chain_24::DOF },
+            >(chain_24::Chain24 {
+                params: chain_24::Params::from_values(values),
+            }),
+        ),
     )
 }
 fn construct_chain_24_fixed(
     _values: &[f64],
 ) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
-    Ok(Box::new(chain_24_fixed::Chain24Fixed))
+    Ok(Box::new(Emitted::<_, { chain_24_fixed::DOF }>(chain_24_fixed::Chain24Fixed)))
 }
 fn construct_chain_4(
     values: &[f64],
@@ -1075,15 +1085,20 @@ fn construct_chain_4(
             found: values.len(),
         })?;
     Ok(
-        Box::new(chain_4::Chain4 {
-            params: chain_4::Params::from_values(values),
-        }),
+        Box::new(
+            Emitted::<
+                _,
+                { chain_4::DOF },
+            >(chain_4::Chain4 {
+                params: chain_4::Params::from_values(values),
+            }),
+        ),
     )
 }
 fn construct_chain_4_fixed(
     _values: &[f64],
 ) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
-    Ok(Box::new(chain_4_fixed::Chain4Fixed))
+    Ok(Box::new(Emitted::<_, { chain_4_fixed::DOF }>(chain_4_fixed::Chain4Fixed)))
 }
 fn construct_chain_8(
     values: &[f64],
@@ -1096,15 +1111,20 @@ fn construct_chain_8(
             found: values.len(),
         })?;
     Ok(
-        Box::new(chain_8::Chain8 {
-            params: chain_8::Params::from_values(values),
-        }),
+        Box::new(
+            Emitted::<
+                _,
+                { chain_8::DOF },
+            >(chain_8::Chain8 {
+                params: chain_8::Params::from_values(values),
+            }),
+        ),
     )
 }
 fn construct_chain_8_fixed(
     _values: &[f64],
 ) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
-    Ok(Box::new(chain_8_fixed::Chain8Fixed))
+    Ok(Box::new(Emitted::<_, { chain_8_fixed::DOF }>(chain_8_fixed::Chain8Fixed)))
 }
 fn construct_gimbal(
     values: &[f64],
@@ -1117,15 +1137,20 @@ fn construct_gimbal(
             found: values.len(),
         })?;
     Ok(
-        Box::new(gimbal::Gimbal {
-            params: gimbal::Params::from_values(values),
-        }),
+        Box::new(
+            Emitted::<
+                _,
+                { gimbal::DOF },
+            >(gimbal::Gimbal {
+                params: gimbal::Params::from_values(values),
+            }),
+        ),
     )
 }
 fn construct_gimbal_fixed(
     _values: &[f64],
 ) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
-    Ok(Box::new(gimbal_fixed::GimbalFixed))
+    Ok(Box::new(Emitted::<_, { gimbal_fixed::DOF }>(gimbal_fixed::GimbalFixed)))
 }
 fn construct_manip_t2(
     values: &[f64],
@@ -1138,15 +1163,20 @@ fn construct_manip_t2(
             found: values.len(),
         })?;
     Ok(
-        Box::new(manip_t2::ManipT2 {
-            params: manip_t2::Params::from_values(values),
-        }),
+        Box::new(
+            Emitted::<
+                _,
+                { manip_t2::DOF },
+            >(manip_t2::ManipT2 {
+                params: manip_t2::Params::from_values(values),
+            }),
+        ),
     )
 }
 fn construct_manip_t2_fixed(
     _values: &[f64],
 ) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
-    Ok(Box::new(manip_t2_fixed::ManipT2Fixed))
+    Ok(Box::new(Emitted::<_, { manip_t2_fixed::DOF }>(manip_t2_fixed::ManipT2Fixed)))
 }
 fn construct_pendulum_t1(
     values: &[f64],
@@ -1159,15 +1189,24 @@ fn construct_pendulum_t1(
             found: values.len(),
         })?;
     Ok(
-        Box::new(pendulum_t1::PendulumT1 {
-            params: pendulum_t1::Params::from_values(values),
-        }),
+        Box::new(
+            Emitted::<
+                _,
+                { pendulum_t1::DOF },
+            >(pendulum_t1::PendulumT1 {
+                params: pendulum_t1::Params::from_values(values),
+            }),
+        ),
     )
 }
 fn construct_pendulum_t1_fixed(
     _values: &[f64],
 ) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
-    Ok(Box::new(pendulum_t1_fixed::PendulumT1Fixed))
+    Ok(
+        Box::new(
+            Emitted::<_, { pendulum_t1_fixed::DOF }>(pendulum_t1_fixed::PendulumT1Fixed),
+        ),
+    )
 }
 fn construct_pendulum_t3(
     values: &[f64],
@@ -1180,13 +1219,22 @@ fn construct_pendulum_t3(
             found: values.len(),
         })?;
     Ok(
-        Box::new(pendulum_t3::PendulumT3 {
-            params: pendulum_t3::Params::from_values(values),
-        }),
+        Box::new(
+            Emitted::<
+                _,
+                { pendulum_t3::DOF },
+            >(pendulum_t3::PendulumT3 {
+                params: pendulum_t3::Params::from_values(values),
+            }),
+        ),
     )
 }
 fn construct_pendulum_t3_fixed(
     _values: &[f64],
 ) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
-    Ok(Box::new(pendulum_t3_fixed::PendulumT3Fixed))
+    Ok(
+        Box::new(
+            Emitted::<_, { pendulum_t3_fixed::DOF }>(pendulum_t3_fixed::PendulumT3Fixed),
+        ),
+    )
 }

@@ -2,7 +2,7 @@
 //! Equations of motion of `manip_t2` (parametric: the model's parameters are runtime inputs), emitted from the IR `generated/ir/manip_t2.json`.
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
-//! code without allocation; [`ManipT2`] implements [`Dynamics`].
+//! code without allocation; [`ManipT2`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 1545 (CasADi: 1566), of which 934 in 467 multiply-adds
@@ -10,11 +10,10 @@
 //! - `load_generalized_force`: 749 (CasADi: 749), of which 500 in 250 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_runtime::fused::Fused;
-use eomgen_runtime::fused::{MulAdd, Unfused};
-use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-use nalgebra::{DMatrix, DVector};
+use eomgen_core::fused::Fused;
+use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
+use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "manip_t2";
 /// The model file, relative to the repository root.
@@ -144,7 +143,7 @@ impl Params {
         ]
     }
 }
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     p: &Params,
@@ -155,7 +154,7 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(p, q, qd, base, mass_matrix, bias)
@@ -174,7 +173,7 @@ pub fn mass_matrix_and_bias_portable(
 /// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
@@ -229,17 +228,17 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3 = c1_z * c1_z;
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
-    let w7 = eomgen_runtime::trig::cos(q1);
-    let w9 = eomgen_runtime::trig::cos(q3);
+    let w7 = eomgen_core::trig::cos(q1);
+    let w9 = eomgen_core::trig::cos(q3);
     let w13 = c2_z * c2_z;
     let w14 = m2 * w13;
     let w15 = I2_yy + w14;
-    let w17 = eomgen_runtime::trig::cos(q6);
-    let w19 = eomgen_runtime::trig::cos(q8);
+    let w17 = eomgen_core::trig::cos(q6);
+    let w19 = eomgen_core::trig::cos(q8);
     let w20 = w19 * w15;
     let w22 = -q8;
-    let w23 = eomgen_runtime::trig::sin(w22);
-    let (w25, w30) = eomgen_runtime::trig::sin_cos(q9);
+    let w23 = eomgen_core::trig::sin(w22);
+    let (w25, w30) = eomgen_core::trig::sin_cos(q9);
     let w27 = I2_xx + w14;
     let w28 = w25 * w27;
     let w32 = w30 * I2_zz;
@@ -259,8 +258,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w47 = w41 + w46;
     let w48 = w15 + w47;
     let w50 = -q6;
-    let w51 = eomgen_runtime::trig::sin(w50);
-    let (w53, w61) = eomgen_runtime::trig::sin_cos(q7);
+    let w51 = eomgen_core::trig::sin(w50);
+    let (w53, w61) = eomgen_core::trig::sin_cos(q7);
     let w54 = w25 * I2_zz;
     let w56 = w30 * w27;
     let w57 = w56 * w25;
@@ -328,7 +327,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w141 = l1_z * l1_z;
     let w142 = w139 * w141;
     let w143 = w137 + w142;
-    let (w150, w145) = eomgen_runtime::trig::sin_cos(q5);
+    let (w150, w145) = eomgen_core::trig::sin_cos(q5);
     let w146 = w42 + w133;
     let w148 = A::mul_add(w122, l2_z, w146);
     let w152 = w53 * w127;
@@ -340,8 +339,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w158 = w143 + w157;
     let w159 = w5 + w158;
     let w161 = -q3;
-    let w162 = eomgen_runtime::trig::sin(w161);
-    let (w200, w164) = eomgen_runtime::trig::sin_cos(q4);
+    let w162 = eomgen_core::trig::sin(w161);
+    let (w200, w164) = eomgen_core::trig::sin_cos(q4);
     let w166 = w17 * w71;
     let w167 = A::mul_add(w51, w48, w166);
     let w170 = w17 * w117;
@@ -461,8 +460,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w329 = w316 + w328;
     let w330 = w5 + w329;
     let w332 = -q1;
-    let w333 = eomgen_runtime::trig::sin(w332);
-    let (w351, w335) = eomgen_runtime::trig::sin_cos(q2);
+    let w333 = eomgen_core::trig::sin(w332);
+    let (w351, w335) = eomgen_core::trig::sin_cos(q2);
     let w337 = w9 * w205;
     let w338 = A::mul_add(w162, w159, w337);
     let w341 = w9 * w309;
@@ -807,13 +806,13 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w851 = -w785;
     let w852 = -w182;
     let w853 = -w752;
-    let (w861, w857) = eomgen_runtime::trig::sin_cos(psi);
+    let (w861, w857) = eomgen_core::trig::sin_cos(psi);
     let w859 = w857 * psi_dot;
     let w863 = w861 * delta_ddot;
     let w864 = A::mul_add(delta_dot, w859, w863);
     let w865 = gamma_ddot - w864;
-    let (w868, w877) = eomgen_runtime::trig::sin_cos(q0);
-    let (w873, w870) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w868, w877) = eomgen_core::trig::sin_cos(q0);
+    let (w873, w870) = eomgen_core::trig::sin_cos(gamma);
     let w871 = w870 * w857;
     let w874 = w873 * psi_dot;
     let w875 = A::mul_sub(w871, delta_dot, w874);
@@ -829,7 +828,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w890 = w886 * w889;
     let w891 = A::mul_sub(w883, w887, w890);
     let w892 = A::mul_add(I1_yy, w865, w891);
-    let (w900, w897) = eomgen_runtime::trig::sin_cos(delta);
+    let (w900, w897) = eomgen_core::trig::sin_cos(delta);
     let w898 = w897 * w861;
     let w901 = w900 * w873;
     let w902 = A::mul_add(w898, w870, w901);
@@ -1309,7 +1308,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w1603, w1606, w1607, w1572, w1608, w1609, w1494, w1610, w1411, w1611];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -1320,7 +1319,7 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
@@ -1339,7 +1338,7 @@ pub fn mass_matrix_and_bias_x4_portable(
 /// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
@@ -1394,17 +1393,17 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3 = c1_z * c1_z;
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
-    let w7 = eomgen_runtime::trig::cos(q1);
-    let w9 = eomgen_runtime::trig::cos(q3);
+    let w7 = eomgen_core::trig::cos(q1);
+    let w9 = eomgen_core::trig::cos(q3);
     let w13 = c2_z * c2_z;
     let w14 = m2 * w13;
     let w15 = I2_yy + w14;
-    let w17 = eomgen_runtime::trig::cos(q6);
-    let w19 = eomgen_runtime::trig::cos(q8);
+    let w17 = eomgen_core::trig::cos(q6);
+    let w19 = eomgen_core::trig::cos(q8);
     let w20 = w19 * w15;
     let w22 = -q8;
-    let w23 = eomgen_runtime::trig::sin(w22);
-    let (w25, w30) = eomgen_runtime::trig::sin_cos(q9);
+    let w23 = eomgen_core::trig::sin(w22);
+    let (w25, w30) = eomgen_core::trig::sin_cos(q9);
     let w27 = I2_xx + w14;
     let w28 = w25 * w27;
     let w32 = w30 * I2_zz;
@@ -1424,8 +1423,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w47 = w41 + w46;
     let w48 = w15 + w47;
     let w50 = -q6;
-    let w51 = eomgen_runtime::trig::sin(w50);
-    let (w53, w61) = eomgen_runtime::trig::sin_cos(q7);
+    let w51 = eomgen_core::trig::sin(w50);
+    let (w53, w61) = eomgen_core::trig::sin_cos(q7);
     let w54 = w25 * I2_zz;
     let w56 = w30 * w27;
     let w57 = w56 * w25;
@@ -1511,7 +1510,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w141 = l1_z * l1_z;
     let w142 = w139 * w141;
     let w143 = w137 + w142;
-    let (w150, w145) = eomgen_runtime::trig::sin_cos(q5);
+    let (w150, w145) = eomgen_core::trig::sin_cos(q5);
     let w146 = w42 + w133;
     let w148 = F64x4::mul_add::<
         A,
@@ -1529,8 +1528,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w158 = w143 + w157;
     let w159 = w5 + w158;
     let w161 = -q3;
-    let w162 = eomgen_runtime::trig::sin(w161);
-    let (w200, w164) = eomgen_runtime::trig::sin_cos(q4);
+    let w162 = eomgen_core::trig::sin(w161);
+    let (w200, w164) = eomgen_core::trig::sin_cos(q4);
     let w166 = w17 * w71;
     let w167 = F64x4::mul_add::<
         A,
@@ -1730,8 +1729,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w329 = w316 + w328;
     let w330 = w5 + w329;
     let w332 = -q1;
-    let w333 = eomgen_runtime::trig::sin(w332);
-    let (w351, w335) = eomgen_runtime::trig::sin_cos(q2);
+    let w333 = eomgen_core::trig::sin(w332);
+    let (w351, w335) = eomgen_core::trig::sin_cos(q2);
     let w337 = w9 * w205;
     let w338 = F64x4::mul_add::<
         A,
@@ -2404,15 +2403,15 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w851 = -w785;
     let w852 = -w182;
     let w853 = -w752;
-    let (w861, w857) = eomgen_runtime::trig::sin_cos(psi);
+    let (w861, w857) = eomgen_core::trig::sin_cos(psi);
     let w859 = w857 * psi_dot;
     let w863 = w861 * delta_ddot;
     let w864 = F64x4::mul_add::<
         A,
     >(F64x4::from(delta_dot), F64x4::from(w859), F64x4::from(w863));
     let w865 = gamma_ddot - w864;
-    let (w868, w877) = eomgen_runtime::trig::sin_cos(q0);
-    let (w873, w870) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w868, w877) = eomgen_core::trig::sin_cos(q0);
+    let (w873, w870) = eomgen_core::trig::sin_cos(gamma);
     let w871 = w870 * w857;
     let w874 = w873 * psi_dot;
     let w875 = F64x4::mul_sub::<
@@ -2440,7 +2439,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w892 = F64x4::mul_add::<
         A,
     >(F64x4::from(I1_yy), F64x4::from(w865), F64x4::from(w891));
-    let (w900, w897) = eomgen_runtime::trig::sin_cos(delta);
+    let (w900, w897) = eomgen_core::trig::sin_cos(delta);
     let w898 = w897 * w861;
     let w901 = w900 * w873;
     let w902 = F64x4::mul_add::<
@@ -3507,7 +3506,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         F64x4::from(w1611),
     ];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
     p: &Params,
@@ -3516,7 +3515,7 @@ pub fn energies(
     base: &BaseMotion,
 ) -> Energies {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { energies_fma(p, q, qd, base) };
     }
     energies_portable(p, q, qd, base)
@@ -3533,7 +3532,7 @@ pub fn energies_portable(
 /// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn energies_fma(
@@ -3579,11 +3578,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w32, w4) = eomgen_runtime::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w32, w4) = eomgen_core::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
+    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -3635,11 +3634,11 @@ fn energies_with<A: MulAdd>(
     let w99 = A::mul_add(w95, w97, w92);
     let w100 = 0.5 * w99;
     let w101 = A::mul_add(w2, w84, w100);
-    let (w108, w103) = eomgen_runtime::trig::sin_cos(q2);
+    let (w108, w103) = eomgen_core::trig::sin_cos(q2);
     let w106 = A::mul_add(w52, l1_z, w46);
-    let w110 = eomgen_runtime::trig::cos(q1);
+    let w110 = eomgen_core::trig::cos(q1);
     let w112 = -q1;
-    let w113 = eomgen_runtime::trig::sin(w112);
+    let w113 = eomgen_core::trig::sin(w112);
     let w115 = A::neg_mul_add(w75, l1_z, w63);
     let w116 = w113 * w115;
     let w117 = A::mul_sub(w110, w82, w116);
@@ -3674,11 +3673,11 @@ fn energies_with<A: MulAdd>(
     let w158 = I1_zz * w157;
     let w160 = A::mul_add(w157, w158, w154);
     let w162 = A::mul_add(0.5, w160, w149);
-    let (w168, w164) = eomgen_runtime::trig::sin_cos(q4);
+    let (w168, w164) = eomgen_core::trig::sin_cos(q4);
     let w166 = A::mul_add(w124, l1_z, w119);
-    let w170 = eomgen_runtime::trig::cos(q3);
+    let w170 = eomgen_core::trig::cos(q3);
     let w172 = -q3;
-    let w173 = eomgen_runtime::trig::sin(w172);
+    let w173 = eomgen_core::trig::sin(w172);
     let w175 = A::neg_mul_add(w138, l1_z, w130);
     let w176 = w173 * w175;
     let w177 = A::mul_sub(w170, w145, w176);
@@ -3714,7 +3713,7 @@ fn energies_with<A: MulAdd>(
     let w220 = A::mul_add(w217, w218, w214);
     let w222 = A::mul_add(0.5, w220, w209);
     let w224 = 0.5 * m2;
-    let (w230, w226) = eomgen_runtime::trig::sin_cos(q5);
+    let (w230, w226) = eomgen_core::trig::sin_cos(q5);
     let w228 = A::mul_add(w184, l1_z, w179);
     let w231 = w230 * w205;
     let w232 = A::mul_sub(w226, w228, w231);
@@ -3741,11 +3740,11 @@ fn energies_with<A: MulAdd>(
     let w266 = I2_zz * w264;
     let w268 = A::mul_add(w264, w266, w261);
     let w270 = A::mul_add(0.5, w268, w254);
-    let (w277, w272) = eomgen_runtime::trig::sin_cos(q7);
+    let (w277, w272) = eomgen_core::trig::sin_cos(q7);
     let w275 = A::mul_add(w234, l2_z, w232);
-    let w279 = eomgen_runtime::trig::cos(q6);
+    let w279 = eomgen_core::trig::cos(q6);
     let w281 = -q6;
-    let w282 = eomgen_runtime::trig::sin(w281);
+    let w282 = eomgen_core::trig::sin(w281);
     let w284 = A::neg_mul_add(w243, l2_z, w240);
     let w285 = w282 * w284;
     let w286 = A::mul_sub(w279, w250, w285);
@@ -3780,11 +3779,11 @@ fn energies_with<A: MulAdd>(
     let w327 = I2_zz * w326;
     let w329 = A::mul_add(w326, w327, w323);
     let w331 = A::mul_add(0.5, w329, w318);
-    let (w337, w333) = eomgen_runtime::trig::sin_cos(q9);
+    let (w337, w333) = eomgen_core::trig::sin_cos(q9);
     let w335 = A::mul_add(w293, l2_z, w288);
-    let w339 = eomgen_runtime::trig::cos(q8);
+    let w339 = eomgen_core::trig::cos(q8);
     let w341 = -q8;
-    let w342 = eomgen_runtime::trig::sin(w341);
+    let w342 = eomgen_core::trig::sin(w341);
     let w344 = A::neg_mul_add(w307, l2_z, w299);
     let w345 = w342 * w344;
     let w346 = A::mul_sub(w339, w314, w345);
@@ -3970,7 +3969,7 @@ fn energies_with<A: MulAdd>(
 pub const LOAD_POINT_COUNT: usize = 2;
 /// The load points, in the order of the `load` input.
 pub const LOAD_POINTS: [&str; LOAD_POINT_COUNT] = ["end_m1", "end_m2"];
-/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn load_generalized_force(
     p: &Params,
@@ -3981,7 +3980,7 @@ pub fn load_generalized_force(
     generalized_force: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe {
             load_generalized_force_fma(p, q, qd, base, load, generalized_force)
         };
@@ -4002,7 +4001,7 @@ pub fn load_generalized_force_portable(
 /// [`load_generalized_force`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn load_generalized_force_fma(
@@ -4032,15 +4031,15 @@ fn load_generalized_force_with<A: MulAdd>(
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
     let Params { l1_z, l2_z, .. } = *p;
-    let (w78, w1) = eomgen_runtime::trig::sin_cos(q0);
-    let (w281, w3) = eomgen_runtime::trig::sin_cos(q1);
-    let (w42, w5) = eomgen_runtime::trig::sin_cos(q2);
-    let (w429, w7) = eomgen_runtime::trig::sin_cos(q3);
-    let (w43, w9) = eomgen_runtime::trig::sin_cos(q4);
-    let (w12, w19) = eomgen_runtime::trig::sin_cos(delta);
-    let (w14, w32) = eomgen_runtime::trig::sin_cos(psi);
+    let (w78, w1) = eomgen_core::trig::sin_cos(q0);
+    let (w281, w3) = eomgen_core::trig::sin_cos(q1);
+    let (w42, w5) = eomgen_core::trig::sin_cos(q2);
+    let (w429, w7) = eomgen_core::trig::sin_cos(q3);
+    let (w43, w9) = eomgen_core::trig::sin_cos(q4);
+    let (w12, w19) = eomgen_core::trig::sin_cos(delta);
+    let (w14, w32) = eomgen_core::trig::sin_cos(psi);
     let w15 = w12 * w14;
-    let (w20, w17) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w20, w17) = eomgen_core::trig::sin_cos(gamma);
     let w21 = w19 * w20;
     let w22 = A::mul_sub(w15, w17, w21);
     let w25 = w19 * w14;
@@ -4071,9 +4070,9 @@ fn load_generalized_force_with<A: MulAdd>(
     let w66 = w42 * w65;
     let w67 = A::mul_add(w5, w61, w66);
     let w68 = -q1;
-    let w69 = eomgen_runtime::trig::sin(w68);
+    let w69 = eomgen_core::trig::sin(w68);
     let w70 = -q3;
-    let w71 = eomgen_runtime::trig::sin(w70);
+    let w71 = eomgen_core::trig::sin(w70);
     let w72 = w71 * w38;
     let w74 = A::mul_add(w69, w72, w67);
     let w75 = A::mul_sub(w3, w46, w74);
@@ -4094,11 +4093,11 @@ fn load_generalized_force_with<A: MulAdd>(
     let w99 = A::mul_add(w93, load5, w98);
     let w102 = A::neg_mul_add(w14, load3, w99);
     let w103 = w92 + w102;
-    let (w143, w105) = eomgen_runtime::trig::sin_cos(q5);
-    let (w623, w107) = eomgen_runtime::trig::sin_cos(q6);
-    let (w128, w109) = eomgen_runtime::trig::sin_cos(q7);
-    let (w707, w111) = eomgen_runtime::trig::sin_cos(q8);
-    let (w129, w113) = eomgen_runtime::trig::sin_cos(q9);
+    let (w143, w105) = eomgen_core::trig::sin_cos(q5);
+    let (w623, w107) = eomgen_core::trig::sin_cos(q6);
+    let (w128, w109) = eomgen_core::trig::sin_cos(q7);
+    let (w707, w111) = eomgen_core::trig::sin_cos(q8);
+    let (w129, w113) = eomgen_core::trig::sin_cos(q9);
     let w118 = w28 * load7;
     let w119 = A::mul_add(w22, load8, w118);
     let w122 = A::mul_add(w33, load6, w119);
@@ -4109,9 +4108,9 @@ fn load_generalized_force_with<A: MulAdd>(
     let w131 = w128 * w130;
     let w132 = A::mul_sub(w109, w126, w131);
     let w134 = -q6;
-    let w135 = eomgen_runtime::trig::sin(w134);
+    let w135 = eomgen_core::trig::sin(w134);
     let w136 = -q8;
-    let w137 = eomgen_runtime::trig::sin(w136);
+    let w137 = eomgen_core::trig::sin(w136);
     let w138 = w137 * w124;
     let w139 = w135 * w138;
     let w140 = A::mul_sub(w107, w132, w139);
@@ -4520,99 +4519,53 @@ fn load_generalized_force_with<A: MulAdd>(
     let w775 = w760 + w774;
     *generalized_force = [w249, w363, w422, w488, w557, w601, w651, w700, w738, w775];
 }
-/// The model with its parameters: a [`Dynamics`] evaluated by the emitted code.
+/// The model with its parameters, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ManipT2 {
     pub params: Params,
 }
-/// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-fn to_array(v: &[f64]) -> [f64; DOF] {
-    debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-    let mut out = [0.0; DOF];
-    let k = v.len().min(DOF);
-    out[..k].copy_from_slice(&v[..k]);
-    out
-}
-impl Dynamics for ManipT2 {
-    fn dof(&self) -> usize {
-        DOF
-    }
-    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-    /// only then).
+impl EmittedModel<DOF> for ManipT2 {
     fn mass_matrix_and_bias(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        mass_matrix: &mut DMatrix<f64>,
-        bias: &mut DVector<f64>,
+        mass_matrix: &mut [[f64; DOF]; DOF],
+        bias: &mut [f64; DOF],
     ) {
-        let mut j = [[0.0; DOF]; DOF];
-        let mut f = [0.0; DOF];
-        mass_matrix_and_bias(
-            &self.params,
-            &to_array(q),
-            &to_array(qd),
-            base,
-            &mut j,
-            &mut f,
-        );
-        if mass_matrix.shape() != (DOF, DOF) {
-            mass_matrix.resize_mut(DOF, DOF, 0.0);
-        }
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-        if bias.len() != DOF {
-            bias.resize_vertically_mut(DOF, 0.0);
-        }
-        bias.as_mut_slice().copy_from_slice(&f);
+        mass_matrix_and_bias(&self.params, q, qd, base, mass_matrix, bias)
     }
-    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-        energies(&self.params, &to_array(q), &to_array(qd), base)
+    fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+        energies(&self.params, q, qd, base)
     }
     fn mass_matrix_and_bias_x4(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        base: &[BaseMotion; 4],
-        mass_matrix: &mut [f64],
-        bias: &mut [f64],
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
     ) {
-        let mut j = [[F64x4::ZERO; DOF]; DOF];
-        let mut f = [F64x4::ZERO; DOF];
-        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-        mass_matrix_and_bias_x4(
-            &self.params,
-            &q,
-            &qd,
-            &BaseMotionX4::from_motions(base),
-            &mut j,
-            &mut f,
-        );
-        lanes::scatter(&j, &f, mass_matrix, bias);
+        mass_matrix_and_bias_x4(&self.params, q, qd, base, mass_matrix, bias)
     }
-    fn load_point_count(&self) -> usize {
-        LOAD_POINT_COUNT
-    }
-    /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
+    const LOAD_POINT_COUNT: usize = LOAD_POINT_COUNT;
     fn load_generalized_force(
-        &mut self,
-        q: &[f64],
+        &self,
+        q: &[f64; DOF],
         base: &BaseMotion,
         load: &[f64],
-        out: &mut [f64],
+        generalized_force: &mut [f64; DOF],
     ) {
         let load: &[f64; 6 * LOAD_POINT_COUNT] = load
             .try_into()
             .expect("six load entries per load point");
-        let mut generalized_force = [0.0; DOF];
         load_generalized_force(
             &self.params,
-            &to_array(q),
+            q,
             &[0.0; DOF],
             base,
             load,
-            &mut generalized_force,
-        );
-        out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
+            generalized_force,
+        )
     }
 }

@@ -2,7 +2,7 @@
 //! Equations of motion of `manip_t2` (fixed: every parameter baked to its default), emitted from the IR `generated/ir/manip_t2_fixed.json`.
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
-//! code without allocation; [`ManipT2Fixed`] implements [`Dynamics`].
+//! code without allocation; [`ManipT2Fixed`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 1517 (CasADi: 1526), of which 940 in 470 multiply-adds
@@ -10,11 +10,10 @@
 //! - `load_generalized_force`: 749 (CasADi: 749), of which 500 in 250 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_runtime::fused::Fused;
-use eomgen_runtime::fused::{MulAdd, Unfused};
-use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-use nalgebra::{DMatrix, DVector};
+use eomgen_core::fused::Fused;
+use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
+use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "manip_t2";
 /// The model file, relative to the repository root.
@@ -40,7 +39,7 @@ pub const COORDINATES: [&str; DOF] = [
 pub const PARAMETER_COUNT: usize = 0;
 /// The runtime parameters, in IR order (empty in fixed mode).
 pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [];
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     q: &[f64; DOF],
@@ -50,7 +49,7 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_fma(q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(q, qd, base, mass_matrix, bias)
@@ -68,7 +67,7 @@ pub fn mass_matrix_and_bias_portable(
 /// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
@@ -102,14 +101,14 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let w2 = eomgen_runtime::trig::cos(q1);
-    let w4 = eomgen_runtime::trig::cos(q3);
-    let w7 = eomgen_runtime::trig::cos(q6);
-    let w9 = eomgen_runtime::trig::cos(q8);
+    let w2 = eomgen_core::trig::cos(q1);
+    let w4 = eomgen_core::trig::cos(q3);
+    let w7 = eomgen_core::trig::cos(q6);
+    let w9 = eomgen_core::trig::cos(q8);
     let w10 = 7.202880000000001e-5 * w9;
     let w12 = -q8;
-    let w13 = eomgen_runtime::trig::sin(w12);
-    let (w16, w20) = eomgen_runtime::trig::sin_cos(q9);
+    let w13 = eomgen_core::trig::sin(w12);
+    let (w16, w20) = eomgen_core::trig::sin_cos(q9);
     let w17 = 7.272000000000001e-5 * w16;
     let w21 = 7.488e-7 * w20;
     let w22 = w21 * w20;
@@ -124,8 +123,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w34 = w28 + w33;
     let w35 = 7.202880000000001e-5 + w34;
     let w37 = -q6;
-    let w38 = eomgen_runtime::trig::sin(w37);
-    let (w40, w48) = eomgen_runtime::trig::sin_cos(q7);
+    let w38 = eomgen_core::trig::sin(w37);
+    let (w40, w48) = eomgen_core::trig::sin_cos(q7);
     let w41 = 7.488e-7 * w16;
     let w43 = 7.272000000000001e-5 * w20;
     let w44 = w43 * w16;
@@ -188,7 +187,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w121 = w109 + w120;
     let w122 = 7.202880000000001e-5 + w121;
     let w124 = w122 + 0.0011519999999942399;
-    let (w132, w127) = eomgen_runtime::trig::sin_cos(q5);
+    let (w132, w127) = eomgen_core::trig::sin_cos(q5);
     let w128 = -0.00108 + w119;
     let w130 = w128 + -0.00432;
     let w134 = w40 * w112;
@@ -199,8 +198,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w139 = w124 + w138;
     let w140 = 0.0007063361166195261 + w139;
     let w142 = -q3;
-    let w143 = eomgen_runtime::trig::sin(w142);
-    let (w182, w145) = eomgen_runtime::trig::sin_cos(q4);
+    let w143 = eomgen_core::trig::sin(w142);
+    let (w182, w145) = eomgen_core::trig::sin_cos(q4);
     let w147 = w7 * w59;
     let w148 = A::mul_add(w38, w35, w147);
     let w151 = w7 * w103;
@@ -317,8 +316,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w303 = w291 + w302;
     let w304 = 0.0007063361166195261 + w303;
     let w306 = -q1;
-    let w307 = eomgen_runtime::trig::sin(w306);
-    let (w325, w309) = eomgen_runtime::trig::sin_cos(q2);
+    let w307 = eomgen_core::trig::sin(w306);
+    let (w325, w309) = eomgen_core::trig::sin_cos(q2);
     let w311 = w4 * w187;
     let w312 = A::mul_add(w143, w140, w311);
     let w315 = w4 * w285;
@@ -661,13 +660,13 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w821 = -w755;
     let w822 = -w163;
     let w823 = -w722;
-    let (w832, w828) = eomgen_runtime::trig::sin_cos(psi);
+    let (w832, w828) = eomgen_core::trig::sin_cos(psi);
     let w830 = w828 * psi_dot;
     let w834 = w832 * delta_ddot;
     let w835 = A::mul_add(delta_dot, w830, w834);
     let w836 = gamma_ddot - w835;
-    let (w839, w848) = eomgen_runtime::trig::sin_cos(q0);
-    let (w844, w841) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w839, w848) = eomgen_core::trig::sin_cos(q0);
+    let (w844, w841) = eomgen_core::trig::sin_cos(gamma);
     let w842 = w841 * w828;
     let w845 = w844 * psi_dot;
     let w846 = A::mul_sub(w842, delta_dot, w845);
@@ -683,7 +682,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w861 = w857 * w860;
     let w862 = A::mul_sub(w854, w858, w861);
     let w863 = A::mul_add(0.000180224066899, w836, w862);
-    let (w871, w868) = eomgen_runtime::trig::sin_cos(delta);
+    let (w871, w868) = eomgen_core::trig::sin_cos(delta);
     let w869 = w868 * w832;
     let w872 = w871 * w844;
     let w873 = A::mul_add(w869, w841, w872);
@@ -1154,7 +1153,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w1578, w1581, w1582, w1545, w1583, w1584, w1466, w1585, w1380, w1586];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -1164,7 +1163,7 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
@@ -1182,7 +1181,7 @@ pub fn mass_matrix_and_bias_x4_portable(
 /// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
@@ -1216,14 +1215,14 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let w2 = eomgen_runtime::trig::cos(q1);
-    let w4 = eomgen_runtime::trig::cos(q3);
-    let w7 = eomgen_runtime::trig::cos(q6);
-    let w9 = eomgen_runtime::trig::cos(q8);
+    let w2 = eomgen_core::trig::cos(q1);
+    let w4 = eomgen_core::trig::cos(q3);
+    let w7 = eomgen_core::trig::cos(q6);
+    let w9 = eomgen_core::trig::cos(q8);
     let w10 = 7.202880000000001e-5 * w9;
     let w12 = -q8;
-    let w13 = eomgen_runtime::trig::sin(w12);
-    let (w16, w20) = eomgen_runtime::trig::sin_cos(q9);
+    let w13 = eomgen_core::trig::sin(w12);
+    let (w16, w20) = eomgen_core::trig::sin_cos(q9);
     let w17 = 7.272000000000001e-5 * w16;
     let w21 = 7.488e-7 * w20;
     let w22 = w21 * w20;
@@ -1238,8 +1237,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w34 = w28 + w33;
     let w35 = 7.202880000000001e-5 + w34;
     let w37 = -q6;
-    let w38 = eomgen_runtime::trig::sin(w37);
-    let (w40, w48) = eomgen_runtime::trig::sin_cos(q7);
+    let w38 = eomgen_core::trig::sin(w37);
+    let (w40, w48) = eomgen_core::trig::sin_cos(q7);
     let w41 = 7.488e-7 * w16;
     let w43 = 7.272000000000001e-5 * w20;
     let w44 = w43 * w16;
@@ -1310,7 +1309,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w121 = w109 + w120;
     let w122 = 7.202880000000001e-5 + w121;
     let w124 = w122 + 0.0011519999999942399;
-    let (w132, w127) = eomgen_runtime::trig::sin_cos(q5);
+    let (w132, w127) = eomgen_core::trig::sin_cos(q5);
     let w128 = -0.00108 + w119;
     let w130 = w128 + -0.00432;
     let w134 = w40 * w112;
@@ -1325,8 +1324,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w139 = w124 + w138;
     let w140 = 0.0007063361166195261 + w139;
     let w142 = -q3;
-    let w143 = eomgen_runtime::trig::sin(w142);
-    let (w182, w145) = eomgen_runtime::trig::sin_cos(q4);
+    let w143 = eomgen_core::trig::sin(w142);
+    let (w182, w145) = eomgen_core::trig::sin_cos(q4);
     let w147 = w7 * w59;
     let w148 = F64x4::mul_add::<
         A,
@@ -1519,8 +1518,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w303 = w291 + w302;
     let w304 = 0.0007063361166195261 + w303;
     let w306 = -q1;
-    let w307 = eomgen_runtime::trig::sin(w306);
-    let (w325, w309) = eomgen_runtime::trig::sin_cos(q2);
+    let w307 = eomgen_core::trig::sin(w306);
+    let (w325, w309) = eomgen_core::trig::sin_cos(q2);
     let w311 = w4 * w187;
     let w312 = F64x4::mul_add::<
         A,
@@ -2185,15 +2184,15 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w821 = -w755;
     let w822 = -w163;
     let w823 = -w722;
-    let (w832, w828) = eomgen_runtime::trig::sin_cos(psi);
+    let (w832, w828) = eomgen_core::trig::sin_cos(psi);
     let w830 = w828 * psi_dot;
     let w834 = w832 * delta_ddot;
     let w835 = F64x4::mul_add::<
         A,
     >(F64x4::from(delta_dot), F64x4::from(w830), F64x4::from(w834));
     let w836 = gamma_ddot - w835;
-    let (w839, w848) = eomgen_runtime::trig::sin_cos(q0);
-    let (w844, w841) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w839, w848) = eomgen_core::trig::sin_cos(q0);
+    let (w844, w841) = eomgen_core::trig::sin_cos(gamma);
     let w842 = w841 * w828;
     let w845 = w844 * psi_dot;
     let w846 = F64x4::mul_sub::<
@@ -2221,7 +2220,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w863 = F64x4::mul_add::<
         A,
     >(F64x4::from(0.000180224066899), F64x4::from(w836), F64x4::from(w862));
-    let (w871, w868) = eomgen_runtime::trig::sin_cos(delta);
+    let (w871, w868) = eomgen_core::trig::sin_cos(delta);
     let w869 = w868 * w832;
     let w872 = w871 * w844;
     let w873 = F64x4::mul_add::<
@@ -3293,11 +3292,11 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         F64x4::from(w1586),
     ];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { energies_fma(q, qd, base) };
     }
     energies_portable(q, qd, base)
@@ -3313,7 +3312,7 @@ pub fn energies_portable(
 /// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn energies_fma(
@@ -3340,11 +3339,11 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w30, w2) = eomgen_runtime::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_runtime::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w30, w2) = eomgen_core::trig::sin_cos(q0);
+    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
+    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_runtime::trig::sin_cos(delta);
+    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -3396,11 +3395,11 @@ fn energies_with<A: MulAdd>(
     let w97 = A::mul_add(w93, w95, w90);
     let w98 = 0.5 * w97;
     let w99 = A::mul_add(0.0591876055935, w82, w98);
-    let (w106, w101) = eomgen_runtime::trig::sin_cos(q2);
+    let (w106, w101) = eomgen_core::trig::sin_cos(q2);
     let w104 = A::mul_add(-0.133333333333, w51, w44);
-    let w108 = eomgen_runtime::trig::cos(q1);
+    let w108 = eomgen_core::trig::cos(q1);
     let w110 = -q1;
-    let w111 = eomgen_runtime::trig::sin(w110);
+    let w111 = eomgen_core::trig::sin(w110);
     let w113 = A::neg_mul_add(-0.133333333333, w73, w61);
     let w114 = w111 * w113;
     let w115 = A::mul_sub(w108, w80, w114);
@@ -3435,11 +3434,11 @@ fn energies_with<A: MulAdd>(
     let w156 = 9.70676731736e-6 * w155;
     let w158 = A::mul_add(w155, w156, w152);
     let w160 = A::mul_add(0.5, w158, w147);
-    let (w166, w162) = eomgen_runtime::trig::sin_cos(q4);
+    let (w166, w162) = eomgen_core::trig::sin_cos(q4);
     let w164 = A::mul_add(-0.133333333333, w122, w117);
-    let w168 = eomgen_runtime::trig::cos(q3);
+    let w168 = eomgen_core::trig::cos(q3);
     let w170 = -q3;
-    let w171 = eomgen_runtime::trig::sin(w170);
+    let w171 = eomgen_core::trig::sin(w170);
     let w173 = A::neg_mul_add(-0.133333333333, w136, w128);
     let w174 = w171 * w173;
     let w175 = A::mul_sub(w168, w143, w174);
@@ -3474,7 +3473,7 @@ fn energies_with<A: MulAdd>(
     let w216 = 9.70676731736e-6 * w215;
     let w218 = A::mul_add(w215, w216, w212);
     let w220 = A::mul_add(0.5, w218, w207);
-    let (w227, w223) = eomgen_runtime::trig::sin_cos(q5);
+    let (w227, w223) = eomgen_core::trig::sin_cos(q5);
     let w225 = A::mul_add(-0.133333333333, w182, w177);
     let w228 = w227 * w203;
     let w229 = A::mul_sub(w223, w225, w228);
@@ -3501,11 +3500,11 @@ fn energies_with<A: MulAdd>(
     let w263 = 7.488e-7 * w261;
     let w265 = A::mul_add(w261, w263, w258);
     let w267 = A::mul_add(0.5, w265, w251);
-    let (w274, w269) = eomgen_runtime::trig::sin_cos(q7);
+    let (w274, w269) = eomgen_core::trig::sin_cos(q7);
     let w272 = A::mul_add(-0.1, w232, w229);
-    let w276 = eomgen_runtime::trig::cos(q6);
+    let w276 = eomgen_core::trig::cos(q6);
     let w278 = -q6;
-    let w279 = eomgen_runtime::trig::sin(w278);
+    let w279 = eomgen_core::trig::sin(w278);
     let w281 = A::neg_mul_add(-0.1, w240, w237);
     let w282 = w279 * w281;
     let w283 = A::mul_sub(w276, w247, w282);
@@ -3540,11 +3539,11 @@ fn energies_with<A: MulAdd>(
     let w324 = 7.488e-7 * w323;
     let w326 = A::mul_add(w323, w324, w320);
     let w328 = A::mul_add(0.5, w326, w315);
-    let (w334, w330) = eomgen_runtime::trig::sin_cos(q9);
+    let (w334, w330) = eomgen_core::trig::sin_cos(q9);
     let w332 = A::mul_add(-0.1, w290, w285);
-    let w336 = eomgen_runtime::trig::cos(q8);
+    let w336 = eomgen_core::trig::cos(q8);
     let w338 = -q8;
-    let w339 = eomgen_runtime::trig::sin(w338);
+    let w339 = eomgen_core::trig::sin(w338);
     let w341 = A::neg_mul_add(-0.1, w304, w296);
     let w342 = w339 * w341;
     let w343 = A::mul_sub(w336, w311, w342);
@@ -3728,7 +3727,7 @@ fn energies_with<A: MulAdd>(
 pub const LOAD_POINT_COUNT: usize = 2;
 /// The load points, in the order of the `load` input.
 pub const LOAD_POINTS: [&str; LOAD_POINT_COUNT] = ["end_m1", "end_m2"];
-/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn load_generalized_force(
     q: &[f64; DOF],
@@ -3738,7 +3737,7 @@ pub fn load_generalized_force(
     generalized_force: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe {
             load_generalized_force_fma(q, qd, base, load, generalized_force)
         };
@@ -3758,7 +3757,7 @@ pub fn load_generalized_force_portable(
 /// [`load_generalized_force`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn load_generalized_force_fma(
@@ -3785,15 +3784,15 @@ fn load_generalized_force_with<A: MulAdd>(
     let gamma = base.angles[2];
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
-    let (w78, w1) = eomgen_runtime::trig::sin_cos(q0);
-    let (w281, w3) = eomgen_runtime::trig::sin_cos(q1);
-    let (w42, w5) = eomgen_runtime::trig::sin_cos(q2);
-    let (w429, w7) = eomgen_runtime::trig::sin_cos(q3);
-    let (w43, w9) = eomgen_runtime::trig::sin_cos(q4);
-    let (w12, w19) = eomgen_runtime::trig::sin_cos(delta);
-    let (w14, w32) = eomgen_runtime::trig::sin_cos(psi);
+    let (w78, w1) = eomgen_core::trig::sin_cos(q0);
+    let (w281, w3) = eomgen_core::trig::sin_cos(q1);
+    let (w42, w5) = eomgen_core::trig::sin_cos(q2);
+    let (w429, w7) = eomgen_core::trig::sin_cos(q3);
+    let (w43, w9) = eomgen_core::trig::sin_cos(q4);
+    let (w12, w19) = eomgen_core::trig::sin_cos(delta);
+    let (w14, w32) = eomgen_core::trig::sin_cos(psi);
     let w15 = w12 * w14;
-    let (w20, w17) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w20, w17) = eomgen_core::trig::sin_cos(gamma);
     let w21 = w19 * w20;
     let w22 = A::mul_sub(w15, w17, w21);
     let w25 = w19 * w14;
@@ -3824,9 +3823,9 @@ fn load_generalized_force_with<A: MulAdd>(
     let w66 = w42 * w65;
     let w67 = A::mul_add(w5, w61, w66);
     let w68 = -q1;
-    let w69 = eomgen_runtime::trig::sin(w68);
+    let w69 = eomgen_core::trig::sin(w68);
     let w70 = -q3;
-    let w71 = eomgen_runtime::trig::sin(w70);
+    let w71 = eomgen_core::trig::sin(w70);
     let w72 = w71 * w38;
     let w74 = A::mul_add(w69, w72, w67);
     let w75 = A::mul_sub(w3, w46, w74);
@@ -3847,11 +3846,11 @@ fn load_generalized_force_with<A: MulAdd>(
     let w99 = A::mul_add(w93, load5, w98);
     let w102 = A::neg_mul_add(w14, load3, w99);
     let w103 = w92 + w102;
-    let (w143, w105) = eomgen_runtime::trig::sin_cos(q5);
-    let (w623, w107) = eomgen_runtime::trig::sin_cos(q6);
-    let (w128, w109) = eomgen_runtime::trig::sin_cos(q7);
-    let (w707, w111) = eomgen_runtime::trig::sin_cos(q8);
-    let (w129, w113) = eomgen_runtime::trig::sin_cos(q9);
+    let (w143, w105) = eomgen_core::trig::sin_cos(q5);
+    let (w623, w107) = eomgen_core::trig::sin_cos(q6);
+    let (w128, w109) = eomgen_core::trig::sin_cos(q7);
+    let (w707, w111) = eomgen_core::trig::sin_cos(q8);
+    let (w129, w113) = eomgen_core::trig::sin_cos(q9);
     let w118 = w28 * load7;
     let w119 = A::mul_add(w22, load8, w118);
     let w122 = A::mul_add(w33, load6, w119);
@@ -3862,9 +3861,9 @@ fn load_generalized_force_with<A: MulAdd>(
     let w131 = w128 * w130;
     let w132 = A::mul_sub(w109, w126, w131);
     let w134 = -q6;
-    let w135 = eomgen_runtime::trig::sin(w134);
+    let w135 = eomgen_core::trig::sin(w134);
     let w136 = -q8;
-    let w137 = eomgen_runtime::trig::sin(w136);
+    let w137 = eomgen_core::trig::sin(w136);
     let w138 = w137 * w124;
     let w139 = w135 * w138;
     let w140 = A::mul_sub(w107, w132, w139);
@@ -4273,88 +4272,44 @@ fn load_generalized_force_with<A: MulAdd>(
     let w775 = w760 + w774;
     *generalized_force = [w249, w363, w422, w488, w557, w601, w651, w700, w738, w775];
 }
-/// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
+/// The model with every parameter at its default, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ManipT2Fixed;
-/// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-fn to_array(v: &[f64]) -> [f64; DOF] {
-    debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-    let mut out = [0.0; DOF];
-    let k = v.len().min(DOF);
-    out[..k].copy_from_slice(&v[..k]);
-    out
-}
-impl Dynamics for ManipT2Fixed {
-    fn dof(&self) -> usize {
-        DOF
-    }
-    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-    /// only then).
+impl EmittedModel<DOF> for ManipT2Fixed {
     fn mass_matrix_and_bias(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        mass_matrix: &mut DMatrix<f64>,
-        bias: &mut DVector<f64>,
+        mass_matrix: &mut [[f64; DOF]; DOF],
+        bias: &mut [f64; DOF],
     ) {
-        let mut j = [[0.0; DOF]; DOF];
-        let mut f = [0.0; DOF];
-        mass_matrix_and_bias(&to_array(q), &to_array(qd), base, &mut j, &mut f);
-        if mass_matrix.shape() != (DOF, DOF) {
-            mass_matrix.resize_mut(DOF, DOF, 0.0);
-        }
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-        if bias.len() != DOF {
-            bias.resize_vertically_mut(DOF, 0.0);
-        }
-        bias.as_mut_slice().copy_from_slice(&f);
+        mass_matrix_and_bias(q, qd, base, mass_matrix, bias)
     }
-    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-        energies(&to_array(q), &to_array(qd), base)
+    fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+        energies(q, qd, base)
     }
     fn mass_matrix_and_bias_x4(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        base: &[BaseMotion; 4],
-        mass_matrix: &mut [f64],
-        bias: &mut [f64],
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
     ) {
-        let mut j = [[F64x4::ZERO; DOF]; DOF];
-        let mut f = [F64x4::ZERO; DOF];
-        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-        mass_matrix_and_bias_x4(
-            &q,
-            &qd,
-            &BaseMotionX4::from_motions(base),
-            &mut j,
-            &mut f,
-        );
-        lanes::scatter(&j, &f, mass_matrix, bias);
+        mass_matrix_and_bias_x4(q, qd, base, mass_matrix, bias)
     }
-    fn load_point_count(&self) -> usize {
-        LOAD_POINT_COUNT
-    }
-    /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
+    const LOAD_POINT_COUNT: usize = LOAD_POINT_COUNT;
     fn load_generalized_force(
-        &mut self,
-        q: &[f64],
+        &self,
+        q: &[f64; DOF],
         base: &BaseMotion,
         load: &[f64],
-        out: &mut [f64],
+        generalized_force: &mut [f64; DOF],
     ) {
         let load: &[f64; 6 * LOAD_POINT_COUNT] = load
             .try_into()
             .expect("six load entries per load point");
-        let mut generalized_force = [0.0; DOF];
-        load_generalized_force(
-            &to_array(q),
-            &[0.0; DOF],
-            base,
-            load,
-            &mut generalized_force,
-        );
-        out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
+        load_generalized_force(q, &[0.0; DOF], base, load, generalized_force)
     }
 }

@@ -2,7 +2,7 @@
 //! Equations of motion of `pendulum_t1` (parametric: the model's parameters are runtime inputs), emitted from the IR `generated/ir/pendulum_t1.json`.
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
-//! code without allocation; [`PendulumT1`] implements [`Dynamics`].
+//! code without allocation; [`PendulumT1`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 718 (CasADi: 734), of which 396 in 198 multiply-adds
@@ -10,11 +10,10 @@
 //! - `load_generalized_force`: 416 (CasADi: 445), of which 264 in 132 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_runtime::fused::Fused;
-use eomgen_runtime::fused::{MulAdd, Unfused};
-use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-use nalgebra::{DMatrix, DVector};
+use eomgen_core::fused::Fused;
+use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
+use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "pendulum_t1";
 /// The model file, relative to the repository root.
@@ -142,7 +141,7 @@ impl Params {
         ]
     }
 }
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     p: &Params,
@@ -153,7 +152,7 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(p, q, qd, base, mass_matrix, bias)
@@ -172,7 +171,7 @@ pub fn mass_matrix_and_bias_portable(
 /// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
@@ -229,7 +228,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w11 = A::mul_add(m2, w9, I2_yy);
     let w13 = l2_z * l2_z;
     let w15 = A::mul_add(m2, w13, w11);
-    let (w34, w17) = eomgen_runtime::trig::sin_cos(q7);
+    let (w34, w17) = eomgen_core::trig::sin_cos(q7);
     let w18 = m2 * c2_z;
     let w19 = w17 * w18;
     let w20 = l2_z * w19;
@@ -238,7 +237,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w23 = w11 + w22;
     let w24 = 2.0 * m2;
     let w26 = A::mul_add(w24, w13, w23);
-    let (w33, w28) = eomgen_runtime::trig::sin_cos(q6);
+    let (w33, w28) = eomgen_core::trig::sin_cos(q6);
     let w29 = w18 + w19;
     let w31 = A::mul_add(m2, l2_z, w29);
     let w35 = w34 * w18;
@@ -250,7 +249,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w41 = w11 + w40;
     let w43 = 3.0 * m2;
     let w45 = A::mul_add(w43, w13, w41);
-    let (w52, w47) = eomgen_runtime::trig::sin_cos(q5);
+    let (w52, w47) = eomgen_core::trig::sin_cos(q5);
     let w48 = w18 + w37;
     let w50 = A::mul_add(w24, l2_z, w48);
     let w53 = w28 * w35;
@@ -264,7 +263,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w62 = m2 + w43;
     let w64 = l1_z * l1_z;
     let w66 = A::mul_add(w62, w64, w61);
-    let (w73, w68) = eomgen_runtime::trig::sin_cos(q4);
+    let (w73, w68) = eomgen_core::trig::sin_cos(q4);
     let w69 = w18 + w57;
     let w71 = A::mul_add(w43, l2_z, w69);
     let w74 = w47 * w55;
@@ -277,7 +276,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w82 = w5 + w81;
     let w83 = m1 + w62;
     let w85 = A::mul_add(w83, w64, w82);
-    let (w93, w87) = eomgen_runtime::trig::sin_cos(q3);
+    let (w93, w87) = eomgen_core::trig::sin_cos(q3);
     let w88 = m1 * c1_z;
     let w89 = w88 + w78;
     let w91 = A::mul_add(w62, l1_z, w89);
@@ -291,7 +290,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w102 = w5 + w101;
     let w103 = m1 + w83;
     let w105 = A::mul_add(w103, w64, w102);
-    let (w112, w107) = eomgen_runtime::trig::sin_cos(q2);
+    let (w112, w107) = eomgen_core::trig::sin_cos(q2);
     let w108 = w88 + w98;
     let w110 = A::mul_add(w83, l1_z, w108);
     let w113 = w87 * w96;
@@ -304,7 +303,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w121 = w5 + w120;
     let w122 = m1 + w103;
     let w124 = A::mul_add(w122, w64, w121);
-    let (w131, w126) = eomgen_runtime::trig::sin_cos(q1);
+    let (w131, w126) = eomgen_core::trig::sin_cos(q1);
     let w127 = w88 + w117;
     let w129 = A::mul_add(w103, l1_z, w127);
     let w132 = w107 * w115;
@@ -404,14 +403,14 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w297 = w131 * w296;
     let w298 = A::mul_sub(w126, w290, w297);
     let w300 = A::mul_add(l1_z, w298, w292);
-    let (w308, w304) = eomgen_runtime::trig::sin_cos(psi);
+    let (w308, w304) = eomgen_core::trig::sin_cos(psi);
     let w306 = w304 * psi_dot;
     let w310 = w308 * delta_ddot;
     let w311 = A::mul_add(delta_dot, w306, w310);
     let w312 = gamma_ddot - w311;
     let w313 = I1_yy * w312;
-    let (w315, w324) = eomgen_runtime::trig::sin_cos(q0);
-    let (w320, w317) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w315, w324) = eomgen_core::trig::sin_cos(q0);
+    let (w320, w317) = eomgen_core::trig::sin_cos(gamma);
     let w318 = w317 * w304;
     let w321 = w320 * psi_dot;
     let w322 = A::mul_sub(w318, delta_dot, w321);
@@ -427,7 +426,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w339 = w334 * w338;
     let w340 = A::mul_sub(w330, w335, w339);
     let w341 = w313 + w340;
-    let (w349, w346) = eomgen_runtime::trig::sin_cos(delta);
+    let (w349, w346) = eomgen_core::trig::sin_cos(delta);
     let w347 = w346 * w308;
     let w350 = w349 * w320;
     let w351 = A::mul_add(w347, w317, w350);
@@ -744,7 +743,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w767, w768, w769, w770, w771, w772, w773, w774];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -755,7 +754,7 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
@@ -774,7 +773,7 @@ pub fn mass_matrix_and_bias_x4_portable(
 /// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
@@ -831,7 +830,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w11 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w9), F64x4::from(I2_yy));
     let w13 = l2_z * l2_z;
     let w15 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w13), F64x4::from(w11));
-    let (w34, w17) = eomgen_runtime::trig::sin_cos(q7);
+    let (w34, w17) = eomgen_core::trig::sin_cos(q7);
     let w18 = m2 * c2_z;
     let w19 = w17 * w18;
     let w20 = l2_z * w19;
@@ -840,7 +839,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w23 = w11 + w22;
     let w24 = 2.0 * m2;
     let w26 = F64x4::mul_add::<A>(F64x4::from(w24), F64x4::from(w13), F64x4::from(w23));
-    let (w33, w28) = eomgen_runtime::trig::sin_cos(q6);
+    let (w33, w28) = eomgen_core::trig::sin_cos(q6);
     let w29 = w18 + w19;
     let w31 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(l2_z), F64x4::from(w29));
     let w35 = w34 * w18;
@@ -852,7 +851,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w41 = w11 + w40;
     let w43 = 3.0 * m2;
     let w45 = F64x4::mul_add::<A>(F64x4::from(w43), F64x4::from(w13), F64x4::from(w41));
-    let (w52, w47) = eomgen_runtime::trig::sin_cos(q5);
+    let (w52, w47) = eomgen_core::trig::sin_cos(q5);
     let w48 = w18 + w37;
     let w50 = F64x4::mul_add::<A>(F64x4::from(w24), F64x4::from(l2_z), F64x4::from(w48));
     let w53 = w28 * w35;
@@ -866,7 +865,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w62 = m2 + w43;
     let w64 = l1_z * l1_z;
     let w66 = F64x4::mul_add::<A>(F64x4::from(w62), F64x4::from(w64), F64x4::from(w61));
-    let (w73, w68) = eomgen_runtime::trig::sin_cos(q4);
+    let (w73, w68) = eomgen_core::trig::sin_cos(q4);
     let w69 = w18 + w57;
     let w71 = F64x4::mul_add::<A>(F64x4::from(w43), F64x4::from(l2_z), F64x4::from(w69));
     let w74 = w47 * w55;
@@ -879,7 +878,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w82 = w5 + w81;
     let w83 = m1 + w62;
     let w85 = F64x4::mul_add::<A>(F64x4::from(w83), F64x4::from(w64), F64x4::from(w82));
-    let (w93, w87) = eomgen_runtime::trig::sin_cos(q3);
+    let (w93, w87) = eomgen_core::trig::sin_cos(q3);
     let w88 = m1 * c1_z;
     let w89 = w88 + w78;
     let w91 = F64x4::mul_add::<A>(F64x4::from(w62), F64x4::from(l1_z), F64x4::from(w89));
@@ -895,7 +894,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w105 = F64x4::mul_add::<
         A,
     >(F64x4::from(w103), F64x4::from(w64), F64x4::from(w102));
-    let (w112, w107) = eomgen_runtime::trig::sin_cos(q2);
+    let (w112, w107) = eomgen_core::trig::sin_cos(q2);
     let w108 = w88 + w98;
     let w110 = F64x4::mul_add::<
         A,
@@ -916,7 +915,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w124 = F64x4::mul_add::<
         A,
     >(F64x4::from(w122), F64x4::from(w64), F64x4::from(w121));
-    let (w131, w126) = eomgen_runtime::trig::sin_cos(q1);
+    let (w131, w126) = eomgen_core::trig::sin_cos(q1);
     let w127 = w88 + w117;
     let w129 = F64x4::mul_add::<
         A,
@@ -1122,7 +1121,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w300 = F64x4::mul_add::<
         A,
     >(F64x4::from(l1_z), F64x4::from(w298), F64x4::from(w292));
-    let (w308, w304) = eomgen_runtime::trig::sin_cos(psi);
+    let (w308, w304) = eomgen_core::trig::sin_cos(psi);
     let w306 = w304 * psi_dot;
     let w310 = w308 * delta_ddot;
     let w311 = F64x4::mul_add::<
@@ -1130,8 +1129,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(delta_dot), F64x4::from(w306), F64x4::from(w310));
     let w312 = gamma_ddot - w311;
     let w313 = I1_yy * w312;
-    let (w315, w324) = eomgen_runtime::trig::sin_cos(q0);
-    let (w320, w317) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w315, w324) = eomgen_core::trig::sin_cos(q0);
+    let (w320, w317) = eomgen_core::trig::sin_cos(gamma);
     let w318 = w317 * w304;
     let w321 = w320 * psi_dot;
     let w322 = F64x4::mul_sub::<
@@ -1157,7 +1156,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w330), F64x4::from(w335), F64x4::from(w339));
     let w341 = w313 + w340;
-    let (w349, w346) = eomgen_runtime::trig::sin_cos(delta);
+    let (w349, w346) = eomgen_core::trig::sin_cos(delta);
     let w347 = w346 * w308;
     let w350 = w349 * w320;
     let w351 = F64x4::mul_add::<
@@ -1773,7 +1772,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         F64x4::from(w774),
     ];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
     p: &Params,
@@ -1782,7 +1781,7 @@ pub fn energies(
     base: &BaseMotion,
 ) -> Energies {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { energies_fma(p, q, qd, base) };
     }
     energies_portable(p, q, qd, base)
@@ -1799,7 +1798,7 @@ pub fn energies_portable(
 /// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn energies_fma(
@@ -1845,11 +1844,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w32, w4) = eomgen_runtime::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w32, w4) = eomgen_core::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
+    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -1901,7 +1900,7 @@ fn energies_with<A: MulAdd>(
     let w99 = A::mul_add(w95, w97, w92);
     let w100 = 0.5 * w99;
     let w101 = A::mul_add(w2, w84, w100);
-    let (w108, w103) = eomgen_runtime::trig::sin_cos(q1);
+    let (w108, w103) = eomgen_core::trig::sin_cos(q1);
     let w106 = A::mul_add(w52, l1_z, w46);
     let w109 = w108 * w82;
     let w110 = A::mul_sub(w103, w106, w109);
@@ -1928,7 +1927,7 @@ fn energies_with<A: MulAdd>(
     let w140 = I1_zz * w139;
     let w142 = A::mul_add(w139, w140, w136);
     let w144 = A::mul_add(0.5, w142, w131);
-    let (w150, w146) = eomgen_runtime::trig::sin_cos(q2);
+    let (w150, w146) = eomgen_core::trig::sin_cos(q2);
     let w148 = A::mul_add(w112, l1_z, w110);
     let w151 = w150 * w127;
     let w152 = A::mul_sub(w146, w148, w151);
@@ -1955,7 +1954,7 @@ fn energies_with<A: MulAdd>(
     let w182 = I1_zz * w181;
     let w184 = A::mul_add(w181, w182, w178);
     let w186 = A::mul_add(0.5, w184, w173);
-    let (w192, w188) = eomgen_runtime::trig::sin_cos(q3);
+    let (w192, w188) = eomgen_core::trig::sin_cos(q3);
     let w190 = A::mul_add(w154, l1_z, w152);
     let w193 = w192 * w169;
     let w194 = A::mul_sub(w188, w190, w193);
@@ -1983,7 +1982,7 @@ fn energies_with<A: MulAdd>(
     let w226 = A::mul_add(w223, w224, w220);
     let w228 = A::mul_add(0.5, w226, w215);
     let w230 = 0.5 * m2;
-    let (w236, w232) = eomgen_runtime::trig::sin_cos(q4);
+    let (w236, w232) = eomgen_core::trig::sin_cos(q4);
     let w234 = A::mul_add(w196, l1_z, w194);
     let w237 = w236 * w211;
     let w238 = A::mul_sub(w232, w234, w237);
@@ -2010,7 +2009,7 @@ fn energies_with<A: MulAdd>(
     let w272 = I2_zz * w270;
     let w274 = A::mul_add(w270, w272, w267);
     let w276 = A::mul_add(0.5, w274, w260);
-    let (w283, w278) = eomgen_runtime::trig::sin_cos(q5);
+    let (w283, w278) = eomgen_core::trig::sin_cos(q5);
     let w281 = A::mul_add(w240, l2_z, w238);
     let w284 = w283 * w256;
     let w285 = A::mul_sub(w278, w281, w284);
@@ -2037,7 +2036,7 @@ fn energies_with<A: MulAdd>(
     let w315 = I2_zz * w314;
     let w317 = A::mul_add(w314, w315, w311);
     let w319 = A::mul_add(0.5, w317, w306);
-    let (w325, w321) = eomgen_runtime::trig::sin_cos(q6);
+    let (w325, w321) = eomgen_core::trig::sin_cos(q6);
     let w323 = A::mul_add(w287, l2_z, w285);
     let w326 = w325 * w302;
     let w327 = A::mul_sub(w321, w323, w326);
@@ -2064,7 +2063,7 @@ fn energies_with<A: MulAdd>(
     let w357 = I2_zz * w356;
     let w359 = A::mul_add(w356, w357, w353);
     let w361 = A::mul_add(0.5, w359, w348);
-    let (w367, w363) = eomgen_runtime::trig::sin_cos(q7);
+    let (w367, w363) = eomgen_core::trig::sin_cos(q7);
     let w365 = A::mul_add(w329, l2_z, w327);
     let w368 = w367 * w344;
     let w369 = A::mul_sub(w363, w365, w368);
@@ -2184,7 +2183,7 @@ fn energies_with<A: MulAdd>(
 pub const LOAD_POINT_COUNT: usize = 2;
 /// The load points, in the order of the `load` input.
 pub const LOAD_POINTS: [&str; LOAD_POINT_COUNT] = ["end_m1", "end_m2"];
-/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn load_generalized_force(
     p: &Params,
@@ -2195,7 +2194,7 @@ pub fn load_generalized_force(
     generalized_force: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe {
             load_generalized_force_fma(p, q, qd, base, load, generalized_force)
         };
@@ -2216,7 +2215,7 @@ pub fn load_generalized_force_portable(
 /// [`load_generalized_force`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn load_generalized_force_fma(
@@ -2246,14 +2245,14 @@ fn load_generalized_force_with<A: MulAdd>(
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
     let Params { l1_z, l2_z, .. } = *p;
-    let (w81, w1) = eomgen_runtime::trig::sin_cos(q0);
-    let (w66, w3) = eomgen_runtime::trig::sin_cos(q1);
-    let (w39, w5) = eomgen_runtime::trig::sin_cos(q2);
-    let (w40, w7) = eomgen_runtime::trig::sin_cos(q3);
-    let (w10, w17) = eomgen_runtime::trig::sin_cos(delta);
-    let (w12, w30) = eomgen_runtime::trig::sin_cos(psi);
+    let (w81, w1) = eomgen_core::trig::sin_cos(q0);
+    let (w66, w3) = eomgen_core::trig::sin_cos(q1);
+    let (w39, w5) = eomgen_core::trig::sin_cos(q2);
+    let (w40, w7) = eomgen_core::trig::sin_cos(q3);
+    let (w10, w17) = eomgen_core::trig::sin_cos(delta);
+    let (w12, w30) = eomgen_core::trig::sin_cos(psi);
     let w13 = w10 * w12;
-    let (w18, w15) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w18, w15) = eomgen_core::trig::sin_cos(gamma);
     let w19 = w17 * w18;
     let w20 = A::mul_sub(w13, w15, w19);
     let w23 = w17 * w12;
@@ -2305,10 +2304,10 @@ fn load_generalized_force_with<A: MulAdd>(
     let w98 = w17 * w30;
     let w101 = A::mul_add(w98, load4, w97);
     let w102 = w91 + w101;
-    let (w139, w104) = eomgen_runtime::trig::sin_cos(q4);
-    let (w131, w106) = eomgen_runtime::trig::sin_cos(q5);
-    let (w124, w108) = eomgen_runtime::trig::sin_cos(q6);
-    let (w125, w110) = eomgen_runtime::trig::sin_cos(q7);
+    let (w139, w104) = eomgen_core::trig::sin_cos(q4);
+    let (w131, w106) = eomgen_core::trig::sin_cos(q5);
+    let (w124, w108) = eomgen_core::trig::sin_cos(q6);
+    let (w125, w110) = eomgen_core::trig::sin_cos(q7);
     let w115 = w26 * load7;
     let w116 = A::mul_add(w20, load8, w115);
     let w119 = A::mul_add(w31, load6, w116);
@@ -2521,99 +2520,53 @@ fn load_generalized_force_with<A: MulAdd>(
     let w469 = w468 + w236;
     *generalized_force = [w237, w274, w318, w357, w387, w417, w447, w469];
 }
-/// The model with its parameters: a [`Dynamics`] evaluated by the emitted code.
+/// The model with its parameters, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PendulumT1 {
     pub params: Params,
 }
-/// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-fn to_array(v: &[f64]) -> [f64; DOF] {
-    debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-    let mut out = [0.0; DOF];
-    let k = v.len().min(DOF);
-    out[..k].copy_from_slice(&v[..k]);
-    out
-}
-impl Dynamics for PendulumT1 {
-    fn dof(&self) -> usize {
-        DOF
-    }
-    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-    /// only then).
+impl EmittedModel<DOF> for PendulumT1 {
     fn mass_matrix_and_bias(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        mass_matrix: &mut DMatrix<f64>,
-        bias: &mut DVector<f64>,
+        mass_matrix: &mut [[f64; DOF]; DOF],
+        bias: &mut [f64; DOF],
     ) {
-        let mut j = [[0.0; DOF]; DOF];
-        let mut f = [0.0; DOF];
-        mass_matrix_and_bias(
-            &self.params,
-            &to_array(q),
-            &to_array(qd),
-            base,
-            &mut j,
-            &mut f,
-        );
-        if mass_matrix.shape() != (DOF, DOF) {
-            mass_matrix.resize_mut(DOF, DOF, 0.0);
-        }
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-        if bias.len() != DOF {
-            bias.resize_vertically_mut(DOF, 0.0);
-        }
-        bias.as_mut_slice().copy_from_slice(&f);
+        mass_matrix_and_bias(&self.params, q, qd, base, mass_matrix, bias)
     }
-    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-        energies(&self.params, &to_array(q), &to_array(qd), base)
+    fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+        energies(&self.params, q, qd, base)
     }
     fn mass_matrix_and_bias_x4(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        base: &[BaseMotion; 4],
-        mass_matrix: &mut [f64],
-        bias: &mut [f64],
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
     ) {
-        let mut j = [[F64x4::ZERO; DOF]; DOF];
-        let mut f = [F64x4::ZERO; DOF];
-        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-        mass_matrix_and_bias_x4(
-            &self.params,
-            &q,
-            &qd,
-            &BaseMotionX4::from_motions(base),
-            &mut j,
-            &mut f,
-        );
-        lanes::scatter(&j, &f, mass_matrix, bias);
+        mass_matrix_and_bias_x4(&self.params, q, qd, base, mass_matrix, bias)
     }
-    fn load_point_count(&self) -> usize {
-        LOAD_POINT_COUNT
-    }
-    /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
+    const LOAD_POINT_COUNT: usize = LOAD_POINT_COUNT;
     fn load_generalized_force(
-        &mut self,
-        q: &[f64],
+        &self,
+        q: &[f64; DOF],
         base: &BaseMotion,
         load: &[f64],
-        out: &mut [f64],
+        generalized_force: &mut [f64; DOF],
     ) {
         let load: &[f64; 6 * LOAD_POINT_COUNT] = load
             .try_into()
             .expect("six load entries per load point");
-        let mut generalized_force = [0.0; DOF];
         load_generalized_force(
             &self.params,
-            &to_array(q),
+            q,
             &[0.0; DOF],
             base,
             load,
-            &mut generalized_force,
-        );
-        out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
+            generalized_force,
+        )
     }
 }

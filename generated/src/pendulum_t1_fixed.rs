@@ -2,7 +2,7 @@
 //! Equations of motion of `pendulum_t1` (fixed: every parameter baked to its default), emitted from the IR `generated/ir/pendulum_t1_fixed.json`.
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
-//! code without allocation; [`PendulumT1Fixed`] implements [`Dynamics`].
+//! code without allocation; [`PendulumT1Fixed`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 684 (CasADi: 700), of which 406 in 203 multiply-adds
@@ -10,11 +10,10 @@
 //! - `load_generalized_force`: 414 (CasADi: 443), of which 264 in 132 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_runtime::fused::Fused;
-use eomgen_runtime::fused::{MulAdd, Unfused};
-use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-use nalgebra::{DMatrix, DVector};
+use eomgen_core::fused::Fused;
+use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
+use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "pendulum_t1";
 /// The model file, relative to the repository root.
@@ -38,7 +37,7 @@ pub const COORDINATES: [&str; DOF] = [
 pub const PARAMETER_COUNT: usize = 0;
 /// The runtime parameters, in IR order (empty in fixed mode).
 pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [];
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     q: &[f64; DOF],
@@ -48,7 +47,7 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_fma(q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(q, qd, base, mass_matrix, bias)
@@ -66,7 +65,7 @@ pub fn mass_matrix_and_bias_portable(
 /// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
@@ -99,11 +98,11 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w20, w4) = eomgen_runtime::trig::sin_cos(q7);
+    let (w20, w4) = eomgen_core::trig::sin_cos(q7);
     let w6 = A::mul_add(0.000263671875, w4, 0.000351568125);
     let w7 = 8.789625e-5 + w6;
     let w9 = w7 + 0.00052734375;
-    let (w19, w12) = eomgen_runtime::trig::sin_cos(q6);
+    let (w19, w12) = eomgen_core::trig::sin_cos(q6);
     let w14 = -0.0010546875 * w4;
     let w15 = -0.0010546875 + w14;
     let w17 = w15 + -0.002109375;
@@ -113,7 +112,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w25 = A::mul_add(-0.25, w23, w9);
     let w26 = 8.789625e-5 + w25;
     let w28 = w26 + 0.000791015625;
-    let (w35, w30) = eomgen_runtime::trig::sin_cos(q5);
+    let (w35, w30) = eomgen_core::trig::sin_cos(q5);
     let w31 = -0.0010546875 + w23;
     let w33 = w31 + -0.00421875;
     let w36 = w12 * w21;
@@ -123,7 +122,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w42 = A::mul_add(-0.25, w40, w28);
     let w43 = 8.789625e-5 + w42;
     let w45 = w43 + 0.0010546875;
-    let (w52, w47) = eomgen_runtime::trig::sin_cos(q4);
+    let (w52, w47) = eomgen_core::trig::sin_cos(q4);
     let w48 = -0.0010546875 + w40;
     let w50 = w48 + -0.006328125;
     let w53 = w30 * w38;
@@ -133,7 +132,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w59 = A::mul_add(-0.25, w57, w45);
     let w60 = 8.789625e-5 + w59;
     let w62 = w60 + 0.001318359375;
-    let (w69, w64) = eomgen_runtime::trig::sin_cos(q3);
+    let (w69, w64) = eomgen_core::trig::sin_cos(q3);
     let w65 = -0.0010546875 + w57;
     let w67 = w65 + -0.0084375;
     let w70 = w47 * w55;
@@ -143,7 +142,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w76 = A::mul_add(-0.25, w74, w62);
     let w77 = 8.789625e-5 + w76;
     let w79 = w77 + 0.00158203125;
-    let (w86, w81) = eomgen_runtime::trig::sin_cos(q2);
+    let (w86, w81) = eomgen_core::trig::sin_cos(q2);
     let w82 = -0.0010546875 + w74;
     let w84 = w82 + -0.010546875;
     let w87 = w64 * w72;
@@ -153,7 +152,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w93 = A::mul_add(-0.25, w91, w79);
     let w94 = 8.789625e-5 + w93;
     let w96 = w94 + 0.0018457031250000001;
-    let (w103, w98) = eomgen_runtime::trig::sin_cos(q1);
+    let (w103, w98) = eomgen_core::trig::sin_cos(q1);
     let w99 = -0.0010546875 + w91;
     let w101 = w99 + -0.01265625;
     let w104 = w81 * w89;
@@ -251,14 +250,14 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w277 = w103 * w276;
     let w278 = A::mul_sub(w98, w270, w277);
     let w280 = A::mul_add(-0.125, w278, w272);
-    let (w289, w285) = eomgen_runtime::trig::sin_cos(psi);
+    let (w289, w285) = eomgen_core::trig::sin_cos(psi);
     let w287 = w285 * psi_dot;
     let w291 = w289 * delta_ddot;
     let w292 = A::mul_add(delta_dot, w287, w291);
     let w293 = gamma_ddot - w292;
     let w294 = 2.197828125e-5 * w293;
-    let (w296, w305) = eomgen_runtime::trig::sin_cos(q0);
-    let (w301, w298) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w296, w305) = eomgen_core::trig::sin_cos(q0);
+    let (w301, w298) = eomgen_core::trig::sin_cos(gamma);
     let w299 = w298 * w285;
     let w302 = w301 * psi_dot;
     let w303 = A::mul_sub(w299, delta_dot, w302);
@@ -274,7 +273,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w320 = w315 * w319;
     let w321 = A::mul_sub(w311, w316, w320);
     let w322 = w294 + w321;
-    let (w330, w327) = eomgen_runtime::trig::sin_cos(delta);
+    let (w330, w327) = eomgen_core::trig::sin_cos(delta);
     let w328 = w327 * w289;
     let w331 = w330 * w301;
     let w332 = A::mul_add(w328, w298, w331);
@@ -581,7 +580,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w744, w745, w746, w747, w748, w749, w750, w751];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -591,7 +590,7 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
@@ -609,7 +608,7 @@ pub fn mass_matrix_and_bias_x4_portable(
 /// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
@@ -642,13 +641,13 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w20, w4) = eomgen_runtime::trig::sin_cos(q7);
+    let (w20, w4) = eomgen_core::trig::sin_cos(q7);
     let w6 = F64x4::mul_add::<
         A,
     >(F64x4::from(0.000263671875), F64x4::from(w4), F64x4::from(0.000351568125));
     let w7 = 8.789625e-5 + w6;
     let w9 = w7 + 0.00052734375;
-    let (w19, w12) = eomgen_runtime::trig::sin_cos(q6);
+    let (w19, w12) = eomgen_core::trig::sin_cos(q6);
     let w14 = -0.0010546875 * w4;
     let w15 = -0.0010546875 + w14;
     let w17 = w15 + -0.002109375;
@@ -658,7 +657,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w25 = F64x4::mul_add::<A>(F64x4::from(-0.25), F64x4::from(w23), F64x4::from(w9));
     let w26 = 8.789625e-5 + w25;
     let w28 = w26 + 0.000791015625;
-    let (w35, w30) = eomgen_runtime::trig::sin_cos(q5);
+    let (w35, w30) = eomgen_core::trig::sin_cos(q5);
     let w31 = -0.0010546875 + w23;
     let w33 = w31 + -0.00421875;
     let w36 = w12 * w21;
@@ -670,7 +669,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(-0.25), F64x4::from(w40), F64x4::from(w28));
     let w43 = 8.789625e-5 + w42;
     let w45 = w43 + 0.0010546875;
-    let (w52, w47) = eomgen_runtime::trig::sin_cos(q4);
+    let (w52, w47) = eomgen_core::trig::sin_cos(q4);
     let w48 = -0.0010546875 + w40;
     let w50 = w48 + -0.006328125;
     let w53 = w30 * w38;
@@ -682,7 +681,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(-0.25), F64x4::from(w57), F64x4::from(w45));
     let w60 = 8.789625e-5 + w59;
     let w62 = w60 + 0.001318359375;
-    let (w69, w64) = eomgen_runtime::trig::sin_cos(q3);
+    let (w69, w64) = eomgen_core::trig::sin_cos(q3);
     let w65 = -0.0010546875 + w57;
     let w67 = w65 + -0.0084375;
     let w70 = w47 * w55;
@@ -694,7 +693,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(-0.25), F64x4::from(w74), F64x4::from(w62));
     let w77 = 8.789625e-5 + w76;
     let w79 = w77 + 0.00158203125;
-    let (w86, w81) = eomgen_runtime::trig::sin_cos(q2);
+    let (w86, w81) = eomgen_core::trig::sin_cos(q2);
     let w82 = -0.0010546875 + w74;
     let w84 = w82 + -0.010546875;
     let w87 = w64 * w72;
@@ -706,7 +705,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(-0.25), F64x4::from(w91), F64x4::from(w79));
     let w94 = 8.789625e-5 + w93;
     let w96 = w94 + 0.0018457031250000001;
-    let (w103, w98) = eomgen_runtime::trig::sin_cos(q1);
+    let (w103, w98) = eomgen_core::trig::sin_cos(q1);
     let w99 = -0.0010546875 + w91;
     let w101 = w99 + -0.01265625;
     let w104 = w81 * w89;
@@ -920,7 +919,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w280 = F64x4::mul_add::<
         A,
     >(F64x4::from(-0.125), F64x4::from(w278), F64x4::from(w272));
-    let (w289, w285) = eomgen_runtime::trig::sin_cos(psi);
+    let (w289, w285) = eomgen_core::trig::sin_cos(psi);
     let w287 = w285 * psi_dot;
     let w291 = w289 * delta_ddot;
     let w292 = F64x4::mul_add::<
@@ -928,8 +927,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(delta_dot), F64x4::from(w287), F64x4::from(w291));
     let w293 = gamma_ddot - w292;
     let w294 = 2.197828125e-5 * w293;
-    let (w296, w305) = eomgen_runtime::trig::sin_cos(q0);
-    let (w301, w298) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w296, w305) = eomgen_core::trig::sin_cos(q0);
+    let (w301, w298) = eomgen_core::trig::sin_cos(gamma);
     let w299 = w298 * w285;
     let w302 = w301 * psi_dot;
     let w303 = F64x4::mul_sub::<
@@ -955,7 +954,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w311), F64x4::from(w316), F64x4::from(w320));
     let w322 = w294 + w321;
-    let (w330, w327) = eomgen_runtime::trig::sin_cos(delta);
+    let (w330, w327) = eomgen_core::trig::sin_cos(delta);
     let w328 = w327 * w289;
     let w331 = w330 * w301;
     let w332 = F64x4::mul_add::<
@@ -1573,11 +1572,11 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         F64x4::from(w751),
     ];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { energies_fma(q, qd, base) };
     }
     energies_portable(q, qd, base)
@@ -1593,7 +1592,7 @@ pub fn energies_portable(
 /// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn energies_fma(
@@ -1620,11 +1619,11 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w30, w2) = eomgen_runtime::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_runtime::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w30, w2) = eomgen_core::trig::sin_cos(q0);
+    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
+    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_runtime::trig::sin_cos(delta);
+    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -1676,7 +1675,7 @@ fn energies_with<A: MulAdd>(
     let w98 = A::mul_add(w94, w96, w91);
     let w99 = 0.5 * w98;
     let w100 = A::mul_add(0.0084375, w82, w99);
-    let (w107, w102) = eomgen_runtime::trig::sin_cos(q1);
+    let (w107, w102) = eomgen_core::trig::sin_cos(q1);
     let w105 = A::mul_add(-0.125, w51, w44);
     let w108 = w107 * w80;
     let w109 = A::mul_sub(w102, w105, w108);
@@ -1703,7 +1702,7 @@ fn energies_with<A: MulAdd>(
     let w139 = 8.8453125e-7 * w138;
     let w141 = A::mul_add(w138, w139, w135);
     let w143 = A::mul_add(0.5, w141, w130);
-    let (w149, w145) = eomgen_runtime::trig::sin_cos(q2);
+    let (w149, w145) = eomgen_core::trig::sin_cos(q2);
     let w147 = A::mul_add(-0.125, w111, w109);
     let w150 = w149 * w126;
     let w151 = A::mul_sub(w145, w147, w150);
@@ -1730,7 +1729,7 @@ fn energies_with<A: MulAdd>(
     let w181 = 8.8453125e-7 * w180;
     let w183 = A::mul_add(w180, w181, w177);
     let w185 = A::mul_add(0.5, w183, w172);
-    let (w191, w187) = eomgen_runtime::trig::sin_cos(q3);
+    let (w191, w187) = eomgen_core::trig::sin_cos(q3);
     let w189 = A::mul_add(-0.125, w153, w151);
     let w192 = w191 * w168;
     let w193 = A::mul_sub(w187, w189, w192);
@@ -1757,7 +1756,7 @@ fn energies_with<A: MulAdd>(
     let w223 = 8.8453125e-7 * w222;
     let w225 = A::mul_add(w222, w223, w219);
     let w227 = A::mul_add(0.5, w225, w214);
-    let (w233, w229) = eomgen_runtime::trig::sin_cos(q4);
+    let (w233, w229) = eomgen_core::trig::sin_cos(q4);
     let w231 = A::mul_add(-0.125, w195, w193);
     let w234 = w233 * w210;
     let w235 = A::mul_sub(w229, w231, w234);
@@ -1784,7 +1783,7 @@ fn energies_with<A: MulAdd>(
     let w265 = 8.8453125e-7 * w264;
     let w267 = A::mul_add(w264, w265, w261);
     let w269 = A::mul_add(0.5, w267, w256);
-    let (w275, w271) = eomgen_runtime::trig::sin_cos(q5);
+    let (w275, w271) = eomgen_core::trig::sin_cos(q5);
     let w273 = A::mul_add(-0.125, w237, w235);
     let w276 = w275 * w252;
     let w277 = A::mul_sub(w271, w273, w276);
@@ -1811,7 +1810,7 @@ fn energies_with<A: MulAdd>(
     let w307 = 8.8453125e-7 * w306;
     let w309 = A::mul_add(w306, w307, w303);
     let w311 = A::mul_add(0.5, w309, w298);
-    let (w317, w313) = eomgen_runtime::trig::sin_cos(q6);
+    let (w317, w313) = eomgen_core::trig::sin_cos(q6);
     let w315 = A::mul_add(-0.125, w279, w277);
     let w318 = w317 * w294;
     let w319 = A::mul_sub(w313, w315, w318);
@@ -1838,7 +1837,7 @@ fn energies_with<A: MulAdd>(
     let w349 = 8.8453125e-7 * w348;
     let w351 = A::mul_add(w348, w349, w345);
     let w353 = A::mul_add(0.5, w351, w340);
-    let (w359, w355) = eomgen_runtime::trig::sin_cos(q7);
+    let (w359, w355) = eomgen_core::trig::sin_cos(q7);
     let w357 = A::mul_add(-0.125, w321, w319);
     let w360 = w359 * w336;
     let w361 = A::mul_sub(w355, w357, w360);
@@ -1956,7 +1955,7 @@ fn energies_with<A: MulAdd>(
 pub const LOAD_POINT_COUNT: usize = 2;
 /// The load points, in the order of the `load` input.
 pub const LOAD_POINTS: [&str; LOAD_POINT_COUNT] = ["end_m1", "end_m2"];
-/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn load_generalized_force(
     q: &[f64; DOF],
@@ -1966,7 +1965,7 @@ pub fn load_generalized_force(
     generalized_force: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe {
             load_generalized_force_fma(q, qd, base, load, generalized_force)
         };
@@ -1986,7 +1985,7 @@ pub fn load_generalized_force_portable(
 /// [`load_generalized_force`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn load_generalized_force_fma(
@@ -2013,14 +2012,14 @@ fn load_generalized_force_with<A: MulAdd>(
     let gamma = base.angles[2];
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
-    let (w81, w1) = eomgen_runtime::trig::sin_cos(q0);
-    let (w66, w3) = eomgen_runtime::trig::sin_cos(q1);
-    let (w39, w5) = eomgen_runtime::trig::sin_cos(q2);
-    let (w40, w7) = eomgen_runtime::trig::sin_cos(q3);
-    let (w10, w17) = eomgen_runtime::trig::sin_cos(delta);
-    let (w12, w30) = eomgen_runtime::trig::sin_cos(psi);
+    let (w81, w1) = eomgen_core::trig::sin_cos(q0);
+    let (w66, w3) = eomgen_core::trig::sin_cos(q1);
+    let (w39, w5) = eomgen_core::trig::sin_cos(q2);
+    let (w40, w7) = eomgen_core::trig::sin_cos(q3);
+    let (w10, w17) = eomgen_core::trig::sin_cos(delta);
+    let (w12, w30) = eomgen_core::trig::sin_cos(psi);
     let w13 = w10 * w12;
-    let (w18, w15) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w18, w15) = eomgen_core::trig::sin_cos(gamma);
     let w19 = w17 * w18;
     let w20 = A::mul_sub(w13, w15, w19);
     let w23 = w17 * w12;
@@ -2072,10 +2071,10 @@ fn load_generalized_force_with<A: MulAdd>(
     let w98 = w17 * w30;
     let w101 = A::mul_add(w98, load4, w97);
     let w102 = w91 + w101;
-    let (w138, w104) = eomgen_runtime::trig::sin_cos(q4);
-    let (w130, w106) = eomgen_runtime::trig::sin_cos(q5);
-    let (w123, w108) = eomgen_runtime::trig::sin_cos(q6);
-    let (w124, w110) = eomgen_runtime::trig::sin_cos(q7);
+    let (w138, w104) = eomgen_core::trig::sin_cos(q4);
+    let (w130, w106) = eomgen_core::trig::sin_cos(q5);
+    let (w123, w108) = eomgen_core::trig::sin_cos(q6);
+    let (w124, w110) = eomgen_core::trig::sin_cos(q7);
     let w114 = w26 * load7;
     let w115 = A::mul_add(w20, load8, w114);
     let w118 = A::mul_add(w31, load6, w115);
@@ -2286,88 +2285,44 @@ fn load_generalized_force_with<A: MulAdd>(
     let w466 = w465 + w233;
     *generalized_force = [w234, w271, w315, w354, w384, w414, w444, w466];
 }
-/// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
+/// The model with every parameter at its default, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PendulumT1Fixed;
-/// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-fn to_array(v: &[f64]) -> [f64; DOF] {
-    debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-    let mut out = [0.0; DOF];
-    let k = v.len().min(DOF);
-    out[..k].copy_from_slice(&v[..k]);
-    out
-}
-impl Dynamics for PendulumT1Fixed {
-    fn dof(&self) -> usize {
-        DOF
-    }
-    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-    /// only then).
+impl EmittedModel<DOF> for PendulumT1Fixed {
     fn mass_matrix_and_bias(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        mass_matrix: &mut DMatrix<f64>,
-        bias: &mut DVector<f64>,
+        mass_matrix: &mut [[f64; DOF]; DOF],
+        bias: &mut [f64; DOF],
     ) {
-        let mut j = [[0.0; DOF]; DOF];
-        let mut f = [0.0; DOF];
-        mass_matrix_and_bias(&to_array(q), &to_array(qd), base, &mut j, &mut f);
-        if mass_matrix.shape() != (DOF, DOF) {
-            mass_matrix.resize_mut(DOF, DOF, 0.0);
-        }
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-        if bias.len() != DOF {
-            bias.resize_vertically_mut(DOF, 0.0);
-        }
-        bias.as_mut_slice().copy_from_slice(&f);
+        mass_matrix_and_bias(q, qd, base, mass_matrix, bias)
     }
-    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-        energies(&to_array(q), &to_array(qd), base)
+    fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+        energies(q, qd, base)
     }
     fn mass_matrix_and_bias_x4(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        base: &[BaseMotion; 4],
-        mass_matrix: &mut [f64],
-        bias: &mut [f64],
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
     ) {
-        let mut j = [[F64x4::ZERO; DOF]; DOF];
-        let mut f = [F64x4::ZERO; DOF];
-        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-        mass_matrix_and_bias_x4(
-            &q,
-            &qd,
-            &BaseMotionX4::from_motions(base),
-            &mut j,
-            &mut f,
-        );
-        lanes::scatter(&j, &f, mass_matrix, bias);
+        mass_matrix_and_bias_x4(q, qd, base, mass_matrix, bias)
     }
-    fn load_point_count(&self) -> usize {
-        LOAD_POINT_COUNT
-    }
-    /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
+    const LOAD_POINT_COUNT: usize = LOAD_POINT_COUNT;
     fn load_generalized_force(
-        &mut self,
-        q: &[f64],
+        &self,
+        q: &[f64; DOF],
         base: &BaseMotion,
         load: &[f64],
-        out: &mut [f64],
+        generalized_force: &mut [f64; DOF],
     ) {
         let load: &[f64; 6 * LOAD_POINT_COUNT] = load
             .try_into()
             .expect("six load entries per load point");
-        let mut generalized_force = [0.0; DOF];
-        load_generalized_force(
-            &to_array(q),
-            &[0.0; DOF],
-            base,
-            load,
-            &mut generalized_force,
-        );
-        out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
+        load_generalized_force(q, &[0.0; DOF], base, load, generalized_force)
     }
 }

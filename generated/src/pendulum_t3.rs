@@ -2,7 +2,7 @@
 //! Equations of motion of `pendulum_t3` (parametric: the model's parameters are runtime inputs), emitted from the IR `generated/ir/pendulum_t3.json`.
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
-//! code without allocation; [`PendulumT3`] implements [`Dynamics`].
+//! code without allocation; [`PendulumT3`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 4289 (CasADi: 4332), of which 2666 in 1333 multiply-adds
@@ -10,11 +10,10 @@
 //! - `load_generalized_force`: 1723 (CasADi: 1723), of which 1188 in 594 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_runtime::fused::Fused;
-use eomgen_runtime::fused::{MulAdd, Unfused};
-use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-use nalgebra::{DMatrix, DVector};
+use eomgen_core::fused::Fused;
+use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
+use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "pendulum_t3";
 /// The model file, relative to the repository root.
@@ -154,7 +153,7 @@ impl Params {
         ]
     }
 }
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     p: &Params,
@@ -165,7 +164,7 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(p, q, qd, base, mass_matrix, bias)
@@ -184,7 +183,7 @@ pub fn mass_matrix_and_bias_portable(
 /// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
@@ -242,31 +241,31 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
     let w7 = -q1;
-    let w8 = eomgen_runtime::trig::sin(w7);
-    let (w793, w10) = eomgen_runtime::trig::sin_cos(q3);
+    let w8 = eomgen_core::trig::sin(w7);
+    let (w793, w10) = eomgen_core::trig::sin_cos(q3);
     let w12 = I1_xx + w4;
-    let w14 = eomgen_runtime::trig::cos(q4);
-    let (w634, w16) = eomgen_runtime::trig::sin_cos(q6);
-    let w18 = eomgen_runtime::trig::cos(q7);
-    let (w472, w20) = eomgen_runtime::trig::sin_cos(q9);
-    let (w402, w22) = eomgen_runtime::trig::sin_cos(q10);
+    let w14 = eomgen_core::trig::cos(q4);
+    let (w634, w16) = eomgen_core::trig::sin_cos(q6);
+    let w18 = eomgen_core::trig::cos(q7);
+    let (w472, w20) = eomgen_core::trig::sin_cos(q9);
+    let (w402, w22) = eomgen_core::trig::sin_cos(q10);
     let w26 = c2_z * c2_z;
     let w27 = m2 * w26;
     let w28 = I2_xx + w27;
-    let w30 = eomgen_runtime::trig::cos(q11);
-    let (w242, w32) = eomgen_runtime::trig::sin_cos(q13);
-    let w34 = eomgen_runtime::trig::cos(q14);
-    let (w95, w36) = eomgen_runtime::trig::sin_cos(q16);
-    let w38 = eomgen_runtime::trig::cos(q17);
-    let (w43, w40) = eomgen_runtime::trig::sin_cos(q19);
+    let w30 = eomgen_core::trig::cos(q11);
+    let (w242, w32) = eomgen_core::trig::sin_cos(q13);
+    let w34 = eomgen_core::trig::cos(q14);
+    let (w95, w36) = eomgen_core::trig::sin_cos(q16);
+    let w38 = eomgen_core::trig::cos(q17);
+    let (w43, w40) = eomgen_core::trig::sin_cos(q19);
     let w41 = w40 * w28;
     let w45 = w43 * I2_zz;
     let w46 = w45 * w43;
     let w47 = A::mul_add(w41, w40, w46);
     let w49 = -q17;
-    let w50 = eomgen_runtime::trig::sin(w49);
+    let w50 = eomgen_core::trig::sin(w49);
     let w52 = -q18;
-    let w53 = eomgen_runtime::trig::sin(w52);
+    let w53 = eomgen_core::trig::sin(w52);
     let w54 = w40 * I2_zz;
     let w56 = w43 * w28;
     let w57 = w56 * w40;
@@ -277,7 +276,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w64 = w41 * w43;
     let w65 = A::mul_sub(w45, w40, w64);
     let w66 = w65 * w53;
-    let w68 = eomgen_runtime::trig::cos(q18);
+    let w68 = eomgen_core::trig::cos(q18);
     let w70 = I2_yy + w27;
     let w71 = w68 * w70;
     let w74 = w54 * w40;
@@ -333,8 +332,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w136 = A::mul_add(w113, w36, w135);
     let w137 = w34 * w136;
     let w138 = -q14;
-    let w139 = eomgen_runtime::trig::sin(w138);
-    let w141 = eomgen_runtime::trig::cos(q15);
+    let w139 = eomgen_core::trig::sin(w138);
+    let w141 = eomgen_core::trig::cos(q15);
     let w142 = w50 * w47;
     let w143 = w38 * w59;
     let w144 = w142 - w143;
@@ -352,7 +351,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w161 = A::mul_add(w150, w36, w160);
     let w162 = w141 * w161;
     let w163 = -q15;
-    let w164 = eomgen_runtime::trig::sin(w163);
+    let w164 = eomgen_core::trig::sin(w163);
     let w166 = w95 * w93;
     let w167 = A::mul_sub(w36, w111, w166);
     let w170 = w95 * w123;
@@ -449,8 +448,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w295 = A::mul_add(w270, w32, w294);
     let w296 = w30 * w295;
     let w297 = -q11;
-    let w298 = eomgen_runtime::trig::sin(w297);
-    let w300 = eomgen_runtime::trig::cos(q12);
+    let w298 = eomgen_core::trig::sin(w297);
+    let w300 = eomgen_core::trig::cos(q12);
     let w301 = w139 * w136;
     let w303 = A::mul_add(w34, w175, w301);
     let w306 = w34 * w220;
@@ -467,7 +466,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w320 = A::mul_add(w309, w32, w319);
     let w321 = w300 * w320;
     let w322 = -q12;
-    let w323 = eomgen_runtime::trig::sin(w322);
+    let w323 = eomgen_core::trig::sin(w322);
     let w325 = w242 * w240;
     let w326 = A::mul_sub(w32, w268, w325);
     let w329 = w242 * w282;
@@ -601,8 +600,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w508 = A::mul_add(w488, w20, w507);
     let w509 = w18 * w508;
     let w510 = -q7;
-    let w511 = eomgen_runtime::trig::sin(w510);
-    let w513 = eomgen_runtime::trig::cos(q8);
+    let w511 = eomgen_core::trig::sin(w510);
+    let w513 = eomgen_core::trig::cos(q8);
     let w514 = w298 * w295;
     let w516 = A::mul_add(w30, w334, w514);
     let w519 = w30 * w379;
@@ -625,7 +624,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w541 = A::mul_add(w533, w20, w540);
     let w542 = w513 * w541;
     let w543 = -q8;
-    let w544 = eomgen_runtime::trig::sin(w543);
+    let w544 = eomgen_core::trig::sin(w543);
     let w546 = w472 * w470;
     let w547 = A::mul_sub(w20, w486, w546);
     let w550 = w472 * w494;
@@ -731,8 +730,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w687 = A::mul_add(w662, w16, w686);
     let w688 = w14 * w687;
     let w689 = -q4;
-    let w690 = eomgen_runtime::trig::sin(w689);
-    let w692 = eomgen_runtime::trig::cos(q5);
+    let w690 = eomgen_core::trig::sin(w689);
+    let w692 = eomgen_core::trig::cos(q5);
     let w693 = w511 * w508;
     let w695 = A::mul_add(w18, w555, w693);
     let w698 = w18 * w611;
@@ -749,7 +748,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w712 = A::mul_add(w701, w16, w711);
     let w713 = w692 * w712;
     let w714 = -q5;
-    let w715 = eomgen_runtime::trig::sin(w714);
+    let w715 = eomgen_core::trig::sin(w714);
     let w717 = w634 * w632;
     let w718 = A::mul_sub(w16, w660, w717);
     let w721 = w634 * w674;
@@ -845,8 +844,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w845 = w844 * w793;
     let w846 = A::mul_add(w821, w10, w845);
     let w847 = w8 * w846;
-    let w848 = eomgen_runtime::trig::cos(q1);
-    let w850 = eomgen_runtime::trig::cos(q2);
+    let w848 = eomgen_core::trig::cos(q1);
+    let w850 = eomgen_core::trig::cos(q2);
     let w851 = w690 * w687;
     let w853 = A::mul_add(w14, w726, w851);
     let w856 = w14 * w771;
@@ -863,7 +862,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w870 = A::mul_add(w859, w10, w869);
     let w871 = w850 * w870;
     let w872 = -q2;
-    let w873 = eomgen_runtime::trig::sin(w872);
+    let w873 = eomgen_core::trig::sin(w872);
     let w875 = w793 * w791;
     let w876 = A::mul_sub(w10, w819, w875);
     let w879 = w793 * w833;
@@ -2376,13 +2375,13 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3145 = -w2363;
     let w3146 = -w2778;
     let w3147 = -w98;
-    let (w3155, w3151) = eomgen_runtime::trig::sin_cos(psi);
+    let (w3155, w3151) = eomgen_core::trig::sin_cos(psi);
     let w3153 = w3151 * psi_dot;
     let w3157 = w3155 * delta_ddot;
     let w3158 = A::mul_add(delta_dot, w3153, w3157);
     let w3159 = gamma_ddot - w3158;
-    let (w3162, w3171) = eomgen_runtime::trig::sin_cos(q0);
-    let (w3167, w3164) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w3162, w3171) = eomgen_core::trig::sin_cos(q0);
+    let (w3167, w3164) = eomgen_core::trig::sin_cos(gamma);
     let w3165 = w3164 * w3151;
     let w3168 = w3167 * psi_dot;
     let w3169 = A::mul_sub(w3165, delta_dot, w3168);
@@ -2398,7 +2397,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3184 = w3180 * w3183;
     let w3185 = A::mul_sub(w3177, w3181, w3184);
     let w3186 = A::mul_add(I1_yy, w3159, w3185);
-    let (w3194, w3191) = eomgen_runtime::trig::sin_cos(delta);
+    let (w3194, w3191) = eomgen_core::trig::sin_cos(delta);
     let w3192 = w3191 * w3155;
     let w3195 = w3194 * w3167;
     let w3196 = A::mul_add(w3192, w3164, w3195);
@@ -3648,7 +3647,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w4397,
     ];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -3659,7 +3658,7 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
@@ -3678,7 +3677,7 @@ pub fn mass_matrix_and_bias_x4_portable(
 /// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
@@ -3736,31 +3735,31 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
     let w7 = -q1;
-    let w8 = eomgen_runtime::trig::sin(w7);
-    let (w793, w10) = eomgen_runtime::trig::sin_cos(q3);
+    let w8 = eomgen_core::trig::sin(w7);
+    let (w793, w10) = eomgen_core::trig::sin_cos(q3);
     let w12 = I1_xx + w4;
-    let w14 = eomgen_runtime::trig::cos(q4);
-    let (w634, w16) = eomgen_runtime::trig::sin_cos(q6);
-    let w18 = eomgen_runtime::trig::cos(q7);
-    let (w472, w20) = eomgen_runtime::trig::sin_cos(q9);
-    let (w402, w22) = eomgen_runtime::trig::sin_cos(q10);
+    let w14 = eomgen_core::trig::cos(q4);
+    let (w634, w16) = eomgen_core::trig::sin_cos(q6);
+    let w18 = eomgen_core::trig::cos(q7);
+    let (w472, w20) = eomgen_core::trig::sin_cos(q9);
+    let (w402, w22) = eomgen_core::trig::sin_cos(q10);
     let w26 = c2_z * c2_z;
     let w27 = m2 * w26;
     let w28 = I2_xx + w27;
-    let w30 = eomgen_runtime::trig::cos(q11);
-    let (w242, w32) = eomgen_runtime::trig::sin_cos(q13);
-    let w34 = eomgen_runtime::trig::cos(q14);
-    let (w95, w36) = eomgen_runtime::trig::sin_cos(q16);
-    let w38 = eomgen_runtime::trig::cos(q17);
-    let (w43, w40) = eomgen_runtime::trig::sin_cos(q19);
+    let w30 = eomgen_core::trig::cos(q11);
+    let (w242, w32) = eomgen_core::trig::sin_cos(q13);
+    let w34 = eomgen_core::trig::cos(q14);
+    let (w95, w36) = eomgen_core::trig::sin_cos(q16);
+    let w38 = eomgen_core::trig::cos(q17);
+    let (w43, w40) = eomgen_core::trig::sin_cos(q19);
     let w41 = w40 * w28;
     let w45 = w43 * I2_zz;
     let w46 = w45 * w43;
     let w47 = F64x4::mul_add::<A>(F64x4::from(w41), F64x4::from(w40), F64x4::from(w46));
     let w49 = -q17;
-    let w50 = eomgen_runtime::trig::sin(w49);
+    let w50 = eomgen_core::trig::sin(w49);
     let w52 = -q18;
-    let w53 = eomgen_runtime::trig::sin(w52);
+    let w53 = eomgen_core::trig::sin(w52);
     let w54 = w40 * I2_zz;
     let w56 = w43 * w28;
     let w57 = w56 * w40;
@@ -3771,7 +3770,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w64 = w41 * w43;
     let w65 = F64x4::mul_sub::<A>(F64x4::from(w45), F64x4::from(w40), F64x4::from(w64));
     let w66 = w65 * w53;
-    let w68 = eomgen_runtime::trig::cos(q18);
+    let w68 = eomgen_core::trig::cos(q18);
     let w70 = I2_yy + w27;
     let w71 = w68 * w70;
     let w74 = w54 * w40;
@@ -3843,8 +3842,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w113), F64x4::from(w36), F64x4::from(w135));
     let w137 = w34 * w136;
     let w138 = -q14;
-    let w139 = eomgen_runtime::trig::sin(w138);
-    let w141 = eomgen_runtime::trig::cos(q15);
+    let w139 = eomgen_core::trig::sin(w138);
+    let w141 = eomgen_core::trig::cos(q15);
     let w142 = w50 * w47;
     let w143 = w38 * w59;
     let w144 = w142 - w143;
@@ -3872,7 +3871,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w150), F64x4::from(w36), F64x4::from(w160));
     let w162 = w141 * w161;
     let w163 = -q15;
-    let w164 = eomgen_runtime::trig::sin(w163);
+    let w164 = eomgen_core::trig::sin(w163);
     let w166 = w95 * w93;
     let w167 = F64x4::mul_sub::<
         A,
@@ -4035,8 +4034,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w270), F64x4::from(w32), F64x4::from(w294));
     let w296 = w30 * w295;
     let w297 = -q11;
-    let w298 = eomgen_runtime::trig::sin(w297);
-    let w300 = eomgen_runtime::trig::cos(q12);
+    let w298 = eomgen_core::trig::sin(w297);
+    let w300 = eomgen_core::trig::cos(q12);
     let w301 = w139 * w136;
     let w303 = F64x4::mul_add::<
         A,
@@ -4065,7 +4064,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w309), F64x4::from(w32), F64x4::from(w319));
     let w321 = w300 * w320;
     let w322 = -q12;
-    let w323 = eomgen_runtime::trig::sin(w322);
+    let w323 = eomgen_core::trig::sin(w322);
     let w325 = w242 * w240;
     let w326 = F64x4::mul_sub::<
         A,
@@ -4287,8 +4286,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w488), F64x4::from(w20), F64x4::from(w507));
     let w509 = w18 * w508;
     let w510 = -q7;
-    let w511 = eomgen_runtime::trig::sin(w510);
-    let w513 = eomgen_runtime::trig::cos(q8);
+    let w511 = eomgen_core::trig::sin(w510);
+    let w513 = eomgen_core::trig::cos(q8);
     let w514 = w298 * w295;
     let w516 = F64x4::mul_add::<
         A,
@@ -4327,7 +4326,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w533), F64x4::from(w20), F64x4::from(w540));
     let w542 = w513 * w541;
     let w543 = -q8;
-    let w544 = eomgen_runtime::trig::sin(w543);
+    let w544 = eomgen_core::trig::sin(w543);
     let w546 = w472 * w470;
     let w547 = F64x4::mul_sub::<
         A,
@@ -4503,8 +4502,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w662), F64x4::from(w16), F64x4::from(w686));
     let w688 = w14 * w687;
     let w689 = -q4;
-    let w690 = eomgen_runtime::trig::sin(w689);
-    let w692 = eomgen_runtime::trig::cos(q5);
+    let w690 = eomgen_core::trig::sin(w689);
+    let w692 = eomgen_core::trig::cos(q5);
     let w693 = w511 * w508;
     let w695 = F64x4::mul_add::<
         A,
@@ -4533,7 +4532,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w701), F64x4::from(w16), F64x4::from(w711));
     let w713 = w692 * w712;
     let w714 = -q5;
-    let w715 = eomgen_runtime::trig::sin(w714);
+    let w715 = eomgen_core::trig::sin(w714);
     let w717 = w634 * w632;
     let w718 = F64x4::mul_sub::<
         A,
@@ -4695,8 +4694,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w821), F64x4::from(w10), F64x4::from(w845));
     let w847 = w8 * w846;
-    let w848 = eomgen_runtime::trig::cos(q1);
-    let w850 = eomgen_runtime::trig::cos(q2);
+    let w848 = eomgen_core::trig::cos(q1);
+    let w850 = eomgen_core::trig::cos(q2);
     let w851 = w690 * w687;
     let w853 = F64x4::mul_add::<
         A,
@@ -4725,7 +4724,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w859), F64x4::from(w10), F64x4::from(w869));
     let w871 = w850 * w870;
     let w872 = -q2;
-    let w873 = eomgen_runtime::trig::sin(w872);
+    let w873 = eomgen_core::trig::sin(w872);
     let w875 = w793 * w791;
     let w876 = F64x4::mul_sub::<
         A,
@@ -7714,15 +7713,15 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3145 = -w2363;
     let w3146 = -w2778;
     let w3147 = -w98;
-    let (w3155, w3151) = eomgen_runtime::trig::sin_cos(psi);
+    let (w3155, w3151) = eomgen_core::trig::sin_cos(psi);
     let w3153 = w3151 * psi_dot;
     let w3157 = w3155 * delta_ddot;
     let w3158 = F64x4::mul_add::<
         A,
     >(F64x4::from(delta_dot), F64x4::from(w3153), F64x4::from(w3157));
     let w3159 = gamma_ddot - w3158;
-    let (w3162, w3171) = eomgen_runtime::trig::sin_cos(q0);
-    let (w3167, w3164) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w3162, w3171) = eomgen_core::trig::sin_cos(q0);
+    let (w3167, w3164) = eomgen_core::trig::sin_cos(gamma);
     let w3165 = w3164 * w3151;
     let w3168 = w3167 * psi_dot;
     let w3169 = F64x4::mul_sub::<
@@ -7750,7 +7749,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3186 = F64x4::mul_add::<
         A,
     >(F64x4::from(I1_yy), F64x4::from(w3159), F64x4::from(w3185));
-    let (w3194, w3191) = eomgen_runtime::trig::sin_cos(delta);
+    let (w3194, w3191) = eomgen_core::trig::sin_cos(delta);
     let w3192 = w3191 * w3155;
     let w3195 = w3194 * w3167;
     let w3196 = F64x4::mul_add::<
@@ -9792,7 +9791,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         F64x4::from(w4397),
     ];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
     p: &Params,
@@ -9801,7 +9800,7 @@ pub fn energies(
     base: &BaseMotion,
 ) -> Energies {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { energies_fma(p, q, qd, base) };
     }
     energies_portable(p, q, qd, base)
@@ -9818,7 +9817,7 @@ pub fn energies_portable(
 /// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn energies_fma(
@@ -9866,11 +9865,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w32, w4) = eomgen_runtime::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w32, w4) = eomgen_core::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
+    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -9922,17 +9921,17 @@ fn energies_with<A: MulAdd>(
     let w99 = A::mul_add(w95, w97, w92);
     let w100 = 0.5 * w99;
     let w101 = A::mul_add(w2, w84, w100);
-    let (w117, w103) = eomgen_runtime::trig::sin_cos(q3);
-    let w105 = eomgen_runtime::trig::cos(q1);
+    let (w117, w103) = eomgen_core::trig::sin_cos(q3);
+    let w105 = eomgen_core::trig::cos(q1);
     let w108 = A::mul_add(w52, l1_z, w46);
     let w110 = -q1;
-    let w111 = eomgen_runtime::trig::sin(w110);
+    let w111 = eomgen_core::trig::sin(w110);
     let w113 = A::neg_mul_add(w75, l1_z, w63);
     let w114 = w111 * w113;
     let w115 = A::mul_add(w105, w108, w114);
-    let w119 = eomgen_runtime::trig::cos(q2);
+    let w119 = eomgen_core::trig::cos(q2);
     let w121 = -q2;
-    let w122 = eomgen_runtime::trig::sin(w121);
+    let w122 = eomgen_core::trig::sin(w121);
     let w124 = w111 * w108;
     let w125 = A::mul_sub(w105, w113, w124);
     let w126 = w122 * w125;
@@ -9973,17 +9972,17 @@ fn energies_with<A: MulAdd>(
     let w176 = I1_zz * w175;
     let w178 = A::mul_add(w175, w176, w172);
     let w180 = A::mul_add(0.5, w178, w167);
-    let (w195, w182) = eomgen_runtime::trig::sin_cos(q6);
-    let w184 = eomgen_runtime::trig::cos(q4);
+    let (w195, w182) = eomgen_core::trig::sin_cos(q6);
+    let w184 = eomgen_core::trig::cos(q4);
     let w186 = A::mul_add(w139, l1_z, w129);
     let w188 = -q4;
-    let w189 = eomgen_runtime::trig::sin(w188);
+    let w189 = eomgen_core::trig::sin(w188);
     let w191 = A::neg_mul_add(w156, l1_z, w145);
     let w192 = w189 * w191;
     let w193 = A::mul_add(w184, w186, w192);
-    let w197 = eomgen_runtime::trig::cos(q5);
+    let w197 = eomgen_core::trig::cos(q5);
     let w199 = -q5;
-    let w200 = eomgen_runtime::trig::sin(w199);
+    let w200 = eomgen_core::trig::sin(w199);
     let w202 = w189 * w186;
     let w203 = A::mul_sub(w184, w191, w202);
     let w204 = w200 * w203;
@@ -10024,17 +10023,17 @@ fn energies_with<A: MulAdd>(
     let w254 = I1_zz * w253;
     let w256 = A::mul_add(w253, w254, w250);
     let w258 = A::mul_add(0.5, w256, w245);
-    let (w273, w260) = eomgen_runtime::trig::sin_cos(q9);
-    let w262 = eomgen_runtime::trig::cos(q7);
+    let (w273, w260) = eomgen_core::trig::sin_cos(q9);
+    let w262 = eomgen_core::trig::cos(q7);
     let w264 = A::mul_add(w217, l1_z, w207);
     let w266 = -q7;
-    let w267 = eomgen_runtime::trig::sin(w266);
+    let w267 = eomgen_core::trig::sin(w266);
     let w269 = A::neg_mul_add(w234, l1_z, w223);
     let w270 = w267 * w269;
     let w271 = A::mul_add(w262, w264, w270);
-    let w275 = eomgen_runtime::trig::cos(q8);
+    let w275 = eomgen_core::trig::cos(q8);
     let w277 = -q8;
-    let w278 = eomgen_runtime::trig::sin(w277);
+    let w278 = eomgen_core::trig::sin(w277);
     let w280 = w267 * w264;
     let w281 = A::mul_sub(w262, w269, w280);
     let w282 = w278 * w281;
@@ -10076,7 +10075,7 @@ fn energies_with<A: MulAdd>(
     let w334 = A::mul_add(w331, w332, w328);
     let w336 = A::mul_add(0.5, w334, w323);
     let w338 = 0.5 * m2;
-    let (w344, w340) = eomgen_runtime::trig::sin_cos(q10);
+    let (w344, w340) = eomgen_core::trig::sin_cos(q10);
     let w342 = A::mul_add(w295, l1_z, w285);
     let w345 = w344 * w319;
     let w346 = A::mul_sub(w340, w342, w345);
@@ -10103,17 +10102,17 @@ fn energies_with<A: MulAdd>(
     let w380 = I2_zz * w378;
     let w382 = A::mul_add(w378, w380, w375);
     let w384 = A::mul_add(0.5, w382, w368);
-    let (w400, w386) = eomgen_runtime::trig::sin_cos(q13);
-    let w388 = eomgen_runtime::trig::cos(q11);
+    let (w400, w386) = eomgen_core::trig::sin_cos(q13);
+    let w388 = eomgen_core::trig::cos(q11);
     let w391 = A::mul_add(w348, l2_z, w346);
     let w393 = -q11;
-    let w394 = eomgen_runtime::trig::sin(w393);
+    let w394 = eomgen_core::trig::sin(w393);
     let w396 = A::neg_mul_add(w357, l2_z, w354);
     let w397 = w394 * w396;
     let w398 = A::mul_add(w388, w391, w397);
-    let w402 = eomgen_runtime::trig::cos(q12);
+    let w402 = eomgen_core::trig::cos(q12);
     let w404 = -q12;
-    let w405 = eomgen_runtime::trig::sin(w404);
+    let w405 = eomgen_core::trig::sin(w404);
     let w407 = w394 * w391;
     let w408 = A::mul_sub(w388, w396, w407);
     let w409 = w405 * w408;
@@ -10154,17 +10153,17 @@ fn energies_with<A: MulAdd>(
     let w459 = I2_zz * w458;
     let w461 = A::mul_add(w458, w459, w455);
     let w463 = A::mul_add(0.5, w461, w450);
-    let (w478, w465) = eomgen_runtime::trig::sin_cos(q16);
-    let w467 = eomgen_runtime::trig::cos(q14);
+    let (w478, w465) = eomgen_core::trig::sin_cos(q16);
+    let w467 = eomgen_core::trig::cos(q14);
     let w469 = A::mul_add(w422, l2_z, w412);
     let w471 = -q14;
-    let w472 = eomgen_runtime::trig::sin(w471);
+    let w472 = eomgen_core::trig::sin(w471);
     let w474 = A::neg_mul_add(w439, l2_z, w428);
     let w475 = w472 * w474;
     let w476 = A::mul_add(w467, w469, w475);
-    let w480 = eomgen_runtime::trig::cos(q15);
+    let w480 = eomgen_core::trig::cos(q15);
     let w482 = -q15;
-    let w483 = eomgen_runtime::trig::sin(w482);
+    let w483 = eomgen_core::trig::sin(w482);
     let w485 = w472 * w469;
     let w486 = A::mul_sub(w467, w474, w485);
     let w487 = w483 * w486;
@@ -10205,17 +10204,17 @@ fn energies_with<A: MulAdd>(
     let w537 = I2_zz * w536;
     let w539 = A::mul_add(w536, w537, w533);
     let w541 = A::mul_add(0.5, w539, w528);
-    let (w556, w543) = eomgen_runtime::trig::sin_cos(q19);
-    let w545 = eomgen_runtime::trig::cos(q17);
+    let (w556, w543) = eomgen_core::trig::sin_cos(q19);
+    let w545 = eomgen_core::trig::cos(q17);
     let w547 = A::mul_add(w500, l2_z, w490);
     let w549 = -q17;
-    let w550 = eomgen_runtime::trig::sin(w549);
+    let w550 = eomgen_core::trig::sin(w549);
     let w552 = A::neg_mul_add(w517, l2_z, w506);
     let w553 = w550 * w552;
     let w554 = A::mul_add(w545, w547, w553);
-    let w558 = eomgen_runtime::trig::cos(q18);
+    let w558 = eomgen_core::trig::cos(q18);
     let w560 = -q18;
-    let w561 = eomgen_runtime::trig::sin(w560);
+    let w561 = eomgen_core::trig::sin(w560);
     let w563 = w550 * w547;
     let w564 = A::mul_sub(w545, w552, w563);
     let w565 = w561 * w564;
@@ -10547,7 +10546,7 @@ fn energies_with<A: MulAdd>(
 pub const LOAD_POINT_COUNT: usize = 2;
 /// The load points, in the order of the `load` input.
 pub const LOAD_POINTS: [&str; LOAD_POINT_COUNT] = ["end_m1", "end_m2"];
-/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn load_generalized_force(
     p: &Params,
@@ -10558,7 +10557,7 @@ pub fn load_generalized_force(
     generalized_force: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe {
             load_generalized_force_fma(p, q, qd, base, load, generalized_force)
         };
@@ -10579,7 +10578,7 @@ pub fn load_generalized_force_portable(
 /// [`load_generalized_force`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn load_generalized_force_fma(
@@ -10610,19 +10609,19 @@ fn load_generalized_force_with<A: MulAdd>(
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
     let Params { l1_z, l2_z, .. } = *p;
-    let (w157, w1) = eomgen_runtime::trig::sin_cos(q0);
-    let (w515, w3) = eomgen_runtime::trig::sin_cos(q1);
-    let (w80, w5) = eomgen_runtime::trig::sin_cos(q3);
+    let (w157, w1) = eomgen_core::trig::sin_cos(q0);
+    let (w515, w3) = eomgen_core::trig::sin_cos(q1);
+    let (w80, w5) = eomgen_core::trig::sin_cos(q3);
     let w7 = -q4;
-    let w8 = eomgen_runtime::trig::sin(w7);
-    let (w923, w10) = eomgen_runtime::trig::sin_cos(q5);
+    let w8 = eomgen_core::trig::sin(w7);
+    let (w923, w10) = eomgen_core::trig::sin_cos(q5);
     let w12 = -q7;
-    let w13 = eomgen_runtime::trig::sin(w12);
-    let (w15, w50) = eomgen_runtime::trig::sin_cos(q9);
-    let (w18, w25) = eomgen_runtime::trig::sin_cos(delta);
-    let (w20, w38) = eomgen_runtime::trig::sin_cos(psi);
+    let w13 = eomgen_core::trig::sin(w12);
+    let (w15, w50) = eomgen_core::trig::sin_cos(q9);
+    let (w18, w25) = eomgen_core::trig::sin_cos(delta);
+    let (w20, w38) = eomgen_core::trig::sin_cos(psi);
     let w21 = w18 * w20;
-    let (w23, w26) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w23, w26) = eomgen_core::trig::sin_cos(gamma);
     let w27 = w25 * w26;
     let w28 = A::mul_add(w21, w23, w27);
     let w31 = w25 * w20;
@@ -10634,17 +10633,17 @@ fn load_generalized_force_with<A: MulAdd>(
     let w42 = A::mul_add(w39, load0, w37);
     let w43 = l1_z * w42;
     let w44 = w15 * w43;
-    let (w1087, w46) = eomgen_runtime::trig::sin_cos(q7);
+    let (w1087, w46) = eomgen_core::trig::sin_cos(q7);
     let w48 = -q8;
-    let w49 = eomgen_runtime::trig::sin(w48);
+    let w49 = eomgen_core::trig::sin(w48);
     let w51 = w50 * w43;
     let w52 = w49 * w51;
     let w53 = w46 * w52;
     let w54 = A::mul_sub(w13, w44, w53);
     let w56 = -q5;
-    let w57 = eomgen_runtime::trig::sin(w56);
-    let (w64, w59) = eomgen_runtime::trig::sin_cos(q6);
-    let (w1164, w60) = eomgen_runtime::trig::sin_cos(q8);
+    let w57 = eomgen_core::trig::sin(w56);
+    let (w64, w59) = eomgen_core::trig::sin_cos(q6);
+    let (w1164, w60) = eomgen_core::trig::sin_cos(q8);
     let w62 = A::mul_add(w60, w51, w43);
     let w66 = w46 * w44;
     let w67 = A::mul_add(w13, w52, w66);
@@ -10652,7 +10651,7 @@ fn load_generalized_force_with<A: MulAdd>(
     let w69 = A::mul_sub(w59, w62, w68);
     let w70 = w57 * w69;
     let w71 = A::mul_sub(w10, w54, w70);
-    let (w840, w73) = eomgen_runtime::trig::sin_cos(q4);
+    let (w840, w73) = eomgen_core::trig::sin_cos(q4);
     let w75 = w64 * w62;
     let w76 = A::mul_add(w59, w67, w75);
     let w77 = w73 * w76;
@@ -10663,12 +10662,12 @@ fn load_generalized_force_with<A: MulAdd>(
     let w85 = w80 * w84;
     let w86 = A::mul_sub(w5, w78, w85);
     let w88 = -q1;
-    let w89 = eomgen_runtime::trig::sin(w88);
-    let (w689, w91) = eomgen_runtime::trig::sin_cos(q2);
+    let w89 = eomgen_core::trig::sin(w88);
+    let (w689, w91) = eomgen_core::trig::sin_cos(q2);
     let w93 = w8 * w76;
     let w94 = A::mul_add(w73, w71, w93);
     let w96 = -q2;
-    let w97 = eomgen_runtime::trig::sin(w96);
+    let w97 = eomgen_core::trig::sin(w96);
     let w99 = w5 * w84;
     let w100 = A::mul_add(w80, w78, w99);
     let w101 = w97 * w100;
@@ -10727,29 +10726,29 @@ fn load_generalized_force_with<A: MulAdd>(
     let w180 = A::mul_add(w174, load5, w179);
     let w183 = A::neg_mul_add(w20, load3, w180);
     let w184 = w173 + w183;
-    let (w1353, w186) = eomgen_runtime::trig::sin_cos(q11);
-    let (w1404, w188) = eomgen_runtime::trig::sin_cos(q12);
-    let (w1504, w190) = eomgen_runtime::trig::sin_cos(q14);
-    let (w1555, w192) = eomgen_runtime::trig::sin_cos(q15);
+    let (w1353, w186) = eomgen_core::trig::sin_cos(q11);
+    let (w1404, w188) = eomgen_core::trig::sin_cos(q12);
+    let (w1504, w190) = eomgen_core::trig::sin_cos(q14);
+    let (w1555, w192) = eomgen_core::trig::sin_cos(q15);
     let w194 = -q17;
-    let w195 = eomgen_runtime::trig::sin(w194);
-    let (w197, w214) = eomgen_runtime::trig::sin_cos(q19);
+    let w195 = eomgen_core::trig::sin(w194);
+    let (w197, w214) = eomgen_core::trig::sin_cos(q19);
     let w202 = w34 * load7;
     let w203 = A::mul_add(w28, load8, w202);
     let w206 = A::mul_add(w39, load6, w203);
     let w207 = l2_z * w206;
     let w208 = w197 * w207;
-    let (w1655, w210) = eomgen_runtime::trig::sin_cos(q17);
+    let (w1655, w210) = eomgen_core::trig::sin_cos(q17);
     let w212 = -q18;
-    let w213 = eomgen_runtime::trig::sin(w212);
+    let w213 = eomgen_core::trig::sin(w212);
     let w215 = w214 * w207;
     let w216 = w213 * w215;
     let w217 = w210 * w216;
     let w218 = A::mul_sub(w195, w208, w217);
     let w220 = -q15;
-    let w221 = eomgen_runtime::trig::sin(w220);
-    let (w228, w223) = eomgen_runtime::trig::sin_cos(q16);
-    let (w1700, w224) = eomgen_runtime::trig::sin_cos(q18);
+    let w221 = eomgen_core::trig::sin(w220);
+    let (w228, w223) = eomgen_core::trig::sin_cos(q16);
+    let (w1700, w224) = eomgen_core::trig::sin_cos(q18);
     let w226 = A::mul_add(w224, w215, w207);
     let w230 = w210 * w208;
     let w231 = A::mul_add(w195, w216, w230);
@@ -10758,14 +10757,14 @@ fn load_generalized_force_with<A: MulAdd>(
     let w234 = w221 * w233;
     let w235 = A::mul_sub(w192, w218, w234);
     let w237 = -q14;
-    let w238 = eomgen_runtime::trig::sin(w237);
+    let w238 = eomgen_core::trig::sin(w237);
     let w240 = w228 * w226;
     let w241 = A::mul_add(w223, w231, w240);
     let w242 = w238 * w241;
     let w243 = A::mul_add(w190, w235, w242);
     let w245 = -q12;
-    let w246 = eomgen_runtime::trig::sin(w245);
-    let (w254, w248) = eomgen_runtime::trig::sin_cos(q13);
+    let w246 = eomgen_core::trig::sin(w245);
+    let (w254, w248) = eomgen_core::trig::sin_cos(q13);
     let w250 = w192 * w233;
     let w251 = A::mul_add(w221, w218, w250);
     let w252 = w251 + w207;
@@ -10776,12 +10775,12 @@ fn load_generalized_force_with<A: MulAdd>(
     let w260 = w246 * w259;
     let w261 = A::mul_sub(w188, w243, w260);
     let w263 = -q11;
-    let w264 = eomgen_runtime::trig::sin(w263);
+    let w264 = eomgen_core::trig::sin(w263);
     let w266 = w254 * w252;
     let w267 = A::mul_add(w248, w257, w266);
     let w268 = w264 * w267;
     let w269 = A::mul_add(w186, w261, w268);
-    let (w278, w272) = eomgen_runtime::trig::sin_cos(q10);
+    let (w278, w272) = eomgen_core::trig::sin_cos(q10);
     let w274 = w188 * w259;
     let w275 = A::mul_add(w246, w243, w274);
     let w276 = w275 + w207;
@@ -11739,99 +11738,53 @@ fn load_generalized_force_with<A: MulAdd>(
         w1759,
     ];
 }
-/// The model with its parameters: a [`Dynamics`] evaluated by the emitted code.
+/// The model with its parameters, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PendulumT3 {
     pub params: Params,
 }
-/// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-fn to_array(v: &[f64]) -> [f64; DOF] {
-    debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-    let mut out = [0.0; DOF];
-    let k = v.len().min(DOF);
-    out[..k].copy_from_slice(&v[..k]);
-    out
-}
-impl Dynamics for PendulumT3 {
-    fn dof(&self) -> usize {
-        DOF
-    }
-    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-    /// only then).
+impl EmittedModel<DOF> for PendulumT3 {
     fn mass_matrix_and_bias(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        mass_matrix: &mut DMatrix<f64>,
-        bias: &mut DVector<f64>,
+        mass_matrix: &mut [[f64; DOF]; DOF],
+        bias: &mut [f64; DOF],
     ) {
-        let mut j = [[0.0; DOF]; DOF];
-        let mut f = [0.0; DOF];
-        mass_matrix_and_bias(
-            &self.params,
-            &to_array(q),
-            &to_array(qd),
-            base,
-            &mut j,
-            &mut f,
-        );
-        if mass_matrix.shape() != (DOF, DOF) {
-            mass_matrix.resize_mut(DOF, DOF, 0.0);
-        }
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-        if bias.len() != DOF {
-            bias.resize_vertically_mut(DOF, 0.0);
-        }
-        bias.as_mut_slice().copy_from_slice(&f);
+        mass_matrix_and_bias(&self.params, q, qd, base, mass_matrix, bias)
     }
-    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-        energies(&self.params, &to_array(q), &to_array(qd), base)
+    fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+        energies(&self.params, q, qd, base)
     }
     fn mass_matrix_and_bias_x4(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        base: &[BaseMotion; 4],
-        mass_matrix: &mut [f64],
-        bias: &mut [f64],
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
     ) {
-        let mut j = [[F64x4::ZERO; DOF]; DOF];
-        let mut f = [F64x4::ZERO; DOF];
-        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-        mass_matrix_and_bias_x4(
-            &self.params,
-            &q,
-            &qd,
-            &BaseMotionX4::from_motions(base),
-            &mut j,
-            &mut f,
-        );
-        lanes::scatter(&j, &f, mass_matrix, bias);
+        mass_matrix_and_bias_x4(&self.params, q, qd, base, mass_matrix, bias)
     }
-    fn load_point_count(&self) -> usize {
-        LOAD_POINT_COUNT
-    }
-    /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
+    const LOAD_POINT_COUNT: usize = LOAD_POINT_COUNT;
     fn load_generalized_force(
-        &mut self,
-        q: &[f64],
+        &self,
+        q: &[f64; DOF],
         base: &BaseMotion,
         load: &[f64],
-        out: &mut [f64],
+        generalized_force: &mut [f64; DOF],
     ) {
         let load: &[f64; 6 * LOAD_POINT_COUNT] = load
             .try_into()
             .expect("six load entries per load point");
-        let mut generalized_force = [0.0; DOF];
         load_generalized_force(
             &self.params,
-            &to_array(q),
+            q,
             &[0.0; DOF],
             base,
             load,
-            &mut generalized_force,
-        );
-        out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
+            generalized_force,
+        )
     }
 }

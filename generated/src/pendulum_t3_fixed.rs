@@ -2,7 +2,7 @@
 //! Equations of motion of `pendulum_t3` (fixed: every parameter baked to its default), emitted from the IR `generated/ir/pendulum_t3_fixed.json`.
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
-//! code without allocation; [`PendulumT3Fixed`] implements [`Dynamics`].
+//! code without allocation; [`PendulumT3Fixed`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 4243 (CasADi: 4268), of which 2630 in 1315 multiply-adds
@@ -10,11 +10,10 @@
 //! - `load_generalized_force`: 1720 (CasADi: 1720), of which 1188 in 594 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_runtime::fused::Fused;
-use eomgen_runtime::fused::{MulAdd, Unfused};
-use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-use nalgebra::{DMatrix, DVector};
+use eomgen_core::fused::Fused;
+use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
+use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "pendulum_t3";
 /// The model file, relative to the repository root.
@@ -50,7 +49,7 @@ pub const COORDINATES: [&str; DOF] = [
 pub const PARAMETER_COUNT: usize = 0;
 /// The runtime parameters, in IR order (empty in fixed mode).
 pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [];
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     q: &[f64; DOF],
@@ -60,7 +59,7 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_fma(q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(q, qd, base, mass_matrix, bias)
@@ -78,7 +77,7 @@ pub fn mass_matrix_and_bias_portable(
 /// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
@@ -115,27 +114,27 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let w2 = -q1;
-    let w3 = eomgen_runtime::trig::sin(w2);
-    let (w752, w5) = eomgen_runtime::trig::sin_cos(q3);
-    let w8 = eomgen_runtime::trig::cos(q4);
-    let (w597, w10) = eomgen_runtime::trig::sin_cos(q6);
-    let w12 = eomgen_runtime::trig::cos(q7);
-    let (w443, w14) = eomgen_runtime::trig::sin_cos(q9);
-    let (w378, w16) = eomgen_runtime::trig::sin_cos(q10);
-    let w18 = eomgen_runtime::trig::cos(q11);
-    let (w223, w20) = eomgen_runtime::trig::sin_cos(q13);
-    let w22 = eomgen_runtime::trig::cos(q14);
-    let (w79, w24) = eomgen_runtime::trig::sin_cos(q16);
-    let w26 = eomgen_runtime::trig::cos(q17);
-    let (w32, w28) = eomgen_runtime::trig::sin_cos(q19);
+    let w3 = eomgen_core::trig::sin(w2);
+    let (w752, w5) = eomgen_core::trig::sin_cos(q3);
+    let w8 = eomgen_core::trig::cos(q4);
+    let (w597, w10) = eomgen_core::trig::sin_cos(q6);
+    let w12 = eomgen_core::trig::cos(q7);
+    let (w443, w14) = eomgen_core::trig::sin_cos(q9);
+    let (w378, w16) = eomgen_core::trig::sin_cos(q10);
+    let w18 = eomgen_core::trig::cos(q11);
+    let (w223, w20) = eomgen_core::trig::sin_cos(q13);
+    let w22 = eomgen_core::trig::cos(q14);
+    let (w79, w24) = eomgen_core::trig::sin_cos(q16);
+    let w26 = eomgen_core::trig::cos(q17);
+    let (w32, w28) = eomgen_core::trig::sin_cos(q19);
     let w29 = 8.876953125000001e-5 * w28;
     let w33 = 8.8453125e-7 * w32;
     let w34 = w33 * w32;
     let w35 = A::mul_add(w29, w28, w34);
     let w37 = -q17;
-    let w38 = eomgen_runtime::trig::sin(w37);
+    let w38 = eomgen_core::trig::sin(w37);
     let w40 = -q18;
-    let w41 = eomgen_runtime::trig::sin(w40);
+    let w41 = eomgen_core::trig::sin(w40);
     let w42 = 8.8453125e-7 * w28;
     let w44 = 8.876953125000001e-5 * w32;
     let w45 = w44 * w28;
@@ -146,7 +145,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w52 = w29 * w32;
     let w53 = A::mul_sub(w33, w28, w52);
     let w54 = w53 * w41;
-    let w56 = eomgen_runtime::trig::cos(q18);
+    let w56 = eomgen_core::trig::cos(q18);
     let w57 = 8.789625e-5 * w56;
     let w60 = w42 * w28;
     let w61 = A::mul_add(w44, w32, w60);
@@ -198,8 +197,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w120 = A::mul_add(w98, w24, w119);
     let w121 = w22 * w120;
     let w122 = -q14;
-    let w123 = eomgen_runtime::trig::sin(w122);
-    let w125 = eomgen_runtime::trig::cos(q15);
+    let w123 = eomgen_core::trig::sin(w122);
+    let w125 = eomgen_core::trig::cos(q15);
     let w126 = w38 * w35;
     let w127 = w26 * w47;
     let w128 = w126 - w127;
@@ -217,7 +216,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w145 = A::mul_add(w134, w24, w144);
     let w146 = w125 * w145;
     let w147 = -q15;
-    let w148 = eomgen_runtime::trig::sin(w147);
+    let w148 = eomgen_core::trig::sin(w147);
     let w150 = w79 * w77;
     let w151 = A::mul_sub(w24, w96, w150);
     let w154 = w79 * w107;
@@ -312,8 +311,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w275 = A::mul_add(w251, w20, w274);
     let w276 = w18 * w275;
     let w277 = -q11;
-    let w278 = eomgen_runtime::trig::sin(w277);
-    let w280 = eomgen_runtime::trig::cos(q12);
+    let w278 = eomgen_core::trig::sin(w277);
+    let w280 = eomgen_core::trig::cos(q12);
     let w281 = w123 * w120;
     let w283 = A::mul_add(w22, w159, w281);
     let w286 = w22 * w203;
@@ -330,7 +329,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w300 = A::mul_add(w289, w20, w299);
     let w301 = w280 * w300;
     let w302 = -q12;
-    let w303 = eomgen_runtime::trig::sin(w302);
+    let w303 = eomgen_core::trig::sin(w302);
     let w305 = w223 * w221;
     let w306 = A::mul_sub(w20, w249, w305);
     let w309 = w223 * w262;
@@ -459,8 +458,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w477 = A::mul_add(w459, w14, w476);
     let w478 = w12 * w477;
     let w479 = -q7;
-    let w480 = eomgen_runtime::trig::sin(w479);
-    let w482 = eomgen_runtime::trig::cos(q8);
+    let w480 = eomgen_core::trig::sin(w479);
+    let w482 = eomgen_core::trig::cos(q8);
     let w483 = w278 * w275;
     let w485 = A::mul_add(w18, w314, w483);
     let w488 = w18 * w358;
@@ -482,7 +481,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w509 = A::mul_add(w502, w14, w508);
     let w510 = w482 * w509;
     let w511 = -q8;
-    let w512 = eomgen_runtime::trig::sin(w511);
+    let w512 = eomgen_core::trig::sin(w511);
     let w514 = w443 * w441;
     let w515 = A::mul_sub(w14, w457, w514);
     let w518 = w443 * w464;
@@ -585,8 +584,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w649 = A::mul_add(w625, w10, w648);
     let w650 = w8 * w649;
     let w651 = -q4;
-    let w652 = eomgen_runtime::trig::sin(w651);
-    let w654 = eomgen_runtime::trig::cos(q5);
+    let w652 = eomgen_core::trig::sin(w651);
+    let w654 = eomgen_core::trig::cos(q5);
     let w655 = w480 * w477;
     let w657 = A::mul_add(w12, w523, w655);
     let w660 = w12 * w577;
@@ -603,7 +602,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w674 = A::mul_add(w663, w10, w673);
     let w675 = w654 * w674;
     let w676 = -q5;
-    let w677 = eomgen_runtime::trig::sin(w676);
+    let w677 = eomgen_core::trig::sin(w676);
     let w679 = w597 * w595;
     let w680 = A::mul_sub(w10, w623, w679);
     let w683 = w597 * w636;
@@ -697,8 +696,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w803 = w802 * w752;
     let w804 = A::mul_add(w780, w5, w803);
     let w805 = w3 * w804;
-    let w806 = eomgen_runtime::trig::cos(q1);
-    let w808 = eomgen_runtime::trig::cos(q2);
+    let w806 = eomgen_core::trig::cos(q1);
+    let w808 = eomgen_core::trig::cos(q2);
     let w809 = w652 * w649;
     let w811 = A::mul_add(w8, w688, w809);
     let w814 = w8 * w732;
@@ -715,7 +714,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w828 = A::mul_add(w817, w5, w827);
     let w829 = w808 * w828;
     let w830 = -q2;
-    let w831 = eomgen_runtime::trig::sin(w830);
+    let w831 = eomgen_core::trig::sin(w830);
     let w833 = w752 * w750;
     let w834 = A::mul_sub(w5, w778, w833);
     let w837 = w752 * w791;
@@ -2234,13 +2233,13 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3091 = -w2312;
     let w3092 = -w2725;
     let w3093 = -w82;
-    let (w3102, w3098) = eomgen_runtime::trig::sin_cos(psi);
+    let (w3102, w3098) = eomgen_core::trig::sin_cos(psi);
     let w3100 = w3098 * psi_dot;
     let w3104 = w3102 * delta_ddot;
     let w3105 = A::mul_add(delta_dot, w3100, w3104);
     let w3106 = gamma_ddot - w3105;
-    let (w3109, w3118) = eomgen_runtime::trig::sin_cos(q0);
-    let (w3114, w3111) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w3109, w3118) = eomgen_core::trig::sin_cos(q0);
+    let (w3114, w3111) = eomgen_core::trig::sin_cos(gamma);
     let w3112 = w3111 * w3098;
     let w3115 = w3114 * psi_dot;
     let w3116 = A::mul_sub(w3112, delta_dot, w3115);
@@ -2256,7 +2255,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3132 = w3128 * w3131;
     let w3133 = A::mul_sub(w3124, w3129, w3132);
     let w3134 = A::mul_add(2.197828125e-5, w3106, w3133);
-    let (w3142, w3139) = eomgen_runtime::trig::sin_cos(delta);
+    let (w3142, w3139) = eomgen_core::trig::sin_cos(delta);
     let w3140 = w3139 * w3102;
     let w3143 = w3142 * w3114;
     let w3144 = A::mul_add(w3140, w3111, w3143);
@@ -3496,7 +3495,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w4343,
     ];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -3506,7 +3505,7 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
@@ -3524,7 +3523,7 @@ pub fn mass_matrix_and_bias_x4_portable(
 /// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
@@ -3561,27 +3560,27 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let w2 = -q1;
-    let w3 = eomgen_runtime::trig::sin(w2);
-    let (w752, w5) = eomgen_runtime::trig::sin_cos(q3);
-    let w8 = eomgen_runtime::trig::cos(q4);
-    let (w597, w10) = eomgen_runtime::trig::sin_cos(q6);
-    let w12 = eomgen_runtime::trig::cos(q7);
-    let (w443, w14) = eomgen_runtime::trig::sin_cos(q9);
-    let (w378, w16) = eomgen_runtime::trig::sin_cos(q10);
-    let w18 = eomgen_runtime::trig::cos(q11);
-    let (w223, w20) = eomgen_runtime::trig::sin_cos(q13);
-    let w22 = eomgen_runtime::trig::cos(q14);
-    let (w79, w24) = eomgen_runtime::trig::sin_cos(q16);
-    let w26 = eomgen_runtime::trig::cos(q17);
-    let (w32, w28) = eomgen_runtime::trig::sin_cos(q19);
+    let w3 = eomgen_core::trig::sin(w2);
+    let (w752, w5) = eomgen_core::trig::sin_cos(q3);
+    let w8 = eomgen_core::trig::cos(q4);
+    let (w597, w10) = eomgen_core::trig::sin_cos(q6);
+    let w12 = eomgen_core::trig::cos(q7);
+    let (w443, w14) = eomgen_core::trig::sin_cos(q9);
+    let (w378, w16) = eomgen_core::trig::sin_cos(q10);
+    let w18 = eomgen_core::trig::cos(q11);
+    let (w223, w20) = eomgen_core::trig::sin_cos(q13);
+    let w22 = eomgen_core::trig::cos(q14);
+    let (w79, w24) = eomgen_core::trig::sin_cos(q16);
+    let w26 = eomgen_core::trig::cos(q17);
+    let (w32, w28) = eomgen_core::trig::sin_cos(q19);
     let w29 = 8.876953125000001e-5 * w28;
     let w33 = 8.8453125e-7 * w32;
     let w34 = w33 * w32;
     let w35 = F64x4::mul_add::<A>(F64x4::from(w29), F64x4::from(w28), F64x4::from(w34));
     let w37 = -q17;
-    let w38 = eomgen_runtime::trig::sin(w37);
+    let w38 = eomgen_core::trig::sin(w37);
     let w40 = -q18;
-    let w41 = eomgen_runtime::trig::sin(w40);
+    let w41 = eomgen_core::trig::sin(w40);
     let w42 = 8.8453125e-7 * w28;
     let w44 = 8.876953125000001e-5 * w32;
     let w45 = w44 * w28;
@@ -3592,7 +3591,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w52 = w29 * w32;
     let w53 = F64x4::mul_sub::<A>(F64x4::from(w33), F64x4::from(w28), F64x4::from(w52));
     let w54 = w53 * w41;
-    let w56 = eomgen_runtime::trig::cos(q18);
+    let w56 = eomgen_core::trig::cos(q18);
     let w57 = 8.789625e-5 * w56;
     let w60 = w42 * w28;
     let w61 = F64x4::mul_add::<A>(F64x4::from(w44), F64x4::from(w32), F64x4::from(w60));
@@ -3652,8 +3651,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w98), F64x4::from(w24), F64x4::from(w119));
     let w121 = w22 * w120;
     let w122 = -q14;
-    let w123 = eomgen_runtime::trig::sin(w122);
-    let w125 = eomgen_runtime::trig::cos(q15);
+    let w123 = eomgen_core::trig::sin(w122);
+    let w125 = eomgen_core::trig::cos(q15);
     let w126 = w38 * w35;
     let w127 = w26 * w47;
     let w128 = w126 - w127;
@@ -3681,7 +3680,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w134), F64x4::from(w24), F64x4::from(w144));
     let w146 = w125 * w145;
     let w147 = -q15;
-    let w148 = eomgen_runtime::trig::sin(w147);
+    let w148 = eomgen_core::trig::sin(w147);
     let w150 = w79 * w77;
     let w151 = F64x4::mul_sub::<
         A,
@@ -3840,8 +3839,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w251), F64x4::from(w20), F64x4::from(w274));
     let w276 = w18 * w275;
     let w277 = -q11;
-    let w278 = eomgen_runtime::trig::sin(w277);
-    let w280 = eomgen_runtime::trig::cos(q12);
+    let w278 = eomgen_core::trig::sin(w277);
+    let w280 = eomgen_core::trig::cos(q12);
     let w281 = w123 * w120;
     let w283 = F64x4::mul_add::<
         A,
@@ -3870,7 +3869,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w289), F64x4::from(w20), F64x4::from(w299));
     let w301 = w280 * w300;
     let w302 = -q12;
-    let w303 = eomgen_runtime::trig::sin(w302);
+    let w303 = eomgen_core::trig::sin(w302);
     let w305 = w223 * w221;
     let w306 = F64x4::mul_sub::<
         A,
@@ -4083,8 +4082,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w459), F64x4::from(w14), F64x4::from(w476));
     let w478 = w12 * w477;
     let w479 = -q7;
-    let w480 = eomgen_runtime::trig::sin(w479);
-    let w482 = eomgen_runtime::trig::cos(q8);
+    let w480 = eomgen_core::trig::sin(w479);
+    let w482 = eomgen_core::trig::cos(q8);
     let w483 = w278 * w275;
     let w485 = F64x4::mul_add::<
         A,
@@ -4122,7 +4121,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w502), F64x4::from(w14), F64x4::from(w508));
     let w510 = w482 * w509;
     let w511 = -q8;
-    let w512 = eomgen_runtime::trig::sin(w511);
+    let w512 = eomgen_core::trig::sin(w511);
     let w514 = w443 * w441;
     let w515 = F64x4::mul_sub::<
         A,
@@ -4293,8 +4292,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w625), F64x4::from(w10), F64x4::from(w648));
     let w650 = w8 * w649;
     let w651 = -q4;
-    let w652 = eomgen_runtime::trig::sin(w651);
-    let w654 = eomgen_runtime::trig::cos(q5);
+    let w652 = eomgen_core::trig::sin(w651);
+    let w654 = eomgen_core::trig::cos(q5);
     let w655 = w480 * w477;
     let w657 = F64x4::mul_add::<
         A,
@@ -4323,7 +4322,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w663), F64x4::from(w10), F64x4::from(w673));
     let w675 = w654 * w674;
     let w676 = -q5;
-    let w677 = eomgen_runtime::trig::sin(w676);
+    let w677 = eomgen_core::trig::sin(w676);
     let w679 = w597 * w595;
     let w680 = F64x4::mul_sub::<
         A,
@@ -4481,8 +4480,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w780), F64x4::from(w5), F64x4::from(w803));
     let w805 = w3 * w804;
-    let w806 = eomgen_runtime::trig::cos(q1);
-    let w808 = eomgen_runtime::trig::cos(q2);
+    let w806 = eomgen_core::trig::cos(q1);
+    let w808 = eomgen_core::trig::cos(q2);
     let w809 = w652 * w649;
     let w811 = F64x4::mul_add::<
         A,
@@ -4511,7 +4510,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w817), F64x4::from(w5), F64x4::from(w827));
     let w829 = w808 * w828;
     let w830 = -q2;
-    let w831 = eomgen_runtime::trig::sin(w830);
+    let w831 = eomgen_core::trig::sin(w830);
     let w833 = w752 * w750;
     let w834 = F64x4::mul_sub::<
         A,
@@ -7468,15 +7467,15 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3091 = -w2312;
     let w3092 = -w2725;
     let w3093 = -w82;
-    let (w3102, w3098) = eomgen_runtime::trig::sin_cos(psi);
+    let (w3102, w3098) = eomgen_core::trig::sin_cos(psi);
     let w3100 = w3098 * psi_dot;
     let w3104 = w3102 * delta_ddot;
     let w3105 = F64x4::mul_add::<
         A,
     >(F64x4::from(delta_dot), F64x4::from(w3100), F64x4::from(w3104));
     let w3106 = gamma_ddot - w3105;
-    let (w3109, w3118) = eomgen_runtime::trig::sin_cos(q0);
-    let (w3114, w3111) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w3109, w3118) = eomgen_core::trig::sin_cos(q0);
+    let (w3114, w3111) = eomgen_core::trig::sin_cos(gamma);
     let w3112 = w3111 * w3098;
     let w3115 = w3114 * psi_dot;
     let w3116 = F64x4::mul_sub::<
@@ -7504,7 +7503,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3134 = F64x4::mul_add::<
         A,
     >(F64x4::from(2.197828125e-5), F64x4::from(w3106), F64x4::from(w3133));
-    let (w3142, w3139) = eomgen_runtime::trig::sin_cos(delta);
+    let (w3142, w3139) = eomgen_core::trig::sin_cos(delta);
     let w3140 = w3139 * w3102;
     let w3143 = w3142 * w3114;
     let w3144 = F64x4::mul_add::<
@@ -9548,11 +9547,11 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         F64x4::from(w4343),
     ];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { energies_fma(q, qd, base) };
     }
     energies_portable(q, qd, base)
@@ -9568,7 +9567,7 @@ pub fn energies_portable(
 /// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn energies_fma(
@@ -9597,11 +9596,11 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w30, w2) = eomgen_runtime::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_runtime::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w30, w2) = eomgen_core::trig::sin_cos(q0);
+    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
+    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_runtime::trig::sin_cos(delta);
+    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -9653,17 +9652,17 @@ fn energies_with<A: MulAdd>(
     let w98 = A::mul_add(w94, w96, w91);
     let w99 = 0.5 * w98;
     let w100 = A::mul_add(0.0084375, w82, w99);
-    let (w116, w102) = eomgen_runtime::trig::sin_cos(q3);
-    let w104 = eomgen_runtime::trig::cos(q1);
+    let (w116, w102) = eomgen_core::trig::sin_cos(q3);
+    let w104 = eomgen_core::trig::cos(q1);
     let w107 = A::mul_add(-0.125, w51, w44);
     let w109 = -q1;
-    let w110 = eomgen_runtime::trig::sin(w109);
+    let w110 = eomgen_core::trig::sin(w109);
     let w112 = A::neg_mul_add(-0.125, w73, w61);
     let w113 = w110 * w112;
     let w114 = A::mul_add(w104, w107, w113);
-    let w118 = eomgen_runtime::trig::cos(q2);
+    let w118 = eomgen_core::trig::cos(q2);
     let w120 = -q2;
-    let w121 = eomgen_runtime::trig::sin(w120);
+    let w121 = eomgen_core::trig::sin(w120);
     let w123 = w110 * w107;
     let w124 = A::mul_sub(w104, w112, w123);
     let w125 = w121 * w124;
@@ -9704,17 +9703,17 @@ fn energies_with<A: MulAdd>(
     let w175 = 8.8453125e-7 * w174;
     let w177 = A::mul_add(w174, w175, w171);
     let w179 = A::mul_add(0.5, w177, w166);
-    let (w194, w181) = eomgen_runtime::trig::sin_cos(q6);
-    let w183 = eomgen_runtime::trig::cos(q4);
+    let (w194, w181) = eomgen_core::trig::sin_cos(q6);
+    let w183 = eomgen_core::trig::cos(q4);
     let w185 = A::mul_add(-0.125, w138, w128);
     let w187 = -q4;
-    let w188 = eomgen_runtime::trig::sin(w187);
+    let w188 = eomgen_core::trig::sin(w187);
     let w190 = A::neg_mul_add(-0.125, w155, w144);
     let w191 = w188 * w190;
     let w192 = A::mul_add(w183, w185, w191);
-    let w196 = eomgen_runtime::trig::cos(q5);
+    let w196 = eomgen_core::trig::cos(q5);
     let w198 = -q5;
-    let w199 = eomgen_runtime::trig::sin(w198);
+    let w199 = eomgen_core::trig::sin(w198);
     let w201 = w188 * w185;
     let w202 = A::mul_sub(w183, w190, w201);
     let w203 = w199 * w202;
@@ -9755,17 +9754,17 @@ fn energies_with<A: MulAdd>(
     let w253 = 8.8453125e-7 * w252;
     let w255 = A::mul_add(w252, w253, w249);
     let w257 = A::mul_add(0.5, w255, w244);
-    let (w272, w259) = eomgen_runtime::trig::sin_cos(q9);
-    let w261 = eomgen_runtime::trig::cos(q7);
+    let (w272, w259) = eomgen_core::trig::sin_cos(q9);
+    let w261 = eomgen_core::trig::cos(q7);
     let w263 = A::mul_add(-0.125, w216, w206);
     let w265 = -q7;
-    let w266 = eomgen_runtime::trig::sin(w265);
+    let w266 = eomgen_core::trig::sin(w265);
     let w268 = A::neg_mul_add(-0.125, w233, w222);
     let w269 = w266 * w268;
     let w270 = A::mul_add(w261, w263, w269);
-    let w274 = eomgen_runtime::trig::cos(q8);
+    let w274 = eomgen_core::trig::cos(q8);
     let w276 = -q8;
-    let w277 = eomgen_runtime::trig::sin(w276);
+    let w277 = eomgen_core::trig::sin(w276);
     let w279 = w266 * w263;
     let w280 = A::mul_sub(w261, w268, w279);
     let w281 = w277 * w280;
@@ -9806,7 +9805,7 @@ fn energies_with<A: MulAdd>(
     let w331 = 8.8453125e-7 * w330;
     let w333 = A::mul_add(w330, w331, w327);
     let w335 = A::mul_add(0.5, w333, w322);
-    let (w341, w337) = eomgen_runtime::trig::sin_cos(q10);
+    let (w341, w337) = eomgen_core::trig::sin_cos(q10);
     let w339 = A::mul_add(-0.125, w294, w284);
     let w342 = w341 * w318;
     let w343 = A::mul_sub(w337, w339, w342);
@@ -9833,17 +9832,17 @@ fn energies_with<A: MulAdd>(
     let w373 = 8.8453125e-7 * w372;
     let w375 = A::mul_add(w372, w373, w369);
     let w377 = A::mul_add(0.5, w375, w364);
-    let (w392, w379) = eomgen_runtime::trig::sin_cos(q13);
-    let w381 = eomgen_runtime::trig::cos(q11);
+    let (w392, w379) = eomgen_core::trig::sin_cos(q13);
+    let w381 = eomgen_core::trig::cos(q11);
     let w383 = A::mul_add(-0.125, w345, w343);
     let w385 = -q11;
-    let w386 = eomgen_runtime::trig::sin(w385);
+    let w386 = eomgen_core::trig::sin(w385);
     let w388 = A::neg_mul_add(-0.125, w353, w350);
     let w389 = w386 * w388;
     let w390 = A::mul_add(w381, w383, w389);
-    let w394 = eomgen_runtime::trig::cos(q12);
+    let w394 = eomgen_core::trig::cos(q12);
     let w396 = -q12;
-    let w397 = eomgen_runtime::trig::sin(w396);
+    let w397 = eomgen_core::trig::sin(w396);
     let w399 = w386 * w383;
     let w400 = A::mul_sub(w381, w388, w399);
     let w401 = w397 * w400;
@@ -9884,17 +9883,17 @@ fn energies_with<A: MulAdd>(
     let w451 = 8.8453125e-7 * w450;
     let w453 = A::mul_add(w450, w451, w447);
     let w455 = A::mul_add(0.5, w453, w442);
-    let (w470, w457) = eomgen_runtime::trig::sin_cos(q16);
-    let w459 = eomgen_runtime::trig::cos(q14);
+    let (w470, w457) = eomgen_core::trig::sin_cos(q16);
+    let w459 = eomgen_core::trig::cos(q14);
     let w461 = A::mul_add(-0.125, w414, w404);
     let w463 = -q14;
-    let w464 = eomgen_runtime::trig::sin(w463);
+    let w464 = eomgen_core::trig::sin(w463);
     let w466 = A::neg_mul_add(-0.125, w431, w420);
     let w467 = w464 * w466;
     let w468 = A::mul_add(w459, w461, w467);
-    let w472 = eomgen_runtime::trig::cos(q15);
+    let w472 = eomgen_core::trig::cos(q15);
     let w474 = -q15;
-    let w475 = eomgen_runtime::trig::sin(w474);
+    let w475 = eomgen_core::trig::sin(w474);
     let w477 = w464 * w461;
     let w478 = A::mul_sub(w459, w466, w477);
     let w479 = w475 * w478;
@@ -9935,17 +9934,17 @@ fn energies_with<A: MulAdd>(
     let w529 = 8.8453125e-7 * w528;
     let w531 = A::mul_add(w528, w529, w525);
     let w533 = A::mul_add(0.5, w531, w520);
-    let (w548, w535) = eomgen_runtime::trig::sin_cos(q19);
-    let w537 = eomgen_runtime::trig::cos(q17);
+    let (w548, w535) = eomgen_core::trig::sin_cos(q19);
+    let w537 = eomgen_core::trig::cos(q17);
     let w539 = A::mul_add(-0.125, w492, w482);
     let w541 = -q17;
-    let w542 = eomgen_runtime::trig::sin(w541);
+    let w542 = eomgen_core::trig::sin(w541);
     let w544 = A::neg_mul_add(-0.125, w509, w498);
     let w545 = w542 * w544;
     let w546 = A::mul_add(w537, w539, w545);
-    let w550 = eomgen_runtime::trig::cos(q18);
+    let w550 = eomgen_core::trig::cos(q18);
     let w552 = -q18;
-    let w553 = eomgen_runtime::trig::sin(w552);
+    let w553 = eomgen_core::trig::sin(w552);
     let w555 = w542 * w539;
     let w556 = A::mul_sub(w537, w544, w555);
     let w557 = w553 * w556;
@@ -10275,7 +10274,7 @@ fn energies_with<A: MulAdd>(
 pub const LOAD_POINT_COUNT: usize = 2;
 /// The load points, in the order of the `load` input.
 pub const LOAD_POINTS: [&str; LOAD_POINT_COUNT] = ["end_m1", "end_m2"];
-/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only. Runs [`load_generalized_force_fma`] where the CPU has FMA and AVX2, else [`load_generalized_force_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn load_generalized_force(
     q: &[f64; DOF],
@@ -10285,7 +10284,7 @@ pub fn load_generalized_force(
     generalized_force: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe {
             load_generalized_force_fma(q, qd, base, load, generalized_force)
         };
@@ -10305,7 +10304,7 @@ pub fn load_generalized_force_portable(
 /// [`load_generalized_force`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn load_generalized_force_fma(
@@ -10333,19 +10332,19 @@ fn load_generalized_force_with<A: MulAdd>(
     let gamma = base.angles[2];
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
-    let (w157, w1) = eomgen_runtime::trig::sin_cos(q0);
-    let (w512, w3) = eomgen_runtime::trig::sin_cos(q1);
-    let (w80, w5) = eomgen_runtime::trig::sin_cos(q3);
+    let (w157, w1) = eomgen_core::trig::sin_cos(q0);
+    let (w512, w3) = eomgen_core::trig::sin_cos(q1);
+    let (w80, w5) = eomgen_core::trig::sin_cos(q3);
     let w7 = -q4;
-    let w8 = eomgen_runtime::trig::sin(w7);
-    let (w919, w10) = eomgen_runtime::trig::sin_cos(q5);
+    let w8 = eomgen_core::trig::sin(w7);
+    let (w919, w10) = eomgen_core::trig::sin_cos(q5);
     let w12 = -q7;
-    let w13 = eomgen_runtime::trig::sin(w12);
-    let (w15, w50) = eomgen_runtime::trig::sin_cos(q9);
-    let (w18, w25) = eomgen_runtime::trig::sin_cos(delta);
-    let (w20, w38) = eomgen_runtime::trig::sin_cos(psi);
+    let w13 = eomgen_core::trig::sin(w12);
+    let (w15, w50) = eomgen_core::trig::sin_cos(q9);
+    let (w18, w25) = eomgen_core::trig::sin_cos(delta);
+    let (w20, w38) = eomgen_core::trig::sin_cos(psi);
     let w21 = w18 * w20;
-    let (w23, w26) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w23, w26) = eomgen_core::trig::sin_cos(gamma);
     let w27 = w25 * w26;
     let w28 = A::mul_add(w21, w23, w27);
     let w31 = w25 * w20;
@@ -10357,17 +10356,17 @@ fn load_generalized_force_with<A: MulAdd>(
     let w42 = A::mul_add(w39, load0, w37);
     let w43 = -0.125 * w42;
     let w44 = w15 * w43;
-    let (w1083, w46) = eomgen_runtime::trig::sin_cos(q7);
+    let (w1083, w46) = eomgen_core::trig::sin_cos(q7);
     let w48 = -q8;
-    let w49 = eomgen_runtime::trig::sin(w48);
+    let w49 = eomgen_core::trig::sin(w48);
     let w51 = w50 * w43;
     let w52 = w49 * w51;
     let w53 = w46 * w52;
     let w54 = A::mul_sub(w13, w44, w53);
     let w56 = -q5;
-    let w57 = eomgen_runtime::trig::sin(w56);
-    let (w64, w59) = eomgen_runtime::trig::sin_cos(q6);
-    let (w1160, w60) = eomgen_runtime::trig::sin_cos(q8);
+    let w57 = eomgen_core::trig::sin(w56);
+    let (w64, w59) = eomgen_core::trig::sin_cos(q6);
+    let (w1160, w60) = eomgen_core::trig::sin_cos(q8);
     let w62 = A::mul_add(w60, w51, w43);
     let w66 = w46 * w44;
     let w67 = A::mul_add(w13, w52, w66);
@@ -10375,7 +10374,7 @@ fn load_generalized_force_with<A: MulAdd>(
     let w69 = A::mul_sub(w59, w62, w68);
     let w70 = w57 * w69;
     let w71 = A::mul_sub(w10, w54, w70);
-    let (w836, w73) = eomgen_runtime::trig::sin_cos(q4);
+    let (w836, w73) = eomgen_core::trig::sin_cos(q4);
     let w75 = w64 * w62;
     let w76 = A::mul_add(w59, w67, w75);
     let w77 = w73 * w76;
@@ -10386,12 +10385,12 @@ fn load_generalized_force_with<A: MulAdd>(
     let w85 = w80 * w84;
     let w86 = A::mul_sub(w5, w78, w85);
     let w88 = -q1;
-    let w89 = eomgen_runtime::trig::sin(w88);
-    let (w685, w91) = eomgen_runtime::trig::sin_cos(q2);
+    let w89 = eomgen_core::trig::sin(w88);
+    let (w685, w91) = eomgen_core::trig::sin_cos(q2);
     let w93 = w8 * w76;
     let w94 = A::mul_add(w73, w71, w93);
     let w96 = -q2;
-    let w97 = eomgen_runtime::trig::sin(w96);
+    let w97 = eomgen_core::trig::sin(w96);
     let w99 = w5 * w84;
     let w100 = A::mul_add(w80, w78, w99);
     let w101 = w97 * w100;
@@ -10450,29 +10449,29 @@ fn load_generalized_force_with<A: MulAdd>(
     let w180 = A::mul_add(w174, load5, w179);
     let w183 = A::neg_mul_add(w20, load3, w180);
     let w184 = w173 + w183;
-    let (w1349, w186) = eomgen_runtime::trig::sin_cos(q11);
-    let (w1400, w188) = eomgen_runtime::trig::sin_cos(q12);
-    let (w1500, w190) = eomgen_runtime::trig::sin_cos(q14);
-    let (w1551, w192) = eomgen_runtime::trig::sin_cos(q15);
+    let (w1349, w186) = eomgen_core::trig::sin_cos(q11);
+    let (w1400, w188) = eomgen_core::trig::sin_cos(q12);
+    let (w1500, w190) = eomgen_core::trig::sin_cos(q14);
+    let (w1551, w192) = eomgen_core::trig::sin_cos(q15);
     let w194 = -q17;
-    let w195 = eomgen_runtime::trig::sin(w194);
-    let (w197, w213) = eomgen_runtime::trig::sin_cos(q19);
+    let w195 = eomgen_core::trig::sin(w194);
+    let (w197, w213) = eomgen_core::trig::sin_cos(q19);
     let w201 = w34 * load7;
     let w202 = A::mul_add(w28, load8, w201);
     let w205 = A::mul_add(w39, load6, w202);
     let w206 = -0.125 * w205;
     let w207 = w197 * w206;
-    let (w1651, w209) = eomgen_runtime::trig::sin_cos(q17);
+    let (w1651, w209) = eomgen_core::trig::sin_cos(q17);
     let w211 = -q18;
-    let w212 = eomgen_runtime::trig::sin(w211);
+    let w212 = eomgen_core::trig::sin(w211);
     let w214 = w213 * w206;
     let w215 = w212 * w214;
     let w216 = w209 * w215;
     let w217 = A::mul_sub(w195, w207, w216);
     let w219 = -q15;
-    let w220 = eomgen_runtime::trig::sin(w219);
-    let (w227, w222) = eomgen_runtime::trig::sin_cos(q16);
-    let (w1696, w223) = eomgen_runtime::trig::sin_cos(q18);
+    let w220 = eomgen_core::trig::sin(w219);
+    let (w227, w222) = eomgen_core::trig::sin_cos(q16);
+    let (w1696, w223) = eomgen_core::trig::sin_cos(q18);
     let w225 = A::mul_add(w223, w214, w206);
     let w229 = w209 * w207;
     let w230 = A::mul_add(w195, w215, w229);
@@ -10481,14 +10480,14 @@ fn load_generalized_force_with<A: MulAdd>(
     let w233 = w220 * w232;
     let w234 = A::mul_sub(w192, w217, w233);
     let w236 = -q14;
-    let w237 = eomgen_runtime::trig::sin(w236);
+    let w237 = eomgen_core::trig::sin(w236);
     let w239 = w227 * w225;
     let w240 = A::mul_add(w222, w230, w239);
     let w241 = w237 * w240;
     let w242 = A::mul_add(w190, w234, w241);
     let w244 = -q12;
-    let w245 = eomgen_runtime::trig::sin(w244);
-    let (w253, w247) = eomgen_runtime::trig::sin_cos(q13);
+    let w245 = eomgen_core::trig::sin(w244);
+    let (w253, w247) = eomgen_core::trig::sin_cos(q13);
     let w249 = w192 * w232;
     let w250 = A::mul_add(w220, w217, w249);
     let w251 = w250 + w206;
@@ -10499,12 +10498,12 @@ fn load_generalized_force_with<A: MulAdd>(
     let w259 = w245 * w258;
     let w260 = A::mul_sub(w188, w242, w259);
     let w262 = -q11;
-    let w263 = eomgen_runtime::trig::sin(w262);
+    let w263 = eomgen_core::trig::sin(w262);
     let w265 = w253 * w251;
     let w266 = A::mul_add(w247, w256, w265);
     let w267 = w263 * w266;
     let w268 = A::mul_add(w186, w260, w267);
-    let (w277, w271) = eomgen_runtime::trig::sin_cos(q10);
+    let (w277, w271) = eomgen_core::trig::sin_cos(q10);
     let w273 = w188 * w258;
     let w274 = A::mul_add(w245, w242, w273);
     let w275 = w274 + w206;
@@ -11459,88 +11458,44 @@ fn load_generalized_force_with<A: MulAdd>(
         w1755,
     ];
 }
-/// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
+/// The model with every parameter at its default, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PendulumT3Fixed;
-/// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-fn to_array(v: &[f64]) -> [f64; DOF] {
-    debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-    let mut out = [0.0; DOF];
-    let k = v.len().min(DOF);
-    out[..k].copy_from_slice(&v[..k]);
-    out
-}
-impl Dynamics for PendulumT3Fixed {
-    fn dof(&self) -> usize {
-        DOF
-    }
-    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-    /// only then).
+impl EmittedModel<DOF> for PendulumT3Fixed {
     fn mass_matrix_and_bias(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        mass_matrix: &mut DMatrix<f64>,
-        bias: &mut DVector<f64>,
+        mass_matrix: &mut [[f64; DOF]; DOF],
+        bias: &mut [f64; DOF],
     ) {
-        let mut j = [[0.0; DOF]; DOF];
-        let mut f = [0.0; DOF];
-        mass_matrix_and_bias(&to_array(q), &to_array(qd), base, &mut j, &mut f);
-        if mass_matrix.shape() != (DOF, DOF) {
-            mass_matrix.resize_mut(DOF, DOF, 0.0);
-        }
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-        if bias.len() != DOF {
-            bias.resize_vertically_mut(DOF, 0.0);
-        }
-        bias.as_mut_slice().copy_from_slice(&f);
+        mass_matrix_and_bias(q, qd, base, mass_matrix, bias)
     }
-    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-        energies(&to_array(q), &to_array(qd), base)
+    fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+        energies(q, qd, base)
     }
     fn mass_matrix_and_bias_x4(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        base: &[BaseMotion; 4],
-        mass_matrix: &mut [f64],
-        bias: &mut [f64],
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
     ) {
-        let mut j = [[F64x4::ZERO; DOF]; DOF];
-        let mut f = [F64x4::ZERO; DOF];
-        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-        mass_matrix_and_bias_x4(
-            &q,
-            &qd,
-            &BaseMotionX4::from_motions(base),
-            &mut j,
-            &mut f,
-        );
-        lanes::scatter(&j, &f, mass_matrix, bias);
+        mass_matrix_and_bias_x4(q, qd, base, mass_matrix, bias)
     }
-    fn load_point_count(&self) -> usize {
-        LOAD_POINT_COUNT
-    }
-    /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
+    const LOAD_POINT_COUNT: usize = LOAD_POINT_COUNT;
     fn load_generalized_force(
-        &mut self,
-        q: &[f64],
+        &self,
+        q: &[f64; DOF],
         base: &BaseMotion,
         load: &[f64],
-        out: &mut [f64],
+        generalized_force: &mut [f64; DOF],
     ) {
         let load: &[f64; 6 * LOAD_POINT_COUNT] = load
             .try_into()
             .expect("six load entries per load point");
-        let mut generalized_force = [0.0; DOF];
-        load_generalized_force(
-            &to_array(q),
-            &[0.0; DOF],
-            base,
-            load,
-            &mut generalized_force,
-        );
-        out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
+        load_generalized_force(q, &[0.0; DOF], base, load, generalized_force)
     }
 }

@@ -30,7 +30,7 @@ pub fn float_array<'py>(
     keywords.set_item("order", "C")?;
     // not ascontiguousarray: it turns a 0-d array (a scalar) into shape (1,)
     let converted = numpy.call_method("asarray", (array,), Some(&keywords))?;
-    Ok(converted.extract()?)
+    converted.extract()
 }
 
 /// The shape of `array` as text, `(3, 2)`.

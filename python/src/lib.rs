@@ -1,9 +1,9 @@
 //! The Python module `eomgen._eomgen` (re-exported by `python/eomgen/__init__.py`): models
-//! ([`model`]), scenarios and runs ([`scenario`]), sweeps
-//! ([`sweep`]), errors ([`errors`]). Every call goes through the
-//! root crate's library (`eomgen::evaluate`, `eomgen::run`), the same calls the CLI makes.
+//! (`model.rs`), scenarios and runs (`scenario.rs`), sweeps (`sweep.rs`), errors (`errors.rs`).
+//! Every call goes through the root crate's library (`eomgen::evaluate`, `eomgen::run`), the
+//! same calls the CLI makes.
 //!
-//! A binding of another area adds its file here and one `register` line in [`_eomgen`].
+//! A binding of another area adds its file here and one `register` line in `_eomgen`.
 
 use pyo3::prelude::*;
 

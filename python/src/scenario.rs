@@ -51,9 +51,11 @@ struct Finished {
     layout: PlotLayout,
     expected_rows: u64,
     messages: Vec<String>,
-    /// `(time, cause, state, message)` of a blow-up.
-    failure: Option<(f64, String, Vec<(String, f64)>, String)>,
+    failure: Option<Blowup>,
 }
+
+/// `(time, cause, state, message)` of a blow-up.
+type Blowup = (f64, String, Vec<(String, f64)>, String);
 
 #[pymethods]
 impl Scenario {
@@ -334,7 +336,7 @@ impl Run {
                 }
                 plot_run(&path, &plot_data(&self.layout, &kept.finish())).map_err(|e| e.to_string())
             })
-            .map_err(|e| pyo3::exceptions::PyOSError::new_err(e))
+            .map_err(pyo3::exceptions::PyOSError::new_err)
         })
     }
 

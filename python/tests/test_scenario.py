@@ -54,6 +54,11 @@ def test_run_equals_the_cli_csv_summary_and_plot(ship_run: eomgen.Run, tmp_path:
     summary = ship_run.summary
     for key in ("wall_time_s", "outputs"):
         cli_summary.pop(key), summary.pop(key)
+    # wall-clock figures of each run; how many evaluations were timed is the run's own
+    for timing in (cli_summary["rhs_timing"], summary["rhs_timing"]):
+        assert timing["seconds_per_evaluation"] > 0, timing
+        assert 0 < timing.pop("mass_matrix_and_bias_share") < 1, timing
+        timing.pop("seconds_per_evaluation")
     assert summary == cli_summary
     assert ship_run.switch_log == cli_summary["switch_log"]
     ship_run.plot(tmp_path / "py.svg")

@@ -1,7 +1,9 @@
 //! eomgen runtime: what the Lagrangian leaves out, and everything that runs the equations.
 //!
 //! - [`model`]: model files (`docs/model-format.md`), parsed and validated; the numeric tree.
-//! - [`dynamics`]: the [`Dynamics`] trait (mass matrix and bias at a state) and [`BaseMotion`].
+//! - [`dynamics`]: the [`Dynamics`] trait (mass matrix and bias at a state) and [`BaseMotion`];
+//!   with [`emitted`], [`fused`], [`lanes`] and [`trig`] re-exported from the crate
+//!   `eomgen-core` (`core/`), the only one the generated crate depends on.
 //! - [`inputs`]: base motion and external torques as functions of time.
 //! - [`drivetrain`]: motors, gears, friction, stick-slip, ZOH; the switched system they make.
 //! - [`system`]: first-order systems and switching hooks, as the integrators see them.
@@ -10,8 +12,6 @@
 //! - [`newton_euler`]: numeric recursive Newton-Euler (the independent check of the generated code).
 //! - [`manipulator`]: flexible manipulators: end frames, energy with springs, free runs,
 //!   linear modes, stability limits, work–precision runs (`docs/flexible-manipulators.md`).
-//! - [`fused`]: multiply-adds fused at run time where the CPU has FMA (the emitted code's two
-//!   variants, portable and fused, and the choice between them).
 //! - [`forward_dynamics`]: `q̈ = J⁻¹(Ξ + f)` by a Cholesky solve.
 //! - [`verify`]: random cases and the comparison of two backends (tests, `eomgen check`).
 //! - [`profiles`]: signals of time (constant, step, ramp, sines, spline tables) with derivatives.
@@ -21,13 +21,10 @@
 
 pub mod control;
 pub mod drivetrain;
-pub mod dynamics;
 pub mod forward_dynamics;
-pub mod fused;
 pub mod input;
 pub mod inputs;
 pub mod integrate;
-pub mod lanes;
 pub mod linearize;
 pub mod manipulator;
 pub mod model;
@@ -38,10 +35,12 @@ pub mod profiles;
 pub mod scenario;
 pub mod simulation;
 pub mod system;
-pub mod trig;
 pub mod verify;
 
-pub use dynamics::{BASE_INPUT_NAMES, BaseMotion, Dynamics, Energies};
+// What emitted code needs lives in `eomgen-core` (so that runtime edits do not recompile the
+// generated crate); the runtime re-exports it under the same paths.
+pub use eomgen_core::{BASE_INPUT_NAMES, BaseMotion, Dynamics, Emitted, EmittedModel, Energies};
+pub use eomgen_core::{dynamics, emitted, fused, lanes, trig};
 pub use input::InputError;
 pub use inputs::{BaseMotionSource, LoadSource, NoTorque, TorqueSource};
 pub use model::Model;

@@ -76,6 +76,13 @@ pub enum CompareError {
         reference: usize,
         model: usize,
     },
+    /// A backend has another number of load points than the model.
+    #[error("backends have {candidate} and {reference} load points, the model {model}")]
+    LoadPoints {
+        candidate: usize,
+        reference: usize,
+        model: usize,
+    },
     /// The model's numbers are refused at a case's parameter values.
     #[error(transparent)]
     Input(#[from] InputError),
@@ -393,7 +400,7 @@ pub fn compare_load_generalized_force(
     cases: usize,
     seed: u64,
     random_parameters: bool,
-) -> Result<LoadComparison, String> {
+) -> Result<LoadComparison, CompareError> {
     let n = model.dof();
     let points = model.load_points.len();
     let mut rng = rng(seed);
@@ -410,15 +417,16 @@ pub fn compare_load_generalized_force(
         let load: Vec<f64> = (0..6 * points)
             .map(|_| rng.random_range(-5.0..5.0))
             .collect();
-        // the load check still reports in text (to be typed as `CompareError`)
-        let mut a = candidate(&case.parameters).map_err(|e| e.to_string())?;
-        let mut b = reference(&case.parameters).map_err(|e| e.to_string())?;
+        let mut a =
+            candidate(&case.parameters).map_err(|e| CompareError::backend("candidate", e))?;
+        let mut b =
+            reference(&case.parameters).map_err(|e| CompareError::backend("reference", e))?;
         if a.load_point_count() != points || b.load_point_count() != points {
-            return Err(format!(
-                "backends have {} and {} load points, the model {points}",
-                a.load_point_count(),
-                b.load_point_count()
-            ));
+            return Err(CompareError::LoadPoints {
+                candidate: a.load_point_count(),
+                reference: b.load_point_count(),
+                model: points,
+            });
         }
         let (mut qa, mut qb) = (vec![0.0; n], vec![0.0; n]);
         a.load_generalized_force(&case.q, &case.base, &load, &mut qa);

@@ -106,25 +106,6 @@ fn rk10_constants_equal_the_toml_strings_rounded_to_f64() {
     assert_eq!(count, rk10_tableau::A.len());
 }
 
-/// The generated file is what the script writes today (needs `EOMGEN_PYTHON`, a Python ≥ 3.11).
-#[test]
-fn rk10_generated_file_is_fresh() {
-    let Ok(python) = std::env::var("EOMGEN_PYTHON") else {
-        eprintln!("EOMGEN_PYTHON not set: freshness of rk10_tableau.rs not checked");
-        return;
-    };
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let status = std::process::Command::new(python)
-        .arg(format!("{root}/scripts/rk10_constants.py"))
-        .arg("--check")
-        .status()
-        .unwrap();
-    assert!(
-        status.success(),
-        "stale: regenerate with python3 scripts/rk10_constants.py"
-    );
-}
-
 // ---------------------------------------------------------------------------------------------
 // Observed orders
 

@@ -36,8 +36,7 @@ fn voltages(decimation: usize) -> Vec<(f64, f64)> {
     let seen = Arc::new(Mutex::new(Vec::new()));
     sim.set_controller(Box::new(CurrentLoop(seen.clone())));
     sim.run(|_| Ok(()), |_| {}).unwrap();
-    let v = seen.lock().unwrap().clone();
-    v
+    seen.lock().unwrap().clone()
 }
 
 /// The coarse limited rotor (Euler, a step 20 times L/R: every step overshoots the limit)

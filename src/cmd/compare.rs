@@ -235,8 +235,10 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let model = &scenario.model;
     let dynamics = backend_dynamics(model, args.backend)
         .map_err(|e| input_error(format!("--backend {}: {e}", args.backend)))?;
-    let mut run = FreeRun::from_scenario(&scenario, dynamics).map_err(input_error)?;
+    let mut run =
+        FreeRun::from_scenario(&scenario, dynamics).map_err(|e| input_error(e.to_string()))?;
     let n = model.dof();
+    let layout = *run.system.layout();
     let base0 = scenario.base_motion.base_motion(0.0);
     let base_end = scenario.base_motion.base_motion(horizon);
 
@@ -357,14 +359,14 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     {
         let other = backend_dynamics(model, kind)
             .map_err(|e| e.to_string())
-            .and_then(|d| FreeRun::from_scenario(&scenario, d));
+            .and_then(|d| FreeRun::from_scenario(&scenario, d).map_err(|e| e.to_string()));
         match other {
             Err(reason) => write!(reference_text, "; {}: {reason}", kind).unwrap(),
             Ok(mut other) => {
                 let o = run_candidate(&mut other, &reference_candidate, horizon);
                 match o.final_state {
                     Ok(x) => {
-                        let d = state_error(&x, &x_ref, n);
+                        let d = state_error(&x, &x_ref, &layout);
                         write!(
                             reference_text,
                             "; {} backend agrees to {} rad, {} rad/s",
@@ -412,7 +414,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         let outcome = run_candidate(&mut run, candidate, horizon);
         let (error, energy_change, note) = match &outcome.final_state {
             Ok(x) => {
-                let error = state_error(x, &x_ref, n);
+                let error = state_error(x, &x_ref, &layout);
                 let de = (energy_at(&mut run, &base_end, x) - e0).abs();
                 let note = if error[0] > 0.1 {
                     "diverged".to_string()
@@ -465,7 +467,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         None => run_candidate(&mut run, &twice, horizon).final_state,
     };
     let accuracy = check_state
-        .map(|x| state_error(&x, &x_ref, n))
+        .map(|x| state_error(&x, &x_ref, &layout))
         .unwrap_or([f64::NAN; 2]);
     write!(
         reference_text,

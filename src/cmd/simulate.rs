@@ -242,6 +242,19 @@ fn print_report(args: &Args, r: &RunReport, backend: &str, outputs: &Outputs) {
         r.stats.mode_switches,
         r.stats.located_switches
     );
+    let timing = &r.rhs_timing;
+    if let (Some(seconds), Some(share)) = (
+        timing.seconds_per_evaluation(),
+        timing.mass_matrix_and_bias_share(),
+    ) {
+        println!(
+            "  right-hand side: {:.3} µs per evaluation, {:.0} % of it in J + f ({} of {} evaluations timed)",
+            seconds * 1e6,
+            share * 100.0,
+            timing.timed,
+            timing.evaluations
+        );
+    }
     for a in &r.tracking {
         println!(
             "  tracking {}: rms {:.4e} rad ({:.4} deg), max {:.4e} rad at t = {} s",

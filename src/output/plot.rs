@@ -366,7 +366,7 @@ mod tests {
             modes: vec![
                 ModeBand {
                     name: "alpha_m stuck".into(),
-                    active: time.iter().map(|&t| t < 0.1 || t > 1.4).collect(),
+                    active: time.iter().map(|&t| !(0.1..=1.4).contains(&t)).collect(),
                 },
                 ModeBand {
                     name: "R1 current limited".into(),

@@ -60,6 +60,11 @@ pub fn summary<D: Dynamics>(
         "completed": r.completed,
         "t_end_s": r.t_end,
         "wall_time_s": r.wall_time,
+        "rhs_timing": {
+            "evaluations_timed": r.rhs_timing.timed,
+            "seconds_per_evaluation": r.rhs_timing.seconds_per_evaluation(),
+            "mass_matrix_and_bias_share": r.rhs_timing.mass_matrix_and_bias_share(),
+        },
         "rows": r.rows,
         "outputs": {
             "csv": outputs.csv,

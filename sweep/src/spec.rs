@@ -2,7 +2,7 @@
 //! distributions or grid axes, the number of samples, the seed and the metrics kept.
 //!
 //! Parsing is serde on raw structs that mirror the file (`deny_unknown_fields`), the error path
-//! from `serde_path_to_error`; then [`SweepSpec::resolve`] checks every number and builds the
+//! from `serde_path_to_error`; then `resolve` checks every number and builds the
 //! [`Sweep`]. Every refusal is a [`SweepError`] naming file, field, value and reason.
 
 use std::collections::BTreeMap;

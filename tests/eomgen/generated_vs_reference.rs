@@ -13,7 +13,7 @@
 use std::path::{Path, PathBuf};
 
 use eomgen::runtime::fused::{cpu_has_fma, fma_enabled};
-use eomgen::runtime::{BaseMotion, Dynamics, Model};
+use eomgen::runtime::{BaseMotion, Dynamics, Emitted, Model};
 use eomgen_codegen::interp::check_references;
 use eomgen_codegen::plan::Plan;
 use eomgen_codegen::rounding::{output_bounds, within_bound};
@@ -381,7 +381,10 @@ fn compiled_variants_match_interpreter_and_plan_at_random_states_and_parameters(
 #[test]
 fn fixed_equals_parametric_at_defaults() {
     let mut rng = ChaCha8Rng::seed_from_u64(21);
-    let (mut fixed, mut parametric) = (gimbal_fixed::GimbalFixed, gimbal::Gimbal::default());
+    let (mut fixed, mut parametric) = (
+        Emitted::<_, 4>(gimbal_fixed::GimbalFixed),
+        Emitted::<_, 4>(gimbal::Gimbal::default()),
+    );
     for case in 0..200 {
         let (q, qd, base) = random_state(&mut rng);
         let (mut ja, mut fa) = (DMatrix::zeros(4, 4), DVector::zeros(4));
@@ -426,8 +429,11 @@ fn fixed_equals_parametric_at_defaults() {
 fn mass_matrix_is_symmetric_positive_definite() {
     let mut rng = ChaCha8Rng::seed_from_u64(22);
     let models: [(&str, &mut dyn Dynamics); 2] = [
-        ("gimbal", &mut gimbal::Gimbal::default()),
-        ("gimbal_fixed", &mut gimbal_fixed::GimbalFixed),
+        ("gimbal", &mut Emitted::<_, 4>(gimbal::Gimbal::default())),
+        (
+            "gimbal_fixed",
+            &mut Emitted::<_, 4>(gimbal_fixed::GimbalFixed),
+        ),
     ];
     for (name, d) in models {
         for case in 0..200 {
@@ -477,7 +483,7 @@ fn registry_finds_the_gimbal_by_model_hash() {
     compare(
         "registry parametric",
         &mut from_registry,
-        &mut gimbal::Gimbal::default(),
+        &mut Emitted::<_, 4>(gimbal::Gimbal::default()),
         &q,
         &qd,
         &base,
@@ -485,7 +491,7 @@ fn registry_finds_the_gimbal_by_model_hash() {
     compare(
         "registry fixed",
         &mut fixed_from_registry,
-        &mut gimbal_fixed::GimbalFixed,
+        &mut Emitted::<_, 4>(gimbal_fixed::GimbalFixed),
         &q,
         &qd,
         &base,

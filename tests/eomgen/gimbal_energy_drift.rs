@@ -4,11 +4,11 @@
 //! those measured when the test was written, with a margin of about 3.
 
 use eomgen_generated::gimbal_fixed::GimbalFixed;
-use eomgen_runtime::BaseMotion;
 use eomgen_runtime::integrate::problems::UnforcedMechanism;
 use eomgen_runtime::integrate::{
     AdaptiveOptions, Integrator, IntervalSettings, Method, Stats, Unswitched,
 };
+use eomgen_runtime::{BaseMotion, Emitted};
 
 /// A large motion of all four joints: the frames swing through ±0.6 rad, the rotors spin.
 const X0: [f64; 8] = [0.2, 1.0, -0.3, 0.5, 1.5, 30.0, -2.0, 20.0];
@@ -16,8 +16,11 @@ const HORIZON: f64 = 2.0;
 
 /// Largest |E(t) − E(0)| over the horizon, and the energy scale E(0).
 fn drift(method: Method, h: f64) -> (f64, f64) {
-    let mut sys = Unswitched(UnforcedMechanism::new(GimbalFixed, BaseMotion::FIXED));
-    let mut probe = UnforcedMechanism::new(GimbalFixed, BaseMotion::FIXED);
+    let mut sys = Unswitched(UnforcedMechanism::new(
+        Emitted::<_, 4>(GimbalFixed),
+        BaseMotion::FIXED,
+    ));
+    let mut probe = UnforcedMechanism::new(Emitted::<_, 4>(GimbalFixed), BaseMotion::FIXED);
     let mut x = X0.to_vec();
     let e0 = probe.energy(&x);
     let mut integrator = Integrator::new(method, x.len(), 0).unwrap();

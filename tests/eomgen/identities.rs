@@ -64,7 +64,7 @@ fn random_tree_toml(rng: &mut ChaCha8Rng, index: usize) -> String {
             _ => v3(rng),
         };
         let origin = v3(rng);
-        let has_child = parents.iter().any(|p| *p == Some(k));
+        let has_child = parents.contains(&Some(k));
         text += &format!("[[bodies]]\nname = \"b{k}\"\nparent = \"{parent}\"\n");
         if has_child && rng.random_range(0.0..1.0) < 0.25 {
             text += "massless = true\n";

@@ -4,8 +4,8 @@
 mod feature_parity;
 /// The emitted four-state functions against four scalar calls, bit for bit.
 mod four_states;
-/// Regenerating from `models/` reproduces `generated/` byte for byte.
-mod freshness;
+/// `eomgen generate` on a bad model: exit status 2, nothing written.
+mod generate_errors;
 /// Generated code of every model in models/ against Newton-Euler, 1000 random cases.
 mod generated_vs_newton_euler;
 /// Compiled gimbal modules vs the IR interpreter vs CasADi's reference evaluations.

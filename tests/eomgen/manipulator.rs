@@ -205,7 +205,7 @@ fn end_frames_of_t3_follow_the_torsion_of_member_1() {
     // and the non-manipulator models are refused with a reason
     let gimbal = load("models/gimbal.toml");
     let err = EndFrames::new(&gimbal.mechanism(&gimbal.default_values()).unwrap()).unwrap_err();
-    assert!(err.contains("no body named m{i}s{j}"), "{err}");
+    assert!(err.to_string().contains("no body named m{i}s{j}"), "{err}");
 }
 
 /// `|Ẽ(T) − Ẽ(0)|` of a T1 run under RK4 at step `h`, with a fixed base and
@@ -507,13 +507,11 @@ pub fn assert_generated_matches_newton_euler_on_manipulators(
             method: Method::Rk4,
             step: 1e-4,
         };
-        let a = run_candidate(
-            &mut FreeRun::from_scenario(&s, generated).unwrap(),
-            &step,
-            trajectory_time,
-        )
-        .final_state
-        .unwrap();
+        let mut generated_run = FreeRun::from_scenario(&s, generated).unwrap();
+        let layout = *generated_run.system.layout();
+        let a = run_candidate(&mut generated_run, &step, trajectory_time)
+            .final_state
+            .unwrap();
         let b = run_candidate(
             &mut FreeRun::from_scenario(&s, newton_euler(&s.model)).unwrap(),
             &step,
@@ -521,7 +519,7 @@ pub fn assert_generated_matches_newton_euler_on_manipulators(
         )
         .final_state
         .unwrap();
-        let d = eomgen_runtime::manipulator::state_error(&a, &b, s.model.dof());
+        let d = eomgen_runtime::manipulator::state_error(&a, &b, &layout);
         assert!(
             d[0] <= trajectory_tolerance && d[1] <= trajectory_tolerance,
             "{relative}: generated vs Newton-Euler after {trajectory_time} s: {d:?}"

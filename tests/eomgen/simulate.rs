@@ -160,6 +160,17 @@ fn plot_and_summary_are_written_where_asked() {
         s["integrator"]["steps"].as_u64().unwrap() == 5000
             && s["integrator"]["rhs_evaluations"].as_u64().unwrap() == 20000
     );
+    // one in 32 of the integrator's evaluations timed; J + f is part of each
+    let timing = &s["rhs_timing"];
+    assert_eq!(timing["evaluations_timed"], 20000 / 32, "{timing}");
+    let share = timing["mass_matrix_and_bias_share"].as_f64().unwrap();
+    assert!(share > 0.0 && share < 1.0, "{timing}");
+    assert!(
+        timing["seconds_per_evaluation"].as_f64().unwrap() > 0.0,
+        "{timing}"
+    );
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert!(printed.contains("µs per evaluation"), "{printed}");
     // default names: out/<scenario>.csv, .json, .png in the working folder
     let o = simulate(dir.path(), &[&scenario, "--duration", "0.02"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));

@@ -19,6 +19,7 @@ const TOP_LEVEL: &[&str] = &[
     ".ci/",
     "benches/",
     "codegen/",
+    "core/",
     "docs/",
     "examples/",
     "fuzz/",
@@ -28,6 +29,7 @@ const TOP_LEVEL: &[&str] = &[
     "runtime/",
     "scenarios/",
     "scripts/",
+    "xtask/",
     "src/",
     "sweep/",
     "tests/",
@@ -227,6 +229,82 @@ fn every_cited_path_exists() {
     assert!(
         missing.is_empty(),
         "cited paths that do not exist (fix the citation, or list it in EXTERNAL with a reason):\n{}",
+        missing.join("\n")
+    );
+}
+
+/// The items a NOTATION.md "where" cell names, as `(file, item)`: `path.rs::Type::method`,
+/// `path.py::Class.method`, `::other` (another item of the file before it); a bare `file.rs` is
+/// `runtime/src/file.rs`. Cells with placeholders (`<model>`) are left out.
+fn notation_items(cell: &str) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let mut file = String::new();
+    for token in cell.split('`').skip(1).step_by(2) {
+        if token.contains(['<', '{']) || !token.contains("::") {
+            continue;
+        }
+        let (path, items) = token.split_once("::").unwrap();
+        if !path.is_empty() {
+            if !(path.ends_with(".rs") || path.ends_with(".py")) {
+                continue; // a Rust path of the code column's kind, not a file
+            }
+            file = if path.contains('/') {
+                path.to_string()
+            } else {
+                format!("runtime/src/{path}")
+            };
+        }
+        let item = items.rsplit(['.', ':']).next().unwrap_or_default();
+        if !file.is_empty() && !item.is_empty() {
+            out.push((file.clone(), item.to_string()));
+        }
+    }
+    out
+}
+
+/// Whether `text` defines `item` (a Rust fn, type, trait, const or field; a Python def or class).
+fn defines(text: &str, item: &str) -> bool {
+    let keywords = [
+        "fn ", "struct ", "enum ", "trait ", "type ", "const ", "def ", "class ",
+    ];
+    keywords.iter().any(|k| {
+        token_starts(text, &format!("{k}{item}"))
+            .into_iter()
+            .any(|at| {
+                let after = text[at + k.len() + item.len()..].chars().next();
+                !after.is_some_and(|c| c.is_alphanumeric() || c == '_')
+            })
+    }) || text.contains(&format!("pub {item}:"))
+}
+
+/// NOTATION.md's "where" column: every `file::function` it names exists, so an equation's
+/// implementation is one hop away.
+#[test]
+fn every_function_notation_names_exists() {
+    let text = std::fs::read_to_string(root().join("NOTATION.md")).unwrap();
+    let mut checked = 0;
+    let mut missing = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        let cells: Vec<&str> = line.split(" | ").collect();
+        if !line.starts_with('|') || cells.len() < 5 {
+            continue;
+        }
+        for (file, item) in notation_items(cells[cells.len() - 1]) {
+            checked += 1;
+            let defined = std::fs::read_to_string(root().join(&file))
+                .is_ok_and(|source| defines(&source, &item));
+            if !defined {
+                missing.push(format!("NOTATION.md:{}: {file}::{item}", k + 1));
+            }
+        }
+    }
+    assert!(
+        checked > 50,
+        "only {checked} items found: has the table's layout changed?"
+    );
+    assert!(
+        missing.is_empty(),
+        "NOTATION.md names functions that are not there:\n{}",
         missing.join("\n")
     );
 }

@@ -15,13 +15,6 @@ from eomgen_deriver.derive import derive  # noqa: E402
 from eomgen_deriver.model import load_model, load_model_text  # noqa: E402
 
 
-def regenerate_command() -> str:
-    return (
-        "PYTHONPATH=codegen/deriver python -m eomgen_deriver derive models/*.toml "
-        "--out-dir generated/ir --c-dir generated/casadi"
-    )
-
-
 @pytest.fixture(scope="session")
 def gimbal_model():
     return load_model(GIMBAL, shown_as="models/gimbal.toml")

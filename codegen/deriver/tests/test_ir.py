@@ -1,5 +1,6 @@
 """The IR writer and the command line: schema, SSA, a Python interpretation of the ops against
-CasADi's reference evaluations, determinism, freshness of the checked-in files, bad input."""
+CasADi's reference evaluations, determinism, bad input (the checked-in files' freshness:
+`cargo xtask codegen --check`)."""
 
 import json
 import math
@@ -10,7 +11,7 @@ import sys
 import casadi as ca
 import numpy as np
 import pytest
-from conftest import DERIVER, GIMBAL, ROOT, referenced_gimbal_parameters, regenerate_command
+from conftest import DERIVER, GIMBAL, ROOT, referenced_gimbal_parameters
 
 from eomgen_deriver.ir import IrError, function_ir, ir_text, module_ir
 
@@ -128,18 +129,6 @@ def test_derivation_is_deterministic(tmp_path):
         outs.append({p.name: p.read_bytes() for p in sorted(d.iterdir())})
     assert sorted(outs[0]) == ["gimbal.c", "gimbal.json", "gimbal_fixed.c", "gimbal_fixed.json"]
     assert outs[0] == outs[1]
-
-
-def test_checked_in_files_are_fresh(tmp_path):
-    models = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "models").glob("*.toml"))
-    r = run_cli("derive", *models, "--out-dir", str(tmp_path / "ir"), "--c-dir", str(tmp_path / "casadi"))
-    assert r.returncode == 0, r.stderr
-    for sub in ("ir", "casadi"):
-        for fresh in sorted((tmp_path / sub).iterdir()):
-            checked_in = ROOT / "generated" / sub / fresh.name
-            assert checked_in.exists() and checked_in.read_bytes() == fresh.read_bytes(), (
-                f"generated/{sub}/{fresh.name} is stale; regenerate with: {regenerate_command()}"
-            )
 
 
 def test_bad_model_exits_2_and_writes_nothing(tmp_path):

@@ -3,11 +3,11 @@
 //! Built with `quote!`, formatted with `prettyplease::unparse`. The emitted functions are
 //! straight-line `let` temporaries over fixed-size arrays: no allocation, no indexing that can
 //! fail, inputs read once (destructured at the top), constants as exact literals, dead ops
-//! dropped, sines and cosines by `eomgen_runtime::trig` (one `sin_cos` wherever both of one
+//! dropped, sines and cosines by `eomgen_core::trig` (one `sin_cos` wherever both of one
 //! value are taken; the same bits in the scalar and the four-state functions), each
 //! symmetric pair of `J` computed once and assigned to both entries, structural zeros written
 //! as `0.0`, a product used once paired with its sum into a multiply-add (`A::mul_add`, over
-//! `eomgen_runtime::fused::MulAdd`). Each function is emitted once as a generic body and
+//! `eomgen_core::fused::MulAdd`). Each function is emitted once as a generic body and
 //! compiled twice: `_portable` (two roundings per multiply-add, the IR's bits) and `_fma`
 //! (compiled for FMA and AVX2, one rounding), the public function choosing at run time.
 //!
@@ -86,7 +86,7 @@ impl fmt::Display for EmitError {
 
 impl std::error::Error for EmitError {}
 
-/// The struct implementing `Dynamics`: `gimbal` → `Gimbal`, `gimbal_fixed` → `GimbalFixed`.
+/// The struct implementing `EmittedModel`: `gimbal` → `Gimbal`, `gimbal_fixed` → `GimbalFixed`.
 pub fn struct_name(module: &str) -> String {
     let camel: String = module
         .split('_')
@@ -100,7 +100,7 @@ pub fn struct_name(module: &str) -> String {
         .collect();
     match camel.as_str() {
         "Params" | "Energies" | "BaseMotion" | "BaseMotionX4" | "F64x4" | "Dynamics"
-        | "DMatrix" | "DVector" | "MulAdd" | "Fused" | "Unfused" | "" => camel + "Model",
+        | "EmittedModel" | "MulAdd" | "Fused" | "Unfused" | "" => camel + "Model",
         _ => camel,
     }
 }
@@ -226,12 +226,12 @@ fn operand(names: &Names, o: Operand) -> TokenStream {
     }
 }
 
-/// `eomgen_runtime::trig::NAME(operand)`: the sine and cosine of the emitted code, the same
-/// bits for one `f64` and in each lane of an `F64x4` (`runtime/src/trig.rs`).
+/// `eomgen_core::trig::NAME(operand)`: the sine and cosine of the emitted code, the same
+/// bits for one `f64` and in each lane of an `F64x4` (`core/src/trig.rs`).
 fn trig(names: &Names, a: Operand, name: &str) -> TokenStream {
     let f = Ident::new(name, Span::call_site());
     let x = operand(names, a);
-    quote!(eomgen_runtime::trig::#f(#x))
+    quote!(eomgen_core::trig::#f(#x))
 }
 
 /// A method call on an operand: `w3.sqrt()`, or `f64::sqrt(0.5)` on a literal.
@@ -247,7 +247,7 @@ fn method(names: &Names, a: Operand, name: &str, extra: Option<TokenStream>) -> 
 }
 
 /// One statement of a body. With `lanes` (the four-state `_x4` functions) the operands are
-/// [`F64x4`](eomgen_runtime::lanes::F64x4) or `f64` (values of the parameters and literals
+/// [`F64x4`](eomgen_core::lanes::F64x4) or `f64` (values of the parameters and literals
 /// alone): the arithmetic operators and methods take either, and the multiply-adds and `powf`,
 /// which take lanes, have their operands splatted (`F64x4::from`).
 fn statement(names: &Names, s: &Stmt, lanes: bool) -> TokenStream {
@@ -306,7 +306,7 @@ fn statement(names: &Names, s: &Stmt, lanes: bool) -> TokenStream {
 
 /// One emitted function in its variants: `name` dispatches at run time to `name_fma` (compiled
 /// for FMA and AVX2, one rounding per multiply-add) where the CPU has them
-/// (`eomgen_runtime::fused::fma_enabled`), else to `name_portable` (two roundings, the IR's bits
+/// (`eomgen_core::fused::fma_enabled`), else to `name_portable` (two roundings, the IR's bits
 /// on every machine); both call the one generic body `name_with::<A: MulAdd>`, inlined.
 fn variants(
     doc_text: &str,
@@ -321,7 +321,7 @@ fn variants(
     let fma = format_ident!("{name}_fma");
     let with = format_ident!("{name}_with");
     let d = doc(&format!(
-        "{doc_text} Runs [`{name}_fma`] where the CPU has FMA and AVX2, else [`{name}_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter)."
+        "{doc_text} Runs [`{name}_fma`] where the CPU has FMA and AVX2, else [`{name}_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter)."
     ));
     let portable_doc = doc(&format!(
         "[`{name}`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build."
@@ -334,7 +334,7 @@ fn variants(
         #[inline]
         pub fn #ident(#params) #ret {
             #[cfg(target_arch = "x86_64")]
-            if eomgen_runtime::fused::fma_enabled() {
+            if eomgen_core::fused::fma_enabled() {
                 // SAFETY: `fma_enabled` is true only when the CPU has FMA and AVX2.
                 return unsafe { #fma(#args) };
             }
@@ -349,7 +349,7 @@ fn variants(
         #fma_doc
         ///
         /// # Safety
-        /// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+        /// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,fma")]
         pub unsafe fn #fma(#params) #ret {
@@ -544,6 +544,22 @@ pub fn emit_module(ir: &IrFile) -> Result<EmittedModule, EmitError> {
     })
 }
 
+/// Operations of `mass_matrix_and_bias` above which no four-state function is emitted: measured
+/// (benches/README.md, "Four states per call"), the four-lane form gives 2.2–2.5 times the
+/// scalar throughput on the gimbal and chain_4, chain_8 (517–2746 operations) and is slower than
+/// four scalar calls on chain_16 and chain_24 (6575–13250: its live lanes spill). Above it the
+/// module's `EmittedModel` keeps the default four-state method (four scalar calls, the same
+/// bits), and the emitted module is about a third shorter.
+pub const FOUR_STATE_OP_LIMIT: usize = 5000;
+
+/// Whether a module gets the emitted four-state function ([`FOUR_STATE_OP_LIMIT`]).
+fn four_state_function(counts: &[OpCount]) -> bool {
+    counts
+        .iter()
+        .find(|c| c.function == "mass_matrix_and_bias")
+        .is_some_and(|c| c.emitted <= FOUR_STATE_OP_LIMIT)
+}
+
 fn doc(text: &str) -> TokenStream {
     let text = format!(" {text}");
     quote!(#[doc = #text])
@@ -562,7 +578,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         format!("Equations of motion of `{}` ({mode}), emitted from the IR `generated/ir/{}.json`.", ir.model, ir.module),
         String::new(),
         "`J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line".into(),
-        format!("code without allocation; [`{}`] implements [`Dynamics`].", struct_name(&ir.module)),
+        format!("code without allocation; [`{}`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).", struct_name(&ir.module)),
         String::new(),
         format!(
             "Derivation: {}, deriver {}, CasADi {}. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):",
@@ -573,6 +589,9 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     .chain(counts.iter().map(|c| {
         format!("- `{}`: {} (CasADi: {}), of which {} in {} multiply-adds", c.function, c.emitted, c.casadi, 2 * c.fused_mul_add, c.fused_mul_add)
     }))
+    .chain((!four_state_function(counts)).then(|| {
+        [String::new(), format!("No four-state function: above {FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes.")]
+    }).into_iter().flatten())
     .map(|line| {
         let line = if line.is_empty() { line } else { format!(" {line}") };
         quote!(#![doc = #line])
@@ -632,7 +651,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
             }
         };
         let struct_def = quote! {
-            /// The model with its parameters: a [`Dynamics`] evaluated by the emitted code.
+            /// The model with its parameters, evaluated by the emitted code ([`EmittedModel`]).
             #[derive(Clone, Copy, Debug, Default, PartialEq)]
             pub struct #struct_ident {
                 pub params: Params,
@@ -646,7 +665,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         )
     } else {
         let struct_def = quote! {
-            /// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
+            /// The model with every parameter at its default, evaluated by the emitted code ([`EmittedModel`]).
             #[derive(Clone, Copy, Debug, Default, PartialEq)]
             pub struct #struct_ident;
         };
@@ -680,7 +699,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         let (name, doc_text, scalar, statements) = if lanes {
             (
                 "mass_matrix_and_bias_x4",
-                "[`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`).",
+                "[`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`).",
                 quote!(F64x4),
                 &mb_body_x4,
             )
@@ -723,7 +742,21 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         )
     };
     let mass_matrix_and_bias_items = mass_matrix_and_bias_variants(false);
-    let mass_matrix_and_bias_x4_items = mass_matrix_and_bias_variants(true);
+    let (mass_matrix_and_bias_x4_items, x4_impl, x4_use) = if four_state_function(counts) {
+        (
+            mass_matrix_and_bias_variants(true),
+            quote! {
+                fn mass_matrix_and_bias_x4(&self, q: &[F64x4; DOF], qd: &[F64x4; DOF], base: &BaseMotionX4, mass_matrix: &mut [[F64x4; DOF]; DOF], bias: &mut [F64x4; DOF]) {
+                    mass_matrix_and_bias_x4(#p_pass q, qd, base, mass_matrix, bias)
+                }
+            },
+            quote!(
+                use eomgen_core::lanes::{BaseMotionX4, F64x4};
+            ),
+        )
+    } else {
+        (TokenStream::new(), TokenStream::new(), TokenStream::new())
+    };
     let energies_items = variants(
         "Kinetic and potential energy at `(q, q̇)` and the base motion.",
         "energies",
@@ -743,11 +776,10 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         #![allow(non_snake_case, clippy::all)]
 
         #[cfg(target_arch = "x86_64")]
-        use eomgen_runtime::fused::Fused;
-        use eomgen_runtime::fused::{MulAdd, Unfused};
-        use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-        use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-        use nalgebra::{DMatrix, DVector};
+        use eomgen_core::fused::Fused;
+        use eomgen_core::fused::{MulAdd, Unfused};
+        #x4_use
+        use eomgen_core::{BaseMotion, EmittedModel, Energies};
 
         /// The model's name.
         pub const MODEL_NAME: &str = #model_name;
@@ -773,71 +805,23 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
 
         #struct_def
 
-        /// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-        fn to_array(v: &[f64]) -> [f64; DOF] {
-            debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-            let mut out = [0.0; DOF];
-            // a short slice (a caller's bug) leaves the rest 0 rather than panicking
-            let k = v.len().min(DOF);
-            out[..k].copy_from_slice(&v[..k]);
-            out
-        }
-
-        impl Dynamics for #struct_ident {
-            fn dof(&self) -> usize {
-                DOF
+        impl EmittedModel<DOF> for #struct_ident {
+            fn mass_matrix_and_bias(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion, mass_matrix: &mut [[f64; DOF]; DOF], bias: &mut [f64; DOF]) {
+                mass_matrix_and_bias(#p_pass q, qd, base, mass_matrix, bias)
             }
 
-            /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-            /// only then).
-            fn mass_matrix_and_bias(
-                &mut self,
-                q: &[f64],
-                qd: &[f64],
-                base: &BaseMotion,
-                mass_matrix: &mut DMatrix<f64>,
-                bias: &mut DVector<f64>,
-            ) {
-                let mut j = [[0.0; DOF]; DOF];
-                let mut f = [0.0; DOF];
-                mass_matrix_and_bias(#p_pass &to_array(q), &to_array(qd), base, &mut j, &mut f);
-                if mass_matrix.shape() != (DOF, DOF) {
-                    mass_matrix.resize_mut(DOF, DOF, 0.0);
-                }
-                // J is symmetric, so its row-major entries are also its column-major ones.
-                mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-                if bias.len() != DOF {
-                    bias.resize_vertically_mut(DOF, 0.0);
-                }
-                bias.as_mut_slice().copy_from_slice(&f);
+            fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+                energies(#p_pass q, qd, base)
             }
 
-            fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-                energies(#p_pass &to_array(q), &to_array(qd), base)
-            }
-
-            fn mass_matrix_and_bias_x4(
-                &mut self,
-                q: &[f64],
-                qd: &[f64],
-                base: &[BaseMotion; 4],
-                mass_matrix: &mut [f64],
-                bias: &mut [f64],
-            ) {
-                let mut j = [[F64x4::ZERO; DOF]; DOF];
-                let mut f = [F64x4::ZERO; DOF];
-                let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-                mass_matrix_and_bias_x4(#p_pass &q, &qd, &BaseMotionX4::from_motions(base), &mut j, &mut f);
-                lanes::scatter(&j, &f, mass_matrix, bias);
-            }
-
+            #x4_impl
             #load_impl
         }
     }
 }
 
 /// For a model with load points: the constants and the variants of `load_generalized_force`,
-/// and the methods of the `Dynamics` impl that call it. Empty for a model without (its module
+/// and the items of the `EmittedModel` impl that call it. Empty for a model without (its module
 /// is then what it was before load points existed).
 fn load_items(
     ir: &IrFile,
@@ -874,22 +858,17 @@ fn load_items(
         #items
     };
     let dynamics = quote! {
-        fn load_point_count(&self) -> usize {
-            LOAD_POINT_COUNT
-        }
+        const LOAD_POINT_COUNT: usize = LOAD_POINT_COUNT;
 
-        /// Adds `Q` to `out` (panics if `load` does not have 6 entries per load point).
-        fn load_generalized_force(&mut self, q: &[f64], base: &BaseMotion, load: &[f64], out: &mut [f64]) {
+        fn load_generalized_force(&self, q: &[f64; DOF], base: &BaseMotion, load: &[f64], generalized_force: &mut [f64; DOF]) {
             let load: &[f64; 6 * LOAD_POINT_COUNT] = load.try_into().expect("six load entries per load point");
-            let mut generalized_force = [0.0; DOF];
-            load_generalized_force(#p_pass &to_array(q), &[0.0; DOF], base, load, &mut generalized_force);
-            out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
+            load_generalized_force(#p_pass q, &[0.0; DOF], base, load, generalized_force)
         }
     };
     (items, dynamics)
 }
 
-/// `generated/src/lib.rs`: module declarations and the registry [`MODELS`] of every IR in `irs`
+/// `generated/src/lib.rs`: module declarations and the registry `MODELS` of every IR in `irs`
 /// (sorted by module name).
 pub fn emit_registry(irs: &[&IrFile]) -> Result<String, EmitError> {
     let mut irs: Vec<&IrFile> = irs.to_vec();
@@ -913,12 +892,12 @@ pub fn emit_registry(irs: &[&IrFile]) -> Result<String, EmitError> {
                         expected: #m::PARAMETER_COUNT,
                         found: values.len(),
                     })?;
-                    Ok(Box::new(#m::#s { params: #m::Params::from_values(values) }))
+                    Ok(Box::new(Emitted::<_, { #m::DOF }>(#m::#s { params: #m::Params::from_values(values) })))
                 }
             },
             Mode::Fixed => quote! {
                 fn #c(_values: &[f64]) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
-                    Ok(Box::new(#m::#s))
+                    Ok(Box::new(Emitted::<_, { #m::DOF }>(#m::#s)))
                 }
             },
         }
@@ -957,7 +936,7 @@ pub fn emit_registry(irs: &[&IrFile]) -> Result<String, EmitError> {
 
         use std::fmt;
 
-        use eomgen_runtime::Dynamics;
+        use eomgen_core::{Dynamics, Emitted};
 
         #(pub mod #modules;)*
 
@@ -1070,11 +1049,11 @@ mod tests {
             if ["A :: mul_add", "A :: mul_sub", "A :: neg_mul_add"].contains(&f.as_str()) {
                 self.ops += 2;
                 self.mul_add += 1;
-            } else if f == "eomgen_runtime :: trig :: sin_cos" {
+            } else if f == "eomgen_core :: trig :: sin_cos" {
                 self.ops += 2;
                 self.sin_cos += 1;
             } else if ["sin", "cos"]
-                .map(|m| format!("eomgen_runtime :: trig :: {m}"))
+                .map(|m| format!("eomgen_core :: trig :: {m}"))
                 .contains(&f)
             {
                 self.ops += 1;

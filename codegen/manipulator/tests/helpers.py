@@ -1,6 +1,5 @@
 """Shared by the tests: run the generator into a temporary directory and read the result."""
 
-import shlex
 import subprocess
 import sys
 import tomllib
@@ -24,11 +23,3 @@ def generate(tmp_path: Path, *args, name="m"):
     text = out.read_text()
     return tomllib.loads(text), text
 
-
-def recorded_command(path: Path) -> list[str]:
-    """The generator arguments recorded in a model file's first line."""
-    first = path.read_text().splitlines()[0]
-    command = first.split("`")[1]
-    words = shlex.split(command)
-    assert words[:3] == ["python", "-m", "eomgen_manipulator"], first
-    return words[3:]

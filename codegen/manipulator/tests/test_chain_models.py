@@ -1,4 +1,5 @@
-"""scripts/chain_models.py: the bench chains are fresh, well formed and physically valid."""
+"""scripts/chain_models.py: the bench chains are well formed and physically valid (fresh:
+`cargo xtask codegen --check`)."""
 
 import subprocess
 import sys
@@ -10,16 +11,6 @@ import pytest
 from conftest import REPO_ROOT
 
 SIZES = (4, 8, 16, 24)
-
-
-def test_committed_chains_are_fresh(tmp_path):
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "scripts/chain_models.py"), "--out", str(tmp_path)],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    for n in SIZES:
-        fresh = (tmp_path / f"chain_{n}.toml").read_text()
-        assert fresh == (REPO_ROOT / f"models/chain_{n}.toml").read_text(), (
-            f"models/chain_{n}.toml is stale; regenerate with: python3 scripts/chain_models.py")
 
 
 @pytest.mark.parametrize("n", SIZES)

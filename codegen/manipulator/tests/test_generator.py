@@ -1,4 +1,5 @@
-"""The generated model files: structure per analysis type, names, parameters, freshness."""
+"""The generated model files: structure per analysis type, names, parameters (their freshness:
+`cargo xtask codegen --check`)."""
 
 import re
 import tomllib
@@ -6,7 +7,7 @@ import tomllib
 import pytest
 
 from conftest import REPO_ROOT
-from helpers import generate, recorded_command, run
+from helpers import generate
 
 PASSIVE_AXES = {"T1": 1, "T2": 2, "T3": 3}
 MODEL_AXIS = {"x": "-z", "y": "-x", "z": "y"}
@@ -100,23 +101,6 @@ def test_friction_entries(tmp_path):
     assert fr["a1"] == {"joint": "a1", "viscous": 0.02, "dynamic": 0.05, "static_max": 0.05, "stick_velocity": 0.001}
 
 
-COMMITTED = ["models/pendulum_t1.toml", "models/pendulum_t3.toml", "models/manip_t2.toml"]
-
-
-@pytest.mark.parametrize("path", COMMITTED)
-def test_committed_models_are_fresh(tmp_path, path):
-    """Regenerating with the command recorded in the file reproduces it byte for byte."""
-    committed = REPO_ROOT / path
-    args = recorded_command(committed)
-    out_index = args.index("-o") + 1
-    target = args[out_index]
-    args[out_index] = str(tmp_path / (committed.stem + ".toml"))
-    proc = run(args)
-    assert proc.returncode == 0, proc.stderr
-    fresh = (tmp_path / (committed.stem + ".toml")).read_text().replace(args[out_index], target)
-    assert fresh == committed.read_text(), (
-        f"{path} is stale; regenerate with: PYTHONPATH=codegen/manipulator python -m eomgen_manipulator "
-        + " ".join(recorded_command(committed)))
 
 
 def test_example_models_shape():

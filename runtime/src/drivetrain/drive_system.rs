@@ -7,6 +7,8 @@
 //! step-size rules in [`super::step_checks`], the outputs and their CSV columns in
 //! [`super::outputs`].
 
+use std::time::{Duration, Instant};
+
 use nalgebra::{DMatrix, DVector};
 
 use super::base_motion_cache::BaseMotionCache;
@@ -20,6 +22,7 @@ use super::motor::{
     saturation_event, saturation_from_state,
 };
 use super::outputs::DriveOutputs;
+use super::rhs_timing::RhsTiming;
 use super::state_layout::StateLayout;
 use super::stuck_solve::{StuckSolveError, accelerations_with_stuck_joints};
 use crate::control::JointTorqueControl;
@@ -79,6 +82,10 @@ pub struct DriveSystem<D: Dynamics> {
     /// The `thesis` policy: contact and limiter decided from the state in every evaluation.
     modes_from_state: bool,
     base_cache: BaseMotionCache,
+    /// The sampled timing of the integrator's evaluations, and whether the one under way is
+    /// timed (its `J + f` time so far).
+    timing: RhsTiming,
+    timing_mass_matrix_and_bias: Option<Duration>,
     // workspace
     pub(super) mass_matrix: DMatrix<f64>,
     bias: DVector<f64>,
@@ -163,6 +170,8 @@ impl<D: Dynamics> DriveSystem<D> {
             },
             modes_from_state: false,
             base_cache: BaseMotionCache::default(),
+            timing: RhsTiming::default(),
+            timing_mass_matrix_and_bias: None,
             mass_matrix: DMatrix::zeros(n, n),
             bias: DVector::zeros(n),
             forward: ForwardDynamics::new(n),
@@ -360,8 +369,15 @@ impl<D: Dynamics> DriveSystem<D> {
     /// `J` and `f` at `(q, q̇)` and the base motion at `t` (2.54).
     fn mechanism(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), RhsError> {
         let base = self.base_cache.get(self.base.as_ref(), t);
+        let start = self
+            .timing_mass_matrix_and_bias
+            .is_some()
+            .then(Instant::now);
         self.dynamics
             .mass_matrix_and_bias(q, qd, base, &mut self.mass_matrix, &mut self.bias);
+        if let (Some(start), Some(spent)) = (start, &mut self.timing_mass_matrix_and_bias) {
+            *spent += start.elapsed();
+        }
         if self.mass_matrix.as_slice().iter().any(|v| !v.is_finite()) {
             return Err(RhsError::NonFinite(format!("mass matrix J at t = {t}")));
         }
@@ -582,8 +598,28 @@ impl<D: Dynamics> OdeSystem for DriveSystem<D> {
         self.layout.dof()
     }
 
-    /// (2.117)-(2.141): `[q̇, q̈, di/dt, θ̇_b]` under the current modes.
+    /// (2.117)-(2.141): `[q̇, q̈, di/dt, θ̇_b]` under the current modes; one in
+    /// [`rhs_timing::SAMPLE_EVERY`](super::rhs_timing::SAMPLE_EVERY) timed.
     fn derivative(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
+        let Some(start) = self.timing.start() else {
+            return self.derivative_untimed(t, x, dx);
+        };
+        self.timing_mass_matrix_and_bias = Some(Duration::ZERO);
+        let result = self.derivative_untimed(t, x, dx);
+        let spent = self.timing_mass_matrix_and_bias.take().unwrap_or_default();
+        self.timing.finish(start, spent);
+        result
+    }
+}
+
+impl<D: Dynamics> DriveSystem<D> {
+    /// The sampled time per right-hand-side evaluation of the integrator so far, and the share
+    /// of `J + f` in it.
+    pub fn rhs_timing(&self) -> &RhsTiming {
+        &self.timing
+    }
+
+    fn derivative_untimed(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
         self.evaluate(t, x)?;
         let layout = self.layout;
         dx[layout.positions()].copy_from_slice(&x[layout.rates()]);

@@ -13,6 +13,7 @@
 //! - [`zoh`]: the zero-order hold with delay of section 2.5 (i)-(v).
 //! - [`state_layout`]: where `q`, `q̇`, `i`, `θ_b` lie in the state, and their names.
 //! - [`outputs`]: every torque and rate at a state, and the CSV columns written from them.
+//! - [`rhs_timing`]: the time per right-hand side and the share of `J + f` in it, sampled.
 //! - [`drive_system`]: modes and the right-hand side (2.117)-(2.141).
 //!
 //! Equations, readings and mode logic: `docs/drivetrain.md`.
@@ -24,6 +25,7 @@ pub mod gear;
 pub mod linear_solve;
 pub mod motor;
 pub mod outputs;
+pub mod rhs_timing;
 pub mod state_layout;
 pub mod step_checks;
 pub mod stuck_solve;
@@ -33,6 +35,7 @@ pub use drive_system::{DriveSetupError, DriveSystem, Modes};
 pub use gear::Contact;
 pub use motor::{Saturation, saturate_voltage};
 pub use outputs::DriveOutputs;
+pub use rhs_timing::RhsTiming;
 pub use state_layout::{StateLayout, StateParts};
 pub use step_checks::StepWarning;
 pub use zoh::{ControlPeriodError, ZeroOrderHold, steps_per_control_period};

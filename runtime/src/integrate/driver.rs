@@ -136,6 +136,8 @@ fn dense_at(stepper: &AdaptiveStepper, t: f64, out: &mut [f64]) -> Result<(), De
     Ok(())
 }
 
+// one per integrator, built once: the adaptive variant's size costs nothing per step
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 enum Stepper {
     RungeKutta(ExplicitRk),

@@ -102,6 +102,7 @@ impl Arenstorf {
     /// `μ`, the moon's share of the mass.
     pub const MU: f64 = 0.012277471;
     /// `y(0) = (0.994, 0)`, `y'(0) = (0, −2.00158510637908252240537862224)` (HNW I, (0.2)).
+    #[allow(clippy::excessive_precision)] // the digits of the source; they round to the f64
     pub const INITIAL: [f64; 4] = [0.994, 0.0, 0.0, -2.001_585_106_379_082_522_405_378_622_24];
     /// The period `T = 17.0652165601579625588917206249` (HNW I, (0.2)).
     pub const PERIOD: f64 = 17.065_216_560_157_962_558_891_720_624_9;

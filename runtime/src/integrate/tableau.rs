@@ -63,7 +63,7 @@ pub const RK4: ButcherTableau = ButcherTableau {
 
 /// Hairer's 17-stage method of order 10 (E. Hairer, "A Runge-Kutta Method of Order 10",
 /// J. Inst. Maths Applics 21 (1978) 47-59); the "RK10" of the flexible-manipulator paper,
-/// section 4.3, ref. [14]. Constants generated from `runtime/data/rk10_tableau.toml`.
+/// section 4.3, ref. \[14\]. Constants generated from `runtime/data/rk10_tableau.toml`.
 pub const RK10: ButcherTableau = ButcherTableau {
     name: "rk10",
     order: 10,
@@ -129,7 +129,7 @@ pub const DORMAND_PRINCE_5_ERROR: [f64; 7] = [
 
 /// Coefficients `d_i` of Shampine's fourth-order continuous extension of Dormand–Prince 5(4)
 /// (L. F. Shampine, "Some practical Runge-Kutta formulas", Math. Comp. 46 (1986) 135-150; the
-/// values used by Hairer's DOPRI5, HNW I section II.6). See [`super::dormand_prince`].
+/// values used by Hairer's DOPRI5, HNW I section II.6). See `integrate/dormand_prince.rs`.
 pub const DORMAND_PRINCE_5_DENSE: [f64; 7] = [
     -12715105075.0 / 11282082432.0,
     0.0,

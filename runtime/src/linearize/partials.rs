@@ -66,8 +66,11 @@ pub struct DrivetrainPartials {
     pub backlash_rate: DMatrix<f64>,
 }
 
-/// `∂θ_d/∂p` and `∂θ̇_d/∂p` of (2.79)-(2.80) as sparse pairs `(column, value)`.
-fn deflection_partials(gear: &Gear, c: &Columns) -> ([(usize, f64); 2], [(usize, f64); 2]) {
+/// A sparse row of two entries `(column, value)`.
+type SparsePair = [(usize, f64); 2];
+
+/// `∂θ_d/∂p` and `∂θ̇_d/∂p` of (2.79)-(2.80) as sparse pairs.
+fn deflection_partials(gear: &Gear, c: &Columns) -> (SparsePair, SparsePair) {
     let inv = 1.0 / gear.ratio;
     (
         [(c.q(gear.rotor), inv), (c.q(gear.load), -1.0)],

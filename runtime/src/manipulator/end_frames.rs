@@ -54,9 +54,23 @@ fn member_of(name: &str) -> Option<usize> {
     segment_indices(base).map(|(i, _)| i)
 }
 
+/// Why a mechanism has no end frames ([`EndFrames::new`]).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum EndFramesError {
+    /// No body is a segment of a member.
+    #[error(
+        "not a flexible-manipulator model: no body named m{{i}}s{{j}} \
+         (docs/flexible-manipulators.md, \"Names\")"
+    )]
+    NoMembers,
+    /// A member's last segment has no length to put the end frame at.
+    #[error("member m{member}: segment length is 0 (no joint offset, centre of mass at the joint)")]
+    ZeroLength { member: usize },
+}
+
 impl EndFrames {
     /// Finds the members of `mechanism` by body names; an error names what is missing.
-    pub fn new(mechanism: &Mechanism) -> Result<EndFrames, String> {
+    pub fn new(mechanism: &Mechanism) -> Result<EndFrames, EndFramesError> {
         let bodies = &mechanism.bodies;
         // last segment per member: the body m{i}s{j} with the largest j
         let mut last: Vec<(usize, usize, usize)> = Vec::new(); // (i, j, body)
@@ -70,7 +84,7 @@ impl EndFrames {
             }
         }
         if last.is_empty() {
-            return Err("not a flexible-manipulator model: no body named m{i}s{j} (docs/flexible-manipulators.md, \"Names\")".into());
+            return Err(EndFramesError::NoMembers);
         }
         last.sort_by_key(|e| e.0);
         let mut members = Vec::with_capacity(last.len());
@@ -86,9 +100,7 @@ impl EndFrames {
                 None => bodies[b].com * 2.0,
             };
             if tip.norm() == 0.0 {
-                return Err(format!(
-                    "member m{i}: segment length is 0 (no joint offset, centre of mass at the joint)"
-                ));
+                return Err(EndFramesError::ZeroLength { member: i });
             }
             members.push(MemberEnd {
                 name: format!("m{i}"),

@@ -7,7 +7,8 @@
 //! the loop (step 9) is [`Integrator::integrate`]. The backend is a parameter, so the same run goes
 //! through Newton-Euler or generated code.
 
-use crate::drivetrain::DriveSystem;
+use crate::InputError;
+use crate::drivetrain::{DriveSetupError, DriveSystem};
 use crate::dynamics::Dynamics;
 use crate::integrate::{
     Failure, IntegrationError, Integrator, IntervalSettings, Method, Stats, SwitchingPolicy,
@@ -32,12 +33,34 @@ pub struct FreeRun<D: Dynamics> {
     pub step: f64,
 }
 
+/// Why a scenario cannot be run free ([`FreeRun::from_scenario`]).
+#[derive(Debug, thiserror::Error)]
+pub enum FreeRunError {
+    /// The scenario asks for what a free run does not have (a sampled controller).
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// The backend evaluates another number of coordinates than the scenario's model.
+    #[error("{file}: backend has {backend} coordinates, model {model} has {dof}")]
+    Coordinates {
+        file: String,
+        backend: usize,
+        model: String,
+        dof: usize,
+    },
+    /// The drivetrain, loads or joint control could not be set up on the backend.
+    #[error("{file}: {cause}")]
+    Setup {
+        file: String,
+        cause: DriveSetupError,
+    },
+}
+
 impl<D: Dynamics> FreeRun<D> {
     /// Puts the scenario's drivetrain and inputs on `dynamics` (which must evaluate the
     /// scenario's model at its parameter values). Refuses a scenario with open-loop voltages or
     /// PID loops: a free run has no controller (the message says so, naming the file).
-    pub fn from_scenario(scenario: &Scenario, dynamics: D) -> Result<FreeRun<D>, String> {
-        let file = scenario.source.display();
+    pub fn from_scenario(scenario: &Scenario, dynamics: D) -> Result<FreeRun<D>, FreeRunError> {
+        let file = scenario.source.display().to_string();
         if scenario
             .controller
             .open_loop
@@ -46,17 +69,21 @@ impl<D: Dynamics> FreeRun<D> {
             .any(Option::is_some)
             || !scenario.controller.axes.is_empty()
         {
-            return Err(format!(
-                "{file}: control = [control.open_loop]/[control.pid]: a free run has no sampled controller; give the actuator torques T_EX as [disturbances] profiles or [joint_control] laws"
-            ));
+            return Err(FreeRunError::Input(InputError::new(
+                file,
+                "control",
+                "[control.open_loop]/[control.pid]",
+                "a free run has no sampled controller; give the actuator torques T_EX as \
+                 [disturbances] profiles or [joint_control] laws",
+            )));
         }
         if dynamics.dof() != scenario.model.dof() {
-            return Err(format!(
-                "{file}: backend has {} coordinates, model {} has {}",
-                dynamics.dof(),
-                scenario.model.name,
-                scenario.model.dof()
-            ));
+            return Err(FreeRunError::Coordinates {
+                file,
+                backend: dynamics.dof(),
+                model: scenario.model.name.clone(),
+                dof: scenario.model.dof(),
+            });
         }
         let values = scenario.model.default_values();
         let mut system = DriveSystem::from_model(
@@ -66,10 +93,13 @@ impl<D: Dynamics> FreeRun<D> {
             Box::new(scenario.base_motion.clone()),
             Box::new(scenario.disturbances.clone()),
         )
-        .map_err(|e| format!("{file}: {e}"))?;
+        .map_err(|cause| FreeRunError::Setup {
+            file: file.clone(),
+            cause,
+        })?;
         scenario
             .put_loads_and_joint_control(&mut system)
-            .map_err(|e| format!("{file}: {e}"))?;
+            .map_err(|cause| FreeRunError::Setup { file, cause })?;
         let x = system.scenario_initial_state(&scenario.initial);
         let policy = scenario.integrator.switching;
         Ok(FreeRun {

@@ -16,9 +16,9 @@ pub mod linear_modes;
 pub mod stability;
 pub mod work_precision;
 
-pub use end_frames::{EndFrames, MemberEnd};
+pub use end_frames::{EndFrames, EndFramesError, MemberEnd};
 pub use energy::{mechanical_energy, spring_energy};
-pub use free_run::FreeRun;
+pub use free_run::{FreeRun, FreeRunError};
 pub use linear_modes::natural_frequencies;
 pub use stability::imaginary_stability_limit;
 pub use work_precision::{Candidate, Outcome, run_candidate, state_error};

@@ -6,6 +6,7 @@
 use std::time::{Duration, Instant};
 
 use super::free_run::FreeRun;
+use crate::drivetrain::StateLayout;
 use crate::dynamics::Dynamics;
 use crate::integrate::{AdaptiveOptions, IntegrationError, Method, Stats};
 
@@ -86,11 +87,14 @@ pub fn run_candidate<D: Dynamics>(
     }
 }
 
-/// `[max_i |q_i − q_ref,i|, max_i |q̇_i − q̇_ref,i|]` over the `n` coordinates of `x = [q, q̇, …]`
+/// `[max_i |q_i − q_ref,i|, max_i |q̇_i − q̇_ref,i|]` of two states of the layout `layout`
 /// (rad, rad/s). NaN in either state gives NaN.
-pub fn state_error(x: &[f64], reference: &[f64], n: usize) -> [f64; 2] {
-    let max_diff = |r: std::ops::Range<usize>| {
-        r.map(|i| (x[i] - reference[i]).abs())
+pub fn state_error(x: &[f64], reference: &[f64], layout: &StateLayout) -> [f64; 2] {
+    let (x, reference) = (layout.parts(x), layout.parts(reference));
+    let max_diff = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(a, b)| (a - b).abs())
             .fold(0.0, |m: f64, d| {
                 if d.is_nan() || m.is_nan() {
                     f64::NAN
@@ -99,5 +103,5 @@ pub fn state_error(x: &[f64], reference: &[f64], n: usize) -> [f64; 2] {
                 }
             })
     };
-    [max_diff(0..n), max_diff(n..2 * n)]
+    [max_diff(x.q, reference.q), max_diff(x.qd, reference.qd)]
 }

@@ -315,7 +315,7 @@ impl Resolver {
             name => Some(before.iter().position(|o| o.name == name).ok_or_else(|| {
                 self.err(
                     format!("{path}.parent"),
-                    quoted(&name),
+                    quoted(name),
                     "no body of that name is listed before this one",
                 )
             })?),
@@ -453,7 +453,7 @@ impl Resolver {
             .ok_or_else(|| {
                 self.err(
                     field,
-                    quoted(&name),
+                    quoted(name),
                     format!(
                         "no joint coordinate of that name (coordinates: {})",
                         scope.coordinates.join(", ")

@@ -23,7 +23,9 @@ mod switch_log;
 mod tracking;
 
 use crate::control::Controller;
-use crate::drivetrain::{DriveSystem, StepWarning, ZeroOrderHold, steps_per_control_period};
+use crate::drivetrain::{
+    DriveSystem, RhsTiming, StepWarning, ZeroOrderHold, steps_per_control_period,
+};
 use crate::dynamics::Dynamics;
 use crate::integrate::{Integrator, Stats, SwitchingPolicy};
 use crate::manipulator::EndFrames;
@@ -69,6 +71,8 @@ pub struct RunReport {
     pub rows: u64,
     /// Wall time of the run, s.
     pub wall_time: f64,
+    /// The sampled time per right-hand-side evaluation and the share of `J + f` in it.
+    pub rhs_timing: RhsTiming,
     /// Fixed-step methods: control periods after t = 0 at whose start a step-size rule of the
     /// dry friction that depends on `J` (μ rule, band rule) was broken, checked against the
     /// current `J` ([`DriveSystem::count_inertia_step_rule_breaks`]).

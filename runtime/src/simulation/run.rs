@@ -66,6 +66,7 @@ impl<D: Dynamics> Simulation<D> {
             stats: self.stats,
             rows: self.rows,
             wall_time,
+            rhs_timing: *self.system.rhs_timing(),
             step_rule_breaks: self.step_rule_breaks,
             first_step_rule_break: self.first_step_rule_break.clone(),
         }

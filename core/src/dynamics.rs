@@ -57,12 +57,15 @@ impl BaseMotion {
     /// The 15 numbers in IR order: angles, rates, accelerations, `v_a`, `a_a`.
     pub fn to_array(&self) -> [f64; 15] {
         let mut out = [0.0; 15];
-        for k in 0..3 {
-            out[k] = self.angles[k];
-            out[3 + k] = self.rates[k];
-            out[6 + k] = self.accelerations[k];
-            out[9 + k] = self.velocity[k];
-            out[12 + k] = self.acceleration[k];
+        let parts = [
+            &self.angles,
+            &self.rates,
+            &self.accelerations,
+            &self.velocity,
+            &self.acceleration,
+        ];
+        for (chunk, part) in out.chunks_exact_mut(3).zip(parts) {
+            chunk.copy_from_slice(part);
         }
         out
     }

@@ -191,6 +191,18 @@ impl BaseMotionX4 {
             acceleration: lanes(|m| &m.acceleration),
         }
     }
+
+    /// State `k`'s motion (lane `k` of every field).
+    pub fn lane(&self, k: usize) -> BaseMotion {
+        let take = |field: &[F64x4; 3]| field.map(|x| x.0[k]);
+        BaseMotion {
+            angles: take(&self.angles),
+            rates: take(&self.rates),
+            accelerations: take(&self.accelerations),
+            velocity: take(&self.velocity),
+            acceleration: take(&self.acceleration),
+        }
+    }
 }
 
 /// Scatters four `n × n` row-major matrices and four `n`-vectors of lanes to state-major

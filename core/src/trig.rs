@@ -12,7 +12,7 @@
 //! then the two polynomial kernels on `[−π/4, π/4]`, both evaluated, and `n mod 4` picks
 //! `±sin y` or `±cos y`. Plain (unfused) operations only: the portable and the FMA builds give
 //! the same bits. Results are within one ulp of glibc's (which are nearly correctly rounded);
-//! the two differ in about 2.6 % of random arguments (tested). Arguments beyond `2²⁰ π/2` and
+//! the two differ in about 2.6 % of the results of random arguments (tested). Arguments beyond `2²⁰ π/2` and
 //! non-finite ones are `std`'s, lane by lane.
 //!
 //! The interpreter of the IR and the emitter's plan evaluate `sin` and `cos` by these functions
@@ -26,7 +26,9 @@ use crate::lanes::{F64x4, LANES};
 /// so `n` times each 33-bit piece of `π/2` is exact. Beyond (and NaN, ±∞): `std`.
 pub const REDUCED_LIMIT: f64 = 1_647_099.0;
 
-/// Constants of fdlibm's argument reduction and kernels.
+/// Constants of fdlibm's argument reduction and kernels, written with the digits its sources
+/// give (more than an `f64` holds: each rounds to the intended double).
+#[allow(clippy::excessive_precision, clippy::approx_constant)]
 mod fdlibm {
     /// `2/π`.
     pub const INVPIO2: f64 = 6.36619772367581382433e-01;

@@ -1,0 +1,234 @@
+//! The one adapter between an emitted module and [`Dynamics`].
+//!
+//! An emitted module (`generated/src/<module>.rs`) holds its model's equations as functions over
+//! arrays of its size `N` and implements [`EmittedModel<N>`] by forwarding to them; nothing else.
+//! [`Emitted<M, N>`] makes any such model a [`Dynamics`]: it checks the lengths of the caller's
+//! slices, converts them to arrays, and copies the results into the caller's buffers. A slice of
+//! the wrong length is a caller's bug and panics naming the lengths (the library's entry points,
+//! `eomgen eval` and the Python package, check lengths before and report them as input errors);
+//! it is never padded or cut.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::lanes::{self, BaseMotionX4, F64x4, LANES};
+use crate::{BaseMotion, Dynamics, Energies};
+
+/// The equations of one emitted module over arrays of its `N` coordinates.
+pub trait EmittedModel<const N: usize> {
+    /// `J` (row-major) and `f` at `(q, q̇)` and the base motion.
+    fn mass_matrix_and_bias(
+        &self,
+        q: &[f64; N],
+        qd: &[f64; N],
+        base: &BaseMotion,
+        mass_matrix: &mut [[f64; N]; N],
+        bias: &mut [f64; N],
+    );
+
+    /// `K` and `U` at `(q, q̇)` and the base motion.
+    fn energies(&self, q: &[f64; N], qd: &[f64; N], base: &BaseMotion) -> Energies;
+
+    /// [`EmittedModel::mass_matrix_and_bias`] of four states, lane `k` of every value state
+    /// `k`'s. Modules with an emitted four-state function forward to it; the default (modules
+    /// without one: the long chains, whose four-lane form spills and runs slower than four
+    /// scalar calls) makes the four scalar calls, so each lane has the scalar function's bits
+    /// either way.
+    fn mass_matrix_and_bias_x4(
+        &self,
+        q: &[F64x4; N],
+        qd: &[F64x4; N],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; N]; N],
+        bias: &mut [F64x4; N],
+    ) {
+        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+        for k in 0..LANES {
+            let lane = |v: &[F64x4; N]| v.map(|x| x.0[k]);
+            self.mass_matrix_and_bias(&lane(q), &lane(qd), &base.lane(k), &mut j, &mut f);
+            for (row_lanes, row) in mass_matrix.iter_mut().zip(&j) {
+                for (x, value) in row_lanes.iter_mut().zip(row) {
+                    x.0[k] = *value;
+                }
+            }
+            for (x, value) in bias.iter_mut().zip(&f) {
+                x.0[k] = *value;
+            }
+        }
+    }
+
+    /// Number of load points; 0 for a model without `[[load_points]]`.
+    const LOAD_POINT_COUNT: usize = 0;
+
+    /// `Q` of the loads at the load points (`load`: 6 entries per point, checked by the
+    /// caller), written to `generalized_force`. A model without load points has no such force.
+    fn load_generalized_force(
+        &self,
+        q: &[f64; N],
+        base: &BaseMotion,
+        load: &[f64],
+        generalized_force: &mut [f64; N],
+    ) {
+        let _ = (q, base, load);
+        *generalized_force = [0.0; N];
+    }
+}
+
+/// An emitted model as a [`Dynamics`] (the registry `eomgen_generated::MODELS` builds these).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Emitted<M, const N: usize>(pub M);
+
+/// `v` as an array of `N`, or a panic naming the lengths.
+fn array<'a, const N: usize>(v: &'a [f64], what: &str) -> &'a [f64; N] {
+    v.try_into().unwrap_or_else(|_| {
+        panic!(
+            "{what} has {} entries; the model has {N} coordinates",
+            v.len()
+        )
+    })
+}
+
+impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
+    fn dof(&self) -> usize {
+        N
+    }
+
+    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates only
+    /// then).
+    fn mass_matrix_and_bias(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        mass_matrix: &mut DMatrix<f64>,
+        bias: &mut DVector<f64>,
+    ) {
+        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+        self.0
+            .mass_matrix_and_bias(array(q, "q"), array(qd, "q̇"), base, &mut j, &mut f);
+        if mass_matrix.shape() != (N, N) {
+            mass_matrix.resize_mut(N, N, 0.0);
+        }
+        // J is symmetric, so its row-major entries are also its column-major ones.
+        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
+        if bias.len() != N {
+            bias.resize_vertically_mut(N, 0.0);
+        }
+        bias.as_mut_slice().copy_from_slice(&f);
+    }
+
+    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
+        self.0.energies(array(q, "q"), array(qd, "q̇"), base)
+    }
+
+    fn mass_matrix_and_bias_x4(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &[BaseMotion; 4],
+        mass_matrix: &mut [f64],
+        bias: &mut [f64],
+    ) {
+        let (mut j, mut f) = ([[F64x4::ZERO; N]; N], [F64x4::ZERO; N]);
+        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
+        let base = BaseMotionX4::from_motions(base);
+        self.0
+            .mass_matrix_and_bias_x4(&q, &qd, &base, &mut j, &mut f);
+        lanes::scatter(&j, &f, mass_matrix, bias);
+    }
+
+    fn load_point_count(&self) -> usize {
+        M::LOAD_POINT_COUNT
+    }
+
+    /// Adds `Q` to `out`; panics if `load` does not have 6 entries per load point.
+    fn load_generalized_force(
+        &mut self,
+        q: &[f64],
+        base: &BaseMotion,
+        load: &[f64],
+        out: &mut [f64],
+    ) {
+        assert_eq!(
+            load.len(),
+            6 * M::LOAD_POINT_COUNT,
+            "load_generalized_force: six load entries per load point"
+        );
+        let mut generalized_force = [0.0; N];
+        self.0
+            .load_generalized_force(array(q, "q"), base, load, &mut generalized_force);
+        let entries = out.len();
+        let out: &mut [f64; N] = out.try_into().unwrap_or_else(|_| {
+            panic!("the generalized force has {entries} entries; the model has {N}")
+        });
+        out.iter_mut()
+            .zip(&generalized_force)
+            .for_each(|(o, x)| *o += x);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A two-coordinate model whose equations are easy to read back: `J = [[q0, qd0], [qd0,
+    /// q1]]`, `f = base angles 0 and 1 + q̇`.
+    struct Toy;
+
+    impl EmittedModel<2> for Toy {
+        fn mass_matrix_and_bias(
+            &self,
+            q: &[f64; 2],
+            qd: &[f64; 2],
+            base: &BaseMotion,
+            mass_matrix: &mut [[f64; 2]; 2],
+            bias: &mut [f64; 2],
+        ) {
+            *mass_matrix = [[q[0], qd[0]], [qd[0], q[1]]];
+            *bias = [base.angles[0] + qd[0], base.angles[1] + qd[1]];
+        }
+        fn energies(&self, q: &[f64; 2], qd: &[f64; 2], _: &BaseMotion) -> Energies {
+            Energies {
+                kinetic: qd[0] * qd[1],
+                potential: q[0] - q[1],
+            }
+        }
+    }
+
+    #[test]
+    fn the_four_state_default_is_four_scalar_calls() {
+        let mut model = Emitted(Toy);
+        let q: Vec<f64> = (0..8).map(|k| k as f64 + 1.0).collect();
+        let qd: Vec<f64> = (0..8).map(|k| 0.25 * k as f64 - 1.0).collect();
+        let base: [BaseMotion; 4] = std::array::from_fn(|k| BaseMotion {
+            angles: [k as f64, -(k as f64), 0.5],
+            ..BaseMotion::FIXED
+        });
+        let (mut j4, mut f4) = (vec![0.0; 16], vec![0.0; 8]);
+        model.mass_matrix_and_bias_x4(&q, &qd, &base, &mut j4, &mut f4);
+        let (mut j, mut f) = (DMatrix::zeros(2, 2), DVector::zeros(2));
+        for (k, base) in base.iter().enumerate() {
+            let s = 2 * k..2 * k + 2;
+            model.mass_matrix_and_bias(&q[s.clone()], &qd[s.clone()], base, &mut j, &mut f);
+            assert_eq!(&j4[4 * k..4 * k + 4], j.transpose().as_slice(), "state {k}");
+            assert_eq!(&f4[s], f.as_slice(), "state {k}");
+        }
+        assert_eq!(j4[4..8], [3.0, -0.5, -0.5, 4.0]);
+    }
+
+    #[test]
+    #[should_panic(expected = "q has 3 entries; the model has 2 coordinates")]
+    fn a_slice_of_the_wrong_length_is_refused_not_padded() {
+        Emitted(Toy).energies(&[1.0, 2.0, 3.0], &[0.0, 0.0], &BaseMotion::FIXED);
+    }
+
+    #[test]
+    #[should_panic(expected = "six load entries per load point")]
+    fn a_model_without_load_points_takes_no_load() {
+        Emitted(Toy).load_generalized_force(
+            &[0.0; 2],
+            &BaseMotion::FIXED,
+            &[1.0; 6],
+            &mut [0.0; 2],
+        );
+    }
+}
