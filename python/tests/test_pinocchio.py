@@ -1,7 +1,8 @@
 """eomgen against Pinocchio on real URDFs (docs/import.md, "Verification against Pinocchio").
 
 Robots of `example-robot-data` (a 6-axis arm, a 7-axis arm with two prismatic fingers, a
-branched quadruped) are imported with `eomgen import --fixed-base`, derived by the deriver
+branched quadruped) are imported with `eomgen import --fixed-base --ignore-mimic` (Pinocchio
+reads Panda's mimic finger as a joint of its own), derived by the deriver
 (CasADi functions, no Rust emitted) and evaluated by the runtime's Newton-Euler (`eomgen eval
 --backend newton-euler`); `J` must equal Pinocchio's `crba` and `f` equal `−rnea(q, q̇, 0)` on
 the same URDF read by Pinocchio's own parser, at random states, to 1e-10 relative.
@@ -43,7 +44,8 @@ def imported(name: str, folder):
     """`eomgen import --fixed-base` of robot `name` into `folder`: the URDF and the model file."""
     urdf = robot_urdf(name)
     out = folder / f"{name}.toml"
-    done = run_cli("import", str(urdf), "-o", str(out), "--fixed-base", "--name", name)
+    # Pinocchio reads a <mimic> joint (Panda's second finger) as a joint of its own
+    done = run_cli("import", str(urdf), "-o", str(out), "--fixed-base", "--name", name, "--ignore-mimic")
     assert done.returncode == 0, done.stderr
     assert "coordinates" in done.stdout
     return urdf, out

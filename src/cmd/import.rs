@@ -1,10 +1,11 @@
 //! `eomgen import ROBOT.urdf -o MODEL.toml [--fixed-base] [--base-sequence x,z,y] [--parametric]
-//! [--name NAME]`: a model file from a URDF file (`docs/import.md`).
+//! [--name NAME] [--ignore-mimic]`: a model file from a URDF file (`docs/import.md`).
 //!
 //! The URDF's root link becomes eomgen's base body 0 (the base whose motion is prescribed), every
 //! other link a body, every joint the body's joint: `revolute` and `continuous` turn, `prismatic`
 //! slides, `fixed` welds (merged into the parent on load, `docs/model-format.md` "Joints").
-//! `floating`, `planar` and `spherical` joints and `mimic` couplings are refused. Link frames
+//! `floating`, `planar` and `spherical` joints are refused, and `mimic` couplings unless
+//! `--ignore-mimic` imports such a joint as a coordinate of its own. Link frames
 //! are body frames; a joint's `origin` is its `joint.origin` and `joint.rotation` (rpy), its
 //! axis its `joint.axis`. A link's `inertial` (centre of mass, mass, inertia about the centre
 //! of mass in the inertial frame, rotated by its own rpy) becomes the body's `com`, `mass` and
@@ -46,6 +47,10 @@ pub struct Args {
     /// The model's name (`[a-z][a-z0-9_]*`; default: from the robot's name).
     #[arg(long)]
     pub name: Option<String>,
+    /// Import a `<mimic>` joint as a coordinate of its own, its coupling dropped (what
+    /// Pinocchio's `buildModelFromUrdf` does by default); without it a mimic joint is refused.
+    #[arg(long)]
+    pub ignore_mimic: bool,
 }
 
 const MODEL: Format = Format {
@@ -271,25 +276,32 @@ fn convert(
     let gravity = values.value("g".into(), 9.81);
     for &k in &order {
         let joint = &robot.joints[k];
+        let urdf_type = format!("{:?}", joint.joint_type).to_lowercase();
         let kind = match joint.joint_type {
             JointType::Revolute | JointType::Continuous => "revolute",
             JointType::Prismatic => "prismatic",
             JointType::Fixed => "fixed",
-            ref other => {
+            _ => {
                 return Err(format!(
-                    "joint {:?}: type {} is not supported (every eomgen joint has one coordinate \
-                     or none; the base's own motion is the prescribed base input)",
+                    "joint {:?}: type {urdf_type} is not supported (every eomgen joint has one \
+                     coordinate or none; the base's own motion is the prescribed base input)",
                     joint.name,
-                    format!("{other:?}").to_lowercase()
                 ));
             }
         };
-        if let Some(mimic) = &joint.mimic {
-            return Err(format!(
-                "joint {:?} mimics joint {:?}: coupled coordinates are not supported (remove the \
-                 <mimic> element to import it as a coordinate of its own)",
+        match (&joint.mimic, args.ignore_mimic) {
+            (Some(mimic), false) => {
+                return Err(format!(
+                    "joint {:?} mimics joint {:?}: coupled coordinates are not supported \
+                     (--ignore-mimic imports it as a coordinate of its own)",
+                    joint.name, mimic.joint
+                ));
+            }
+            (Some(mimic), true) => mapping.push(format!(
+                "joint {:?} mimics joint {:?}: imported as a coordinate of its own (--ignore-mimic)",
                 joint.name, mimic.joint
-            ));
+            )),
+            (None, _) => {}
         }
         let link = links[joint.child.link.as_str()];
         let name = body_names.claim(&link.name, &["base"]);
@@ -344,9 +356,8 @@ fn convert(
         if kind != "fixed" {
             let coordinate = coordinate_names.claim(&joint.name, &[]);
             mapping.push(format!(
-                "joint {:?} ({}) -> coordinate {coordinate}{}",
+                "joint {:?} ({urdf_type}) -> coordinate {coordinate}{}",
                 joint.name,
-                format!("{:?}", joint.joint_type).to_lowercase(),
                 renamed(&joint.name, &coordinate)
             ));
             let a = *joint.axis.xyz;

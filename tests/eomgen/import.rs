@@ -113,6 +113,27 @@ fn import_writes_a_model_with_sanitized_names_and_prints_the_mapping() {
     assert_eq!(p.base.sequence, [2, 1, 0]);
     let values = p.default_values();
     assert_eq!(p.mechanism(&values).unwrap(), mechanism);
+    // --ignore-mimic: a mimic joint becomes a coordinate of its own, said so
+    let mimic = URDF.replace(
+        "<axis xyz=\"1 0 0\"/>",
+        "<axis xyz=\"1 0 0\"/><mimic joint=\"shoulder\" multiplier=\"2\"/>",
+    );
+    std::fs::write(dir.path().join("mimic.urdf"), mimic).unwrap();
+    let out = eomgen(
+        dir.path(),
+        &["import", "mimic.urdf", "-o", "mimic.toml", "--ignore-mimic"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("joint \"2slide\" mimics joint \"shoulder\": imported as a coordinate")
+    );
+    let m = Model::from_file(dir.path().join("mimic.toml")).unwrap();
+    assert_eq!(m.mechanism(&m.default_values()).unwrap(), mechanism);
 }
 
 #[test]
@@ -128,7 +149,7 @@ fn import_refuses_what_eomgen_cannot_express_with_exit_2_and_writes_nothing() {
                 "<axis xyz=\"1 0 0\"/>",
                 "<axis xyz=\"1 0 0\"/><mimic joint=\"shoulder\" multiplier=\"2\"/>",
             ),
-            "joint \"2slide\" mimics joint \"shoulder\": coupled coordinates are not supported",
+            "joint \"2slide\" mimics joint \"shoulder\": coupled coordinates are not supported (--ignore-mimic",
         ),
         (
             URDF.replace(
