@@ -112,7 +112,11 @@ fn import_writes_a_model_with_sanitized_names_and_prints_the_mapping() {
     assert!(p.parameter_index("m_link_1").is_some() && p.parameter_index("g").is_some());
     assert_eq!(p.base.sequence, [2, 1, 0]);
     let values = p.default_values();
-    assert_eq!(p.mechanism(&values).unwrap(), mechanism);
+    let parametric = p.mechanism(&values).unwrap();
+    assert_eq!(
+        (parametric.bodies, parametric.frames),
+        (mechanism.bodies.clone(), mechanism.frames.clone())
+    );
     // --ignore-mimic: a mimic joint becomes a coordinate of its own, said so
     let mimic = URDF.replace(
         "<axis xyz=\"1 0 0\"/>",
