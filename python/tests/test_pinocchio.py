@@ -28,6 +28,10 @@ ROBOTS = {
     "ur5": "ur_description/urdf/ur5_robot.urdf",  # 6-axis arm
     "panda": "panda_description/urdf/panda.urdf",  # 7-axis arm, two prismatic fingers, fixed hand
     "solo12": "solo_description/robots/solo12.urdf",  # quadruped: a tree of four legs
+    # and more shapes: point masses welded on, a mimic gripper, another quadruped, continuous joints
+    "talos_left_arm": "talos_data/robots/talos_left_arm.urdf",
+    "a1": "a1_description/urdf/a1.urdf",
+    "double_pendulum": "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
 }
 STATES = 5
 TOLERANCE = 1e-10
