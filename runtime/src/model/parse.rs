@@ -810,8 +810,8 @@ const RESERVED: [&str; 4] = [
     "_ std core alloc",
 ];
 
-/// Whether `name` is one of [`RESERVED`]: a Rust keyword or a name of the generated crate, refused
-/// as a name that becomes an identifier.
+/// Whether `name` is reserved: a Rust keyword (strict, reserved or weak) or a name of the
+/// generated crate, refused as a name that becomes an identifier.
 pub fn is_reserved(name: &str) -> bool {
     RESERVED
         .iter()
