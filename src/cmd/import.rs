@@ -66,7 +66,8 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let refuse = |reason: String| CliError::Input(format!("{file}: {reason}"));
     if args.fixed_base && args.base_sequence.is_some() {
         return Err(CliError::Input(
-            "--base-sequence: a fixed base does not turn (give one of --fixed-base, --base-sequence)"
+            "--base-sequence: a fixed base does not turn \
+             (give one of --fixed-base, --base-sequence)"
                 .into(),
         ));
     }
@@ -226,7 +227,8 @@ fn convert(
         }
         if let Some(other) = parent_joint.insert(&j.child.link, &j.name) {
             return Err(format!(
-                "link {:?} is the child of joints {other:?} and {:?}: a tree has one parent per link",
+                "link {:?} is the child of joints {other:?} and {:?}: \
+                 a tree has one parent per link",
                 j.child.link, j.name
             ));
         }
@@ -298,7 +300,8 @@ fn convert(
                 ));
             }
             (Some(mimic), true) => mapping.push(format!(
-                "joint {:?} mimics joint {:?}: imported as a coordinate of its own (--ignore-mimic)",
+                "joint {:?} mimics joint {:?}: \
+                 imported as a coordinate of its own (--ignore-mimic)",
                 joint.name, mimic.joint
             )),
             (None, _) => {}
