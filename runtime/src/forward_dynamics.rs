@@ -8,6 +8,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::constant_size::with_constant_size;
+
 /// `J` was not positive definite, so `J q̈ = Ξ + f` has no physical solution.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("mass matrix J is not positive definite (Cholesky failed; diagonal {diagonal:?})")]
@@ -84,6 +86,12 @@ impl ForwardDynamics {
 /// `j` (nalgebra's storage; `J_ik = j[k n + i]`, only `i ≥ k` read) into the row-major lower
 /// triangle of `l`. False when a pivot `J_ii − Σ_k L_ik²` is not positive (or not a number).
 fn factorize(j: &[f64], n: usize, l: &mut [f64]) -> bool {
+    with_constant_size!(n, |n| factorize_n(j, n, l))
+}
+
+#[inline(always)]
+fn factorize_n(j: &[f64], n: usize, l: &mut [f64]) -> bool {
+    let (j, l) = (&j[..n * n], &mut l[..n * n]);
     for i in 0..n {
         let (done, rest) = l.split_at_mut(i * n);
         let row_i = &mut rest[..n];
@@ -103,6 +111,12 @@ fn factorize(j: &[f64], n: usize, l: &mut [f64]) -> bool {
 
 /// Solves `L Lᵀ y = b` in place: forward substitution with `L`, then back substitution with `Lᵀ`.
 fn substitute(l: &[f64], n: usize, b: &mut [f64]) {
+    with_constant_size!(n, |n| substitute_n(l, n, b))
+}
+
+#[inline(always)]
+fn substitute_n(l: &[f64], n: usize, b: &mut [f64]) {
+    let (l, b) = (&l[..n * n], &mut b[..n]);
     for i in 0..n {
         let row = &l[i * n..i * n + i + 1];
         let dot: f64 = row[..i].iter().zip(&b[..i]).map(|(a, y)| a * y).sum();

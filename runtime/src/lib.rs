@@ -19,6 +19,7 @@
 //! - [`scenario`]: scenario files (`docs/scenario-format.md`), parsed and validated.
 //! - [`simulation`]: the simulation loop (section 2.5): control samples, hold, integration, rows.
 
+mod constant_size;
 pub mod control;
 pub mod drivetrain;
 pub mod forward_dynamics;

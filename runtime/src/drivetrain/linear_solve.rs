@@ -4,6 +4,8 @@
 //! symmetric (`J` itself is solved by its Cholesky factor, [`crate::forward_dynamics`]). No
 //! allocation: the caller owns `a` and `b`.
 
+use crate::constant_size::with_constant_size;
+
 /// Relative pivot threshold: a pivot below `PIVOT_TOLERANCE · max|A|` counts as singular.
 const PIVOT_TOLERANCE: f64 = 1e-13;
 
@@ -14,6 +16,12 @@ const PIVOT_TOLERANCE: f64 = 1e-13;
 pub fn solve_in_place(a: &mut [f64], b: &mut [f64], n: usize) -> Result<(), usize> {
     debug_assert_eq!(a.len(), n * n);
     debug_assert_eq!(b.len(), n);
+    with_constant_size!(n, |n| solve_n(a, b, n))
+}
+
+#[inline(always)]
+fn solve_n(a: &mut [f64], b: &mut [f64], n: usize) -> Result<(), usize> {
+    let (a, b) = (&mut a[..n * n], &mut b[..n]);
     let scale = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     if !scale.is_finite() {
         return Err(0);
