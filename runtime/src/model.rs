@@ -131,6 +131,9 @@ pub struct Model {
     pub description: String,
     /// Derivation route asked of the deriver: `lagrange`, `newton-euler` or `auto`.
     pub strategy: String,
+    /// Whether the deriver also emits the exact first derivatives of `f` and `J a`
+    /// (`derivatives = true`, `docs/model-format.md`); the runtime only records it.
+    pub derivatives: bool,
     /// The file as given (used in every error message).
     pub source: PathBuf,
     /// Hex SHA-256 of the file's bytes (the generated code records it).

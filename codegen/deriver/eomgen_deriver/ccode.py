@@ -1,8 +1,8 @@
 """CasADi's own C code for one module (the benchmark baseline), `generated/casadi/<module>.c`.
 
 The Functions are renamed `<module>_mass_matrix_and_bias`, `<module>_energies` (and, for a model
-with load points, `<module>_load_generalized_force`) so that the files of several modules link
-into one program.
+with load points, `<module>_load_generalized_force`, and for one with `derivatives = true`,
+`<module>_derivatives`) so that the files of several modules link into one program.
 """
 
 import casadi as ca

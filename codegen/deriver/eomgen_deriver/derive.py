@@ -9,6 +9,9 @@ function `(model, symbols, resolve) -> (J, f, K, U)`: `lagrange` differentiates 
 (the thesis's method), `newton-euler` traces the composite-rigid-body and recursive Newton-Euler
 algorithms (`newton_euler.py`). `auto` derives both and keeps the one whose `J`+`f` function has
 fewer operations after CSE (ties go to Lagrange).
+
+A model with `derivatives = true` gets a fourth function (third without load points),
+`derivatives`: CasADi's `jacobian` of the kept route's `f` and `J a` (docs/ir.md).
 """
 
 from dataclasses import dataclass
@@ -63,14 +66,22 @@ class Module:
     mode: str
     strategy: str
     parameters: list[tuple[str, float]]  # the params input, in order
-    functions: list[ca.Function]  # mass_matrix_and_bias, energies[, load_generalized_force] (CSE'd)
+    # mass_matrix_and_bias, energies[, load_generalized_force][, derivatives] (CSE'd)
+    functions: list[ca.Function]
     inputs: list[ca.SX]  # the symbols q, qd, base, params
     outputs: list[list[ca.SX]]  # per function, its output expressions (after CSE)
     load: ca.SX | None = None  # the symbol `load` (6 per load point), for a model with load points
+    acceleration: ca.SX | None = None  # the symbol `a` of `derivatives`, for a model with them
 
     def function_inputs(self, k: int) -> list[ca.SX]:
-        """The input symbols of function `k`: q, qd, base, params, and `load` for the third."""
-        return self.inputs + ([self.load] if k == 2 else [])
+        """The input symbols of function `k`: q, qd, base, params, then `load` for
+        `load_generalized_force` or `a` for `derivatives`."""
+        name = self.functions[k].name()
+        if name == "load_generalized_force":
+            return self.inputs + [self.load]
+        if name == "derivatives":
+            return self.inputs + [self.acceleration]
+        return self.inputs
 
 
 def base_input_names(model: Model) -> list[str]:
@@ -134,6 +145,8 @@ def derive_by(model: Model, mode: str, strategy: str) -> Module:
     f = ca.sparsify(ca.densify(ca.SX(f)))
     K = ca.SX(K)
     U = ca.SX(U)
+    # the derivatives differentiate these very expressions (before CSE)
+    J_exact, f_exact = J, f
     J, f = ca.cse([J, f])
     K, U = ca.cse([K, U])
     ins = [sym.q, sym.qd, sym.base, sym.params]
@@ -153,6 +166,30 @@ def derive_by(model: Model, mode: str, strategy: str) -> Module:
             ca.Function("load_generalized_force", ins + [load_sym], [Q], in_names + ["load"], ["Q"])
         )
         outputs.append([Q])
+    acceleration = None
+    if model.derivatives:
+        # only models that ask for them get this last function (docs/ir.md)
+        acceleration = ca.SX.sym("a", n)
+        jacobians = derivatives(J_exact, f_exact, sym, acceleration)
+        functions.append(
+            ca.Function("derivatives", ins + [acceleration], jacobians, in_names + ["a"], DERIVATIVE_OUTPUTS)
+        )
+        outputs.append(jacobians)
     name = model.name if mode == "parametric" else f"{model.name}_fixed"
     parameters = [(model.parameters[i].name, model.parameters[i].default) for i in used]
-    return Module(model, name, mode, strategy, parameters, functions, ins, outputs, load_sym)
+    return Module(model, name, mode, strategy, parameters, functions, ins, outputs, load_sym, acceleration)
+
+
+# The outputs of `derivatives`, in order (docs/ir.md).
+DERIVATIVE_OUTPUTS = ["df_dq", "df_dqd", "dJa_dq", "df_dbase"]
+
+
+def derivatives(J: ca.SX, f: ca.SX, sym: Symbols, a: ca.SX) -> list[ca.SX]:
+    """`∂f/∂q`, `∂f/∂q̇`, `∂(J a)/∂q` (n × n) and `∂f/∂base` (n × 15) by CasADi's `jacobian`
+    (forward or reverse mode, CasADi's choice), entry `(i, j)` the derivative of row `i` by
+    input `j`; numerical zeros dropped, then CSE over the four together."""
+    Ja = ca.mtimes(J, a)
+    outs = [
+        ca.jacobian(f, sym.q), ca.jacobian(f, sym.qd), ca.jacobian(Ja, sym.q), ca.jacobian(f, sym.base),
+    ]
+    return ca.cse([ca.sparsify(ca.SX(o)) for o in outs])

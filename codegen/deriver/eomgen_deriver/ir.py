@@ -59,11 +59,17 @@ def nonzero_indices(fn: ca.Function, out: int, shape: list[int], symmetric: bool
     return result
 
 
+SCALAR_OUTPUTS = ("K", "U")
+VECTOR_OUTPUTS = ("f", "Q")
+
+
 def output_shape(fn: ca.Function, out: int, name: str) -> list[int]:
+    """`[]` for the energies, `[n]` for `f` and `Q`, `[rows, columns]` for `J` and the
+    derivatives."""
     sp = fn.sparsity_out(out)
-    if name in ("K", "U"):
+    if name in SCALAR_OUTPUTS:
         return []
-    if name in ("f", "Q"):
+    if name in VECTOR_OUTPUTS:
         return [sp.size1()]
     return [sp.size1(), sp.size2()]
 
@@ -182,6 +188,11 @@ def reference_points(module: Module) -> list[dict]:
         loads = np.random.default_rng(REFERENCE_SEED + 1)
         for p in points:
             p["load"] = loads.uniform(-5.0, 5.0, module.load.numel())
+    if module.acceleration is not None:
+        # likewise: the accelerations `a` of `derivatives` in [−5, 5], from a third stream
+        accelerations = np.random.default_rng(REFERENCE_SEED + 2)
+        for p in points:
+            p["a"] = accelerations.uniform(-5.0, 5.0, n)
     return points
 
 
@@ -194,9 +205,9 @@ def evaluate(fn: ca.Function, point: dict) -> dict:
         value = np.array(ca.DM(res[name]).full())
         if not np.all(np.isfinite(value)):
             raise IrError(f"function {fn.name()}: output {name} is not finite at a reference point")
-        if name in ("K", "U"):
+        if name in SCALAR_OUTPUTS:
             out[name] = float(value[0, 0])
-        elif name in ("f", "Q"):
+        elif name in VECTOR_OUTPUTS:
             out[name] = [float(x) for x in value[:, 0]]
         else:
             out[name] = [[float(x) for x in row] for row in value]
@@ -230,6 +241,8 @@ def module_ir(module: Module, model_file: str, model_bytes: bytes) -> dict:
     }
     if model.load_points:
         doc["load_points"] = [p.name for p in model.load_points]
+    if model.derivatives:
+        doc["derivatives"] = True
     doc["functions"] = functions
     return doc
 

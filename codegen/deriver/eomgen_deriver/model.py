@@ -107,6 +107,8 @@ class Model:
     friction: list[dict] = field(default_factory=list)
     springs: list[dict] = field(default_factory=list)
     load_points: list[LoadPointSpec] = field(default_factory=list)
+    # `derivatives = true`: the deriver also emits the exact first derivatives (docs/ir.md)
+    derivatives: bool = False
 
     @property
     def coordinates(self) -> list[str]:
@@ -485,8 +487,8 @@ class _Parser:
     def model(self, table: dict) -> Model:
         top = _Fields("", table)
         self.known(
-            top, ["name", "description", "strategy", "parameters", "base", "bodies", "motors", "gears", "friction", "springs",
-             "load_points"]
+            top, ["name", "description", "strategy", "derivatives", "parameters", "base", "bodies", "motors", "gears",
+             "friction", "springs", "load_points"]
         )
         name = self.required_string(top, "name")
         valid = bool(name) and name[0].isascii() and name[0].islower() and all(
@@ -499,6 +501,11 @@ class _Parser:
         strategy = "auto" if strategy is None else strategy
         if strategy not in STRATEGIES:
             raise self.err("strategy", _debug_str(strategy), 'must be "lagrange", "newton-euler" or "auto"')
+        derivatives = False
+        if "derivatives" in top.table:
+            derivatives = top.table.pop("derivatives")
+            if not isinstance(derivatives, bool):
+                raise self.err("derivatives", show(derivatives), "expected true or false")
 
         # [parameters]
         parameters: list[ParameterSpec] = []
@@ -698,7 +705,7 @@ class _Parser:
         self.finish(top)
         return Model(
             name, description, strategy, self.file, "", parameters, base, bodies, motors, gears, friction, springs,
-            load_points,
+            load_points, derivatives,
         )
 
 

@@ -38,6 +38,7 @@ pub(super) fn model(doc: Table, file: &str) -> R<Model> {
         name,
         description: raw.description,
         strategy,
+        derivatives: raw.derivatives,
         source: PathBuf::new(),
         sha256: String::new(),
         motors,

@@ -12,6 +12,8 @@ pub(super) struct RawModel {
     #[serde(default)]
     pub description: String,
     pub strategy: Option<String>,
+    #[serde(default)]
+    pub derivatives: bool,
     /// `name = number`, in file order.
     #[serde(default)]
     pub parameters: Table,
