@@ -89,6 +89,32 @@ pub struct Energies {
     pub potential: f64,
 }
 
+/// The exact first derivatives of `f` and `J a` at one `(q, q̇, base, a)` (the IR's
+/// `derivatives`, docs/ir.md): entry `(i, j)` is the derivative of row `i` by input `j`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MechanismDerivatives {
+    /// `∂f/∂q` (n × n).
+    pub df_dq: DMatrix<f64>,
+    /// `∂f/∂q̇` (n × n).
+    pub df_dqd: DMatrix<f64>,
+    /// `∂(J(q) a)/∂q` (n × n).
+    pub dja_dq: DMatrix<f64>,
+    /// `∂f/∂base` (n × 15, the base inputs in the order of [`BaseMotion::to_array`]).
+    pub df_dbase: DMatrix<f64>,
+}
+
+impl MechanismDerivatives {
+    /// All zero, for `n` coordinates.
+    pub fn zeros(n: usize) -> MechanismDerivatives {
+        MechanismDerivatives {
+            df_dq: DMatrix::zeros(n, n),
+            df_dqd: DMatrix::zeros(n, n),
+            dja_dq: DMatrix::zeros(n, n),
+            df_dbase: DMatrix::zeros(n, 15),
+        }
+    }
+}
+
 /// Mass matrix and bias of a mechanism: `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54).
 ///
 /// `f = ∂L/∂q − d/dt(∂L/∂q̇)|_{q̈=0}`: everything of the Lagrange equations but `J q̈`, moved to
@@ -138,6 +164,24 @@ pub trait Dynamics {
             load.is_empty(),
             "load_generalized_force: this backend's model has no load points"
         );
+    }
+
+    /// The exact first derivatives `∂f/∂q`, `∂f/∂q̇`, `∂(J a)/∂q` and `∂f/∂base` at
+    /// `(q, q̇, base)` and the vector `a` (n), written into `out` (its matrices of the shapes of
+    /// [`MechanismDerivatives::zeros`]); `true` where the backend has them (a generated model
+    /// whose file says `derivatives = true`, docs/model-format.md). The default, `false`, writes
+    /// nothing: the caller differentiates otherwise (the linearization by the complex step
+    /// through Newton-Euler, docs/linearize.md).
+    fn derivatives(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        a: &[f64],
+        out: &mut MechanismDerivatives,
+    ) -> bool {
+        let _ = (q, qd, base, a, out);
+        false
     }
 
     /// `J` and `f` of four states at once: state `k`'s `q`, `q̇` at `q[k n ..]`, `qd[k n ..]`
@@ -205,6 +249,16 @@ impl<D: Dynamics + ?Sized> Dynamics for Box<D> {
         bias: &mut [f64],
     ) {
         (**self).mass_matrix_and_bias_x4(q, qd, base, mass_matrix, bias)
+    }
+    fn derivatives(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        a: &[f64],
+        out: &mut MechanismDerivatives,
+    ) -> bool {
+        (**self).derivatives(q, qd, base, a, out)
     }
 }
 

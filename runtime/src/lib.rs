@@ -41,7 +41,7 @@ pub mod system;
 pub mod trig;
 pub mod verify;
 
-pub use dynamics::{BASE_INPUT_NAMES, BaseMotion, Dynamics, Energies};
+pub use dynamics::{BASE_INPUT_NAMES, BaseMotion, Dynamics, Energies, MechanismDerivatives};
 pub use input::InputError;
 pub use inputs::{BaseMotionSource, LoadSource, NoTorque, TorqueSource};
 pub use model::Model;

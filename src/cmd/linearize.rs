@@ -26,7 +26,7 @@ use eomgen_runtime::linearize::{LinearModel, LinearizeError, Selection, hold_mod
 use eomgen_runtime::newton_euler_derivatives::NewtonEulerDerivatives;
 use eomgen_runtime::scenario::Override;
 use eomgen_runtime::simulation::Simulation;
-use eomgen_runtime::{BaseMotion, Dynamics, NewtonEuler, Scenario};
+use eomgen_runtime::{BaseMotion, Dynamics, Scenario};
 use serde_json::{Map, Value, json};
 
 use super::{CliError, backend_parser};
@@ -132,23 +132,29 @@ fn refuse_unlinearized_sections(scenario: &Scenario) -> Result<(), CliError> {
     Ok(())
 }
 
+/// The drive system that is linearized.
+type Plant = DriveSystem<Box<dyn Dynamics>>;
+
 /// How the operating point was found, for the report.
 enum Found {
     Time,
     Equilibrium(Equilibrium),
 }
 
-/// The drive system to linearize: the scenario's model on Newton-Euler with the scenario's base
-/// motion and disturbances (the derivatives are Newton-Euler's whatever backend ran the
-/// simulation; the backends agree to 1e-11).
-fn plant_system(scenario: &Scenario) -> Result<DriveSystem<NewtonEuler>, CliError> {
+/// The drive system to linearize: the scenario's model on `dynamics` (a second instance of the
+/// simulation's backend) with the scenario's base motion and disturbances. The mechanism's
+/// derivatives are the backend's where it has them (a generated model whose file says
+/// `derivatives = true`), else the complex step through Newton-Euler (docs/linearize.md).
+fn plant_system(
+    scenario: &Scenario,
+    dynamics: Box<dyn Dynamics>,
+) -> Result<Plant, CliError> {
     let model = &scenario.model;
     let values = model.default_values();
-    let mechanism = model.mechanism(&values).map_err(|e| input(e.to_string()))?;
     DriveSystem::from_model(
         model,
         &values,
-        NewtonEuler::new(mechanism),
+        dynamics,
         Box::new(scenario.base_motion.clone()),
         Box::new(scenario.disturbances.clone()),
     )
@@ -162,7 +168,7 @@ fn operating_point(
     args: &Args,
     scenario: &Scenario,
     sim: &mut Simulation<Box<dyn Dynamics>>,
-    system: &mut DriveSystem<NewtonEuler>,
+    system: &mut Plant,
     derivatives: &mut NewtonEulerDerivatives,
 ) -> Result<(f64, Vec<f64>, Found), CliError> {
     let policy = scenario.integrator.switching;
@@ -210,7 +216,10 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let backend = simulation_backend(&scenario, requested).map_err(|e| input(e.to_string()))?;
     let mut sim = Simulation::new(&scenario, backend.dynamics)
         .map_err(|e| input(format!("{}: {e}", args.scenario.display())))?;
-    let mut system = plant_system(&scenario)?;
+    // the same choice again (it is deterministic): the plant's own instance of the backend
+    let plant_backend =
+        simulation_backend(&scenario, requested).map_err(|e| input(e.to_string()))?;
+    let mut system = plant_system(&scenario, plant_backend.dynamics)?;
     let model = &scenario.model;
     let mechanism = model
         .mechanism(&model.default_values())
@@ -262,7 +271,7 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
 /// The input and output names refused before any work (exit 2): a linearization of the initial
 /// state `x0` answers for the names; its other errors, if any, are left to the real one.
 fn check_names(
-    system: &mut DriveSystem<NewtonEuler>,
+    system: &mut Plant,
     derivatives: &mut NewtonEulerDerivatives,
     scenario: &Scenario,
     selection: &Selection,
@@ -393,6 +402,7 @@ fn plant_json(
         "B": rows(&lin.b),
         "C": rows(&lin.c),
         "D": rows(&lin.d),
+        "mechanism_derivatives": lin.route.name(),
         "poles": found_poles.iter().enumerate().map(|(k, p)| pole_json(lin, k, p, named)).collect::<Vec<_>>(),
         "gears": gears,
         "bode": args.bode.as_ref().map(|p| p.display().to_string()),

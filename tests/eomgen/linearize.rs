@@ -262,3 +262,79 @@ fn bad_input_is_refused_and_nothing_written() {
         );
     }
 }
+
+/// The linearization of the generated gimbal by its emitted derivatives and by the complex step
+/// through Newton-Euler at the same operating point: the same A and B to 1e-10 of each row's
+/// largest entry, in motion (gears in contact, rotors slipping, base moving) and at rest
+/// (rotors stuck, held: the held accelerations' second derivative too).
+#[test]
+fn the_emitted_derivatives_and_the_complex_step_give_the_same_model() {
+    use eomgen_runtime::linearize::{MechanismRoute, Selection, linearize_by};
+    use eomgen_runtime::newton_euler_derivatives::NewtonEulerDerivatives;
+    for (path, at) in [
+        ("scenarios/gimbal_ship_los.toml", 1.0),
+        ("scenarios/gimbal_step.toml", 0.0),
+    ] {
+        let mut sc = Scenario::from_file(scenario(path)).unwrap();
+        let x = if at > 0.0 {
+            shorten(&mut sc, at, "--at").unwrap();
+            let backend = simulation_backend(&sc, sc.backend).unwrap();
+            let mut sim = Simulation::new(&sc, backend.dynamics).unwrap();
+            let report = sim.run(|_| Ok(()), |_| {}).unwrap();
+            report.final_state.iter().map(|(_, v)| *v).collect()
+        } else {
+            let backend = simulation_backend(&sc, sc.backend).unwrap();
+            let sim = Simulation::new(&sc, backend.dynamics).unwrap();
+            sim.system().scenario_initial_state(&sc.initial)
+        };
+        let backend = simulation_backend(&sc, eomgen_runtime::Backend::Generated).unwrap();
+        assert!(backend.name.starts_with("generated"), "{}", backend.name);
+        let values = sc.model.default_values();
+        let mut system = DriveSystem::from_model(
+            &sc.model,
+            &values,
+            backend.dynamics,
+            Box::new(sc.base_motion.clone()),
+            Box::new(sc.disturbances.clone()),
+        )
+        .unwrap();
+        let mut x = x;
+        hold_modes(&mut system, sc.integrator.switching, at, &mut x);
+        let mut complex_step = NewtonEulerDerivatives::new(sc.model.mechanism(&values).unwrap());
+        let mut inputs: Vec<String> = system
+            .drivetrain()
+            .motors
+            .iter()
+            .map(|m| format!("u_{}", m.name))
+            .collect();
+        inputs.extend(eomgen_runtime::linearize::base_input_names(&sc.model.base.angles));
+        let selection = Selection {
+            inputs,
+            outputs: Vec::new(),
+        };
+        let angles = sc.model.base.angles.clone();
+        let mut by = |route| {
+            linearize_by(&mut system, &mut complex_step, route, &angles, at, &x, &selection)
+                .unwrap()
+        };
+        let emitted = by(MechanismRoute::Backend);
+        let stepped = by(MechanismRoute::NewtonEulerComplexStep);
+        assert_eq!(emitted.route, MechanismRoute::Backend, "{path}");
+        assert_eq!(stepped.route, MechanismRoute::NewtonEulerComplexStep, "{path}");
+        let modes = &emitted.operating_point.modes;
+        for (name, a, b) in [("A", &emitted.a, &stepped.a), ("B", &emitted.b, &stepped.b)] {
+            for r in 0..a.nrows() {
+                let scale = a.row(r).amax().max(b.row(r).amax());
+                for c in 0..a.ncols() {
+                    let d = (a[(r, c)] - b[(r, c)]).abs();
+                    assert!(
+                        d <= 1e-10 * scale,
+                        "{path} at {at} s: {name}[{r}, {c}]: {:e} vs {:e} (row scale {scale:e}; modes {modes:?})",
+                        a[(r, c)],
+                        b[(r, c)]
+                    );
+                }
+            }
+        }
+    }
+}

@@ -6,6 +6,8 @@ mod feature_parity;
 mod four_states;
 /// Regenerating from `models/` reproduces `generated/` byte for byte.
 mod freshness;
+/// The emitted derivatives of the gimbal against CasADi, the interpreter and the complex step.
+mod generated_derivatives;
 /// Generated code of every model in models/ against Newton-Euler, 1000 random cases.
 mod generated_vs_newton_euler;
 /// Compiled gimbal modules vs the IR interpreter vs CasADi's reference evaluations.

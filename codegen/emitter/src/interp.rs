@@ -4,7 +4,7 @@
 //! [`IrFunction::eval`] does not allocate. [`IrDynamics`] is an IR plus parameter values, a
 //! [`Dynamics`] that needs no generated code (slow, but available the moment the IR exists).
 
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
+use eomgen_runtime::{BaseMotion, Dynamics, Energies, MechanismDerivatives};
 use nalgebra::{DMatrix, DVector};
 
 use crate::ir::{BinaryOp, Function, IrFile, Op, Output, UnaryOp};
@@ -122,6 +122,8 @@ pub struct IrDynamics {
     energies: IrFunction,
     /// `load_generalized_force` and its number of load points, for a model with load points.
     load: Option<(IrFunction, usize)>,
+    /// `derivatives` and its four dense row-major outputs, for a model that asked for it.
+    derivatives: Option<(IrFunction, [Vec<f64>; 4])>,
     /// Parameter values in IR order (empty in fixed mode).
     params: Vec<f64>,
     j: Vec<f64>,
@@ -138,6 +140,13 @@ impl IrDynamics {
             load: ir
                 .load_generalized_force()
                 .map(|f| (IrFunction::new(f), ir.load_points.len())),
+            derivatives: ir.derivatives().map(|f| {
+                let function = IrFunction::new(f);
+                let outs: Vec<Vec<f64>> =
+                    function.output_lens().into_iter().map(|len| vec![0.0; len]).collect();
+                let outs: [Vec<f64>; 4] = outs.try_into().expect("four outputs (validated)");
+                (function, outs)
+            }),
             params: ir.parameter_values(),
             j: vec![0.0; ir.dof() * ir.dof()],
             f: vec![0.0; ir.dof()],
@@ -244,6 +253,46 @@ impl Dynamics for IrDynamics {
             &mut [&mut self.f],
         );
         out.iter_mut().zip(&self.f).for_each(|(o, x)| *o += x);
+    }
+
+    /// The IR's `derivatives`, for a model that asked for it (else `false`); `out`'s matrices
+    /// are resized if they do not have the model's shapes (allocating only then).
+    fn derivatives(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        a: &[f64],
+        out: &mut MechanismDerivatives,
+    ) -> bool {
+        let Some((function, outs)) = self.derivatives.as_mut() else {
+            return false;
+        };
+        let b = base.to_array();
+        let [df_dq, df_dqd, dja_dq, df_dbase] = outs;
+        function.eval(
+            &[q, qd, &b, &self.params, a],
+            &mut [df_dq, df_dqd, dja_dq, df_dbase],
+        );
+        let n = self.dof;
+        copy_row_major(df_dq, n, &mut out.df_dq);
+        copy_row_major(df_dqd, n, &mut out.df_dqd);
+        copy_row_major(dja_dq, n, &mut out.dja_dq);
+        copy_row_major(df_dbase, n, &mut out.df_dbase);
+        true
+    }
+}
+
+/// Copies a dense row-major `rows × (len / rows)` slice into `m`, resized if needed.
+fn copy_row_major(values: &[f64], rows: usize, m: &mut DMatrix<f64>) {
+    let cols = values.len() / rows;
+    if m.shape() != (rows, cols) {
+        m.resize_mut(rows, cols, 0.0);
+    }
+    for i in 0..rows {
+        for k in 0..cols {
+            m[(i, k)] = values[i * cols + k];
+        }
     }
 }
 

@@ -17,6 +17,15 @@ pub const SCHEMA: &str = "eomgen-ir/1";
 /// Number of base inputs (`docs/ir.md`: `base [15]`).
 pub const BASE_INPUTS: usize = 15;
 
+/// The outputs of `derivatives`, in order, and their columns (`None`: `n`, one per coordinate):
+/// `∂f/∂q`, `∂f/∂q̇`, `∂(J a)/∂q` (n × n) and `∂f/∂base` (n × 15).
+pub const DERIVATIVE_OUTPUTS: [(&str, Option<usize>); 4] = [
+    ("df_dq", None),
+    ("df_dqd", None),
+    ("dJa_dq", None),
+    ("df_dbase", Some(BASE_INPUTS)),
+];
+
 /// A refused IR file: the file, where in it, and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IrError {
@@ -81,8 +90,11 @@ pub struct IrFile {
     /// The model's load points (`[[load_points]]`), in order; absent (empty) for a model without.
     #[serde(default)]
     pub load_points: Vec<String>,
+    /// Whether the model asked for `derivatives` (`derivatives = true`); absent (false) otherwise.
+    #[serde(default)]
+    pub derivatives: bool,
     /// Exactly `mass_matrix_and_bias`, then `energies`, then — only when there are load points —
-    /// `load_generalized_force`.
+    /// `load_generalized_force`, then — only with `derivatives` — `derivatives`.
     pub functions: Vec<Function>,
 }
 
@@ -437,7 +449,17 @@ impl IrFile {
     /// `load_generalized_force` (validated to be the third function), for a model with load
     /// points.
     pub fn load_generalized_force(&self) -> Option<&Function> {
-        self.functions.get(2)
+        self.function("load_generalized_force")
+    }
+
+    /// `derivatives` (validated to be the last function), for a model that asked for it.
+    pub fn derivatives(&self) -> Option<&Function> {
+        self.function("derivatives")
+    }
+
+    /// The function named `name`, if the IR has it.
+    pub fn function(&self, name: &str) -> Option<&Function> {
+        self.functions.iter().find(|f| f.name == name)
     }
 
     /// The parameter defaults in IR order.
@@ -495,28 +517,41 @@ impl IrFile {
         if !self.load_points.is_empty() {
             want.push("load_generalized_force");
         }
+        if self.derivatives {
+            want.push("derivatives");
+        }
         if names != want {
             return Err(format!(
-                "functions: expected {want:?} ({} load points), found {names:?}",
-                self.load_points.len()
+                "functions: expected {want:?} ({} load points, derivatives {}), found {names:?}",
+                self.load_points.len(),
+                self.derivatives
             ));
         }
-        let inputs = [
+        let common = [
             ("q", vec![n]),
             ("qd", vec![n]),
             ("base", vec![BASE_INPUTS]),
             ("params", vec![p]),
-            ("load", vec![6 * self.load_points.len()]),
         ];
-        let outputs: [&[(&str, Vec<usize>, bool)]; 3] = [
-            &[("J", vec![n, n], true), ("f", vec![n], false)],
-            &[("K", vec![], false), ("U", vec![], false)],
-            &[("Q", vec![n], false)],
-        ];
-        for (k, (f, outputs)) in self.functions.iter().zip(outputs).enumerate() {
-            // the third function also takes the loads
-            let inputs = &inputs[..if k == 2 { 5 } else { 4 }];
-            validate_function(f, inputs, outputs)
+        for f in &self.functions {
+            // the signature of each function by its name (docs/ir.md)
+            let mut inputs = common.to_vec();
+            let outputs: Vec<(&str, Vec<usize>, bool)> = match f.name.as_str() {
+                "mass_matrix_and_bias" => vec![("J", vec![n, n], true), ("f", vec![n], false)],
+                "energies" => vec![("K", vec![], false), ("U", vec![], false)],
+                "load_generalized_force" => {
+                    inputs.push(("load", vec![6 * self.load_points.len()]));
+                    vec![("Q", vec![n], false)]
+                }
+                _ => {
+                    inputs.push(("a", vec![n]));
+                    DERIVATIVE_OUTPUTS
+                        .iter()
+                        .map(|&(name, columns)| (name, vec![n, columns.unwrap_or(n)], false))
+                        .collect()
+                }
+            };
+            validate_function(f, &inputs, &outputs)
                 .map_err(|e| format!("function `{}`: {e}", f.name))?;
         }
         Ok(())

@@ -5,10 +5,11 @@
 //!
 //! The linearization holds the mode set in force at the operating point (contact or gap per gear,
 //! stuck or slipping per dry-friction joint, limited or not per motor): within it the equations
-//! are smooth and the matrices exact. The mechanism's part (`∂τ/∂(q, q̇, base)`) is the complex
-//! step through Newton-Euler ([`crate::newton_euler_derivatives`]), the drivetrain's part is
-//! written from its equations ([`partials`]); `J ∂q̈ = ∂Ξ − ∂τ|_{q̈}` ties them ((2.121)
-//! differentiated).
+//! are smooth and the matrices exact. The mechanism's part (`∂τ/∂(q, q̇, base)`) is the backend's
+//! exact derivatives where it has them ([`Dynamics::derivatives`]: a generated model whose file
+//! asks for them), else the complex step through Newton-Euler
+//! ([`crate::newton_euler_derivatives`]); the drivetrain's part is written from its equations
+//! ([`partials`]); `J ∂q̈ = ∂Ξ − ∂τ|_{q̈}` ties them ((2.121) differentiated).
 
 pub mod equilibrium;
 pub mod frequency;
@@ -19,7 +20,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::drivetrain::friction::{has_dry_friction, numerical_damping_coefficient};
 use crate::drivetrain::{Contact, DriveOutputs, DriveSystem, Saturation};
-use crate::dynamics::{BaseMotion, Dynamics};
+use crate::dynamics::{BaseMotion, Dynamics, MechanismDerivatives};
 use crate::integrate::SwitchingPolicy;
 use crate::newton_euler::{Workspace, mass_matrix};
 use crate::newton_euler_derivatives::{InverseDynamicsJacobian, NewtonEulerDerivatives};
@@ -79,6 +80,8 @@ pub struct LinearModel {
     pub c: DMatrix<f64>,
     pub d: DMatrix<f64>,
     pub operating_point: OperatingPoint,
+    /// Where the mechanism's derivatives came from (docs/linearize.md, "What is exact").
+    pub route: MechanismRoute,
 }
 
 /// The names of the 15 base inputs for the model's base angle names `a1, a2, a3`: the angles,
@@ -119,6 +122,77 @@ fn spread(jacobian: &InverseDynamicsJacobian, c: &Columns) -> DMatrix<f64> {
     out
 }
 
+/// Where the mechanism's derivatives (`∂τ/∂(q, q̇, base)` and `J`) came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MechanismRoute {
+    /// The backend's own exact derivatives ([`Dynamics::derivatives`]) and its `J`.
+    Backend,
+    /// The complex step through Newton-Euler on the model's mechanism, and its `J`.
+    NewtonEulerComplexStep,
+}
+
+impl MechanismRoute {
+    /// As the report names it.
+    pub fn name(self) -> &'static str {
+        match self {
+            MechanismRoute::Backend => "backend",
+            MechanismRoute::NewtonEulerComplexStep => "newton-euler complex step",
+        }
+    }
+}
+
+/// `∂τ/∂(q, q̇, base)` of `τ = J(q) a − f(q, q̇, base)` and `J(q)` from the backend of
+/// `system`, if it has exact derivatives: `∂τ/∂q = ∂(J a)/∂q − ∂f/∂q`, `∂τ/∂q̇ = −∂f/∂q̇`,
+/// `∂τ/∂base = −∂f/∂base`.
+fn backend_jacobian<D: Dynamics>(
+    system: &mut DriveSystem<D>,
+    q: &[f64],
+    qd: &[f64],
+    a: &[f64],
+    base: &BaseMotion,
+) -> Option<(InverseDynamicsJacobian, DMatrix<f64>)> {
+    let n = q.len();
+    let mut d = MechanismDerivatives::zeros(n);
+    if !system.dynamics_mut().derivatives(q, qd, base, a, &mut d) {
+        return None;
+    }
+    let (mut mass, mut bias) = (DMatrix::zeros(n, n), DVector::zeros(n));
+    system
+        .dynamics_mut()
+        .mass_matrix_and_bias(q, qd, base, &mut mass, &mut bias);
+    let jacobian = InverseDynamicsJacobian {
+        q: d.dja_dq - d.df_dq,
+        qd: -d.df_dqd,
+        base: -d.df_dbase,
+    };
+    Some((jacobian, mass))
+}
+
+/// The mechanism's derivatives at `q̈ = a` by the route decided at the operating point's `q̈`
+/// (see [`MechanismRoute`]).
+struct MechanismSource<'a> {
+    complex_step: &'a mut NewtonEulerDerivatives,
+    route: MechanismRoute,
+}
+
+impl MechanismSource<'_> {
+    fn jacobian<D: Dynamics>(
+        &mut self,
+        system: &mut DriveSystem<D>,
+        q: &[f64],
+        qd: &[f64],
+        a: &[f64],
+        base: &BaseMotion,
+    ) -> InverseDynamicsJacobian {
+        if self.route == MechanismRoute::Backend {
+            if let Some((jacobian, _)) = backend_jacobian(system, q, qd, a, base) {
+                return jacobian;
+            }
+        }
+        self.complex_step.inverse_dynamics_jacobian(q, qd, a, base)
+    }
+}
+
 /// Everything the linearization computes at one operating point: the partials of `ẋ` and of
 /// every drivetrain quantity with respect to `p = [x, u, T_ext, base]`.
 pub struct PlantJacobian {
@@ -130,6 +204,8 @@ pub struct PlantJacobian {
     pub outputs: DriveOutputs,
     pub stuck_set: Vec<bool>,
     pub mass_matrix: DMatrix<f64>,
+    /// Where the mechanism's derivatives and `J` came from.
+    pub route: MechanismRoute,
 }
 
 /// The accelerations `[z_M; 0]` of the column-replaced solve: `J_MM z_M = (Ξ' + f)_M`.
@@ -174,10 +250,25 @@ pub fn hold_modes<D: Dynamics>(
 }
 
 /// The partials of the whole right-hand side at `(t, x)` under the modes held by `system` (see
-/// [`hold_modes`]). `derivatives` runs on the mechanism of `system`.
+/// [`hold_modes`]). The mechanism's derivatives are the backend's where it has them
+/// ([`Dynamics::derivatives`]), else the complex step of `derivatives`, which runs on the
+/// mechanism of `system`.
 pub fn plant_jacobian<D: Dynamics>(
     system: &mut DriveSystem<D>,
     derivatives: &mut NewtonEulerDerivatives,
+    t: f64,
+    x: &[f64],
+) -> Result<PlantJacobian, LinearizeError> {
+    plant_jacobian_by(system, derivatives, MechanismRoute::Backend, t, x)
+}
+
+/// [`plant_jacobian`] with the route asked for: [`MechanismRoute::Backend`] (the backend's
+/// derivatives where it has them, else the complex step) or
+/// [`MechanismRoute::NewtonEulerComplexStep`] (the complex step whatever the backend).
+pub fn plant_jacobian_by<D: Dynamics>(
+    system: &mut DriveSystem<D>,
+    derivatives: &mut NewtonEulerDerivatives,
+    route: MechanismRoute,
     t: f64,
     x: &[f64],
 ) -> Result<PlantJacobian, LinearizeError> {
@@ -198,13 +289,31 @@ pub fn plant_jacobian<D: Dynamics>(
         .collect();
     let drivetrain = DrivetrainPartials::new(&d, x, &out, &c);
     let (q, qd) = (&x[c.state.positions()], &x[c.state.rates()]);
-    let mechanism = derivatives.mechanism().clone();
-    let mut mass = DMatrix::zeros(n, n);
-    mass_matrix(&mechanism, &mut Workspace::new(&mechanism), q, &mut mass);
-    let at_acceleration = spread(
-        &derivatives.inverse_dynamics_jacobian(q, qd, &out.acceleration, &base),
-        &c,
-    );
+    let backend = match route {
+        MechanismRoute::Backend => backend_jacobian(system, q, qd, &out.acceleration, &base),
+        MechanismRoute::NewtonEulerComplexStep => None,
+    };
+    let route = if backend.is_some() {
+        MechanismRoute::Backend
+    } else {
+        MechanismRoute::NewtonEulerComplexStep
+    };
+    let mut source = MechanismSource {
+        complex_step: derivatives,
+        route,
+    };
+    let (at_acceleration, mass) = match backend {
+        Some((jacobian, mass)) => (jacobian, mass),
+        None => {
+            let mechanism = source.complex_step.mechanism().clone();
+            let mut mass = DMatrix::zeros(n, n);
+            mass_matrix(&mechanism, &mut Workspace::new(&mechanism), q, &mut mass);
+            let jacobian =
+                source.jacobian(system, q, qd, &out.acceleration, &base);
+            (jacobian, mass)
+        }
+    };
+    let at_acceleration = spread(&at_acceleration, &c);
     let any_stuck = stuck_set.iter().any(|&s| s);
     let held_jacobian = if any_stuck {
         let mut without_stuck = out.clone();
@@ -212,10 +321,7 @@ pub fn plant_jacobian<D: Dynamics>(
             without_stuck.generalized_torque[j] -= out.dry_friction_torque[j];
         }
         let z = held_accelerations(&mass, &without_stuck, &stuck_set)?;
-        Some(spread(
-            &derivatives.inverse_dynamics_jacobian(q, qd, &z, &base),
-            &c,
-        ))
+        Some(spread(&source.jacobian(system, q, qd, &z, &base), &c))
     } else {
         None
     };
@@ -255,6 +361,7 @@ pub fn plant_jacobian<D: Dynamics>(
         outputs: out,
         stuck_set,
         mass_matrix: mass,
+        route,
     })
 }
 
@@ -306,7 +413,9 @@ fn describe_modes<D: Dynamics>(
 }
 
 /// Linearizes `system` at `(t, x)` under the modes it holds, with the inputs and outputs of
-/// `selection`. `base_angles`: the model's base angle names (for the base inputs' names).
+/// `selection`. `base_angles`: the model's base angle names (for the base inputs' names). The
+/// mechanism's derivatives are the backend's where it has them, else the complex step of
+/// `derivatives` ([`plant_jacobian`]).
 pub fn linearize<D: Dynamics>(
     system: &mut DriveSystem<D>,
     derivatives: &mut NewtonEulerDerivatives,
@@ -315,7 +424,28 @@ pub fn linearize<D: Dynamics>(
     x: &[f64],
     selection: &Selection,
 ) -> Result<LinearModel, LinearizeError> {
-    let jac = plant_jacobian(system, derivatives, t, x)?;
+    linearize_by(
+        system,
+        derivatives,
+        MechanismRoute::Backend,
+        base_angles,
+        t,
+        x,
+        selection,
+    )
+}
+
+/// [`linearize`] with the mechanism's route asked for (see [`plant_jacobian_by`]).
+pub fn linearize_by<D: Dynamics>(
+    system: &mut DriveSystem<D>,
+    derivatives: &mut NewtonEulerDerivatives,
+    route: MechanismRoute,
+    base_angles: &[String; 3],
+    t: f64,
+    x: &[f64],
+    selection: &Selection,
+) -> Result<LinearModel, LinearizeError> {
+    let jac = plant_jacobian_by(system, derivatives, route, t, x)?;
     let c = jac.columns;
     let all_inputs = input_names(system, base_angles);
     let inputs = if selection.inputs.is_empty() {
@@ -360,6 +490,7 @@ pub fn linearize<D: Dynamics>(
         c: rows.select_columns(&states),
         d: rows.select_columns(&input_columns),
         operating_point,
+        route: jac.route,
     })
 }
 
