@@ -81,6 +81,16 @@ class Scenario:
     def run(self, progress: bool = False, backend: RunBackend | None = None, duration: float | None = None) -> Run:
         """Runs the scenario (GIL released). Raises eomgen.SimulationError (with .run, the partial
         run) on a blow-up, eomgen.InputError for a bad duration or an unavailable backend."""
+    def _linearize(
+        self,
+        at: float | None = None,
+        equilibrium: bool = False,
+        inputs: list[str] | None = None,
+        outputs: list[str] | None = None,
+        backend: RunBackend | None = None,
+    ) -> tuple[str, str | None]:
+        """The plant.json text of the linear model and the backend notice, if any (GIL
+        released); eomgen.linearize wraps it."""
 
 class Run:
     """The rows and results of a run."""

@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 
+use eomgen::linearize::{Failure, Request, linearize_scenario};
 use eomgen::output::{Progress, plot_run};
 use eomgen::run::{
     OutputNames, PlotLayout, PlotRows, ScenarioRun, plot_data, shorten, step_rule_break_warnings,
@@ -12,7 +13,7 @@ use eomgen::runtime::Scenario as RuntimeScenario;
 use eomgen::runtime::scenario::Backend;
 use numpy::IntoPyArray;
 use numpy::ndarray::Array2;
-use pyo3::exceptions::PyKeyError;
+use pyo3::exceptions::{PyKeyError, PyRuntimeError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
@@ -132,6 +133,59 @@ impl Scenario {
                 .detach(|| run_outside_gil(scenario, requested, progress))
                 .map_err(|reason| input_error(py, &file, "(run set-up)", "-", &reason))?;
             finish(py, finished)
+        })
+    }
+
+    /// The plant's linear model (docs/linearize.md) as the text of the plant.json document that
+    /// `eomgen linearize` writes (the GIL released): `eomgen.linearize` turns it into numpy
+    /// arrays. Raises `eomgen.InputError` for what the CLI refuses with exit status 2 (`field`:
+    /// `at`, `inputs`, `outputs`, `backend`, …), `RuntimeError` for a failed run or solve.
+    #[pyo3(signature = (at = None, equilibrium = false, inputs = None, outputs = None, backend = None))]
+    fn _linearize(
+        &self,
+        py: Python<'_>,
+        at: Option<f64>,
+        equilibrium: bool,
+        inputs: Option<Vec<String>>,
+        outputs: Option<Vec<String>>,
+        backend: Option<&str>,
+    ) -> PyResult<(String, Option<String>)> {
+        guarded(py, || {
+            let file = self.scenario.source.display().to_string();
+            let backend = match backend {
+                None => None,
+                Some("auto") => Some(Backend::Auto),
+                Some("generated") => Some(Backend::Generated),
+                Some("newton-euler") => Some(Backend::NewtonEuler),
+                Some(other) => {
+                    return Err(value_error(format!(
+                        "backend {other:?}: unknown (expected auto, generated, newton-euler)"
+                    )));
+                }
+            };
+            let request = Request {
+                at,
+                equilibrium,
+                inputs: inputs.unwrap_or_default(),
+                outputs: outputs.unwrap_or_default(),
+                backend,
+            };
+            let scenario = &self.scenario;
+            let result = py.detach(|| {
+                linearize_scenario(scenario, &request).map(|found| {
+                    (
+                        found.plant_json(&file, scenario, None).to_string(),
+                        found.notice,
+                    )
+                })
+            });
+            match result {
+                Ok(done) => Ok(done),
+                Err(Failure::Input { field, message }) => {
+                    Err(input_error(py, &file, &field, "-", &message))
+                }
+                Err(Failure::Failed(message)) => Err(PyRuntimeError::new_err(message)),
+            }
         })
     }
 

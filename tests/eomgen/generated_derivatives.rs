@@ -85,12 +85,18 @@ fn assert_close_normwise(what: &str, got: &[f64], want: &[f64], tol: f64) {
 fn assert_same_bits(what: &str, got: &[f64], want: &[f64]) {
     assert_eq!(got.len(), want.len(), "{what}: lengths");
     for (k, (a, b)) in got.iter().zip(want).enumerate() {
-        assert_eq!(a.to_bits(), b.to_bits(), "{what}: entry {k}: {a:e} vs {b:e}");
+        assert_eq!(
+            a.to_bits(),
+            b.to_bits(),
+            "{what}: entry {k}: {a:e} vs {b:e}"
+        );
     }
 }
 
 /// A random state, base motion and vector `a` (accelerations in [−5, 5]).
-fn random_point(rng: &mut rand_chacha::ChaCha8Rng) -> ([f64; DOF], [f64; DOF], BaseMotion, [f64; DOF]) {
+fn random_point(
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> ([f64; DOF], [f64; DOF], BaseMotion, [f64; DOF]) {
     let (q, qd) = verify::random_state(DOF, rng);
     let base = verify::random_base_motion(rng);
     let a = std::array::from_fn(|_| rng.random_range(-5.0..5.0));
@@ -127,7 +133,9 @@ fn gimbal_fixed_variant(
     let mut db = [[0.0; 15]; DOF];
     match variant {
         0 => gimbal_fixed::derivatives(q, qd, base, a, &mut dq, &mut dqd, &mut dja, &mut db),
-        1 => gimbal_fixed::derivatives_portable(q, qd, base, a, &mut dq, &mut dqd, &mut dja, &mut db),
+        1 => {
+            gimbal_fixed::derivatives_portable(q, qd, base, a, &mut dq, &mut dqd, &mut dja, &mut db)
+        }
         // SAFETY: called only where the CPU has FMA and AVX2.
         _ => unsafe {
             gimbal_fixed::derivatives_fma(q, qd, base, a, &mut dq, &mut dqd, &mut dja, &mut db)
@@ -195,14 +203,22 @@ fn check_variants(
     assert!(interpreter.derivatives(q, qd, base, a, &mut d));
     let reference = flatten(&d);
     let portable = variant(1);
-    assert_same_bits(&format!("{what}: portable vs interpreter"), &portable, &reference);
+    assert_same_bits(
+        &format!("{what}: portable vs interpreter"),
+        &portable,
+        &reference,
+    );
     let b = base.to_array();
     let inputs: [&[f64]; 5] = [q, qd, &b, params, a];
     let public = variant(0);
     if cpu_has_fma() {
         let fma = variant(2);
         let (planned_fused, bounds) = planned(ir, &inputs, true);
-        assert_same_bits(&format!("{what}: fma vs the plan fused"), &fma, &planned_fused);
+        assert_same_bits(
+            &format!("{what}: fma vs the plan fused"),
+            &fma,
+            &planned_fused,
+        );
         for (k, ((&x, &y), &e)) in fma.iter().zip(&reference).zip(&bounds).enumerate() {
             assert!(
                 within_bound(x, y, e),
@@ -236,9 +252,13 @@ fn compiled_variants_match_interpreter_and_plan_at_random_states_and_parameters(
     let ir = load_ir("gimbal_fixed");
     for case in 0..100 {
         let point = random_point(&mut rng);
-        check_variants(&format!("gimbal_fixed, case {case}"), &ir, &[], &point, |v| {
-            gimbal_fixed_variant(v, &point)
-        });
+        check_variants(
+            &format!("gimbal_fixed, case {case}"),
+            &ir,
+            &[],
+            &point,
+            |v| gimbal_fixed_variant(v, &point),
+        );
     }
 }
 
@@ -282,7 +302,10 @@ fn generated_derivatives_equal_the_complex_step_through_newton_euler() {
             let want = complex_step(&mut ne, &point);
             assert_close_normwise(&format!("{mode:?}, case {case}"), &got, &want, 1e-11);
             let scale = want.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-            let diff = got.iter().zip(&want).fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+            let diff = got
+                .iter()
+                .zip(&want)
+                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
             worst = worst.max(diff / scale);
         }
     }

@@ -307,20 +307,34 @@ fn the_emitted_derivatives_and_the_complex_step_give_the_same_model() {
             .iter()
             .map(|m| format!("u_{}", m.name))
             .collect();
-        inputs.extend(eomgen_runtime::linearize::base_input_names(&sc.model.base.angles));
+        inputs.extend(eomgen_runtime::linearize::base_input_names(
+            &sc.model.base.angles,
+        ));
         let selection = Selection {
             inputs,
             outputs: Vec::new(),
         };
         let angles = sc.model.base.angles.clone();
         let mut by = |route| {
-            linearize_by(&mut system, &mut complex_step, route, &angles, at, &x, &selection)
-                .unwrap()
+            linearize_by(
+                &mut system,
+                &mut complex_step,
+                route,
+                &angles,
+                at,
+                &x,
+                &selection,
+            )
+            .unwrap()
         };
         let emitted = by(MechanismRoute::Backend);
         let stepped = by(MechanismRoute::NewtonEulerComplexStep);
         assert_eq!(emitted.route, MechanismRoute::Backend, "{path}");
-        assert_eq!(stepped.route, MechanismRoute::NewtonEulerComplexStep, "{path}");
+        assert_eq!(
+            stepped.route,
+            MechanismRoute::NewtonEulerComplexStep,
+            "{path}"
+        );
         let modes = &emitted.operating_point.modes;
         for (name, a, b) in [("A", &emitted.a, &stepped.a), ("B", &emitted.b, &stepped.b)] {
             for r in 0..a.nrows() {

@@ -142,8 +142,11 @@ impl IrDynamics {
                 .map(|f| (IrFunction::new(f), ir.load_points.len())),
             derivatives: ir.derivatives().map(|f| {
                 let function = IrFunction::new(f);
-                let outs: Vec<Vec<f64>> =
-                    function.output_lens().into_iter().map(|len| vec![0.0; len]).collect();
+                let outs: Vec<Vec<f64>> = function
+                    .output_lens()
+                    .into_iter()
+                    .map(|len| vec![0.0; len])
+                    .collect();
                 let outs: [Vec<f64>; 4] = outs.try_into().expect("four outputs (validated)");
                 (function, outs)
             }),

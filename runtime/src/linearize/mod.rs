@@ -308,8 +308,7 @@ pub fn plant_jacobian_by<D: Dynamics>(
             let mechanism = source.complex_step.mechanism().clone();
             let mut mass = DMatrix::zeros(n, n);
             mass_matrix(&mechanism, &mut Workspace::new(&mechanism), q, &mut mass);
-            let jacobian =
-                source.jacobian(system, q, qd, &out.acceleration, &base);
+            let jacobian = source.jacobian(system, q, qd, &out.acceleration, &base);
             (jacobian, mass)
         }
     };
