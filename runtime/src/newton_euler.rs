@@ -366,16 +366,17 @@ pub fn bias(
     out.neg_mut();
 }
 
-/// Position and orientation of one body frame.
+/// Position and orientation of one body frame (in any [`NewtonEulerScalar`]: the complex step
+/// differentiates the end frames, `runtime/src/manipulator/end_frames.rs`).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BodyPose {
+pub struct BodyPose<T: NewtonEulerScalar = f64> {
     /// Origin of the body frame (its joint point) relative to point a, G components, m.
-    pub position: Vector3<f64>,
+    pub position: Vector3<T>,
     /// `ᴳTⁱ`: maps body-frame components to G components.
-    pub orientation: Matrix3<f64>,
+    pub orientation: Matrix3<T>,
 }
 
-impl Default for BodyPose {
+impl<T: NewtonEulerScalar> Default for BodyPose<T> {
     fn default() -> Self {
         BodyPose {
             position: Vector3::zeros(),
@@ -386,12 +387,12 @@ impl Default for BodyPose {
 
 /// Forward kinematics: every body frame's pose at `q` and base angles (`ᴳT⁰` of (2.11)),
 /// `ᴳTⁱ = ᴳT^p R_e(θ_i)` and `p_i = p_p + ᴳT^p o_i`. Writes `poses` (one per body). No heap
-/// allocation.
-pub fn forward_kinematics(
+/// allocation. Runs on any [`NewtonEulerScalar`].
+pub fn forward_kinematics<T: NewtonEulerScalar>(
     mechanism: &Mechanism,
-    q: &[f64],
-    base_angles: &[f64; 3],
-    poses: &mut [BodyPose],
+    q: &[T],
+    base_angles: &[T; 3],
+    poses: &mut [BodyPose<T>],
 ) {
     let n = mechanism.bodies.len();
     assert!(q.len() == n && poses.len() == n, "one entry per body");
@@ -402,7 +403,7 @@ pub fn forward_kinematics(
             Some(p) => (poses[p].position, poses[p].orientation),
         };
         poses[i] = BodyPose {
-            position: p_p + t_p * body.origin,
+            position: p_p + t_p * lift(&body.origin),
             orientation: t_p * axis_rotation(&body.axis, q[i]),
         };
     }

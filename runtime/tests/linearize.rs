@@ -589,6 +589,92 @@ fn unknown_names_are_refused_with_the_available_ones() {
     assert!(e.contains("open-loop"), "{e}");
 }
 
+const PENDULUM_T3: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/pendulum_t3.toml");
+
+#[test]
+fn end_frame_jacobians_match_central_differences() {
+    use eomgen_runtime::manipulator::end_frames::EndFrames;
+    let model = Model::from_file(PENDULUM_T3).unwrap();
+    let mechanism = model.mechanism(&model.default_values()).unwrap();
+    let frames = EndFrames::new(&mechanism).unwrap();
+    let n = model.dof();
+    let rows = frames.column_count();
+    let mut rng = ChaCha8Rng::seed_from_u64(19);
+    let columns = |q: &[f64], angles: &[f64; 3]| {
+        let mut f = EndFrames::new(&mechanism).unwrap();
+        let mut row = vec![0.0; rows];
+        f.write_columns(q, angles, &mut row);
+        row
+    };
+    for _ in 0..5 {
+        let q: Vec<f64> = (0..n).map(|_| rng.random_range(-0.5..0.5)).collect();
+        let angles: [f64; 3] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+        let (by_q, by_angles) = frames.jacobian(&q, &angles);
+        let fd_q = central(&q, rows, 1e-6, |z| columns(z, &angles));
+        let fd_angles = central(&angles, rows, 1e-6, |z| columns(&q, z.try_into().unwrap()));
+        // T3 leaves the x-z plane: every column of y is exercised too
+        assert!(by_q.rows(1, 1).amax() > 1e-3, "{by_q}");
+        assert!(relative_difference(&by_q, &fd_q) < 1e-8, "∂p_end/∂q");
+        assert!(
+            relative_difference(&by_angles, &fd_angles) < 1e-8,
+            "∂p_end/∂(base angles)"
+        );
+    }
+}
+
+#[test]
+fn end_frame_outputs_are_rows_of_c_and_d() {
+    use eomgen_runtime::manipulator::end_frames::EndFrames;
+    let model = Model::from_file(PENDULUM_T3).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(20);
+    let mut v = [0.0; 15];
+    v[..3]
+        .iter_mut()
+        .for_each(|a| *a = rng.random_range(-0.3..0.3));
+    let base = BaseMotion::from_array(&v);
+    let mut system = drive_system(&model, base);
+    let n = system.dof();
+    let q: Vec<f64> = (0..n).map(|_| rng.random_range(-0.3..0.3)).collect();
+    let qd: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut x = system.initial_state(&q, &qd);
+    hold_modes(&mut system, SwitchingPolicy::Thesis, 0.0, &mut x);
+    let mut derivatives = derivatives_of(&model);
+    let mechanism = model.mechanism(&model.default_values()).unwrap();
+    let mut frames = EndFrames::new(&mechanism).unwrap();
+    let names = frames.column_names();
+    let angles = base_angles(&model);
+    let selection = Selection {
+        inputs: angles.to_vec(),
+        outputs: names.clone(),
+    };
+    let lin = linearize(&mut system, &mut derivatives, &angles, 0.0, &x, &selection).unwrap();
+    assert_eq!(lin.output_names, names);
+    let rows = names.len();
+    let fd_c = central(&x, rows, 1e-6, |z| {
+        let mut row = vec![0.0; rows];
+        frames.write_columns(&z[..n], &base.angles, &mut row);
+        row
+    });
+    assert!(relative_difference(&lin.c, &fd_c) < 1e-8, "C: {}", lin.c);
+    // the rates, currents and backlash angles do not move the end frames
+    assert!(lin.c.columns(n, x.len() - n).iter().all(|&c| c == 0.0));
+    let fd_d = central(&base.angles, rows, 1e-6, |z| {
+        let mut row = vec![0.0; rows];
+        frames.write_columns(&x[..n], z.try_into().unwrap(), &mut row);
+        row
+    });
+    assert!(relative_difference(&lin.d, &fd_d) < 1e-8, "D: {}", lin.d);
+    // an unknown member is refused with the columns that exist
+    let selection = Selection {
+        inputs: Vec::new(),
+        outputs: vec!["x_end_m9".into()],
+    };
+    let e = linearize(&mut system, &mut derivatives, &angles, 0.0, &x, &selection)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("\"x_end_m9\"") && e.contains("z_end_m2"), "{e}");
+}
+
 /// One RK4 step of `f` from `x` over `h`.
 fn rk4_step(x: &mut [f64], h: f64, mut f: impl FnMut(&[f64], &mut [f64])) {
     let n = x.len();

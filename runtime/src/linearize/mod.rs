@@ -467,9 +467,11 @@ pub fn linearize_by<D: Dynamics>(
     } else {
         selection.outputs.clone()
     };
+    let angles = system.base_motion_at(t).angles;
+    let end_frames = end_frame_rows(derivatives.mechanism(), &c, x, &angles);
     let mut rows = DMatrix::zeros(outputs.len(), c.total());
     for (r, name) in outputs.iter().enumerate() {
-        rows.set_row(r, &output_row(system, &jac, x, name)?);
+        rows.set_row(r, &output_row(system, &jac, end_frames.as_ref(), x, name)?);
     }
     let states: Vec<usize> = (0..c.states()).collect();
     let operating_point = OperatingPoint {
@@ -493,10 +495,43 @@ pub fn linearize_by<D: Dynamics>(
     })
 }
 
+/// The end-frame columns of a flexible manipulator (`runtime/src/manipulator/end_frames.rs`)
+/// and their rows `∂p_end/∂p`: the complex step through the forward kinematics, on the columns
+/// of `q` and of the base angles.
+struct EndFrameRows {
+    names: Vec<String>,
+    rows: DMatrix<f64>,
+}
+
+/// The end-frame rows, for a flexible manipulator (whose CSV has the end-frame columns).
+fn end_frame_rows(
+    mechanism: &crate::model::Mechanism,
+    c: &Columns,
+    x: &[f64],
+    base_angles: &[f64; 3],
+) -> Option<EndFrameRows> {
+    let frames = crate::manipulator::end_frames::EndFrames::new(mechanism).ok()?;
+    let q = &x[c.state.positions()];
+    // the end points are relative to point a: the base angles enter, its translation does not
+    let (by_q, by_angles) = frames.jacobian(q, base_angles);
+    let mut rows = DMatrix::zeros(frames.column_count(), c.total());
+    for j in 0..q.len() {
+        rows.set_column(c.q(j), &by_q.column(j));
+    }
+    for k in 0..3 {
+        rows.set_column(c.base(k), &by_angles.column(k));
+    }
+    Some(EndFrameRows {
+        names: frames.column_names(),
+        rows,
+    })
+}
+
 /// `∂y/∂p` of the CSV column `name` (docs/linearize.md, "Outputs").
 fn output_row<D: Dynamics>(
     system: &DriveSystem<D>,
     jac: &PlantJacobian,
+    end_frames: Option<&EndFrameRows>,
     x: &[f64],
     name: &str,
 ) -> Result<nalgebra::RowDVector<f64>, LinearizeError> {
@@ -566,15 +601,16 @@ fn output_row<D: Dynamics>(
         return not("time is not an output of the plant");
     } else if name.starts_with("ref_") {
         return not("a controller reference, not a function of the plant (open-loop model)");
-    } else if name.starts_with("x_end_") || name.starts_with("y_end_") || name.starts_with("z_end_")
+    } else if let Some((e, k)) =
+        end_frames.and_then(|e| Some((e, e.names.iter().position(|n| n == name)?)))
     {
-        return not(
-            "end-frame positions are not linearized yet (their forward kinematics has no derivative); take the joint coordinates",
-        );
+        row.copy_from(&e.rows.row(k));
     } else {
+        let mut available = output_names(system);
+        available.extend(end_frames.iter().flat_map(|e| e.names.iter().cloned()));
         return Err(LinearizeError::UnknownOutput {
             name: name.to_string(),
-            available: output_names(system).join(", "),
+            available: available.join(", "),
         });
     }
     Ok(row)

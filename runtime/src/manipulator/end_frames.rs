@@ -12,11 +12,17 @@
 //! Output columns, per member in order: `x_end_m{i}`, `y_end_m{i}`, `z_end_m{i}` (m), the end
 //! point relative to point a (the base's reference point), G components: `p_end = p_last +
 //! ᴳT^last · tip`. The structure swings in the x-z plane; `y` leaves it only for T2/T3.
+//!
+//! Their derivatives by `q` and by the base angles ([`EndFrames::jacobian`], the linearization's
+//! end-frame outputs, docs/linearize.md) are the complex step through the same forward
+//! kinematics (`newton_euler::forward_kinematics` runs on any `NewtonEulerScalar`): exact to
+//! rounding, as `runtime/src/newton_euler_derivatives.rs` explains.
 
-use nalgebra::Vector3;
+use nalgebra::{Complex, DMatrix, Vector3};
 
 use crate::model::Mechanism;
 use crate::newton_euler::{BodyPose, forward_kinematics};
+use crate::newton_euler_derivatives::COMPLEX_STEP;
 
 /// One member's end: the body of its last segment and the end point in that body's frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -142,6 +148,46 @@ impl EndFrames {
             let p = pose.position + pose.orientation * m.tip;
             row[3 * k..3 * k + 3].copy_from_slice(p.as_slice());
         }
+    }
+}
+
+impl EndFrames {
+    /// The Jacobians of the end points (rows `3k..3k + 3`: member `k`'s `x, y, z`, the order of
+    /// [`EndFrames::column_names`]) by the coordinates (`3m × n`) and by the base angles
+    /// (`3m × 3`; the end points are relative to point a, so `v_a`, `a_a` and the rates do not
+    /// enter), at `q` and `base_angles`: one complex forward-kinematics pass per input.
+    /// Allocates its scratch and results.
+    pub fn jacobian(&self, q: &[f64], base_angles: &[f64; 3]) -> (DMatrix<f64>, DMatrix<f64>) {
+        let n = q.len();
+        let rows = self.column_count();
+        let (mut by_q, mut by_angles) = (DMatrix::zeros(rows, n), DMatrix::zeros(rows, 3));
+        let mut poses = vec![BodyPose::<Complex<f64>>::default(); self.mechanism.bodies.len()];
+        let real = |x: f64| Complex::new(x, 0.0);
+        for k in 0..n + 3 {
+            let mut qc: Vec<Complex<f64>> = q.iter().map(|&x| real(x)).collect();
+            let mut angles = base_angles.map(real);
+            let stepped = if k < n {
+                &mut qc[k]
+            } else {
+                &mut angles[k - n]
+            };
+            stepped.im = COMPLEX_STEP;
+            forward_kinematics(&self.mechanism, &qc, &angles, &mut poses);
+            let mut out = if k < n {
+                by_q.column_mut(k)
+            } else {
+                by_angles.column_mut(k - n)
+            };
+            for (m, member) in self.members.iter().enumerate() {
+                let pose = &poses[member.last_segment];
+                let tip = member.tip.map(real);
+                let p = pose.position + pose.orientation * tip;
+                for c in 0..3 {
+                    out[3 * m + c] = p[c].im / COMPLEX_STEP;
+                }
+            }
+        }
+        (by_q, by_angles)
     }
 }
 
