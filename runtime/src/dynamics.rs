@@ -113,6 +113,31 @@ impl MechanismDerivatives {
             df_dbase: DMatrix::zeros(n, 15),
         }
     }
+
+    /// Sets the four matrices from row-major arrays (the emitted `derivatives`' outputs),
+    /// resizing a matrix that does not have their shape (allocating only then).
+    pub fn set_rows<const N: usize>(
+        &mut self,
+        df_dq: &[[f64; N]; N],
+        df_dqd: &[[f64; N]; N],
+        dja_dq: &[[f64; N]; N],
+        df_dbase: &[[f64; 15]; N],
+    ) {
+        fn set<const C: usize>(m: &mut DMatrix<f64>, rows: &[[f64; C]]) {
+            if m.shape() != (rows.len(), C) {
+                m.resize_mut(rows.len(), C, 0.0);
+            }
+            for (i, row) in rows.iter().enumerate() {
+                for (j, &x) in row.iter().enumerate() {
+                    m[(i, j)] = x;
+                }
+            }
+        }
+        set(&mut self.df_dq, df_dq);
+        set(&mut self.df_dqd, df_dqd);
+        set(&mut self.dja_dq, dja_dq);
+        set(&mut self.df_dbase, df_dbase);
+    }
 }
 
 /// Mass matrix and bias of a mechanism: `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54).

@@ -117,10 +117,15 @@ fn literal(x: f64) -> TokenStream {
 }
 
 /// Identifiers of the input elements of one module's functions.
+#[derive(Clone)]
 struct Names {
     /// `inputs[i][k]`: identifier of element `k` of input `i` (q, qd, base, params, and the
     /// loads of `load_generalized_force`: empty for a model without load points).
     inputs: [Vec<Ident>; 5],
+    /// The argument of the fifth input (`load`; `a` in [`Names::for_derivatives`]).
+    fifth: Ident,
+    /// The elements of `a`, the fifth input of `derivatives` (empty for a model without).
+    accelerations: Vec<Ident>,
 }
 
 impl Names {
@@ -163,6 +168,12 @@ impl Names {
                 taken.insert(s.into());
             }
         }
+        if ir.derivatives {
+            // the arguments of `derivatives` and the locals of its `Dynamics` method
+            for s in DERIVATIVE_ARGUMENTS.iter().chain(&["a", "out"]) {
+                taken.insert(s.to_string());
+            }
+        }
         taken.insert(struct_name(&ir.module));
         let is_temp = |s: &str| {
             s.len() > 1 && s.starts_with('w') && s[1..].bytes().all(|b| b.is_ascii_digit())
@@ -202,11 +213,29 @@ impl Names {
         let load = (0..6 * ir.load_points.len())
             .map(|k| claim(&[format!("load{k}")]))
             .collect();
+        let accelerations = if ir.derivatives {
+            (0..n).map(|k| claim(&[format!("a{k}")])).collect()
+        } else {
+            Vec::new()
+        };
         Names {
             inputs: [q, qd, base, params, load],
+            fifth: Ident::new("load", Span::call_site()),
+            accelerations,
         }
     }
+
+    /// The names of `derivatives`, whose fifth input is `a`.
+    fn for_derivatives(&self) -> Names {
+        let mut names = self.clone();
+        names.inputs[4] = self.accelerations.clone();
+        names.fifth = Ident::new("a", Span::call_site());
+        names
+    }
 }
+
+/// The output arguments of the emitted `derivatives`, in the IR's output order.
+const DERIVATIVE_ARGUMENTS: [&str; 4] = ["df_dq", "df_dqd", "dja_dq", "df_dbase"];
 
 fn temp(i: usize) -> Ident {
     format_ident!("w{}", i)
@@ -406,11 +435,12 @@ fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
         out.extend(quote!(let _ = base;));
     }
     if let Some(used) = plan.used_inputs.get(4) {
+        let fifth = &names.fifth;
         if used.iter().any(|&u| u) {
             let elems = pattern(4, 0..used.len());
-            out.extend(quote!(let [#(#elems),*] = *load;));
+            out.extend(quote!(let [#(#elems),*] = *#fifth;));
         } else {
-            out.extend(quote!(let _ = load;));
+            out.extend(quote!(let _ = #fifth;));
         }
     }
     if ir.mode == Mode::Parametric {
@@ -563,13 +593,18 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         String::new(),
         "`J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line".into(),
         format!("code without allocation; [`{}`] implements [`Dynamics`].", struct_name(&ir.module)),
+    ]
+    .into_iter()
+    .chain(ir.derivatives.then(|| {
+        "[`derivatives`]: their exact first derivatives (the model's file says `derivatives = true`).".to_string()
+    }))
+    .chain([
         String::new(),
         format!(
             "Derivation: {}, deriver {}, CasADi {}. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):",
             ir.strategy, ir.generator.deriver, ir.generator.casadi
         ),
-    ]
-    .into_iter()
+    ])
     .chain(counts.iter().map(|c| {
         format!("- `{}`: {} (CasADi: {}), of which {} in {} multiply-adds", c.function, c.emitted, c.casadi, 2 * c.fused_mul_add, c.fused_mul_add)
     }))
@@ -737,6 +772,8 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     );
 
     let (load_items, load_impl) = load_items(ir, &names, plans, &p_arg, &p_names, &p_pass);
+    let (derivative_items, derivative_impl) =
+        derivative_items(ir, &names, plans, &p_arg, &p_names, &p_pass);
 
     quote! {
         #(#module_doc)*
@@ -770,6 +807,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         #mass_matrix_and_bias_x4_items
         #energies_items
         #load_items
+        #derivative_items
 
         #struct_def
 
@@ -832,6 +870,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
             }
 
             #load_impl
+            #derivative_impl
         }
     }
 }
@@ -884,6 +923,60 @@ fn load_items(
             let mut generalized_force = [0.0; DOF];
             load_generalized_force(#p_pass &to_array(q), &[0.0; DOF], base, load, &mut generalized_force);
             out.iter_mut().zip(&generalized_force).for_each(|(o, x)| *o += x);
+        }
+    };
+    (items, dynamics)
+}
+
+/// For a model with `derivatives`: the variants of `derivatives` and the method of the
+/// `Dynamics` impl that calls it. Empty for a model without (its module is then what it was
+/// before derivatives existed).
+fn derivative_items(
+    ir: &IrFile,
+    names: &Names,
+    plans: &[Plan],
+    p_arg: &TokenStream,
+    p_names: &TokenStream,
+    p_pass: &TokenStream,
+) -> (TokenStream, TokenStream) {
+    let Some(k) = ir.functions.iter().position(|f| f.name == "derivatives") else {
+        return (TokenStream::new(), TokenStream::new());
+    };
+    let (f, plan) = (&ir.functions[k], &plans[k]);
+    let names = names.for_derivatives();
+    let body = body(ir, &names, plan, false);
+    let n = ir.dof();
+    let outs: Vec<Ident> = DERIVATIVE_ARGUMENTS
+        .iter()
+        .map(|a| Ident::new(a, Span::call_site()))
+        .collect();
+    let assignments = outs.iter().enumerate().map(|(o, out)| {
+        let entries = dense_entries(f, plan, &names, o);
+        let columns = entries.len() / n;
+        let rows = entries.chunks(columns).map(|row| quote!([#(#row),*]));
+        quote!(*#out = [#(#rows),*];)
+    });
+    let [dq, dqd, dja, db] = [&outs[0], &outs[1], &outs[2], &outs[3]];
+    let items = variants(
+        "The exact first derivatives of `f` and `J a` at `(q, q̇)`, the base motion and the vector `a` (CasADi's `jacobian` of the deriver's expressions, docs/ir.md): `df_dq` = `∂f/∂q`, `df_dqd` = `∂f/∂q̇`, `dja_dq` = `∂(J a)/∂q` (`[i][j]`: row `i` by coordinate `j`), `df_dbase` = `∂f/∂base` (by the 15 base inputs in the order of `BaseMotion::to_array`).",
+        "derivatives",
+        &quote!(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion, a: &[f64; DOF], #dq: &mut [[f64; DOF]; DOF], #dqd: &mut [[f64; DOF]; DOF], #dja: &mut [[f64; DOF]; DOF], #db: &mut [[f64; 15]; DOF],),
+        &quote!(#p_names q, qd, base, a, #dq, #dqd, #dja, #db),
+        &TokenStream::new(),
+        &quote!({
+            #body
+            #(#assignments)*
+        }),
+    );
+    let dynamics = quote! {
+        /// The emitted [`derivatives`] (the model's file says `derivatives = true`); `out`'s
+        /// matrices are resized if they do not have the model's shapes (allocating only then).
+        fn derivatives(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion, a: &[f64], out: &mut eomgen_runtime::MechanismDerivatives) -> bool {
+            let (mut #dq, mut #dqd, mut #dja) = ([[0.0; DOF]; DOF], [[0.0; DOF]; DOF], [[0.0; DOF]; DOF]);
+            let mut #db = [[0.0; 15]; DOF];
+            derivatives(#p_pass &to_array(q), &to_array(qd), base, &to_array(a), &mut #dq, &mut #dqd, &mut #dja, &mut #db);
+            out.set_rows(&#dq, &#dqd, &#dja, &#db);
+            true
         }
     };
     (items, dynamics)
