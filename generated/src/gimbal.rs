@@ -3,10 +3,12 @@
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
 //! code without allocation; [`Gimbal`] implements [`Dynamics`].
+//! [`derivatives`]: their exact first derivatives (the model's file says `derivatives = true`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 581 (CasADi: 589), of which 338 in 169 multiply-adds
 //! - `energies`: 363 (CasADi: 365), of which 216 in 108 multiply-adds
+//! - `derivatives`: 2635 (CasADi: 2815), of which 1716 in 858 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
@@ -19,7 +21,7 @@ pub const MODEL_NAME: &str = "gimbal";
 /// The model file, relative to the repository root.
 pub const MODEL_FILE: &str = "models/gimbal.toml";
 /// Hex SHA-256 of the model file this module was emitted from.
-pub const MODEL_SHA256: &str = "119d4dd998087b2c53ea8a40abc02bf6478d3bcc54cc9adf7e090bdbed19154f";
+pub const MODEL_SHA256: &str = "da5d37de1616110210d405976a31d7a8ae8c352998b39dcae045b89b7774039e";
 /// Number of generalized coordinates: 4.
 pub const DOF: usize = 4;
 /// The generalized coordinates `q`, in order.
@@ -2046,6 +2048,1993 @@ fn energies_with<A: MulAdd>(
         potential: w426,
     }
 }
+/// The exact first derivatives of `f` and `J a` at `(q, q̇)`, the base motion and the vector `a` (CasADi's `jacobian` of the deriver's expressions, docs/ir.md): `df_dq` = `∂f/∂q`, `df_dqd` = `∂f/∂q̇`, `dja_dq` = `∂(J a)/∂q` (`[i][j]`: row `i` by coordinate `j`), `df_dbase` = `∂f/∂base` (by the 15 base inputs in the order of `BaseMotion::to_array`). Runs [`derivatives_fma`] where the CPU has FMA and AVX2, else [`derivatives_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn derivatives(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    a: &[f64; DOF],
+    df_dq: &mut [[f64; DOF]; DOF],
+    df_dqd: &mut [[f64; DOF]; DOF],
+    dja_dq: &mut [[f64; DOF]; DOF],
+    df_dbase: &mut [[f64; 15]; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe {
+            derivatives_fma(p, q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
+        };
+    }
+    derivatives_portable(p, q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
+}
+/// [`derivatives`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn derivatives_portable(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    a: &[f64; DOF],
+    df_dq: &mut [[f64; DOF]; DOF],
+    df_dqd: &mut [[f64; DOF]; DOF],
+    dja_dq: &mut [[f64; DOF]; DOF],
+    df_dbase: &mut [[f64; 15]; DOF],
+) {
+    derivatives_with::<Unfused>(p, q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
+}
+/// [`derivatives`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn derivatives_fma(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    a: &[f64; DOF],
+    df_dq: &mut [[f64; DOF]; DOF],
+    df_dqd: &mut [[f64; DOF]; DOF],
+    dja_dq: &mut [[f64; DOF]; DOF],
+    df_dbase: &mut [[f64; 15]; DOF],
+) {
+    derivatives_with::<Fused>(p, q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
+}
+#[inline(always)]
+fn derivatives_with<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    a: &[f64; DOF],
+    df_dq: &mut [[f64; DOF]; DOF],
+    df_dqd: &mut [[f64; DOF]; DOF],
+    dja_dq: &mut [[f64; DOF]; DOF],
+    df_dbase: &mut [[f64; 15]; DOF],
+) {
+    let [q0, q1, q2, q3] = *q;
+    let [qd0, qd1, qd2, qd3] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let [a0, _, a2, a3] = *a;
+    let Params {
+        m1,
+        m2,
+        mR1,
+        mR2,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        IR1_xx,
+        IR1_yy,
+        IR1_zz,
+        IR1_xy,
+        IR1_xz,
+        IR1_yz,
+        IR2_xx,
+        IR2_yy,
+        IR2_zz,
+        IR2_xy,
+        IR2_xz,
+        IR2_yz,
+        d_b_x,
+        d_b_y,
+        d_b_z,
+        d_c_x,
+        d_c_y,
+        d_c_z,
+        d_d_x,
+        d_d_y,
+        d_d_z,
+        d_e_x,
+        d_e_y,
+        d_e_z,
+        d_f_x,
+        d_f_y,
+        d_f_z,
+        g,
+        ..
+    } = *p;
+    let (w8, w4) = eomgen_runtime::trig::sin_cos(psi);
+    let w6 = w4 * psi_dot;
+    let w10 = w8 * delta_ddot;
+    let w11 = A::mul_add(delta_dot, w6, w10);
+    let w12 = gamma_ddot - w11;
+    let (w35, w14) = eomgen_runtime::trig::sin_cos(q0);
+    let (w20, w17) = eomgen_runtime::trig::sin_cos(gamma);
+    let w18 = w17 * w4;
+    let w22 = w20 * gamma_dot;
+    let w24 = w8 * psi_dot;
+    let w25 = w17 * w24;
+    let w26 = A::mul_add(w4, w22, w25);
+    let w27 = delta_dot * w26;
+    let w28 = A::mul_sub(w18, delta_ddot, w27);
+    let w29 = w17 * gamma_dot;
+    let w32 = w20 * psi_ddot;
+    let w33 = A::mul_add(psi_dot, w29, w32);
+    let w34 = w28 - w33;
+    let w36 = w34 * w35;
+    let w37 = A::mul_sub(w12, w14, w36);
+    let w40 = A::neg_mul_add(w8, delta_dot, gamma_dot);
+    let w43 = w20 * psi_dot;
+    let w44 = A::mul_sub(w18, delta_dot, w43);
+    let w45 = w44 * w14;
+    let w46 = A::mul_add(w40, w35, w45);
+    let w48 = A::neg_mul_add(qd0, w46, w37);
+    let w52 = w34 * w14;
+    let w53 = A::mul_add(w12, w35, w52);
+    let w55 = w44 * w35;
+    let w56 = A::mul_sub(w40, w14, w55);
+    let w58 = A::mul_add(qd0, w56, w53);
+    let w59 = I1_yz * w58;
+    let w60 = A::mul_sub(I1_xz, w48, w59);
+    let w65 = I1_xy * w46;
+    let w71 = A::mul_add(I1_yy, w56, w65);
+    let w72 = w20 * w4;
+    let w74 = w17 * psi_dot;
+    let w75 = A::mul_add(w72, delta_dot, w74);
+    let w76 = w75 + qd0;
+    let w78 = A::mul_add(I1_yz, w76, w71);
+    let w80 = I1_xy * w56;
+    let w81 = I1_yy * w46;
+    let w82 = w80 - w81;
+    let w83 = w46 * w82;
+    let w84 = A::mul_add(w78, w56, w83);
+    let w86 = I1_xx * w56;
+    let w88 = w86 - w65;
+    let w92 = A::mul_add(I1_xx, w46, w80);
+    let w94 = A::mul_add(I1_xz, w76, w92);
+    let w95 = w94 * w46;
+    let w96 = A::mul_sub(w56, w88, w95);
+    let w97 = w84 - w96;
+    let w98 = w60 + w97;
+    let (w109, w102) = eomgen_runtime::trig::sin_cos(delta);
+    let w103 = w102 * w4;
+    let w107 = w8 * a_a_x;
+    let w108 = A::mul_sub(w103, a_a_y, w107);
+    let w110 = w109 * w4;
+    let w113 = a_a_z + g;
+    let w115 = A::mul_add(w110, w113, w108);
+    let w117 = w20 * w24;
+    let w118 = A::mul_sub(w4, w29, w117);
+    let w120 = w72 * delta_ddot;
+    let w121 = A::mul_add(delta_dot, w118, w120);
+    let w123 = psi_dot * w22;
+    let w124 = A::mul_sub(w17, psi_ddot, w123);
+    let w125 = w121 + w124;
+    let w129 = w34 * d_b_z;
+    let w130 = A::mul_sub(w125, d_b_x, w129);
+    let w131 = w115 + w130;
+    let w134 = w75 * d_b_y;
+    let w135 = A::mul_sub(w40, d_b_z, w134);
+    let w138 = w40 * d_b_x;
+    let w139 = A::mul_sub(w44, d_b_y, w138);
+    let w140 = w44 * w139;
+    let w141 = A::mul_sub(w75, w135, w140);
+    let w142 = w131 + w141;
+    let w146 = w102 * w8;
+    let w148 = w109 * w20;
+    let w149 = A::mul_add(w146, w17, w148);
+    let w150 = w149 * a_a_y;
+    let w151 = A::mul_add(w18, a_a_x, w150);
+    let w152 = w109 * w8;
+    let w154 = w102 * w20;
+    let w155 = A::mul_sub(w152, w17, w154);
+    let w157 = A::mul_add(w155, w113, w151);
+    let w159 = w125 * d_b_y;
+    let w160 = A::mul_sub(w12, d_b_z, w159);
+    let w161 = w157 + w160;
+    let w164 = w44 * d_b_z;
+    let w165 = A::mul_sub(w75, d_b_x, w164);
+    let w166 = w75 * w165;
+    let w167 = A::mul_sub(w40, w139, w166);
+    let w168 = w161 + w167;
+    let w169 = w168 * w14;
+    let w170 = A::mul_add(w142, w35, w169);
+    let w173 = A::mul_add(d_c_z, w48, w170);
+    let w174 = d_c_z * w46;
+    let w178 = w56 * d_c_x;
+    let w179 = A::mul_sub(w46, d_c_y, w178);
+    let w182 = d_c_x * w46;
+    let w183 = A::mul_add(d_c_y, w56, w182);
+    let w184 = w46 * w183;
+    let w185 = A::mul_add(w179, w56, w184);
+    let w186 = A::mul_add(w76, w174, w185);
+    let w187 = w173 + w186;
+    let w188 = m1 * w187;
+    let w191 = w168 * w35;
+    let w192 = A::mul_sub(w142, w14, w191);
+    let w194 = A::neg_mul_add(d_c_z, w58, w192);
+    let w196 = w179 * w46;
+    let w197 = A::mul_sub(w56, w183, w196);
+    let w198 = d_c_z * w56;
+    let w200 = A::mul_add(w76, w198, w197);
+    let w201 = w194 + w200;
+    let w202 = m1 * w201;
+    let w203 = d_c_y * w202;
+    let w204 = A::mul_add(d_c_x, w188, w203);
+    let w205 = w98 - w204;
+    let (w207, w214) = eomgen_runtime::trig::sin_cos(q3);
+    let w212 = w207 * w46;
+    let w215 = w214 * w58;
+    let w216 = A::mul_sub(qd3, w212, w215);
+    let w217 = IR2_yy * w216;
+    let w218 = A::mul_add(IR2_xy, w48, w217);
+    let w221 = w214 * w46;
+    let w222 = qd3 * w221;
+    let w223 = A::mul_add(w207, w58, w222);
+    let w225 = A::mul_add(IR2_yz, w223, w218);
+    let w227 = w46 + qd3;
+    let w230 = w207 * w76;
+    let w231 = A::mul_add(w214, w56, w230);
+    let w232 = IR2_xy * w231;
+    let w233 = A::mul_add(IR2_xx, w227, w232);
+    let w236 = w207 * w56;
+    let w237 = A::mul_sub(w214, w76, w236);
+    let w239 = A::mul_add(IR2_xz, w237, w233);
+    let w241 = IR2_xx * w56;
+    let w243 = A::neg_mul_add(IR2_xy, w221, w241);
+    let w245 = A::mul_add(IR2_xz, w212, w243);
+    let w246 = w237 * w245;
+    let w247 = A::mul_add(w239, w212, w246);
+    let w248 = IR2_xz * w227;
+    let w249 = IR2_yz * w231;
+    let w250 = w248 + w249;
+    let w253 = A::mul_add(IR2_zz, w237, w250);
+    let w255 = IR2_xz * w56;
+    let w257 = A::neg_mul_add(IR2_yz, w221, w255);
+    let w259 = A::mul_add(IR2_zz, w212, w257);
+    let w260 = w227 * w259;
+    let w261 = A::mul_add(w253, w56, w260);
+    let w262 = w247 - w261;
+    let w263 = w225 + w262;
+    let w268 = d_f_y * w223;
+    let w269 = A::mul_sub(d_f_z, w216, w268);
+    let w270 = w192 + w269;
+    let w271 = d_f_y * w56;
+    let w274 = A::mul_add(d_f_x, w221, w271);
+    let w276 = w227 * d_f_y;
+    let w277 = w231 * d_f_x;
+    let w278 = w276 - w277;
+    let w279 = w278 * w221;
+    let w280 = A::mul_sub(w231, w274, w279);
+    let w281 = w237 * d_f_x;
+    let w282 = w227 * d_f_z;
+    let w283 = w281 - w282;
+    let w286 = d_f_z * w56;
+    let w287 = A::mul_sub(d_f_x, w212, w286);
+    let w288 = w237 * w287;
+    let w289 = A::mul_add(w283, w212, w288);
+    let w290 = w280 - w289;
+    let w291 = w270 + w290;
+    let w292 = mR2 * w291;
+    let w296 = d_f_x * w216;
+    let w297 = A::mul_sub(d_f_y, w48, w296);
+    let w298 = A::mul_add(w207, w170, w297);
+    let w300 = w227 * w287;
+    let w301 = A::mul_add(w283, w56, w300);
+    let w303 = w237 * d_f_y;
+    let w304 = A::mul_sub(w231, d_f_z, w303);
+    let w307 = d_f_y * w212;
+    let w308 = A::mul_add(d_f_z, w221, w307);
+    let w309 = w231 * w308;
+    let w310 = A::mul_add(w304, w221, w309);
+    let w311 = w301 + w310;
+    let w312 = w298 + w311;
+    let w313 = mR2 * w312;
+    let w314 = d_f_x * w313;
+    let w315 = A::mul_sub(d_f_z, w292, w314);
+    let w316 = w263 + w315;
+    let w319 = IR2_yz * w216;
+    let w320 = A::mul_add(IR2_xz, w48, w319);
+    let w322 = A::mul_add(IR2_zz, w223, w320);
+    let w323 = IR2_xy * w227;
+    let w325 = A::mul_add(IR2_yy, w231, w323);
+    let w326 = IR2_yz * w237;
+    let w327 = w325 + w326;
+    let w329 = IR2_xy * w56;
+    let w331 = A::neg_mul_add(IR2_yy, w221, w329);
+    let w333 = A::mul_add(IR2_yz, w212, w331);
+    let w334 = w227 * w333;
+    let w335 = A::mul_add(w327, w56, w334);
+    let w337 = w239 * w221;
+    let w338 = A::mul_sub(w231, w245, w337);
+    let w339 = w335 - w338;
+    let w340 = w322 + w339;
+    let w342 = d_f_z * w48;
+    let w343 = A::mul_sub(d_f_x, w223, w342);
+    let w345 = A::neg_mul_add(w214, w170, w343);
+    let w347 = w237 * w308;
+    let w348 = A::mul_sub(w304, w212, w347);
+    let w350 = w227 * w274;
+    let w351 = A::mul_add(w278, w56, w350);
+    let w352 = w348 - w351;
+    let w353 = w345 + w352;
+    let w354 = mR2 * w353;
+    let w356 = d_f_y * w292;
+    let w357 = A::mul_sub(d_f_x, w354, w356);
+    let w358 = w340 + w357;
+    let w359 = w214 * w358;
+    let w360 = A::mul_add(w207, w316, w359);
+    let w361 = w205 + w360;
+    let (w363, w370) = eomgen_runtime::trig::sin_cos(q2);
+    let w368 = w363 * w46;
+    let w371 = w370 * w58;
+    let w372 = A::mul_sub(qd2, w368, w371);
+    let w373 = I2_yy * w372;
+    let w374 = A::mul_add(I2_xy, w48, w373);
+    let w377 = w370 * w46;
+    let w378 = qd2 * w377;
+    let w379 = A::mul_add(w363, w58, w378);
+    let w381 = A::mul_add(I2_yz, w379, w374);
+    let w383 = w46 + qd2;
+    let w386 = w363 * w76;
+    let w387 = A::mul_add(w370, w56, w386);
+    let w388 = I2_xy * w387;
+    let w389 = A::mul_add(I2_xx, w383, w388);
+    let w392 = w363 * w56;
+    let w393 = A::mul_sub(w370, w76, w392);
+    let w395 = A::mul_add(I2_xz, w393, w389);
+    let w397 = I2_xx * w56;
+    let w399 = A::neg_mul_add(I2_xy, w377, w397);
+    let w401 = A::mul_add(I2_xz, w368, w399);
+    let w402 = w393 * w401;
+    let w403 = A::mul_add(w395, w368, w402);
+    let w404 = I2_xz * w383;
+    let w405 = I2_yz * w387;
+    let w406 = w404 + w405;
+    let w409 = A::mul_add(I2_zz, w393, w406);
+    let w411 = I2_xz * w56;
+    let w413 = A::neg_mul_add(I2_yz, w377, w411);
+    let w415 = A::mul_add(I2_zz, w368, w413);
+    let w416 = w383 * w415;
+    let w417 = A::mul_add(w409, w56, w416);
+    let w418 = w403 - w417;
+    let w419 = w381 + w418;
+    let w424 = d_d_y * w379;
+    let w425 = A::mul_sub(d_d_z, w372, w424);
+    let w426 = w192 + w425;
+    let w427 = d_d_y * w56;
+    let w430 = A::mul_add(d_d_x, w377, w427);
+    let w432 = w383 * d_d_y;
+    let w433 = w387 * d_d_x;
+    let w434 = w432 - w433;
+    let w435 = w434 * w377;
+    let w436 = A::mul_sub(w387, w430, w435);
+    let w437 = w393 * d_d_x;
+    let w438 = w383 * d_d_z;
+    let w439 = w437 - w438;
+    let w442 = d_d_z * w56;
+    let w443 = A::mul_sub(d_d_x, w368, w442);
+    let w444 = w393 * w443;
+    let w445 = A::mul_add(w439, w368, w444);
+    let w446 = w436 - w445;
+    let w447 = w426 + w446;
+    let w448 = m2 * w447;
+    let w452 = d_d_x * w372;
+    let w453 = A::mul_sub(d_d_y, w48, w452);
+    let w454 = A::mul_add(w363, w170, w453);
+    let w456 = w383 * w443;
+    let w457 = A::mul_add(w439, w56, w456);
+    let w459 = w393 * d_d_y;
+    let w460 = A::mul_sub(w387, d_d_z, w459);
+    let w463 = d_d_y * w368;
+    let w464 = A::mul_add(d_d_z, w377, w463);
+    let w465 = w387 * w464;
+    let w466 = A::mul_add(w460, w377, w465);
+    let w467 = w457 + w466;
+    let w468 = w454 + w467;
+    let w469 = m2 * w468;
+    let w470 = d_d_x * w469;
+    let w471 = A::mul_sub(d_d_z, w448, w470);
+    let w472 = w419 + w471;
+    let w475 = I2_yz * w372;
+    let w476 = A::mul_add(I2_xz, w48, w475);
+    let w478 = A::mul_add(I2_zz, w379, w476);
+    let w479 = I2_xy * w383;
+    let w481 = A::mul_add(I2_yy, w387, w479);
+    let w482 = I2_yz * w393;
+    let w483 = w481 + w482;
+    let w485 = I2_xy * w56;
+    let w487 = A::neg_mul_add(I2_yy, w377, w485);
+    let w489 = A::mul_add(I2_yz, w368, w487);
+    let w490 = w383 * w489;
+    let w491 = A::mul_add(w483, w56, w490);
+    let w493 = w395 * w377;
+    let w494 = A::mul_sub(w387, w401, w493);
+    let w495 = w491 - w494;
+    let w496 = w478 + w495;
+    let w498 = d_d_z * w48;
+    let w499 = A::mul_sub(d_d_x, w379, w498);
+    let w501 = A::neg_mul_add(w370, w170, w499);
+    let w503 = w393 * w464;
+    let w504 = A::mul_sub(w460, w368, w503);
+    let w506 = w383 * w430;
+    let w507 = A::mul_add(w434, w56, w506);
+    let w508 = w504 - w507;
+    let w509 = w501 + w508;
+    let w510 = m2 * w509;
+    let w512 = d_d_y * w448;
+    let w513 = A::mul_sub(d_d_x, w510, w512);
+    let w514 = w496 + w513;
+    let w515 = w370 * w514;
+    let w516 = A::mul_add(w363, w472, w515);
+    let w517 = w361 + w516;
+    let w518 = -w517;
+    let w520 = I2_xy * w372;
+    let w521 = A::mul_add(I2_xx, w48, w520);
+    let w523 = A::mul_add(I2_xz, w379, w521);
+    let w525 = w409 * w377;
+    let w526 = A::mul_sub(w387, w415, w525);
+    let w528 = w393 * w489;
+    let w529 = A::mul_add(w483, w368, w528);
+    let w530 = w526 - w529;
+    let w531 = w523 + w530;
+    let w533 = d_d_z * w510;
+    let w534 = A::mul_sub(d_d_y, w469, w533);
+    let w535 = w531 + w534;
+    let w536 = -w535;
+    let w538 = IR2_xy * w216;
+    let w539 = A::mul_add(IR2_xx, w48, w538);
+    let w541 = A::mul_add(IR2_xz, w223, w539);
+    let w543 = w253 * w221;
+    let w544 = A::mul_sub(w231, w259, w543);
+    let w546 = w237 * w333;
+    let w547 = A::mul_add(w327, w212, w546);
+    let w548 = w544 - w547;
+    let w549 = w541 + w548;
+    let w551 = d_f_z * w354;
+    let w552 = A::mul_sub(d_f_y, w313, w551);
+    let w553 = w549 + w552;
+    let w554 = -w553;
+    let (w559, w557) = eomgen_runtime::trig::sin_cos(q1);
+    let w560 = w34 * w559;
+    let w561 = A::mul_sub(w12, w557, w560);
+    let w564 = w44 * w557;
+    let w565 = A::mul_add(w40, w559, w564);
+    let w567 = A::neg_mul_add(qd1, w565, w561);
+    let w571 = w34 * w557;
+    let w572 = A::mul_add(w12, w559, w571);
+    let w574 = w44 * w559;
+    let w575 = A::mul_sub(w40, w557, w574);
+    let w577 = A::mul_add(qd1, w575, w572);
+    let w578 = IR1_yz * w577;
+    let w579 = A::mul_sub(IR1_xz, w567, w578);
+    let w584 = IR1_xy * w565;
+    let w590 = A::mul_add(IR1_yy, w575, w584);
+    let w591 = w75 + qd1;
+    let w593 = A::mul_add(IR1_yz, w591, w590);
+    let w595 = IR1_xy * w575;
+    let w596 = IR1_yy * w565;
+    let w597 = w595 - w596;
+    let w598 = w565 * w597;
+    let w599 = A::mul_add(w593, w575, w598);
+    let w601 = IR1_xx * w575;
+    let w603 = w601 - w584;
+    let w607 = A::mul_add(IR1_xx, w565, w595);
+    let w609 = A::mul_add(IR1_xz, w591, w607);
+    let w610 = w609 * w565;
+    let w611 = A::mul_sub(w575, w603, w610);
+    let w612 = w599 - w611;
+    let w613 = w579 + w612;
+    let w617 = w168 * w557;
+    let w618 = A::mul_add(w142, w559, w617);
+    let w621 = A::mul_add(d_e_z, w567, w618);
+    let w622 = d_e_z * w565;
+    let w626 = w575 * d_e_x;
+    let w627 = A::mul_sub(w565, d_e_y, w626);
+    let w630 = d_e_x * w565;
+    let w631 = A::mul_add(d_e_y, w575, w630);
+    let w632 = w565 * w631;
+    let w633 = A::mul_add(w627, w575, w632);
+    let w634 = A::mul_add(w591, w622, w633);
+    let w635 = w621 + w634;
+    let w636 = mR1 * w635;
+    let w639 = w168 * w559;
+    let w640 = A::mul_sub(w142, w557, w639);
+    let w642 = A::neg_mul_add(d_e_z, w577, w640);
+    let w644 = w627 * w565;
+    let w645 = A::mul_sub(w575, w631, w644);
+    let w646 = d_e_z * w575;
+    let w648 = A::mul_add(w591, w646, w645);
+    let w649 = w642 + w648;
+    let w650 = mR1 * w649;
+    let w651 = d_e_y * w650;
+    let w652 = A::mul_add(d_e_x, w636, w651);
+    let w653 = w613 - w652;
+    let w654 = -w653;
+    let w667 = w363 * w125;
+    let w668 = A::mul_add(w370, w48, w667);
+    let w670 = A::mul_add(w393, qd2, w668);
+    let w671 = I2_yy * w670;
+    let w672 = A::mul_add(I2_xy, w58, w671);
+    let w674 = w363 * w48;
+    let w675 = A::mul_sub(w370, w125, w674);
+    let w677 = A::neg_mul_add(w387, qd2, w675);
+    let w678 = I2_yz * w677;
+    let w679 = w672 + w678;
+    let w680 = w393 * w395;
+    let w682 = A::neg_mul_add(w383, w409, w680);
+    let w683 = w679 + w682;
+    let w688 = w677 * d_d_y;
+    let w689 = A::mul_sub(w670, d_d_z, w688);
+    let w690 = w170 + w689;
+    let w692 = w393 * w439;
+    let w693 = A::mul_sub(w387, w434, w692);
+    let w694 = w690 + w693;
+    let w695 = m2 * w694;
+    let w700 = w109 * w17;
+    let w701 = A::mul_sub(w146, w20, w700);
+    let w702 = w701 * a_a_y;
+    let w703 = A::mul_add(w72, a_a_x, w702);
+    let w705 = w102 * w17;
+    let w706 = A::mul_add(w152, w20, w705);
+    let w708 = A::mul_add(w706, w113, w703);
+    let w710 = w12 * d_b_x;
+    let w711 = A::mul_sub(w34, d_b_y, w710);
+    let w712 = w708 + w711;
+    let w714 = w40 * w135;
+    let w715 = A::mul_sub(w44, w165, w714);
+    let w716 = w712 + w715;
+    let w721 = w363 * w192;
+    let w722 = A::mul_sub(w370, w716, w721);
+    let w724 = w670 * d_d_x;
+    let w725 = A::mul_sub(w58, d_d_y, w724);
+    let w726 = w722 + w725;
+    let w728 = w387 * w460;
+    let w729 = A::mul_sub(w383, w439, w728);
+    let w730 = w726 + w729;
+    let w731 = m2 * w730;
+    let w732 = d_d_x * w731;
+    let w733 = A::mul_sub(d_d_z, w695, w732);
+    let w734 = w683 + w733;
+    let w753 = I2_yz * w670;
+    let w754 = A::mul_sub(I2_yy, w677, w753);
+    let w755 = I2_xy * w393;
+    let w756 = I2_xz * w387;
+    let w757 = w755 - w756;
+    let w759 = w395 * w387;
+    let w760 = A::mul_sub(w393, w757, w759);
+    let w762 = I2_zz * w387;
+    let w763 = w482 - w762;
+    let w765 = A::neg_mul_add(w383, w763, w760);
+    let w766 = w754 + w765;
+    let w768 = d_d_y * w670;
+    let w769 = A::mul_add(d_d_z, w677, w768);
+    let w772 = w387 * w437;
+    let w773 = A::mul_sub(w434, w393, w772);
+    let w776 = w393 * w433;
+    let w777 = A::mul_add(w439, w387, w776);
+    let w778 = w773 + w777;
+    let w779 = w769 + w778;
+    let w780 = m2 * w779;
+    let w783 = w192 * w370;
+    let w784 = A::mul_add(w716, w363, w783);
+    let w785 = d_d_x * w677;
+    let w786 = w784 + w785;
+    let w788 = w460 * w393;
+    let w790 = d_d_y * w387;
+    let w791 = A::mul_add(d_d_z, w393, w790);
+    let w793 = A::mul_add(w387, w791, w788);
+    let w794 = A::mul_add(w383, w433, w793);
+    let w795 = w786 + w794;
+    let w796 = m2 * w795;
+    let w797 = d_d_x * w796;
+    let w798 = A::mul_add(d_d_z, w780, w797);
+    let w799 = w766 + w798;
+    let w800 = w363 * w799;
+    let w801 = A::mul_add(w734, w370, w800);
+    let w804 = A::neg_mul_add(I2_zz, w670, w678);
+    let w805 = I2_yy * w393;
+    let w807 = w805 - w405;
+    let w811 = A::mul_add(w387, w757, w680);
+    let w812 = A::mul_sub(w383, w807, w811);
+    let w813 = w804 + w812;
+    let w818 = w722 - w724;
+    let w821 = A::mul_sub(w393, w791, w728);
+    let w823 = A::mul_add(w383, w437, w821);
+    let w824 = w818 + w823;
+    let w825 = m2 * w824;
+    let w827 = d_d_y * w780;
+    let w828 = A::mul_sub(d_d_x, w825, w827);
+    let w829 = w813 + w828;
+    let w833 = A::mul_add(I2_xz, w58, w753);
+    let w835 = A::mul_add(I2_zz, w677, w833);
+    let w838 = A::mul_sub(w383, w483, w759);
+    let w839 = w835 + w838;
+    let w845 = A::neg_mul_add(w58, d_d_z, w785);
+    let w846 = w784 + w845;
+    let w849 = A::neg_mul_add(w383, w434, w788);
+    let w850 = w846 + w849;
+    let w851 = m2 * w850;
+    let w853 = d_d_y * w695;
+    let w854 = A::mul_sub(d_d_x, w851, w853);
+    let w855 = w839 + w854;
+    let w856 = w855 * w363;
+    let w857 = A::mul_sub(w370, w829, w856);
+    let w858 = w801 + w857;
+    let w859 = -w858;
+    let w861 = I2_xz * w670;
+    let w862 = A::mul_sub(I2_xy, w677, w861);
+    let w864 = w387 * w763;
+    let w865 = A::mul_add(w409, w393, w864);
+    let w867 = w483 * w387;
+    let w868 = A::mul_sub(w393, w807, w867);
+    let w869 = w865 - w868;
+    let w870 = w862 + w869;
+    let w872 = d_d_z * w825;
+    let w873 = A::mul_add(d_d_y, w796, w872);
+    let w874 = w870 - w873;
+    let w875 = -w874;
+    let w878 = w207 * w125;
+    let w879 = A::mul_add(w214, w48, w878);
+    let w881 = A::mul_add(w237, qd3, w879);
+    let w882 = IR2_yy * w881;
+    let w883 = A::mul_add(IR2_xy, w58, w882);
+    let w885 = w207 * w48;
+    let w886 = A::mul_sub(w214, w125, w885);
+    let w888 = A::neg_mul_add(w231, qd3, w886);
+    let w889 = IR2_yz * w888;
+    let w890 = w883 + w889;
+    let w891 = w237 * w239;
+    let w893 = A::neg_mul_add(w227, w253, w891);
+    let w894 = w890 + w893;
+    let w896 = w888 * d_f_y;
+    let w897 = A::mul_sub(w881, d_f_z, w896);
+    let w898 = w170 + w897;
+    let w900 = w237 * w283;
+    let w901 = A::mul_sub(w231, w278, w900);
+    let w902 = w898 + w901;
+    let w903 = mR2 * w902;
+    let w906 = w207 * w192;
+    let w907 = A::mul_sub(w214, w716, w906);
+    let w909 = w881 * d_f_x;
+    let w910 = A::mul_sub(w58, d_f_y, w909);
+    let w911 = w907 + w910;
+    let w913 = w231 * w304;
+    let w914 = A::mul_sub(w227, w283, w913);
+    let w915 = w911 + w914;
+    let w916 = mR2 * w915;
+    let w917 = d_f_x * w916;
+    let w918 = A::mul_sub(d_f_z, w903, w917);
+    let w919 = w894 + w918;
+    let w938 = IR2_yz * w881;
+    let w939 = A::mul_sub(IR2_yy, w888, w938);
+    let w940 = IR2_xy * w237;
+    let w941 = IR2_xz * w231;
+    let w942 = w940 - w941;
+    let w944 = w239 * w231;
+    let w945 = A::mul_sub(w237, w942, w944);
+    let w947 = IR2_zz * w231;
+    let w948 = w326 - w947;
+    let w950 = A::neg_mul_add(w227, w948, w945);
+    let w951 = w939 + w950;
+    let w953 = d_f_y * w881;
+    let w954 = A::mul_add(d_f_z, w888, w953);
+    let w957 = w231 * w281;
+    let w958 = A::mul_sub(w278, w237, w957);
+    let w961 = w237 * w277;
+    let w962 = A::mul_add(w283, w231, w961);
+    let w963 = w958 + w962;
+    let w964 = w954 + w963;
+    let w965 = mR2 * w964;
+    let w968 = w192 * w214;
+    let w969 = A::mul_add(w716, w207, w968);
+    let w970 = d_f_x * w888;
+    let w971 = w969 + w970;
+    let w973 = w304 * w237;
+    let w975 = d_f_y * w231;
+    let w976 = A::mul_add(d_f_z, w237, w975);
+    let w978 = A::mul_add(w231, w976, w973);
+    let w979 = A::mul_add(w227, w277, w978);
+    let w980 = w971 + w979;
+    let w981 = mR2 * w980;
+    let w982 = d_f_x * w981;
+    let w983 = A::mul_add(d_f_z, w965, w982);
+    let w984 = w951 + w983;
+    let w985 = w207 * w984;
+    let w986 = A::mul_add(w919, w214, w985);
+    let w989 = A::neg_mul_add(IR2_zz, w881, w889);
+    let w990 = IR2_yy * w237;
+    let w992 = w990 - w249;
+    let w996 = A::mul_add(w231, w942, w891);
+    let w997 = A::mul_sub(w227, w992, w996);
+    let w998 = w989 + w997;
+    let w1003 = w907 - w909;
+    let w1006 = A::mul_sub(w237, w976, w913);
+    let w1008 = A::mul_add(w227, w281, w1006);
+    let w1009 = w1003 + w1008;
+    let w1010 = mR2 * w1009;
+    let w1012 = d_f_y * w965;
+    let w1013 = A::mul_sub(d_f_x, w1010, w1012);
+    let w1014 = w998 + w1013;
+    let w1018 = A::mul_add(IR2_xz, w58, w938);
+    let w1020 = A::mul_add(IR2_zz, w888, w1018);
+    let w1023 = A::mul_sub(w227, w327, w944);
+    let w1024 = w1020 + w1023;
+    let w1030 = A::neg_mul_add(w58, d_f_z, w970);
+    let w1031 = w969 + w1030;
+    let w1034 = A::neg_mul_add(w227, w278, w973);
+    let w1035 = w1031 + w1034;
+    let w1036 = mR2 * w1035;
+    let w1038 = d_f_y * w903;
+    let w1039 = A::mul_sub(d_f_x, w1036, w1038);
+    let w1040 = w1024 + w1039;
+    let w1041 = w1040 * w207;
+    let w1042 = A::mul_sub(w214, w1014, w1041);
+    let w1043 = w986 + w1042;
+    let w1044 = -w1043;
+    let w1046 = IR2_xz * w881;
+    let w1047 = A::mul_sub(IR2_xy, w888, w1046);
+    let w1049 = w231 * w948;
+    let w1050 = A::mul_add(w253, w237, w1049);
+    let w1052 = w327 * w231;
+    let w1053 = A::mul_sub(w237, w992, w1052);
+    let w1054 = w1050 - w1053;
+    let w1055 = w1047 + w1054;
+    let w1057 = d_f_z * w1010;
+    let w1058 = A::mul_add(d_f_y, w981, w1057);
+    let w1059 = w1055 - w1058;
+    let w1060 = -w1059;
+    let w1061 = I1_xz * w56;
+    let w1062 = I1_yz * w46;
+    let w1063 = w1061 - w1062;
+    let w1066 = w1062 - w1061;
+    let w1067 = w1063 + w1066;
+    let w1069 = w76 * d_c_y;
+    let w1070 = w198 - w1069;
+    let w1071 = w1070 - w1069;
+    let w1073 = w1071 - w198;
+    let w1074 = m1 * w1073;
+    let w1077 = w76 * d_c_x;
+    let w1079 = w1077 - w174;
+    let w1080 = w1079 + w1077;
+    let w1081 = w174 + w1080;
+    let w1082 = m1 * w1081;
+    let w1083 = d_c_y * w1082;
+    let w1084 = A::mul_add(d_c_x, w1074, w1083);
+    let w1085 = w1067 + w1084;
+    let w1089 = A::mul_sub(qd3, w214, w221);
+    let w1091 = A::mul_add(IR2_yy, w1089, w329);
+    let w1094 = A::neg_mul_add(qd3, w207, w212);
+    let w1096 = A::mul_add(IR2_yz, w1094, w1091);
+    let w1097 = w239 * w214;
+    let w1098 = IR2_xy * w207;
+    let w1099 = IR2_xz * w214;
+    let w1100 = w1098 + w1099;
+    let w1102 = A::mul_add(w237, w1100, w1097);
+    let w1103 = IR2_yz * w207;
+    let w1104 = IR2_zz * w214;
+    let w1105 = w1103 + w1104;
+    let w1107 = A::neg_mul_add(w227, w1105, w1102);
+    let w1108 = w1096 + w1107;
+    let w1110 = d_f_y * w1094;
+    let w1111 = A::mul_sub(d_f_z, w1089, w1110);
+    let w1113 = d_f_x * w207;
+    let w1114 = w231 * w1113;
+    let w1115 = A::mul_sub(w278, w207, w1114);
+    let w1117 = d_f_x * w214;
+    let w1118 = w237 * w1117;
+    let w1119 = A::mul_add(w283, w214, w1118);
+    let w1120 = w1115 - w1119;
+    let w1121 = w1111 + w1120;
+    let w1122 = mR2 * w1121;
+    let w1126 = A::neg_mul_add(d_f_x, w1089, w271);
+    let w1129 = d_f_z * w207;
+    let w1130 = d_f_y * w214;
+    let w1131 = w1129 - w1130;
+    let w1132 = w231 * w1131;
+    let w1133 = A::mul_add(w304, w207, w1132);
+    let w1134 = A::mul_sub(w227, w1117, w1133);
+    let w1135 = w1126 + w1134;
+    let w1136 = mR2 * w1135;
+    let w1137 = d_f_x * w1136;
+    let w1138 = A::mul_sub(d_f_z, w1122, w1137);
+    let w1139 = w1108 + w1138;
+    let w1143 = A::mul_add(IR2_yz, w1089, w255);
+    let w1145 = A::mul_add(IR2_zz, w1094, w1143);
+    let w1146 = IR2_yy * w207;
+    let w1147 = IR2_yz * w214;
+    let w1148 = w1146 + w1147;
+    let w1150 = w239 * w207;
+    let w1152 = A::mul_add(w231, w1100, w1150);
+    let w1153 = A::mul_sub(w227, w1148, w1152);
+    let w1154 = w1145 + w1153;
+    let w1157 = A::mul_sub(d_f_x, w1094, w286);
+    let w1159 = w237 * w1131;
+    let w1160 = A::mul_add(w304, w214, w1159);
+    let w1162 = A::mul_add(w227, w1113, w1160);
+    let w1163 = w1157 + w1162;
+    let w1164 = mR2 * w1163;
+    let w1166 = d_f_y * w1122;
+    let w1167 = A::mul_sub(d_f_x, w1164, w1166);
+    let w1168 = w1154 + w1167;
+    let w1169 = w214 * w1168;
+    let w1170 = A::mul_add(w207, w1139, w1169);
+    let w1171 = w1085 + w1170;
+    let w1175 = A::mul_sub(qd2, w370, w377);
+    let w1177 = A::mul_add(I2_yy, w1175, w485);
+    let w1180 = A::neg_mul_add(qd2, w363, w368);
+    let w1182 = A::mul_add(I2_yz, w1180, w1177);
+    let w1183 = w395 * w370;
+    let w1184 = I2_xy * w363;
+    let w1185 = I2_xz * w370;
+    let w1186 = w1184 + w1185;
+    let w1188 = A::mul_add(w393, w1186, w1183);
+    let w1189 = I2_yz * w363;
+    let w1190 = I2_zz * w370;
+    let w1191 = w1189 + w1190;
+    let w1193 = A::neg_mul_add(w383, w1191, w1188);
+    let w1194 = w1182 + w1193;
+    let w1196 = d_d_y * w1180;
+    let w1197 = A::mul_sub(d_d_z, w1175, w1196);
+    let w1199 = d_d_x * w363;
+    let w1200 = w387 * w1199;
+    let w1201 = A::mul_sub(w434, w363, w1200);
+    let w1203 = d_d_x * w370;
+    let w1204 = w393 * w1203;
+    let w1205 = A::mul_add(w439, w370, w1204);
+    let w1206 = w1201 - w1205;
+    let w1207 = w1197 + w1206;
+    let w1208 = m2 * w1207;
+    let w1212 = A::neg_mul_add(d_d_x, w1175, w427);
+    let w1215 = d_d_z * w363;
+    let w1216 = d_d_y * w370;
+    let w1217 = w1215 - w1216;
+    let w1218 = w387 * w1217;
+    let w1219 = A::mul_add(w460, w363, w1218);
+    let w1220 = A::mul_sub(w383, w1203, w1219);
+    let w1221 = w1212 + w1220;
+    let w1222 = m2 * w1221;
+    let w1223 = d_d_x * w1222;
+    let w1224 = A::mul_sub(d_d_z, w1208, w1223);
+    let w1225 = w1194 + w1224;
+    let w1229 = A::mul_add(I2_yz, w1175, w411);
+    let w1231 = A::mul_add(I2_zz, w1180, w1229);
+    let w1232 = I2_yy * w363;
+    let w1233 = I2_yz * w370;
+    let w1234 = w1232 + w1233;
+    let w1236 = w395 * w363;
+    let w1238 = A::mul_add(w387, w1186, w1236);
+    let w1239 = A::mul_sub(w383, w1234, w1238);
+    let w1240 = w1231 + w1239;
+    let w1243 = A::mul_sub(d_d_x, w1180, w442);
+    let w1245 = w393 * w1217;
+    let w1246 = A::mul_add(w460, w370, w1245);
+    let w1248 = A::mul_add(w383, w1199, w1246);
+    let w1249 = w1243 + w1248;
+    let w1250 = m2 * w1249;
+    let w1252 = d_d_y * w1208;
+    let w1253 = A::mul_sub(d_d_x, w1250, w1252);
+    let w1254 = w1240 + w1253;
+    let w1255 = w370 * w1254;
+    let w1256 = A::mul_add(w363, w1225, w1255);
+    let w1257 = w1171 + w1256;
+    let w1258 = -w1257;
+    let w1261 = A::mul_add(I2_xy, w1175, w397);
+    let w1263 = A::mul_add(I2_xz, w1180, w1261);
+    let w1264 = w409 * w363;
+    let w1266 = A::mul_add(w387, w1191, w1264);
+    let w1267 = w483 * w370;
+    let w1269 = A::mul_add(w393, w1234, w1267);
+    let w1270 = w1266 - w1269;
+    let w1271 = w1263 + w1270;
+    let w1273 = d_d_z * w1250;
+    let w1274 = A::mul_sub(d_d_y, w1222, w1273);
+    let w1275 = w1271 + w1274;
+    let w1276 = -w1275;
+    let w1279 = A::mul_add(IR2_xy, w1089, w241);
+    let w1281 = A::mul_add(IR2_xz, w1094, w1279);
+    let w1282 = w253 * w207;
+    let w1284 = A::mul_add(w231, w1105, w1282);
+    let w1285 = w327 * w214;
+    let w1287 = A::mul_add(w237, w1148, w1285);
+    let w1288 = w1284 - w1287;
+    let w1289 = w1281 + w1288;
+    let w1291 = d_f_z * w1164;
+    let w1292 = A::mul_sub(d_f_y, w1136, w1291);
+    let w1293 = w1289 + w1292;
+    let w1294 = -w1293;
+    let w1295 = IR1_xz * w575;
+    let w1296 = IR1_yz * w565;
+    let w1297 = w1295 - w1296;
+    let w1300 = w1296 - w1295;
+    let w1301 = w1297 + w1300;
+    let w1303 = w591 * d_e_y;
+    let w1304 = w646 - w1303;
+    let w1305 = w1304 - w1303;
+    let w1307 = w1305 - w646;
+    let w1308 = mR1 * w1307;
+    let w1311 = w591 * d_e_x;
+    let w1313 = w1311 - w622;
+    let w1314 = w1313 + w1311;
+    let w1315 = w622 + w1314;
+    let w1316 = mR1 * w1315;
+    let w1317 = d_e_y * w1316;
+    let w1318 = A::mul_add(d_e_x, w1308, w1317);
+    let w1319 = w1301 + w1318;
+    let w1320 = -w1319;
+    let w1325 = w409 + w404;
+    let w1326 = A::mul_sub(w393, I2_xx, w1325);
+    let w1327 = w807 + w1326;
+    let w1334 = w791 + w791;
+    let w1335 = m2 * w1334;
+    let w1337 = w439 - w438;
+    let w1339 = w1337 - w437;
+    let w1340 = m2 * w1339;
+    let w1341 = d_d_x * w1340;
+    let w1342 = A::mul_sub(d_d_z, w1335, w1341);
+    let w1343 = w1327 + w1342;
+    let w1348 = w483 + w479;
+    let w1350 = A::neg_mul_add(w387, I2_xx, w1348);
+    let w1351 = w763 + w1350;
+    let w1353 = w434 + w432;
+    let w1354 = w433 + w1353;
+    let w1355 = m2 * w1354;
+    let w1357 = d_d_y * w1335;
+    let w1358 = A::mul_add(d_d_x, w1355, w1357);
+    let w1359 = w1351 - w1358;
+    let w1360 = w370 * w1359;
+    let w1361 = A::mul_add(w363, w1343, w1360);
+    let w1362 = -w1361;
+    let w1368 = w756 - w755;
+    let w1369 = w757 + w1368;
+    let w1371 = d_d_z * w1355;
+    let w1372 = A::mul_add(d_d_y, w1340, w1371);
+    let w1373 = w1369 + w1372;
+    let w1374 = -w1373;
+    let w1379 = w253 + w248;
+    let w1380 = A::mul_sub(w237, IR2_xx, w1379);
+    let w1381 = w992 + w1380;
+    let w1388 = w976 + w976;
+    let w1389 = mR2 * w1388;
+    let w1391 = w283 - w282;
+    let w1393 = w1391 - w281;
+    let w1394 = mR2 * w1393;
+    let w1395 = d_f_x * w1394;
+    let w1396 = A::mul_sub(d_f_z, w1389, w1395);
+    let w1397 = w1381 + w1396;
+    let w1402 = w327 + w323;
+    let w1404 = A::neg_mul_add(w231, IR2_xx, w1402);
+    let w1405 = w948 + w1404;
+    let w1407 = w278 + w276;
+    let w1408 = w277 + w1407;
+    let w1409 = mR2 * w1408;
+    let w1411 = d_f_y * w1389;
+    let w1412 = A::mul_add(d_f_x, w1409, w1411);
+    let w1413 = w1405 - w1412;
+    let w1414 = w214 * w1413;
+    let w1415 = A::mul_add(w207, w1397, w1414);
+    let w1416 = -w1415;
+    let w1422 = w941 - w940;
+    let w1423 = w942 + w1422;
+    let w1425 = d_f_z * w1409;
+    let w1426 = A::mul_add(d_f_y, w1394, w1425);
+    let w1427 = w1423 + w1426;
+    let w1428 = -w1427;
+    let w1430 = d_d_x * d_d_x;
+    let w1431 = d_d_y * d_d_y;
+    let w1432 = w1430 + w1431;
+    let w1433 = d_d_z * d_d_z;
+    let w1434 = w1432 + w1433;
+    let w1435 = w1434 - w1431;
+    let w1437 = A::mul_add(m2, w1435, I2_yy);
+    let w1439 = d_d_z * d_d_y;
+    let w1441 = A::neg_mul_add(m2, w1439, I2_yz);
+    let w1442 = w1441 * w363;
+    let w1443 = A::mul_sub(w1437, w370, w1442);
+    let w1446 = w370 * w1441;
+    let w1447 = A::mul_add(w363, w1437, w1446);
+    let w1448 = w1447 * w370;
+    let w1449 = A::mul_add(w363, w1443, w1448);
+    let w1455 = A::mul_add(m2, w1432, I2_zz);
+    let w1457 = A::neg_mul_add(w1455, w363, w1446);
+    let w1461 = A::mul_add(w370, w1455, w1442);
+    let w1462 = w1461 * w363;
+    let w1463 = A::mul_sub(w370, w1457, w1462);
+    let w1464 = w1449 + w1463;
+    let w1467 = d_d_y * d_d_x;
+    let w1469 = A::neg_mul_add(m2, w1467, I2_xy);
+    let w1471 = d_d_z * d_d_x;
+    let w1473 = A::neg_mul_add(m2, w1471, I2_xz);
+    let w1474 = w1473 * w363;
+    let w1475 = A::mul_sub(w1469, w370, w1474);
+    let w1476 = a2 * w1475;
+    let w1477 = A::mul_add(a0, w1464, w1476);
+    let w1478 = a0 * w1475;
+    let w1479 = d_f_x * d_f_x;
+    let w1480 = d_f_y * d_f_y;
+    let w1481 = w1479 + w1480;
+    let w1482 = d_f_z * d_f_z;
+    let w1483 = w1481 + w1482;
+    let w1484 = w1483 - w1480;
+    let w1486 = A::mul_add(mR2, w1484, IR2_yy);
+    let w1488 = d_f_z * d_f_y;
+    let w1490 = A::neg_mul_add(mR2, w1488, IR2_yz);
+    let w1491 = w1490 * w207;
+    let w1492 = A::mul_sub(w1486, w214, w1491);
+    let w1495 = w214 * w1490;
+    let w1496 = A::mul_add(w207, w1486, w1495);
+    let w1497 = w1496 * w214;
+    let w1498 = A::mul_add(w207, w1492, w1497);
+    let w1504 = A::mul_add(mR2, w1481, IR2_zz);
+    let w1506 = A::neg_mul_add(w1504, w207, w1495);
+    let w1510 = A::mul_add(w214, w1504, w1491);
+    let w1511 = w1510 * w207;
+    let w1512 = A::mul_sub(w214, w1506, w1511);
+    let w1513 = w1498 + w1512;
+    let w1516 = d_f_y * d_f_x;
+    let w1518 = A::neg_mul_add(mR2, w1516, IR2_xy);
+    let w1520 = d_f_z * d_f_x;
+    let w1522 = A::neg_mul_add(mR2, w1520, IR2_xz);
+    let w1523 = w1522 * w207;
+    let w1524 = A::mul_sub(w1518, w214, w1523);
+    let w1525 = a3 * w1524;
+    let w1526 = A::mul_add(a0, w1513, w1525);
+    let w1527 = a0 * w1524;
+    let w1528 = m2 * w1199;
+    let w1530 = m2 * w1203;
+    let w1531 = w363 * w1530;
+    let w1532 = A::mul_sub(w370, w1528, w1531);
+    let w1533 = mR2 * w1117;
+    let w1535 = A::neg_mul_add(w207, w1533, w1532);
+    let w1536 = mR2 * w1113;
+    let w1538 = A::mul_add(w214, w1536, w1535);
+    let w1539 = w113 * w1538;
+    let w1541 = w1216 - w1215;
+    let w1542 = m2 * w1541;
+    let w1543 = w1130 - w1129;
+    let w1544 = mR2 * w1543;
+    let w1545 = w1542 + w1544;
+    let w1546 = m1 * d_c_y;
+    let w1547 = w1545 + w1546;
+    let w1550 = w363 * w1528;
+    let w1551 = A::mul_add(w370, w1530, w1550);
+    let w1553 = A::mul_add(w214, w1533, w1551);
+    let w1555 = A::mul_add(w207, w1536, w1553);
+    let w1556 = m1 * d_c_x;
+    let w1557 = w1555 + w1556;
+    let w1558 = w35 * w1557;
+    let w1559 = A::mul_add(w14, w1547, w1558);
+    let w1560 = w113 * w1559;
+    let w1561 = w17 * w1560;
+    let w1562 = A::mul_add(w20, w1539, w1561);
+    let w1564 = a_a_y * w1538;
+    let w1565 = w17 * w1564;
+    let w1566 = A::mul_sub(w8, w1562, w1565);
+    let w1567 = a_a_y * w1559;
+    let w1569 = A::mul_add(w20, w1567, w1566);
+    let w1571 = w14 * w1557;
+    let w1572 = A::mul_sub(w35, w1547, w1571);
+    let w1573 = w113 * w1572;
+    let w1575 = A::mul_add(w4, w1573, w1569);
+    let w1578 = w20 * w1560;
+    let w1579 = A::mul_sub(w17, w1539, w1578);
+    let w1581 = w17 * w1567;
+    let w1582 = A::mul_add(w20, w1564, w1581);
+    let w1584 = A::mul_add(w8, w1582, w1579);
+    let w1585 = a_a_y * w1572;
+    let w1587 = A::mul_add(w4, w1585, w1584);
+    let w1588 = w109 * w1587;
+    let w1589 = A::mul_sub(w102, w1575, w1588);
+    let w1590 = mR1 * d_e_y;
+    let w1592 = mR1 * d_e_x;
+    let w1593 = w559 * w1592;
+    let w1594 = A::mul_add(w557, w1590, w1593);
+    let w1595 = w113 * w1594;
+    let w1596 = w17 * w1595;
+    let w1598 = a_a_y * w1594;
+    let w1599 = w20 * w1598;
+    let w1600 = A::mul_add(w8, w1596, w1599);
+    let w1602 = w557 * w1592;
+    let w1603 = A::mul_sub(w559, w1590, w1602);
+    let w1604 = w113 * w1603;
+    let w1606 = A::mul_add(w4, w1604, w1600);
+    let w1608 = w17 * w1598;
+    let w1610 = w20 * w1595;
+    let w1611 = A::mul_sub(w8, w1608, w1610);
+    let w1612 = a_a_y * w1603;
+    let w1614 = A::mul_add(w4, w1612, w1611);
+    let w1615 = w109 * w1614;
+    let w1616 = A::mul_sub(w102, w1606, w1615);
+    let w1617 = m2 * d_d_z;
+    let w1619 = m2 * d_d_y;
+    let w1620 = w370 * w1619;
+    let w1621 = A::mul_sub(w363, w1617, w1620);
+    let w1622 = w113 * w1621;
+    let w1625 = w363 * w1619;
+    let w1626 = A::mul_add(w370, w1617, w1625);
+    let w1627 = w35 * w1626;
+    let w1628 = w113 * w1627;
+    let w1629 = w17 * w1628;
+    let w1630 = A::mul_sub(w20, w1622, w1629);
+    let w1632 = a_a_y * w1621;
+    let w1633 = w17 * w1632;
+    let w1634 = A::mul_sub(w8, w1630, w1633);
+    let w1635 = a_a_y * w1627;
+    let w1637 = A::neg_mul_add(w20, w1635, w1634);
+    let w1638 = w14 * w1626;
+    let w1639 = w113 * w1638;
+    let w1641 = A::mul_add(w4, w1639, w1637);
+    let w1644 = w20 * w1628;
+    let w1645 = A::mul_add(w17, w1622, w1644);
+    let w1647 = w17 * w1635;
+    let w1648 = A::mul_sub(w20, w1632, w1647);
+    let w1650 = A::mul_add(w8, w1648, w1645);
+    let w1651 = a_a_y * w1638;
+    let w1653 = A::mul_add(w4, w1651, w1650);
+    let w1654 = w109 * w1653;
+    let w1655 = A::mul_sub(w102, w1641, w1654);
+    let w1656 = mR2 * d_f_z;
+    let w1658 = mR2 * d_f_y;
+    let w1659 = w214 * w1658;
+    let w1660 = A::mul_sub(w207, w1656, w1659);
+    let w1661 = w113 * w1660;
+    let w1664 = w207 * w1658;
+    let w1665 = A::mul_add(w214, w1656, w1664);
+    let w1666 = w35 * w1665;
+    let w1667 = w113 * w1666;
+    let w1668 = w17 * w1667;
+    let w1669 = A::mul_sub(w20, w1661, w1668);
+    let w1671 = a_a_y * w1660;
+    let w1672 = w17 * w1671;
+    let w1673 = A::mul_sub(w8, w1669, w1672);
+    let w1674 = a_a_y * w1666;
+    let w1676 = A::neg_mul_add(w20, w1674, w1673);
+    let w1677 = w14 * w1665;
+    let w1678 = w113 * w1677;
+    let w1680 = A::mul_add(w4, w1678, w1676);
+    let w1683 = w20 * w1667;
+    let w1684 = A::mul_add(w17, w1661, w1683);
+    let w1686 = w17 * w1674;
+    let w1687 = A::mul_sub(w20, w1671, w1686);
+    let w1689 = A::mul_add(w8, w1687, w1684);
+    let w1690 = a_a_y * w1677;
+    let w1692 = A::mul_add(w4, w1690, w1689);
+    let w1693 = w109 * w1692;
+    let w1694 = A::mul_sub(w102, w1680, w1693);
+    let w1696 = w102 * w1582;
+    let w1697 = A::mul_add(w109, w1562, w1696);
+    let w1699 = A::neg_mul_add(a_a_x, w1572, w1697);
+    let w1701 = a_a_x * w1538;
+    let w1703 = a_a_x * w1559;
+    let w1704 = w17 * w1703;
+    let w1705 = A::mul_add(w20, w1701, w1704);
+    let w1707 = A::mul_add(w109, w1573, w1705);
+    let w1709 = A::mul_add(w102, w1585, w1707);
+    let w1710 = w8 * w1709;
+    let w1711 = A::mul_sub(w4, w1699, w1710);
+    let w1713 = w135 * w1538;
+    let w1714 = A::mul_sub(w139, w1559, w1713);
+    let w1716 = w44 * w1572;
+    let w1717 = A::mul_sub(w40, w1559, w1716);
+    let w1719 = A::neg_mul_add(d_b_x, w1717, w1714);
+    let w1721 = w40 * w1538;
+    let w1722 = A::mul_sub(w75, w1572, w1721);
+    let w1724 = A::mul_add(d_b_z, w1722, w1719);
+    let w1726 = A::mul_sub(w434, w1530, w1267);
+    let w1727 = w383 * w370;
+    let w1729 = A::neg_mul_add(I2_xy, w1727, w1726);
+    let w1731 = A::mul_add(w439, w1528, w1729);
+    let w1733 = w393 * w1542;
+    let w1734 = A::mul_sub(w383, w1528, w1733);
+    let w1736 = A::neg_mul_add(d_d_z, w1734, w1731);
+    let w1738 = w387 * w1542;
+    let w1739 = A::mul_add(w383, w1530, w1738);
+    let w1741 = A::mul_add(d_d_y, w1739, w1736);
+    let w1742 = w1741 + w1264;
+    let w1743 = w383 * w363;
+    let w1745 = A::mul_add(I2_xz, w1743, w1742);
+    let w1747 = w393 * w363;
+    let w1748 = A::mul_sub(w387, w370, w1747);
+    let w1750 = A::mul_add(I2_xx, w1748, w1745);
+    let w1752 = A::mul_sub(w278, w1533, w1285);
+    let w1753 = w227 * w214;
+    let w1755 = A::neg_mul_add(IR2_xy, w1753, w1752);
+    let w1757 = A::mul_add(w283, w1536, w1755);
+    let w1759 = w237 * w1544;
+    let w1760 = A::mul_sub(w227, w1536, w1759);
+    let w1762 = A::neg_mul_add(d_f_z, w1760, w1757);
+    let w1764 = w231 * w1544;
+    let w1765 = A::mul_add(w227, w1533, w1764);
+    let w1767 = A::mul_add(d_f_y, w1765, w1762);
+    let w1768 = w1767 + w1282;
+    let w1769 = w227 * w207;
+    let w1771 = A::mul_add(IR2_xz, w1769, w1768);
+    let w1773 = w237 * w207;
+    let w1774 = A::mul_sub(w231, w214, w1773);
+    let w1776 = A::mul_add(IR2_xx, w1774, w1771);
+    let w1777 = w1750 + w1776;
+    let w1778 = w76 * w1546;
+    let w1780 = A::mul_add(d_c_z, w1778, w1777);
+    let w1782 = A::mul_add(w179, w1556, w1780);
+    let w1784 = w46 * w1556;
+    let w1785 = A::mul_add(w56, w1546, w1784);
+    let w1787 = A::mul_add(d_c_y, w1785, w1782);
+    let w1789 = w1787 + w86;
+    let w1790 = w1789 - w78;
+    let w1791 = w1790 - w65;
+    let w1793 = A::mul_add(d_d_x, w1530, w1190);
+    let w1795 = A::mul_add(d_d_y, w1542, w1793);
+    let w1796 = w1795 + w1189;
+    let w1800 = A::mul_add(d_d_x, w1528, w1233);
+    let w1801 = A::mul_sub(d_d_z, w1542, w1800);
+    let w1802 = w1801 - w1232;
+    let w1803 = w370 * w1802;
+    let w1804 = A::mul_add(w363, w1796, w1803);
+    let w1806 = A::mul_add(d_f_x, w1533, w1104);
+    let w1808 = A::mul_add(d_f_y, w1544, w1806);
+    let w1809 = w1808 + w1103;
+    let w1811 = A::mul_add(w207, w1809, w1804);
+    let w1814 = A::mul_add(d_f_x, w1536, w1147);
+    let w1815 = A::mul_sub(d_f_z, w1544, w1814);
+    let w1816 = w1815 - w1146;
+    let w1818 = A::mul_add(w214, w1816, w1811);
+    let w1820 = A::mul_add(d_c_z, w1546, w1818);
+    let w1821 = w1820 - I1_yz;
+    let w1823 = A::neg_mul_add(qd0, w1821, w1791);
+    let w1825 = A::mul_add(w35, w1823, w1724);
+    let w1827 = A::neg_mul_add(I2_yy, w1727, w1183);
+    let w1829 = A::neg_mul_add(w460, w1528, w1827);
+    let w1831 = w387 * w1528;
+    let w1832 = A::mul_add(w393, w1530, w1831);
+    let w1834 = A::neg_mul_add(d_d_z, w1832, w1829);
+    let w1836 = A::mul_add(w434, w1542, w1834);
+    let w1838 = A::neg_mul_add(d_d_x, w1739, w1836);
+    let w1840 = A::mul_add(I2_yz, w1743, w1838);
+    let w1842 = A::mul_add(I2_xy, w1748, w1840);
+    let w1844 = A::mul_add(qd2, w1796, w1842);
+    let w1848 = I2_yz * w1727;
+    let w1849 = A::mul_add(w460, w1530, w1848);
+    let w1850 = A::mul_sub(d_d_y, w1832, w1849);
+    let w1852 = A::neg_mul_add(w439, w1542, w1850);
+    let w1854 = A::mul_add(d_d_x, w1734, w1852);
+    let w1856 = A::mul_add(I2_zz, w1743, w1854);
+    let w1857 = w1856 - w1236;
+    let w1859 = A::mul_add(I2_xz, w1748, w1857);
+    let w1861 = A::mul_add(qd2, w1802, w1859);
+    let w1862 = w363 * w1861;
+    let w1863 = A::mul_sub(w370, w1844, w1862);
+    let w1865 = A::neg_mul_add(IR2_yy, w1753, w1097);
+    let w1867 = A::neg_mul_add(w304, w1536, w1865);
+    let w1869 = w231 * w1536;
+    let w1870 = A::mul_add(w237, w1533, w1869);
+    let w1872 = A::neg_mul_add(d_f_z, w1870, w1867);
+    let w1874 = A::mul_add(w278, w1544, w1872);
+    let w1876 = A::neg_mul_add(d_f_x, w1765, w1874);
+    let w1878 = A::mul_add(IR2_yz, w1769, w1876);
+    let w1880 = A::mul_add(IR2_xy, w1774, w1878);
+    let w1882 = A::mul_add(qd3, w1809, w1880);
+    let w1884 = A::mul_add(w214, w1882, w1863);
+    let w1887 = IR2_yz * w1753;
+    let w1888 = A::mul_add(w304, w1533, w1887);
+    let w1889 = A::mul_sub(d_f_y, w1870, w1888);
+    let w1891 = A::neg_mul_add(w283, w1544, w1889);
+    let w1893 = A::mul_add(d_f_x, w1760, w1891);
+    let w1895 = A::mul_add(IR2_zz, w1769, w1893);
+    let w1896 = w1895 - w1150;
+    let w1898 = A::mul_add(IR2_xz, w1774, w1896);
+    let w1900 = A::mul_add(qd3, w1816, w1898);
+    let w1902 = A::neg_mul_add(w207, w1900, w1884);
+    let w1904 = A::mul_add(w179, w1546, w1902);
+    let w1906 = A::neg_mul_add(d_c_x, w1785, w1904);
+    let w1907 = w76 * w1556;
+    let w1909 = A::neg_mul_add(d_c_z, w1907, w1906);
+    let w1910 = w1909 + w94;
+    let w1911 = w1910 + w80;
+    let w1913 = w1911 - w81;
+    let w1915 = A::mul_sub(d_d_z, w1530, w1185);
+    let w1917 = A::mul_add(d_d_y, w1528, w1915);
+    let w1918 = w1917 - w1184;
+    let w1920 = A::mul_add(d_f_z, w1533, w1918);
+    let w1921 = w1920 - w1099;
+    let w1923 = A::mul_add(d_f_y, w1536, w1921);
+    let w1924 = w1923 - w1098;
+    let w1926 = A::mul_add(d_c_z, w1556, w1924);
+    let w1927 = w1926 - I1_xz;
+    let w1929 = A::mul_add(qd0, w1927, w1913);
+    let w1931 = A::mul_add(w14, w1929, w1825);
+    let w1934 = d_b_x * w1538;
+    let w1935 = A::mul_sub(d_b_z, w1559, w1934);
+    let w1937 = A::mul_add(w14, w1821, w1935);
+    let w1939 = A::mul_add(w35, w1927, w1937);
+    let w1940 = delta_ddot * w1939;
+    let w1941 = A::mul_add(delta_dot, w1931, w1940);
+    let w1943 = A::neg_mul_add(w4, w1941, w1711);
+    let w1944 = delta_dot * w1939;
+    let w1945 = psi_dot * w1944;
+    let w1947 = A::mul_add(w8, w1945, w1943);
+    let w1949 = w370 * w1796;
+    let w1950 = A::mul_sub(w363, w1802, w1949);
+    let w1952 = A::neg_mul_add(w214, w1809, w1950);
+    let w1954 = A::mul_add(w207, w1816, w1952);
+    let w1956 = A::neg_mul_add(d_c_y, w1546, w1954);
+    let w1958 = A::neg_mul_add(d_c_x, w1556, w1956);
+    let w1960 = A::neg_mul_add(d_b_y, w1559, w1958);
+    let w1962 = A::mul_add(d_b_x, w1572, w1960);
+    let w1964 = w1962 - I1_zz;
+    let w1965 = delta_dot * w1964;
+    let w1968 = d_b_z * w1572;
+    let w1969 = A::mul_sub(d_b_y, w1538, w1968);
+    let w1971 = A::neg_mul_add(w35, w1821, w1969);
+    let w1973 = A::mul_add(w14, w1927, w1971);
+    let w1974 = delta_dot * w1973;
+    let w1975 = w17 * w1974;
+    let w1976 = A::mul_add(w20, w1965, w1975);
+    let w1977 = psi_dot * w1976;
+    let w1979 = A::neg_mul_add(w4, w1977, w1947);
+    let w1981 = w75 * w1559;
+    let w1982 = A::mul_sub(w44, w1538, w1981);
+    let w1984 = w165 * w1559;
+    let w1985 = A::mul_sub(d_b_x, w1982, w1984);
+    let w1987 = A::mul_add(w135, w1572, w1985);
+    let w1989 = A::neg_mul_add(d_b_y, w1722, w1987);
+    let w1991 = w370 * w1861;
+    let w1992 = A::mul_add(w363, w1844, w1991);
+    let w1994 = A::mul_add(w207, w1882, w1992);
+    let w1996 = A::mul_add(w214, w1900, w1994);
+    let w1998 = A::neg_mul_add(w1079, w1546, w1996);
+    let w2000 = A::neg_mul_add(d_c_x, w1778, w1998);
+    let w2002 = A::neg_mul_add(w1070, w1556, w2000);
+    let w2004 = A::mul_add(d_c_y, w1907, w2002);
+    let w2005 = w2004 + w1061;
+    let w2006 = w2005 - w1062;
+    let w2007 = w1989 + w2006;
+    let w2009 = delta_ddot * w1964;
+    let w2010 = A::mul_add(delta_dot, w2007, w2009);
+    let w2012 = w29 * w1965;
+    let w2013 = A::mul_add(w20, w2010, w2012);
+    let w2015 = A::neg_mul_add(w22, w1974, w2013);
+    let w2017 = d_b_z * w1982;
+    let w2018 = A::mul_sub(w165, w1538, w2017);
+    let w2020 = A::neg_mul_add(w139, w1572, w2018);
+    let w2022 = A::mul_add(d_b_y, w1717, w2020);
+    let w2024 = A::mul_add(w14, w1823, w2022);
+    let w2026 = A::neg_mul_add(w35, w1929, w2024);
+    let w2028 = delta_ddot * w1973;
+    let w2029 = A::mul_add(delta_dot, w2026, w2028);
+    let w2031 = A::mul_add(w17, w2029, w2015);
+    let w2033 = A::neg_mul_add(w8, w2031, w1979);
+    let w2035 = w102 * w1608;
+    let w2036 = A::mul_add(w109, w1596, w2035);
+    let w2038 = A::neg_mul_add(a_a_x, w1603, w2036);
+    let w2040 = a_a_x * w1594;
+    let w2042 = w109 * w1604;
+    let w2043 = A::mul_add(w17, w2040, w2042);
+    let w2045 = A::mul_add(w102, w1612, w2043);
+    let w2046 = w8 * w2045;
+    let w2047 = A::mul_sub(w4, w2038, w2046);
+    let w2050 = w44 * w1603;
+    let w2051 = A::mul_sub(w40, w1594, w2050);
+    let w2052 = d_b_x * w2051;
+    let w2053 = A::mul_sub(w139, w1594, w2052);
+    let w2054 = w75 * w1603;
+    let w2056 = A::mul_add(d_b_z, w2054, w2053);
+    let w2057 = w591 * w1590;
+    let w2059 = w627 * w1592;
+    let w2060 = A::mul_add(d_e_z, w2057, w2059);
+    let w2062 = w565 * w1592;
+    let w2063 = A::mul_add(w575, w1590, w2062);
+    let w2065 = A::mul_add(d_e_y, w2063, w2060);
+    let w2067 = w2065 + w601;
+    let w2068 = w2067 - w593;
+    let w2069 = w2068 - w584;
+    let w2071 = A::mul_sub(d_e_z, w1590, IR1_yz);
+    let w2073 = A::neg_mul_add(qd1, w2071, w2069);
+    let w2075 = A::mul_add(w559, w2073, w2056);
+    let w2077 = d_e_x * w2063;
+    let w2078 = A::mul_sub(w627, w1590, w2077);
+    let w2079 = w591 * w1592;
+    let w2081 = A::neg_mul_add(d_e_z, w2079, w2078);
+    let w2082 = w2081 + w609;
+    let w2083 = w2082 + w595;
+    let w2085 = w2083 - w596;
+    let w2087 = A::mul_sub(d_e_z, w1592, IR1_xz);
+    let w2089 = A::mul_add(qd1, w2087, w2085);
+    let w2091 = A::mul_add(w557, w2089, w2075);
+    let w2094 = w557 * w2071;
+    let w2095 = A::mul_add(d_b_z, w1594, w2094);
+    let w2097 = A::mul_add(w559, w2087, w2095);
+    let w2098 = delta_ddot * w2097;
+    let w2099 = A::mul_add(delta_dot, w2091, w2098);
+    let w2101 = A::neg_mul_add(w4, w2099, w2047);
+    let w2102 = delta_dot * w2097;
+    let w2103 = psi_dot * w2102;
+    let w2105 = A::mul_add(w8, w2103, w2101);
+    let w2108 = d_e_x * w1592;
+    let w2109 = A::mul_add(d_e_y, w1590, w2108);
+    let w2111 = A::mul_add(d_b_y, w1594, w2109);
+    let w2112 = A::mul_sub(d_b_x, w1603, w2111);
+    let w2114 = w2112 - IR1_zz;
+    let w2115 = delta_dot * w2114;
+    let w2119 = w559 * w2071;
+    let w2120 = A::mul_add(d_b_z, w1603, w2119);
+    let w2121 = A::mul_sub(w557, w2087, w2120);
+    let w2122 = delta_dot * w2121;
+    let w2123 = w17 * w2122;
+    let w2124 = A::mul_add(w20, w2115, w2123);
+    let w2125 = psi_dot * w2124;
+    let w2127 = A::neg_mul_add(w4, w2125, w2105);
+    let w2130 = w75 * w1594;
+    let w2131 = d_b_x * w2130;
+    let w2132 = A::mul_add(w165, w1594, w2131);
+    let w2133 = A::mul_sub(w135, w1603, w2132);
+    let w2135 = A::neg_mul_add(d_b_y, w2054, w2133);
+    let w2138 = d_e_x * w2057;
+    let w2139 = A::mul_add(w1313, w1590, w2138);
+    let w2141 = A::mul_add(w1304, w1592, w2139);
+    let w2142 = A::mul_sub(d_e_y, w2079, w2141);
+    let w2143 = w2142 + w1295;
+    let w2144 = w2143 - w1296;
+    let w2145 = w2135 + w2144;
+    let w2147 = delta_ddot * w2114;
+    let w2148 = A::mul_add(delta_dot, w2145, w2147);
+    let w2150 = w29 * w2115;
+    let w2151 = A::mul_add(w20, w2148, w2150);
+    let w2153 = A::neg_mul_add(w22, w2122, w2151);
+    let w2155 = w139 * w1603;
+    let w2156 = A::mul_sub(d_b_z, w2130, w2155);
+    let w2158 = A::mul_add(d_b_y, w2051, w2156);
+    let w2160 = A::mul_add(w557, w2073, w2158);
+    let w2162 = A::neg_mul_add(w559, w2089, w2160);
+    let w2164 = delta_ddot * w2121;
+    let w2165 = A::mul_add(delta_dot, w2162, w2164);
+    let w2167 = A::mul_add(w17, w2165, w2153);
+    let w2169 = A::neg_mul_add(w8, w2167, w2127);
+    let w2171 = w102 * w1648;
+    let w2172 = A::mul_add(w109, w1630, w2171);
+    let w2174 = A::neg_mul_add(a_a_x, w1638, w2172);
+    let w2176 = a_a_x * w1621;
+    let w2178 = a_a_x * w1627;
+    let w2179 = w17 * w2178;
+    let w2180 = A::mul_sub(w20, w2176, w2179);
+    let w2182 = A::mul_add(w109, w1639, w2180);
+    let w2184 = A::mul_add(w102, w1651, w2182);
+    let w2185 = w8 * w2184;
+    let w2186 = A::mul_sub(w4, w2174, w2185);
+    let w2188 = w44 * w1638;
+    let w2189 = A::mul_add(w40, w1627, w2188);
+    let w2192 = w139 * w1627;
+    let w2193 = A::mul_add(w135, w1621, w2192);
+    let w2194 = A::mul_sub(d_b_x, w2189, w2193);
+    let w2196 = w40 * w1621;
+    let w2197 = A::mul_sub(w75, w1638, w2196);
+    let w2199 = A::mul_add(d_b_z, w2197, w2194);
+    let w2201 = A::neg_mul_add(w434, w1617, w755);
+    let w2203 = A::neg_mul_add(w439, w1619, w2201);
+    let w2204 = w383 * w1619;
+    let w2206 = A::mul_add(d_d_z, w2204, w2203);
+    let w2207 = w383 * w1617;
+    let w2209 = A::neg_mul_add(d_d_y, w2207, w2206);
+    let w2210 = w2209 - w756;
+    let w2212 = A::mul_sub(d_d_x, w1619, I2_xy);
+    let w2215 = A::mul_sub(d_d_x, w1617, I2_xz);
+    let w2216 = w363 * w2215;
+    let w2217 = A::mul_sub(w370, w2212, w2216);
+    let w2219 = A::neg_mul_add(qd0, w2217, w2210);
+    let w2221 = A::mul_add(w35, w2219, w2199);
+    let w2222 = w805 - w409;
+    let w2224 = A::mul_add(w460, w1619, w2222);
+    let w2226 = w387 * w1619;
+    let w2227 = A::mul_add(w393, w1617, w2226);
+    let w2229 = A::mul_add(d_d_z, w2227, w2224);
+    let w2231 = A::mul_add(d_d_x, w2207, w2229);
+    let w2232 = w2231 - w405;
+    let w2234 = A::neg_mul_add(qd2, w2215, w2232);
+    let w2237 = A::mul_add(w460, w1617, w483);
+    let w2238 = w2237 + w482;
+    let w2240 = A::neg_mul_add(d_d_y, w2227, w2238);
+    let w2242 = A::neg_mul_add(d_d_x, w2204, w2240);
+    let w2243 = w2242 - w762;
+    let w2245 = A::mul_add(qd2, w2212, w2243);
+    let w2246 = w363 * w2245;
+    let w2247 = A::mul_sub(w370, w2234, w2246);
+    let w2249 = A::mul_add(d_d_z, w1617, I2_xx);
+    let w2251 = A::mul_add(d_d_y, w1619, w2249);
+    let w2253 = A::neg_mul_add(qd0, w2251, w2247);
+    let w2255 = A::mul_add(w14, w2253, w2221);
+    let w2259 = d_b_z * w1627;
+    let w2260 = A::mul_add(d_b_x, w1621, w2259);
+    let w2261 = A::mul_sub(w14, w2217, w2260);
+    let w2263 = A::neg_mul_add(w35, w2251, w2261);
+    let w2264 = delta_ddot * w2263;
+    let w2265 = A::mul_add(delta_dot, w2255, w2264);
+    let w2267 = A::neg_mul_add(w4, w2265, w2186);
+    let w2268 = delta_dot * w2263;
+    let w2269 = psi_dot * w2268;
+    let w2271 = A::mul_add(w8, w2269, w2267);
+    let w2273 = w363 * w2212;
+    let w2274 = A::mul_add(w370, w2215, w2273);
+    let w2276 = A::mul_add(d_b_y, w1627, w2274);
+    let w2278 = A::mul_add(d_b_x, w1638, w2276);
+    let w2279 = delta_dot * w2278;
+    let w2282 = d_b_z * w1638;
+    let w2283 = A::mul_sub(d_b_y, w1621, w2282);
+    let w2285 = A::neg_mul_add(w35, w2217, w2283);
+    let w2287 = A::neg_mul_add(w14, w2251, w2285);
+    let w2288 = delta_dot * w2287;
+    let w2289 = w17 * w2288;
+    let w2290 = A::mul_add(w20, w2279, w2289);
+    let w2291 = psi_dot * w2290;
+    let w2293 = A::neg_mul_add(w4, w2291, w2271);
+    let w2296 = w75 * w1627;
+    let w2297 = A::mul_add(w44, w1621, w2296);
+    let w2298 = d_b_x * w2297;
+    let w2299 = A::mul_add(w165, w1627, w2298);
+    let w2301 = A::mul_add(w135, w1638, w2299);
+    let w2303 = A::neg_mul_add(d_b_y, w2197, w2301);
+    let w2305 = w370 * w2245;
+    let w2306 = A::mul_add(w363, w2234, w2305);
+    let w2307 = w2303 + w2306;
+    let w2309 = delta_ddot * w2278;
+    let w2310 = A::mul_add(delta_dot, w2307, w2309);
+    let w2312 = w29 * w2279;
+    let w2313 = A::mul_add(w20, w2310, w2312);
+    let w2315 = A::neg_mul_add(w22, w2288, w2313);
+    let w2317 = d_b_z * w2297;
+    let w2318 = A::mul_sub(w165, w1621, w2317);
+    let w2320 = A::neg_mul_add(w139, w1638, w2318);
+    let w2322 = A::neg_mul_add(d_b_y, w2189, w2320);
+    let w2324 = A::mul_add(w14, w2219, w2322);
+    let w2326 = A::neg_mul_add(w35, w2253, w2324);
+    let w2328 = delta_ddot * w2287;
+    let w2329 = A::mul_add(delta_dot, w2326, w2328);
+    let w2331 = A::mul_add(w17, w2329, w2315);
+    let w2333 = A::neg_mul_add(w8, w2331, w2293);
+    let w2335 = w102 * w1687;
+    let w2336 = A::mul_add(w109, w1669, w2335);
+    let w2338 = A::neg_mul_add(a_a_x, w1677, w2336);
+    let w2340 = a_a_x * w1660;
+    let w2342 = a_a_x * w1666;
+    let w2343 = w17 * w2342;
+    let w2344 = A::mul_sub(w20, w2340, w2343);
+    let w2346 = A::mul_add(w109, w1678, w2344);
+    let w2348 = A::mul_add(w102, w1690, w2346);
+    let w2349 = w8 * w2348;
+    let w2350 = A::mul_sub(w4, w2338, w2349);
+    let w2352 = w44 * w1677;
+    let w2353 = A::mul_add(w40, w1666, w2352);
+    let w2356 = w139 * w1666;
+    let w2357 = A::mul_add(w135, w1660, w2356);
+    let w2358 = A::mul_sub(d_b_x, w2353, w2357);
+    let w2360 = w40 * w1660;
+    let w2361 = A::mul_sub(w75, w1677, w2360);
+    let w2363 = A::mul_add(d_b_z, w2361, w2358);
+    let w2365 = A::neg_mul_add(w278, w1656, w940);
+    let w2367 = A::neg_mul_add(w283, w1658, w2365);
+    let w2368 = w227 * w1658;
+    let w2370 = A::mul_add(d_f_z, w2368, w2367);
+    let w2371 = w227 * w1656;
+    let w2373 = A::neg_mul_add(d_f_y, w2371, w2370);
+    let w2374 = w2373 - w941;
+    let w2376 = A::mul_sub(d_f_x, w1658, IR2_xy);
+    let w2379 = A::mul_sub(d_f_x, w1656, IR2_xz);
+    let w2380 = w207 * w2379;
+    let w2381 = A::mul_sub(w214, w2376, w2380);
+    let w2383 = A::neg_mul_add(qd0, w2381, w2374);
+    let w2385 = A::mul_add(w35, w2383, w2363);
+    let w2386 = w990 - w253;
+    let w2388 = A::mul_add(w304, w1658, w2386);
+    let w2390 = w231 * w1658;
+    let w2391 = A::mul_add(w237, w1656, w2390);
+    let w2393 = A::mul_add(d_f_z, w2391, w2388);
+    let w2395 = A::mul_add(d_f_x, w2371, w2393);
+    let w2396 = w2395 - w249;
+    let w2398 = A::neg_mul_add(qd3, w2379, w2396);
+    let w2401 = A::mul_add(w304, w1656, w327);
+    let w2402 = w2401 + w326;
+    let w2404 = A::neg_mul_add(d_f_y, w2391, w2402);
+    let w2406 = A::neg_mul_add(d_f_x, w2368, w2404);
+    let w2407 = w2406 - w947;
+    let w2409 = A::mul_add(qd3, w2376, w2407);
+    let w2410 = w207 * w2409;
+    let w2411 = A::mul_sub(w214, w2398, w2410);
+    let w2413 = A::mul_add(d_f_z, w1656, IR2_xx);
+    let w2415 = A::mul_add(d_f_y, w1658, w2413);
+    let w2417 = A::neg_mul_add(qd0, w2415, w2411);
+    let w2419 = A::mul_add(w14, w2417, w2385);
+    let w2423 = d_b_z * w1666;
+    let w2424 = A::mul_add(d_b_x, w1660, w2423);
+    let w2425 = A::mul_sub(w14, w2381, w2424);
+    let w2427 = A::neg_mul_add(w35, w2415, w2425);
+    let w2428 = delta_ddot * w2427;
+    let w2429 = A::mul_add(delta_dot, w2419, w2428);
+    let w2431 = A::neg_mul_add(w4, w2429, w2350);
+    let w2432 = delta_dot * w2427;
+    let w2433 = psi_dot * w2432;
+    let w2435 = A::mul_add(w8, w2433, w2431);
+    let w2437 = w207 * w2376;
+    let w2438 = A::mul_add(w214, w2379, w2437);
+    let w2440 = A::mul_add(d_b_y, w1666, w2438);
+    let w2442 = A::mul_add(d_b_x, w1677, w2440);
+    let w2443 = delta_dot * w2442;
+    let w2446 = d_b_z * w1677;
+    let w2447 = A::mul_sub(d_b_y, w1660, w2446);
+    let w2449 = A::neg_mul_add(w35, w2381, w2447);
+    let w2451 = A::neg_mul_add(w14, w2415, w2449);
+    let w2452 = delta_dot * w2451;
+    let w2453 = w17 * w2452;
+    let w2454 = A::mul_add(w20, w2443, w2453);
+    let w2455 = psi_dot * w2454;
+    let w2457 = A::neg_mul_add(w4, w2455, w2435);
+    let w2460 = w75 * w1666;
+    let w2461 = A::mul_add(w44, w1660, w2460);
+    let w2462 = d_b_x * w2461;
+    let w2463 = A::mul_add(w165, w1666, w2462);
+    let w2465 = A::mul_add(w135, w1677, w2463);
+    let w2467 = A::neg_mul_add(d_b_y, w2361, w2465);
+    let w2469 = w214 * w2409;
+    let w2470 = A::mul_add(w207, w2398, w2469);
+    let w2471 = w2467 + w2470;
+    let w2473 = delta_ddot * w2442;
+    let w2474 = A::mul_add(delta_dot, w2471, w2473);
+    let w2476 = w29 * w2443;
+    let w2477 = A::mul_add(w20, w2474, w2476);
+    let w2479 = A::neg_mul_add(w22, w2452, w2477);
+    let w2481 = d_b_z * w2461;
+    let w2482 = A::mul_sub(w165, w1660, w2481);
+    let w2484 = A::neg_mul_add(w139, w1677, w2482);
+    let w2486 = A::neg_mul_add(d_b_y, w2353, w2484);
+    let w2488 = A::mul_add(w14, w2383, w2486);
+    let w2490 = A::neg_mul_add(w35, w2417, w2488);
+    let w2492 = delta_ddot * w2451;
+    let w2493 = A::mul_add(delta_dot, w2490, w2492);
+    let w2495 = A::mul_add(w17, w2493, w2479);
+    let w2497 = A::neg_mul_add(w8, w2495, w2457);
+    let w2499 = w146 * w1564;
+    let w2500 = A::mul_add(w152, w1539, w2499);
+    let w2502 = A::mul_add(w4, w1701, w2500);
+    let w2504 = A::neg_mul_add(w102, w1560, w2502);
+    let w2506 = A::mul_add(w109, w1567, w2504);
+    let w2509 = w109 * w1564;
+    let w2510 = A::mul_sub(w102, w1539, w2509);
+    let w2512 = A::mul_add(w152, w1560, w2510);
+    let w2514 = A::mul_add(w146, w1567, w2512);
+    let w2516 = A::mul_add(w4, w1703, w2514);
+    let w2517 = w20 * w2516;
+    let w2518 = A::mul_sub(w17, w2506, w2517);
+    let w2520 = w24 * w1965;
+    let w2521 = A::mul_sub(w4, w2010, w2520);
+    let w2523 = A::neg_mul_add(psi_dot, w2026, w2521);
+    let w2525 = A::neg_mul_add(psi_ddot, w1973, w2523);
+    let w2527 = A::mul_add(w17, w2525, w2518);
+    let w2529 = psi_dot * w1973;
+    let w2530 = A::mul_sub(w4, w1965, w2529);
+    let w2531 = gamma_dot * w2530;
+    let w2533 = A::neg_mul_add(w20, w2531, w2527);
+    let w2535 = w4 * w1974;
+    let w2536 = A::mul_add(psi_dot, w1964, w2535);
+    let w2537 = gamma_dot * w2536;
+    let w2539 = A::neg_mul_add(w17, w2537, w2533);
+    let w2541 = psi_ddot * w1964;
+    let w2542 = A::mul_add(psi_dot, w2007, w2541);
+    let w2544 = A::neg_mul_add(w24, w1974, w2542);
+    let w2546 = A::mul_add(w4, w2029, w2544);
+    let w2548 = A::neg_mul_add(w20, w2546, w2539);
+    let w2550 = w102 * w1595;
+    let w2551 = A::mul_sub(w109, w1598, w2550);
+    let w2554 = w146 * w1598;
+    let w2555 = A::mul_add(w152, w1595, w2554);
+    let w2557 = A::mul_add(w4, w2040, w2555);
+    let w2558 = w20 * w2557;
+    let w2559 = A::mul_sub(w17, w2551, w2558);
+    let w2561 = w24 * w2115;
+    let w2562 = A::mul_sub(w4, w2148, w2561);
+    let w2564 = A::neg_mul_add(psi_dot, w2162, w2562);
+    let w2566 = A::neg_mul_add(psi_ddot, w2121, w2564);
+    let w2568 = A::mul_add(w17, w2566, w2559);
+    let w2570 = psi_dot * w2121;
+    let w2571 = A::mul_sub(w4, w2115, w2570);
+    let w2572 = gamma_dot * w2571;
+    let w2574 = A::neg_mul_add(w20, w2572, w2568);
+    let w2576 = w4 * w2122;
+    let w2577 = A::mul_add(psi_dot, w2114, w2576);
+    let w2578 = gamma_dot * w2577;
+    let w2580 = A::neg_mul_add(w17, w2578, w2574);
+    let w2582 = psi_ddot * w2114;
+    let w2583 = A::mul_add(psi_dot, w2145, w2582);
+    let w2585 = A::neg_mul_add(w24, w2122, w2583);
+    let w2587 = A::mul_add(w4, w2165, w2585);
+    let w2589 = A::neg_mul_add(w20, w2587, w2580);
+    let w2591 = w146 * w1632;
+    let w2592 = A::mul_add(w152, w1622, w2591);
+    let w2594 = A::mul_add(w4, w2176, w2592);
+    let w2596 = A::mul_add(w102, w1628, w2594);
+    let w2598 = A::neg_mul_add(w109, w1635, w2596);
+    let w2601 = w109 * w1632;
+    let w2602 = A::mul_sub(w102, w1622, w2601);
+    let w2604 = A::neg_mul_add(w152, w1628, w2602);
+    let w2606 = A::neg_mul_add(w146, w1635, w2604);
+    let w2608 = A::neg_mul_add(w4, w2178, w2606);
+    let w2609 = w20 * w2608;
+    let w2610 = A::mul_sub(w17, w2598, w2609);
+    let w2612 = w24 * w2279;
+    let w2613 = A::mul_sub(w4, w2310, w2612);
+    let w2615 = A::neg_mul_add(psi_dot, w2326, w2613);
+    let w2617 = A::neg_mul_add(psi_ddot, w2287, w2615);
+    let w2619 = A::mul_add(w17, w2617, w2610);
+    let w2621 = psi_dot * w2287;
+    let w2622 = A::mul_sub(w4, w2279, w2621);
+    let w2623 = gamma_dot * w2622;
+    let w2625 = A::neg_mul_add(w20, w2623, w2619);
+    let w2627 = w4 * w2288;
+    let w2628 = A::mul_add(psi_dot, w2278, w2627);
+    let w2629 = gamma_dot * w2628;
+    let w2631 = A::neg_mul_add(w17, w2629, w2625);
+    let w2633 = psi_ddot * w2278;
+    let w2634 = A::mul_add(psi_dot, w2307, w2633);
+    let w2636 = A::neg_mul_add(w24, w2288, w2634);
+    let w2638 = A::mul_add(w4, w2329, w2636);
+    let w2640 = A::neg_mul_add(w20, w2638, w2631);
+    let w2642 = w146 * w1671;
+    let w2643 = A::mul_add(w152, w1661, w2642);
+    let w2645 = A::mul_add(w4, w2340, w2643);
+    let w2647 = A::mul_add(w102, w1667, w2645);
+    let w2649 = A::neg_mul_add(w109, w1674, w2647);
+    let w2652 = w109 * w1671;
+    let w2653 = A::mul_sub(w102, w1661, w2652);
+    let w2655 = A::neg_mul_add(w152, w1667, w2653);
+    let w2657 = A::neg_mul_add(w146, w1674, w2655);
+    let w2659 = A::neg_mul_add(w4, w2342, w2657);
+    let w2660 = w20 * w2659;
+    let w2661 = A::mul_sub(w17, w2649, w2660);
+    let w2663 = w24 * w2443;
+    let w2664 = A::mul_sub(w4, w2474, w2663);
+    let w2666 = A::neg_mul_add(psi_dot, w2490, w2664);
+    let w2668 = A::neg_mul_add(psi_ddot, w2451, w2666);
+    let w2670 = A::mul_add(w17, w2668, w2661);
+    let w2672 = psi_dot * w2451;
+    let w2673 = A::mul_sub(w4, w2443, w2672);
+    let w2674 = gamma_dot * w2673;
+    let w2676 = A::neg_mul_add(w20, w2674, w2670);
+    let w2678 = w4 * w2452;
+    let w2679 = A::mul_add(psi_dot, w2442, w2678);
+    let w2680 = gamma_dot * w2679;
+    let w2682 = A::neg_mul_add(w17, w2680, w2676);
+    let w2684 = psi_ddot * w2442;
+    let w2685 = A::mul_add(psi_dot, w2471, w2684);
+    let w2687 = A::neg_mul_add(w24, w2452, w2685);
+    let w2689 = A::mul_add(w4, w2493, w2687);
+    let w2691 = A::neg_mul_add(w20, w2689, w2682);
+    let w2693 = w118 * w1964;
+    let w2694 = A::mul_add(w72, w2007, w2693);
+    let w2696 = A::mul_add(w18, w2026, w2694);
+    let w2698 = A::neg_mul_add(w8, w1931, w2696);
+    let w2700 = A::neg_mul_add(w6, w1939, w2698);
+    let w2702 = A::neg_mul_add(w26, w1973, w2700);
+    let w2704 = w118 * w2114;
+    let w2705 = A::mul_add(w72, w2145, w2704);
+    let w2707 = A::mul_add(w18, w2162, w2705);
+    let w2709 = A::neg_mul_add(w8, w2091, w2707);
+    let w2711 = A::neg_mul_add(w6, w2097, w2709);
+    let w2713 = A::neg_mul_add(w26, w2121, w2711);
+    let w2715 = w118 * w2278;
+    let w2716 = A::mul_add(w72, w2307, w2715);
+    let w2718 = A::mul_add(w18, w2326, w2716);
+    let w2720 = A::neg_mul_add(w8, w2255, w2718);
+    let w2722 = A::neg_mul_add(w6, w2263, w2720);
+    let w2724 = A::neg_mul_add(w26, w2287, w2722);
+    let w2726 = w118 * w2442;
+    let w2727 = A::mul_add(w72, w2471, w2726);
+    let w2729 = A::mul_add(w18, w2490, w2727);
+    let w2731 = A::neg_mul_add(w8, w2419, w2729);
+    let w2733 = A::neg_mul_add(w6, w2427, w2731);
+    let w2735 = A::neg_mul_add(w26, w2451, w2733);
+    let w2737 = w22 * w1964;
+    let w2738 = A::mul_sub(w17, w2007, w2737);
+    let w2740 = A::neg_mul_add(w20, w2026, w2738);
+    let w2742 = A::neg_mul_add(w4, w1944, w2740);
+    let w2744 = A::neg_mul_add(w29, w1973, w2742);
+    let w2746 = A::neg_mul_add(w8, w1976, w2744);
+    let w2748 = w22 * w2114;
+    let w2749 = A::mul_sub(w17, w2145, w2748);
+    let w2751 = A::neg_mul_add(w20, w2162, w2749);
+    let w2753 = A::neg_mul_add(w4, w2102, w2751);
+    let w2755 = A::neg_mul_add(w29, w2121, w2753);
+    let w2757 = A::neg_mul_add(w8, w2124, w2755);
+    let w2759 = w22 * w2278;
+    let w2760 = A::mul_sub(w17, w2307, w2759);
+    let w2762 = A::neg_mul_add(w20, w2326, w2760);
+    let w2764 = A::neg_mul_add(w4, w2268, w2762);
+    let w2766 = A::neg_mul_add(w29, w2287, w2764);
+    let w2768 = A::neg_mul_add(w8, w2290, w2766);
+    let w2770 = w22 * w2442;
+    let w2771 = A::mul_sub(w17, w2471, w2770);
+    let w2773 = A::neg_mul_add(w20, w2490, w2771);
+    let w2775 = A::neg_mul_add(w4, w2432, w2773);
+    let w2777 = A::neg_mul_add(w29, w2451, w2775);
+    let w2779 = A::neg_mul_add(w8, w2454, w2777);
+    let w2781 = A::mul_add(w17, w2530, w1931);
+    let w2783 = A::neg_mul_add(w20, w2536, w2781);
+    let w2785 = A::mul_add(w17, w2571, w2091);
+    let w2787 = A::neg_mul_add(w20, w2577, w2785);
+    let w2789 = A::mul_add(w17, w2622, w2255);
+    let w2791 = A::neg_mul_add(w20, w2628, w2789);
+    let w2793 = A::mul_add(w17, w2673, w2419);
+    let w2795 = A::neg_mul_add(w20, w2679, w2793);
+    let w2797 = w8 * w1939;
+    let w2798 = A::mul_sub(w72, w1964, w2797);
+    let w2800 = A::mul_add(w18, w1973, w2798);
+    let w2802 = w8 * w2097;
+    let w2803 = A::mul_sub(w72, w2114, w2802);
+    let w2805 = A::mul_add(w18, w2121, w2803);
+    let w2807 = w8 * w2263;
+    let w2808 = A::mul_sub(w72, w2278, w2807);
+    let w2810 = A::mul_add(w18, w2287, w2808);
+    let w2812 = w8 * w2427;
+    let w2813 = A::mul_sub(w72, w2442, w2812);
+    let w2815 = A::mul_add(w18, w2451, w2813);
+    let w2817 = w20 * w1973;
+    let w2818 = A::mul_sub(w17, w1964, w2817);
+    let w2820 = w20 * w2121;
+    let w2821 = A::mul_sub(w17, w2114, w2820);
+    let w2823 = w20 * w2287;
+    let w2824 = A::mul_sub(w17, w2278, w2823);
+    let w2826 = w20 * w2451;
+    let w2827 = A::mul_sub(w17, w2442, w2826);
+    let w2829 = w18 * w1559;
+    let w2830 = A::mul_add(w72, w1538, w2829);
+    let w2832 = A::neg_mul_add(w8, w1572, w2830);
+    let w2834 = w8 * w1603;
+    let w2835 = A::mul_sub(w18, w1594, w2834);
+    let w2837 = w18 * w1627;
+    let w2838 = A::mul_sub(w72, w1621, w2837);
+    let w2840 = A::neg_mul_add(w8, w1638, w2838);
+    let w2842 = w18 * w1666;
+    let w2843 = A::mul_sub(w72, w1660, w2842);
+    let w2845 = A::neg_mul_add(w8, w1677, w2843);
+    let w2847 = w149 * w1559;
+    let w2848 = A::mul_add(w701, w1538, w2847);
+    let w2850 = A::mul_add(w103, w1572, w2848);
+    let w2852 = w103 * w1603;
+    let w2853 = A::mul_add(w149, w1594, w2852);
+    let w2855 = w149 * w1627;
+    let w2856 = A::mul_sub(w701, w1621, w2855);
+    let w2858 = A::mul_add(w103, w1638, w2856);
+    let w2860 = w149 * w1666;
+    let w2861 = A::mul_sub(w701, w1660, w2860);
+    let w2863 = A::mul_add(w103, w1677, w2861);
+    let w2865 = w155 * w1559;
+    let w2866 = A::mul_add(w706, w1538, w2865);
+    let w2868 = A::mul_add(w110, w1572, w2866);
+    let w2870 = w110 * w1603;
+    let w2871 = A::mul_add(w155, w1594, w2870);
+    let w2873 = w155 * w1627;
+    let w2874 = A::mul_sub(w706, w1621, w2873);
+    let w2876 = A::mul_add(w110, w1638, w2874);
+    let w2878 = w155 * w1666;
+    let w2879 = A::mul_sub(w706, w1660, w2878);
+    let w2881 = A::mul_add(w110, w1677, w2879);
+    *df_dq = [
+        [w518, 0.0, w859, w1044],
+        [0.0, w654, 0.0, 0.0],
+        [w536, 0.0, w875, 0.0],
+        [w554, 0.0, 0.0, w1060],
+    ];
+    *df_dqd = [
+        [w1258, 0.0, w1362, w1416],
+        [0.0, w1320, 0.0, 0.0],
+        [w1276, 0.0, w1374, 0.0],
+        [w1294, 0.0, 0.0, w1428],
+    ];
+    *dja_dq = [
+        [0.0, 0.0, w1477, w1526],
+        [0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, w1478, 0.0],
+        [0.0, 0.0, 0.0, w1527],
+    ];
+    *df_dbase = [
+        [
+            w1589,
+            w2033,
+            w2548,
+            w2702,
+            w2746,
+            w2783,
+            w2800,
+            w2818,
+            w1939,
+            0.0,
+            0.0,
+            0.0,
+            w2832,
+            w2850,
+            w2868,
+        ],
+        [
+            w1616,
+            w2169,
+            w2589,
+            w2713,
+            w2757,
+            w2787,
+            w2805,
+            w2821,
+            w2097,
+            0.0,
+            0.0,
+            0.0,
+            w2835,
+            w2853,
+            w2871,
+        ],
+        [
+            w1655,
+            w2333,
+            w2640,
+            w2724,
+            w2768,
+            w2791,
+            w2810,
+            w2824,
+            w2263,
+            0.0,
+            0.0,
+            0.0,
+            w2840,
+            w2858,
+            w2876,
+        ],
+        [
+            w1694,
+            w2497,
+            w2691,
+            w2735,
+            w2779,
+            w2795,
+            w2815,
+            w2827,
+            w2427,
+            0.0,
+            0.0,
+            0.0,
+            w2845,
+            w2863,
+            w2881,
+        ],
+    ];
+}
 /// The model with its parameters: a [`Dynamics`] evaluated by the emitted code.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Gimbal {
@@ -2115,5 +4104,35 @@ impl Dynamics for Gimbal {
             &mut f,
         );
         lanes::scatter(&j, &f, mass_matrix, bias);
+    }
+    /// The emitted [`derivatives`] (the model's file says `derivatives = true`); `out`'s
+    /// matrices are resized if they do not have the model's shapes (allocating only then).
+    fn derivatives(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        a: &[f64],
+        out: &mut eomgen_runtime::MechanismDerivatives,
+    ) -> bool {
+        let (mut df_dq, mut df_dqd, mut dja_dq) = (
+            [[0.0; DOF]; DOF],
+            [[0.0; DOF]; DOF],
+            [[0.0; DOF]; DOF],
+        );
+        let mut df_dbase = [[0.0; 15]; DOF];
+        derivatives(
+            &self.params,
+            &to_array(q),
+            &to_array(qd),
+            base,
+            &to_array(a),
+            &mut df_dq,
+            &mut df_dqd,
+            &mut dja_dq,
+            &mut df_dbase,
+        );
+        out.set_rows(&df_dq, &df_dqd, &dja_dq, &df_dbase);
+        true
     }
 }

@@ -3,10 +3,12 @@
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
 //! code without allocation; [`GimbalFixed`] implements [`Dynamics`].
+//! [`derivatives`]: their exact first derivatives (the model's file says `derivatives = true`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 517 (CasADi: 519), of which 310 in 155 multiply-adds
 //! - `energies`: 355 (CasADi: 357), of which 216 in 108 multiply-adds
+//! - `derivatives`: 2506 (CasADi: 2651), of which 1666 in 833 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_runtime::fused::Fused;
@@ -19,7 +21,7 @@ pub const MODEL_NAME: &str = "gimbal";
 /// The model file, relative to the repository root.
 pub const MODEL_FILE: &str = "models/gimbal.toml";
 /// Hex SHA-256 of the model file this module was emitted from.
-pub const MODEL_SHA256: &str = "119d4dd998087b2c53ea8a40abc02bf6478d3bcc54cc9adf7e090bdbed19154f";
+pub const MODEL_SHA256: &str = "da5d37de1616110210d405976a31d7a8ae8c352998b39dcae045b89b7774039e";
 /// Number of generalized coordinates: 4.
 pub const DOF: usize = 4;
 /// The generalized coordinates `q`, in order.
@@ -1474,6 +1476,1838 @@ fn energies_with<A: MulAdd>(
         potential: w415,
     }
 }
+/// The exact first derivatives of `f` and `J a` at `(q, q̇)`, the base motion and the vector `a` (CasADi's `jacobian` of the deriver's expressions, docs/ir.md): `df_dq` = `∂f/∂q`, `df_dqd` = `∂f/∂q̇`, `dja_dq` = `∂(J a)/∂q` (`[i][j]`: row `i` by coordinate `j`), `df_dbase` = `∂f/∂base` (by the 15 base inputs in the order of `BaseMotion::to_array`). Runs [`derivatives_fma`] where the CPU has FMA and AVX2, else [`derivatives_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn derivatives(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    a: &[f64; DOF],
+    df_dq: &mut [[f64; DOF]; DOF],
+    df_dqd: &mut [[f64; DOF]; DOF],
+    dja_dq: &mut [[f64; DOF]; DOF],
+    df_dbase: &mut [[f64; 15]; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_runtime::fused::fma_enabled() {
+        return unsafe {
+            derivatives_fma(q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
+        };
+    }
+    derivatives_portable(q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
+}
+/// [`derivatives`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn derivatives_portable(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    a: &[f64; DOF],
+    df_dq: &mut [[f64; DOF]; DOF],
+    df_dqd: &mut [[f64; DOF]; DOF],
+    dja_dq: &mut [[f64; DOF]; DOF],
+    df_dbase: &mut [[f64; 15]; DOF],
+) {
+    derivatives_with::<Unfused>(q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
+}
+/// [`derivatives`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn derivatives_fma(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    a: &[f64; DOF],
+    df_dq: &mut [[f64; DOF]; DOF],
+    df_dqd: &mut [[f64; DOF]; DOF],
+    dja_dq: &mut [[f64; DOF]; DOF],
+    df_dbase: &mut [[f64; 15]; DOF],
+) {
+    derivatives_with::<Fused>(q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
+}
+#[inline(always)]
+fn derivatives_with<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    a: &[f64; DOF],
+    df_dq: &mut [[f64; DOF]; DOF],
+    df_dqd: &mut [[f64; DOF]; DOF],
+    dja_dq: &mut [[f64; DOF]; DOF],
+    df_dbase: &mut [[f64; 15]; DOF],
+) {
+    let [q0, q1, q2, q3] = *q;
+    let [qd0, qd1, qd2, qd3] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let [a0, _, a2, a3] = *a;
+    let (w8, w4) = eomgen_runtime::trig::sin_cos(psi);
+    let w6 = w4 * psi_dot;
+    let w10 = w8 * delta_ddot;
+    let w11 = A::mul_add(delta_dot, w6, w10);
+    let w12 = gamma_ddot - w11;
+    let (w35, w14) = eomgen_runtime::trig::sin_cos(q0);
+    let (w20, w17) = eomgen_runtime::trig::sin_cos(gamma);
+    let w18 = w17 * w4;
+    let w22 = w20 * gamma_dot;
+    let w24 = w8 * psi_dot;
+    let w25 = w17 * w24;
+    let w26 = A::mul_add(w4, w22, w25);
+    let w27 = delta_dot * w26;
+    let w28 = A::mul_sub(w18, delta_ddot, w27);
+    let w29 = w17 * gamma_dot;
+    let w32 = w20 * psi_ddot;
+    let w33 = A::mul_add(psi_dot, w29, w32);
+    let w34 = w28 - w33;
+    let w36 = w34 * w35;
+    let w37 = A::mul_sub(w12, w14, w36);
+    let w40 = A::neg_mul_add(w8, delta_dot, gamma_dot);
+    let w43 = w20 * psi_dot;
+    let w44 = A::mul_sub(w18, delta_dot, w43);
+    let w45 = w44 * w14;
+    let w46 = A::mul_add(w40, w35, w45);
+    let w48 = A::neg_mul_add(qd0, w46, w37);
+    let w52 = w34 * w14;
+    let w53 = A::mul_add(w12, w35, w52);
+    let w55 = w44 * w35;
+    let w56 = A::mul_sub(w40, w14, w55);
+    let w58 = A::mul_add(qd0, w56, w53);
+    let w59 = 0.0002 * w58;
+    let w60 = A::mul_sub(-0.0003, w48, w59);
+    let w65 = 0.0004 * w46;
+    let w71 = A::mul_add(0.01, w56, w65);
+    let w72 = w20 * w4;
+    let w74 = w17 * psi_dot;
+    let w75 = A::mul_add(w72, delta_dot, w74);
+    let w76 = w75 + qd0;
+    let w78 = A::mul_add(0.0002, w76, w71);
+    let w80 = 0.0004 * w56;
+    let w81 = 0.01 * w46;
+    let w82 = w80 - w81;
+    let w83 = w46 * w82;
+    let w84 = A::mul_add(w78, w56, w83);
+    let w86 = 0.012 * w56;
+    let w88 = w86 - w65;
+    let w92 = A::mul_add(0.012, w46, w80);
+    let w94 = A::mul_add(-0.0003, w76, w92);
+    let w95 = w94 * w46;
+    let w96 = A::mul_sub(w56, w88, w95);
+    let w97 = w84 - w96;
+    let w98 = w60 + w97;
+    let (w108, w101) = eomgen_runtime::trig::sin_cos(delta);
+    let w102 = w101 * w4;
+    let w106 = w8 * a_a_x;
+    let w107 = A::mul_sub(w102, a_a_y, w106);
+    let w109 = w108 * w4;
+    let w112 = a_a_z + 9.81;
+    let w114 = A::mul_add(w109, w112, w107);
+    let w117 = w20 * w24;
+    let w118 = A::mul_sub(w4, w29, w117);
+    let w120 = w72 * delta_ddot;
+    let w121 = A::mul_add(delta_dot, w118, w120);
+    let w123 = psi_dot * w22;
+    let w124 = A::mul_sub(w17, psi_ddot, w123);
+    let w125 = w121 + w124;
+    let w128 = 0.15 * w34;
+    let w129 = A::mul_sub(0.02, w125, w128);
+    let w130 = w114 + w129;
+    let w133 = -0.01 * w75;
+    let w134 = A::mul_sub(0.15, w40, w133);
+    let w137 = 0.02 * w40;
+    let w138 = A::mul_sub(-0.01, w44, w137);
+    let w139 = w44 * w138;
+    let w140 = A::mul_sub(w75, w134, w139);
+    let w141 = w130 + w140;
+    let w145 = w101 * w8;
+    let w147 = w108 * w20;
+    let w148 = A::mul_add(w145, w17, w147);
+    let w149 = w148 * a_a_y;
+    let w150 = A::mul_add(w18, a_a_x, w149);
+    let w151 = w108 * w8;
+    let w153 = w101 * w20;
+    let w154 = A::mul_sub(w151, w17, w153);
+    let w156 = A::mul_add(w154, w112, w150);
+    let w158 = -0.01 * w125;
+    let w159 = A::mul_sub(0.15, w12, w158);
+    let w160 = w156 + w159;
+    let w163 = 0.15 * w44;
+    let w164 = A::mul_sub(0.02, w75, w163);
+    let w165 = w75 * w164;
+    let w166 = A::mul_sub(w40, w138, w165);
+    let w167 = w160 + w166;
+    let w168 = w167 * w14;
+    let w169 = A::mul_add(w141, w35, w168);
+    let w172 = A::mul_add(0.045, w48, w169);
+    let w173 = 0.045 * w46;
+    let w178 = 0.004 * w56;
+    let w179 = A::mul_sub(-0.003, w46, w178);
+    let w182 = 0.004 * w46;
+    let w183 = A::mul_add(-0.003, w56, w182);
+    let w184 = w46 * w183;
+    let w185 = A::mul_add(w179, w56, w184);
+    let w186 = A::mul_add(w76, w173, w185);
+    let w187 = w172 + w186;
+    let w191 = w167 * w35;
+    let w192 = A::mul_sub(w141, w14, w191);
+    let w194 = A::neg_mul_add(0.045, w58, w192);
+    let w196 = w179 * w46;
+    let w197 = A::mul_sub(w56, w183, w196);
+    let w198 = 0.045 * w56;
+    let w200 = A::mul_add(w76, w198, w197);
+    let w201 = w194 + w200;
+    let w202 = -0.0036 * w201;
+    let w203 = A::mul_add(0.0048, w187, w202);
+    let w204 = w98 - w203;
+    let (w206, w213) = eomgen_runtime::trig::sin_cos(q3);
+    let w211 = w206 * w46;
+    let w214 = w213 * w58;
+    let w215 = A::mul_sub(qd3, w211, w214);
+    let w216 = 1.3e-5 * w215;
+    let w217 = A::mul_add(1e-7, w48, w216);
+    let w220 = w213 * w46;
+    let w221 = qd3 * w220;
+    let w222 = A::mul_add(w206, w58, w221);
+    let w224 = A::mul_add(-1e-7, w222, w217);
+    let w226 = w46 + qd3;
+    let w229 = w206 * w76;
+    let w230 = A::mul_add(w213, w56, w229);
+    let w231 = 1e-7 * w230;
+    let w232 = A::mul_add(2.2e-5, w226, w231);
+    let w235 = w206 * w56;
+    let w236 = A::mul_sub(w213, w76, w235);
+    let w238 = A::mul_add(2e-7, w236, w232);
+    let w240 = 2.2e-5 * w56;
+    let w242 = A::neg_mul_add(1e-7, w220, w240);
+    let w244 = A::mul_add(2e-7, w211, w242);
+    let w245 = w236 * w244;
+    let w246 = A::mul_add(w238, w211, w245);
+    let w247 = 2e-7 * w226;
+    let w248 = -1e-7 * w230;
+    let w249 = w247 + w248;
+    let w250 = 1.3e-5 * w236;
+    let w251 = w249 + w250;
+    let w253 = 2e-7 * w56;
+    let w255 = A::neg_mul_add(-1e-7, w220, w253);
+    let w257 = A::mul_add(1.3e-5, w211, w255);
+    let w258 = w226 * w257;
+    let w259 = A::mul_add(w251, w56, w258);
+    let w260 = w246 - w259;
+    let w261 = w224 + w260;
+    let w266 = 0.0003 * w222;
+    let w267 = A::mul_sub(-0.0002, w215, w266);
+    let w268 = w192 + w267;
+    let w269 = 0.0003 * w56;
+    let w272 = A::mul_add(0.07, w220, w269);
+    let w274 = 0.0003 * w226;
+    let w275 = 0.07 * w230;
+    let w276 = w274 - w275;
+    let w277 = w276 * w220;
+    let w278 = A::mul_sub(w230, w272, w277);
+    let w279 = 0.07 * w236;
+    let w281 = A::neg_mul_add(-0.0002, w226, w279);
+    let w284 = -0.0002 * w56;
+    let w285 = A::mul_sub(0.07, w211, w284);
+    let w286 = w236 * w285;
+    let w287 = A::mul_add(w281, w211, w286);
+    let w288 = w278 - w287;
+    let w289 = w268 + w288;
+    let w294 = 0.07 * w215;
+    let w295 = A::mul_sub(0.0003, w48, w294);
+    let w296 = A::mul_add(w206, w169, w295);
+    let w298 = w226 * w285;
+    let w299 = A::mul_add(w281, w56, w298);
+    let w301 = 0.0003 * w236;
+    let w302 = A::mul_sub(-0.0002, w230, w301);
+    let w305 = 0.0003 * w211;
+    let w306 = A::mul_add(-0.0002, w220, w305);
+    let w307 = w230 * w306;
+    let w308 = A::mul_add(w302, w220, w307);
+    let w309 = w299 + w308;
+    let w310 = w296 + w309;
+    let w311 = 0.008400000000000001 * w310;
+    let w312 = A::mul_sub(-2.4e-5, w289, w311);
+    let w313 = w261 + w312;
+    let w316 = -1e-7 * w215;
+    let w317 = A::mul_add(2e-7, w48, w316);
+    let w319 = A::mul_add(1.3e-5, w222, w317);
+    let w320 = 1e-7 * w226;
+    let w321 = 1.3e-5 * w230;
+    let w322 = w320 + w321;
+    let w323 = -1e-7 * w236;
+    let w324 = w322 + w323;
+    let w326 = 1e-7 * w56;
+    let w328 = A::neg_mul_add(1.3e-5, w220, w326);
+    let w330 = A::mul_add(-1e-7, w211, w328);
+    let w331 = w226 * w330;
+    let w332 = A::mul_add(w324, w56, w331);
+    let w334 = w238 * w220;
+    let w335 = A::mul_sub(w230, w244, w334);
+    let w336 = w332 - w335;
+    let w337 = w319 + w336;
+    let w339 = -0.0002 * w48;
+    let w340 = A::mul_sub(0.07, w222, w339);
+    let w342 = A::neg_mul_add(w213, w169, w340);
+    let w344 = w236 * w306;
+    let w345 = A::mul_sub(w302, w211, w344);
+    let w347 = w226 * w272;
+    let w348 = A::mul_add(w276, w56, w347);
+    let w349 = w345 - w348;
+    let w350 = w342 + w349;
+    let w353 = 3.5999999999999994e-5 * w289;
+    let w354 = A::mul_sub(0.008400000000000001, w350, w353);
+    let w355 = w337 + w354;
+    let w356 = w213 * w355;
+    let w357 = A::mul_add(w206, w313, w356);
+    let w358 = w204 + w357;
+    let (w360, w367) = eomgen_runtime::trig::sin_cos(q2);
+    let w365 = w360 * w46;
+    let w368 = w367 * w58;
+    let w369 = A::mul_sub(qd2, w365, w368);
+    let w370 = 0.003 * w369;
+    let w371 = A::mul_add(-0.00015, w48, w370);
+    let w374 = w367 * w46;
+    let w375 = qd2 * w374;
+    let w376 = A::mul_add(w360, w58, w375);
+    let w378 = A::mul_add(0.00025, w376, w371);
+    let w379 = w46 + qd2;
+    let w380 = 0.004 * w379;
+    let w382 = w360 * w76;
+    let w383 = A::mul_add(w367, w56, w382);
+    let w385 = A::mul_add(-0.00015, w383, w380);
+    let w388 = w360 * w56;
+    let w389 = A::mul_sub(w367, w76, w388);
+    let w391 = A::mul_add(0.0001, w389, w385);
+    let w395 = A::neg_mul_add(-0.00015, w374, w178);
+    let w397 = A::mul_add(0.0001, w365, w395);
+    let w398 = w389 * w397;
+    let w399 = A::mul_add(w391, w365, w398);
+    let w400 = 0.0001 * w379;
+    let w401 = 0.00025 * w383;
+    let w402 = w400 + w401;
+    let w405 = A::mul_add(0.005, w389, w402);
+    let w407 = 0.0001 * w56;
+    let w409 = A::neg_mul_add(0.00025, w374, w407);
+    let w411 = A::mul_add(0.005, w365, w409);
+    let w412 = w379 * w411;
+    let w413 = A::mul_add(w405, w56, w412);
+    let w414 = w399 - w413;
+    let w415 = w378 + w414;
+    let w419 = 0.012 * w376;
+    let w420 = A::mul_sub(-0.004, w369, w419);
+    let w421 = w192 + w420;
+    let w424 = A::mul_add(0.002, w374, w86);
+    let w426 = 0.012 * w379;
+    let w427 = 0.002 * w383;
+    let w428 = w426 - w427;
+    let w429 = w428 * w374;
+    let w430 = A::mul_sub(w383, w424, w429);
+    let w431 = 0.002 * w389;
+    let w433 = A::neg_mul_add(-0.004, w379, w431);
+    let w436 = -0.004 * w56;
+    let w437 = A::mul_sub(0.002, w365, w436);
+    let w438 = w389 * w437;
+    let w439 = A::mul_add(w433, w365, w438);
+    let w440 = w430 - w439;
+    let w441 = w421 + w440;
+    let w446 = 0.002 * w369;
+    let w447 = A::mul_sub(0.012, w48, w446);
+    let w448 = A::mul_add(w360, w169, w447);
+    let w450 = w379 * w437;
+    let w451 = A::mul_add(w433, w56, w450);
+    let w453 = 0.012 * w389;
+    let w454 = A::mul_sub(-0.004, w383, w453);
+    let w457 = 0.012 * w365;
+    let w458 = A::mul_add(-0.004, w374, w457);
+    let w459 = w383 * w458;
+    let w460 = A::mul_add(w454, w374, w459);
+    let w461 = w451 + w460;
+    let w462 = w448 + w461;
+    let w463 = 0.0016 * w462;
+    let w464 = A::mul_sub(-0.0032, w441, w463);
+    let w465 = w415 + w464;
+    let w468 = 0.00025 * w369;
+    let w469 = A::mul_add(0.0001, w48, w468);
+    let w471 = A::mul_add(0.005, w376, w469);
+    let w472 = -0.00015 * w379;
+    let w474 = A::mul_add(0.003, w383, w472);
+    let w475 = 0.00025 * w389;
+    let w476 = w474 + w475;
+    let w478 = -0.00015 * w56;
+    let w480 = A::neg_mul_add(0.003, w374, w478);
+    let w482 = A::mul_add(0.00025, w365, w480);
+    let w483 = w379 * w482;
+    let w484 = A::mul_add(w476, w56, w483);
+    let w486 = w391 * w374;
+    let w487 = A::mul_sub(w383, w397, w486);
+    let w488 = w484 - w487;
+    let w489 = w471 + w488;
+    let w491 = -0.004 * w48;
+    let w492 = A::mul_sub(0.002, w376, w491);
+    let w494 = A::neg_mul_add(w367, w169, w492);
+    let w496 = w389 * w458;
+    let w497 = A::mul_sub(w454, w365, w496);
+    let w499 = w379 * w424;
+    let w500 = A::mul_add(w428, w56, w499);
+    let w501 = w497 - w500;
+    let w502 = w494 + w501;
+    let w505 = 0.009600000000000001 * w441;
+    let w506 = A::mul_sub(0.0016, w502, w505);
+    let w507 = w489 + w506;
+    let w508 = w367 * w507;
+    let w509 = A::mul_add(w360, w465, w508);
+    let w510 = w358 + w509;
+    let w511 = -w510;
+    let w513 = -0.00015 * w369;
+    let w514 = A::mul_add(0.004, w48, w513);
+    let w516 = A::mul_add(0.0001, w376, w514);
+    let w518 = w405 * w374;
+    let w519 = A::mul_sub(w383, w411, w518);
+    let w521 = w389 * w482;
+    let w522 = A::mul_add(w476, w365, w521);
+    let w523 = w519 - w522;
+    let w524 = w516 + w523;
+    let w526 = -0.0032 * w502;
+    let w527 = A::mul_sub(0.009600000000000001, w462, w526);
+    let w528 = w524 + w527;
+    let w529 = -w528;
+    let w531 = 1e-7 * w215;
+    let w532 = A::mul_add(2.2e-5, w48, w531);
+    let w534 = A::mul_add(2e-7, w222, w532);
+    let w536 = w251 * w220;
+    let w537 = A::mul_sub(w230, w257, w536);
+    let w539 = w236 * w330;
+    let w540 = A::mul_add(w324, w211, w539);
+    let w541 = w537 - w540;
+    let w542 = w534 + w541;
+    let w544 = -2.4e-5 * w350;
+    let w545 = A::mul_sub(3.5999999999999994e-5, w310, w544);
+    let w546 = w542 + w545;
+    let w547 = -w546;
+    let (w551, w549) = eomgen_runtime::trig::sin_cos(q1);
+    let w552 = w34 * w551;
+    let w553 = A::mul_sub(w12, w549, w552);
+    let w556 = w44 * w549;
+    let w557 = A::mul_add(w40, w551, w556);
+    let w559 = A::neg_mul_add(qd1, w557, w553);
+    let w563 = w34 * w549;
+    let w564 = A::mul_add(w12, w551, w563);
+    let w566 = w44 * w551;
+    let w567 = A::mul_sub(w40, w549, w566);
+    let w569 = A::mul_add(qd1, w567, w564);
+    let w570 = 1.5e-7 * w569;
+    let w571 = A::mul_sub(-1e-7, w559, w570);
+    let w575 = 2e-7 * w557;
+    let w580 = 1.6e-5 * w567;
+    let w581 = w575 + w580;
+    let w582 = w75 + qd1;
+    let w584 = A::mul_add(1.5e-7, w582, w581);
+    let w586 = 2e-7 * w567;
+    let w587 = 1.6e-5 * w557;
+    let w588 = w586 - w587;
+    let w589 = w557 * w588;
+    let w590 = A::mul_add(w584, w567, w589);
+    let w593 = w580 - w575;
+    let w597 = w587 + w586;
+    let w599 = A::mul_add(-1e-7, w582, w597);
+    let w600 = w599 * w557;
+    let w601 = A::mul_sub(w567, w593, w600);
+    let w602 = w590 - w601;
+    let w603 = w571 + w602;
+    let w606 = w167 * w549;
+    let w607 = A::mul_add(w141, w551, w606);
+    let w610 = A::mul_add(-0.06, w559, w607);
+    let w611 = -0.06 * w557;
+    let w616 = 0.0005 * w567;
+    let w617 = A::mul_sub(-0.0004, w557, w616);
+    let w620 = 0.0005 * w557;
+    let w621 = A::mul_add(-0.0004, w567, w620);
+    let w622 = w557 * w621;
+    let w623 = A::mul_add(w617, w567, w622);
+    let w624 = A::mul_add(w582, w611, w623);
+    let w625 = w610 + w624;
+    let w629 = w167 * w551;
+    let w630 = A::mul_sub(w141, w549, w629);
+    let w632 = A::neg_mul_add(-0.06, w569, w630);
+    let w634 = w617 * w557;
+    let w635 = A::mul_sub(w567, w621, w634);
+    let w636 = -0.06 * w567;
+    let w638 = A::mul_add(w582, w636, w635);
+    let w639 = w632 + w638;
+    let w640 = -6e-5 * w639;
+    let w641 = A::mul_add(7.5e-5, w625, w640);
+    let w642 = w603 - w641;
+    let w643 = -w642;
+    let w656 = w360 * w125;
+    let w657 = A::mul_add(w367, w48, w656);
+    let w659 = A::mul_add(w389, qd2, w657);
+    let w660 = 0.003 * w659;
+    let w661 = A::mul_add(-0.00015, w58, w660);
+    let w663 = w360 * w48;
+    let w664 = A::mul_sub(w367, w125, w663);
+    let w666 = A::neg_mul_add(w383, qd2, w664);
+    let w667 = 0.00025 * w666;
+    let w668 = w661 + w667;
+    let w669 = w389 * w391;
+    let w671 = A::neg_mul_add(w379, w405, w669);
+    let w672 = w668 + w671;
+    let w677 = 0.012 * w666;
+    let w678 = A::mul_sub(-0.004, w659, w677);
+    let w679 = w169 + w678;
+    let w681 = w389 * w433;
+    let w682 = A::mul_sub(w383, w428, w681);
+    let w683 = w679 + w682;
+    let w688 = w108 * w17;
+    let w689 = A::mul_sub(w145, w20, w688);
+    let w690 = w689 * a_a_y;
+    let w691 = A::mul_add(w72, a_a_x, w690);
+    let w693 = w101 * w17;
+    let w694 = A::mul_add(w151, w20, w693);
+    let w696 = A::mul_add(w694, w112, w691);
+    let w698 = 0.02 * w12;
+    let w699 = A::mul_sub(-0.01, w34, w698);
+    let w700 = w696 + w699;
+    let w702 = w40 * w134;
+    let w703 = A::mul_sub(w44, w164, w702);
+    let w704 = w700 + w703;
+    let w709 = w360 * w192;
+    let w710 = A::mul_sub(w367, w704, w709);
+    let w712 = 0.002 * w659;
+    let w713 = A::mul_sub(0.012, w58, w712);
+    let w714 = w710 + w713;
+    let w716 = w383 * w454;
+    let w717 = A::mul_sub(w379, w433, w716);
+    let w718 = w714 + w717;
+    let w719 = 0.0016 * w718;
+    let w720 = A::mul_sub(-0.0032, w683, w719);
+    let w721 = w672 + w720;
+    let w740 = 0.00025 * w659;
+    let w741 = A::mul_sub(0.003, w666, w740);
+    let w742 = -0.00015 * w389;
+    let w743 = 0.0001 * w383;
+    let w744 = w742 - w743;
+    let w746 = w391 * w383;
+    let w747 = A::mul_sub(w389, w744, w746);
+    let w749 = 0.005 * w383;
+    let w750 = w475 - w749;
+    let w752 = A::neg_mul_add(w379, w750, w747);
+    let w753 = w741 + w752;
+    let w755 = 0.012 * w659;
+    let w756 = A::mul_add(-0.004, w666, w755);
+    let w759 = w383 * w431;
+    let w760 = A::mul_sub(w428, w389, w759);
+    let w763 = w389 * w427;
+    let w764 = A::mul_add(w433, w383, w763);
+    let w765 = w760 + w764;
+    let w766 = w756 + w765;
+    let w769 = w192 * w367;
+    let w770 = A::mul_add(w704, w360, w769);
+    let w771 = 0.002 * w666;
+    let w772 = w770 + w771;
+    let w774 = w454 * w389;
+    let w776 = 0.012 * w383;
+    let w777 = A::mul_add(-0.004, w389, w776);
+    let w779 = A::mul_add(w383, w777, w774);
+    let w780 = A::mul_add(w379, w427, w779);
+    let w781 = w772 + w780;
+    let w782 = 0.0016 * w781;
+    let w783 = A::mul_add(-0.0032, w766, w782);
+    let w784 = w753 + w783;
+    let w785 = w360 * w784;
+    let w786 = A::mul_add(w721, w367, w785);
+    let w789 = A::neg_mul_add(0.005, w659, w667);
+    let w790 = 0.003 * w389;
+    let w792 = w790 - w401;
+    let w796 = A::mul_add(w383, w744, w669);
+    let w797 = A::mul_sub(w379, w792, w796);
+    let w798 = w789 + w797;
+    let w803 = w710 - w712;
+    let w806 = A::mul_sub(w389, w777, w716);
+    let w808 = A::mul_add(w379, w431, w806);
+    let w809 = w803 + w808;
+    let w811 = 0.009600000000000001 * w766;
+    let w812 = A::mul_sub(0.0016, w809, w811);
+    let w813 = w798 + w812;
+    let w817 = A::mul_add(0.0001, w58, w740);
+    let w819 = A::mul_add(0.005, w666, w817);
+    let w822 = A::mul_sub(w379, w476, w746);
+    let w823 = w819 + w822;
+    let w829 = A::neg_mul_add(-0.004, w58, w771);
+    let w830 = w770 + w829;
+    let w833 = A::neg_mul_add(w379, w428, w774);
+    let w834 = w830 + w833;
+    let w836 = 0.009600000000000001 * w683;
+    let w837 = A::mul_sub(0.0016, w834, w836);
+    let w838 = w823 + w837;
+    let w839 = w838 * w360;
+    let w840 = A::mul_sub(w367, w813, w839);
+    let w841 = w786 + w840;
+    let w842 = -w841;
+    let w844 = 0.0001 * w659;
+    let w845 = A::mul_sub(-0.00015, w666, w844);
+    let w847 = w383 * w750;
+    let w848 = A::mul_add(w405, w389, w847);
+    let w850 = w476 * w383;
+    let w851 = A::mul_sub(w389, w792, w850);
+    let w852 = w848 - w851;
+    let w853 = w845 + w852;
+    let w855 = -0.0032 * w809;
+    let w856 = A::mul_add(0.009600000000000001, w781, w855);
+    let w857 = w853 - w856;
+    let w858 = -w857;
+    let w861 = w206 * w125;
+    let w862 = A::mul_add(w213, w48, w861);
+    let w864 = A::mul_add(w236, qd3, w862);
+    let w865 = 1.3e-5 * w864;
+    let w866 = A::mul_add(1e-7, w58, w865);
+    let w868 = w206 * w48;
+    let w869 = A::mul_sub(w213, w125, w868);
+    let w871 = A::neg_mul_add(w230, qd3, w869);
+    let w872 = -1e-7 * w871;
+    let w873 = w866 + w872;
+    let w874 = w236 * w238;
+    let w876 = A::neg_mul_add(w226, w251, w874);
+    let w877 = w873 + w876;
+    let w879 = 0.0003 * w871;
+    let w880 = A::mul_sub(-0.0002, w864, w879);
+    let w881 = w169 + w880;
+    let w883 = w236 * w281;
+    let w884 = A::mul_sub(w230, w276, w883);
+    let w885 = w881 + w884;
+    let w888 = w206 * w192;
+    let w889 = A::mul_sub(w213, w704, w888);
+    let w891 = 0.07 * w864;
+    let w892 = A::mul_sub(0.0003, w58, w891);
+    let w893 = w889 + w892;
+    let w895 = w230 * w302;
+    let w896 = A::mul_sub(w226, w281, w895);
+    let w897 = w893 + w896;
+    let w898 = 0.008400000000000001 * w897;
+    let w899 = A::mul_sub(-2.4e-5, w885, w898);
+    let w900 = w877 + w899;
+    let w910 = 1.3e-5 * w871;
+    let w919 = -1e-7 * w864;
+    let w920 = w910 - w919;
+    let w921 = 1e-7 * w236;
+    let w922 = 2e-7 * w230;
+    let w923 = w921 - w922;
+    let w925 = w238 * w230;
+    let w926 = A::mul_sub(w236, w923, w925);
+    let w929 = w323 - w321;
+    let w931 = A::neg_mul_add(w226, w929, w926);
+    let w932 = w920 + w931;
+    let w934 = 0.0003 * w864;
+    let w935 = A::mul_add(-0.0002, w871, w934);
+    let w938 = w230 * w279;
+    let w939 = A::mul_sub(w276, w236, w938);
+    let w942 = w236 * w275;
+    let w943 = A::mul_add(w281, w230, w942);
+    let w944 = w939 + w943;
+    let w945 = w935 + w944;
+    let w948 = w192 * w213;
+    let w949 = A::mul_add(w704, w206, w948);
+    let w950 = 0.07 * w871;
+    let w951 = w949 + w950;
+    let w953 = w302 * w236;
+    let w955 = 0.0003 * w230;
+    let w956 = A::mul_add(-0.0002, w236, w955);
+    let w958 = A::mul_add(w230, w956, w953);
+    let w959 = A::mul_add(w226, w275, w958);
+    let w960 = w951 + w959;
+    let w961 = 0.008400000000000001 * w960;
+    let w962 = A::mul_add(-2.4e-5, w945, w961);
+    let w963 = w932 + w962;
+    let w964 = w206 * w963;
+    let w965 = A::mul_add(w900, w213, w964);
+    let w968 = w872 - w865;
+    let w971 = w250 - w248;
+    let w975 = A::mul_add(w230, w923, w874);
+    let w976 = A::mul_sub(w226, w971, w975);
+    let w977 = w968 + w976;
+    let w982 = w889 - w891;
+    let w985 = A::mul_sub(w236, w956, w895);
+    let w987 = A::mul_add(w226, w279, w985);
+    let w988 = w982 + w987;
+    let w990 = 3.5999999999999994e-5 * w945;
+    let w991 = A::mul_sub(0.008400000000000001, w988, w990);
+    let w992 = w977 + w991;
+    let w996 = A::mul_add(2e-7, w58, w919);
+    let w998 = w996 + w910;
+    let w1001 = A::mul_sub(w226, w324, w925);
+    let w1002 = w998 + w1001;
+    let w1008 = A::neg_mul_add(-0.0002, w58, w950);
+    let w1009 = w949 + w1008;
+    let w1012 = A::neg_mul_add(w226, w276, w953);
+    let w1013 = w1009 + w1012;
+    let w1015 = 3.5999999999999994e-5 * w885;
+    let w1016 = A::mul_sub(0.008400000000000001, w1013, w1015);
+    let w1017 = w1002 + w1016;
+    let w1018 = w1017 * w206;
+    let w1019 = A::mul_sub(w213, w992, w1018);
+    let w1020 = w965 + w1019;
+    let w1021 = -w1020;
+    let w1023 = 2e-7 * w864;
+    let w1024 = A::mul_sub(1e-7, w871, w1023);
+    let w1026 = w230 * w929;
+    let w1027 = A::mul_add(w251, w236, w1026);
+    let w1029 = w324 * w230;
+    let w1030 = A::mul_sub(w236, w971, w1029);
+    let w1031 = w1027 - w1030;
+    let w1032 = w1024 + w1031;
+    let w1034 = -2.4e-5 * w988;
+    let w1035 = A::mul_add(3.5999999999999994e-5, w960, w1034);
+    let w1036 = w1032 - w1035;
+    let w1037 = -w1036;
+    let w1038 = -0.0003 * w56;
+    let w1039 = 0.0002 * w46;
+    let w1040 = w1038 - w1039;
+    let w1041 = w1039 - w1038;
+    let w1042 = w1040 + w1041;
+    let w1045 = A::neg_mul_add(-0.003, w76, w198);
+    let w1047 = A::mul_add(0.003, w76, w1045);
+    let w1048 = w1047 - w198;
+    let w1051 = 0.004 * w76;
+    let w1052 = w1051 - w173;
+    let w1053 = w1052 + w1051;
+    let w1054 = w173 + w1053;
+    let w1055 = -0.0036 * w1054;
+    let w1056 = A::mul_add(0.0048, w1048, w1055);
+    let w1057 = w1042 + w1056;
+    let w1061 = A::mul_sub(qd3, w213, w220);
+    let w1063 = A::mul_add(1.3e-5, w1061, w326);
+    let w1066 = A::neg_mul_add(qd3, w206, w211);
+    let w1068 = A::mul_add(-1e-7, w1066, w1063);
+    let w1069 = w238 * w213;
+    let w1070 = 1e-7 * w206;
+    let w1071 = 2e-7 * w213;
+    let w1072 = w1070 + w1071;
+    let w1074 = A::mul_add(w236, w1072, w1069);
+    let w1075 = -1e-7 * w206;
+    let w1076 = 1.3e-5 * w213;
+    let w1077 = w1075 + w1076;
+    let w1079 = A::neg_mul_add(w226, w1077, w1074);
+    let w1080 = w1068 + w1079;
+    let w1082 = 0.0003 * w1066;
+    let w1083 = A::mul_sub(-0.0002, w1061, w1082);
+    let w1085 = 0.07 * w206;
+    let w1086 = w230 * w1085;
+    let w1087 = A::mul_sub(w276, w206, w1086);
+    let w1089 = 0.07 * w213;
+    let w1090 = w236 * w1089;
+    let w1091 = A::mul_add(w281, w213, w1090);
+    let w1092 = w1087 - w1091;
+    let w1093 = w1083 + w1092;
+    let w1097 = A::neg_mul_add(0.07, w1061, w269);
+    let w1101 = 0.0003 * w213;
+    let w1102 = A::mul_sub(-0.0002, w206, w1101);
+    let w1103 = w230 * w1102;
+    let w1104 = A::mul_add(w302, w206, w1103);
+    let w1105 = A::mul_sub(w226, w1089, w1104);
+    let w1106 = w1097 + w1105;
+    let w1107 = 0.008400000000000001 * w1106;
+    let w1108 = A::mul_sub(-2.4e-5, w1093, w1107);
+    let w1109 = w1080 + w1108;
+    let w1113 = A::mul_add(-1e-7, w1061, w253);
+    let w1115 = A::mul_add(1.3e-5, w1066, w1113);
+    let w1116 = 1.3e-5 * w206;
+    let w1117 = -1e-7 * w213;
+    let w1118 = w1116 + w1117;
+    let w1120 = w238 * w206;
+    let w1122 = A::mul_add(w230, w1072, w1120);
+    let w1123 = A::mul_sub(w226, w1118, w1122);
+    let w1124 = w1115 + w1123;
+    let w1127 = A::mul_sub(0.07, w1066, w284);
+    let w1129 = w236 * w1102;
+    let w1130 = A::mul_add(w302, w213, w1129);
+    let w1132 = A::mul_add(w226, w1085, w1130);
+    let w1133 = w1127 + w1132;
+    let w1135 = 3.5999999999999994e-5 * w1093;
+    let w1136 = A::mul_sub(0.008400000000000001, w1133, w1135);
+    let w1137 = w1124 + w1136;
+    let w1138 = w213 * w1137;
+    let w1139 = A::mul_add(w206, w1109, w1138);
+    let w1140 = w1057 + w1139;
+    let w1144 = A::mul_sub(qd2, w367, w374);
+    let w1146 = A::mul_add(0.003, w1144, w478);
+    let w1149 = A::neg_mul_add(qd2, w360, w365);
+    let w1151 = A::mul_add(0.00025, w1149, w1146);
+    let w1152 = w391 * w367;
+    let w1153 = -0.00015 * w360;
+    let w1154 = 0.0001 * w367;
+    let w1155 = w1153 + w1154;
+    let w1157 = A::mul_add(w389, w1155, w1152);
+    let w1158 = 0.00025 * w360;
+    let w1159 = 0.005 * w367;
+    let w1160 = w1158 + w1159;
+    let w1162 = A::neg_mul_add(w379, w1160, w1157);
+    let w1163 = w1151 + w1162;
+    let w1165 = 0.012 * w1149;
+    let w1166 = A::mul_sub(-0.004, w1144, w1165);
+    let w1168 = 0.002 * w360;
+    let w1169 = w383 * w1168;
+    let w1170 = A::mul_sub(w428, w360, w1169);
+    let w1172 = 0.002 * w367;
+    let w1173 = w389 * w1172;
+    let w1174 = A::mul_add(w433, w367, w1173);
+    let w1175 = w1170 - w1174;
+    let w1176 = w1166 + w1175;
+    let w1180 = A::neg_mul_add(0.002, w1144, w86);
+    let w1184 = 0.012 * w367;
+    let w1185 = A::mul_sub(-0.004, w360, w1184);
+    let w1186 = w383 * w1185;
+    let w1187 = A::mul_add(w454, w360, w1186);
+    let w1188 = A::mul_sub(w379, w1172, w1187);
+    let w1189 = w1180 + w1188;
+    let w1190 = 0.0016 * w1189;
+    let w1191 = A::mul_sub(-0.0032, w1176, w1190);
+    let w1192 = w1163 + w1191;
+    let w1196 = A::mul_add(0.00025, w1144, w407);
+    let w1198 = A::mul_add(0.005, w1149, w1196);
+    let w1199 = 0.003 * w360;
+    let w1200 = 0.00025 * w367;
+    let w1201 = w1199 + w1200;
+    let w1203 = w391 * w360;
+    let w1205 = A::mul_add(w383, w1155, w1203);
+    let w1206 = A::mul_sub(w379, w1201, w1205);
+    let w1207 = w1198 + w1206;
+    let w1210 = A::mul_sub(0.002, w1149, w436);
+    let w1212 = w389 * w1185;
+    let w1213 = A::mul_add(w454, w367, w1212);
+    let w1215 = A::mul_add(w379, w1168, w1213);
+    let w1216 = w1210 + w1215;
+    let w1218 = 0.009600000000000001 * w1176;
+    let w1219 = A::mul_sub(0.0016, w1216, w1218);
+    let w1220 = w1207 + w1219;
+    let w1221 = w367 * w1220;
+    let w1222 = A::mul_add(w360, w1192, w1221);
+    let w1223 = w1140 + w1222;
+    let w1224 = -w1223;
+    let w1226 = A::mul_add(-0.00015, w1144, w178);
+    let w1228 = A::mul_add(0.0001, w1149, w1226);
+    let w1229 = w405 * w360;
+    let w1231 = A::mul_add(w383, w1160, w1229);
+    let w1232 = w476 * w367;
+    let w1234 = A::mul_add(w389, w1201, w1232);
+    let w1235 = w1231 - w1234;
+    let w1236 = w1228 + w1235;
+    let w1238 = -0.0032 * w1216;
+    let w1239 = A::mul_sub(0.009600000000000001, w1189, w1238);
+    let w1240 = w1236 + w1239;
+    let w1241 = -w1240;
+    let w1244 = A::mul_add(1e-7, w1061, w240);
+    let w1246 = A::mul_add(2e-7, w1066, w1244);
+    let w1247 = w251 * w206;
+    let w1249 = A::mul_add(w230, w1077, w1247);
+    let w1250 = w324 * w213;
+    let w1252 = A::mul_add(w236, w1118, w1250);
+    let w1253 = w1249 - w1252;
+    let w1254 = w1246 + w1253;
+    let w1256 = -2.4e-5 * w1133;
+    let w1257 = A::mul_sub(3.5999999999999994e-5, w1106, w1256);
+    let w1258 = w1254 + w1257;
+    let w1259 = -w1258;
+    let w1260 = -1e-7 * w567;
+    let w1261 = 1.5e-7 * w557;
+    let w1262 = w1260 - w1261;
+    let w1263 = w1261 - w1260;
+    let w1264 = w1262 + w1263;
+    let w1267 = A::neg_mul_add(-0.0004, w582, w636);
+    let w1269 = A::mul_add(0.0004, w582, w1267);
+    let w1270 = w1269 - w636;
+    let w1273 = 0.0005 * w582;
+    let w1274 = w1273 - w611;
+    let w1275 = w1274 + w1273;
+    let w1276 = w611 + w1275;
+    let w1277 = -6e-5 * w1276;
+    let w1278 = A::mul_add(7.5e-5, w1270, w1277);
+    let w1279 = w1264 + w1278;
+    let w1280 = -w1279;
+    let w1283 = 0.004 * w389;
+    let w1284 = w405 + w400;
+    let w1285 = w1283 - w1284;
+    let w1286 = w792 + w1285;
+    let w1290 = w776 - w1283;
+    let w1291 = w777 + w1290;
+    let w1293 = w433 + w380;
+    let w1294 = w1293 - w431;
+    let w1295 = 0.0016 * w1294;
+    let w1296 = A::mul_sub(-0.0032, w1291, w1295);
+    let w1297 = w1286 + w1296;
+    let w1301 = w476 + w472;
+    let w1303 = A::neg_mul_add(0.004, w383, w1301);
+    let w1304 = w750 + w1303;
+    let w1305 = w428 + w426;
+    let w1306 = w427 + w1305;
+    let w1308 = 0.009600000000000001 * w1291;
+    let w1309 = A::mul_add(0.0016, w1306, w1308);
+    let w1310 = w1304 - w1309;
+    let w1311 = w367 * w1310;
+    let w1312 = A::mul_add(w360, w1297, w1311);
+    let w1313 = -w1312;
+    let w1317 = w743 - w742;
+    let w1318 = w744 + w1317;
+    let w1320 = -0.0032 * w1306;
+    let w1321 = A::mul_add(0.009600000000000001, w1294, w1320);
+    let w1322 = w1318 + w1321;
+    let w1323 = -w1322;
+    let w1326 = w251 + w247;
+    let w1327 = A::mul_sub(2.2e-5, w236, w1326);
+    let w1328 = w971 + w1327;
+    let w1333 = A::neg_mul_add(0.0002, w236, w955);
+    let w1334 = w956 + w1333;
+    let w1337 = A::mul_add(0.0002, w226, w281);
+    let w1338 = w1337 - w279;
+    let w1339 = 0.008400000000000001 * w1338;
+    let w1340 = A::mul_sub(-2.4e-5, w1334, w1339);
+    let w1341 = w1328 + w1340;
+    let w1344 = w324 + w320;
+    let w1346 = A::neg_mul_add(2.2e-5, w230, w1344);
+    let w1347 = w929 + w1346;
+    let w1348 = w276 + w274;
+    let w1349 = w275 + w1348;
+    let w1351 = 3.5999999999999994e-5 * w1334;
+    let w1352 = A::mul_add(0.008400000000000001, w1349, w1351);
+    let w1353 = w1347 - w1352;
+    let w1354 = w213 * w1353;
+    let w1355 = A::mul_add(w206, w1341, w1354);
+    let w1356 = -w1355;
+    let w1360 = w922 - w921;
+    let w1361 = w923 + w1360;
+    let w1363 = -2.4e-5 * w1349;
+    let w1364 = A::mul_add(3.5999999999999994e-5, w1338, w1363);
+    let w1365 = w1361 + w1364;
+    let w1366 = -w1365;
+    let w1371 = 0.0002884 * w360;
+    let w1372 = A::mul_sub(0.003016, w367, w1371);
+    let w1375 = 0.0002884 * w367;
+    let w1376 = A::mul_add(0.003016, w360, w1375);
+    let w1377 = w1376 * w367;
+    let w1378 = A::mul_add(w360, w1372, w1377);
+    let w1381 = A::neg_mul_add(0.0051184, w360, w1375);
+    let w1384 = A::mul_add(0.0051184, w367, w1371);
+    let w1385 = w1384 * w360;
+    let w1386 = A::mul_sub(w367, w1381, w1385);
+    let w1387 = w1378 + w1386;
+    let w1393 = 0.00010640000000000001 * w360;
+    let w1394 = A::mul_sub(-0.0001692, w367, w1393);
+    let w1395 = a2 * w1394;
+    let w1396 = A::mul_add(a0, w1387, w1395);
+    let w1397 = a0 * w1394;
+    let w1401 = -9.28e-8 * w206;
+    let w1402 = A::mul_sub(0.0006010048, w213, w1401);
+    let w1405 = -9.28e-8 * w213;
+    let w1406 = A::mul_add(0.0006010048, w206, w1405);
+    let w1407 = w1406 * w213;
+    let w1408 = A::mul_add(w206, w1402, w1407);
+    let w1411 = A::neg_mul_add(0.0006010108000000001, w206, w1405);
+    let w1414 = A::mul_add(0.0006010108000000001, w213, w1401);
+    let w1415 = w1414 * w206;
+    let w1416 = A::mul_sub(w213, w1411, w1415);
+    let w1417 = w1408 + w1416;
+    let w1423 = 1.8800000000000002e-6 * w206;
+    let w1424 = A::mul_sub(-2.4199999999999997e-6, w213, w1423);
+    let w1425 = a3 * w1424;
+    let w1426 = A::mul_add(a0, w1417, w1425);
+    let w1427 = a0 * w1424;
+    let w1428 = 0.0016 * w360;
+    let w1430 = 0.0016 * w367;
+    let w1431 = w360 * w1430;
+    let w1432 = A::mul_sub(w367, w1428, w1431);
+    let w1433 = 0.008400000000000001 * w213;
+    let w1435 = A::neg_mul_add(w206, w1433, w1432);
+    let w1436 = 0.008400000000000001 * w206;
+    let w1438 = A::mul_add(w213, w1436, w1435);
+    let w1439 = w112 * w1438;
+    let w1442 = -0.0032 * w360;
+    let w1443 = A::mul_sub(0.009600000000000001, w367, w1442);
+    let w1445 = -2.4e-5 * w206;
+    let w1446 = A::mul_sub(3.5999999999999994e-5, w213, w1445);
+    let w1447 = w1443 + w1446;
+    let w1448 = w1447 + -0.0036;
+    let w1452 = w360 * w1428;
+    let w1453 = A::mul_add(w367, w1430, w1452);
+    let w1455 = A::mul_add(w213, w1433, w1453);
+    let w1457 = A::mul_add(w206, w1436, w1455);
+    let w1458 = -0.0048 - w1457;
+    let w1459 = w35 * w1458;
+    let w1460 = A::mul_sub(w14, w1448, w1459);
+    let w1461 = w112 * w1460;
+    let w1462 = w17 * w1461;
+    let w1463 = A::mul_add(w20, w1439, w1462);
+    let w1465 = a_a_y * w1438;
+    let w1466 = w17 * w1465;
+    let w1467 = A::mul_sub(w8, w1463, w1466);
+    let w1468 = a_a_y * w1460;
+    let w1470 = A::mul_add(w20, w1468, w1467);
+    let w1472 = w14 * w1458;
+    let w1473 = A::mul_add(w35, w1448, w1472);
+    let w1474 = w112 * w1473;
+    let w1476 = A::mul_add(w4, w1474, w1470);
+    let w1479 = w20 * w1461;
+    let w1480 = A::mul_sub(w17, w1439, w1479);
+    let w1482 = w17 * w1468;
+    let w1483 = A::mul_add(w20, w1465, w1482);
+    let w1485 = A::mul_add(w8, w1483, w1480);
+    let w1486 = a_a_y * w1473;
+    let w1488 = A::mul_add(w4, w1486, w1485);
+    let w1489 = w108 * w1488;
+    let w1490 = A::mul_sub(w101, w1476, w1489);
+    let w1492 = 7.5e-5 * w551;
+    let w1493 = A::mul_add(-6e-5, w549, w1492);
+    let w1494 = w112 * w1493;
+    let w1495 = w17 * w1494;
+    let w1497 = a_a_y * w1493;
+    let w1498 = w20 * w1497;
+    let w1499 = A::mul_add(w8, w1495, w1498);
+    let w1502 = -7.5e-5 * w549;
+    let w1503 = A::mul_add(-6e-5, w551, w1502);
+    let w1504 = w112 * w1503;
+    let w1506 = A::mul_add(w4, w1504, w1499);
+    let w1508 = w17 * w1497;
+    let w1510 = w20 * w1494;
+    let w1511 = A::mul_sub(w8, w1508, w1510);
+    let w1512 = a_a_y * w1503;
+    let w1514 = A::mul_add(w4, w1512, w1511);
+    let w1515 = w108 * w1514;
+    let w1516 = A::mul_sub(w101, w1506, w1515);
+    let w1519 = A::mul_add(-0.009600000000000001, w367, w1442);
+    let w1520 = w112 * w1519;
+    let w1523 = 0.009600000000000001 * w360;
+    let w1524 = A::mul_add(-0.0032, w367, w1523);
+    let w1525 = w35 * w1524;
+    let w1526 = w112 * w1525;
+    let w1527 = w17 * w1526;
+    let w1528 = A::mul_sub(w20, w1520, w1527);
+    let w1530 = a_a_y * w1519;
+    let w1531 = w17 * w1530;
+    let w1532 = A::mul_sub(w8, w1528, w1531);
+    let w1533 = a_a_y * w1525;
+    let w1535 = A::neg_mul_add(w20, w1533, w1532);
+    let w1536 = w14 * w1524;
+    let w1537 = w112 * w1536;
+    let w1539 = A::mul_add(w4, w1537, w1535);
+    let w1542 = w20 * w1526;
+    let w1543 = A::mul_add(w17, w1520, w1542);
+    let w1545 = w17 * w1533;
+    let w1546 = A::mul_sub(w20, w1530, w1545);
+    let w1548 = A::mul_add(w8, w1546, w1543);
+    let w1549 = a_a_y * w1536;
+    let w1551 = A::mul_add(w4, w1549, w1548);
+    let w1552 = w108 * w1551;
+    let w1553 = A::mul_sub(w101, w1539, w1552);
+    let w1556 = A::mul_add(-3.5999999999999994e-5, w213, w1445);
+    let w1557 = w112 * w1556;
+    let w1560 = 3.5999999999999994e-5 * w206;
+    let w1561 = A::mul_add(-2.4e-5, w213, w1560);
+    let w1562 = w35 * w1561;
+    let w1563 = w112 * w1562;
+    let w1564 = w17 * w1563;
+    let w1565 = A::mul_sub(w20, w1557, w1564);
+    let w1567 = a_a_y * w1556;
+    let w1568 = w17 * w1567;
+    let w1569 = A::mul_sub(w8, w1565, w1568);
+    let w1570 = a_a_y * w1562;
+    let w1572 = A::neg_mul_add(w20, w1570, w1569);
+    let w1573 = w14 * w1561;
+    let w1574 = w112 * w1573;
+    let w1576 = A::mul_add(w4, w1574, w1572);
+    let w1579 = w20 * w1563;
+    let w1580 = A::mul_add(w17, w1557, w1579);
+    let w1582 = w17 * w1570;
+    let w1583 = A::mul_sub(w20, w1567, w1582);
+    let w1585 = A::mul_add(w8, w1583, w1580);
+    let w1586 = a_a_y * w1573;
+    let w1588 = A::mul_add(w4, w1586, w1585);
+    let w1589 = w108 * w1588;
+    let w1590 = A::mul_sub(w101, w1576, w1589);
+    let w1592 = w101 * w1483;
+    let w1593 = A::mul_add(w108, w1463, w1592);
+    let w1595 = A::neg_mul_add(a_a_x, w1473, w1593);
+    let w1597 = a_a_x * w1438;
+    let w1599 = a_a_x * w1460;
+    let w1600 = w17 * w1599;
+    let w1601 = A::mul_add(w20, w1597, w1600);
+    let w1603 = A::mul_add(w108, w1474, w1601);
+    let w1605 = A::mul_add(w101, w1486, w1603);
+    let w1606 = w8 * w1605;
+    let w1607 = A::mul_sub(w4, w1595, w1606);
+    let w1609 = w134 * w1438;
+    let w1610 = A::mul_sub(w138, w1460, w1609);
+    let w1612 = w44 * w1473;
+    let w1613 = A::mul_sub(w40, w1460, w1612);
+    let w1615 = A::neg_mul_add(0.02, w1613, w1610);
+    let w1617 = w40 * w1438;
+    let w1618 = A::mul_sub(w75, w1473, w1617);
+    let w1620 = A::mul_add(0.15, w1618, w1615);
+    let w1622 = A::mul_sub(w428, w1430, w1232);
+    let w1623 = w379 * w367;
+    let w1625 = A::neg_mul_add(-0.00015, w1623, w1622);
+    let w1627 = A::mul_add(w433, w1428, w1625);
+    let w1629 = w389 * w1443;
+    let w1630 = A::mul_sub(w379, w1428, w1629);
+    let w1632 = A::neg_mul_add(-0.004, w1630, w1627);
+    let w1634 = w383 * w1443;
+    let w1635 = A::mul_add(w379, w1430, w1634);
+    let w1637 = A::mul_add(0.012, w1635, w1632);
+    let w1638 = w1637 + w1229;
+    let w1639 = w379 * w360;
+    let w1641 = A::mul_add(0.0001, w1639, w1638);
+    let w1643 = w389 * w360;
+    let w1644 = A::mul_sub(w383, w367, w1643);
+    let w1646 = A::mul_add(0.004, w1644, w1641);
+    let w1648 = A::mul_sub(w276, w1433, w1250);
+    let w1649 = w226 * w213;
+    let w1651 = A::neg_mul_add(1e-7, w1649, w1648);
+    let w1653 = A::mul_add(w281, w1436, w1651);
+    let w1655 = w236 * w1446;
+    let w1656 = A::mul_sub(w226, w1436, w1655);
+    let w1658 = A::neg_mul_add(-0.0002, w1656, w1653);
+    let w1660 = w230 * w1446;
+    let w1661 = A::mul_add(w226, w1433, w1660);
+    let w1663 = A::mul_add(0.0003, w1661, w1658);
+    let w1664 = w1663 + w1247;
+    let w1665 = w226 * w206;
+    let w1667 = A::mul_add(2e-7, w1665, w1664);
+    let w1669 = w236 * w206;
+    let w1670 = A::mul_sub(w230, w213, w1669);
+    let w1672 = A::mul_add(2.2e-5, w1670, w1667);
+    let w1673 = w1646 + w1672;
+    let w1676 = A::neg_mul_add(0.00016199999999999998, w76, w1673);
+    let w1678 = A::mul_add(0.0048, w179, w1676);
+    let w1680 = 0.0048 * w46;
+    let w1681 = A::mul_add(-0.0036, w56, w1680);
+    let w1683 = A::mul_add(-0.003, w1681, w1678);
+    let w1684 = w1683 + w86;
+    let w1685 = w1684 - w78;
+    let w1686 = w1685 - w65;
+    let w1689 = A::mul_add(3.2000000000000003e-6, w367, w1159);
+    let w1691 = A::mul_add(0.012, w1443, w1689);
+    let w1692 = w1691 + w1158;
+    let w1696 = A::mul_add(3.2000000000000003e-6, w360, w1200);
+    let w1697 = A::mul_sub(-0.004, w1443, w1696);
+    let w1698 = w1697 - w1199;
+    let w1699 = w367 * w1698;
+    let w1700 = A::mul_add(w360, w1692, w1699);
+    let w1703 = A::mul_add(0.0005880000000000001, w213, w1076);
+    let w1705 = A::mul_add(0.0003, w1446, w1703);
+    let w1706 = w1705 + w1075;
+    let w1708 = A::mul_add(w206, w1706, w1700);
+    let w1711 = A::mul_add(0.0005880000000000001, w206, w1117);
+    let w1712 = A::mul_sub(-0.0002, w1446, w1711);
+    let w1713 = w1712 - w1116;
+    let w1715 = A::mul_add(w213, w1713, w1708);
+    let w1717 = w1715 + -0.00016199999999999998;
+    let w1718 = w1717 + -0.0002;
+    let w1720 = A::neg_mul_add(qd0, w1718, w1686);
+    let w1722 = A::mul_add(w35, w1720, w1620);
+    let w1724 = A::neg_mul_add(0.003, w1623, w1152);
+    let w1726 = A::neg_mul_add(w454, w1428, w1724);
+    let w1728 = w383 * w1428;
+    let w1729 = A::mul_add(w389, w1430, w1728);
+    let w1731 = A::neg_mul_add(-0.004, w1729, w1726);
+    let w1733 = A::mul_add(w428, w1443, w1731);
+    let w1735 = A::neg_mul_add(0.002, w1635, w1733);
+    let w1737 = A::mul_add(0.00025, w1639, w1735);
+    let w1739 = A::mul_add(-0.00015, w1644, w1737);
+    let w1741 = A::mul_add(qd2, w1692, w1739);
+    let w1745 = 0.00025 * w1623;
+    let w1746 = A::mul_add(w454, w1430, w1745);
+    let w1747 = A::mul_sub(0.012, w1729, w1746);
+    let w1749 = A::neg_mul_add(w433, w1443, w1747);
+    let w1751 = A::mul_add(0.002, w1630, w1749);
+    let w1753 = A::mul_add(0.005, w1639, w1751);
+    let w1754 = w1753 - w1203;
+    let w1756 = A::mul_add(0.0001, w1644, w1754);
+    let w1758 = A::mul_add(qd2, w1698, w1756);
+    let w1759 = w360 * w1758;
+    let w1760 = A::mul_sub(w367, w1741, w1759);
+    let w1762 = A::neg_mul_add(1.3e-5, w1649, w1069);
+    let w1764 = A::neg_mul_add(w302, w1436, w1762);
+    let w1766 = w230 * w1436;
+    let w1767 = A::mul_add(w236, w1433, w1766);
+    let w1769 = A::neg_mul_add(-0.0002, w1767, w1764);
+    let w1771 = A::mul_add(w276, w1446, w1769);
+    let w1773 = A::neg_mul_add(0.07, w1661, w1771);
+    let w1775 = A::mul_add(-1e-7, w1665, w1773);
+    let w1777 = A::mul_add(1e-7, w1670, w1775);
+    let w1779 = A::mul_add(qd3, w1706, w1777);
+    let w1781 = A::mul_add(w213, w1779, w1760);
+    let w1784 = -1e-7 * w1649;
+    let w1785 = A::mul_add(w302, w1433, w1784);
+    let w1786 = A::mul_sub(0.0003, w1767, w1785);
+    let w1788 = A::neg_mul_add(w281, w1446, w1786);
+    let w1790 = A::mul_add(0.07, w1656, w1788);
+    let w1792 = A::mul_add(1.3e-5, w1665, w1790);
+    let w1793 = w1792 - w1120;
+    let w1795 = A::mul_add(2e-7, w1670, w1793);
+    let w1797 = A::mul_add(qd3, w1713, w1795);
+    let w1799 = A::neg_mul_add(w206, w1797, w1781);
+    let w1801 = A::mul_add(-0.0036, w179, w1799);
+    let w1803 = A::neg_mul_add(0.004, w1681, w1801);
+    let w1806 = A::mul_add(-0.00021599999999999996, w76, w1803);
+    let w1807 = w1806 + w94;
+    let w1808 = w1807 + w80;
+    let w1810 = w1808 - w81;
+    let w1813 = A::mul_sub(-6.4000000000000006e-6, w367, w1154);
+    let w1816 = A::mul_add(1.9200000000000003e-5, w360, w1813);
+    let w1817 = w1816 - w1153;
+    let w1820 = A::mul_add(-1.6800000000000002e-6, w213, w1817);
+    let w1821 = w1820 - w1071;
+    let w1824 = A::mul_add(2.52e-6, w206, w1821);
+    let w1825 = w1824 - w1070;
+    let w1827 = w1825 + 0.00021599999999999996;
+    let w1828 = w1827 + 0.0003;
+    let w1830 = A::mul_add(qd0, w1828, w1810);
+    let w1832 = A::mul_add(w14, w1830, w1722);
+    let w1835 = 0.02 * w1438;
+    let w1836 = A::mul_sub(0.15, w1460, w1835);
+    let w1838 = A::mul_add(w14, w1718, w1836);
+    let w1840 = A::mul_add(w35, w1828, w1838);
+    let w1841 = delta_ddot * w1840;
+    let w1842 = A::mul_add(delta_dot, w1832, w1841);
+    let w1844 = A::neg_mul_add(w4, w1842, w1607);
+    let w1845 = delta_dot * w1840;
+    let w1846 = psi_dot * w1845;
+    let w1848 = A::mul_add(w8, w1846, w1844);
+    let w1850 = w367 * w1692;
+    let w1851 = A::mul_sub(w360, w1698, w1850);
+    let w1853 = A::neg_mul_add(w213, w1706, w1851);
+    let w1855 = A::mul_add(w206, w1713, w1853);
+    let w1857 = w1855 + -1.08e-5;
+    let w1859 = w1857 + -1.92e-5;
+    let w1861 = A::neg_mul_add(-0.01, w1460, w1859);
+    let w1863 = A::mul_add(0.02, w1473, w1861);
+    let w1865 = w1863 + -0.015;
+    let w1866 = delta_dot * w1865;
+    let w1869 = 0.15 * w1473;
+    let w1870 = A::mul_sub(-0.01, w1438, w1869);
+    let w1872 = A::neg_mul_add(w35, w1718, w1870);
+    let w1874 = A::mul_add(w14, w1828, w1872);
+    let w1875 = delta_dot * w1874;
+    let w1876 = w17 * w1875;
+    let w1877 = A::mul_add(w20, w1866, w1876);
+    let w1878 = psi_dot * w1877;
+    let w1880 = A::neg_mul_add(w4, w1878, w1848);
+    let w1882 = w75 * w1460;
+    let w1883 = A::mul_sub(w44, w1438, w1882);
+    let w1885 = w164 * w1460;
+    let w1886 = A::mul_sub(0.02, w1883, w1885);
+    let w1888 = A::mul_add(w134, w1473, w1886);
+    let w1890 = A::neg_mul_add(-0.01, w1618, w1888);
+    let w1892 = w367 * w1758;
+    let w1893 = A::mul_add(w360, w1741, w1892);
+    let w1895 = A::mul_add(w206, w1779, w1893);
+    let w1897 = A::mul_add(w213, w1797, w1895);
+    let w1900 = A::mul_add(0.0036, w1052, w1897);
+    let w1902 = 1.44e-5 * w76;
+    let w1903 = w1900 + w1902;
+    let w1905 = A::mul_add(-0.0048, w1045, w1903);
+    let w1906 = w1905 - w1902;
+    let w1907 = w1906 + w1038;
+    let w1908 = w1907 - w1039;
+    let w1909 = w1890 + w1908;
+    let w1911 = delta_ddot * w1865;
+    let w1912 = A::mul_add(delta_dot, w1909, w1911);
+    let w1914 = w29 * w1866;
+    let w1915 = A::mul_add(w20, w1912, w1914);
+    let w1917 = A::neg_mul_add(w22, w1875, w1915);
+    let w1919 = 0.15 * w1883;
+    let w1920 = A::mul_sub(w164, w1438, w1919);
+    let w1922 = A::neg_mul_add(w138, w1473, w1920);
+    let w1924 = A::mul_add(-0.01, w1613, w1922);
+    let w1926 = A::mul_add(w14, w1720, w1924);
+    let w1928 = A::neg_mul_add(w35, w1830, w1926);
+    let w1930 = delta_ddot * w1874;
+    let w1931 = A::mul_add(delta_dot, w1928, w1930);
+    let w1933 = A::mul_add(w17, w1931, w1917);
+    let w1935 = A::neg_mul_add(w8, w1933, w1880);
+    let w1937 = w101 * w1508;
+    let w1938 = A::mul_add(w108, w1495, w1937);
+    let w1940 = A::neg_mul_add(a_a_x, w1503, w1938);
+    let w1942 = a_a_x * w1493;
+    let w1944 = w108 * w1504;
+    let w1945 = A::mul_add(w17, w1942, w1944);
+    let w1947 = A::mul_add(w101, w1512, w1945);
+    let w1948 = w8 * w1947;
+    let w1949 = A::mul_sub(w4, w1940, w1948);
+    let w1952 = w44 * w1503;
+    let w1953 = A::mul_sub(w40, w1493, w1952);
+    let w1954 = 0.02 * w1953;
+    let w1955 = A::mul_sub(w138, w1493, w1954);
+    let w1956 = w75 * w1503;
+    let w1958 = A::mul_add(0.15, w1956, w1955);
+    let w1961 = -3.6e-6 * w582;
+    let w1962 = A::mul_sub(7.5e-5, w617, w1961);
+    let w1964 = 7.5e-5 * w557;
+    let w1965 = A::mul_add(-6e-5, w567, w1964);
+    let w1967 = A::mul_add(-0.0004, w1965, w1962);
+    let w1968 = w1967 + w580;
+    let w1969 = w1968 - w584;
+    let w1970 = w1969 - w575;
+    let w1973 = A::mul_add(-3.45e-6, qd1, w1970);
+    let w1975 = A::mul_add(w551, w1973, w1958);
+    let w1977 = 0.0005 * w1965;
+    let w1978 = A::mul_sub(-6e-5, w617, w1977);
+    let w1981 = A::mul_add(4.499999999999999e-6, w582, w1978);
+    let w1982 = w1981 + w599;
+    let w1983 = w1982 + w586;
+    let w1984 = w1983 - w587;
+    let w1987 = A::mul_add(-4.399999999999999e-6, qd1, w1984);
+    let w1989 = A::mul_add(w549, w1987, w1975);
+    let w1993 = 3.45e-6 * w549;
+    let w1994 = A::mul_add(0.15, w1493, w1993);
+    let w1996 = A::mul_add(-4.399999999999999e-6, w551, w1994);
+    let w1997 = delta_ddot * w1996;
+    let w1998 = A::mul_add(delta_dot, w1989, w1997);
+    let w2000 = A::neg_mul_add(w4, w1998, w1949);
+    let w2001 = delta_dot * w1996;
+    let w2002 = psi_dot * w2001;
+    let w2004 = A::mul_add(w8, w2002, w2000);
+    let w2007 = A::neg_mul_add(-0.01, w1493, -6.15e-8);
+    let w2009 = A::mul_add(0.02, w1503, w2007);
+    let w2011 = w2009 + -2.8e-5;
+    let w2012 = delta_dot * w2011;
+    let w2015 = 0.15 * w1503;
+    let w2016 = A::mul_sub(-3.45e-6, w551, w2015);
+    let w2018 = A::mul_add(-4.399999999999999e-6, w549, w2016);
+    let w2019 = delta_dot * w2018;
+    let w2020 = w17 * w2019;
+    let w2021 = A::mul_add(w20, w2012, w2020);
+    let w2022 = psi_dot * w2021;
+    let w2024 = A::neg_mul_add(w4, w2022, w2004);
+    let w2027 = w75 * w1493;
+    let w2028 = 0.02 * w2027;
+    let w2029 = A::mul_add(w164, w1493, w2028);
+    let w2030 = A::mul_sub(w134, w1503, w2029);
+    let w2032 = A::neg_mul_add(-0.01, w1956, w2030);
+    let w2036 = 3.0000000000000004e-8 * w582;
+    let w2037 = A::mul_add(6e-5, w1274, w2036);
+    let w2039 = A::mul_add(-7.5e-5, w1267, w2037);
+    let w2042 = A::neg_mul_add(3e-8, w582, w2039);
+    let w2043 = w2042 + w1260;
+    let w2044 = w2043 - w1261;
+    let w2045 = w2032 + w2044;
+    let w2047 = delta_ddot * w2011;
+    let w2048 = A::mul_add(delta_dot, w2045, w2047);
+    let w2050 = w29 * w2012;
+    let w2051 = A::mul_add(w20, w2048, w2050);
+    let w2053 = A::neg_mul_add(w22, w2019, w2051);
+    let w2055 = w138 * w1503;
+    let w2056 = A::mul_sub(0.15, w2027, w2055);
+    let w2058 = A::mul_add(-0.01, w1953, w2056);
+    let w2060 = A::mul_add(w549, w1973, w2058);
+    let w2062 = A::neg_mul_add(w551, w1987, w2060);
+    let w2064 = delta_ddot * w2018;
+    let w2065 = A::mul_add(delta_dot, w2062, w2064);
+    let w2067 = A::mul_add(w17, w2065, w2053);
+    let w2069 = A::neg_mul_add(w8, w2067, w2024);
+    let w2071 = w101 * w1546;
+    let w2072 = A::mul_add(w108, w1528, w2071);
+    let w2074 = A::neg_mul_add(a_a_x, w1536, w2072);
+    let w2076 = a_a_x * w1519;
+    let w2078 = a_a_x * w1525;
+    let w2079 = w17 * w2078;
+    let w2080 = A::mul_sub(w20, w2076, w2079);
+    let w2082 = A::mul_add(w108, w1537, w2080);
+    let w2084 = A::mul_add(w101, w1549, w2082);
+    let w2085 = w8 * w2084;
+    let w2086 = A::mul_sub(w4, w2074, w2085);
+    let w2088 = w44 * w1536;
+    let w2089 = A::mul_add(w40, w1525, w2088);
+    let w2092 = w138 * w1525;
+    let w2093 = A::mul_add(w134, w1519, w2092);
+    let w2094 = A::mul_sub(0.02, w2089, w2093);
+    let w2096 = w40 * w1519;
+    let w2097 = A::mul_sub(w75, w1536, w2096);
+    let w2099 = A::mul_add(0.15, w2097, w2094);
+    let w2102 = A::mul_add(0.0032, w428, w742);
+    let w2104 = A::mul_add(-0.009600000000000001, w433, w2102);
+    let w2105 = w2104 - w743;
+    let w2108 = A::mul_add(0.0001692, w367, w1393);
+    let w2110 = A::neg_mul_add(qd0, w2108, w2105);
+    let w2112 = A::mul_add(w35, w2110, w2099);
+    let w2113 = w790 - w405;
+    let w2115 = A::mul_add(0.009600000000000001, w454, w2113);
+    let w2117 = 0.009600000000000001 * w383;
+    let w2118 = A::mul_add(-0.0032, w389, w2117);
+    let w2120 = A::mul_add(-0.004, w2118, w2115);
+    let w2123 = A::neg_mul_add(6.4000000000000006e-6, w379, w2120);
+    let w2124 = w2123 - w401;
+    let w2126 = A::mul_add(0.00010640000000000001, qd2, w2124);
+    let w2129 = A::mul_add(-0.0032, w454, w476);
+    let w2130 = w2129 + w475;
+    let w2132 = A::neg_mul_add(0.012, w2118, w2130);
+    let w2135 = A::mul_add(-1.9200000000000003e-5, w379, w2132);
+    let w2136 = w2135 - w749;
+    let w2138 = A::mul_add(0.0001692, qd2, w2136);
+    let w2139 = w360 * w2138;
+    let w2140 = A::mul_sub(w367, w2126, w2139);
+    let w2143 = A::mul_add(-0.004128000000000001, qd0, w2140);
+    let w2145 = A::mul_add(w14, w2143, w2112);
+    let w2149 = 0.15 * w1525;
+    let w2150 = A::mul_add(0.02, w1519, w2149);
+    let w2151 = A::mul_sub(w14, w2108, w2150);
+    let w2153 = A::mul_add(-0.004128000000000001, w35, w2151);
+    let w2154 = delta_ddot * w2153;
+    let w2155 = A::mul_add(delta_dot, w2145, w2154);
+    let w2157 = A::neg_mul_add(w4, w2155, w2086);
+    let w2158 = delta_dot * w2153;
+    let w2159 = psi_dot * w2158;
+    let w2161 = A::mul_add(w8, w2159, w2157);
+    let w2164 = 0.0001692 * w360;
+    let w2165 = A::mul_add(-0.00010640000000000001, w367, w2164);
+    let w2167 = A::mul_add(-0.01, w1525, w2165);
+    let w2169 = A::mul_add(0.02, w1536, w2167);
+    let w2170 = delta_dot * w2169;
+    let w2173 = 0.15 * w1536;
+    let w2174 = A::mul_sub(-0.01, w1519, w2173);
+    let w2176 = A::neg_mul_add(w35, w2108, w2174);
+    let w2178 = A::mul_add(-0.004128000000000001, w14, w2176);
+    let w2179 = delta_dot * w2178;
+    let w2180 = w17 * w2179;
+    let w2181 = A::mul_add(w20, w2170, w2180);
+    let w2182 = psi_dot * w2181;
+    let w2184 = A::neg_mul_add(w4, w2182, w2161);
+    let w2187 = w75 * w1525;
+    let w2188 = A::mul_add(w44, w1519, w2187);
+    let w2189 = 0.02 * w2188;
+    let w2190 = A::mul_add(w164, w1525, w2189);
+    let w2192 = A::mul_add(w134, w1536, w2190);
+    let w2194 = A::neg_mul_add(-0.01, w2097, w2192);
+    let w2196 = w367 * w2138;
+    let w2197 = A::mul_add(w360, w2126, w2196);
+    let w2198 = w2194 + w2197;
+    let w2200 = delta_ddot * w2169;
+    let w2201 = A::mul_add(delta_dot, w2198, w2200);
+    let w2203 = w29 * w2170;
+    let w2204 = A::mul_add(w20, w2201, w2203);
+    let w2206 = A::neg_mul_add(w22, w2179, w2204);
+    let w2208 = 0.15 * w2188;
+    let w2209 = A::mul_sub(w164, w1519, w2208);
+    let w2211 = A::neg_mul_add(w138, w1536, w2209);
+    let w2213 = A::neg_mul_add(-0.01, w2089, w2211);
+    let w2215 = A::mul_add(w14, w2110, w2213);
+    let w2217 = A::neg_mul_add(w35, w2143, w2215);
+    let w2219 = delta_ddot * w2178;
+    let w2220 = A::mul_add(delta_dot, w2217, w2219);
+    let w2222 = A::mul_add(w17, w2220, w2206);
+    let w2224 = A::neg_mul_add(w8, w2222, w2184);
+    let w2226 = w101 * w1583;
+    let w2227 = A::mul_add(w108, w1565, w2226);
+    let w2229 = A::neg_mul_add(a_a_x, w1573, w2227);
+    let w2231 = a_a_x * w1556;
+    let w2233 = a_a_x * w1562;
+    let w2234 = w17 * w2233;
+    let w2235 = A::mul_sub(w20, w2231, w2234);
+    let w2237 = A::mul_add(w108, w1574, w2235);
+    let w2239 = A::mul_add(w101, w1586, w2237);
+    let w2240 = w8 * w2239;
+    let w2241 = A::mul_sub(w4, w2229, w2240);
+    let w2243 = w44 * w1573;
+    let w2244 = A::mul_add(w40, w1562, w2243);
+    let w2247 = w138 * w1562;
+    let w2248 = A::mul_add(w134, w1556, w2247);
+    let w2249 = A::mul_sub(0.02, w2244, w2248);
+    let w2251 = w40 * w1556;
+    let w2252 = A::mul_sub(w75, w1573, w2251);
+    let w2254 = A::mul_add(0.15, w2252, w2249);
+    let w2257 = A::mul_add(2.4e-5, w276, w921);
+    let w2259 = A::mul_add(-3.5999999999999994e-5, w281, w2257);
+    let w2262 = A::neg_mul_add(7.199999999999999e-9, w226, w2259);
+    let w2265 = A::mul_add(7.2e-9, w226, w2262);
+    let w2266 = w2265 - w922;
+    let w2269 = A::mul_add(2.42e-6, w213, w1423);
+    let w2271 = A::neg_mul_add(qd0, w2269, w2266);
+    let w2273 = A::mul_add(w35, w2271, w2254);
+    let w2275 = A::mul_sub(3.5999999999999994e-5, w302, w249);
+    let w2277 = 3.5999999999999994e-5 * w230;
+    let w2278 = A::mul_add(-2.4e-5, w236, w2277);
+    let w2280 = A::mul_add(-0.0002, w2278, w2275);
+    let w2283 = A::neg_mul_add(1.6800000000000002e-6, w226, w2280);
+    let w2284 = w2283 - w248;
+    let w2286 = A::mul_add(1.8800000000000002e-6, qd3, w2284);
+    let w2289 = A::mul_add(-2.4e-5, w302, w324);
+    let w2290 = w2289 + w323;
+    let w2292 = A::neg_mul_add(0.0003, w2278, w2290);
+    let w2295 = A::mul_add(-2.52e-6, w226, w2292);
+    let w2296 = w2295 - w321;
+    let w2298 = A::mul_add(2.42e-6, qd3, w2296);
+    let w2299 = w206 * w2298;
+    let w2300 = A::mul_sub(w213, w2286, w2299);
+    let w2303 = A::mul_add(-2.20156e-5, qd0, w2300);
+    let w2305 = A::mul_add(w14, w2303, w2273);
+    let w2309 = 0.15 * w1562;
+    let w2310 = A::mul_add(0.02, w1556, w2309);
+    let w2311 = A::mul_sub(w14, w2269, w2310);
+    let w2313 = A::mul_add(-2.20156e-5, w35, w2311);
+    let w2314 = delta_ddot * w2313;
+    let w2315 = A::mul_add(delta_dot, w2305, w2314);
+    let w2317 = A::neg_mul_add(w4, w2315, w2241);
+    let w2318 = delta_dot * w2313;
+    let w2319 = psi_dot * w2318;
+    let w2321 = A::mul_add(w8, w2319, w2317);
+    let w2324 = 2.42e-6 * w206;
+    let w2325 = A::mul_add(-1.8800000000000002e-6, w213, w2324);
+    let w2327 = A::mul_add(-0.01, w1562, w2325);
+    let w2329 = A::mul_add(0.02, w1573, w2327);
+    let w2330 = delta_dot * w2329;
+    let w2333 = 0.15 * w1573;
+    let w2334 = A::mul_sub(-0.01, w1556, w2333);
+    let w2336 = A::neg_mul_add(w35, w2269, w2334);
+    let w2338 = A::mul_add(-2.20156e-5, w14, w2336);
+    let w2339 = delta_dot * w2338;
+    let w2340 = w17 * w2339;
+    let w2341 = A::mul_add(w20, w2330, w2340);
+    let w2342 = psi_dot * w2341;
+    let w2344 = A::neg_mul_add(w4, w2342, w2321);
+    let w2347 = w75 * w1562;
+    let w2348 = A::mul_add(w44, w1556, w2347);
+    let w2349 = 0.02 * w2348;
+    let w2350 = A::mul_add(w164, w1562, w2349);
+    let w2352 = A::mul_add(w134, w1573, w2350);
+    let w2354 = A::neg_mul_add(-0.01, w2252, w2352);
+    let w2356 = w213 * w2298;
+    let w2357 = A::mul_add(w206, w2286, w2356);
+    let w2358 = w2354 + w2357;
+    let w2360 = delta_ddot * w2329;
+    let w2361 = A::mul_add(delta_dot, w2358, w2360);
+    let w2363 = w29 * w2330;
+    let w2364 = A::mul_add(w20, w2361, w2363);
+    let w2366 = A::neg_mul_add(w22, w2339, w2364);
+    let w2368 = 0.15 * w2348;
+    let w2369 = A::mul_sub(w164, w1556, w2368);
+    let w2371 = A::neg_mul_add(w138, w1573, w2369);
+    let w2373 = A::neg_mul_add(-0.01, w2244, w2371);
+    let w2375 = A::mul_add(w14, w2271, w2373);
+    let w2377 = A::neg_mul_add(w35, w2303, w2375);
+    let w2379 = delta_ddot * w2338;
+    let w2380 = A::mul_add(delta_dot, w2377, w2379);
+    let w2382 = A::mul_add(w17, w2380, w2366);
+    let w2384 = A::neg_mul_add(w8, w2382, w2344);
+    let w2386 = w145 * w1465;
+    let w2387 = A::mul_add(w151, w1439, w2386);
+    let w2389 = A::mul_add(w4, w1597, w2387);
+    let w2391 = A::neg_mul_add(w101, w1461, w2389);
+    let w2393 = A::mul_add(w108, w1468, w2391);
+    let w2396 = w108 * w1465;
+    let w2397 = A::mul_sub(w101, w1439, w2396);
+    let w2399 = A::mul_add(w151, w1461, w2397);
+    let w2401 = A::mul_add(w145, w1468, w2399);
+    let w2403 = A::mul_add(w4, w1599, w2401);
+    let w2404 = w20 * w2403;
+    let w2405 = A::mul_sub(w17, w2393, w2404);
+    let w2407 = w24 * w1866;
+    let w2408 = A::mul_sub(w4, w1912, w2407);
+    let w2410 = A::neg_mul_add(psi_dot, w1928, w2408);
+    let w2412 = A::neg_mul_add(psi_ddot, w1874, w2410);
+    let w2414 = A::mul_add(w17, w2412, w2405);
+    let w2416 = psi_dot * w1874;
+    let w2417 = A::mul_sub(w4, w1866, w2416);
+    let w2418 = gamma_dot * w2417;
+    let w2420 = A::neg_mul_add(w20, w2418, w2414);
+    let w2422 = w4 * w1875;
+    let w2423 = A::mul_add(psi_dot, w1865, w2422);
+    let w2424 = gamma_dot * w2423;
+    let w2426 = A::neg_mul_add(w17, w2424, w2420);
+    let w2428 = psi_ddot * w1865;
+    let w2429 = A::mul_add(psi_dot, w1909, w2428);
+    let w2431 = A::neg_mul_add(w24, w1875, w2429);
+    let w2433 = A::mul_add(w4, w1931, w2431);
+    let w2435 = A::neg_mul_add(w20, w2433, w2426);
+    let w2437 = w101 * w1494;
+    let w2438 = A::mul_sub(w108, w1497, w2437);
+    let w2441 = w145 * w1497;
+    let w2442 = A::mul_add(w151, w1494, w2441);
+    let w2444 = A::mul_add(w4, w1942, w2442);
+    let w2445 = w20 * w2444;
+    let w2446 = A::mul_sub(w17, w2438, w2445);
+    let w2448 = w24 * w2012;
+    let w2449 = A::mul_sub(w4, w2048, w2448);
+    let w2451 = A::neg_mul_add(psi_dot, w2062, w2449);
+    let w2453 = A::neg_mul_add(psi_ddot, w2018, w2451);
+    let w2455 = A::mul_add(w17, w2453, w2446);
+    let w2457 = psi_dot * w2018;
+    let w2458 = A::mul_sub(w4, w2012, w2457);
+    let w2459 = gamma_dot * w2458;
+    let w2461 = A::neg_mul_add(w20, w2459, w2455);
+    let w2463 = w4 * w2019;
+    let w2464 = A::mul_add(psi_dot, w2011, w2463);
+    let w2465 = gamma_dot * w2464;
+    let w2467 = A::neg_mul_add(w17, w2465, w2461);
+    let w2469 = psi_ddot * w2011;
+    let w2470 = A::mul_add(psi_dot, w2045, w2469);
+    let w2472 = A::neg_mul_add(w24, w2019, w2470);
+    let w2474 = A::mul_add(w4, w2065, w2472);
+    let w2476 = A::neg_mul_add(w20, w2474, w2467);
+    let w2478 = w145 * w1530;
+    let w2479 = A::mul_add(w151, w1520, w2478);
+    let w2481 = A::mul_add(w4, w2076, w2479);
+    let w2483 = A::mul_add(w101, w1526, w2481);
+    let w2485 = A::neg_mul_add(w108, w1533, w2483);
+    let w2488 = w108 * w1530;
+    let w2489 = A::mul_sub(w101, w1520, w2488);
+    let w2491 = A::neg_mul_add(w151, w1526, w2489);
+    let w2493 = A::neg_mul_add(w145, w1533, w2491);
+    let w2495 = A::neg_mul_add(w4, w2078, w2493);
+    let w2496 = w20 * w2495;
+    let w2497 = A::mul_sub(w17, w2485, w2496);
+    let w2499 = w24 * w2170;
+    let w2500 = A::mul_sub(w4, w2201, w2499);
+    let w2502 = A::neg_mul_add(psi_dot, w2217, w2500);
+    let w2504 = A::neg_mul_add(psi_ddot, w2178, w2502);
+    let w2506 = A::mul_add(w17, w2504, w2497);
+    let w2508 = psi_dot * w2178;
+    let w2509 = A::mul_sub(w4, w2170, w2508);
+    let w2510 = gamma_dot * w2509;
+    let w2512 = A::neg_mul_add(w20, w2510, w2506);
+    let w2514 = w4 * w2179;
+    let w2515 = A::mul_add(psi_dot, w2169, w2514);
+    let w2516 = gamma_dot * w2515;
+    let w2518 = A::neg_mul_add(w17, w2516, w2512);
+    let w2520 = psi_ddot * w2169;
+    let w2521 = A::mul_add(psi_dot, w2198, w2520);
+    let w2523 = A::neg_mul_add(w24, w2179, w2521);
+    let w2525 = A::mul_add(w4, w2220, w2523);
+    let w2527 = A::neg_mul_add(w20, w2525, w2518);
+    let w2529 = w145 * w1567;
+    let w2530 = A::mul_add(w151, w1557, w2529);
+    let w2532 = A::mul_add(w4, w2231, w2530);
+    let w2534 = A::mul_add(w101, w1563, w2532);
+    let w2536 = A::neg_mul_add(w108, w1570, w2534);
+    let w2539 = w108 * w1567;
+    let w2540 = A::mul_sub(w101, w1557, w2539);
+    let w2542 = A::neg_mul_add(w151, w1563, w2540);
+    let w2544 = A::neg_mul_add(w145, w1570, w2542);
+    let w2546 = A::neg_mul_add(w4, w2233, w2544);
+    let w2547 = w20 * w2546;
+    let w2548 = A::mul_sub(w17, w2536, w2547);
+    let w2550 = w24 * w2330;
+    let w2551 = A::mul_sub(w4, w2361, w2550);
+    let w2553 = A::neg_mul_add(psi_dot, w2377, w2551);
+    let w2555 = A::neg_mul_add(psi_ddot, w2338, w2553);
+    let w2557 = A::mul_add(w17, w2555, w2548);
+    let w2559 = psi_dot * w2338;
+    let w2560 = A::mul_sub(w4, w2330, w2559);
+    let w2561 = gamma_dot * w2560;
+    let w2563 = A::neg_mul_add(w20, w2561, w2557);
+    let w2565 = w4 * w2339;
+    let w2566 = A::mul_add(psi_dot, w2329, w2565);
+    let w2567 = gamma_dot * w2566;
+    let w2569 = A::neg_mul_add(w17, w2567, w2563);
+    let w2571 = psi_ddot * w2329;
+    let w2572 = A::mul_add(psi_dot, w2358, w2571);
+    let w2574 = A::neg_mul_add(w24, w2339, w2572);
+    let w2576 = A::mul_add(w4, w2380, w2574);
+    let w2578 = A::neg_mul_add(w20, w2576, w2569);
+    let w2580 = w118 * w1865;
+    let w2581 = A::mul_add(w72, w1909, w2580);
+    let w2583 = A::mul_add(w18, w1928, w2581);
+    let w2585 = A::neg_mul_add(w8, w1832, w2583);
+    let w2587 = A::neg_mul_add(w6, w1840, w2585);
+    let w2589 = A::neg_mul_add(w26, w1874, w2587);
+    let w2591 = w118 * w2011;
+    let w2592 = A::mul_add(w72, w2045, w2591);
+    let w2594 = A::mul_add(w18, w2062, w2592);
+    let w2596 = A::neg_mul_add(w8, w1989, w2594);
+    let w2598 = A::neg_mul_add(w6, w1996, w2596);
+    let w2600 = A::neg_mul_add(w26, w2018, w2598);
+    let w2602 = w118 * w2169;
+    let w2603 = A::mul_add(w72, w2198, w2602);
+    let w2605 = A::mul_add(w18, w2217, w2603);
+    let w2607 = A::neg_mul_add(w8, w2145, w2605);
+    let w2609 = A::neg_mul_add(w6, w2153, w2607);
+    let w2611 = A::neg_mul_add(w26, w2178, w2609);
+    let w2613 = w118 * w2329;
+    let w2614 = A::mul_add(w72, w2358, w2613);
+    let w2616 = A::mul_add(w18, w2377, w2614);
+    let w2618 = A::neg_mul_add(w8, w2305, w2616);
+    let w2620 = A::neg_mul_add(w6, w2313, w2618);
+    let w2622 = A::neg_mul_add(w26, w2338, w2620);
+    let w2624 = w22 * w1865;
+    let w2625 = A::mul_sub(w17, w1909, w2624);
+    let w2627 = A::neg_mul_add(w20, w1928, w2625);
+    let w2629 = A::neg_mul_add(w4, w1845, w2627);
+    let w2631 = A::neg_mul_add(w29, w1874, w2629);
+    let w2633 = A::neg_mul_add(w8, w1877, w2631);
+    let w2635 = w22 * w2011;
+    let w2636 = A::mul_sub(w17, w2045, w2635);
+    let w2638 = A::neg_mul_add(w20, w2062, w2636);
+    let w2640 = A::neg_mul_add(w4, w2001, w2638);
+    let w2642 = A::neg_mul_add(w29, w2018, w2640);
+    let w2644 = A::neg_mul_add(w8, w2021, w2642);
+    let w2646 = w22 * w2169;
+    let w2647 = A::mul_sub(w17, w2198, w2646);
+    let w2649 = A::neg_mul_add(w20, w2217, w2647);
+    let w2651 = A::neg_mul_add(w4, w2158, w2649);
+    let w2653 = A::neg_mul_add(w29, w2178, w2651);
+    let w2655 = A::neg_mul_add(w8, w2181, w2653);
+    let w2657 = w22 * w2329;
+    let w2658 = A::mul_sub(w17, w2358, w2657);
+    let w2660 = A::neg_mul_add(w20, w2377, w2658);
+    let w2662 = A::neg_mul_add(w4, w2318, w2660);
+    let w2664 = A::neg_mul_add(w29, w2338, w2662);
+    let w2666 = A::neg_mul_add(w8, w2341, w2664);
+    let w2668 = A::mul_add(w17, w2417, w1832);
+    let w2670 = A::neg_mul_add(w20, w2423, w2668);
+    let w2672 = A::mul_add(w17, w2458, w1989);
+    let w2674 = A::neg_mul_add(w20, w2464, w2672);
+    let w2676 = A::mul_add(w17, w2509, w2145);
+    let w2678 = A::neg_mul_add(w20, w2515, w2676);
+    let w2680 = A::mul_add(w17, w2560, w2305);
+    let w2682 = A::neg_mul_add(w20, w2566, w2680);
+    let w2684 = w8 * w1840;
+    let w2685 = A::mul_sub(w72, w1865, w2684);
+    let w2687 = A::mul_add(w18, w1874, w2685);
+    let w2689 = w8 * w1996;
+    let w2690 = A::mul_sub(w72, w2011, w2689);
+    let w2692 = A::mul_add(w18, w2018, w2690);
+    let w2694 = w8 * w2153;
+    let w2695 = A::mul_sub(w72, w2169, w2694);
+    let w2697 = A::mul_add(w18, w2178, w2695);
+    let w2699 = w8 * w2313;
+    let w2700 = A::mul_sub(w72, w2329, w2699);
+    let w2702 = A::mul_add(w18, w2338, w2700);
+    let w2704 = w20 * w1874;
+    let w2705 = A::mul_sub(w17, w1865, w2704);
+    let w2707 = w20 * w2018;
+    let w2708 = A::mul_sub(w17, w2011, w2707);
+    let w2710 = w20 * w2178;
+    let w2711 = A::mul_sub(w17, w2169, w2710);
+    let w2713 = w20 * w2338;
+    let w2714 = A::mul_sub(w17, w2329, w2713);
+    let w2716 = w18 * w1460;
+    let w2717 = A::mul_add(w72, w1438, w2716);
+    let w2719 = A::neg_mul_add(w8, w1473, w2717);
+    let w2721 = w8 * w1503;
+    let w2722 = A::mul_sub(w18, w1493, w2721);
+    let w2724 = w18 * w1525;
+    let w2725 = A::mul_sub(w72, w1519, w2724);
+    let w2727 = A::neg_mul_add(w8, w1536, w2725);
+    let w2729 = w18 * w1562;
+    let w2730 = A::mul_sub(w72, w1556, w2729);
+    let w2732 = A::neg_mul_add(w8, w1573, w2730);
+    let w2734 = w148 * w1460;
+    let w2735 = A::mul_add(w689, w1438, w2734);
+    let w2737 = A::mul_add(w102, w1473, w2735);
+    let w2739 = w102 * w1503;
+    let w2740 = A::mul_add(w148, w1493, w2739);
+    let w2742 = w148 * w1525;
+    let w2743 = A::mul_sub(w689, w1519, w2742);
+    let w2745 = A::mul_add(w102, w1536, w2743);
+    let w2747 = w148 * w1562;
+    let w2748 = A::mul_sub(w689, w1556, w2747);
+    let w2750 = A::mul_add(w102, w1573, w2748);
+    let w2752 = w154 * w1460;
+    let w2753 = A::mul_add(w694, w1438, w2752);
+    let w2755 = A::mul_add(w109, w1473, w2753);
+    let w2757 = w109 * w1503;
+    let w2758 = A::mul_add(w154, w1493, w2757);
+    let w2760 = w154 * w1525;
+    let w2761 = A::mul_sub(w694, w1519, w2760);
+    let w2763 = A::mul_add(w109, w1536, w2761);
+    let w2765 = w154 * w1562;
+    let w2766 = A::mul_sub(w694, w1556, w2765);
+    let w2768 = A::mul_add(w109, w1573, w2766);
+    *df_dq = [
+        [w511, 0.0, w842, w1021],
+        [0.0, w643, 0.0, 0.0],
+        [w529, 0.0, w858, 0.0],
+        [w547, 0.0, 0.0, w1037],
+    ];
+    *df_dqd = [
+        [w1224, 0.0, w1313, w1356],
+        [0.0, w1280, 0.0, 0.0],
+        [w1241, 0.0, w1323, 0.0],
+        [w1259, 0.0, 0.0, w1366],
+    ];
+    *dja_dq = [
+        [0.0, 0.0, w1396, w1426],
+        [0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, w1397, 0.0],
+        [0.0, 0.0, 0.0, w1427],
+    ];
+    *df_dbase = [
+        [
+            w1490,
+            w1935,
+            w2435,
+            w2589,
+            w2633,
+            w2670,
+            w2687,
+            w2705,
+            w1840,
+            0.0,
+            0.0,
+            0.0,
+            w2719,
+            w2737,
+            w2755,
+        ],
+        [
+            w1516,
+            w2069,
+            w2476,
+            w2600,
+            w2644,
+            w2674,
+            w2692,
+            w2708,
+            w1996,
+            0.0,
+            0.0,
+            0.0,
+            w2722,
+            w2740,
+            w2758,
+        ],
+        [
+            w1553,
+            w2224,
+            w2527,
+            w2611,
+            w2655,
+            w2678,
+            w2697,
+            w2711,
+            w2153,
+            0.0,
+            0.0,
+            0.0,
+            w2727,
+            w2745,
+            w2763,
+        ],
+        [
+            w1590,
+            w2384,
+            w2578,
+            w2622,
+            w2666,
+            w2682,
+            w2702,
+            w2714,
+            w2313,
+            0.0,
+            0.0,
+            0.0,
+            w2732,
+            w2750,
+            w2768,
+        ],
+    ];
+}
 /// The model with every parameter at its default: a [`Dynamics`] evaluated by the emitted code.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct GimbalFixed;
@@ -1533,5 +3367,34 @@ impl Dynamics for GimbalFixed {
             &mut f,
         );
         lanes::scatter(&j, &f, mass_matrix, bias);
+    }
+    /// The emitted [`derivatives`] (the model's file says `derivatives = true`); `out`'s
+    /// matrices are resized if they do not have the model's shapes (allocating only then).
+    fn derivatives(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        a: &[f64],
+        out: &mut eomgen_runtime::MechanismDerivatives,
+    ) -> bool {
+        let (mut df_dq, mut df_dqd, mut dja_dq) = (
+            [[0.0; DOF]; DOF],
+            [[0.0; DOF]; DOF],
+            [[0.0; DOF]; DOF],
+        );
+        let mut df_dbase = [[0.0; 15]; DOF];
+        derivatives(
+            &to_array(q),
+            &to_array(qd),
+            base,
+            &to_array(a),
+            &mut df_dq,
+            &mut df_dqd,
+            &mut dja_dq,
+            &mut df_dbase,
+        );
+        out.set_rows(&df_dq, &df_dqd, &dja_dq, &df_dbase);
+        true
     }
 }
