@@ -123,20 +123,37 @@ impl MechanismDerivatives {
         dja_dq: &[[f64; N]; N],
         df_dbase: &[[f64; 15]; N],
     ) {
-        fn set<const C: usize>(m: &mut DMatrix<f64>, rows: &[[f64; C]]) {
-            if m.shape() != (rows.len(), C) {
-                m.resize_mut(rows.len(), C, 0.0);
+        self.set_row_major(
+            N,
+            [
+                df_dq.as_flattened(),
+                df_dqd.as_flattened(),
+                dja_dq.as_flattened(),
+                df_dbase.as_flattened(),
+            ],
+        );
+    }
+
+    /// Sets the four matrices of `n` rows from their dense row-major entries (`n·n` thrice,
+    /// `n·15`), resizing a matrix that does not have that shape (allocating only then).
+    pub fn set_row_major(&mut self, n: usize, values: [&[f64]; 4]) {
+        let matrices = [
+            &mut self.df_dq,
+            &mut self.df_dqd,
+            &mut self.dja_dq,
+            &mut self.df_dbase,
+        ];
+        for (m, v) in matrices.into_iter().zip(values) {
+            let cols = v.len() / n;
+            if m.shape() != (n, cols) {
+                m.resize_mut(n, cols, 0.0);
             }
-            for (i, row) in rows.iter().enumerate() {
-                for (j, &x) in row.iter().enumerate() {
-                    m[(i, j)] = x;
+            for i in 0..n {
+                for j in 0..cols {
+                    m[(i, j)] = v[i * cols + j];
                 }
             }
         }
-        set(&mut self.df_dq, df_dq);
-        set(&mut self.df_dqd, df_dqd);
-        set(&mut self.dja_dq, dja_dq);
-        set(&mut self.df_dbase, df_dbase);
     }
 }
 

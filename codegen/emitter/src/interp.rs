@@ -277,25 +277,8 @@ impl Dynamics for IrDynamics {
             &[q, qd, &b, &self.params, a],
             &mut [df_dq, df_dqd, dja_dq, df_dbase],
         );
-        let n = self.dof;
-        copy_row_major(df_dq, n, &mut out.df_dq);
-        copy_row_major(df_dqd, n, &mut out.df_dqd);
-        copy_row_major(dja_dq, n, &mut out.dja_dq);
-        copy_row_major(df_dbase, n, &mut out.df_dbase);
+        out.set_row_major(self.dof, [df_dq, df_dqd, dja_dq, df_dbase]);
         true
-    }
-}
-
-/// Copies a dense row-major `rows × (len / rows)` slice into `m`, resized if needed.
-fn copy_row_major(values: &[f64], rows: usize, m: &mut DMatrix<f64>) {
-    let cols = values.len() / rows;
-    if m.shape() != (rows, cols) {
-        m.resize_mut(rows, cols, 0.0);
-    }
-    for i in 0..rows {
-        for k in 0..cols {
-            m[(i, k)] = values[i * cols + k];
-        }
     }
 }
 

@@ -4,8 +4,9 @@
 //! each (parameters, state, base motion, `a`), to roundoff; and every such IR emits (the
 //! emitter's own check of its statements against CasADi's references passes).
 
-use std::path::{Path, PathBuf};
+mod common;
 
+use common::{generated_irs, root};
 use eomgen_codegen::{IrDynamics, IrFile, emit_module};
 use eomgen_runtime::newton_euler_derivatives::NewtonEulerDerivatives;
 use eomgen_runtime::verify;
@@ -15,23 +16,8 @@ use nalgebra::DMatrix;
 const CASES: usize = 300;
 const MAX_REL: f64 = 1e-11;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
 fn irs_with_derivatives() -> Vec<IrFile> {
-    let dir = root().join("generated/ir");
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .collect();
-    paths.sort();
-    paths
-        .iter()
-        .map(|p| IrFile::load(p).unwrap_or_else(|e| panic!("{e}")))
-        .filter(|ir| ir.derivatives)
-        .collect()
+    generated_irs(|ir| ir.derivatives)
 }
 
 /// `|a − b| ≤ MAX_REL · max |b|` entry by entry; the worst ratio.

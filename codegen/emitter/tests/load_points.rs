@@ -3,8 +3,9 @@
 //! load points (`newton_euler::load_generalized_force`), for every IR of `generated/ir` that has
 //! load points: 300 random cases each (parameters, `q`, base angles, loads), to roundoff.
 
-use std::path::{Path, PathBuf};
+mod common;
 
+use common::{generated_irs, root};
 use eomgen_codegen::{IrDynamics, IrFile};
 use eomgen_runtime::verify::{self, BackendError, BackendFactory};
 use eomgen_runtime::{Dynamics, Model, NewtonEuler};
@@ -12,23 +13,8 @@ use eomgen_runtime::{Dynamics, Model, NewtonEuler};
 const CASES: usize = 300;
 const MAX_REL: f64 = 1e-12;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
 fn irs_with_load_points() -> Vec<IrFile> {
-    let dir = root().join("generated/ir");
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .collect();
-    paths.sort();
-    paths
-        .iter()
-        .map(|p| IrFile::load(p).unwrap_or_else(|e| panic!("{e}")))
-        .filter(|ir| !ir.load_points.is_empty())
-        .collect()
+    generated_irs(|ir| !ir.load_points.is_empty())
 }
 
 #[test]
