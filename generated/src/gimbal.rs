@@ -2,7 +2,7 @@
 //! Equations of motion of `gimbal` (parametric: the model's parameters are runtime inputs), emitted from the IR `generated/ir/gimbal.json`.
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
-//! code without allocation; [`Gimbal`] implements [`Dynamics`].
+//! code without allocation; [`Gimbal`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //! [`derivatives`]: their exact first derivatives (the model's file says `derivatives = true`).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
@@ -11,11 +11,10 @@
 //! - `derivatives`: 2635 (CasADi: 2815), of which 1716 in 858 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_runtime::fused::Fused;
-use eomgen_runtime::fused::{MulAdd, Unfused};
-use eomgen_runtime::lanes::{self, BaseMotionX4, F64x4};
-use eomgen_runtime::{BaseMotion, Dynamics, Energies};
-use nalgebra::{DMatrix, DVector};
+use eomgen_core::fused::Fused;
+use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
+use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "gimbal";
 /// The model file, relative to the repository root.
@@ -323,7 +322,7 @@ impl Params {
         ]
     }
 }
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     p: &Params,
@@ -334,7 +333,7 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(p, q, qd, base, mass_matrix, bias)
@@ -353,7 +352,7 @@ pub fn mass_matrix_and_bias_portable(
 /// [`mass_matrix_and_bias`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
@@ -440,7 +439,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5 = d_c_y * d_c_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w10, w25) = eomgen_runtime::trig::sin_cos(q3);
+    let (w10, w25) = eomgen_core::trig::sin_cos(q3);
     let w14 = d_f_x * d_f_x;
     let w16 = d_f_y * d_f_y;
     let w17 = w14 + w16;
@@ -458,7 +457,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w42 = w41 * w25;
     let w43 = A::mul_add(w31, w10, w42);
     let w44 = w8 + w43;
-    let (w46, w61) = eomgen_runtime::trig::sin_cos(q2);
+    let (w46, w61) = eomgen_core::trig::sin_cos(q2);
     let w50 = d_d_x * d_d_x;
     let w52 = d_d_y * d_d_y;
     let w53 = w50 + w52;
@@ -496,9 +495,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w115 = A::mul_add(m2, w113, I2_xx);
     let w117 = w20 - w14;
     let w119 = A::mul_add(mR2, w117, IR2_xx);
-    let (w149, w122) = eomgen_runtime::trig::sin_cos(q0);
-    let (w131, w124) = eomgen_runtime::trig::sin_cos(gamma);
-    let (w135, w126) = eomgen_runtime::trig::sin_cos(psi);
+    let (w149, w122) = eomgen_core::trig::sin_cos(q0);
+    let (w131, w124) = eomgen_core::trig::sin_cos(gamma);
+    let (w135, w126) = eomgen_core::trig::sin_cos(psi);
     let w127 = w124 * w126;
     let w133 = w131 * gamma_dot;
     let w137 = w135 * psi_dot;
@@ -550,7 +549,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w212 = w165 * w211;
     let w213 = A::mul_sub(w176, w204, w212);
     let w214 = w193 + w213;
-    let (w223, w216) = eomgen_runtime::trig::sin_cos(delta);
+    let (w223, w216) = eomgen_core::trig::sin_cos(delta);
     let w217 = w216 * w126;
     let w221 = w135 * a_a_x;
     let w222 = A::mul_sub(w217, a_a_y, w221);
@@ -769,7 +768,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w538 = A::mul_add(w46, w505, w537);
     let w539 = w434 + w538;
     let w540 = -w539;
-    let (w545, w543) = eomgen_runtime::trig::sin_cos(q1);
+    let (w545, w543) = eomgen_core::trig::sin_cos(q1);
     let w546 = w545 * w155;
     let w547 = A::mul_add(w543, w147, w546);
     let w549 = w545 * w163;
@@ -849,7 +848,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w540, w624, w638, w652];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_runtime::lanes`; the sines and cosines of the four lanes at once, by `eomgen_runtime::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -860,7 +859,7 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
@@ -879,7 +878,7 @@ pub fn mass_matrix_and_bias_x4_portable(
 /// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
@@ -966,7 +965,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w5 = d_c_y * d_c_y;
     let w6 = w3 + w5;
     let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
-    let (w10, w25) = eomgen_runtime::trig::sin_cos(q3);
+    let (w10, w25) = eomgen_core::trig::sin_cos(q3);
     let w14 = d_f_x * d_f_x;
     let w16 = d_f_y * d_f_y;
     let w17 = w14 + w16;
@@ -990,7 +989,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w42 = w41 * w25;
     let w43 = F64x4::mul_add::<A>(F64x4::from(w31), F64x4::from(w10), F64x4::from(w42));
     let w44 = w8 + w43;
-    let (w46, w61) = eomgen_runtime::trig::sin_cos(q2);
+    let (w46, w61) = eomgen_core::trig::sin_cos(q2);
     let w50 = d_d_x * d_d_x;
     let w52 = d_d_y * d_d_y;
     let w53 = w50 + w52;
@@ -1046,9 +1045,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w119 = F64x4::mul_add::<
         A,
     >(F64x4::from(mR2), F64x4::from(w117), F64x4::from(IR2_xx));
-    let (w149, w122) = eomgen_runtime::trig::sin_cos(q0);
-    let (w131, w124) = eomgen_runtime::trig::sin_cos(gamma);
-    let (w135, w126) = eomgen_runtime::trig::sin_cos(psi);
+    let (w149, w122) = eomgen_core::trig::sin_cos(q0);
+    let (w131, w124) = eomgen_core::trig::sin_cos(gamma);
+    let (w135, w126) = eomgen_core::trig::sin_cos(psi);
     let w127 = w124 * w126;
     let w133 = w131 * gamma_dot;
     let w137 = w135 * psi_dot;
@@ -1146,7 +1145,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w176), F64x4::from(w204), F64x4::from(w212));
     let w214 = w193 + w213;
-    let (w223, w216) = eomgen_runtime::trig::sin_cos(delta);
+    let (w223, w216) = eomgen_core::trig::sin_cos(delta);
     let w217 = w216 * w126;
     let w221 = w135 * a_a_x;
     let w222 = F64x4::mul_sub::<
@@ -1551,7 +1550,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w46), F64x4::from(w505), F64x4::from(w537));
     let w539 = w434 + w538;
     let w540 = -w539;
-    let (w545, w543) = eomgen_runtime::trig::sin_cos(q1);
+    let (w545, w543) = eomgen_core::trig::sin_cos(q1);
     let w546 = w545 * w155;
     let w547 = F64x4::mul_add::<
         A,
@@ -1693,7 +1692,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     ];
     *bias = [F64x4::from(w540), F64x4::from(w624), F64x4::from(w638), F64x4::from(w652)];
 }
-/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
     p: &Params,
@@ -1702,7 +1701,7 @@ pub fn energies(
     base: &BaseMotion,
 ) -> Energies {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe { energies_fma(p, q, qd, base) };
     }
     energies_portable(p, q, qd, base)
@@ -1719,7 +1718,7 @@ pub fn energies_portable(
 /// [`energies`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn energies_fma(
@@ -1796,11 +1795,11 @@ fn energies_with<A: MulAdd>(
         ..
     } = *p;
     let w2 = 0.5 * m1;
-    let (w47, w4) = eomgen_runtime::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_runtime::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w47, w4) = eomgen_core::trig::sin_cos(q0);
+    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
+    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_runtime::trig::sin_cos(delta);
+    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -1875,7 +1874,7 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * mR1;
-    let (w147, w145) = eomgen_runtime::trig::sin_cos(q1);
+    let (w147, w145) = eomgen_core::trig::sin_cos(q1);
     let w148 = w147 * w63;
     let w149 = A::mul_add(w145, w45, w148);
     let w151 = w147 * w60;
@@ -1914,7 +1913,7 @@ fn energies_with<A: MulAdd>(
     let w208 = A::mul_add(w156, w206, w200);
     let w210 = A::mul_add(0.5, w208, w182);
     let w212 = 0.5 * m2;
-    let (w216, w214) = eomgen_runtime::trig::sin_cos(q2);
+    let (w216, w214) = eomgen_core::trig::sin_cos(q2);
     let w217 = w216 * w72;
     let w218 = A::mul_add(w214, w68, w217);
     let w222 = w216 * w68;
@@ -1953,7 +1952,7 @@ fn energies_with<A: MulAdd>(
     let w277 = A::mul_add(w223, w275, w269);
     let w279 = A::mul_add(0.5, w277, w251);
     let w281 = 0.5 * mR2;
-    let (w285, w283) = eomgen_runtime::trig::sin_cos(q3);
+    let (w285, w283) = eomgen_core::trig::sin_cos(q3);
     let w286 = w285 * w72;
     let w287 = A::mul_add(w283, w68, w286);
     let w291 = w285 * w68;
@@ -2048,7 +2047,7 @@ fn energies_with<A: MulAdd>(
         potential: w426,
     }
 }
-/// The exact first derivatives of `f` and `J a` at `(q, q̇)`, the base motion and the vector `a` (CasADi's `jacobian` of the deriver's expressions, docs/ir.md): `df_dq` = `∂f/∂q`, `df_dqd` = `∂f/∂q̇`, `dja_dq` = `∂(J a)/∂q` (`[i][j]`: row `i` by coordinate `j`), `df_dbase` = `∂f/∂base` (by the 15 base inputs in the order of `BaseMotion::to_array`). Runs [`derivatives_fma`] where the CPU has FMA and AVX2, else [`derivatives_portable`] (`eomgen_runtime::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// The exact first derivatives of `f` and `J a` at `(q, q̇)`, the base motion and the vector `a` (CasADi's `jacobian` of the deriver's expressions, docs/ir.md): `df_dq` = `∂f/∂q`, `df_dqd` = `∂f/∂q̇`, `dja_dq` = `∂(J a)/∂q` (`[i][j]`: row `i` by coordinate `j`), `df_dbase` = `∂f/∂base` (by the 15 base inputs in the order of `BaseMotion::to_array`). Runs [`derivatives_fma`] where the CPU has FMA and AVX2, else [`derivatives_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn derivatives(
     p: &Params,
@@ -2062,7 +2061,7 @@ pub fn derivatives(
     df_dbase: &mut [[f64; 15]; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_runtime::fused::fma_enabled() {
+    if eomgen_core::fused::fma_enabled() {
         return unsafe {
             derivatives_fma(p, q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
         };
@@ -2086,7 +2085,7 @@ pub fn derivatives_portable(
 /// [`derivatives`] with each multiply-add rounded once, compiled for FMA and AVX2.
 ///
 /// # Safety
-/// The CPU must have FMA and AVX2 (`eomgen_runtime::fused::cpu_has_fma`).
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn derivatives_fma(
@@ -2176,13 +2175,13 @@ fn derivatives_with<A: MulAdd>(
         g,
         ..
     } = *p;
-    let (w8, w4) = eomgen_runtime::trig::sin_cos(psi);
+    let (w8, w4) = eomgen_core::trig::sin_cos(psi);
     let w6 = w4 * psi_dot;
     let w10 = w8 * delta_ddot;
     let w11 = A::mul_add(delta_dot, w6, w10);
     let w12 = gamma_ddot - w11;
-    let (w35, w14) = eomgen_runtime::trig::sin_cos(q0);
-    let (w20, w17) = eomgen_runtime::trig::sin_cos(gamma);
+    let (w35, w14) = eomgen_core::trig::sin_cos(q0);
+    let (w20, w17) = eomgen_core::trig::sin_cos(gamma);
     let w18 = w17 * w4;
     let w22 = w20 * gamma_dot;
     let w24 = w8 * psi_dot;
@@ -2229,7 +2228,7 @@ fn derivatives_with<A: MulAdd>(
     let w96 = A::mul_sub(w56, w88, w95);
     let w97 = w84 - w96;
     let w98 = w60 + w97;
-    let (w109, w102) = eomgen_runtime::trig::sin_cos(delta);
+    let (w109, w102) = eomgen_core::trig::sin_cos(delta);
     let w103 = w102 * w4;
     let w107 = w8 * a_a_x;
     let w108 = A::mul_sub(w103, a_a_y, w107);
@@ -2295,7 +2294,7 @@ fn derivatives_with<A: MulAdd>(
     let w203 = d_c_y * w202;
     let w204 = A::mul_add(d_c_x, w188, w203);
     let w205 = w98 - w204;
-    let (w207, w214) = eomgen_runtime::trig::sin_cos(q3);
+    let (w207, w214) = eomgen_core::trig::sin_cos(q3);
     let w212 = w207 * w46;
     let w215 = w214 * w58;
     let w216 = A::mul_sub(qd3, w212, w215);
@@ -2398,7 +2397,7 @@ fn derivatives_with<A: MulAdd>(
     let w359 = w214 * w358;
     let w360 = A::mul_add(w207, w316, w359);
     let w361 = w205 + w360;
-    let (w363, w370) = eomgen_runtime::trig::sin_cos(q2);
+    let (w363, w370) = eomgen_core::trig::sin_cos(q2);
     let w368 = w363 * w46;
     let w371 = w370 * w58;
     let w372 = A::mul_sub(qd2, w368, w371);
@@ -2528,7 +2527,7 @@ fn derivatives_with<A: MulAdd>(
     let w552 = A::mul_sub(d_f_y, w313, w551);
     let w553 = w549 + w552;
     let w554 = -w553;
-    let (w559, w557) = eomgen_runtime::trig::sin_cos(q1);
+    let (w559, w557) = eomgen_core::trig::sin_cos(q1);
     let w560 = w34 * w559;
     let w561 = A::mul_sub(w12, w557, w560);
     let w564 = w44 * w557;
@@ -4035,104 +4034,47 @@ fn derivatives_with<A: MulAdd>(
         ],
     ];
 }
-/// The model with its parameters: a [`Dynamics`] evaluated by the emitted code.
+/// The model with its parameters, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Gimbal {
     pub params: Params,
 }
-/// Copies a slice of length [`DOF`] into an array (a shorter slice leaves zeros).
-fn to_array(v: &[f64]) -> [f64; DOF] {
-    debug_assert_eq!(v.len(), DOF, "expected {} coordinates", DOF);
-    let mut out = [0.0; DOF];
-    let k = v.len().min(DOF);
-    out[..k].copy_from_slice(&v[..k]);
-    out
-}
-impl Dynamics for Gimbal {
-    fn dof(&self) -> usize {
-        DOF
-    }
-    /// Resizes `mass_matrix` / `bias` if they do not have the model's size (allocates
-    /// only then).
+impl EmittedModel<DOF> for Gimbal {
     fn mass_matrix_and_bias(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        mass_matrix: &mut DMatrix<f64>,
-        bias: &mut DVector<f64>,
+        mass_matrix: &mut [[f64; DOF]; DOF],
+        bias: &mut [f64; DOF],
     ) {
-        let mut j = [[0.0; DOF]; DOF];
-        let mut f = [0.0; DOF];
-        mass_matrix_and_bias(
-            &self.params,
-            &to_array(q),
-            &to_array(qd),
-            base,
-            &mut j,
-            &mut f,
-        );
-        if mass_matrix.shape() != (DOF, DOF) {
-            mass_matrix.resize_mut(DOF, DOF, 0.0);
-        }
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
-        if bias.len() != DOF {
-            bias.resize_vertically_mut(DOF, 0.0);
-        }
-        bias.as_mut_slice().copy_from_slice(&f);
+        mass_matrix_and_bias(&self.params, q, qd, base, mass_matrix, bias)
     }
-    fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {
-        energies(&self.params, &to_array(q), &to_array(qd), base)
+    fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
+        energies(&self.params, q, qd, base)
     }
     fn mass_matrix_and_bias_x4(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
-        base: &[BaseMotion; 4],
-        mass_matrix: &mut [f64],
-        bias: &mut [f64],
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
     ) {
-        let mut j = [[F64x4::ZERO; DOF]; DOF];
-        let mut f = [F64x4::ZERO; DOF];
-        let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
-        mass_matrix_and_bias_x4(
-            &self.params,
-            &q,
-            &qd,
-            &BaseMotionX4::from_motions(base),
-            &mut j,
-            &mut f,
-        );
-        lanes::scatter(&j, &f, mass_matrix, bias);
+        mass_matrix_and_bias_x4(&self.params, q, qd, base, mass_matrix, bias)
     }
-    /// The emitted [`derivatives`] (the model's file says `derivatives = true`); `out`'s
-    /// matrices are resized if they do not have the model's shapes (allocating only then).
+    const HAS_DERIVATIVES: bool = true;
     fn derivatives(
-        &mut self,
-        q: &[f64],
-        qd: &[f64],
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
         base: &BaseMotion,
-        a: &[f64],
-        out: &mut eomgen_runtime::MechanismDerivatives,
-    ) -> bool {
-        let (mut df_dq, mut df_dqd, mut dja_dq) = (
-            [[0.0; DOF]; DOF],
-            [[0.0; DOF]; DOF],
-            [[0.0; DOF]; DOF],
-        );
-        let mut df_dbase = [[0.0; 15]; DOF];
-        derivatives(
-            &self.params,
-            &to_array(q),
-            &to_array(qd),
-            base,
-            &to_array(a),
-            &mut df_dq,
-            &mut df_dqd,
-            &mut dja_dq,
-            &mut df_dbase,
-        );
-        out.set_rows(&df_dq, &df_dqd, &dja_dq, &df_dbase);
-        true
+        a: &[f64; DOF],
+        df_dq: &mut [[f64; DOF]; DOF],
+        df_dqd: &mut [[f64; DOF]; DOF],
+        dja_dq: &mut [[f64; DOF]; DOF],
+        df_dbase: &mut [[f64; 15]; DOF],
+    ) {
+        derivatives(&self.params, q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
     }
 }
