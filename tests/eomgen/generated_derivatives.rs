@@ -29,6 +29,8 @@ const DOF: usize = 4;
 /// (60).
 type Outputs = Vec<f64>;
 type Square = [[f64; DOF]; DOF];
+/// `q`, `q̇`, the base motion and the vector `a` of one evaluation.
+type Point = ([f64; DOF], [f64; DOF], BaseMotion, [f64; DOF]);
 type BaseColumns = [[f64; 15]; DOF];
 
 fn root() -> PathBuf {
@@ -104,11 +106,7 @@ fn random_point(
 }
 
 /// The emitted parametric `derivatives`: public (0), portable (1), fma (2).
-fn gimbal_variant(
-    variant: usize,
-    p: &gimbal::Params,
-    point: &([f64; DOF], [f64; DOF], BaseMotion, [f64; DOF]),
-) -> Outputs {
+fn gimbal_variant(variant: usize, p: &gimbal::Params, point: &Point) -> Outputs {
     let (q, qd, base, a) = point;
     let (mut dq, mut dqd, mut dja) = ([[0.0; DOF]; DOF], [[0.0; DOF]; DOF], [[0.0; DOF]; DOF]);
     let mut db = [[0.0; 15]; DOF];
@@ -124,10 +122,7 @@ fn gimbal_variant(
 }
 
 /// The emitted fixed `derivatives`: public (0), portable (1), fma (2).
-fn gimbal_fixed_variant(
-    variant: usize,
-    point: &([f64; DOF], [f64; DOF], BaseMotion, [f64; DOF]),
-) -> Outputs {
+fn gimbal_fixed_variant(variant: usize, point: &Point) -> Outputs {
     let (q, qd, base, a) = point;
     let (mut dq, mut dqd, mut dja) = ([[0.0; DOF]; DOF], [[0.0; DOF]; DOF], [[0.0; DOF]; DOF]);
     let mut db = [[0.0; 15]; DOF];
@@ -194,7 +189,7 @@ fn check_variants(
     what: &str,
     ir: &IrFile,
     params: &[f64],
-    point: &([f64; DOF], [f64; DOF], BaseMotion, [f64; DOF]),
+    point: &Point,
     mut variant: impl FnMut(usize) -> Outputs,
 ) {
     let (q, qd, base, a) = point;
@@ -263,10 +258,7 @@ fn compiled_variants_match_interpreter_and_plan_at_random_states_and_parameters(
 }
 
 /// The complex-step derivatives of Newton-Euler, as [`flatten`] orders them.
-fn complex_step(
-    ne: &mut NewtonEulerDerivatives,
-    point: &([f64; DOF], [f64; DOF], BaseMotion, [f64; DOF]),
-) -> Outputs {
+fn complex_step(ne: &mut NewtonEulerDerivatives, point: &Point) -> Outputs {
     let (q, qd, base, a) = point;
     let bias = ne.bias_jacobian(q, qd, base);
     let d = MechanismDerivatives {

@@ -265,7 +265,7 @@ fn bad_input_is_refused_and_nothing_written() {
 
 /// The linearization of the generated gimbal by its emitted derivatives and by the complex step
 /// through Newton-Euler at the same operating point: the same A and B to 1e-10 of each row's
-/// largest entry, in motion (gears in contact, rotors slipping, base moving) and at rest
+/// largest entry (plus 1e-14 of the matrix's, for a row of roundoff), in motion (gears in contact, rotors slipping, base moving) and at rest
 /// (rotors stuck, held: the held accelerations' second derivative too).
 #[test]
 fn the_emitted_derivatives_and_the_complex_step_give_the_same_model() {
@@ -337,12 +337,15 @@ fn the_emitted_derivatives_and_the_complex_step_give_the_same_model() {
         );
         let modes = &emitted.operating_point.modes;
         for (name, a, b) in [("A", &emitted.a, &stepped.a), ("B", &emitted.b, &stepped.b)] {
+            // a row whose entries are all rounding (a stuck rotor's, ~1e-16) is held to the
+            // matrix's scale: 1e-14 of it is roundoff on either route
+            let floor = 1e-14 * a.amax().max(b.amax());
             for r in 0..a.nrows() {
                 let scale = a.row(r).amax().max(b.row(r).amax());
                 for c in 0..a.ncols() {
                     let d = (a[(r, c)] - b[(r, c)]).abs();
                     assert!(
-                        d <= 1e-10 * scale,
+                        d <= 1e-10 * scale + floor,
                         "{path} at {at} s: {name}[{r}, {c}]: {:e} vs {:e} (row scale {scale:e}; modes {modes:?})",
                         a[(r, c)],
                         b[(r, c)]
