@@ -83,7 +83,11 @@ fn ir_with_derivatives_emits_them() {
             .unwrap();
         assert!(count.emitted <= count.casadi, "{count}");
         assert!(m.source.contains("pub fn derivatives("), "{}", ir.module);
-        assert!(m.source.contains("out.set_rows("), "{}", ir.module);
+        assert!(
+            m.source.contains("const HAS_DERIVATIVES: bool = true;"),
+            "{}",
+            ir.module
+        );
         syn::parse_str::<syn::File>(&m.source).unwrap();
     }
 }
