@@ -11,7 +11,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::lanes::{self, BaseMotionX4, F64x4, LANES};
-use crate::{BaseMotion, Dynamics, Energies};
+use crate::{BaseMotion, Dynamics, Energies, MechanismDerivatives};
 
 /// The equations of one emitted module over arrays of its `N` coordinates.
 pub trait EmittedModel<const N: usize> {
@@ -70,6 +70,28 @@ pub trait EmittedModel<const N: usize> {
     ) {
         let _ = (q, base, load);
         *generalized_force = [0.0; N];
+    }
+
+    /// Whether the module has [`EmittedModel::derivatives`] (its model's file says
+    /// `derivatives = true`).
+    const HAS_DERIVATIVES: bool = false;
+
+    /// `∂f/∂q`, `∂f/∂q̇`, `∂(J a)/∂q` (row-major, `[i][j]`: row `i` by coordinate `j`) and
+    /// `∂f/∂base` (by the 15 base inputs) at `(q, q̇)`, the base motion and `a`. The default (a
+    /// module without derivatives, [`EmittedModel::HAS_DERIVATIVES`] false) writes nothing.
+    #[allow(clippy::too_many_arguments)]
+    fn derivatives(
+        &self,
+        q: &[f64; N],
+        qd: &[f64; N],
+        base: &BaseMotion,
+        a: &[f64; N],
+        df_dq: &mut [[f64; N]; N],
+        df_dqd: &mut [[f64; N]; N],
+        dja_dq: &mut [[f64; N]; N],
+        df_dbase: &mut [[f64; 15]; N],
+    ) {
+        let _ = (q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase);
     }
 }
 
@@ -163,6 +185,36 @@ impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
         out.iter_mut()
             .zip(&generalized_force)
             .for_each(|(o, x)| *o += x);
+    }
+
+    /// The module's emitted derivatives where it has them (else `false`, nothing written);
+    /// `out`'s matrices are resized if they do not have the model's shapes (allocating only
+    /// then).
+    fn derivatives(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        a: &[f64],
+        out: &mut MechanismDerivatives,
+    ) -> bool {
+        if !M::HAS_DERIVATIVES {
+            return false;
+        }
+        let (mut dq, mut dqd, mut dja) = ([[0.0; N]; N], [[0.0; N]; N], [[0.0; N]; N]);
+        let mut db = [[0.0; 15]; N];
+        self.0.derivatives(
+            array(q, "q"),
+            array(qd, "q̇"),
+            base,
+            array(a, "a"),
+            &mut dq,
+            &mut dqd,
+            &mut dja,
+            &mut db,
+        );
+        out.set_rows(&dq, &dqd, &dja, &db);
+        true
     }
 }
 

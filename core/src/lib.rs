@@ -18,5 +18,5 @@ pub mod fused;
 pub mod lanes;
 pub mod trig;
 
-pub use dynamics::{BASE_INPUT_NAMES, BaseMotion, Dynamics, Energies};
+pub use dynamics::{BASE_INPUT_NAMES, BaseMotion, Dynamics, Energies, MechanismDerivatives};
 pub use emitted::{Emitted, EmittedModel};

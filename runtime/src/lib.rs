@@ -41,7 +41,7 @@ pub mod verify;
 // What emitted code needs lives in `eomgen-core` (so that runtime edits do not recompile the
 // generated crate); the runtime re-exports it under the same paths.
 pub use eomgen_core::{BASE_INPUT_NAMES, BaseMotion, Dynamics, Emitted, EmittedModel, Energies};
-pub use eomgen_core::{dynamics, emitted, fused, lanes, trig};
+pub use eomgen_core::{MechanismDerivatives, dynamics, emitted, fused, lanes, trig};
 pub use input::InputError;
 pub use inputs::{BaseMotionSource, LoadSource, NoTorque, TorqueSource};
 pub use model::Model;
