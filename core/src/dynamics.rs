@@ -233,8 +233,10 @@ pub trait Dynamics {
     /// (four rows of n), its base motion `base[k]`; its `J` written row-major at
     /// `mass_matrix[k n² ..]` (4 n² entries in all), its `f` at `bias[k n ..]`. Each state gets
     /// the bits of [`Dynamics::mass_matrix_and_bias`] at that state. The default makes the four
-    /// calls (and allocates their `J`, `f`); the generated backends override it with the emitted
-    /// `mass_matrix_and_bias_x4`, one call over the four lanes of `crate::lanes::F64x4`.
+    /// calls (and allocates their `J`, `f`); the generated backends ([`crate::Emitted`]) override
+    /// it with the emitted `mass_matrix_and_bias_x4`, one call over the four lanes of
+    /// `crate::lanes::F64x4`, or, for modules emitted without one (above the emitter's operation
+    /// limit for four states), four scalar calls without allocation.
     fn mass_matrix_and_bias_x4(
         &mut self,
         q: &[f64],

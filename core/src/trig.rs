@@ -145,8 +145,20 @@ impl Lanes for f64 {
     }
 }
 
+/// A lane mask of [`F64x4`]: all ones where set, zero elsewhere. Written as integer lanes (not
+/// `bool`s) so that every mask operation is one vector instruction on the four lanes: with
+/// `bool` masks the compiler took the lanes apart, and the four-lane `sin_cos` cost more than
+/// four scalar ones.
+type LaneMask = [u64; LANES];
+
+/// Each lane of `bits` (0 or 1) as a mask.
+#[inline(always)]
+fn spread(bits: [u64; LANES]) -> LaneMask {
+    bits.map(|b| b.wrapping_neg())
+}
+
 impl Lanes for F64x4 {
-    type Mask = [bool; LANES];
+    type Mask = LaneMask;
     #[inline(always)]
     fn splat(x: f64) -> F64x4 {
         F64x4::splat(x)
@@ -156,30 +168,47 @@ impl Lanes for F64x4 {
         self.0.iter().fold(true, |all, v| all & (v.abs() <= limit))
     }
     #[inline(always)]
-    fn exponent_gap_at_most(a: F64x4, b: F64x4, bits: i64) -> [bool; LANES] {
-        std::array::from_fn(|k| exponent(a.0[k]) - exponent(b.0[k]) <= bits)
+    fn exponent_gap_at_most(a: F64x4, b: F64x4, bits: i64) -> LaneMask {
+        spread(std::array::from_fn(|k| {
+            u64::from(exponent(a.0[k]) - exponent(b.0[k]) <= bits)
+        }))
     }
     #[inline(always)]
-    fn select(mask: [bool; LANES], a: F64x4, b: F64x4) -> F64x4 {
-        F64x4(std::array::from_fn(
-            |k| if mask[k] { a.0[k] } else { b.0[k] },
-        ))
+    fn select(mask: LaneMask, a: F64x4, b: F64x4) -> F64x4 {
+        F64x4(std::array::from_fn(|k| {
+            f64::from_bits((a.0[k].to_bits() & mask[k]) | (b.0[k].to_bits() & !mask[k]))
+        }))
     }
     #[inline(always)]
-    fn quadrant(shifted: F64x4) -> [[bool; LANES]; 3] {
-        let q = shifted.0.map(quadrant_of);
-        std::array::from_fn(|i| std::array::from_fn(|k| q[k][i]))
+    fn quadrant(shifted: F64x4) -> [LaneMask; 3] {
+        let n = shifted.0.map(|v| v.to_bits() & 3);
+        [
+            spread(n.map(|n| n & 1)),
+            spread(n.map(|n| (n >> 1) & 1)),
+            spread(n.map(|n| ((n + 1) >> 1) & 1)),
+        ]
     }
     #[inline(always)]
-    fn negate_where(mask: [bool; LANES], x: F64x4) -> F64x4 {
-        F64x4(std::array::from_fn(|k| negate_if(mask[k], x.0[k])))
+    fn negate_where(mask: LaneMask, x: F64x4) -> F64x4 {
+        F64x4(std::array::from_fn(|k| {
+            f64::from_bits(x.0[k].to_bits() ^ (mask[k] & (1 << 63)))
+        }))
     }
     #[inline(always)]
-    fn std_beyond(x: F64x4, limit: f64, (sin, cos): (F64x4, F64x4)) -> (F64x4, F64x4) {
-        let lane = |k: usize| f64::std_beyond(x.0[k], limit, (sin.0[k], cos.0[k]));
-        let pairs: [(f64, f64); LANES] = std::array::from_fn(lane);
-        (F64x4(pairs.map(|p| p.0)), F64x4(pairs.map(|p| p.1)))
+    fn std_beyond(x: F64x4, limit: f64, sin_cos: (F64x4, F64x4)) -> (F64x4, F64x4) {
+        std_lanes(x, limit, sin_cos)
     }
+}
+
+/// [`Lanes::std_beyond`] of [`F64x4`], kept out of line: inlined, the compiler treated glibc's
+/// `sincos` as free of side effects and called it for every lane of every four-lane `sin_cos`
+/// so as to select without a branch, which cost more than the rest of the function.
+#[cold]
+#[inline(never)]
+fn std_lanes(x: F64x4, limit: f64, (sin, cos): (F64x4, F64x4)) -> (F64x4, F64x4) {
+    let lane = |k: usize| f64::std_beyond(x.0[k], limit, (sin.0[k], cos.0[k]));
+    let pairs: [(f64, f64); LANES] = std::array::from_fn(lane);
+    (F64x4(pairs.map(|p| p.0)), F64x4(pairs.map(|p| p.1)))
 }
 
 /// `x = n π/2 + (y0 + y1)` with `|y0 + y1| ≲ π/4`, `y1` the tail of `y0` (fdlibm's reduction of

@@ -85,7 +85,7 @@ impl ForwardDynamics {
 /// Cholesky factorization `J = L Lᵀ` (Cholesky-Banachiewicz, row by row) of the column-major
 /// `j` (nalgebra's storage; `J_ik = j[k n + i]`, only `i ≥ k` read) into the row-major lower
 /// triangle of `l`. False when a pivot `J_ii − Σ_k L_ik²` is not positive (or not a number).
-fn factorize(j: &[f64], n: usize, l: &mut [f64]) -> bool {
+pub(crate) fn factorize(j: &[f64], n: usize, l: &mut [f64]) -> bool {
     with_constant_size!(n, |n| factorize_n(j, n, l))
 }
 
@@ -110,21 +110,30 @@ fn factorize_n(j: &[f64], n: usize, l: &mut [f64]) -> bool {
 }
 
 /// Solves `L Lᵀ y = b` in place: forward substitution with `L`, then back substitution with `Lᵀ`.
-fn substitute(l: &[f64], n: usize, b: &mut [f64]) {
-    with_constant_size!(n, |n| substitute_n(l, n, b))
+pub(crate) fn substitute(l: &[f64], n: usize, b: &mut [f64]) {
+    with_constant_size!(n, |n| substitute_n(l, n, n, b))
 }
 
+/// Solves `L_m L_mᵀ y = b` in place for the leading `m × m` block `L_m` of the n × n factor `l`
+/// (row-major, stride `n`), `b` of length `m`: the Cholesky factor of a leading principal
+/// submatrix of `J` is the leading block of `J`'s own.
+pub(crate) fn substitute_leading(l: &[f64], n: usize, m: usize, b: &mut [f64]) {
+    assert!(m <= n && l.len() >= n * n && b.len() >= m);
+    with_constant_size!(m, |m| substitute_n(l, n, m, b))
+}
+
+/// The substitutions with the leading `m × m` block of the row-major factor `l` of stride `n`.
 #[inline(always)]
-fn substitute_n(l: &[f64], n: usize, b: &mut [f64]) {
-    let (l, b) = (&l[..n * n], &mut b[..n]);
-    for i in 0..n {
+fn substitute_n(l: &[f64], n: usize, m: usize, b: &mut [f64]) {
+    let b = &mut b[..m];
+    for i in 0..m {
         let row = &l[i * n..i * n + i + 1];
         let dot: f64 = row[..i].iter().zip(&b[..i]).map(|(a, y)| a * y).sum();
         b[i] = (b[i] - dot) / row[i];
     }
-    for i in (0..n).rev() {
+    for i in (0..m).rev() {
         let mut s = b[i];
-        for k in i + 1..n {
+        for k in i + 1..m {
             s -= l[k * n + i] * b[k];
         }
         b[i] = s / l[i * n + i];

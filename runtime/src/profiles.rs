@@ -10,7 +10,9 @@
 //!   PID reference step gives no derivative kick);
 //! - ramp from `from` at `start` to `to` at `end`, held before and after (first derivative the
 //!   slope inside, 0 outside; second derivative 0 — the kinks are not differentiable);
-//! - sines `offset + rate·t + Σ_k A_k sin(2π f_k t + φ_k)`, exact derivatives;
+//! - sines `offset + rate·t + Σ_k A_k sin(2π f_k t + φ_k)`, exact derivatives (the sines and
+//!   cosines by [`crate::trig`], as the emitted code takes them: within an ulp of glibc's; the
+//!   simulator evaluates the base motion's terms four at a time, [`LaneBaseMotion`]);
 //! - table: a natural C² cubic spline through `(t_i, y_i)`; its own first and second derivatives
 //!   are the ones reported, so that value, rate and acceleration are consistent. Outside the
 //!   table's range the end value is held with zero derivatives (scenarios require tables to cover
@@ -20,6 +22,8 @@ use std::f64::consts::PI;
 
 use crate::dynamics::BaseMotion;
 use crate::inputs::{BaseMotionSource, LoadSource, TorqueSource};
+use crate::lanes::{F64x4, LANES};
+use crate::trig;
 
 /// One term `A sin(2π f t + φ)` of a sum of sines.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -242,7 +246,7 @@ impl Profile {
                 let mut out = [offset + rate * t, *rate, 0.0];
                 for s in terms {
                     let w = 2.0 * PI * s.frequency;
-                    let (sin, cos) = (w * t + s.phase).sin_cos();
+                    let (sin, cos) = trig::sin_cos(w * t + s.phase);
                     out[0] += s.amplitude * sin;
                     out[1] += s.amplitude * w * cos;
                     out[2] -= s.amplitude * w * w * sin;
@@ -298,6 +302,127 @@ impl BaseMotionSource for BaseMotionProfiles {
             let [_, v, acc] = self.position[k].evaluate(t);
             b.velocity[k] = v;
             b.acceleration[k] = acc;
+        }
+        b
+    }
+}
+
+/// [`BaseMotionProfiles`] with the sine terms of all six profiles evaluated four at a time
+/// ([`crate::trig::sin_cos`] on [`F64x4`] lanes, compiled for AVX2 where the CPU has it): the
+/// base motion the simulator asks for at every new instant, at a fraction of the cost of the
+/// terms one by one. Each lane is the scalar function's and each profile's terms are summed in
+/// their own order, so the values are [`BaseMotionProfiles::base_motion`]'s bit for bit (tested).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LaneBaseMotion {
+    /// The profiles with their sine terms taken out (offset and rate kept).
+    rest: BaseMotionProfiles,
+    /// The terms, four per group, in profile order (angles, then position) and term order.
+    groups: Vec<SineGroup>,
+}
+
+/// Four sine terms `A sin(ω t + φ)` with their derivatives' factors `A ω`, `A ω²`.
+#[derive(Clone, Debug, PartialEq)]
+struct SineGroup {
+    /// Per lane: the profile (0-2 the angles, 3-5 the position).
+    profile: [usize; LANES],
+    /// The lanes in use (the last group may have fewer than four terms).
+    lanes: usize,
+    omega: F64x4,
+    phase: F64x4,
+    amplitude: F64x4,
+    amplitude_omega: F64x4,
+    amplitude_omega2: F64x4,
+}
+
+impl LaneBaseMotion {
+    /// The profiles' sine terms grouped by four.
+    pub fn new(profiles: &BaseMotionProfiles) -> LaneBaseMotion {
+        let mut rest = profiles.clone();
+        let mut terms = Vec::new();
+        let channels = rest.angles.iter_mut().chain(rest.position.iter_mut());
+        for (k, profile) in channels.enumerate() {
+            if let Profile::Sines { terms: own, .. } = profile {
+                terms.extend(own.drain(..).map(|term| (k, term)));
+            }
+        }
+        let groups = terms
+            .chunks(LANES)
+            .map(|chunk| {
+                let lane = |f: &dyn Fn(&SineTerm) -> f64| {
+                    F64x4(std::array::from_fn(|i| {
+                        chunk.get(i).map_or(0.0, |(_, t)| f(t))
+                    }))
+                };
+                // the operations of `Profile::evaluate`, so its bits
+                let omega = |t: &SineTerm| 2.0 * PI * t.frequency;
+                SineGroup {
+                    profile: std::array::from_fn(|i| chunk.get(i).map_or(0, |(k, _)| *k)),
+                    lanes: chunk.len(),
+                    omega: lane(&omega),
+                    phase: lane(&|t| t.phase),
+                    amplitude: lane(&|t| t.amplitude),
+                    amplitude_omega: lane(&|t| t.amplitude * omega(t)),
+                    amplitude_omega2: lane(&|t| t.amplitude * omega(t) * omega(t)),
+                }
+            })
+            .collect();
+        LaneBaseMotion { rest, groups }
+    }
+
+    /// Adds the sine terms at `t` to `values` (per profile: value, rate, acceleration).
+    #[inline(always)]
+    fn add_sines(&self, t: f64, values: &mut [[f64; 3]; 6]) {
+        for g in &self.groups {
+            let (sin, cos) = trig::sin_cos(g.omega * t + g.phase);
+            let (value, rate, accel) = (
+                g.amplitude * sin,
+                g.amplitude_omega * cos,
+                g.amplitude_omega2 * sin,
+            );
+            for i in 0..g.lanes {
+                let v = &mut values[g.profile[i]];
+                v[0] += value.0[i];
+                v[1] += rate.0[i];
+                v[2] -= accel.0[i];
+            }
+        }
+    }
+
+    /// [`LaneBaseMotion::add_sines`] compiled for AVX2: four lanes per instruction. The
+    /// operations are the same (no fused multiply-add: Rust never contracts), so are the bits.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn add_sines_avx2(&self, t: f64, values: &mut [[f64; 3]; 6]) {
+        self.add_sines(t, values)
+    }
+}
+
+impl BaseMotionSource for LaneBaseMotion {
+    fn base_motion(&self, t: f64) -> BaseMotion {
+        let mut values = [[0.0; 3]; 6];
+        for (k, v) in values.iter_mut().enumerate() {
+            let profile = match k {
+                0..3 => &self.rest.angles[k],
+                _ => &self.rest.position[k - 3],
+            };
+            *v = profile.evaluate(t);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            unsafe { self.add_sines_avx2(t, &mut values) };
+        } else {
+            self.add_sines(t, &mut values);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.add_sines(t, &mut values);
+        let mut b = BaseMotion::FIXED;
+        for k in 0..3 {
+            [b.angles[k], b.rates[k], b.accelerations[k]] = values[k];
+            [_, b.velocity[k], b.acceleration[k]] = values[k + 3];
         }
         b
     }

@@ -4,7 +4,9 @@ use std::f64::consts::PI;
 
 use eomgen_runtime::BaseMotionSource;
 use eomgen_runtime::control::{AntiWindup, Controller, Measurement, Pid, PidGains};
-use eomgen_runtime::profiles::{BaseMotionProfiles, CubicSpline, Profile, SineTerm};
+use eomgen_runtime::profiles::{
+    BaseMotionProfiles, CubicSpline, LaneBaseMotion, Profile, SineTerm,
+};
 
 /// Central differences of `f` at `t` with step `h`: first and second derivative.
 fn finite_differences(f: impl Fn(f64) -> f64, t: f64, h: f64) -> (f64, f64) {
@@ -144,6 +146,38 @@ fn base_motion_velocity_and_acceleration_are_the_derivatives_of_the_position() {
         let (r, ra) = finite_differences(|x| bm.angles[0].value(x), t, 1e-4);
         assert!((b.rates[0] - r).abs() < 1e-9 && (b.accelerations[0] - ra).abs() < 1e-6);
     }
+}
+
+#[test]
+fn base_motion_in_lanes_is_the_profiles_bit_for_bit() {
+    // 0 to 5 terms per profile (groups of four cut across profiles), offsets, rates, a
+    // non-sine profile among them, times up to where the reduction takes three steps and
+    // beyond the reduced range
+    let mut bm = BaseMotionProfiles::fixed();
+    let term = |k: usize| SineTerm {
+        amplitude: 0.3 + 0.7 * k as f64,
+        frequency: 0.05 + 0.37 * k as f64,
+        phase: -1.0 + 0.45 * k as f64,
+    };
+    let sines = |first: usize, count: usize, rate: f64| Profile::Sines {
+        offset: 0.1 * first as f64,
+        rate,
+        terms: (first..first + count).map(term).collect(),
+    };
+    bm.angles = [sines(0, 2, 0.0), sines(2, 1, 0.0), sines(3, 5, 0.02)];
+    bm.position = [sines(8, 0, 4.0), Profile::Constant(2.0), sines(8, 3, 0.0)];
+    let lanes = LaneBaseMotion::new(&bm);
+    for k in 0..200 {
+        let far = if k % 50 == 0 { 1e6 } else { 0.0 };
+        let t = -3.0 + 0.731 * k as f64 + far;
+        let (a, b) = (bm.base_motion(t), lanes.base_motion(t));
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "t = {t}");
+    }
+    let fixed = BaseMotionProfiles::fixed();
+    assert_eq!(
+        LaneBaseMotion::new(&fixed).base_motion(1.0),
+        fixed.base_motion(1.0)
+    );
 }
 
 fn pid(ki: f64, limit: f64, aw: AntiWindup) -> Pid {

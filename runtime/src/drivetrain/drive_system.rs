@@ -24,7 +24,7 @@ use super::motor::{
 use super::outputs::DriveOutputs;
 use super::rhs_timing::RhsTiming;
 use super::state_layout::StateLayout;
-use super::stuck_solve::{StuckSolveError, accelerations_with_stuck_joints};
+use super::stuck_solve::{StuckSolveError, StuckSolver};
 use crate::control::JointTorqueControl;
 use crate::dynamics::{BaseMotion, Dynamics};
 use crate::forward_dynamics::ForwardDynamics;
@@ -33,6 +33,22 @@ use crate::integrate::SwitchingPolicy;
 use crate::model::{Drivetrain, InputError, Model};
 use crate::scenario::InitialState;
 use crate::system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};
+
+/// The index of the first entry of `v` that is not finite. The common case (none) is one pass
+/// of integer operations without an early exit, which the compiler vectorizes; the search runs
+/// only when there is one.
+#[inline]
+fn first_non_finite(v: &[f64]) -> Option<usize> {
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    let any = v
+        .iter()
+        .fold(false, |any, x| any | (x.to_bits() & EXPONENT == EXPONENT));
+    if any {
+        v.iter().position(|x| !x.is_finite())
+    } else {
+        None
+    }
+}
 
 /// A drivetrain that does not fit the mechanism it is put on.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -90,7 +106,7 @@ pub struct DriveSystem<D: Dynamics> {
     pub(super) mass_matrix: DMatrix<f64>,
     bias: DVector<f64>,
     pub(super) forward: ForwardDynamics,
-    scratch_matrix: Vec<f64>,
+    stuck_solver: StuckSolver,
     pub(super) scratch_vector: Vec<f64>,
     pub(super) out: DriveOutputs,
 }
@@ -175,7 +191,7 @@ impl<D: Dynamics> DriveSystem<D> {
             mass_matrix: DMatrix::zeros(n, n),
             bias: DVector::zeros(n),
             forward: ForwardDynamics::new(n),
-            scratch_matrix: vec![0.0; n * n],
+            stuck_solver: StuckSolver::new(n),
             scratch_vector: vec![0.0; n],
             out: DriveOutputs::new(n, m, g),
             drivetrain,
@@ -351,7 +367,7 @@ impl<D: Dynamics> DriveSystem<D> {
     /// `self.out`, in the order of (2.55)-(2.58): external torques, motors, gears, friction and
     /// springs, then `q̈` (2.121). No allocation except on error.
     pub(super) fn evaluate(&mut self, t: f64, x: &[f64]) -> Result<(), RhsError> {
-        if let Some(k) = x.iter().position(|v| !v.is_finite()) {
+        if let Some(k) = first_non_finite(x) {
             return Err(RhsError::NonFinite(format!(
                 "state {} = {}",
                 self.state_names[k], x[k]
@@ -378,10 +394,10 @@ impl<D: Dynamics> DriveSystem<D> {
         if let (Some(start), Some(spent)) = (start, &mut self.timing_mass_matrix_and_bias) {
             *spent += start.elapsed();
         }
-        if self.mass_matrix.as_slice().iter().any(|v| !v.is_finite()) {
+        if first_non_finite(self.mass_matrix.as_slice()).is_some() {
             return Err(RhsError::NonFinite(format!("mass matrix J at t = {t}")));
         }
-        if self.bias.as_slice().iter().any(|v| !v.is_finite()) {
+        if first_non_finite(self.bias.as_slice()).is_some() {
             return Err(RhsError::NonFinite(format!("bias f at t = {t}")));
         }
         Ok(())
@@ -392,7 +408,7 @@ impl<D: Dynamics> DriveSystem<D> {
     fn external_torques(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), RhsError> {
         let out = &mut self.out;
         self.external.torques(t, &mut out.external_torque);
-        if let Some(j) = out.external_torque.iter().position(|v| !v.is_finite()) {
+        if let Some(j) = first_non_finite(&out.external_torque) {
             return Err(RhsError::NonFinite(format!(
                 "external torque on {} at t = {t}",
                 self.coordinates[j]
@@ -400,7 +416,7 @@ impl<D: Dynamics> DriveSystem<D> {
         }
         if let Some((source, values)) = &mut self.end_loads {
             source.loads(t, values);
-            if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+            if let Some(k) = first_non_finite(values) {
                 return Err(RhsError::NonFinite(format!(
                     "end load {} of load point {} at t = {t}",
                     crate::profiles::END_LOAD_COMPONENTS[k % 6],
@@ -416,16 +432,14 @@ impl<D: Dynamics> DriveSystem<D> {
             out.joint_control_torque[k] = torque;
             out.external_torque[axis.joint] += torque;
         }
-        for j in 0..self.layout.dof() {
-            out.coupling_torque[j] = 0.0;
-            out.viscous_torque[j] = 0.0;
-            out.spring_torque[j] = 0.0;
-            out.dry_friction_torque[j] = 0.0;
-            out.other_torque[j] = 0.0;
-            out.breaking_away[j] = false;
-            out.generalized_torque[j] = out.external_torque[j];
-            out.bias[j] = self.bias[j];
-        }
+        out.coupling_torque.fill(0.0);
+        out.viscous_torque.fill(0.0);
+        out.spring_torque.fill(0.0);
+        out.dry_friction_torque.fill(0.0);
+        out.other_torque.fill(0.0);
+        out.breaking_away.fill(false);
+        out.generalized_torque.copy_from_slice(&out.external_torque);
+        out.bias.copy_from_slice(self.bias.as_slice());
         Ok(())
     }
 
@@ -491,32 +505,31 @@ impl<D: Dynamics> DriveSystem<D> {
 
     /// `Ξ` summed and `q̈ = J⁻¹ (Ξ + f)` (2.121) by a Cholesky solve (`J` is symmetric positive
     /// definite); with stuck joints, their `T_outros` and `T_as` first
-    /// ([`accelerations_with_stuck_joints`], (2.99)-(2.106)).
+    /// ([`StuckSolver::accelerations`], (2.99)-(2.106)).
     fn accelerations(&mut self, t: f64, qd: &[f64]) -> Result<(), RhsError> {
         let out = &mut self.out;
         // F + T_as(slipping): the right-hand side of (2.106) with the stuck joints' T_as left out
         let rhs = &mut self.scratch_vector;
-        for j in 0..self.layout.dof() {
-            out.generalized_torque[j] += out.coupling_torque[j]
+        for (j, r) in rhs.iter_mut().enumerate() {
+            let xi = &mut out.generalized_torque[j];
+            *xi += out.coupling_torque[j]
                 + out.viscous_torque[j]
                 + out.spring_torque[j]
                 + out.dry_friction_torque[j];
-            rhs[j] = out.generalized_torque[j] + out.bias[j];
+            *r = *xi + out.bias[j];
         }
         let any_stuck = self
             .dry
             .iter()
             .any(|&k| self.modes.stuck[self.drivetrain.friction[k].joint]);
         let solved = if any_stuck {
-            accelerations_with_stuck_joints(
+            self.stuck_solver.accelerations(
                 &self.mass_matrix,
                 &self.modes.stuck,
                 &self.dry,
                 &self.drivetrain.friction,
                 qd,
                 rhs,
-                &mut self.scratch_matrix,
-                &mut self.forward,
                 out,
             )
         } else {
@@ -525,17 +538,12 @@ impl<D: Dynamics> DriveSystem<D> {
                 .solve_in_place(&self.mass_matrix, &mut out.acceleration)
                 .map_err(|_| StuckSolveError::NotPositiveDefinite)
         };
-        solved.map_err(|e| {
-            RhsError::Singular(match e {
-                StuckSolveError::ColumnReplacedSingular { .. } => {
-                    format!("column-replaced system of the stuck joints (2.106) at t = {t}")
-                }
-                StuckSolveError::NotPositiveDefinite => {
-                    format!("mass matrix J (2.121) not positive definite at t = {t}")
-                }
-            })
+        solved.map_err(|StuckSolveError::NotPositiveDefinite| {
+            RhsError::Singular(format!(
+                "mass matrix J (2.121) not positive definite at t = {t}"
+            ))
         })?;
-        if let Some(j) = out.acceleration.iter().position(|v| !v.is_finite()) {
+        if let Some(j) = first_non_finite(&out.acceleration) {
             return Err(RhsError::NonFinite(format!(
                 "acceleration of {} at t = {t}",
                 self.coordinates[j]
@@ -626,7 +634,7 @@ impl<D: Dynamics> DriveSystem<D> {
         dx[layout.rates()].copy_from_slice(&self.out.acceleration);
         dx[layout.currents()].copy_from_slice(&self.out.current_rate);
         dx[layout.backlash_angles()].copy_from_slice(&self.out.backlash_rate);
-        if let Some(k) = dx.iter().position(|v| !v.is_finite()) {
+        if let Some(k) = first_non_finite(dx) {
             return Err(RhsError::NonFinite(format!(
                 "derivative of {} at t = {t}",
                 self.state_names[k]

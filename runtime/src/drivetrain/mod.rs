@@ -4,10 +4,11 @@
 //! - [`motor`]: DC motor and current limiter (2.59)-(2.69), voltage saturation (2.142)-(2.145).
 //! - [`gear`]: flexible, damped gear with backlash (2.74)-(2.93).
 //! - [`friction`]: viscous (2.94)-(2.97) and stick-slip dry friction (2.98)-(2.104).
-//! - [`stuck_solve`]: the stuck joints, section 2.4.4 and (2.99)-(2.106) whole: `T_outros` by the
-//!   column-replaced solve, their `T_as`, the accelerations.
+//! - [`stuck_solve`]: the stuck joints, section 2.4.4 and (2.99)-(2.106) whole: `T_outros` from
+//!   the column-replaced system (solved by its blocks), their `T_as`, the accelerations.
 //! - [`base_motion_cache`]: the base motion remembered at the last two instants.
-//! - [`linear_solve`]: the in-place Gaussian elimination of the column-replaced system.
+//! - [`linear_solve`]: the in-place Gaussian elimination of the column-replaced system as written
+//!   (the tests' reference for the block solve).
 //! - [`step_checks`]: the step-size rules of the dry friction and the motors, reported as
 //!   warnings.
 //! - [`zoh`]: the zero-order hold with delay of section 2.5 (i)-(v).

@@ -13,6 +13,7 @@ use crate::dynamics::Dynamics;
 use crate::integrate::{
     Failure, IntegrationError, Integrator, IntervalSettings, Method, Stats, SwitchingPolicy,
 };
+use crate::profiles::LaneBaseMotion;
 use crate::scenario::Scenario;
 use crate::system::OdeSystem;
 use crate::system::SwitchedSystem;
@@ -90,7 +91,7 @@ impl<D: Dynamics> FreeRun<D> {
             &scenario.model,
             &values,
             dynamics,
-            Box::new(scenario.base_motion.clone()),
+            Box::new(LaneBaseMotion::new(&scenario.base_motion)),
             Box::new(scenario.disturbances.clone()),
         )
         .map_err(|cause| FreeRunError::Setup {

@@ -29,7 +29,7 @@ use crate::drivetrain::{
 use crate::dynamics::Dynamics;
 use crate::integrate::{Integrator, Stats, SwitchingPolicy};
 use crate::manipulator::EndFrames;
-use crate::profiles::BaseMotionProfiles;
+use crate::profiles::{BaseMotionProfiles, LaneBaseMotion};
 use crate::scenario::Scenario;
 use crate::system::{OdeSystem, SwitchedSystem};
 
@@ -192,7 +192,7 @@ impl<D: Dynamics> Simulation<D> {
             model,
             &values,
             dynamics,
-            Box::new(scenario.base_motion.clone()),
+            Box::new(LaneBaseMotion::new(&scenario.base_motion)),
             Box::new(scenario.disturbances.clone()),
         )
         .map_err(|e| SetupError(e.to_string()))?;
