@@ -314,10 +314,30 @@ impl BaseMotionSource for BaseMotionProfiles {
 /// their own order, so the values are [`BaseMotionProfiles::base_motion`]'s bit for bit (tested).
 #[derive(Clone, Debug, PartialEq)]
 pub struct LaneBaseMotion {
-    /// The profiles with their sine terms taken out (offset and rate kept).
-    rest: BaseMotionProfiles,
+    /// Per profile (the angles, then the position): what is not a sine term, `[value, rate,
+    /// acceleration]` at `t`.
+    rest: [Rest; 6],
     /// The terms, four per group, in profile order (angles, then position) and term order.
     groups: Vec<SineGroup>,
+}
+
+/// The part of a profile of [`LaneBaseMotion`] that is not a sine term.
+#[derive(Clone, Debug, PartialEq)]
+enum Rest {
+    /// `offset + rate·t` of a sum of sines, evaluated as [`Profile::evaluate`] does.
+    Line { offset: f64, rate: f64 },
+    /// Any other profile, whole.
+    Profile(Profile),
+}
+
+impl Rest {
+    #[inline(always)]
+    fn evaluate(&self, t: f64) -> [f64; 3] {
+        match self {
+            Rest::Line { offset, rate } => [offset + rate * t, *rate, 0.0],
+            Rest::Profile(p) => p.evaluate(t),
+        }
+    }
 }
 
 /// Four sine terms `A sin(ω t + φ)` with their derivatives' factors `A ω`, `A ω²`.
@@ -337,14 +357,22 @@ struct SineGroup {
 impl LaneBaseMotion {
     /// The profiles' sine terms grouped by four.
     pub fn new(profiles: &BaseMotionProfiles) -> LaneBaseMotion {
-        let mut rest = profiles.clone();
         let mut terms = Vec::new();
-        let channels = rest.angles.iter_mut().chain(rest.position.iter_mut());
-        for (k, profile) in channels.enumerate() {
-            if let Profile::Sines { terms: own, .. } = profile {
-                terms.extend(own.drain(..).map(|term| (k, term)));
+        let profiles: Vec<&Profile> = profiles.angles.iter().chain(&profiles.position).collect();
+        let rest = std::array::from_fn(|k| match profiles[k] {
+            Profile::Sines {
+                offset,
+                rate,
+                terms: own,
+            } => {
+                terms.extend(own.iter().map(|term| (k, *term)));
+                Rest::Line {
+                    offset: *offset,
+                    rate: *rate,
+                }
             }
-        }
+            other => Rest::Profile(other.clone()),
+        });
         let groups = terms
             .chunks(LANES)
             .map(|chunk| {
@@ -402,14 +430,7 @@ impl LaneBaseMotion {
 
 impl BaseMotionSource for LaneBaseMotion {
     fn base_motion(&self, t: f64) -> BaseMotion {
-        let mut values = [[0.0; 3]; 6];
-        for (k, v) in values.iter_mut().enumerate() {
-            let profile = match k {
-                0..3 => &self.rest.angles[k],
-                _ => &self.rest.position[k - 3],
-            };
-            *v = profile.evaluate(t);
-        }
+        let mut values = self.rest.each_ref().map(|r| r.evaluate(t));
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2.

@@ -35,18 +35,26 @@ use crate::scenario::InitialState;
 use crate::system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};
 
 /// The index of the first entry of `v` that is not finite. The common case (none) is one pass
-/// of integer operations without an early exit, which the compiler vectorizes; the search runs
-/// only when there is one.
+/// without an early exit: `x − x` is 0 for a finite `x` and NaN otherwise, summed in four
+/// independent lanes, which the compiler vectorizes; the search runs only when the sum is not 0.
 #[inline]
+#[allow(
+    clippy::eq_op,
+    reason = "x − x is NaN for a NaN or infinite x: the test itself"
+)]
 fn first_non_finite(v: &[f64]) -> Option<usize> {
-    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
-    let any = v
-        .iter()
-        .fold(false, |any, x| any | (x.to_bits() & EXPONENT == EXPONENT));
-    if any {
-        v.iter().position(|x| !x.is_finite())
-    } else {
+    let mut lanes = [0.0; 4];
+    let mut chunks = v.chunks_exact(4);
+    for chunk in &mut chunks {
+        for (lane, x) in lanes.iter_mut().zip(chunk) {
+            *lane += x - x;
+        }
+    }
+    let rest: f64 = chunks.remainder().iter().map(|x| x - x).sum();
+    if lanes.iter().sum::<f64>() + rest == 0.0 {
         None
+    } else {
+        v.iter().position(|x| !x.is_finite())
     }
 }
 
@@ -725,6 +733,31 @@ impl<D: Dynamics> SwitchedSystem for DriveSystem<D> {
                 x[layout.rate(motor.joint)],
             );
             c += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::first_non_finite;
+
+    #[test]
+    fn the_first_non_finite_entry_is_found_at_every_position_and_length() {
+        for n in 0..11 {
+            let mut v: Vec<f64> = (0..n).map(|k| 1e300 * (k as f64 - 4.5)).collect();
+            assert_eq!(first_non_finite(&v), None, "n = {n}");
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                for k in 0..n {
+                    let keep = v[k];
+                    v[k] = bad;
+                    if k + 1 < n {
+                        v[n - 1] = f64::NAN;
+                    }
+                    assert_eq!(first_non_finite(&v), Some(k), "n = {n}, {bad} at {k}");
+                    v[k] = keep;
+                    v[n - 1] = 1e300 * (n as f64 - 5.5);
+                }
+            }
         }
     }
 }

@@ -24,6 +24,7 @@ use nalgebra::DMatrix;
 use super::friction::stuck_torque;
 use super::linear_solve::solve_in_place;
 use super::outputs::DriveOutputs;
+use crate::constant_size::with_constant_size;
 use crate::forward_dynamics::{factorize, substitute, substitute_leading};
 use crate::model::JointFriction;
 
@@ -92,18 +93,53 @@ impl StuckSolver {
     ) -> Result<(), StuckSolveError> {
         let n = self.n;
         assert!(
-            mass_matrix.nrows() == n && stuck.len() == n && rhs.len() == n,
+            mass_matrix.nrows() == n
+                && stuck.len() == n
+                && rhs.len() == n
+                && qd.len() == n
+                && out.acceleration.len() == n,
             "stuck solve built for {n} coordinates"
         );
         let j = mass_matrix.as_slice();
-        let joints = |held: bool| (0..n).filter(move |&k| stuck[k] == held);
-        for (slot, k) in self.order.iter_mut().zip(joints(false).chain(joints(true))) {
-            *slot = k;
+        with_constant_size!(n, |n| self
+            .solve_n(n, j, stuck, dry, friction, qd, rhs, out))
+    }
+
+    /// [`StuckSolver::accelerations`] for `n` coordinates (a constant up to 8, so that the
+    /// loops unroll), `j` the column-major `J`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn solve_n(
+        &mut self,
+        n: usize,
+        j: &[f64],
+        stuck: &[bool],
+        dry: &[usize],
+        friction: &[JointFriction],
+        qd: &[f64],
+        rhs: &[f64],
+        out: &mut DriveOutputs,
+    ) -> Result<(), StuckSolveError> {
+        let (j, stuck, rhs) = (&j[..n * n], &stuck[..n], &rhs[..n]);
+        // solve order: the moving joints, then the stuck ones
+        let mut next = 0;
+        for k in 0..n {
+            if !stuck[k] {
+                self.order[next] = k;
+                next += 1;
+            }
         }
-        let moving = joints(false).count();
-        for (b, &ob) in self.order.iter().enumerate() {
-            for (a, &oa) in self.order.iter().enumerate().skip(b) {
-                self.ordered[b * n + a] = j[ob * n + oa];
+        let moving = next;
+        for k in 0..n {
+            if stuck[k] {
+                self.order[next] = k;
+                next += 1;
+            }
+        }
+        let order = &self.order[..n];
+        for b in 0..n {
+            for a in b..n {
+                self.ordered[b * n + a] = j[order[b] * n + order[a]];
             }
         }
         if !factorize(&self.ordered, n, &mut self.factor) {
