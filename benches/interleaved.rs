@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use eomgen_casadi_baseline::Function as CasadiFunction;
 use eomgen_generated as generated;
 use eomgen_runtime::lanes::{BaseMotionX4, F64x4};
-use eomgen_runtime::{Dynamics, EmittedModel, NewtonEuler, OdeSystem, SwitchedSystem};
+use eomgen_runtime::{Dynamics, Emitted, EmittedModel, NewtonEuler, OdeSystem, SwitchedSystem};
 use nalgebra::{DMatrix, DVector};
 use support::{STATES, drive_states, gimbal_drive, model, states};
 
@@ -273,6 +273,60 @@ fn drive_split() -> (&'static str, Vec<Box<dyn Timed>>) {
     ("gimbal right-hand side vs J + f", list)
 }
 
+/// Simulated time of one run of the main job in [`main_job_split`], s: 500 RK4 steps.
+const MAIN_JOB_STRETCH: f64 = 0.05;
+
+/// The main job (`scenarios/gimbal_ship_los.toml`: RK4, h = 1e-4, the full drivetrain, PID at
+/// its zero-order hold, the output rows computed and handed to a sink that drops them) over
+/// [`MAIN_JOB_STRETCH`] from its start, setup included, on the backend the CLI takes for it
+/// (`gimbal_fixed`), against as many calls of that `J + f` as the run evaluates right-hand
+/// sides: the ratio is the run's time over (evaluations × `J + f`). The setup
+/// (`Simulation::new`) is timed alone as well, to show its share.
+fn main_job_split() -> (&'static str, Vec<Box<dyn Timed>>) {
+    use eomgen_runtime::simulation::Simulation;
+    use generated::gimbal_fixed::{DOF as N, GimbalFixed, mass_matrix_and_bias};
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/gimbal_ship_los.toml"
+    );
+    let mut scenario = eomgen_runtime::Scenario::from_file(path).unwrap();
+    scenario.duration = MAIN_JOB_STRETCH;
+    let for_setup = scenario.clone();
+    let run = move || {
+        let mut simulation = Simulation::new(&scenario, Emitted(GimbalFixed)).unwrap();
+        let sink = |row: &[f64]| {
+            black_box(row);
+            Ok(())
+        };
+        simulation.run(sink, |_| {}).unwrap()
+    };
+    let evaluations = run().stats.rhs_evaluations as usize;
+    let s = states::<N>(0x5eed ^ N as u64);
+    let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+    let list: Vec<Box<dyn Timed>> = vec![
+        backend("evaluations × J + f", move |_| {
+            for k in 0..evaluations {
+                let x = &s[k % STATES];
+                mass_matrix_and_bias(
+                    black_box(&x.q),
+                    black_box(&x.qd),
+                    black_box(&x.base),
+                    &mut j,
+                    &mut f,
+                );
+                black_box((&j, &f));
+            }
+        }),
+        backend("main job", move |_| {
+            black_box(run());
+        }),
+        backend("its setup alone", move |_| {
+            black_box(Simulation::new(&for_setup, Emitted(GimbalFixed)).unwrap());
+        }),
+    ];
+    ("gimbal main job vs its right-hand sides' J + f", list)
+}
+
 fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
@@ -333,6 +387,7 @@ fn main() {
         || mass_matrix_and_bias_backends!("chain_16", chain_16, Chain16, chain_16_fixed),
         || mass_matrix_and_bias_backends!("chain_24", chain_24, Chain24, chain_24_fixed),
         drive_split,
+        main_job_split,
     ];
     let mut report = format!(
         "{ROUNDS} ABBA rounds per group, batches of ~{} µs. Machine: {}\n\n",
