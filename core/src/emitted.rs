@@ -15,7 +15,9 @@ use crate::{BaseMotion, Dynamics, Energies, MechanismDerivatives};
 
 /// The equations of one emitted module over arrays of its `N` coordinates.
 pub trait EmittedModel<const N: usize> {
-    /// `J` (row-major) and `f` at `(q, q̇)` and the base motion.
+    /// `J` (row-major) and `f` at `(q, q̇)` and the base motion. Every entry of both is
+    /// assigned (the emitted functions assign the whole arrays): [`Emitted`] hands it
+    /// nalgebra's storage itself.
     fn mass_matrix_and_bias(
         &self,
         q: &[f64; N],
@@ -124,18 +126,22 @@ impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
         mass_matrix: &mut DMatrix<f64>,
         bias: &mut DVector<f64>,
     ) {
-        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
-        self.0
-            .mass_matrix_and_bias(array(q, "q"), array(qd, "q̇"), base, &mut j, &mut f);
         if mass_matrix.shape() != (N, N) {
             mass_matrix.resize_mut(N, N, 0.0);
         }
-        // J is symmetric, so its row-major entries are also its column-major ones.
-        mass_matrix.as_mut_slice().copy_from_slice(j.as_flattened());
         if bias.len() != N {
             bias.resize_vertically_mut(N, 0.0);
         }
-        bias.as_mut_slice().copy_from_slice(&f);
+        // written in place (the emitted functions assign every entry): J is symmetric, so its
+        // row-major entries are also the column-major ones nalgebra stores
+        let entries = mass_matrix.as_mut_slice();
+        assert_eq!(entries.len(), N * N);
+        // SAFETY: `[[f64; N]; N]` is N·N contiguous `f64`s with `f64`'s alignment, and the
+        // slice holds exactly N·N of them, borrowed mutably for the call only
+        let j = unsafe { &mut *entries.as_mut_ptr().cast::<[[f64; N]; N]>() };
+        let f: &mut [f64; N] = bias.as_mut_slice().try_into().expect("N entries");
+        self.0
+            .mass_matrix_and_bias(array(q, "q"), array(qd, "q̇"), base, j, f);
     }
 
     fn energies(&mut self, q: &[f64], qd: &[f64], base: &BaseMotion) -> Energies {

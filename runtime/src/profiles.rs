@@ -459,11 +459,11 @@ pub struct JointTorqueProfiles {
 
 impl TorqueSource for JointTorqueProfiles {
     fn torques(&self, t: f64, out: &mut [f64]) {
-        for (k, o) in out.iter_mut().enumerate() {
-            *o = match self.per_joint.get(k) {
-                Some(Some(p)) => p.value(t),
-                _ => 0.0,
-            };
+        out.fill(0.0);
+        for (o, p) in out.iter_mut().zip(&self.per_joint) {
+            if let Some(p) = p {
+                *o = p.value(t);
+            }
         }
     }
 }
