@@ -21,6 +21,8 @@ pub mod pendulum_t1;
 pub mod pendulum_t1_fixed;
 pub mod pendulum_t3;
 pub mod pendulum_t3_fixed;
+pub mod ur5;
+pub mod ur5_fixed;
 /// Generation mode of a module.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -1015,6 +1017,28 @@ pub static MODELS: &[GeneratedModel] = &[
         parameter_defaults: &[],
         construct: construct_pendulum_t3_fixed,
     },
+    GeneratedModel {
+        name: "ur5",
+        module: "ur5",
+        mode: Mode::Parametric,
+        model_sha256: ur5::MODEL_SHA256,
+        model_file: ur5::MODEL_FILE,
+        coordinates: &ur5::COORDINATES,
+        parameter_names: &ur5::PARAMETER_NAMES,
+        parameter_defaults: &[],
+        construct: construct_ur5,
+    },
+    GeneratedModel {
+        name: "ur5",
+        module: "ur5_fixed",
+        mode: Mode::Fixed,
+        model_sha256: ur5_fixed::MODEL_SHA256,
+        model_file: ur5_fixed::MODEL_FILE,
+        coordinates: &ur5_fixed::COORDINATES,
+        parameter_names: &ur5_fixed::PARAMETER_NAMES,
+        parameter_defaults: &[],
+        construct: construct_ur5_fixed,
+    },
 ];
 /// The emitted module of a model file (by the SHA-256 of its bytes) in the given mode.
 pub fn find(model_sha256: &str, mode: Mode) -> Option<&'static GeneratedModel> {
@@ -1237,4 +1261,30 @@ fn construct_pendulum_t3_fixed(
             Emitted::<_, { pendulum_t3_fixed::DOF }>(pendulum_t3_fixed::PendulumT3Fixed),
         ),
     )
+}
+fn construct_ur5(
+    values: &[f64],
+) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
+    let values: &[f64; ur5::PARAMETER_COUNT] = values
+        .try_into()
+        .map_err(|_| ParameterCountError {
+            module: "ur5",
+            expected: ur5::PARAMETER_COUNT,
+            found: values.len(),
+        })?;
+    Ok(
+        Box::new(
+            Emitted::<
+                _,
+                { ur5::DOF },
+            >(ur5::Ur5 {
+                params: ur5::Params::from_values(values),
+            }),
+        ),
+    )
+}
+fn construct_ur5_fixed(
+    _values: &[f64],
+) -> Result<Box<dyn Dynamics + Send>, ParameterCountError> {
+    Ok(Box::new(Emitted::<_, { ur5_fixed::DOF }>(ur5_fixed::Ur5Fixed)))
 }
