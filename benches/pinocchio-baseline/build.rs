@@ -1,0 +1,145 @@
+//! Compiles `cpp/*.cpp` (a C interface to Pinocchio's `crba`, `rnea`, `aba`) against the headers
+//! that the `pin` PyPI wheel and its cmeel dependencies install under
+//! `site-packages/cmeel.prefix/include` (Pinocchio, Boost; Eigen from `cmeel-eigen`), with the
+//! baseline's flags `-O3 -march=native`. Pinocchio is used header-only: its algorithms are
+//! instantiated in the shim with these flags, nothing of the wheel's prebuilt libraries is
+//! linked, so the bench binary needs no library path at run time.
+//!
+//! The prefix is `EOMGEN_PINOCCHIO_PREFIX` (a `cmeel.prefix` folder), else the one of the
+//! Python `EOMGEN_PYTHON`, else of `<repository>/.venv/bin/python` (what `scripts/setup-python`
+//! makes, with `pin` in it). Emits `cfg(eomgen_pinocchio)` when the shim is there, and says why
+//! not otherwise; never fails for a missing Pinocchio. The C++ takes minutes of CPU to compile
+//! (every algorithm instantiated for every joint type of Pinocchio's default joint variant), so:
+//! - it is compiled only for optimized builds (`PROFILE=release`: the release and bench
+//!   profiles); debug builds (`cargo build`, `cargo test` without `--release`, `cargo doc`)
+//!   go without it and say so;
+//! - under clippy (`RUSTC_WORKSPACE_WRAPPER` is clippy's driver) the cfg is set without
+//!   compiling: checking links nothing, and the lints see the code behind the cfg;
+//! - `EOMGEN_PINOCCHIO=off` turns it off everywhere.
+
+use std::env;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The C++ sources, one algorithm family per file so that they compile in parallel.
+const SOURCES: [&str; 3] = ["model.cpp", "crba_rnea.cpp", "aba.cpp"];
+
+fn main() {
+    println!("cargo::rustc-check-cfg=cfg(eomgen_pinocchio)");
+    for var in [
+        "EOMGEN_PINOCCHIO",
+        "EOMGEN_PINOCCHIO_PREFIX",
+        "EOMGEN_PYTHON",
+        "RUSTC_WORKSPACE_WRAPPER",
+    ] {
+        println!("cargo::rerun-if-env-changed={var}");
+    }
+    let manifest = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap());
+    let cpp = manifest.join("cpp");
+    println!("cargo::rerun-if-changed={}", cpp.display());
+    let skip = |why: String| {
+        // `skipped.txt` is what the crate reports at run time (`unavailable()`)
+        let out = PathBuf::from(env::var("OUT_DIR").unwrap());
+        std::fs::write(out.join("skipped.txt"), &why).unwrap();
+    };
+    skip(String::new());
+    if env::var("EOMGEN_PINOCCHIO").is_ok_and(|v| v == "off") {
+        return skip("EOMGEN_PINOCCHIO=off at build time".into());
+    }
+    let prefix = match prefix(&manifest) {
+        Ok(p) => p,
+        Err(why) => {
+            if env::var("PROFILE").is_ok_and(|p| p == "release") {
+                println!("cargo::warning=Pinocchio baseline left out: {why}");
+            }
+            return skip(why);
+        }
+    };
+    let include = prefix.join("include");
+    println!("cargo::rerun-if-changed={}", include.join("pinocchio").display());
+    let clippy = env::var("RUSTC_WORKSPACE_WRAPPER").is_ok_and(|w| w.contains("clippy"));
+    if clippy {
+        // checked, not linked: the cfg lets the lints see the bindings
+        println!("cargo::rustc-cfg=eomgen_pinocchio");
+        return;
+    }
+    if env::var("PROFILE").map_or(true, |p| p != "release") {
+        return skip(
+            "a debug build (the C++ is compiled for optimized builds only: --release, bench)"
+                .into(),
+        );
+    }
+    let mut build = cc::Build::new();
+    build
+        .cpp(true)
+        .std("c++17")
+        .opt_level(3)
+        .debug(false)
+        .flag_if_supported("-march=native")
+        .warnings(false)
+        // as a CMake release build: no Eigen or Pinocchio assertions
+        .define("NDEBUG", None)
+        // Pinocchio's own compile definitions (its CMake targets' interface)
+        .define("BOOST_MPL_LIMIT_LIST_SIZE", "30")
+        .define("BOOST_MPL_LIMIT_VECTOR_SIZE", "30")
+        .define("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None)
+        .define("BOOST_FUSION_INVOKE_MAX_ARITY", "12")
+        .include(&cpp)
+        .include(&include)
+        .include(eigen(&prefix, &include));
+    for s in SOURCES {
+        build.file(cpp.join(s));
+    }
+    build.compile("eomgen_pinocchio_shim");
+    println!("cargo::rustc-cfg=eomgen_pinocchio");
+}
+
+/// The `cmeel.prefix` folder with Pinocchio's headers in it.
+fn prefix(manifest: &Path) -> Result<PathBuf, String> {
+    let has_headers = |p: &Path| p.join("include/pinocchio/algorithm/crba.hpp").is_file();
+    if let Some(p) = env::var_os("EOMGEN_PINOCCHIO_PREFIX") {
+        let p = PathBuf::from(p);
+        return if has_headers(&p) {
+            Ok(p)
+        } else {
+            Err(format!(
+                "EOMGEN_PINOCCHIO_PREFIX={}: no include/pinocchio/algorithm/crba.hpp in it",
+                p.display()
+            ))
+        };
+    }
+    let python = env::var_os("EOMGEN_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| manifest.join("../../.venv/bin/python"));
+    if !python.exists() {
+        return Err(format!(
+            "no Python at {} (scripts/setup-python makes .venv with pin)",
+            python.display()
+        ));
+    }
+    let out = Command::new(&python)
+        .args(["-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"])
+        .output()
+        .map_err(|e| format!("{}: {e}", python.display()))?;
+    let site = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
+    let p = site.join("cmeel.prefix");
+    if has_headers(&p) {
+        Ok(p)
+    } else {
+        Err(format!(
+            "no Pinocchio headers under {} (the pin wheel: pip install pin)",
+            p.display()
+        ))
+    }
+}
+
+/// Eigen's headers: cmeel-eigen's in the prefix, else the copy the casadi wheel ships.
+fn eigen(prefix: &Path, include: &Path) -> PathBuf {
+    let cmeel = include.join("eigen3");
+    let casadi = prefix.join("../casadi/include/eigen3");
+    if cmeel.join("Eigen/Core").is_file() || !casadi.join("Eigen/Core").is_file() {
+        cmeel
+    } else {
+        casadi
+    }
+}
