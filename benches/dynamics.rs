@@ -4,7 +4,8 @@
 //! drawn before timing: 16 distinct states (and moving-base inputs) cycled through, so that no
 //! backend is timed on one memorized state; every input and output passes `black_box`.
 //!
-//! In-run baselines: CasADi's own generated C (`eomgen-casadi-baseline`, gcc `-O3 -march=native`).
+//! In-run baselines: CasADi's own generated C (`eomgen-casadi-baseline`, gcc `-O3 -march=native`)
+//! and Pinocchio's C++ `crba` + `rnea` and `aba` (`eomgen-pinocchio-baseline`, the same flags).
 
 mod support;
 
@@ -16,9 +17,10 @@ use criterion::{BenchmarkGroup, Criterion, criterion_group, criterion_main};
 use eomgen_casadi_baseline::Function as CasadiFunction;
 use eomgen_codegen::interp::IrDynamics;
 use eomgen_generated as generated;
+use eomgen_pinocchio_baseline::Pinocchio;
 use eomgen_runtime::integrate::tableau::{RK4, RK10};
 use eomgen_runtime::integrate::{ExplicitRk, Integrator, IntervalSettings, Method, Stats};
-use eomgen_runtime::{Dynamics, NewtonEuler, SwitchedSystem};
+use eomgen_runtime::{Dynamics, Model, NewtonEuler, SwitchedSystem};
 use nalgebra::{DMatrix, DVector};
 use support::{STATES, State, drive_states, gimbal_drive, ir, model, states};
 
@@ -72,6 +74,48 @@ fn bench_casadi<const N: usize>(
                 &mut f,
             );
             black_box((&nonzeros, &f));
+        })
+    });
+}
+
+/// Pinocchio's C++ on the model (fixed base: the states' base motion is not used, which does not
+/// change the straight-line work of the generated code): `crba` + `rnea` (what `J + f` is), and
+/// `aba`. Skipped, saying why, where the build has no Pinocchio.
+fn bench_pinocchio<const N: usize>(
+    group: &mut BenchmarkGroup<WallTime>,
+    model: &Model,
+    states: &[State<N>],
+) {
+    let mechanism = model.mechanism(&model.default_values()).unwrap();
+    let mut pin = match Pinocchio::new(&mechanism) {
+        Ok(p) => p,
+        Err(why) => {
+            eprintln!("{}: Pinocchio benches skipped: {why}", model.name);
+            return;
+        }
+    };
+    let mut i = 0;
+    group.bench_function("pinocchio_crba_rnea", |b| {
+        b.iter(|| {
+            let s = &states[i % STATES];
+            i += 1;
+            pin.crba_rnea(black_box(&s.q), black_box(&s.qd));
+            black_box(&pin);
+        })
+    });
+    let mut qdd = [0.0; N];
+    group.bench_function("pinocchio_aba", |b| {
+        b.iter(|| {
+            let s = &states[i % STATES];
+            i += 1;
+            // the rates as torques: any numbers of the right size serve
+            pin.aba(
+                black_box(&s.q),
+                black_box(&s.qd),
+                black_box(&s.qd),
+                &mut qdd,
+            );
+            black_box(&qdd);
         })
     });
 }
@@ -136,6 +180,7 @@ macro_rules! mass_matrix_and_bias_group {
             &[],
             &states,
         );
+        bench_pinocchio(&mut group, &m, &states);
         group.finish();
     }};
 }
@@ -149,6 +194,10 @@ fn chains_mass_matrix_and_bias(c: &mut Criterion) {
     mass_matrix_and_bias_group!(c, "chain_8", chain_8, chain_8_fixed, false);
     mass_matrix_and_bias_group!(c, "chain_16", chain_16, chain_16_fixed, false);
     mass_matrix_and_bias_group!(c, "chain_24", chain_24, chain_24_fixed, false);
+}
+
+fn arm_mass_matrix_and_bias(c: &mut Criterion) {
+    mass_matrix_and_bias_group!(c, "ur5", ur5, ur5_fixed, false);
 }
 
 fn gimbal_drivetrain(c: &mut Criterion) {
@@ -258,6 +307,7 @@ fn config() -> Criterion {
 criterion_group! {
     name = benches;
     config = config();
-    targets = gimbal_mass_matrix_and_bias, gimbal_drivetrain, gimbal_simulate, chains_mass_matrix_and_bias
+    targets = gimbal_mass_matrix_and_bias, gimbal_drivetrain, gimbal_simulate, chains_mass_matrix_and_bias,
+        arm_mass_matrix_and_bias
 }
 criterion_main!(benches);

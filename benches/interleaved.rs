@@ -21,8 +21,10 @@ use std::time::{Duration, Instant};
 
 use eomgen_casadi_baseline::Function as CasadiFunction;
 use eomgen_generated as generated;
+use eomgen_pinocchio_baseline::Pinocchio;
+use eomgen_runtime::forward_dynamics::ForwardDynamics;
 use eomgen_runtime::lanes::{BaseMotionX4, F64x4};
-use eomgen_runtime::{Dynamics, EmittedModel, NewtonEuler, OdeSystem, SwitchedSystem};
+use eomgen_runtime::{BaseMotion, Dynamics, EmittedModel, NewtonEuler, OdeSystem, SwitchedSystem};
 use nalgebra::{DMatrix, DVector};
 use support::{STATES, drive_states, gimbal_drive, model, states};
 
@@ -238,6 +240,105 @@ macro_rules! mass_matrix_and_bias_backends {
     }};
 }
 
+/// Pinocchio's C++ (`crba` + `rnea`, the reference, and `aba`) against the generated code of
+/// the same model at a fixed base: `J + f` (public and fixed), and forward dynamics as the
+/// simulator does it (`J + f` into the `Dynamics` matrices, then `ForwardDynamics`' Cholesky
+/// solve of `J q̈ = f + τ`) beside `aba`. Pinocchio's model is built from the model file's
+/// numeric tree (`eomgen_pinocchio_baseline`); states are the bench's, with the base at rest.
+/// `None` where the build has no Pinocchio (the reason is printed).
+macro_rules! pinocchio_backends {
+    ($name:literal, $module:ident, $fixed:ident) => {{
+        const N: usize = generated::$module::DOF;
+        let mut s = states::<N>(0x5eed ^ N as u64);
+        for x in &mut s {
+            x.base = BaseMotion::default();
+        }
+        let m = model($name);
+        let mechanism = m.mechanism(&m.default_values()).unwrap();
+        match Pinocchio::new(&mechanism) {
+            Err(why) => {
+                println!("### {} vs Pinocchio C++\n\nskipped: {why}\n", $name);
+                None
+            }
+            Ok(mut pin) => {
+                let torques: Vec<[f64; N]> = {
+                    let mut d = support::Draw(0x7a0 ^ N as u64);
+                    (0..STATES)
+                        .map(|_| std::array::from_fn(|_| d.uniform(-5.0, 5.0)))
+                        .collect()
+                };
+                let mut list: Vec<Box<dyn Timed>> = Vec::new();
+                let s1 = s.clone();
+                list.push(backend("pinocchio_crba_rnea", move |i| {
+                    let x = &s1[i % STATES];
+                    pin.crba_rnea(black_box(&x.q), black_box(&x.qd));
+                    black_box(&pin);
+                }));
+                let (s2, s3, s4, s5) = (s.clone(), s.clone(), s.clone(), s.clone());
+                let params = generated::$module::Params::default();
+                let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+                list.push(backend("generated", move |i| {
+                    let x = &s2[i % STATES];
+                    generated::$module::mass_matrix_and_bias(
+                        black_box(&params),
+                        black_box(&x.q),
+                        black_box(&x.qd),
+                        black_box(&x.base),
+                        &mut j,
+                        &mut f,
+                    );
+                    black_box((&j, &f));
+                }));
+                let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+                list.push(backend("generated_fixed", move |i| {
+                    let x = &s3[i % STATES];
+                    generated::$fixed::mass_matrix_and_bias(
+                        black_box(&x.q),
+                        black_box(&x.qd),
+                        black_box(&x.base),
+                        &mut j,
+                        &mut f,
+                    );
+                    black_box((&j, &f));
+                }));
+                let mut aba = Pinocchio::new(&mechanism).unwrap();
+                let (t1, t2) = (torques.clone(), torques);
+                let mut qdd = [0.0; N];
+                list.push(backend("pinocchio_aba", move |i| {
+                    let x = &s4[i % STATES];
+                    aba.aba(
+                        black_box(&x.q),
+                        black_box(&x.qd),
+                        black_box(&t1[i % STATES]),
+                        &mut qdd,
+                    );
+                    black_box(&qdd);
+                }));
+                let g = generated::find(&m.sha256, generated::Mode::Fixed).unwrap();
+                let mut dynamics = (g.construct)(&[]).unwrap();
+                let mut solver = ForwardDynamics::new(N);
+                let (mut j, mut f) = (DMatrix::zeros(N, N), DVector::zeros(N));
+                let mut qdd = DVector::zeros(N);
+                list.push(backend("generated_fixed + Cholesky", move |i| {
+                    let x = &s5[i % STATES];
+                    dynamics.mass_matrix_and_bias(
+                        black_box(&x.q),
+                        black_box(&x.qd),
+                        black_box(&x.base),
+                        &mut j,
+                        &mut f,
+                    );
+                    solver
+                        .solve(&j, black_box(&t2[i % STATES]), &f, &mut qdd)
+                        .unwrap();
+                    black_box(&qdd);
+                }));
+                Some((concat!($name, " vs Pinocchio C++"), list))
+            }
+        }
+    }};
+}
+
 /// The gimbal's right-hand side (slipping, stuck) against its generated `J + f` alone: the
 /// split between the equations of motion and everything else a right-hand side does.
 fn drive_split() -> (&'static str, Vec<Box<dyn Timed>>) {
@@ -332,22 +433,41 @@ fn main() {
         || mass_matrix_and_bias_backends!("chain_8", chain_8, Chain8, chain_8_fixed),
         || mass_matrix_and_bias_backends!("chain_16", chain_16, Chain16, chain_16_fixed),
         || mass_matrix_and_bias_backends!("chain_24", chain_24, Chain24, chain_24_fixed),
+        || mass_matrix_and_bias_backends!("ur5", ur5, Ur5, ur5_fixed),
         drive_split,
+    ];
+    // Pinocchio C++ against the generated code (skipped, saying so, without the wheel)
+    let versus: Vec<fn() -> Option<Group>> = vec![
+        || pinocchio_backends!("ur5", ur5, ur5_fixed),
+        || pinocchio_backends!("chain_4", chain_4, chain_4_fixed),
+        || pinocchio_backends!("chain_8", chain_8, chain_8_fixed),
+        || pinocchio_backends!("chain_16", chain_16, chain_16_fixed),
+        || pinocchio_backends!("chain_24", chain_24, chain_24_fixed),
     ];
     let mut report = format!(
         "{ROUNDS} ABBA rounds per group, batches of ~{} µs. Machine: {}\n\n",
         BATCH.as_micros(),
         machine()
     );
-    for make in groups {
-        let (title, mut backends) = make();
-        if !filters.is_empty() && !filters.iter().any(|f| title.contains(f)) {
-            continue;
-        }
-        let text = table(title, &run_group(&mut backends));
+    let wanted = |title: &str| filters.is_empty() || filters.iter().any(|f| title.contains(f));
+    let mut run = |title: &str, backends: &mut [Box<dyn Timed>]| {
+        let text = table(title, &run_group(backends));
         println!("{text}");
         report.push_str(&text);
         report.push('\n');
+    };
+    for make in groups {
+        let (title, mut backends) = make();
+        if wanted(title) {
+            run(title, &mut backends);
+        }
+    }
+    for make in versus {
+        if let Some((title, mut backends)) = make() {
+            if wanted(title) {
+                run(title, &mut backends);
+            }
+        }
     }
     if let Some(path) = markdown {
         std::fs::write(&path, report).unwrap_or_else(|e| panic!("{path}: {e}"));

@@ -56,7 +56,10 @@ fn main() {
         }
     };
     let include = prefix.join("include");
-    println!("cargo::rerun-if-changed={}", include.join("pinocchio").display());
+    println!(
+        "cargo::rerun-if-changed={}",
+        include.join("pinocchio").display()
+    );
     let clippy = env::var("RUSTC_WORKSPACE_WRAPPER").is_ok_and(|w| w.contains("clippy"));
     if clippy {
         // checked, not linked: the cfg lets the lints see the bindings
@@ -118,7 +121,10 @@ fn prefix(manifest: &Path) -> Result<PathBuf, String> {
         ));
     }
     let out = Command::new(&python)
-        .args(["-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"])
+        .args([
+            "-c",
+            "import sysconfig; print(sysconfig.get_paths()['purelib'])",
+        ])
         .output()
         .map_err(|e| format!("{}: {e}", python.display()))?;
     let site = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());

@@ -44,3 +44,5 @@ mod simulate_support;
 mod sweep;
 /// The repository stands alone: no absolute paths, no outside citations, cited paths exist.
 mod tidy;
+/// The shipped UR5: its geared scenario model carries the same links, and the pick scenario tracks.
+mod ur5_scenario;

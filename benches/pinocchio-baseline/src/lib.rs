@@ -201,11 +201,21 @@ fn build(mechanism: &Mechanism) -> Result<Pinocchio, Unavailable> {
                 inertia.as_ptr(),
             )
         };
-        assert_eq!(id, k as i32 + 1, "Pinocchio refused body {} ({})", k, b.name);
+        assert_eq!(
+            id,
+            k as i32 + 1,
+            "Pinocchio refused body {} ({})",
+            k,
+            b.name
+        );
     }
     // SAFETY: the handle is live
     let n = unsafe { ffi::eomgen_pin_finish(pin.handle) };
-    assert_eq!(n as usize, mechanism.bodies.len(), "one coordinate per body");
+    assert_eq!(
+        n as usize,
+        mechanism.bodies.len(),
+        "one coordinate per body"
+    );
     pin.dof = n as usize;
     pin.zero = vec![0.0; pin.dof];
     Ok(pin)
