@@ -125,6 +125,27 @@ fn run_group(backends: &mut [Box<dyn Timed>]) -> Vec<Summary> {
 /// reference of the ratios.
 type Group = (&'static str, Vec<Box<dyn Timed>>);
 
+/// The fixed-mode generated `J + f` of module `$fixed` on the states `$states` (moved in), as the
+/// backend `generated_fixed`.
+macro_rules! generated_fixed_backend {
+    ($fixed:ident, $states:expr) => {{
+        const N: usize = generated::$fixed::DOF;
+        let s = $states;
+        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+        backend("generated_fixed", move |i| {
+            let x = &s[i % STATES];
+            generated::$fixed::mass_matrix_and_bias(
+                black_box(&x.q),
+                black_box(&x.qd),
+                black_box(&x.base),
+                &mut j,
+                &mut f,
+            );
+            black_box((&j, &f));
+        })
+    }};
+}
+
 /// `J` and `f` of a generated model (parametric and fixed) against CasADi's C of the same
 /// functions (the reference) and Newton-Euler.
 macro_rules! mass_matrix_and_bias_backends {
@@ -210,18 +231,7 @@ macro_rules! mass_matrix_and_bias_backends {
                 black_box((&j, &f));
             }
         }));
-        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
-        list.push(backend("generated_fixed", move |i| {
-            let x = &s2[i % STATES];
-            generated::$fixed::mass_matrix_and_bias(
-                black_box(&x.q),
-                black_box(&x.qd),
-                black_box(&x.base),
-                &mut j,
-                &mut f,
-            );
-            black_box((&j, &f));
-        }));
+        list.push(generated_fixed_backend!($fixed, s2));
         let m = model($name);
         let mut ne = NewtonEuler::new(m.mechanism(&m.default_values()).unwrap());
         let (mut j, mut f) = (DMatrix::zeros(N, N), DVector::zeros(N));
@@ -289,18 +299,7 @@ macro_rules! pinocchio_backends {
                     );
                     black_box((&j, &f));
                 }));
-                let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
-                list.push(backend("generated_fixed", move |i| {
-                    let x = &s3[i % STATES];
-                    generated::$fixed::mass_matrix_and_bias(
-                        black_box(&x.q),
-                        black_box(&x.qd),
-                        black_box(&x.base),
-                        &mut j,
-                        &mut f,
-                    );
-                    black_box((&j, &f));
-                }));
+                list.push(generated_fixed_backend!($fixed, s3));
                 let mut aba = Pinocchio::new(&mechanism).unwrap();
                 let (t1, t2) = (torques.clone(), torques);
                 let mut qdd = [0.0; N];
