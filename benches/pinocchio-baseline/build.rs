@@ -8,7 +8,7 @@
 //! The prefix is `EOMGEN_PINOCCHIO_PREFIX` (a `cmeel.prefix` folder), else the one of the
 //! Python `EOMGEN_PYTHON`, else of `<repository>/.venv/bin/python` (what `scripts/setup-python`
 //! makes, with `pin` in it). Emits `cfg(eomgen_pinocchio)` when the shim is there, and says why
-//! not otherwise; never fails for a missing Pinocchio. The C++ takes minutes of CPU to compile
+//! not otherwise; never fails for a missing Pinocchio or C++ compiler (a cargo warning says so). The C++ takes minutes of CPU to compile
 //! (every algorithm instantiated for every joint type of Pinocchio's default joint variant), so:
 //! - it is compiled only for optimized builds (`PROFILE=release`: the release and bench
 //!   profiles); debug builds (`cargo build`, `cargo test` without `--release`, `cargo doc`)
@@ -93,7 +93,12 @@ fn main() {
     for s in SOURCES {
         build.file(cpp.join(s));
     }
-    build.compile("eomgen_pinocchio_shim");
+    // a machine without a C++ compiler (or whose compiler refuses the headers) builds on
+    // without the baseline, saying why, as one without the wheel
+    if let Err(e) = build.try_compile("eomgen_pinocchio_shim") {
+        println!("cargo::warning=Pinocchio baseline left out: the C++ did not compile: {e}");
+        return skip(format!("the C++ did not compile: {e}"));
+    }
     println!("cargo::rustc-cfg=eomgen_pinocchio");
 }
 
