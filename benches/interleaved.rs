@@ -8,6 +8,11 @@
 //! two batches, and its ratio to the group's reference is taken round by round. The report gives
 //! the median of those paired ratios and their quartiles and extremes over the rounds.
 //!
+//! Groups: `J + f` of the gimbal, the chains and the arm against CasADi's C; the gimbal's
+//! right-hand side against its `J + f`; `MODEL vs Pinocchio C++` for the arm and the chains
+//! against Pinocchio's `crba` + `rnea` (with `aba` and the generated forward dynamics), printed
+//! as skipped where the build has no Pinocchio (`eomgen-pinocchio-baseline`).
+//!
 //! ```sh
 //! cargo bench --bench interleaved                        # every group, ~1 min
 //! cargo bench --bench interleaved -- gimbal              # groups whose name contains "gimbal"
