@@ -132,6 +132,27 @@ fn run_group(backends: &mut [Box<dyn Timed>]) -> Vec<Summary> {
 /// reference of the ratios.
 type Group = (&'static str, Vec<Box<dyn Timed>>);
 
+/// A parametric generated `J + f`, `$call(params, q, q̇, base, J, f)` at `$params`, on the states
+/// `$states` (moved in), as the backend `$name`.
+macro_rules! generated_backend {
+    ($name:expr, $call:expr, $params:expr, $states:expr) => {{
+        let (call, params, s) = ($call, $params, $states);
+        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+        backend($name, move |i| {
+            let x = &s[i % STATES];
+            call(
+                black_box(&params),
+                black_box(&x.q),
+                black_box(&x.qd),
+                black_box(&x.base),
+                &mut j,
+                &mut f,
+            );
+            black_box((&j, &f));
+        })
+    }};
+}
+
 /// The fixed-mode generated `J + f` of module `$fixed` on the states `$states` (moved in), as the
 /// backend `generated_fixed`.
 macro_rules! generated_fixed_backend {
@@ -193,20 +214,7 @@ macro_rules! mass_matrix_and_bias_backends {
             ),
         ];
         for (name, call) in variants {
-            let s = s.clone();
-            let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
-            list.push(backend(name, move |i| {
-                let x = &s[i % STATES];
-                call(
-                    black_box(&params),
-                    black_box(&x.q),
-                    black_box(&x.qd),
-                    black_box(&x.base),
-                    &mut j,
-                    &mut f,
-                );
-                black_box((&j, &f));
-            }));
+            list.push(generated_backend!(name, call, params, s.clone()));
         }
         // four states per call (`EmittedModel::mass_matrix_and_bias_x4`: the emitted function,
         // or for the long chains, which have none, four scalar calls), timed per state: every
@@ -293,19 +301,8 @@ macro_rules! pinocchio_backends {
                 }));
                 let (s2, s3, s4, s5) = (s.clone(), s.clone(), s.clone(), s.clone());
                 let params = generated::$module::Params::default();
-                let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
-                list.push(backend("generated", move |i| {
-                    let x = &s2[i % STATES];
-                    generated::$module::mass_matrix_and_bias(
-                        black_box(&params),
-                        black_box(&x.q),
-                        black_box(&x.qd),
-                        black_box(&x.base),
-                        &mut j,
-                        &mut f,
-                    );
-                    black_box((&j, &f));
-                }));
+                let call = generated::$module::mass_matrix_and_bias;
+                list.push(generated_backend!("generated", call, params, s2));
                 list.push(generated_fixed_backend!($fixed, s3));
                 let mut aba = Pinocchio::new(&mechanism).unwrap();
                 let (t1, t2) = (torques.clone(), torques);
