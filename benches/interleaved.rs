@@ -8,6 +8,11 @@
 //! two batches, and its ratio to the group's reference is taken round by round. The report gives
 //! the median of those paired ratios and their quartiles and extremes over the rounds.
 //!
+//! Groups: `J + f` of the gimbal, the chains and the arm against CasADi's C; the gimbal's
+//! right-hand side against its `J + f`; `MODEL vs Pinocchio C++` for the arm and the chains
+//! against Pinocchio's `crba` + `rnea` (with `aba` and the generated forward dynamics), printed
+//! as skipped where the build has no Pinocchio (`eomgen-pinocchio-baseline`).
+//!
 //! ```sh
 //! cargo bench --bench interleaved                        # every group, ~1 min
 //! cargo bench --bench interleaved -- gimbal              # groups whose name contains "gimbal"
@@ -21,8 +26,12 @@ use std::time::{Duration, Instant};
 
 use eomgen_casadi_baseline::Function as CasadiFunction;
 use eomgen_generated as generated;
+use eomgen_pinocchio_baseline::Pinocchio;
+use eomgen_runtime::forward_dynamics::ForwardDynamics;
 use eomgen_runtime::lanes::{BaseMotionX4, F64x4};
-use eomgen_runtime::{Dynamics, Emitted, EmittedModel, NewtonEuler, OdeSystem, SwitchedSystem};
+use eomgen_runtime::{
+    BaseMotion, Dynamics, Emitted, EmittedModel, NewtonEuler, OdeSystem, SwitchedSystem,
+};
 use nalgebra::{DMatrix, DVector};
 use support::{STATES, drive_states, gimbal_drive, model, states};
 
@@ -123,6 +132,48 @@ fn run_group(backends: &mut [Box<dyn Timed>]) -> Vec<Summary> {
 /// reference of the ratios.
 type Group = (&'static str, Vec<Box<dyn Timed>>);
 
+/// A parametric generated `J + f`, `$call(params, q, q̇, base, J, f)` at `$params`, on the states
+/// `$states` (moved in), as the backend `$name`.
+macro_rules! generated_backend {
+    ($name:expr, $call:expr, $params:expr, $states:expr) => {{
+        let (call, params, s) = ($call, $params, $states);
+        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+        backend($name, move |i| {
+            let x = &s[i % STATES];
+            call(
+                black_box(&params),
+                black_box(&x.q),
+                black_box(&x.qd),
+                black_box(&x.base),
+                &mut j,
+                &mut f,
+            );
+            black_box((&j, &f));
+        })
+    }};
+}
+
+/// The fixed-mode generated `J + f` of module `$fixed` on the states `$states` (moved in), as the
+/// backend `generated_fixed`.
+macro_rules! generated_fixed_backend {
+    ($fixed:ident, $states:expr) => {{
+        const N: usize = generated::$fixed::DOF;
+        let s = $states;
+        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+        backend("generated_fixed", move |i| {
+            let x = &s[i % STATES];
+            generated::$fixed::mass_matrix_and_bias(
+                black_box(&x.q),
+                black_box(&x.qd),
+                black_box(&x.base),
+                &mut j,
+                &mut f,
+            );
+            black_box((&j, &f));
+        })
+    }};
+}
+
 /// `J` and `f` of a generated model (parametric and fixed) against CasADi's C of the same
 /// functions (the reference) and Newton-Euler.
 macro_rules! mass_matrix_and_bias_backends {
@@ -163,20 +214,7 @@ macro_rules! mass_matrix_and_bias_backends {
             ),
         ];
         for (name, call) in variants {
-            let s = s.clone();
-            let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
-            list.push(backend(name, move |i| {
-                let x = &s[i % STATES];
-                call(
-                    black_box(&params),
-                    black_box(&x.q),
-                    black_box(&x.qd),
-                    black_box(&x.base),
-                    &mut j,
-                    &mut f,
-                );
-                black_box((&j, &f));
-            }));
+            list.push(generated_backend!(name, call, params, s.clone()));
         }
         // four states per call (`EmittedModel::mass_matrix_and_bias_x4`: the emitted function,
         // or for the long chains, which have none, four scalar calls), timed per state: every
@@ -208,18 +246,7 @@ macro_rules! mass_matrix_and_bias_backends {
                 black_box((&j, &f));
             }
         }));
-        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
-        list.push(backend("generated_fixed", move |i| {
-            let x = &s2[i % STATES];
-            generated::$fixed::mass_matrix_and_bias(
-                black_box(&x.q),
-                black_box(&x.qd),
-                black_box(&x.base),
-                &mut j,
-                &mut f,
-            );
-            black_box((&j, &f));
-        }));
+        list.push(generated_fixed_backend!($fixed, s2));
         let m = model($name);
         let mut ne = NewtonEuler::new(m.mechanism(&m.default_values()).unwrap());
         let (mut j, mut f) = (DMatrix::zeros(N, N), DVector::zeros(N));
@@ -235,6 +262,83 @@ macro_rules! mass_matrix_and_bias_backends {
             black_box((&j, &f));
         }));
         (concat!($name, " J + f"), list)
+    }};
+}
+
+/// Pinocchio's C++ (`crba` + `rnea`, the reference, and `aba`) against the generated code of
+/// the same model at a fixed base: `J + f` (public and fixed), and forward dynamics as the
+/// simulator does it (`J + f` into the `Dynamics` matrices, then `ForwardDynamics`' Cholesky
+/// solve of `J q̈ = f + τ`) beside `aba`. Pinocchio's model is built from the model file's
+/// numeric tree (`eomgen_pinocchio_baseline`); states are the bench's, with the base at rest.
+/// `None` where the build has no Pinocchio (the reason is printed).
+macro_rules! pinocchio_backends {
+    ($name:literal, $module:ident, $fixed:ident) => {{
+        const N: usize = generated::$module::DOF;
+        let mut s = states::<N>(0x5eed ^ N as u64);
+        for x in &mut s {
+            x.base = BaseMotion::default();
+        }
+        let m = model($name);
+        let mechanism = m.mechanism(&m.default_values()).unwrap();
+        match Pinocchio::new(&mechanism) {
+            Err(why) => {
+                println!("### {} vs Pinocchio C++\n\nskipped: {why}\n", $name);
+                None
+            }
+            Ok(mut pin) => {
+                let torques: Vec<[f64; N]> = {
+                    let mut d = support::Draw(0x7a0 ^ N as u64);
+                    (0..STATES)
+                        .map(|_| std::array::from_fn(|_| d.uniform(-5.0, 5.0)))
+                        .collect()
+                };
+                let mut list: Vec<Box<dyn Timed>> = Vec::new();
+                let s1 = s.clone();
+                list.push(backend("pinocchio_crba_rnea", move |i| {
+                    let x = &s1[i % STATES];
+                    pin.crba_rnea(black_box(&x.q), black_box(&x.qd));
+                    black_box(&pin);
+                }));
+                let (s2, s3, s4, s5) = (s.clone(), s.clone(), s.clone(), s.clone());
+                let params = generated::$module::Params::default();
+                let call = generated::$module::mass_matrix_and_bias;
+                list.push(generated_backend!("generated", call, params, s2));
+                list.push(generated_fixed_backend!($fixed, s3));
+                let mut aba = Pinocchio::new(&mechanism).unwrap();
+                let (t1, t2) = (torques.clone(), torques);
+                let mut qdd = [0.0; N];
+                list.push(backend("pinocchio_aba", move |i| {
+                    let x = &s4[i % STATES];
+                    aba.aba(
+                        black_box(&x.q),
+                        black_box(&x.qd),
+                        black_box(&t1[i % STATES]),
+                        &mut qdd,
+                    );
+                    black_box(&qdd);
+                }));
+                let g = generated::find(&m.sha256, generated::Mode::Fixed).unwrap();
+                let mut dynamics = (g.construct)(&[]).unwrap();
+                let mut solver = ForwardDynamics::new(N);
+                let (mut j, mut f) = (DMatrix::zeros(N, N), DVector::zeros(N));
+                let mut qdd = DVector::zeros(N);
+                list.push(backend("generated_fixed + Cholesky", move |i| {
+                    let x = &s5[i % STATES];
+                    dynamics.mass_matrix_and_bias(
+                        black_box(&x.q),
+                        black_box(&x.qd),
+                        black_box(&x.base),
+                        &mut j,
+                        &mut f,
+                    );
+                    solver
+                        .solve(&j, black_box(&t2[i % STATES]), &f, &mut qdd)
+                        .unwrap();
+                    black_box(&qdd);
+                }));
+                Some((concat!($name, " vs Pinocchio C++"), list))
+            }
+        }
     }};
 }
 
@@ -386,23 +490,42 @@ fn main() {
         || mass_matrix_and_bias_backends!("chain_8", chain_8, Chain8, chain_8_fixed),
         || mass_matrix_and_bias_backends!("chain_16", chain_16, Chain16, chain_16_fixed),
         || mass_matrix_and_bias_backends!("chain_24", chain_24, Chain24, chain_24_fixed),
+        || mass_matrix_and_bias_backends!("ur5", ur5, Ur5, ur5_fixed),
         drive_split,
         main_job_split,
+    ];
+    // Pinocchio C++ against the generated code (skipped, saying so, without the wheel)
+    let versus: Vec<fn() -> Option<Group>> = vec![
+        || pinocchio_backends!("ur5", ur5, ur5_fixed),
+        || pinocchio_backends!("chain_4", chain_4, chain_4_fixed),
+        || pinocchio_backends!("chain_8", chain_8, chain_8_fixed),
+        || pinocchio_backends!("chain_16", chain_16, chain_16_fixed),
+        || pinocchio_backends!("chain_24", chain_24, chain_24_fixed),
     ];
     let mut report = format!(
         "{ROUNDS} ABBA rounds per group, batches of ~{} µs. Machine: {}\n\n",
         BATCH.as_micros(),
         machine()
     );
-    for make in groups {
-        let (title, mut backends) = make();
-        if !filters.is_empty() && !filters.iter().any(|f| title.contains(f)) {
-            continue;
-        }
-        let text = table(title, &run_group(&mut backends));
+    let wanted = |title: &str| filters.is_empty() || filters.iter().any(|f| title.contains(f));
+    let mut run = |title: &str, backends: &mut [Box<dyn Timed>]| {
+        let text = table(title, &run_group(backends));
         println!("{text}");
         report.push_str(&text);
         report.push('\n');
+    };
+    for make in groups {
+        let (title, mut backends) = make();
+        if wanted(title) {
+            run(title, &mut backends);
+        }
+    }
+    for make in versus {
+        if let Some((title, mut backends)) = make() {
+            if wanted(title) {
+                run(title, &mut backends);
+            }
+        }
     }
     if let Some(path) = markdown {
         std::fs::write(&path, report).unwrap_or_else(|e| panic!("{path}: {e}"));
