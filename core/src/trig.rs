@@ -8,7 +8,8 @@
 //! more than one call. The algorithm is fdlibm's (Sun Microsystems, 1993; its constants are the
 //! values of `e_rem_pio2.c`, `k_sin.c` and `k_cos.c`, as FreeBSD's msun and musl ship them):
 //! `x = n π/2 + y` by one to three Cody–Waite steps, as the cancellation of the step before
-//! needs (chosen per lane after all three are taken: no branch), `y` carried as `y0 + y1`;
+//! needs (step 1 alone unless some lane needs more: then all three, chosen per lane), `y`
+//! carried as `y0 + y1`;
 //! then the two polynomial kernels on `[−π/4, π/4]`, both evaluated, and `n mod 4` picks
 //! `±sin y` or `±cos y`. Plain (unfused) operations only: the portable and the FMA builds give
 //! the same bits. Results are within one ulp of glibc's (which are nearly correctly rounded);
@@ -79,6 +80,8 @@ pub trait Lanes:
     fn all_within(self, limit: f64) -> bool;
     /// Per lane: the binary exponent of `a` exceeds that of `b` by at most `bits`.
     fn exponent_gap_at_most(a: Self, b: Self, bits: i64) -> Self::Mask;
+    /// Whether the mask is set in every lane.
+    fn all(mask: Self::Mask) -> bool;
     /// Lane of `a` where the mask is set, of `b` elsewhere.
     fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
     /// Per lane, from `n` in the low bits of `shifted`: `[n odd, n mod 4 ∈ {2, 3},
@@ -122,6 +125,10 @@ impl Lanes for f64 {
     #[inline(always)]
     fn exponent_gap_at_most(a: f64, b: f64, bits: i64) -> bool {
         exponent(a) - exponent(b) <= bits
+    }
+    #[inline(always)]
+    fn all(mask: bool) -> bool {
+        mask
     }
     #[inline(always)]
     fn select(mask: bool, a: f64, b: f64) -> f64 {
@@ -174,6 +181,10 @@ impl Lanes for F64x4 {
         }))
     }
     #[inline(always)]
+    fn all(mask: LaneMask) -> bool {
+        mask.iter().fold(true, |all, &m| all & (m != 0))
+    }
+    #[inline(always)]
     fn select(mask: LaneMask, a: F64x4, b: F64x4) -> F64x4 {
         F64x4(std::array::from_fn(|k| {
             f64::from_bits((a.0[k].to_bits() & mask[k]) | (b.0[k].to_bits() & !mask[k]))
@@ -224,6 +235,23 @@ fn reduce<T: Lanes>(x: T) -> (T, T, [T::Mask; 3]) {
     let r1 = x - n * PIO2_1;
     let w1 = n * PIO2_1T;
     let y1 = r1 - w1;
+    // fdlibm's test: step 2 where step 1 cancelled more than 16 bits (rare: within ~2⁻¹⁶ |x|
+    // of a multiple of π/2), out of line
+    let first = T::exponent_gap_at_most(x, y1, 16);
+    let (y0, tail) = if T::all(first) {
+        (y1, (r1 - y1) - w1)
+    } else {
+        reduce_further(x, n, [r1, w1, y1], first)
+    };
+    (y0, tail, T::quadrant(shifted))
+}
+
+/// Steps 2 and 3 of [`reduce`] where some lane needs them (step 3 where step 2 cancelled more
+/// than 49 bits); each lane takes the first step that did not cancel too much, so every lane
+/// has the bits it would have alone.
+#[inline(always)]
+fn reduce_further<T: Lanes>(x: T, n: T, [r1, w1, y1]: [T; 3], first: T::Mask) -> (T, T) {
+    use fdlibm::*;
     // step 2: to 33 + 33 + 53 bits, the rounding of r1 − n PIO2_2 carried in w
     let p2 = n * PIO2_2;
     let r2 = r1 - p2;
@@ -234,13 +262,10 @@ fn reduce<T: Lanes>(x: T) -> (T, T, [T::Mask; 3]) {
     let r3 = r2 - p3;
     let w3 = n * PIO2_3T - ((r2 - r3) - p3);
     let y3 = r3 - w3;
-    // fdlibm's tests: step 2 where step 1 cancelled more than 16 bits, step 3 where step 2
-    // cancelled more than 49
-    let first = T::exponent_gap_at_most(x, y1, 16);
     let second = T::exponent_gap_at_most(x, y2, 49);
     let pick = |a: T, b: T, c: T| T::select(first, a, T::select(second, b, c));
     let (r, w, y0) = (pick(r1, r2, r3), pick(w1, w2, w3), pick(y1, y2, y3));
-    (y0, (r - y0) - w, T::quadrant(shifted))
+    (y0, (r - y0) - w)
 }
 
 /// `sin(x + y)` for `|x + y| ≲ π/4`, `y` the tail of `x` (fdlibm's `__kernel_sin`).
@@ -283,6 +308,17 @@ pub fn sin_cos<T: Lanes>(x: T) -> (T, T) {
     }
 }
 
+/// `(sin, cos)` of four unrelated values at once, e.g. the coordinates and base angles at the
+/// top of an emitted scalar function: [`sin_cos`] of their lanes, so element `k` of each result
+/// is the bits of the scalar [`sin_cos`] of `x[k]` (tested), at about the cost of one scalar
+/// call where the caller is compiled for AVX2 (`#[inline(always)]`: it takes the caller's
+/// target features).
+#[inline(always)]
+pub fn sin_cos_x4(x: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
+    let (s, c) = sin_cos(F64x4(x));
+    (s.0, c.0)
+}
+
 /// `sin x` of each lane: the sine of [`sin_cos`], bit for bit.
 #[inline(always)]
 pub fn sin<T: Lanes>(x: T) -> T {
@@ -321,9 +357,11 @@ mod tests {
         for group in xs.chunks_exact(LANES) {
             let x = F64x4(group.try_into().unwrap());
             let (s4, c4) = sin_cos(x);
+            let (sa, ca) = sin_cos_x4(x.0);
             for k in 0..LANES {
                 let scalar = sin_cos(x.0[k]);
                 assert_eq!(bits((s4.0[k], c4.0[k])), bits(scalar), "x = {:e}", x.0[k]);
+                assert_eq!(bits((sa[k], ca[k])), bits(scalar), "x = {:e}", x.0[k]);
                 let want = x.0[k].sin_cos();
                 for (got, want) in [(scalar.0, want.0), (scalar.1, want.1)] {
                     let d = ulps(got, want);

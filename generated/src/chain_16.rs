@@ -1620,11 +1620,40 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         o16_z,
         ..
     } = *p;
+    let ([w2282, w1934, w1586, w1238], [w10, w30, w50, w70]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q3,
+        q5,
+        q7,
+    ]);
+    let ([w890, w542, w255, w161], [w90, w110, w130, w150]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q11,
+        q13,
+        q15,
+    ]);
+    let ([w227, w514, w862, w1210], [w221, w508, w856, w1204]) = eomgen_core::trig::sin_cos_x4([
+        q14,
+        q12,
+        q10,
+        q8,
+    ]);
+    let ([w1558, w1906, w2254, w5043], [w1552, w1900, w2248, w5016]) = eomgen_core::trig::sin_cos_x4([
+        q6,
+        q4,
+        q2,
+        q0,
+    ]);
+    let ([w5025, w5029, w5117, _], [w5018, w5020, w5110, _]) = eomgen_core::trig::sin_cos_x4([
+        gamma,
+        psi,
+        delta,
+        0.0,
+    ]);
     let w3 = c1_x * c1_x;
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w2282, w10) = eomgen_core::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -1633,7 +1662,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = A::mul_add(m3, w26, I3_zz);
-    let (w1934, w30) = eomgen_core::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -1642,7 +1670,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w45 = c5_y * c5_y;
     let w46 = w43 + w45;
     let w48 = A::mul_add(m5, w46, I5_zz);
-    let (w1586, w50) = eomgen_core::trig::sin_cos(q5);
     let w54 = c6_x * c6_x;
     let w56 = c6_y * c6_y;
     let w57 = w54 + w56;
@@ -1651,7 +1678,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w65 = c7_y * c7_y;
     let w66 = w63 + w65;
     let w68 = A::mul_add(m7, w66, I7_zz);
-    let (w1238, w70) = eomgen_core::trig::sin_cos(q7);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
@@ -1660,7 +1686,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w85 = c9_y * c9_y;
     let w86 = w83 + w85;
     let w88 = A::mul_add(m9, w86, I9_zz);
-    let (w890, w90) = eomgen_core::trig::sin_cos(q9);
     let w94 = c10_x * c10_x;
     let w96 = c10_y * c10_y;
     let w97 = w94 + w96;
@@ -1669,7 +1694,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w105 = c11_y * c11_y;
     let w106 = w103 + w105;
     let w108 = A::mul_add(m11, w106, I11_zz);
-    let (w542, w110) = eomgen_core::trig::sin_cos(q11);
     let w114 = c12_x * c12_x;
     let w116 = c12_y * c12_y;
     let w117 = w114 + w116;
@@ -1678,7 +1702,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w125 = c13_y * c13_y;
     let w126 = w123 + w125;
     let w128 = A::mul_add(m13, w126, I13_zz);
-    let (w255, w130) = eomgen_core::trig::sin_cos(q13);
     let w134 = c14_x * c14_x;
     let w136 = c14_y * c14_y;
     let w137 = w134 + w136;
@@ -1687,7 +1710,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w145 = c15_y * c15_y;
     let w146 = w143 + w145;
     let w148 = A::mul_add(m15, w146, I15_zz);
-    let (w161, w150) = eomgen_core::trig::sin_cos(q15);
     let w154 = c16_x * c16_x;
     let w156 = c16_y * c16_y;
     let w157 = w154 + w156;
@@ -1730,7 +1752,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w216 = o15_y * o15_y;
     let w217 = w214 + w216;
     let w219 = A::mul_add(w212, w217, w211);
-    let (w227, w221) = eomgen_core::trig::sin_cos(q14);
     let w223 = A::mul_add(m15, c15_x, w195);
     let w225 = A::mul_add(m16, o16_x, w223);
     let w229 = A::mul_add(m15, c15_y, w197);
@@ -1899,7 +1920,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w503 = o13_y * o13_y;
     let w504 = w501 + w503;
     let w506 = A::mul_add(w499, w504, w498);
-    let (w514, w508) = eomgen_core::trig::sin_cos(q12);
     let w510 = A::mul_add(m13, c13_x, w479);
     let w512 = A::mul_add(w461, o14_x, w510);
     let w516 = A::mul_add(m13, c13_y, w484);
@@ -2122,7 +2142,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w851 = o11_y * o11_y;
     let w852 = w849 + w851;
     let w854 = A::mul_add(w847, w852, w846);
-    let (w862, w856) = eomgen_core::trig::sin_cos(q10);
     let w858 = A::mul_add(m11, c11_x, w827);
     let w860 = A::mul_add(w809, o12_x, w858);
     let w864 = A::mul_add(m11, c11_y, w832);
@@ -2345,7 +2364,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1199 = o9_y * o9_y;
     let w1200 = w1197 + w1199;
     let w1202 = A::mul_add(w1195, w1200, w1194);
-    let (w1210, w1204) = eomgen_core::trig::sin_cos(q8);
     let w1206 = A::mul_add(m9, c9_x, w1175);
     let w1208 = A::mul_add(w1157, o10_x, w1206);
     let w1212 = A::mul_add(m9, c9_y, w1180);
@@ -2568,7 +2586,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1547 = o7_y * o7_y;
     let w1548 = w1545 + w1547;
     let w1550 = A::mul_add(w1543, w1548, w1542);
-    let (w1558, w1552) = eomgen_core::trig::sin_cos(q6);
     let w1554 = A::mul_add(m7, c7_x, w1523);
     let w1556 = A::mul_add(w1505, o8_x, w1554);
     let w1560 = A::mul_add(m7, c7_y, w1528);
@@ -2791,7 +2808,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1895 = o5_y * o5_y;
     let w1896 = w1893 + w1895;
     let w1898 = A::mul_add(w1891, w1896, w1890);
-    let (w1906, w1900) = eomgen_core::trig::sin_cos(q4);
     let w1902 = A::mul_add(m5, c5_x, w1871);
     let w1904 = A::mul_add(w1853, o6_x, w1902);
     let w1908 = A::mul_add(m5, c5_y, w1876);
@@ -3014,7 +3030,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2243 = o3_y * o3_y;
     let w2244 = w2241 + w2243;
     let w2246 = A::mul_add(w2239, w2244, w2238);
-    let (w2254, w2248) = eomgen_core::trig::sin_cos(q2);
     let w2250 = A::mul_add(m3, c3_x, w2219);
     let w2252 = A::mul_add(w2201, o4_x, w2250);
     let w2256 = A::mul_add(m3, c3_y, w2224);
@@ -4936,9 +4951,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5011 = o3_x * w4865;
     let w5012 = A::mul_add(o3_z, w4855, w5011);
     let w5013 = w5009 + w5012;
-    let (w5043, w5016) = eomgen_core::trig::sin_cos(q0);
-    let (w5025, w5018) = eomgen_core::trig::sin_cos(gamma);
-    let (w5029, w5020) = eomgen_core::trig::sin_cos(psi);
     let w5021 = w5018 * w5020;
     let w5027 = w5025 * gamma_dot;
     let w5031 = w5029 * psi_dot;
@@ -4990,7 +5002,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5106 = w5059 * w5105;
     let w5107 = A::mul_sub(w5070, w5098, w5106);
     let w5108 = w5087 + w5107;
-    let (w5117, w5110) = eomgen_core::trig::sin_cos(delta);
     let w5111 = w5110 * w5020;
     let w5115 = w5029 * a_a_x;
     let w5116 = A::mul_sub(w5111, a_a_y, w5115);
@@ -7517,12 +7528,38 @@ fn energies_with<A: MulAdd>(
         o16_z,
         ..
     } = *p;
+    let ([w47, w14, w18, w17], [w4, w6, w8, w13]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w153, w237, w321, w405], [w145, w229, w313, w397]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w489, w573, w657, w741], [w481, w565, w649, w733]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        q8,
+    ]);
+    let ([w825, w909, w993, w1077], [w817, w901, w985, w1069]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q10,
+        q11,
+        q12,
+    ]);
+    let ([w1161, w1245, w1329, _], [w1153, w1237, w1321, _]) = eomgen_core::trig::sin_cos_x4([
+        q13,
+        q14,
+        q15,
+        0.0,
+    ]);
     let w2 = 0.5 * m1;
-    let (w47, w4) = eomgen_core::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -7597,7 +7634,6 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * m2;
-    let (w153, w145) = eomgen_core::trig::sin_cos(q1);
     let w149 = w72 * o2_y;
     let w150 = A::mul_sub(w68, o2_z, w149);
     let w151 = w65 + w150;
@@ -7645,7 +7681,6 @@ fn energies_with<A: MulAdd>(
     let w223 = A::mul_add(w167, w221, w215);
     let w225 = A::mul_add(0.5, w223, w197);
     let w227 = 0.5 * m3;
-    let (w237, w229) = eomgen_core::trig::sin_cos(q2);
     let w233 = w167 * o3_y;
     let w234 = A::mul_sub(w162, o3_z, w233);
     let w235 = w160 + w234;
@@ -7693,7 +7728,6 @@ fn energies_with<A: MulAdd>(
     let w307 = A::mul_add(w251, w305, w299);
     let w309 = A::mul_add(0.5, w307, w281);
     let w311 = 0.5 * m4;
-    let (w321, w313) = eomgen_core::trig::sin_cos(q3);
     let w317 = w251 * o4_y;
     let w318 = A::mul_sub(w247, o4_z, w317);
     let w319 = w244 + w318;
@@ -7741,7 +7775,6 @@ fn energies_with<A: MulAdd>(
     let w391 = A::mul_add(w335, w389, w383);
     let w393 = A::mul_add(0.5, w391, w365);
     let w395 = 0.5 * m5;
-    let (w405, w397) = eomgen_core::trig::sin_cos(q4);
     let w401 = w335 * o5_y;
     let w402 = A::mul_sub(w330, o5_z, w401);
     let w403 = w328 + w402;
@@ -7789,7 +7822,6 @@ fn energies_with<A: MulAdd>(
     let w475 = A::mul_add(w419, w473, w467);
     let w477 = A::mul_add(0.5, w475, w449);
     let w479 = 0.5 * m6;
-    let (w489, w481) = eomgen_core::trig::sin_cos(q5);
     let w485 = w419 * o6_y;
     let w486 = A::mul_sub(w415, o6_z, w485);
     let w487 = w412 + w486;
@@ -7837,7 +7869,6 @@ fn energies_with<A: MulAdd>(
     let w559 = A::mul_add(w503, w557, w551);
     let w561 = A::mul_add(0.5, w559, w533);
     let w563 = 0.5 * m7;
-    let (w573, w565) = eomgen_core::trig::sin_cos(q6);
     let w569 = w503 * o7_y;
     let w570 = A::mul_sub(w498, o7_z, w569);
     let w571 = w496 + w570;
@@ -7885,7 +7916,6 @@ fn energies_with<A: MulAdd>(
     let w643 = A::mul_add(w587, w641, w635);
     let w645 = A::mul_add(0.5, w643, w617);
     let w647 = 0.5 * m8;
-    let (w657, w649) = eomgen_core::trig::sin_cos(q7);
     let w653 = w587 * o8_y;
     let w654 = A::mul_sub(w583, o8_z, w653);
     let w655 = w580 + w654;
@@ -7933,7 +7963,6 @@ fn energies_with<A: MulAdd>(
     let w727 = A::mul_add(w671, w725, w719);
     let w729 = A::mul_add(0.5, w727, w701);
     let w731 = 0.5 * m9;
-    let (w741, w733) = eomgen_core::trig::sin_cos(q8);
     let w737 = w671 * o9_y;
     let w738 = A::mul_sub(w666, o9_z, w737);
     let w739 = w664 + w738;
@@ -7981,7 +8010,6 @@ fn energies_with<A: MulAdd>(
     let w811 = A::mul_add(w755, w809, w803);
     let w813 = A::mul_add(0.5, w811, w785);
     let w815 = 0.5 * m10;
-    let (w825, w817) = eomgen_core::trig::sin_cos(q9);
     let w821 = w755 * o10_y;
     let w822 = A::mul_sub(w751, o10_z, w821);
     let w823 = w748 + w822;
@@ -8029,7 +8057,6 @@ fn energies_with<A: MulAdd>(
     let w895 = A::mul_add(w839, w893, w887);
     let w897 = A::mul_add(0.5, w895, w869);
     let w899 = 0.5 * m11;
-    let (w909, w901) = eomgen_core::trig::sin_cos(q10);
     let w905 = w839 * o11_y;
     let w906 = A::mul_sub(w834, o11_z, w905);
     let w907 = w832 + w906;
@@ -8077,7 +8104,6 @@ fn energies_with<A: MulAdd>(
     let w979 = A::mul_add(w923, w977, w971);
     let w981 = A::mul_add(0.5, w979, w953);
     let w983 = 0.5 * m12;
-    let (w993, w985) = eomgen_core::trig::sin_cos(q11);
     let w989 = w923 * o12_y;
     let w990 = A::mul_sub(w919, o12_z, w989);
     let w991 = w916 + w990;
@@ -8125,7 +8151,6 @@ fn energies_with<A: MulAdd>(
     let w1063 = A::mul_add(w1007, w1061, w1055);
     let w1065 = A::mul_add(0.5, w1063, w1037);
     let w1067 = 0.5 * m13;
-    let (w1077, w1069) = eomgen_core::trig::sin_cos(q12);
     let w1073 = w1007 * o13_y;
     let w1074 = A::mul_sub(w1002, o13_z, w1073);
     let w1075 = w1000 + w1074;
@@ -8173,7 +8198,6 @@ fn energies_with<A: MulAdd>(
     let w1147 = A::mul_add(w1091, w1145, w1139);
     let w1149 = A::mul_add(0.5, w1147, w1121);
     let w1151 = 0.5 * m14;
-    let (w1161, w1153) = eomgen_core::trig::sin_cos(q13);
     let w1157 = w1091 * o14_y;
     let w1158 = A::mul_sub(w1087, o14_z, w1157);
     let w1159 = w1084 + w1158;
@@ -8221,7 +8245,6 @@ fn energies_with<A: MulAdd>(
     let w1231 = A::mul_add(w1175, w1229, w1223);
     let w1233 = A::mul_add(0.5, w1231, w1205);
     let w1235 = 0.5 * m15;
-    let (w1245, w1237) = eomgen_core::trig::sin_cos(q14);
     let w1241 = w1175 * o15_y;
     let w1242 = A::mul_sub(w1170, o15_z, w1241);
     let w1243 = w1168 + w1242;
@@ -8269,7 +8292,6 @@ fn energies_with<A: MulAdd>(
     let w1315 = A::mul_add(w1259, w1313, w1307);
     let w1317 = A::mul_add(0.5, w1315, w1289);
     let w1319 = 0.5 * m16;
-    let (w1329, w1321) = eomgen_core::trig::sin_cos(q15);
     let w1325 = w1259 * o16_y;
     let w1326 = A::mul_sub(w1255, o16_z, w1325);
     let w1327 = w1252 + w1326;

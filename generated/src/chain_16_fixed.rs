@@ -108,14 +108,36 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w1492, w2) = eomgen_core::trig::sin_cos(q1);
-    let (w1250, w6) = eomgen_core::trig::sin_cos(q3);
-    let (w1008, w10) = eomgen_core::trig::sin_cos(q5);
-    let (w766, w14) = eomgen_core::trig::sin_cos(q7);
-    let (w524, w18) = eomgen_core::trig::sin_cos(q9);
-    let (w282, w22) = eomgen_core::trig::sin_cos(q11);
-    let (w100, w26) = eomgen_core::trig::sin_cos(q13);
-    let (w34, w31) = eomgen_core::trig::sin_cos(q15);
+    let ([w1492, w1250, w1008, w766], [w2, w6, w10, w14]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q3,
+        q5,
+        q7,
+    ]);
+    let ([w524, w282, w100, w34], [w18, w22, w26, w31]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q11,
+        q13,
+        q15,
+    ]);
+    let ([w77, w255, w497, w739], [w70, w249, w491, w733]) = eomgen_core::trig::sin_cos_x4([
+        q14,
+        q12,
+        q10,
+        q8,
+    ]);
+    let ([w981, w1223, w1465, w4153], [w975, w1217, w1459, w4126]) = eomgen_core::trig::sin_cos_x4([
+        q6,
+        q4,
+        q2,
+        q0,
+    ]);
+    let ([w4135, w4139, w4229, _], [w4128, w4130, w4222, _]) = eomgen_core::trig::sin_cos_x4([
+        gamma,
+        psi,
+        delta,
+        0.0,
+    ]);
     let w35 = -8.738210424707397e-5 * w34;
     let w36 = A::mul_sub(0.0028426874212484597, w31, w35);
     let w38 = -8.738210424707397e-5 * w31;
@@ -137,7 +159,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w64 = w63 - w59;
     let w65 = 0.003496800798834283 + w64;
     let w67 = w65 + 0.09376121036097403;
-    let (w77, w70) = eomgen_core::trig::sin_cos(q14);
     let w72 = 0.035618364272800004 + w51;
     let w74 = w72 + 0.26602670078999996;
     let w75 = w70 * w74;
@@ -256,7 +277,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w243 = w242 - w238;
     let w244 = 0.016613907669736295 + w243;
     let w246 = w244 + 0.11051569603195106;
-    let (w255, w249) = eomgen_core::trig::sin_cos(q12);
     let w251 = 0.13489219887 + w225;
     let w253 = w251 + 0.2564128399794;
     let w257 = -0.0077238541237 + w231;
@@ -427,7 +447,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w485 = w484 - w480;
     let w486 = 0.0038460269445153147 + w485;
     let w488 = w486 + 0.1658525548877503;
-    let (w497, w491) = eomgen_core::trig::sin_cos(q10);
     let w493 = 0.0240175323594 + w467;
     let w495 = w493 + 0.9690989109759999;
     let w499 = 0.00136603399479 + w473;
@@ -598,7 +617,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w727 = w726 - w722;
     let w728 = 0.011495468303254937 + w727;
     let w730 = w728 + 0.3372384298212076;
-    let (w739, w733) = eomgen_core::trig::sin_cos(q8);
     let w735 = 0.07533272857199999 + w709;
     let w737 = w735 + 1.120998004962;
     let w741 = 0.008926563237 + w715;
@@ -769,7 +787,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w969 = w968 - w964;
     let w970 = 0.0034074574875629436 + w969;
     let w972 = w970 + 0.09085222366867059;
-    let (w981, w975) = eomgen_core::trig::sin_cos(q6);
     let w977 = 0.0197424292373 + w951;
     let w979 = w977 + 2.0470613250639995;
     let w983 = 7.6240123113e-5 + w957;
@@ -940,7 +957,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1211 = w1210 - w1206;
     let w1212 = 0.013203582476711176 + w1211;
     let w1214 = w1212 + 0.677170293217335;
-    let (w1223, w1217) = eomgen_core::trig::sin_cos(q4);
     let w1219 = 0.07893114524799999 + w1193;
     let w1221 = w1219 + 2.1339915272739995;
     let w1225 = 0.009703749328 + w1199;
@@ -1111,7 +1127,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1453 = w1452 - w1448;
     let w1454 = 0.018986732729881488 + w1453;
     let w1456 = w1454 + 0.41197241201386076;
-    let (w1465, w1459) = eomgen_core::trig::sin_cos(q2);
     let w1461 = 0.179327738465 + w1435;
     let w1463 = w1461 + 2.8651647444929997;
     let w1467 = -0.0117861610863 + w1441;
@@ -2983,9 +2998,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w4121 = 0.170966 * w3980;
     let w4122 = A::mul_sub(-0.00130061, w3970, w4121);
     let w4123 = w4119 + w4122;
-    let (w4153, w4126) = eomgen_core::trig::sin_cos(q0);
-    let (w4135, w4128) = eomgen_core::trig::sin_cos(gamma);
-    let (w4139, w4130) = eomgen_core::trig::sin_cos(psi);
     let w4131 = w4128 * w4130;
     let w4137 = w4135 * gamma_dot;
     let w4141 = w4139 * psi_dot;
@@ -3037,7 +3049,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w4217 = w4169 * w4216;
     let w4218 = A::mul_sub(w4180, w4209, w4217);
     let w4219 = w4198 + w4218;
-    let (w4229, w4222) = eomgen_core::trig::sin_cos(delta);
     let w4223 = w4222 * w4130;
     let w4227 = w4139 * a_a_x;
     let w4228 = A::mul_sub(w4223, a_a_y, w4227);
@@ -5300,11 +5311,37 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w45, w2) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
+    let ([w45, w12, w16, w15], [w2, w4, w6, w11]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w151, w234, w317, w400], [w143, w226, w309, w392]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w483, w566, w649, w732], [w475, w558, w641, w724]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        q8,
+    ]);
+    let ([w815, w898, w981, w1064], [w807, w890, w973, w1056]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q10,
+        q11,
+        q12,
+    ]);
+    let ([w1147, w1230, w1313, _], [w1139, w1222, w1305, _]) = eomgen_core::trig::sin_cos_x4([
+        q13,
+        q14,
+        q15,
+        0.0,
+    ]);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -5378,7 +5415,6 @@ fn energies_with<A: MulAdd>(
     let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
     let w140 = A::mul_add(0.88949, w110, w139);
-    let (w151, w143) = eomgen_core::trig::sin_cos(q1);
     let w147 = -0.023875 * w71;
     let w148 = A::mul_sub(-0.0180355, w67, w147);
     let w149 = w63 + w148;
@@ -5425,7 +5461,6 @@ fn energies_with<A: MulAdd>(
     let w219 = A::mul_add(0.00850608, w166, w216);
     let w221 = A::mul_add(w166, w219, w213);
     let w223 = A::mul_add(0.5, w221, w195);
-    let (w234, w226) = eomgen_core::trig::sin_cos(q2);
     let w230 = -0.0284904 * w166;
     let w231 = A::mul_sub(-0.00130061, w161, w230);
     let w232 = w158 + w231;
@@ -5472,7 +5507,6 @@ fn energies_with<A: MulAdd>(
     let w302 = A::mul_add(0.00274393, w249, w299);
     let w304 = A::mul_add(w249, w302, w296);
     let w306 = A::mul_add(0.5, w304, w278);
-    let (w317, w309) = eomgen_core::trig::sin_cos(q3);
     let w313 = 0.0252935 * w249;
     let w314 = A::mul_sub(-0.00514512, w245, w313);
     let w315 = w241 + w314;
@@ -5519,7 +5553,6 @@ fn energies_with<A: MulAdd>(
     let w385 = A::mul_add(0.00106497, w332, w382);
     let w387 = A::mul_add(w332, w385, w379);
     let w389 = A::mul_add(0.5, w387, w361);
-    let (w400, w392) = eomgen_core::trig::sin_cos(q4);
     let w396 = -0.00644703 * w332;
     let w397 = A::mul_sub(0.0150573, w327, w396);
     let w398 = w324 + w397;
@@ -5566,7 +5599,6 @@ fn energies_with<A: MulAdd>(
     let w468 = A::mul_add(0.0040998, w415, w465);
     let w470 = A::mul_add(w415, w468, w462);
     let w472 = A::mul_add(0.5, w470, w444);
-    let (w483, w475) = eomgen_core::trig::sin_cos(q5);
     let w479 = -0.0122707 * w415;
     let w480 = A::mul_sub(-0.00314982, w411, w479);
     let w481 = w407 + w480;
@@ -5613,7 +5645,6 @@ fn energies_with<A: MulAdd>(
     let w551 = A::mul_add(0.00216781, w498, w548);
     let w553 = A::mul_add(w498, w551, w545);
     let w555 = A::mul_add(0.5, w553, w527);
-    let (w566, w558) = eomgen_core::trig::sin_cos(q6);
     let w562 = 0.0183753 * w498;
     let w563 = A::mul_sub(0.0153946, w493, w562);
     let w564 = w490 + w563;
@@ -5660,7 +5691,6 @@ fn energies_with<A: MulAdd>(
     let w634 = A::mul_add(0.00262132, w581, w631);
     let w636 = A::mul_add(w581, w634, w628);
     let w638 = A::mul_add(0.5, w636, w610);
-    let (w649, w641) = eomgen_core::trig::sin_cos(q7);
     let w645 = 0.0134433 * w581;
     let w646 = A::mul_sub(-0.00538943, w577, w645);
     let w647 = w573 + w646;
@@ -5707,7 +5737,6 @@ fn energies_with<A: MulAdd>(
     let w717 = A::mul_add(0.00384144, w664, w714);
     let w719 = A::mul_add(w664, w717, w711);
     let w721 = A::mul_add(0.5, w719, w693);
-    let (w732, w724) = eomgen_core::trig::sin_cos(q8);
     let w728 = 0.0143955 * w664;
     let w729 = A::mul_sub(0.0111514, w659, w728);
     let w730 = w656 + w729;
@@ -5754,7 +5783,6 @@ fn energies_with<A: MulAdd>(
     let w800 = A::mul_add(0.00303125, w747, w797);
     let w802 = A::mul_add(w747, w800, w794);
     let w804 = A::mul_add(0.5, w802, w776);
-    let (w815, w807) = eomgen_core::trig::sin_cos(q9);
     let w811 = -0.0279394 * w747;
     let w812 = A::mul_sub(0.00758388, w743, w811);
     let w813 = w739 + w812;
@@ -5801,7 +5829,6 @@ fn energies_with<A: MulAdd>(
     let w883 = A::mul_add(0.00112131, w830, w880);
     let w885 = A::mul_add(w830, w883, w877);
     let w887 = A::mul_add(0.5, w885, w859);
-    let (w898, w890) = eomgen_core::trig::sin_cos(q10);
     let w894 = -0.0163811 * w830;
     let w895 = A::mul_sub(-0.00235887, w825, w894);
     let w896 = w822 + w895;
@@ -5848,7 +5875,6 @@ fn energies_with<A: MulAdd>(
     let w966 = A::mul_add(0.00286232, w913, w963);
     let w968 = A::mul_add(w913, w966, w960);
     let w970 = A::mul_add(0.5, w968, w942);
-    let (w981, w973) = eomgen_core::trig::sin_cos(q11);
     let w977 = 0.0216872 * w913;
     let w978 = A::mul_sub(-0.0151238, w909, w977);
     let w979 = w905 + w978;
@@ -5895,7 +5921,6 @@ fn energies_with<A: MulAdd>(
     let w1049 = A::mul_add(0.00487252, w996, w1046);
     let w1051 = A::mul_add(w996, w1049, w1043);
     let w1053 = A::mul_add(0.5, w1051, w1025);
-    let (w1064, w1056) = eomgen_core::trig::sin_cos(q12);
     let w1060 = 0.0261133 * w996;
     let w1061 = A::mul_sub(-0.0298107, w991, w1060);
     let w1062 = w988 + w1061;
@@ -5942,7 +5967,6 @@ fn energies_with<A: MulAdd>(
     let w1132 = A::mul_add(0.000833774, w1079, w1129);
     let w1134 = A::mul_add(w1079, w1132, w1126);
     let w1136 = A::mul_add(0.5, w1134, w1108);
-    let (w1147, w1139) = eomgen_core::trig::sin_cos(q13);
     let w1143 = -0.0056941 * w1079;
     let w1144 = A::mul_sub(0.0169015, w1075, w1143);
     let w1145 = w1071 + w1144;
@@ -5989,7 +6013,6 @@ fn energies_with<A: MulAdd>(
     let w1215 = A::mul_add(0.00592963, w1162, w1212);
     let w1217 = A::mul_add(w1162, w1215, w1209);
     let w1219 = A::mul_add(0.5, w1217, w1191);
-    let (w1230, w1222) = eomgen_core::trig::sin_cos(q14);
     let w1226 = 0.0184573 * w1162;
     let w1227 = A::mul_sub(0.0119185, w1157, w1226);
     let w1228 = w1154 + w1227;
@@ -6036,7 +6059,6 @@ fn energies_with<A: MulAdd>(
     let w1298 = A::mul_add(0.00137774, w1245, w1295);
     let w1300 = A::mul_add(w1245, w1298, w1292);
     let w1302 = A::mul_add(0.5, w1300, w1274);
-    let (w1313, w1305) = eomgen_core::trig::sin_cos(q15);
     let w1309 = -0.0148038 * w1245;
     let w1310 = A::mul_sub(-0.0236858, w1241, w1309);
     let w1311 = w1237 + w1310;

@@ -2367,11 +2367,52 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         o24_z,
         ..
     } = *p;
+    let ([w3754, w3406, w3058, w2710], [w10, w30, w50, w70]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q3,
+        q5,
+        q7,
+    ]);
+    let ([w2362, w2014, w1666, w1318], [w90, w110, w130, w150]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q11,
+        q13,
+        q15,
+    ]);
+    let ([w970, w622, w335, w241], [w170, w190, w210, w230]) = eomgen_core::trig::sin_cos_x4([
+        q17,
+        q19,
+        q21,
+        q23,
+    ]);
+    let ([w307, w594, w942, w1290], [w301, w588, w936, w1284]) = eomgen_core::trig::sin_cos_x4([
+        q22,
+        q20,
+        q18,
+        q16,
+    ]);
+    let ([w1638, w1986, w2334, w2682], [w1632, w1980, w2328, w2676]) = eomgen_core::trig::sin_cos_x4([
+        q14,
+        q12,
+        q10,
+        q8,
+    ]);
+    let ([w3030, w3378, w3726, w9979], [w3024, w3372, w3720, w9952]) = eomgen_core::trig::sin_cos_x4([
+        q6,
+        q4,
+        q2,
+        q0,
+    ]);
+    let ([w9961, w9965, w10053, _], [w9954, w9956, w10046, _]) = eomgen_core::trig::sin_cos_x4([
+        gamma,
+        psi,
+        delta,
+        0.0,
+    ]);
     let w3 = c1_x * c1_x;
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w3754, w10) = eomgen_core::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -2380,7 +2421,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = A::mul_add(m3, w26, I3_zz);
-    let (w3406, w30) = eomgen_core::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -2389,7 +2429,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w45 = c5_y * c5_y;
     let w46 = w43 + w45;
     let w48 = A::mul_add(m5, w46, I5_zz);
-    let (w3058, w50) = eomgen_core::trig::sin_cos(q5);
     let w54 = c6_x * c6_x;
     let w56 = c6_y * c6_y;
     let w57 = w54 + w56;
@@ -2398,7 +2437,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w65 = c7_y * c7_y;
     let w66 = w63 + w65;
     let w68 = A::mul_add(m7, w66, I7_zz);
-    let (w2710, w70) = eomgen_core::trig::sin_cos(q7);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
@@ -2407,7 +2445,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w85 = c9_y * c9_y;
     let w86 = w83 + w85;
     let w88 = A::mul_add(m9, w86, I9_zz);
-    let (w2362, w90) = eomgen_core::trig::sin_cos(q9);
     let w94 = c10_x * c10_x;
     let w96 = c10_y * c10_y;
     let w97 = w94 + w96;
@@ -2416,7 +2453,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w105 = c11_y * c11_y;
     let w106 = w103 + w105;
     let w108 = A::mul_add(m11, w106, I11_zz);
-    let (w2014, w110) = eomgen_core::trig::sin_cos(q11);
     let w114 = c12_x * c12_x;
     let w116 = c12_y * c12_y;
     let w117 = w114 + w116;
@@ -2425,7 +2461,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w125 = c13_y * c13_y;
     let w126 = w123 + w125;
     let w128 = A::mul_add(m13, w126, I13_zz);
-    let (w1666, w130) = eomgen_core::trig::sin_cos(q13);
     let w134 = c14_x * c14_x;
     let w136 = c14_y * c14_y;
     let w137 = w134 + w136;
@@ -2434,7 +2469,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w145 = c15_y * c15_y;
     let w146 = w143 + w145;
     let w148 = A::mul_add(m15, w146, I15_zz);
-    let (w1318, w150) = eomgen_core::trig::sin_cos(q15);
     let w154 = c16_x * c16_x;
     let w156 = c16_y * c16_y;
     let w157 = w154 + w156;
@@ -2443,7 +2477,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w165 = c17_y * c17_y;
     let w166 = w163 + w165;
     let w168 = A::mul_add(m17, w166, I17_zz);
-    let (w970, w170) = eomgen_core::trig::sin_cos(q17);
     let w174 = c18_x * c18_x;
     let w176 = c18_y * c18_y;
     let w177 = w174 + w176;
@@ -2452,7 +2485,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w185 = c19_y * c19_y;
     let w186 = w183 + w185;
     let w188 = A::mul_add(m19, w186, I19_zz);
-    let (w622, w190) = eomgen_core::trig::sin_cos(q19);
     let w194 = c20_x * c20_x;
     let w196 = c20_y * c20_y;
     let w197 = w194 + w196;
@@ -2461,7 +2493,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w205 = c21_y * c21_y;
     let w206 = w203 + w205;
     let w208 = A::mul_add(m21, w206, I21_zz);
-    let (w335, w210) = eomgen_core::trig::sin_cos(q21);
     let w214 = c22_x * c22_x;
     let w216 = c22_y * c22_y;
     let w217 = w214 + w216;
@@ -2470,7 +2501,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w225 = c23_y * c23_y;
     let w226 = w223 + w225;
     let w228 = A::mul_add(m23, w226, I23_zz);
-    let (w241, w230) = eomgen_core::trig::sin_cos(q23);
     let w234 = c24_x * c24_x;
     let w236 = c24_y * c24_y;
     let w237 = w234 + w236;
@@ -2513,7 +2543,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w296 = o23_y * o23_y;
     let w297 = w294 + w296;
     let w299 = A::mul_add(w292, w297, w291);
-    let (w307, w301) = eomgen_core::trig::sin_cos(q22);
     let w303 = A::mul_add(m23, c23_x, w275);
     let w305 = A::mul_add(m24, o24_x, w303);
     let w309 = A::mul_add(m23, c23_y, w277);
@@ -2682,7 +2711,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w583 = o21_y * o21_y;
     let w584 = w581 + w583;
     let w586 = A::mul_add(w579, w584, w578);
-    let (w594, w588) = eomgen_core::trig::sin_cos(q20);
     let w590 = A::mul_add(m21, c21_x, w559);
     let w592 = A::mul_add(w541, o22_x, w590);
     let w596 = A::mul_add(m21, c21_y, w564);
@@ -2905,7 +2933,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w931 = o19_y * o19_y;
     let w932 = w929 + w931;
     let w934 = A::mul_add(w927, w932, w926);
-    let (w942, w936) = eomgen_core::trig::sin_cos(q18);
     let w938 = A::mul_add(m19, c19_x, w907);
     let w940 = A::mul_add(w889, o20_x, w938);
     let w944 = A::mul_add(m19, c19_y, w912);
@@ -3128,7 +3155,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1279 = o17_y * o17_y;
     let w1280 = w1277 + w1279;
     let w1282 = A::mul_add(w1275, w1280, w1274);
-    let (w1290, w1284) = eomgen_core::trig::sin_cos(q16);
     let w1286 = A::mul_add(m17, c17_x, w1255);
     let w1288 = A::mul_add(w1237, o18_x, w1286);
     let w1292 = A::mul_add(m17, c17_y, w1260);
@@ -3351,7 +3377,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1627 = o15_y * o15_y;
     let w1628 = w1625 + w1627;
     let w1630 = A::mul_add(w1623, w1628, w1622);
-    let (w1638, w1632) = eomgen_core::trig::sin_cos(q14);
     let w1634 = A::mul_add(m15, c15_x, w1603);
     let w1636 = A::mul_add(w1585, o16_x, w1634);
     let w1640 = A::mul_add(m15, c15_y, w1608);
@@ -3574,7 +3599,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1975 = o13_y * o13_y;
     let w1976 = w1973 + w1975;
     let w1978 = A::mul_add(w1971, w1976, w1970);
-    let (w1986, w1980) = eomgen_core::trig::sin_cos(q12);
     let w1982 = A::mul_add(m13, c13_x, w1951);
     let w1984 = A::mul_add(w1933, o14_x, w1982);
     let w1988 = A::mul_add(m13, c13_y, w1956);
@@ -3797,7 +3821,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2323 = o11_y * o11_y;
     let w2324 = w2321 + w2323;
     let w2326 = A::mul_add(w2319, w2324, w2318);
-    let (w2334, w2328) = eomgen_core::trig::sin_cos(q10);
     let w2330 = A::mul_add(m11, c11_x, w2299);
     let w2332 = A::mul_add(w2281, o12_x, w2330);
     let w2336 = A::mul_add(m11, c11_y, w2304);
@@ -4020,7 +4043,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2671 = o9_y * o9_y;
     let w2672 = w2669 + w2671;
     let w2674 = A::mul_add(w2667, w2672, w2666);
-    let (w2682, w2676) = eomgen_core::trig::sin_cos(q8);
     let w2678 = A::mul_add(m9, c9_x, w2647);
     let w2680 = A::mul_add(w2629, o10_x, w2678);
     let w2684 = A::mul_add(m9, c9_y, w2652);
@@ -4243,7 +4265,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3019 = o7_y * o7_y;
     let w3020 = w3017 + w3019;
     let w3022 = A::mul_add(w3015, w3020, w3014);
-    let (w3030, w3024) = eomgen_core::trig::sin_cos(q6);
     let w3026 = A::mul_add(m7, c7_x, w2995);
     let w3028 = A::mul_add(w2977, o8_x, w3026);
     let w3032 = A::mul_add(m7, c7_y, w3000);
@@ -4466,7 +4487,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3367 = o5_y * o5_y;
     let w3368 = w3365 + w3367;
     let w3370 = A::mul_add(w3363, w3368, w3362);
-    let (w3378, w3372) = eomgen_core::trig::sin_cos(q4);
     let w3374 = A::mul_add(m5, c5_x, w3343);
     let w3376 = A::mul_add(w3325, o6_x, w3374);
     let w3380 = A::mul_add(m5, c5_y, w3348);
@@ -4689,7 +4709,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3715 = o3_y * o3_y;
     let w3716 = w3713 + w3715;
     let w3718 = A::mul_add(w3711, w3716, w3710);
-    let (w3726, w3720) = eomgen_core::trig::sin_cos(q2);
     let w3722 = A::mul_add(m3, c3_x, w3691);
     let w3724 = A::mul_add(w3673, o4_x, w3722);
     let w3728 = A::mul_add(m3, c3_y, w3696);
@@ -9059,9 +9078,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w9947 = o3_x * w9745;
     let w9948 = A::mul_add(o3_z, w9735, w9947);
     let w9949 = w9945 + w9948;
-    let (w9979, w9952) = eomgen_core::trig::sin_cos(q0);
-    let (w9961, w9954) = eomgen_core::trig::sin_cos(gamma);
-    let (w9965, w9956) = eomgen_core::trig::sin_cos(psi);
     let w9957 = w9954 * w9956;
     let w9963 = w9961 * gamma_dot;
     let w9967 = w9965 * psi_dot;
@@ -9113,7 +9129,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w10042 = w9995 * w10041;
     let w10043 = A::mul_sub(w10006, w10034, w10042);
     let w10044 = w10023 + w10043;
-    let (w10053, w10046) = eomgen_core::trig::sin_cos(delta);
     let w10047 = w10046 * w9956;
     let w10051 = w9965 * a_a_x;
     let w10052 = A::mul_sub(w10047, a_a_y, w10051);
@@ -13097,12 +13112,50 @@ fn energies_with<A: MulAdd>(
         o24_z,
         ..
     } = *p;
+    let ([w47, w14, w18, w17], [w4, w6, w8, w13]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w153, w237, w321, w405], [w145, w229, w313, w397]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w489, w573, w657, w741], [w481, w565, w649, w733]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        q8,
+    ]);
+    let ([w825, w909, w993, w1077], [w817, w901, w985, w1069]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q10,
+        q11,
+        q12,
+    ]);
+    let ([w1161, w1245, w1329, w1413], [w1153, w1237, w1321, w1405]) = eomgen_core::trig::sin_cos_x4([
+        q13,
+        q14,
+        q15,
+        q16,
+    ]);
+    let ([w1497, w1581, w1665, w1749], [w1489, w1573, w1657, w1741]) = eomgen_core::trig::sin_cos_x4([
+        q17,
+        q18,
+        q19,
+        q20,
+    ]);
+    let ([w1833, w1917, w2001, _], [w1825, w1909, w1993, _]) = eomgen_core::trig::sin_cos_x4([
+        q21,
+        q22,
+        q23,
+        0.0,
+    ]);
     let w2 = 0.5 * m1;
-    let (w47, w4) = eomgen_core::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -13177,7 +13230,6 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * m2;
-    let (w153, w145) = eomgen_core::trig::sin_cos(q1);
     let w149 = w72 * o2_y;
     let w150 = A::mul_sub(w68, o2_z, w149);
     let w151 = w65 + w150;
@@ -13225,7 +13277,6 @@ fn energies_with<A: MulAdd>(
     let w223 = A::mul_add(w167, w221, w215);
     let w225 = A::mul_add(0.5, w223, w197);
     let w227 = 0.5 * m3;
-    let (w237, w229) = eomgen_core::trig::sin_cos(q2);
     let w233 = w167 * o3_y;
     let w234 = A::mul_sub(w162, o3_z, w233);
     let w235 = w160 + w234;
@@ -13273,7 +13324,6 @@ fn energies_with<A: MulAdd>(
     let w307 = A::mul_add(w251, w305, w299);
     let w309 = A::mul_add(0.5, w307, w281);
     let w311 = 0.5 * m4;
-    let (w321, w313) = eomgen_core::trig::sin_cos(q3);
     let w317 = w251 * o4_y;
     let w318 = A::mul_sub(w247, o4_z, w317);
     let w319 = w244 + w318;
@@ -13321,7 +13371,6 @@ fn energies_with<A: MulAdd>(
     let w391 = A::mul_add(w335, w389, w383);
     let w393 = A::mul_add(0.5, w391, w365);
     let w395 = 0.5 * m5;
-    let (w405, w397) = eomgen_core::trig::sin_cos(q4);
     let w401 = w335 * o5_y;
     let w402 = A::mul_sub(w330, o5_z, w401);
     let w403 = w328 + w402;
@@ -13369,7 +13418,6 @@ fn energies_with<A: MulAdd>(
     let w475 = A::mul_add(w419, w473, w467);
     let w477 = A::mul_add(0.5, w475, w449);
     let w479 = 0.5 * m6;
-    let (w489, w481) = eomgen_core::trig::sin_cos(q5);
     let w485 = w419 * o6_y;
     let w486 = A::mul_sub(w415, o6_z, w485);
     let w487 = w412 + w486;
@@ -13417,7 +13465,6 @@ fn energies_with<A: MulAdd>(
     let w559 = A::mul_add(w503, w557, w551);
     let w561 = A::mul_add(0.5, w559, w533);
     let w563 = 0.5 * m7;
-    let (w573, w565) = eomgen_core::trig::sin_cos(q6);
     let w569 = w503 * o7_y;
     let w570 = A::mul_sub(w498, o7_z, w569);
     let w571 = w496 + w570;
@@ -13465,7 +13512,6 @@ fn energies_with<A: MulAdd>(
     let w643 = A::mul_add(w587, w641, w635);
     let w645 = A::mul_add(0.5, w643, w617);
     let w647 = 0.5 * m8;
-    let (w657, w649) = eomgen_core::trig::sin_cos(q7);
     let w653 = w587 * o8_y;
     let w654 = A::mul_sub(w583, o8_z, w653);
     let w655 = w580 + w654;
@@ -13513,7 +13559,6 @@ fn energies_with<A: MulAdd>(
     let w727 = A::mul_add(w671, w725, w719);
     let w729 = A::mul_add(0.5, w727, w701);
     let w731 = 0.5 * m9;
-    let (w741, w733) = eomgen_core::trig::sin_cos(q8);
     let w737 = w671 * o9_y;
     let w738 = A::mul_sub(w666, o9_z, w737);
     let w739 = w664 + w738;
@@ -13561,7 +13606,6 @@ fn energies_with<A: MulAdd>(
     let w811 = A::mul_add(w755, w809, w803);
     let w813 = A::mul_add(0.5, w811, w785);
     let w815 = 0.5 * m10;
-    let (w825, w817) = eomgen_core::trig::sin_cos(q9);
     let w821 = w755 * o10_y;
     let w822 = A::mul_sub(w751, o10_z, w821);
     let w823 = w748 + w822;
@@ -13609,7 +13653,6 @@ fn energies_with<A: MulAdd>(
     let w895 = A::mul_add(w839, w893, w887);
     let w897 = A::mul_add(0.5, w895, w869);
     let w899 = 0.5 * m11;
-    let (w909, w901) = eomgen_core::trig::sin_cos(q10);
     let w905 = w839 * o11_y;
     let w906 = A::mul_sub(w834, o11_z, w905);
     let w907 = w832 + w906;
@@ -13657,7 +13700,6 @@ fn energies_with<A: MulAdd>(
     let w979 = A::mul_add(w923, w977, w971);
     let w981 = A::mul_add(0.5, w979, w953);
     let w983 = 0.5 * m12;
-    let (w993, w985) = eomgen_core::trig::sin_cos(q11);
     let w989 = w923 * o12_y;
     let w990 = A::mul_sub(w919, o12_z, w989);
     let w991 = w916 + w990;
@@ -13705,7 +13747,6 @@ fn energies_with<A: MulAdd>(
     let w1063 = A::mul_add(w1007, w1061, w1055);
     let w1065 = A::mul_add(0.5, w1063, w1037);
     let w1067 = 0.5 * m13;
-    let (w1077, w1069) = eomgen_core::trig::sin_cos(q12);
     let w1073 = w1007 * o13_y;
     let w1074 = A::mul_sub(w1002, o13_z, w1073);
     let w1075 = w1000 + w1074;
@@ -13753,7 +13794,6 @@ fn energies_with<A: MulAdd>(
     let w1147 = A::mul_add(w1091, w1145, w1139);
     let w1149 = A::mul_add(0.5, w1147, w1121);
     let w1151 = 0.5 * m14;
-    let (w1161, w1153) = eomgen_core::trig::sin_cos(q13);
     let w1157 = w1091 * o14_y;
     let w1158 = A::mul_sub(w1087, o14_z, w1157);
     let w1159 = w1084 + w1158;
@@ -13801,7 +13841,6 @@ fn energies_with<A: MulAdd>(
     let w1231 = A::mul_add(w1175, w1229, w1223);
     let w1233 = A::mul_add(0.5, w1231, w1205);
     let w1235 = 0.5 * m15;
-    let (w1245, w1237) = eomgen_core::trig::sin_cos(q14);
     let w1241 = w1175 * o15_y;
     let w1242 = A::mul_sub(w1170, o15_z, w1241);
     let w1243 = w1168 + w1242;
@@ -13849,7 +13888,6 @@ fn energies_with<A: MulAdd>(
     let w1315 = A::mul_add(w1259, w1313, w1307);
     let w1317 = A::mul_add(0.5, w1315, w1289);
     let w1319 = 0.5 * m16;
-    let (w1329, w1321) = eomgen_core::trig::sin_cos(q15);
     let w1325 = w1259 * o16_y;
     let w1326 = A::mul_sub(w1255, o16_z, w1325);
     let w1327 = w1252 + w1326;
@@ -13897,7 +13935,6 @@ fn energies_with<A: MulAdd>(
     let w1399 = A::mul_add(w1343, w1397, w1391);
     let w1401 = A::mul_add(0.5, w1399, w1373);
     let w1403 = 0.5 * m17;
-    let (w1413, w1405) = eomgen_core::trig::sin_cos(q16);
     let w1409 = w1343 * o17_y;
     let w1410 = A::mul_sub(w1338, o17_z, w1409);
     let w1411 = w1336 + w1410;
@@ -13945,7 +13982,6 @@ fn energies_with<A: MulAdd>(
     let w1483 = A::mul_add(w1427, w1481, w1475);
     let w1485 = A::mul_add(0.5, w1483, w1457);
     let w1487 = 0.5 * m18;
-    let (w1497, w1489) = eomgen_core::trig::sin_cos(q17);
     let w1493 = w1427 * o18_y;
     let w1494 = A::mul_sub(w1423, o18_z, w1493);
     let w1495 = w1420 + w1494;
@@ -13993,7 +14029,6 @@ fn energies_with<A: MulAdd>(
     let w1567 = A::mul_add(w1511, w1565, w1559);
     let w1569 = A::mul_add(0.5, w1567, w1541);
     let w1571 = 0.5 * m19;
-    let (w1581, w1573) = eomgen_core::trig::sin_cos(q18);
     let w1577 = w1511 * o19_y;
     let w1578 = A::mul_sub(w1506, o19_z, w1577);
     let w1579 = w1504 + w1578;
@@ -14041,7 +14076,6 @@ fn energies_with<A: MulAdd>(
     let w1651 = A::mul_add(w1595, w1649, w1643);
     let w1653 = A::mul_add(0.5, w1651, w1625);
     let w1655 = 0.5 * m20;
-    let (w1665, w1657) = eomgen_core::trig::sin_cos(q19);
     let w1661 = w1595 * o20_y;
     let w1662 = A::mul_sub(w1591, o20_z, w1661);
     let w1663 = w1588 + w1662;
@@ -14089,7 +14123,6 @@ fn energies_with<A: MulAdd>(
     let w1735 = A::mul_add(w1679, w1733, w1727);
     let w1737 = A::mul_add(0.5, w1735, w1709);
     let w1739 = 0.5 * m21;
-    let (w1749, w1741) = eomgen_core::trig::sin_cos(q20);
     let w1745 = w1679 * o21_y;
     let w1746 = A::mul_sub(w1674, o21_z, w1745);
     let w1747 = w1672 + w1746;
@@ -14137,7 +14170,6 @@ fn energies_with<A: MulAdd>(
     let w1819 = A::mul_add(w1763, w1817, w1811);
     let w1821 = A::mul_add(0.5, w1819, w1793);
     let w1823 = 0.5 * m22;
-    let (w1833, w1825) = eomgen_core::trig::sin_cos(q21);
     let w1829 = w1763 * o22_y;
     let w1830 = A::mul_sub(w1759, o22_z, w1829);
     let w1831 = w1756 + w1830;
@@ -14185,7 +14217,6 @@ fn energies_with<A: MulAdd>(
     let w1903 = A::mul_add(w1847, w1901, w1895);
     let w1905 = A::mul_add(0.5, w1903, w1877);
     let w1907 = 0.5 * m23;
-    let (w1917, w1909) = eomgen_core::trig::sin_cos(q22);
     let w1913 = w1847 * o23_y;
     let w1914 = A::mul_sub(w1842, o23_z, w1913);
     let w1915 = w1840 + w1914;
@@ -14233,7 +14264,6 @@ fn energies_with<A: MulAdd>(
     let w1987 = A::mul_add(w1931, w1985, w1979);
     let w1989 = A::mul_add(0.5, w1987, w1961);
     let w1991 = 0.5 * m24;
-    let (w2001, w1993) = eomgen_core::trig::sin_cos(q23);
     let w1997 = w1931 * o24_y;
     let w1998 = A::mul_sub(w1927, o24_z, w1997);
     let w1999 = w1924 + w1998;

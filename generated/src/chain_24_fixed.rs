@@ -117,18 +117,48 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w2476, w2) = eomgen_core::trig::sin_cos(q1);
-    let (w2234, w6) = eomgen_core::trig::sin_cos(q3);
-    let (w1992, w10) = eomgen_core::trig::sin_cos(q5);
-    let (w1750, w14) = eomgen_core::trig::sin_cos(q7);
-    let (w1508, w18) = eomgen_core::trig::sin_cos(q9);
-    let (w1266, w22) = eomgen_core::trig::sin_cos(q11);
-    let (w1024, w26) = eomgen_core::trig::sin_cos(q13);
-    let (w782, w30) = eomgen_core::trig::sin_cos(q15);
-    let (w540, w34) = eomgen_core::trig::sin_cos(q17);
-    let (w298, w38) = eomgen_core::trig::sin_cos(q19);
-    let (w116, w42) = eomgen_core::trig::sin_cos(q21);
-    let (w50, w47) = eomgen_core::trig::sin_cos(q23);
+    let ([w2476, w2234, w1992, w1750], [w2, w6, w10, w14]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q3,
+        q5,
+        q7,
+    ]);
+    let ([w1508, w1266, w1024, w782], [w18, w22, w26, w30]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q11,
+        q13,
+        q15,
+    ]);
+    let ([w540, w298, w116, w50], [w34, w38, w42, w47]) = eomgen_core::trig::sin_cos_x4([
+        q17,
+        q19,
+        q21,
+        q23,
+    ]);
+    let ([w93, w271, w513, w755], [w86, w265, w507, w749]) = eomgen_core::trig::sin_cos_x4([
+        q22,
+        q20,
+        q18,
+        q16,
+    ]);
+    let ([w997, w1239, w1481, w1723], [w991, w1233, w1475, w1717]) = eomgen_core::trig::sin_cos_x4([
+        q14,
+        q12,
+        q10,
+        q8,
+    ]);
+    let ([w1965, w2207, w2449, w8601], [w1959, w2201, w2443, w8574]) = eomgen_core::trig::sin_cos_x4([
+        q6,
+        q4,
+        q2,
+        q0,
+    ]);
+    let ([w8583, w8587, w8677, _], [w8576, w8578, w8670, _]) = eomgen_core::trig::sin_cos_x4([
+        gamma,
+        psi,
+        delta,
+        0.0,
+    ]);
     let w51 = -4.7320726638109533e-5 * w50;
     let w52 = A::mul_sub(0.0017469687419871195, w47, w51);
     let w54 = -4.7320726638109533e-5 * w47;
@@ -150,7 +180,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w80 = w79 - w75;
     let w81 = 0.014255434879946913 + w80;
     let w83 = w81 + 0.052324886968074295;
-    let (w93, w86) = eomgen_core::trig::sin_cos(q22);
     let w88 = 0.11064554312699999 + w67;
     let w90 = w88 + 0.039419490220099995;
     let w91 = w86 * w90;
@@ -269,7 +298,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w259 = w258 - w254;
     let w260 = 0.003304697477031498 + w259;
     let w262 = w260 + 0.06830519792904319;
-    let (w271, w265) = eomgen_core::trig::sin_cos(q20);
     let w267 = 0.022446123924 + w241;
     let w269 = w267 + 0.77315112382;
     let w273 = -0.007361705928000001 + w247;
@@ -440,7 +468,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w501 = w500 - w496;
     let w502 = 0.017338745813747017 + w501;
     let w504 = w502 + 0.13488739374896025;
-    let (w513, w507) = eomgen_core::trig::sin_cos(q18);
     let w509 = 0.084509664473 + w483;
     let w511 = w509 + 1.149992397233;
     let w515 = 0.010245062768200001 + w489;
@@ -611,7 +638,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w743 = w742 - w738;
     let w744 = 0.0034851784309665214 + w743;
     let w746 = w744 + 0.1258019465849532;
-    let (w755, w749) = eomgen_core::trig::sin_cos(q16);
     let w751 = 0.0337104806874 + w725;
     let w753 = w751 + 1.069529022725;
     let w757 = 0.0048691241826 + w731;
@@ -782,7 +808,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w985 = w984 - w980;
     let w986 = 0.02556236034891205 + w985;
     let w988 = w986 + 0.08845426467337823;
-    let (w997, w991) = eomgen_core::trig::sin_cos(q14);
     let w993 = 0.13509952092 + w967;
     let w995 = w993 + 1.926650378145;
     let w999 = -0.0060290927928 + w973;
@@ -953,7 +978,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1227 = w1226 - w1222;
     let w1228 = 0.009414342339019853 + w1227;
     let w1230 = w1228 + 0.41541305772296666;
-    let (w1239, w1233) = eomgen_core::trig::sin_cos(q12);
     let w1235 = 0.10094133940799999 + w1209;
     let w1237 = w1235 + 1.999656322297;
     let w1241 = -0.0169681083858 + w1215;
@@ -1124,7 +1148,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1469 = w1468 - w1464;
     let w1470 = 0.009613648361443836 + w1469;
     let w1472 = w1470 + 0.9586333172926108;
-    let (w1481, w1475) = eomgen_core::trig::sin_cos(q10);
     let w1477 = 0.044884905835 + w1451;
     let w1479 = w1477 + 1.3487728005450002;
     let w1483 = 0.006230935242000001 + w1457;
@@ -1295,7 +1318,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1711 = w1710 - w1706;
     let w1712 = 0.008280764786847812 + w1711;
     let w1714 = w1712 + 0.3657188036982685;
-    let (w1723, w1717) = eomgen_core::trig::sin_cos(q8);
     let w1719 = 0.0520959265857 + w1693;
     let w1721 = w1719 + 1.89361099877;
     let w1725 = 4.07088553176e-5 + w1699;
@@ -1466,7 +1488,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1953 = w1952 - w1948;
     let w1954 = 0.006552901245891498 + w1953;
     let w1956 = w1954 + 1.0338637770682713;
-    let (w1965, w1959) = eomgen_core::trig::sin_cos(q6);
     let w1961 = 0.0443619709596 + w1935;
     let w1963 = w1961 + 2.917034611216;
     let w1967 = -0.010649120177699999 + w1941;
@@ -1637,7 +1658,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2195 = w2194 - w2190;
     let w2196 = 0.009073894930065437 + w2195;
     let w2198 = w2196 + 1.354296864480061;
-    let (w2207, w2201) = eomgen_core::trig::sin_cos(q4);
     let w2203 = 0.07687272394500001 + w2177;
     let w2205 = w2203 + 2.8347439720320002;
     let w2209 = 0.015423269145 + w2183;
@@ -1808,7 +1828,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2437 = w2436 - w2432;
     let w2438 = 0.012502051367215421 + w2437;
     let w2440 = w2438 + 0.3982672582685281;
-    let (w2449, w2443) = eomgen_core::trig::sin_cos(q2);
     let w2445 = 0.09625184823800001 + w2419;
     let w2447 = w2445 + 5.6250630088769995;
     let w2451 = 0.017551187859400002 + w2425;
@@ -6128,9 +6147,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w8569 = 0.125801 * w8372;
     let w8570 = A::mul_sub(0.0297123, w8362, w8569);
     let w8571 = w8567 + w8570;
-    let (w8601, w8574) = eomgen_core::trig::sin_cos(q0);
-    let (w8583, w8576) = eomgen_core::trig::sin_cos(gamma);
-    let (w8587, w8578) = eomgen_core::trig::sin_cos(psi);
     let w8579 = w8576 * w8578;
     let w8585 = w8583 * gamma_dot;
     let w8589 = w8587 * psi_dot;
@@ -6182,7 +6198,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w8665 = w8617 * w8664;
     let w8666 = A::mul_sub(w8628, w8657, w8665);
     let w8667 = w8646 + w8666;
-    let (w8677, w8670) = eomgen_core::trig::sin_cos(delta);
     let w8671 = w8670 * w8578;
     let w8675 = w8587 * a_a_x;
     let w8676 = A::mul_sub(w8671, a_a_y, w8675);
@@ -9774,11 +9789,49 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w45, w2) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
+    let ([w45, w12, w16, w15], [w2, w4, w6, w11]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w151, w234, w317, w400], [w143, w226, w309, w392]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w483, w566, w649, w732], [w475, w558, w641, w724]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        q8,
+    ]);
+    let ([w815, w898, w981, w1064], [w807, w890, w973, w1056]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q10,
+        q11,
+        q12,
+    ]);
+    let ([w1147, w1230, w1313, w1396], [w1139, w1222, w1305, w1388]) = eomgen_core::trig::sin_cos_x4([
+        q13,
+        q14,
+        q15,
+        q16,
+    ]);
+    let ([w1479, w1562, w1645, w1728], [w1471, w1554, w1637, w1720]) = eomgen_core::trig::sin_cos_x4([
+        q17,
+        q18,
+        q19,
+        q20,
+    ]);
+    let ([w1811, w1894, w1977, _], [w1803, w1886, w1969, _]) = eomgen_core::trig::sin_cos_x4([
+        q21,
+        q22,
+        q23,
+        0.0,
+    ]);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -9852,7 +9905,6 @@ fn energies_with<A: MulAdd>(
     let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
     let w140 = A::mul_add(0.784695, w110, w139);
-    let (w151, w143) = eomgen_core::trig::sin_cos(q1);
     let w147 = 0.0057151 * w71;
     let w148 = A::mul_sub(0.0228504, w67, w147);
     let w149 = w63 + w148;
@@ -9899,7 +9951,6 @@ fn energies_with<A: MulAdd>(
     let w219 = A::mul_add(0.00344354, w166, w216);
     let w221 = A::mul_add(w166, w219, w213);
     let w223 = A::mul_add(0.5, w221, w195);
-    let (w234, w226) = eomgen_core::trig::sin_cos(q2);
     let w230 = 0.00550953 * w166;
     let w231 = A::mul_sub(0.0297123, w161, w230);
     let w232 = w158 + w231;
@@ -9946,7 +9997,6 @@ fn energies_with<A: MulAdd>(
     let w302 = A::mul_add(0.0015994, w249, w299);
     let w304 = A::mul_add(w249, w302, w296);
     let w306 = A::mul_add(0.5, w304, w278);
-    let (w317, w309) = eomgen_core::trig::sin_cos(q3);
     let w313 = 0.00388518 * w249;
     let w314 = A::mul_sub(0.0218879, w245, w313);
     let w315 = w241 + w314;
@@ -9993,7 +10043,6 @@ fn energies_with<A: MulAdd>(
     let w385 = A::mul_add(0.0030058, w332, w382);
     let w387 = A::mul_add(w332, w385, w379);
     let w389 = A::mul_add(0.5, w387, w361);
-    let (w400, w392) = eomgen_core::trig::sin_cos(q4);
     let w396 = -0.00364211 * w332;
     let w397 = A::mul_sub(-0.00212636, w327, w396);
     let w398 = w324 + w397;
@@ -10040,7 +10089,6 @@ fn energies_with<A: MulAdd>(
     let w468 = A::mul_add(0.00387591, w415, w465);
     let w470 = A::mul_add(w415, w468, w462);
     let w472 = A::mul_add(0.5, w470, w444);
-    let (w483, w475) = eomgen_core::trig::sin_cos(q5);
     let w479 = 0.012454 * w415;
     let w480 = A::mul_sub(0.012198, w411, w479);
     let w481 = w407 + w480;
@@ -10087,7 +10135,6 @@ fn energies_with<A: MulAdd>(
     let w551 = A::mul_add(0.00201944, w498, w548);
     let w553 = A::mul_add(w498, w551, w545);
     let w555 = A::mul_add(0.5, w553, w527);
-    let (w566, w558) = eomgen_core::trig::sin_cos(q6);
     let w562 = 0.00435101 * w498;
     let w563 = A::mul_sub(0.00863536, w493, w562);
     let w564 = w490 + w563;
@@ -10134,7 +10181,6 @@ fn energies_with<A: MulAdd>(
     let w634 = A::mul_add(0.00371121, w581, w631);
     let w636 = A::mul_add(w581, w634, w628);
     let w638 = A::mul_add(0.5, w636, w610);
-    let (w649, w641) = eomgen_core::trig::sin_cos(q7);
     let w645 = 0.0249713 * w581;
     let w646 = A::mul_sub(-0.00318781, w577, w645);
     let w647 = w573 + w646;
@@ -10181,7 +10227,6 @@ fn energies_with<A: MulAdd>(
     let w717 = A::mul_add(0.0087523, w664, w714);
     let w719 = A::mul_add(w664, w717, w711);
     let w721 = A::mul_add(0.5, w719, w693);
-    let (w732, w724) = eomgen_core::trig::sin_cos(q8);
     let w728 = 0.0161151 * w664;
     let w729 = A::mul_sub(0.00922228, w659, w728);
     let w730 = w656 + w729;
@@ -10228,7 +10273,6 @@ fn energies_with<A: MulAdd>(
     let w800 = A::mul_add(0.00351996, w747, w797);
     let w802 = A::mul_add(w747, w800, w794);
     let w804 = A::mul_add(0.5, w802, w776);
-    let (w815, w807) = eomgen_core::trig::sin_cos(q9);
     let w811 = 0.024768 * w747;
     let w812 = A::mul_sub(0.00836255, w743, w811);
     let w813 = w739 + w812;
@@ -10275,7 +10319,6 @@ fn energies_with<A: MulAdd>(
     let w883 = A::mul_add(0.00617431, w830, w880);
     let w885 = A::mul_add(w830, w883, w877);
     let w887 = A::mul_add(0.5, w885, w859);
-    let (w898, w890) = eomgen_core::trig::sin_cos(q10);
     let w894 = 0.0243559 * w830;
     let w895 = A::mul_sub(0.0268581, w825, w894);
     let w896 = w822 + w895;
@@ -10322,7 +10365,6 @@ fn energies_with<A: MulAdd>(
     let w966 = A::mul_add(0.00840409, w913, w963);
     let w968 = A::mul_add(w913, w966, w960);
     let w970 = A::mul_add(0.5, w968, w942);
-    let (w981, w973) = eomgen_core::trig::sin_cos(q11);
     let w977 = 0.00136557 * w913;
     let w978 = A::mul_sub(0.0211146, w909, w977);
     let w979 = w905 + w978;
@@ -10369,7 +10411,6 @@ fn energies_with<A: MulAdd>(
     let w1049 = A::mul_add(0.000799933, w996, w1046);
     let w1051 = A::mul_add(w996, w1049, w1043);
     let w1053 = A::mul_add(0.5, w1051, w1025);
-    let (w1064, w1056) = eomgen_core::trig::sin_cos(q12);
     let w1060 = 0.00638797 * w996;
     let w1061 = A::mul_sub(-0.0197775, w991, w1060);
     let w1062 = w988 + w1061;
@@ -10416,7 +10457,6 @@ fn energies_with<A: MulAdd>(
     let w1132 = A::mul_add(0.0040047, w1079, w1129);
     let w1134 = A::mul_add(w1079, w1132, w1126);
     let w1136 = A::mul_add(0.5, w1134, w1108);
-    let (w1147, w1139) = eomgen_core::trig::sin_cos(q13);
     let w1143 = -0.0187155 * w1079;
     let w1144 = A::mul_sub(-0.028269, w1075, w1143);
     let w1145 = w1071 + w1144;
@@ -10463,7 +10503,6 @@ fn energies_with<A: MulAdd>(
     let w1215 = A::mul_add(0.00257555, w1162, w1212);
     let w1217 = A::mul_add(w1162, w1215, w1209);
     let w1219 = A::mul_add(0.5, w1217, w1191);
-    let (w1230, w1222) = eomgen_core::trig::sin_cos(q14);
     let w1226 = 0.0164163 * w1162;
     let w1227 = A::mul_sub(-0.00054322, w1157, w1226);
     let w1228 = w1154 + w1227;
@@ -10510,7 +10549,6 @@ fn energies_with<A: MulAdd>(
     let w1298 = A::mul_add(0.0107062, w1245, w1295);
     let w1300 = A::mul_add(w1245, w1298, w1292);
     let w1302 = A::mul_add(0.5, w1300, w1274);
-    let (w1313, w1305) = eomgen_core::trig::sin_cos(q15);
     let w1309 = 0.013724 * w1245;
     let w1310 = A::mul_sub(0.0270345, w1241, w1309);
     let w1311 = w1237 + w1310;
@@ -10557,7 +10595,6 @@ fn energies_with<A: MulAdd>(
     let w1381 = A::mul_add(0.00773254, w1328, w1378);
     let w1383 = A::mul_add(w1328, w1381, w1375);
     let w1385 = A::mul_add(0.5, w1383, w1357);
-    let (w1396, w1388) = eomgen_core::trig::sin_cos(q16);
     let w1392 = 0.0291811 * w1328;
     let w1393 = A::mul_sub(-0.0286815, w1323, w1392);
     let w1394 = w1320 + w1393;
@@ -10604,7 +10641,6 @@ fn energies_with<A: MulAdd>(
     let w1464 = A::mul_add(0.000198632, w1411, w1461);
     let w1466 = A::mul_add(w1411, w1464, w1458);
     let w1468 = A::mul_add(0.5, w1466, w1440);
-    let (w1479, w1471) = eomgen_core::trig::sin_cos(q17);
     let w1475 = -0.0233316 * w1411;
     let w1476 = A::mul_sub(-0.0221675, w1407, w1475);
     let w1477 = w1403 + w1476;
@@ -10651,7 +10687,6 @@ fn energies_with<A: MulAdd>(
     let w1547 = A::mul_add(0.00119436, w1494, w1544);
     let w1549 = A::mul_add(w1494, w1547, w1541);
     let w1551 = A::mul_add(0.5, w1549, w1523);
-    let (w1562, w1554) = eomgen_core::trig::sin_cos(q18);
     let w1558 = -0.00117294 * w1494;
     let w1559 = A::mul_sub(0.0269038, w1489, w1558);
     let w1560 = w1486 + w1559;
@@ -10698,7 +10733,6 @@ fn energies_with<A: MulAdd>(
     let w1630 = A::mul_add(0.0136355, w1577, w1627);
     let w1632 = A::mul_add(w1577, w1630, w1624);
     let w1634 = A::mul_add(0.5, w1632, w1606);
-    let (w1645, w1637) = eomgen_core::trig::sin_cos(q19);
     let w1641 = -0.0134183 * w1577;
     let w1642 = A::mul_sub(0.00465531, w1573, w1641);
     let w1643 = w1569 + w1642;
@@ -10745,7 +10779,6 @@ fn energies_with<A: MulAdd>(
     let w1713 = A::mul_add(0.0111468, w1660, w1710);
     let w1715 = A::mul_add(w1660, w1713, w1707);
     let w1717 = A::mul_add(0.5, w1715, w1689);
-    let (w1728, w1720) = eomgen_core::trig::sin_cos(q20);
     let w1724 = -0.0137205 * w1660;
     let w1725 = A::mul_sub(-0.00610162, w1655, w1724);
     let w1726 = w1652 + w1725;
@@ -10792,7 +10825,6 @@ fn energies_with<A: MulAdd>(
     let w1796 = A::mul_add(0.00203796, w1743, w1793);
     let w1798 = A::mul_add(w1743, w1796, w1790);
     let w1800 = A::mul_add(0.5, w1798, w1772);
-    let (w1811, w1803) = eomgen_core::trig::sin_cos(q21);
     let w1807 = -0.00725673 * w1743;
     let w1808 = A::mul_sub(-0.00935591, w1739, w1807);
     let w1809 = w1735 + w1808;
@@ -10839,7 +10871,6 @@ fn energies_with<A: MulAdd>(
     let w1879 = A::mul_add(0.00627104, w1826, w1876);
     let w1881 = A::mul_add(w1826, w1879, w1873);
     let w1883 = A::mul_add(0.5, w1881, w1855);
-    let (w1894, w1886) = eomgen_core::trig::sin_cos(q22);
     let w1890 = 0.00425429 * w1826;
     let w1891 = A::mul_sub(-0.0199054, w1821, w1890);
     let w1892 = w1818 + w1891;
@@ -10886,7 +10917,6 @@ fn energies_with<A: MulAdd>(
     let w1962 = A::mul_add(0.00748119, w1909, w1959);
     let w1964 = A::mul_add(w1909, w1962, w1956);
     let w1966 = A::mul_add(0.5, w1964, w1938);
-    let (w1977, w1969) = eomgen_core::trig::sin_cos(q23);
     let w1973 = -0.0182458 * w1909;
     let w1974 = A::mul_sub(0.0101966, w1905, w1973);
     let w1975 = w1901 + w1974;

@@ -496,11 +496,22 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         o4_z,
         ..
     } = *p;
+    let ([w135, w41, w107, w519], [w10, w30, w101, w492]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q3,
+        q2,
+        q0,
+    ]);
+    let ([w501, w505, w593, _], [w494, w496, w586, _]) = eomgen_core::trig::sin_cos_x4([
+        gamma,
+        psi,
+        delta,
+        0.0,
+    ]);
     let w3 = c1_x * c1_x;
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w135, w10) = eomgen_core::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -509,7 +520,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = A::mul_add(m3, w26, I3_zz);
-    let (w41, w30) = eomgen_core::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -552,7 +562,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w96 = o3_y * o3_y;
     let w97 = w94 + w96;
     let w99 = A::mul_add(w92, w97, w91);
-    let (w107, w101) = eomgen_core::trig::sin_cos(q2);
     let w103 = A::mul_add(m3, c3_x, w75);
     let w105 = A::mul_add(m4, o4_x, w103);
     let w109 = A::mul_add(m3, c3_y, w77);
@@ -788,9 +797,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w487 = o3_x * w75;
     let w488 = A::mul_add(o3_z, w430, w487);
     let w489 = w485 + w488;
-    let (w519, w492) = eomgen_core::trig::sin_cos(q0);
-    let (w501, w494) = eomgen_core::trig::sin_cos(gamma);
-    let (w505, w496) = eomgen_core::trig::sin_cos(psi);
     let w497 = w494 * w496;
     let w503 = w501 * gamma_dot;
     let w507 = w505 * psi_dot;
@@ -842,7 +848,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w582 = w535 * w581;
     let w583 = A::mul_sub(w546, w574, w582);
     let w584 = w563 + w583;
-    let (w593, w586) = eomgen_core::trig::sin_cos(delta);
     let w587 = w586 * w496;
     let w591 = w505 * a_a_x;
     let w592 = A::mul_sub(w587, a_a_y, w591);
@@ -2864,12 +2869,20 @@ fn energies_with<A: MulAdd>(
         o4_z,
         ..
     } = *p;
+    let ([w47, w14, w18, w17], [w4, w6, w8, w13]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w153, w237, w321, _], [w145, w229, w313, _]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        0.0,
+    ]);
     let w2 = 0.5 * m1;
-    let (w47, w4) = eomgen_core::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -2944,7 +2957,6 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * m2;
-    let (w153, w145) = eomgen_core::trig::sin_cos(q1);
     let w149 = w72 * o2_y;
     let w150 = A::mul_sub(w68, o2_z, w149);
     let w151 = w65 + w150;
@@ -2992,7 +3004,6 @@ fn energies_with<A: MulAdd>(
     let w223 = A::mul_add(w167, w221, w215);
     let w225 = A::mul_add(0.5, w223, w197);
     let w227 = 0.5 * m3;
-    let (w237, w229) = eomgen_core::trig::sin_cos(q2);
     let w233 = w167 * o3_y;
     let w234 = A::mul_sub(w162, o3_z, w233);
     let w235 = w160 + w234;
@@ -3040,7 +3051,6 @@ fn energies_with<A: MulAdd>(
     let w307 = A::mul_add(w251, w305, w299);
     let w309 = A::mul_add(0.5, w307, w281);
     let w311 = 0.5 * m4;
-    let (w321, w313) = eomgen_core::trig::sin_cos(q3);
     let w317 = w251 * o4_y;
     let w318 = A::mul_sub(w247, o4_z, w317);
     let w319 = w244 + w318;

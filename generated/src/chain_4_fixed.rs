@@ -89,8 +89,18 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w76, w2) = eomgen_core::trig::sin_cos(q1);
-    let (w10, w7) = eomgen_core::trig::sin_cos(q3);
+    let ([w76, w10, w53, w361], [w2, w7, w46, w334]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q3,
+        q2,
+        q0,
+    ]);
+    let ([w343, w347, w437, _], [w336, w338, w430, _]) = eomgen_core::trig::sin_cos_x4([
+        gamma,
+        psi,
+        delta,
+        0.0,
+    ]);
     let w11 = 0.0021773890158817864 * w10;
     let w12 = A::mul_sub(0.01677080567513836, w7, w11);
     let w14 = 0.0021773890158817864 * w7;
@@ -112,7 +122,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w40 = w39 - w35;
     let w41 = 0.006366197798290755 + w40;
     let w43 = w41 + 0.12096252365533838;
-    let (w53, w46) = eomgen_core::trig::sin_cos(q2);
     let w48 = 0.039484184022000005 + w27;
     let w50 = w48 + 0.27136244184;
     let w51 = w46 * w50;
@@ -299,9 +308,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w329 = 0.212328 * w280;
     let w330 = A::mul_sub(-0.0161931, w274, w329);
     let w331 = w327 + w330;
-    let (w361, w334) = eomgen_core::trig::sin_cos(q0);
-    let (w343, w336) = eomgen_core::trig::sin_cos(gamma);
-    let (w347, w338) = eomgen_core::trig::sin_cos(psi);
     let w339 = w336 * w338;
     let w345 = w343 * gamma_dot;
     let w349 = w347 * psi_dot;
@@ -353,7 +359,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w425 = w377 * w424;
     let w426 = A::mul_sub(w388, w417, w425);
     let w427 = w406 + w426;
-    let (w437, w430) = eomgen_core::trig::sin_cos(delta);
     let w431 = w430 * w338;
     let w435 = w347 * a_a_x;
     let w436 = A::mul_sub(w431, a_a_y, w435);
@@ -2130,11 +2135,19 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w45, w2) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
+    let ([w45, w12, w16, w15], [w2, w4, w6, w11]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w151, w234, w317, _], [w143, w226, w309, _]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        0.0,
+    ]);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -2208,7 +2221,6 @@ fn energies_with<A: MulAdd>(
     let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
     let w140 = A::mul_add(0.201131, w110, w139);
-    let (w151, w143) = eomgen_core::trig::sin_cos(q1);
     let w147 = 0.0101712 * w71;
     let w148 = A::mul_sub(-0.0121039, w67, w147);
     let w149 = w63 + w148;
@@ -2255,7 +2267,6 @@ fn energies_with<A: MulAdd>(
     let w219 = A::mul_add(0.0103966, w166, w216);
     let w221 = A::mul_add(w166, w219, w213);
     let w223 = A::mul_add(0.5, w221, w195);
-    let (w234, w226) = eomgen_core::trig::sin_cos(q2);
     let w230 = -0.0279331 * w166;
     let w231 = A::mul_sub(-0.0161931, w161, w230);
     let w232 = w158 + w231;
@@ -2302,7 +2313,6 @@ fn energies_with<A: MulAdd>(
     let w302 = A::mul_add(0.00452807, w249, w299);
     let w304 = A::mul_add(w249, w302, w296);
     let w306 = A::mul_add(0.5, w304, w278);
-    let (w317, w309) = eomgen_core::trig::sin_cos(q3);
     let w313 = 0.0208253 * w249;
     let w314 = A::mul_sub(-0.0227475, w245, w313);
     let w315 = w241 + w314;

@@ -864,11 +864,28 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         o8_z,
         ..
     } = *p;
+    let ([w810, w462, w175, w81], [w10, w30, w50, w70]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q3,
+        q5,
+        q7,
+    ]);
+    let ([w147, w434, w782, w1643], [w141, w428, w776, w1616]) = eomgen_core::trig::sin_cos_x4([
+        q6,
+        q4,
+        q2,
+        q0,
+    ]);
+    let ([w1625, w1629, w1717, _], [w1618, w1620, w1710, _]) = eomgen_core::trig::sin_cos_x4([
+        gamma,
+        psi,
+        delta,
+        0.0,
+    ]);
     let w3 = c1_x * c1_x;
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w810, w10) = eomgen_core::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -877,7 +894,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = A::mul_add(m3, w26, I3_zz);
-    let (w462, w30) = eomgen_core::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -886,7 +902,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w45 = c5_y * c5_y;
     let w46 = w43 + w45;
     let w48 = A::mul_add(m5, w46, I5_zz);
-    let (w175, w50) = eomgen_core::trig::sin_cos(q5);
     let w54 = c6_x * c6_x;
     let w56 = c6_y * c6_y;
     let w57 = w54 + w56;
@@ -895,7 +910,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w65 = c7_y * c7_y;
     let w66 = w63 + w65;
     let w68 = A::mul_add(m7, w66, I7_zz);
-    let (w81, w70) = eomgen_core::trig::sin_cos(q7);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
@@ -938,7 +952,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w136 = o7_y * o7_y;
     let w137 = w134 + w136;
     let w139 = A::mul_add(w132, w137, w131);
-    let (w147, w141) = eomgen_core::trig::sin_cos(q6);
     let w143 = A::mul_add(m7, c7_x, w115);
     let w145 = A::mul_add(m8, o8_x, w143);
     let w149 = A::mul_add(m7, c7_y, w117);
@@ -1107,7 +1120,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w423 = o5_y * o5_y;
     let w424 = w421 + w423;
     let w426 = A::mul_add(w419, w424, w418);
-    let (w434, w428) = eomgen_core::trig::sin_cos(q4);
     let w430 = A::mul_add(m5, c5_x, w399);
     let w432 = A::mul_add(w381, o6_x, w430);
     let w436 = A::mul_add(m5, c5_y, w404);
@@ -1330,7 +1342,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w771 = o3_y * o3_y;
     let w772 = w769 + w771;
     let w774 = A::mul_add(w767, w772, w766);
-    let (w782, w776) = eomgen_core::trig::sin_cos(q2);
     let w778 = A::mul_add(m3, c3_x, w747);
     let w780 = A::mul_add(w729, o4_x, w778);
     let w784 = A::mul_add(m3, c3_y, w752);
@@ -1892,9 +1903,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1611 = o3_x * w1521;
     let w1612 = A::mul_add(o3_z, w1511, w1611);
     let w1613 = w1609 + w1612;
-    let (w1643, w1616) = eomgen_core::trig::sin_cos(q0);
-    let (w1625, w1618) = eomgen_core::trig::sin_cos(gamma);
-    let (w1629, w1620) = eomgen_core::trig::sin_cos(psi);
     let w1621 = w1618 * w1620;
     let w1627 = w1625 * gamma_dot;
     let w1631 = w1629 * psi_dot;
@@ -1946,7 +1954,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1706 = w1659 * w1705;
     let w1707 = A::mul_sub(w1670, w1698, w1706);
     let w1708 = w1687 + w1707;
-    let (w1717, w1710) = eomgen_core::trig::sin_cos(delta);
     let w1711 = w1710 * w1620;
     let w1715 = w1629 * a_a_x;
     let w1716 = A::mul_sub(w1711, a_a_y, w1715);
@@ -6752,12 +6759,26 @@ fn energies_with<A: MulAdd>(
         o8_z,
         ..
     } = *p;
+    let ([w47, w14, w18, w17], [w4, w6, w8, w13]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w153, w237, w321, w405], [w145, w229, w313, w397]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w489, w573, w657, _], [w481, w565, w649, _]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        0.0,
+    ]);
     let w2 = 0.5 * m1;
-    let (w47, w4) = eomgen_core::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -6832,7 +6853,6 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * m2;
-    let (w153, w145) = eomgen_core::trig::sin_cos(q1);
     let w149 = w72 * o2_y;
     let w150 = A::mul_sub(w68, o2_z, w149);
     let w151 = w65 + w150;
@@ -6880,7 +6900,6 @@ fn energies_with<A: MulAdd>(
     let w223 = A::mul_add(w167, w221, w215);
     let w225 = A::mul_add(0.5, w223, w197);
     let w227 = 0.5 * m3;
-    let (w237, w229) = eomgen_core::trig::sin_cos(q2);
     let w233 = w167 * o3_y;
     let w234 = A::mul_sub(w162, o3_z, w233);
     let w235 = w160 + w234;
@@ -6928,7 +6947,6 @@ fn energies_with<A: MulAdd>(
     let w307 = A::mul_add(w251, w305, w299);
     let w309 = A::mul_add(0.5, w307, w281);
     let w311 = 0.5 * m4;
-    let (w321, w313) = eomgen_core::trig::sin_cos(q3);
     let w317 = w251 * o4_y;
     let w318 = A::mul_sub(w247, o4_z, w317);
     let w319 = w244 + w318;
@@ -6976,7 +6994,6 @@ fn energies_with<A: MulAdd>(
     let w391 = A::mul_add(w335, w389, w383);
     let w393 = A::mul_add(0.5, w391, w365);
     let w395 = 0.5 * m5;
-    let (w405, w397) = eomgen_core::trig::sin_cos(q4);
     let w401 = w335 * o5_y;
     let w402 = A::mul_sub(w330, o5_z, w401);
     let w403 = w328 + w402;
@@ -7024,7 +7041,6 @@ fn energies_with<A: MulAdd>(
     let w475 = A::mul_add(w419, w473, w467);
     let w477 = A::mul_add(0.5, w475, w449);
     let w479 = 0.5 * m6;
-    let (w489, w481) = eomgen_core::trig::sin_cos(q5);
     let w485 = w419 * o6_y;
     let w486 = A::mul_sub(w415, o6_z, w485);
     let w487 = w412 + w486;
@@ -7072,7 +7088,6 @@ fn energies_with<A: MulAdd>(
     let w559 = A::mul_add(w503, w557, w551);
     let w561 = A::mul_add(0.5, w559, w533);
     let w563 = 0.5 * m7;
-    let (w573, w565) = eomgen_core::trig::sin_cos(q6);
     let w569 = w503 * o7_y;
     let w570 = A::mul_sub(w498, o7_z, w569);
     let w571 = w496 + w570;
@@ -7120,7 +7135,6 @@ fn energies_with<A: MulAdd>(
     let w643 = A::mul_add(w587, w641, w635);
     let w645 = A::mul_add(0.5, w643, w617);
     let w647 = 0.5 * m8;
-    let (w657, w649) = eomgen_core::trig::sin_cos(q7);
     let w653 = w587 * o8_y;
     let w654 = A::mul_sub(w583, o8_z, w653);
     let w655 = w580 + w654;

@@ -89,10 +89,24 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w508, w2) = eomgen_core::trig::sin_cos(q1);
-    let (w266, w6) = eomgen_core::trig::sin_cos(q3);
-    let (w84, w10) = eomgen_core::trig::sin_cos(q5);
-    let (w18, w15) = eomgen_core::trig::sin_cos(q7);
+    let ([w508, w266, w84, w18], [w2, w6, w10, w15]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q3,
+        q5,
+        q7,
+    ]);
+    let ([w61, w239, w481, w1241], [w54, w233, w475, w1214]) = eomgen_core::trig::sin_cos_x4([
+        q6,
+        q4,
+        q2,
+        q0,
+    ]);
+    let ([w1223, w1227, w1317, _], [w1216, w1218, w1310, _]) = eomgen_core::trig::sin_cos_x4([
+        gamma,
+        psi,
+        delta,
+        0.0,
+    ]);
     let w19 = -0.0002390805406442464 * w18;
     let w20 = A::mul_sub(0.0029223545294420955, w15, w19);
     let w22 = -0.0002390805406442464 * w15;
@@ -114,7 +128,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w48 = w47 - w43;
     let w49 = 0.01253708160065685 + w48;
     let w51 = w49 + 0.10242961303943436;
-    let (w61, w54) = eomgen_core::trig::sin_cos(q6);
     let w56 = 0.104496111672 + w35;
     let w58 = w56 + 0.10290801528799999;
     let w59 = w54 * w58;
@@ -233,7 +246,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w227 = w226 - w222;
     let w228 = 0.004255280055998733 + w227;
     let w230 = w228 + 0.13090440628970504;
-    let (w239, w233) = eomgen_core::trig::sin_cos(q4);
     let w235 = 0.030845560159999997 + w209;
     let w237 = w235 + 0.486036297275;
     let w241 = 0.009691665952 + w215;
@@ -404,7 +416,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w469 = w468 - w464;
     let w470 = 0.0064683287567841915 + w469;
     let w472 = w470 + 0.19790658406769704;
-    let (w481, w475) = eomgen_core::trig::sin_cos(q2);
     let w477 = 0.047873648832 + w451;
     let w479 = w477 + 0.66609074415;
     let w483 = 0.015275487456 + w457;
@@ -916,9 +927,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1209 = 0.181965 * w1124;
     let w1210 = A::mul_sub(-0.0213003, w1114, w1209);
     let w1211 = w1207 + w1210;
-    let (w1241, w1214) = eomgen_core::trig::sin_cos(q0);
-    let (w1223, w1216) = eomgen_core::trig::sin_cos(gamma);
-    let (w1227, w1218) = eomgen_core::trig::sin_cos(psi);
     let w1219 = w1216 * w1218;
     let w1225 = w1223 * gamma_dot;
     let w1229 = w1227 * psi_dot;
@@ -970,7 +978,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1305 = w1257 * w1304;
     let w1306 = A::mul_sub(w1268, w1297, w1305);
     let w1307 = w1286 + w1306;
-    let (w1317, w1310) = eomgen_core::trig::sin_cos(delta);
     let w1311 = w1310 * w1218;
     let w1315 = w1227 * a_a_x;
     let w1316 = A::mul_sub(w1311, a_a_y, w1315);
@@ -5179,11 +5186,25 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w45, w2) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
+    let ([w45, w12, w16, w15], [w2, w4, w6, w11]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w151, w234, w317, w400], [w143, w226, w309, w392]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w483, w566, w649, _], [w475, w558, w641, _]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        0.0,
+    ]);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -5257,7 +5278,6 @@ fn energies_with<A: MulAdd>(
     let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
     let w140 = A::mul_add(0.2839705, w110, w139);
-    let (w151, w143) = eomgen_core::trig::sin_cos(q1);
     let w147 = 0.00743383 * w71;
     let w148 = A::mul_sub(-0.0126972, w67, w147);
     let w149 = w63 + w148;
@@ -5304,7 +5324,6 @@ fn energies_with<A: MulAdd>(
     let w219 = A::mul_add(0.00209671, w166, w216);
     let w221 = A::mul_add(w166, w219, w213);
     let w223 = A::mul_add(0.5, w221, w195);
-    let (w234, w226) = eomgen_core::trig::sin_cos(q2);
     let w230 = 0.0277725 * w166;
     let w231 = A::mul_sub(-0.0213003, w161, w230);
     let w232 = w158 + w231;
@@ -5351,7 +5370,6 @@ fn energies_with<A: MulAdd>(
     let w302 = A::mul_add(0.0040916, w249, w299);
     let w304 = A::mul_add(w249, w302, w296);
     let w306 = A::mul_add(0.5, w304, w278);
-    let (w317, w309) = eomgen_core::trig::sin_cos(q3);
     let w313 = -0.000684701 * w249;
     let w314 = A::mul_sub(-0.00793863, w245, w313);
     let w315 = w241 + w314;
@@ -5398,7 +5416,6 @@ fn energies_with<A: MulAdd>(
     let w385 = A::mul_add(0.00372729, w332, w382);
     let w387 = A::mul_add(w332, w385, w379);
     let w389 = A::mul_add(0.5, w387, w361);
-    let (w400, w392) = eomgen_core::trig::sin_cos(q4);
     let w396 = 0.000288215 * w332;
     let w397 = A::mul_sub(0.000649558, w327, w396);
     let w398 = w324 + w397;
@@ -5445,7 +5462,6 @@ fn energies_with<A: MulAdd>(
     let w468 = A::mul_add(0.00247646, w415, w465);
     let w470 = A::mul_add(w415, w468, w462);
     let w472 = A::mul_add(0.5, w470, w444);
-    let (w483, w475) = eomgen_core::trig::sin_cos(q5);
     let w479 = 0.0269378 * w415;
     let w480 = A::mul_sub(-0.0227777, w411, w479);
     let w481 = w407 + w480;
@@ -5492,7 +5508,6 @@ fn energies_with<A: MulAdd>(
     let w551 = A::mul_add(0.000242139, w498, w548);
     let w553 = A::mul_add(w498, w551, w545);
     let w555 = A::mul_add(0.5, w553, w527);
-    let (w566, w558) = eomgen_core::trig::sin_cos(q6);
     let w562 = 0.0287169 * w498;
     let w563 = A::mul_sub(-0.00174688, w493, w562);
     let w564 = w490 + w563;
@@ -5539,7 +5554,6 @@ fn energies_with<A: MulAdd>(
     let w634 = A::mul_add(0.00344232, w581, w631);
     let w636 = A::mul_add(w581, w634, w628);
     let w638 = A::mul_add(0.5, w636, w610);
-    let (w649, w641) = eomgen_core::trig::sin_cos(q7);
     let w645 = 0.0152625 * w581;
     let w646 = A::mul_sub(-0.0191503, w577, w645);
     let w647 = w573 + w646;

@@ -435,11 +435,22 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         g,
         ..
     } = *p;
+    let ([w10, w46, w149, w131], [w25, w61, w122, w124]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q2,
+        q0,
+        gamma,
+    ]);
+    let ([w135, w223, w545, _], [w126, w216, w543, _]) = eomgen_core::trig::sin_cos_x4([
+        psi,
+        delta,
+        q1,
+        0.0,
+    ]);
     let w3 = d_c_x * d_c_x;
     let w5 = d_c_y * d_c_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w10, w25) = eomgen_core::trig::sin_cos(q3);
     let w14 = d_f_x * d_f_x;
     let w16 = d_f_y * d_f_y;
     let w17 = w14 + w16;
@@ -457,7 +468,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w42 = w41 * w25;
     let w43 = A::mul_add(w31, w10, w42);
     let w44 = w8 + w43;
-    let (w46, w61) = eomgen_core::trig::sin_cos(q2);
     let w50 = d_d_x * d_d_x;
     let w52 = d_d_y * d_d_y;
     let w53 = w50 + w52;
@@ -495,9 +505,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w115 = A::mul_add(m2, w113, I2_xx);
     let w117 = w20 - w14;
     let w119 = A::mul_add(mR2, w117, IR2_xx);
-    let (w149, w122) = eomgen_core::trig::sin_cos(q0);
-    let (w131, w124) = eomgen_core::trig::sin_cos(gamma);
-    let (w135, w126) = eomgen_core::trig::sin_cos(psi);
     let w127 = w124 * w126;
     let w133 = w131 * gamma_dot;
     let w137 = w135 * psi_dot;
@@ -549,7 +556,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w212 = w165 * w211;
     let w213 = A::mul_sub(w176, w204, w212);
     let w214 = w193 + w213;
-    let (w223, w216) = eomgen_core::trig::sin_cos(delta);
     let w217 = w216 * w126;
     let w221 = w135 * a_a_x;
     let w222 = A::mul_sub(w217, a_a_y, w221);
@@ -768,7 +774,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w538 = A::mul_add(w46, w505, w537);
     let w539 = w434 + w538;
     let w540 = -w539;
-    let (w545, w543) = eomgen_core::trig::sin_cos(q1);
     let w546 = w545 * w155;
     let w547 = A::mul_add(w543, w147, w546);
     let w549 = w545 * w163;
@@ -1794,12 +1799,20 @@ fn energies_with<A: MulAdd>(
         g,
         ..
     } = *p;
+    let ([w47, w14, w18, w17], [w4, w6, w8, w13]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w147, w216, w285, _], [w145, w214, w283, _]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        0.0,
+    ]);
     let w2 = 0.5 * m1;
-    let (w47, w4) = eomgen_core::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -1874,7 +1887,6 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * mR1;
-    let (w147, w145) = eomgen_core::trig::sin_cos(q1);
     let w148 = w147 * w63;
     let w149 = A::mul_add(w145, w45, w148);
     let w151 = w147 * w60;
@@ -1913,7 +1925,6 @@ fn energies_with<A: MulAdd>(
     let w208 = A::mul_add(w156, w206, w200);
     let w210 = A::mul_add(0.5, w208, w182);
     let w212 = 0.5 * m2;
-    let (w216, w214) = eomgen_core::trig::sin_cos(q2);
     let w217 = w216 * w72;
     let w218 = A::mul_add(w214, w68, w217);
     let w222 = w216 * w68;
@@ -1952,7 +1963,6 @@ fn energies_with<A: MulAdd>(
     let w277 = A::mul_add(w223, w275, w269);
     let w279 = A::mul_add(0.5, w277, w251);
     let w281 = 0.5 * mR2;
-    let (w285, w283) = eomgen_core::trig::sin_cos(q3);
     let w286 = w285 * w72;
     let w287 = A::mul_add(w283, w68, w286);
     let w291 = w285 * w68;
@@ -2175,13 +2185,22 @@ fn derivatives_with<A: MulAdd>(
         g,
         ..
     } = *p;
-    let (w8, w4) = eomgen_core::trig::sin_cos(psi);
+    let ([w8, w35, w20, w109], [w4, w14, w17, w102]) = eomgen_core::trig::sin_cos_x4([
+        psi,
+        q0,
+        gamma,
+        delta,
+    ]);
+    let ([w207, w363, w559, _], [w214, w370, w557, _]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q2,
+        q1,
+        0.0,
+    ]);
     let w6 = w4 * psi_dot;
     let w10 = w8 * delta_ddot;
     let w11 = A::mul_add(delta_dot, w6, w10);
     let w12 = gamma_ddot - w11;
-    let (w35, w14) = eomgen_core::trig::sin_cos(q0);
-    let (w20, w17) = eomgen_core::trig::sin_cos(gamma);
     let w18 = w17 * w4;
     let w22 = w20 * gamma_dot;
     let w24 = w8 * psi_dot;
@@ -2228,7 +2247,6 @@ fn derivatives_with<A: MulAdd>(
     let w96 = A::mul_sub(w56, w88, w95);
     let w97 = w84 - w96;
     let w98 = w60 + w97;
-    let (w109, w102) = eomgen_core::trig::sin_cos(delta);
     let w103 = w102 * w4;
     let w107 = w8 * a_a_x;
     let w108 = A::mul_sub(w103, a_a_y, w107);
@@ -2294,7 +2312,6 @@ fn derivatives_with<A: MulAdd>(
     let w203 = d_c_y * w202;
     let w204 = A::mul_add(d_c_x, w188, w203);
     let w205 = w98 - w204;
-    let (w207, w214) = eomgen_core::trig::sin_cos(q3);
     let w212 = w207 * w46;
     let w215 = w214 * w58;
     let w216 = A::mul_sub(qd3, w212, w215);
@@ -2397,7 +2414,6 @@ fn derivatives_with<A: MulAdd>(
     let w359 = w214 * w358;
     let w360 = A::mul_add(w207, w316, w359);
     let w361 = w205 + w360;
-    let (w363, w370) = eomgen_core::trig::sin_cos(q2);
     let w368 = w363 * w46;
     let w371 = w370 * w58;
     let w372 = A::mul_sub(qd2, w368, w371);
@@ -2527,7 +2543,6 @@ fn derivatives_with<A: MulAdd>(
     let w552 = A::mul_sub(d_f_y, w313, w551);
     let w553 = w549 + w552;
     let w554 = -w553;
-    let (w559, w557) = eomgen_core::trig::sin_cos(q1);
     let w560 = w34 * w559;
     let w561 = A::mul_sub(w12, w557, w560);
     let w564 = w44 * w557;

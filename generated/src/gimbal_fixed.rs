@@ -91,7 +91,18 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w3, w6) = eomgen_core::trig::sin_cos(q3);
+    let ([w3, w19, w75, w57], [w6, w22, w48, w50]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q2,
+        q0,
+        gamma,
+    ]);
+    let ([w61, w151, w488, _], [w52, w144, w486, _]) = eomgen_core::trig::sin_cos_x4([
+        psi,
+        delta,
+        q1,
+        0.0,
+    ]);
     let w7 = -9.28e-8 * w6;
     let w8 = A::mul_add(0.0006010048, w3, w7);
     let w12 = 0.0006010108000000001 * w6;
@@ -99,7 +110,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w14 = w13 * w6;
     let w15 = A::mul_add(w8, w3, w14);
     let w16 = 0.01503 + w15;
-    let (w19, w22) = eomgen_core::trig::sin_cos(q2);
     let w23 = 0.0002884 * w22;
     let w24 = A::mul_add(0.003016, w19, w23);
     let w28 = 0.0051184 * w22;
@@ -111,9 +121,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w37 = A::mul_add(-0.0001692, w19, w36);
     let w41 = 1.8800000000000002e-6 * w6;
     let w42 = A::mul_add(-2.4199999999999997e-6, w3, w41);
-    let (w75, w48) = eomgen_core::trig::sin_cos(q0);
-    let (w57, w50) = eomgen_core::trig::sin_cos(gamma);
-    let (w61, w52) = eomgen_core::trig::sin_cos(psi);
     let w53 = w50 * w52;
     let w59 = w57 * gamma_dot;
     let w63 = w61 * psi_dot;
@@ -165,7 +172,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w139 = w91 * w138;
     let w140 = A::mul_sub(w102, w131, w139);
     let w141 = w120 + w140;
-    let (w151, w144) = eomgen_core::trig::sin_cos(delta);
     let w145 = w144 * w52;
     let w149 = w61 * a_a_x;
     let w150 = A::mul_sub(w145, a_a_y, w149);
@@ -376,7 +382,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w482 = A::mul_add(w19, w449, w481);
     let w483 = w371 + w482;
     let w484 = -w483;
-    let (w488, w486) = eomgen_core::trig::sin_cos(q1);
     let w489 = w488 * w81;
     let w490 = A::mul_add(w486, w73, w489);
     let w492 = w488 * w89;
@@ -1230,11 +1235,19 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w45, w2) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
+    let ([w45, w12, w16, w15], [w2, w4, w6, w11]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w145, w213, w279, _], [w143, w211, w277, _]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        0.0,
+    ]);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -1308,7 +1321,6 @@ fn energies_with<A: MulAdd>(
     let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
     let w140 = A::mul_add(0.6, w110, w139);
-    let (w145, w143) = eomgen_core::trig::sin_cos(q1);
     let w146 = w145 * w61;
     let w147 = A::mul_add(w143, w43, w146);
     let w150 = w145 * w58;
@@ -1346,7 +1358,6 @@ fn energies_with<A: MulAdd>(
     let w203 = A::mul_add(2.8e-5, w155, w200);
     let w205 = A::mul_add(w155, w203, w197);
     let w207 = A::mul_add(0.5, w205, w180);
-    let (w213, w211) = eomgen_core::trig::sin_cos(q2);
     let w214 = w213 * w71;
     let w215 = A::mul_add(w211, w67, w214);
     let w218 = w213 * w67;
@@ -1384,7 +1395,6 @@ fn energies_with<A: MulAdd>(
     let w269 = A::mul_add(0.005, w219, w266);
     let w271 = A::mul_add(w219, w269, w263);
     let w273 = A::mul_add(0.5, w271, w246);
-    let (w279, w277) = eomgen_core::trig::sin_cos(q3);
     let w280 = w279 * w71;
     let w281 = A::mul_add(w277, w67, w280);
     let w285 = w279 * w67;
@@ -1552,13 +1562,22 @@ fn derivatives_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let [a0, _, a2, a3] = *a;
-    let (w8, w4) = eomgen_core::trig::sin_cos(psi);
+    let ([w8, w35, w20, w108], [w4, w14, w17, w101]) = eomgen_core::trig::sin_cos_x4([
+        psi,
+        q0,
+        gamma,
+        delta,
+    ]);
+    let ([w206, w360, w551, _], [w213, w367, w549, _]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q2,
+        q1,
+        0.0,
+    ]);
     let w6 = w4 * psi_dot;
     let w10 = w8 * delta_ddot;
     let w11 = A::mul_add(delta_dot, w6, w10);
     let w12 = gamma_ddot - w11;
-    let (w35, w14) = eomgen_core::trig::sin_cos(q0);
-    let (w20, w17) = eomgen_core::trig::sin_cos(gamma);
     let w18 = w17 * w4;
     let w22 = w20 * gamma_dot;
     let w24 = w8 * psi_dot;
@@ -1605,7 +1624,6 @@ fn derivatives_with<A: MulAdd>(
     let w96 = A::mul_sub(w56, w88, w95);
     let w97 = w84 - w96;
     let w98 = w60 + w97;
-    let (w108, w101) = eomgen_core::trig::sin_cos(delta);
     let w102 = w101 * w4;
     let w106 = w8 * a_a_x;
     let w107 = A::mul_sub(w102, a_a_y, w106);
@@ -1669,7 +1687,6 @@ fn derivatives_with<A: MulAdd>(
     let w202 = -0.0036 * w201;
     let w203 = A::mul_add(0.0048, w187, w202);
     let w204 = w98 - w203;
-    let (w206, w213) = eomgen_core::trig::sin_cos(q3);
     let w211 = w206 * w46;
     let w214 = w213 * w58;
     let w215 = A::mul_sub(qd3, w211, w214);
@@ -1770,7 +1787,6 @@ fn derivatives_with<A: MulAdd>(
     let w356 = w213 * w355;
     let w357 = A::mul_add(w206, w313, w356);
     let w358 = w204 + w357;
-    let (w360, w367) = eomgen_core::trig::sin_cos(q2);
     let w365 = w360 * w46;
     let w368 = w367 * w58;
     let w369 = A::mul_sub(qd2, w365, w368);
@@ -1894,7 +1910,6 @@ fn derivatives_with<A: MulAdd>(
     let w545 = A::mul_sub(3.5999999999999994e-5, w310, w544);
     let w546 = w542 + w545;
     let w547 = -w546;
-    let (w551, w549) = eomgen_core::trig::sin_cos(q1);
     let w552 = w34 * w551;
     let w553 = A::mul_sub(w12, w549, w552);
     let w556 = w44 * w549;

@@ -225,6 +225,18 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
+    let ([w25, w53, w150, w200], [w30, w61, w145, w164]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q7,
+        q5,
+        q4,
+    ]);
+    let ([w351, w861, w868, w873], [w335, w857, w877, w870]) = eomgen_core::trig::sin_cos_x4([
+        q2,
+        psi,
+        q0,
+        gamma,
+    ]);
     let w3 = c1_z * c1_z;
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
@@ -238,7 +250,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w20 = w19 * w15;
     let w22 = -q8;
     let w23 = eomgen_core::trig::sin(w22);
-    let (w25, w30) = eomgen_core::trig::sin_cos(q9);
     let w27 = I2_xx + w14;
     let w28 = w25 * w27;
     let w32 = w30 * I2_zz;
@@ -259,7 +270,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w48 = w15 + w47;
     let w50 = -q6;
     let w51 = eomgen_core::trig::sin(w50);
-    let (w53, w61) = eomgen_core::trig::sin_cos(q7);
     let w54 = w25 * I2_zz;
     let w56 = w30 * w27;
     let w57 = w56 * w25;
@@ -327,7 +337,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w141 = l1_z * l1_z;
     let w142 = w139 * w141;
     let w143 = w137 + w142;
-    let (w150, w145) = eomgen_core::trig::sin_cos(q5);
     let w146 = w42 + w133;
     let w148 = A::mul_add(w122, l2_z, w146);
     let w152 = w53 * w127;
@@ -340,7 +349,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w159 = w5 + w158;
     let w161 = -q3;
     let w162 = eomgen_core::trig::sin(w161);
-    let (w200, w164) = eomgen_core::trig::sin_cos(q4);
     let w166 = w17 * w71;
     let w167 = A::mul_add(w51, w48, w166);
     let w170 = w17 * w117;
@@ -461,7 +469,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w330 = w5 + w329;
     let w332 = -q1;
     let w333 = eomgen_core::trig::sin(w332);
-    let (w351, w335) = eomgen_core::trig::sin_cos(q2);
     let w337 = w9 * w205;
     let w338 = A::mul_add(w162, w159, w337);
     let w341 = w9 * w309;
@@ -806,13 +813,10 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w851 = -w785;
     let w852 = -w182;
     let w853 = -w752;
-    let (w861, w857) = eomgen_core::trig::sin_cos(psi);
     let w859 = w857 * psi_dot;
     let w863 = w861 * delta_ddot;
     let w864 = A::mul_add(delta_dot, w859, w863);
     let w865 = gamma_ddot - w864;
-    let (w868, w877) = eomgen_core::trig::sin_cos(q0);
-    let (w873, w870) = eomgen_core::trig::sin_cos(gamma);
     let w871 = w870 * w857;
     let w874 = w873 * psi_dot;
     let w875 = A::mul_sub(w871, delta_dot, w874);
@@ -3577,12 +3581,20 @@ fn energies_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
+    let ([w32, w14, w18, w17], [w4, w6, w8, w13]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w108, w168, w230, w277], [w103, w164, w226, w272]) = eomgen_core::trig::sin_cos_x4([
+        q2,
+        q4,
+        q5,
+        q7,
+    ]);
     let w2 = 0.5 * m1;
-    let (w32, w4) = eomgen_core::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -3634,7 +3646,6 @@ fn energies_with<A: MulAdd>(
     let w99 = A::mul_add(w95, w97, w92);
     let w100 = 0.5 * w99;
     let w101 = A::mul_add(w2, w84, w100);
-    let (w108, w103) = eomgen_core::trig::sin_cos(q2);
     let w106 = A::mul_add(w52, l1_z, w46);
     let w110 = eomgen_core::trig::cos(q1);
     let w112 = -q1;
@@ -3673,7 +3684,6 @@ fn energies_with<A: MulAdd>(
     let w158 = I1_zz * w157;
     let w160 = A::mul_add(w157, w158, w154);
     let w162 = A::mul_add(0.5, w160, w149);
-    let (w168, w164) = eomgen_core::trig::sin_cos(q4);
     let w166 = A::mul_add(w124, l1_z, w119);
     let w170 = eomgen_core::trig::cos(q3);
     let w172 = -q3;
@@ -3713,7 +3723,6 @@ fn energies_with<A: MulAdd>(
     let w220 = A::mul_add(w217, w218, w214);
     let w222 = A::mul_add(0.5, w220, w209);
     let w224 = 0.5 * m2;
-    let (w230, w226) = eomgen_core::trig::sin_cos(q5);
     let w228 = A::mul_add(w184, l1_z, w179);
     let w231 = w230 * w205;
     let w232 = A::mul_sub(w226, w228, w231);
@@ -3740,7 +3749,6 @@ fn energies_with<A: MulAdd>(
     let w266 = I2_zz * w264;
     let w268 = A::mul_add(w264, w266, w261);
     let w270 = A::mul_add(0.5, w268, w254);
-    let (w277, w272) = eomgen_core::trig::sin_cos(q7);
     let w275 = A::mul_add(w234, l2_z, w232);
     let w279 = eomgen_core::trig::cos(q6);
     let w281 = -q6;
@@ -4031,15 +4039,25 @@ fn load_generalized_force_with<A: MulAdd>(
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
     let Params { l1_z, l2_z, .. } = *p;
-    let (w78, w1) = eomgen_core::trig::sin_cos(q0);
-    let (w281, w3) = eomgen_core::trig::sin_cos(q1);
-    let (w42, w5) = eomgen_core::trig::sin_cos(q2);
-    let (w429, w7) = eomgen_core::trig::sin_cos(q3);
-    let (w43, w9) = eomgen_core::trig::sin_cos(q4);
-    let (w12, w19) = eomgen_core::trig::sin_cos(delta);
-    let (w14, w32) = eomgen_core::trig::sin_cos(psi);
+    let ([w78, w281, w42, w429], [w1, w3, w5, w7]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        q1,
+        q2,
+        q3,
+    ]);
+    let ([w43, w12, w14, w20], [w9, w19, w32, w17]) = eomgen_core::trig::sin_cos_x4([
+        q4,
+        delta,
+        psi,
+        gamma,
+    ]);
+    let ([w143, w623, w128, w707], [w105, w107, w109, w111]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        q8,
+    ]);
     let w15 = w12 * w14;
-    let (w20, w17) = eomgen_core::trig::sin_cos(gamma);
     let w21 = w19 * w20;
     let w22 = A::mul_sub(w15, w17, w21);
     let w25 = w19 * w14;
@@ -4093,10 +4111,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w99 = A::mul_add(w93, load5, w98);
     let w102 = A::neg_mul_add(w14, load3, w99);
     let w103 = w92 + w102;
-    let (w143, w105) = eomgen_core::trig::sin_cos(q5);
-    let (w623, w107) = eomgen_core::trig::sin_cos(q6);
-    let (w128, w109) = eomgen_core::trig::sin_cos(q7);
-    let (w707, w111) = eomgen_core::trig::sin_cos(q8);
     let (w129, w113) = eomgen_core::trig::sin_cos(q9);
     let w118 = w28 * load7;
     let w119 = A::mul_add(w22, load8, w118);

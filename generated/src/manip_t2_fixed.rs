@@ -101,6 +101,18 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
+    let ([w16, w40, w132, w182], [w20, w48, w127, w145]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q7,
+        q5,
+        q4,
+    ]);
+    let ([w325, w832, w839, w844], [w309, w828, w848, w841]) = eomgen_core::trig::sin_cos_x4([
+        q2,
+        psi,
+        q0,
+        gamma,
+    ]);
     let w2 = eomgen_core::trig::cos(q1);
     let w4 = eomgen_core::trig::cos(q3);
     let w7 = eomgen_core::trig::cos(q6);
@@ -108,7 +120,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w10 = 7.202880000000001e-5 * w9;
     let w12 = -q8;
     let w13 = eomgen_core::trig::sin(w12);
-    let (w16, w20) = eomgen_core::trig::sin_cos(q9);
     let w17 = 7.272000000000001e-5 * w16;
     let w21 = 7.488e-7 * w20;
     let w22 = w21 * w20;
@@ -124,7 +135,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w35 = 7.202880000000001e-5 + w34;
     let w37 = -q6;
     let w38 = eomgen_core::trig::sin(w37);
-    let (w40, w48) = eomgen_core::trig::sin_cos(q7);
     let w41 = 7.488e-7 * w16;
     let w43 = 7.272000000000001e-5 * w20;
     let w44 = w43 * w16;
@@ -187,7 +197,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w121 = w109 + w120;
     let w122 = 7.202880000000001e-5 + w121;
     let w124 = w122 + 0.0011519999999942399;
-    let (w132, w127) = eomgen_core::trig::sin_cos(q5);
     let w128 = -0.00108 + w119;
     let w130 = w128 + -0.00432;
     let w134 = w40 * w112;
@@ -199,7 +208,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w140 = 0.0007063361166195261 + w139;
     let w142 = -q3;
     let w143 = eomgen_core::trig::sin(w142);
-    let (w182, w145) = eomgen_core::trig::sin_cos(q4);
     let w147 = w7 * w59;
     let w148 = A::mul_add(w38, w35, w147);
     let w151 = w7 * w103;
@@ -317,7 +325,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w304 = 0.0007063361166195261 + w303;
     let w306 = -q1;
     let w307 = eomgen_core::trig::sin(w306);
-    let (w325, w309) = eomgen_core::trig::sin_cos(q2);
     let w311 = w4 * w187;
     let w312 = A::mul_add(w143, w140, w311);
     let w315 = w4 * w285;
@@ -660,13 +667,10 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w821 = -w755;
     let w822 = -w163;
     let w823 = -w722;
-    let (w832, w828) = eomgen_core::trig::sin_cos(psi);
     let w830 = w828 * psi_dot;
     let w834 = w832 * delta_ddot;
     let w835 = A::mul_add(delta_dot, w830, w834);
     let w836 = gamma_ddot - w835;
-    let (w839, w848) = eomgen_core::trig::sin_cos(q0);
-    let (w844, w841) = eomgen_core::trig::sin_cos(gamma);
     let w842 = w841 * w828;
     let w845 = w844 * psi_dot;
     let w846 = A::mul_sub(w842, delta_dot, w845);
@@ -3339,11 +3343,19 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w30, w2) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
+    let ([w30, w12, w16, w15], [w2, w4, w6, w11]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w106, w166, w227, w274], [w101, w162, w223, w269]) = eomgen_core::trig::sin_cos_x4([
+        q2,
+        q4,
+        q5,
+        q7,
+    ]);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -3395,7 +3407,6 @@ fn energies_with<A: MulAdd>(
     let w97 = A::mul_add(w93, w95, w90);
     let w98 = 0.5 * w97;
     let w99 = A::mul_add(0.0591876055935, w82, w98);
-    let (w106, w101) = eomgen_core::trig::sin_cos(q2);
     let w104 = A::mul_add(-0.133333333333, w51, w44);
     let w108 = eomgen_core::trig::cos(q1);
     let w110 = -q1;
@@ -3434,7 +3445,6 @@ fn energies_with<A: MulAdd>(
     let w156 = 9.70676731736e-6 * w155;
     let w158 = A::mul_add(w155, w156, w152);
     let w160 = A::mul_add(0.5, w158, w147);
-    let (w166, w162) = eomgen_core::trig::sin_cos(q4);
     let w164 = A::mul_add(-0.133333333333, w122, w117);
     let w168 = eomgen_core::trig::cos(q3);
     let w170 = -q3;
@@ -3473,7 +3483,6 @@ fn energies_with<A: MulAdd>(
     let w216 = 9.70676731736e-6 * w215;
     let w218 = A::mul_add(w215, w216, w212);
     let w220 = A::mul_add(0.5, w218, w207);
-    let (w227, w223) = eomgen_core::trig::sin_cos(q5);
     let w225 = A::mul_add(-0.133333333333, w182, w177);
     let w228 = w227 * w203;
     let w229 = A::mul_sub(w223, w225, w228);
@@ -3500,7 +3509,6 @@ fn energies_with<A: MulAdd>(
     let w263 = 7.488e-7 * w261;
     let w265 = A::mul_add(w261, w263, w258);
     let w267 = A::mul_add(0.5, w265, w251);
-    let (w274, w269) = eomgen_core::trig::sin_cos(q7);
     let w272 = A::mul_add(-0.1, w232, w229);
     let w276 = eomgen_core::trig::cos(q6);
     let w278 = -q6;
@@ -3784,15 +3792,25 @@ fn load_generalized_force_with<A: MulAdd>(
     let gamma = base.angles[2];
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
-    let (w78, w1) = eomgen_core::trig::sin_cos(q0);
-    let (w281, w3) = eomgen_core::trig::sin_cos(q1);
-    let (w42, w5) = eomgen_core::trig::sin_cos(q2);
-    let (w429, w7) = eomgen_core::trig::sin_cos(q3);
-    let (w43, w9) = eomgen_core::trig::sin_cos(q4);
-    let (w12, w19) = eomgen_core::trig::sin_cos(delta);
-    let (w14, w32) = eomgen_core::trig::sin_cos(psi);
+    let ([w78, w281, w42, w429], [w1, w3, w5, w7]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        q1,
+        q2,
+        q3,
+    ]);
+    let ([w43, w12, w14, w20], [w9, w19, w32, w17]) = eomgen_core::trig::sin_cos_x4([
+        q4,
+        delta,
+        psi,
+        gamma,
+    ]);
+    let ([w143, w623, w128, w707], [w105, w107, w109, w111]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        q8,
+    ]);
     let w15 = w12 * w14;
-    let (w20, w17) = eomgen_core::trig::sin_cos(gamma);
     let w21 = w19 * w20;
     let w22 = A::mul_sub(w15, w17, w21);
     let w25 = w19 * w14;
@@ -3846,10 +3864,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w99 = A::mul_add(w93, load5, w98);
     let w102 = A::neg_mul_add(w14, load3, w99);
     let w103 = w92 + w102;
-    let (w143, w105) = eomgen_core::trig::sin_cos(q5);
-    let (w623, w107) = eomgen_core::trig::sin_cos(q6);
-    let (w128, w109) = eomgen_core::trig::sin_cos(q7);
-    let (w707, w111) = eomgen_core::trig::sin_cos(q8);
     let (w129, w113) = eomgen_core::trig::sin_cos(q9);
     let w118 = w28 * load7;
     let w119 = A::mul_add(w22, load8, w118);

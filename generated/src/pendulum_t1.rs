@@ -222,13 +222,30 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
+    let ([w34, w33, w52, w73], [w17, w28, w47, w68]) = eomgen_core::trig::sin_cos_x4([
+        q7,
+        q6,
+        q5,
+        q4,
+    ]);
+    let ([w93, w112, w131, w308], [w87, w107, w126, w304]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q2,
+        q1,
+        psi,
+    ]);
+    let ([w315, w320, w349, _], [w324, w317, w346, _]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        gamma,
+        delta,
+        0.0,
+    ]);
     let w3 = c1_z * c1_z;
     let w5 = A::mul_add(m1, w3, I1_yy);
     let w9 = c2_z * c2_z;
     let w11 = A::mul_add(m2, w9, I2_yy);
     let w13 = l2_z * l2_z;
     let w15 = A::mul_add(m2, w13, w11);
-    let (w34, w17) = eomgen_core::trig::sin_cos(q7);
     let w18 = m2 * c2_z;
     let w19 = w17 * w18;
     let w20 = l2_z * w19;
@@ -237,7 +254,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w23 = w11 + w22;
     let w24 = 2.0 * m2;
     let w26 = A::mul_add(w24, w13, w23);
-    let (w33, w28) = eomgen_core::trig::sin_cos(q6);
     let w29 = w18 + w19;
     let w31 = A::mul_add(m2, l2_z, w29);
     let w35 = w34 * w18;
@@ -249,7 +265,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w41 = w11 + w40;
     let w43 = 3.0 * m2;
     let w45 = A::mul_add(w43, w13, w41);
-    let (w52, w47) = eomgen_core::trig::sin_cos(q5);
     let w48 = w18 + w37;
     let w50 = A::mul_add(w24, l2_z, w48);
     let w53 = w28 * w35;
@@ -263,7 +278,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w62 = m2 + w43;
     let w64 = l1_z * l1_z;
     let w66 = A::mul_add(w62, w64, w61);
-    let (w73, w68) = eomgen_core::trig::sin_cos(q4);
     let w69 = w18 + w57;
     let w71 = A::mul_add(w43, l2_z, w69);
     let w74 = w47 * w55;
@@ -276,7 +290,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w82 = w5 + w81;
     let w83 = m1 + w62;
     let w85 = A::mul_add(w83, w64, w82);
-    let (w93, w87) = eomgen_core::trig::sin_cos(q3);
     let w88 = m1 * c1_z;
     let w89 = w88 + w78;
     let w91 = A::mul_add(w62, l1_z, w89);
@@ -290,7 +303,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w102 = w5 + w101;
     let w103 = m1 + w83;
     let w105 = A::mul_add(w103, w64, w102);
-    let (w112, w107) = eomgen_core::trig::sin_cos(q2);
     let w108 = w88 + w98;
     let w110 = A::mul_add(w83, l1_z, w108);
     let w113 = w87 * w96;
@@ -303,7 +315,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w121 = w5 + w120;
     let w122 = m1 + w103;
     let w124 = A::mul_add(w122, w64, w121);
-    let (w131, w126) = eomgen_core::trig::sin_cos(q1);
     let w127 = w88 + w117;
     let w129 = A::mul_add(w103, l1_z, w127);
     let w132 = w107 * w115;
@@ -403,14 +414,11 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w297 = w131 * w296;
     let w298 = A::mul_sub(w126, w290, w297);
     let w300 = A::mul_add(l1_z, w298, w292);
-    let (w308, w304) = eomgen_core::trig::sin_cos(psi);
     let w306 = w304 * psi_dot;
     let w310 = w308 * delta_ddot;
     let w311 = A::mul_add(delta_dot, w306, w310);
     let w312 = gamma_ddot - w311;
     let w313 = I1_yy * w312;
-    let (w315, w324) = eomgen_core::trig::sin_cos(q0);
-    let (w320, w317) = eomgen_core::trig::sin_cos(gamma);
     let w318 = w317 * w304;
     let w321 = w320 * psi_dot;
     let w322 = A::mul_sub(w318, delta_dot, w321);
@@ -426,7 +434,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w339 = w334 * w338;
     let w340 = A::mul_sub(w330, w335, w339);
     let w341 = w313 + w340;
-    let (w349, w346) = eomgen_core::trig::sin_cos(delta);
     let w347 = w346 * w308;
     let w350 = w349 * w320;
     let w351 = A::mul_add(w347, w317, w350);
@@ -1843,12 +1850,26 @@ fn energies_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
+    let ([w32, w14, w18, w17], [w4, w6, w8, w13]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w108, w150, w192, w236], [w103, w146, w188, w232]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w283, w325, w367, _], [w278, w321, w363, _]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        0.0,
+    ]);
     let w2 = 0.5 * m1;
-    let (w32, w4) = eomgen_core::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -1900,7 +1921,6 @@ fn energies_with<A: MulAdd>(
     let w99 = A::mul_add(w95, w97, w92);
     let w100 = 0.5 * w99;
     let w101 = A::mul_add(w2, w84, w100);
-    let (w108, w103) = eomgen_core::trig::sin_cos(q1);
     let w106 = A::mul_add(w52, l1_z, w46);
     let w109 = w108 * w82;
     let w110 = A::mul_sub(w103, w106, w109);
@@ -1927,7 +1947,6 @@ fn energies_with<A: MulAdd>(
     let w140 = I1_zz * w139;
     let w142 = A::mul_add(w139, w140, w136);
     let w144 = A::mul_add(0.5, w142, w131);
-    let (w150, w146) = eomgen_core::trig::sin_cos(q2);
     let w148 = A::mul_add(w112, l1_z, w110);
     let w151 = w150 * w127;
     let w152 = A::mul_sub(w146, w148, w151);
@@ -1954,7 +1973,6 @@ fn energies_with<A: MulAdd>(
     let w182 = I1_zz * w181;
     let w184 = A::mul_add(w181, w182, w178);
     let w186 = A::mul_add(0.5, w184, w173);
-    let (w192, w188) = eomgen_core::trig::sin_cos(q3);
     let w190 = A::mul_add(w154, l1_z, w152);
     let w193 = w192 * w169;
     let w194 = A::mul_sub(w188, w190, w193);
@@ -1982,7 +2000,6 @@ fn energies_with<A: MulAdd>(
     let w226 = A::mul_add(w223, w224, w220);
     let w228 = A::mul_add(0.5, w226, w215);
     let w230 = 0.5 * m2;
-    let (w236, w232) = eomgen_core::trig::sin_cos(q4);
     let w234 = A::mul_add(w196, l1_z, w194);
     let w237 = w236 * w211;
     let w238 = A::mul_sub(w232, w234, w237);
@@ -2009,7 +2026,6 @@ fn energies_with<A: MulAdd>(
     let w272 = I2_zz * w270;
     let w274 = A::mul_add(w270, w272, w267);
     let w276 = A::mul_add(0.5, w274, w260);
-    let (w283, w278) = eomgen_core::trig::sin_cos(q5);
     let w281 = A::mul_add(w240, l2_z, w238);
     let w284 = w283 * w256;
     let w285 = A::mul_sub(w278, w281, w284);
@@ -2036,7 +2052,6 @@ fn energies_with<A: MulAdd>(
     let w315 = I2_zz * w314;
     let w317 = A::mul_add(w314, w315, w311);
     let w319 = A::mul_add(0.5, w317, w306);
-    let (w325, w321) = eomgen_core::trig::sin_cos(q6);
     let w323 = A::mul_add(w287, l2_z, w285);
     let w326 = w325 * w302;
     let w327 = A::mul_sub(w321, w323, w326);
@@ -2063,7 +2078,6 @@ fn energies_with<A: MulAdd>(
     let w357 = I2_zz * w356;
     let w359 = A::mul_add(w356, w357, w353);
     let w361 = A::mul_add(0.5, w359, w348);
-    let (w367, w363) = eomgen_core::trig::sin_cos(q7);
     let w365 = A::mul_add(w329, l2_z, w327);
     let w368 = w367 * w344;
     let w369 = A::mul_sub(w363, w365, w368);
@@ -2245,14 +2259,25 @@ fn load_generalized_force_with<A: MulAdd>(
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
     let Params { l1_z, l2_z, .. } = *p;
-    let (w81, w1) = eomgen_core::trig::sin_cos(q0);
-    let (w66, w3) = eomgen_core::trig::sin_cos(q1);
-    let (w39, w5) = eomgen_core::trig::sin_cos(q2);
-    let (w40, w7) = eomgen_core::trig::sin_cos(q3);
-    let (w10, w17) = eomgen_core::trig::sin_cos(delta);
-    let (w12, w30) = eomgen_core::trig::sin_cos(psi);
+    let ([w81, w66, w39, w40], [w1, w3, w5, w7]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        q1,
+        q2,
+        q3,
+    ]);
+    let ([w10, w12, w18, w139], [w17, w30, w15, w104]) = eomgen_core::trig::sin_cos_x4([
+        delta,
+        psi,
+        gamma,
+        q4,
+    ]);
+    let ([w131, w124, w125, _], [w106, w108, w110, _]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        0.0,
+    ]);
     let w13 = w10 * w12;
-    let (w18, w15) = eomgen_core::trig::sin_cos(gamma);
     let w19 = w17 * w18;
     let w20 = A::mul_sub(w13, w15, w19);
     let w23 = w17 * w12;
@@ -2304,10 +2329,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w98 = w17 * w30;
     let w101 = A::mul_add(w98, load4, w97);
     let w102 = w91 + w101;
-    let (w139, w104) = eomgen_core::trig::sin_cos(q4);
-    let (w131, w106) = eomgen_core::trig::sin_cos(q5);
-    let (w124, w108) = eomgen_core::trig::sin_cos(q6);
-    let (w125, w110) = eomgen_core::trig::sin_cos(q7);
     let w115 = w26 * load7;
     let w116 = A::mul_add(w20, load8, w115);
     let w119 = A::mul_add(w31, load6, w116);

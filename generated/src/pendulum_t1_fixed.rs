@@ -98,11 +98,27 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w20, w4) = eomgen_core::trig::sin_cos(q7);
+    let ([w20, w19, w35, w52], [w4, w12, w30, w47]) = eomgen_core::trig::sin_cos_x4([
+        q7,
+        q6,
+        q5,
+        q4,
+    ]);
+    let ([w69, w86, w103, w289], [w64, w81, w98, w285]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q2,
+        q1,
+        psi,
+    ]);
+    let ([w296, w301, w330, _], [w305, w298, w327, _]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        gamma,
+        delta,
+        0.0,
+    ]);
     let w6 = A::mul_add(0.000263671875, w4, 0.000351568125);
     let w7 = 8.789625e-5 + w6;
     let w9 = w7 + 0.00052734375;
-    let (w19, w12) = eomgen_core::trig::sin_cos(q6);
     let w14 = -0.0010546875 * w4;
     let w15 = -0.0010546875 + w14;
     let w17 = w15 + -0.002109375;
@@ -112,7 +128,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w25 = A::mul_add(-0.25, w23, w9);
     let w26 = 8.789625e-5 + w25;
     let w28 = w26 + 0.000791015625;
-    let (w35, w30) = eomgen_core::trig::sin_cos(q5);
     let w31 = -0.0010546875 + w23;
     let w33 = w31 + -0.00421875;
     let w36 = w12 * w21;
@@ -122,7 +137,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w42 = A::mul_add(-0.25, w40, w28);
     let w43 = 8.789625e-5 + w42;
     let w45 = w43 + 0.0010546875;
-    let (w52, w47) = eomgen_core::trig::sin_cos(q4);
     let w48 = -0.0010546875 + w40;
     let w50 = w48 + -0.006328125;
     let w53 = w30 * w38;
@@ -132,7 +146,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w59 = A::mul_add(-0.25, w57, w45);
     let w60 = 8.789625e-5 + w59;
     let w62 = w60 + 0.001318359375;
-    let (w69, w64) = eomgen_core::trig::sin_cos(q3);
     let w65 = -0.0010546875 + w57;
     let w67 = w65 + -0.0084375;
     let w70 = w47 * w55;
@@ -142,7 +155,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w76 = A::mul_add(-0.25, w74, w62);
     let w77 = 8.789625e-5 + w76;
     let w79 = w77 + 0.00158203125;
-    let (w86, w81) = eomgen_core::trig::sin_cos(q2);
     let w82 = -0.0010546875 + w74;
     let w84 = w82 + -0.010546875;
     let w87 = w64 * w72;
@@ -152,7 +164,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w93 = A::mul_add(-0.25, w91, w79);
     let w94 = 8.789625e-5 + w93;
     let w96 = w94 + 0.0018457031250000001;
-    let (w103, w98) = eomgen_core::trig::sin_cos(q1);
     let w99 = -0.0010546875 + w91;
     let w101 = w99 + -0.01265625;
     let w104 = w81 * w89;
@@ -250,14 +261,11 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w277 = w103 * w276;
     let w278 = A::mul_sub(w98, w270, w277);
     let w280 = A::mul_add(-0.125, w278, w272);
-    let (w289, w285) = eomgen_core::trig::sin_cos(psi);
     let w287 = w285 * psi_dot;
     let w291 = w289 * delta_ddot;
     let w292 = A::mul_add(delta_dot, w287, w291);
     let w293 = gamma_ddot - w292;
     let w294 = 2.197828125e-5 * w293;
-    let (w296, w305) = eomgen_core::trig::sin_cos(q0);
-    let (w301, w298) = eomgen_core::trig::sin_cos(gamma);
     let w299 = w298 * w285;
     let w302 = w301 * psi_dot;
     let w303 = A::mul_sub(w299, delta_dot, w302);
@@ -273,7 +281,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w320 = w315 * w319;
     let w321 = A::mul_sub(w311, w316, w320);
     let w322 = w294 + w321;
-    let (w330, w327) = eomgen_core::trig::sin_cos(delta);
     let w328 = w327 * w289;
     let w331 = w330 * w301;
     let w332 = A::mul_add(w328, w298, w331);
@@ -1619,11 +1626,25 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w30, w2) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
+    let ([w30, w12, w16, w15], [w2, w4, w6, w11]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w107, w149, w191, w233], [w102, w145, w187, w229]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w275, w317, w359, _], [w271, w313, w355, _]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        0.0,
+    ]);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -1675,7 +1696,6 @@ fn energies_with<A: MulAdd>(
     let w98 = A::mul_add(w94, w96, w91);
     let w99 = 0.5 * w98;
     let w100 = A::mul_add(0.0084375, w82, w99);
-    let (w107, w102) = eomgen_core::trig::sin_cos(q1);
     let w105 = A::mul_add(-0.125, w51, w44);
     let w108 = w107 * w80;
     let w109 = A::mul_sub(w102, w105, w108);
@@ -1702,7 +1722,6 @@ fn energies_with<A: MulAdd>(
     let w139 = 8.8453125e-7 * w138;
     let w141 = A::mul_add(w138, w139, w135);
     let w143 = A::mul_add(0.5, w141, w130);
-    let (w149, w145) = eomgen_core::trig::sin_cos(q2);
     let w147 = A::mul_add(-0.125, w111, w109);
     let w150 = w149 * w126;
     let w151 = A::mul_sub(w145, w147, w150);
@@ -1729,7 +1748,6 @@ fn energies_with<A: MulAdd>(
     let w181 = 8.8453125e-7 * w180;
     let w183 = A::mul_add(w180, w181, w177);
     let w185 = A::mul_add(0.5, w183, w172);
-    let (w191, w187) = eomgen_core::trig::sin_cos(q3);
     let w189 = A::mul_add(-0.125, w153, w151);
     let w192 = w191 * w168;
     let w193 = A::mul_sub(w187, w189, w192);
@@ -1756,7 +1774,6 @@ fn energies_with<A: MulAdd>(
     let w223 = 8.8453125e-7 * w222;
     let w225 = A::mul_add(w222, w223, w219);
     let w227 = A::mul_add(0.5, w225, w214);
-    let (w233, w229) = eomgen_core::trig::sin_cos(q4);
     let w231 = A::mul_add(-0.125, w195, w193);
     let w234 = w233 * w210;
     let w235 = A::mul_sub(w229, w231, w234);
@@ -1783,7 +1800,6 @@ fn energies_with<A: MulAdd>(
     let w265 = 8.8453125e-7 * w264;
     let w267 = A::mul_add(w264, w265, w261);
     let w269 = A::mul_add(0.5, w267, w256);
-    let (w275, w271) = eomgen_core::trig::sin_cos(q5);
     let w273 = A::mul_add(-0.125, w237, w235);
     let w276 = w275 * w252;
     let w277 = A::mul_sub(w271, w273, w276);
@@ -1810,7 +1826,6 @@ fn energies_with<A: MulAdd>(
     let w307 = 8.8453125e-7 * w306;
     let w309 = A::mul_add(w306, w307, w303);
     let w311 = A::mul_add(0.5, w309, w298);
-    let (w317, w313) = eomgen_core::trig::sin_cos(q6);
     let w315 = A::mul_add(-0.125, w279, w277);
     let w318 = w317 * w294;
     let w319 = A::mul_sub(w313, w315, w318);
@@ -1837,7 +1852,6 @@ fn energies_with<A: MulAdd>(
     let w349 = 8.8453125e-7 * w348;
     let w351 = A::mul_add(w348, w349, w345);
     let w353 = A::mul_add(0.5, w351, w340);
-    let (w359, w355) = eomgen_core::trig::sin_cos(q7);
     let w357 = A::mul_add(-0.125, w321, w319);
     let w360 = w359 * w336;
     let w361 = A::mul_sub(w355, w357, w360);
@@ -2012,14 +2026,25 @@ fn load_generalized_force_with<A: MulAdd>(
     let gamma = base.angles[2];
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
-    let (w81, w1) = eomgen_core::trig::sin_cos(q0);
-    let (w66, w3) = eomgen_core::trig::sin_cos(q1);
-    let (w39, w5) = eomgen_core::trig::sin_cos(q2);
-    let (w40, w7) = eomgen_core::trig::sin_cos(q3);
-    let (w10, w17) = eomgen_core::trig::sin_cos(delta);
-    let (w12, w30) = eomgen_core::trig::sin_cos(psi);
+    let ([w81, w66, w39, w40], [w1, w3, w5, w7]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        q1,
+        q2,
+        q3,
+    ]);
+    let ([w10, w12, w18, w138], [w17, w30, w15, w104]) = eomgen_core::trig::sin_cos_x4([
+        delta,
+        psi,
+        gamma,
+        q4,
+    ]);
+    let ([w130, w123, w124, _], [w106, w108, w110, _]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        0.0,
+    ]);
     let w13 = w10 * w12;
-    let (w18, w15) = eomgen_core::trig::sin_cos(gamma);
     let w19 = w17 * w18;
     let w20 = A::mul_sub(w13, w15, w19);
     let w23 = w17 * w12;
@@ -2071,10 +2096,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w98 = w17 * w30;
     let w101 = A::mul_add(w98, load4, w97);
     let w102 = w91 + w101;
-    let (w138, w104) = eomgen_core::trig::sin_cos(q4);
-    let (w130, w106) = eomgen_core::trig::sin_cos(q5);
-    let (w123, w108) = eomgen_core::trig::sin_cos(q6);
-    let (w124, w110) = eomgen_core::trig::sin_cos(q7);
     let w114 = w26 * load7;
     let w115 = A::mul_add(w20, load8, w114);
     let w118 = A::mul_add(w31, load6, w115);

@@ -237,27 +237,38 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
+    let ([w793, w634, w472, w402], [w10, w16, w20, w22]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q6,
+        q9,
+        q10,
+    ]);
+    let ([w242, w95, w43, w3155], [w32, w36, w40, w3151]) = eomgen_core::trig::sin_cos_x4([
+        q13,
+        q16,
+        q19,
+        psi,
+    ]);
+    let ([w3162, w3167, w3194, _], [w3171, w3164, w3191, _]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        gamma,
+        delta,
+        0.0,
+    ]);
     let w3 = c1_z * c1_z;
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
     let w7 = -q1;
     let w8 = eomgen_core::trig::sin(w7);
-    let (w793, w10) = eomgen_core::trig::sin_cos(q3);
     let w12 = I1_xx + w4;
     let w14 = eomgen_core::trig::cos(q4);
-    let (w634, w16) = eomgen_core::trig::sin_cos(q6);
     let w18 = eomgen_core::trig::cos(q7);
-    let (w472, w20) = eomgen_core::trig::sin_cos(q9);
-    let (w402, w22) = eomgen_core::trig::sin_cos(q10);
     let w26 = c2_z * c2_z;
     let w27 = m2 * w26;
     let w28 = I2_xx + w27;
     let w30 = eomgen_core::trig::cos(q11);
-    let (w242, w32) = eomgen_core::trig::sin_cos(q13);
     let w34 = eomgen_core::trig::cos(q14);
-    let (w95, w36) = eomgen_core::trig::sin_cos(q16);
     let w38 = eomgen_core::trig::cos(q17);
-    let (w43, w40) = eomgen_core::trig::sin_cos(q19);
     let w41 = w40 * w28;
     let w45 = w43 * I2_zz;
     let w46 = w45 * w43;
@@ -2375,13 +2386,10 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3145 = -w2363;
     let w3146 = -w2778;
     let w3147 = -w98;
-    let (w3155, w3151) = eomgen_core::trig::sin_cos(psi);
     let w3153 = w3151 * psi_dot;
     let w3157 = w3155 * delta_ddot;
     let w3158 = A::mul_add(delta_dot, w3153, w3157);
     let w3159 = gamma_ddot - w3158;
-    let (w3162, w3171) = eomgen_core::trig::sin_cos(q0);
-    let (w3167, w3164) = eomgen_core::trig::sin_cos(gamma);
     let w3165 = w3164 * w3151;
     let w3168 = w3167 * psi_dot;
     let w3169 = A::mul_sub(w3165, delta_dot, w3168);
@@ -2397,7 +2405,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3184 = w3180 * w3183;
     let w3185 = A::mul_sub(w3177, w3181, w3184);
     let w3186 = A::mul_add(I1_yy, w3159, w3185);
-    let (w3194, w3191) = eomgen_core::trig::sin_cos(delta);
     let w3192 = w3191 * w3155;
     let w3195 = w3194 * w3167;
     let w3196 = A::mul_add(w3192, w3164, w3195);
@@ -9864,12 +9871,26 @@ fn energies_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
+    let ([w32, w14, w18, w17], [w4, w6, w8, w13]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w117, w195, w273, w344], [w103, w182, w260, w340]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q6,
+        q9,
+        q10,
+    ]);
+    let ([w400, w478, w556, _], [w386, w465, w543, _]) = eomgen_core::trig::sin_cos_x4([
+        q13,
+        q16,
+        q19,
+        0.0,
+    ]);
     let w2 = 0.5 * m1;
-    let (w32, w4) = eomgen_core::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -9921,7 +9942,6 @@ fn energies_with<A: MulAdd>(
     let w99 = A::mul_add(w95, w97, w92);
     let w100 = 0.5 * w99;
     let w101 = A::mul_add(w2, w84, w100);
-    let (w117, w103) = eomgen_core::trig::sin_cos(q3);
     let w105 = eomgen_core::trig::cos(q1);
     let w108 = A::mul_add(w52, l1_z, w46);
     let w110 = -q1;
@@ -9972,7 +9992,6 @@ fn energies_with<A: MulAdd>(
     let w176 = I1_zz * w175;
     let w178 = A::mul_add(w175, w176, w172);
     let w180 = A::mul_add(0.5, w178, w167);
-    let (w195, w182) = eomgen_core::trig::sin_cos(q6);
     let w184 = eomgen_core::trig::cos(q4);
     let w186 = A::mul_add(w139, l1_z, w129);
     let w188 = -q4;
@@ -10023,7 +10042,6 @@ fn energies_with<A: MulAdd>(
     let w254 = I1_zz * w253;
     let w256 = A::mul_add(w253, w254, w250);
     let w258 = A::mul_add(0.5, w256, w245);
-    let (w273, w260) = eomgen_core::trig::sin_cos(q9);
     let w262 = eomgen_core::trig::cos(q7);
     let w264 = A::mul_add(w217, l1_z, w207);
     let w266 = -q7;
@@ -10075,7 +10093,6 @@ fn energies_with<A: MulAdd>(
     let w334 = A::mul_add(w331, w332, w328);
     let w336 = A::mul_add(0.5, w334, w323);
     let w338 = 0.5 * m2;
-    let (w344, w340) = eomgen_core::trig::sin_cos(q10);
     let w342 = A::mul_add(w295, l1_z, w285);
     let w345 = w344 * w319;
     let w346 = A::mul_sub(w340, w342, w345);
@@ -10102,7 +10119,6 @@ fn energies_with<A: MulAdd>(
     let w380 = I2_zz * w378;
     let w382 = A::mul_add(w378, w380, w375);
     let w384 = A::mul_add(0.5, w382, w368);
-    let (w400, w386) = eomgen_core::trig::sin_cos(q13);
     let w388 = eomgen_core::trig::cos(q11);
     let w391 = A::mul_add(w348, l2_z, w346);
     let w393 = -q11;
@@ -10153,7 +10169,6 @@ fn energies_with<A: MulAdd>(
     let w459 = I2_zz * w458;
     let w461 = A::mul_add(w458, w459, w455);
     let w463 = A::mul_add(0.5, w461, w450);
-    let (w478, w465) = eomgen_core::trig::sin_cos(q16);
     let w467 = eomgen_core::trig::cos(q14);
     let w469 = A::mul_add(w422, l2_z, w412);
     let w471 = -q14;
@@ -10204,7 +10219,6 @@ fn energies_with<A: MulAdd>(
     let w537 = I2_zz * w536;
     let w539 = A::mul_add(w536, w537, w533);
     let w541 = A::mul_add(0.5, w539, w528);
-    let (w556, w543) = eomgen_core::trig::sin_cos(q19);
     let w545 = eomgen_core::trig::cos(q17);
     let w547 = A::mul_add(w500, l2_z, w490);
     let w549 = -q17;
@@ -10609,19 +10623,47 @@ fn load_generalized_force_with<A: MulAdd>(
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
     let Params { l1_z, l2_z, .. } = *p;
-    let (w157, w1) = eomgen_core::trig::sin_cos(q0);
-    let (w515, w3) = eomgen_core::trig::sin_cos(q1);
-    let (w80, w5) = eomgen_core::trig::sin_cos(q3);
+    let ([w157, w515, w80, w923], [w1, w3, w5, w10]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        q1,
+        q3,
+        q5,
+    ]);
+    let ([w15, w18, w20, w23], [w50, w25, w38, w26]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        delta,
+        psi,
+        gamma,
+    ]);
+    let ([w1087, w64, w1164, w840], [w46, w59, w60, w73]) = eomgen_core::trig::sin_cos_x4([
+        q7,
+        q6,
+        q8,
+        q4,
+    ]);
+    let ([w689, w1353, w1404, w1504], [w91, w186, w188, w190]) = eomgen_core::trig::sin_cos_x4([
+        q2,
+        q11,
+        q12,
+        q14,
+    ]);
+    let ([w1555, w197, w1655, w228], [w192, w214, w210, w223]) = eomgen_core::trig::sin_cos_x4([
+        q15,
+        q19,
+        q17,
+        q16,
+    ]);
+    let ([w1700, w254, w278, _], [w224, w248, w272, _]) = eomgen_core::trig::sin_cos_x4([
+        q18,
+        q13,
+        q10,
+        0.0,
+    ]);
     let w7 = -q4;
     let w8 = eomgen_core::trig::sin(w7);
-    let (w923, w10) = eomgen_core::trig::sin_cos(q5);
     let w12 = -q7;
     let w13 = eomgen_core::trig::sin(w12);
-    let (w15, w50) = eomgen_core::trig::sin_cos(q9);
-    let (w18, w25) = eomgen_core::trig::sin_cos(delta);
-    let (w20, w38) = eomgen_core::trig::sin_cos(psi);
     let w21 = w18 * w20;
-    let (w23, w26) = eomgen_core::trig::sin_cos(gamma);
     let w27 = w25 * w26;
     let w28 = A::mul_add(w21, w23, w27);
     let w31 = w25 * w20;
@@ -10633,7 +10675,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w42 = A::mul_add(w39, load0, w37);
     let w43 = l1_z * w42;
     let w44 = w15 * w43;
-    let (w1087, w46) = eomgen_core::trig::sin_cos(q7);
     let w48 = -q8;
     let w49 = eomgen_core::trig::sin(w48);
     let w51 = w50 * w43;
@@ -10642,8 +10683,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w54 = A::mul_sub(w13, w44, w53);
     let w56 = -q5;
     let w57 = eomgen_core::trig::sin(w56);
-    let (w64, w59) = eomgen_core::trig::sin_cos(q6);
-    let (w1164, w60) = eomgen_core::trig::sin_cos(q8);
     let w62 = A::mul_add(w60, w51, w43);
     let w66 = w46 * w44;
     let w67 = A::mul_add(w13, w52, w66);
@@ -10651,7 +10690,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w69 = A::mul_sub(w59, w62, w68);
     let w70 = w57 * w69;
     let w71 = A::mul_sub(w10, w54, w70);
-    let (w840, w73) = eomgen_core::trig::sin_cos(q4);
     let w75 = w64 * w62;
     let w76 = A::mul_add(w59, w67, w75);
     let w77 = w73 * w76;
@@ -10663,7 +10701,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w86 = A::mul_sub(w5, w78, w85);
     let w88 = -q1;
     let w89 = eomgen_core::trig::sin(w88);
-    let (w689, w91) = eomgen_core::trig::sin_cos(q2);
     let w93 = w8 * w76;
     let w94 = A::mul_add(w73, w71, w93);
     let w96 = -q2;
@@ -10726,19 +10763,13 @@ fn load_generalized_force_with<A: MulAdd>(
     let w180 = A::mul_add(w174, load5, w179);
     let w183 = A::neg_mul_add(w20, load3, w180);
     let w184 = w173 + w183;
-    let (w1353, w186) = eomgen_core::trig::sin_cos(q11);
-    let (w1404, w188) = eomgen_core::trig::sin_cos(q12);
-    let (w1504, w190) = eomgen_core::trig::sin_cos(q14);
-    let (w1555, w192) = eomgen_core::trig::sin_cos(q15);
     let w194 = -q17;
     let w195 = eomgen_core::trig::sin(w194);
-    let (w197, w214) = eomgen_core::trig::sin_cos(q19);
     let w202 = w34 * load7;
     let w203 = A::mul_add(w28, load8, w202);
     let w206 = A::mul_add(w39, load6, w203);
     let w207 = l2_z * w206;
     let w208 = w197 * w207;
-    let (w1655, w210) = eomgen_core::trig::sin_cos(q17);
     let w212 = -q18;
     let w213 = eomgen_core::trig::sin(w212);
     let w215 = w214 * w207;
@@ -10747,8 +10778,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w218 = A::mul_sub(w195, w208, w217);
     let w220 = -q15;
     let w221 = eomgen_core::trig::sin(w220);
-    let (w228, w223) = eomgen_core::trig::sin_cos(q16);
-    let (w1700, w224) = eomgen_core::trig::sin_cos(q18);
     let w226 = A::mul_add(w224, w215, w207);
     let w230 = w210 * w208;
     let w231 = A::mul_add(w195, w216, w230);
@@ -10764,7 +10793,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w243 = A::mul_add(w190, w235, w242);
     let w245 = -q12;
     let w246 = eomgen_core::trig::sin(w245);
-    let (w254, w248) = eomgen_core::trig::sin_cos(q13);
     let w250 = w192 * w233;
     let w251 = A::mul_add(w221, w218, w250);
     let w252 = w251 + w207;
@@ -10780,7 +10808,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w267 = A::mul_add(w248, w257, w266);
     let w268 = w264 * w267;
     let w269 = A::mul_add(w186, w261, w268);
-    let (w278, w272) = eomgen_core::trig::sin_cos(q10);
     let w274 = w188 * w259;
     let w275 = A::mul_add(w246, w243, w274);
     let w276 = w275 + w207;

@@ -113,20 +113,31 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
+    let ([w752, w597, w443, w378], [w5, w10, w14, w16]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q6,
+        q9,
+        q10,
+    ]);
+    let ([w223, w79, w32, w3102], [w20, w24, w28, w3098]) = eomgen_core::trig::sin_cos_x4([
+        q13,
+        q16,
+        q19,
+        psi,
+    ]);
+    let ([w3109, w3114, w3142, _], [w3118, w3111, w3139, _]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        gamma,
+        delta,
+        0.0,
+    ]);
     let w2 = -q1;
     let w3 = eomgen_core::trig::sin(w2);
-    let (w752, w5) = eomgen_core::trig::sin_cos(q3);
     let w8 = eomgen_core::trig::cos(q4);
-    let (w597, w10) = eomgen_core::trig::sin_cos(q6);
     let w12 = eomgen_core::trig::cos(q7);
-    let (w443, w14) = eomgen_core::trig::sin_cos(q9);
-    let (w378, w16) = eomgen_core::trig::sin_cos(q10);
     let w18 = eomgen_core::trig::cos(q11);
-    let (w223, w20) = eomgen_core::trig::sin_cos(q13);
     let w22 = eomgen_core::trig::cos(q14);
-    let (w79, w24) = eomgen_core::trig::sin_cos(q16);
     let w26 = eomgen_core::trig::cos(q17);
-    let (w32, w28) = eomgen_core::trig::sin_cos(q19);
     let w29 = 8.876953125000001e-5 * w28;
     let w33 = 8.8453125e-7 * w32;
     let w34 = w33 * w32;
@@ -2233,13 +2244,10 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3091 = -w2312;
     let w3092 = -w2725;
     let w3093 = -w82;
-    let (w3102, w3098) = eomgen_core::trig::sin_cos(psi);
     let w3100 = w3098 * psi_dot;
     let w3104 = w3102 * delta_ddot;
     let w3105 = A::mul_add(delta_dot, w3100, w3104);
     let w3106 = gamma_ddot - w3105;
-    let (w3109, w3118) = eomgen_core::trig::sin_cos(q0);
-    let (w3114, w3111) = eomgen_core::trig::sin_cos(gamma);
     let w3112 = w3111 * w3098;
     let w3115 = w3114 * psi_dot;
     let w3116 = A::mul_sub(w3112, delta_dot, w3115);
@@ -2255,7 +2263,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3132 = w3128 * w3131;
     let w3133 = A::mul_sub(w3124, w3129, w3132);
     let w3134 = A::mul_add(2.197828125e-5, w3106, w3133);
-    let (w3142, w3139) = eomgen_core::trig::sin_cos(delta);
     let w3140 = w3139 * w3102;
     let w3143 = w3142 * w3114;
     let w3144 = A::mul_add(w3140, w3111, w3143);
@@ -9596,11 +9603,25 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w30, w2) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
+    let ([w30, w12, w16, w15], [w2, w4, w6, w11]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w116, w194, w272, w341], [w102, w181, w259, w337]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q6,
+        q9,
+        q10,
+    ]);
+    let ([w392, w470, w548, _], [w379, w457, w535, _]) = eomgen_core::trig::sin_cos_x4([
+        q13,
+        q16,
+        q19,
+        0.0,
+    ]);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -9652,7 +9673,6 @@ fn energies_with<A: MulAdd>(
     let w98 = A::mul_add(w94, w96, w91);
     let w99 = 0.5 * w98;
     let w100 = A::mul_add(0.0084375, w82, w99);
-    let (w116, w102) = eomgen_core::trig::sin_cos(q3);
     let w104 = eomgen_core::trig::cos(q1);
     let w107 = A::mul_add(-0.125, w51, w44);
     let w109 = -q1;
@@ -9703,7 +9723,6 @@ fn energies_with<A: MulAdd>(
     let w175 = 8.8453125e-7 * w174;
     let w177 = A::mul_add(w174, w175, w171);
     let w179 = A::mul_add(0.5, w177, w166);
-    let (w194, w181) = eomgen_core::trig::sin_cos(q6);
     let w183 = eomgen_core::trig::cos(q4);
     let w185 = A::mul_add(-0.125, w138, w128);
     let w187 = -q4;
@@ -9754,7 +9773,6 @@ fn energies_with<A: MulAdd>(
     let w253 = 8.8453125e-7 * w252;
     let w255 = A::mul_add(w252, w253, w249);
     let w257 = A::mul_add(0.5, w255, w244);
-    let (w272, w259) = eomgen_core::trig::sin_cos(q9);
     let w261 = eomgen_core::trig::cos(q7);
     let w263 = A::mul_add(-0.125, w216, w206);
     let w265 = -q7;
@@ -9805,7 +9823,6 @@ fn energies_with<A: MulAdd>(
     let w331 = 8.8453125e-7 * w330;
     let w333 = A::mul_add(w330, w331, w327);
     let w335 = A::mul_add(0.5, w333, w322);
-    let (w341, w337) = eomgen_core::trig::sin_cos(q10);
     let w339 = A::mul_add(-0.125, w294, w284);
     let w342 = w341 * w318;
     let w343 = A::mul_sub(w337, w339, w342);
@@ -9832,7 +9849,6 @@ fn energies_with<A: MulAdd>(
     let w373 = 8.8453125e-7 * w372;
     let w375 = A::mul_add(w372, w373, w369);
     let w377 = A::mul_add(0.5, w375, w364);
-    let (w392, w379) = eomgen_core::trig::sin_cos(q13);
     let w381 = eomgen_core::trig::cos(q11);
     let w383 = A::mul_add(-0.125, w345, w343);
     let w385 = -q11;
@@ -9883,7 +9899,6 @@ fn energies_with<A: MulAdd>(
     let w451 = 8.8453125e-7 * w450;
     let w453 = A::mul_add(w450, w451, w447);
     let w455 = A::mul_add(0.5, w453, w442);
-    let (w470, w457) = eomgen_core::trig::sin_cos(q16);
     let w459 = eomgen_core::trig::cos(q14);
     let w461 = A::mul_add(-0.125, w414, w404);
     let w463 = -q14;
@@ -9934,7 +9949,6 @@ fn energies_with<A: MulAdd>(
     let w529 = 8.8453125e-7 * w528;
     let w531 = A::mul_add(w528, w529, w525);
     let w533 = A::mul_add(0.5, w531, w520);
-    let (w548, w535) = eomgen_core::trig::sin_cos(q19);
     let w537 = eomgen_core::trig::cos(q17);
     let w539 = A::mul_add(-0.125, w492, w482);
     let w541 = -q17;
@@ -10332,19 +10346,47 @@ fn load_generalized_force_with<A: MulAdd>(
     let gamma = base.angles[2];
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
-    let (w157, w1) = eomgen_core::trig::sin_cos(q0);
-    let (w512, w3) = eomgen_core::trig::sin_cos(q1);
-    let (w80, w5) = eomgen_core::trig::sin_cos(q3);
+    let ([w157, w512, w80, w919], [w1, w3, w5, w10]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        q1,
+        q3,
+        q5,
+    ]);
+    let ([w15, w18, w20, w23], [w50, w25, w38, w26]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        delta,
+        psi,
+        gamma,
+    ]);
+    let ([w1083, w64, w1160, w836], [w46, w59, w60, w73]) = eomgen_core::trig::sin_cos_x4([
+        q7,
+        q6,
+        q8,
+        q4,
+    ]);
+    let ([w685, w1349, w1400, w1500], [w91, w186, w188, w190]) = eomgen_core::trig::sin_cos_x4([
+        q2,
+        q11,
+        q12,
+        q14,
+    ]);
+    let ([w1551, w197, w1651, w227], [w192, w213, w209, w222]) = eomgen_core::trig::sin_cos_x4([
+        q15,
+        q19,
+        q17,
+        q16,
+    ]);
+    let ([w1696, w253, w277, _], [w223, w247, w271, _]) = eomgen_core::trig::sin_cos_x4([
+        q18,
+        q13,
+        q10,
+        0.0,
+    ]);
     let w7 = -q4;
     let w8 = eomgen_core::trig::sin(w7);
-    let (w919, w10) = eomgen_core::trig::sin_cos(q5);
     let w12 = -q7;
     let w13 = eomgen_core::trig::sin(w12);
-    let (w15, w50) = eomgen_core::trig::sin_cos(q9);
-    let (w18, w25) = eomgen_core::trig::sin_cos(delta);
-    let (w20, w38) = eomgen_core::trig::sin_cos(psi);
     let w21 = w18 * w20;
-    let (w23, w26) = eomgen_core::trig::sin_cos(gamma);
     let w27 = w25 * w26;
     let w28 = A::mul_add(w21, w23, w27);
     let w31 = w25 * w20;
@@ -10356,7 +10398,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w42 = A::mul_add(w39, load0, w37);
     let w43 = -0.125 * w42;
     let w44 = w15 * w43;
-    let (w1083, w46) = eomgen_core::trig::sin_cos(q7);
     let w48 = -q8;
     let w49 = eomgen_core::trig::sin(w48);
     let w51 = w50 * w43;
@@ -10365,8 +10406,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w54 = A::mul_sub(w13, w44, w53);
     let w56 = -q5;
     let w57 = eomgen_core::trig::sin(w56);
-    let (w64, w59) = eomgen_core::trig::sin_cos(q6);
-    let (w1160, w60) = eomgen_core::trig::sin_cos(q8);
     let w62 = A::mul_add(w60, w51, w43);
     let w66 = w46 * w44;
     let w67 = A::mul_add(w13, w52, w66);
@@ -10374,7 +10413,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w69 = A::mul_sub(w59, w62, w68);
     let w70 = w57 * w69;
     let w71 = A::mul_sub(w10, w54, w70);
-    let (w836, w73) = eomgen_core::trig::sin_cos(q4);
     let w75 = w64 * w62;
     let w76 = A::mul_add(w59, w67, w75);
     let w77 = w73 * w76;
@@ -10386,7 +10424,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w86 = A::mul_sub(w5, w78, w85);
     let w88 = -q1;
     let w89 = eomgen_core::trig::sin(w88);
-    let (w685, w91) = eomgen_core::trig::sin_cos(q2);
     let w93 = w8 * w76;
     let w94 = A::mul_add(w73, w71, w93);
     let w96 = -q2;
@@ -10449,19 +10486,13 @@ fn load_generalized_force_with<A: MulAdd>(
     let w180 = A::mul_add(w174, load5, w179);
     let w183 = A::neg_mul_add(w20, load3, w180);
     let w184 = w173 + w183;
-    let (w1349, w186) = eomgen_core::trig::sin_cos(q11);
-    let (w1400, w188) = eomgen_core::trig::sin_cos(q12);
-    let (w1500, w190) = eomgen_core::trig::sin_cos(q14);
-    let (w1551, w192) = eomgen_core::trig::sin_cos(q15);
     let w194 = -q17;
     let w195 = eomgen_core::trig::sin(w194);
-    let (w197, w213) = eomgen_core::trig::sin_cos(q19);
     let w201 = w34 * load7;
     let w202 = A::mul_add(w28, load8, w201);
     let w205 = A::mul_add(w39, load6, w202);
     let w206 = -0.125 * w205;
     let w207 = w197 * w206;
-    let (w1651, w209) = eomgen_core::trig::sin_cos(q17);
     let w211 = -q18;
     let w212 = eomgen_core::trig::sin(w211);
     let w214 = w213 * w206;
@@ -10470,8 +10501,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w217 = A::mul_sub(w195, w207, w216);
     let w219 = -q15;
     let w220 = eomgen_core::trig::sin(w219);
-    let (w227, w222) = eomgen_core::trig::sin_cos(q16);
-    let (w1696, w223) = eomgen_core::trig::sin_cos(q18);
     let w225 = A::mul_add(w223, w214, w206);
     let w229 = w209 * w207;
     let w230 = A::mul_add(w195, w215, w229);
@@ -10487,7 +10516,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w242 = A::mul_add(w190, w234, w241);
     let w244 = -q12;
     let w245 = eomgen_core::trig::sin(w244);
-    let (w253, w247) = eomgen_core::trig::sin_cos(q13);
     let w249 = w192 * w232;
     let w250 = A::mul_add(w220, w217, w249);
     let w251 = w250 + w206;
@@ -10503,7 +10531,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w266 = A::mul_add(w247, w256, w265);
     let w267 = w263 * w266;
     let w268 = A::mul_add(w186, w260, w267);
-    let (w277, w271) = eomgen_core::trig::sin_cos(q10);
     let w273 = w188 * w258;
     let w274 = A::mul_add(w245, w242, w273);
     let w275 = w274 + w206;

@@ -96,12 +96,20 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w5, w3) = eomgen_core::trig::sin_cos(q1);
+    let ([w5, w79, w14, w19], [w3, w9, w12, w23]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q5,
+    ]);
+    let ([w60, w308, w307, w332], [w35, w301, w303, w326]) = eomgen_core::trig::sin_cos_x4([
+        q4,
+        psi,
+        gamma,
+        q0,
+    ]);
     let w6 = A::mul_sub(4.8965888601467475e-12, w3, w5);
-    let (w79, w9) = eomgen_core::trig::sin_cos(q2);
-    let (w14, w12) = eomgen_core::trig::sin_cos(q3);
     let w15 = A::mul_sub(4.8965888601467475e-12, w12, w14);
-    let (w19, w23) = eomgen_core::trig::sin_cos(q5);
     let w20 = 0.0171364731454 * w19;
     let w24 = 0.033822 * w23;
     let w25 = w24 * w23;
@@ -110,7 +118,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w29 = w27 + 0.0121682781;
     let w30 = 0.21942 + w29;
     let w33 = A::mul_add(4.8965888601467475e-12, w14, w12);
-    let (w60, w35) = eomgen_core::trig::sin_cos(q4);
     let w36 = 0.033822 * w19;
     let w38 = 0.0171364731454 * w23;
     let w39 = w38 * w19;
@@ -279,8 +286,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w296 = A::mul_add(0.425, w235, w294);
     let w297 = w60 * w40;
     let w298 = 0.0171364731454 * w35;
-    let (w308, w301) = eomgen_core::trig::sin_cos(psi);
-    let (w307, w303) = eomgen_core::trig::sin_cos(gamma);
     let w305 = w303 * gamma_dot;
     let w310 = w308 * psi_dot;
     let w311 = w307 * w310;
@@ -292,7 +297,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w321 = psi_dot * w320;
     let w322 = A::mul_sub(w303, psi_ddot, w321);
     let w323 = w317 + w322;
-    let (w332, w326) = eomgen_core::trig::sin_cos(q0);
     let w327 = w303 * w301;
     let w329 = w307 * psi_dot;
     let w330 = A::mul_sub(w327, delta_dot, w329);
@@ -1846,11 +1850,19 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w37, w2) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
+    let ([w37, w12, w16, w15], [w2, w4, w6, w11]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w105, w163, w209, w258], [w103, w155, w207, w253]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -1902,7 +1914,6 @@ fn energies_with<A: MulAdd>(
     let w97 = A::mul_add(w93, w95, w87);
     let w98 = 0.5 * w97;
     let w99 = A::mul_add(1.85, w73, w98);
-    let (w105, w103) = eomgen_core::trig::sin_cos(q1);
     let w106 = A::mul_sub(4.8965888601467475e-12, w103, w105);
     let w109 = A::neg_mul_add(0.13585, w93, w53);
     let w112 = A::mul_add(4.8965888601467475e-12, w105, w103);
@@ -1931,7 +1942,6 @@ fn energies_with<A: MulAdd>(
     let w148 = 0.0151074 * w146;
     let w150 = A::mul_add(w146, w148, w143);
     let w152 = A::mul_add(0.5, w150, w137);
-    let (w163, w155) = eomgen_core::trig::sin_cos(q2);
     let w159 = -0.1197 * w146;
     let w160 = A::mul_sub(0.425, w119, w159);
     let w161 = w116 + w160;
@@ -1961,7 +1971,6 @@ fn energies_with<A: MulAdd>(
     let w200 = 0.004095 * w198;
     let w202 = A::mul_add(w198, w200, w195);
     let w204 = A::mul_add(0.5, w202, w189);
-    let (w209, w207) = eomgen_core::trig::sin_cos(q3);
     let w210 = A::mul_sub(4.8965888601467475e-12, w207, w209);
     let w213 = A::mul_add(0.39225, w170, w167);
     let w216 = A::mul_add(4.8965888601467475e-12, w209, w207);
@@ -1988,7 +1997,6 @@ fn energies_with<A: MulAdd>(
     let w247 = 0.21942 * w245;
     let w249 = A::mul_add(w245, w247, w242);
     let w251 = A::mul_add(0.5, w249, w231);
-    let (w258, w253) = eomgen_core::trig::sin_cos(q4);
     let w256 = A::neg_mul_add(0.093, w245, w218);
     let w259 = w258 * w221;
     let w260 = A::mul_add(w253, w256, w259);

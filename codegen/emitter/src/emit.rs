@@ -21,7 +21,7 @@ use std::collections::BTreeSet;
 use std::fmt;
 
 use proc_macro2::{Ident, Span, TokenStream};
-use quote::{format_ident, quote};
+use quote::{ToTokens, format_ident, quote};
 
 use crate::interp::check_references;
 use crate::ir::{BinaryOp, Function, IrFile, Mode, UnaryOp};
@@ -470,8 +470,57 @@ fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
 
 fn body(ir: &IrFile, names: &Names, plan: &Plan, lanes: bool) -> TokenStream {
     let reads = input_reads(ir, names, plan);
-    let stmts = plan.stmts.iter().map(|s| statement(names, s, lanes));
-    quote!(#reads #(#stmts)*)
+    if lanes {
+        let stmts = plan.stmts.iter().map(|s| statement(names, s, true));
+        return quote!(#reads #(#stmts)*);
+    }
+    let (groups, rest) = input_sin_cos_groups(plan);
+    let groups = groups.iter().map(|group| {
+        let lane = |k: usize| group.get(k).copied();
+        let args = (0..LANES).map(|k| lane(k).map_or(quote!(0.0), |(a, ..)| operand(names, a)));
+        let ident = |t: Option<usize>| t.map_or(quote!(_), |t| temp(t).to_token_stream());
+        let sins = (0..LANES).map(|k| ident(lane(k).map(|(_, sin, _)| sin)));
+        let coss = (0..LANES).map(|k| ident(lane(k).map(|(.., cos)| cos)));
+        quote!(let ([#(#sins),*], [#(#coss),*]) = eomgen_core::trig::sin_cos_x4([#(#args),*]);)
+    });
+    let stmts = rest.iter().map(|s| statement(names, s, false));
+    quote!(#reads #(#groups)* #(#stmts)*)
+}
+
+/// Lanes of one [`eomgen_core::trig::sin_cos_x4`] call.
+const LANES: usize = 4;
+
+/// One `sin_cos` of an input: its argument, the sine's and the cosine's temporaries.
+type InputSinCos = (Operand, usize, usize);
+
+/// The scalar body's `sin_cos` of inputs (a coordinate, a base angle), taken four at a time by
+/// `trig::sin_cos_x4` at the top of the body (the last group padded with `0.0`; a lone one
+/// left a scalar call): each lane is the bits of the scalar `sin_cos` (`core/src/trig.rs`), at
+/// about the cost of one call. Returns the groups and the statements left, in order.
+fn input_sin_cos_groups(plan: &Plan) -> (Vec<Vec<InputSinCos>>, Vec<Stmt>) {
+    let of_input = |s: &Stmt| match *s {
+        Stmt::SinCos {
+            sin,
+            cos,
+            a: a @ Operand::Input { .. },
+        } => Some((a, sin, cos)),
+        _ => None,
+    };
+    let count = plan.stmts.iter().filter_map(of_input).count();
+    // a lone last one stays where it is, a scalar call
+    let mut room = count - usize::from(count % LANES == 1);
+    let mut grouped: Vec<InputSinCos> = Vec::new();
+    let mut rest: Vec<Stmt> = Vec::new();
+    for s in &plan.stmts {
+        match of_input(s) {
+            Some(g) if room > 0 => {
+                grouped.push(g);
+                room -= 1;
+            }
+            _ => rest.push(*s),
+        }
+    }
+    (grouped.chunks(LANES).map(<[_]>::to_vec).collect(), rest)
 }
 
 /// Dense entries of output `o`: the operand of each listed entry (and of its mirror), `0.0`
@@ -1114,6 +1163,7 @@ mod tests {
     struct Counter {
         ops: usize,
         sin_cos: usize,
+        sin_cos_x4: usize,
         mul_add: usize,
     }
 
@@ -1141,6 +1191,19 @@ mod tests {
             } else if f == "eomgen_core :: trig :: sin_cos" {
                 self.ops += 2;
                 self.sin_cos += 1;
+            } else if f == "eomgen_core :: trig :: sin_cos_x4" {
+                // four lanes, the padding `0.0` literals not counted
+                let Some(syn::Expr::Array(lanes)) = e.args.first() else {
+                    panic!("sin_cos_x4 of a non-array");
+                };
+                let taken = lanes
+                    .elems
+                    .iter()
+                    .filter(|x| !matches!(x, syn::Expr::Lit(_)))
+                    .count();
+                self.ops += 2 * taken;
+                self.sin_cos += taken;
+                self.sin_cos_x4 += 1;
             } else if ["sin", "cos"]
                 .map(|m| format!("eomgen_core :: trig :: {m}"))
                 .contains(&f)
@@ -1274,6 +1337,30 @@ mod tests {
         );
         // The 0.5 constant is inline.
         assert!(m.source.contains("0.5 * m"), "{}", m.source);
+    }
+
+    /// The gimbal's seven `sin_cos`, all of inputs (four coordinates, three base angles): in
+    /// the scalar body one `sin_cos_x4` of four and one of three padded, no scalar call; the
+    /// four-state body keeps its seven four-lane calls; the syntax tree still holds the plan's
+    /// op count.
+    #[test]
+    fn sines_and_cosines_of_inputs_are_taken_four_at_a_time() {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../generated/ir/gimbal_fixed.json");
+        let ir = IrFile::load(&path).unwrap();
+        let m = emit_module(&ir).unwrap();
+        let file: syn::File = syn::parse_str(&m.source).unwrap();
+        let mut scalar = Counter::default();
+        scalar.visit_item_fn(function(&file, "mass_matrix_and_bias"));
+        assert_eq!((scalar.sin_cos, scalar.sin_cos_x4), (7, 2));
+        assert_eq!(scalar.ops, m.counts[0].emitted);
+        let mut lanes = Counter::default();
+        lanes.visit_item_fn(function(&file, "mass_matrix_and_bias_x4"));
+        assert_eq!((lanes.sin_cos, lanes.sin_cos_x4), (7, 0));
+        let mb = function(&file, "mass_matrix_and_bias");
+        let text = quote!(#mb).to_string().replace(' ', "").replace(",]", "]");
+        assert!(text.contains("sin_cos_x4([q3,q2,q0,gamma])"), "{text}");
+        assert!(text.contains("sin_cos_x4([psi,delta,q1,0.0])"), "{text}");
     }
 
     #[test]
