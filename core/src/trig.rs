@@ -334,6 +334,7 @@ pub fn cos<T: Lanes>(x: T) -> T {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::seq::SliceRandom;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -402,6 +403,9 @@ mod tests {
             -REDUCED_LIMIT,
         ]);
         xs.resize(xs.len().next_multiple_of(LANES), 0.5);
+        // each kind beside every other in a group of four: lanes that need the second and third
+        // reduction steps beside lanes that do not
+        xs.shuffle(&mut rng);
         let differing = check(&xs, 1);
         // glibc's results are nearly correctly rounded, fdlibm's kernels err by up to ~0.9 ulp:
         // they differ by one ulp in about 2.6 % of these results (measured), never more
