@@ -1,9 +1,10 @@
-//! Forward dynamics: `q̈ = J⁻¹ (Ξ + f)` by a Cholesky solve, never an explicit inverse
+//! Forward dynamics: `q̈ = J⁻¹ (Ξ + f)` by an `L D Lᵀ` solve, never an explicit inverse
 //! (flexible-manipulator paper (4.8) and step 7 of section 4.2).
 //!
 //! The paper solves (4.8) by LU decomposition. `J` is symmetric positive definite (docs/conventions.md,
-//! "Conventions"), so a Cholesky factorization does the same job in half the operations and
-//! doubles as the check of that property: a `J` that is not positive definite is a wrong model or
+//! "Conventions"), so a symmetric factorization (`L D Lᵀ`, Cholesky's without square roots)
+//! does the same job in half the operations and doubles as the check of that property: a `J`
+//! that is not positive definite is a wrong model or
 //! a wrong derivation, and is reported as an error instead of being solved by a fallback.
 
 use nalgebra::{DMatrix, DVector};
@@ -12,7 +13,7 @@ use crate::constant_size::with_constant_size;
 
 /// `J` was not positive definite, so `J q̈ = Ξ + f` has no physical solution.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("mass matrix J is not positive definite (Cholesky failed; diagonal {diagonal:?})")]
+#[error("mass matrix J is not positive definite (a pivot of L D Lᵀ ≤ 0; diagonal {diagonal:?})")]
 pub struct NotPositiveDefinite {
     /// The diagonal of the offending `J`, for the message.
     pub diagonal: Vec<f64>,
@@ -22,7 +23,7 @@ pub struct NotPositiveDefinite {
 #[derive(Clone, Debug)]
 pub struct ForwardDynamics {
     n: usize,
-    /// The Cholesky factor `L` of the last `J` (`J = L Lᵀ`), row-major, lower triangle used.
+    /// The factors of the last `J = L D Lᵀ`, row-major: `L` below the diagonal, `1 / D_ii` on it.
     factor: Vec<f64>,
 }
 
@@ -82,9 +83,17 @@ impl ForwardDynamics {
     }
 }
 
-/// Cholesky factorization `J = L Lᵀ` (Cholesky-Banachiewicz, row by row) of the column-major
-/// `j` (nalgebra's storage; `J_ik = j[k n + i]`, only `i ≥ k` read) into the row-major lower
-/// triangle of `l`. False when a pivot `J_ii − Σ_k L_ik²` is not positive (or not a number).
+/// Factorization `J = L D Lᵀ` (row by row; `L` unit lower triangular, `D` diagonal) of the
+/// column-major `j` (nalgebra's storage; `J_ik = j[k n + i]`, only `i ≥ k` read) into the
+/// row-major `l`: `L` strictly below the diagonal, `1 / D_ii` on it. False when a pivot
+/// `D_ii = J_ii − Σ_k L_ik² D_kk` is not positive (or not a number): `J` is not positive
+/// definite.
+///
+/// The square-root-free form with reciprocal pivots (was: Cholesky, `J = L Lᵀ`): a square root
+/// and a division per row are a chain of dependent long-latency operations through the whole
+/// factorization, and the substitutions divided once more per row, twice; here one division
+/// per row, none in the substitutions (`perf` put the 4 × 4 factorization and solve of the
+/// gimbal at 70 % of its `J + f`).
 pub(crate) fn factorize(j: &[f64], n: usize, l: &mut [f64]) -> bool {
     with_constant_size!(n, |n| factorize_n(j, n, l))
 }
@@ -95,54 +104,99 @@ fn factorize_n(j: &[f64], n: usize, l: &mut [f64]) -> bool {
     for i in 0..n {
         let (done, rest) = l.split_at_mut(i * n);
         let row_i = &mut rest[..n];
+        // a_ik = L_ik D_kk = J_ik − Σ_{m<k} a_im L_km, kept in the row first
         for k in 0..i {
-            let row_k = &done[k * n..k * n + k + 1];
-            let dot: f64 = row_i[..k].iter().zip(&row_k[..k]).map(|(a, b)| a * b).sum();
-            row_i[k] = (j[k * n + i] - dot) / row_k[k];
+            let row_k = &done[k * n..k * n + k];
+            let dot: f64 = row_i[..k].iter().zip(row_k).map(|(a, l)| a * l).sum();
+            row_i[k] = j[k * n + i] - dot;
         }
-        let pivot = j[i * n + i] - row_i[..i].iter().map(|a| a * a).sum::<f64>();
+        // L_ik = a_ik / D_kk and D_ii = J_ii − Σ_k a_ik L_ik
+        let mut pivot = j[i * n + i];
+        for k in 0..i {
+            let a = row_i[k];
+            let l_ik = a * done[k * n + k];
+            pivot -= a * l_ik;
+            row_i[k] = l_ik;
+        }
         if !(pivot > 0.0) {
             return false;
         }
-        row_i[i] = pivot.sqrt();
+        row_i[i] = 1.0 / pivot;
     }
     true
 }
 
-/// Solves `L Lᵀ y = b` in place: forward substitution with `L`, then back substitution with `Lᵀ`.
+/// Solves `L D Lᵀ y = b` in place: forward substitution with `L`, the scaling by `D⁻¹`, back
+/// substitution with `Lᵀ`.
 pub(crate) fn substitute(l: &[f64], n: usize, b: &mut [f64]) {
     with_constant_size!(n, |n| substitute_n(l, n, n, b))
 }
 
-/// Solves `L_m L_mᵀ y = b` in place for the leading `m × m` block `L_m` of the n × n factor `l`
-/// (row-major, stride `n`), `b` of length `m`: the Cholesky factor of a leading principal
-/// submatrix of `J` is the leading block of `J`'s own.
+/// Solves `L_m D_m L_mᵀ y = b` in place for the leading `m × m` blocks of the n × n factor `l`
+/// (row-major, stride `n`), `b` of length `m`: the factors of a leading principal submatrix of
+/// `J` are the leading blocks of `J`'s own.
 pub(crate) fn substitute_leading(l: &[f64], n: usize, m: usize, b: &mut [f64]) {
     assert!(m <= n && l.len() >= n * n && b.len() >= m);
     with_constant_size!(m, |m| substitute_n(l, n, m, b))
 }
 
-/// The substitutions with the leading `m × m` block of the row-major factor `l` of stride `n`.
+/// The substitutions with the leading `m × m` blocks of the row-major factor `l` of stride `n`.
 #[inline(always)]
 fn substitute_n(l: &[f64], n: usize, m: usize, b: &mut [f64]) {
     let b = &mut b[..m];
     for i in 0..m {
-        let row = &l[i * n..i * n + i + 1];
-        let dot: f64 = row[..i].iter().zip(&b[..i]).map(|(a, y)| a * y).sum();
-        b[i] = (b[i] - dot) / row[i];
+        let row = &l[i * n..i * n + i];
+        let dot: f64 = row.iter().zip(&b[..i]).map(|(a, y)| a * y).sum();
+        b[i] -= dot;
+    }
+    for (i, y) in b.iter_mut().enumerate() {
+        *y *= l[i * n + i];
     }
     for i in (0..m).rev() {
         let mut s = b[i];
         for k in i + 1..m {
             s -= l[k * n + i] * b[k];
         }
-        b[i] = s / l[i * n + i];
+        b[i] = s;
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Random symmetric positive definite `J = A Aᵀ + n I` of every size through the constant
+    /// sizes and past them: `J y = b` solved to within 1e-12 relative (its condition is below
+    /// ~10), and the leading-block solve equal to a solve with the leading block itself.
+    #[test]
+    fn solves_random_positive_definite_systems_and_their_leading_blocks() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for n in 1..=12 {
+            for _ in 0..20 {
+                let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+                let j = &a * a.transpose() + DMatrix::identity(n, n) * n as f64;
+                let b: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let mut y = b.clone();
+                ForwardDynamics::new(n).solve_in_place(&j, &mut y).unwrap();
+                let residual = &j * DVector::from_column_slice(&y) - DVector::from_column_slice(&b);
+                assert!(residual.amax() < 1e-12 * j.amax(), "n = {n}: {residual}");
+                let mut factor = vec![0.0; n * n];
+                assert!(factorize(j.as_slice(), n, &mut factor));
+                for m in 1..=n {
+                    let mut lead = b[..m].to_vec();
+                    substitute_leading(&factor, n, m, &mut lead);
+                    let mut alone = b[..m].to_vec();
+                    let block = j.view((0, 0), (m, m)).clone_owned();
+                    ForwardDynamics::new(m)
+                        .solve_in_place(&block, &mut alone)
+                        .unwrap();
+                    assert_eq!(lead, alone, "n = {n}, m = {m}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn solves_a_known_system_and_refuses_an_indefinite_one() {

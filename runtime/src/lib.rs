@@ -12,7 +12,7 @@
 //! - [`newton_euler`]: numeric recursive Newton-Euler (the independent check of the generated code).
 //! - [`manipulator`]: flexible manipulators: end frames, energy with springs, free runs,
 //!   linear modes, stability limits, work–precision runs (`docs/flexible-manipulators.md`).
-//! - [`forward_dynamics`]: `q̈ = J⁻¹(Ξ + f)` by a Cholesky solve.
+//! - [`forward_dynamics`]: `q̈ = J⁻¹(Ξ + f)` by an `L D Lᵀ` solve.
 //! - [`verify`]: random cases and the comparison of two backends (tests, `eomgen check`).
 //! - [`profiles`]: signals of time (constant, step, ramp, sines, spline tables) with derivatives.
 //! - [`control`]: the `Controller` trait, PID, open loop, zero-order hold with delay.

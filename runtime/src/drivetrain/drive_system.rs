@@ -511,8 +511,8 @@ impl<D: Dynamics> DriveSystem<D> {
         }
     }
 
-    /// `Ξ` summed and `q̈ = J⁻¹ (Ξ + f)` (2.121) by a Cholesky solve (`J` is symmetric positive
-    /// definite); with stuck joints, their `T_outros` and `T_as` first
+    /// `Ξ` summed and `q̈ = J⁻¹ (Ξ + f)` (2.121) by an `L D Lᵀ` solve (`J` is symmetric
+    /// positive definite); with stuck joints, their `T_outros` and `T_as` first
     /// ([`StuckSolver::accelerations`], (2.99)-(2.106)).
     fn accelerations(&mut self, t: f64, qd: &[f64]) -> Result<(), RhsError> {
         let out = &mut self.out;

@@ -3,7 +3,7 @@
 //! The column-replaced system of the stuck joints (2.106) as the thesis writes it, whose matrix
 //! is not symmetric ([`super::stuck_solve::solve_with_stuck_joints`]): the reference the tests
 //! hold the simulator's block solve to ([`super::stuck_solve::StuckSolver`]). `J` itself is
-//! solved by its Cholesky factor, [`crate::forward_dynamics`]. No allocation: the caller owns
+//! solved by its `L D Lᵀ` factors, [`crate::forward_dynamics`]. No allocation: the caller owns
 //! `a` and `b`.
 
 use crate::constant_size::with_constant_size;

@@ -94,8 +94,8 @@ impl fmt::Display for StepWarning {
 
 impl<D: Dynamics> DriveSystem<D> {
     /// `J_eff = 1/(J⁻¹)_jj` of joint `j` from the mass matrix of the last evaluation (the Schur
-    /// complement of `J` on the joint, the others free): solves `J y = e_j` by the Cholesky
-    /// factor of `J`.
+    /// complement of `J` on the joint, the others free): solves `J y = e_j` by the `L D Lᵀ`
+    /// factors of `J`.
     fn effective_inertia(&mut self, j: usize, t: f64) -> Result<f64, RhsError> {
         let y = &mut self.scratch_vector;
         y.fill(0.0);

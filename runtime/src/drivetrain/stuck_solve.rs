@@ -13,8 +13,8 @@
 //! The simulator solves (2.106) by its block structure ([`StuckSolver`]): with the moving joints
 //! M and the stuck joints S, the rows of M read `J_MM z_M = F_M` (the replaced columns `e_s` are
 //! zero there) and the rows of S then give `z_s = F_s − J_sM z_M` directly. `J` is factored once,
-//! with its rows and columns ordered M before S, so that the leading block of its Cholesky factor
-//! is `J_MM`'s: one factorization, which also proves `J` positive definite, serves the held
+//! with its rows and columns ordered M before S, so that the leading blocks of its `L D Lᵀ`
+//! factors are `J_MM`'s: one factorization, which also proves `J` positive definite, serves the held
 //! solve and the correction of the breaking-away joints. [`solve_with_stuck_joints`] is (2.106)
 //! as the thesis writes it, the column-replaced matrix by Gaussian elimination
 //! ([`super::linear_solve`]); the tests hold the two equal.
@@ -31,8 +31,8 @@ use crate::model::JointFriction;
 /// Why the accelerations with stuck joints could not be solved.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum StuckSolveError {
-    /// `J` has no Cholesky factor (then neither has `J_MM`: the column-replaced system is
-    /// singular only with `J`).
+    /// `J` has no `L D Lᵀ` factorization with positive pivots (then neither has `J_MM`: the
+    /// column-replaced system is singular only with `J`).
     #[error("mass matrix J (2.121) not positive definite")]
     NotPositiveDefinite,
 }
@@ -45,7 +45,7 @@ pub struct StuckSolver {
     order: Vec<usize>,
     /// `J` in solve order, column-major (only the lower triangle is read).
     ordered: Vec<f64>,
-    /// Its Cholesky factor, row-major lower triangle.
+    /// Its `L D Lᵀ` factors (`forward_dynamics`: `L` below the diagonal, `1 / D_ii` on it).
     factor: Vec<f64>,
     /// Right-hand sides in solve order.
     work: Vec<f64>,
@@ -227,7 +227,7 @@ mod tests {
     use proptest::prelude::*;
 
     /// The accelerations and `T_outros` by the literal column-replaced solve (2.106) and a
-    /// separate Cholesky solve of the correction, as the simulator computed them before the
+    /// separate solve with `J` of the correction, as the simulator computed them before the
     /// block form.
     fn literal(
         j: &DMatrix<f64>,
