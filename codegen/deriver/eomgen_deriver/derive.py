@@ -12,13 +12,17 @@ fewer operations after CSE (ties go to Lagrange).
 
 A model with `derivatives = true` gets a fourth function (third without load points),
 `derivatives`: CasADi's `jacobian` of the kept route's `f` and `J a` (docs/ir.md).
+
+A module whose articulated-body forward dynamics (`articulated.py`) takes fewer operations than
+its `J` + `f` and a Cholesky solve with `J` gets it as its last function, `forward_dynamics`
+(`q̈` from `Ξ`; [`wants_forward_dynamics`]).
 """
 
 from dataclasses import dataclass
 
 import casadi as ca
 
-from . import lagrange, load, newton_euler
+from . import articulated, lagrange, load, newton_euler
 from .model import Literal, Model, Parameter
 
 ROUTES = {"lagrange": lagrange.mass_matrix_and_bias, "newton-euler": newton_euler.mass_matrix_and_bias}
@@ -72,15 +76,18 @@ class Module:
     outputs: list[list[ca.SX]]  # per function, its output expressions (after CSE)
     load: ca.SX | None = None  # the symbol `load` (6 per load point), for a model with load points
     acceleration: ca.SX | None = None  # the symbol `a` of `derivatives`, for a model with them
+    xi: ca.SX | None = None  # the symbol `xi` (Ξ) of `forward_dynamics`, for a module with it
 
     def function_inputs(self, k: int) -> list[ca.SX]:
         """The input symbols of function `k`: q, qd, base, params, then `load` for
-        `load_generalized_force` or `a` for `derivatives`."""
+        `load_generalized_force`, `a` for `derivatives` or `xi` for `forward_dynamics`."""
         name = self.functions[k].name()
         if name == "load_generalized_force":
             return self.inputs + [self.load]
         if name == "derivatives":
             return self.inputs + [self.acceleration]
+        if name == "forward_dynamics":
+            return self.inputs + [self.xi]
         return self.inputs
 
 
@@ -177,9 +184,35 @@ def derive_by(model: Model, mode: str, strategy: str) -> Module:
             ca.Function("derivatives", ins + [acceleration], jacobians, in_names + ["a"], DERIVATIVE_OUTPUTS)
         )
         outputs.append(jacobians)
+    xi = ca.SX.sym("xi", n)
+    (qdd,) = ca.cse([ca.sparsify(ca.densify(ca.SX(articulated.forward_dynamics(model, sym, resolve, xi))))])
+    direct = ca.Function("forward_dynamics", ins + [xi], [qdd], in_names + ["xi"], ["qdd"])
+    if wants_forward_dynamics(n, functions[0], direct):
+        # only modules where it is cheaper get this last function (docs/ir.md)
+        functions.append(direct)
+        outputs.append([qdd])
+    else:
+        xi = None
     name = model.name if mode == "parametric" else f"{model.name}_fixed"
     parameters = [(model.parameters[i].name, model.parameters[i].default) for i in used]
-    return Module(model, name, mode, strategy, parameters, functions, ins, outputs, load_sym, acceleration)
+    return Module(model, name, mode, strategy, parameters, functions, ins, outputs, load_sym, acceleration, xi)
+
+
+def cholesky_solve_ops(n: int) -> float:
+    """Operations of solving `J q̈ = b` by Cholesky, each multiply-add two: `n³/6` multiply-adds
+    for the factor and `n²` for the two triangular solves (the `n` square roots and divisions
+    left out, in the solve's favour)."""
+    return 2 * (n**3 / 6 + n**2)
+
+
+def wants_forward_dynamics(n: int, mass_matrix_and_bias: ca.Function, direct: ca.Function) -> bool:
+    """Whether the articulated-body function `direct` is emitted: its CasADi operation count below
+    that of `mass_matrix_and_bias` plus [`cholesky_solve_ops`]. Held by the shipped models: the
+    gimbal (537 against 519 + 54 fixed) and chain_16, chain_24 get it; chain_4, chain_8 and the
+    UR5 do not (their `J` is cheap for its size)."""
+    from .ir import casadi_op_count  # ir imports this module
+
+    return casadi_op_count(direct) < casadi_op_count(mass_matrix_and_bias) + cholesky_solve_ops(n)
 
 
 # The outputs of `derivatives`, in order (docs/ir.md).

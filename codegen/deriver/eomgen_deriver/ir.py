@@ -60,11 +60,11 @@ def nonzero_indices(fn: ca.Function, out: int, shape: list[int], symmetric: bool
 
 
 SCALAR_OUTPUTS = ("K", "U")
-VECTOR_OUTPUTS = ("f", "Q")
+VECTOR_OUTPUTS = ("f", "Q", "qdd")
 
 
 def output_shape(fn: ca.Function, out: int, name: str) -> list[int]:
-    """`[]` for the energies, `[n]` for `f` and `Q`, `[rows, columns]` for `J` and the
+    """`[]` for the energies, `[n]` for `f`, `Q` and `qdd`, `[rows, columns]` for `J` and the
     derivatives."""
     sp = fn.sparsity_out(out)
     if name in SCALAR_OUTPUTS:
@@ -193,6 +193,11 @@ def reference_points(module: Module) -> list[dict]:
         accelerations = np.random.default_rng(REFERENCE_SEED + 2)
         for p in points:
             p["a"] = accelerations.uniform(-5.0, 5.0, n)
+    if module.xi is not None:
+        # and the generalized forces `xi` of `forward_dynamics` in [−5, 5], from a fourth
+        forces = np.random.default_rng(REFERENCE_SEED + 3)
+        for p in points:
+            p["xi"] = forces.uniform(-5.0, 5.0, n)
     return points
 
 
@@ -243,6 +248,8 @@ def module_ir(module: Module, model_file: str, model_bytes: bytes) -> dict:
         doc["load_points"] = [p.name for p in model.load_points]
     if model.derivatives:
         doc["derivatives"] = True
+    if module.xi is not None:
+        doc["forward_dynamics"] = True
     doc["functions"] = functions
     return doc
 

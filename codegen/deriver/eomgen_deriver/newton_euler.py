@@ -39,8 +39,11 @@ def _origin(resolve, b, coordinate):
     return _vec(resolve, b.origin)
 
 
-def bias(model, sym, resolve, rotations, links):
-    """`f = −τ(q, q̇, 0)`: RNEA with gravity and base motion on."""
+def q_zero_accelerations(model, sym, resolve, rotations, links):
+    """The forward pass of RNEA at `q̈ = 0` with gravity and base motion on: per link its angular
+    velocity, angular acceleration, joint-point acceleration, and the force and moment (about its
+    joint point) its own mass needs for them, frame i (fresh lists: the caller may sum into them).
+    """
     seq = model.base.sequence
     g = resolve(model.base.gravity)
     g_T_0 = base_rotation(seq, sym.base_angles)
@@ -81,6 +84,13 @@ def bias(model, sym, resolve, rotations, links):
         force[i] = m * acc_c  # Newton
         moment[i] = ca.mtimes(inertia, domega[i]) + ca.cross(omega[i], ca.mtimes(inertia, omega[i]))  # Euler
         moment[i] = moment[i] + ca.cross(c, force[i])  # about the joint point
+    return omega, domega, acc, force, moment
+
+
+def bias(model, sym, resolve, rotations, links):
+    """`f = −τ(q, q̇, 0)`: RNEA with gravity and base motion on."""
+    force, moment = q_zero_accelerations(model, sym, resolve, rotations, links)[3:5]
+    n = len(links)
     # backward pass: forces and moments, children first; τ_i = n_i · moment_i
     tau = [None] * n
     for i in reversed(range(n)):

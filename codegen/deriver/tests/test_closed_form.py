@@ -203,6 +203,7 @@ def test_end_load_of_a_pendulum_is_its_closed_form(mode):
         assert abs(q_out - want) < 1e-14 * max(1.0, abs(want))
 
 
-def test_models_without_load_points_get_two_functions():
+def test_models_without_load_points_get_no_load_function():
+    # the pendulum's J is 1 × 1: its direct forward dynamics is cheaper than a solve with it
     mod = derive(model_from_text(PENDULUM), "parametric")
-    assert [f.name() for f in mod.functions] == ["mass_matrix_and_bias", "energies"]
+    assert [f.name() for f in mod.functions] == ["mass_matrix_and_bias", "energies", "forward_dynamics"]

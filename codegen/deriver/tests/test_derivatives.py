@@ -72,7 +72,8 @@ def test_gimbal_derivatives_equal_central_differences(gimbal_model, mode):
     assert gimbal_model.derivatives
     mod = derive(gimbal_model, mode)
     names = [f.name() for f in mod.functions]
-    assert names == ["mass_matrix_and_bias", "energies", "derivatives"]
+    # the gimbal's direct forward dynamics is cheaper than J + f and a solve: it comes last
+    assert names == ["mass_matrix_and_bias", "energies", "derivatives", "forward_dynamics"]
     deriv = mod.functions[2]
     assert [deriv.name_in(i) for i in range(deriv.n_in())] == ["q", "qd", "base", "params", "a"]
     rng = np.random.default_rng(31)
@@ -94,7 +95,7 @@ def test_pendulum_derivatives_are_the_closed_form():
     `f = −m g c sin θ` on a fixed base, so `∂f/∂θ = −m g c cos θ`; `J = I_xx + m c²` constant."""
     mod = derive(model_from_text(PENDULUM.replace('name = "pendulum"', 'name = "pendulum"\nderivatives = true')),
                  "parametric")
-    deriv = mod.functions[-1]
+    deriv = next(f for f in mod.functions if f.name() == "derivatives")
     m, c, g = 1.5, 0.3, 9.81
     for theta in (-2.0, 0.3, 1.1):
         got = exact(deriv, [theta], [0.7], np.zeros(15), [m], [2.0])
@@ -106,10 +107,11 @@ def test_pendulum_derivatives_are_the_closed_form():
 
 def test_only_models_that_ask_get_the_function():
     plain = derive(model_from_text(PENDULUM), "parametric")
-    assert [f.name() for f in plain.functions] == ["mass_matrix_and_bias", "energies"]
+    # (the 1-dof pendulum's direct forward dynamics is cheaper than a solve, test_forward_dynamics.py)
+    assert [f.name() for f in plain.functions] == ["mass_matrix_and_bias", "energies", "forward_dynamics"]
     assert "derivatives" not in module_ir(plain, "p.toml", PENDULUM.encode())
     off = model_from_text(PENDULUM.replace('name = "pendulum"', 'name = "pendulum"\nderivatives = false'))
-    assert [f.name() for f in derive(off, "fixed").functions] == ["mass_matrix_and_bias", "energies"]
+    assert "derivatives" not in [f.name() for f in derive(off, "fixed").functions]
 
 
 def test_the_ir_of_the_derivatives(gimbal_model):
@@ -125,7 +127,7 @@ def test_the_ir_of_the_derivatives(gimbal_model):
     # the first two functions' references do not depend on the derivatives' accelerations
     first = [f["reference"] for f in doc["functions"][:2]]
     plain = derive(model_from_text(GIMBAL.read_text().replace("derivatives = true", "")), "parametric")
-    assert first == [f["reference"] for f in module_ir(plain, "models/gimbal.toml", b"")["functions"]]
+    assert first == [f["reference"] for f in module_ir(plain, "models/gimbal.toml", b"")["functions"][:2]]
 
 
 @pytest.mark.parametrize("value, shown", [('"yes"', '"yes"'), ("1", "1")])

@@ -70,7 +70,10 @@ def test_schema_header(gimbal_ir, gimbal_fixed_ir):
     assert gimbal_fixed_ir["parameters"] == []
     assert gimbal_ir["base_inputs"][:3] == ["delta", "psi", "gamma"] and len(gimbal_ir["base_inputs"]) == 15
     assert gimbal_ir["derivatives"] is True
-    assert [f["name"] for f in gimbal_ir["functions"]] == ["mass_matrix_and_bias", "energies", "derivatives"]
+    assert gimbal_ir["forward_dynamics"] is True
+    assert [f["name"] for f in gimbal_ir["functions"]] == [
+        "mass_matrix_and_bias", "energies", "derivatives", "forward_dynamics"
+    ]
     shapes = [i["shape"] for i in gimbal_fixed_ir["functions"][0]["inputs"]]
     assert shapes == [[4], [4], [15], [0]]
 
