@@ -10,8 +10,10 @@
 //!
 //! Groups: `J + f` of the gimbal, the chains and the arm against CasADi's C; the gimbal's
 //! right-hand side against its `J + f`; `MODEL vs Pinocchio C++` for the arm and the chains
-//! against Pinocchio's `crba` + `rnea` (with `aba` and the generated forward dynamics), printed
-//! as skipped where the build has no Pinocchio (`eomgen-pinocchio-baseline`).
+//! against Pinocchio's `crba` + `rnea` (with `aba` and the generated forward dynamics), and
+//! `MODEL forward dynamics vs Pinocchio aba` for the modules with the emitted articulated-body
+//! `forward_dynamics`, printed as skipped where the build has no Pinocchio
+//! (`eomgen-pinocchio-baseline`).
 //!
 //! ```sh
 //! cargo bench --bench interleaved                        # every group, ~1 min
@@ -29,11 +31,12 @@ use eomgen_generated as generated;
 use eomgen_pinocchio_baseline::Pinocchio;
 use eomgen_runtime::forward_dynamics::ForwardDynamics;
 use eomgen_runtime::lanes::{BaseMotionX4, F64x4};
+use eomgen_runtime::model::Mechanism;
 use eomgen_runtime::{
     BaseMotion, Dynamics, Emitted, EmittedModel, NewtonEuler, OdeSystem, SwitchedSystem,
 };
 use nalgebra::{DMatrix, DVector};
-use support::{STATES, drive_states, gimbal_drive, model, states};
+use support::{STATES, State, drive_states, gimbal_drive, model, states};
 
 /// Rounds per group (each round: every backend twice).
 const ROUNDS: usize = 41;
@@ -268,9 +271,11 @@ macro_rules! mass_matrix_and_bias_backends {
 /// Pinocchio's C++ (`crba` + `rnea`, the reference, and `aba`) against the generated code of
 /// the same model at a fixed base: `J + f` (public and fixed), and forward dynamics as the
 /// simulator does it (`J + f` into the `Dynamics` matrices, then `ForwardDynamics`' Cholesky
-/// solve of `J q̈ = f + τ`) beside `aba`. Pinocchio's model is built from the model file's
+/// solve of `J q̈ = f + τ`) beside `aba`, and the emitted articulated-body `forward_dynamics`
+/// where the module has it (docs/ir.md). Pinocchio's model is built from the model file's
 /// numeric tree (`eomgen_pinocchio_baseline`); states are the bench's, with the base at rest.
-/// `None` where the build has no Pinocchio (the reason is printed).
+/// With a second group, forward dynamics alone against `aba`, for the modules that have the
+/// emitted `forward_dynamics`. None where the build has no Pinocchio (the reason is printed).
 macro_rules! pinocchio_backends {
     ($name:literal, $module:ident, $fixed:ident) => {{
         const N: usize = generated::$module::DOF;
@@ -283,7 +288,7 @@ macro_rules! pinocchio_backends {
         match Pinocchio::new(&mechanism) {
             Err(why) => {
                 println!("### {} vs Pinocchio C++\n\nskipped: {why}\n", $name);
-                None
+                Vec::new()
             }
             Ok(mut pin) => {
                 let torques: Vec<[f64; N]> = {
@@ -299,47 +304,84 @@ macro_rules! pinocchio_backends {
                     pin.crba_rnea(black_box(&x.q), black_box(&x.qd));
                     black_box(&pin);
                 }));
-                let (s2, s3, s4, s5) = (s.clone(), s.clone(), s.clone(), s.clone());
+                let (s2, s3) = (s.clone(), s.clone());
                 let params = generated::$module::Params::default();
                 let call = generated::$module::mass_matrix_and_bias;
                 list.push(generated_backend!("generated", call, params, s2));
                 list.push(generated_fixed_backend!($fixed, s3));
-                let mut aba = Pinocchio::new(&mechanism).unwrap();
-                let (t1, t2) = (torques.clone(), torques);
-                let mut qdd = [0.0; N];
-                list.push(backend("pinocchio_aba", move |i| {
-                    let x = &s4[i % STATES];
-                    aba.aba(
-                        black_box(&x.q),
-                        black_box(&x.qd),
-                        black_box(&t1[i % STATES]),
-                        &mut qdd,
-                    );
-                    black_box(&qdd);
-                }));
                 let g = generated::find(&m.sha256, generated::Mode::Fixed).unwrap();
-                let mut dynamics = (g.construct)(&[]).unwrap();
-                let mut solver = ForwardDynamics::new(N);
-                let (mut j, mut f) = (DMatrix::zeros(N, N), DVector::zeros(N));
-                let mut qdd = DVector::zeros(N);
-                list.push(backend("generated_fixed + Cholesky", move |i| {
-                    let x = &s5[i % STATES];
-                    dynamics.mass_matrix_and_bias(
-                        black_box(&x.q),
-                        black_box(&x.qd),
-                        black_box(&x.base),
-                        &mut j,
-                        &mut f,
-                    );
-                    solver
-                        .solve(&j, black_box(&t2[i % STATES]), &f, &mut qdd)
-                        .unwrap();
-                    black_box(&qdd);
-                }));
-                Some((concat!($name, " vs Pinocchio C++"), list))
+                list.extend(forward_dynamics_backends(&mechanism, g, &s, &torques));
+                let mut groups = vec![(concat!($name, " vs Pinocchio C++"), list)];
+                // forward dynamics alone, Pinocchio's `aba` the reference of the paired ratios
+                let alone = forward_dynamics_backends(&mechanism, g, &s, &torques);
+                if alone.len() == 3 {
+                    groups.push((concat!($name, " forward dynamics vs Pinocchio aba"), alone));
+                }
+                groups
             }
         }
     }};
+}
+
+/// Forward dynamics of a fixed-base model three ways, `q̈` from the same states and torques:
+/// Pinocchio's `aba` (first), the generated fixed `J + f` through `Dynamics` and the runtime's
+/// Cholesky solve of `J q̈ = f + τ` (as the simulator does it), and the emitted articulated-body
+/// `forward_dynamics` where the module has it (docs/ir.md).
+fn forward_dynamics_backends<const N: usize>(
+    mechanism: &Mechanism,
+    g: &generated::GeneratedModel,
+    s: &[State<N>],
+    torques: &[[f64; N]],
+) -> Vec<Box<dyn Timed>> {
+    let mut list: Vec<Box<dyn Timed>> = Vec::new();
+    let mut aba = Pinocchio::new(mechanism).unwrap();
+    let (s1, s2, s3) = (s.to_vec(), s.to_vec(), s.to_vec());
+    let (t1, t2, t3) = (torques.to_vec(), torques.to_vec(), torques.to_vec());
+    let mut qdd = [0.0; N];
+    list.push(backend("pinocchio_aba", move |i| {
+        let x = &s1[i % STATES];
+        aba.aba(
+            black_box(&x.q),
+            black_box(&x.qd),
+            black_box(&t1[i % STATES]),
+            &mut qdd,
+        );
+        black_box(&qdd);
+    }));
+    let mut dynamics = (g.construct)(&[]).unwrap();
+    let mut solver = ForwardDynamics::new(N);
+    let (mut j, mut f) = (DMatrix::zeros(N, N), DVector::zeros(N));
+    let mut accelerations = DVector::zeros(N);
+    list.push(backend("generated_fixed + Cholesky", move |i| {
+        let x = &s2[i % STATES];
+        dynamics.mass_matrix_and_bias(
+            black_box(&x.q),
+            black_box(&x.qd),
+            black_box(&x.base),
+            &mut j,
+            &mut f,
+        );
+        solver
+            .solve(&j, black_box(&t2[i % STATES]), &f, &mut accelerations)
+            .unwrap();
+        black_box(&accelerations);
+    }));
+    let mut direct = (g.construct)(&[]).unwrap();
+    let x = &s3[0];
+    if direct.forward_dynamics(&x.q, &x.qd, &x.base, &t3[0], &mut qdd) {
+        list.push(backend("generated_fixed forward_dynamics", move |i| {
+            let x = &s3[i % STATES];
+            direct.forward_dynamics(
+                black_box(&x.q),
+                black_box(&x.qd),
+                black_box(&x.base),
+                black_box(&t3[i % STATES]),
+                &mut qdd,
+            );
+            black_box(&qdd);
+        }));
+    }
+    list
 }
 
 /// The gimbal's right-hand side (slipping, stuck) against its generated `J + f` alone: the
@@ -495,7 +537,7 @@ fn main() {
         main_job_split,
     ];
     // Pinocchio C++ against the generated code (skipped, saying so, without the wheel)
-    let versus: Vec<fn() -> Option<Group>> = vec![
+    let versus: Vec<fn() -> Vec<Group>> = vec![
         || pinocchio_backends!("ur5", ur5, ur5_fixed),
         || pinocchio_backends!("chain_4", chain_4, chain_4_fixed),
         || pinocchio_backends!("chain_8", chain_8, chain_8_fixed),
@@ -521,7 +563,7 @@ fn main() {
         }
     }
     for make in versus {
-        if let Some((title, mut backends)) = make() {
+        for (title, mut backends) in make() {
             if wanted(title) {
                 run(title, &mut backends);
             }

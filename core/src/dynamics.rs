@@ -229,6 +229,24 @@ pub trait Dynamics {
         false
     }
 
+    /// The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the
+    /// generalized force `xi` (`Ξ`, n), written into `qdd` (n), computed directly (a generated
+    /// module with the emitted articulated-body `forward_dynamics`, docs/ir.md: `J` never formed
+    /// or factored); `true` where the backend has it. The default, `false`, writes nothing: the
+    /// caller solves with `J` (the runtime's `ForwardDynamics`, by Cholesky). No
+    /// allocation.
+    fn forward_dynamics(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        xi: &[f64],
+        qdd: &mut [f64],
+    ) -> bool {
+        let _ = (q, qd, base, xi, qdd);
+        false
+    }
+
     /// `J` and `f` of four states at once: state `k`'s `q`, `q̇` at `q[k n ..]`, `qd[k n ..]`
     /// (four rows of n), its base motion `base[k]`; its `J` written row-major at
     /// `mass_matrix[k n² ..]` (4 n² entries in all), its `f` at `bias[k n ..]`. Each state gets
@@ -306,6 +324,16 @@ impl<D: Dynamics + ?Sized> Dynamics for Box<D> {
         out: &mut MechanismDerivatives,
     ) -> bool {
         (**self).derivatives(q, qd, base, a, out)
+    }
+    fn forward_dynamics(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        xi: &[f64],
+        qdd: &mut [f64],
+    ) -> bool {
+        (**self).forward_dynamics(q, qd, base, xi, qdd)
     }
 }
 

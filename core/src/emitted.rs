@@ -95,6 +95,25 @@ pub trait EmittedModel<const N: usize> {
     ) {
         let _ = (q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase);
     }
+
+    /// Whether the module has [`EmittedModel::forward_dynamics`] (the deriver emits it where
+    /// the articulated-body algorithm takes fewer operations than `J` + `f` and a Cholesky
+    /// solve).
+    const HAS_FORWARD_DYNAMICS: bool = false;
+
+    /// `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and `xi` (`Ξ`), by the emitted
+    /// articulated-body algorithm. The default (a module without it,
+    /// [`EmittedModel::HAS_FORWARD_DYNAMICS`] false) writes nothing.
+    fn forward_dynamics(
+        &self,
+        q: &[f64; N],
+        qd: &[f64; N],
+        base: &BaseMotion,
+        xi: &[f64; N],
+        qdd: &mut [f64; N],
+    ) {
+        let _ = (q, qd, base, xi, qdd);
+    }
 }
 
 /// An emitted model as a [`Dynamics`] (the registry `eomgen_generated::MODELS` builds these).
@@ -222,6 +241,28 @@ impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
         out.set_rows(&dq, &dqd, &dja, &db);
         true
     }
+
+    /// The module's emitted forward dynamics where it has them (else `false`, nothing written);
+    /// panics if a slice does not have the model's length.
+    fn forward_dynamics(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        xi: &[f64],
+        qdd: &mut [f64],
+    ) -> bool {
+        if !M::HAS_FORWARD_DYNAMICS {
+            return false;
+        }
+        let entries = qdd.len();
+        let qdd: &mut [f64; N] = qdd
+            .try_into()
+            .unwrap_or_else(|_| panic!("q̈ has {entries} entries; the model has {N} coordinates"));
+        self.0
+            .forward_dynamics(array(q, "q"), array(qd, "q̇"), base, array(xi, "Ξ"), qdd);
+        true
+    }
 }
 
 #[cfg(test)]
@@ -271,6 +312,20 @@ mod tests {
             assert_eq!(&f4[s], f.as_slice(), "state {k}");
         }
         assert_eq!(j4[4..8], [3.0, -0.5, -0.5, 4.0]);
+    }
+
+    #[test]
+    fn a_module_without_forward_dynamics_says_so_and_writes_nothing() {
+        let mut qdd = [7.0; 2];
+        let direct = Emitted(Toy).forward_dynamics(
+            &[1.0, 2.0],
+            &[0.0; 2],
+            &BaseMotion::FIXED,
+            &[1.0; 2],
+            &mut qdd,
+        );
+        assert!(!direct);
+        assert_eq!(qdd, [7.0; 2]);
     }
 
     #[test]

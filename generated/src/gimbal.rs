@@ -4,11 +4,13 @@
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
 //! code without allocation; [`Gimbal`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //! [`derivatives`]: their exact first derivatives (the model's file says `derivatives = true`).
+//! [`forward_dynamics`]: `q̈` from `Ξ` directly, by the articulated-body algorithm (fewer operations than `J` + `f` and a Cholesky solve).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 581 (CasADi: 589), of which 338 in 169 multiply-adds
 //! - `energies`: 363 (CasADi: 365), of which 216 in 108 multiply-adds
 //! - `derivatives`: 2635 (CasADi: 2815), of which 1716 in 858 multiply-adds
+//! - `forward_dynamics`: 619 (CasADi: 621), of which 346 in 173 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::Fused;
@@ -4034,6 +4036,561 @@ fn derivatives_with<A: MulAdd>(
         ],
     ];
 }
+/// The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md). Runs [`forward_dynamics_fma`] where the CPU has FMA and AVX2, else [`forward_dynamics_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn forward_dynamics(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_core::fused::fma_enabled() {
+        return unsafe { forward_dynamics_fma(p, q, qd, base, xi, qdd) };
+    }
+    forward_dynamics_portable(p, q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn forward_dynamics_portable(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Unfused>(p, q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn forward_dynamics_fma(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
+}
+#[inline(always)]
+fn forward_dynamics_with<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    let [q0, q1, q2, q3] = *q;
+    let [qd0, qd1, qd2, qd3] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let [xi0, xi1, xi2, xi3] = *xi;
+    let Params {
+        m1,
+        m2,
+        mR1,
+        mR2,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        IR1_xx,
+        IR1_yy,
+        IR1_zz,
+        IR1_xy,
+        IR1_xz,
+        IR1_yz,
+        IR2_xx,
+        IR2_yy,
+        IR2_zz,
+        IR2_xy,
+        IR2_xz,
+        IR2_yz,
+        d_b_x,
+        d_b_y,
+        d_b_z,
+        d_c_x,
+        d_c_y,
+        d_c_z,
+        d_d_x,
+        d_d_y,
+        d_d_z,
+        d_e_x,
+        d_e_y,
+        d_e_z,
+        d_f_x,
+        d_f_y,
+        d_f_z,
+        g,
+        ..
+    } = *p;
+    let (w30, w3) = eomgen_core::trig::sin_cos(q0);
+    let (w12, w5) = eomgen_core::trig::sin_cos(gamma);
+    let (w16, w7) = eomgen_core::trig::sin_cos(psi);
+    let w8 = w5 * w7;
+    let w14 = w12 * gamma_dot;
+    let w18 = w16 * psi_dot;
+    let w19 = w5 * w18;
+    let w20 = A::mul_add(w7, w14, w19);
+    let w21 = delta_dot * w20;
+    let w22 = A::mul_sub(w8, delta_ddot, w21);
+    let w23 = w5 * gamma_dot;
+    let w26 = w12 * psi_ddot;
+    let w27 = A::mul_add(psi_dot, w23, w26);
+    let w28 = w22 - w27;
+    let w32 = w7 * psi_dot;
+    let w34 = w16 * delta_ddot;
+    let w35 = A::mul_add(delta_dot, w32, w34);
+    let w36 = gamma_ddot - w35;
+    let w37 = w30 * w36;
+    let w38 = A::mul_add(w3, w28, w37);
+    let w40 = A::neg_mul_add(w16, delta_dot, gamma_dot);
+    let w43 = w12 * psi_dot;
+    let w44 = A::mul_sub(w8, delta_dot, w43);
+    let w45 = w30 * w44;
+    let w46 = A::mul_sub(w3, w40, w45);
+    let w49 = A::mul_add(w46, qd0, w38);
+    let w53 = w30 * w28;
+    let w54 = A::mul_sub(w3, w36, w53);
+    let w56 = w30 * w40;
+    let w57 = A::mul_add(w3, w44, w56);
+    let w59 = A::neg_mul_add(w57, qd0, w54);
+    let w60 = I1_yz * w59;
+    let w61 = A::mul_add(I1_xz, w49, w60);
+    let w64 = w12 * w18;
+    let w65 = A::mul_sub(w7, w23, w64);
+    let w67 = w12 * w7;
+    let w68 = w67 * delta_ddot;
+    let w69 = A::mul_add(delta_dot, w65, w68);
+    let w71 = psi_dot * w14;
+    let w72 = A::mul_sub(w5, psi_ddot, w71);
+    let w73 = w69 + w72;
+    let w75 = A::mul_add(I1_zz, w73, w61);
+    let w79 = I1_yy * w46;
+    let w80 = A::mul_add(I1_xy, w57, w79);
+    let w82 = w5 * psi_dot;
+    let w83 = A::mul_add(w67, delta_dot, w82);
+    let w84 = w83 + qd0;
+    let w86 = A::mul_add(I1_yz, w84, w80);
+    let w90 = I1_xy * w46;
+    let w91 = A::mul_add(I1_xx, w57, w90);
+    let w93 = A::mul_add(I1_xz, w84, w91);
+    let w94 = w46 * w93;
+    let w95 = A::mul_sub(w57, w86, w94);
+    let w96 = w75 + w95;
+    let (w107, w100) = eomgen_core::trig::sin_cos(delta);
+    let w101 = w100 * w7;
+    let w105 = w16 * a_a_x;
+    let w106 = A::mul_sub(w101, a_a_y, w105);
+    let w108 = w107 * w7;
+    let w111 = a_a_z + g;
+    let w113 = A::mul_add(w108, w111, w106);
+    let w117 = w28 * d_b_z;
+    let w118 = A::mul_sub(w73, d_b_x, w117);
+    let w119 = w113 + w118;
+    let w122 = w83 * d_b_y;
+    let w123 = A::mul_sub(w40, d_b_z, w122);
+    let w126 = w40 * d_b_x;
+    let w127 = A::mul_sub(w44, d_b_y, w126);
+    let w128 = w44 * w127;
+    let w129 = A::mul_sub(w83, w123, w128);
+    let w130 = w119 + w129;
+    let w134 = w100 * w16;
+    let w136 = w107 * w12;
+    let w137 = A::mul_add(w134, w5, w136);
+    let w138 = w137 * a_a_y;
+    let w139 = A::mul_add(w8, a_a_x, w138);
+    let w140 = w107 * w16;
+    let w142 = w100 * w12;
+    let w143 = A::mul_sub(w140, w5, w142);
+    let w145 = A::mul_add(w143, w111, w139);
+    let w147 = w73 * d_b_y;
+    let w148 = A::mul_sub(w36, d_b_z, w147);
+    let w149 = w145 + w148;
+    let w152 = w44 * d_b_z;
+    let w153 = A::mul_sub(w83, d_b_x, w152);
+    let w154 = w83 * w153;
+    let w155 = A::mul_sub(w40, w127, w154);
+    let w156 = w149 + w155;
+    let w157 = w30 * w156;
+    let w158 = A::mul_sub(w3, w130, w157);
+    let w161 = w49 * d_c_z;
+    let w162 = A::mul_sub(w73, d_c_x, w161);
+    let w163 = w158 + w162;
+    let w166 = w84 * d_c_y;
+    let w167 = A::mul_sub(w46, d_c_z, w166);
+    let w170 = w46 * d_c_x;
+    let w171 = A::mul_sub(w57, d_c_y, w170);
+    let w172 = w57 * w171;
+    let w173 = A::mul_sub(w84, w167, w172);
+    let w174 = w163 + w173;
+    let w175 = m1 * w174;
+    let w178 = w30 * w130;
+    let w179 = A::mul_add(w3, w156, w178);
+    let w181 = w73 * d_c_y;
+    let w182 = A::mul_sub(w59, d_c_z, w181);
+    let w183 = w179 + w182;
+    let w186 = w57 * d_c_z;
+    let w187 = A::mul_sub(w84, d_c_x, w186);
+    let w188 = w84 * w187;
+    let w189 = A::mul_sub(w46, w171, w188);
+    let w190 = w183 + w189;
+    let w191 = m1 * w190;
+    let w192 = d_c_y * w191;
+    let w193 = A::mul_sub(d_c_x, w175, w192);
+    let w194 = w96 + w193;
+    let (w196, w200) = eomgen_core::trig::sin_cos(q3);
+    let w202 = w196 * w73;
+    let w203 = A::mul_add(w200, w59, w202);
+    let w205 = w196 * w46;
+    let w206 = A::mul_sub(w200, w84, w205);
+    let w209 = A::mul_add(w206, qd3, w203);
+    let w210 = IR2_yy * w209;
+    let w211 = A::mul_add(IR2_xy, w49, w210);
+    let w214 = w196 * w59;
+    let w215 = A::mul_sub(w200, w73, w214);
+    let w217 = w196 * w84;
+    let w218 = A::mul_add(w200, w46, w217);
+    let w220 = A::neg_mul_add(w218, qd3, w215);
+    let w222 = A::mul_add(IR2_yz, w220, w211);
+    let w224 = w57 + qd3;
+    let w226 = IR2_xy * w218;
+    let w227 = A::mul_add(IR2_xx, w224, w226);
+    let w230 = A::mul_add(IR2_xz, w206, w227);
+    let w233 = IR2_yz * w218;
+    let w234 = A::mul_add(IR2_xz, w224, w233);
+    let w237 = A::mul_add(IR2_zz, w206, w234);
+    let w238 = w224 * w237;
+    let w239 = A::mul_sub(w206, w230, w238);
+    let w240 = w222 + w239;
+    let w245 = w220 * d_f_y;
+    let w246 = A::mul_sub(w209, d_f_z, w245);
+    let w247 = w179 + w246;
+    let w250 = w218 * d_f_x;
+    let w251 = A::mul_sub(w224, d_f_y, w250);
+    let w254 = w224 * d_f_z;
+    let w255 = A::mul_sub(w206, d_f_x, w254);
+    let w256 = w206 * w255;
+    let w257 = A::mul_sub(w218, w251, w256);
+    let w258 = w247 + w257;
+    let w259 = mR2 * w258;
+    let w264 = w107 * w5;
+    let w265 = A::mul_sub(w134, w12, w264);
+    let w266 = w265 * a_a_y;
+    let w267 = A::mul_add(w67, a_a_x, w266);
+    let w269 = w100 * w5;
+    let w270 = A::mul_add(w140, w12, w269);
+    let w272 = A::mul_add(w270, w111, w267);
+    let w274 = w36 * d_b_x;
+    let w275 = A::mul_sub(w28, d_b_y, w274);
+    let w276 = w272 + w275;
+    let w278 = w40 * w123;
+    let w279 = A::mul_sub(w44, w153, w278);
+    let w280 = w276 + w279;
+    let w282 = w196 * w158;
+    let w283 = A::mul_sub(w200, w280, w282);
+    let w285 = w209 * d_f_x;
+    let w286 = A::mul_sub(w49, d_f_y, w285);
+    let w287 = w283 + w286;
+    let w290 = w206 * d_f_y;
+    let w291 = A::mul_sub(w218, d_f_z, w290);
+    let w292 = w218 * w291;
+    let w293 = A::mul_sub(w224, w255, w292);
+    let w294 = w287 + w293;
+    let w295 = mR2 * w294;
+    let w296 = d_f_x * w295;
+    let w297 = A::mul_sub(d_f_z, w259, w296);
+    let w298 = w240 + w297;
+    let w299 = d_f_x * d_f_y;
+    let w301 = A::neg_mul_add(mR2, w299, IR2_xy);
+    let w304 = IR2_xy * w209;
+    let w305 = A::mul_add(IR2_xx, w49, w304);
+    let w307 = A::mul_add(IR2_xz, w220, w305);
+    let w310 = IR2_yy * w218;
+    let w311 = A::mul_add(IR2_xy, w224, w310);
+    let w313 = A::mul_add(IR2_yz, w206, w311);
+    let w314 = w206 * w313;
+    let w315 = A::mul_sub(w218, w237, w314);
+    let w316 = w307 + w315;
+    let w319 = w196 * w280;
+    let w320 = A::mul_add(w200, w158, w319);
+    let w322 = w49 * d_f_z;
+    let w323 = A::mul_sub(w220, d_f_x, w322);
+    let w324 = w320 + w323;
+    let w326 = w224 * w251;
+    let w327 = A::mul_sub(w206, w291, w326);
+    let w328 = w324 + w327;
+    let w329 = mR2 * w328;
+    let w330 = d_f_z * w329;
+    let w331 = A::mul_sub(d_f_y, w295, w330);
+    let w332 = w316 + w331;
+    let w333 = xi3 - w332;
+    let w334 = d_f_x * d_f_x;
+    let w335 = d_f_y * d_f_y;
+    let w336 = w334 + w335;
+    let w337 = d_f_z * d_f_z;
+    let w338 = w336 + w337;
+    let w339 = w338 - w334;
+    let w341 = A::mul_add(mR2, w339, IR2_xx);
+    let w342 = w333 / w341;
+    let w344 = A::mul_add(w301, w342, w298);
+    let w347 = IR2_yz * w209;
+    let w348 = A::mul_add(IR2_xz, w49, w347);
+    let w350 = A::mul_add(IR2_zz, w220, w348);
+    let w352 = w218 * w230;
+    let w353 = A::mul_sub(w224, w313, w352);
+    let w354 = w350 + w353;
+    let w356 = d_f_y * w259;
+    let w357 = A::mul_sub(d_f_x, w329, w356);
+    let w358 = w354 + w357;
+    let w359 = d_f_x * d_f_z;
+    let w361 = A::neg_mul_add(mR2, w359, IR2_xz);
+    let w363 = A::mul_add(w361, w342, w358);
+    let w364 = w200 * w363;
+    let w365 = A::mul_add(w196, w344, w364);
+    let w366 = w194 + w365;
+    let (w368, w372) = eomgen_core::trig::sin_cos(q2);
+    let w374 = w368 * w73;
+    let w375 = A::mul_add(w372, w59, w374);
+    let w377 = w368 * w46;
+    let w378 = A::mul_sub(w372, w84, w377);
+    let w381 = A::mul_add(w378, qd2, w375);
+    let w382 = I2_yy * w381;
+    let w383 = A::mul_add(I2_xy, w49, w382);
+    let w386 = w368 * w59;
+    let w387 = A::mul_sub(w372, w73, w386);
+    let w389 = w368 * w84;
+    let w390 = A::mul_add(w372, w46, w389);
+    let w392 = A::neg_mul_add(w390, qd2, w387);
+    let w394 = A::mul_add(I2_yz, w392, w383);
+    let w396 = w57 + qd2;
+    let w398 = I2_xy * w390;
+    let w399 = A::mul_add(I2_xx, w396, w398);
+    let w402 = A::mul_add(I2_xz, w378, w399);
+    let w405 = I2_yz * w390;
+    let w406 = A::mul_add(I2_xz, w396, w405);
+    let w409 = A::mul_add(I2_zz, w378, w406);
+    let w410 = w396 * w409;
+    let w411 = A::mul_sub(w378, w402, w410);
+    let w412 = w394 + w411;
+    let w417 = w392 * d_d_y;
+    let w418 = A::mul_sub(w381, d_d_z, w417);
+    let w419 = w179 + w418;
+    let w422 = w390 * d_d_x;
+    let w423 = A::mul_sub(w396, d_d_y, w422);
+    let w426 = w396 * d_d_z;
+    let w427 = A::mul_sub(w378, d_d_x, w426);
+    let w428 = w378 * w427;
+    let w429 = A::mul_sub(w390, w423, w428);
+    let w430 = w419 + w429;
+    let w431 = m2 * w430;
+    let w434 = w368 * w158;
+    let w435 = A::mul_sub(w372, w280, w434);
+    let w437 = w381 * d_d_x;
+    let w438 = A::mul_sub(w49, d_d_y, w437);
+    let w439 = w435 + w438;
+    let w442 = w378 * d_d_y;
+    let w443 = A::mul_sub(w390, d_d_z, w442);
+    let w444 = w390 * w443;
+    let w445 = A::mul_sub(w396, w427, w444);
+    let w446 = w439 + w445;
+    let w447 = m2 * w446;
+    let w448 = d_d_x * w447;
+    let w449 = A::mul_sub(d_d_z, w431, w448);
+    let w450 = w412 + w449;
+    let w451 = d_d_x * d_d_y;
+    let w453 = A::neg_mul_add(m2, w451, I2_xy);
+    let w456 = I2_xy * w381;
+    let w457 = A::mul_add(I2_xx, w49, w456);
+    let w459 = A::mul_add(I2_xz, w392, w457);
+    let w462 = I2_yy * w390;
+    let w463 = A::mul_add(I2_xy, w396, w462);
+    let w465 = A::mul_add(I2_yz, w378, w463);
+    let w466 = w378 * w465;
+    let w467 = A::mul_sub(w390, w409, w466);
+    let w468 = w459 + w467;
+    let w471 = w368 * w280;
+    let w472 = A::mul_add(w372, w158, w471);
+    let w474 = w49 * d_d_z;
+    let w475 = A::mul_sub(w392, d_d_x, w474);
+    let w476 = w472 + w475;
+    let w478 = w396 * w423;
+    let w479 = A::mul_sub(w378, w443, w478);
+    let w480 = w476 + w479;
+    let w481 = m2 * w480;
+    let w482 = d_d_z * w481;
+    let w483 = A::mul_sub(d_d_y, w447, w482);
+    let w484 = w468 + w483;
+    let w485 = xi2 - w484;
+    let w486 = d_d_x * d_d_x;
+    let w487 = d_d_y * d_d_y;
+    let w488 = w486 + w487;
+    let w489 = d_d_z * d_d_z;
+    let w490 = w488 + w489;
+    let w491 = w490 - w486;
+    let w493 = A::mul_add(m2, w491, I2_xx);
+    let w494 = w485 / w493;
+    let w496 = A::mul_add(w453, w494, w450);
+    let w499 = I2_yz * w381;
+    let w500 = A::mul_add(I2_xz, w49, w499);
+    let w502 = A::mul_add(I2_zz, w392, w500);
+    let w504 = w390 * w402;
+    let w505 = A::mul_sub(w396, w465, w504);
+    let w506 = w502 + w505;
+    let w508 = d_d_y * w431;
+    let w509 = A::mul_sub(d_d_x, w481, w508);
+    let w510 = w506 + w509;
+    let w511 = d_d_x * d_d_z;
+    let w513 = A::neg_mul_add(m2, w511, I2_xz);
+    let w515 = A::mul_add(w513, w494, w510);
+    let w516 = w372 * w515;
+    let w517 = A::mul_add(w368, w496, w516);
+    let w518 = w366 + w517;
+    let w519 = xi0 - w518;
+    let w520 = d_c_x * d_c_x;
+    let w521 = d_c_y * d_c_y;
+    let w522 = w520 + w521;
+    let w524 = A::mul_add(m1, w522, I1_zz);
+    let w525 = w338 - w335;
+    let w527 = A::mul_add(mR2, w525, IR2_yy);
+    let w528 = w301 * w301;
+    let w529 = w528 / w341;
+    let w530 = w527 - w529;
+    let w532 = d_f_y * d_f_z;
+    let w534 = A::neg_mul_add(mR2, w532, IR2_yz);
+    let w535 = w301 * w361;
+    let w536 = w535 / w341;
+    let w537 = w534 - w536;
+    let w538 = w200 * w537;
+    let w539 = A::mul_add(w196, w530, w538);
+    let w543 = A::mul_add(mR2, w336, IR2_zz);
+    let w544 = w361 * w361;
+    let w545 = w544 / w341;
+    let w546 = w543 - w545;
+    let w547 = w200 * w546;
+    let w548 = A::mul_add(w196, w537, w547);
+    let w549 = w548 * w200;
+    let w550 = A::mul_add(w539, w196, w549);
+    let w551 = w524 + w550;
+    let w552 = w490 - w487;
+    let w554 = A::mul_add(m2, w552, I2_yy);
+    let w555 = w453 * w453;
+    let w556 = w555 / w493;
+    let w557 = w554 - w556;
+    let w559 = d_d_y * d_d_z;
+    let w561 = A::neg_mul_add(m2, w559, I2_yz);
+    let w562 = w453 * w513;
+    let w563 = w562 / w493;
+    let w564 = w561 - w563;
+    let w565 = w372 * w564;
+    let w566 = A::mul_add(w368, w557, w565);
+    let w570 = A::mul_add(m2, w488, I2_zz);
+    let w571 = w513 * w513;
+    let w572 = w571 / w493;
+    let w573 = w570 - w572;
+    let w574 = w372 * w573;
+    let w575 = A::mul_add(w368, w564, w574);
+    let w576 = w575 * w372;
+    let w577 = A::mul_add(w566, w368, w576);
+    let w578 = w551 + w577;
+    let w579 = w519 / w578;
+    let (w585, w583) = eomgen_core::trig::sin_cos(q1);
+    let w586 = w585 * w36;
+    let w587 = A::mul_add(w583, w28, w586);
+    let w589 = w585 * w44;
+    let w590 = A::mul_sub(w583, w40, w589);
+    let w593 = A::mul_add(w590, qd1, w587);
+    let w597 = w585 * w28;
+    let w598 = A::mul_sub(w583, w36, w597);
+    let w600 = w585 * w40;
+    let w601 = A::mul_add(w583, w44, w600);
+    let w603 = A::neg_mul_add(w601, qd1, w598);
+    let w604 = IR1_yz * w603;
+    let w605 = A::mul_add(IR1_xz, w593, w604);
+    let w608 = A::mul_add(IR1_zz, w73, w605);
+    let w612 = IR1_yy * w590;
+    let w613 = A::mul_add(IR1_xy, w601, w612);
+    let w614 = w83 + qd1;
+    let w616 = A::mul_add(IR1_yz, w614, w613);
+    let w620 = IR1_xy * w590;
+    let w621 = A::mul_add(IR1_xx, w601, w620);
+    let w623 = A::mul_add(IR1_xz, w614, w621);
+    let w624 = w590 * w623;
+    let w625 = A::mul_sub(w601, w616, w624);
+    let w626 = w608 + w625;
+    let w630 = w585 * w156;
+    let w631 = A::mul_sub(w583, w130, w630);
+    let w634 = w593 * d_e_z;
+    let w635 = A::mul_sub(w73, d_e_x, w634);
+    let w636 = w631 + w635;
+    let w639 = w614 * d_e_y;
+    let w640 = A::mul_sub(w590, d_e_z, w639);
+    let w643 = w590 * d_e_x;
+    let w644 = A::mul_sub(w601, d_e_y, w643);
+    let w645 = w601 * w644;
+    let w646 = A::mul_sub(w614, w640, w645);
+    let w647 = w636 + w646;
+    let w648 = mR1 * w647;
+    let w651 = w585 * w130;
+    let w652 = A::mul_add(w583, w156, w651);
+    let w654 = w73 * d_e_y;
+    let w655 = A::mul_sub(w603, d_e_z, w654);
+    let w656 = w652 + w655;
+    let w659 = w601 * d_e_z;
+    let w660 = A::mul_sub(w614, d_e_x, w659);
+    let w661 = w614 * w660;
+    let w662 = A::mul_sub(w590, w644, w661);
+    let w663 = w656 + w662;
+    let w664 = mR1 * w663;
+    let w665 = d_e_y * w664;
+    let w666 = A::mul_sub(d_e_x, w648, w665);
+    let w667 = w626 + w666;
+    let w668 = xi1 - w667;
+    let w669 = d_e_x * d_e_x;
+    let w670 = d_e_y * d_e_y;
+    let w671 = w669 + w670;
+    let w673 = A::mul_add(mR1, w671, IR1_zz);
+    let w674 = w668 / w673;
+    let w675 = w368 * w579;
+    let w677 = w372 * w579;
+    let w678 = w513 * w677;
+    let w679 = A::mul_add(w453, w675, w678);
+    let w680 = w485 - w679;
+    let w681 = w680 / w493;
+    let w682 = w196 * w579;
+    let w684 = w200 * w579;
+    let w685 = w361 * w684;
+    let w686 = A::mul_add(w301, w682, w685);
+    let w687 = w333 - w686;
+    let w688 = w687 / w341;
+    *qdd = [w579, w674, w681, w688];
+}
 /// The model with its parameters, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Gimbal {
@@ -4076,5 +4633,16 @@ impl EmittedModel<DOF> for Gimbal {
         df_dbase: &mut [[f64; 15]; DOF],
     ) {
         derivatives(&self.params, q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
+    }
+    const HAS_FORWARD_DYNAMICS: bool = true;
+    fn forward_dynamics(
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        base: &BaseMotion,
+        xi: &[f64; DOF],
+        qdd: &mut [f64; DOF],
+    ) {
+        forward_dynamics(&self.params, q, qd, base, xi, qdd)
     }
 }

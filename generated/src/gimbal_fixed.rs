@@ -4,11 +4,13 @@
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
 //! code without allocation; [`GimbalFixed`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //! [`derivatives`]: their exact first derivatives (the model's file says `derivatives = true`).
+//! [`forward_dynamics`]: `q̈` from `Ξ` directly, by the articulated-body algorithm (fewer operations than `J` + `f` and a Cholesky solve).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 517 (CasADi: 519), of which 310 in 155 multiply-adds
 //! - `energies`: 355 (CasADi: 357), of which 216 in 108 multiply-adds
 //! - `derivatives`: 2506 (CasADi: 2651), of which 1666 in 833 multiply-adds
+//! - `forward_dynamics`: 535 (CasADi: 537), of which 318 in 159 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::Fused;
@@ -3307,6 +3309,440 @@ fn derivatives_with<A: MulAdd>(
         ],
     ];
 }
+/// The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md). Runs [`forward_dynamics_fma`] where the CPU has FMA and AVX2, else [`forward_dynamics_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn forward_dynamics(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_core::fused::fma_enabled() {
+        return unsafe { forward_dynamics_fma(q, qd, base, xi, qdd) };
+    }
+    forward_dynamics_portable(q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn forward_dynamics_portable(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Unfused>(q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn forward_dynamics_fma(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
+}
+#[inline(always)]
+fn forward_dynamics_with<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    let [q0, q1, q2, q3] = *q;
+    let [qd0, qd1, qd2, qd3] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let [xi0, xi1, xi2, xi3] = *xi;
+    let (w30, w3) = eomgen_core::trig::sin_cos(q0);
+    let (w12, w5) = eomgen_core::trig::sin_cos(gamma);
+    let (w16, w7) = eomgen_core::trig::sin_cos(psi);
+    let w8 = w5 * w7;
+    let w14 = w12 * gamma_dot;
+    let w18 = w16 * psi_dot;
+    let w19 = w5 * w18;
+    let w20 = A::mul_add(w7, w14, w19);
+    let w21 = delta_dot * w20;
+    let w22 = A::mul_sub(w8, delta_ddot, w21);
+    let w23 = w5 * gamma_dot;
+    let w26 = w12 * psi_ddot;
+    let w27 = A::mul_add(psi_dot, w23, w26);
+    let w28 = w22 - w27;
+    let w32 = w7 * psi_dot;
+    let w34 = w16 * delta_ddot;
+    let w35 = A::mul_add(delta_dot, w32, w34);
+    let w36 = gamma_ddot - w35;
+    let w37 = w30 * w36;
+    let w38 = A::mul_add(w3, w28, w37);
+    let w40 = A::neg_mul_add(w16, delta_dot, gamma_dot);
+    let w43 = w12 * psi_dot;
+    let w44 = A::mul_sub(w8, delta_dot, w43);
+    let w45 = w30 * w44;
+    let w46 = A::mul_sub(w3, w40, w45);
+    let w49 = A::mul_add(w46, qd0, w38);
+    let w53 = w30 * w28;
+    let w54 = A::mul_sub(w3, w36, w53);
+    let w56 = w30 * w40;
+    let w57 = A::mul_add(w3, w44, w56);
+    let w59 = A::neg_mul_add(w57, qd0, w54);
+    let w60 = 0.0002 * w59;
+    let w61 = A::mul_add(-0.0003, w49, w60);
+    let w64 = w12 * w18;
+    let w65 = A::mul_sub(w7, w23, w64);
+    let w67 = w12 * w7;
+    let w68 = w67 * delta_ddot;
+    let w69 = A::mul_add(delta_dot, w65, w68);
+    let w71 = psi_dot * w14;
+    let w72 = A::mul_sub(w5, psi_ddot, w71);
+    let w73 = w69 + w72;
+    let w75 = A::mul_add(0.015, w73, w61);
+    let w79 = 0.01 * w46;
+    let w80 = A::mul_add(0.0004, w57, w79);
+    let w82 = w5 * psi_dot;
+    let w83 = A::mul_add(w67, delta_dot, w82);
+    let w84 = w83 + qd0;
+    let w86 = A::mul_add(0.0002, w84, w80);
+    let w90 = 0.0004 * w46;
+    let w91 = A::mul_add(0.012, w57, w90);
+    let w93 = A::mul_add(-0.0003, w84, w91);
+    let w94 = w46 * w93;
+    let w95 = A::mul_sub(w57, w86, w94);
+    let w96 = w75 + w95;
+    let (w106, w99) = eomgen_core::trig::sin_cos(delta);
+    let w100 = w99 * w7;
+    let w104 = w16 * a_a_x;
+    let w105 = A::mul_sub(w100, a_a_y, w104);
+    let w107 = w106 * w7;
+    let w110 = a_a_z + 9.81;
+    let w112 = A::mul_add(w107, w110, w105);
+    let w116 = 0.15 * w28;
+    let w117 = A::mul_sub(0.02, w73, w116);
+    let w118 = w112 + w117;
+    let w121 = -0.01 * w83;
+    let w122 = A::mul_sub(0.15, w40, w121);
+    let w125 = 0.02 * w40;
+    let w126 = A::mul_sub(-0.01, w44, w125);
+    let w127 = w44 * w126;
+    let w128 = A::mul_sub(w83, w122, w127);
+    let w129 = w118 + w128;
+    let w133 = w99 * w16;
+    let w135 = w106 * w12;
+    let w136 = A::mul_add(w133, w5, w135);
+    let w137 = w136 * a_a_y;
+    let w138 = A::mul_add(w8, a_a_x, w137);
+    let w139 = w106 * w16;
+    let w141 = w99 * w12;
+    let w142 = A::mul_sub(w139, w5, w141);
+    let w144 = A::mul_add(w142, w110, w138);
+    let w146 = -0.01 * w73;
+    let w147 = A::mul_sub(0.15, w36, w146);
+    let w148 = w144 + w147;
+    let w151 = 0.15 * w44;
+    let w152 = A::mul_sub(0.02, w83, w151);
+    let w153 = w83 * w152;
+    let w154 = A::mul_sub(w40, w126, w153);
+    let w155 = w148 + w154;
+    let w156 = w30 * w155;
+    let w157 = A::mul_sub(w3, w129, w156);
+    let w161 = 0.045 * w49;
+    let w162 = A::mul_sub(0.004, w73, w161);
+    let w163 = w157 + w162;
+    let w166 = -0.003 * w84;
+    let w167 = A::mul_sub(0.045, w46, w166);
+    let w170 = 0.004 * w46;
+    let w171 = A::mul_sub(-0.003, w57, w170);
+    let w172 = w57 * w171;
+    let w173 = A::mul_sub(w84, w167, w172);
+    let w174 = w163 + w173;
+    let w178 = w30 * w129;
+    let w179 = A::mul_add(w3, w155, w178);
+    let w181 = -0.003 * w73;
+    let w182 = A::mul_sub(0.045, w59, w181);
+    let w183 = w179 + w182;
+    let w186 = 0.045 * w57;
+    let w187 = A::mul_sub(0.004, w84, w186);
+    let w188 = w84 * w187;
+    let w189 = A::mul_sub(w46, w171, w188);
+    let w190 = w183 + w189;
+    let w191 = -0.0036 * w190;
+    let w192 = A::mul_sub(0.0048, w174, w191);
+    let w193 = w96 + w192;
+    let (w195, w199) = eomgen_core::trig::sin_cos(q3);
+    let w201 = w195 * w73;
+    let w202 = A::mul_add(w199, w59, w201);
+    let w204 = w195 * w46;
+    let w205 = A::mul_sub(w199, w84, w204);
+    let w208 = A::mul_add(w205, qd3, w202);
+    let w209 = 1.3e-5 * w208;
+    let w210 = A::mul_add(1e-7, w49, w209);
+    let w213 = w195 * w59;
+    let w214 = A::mul_sub(w199, w73, w213);
+    let w216 = w195 * w84;
+    let w217 = A::mul_add(w199, w46, w216);
+    let w219 = A::neg_mul_add(w217, qd3, w214);
+    let w221 = A::mul_add(-1e-7, w219, w210);
+    let w223 = w57 + qd3;
+    let w225 = 1e-7 * w217;
+    let w226 = A::mul_add(2.2e-5, w223, w225);
+    let w229 = A::mul_add(2e-7, w205, w226);
+    let w232 = -1e-7 * w217;
+    let w233 = A::mul_add(2e-7, w223, w232);
+    let w235 = A::mul_add(1.3e-5, w205, w233);
+    let w236 = w223 * w235;
+    let w237 = A::mul_sub(w205, w229, w236);
+    let w238 = w221 + w237;
+    let w243 = 0.0003 * w219;
+    let w244 = A::mul_sub(-0.0002, w208, w243);
+    let w245 = w179 + w244;
+    let w248 = 0.07 * w217;
+    let w249 = A::mul_sub(0.0003, w223, w248);
+    let w252 = -0.0002 * w223;
+    let w253 = A::mul_sub(0.07, w205, w252);
+    let w254 = w205 * w253;
+    let w255 = A::mul_sub(w217, w249, w254);
+    let w256 = w245 + w255;
+    let w262 = w106 * w5;
+    let w263 = A::mul_sub(w133, w12, w262);
+    let w264 = w263 * a_a_y;
+    let w265 = A::mul_add(w67, a_a_x, w264);
+    let w267 = w99 * w5;
+    let w268 = A::mul_add(w139, w12, w267);
+    let w270 = A::mul_add(w268, w110, w265);
+    let w272 = 0.02 * w36;
+    let w273 = A::mul_sub(-0.01, w28, w272);
+    let w274 = w270 + w273;
+    let w276 = w40 * w122;
+    let w277 = A::mul_sub(w44, w152, w276);
+    let w278 = w274 + w277;
+    let w280 = w195 * w157;
+    let w281 = A::mul_sub(w199, w278, w280);
+    let w283 = 0.07 * w208;
+    let w284 = A::mul_sub(0.0003, w49, w283);
+    let w285 = w281 + w284;
+    let w288 = 0.0003 * w205;
+    let w289 = A::mul_sub(-0.0002, w217, w288);
+    let w290 = w217 * w289;
+    let w291 = A::mul_sub(w223, w253, w290);
+    let w292 = w285 + w291;
+    let w293 = 0.008400000000000001 * w292;
+    let w294 = A::mul_sub(-2.4e-5, w256, w293);
+    let w295 = w238 + w294;
+    let w299 = 1e-7 * w208;
+    let w300 = A::mul_add(2.2e-5, w49, w299);
+    let w302 = A::mul_add(2e-7, w219, w300);
+    let w305 = 1.3e-5 * w217;
+    let w306 = A::mul_add(1e-7, w223, w305);
+    let w308 = A::mul_add(-1e-7, w205, w306);
+    let w309 = w205 * w308;
+    let w310 = A::mul_sub(w217, w235, w309);
+    let w311 = w302 + w310;
+    let w315 = w195 * w278;
+    let w316 = A::mul_add(w199, w157, w315);
+    let w318 = -0.0002 * w49;
+    let w319 = A::mul_sub(0.07, w219, w318);
+    let w320 = w316 + w319;
+    let w322 = w223 * w249;
+    let w323 = A::mul_sub(w205, w289, w322);
+    let w324 = w320 + w323;
+    let w325 = -2.4e-5 * w324;
+    let w326 = A::mul_sub(3.5999999999999994e-5, w292, w325);
+    let w327 = w311 + w326;
+    let w328 = xi3 - w327;
+    let w330 = A::mul_add(-0.10992205526989947, w328, w295);
+    let w333 = -1e-7 * w208;
+    let w334 = A::mul_add(2e-7, w49, w333);
+    let w336 = A::mul_add(1.3e-5, w219, w334);
+    let w338 = w217 * w229;
+    let w339 = A::mul_sub(w223, w308, w338);
+    let w340 = w336 + w339;
+    let w342 = 3.5999999999999994e-5 * w256;
+    let w343 = A::mul_sub(0.008400000000000001, w324, w342);
+    let w344 = w340 + w343;
+    let w347 = A::mul_add(0.08539399335016985, w328, w344);
+    let w348 = w199 * w347;
+    let w349 = A::mul_add(w195, w330, w348);
+    let w350 = w193 + w349;
+    let (w352, w356) = eomgen_core::trig::sin_cos(q2);
+    let w358 = w352 * w73;
+    let w359 = A::mul_add(w356, w59, w358);
+    let w361 = w352 * w46;
+    let w362 = A::mul_sub(w356, w84, w361);
+    let w365 = A::mul_add(w362, qd2, w359);
+    let w366 = 0.003 * w365;
+    let w367 = A::mul_add(-0.00015, w49, w366);
+    let w370 = w352 * w59;
+    let w371 = A::mul_sub(w356, w73, w370);
+    let w373 = w352 * w84;
+    let w374 = A::mul_add(w356, w46, w373);
+    let w376 = A::neg_mul_add(w374, qd2, w371);
+    let w378 = A::mul_add(0.00025, w376, w367);
+    let w379 = w57 + qd2;
+    let w381 = -0.00015 * w374;
+    let w382 = A::mul_add(0.004, w379, w381);
+    let w385 = A::mul_add(0.0001, w362, w382);
+    let w388 = 0.00025 * w374;
+    let w389 = A::mul_add(0.0001, w379, w388);
+    let w392 = A::mul_add(0.005, w362, w389);
+    let w393 = w379 * w392;
+    let w394 = A::mul_sub(w362, w385, w393);
+    let w395 = w378 + w394;
+    let w399 = 0.012 * w376;
+    let w400 = A::mul_sub(-0.004, w365, w399);
+    let w401 = w179 + w400;
+    let w404 = 0.002 * w374;
+    let w405 = A::mul_sub(0.012, w379, w404);
+    let w408 = -0.004 * w379;
+    let w409 = A::mul_sub(0.002, w362, w408);
+    let w410 = w362 * w409;
+    let w411 = A::mul_sub(w374, w405, w410);
+    let w412 = w401 + w411;
+    let w416 = w352 * w157;
+    let w417 = A::mul_sub(w356, w278, w416);
+    let w419 = 0.002 * w365;
+    let w420 = A::mul_sub(0.012, w49, w419);
+    let w421 = w417 + w420;
+    let w424 = 0.012 * w362;
+    let w425 = A::mul_sub(-0.004, w374, w424);
+    let w426 = w374 * w425;
+    let w427 = A::mul_sub(w379, w409, w426);
+    let w428 = w421 + w427;
+    let w429 = 0.0016 * w428;
+    let w430 = A::mul_sub(-0.0032, w412, w429);
+    let w431 = w395 + w430;
+    let w435 = -0.00015 * w365;
+    let w436 = A::mul_add(0.004, w49, w435);
+    let w438 = A::mul_add(0.0001, w376, w436);
+    let w441 = 0.003 * w374;
+    let w442 = A::mul_add(-0.00015, w379, w441);
+    let w444 = A::mul_add(0.00025, w362, w442);
+    let w445 = w362 * w444;
+    let w446 = A::mul_sub(w374, w392, w445);
+    let w447 = w438 + w446;
+    let w451 = w352 * w278;
+    let w452 = A::mul_add(w356, w157, w451);
+    let w454 = -0.004 * w49;
+    let w455 = A::mul_sub(0.002, w376, w454);
+    let w456 = w452 + w455;
+    let w458 = w379 * w405;
+    let w459 = A::mul_sub(w362, w425, w458);
+    let w460 = w456 + w459;
+    let w461 = -0.0032 * w460;
+    let w462 = A::mul_sub(0.009600000000000001, w428, w461);
+    let w463 = w447 + w462;
+    let w464 = xi2 - w463;
+    let w466 = A::mul_add(-0.04098837209302326, w464, w431);
+    let w469 = 0.00025 * w365;
+    let w470 = A::mul_add(0.0001, w49, w469);
+    let w472 = A::mul_add(0.005, w376, w470);
+    let w474 = w374 * w385;
+    let w475 = A::mul_sub(w379, w444, w474);
+    let w476 = w472 + w475;
+    let w478 = 0.009600000000000001 * w412;
+    let w479 = A::mul_sub(0.0016, w460, w478);
+    let w480 = w476 + w479;
+    let w483 = A::mul_add(0.025775193798449617, w464, w480);
+    let w484 = w356 * w483;
+    let w485 = A::mul_add(w352, w466, w484);
+    let w486 = w350 + w485;
+    let w487 = xi0 - w486;
+    let w492 = 1.1385346390741102e-7 * w199;
+    let w493 = A::mul_add(0.0006007387886262468, w195, w492);
+    let w497 = 0.0006008502592925017 * w199;
+    let w498 = A::mul_add(1.1385346390741102e-7, w195, w497);
+    let w499 = w498 * w199;
+    let w500 = A::mul_add(w493, w195, w499);
+    let w501 = 0.01503 + w500;
+    let w505 = 0.0002927611627906977 * w356;
+    let w506 = A::mul_add(0.0030090647674418606, w352, w505);
+    let w510 = 0.005115657519379846 * w356;
+    let w511 = A::mul_add(0.0002927611627906977, w352, w510);
+    let w512 = w511 * w356;
+    let w513 = A::mul_add(w506, w352, w512);
+    let w514 = w501 + w513;
+    let w515 = w487 / w514;
+    let (w520, w518) = eomgen_core::trig::sin_cos(q1);
+    let w521 = w520 * w36;
+    let w522 = A::mul_add(w518, w28, w521);
+    let w524 = w520 * w44;
+    let w525 = A::mul_sub(w518, w40, w524);
+    let w528 = A::mul_add(w525, qd1, w522);
+    let w532 = w520 * w28;
+    let w533 = A::mul_sub(w518, w36, w532);
+    let w535 = w520 * w40;
+    let w536 = A::mul_add(w518, w44, w535);
+    let w538 = A::neg_mul_add(w536, qd1, w533);
+    let w539 = 1.5e-7 * w538;
+    let w540 = A::mul_add(-1e-7, w528, w539);
+    let w543 = A::mul_add(2.8e-5, w73, w540);
+    let w546 = 1.6e-5 * w525;
+    let w547 = A::mul_add(2e-7, w536, w546);
+    let w548 = w83 + qd1;
+    let w550 = A::mul_add(1.5e-7, w548, w547);
+    let w553 = 2e-7 * w525;
+    let w554 = A::mul_add(1.6e-5, w536, w553);
+    let w556 = A::mul_add(-1e-7, w548, w554);
+    let w557 = w525 * w556;
+    let w558 = A::mul_sub(w536, w550, w557);
+    let w559 = w543 + w558;
+    let w562 = w520 * w155;
+    let w563 = A::mul_sub(w518, w129, w562);
+    let w567 = -0.06 * w528;
+    let w568 = A::mul_sub(0.0005, w73, w567);
+    let w569 = w563 + w568;
+    let w572 = -0.0004 * w548;
+    let w573 = A::mul_sub(-0.06, w525, w572);
+    let w576 = 0.0005 * w525;
+    let w577 = A::mul_sub(-0.0004, w536, w576);
+    let w578 = w536 * w577;
+    let w579 = A::mul_sub(w548, w573, w578);
+    let w580 = w569 + w579;
+    let w584 = w520 * w129;
+    let w585 = A::mul_add(w518, w155, w584);
+    let w587 = -0.0004 * w73;
+    let w588 = A::mul_sub(-0.06, w538, w587);
+    let w589 = w585 + w588;
+    let w592 = -0.06 * w536;
+    let w593 = A::mul_sub(0.0005, w548, w592);
+    let w594 = w548 * w593;
+    let w595 = A::mul_sub(w525, w577, w594);
+    let w596 = w589 + w595;
+    let w597 = -6e-5 * w596;
+    let w598 = A::mul_sub(7.5e-5, w580, w597);
+    let w599 = w559 + w598;
+    let w600 = xi1 - w599;
+    let w602 = w600 / 2.8061500000000026e-5;
+    let w604 = w352 * w515;
+    let w607 = w356 * w515;
+    let w608 = 0.00010640000000000001 * w607;
+    let w609 = A::mul_add(-0.0001692, w604, w608);
+    let w610 = w464 - w609;
+    let w612 = w610 / 0.004128;
+    let w614 = w195 * w515;
+    let w617 = w199 * w515;
+    let w618 = 1.8800000000000002e-6 * w617;
+    let w619 = A::mul_add(-2.4199999999999997e-6, w614, w618);
+    let w620 = w328 - w619;
+    let w622 = w620 / 2.201560000000001e-5;
+    *qdd = [w515, w602, w612, w622];
+}
 /// The model with every parameter at its default, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct GimbalFixed;
@@ -3347,5 +3783,16 @@ impl EmittedModel<DOF> for GimbalFixed {
         df_dbase: &mut [[f64; 15]; DOF],
     ) {
         derivatives(q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
+    }
+    const HAS_FORWARD_DYNAMICS: bool = true;
+    fn forward_dynamics(
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        base: &BaseMotion,
+        xi: &[f64; DOF],
+        qdd: &mut [f64; DOF],
+    ) {
+        forward_dynamics(q, qd, base, xi, qdd)
     }
 }

@@ -3,11 +3,13 @@
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
 //! code without allocation; [`PendulumT1`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
+//! [`forward_dynamics`]: `q̈` from `Ξ` directly, by the articulated-body algorithm (fewer operations than `J` + `f` and a Cholesky solve).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 718 (CasADi: 734), of which 396 in 198 multiply-adds
 //! - `energies`: 503 (CasADi: 534), of which 322 in 161 multiply-adds
 //! - `load_generalized_force`: 416 (CasADi: 445), of which 264 in 132 multiply-adds
+//! - `forward_dynamics`: 851 (CasADi: 853), of which 416 in 208 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::Fused;
@@ -2520,6 +2522,722 @@ fn load_generalized_force_with<A: MulAdd>(
     let w469 = w468 + w236;
     *generalized_force = [w237, w274, w318, w357, w387, w417, w447, w469];
 }
+/// The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md). Runs [`forward_dynamics_fma`] where the CPU has FMA and AVX2, else [`forward_dynamics_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn forward_dynamics(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_core::fused::fma_enabled() {
+        return unsafe { forward_dynamics_fma(p, q, qd, base, xi, qdd) };
+    }
+    forward_dynamics_portable(p, q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn forward_dynamics_portable(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Unfused>(p, q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn forward_dynamics_fma(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
+}
+#[inline(always)]
+fn forward_dynamics_with<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let [xi0, xi1, xi2, xi3, xi4, xi5, xi6, xi7] = *xi;
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        c1_z,
+        l1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        c2_z,
+        l2_z,
+        ..
+    } = *p;
+    let (w9, w5) = eomgen_core::trig::sin_cos(psi);
+    let w7 = w5 * psi_dot;
+    let w11 = w9 * delta_ddot;
+    let w12 = A::mul_add(delta_dot, w7, w11);
+    let w13 = gamma_ddot - w12;
+    let w14 = I1_yy * w13;
+    let (w16, w25) = eomgen_core::trig::sin_cos(q0);
+    let (w21, w18) = eomgen_core::trig::sin_cos(gamma);
+    let w19 = w18 * w5;
+    let w22 = w21 * psi_dot;
+    let w23 = A::mul_sub(w19, delta_dot, w22);
+    let w26 = w21 * w5;
+    let w28 = w18 * psi_dot;
+    let w29 = A::mul_add(w26, delta_dot, w28);
+    let w30 = w25 * w29;
+    let w31 = A::mul_add(w16, w23, w30);
+    let w34 = w16 * w29;
+    let w35 = A::mul_sub(w25, w23, w34);
+    let w36 = I1_xx * w35;
+    let w39 = I1_zz * w31;
+    let w40 = w35 * w39;
+    let w41 = A::mul_sub(w31, w36, w40);
+    let w42 = w14 + w41;
+    let (w52, w49) = eomgen_core::trig::sin_cos(delta);
+    let w50 = w49 * w9;
+    let w53 = w52 * w21;
+    let w54 = A::mul_add(w50, w18, w53);
+    let w56 = w54 * a_a_y;
+    let w57 = A::mul_add(w19, a_a_x, w56);
+    let w58 = w52 * w9;
+    let w60 = w49 * w21;
+    let w61 = A::mul_sub(w58, w18, w60);
+    let w64 = a_a_z + g;
+    let w66 = A::mul_add(w61, w64, w57);
+    let w71 = w52 * w18;
+    let w72 = A::mul_sub(w50, w21, w71);
+    let w73 = w72 * a_a_y;
+    let w74 = A::mul_add(w26, a_a_x, w73);
+    let w76 = w49 * w18;
+    let w77 = A::mul_add(w58, w21, w76);
+    let w79 = A::mul_add(w77, w64, w74);
+    let w80 = w16 * w79;
+    let w81 = A::mul_sub(w25, w66, w80);
+    let w82 = w13 * c1_z;
+    let w83 = w81 + w82;
+    let w84 = w35 * c1_z;
+    let w86 = A::mul_add(w31, w84, w83);
+    let w87 = m1 * w86;
+    let w89 = A::mul_add(c1_z, w87, w42);
+    let (w100, w93) = eomgen_core::trig::sin_cos(q1);
+    let w94 = w13 * l1_z;
+    let w95 = w81 + w94;
+    let w96 = w35 * l1_z;
+    let w98 = A::mul_add(w31, w96, w95);
+    let w102 = w25 * w79;
+    let w103 = A::mul_add(w16, w66, w102);
+    let w107 = A::neg_mul_add(w9, delta_dot, gamma_dot);
+    let w109 = w107 + qd0;
+    let w110 = w109 * l1_z;
+    let w111 = w109 * w110;
+    let w112 = A::mul_add(w35, w96, w111);
+    let w113 = w103 - w112;
+    let w114 = w100 * w113;
+    let w115 = A::mul_sub(w93, w98, w114);
+    let w116 = w115 + w82;
+    let w118 = w93 * w31;
+    let w119 = A::mul_add(w100, w35, w118);
+    let w121 = w100 * w31;
+    let w122 = A::mul_sub(w93, w35, w121);
+    let w123 = w122 * c1_z;
+    let w125 = A::mul_add(w119, w123, w116);
+    let w126 = m1 * w125;
+    let (w134, w128) = eomgen_core::trig::sin_cos(q2);
+    let w129 = w115 + w94;
+    let w130 = w122 * l1_z;
+    let w132 = A::mul_add(w119, w130, w129);
+    let w136 = w93 * w113;
+    let w137 = A::mul_add(w100, w98, w136);
+    let w140 = w109 + qd1;
+    let w141 = w140 * l1_z;
+    let w142 = w140 * w141;
+    let w143 = A::mul_add(w122, w130, w142);
+    let w144 = w137 - w143;
+    let w145 = w134 * w144;
+    let w146 = A::mul_sub(w128, w132, w145);
+    let w147 = w146 + w82;
+    let w149 = w128 * w119;
+    let w150 = A::mul_add(w134, w122, w149);
+    let w152 = w134 * w119;
+    let w153 = A::mul_sub(w128, w122, w152);
+    let w154 = w153 * c1_z;
+    let w156 = A::mul_add(w150, w154, w147);
+    let w157 = m1 * w156;
+    let (w165, w159) = eomgen_core::trig::sin_cos(q3);
+    let w160 = w146 + w94;
+    let w161 = w153 * l1_z;
+    let w163 = A::mul_add(w150, w161, w160);
+    let w167 = w128 * w144;
+    let w168 = A::mul_add(w134, w132, w167);
+    let w171 = w140 + qd2;
+    let w172 = w171 * l1_z;
+    let w173 = w171 * w172;
+    let w174 = A::mul_add(w153, w161, w173);
+    let w175 = w168 - w174;
+    let w176 = w165 * w175;
+    let w177 = A::mul_sub(w159, w163, w176);
+    let w178 = w177 + w82;
+    let w180 = w159 * w150;
+    let w181 = A::mul_add(w165, w153, w180);
+    let w183 = w165 * w150;
+    let w184 = A::mul_sub(w159, w153, w183);
+    let w185 = w184 * c1_z;
+    let w187 = A::mul_add(w181, w185, w178);
+    let w188 = m1 * w187;
+    let (w197, w190) = eomgen_core::trig::sin_cos(q4);
+    let w192 = w177 + w94;
+    let w193 = w184 * l1_z;
+    let w195 = A::mul_add(w181, w193, w192);
+    let w199 = w159 * w175;
+    let w200 = A::mul_add(w165, w163, w199);
+    let w203 = w171 + qd3;
+    let w204 = w203 * l1_z;
+    let w205 = w203 * w204;
+    let w206 = A::mul_add(w184, w193, w205);
+    let w207 = w200 - w206;
+    let w208 = w197 * w207;
+    let w209 = A::mul_sub(w190, w195, w208);
+    let w211 = w13 * c2_z;
+    let w212 = w209 + w211;
+    let w214 = w190 * w181;
+    let w215 = A::mul_add(w197, w184, w214);
+    let w217 = w197 * w181;
+    let w218 = A::mul_sub(w190, w184, w217);
+    let w219 = w218 * c2_z;
+    let w221 = A::mul_add(w215, w219, w212);
+    let w222 = m2 * w221;
+    let (w232, w224) = eomgen_core::trig::sin_cos(q5);
+    let w226 = w13 * l2_z;
+    let w227 = w209 + w226;
+    let w228 = w218 * l2_z;
+    let w230 = A::mul_add(w215, w228, w227);
+    let w234 = w190 * w207;
+    let w235 = A::mul_add(w197, w195, w234);
+    let w238 = w203 + qd4;
+    let w239 = w238 * l2_z;
+    let w240 = w238 * w239;
+    let w241 = A::mul_add(w218, w228, w240);
+    let w242 = w235 - w241;
+    let w243 = w232 * w242;
+    let w244 = A::mul_sub(w224, w230, w243);
+    let w245 = w244 + w211;
+    let w247 = w224 * w215;
+    let w248 = A::mul_add(w232, w218, w247);
+    let w250 = w232 * w215;
+    let w251 = A::mul_sub(w224, w218, w250);
+    let w252 = w251 * c2_z;
+    let w254 = A::mul_add(w248, w252, w245);
+    let w255 = m2 * w254;
+    let (w263, w257) = eomgen_core::trig::sin_cos(q6);
+    let w258 = w244 + w226;
+    let w259 = w251 * l2_z;
+    let w261 = A::mul_add(w248, w259, w258);
+    let w265 = w224 * w242;
+    let w266 = A::mul_add(w232, w230, w265);
+    let w269 = w238 + qd5;
+    let w270 = w269 * l2_z;
+    let w271 = w269 * w270;
+    let w272 = A::mul_add(w251, w259, w271);
+    let w273 = w266 - w272;
+    let w274 = w263 * w273;
+    let w275 = A::mul_sub(w257, w261, w274);
+    let w276 = w275 + w211;
+    let w278 = w257 * w248;
+    let w279 = A::mul_add(w263, w251, w278);
+    let w281 = w263 * w248;
+    let w282 = A::mul_sub(w257, w251, w281);
+    let w283 = w282 * c2_z;
+    let w285 = A::mul_add(w279, w283, w276);
+    let w286 = m2 * w285;
+    let (w294, w288) = eomgen_core::trig::sin_cos(q7);
+    let w289 = w275 + w226;
+    let w290 = w282 * l2_z;
+    let w292 = A::mul_add(w279, w290, w289);
+    let w296 = w257 * w273;
+    let w297 = A::mul_add(w263, w261, w296);
+    let w300 = w269 + qd6;
+    let w301 = w300 * l2_z;
+    let w302 = w300 * w301;
+    let w303 = A::mul_add(w282, w290, w302);
+    let w304 = w297 - w303;
+    let w305 = w294 * w304;
+    let w306 = A::mul_sub(w288, w292, w305);
+    let w307 = w306 + w211;
+    let w309 = w288 * w279;
+    let w310 = A::mul_add(w294, w282, w309);
+    let w312 = w294 * w279;
+    let w313 = A::mul_sub(w288, w282, w312);
+    let w314 = w313 * c2_z;
+    let w316 = A::mul_add(w310, w314, w307);
+    let w317 = m2 * w316;
+    let w318 = m2 * c2_z;
+    let w321 = I2_yy * w13;
+    let w323 = I2_xx * w313;
+    let w326 = I2_zz * w310;
+    let w327 = w313 * w326;
+    let w328 = A::mul_sub(w310, w323, w327);
+    let w329 = w321 + w328;
+    let w331 = A::mul_add(c2_z, w317, w329);
+    let w332 = xi7 - w331;
+    let w333 = c2_z * c2_z;
+    let w335 = A::mul_add(m2, w333, I2_yy);
+    let w336 = w332 / w335;
+    let w338 = A::mul_add(w318, w336, w317);
+    let w341 = w288 * w304;
+    let w342 = A::mul_add(w294, w292, w341);
+    let w345 = w300 + qd7;
+    let w346 = w345 * c2_z;
+    let w347 = w345 * w346;
+    let w348 = A::mul_add(w313, w314, w347);
+    let w349 = w342 - w348;
+    let w350 = m2 * w349;
+    let w351 = w294 * w350;
+    let w352 = A::mul_add(w288, w338, w351);
+    let w353 = w286 + w352;
+    let w354 = w318 * w318;
+    let w355 = w354 / w335;
+    let w356 = m2 - w355;
+    let w357 = w288 * w356;
+    let w359 = w294 * m2;
+    let w360 = w359 * w294;
+    let w361 = A::mul_add(w357, w288, w360);
+    let w362 = l2_z * w361;
+    let w363 = w318 + w362;
+    let w365 = I2_xx * w282;
+    let w367 = I2_zz * w279;
+    let w368 = w282 * w367;
+    let w369 = A::mul_sub(w279, w365, w368);
+    let w370 = w321 + w369;
+    let w372 = A::mul_add(c2_z, w286, w370);
+    let w374 = A::mul_add(l2_z, w352, xi7);
+    let w375 = w372 + w374;
+    let w376 = xi6 - w375;
+    let w377 = w335 * w335;
+    let w378 = w377 / w335;
+    let w379 = w335 - w378;
+    let w381 = A::mul_add(w362, l2_z, w379);
+    let w382 = w335 + w381;
+    let w383 = w376 / w382;
+    let w385 = A::mul_add(w363, w383, w353);
+    let w388 = w300 * c2_z;
+    let w389 = w300 * w388;
+    let w390 = A::mul_add(w282, w283, w389);
+    let w391 = w297 - w390;
+    let w394 = w294 * w338;
+    let w395 = A::mul_sub(w288, w350, w394);
+    let w396 = A::mul_add(m2, w391, w395);
+    let w398 = w357 * w294;
+    let w399 = A::mul_sub(w359, w288, w398);
+    let w400 = l2_z * w399;
+    let w402 = A::mul_add(w400, w383, w396);
+    let w403 = w263 * w402;
+    let w404 = A::mul_add(w257, w385, w403);
+    let w405 = w255 + w404;
+    let w406 = m2 + w361;
+    let w407 = w363 * w363;
+    let w408 = w407 / w382;
+    let w409 = w406 - w408;
+    let w411 = w363 * w400;
+    let w412 = w411 / w382;
+    let w413 = w399 - w412;
+    let w414 = w263 * w413;
+    let w415 = A::mul_add(w257, w409, w414);
+    let w417 = w257 * w413;
+    let w418 = w294 * w356;
+    let w420 = w288 * m2;
+    let w421 = w420 * w288;
+    let w422 = A::mul_add(w418, w294, w421);
+    let w423 = m2 + w422;
+    let w424 = w400 * w400;
+    let w425 = w424 / w382;
+    let w426 = w423 - w425;
+    let w428 = A::mul_add(w263, w426, w417);
+    let w429 = w428 * w263;
+    let w430 = A::mul_add(w415, w257, w429);
+    let w431 = l2_z * w430;
+    let w432 = w318 + w431;
+    let w434 = I2_xx * w251;
+    let w436 = I2_zz * w248;
+    let w437 = w251 * w436;
+    let w438 = A::mul_sub(w248, w434, w437);
+    let w439 = w321 + w438;
+    let w441 = A::mul_add(c2_z, w255, w439);
+    let w443 = A::mul_add(l2_z, w404, xi6);
+    let w444 = w441 + w443;
+    let w445 = xi5 - w444;
+    let w446 = w382 * w382;
+    let w447 = w446 / w382;
+    let w448 = w382 - w447;
+    let w450 = A::mul_add(w431, l2_z, w448);
+    let w451 = w335 + w450;
+    let w452 = w445 / w451;
+    let w454 = A::mul_add(w432, w452, w405);
+    let w457 = w269 * c2_z;
+    let w458 = w269 * w457;
+    let w459 = A::mul_add(w251, w252, w458);
+    let w460 = w266 - w459;
+    let w463 = w263 * w385;
+    let w464 = A::mul_sub(w257, w402, w463);
+    let w465 = A::mul_add(m2, w460, w464);
+    let w467 = w415 * w263;
+    let w468 = A::mul_sub(w428, w257, w467);
+    let w469 = l2_z * w468;
+    let w471 = A::mul_add(w469, w452, w465);
+    let w472 = w232 * w471;
+    let w473 = A::mul_add(w224, w454, w472);
+    let w474 = w222 + w473;
+    let w475 = m2 + w430;
+    let w476 = w432 * w432;
+    let w477 = w476 / w451;
+    let w478 = w475 - w477;
+    let w480 = w432 * w469;
+    let w481 = w480 / w451;
+    let w482 = w468 - w481;
+    let w483 = w232 * w482;
+    let w484 = A::mul_add(w224, w478, w483);
+    let w486 = w224 * w482;
+    let w488 = A::mul_sub(w257, w426, w414);
+    let w491 = A::neg_mul_add(w263, w409, w417);
+    let w492 = w491 * w263;
+    let w493 = A::mul_sub(w488, w257, w492);
+    let w494 = m2 + w493;
+    let w495 = w469 * w469;
+    let w496 = w495 / w451;
+    let w497 = w494 - w496;
+    let w499 = A::mul_add(w232, w497, w486);
+    let w500 = w499 * w232;
+    let w501 = A::mul_add(w484, w224, w500);
+    let w502 = l2_z * w501;
+    let w503 = w318 + w502;
+    let w505 = I2_xx * w218;
+    let w507 = I2_zz * w215;
+    let w508 = w218 * w507;
+    let w509 = A::mul_sub(w215, w505, w508);
+    let w510 = w321 + w509;
+    let w512 = A::mul_add(c2_z, w222, w510);
+    let w514 = A::mul_add(l2_z, w473, xi5);
+    let w515 = w512 + w514;
+    let w516 = xi4 - w515;
+    let w517 = w451 * w451;
+    let w518 = w517 / w451;
+    let w519 = w451 - w518;
+    let w521 = A::mul_add(w502, l2_z, w519);
+    let w522 = w335 + w521;
+    let w523 = w516 / w522;
+    let w525 = A::mul_add(w503, w523, w474);
+    let w528 = w238 * c2_z;
+    let w529 = w238 * w528;
+    let w530 = A::mul_add(w218, w219, w529);
+    let w531 = w235 - w530;
+    let w534 = w232 * w454;
+    let w535 = A::mul_sub(w224, w471, w534);
+    let w536 = A::mul_add(m2, w531, w535);
+    let w538 = w484 * w232;
+    let w539 = A::mul_sub(w499, w224, w538);
+    let w540 = l2_z * w539;
+    let w542 = A::mul_add(w540, w523, w536);
+    let w543 = w197 * w542;
+    let w544 = A::mul_add(w190, w525, w543);
+    let w545 = w188 + w544;
+    let w546 = m1 * c1_z;
+    let w547 = m2 + w501;
+    let w548 = w503 * w503;
+    let w549 = w548 / w522;
+    let w550 = w547 - w549;
+    let w552 = w503 * w540;
+    let w553 = w552 / w522;
+    let w554 = w539 - w553;
+    let w555 = w197 * w554;
+    let w556 = A::mul_add(w190, w550, w555);
+    let w558 = w190 * w554;
+    let w560 = A::mul_sub(w224, w497, w483);
+    let w563 = A::neg_mul_add(w232, w478, w486);
+    let w564 = w563 * w232;
+    let w565 = A::mul_sub(w560, w224, w564);
+    let w566 = m2 + w565;
+    let w567 = w540 * w540;
+    let w568 = w567 / w522;
+    let w569 = w566 - w568;
+    let w571 = A::mul_add(w197, w569, w558);
+    let w572 = w571 * w197;
+    let w573 = A::mul_add(w556, w190, w572);
+    let w574 = l1_z * w573;
+    let w575 = w546 + w574;
+    let w577 = I1_xx * w184;
+    let w579 = I1_zz * w181;
+    let w580 = w184 * w579;
+    let w581 = A::mul_sub(w181, w577, w580);
+    let w582 = w14 + w581;
+    let w584 = A::mul_add(c1_z, w188, w582);
+    let w586 = A::mul_add(l1_z, w544, xi4);
+    let w587 = w584 + w586;
+    let w588 = xi3 - w587;
+    let w589 = c1_z * c1_z;
+    let w591 = A::mul_add(m1, w589, I1_yy);
+    let w592 = w522 * w522;
+    let w593 = w592 / w522;
+    let w594 = w522 - w593;
+    let w596 = A::mul_add(w574, l1_z, w594);
+    let w597 = w591 + w596;
+    let w598 = w588 / w597;
+    let w600 = A::mul_add(w575, w598, w545);
+    let w603 = w203 * c1_z;
+    let w604 = w203 * w603;
+    let w605 = A::mul_add(w184, w185, w604);
+    let w606 = w200 - w605;
+    let w609 = w197 * w525;
+    let w610 = A::mul_sub(w190, w542, w609);
+    let w611 = A::mul_add(m1, w606, w610);
+    let w613 = w556 * w197;
+    let w614 = A::mul_sub(w571, w190, w613);
+    let w615 = l1_z * w614;
+    let w617 = A::mul_add(w615, w598, w611);
+    let w618 = w165 * w617;
+    let w619 = A::mul_add(w159, w600, w618);
+    let w620 = w157 + w619;
+    let w621 = m1 + w573;
+    let w622 = w575 * w575;
+    let w623 = w622 / w597;
+    let w624 = w621 - w623;
+    let w626 = w575 * w615;
+    let w627 = w626 / w597;
+    let w628 = w614 - w627;
+    let w629 = w165 * w628;
+    let w630 = A::mul_add(w159, w624, w629);
+    let w632 = w159 * w628;
+    let w634 = A::mul_sub(w190, w569, w555);
+    let w637 = A::neg_mul_add(w197, w550, w558);
+    let w638 = w637 * w197;
+    let w639 = A::mul_sub(w634, w190, w638);
+    let w640 = m1 + w639;
+    let w641 = w615 * w615;
+    let w642 = w641 / w597;
+    let w643 = w640 - w642;
+    let w645 = A::mul_add(w165, w643, w632);
+    let w646 = w645 * w165;
+    let w647 = A::mul_add(w630, w159, w646);
+    let w648 = l1_z * w647;
+    let w649 = w546 + w648;
+    let w651 = I1_xx * w153;
+    let w653 = I1_zz * w150;
+    let w654 = w153 * w653;
+    let w655 = A::mul_sub(w150, w651, w654);
+    let w656 = w14 + w655;
+    let w658 = A::mul_add(c1_z, w157, w656);
+    let w660 = A::mul_add(l1_z, w619, xi3);
+    let w661 = w658 + w660;
+    let w662 = xi2 - w661;
+    let w663 = w597 * w597;
+    let w664 = w663 / w597;
+    let w665 = w597 - w664;
+    let w667 = A::mul_add(w648, l1_z, w665);
+    let w668 = w591 + w667;
+    let w669 = w662 / w668;
+    let w671 = A::mul_add(w649, w669, w620);
+    let w674 = w171 * c1_z;
+    let w675 = w171 * w674;
+    let w676 = A::mul_add(w153, w154, w675);
+    let w677 = w168 - w676;
+    let w680 = w165 * w600;
+    let w681 = A::mul_sub(w159, w617, w680);
+    let w682 = A::mul_add(m1, w677, w681);
+    let w684 = w630 * w165;
+    let w685 = A::mul_sub(w645, w159, w684);
+    let w686 = l1_z * w685;
+    let w688 = A::mul_add(w686, w669, w682);
+    let w689 = w134 * w688;
+    let w690 = A::mul_add(w128, w671, w689);
+    let w691 = w126 + w690;
+    let w692 = m1 + w647;
+    let w693 = w649 * w649;
+    let w694 = w693 / w668;
+    let w695 = w692 - w694;
+    let w697 = w649 * w686;
+    let w698 = w697 / w668;
+    let w699 = w685 - w698;
+    let w700 = w134 * w699;
+    let w701 = A::mul_add(w128, w695, w700);
+    let w703 = w128 * w699;
+    let w705 = A::mul_sub(w159, w643, w629);
+    let w708 = A::neg_mul_add(w165, w624, w632);
+    let w709 = w708 * w165;
+    let w710 = A::mul_sub(w705, w159, w709);
+    let w711 = m1 + w710;
+    let w712 = w686 * w686;
+    let w713 = w712 / w668;
+    let w714 = w711 - w713;
+    let w716 = A::mul_add(w134, w714, w703);
+    let w717 = w716 * w134;
+    let w718 = A::mul_add(w701, w128, w717);
+    let w719 = l1_z * w718;
+    let w720 = w546 + w719;
+    let w721 = I1_xx * w122;
+    let w723 = I1_zz * w119;
+    let w724 = w122 * w723;
+    let w725 = A::mul_sub(w119, w721, w724);
+    let w726 = w14 + w725;
+    let w728 = A::mul_add(c1_z, w126, w726);
+    let w730 = A::mul_add(l1_z, w690, xi2);
+    let w731 = w728 + w730;
+    let w732 = xi1 - w731;
+    let w733 = w668 * w668;
+    let w734 = w733 / w668;
+    let w735 = w668 - w734;
+    let w737 = A::mul_add(w719, l1_z, w735);
+    let w738 = w591 + w737;
+    let w739 = w732 / w738;
+    let w741 = A::mul_add(w720, w739, w691);
+    let w744 = w140 * c1_z;
+    let w745 = w140 * w744;
+    let w746 = A::mul_add(w122, w123, w745);
+    let w747 = w137 - w746;
+    let w750 = w134 * w671;
+    let w751 = A::mul_sub(w128, w688, w750);
+    let w752 = A::mul_add(m1, w747, w751);
+    let w754 = w701 * w134;
+    let w755 = A::mul_sub(w716, w128, w754);
+    let w756 = l1_z * w755;
+    let w758 = A::mul_add(w756, w739, w752);
+    let w759 = w100 * w758;
+    let w760 = A::mul_add(w93, w741, w759);
+    let w762 = A::mul_add(l1_z, w760, xi1);
+    let w763 = w89 + w762;
+    let w764 = xi0 - w763;
+    let w765 = w738 * w738;
+    let w766 = w765 / w738;
+    let w767 = w738 - w766;
+    let w768 = m1 + w718;
+    let w769 = w720 * w720;
+    let w770 = w769 / w738;
+    let w771 = w768 - w770;
+    let w773 = w720 * w756;
+    let w774 = w773 / w738;
+    let w775 = w755 - w774;
+    let w776 = w100 * w775;
+    let w777 = A::mul_add(w93, w771, w776);
+    let w781 = A::mul_sub(w128, w714, w700);
+    let w784 = A::neg_mul_add(w134, w695, w703);
+    let w785 = w784 * w134;
+    let w786 = A::mul_sub(w781, w128, w785);
+    let w787 = m1 + w786;
+    let w788 = w756 * w756;
+    let w789 = w788 / w738;
+    let w790 = w787 - w789;
+    let w791 = w100 * w790;
+    let w792 = A::mul_add(w93, w775, w791);
+    let w793 = w792 * w100;
+    let w794 = A::mul_add(w777, w93, w793);
+    let w795 = l1_z * w794;
+    let w797 = A::mul_add(w795, l1_z, w767);
+    let w798 = w591 + w797;
+    let w799 = w764 / w798;
+    let w801 = l1_z * w799;
+    let w802 = w93 * w801;
+    let w803 = w720 * w802;
+    let w804 = A::mul_add(w738, w799, w803);
+    let w805 = w100 * w801;
+    let w807 = A::mul_add(w756, w805, w804);
+    let w808 = w732 - w807;
+    let w809 = w808 / w738;
+    let w810 = w799 + w809;
+    let w813 = A::mul_add(l1_z, w810, w802);
+    let w815 = w134 * w805;
+    let w816 = A::mul_sub(w128, w813, w815);
+    let w817 = w649 * w816;
+    let w818 = A::mul_add(w668, w810, w817);
+    let w820 = w128 * w805;
+    let w821 = A::mul_add(w134, w813, w820);
+    let w823 = A::mul_add(w686, w821, w818);
+    let w824 = w662 - w823;
+    let w825 = w824 / w668;
+    let w826 = w810 + w825;
+    let w829 = A::mul_add(l1_z, w826, w816);
+    let w831 = w165 * w821;
+    let w832 = A::mul_sub(w159, w829, w831);
+    let w833 = w575 * w832;
+    let w834 = A::mul_add(w597, w826, w833);
+    let w836 = w159 * w821;
+    let w837 = A::mul_add(w165, w829, w836);
+    let w839 = A::mul_add(w615, w837, w834);
+    let w840 = w588 - w839;
+    let w841 = w840 / w597;
+    let w842 = w826 + w841;
+    let w845 = A::mul_add(l1_z, w842, w832);
+    let w847 = w197 * w837;
+    let w848 = A::mul_sub(w190, w845, w847);
+    let w849 = w503 * w848;
+    let w850 = A::mul_add(w522, w842, w849);
+    let w852 = w190 * w837;
+    let w853 = A::mul_add(w197, w845, w852);
+    let w855 = A::mul_add(w540, w853, w850);
+    let w856 = w516 - w855;
+    let w857 = w856 / w522;
+    let w858 = w842 + w857;
+    let w861 = A::mul_add(l2_z, w858, w848);
+    let w863 = w232 * w853;
+    let w864 = A::mul_sub(w224, w861, w863);
+    let w865 = w432 * w864;
+    let w866 = A::mul_add(w451, w858, w865);
+    let w868 = w224 * w853;
+    let w869 = A::mul_add(w232, w861, w868);
+    let w871 = A::mul_add(w469, w869, w866);
+    let w872 = w445 - w871;
+    let w873 = w872 / w451;
+    let w874 = w858 + w873;
+    let w877 = A::mul_add(l2_z, w874, w864);
+    let w879 = w263 * w869;
+    let w880 = A::mul_sub(w257, w877, w879);
+    let w881 = w363 * w880;
+    let w882 = A::mul_add(w382, w874, w881);
+    let w884 = w257 * w869;
+    let w885 = A::mul_add(w263, w877, w884);
+    let w887 = A::mul_add(w400, w885, w882);
+    let w888 = w376 - w887;
+    let w889 = w888 / w382;
+    let w890 = w874 + w889;
+    let w893 = A::mul_add(l2_z, w890, w880);
+    let w895 = w294 * w885;
+    let w896 = A::mul_sub(w288, w893, w895);
+    let w897 = w318 * w896;
+    let w898 = A::mul_add(w335, w890, w897);
+    let w899 = w332 - w898;
+    let w900 = w899 / w335;
+    *qdd = [w799, w809, w825, w841, w857, w873, w889, w900];
+}
 /// The model with its parameters, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PendulumT1 {
@@ -2568,5 +3286,16 @@ impl EmittedModel<DOF> for PendulumT1 {
             load,
             generalized_force,
         )
+    }
+    const HAS_FORWARD_DYNAMICS: bool = true;
+    fn forward_dynamics(
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        base: &BaseMotion,
+        xi: &[f64; DOF],
+        qdd: &mut [f64; DOF],
+    ) {
+        forward_dynamics(&self.params, q, qd, base, xi, qdd)
     }
 }

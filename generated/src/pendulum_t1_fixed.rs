@@ -3,11 +3,13 @@
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
 //! code without allocation; [`PendulumT1Fixed`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
+//! [`forward_dynamics`]: `q̈` from `Ξ` directly, by the articulated-body algorithm (fewer operations than `J` + `f` and a Cholesky solve).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 684 (CasADi: 700), of which 406 in 203 multiply-adds
 //! - `energies`: 499 (CasADi: 530), of which 322 in 161 multiply-adds
 //! - `load_generalized_force`: 414 (CasADi: 443), of which 264 in 132 multiply-adds
+//! - `forward_dynamics`: 830 (CasADi: 832), of which 436 in 218 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::Fused;
@@ -2285,6 +2287,671 @@ fn load_generalized_force_with<A: MulAdd>(
     let w466 = w465 + w233;
     *generalized_force = [w234, w271, w315, w354, w384, w414, w444, w466];
 }
+/// The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md). Runs [`forward_dynamics_fma`] where the CPU has FMA and AVX2, else [`forward_dynamics_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn forward_dynamics(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_core::fused::fma_enabled() {
+        return unsafe { forward_dynamics_fma(q, qd, base, xi, qdd) };
+    }
+    forward_dynamics_portable(q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn forward_dynamics_portable(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Unfused>(q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn forward_dynamics_fma(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
+}
+#[inline(always)]
+fn forward_dynamics_with<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let [xi0, xi1, xi2, xi3, xi4, xi5, xi6, xi7] = *xi;
+    let (w9, w5) = eomgen_core::trig::sin_cos(psi);
+    let w7 = w5 * psi_dot;
+    let w11 = w9 * delta_ddot;
+    let w12 = A::mul_add(delta_dot, w7, w11);
+    let w13 = gamma_ddot - w12;
+    let w14 = 2.197828125e-5 * w13;
+    let (w16, w25) = eomgen_core::trig::sin_cos(q0);
+    let (w21, w18) = eomgen_core::trig::sin_cos(gamma);
+    let w19 = w18 * w5;
+    let w22 = w21 * psi_dot;
+    let w23 = A::mul_sub(w19, delta_dot, w22);
+    let w26 = w21 * w5;
+    let w28 = w18 * psi_dot;
+    let w29 = A::mul_add(w26, delta_dot, w28);
+    let w30 = w25 * w29;
+    let w31 = A::mul_add(w16, w23, w30);
+    let w34 = w16 * w29;
+    let w35 = A::mul_sub(w25, w23, w34);
+    let w36 = 2.28515625e-5 * w35;
+    let w39 = 8.8453125e-7 * w31;
+    let w40 = w35 * w39;
+    let w41 = A::mul_sub(w31, w36, w40);
+    let w42 = w14 + w41;
+    let (w51, w48) = eomgen_core::trig::sin_cos(delta);
+    let w49 = w48 * w9;
+    let w52 = w51 * w21;
+    let w53 = A::mul_add(w49, w18, w52);
+    let w55 = w53 * a_a_y;
+    let w56 = A::mul_add(w19, a_a_x, w55);
+    let w57 = w51 * w9;
+    let w59 = w48 * w21;
+    let w60 = A::mul_sub(w57, w18, w59);
+    let w63 = a_a_z + 9.81;
+    let w65 = A::mul_add(w60, w63, w56);
+    let w70 = w51 * w18;
+    let w71 = A::mul_sub(w49, w21, w70);
+    let w72 = w71 * a_a_y;
+    let w73 = A::mul_add(w26, a_a_x, w72);
+    let w75 = w48 * w18;
+    let w76 = A::mul_add(w57, w21, w75);
+    let w78 = A::mul_add(w76, w63, w73);
+    let w79 = w16 * w78;
+    let w80 = A::mul_sub(w25, w65, w79);
+    let w82 = -0.0625 * w13;
+    let w83 = w80 + w82;
+    let w84 = -0.0625 * w35;
+    let w86 = A::mul_add(w31, w84, w83);
+    let w88 = A::mul_add(-0.0010546875, w86, w42);
+    let (w100, w92) = eomgen_core::trig::sin_cos(q1);
+    let w94 = -0.125 * w13;
+    let w95 = w80 + w94;
+    let w96 = -0.125 * w35;
+    let w98 = A::mul_add(w31, w96, w95);
+    let w102 = w25 * w78;
+    let w103 = A::mul_add(w16, w65, w102);
+    let w107 = A::neg_mul_add(w9, delta_dot, gamma_dot);
+    let w109 = w107 + qd0;
+    let w110 = -0.125 * w109;
+    let w111 = w109 * w110;
+    let w112 = A::mul_add(w35, w96, w111);
+    let w113 = w103 - w112;
+    let w114 = w100 * w113;
+    let w115 = A::mul_sub(w92, w98, w114);
+    let w116 = w115 + w82;
+    let w118 = w92 * w31;
+    let w119 = A::mul_add(w100, w35, w118);
+    let w121 = w100 * w31;
+    let w122 = A::mul_sub(w92, w35, w121);
+    let w123 = -0.0625 * w122;
+    let w125 = A::mul_add(w119, w123, w116);
+    let (w134, w128) = eomgen_core::trig::sin_cos(q2);
+    let w129 = w115 + w94;
+    let w130 = -0.125 * w122;
+    let w132 = A::mul_add(w119, w130, w129);
+    let w136 = w92 * w113;
+    let w137 = A::mul_add(w100, w98, w136);
+    let w140 = w109 + qd1;
+    let w141 = -0.125 * w140;
+    let w142 = w140 * w141;
+    let w143 = A::mul_add(w122, w130, w142);
+    let w144 = w137 - w143;
+    let w145 = w134 * w144;
+    let w146 = A::mul_sub(w128, w132, w145);
+    let w147 = w146 + w82;
+    let w149 = w128 * w119;
+    let w150 = A::mul_add(w134, w122, w149);
+    let w152 = w134 * w119;
+    let w153 = A::mul_sub(w128, w122, w152);
+    let w154 = -0.0625 * w153;
+    let w156 = A::mul_add(w150, w154, w147);
+    let (w165, w159) = eomgen_core::trig::sin_cos(q3);
+    let w160 = w146 + w94;
+    let w161 = -0.125 * w153;
+    let w163 = A::mul_add(w150, w161, w160);
+    let w167 = w128 * w144;
+    let w168 = A::mul_add(w134, w132, w167);
+    let w171 = w140 + qd2;
+    let w172 = -0.125 * w171;
+    let w173 = w171 * w172;
+    let w174 = A::mul_add(w153, w161, w173);
+    let w175 = w168 - w174;
+    let w176 = w165 * w175;
+    let w177 = A::mul_sub(w159, w163, w176);
+    let w178 = w177 + w82;
+    let w180 = w159 * w150;
+    let w181 = A::mul_add(w165, w153, w180);
+    let w183 = w165 * w150;
+    let w184 = A::mul_sub(w159, w153, w183);
+    let w185 = -0.0625 * w184;
+    let w187 = A::mul_add(w181, w185, w178);
+    let (w196, w190) = eomgen_core::trig::sin_cos(q4);
+    let w191 = w177 + w94;
+    let w192 = -0.125 * w184;
+    let w194 = A::mul_add(w181, w192, w191);
+    let w198 = w159 * w175;
+    let w199 = A::mul_add(w165, w163, w198);
+    let w202 = w171 + qd3;
+    let w203 = -0.125 * w202;
+    let w204 = w202 * w203;
+    let w205 = A::mul_add(w184, w192, w204);
+    let w206 = w199 - w205;
+    let w207 = w196 * w206;
+    let w208 = A::mul_sub(w190, w194, w207);
+    let w209 = w208 + w82;
+    let w211 = w190 * w181;
+    let w212 = A::mul_add(w196, w184, w211);
+    let w214 = w196 * w181;
+    let w215 = A::mul_sub(w190, w184, w214);
+    let w216 = -0.0625 * w215;
+    let w218 = A::mul_add(w212, w216, w209);
+    let (w227, w221) = eomgen_core::trig::sin_cos(q5);
+    let w222 = w208 + w94;
+    let w223 = -0.125 * w215;
+    let w225 = A::mul_add(w212, w223, w222);
+    let w229 = w190 * w206;
+    let w230 = A::mul_add(w196, w194, w229);
+    let w233 = w202 + qd4;
+    let w234 = -0.125 * w233;
+    let w235 = w233 * w234;
+    let w236 = A::mul_add(w215, w223, w235);
+    let w237 = w230 - w236;
+    let w238 = w227 * w237;
+    let w239 = A::mul_sub(w221, w225, w238);
+    let w240 = w239 + w82;
+    let w242 = w221 * w212;
+    let w243 = A::mul_add(w227, w215, w242);
+    let w245 = w227 * w212;
+    let w246 = A::mul_sub(w221, w215, w245);
+    let w247 = -0.0625 * w246;
+    let w249 = A::mul_add(w243, w247, w240);
+    let (w258, w252) = eomgen_core::trig::sin_cos(q6);
+    let w253 = w239 + w94;
+    let w254 = -0.125 * w246;
+    let w256 = A::mul_add(w243, w254, w253);
+    let w260 = w221 * w237;
+    let w261 = A::mul_add(w227, w225, w260);
+    let w264 = w233 + qd5;
+    let w265 = -0.125 * w264;
+    let w266 = w264 * w265;
+    let w267 = A::mul_add(w246, w254, w266);
+    let w268 = w261 - w267;
+    let w269 = w258 * w268;
+    let w270 = A::mul_sub(w252, w256, w269);
+    let w271 = w270 + w82;
+    let w273 = w252 * w243;
+    let w274 = A::mul_add(w258, w246, w273);
+    let w276 = w258 * w243;
+    let w277 = A::mul_sub(w252, w246, w276);
+    let w278 = -0.0625 * w277;
+    let w280 = A::mul_add(w274, w278, w271);
+    let (w289, w283) = eomgen_core::trig::sin_cos(q7);
+    let w284 = w270 + w94;
+    let w285 = -0.125 * w277;
+    let w287 = A::mul_add(w274, w285, w284);
+    let w291 = w252 * w268;
+    let w292 = A::mul_add(w258, w256, w291);
+    let w295 = w264 + qd6;
+    let w296 = -0.125 * w295;
+    let w297 = w295 * w296;
+    let w298 = A::mul_add(w277, w285, w297);
+    let w299 = w292 - w298;
+    let w300 = w289 * w299;
+    let w301 = A::mul_sub(w283, w287, w300);
+    let w302 = w301 + w82;
+    let w304 = w283 * w274;
+    let w305 = A::mul_add(w289, w277, w304);
+    let w307 = w289 * w274;
+    let w308 = A::mul_sub(w283, w277, w307);
+    let w309 = -0.0625 * w308;
+    let w311 = A::mul_add(w305, w309, w302);
+    let w315 = 2.28515625e-5 * w308;
+    let w317 = 8.8453125e-7 * w305;
+    let w318 = w308 * w317;
+    let w319 = A::mul_sub(w305, w315, w318);
+    let w320 = w14 + w319;
+    let w322 = A::mul_add(-0.0010546875, w311, w320);
+    let w323 = xi7 - w322;
+    let w324 = -11.999232049148855 * w323;
+    let w325 = A::mul_add(0.016875, w311, w324);
+    let w328 = w283 * w299;
+    let w329 = A::mul_add(w289, w287, w328);
+    let w332 = w295 + qd7;
+    let w333 = -0.0625 * w332;
+    let w334 = w332 * w333;
+    let w335 = A::mul_add(w308, w309, w334);
+    let w336 = w329 - w335;
+    let w337 = 0.016875 * w336;
+    let w338 = w289 * w337;
+    let w339 = A::mul_add(w283, w325, w338);
+    let w340 = A::mul_add(0.016875, w280, w339);
+    let w342 = 0.004219559948163318 * w283;
+    let w344 = 0.016875 * w289;
+    let w345 = w344 * w289;
+    let w346 = A::mul_add(w342, w283, w345);
+    let w348 = A::mul_add(-0.125, w346, -0.0010546875);
+    let w350 = 2.28515625e-5 * w277;
+    let w352 = 8.8453125e-7 * w274;
+    let w353 = w277 * w352;
+    let w354 = A::mul_sub(w274, w350, w353);
+    let w355 = w14 + w354;
+    let w357 = A::mul_add(-0.0010546875, w280, w355);
+    let w359 = A::mul_add(-0.125, w339, xi7);
+    let w360 = w357 + w359;
+    let w361 = xi6 - w360;
+    let w365 = A::neg_mul_add(-0.015625, w346, 8.789625e-5);
+    let w366 = w361 / w365;
+    let w368 = A::mul_add(w348, w366, w340);
+    let w371 = -0.0625 * w295;
+    let w372 = w295 * w371;
+    let w373 = A::mul_add(w277, w278, w372);
+    let w374 = w292 - w373;
+    let w377 = w289 * w325;
+    let w378 = A::mul_sub(w283, w337, w377);
+    let w379 = A::mul_add(0.016875, w374, w378);
+    let w381 = w342 * w289;
+    let w382 = A::mul_sub(w344, w283, w381);
+    let w383 = -0.125 * w382;
+    let w385 = A::mul_add(w383, w366, w379);
+    let w386 = w258 * w385;
+    let w387 = A::mul_add(w252, w368, w386);
+    let w388 = A::mul_add(0.016875, w249, w387);
+    let w389 = 0.016875 + w346;
+    let w390 = w348 * w348;
+    let w391 = w390 / w365;
+    let w392 = w389 - w391;
+    let w394 = w348 * w383;
+    let w395 = w394 / w365;
+    let w396 = w382 - w395;
+    let w397 = w258 * w396;
+    let w398 = A::mul_add(w252, w392, w397);
+    let w400 = w252 * w396;
+    let w401 = 0.004219559948163318 * w289;
+    let w403 = 0.016875 * w283;
+    let w404 = w403 * w283;
+    let w405 = A::mul_add(w401, w289, w404);
+    let w406 = 0.016875 + w405;
+    let w407 = w383 * w383;
+    let w408 = w407 / w365;
+    let w409 = w406 - w408;
+    let w411 = A::mul_add(w258, w409, w400);
+    let w412 = w411 * w258;
+    let w413 = A::mul_add(w398, w252, w412);
+    let w415 = A::mul_add(-0.125, w413, -0.0010546875);
+    let w417 = 2.28515625e-5 * w246;
+    let w419 = 8.8453125e-7 * w243;
+    let w420 = w246 * w419;
+    let w421 = A::mul_sub(w243, w417, w420);
+    let w422 = w14 + w421;
+    let w424 = A::mul_add(-0.0010546875, w249, w422);
+    let w426 = A::mul_add(-0.125, w387, xi6);
+    let w427 = w424 + w426;
+    let w428 = xi5 - w427;
+    let w429 = w365 * w365;
+    let w430 = w429 / w365;
+    let w431 = w365 - w430;
+    let w433 = A::neg_mul_add(-0.015625, w413, w431);
+    let w434 = 8.789625e-5 + w433;
+    let w435 = w428 / w434;
+    let w437 = A::mul_add(w415, w435, w388);
+    let w440 = -0.0625 * w264;
+    let w441 = w264 * w440;
+    let w442 = A::mul_add(w246, w247, w441);
+    let w443 = w261 - w442;
+    let w446 = w258 * w368;
+    let w447 = A::mul_sub(w252, w385, w446);
+    let w448 = A::mul_add(0.016875, w443, w447);
+    let w450 = w398 * w258;
+    let w451 = A::mul_sub(w411, w252, w450);
+    let w452 = -0.125 * w451;
+    let w454 = A::mul_add(w452, w435, w448);
+    let w455 = w227 * w454;
+    let w456 = A::mul_add(w221, w437, w455);
+    let w457 = A::mul_add(0.016875, w218, w456);
+    let w458 = 0.016875 + w413;
+    let w459 = w415 * w415;
+    let w460 = w459 / w434;
+    let w461 = w458 - w460;
+    let w463 = w415 * w452;
+    let w464 = w463 / w434;
+    let w465 = w451 - w464;
+    let w466 = w227 * w465;
+    let w467 = A::mul_add(w221, w461, w466);
+    let w469 = w221 * w465;
+    let w471 = A::mul_sub(w252, w409, w397);
+    let w474 = A::neg_mul_add(w258, w392, w400);
+    let w475 = w474 * w258;
+    let w476 = A::mul_sub(w471, w252, w475);
+    let w477 = 0.016875 + w476;
+    let w478 = w452 * w452;
+    let w479 = w478 / w434;
+    let w480 = w477 - w479;
+    let w482 = A::mul_add(w227, w480, w469);
+    let w483 = w482 * w227;
+    let w484 = A::mul_add(w467, w221, w483);
+    let w486 = A::mul_add(-0.125, w484, -0.0010546875);
+    let w488 = 2.28515625e-5 * w215;
+    let w490 = 8.8453125e-7 * w212;
+    let w491 = w215 * w490;
+    let w492 = A::mul_sub(w212, w488, w491);
+    let w493 = w14 + w492;
+    let w495 = A::mul_add(-0.0010546875, w218, w493);
+    let w497 = A::mul_add(-0.125, w456, xi5);
+    let w498 = w495 + w497;
+    let w499 = xi4 - w498;
+    let w500 = w434 * w434;
+    let w501 = w500 / w434;
+    let w502 = w434 - w501;
+    let w504 = A::neg_mul_add(-0.015625, w484, w502);
+    let w505 = 8.789625e-5 + w504;
+    let w506 = w499 / w505;
+    let w508 = A::mul_add(w486, w506, w457);
+    let w511 = -0.0625 * w233;
+    let w512 = w233 * w511;
+    let w513 = A::mul_add(w215, w216, w512);
+    let w514 = w230 - w513;
+    let w517 = w227 * w437;
+    let w518 = A::mul_sub(w221, w454, w517);
+    let w519 = A::mul_add(0.016875, w514, w518);
+    let w521 = w467 * w227;
+    let w522 = A::mul_sub(w482, w221, w521);
+    let w523 = -0.125 * w522;
+    let w525 = A::mul_add(w523, w506, w519);
+    let w526 = w196 * w525;
+    let w527 = A::mul_add(w190, w508, w526);
+    let w528 = A::mul_add(0.016875, w187, w527);
+    let w529 = 0.016875 + w484;
+    let w530 = w486 * w486;
+    let w531 = w530 / w505;
+    let w532 = w529 - w531;
+    let w534 = w486 * w523;
+    let w535 = w534 / w505;
+    let w536 = w522 - w535;
+    let w537 = w196 * w536;
+    let w538 = A::mul_add(w190, w532, w537);
+    let w540 = w190 * w536;
+    let w542 = A::mul_sub(w221, w480, w466);
+    let w545 = A::neg_mul_add(w227, w461, w469);
+    let w546 = w545 * w227;
+    let w547 = A::mul_sub(w542, w221, w546);
+    let w548 = 0.016875 + w547;
+    let w549 = w523 * w523;
+    let w550 = w549 / w505;
+    let w551 = w548 - w550;
+    let w553 = A::mul_add(w196, w551, w540);
+    let w554 = w553 * w196;
+    let w555 = A::mul_add(w538, w190, w554);
+    let w557 = A::mul_add(-0.125, w555, -0.0010546875);
+    let w559 = 2.28515625e-5 * w184;
+    let w561 = 8.8453125e-7 * w181;
+    let w562 = w184 * w561;
+    let w563 = A::mul_sub(w181, w559, w562);
+    let w564 = w14 + w563;
+    let w566 = A::mul_add(-0.0010546875, w187, w564);
+    let w568 = A::mul_add(-0.125, w527, xi4);
+    let w569 = w566 + w568;
+    let w570 = xi3 - w569;
+    let w571 = w505 * w505;
+    let w572 = w571 / w505;
+    let w573 = w505 - w572;
+    let w575 = A::neg_mul_add(-0.015625, w555, w573);
+    let w576 = 8.789625e-5 + w575;
+    let w577 = w570 / w576;
+    let w579 = A::mul_add(w557, w577, w528);
+    let w582 = -0.0625 * w202;
+    let w583 = w202 * w582;
+    let w584 = A::mul_add(w184, w185, w583);
+    let w585 = w199 - w584;
+    let w588 = w196 * w508;
+    let w589 = A::mul_sub(w190, w525, w588);
+    let w590 = A::mul_add(0.016875, w585, w589);
+    let w592 = w538 * w196;
+    let w593 = A::mul_sub(w553, w190, w592);
+    let w594 = -0.125 * w593;
+    let w596 = A::mul_add(w594, w577, w590);
+    let w597 = w165 * w596;
+    let w598 = A::mul_add(w159, w579, w597);
+    let w599 = A::mul_add(0.016875, w156, w598);
+    let w600 = 0.016875 + w555;
+    let w601 = w557 * w557;
+    let w602 = w601 / w576;
+    let w603 = w600 - w602;
+    let w605 = w557 * w594;
+    let w606 = w605 / w576;
+    let w607 = w593 - w606;
+    let w608 = w165 * w607;
+    let w609 = A::mul_add(w159, w603, w608);
+    let w611 = w159 * w607;
+    let w613 = A::mul_sub(w190, w551, w537);
+    let w616 = A::neg_mul_add(w196, w532, w540);
+    let w617 = w616 * w196;
+    let w618 = A::mul_sub(w613, w190, w617);
+    let w619 = 0.016875 + w618;
+    let w620 = w594 * w594;
+    let w621 = w620 / w576;
+    let w622 = w619 - w621;
+    let w624 = A::mul_add(w165, w622, w611);
+    let w625 = w624 * w165;
+    let w626 = A::mul_add(w609, w159, w625);
+    let w628 = A::mul_add(-0.125, w626, -0.0010546875);
+    let w630 = 2.28515625e-5 * w153;
+    let w632 = 8.8453125e-7 * w150;
+    let w633 = w153 * w632;
+    let w634 = A::mul_sub(w150, w630, w633);
+    let w635 = w14 + w634;
+    let w637 = A::mul_add(-0.0010546875, w156, w635);
+    let w639 = A::mul_add(-0.125, w598, xi3);
+    let w640 = w637 + w639;
+    let w641 = xi2 - w640;
+    let w642 = w576 * w576;
+    let w643 = w642 / w576;
+    let w644 = w576 - w643;
+    let w646 = A::neg_mul_add(-0.015625, w626, w644);
+    let w647 = 8.789625e-5 + w646;
+    let w648 = w641 / w647;
+    let w650 = A::mul_add(w628, w648, w599);
+    let w653 = -0.0625 * w171;
+    let w654 = w171 * w653;
+    let w655 = A::mul_add(w153, w154, w654);
+    let w656 = w168 - w655;
+    let w659 = w165 * w579;
+    let w660 = A::mul_sub(w159, w596, w659);
+    let w661 = A::mul_add(0.016875, w656, w660);
+    let w663 = w609 * w165;
+    let w664 = A::mul_sub(w624, w159, w663);
+    let w665 = -0.125 * w664;
+    let w667 = A::mul_add(w665, w648, w661);
+    let w668 = w134 * w667;
+    let w669 = A::mul_add(w128, w650, w668);
+    let w670 = A::mul_add(0.016875, w125, w669);
+    let w671 = 0.016875 + w626;
+    let w672 = w628 * w628;
+    let w673 = w672 / w647;
+    let w674 = w671 - w673;
+    let w676 = w628 * w665;
+    let w677 = w676 / w647;
+    let w678 = w664 - w677;
+    let w679 = w134 * w678;
+    let w680 = A::mul_add(w128, w674, w679);
+    let w682 = w128 * w678;
+    let w684 = A::mul_sub(w159, w622, w608);
+    let w687 = A::neg_mul_add(w165, w603, w611);
+    let w688 = w687 * w165;
+    let w689 = A::mul_sub(w684, w159, w688);
+    let w690 = 0.016875 + w689;
+    let w691 = w665 * w665;
+    let w692 = w691 / w647;
+    let w693 = w690 - w692;
+    let w695 = A::mul_add(w134, w693, w682);
+    let w696 = w695 * w134;
+    let w697 = A::mul_add(w680, w128, w696);
+    let w699 = A::mul_add(-0.125, w697, -0.0010546875);
+    let w700 = 2.28515625e-5 * w122;
+    let w702 = 8.8453125e-7 * w119;
+    let w703 = w122 * w702;
+    let w704 = A::mul_sub(w119, w700, w703);
+    let w705 = w14 + w704;
+    let w707 = A::mul_add(-0.0010546875, w125, w705);
+    let w709 = A::mul_add(-0.125, w669, xi2);
+    let w710 = w707 + w709;
+    let w711 = xi1 - w710;
+    let w712 = w647 * w647;
+    let w713 = w712 / w647;
+    let w714 = w647 - w713;
+    let w716 = A::neg_mul_add(-0.015625, w697, w714);
+    let w717 = 8.789625e-5 + w716;
+    let w718 = w711 / w717;
+    let w720 = A::mul_add(w699, w718, w670);
+    let w723 = -0.0625 * w140;
+    let w724 = w140 * w723;
+    let w725 = A::mul_add(w122, w123, w724);
+    let w726 = w137 - w725;
+    let w729 = w134 * w650;
+    let w730 = A::mul_sub(w128, w667, w729);
+    let w731 = A::mul_add(0.016875, w726, w730);
+    let w733 = w680 * w134;
+    let w734 = A::mul_sub(w695, w128, w733);
+    let w735 = -0.125 * w734;
+    let w737 = A::mul_add(w735, w718, w731);
+    let w738 = w100 * w737;
+    let w739 = A::mul_add(w92, w720, w738);
+    let w741 = A::mul_add(-0.125, w739, xi1);
+    let w742 = w88 + w741;
+    let w743 = xi0 - w742;
+    let w744 = w717 * w717;
+    let w745 = w744 / w717;
+    let w746 = w717 - w745;
+    let w747 = 0.016875 + w697;
+    let w748 = w699 * w699;
+    let w749 = w748 / w717;
+    let w750 = w747 - w749;
+    let w752 = w699 * w735;
+    let w753 = w752 / w717;
+    let w754 = w734 - w753;
+    let w755 = w100 * w754;
+    let w756 = A::mul_add(w92, w750, w755);
+    let w760 = A::mul_sub(w128, w693, w679);
+    let w763 = A::neg_mul_add(w134, w674, w682);
+    let w764 = w763 * w134;
+    let w765 = A::mul_sub(w760, w128, w764);
+    let w766 = 0.016875 + w765;
+    let w767 = w735 * w735;
+    let w768 = w767 / w717;
+    let w769 = w766 - w768;
+    let w770 = w100 * w769;
+    let w771 = A::mul_add(w92, w754, w770);
+    let w772 = w771 * w100;
+    let w773 = A::mul_add(w756, w92, w772);
+    let w775 = A::neg_mul_add(-0.015625, w773, w746);
+    let w776 = 8.789625e-5 + w775;
+    let w777 = w743 / w776;
+    let w779 = -0.125 * w777;
+    let w780 = w92 * w779;
+    let w781 = w699 * w780;
+    let w782 = A::mul_add(w717, w777, w781);
+    let w783 = w100 * w779;
+    let w785 = A::mul_add(w735, w783, w782);
+    let w786 = w711 - w785;
+    let w787 = w786 / w717;
+    let w788 = w777 + w787;
+    let w791 = A::mul_add(-0.125, w788, w780);
+    let w793 = w134 * w783;
+    let w794 = A::mul_sub(w128, w791, w793);
+    let w795 = w628 * w794;
+    let w796 = A::mul_add(w647, w788, w795);
+    let w798 = w128 * w783;
+    let w799 = A::mul_add(w134, w791, w798);
+    let w801 = A::mul_add(w665, w799, w796);
+    let w802 = w641 - w801;
+    let w803 = w802 / w647;
+    let w804 = w788 + w803;
+    let w807 = A::mul_add(-0.125, w804, w794);
+    let w809 = w165 * w799;
+    let w810 = A::mul_sub(w159, w807, w809);
+    let w811 = w557 * w810;
+    let w812 = A::mul_add(w576, w804, w811);
+    let w814 = w159 * w799;
+    let w815 = A::mul_add(w165, w807, w814);
+    let w817 = A::mul_add(w594, w815, w812);
+    let w818 = w570 - w817;
+    let w819 = w818 / w576;
+    let w820 = w804 + w819;
+    let w823 = A::mul_add(-0.125, w820, w810);
+    let w825 = w196 * w815;
+    let w826 = A::mul_sub(w190, w823, w825);
+    let w827 = w486 * w826;
+    let w828 = A::mul_add(w505, w820, w827);
+    let w830 = w190 * w815;
+    let w831 = A::mul_add(w196, w823, w830);
+    let w833 = A::mul_add(w523, w831, w828);
+    let w834 = w499 - w833;
+    let w835 = w834 / w505;
+    let w836 = w820 + w835;
+    let w839 = A::mul_add(-0.125, w836, w826);
+    let w841 = w227 * w831;
+    let w842 = A::mul_sub(w221, w839, w841);
+    let w843 = w415 * w842;
+    let w844 = A::mul_add(w434, w836, w843);
+    let w846 = w221 * w831;
+    let w847 = A::mul_add(w227, w839, w846);
+    let w849 = A::mul_add(w452, w847, w844);
+    let w850 = w428 - w849;
+    let w851 = w850 / w434;
+    let w852 = w836 + w851;
+    let w855 = A::mul_add(-0.125, w852, w842);
+    let w857 = w258 * w847;
+    let w858 = A::mul_sub(w252, w855, w857);
+    let w859 = w348 * w858;
+    let w860 = A::mul_add(w365, w852, w859);
+    let w862 = w252 * w847;
+    let w863 = A::mul_add(w258, w855, w862);
+    let w865 = A::mul_add(w383, w863, w860);
+    let w866 = w361 - w865;
+    let w867 = w866 / w365;
+    let w868 = w852 + w867;
+    let w871 = A::mul_add(-0.125, w868, w858);
+    let w873 = w289 * w863;
+    let w874 = A::mul_sub(w283, w871, w873);
+    let w875 = -0.0010546875 * w874;
+    let w876 = A::mul_add(8.789625e-5, w868, w875);
+    let w877 = w323 - w876;
+    let w878 = w877 / 8.789625e-5;
+    *qdd = [w777, w787, w803, w819, w835, w851, w867, w878];
+}
 /// The model with every parameter at its default, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PendulumT1Fixed;
@@ -2324,5 +2991,16 @@ impl EmittedModel<DOF> for PendulumT1Fixed {
             .try_into()
             .expect("six load entries per load point");
         load_generalized_force(q, &[0.0; DOF], base, load, generalized_force)
+    }
+    const HAS_FORWARD_DYNAMICS: bool = true;
+    fn forward_dynamics(
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        base: &BaseMotion,
+        xi: &[f64; DOF],
+        qdd: &mut [f64; DOF],
+    ) {
+        forward_dynamics(q, qd, base, xi, qdd)
     }
 }

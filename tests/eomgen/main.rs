@@ -8,6 +8,8 @@ mod four_states;
 mod generate_errors;
 /// The emitted derivatives of the gimbal against CasADi, the interpreter and the complex step.
 mod generated_derivatives;
+/// The emitted forward dynamics (articulated-body algorithm) against a solve with `J`.
+mod generated_forward_dynamics;
 /// Generated code of every model in models/ against Newton-Euler, 1000 random cases.
 mod generated_vs_newton_euler;
 /// Compiled gimbal modules vs the IR interpreter vs CasADi's reference evaluations.

@@ -207,9 +207,9 @@ def cholesky_solve_ops(n: int) -> float:
 
 def wants_forward_dynamics(n: int, mass_matrix_and_bias: ca.Function, direct: ca.Function) -> bool:
     """Whether the articulated-body function `direct` is emitted: its CasADi operation count below
-    that of `mass_matrix_and_bias` plus [`cholesky_solve_ops`]. Held by the shipped models: the
-    gimbal (537 against 519 + 54 fixed) and chain_16, chain_24 get it; chain_4, chain_8 and the
-    UR5 do not (their `J` is cheap for its size)."""
+    that of `mass_matrix_and_bias` plus [`cholesky_solve_ops`]. Of the shipped models the
+    gimbal (537 against 519 + 53 fixed), chain_16, chain_24 and the flexible manipulators get
+    it; chain_4, chain_8 and the UR5 do not (their `J` is cheap for its size; docs/ir.md)."""
     from .ir import casadi_op_count  # ir imports this module
 
     return casadi_op_count(direct) < casadi_op_count(mass_matrix_and_bias) + cholesky_solve_ops(n)

@@ -13,7 +13,8 @@
 //!
 //! Before returning any source, [`emit_module`] evaluates the IR with the interpreter and the
 //! emitted statements with [`Plan::eval`] at the IR's CasADi reference points: the interpreter must agree with CasADi to [`REFERENCE_TOLERANCE`] relative to each output's
-//! largest entry (it runs CasADi's own operations, with eomgen's `sin` and `cos`), and the statements, portable and fused, within a few times
+//! largest entry (it runs CasADi's own operations, with eomgen's `sin` and `cos`; for
+//! `forward_dynamics`, a solve with `J`, times `J`'s condition number there), and the statements, portable and fused, within a few times
 //! each entry's rounding-error bound ([`crate::rounding`]; a fixed tolerance would refuse an
 //! entry that is the near-cancellation of larger terms).
 
@@ -126,6 +127,8 @@ struct Names {
     fifth: Ident,
     /// The elements of `a`, the fifth input of `derivatives` (empty for a model without).
     accelerations: Vec<Ident>,
+    /// The elements of `xi`, the fifth input of `forward_dynamics` (empty for a module without).
+    forces: Vec<Ident>,
 }
 
 impl Names {
@@ -174,6 +177,12 @@ impl Names {
                 taken.insert(s.to_string());
             }
         }
+        if ir.forward_dynamics {
+            // the arguments of `forward_dynamics`
+            for s in ["xi", "qdd"] {
+                taken.insert(s.to_string());
+            }
+        }
         taken.insert(struct_name(&ir.module));
         let is_temp = |s: &str| {
             s.len() > 1 && s.starts_with('w') && s[1..].bytes().all(|b| b.is_ascii_digit())
@@ -218,10 +227,16 @@ impl Names {
         } else {
             Vec::new()
         };
+        let forces = if ir.forward_dynamics {
+            (0..n).map(|k| claim(&[format!("xi{k}")])).collect()
+        } else {
+            Vec::new()
+        };
         Names {
             inputs: [q, qd, base, params, load],
             fifth: Ident::new("load", Span::call_site()),
             accelerations,
+            forces,
         }
     }
 
@@ -230,6 +245,14 @@ impl Names {
         let mut names = self.clone();
         names.inputs[4] = self.accelerations.clone();
         names.fifth = Ident::new("a", Span::call_site());
+        names
+    }
+
+    /// The names of `forward_dynamics`, whose fifth input is `xi`.
+    fn for_forward_dynamics(&self) -> Names {
+        let mut names = self.clone();
+        names.inputs[4] = self.forces.clone();
+        names.fifth = Ident::new("xi", Span::call_site());
         names
     }
 }
@@ -614,6 +637,9 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     .chain(ir.derivatives.then(|| {
         "[`derivatives`]: their exact first derivatives (the model's file says `derivatives = true`).".to_string()
     }))
+    .chain(ir.forward_dynamics.then(|| {
+        "[`forward_dynamics`]: `q̈` from `Ξ` directly, by the articulated-body algorithm (fewer operations than `J` + `f` and a Cholesky solve).".to_string()
+    }))
     .chain([
         String::new(),
         format!(
@@ -807,6 +833,8 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let (load_items, load_impl) = load_items(ir, &names, plans, &p_arg, &p_names, &p_pass);
     let (derivative_items, derivative_impl) =
         derivative_items(ir, &names, plans, &p_arg, &p_names, &p_pass);
+    let (forward_dynamics_items, forward_dynamics_impl) =
+        forward_dynamics_items(ir, &names, plans, &p_arg, &p_names, &p_pass);
 
     quote! {
         #(#module_doc)*
@@ -840,6 +868,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         #energies_items
         #load_items
         #derivative_items
+        #forward_dynamics_items
 
         #struct_def
 
@@ -855,6 +884,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
             #x4_impl
             #load_impl
             #derivative_impl
+            #forward_dynamics_impl
         }
     }
 }
@@ -952,6 +982,48 @@ fn derivative_items(
 
         fn derivatives(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion, a: &[f64; DOF], #dq: &mut [[f64; DOF]; DOF], #dqd: &mut [[f64; DOF]; DOF], #dja: &mut [[f64; DOF]; DOF], #db: &mut [[f64; 15]; DOF]) {
             derivatives(#p_pass q, qd, base, a, #dq, #dqd, #dja, #db)
+        }
+    };
+    (items, dynamics)
+}
+
+/// For a module with `forward_dynamics`: its variants and the items of the `EmittedModel` impl
+/// that call it. Empty for a module without (its module is then what it was before).
+fn forward_dynamics_items(
+    ir: &IrFile,
+    names: &Names,
+    plans: &[Plan],
+    p_arg: &TokenStream,
+    p_names: &TokenStream,
+    p_pass: &TokenStream,
+) -> (TokenStream, TokenStream) {
+    let Some(k) = ir
+        .functions
+        .iter()
+        .position(|f| f.name == "forward_dynamics")
+    else {
+        return (TokenStream::new(), TokenStream::new());
+    };
+    let (f, plan) = (&ir.functions[k], &plans[k]);
+    let names = names.for_forward_dynamics();
+    let body = body(ir, &names, plan, false);
+    let entries = dense_entries(f, plan, &names, f.output_index("qdd").unwrap_or(0));
+    let items = variants(
+        "The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md).",
+        "forward_dynamics",
+        &quote!(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion, xi: &[f64; DOF], qdd: &mut [f64; DOF],),
+        &quote!(#p_names q, qd, base, xi, qdd),
+        &TokenStream::new(),
+        &quote!({
+            #body
+            *qdd = [#(#entries),*];
+        }),
+    );
+    let dynamics = quote! {
+        const HAS_FORWARD_DYNAMICS: bool = true;
+
+        fn forward_dynamics(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion, xi: &[f64; DOF], qdd: &mut [f64; DOF]) {
+            forward_dynamics(#p_pass q, qd, base, xi, qdd)
         }
     };
     (items, dynamics)

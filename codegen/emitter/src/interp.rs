@@ -285,11 +285,15 @@ impl Dynamics for IrDynamics {
 /// Worst disagreement of the interpreter with the IR's CasADi reference evaluations, relative
 /// to the largest entry of each output: CasADi's `sin` and `cos` are glibc's, the
 /// interpreter's `eomgen_runtime::trig`'s, an ulp apart at times, and an entry that is a
-/// cancellation of larger terms carries the terms' differences, not its own magnitude's.
+/// cancellation of larger terms carries the terms' differences, not its own magnitude's. The
+/// accelerations of `forward_dynamics` solve `J q̈ = Ξ + f`, which magnifies those ulps by up
+/// to `J`'s condition number: their difference is divided by `κ(J)` at the point (from
+/// `mass_matrix_and_bias`'s reference there, [`reference_condition`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReferenceCheck {
     /// Largest `|a − b| / max_k max(|a_k|, |b_k|)` over every entry of an output (0 where the
-    /// output is all zeros, infinite where a value is NaN).
+    /// output is all zeros, infinite where a value is NaN), divided by `κ(J)` for
+    /// `forward_dynamics`.
     pub worst_relative: f64,
     /// Where: function, reference index, output, flat entry, interpreter value, CasADi value.
     pub worst_at: Option<(String, usize, String, usize, f64, f64)>,
@@ -302,6 +306,28 @@ fn normwise_difference(a: f64, b: f64, scale: f64) -> f64 {
     }
     let d = (a - b).abs() / scale;
     if d.is_nan() { f64::INFINITY } else { d }
+}
+
+/// `κ₂(J)` (at least 1) of `mass_matrix_and_bias`'s reference `r`, for a reference of
+/// `function` at the same `q`, `q̇`, base motion and parameters; 1 for any other function (or
+/// a reference at other inputs).
+pub fn reference_condition(ir: &IrFile, function: &Function, r: usize) -> f64 {
+    let mb = ir.mass_matrix_and_bias();
+    let (Some(here), Some(there)) = (function.reference.get(r), mb.reference.get(r)) else {
+        return 1.0;
+    };
+    let j = mb.output_index("J").map(|k| &there.outputs[k]);
+    match j {
+        Some(j) if function.name == "forward_dynamics" && here.inputs[..4] == there.inputs[..] => {
+            let n = ir.dof();
+            let eigen = DMatrix::from_row_slice(n, n, j).symmetric_eigenvalues();
+            let (lo, hi) = eigen.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &x| {
+                (lo.min(x.abs()), hi.max(x.abs()))
+            });
+            (hi / lo).max(1.0)
+        }
+        _ => 1.0,
+    }
 }
 
 /// Evaluates every function of `ir` at its reference points and compares entry by entry.
@@ -317,8 +343,9 @@ pub fn check_references(ir: &IrFile) -> ReferenceCheck {
             let inputs: Vec<&[f64]> = reference.inputs.iter().map(Vec::as_slice).collect();
             let mut out_slices: Vec<&mut [f64]> = outs.iter_mut().map(Vec::as_mut_slice).collect();
             f.eval(&inputs, &mut out_slices);
+            let condition = reference_condition(ir, function, r);
             for ((spec, got), want) in function.outputs.iter().zip(&outs).zip(&reference.outputs) {
-                let scale = got.iter().chain(want).fold(0.0f64, |m, x| m.max(x.abs()));
+                let scale = condition * got.iter().chain(want).fold(0.0f64, |m, x| m.max(x.abs()));
                 for (k, (&a, &b)) in got.iter().zip(want).enumerate() {
                     let d = normwise_difference(a, b, scale);
                     if d > check.worst_relative || (d.is_infinite() && check.worst_at.is_none()) {

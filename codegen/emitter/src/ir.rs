@@ -93,8 +93,14 @@ pub struct IrFile {
     /// Whether the model asked for `derivatives` (`derivatives = true`); absent (false) otherwise.
     #[serde(default)]
     pub derivatives: bool,
+    /// Whether the module has `forward_dynamics` (`q̈` from `Ξ` by the articulated-body
+    /// algorithm; the deriver keeps it where it is cheaper than `J` + `f` and a Cholesky solve);
+    /// absent (false) otherwise.
+    #[serde(default)]
+    pub forward_dynamics: bool,
     /// Exactly `mass_matrix_and_bias`, then `energies`, then — only when there are load points —
-    /// `load_generalized_force`, then — only with `derivatives` — `derivatives`.
+    /// `load_generalized_force`, then — only with `derivatives` — `derivatives`, then — only
+    /// with `forward_dynamics` — `forward_dynamics`.
     pub functions: Vec<Function>,
 }
 
@@ -457,6 +463,11 @@ impl IrFile {
         self.function("derivatives")
     }
 
+    /// `forward_dynamics` (validated to be the last function), for a module that has it.
+    pub fn forward_dynamics(&self) -> Option<&Function> {
+        self.function("forward_dynamics")
+    }
+
     /// The function named `name`, if the IR has it.
     pub fn function(&self, name: &str) -> Option<&Function> {
         self.functions.iter().find(|f| f.name == name)
@@ -520,11 +531,15 @@ impl IrFile {
         if self.derivatives {
             want.push("derivatives");
         }
+        if self.forward_dynamics {
+            want.push("forward_dynamics");
+        }
         if names != want {
             return Err(format!(
-                "functions: expected {want:?} ({} load points, derivatives {}), found {names:?}",
+                "functions: expected {want:?} ({} load points, derivatives {}, forward_dynamics {}), found {names:?}",
                 self.load_points.len(),
-                self.derivatives
+                self.derivatives,
+                self.forward_dynamics
             ));
         }
         let common = [
@@ -542,6 +557,10 @@ impl IrFile {
                 "load_generalized_force" => {
                     inputs.push(("load", vec![6 * self.load_points.len()]));
                     vec![("Q", vec![n], false)]
+                }
+                "forward_dynamics" => {
+                    inputs.push(("xi", vec![n]));
+                    vec![("qdd", vec![n], false)]
                 }
                 _ => {
                     inputs.push(("a", vec![n]));
@@ -746,6 +765,8 @@ pub(crate) mod tests {
         assert!(s.contains("reference 0, outputs: `f`"), "{s}");
         let s = refused(|v| v["parameters"][0]["name"] = serde_json::json!("fn"));
         assert!(s.contains("`fn` is not a Rust identifier"), "{s}");
+        let s = refused(|v| v["forward_dynamics"] = serde_json::json!(true));
+        assert!(s.contains("forward_dynamics true), found"), "{s}");
         let s = refused(|v| v["schema"] = serde_json::json!("eomgen-ir/2"));
         assert!(s.contains("schema"), "{s}");
     }
