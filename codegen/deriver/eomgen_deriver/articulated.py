@@ -107,18 +107,18 @@ def forward_dynamics(model, sym, resolve, xi) -> ca.SX:
     wrench = [ca.vertcat(moment[i], force[i]) for i in range(n)]
     # pass 2: articulated inertias and biases, children into parents
     subspace = [_subspace(b) for b in links]
-    U, D, u = [None] * n, [None] * n, [None] * n
+    U, inv_d, u = [None] * n, [None] * n, [None] * n
     for i in reversed(range(n)):
         U[i] = ca.mtimes(inertia[i], subspace[i])
-        D[i] = ca.dot(subspace[i], U[i])
+        inv_d[i] = 1 / ca.dot(subspace[i], U[i])  # 1 / D_i, the one division per link
         u[i] = xi[i] - ca.dot(subspace[i], wrench[i])
         p = links[i].parent
         if p is None:
             continue
-        inv_d = 1 / D[i]
-        passed = _symmetric(inertia[i] - ca.mtimes(U[i], U[i].T) * inv_d)
+        scaled = U[i] * inv_d[i]  # U_i / D_i
+        passed = _symmetric(inertia[i] - ca.mtimes(scaled, U[i].T))
         inertia[p] = inertia[p] + _to_parent_inertia(passed, rotations[i], origins[i])
-        passed_wrench = wrench[i] + U[i] * (u[i] * inv_d)
+        passed_wrench = wrench[i] + scaled * u[i]
         wrench[p] = wrench[p] + _to_parent_wrench(passed_wrench, rotations[i], origins[i])
     # pass 3: accelerations, parents first
     delta = [None] * n
@@ -128,6 +128,6 @@ def forward_dynamics(model, sym, resolve, xi) -> ca.SX:
             moved = ca.SX.zeros(6, 1)
         else:
             moved = _to_child_motion(delta[b.parent], rotations[i], origins[i])
-        qdd[i] = (u[i] - ca.dot(U[i], moved)) / D[i]
+        qdd[i] = (u[i] - ca.dot(U[i], moved)) * inv_d[i]
         delta[i] = moved + subspace[i] * qdd[i]
     return ca.vertcat(*qdd)
