@@ -830,11 +830,17 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         }),
     );
 
-    let (load_items, load_impl) = load_items(ir, &names, plans, &p_arg, &p_names, &p_pass);
-    let (derivative_items, derivative_impl) =
-        derivative_items(ir, &names, plans, &p_arg, &p_names, &p_pass);
-    let (forward_dynamics_items, forward_dynamics_impl) =
-        forward_dynamics_items(ir, &names, plans, &p_arg, &p_names, &p_pass);
+    let optional = Optional {
+        ir,
+        names: &names,
+        plans,
+        p_arg: &p_arg,
+        p_names: &p_names,
+        p_pass: &p_pass,
+    };
+    let (load_items, load_impl) = load_items(&optional);
+    let (derivative_items, derivative_impl) = derivative_items(&optional);
+    let (forward_dynamics_items, forward_dynamics_impl) = forward_dynamics_items(&optional);
 
     quote! {
         #(#module_doc)*
@@ -889,17 +895,31 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     }
 }
 
+/// What the builders of a module's optional functions (load points, derivatives, forward
+/// dynamics) read: the IR, the input names, the plans, and the parameter argument as declared,
+/// named and passed (`p: &Params,`, `p,`, `&self.params,`; empty in fixed mode).
+#[derive(Clone, Copy)]
+struct Optional<'a> {
+    ir: &'a IrFile,
+    names: &'a Names,
+    plans: &'a [Plan],
+    p_arg: &'a TokenStream,
+    p_names: &'a TokenStream,
+    p_pass: &'a TokenStream,
+}
+
 /// For a model with load points: the constants and the variants of `load_generalized_force`,
 /// and the items of the `EmittedModel` impl that call it. Empty for a model without (its module
 /// is then what it was before load points existed).
-fn load_items(
-    ir: &IrFile,
-    names: &Names,
-    plans: &[Plan],
-    p_arg: &TokenStream,
-    p_names: &TokenStream,
-    p_pass: &TokenStream,
-) -> (TokenStream, TokenStream) {
+fn load_items(cx: &Optional<'_>) -> (TokenStream, TokenStream) {
+    let Optional {
+        ir,
+        names,
+        plans,
+        p_arg,
+        p_names,
+        p_pass,
+    } = *cx;
     let Some(lf) = ir.load_generalized_force() else {
         return (TokenStream::new(), TokenStream::new());
     };
@@ -940,14 +960,15 @@ fn load_items(
 /// For a model with `derivatives`: the variants of `derivatives` and the items of the
 /// `EmittedModel` impl that call it. Empty for a model without (its module is then what it was
 /// before derivatives existed).
-fn derivative_items(
-    ir: &IrFile,
-    names: &Names,
-    plans: &[Plan],
-    p_arg: &TokenStream,
-    p_names: &TokenStream,
-    p_pass: &TokenStream,
-) -> (TokenStream, TokenStream) {
+fn derivative_items(cx: &Optional<'_>) -> (TokenStream, TokenStream) {
+    let Optional {
+        ir,
+        names,
+        plans,
+        p_arg,
+        p_names,
+        p_pass,
+    } = *cx;
     let Some(k) = ir.functions.iter().position(|f| f.name == "derivatives") else {
         return (TokenStream::new(), TokenStream::new());
     };
@@ -989,14 +1010,15 @@ fn derivative_items(
 
 /// For a module with `forward_dynamics`: its variants and the items of the `EmittedModel` impl
 /// that call it. Empty for a module without (its module is then what it was before).
-fn forward_dynamics_items(
-    ir: &IrFile,
-    names: &Names,
-    plans: &[Plan],
-    p_arg: &TokenStream,
-    p_names: &TokenStream,
-    p_pass: &TokenStream,
-) -> (TokenStream, TokenStream) {
+fn forward_dynamics_items(cx: &Optional<'_>) -> (TokenStream, TokenStream) {
+    let Optional {
+        ir,
+        names,
+        plans,
+        p_arg,
+        p_names,
+        p_pass,
+    } = *cx;
     let Some(k) = ir
         .functions
         .iter()
