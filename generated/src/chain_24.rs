@@ -2369,11 +2369,52 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         o24_z,
         ..
     } = *p;
+    let ([w3754, w3406, w3058, w2710], [w10, w30, w50, w70]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q3,
+        q5,
+        q7,
+    ]);
+    let ([w2362, w2014, w1666, w1318], [w90, w110, w130, w150]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q11,
+        q13,
+        q15,
+    ]);
+    let ([w970, w622, w335, w241], [w170, w190, w210, w230]) = eomgen_core::trig::sin_cos_x4([
+        q17,
+        q19,
+        q21,
+        q23,
+    ]);
+    let ([w307, w594, w942, w1290], [w301, w588, w936, w1284]) = eomgen_core::trig::sin_cos_x4([
+        q22,
+        q20,
+        q18,
+        q16,
+    ]);
+    let ([w1638, w1986, w2334, w2682], [w1632, w1980, w2328, w2676]) = eomgen_core::trig::sin_cos_x4([
+        q14,
+        q12,
+        q10,
+        q8,
+    ]);
+    let ([w3030, w3378, w3726, w9979], [w3024, w3372, w3720, w9952]) = eomgen_core::trig::sin_cos_x4([
+        q6,
+        q4,
+        q2,
+        q0,
+    ]);
+    let ([w9961, w9965, w10053, _], [w9954, w9956, w10046, _]) = eomgen_core::trig::sin_cos_x4([
+        gamma,
+        psi,
+        delta,
+        0.0,
+    ]);
     let w3 = c1_x * c1_x;
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = A::mul_add(m1, w6, I1_zz);
-    let (w3754, w10) = eomgen_core::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -2382,7 +2423,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = A::mul_add(m3, w26, I3_zz);
-    let (w3406, w30) = eomgen_core::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -2391,7 +2431,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w45 = c5_y * c5_y;
     let w46 = w43 + w45;
     let w48 = A::mul_add(m5, w46, I5_zz);
-    let (w3058, w50) = eomgen_core::trig::sin_cos(q5);
     let w54 = c6_x * c6_x;
     let w56 = c6_y * c6_y;
     let w57 = w54 + w56;
@@ -2400,7 +2439,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w65 = c7_y * c7_y;
     let w66 = w63 + w65;
     let w68 = A::mul_add(m7, w66, I7_zz);
-    let (w2710, w70) = eomgen_core::trig::sin_cos(q7);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
@@ -2409,7 +2447,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w85 = c9_y * c9_y;
     let w86 = w83 + w85;
     let w88 = A::mul_add(m9, w86, I9_zz);
-    let (w2362, w90) = eomgen_core::trig::sin_cos(q9);
     let w94 = c10_x * c10_x;
     let w96 = c10_y * c10_y;
     let w97 = w94 + w96;
@@ -2418,7 +2455,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w105 = c11_y * c11_y;
     let w106 = w103 + w105;
     let w108 = A::mul_add(m11, w106, I11_zz);
-    let (w2014, w110) = eomgen_core::trig::sin_cos(q11);
     let w114 = c12_x * c12_x;
     let w116 = c12_y * c12_y;
     let w117 = w114 + w116;
@@ -2427,7 +2463,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w125 = c13_y * c13_y;
     let w126 = w123 + w125;
     let w128 = A::mul_add(m13, w126, I13_zz);
-    let (w1666, w130) = eomgen_core::trig::sin_cos(q13);
     let w134 = c14_x * c14_x;
     let w136 = c14_y * c14_y;
     let w137 = w134 + w136;
@@ -2436,7 +2471,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w145 = c15_y * c15_y;
     let w146 = w143 + w145;
     let w148 = A::mul_add(m15, w146, I15_zz);
-    let (w1318, w150) = eomgen_core::trig::sin_cos(q15);
     let w154 = c16_x * c16_x;
     let w156 = c16_y * c16_y;
     let w157 = w154 + w156;
@@ -2445,7 +2479,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w165 = c17_y * c17_y;
     let w166 = w163 + w165;
     let w168 = A::mul_add(m17, w166, I17_zz);
-    let (w970, w170) = eomgen_core::trig::sin_cos(q17);
     let w174 = c18_x * c18_x;
     let w176 = c18_y * c18_y;
     let w177 = w174 + w176;
@@ -2454,7 +2487,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w185 = c19_y * c19_y;
     let w186 = w183 + w185;
     let w188 = A::mul_add(m19, w186, I19_zz);
-    let (w622, w190) = eomgen_core::trig::sin_cos(q19);
     let w194 = c20_x * c20_x;
     let w196 = c20_y * c20_y;
     let w197 = w194 + w196;
@@ -2463,7 +2495,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w205 = c21_y * c21_y;
     let w206 = w203 + w205;
     let w208 = A::mul_add(m21, w206, I21_zz);
-    let (w335, w210) = eomgen_core::trig::sin_cos(q21);
     let w214 = c22_x * c22_x;
     let w216 = c22_y * c22_y;
     let w217 = w214 + w216;
@@ -2472,7 +2503,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w225 = c23_y * c23_y;
     let w226 = w223 + w225;
     let w228 = A::mul_add(m23, w226, I23_zz);
-    let (w241, w230) = eomgen_core::trig::sin_cos(q23);
     let w234 = c24_x * c24_x;
     let w236 = c24_y * c24_y;
     let w237 = w234 + w236;
@@ -2515,7 +2545,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w296 = o23_y * o23_y;
     let w297 = w294 + w296;
     let w299 = A::mul_add(w292, w297, w291);
-    let (w307, w301) = eomgen_core::trig::sin_cos(q22);
     let w303 = A::mul_add(m23, c23_x, w275);
     let w305 = A::mul_add(m24, o24_x, w303);
     let w309 = A::mul_add(m23, c23_y, w277);
@@ -2684,7 +2713,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w583 = o21_y * o21_y;
     let w584 = w581 + w583;
     let w586 = A::mul_add(w579, w584, w578);
-    let (w594, w588) = eomgen_core::trig::sin_cos(q20);
     let w590 = A::mul_add(m21, c21_x, w559);
     let w592 = A::mul_add(w541, o22_x, w590);
     let w596 = A::mul_add(m21, c21_y, w564);
@@ -2907,7 +2935,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w931 = o19_y * o19_y;
     let w932 = w929 + w931;
     let w934 = A::mul_add(w927, w932, w926);
-    let (w942, w936) = eomgen_core::trig::sin_cos(q18);
     let w938 = A::mul_add(m19, c19_x, w907);
     let w940 = A::mul_add(w889, o20_x, w938);
     let w944 = A::mul_add(m19, c19_y, w912);
@@ -3130,7 +3157,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1279 = o17_y * o17_y;
     let w1280 = w1277 + w1279;
     let w1282 = A::mul_add(w1275, w1280, w1274);
-    let (w1290, w1284) = eomgen_core::trig::sin_cos(q16);
     let w1286 = A::mul_add(m17, c17_x, w1255);
     let w1288 = A::mul_add(w1237, o18_x, w1286);
     let w1292 = A::mul_add(m17, c17_y, w1260);
@@ -3353,7 +3379,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1627 = o15_y * o15_y;
     let w1628 = w1625 + w1627;
     let w1630 = A::mul_add(w1623, w1628, w1622);
-    let (w1638, w1632) = eomgen_core::trig::sin_cos(q14);
     let w1634 = A::mul_add(m15, c15_x, w1603);
     let w1636 = A::mul_add(w1585, o16_x, w1634);
     let w1640 = A::mul_add(m15, c15_y, w1608);
@@ -3576,7 +3601,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1975 = o13_y * o13_y;
     let w1976 = w1973 + w1975;
     let w1978 = A::mul_add(w1971, w1976, w1970);
-    let (w1986, w1980) = eomgen_core::trig::sin_cos(q12);
     let w1982 = A::mul_add(m13, c13_x, w1951);
     let w1984 = A::mul_add(w1933, o14_x, w1982);
     let w1988 = A::mul_add(m13, c13_y, w1956);
@@ -3799,7 +3823,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2323 = o11_y * o11_y;
     let w2324 = w2321 + w2323;
     let w2326 = A::mul_add(w2319, w2324, w2318);
-    let (w2334, w2328) = eomgen_core::trig::sin_cos(q10);
     let w2330 = A::mul_add(m11, c11_x, w2299);
     let w2332 = A::mul_add(w2281, o12_x, w2330);
     let w2336 = A::mul_add(m11, c11_y, w2304);
@@ -4022,7 +4045,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2671 = o9_y * o9_y;
     let w2672 = w2669 + w2671;
     let w2674 = A::mul_add(w2667, w2672, w2666);
-    let (w2682, w2676) = eomgen_core::trig::sin_cos(q8);
     let w2678 = A::mul_add(m9, c9_x, w2647);
     let w2680 = A::mul_add(w2629, o10_x, w2678);
     let w2684 = A::mul_add(m9, c9_y, w2652);
@@ -4245,7 +4267,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3019 = o7_y * o7_y;
     let w3020 = w3017 + w3019;
     let w3022 = A::mul_add(w3015, w3020, w3014);
-    let (w3030, w3024) = eomgen_core::trig::sin_cos(q6);
     let w3026 = A::mul_add(m7, c7_x, w2995);
     let w3028 = A::mul_add(w2977, o8_x, w3026);
     let w3032 = A::mul_add(m7, c7_y, w3000);
@@ -4468,7 +4489,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3367 = o5_y * o5_y;
     let w3368 = w3365 + w3367;
     let w3370 = A::mul_add(w3363, w3368, w3362);
-    let (w3378, w3372) = eomgen_core::trig::sin_cos(q4);
     let w3374 = A::mul_add(m5, c5_x, w3343);
     let w3376 = A::mul_add(w3325, o6_x, w3374);
     let w3380 = A::mul_add(m5, c5_y, w3348);
@@ -4691,7 +4711,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3715 = o3_y * o3_y;
     let w3716 = w3713 + w3715;
     let w3718 = A::mul_add(w3711, w3716, w3710);
-    let (w3726, w3720) = eomgen_core::trig::sin_cos(q2);
     let w3722 = A::mul_add(m3, c3_x, w3691);
     let w3724 = A::mul_add(w3673, o4_x, w3722);
     let w3728 = A::mul_add(m3, c3_y, w3696);
@@ -9061,9 +9080,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w9947 = o3_x * w9745;
     let w9948 = A::mul_add(o3_z, w9735, w9947);
     let w9949 = w9945 + w9948;
-    let (w9979, w9952) = eomgen_core::trig::sin_cos(q0);
-    let (w9961, w9954) = eomgen_core::trig::sin_cos(gamma);
-    let (w9965, w9956) = eomgen_core::trig::sin_cos(psi);
     let w9957 = w9954 * w9956;
     let w9963 = w9961 * gamma_dot;
     let w9967 = w9965 * psi_dot;
@@ -9115,7 +9131,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w10042 = w9995 * w10041;
     let w10043 = A::mul_sub(w10006, w10034, w10042);
     let w10044 = w10023 + w10043;
-    let (w10053, w10046) = eomgen_core::trig::sin_cos(delta);
     let w10047 = w10046 * w9956;
     let w10051 = w9965 * a_a_x;
     let w10052 = A::mul_sub(w10047, a_a_y, w10051);
@@ -13099,12 +13114,50 @@ fn energies_with<A: MulAdd>(
         o24_z,
         ..
     } = *p;
+    let ([w47, w14, w18, w17], [w4, w6, w8, w13]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w153, w237, w321, w405], [w145, w229, w313, w397]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w489, w573, w657, w741], [w481, w565, w649, w733]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        q8,
+    ]);
+    let ([w825, w909, w993, w1077], [w817, w901, w985, w1069]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q10,
+        q11,
+        q12,
+    ]);
+    let ([w1161, w1245, w1329, w1413], [w1153, w1237, w1321, w1405]) = eomgen_core::trig::sin_cos_x4([
+        q13,
+        q14,
+        q15,
+        q16,
+    ]);
+    let ([w1497, w1581, w1665, w1749], [w1489, w1573, w1657, w1741]) = eomgen_core::trig::sin_cos_x4([
+        q17,
+        q18,
+        q19,
+        q20,
+    ]);
+    let ([w1833, w1917, w2001, _], [w1825, w1909, w1993, _]) = eomgen_core::trig::sin_cos_x4([
+        q21,
+        q22,
+        q23,
+        0.0,
+    ]);
     let w2 = 0.5 * m1;
-    let (w47, w4) = eomgen_core::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -13179,7 +13232,6 @@ fn energies_with<A: MulAdd>(
     let w140 = 0.5 * w139;
     let w141 = A::mul_add(w2, w112, w140);
     let w143 = 0.5 * m2;
-    let (w153, w145) = eomgen_core::trig::sin_cos(q1);
     let w149 = w72 * o2_y;
     let w150 = A::mul_sub(w68, o2_z, w149);
     let w151 = w65 + w150;
@@ -13227,7 +13279,6 @@ fn energies_with<A: MulAdd>(
     let w223 = A::mul_add(w167, w221, w215);
     let w225 = A::mul_add(0.5, w223, w197);
     let w227 = 0.5 * m3;
-    let (w237, w229) = eomgen_core::trig::sin_cos(q2);
     let w233 = w167 * o3_y;
     let w234 = A::mul_sub(w162, o3_z, w233);
     let w235 = w160 + w234;
@@ -13275,7 +13326,6 @@ fn energies_with<A: MulAdd>(
     let w307 = A::mul_add(w251, w305, w299);
     let w309 = A::mul_add(0.5, w307, w281);
     let w311 = 0.5 * m4;
-    let (w321, w313) = eomgen_core::trig::sin_cos(q3);
     let w317 = w251 * o4_y;
     let w318 = A::mul_sub(w247, o4_z, w317);
     let w319 = w244 + w318;
@@ -13323,7 +13373,6 @@ fn energies_with<A: MulAdd>(
     let w391 = A::mul_add(w335, w389, w383);
     let w393 = A::mul_add(0.5, w391, w365);
     let w395 = 0.5 * m5;
-    let (w405, w397) = eomgen_core::trig::sin_cos(q4);
     let w401 = w335 * o5_y;
     let w402 = A::mul_sub(w330, o5_z, w401);
     let w403 = w328 + w402;
@@ -13371,7 +13420,6 @@ fn energies_with<A: MulAdd>(
     let w475 = A::mul_add(w419, w473, w467);
     let w477 = A::mul_add(0.5, w475, w449);
     let w479 = 0.5 * m6;
-    let (w489, w481) = eomgen_core::trig::sin_cos(q5);
     let w485 = w419 * o6_y;
     let w486 = A::mul_sub(w415, o6_z, w485);
     let w487 = w412 + w486;
@@ -13419,7 +13467,6 @@ fn energies_with<A: MulAdd>(
     let w559 = A::mul_add(w503, w557, w551);
     let w561 = A::mul_add(0.5, w559, w533);
     let w563 = 0.5 * m7;
-    let (w573, w565) = eomgen_core::trig::sin_cos(q6);
     let w569 = w503 * o7_y;
     let w570 = A::mul_sub(w498, o7_z, w569);
     let w571 = w496 + w570;
@@ -13467,7 +13514,6 @@ fn energies_with<A: MulAdd>(
     let w643 = A::mul_add(w587, w641, w635);
     let w645 = A::mul_add(0.5, w643, w617);
     let w647 = 0.5 * m8;
-    let (w657, w649) = eomgen_core::trig::sin_cos(q7);
     let w653 = w587 * o8_y;
     let w654 = A::mul_sub(w583, o8_z, w653);
     let w655 = w580 + w654;
@@ -13515,7 +13561,6 @@ fn energies_with<A: MulAdd>(
     let w727 = A::mul_add(w671, w725, w719);
     let w729 = A::mul_add(0.5, w727, w701);
     let w731 = 0.5 * m9;
-    let (w741, w733) = eomgen_core::trig::sin_cos(q8);
     let w737 = w671 * o9_y;
     let w738 = A::mul_sub(w666, o9_z, w737);
     let w739 = w664 + w738;
@@ -13563,7 +13608,6 @@ fn energies_with<A: MulAdd>(
     let w811 = A::mul_add(w755, w809, w803);
     let w813 = A::mul_add(0.5, w811, w785);
     let w815 = 0.5 * m10;
-    let (w825, w817) = eomgen_core::trig::sin_cos(q9);
     let w821 = w755 * o10_y;
     let w822 = A::mul_sub(w751, o10_z, w821);
     let w823 = w748 + w822;
@@ -13611,7 +13655,6 @@ fn energies_with<A: MulAdd>(
     let w895 = A::mul_add(w839, w893, w887);
     let w897 = A::mul_add(0.5, w895, w869);
     let w899 = 0.5 * m11;
-    let (w909, w901) = eomgen_core::trig::sin_cos(q10);
     let w905 = w839 * o11_y;
     let w906 = A::mul_sub(w834, o11_z, w905);
     let w907 = w832 + w906;
@@ -13659,7 +13702,6 @@ fn energies_with<A: MulAdd>(
     let w979 = A::mul_add(w923, w977, w971);
     let w981 = A::mul_add(0.5, w979, w953);
     let w983 = 0.5 * m12;
-    let (w993, w985) = eomgen_core::trig::sin_cos(q11);
     let w989 = w923 * o12_y;
     let w990 = A::mul_sub(w919, o12_z, w989);
     let w991 = w916 + w990;
@@ -13707,7 +13749,6 @@ fn energies_with<A: MulAdd>(
     let w1063 = A::mul_add(w1007, w1061, w1055);
     let w1065 = A::mul_add(0.5, w1063, w1037);
     let w1067 = 0.5 * m13;
-    let (w1077, w1069) = eomgen_core::trig::sin_cos(q12);
     let w1073 = w1007 * o13_y;
     let w1074 = A::mul_sub(w1002, o13_z, w1073);
     let w1075 = w1000 + w1074;
@@ -13755,7 +13796,6 @@ fn energies_with<A: MulAdd>(
     let w1147 = A::mul_add(w1091, w1145, w1139);
     let w1149 = A::mul_add(0.5, w1147, w1121);
     let w1151 = 0.5 * m14;
-    let (w1161, w1153) = eomgen_core::trig::sin_cos(q13);
     let w1157 = w1091 * o14_y;
     let w1158 = A::mul_sub(w1087, o14_z, w1157);
     let w1159 = w1084 + w1158;
@@ -13803,7 +13843,6 @@ fn energies_with<A: MulAdd>(
     let w1231 = A::mul_add(w1175, w1229, w1223);
     let w1233 = A::mul_add(0.5, w1231, w1205);
     let w1235 = 0.5 * m15;
-    let (w1245, w1237) = eomgen_core::trig::sin_cos(q14);
     let w1241 = w1175 * o15_y;
     let w1242 = A::mul_sub(w1170, o15_z, w1241);
     let w1243 = w1168 + w1242;
@@ -13851,7 +13890,6 @@ fn energies_with<A: MulAdd>(
     let w1315 = A::mul_add(w1259, w1313, w1307);
     let w1317 = A::mul_add(0.5, w1315, w1289);
     let w1319 = 0.5 * m16;
-    let (w1329, w1321) = eomgen_core::trig::sin_cos(q15);
     let w1325 = w1259 * o16_y;
     let w1326 = A::mul_sub(w1255, o16_z, w1325);
     let w1327 = w1252 + w1326;
@@ -13899,7 +13937,6 @@ fn energies_with<A: MulAdd>(
     let w1399 = A::mul_add(w1343, w1397, w1391);
     let w1401 = A::mul_add(0.5, w1399, w1373);
     let w1403 = 0.5 * m17;
-    let (w1413, w1405) = eomgen_core::trig::sin_cos(q16);
     let w1409 = w1343 * o17_y;
     let w1410 = A::mul_sub(w1338, o17_z, w1409);
     let w1411 = w1336 + w1410;
@@ -13947,7 +13984,6 @@ fn energies_with<A: MulAdd>(
     let w1483 = A::mul_add(w1427, w1481, w1475);
     let w1485 = A::mul_add(0.5, w1483, w1457);
     let w1487 = 0.5 * m18;
-    let (w1497, w1489) = eomgen_core::trig::sin_cos(q17);
     let w1493 = w1427 * o18_y;
     let w1494 = A::mul_sub(w1423, o18_z, w1493);
     let w1495 = w1420 + w1494;
@@ -13995,7 +14031,6 @@ fn energies_with<A: MulAdd>(
     let w1567 = A::mul_add(w1511, w1565, w1559);
     let w1569 = A::mul_add(0.5, w1567, w1541);
     let w1571 = 0.5 * m19;
-    let (w1581, w1573) = eomgen_core::trig::sin_cos(q18);
     let w1577 = w1511 * o19_y;
     let w1578 = A::mul_sub(w1506, o19_z, w1577);
     let w1579 = w1504 + w1578;
@@ -14043,7 +14078,6 @@ fn energies_with<A: MulAdd>(
     let w1651 = A::mul_add(w1595, w1649, w1643);
     let w1653 = A::mul_add(0.5, w1651, w1625);
     let w1655 = 0.5 * m20;
-    let (w1665, w1657) = eomgen_core::trig::sin_cos(q19);
     let w1661 = w1595 * o20_y;
     let w1662 = A::mul_sub(w1591, o20_z, w1661);
     let w1663 = w1588 + w1662;
@@ -14091,7 +14125,6 @@ fn energies_with<A: MulAdd>(
     let w1735 = A::mul_add(w1679, w1733, w1727);
     let w1737 = A::mul_add(0.5, w1735, w1709);
     let w1739 = 0.5 * m21;
-    let (w1749, w1741) = eomgen_core::trig::sin_cos(q20);
     let w1745 = w1679 * o21_y;
     let w1746 = A::mul_sub(w1674, o21_z, w1745);
     let w1747 = w1672 + w1746;
@@ -14139,7 +14172,6 @@ fn energies_with<A: MulAdd>(
     let w1819 = A::mul_add(w1763, w1817, w1811);
     let w1821 = A::mul_add(0.5, w1819, w1793);
     let w1823 = 0.5 * m22;
-    let (w1833, w1825) = eomgen_core::trig::sin_cos(q21);
     let w1829 = w1763 * o22_y;
     let w1830 = A::mul_sub(w1759, o22_z, w1829);
     let w1831 = w1756 + w1830;
@@ -14187,7 +14219,6 @@ fn energies_with<A: MulAdd>(
     let w1903 = A::mul_add(w1847, w1901, w1895);
     let w1905 = A::mul_add(0.5, w1903, w1877);
     let w1907 = 0.5 * m23;
-    let (w1917, w1909) = eomgen_core::trig::sin_cos(q22);
     let w1913 = w1847 * o23_y;
     let w1914 = A::mul_sub(w1842, o23_z, w1913);
     let w1915 = w1840 + w1914;
@@ -14235,7 +14266,6 @@ fn energies_with<A: MulAdd>(
     let w1987 = A::mul_add(w1931, w1985, w1979);
     let w1989 = A::mul_add(0.5, w1987, w1961);
     let w1991 = 0.5 * m24;
-    let (w2001, w1993) = eomgen_core::trig::sin_cos(q23);
     let w1997 = w1931 * o24_y;
     let w1998 = A::mul_sub(w1927, o24_z, w1997);
     let w1999 = w1924 + w1998;
@@ -15605,9 +15635,48 @@ fn forward_dynamics_with<A: MulAdd>(
         o24_z,
         ..
     } = *p;
-    let (w30, w3) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w5) = eomgen_core::trig::sin_cos(gamma);
-    let (w16, w7) = eomgen_core::trig::sin_cos(psi);
+    let ([w30, w12, w16, w107], [w3, w5, w7, w100]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        gamma,
+        psi,
+        delta,
+    ]);
+    let ([w199, w338, w423, w505], [w196, w340, w403, w485]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w587, w669, w751, w833], [w567, w649, w731, w813]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        q8,
+    ]);
+    let ([w915, w997, w1079, w1161], [w895, w977, w1059, w1141]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q10,
+        q11,
+        q12,
+    ]);
+    let ([w1243, w1325, w1407, w1489], [w1223, w1305, w1387, w1469]) = eomgen_core::trig::sin_cos_x4([
+        q13,
+        q14,
+        q15,
+        q16,
+    ]);
+    let ([w1571, w1653, w1735, w1817], [w1551, w1633, w1715, w1797]) = eomgen_core::trig::sin_cos_x4([
+        q17,
+        q18,
+        q19,
+        q20,
+    ]);
+    let ([w1899, w1981, w2063, _], [w1879, w1961, w2043, _]) = eomgen_core::trig::sin_cos_x4([
+        q21,
+        q22,
+        q23,
+        0.0,
+    ]);
     let w8 = w5 * w7;
     let w14 = w12 * gamma_dot;
     let w18 = w16 * psi_dot;
@@ -15659,7 +15728,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w94 = w46 * w93;
     let w95 = A::mul_sub(w57, w86, w94);
     let w96 = w75 + w95;
-    let (w107, w100) = eomgen_core::trig::sin_cos(delta);
     let w101 = w100 * w7;
     let w105 = w16 * a_a_x;
     let w106 = A::mul_sub(w101, a_a_y, w105);
@@ -15720,7 +15788,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w192 = c1_y * w191;
     let w193 = A::mul_sub(c1_x, w175, w192);
     let w194 = w96 + w193;
-    let (w199, w196) = eomgen_core::trig::sin_cos(q1);
     let w200 = w199 * w73;
     let w201 = A::mul_sub(w196, w49, w200);
     let w203 = w196 * w84;
@@ -15806,7 +15873,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w332 = c2_y * w331;
     let w333 = A::mul_sub(c2_x, w276, w332);
     let w334 = w240 + w333;
-    let (w338, w340) = eomgen_core::trig::sin_cos(q2);
     let w344 = w220 * o3_y;
     let w345 = A::mul_sub(w59, o3_z, w344);
     let w346 = w319 + w345;
@@ -15846,7 +15912,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w399 = A::mul_sub(w388, w392, w398);
     let w400 = w385 + w399;
     let w401 = m3 * w400;
-    let (w423, w403) = eomgen_core::trig::sin_cos(q3);
     let w408 = w220 * o4_y;
     let w409 = A::mul_sub(w379, o4_z, w408);
     let w410 = w370 + w409;
@@ -15897,7 +15962,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w481 = A::mul_sub(w468, w472, w480);
     let w482 = w467 + w481;
     let w483 = m4 * w482;
-    let (w505, w485) = eomgen_core::trig::sin_cos(q4);
     let w490 = w463 * o5_y;
     let w491 = A::mul_sub(w379, o5_z, w490);
     let w492 = w452 + w491;
@@ -15948,7 +16012,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w563 = A::mul_sub(w552, w556, w562);
     let w564 = w549 + w563;
     let w565 = m5 * w564;
-    let (w587, w567) = eomgen_core::trig::sin_cos(q5);
     let w572 = w463 * o6_y;
     let w573 = A::mul_sub(w543, o6_z, w572);
     let w574 = w534 + w573;
@@ -15999,7 +16062,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w645 = A::mul_sub(w632, w636, w644);
     let w646 = w631 + w645;
     let w647 = m6 * w646;
-    let (w669, w649) = eomgen_core::trig::sin_cos(q6);
     let w654 = w627 * o7_y;
     let w655 = A::mul_sub(w543, o7_z, w654);
     let w656 = w616 + w655;
@@ -16050,7 +16112,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w727 = A::mul_sub(w716, w720, w726);
     let w728 = w713 + w727;
     let w729 = m7 * w728;
-    let (w751, w731) = eomgen_core::trig::sin_cos(q7);
     let w736 = w627 * o8_y;
     let w737 = A::mul_sub(w707, o8_z, w736);
     let w738 = w698 + w737;
@@ -16101,7 +16162,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w809 = A::mul_sub(w796, w800, w808);
     let w810 = w795 + w809;
     let w811 = m8 * w810;
-    let (w833, w813) = eomgen_core::trig::sin_cos(q8);
     let w818 = w791 * o9_y;
     let w819 = A::mul_sub(w707, o9_z, w818);
     let w820 = w780 + w819;
@@ -16152,7 +16212,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w891 = A::mul_sub(w880, w884, w890);
     let w892 = w877 + w891;
     let w893 = m9 * w892;
-    let (w915, w895) = eomgen_core::trig::sin_cos(q9);
     let w900 = w791 * o10_y;
     let w901 = A::mul_sub(w871, o10_z, w900);
     let w902 = w862 + w901;
@@ -16203,7 +16262,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w973 = A::mul_sub(w960, w964, w972);
     let w974 = w959 + w973;
     let w975 = m10 * w974;
-    let (w997, w977) = eomgen_core::trig::sin_cos(q10);
     let w982 = w955 * o11_y;
     let w983 = A::mul_sub(w871, o11_z, w982);
     let w984 = w944 + w983;
@@ -16254,7 +16312,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1055 = A::mul_sub(w1044, w1048, w1054);
     let w1056 = w1041 + w1055;
     let w1057 = m11 * w1056;
-    let (w1079, w1059) = eomgen_core::trig::sin_cos(q11);
     let w1064 = w955 * o12_y;
     let w1065 = A::mul_sub(w1035, o12_z, w1064);
     let w1066 = w1026 + w1065;
@@ -16305,7 +16362,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1137 = A::mul_sub(w1124, w1128, w1136);
     let w1138 = w1123 + w1137;
     let w1139 = m12 * w1138;
-    let (w1161, w1141) = eomgen_core::trig::sin_cos(q12);
     let w1146 = w1119 * o13_y;
     let w1147 = A::mul_sub(w1035, o13_z, w1146);
     let w1148 = w1108 + w1147;
@@ -16356,7 +16412,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1219 = A::mul_sub(w1208, w1212, w1218);
     let w1220 = w1205 + w1219;
     let w1221 = m13 * w1220;
-    let (w1243, w1223) = eomgen_core::trig::sin_cos(q13);
     let w1228 = w1119 * o14_y;
     let w1229 = A::mul_sub(w1199, o14_z, w1228);
     let w1230 = w1190 + w1229;
@@ -16407,7 +16462,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1301 = A::mul_sub(w1288, w1292, w1300);
     let w1302 = w1287 + w1301;
     let w1303 = m14 * w1302;
-    let (w1325, w1305) = eomgen_core::trig::sin_cos(q14);
     let w1310 = w1283 * o15_y;
     let w1311 = A::mul_sub(w1199, o15_z, w1310);
     let w1312 = w1272 + w1311;
@@ -16458,7 +16512,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1383 = A::mul_sub(w1372, w1376, w1382);
     let w1384 = w1369 + w1383;
     let w1385 = m15 * w1384;
-    let (w1407, w1387) = eomgen_core::trig::sin_cos(q15);
     let w1392 = w1283 * o16_y;
     let w1393 = A::mul_sub(w1363, o16_z, w1392);
     let w1394 = w1354 + w1393;
@@ -16509,7 +16562,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1465 = A::mul_sub(w1452, w1456, w1464);
     let w1466 = w1451 + w1465;
     let w1467 = m16 * w1466;
-    let (w1489, w1469) = eomgen_core::trig::sin_cos(q16);
     let w1474 = w1447 * o17_y;
     let w1475 = A::mul_sub(w1363, o17_z, w1474);
     let w1476 = w1436 + w1475;
@@ -16560,7 +16612,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1547 = A::mul_sub(w1536, w1540, w1546);
     let w1548 = w1533 + w1547;
     let w1549 = m17 * w1548;
-    let (w1571, w1551) = eomgen_core::trig::sin_cos(q17);
     let w1556 = w1447 * o18_y;
     let w1557 = A::mul_sub(w1527, o18_z, w1556);
     let w1558 = w1518 + w1557;
@@ -16611,7 +16662,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1629 = A::mul_sub(w1616, w1620, w1628);
     let w1630 = w1615 + w1629;
     let w1631 = m18 * w1630;
-    let (w1653, w1633) = eomgen_core::trig::sin_cos(q18);
     let w1638 = w1611 * o19_y;
     let w1639 = A::mul_sub(w1527, o19_z, w1638);
     let w1640 = w1600 + w1639;
@@ -16662,7 +16712,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1711 = A::mul_sub(w1700, w1704, w1710);
     let w1712 = w1697 + w1711;
     let w1713 = m19 * w1712;
-    let (w1735, w1715) = eomgen_core::trig::sin_cos(q19);
     let w1720 = w1611 * o20_y;
     let w1721 = A::mul_sub(w1691, o20_z, w1720);
     let w1722 = w1682 + w1721;
@@ -16713,7 +16762,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1793 = A::mul_sub(w1780, w1784, w1792);
     let w1794 = w1779 + w1793;
     let w1795 = m20 * w1794;
-    let (w1817, w1797) = eomgen_core::trig::sin_cos(q20);
     let w1802 = w1775 * o21_y;
     let w1803 = A::mul_sub(w1691, o21_z, w1802);
     let w1804 = w1764 + w1803;
@@ -16764,7 +16812,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1875 = A::mul_sub(w1864, w1868, w1874);
     let w1876 = w1861 + w1875;
     let w1877 = m21 * w1876;
-    let (w1899, w1879) = eomgen_core::trig::sin_cos(q21);
     let w1884 = w1775 * o22_y;
     let w1885 = A::mul_sub(w1855, o22_z, w1884);
     let w1886 = w1846 + w1885;
@@ -16815,7 +16862,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1957 = A::mul_sub(w1944, w1948, w1956);
     let w1958 = w1943 + w1957;
     let w1959 = m22 * w1958;
-    let (w1981, w1961) = eomgen_core::trig::sin_cos(q22);
     let w1966 = w1939 * o23_y;
     let w1967 = A::mul_sub(w1855, o23_z, w1966);
     let w1968 = w1928 + w1967;
@@ -16866,7 +16912,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w2039 = A::mul_sub(w2028, w2032, w2038);
     let w2040 = w2025 + w2039;
     let w2041 = m23 * w2040;
-    let (w2063, w2043) = eomgen_core::trig::sin_cos(q23);
     let w2048 = w1939 * o24_y;
     let w2049 = A::mul_sub(w2019, o24_z, w2048);
     let w2050 = w2010 + w2049;

@@ -119,18 +119,48 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w2476, w2) = eomgen_core::trig::sin_cos(q1);
-    let (w2234, w6) = eomgen_core::trig::sin_cos(q3);
-    let (w1992, w10) = eomgen_core::trig::sin_cos(q5);
-    let (w1750, w14) = eomgen_core::trig::sin_cos(q7);
-    let (w1508, w18) = eomgen_core::trig::sin_cos(q9);
-    let (w1266, w22) = eomgen_core::trig::sin_cos(q11);
-    let (w1024, w26) = eomgen_core::trig::sin_cos(q13);
-    let (w782, w30) = eomgen_core::trig::sin_cos(q15);
-    let (w540, w34) = eomgen_core::trig::sin_cos(q17);
-    let (w298, w38) = eomgen_core::trig::sin_cos(q19);
-    let (w116, w42) = eomgen_core::trig::sin_cos(q21);
-    let (w50, w47) = eomgen_core::trig::sin_cos(q23);
+    let ([w2476, w2234, w1992, w1750], [w2, w6, w10, w14]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q3,
+        q5,
+        q7,
+    ]);
+    let ([w1508, w1266, w1024, w782], [w18, w22, w26, w30]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q11,
+        q13,
+        q15,
+    ]);
+    let ([w540, w298, w116, w50], [w34, w38, w42, w47]) = eomgen_core::trig::sin_cos_x4([
+        q17,
+        q19,
+        q21,
+        q23,
+    ]);
+    let ([w93, w271, w513, w755], [w86, w265, w507, w749]) = eomgen_core::trig::sin_cos_x4([
+        q22,
+        q20,
+        q18,
+        q16,
+    ]);
+    let ([w997, w1239, w1481, w1723], [w991, w1233, w1475, w1717]) = eomgen_core::trig::sin_cos_x4([
+        q14,
+        q12,
+        q10,
+        q8,
+    ]);
+    let ([w1965, w2207, w2449, w8601], [w1959, w2201, w2443, w8574]) = eomgen_core::trig::sin_cos_x4([
+        q6,
+        q4,
+        q2,
+        q0,
+    ]);
+    let ([w8583, w8587, w8677, _], [w8576, w8578, w8670, _]) = eomgen_core::trig::sin_cos_x4([
+        gamma,
+        psi,
+        delta,
+        0.0,
+    ]);
     let w51 = -4.7320726638109533e-5 * w50;
     let w52 = A::mul_sub(0.0017469687419871195, w47, w51);
     let w54 = -4.7320726638109533e-5 * w47;
@@ -152,7 +182,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w80 = w79 - w75;
     let w81 = 0.014255434879946913 + w80;
     let w83 = w81 + 0.052324886968074295;
-    let (w93, w86) = eomgen_core::trig::sin_cos(q22);
     let w88 = 0.11064554312699999 + w67;
     let w90 = w88 + 0.039419490220099995;
     let w91 = w86 * w90;
@@ -271,7 +300,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w259 = w258 - w254;
     let w260 = 0.003304697477031498 + w259;
     let w262 = w260 + 0.06830519792904319;
-    let (w271, w265) = eomgen_core::trig::sin_cos(q20);
     let w267 = 0.022446123924 + w241;
     let w269 = w267 + 0.77315112382;
     let w273 = -0.007361705928000001 + w247;
@@ -442,7 +470,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w501 = w500 - w496;
     let w502 = 0.017338745813747017 + w501;
     let w504 = w502 + 0.13488739374896025;
-    let (w513, w507) = eomgen_core::trig::sin_cos(q18);
     let w509 = 0.084509664473 + w483;
     let w511 = w509 + 1.149992397233;
     let w515 = 0.010245062768200001 + w489;
@@ -613,7 +640,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w743 = w742 - w738;
     let w744 = 0.0034851784309665214 + w743;
     let w746 = w744 + 0.1258019465849532;
-    let (w755, w749) = eomgen_core::trig::sin_cos(q16);
     let w751 = 0.0337104806874 + w725;
     let w753 = w751 + 1.069529022725;
     let w757 = 0.0048691241826 + w731;
@@ -784,7 +810,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w985 = w984 - w980;
     let w986 = 0.02556236034891205 + w985;
     let w988 = w986 + 0.08845426467337823;
-    let (w997, w991) = eomgen_core::trig::sin_cos(q14);
     let w993 = 0.13509952092 + w967;
     let w995 = w993 + 1.926650378145;
     let w999 = -0.0060290927928 + w973;
@@ -955,7 +980,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1227 = w1226 - w1222;
     let w1228 = 0.009414342339019853 + w1227;
     let w1230 = w1228 + 0.41541305772296666;
-    let (w1239, w1233) = eomgen_core::trig::sin_cos(q12);
     let w1235 = 0.10094133940799999 + w1209;
     let w1237 = w1235 + 1.999656322297;
     let w1241 = -0.0169681083858 + w1215;
@@ -1126,7 +1150,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1469 = w1468 - w1464;
     let w1470 = 0.009613648361443836 + w1469;
     let w1472 = w1470 + 0.9586333172926108;
-    let (w1481, w1475) = eomgen_core::trig::sin_cos(q10);
     let w1477 = 0.044884905835 + w1451;
     let w1479 = w1477 + 1.3487728005450002;
     let w1483 = 0.006230935242000001 + w1457;
@@ -1297,7 +1320,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1711 = w1710 - w1706;
     let w1712 = 0.008280764786847812 + w1711;
     let w1714 = w1712 + 0.3657188036982685;
-    let (w1723, w1717) = eomgen_core::trig::sin_cos(q8);
     let w1719 = 0.0520959265857 + w1693;
     let w1721 = w1719 + 1.89361099877;
     let w1725 = 4.07088553176e-5 + w1699;
@@ -1468,7 +1490,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1953 = w1952 - w1948;
     let w1954 = 0.006552901245891498 + w1953;
     let w1956 = w1954 + 1.0338637770682713;
-    let (w1965, w1959) = eomgen_core::trig::sin_cos(q6);
     let w1961 = 0.0443619709596 + w1935;
     let w1963 = w1961 + 2.917034611216;
     let w1967 = -0.010649120177699999 + w1941;
@@ -1639,7 +1660,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2195 = w2194 - w2190;
     let w2196 = 0.009073894930065437 + w2195;
     let w2198 = w2196 + 1.354296864480061;
-    let (w2207, w2201) = eomgen_core::trig::sin_cos(q4);
     let w2203 = 0.07687272394500001 + w2177;
     let w2205 = w2203 + 2.8347439720320002;
     let w2209 = 0.015423269145 + w2183;
@@ -1810,7 +1830,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2437 = w2436 - w2432;
     let w2438 = 0.012502051367215421 + w2437;
     let w2440 = w2438 + 0.3982672582685281;
-    let (w2449, w2443) = eomgen_core::trig::sin_cos(q2);
     let w2445 = 0.09625184823800001 + w2419;
     let w2447 = w2445 + 5.6250630088769995;
     let w2451 = 0.017551187859400002 + w2425;
@@ -6130,9 +6149,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w8569 = 0.125801 * w8372;
     let w8570 = A::mul_sub(0.0297123, w8362, w8569);
     let w8571 = w8567 + w8570;
-    let (w8601, w8574) = eomgen_core::trig::sin_cos(q0);
-    let (w8583, w8576) = eomgen_core::trig::sin_cos(gamma);
-    let (w8587, w8578) = eomgen_core::trig::sin_cos(psi);
     let w8579 = w8576 * w8578;
     let w8585 = w8583 * gamma_dot;
     let w8589 = w8587 * psi_dot;
@@ -6184,7 +6200,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w8665 = w8617 * w8664;
     let w8666 = A::mul_sub(w8628, w8657, w8665);
     let w8667 = w8646 + w8666;
-    let (w8677, w8670) = eomgen_core::trig::sin_cos(delta);
     let w8671 = w8670 * w8578;
     let w8675 = w8587 * a_a_x;
     let w8676 = A::mul_sub(w8671, a_a_y, w8675);
@@ -9776,11 +9791,49 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w45, w2) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
+    let ([w45, w12, w16, w15], [w2, w4, w6, w11]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w151, w234, w317, w400], [w143, w226, w309, w392]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w483, w566, w649, w732], [w475, w558, w641, w724]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        q8,
+    ]);
+    let ([w815, w898, w981, w1064], [w807, w890, w973, w1056]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q10,
+        q11,
+        q12,
+    ]);
+    let ([w1147, w1230, w1313, w1396], [w1139, w1222, w1305, w1388]) = eomgen_core::trig::sin_cos_x4([
+        q13,
+        q14,
+        q15,
+        q16,
+    ]);
+    let ([w1479, w1562, w1645, w1728], [w1471, w1554, w1637, w1720]) = eomgen_core::trig::sin_cos_x4([
+        q17,
+        q18,
+        q19,
+        q20,
+    ]);
+    let ([w1811, w1894, w1977, _], [w1803, w1886, w1969, _]) = eomgen_core::trig::sin_cos_x4([
+        q21,
+        q22,
+        q23,
+        0.0,
+    ]);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -9854,7 +9907,6 @@ fn energies_with<A: MulAdd>(
     let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
     let w140 = A::mul_add(0.784695, w110, w139);
-    let (w151, w143) = eomgen_core::trig::sin_cos(q1);
     let w147 = 0.0057151 * w71;
     let w148 = A::mul_sub(0.0228504, w67, w147);
     let w149 = w63 + w148;
@@ -9901,7 +9953,6 @@ fn energies_with<A: MulAdd>(
     let w219 = A::mul_add(0.00344354, w166, w216);
     let w221 = A::mul_add(w166, w219, w213);
     let w223 = A::mul_add(0.5, w221, w195);
-    let (w234, w226) = eomgen_core::trig::sin_cos(q2);
     let w230 = 0.00550953 * w166;
     let w231 = A::mul_sub(0.0297123, w161, w230);
     let w232 = w158 + w231;
@@ -9948,7 +9999,6 @@ fn energies_with<A: MulAdd>(
     let w302 = A::mul_add(0.0015994, w249, w299);
     let w304 = A::mul_add(w249, w302, w296);
     let w306 = A::mul_add(0.5, w304, w278);
-    let (w317, w309) = eomgen_core::trig::sin_cos(q3);
     let w313 = 0.00388518 * w249;
     let w314 = A::mul_sub(0.0218879, w245, w313);
     let w315 = w241 + w314;
@@ -9995,7 +10045,6 @@ fn energies_with<A: MulAdd>(
     let w385 = A::mul_add(0.0030058, w332, w382);
     let w387 = A::mul_add(w332, w385, w379);
     let w389 = A::mul_add(0.5, w387, w361);
-    let (w400, w392) = eomgen_core::trig::sin_cos(q4);
     let w396 = -0.00364211 * w332;
     let w397 = A::mul_sub(-0.00212636, w327, w396);
     let w398 = w324 + w397;
@@ -10042,7 +10091,6 @@ fn energies_with<A: MulAdd>(
     let w468 = A::mul_add(0.00387591, w415, w465);
     let w470 = A::mul_add(w415, w468, w462);
     let w472 = A::mul_add(0.5, w470, w444);
-    let (w483, w475) = eomgen_core::trig::sin_cos(q5);
     let w479 = 0.012454 * w415;
     let w480 = A::mul_sub(0.012198, w411, w479);
     let w481 = w407 + w480;
@@ -10089,7 +10137,6 @@ fn energies_with<A: MulAdd>(
     let w551 = A::mul_add(0.00201944, w498, w548);
     let w553 = A::mul_add(w498, w551, w545);
     let w555 = A::mul_add(0.5, w553, w527);
-    let (w566, w558) = eomgen_core::trig::sin_cos(q6);
     let w562 = 0.00435101 * w498;
     let w563 = A::mul_sub(0.00863536, w493, w562);
     let w564 = w490 + w563;
@@ -10136,7 +10183,6 @@ fn energies_with<A: MulAdd>(
     let w634 = A::mul_add(0.00371121, w581, w631);
     let w636 = A::mul_add(w581, w634, w628);
     let w638 = A::mul_add(0.5, w636, w610);
-    let (w649, w641) = eomgen_core::trig::sin_cos(q7);
     let w645 = 0.0249713 * w581;
     let w646 = A::mul_sub(-0.00318781, w577, w645);
     let w647 = w573 + w646;
@@ -10183,7 +10229,6 @@ fn energies_with<A: MulAdd>(
     let w717 = A::mul_add(0.0087523, w664, w714);
     let w719 = A::mul_add(w664, w717, w711);
     let w721 = A::mul_add(0.5, w719, w693);
-    let (w732, w724) = eomgen_core::trig::sin_cos(q8);
     let w728 = 0.0161151 * w664;
     let w729 = A::mul_sub(0.00922228, w659, w728);
     let w730 = w656 + w729;
@@ -10230,7 +10275,6 @@ fn energies_with<A: MulAdd>(
     let w800 = A::mul_add(0.00351996, w747, w797);
     let w802 = A::mul_add(w747, w800, w794);
     let w804 = A::mul_add(0.5, w802, w776);
-    let (w815, w807) = eomgen_core::trig::sin_cos(q9);
     let w811 = 0.024768 * w747;
     let w812 = A::mul_sub(0.00836255, w743, w811);
     let w813 = w739 + w812;
@@ -10277,7 +10321,6 @@ fn energies_with<A: MulAdd>(
     let w883 = A::mul_add(0.00617431, w830, w880);
     let w885 = A::mul_add(w830, w883, w877);
     let w887 = A::mul_add(0.5, w885, w859);
-    let (w898, w890) = eomgen_core::trig::sin_cos(q10);
     let w894 = 0.0243559 * w830;
     let w895 = A::mul_sub(0.0268581, w825, w894);
     let w896 = w822 + w895;
@@ -10324,7 +10367,6 @@ fn energies_with<A: MulAdd>(
     let w966 = A::mul_add(0.00840409, w913, w963);
     let w968 = A::mul_add(w913, w966, w960);
     let w970 = A::mul_add(0.5, w968, w942);
-    let (w981, w973) = eomgen_core::trig::sin_cos(q11);
     let w977 = 0.00136557 * w913;
     let w978 = A::mul_sub(0.0211146, w909, w977);
     let w979 = w905 + w978;
@@ -10371,7 +10413,6 @@ fn energies_with<A: MulAdd>(
     let w1049 = A::mul_add(0.000799933, w996, w1046);
     let w1051 = A::mul_add(w996, w1049, w1043);
     let w1053 = A::mul_add(0.5, w1051, w1025);
-    let (w1064, w1056) = eomgen_core::trig::sin_cos(q12);
     let w1060 = 0.00638797 * w996;
     let w1061 = A::mul_sub(-0.0197775, w991, w1060);
     let w1062 = w988 + w1061;
@@ -10418,7 +10459,6 @@ fn energies_with<A: MulAdd>(
     let w1132 = A::mul_add(0.0040047, w1079, w1129);
     let w1134 = A::mul_add(w1079, w1132, w1126);
     let w1136 = A::mul_add(0.5, w1134, w1108);
-    let (w1147, w1139) = eomgen_core::trig::sin_cos(q13);
     let w1143 = -0.0187155 * w1079;
     let w1144 = A::mul_sub(-0.028269, w1075, w1143);
     let w1145 = w1071 + w1144;
@@ -10465,7 +10505,6 @@ fn energies_with<A: MulAdd>(
     let w1215 = A::mul_add(0.00257555, w1162, w1212);
     let w1217 = A::mul_add(w1162, w1215, w1209);
     let w1219 = A::mul_add(0.5, w1217, w1191);
-    let (w1230, w1222) = eomgen_core::trig::sin_cos(q14);
     let w1226 = 0.0164163 * w1162;
     let w1227 = A::mul_sub(-0.00054322, w1157, w1226);
     let w1228 = w1154 + w1227;
@@ -10512,7 +10551,6 @@ fn energies_with<A: MulAdd>(
     let w1298 = A::mul_add(0.0107062, w1245, w1295);
     let w1300 = A::mul_add(w1245, w1298, w1292);
     let w1302 = A::mul_add(0.5, w1300, w1274);
-    let (w1313, w1305) = eomgen_core::trig::sin_cos(q15);
     let w1309 = 0.013724 * w1245;
     let w1310 = A::mul_sub(0.0270345, w1241, w1309);
     let w1311 = w1237 + w1310;
@@ -10559,7 +10597,6 @@ fn energies_with<A: MulAdd>(
     let w1381 = A::mul_add(0.00773254, w1328, w1378);
     let w1383 = A::mul_add(w1328, w1381, w1375);
     let w1385 = A::mul_add(0.5, w1383, w1357);
-    let (w1396, w1388) = eomgen_core::trig::sin_cos(q16);
     let w1392 = 0.0291811 * w1328;
     let w1393 = A::mul_sub(-0.0286815, w1323, w1392);
     let w1394 = w1320 + w1393;
@@ -10606,7 +10643,6 @@ fn energies_with<A: MulAdd>(
     let w1464 = A::mul_add(0.000198632, w1411, w1461);
     let w1466 = A::mul_add(w1411, w1464, w1458);
     let w1468 = A::mul_add(0.5, w1466, w1440);
-    let (w1479, w1471) = eomgen_core::trig::sin_cos(q17);
     let w1475 = -0.0233316 * w1411;
     let w1476 = A::mul_sub(-0.0221675, w1407, w1475);
     let w1477 = w1403 + w1476;
@@ -10653,7 +10689,6 @@ fn energies_with<A: MulAdd>(
     let w1547 = A::mul_add(0.00119436, w1494, w1544);
     let w1549 = A::mul_add(w1494, w1547, w1541);
     let w1551 = A::mul_add(0.5, w1549, w1523);
-    let (w1562, w1554) = eomgen_core::trig::sin_cos(q18);
     let w1558 = -0.00117294 * w1494;
     let w1559 = A::mul_sub(0.0269038, w1489, w1558);
     let w1560 = w1486 + w1559;
@@ -10700,7 +10735,6 @@ fn energies_with<A: MulAdd>(
     let w1630 = A::mul_add(0.0136355, w1577, w1627);
     let w1632 = A::mul_add(w1577, w1630, w1624);
     let w1634 = A::mul_add(0.5, w1632, w1606);
-    let (w1645, w1637) = eomgen_core::trig::sin_cos(q19);
     let w1641 = -0.0134183 * w1577;
     let w1642 = A::mul_sub(0.00465531, w1573, w1641);
     let w1643 = w1569 + w1642;
@@ -10747,7 +10781,6 @@ fn energies_with<A: MulAdd>(
     let w1713 = A::mul_add(0.0111468, w1660, w1710);
     let w1715 = A::mul_add(w1660, w1713, w1707);
     let w1717 = A::mul_add(0.5, w1715, w1689);
-    let (w1728, w1720) = eomgen_core::trig::sin_cos(q20);
     let w1724 = -0.0137205 * w1660;
     let w1725 = A::mul_sub(-0.00610162, w1655, w1724);
     let w1726 = w1652 + w1725;
@@ -10794,7 +10827,6 @@ fn energies_with<A: MulAdd>(
     let w1796 = A::mul_add(0.00203796, w1743, w1793);
     let w1798 = A::mul_add(w1743, w1796, w1790);
     let w1800 = A::mul_add(0.5, w1798, w1772);
-    let (w1811, w1803) = eomgen_core::trig::sin_cos(q21);
     let w1807 = -0.00725673 * w1743;
     let w1808 = A::mul_sub(-0.00935591, w1739, w1807);
     let w1809 = w1735 + w1808;
@@ -10841,7 +10873,6 @@ fn energies_with<A: MulAdd>(
     let w1879 = A::mul_add(0.00627104, w1826, w1876);
     let w1881 = A::mul_add(w1826, w1879, w1873);
     let w1883 = A::mul_add(0.5, w1881, w1855);
-    let (w1894, w1886) = eomgen_core::trig::sin_cos(q22);
     let w1890 = 0.00425429 * w1826;
     let w1891 = A::mul_sub(-0.0199054, w1821, w1890);
     let w1892 = w1818 + w1891;
@@ -10888,7 +10919,6 @@ fn energies_with<A: MulAdd>(
     let w1962 = A::mul_add(0.00748119, w1909, w1959);
     let w1964 = A::mul_add(w1909, w1962, w1956);
     let w1966 = A::mul_add(0.5, w1964, w1938);
-    let (w1977, w1969) = eomgen_core::trig::sin_cos(q23);
     let w1973 = -0.0182458 * w1909;
     let w1974 = A::mul_sub(0.0101966, w1905, w1973);
     let w1975 = w1901 + w1974;
@@ -11914,9 +11944,48 @@ fn forward_dynamics_with<A: MulAdd>(
     let a_a_z = base.acceleration[2];
     let [xi0, xi1, xi2, xi3, xi4, xi5, xi6, xi7, xi8, xi9, xi10, xi11, xi12, xi13, xi14,
     xi15, xi16, xi17, xi18, xi19, xi20, xi21, xi22, xi23] = *xi;
-    let (w30, w3) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w5) = eomgen_core::trig::sin_cos(gamma);
-    let (w16, w7) = eomgen_core::trig::sin_cos(psi);
+    let ([w30, w12, w16, w106], [w3, w5, w7, w99]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        gamma,
+        psi,
+        delta,
+    ]);
+    let ([w198, w336, w421, w503], [w195, w338, w401, w483]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w585, w667, w749, w831], [w565, w647, w729, w811]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        q8,
+    ]);
+    let ([w913, w995, w1077, w1159], [w893, w975, w1057, w1139]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q10,
+        q11,
+        q12,
+    ]);
+    let ([w1241, w1323, w1405, w1487], [w1221, w1303, w1385, w1467]) = eomgen_core::trig::sin_cos_x4([
+        q13,
+        q14,
+        q15,
+        q16,
+    ]);
+    let ([w1569, w1651, w1733, w1815], [w1549, w1631, w1713, w1795]) = eomgen_core::trig::sin_cos_x4([
+        q17,
+        q18,
+        q19,
+        q20,
+    ]);
+    let ([w1897, w1979, w2061, _], [w1877, w1959, w2041, _]) = eomgen_core::trig::sin_cos_x4([
+        q21,
+        q22,
+        q23,
+        0.0,
+    ]);
     let w8 = w5 * w7;
     let w14 = w12 * gamma_dot;
     let w18 = w16 * psi_dot;
@@ -11968,7 +12037,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w94 = w46 * w93;
     let w95 = A::mul_sub(w57, w86, w94);
     let w96 = w75 + w95;
-    let (w106, w99) = eomgen_core::trig::sin_cos(delta);
     let w100 = w99 * w7;
     let w104 = w16 * a_a_x;
     let w105 = A::mul_sub(w100, a_a_y, w104);
@@ -12027,7 +12095,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w191 = -0.029685168789000002 * w190;
     let w192 = A::mul_sub(0.16079028306, w174, w191);
     let w193 = w96 + w192;
-    let (w198, w195) = eomgen_core::trig::sin_cos(q1);
     let w199 = w198 * w73;
     let w200 = A::mul_sub(w195, w49, w199);
     let w202 = w195 * w84;
@@ -12111,7 +12178,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w330 = 0.013281084162500002 * w329;
     let w331 = A::mul_sub(0.085557281425, w274, w330);
     let w332 = w239 + w331;
-    let (w336, w338) = eomgen_core::trig::sin_cos(q2);
     let w342 = 0.00550953 * w219;
     let w343 = A::mul_sub(0.0297123, w59, w342);
     let w344 = w318 + w343;
@@ -12150,7 +12216,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w396 = w392 * w395;
     let w397 = A::mul_sub(w386, w390, w396);
     let w398 = w383 + w397;
-    let (w421, w401) = eomgen_core::trig::sin_cos(q3);
     let w406 = 0.00388518 * w219;
     let w407 = A::mul_sub(0.0218879, w378, w406);
     let w408 = w368 + w407;
@@ -12200,7 +12265,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w478 = w474 * w477;
     let w479 = A::mul_sub(w466, w470, w478);
     let w480 = w465 + w479;
-    let (w503, w483) = eomgen_core::trig::sin_cos(q4);
     let w488 = -0.00364211 * w462;
     let w489 = A::mul_sub(-0.00212636, w378, w488);
     let w490 = w450 + w489;
@@ -12250,7 +12314,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w560 = w556 * w559;
     let w561 = A::mul_sub(w550, w554, w560);
     let w562 = w547 + w561;
-    let (w585, w565) = eomgen_core::trig::sin_cos(q5);
     let w570 = 0.012454 * w462;
     let w571 = A::mul_sub(0.012198, w542, w570);
     let w572 = w532 + w571;
@@ -12300,7 +12363,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w642 = w638 * w641;
     let w643 = A::mul_sub(w630, w634, w642);
     let w644 = w629 + w643;
-    let (w667, w647) = eomgen_core::trig::sin_cos(q6);
     let w652 = 0.00435101 * w626;
     let w653 = A::mul_sub(0.00863536, w542, w652);
     let w654 = w614 + w653;
@@ -12350,7 +12412,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w724 = w720 * w723;
     let w725 = A::mul_sub(w714, w718, w724);
     let w726 = w711 + w725;
-    let (w749, w729) = eomgen_core::trig::sin_cos(q7);
     let w734 = 0.0249713 * w626;
     let w735 = A::mul_sub(-0.00318781, w706, w734);
     let w736 = w696 + w735;
@@ -12400,7 +12461,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w806 = w802 * w805;
     let w807 = A::mul_sub(w794, w798, w806);
     let w808 = w793 + w807;
-    let (w831, w811) = eomgen_core::trig::sin_cos(q8);
     let w816 = 0.0161151 * w790;
     let w817 = A::mul_sub(0.00922228, w706, w816);
     let w818 = w778 + w817;
@@ -12450,7 +12510,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w888 = w884 * w887;
     let w889 = A::mul_sub(w878, w882, w888);
     let w890 = w875 + w889;
-    let (w913, w893) = eomgen_core::trig::sin_cos(q9);
     let w898 = 0.024768 * w790;
     let w899 = A::mul_sub(0.00836255, w870, w898);
     let w900 = w860 + w899;
@@ -12500,7 +12559,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w970 = w966 * w969;
     let w971 = A::mul_sub(w958, w962, w970);
     let w972 = w957 + w971;
-    let (w995, w975) = eomgen_core::trig::sin_cos(q10);
     let w980 = 0.0243559 * w954;
     let w981 = A::mul_sub(0.0268581, w870, w980);
     let w982 = w942 + w981;
@@ -12550,7 +12608,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1052 = w1048 * w1051;
     let w1053 = A::mul_sub(w1042, w1046, w1052);
     let w1054 = w1039 + w1053;
-    let (w1077, w1057) = eomgen_core::trig::sin_cos(q11);
     let w1062 = 0.00136557 * w954;
     let w1063 = A::mul_sub(0.0211146, w1034, w1062);
     let w1064 = w1024 + w1063;
@@ -12600,7 +12657,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1134 = w1130 * w1133;
     let w1135 = A::mul_sub(w1122, w1126, w1134);
     let w1136 = w1121 + w1135;
-    let (w1159, w1139) = eomgen_core::trig::sin_cos(q12);
     let w1144 = 0.00638797 * w1118;
     let w1145 = A::mul_sub(-0.0197775, w1034, w1144);
     let w1146 = w1106 + w1145;
@@ -12650,7 +12706,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1216 = w1212 * w1215;
     let w1217 = A::mul_sub(w1206, w1210, w1216);
     let w1218 = w1203 + w1217;
-    let (w1241, w1221) = eomgen_core::trig::sin_cos(q13);
     let w1226 = -0.0187155 * w1118;
     let w1227 = A::mul_sub(-0.028269, w1198, w1226);
     let w1228 = w1188 + w1227;
@@ -12700,7 +12755,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1298 = w1294 * w1297;
     let w1299 = A::mul_sub(w1286, w1290, w1298);
     let w1300 = w1285 + w1299;
-    let (w1323, w1303) = eomgen_core::trig::sin_cos(q14);
     let w1308 = 0.0164163 * w1282;
     let w1309 = A::mul_sub(-0.00054322, w1198, w1308);
     let w1310 = w1270 + w1309;
@@ -12750,7 +12804,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1380 = w1376 * w1379;
     let w1381 = A::mul_sub(w1370, w1374, w1380);
     let w1382 = w1367 + w1381;
-    let (w1405, w1385) = eomgen_core::trig::sin_cos(q15);
     let w1390 = 0.013724 * w1282;
     let w1391 = A::mul_sub(0.0270345, w1362, w1390);
     let w1392 = w1352 + w1391;
@@ -12800,7 +12853,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1462 = w1458 * w1461;
     let w1463 = A::mul_sub(w1450, w1454, w1462);
     let w1464 = w1449 + w1463;
-    let (w1487, w1467) = eomgen_core::trig::sin_cos(q16);
     let w1472 = 0.0291811 * w1446;
     let w1473 = A::mul_sub(-0.0286815, w1362, w1472);
     let w1474 = w1434 + w1473;
@@ -12850,7 +12902,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1544 = w1540 * w1543;
     let w1545 = A::mul_sub(w1534, w1538, w1544);
     let w1546 = w1531 + w1545;
-    let (w1569, w1549) = eomgen_core::trig::sin_cos(q17);
     let w1554 = -0.0233316 * w1446;
     let w1555 = A::mul_sub(-0.0221675, w1526, w1554);
     let w1556 = w1516 + w1555;
@@ -12900,7 +12951,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1626 = w1622 * w1625;
     let w1627 = A::mul_sub(w1614, w1618, w1626);
     let w1628 = w1613 + w1627;
-    let (w1651, w1631) = eomgen_core::trig::sin_cos(q18);
     let w1636 = -0.00117294 * w1610;
     let w1637 = A::mul_sub(0.0269038, w1526, w1636);
     let w1638 = w1598 + w1637;
@@ -12950,7 +13000,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1708 = w1704 * w1707;
     let w1709 = A::mul_sub(w1698, w1702, w1708);
     let w1710 = w1695 + w1709;
-    let (w1733, w1713) = eomgen_core::trig::sin_cos(q19);
     let w1718 = -0.0134183 * w1610;
     let w1719 = A::mul_sub(0.00465531, w1690, w1718);
     let w1720 = w1680 + w1719;
@@ -13000,7 +13049,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1790 = w1786 * w1789;
     let w1791 = A::mul_sub(w1778, w1782, w1790);
     let w1792 = w1777 + w1791;
-    let (w1815, w1795) = eomgen_core::trig::sin_cos(q20);
     let w1800 = -0.0137205 * w1774;
     let w1801 = A::mul_sub(-0.00610162, w1690, w1800);
     let w1802 = w1762 + w1801;
@@ -13050,7 +13098,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1872 = w1868 * w1871;
     let w1873 = A::mul_sub(w1862, w1866, w1872);
     let w1874 = w1859 + w1873;
-    let (w1897, w1877) = eomgen_core::trig::sin_cos(q21);
     let w1882 = -0.00725673 * w1774;
     let w1883 = A::mul_sub(-0.00935591, w1854, w1882);
     let w1884 = w1844 + w1883;
@@ -13100,7 +13147,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w1954 = w1950 * w1953;
     let w1955 = A::mul_sub(w1942, w1946, w1954);
     let w1956 = w1941 + w1955;
-    let (w1979, w1959) = eomgen_core::trig::sin_cos(q22);
     let w1964 = 0.00425429 * w1938;
     let w1965 = A::mul_sub(-0.0199054, w1854, w1964);
     let w1966 = w1926 + w1965;
@@ -13150,7 +13196,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w2036 = w2032 * w2035;
     let w2037 = A::mul_sub(w2026, w2030, w2036);
     let w2038 = w2023 + w2037;
-    let (w2061, w2041) = eomgen_core::trig::sin_cos(q23);
     let w2046 = -0.0182458 * w1938;
     let w2047 = A::mul_sub(0.0101966, w2018, w2046);
     let w2048 = w2008 + w2047;

@@ -93,7 +93,18 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w3, w6) = eomgen_core::trig::sin_cos(q3);
+    let ([w3, w19, w75, w57], [w6, w22, w48, w50]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q2,
+        q0,
+        gamma,
+    ]);
+    let ([w61, w151, w488, _], [w52, w144, w486, _]) = eomgen_core::trig::sin_cos_x4([
+        psi,
+        delta,
+        q1,
+        0.0,
+    ]);
     let w7 = -9.28e-8 * w6;
     let w8 = A::mul_add(0.0006010048, w3, w7);
     let w12 = 0.0006010108000000001 * w6;
@@ -101,7 +112,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w14 = w13 * w6;
     let w15 = A::mul_add(w8, w3, w14);
     let w16 = 0.01503 + w15;
-    let (w19, w22) = eomgen_core::trig::sin_cos(q2);
     let w23 = 0.0002884 * w22;
     let w24 = A::mul_add(0.003016, w19, w23);
     let w28 = 0.0051184 * w22;
@@ -113,9 +123,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w37 = A::mul_add(-0.0001692, w19, w36);
     let w41 = 1.8800000000000002e-6 * w6;
     let w42 = A::mul_add(-2.4199999999999997e-6, w3, w41);
-    let (w75, w48) = eomgen_core::trig::sin_cos(q0);
-    let (w57, w50) = eomgen_core::trig::sin_cos(gamma);
-    let (w61, w52) = eomgen_core::trig::sin_cos(psi);
     let w53 = w50 * w52;
     let w59 = w57 * gamma_dot;
     let w63 = w61 * psi_dot;
@@ -167,7 +174,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w139 = w91 * w138;
     let w140 = A::mul_sub(w102, w131, w139);
     let w141 = w120 + w140;
-    let (w151, w144) = eomgen_core::trig::sin_cos(delta);
     let w145 = w144 * w52;
     let w149 = w61 * a_a_x;
     let w150 = A::mul_sub(w145, a_a_y, w149);
@@ -378,7 +384,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w482 = A::mul_add(w19, w449, w481);
     let w483 = w371 + w482;
     let w484 = -w483;
-    let (w488, w486) = eomgen_core::trig::sin_cos(q1);
     let w489 = w488 * w81;
     let w490 = A::mul_add(w486, w73, w489);
     let w492 = w488 * w89;
@@ -1232,11 +1237,19 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w45, w2) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
+    let ([w45, w12, w16, w15], [w2, w4, w6, w11]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w145, w213, w279, _], [w143, w211, w277, _]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        0.0,
+    ]);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -1310,7 +1323,6 @@ fn energies_with<A: MulAdd>(
     let w138 = A::mul_add(w71, w136, w130);
     let w139 = 0.5 * w138;
     let w140 = A::mul_add(0.6, w110, w139);
-    let (w145, w143) = eomgen_core::trig::sin_cos(q1);
     let w146 = w145 * w61;
     let w147 = A::mul_add(w143, w43, w146);
     let w150 = w145 * w58;
@@ -1348,7 +1360,6 @@ fn energies_with<A: MulAdd>(
     let w203 = A::mul_add(2.8e-5, w155, w200);
     let w205 = A::mul_add(w155, w203, w197);
     let w207 = A::mul_add(0.5, w205, w180);
-    let (w213, w211) = eomgen_core::trig::sin_cos(q2);
     let w214 = w213 * w71;
     let w215 = A::mul_add(w211, w67, w214);
     let w218 = w213 * w67;
@@ -1386,7 +1397,6 @@ fn energies_with<A: MulAdd>(
     let w269 = A::mul_add(0.005, w219, w266);
     let w271 = A::mul_add(w219, w269, w263);
     let w273 = A::mul_add(0.5, w271, w246);
-    let (w279, w277) = eomgen_core::trig::sin_cos(q3);
     let w280 = w279 * w71;
     let w281 = A::mul_add(w277, w67, w280);
     let w285 = w279 * w67;
@@ -1554,13 +1564,22 @@ fn derivatives_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let [a0, _, a2, a3] = *a;
-    let (w8, w4) = eomgen_core::trig::sin_cos(psi);
+    let ([w8, w35, w20, w108], [w4, w14, w17, w101]) = eomgen_core::trig::sin_cos_x4([
+        psi,
+        q0,
+        gamma,
+        delta,
+    ]);
+    let ([w206, w360, w551, _], [w213, w367, w549, _]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q2,
+        q1,
+        0.0,
+    ]);
     let w6 = w4 * psi_dot;
     let w10 = w8 * delta_ddot;
     let w11 = A::mul_add(delta_dot, w6, w10);
     let w12 = gamma_ddot - w11;
-    let (w35, w14) = eomgen_core::trig::sin_cos(q0);
-    let (w20, w17) = eomgen_core::trig::sin_cos(gamma);
     let w18 = w17 * w4;
     let w22 = w20 * gamma_dot;
     let w24 = w8 * psi_dot;
@@ -1607,7 +1626,6 @@ fn derivatives_with<A: MulAdd>(
     let w96 = A::mul_sub(w56, w88, w95);
     let w97 = w84 - w96;
     let w98 = w60 + w97;
-    let (w108, w101) = eomgen_core::trig::sin_cos(delta);
     let w102 = w101 * w4;
     let w106 = w8 * a_a_x;
     let w107 = A::mul_sub(w102, a_a_y, w106);
@@ -1671,7 +1689,6 @@ fn derivatives_with<A: MulAdd>(
     let w202 = -0.0036 * w201;
     let w203 = A::mul_add(0.0048, w187, w202);
     let w204 = w98 - w203;
-    let (w206, w213) = eomgen_core::trig::sin_cos(q3);
     let w211 = w206 * w46;
     let w214 = w213 * w58;
     let w215 = A::mul_sub(qd3, w211, w214);
@@ -1772,7 +1789,6 @@ fn derivatives_with<A: MulAdd>(
     let w356 = w213 * w355;
     let w357 = A::mul_add(w206, w313, w356);
     let w358 = w204 + w357;
-    let (w360, w367) = eomgen_core::trig::sin_cos(q2);
     let w365 = w360 * w46;
     let w368 = w367 * w58;
     let w369 = A::mul_sub(qd2, w365, w368);
@@ -1896,7 +1912,6 @@ fn derivatives_with<A: MulAdd>(
     let w545 = A::mul_sub(3.5999999999999994e-5, w310, w544);
     let w546 = w542 + w545;
     let w547 = -w546;
-    let (w551, w549) = eomgen_core::trig::sin_cos(q1);
     let w552 = w34 * w551;
     let w553 = A::mul_sub(w12, w549, w552);
     let w556 = w44 * w549;
@@ -3372,9 +3387,18 @@ fn forward_dynamics_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let [xi0, xi1, xi2, xi3] = *xi;
-    let (w30, w3) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w5) = eomgen_core::trig::sin_cos(gamma);
-    let (w16, w7) = eomgen_core::trig::sin_cos(psi);
+    let ([w30, w12, w16, w106], [w3, w5, w7, w99]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        gamma,
+        psi,
+        delta,
+    ]);
+    let ([w195, w352, w521, _], [w199, w356, w519, _]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q2,
+        q1,
+        0.0,
+    ]);
     let w8 = w5 * w7;
     let w14 = w12 * gamma_dot;
     let w18 = w16 * psi_dot;
@@ -3426,7 +3450,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w94 = w46 * w93;
     let w95 = A::mul_sub(w57, w86, w94);
     let w96 = w75 + w95;
-    let (w106, w99) = eomgen_core::trig::sin_cos(delta);
     let w100 = w99 * w7;
     let w104 = w16 * a_a_x;
     let w105 = A::mul_sub(w100, a_a_y, w104);
@@ -3485,7 +3508,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w191 = -0.0036 * w190;
     let w192 = A::mul_sub(0.0048, w174, w191);
     let w193 = w96 + w192;
-    let (w195, w199) = eomgen_core::trig::sin_cos(q3);
     let w201 = w195 * w73;
     let w202 = A::mul_add(w199, w59, w201);
     let w204 = w195 * w46;
@@ -3580,7 +3602,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w348 = w199 * w347;
     let w349 = A::mul_add(w195, w330, w348);
     let w350 = w193 + w349;
-    let (w352, w356) = eomgen_core::trig::sin_cos(q2);
     let w358 = w352 * w73;
     let w359 = A::mul_add(w356, w59, w358);
     let w361 = w352 * w46;
@@ -3678,7 +3699,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w513 = A::mul_add(w506, w352, w512);
     let w514 = w501 + w513;
     let w515 = w487 / w514;
-    let (w521, w519) = eomgen_core::trig::sin_cos(q1);
     let w522 = w521 * w36;
     let w523 = A::mul_add(w519, w28, w522);
     let w525 = w521 * w44;

@@ -227,6 +227,18 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
+    let ([w25, w53, w150, w200], [w30, w61, w145, w164]) = eomgen_core::trig::sin_cos_x4([
+        q9,
+        q7,
+        q5,
+        q4,
+    ]);
+    let ([w351, w861, w868, w873], [w335, w857, w877, w870]) = eomgen_core::trig::sin_cos_x4([
+        q2,
+        psi,
+        q0,
+        gamma,
+    ]);
     let w3 = c1_z * c1_z;
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
@@ -240,7 +252,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w20 = w19 * w15;
     let w22 = -q8;
     let w23 = eomgen_core::trig::sin(w22);
-    let (w25, w30) = eomgen_core::trig::sin_cos(q9);
     let w27 = I2_xx + w14;
     let w28 = w25 * w27;
     let w32 = w30 * I2_zz;
@@ -261,7 +272,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w48 = w15 + w47;
     let w50 = -q6;
     let w51 = eomgen_core::trig::sin(w50);
-    let (w53, w61) = eomgen_core::trig::sin_cos(q7);
     let w54 = w25 * I2_zz;
     let w56 = w30 * w27;
     let w57 = w56 * w25;
@@ -329,7 +339,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w141 = l1_z * l1_z;
     let w142 = w139 * w141;
     let w143 = w137 + w142;
-    let (w150, w145) = eomgen_core::trig::sin_cos(q5);
     let w146 = w42 + w133;
     let w148 = A::mul_add(w122, l2_z, w146);
     let w152 = w53 * w127;
@@ -342,7 +351,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w159 = w5 + w158;
     let w161 = -q3;
     let w162 = eomgen_core::trig::sin(w161);
-    let (w200, w164) = eomgen_core::trig::sin_cos(q4);
     let w166 = w17 * w71;
     let w167 = A::mul_add(w51, w48, w166);
     let w170 = w17 * w117;
@@ -463,7 +471,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w330 = w5 + w329;
     let w332 = -q1;
     let w333 = eomgen_core::trig::sin(w332);
-    let (w351, w335) = eomgen_core::trig::sin_cos(q2);
     let w337 = w9 * w205;
     let w338 = A::mul_add(w162, w159, w337);
     let w341 = w9 * w309;
@@ -808,13 +815,10 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w851 = -w785;
     let w852 = -w182;
     let w853 = -w752;
-    let (w861, w857) = eomgen_core::trig::sin_cos(psi);
     let w859 = w857 * psi_dot;
     let w863 = w861 * delta_ddot;
     let w864 = A::mul_add(delta_dot, w859, w863);
     let w865 = gamma_ddot - w864;
-    let (w868, w877) = eomgen_core::trig::sin_cos(q0);
-    let (w873, w870) = eomgen_core::trig::sin_cos(gamma);
     let w871 = w870 * w857;
     let w874 = w873 * psi_dot;
     let w875 = A::mul_sub(w871, delta_dot, w874);
@@ -3579,12 +3583,20 @@ fn energies_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
+    let ([w32, w14, w18, w17], [w4, w6, w8, w13]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w108, w168, w230, w277], [w103, w164, w226, w272]) = eomgen_core::trig::sin_cos_x4([
+        q2,
+        q4,
+        q5,
+        q7,
+    ]);
     let w2 = 0.5 * m1;
-    let (w32, w4) = eomgen_core::trig::sin_cos(q0);
-    let (w14, w6) = eomgen_core::trig::sin_cos(psi);
-    let (w18, w8) = eomgen_core::trig::sin_cos(gamma);
     let w9 = w6 * w8;
-    let (w17, w13) = eomgen_core::trig::sin_cos(delta);
     let w15 = w13 * w14;
     let w19 = w17 * w18;
     let w20 = A::mul_add(w15, w8, w19);
@@ -3636,7 +3648,6 @@ fn energies_with<A: MulAdd>(
     let w99 = A::mul_add(w95, w97, w92);
     let w100 = 0.5 * w99;
     let w101 = A::mul_add(w2, w84, w100);
-    let (w108, w103) = eomgen_core::trig::sin_cos(q2);
     let w106 = A::mul_add(w52, l1_z, w46);
     let w110 = eomgen_core::trig::cos(q1);
     let w112 = -q1;
@@ -3675,7 +3686,6 @@ fn energies_with<A: MulAdd>(
     let w158 = I1_zz * w157;
     let w160 = A::mul_add(w157, w158, w154);
     let w162 = A::mul_add(0.5, w160, w149);
-    let (w168, w164) = eomgen_core::trig::sin_cos(q4);
     let w166 = A::mul_add(w124, l1_z, w119);
     let w170 = eomgen_core::trig::cos(q3);
     let w172 = -q3;
@@ -3715,7 +3725,6 @@ fn energies_with<A: MulAdd>(
     let w220 = A::mul_add(w217, w218, w214);
     let w222 = A::mul_add(0.5, w220, w209);
     let w224 = 0.5 * m2;
-    let (w230, w226) = eomgen_core::trig::sin_cos(q5);
     let w228 = A::mul_add(w184, l1_z, w179);
     let w231 = w230 * w205;
     let w232 = A::mul_sub(w226, w228, w231);
@@ -3742,7 +3751,6 @@ fn energies_with<A: MulAdd>(
     let w266 = I2_zz * w264;
     let w268 = A::mul_add(w264, w266, w261);
     let w270 = A::mul_add(0.5, w268, w254);
-    let (w277, w272) = eomgen_core::trig::sin_cos(q7);
     let w275 = A::mul_add(w234, l2_z, w232);
     let w279 = eomgen_core::trig::cos(q6);
     let w281 = -q6;
@@ -4033,15 +4041,25 @@ fn load_generalized_force_with<A: MulAdd>(
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
     let Params { l1_z, l2_z, .. } = *p;
-    let (w78, w1) = eomgen_core::trig::sin_cos(q0);
-    let (w281, w3) = eomgen_core::trig::sin_cos(q1);
-    let (w42, w5) = eomgen_core::trig::sin_cos(q2);
-    let (w429, w7) = eomgen_core::trig::sin_cos(q3);
-    let (w43, w9) = eomgen_core::trig::sin_cos(q4);
-    let (w12, w19) = eomgen_core::trig::sin_cos(delta);
-    let (w14, w32) = eomgen_core::trig::sin_cos(psi);
+    let ([w78, w281, w42, w429], [w1, w3, w5, w7]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        q1,
+        q2,
+        q3,
+    ]);
+    let ([w43, w12, w14, w20], [w9, w19, w32, w17]) = eomgen_core::trig::sin_cos_x4([
+        q4,
+        delta,
+        psi,
+        gamma,
+    ]);
+    let ([w143, w623, w128, w707], [w105, w107, w109, w111]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        q8,
+    ]);
     let w15 = w12 * w14;
-    let (w20, w17) = eomgen_core::trig::sin_cos(gamma);
     let w21 = w19 * w20;
     let w22 = A::mul_sub(w15, w17, w21);
     let w25 = w19 * w14;
@@ -4095,10 +4113,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w99 = A::mul_add(w93, load5, w98);
     let w102 = A::neg_mul_add(w14, load3, w99);
     let w103 = w92 + w102;
-    let (w143, w105) = eomgen_core::trig::sin_cos(q5);
-    let (w623, w107) = eomgen_core::trig::sin_cos(q6);
-    let (w128, w109) = eomgen_core::trig::sin_cos(q7);
-    let (w707, w111) = eomgen_core::trig::sin_cos(q8);
     let (w129, w113) = eomgen_core::trig::sin_cos(q9);
     let w118 = w28 * load7;
     let w119 = A::mul_add(w22, load8, w118);
@@ -4604,13 +4618,22 @@ fn forward_dynamics_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
-    let (w9, w5) = eomgen_core::trig::sin_cos(psi);
+    let ([w9, w16, w21, w52], [w5, w25, w18, w49]) = eomgen_core::trig::sin_cos_x4([
+        psi,
+        q0,
+        gamma,
+        delta,
+    ]);
+    let ([w98, w176, w223, w259], [w97, w175, w221, w258]) = eomgen_core::trig::sin_cos_x4([
+        q2,
+        q4,
+        q5,
+        q7,
+    ]);
     let w7 = w5 * psi_dot;
     let w11 = w9 * delta_ddot;
     let w12 = A::mul_add(delta_dot, w7, w11);
     let w13 = gamma_ddot - w12;
-    let (w16, w25) = eomgen_core::trig::sin_cos(q0);
-    let (w21, w18) = eomgen_core::trig::sin_cos(gamma);
     let w19 = w18 * w5;
     let w22 = w21 * psi_dot;
     let w23 = A::mul_sub(w19, delta_dot, w22);
@@ -4626,7 +4649,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w40 = w35 * w39;
     let w41 = A::mul_sub(w31, w36, w40);
     let w42 = A::mul_add(I1_yy, w13, w41);
-    let (w52, w49) = eomgen_core::trig::sin_cos(delta);
     let w50 = w49 * w9;
     let w53 = w52 * w21;
     let w54 = A::mul_add(w50, w18, w53);
@@ -4654,7 +4676,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w91 = eomgen_core::trig::cos(q1);
     let w94 = -q1;
     let w95 = eomgen_core::trig::sin(w94);
-    let (w98, w97) = eomgen_core::trig::sin_cos(q2);
     let w101 = w21 * gamma_dot;
     let w103 = w9 * psi_dot;
     let w104 = w18 * w103;
@@ -4702,7 +4723,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w169 = -q3;
     let w170 = eomgen_core::trig::sin(w169);
     let w173 = eomgen_core::trig::cos(q3);
-    let (w176, w175) = eomgen_core::trig::sin_cos(q4);
     let w178 = w98 * w147;
     let w179 = A::mul_sub(w97, w129, w178);
     let w181 = w97 * w154;
@@ -4730,7 +4750,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w217 = w213 * w216;
     let w218 = A::mul_sub(w208, w214, w217);
     let w219 = A::mul_add(I1_zz, w211, w218);
-    let (w223, w221) = eomgen_core::trig::sin_cos(q5);
     let w225 = w176 * w199;
     let w226 = A::mul_sub(w175, w184, w225);
     let w228 = w175 * w206;
@@ -4750,7 +4769,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w252 = -q6;
     let w253 = eomgen_core::trig::sin(w252);
     let w256 = eomgen_core::trig::cos(q6);
-    let (w259, w258) = eomgen_core::trig::sin_cos(q7);
     let w261 = w223 * w211;
     let w262 = A::mul_sub(w221, w231, w261);
     let w264 = w221 * w229;

@@ -100,11 +100,27 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let (w20, w4) = eomgen_core::trig::sin_cos(q7);
+    let ([w20, w19, w35, w52], [w4, w12, w30, w47]) = eomgen_core::trig::sin_cos_x4([
+        q7,
+        q6,
+        q5,
+        q4,
+    ]);
+    let ([w69, w86, w103, w289], [w64, w81, w98, w285]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q2,
+        q1,
+        psi,
+    ]);
+    let ([w296, w301, w330, _], [w305, w298, w327, _]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        gamma,
+        delta,
+        0.0,
+    ]);
     let w6 = A::mul_add(0.000263671875, w4, 0.000351568125);
     let w7 = 8.789625e-5 + w6;
     let w9 = w7 + 0.00052734375;
-    let (w19, w12) = eomgen_core::trig::sin_cos(q6);
     let w14 = -0.0010546875 * w4;
     let w15 = -0.0010546875 + w14;
     let w17 = w15 + -0.002109375;
@@ -114,7 +130,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w25 = A::mul_add(-0.25, w23, w9);
     let w26 = 8.789625e-5 + w25;
     let w28 = w26 + 0.000791015625;
-    let (w35, w30) = eomgen_core::trig::sin_cos(q5);
     let w31 = -0.0010546875 + w23;
     let w33 = w31 + -0.00421875;
     let w36 = w12 * w21;
@@ -124,7 +139,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w42 = A::mul_add(-0.25, w40, w28);
     let w43 = 8.789625e-5 + w42;
     let w45 = w43 + 0.0010546875;
-    let (w52, w47) = eomgen_core::trig::sin_cos(q4);
     let w48 = -0.0010546875 + w40;
     let w50 = w48 + -0.006328125;
     let w53 = w30 * w38;
@@ -134,7 +148,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w59 = A::mul_add(-0.25, w57, w45);
     let w60 = 8.789625e-5 + w59;
     let w62 = w60 + 0.001318359375;
-    let (w69, w64) = eomgen_core::trig::sin_cos(q3);
     let w65 = -0.0010546875 + w57;
     let w67 = w65 + -0.0084375;
     let w70 = w47 * w55;
@@ -144,7 +157,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w76 = A::mul_add(-0.25, w74, w62);
     let w77 = 8.789625e-5 + w76;
     let w79 = w77 + 0.00158203125;
-    let (w86, w81) = eomgen_core::trig::sin_cos(q2);
     let w82 = -0.0010546875 + w74;
     let w84 = w82 + -0.010546875;
     let w87 = w64 * w72;
@@ -154,7 +166,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w93 = A::mul_add(-0.25, w91, w79);
     let w94 = 8.789625e-5 + w93;
     let w96 = w94 + 0.0018457031250000001;
-    let (w103, w98) = eomgen_core::trig::sin_cos(q1);
     let w99 = -0.0010546875 + w91;
     let w101 = w99 + -0.01265625;
     let w104 = w81 * w89;
@@ -252,14 +263,11 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w277 = w103 * w276;
     let w278 = A::mul_sub(w98, w270, w277);
     let w280 = A::mul_add(-0.125, w278, w272);
-    let (w289, w285) = eomgen_core::trig::sin_cos(psi);
     let w287 = w285 * psi_dot;
     let w291 = w289 * delta_ddot;
     let w292 = A::mul_add(delta_dot, w287, w291);
     let w293 = gamma_ddot - w292;
     let w294 = 2.197828125e-5 * w293;
-    let (w296, w305) = eomgen_core::trig::sin_cos(q0);
-    let (w301, w298) = eomgen_core::trig::sin_cos(gamma);
     let w299 = w298 * w285;
     let w302 = w301 * psi_dot;
     let w303 = A::mul_sub(w299, delta_dot, w302);
@@ -275,7 +283,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w320 = w315 * w319;
     let w321 = A::mul_sub(w311, w316, w320);
     let w322 = w294 + w321;
-    let (w330, w327) = eomgen_core::trig::sin_cos(delta);
     let w328 = w327 * w289;
     let w331 = w330 * w301;
     let w332 = A::mul_add(w328, w298, w331);
@@ -1621,11 +1628,25 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let (w30, w2) = eomgen_core::trig::sin_cos(q0);
-    let (w12, w4) = eomgen_core::trig::sin_cos(psi);
-    let (w16, w6) = eomgen_core::trig::sin_cos(gamma);
+    let ([w30, w12, w16, w15], [w2, w4, w6, w11]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        psi,
+        gamma,
+        delta,
+    ]);
+    let ([w107, w149, w191, w233], [w102, w145, w187, w229]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w275, w317, w359, _], [w271, w313, w355, _]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        0.0,
+    ]);
     let w7 = w4 * w6;
-    let (w15, w11) = eomgen_core::trig::sin_cos(delta);
     let w13 = w11 * w12;
     let w17 = w15 * w16;
     let w18 = A::mul_add(w13, w6, w17);
@@ -1677,7 +1698,6 @@ fn energies_with<A: MulAdd>(
     let w98 = A::mul_add(w94, w96, w91);
     let w99 = 0.5 * w98;
     let w100 = A::mul_add(0.0084375, w82, w99);
-    let (w107, w102) = eomgen_core::trig::sin_cos(q1);
     let w105 = A::mul_add(-0.125, w51, w44);
     let w108 = w107 * w80;
     let w109 = A::mul_sub(w102, w105, w108);
@@ -1704,7 +1724,6 @@ fn energies_with<A: MulAdd>(
     let w139 = 8.8453125e-7 * w138;
     let w141 = A::mul_add(w138, w139, w135);
     let w143 = A::mul_add(0.5, w141, w130);
-    let (w149, w145) = eomgen_core::trig::sin_cos(q2);
     let w147 = A::mul_add(-0.125, w111, w109);
     let w150 = w149 * w126;
     let w151 = A::mul_sub(w145, w147, w150);
@@ -1731,7 +1750,6 @@ fn energies_with<A: MulAdd>(
     let w181 = 8.8453125e-7 * w180;
     let w183 = A::mul_add(w180, w181, w177);
     let w185 = A::mul_add(0.5, w183, w172);
-    let (w191, w187) = eomgen_core::trig::sin_cos(q3);
     let w189 = A::mul_add(-0.125, w153, w151);
     let w192 = w191 * w168;
     let w193 = A::mul_sub(w187, w189, w192);
@@ -1758,7 +1776,6 @@ fn energies_with<A: MulAdd>(
     let w223 = 8.8453125e-7 * w222;
     let w225 = A::mul_add(w222, w223, w219);
     let w227 = A::mul_add(0.5, w225, w214);
-    let (w233, w229) = eomgen_core::trig::sin_cos(q4);
     let w231 = A::mul_add(-0.125, w195, w193);
     let w234 = w233 * w210;
     let w235 = A::mul_sub(w229, w231, w234);
@@ -1785,7 +1802,6 @@ fn energies_with<A: MulAdd>(
     let w265 = 8.8453125e-7 * w264;
     let w267 = A::mul_add(w264, w265, w261);
     let w269 = A::mul_add(0.5, w267, w256);
-    let (w275, w271) = eomgen_core::trig::sin_cos(q5);
     let w273 = A::mul_add(-0.125, w237, w235);
     let w276 = w275 * w252;
     let w277 = A::mul_sub(w271, w273, w276);
@@ -1812,7 +1828,6 @@ fn energies_with<A: MulAdd>(
     let w307 = 8.8453125e-7 * w306;
     let w309 = A::mul_add(w306, w307, w303);
     let w311 = A::mul_add(0.5, w309, w298);
-    let (w317, w313) = eomgen_core::trig::sin_cos(q6);
     let w315 = A::mul_add(-0.125, w279, w277);
     let w318 = w317 * w294;
     let w319 = A::mul_sub(w313, w315, w318);
@@ -1839,7 +1854,6 @@ fn energies_with<A: MulAdd>(
     let w349 = 8.8453125e-7 * w348;
     let w351 = A::mul_add(w348, w349, w345);
     let w353 = A::mul_add(0.5, w351, w340);
-    let (w359, w355) = eomgen_core::trig::sin_cos(q7);
     let w357 = A::mul_add(-0.125, w321, w319);
     let w360 = w359 * w336;
     let w361 = A::mul_sub(w355, w357, w360);
@@ -2014,14 +2028,25 @@ fn load_generalized_force_with<A: MulAdd>(
     let gamma = base.angles[2];
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
-    let (w81, w1) = eomgen_core::trig::sin_cos(q0);
-    let (w66, w3) = eomgen_core::trig::sin_cos(q1);
-    let (w39, w5) = eomgen_core::trig::sin_cos(q2);
-    let (w40, w7) = eomgen_core::trig::sin_cos(q3);
-    let (w10, w17) = eomgen_core::trig::sin_cos(delta);
-    let (w12, w30) = eomgen_core::trig::sin_cos(psi);
+    let ([w81, w66, w39, w40], [w1, w3, w5, w7]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        q1,
+        q2,
+        q3,
+    ]);
+    let ([w10, w12, w18, w138], [w17, w30, w15, w104]) = eomgen_core::trig::sin_cos_x4([
+        delta,
+        psi,
+        gamma,
+        q4,
+    ]);
+    let ([w130, w123, w124, _], [w106, w108, w110, _]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        0.0,
+    ]);
     let w13 = w10 * w12;
-    let (w18, w15) = eomgen_core::trig::sin_cos(gamma);
     let w19 = w17 * w18;
     let w20 = A::mul_sub(w13, w15, w19);
     let w23 = w17 * w12;
@@ -2073,10 +2098,6 @@ fn load_generalized_force_with<A: MulAdd>(
     let w98 = w17 * w30;
     let w101 = A::mul_add(w98, load4, w97);
     let w102 = w91 + w101;
-    let (w138, w104) = eomgen_core::trig::sin_cos(q4);
-    let (w130, w106) = eomgen_core::trig::sin_cos(q5);
-    let (w123, w108) = eomgen_core::trig::sin_cos(q6);
-    let (w124, w110) = eomgen_core::trig::sin_cos(q7);
     let w114 = w26 * load7;
     let w115 = A::mul_add(w20, load8, w114);
     let w118 = A::mul_add(w31, load6, w115);
@@ -2349,14 +2370,29 @@ fn forward_dynamics_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let [xi0, xi1, xi2, xi3, xi4, xi5, xi6, xi7] = *xi;
-    let (w9, w5) = eomgen_core::trig::sin_cos(psi);
+    let ([w9, w16, w21, w51], [w5, w25, w18, w48]) = eomgen_core::trig::sin_cos_x4([
+        psi,
+        q0,
+        gamma,
+        delta,
+    ]);
+    let ([w100, w134, w165, w196], [w92, w128, w159, w190]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w227, w258, w289, _], [w221, w252, w283, _]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        0.0,
+    ]);
     let w7 = w5 * psi_dot;
     let w11 = w9 * delta_ddot;
     let w12 = A::mul_add(delta_dot, w7, w11);
     let w13 = gamma_ddot - w12;
     let w14 = 2.197828125e-5 * w13;
-    let (w16, w25) = eomgen_core::trig::sin_cos(q0);
-    let (w21, w18) = eomgen_core::trig::sin_cos(gamma);
     let w19 = w18 * w5;
     let w22 = w21 * psi_dot;
     let w23 = A::mul_sub(w19, delta_dot, w22);
@@ -2372,7 +2408,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w40 = w35 * w39;
     let w41 = A::mul_sub(w31, w36, w40);
     let w42 = w14 + w41;
-    let (w51, w48) = eomgen_core::trig::sin_cos(delta);
     let w49 = w48 * w9;
     let w52 = w51 * w21;
     let w53 = A::mul_add(w49, w18, w52);
@@ -2397,7 +2432,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w84 = -0.0625 * w35;
     let w86 = A::mul_add(w31, w84, w83);
     let w88 = A::mul_add(-0.0010546875, w86, w42);
-    let (w100, w92) = eomgen_core::trig::sin_cos(q1);
     let w94 = -0.125 * w13;
     let w95 = w80 + w94;
     let w96 = -0.125 * w35;
@@ -2419,7 +2453,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w122 = A::mul_sub(w92, w35, w121);
     let w123 = -0.0625 * w122;
     let w125 = A::mul_add(w119, w123, w116);
-    let (w134, w128) = eomgen_core::trig::sin_cos(q2);
     let w129 = w115 + w94;
     let w130 = -0.125 * w122;
     let w132 = A::mul_add(w119, w130, w129);
@@ -2439,7 +2472,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w153 = A::mul_sub(w128, w122, w152);
     let w154 = -0.0625 * w153;
     let w156 = A::mul_add(w150, w154, w147);
-    let (w165, w159) = eomgen_core::trig::sin_cos(q3);
     let w160 = w146 + w94;
     let w161 = -0.125 * w153;
     let w163 = A::mul_add(w150, w161, w160);
@@ -2459,7 +2491,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w184 = A::mul_sub(w159, w153, w183);
     let w185 = -0.0625 * w184;
     let w187 = A::mul_add(w181, w185, w178);
-    let (w196, w190) = eomgen_core::trig::sin_cos(q4);
     let w191 = w177 + w94;
     let w192 = -0.125 * w184;
     let w194 = A::mul_add(w181, w192, w191);
@@ -2479,7 +2510,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w215 = A::mul_sub(w190, w184, w214);
     let w216 = -0.0625 * w215;
     let w218 = A::mul_add(w212, w216, w209);
-    let (w227, w221) = eomgen_core::trig::sin_cos(q5);
     let w222 = w208 + w94;
     let w223 = -0.125 * w215;
     let w225 = A::mul_add(w212, w223, w222);
@@ -2499,7 +2529,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w246 = A::mul_sub(w221, w215, w245);
     let w247 = -0.0625 * w246;
     let w249 = A::mul_add(w243, w247, w240);
-    let (w258, w252) = eomgen_core::trig::sin_cos(q6);
     let w253 = w239 + w94;
     let w254 = -0.125 * w246;
     let w256 = A::mul_add(w243, w254, w253);
@@ -2519,7 +2548,6 @@ fn forward_dynamics_with<A: MulAdd>(
     let w277 = A::mul_sub(w252, w246, w276);
     let w278 = -0.0625 * w277;
     let w280 = A::mul_add(w274, w278, w271);
-    let (w289, w283) = eomgen_core::trig::sin_cos(q7);
     let w284 = w270 + w94;
     let w285 = -0.125 * w277;
     let w287 = A::mul_add(w274, w285, w284);
