@@ -4,11 +4,13 @@
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
 //! code without allocation; [`Gimbal`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
 //! [`derivatives`]: their exact first derivatives (the model's file says `derivatives = true`).
+//! [`forward_dynamics`]: `q̈` from `Ξ` directly, by the articulated-body algorithm (fewer operations than `J` + `f` and a Cholesky solve).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 581 (CasADi: 589), of which 338 in 169 multiply-adds
 //! - `energies`: 363 (CasADi: 365), of which 216 in 108 multiply-adds
 //! - `derivatives`: 2635 (CasADi: 2815), of which 1716 in 858 multiply-adds
+//! - `forward_dynamics`: 615 (CasADi: 617), of which 358 in 179 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::Fused;
@@ -4049,6 +4051,556 @@ fn derivatives_with<A: MulAdd>(
         ],
     ];
 }
+/// The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md). Runs [`forward_dynamics_fma`] where the CPU has FMA and AVX2, else [`forward_dynamics_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn forward_dynamics(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_core::fused::fma_enabled() {
+        return unsafe { forward_dynamics_fma(p, q, qd, base, xi, qdd) };
+    }
+    forward_dynamics_portable(p, q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn forward_dynamics_portable(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Unfused>(p, q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn forward_dynamics_fma(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
+}
+#[inline(always)]
+fn forward_dynamics_with<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    let [q0, q1, q2, q3] = *q;
+    let [qd0, qd1, qd2, qd3] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let [xi0, xi1, xi2, xi3] = *xi;
+    let Params {
+        m1,
+        m2,
+        mR1,
+        mR2,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        IR1_xx,
+        IR1_yy,
+        IR1_zz,
+        IR1_xy,
+        IR1_xz,
+        IR1_yz,
+        IR2_xx,
+        IR2_yy,
+        IR2_zz,
+        IR2_xy,
+        IR2_xz,
+        IR2_yz,
+        d_b_x,
+        d_b_y,
+        d_b_z,
+        d_c_x,
+        d_c_y,
+        d_c_z,
+        d_d_x,
+        d_d_y,
+        d_d_z,
+        d_e_x,
+        d_e_y,
+        d_e_z,
+        d_f_x,
+        d_f_y,
+        d_f_z,
+        g,
+        ..
+    } = *p;
+    let ([w30, w12, w16, w107], [w3, w5, w7, w100]) = eomgen_core::trig::sin_cos_x4([
+        q0,
+        gamma,
+        psi,
+        delta,
+    ]);
+    let ([w196, w369, w581, _], [w200, w373, w579, _]) = eomgen_core::trig::sin_cos_x4([
+        q3,
+        q2,
+        q1,
+        0.0,
+    ]);
+    let w8 = w5 * w7;
+    let w14 = w12 * gamma_dot;
+    let w18 = w16 * psi_dot;
+    let w19 = w5 * w18;
+    let w20 = A::mul_add(w7, w14, w19);
+    let w21 = delta_dot * w20;
+    let w22 = A::mul_sub(w8, delta_ddot, w21);
+    let w23 = w5 * gamma_dot;
+    let w26 = w12 * psi_ddot;
+    let w27 = A::mul_add(psi_dot, w23, w26);
+    let w28 = w22 - w27;
+    let w32 = w7 * psi_dot;
+    let w34 = w16 * delta_ddot;
+    let w35 = A::mul_add(delta_dot, w32, w34);
+    let w36 = gamma_ddot - w35;
+    let w37 = w30 * w36;
+    let w38 = A::mul_add(w3, w28, w37);
+    let w40 = A::neg_mul_add(w16, delta_dot, gamma_dot);
+    let w43 = w12 * psi_dot;
+    let w44 = A::mul_sub(w8, delta_dot, w43);
+    let w45 = w30 * w44;
+    let w46 = A::mul_sub(w3, w40, w45);
+    let w49 = A::mul_add(w46, qd0, w38);
+    let w53 = w30 * w28;
+    let w54 = A::mul_sub(w3, w36, w53);
+    let w56 = w30 * w40;
+    let w57 = A::mul_add(w3, w44, w56);
+    let w59 = A::neg_mul_add(w57, qd0, w54);
+    let w60 = I1_yz * w59;
+    let w61 = A::mul_add(I1_xz, w49, w60);
+    let w64 = w12 * w18;
+    let w65 = A::mul_sub(w7, w23, w64);
+    let w67 = w12 * w7;
+    let w68 = w67 * delta_ddot;
+    let w69 = A::mul_add(delta_dot, w65, w68);
+    let w71 = psi_dot * w14;
+    let w72 = A::mul_sub(w5, psi_ddot, w71);
+    let w73 = w69 + w72;
+    let w75 = A::mul_add(I1_zz, w73, w61);
+    let w79 = I1_yy * w46;
+    let w80 = A::mul_add(I1_xy, w57, w79);
+    let w82 = w5 * psi_dot;
+    let w83 = A::mul_add(w67, delta_dot, w82);
+    let w84 = w83 + qd0;
+    let w86 = A::mul_add(I1_yz, w84, w80);
+    let w90 = I1_xy * w46;
+    let w91 = A::mul_add(I1_xx, w57, w90);
+    let w93 = A::mul_add(I1_xz, w84, w91);
+    let w94 = w46 * w93;
+    let w95 = A::mul_sub(w57, w86, w94);
+    let w96 = w75 + w95;
+    let w101 = w100 * w7;
+    let w105 = w16 * a_a_x;
+    let w106 = A::mul_sub(w101, a_a_y, w105);
+    let w108 = w107 * w7;
+    let w111 = a_a_z + g;
+    let w113 = A::mul_add(w108, w111, w106);
+    let w117 = w28 * d_b_z;
+    let w118 = A::mul_sub(w73, d_b_x, w117);
+    let w119 = w113 + w118;
+    let w122 = w83 * d_b_y;
+    let w123 = A::mul_sub(w40, d_b_z, w122);
+    let w126 = w40 * d_b_x;
+    let w127 = A::mul_sub(w44, d_b_y, w126);
+    let w128 = w44 * w127;
+    let w129 = A::mul_sub(w83, w123, w128);
+    let w130 = w119 + w129;
+    let w134 = w100 * w16;
+    let w136 = w107 * w12;
+    let w137 = A::mul_add(w134, w5, w136);
+    let w138 = w137 * a_a_y;
+    let w139 = A::mul_add(w8, a_a_x, w138);
+    let w140 = w107 * w16;
+    let w142 = w100 * w12;
+    let w143 = A::mul_sub(w140, w5, w142);
+    let w145 = A::mul_add(w143, w111, w139);
+    let w147 = w73 * d_b_y;
+    let w148 = A::mul_sub(w36, d_b_z, w147);
+    let w149 = w145 + w148;
+    let w152 = w44 * d_b_z;
+    let w153 = A::mul_sub(w83, d_b_x, w152);
+    let w154 = w83 * w153;
+    let w155 = A::mul_sub(w40, w127, w154);
+    let w156 = w149 + w155;
+    let w157 = w30 * w156;
+    let w158 = A::mul_sub(w3, w130, w157);
+    let w161 = w49 * d_c_z;
+    let w162 = A::mul_sub(w73, d_c_x, w161);
+    let w163 = w158 + w162;
+    let w166 = w84 * d_c_y;
+    let w167 = A::mul_sub(w46, d_c_z, w166);
+    let w170 = w46 * d_c_x;
+    let w171 = A::mul_sub(w57, d_c_y, w170);
+    let w172 = w57 * w171;
+    let w173 = A::mul_sub(w84, w167, w172);
+    let w174 = w163 + w173;
+    let w175 = m1 * w174;
+    let w178 = w30 * w130;
+    let w179 = A::mul_add(w3, w156, w178);
+    let w181 = w73 * d_c_y;
+    let w182 = A::mul_sub(w59, d_c_z, w181);
+    let w183 = w179 + w182;
+    let w186 = w57 * d_c_z;
+    let w187 = A::mul_sub(w84, d_c_x, w186);
+    let w188 = w84 * w187;
+    let w189 = A::mul_sub(w46, w171, w188);
+    let w190 = w183 + w189;
+    let w191 = m1 * w190;
+    let w192 = d_c_y * w191;
+    let w193 = A::mul_sub(d_c_x, w175, w192);
+    let w194 = w96 + w193;
+    let w202 = w196 * w73;
+    let w203 = A::mul_add(w200, w59, w202);
+    let w205 = w196 * w46;
+    let w206 = A::mul_sub(w200, w84, w205);
+    let w209 = A::mul_add(w206, qd3, w203);
+    let w210 = IR2_yy * w209;
+    let w211 = A::mul_add(IR2_xy, w49, w210);
+    let w214 = w196 * w59;
+    let w215 = A::mul_sub(w200, w73, w214);
+    let w217 = w196 * w84;
+    let w218 = A::mul_add(w200, w46, w217);
+    let w220 = A::neg_mul_add(w218, qd3, w215);
+    let w222 = A::mul_add(IR2_yz, w220, w211);
+    let w224 = w57 + qd3;
+    let w226 = IR2_xy * w218;
+    let w227 = A::mul_add(IR2_xx, w224, w226);
+    let w230 = A::mul_add(IR2_xz, w206, w227);
+    let w233 = IR2_yz * w218;
+    let w234 = A::mul_add(IR2_xz, w224, w233);
+    let w237 = A::mul_add(IR2_zz, w206, w234);
+    let w238 = w224 * w237;
+    let w239 = A::mul_sub(w206, w230, w238);
+    let w240 = w222 + w239;
+    let w245 = w220 * d_f_y;
+    let w246 = A::mul_sub(w209, d_f_z, w245);
+    let w247 = w179 + w246;
+    let w250 = w218 * d_f_x;
+    let w251 = A::mul_sub(w224, d_f_y, w250);
+    let w254 = w224 * d_f_z;
+    let w255 = A::mul_sub(w206, d_f_x, w254);
+    let w256 = w206 * w255;
+    let w257 = A::mul_sub(w218, w251, w256);
+    let w258 = w247 + w257;
+    let w259 = mR2 * w258;
+    let w264 = w107 * w5;
+    let w265 = A::mul_sub(w134, w12, w264);
+    let w266 = w265 * a_a_y;
+    let w267 = A::mul_add(w67, a_a_x, w266);
+    let w269 = w100 * w5;
+    let w270 = A::mul_add(w140, w12, w269);
+    let w272 = A::mul_add(w270, w111, w267);
+    let w274 = w36 * d_b_x;
+    let w275 = A::mul_sub(w28, d_b_y, w274);
+    let w276 = w272 + w275;
+    let w278 = w40 * w123;
+    let w279 = A::mul_sub(w44, w153, w278);
+    let w280 = w276 + w279;
+    let w282 = w196 * w158;
+    let w283 = A::mul_sub(w200, w280, w282);
+    let w285 = w209 * d_f_x;
+    let w286 = A::mul_sub(w49, d_f_y, w285);
+    let w287 = w283 + w286;
+    let w290 = w206 * d_f_y;
+    let w291 = A::mul_sub(w218, d_f_z, w290);
+    let w292 = w218 * w291;
+    let w293 = A::mul_sub(w224, w255, w292);
+    let w294 = w287 + w293;
+    let w295 = mR2 * w294;
+    let w296 = d_f_x * w295;
+    let w297 = A::mul_sub(d_f_z, w259, w296);
+    let w298 = w240 + w297;
+    let w299 = d_f_x * d_f_y;
+    let w301 = A::neg_mul_add(mR2, w299, IR2_xy);
+    let w302 = d_f_x * d_f_x;
+    let w303 = d_f_y * d_f_y;
+    let w304 = w302 + w303;
+    let w305 = d_f_z * d_f_z;
+    let w306 = w304 + w305;
+    let w307 = w306 - w302;
+    let w309 = A::mul_add(mR2, w307, IR2_xx);
+    let w310 = w301 / w309;
+    let w313 = IR2_xy * w209;
+    let w314 = A::mul_add(IR2_xx, w49, w313);
+    let w316 = A::mul_add(IR2_xz, w220, w314);
+    let w319 = IR2_yy * w218;
+    let w320 = A::mul_add(IR2_xy, w224, w319);
+    let w322 = A::mul_add(IR2_yz, w206, w320);
+    let w323 = w206 * w322;
+    let w324 = A::mul_sub(w218, w237, w323);
+    let w325 = w316 + w324;
+    let w328 = w196 * w280;
+    let w329 = A::mul_add(w200, w158, w328);
+    let w331 = w49 * d_f_z;
+    let w332 = A::mul_sub(w220, d_f_x, w331);
+    let w333 = w329 + w332;
+    let w335 = w224 * w251;
+    let w336 = A::mul_sub(w206, w291, w335);
+    let w337 = w333 + w336;
+    let w338 = mR2 * w337;
+    let w339 = d_f_z * w338;
+    let w340 = A::mul_sub(d_f_y, w295, w339);
+    let w341 = w325 + w340;
+    let w342 = xi3 - w341;
+    let w344 = A::mul_add(w310, w342, w298);
+    let w347 = IR2_yz * w209;
+    let w348 = A::mul_add(IR2_xz, w49, w347);
+    let w350 = A::mul_add(IR2_zz, w220, w348);
+    let w352 = w218 * w230;
+    let w353 = A::mul_sub(w224, w322, w352);
+    let w354 = w350 + w353;
+    let w356 = d_f_y * w259;
+    let w357 = A::mul_sub(d_f_x, w338, w356);
+    let w358 = w354 + w357;
+    let w359 = d_f_x * d_f_z;
+    let w361 = A::neg_mul_add(mR2, w359, IR2_xz);
+    let w362 = w361 / w309;
+    let w364 = A::mul_add(w362, w342, w358);
+    let w365 = w200 * w364;
+    let w366 = A::mul_add(w196, w344, w365);
+    let w367 = w194 + w366;
+    let w375 = w369 * w73;
+    let w376 = A::mul_add(w373, w59, w375);
+    let w378 = w369 * w46;
+    let w379 = A::mul_sub(w373, w84, w378);
+    let w382 = A::mul_add(w379, qd2, w376);
+    let w383 = I2_yy * w382;
+    let w384 = A::mul_add(I2_xy, w49, w383);
+    let w387 = w369 * w59;
+    let w388 = A::mul_sub(w373, w73, w387);
+    let w390 = w369 * w84;
+    let w391 = A::mul_add(w373, w46, w390);
+    let w393 = A::neg_mul_add(w391, qd2, w388);
+    let w395 = A::mul_add(I2_yz, w393, w384);
+    let w397 = w57 + qd2;
+    let w399 = I2_xy * w391;
+    let w400 = A::mul_add(I2_xx, w397, w399);
+    let w403 = A::mul_add(I2_xz, w379, w400);
+    let w406 = I2_yz * w391;
+    let w407 = A::mul_add(I2_xz, w397, w406);
+    let w410 = A::mul_add(I2_zz, w379, w407);
+    let w411 = w397 * w410;
+    let w412 = A::mul_sub(w379, w403, w411);
+    let w413 = w395 + w412;
+    let w418 = w393 * d_d_y;
+    let w419 = A::mul_sub(w382, d_d_z, w418);
+    let w420 = w179 + w419;
+    let w423 = w391 * d_d_x;
+    let w424 = A::mul_sub(w397, d_d_y, w423);
+    let w427 = w397 * d_d_z;
+    let w428 = A::mul_sub(w379, d_d_x, w427);
+    let w429 = w379 * w428;
+    let w430 = A::mul_sub(w391, w424, w429);
+    let w431 = w420 + w430;
+    let w432 = m2 * w431;
+    let w435 = w369 * w158;
+    let w436 = A::mul_sub(w373, w280, w435);
+    let w438 = w382 * d_d_x;
+    let w439 = A::mul_sub(w49, d_d_y, w438);
+    let w440 = w436 + w439;
+    let w443 = w379 * d_d_y;
+    let w444 = A::mul_sub(w391, d_d_z, w443);
+    let w445 = w391 * w444;
+    let w446 = A::mul_sub(w397, w428, w445);
+    let w447 = w440 + w446;
+    let w448 = m2 * w447;
+    let w449 = d_d_x * w448;
+    let w450 = A::mul_sub(d_d_z, w432, w449);
+    let w451 = w413 + w450;
+    let w452 = d_d_x * d_d_y;
+    let w454 = A::neg_mul_add(m2, w452, I2_xy);
+    let w455 = d_d_x * d_d_x;
+    let w456 = d_d_y * d_d_y;
+    let w457 = w455 + w456;
+    let w458 = d_d_z * d_d_z;
+    let w459 = w457 + w458;
+    let w460 = w459 - w455;
+    let w462 = A::mul_add(m2, w460, I2_xx);
+    let w463 = w454 / w462;
+    let w466 = I2_xy * w382;
+    let w467 = A::mul_add(I2_xx, w49, w466);
+    let w469 = A::mul_add(I2_xz, w393, w467);
+    let w472 = I2_yy * w391;
+    let w473 = A::mul_add(I2_xy, w397, w472);
+    let w475 = A::mul_add(I2_yz, w379, w473);
+    let w476 = w379 * w475;
+    let w477 = A::mul_sub(w391, w410, w476);
+    let w478 = w469 + w477;
+    let w481 = w369 * w280;
+    let w482 = A::mul_add(w373, w158, w481);
+    let w484 = w49 * d_d_z;
+    let w485 = A::mul_sub(w393, d_d_x, w484);
+    let w486 = w482 + w485;
+    let w488 = w397 * w424;
+    let w489 = A::mul_sub(w379, w444, w488);
+    let w490 = w486 + w489;
+    let w491 = m2 * w490;
+    let w492 = d_d_z * w491;
+    let w493 = A::mul_sub(d_d_y, w448, w492);
+    let w494 = w478 + w493;
+    let w495 = xi2 - w494;
+    let w497 = A::mul_add(w463, w495, w451);
+    let w500 = I2_yz * w382;
+    let w501 = A::mul_add(I2_xz, w49, w500);
+    let w503 = A::mul_add(I2_zz, w393, w501);
+    let w505 = w391 * w403;
+    let w506 = A::mul_sub(w397, w475, w505);
+    let w507 = w503 + w506;
+    let w509 = d_d_y * w432;
+    let w510 = A::mul_sub(d_d_x, w491, w509);
+    let w511 = w507 + w510;
+    let w512 = d_d_x * d_d_z;
+    let w514 = A::neg_mul_add(m2, w512, I2_xz);
+    let w515 = w514 / w462;
+    let w517 = A::mul_add(w515, w495, w511);
+    let w518 = w373 * w517;
+    let w519 = A::mul_add(w369, w497, w518);
+    let w520 = w367 + w519;
+    let w521 = xi0 - w520;
+    let w522 = d_c_x * d_c_x;
+    let w523 = d_c_y * d_c_y;
+    let w524 = w522 + w523;
+    let w526 = A::mul_add(m1, w524, I1_zz);
+    let w527 = w306 - w303;
+    let w529 = A::mul_add(mR2, w527, IR2_yy);
+    let w531 = A::neg_mul_add(w310, w301, w529);
+    let w533 = d_f_y * d_f_z;
+    let w535 = A::neg_mul_add(mR2, w533, IR2_yz);
+    let w537 = A::neg_mul_add(w310, w361, w535);
+    let w538 = w200 * w537;
+    let w539 = A::mul_add(w196, w531, w538);
+    let w543 = A::mul_add(mR2, w304, IR2_zz);
+    let w545 = A::neg_mul_add(w362, w361, w543);
+    let w546 = w200 * w545;
+    let w547 = A::mul_add(w196, w537, w546);
+    let w548 = w547 * w200;
+    let w549 = A::mul_add(w539, w196, w548);
+    let w550 = w526 + w549;
+    let w551 = w459 - w456;
+    let w553 = A::mul_add(m2, w551, I2_yy);
+    let w555 = A::neg_mul_add(w463, w454, w553);
+    let w557 = d_d_y * d_d_z;
+    let w559 = A::neg_mul_add(m2, w557, I2_yz);
+    let w561 = A::neg_mul_add(w463, w514, w559);
+    let w562 = w373 * w561;
+    let w563 = A::mul_add(w369, w555, w562);
+    let w567 = A::mul_add(m2, w457, I2_zz);
+    let w569 = A::neg_mul_add(w515, w514, w567);
+    let w570 = w373 * w569;
+    let w571 = A::mul_add(w369, w561, w570);
+    let w572 = w571 * w373;
+    let w573 = A::mul_add(w563, w369, w572);
+    let w574 = w550 + w573;
+    let w575 = w521 / w574;
+    let w582 = w581 * w36;
+    let w583 = A::mul_add(w579, w28, w582);
+    let w585 = w581 * w44;
+    let w586 = A::mul_sub(w579, w40, w585);
+    let w589 = A::mul_add(w586, qd1, w583);
+    let w593 = w581 * w28;
+    let w594 = A::mul_sub(w579, w36, w593);
+    let w596 = w581 * w40;
+    let w597 = A::mul_add(w579, w44, w596);
+    let w599 = A::neg_mul_add(w597, qd1, w594);
+    let w600 = IR1_yz * w599;
+    let w601 = A::mul_add(IR1_xz, w589, w600);
+    let w604 = A::mul_add(IR1_zz, w73, w601);
+    let w608 = IR1_yy * w586;
+    let w609 = A::mul_add(IR1_xy, w597, w608);
+    let w610 = w83 + qd1;
+    let w612 = A::mul_add(IR1_yz, w610, w609);
+    let w616 = IR1_xy * w586;
+    let w617 = A::mul_add(IR1_xx, w597, w616);
+    let w619 = A::mul_add(IR1_xz, w610, w617);
+    let w620 = w586 * w619;
+    let w621 = A::mul_sub(w597, w612, w620);
+    let w622 = w604 + w621;
+    let w626 = w581 * w156;
+    let w627 = A::mul_sub(w579, w130, w626);
+    let w630 = w589 * d_e_z;
+    let w631 = A::mul_sub(w73, d_e_x, w630);
+    let w632 = w627 + w631;
+    let w635 = w610 * d_e_y;
+    let w636 = A::mul_sub(w586, d_e_z, w635);
+    let w639 = w586 * d_e_x;
+    let w640 = A::mul_sub(w597, d_e_y, w639);
+    let w641 = w597 * w640;
+    let w642 = A::mul_sub(w610, w636, w641);
+    let w643 = w632 + w642;
+    let w644 = mR1 * w643;
+    let w647 = w581 * w130;
+    let w648 = A::mul_add(w579, w156, w647);
+    let w650 = w73 * d_e_y;
+    let w651 = A::mul_sub(w599, d_e_z, w650);
+    let w652 = w648 + w651;
+    let w655 = w597 * d_e_z;
+    let w656 = A::mul_sub(w610, d_e_x, w655);
+    let w657 = w610 * w656;
+    let w658 = A::mul_sub(w586, w640, w657);
+    let w659 = w652 + w658;
+    let w660 = mR1 * w659;
+    let w661 = d_e_y * w660;
+    let w662 = A::mul_sub(d_e_x, w644, w661);
+    let w663 = w622 + w662;
+    let w664 = xi1 - w663;
+    let w665 = d_e_x * d_e_x;
+    let w666 = d_e_y * d_e_y;
+    let w667 = w665 + w666;
+    let w669 = A::mul_add(mR1, w667, IR1_zz);
+    let w670 = w664 / w669;
+    let w671 = w369 * w575;
+    let w673 = w373 * w575;
+    let w674 = w514 * w673;
+    let w675 = A::mul_add(w454, w671, w674);
+    let w676 = w495 - w675;
+    let w677 = w676 / w462;
+    let w678 = w196 * w575;
+    let w680 = w200 * w575;
+    let w681 = w361 * w680;
+    let w682 = A::mul_add(w301, w678, w681);
+    let w683 = w342 - w682;
+    let w684 = w683 / w309;
+    *qdd = [w575, w670, w677, w684];
+}
 /// The model with its parameters, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Gimbal {
@@ -4091,5 +4643,16 @@ impl EmittedModel<DOF> for Gimbal {
         df_dbase: &mut [[f64; 15]; DOF],
     ) {
         derivatives(&self.params, q, qd, base, a, df_dq, df_dqd, dja_dq, df_dbase)
+    }
+    const HAS_FORWARD_DYNAMICS: bool = true;
+    fn forward_dynamics(
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        base: &BaseMotion,
+        xi: &[f64; DOF],
+        qdd: &mut [f64; DOF],
+    ) {
+        forward_dynamics(&self.params, q, qd, base, xi, qdd)
     }
 }

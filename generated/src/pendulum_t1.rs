@@ -3,11 +3,13 @@
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
 //! code without allocation; [`PendulumT1`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
+//! [`forward_dynamics`]: `q̈` from `Ξ` directly, by the articulated-body algorithm (fewer operations than `J` + `f` and a Cholesky solve).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 718 (CasADi: 734), of which 396 in 198 multiply-adds
 //! - `energies`: 503 (CasADi: 534), of which 322 in 161 multiply-adds
 //! - `load_generalized_force`: 416 (CasADi: 445), of which 264 in 132 multiply-adds
+//! - `forward_dynamics`: 810 (CasADi: 812), of which 454 in 227 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::Fused;
@@ -2541,6 +2543,669 @@ fn load_generalized_force_with<A: MulAdd>(
     let w469 = w468 + w236;
     *generalized_force = [w237, w274, w318, w357, w387, w417, w447, w469];
 }
+/// The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md). Runs [`forward_dynamics_fma`] where the CPU has FMA and AVX2, else [`forward_dynamics_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn forward_dynamics(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_core::fused::fma_enabled() {
+        return unsafe { forward_dynamics_fma(p, q, qd, base, xi, qdd) };
+    }
+    forward_dynamics_portable(p, q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn forward_dynamics_portable(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Unfused>(p, q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn forward_dynamics_fma(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
+}
+#[inline(always)]
+fn forward_dynamics_with<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let [xi0, xi1, xi2, xi3, xi4, xi5, xi6, xi7] = *xi;
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        c1_z,
+        l1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        c2_z,
+        l2_z,
+        ..
+    } = *p;
+    let ([w9, w16, w21, w52], [w5, w25, w18, w49]) = eomgen_core::trig::sin_cos_x4([
+        psi,
+        q0,
+        gamma,
+        delta,
+    ]);
+    let ([w100, w134, w165, w197], [w93, w128, w159, w190]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w232, w263, w294, _], [w224, w257, w288, _]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        0.0,
+    ]);
+    let w7 = w5 * psi_dot;
+    let w11 = w9 * delta_ddot;
+    let w12 = A::mul_add(delta_dot, w7, w11);
+    let w13 = gamma_ddot - w12;
+    let w14 = I1_yy * w13;
+    let w19 = w18 * w5;
+    let w22 = w21 * psi_dot;
+    let w23 = A::mul_sub(w19, delta_dot, w22);
+    let w26 = w21 * w5;
+    let w28 = w18 * psi_dot;
+    let w29 = A::mul_add(w26, delta_dot, w28);
+    let w30 = w25 * w29;
+    let w31 = A::mul_add(w16, w23, w30);
+    let w34 = w16 * w29;
+    let w35 = A::mul_sub(w25, w23, w34);
+    let w36 = I1_xx * w35;
+    let w39 = I1_zz * w31;
+    let w40 = w35 * w39;
+    let w41 = A::mul_sub(w31, w36, w40);
+    let w42 = w14 + w41;
+    let w50 = w49 * w9;
+    let w53 = w52 * w21;
+    let w54 = A::mul_add(w50, w18, w53);
+    let w56 = w54 * a_a_y;
+    let w57 = A::mul_add(w19, a_a_x, w56);
+    let w58 = w52 * w9;
+    let w60 = w49 * w21;
+    let w61 = A::mul_sub(w58, w18, w60);
+    let w64 = a_a_z + g;
+    let w66 = A::mul_add(w61, w64, w57);
+    let w71 = w52 * w18;
+    let w72 = A::mul_sub(w50, w21, w71);
+    let w73 = w72 * a_a_y;
+    let w74 = A::mul_add(w26, a_a_x, w73);
+    let w76 = w49 * w18;
+    let w77 = A::mul_add(w58, w21, w76);
+    let w79 = A::mul_add(w77, w64, w74);
+    let w80 = w16 * w79;
+    let w81 = A::mul_sub(w25, w66, w80);
+    let w82 = w13 * c1_z;
+    let w83 = w81 + w82;
+    let w84 = w35 * c1_z;
+    let w86 = A::mul_add(w31, w84, w83);
+    let w87 = m1 * w86;
+    let w89 = A::mul_add(c1_z, w87, w42);
+    let w94 = w13 * l1_z;
+    let w95 = w81 + w94;
+    let w96 = w35 * l1_z;
+    let w98 = A::mul_add(w31, w96, w95);
+    let w102 = w25 * w79;
+    let w103 = A::mul_add(w16, w66, w102);
+    let w107 = A::neg_mul_add(w9, delta_dot, gamma_dot);
+    let w109 = w107 + qd0;
+    let w110 = w109 * l1_z;
+    let w111 = w109 * w110;
+    let w112 = A::mul_add(w35, w96, w111);
+    let w113 = w103 - w112;
+    let w114 = w100 * w113;
+    let w115 = A::mul_sub(w93, w98, w114);
+    let w116 = w115 + w82;
+    let w118 = w93 * w31;
+    let w119 = A::mul_add(w100, w35, w118);
+    let w121 = w100 * w31;
+    let w122 = A::mul_sub(w93, w35, w121);
+    let w123 = w122 * c1_z;
+    let w125 = A::mul_add(w119, w123, w116);
+    let w126 = m1 * w125;
+    let w129 = w115 + w94;
+    let w130 = w122 * l1_z;
+    let w132 = A::mul_add(w119, w130, w129);
+    let w136 = w93 * w113;
+    let w137 = A::mul_add(w100, w98, w136);
+    let w140 = w109 + qd1;
+    let w141 = w140 * l1_z;
+    let w142 = w140 * w141;
+    let w143 = A::mul_add(w122, w130, w142);
+    let w144 = w137 - w143;
+    let w145 = w134 * w144;
+    let w146 = A::mul_sub(w128, w132, w145);
+    let w147 = w146 + w82;
+    let w149 = w128 * w119;
+    let w150 = A::mul_add(w134, w122, w149);
+    let w152 = w134 * w119;
+    let w153 = A::mul_sub(w128, w122, w152);
+    let w154 = w153 * c1_z;
+    let w156 = A::mul_add(w150, w154, w147);
+    let w157 = m1 * w156;
+    let w160 = w146 + w94;
+    let w161 = w153 * l1_z;
+    let w163 = A::mul_add(w150, w161, w160);
+    let w167 = w128 * w144;
+    let w168 = A::mul_add(w134, w132, w167);
+    let w171 = w140 + qd2;
+    let w172 = w171 * l1_z;
+    let w173 = w171 * w172;
+    let w174 = A::mul_add(w153, w161, w173);
+    let w175 = w168 - w174;
+    let w176 = w165 * w175;
+    let w177 = A::mul_sub(w159, w163, w176);
+    let w178 = w177 + w82;
+    let w180 = w159 * w150;
+    let w181 = A::mul_add(w165, w153, w180);
+    let w183 = w165 * w150;
+    let w184 = A::mul_sub(w159, w153, w183);
+    let w185 = w184 * c1_z;
+    let w187 = A::mul_add(w181, w185, w178);
+    let w188 = m1 * w187;
+    let w192 = w177 + w94;
+    let w193 = w184 * l1_z;
+    let w195 = A::mul_add(w181, w193, w192);
+    let w199 = w159 * w175;
+    let w200 = A::mul_add(w165, w163, w199);
+    let w203 = w171 + qd3;
+    let w204 = w203 * l1_z;
+    let w205 = w203 * w204;
+    let w206 = A::mul_add(w184, w193, w205);
+    let w207 = w200 - w206;
+    let w208 = w197 * w207;
+    let w209 = A::mul_sub(w190, w195, w208);
+    let w211 = w13 * c2_z;
+    let w212 = w209 + w211;
+    let w214 = w190 * w181;
+    let w215 = A::mul_add(w197, w184, w214);
+    let w217 = w197 * w181;
+    let w218 = A::mul_sub(w190, w184, w217);
+    let w219 = w218 * c2_z;
+    let w221 = A::mul_add(w215, w219, w212);
+    let w222 = m2 * w221;
+    let w226 = w13 * l2_z;
+    let w227 = w209 + w226;
+    let w228 = w218 * l2_z;
+    let w230 = A::mul_add(w215, w228, w227);
+    let w234 = w190 * w207;
+    let w235 = A::mul_add(w197, w195, w234);
+    let w238 = w203 + qd4;
+    let w239 = w238 * l2_z;
+    let w240 = w238 * w239;
+    let w241 = A::mul_add(w218, w228, w240);
+    let w242 = w235 - w241;
+    let w243 = w232 * w242;
+    let w244 = A::mul_sub(w224, w230, w243);
+    let w245 = w244 + w211;
+    let w247 = w224 * w215;
+    let w248 = A::mul_add(w232, w218, w247);
+    let w250 = w232 * w215;
+    let w251 = A::mul_sub(w224, w218, w250);
+    let w252 = w251 * c2_z;
+    let w254 = A::mul_add(w248, w252, w245);
+    let w255 = m2 * w254;
+    let w258 = w244 + w226;
+    let w259 = w251 * l2_z;
+    let w261 = A::mul_add(w248, w259, w258);
+    let w265 = w224 * w242;
+    let w266 = A::mul_add(w232, w230, w265);
+    let w269 = w238 + qd5;
+    let w270 = w269 * l2_z;
+    let w271 = w269 * w270;
+    let w272 = A::mul_add(w251, w259, w271);
+    let w273 = w266 - w272;
+    let w274 = w263 * w273;
+    let w275 = A::mul_sub(w257, w261, w274);
+    let w276 = w275 + w211;
+    let w278 = w257 * w248;
+    let w279 = A::mul_add(w263, w251, w278);
+    let w281 = w263 * w248;
+    let w282 = A::mul_sub(w257, w251, w281);
+    let w283 = w282 * c2_z;
+    let w285 = A::mul_add(w279, w283, w276);
+    let w286 = m2 * w285;
+    let w289 = w275 + w226;
+    let w290 = w282 * l2_z;
+    let w292 = A::mul_add(w279, w290, w289);
+    let w296 = w257 * w273;
+    let w297 = A::mul_add(w263, w261, w296);
+    let w300 = w269 + qd6;
+    let w301 = w300 * l2_z;
+    let w302 = w300 * w301;
+    let w303 = A::mul_add(w282, w290, w302);
+    let w304 = w297 - w303;
+    let w305 = w294 * w304;
+    let w306 = A::mul_sub(w288, w292, w305);
+    let w307 = w306 + w211;
+    let w309 = w288 * w279;
+    let w310 = A::mul_add(w294, w282, w309);
+    let w312 = w294 * w279;
+    let w313 = A::mul_sub(w288, w282, w312);
+    let w314 = w313 * c2_z;
+    let w316 = A::mul_add(w310, w314, w307);
+    let w317 = m2 * w316;
+    let w318 = m2 * c2_z;
+    let w320 = c2_z * c2_z;
+    let w322 = A::mul_add(m2, w320, I2_yy);
+    let w323 = w318 / w322;
+    let w325 = I2_yy * w13;
+    let w327 = I2_xx * w313;
+    let w330 = I2_zz * w310;
+    let w331 = w313 * w330;
+    let w332 = A::mul_sub(w310, w327, w331);
+    let w333 = w325 + w332;
+    let w335 = A::mul_add(c2_z, w317, w333);
+    let w336 = xi7 - w335;
+    let w338 = A::mul_add(w323, w336, w317);
+    let w341 = w288 * w304;
+    let w342 = A::mul_add(w294, w292, w341);
+    let w345 = w300 + qd7;
+    let w346 = w345 * c2_z;
+    let w347 = w345 * w346;
+    let w348 = A::mul_add(w313, w314, w347);
+    let w349 = w342 - w348;
+    let w350 = m2 * w349;
+    let w351 = w294 * w350;
+    let w352 = A::mul_add(w288, w338, w351);
+    let w353 = w286 + w352;
+    let w355 = A::neg_mul_add(w323, w318, m2);
+    let w356 = w288 * w355;
+    let w358 = w294 * m2;
+    let w359 = w358 * w294;
+    let w360 = A::mul_add(w356, w288, w359);
+    let w361 = l2_z * w360;
+    let w362 = w318 + w361;
+    let w364 = A::mul_add(w361, l2_z, w322);
+    let w365 = w362 / w364;
+    let w367 = I2_xx * w282;
+    let w369 = I2_zz * w279;
+    let w370 = w282 * w369;
+    let w371 = A::mul_sub(w279, w367, w370);
+    let w372 = w325 + w371;
+    let w374 = A::mul_add(c2_z, w286, w372);
+    let w376 = A::mul_add(l2_z, w352, xi7);
+    let w377 = w374 + w376;
+    let w378 = xi6 - w377;
+    let w380 = A::mul_add(w365, w378, w353);
+    let w383 = w300 * c2_z;
+    let w384 = w300 * w383;
+    let w385 = A::mul_add(w282, w283, w384);
+    let w386 = w297 - w385;
+    let w389 = w294 * w338;
+    let w390 = A::mul_sub(w288, w350, w389);
+    let w391 = A::mul_add(m2, w386, w390);
+    let w393 = w356 * w294;
+    let w394 = A::mul_sub(w358, w288, w393);
+    let w395 = l2_z * w394;
+    let w396 = w395 / w364;
+    let w398 = A::mul_add(w396, w378, w391);
+    let w399 = w263 * w398;
+    let w400 = A::mul_add(w257, w380, w399);
+    let w401 = w255 + w400;
+    let w402 = m2 + w360;
+    let w404 = A::neg_mul_add(w365, w362, w402);
+    let w407 = A::neg_mul_add(w365, w395, w394);
+    let w408 = w263 * w407;
+    let w409 = A::mul_add(w257, w404, w408);
+    let w411 = w257 * w407;
+    let w412 = w294 * w355;
+    let w414 = w288 * m2;
+    let w415 = w414 * w288;
+    let w416 = A::mul_add(w412, w294, w415);
+    let w417 = m2 + w416;
+    let w419 = A::neg_mul_add(w396, w395, w417);
+    let w421 = A::mul_add(w263, w419, w411);
+    let w422 = w421 * w263;
+    let w423 = A::mul_add(w409, w257, w422);
+    let w424 = l2_z * w423;
+    let w425 = w318 + w424;
+    let w427 = A::mul_add(w424, l2_z, w322);
+    let w428 = w425 / w427;
+    let w430 = I2_xx * w251;
+    let w432 = I2_zz * w248;
+    let w433 = w251 * w432;
+    let w434 = A::mul_sub(w248, w430, w433);
+    let w435 = w325 + w434;
+    let w437 = A::mul_add(c2_z, w255, w435);
+    let w439 = A::mul_add(l2_z, w400, xi6);
+    let w440 = w437 + w439;
+    let w441 = xi5 - w440;
+    let w443 = A::mul_add(w428, w441, w401);
+    let w446 = w269 * c2_z;
+    let w447 = w269 * w446;
+    let w448 = A::mul_add(w251, w252, w447);
+    let w449 = w266 - w448;
+    let w452 = w263 * w380;
+    let w453 = A::mul_sub(w257, w398, w452);
+    let w454 = A::mul_add(m2, w449, w453);
+    let w456 = w409 * w263;
+    let w457 = A::mul_sub(w421, w257, w456);
+    let w458 = l2_z * w457;
+    let w459 = w458 / w427;
+    let w461 = A::mul_add(w459, w441, w454);
+    let w462 = w232 * w461;
+    let w463 = A::mul_add(w224, w443, w462);
+    let w464 = w222 + w463;
+    let w465 = m2 + w423;
+    let w467 = A::neg_mul_add(w428, w425, w465);
+    let w470 = A::neg_mul_add(w428, w458, w457);
+    let w471 = w232 * w470;
+    let w472 = A::mul_add(w224, w467, w471);
+    let w474 = w224 * w470;
+    let w476 = A::mul_sub(w257, w419, w408);
+    let w479 = A::neg_mul_add(w263, w404, w411);
+    let w480 = w479 * w263;
+    let w481 = A::mul_sub(w476, w257, w480);
+    let w482 = m2 + w481;
+    let w484 = A::neg_mul_add(w459, w458, w482);
+    let w486 = A::mul_add(w232, w484, w474);
+    let w487 = w486 * w232;
+    let w488 = A::mul_add(w472, w224, w487);
+    let w489 = l2_z * w488;
+    let w490 = w318 + w489;
+    let w492 = A::mul_add(w489, l2_z, w322);
+    let w493 = w490 / w492;
+    let w495 = I2_xx * w218;
+    let w497 = I2_zz * w215;
+    let w498 = w218 * w497;
+    let w499 = A::mul_sub(w215, w495, w498);
+    let w500 = w325 + w499;
+    let w502 = A::mul_add(c2_z, w222, w500);
+    let w504 = A::mul_add(l2_z, w463, xi5);
+    let w505 = w502 + w504;
+    let w506 = xi4 - w505;
+    let w508 = A::mul_add(w493, w506, w464);
+    let w511 = w238 * c2_z;
+    let w512 = w238 * w511;
+    let w513 = A::mul_add(w218, w219, w512);
+    let w514 = w235 - w513;
+    let w517 = w232 * w443;
+    let w518 = A::mul_sub(w224, w461, w517);
+    let w519 = A::mul_add(m2, w514, w518);
+    let w521 = w472 * w232;
+    let w522 = A::mul_sub(w486, w224, w521);
+    let w523 = l2_z * w522;
+    let w524 = w523 / w492;
+    let w526 = A::mul_add(w524, w506, w519);
+    let w527 = w197 * w526;
+    let w528 = A::mul_add(w190, w508, w527);
+    let w529 = w188 + w528;
+    let w530 = m1 * c1_z;
+    let w531 = m2 + w488;
+    let w533 = A::neg_mul_add(w493, w490, w531);
+    let w536 = A::neg_mul_add(w493, w523, w522);
+    let w537 = w197 * w536;
+    let w538 = A::mul_add(w190, w533, w537);
+    let w540 = w190 * w536;
+    let w542 = A::mul_sub(w224, w484, w471);
+    let w545 = A::neg_mul_add(w232, w467, w474);
+    let w546 = w545 * w232;
+    let w547 = A::mul_sub(w542, w224, w546);
+    let w548 = m2 + w547;
+    let w550 = A::neg_mul_add(w524, w523, w548);
+    let w552 = A::mul_add(w197, w550, w540);
+    let w553 = w552 * w197;
+    let w554 = A::mul_add(w538, w190, w553);
+    let w555 = l1_z * w554;
+    let w556 = w530 + w555;
+    let w557 = c1_z * c1_z;
+    let w559 = A::mul_add(m1, w557, I1_yy);
+    let w561 = A::mul_add(w555, l1_z, w559);
+    let w562 = w556 / w561;
+    let w564 = I1_xx * w184;
+    let w566 = I1_zz * w181;
+    let w567 = w184 * w566;
+    let w568 = A::mul_sub(w181, w564, w567);
+    let w569 = w14 + w568;
+    let w571 = A::mul_add(c1_z, w188, w569);
+    let w573 = A::mul_add(l1_z, w528, xi4);
+    let w574 = w571 + w573;
+    let w575 = xi3 - w574;
+    let w577 = A::mul_add(w562, w575, w529);
+    let w580 = w203 * c1_z;
+    let w581 = w203 * w580;
+    let w582 = A::mul_add(w184, w185, w581);
+    let w583 = w200 - w582;
+    let w586 = w197 * w508;
+    let w587 = A::mul_sub(w190, w526, w586);
+    let w588 = A::mul_add(m1, w583, w587);
+    let w590 = w538 * w197;
+    let w591 = A::mul_sub(w552, w190, w590);
+    let w592 = l1_z * w591;
+    let w593 = w592 / w561;
+    let w595 = A::mul_add(w593, w575, w588);
+    let w596 = w165 * w595;
+    let w597 = A::mul_add(w159, w577, w596);
+    let w598 = w157 + w597;
+    let w599 = m1 + w554;
+    let w601 = A::neg_mul_add(w562, w556, w599);
+    let w604 = A::neg_mul_add(w562, w592, w591);
+    let w605 = w165 * w604;
+    let w606 = A::mul_add(w159, w601, w605);
+    let w608 = w159 * w604;
+    let w610 = A::mul_sub(w190, w550, w537);
+    let w613 = A::neg_mul_add(w197, w533, w540);
+    let w614 = w613 * w197;
+    let w615 = A::mul_sub(w610, w190, w614);
+    let w616 = m1 + w615;
+    let w618 = A::neg_mul_add(w593, w592, w616);
+    let w620 = A::mul_add(w165, w618, w608);
+    let w621 = w620 * w165;
+    let w622 = A::mul_add(w606, w159, w621);
+    let w623 = l1_z * w622;
+    let w624 = w530 + w623;
+    let w626 = A::mul_add(w623, l1_z, w559);
+    let w627 = w624 / w626;
+    let w629 = I1_xx * w153;
+    let w631 = I1_zz * w150;
+    let w632 = w153 * w631;
+    let w633 = A::mul_sub(w150, w629, w632);
+    let w634 = w14 + w633;
+    let w636 = A::mul_add(c1_z, w157, w634);
+    let w638 = A::mul_add(l1_z, w597, xi3);
+    let w639 = w636 + w638;
+    let w640 = xi2 - w639;
+    let w642 = A::mul_add(w627, w640, w598);
+    let w645 = w171 * c1_z;
+    let w646 = w171 * w645;
+    let w647 = A::mul_add(w153, w154, w646);
+    let w648 = w168 - w647;
+    let w651 = w165 * w577;
+    let w652 = A::mul_sub(w159, w595, w651);
+    let w653 = A::mul_add(m1, w648, w652);
+    let w655 = w606 * w165;
+    let w656 = A::mul_sub(w620, w159, w655);
+    let w657 = l1_z * w656;
+    let w658 = w657 / w626;
+    let w660 = A::mul_add(w658, w640, w653);
+    let w661 = w134 * w660;
+    let w662 = A::mul_add(w128, w642, w661);
+    let w663 = w126 + w662;
+    let w664 = m1 + w622;
+    let w666 = A::neg_mul_add(w627, w624, w664);
+    let w669 = A::neg_mul_add(w627, w657, w656);
+    let w670 = w134 * w669;
+    let w671 = A::mul_add(w128, w666, w670);
+    let w673 = w128 * w669;
+    let w675 = A::mul_sub(w159, w618, w605);
+    let w678 = A::neg_mul_add(w165, w601, w608);
+    let w679 = w678 * w165;
+    let w680 = A::mul_sub(w675, w159, w679);
+    let w681 = m1 + w680;
+    let w683 = A::neg_mul_add(w658, w657, w681);
+    let w685 = A::mul_add(w134, w683, w673);
+    let w686 = w685 * w134;
+    let w687 = A::mul_add(w671, w128, w686);
+    let w688 = l1_z * w687;
+    let w689 = w530 + w688;
+    let w691 = A::mul_add(w688, l1_z, w559);
+    let w692 = w689 / w691;
+    let w693 = I1_xx * w122;
+    let w695 = I1_zz * w119;
+    let w696 = w122 * w695;
+    let w697 = A::mul_sub(w119, w693, w696);
+    let w698 = w14 + w697;
+    let w700 = A::mul_add(c1_z, w126, w698);
+    let w702 = A::mul_add(l1_z, w662, xi2);
+    let w703 = w700 + w702;
+    let w704 = xi1 - w703;
+    let w706 = A::mul_add(w692, w704, w663);
+    let w709 = w140 * c1_z;
+    let w710 = w140 * w709;
+    let w711 = A::mul_add(w122, w123, w710);
+    let w712 = w137 - w711;
+    let w715 = w134 * w642;
+    let w716 = A::mul_sub(w128, w660, w715);
+    let w717 = A::mul_add(m1, w712, w716);
+    let w719 = w671 * w134;
+    let w720 = A::mul_sub(w685, w128, w719);
+    let w721 = l1_z * w720;
+    let w722 = w721 / w691;
+    let w724 = A::mul_add(w722, w704, w717);
+    let w725 = w100 * w724;
+    let w726 = A::mul_add(w93, w706, w725);
+    let w728 = A::mul_add(l1_z, w726, xi1);
+    let w729 = w89 + w728;
+    let w730 = xi0 - w729;
+    let w731 = m1 + w687;
+    let w733 = A::neg_mul_add(w692, w689, w731);
+    let w736 = A::neg_mul_add(w692, w721, w720);
+    let w737 = w100 * w736;
+    let w738 = A::mul_add(w93, w733, w737);
+    let w742 = A::mul_sub(w128, w683, w670);
+    let w745 = A::neg_mul_add(w134, w666, w673);
+    let w746 = w745 * w134;
+    let w747 = A::mul_sub(w742, w128, w746);
+    let w748 = m1 + w747;
+    let w750 = A::neg_mul_add(w722, w721, w748);
+    let w751 = w100 * w750;
+    let w752 = A::mul_add(w93, w736, w751);
+    let w753 = w752 * w100;
+    let w754 = A::mul_add(w738, w93, w753);
+    let w755 = l1_z * w754;
+    let w757 = A::mul_add(w755, l1_z, w559);
+    let w758 = w730 / w757;
+    let w760 = l1_z * w758;
+    let w761 = w93 * w760;
+    let w762 = w689 * w761;
+    let w763 = A::mul_add(w691, w758, w762);
+    let w764 = w100 * w760;
+    let w766 = A::mul_add(w721, w764, w763);
+    let w767 = w704 - w766;
+    let w768 = w767 / w691;
+    let w769 = w758 + w768;
+    let w772 = A::mul_add(l1_z, w769, w761);
+    let w774 = w134 * w764;
+    let w775 = A::mul_sub(w128, w772, w774);
+    let w776 = w624 * w775;
+    let w777 = A::mul_add(w626, w769, w776);
+    let w779 = w128 * w764;
+    let w780 = A::mul_add(w134, w772, w779);
+    let w782 = A::mul_add(w657, w780, w777);
+    let w783 = w640 - w782;
+    let w784 = w783 / w626;
+    let w785 = w769 + w784;
+    let w788 = A::mul_add(l1_z, w785, w775);
+    let w790 = w165 * w780;
+    let w791 = A::mul_sub(w159, w788, w790);
+    let w792 = w556 * w791;
+    let w793 = A::mul_add(w561, w785, w792);
+    let w795 = w159 * w780;
+    let w796 = A::mul_add(w165, w788, w795);
+    let w798 = A::mul_add(w592, w796, w793);
+    let w799 = w575 - w798;
+    let w800 = w799 / w561;
+    let w801 = w785 + w800;
+    let w804 = A::mul_add(l1_z, w801, w791);
+    let w806 = w197 * w796;
+    let w807 = A::mul_sub(w190, w804, w806);
+    let w808 = w490 * w807;
+    let w809 = A::mul_add(w492, w801, w808);
+    let w811 = w190 * w796;
+    let w812 = A::mul_add(w197, w804, w811);
+    let w814 = A::mul_add(w523, w812, w809);
+    let w815 = w506 - w814;
+    let w816 = w815 / w492;
+    let w817 = w801 + w816;
+    let w820 = A::mul_add(l2_z, w817, w807);
+    let w822 = w232 * w812;
+    let w823 = A::mul_sub(w224, w820, w822);
+    let w824 = w425 * w823;
+    let w825 = A::mul_add(w427, w817, w824);
+    let w827 = w224 * w812;
+    let w828 = A::mul_add(w232, w820, w827);
+    let w830 = A::mul_add(w458, w828, w825);
+    let w831 = w441 - w830;
+    let w832 = w831 / w427;
+    let w833 = w817 + w832;
+    let w836 = A::mul_add(l2_z, w833, w823);
+    let w838 = w263 * w828;
+    let w839 = A::mul_sub(w257, w836, w838);
+    let w840 = w362 * w839;
+    let w841 = A::mul_add(w364, w833, w840);
+    let w843 = w257 * w828;
+    let w844 = A::mul_add(w263, w836, w843);
+    let w846 = A::mul_add(w395, w844, w841);
+    let w847 = w378 - w846;
+    let w848 = w847 / w364;
+    let w849 = w833 + w848;
+    let w852 = A::mul_add(l2_z, w849, w839);
+    let w854 = w294 * w844;
+    let w855 = A::mul_sub(w288, w852, w854);
+    let w856 = w318 * w855;
+    let w857 = A::mul_add(w322, w849, w856);
+    let w858 = w336 - w857;
+    let w859 = w858 / w322;
+    *qdd = [w758, w768, w784, w800, w816, w832, w848, w859];
+}
 /// The model with its parameters, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PendulumT1 {
@@ -2589,5 +3254,16 @@ impl EmittedModel<DOF> for PendulumT1 {
             load,
             generalized_force,
         )
+    }
+    const HAS_FORWARD_DYNAMICS: bool = true;
+    fn forward_dynamics(
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        base: &BaseMotion,
+        xi: &[f64; DOF],
+        qdd: &mut [f64; DOF],
+    ) {
+        forward_dynamics(&self.params, q, qd, base, xi, qdd)
     }
 }

@@ -3,11 +3,13 @@
 //!
 //! `J(q) q̈ = Ξ + f(q, q̇, base)`, (2.54): [`mass_matrix_and_bias`] and [`energies`], straight-line
 //! code without allocation; [`PendulumT1Fixed`] implements [`EmittedModel`] (`eomgen_core::Emitted` makes it a `Dynamics`).
+//! [`forward_dynamics`]: `q̈` from `Ξ` directly, by the articulated-body algorithm (fewer operations than `J` + `f` and a Cholesky solve).
 //!
 //! Derivation: newton-euler, deriver 0.1.0, CasADi 3.8.2. Arithmetic operations (a fused `sin_cos` or multiply-add counts 2):
 //! - `mass_matrix_and_bias`: 684 (CasADi: 700), of which 406 in 203 multiply-adds
 //! - `energies`: 499 (CasADi: 530), of which 322 in 161 multiply-adds
 //! - `load_generalized_force`: 414 (CasADi: 443), of which 264 in 132 multiply-adds
+//! - `forward_dynamics`: 794 (CasADi: 796), of which 472 in 236 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::Fused;
@@ -2306,6 +2308,624 @@ fn load_generalized_force_with<A: MulAdd>(
     let w466 = w465 + w233;
     *generalized_force = [w234, w271, w315, w354, w384, w414, w444, w466];
 }
+/// The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md). Runs [`forward_dynamics_fma`] where the CPU has FMA and AVX2, else [`forward_dynamics_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+#[inline]
+pub fn forward_dynamics(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_core::fused::fma_enabled() {
+        return unsafe { forward_dynamics_fma(q, qd, base, xi, qdd) };
+    }
+    forward_dynamics_portable(q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn forward_dynamics_portable(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Unfused>(q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn forward_dynamics_fma(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
+}
+#[inline(always)]
+fn forward_dynamics_with<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let [xi0, xi1, xi2, xi3, xi4, xi5, xi6, xi7] = *xi;
+    let ([w9, w16, w21, w51], [w5, w25, w18, w48]) = eomgen_core::trig::sin_cos_x4([
+        psi,
+        q0,
+        gamma,
+        delta,
+    ]);
+    let ([w100, w134, w165, w196], [w92, w128, w159, w190]) = eomgen_core::trig::sin_cos_x4([
+        q1,
+        q2,
+        q3,
+        q4,
+    ]);
+    let ([w227, w258, w289, _], [w221, w252, w283, _]) = eomgen_core::trig::sin_cos_x4([
+        q5,
+        q6,
+        q7,
+        0.0,
+    ]);
+    let w7 = w5 * psi_dot;
+    let w11 = w9 * delta_ddot;
+    let w12 = A::mul_add(delta_dot, w7, w11);
+    let w13 = gamma_ddot - w12;
+    let w14 = 2.197828125e-5 * w13;
+    let w19 = w18 * w5;
+    let w22 = w21 * psi_dot;
+    let w23 = A::mul_sub(w19, delta_dot, w22);
+    let w26 = w21 * w5;
+    let w28 = w18 * psi_dot;
+    let w29 = A::mul_add(w26, delta_dot, w28);
+    let w30 = w25 * w29;
+    let w31 = A::mul_add(w16, w23, w30);
+    let w34 = w16 * w29;
+    let w35 = A::mul_sub(w25, w23, w34);
+    let w36 = 2.28515625e-5 * w35;
+    let w39 = 8.8453125e-7 * w31;
+    let w40 = w35 * w39;
+    let w41 = A::mul_sub(w31, w36, w40);
+    let w42 = w14 + w41;
+    let w49 = w48 * w9;
+    let w52 = w51 * w21;
+    let w53 = A::mul_add(w49, w18, w52);
+    let w55 = w53 * a_a_y;
+    let w56 = A::mul_add(w19, a_a_x, w55);
+    let w57 = w51 * w9;
+    let w59 = w48 * w21;
+    let w60 = A::mul_sub(w57, w18, w59);
+    let w63 = a_a_z + 9.81;
+    let w65 = A::mul_add(w60, w63, w56);
+    let w70 = w51 * w18;
+    let w71 = A::mul_sub(w49, w21, w70);
+    let w72 = w71 * a_a_y;
+    let w73 = A::mul_add(w26, a_a_x, w72);
+    let w75 = w48 * w18;
+    let w76 = A::mul_add(w57, w21, w75);
+    let w78 = A::mul_add(w76, w63, w73);
+    let w79 = w16 * w78;
+    let w80 = A::mul_sub(w25, w65, w79);
+    let w82 = -0.0625 * w13;
+    let w83 = w80 + w82;
+    let w84 = -0.0625 * w35;
+    let w86 = A::mul_add(w31, w84, w83);
+    let w88 = A::mul_add(-0.0010546875, w86, w42);
+    let w94 = -0.125 * w13;
+    let w95 = w80 + w94;
+    let w96 = -0.125 * w35;
+    let w98 = A::mul_add(w31, w96, w95);
+    let w102 = w25 * w78;
+    let w103 = A::mul_add(w16, w65, w102);
+    let w107 = A::neg_mul_add(w9, delta_dot, gamma_dot);
+    let w109 = w107 + qd0;
+    let w110 = -0.125 * w109;
+    let w111 = w109 * w110;
+    let w112 = A::mul_add(w35, w96, w111);
+    let w113 = w103 - w112;
+    let w114 = w100 * w113;
+    let w115 = A::mul_sub(w92, w98, w114);
+    let w116 = w115 + w82;
+    let w118 = w92 * w31;
+    let w119 = A::mul_add(w100, w35, w118);
+    let w121 = w100 * w31;
+    let w122 = A::mul_sub(w92, w35, w121);
+    let w123 = -0.0625 * w122;
+    let w125 = A::mul_add(w119, w123, w116);
+    let w129 = w115 + w94;
+    let w130 = -0.125 * w122;
+    let w132 = A::mul_add(w119, w130, w129);
+    let w136 = w92 * w113;
+    let w137 = A::mul_add(w100, w98, w136);
+    let w140 = w109 + qd1;
+    let w141 = -0.125 * w140;
+    let w142 = w140 * w141;
+    let w143 = A::mul_add(w122, w130, w142);
+    let w144 = w137 - w143;
+    let w145 = w134 * w144;
+    let w146 = A::mul_sub(w128, w132, w145);
+    let w147 = w146 + w82;
+    let w149 = w128 * w119;
+    let w150 = A::mul_add(w134, w122, w149);
+    let w152 = w134 * w119;
+    let w153 = A::mul_sub(w128, w122, w152);
+    let w154 = -0.0625 * w153;
+    let w156 = A::mul_add(w150, w154, w147);
+    let w160 = w146 + w94;
+    let w161 = -0.125 * w153;
+    let w163 = A::mul_add(w150, w161, w160);
+    let w167 = w128 * w144;
+    let w168 = A::mul_add(w134, w132, w167);
+    let w171 = w140 + qd2;
+    let w172 = -0.125 * w171;
+    let w173 = w171 * w172;
+    let w174 = A::mul_add(w153, w161, w173);
+    let w175 = w168 - w174;
+    let w176 = w165 * w175;
+    let w177 = A::mul_sub(w159, w163, w176);
+    let w178 = w177 + w82;
+    let w180 = w159 * w150;
+    let w181 = A::mul_add(w165, w153, w180);
+    let w183 = w165 * w150;
+    let w184 = A::mul_sub(w159, w153, w183);
+    let w185 = -0.0625 * w184;
+    let w187 = A::mul_add(w181, w185, w178);
+    let w191 = w177 + w94;
+    let w192 = -0.125 * w184;
+    let w194 = A::mul_add(w181, w192, w191);
+    let w198 = w159 * w175;
+    let w199 = A::mul_add(w165, w163, w198);
+    let w202 = w171 + qd3;
+    let w203 = -0.125 * w202;
+    let w204 = w202 * w203;
+    let w205 = A::mul_add(w184, w192, w204);
+    let w206 = w199 - w205;
+    let w207 = w196 * w206;
+    let w208 = A::mul_sub(w190, w194, w207);
+    let w209 = w208 + w82;
+    let w211 = w190 * w181;
+    let w212 = A::mul_add(w196, w184, w211);
+    let w214 = w196 * w181;
+    let w215 = A::mul_sub(w190, w184, w214);
+    let w216 = -0.0625 * w215;
+    let w218 = A::mul_add(w212, w216, w209);
+    let w222 = w208 + w94;
+    let w223 = -0.125 * w215;
+    let w225 = A::mul_add(w212, w223, w222);
+    let w229 = w190 * w206;
+    let w230 = A::mul_add(w196, w194, w229);
+    let w233 = w202 + qd4;
+    let w234 = -0.125 * w233;
+    let w235 = w233 * w234;
+    let w236 = A::mul_add(w215, w223, w235);
+    let w237 = w230 - w236;
+    let w238 = w227 * w237;
+    let w239 = A::mul_sub(w221, w225, w238);
+    let w240 = w239 + w82;
+    let w242 = w221 * w212;
+    let w243 = A::mul_add(w227, w215, w242);
+    let w245 = w227 * w212;
+    let w246 = A::mul_sub(w221, w215, w245);
+    let w247 = -0.0625 * w246;
+    let w249 = A::mul_add(w243, w247, w240);
+    let w253 = w239 + w94;
+    let w254 = -0.125 * w246;
+    let w256 = A::mul_add(w243, w254, w253);
+    let w260 = w221 * w237;
+    let w261 = A::mul_add(w227, w225, w260);
+    let w264 = w233 + qd5;
+    let w265 = -0.125 * w264;
+    let w266 = w264 * w265;
+    let w267 = A::mul_add(w246, w254, w266);
+    let w268 = w261 - w267;
+    let w269 = w258 * w268;
+    let w270 = A::mul_sub(w252, w256, w269);
+    let w271 = w270 + w82;
+    let w273 = w252 * w243;
+    let w274 = A::mul_add(w258, w246, w273);
+    let w276 = w258 * w243;
+    let w277 = A::mul_sub(w252, w246, w276);
+    let w278 = -0.0625 * w277;
+    let w280 = A::mul_add(w274, w278, w271);
+    let w284 = w270 + w94;
+    let w285 = -0.125 * w277;
+    let w287 = A::mul_add(w274, w285, w284);
+    let w291 = w252 * w268;
+    let w292 = A::mul_add(w258, w256, w291);
+    let w295 = w264 + qd6;
+    let w296 = -0.125 * w295;
+    let w297 = w295 * w296;
+    let w298 = A::mul_add(w277, w285, w297);
+    let w299 = w292 - w298;
+    let w300 = w289 * w299;
+    let w301 = A::mul_sub(w283, w287, w300);
+    let w302 = w301 + w82;
+    let w304 = w283 * w274;
+    let w305 = A::mul_add(w289, w277, w304);
+    let w307 = w289 * w274;
+    let w308 = A::mul_sub(w283, w277, w307);
+    let w309 = -0.0625 * w308;
+    let w311 = A::mul_add(w305, w309, w302);
+    let w315 = 2.28515625e-5 * w308;
+    let w317 = 8.8453125e-7 * w305;
+    let w318 = w308 * w317;
+    let w319 = A::mul_sub(w305, w315, w318);
+    let w320 = w14 + w319;
+    let w322 = A::mul_add(-0.0010546875, w311, w320);
+    let w323 = xi7 - w322;
+    let w324 = -11.999232049148855 * w323;
+    let w325 = A::mul_add(0.016875, w311, w324);
+    let w328 = w283 * w299;
+    let w329 = A::mul_add(w289, w287, w328);
+    let w332 = w295 + qd7;
+    let w333 = -0.0625 * w332;
+    let w334 = w332 * w333;
+    let w335 = A::mul_add(w308, w309, w334);
+    let w336 = w329 - w335;
+    let w337 = 0.016875 * w336;
+    let w338 = w289 * w337;
+    let w339 = A::mul_add(w283, w325, w338);
+    let w340 = A::mul_add(0.016875, w280, w339);
+    let w342 = 0.004219559948163318 * w283;
+    let w344 = 0.016875 * w289;
+    let w345 = w344 * w289;
+    let w346 = A::mul_add(w342, w283, w345);
+    let w348 = A::mul_add(-0.125, w346, -0.0010546875);
+    let w352 = A::neg_mul_add(-0.015625, w346, 8.789625e-5);
+    let w353 = w348 / w352;
+    let w355 = 2.28515625e-5 * w277;
+    let w357 = 8.8453125e-7 * w274;
+    let w358 = w277 * w357;
+    let w359 = A::mul_sub(w274, w355, w358);
+    let w360 = w14 + w359;
+    let w362 = A::mul_add(-0.0010546875, w280, w360);
+    let w364 = A::mul_add(-0.125, w339, xi7);
+    let w365 = w362 + w364;
+    let w366 = xi6 - w365;
+    let w368 = A::mul_add(w353, w366, w340);
+    let w371 = -0.0625 * w295;
+    let w372 = w295 * w371;
+    let w373 = A::mul_add(w277, w278, w372);
+    let w374 = w292 - w373;
+    let w377 = w289 * w325;
+    let w378 = A::mul_sub(w283, w337, w377);
+    let w379 = A::mul_add(0.016875, w374, w378);
+    let w381 = w342 * w289;
+    let w382 = A::mul_sub(w344, w283, w381);
+    let w383 = -0.125 * w382;
+    let w384 = w383 / w352;
+    let w386 = A::mul_add(w384, w366, w379);
+    let w387 = w258 * w386;
+    let w388 = A::mul_add(w252, w368, w387);
+    let w389 = A::mul_add(0.016875, w249, w388);
+    let w390 = 0.016875 + w346;
+    let w392 = A::neg_mul_add(w353, w348, w390);
+    let w395 = A::neg_mul_add(w353, w383, w382);
+    let w396 = w258 * w395;
+    let w397 = A::mul_add(w252, w392, w396);
+    let w399 = w252 * w395;
+    let w400 = 0.004219559948163318 * w289;
+    let w402 = 0.016875 * w283;
+    let w403 = w402 * w283;
+    let w404 = A::mul_add(w400, w289, w403);
+    let w405 = 0.016875 + w404;
+    let w407 = A::neg_mul_add(w384, w383, w405);
+    let w409 = A::mul_add(w258, w407, w399);
+    let w410 = w409 * w258;
+    let w411 = A::mul_add(w397, w252, w410);
+    let w413 = A::mul_add(-0.125, w411, -0.0010546875);
+    let w415 = A::neg_mul_add(-0.015625, w411, 8.789625e-5);
+    let w416 = w413 / w415;
+    let w418 = 2.28515625e-5 * w246;
+    let w420 = 8.8453125e-7 * w243;
+    let w421 = w246 * w420;
+    let w422 = A::mul_sub(w243, w418, w421);
+    let w423 = w14 + w422;
+    let w425 = A::mul_add(-0.0010546875, w249, w423);
+    let w427 = A::mul_add(-0.125, w388, xi6);
+    let w428 = w425 + w427;
+    let w429 = xi5 - w428;
+    let w431 = A::mul_add(w416, w429, w389);
+    let w434 = -0.0625 * w264;
+    let w435 = w264 * w434;
+    let w436 = A::mul_add(w246, w247, w435);
+    let w437 = w261 - w436;
+    let w440 = w258 * w368;
+    let w441 = A::mul_sub(w252, w386, w440);
+    let w442 = A::mul_add(0.016875, w437, w441);
+    let w444 = w397 * w258;
+    let w445 = A::mul_sub(w409, w252, w444);
+    let w446 = -0.125 * w445;
+    let w447 = w446 / w415;
+    let w449 = A::mul_add(w447, w429, w442);
+    let w450 = w227 * w449;
+    let w451 = A::mul_add(w221, w431, w450);
+    let w452 = A::mul_add(0.016875, w218, w451);
+    let w453 = 0.016875 + w411;
+    let w455 = A::neg_mul_add(w416, w413, w453);
+    let w458 = A::neg_mul_add(w416, w446, w445);
+    let w459 = w227 * w458;
+    let w460 = A::mul_add(w221, w455, w459);
+    let w462 = w221 * w458;
+    let w464 = A::mul_sub(w252, w407, w396);
+    let w467 = A::neg_mul_add(w258, w392, w399);
+    let w468 = w467 * w258;
+    let w469 = A::mul_sub(w464, w252, w468);
+    let w470 = 0.016875 + w469;
+    let w472 = A::neg_mul_add(w447, w446, w470);
+    let w474 = A::mul_add(w227, w472, w462);
+    let w475 = w474 * w227;
+    let w476 = A::mul_add(w460, w221, w475);
+    let w478 = A::mul_add(-0.125, w476, -0.0010546875);
+    let w480 = A::neg_mul_add(-0.015625, w476, 8.789625e-5);
+    let w481 = w478 / w480;
+    let w483 = 2.28515625e-5 * w215;
+    let w485 = 8.8453125e-7 * w212;
+    let w486 = w215 * w485;
+    let w487 = A::mul_sub(w212, w483, w486);
+    let w488 = w14 + w487;
+    let w490 = A::mul_add(-0.0010546875, w218, w488);
+    let w492 = A::mul_add(-0.125, w451, xi5);
+    let w493 = w490 + w492;
+    let w494 = xi4 - w493;
+    let w496 = A::mul_add(w481, w494, w452);
+    let w499 = -0.0625 * w233;
+    let w500 = w233 * w499;
+    let w501 = A::mul_add(w215, w216, w500);
+    let w502 = w230 - w501;
+    let w505 = w227 * w431;
+    let w506 = A::mul_sub(w221, w449, w505);
+    let w507 = A::mul_add(0.016875, w502, w506);
+    let w509 = w460 * w227;
+    let w510 = A::mul_sub(w474, w221, w509);
+    let w511 = -0.125 * w510;
+    let w512 = w511 / w480;
+    let w514 = A::mul_add(w512, w494, w507);
+    let w515 = w196 * w514;
+    let w516 = A::mul_add(w190, w496, w515);
+    let w517 = A::mul_add(0.016875, w187, w516);
+    let w518 = 0.016875 + w476;
+    let w520 = A::neg_mul_add(w481, w478, w518);
+    let w523 = A::neg_mul_add(w481, w511, w510);
+    let w524 = w196 * w523;
+    let w525 = A::mul_add(w190, w520, w524);
+    let w527 = w190 * w523;
+    let w529 = A::mul_sub(w221, w472, w459);
+    let w532 = A::neg_mul_add(w227, w455, w462);
+    let w533 = w532 * w227;
+    let w534 = A::mul_sub(w529, w221, w533);
+    let w535 = 0.016875 + w534;
+    let w537 = A::neg_mul_add(w512, w511, w535);
+    let w539 = A::mul_add(w196, w537, w527);
+    let w540 = w539 * w196;
+    let w541 = A::mul_add(w525, w190, w540);
+    let w543 = A::mul_add(-0.125, w541, -0.0010546875);
+    let w545 = A::neg_mul_add(-0.015625, w541, 8.789625e-5);
+    let w546 = w543 / w545;
+    let w548 = 2.28515625e-5 * w184;
+    let w550 = 8.8453125e-7 * w181;
+    let w551 = w184 * w550;
+    let w552 = A::mul_sub(w181, w548, w551);
+    let w553 = w14 + w552;
+    let w555 = A::mul_add(-0.0010546875, w187, w553);
+    let w557 = A::mul_add(-0.125, w516, xi4);
+    let w558 = w555 + w557;
+    let w559 = xi3 - w558;
+    let w561 = A::mul_add(w546, w559, w517);
+    let w564 = -0.0625 * w202;
+    let w565 = w202 * w564;
+    let w566 = A::mul_add(w184, w185, w565);
+    let w567 = w199 - w566;
+    let w570 = w196 * w496;
+    let w571 = A::mul_sub(w190, w514, w570);
+    let w572 = A::mul_add(0.016875, w567, w571);
+    let w574 = w525 * w196;
+    let w575 = A::mul_sub(w539, w190, w574);
+    let w576 = -0.125 * w575;
+    let w577 = w576 / w545;
+    let w579 = A::mul_add(w577, w559, w572);
+    let w580 = w165 * w579;
+    let w581 = A::mul_add(w159, w561, w580);
+    let w582 = A::mul_add(0.016875, w156, w581);
+    let w583 = 0.016875 + w541;
+    let w585 = A::neg_mul_add(w546, w543, w583);
+    let w588 = A::neg_mul_add(w546, w576, w575);
+    let w589 = w165 * w588;
+    let w590 = A::mul_add(w159, w585, w589);
+    let w592 = w159 * w588;
+    let w594 = A::mul_sub(w190, w537, w524);
+    let w597 = A::neg_mul_add(w196, w520, w527);
+    let w598 = w597 * w196;
+    let w599 = A::mul_sub(w594, w190, w598);
+    let w600 = 0.016875 + w599;
+    let w602 = A::neg_mul_add(w577, w576, w600);
+    let w604 = A::mul_add(w165, w602, w592);
+    let w605 = w604 * w165;
+    let w606 = A::mul_add(w590, w159, w605);
+    let w608 = A::mul_add(-0.125, w606, -0.0010546875);
+    let w610 = A::neg_mul_add(-0.015625, w606, 8.789625e-5);
+    let w611 = w608 / w610;
+    let w613 = 2.28515625e-5 * w153;
+    let w615 = 8.8453125e-7 * w150;
+    let w616 = w153 * w615;
+    let w617 = A::mul_sub(w150, w613, w616);
+    let w618 = w14 + w617;
+    let w620 = A::mul_add(-0.0010546875, w156, w618);
+    let w622 = A::mul_add(-0.125, w581, xi3);
+    let w623 = w620 + w622;
+    let w624 = xi2 - w623;
+    let w626 = A::mul_add(w611, w624, w582);
+    let w629 = -0.0625 * w171;
+    let w630 = w171 * w629;
+    let w631 = A::mul_add(w153, w154, w630);
+    let w632 = w168 - w631;
+    let w635 = w165 * w561;
+    let w636 = A::mul_sub(w159, w579, w635);
+    let w637 = A::mul_add(0.016875, w632, w636);
+    let w639 = w590 * w165;
+    let w640 = A::mul_sub(w604, w159, w639);
+    let w641 = -0.125 * w640;
+    let w642 = w641 / w610;
+    let w644 = A::mul_add(w642, w624, w637);
+    let w645 = w134 * w644;
+    let w646 = A::mul_add(w128, w626, w645);
+    let w647 = A::mul_add(0.016875, w125, w646);
+    let w648 = 0.016875 + w606;
+    let w650 = A::neg_mul_add(w611, w608, w648);
+    let w653 = A::neg_mul_add(w611, w641, w640);
+    let w654 = w134 * w653;
+    let w655 = A::mul_add(w128, w650, w654);
+    let w657 = w128 * w653;
+    let w659 = A::mul_sub(w159, w602, w589);
+    let w662 = A::neg_mul_add(w165, w585, w592);
+    let w663 = w662 * w165;
+    let w664 = A::mul_sub(w659, w159, w663);
+    let w665 = 0.016875 + w664;
+    let w667 = A::neg_mul_add(w642, w641, w665);
+    let w669 = A::mul_add(w134, w667, w657);
+    let w670 = w669 * w134;
+    let w671 = A::mul_add(w655, w128, w670);
+    let w673 = A::mul_add(-0.125, w671, -0.0010546875);
+    let w675 = A::neg_mul_add(-0.015625, w671, 8.789625e-5);
+    let w676 = w673 / w675;
+    let w677 = 2.28515625e-5 * w122;
+    let w679 = 8.8453125e-7 * w119;
+    let w680 = w122 * w679;
+    let w681 = A::mul_sub(w119, w677, w680);
+    let w682 = w14 + w681;
+    let w684 = A::mul_add(-0.0010546875, w125, w682);
+    let w686 = A::mul_add(-0.125, w646, xi2);
+    let w687 = w684 + w686;
+    let w688 = xi1 - w687;
+    let w690 = A::mul_add(w676, w688, w647);
+    let w693 = -0.0625 * w140;
+    let w694 = w140 * w693;
+    let w695 = A::mul_add(w122, w123, w694);
+    let w696 = w137 - w695;
+    let w699 = w134 * w626;
+    let w700 = A::mul_sub(w128, w644, w699);
+    let w701 = A::mul_add(0.016875, w696, w700);
+    let w703 = w655 * w134;
+    let w704 = A::mul_sub(w669, w128, w703);
+    let w705 = -0.125 * w704;
+    let w706 = w705 / w675;
+    let w708 = A::mul_add(w706, w688, w701);
+    let w709 = w100 * w708;
+    let w710 = A::mul_add(w92, w690, w709);
+    let w712 = A::mul_add(-0.125, w710, xi1);
+    let w713 = w88 + w712;
+    let w714 = xi0 - w713;
+    let w715 = 0.016875 + w671;
+    let w717 = A::neg_mul_add(w676, w673, w715);
+    let w720 = A::neg_mul_add(w676, w705, w704);
+    let w721 = w100 * w720;
+    let w722 = A::mul_add(w92, w717, w721);
+    let w726 = A::mul_sub(w128, w667, w654);
+    let w729 = A::neg_mul_add(w134, w650, w657);
+    let w730 = w729 * w134;
+    let w731 = A::mul_sub(w726, w128, w730);
+    let w732 = 0.016875 + w731;
+    let w734 = A::neg_mul_add(w706, w705, w732);
+    let w735 = w100 * w734;
+    let w736 = A::mul_add(w92, w720, w735);
+    let w737 = w736 * w100;
+    let w738 = A::mul_add(w722, w92, w737);
+    let w740 = A::neg_mul_add(-0.015625, w738, 8.789625e-5);
+    let w741 = w714 / w740;
+    let w743 = -0.125 * w741;
+    let w744 = w92 * w743;
+    let w745 = w673 * w744;
+    let w746 = A::mul_add(w675, w741, w745);
+    let w747 = w100 * w743;
+    let w749 = A::mul_add(w705, w747, w746);
+    let w750 = w688 - w749;
+    let w751 = w750 / w675;
+    let w752 = w741 + w751;
+    let w755 = A::mul_add(-0.125, w752, w744);
+    let w757 = w134 * w747;
+    let w758 = A::mul_sub(w128, w755, w757);
+    let w759 = w608 * w758;
+    let w760 = A::mul_add(w610, w752, w759);
+    let w762 = w128 * w747;
+    let w763 = A::mul_add(w134, w755, w762);
+    let w765 = A::mul_add(w641, w763, w760);
+    let w766 = w624 - w765;
+    let w767 = w766 / w610;
+    let w768 = w752 + w767;
+    let w771 = A::mul_add(-0.125, w768, w758);
+    let w773 = w165 * w763;
+    let w774 = A::mul_sub(w159, w771, w773);
+    let w775 = w543 * w774;
+    let w776 = A::mul_add(w545, w768, w775);
+    let w778 = w159 * w763;
+    let w779 = A::mul_add(w165, w771, w778);
+    let w781 = A::mul_add(w576, w779, w776);
+    let w782 = w559 - w781;
+    let w783 = w782 / w545;
+    let w784 = w768 + w783;
+    let w787 = A::mul_add(-0.125, w784, w774);
+    let w789 = w196 * w779;
+    let w790 = A::mul_sub(w190, w787, w789);
+    let w791 = w478 * w790;
+    let w792 = A::mul_add(w480, w784, w791);
+    let w794 = w190 * w779;
+    let w795 = A::mul_add(w196, w787, w794);
+    let w797 = A::mul_add(w511, w795, w792);
+    let w798 = w494 - w797;
+    let w799 = w798 / w480;
+    let w800 = w784 + w799;
+    let w803 = A::mul_add(-0.125, w800, w790);
+    let w805 = w227 * w795;
+    let w806 = A::mul_sub(w221, w803, w805);
+    let w807 = w413 * w806;
+    let w808 = A::mul_add(w415, w800, w807);
+    let w810 = w221 * w795;
+    let w811 = A::mul_add(w227, w803, w810);
+    let w813 = A::mul_add(w446, w811, w808);
+    let w814 = w429 - w813;
+    let w815 = w814 / w415;
+    let w816 = w800 + w815;
+    let w819 = A::mul_add(-0.125, w816, w806);
+    let w821 = w258 * w811;
+    let w822 = A::mul_sub(w252, w819, w821);
+    let w823 = w348 * w822;
+    let w824 = A::mul_add(w352, w816, w823);
+    let w826 = w252 * w811;
+    let w827 = A::mul_add(w258, w819, w826);
+    let w829 = A::mul_add(w383, w827, w824);
+    let w830 = w366 - w829;
+    let w831 = w830 / w352;
+    let w833 = w816 + w831;
+    let w836 = A::mul_add(-0.125, w833, w822);
+    let w838 = w289 * w827;
+    let w839 = A::mul_sub(w283, w836, w838);
+    let w840 = -0.0010546875 * w839;
+    let w841 = A::mul_add(8.789625e-5, w833, w840);
+    let w842 = w323 - w841;
+    let w843 = 11377.049646600395 * w842;
+    *qdd = [w741, w751, w767, w783, w799, w815, w831, w843];
+}
 /// The model with every parameter at its default, evaluated by the emitted code ([`EmittedModel`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PendulumT1Fixed;
@@ -2345,5 +2965,16 @@ impl EmittedModel<DOF> for PendulumT1Fixed {
             .try_into()
             .expect("six load entries per load point");
         load_generalized_force(q, &[0.0; DOF], base, load, generalized_force)
+    }
+    const HAS_FORWARD_DYNAMICS: bool = true;
+    fn forward_dynamics(
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        base: &BaseMotion,
+        xi: &[f64; DOF],
+        qdd: &mut [f64; DOF],
+    ) {
+        forward_dynamics(q, qd, base, xi, qdd)
     }
 }
