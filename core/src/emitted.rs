@@ -122,12 +122,22 @@ pub struct Emitted<M, const N: usize>(pub M);
 
 /// `v` as an array of `N`, or a panic naming the lengths.
 fn array<'a, const N: usize>(v: &'a [f64], what: &str) -> &'a [f64; N] {
-    v.try_into().unwrap_or_else(|_| {
-        panic!(
-            "{what} has {} entries; the model has {N} coordinates",
-            v.len()
-        )
-    })
+    v.try_into()
+        .unwrap_or_else(|_| wrong_length(what, v.len(), N))
+}
+
+/// `v` as a mutable array of `N` (a buffer the call writes), or a panic naming the lengths.
+fn array_mut<'a, const N: usize>(v: &'a mut [f64], what: &str) -> &'a mut [f64; N] {
+    let entries = v.len();
+    v.try_into()
+        .unwrap_or_else(|_| wrong_length(what, entries, N))
+}
+
+/// The panic of [`array`] and [`array_mut`]: a caller's slice of the wrong length.
+#[cold]
+#[track_caller]
+fn wrong_length(what: &str, entries: usize, n: usize) -> ! {
+    panic!("{what} has {entries} entries; the model has {n} coordinates")
 }
 
 impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
@@ -158,7 +168,7 @@ impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
         // SAFETY: `[[f64; N]; N]` is N·N contiguous `f64`s with `f64`'s alignment, and the
         // slice holds exactly N·N of them, borrowed mutably for the call only
         let j = unsafe { &mut *entries.as_mut_ptr().cast::<[[f64; N]; N]>() };
-        let f: &mut [f64; N] = bias.as_mut_slice().try_into().expect("N entries");
+        let f = array_mut(bias.as_mut_slice(), "f");
         self.0
             .mass_matrix_and_bias(array(q, "q"), array(qd, "q̇"), base, j, f);
     }
@@ -203,10 +213,7 @@ impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
         let mut generalized_force = [0.0; N];
         self.0
             .load_generalized_force(array(q, "q"), base, load, &mut generalized_force);
-        let entries = out.len();
-        let out: &mut [f64; N] = out.try_into().unwrap_or_else(|_| {
-            panic!("the generalized force has {entries} entries; the model has {N}")
-        });
+        let out: &mut [f64; N] = array_mut(out, "Q");
         out.iter_mut()
             .zip(&generalized_force)
             .for_each(|(o, x)| *o += x);
@@ -255,10 +262,7 @@ impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
         if !M::HAS_FORWARD_DYNAMICS {
             return false;
         }
-        let entries = qdd.len();
-        let qdd: &mut [f64; N] = qdd
-            .try_into()
-            .unwrap_or_else(|_| panic!("q̈ has {entries} entries; the model has {N} coordinates"));
+        let qdd = array_mut(qdd, "q̈");
         self.0
             .forward_dynamics(array(q, "q"), array(qd, "q̇"), base, array(xi, "Ξ"), qdd);
         true
@@ -332,6 +336,18 @@ mod tests {
     #[should_panic(expected = "q has 3 entries; the model has 2 coordinates")]
     fn a_slice_of_the_wrong_length_is_refused_not_padded() {
         Emitted(Toy).energies(&[1.0, 2.0, 3.0], &[0.0, 0.0], &BaseMotion::FIXED);
+    }
+
+    #[test]
+    #[should_panic(expected = "Q has 3 entries; the model has 2 coordinates")]
+    fn a_buffer_of_the_wrong_length_is_refused_naming_it() {
+        Emitted(Toy).load_generalized_force(&[0.0; 2], &BaseMotion::FIXED, &[], &mut [0.0; 3]);
+    }
+
+    #[test]
+    #[should_panic(expected = "q̈ has 3 entries; the model has 2 coordinates")]
+    fn the_mutable_conversion_names_its_argument() {
+        array_mut::<2>(&mut [0.0; 3], "q̈");
     }
 
     #[test]
