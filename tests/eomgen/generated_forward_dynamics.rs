@@ -103,8 +103,8 @@ fn emitted_forward_dynamics_solves_j_and_f() {
                 break;
             };
             let what = format!("{} case {case_index}", g.module);
-            let (by_cholesky, kappa) = solved(&mut *emitted, &case, &xi);
-            assert_close(&format!("{what}, emitted J, f"), &qdd, &by_cholesky, kappa);
+            let (by_ldlt, kappa) = solved(&mut *emitted, &case, &xi);
+            assert_close(&format!("{what}, emitted J, f"), &qdd, &by_ldlt, kappa);
             let mechanism = model.mechanism(&case.parameters).unwrap();
             let (by_newton_euler, kappa) = solved(&mut NewtonEuler::new(mechanism), &case, &xi);
             assert_close(

@@ -14,7 +14,7 @@ A model with `derivatives = true` gets a fourth function (third without load poi
 `derivatives`: CasADi's `jacobian` of the kept route's `f` and `J a` (docs/ir.md).
 
 A module whose articulated-body forward dynamics (`articulated.py`) takes fewer operations than
-its `J` + `f` and a Cholesky solve with `J` gets it as its last function, `forward_dynamics`
+its `J` + `f` and an `L D Lᵀ` solve with `J` (the runtime's) gets it as its last function, `forward_dynamics`
 (`q̈` from `Ξ`; [`wants_forward_dynamics`]).
 """
 
@@ -198,21 +198,22 @@ def derive_by(model: Model, mode: str, strategy: str) -> Module:
     return Module(model, name, mode, strategy, parameters, functions, ins, outputs, load_sym, acceleration, xi)
 
 
-def cholesky_solve_ops(n: int) -> float:
-    """Operations of solving `J q̈ = b` by Cholesky, each multiply-add two: `n³/6` multiply-adds
-    for the factor and `n²` for the two triangular solves (the `n` square roots and divisions
-    left out, in the solve's favour)."""
+def ldlt_solve_ops(n: int) -> float:
+    """Operations of solving `J q̈ = b` by `L D Lᵀ` with reciprocal pivots (the runtime's
+    `forward_dynamics.rs`), each multiply-add two: `n³/6` multiply-adds for the factors and `n²`
+    for the two triangular substitutions (`n²/2` each; the `n` reciprocal pivots, the scaling by
+    them and the factors' lower-order terms left out, in the solve's favour)."""
     return 2 * (n**3 / 6 + n**2)
 
 
 def wants_forward_dynamics(n: int, mass_matrix_and_bias: ca.Function, direct: ca.Function) -> bool:
     """Whether the articulated-body function `direct` is emitted: its CasADi operation count below
-    that of `mass_matrix_and_bias` plus [`cholesky_solve_ops`]. Of the shipped models the
+    that of `mass_matrix_and_bias` plus [`ldlt_solve_ops`]. Of the shipped models the
     gimbal (537 against 519 + 53 fixed), chain_16, chain_24 and the flexible manipulators get
     it; chain_4, chain_8 and the UR5 do not (their `J` is cheap for its size; docs/ir.md)."""
     from .ir import casadi_op_count  # ir imports this module
 
-    return casadi_op_count(direct) < casadi_op_count(mass_matrix_and_bias) + cholesky_solve_ops(n)
+    return casadi_op_count(direct) < casadi_op_count(mass_matrix_and_bias) + ldlt_solve_ops(n)
 
 
 # The outputs of `derivatives`, in order (docs/ir.md).

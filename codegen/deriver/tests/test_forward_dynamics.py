@@ -2,15 +2,15 @@
 `q̈` is `solve(J, Ξ + f)` of the module's `mass_matrix_and_bias` at random points, on the chains,
 the UR5, random trees (general axes, a massless frame, fixed joints, prismatic joints), a
 pendulum of the flexible-manipulator models and the gimbal on its moving base; and the emission
-rule (`wants_forward_dynamics`) keeps it exactly where it is cheaper than `J + f` and a Cholesky
-solve."""
+rule (`wants_forward_dynamics`) keeps it exactly where it is cheaper than `J + f` and an
+`L D Lᵀ` solve."""
 
 import numpy as np
 import pytest
 from conftest import ROOT, call, defaults, model_from_text
 from test_routes import random_point, random_tree_text
 
-from eomgen_deriver.derive import Module, cholesky_solve_ops, derive, derive_by
+from eomgen_deriver.derive import Module, ldlt_solve_ops, derive, derive_by
 from eomgen_deriver.ir import casadi_op_count
 from eomgen_deriver.model import load_model
 
@@ -123,7 +123,7 @@ def test_the_rule_keeps_forward_dynamics_where_cheaper(name):
     for mode in ("parametric", "fixed"):
         emitted, forced = derive(model, mode), with_forward_dynamics(model, mode)
         direct = casadi_op_count(forced.functions[-1])
-        cheaper = direct < casadi_op_count(forced.functions[0]) + cholesky_solve_ops(n)
+        cheaper = direct < casadi_op_count(forced.functions[0]) + ldlt_solve_ops(n)
         names = [fn.name() for fn in emitted.functions]
         assert ("forward_dynamics" in names) == cheaper, (name, mode, direct)
         assert (emitted.xi is not None) == cheaper

@@ -687,7 +687,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         "[`derivatives`]: their exact first derivatives (the model's file says `derivatives = true`).".to_string()
     }))
     .chain(ir.forward_dynamics.then(|| {
-        "[`forward_dynamics`]: `q̈` from `Ξ` directly, by the articulated-body algorithm (fewer operations than `J` + `f` and a Cholesky solve).".to_string()
+        "[`forward_dynamics`]: `q̈` from `Ξ` directly, by the articulated-body algorithm (fewer operations than `J` + `f` and an `L D Lᵀ` solve).".to_string()
     }))
     .chain([
         String::new(),

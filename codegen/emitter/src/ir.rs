@@ -94,7 +94,7 @@ pub struct IrFile {
     #[serde(default)]
     pub derivatives: bool,
     /// Whether the module has `forward_dynamics` (`q̈` from `Ξ` by the articulated-body
-    /// algorithm; the deriver keeps it where it is cheaper than `J` + `f` and a Cholesky solve);
+    /// algorithm; the deriver keeps it where it is cheaper than `J` + `f` and an `L D Lᵀ` solve);
     /// absent (false) otherwise.
     #[serde(default)]
     pub forward_dynamics: bool,
