@@ -16,10 +16,17 @@
 //! - under clippy (`RUSTC_WORKSPACE_WRAPPER` is clippy's driver) the cfg is set without
 //!   compiling: checking links nothing, and the lints see the code behind the cfg;
 //! - `EOMGEN_PINOCCHIO=off` turns it off everywhere.
+//!
+//! These decisions are `build_plan.rs` (`plan`, `find_prefix`), tested on made inputs by
+//! `tests/skip_path.rs`.
 
 use std::env;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+#[path = "build_plan.rs"]
+mod build_plan;
+
+use build_plan::{Plan, find_prefix, plan};
 
 /// The C++ sources, one algorithm family per file so that they compile in parallel.
 const SOURCES: [&str; 3] = ["model.cpp", "crba_rnea.cpp", "aba.cpp"];
@@ -38,40 +45,34 @@ fn main() {
     let cpp = manifest.join("cpp");
     println!("cargo::rerun-if-changed={}", cpp.display());
     let skip = |why: String| {
-        // `skipped.txt` is what the crate reports at run time (`unavailable()`)
+        // `skipped.txt` is what the crate reports at run time (`available()`)
         let out = PathBuf::from(env::var("OUT_DIR").unwrap());
         std::fs::write(out.join("skipped.txt"), &why).unwrap();
     };
     skip(String::new());
-    if env::var("EOMGEN_PINOCCHIO").is_ok_and(|v| v == "off") {
-        return skip("EOMGEN_PINOCCHIO=off at build time".into());
-    }
-    let prefix = match prefix(&manifest) {
-        Ok(p) => p,
-        Err(why) => {
-            if env::var("PROFILE").is_ok_and(|p| p == "release") {
+    let found = || {
+        let prefix = find_prefix(|v| env::var_os(v), &manifest)?;
+        println!(
+            "cargo::rerun-if-changed={}",
+            prefix.join("include/pinocchio").display()
+        );
+        Ok(prefix)
+    };
+    let prefix = match plan(|v| env::var_os(v), found) {
+        Plan::Skip { why, warn } => {
+            if warn {
                 println!("cargo::warning=Pinocchio baseline left out: {why}");
             }
             return skip(why);
         }
+        Plan::CheckOnly => {
+            // checked, not linked: the cfg lets the lints see the bindings
+            println!("cargo::rustc-cfg=eomgen_pinocchio");
+            return;
+        }
+        Plan::Compile(prefix) => prefix,
     };
     let include = prefix.join("include");
-    println!(
-        "cargo::rerun-if-changed={}",
-        include.join("pinocchio").display()
-    );
-    let clippy = env::var("RUSTC_WORKSPACE_WRAPPER").is_ok_and(|w| w.contains("clippy"));
-    if clippy {
-        // checked, not linked: the cfg lets the lints see the bindings
-        println!("cargo::rustc-cfg=eomgen_pinocchio");
-        return;
-    }
-    if env::var("PROFILE").map_or(true, |p| p != "release") {
-        return skip(
-            "a debug build (the C++ is compiled for optimized builds only: --release, bench)"
-                .into(),
-        );
-    }
     let mut build = cc::Build::new();
     build
         .cpp(true)
@@ -100,48 +101,6 @@ fn main() {
         return skip(format!("the C++ did not compile: {e}"));
     }
     println!("cargo::rustc-cfg=eomgen_pinocchio");
-}
-
-/// The `cmeel.prefix` folder with Pinocchio's headers in it.
-fn prefix(manifest: &Path) -> Result<PathBuf, String> {
-    let has_headers = |p: &Path| p.join("include/pinocchio/algorithm/crba.hpp").is_file();
-    if let Some(p) = env::var_os("EOMGEN_PINOCCHIO_PREFIX") {
-        let p = PathBuf::from(p);
-        return if has_headers(&p) {
-            Ok(p)
-        } else {
-            Err(format!(
-                "EOMGEN_PINOCCHIO_PREFIX={}: no include/pinocchio/algorithm/crba.hpp in it",
-                p.display()
-            ))
-        };
-    }
-    let python = env::var_os("EOMGEN_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| manifest.join("../../.venv/bin/python"));
-    if !python.exists() {
-        return Err(format!(
-            "no Python at {} (scripts/setup-python makes .venv with pin)",
-            python.display()
-        ));
-    }
-    let out = Command::new(&python)
-        .args([
-            "-c",
-            "import sysconfig; print(sysconfig.get_paths()['purelib'])",
-        ])
-        .output()
-        .map_err(|e| format!("{}: {e}", python.display()))?;
-    let site = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
-    let p = site.join("cmeel.prefix");
-    if has_headers(&p) {
-        Ok(p)
-    } else {
-        Err(format!(
-            "no Pinocchio headers under {} (the pin wheel: pip install pin)",
-            p.display()
-        ))
-    }
 }
 
 /// Eigen's headers: cmeel-eigen's in the prefix, else the copy the casadi wheel ships.

@@ -7,7 +7,8 @@
 //! the generated code's `J` and `f`.
 //!
 //! Where the wheel was not found at build time, or the build was not optimized, [`Pinocchio::new`]
-//! returns [`Unavailable`] with the reason, and the benches say so and skip.
+//! returns [`Unavailable`] with the reason, and the benches say so and skip (the build script's
+//! decisions: `build_plan.rs`, tested by `tests/skip_path.rs`).
 
 use std::fmt;
 
