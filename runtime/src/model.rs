@@ -20,7 +20,7 @@ mod parse;
 mod raw;
 
 pub use crate::input::InputError;
-pub use parse::{is_reserved, rpy_matrix};
+pub use parse::{STRATEGIES, is_reserved, rpy_matrix};
 
 /// A numeric field of a model: a literal (folded into generated code) or a parameter.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,5 +1,6 @@
 //! `eomgen import ROBOT.urdf -o MODEL.toml [--fixed-base] [--base-sequence x,z,y] [--parametric]
-//! [--name NAME] [--ignore-mimic]`: a model file from a URDF file (`docs/import.md`).
+//! [--name NAME] [--ignore-mimic] [--strategy auto|lagrange|newton-euler]`: a model file from a
+//! URDF file (`docs/import.md`).
 //!
 //! The URDF's root link becomes eomgen's base body 0 (the base whose motion is prescribed), every
 //! other link a body, every joint the body's joint: `revolute` and `continuous` turn, `prismatic`
@@ -20,6 +21,7 @@ use std::process::ExitCode;
 
 use eomgen::output::{Format, OutputPlan};
 use eomgen_runtime::Model;
+use eomgen_runtime::model::STRATEGIES;
 use nalgebra::Matrix3;
 use urdf_rs::{JointType, Robot};
 
@@ -51,6 +53,11 @@ pub struct Args {
     /// Pinocchio's `buildModelFromUrdf` does by default); without it a mimic joint is refused.
     #[arg(long)]
     pub ignore_mimic: bool,
+    /// The model's `strategy`, the deriver's route (docs/model-format.md): `auto` (the route of
+    /// fewer operations), `lagrange` (the thesis's) or `newton-euler`. Without it the model file
+    /// has no `strategy` key, which means `auto`.
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(STRATEGIES))]
+    pub strategy: Option<String>,
 }
 
 const MODEL: Format = Format {
@@ -437,6 +444,9 @@ fn convert(
         "name = {name:?}\ndescription = {:?}",
         format!("URDF robot {robot_name} from {source}, {base}")
     );
+    if let Some(strategy) = &args.strategy {
+        let _ = writeln!(text, "strategy = {strategy:?}");
+    }
     if !values.parameters.is_empty() {
         text.push_str("\n[parameters]\n");
         for (p, x) in &values.parameters {

@@ -209,3 +209,67 @@ fn import_refuses_what_eomgen_cannot_express_with_exit_2_and_writes_nothing() {
     );
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn import_writes_the_strategy_given_and_refuses_an_unknown_one() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("arm.urdf"), URDF).unwrap();
+    // without --strategy the key is absent, which the model format reads as `auto`
+    let out = eomgen(dir.path(), &["import", "arm.urdf", "-o", "plain.toml"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(dir.path().join("plain.toml")).unwrap();
+    assert!(!text.contains("strategy"), "{text}");
+    let plain = Model::from_file(dir.path().join("plain.toml")).unwrap();
+    assert_eq!(plain.strategy, "auto");
+    for strategy in ["auto", "lagrange", "newton-euler"] {
+        let file = format!("{strategy}.toml");
+        let out = eomgen(
+            dir.path(),
+            &["import", "arm.urdf", "-o", &file, "--strategy", strategy],
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = std::fs::read_to_string(dir.path().join(&file)).unwrap();
+        assert!(
+            text.contains(&format!("\nstrategy = \"{strategy}\"\n")),
+            "{text}"
+        );
+        let m = Model::from_file(dir.path().join(&file)).unwrap();
+        assert_eq!(m.strategy, strategy);
+        // the same model otherwise
+        assert_eq!(
+            m.mechanism(&m.default_values()).unwrap(),
+            plain.mechanism(&plain.default_values()).unwrap()
+        );
+    }
+    // a value the model format does not accept: refused by name, exit 2, nothing written
+    for bad in ["newton_euler", "fastest", "Lagrange"] {
+        let out = eomgen(
+            dir.path(),
+            &["import", "arm.urdf", "-o", "bad.toml", "--strategy", bad],
+        );
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad:?}: {stderr}");
+        assert!(
+            stderr.contains(&format!("invalid value '{bad}' for '--strategy"))
+                && stderr.contains("[possible values: auto, lagrange, newton-euler]"),
+            "{bad:?}: {stderr}"
+        );
+        assert!(!dir.path().join("bad.toml").exists());
+    }
+    // --help names the option and its values
+    let out = eomgen(dir.path(), &["import", "--help"]);
+    let help = String::from_utf8_lossy(&out.stdout);
+    assert!(help.contains("--strategy <STRATEGY>"), "{help}");
+    assert!(
+        help.contains("auto") && help.contains("newton-euler"),
+        "{help}"
+    );
+}

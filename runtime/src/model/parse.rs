@@ -12,6 +12,11 @@ use super::*;
 use crate::input::{deserialize_document, quoted, show};
 
 const DOC: &str = "docs/model-format.md";
+
+/// The values of a model's `strategy` (docs/model-format.md): `auto` (the default: the route of
+/// fewer operations), the thesis's `lagrange`, the traced `newton-euler`.
+pub const STRATEGIES: [&str; 3] = ["auto", "lagrange", "newton-euler"];
+
 /// Largest `|a × b|` of two unit axes that counts as parallel (the sine of the angle between them).
 const PARALLEL_AXES_SLACK: f64 = 1e-9;
 type R<T> = Result<T, InputError>;
@@ -122,7 +127,7 @@ impl Resolver {
 
     fn strategy(&self, strategy: Option<String>) -> R<String> {
         let strategy = strategy.unwrap_or_else(|| "auto".into());
-        if !["lagrange", "newton-euler", "auto"].contains(&strategy.as_str()) {
+        if !STRATEGIES.contains(&strategy.as_str()) {
             return Err(self.err(
                 "strategy",
                 quoted(&strategy),
