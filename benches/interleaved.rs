@@ -177,6 +177,31 @@ macro_rules! generated_fixed_backend {
     }};
 }
 
+/// One `J + f` call of `dynamics` at `x` through the `Dynamics` trait, its inputs opaque.
+fn mass_matrix_and_bias<D: Dynamics, const N: usize>(
+    dynamics: &mut D,
+    x: &State<N>,
+    j: &mut DMatrix<f64>,
+    f: &mut DVector<f64>,
+) {
+    dynamics.mass_matrix_and_bias(black_box(&x.q), black_box(&x.qd), black_box(&x.base), j, f);
+}
+
+/// `J` and `f` by `dynamics` through the `Dynamics` trait (nalgebra's storage, as the simulator
+/// calls it).
+fn dynamics_backend<D: Dynamics + 'static, const N: usize>(
+    name: &'static str,
+    mut dynamics: D,
+    s: Vec<State<N>>,
+) -> Box<dyn Timed> {
+    let (mut j, mut f) = (DMatrix::zeros(N, N), DVector::zeros(N));
+    backend(name, move |i| {
+        let x = &s[i % STATES];
+        mass_matrix_and_bias(&mut dynamics, x, &mut j, &mut f);
+        black_box((&j, &f));
+    })
+}
+
 /// `J` and `f` of a generated model (parametric and fixed) against CasADi's C of the same
 /// functions (the reference) and Newton-Euler.
 macro_rules! mass_matrix_and_bias_backends {
@@ -251,19 +276,8 @@ macro_rules! mass_matrix_and_bias_backends {
         }));
         list.push(generated_fixed_backend!($fixed, s2));
         let m = model($name);
-        let mut ne = NewtonEuler::new(m.mechanism(&m.default_values()).unwrap());
-        let (mut j, mut f) = (DMatrix::zeros(N, N), DVector::zeros(N));
-        list.push(backend("newton_euler", move |i| {
-            let x = &s3[i % STATES];
-            ne.mass_matrix_and_bias(
-                black_box(&x.q),
-                black_box(&x.qd),
-                black_box(&x.base),
-                &mut j,
-                &mut f,
-            );
-            black_box((&j, &f));
-        }));
+        let ne = NewtonEuler::new(m.mechanism(&m.default_values()).unwrap());
+        list.push(dynamics_backend("newton_euler", ne, s3));
         (concat!($name, " J + f"), list)
     }};
 }
@@ -335,8 +349,7 @@ fn forward_dynamics_backends<const N: usize>(
 ) -> Vec<Box<dyn Timed>> {
     let mut list: Vec<Box<dyn Timed>> = Vec::new();
     let mut aba = Pinocchio::new(mechanism).unwrap();
-    let (s1, s2, s3) = (s.to_vec(), s.to_vec(), s.to_vec());
-    let (t1, t2, t3) = (torques.to_vec(), torques.to_vec(), torques.to_vec());
+    let (s1, t1) = (s.to_vec(), torques.to_vec());
     let mut qdd = [0.0; N];
     list.push(backend("pinocchio_aba", move |i| {
         let x = &s1[i % STATES];
@@ -348,40 +361,62 @@ fn forward_dynamics_backends<const N: usize>(
         );
         black_box(&qdd);
     }));
-    let mut dynamics = (g.construct)(&[]).unwrap();
+    list.push(solve_backend(
+        "generated_fixed + LDLᵀ",
+        (g.construct)(&[]).unwrap(),
+        s,
+        torques,
+    ));
+    list.extend(direct_backend((g.construct)(&[]).unwrap(), s, torques));
+    list
+}
+
+/// `q̈` by `dynamics`' `J + f` and the runtime's `L D Lᵀ` solve of `J q̈ = f + τ`, as the
+/// simulator's right-hand side does it when it forms `J`.
+fn solve_backend<D: Dynamics + 'static, const N: usize>(
+    name: &'static str,
+    mut dynamics: D,
+    s: &[State<N>],
+    torques: &[[f64; N]],
+) -> Box<dyn Timed> {
+    let (s, torques) = (s.to_vec(), torques.to_vec());
     let mut solver = ForwardDynamics::new(N);
     let (mut j, mut f) = (DMatrix::zeros(N, N), DVector::zeros(N));
     let mut accelerations = DVector::zeros(N);
-    list.push(backend("generated_fixed + LDLᵀ", move |i| {
-        let x = &s2[i % STATES];
-        dynamics.mass_matrix_and_bias(
+    backend(name, move |i| {
+        let x = &s[i % STATES];
+        mass_matrix_and_bias(&mut dynamics, x, &mut j, &mut f);
+        solver
+            .solve(&j, black_box(&torques[i % STATES]), &f, &mut accelerations)
+            .unwrap();
+        black_box(&accelerations);
+    })
+}
+
+/// `q̈` by `dynamics`' emitted articulated-body `forward_dynamics` (docs/ir.md), where it has
+/// one (else nothing).
+fn direct_backend<D: Dynamics + 'static, const N: usize>(
+    mut dynamics: D,
+    s: &[State<N>],
+    torques: &[[f64; N]],
+) -> Option<Box<dyn Timed>> {
+    let (s, torques) = (s.to_vec(), torques.to_vec());
+    let mut qdd = [0.0; N];
+    let x = &s[0];
+    if !dynamics.forward_dynamics(&x.q, &x.qd, &x.base, &torques[0], &mut qdd) {
+        return None;
+    }
+    Some(backend("generated_fixed forward_dynamics", move |i| {
+        let x = &s[i % STATES];
+        dynamics.forward_dynamics(
             black_box(&x.q),
             black_box(&x.qd),
             black_box(&x.base),
-            &mut j,
-            &mut f,
+            black_box(&torques[i % STATES]),
+            &mut qdd,
         );
-        solver
-            .solve(&j, black_box(&t2[i % STATES]), &f, &mut accelerations)
-            .unwrap();
-        black_box(&accelerations);
-    }));
-    let mut direct = (g.construct)(&[]).unwrap();
-    let x = &s3[0];
-    if direct.forward_dynamics(&x.q, &x.qd, &x.base, &t3[0], &mut qdd) {
-        list.push(backend("generated_fixed forward_dynamics", move |i| {
-            let x = &s3[i % STATES];
-            direct.forward_dynamics(
-                black_box(&x.q),
-                black_box(&x.qd),
-                black_box(&x.base),
-                black_box(&t3[i % STATES]),
-                &mut qdd,
-            );
-            black_box(&qdd);
-        }));
-    }
-    list
+        black_box(&qdd);
+    }))
 }
 
 /// The gimbal's right-hand side (slipping, stuck) against its generated `J + f` alone: the
@@ -417,6 +452,25 @@ fn drive_split() -> (&'static str, Vec<Box<dyn Timed>>) {
         }));
     }
     ("gimbal right-hand side vs J + f", list)
+}
+
+/// The gimbal's accelerations `q̈` two ways on the backend the simulator takes for its main job
+/// (`gimbal_fixed`), from the same states and torques: its `J + f` and the runtime's `L D Lᵀ`
+/// solve (as the right-hand side does it), and the emitted articulated-body
+/// `forward_dynamics`; the `J + f` call alone is the reference.
+fn gimbal_forward_dynamics() -> (&'static str, Vec<Box<dyn Timed>>) {
+    use generated::gimbal_fixed::{DOF as N, GimbalFixed};
+    let s = states::<N>(0x5eed ^ N as u64);
+    let torques: Vec<[f64; N]> = (0..STATES)
+        .map(|k| std::array::from_fn(|j| ((k * N + j) as f64 * 0.37).sin()))
+        .collect();
+    let alone = dynamics_backend("generated_fixed J + f", Emitted(GimbalFixed), s.clone());
+    let mut list = vec![alone];
+    let name = "generated_fixed J + f + LDLᵀ";
+    list.push(solve_backend(name, Emitted(GimbalFixed), &s, &torques));
+    list.extend(direct_backend(Emitted(GimbalFixed), &s, &torques));
+    assert_eq!(list.len(), 3, "the gimbal has forward dynamics");
+    ("gimbal forward dynamics: J + f + LDLᵀ vs direct", list)
 }
 
 /// Simulated time of one run of the main job in [`main_job_split`], s: 500 RK4 steps.
@@ -534,6 +588,7 @@ fn main() {
         || mass_matrix_and_bias_backends!("chain_24", chain_24, Chain24, chain_24_fixed),
         || mass_matrix_and_bias_backends!("ur5", ur5, Ur5, ur5_fixed),
         drive_split,
+        gimbal_forward_dynamics,
         main_job_split,
     ];
     // Pinocchio C++ against the generated code (skipped, saying so, without the wheel)

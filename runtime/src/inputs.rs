@@ -22,6 +22,13 @@ impl BaseMotionSource for BaseMotion {
 pub trait TorqueSource: Send + Sync {
     /// Writes the torque on each coordinate at time `t` into `out` (length `n`); they add to `Ξ`.
     fn torques(&self, t: f64, out: &mut [f64]);
+
+    /// Whether every torque is 0 at every time, so that a caller may skip
+    /// [`TorqueSource::torques`] (the simulator then zeroes `out` itself). The default, `false`,
+    /// is always correct.
+    fn is_zero(&self) -> bool {
+        false
+    }
 }
 
 /// No external torque.
@@ -31,6 +38,10 @@ pub struct NoTorque;
 impl TorqueSource for NoTorque {
     fn torques(&self, _t: f64, out: &mut [f64]) {
         out.fill(0.0);
+    }
+
+    fn is_zero(&self) -> bool {
+        true
     }
 }
 

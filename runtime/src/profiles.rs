@@ -466,6 +466,11 @@ impl TorqueSource for JointTorqueProfiles {
             }
         }
     }
+
+    /// No joint has a profile.
+    fn is_zero(&self) -> bool {
+        self.per_joint.iter().all(Option::is_none)
+    }
 }
 
 /// The six components of a load at a load point, in the order of the `load` input of

@@ -248,7 +248,7 @@ fn print_report(args: &Args, r: &RunReport, backend: &str, outputs: &Outputs) {
         timing.mass_matrix_and_bias_share(),
     ) {
         println!(
-            "  right-hand side: {:.3} µs per evaluation, {:.0} % of it in J + f ({} of {} evaluations timed)",
+            "  right-hand side: {:.3} µs per evaluation, {:.0} % of it in J + f or the forward dynamics ({} of {} evaluations timed)",
             seconds * 1e6,
             share * 100.0,
             timing.timed,

@@ -1,5 +1,7 @@
 //! Integration tests of eomgen: one binary, one module per concern.
 
+/// The simulator's direct route to q̈ (the emitted forward dynamics) against J + f and a solve.
+mod direct_forward_dynamics;
 /// The Python package's build resolves the features of the test build (no second compile).
 mod feature_parity;
 /// The emitted four-state functions against four scalar calls, bit for bit.

@@ -25,6 +25,7 @@ use super::outputs::DriveOutputs;
 use super::rhs_timing::RhsTiming;
 use super::state_layout::StateLayout;
 use super::stuck_solve::{StuckSolveError, StuckSolver};
+use crate::constant_size::with_constant_size;
 use crate::control::JointTorqueControl;
 use crate::dynamics::{BaseMotion, Dynamics};
 use crate::forward_dynamics::ForwardDynamics;
@@ -56,6 +57,14 @@ fn first_non_finite(v: &[f64]) -> Option<usize> {
     } else {
         v.iter().position(|x| !x.is_finite())
     }
+}
+
+/// Whether `dynamics` computes `q̈` directly ([`Dynamics::forward_dynamics`] answers `true`; a
+/// backend that has it answers so for any input, here the rest state).
+fn has_forward_dynamics<D: Dynamics>(dynamics: &mut D) -> bool {
+    let zeros = vec![0.0; dynamics.dof()];
+    let mut qdd = zeros.clone();
+    dynamics.forward_dynamics(&zeros, &zeros, &BaseMotion::FIXED, &zeros, &mut qdd)
 }
 
 /// A drivetrain that does not fit the mechanism it is put on.
@@ -90,6 +99,12 @@ pub struct DriveSystem<D: Dynamics> {
     pub(super) coordinates: Vec<String>,
     base: Box<dyn BaseMotionSource>,
     external: Box<dyn TorqueSource>,
+    /// `external` says its torques are 0 at every time ([`TorqueSource::is_zero`]): not asked.
+    external_is_zero: bool,
+    /// The integrator's evaluations with no joint stuck take `q̈` from the mechanism's
+    /// [`Dynamics::forward_dynamics`] (`J` neither formed nor factored; on where the backend
+    /// has it, [`DriveSystem::set_direct_forward_dynamics`]).
+    direct: bool,
     pub(super) layout: StateLayout,
     /// The name of each state component ([`StateLayout::names`]).
     pub(super) state_names: Vec<String>,
@@ -128,6 +143,7 @@ impl<D: Dynamics> DriveSystem<D> {
         base: Box<dyn BaseMotionSource>,
         external: Box<dyn TorqueSource>,
     ) -> Result<DriveSystem<D>, DriveSetupError> {
+        let mut dynamics = dynamics;
         let n = dynamics.dof();
         let bad = |s: String| Err(DriveSetupError::Mismatch(s));
         if coordinates.len() != n {
@@ -169,6 +185,7 @@ impl<D: Dynamics> DriveSystem<D> {
             .collect();
         let (m, g) = (drivetrain.motors.len(), drivetrain.gears.len());
         let layout = StateLayout::new(n, m, g);
+        let direct = has_forward_dynamics(&mut dynamics);
         let state_names = layout.names(
             &coordinates,
             drivetrain.motors.iter().map(|m| m.name.as_str()),
@@ -178,6 +195,8 @@ impl<D: Dynamics> DriveSystem<D> {
             dynamics,
             coordinates,
             base,
+            external_is_zero: external.is_zero(),
+            direct,
             external,
             layout,
             state_names,
@@ -274,6 +293,17 @@ impl<D: Dynamics> DriveSystem<D> {
 
     pub fn coordinates(&self) -> &[String] {
         &self.coordinates
+    }
+
+    /// Whether the integrator's evaluations with no joint stuck take `q̈` from the mechanism's
+    /// direct forward dynamics ([`Dynamics::forward_dynamics`], the emitted articulated-body
+    /// recursion: `J` neither formed nor factored) instead of `J + f` and the `L D Lᵀ` solve;
+    /// on by default where the backend has it. Asking for it where the backend has none leaves
+    /// it off. Returns whether it is on. Every other evaluation (outputs, events, the step rules,
+    /// the stuck joints' solve) forms `J`.
+    pub fn set_direct_forward_dynamics(&mut self, on: bool) -> bool {
+        self.direct = on && has_forward_dynamics(&mut self.dynamics);
+        self.direct
     }
 
     /// The mechanism.
@@ -373,8 +403,14 @@ impl<D: Dynamics> DriveSystem<D> {
 
     /// Evaluates every torque and the accelerations at `(t, x)` under the current modes into
     /// `self.out`, in the order of (2.55)-(2.58): external torques, motors, gears, friction and
-    /// springs, then `q̈` (2.121). No allocation except on error.
+    /// springs, then `q̈` (2.121), with `J` and `f` formed. No allocation except on error.
     pub(super) fn evaluate(&mut self, t: f64, x: &[f64]) -> Result<(), RhsError> {
+        self.evaluate_by(t, x, false)
+    }
+
+    /// [`DriveSystem::evaluate`]; with `direct`, `q̈` from the mechanism's forward dynamics
+    /// (no joint may be stuck), `J` and `f` not formed (`out.bias` keeps its last value).
+    fn evaluate_by(&mut self, t: f64, x: &[f64], direct: bool) -> Result<(), RhsError> {
         if let Some(k) = first_non_finite(x) {
             return Err(RhsError::NonFinite(format!(
                 "state {} = {}",
@@ -382,12 +418,25 @@ impl<D: Dynamics> DriveSystem<D> {
             )));
         }
         let x = self.layout.parts(x);
-        self.mechanism(t, x.q, x.qd)?;
-        self.external_torques(t, x.q, x.qd)?;
+        if !direct {
+            self.mechanism(t, x.q, x.qd)?;
+        }
+        self.external_torques(t, x.q, x.qd, !direct)?;
         self.motor_torques(x.currents, x.qd);
         self.gear_torques(x.q, x.qd, x.backlash);
         self.friction_and_spring_torques(x.q, x.qd);
-        self.accelerations(t, x.qd)
+        if direct {
+            self.direct_accelerations(t, x.q, x.qd)
+        } else {
+            self.accelerations(t, x.qd)
+        }
+    }
+
+    /// Whether a joint with dry friction is in the stuck set.
+    fn any_stuck(&self) -> bool {
+        self.dry
+            .iter()
+            .any(|&k| self.modes.stuck[self.drivetrain.friction[k].joint])
     }
 
     /// `J` and `f` at `(q, q̇)` and the base motion at `t` (2.54).
@@ -402,25 +451,39 @@ impl<D: Dynamics> DriveSystem<D> {
         if let (Some(start), Some(spent)) = (start, &mut self.timing_mass_matrix_and_bias) {
             *spent += start.elapsed();
         }
-        if first_non_finite(self.mass_matrix.as_slice()).is_some() {
+        let (j, f) = (self.mass_matrix.as_slice(), self.bias.as_slice());
+        let n = f.len();
+        if with_constant_size!(n, |n: usize| first_non_finite(&j[..n * n])).is_some() {
             return Err(RhsError::NonFinite(format!("mass matrix J at t = {t}")));
         }
-        if first_non_finite(self.bias.as_slice()).is_some() {
+        if with_constant_size!(n, |n: usize| first_non_finite(&f[..n])).is_some() {
             return Err(RhsError::NonFinite(format!("bias f at t = {t}")));
         }
         Ok(())
     }
 
     /// `T_ext` at `t`, plus the end loads' generalized force and the joint control torques at
-    /// `(q, q̇)`; every per-coordinate torque reset, `Ξ` starting from them.
-    fn external_torques(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), RhsError> {
+    /// `(q, q̇)`; every per-coordinate torque reset, `Ξ` starting from them; `f` copied into the
+    /// outputs when `with_bias` (formed by [`DriveSystem::mechanism`]).
+    fn external_torques(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        qd: &[f64],
+        with_bias: bool,
+    ) -> Result<(), RhsError> {
+        let n = self.layout.dof();
         let out = &mut self.out;
-        self.external.torques(t, &mut out.external_torque);
-        if let Some(j) = first_non_finite(&out.external_torque) {
-            return Err(RhsError::NonFinite(format!(
-                "external torque on {} at t = {t}",
-                self.coordinates[j]
-            )));
+        if self.external_is_zero {
+            with_constant_size!(n, |n: usize| out.external_torque[..n].fill(0.0));
+        } else {
+            self.external.torques(t, &mut out.external_torque);
+            if let Some(j) = first_non_finite(&out.external_torque) {
+                return Err(RhsError::NonFinite(format!(
+                    "external torque on {} at t = {t}",
+                    self.coordinates[j]
+                )));
+            }
         }
         if let Some((source, values)) = &mut self.end_loads {
             source.loads(t, values);
@@ -440,14 +503,8 @@ impl<D: Dynamics> DriveSystem<D> {
             out.joint_control_torque[k] = torque;
             out.external_torque[axis.joint] += torque;
         }
-        out.coupling_torque.fill(0.0);
-        out.viscous_torque.fill(0.0);
-        out.spring_torque.fill(0.0);
-        out.dry_friction_torque.fill(0.0);
-        out.other_torque.fill(0.0);
-        out.breaking_away.fill(false);
-        out.generalized_torque.copy_from_slice(&out.external_torque);
-        out.bias.copy_from_slice(self.bias.as_slice());
+        let bias = with_bias.then_some(self.bias.as_slice());
+        with_constant_size!(n, |n: usize| out.start_coordinate_torques(n, bias));
         Ok(())
     }
 
@@ -515,21 +572,12 @@ impl<D: Dynamics> DriveSystem<D> {
     /// positive definite); with stuck joints, their `T_outros` and `T_as` first
     /// ([`StuckSolver::accelerations`], (2.99)-(2.106)).
     fn accelerations(&mut self, t: f64, qd: &[f64]) -> Result<(), RhsError> {
+        let n = self.layout.dof();
+        let any_stuck = self.any_stuck();
         let out = &mut self.out;
         // F + T_as(slipping): the right-hand side of (2.106) with the stuck joints' T_as left out
         let rhs = &mut self.scratch_vector;
-        for (j, r) in rhs.iter_mut().enumerate() {
-            let xi = &mut out.generalized_torque[j];
-            *xi += out.coupling_torque[j]
-                + out.viscous_torque[j]
-                + out.spring_torque[j]
-                + out.dry_friction_torque[j];
-            *r = *xi + out.bias[j];
-        }
-        let any_stuck = self
-            .dry
-            .iter()
-            .any(|&k| self.modes.stuck[self.drivetrain.friction[k].joint]);
+        with_constant_size!(n, |n: usize| out.sum_generalized_torque(n, rhs));
         let solved = if any_stuck {
             self.stuck_solver.accelerations(
                 &self.mass_matrix,
@@ -541,7 +589,8 @@ impl<D: Dynamics> DriveSystem<D> {
                 out,
             )
         } else {
-            out.acceleration.copy_from_slice(rhs);
+            with_constant_size!(n, |n: usize| out.acceleration[..n]
+                .copy_from_slice(&rhs[..n]));
             self.forward
                 .solve_in_place(&self.mass_matrix, &mut out.acceleration)
                 .map_err(|_| StuckSolveError::NotPositiveDefinite)
@@ -551,9 +600,46 @@ impl<D: Dynamics> DriveSystem<D> {
                 "mass matrix J (2.121) not positive definite at t = {t}"
             ))
         })?;
-        if let Some(j) = first_non_finite(&out.acceleration) {
+        if let Some(j) = with_constant_size!(n, |n: usize| first_non_finite(&out.acceleration[..n]))
+        {
             return Err(RhsError::NonFinite(format!(
                 "acceleration of {} at t = {t}",
+                self.coordinates[j]
+            )));
+        }
+        Ok(())
+    }
+
+    /// `Ξ` summed and `q̈` of `J q̈ = Ξ + f` (2.121) from the mechanism's forward dynamics
+    /// ([`Dynamics::forward_dynamics`]): no joint is stuck, so `Ξ` is the whole right-hand side
+    /// but `f`, which the recursion adds itself. Timed as the `J + f` call it replaces.
+    fn direct_accelerations(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), RhsError> {
+        let n = self.layout.dof();
+        let out = &mut self.out;
+        with_constant_size!(n, |n: usize| out.complete_generalized_torque(n));
+        let base = self.base_cache.get(self.base.as_ref(), t);
+        let start = self
+            .timing_mass_matrix_and_bias
+            .is_some()
+            .then(Instant::now);
+        let computed = self.dynamics.forward_dynamics(
+            q,
+            qd,
+            base,
+            &out.generalized_torque,
+            &mut out.acceleration,
+        );
+        if let (Some(start), Some(spent)) = (start, &mut self.timing_mass_matrix_and_bias) {
+            *spent += start.elapsed();
+        }
+        assert!(
+            computed,
+            "the mechanism's forward dynamics answered at setup and not now"
+        );
+        if let Some(j) = with_constant_size!(n, |n: usize| first_non_finite(&out.acceleration[..n]))
+        {
+            return Err(RhsError::NonFinite(format!(
+                "acceleration of {} at t = {t} (forward dynamics)",
                 self.coordinates[j]
             )));
         }
@@ -636,10 +722,15 @@ impl<D: Dynamics> DriveSystem<D> {
     }
 
     fn derivative_untimed(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
-        self.evaluate(t, x)?;
+        let direct = self.direct && !self.any_stuck();
+        self.evaluate_by(t, x, direct)?;
         let layout = self.layout;
-        dx[layout.positions()].copy_from_slice(&x[layout.rates()]);
-        dx[layout.rates()].copy_from_slice(&self.out.acceleration);
+        let acceleration = &self.out.acceleration;
+        with_constant_size!(layout.dof(), |n: usize| {
+            let (positions, rest) = dx.split_at_mut(n);
+            positions.copy_from_slice(&x[n..2 * n]);
+            rest[..n].copy_from_slice(&acceleration[..n]);
+        });
         dx[layout.currents()].copy_from_slice(&self.out.current_rate);
         dx[layout.backlash_angles()].copy_from_slice(&self.out.backlash_rate);
         if let Some(k) = first_non_finite(dx) {
@@ -696,11 +787,7 @@ impl<D: Dynamics> SwitchedSystem for DriveSystem<D> {
     fn events(&mut self, t: f64, x: &[f64], g: &mut [f64]) {
         let layout = self.layout;
         let d = self.dry.len();
-        let any_stuck = self
-            .dry
-            .iter()
-            .any(|&k| self.modes.stuck[self.drivetrain.friction[k].joint]);
-        let ok = !any_stuck || self.evaluate(t, x).is_ok();
+        let ok = !self.any_stuck() || self.evaluate(t, x).is_ok();
         for (e, &k) in self.dry.iter().enumerate() {
             let friction = &self.drivetrain.friction[k];
             let j = friction.joint;

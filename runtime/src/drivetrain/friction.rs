@@ -10,27 +10,32 @@ use crate::model::JointFriction;
 
 /// Viscous friction torque `T_av = −c ω` (2.94)-(2.97).
 #[doc(alias = "T_av")]
+#[inline]
 pub fn viscous_torque(friction: &JointFriction, rate: f64) -> f64 {
     -friction.viscous * rate
 }
 
 /// Whether the joint takes part in the stick rule: it has dry friction (`T_max > 0`).
+#[inline]
 pub fn has_dry_friction(friction: &JointFriction) -> bool {
     friction.static_max > 0.0
 }
 
 /// The stick test of section 2.4.4: `|ω| < ω_min` (never for a joint without dry friction).
+#[inline]
 pub fn is_stuck(friction: &JointFriction, rate: f64) -> bool {
     has_dry_friction(friction) && rate.abs() < friction.stick_velocity
 }
 
 /// Numerical damping coefficient `c_numerico = μ T_max / ω_min` (2.104).
 #[doc(alias = "c_numerico")]
+#[inline]
 pub fn numerical_damping_coefficient(friction: &JointFriction) -> f64 {
     friction.numerical_damping * friction.static_max / friction.stick_velocity
 }
 
 /// Slip dry friction `T_as = −T_din sign(ω)` (2.98); 0 at `ω = 0`.
+#[inline]
 pub fn slip_torque(friction: &JointFriction, rate: f64) -> f64 {
     if rate > 0.0 {
         -friction.dynamic
@@ -45,6 +50,7 @@ pub fn slip_torque(friction: &JointFriction, rate: f64) -> f64 {
 ///
 /// Returns `T_as` and whether the joint breaks away (`|T_outros| > T_max`; equality holds).
 #[doc(alias = "T_as")]
+#[inline]
 pub fn stuck_torque(friction: &JointFriction, other_torque: f64, rate: f64) -> (f64, bool) {
     let t_max = friction.static_max;
     if other_torque.abs() > t_max {

@@ -43,6 +43,7 @@ impl Contact {
 
 /// Gear deflection `θ_d = θ_rotor/N − θ_load` (2.79) and its rate (2.80).
 #[doc(alias = "theta_d")]
+#[inline]
 pub fn gear_deflection(gear: &Gear, q: &[f64], qd: &[f64]) -> (f64, f64) {
     (
         q[gear.rotor] / gear.ratio - q[gear.load],
@@ -51,6 +52,7 @@ pub fn gear_deflection(gear: &Gear, q: &[f64], qd: &[f64]) -> (f64, f64) {
 }
 
 /// Dead zone `dz(x, η)`: 0 on `[−η, η]`, `x ∓ η` outside.
+#[inline]
 pub fn dead_zone(x: f64, eta: f64) -> f64 {
     if x > eta {
         x - eta
@@ -64,6 +66,7 @@ pub fn dead_zone(x: f64, eta: f64) -> f64 {
 /// Shaft torque `T_E` (2.77) and backlash rate `θ̇_b` (2.81) at deflection `(θ_d, θ̇_d)`,
 /// backlash angle `θ_b` and contact mode `contact`.
 #[doc(alias = "T_E")]
+#[inline]
 pub fn shaft_torque_and_backlash_rate(
     gear: &Gear,
     contact: Contact,
@@ -151,6 +154,7 @@ pub fn decide_contact(
 /// (the `thesis` policy): `θ_b ≥ η` upper, `θ_b ≤ −η` lower, else free (`c_s = 0`: from `θ_d`);
 /// no projection. At a side (2.81) holds `θ_b` while the gear pushes and lets it go back into
 /// the gap when it pulls, so `θ_b` passes `±η` by no more than the entering step's overshoot.
+#[inline]
 pub fn contact_from_state(gear: &Gear, theta_d: f64, theta_b: f64) -> Contact {
     let eta = gear.backlash;
     if eta == 0.0 {

@@ -37,6 +37,7 @@ impl Saturation {
 
 /// Voltage saturation (2.142)-(2.145): the commanded voltage clipped to `±u_max`.
 #[doc(alias = "U_L")]
+#[inline]
 pub fn saturate_voltage(commanded: f64, voltage_limit: Option<f64>) -> f64 {
     match voltage_limit {
         Some(u_max) => commanded.clamp(-u_max, u_max),
@@ -45,6 +46,7 @@ pub fn saturate_voltage(commanded: f64, voltage_limit: Option<f64>) -> f64 {
 }
 
 /// The electrical steady-state current `(u − k_fcm ω)/R` of (2.65)-(2.67).
+#[inline]
 pub fn steady_state_current(motor: &Motor, voltage: f64, rotor_rate: f64) -> f64 {
     (voltage - motor.back_emf_constant * rotor_rate) / motor.resistance
 }
@@ -54,6 +56,7 @@ pub fn steady_state_current(motor: &Motor, voltage: f64, rotor_rate: f64) -> f64
 /// While off, a current beyond `i_L` (an overshoot inside a step, clamped at the next mode
 /// update) drives the torque with the limit value: the limiter never lets more through.
 #[doc(alias = "T_ele")]
+#[inline]
 pub fn electric_torque_and_current_rate(
     motor: &Motor,
     mode: Saturation,
@@ -114,6 +117,7 @@ pub fn decide_saturation(
 /// no projection. A current that a step carried past the limit is held there while the push
 /// lasts (`di/dt = 0`, (2.63)) and drives the torque with `±i_L`; once the push ends (2.62)
 /// brings it back.
+#[inline]
 pub fn saturation_from_state(
     motor: &Motor,
     current: f64,

@@ -84,6 +84,65 @@ impl DriveOutputs {
             saturation: vec![Saturation::Off; motors],
         }
     }
+
+    /// The start of an evaluation's per-coordinate torques (`n` coordinates, a constant where
+    /// the caller dispatches on it: the loop then unrolls): the drivetrain's own torques 0, `Ξ`
+    /// the external torques, `f` copied from `bias` if given.
+    #[inline(always)]
+    pub(super) fn start_coordinate_torques(&mut self, n: usize, bias: Option<&[f64]>) {
+        let (coupling, viscous) = (
+            &mut self.coupling_torque[..n],
+            &mut self.viscous_torque[..n],
+        );
+        let (spring, dry) = (
+            &mut self.spring_torque[..n],
+            &mut self.dry_friction_torque[..n],
+        );
+        let (other, away) = (&mut self.other_torque[..n], &mut self.breaking_away[..n]);
+        let (xi, external) = (
+            &mut self.generalized_torque[..n],
+            &self.external_torque[..n],
+        );
+        for j in 0..n {
+            coupling[j] = 0.0;
+            viscous[j] = 0.0;
+            spring[j] = 0.0;
+            dry[j] = 0.0;
+            other[j] = 0.0;
+            away[j] = false;
+            xi[j] = external[j];
+        }
+        if let Some(bias) = bias {
+            self.bias[..n].copy_from_slice(&bias[..n]);
+        }
+    }
+
+    /// `Ξ` completed with the coupling, viscous, spring and dry-friction torques (motors' `T_ele`
+    /// already in; `n` as in [`DriveOutputs::start_coordinate_torques`]).
+    #[inline(always)]
+    pub(super) fn complete_generalized_torque(&mut self, n: usize) {
+        let (coupling, viscous) = (&self.coupling_torque[..n], &self.viscous_torque[..n]);
+        let (spring, dry) = (&self.spring_torque[..n], &self.dry_friction_torque[..n]);
+        let xi = &mut self.generalized_torque[..n];
+        for j in 0..n {
+            xi[j] += coupling[j] + viscous[j] + spring[j] + dry[j];
+        }
+    }
+
+    /// `Ξ` completed with the coupling, viscous, spring and dry-friction torques (motors' `T_ele`
+    /// already in), and `rhs = Ξ + f` (`n` as in [`DriveOutputs::start_coordinate_torques`]).
+    #[inline(always)]
+    pub(super) fn sum_generalized_torque(&mut self, n: usize, rhs: &mut [f64]) {
+        self.complete_generalized_torque(n);
+        let (xi, f, rhs) = (
+            &self.generalized_torque[..n],
+            &self.bias[..n],
+            &mut rhs[..n],
+        );
+        for j in 0..n {
+            rhs[j] = xi[j] + f[j];
+        }
+    }
 }
 
 impl<D: Dynamics> DriveSystem<D> {

@@ -1,5 +1,7 @@
 //! Where the time of a right-hand side goes: every [`SAMPLE_EVERY`]-th evaluation by the
-//! integrator is timed whole and in its `J + f` part (the mechanism's [`crate::Dynamics`] call),
+//! integrator is timed whole and in its `J + f` part (the mechanism's [`crate::Dynamics`] call:
+//! `mass_matrix_and_bias`, or on the direct route `forward_dynamics`, which replaces it and the
+//! solve),
 //! so a run's summary can say the time per evaluation and the share of `J + f` in it. The other
 //! evaluations are not timed: the clock is read four times per sample, a few hundredths of a
 //! percent of a run.
@@ -18,7 +20,7 @@ pub struct RhsTiming {
     pub timed: u64,
     /// Their total time.
     pub total: Duration,
-    /// Of it, inside the mechanism's `J + f` call.
+    /// Of it, inside the mechanism's `J + f` call (or the forward dynamics replacing it).
     pub mass_matrix_and_bias: Duration,
 }
 

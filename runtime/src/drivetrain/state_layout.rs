@@ -99,6 +99,7 @@ impl StateLayout {
     }
 
     /// `x` split into `q`, `q̇`, currents and backlash angles.
+    #[inline]
     pub fn parts<'a>(&self, x: &'a [f64]) -> StateParts<'a> {
         StateParts {
             q: &x[self.positions()],

@@ -364,6 +364,12 @@ impl<D: Dynamics> Simulation<D> {
         &self.system
     }
 
+    /// The drive system, to change before the run (e.g.
+    /// [`DriveSystem::set_direct_forward_dynamics`]).
+    pub fn system_mut(&mut self) -> &mut DriveSystem<D> {
+        &mut self.system
+    }
+
     /// Simulated time of the run, s.
     pub fn duration(&self) -> f64 {
         self.duration
