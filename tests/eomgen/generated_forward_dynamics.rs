@@ -9,7 +9,9 @@
 //!   bounded by J's condition number `κ(J)` (2-norm, from its eigenvalues) times the rounding of
 //!   either: the test allows `TOLERANCE · κ(J) · max(1, |q̈|_∞)`;
 //! - the public function runs the variant `fma_enabled` chose: the emitter's plan of the IR
-//!   (portable: the interpreter's operations; fused: one rounding per multiply-add), bit for bit.
+//!   (portable: the interpreter's operations; fused: one rounding per multiply-add), bit for bit;
+//! - the IR interpreter's `forward_dynamics` (`IrDynamics`) is the portable
+//!   plan's, bit for bit, and `false` where the IR has none.
 
 use std::path::PathBuf;
 
@@ -17,8 +19,8 @@ use eomgen::runtime::forward_dynamics::ForwardDynamics;
 use eomgen::runtime::fused::fma_enabled;
 use eomgen::runtime::verify;
 use eomgen::runtime::{Dynamics, Model, NewtonEuler};
-use eomgen_codegen::IrFile;
 use eomgen_codegen::plan::Plan;
+use eomgen_codegen::{IrDynamics, IrFile};
 use eomgen_generated::{GeneratedModel, MODELS, Mode};
 use nalgebra::{DMatrix, DVector};
 use rand::RngExt;
@@ -91,6 +93,10 @@ fn emitted_forward_dynamics_solves_j_and_f() {
             let xi: Vec<f64> = (0..n).map(|_| rng.random_range(-5.0..5.0)).collect();
             let params: Vec<f64> = used.iter().map(|&i| case.parameters[i]).collect();
             let mut emitted = (g.construct)(&params).unwrap();
+            let mut interpreter = match g.mode {
+                Mode::Fixed => IrDynamics::new(&ir),
+                Mode::Parametric => IrDynamics::with_parameters(&ir, &params).unwrap(),
+            };
             let mut qdd = vec![f64::NAN; n];
             let direct = emitted.forward_dynamics(&case.q, &case.qd, &case.base, &xi, &mut qdd);
             assert_eq!(
@@ -100,6 +106,13 @@ fn emitted_forward_dynamics_solves_j_and_f() {
             );
             let (Some(f), Some(plan)) = (function, &plan) else {
                 assert!(qdd.iter().all(|x| x.is_nan()), "{}: wrote q̈", g.module);
+                let absent =
+                    interpreter.forward_dynamics(&case.q, &case.qd, &case.base, &xi, &mut qdd);
+                assert!(
+                    !absent && qdd.iter().all(|x| x.is_nan()),
+                    "{}: interpreter",
+                    g.module
+                );
                 break;
             };
             let what = format!("{} case {case_index}", g.module);
@@ -120,6 +133,21 @@ fn emitted_forward_dynamics_solves_j_and_f() {
             plan.eval(f, &inputs, fma_enabled(), &mut work, &mut outs);
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&qdd), bits(&outs[0]), "{what}: not the plan's bits");
+            // the interpreter's is the IR's operations one by one: the portable plan's bits
+            let mut by_interpreter = vec![f64::NAN; n];
+            assert!(interpreter.forward_dynamics(
+                &case.q,
+                &case.qd,
+                &case.base,
+                &xi,
+                &mut by_interpreter
+            ));
+            plan.eval(f, &inputs, false, &mut work, &mut outs);
+            assert_eq!(
+                bits(&by_interpreter),
+                bits(&outs[0]),
+                "{what}: the interpreter is not the portable plan"
+            );
         }
         if ir.forward_dynamics {
             with.push(g.module);

@@ -124,6 +124,8 @@ pub struct IrDynamics {
     load: Option<(IrFunction, usize)>,
     /// `derivatives` and its four dense row-major outputs, for a model that asked for it.
     derivatives: Option<(IrFunction, [Vec<f64>; 4])>,
+    /// `forward_dynamics`, for a module the deriver kept it for (docs/ir.md).
+    forward_dynamics: Option<IrFunction>,
     /// Parameter values in IR order (empty in fixed mode).
     params: Vec<f64>,
     j: Vec<f64>,
@@ -150,6 +152,7 @@ impl IrDynamics {
                 let outs: [Vec<f64>; 4] = outs.try_into().expect("four outputs (validated)");
                 (function, outs)
             }),
+            forward_dynamics: ir.forward_dynamics().map(IrFunction::new),
             params: ir.parameter_values(),
             j: vec![0.0; ir.dof() * ir.dof()],
             f: vec![0.0; ir.dof()],
@@ -278,6 +281,24 @@ impl Dynamics for IrDynamics {
             &mut [df_dq, df_dqd, dja_dq, df_dbase],
         );
         out.set_row_major(self.dof, [df_dq, df_dqd, dja_dq, df_dbase]);
+        true
+    }
+
+    /// The IR's `forward_dynamics` (`q̈` from `Ξ` by the articulated-body algorithm), for a
+    /// module that has it (else `false`, nothing written).
+    fn forward_dynamics(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        base: &BaseMotion,
+        xi: &[f64],
+        qdd: &mut [f64],
+    ) -> bool {
+        let Some(function) = self.forward_dynamics.as_mut() else {
+            return false;
+        };
+        let b = base.to_array();
+        function.eval(&[q, qd, &b, &self.params, xi], &mut [qdd]);
         true
     }
 }

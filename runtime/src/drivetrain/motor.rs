@@ -127,10 +127,12 @@ pub fn saturation_from_state(
     let Some(i_l) = motor.current_limit else {
         return Saturation::Off;
     };
-    let steady = steady_state_current(motor, voltage, rotor_rate);
-    if current >= i_l && steady >= i_l {
+    // the steady-state current (a division) only where the current is at a limit: in every
+    // right-hand-side evaluation under `thesis`, and rarely needed
+    let steady = || steady_state_current(motor, voltage, rotor_rate);
+    if current >= i_l && steady() >= i_l {
         Saturation::Upper
-    } else if current <= -i_l && steady <= -i_l {
+    } else if current <= -i_l && steady() <= -i_l {
         Saturation::Lower
     } else {
         Saturation::Off
