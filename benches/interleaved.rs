@@ -473,6 +473,42 @@ fn gimbal_forward_dynamics() -> (&'static str, Vec<Box<dyn Timed>>) {
     ("gimbal forward dynamics: J + f + LDLᵀ vs direct", list)
 }
 
+/// The flexible pendulum of the manipulator paper (`scenarios/pendulum_t3.toml`: 20
+/// coordinates, elastic joints, no dry friction, so no joint is ever stuck) over its first
+/// 0.01 s (100 RK4 steps, rows included), on the backend the CLI takes (`pendulum_t3_fixed`),
+/// with the right-hand side's direct route (the emitted `forward_dynamics`) and without it
+/// (`J + f` and the `L D Lᵀ` solve, the reference).
+fn pendulum_direct_route() -> (&'static str, Vec<Box<dyn Timed>>) {
+    use eomgen_runtime::simulation::Simulation;
+    use generated::pendulum_t3_fixed::PendulumT3Fixed;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/pendulum_t3.toml");
+    let mut scenario = eomgen_runtime::Scenario::from_file(path).unwrap();
+    scenario.duration = 0.01;
+    let list = [
+        ("run by J + f and the solve", false),
+        ("run by forward_dynamics", true),
+    ]
+    .map(|(name, direct)| {
+        let scenario = scenario.clone();
+        backend(name, move |_| {
+            let mut simulation = Simulation::new(&scenario, Emitted(PendulumT3Fixed)).unwrap();
+            assert_eq!(
+                simulation.system_mut().set_direct_forward_dynamics(direct),
+                direct
+            );
+            let sink = |row: &[f64]| {
+                black_box(row);
+                Ok(())
+            };
+            black_box(simulation.run(sink, |_| {}).unwrap());
+        })
+    });
+    (
+        "pendulum_t3 run: J + f and the solve vs the direct route",
+        list.into(),
+    )
+}
+
 /// Simulated time of one run of the main job in [`main_job_split`], s: 500 RK4 steps.
 const MAIN_JOB_STRETCH: f64 = 0.05;
 
@@ -589,6 +625,7 @@ fn main() {
         || mass_matrix_and_bias_backends!("ur5", ur5, Ur5, ur5_fixed),
         drive_split,
         gimbal_forward_dynamics,
+        pendulum_direct_route,
         main_job_split,
     ];
     // Pinocchio C++ against the generated code (skipped, saying so, without the wheel)
