@@ -419,8 +419,9 @@ fn direct_backend<D: Dynamics + 'static, const N: usize>(
     }))
 }
 
-/// The gimbal's right-hand side (slipping, stuck) against its generated `J + f` alone: the
-/// split between the equations of motion and everything else a right-hand side does.
+/// The gimbal's right-hand side (slipping, by the direct route and with it off; stuck) against
+/// its generated `J + f` alone: the split between the equations of motion and everything else a
+/// right-hand side does.
 fn drive_split() -> (&'static str, Vec<Box<dyn Timed>>) {
     const N: usize = generated::gimbal::DOF;
     let s = states::<N>(0x5eed ^ N as u64);
@@ -438,8 +439,15 @@ fn drive_split() -> (&'static str, Vec<Box<dyn Timed>>) {
         );
         black_box((&j, &f));
     })];
-    for (name, stuck) in [("rhs slipping", false), ("rhs stuck", true)] {
+    // the slipping right-hand side also without its direct route (J + f and the solve)
+    let cases = [
+        ("rhs slipping", false, true),
+        ("rhs slipping, direct route off", false, false),
+        ("rhs stuck", true, true),
+    ];
+    for (name, stuck, direct) in cases {
         let mut system = gimbal_drive();
+        system.set_direct_forward_dynamics(direct);
         let mut xs = drive_states(&system, stuck, 7);
         system.update_modes(0.0, &mut xs[0]);
         let mut dx = vec![0.0; xs[0].len()];
@@ -473,40 +481,62 @@ fn gimbal_forward_dynamics() -> (&'static str, Vec<Box<dyn Timed>>) {
     ("gimbal forward dynamics: J + f + LDLᵀ vs direct", list)
 }
 
+/// A scenario's run (setup and rows included, the rows dropped) on the emitted module `model`
+/// with the right-hand side's direct route off (the reference: `J + f` and the solve in every
+/// evaluation) and on (the default), over `duration` if given, else the scenario's.
+fn direct_route_runs<M, const N: usize>(
+    model: M,
+    scenario: &str,
+    duration: Option<f64>,
+    names: [&'static str; 2],
+) -> Vec<Box<dyn Timed>>
+where
+    M: EmittedModel<N> + Copy + Send + Sync + 'static,
+{
+    use eomgen_runtime::simulation::Simulation;
+    let path = format!("{}/scenarios/{scenario}", env!("CARGO_MANIFEST_DIR"));
+    let mut scenario = eomgen_runtime::Scenario::from_file(path).unwrap();
+    scenario.duration = duration.unwrap_or(scenario.duration);
+    let [off, on] = names;
+    [(off, false), (on, true)]
+        .map(|(name, direct)| {
+            let scenario = scenario.clone();
+            backend(name, move |_| {
+                let mut simulation = Simulation::new(&scenario, Emitted(model)).unwrap();
+                let system = simulation.system_mut();
+                assert_eq!(system.set_direct_forward_dynamics(direct), direct);
+                let sink = |row: &[f64]| {
+                    black_box(row);
+                    Ok(())
+                };
+                black_box(simulation.run(sink, |_| {}).unwrap());
+            })
+        })
+        .into()
+}
+
 /// The flexible pendulum of the manipulator paper (`scenarios/pendulum_t3.toml`: 20
 /// coordinates, elastic joints, no dry friction, so no joint is ever stuck) over its first
-/// 0.01 s (100 RK4 steps, rows included), on the backend the CLI takes (`pendulum_t3_fixed`),
-/// with the right-hand side's direct route (the emitted `forward_dynamics`) and without it
-/// (`J + f` and the `L D Lᵀ` solve, the reference).
+/// 0.01 s (100 RK4 steps), on the backend the CLI takes (`pendulum_t3_fixed`), by `J + f` and
+/// the `L D Lᵀ` solve and by the direct route.
 fn pendulum_direct_route() -> (&'static str, Vec<Box<dyn Timed>>) {
-    use eomgen_runtime::simulation::Simulation;
-    use generated::pendulum_t3_fixed::PendulumT3Fixed;
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/pendulum_t3.toml");
-    let mut scenario = eomgen_runtime::Scenario::from_file(path).unwrap();
-    scenario.duration = 0.01;
-    let list = [
-        ("run by J + f and the solve", false),
-        ("run by forward_dynamics", true),
-    ]
-    .map(|(name, direct)| {
-        let scenario = scenario.clone();
-        backend(name, move |_| {
-            let mut simulation = Simulation::new(&scenario, Emitted(PendulumT3Fixed)).unwrap();
-            assert_eq!(
-                simulation.system_mut().set_direct_forward_dynamics(direct),
-                direct
-            );
-            let sink = |row: &[f64]| {
-                black_box(row);
-                Ok(())
-            };
-            black_box(simulation.run(sink, |_| {}).unwrap());
-        })
-    });
+    let names = ["run by J + f and the solve", "run by forward_dynamics"];
+    let model = generated::pendulum_t3_fixed::PendulumT3Fixed;
+    let list = direct_route_runs(model, "pendulum_t3.toml", Some(0.01), names);
     (
         "pendulum_t3 run: J + f and the solve vs the direct route",
-        list.into(),
+        list,
     )
+}
+
+/// The whole main job (`scenarios/gimbal_ship_los.toml`, its 5 s) on the CLI's backend
+/// (`gimbal_fixed`) with the direct route off and on: what the route takes off a run whose
+/// rotors stick at every reversal.
+fn main_job_direct_route() -> (&'static str, Vec<Box<dyn Timed>>) {
+    let names = ["main job, direct route off", "main job"];
+    let model = generated::gimbal_fixed::GimbalFixed;
+    let list = direct_route_runs(model, "gimbal_ship_los.toml", None, names);
+    ("gimbal main job, whole: direct route off vs on", list)
 }
 
 /// Simulated time of one run of the main job in [`main_job_split`], s: 500 RK4 steps.
@@ -516,8 +546,9 @@ const MAIN_JOB_STRETCH: f64 = 0.05;
 /// its zero-order hold, the output rows computed and handed to a sink that drops them) over
 /// [`MAIN_JOB_STRETCH`] from its start, setup included, on the backend the CLI takes for it
 /// (`gimbal_fixed`), against as many calls of that `J + f` as the run evaluates right-hand
-/// sides: the ratio is the run's time over (evaluations × `J + f`). The setup
-/// (`Simulation::new`) is timed alone as well, to show its share.
+/// sides: the ratio is the run's time over (evaluations × `J + f`). The same run with the
+/// right-hand side's direct route off (`J + f` and the solve in every evaluation) shows what the
+/// route takes off; the setup (`Simulation::new`) is timed alone as well, to show its share.
 fn main_job_split() -> (&'static str, Vec<Box<dyn Timed>>) {
     use eomgen_runtime::simulation::Simulation;
     use generated::gimbal_fixed::{DOF as N, GimbalFixed, mass_matrix_and_bias};
@@ -528,15 +559,17 @@ fn main_job_split() -> (&'static str, Vec<Box<dyn Timed>>) {
     let mut scenario = eomgen_runtime::Scenario::from_file(path).unwrap();
     scenario.duration = MAIN_JOB_STRETCH;
     let for_setup = scenario.clone();
-    let run = move || {
+    let run = move |direct: bool| {
         let mut simulation = Simulation::new(&scenario, Emitted(GimbalFixed)).unwrap();
+        simulation.system_mut().set_direct_forward_dynamics(direct);
         let sink = |row: &[f64]| {
             black_box(row);
             Ok(())
         };
         simulation.run(sink, |_| {}).unwrap()
     };
-    let evaluations = run().stats.rhs_evaluations as usize;
+    let evaluations = run(true).stats.rhs_evaluations as usize;
+    let without = run.clone();
     let s = states::<N>(0x5eed ^ N as u64);
     let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
     let list: Vec<Box<dyn Timed>> = vec![
@@ -554,7 +587,10 @@ fn main_job_split() -> (&'static str, Vec<Box<dyn Timed>>) {
             }
         }),
         backend("main job", move |_| {
-            black_box(run());
+            black_box(run(true));
+        }),
+        backend("main job, direct route off", move |_| {
+            black_box(without(false));
         }),
         backend("its setup alone", move |_| {
             black_box(Simulation::new(&for_setup, Emitted(GimbalFixed)).unwrap());
@@ -627,6 +663,7 @@ fn main() {
         gimbal_forward_dynamics,
         pendulum_direct_route,
         main_job_split,
+        main_job_direct_route,
     ];
     // Pinocchio C++ against the generated code (skipped, saying so, without the wheel)
     let versus: Vec<fn() -> Vec<Group>> = vec![
