@@ -330,16 +330,6 @@ enum Rest {
     Profile(Profile),
 }
 
-impl Rest {
-    #[inline(always)]
-    fn evaluate(&self, t: f64) -> [f64; 3] {
-        match self {
-            Rest::Line { offset, rate } => [offset + rate * t, *rate, 0.0],
-            Rest::Profile(p) => p.evaluate(t),
-        }
-    }
-}
-
 /// Four sine terms `A sin(ω t + φ)` with their derivatives' factors `A ω`, `A ω²`.
 #[derive(Clone, Debug, PartialEq)]
 struct SineGroup {
@@ -430,7 +420,16 @@ impl LaneBaseMotion {
 
 impl BaseMotionSource for LaneBaseMotion {
     fn base_motion(&self, t: f64) -> BaseMotion {
-        let mut values = self.rest.each_ref().map(|r| r.evaluate(t));
+        // written in place, entry by entry (`array::map` of `Rest::evaluate` returned each
+        // `[f64; 3]` through a temporary whose 16-byte reload spans two stores: a
+        // store-forwarding stall per profile, `perf`); a line's acceleration stays 0
+        let mut values = [[0.0; 3]; 6];
+        for (v, r) in values.iter_mut().zip(&self.rest) {
+            match r {
+                Rest::Line { offset, rate } => [v[0], v[1]] = [offset + rate * t, *rate],
+                Rest::Profile(p) => *v = p.evaluate(t),
+            }
+        }
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2.
