@@ -420,9 +420,9 @@ impl LaneBaseMotion {
 
 impl BaseMotionSource for LaneBaseMotion {
     fn base_motion(&self, t: f64) -> BaseMotion {
-        // written in place, entry by entry (`array::map` of `Rest::evaluate` returned each
-        // `[f64; 3]` through a temporary whose 16-byte reload spans two stores: a
-        // store-forwarding stall per profile, `perf`); a line's acceleration stays 0
+        // written in place, entry by entry: an `array::map` returning each profile's `[f64; 3]`
+        // went through a temporary whose 16-byte reload spans two stores, a store-forwarding
+        // stall per profile (`perf`); a line's acceleration stays 0
         let mut values = [[0.0; 3]; 6];
         for (v, r) in values.iter_mut().zip(&self.rest) {
             match r {
