@@ -53,6 +53,8 @@ pub fn summary<D: Dynamics>(
         "backend": backend,
         "method": scenario.integrator.method.name(),
         "switching": scenario.integrator.switching.to_string(),
+        "accelerations": scenario.integrator.accelerations.to_string(),
+        "direct_forward_dynamics": sim.system().direct_forward_dynamics(),
         "step_s": scenario.integrator.step,
         "control_period_s": scenario.control.period,
         "delay_periods": scenario.control.delay,

@@ -12,12 +12,16 @@
 //! - The main job (`scenarios/gimbal_ship_los.toml`, its first 0.5 s, the CLI's backend) by
 //!   either route: the same rows, every column within 1e-9 of its largest value (the switching
 //!   decisions the same: as many switches).
+//! - The scenario key `[integrator] accelerations`: `auto` (the default) leaves the route on,
+//!   `mass-matrix` turns it off: the run's rows are those of the route turned off in code, bit
+//!   for bit.
 
 use eomgen::backend::simulation_backend;
 use eomgen_generated::gimbal::{Gimbal, Params};
 use eomgen_generated::gimbal_fixed::GimbalFixed;
-use eomgen_runtime::drivetrain::DriveSystem;
+use eomgen_runtime::drivetrain::{AccelerationRoute, DriveSystem};
 use eomgen_runtime::inputs::{BaseMotionSource, NoTorque};
+use eomgen_runtime::scenario::Override;
 use eomgen_runtime::simulation::Simulation;
 use eomgen_runtime::{
     BaseMotion, Dynamics, Emitted, Model, NewtonEuler, OdeSystem, Scenario, SwitchedSystem,
@@ -172,32 +176,73 @@ fn slipping_right_hand_sides_agree_by_either_route_and_stuck_ones_bit_for_bit() 
     }
 }
 
+/// The main job's rows over `duration`, with `overrides`; the route set in code after the
+/// scenario's own choice where `direct` is given. Also the mode switches and whether the route
+/// was on.
+fn main_job(duration: f64, overrides: &[&str], direct: Option<bool>) -> (Vec<Vec<f64>>, u64, bool) {
+    let overrides: Vec<Override> = overrides.iter().map(|o| o.parse().unwrap()).collect();
+    let path = format!("{ROOT}/scenarios/gimbal_ship_los.toml");
+    let mut scenario = Scenario::from_file_with_overrides(path, &overrides).unwrap();
+    scenario.duration = duration;
+    let backend = simulation_backend(&scenario, scenario.backend).unwrap();
+    let mut simulation = Simulation::new(&scenario, backend.dynamics).unwrap();
+    let system = simulation.system_mut();
+    let on = match direct {
+        Some(direct) => {
+            let on = system.set_direct_forward_dynamics(direct);
+            assert_eq!(
+                on, direct,
+                "the CLI's backend for the main job has forward dynamics"
+            );
+            on
+        }
+        None => system.direct_forward_dynamics(),
+    };
+    let mut rows = Vec::new();
+    let report = simulation
+        .run(
+            |row: &[f64]| {
+                rows.push(row.to_vec());
+                Ok(())
+            },
+            |_| {},
+        )
+        .unwrap();
+    (rows, report.stats.mode_switches, on)
+}
+
+#[test]
+fn the_scenario_key_chooses_the_route() {
+    let (auto_rows, _, auto_on) = main_job(0.5, &[], None);
+    assert!(auto_on, "accelerations defaults to auto: the route on");
+    let (off_rows, _, off_on) = main_job(0.5, &["integrator.accelerations=mass-matrix"], None);
+    assert!(!off_on, "mass-matrix turns the route off");
+    let (code_off, _, _) = main_job(0.5, &[], Some(false));
+    let bits = |rows: &[Vec<f64>]| -> Vec<Vec<u64>> {
+        rows.iter()
+            .map(|r| r.iter().map(|v| v.to_bits()).collect())
+            .collect()
+    };
+    assert_eq!(
+        bits(&off_rows),
+        bits(&code_off),
+        "mass-matrix is the route turned off in code"
+    );
+    assert_ne!(
+        bits(&auto_rows),
+        bits(&off_rows),
+        "the routes differ by roundoff somewhere"
+    );
+    let scenario = Scenario::from_file(format!("{ROOT}/scenarios/gimbal_ship_los.toml")).unwrap();
+    assert_eq!(scenario.integrator.accelerations, AccelerationRoute::Auto);
+}
+
 #[test]
 fn the_main_job_runs_the_same_by_either_route() {
-    let mut scenario =
-        Scenario::from_file(format!("{ROOT}/scenarios/gimbal_ship_los.toml")).unwrap();
-    scenario.duration = 0.5;
-    let run = |direct: bool| {
-        let backend = simulation_backend(&scenario, scenario.backend).unwrap();
-        let mut simulation = Simulation::new(&scenario, backend.dynamics).unwrap();
-        assert_eq!(
-            simulation.system_mut().set_direct_forward_dynamics(direct),
-            direct,
-            "the CLI's backend for the main job has forward dynamics"
-        );
-        let mut rows = Vec::new();
-        let report = simulation
-            .run(
-                |row: &[f64]| {
-                    rows.push(row.to_vec());
-                    Ok(())
-                },
-                |_| {},
-            )
-            .unwrap();
-        (rows, report.stats.mode_switches)
-    };
-    let ((direct, switches_direct), (solved, switches_solved)) = (run(true), run(false));
+    let ((direct, switches_direct, _), (solved, switches_solved, _)) = (
+        main_job(0.5, &[], Some(true)),
+        main_job(0.5, &[], Some(false)),
+    );
     assert_eq!(switches_direct, switches_solved, "mode switches");
     assert_eq!(direct.len(), solved.len(), "rows");
     for c in 0..solved[0].len() {

@@ -156,6 +156,9 @@ fn plot_and_summary_are_written_where_asked() {
     );
     let s = summary(&dir.path().join("s.json"));
     assert_eq!(s["backend"], "newton-euler");
+    // the default route, which Newton-Euler cannot take: it has no direct forward dynamics
+    assert_eq!(s["accelerations"], "auto");
+    assert_eq!(s["direct_forward_dynamics"], false);
     assert!(
         s["integrator"]["steps"].as_u64().unwrap() == 5000
             && s["integrator"]["rhs_evaluations"].as_u64().unwrap() == 20000

@@ -129,6 +129,14 @@ const CASES: &[(Edit, &str, &str)] = &[
         "integrator.method = \"rk5\": must be one of",
     ),
     (
+        Scenario(
+            "method = \"rk4\"",
+            "method = \"rk4\"\naccelerations = \"fast\"",
+        ),
+        "s.toml",
+        "integrator.accelerations = \"fast\": must be one of \"auto\", \"mass-matrix\"",
+    ),
+    (
         Scenario("period = 1e-3", "period = 5e-5"),
         "s.toml",
         "integrator.step = 0.0001: must not exceed the control period",

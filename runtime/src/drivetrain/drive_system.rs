@@ -32,8 +32,55 @@ use crate::forward_dynamics::ForwardDynamics;
 use crate::inputs::{BaseMotionSource, LoadSource, TorqueSource};
 use crate::integrate::SwitchingPolicy;
 use crate::model::{Drivetrain, InputError, Model};
+use crate::names::{Named, impl_named};
 use crate::scenario::InitialState;
 use crate::system::{ModeUpdate, OdeSystem, RhsError, SwitchedSystem};
+
+/// How one evaluation gets `q̈` ([`DriveSystem::evaluate_by`]).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Route {
+    /// The mechanism's forward dynamics, no joint stuck.
+    Direct,
+    /// `J + f` and the `L D Lᵀ` solve, no joint stuck.
+    Solve,
+    /// `J + f` and the stuck joints' solve ([`StuckSolver::accelerations`]).
+    Stuck,
+}
+
+/// How the integrator's evaluations get `q̈` (scenario `[integrator] accelerations`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum AccelerationRoute {
+    /// From the mechanism's direct forward dynamics ([`Dynamics::forward_dynamics`], the emitted
+    /// articulated-body recursion) in the evaluations with no joint stuck, where the backend has
+    /// it; else as [`AccelerationRoute::MassMatrix`]. The default.
+    #[default]
+    Auto,
+    /// Always `J + f` and the `L D Lᵀ` solve of (2.121), the thesis's route: the same bits
+    /// whichever backend forms `J` the same way.
+    MassMatrix,
+}
+
+impl Named for AccelerationRoute {
+    const WHAT: &'static str = "acceleration route";
+    const NAMES: &'static [&'static str] = &["auto", "mass-matrix"];
+
+    fn name(&self) -> &'static str {
+        match self {
+            AccelerationRoute::Auto => "auto",
+            AccelerationRoute::MassMatrix => "mass-matrix",
+        }
+    }
+
+    fn from_name(name: &str) -> Option<AccelerationRoute> {
+        match name {
+            "auto" => Some(AccelerationRoute::Auto),
+            "mass-matrix" => Some(AccelerationRoute::MassMatrix),
+            _ => None,
+        }
+    }
+}
+
+impl_named!(AccelerationRoute);
 
 /// The index of the first entry of `v` that is not finite. The common case (none) is one pass
 /// without an early exit: `x − x` is 0 for a finite `x` and NaN otherwise, summed in four
@@ -306,6 +353,17 @@ impl<D: Dynamics> DriveSystem<D> {
         self.direct
     }
 
+    /// Whether the direct route is on ([`DriveSystem::set_direct_forward_dynamics`]).
+    pub fn direct_forward_dynamics(&self) -> bool {
+        self.direct
+    }
+
+    /// [`DriveSystem::set_direct_forward_dynamics`] as a scenario names it: on for
+    /// [`AccelerationRoute::Auto`]. Returns whether the direct route is on.
+    pub fn set_acceleration_route(&mut self, route: AccelerationRoute) -> bool {
+        self.set_direct_forward_dynamics(route == AccelerationRoute::Auto)
+    }
+
     /// The mechanism.
     pub fn dynamics_mut(&mut self) -> &mut D {
         &mut self.dynamics
@@ -405,12 +463,22 @@ impl<D: Dynamics> DriveSystem<D> {
     /// `self.out`, in the order of (2.55)-(2.58): external torques, motors, gears, friction and
     /// springs, then `q̈` (2.121), with `J` and `f` formed. No allocation except on error.
     pub(super) fn evaluate(&mut self, t: f64, x: &[f64]) -> Result<(), RhsError> {
-        self.evaluate_by(t, x, false)
+        self.evaluate_by(t, x, self.route(false))
     }
 
-    /// [`DriveSystem::evaluate`]; with `direct`, `q̈` from the mechanism's forward dynamics
-    /// (no joint may be stuck), `J` and `f` not formed (`out.bias` keeps its last value).
-    fn evaluate_by(&mut self, t: f64, x: &[f64], direct: bool) -> Result<(), RhsError> {
+    /// How an evaluation gets `q̈` under the current stuck set: [`Route::Direct`] only where
+    /// `direct` is allowed and no joint is stuck. The stuck set is read once per evaluation.
+    fn route(&self, direct: bool) -> Route {
+        match (self.any_stuck(), direct) {
+            (true, _) => Route::Stuck,
+            (false, true) => Route::Direct,
+            (false, false) => Route::Solve,
+        }
+    }
+
+    /// [`DriveSystem::evaluate`] by `route`; [`Route::Direct`]: `q̈` from the mechanism's forward
+    /// dynamics, `J` and `f` not formed (`out.bias` keeps its last value).
+    fn evaluate_by(&mut self, t: f64, x: &[f64], route: Route) -> Result<(), RhsError> {
         if let Some(k) = first_non_finite(x) {
             return Err(RhsError::NonFinite(format!(
                 "state {} = {}",
@@ -418,6 +486,7 @@ impl<D: Dynamics> DriveSystem<D> {
             )));
         }
         let x = self.layout.parts(x);
+        let direct = route == Route::Direct;
         if !direct {
             self.mechanism(t, x.q, x.qd)?;
         }
@@ -425,10 +494,10 @@ impl<D: Dynamics> DriveSystem<D> {
         self.motor_torques(x.currents, x.qd);
         self.gear_torques(x.q, x.qd, x.backlash);
         self.friction_and_spring_torques(x.q, x.qd);
-        if direct {
-            self.direct_accelerations(t, x.q, x.qd)
-        } else {
-            self.accelerations(t, x.qd)
+        match route {
+            Route::Direct => self.direct_accelerations(t, x.q, x.qd),
+            Route::Solve => self.accelerations(t, x.qd, false),
+            Route::Stuck => self.accelerations(t, x.qd, true),
         }
     }
 
@@ -569,11 +638,10 @@ impl<D: Dynamics> DriveSystem<D> {
     }
 
     /// `Ξ` summed and `q̈ = J⁻¹ (Ξ + f)` (2.121) by an `L D Lᵀ` solve (`J` is symmetric
-    /// positive definite); with stuck joints, their `T_outros` and `T_as` first
+    /// positive definite); with stuck joints (`any_stuck`), their `T_outros` and `T_as` first
     /// ([`StuckSolver::accelerations`], (2.99)-(2.106)).
-    fn accelerations(&mut self, t: f64, qd: &[f64]) -> Result<(), RhsError> {
+    fn accelerations(&mut self, t: f64, qd: &[f64], any_stuck: bool) -> Result<(), RhsError> {
         let n = self.layout.dof();
-        let any_stuck = self.any_stuck();
         let out = &mut self.out;
         // F + T_as(slipping): the right-hand side of (2.106) with the stuck joints' T_as left out
         let rhs = &mut self.scratch_vector;
@@ -722,8 +790,7 @@ impl<D: Dynamics> DriveSystem<D> {
     }
 
     fn derivative_untimed(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
-        let direct = self.direct && !self.any_stuck();
-        self.evaluate_by(t, x, direct)?;
+        self.evaluate_by(t, x, self.route(self.direct))?;
         let layout = self.layout;
         let acceleration = &self.out.acceleration;
         with_constant_size!(layout.dof(), |n: usize| {

@@ -32,7 +32,7 @@ pub mod step_checks;
 pub mod stuck_solve;
 pub mod zoh;
 
-pub use drive_system::{DriveSetupError, DriveSystem, Modes};
+pub use drive_system::{AccelerationRoute, DriveSetupError, DriveSystem, Modes};
 pub use gear::Contact;
 pub use motor::{Saturation, saturate_voltage};
 pub use outputs::DriveOutputs;

@@ -102,6 +102,7 @@ impl<D: Dynamics> FreeRun<D> {
             .put_loads_and_joint_control(&mut system)
             .map_err(|cause| FreeRunError::Setup { file, cause })?;
         let x = system.scenario_initial_state(&scenario.initial);
+        system.set_acceleration_route(scenario.integrator.accelerations);
         let policy = scenario.integrator.switching;
         Ok(FreeRun {
             system,

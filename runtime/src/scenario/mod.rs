@@ -15,6 +15,7 @@ mod table;
 use std::path::{Path, PathBuf};
 
 use crate::control::{JointTorqueControl, ScenarioController};
+use crate::drivetrain::AccelerationRoute;
 use crate::integrate::{Method, SwitchingPolicy};
 use crate::model::Model;
 use crate::profiles::{BaseMotionProfiles, EndLoadProfiles, JointTorqueProfiles};
@@ -36,6 +37,9 @@ pub struct IntegratorSettings {
     /// first one).
     pub step: f64,
     pub switching: SwitchingPolicy,
+    /// How the evaluations get `q̈`: the direct forward dynamics where the backend has it
+    /// (`auto`, the default), or always `J + f` and the solve (`mass-matrix`).
+    pub accelerations: AccelerationRoute,
 }
 
 impl IntegratorSettings {

@@ -257,6 +257,7 @@ impl Resolver {
             method,
             step,
             switching: raw.switching,
+            accelerations: raw.accelerations,
         })
     }
 

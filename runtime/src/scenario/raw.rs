@@ -7,6 +7,7 @@ use indexmap::IndexMap;
 use serde::Deserialize;
 use serde::de::{self, MapAccess, Visitor};
 
+use crate::drivetrain::AccelerationRoute;
 use crate::input::{Number, Whole};
 use crate::integrate::{Method, SwitchingPolicy};
 use crate::names::Backend;
@@ -195,6 +196,8 @@ pub(super) struct RawIntegrator {
     pub absolute_tolerance: Option<Number>,
     #[serde(default)]
     pub switching: SwitchingPolicy,
+    #[serde(default)]
+    pub accelerations: AccelerationRoute,
 }
 
 /// `[integrator] method` when not given: RK4.

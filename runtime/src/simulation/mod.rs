@@ -202,6 +202,7 @@ impl<D: Dynamics> Simulation<D> {
         let motors = system.drivetrain().motors.len();
         let mut x = system.scenario_initial_state(&scenario.initial);
         let settings = &scenario.integrator;
+        system.set_acceleration_route(settings.accelerations);
         let step = settings.step;
         let period = scenario.control.period;
         // dopri5: the step bounded by the control period (docs/integrators.md)
