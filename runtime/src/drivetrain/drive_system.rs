@@ -55,8 +55,8 @@ pub enum AccelerationRoute {
     /// it; else as [`AccelerationRoute::MassMatrix`]. The default.
     #[default]
     Auto,
-    /// Always `J + f` and the `L D Lᵀ` solve of (2.121), the thesis's route: the same bits
-    /// whichever backend forms `J` the same way.
+    /// Always `J + f` and the `L D Lᵀ` solve of (2.121), the thesis's route: the run does not
+    /// depend on whether the backend has the forward dynamics.
     MassMatrix,
 }
 
