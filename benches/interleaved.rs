@@ -274,6 +274,34 @@ macro_rules! mass_matrix_and_bias_backends {
                 black_box((&j, &f));
             }
         }));
+        // the same four states through `Dynamics` (row-major buffers, as the Python package's
+        // batched evaluation calls it): the module's lanes with their gathering and scattering,
+        // or for a module without a four-state function four scalar calls in place
+        let rows: Vec<_> = (0..STATES / 4)
+            .map(|g| {
+                let x = |k: usize| &s[4 * g + k];
+                let q: Vec<f64> = (0..4).flat_map(|k| x(k).q).collect();
+                let qd: Vec<f64> = (0..4).flat_map(|k| x(k).qd).collect();
+                let base: [BaseMotion; 4] = std::array::from_fn(|k| x(k).base);
+                (q, qd, base)
+            })
+            .collect();
+        let (mut j4, mut f4) = (vec![0.0; 4 * N * N], vec![0.0; 4 * N]);
+        let mut through = Emitted(generated::$module::$model { params });
+        list.push(backend("generated_x4_dynamics", move |i| {
+            if i % 4 == 0 {
+                let (q, qd, base) = &rows[(i / 4) % rows.len()];
+                Dynamics::mass_matrix_and_bias_x4(
+                    &mut through,
+                    black_box(q),
+                    black_box(qd),
+                    black_box(base),
+                    &mut j4,
+                    &mut f4,
+                );
+                black_box((&j4, &f4));
+            }
+        }));
         list.push(generated_fixed_backend!($fixed, s2));
         let m = model($name);
         let ne = NewtonEuler::new(m.mechanism(&m.default_values()).unwrap());

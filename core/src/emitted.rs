@@ -30,6 +30,12 @@ pub trait EmittedModel<const N: usize> {
     /// `K` and `U` at `(q, q̇)` and the base motion.
     fn energies(&self, q: &[f64; N], qd: &[f64; N], base: &BaseMotion) -> Energies;
 
+    /// Whether the module has an emitted four-state function
+    /// ([`EmittedModel::mass_matrix_and_bias_x4`] overridden); without one [`Emitted`] makes the
+    /// four scalar calls into the caller's buffers directly, with no lanes to gather and
+    /// scatter.
+    const HAS_FOUR_STATE_FUNCTION: bool = false;
+
     /// [`EmittedModel::mass_matrix_and_bias`] of four states, lane `k` of every value state
     /// `k`'s. Modules with an emitted four-state function forward to it; the default (modules
     /// without one: the long chains, whose four-lane form spills and runs slower than four
@@ -133,11 +139,33 @@ fn array_mut<'a, const N: usize>(v: &'a mut [f64], what: &str) -> &'a mut [f64; 
         .unwrap_or_else(|_| wrong_length(what, entries, N))
 }
 
+/// `entries` (N·N of them, checked) as a row-major `N × N` array, written in place.
+fn matrix_mut<const N: usize>(entries: &mut [f64]) -> &mut [[f64; N]; N] {
+    assert_eq!(entries.len(), N * N);
+    // SAFETY: `[[f64; N]; N]` is N·N contiguous `f64`s with `f64`'s alignment, and the
+    // slice holds exactly N·N of them, borrowed mutably for the returned lifetime only
+    unsafe { &mut *entries.as_mut_ptr().cast::<[[f64; N]; N]>() }
+}
+
+/// Panics naming `what` unless `v` holds four states of `per_state` entries.
+fn check_four_states(v: &[f64], what: &str, per_state: usize) {
+    if v.len() != LANES * per_state {
+        wrong_four_states(what, v.len(), per_state);
+    }
+}
+
 /// The panic of [`array`] and [`array_mut`]: a caller's slice of the wrong length.
 #[cold]
 #[track_caller]
 fn wrong_length(what: &str, entries: usize, n: usize) -> ! {
     panic!("{what} has {entries} entries; the model has {n} coordinates")
+}
+
+/// The panic of the four-state buffers: `per_state` entries each, four states.
+#[cold]
+#[track_caller]
+fn wrong_four_states(what: &str, entries: usize, per_state: usize) -> ! {
+    panic!("{what} of four states has {entries} entries, not 4 × {per_state}")
 }
 
 impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
@@ -163,11 +191,7 @@ impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
         }
         // written in place (the emitted functions assign every entry): J is symmetric, so its
         // row-major entries are also the column-major ones nalgebra stores
-        let entries = mass_matrix.as_mut_slice();
-        assert_eq!(entries.len(), N * N);
-        // SAFETY: `[[f64; N]; N]` is N·N contiguous `f64`s with `f64`'s alignment, and the
-        // slice holds exactly N·N of them, borrowed mutably for the call only
-        let j = unsafe { &mut *entries.as_mut_ptr().cast::<[[f64; N]; N]>() };
+        let j = matrix_mut(mass_matrix.as_mut_slice());
         let f = array_mut(bias.as_mut_slice(), "f");
         self.0
             .mass_matrix_and_bias(array(q, "q"), array(qd, "q̇"), base, j, f);
@@ -177,6 +201,10 @@ impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
         self.0.energies(array(q, "q"), array(qd, "q̇"), base)
     }
 
+    /// Through the module's four-state function where it has one; else four scalar calls, each
+    /// writing its state's rows in place (the bits of [`EmittedModel::mass_matrix_and_bias_x4`]'s
+    /// default, which makes the same calls, without its lanes). Panics on lengths other than
+    /// four states' (`q`, `qd`: 4 N, `mass_matrix`: 4 N², `bias`: 4 N).
     fn mass_matrix_and_bias_x4(
         &mut self,
         q: &[f64],
@@ -185,6 +213,26 @@ impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
         mass_matrix: &mut [f64],
         bias: &mut [f64],
     ) {
+        if !M::HAS_FOUR_STATE_FUNCTION {
+            check_four_states(q, "q", N);
+            check_four_states(qd, "q̇", N);
+            check_four_states(mass_matrix, "J", N * N);
+            check_four_states(bias, "f", N);
+            let states = q.chunks_exact(N).zip(qd.chunks_exact(N)).zip(base);
+            let outputs = mass_matrix
+                .chunks_exact_mut(N * N)
+                .zip(bias.chunks_exact_mut(N));
+            for (((q, qd), base), (j, f)) in states.zip(outputs) {
+                self.0.mass_matrix_and_bias(
+                    array(q, "q"),
+                    array(qd, "q̇"),
+                    base,
+                    matrix_mut(j),
+                    array_mut(f, "f"),
+                );
+            }
+            return;
+        }
         let (mut j, mut f) = ([[F64x4::ZERO; N]; N], [F64x4::ZERO; N]);
         let (q, qd) = (F64x4::gather(q), F64x4::gather(qd));
         let base = BaseMotionX4::from_motions(base);
@@ -297,15 +345,76 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_four_state_default_is_four_scalar_calls() {
-        let mut model = Emitted(Toy);
+    /// [`Toy`] with a four-state function of its own: the same equations on lanes.
+    struct ToyWithLanes;
+
+    impl EmittedModel<2> for ToyWithLanes {
+        fn mass_matrix_and_bias(
+            &self,
+            q: &[f64; 2],
+            qd: &[f64; 2],
+            base: &BaseMotion,
+            mass_matrix: &mut [[f64; 2]; 2],
+            bias: &mut [f64; 2],
+        ) {
+            Toy.mass_matrix_and_bias(q, qd, base, mass_matrix, bias);
+        }
+        fn energies(&self, q: &[f64; 2], qd: &[f64; 2], base: &BaseMotion) -> Energies {
+            Toy.energies(q, qd, base)
+        }
+        const HAS_FOUR_STATE_FUNCTION: bool = true;
+        fn mass_matrix_and_bias_x4(
+            &self,
+            q: &[F64x4; 2],
+            qd: &[F64x4; 2],
+            base: &BaseMotionX4,
+            mass_matrix: &mut [[F64x4; 2]; 2],
+            bias: &mut [F64x4; 2],
+        ) {
+            *mass_matrix = [[q[0], qd[0]], [qd[0], q[1]]];
+            *bias = [base.angles[0] + qd[0], base.angles[1] + qd[1]];
+        }
+    }
+
+    /// Four states of two coordinates and their base motions.
+    fn four_states_of_two() -> (Vec<f64>, Vec<f64>, [BaseMotion; 4]) {
         let q: Vec<f64> = (0..8).map(|k| k as f64 + 1.0).collect();
         let qd: Vec<f64> = (0..8).map(|k| 0.25 * k as f64 - 1.0).collect();
         let base: [BaseMotion; 4] = std::array::from_fn(|k| BaseMotion {
             angles: [k as f64, -(k as f64), 0.5],
             ..BaseMotion::FIXED
         });
+        (q, qd, base)
+    }
+
+    #[test]
+    fn four_states_by_lanes_or_by_scalar_calls_are_the_same() {
+        let (q, qd, base) = four_states_of_two();
+        let (mut j, mut f) = (vec![0.0; 16], vec![0.0; 8]);
+        Emitted(Toy).mass_matrix_and_bias_x4(&q, &qd, &base, &mut j, &mut f);
+        let (mut j_lanes, mut f_lanes) = (vec![0.0; 16], vec![0.0; 8]);
+        Emitted(ToyWithLanes).mass_matrix_and_bias_x4(&q, &qd, &base, &mut j_lanes, &mut f_lanes);
+        assert_eq!((j, f), (j_lanes, f_lanes));
+    }
+
+    #[test]
+    #[should_panic(expected = "J of four states has 15 entries, not 4 × 4")]
+    fn four_states_in_a_buffer_of_the_wrong_length_are_refused() {
+        let (q, qd, base) = four_states_of_two();
+        Emitted(Toy).mass_matrix_and_bias_x4(&q, &qd, &base, &mut [0.0; 15], &mut [0.0; 8]);
+    }
+
+    #[test]
+    #[should_panic(expected = "q of four states has 7 entries, not 4 × 2")]
+    fn four_states_of_the_wrong_length_are_refused() {
+        let (q, qd, base) = four_states_of_two();
+        Emitted(Toy).mass_matrix_and_bias_x4(&q[..7], &qd, &base, &mut [0.0; 16], &mut [0.0; 8]);
+    }
+
+    #[test]
+    fn the_four_state_default_is_four_scalar_calls() {
+        let mut model = Emitted(Toy);
+        let (q, qd, base) = four_states_of_two();
         let (mut j4, mut f4) = (vec![0.0; 16], vec![0.0; 8]);
         model.mass_matrix_and_bias_x4(&q, &qd, &base, &mut j4, &mut f4);
         let (mut j, mut f) = (DMatrix::zeros(2, 2), DVector::zeros(2));

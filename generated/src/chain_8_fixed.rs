@@ -5890,6 +5890,7 @@ impl EmittedModel<DOF> for Chain8Fixed {
     fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
         energies(q, qd, base)
     }
+    const HAS_FOUR_STATE_FUNCTION: bool = true;
     fn mass_matrix_and_bias_x4(
         &self,
         q: &[F64x4; DOF],

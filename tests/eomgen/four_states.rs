@@ -72,6 +72,21 @@ fn four_states_per_call_equal_four_scalar_calls_bit_for_bit_in_every_module() {
     }
 }
 
+/// The flag by which `Emitted` picks the lanes or four scalar calls in place: set exactly in
+/// the modules that have the emitted four-state function (the gimbal's, chain_8's), not in the
+/// long chains (none above the emitter's operation limit). Checked when the tests compile.
+#[test]
+fn the_four_state_flag_is_set_where_the_function_is_emitted() {
+    use eomgen::runtime::EmittedModel;
+    use eomgen_generated::{chain_8, chain_16, chain_24_fixed};
+    const {
+        assert!(<gimbal::Gimbal as EmittedModel<4>>::HAS_FOUR_STATE_FUNCTION);
+        assert!(<chain_8::Chain8 as EmittedModel<8>>::HAS_FOUR_STATE_FUNCTION);
+        assert!(!<chain_16::Chain16 as EmittedModel<16>>::HAS_FOUR_STATE_FUNCTION);
+        assert!(!<chain_24_fixed::Chain24Fixed as EmittedModel<24>>::HAS_FOUR_STATE_FUNCTION);
+    }
+}
+
 /// The gimbal's lanes of each named variant against the scalar function of that variant.
 #[test]
 fn gimbal_variants_keep_their_rounding_in_every_lane() {

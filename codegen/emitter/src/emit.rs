@@ -856,6 +856,8 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         (
             mass_matrix_and_bias_variants(true),
             quote! {
+                const HAS_FOUR_STATE_FUNCTION: bool = true;
+
                 fn mass_matrix_and_bias_x4(&self, q: &[F64x4; DOF], qd: &[F64x4; DOF], base: &BaseMotionX4, mass_matrix: &mut [[F64x4; DOF]; DOF], bias: &mut [F64x4; DOF]) {
                     mass_matrix_and_bias_x4(#p_pass q, qd, base, mass_matrix, bias)
                 }
@@ -1400,6 +1402,13 @@ mod tests {
             assert!(m.source.contains(variant), "{variant}: {}", m.source);
         }
         assert!(!m.source.contains("tan"), "{}", m.source);
+        // its impl says it has the four-state function (`Emitted` then takes the lanes)
+        assert!(
+            m.source
+                .contains("const HAS_FOUR_STATE_FUNCTION: bool = true;"),
+            "{}",
+            m.source
+        );
         // The IR of mass_matrix_and_bias holds 17 arithmetic ops (3-8, 10, 11, 13-17, 19, 21-23);
         // the tan (17) is dead and the second cos (21) merges with the first: 15 remain, the
         // sin/cos pair of ops 3-4 fused into one sin_cos counted 2.
