@@ -244,6 +244,25 @@ macro_rules! mass_matrix_and_bias_backends {
         for (name, call) in variants {
             list.push(generated_backend!(name, call, params, s.clone()));
         }
+        // where the public function runs an AVX-512 variant, the AVX2 one beside it
+        if eomgen_runtime::fused::avx512_enabled() {
+            type Params = generated::$module::Params;
+            let avx2 = |p: &Params,
+                        q: &[f64; N],
+                        qd: &[f64; N],
+                        b: &BaseMotion,
+                        j: &mut [[f64; N]; N],
+                        f: &mut [f64; N]| {
+                // SAFETY: `avx512_enabled` implies a CPU with FMA and AVX2
+                unsafe { generated::$module::mass_matrix_and_bias_fma(p, q, qd, b, j, f) }
+            };
+            list.push(generated_backend!(
+                "generated_avx2",
+                avx2,
+                params,
+                s.clone()
+            ));
+        }
         // four states per call (`EmittedModel::mass_matrix_and_bias_x4`: the emitted function,
         // or for the long chains, which have none, four scalar calls), timed per state: every
         // fourth call evaluates the group of four states it starts

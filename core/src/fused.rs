@@ -10,9 +10,15 @@
 //!   compiled with `#[target_feature(enable = "avx2,fma")]`, where it is one `vfmadd` instruction.
 //! - **Sines and cosines** ([`MulAdd::sin_cos_x4`]): the same bits in both variants (plain
 //!   operations only); the fused variant's in AVX2 instructions.
+//! - **AVX-512** ([`avx512_enabled`]): the emitted functions whose bodies run out of the sixteen
+//!   vector registers of AVX2 (`docs/ir.md` says which) have a third variant, `_avx512`: the
+//!   fused variant's operations compiled for AVX-512F and VL as well, so that the compiler has 32
+//!   registers. The same operations, so the same bits as the fused variant (tested); it runs
+//!   where the CPU has AVX-512F and VL, unless `EOMGEN_NO_AVX512` is set.
 //! - **Choice**: fused when the CPU reports FMA and AVX2, unless the environment variable
 //!   `EOMGEN_PORTABLE` is set (to anything) when the process first asks: then portable
-//!   everywhere, for runs that must give the same bits on every machine. Decided once per process.
+//!   everywhere, for runs that must give the same bits on every machine. Decided once per process
+//!   ([`variant`]).
 
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -94,9 +100,43 @@ impl MulAdd for Fused {
 /// The environment variable that forces the portable variant.
 pub const PORTABLE_VARIABLE: &str = "EOMGEN_PORTABLE";
 
+/// The environment variable that keeps the AVX2 variant where the AVX-512 one could run.
+pub const NO_AVX512_VARIABLE: &str = "EOMGEN_NO_AVX512";
+
+/// Which compiled variant of the emitted functions runs in this process ([`variant`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variant {
+    /// Two roundings per multiply-add: the IR's bits on every machine ([`Unfused`]).
+    Portable,
+    /// One rounding per multiply-add, compiled for FMA and AVX2 ([`Fused`]).
+    Fused,
+    /// [`Variant::Fused`]'s operations compiled for AVX-512F and VL too (32 vector registers),
+    /// where a function has that variant; the same bits.
+    FusedAvx512,
+}
+
+impl Variant {
+    /// The choice for a CPU with (or without) FMA and AVX2, and AVX-512F and VL, and the two
+    /// environment variables set (or not).
+    pub fn for_machine(fma: bool, avx512: bool, portable: bool, no_avx512: bool) -> Variant {
+        match (fma && !portable, avx512 && !no_avx512) {
+            (false, _) => Variant::Portable,
+            (true, false) => Variant::Fused,
+            (true, true) => Variant::FusedAvx512,
+        }
+    }
+
+    /// "portable", "fused (FMA, AVX2)" or "fused (FMA, AVX-512)", for summaries and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Portable => "portable",
+            Variant::Fused => "fused (FMA, AVX2)",
+            Variant::FusedAvx512 => "fused (FMA, AVX-512)",
+        }
+    }
+}
+
 const UNDECIDED: u8 = 0;
-const PORTABLE: u8 = 1;
-const FUSED: u8 = 2;
 
 static CHOICE: AtomicU8 = AtomicU8::new(UNDECIDED);
 
@@ -112,31 +152,68 @@ pub fn cpu_has_fma() -> bool {
     }
 }
 
-/// Whether the fused variants run in this process: the CPU has FMA and AVX2 and
-/// [`PORTABLE_VARIABLE`] is not set. One atomic load after the first call.
+/// Whether the CPU has FMA, AVX2, AVX-512F and AVX-512VL (x86-64 only; `false` elsewhere): what
+/// the `_avx512` variants are compiled for.
+pub fn cpu_has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        cpu_has_fma()
+            && std::is_x86_feature_detected!("avx512f")
+            && std::is_x86_feature_detected!("avx512vl")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The variant the emitted functions run in this process: [`Variant::for_machine`] of this CPU
+/// and environment, decided at the first call. One atomic load after it.
 #[inline]
-pub fn fma_enabled() -> bool {
+pub fn variant() -> Variant {
     match CHOICE.load(Ordering::Relaxed) {
-        FUSED => true,
-        PORTABLE => false,
+        1 => Variant::Portable,
+        2 => Variant::Fused,
+        3 => Variant::FusedAvx512,
         _ => decide(),
     }
 }
 
 #[cold]
-fn decide() -> bool {
-    let fused = cpu_has_fma() && std::env::var_os(PORTABLE_VARIABLE).is_none();
-    CHOICE.store(if fused { FUSED } else { PORTABLE }, Ordering::Relaxed);
-    fused
+fn decide() -> Variant {
+    let set = |name: &str| std::env::var_os(name).is_some();
+    let chosen = Variant::for_machine(
+        cpu_has_fma(),
+        cpu_has_avx512(),
+        set(PORTABLE_VARIABLE),
+        set(NO_AVX512_VARIABLE),
+    );
+    let code = match chosen {
+        Variant::Portable => 1,
+        Variant::Fused => 2,
+        Variant::FusedAvx512 => 3,
+    };
+    CHOICE.store(code, Ordering::Relaxed);
+    chosen
 }
 
-/// "fused (FMA)" or "portable": what [`fma_enabled`] chose, for summaries and bench reports.
+/// Whether the fused variants run in this process: the CPU has FMA and AVX2 and
+/// [`PORTABLE_VARIABLE`] is not set.
+#[inline]
+pub fn fma_enabled() -> bool {
+    variant() != Variant::Portable
+}
+
+/// Whether the `_avx512` variants run where a function has one: [`fma_enabled`], the CPU has
+/// AVX-512F and VL, and [`NO_AVX512_VARIABLE`] is not set.
+#[inline]
+pub fn avx512_enabled() -> bool {
+    variant() == Variant::FusedAvx512
+}
+
+/// What [`variant`] chose ([`Variant::name`]), for summaries and bench reports.
 pub fn variant_name() -> &'static str {
-    if fma_enabled() {
-        "fused (FMA, AVX2)"
-    } else {
-        "portable"
-    }
+    variant().name()
 }
 
 #[cfg(test)]
@@ -177,10 +254,39 @@ mod tests {
 
     #[test]
     fn the_choice_follows_the_cpu() {
-        if std::env::var_os(PORTABLE_VARIABLE).is_none() {
-            assert_eq!(fma_enabled(), cpu_has_fma());
-        } else {
+        let set = |name: &str| std::env::var_os(name).is_some();
+        if set(PORTABLE_VARIABLE) {
             assert!(!fma_enabled());
+        } else {
+            assert_eq!(fma_enabled(), cpu_has_fma());
         }
+        assert_eq!(
+            avx512_enabled(),
+            fma_enabled() && cpu_has_avx512() && !set(NO_AVX512_VARIABLE)
+        );
+        assert!(!cpu_has_avx512() || cpu_has_fma());
+    }
+
+    /// Every combination of the CPU's features and the two variables.
+    #[test]
+    fn the_variables_override_the_cpu() {
+        use Variant::*;
+        for (fma, avx512, portable, no_avx512, want) in [
+            (false, false, false, false, Portable),
+            (true, false, false, false, Fused),
+            (true, true, false, false, FusedAvx512),
+            (true, true, true, false, Portable),
+            (true, true, false, true, Fused),
+            (true, true, true, true, Portable),
+            (true, false, false, true, Fused),
+            (false, false, true, true, Portable),
+        ] {
+            assert_eq!(
+                Variant::for_machine(fma, avx512, portable, no_avx512),
+                want,
+                "fma {fma}, avx512 {avx512}, portable {portable}, no_avx512 {no_avx512}"
+            );
+        }
+        assert_eq!(FusedAvx512.name(), "fused (FMA, AVX-512)");
     }
 }

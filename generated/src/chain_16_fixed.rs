@@ -10,7 +10,7 @@
 //! - `energies`: 2027 (CasADi: 2029), of which 1274 in 637 multiply-adds
 //! - `forward_dynamics`: 6413 (CasADi: 6415), of which 3948 in 1974 multiply-adds
 //!
-//! No four-state function: above 5000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes.
+//! No four-state function: above 5000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: it ran slower than the AVX2 one there.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::Fused;
@@ -6670,7 +6670,7 @@ fn energies_with<A: MulAdd>(
         potential: w2294,
     }
 }
-/// The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md). Runs [`forward_dynamics_fma`] where the CPU has FMA and AVX2, else [`forward_dynamics_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md). Runs [`forward_dynamics_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`forward_dynamics_fma`] where it has FMA and AVX2, else [`forward_dynamics_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]
 pub fn forward_dynamics(
     q: &[f64; DOF],
@@ -6680,8 +6680,14 @@ pub fn forward_dynamics(
     qdd: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_core::fused::fma_enabled() {
-        return unsafe { forward_dynamics_fma(q, qd, base, xi, qdd) };
+    match eomgen_core::fused::variant() {
+        eomgen_core::fused::Variant::FusedAvx512 => {
+            return unsafe { forward_dynamics_avx512(q, qd, base, xi, qdd) };
+        }
+        eomgen_core::fused::Variant::Fused => {
+            return unsafe { forward_dynamics_fma(q, qd, base, xi, qdd) };
+        }
+        eomgen_core::fused::Variant::Portable => {}
     }
     forward_dynamics_portable(q, qd, base, xi, qdd)
 }
@@ -6702,6 +6708,21 @@ pub fn forward_dynamics_portable(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn forward_dynamics_fma(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+///
+/// # Safety
+/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+pub unsafe fn forward_dynamics_avx512(
     q: &[f64; DOF],
     qd: &[f64; DOF],
     base: &BaseMotion,

@@ -27,7 +27,7 @@ pub const COORDINATES: [&str; DOF] = ["q1", "q2", "q3", "q4"];
 pub const PARAMETER_COUNT: usize = 0;
 /// The runtime parameters, in IR order (empty in fixed mode).
 pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [];
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]
 pub fn mass_matrix_and_bias(
     q: &[f64; DOF],
@@ -37,8 +37,14 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_core::fused::fma_enabled() {
-        return unsafe { mass_matrix_and_bias_fma(q, qd, base, mass_matrix, bias) };
+    match eomgen_core::fused::variant() {
+        eomgen_core::fused::Variant::FusedAvx512 => {
+            return unsafe { mass_matrix_and_bias_avx512(q, qd, base, mass_matrix, bias) };
+        }
+        eomgen_core::fused::Variant::Fused => {
+            return unsafe { mass_matrix_and_bias_fma(q, qd, base, mass_matrix, bias) };
+        }
+        eomgen_core::fused::Variant::Portable => {}
     }
     mass_matrix_and_bias_portable(q, qd, base, mass_matrix, bias)
 }
@@ -59,6 +65,21 @@ pub fn mass_matrix_and_bias_portable(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    mass_matrix: &mut [[f64; DOF]; DOF],
+    bias: &mut [f64; DOF],
+) {
+    mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+///
+/// # Safety
+/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+pub unsafe fn mass_matrix_and_bias_avx512(
     q: &[f64; DOF],
     qd: &[f64; DOF],
     base: &BaseMotion,
@@ -790,7 +811,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w1068, w1090, w1091, w1092];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -800,8 +821,16 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_core::fused::fma_enabled() {
-        return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
+    match eomgen_core::fused::variant() {
+        eomgen_core::fused::Variant::FusedAvx512 => {
+            return unsafe {
+                mass_matrix_and_bias_x4_avx512(q, qd, base, mass_matrix, bias)
+            };
+        }
+        eomgen_core::fused::Variant::Fused => {
+            return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
+        }
+        eomgen_core::fused::Variant::Portable => {}
     }
     mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
 }
@@ -822,6 +851,21 @@ pub fn mass_matrix_and_bias_x4_portable(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+///
+/// # Safety
+/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+pub unsafe fn mass_matrix_and_bias_x4_avx512(
     q: &[F64x4; DOF],
     qd: &[F64x4; DOF],
     base: &BaseMotionX4,

@@ -324,7 +324,7 @@ impl Params {
         ]
     }
 }
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]
 pub fn mass_matrix_and_bias(
     p: &Params,
@@ -335,8 +335,16 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_core::fused::fma_enabled() {
-        return unsafe { mass_matrix_and_bias_fma(p, q, qd, base, mass_matrix, bias) };
+    match eomgen_core::fused::variant() {
+        eomgen_core::fused::Variant::FusedAvx512 => {
+            return unsafe {
+                mass_matrix_and_bias_avx512(p, q, qd, base, mass_matrix, bias)
+            };
+        }
+        eomgen_core::fused::Variant::Fused => {
+            return unsafe { mass_matrix_and_bias_fma(p, q, qd, base, mass_matrix, bias) };
+        }
+        eomgen_core::fused::Variant::Portable => {}
     }
     mass_matrix_and_bias_portable(p, q, qd, base, mass_matrix, bias)
 }
@@ -358,6 +366,22 @@ pub fn mass_matrix_and_bias_portable(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_fma(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    mass_matrix: &mut [[f64; DOF]; DOF],
+    bias: &mut [f64; DOF],
+) {
+    mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+///
+/// # Safety
+/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+pub unsafe fn mass_matrix_and_bias_avx512(
     p: &Params,
     q: &[f64; DOF],
     qd: &[f64; DOF],
@@ -849,7 +873,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     ];
     *bias = [w540, w624, w638, w652];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -860,8 +884,18 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_core::fused::fma_enabled() {
-        return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
+    match eomgen_core::fused::variant() {
+        eomgen_core::fused::Variant::FusedAvx512 => {
+            return unsafe {
+                mass_matrix_and_bias_x4_avx512(p, q, qd, base, mass_matrix, bias)
+            };
+        }
+        eomgen_core::fused::Variant::Fused => {
+            return unsafe {
+                mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias)
+            };
+        }
+        eomgen_core::fused::Variant::Portable => {}
     }
     mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
 }
@@ -883,6 +917,22 @@ pub fn mass_matrix_and_bias_x4_portable(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn mass_matrix_and_bias_x4_fma(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+///
+/// # Safety
+/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+pub unsafe fn mass_matrix_and_bias_x4_avx512(
     p: &Params,
     q: &[F64x4; DOF],
     qd: &[F64x4; DOF],
@@ -4033,7 +4083,7 @@ fn derivatives_with<A: MulAdd>(
         ],
     ];
 }
-/// The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md). Runs [`forward_dynamics_fma`] where the CPU has FMA and AVX2, else [`forward_dynamics_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md). Runs [`forward_dynamics_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`forward_dynamics_fma`] where it has FMA and AVX2, else [`forward_dynamics_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]
 pub fn forward_dynamics(
     p: &Params,
@@ -4044,8 +4094,14 @@ pub fn forward_dynamics(
     qdd: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_core::fused::fma_enabled() {
-        return unsafe { forward_dynamics_fma(p, q, qd, base, xi, qdd) };
+    match eomgen_core::fused::variant() {
+        eomgen_core::fused::Variant::FusedAvx512 => {
+            return unsafe { forward_dynamics_avx512(p, q, qd, base, xi, qdd) };
+        }
+        eomgen_core::fused::Variant::Fused => {
+            return unsafe { forward_dynamics_fma(p, q, qd, base, xi, qdd) };
+        }
+        eomgen_core::fused::Variant::Portable => {}
     }
     forward_dynamics_portable(p, q, qd, base, xi, qdd)
 }
@@ -4067,6 +4123,22 @@ pub fn forward_dynamics_portable(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn forward_dynamics_fma(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    xi: &[f64; DOF],
+    qdd: &mut [f64; DOF],
+) {
+    forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
+}
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+///
+/// # Safety
+/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+pub unsafe fn forward_dynamics_avx512(
     p: &Params,
     q: &[f64; DOF],
     qd: &[f64; DOF],

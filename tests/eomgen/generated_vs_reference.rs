@@ -7,18 +7,20 @@
 //! with glibc's `sin` and `cos` (`eomgen_runtime::trig` is within an ulp of them): 1e-13
 //! relative to each output's largest entry. The fused variant (`*_fma`, where the CPU has FMA) rounds
 //! each multiply-add once: it must lie within the emitter's rounding-error bound of each entry
-//! (`eomgen_codegen::rounding`), and the public functions must run the variant
-//! `eomgen_runtime::fused::fma_enabled` chose, bit for bit.
+//! (`eomgen_codegen::rounding`); the AVX-512 variant (`*_avx512`, where the CPU has AVX-512F and
+//! VL) runs the fused variant's operations and must give its bits; and the public functions
+//! must run the variant `eomgen_runtime::fused::variant` chose, bit for bit. Every other module's
+//! public `J + f` is held to the plan of the chosen variant, bit for bit, at random states.
 
 use std::path::{Path, PathBuf};
 
-use eomgen::runtime::fused::{cpu_has_fma, fma_enabled};
+use eomgen::runtime::fused::{cpu_has_avx512, cpu_has_fma, fma_enabled};
 use eomgen::runtime::{BaseMotion, Dynamics, Emitted, Model};
 use eomgen_codegen::interp::check_references;
 use eomgen_codegen::plan::Plan;
 use eomgen_codegen::rounding::{output_bounds, within_bound};
 use eomgen_codegen::{IrDynamics, IrFile};
-use eomgen_generated::{gimbal, gimbal_fixed};
+use eomgen_generated::{MODELS, gimbal, gimbal_fixed};
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -249,8 +251,8 @@ fn assert_same_bits(what: &str, got: &[f64], want: &[f64]) {
 /// The compiled variants of one module at one state: portable = the interpreter bit for bit;
 /// fused = the plan's fused evaluation bit for bit and within the rounding bound of the
 /// interpreter; the public functions = the variant `fma_enabled` chose.
-fn check_variants(what: &str, ir: &IrFile, params: &[f64], state: &State, variants: [Outputs; 3]) {
-    let [public, portable, fma] = variants;
+fn check_variants(what: &str, ir: &IrFile, params: &[f64], state: &State, variants: [Outputs; 4]) {
+    let [public, portable, fma, avx512] = variants;
     let (q, qd, base) = (&state.0, &state.1, &BaseMotion::from_array(&state.2));
     let reference = interpreted(ir, params, q, qd, base);
     assert_same_bits(
@@ -273,6 +275,9 @@ fn check_variants(what: &str, ir: &IrFile, params: &[f64], state: &State, varian
             );
         }
     }
+    if cpu_has_avx512() {
+        assert_same_bits(&format!("{what}: avx512 vs fma"), &avx512, &fma);
+    }
     let chosen = if fma_enabled() { &fma } else { &portable };
     assert_same_bits(
         &format!("{what}: public vs chosen variant"),
@@ -289,16 +294,22 @@ fn random_arrays(rng: &mut ChaCha8Rng) -> State {
     (q, qd, base.to_array())
 }
 
-/// Runs `eval(variant)` for the public (0), portable (1) and fma (2) variants; the fma variant
-/// only where the CPU has FMA (else the portable values stand in, unused).
-fn three(mut eval: impl FnMut(usize) -> Outputs) -> [Outputs; 3] {
+/// Runs `eval(variant)` for the public (0), portable (1), fma (2) and avx512 (3) variants; the
+/// fma variant only where the CPU has FMA and AVX2, the avx512 one only where it has AVX-512F
+/// and VL too (else the portable or fma values stand in, unused).
+fn four(mut eval: impl FnMut(usize) -> Outputs) -> [Outputs; 4] {
     let portable = eval(1);
     let fma = if cpu_has_fma() {
         eval(2)
     } else {
         portable.clone()
     };
-    [eval(0), portable, fma]
+    let avx512 = if cpu_has_avx512() {
+        eval(3)
+    } else {
+        fma.clone()
+    };
+    [eval(0), portable, fma, avx512]
 }
 
 #[test]
@@ -316,7 +327,7 @@ fn compiled_variants_match_interpreter_and_plan_at_random_states_and_parameters(
         let p = gimbal::Params::from_values(params.as_slice().try_into().unwrap());
         let state = random_arrays(&mut rng);
         let (q, qd, base) = (&state.0, &state.1, &BaseMotion::from_array(&state.2));
-        let variants = three(|variant| {
+        let variants = four(|variant| {
             let (mut j, mut f) = ([[0.0; 4]; 4], [0.0; 4]);
             let e = match variant {
                 0 => {
@@ -327,9 +338,15 @@ fn compiled_variants_match_interpreter_and_plan_at_random_states_and_parameters(
                     gimbal::mass_matrix_and_bias_portable(&p, q, qd, base, &mut j, &mut f);
                     gimbal::energies_portable(&p, q, qd, base)
                 }
-                // SAFETY: `three` asks for the fma variant only where the CPU has FMA and AVX2.
-                _ => unsafe {
+                // SAFETY: `four` asks for the fma variant only where the CPU has FMA and AVX2.
+                2 => unsafe {
                     gimbal::mass_matrix_and_bias_fma(&p, q, qd, base, &mut j, &mut f);
+                    gimbal::energies_fma(&p, q, qd, base)
+                },
+                // SAFETY: and for the avx512 one only where it has AVX-512F and VL too (the
+                // energies have no such variant).
+                _ => unsafe {
+                    gimbal::mass_matrix_and_bias_avx512(&p, q, qd, base, &mut j, &mut f);
                     gimbal::energies_fma(&p, q, qd, base)
                 },
             };
@@ -347,7 +364,7 @@ fn compiled_variants_match_interpreter_and_plan_at_random_states_and_parameters(
     for case in 0..200 {
         let state = random_arrays(&mut rng);
         let (q, qd, base) = (&state.0, &state.1, &BaseMotion::from_array(&state.2));
-        let variants = three(|variant| {
+        let variants = four(|variant| {
             let (mut j, mut f) = ([[0.0; 4]; 4], [0.0; 4]);
             let e = match variant {
                 0 => {
@@ -359,8 +376,13 @@ fn compiled_variants_match_interpreter_and_plan_at_random_states_and_parameters(
                     gimbal_fixed::energies_portable(q, qd, base)
                 }
                 // SAFETY: as above.
-                _ => unsafe {
+                2 => unsafe {
                     gimbal_fixed::mass_matrix_and_bias_fma(q, qd, base, &mut j, &mut f);
+                    gimbal_fixed::energies_fma(q, qd, base)
+                },
+                // SAFETY: as above.
+                _ => unsafe {
+                    gimbal_fixed::mass_matrix_and_bias_avx512(q, qd, base, &mut j, &mut f);
                     gimbal_fixed::energies_fma(q, qd, base)
                 },
             };
@@ -497,4 +519,38 @@ fn registry_finds_the_gimbal_by_model_hash() {
         &base,
     );
     assert!(Path::new(&root().join(parametric.model_file)).is_file());
+}
+
+/// Every module's public `J + f` (through `Dynamics`, at its defaults) is the emitter's plan of
+/// the variant the process chose, bit for bit: portable, fused, or (where the module has one and
+/// the CPU has AVX-512) the AVX-512 variant, which must give the fused bits.
+#[test]
+fn every_module_runs_the_plan_of_the_chosen_variant() {
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    for g in MODELS {
+        let ir = load_ir(g.module);
+        let f = ir.mass_matrix_and_bias();
+        let plan = Plan::new(f);
+        let params = g.parameter_defaults;
+        let mut dynamics = (g.construct)(params).expect("defaults");
+        let n = dynamics.dof();
+        let (mut j, mut bias) = (DMatrix::zeros(n, n), DVector::zeros(n));
+        let (mut work, mut outs) = (vec![0.0; f.ops.len()], vec![Vec::new(); 2]);
+        for case in 0..20 {
+            let pi = std::f64::consts::PI;
+            let q: Vec<f64> = (0..n).map(|_| rng.random_range(-pi..pi)).collect();
+            let qd: Vec<f64> = (0..n).map(|_| rng.random_range(-5.0..5.0)).collect();
+            let base: [f64; 15] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+            dynamics.mass_matrix_and_bias(&q, &qd, &base_from(&base), &mut j, &mut bias);
+            let inputs: [&[f64]; 4] = [&q, &qd, &base, params];
+            plan.eval(f, &inputs, fma_enabled(), &mut work, &mut outs);
+            let what = format!("{} case {case}", g.module);
+            // the plan's J is row-major; nalgebra iterates column by column, and the columns of
+            // the transpose are J's rows
+            let got: Vec<f64> = j.transpose().iter().chain(bias.iter()).copied().collect();
+            let want = outs.concat();
+            assert_eq!(got.len(), want.len(), "{what}: lengths");
+            assert_same_bits(&what, &got, &want);
+        }
+    }
 }

@@ -359,10 +359,13 @@ fn statement(names: &Names, s: &Stmt, lanes: bool) -> TokenStream {
 /// One emitted function in its variants: `name` dispatches at run time to `name_fma` (compiled
 /// for FMA and AVX2, one rounding per multiply-add) where the CPU has them
 /// (`eomgen_core::fused::fma_enabled`), else to `name_portable` (two roundings, the IR's bits
-/// on every machine); both call the one generic body `name_with::<A: MulAdd>`, inlined.
+/// on every machine); both call the one generic body `name_with::<A: MulAdd>`, inlined. With
+/// `avx512` also `name_avx512`, the fused body compiled for AVX-512F and VL as well (32 vector
+/// registers, the same operations and bits), run where `eomgen_core::fused::avx512_enabled`.
 fn variants(
     doc_text: &str,
     name: &str,
+    avx512: bool,
     params: &TokenStream,
     args: &TokenStream,
     ret: &TokenStream,
@@ -371,25 +374,66 @@ fn variants(
     let ident = Ident::new(name, Span::call_site());
     let portable = format_ident!("{name}_portable");
     let fma = format_ident!("{name}_fma");
+    let wide = format_ident!("{name}_avx512");
     let with = format_ident!("{name}_with");
-    let d = doc(&format!(
-        "{doc_text} Runs [`{name}_fma`] where the CPU has FMA and AVX2, else [`{name}_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter)."
-    ));
+    let d = if avx512 {
+        doc(&format!(
+            "{doc_text} Runs [`{name}_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`{name}_fma`] where it has FMA and AVX2, else [`{name}_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second)."
+        ))
+    } else {
+        doc(&format!(
+            "{doc_text} Runs [`{name}_fma`] where the CPU has FMA and AVX2, else [`{name}_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter)."
+        ))
+    };
     let portable_doc = doc(&format!(
         "[`{name}`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build."
     ));
     let fma_doc = doc(&format!(
         "[`{name}`] with each multiply-add rounded once, compiled for FMA and AVX2."
     ));
-    quote! {
-        #d
-        #[inline]
-        pub fn #ident(#params) #ret {
+    let dispatch = if avx512 {
+        quote! {
+            #[cfg(target_arch = "x86_64")]
+            match eomgen_core::fused::variant() {
+                // SAFETY: `variant` chooses `FusedAvx512` only when the CPU has AVX-512F, VL,
+                // FMA and AVX2, and `Fused` only when it has FMA and AVX2.
+                eomgen_core::fused::Variant::FusedAvx512 => return unsafe { #wide(#args) },
+                eomgen_core::fused::Variant::Fused => return unsafe { #fma(#args) },
+                eomgen_core::fused::Variant::Portable => {}
+            }
+        }
+    } else {
+        quote! {
             #[cfg(target_arch = "x86_64")]
             if eomgen_core::fused::fma_enabled() {
                 // SAFETY: `fma_enabled` is true only when the CPU has FMA and AVX2.
                 return unsafe { #fma(#args) };
             }
+        }
+    };
+    let wide_item = if avx512 {
+        let wide_doc = doc(&format!(
+            "[`{name}_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits."
+        ));
+        quote! {
+            #wide_doc
+            ///
+            /// # Safety
+            /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+            pub unsafe fn #wide(#params) #ret {
+                #with::<Fused>(#args)
+            }
+        }
+    } else {
+        TokenStream::new()
+    };
+    quote! {
+        #d
+        #[inline]
+        pub fn #ident(#params) #ret {
+            #dispatch
             #portable(#args)
         }
 
@@ -407,6 +451,8 @@ fn variants(
         pub unsafe fn #fma(#params) #ret {
             #with::<Fused>(#args)
         }
+
+        #wide_item
 
         #[inline(always)]
         fn #with<A: MulAdd>(#params) #ret #body
@@ -657,6 +703,17 @@ pub fn emit_module(ir: &IrFile) -> Result<EmittedModule, EmitError> {
 /// bits), and the emitted module is about a third shorter.
 pub const FOUR_STATE_OP_LIMIT: usize = 5000;
 
+/// Whether `mass_matrix_and_bias` (and its four-state function) get the `_avx512` variant: the
+/// same limit as [`FOUR_STATE_OP_LIMIT`]. Measured against the AVX2 variant (benches/README.md,
+/// "A third variant for AVX-512"): 0.92-0.95 of its time on the gimbal, chain_4, chain_8 and the
+/// UR5 (up to 2919 operations), 0.98-1.01 on pendulum_t3 and chain_16, and 1.05-1.11 on
+/// chain_24 (12 307), where the compiler packs `J`'s independent entries into 512-bit vectors
+/// with shuffles between them. `forward_dynamics`, one deep recursion, gets it on every module
+/// (0.90-0.93 on chain_16 and chain_24, 0.98-1.01 on the gimbal and pendulum_t3).
+fn avx512_variant(counts: &[OpCount]) -> bool {
+    four_state_function(counts)
+}
+
 /// Whether a module gets the emitted four-state function ([`FOUR_STATE_OP_LIMIT`]).
 fn four_state_function(counts: &[OpCount]) -> bool {
     counts
@@ -703,7 +760,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         format!("- `{}`: {} (CasADi: {}), of which {} in {} multiply-adds", c.function, c.emitted, c.casadi, 2 * c.fused_mul_add, c.fused_mul_add)
     }))
     .chain((!four_state_function(counts)).then(|| {
-        [String::new(), format!("No four-state function: above {FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes.")]
+        [String::new(), format!("No four-state function: above {FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: it ran slower than the AVX2 one there.")]
     }).into_iter().flatten())
     .map(|line| {
         let line = if line.is_empty() { line } else { format!(" {line}") };
@@ -844,6 +901,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         variants(
             doc_text,
             name,
+            avx512_variant(counts),
             &quote!(#p_arg q: &[#scalar; DOF], qd: &[#scalar; DOF], base: &#base, mass_matrix: &mut [[#scalar; DOF]; DOF], bias: &mut [#scalar; DOF],),
             &quote!(#p_names q, qd, base, mass_matrix, bias),
             &TokenStream::new(),
@@ -875,6 +933,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let energies_items = variants(
         "Kinetic and potential energy at `(q, q̇)` and the base motion.",
         "energies",
+        false,
         &quote!(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion),
         &quote!(#p_names q, qd, base),
         &quote!(-> Energies),
@@ -985,6 +1044,7 @@ fn load_items(cx: &Optional<'_>) -> (TokenStream, TokenStream) {
     let items = variants(
         "Generalized force `Q` (N m) of external forces and moments at the load points, G components, `load` = `F_x F_y F_z M_x M_y M_z` per point in the order of [`LOAD_POINTS`] (N, N m): `Q = Σ (∂p/∂q)ᵀ F + (∂ω/∂q̇)ᵀ M`, added to `Ξ`. Depends on `q` and the base angles only.",
         "load_generalized_force",
+        false,
         &quote!(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion, load: &[f64; 6 * LOAD_POINT_COUNT], generalized_force: &mut [f64; DOF],),
         &quote!(#p_names q, qd, base, load, generalized_force),
         &TokenStream::new(),
@@ -1044,6 +1104,7 @@ fn derivative_items(cx: &Optional<'_>) -> (TokenStream, TokenStream) {
     let items = variants(
         "The exact first derivatives of `f` and `J a` at `(q, q̇)`, the base motion and the vector `a` (CasADi's `jacobian` of the deriver's expressions, docs/ir.md): `df_dq` = `∂f/∂q`, `df_dqd` = `∂f/∂q̇`, `dja_dq` = `∂(J a)/∂q` (`[i][j]`: row `i` by coordinate `j`), `df_dbase` = `∂f/∂base` (by the 15 base inputs in the order of `BaseMotion::to_array`).",
         "derivatives",
+        false,
         &quote!(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion, a: &[f64; DOF], #dq: &mut [[f64; DOF]; DOF], #dqd: &mut [[f64; DOF]; DOF], #dja: &mut [[f64; DOF]; DOF], #db: &mut [[f64; 15]; DOF],),
         &quote!(#p_names q, qd, base, a, #dq, #dqd, #dja, #db),
         &TokenStream::new(),
@@ -1087,6 +1148,7 @@ fn forward_dynamics_items(cx: &Optional<'_>) -> (TokenStream, TokenStream) {
     let items = variants(
         "The accelerations `q̈` of `J q̈ = Ξ + f` at `(q, q̇)`, the base motion and the generalized force `xi` = `Ξ` (N m, N on a prismatic joint), by the articulated-body algorithm: `J` is never formed or factored (docs/ir.md).",
         "forward_dynamics",
+        true,
         &quote!(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion, xi: &[f64; DOF], qdd: &mut [f64; DOF],),
         &quote!(#p_names q, qd, base, xi, qdd),
         &TokenStream::new(),
