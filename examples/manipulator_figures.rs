@@ -69,7 +69,7 @@ fn run(path: &PathBuf, dir: &PathBuf) -> Result<(), String> {
     let (method, h, duration) = (run.method.clone(), run.step, run.duration);
     run.integrate(method, h, duration, &mut x, &mut stats, |t, x| {
         step += 1;
-        if step % decimation == 0 {
+        if step.is_multiple_of(decimation) {
             sample(t, x, &mut record);
         }
     })

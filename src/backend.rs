@@ -208,10 +208,10 @@ pub fn repo_root() -> PathBuf {
         fs::read_to_string(d.join("Cargo.toml"))
             .is_ok_and(|t| t.contains("[workspace]") && t.contains("name = \"eomgen\""))
     };
-    if let Ok(cwd) = std::env::current_dir() {
-        if let Some(d) = cwd.ancestors().find(|d| is_root(d)) {
-            return d.to_path_buf();
-        }
+    if let Ok(cwd) = std::env::current_dir()
+        && let Some(d) = cwd.ancestors().find(|d| is_root(d))
+    {
+        return d.to_path_buf();
     }
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }

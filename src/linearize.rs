@@ -128,16 +128,16 @@ pub fn check(scenario: &Scenario, request: &Request) -> Result<(), Failure> {
         }
         _ => {}
     }
-    if let Some(t) = request.at {
-        if !(t.is_finite() && t >= 0.0 && t <= scenario.duration) {
-            return Err(input(
-                "at",
-                format!(
-                    "--at {t}: must be a time within the scenario's run, 0 to {} s",
-                    scenario.duration
-                ),
-            ));
-        }
+    if let Some(t) = request.at
+        && !(t.is_finite() && t >= 0.0 && t <= scenario.duration)
+    {
+        return Err(input(
+            "at",
+            format!(
+                "--at {t}: must be a time within the scenario's run, 0 to {} s",
+                scenario.duration
+            ),
+        ));
     }
     Ok(())
 }

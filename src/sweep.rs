@@ -162,16 +162,16 @@ impl Outputs {
     /// plot-metric options).
     pub fn check_paths(&self, sweep: &Sweep, names: [&str; 4]) -> Result<(), OutputPathError> {
         let [parquet_name, csv_name, _, _] = names;
-        if let Some(p) = &self.parquet {
-            if extension(p) != "parquet" {
-                return Err(OutputPathError::new(
-                    parquet_name,
-                    p,
-                    format!(
-                        "the table is written as Apache Parquet: name it .parquet ({csv_name} writes CSV)"
-                    ),
-                ));
-            }
+        if let Some(p) = &self.parquet
+            && extension(p) != "parquet"
+        {
+            return Err(OutputPathError::new(
+                parquet_name,
+                p,
+                format!(
+                    "the table is written as Apache Parquet: name it .parquet ({csv_name} writes CSV)"
+                ),
+            ));
         }
         self.plan(sweep, names).map(|_| ())
     }
@@ -228,14 +228,15 @@ impl Outputs {
             ),
             (None, None) => (metrics.first().cloned(), String::new()),
         };
-        if let Some(m) = &chosen {
-            if !origin.is_empty() && !metrics.contains(m) {
-                return Err(SweepOutputError::UnknownPlotMetric {
-                    origin,
-                    metric: m.clone(),
-                    metrics: metrics.clone(),
-                });
-            }
+        if let Some(m) = &chosen
+            && !origin.is_empty()
+            && !metrics.contains(m)
+        {
+            return Err(SweepOutputError::UnknownPlotMetric {
+                origin,
+                metric: m.clone(),
+                metrics: metrics.clone(),
+            });
         }
         Ok(chosen)
     }

@@ -13,7 +13,8 @@
 //! - **AVX-512** ([`avx512_enabled`]): the emitted functions whose bodies run out of the sixteen
 //!   vector registers of AVX2 (`docs/ir.md` says which) have a third variant, `_avx512`: the
 //!   fused variant's operations compiled for AVX-512F and VL as well, so that the compiler has 32
-//!   registers. The same operations, so the same bits as the fused variant (tested); it runs
+//!   registers, and it takes the sines of eight values at once ([`FusedAvx512`]). The same
+//!   operations, so the same bits as the fused variant (tested); it runs
 //!   where the CPU has AVX-512F and VL, unless `EOMGEN_NO_AVX512` is set.
 //! - **Choice**: fused when the CPU reports FMA and AVX2, unless the environment variable
 //!   `EOMGEN_PORTABLE` is set (to anything) when the process first asks: then portable
@@ -46,6 +47,26 @@ pub trait MulAdd {
     unsafe fn sin_cos_x4(x: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
         trig::sin_cos_x4(x)
     }
+
+    /// `(sin, cos)` of eight unrelated values: [`MulAdd::sin_cos_x4`] of each half, the same
+    /// bits (the emitted scalar functions' sines of inputs, eight at a time); [`FusedAvx512`]'s
+    /// in AVX-512 instructions on one 512-bit vector.
+    ///
+    /// # Safety
+    /// As [`MulAdd::sin_cos_x4`]; [`FusedAvx512`]'s runs AVX-512F instructions: the CPU must
+    /// have AVX-512F, as it has inside the emitted `_avx512` variants (called only where
+    /// [`cpu_has_avx512`] holds).
+    #[inline(always)]
+    unsafe fn sin_cos_x8(x: [f64; 2 * LANES]) -> ([f64; 2 * LANES], [f64; 2 * LANES]) {
+        let half = |k: usize| std::array::from_fn(|i| x[k * LANES + i]);
+        // SAFETY: the caller's guarantee, passed on
+        let ((s0, c0), (s1, c1)) =
+            unsafe { (Self::sin_cos_x4(half(0)), Self::sin_cos_x4(half(1))) };
+        let join = |a: [f64; LANES], b: [f64; LANES]| {
+            std::array::from_fn(|i| if i < LANES { a[i] } else { b[i - LANES] })
+        };
+        (join(s0, s1), join(c0, c1))
+    }
 }
 
 /// Two roundings (product, then sum): the portable variant.
@@ -54,6 +75,10 @@ pub struct Unfused;
 /// One rounding: for functions compiled with FMA enabled only (elsewhere `f64::mul_add` is a
 /// slow software routine).
 pub struct Fused;
+
+/// [`Fused`], with the sines of eight values in AVX-512 instructions: for functions compiled
+/// with AVX-512F enabled too (the emitted `_avx512` variants). The same bits as [`Fused`].
+pub struct FusedAvx512;
 
 impl MulAdd for Unfused {
     #[inline(always)]
@@ -93,6 +118,38 @@ impl MulAdd for Fused {
         #[cfg(not(target_arch = "x86_64"))]
         {
             trig::sin_cos_x4(x)
+        }
+    }
+}
+
+impl MulAdd for FusedAvx512 {
+    #[inline(always)]
+    fn mul_add(a: f64, b: f64, c: f64) -> f64 {
+        Fused::mul_add(a, b, c)
+    }
+    #[inline(always)]
+    fn mul_sub(a: f64, b: f64, c: f64) -> f64 {
+        Fused::mul_sub(a, b, c)
+    }
+    #[inline(always)]
+    fn neg_mul_add(a: f64, b: f64, c: f64) -> f64 {
+        Fused::neg_mul_add(a, b, c)
+    }
+    #[inline(always)]
+    unsafe fn sin_cos_x4(x: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
+        // SAFETY: the caller guarantees AVX-512F, hence AVX2
+        unsafe { Fused::sin_cos_x4(x) }
+    }
+    #[inline(always)]
+    unsafe fn sin_cos_x8(x: [f64; 2 * LANES]) -> ([f64; 2 * LANES], [f64; 2 * LANES]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: the caller guarantees AVX-512F (the trait method's contract for this type)
+            unsafe { trig::sin_cos_x8_avx512(x) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            trig::generic_sin_cos_x8(x)
         }
     }
 }
@@ -249,6 +306,34 @@ mod tests {
             assert_eq!(bits(unsafe { Fused::sin_cos_x4(x) }), generic);
         } else {
             eprintln!("this CPU has no FMA and AVX2: the fused variant cannot run here");
+        }
+        // eight at a time: the two halves' four-lane bits, in every variant
+        let eight = [
+            0.3,
+            -2.0,
+            1.0e7,
+            std::f64::consts::FRAC_PI_2,
+            0.5,
+            -0.7,
+            3.0,
+            0.0,
+        ];
+        let want = trig::generic_sin_cos_x8(eight);
+        let same = |(s, c): ([f64; 8], [f64; 8])| {
+            assert_eq!(s.map(f64::to_bits), want.0.map(f64::to_bits));
+            assert_eq!(c.map(f64::to_bits), want.1.map(f64::to_bits));
+        };
+        // SAFETY: Unfused's may be called anywhere
+        same(unsafe { Unfused::sin_cos_x8(eight) });
+        if cpu_has_fma() {
+            // SAFETY: the CPU has AVX2
+            same(unsafe { Fused::sin_cos_x8(eight) });
+        }
+        if cpu_has_avx512() {
+            // SAFETY: the CPU has AVX-512F
+            same(unsafe { FusedAvx512::sin_cos_x8(eight) });
+        } else {
+            eprintln!("this CPU has no AVX-512: the AVX-512 variant cannot run here");
         }
     }
 

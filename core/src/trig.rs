@@ -414,6 +414,112 @@ pub unsafe fn sin_cos_x4_avx2(x: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
     }
 }
 
+/// `(sin, cos)` of eight unrelated values: [`sin_cos_x4`] of each half, written in AVX-512
+/// instructions on one 512-bit vector, the same bits (tested): the operations of
+/// [`sin_cos_x4_avx2`] in the same order, no fused multiply-add. For the emitted functions'
+/// `_avx512` variants (through [`crate::fused::MulAdd::sin_cos_x8`]), where it takes the place of
+/// two four-lane calls: the gimbal's seven sines in one call, its `J + f` 0.95-0.96 of the time
+/// with two (benches/README.md, "A third variant for AVX-512"). The common case only; otherwise
+/// the generic form's result, computed out of line.
+///
+/// # Safety
+/// The CPU must have AVX-512F (`is_x86_feature_detected!("avx512f")`).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f")]
+pub unsafe fn sin_cos_x8_avx512(x: [f64; 2 * LANES]) -> ([f64; 2 * LANES], [f64; 2 * LANES]) {
+    use fdlibm::*;
+    use std::arch::x86_64::*;
+    // SAFETY (every intrinsic below): the caller guarantees AVX-512F; the loads and stores are
+    // unaligned ones of the eight-element arrays they name
+    unsafe {
+        let (mul, add, sub) = (
+            |a, b| _mm512_mul_pd(a, b),
+            |a, b| _mm512_add_pd(a, b),
+            |a, b| _mm512_sub_pd(a, b),
+        );
+        let splat = |v: f64| _mm512_set1_pd(v);
+        let lanes = _mm512_loadu_pd(x.as_ptr());
+        // every lane in [−limit, limit] (false for NaN), as `Lanes::all_within`
+        let within = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(_mm512_abs_pd(lanes), splat(REDUCED_LIMIT));
+        // `reduce`, step 1
+        const SHIFT: f64 = 6_755_399_441_055_744.0;
+        let shifted = add(mul(lanes, splat(INVPIO2)), splat(SHIFT));
+        let n = sub(shifted, splat(SHIFT));
+        let r1 = sub(lanes, mul(n, splat(PIO2_1)));
+        let w1 = mul(n, splat(PIO2_1T));
+        let y1 = sub(r1, w1);
+        let exponent = |v: __m512d| {
+            let bits = _mm512_srli_epi64::<52>(_mm512_castpd_si512(v));
+            _mm512_and_si512(bits, _mm512_set1_epi64(0x7ff))
+        };
+        let gap = _mm512_sub_epi64(exponent(lanes), exponent(y1));
+        let further = _mm512_cmpgt_epi64_mask(gap, _mm512_set1_epi64(16));
+        if within != 0xff || further != 0 {
+            return generic_sin_cos_x8(x);
+        }
+        let (y0, y1) = (y1, sub(sub(r1, y1), w1));
+        // `kernel_sin`
+        let z = mul(y0, y0);
+        let w = mul(z, z);
+        let s = S;
+        let r = add(
+            add(mul(z, add(mul(z, splat(s[3])), splat(s[2]))), splat(s[1])),
+            mul(mul(z, w), add(mul(z, splat(s[5])), splat(s[4]))),
+        );
+        let v = mul(z, y0);
+        let inner = sub(mul(y1, splat(0.5)), mul(v, r));
+        let sine = sub(y0, sub(sub(mul(z, inner), y1), mul(v, splat(s[0]))));
+        // `kernel_cos`
+        let c = C;
+        let r = add(
+            mul(
+                z,
+                add(mul(z, add(mul(z, splat(c[2])), splat(c[1]))), splat(c[0])),
+            ),
+            mul(
+                mul(w, w),
+                add(mul(z, add(mul(z, splat(c[5])), splat(c[4]))), splat(c[3])),
+            ),
+        );
+        let hz = mul(z, splat(0.5));
+        let one_minus = sub(splat(1.0), hz);
+        let tail = add(
+            sub(sub(splat(1.0), one_minus), hz),
+            sub(mul(z, r), mul(y0, y1)),
+        );
+        let cosine = add(one_minus, tail);
+        // the quadrant `n mod 4` from the low bits of `shifted`: n odd as a lane mask, sin y
+        // negative (bit 1 of n) and cos y negative (bit 1 of n + 1) as sign bits
+        let quadrant = _mm512_and_si512(_mm512_castpd_si512(shifted), _mm512_set1_epi64(3));
+        let sign = _mm512_set1_epi64(i64::MIN);
+        let odd = _mm512_test_epi64_mask(quadrant, _mm512_set1_epi64(1));
+        let sign_of = |bits: __m512i| _mm512_castsi512_pd(_mm512_and_si512(bits, sign));
+        let sin_negative = sign_of(_mm512_slli_epi64::<62>(quadrant));
+        let next = _mm512_add_epi64(quadrant, _mm512_set1_epi64(1));
+        let cos_negative = sign_of(_mm512_slli_epi64::<62>(next));
+        let sin = _mm512_xor_pd(_mm512_mask_blend_pd(odd, sine, cosine), sin_negative);
+        let cos = _mm512_xor_pd(_mm512_mask_blend_pd(odd, cosine, sine), cos_negative);
+        let (mut sin_out, mut cos_out) = ([0.0; 2 * LANES], [0.0; 2 * LANES]);
+        _mm512_storeu_pd(sin_out.as_mut_ptr(), sin);
+        _mm512_storeu_pd(cos_out.as_mut_ptr(), cos);
+        (sin_out, cos_out)
+    }
+}
+
+/// [`sin_cos_x4`] of each half of `x`, the two results joined: what [`sin_cos_x8_avx512`]
+/// computes (its rare cases, out of line).
+#[cold]
+#[inline(never)]
+pub fn generic_sin_cos_x8(x: [f64; 2 * LANES]) -> ([f64; 2 * LANES], [f64; 2 * LANES]) {
+    let half = |k: usize| std::array::from_fn(|i| x[k * LANES + i]);
+    let ((s0, c0), (s1, c1)) = (sin_cos_x4(half(0)), sin_cos_x4(half(1)));
+    let join = |a: [f64; LANES], b: [f64; LANES]| {
+        std::array::from_fn(|i| if i < LANES { a[i] } else { b[i - LANES] })
+    };
+    (join(s0, s1), join(c0, c1))
+}
+
 /// [`sin_cos_x4`] out of line: [`sin_cos_x4_avx2`]'s rare cases.
 #[cfg(target_arch = "x86_64")]
 #[cold]
@@ -549,6 +655,59 @@ mod tests {
             let (gs, gc) = sin_cos_x4(x);
             assert_eq!(s.map(f64::to_bits), gs.map(f64::to_bits), "sin of {x:?}");
             assert_eq!(c.map(f64::to_bits), gc.map(f64::to_bits), "cos of {x:?}");
+        }
+    }
+
+    /// The AVX-512 form of eight values is the generic form's bits, on the arguments above and
+    /// on groups that take its out-of-line path; on a CPU without AVX-512F the test says so.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx512_form_is_the_generic_bits() {
+        if !std::is_x86_feature_detected!("avx512f") {
+            eprintln!(
+                "this CPU has no AVX-512F: sin_cos_x8_avx512 cannot run here, nothing to compare"
+            );
+            return;
+        }
+        let mut xs = arguments();
+        xs.extend([
+            0.3,
+            1.0e7,
+            f64::INFINITY,
+            -2.0e300,
+            f64::NAN,
+            0.1,
+            -0.2,
+            f64::NEG_INFINITY,
+        ]);
+        xs.extend([
+            0.5,
+            1.0,
+            -1.0,
+            2.0,
+            3.0,
+            -3.0,
+            0.25,
+            1.0e6 * std::f64::consts::PI,
+        ]);
+        xs.resize(xs.len().next_multiple_of(2 * LANES), 0.5);
+        for group in xs.chunks_exact(2 * LANES) {
+            let x: [f64; 2 * LANES] = group.try_into().unwrap();
+            // SAFETY: the CPU has AVX-512F (checked above)
+            let (s, c) = unsafe { sin_cos_x8_avx512(x) };
+            let (gs, gc) = generic_sin_cos_x8(x);
+            assert_eq!(s.map(f64::to_bits), gs.map(f64::to_bits), "sin of {x:?}");
+            assert_eq!(c.map(f64::to_bits), gc.map(f64::to_bits), "cos of {x:?}");
+        }
+        // the generic form of eight is the scalar form lane by lane
+        let x = [0.1, -7.0, 1.0e7, f64::NAN, 2.5, -0.0, 1.0e-300, 4.0];
+        let (s, c) = generic_sin_cos_x8(x);
+        for k in 0..2 * LANES {
+            let (want_s, want_c) = sin_cos(x[k]);
+            assert_eq!(
+                (s[k].to_bits(), c[k].to_bits()),
+                (want_s.to_bits(), want_c.to_bits())
+            );
         }
     }
 

@@ -13,7 +13,7 @@
 //! No four-state function: above 5000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: it ran slower than the AVX2 one there.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
@@ -1622,18 +1622,46 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         o16_z,
         ..
     } = *p;
-    let ([w2282, w1934, w1586, w1238], [w10, w30, w50, w70]) = unsafe {
-        A::sin_cos_x4([q1, q3, q5, q7])
-    };
-    let ([w890, w542, w255, w161], [w90, w110, w130, w150]) = unsafe {
-        A::sin_cos_x4([q9, q11, q13, q15])
-    };
-    let ([w227, w514, w862, w1210], [w221, w508, w856, w1204]) = unsafe {
-        A::sin_cos_x4([q14, q12, q10, q8])
-    };
-    let ([w1558, w1906, w2254, w5043], [w1552, w1900, w2248, w5016]) = unsafe {
-        A::sin_cos_x4([q6, q4, q2, q0])
-    };
+    let (
+        [w2282,
+        w1934,
+        w1586,
+        w1238,
+        w890,
+        w542,
+        w255,
+        w161,
+        ],
+        [w10,
+        w30,
+        w50,
+        w70,
+        w90,
+        w110,
+        w130,
+        w150,
+        ],
+    ) = unsafe { A::sin_cos_x8([q1, q3, q5, q7, q9, q11, q13, q15]) };
+    let (
+        [w227,
+        w514,
+        w862,
+        w1210,
+        w1558,
+        w1906,
+        w2254,
+        w5043,
+        ],
+        [w221,
+        w508,
+        w856,
+        w1204,
+        w1552,
+        w1900,
+        w2248,
+        w5016,
+        ],
+    ) = unsafe { A::sin_cos_x8([q14, q12, q10, q8, q6, q4, q2, q0]) };
     let ([w5025, w5029, w5117, _], [w5018, w5020, w5110, _]) = unsafe {
         A::sin_cos_x4([gamma, psi, delta, 0.0])
     };
@@ -7515,18 +7543,46 @@ fn energies_with<A: MulAdd>(
         o16_z,
         ..
     } = *p;
-    let ([w47, w14, w18, w17], [w4, w6, w8, w13]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w153, w237, w321, w405], [w145, w229, w313, w397]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
-    let ([w489, w573, w657, w741], [w481, w565, w649, w733]) = unsafe {
-        A::sin_cos_x4([q5, q6, q7, q8])
-    };
-    let ([w825, w909, w993, w1077], [w817, w901, w985, w1069]) = unsafe {
-        A::sin_cos_x4([q9, q10, q11, q12])
-    };
+    let (
+        [w47,
+        w14,
+        w18,
+        w17,
+        w153,
+        w237,
+        w321,
+        w405,
+        ],
+        [w4,
+        w6,
+        w8,
+        w13,
+        w145,
+        w229,
+        w313,
+        w397,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, q4]) };
+    let (
+        [w489,
+        w573,
+        w657,
+        w741,
+        w825,
+        w909,
+        w993,
+        w1077,
+        ],
+        [w481,
+        w565,
+        w649,
+        w733,
+        w817,
+        w901,
+        w985,
+        w1069,
+        ],
+    ) = unsafe { A::sin_cos_x8([q5, q6, q7, q8, q9, q10, q11, q12]) };
     let ([w1161, w1245, w1329, _], [w1153, w1237, w1321, _]) = unsafe {
         A::sin_cos_x4([q13, q14, q15, 0.0])
     };
@@ -8968,7 +9024,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -8982,7 +9038,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(p, q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -9222,18 +9278,46 @@ fn forward_dynamics_with<A: MulAdd>(
         o16_z,
         ..
     } = *p;
-    let ([w30, w12, w16, w107], [w3, w5, w7, w100]) = unsafe {
-        A::sin_cos_x4([q0, gamma, psi, delta])
-    };
-    let ([w199, w338, w423, w505], [w196, w340, w403, w485]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
-    let ([w587, w669, w751, w833], [w567, w649, w731, w813]) = unsafe {
-        A::sin_cos_x4([q5, q6, q7, q8])
-    };
-    let ([w915, w997, w1079, w1161], [w895, w977, w1059, w1141]) = unsafe {
-        A::sin_cos_x4([q9, q10, q11, q12])
-    };
+    let (
+        [w30,
+        w12,
+        w16,
+        w107,
+        w199,
+        w338,
+        w423,
+        w505,
+        ],
+        [w3,
+        w5,
+        w7,
+        w100,
+        w196,
+        w340,
+        w403,
+        w485,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, gamma, psi, delta, q1, q2, q3, q4]) };
+    let (
+        [w587,
+        w669,
+        w751,
+        w833,
+        w915,
+        w997,
+        w1079,
+        w1161,
+        ],
+        [w567,
+        w649,
+        w731,
+        w813,
+        w895,
+        w977,
+        w1059,
+        w1141,
+        ],
+    ) = unsafe { A::sin_cos_x8([q5, q6, q7, q8, q9, q10, q11, q12]) };
     let ([w1243, w1325, w1407, _], [w1223, w1305, w1387, _]) = unsafe {
         A::sin_cos_x4([q13, q14, q15, 0.0])
     };

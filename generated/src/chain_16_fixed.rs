@@ -13,7 +13,7 @@
 //! No four-state function: above 5000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: it ran slower than the AVX2 one there.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
@@ -110,18 +110,46 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let ([w1492, w1250, w1008, w766], [w2, w6, w10, w14]) = unsafe {
-        A::sin_cos_x4([q1, q3, q5, q7])
-    };
-    let ([w524, w282, w100, w34], [w18, w22, w26, w31]) = unsafe {
-        A::sin_cos_x4([q9, q11, q13, q15])
-    };
-    let ([w77, w255, w497, w739], [w70, w249, w491, w733]) = unsafe {
-        A::sin_cos_x4([q14, q12, q10, q8])
-    };
-    let ([w981, w1223, w1465, w4153], [w975, w1217, w1459, w4126]) = unsafe {
-        A::sin_cos_x4([q6, q4, q2, q0])
-    };
+    let (
+        [w1492,
+        w1250,
+        w1008,
+        w766,
+        w524,
+        w282,
+        w100,
+        w34,
+        ],
+        [w2,
+        w6,
+        w10,
+        w14,
+        w18,
+        w22,
+        w26,
+        w31,
+        ],
+    ) = unsafe { A::sin_cos_x8([q1, q3, q5, q7, q9, q11, q13, q15]) };
+    let (
+        [w77,
+        w255,
+        w497,
+        w739,
+        w981,
+        w1223,
+        w1465,
+        w4153,
+        ],
+        [w70,
+        w249,
+        w491,
+        w733,
+        w975,
+        w1217,
+        w1459,
+        w4126,
+        ],
+    ) = unsafe { A::sin_cos_x8([q14, q12, q10, q8, q6, q4, q2, q0]) };
     let ([w4135, w4139, w4229, _], [w4128, w4130, w4222, _]) = unsafe {
         A::sin_cos_x4([gamma, psi, delta, 0.0])
     };
@@ -5298,18 +5326,46 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let ([w45, w12, w16, w15], [w2, w4, w6, w11]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w151, w234, w317, w400], [w143, w226, w309, w392]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
-    let ([w483, w566, w649, w732], [w475, w558, w641, w724]) = unsafe {
-        A::sin_cos_x4([q5, q6, q7, q8])
-    };
-    let ([w815, w898, w981, w1064], [w807, w890, w973, w1056]) = unsafe {
-        A::sin_cos_x4([q9, q10, q11, q12])
-    };
+    let (
+        [w45,
+        w12,
+        w16,
+        w15,
+        w151,
+        w234,
+        w317,
+        w400,
+        ],
+        [w2,
+        w4,
+        w6,
+        w11,
+        w143,
+        w226,
+        w309,
+        w392,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, q4]) };
+    let (
+        [w483,
+        w566,
+        w649,
+        w732,
+        w815,
+        w898,
+        w981,
+        w1064,
+        ],
+        [w475,
+        w558,
+        w641,
+        w724,
+        w807,
+        w890,
+        w973,
+        w1056,
+        ],
+    ) = unsafe { A::sin_cos_x8([q5, q6, q7, q8, q9, q10, q11, q12]) };
     let ([w1147, w1230, w1313, _], [w1139, w1222, w1305, _]) = unsafe {
         A::sin_cos_x4([q13, q14, q15, 0.0])
     };
@@ -6716,7 +6772,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -6729,7 +6785,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -6756,18 +6812,46 @@ fn forward_dynamics_with<A: MulAdd>(
     let a_a_z = base.acceleration[2];
     let [xi0, xi1, xi2, xi3, xi4, xi5, xi6, xi7, xi8, xi9, xi10, xi11, xi12, xi13, xi14,
     xi15] = *xi;
-    let ([w30, w12, w16, w106], [w3, w5, w7, w99]) = unsafe {
-        A::sin_cos_x4([q0, gamma, psi, delta])
-    };
-    let ([w198, w336, w421, w503], [w195, w338, w401, w483]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
-    let ([w585, w667, w749, w831], [w565, w647, w729, w811]) = unsafe {
-        A::sin_cos_x4([q5, q6, q7, q8])
-    };
-    let ([w913, w995, w1077, w1159], [w893, w975, w1057, w1139]) = unsafe {
-        A::sin_cos_x4([q9, q10, q11, q12])
-    };
+    let (
+        [w30,
+        w12,
+        w16,
+        w106,
+        w198,
+        w336,
+        w421,
+        w503,
+        ],
+        [w3,
+        w5,
+        w7,
+        w99,
+        w195,
+        w338,
+        w401,
+        w483,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, gamma, psi, delta, q1, q2, q3, q4]) };
+    let (
+        [w585,
+        w667,
+        w749,
+        w831,
+        w913,
+        w995,
+        w1077,
+        w1159,
+        ],
+        [w565,
+        w647,
+        w729,
+        w811,
+        w893,
+        w975,
+        w1057,
+        w1139,
+        ],
+    ) = unsafe { A::sin_cos_x8([q5, q6, q7, q8, q9, q10, q11, q12]) };
     let ([w1241, w1323, w1405, _], [w1221, w1303, w1385, _]) = unsafe {
         A::sin_cos_x4([q13, q14, q15, 0.0])
     };

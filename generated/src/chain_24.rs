@@ -13,7 +13,7 @@
 //! No four-state function: above 5000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: it ran slower than the AVX2 one there.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
@@ -2369,24 +2369,66 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         o24_z,
         ..
     } = *p;
-    let ([w3754, w3406, w3058, w2710], [w10, w30, w50, w70]) = unsafe {
-        A::sin_cos_x4([q1, q3, q5, q7])
-    };
-    let ([w2362, w2014, w1666, w1318], [w90, w110, w130, w150]) = unsafe {
-        A::sin_cos_x4([q9, q11, q13, q15])
-    };
-    let ([w970, w622, w335, w241], [w170, w190, w210, w230]) = unsafe {
-        A::sin_cos_x4([q17, q19, q21, q23])
-    };
-    let ([w307, w594, w942, w1290], [w301, w588, w936, w1284]) = unsafe {
-        A::sin_cos_x4([q22, q20, q18, q16])
-    };
-    let ([w1638, w1986, w2334, w2682], [w1632, w1980, w2328, w2676]) = unsafe {
-        A::sin_cos_x4([q14, q12, q10, q8])
-    };
-    let ([w3030, w3378, w3726, w9979], [w3024, w3372, w3720, w9952]) = unsafe {
-        A::sin_cos_x4([q6, q4, q2, q0])
-    };
+    let (
+        [w3754,
+        w3406,
+        w3058,
+        w2710,
+        w2362,
+        w2014,
+        w1666,
+        w1318,
+        ],
+        [w10,
+        w30,
+        w50,
+        w70,
+        w90,
+        w110,
+        w130,
+        w150,
+        ],
+    ) = unsafe { A::sin_cos_x8([q1, q3, q5, q7, q9, q11, q13, q15]) };
+    let (
+        [w970,
+        w622,
+        w335,
+        w241,
+        w307,
+        w594,
+        w942,
+        w1290,
+        ],
+        [w170,
+        w190,
+        w210,
+        w230,
+        w301,
+        w588,
+        w936,
+        w1284,
+        ],
+    ) = unsafe { A::sin_cos_x8([q17, q19, q21, q23, q22, q20, q18, q16]) };
+    let (
+        [w1638,
+        w1986,
+        w2334,
+        w2682,
+        w3030,
+        w3378,
+        w3726,
+        w9979,
+        ],
+        [w1632,
+        w1980,
+        w2328,
+        w2676,
+        w3024,
+        w3372,
+        w3720,
+        w9952,
+        ],
+    ) = unsafe { A::sin_cos_x8([q14, q12, q10, q8, q6, q4, q2, q0]) };
     let ([w9961, w9965, w10053, _], [w9954, w9956, w10046, _]) = unsafe {
         A::sin_cos_x4([gamma, psi, delta, 0.0])
     };
@@ -13093,24 +13135,66 @@ fn energies_with<A: MulAdd>(
         o24_z,
         ..
     } = *p;
-    let ([w47, w14, w18, w17], [w4, w6, w8, w13]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w153, w237, w321, w405], [w145, w229, w313, w397]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
-    let ([w489, w573, w657, w741], [w481, w565, w649, w733]) = unsafe {
-        A::sin_cos_x4([q5, q6, q7, q8])
-    };
-    let ([w825, w909, w993, w1077], [w817, w901, w985, w1069]) = unsafe {
-        A::sin_cos_x4([q9, q10, q11, q12])
-    };
-    let ([w1161, w1245, w1329, w1413], [w1153, w1237, w1321, w1405]) = unsafe {
-        A::sin_cos_x4([q13, q14, q15, q16])
-    };
-    let ([w1497, w1581, w1665, w1749], [w1489, w1573, w1657, w1741]) = unsafe {
-        A::sin_cos_x4([q17, q18, q19, q20])
-    };
+    let (
+        [w47,
+        w14,
+        w18,
+        w17,
+        w153,
+        w237,
+        w321,
+        w405,
+        ],
+        [w4,
+        w6,
+        w8,
+        w13,
+        w145,
+        w229,
+        w313,
+        w397,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, q4]) };
+    let (
+        [w489,
+        w573,
+        w657,
+        w741,
+        w825,
+        w909,
+        w993,
+        w1077,
+        ],
+        [w481,
+        w565,
+        w649,
+        w733,
+        w817,
+        w901,
+        w985,
+        w1069,
+        ],
+    ) = unsafe { A::sin_cos_x8([q5, q6, q7, q8, q9, q10, q11, q12]) };
+    let (
+        [w1161,
+        w1245,
+        w1329,
+        w1413,
+        w1497,
+        w1581,
+        w1665,
+        w1749,
+        ],
+        [w1153,
+        w1237,
+        w1321,
+        w1405,
+        w1489,
+        w1573,
+        w1657,
+        w1741,
+        ],
+    ) = unsafe { A::sin_cos_x8([q13, q14, q15, q16, q17, q18, q19, q20]) };
     let ([w1833, w1917, w2001, _], [w1825, w1909, w1993, _]) = unsafe {
         A::sin_cos_x4([q21, q22, q23, 0.0])
     };
@@ -15256,7 +15340,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -15270,7 +15354,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(p, q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -15615,24 +15699,66 @@ fn forward_dynamics_with<A: MulAdd>(
         o24_z,
         ..
     } = *p;
-    let ([w30, w12, w16, w107], [w3, w5, w7, w100]) = unsafe {
-        A::sin_cos_x4([q0, gamma, psi, delta])
-    };
-    let ([w199, w338, w423, w505], [w196, w340, w403, w485]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
-    let ([w587, w669, w751, w833], [w567, w649, w731, w813]) = unsafe {
-        A::sin_cos_x4([q5, q6, q7, q8])
-    };
-    let ([w915, w997, w1079, w1161], [w895, w977, w1059, w1141]) = unsafe {
-        A::sin_cos_x4([q9, q10, q11, q12])
-    };
-    let ([w1243, w1325, w1407, w1489], [w1223, w1305, w1387, w1469]) = unsafe {
-        A::sin_cos_x4([q13, q14, q15, q16])
-    };
-    let ([w1571, w1653, w1735, w1817], [w1551, w1633, w1715, w1797]) = unsafe {
-        A::sin_cos_x4([q17, q18, q19, q20])
-    };
+    let (
+        [w30,
+        w12,
+        w16,
+        w107,
+        w199,
+        w338,
+        w423,
+        w505,
+        ],
+        [w3,
+        w5,
+        w7,
+        w100,
+        w196,
+        w340,
+        w403,
+        w485,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, gamma, psi, delta, q1, q2, q3, q4]) };
+    let (
+        [w587,
+        w669,
+        w751,
+        w833,
+        w915,
+        w997,
+        w1079,
+        w1161,
+        ],
+        [w567,
+        w649,
+        w731,
+        w813,
+        w895,
+        w977,
+        w1059,
+        w1141,
+        ],
+    ) = unsafe { A::sin_cos_x8([q5, q6, q7, q8, q9, q10, q11, q12]) };
+    let (
+        [w1243,
+        w1325,
+        w1407,
+        w1489,
+        w1571,
+        w1653,
+        w1735,
+        w1817,
+        ],
+        [w1223,
+        w1305,
+        w1387,
+        w1469,
+        w1551,
+        w1633,
+        w1715,
+        w1797,
+        ],
+    ) = unsafe { A::sin_cos_x8([q13, q14, q15, q16, q17, q18, q19, q20]) };
     let ([w1899, w1981, w2063, _], [w1879, w1961, w2043, _]) = unsafe {
         A::sin_cos_x4([q21, q22, q23, 0.0])
     };

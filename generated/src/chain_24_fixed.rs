@@ -13,7 +13,7 @@
 //! No four-state function: above 5000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: it ran slower than the AVX2 one there.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
@@ -119,24 +119,66 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let ([w2476, w2234, w1992, w1750], [w2, w6, w10, w14]) = unsafe {
-        A::sin_cos_x4([q1, q3, q5, q7])
-    };
-    let ([w1508, w1266, w1024, w782], [w18, w22, w26, w30]) = unsafe {
-        A::sin_cos_x4([q9, q11, q13, q15])
-    };
-    let ([w540, w298, w116, w50], [w34, w38, w42, w47]) = unsafe {
-        A::sin_cos_x4([q17, q19, q21, q23])
-    };
-    let ([w93, w271, w513, w755], [w86, w265, w507, w749]) = unsafe {
-        A::sin_cos_x4([q22, q20, q18, q16])
-    };
-    let ([w997, w1239, w1481, w1723], [w991, w1233, w1475, w1717]) = unsafe {
-        A::sin_cos_x4([q14, q12, q10, q8])
-    };
-    let ([w1965, w2207, w2449, w8601], [w1959, w2201, w2443, w8574]) = unsafe {
-        A::sin_cos_x4([q6, q4, q2, q0])
-    };
+    let (
+        [w2476,
+        w2234,
+        w1992,
+        w1750,
+        w1508,
+        w1266,
+        w1024,
+        w782,
+        ],
+        [w2,
+        w6,
+        w10,
+        w14,
+        w18,
+        w22,
+        w26,
+        w30,
+        ],
+    ) = unsafe { A::sin_cos_x8([q1, q3, q5, q7, q9, q11, q13, q15]) };
+    let (
+        [w540,
+        w298,
+        w116,
+        w50,
+        w93,
+        w271,
+        w513,
+        w755,
+        ],
+        [w34,
+        w38,
+        w42,
+        w47,
+        w86,
+        w265,
+        w507,
+        w749,
+        ],
+    ) = unsafe { A::sin_cos_x8([q17, q19, q21, q23, q22, q20, q18, q16]) };
+    let (
+        [w997,
+        w1239,
+        w1481,
+        w1723,
+        w1965,
+        w2207,
+        w2449,
+        w8601,
+        ],
+        [w991,
+        w1233,
+        w1475,
+        w1717,
+        w1959,
+        w2201,
+        w2443,
+        w8574,
+        ],
+    ) = unsafe { A::sin_cos_x8([q14, q12, q10, q8, q6, q4, q2, q0]) };
     let ([w8583, w8587, w8677, _], [w8576, w8578, w8670, _]) = unsafe {
         A::sin_cos_x4([gamma, psi, delta, 0.0])
     };
@@ -9770,24 +9812,66 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let ([w45, w12, w16, w15], [w2, w4, w6, w11]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w151, w234, w317, w400], [w143, w226, w309, w392]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
-    let ([w483, w566, w649, w732], [w475, w558, w641, w724]) = unsafe {
-        A::sin_cos_x4([q5, q6, q7, q8])
-    };
-    let ([w815, w898, w981, w1064], [w807, w890, w973, w1056]) = unsafe {
-        A::sin_cos_x4([q9, q10, q11, q12])
-    };
-    let ([w1147, w1230, w1313, w1396], [w1139, w1222, w1305, w1388]) = unsafe {
-        A::sin_cos_x4([q13, q14, q15, q16])
-    };
-    let ([w1479, w1562, w1645, w1728], [w1471, w1554, w1637, w1720]) = unsafe {
-        A::sin_cos_x4([q17, q18, q19, q20])
-    };
+    let (
+        [w45,
+        w12,
+        w16,
+        w15,
+        w151,
+        w234,
+        w317,
+        w400,
+        ],
+        [w2,
+        w4,
+        w6,
+        w11,
+        w143,
+        w226,
+        w309,
+        w392,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, q4]) };
+    let (
+        [w483,
+        w566,
+        w649,
+        w732,
+        w815,
+        w898,
+        w981,
+        w1064,
+        ],
+        [w475,
+        w558,
+        w641,
+        w724,
+        w807,
+        w890,
+        w973,
+        w1056,
+        ],
+    ) = unsafe { A::sin_cos_x8([q5, q6, q7, q8, q9, q10, q11, q12]) };
+    let (
+        [w1147,
+        w1230,
+        w1313,
+        w1396,
+        w1479,
+        w1562,
+        w1645,
+        w1728,
+        ],
+        [w1139,
+        w1222,
+        w1305,
+        w1388,
+        w1471,
+        w1554,
+        w1637,
+        w1720,
+        ],
+    ) = unsafe { A::sin_cos_x8([q13, q14, q15, q16, q17, q18, q19, q20]) };
     let ([w1811, w1894, w1977, _], [w1803, w1886, w1969, _]) = unsafe {
         A::sin_cos_x4([q21, q22, q23, 0.0])
     };
@@ -11882,7 +11966,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -11895,7 +11979,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -11923,24 +12007,66 @@ fn forward_dynamics_with<A: MulAdd>(
     let a_a_z = base.acceleration[2];
     let [xi0, xi1, xi2, xi3, xi4, xi5, xi6, xi7, xi8, xi9, xi10, xi11, xi12, xi13, xi14,
     xi15, xi16, xi17, xi18, xi19, xi20, xi21, xi22, xi23] = *xi;
-    let ([w30, w12, w16, w106], [w3, w5, w7, w99]) = unsafe {
-        A::sin_cos_x4([q0, gamma, psi, delta])
-    };
-    let ([w198, w336, w421, w503], [w195, w338, w401, w483]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
-    let ([w585, w667, w749, w831], [w565, w647, w729, w811]) = unsafe {
-        A::sin_cos_x4([q5, q6, q7, q8])
-    };
-    let ([w913, w995, w1077, w1159], [w893, w975, w1057, w1139]) = unsafe {
-        A::sin_cos_x4([q9, q10, q11, q12])
-    };
-    let ([w1241, w1323, w1405, w1487], [w1221, w1303, w1385, w1467]) = unsafe {
-        A::sin_cos_x4([q13, q14, q15, q16])
-    };
-    let ([w1569, w1651, w1733, w1815], [w1549, w1631, w1713, w1795]) = unsafe {
-        A::sin_cos_x4([q17, q18, q19, q20])
-    };
+    let (
+        [w30,
+        w12,
+        w16,
+        w106,
+        w198,
+        w336,
+        w421,
+        w503,
+        ],
+        [w3,
+        w5,
+        w7,
+        w99,
+        w195,
+        w338,
+        w401,
+        w483,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, gamma, psi, delta, q1, q2, q3, q4]) };
+    let (
+        [w585,
+        w667,
+        w749,
+        w831,
+        w913,
+        w995,
+        w1077,
+        w1159,
+        ],
+        [w565,
+        w647,
+        w729,
+        w811,
+        w893,
+        w975,
+        w1057,
+        w1139,
+        ],
+    ) = unsafe { A::sin_cos_x8([q5, q6, q7, q8, q9, q10, q11, q12]) };
+    let (
+        [w1241,
+        w1323,
+        w1405,
+        w1487,
+        w1569,
+        w1651,
+        w1733,
+        w1815,
+        ],
+        [w1221,
+        w1303,
+        w1385,
+        w1467,
+        w1549,
+        w1631,
+        w1713,
+        w1795,
+        ],
+    ) = unsafe { A::sin_cos_x8([q13, q14, q15, q16, q17, q18, q19, q20]) };
     let ([w1897, w1979, w2061, _], [w1877, w1959, w2041, _]) = unsafe {
         A::sin_cos_x4([q21, q22, q23, 0.0])
     };

@@ -9,7 +9,7 @@
 //! - `energies`: 487 (CasADi: 489), of which 290 in 145 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -425,7 +425,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -439,7 +439,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -520,12 +520,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         o4_z,
         ..
     } = *p;
-    let ([w135, w41, w107, w519], [w10, w30, w101, w492]) = unsafe {
-        A::sin_cos_x4([q1, q3, q2, q0])
-    };
-    let ([w501, w505, w593, _], [w494, w496, w586, _]) = unsafe {
-        A::sin_cos_x4([gamma, psi, delta, 0.0])
-    };
+    let (
+        [w135,
+        w41,
+        w107,
+        w519,
+        w501,
+        w505,
+        w593,
+        _,
+        ],
+        [w10,
+        w30,
+        w101,
+        w492,
+        w494,
+        w496,
+        w586,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q1, q3, q2, q0, gamma, psi, delta, 0.0]) };
     let w3 = c1_x * c1_x;
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
@@ -1364,7 +1378,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -1378,7 +1392,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -2913,12 +2927,26 @@ fn energies_with<A: MulAdd>(
         o4_z,
         ..
     } = *p;
-    let ([w47, w14, w18, w17], [w4, w6, w8, w13]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w153, w237, w321, _], [w145, w229, w313, _]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, 0.0])
-    };
+    let (
+        [w47,
+        w14,
+        w18,
+        w17,
+        w153,
+        w237,
+        w321,
+        _,
+        ],
+        [w4,
+        w6,
+        w8,
+        w13,
+        w145,
+        w229,
+        w313,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, 0.0]) };
     let w2 = 0.5 * m1;
     let w9 = w6 * w8;
     let w15 = w13 * w14;

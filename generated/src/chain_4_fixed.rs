@@ -9,7 +9,7 @@
 //! - `energies`: 479 (CasADi: 481), of which 290 in 145 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -73,7 +73,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -86,7 +86,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -110,12 +110,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let ([w76, w10, w53, w361], [w2, w7, w46, w334]) = unsafe {
-        A::sin_cos_x4([q1, q3, q2, q0])
-    };
-    let ([w343, w347, w437, _], [w336, w338, w430, _]) = unsafe {
-        A::sin_cos_x4([gamma, psi, delta, 0.0])
-    };
+    let (
+        [w76,
+        w10,
+        w53,
+        w361,
+        w343,
+        w347,
+        w437,
+        _,
+        ],
+        [w2,
+        w7,
+        w46,
+        w334,
+        w336,
+        w338,
+        w430,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q1, q3, q2, q0, gamma, psi, delta, 0.0]) };
     let w11 = 0.0021773890158817864 * w10;
     let w12 = A::mul_sub(0.01677080567513836, w7, w11);
     let w14 = 0.0021773890158817864 * w7;
@@ -859,7 +873,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -872,7 +886,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -2173,12 +2187,26 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let ([w45, w12, w16, w15], [w2, w4, w6, w11]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w151, w234, w317, _], [w143, w226, w309, _]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, 0.0])
-    };
+    let (
+        [w45,
+        w12,
+        w16,
+        w15,
+        w151,
+        w234,
+        w317,
+        _,
+        ],
+        [w2,
+        w4,
+        w6,
+        w11,
+        w143,
+        w226,
+        w309,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, 0.0]) };
     let w7 = w4 * w6;
     let w13 = w11 * w12;
     let w17 = w15 * w16;

@@ -11,7 +11,7 @@
 //! - `forward_dynamics`: 3158 (CasADi: 3160), of which 1846 in 923 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -743,7 +743,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -757,7 +757,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -890,12 +890,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         o8_z,
         ..
     } = *p;
-    let ([w810, w462, w175, w81], [w10, w30, w50, w70]) = unsafe {
-        A::sin_cos_x4([q1, q3, q5, q7])
-    };
-    let ([w147, w434, w782, w1643], [w141, w428, w776, w1616]) = unsafe {
-        A::sin_cos_x4([q6, q4, q2, q0])
-    };
+    let (
+        [w810,
+        w462,
+        w175,
+        w81,
+        w147,
+        w434,
+        w782,
+        w1643,
+        ],
+        [w10,
+        w30,
+        w50,
+        w70,
+        w141,
+        w428,
+        w776,
+        w1616,
+        ],
+    ) = unsafe { A::sin_cos_x8([q1, q3, q5, q7, q6, q4, q2, q0]) };
     let ([w1625, w1629, w1717, _], [w1618, w1620, w1710, _]) = unsafe {
         A::sin_cos_x4([gamma, psi, delta, 0.0])
     };
@@ -2977,7 +2991,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -2991,7 +3005,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -6802,12 +6816,26 @@ fn energies_with<A: MulAdd>(
         o8_z,
         ..
     } = *p;
-    let ([w47, w14, w18, w17], [w4, w6, w8, w13]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w153, w237, w321, w405], [w145, w229, w313, w397]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
+    let (
+        [w47,
+        w14,
+        w18,
+        w17,
+        w153,
+        w237,
+        w321,
+        w405,
+        ],
+        [w4,
+        w6,
+        w8,
+        w13,
+        w145,
+        w229,
+        w313,
+        w397,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, q4]) };
     let ([w489, w573, w657, _], [w481, w565, w649, _]) = unsafe {
         A::sin_cos_x4([q5, q6, q7, 0.0])
     };
@@ -7545,7 +7573,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -7559,7 +7587,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(p, q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -7693,12 +7721,26 @@ fn forward_dynamics_with<A: MulAdd>(
         o8_z,
         ..
     } = *p;
-    let ([w30, w12, w16, w107], [w3, w5, w7, w100]) = unsafe {
-        A::sin_cos_x4([q0, gamma, psi, delta])
-    };
-    let ([w199, w338, w423, w505], [w196, w340, w403, w485]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
+    let (
+        [w30,
+        w12,
+        w16,
+        w107,
+        w199,
+        w338,
+        w423,
+        w505,
+        ],
+        [w3,
+        w5,
+        w7,
+        w100,
+        w196,
+        w340,
+        w403,
+        w485,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, gamma, psi, delta, q1, q2, q3, q4]) };
     let ([w587, w669, w751, _], [w567, w649, w731, _]) = unsafe {
         A::sin_cos_x4([q5, q6, q7, 0.0])
     };

@@ -9,7 +9,7 @@
 //! - `energies`: 995 (CasADi: 997), of which 618 in 309 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -73,7 +73,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -86,7 +86,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -110,12 +110,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let ([w508, w266, w84, w18], [w2, w6, w10, w15]) = unsafe {
-        A::sin_cos_x4([q1, q3, q5, q7])
-    };
-    let ([w61, w239, w481, w1241], [w54, w233, w475, w1214]) = unsafe {
-        A::sin_cos_x4([q6, q4, q2, q0])
-    };
+    let (
+        [w508,
+        w266,
+        w84,
+        w18,
+        w61,
+        w239,
+        w481,
+        w1241,
+        ],
+        [w2,
+        w6,
+        w10,
+        w15,
+        w54,
+        w233,
+        w475,
+        w1214,
+        ],
+    ) = unsafe { A::sin_cos_x8([q1, q3, q5, q7, q6, q4, q2, q0]) };
     let ([w1223, w1227, w1317, _], [w1216, w1218, w1310, _]) = unsafe {
         A::sin_cos_x4([gamma, psi, delta, 0.0])
     };
@@ -1971,7 +1985,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -1984,7 +1998,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -5221,12 +5235,26 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let ([w45, w12, w16, w15], [w2, w4, w6, w11]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w151, w234, w317, w400], [w143, w226, w309, w392]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
+    let (
+        [w45,
+        w12,
+        w16,
+        w15,
+        w151,
+        w234,
+        w317,
+        w400,
+        ],
+        [w2,
+        w4,
+        w6,
+        w11,
+        w143,
+        w226,
+        w309,
+        w392,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, q4]) };
     let ([w483, w566, w649, _], [w475, w558, w641, _]) = unsafe {
         A::sin_cos_x4([q5, q6, q7, 0.0])
     };

@@ -13,7 +13,7 @@
 //! - `forward_dynamics`: 615 (CasADi: 617), of which 358 in 179 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -375,7 +375,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -389,7 +389,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -461,12 +461,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         g,
         ..
     } = *p;
-    let ([w10, w46, w149, w131], [w25, w61, w122, w124]) = unsafe {
-        A::sin_cos_x4([q3, q2, q0, gamma])
-    };
-    let ([w135, w223, w545, _], [w126, w216, w543, _]) = unsafe {
-        A::sin_cos_x4([psi, delta, q1, 0.0])
-    };
+    let (
+        [w10,
+        w46,
+        w149,
+        w131,
+        w135,
+        w223,
+        w545,
+        _,
+        ],
+        [w25,
+        w61,
+        w122,
+        w124,
+        w126,
+        w216,
+        w543,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q3, q2, q0, gamma, psi, delta, q1, 0.0]) };
     let w3 = d_c_x * d_c_x;
     let w5 = d_c_y * d_c_y;
     let w6 = w3 + w5;
@@ -926,7 +940,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -940,7 +954,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -1845,12 +1859,26 @@ fn energies_with<A: MulAdd>(
         g,
         ..
     } = *p;
-    let ([w47, w14, w18, w17], [w4, w6, w8, w13]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w147, w216, w285, _], [w145, w214, w283, _]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, 0.0])
-    };
+    let (
+        [w47,
+        w14,
+        w18,
+        w17,
+        w147,
+        w216,
+        w285,
+        _,
+        ],
+        [w4,
+        w6,
+        w8,
+        w13,
+        w145,
+        w214,
+        w283,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, 0.0]) };
     let w2 = 0.5 * m1;
     let w9 = w6 * w8;
     let w15 = w13 * w14;
@@ -2225,12 +2253,26 @@ fn derivatives_with<A: MulAdd>(
         g,
         ..
     } = *p;
-    let ([w8, w35, w20, w109], [w4, w14, w17, w102]) = unsafe {
-        A::sin_cos_x4([psi, q0, gamma, delta])
-    };
-    let ([w207, w363, w559, _], [w214, w370, w557, _]) = unsafe {
-        A::sin_cos_x4([q3, q2, q1, 0.0])
-    };
+    let (
+        [w8,
+        w35,
+        w20,
+        w109,
+        w207,
+        w363,
+        w559,
+        _,
+        ],
+        [w4,
+        w14,
+        w17,
+        w102,
+        w214,
+        w370,
+        w557,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([psi, q0, gamma, delta, q3, q2, q1, 0.0]) };
     let w6 = w4 * psi_dot;
     let w10 = w8 * delta_ddot;
     let w11 = A::mul_add(delta_dot, w6, w10);
@@ -4132,7 +4174,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -4146,7 +4188,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(p, q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -4219,12 +4261,26 @@ fn forward_dynamics_with<A: MulAdd>(
         g,
         ..
     } = *p;
-    let ([w30, w12, w16, w107], [w3, w5, w7, w100]) = unsafe {
-        A::sin_cos_x4([q0, gamma, psi, delta])
-    };
-    let ([w196, w369, w581, _], [w200, w373, w579, _]) = unsafe {
-        A::sin_cos_x4([q3, q2, q1, 0.0])
-    };
+    let (
+        [w30,
+        w12,
+        w16,
+        w107,
+        w196,
+        w369,
+        w581,
+        _,
+        ],
+        [w3,
+        w5,
+        w7,
+        w100,
+        w200,
+        w373,
+        w579,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, gamma, psi, delta, q3, q2, q1, 0.0]) };
     let w8 = w5 * w7;
     let w14 = w12 * gamma_dot;
     let w18 = w16 * psi_dot;

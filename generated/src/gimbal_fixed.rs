@@ -13,7 +13,7 @@
 //! - `forward_dynamics`: 535 (CasADi: 537), of which 318 in 159 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -77,7 +77,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -90,7 +90,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -114,12 +114,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let ([w3, w19, w75, w57], [w6, w22, w48, w50]) = unsafe {
-        A::sin_cos_x4([q3, q2, q0, gamma])
-    };
-    let ([w61, w151, w488, _], [w52, w144, w486, _]) = unsafe {
-        A::sin_cos_x4([psi, delta, q1, 0.0])
-    };
+    let (
+        [w3,
+        w19,
+        w75,
+        w57,
+        w61,
+        w151,
+        w488,
+        _,
+        ],
+        [w6,
+        w22,
+        w48,
+        w50,
+        w52,
+        w144,
+        w486,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q3, q2, q0, gamma, psi, delta, q1, 0.0]) };
     let w7 = -9.28e-8 * w6;
     let w8 = A::mul_add(0.0006010048, w3, w7);
     let w12 = 0.0006010108000000001 * w6;
@@ -524,7 +538,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -537,7 +551,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -1275,12 +1289,26 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let ([w45, w12, w16, w15], [w2, w4, w6, w11]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w145, w213, w279, _], [w143, w211, w277, _]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, 0.0])
-    };
+    let (
+        [w45,
+        w12,
+        w16,
+        w15,
+        w145,
+        w213,
+        w279,
+        _,
+        ],
+        [w2,
+        w4,
+        w6,
+        w11,
+        w143,
+        w211,
+        w277,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, 0.0]) };
     let w7 = w4 * w6;
     let w13 = w11 * w12;
     let w17 = w15 * w16;
@@ -1596,12 +1624,26 @@ fn derivatives_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let [a0, _, a2, a3] = *a;
-    let ([w8, w35, w20, w108], [w4, w14, w17, w101]) = unsafe {
-        A::sin_cos_x4([psi, q0, gamma, delta])
-    };
-    let ([w206, w360, w551, _], [w213, w367, w549, _]) = unsafe {
-        A::sin_cos_x4([q3, q2, q1, 0.0])
-    };
+    let (
+        [w8,
+        w35,
+        w20,
+        w108,
+        w206,
+        w360,
+        w551,
+        _,
+        ],
+        [w4,
+        w14,
+        w17,
+        w101,
+        w213,
+        w367,
+        w549,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([psi, q0, gamma, delta, q3, q2, q1, 0.0]) };
     let w6 = w4 * psi_dot;
     let w10 = w8 * delta_ddot;
     let w11 = A::mul_add(delta_dot, w6, w10);
@@ -3396,7 +3438,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -3409,7 +3451,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -3434,12 +3476,26 @@ fn forward_dynamics_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let [xi0, xi1, xi2, xi3] = *xi;
-    let ([w30, w12, w16, w106], [w3, w5, w7, w99]) = unsafe {
-        A::sin_cos_x4([q0, gamma, psi, delta])
-    };
-    let ([w195, w352, w521, _], [w199, w356, w519, _]) = unsafe {
-        A::sin_cos_x4([q3, q2, q1, 0.0])
-    };
+    let (
+        [w30,
+        w12,
+        w16,
+        w106,
+        w195,
+        w352,
+        w521,
+        _,
+        ],
+        [w3,
+        w5,
+        w7,
+        w99,
+        w199,
+        w356,
+        w519,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, gamma, psi, delta, q3, q2, q1, 0.0]) };
     let w8 = w5 * w7;
     let w14 = w12 * gamma_dot;
     let w18 = w16 * psi_dot;

@@ -12,7 +12,7 @@
 //! - `forward_dynamics`: 1755 (CasADi: 1757), of which 1146 in 573 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -196,7 +196,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -210,7 +210,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -251,12 +251,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
-    let ([w25, w53, w150, w200], [w30, w61, w145, w164]) = unsafe {
-        A::sin_cos_x4([q9, q7, q5, q4])
-    };
-    let ([w351, w861, w868, w873], [w335, w857, w877, w870]) = unsafe {
-        A::sin_cos_x4([q2, psi, q0, gamma])
-    };
+    let (
+        [w25,
+        w53,
+        w150,
+        w200,
+        w351,
+        w861,
+        w868,
+        w873,
+        ],
+        [w30,
+        w61,
+        w145,
+        w164,
+        w335,
+        w857,
+        w877,
+        w870,
+        ],
+    ) = unsafe { A::sin_cos_x8([q9, q7, q5, q4, q2, psi, q0, gamma]) };
     let w3 = c1_z * c1_z;
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
@@ -1385,7 +1399,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -1399,7 +1413,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -3627,12 +3641,26 @@ fn energies_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
-    let ([w32, w14, w18, w17], [w4, w6, w8, w13]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w108, w168, w230, w277], [w103, w164, w226, w272]) = unsafe {
-        A::sin_cos_x4([q2, q4, q5, q7])
-    };
+    let (
+        [w32,
+        w14,
+        w18,
+        w17,
+        w108,
+        w168,
+        w230,
+        w277,
+        ],
+        [w4,
+        w6,
+        w8,
+        w13,
+        w103,
+        w164,
+        w226,
+        w272,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q2, q4, q5, q7]) };
     let w2 = 0.5 * m1;
     let w9 = w6 * w8;
     let w15 = w13 * w14;
@@ -4079,12 +4107,26 @@ fn load_generalized_force_with<A: MulAdd>(
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
     let Params { l1_z, l2_z, .. } = *p;
-    let ([w78, w281, w42, w429], [w1, w3, w5, w7]) = unsafe {
-        A::sin_cos_x4([q0, q1, q2, q3])
-    };
-    let ([w43, w12, w14, w20], [w9, w19, w32, w17]) = unsafe {
-        A::sin_cos_x4([q4, delta, psi, gamma])
-    };
+    let (
+        [w78,
+        w281,
+        w42,
+        w429,
+        w43,
+        w12,
+        w14,
+        w20,
+        ],
+        [w1,
+        w3,
+        w5,
+        w7,
+        w9,
+        w19,
+        w32,
+        w17,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, q1, q2, q3, q4, delta, psi, gamma]) };
     let ([w143, w623, w128, w707], [w105, w107, w109, w111]) = unsafe {
         A::sin_cos_x4([q5, q6, q7, q8])
     };
@@ -4613,7 +4655,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -4627,7 +4669,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(p, q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -4669,12 +4711,26 @@ fn forward_dynamics_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
-    let ([w9, w16, w21, w52], [w5, w25, w18, w49]) = unsafe {
-        A::sin_cos_x4([psi, q0, gamma, delta])
-    };
-    let ([w98, w176, w223, w259], [w97, w175, w221, w258]) = unsafe {
-        A::sin_cos_x4([q2, q4, q5, q7])
-    };
+    let (
+        [w9,
+        w16,
+        w21,
+        w52,
+        w98,
+        w176,
+        w223,
+        w259,
+        ],
+        [w5,
+        w25,
+        w18,
+        w49,
+        w97,
+        w175,
+        w221,
+        w258,
+        ],
+    ) = unsafe { A::sin_cos_x8([psi, q0, gamma, delta, q2, q4, q5, q7]) };
     let w7 = w5 * psi_dot;
     let w11 = w9 * delta_ddot;
     let w12 = A::mul_add(delta_dot, w7, w11);

@@ -12,7 +12,7 @@
 //! - `forward_dynamics`: 1772 (CasADi: 1774), of which 1196 in 598 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -87,7 +87,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -100,7 +100,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -124,12 +124,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let ([w16, w40, w132, w182], [w20, w48, w127, w145]) = unsafe {
-        A::sin_cos_x4([q9, q7, q5, q4])
-    };
-    let ([w325, w832, w839, w844], [w309, w828, w848, w841]) = unsafe {
-        A::sin_cos_x4([q2, psi, q0, gamma])
-    };
+    let (
+        [w16,
+        w40,
+        w132,
+        w182,
+        w325,
+        w832,
+        w839,
+        w844,
+        ],
+        [w20,
+        w48,
+        w127,
+        w145,
+        w309,
+        w828,
+        w848,
+        w841,
+        ],
+    ) = unsafe { A::sin_cos_x8([q9, q7, q5, q4, q2, psi, q0, gamma]) };
     let w2 = eomgen_core::trig::cos(q1);
     let w4 = eomgen_core::trig::cos(q3);
     let w7 = eomgen_core::trig::cos(q6);
@@ -1222,7 +1236,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -1235,7 +1249,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -3383,12 +3397,26 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let ([w30, w12, w16, w15], [w2, w4, w6, w11]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w106, w166, w227, w274], [w101, w162, w223, w269]) = unsafe {
-        A::sin_cos_x4([q2, q4, q5, q7])
-    };
+    let (
+        [w30,
+        w12,
+        w16,
+        w15,
+        w106,
+        w166,
+        w227,
+        w274,
+        ],
+        [w2,
+        w4,
+        w6,
+        w11,
+        w101,
+        w162,
+        w223,
+        w269,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q2, q4, q5, q7]) };
     let w7 = w4 * w6;
     let w13 = w11 * w12;
     let w17 = w15 * w16;
@@ -3826,12 +3854,26 @@ fn load_generalized_force_with<A: MulAdd>(
     let gamma = base.angles[2];
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
-    let ([w78, w281, w42, w429], [w1, w3, w5, w7]) = unsafe {
-        A::sin_cos_x4([q0, q1, q2, q3])
-    };
-    let ([w43, w12, w14, w20], [w9, w19, w32, w17]) = unsafe {
-        A::sin_cos_x4([q4, delta, psi, gamma])
-    };
+    let (
+        [w78,
+        w281,
+        w42,
+        w429,
+        w43,
+        w12,
+        w14,
+        w20,
+        ],
+        [w1,
+        w3,
+        w5,
+        w7,
+        w9,
+        w19,
+        w32,
+        w17,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, q1, q2, q3, q4, delta, psi, gamma]) };
     let ([w143, w623, w128, w707], [w105, w107, w109, w111]) = unsafe {
         A::sin_cos_x4([q5, q6, q7, q8])
     };
@@ -4357,7 +4399,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -4370,7 +4412,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -4395,12 +4437,26 @@ fn forward_dynamics_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let [xi0, xi1, xi2, xi3, xi4, xi5, xi6, xi7, xi8, xi9] = *xi;
-    let ([w9, w16, w21, w50], [w5, w25, w18, w47]) = unsafe {
-        A::sin_cos_x4([psi, q0, gamma, delta])
-    };
-    let ([w96, w174, w221, w257], [w95, w173, w219, w256]) = unsafe {
-        A::sin_cos_x4([q2, q4, q5, q7])
-    };
+    let (
+        [w9,
+        w16,
+        w21,
+        w50,
+        w96,
+        w174,
+        w221,
+        w257,
+        ],
+        [w5,
+        w25,
+        w18,
+        w47,
+        w95,
+        w173,
+        w219,
+        w256,
+        ],
+    ) = unsafe { A::sin_cos_x8([psi, q0, gamma, delta, q2, q4, q5, q7]) };
     let w7 = w5 * psi_dot;
     let w11 = w9 * delta_ddot;
     let w12 = A::mul_add(delta_dot, w7, w11);

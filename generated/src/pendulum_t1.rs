@@ -12,7 +12,7 @@
 //! - `forward_dynamics`: 810 (CasADi: 812), of which 454 in 227 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -194,7 +194,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -208,7 +208,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -248,12 +248,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
-    let ([w34, w33, w52, w73], [w17, w28, w47, w68]) = unsafe {
-        A::sin_cos_x4([q7, q6, q5, q4])
-    };
-    let ([w93, w112, w131, w308], [w87, w107, w126, w304]) = unsafe {
-        A::sin_cos_x4([q3, q2, q1, psi])
-    };
+    let (
+        [w34,
+        w33,
+        w52,
+        w73,
+        w93,
+        w112,
+        w131,
+        w308,
+        ],
+        [w17,
+        w28,
+        w47,
+        w68,
+        w87,
+        w107,
+        w126,
+        w304,
+        ],
+    ) = unsafe { A::sin_cos_x8([q7, q6, q5, q4, q3, q2, q1, psi]) };
     let ([w315, w320, w349, _], [w324, w317, w346, _]) = unsafe {
         A::sin_cos_x4([q0, gamma, delta, 0.0])
     };
@@ -820,7 +834,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -834,7 +848,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -1893,12 +1907,26 @@ fn energies_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
-    let ([w32, w14, w18, w17], [w4, w6, w8, w13]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w108, w150, w192, w236], [w103, w146, w188, w232]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
+    let (
+        [w32,
+        w14,
+        w18,
+        w17,
+        w108,
+        w150,
+        w192,
+        w236,
+        ],
+        [w4,
+        w6,
+        w8,
+        w13,
+        w103,
+        w146,
+        w188,
+        w232,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, q4]) };
     let ([w283, w325, w367, _], [w278, w321, w363, _]) = unsafe {
         A::sin_cos_x4([q5, q6, q7, 0.0])
     };
@@ -2293,12 +2321,26 @@ fn load_generalized_force_with<A: MulAdd>(
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
     let Params { l1_z, l2_z, .. } = *p;
-    let ([w81, w66, w39, w40], [w1, w3, w5, w7]) = unsafe {
-        A::sin_cos_x4([q0, q1, q2, q3])
-    };
-    let ([w10, w12, w18, w139], [w17, w30, w15, w104]) = unsafe {
-        A::sin_cos_x4([delta, psi, gamma, q4])
-    };
+    let (
+        [w81,
+        w66,
+        w39,
+        w40,
+        w10,
+        w12,
+        w18,
+        w139,
+        ],
+        [w1,
+        w3,
+        w5,
+        w7,
+        w17,
+        w30,
+        w15,
+        w104,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, q1, q2, q3, delta, psi, gamma, q4]) };
     let ([w131, w124, w125, _], [w106, w108, w110, _]) = unsafe {
         A::sin_cos_x4([q5, q6, q7, 0.0])
     };
@@ -2615,7 +2657,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -2629,7 +2671,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(p, q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -2670,12 +2712,26 @@ fn forward_dynamics_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
-    let ([w9, w16, w21, w52], [w5, w25, w18, w49]) = unsafe {
-        A::sin_cos_x4([psi, q0, gamma, delta])
-    };
-    let ([w100, w134, w165, w197], [w93, w128, w159, w190]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
+    let (
+        [w9,
+        w16,
+        w21,
+        w52,
+        w100,
+        w134,
+        w165,
+        w197,
+        ],
+        [w5,
+        w25,
+        w18,
+        w49,
+        w93,
+        w128,
+        w159,
+        w190,
+        ],
+    ) = unsafe { A::sin_cos_x8([psi, q0, gamma, delta, q1, q2, q3, q4]) };
     let ([w232, w263, w294, _], [w224, w257, w288, _]) = unsafe {
         A::sin_cos_x4([q5, q6, q7, 0.0])
     };

@@ -12,7 +12,7 @@
 //! - `forward_dynamics`: 794 (CasADi: 796), of which 472 in 236 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -85,7 +85,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -98,7 +98,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -121,12 +121,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let ([w20, w19, w35, w52], [w4, w12, w30, w47]) = unsafe {
-        A::sin_cos_x4([q7, q6, q5, q4])
-    };
-    let ([w69, w86, w103, w289], [w64, w81, w98, w285]) = unsafe {
-        A::sin_cos_x4([q3, q2, q1, psi])
-    };
+    let (
+        [w20,
+        w19,
+        w35,
+        w52,
+        w69,
+        w86,
+        w103,
+        w289,
+        ],
+        [w4,
+        w12,
+        w30,
+        w47,
+        w64,
+        w81,
+        w98,
+        w285,
+        ],
+    ) = unsafe { A::sin_cos_x8([q7, q6, q5, q4, q3, q2, q1, psi]) };
     let ([w296, w301, w330, _], [w305, w298, w327, _]) = unsafe {
         A::sin_cos_x4([q0, gamma, delta, 0.0])
     };
@@ -649,7 +663,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -662,7 +676,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -1663,12 +1677,26 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let ([w30, w12, w16, w15], [w2, w4, w6, w11]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w107, w149, w191, w233], [w102, w145, w187, w229]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
+    let (
+        [w30,
+        w12,
+        w16,
+        w15,
+        w107,
+        w149,
+        w191,
+        w233,
+        ],
+        [w2,
+        w4,
+        w6,
+        w11,
+        w102,
+        w145,
+        w187,
+        w229,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, q4]) };
     let ([w275, w317, w359, _], [w271, w313, w355, _]) = unsafe {
         A::sin_cos_x4([q5, q6, q7, 0.0])
     };
@@ -2054,12 +2082,26 @@ fn load_generalized_force_with<A: MulAdd>(
     let gamma = base.angles[2];
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
-    let ([w81, w66, w39, w40], [w1, w3, w5, w7]) = unsafe {
-        A::sin_cos_x4([q0, q1, q2, q3])
-    };
-    let ([w10, w12, w18, w138], [w17, w30, w15, w104]) = unsafe {
-        A::sin_cos_x4([delta, psi, gamma, q4])
-    };
+    let (
+        [w81,
+        w66,
+        w39,
+        w40,
+        w10,
+        w12,
+        w18,
+        w138,
+        ],
+        [w1,
+        w3,
+        w5,
+        w7,
+        w17,
+        w30,
+        w15,
+        w104,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, q1, q2, q3, delta, psi, gamma, q4]) };
     let ([w130, w123, w124, _], [w106, w108, w110, _]) = unsafe {
         A::sin_cos_x4([q5, q6, q7, 0.0])
     };
@@ -2371,7 +2413,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -2384,7 +2426,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -2408,12 +2450,26 @@ fn forward_dynamics_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let [xi0, xi1, xi2, xi3, xi4, xi5, xi6, xi7] = *xi;
-    let ([w9, w16, w21, w51], [w5, w25, w18, w48]) = unsafe {
-        A::sin_cos_x4([psi, q0, gamma, delta])
-    };
-    let ([w100, w134, w165, w196], [w92, w128, w159, w190]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
+    let (
+        [w9,
+        w16,
+        w21,
+        w51,
+        w100,
+        w134,
+        w165,
+        w196,
+        ],
+        [w5,
+        w25,
+        w18,
+        w48,
+        w92,
+        w128,
+        w159,
+        w190,
+        ],
+    ) = unsafe { A::sin_cos_x8([psi, q0, gamma, delta, q1, q2, q3, q4]) };
     let ([w227, w258, w289, _], [w221, w252, w283, _]) = unsafe {
         A::sin_cos_x4([q5, q6, q7, 0.0])
     };

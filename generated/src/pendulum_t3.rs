@@ -12,7 +12,7 @@
 //! - `forward_dynamics`: 3362 (CasADi: 3364), of which 2164 in 1082 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -206,7 +206,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -220,7 +220,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -263,12 +263,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
-    let ([w793, w634, w472, w402], [w10, w16, w20, w22]) = unsafe {
-        A::sin_cos_x4([q3, q6, q9, q10])
-    };
-    let ([w242, w95, w43, w3155], [w32, w36, w40, w3151]) = unsafe {
-        A::sin_cos_x4([q13, q16, q19, psi])
-    };
+    let (
+        [w793,
+        w634,
+        w472,
+        w402,
+        w242,
+        w95,
+        w43,
+        w3155,
+        ],
+        [w10,
+        w16,
+        w20,
+        w22,
+        w32,
+        w36,
+        w40,
+        w3151,
+        ],
+    ) = unsafe { A::sin_cos_x8([q3, q6, q9, q10, q13, q16, q19, psi]) };
     let ([w3162, w3167, w3194, _], [w3171, w3164, w3191, _]) = unsafe {
         A::sin_cos_x4([q0, gamma, delta, 0.0])
     };
@@ -3724,7 +3738,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -3738,7 +3752,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -9914,12 +9928,26 @@ fn energies_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
-    let ([w32, w14, w18, w17], [w4, w6, w8, w13]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w117, w195, w273, w344], [w103, w182, w260, w340]) = unsafe {
-        A::sin_cos_x4([q3, q6, q9, q10])
-    };
+    let (
+        [w32,
+        w14,
+        w18,
+        w17,
+        w117,
+        w195,
+        w273,
+        w344,
+        ],
+        [w4,
+        w6,
+        w8,
+        w13,
+        w103,
+        w182,
+        w260,
+        w340,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q3, q6, q9, q10]) };
     let ([w400, w478, w556, _], [w386, w465, w543, _]) = unsafe {
         A::sin_cos_x4([q13, q16, q19, 0.0])
     };
@@ -10657,24 +10685,66 @@ fn load_generalized_force_with<A: MulAdd>(
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
     let Params { l1_z, l2_z, .. } = *p;
-    let ([w157, w515, w80, w923], [w1, w3, w5, w10]) = unsafe {
-        A::sin_cos_x4([q0, q1, q3, q5])
-    };
-    let ([w15, w18, w20, w23], [w50, w25, w38, w26]) = unsafe {
-        A::sin_cos_x4([q9, delta, psi, gamma])
-    };
-    let ([w1087, w64, w1164, w840], [w46, w59, w60, w73]) = unsafe {
-        A::sin_cos_x4([q7, q6, q8, q4])
-    };
-    let ([w689, w1353, w1404, w1504], [w91, w186, w188, w190]) = unsafe {
-        A::sin_cos_x4([q2, q11, q12, q14])
-    };
-    let ([w1555, w197, w1655, w228], [w192, w214, w210, w223]) = unsafe {
-        A::sin_cos_x4([q15, q19, q17, q16])
-    };
-    let ([w1700, w254, w278, _], [w224, w248, w272, _]) = unsafe {
-        A::sin_cos_x4([q18, q13, q10, 0.0])
-    };
+    let (
+        [w157,
+        w515,
+        w80,
+        w923,
+        w15,
+        w18,
+        w20,
+        w23,
+        ],
+        [w1,
+        w3,
+        w5,
+        w10,
+        w50,
+        w25,
+        w38,
+        w26,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, q1, q3, q5, q9, delta, psi, gamma]) };
+    let (
+        [w1087,
+        w64,
+        w1164,
+        w840,
+        w689,
+        w1353,
+        w1404,
+        w1504,
+        ],
+        [w46,
+        w59,
+        w60,
+        w73,
+        w91,
+        w186,
+        w188,
+        w190,
+        ],
+    ) = unsafe { A::sin_cos_x8([q7, q6, q8, q4, q2, q11, q12, q14]) };
+    let (
+        [w1555,
+        w197,
+        w1655,
+        w228,
+        w1700,
+        w254,
+        w278,
+        _,
+        ],
+        [w192,
+        w214,
+        w210,
+        w223,
+        w224,
+        w248,
+        w272,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q15, q19, q17, q16, q18, q13, q10, 0.0]) };
     let w7 = -q4;
     let w8 = eomgen_core::trig::sin(w7);
     let w12 = -q7;
@@ -11830,7 +11900,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -11844,7 +11914,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(p, q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(p, q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -11889,12 +11959,26 @@ fn forward_dynamics_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
-    let ([w9, w16, w21, w52], [w5, w25, w18, w49]) = unsafe {
-        A::sin_cos_x4([psi, q0, gamma, delta])
-    };
-    let ([w100, w260, w385, w442], [w99, w259, w384, w440]) = unsafe {
-        A::sin_cos_x4([q3, q6, q9, q10])
-    };
+    let (
+        [w9,
+        w16,
+        w21,
+        w52,
+        w100,
+        w260,
+        w385,
+        w442,
+        ],
+        [w5,
+        w25,
+        w18,
+        w49,
+        w99,
+        w259,
+        w384,
+        w440,
+        ],
+    ) = unsafe { A::sin_cos_x8([psi, q0, gamma, delta, q3, q6, q9, q10]) };
     let ([w548, w689, w814, _], [w547, w688, w813, _]) = unsafe {
         A::sin_cos_x4([q13, q16, q19, 0.0])
     };

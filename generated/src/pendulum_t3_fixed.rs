@@ -12,7 +12,7 @@
 //! - `forward_dynamics`: 3350 (CasADi: 3352), of which 2220 in 1110 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -97,7 +97,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -110,7 +110,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -136,12 +136,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_x = base.acceleration[0];
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
-    let ([w752, w597, w443, w378], [w5, w10, w14, w16]) = unsafe {
-        A::sin_cos_x4([q3, q6, q9, q10])
-    };
-    let ([w223, w79, w32, w3102], [w20, w24, w28, w3098]) = unsafe {
-        A::sin_cos_x4([q13, q16, q19, psi])
-    };
+    let (
+        [w752,
+        w597,
+        w443,
+        w378,
+        w223,
+        w79,
+        w32,
+        w3102,
+        ],
+        [w5,
+        w10,
+        w14,
+        w16,
+        w20,
+        w24,
+        w28,
+        w3098,
+        ],
+    ) = unsafe { A::sin_cos_x8([q3, q6, q9, q10, q13, q16, q19, psi]) };
     let ([w3109, w3114, w3142, _], [w3118, w3111, w3139, _]) = unsafe {
         A::sin_cos_x4([q0, gamma, delta, 0.0])
     };
@@ -3564,7 +3578,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -3577,7 +3591,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -9640,12 +9654,26 @@ fn energies_with<A: MulAdd>(
     let v_a_x = base.velocity[0];
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
-    let ([w30, w12, w16, w15], [w2, w4, w6, w11]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w116, w194, w272, w341], [w102, w181, w259, w337]) = unsafe {
-        A::sin_cos_x4([q3, q6, q9, q10])
-    };
+    let (
+        [w30,
+        w12,
+        w16,
+        w15,
+        w116,
+        w194,
+        w272,
+        w341,
+        ],
+        [w2,
+        w4,
+        w6,
+        w11,
+        w102,
+        w181,
+        w259,
+        w337,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q3, q6, q9, q10]) };
     let ([w392, w470, w548, _], [w379, w457, w535, _]) = unsafe {
         A::sin_cos_x4([q13, q16, q19, 0.0])
     };
@@ -10374,24 +10402,66 @@ fn load_generalized_force_with<A: MulAdd>(
     let gamma = base.angles[2];
     let [load0, load1, load2, load3, load4, load5, load6, load7, load8, load9, load10,
     load11] = *load;
-    let ([w157, w512, w80, w919], [w1, w3, w5, w10]) = unsafe {
-        A::sin_cos_x4([q0, q1, q3, q5])
-    };
-    let ([w15, w18, w20, w23], [w50, w25, w38, w26]) = unsafe {
-        A::sin_cos_x4([q9, delta, psi, gamma])
-    };
-    let ([w1083, w64, w1160, w836], [w46, w59, w60, w73]) = unsafe {
-        A::sin_cos_x4([q7, q6, q8, q4])
-    };
-    let ([w685, w1349, w1400, w1500], [w91, w186, w188, w190]) = unsafe {
-        A::sin_cos_x4([q2, q11, q12, q14])
-    };
-    let ([w1551, w197, w1651, w227], [w192, w213, w209, w222]) = unsafe {
-        A::sin_cos_x4([q15, q19, q17, q16])
-    };
-    let ([w1696, w253, w277, _], [w223, w247, w271, _]) = unsafe {
-        A::sin_cos_x4([q18, q13, q10, 0.0])
-    };
+    let (
+        [w157,
+        w512,
+        w80,
+        w919,
+        w15,
+        w18,
+        w20,
+        w23,
+        ],
+        [w1,
+        w3,
+        w5,
+        w10,
+        w50,
+        w25,
+        w38,
+        w26,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, q1, q3, q5, q9, delta, psi, gamma]) };
+    let (
+        [w1083,
+        w64,
+        w1160,
+        w836,
+        w685,
+        w1349,
+        w1400,
+        w1500,
+        ],
+        [w46,
+        w59,
+        w60,
+        w73,
+        w91,
+        w186,
+        w188,
+        w190,
+        ],
+    ) = unsafe { A::sin_cos_x8([q7, q6, q8, q4, q2, q11, q12, q14]) };
+    let (
+        [w1551,
+        w197,
+        w1651,
+        w227,
+        w1696,
+        w253,
+        w277,
+        _,
+        ],
+        [w192,
+        w213,
+        w209,
+        w222,
+        w223,
+        w247,
+        w271,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q15, q19, q17, q16, q18, q13, q10, 0.0]) };
     let w7 = -q4;
     let w8 = eomgen_core::trig::sin(w7);
     let w12 = -q7;
@@ -11541,7 +11611,7 @@ pub unsafe fn forward_dynamics_fma(
 ) {
     forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
 }
-/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`forward_dynamics_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -11554,7 +11624,7 @@ pub unsafe fn forward_dynamics_avx512(
     xi: &[f64; DOF],
     qdd: &mut [f64; DOF],
 ) {
-    forward_dynamics_with::<Fused>(q, qd, base, xi, qdd)
+    forward_dynamics_with::<FusedAvx512>(q, qd, base, xi, qdd)
 }
 #[inline(always)]
 fn forward_dynamics_with<A: MulAdd>(
@@ -11582,12 +11652,26 @@ fn forward_dynamics_with<A: MulAdd>(
     let a_a_z = base.acceleration[2];
     let [xi0, xi1, xi2, xi3, xi4, xi5, xi6, xi7, xi8, xi9, xi10, xi11, xi12, xi13, xi14,
     xi15, xi16, xi17, xi18, xi19] = *xi;
-    let ([w9, w16, w21, w51], [w5, w25, w18, w48]) = unsafe {
-        A::sin_cos_x4([psi, q0, gamma, delta])
-    };
-    let ([w99, w258, w382, w438], [w98, w257, w381, w437]) = unsafe {
-        A::sin_cos_x4([q3, q6, q9, q10])
-    };
+    let (
+        [w9,
+        w16,
+        w21,
+        w51,
+        w99,
+        w258,
+        w382,
+        w438,
+        ],
+        [w5,
+        w25,
+        w18,
+        w48,
+        w98,
+        w257,
+        w381,
+        w437,
+        ],
+    ) = unsafe { A::sin_cos_x8([psi, q0, gamma, delta, q3, q6, q9, q10]) };
     let ([w539, w677, w801, _], [w538, w676, w800, _]) = unsafe {
         A::sin_cos_x4([q13, q16, q19, 0.0])
     };

@@ -9,7 +9,7 @@
 //! - `energies`: 384 (CasADi: 388), of which 234 in 117 multiply-adds
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
-use eomgen_core::fused::Fused;
+use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
 use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -105,7 +105,7 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -119,7 +119,7 @@ pub unsafe fn mass_matrix_and_bias_avx512(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
@@ -145,12 +145,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let a_a_y = base.acceleration[1];
     let a_a_z = base.acceleration[2];
     let _ = p;
-    let ([w5, w79, w14, w19], [w3, w9, w12, w23]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q5])
-    };
-    let ([w60, w308, w307, w332], [w35, w301, w303, w326]) = unsafe {
-        A::sin_cos_x4([q4, psi, gamma, q0])
-    };
+    let (
+        [w5,
+        w79,
+        w14,
+        w19,
+        w60,
+        w308,
+        w307,
+        w332,
+        ],
+        [w3,
+        w9,
+        w12,
+        w23,
+        w35,
+        w301,
+        w303,
+        w326,
+        ],
+    ) = unsafe { A::sin_cos_x8([q1, q2, q3, q5, q4, psi, gamma, q0]) };
     let w6 = A::mul_sub(4.8965888601467475e-12, w3, w5);
     let w15 = A::mul_sub(4.8965888601467475e-12, w12, w14);
     let w20 = 0.0171364731454 * w19;
@@ -765,7 +779,7 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits.
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -779,7 +793,7 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
@@ -1933,12 +1947,26 @@ fn energies_with<A: MulAdd>(
     let v_a_y = base.velocity[1];
     let v_a_z = base.velocity[2];
     let _ = p;
-    let ([w37, w12, w16, w15], [w2, w4, w6, w11]) = unsafe {
-        A::sin_cos_x4([q0, psi, gamma, delta])
-    };
-    let ([w105, w163, w209, w258], [w103, w155, w207, w253]) = unsafe {
-        A::sin_cos_x4([q1, q2, q3, q4])
-    };
+    let (
+        [w37,
+        w12,
+        w16,
+        w15,
+        w105,
+        w163,
+        w209,
+        w258,
+        ],
+        [w2,
+        w4,
+        w6,
+        w11,
+        w103,
+        w155,
+        w207,
+        w253,
+        ],
+    ) = unsafe { A::sin_cos_x8([q0, psi, gamma, delta, q1, q2, q3, q4]) };
     let w7 = w4 * w6;
     let w13 = w11 * w12;
     let w17 = w15 * w16;

@@ -68,10 +68,11 @@ fn files_with_extension(dir: &Path, ext: &str) -> Result<BTreeMap<String, PathBu
     }
     for entry in fs::read_dir(dir).map_err(|e| io_error("cannot list", dir, e))? {
         let path = entry.map_err(|e| io_error("cannot list", dir, e))?.path();
-        if path.is_file() && path.extension().is_some_and(|x| x == ext) {
-            if let Some(name) = path.file_name().and_then(|n| n.to_str()) {
-                out.insert(name.to_string(), path);
-            }
+        if path.is_file()
+            && path.extension().is_some_and(|x| x == ext)
+            && let Some(name) = path.file_name().and_then(|n| n.to_str())
+        {
+            out.insert(name.to_string(), path);
         }
     }
     Ok(out)

@@ -138,16 +138,16 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         .write(&runner, &rows)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     report(&args, &rows, ran, elapsed, jobs);
-    if let Some(signal) = interrupt.received() {
-        if rows.len() < samples as usize {
-            eprintln!(
-                "eomgen: interrupted by {}: {} of {samples} samples in {}; run again with --resume for the rest",
-                signal.name(),
-                rows.len(),
-                args.output.display()
-            );
-            return Ok(ExitCode::from(signal.exit_status()));
-        }
+    if let Some(signal) = interrupt.received()
+        && rows.len() < samples as usize
+    {
+        eprintln!(
+            "eomgen: interrupted by {}: {} of {samples} samples in {}; run again with --resume for the rest",
+            signal.name(),
+            rows.len(),
+            args.output.display()
+        );
+        return Ok(ExitCode::from(signal.exit_status()));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -227,7 +227,7 @@ mod tests {
                     && s.parse::<f64>() == Ok(x)
                     && reference.parse::<f64>() == Ok(x);
                 assert!(
-                    ok && last % 2 == 0,
+                    ok && last.is_multiple_of(2),
                     "bits {:#x}: {s} vs {reference}",
                     x.to_bits()
                 );

@@ -87,7 +87,7 @@ impl PlotRows {
 
     /// Sees the next row of the run.
     pub fn push(&mut self, row: &[f64]) {
-        if self.index % self.stride == 0 {
+        if self.index.is_multiple_of(self.stride) {
             self.kept.extend_from_slice(row);
         }
         self.last.copy_from_slice(row);
@@ -96,7 +96,7 @@ impl PlotRows {
 
     /// The kept rows, flat row-major, the last row of the run included.
     pub fn finish(mut self) -> Vec<f64> {
-        if self.index > 0 && (self.index - 1) % self.stride != 0 {
+        if self.index > 0 && !(self.index - 1).is_multiple_of(self.stride) {
             self.kept.extend_from_slice(&self.last);
         }
         self.kept

@@ -413,7 +413,7 @@ fn variants(
     };
     let wide_item = if avx512 {
         let wide_doc = doc(&format!(
-            "[`{name}_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the same operations and bits."
+            "[`{name}_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits."
         ));
         quote! {
             #wide_doc
@@ -423,7 +423,7 @@ fn variants(
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
             pub unsafe fn #wide(#params) #ret {
-                #with::<Fused>(#args)
+                #with::<FusedAvx512>(#args)
             }
         }
     } else {
@@ -544,15 +544,27 @@ fn body(ir: &IrFile, names: &Names, plan: &Plan, lanes: bool) -> TokenStream {
         return quote!(#reads #(#stmts)*);
     }
     let (groups, rest) = input_sin_cos_groups(plan);
-    let groups = groups.iter().map(|group| {
-        let lane = |k: usize| group.get(k).copied();
-        let args = (0..LANES).map(|k| lane(k).map_or(quote!(0.0), |(a, ..)| operand(names, a)));
+    // two groups of four to a call of eight, a lone last group of four on its own
+    let groups = groups.chunks(2).map(|pair| {
+        let lanes: Vec<Option<InputSinCos>> = pair
+            .iter()
+            .flat_map(|group| (0..LANES).map(|k| group.get(k).copied()))
+            .collect();
+        let args = lanes
+            .iter()
+            .map(|lane| lane.map_or(quote!(0.0), |(a, ..)| operand(names, a)));
         let ident = |t: Option<usize>| t.map_or(quote!(_), |t| temp(t).to_token_stream());
-        let sins = (0..LANES).map(|k| ident(lane(k).map(|(_, sin, _)| sin)));
-        let coss = (0..LANES).map(|k| ident(lane(k).map(|(.., cos)| cos)));
+        let sins = lanes.iter().map(|lane| ident(lane.map(|(_, sin, _)| sin)));
+        let coss = lanes.iter().map(|lane| ident(lane.map(|(.., cos)| cos)));
+        let call = if pair.len() == 2 {
+            quote!(A::sin_cos_x8)
+        } else {
+            quote!(A::sin_cos_x4)
+        };
         // SAFETY: the generic body runs with `Fused` only inside the `_fma` variant, compiled
-        // for AVX2 and called where the CPU has it (`MulAdd::sin_cos_x4`)
-        quote!(let ([#(#sins),*], [#(#coss),*]) = unsafe { A::sin_cos_x4([#(#args),*]) };)
+        // for AVX2 and called where the CPU has it, and with `FusedAvx512` only inside the
+        // `_avx512` variant (`MulAdd::sin_cos_x4`, `MulAdd::sin_cos_x8`)
+        quote!(let ([#(#sins),*], [#(#coss),*]) = unsafe { #call([#(#args),*]) };)
     });
     let stmts = rest.iter().map(|s| statement(names, s, false));
     quote!(#reads #(#groups)* #(#stmts)*)
@@ -564,11 +576,12 @@ const LANES: usize = 4;
 /// One `sin_cos` of an input: its argument, the sine's and the cosine's temporaries.
 type InputSinCos = (Operand, usize, usize);
 
-/// The scalar body's `sin_cos` of inputs (a coordinate, a base angle), taken four at a time by
+/// The scalar body's `sin_cos` of inputs (a coordinate, a base angle), in groups of four for
 /// `A::sin_cos_x4` (`trig::sin_cos_x4`; the fused variant's in AVX2 instructions) at the top of
-/// the body (the last group padded with `0.0`; a lone one left a scalar call): each lane is the
-/// bits of the scalar `sin_cos` (`core/src/trig.rs`), at about the cost of one call. Returns
-/// the groups and the statements left, in order.
+/// the body (the last group padded with `0.0`; a lone one left a scalar call), and two groups
+/// to a call of `A::sin_cos_x8` (the same bits; the AVX-512 variant's one 512-bit vector): each
+/// lane is the bits of the scalar `sin_cos` (`core/src/trig.rs`), at about the cost of one call.
+/// Returns the groups and the statements left, in order.
 fn input_sin_cos_groups(plan: &Plan) -> (Vec<Vec<InputSinCos>>, Vec<Stmt>) {
     let of_input = |s: &Stmt| match *s {
         Stmt::SinCos {
@@ -954,13 +967,22 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let (load_items, load_impl) = load_items(&optional);
     let (derivative_items, derivative_impl) = derivative_items(&optional);
     let (forward_dynamics_items, forward_dynamics_impl) = forward_dynamics_items(&optional);
+    let fused_use = if avx512_variant(counts) || ir.forward_dynamics {
+        quote!(
+            use eomgen_core::fused::{Fused, FusedAvx512};
+        )
+    } else {
+        quote!(
+            use eomgen_core::fused::Fused;
+        )
+    };
 
     quote! {
         #(#module_doc)*
         #![allow(non_snake_case, clippy::all)]
 
         #[cfg(target_arch = "x86_64")]
-        use eomgen_core::fused::Fused;
+        #fused_use
         use eomgen_core::fused::{MulAdd, Unfused};
         #x4_use
         use eomgen_core::{BaseMotion, EmittedModel, Energies};
@@ -1325,6 +1347,7 @@ mod tests {
         ops: usize,
         sin_cos: usize,
         sin_cos_x4: usize,
+        sin_cos_x8: usize,
         mul_add: usize,
     }
 
@@ -1352,10 +1375,10 @@ mod tests {
             } else if f == "eomgen_core :: trig :: sin_cos" {
                 self.ops += 2;
                 self.sin_cos += 1;
-            } else if f == "A :: sin_cos_x4" {
-                // four lanes, the padding `0.0` literals not counted
+            } else if f == "A :: sin_cos_x4" || f == "A :: sin_cos_x8" {
+                // four or eight lanes, the padding `0.0` literals not counted
                 let Some(syn::Expr::Array(lanes)) = e.args.first() else {
-                    panic!("sin_cos_x4 of a non-array");
+                    panic!("{f} of a non-array");
                 };
                 let taken = lanes
                     .elems
@@ -1364,7 +1387,11 @@ mod tests {
                     .count();
                 self.ops += 2 * taken;
                 self.sin_cos += taken;
-                self.sin_cos_x4 += 1;
+                if f == "A :: sin_cos_x4" {
+                    self.sin_cos_x4 += 1;
+                } else {
+                    self.sin_cos_x8 += 1;
+                }
             } else if ["sin", "cos"]
                 .map(|m| format!("eomgen_core :: trig :: {m}"))
                 .contains(&f)
@@ -1405,21 +1432,18 @@ mod tests {
     /// The right-hand side of `*<target> = [...]` in `f`, as the strings of its elements.
     fn assigned_array(f: &syn::ItemFn, target: &str) -> Vec<String> {
         for s in &f.block.stmts {
-            if let syn::Stmt::Expr(syn::Expr::Assign(a), _) = s {
-                if text(&a.left).replace(' ', "") == format!("*{target}") {
-                    if let syn::Expr::Array(arr) = &*a.right {
-                        return arr
-                            .elems
-                            .iter()
-                            .flat_map(|e| match e {
-                                syn::Expr::Array(row) => {
-                                    row.elems.iter().map(text).collect::<Vec<_>>()
-                                }
-                                other => vec![text(other)],
-                            })
-                            .collect();
-                    }
-                }
+            if let syn::Stmt::Expr(syn::Expr::Assign(a), _) = s
+                && text(&a.left).replace(' ', "") == format!("*{target}")
+                && let syn::Expr::Array(arr) = &*a.right
+            {
+                return arr
+                    .elems
+                    .iter()
+                    .flat_map(|e| match e {
+                        syn::Expr::Array(row) => row.elems.iter().map(text).collect::<Vec<_>>(),
+                        other => vec![text(other)],
+                    })
+                    .collect();
             }
         }
         panic!("no assignment to *{target}");
@@ -1508,11 +1532,11 @@ mod tests {
     }
 
     /// The gimbal's seven `sin_cos`, all of inputs (four coordinates, three base angles): in
-    /// the scalar body one `sin_cos_x4` of four and one of three padded, no scalar call; the
-    /// four-state body keeps its seven four-lane calls; the syntax tree still holds the plan's
-    /// op count.
+    /// the scalar body one `sin_cos_x8` of a group of four and one of three padded, no scalar
+    /// call; the four-state body keeps its seven four-lane calls; the syntax tree still holds
+    /// the plan's op count.
     #[test]
-    fn sines_and_cosines_of_inputs_are_taken_four_at_a_time() {
+    fn sines_and_cosines_of_inputs_are_taken_eight_at_a_time() {
         let path =
             Path::new(env!("CARGO_MANIFEST_DIR")).join("../../generated/ir/gimbal_fixed.json");
         let ir = IrFile::load(&path).unwrap();
@@ -1520,15 +1544,23 @@ mod tests {
         let file: syn::File = syn::parse_str(&m.source).unwrap();
         let mut scalar = Counter::default();
         scalar.visit_item_fn(function(&file, "mass_matrix_and_bias"));
-        assert_eq!((scalar.sin_cos, scalar.sin_cos_x4), (7, 2));
+        assert_eq!(
+            (scalar.sin_cos, scalar.sin_cos_x4, scalar.sin_cos_x8),
+            (7, 0, 1)
+        );
         assert_eq!(scalar.ops, m.counts[0].emitted);
         let mut lanes = Counter::default();
         lanes.visit_item_fn(function(&file, "mass_matrix_and_bias_x4"));
-        assert_eq!((lanes.sin_cos, lanes.sin_cos_x4), (7, 0));
+        assert_eq!(
+            (lanes.sin_cos, lanes.sin_cos_x4, lanes.sin_cos_x8),
+            (7, 0, 0)
+        );
         let mb = function(&file, "mass_matrix_and_bias");
         let text = quote!(#mb).to_string().replace(' ', "").replace(",]", "]");
-        assert!(text.contains("sin_cos_x4([q3,q2,q0,gamma])"), "{text}");
-        assert!(text.contains("sin_cos_x4([psi,delta,q1,0.0])"), "{text}");
+        assert!(
+            text.contains("sin_cos_x8([q3,q2,q0,gamma,psi,delta,q1,0.0])"),
+            "{text}"
+        );
     }
 
     #[test]

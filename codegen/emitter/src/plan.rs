@@ -258,10 +258,11 @@ impl Plan {
             .map(|i| vec![false; i.shape.iter().product()])
             .collect();
         for (i, op) in f.ops.iter().enumerate() {
-            if let Op::Input { input, index } = *op {
-                if live[i] && canon[i] == i {
-                    used_inputs[input][index] = true;
-                }
+            if let Op::Input { input, index } = *op
+                && live[i]
+                && canon[i] == i
+            {
+                used_inputs[input][index] = true;
             }
         }
         Plan {

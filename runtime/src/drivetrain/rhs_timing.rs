@@ -28,7 +28,9 @@ impl RhsTiming {
     /// Counts an evaluation; its start time when it is one to time.
     pub(super) fn start(&mut self) -> Option<Instant> {
         self.evaluations += 1;
-        (self.evaluations % SAMPLE_EVERY == 0).then(Instant::now)
+        self.evaluations
+            .is_multiple_of(SAMPLE_EVERY)
+            .then(Instant::now)
     }
 
     /// Ends a timed evaluation begun at `start` whose `J + f` took `mass_matrix_and_bias`.

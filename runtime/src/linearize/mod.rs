@@ -184,10 +184,10 @@ impl MechanismSource<'_> {
         a: &[f64],
         base: &BaseMotion,
     ) -> InverseDynamicsJacobian {
-        if self.route == MechanismRoute::Backend {
-            if let Some((jacobian, _)) = backend_jacobian(system, q, qd, a, base) {
-                return jacobian;
-            }
+        if self.route == MechanismRoute::Backend
+            && let Some((jacobian, _)) = backend_jacobian(system, q, qd, a, base)
+        {
+            return jacobian;
         }
         self.complex_step.inverse_dynamics_jacobian(q, qd, a, base)
     }

@@ -87,10 +87,10 @@ impl FromStr for Override {
 
 /// A TOML value written alone, or a bare word as a string.
 fn toml_value(text: &str) -> Option<Value> {
-    if let Ok(mut table) = format!("v = {text}").parse::<Table>() {
-        if table.len() == 1 {
-            return table.remove("v");
-        }
+    if let Ok(mut table) = format!("v = {text}").parse::<Table>()
+        && table.len() == 1
+    {
+        return table.remove("v");
     }
     let bare_word = !text.is_empty()
         && text
