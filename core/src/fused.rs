@@ -193,9 +193,16 @@ impl Variant {
     }
 }
 
+/// [`CHOICE`] before the first call of [`variant`]; after it, the chosen [`Variant`] as `u8`
+/// (its discriminant plus one, [`Variant::ALL`]).
 const UNDECIDED: u8 = 0;
 
 static CHOICE: AtomicU8 = AtomicU8::new(UNDECIDED);
+
+impl Variant {
+    /// Every variant, in the order of their codes in [`CHOICE`] (index + 1).
+    const ALL: [Variant; 3] = [Variant::Portable, Variant::Fused, Variant::FusedAvx512];
+}
 
 /// Whether the CPU has FMA and AVX2 (x86-64 only; `false` elsewhere).
 pub fn cpu_has_fma() -> bool {
@@ -229,10 +236,8 @@ pub fn cpu_has_avx512() -> bool {
 #[inline]
 pub fn variant() -> Variant {
     match CHOICE.load(Ordering::Relaxed) {
-        1 => Variant::Portable,
-        2 => Variant::Fused,
-        3 => Variant::FusedAvx512,
-        _ => decide(),
+        UNDECIDED => decide(),
+        code => Variant::ALL[usize::from(code) - 1],
     }
 }
 
@@ -245,12 +250,7 @@ fn decide() -> Variant {
         set(PORTABLE_VARIABLE),
         set(NO_AVX512_VARIABLE),
     );
-    let code = match chosen {
-        Variant::Portable => 1,
-        Variant::Fused => 2,
-        Variant::FusedAvx512 => 3,
-    };
-    CHOICE.store(code, Ordering::Relaxed);
+    CHOICE.store(chosen as u8 + 1, Ordering::Relaxed);
     chosen
 }
 
@@ -373,5 +373,9 @@ mod tests {
             );
         }
         assert_eq!(FusedAvx512.name(), "fused (FMA, AVX-512)");
+        // the codes `variant` stores decode to the variants stored
+        for v in Variant::ALL {
+            assert_eq!(Variant::ALL[usize::from(v as u8)], v);
+        }
     }
 }
