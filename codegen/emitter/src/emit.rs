@@ -716,17 +716,6 @@ pub fn emit_module(ir: &IrFile) -> Result<EmittedModule, EmitError> {
 /// bits), and the emitted module is about a third shorter.
 pub const FOUR_STATE_OP_LIMIT: usize = 5000;
 
-/// Whether `mass_matrix_and_bias` (and its four-state function) get the `_avx512` variant: the
-/// same limit as [`FOUR_STATE_OP_LIMIT`]. Measured against the AVX2 variant (benches/README.md,
-/// "A third variant for AVX-512"): 0.92-0.95 of its time on the gimbal, chain_4, chain_8 and the
-/// UR5 (up to 2919 operations), 0.98-1.01 on pendulum_t3 and chain_16, and 1.05-1.11 on
-/// chain_24 (12 307), where the compiler packs `J`'s independent entries into 512-bit vectors
-/// with shuffles between them. `forward_dynamics`, one deep recursion, gets it on every module
-/// (0.90-0.93 on chain_16 and chain_24, 0.98-1.01 on the gimbal and pendulum_t3).
-fn avx512_variant(counts: &[OpCount]) -> bool {
-    four_state_function(counts)
-}
-
 /// Whether a module gets the emitted four-state function ([`FOUR_STATE_OP_LIMIT`]).
 fn four_state_function(counts: &[OpCount]) -> bool {
     counts
@@ -773,7 +762,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         format!("- `{}`: {} (CasADi: {}), of which {} in {} multiply-adds", c.function, c.emitted, c.casadi, 2 * c.fused_mul_add, c.fused_mul_add)
     }))
     .chain((!four_state_function(counts)).then(|| {
-        [String::new(), format!("No four-state function: above {FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: it ran slower than the AVX2 one there.")]
+        [String::new(), format!("No four-state function: above {FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes.")]
     }).into_iter().flatten())
     .map(|line| {
         let line = if line.is_empty() { line } else { format!(" {line}") };
@@ -914,7 +903,11 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         variants(
             doc_text,
             name,
-            avx512_variant(counts),
+            // The `_avx512` variant on every module, the four-state function included where it
+            // is emitted: measured against the AVX2 variant (benches/README.md, "A third
+            // variant for AVX-512"), 0.92-0.96 of its time on the gimbal, chain_4, chain_8 and
+            // the UR5, and, since the eight-lane sines, 0.94-0.98 on chain_16 and chain_24 too.
+            true,
             &quote!(#p_arg q: &[#scalar; DOF], qd: &[#scalar; DOF], base: &#base, mass_matrix: &mut [[#scalar; DOF]; DOF], bias: &mut [#scalar; DOF],),
             &quote!(#p_names q, qd, base, mass_matrix, bias),
             &TokenStream::new(),
@@ -967,15 +960,9 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let (load_items, load_impl) = load_items(&optional);
     let (derivative_items, derivative_impl) = derivative_items(&optional);
     let (forward_dynamics_items, forward_dynamics_impl) = forward_dynamics_items(&optional);
-    let fused_use = if avx512_variant(counts) || ir.forward_dynamics {
-        quote!(
-            use eomgen_core::fused::{Fused, FusedAvx512};
-        )
-    } else {
-        quote!(
-            use eomgen_core::fused::Fused;
-        )
-    };
+    let fused_use = quote!(
+        use eomgen_core::fused::{Fused, FusedAvx512};
+    );
 
     quote! {
         #(#module_doc)*
