@@ -207,6 +207,35 @@ impl BaseMotionX4 {
     }
 }
 
+/// `J` and `f` of four states by four calls of a scalar function, lane `k` of every input and
+/// output state `k`'s: each lane gets the scalar function's bits. The default of
+/// `EmittedModel::mass_matrix_and_bias_x4`, and the emitted four-state function's fallback on a
+/// module whose four-state function exists only in its AVX-512 variant (docs/ir.md, "Four states
+/// per call").
+#[inline]
+pub fn four_scalar_calls<const N: usize>(
+    q: &[F64x4; N],
+    qd: &[F64x4; N],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; N]; N],
+    bias: &mut [F64x4; N],
+    mut scalar: impl FnMut(&[f64; N], &[f64; N], &BaseMotion, &mut [[f64; N]; N], &mut [f64; N]),
+) {
+    let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+    for k in 0..LANES {
+        let lane = |v: &[F64x4; N]| v.map(|x| x.0[k]);
+        scalar(&lane(q), &lane(qd), &base.lane(k), &mut j, &mut f);
+        for (row_lanes, row) in mass_matrix.iter_mut().zip(&j) {
+            for (x, value) in row_lanes.iter_mut().zip(row) {
+                x.0[k] = *value;
+            }
+        }
+        for (x, value) in bias.iter_mut().zip(&f) {
+            x.0[k] = *value;
+        }
+    }
+}
+
 /// Scatters four `n × n` row-major matrices and four `n`-vectors of lanes to state-major
 /// output: state `k`'s matrix at `mass_matrix[k n² ..]`, its vector at `bias[k n ..]`.
 pub fn scatter<const N: usize>(

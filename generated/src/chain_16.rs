@@ -10,11 +10,12 @@
 //! - `energies`: 2059 (CasADi: 2061), of which 1274 in 637 multiply-adds
 //! - `forward_dynamics`: 6782 (CasADi: 6784), of which 3974 in 1987 multiply-adds
 //!
-//! No four-state function: above 5000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes.
+//! The four-state function runs its lanes in the AVX-512 variant only: above 5000 operations its AVX2 lanes spill and run slower than four scalar calls, which it makes there.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "chain_16";
@@ -7299,6 +7300,9677 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w7875,
     ];
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2 (`eomgen_core::fused::avx512_enabled`); elsewhere four calls of the scalar function, one per lane (with AVX2 only, this module's lanes spill and run slower than that).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_core::fused::avx512_enabled() {
+        return unsafe {
+            mass_matrix_and_bias_x4_avx512(p, q, qd, base, mass_matrix, bias)
+        };
+    }
+    eomgen_core::lanes::four_scalar_calls(
+        q,
+        qd,
+        base,
+        mass_matrix,
+        bias,
+        |q, qd, base, j, f| { mass_matrix_and_bias(p, q, qd, base, j, f) },
+    )
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for AVX-512F and VL, FMA and AVX2: 32 vector registers for its live lanes.
+///
+/// # Safety
+/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+pub unsafe fn mass_matrix_and_bias_x4_avx512(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
+}
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        c1_x,
+        c1_y,
+        c1_z,
+        o1_x,
+        o1_y,
+        o1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        m5,
+        I5_xx,
+        I5_yy,
+        I5_zz,
+        I5_xy,
+        I5_xz,
+        I5_yz,
+        c5_x,
+        c5_y,
+        c5_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        m6,
+        I6_xx,
+        I6_yy,
+        I6_zz,
+        I6_xy,
+        I6_xz,
+        I6_yz,
+        c6_x,
+        c6_y,
+        c6_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        m7,
+        I7_xx,
+        I7_yy,
+        I7_zz,
+        I7_xy,
+        I7_xz,
+        I7_yz,
+        c7_x,
+        c7_y,
+        c7_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        m8,
+        I8_xx,
+        I8_yy,
+        I8_zz,
+        I8_xy,
+        I8_xz,
+        I8_yz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        m9,
+        I9_xx,
+        I9_yy,
+        I9_zz,
+        I9_xy,
+        I9_xz,
+        I9_yz,
+        c9_x,
+        c9_y,
+        c9_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        m10,
+        I10_xx,
+        I10_yy,
+        I10_zz,
+        I10_xy,
+        I10_xz,
+        I10_yz,
+        c10_x,
+        c10_y,
+        c10_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        m11,
+        I11_xx,
+        I11_yy,
+        I11_zz,
+        I11_xy,
+        I11_xz,
+        I11_yz,
+        c11_x,
+        c11_y,
+        c11_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        m12,
+        I12_xx,
+        I12_yy,
+        I12_zz,
+        I12_xy,
+        I12_xz,
+        I12_yz,
+        c12_x,
+        c12_y,
+        c12_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        m13,
+        I13_xx,
+        I13_yy,
+        I13_zz,
+        I13_xy,
+        I13_xz,
+        I13_yz,
+        c13_x,
+        c13_y,
+        c13_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        m14,
+        I14_xx,
+        I14_yy,
+        I14_zz,
+        I14_xy,
+        I14_xz,
+        I14_yz,
+        c14_x,
+        c14_y,
+        c14_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        m15,
+        I15_xx,
+        I15_yy,
+        I15_zz,
+        I15_xy,
+        I15_xz,
+        I15_yz,
+        c15_x,
+        c15_y,
+        c15_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        m16,
+        I16_xx,
+        I16_yy,
+        I16_zz,
+        I16_xy,
+        I16_xz,
+        I16_yz,
+        c16_x,
+        c16_y,
+        c16_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        ..
+    } = *p;
+    let w3 = c1_x * c1_x;
+    let w5 = c1_y * c1_y;
+    let w6 = w3 + w5;
+    let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
+    let (w2282, w10) = eomgen_core::trig::sin_cos(q1);
+    let w14 = c2_x * c2_x;
+    let w16 = c2_y * c2_y;
+    let w17 = w14 + w16;
+    let w19 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w17), F64x4::from(I2_zz));
+    let w23 = c3_x * c3_x;
+    let w25 = c3_y * c3_y;
+    let w26 = w23 + w25;
+    let w28 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(w26), F64x4::from(I3_zz));
+    let (w1934, w30) = eomgen_core::trig::sin_cos(q3);
+    let w34 = c4_x * c4_x;
+    let w36 = c4_y * c4_y;
+    let w37 = w34 + w36;
+    let w39 = F64x4::mul_add::<A>(F64x4::from(m4), F64x4::from(w37), F64x4::from(I4_zz));
+    let w43 = c5_x * c5_x;
+    let w45 = c5_y * c5_y;
+    let w46 = w43 + w45;
+    let w48 = F64x4::mul_add::<A>(F64x4::from(m5), F64x4::from(w46), F64x4::from(I5_zz));
+    let (w1586, w50) = eomgen_core::trig::sin_cos(q5);
+    let w54 = c6_x * c6_x;
+    let w56 = c6_y * c6_y;
+    let w57 = w54 + w56;
+    let w59 = F64x4::mul_add::<A>(F64x4::from(m6), F64x4::from(w57), F64x4::from(I6_zz));
+    let w63 = c7_x * c7_x;
+    let w65 = c7_y * c7_y;
+    let w66 = w63 + w65;
+    let w68 = F64x4::mul_add::<A>(F64x4::from(m7), F64x4::from(w66), F64x4::from(I7_zz));
+    let (w1238, w70) = eomgen_core::trig::sin_cos(q7);
+    let w74 = c8_x * c8_x;
+    let w76 = c8_y * c8_y;
+    let w77 = w74 + w76;
+    let w79 = F64x4::mul_add::<A>(F64x4::from(m8), F64x4::from(w77), F64x4::from(I8_zz));
+    let w83 = c9_x * c9_x;
+    let w85 = c9_y * c9_y;
+    let w86 = w83 + w85;
+    let w88 = F64x4::mul_add::<A>(F64x4::from(m9), F64x4::from(w86), F64x4::from(I9_zz));
+    let (w890, w90) = eomgen_core::trig::sin_cos(q9);
+    let w94 = c10_x * c10_x;
+    let w96 = c10_y * c10_y;
+    let w97 = w94 + w96;
+    let w99 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(w97), F64x4::from(I10_zz));
+    let w103 = c11_x * c11_x;
+    let w105 = c11_y * c11_y;
+    let w106 = w103 + w105;
+    let w108 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(w106), F64x4::from(I11_zz));
+    let (w542, w110) = eomgen_core::trig::sin_cos(q11);
+    let w114 = c12_x * c12_x;
+    let w116 = c12_y * c12_y;
+    let w117 = w114 + w116;
+    let w119 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(w117), F64x4::from(I12_zz));
+    let w123 = c13_x * c13_x;
+    let w125 = c13_y * c13_y;
+    let w126 = w123 + w125;
+    let w128 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(w126), F64x4::from(I13_zz));
+    let (w255, w130) = eomgen_core::trig::sin_cos(q13);
+    let w134 = c14_x * c14_x;
+    let w136 = c14_y * c14_y;
+    let w137 = w134 + w136;
+    let w139 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(w137), F64x4::from(I14_zz));
+    let w143 = c15_x * c15_x;
+    let w145 = c15_y * c15_y;
+    let w146 = w143 + w145;
+    let w148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(w146), F64x4::from(I15_zz));
+    let (w161, w150) = eomgen_core::trig::sin_cos(q15);
+    let w154 = c16_x * c16_x;
+    let w156 = c16_y * c16_y;
+    let w157 = w154 + w156;
+    let w159 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w157), F64x4::from(I16_zz));
+    let w164 = c16_x * c16_z;
+    let w166 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w164), F64x4::from(I16_xz));
+    let w167 = w161 * w166;
+    let w168 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w159), F64x4::from(w167));
+    let w173 = w150 * w166;
+    let w175 = c16_z * c16_z;
+    let w176 = w157 + w175;
+    let w177 = w176 - w154;
+    let w179 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w177), F64x4::from(I16_xx));
+    let w181 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w161), F64x4::from(w179), F64x4::from(w173));
+    let w182 = w181 * w161;
+    let w183 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w168), F64x4::from(w150), F64x4::from(w182));
+    let w185 = o16_x * o16_x;
+    let w187 = o16_y * o16_y;
+    let w188 = w185 + w187;
+    let w190 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w188), F64x4::from(w183));
+    let w191 = m16 * c16_x;
+    let w193 = m16 * c16_z;
+    let w194 = w161 * w193;
+    let w195 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w191), F64x4::from(w194));
+    let w196 = o16_x * w195;
+    let w197 = m16 * c16_y;
+    let w198 = o16_y * w197;
+    let w199 = w196 + w198;
+    let w202 = w161 * w191;
+    let w203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w193), F64x4::from(w202));
+    let w204 = o16_z * w203;
+    let w205 = w199 + w204;
+    let w206 = 2.0 * w205;
+    let w207 = w190 + w206;
+    let w208 = w207 - w204;
+    let w210 = w208 - w204;
+    let w211 = w148 + w210;
+    let w212 = m15 + m16;
+    let w214 = o15_x * o15_x;
+    let w216 = o15_y * o15_y;
+    let w217 = w214 + w216;
+    let w219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w212), F64x4::from(w217), F64x4::from(w211));
+    let (w227, w221) = eomgen_core::trig::sin_cos(q14);
+    let w223 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(c15_x), F64x4::from(w195));
+    let w225 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(o16_x), F64x4::from(w223));
+    let w229 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(c15_y), F64x4::from(w197));
+    let w231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(o16_y), F64x4::from(w229));
+    let w232 = w227 * w231;
+    let w233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w225), F64x4::from(w232));
+    let w234 = o15_x * w233;
+    let w236 = w221 * w231;
+    let w237 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w227), F64x4::from(w225), F64x4::from(w236));
+    let w238 = o15_y * w237;
+    let w239 = w234 + w238;
+    let w243 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(c15_z), F64x4::from(w203));
+    let w245 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(o16_z), F64x4::from(w243));
+    let w246 = o15_z * w245;
+    let w247 = w239 + w246;
+    let w248 = 2.0 * w247;
+    let w249 = w219 + w248;
+    let w250 = w249 - w246;
+    let w252 = w250 - w246;
+    let w253 = w139 + w252;
+    let w258 = c14_x * c14_z;
+    let w260 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(w258), F64x4::from(I14_xz));
+    let w262 = c15_x * c15_z;
+    let w264 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(w262), F64x4::from(I15_xz));
+    let w267 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w161), F64x4::from(w159), F64x4::from(w173));
+    let w271 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w179), F64x4::from(w167));
+    let w272 = w271 * w161;
+    let w273 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w267), F64x4::from(w150), F64x4::from(w272));
+    let w274 = o16_x * o16_z;
+    let w275 = m16 * w274;
+    let w276 = w273 - w275;
+    let w277 = o16_x * w203;
+    let w278 = w276 - w277;
+    let w279 = w195 * o16_z;
+    let w280 = w278 - w279;
+    let w281 = w264 + w280;
+    let w284 = c15_y * c15_z;
+    let w286 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(w284), F64x4::from(I15_yz));
+    let w288 = c16_y * c16_z;
+    let w290 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w288), F64x4::from(I16_yz));
+    let w293 = c16_y * c16_x;
+    let w295 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w293), F64x4::from(I16_xy));
+    let w296 = w295 * w161;
+    let w297 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w290), F64x4::from(w150), F64x4::from(w296));
+    let w298 = o16_y * o16_z;
+    let w300 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w298), F64x4::from(w297));
+    let w301 = o16_y * w203;
+    let w302 = w300 - w301;
+    let w303 = w197 * o16_z;
+    let w304 = w302 - w303;
+    let w305 = w286 + w304;
+    let w306 = w227 * w305;
+    let w307 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w281), F64x4::from(w306));
+    let w308 = o15_x * o15_z;
+    let w309 = w212 * w308;
+    let w310 = w307 - w309;
+    let w311 = o15_x * w245;
+    let w312 = w310 - w311;
+    let w313 = w233 * o15_z;
+    let w314 = w312 - w313;
+    let w315 = w260 + w314;
+    let w316 = w255 * w315;
+    let w317 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w253), F64x4::from(w316));
+    let w326 = w168 * w161;
+    let w327 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w181), F64x4::from(w150), F64x4::from(w326));
+    let w330 = w327 - w275;
+    let w332 = w330 - w279;
+    let w334 = w332 - w277;
+    let w335 = w264 + w334;
+    let w353 = w300 - w303;
+    let w355 = w353 - w301;
+    let w356 = w286 + w355;
+    let w357 = w356 * w227;
+    let w358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w221), F64x4::from(w357));
+    let w361 = w358 - w309;
+    let w363 = w361 - w313;
+    let w365 = w363 - w311;
+    let w366 = w260 + w365;
+    let w369 = c14_z * c14_z;
+    let w370 = w137 + w369;
+    let w371 = w370 - w134;
+    let w373 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(w371), F64x4::from(I14_xx));
+    let w375 = c15_z * c15_z;
+    let w376 = w146 + w375;
+    let w377 = w376 - w143;
+    let w379 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(w377), F64x4::from(I15_xx));
+    let w381 = w267 * w161;
+    let w382 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w150), F64x4::from(w381));
+    let w383 = o16_z * o16_z;
+    let w384 = w188 + w383;
+    let w385 = w384 - w185;
+    let w387 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w385), F64x4::from(w382));
+    let w388 = w387 + w206;
+    let w389 = w388 - w196;
+    let w391 = w389 - w196;
+    let w392 = w379 + w391;
+    let w395 = c15_y * c15_x;
+    let w397 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(w395), F64x4::from(I15_xy));
+    let w399 = w290 * w161;
+    let w400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w295), F64x4::from(w150), F64x4::from(w399));
+    let w401 = o16_y * o16_x;
+    let w403 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w401), F64x4::from(w400));
+    let w404 = o16_y * w195;
+    let w405 = w403 - w404;
+    let w406 = w197 * o16_x;
+    let w407 = w405 - w406;
+    let w408 = w397 + w407;
+    let w409 = w227 * w408;
+    let w410 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w392), F64x4::from(w409));
+    let w422 = w403 - w406;
+    let w424 = w422 - w404;
+    let w425 = w397 + w424;
+    let w428 = w376 - w145;
+    let w430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(w428), F64x4::from(I15_yy));
+    let w432 = w176 - w156;
+    let w434 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w432), F64x4::from(I16_yy));
+    let w435 = w384 - w187;
+    let w437 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w435), F64x4::from(w434));
+    let w438 = w437 + w206;
+    let w439 = w438 - w198;
+    let w441 = w439 - w198;
+    let w442 = w430 + w441;
+    let w443 = w227 * w442;
+    let w444 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w425), F64x4::from(w443));
+    let w445 = w444 * w227;
+    let w446 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w410), F64x4::from(w221), F64x4::from(w445));
+    let w447 = o15_z * o15_z;
+    let w448 = w217 + w447;
+    let w449 = w448 - w214;
+    let w451 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w212), F64x4::from(w449), F64x4::from(w446));
+    let w452 = w451 + w248;
+    let w453 = w452 - w234;
+    let w455 = w453 - w234;
+    let w456 = w373 + w455;
+    let w457 = w255 * w456;
+    let w458 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w366), F64x4::from(w457));
+    let w459 = w458 * w255;
+    let w460 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w317), F64x4::from(w130), F64x4::from(w459));
+    let w461 = m14 + w212;
+    let w463 = o14_x * o14_x;
+    let w465 = o14_y * o14_y;
+    let w466 = w463 + w465;
+    let w468 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w461), F64x4::from(w466), F64x4::from(w460));
+    let w470 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(c14_x), F64x4::from(w233));
+    let w472 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w212), F64x4::from(o15_x), F64x4::from(w470));
+    let w475 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(c14_z), F64x4::from(w245));
+    let w477 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w212), F64x4::from(o15_z), F64x4::from(w475));
+    let w478 = w255 * w477;
+    let w479 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w472), F64x4::from(w478));
+    let w480 = o14_x * w479;
+    let w482 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(c14_y), F64x4::from(w237));
+    let w484 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w212), F64x4::from(o15_y), F64x4::from(w482));
+    let w485 = o14_y * w484;
+    let w486 = w480 + w485;
+    let w489 = w255 * w472;
+    let w490 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w477), F64x4::from(w489));
+    let w491 = o14_z * w490;
+    let w492 = w486 + w491;
+    let w493 = 2.0 * w492;
+    let w494 = w468 + w493;
+    let w495 = w494 - w491;
+    let w497 = w495 - w491;
+    let w498 = w128 + w497;
+    let w499 = m13 + w461;
+    let w501 = o13_x * o13_x;
+    let w503 = o13_y * o13_y;
+    let w504 = w501 + w503;
+    let w506 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w499), F64x4::from(w504), F64x4::from(w498));
+    let (w514, w508) = eomgen_core::trig::sin_cos(q12);
+    let w510 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(c13_x), F64x4::from(w479));
+    let w512 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w461), F64x4::from(o14_x), F64x4::from(w510));
+    let w516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(c13_y), F64x4::from(w484));
+    let w518 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w461), F64x4::from(o14_y), F64x4::from(w516));
+    let w519 = w514 * w518;
+    let w520 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w512), F64x4::from(w519));
+    let w521 = o13_x * w520;
+    let w523 = w508 * w518;
+    let w524 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w512), F64x4::from(w523));
+    let w525 = o13_y * w524;
+    let w526 = w521 + w525;
+    let w530 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(c13_z), F64x4::from(w490));
+    let w532 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w461), F64x4::from(o14_z), F64x4::from(w530));
+    let w533 = o13_z * w532;
+    let w534 = w526 + w533;
+    let w535 = 2.0 * w534;
+    let w536 = w506 + w535;
+    let w537 = w536 - w533;
+    let w539 = w537 - w533;
+    let w540 = w119 + w539;
+    let w545 = c12_x * c12_z;
+    let w547 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(w545), F64x4::from(I12_xz));
+    let w549 = c13_x * c13_z;
+    let w551 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(w549), F64x4::from(I13_xz));
+    let w553 = w255 * w253;
+    let w554 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w315), F64x4::from(w553));
+    let w557 = w255 * w366;
+    let w558 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w456), F64x4::from(w557));
+    let w559 = w558 * w255;
+    let w560 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w554), F64x4::from(w130), F64x4::from(w559));
+    let w561 = o14_x * o14_z;
+    let w562 = w461 * w561;
+    let w563 = w560 - w562;
+    let w564 = o14_x * w490;
+    let w565 = w563 - w564;
+    let w566 = w479 * o14_z;
+    let w567 = w565 - w566;
+    let w568 = w551 + w567;
+    let w571 = c13_y * c13_z;
+    let w573 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(w571), F64x4::from(I13_yz));
+    let w575 = c14_y * c14_z;
+    let w577 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(w575), F64x4::from(I14_yz));
+    let w579 = w221 * w305;
+    let w580 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w227), F64x4::from(w281), F64x4::from(w579));
+    let w581 = o15_y * o15_z;
+    let w582 = w212 * w581;
+    let w583 = w580 - w582;
+    let w584 = o15_y * w245;
+    let w585 = w583 - w584;
+    let w586 = w237 * o15_z;
+    let w587 = w585 - w586;
+    let w588 = w577 + w587;
+    let w591 = c14_y * c14_x;
+    let w593 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(w591), F64x4::from(I14_xy));
+    let w595 = w221 * w408;
+    let w596 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w227), F64x4::from(w392), F64x4::from(w595));
+    let w599 = w221 * w442;
+    let w600 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w227), F64x4::from(w425), F64x4::from(w599));
+    let w601 = w600 * w227;
+    let w602 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w596), F64x4::from(w221), F64x4::from(w601));
+    let w603 = o15_y * o15_x;
+    let w604 = w212 * w603;
+    let w605 = w602 - w604;
+    let w606 = o15_y * w233;
+    let w607 = w605 - w606;
+    let w608 = w237 * o15_x;
+    let w609 = w607 - w608;
+    let w610 = w593 + w609;
+    let w611 = w610 * w255;
+    let w612 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w130), F64x4::from(w611));
+    let w613 = o14_y * o14_z;
+    let w614 = w461 * w613;
+    let w615 = w612 - w614;
+    let w616 = o14_y * w490;
+    let w617 = w615 - w616;
+    let w618 = w484 * o14_z;
+    let w619 = w617 - w618;
+    let w620 = w573 + w619;
+    let w621 = w514 * w620;
+    let w622 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w568), F64x4::from(w621));
+    let w623 = o13_x * o13_z;
+    let w624 = w499 * w623;
+    let w625 = w622 - w624;
+    let w626 = o13_x * w532;
+    let w627 = w625 - w626;
+    let w628 = w520 * o13_z;
+    let w629 = w627 - w628;
+    let w630 = w547 + w629;
+    let w631 = w542 * w630;
+    let w632 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w540), F64x4::from(w631));
+    let w641 = w317 * w255;
+    let w642 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w458), F64x4::from(w130), F64x4::from(w641));
+    let w645 = w642 - w562;
+    let w647 = w645 - w566;
+    let w649 = w647 - w564;
+    let w650 = w551 + w649;
+    let w659 = w356 * w221;
+    let w660 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w227), F64x4::from(w659));
+    let w663 = w660 - w582;
+    let w665 = w663 - w586;
+    let w667 = w665 - w584;
+    let w668 = w577 + w667;
+    let w674 = w444 * w221;
+    let w675 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w410), F64x4::from(w227), F64x4::from(w674));
+    let w678 = w675 - w604;
+    let w680 = w678 - w608;
+    let w682 = w680 - w606;
+    let w683 = w593 + w682;
+    let w684 = w255 * w683;
+    let w685 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w668), F64x4::from(w684));
+    let w688 = w685 - w614;
+    let w690 = w688 - w618;
+    let w692 = w690 - w616;
+    let w693 = w573 + w692;
+    let w694 = w693 * w514;
+    let w695 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w650), F64x4::from(w508), F64x4::from(w694));
+    let w698 = w695 - w624;
+    let w700 = w698 - w628;
+    let w702 = w700 - w626;
+    let w703 = w547 + w702;
+    let w706 = c12_z * c12_z;
+    let w707 = w117 + w706;
+    let w708 = w707 - w114;
+    let w710 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(w708), F64x4::from(I12_xx));
+    let w712 = c13_z * c13_z;
+    let w713 = w126 + w712;
+    let w714 = w713 - w123;
+    let w716 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(w714), F64x4::from(I13_xx));
+    let w718 = w554 * w255;
+    let w719 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w558), F64x4::from(w130), F64x4::from(w718));
+    let w720 = o14_z * o14_z;
+    let w721 = w466 + w720;
+    let w722 = w721 - w463;
+    let w724 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w461), F64x4::from(w722), F64x4::from(w719));
+    let w725 = w724 + w493;
+    let w726 = w725 - w480;
+    let w728 = w726 - w480;
+    let w729 = w716 + w728;
+    let w732 = c13_y * c13_x;
+    let w734 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(w732), F64x4::from(I13_xy));
+    let w736 = w588 * w255;
+    let w737 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w610), F64x4::from(w130), F64x4::from(w736));
+    let w738 = o14_y * o14_x;
+    let w739 = w461 * w738;
+    let w740 = w737 - w739;
+    let w741 = o14_y * w479;
+    let w742 = w740 - w741;
+    let w743 = w484 * o14_x;
+    let w744 = w742 - w743;
+    let w745 = w734 + w744;
+    let w746 = w514 * w745;
+    let w747 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w729), F64x4::from(w746));
+    let w753 = w255 * w668;
+    let w754 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w683), F64x4::from(w753));
+    let w757 = w754 - w739;
+    let w759 = w757 - w743;
+    let w761 = w759 - w741;
+    let w762 = w734 + w761;
+    let w765 = w713 - w125;
+    let w767 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(w765), F64x4::from(I13_yy));
+    let w769 = w370 - w136;
+    let w771 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(w769), F64x4::from(I14_yy));
+    let w773 = w600 * w221;
+    let w774 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w596), F64x4::from(w227), F64x4::from(w773));
+    let w775 = w448 - w216;
+    let w777 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w212), F64x4::from(w775), F64x4::from(w774));
+    let w778 = w777 + w248;
+    let w779 = w778 - w238;
+    let w781 = w779 - w238;
+    let w782 = w771 + w781;
+    let w783 = w721 - w465;
+    let w785 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w461), F64x4::from(w783), F64x4::from(w782));
+    let w786 = w785 + w493;
+    let w787 = w786 - w485;
+    let w789 = w787 - w485;
+    let w790 = w767 + w789;
+    let w791 = w514 * w790;
+    let w792 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w762), F64x4::from(w791));
+    let w793 = w792 * w514;
+    let w794 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w747), F64x4::from(w508), F64x4::from(w793));
+    let w795 = o13_z * o13_z;
+    let w796 = w504 + w795;
+    let w797 = w796 - w501;
+    let w799 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w499), F64x4::from(w797), F64x4::from(w794));
+    let w800 = w799 + w535;
+    let w801 = w800 - w521;
+    let w803 = w801 - w521;
+    let w804 = w710 + w803;
+    let w805 = w542 * w804;
+    let w806 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w703), F64x4::from(w805));
+    let w807 = w806 * w542;
+    let w808 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w632), F64x4::from(w110), F64x4::from(w807));
+    let w809 = m12 + w499;
+    let w811 = o12_x * o12_x;
+    let w813 = o12_y * o12_y;
+    let w814 = w811 + w813;
+    let w816 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w809), F64x4::from(w814), F64x4::from(w808));
+    let w818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(c12_x), F64x4::from(w520));
+    let w820 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w499), F64x4::from(o13_x), F64x4::from(w818));
+    let w823 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(c12_z), F64x4::from(w532));
+    let w825 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w499), F64x4::from(o13_z), F64x4::from(w823));
+    let w826 = w542 * w825;
+    let w827 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w820), F64x4::from(w826));
+    let w828 = o12_x * w827;
+    let w830 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(c12_y), F64x4::from(w524));
+    let w832 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w499), F64x4::from(o13_y), F64x4::from(w830));
+    let w833 = o12_y * w832;
+    let w834 = w828 + w833;
+    let w837 = w542 * w820;
+    let w838 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w825), F64x4::from(w837));
+    let w839 = o12_z * w838;
+    let w840 = w834 + w839;
+    let w841 = 2.0 * w840;
+    let w842 = w816 + w841;
+    let w843 = w842 - w839;
+    let w845 = w843 - w839;
+    let w846 = w108 + w845;
+    let w847 = m11 + w809;
+    let w849 = o11_x * o11_x;
+    let w851 = o11_y * o11_y;
+    let w852 = w849 + w851;
+    let w854 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w847), F64x4::from(w852), F64x4::from(w846));
+    let (w862, w856) = eomgen_core::trig::sin_cos(q10);
+    let w858 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(c11_x), F64x4::from(w827));
+    let w860 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w809), F64x4::from(o12_x), F64x4::from(w858));
+    let w864 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(c11_y), F64x4::from(w832));
+    let w866 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w809), F64x4::from(o12_y), F64x4::from(w864));
+    let w867 = w862 * w866;
+    let w868 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w860), F64x4::from(w867));
+    let w869 = o11_x * w868;
+    let w871 = w856 * w866;
+    let w872 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w860), F64x4::from(w871));
+    let w873 = o11_y * w872;
+    let w874 = w869 + w873;
+    let w878 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(c11_z), F64x4::from(w838));
+    let w880 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w809), F64x4::from(o12_z), F64x4::from(w878));
+    let w881 = o11_z * w880;
+    let w882 = w874 + w881;
+    let w883 = 2.0 * w882;
+    let w884 = w854 + w883;
+    let w885 = w884 - w881;
+    let w887 = w885 - w881;
+    let w888 = w99 + w887;
+    let w893 = c10_x * c10_z;
+    let w895 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(w893), F64x4::from(I10_xz));
+    let w897 = c11_x * c11_z;
+    let w899 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(w897), F64x4::from(I11_xz));
+    let w901 = w542 * w540;
+    let w902 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w630), F64x4::from(w901));
+    let w905 = w542 * w703;
+    let w906 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w804), F64x4::from(w905));
+    let w907 = w906 * w542;
+    let w908 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w902), F64x4::from(w110), F64x4::from(w907));
+    let w909 = o12_x * o12_z;
+    let w910 = w809 * w909;
+    let w911 = w908 - w910;
+    let w912 = o12_x * w838;
+    let w913 = w911 - w912;
+    let w914 = w827 * o12_z;
+    let w915 = w913 - w914;
+    let w916 = w899 + w915;
+    let w919 = c11_y * c11_z;
+    let w921 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(w919), F64x4::from(I11_yz));
+    let w923 = c12_y * c12_z;
+    let w925 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(w923), F64x4::from(I12_yz));
+    let w927 = w508 * w620;
+    let w928 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w568), F64x4::from(w927));
+    let w929 = o13_y * o13_z;
+    let w930 = w499 * w929;
+    let w931 = w928 - w930;
+    let w932 = o13_y * w532;
+    let w933 = w931 - w932;
+    let w934 = w524 * o13_z;
+    let w935 = w933 - w934;
+    let w936 = w925 + w935;
+    let w939 = c12_y * c12_x;
+    let w941 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(w939), F64x4::from(I12_xy));
+    let w943 = w508 * w745;
+    let w944 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w729), F64x4::from(w943));
+    let w947 = w508 * w790;
+    let w948 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w762), F64x4::from(w947));
+    let w949 = w948 * w514;
+    let w950 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w944), F64x4::from(w508), F64x4::from(w949));
+    let w951 = o13_y * o13_x;
+    let w952 = w499 * w951;
+    let w953 = w950 - w952;
+    let w954 = o13_y * w520;
+    let w955 = w953 - w954;
+    let w956 = w524 * o13_x;
+    let w957 = w955 - w956;
+    let w958 = w941 + w957;
+    let w959 = w958 * w542;
+    let w960 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w110), F64x4::from(w959));
+    let w961 = o12_y * o12_z;
+    let w962 = w809 * w961;
+    let w963 = w960 - w962;
+    let w964 = o12_y * w838;
+    let w965 = w963 - w964;
+    let w966 = w832 * o12_z;
+    let w967 = w965 - w966;
+    let w968 = w921 + w967;
+    let w969 = w862 * w968;
+    let w970 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w916), F64x4::from(w969));
+    let w971 = o11_x * o11_z;
+    let w972 = w847 * w971;
+    let w973 = w970 - w972;
+    let w974 = o11_x * w880;
+    let w975 = w973 - w974;
+    let w976 = w868 * o11_z;
+    let w977 = w975 - w976;
+    let w978 = w895 + w977;
+    let w979 = w890 * w978;
+    let w980 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w888), F64x4::from(w979));
+    let w989 = w632 * w542;
+    let w990 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w806), F64x4::from(w110), F64x4::from(w989));
+    let w993 = w990 - w910;
+    let w995 = w993 - w914;
+    let w997 = w995 - w912;
+    let w998 = w899 + w997;
+    let w1007 = w693 * w508;
+    let w1008 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w650), F64x4::from(w514), F64x4::from(w1007));
+    let w1011 = w1008 - w930;
+    let w1013 = w1011 - w934;
+    let w1015 = w1013 - w932;
+    let w1016 = w925 + w1015;
+    let w1022 = w792 * w508;
+    let w1023 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w747), F64x4::from(w514), F64x4::from(w1022));
+    let w1026 = w1023 - w952;
+    let w1028 = w1026 - w956;
+    let w1030 = w1028 - w954;
+    let w1031 = w941 + w1030;
+    let w1032 = w542 * w1031;
+    let w1033 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w1016), F64x4::from(w1032));
+    let w1036 = w1033 - w962;
+    let w1038 = w1036 - w966;
+    let w1040 = w1038 - w964;
+    let w1041 = w921 + w1040;
+    let w1042 = w1041 * w862;
+    let w1043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w998), F64x4::from(w856), F64x4::from(w1042));
+    let w1046 = w1043 - w972;
+    let w1048 = w1046 - w976;
+    let w1050 = w1048 - w974;
+    let w1051 = w895 + w1050;
+    let w1054 = c10_z * c10_z;
+    let w1055 = w97 + w1054;
+    let w1056 = w1055 - w94;
+    let w1058 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(w1056), F64x4::from(I10_xx));
+    let w1060 = c11_z * c11_z;
+    let w1061 = w106 + w1060;
+    let w1062 = w1061 - w103;
+    let w1064 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(w1062), F64x4::from(I11_xx));
+    let w1066 = w902 * w542;
+    let w1067 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w906), F64x4::from(w110), F64x4::from(w1066));
+    let w1068 = o12_z * o12_z;
+    let w1069 = w814 + w1068;
+    let w1070 = w1069 - w811;
+    let w1072 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w809), F64x4::from(w1070), F64x4::from(w1067));
+    let w1073 = w1072 + w841;
+    let w1074 = w1073 - w828;
+    let w1076 = w1074 - w828;
+    let w1077 = w1064 + w1076;
+    let w1080 = c11_y * c11_x;
+    let w1082 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(w1080), F64x4::from(I11_xy));
+    let w1084 = w936 * w542;
+    let w1085 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w958), F64x4::from(w110), F64x4::from(w1084));
+    let w1086 = o12_y * o12_x;
+    let w1087 = w809 * w1086;
+    let w1088 = w1085 - w1087;
+    let w1089 = o12_y * w827;
+    let w1090 = w1088 - w1089;
+    let w1091 = w832 * o12_x;
+    let w1092 = w1090 - w1091;
+    let w1093 = w1082 + w1092;
+    let w1094 = w862 * w1093;
+    let w1095 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w1077), F64x4::from(w1094));
+    let w1101 = w542 * w1016;
+    let w1102 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w1031), F64x4::from(w1101));
+    let w1105 = w1102 - w1087;
+    let w1107 = w1105 - w1091;
+    let w1109 = w1107 - w1089;
+    let w1110 = w1082 + w1109;
+    let w1113 = w1061 - w105;
+    let w1115 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(w1113), F64x4::from(I11_yy));
+    let w1117 = w707 - w116;
+    let w1119 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(w1117), F64x4::from(I12_yy));
+    let w1121 = w948 * w508;
+    let w1122 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w944), F64x4::from(w514), F64x4::from(w1121));
+    let w1123 = w796 - w503;
+    let w1125 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w499), F64x4::from(w1123), F64x4::from(w1122));
+    let w1126 = w1125 + w535;
+    let w1127 = w1126 - w525;
+    let w1129 = w1127 - w525;
+    let w1130 = w1119 + w1129;
+    let w1131 = w1069 - w813;
+    let w1133 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w809), F64x4::from(w1131), F64x4::from(w1130));
+    let w1134 = w1133 + w841;
+    let w1135 = w1134 - w833;
+    let w1137 = w1135 - w833;
+    let w1138 = w1115 + w1137;
+    let w1139 = w862 * w1138;
+    let w1140 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w1110), F64x4::from(w1139));
+    let w1141 = w1140 * w862;
+    let w1142 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1095), F64x4::from(w856), F64x4::from(w1141));
+    let w1143 = o11_z * o11_z;
+    let w1144 = w852 + w1143;
+    let w1145 = w1144 - w849;
+    let w1147 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w847), F64x4::from(w1145), F64x4::from(w1142));
+    let w1148 = w1147 + w883;
+    let w1149 = w1148 - w869;
+    let w1151 = w1149 - w869;
+    let w1152 = w1058 + w1151;
+    let w1153 = w890 * w1152;
+    let w1154 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w1051), F64x4::from(w1153));
+    let w1155 = w1154 * w890;
+    let w1156 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w980), F64x4::from(w90), F64x4::from(w1155));
+    let w1157 = m10 + w847;
+    let w1159 = o10_x * o10_x;
+    let w1161 = o10_y * o10_y;
+    let w1162 = w1159 + w1161;
+    let w1164 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1157), F64x4::from(w1162), F64x4::from(w1156));
+    let w1166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(c10_x), F64x4::from(w868));
+    let w1168 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w847), F64x4::from(o11_x), F64x4::from(w1166));
+    let w1171 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(c10_z), F64x4::from(w880));
+    let w1173 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w847), F64x4::from(o11_z), F64x4::from(w1171));
+    let w1174 = w890 * w1173;
+    let w1175 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w1168), F64x4::from(w1174));
+    let w1176 = o10_x * w1175;
+    let w1178 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(c10_y), F64x4::from(w872));
+    let w1180 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w847), F64x4::from(o11_y), F64x4::from(w1178));
+    let w1181 = o10_y * w1180;
+    let w1182 = w1176 + w1181;
+    let w1185 = w890 * w1168;
+    let w1186 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w1173), F64x4::from(w1185));
+    let w1187 = o10_z * w1186;
+    let w1188 = w1182 + w1187;
+    let w1189 = 2.0 * w1188;
+    let w1190 = w1164 + w1189;
+    let w1191 = w1190 - w1187;
+    let w1193 = w1191 - w1187;
+    let w1194 = w88 + w1193;
+    let w1195 = m9 + w1157;
+    let w1197 = o9_x * o9_x;
+    let w1199 = o9_y * o9_y;
+    let w1200 = w1197 + w1199;
+    let w1202 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(w1200), F64x4::from(w1194));
+    let (w1210, w1204) = eomgen_core::trig::sin_cos(q8);
+    let w1206 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(c9_x), F64x4::from(w1175));
+    let w1208 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1157), F64x4::from(o10_x), F64x4::from(w1206));
+    let w1212 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(c9_y), F64x4::from(w1180));
+    let w1214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1157), F64x4::from(o10_y), F64x4::from(w1212));
+    let w1215 = w1210 * w1214;
+    let w1216 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w1208), F64x4::from(w1215));
+    let w1217 = o9_x * w1216;
+    let w1219 = w1204 * w1214;
+    let w1220 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w1208), F64x4::from(w1219));
+    let w1221 = o9_y * w1220;
+    let w1222 = w1217 + w1221;
+    let w1226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(c9_z), F64x4::from(w1186));
+    let w1228 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1157), F64x4::from(o10_z), F64x4::from(w1226));
+    let w1229 = o9_z * w1228;
+    let w1230 = w1222 + w1229;
+    let w1231 = 2.0 * w1230;
+    let w1232 = w1202 + w1231;
+    let w1233 = w1232 - w1229;
+    let w1235 = w1233 - w1229;
+    let w1236 = w79 + w1235;
+    let w1241 = c8_x * c8_z;
+    let w1243 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w1241), F64x4::from(I8_xz));
+    let w1245 = c9_x * c9_z;
+    let w1247 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(w1245), F64x4::from(I9_xz));
+    let w1249 = w890 * w888;
+    let w1250 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w978), F64x4::from(w1249));
+    let w1253 = w890 * w1051;
+    let w1254 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w1152), F64x4::from(w1253));
+    let w1255 = w1254 * w890;
+    let w1256 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1250), F64x4::from(w90), F64x4::from(w1255));
+    let w1257 = o10_x * o10_z;
+    let w1258 = w1157 * w1257;
+    let w1259 = w1256 - w1258;
+    let w1260 = o10_x * w1186;
+    let w1261 = w1259 - w1260;
+    let w1262 = w1175 * o10_z;
+    let w1263 = w1261 - w1262;
+    let w1264 = w1247 + w1263;
+    let w1267 = c9_y * c9_z;
+    let w1269 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(w1267), F64x4::from(I9_yz));
+    let w1271 = c10_y * c10_z;
+    let w1273 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(w1271), F64x4::from(I10_yz));
+    let w1275 = w856 * w968;
+    let w1276 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w916), F64x4::from(w1275));
+    let w1277 = o11_y * o11_z;
+    let w1278 = w847 * w1277;
+    let w1279 = w1276 - w1278;
+    let w1280 = o11_y * w880;
+    let w1281 = w1279 - w1280;
+    let w1282 = w872 * o11_z;
+    let w1283 = w1281 - w1282;
+    let w1284 = w1273 + w1283;
+    let w1287 = c10_y * c10_x;
+    let w1289 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(w1287), F64x4::from(I10_xy));
+    let w1291 = w856 * w1093;
+    let w1292 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w1077), F64x4::from(w1291));
+    let w1295 = w856 * w1138;
+    let w1296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w1110), F64x4::from(w1295));
+    let w1297 = w1296 * w862;
+    let w1298 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1292), F64x4::from(w856), F64x4::from(w1297));
+    let w1299 = o11_y * o11_x;
+    let w1300 = w847 * w1299;
+    let w1301 = w1298 - w1300;
+    let w1302 = o11_y * w868;
+    let w1303 = w1301 - w1302;
+    let w1304 = w872 * o11_x;
+    let w1305 = w1303 - w1304;
+    let w1306 = w1289 + w1305;
+    let w1307 = w1306 * w890;
+    let w1308 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w90), F64x4::from(w1307));
+    let w1309 = o10_y * o10_z;
+    let w1310 = w1157 * w1309;
+    let w1311 = w1308 - w1310;
+    let w1312 = o10_y * w1186;
+    let w1313 = w1311 - w1312;
+    let w1314 = w1180 * o10_z;
+    let w1315 = w1313 - w1314;
+    let w1316 = w1269 + w1315;
+    let w1317 = w1210 * w1316;
+    let w1318 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w1264), F64x4::from(w1317));
+    let w1319 = o9_x * o9_z;
+    let w1320 = w1195 * w1319;
+    let w1321 = w1318 - w1320;
+    let w1322 = o9_x * w1228;
+    let w1323 = w1321 - w1322;
+    let w1324 = w1216 * o9_z;
+    let w1325 = w1323 - w1324;
+    let w1326 = w1243 + w1325;
+    let w1327 = w1238 * w1326;
+    let w1328 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1236), F64x4::from(w1327));
+    let w1337 = w980 * w890;
+    let w1338 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1154), F64x4::from(w90), F64x4::from(w1337));
+    let w1341 = w1338 - w1258;
+    let w1343 = w1341 - w1262;
+    let w1345 = w1343 - w1260;
+    let w1346 = w1247 + w1345;
+    let w1355 = w1041 * w856;
+    let w1356 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w998), F64x4::from(w862), F64x4::from(w1355));
+    let w1359 = w1356 - w1278;
+    let w1361 = w1359 - w1282;
+    let w1363 = w1361 - w1280;
+    let w1364 = w1273 + w1363;
+    let w1370 = w1140 * w856;
+    let w1371 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1095), F64x4::from(w862), F64x4::from(w1370));
+    let w1374 = w1371 - w1300;
+    let w1376 = w1374 - w1304;
+    let w1378 = w1376 - w1302;
+    let w1379 = w1289 + w1378;
+    let w1380 = w890 * w1379;
+    let w1381 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w1364), F64x4::from(w1380));
+    let w1384 = w1381 - w1310;
+    let w1386 = w1384 - w1314;
+    let w1388 = w1386 - w1312;
+    let w1389 = w1269 + w1388;
+    let w1390 = w1389 * w1210;
+    let w1391 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1346), F64x4::from(w1204), F64x4::from(w1390));
+    let w1394 = w1391 - w1320;
+    let w1396 = w1394 - w1324;
+    let w1398 = w1396 - w1322;
+    let w1399 = w1243 + w1398;
+    let w1402 = c8_z * c8_z;
+    let w1403 = w77 + w1402;
+    let w1404 = w1403 - w74;
+    let w1406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w1404), F64x4::from(I8_xx));
+    let w1408 = c9_z * c9_z;
+    let w1409 = w86 + w1408;
+    let w1410 = w1409 - w83;
+    let w1412 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(w1410), F64x4::from(I9_xx));
+    let w1414 = w1250 * w890;
+    let w1415 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1254), F64x4::from(w90), F64x4::from(w1414));
+    let w1416 = o10_z * o10_z;
+    let w1417 = w1162 + w1416;
+    let w1418 = w1417 - w1159;
+    let w1420 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1157), F64x4::from(w1418), F64x4::from(w1415));
+    let w1421 = w1420 + w1189;
+    let w1422 = w1421 - w1176;
+    let w1424 = w1422 - w1176;
+    let w1425 = w1412 + w1424;
+    let w1428 = c9_y * c9_x;
+    let w1430 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(w1428), F64x4::from(I9_xy));
+    let w1432 = w1284 * w890;
+    let w1433 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1306), F64x4::from(w90), F64x4::from(w1432));
+    let w1434 = o10_y * o10_x;
+    let w1435 = w1157 * w1434;
+    let w1436 = w1433 - w1435;
+    let w1437 = o10_y * w1175;
+    let w1438 = w1436 - w1437;
+    let w1439 = w1180 * o10_x;
+    let w1440 = w1438 - w1439;
+    let w1441 = w1430 + w1440;
+    let w1442 = w1210 * w1441;
+    let w1443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w1425), F64x4::from(w1442));
+    let w1449 = w890 * w1364;
+    let w1450 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w1379), F64x4::from(w1449));
+    let w1453 = w1450 - w1435;
+    let w1455 = w1453 - w1439;
+    let w1457 = w1455 - w1437;
+    let w1458 = w1430 + w1457;
+    let w1461 = w1409 - w85;
+    let w1463 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(w1461), F64x4::from(I9_yy));
+    let w1465 = w1055 - w96;
+    let w1467 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(w1465), F64x4::from(I10_yy));
+    let w1469 = w1296 * w856;
+    let w1470 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1292), F64x4::from(w862), F64x4::from(w1469));
+    let w1471 = w1144 - w851;
+    let w1473 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w847), F64x4::from(w1471), F64x4::from(w1470));
+    let w1474 = w1473 + w883;
+    let w1475 = w1474 - w873;
+    let w1477 = w1475 - w873;
+    let w1478 = w1467 + w1477;
+    let w1479 = w1417 - w1161;
+    let w1481 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1157), F64x4::from(w1479), F64x4::from(w1478));
+    let w1482 = w1481 + w1189;
+    let w1483 = w1482 - w1181;
+    let w1485 = w1483 - w1181;
+    let w1486 = w1463 + w1485;
+    let w1487 = w1210 * w1486;
+    let w1488 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w1458), F64x4::from(w1487));
+    let w1489 = w1488 * w1210;
+    let w1490 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1443), F64x4::from(w1204), F64x4::from(w1489));
+    let w1491 = o9_z * o9_z;
+    let w1492 = w1200 + w1491;
+    let w1493 = w1492 - w1197;
+    let w1495 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(w1493), F64x4::from(w1490));
+    let w1496 = w1495 + w1231;
+    let w1497 = w1496 - w1217;
+    let w1499 = w1497 - w1217;
+    let w1500 = w1406 + w1499;
+    let w1501 = w1238 * w1500;
+    let w1502 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1399), F64x4::from(w1501));
+    let w1503 = w1502 * w1238;
+    let w1504 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1328), F64x4::from(w70), F64x4::from(w1503));
+    let w1505 = m8 + w1195;
+    let w1507 = o8_x * o8_x;
+    let w1509 = o8_y * o8_y;
+    let w1510 = w1507 + w1509;
+    let w1512 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1505), F64x4::from(w1510), F64x4::from(w1504));
+    let w1514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(c8_x), F64x4::from(w1216));
+    let w1516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(o9_x), F64x4::from(w1514));
+    let w1519 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(c8_z), F64x4::from(w1228));
+    let w1521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(o9_z), F64x4::from(w1519));
+    let w1522 = w1238 * w1521;
+    let w1523 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1516), F64x4::from(w1522));
+    let w1524 = o8_x * w1523;
+    let w1526 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(c8_y), F64x4::from(w1220));
+    let w1528 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(o9_y), F64x4::from(w1526));
+    let w1529 = o8_y * w1528;
+    let w1530 = w1524 + w1529;
+    let w1533 = w1238 * w1516;
+    let w1534 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1521), F64x4::from(w1533));
+    let w1535 = o8_z * w1534;
+    let w1536 = w1530 + w1535;
+    let w1537 = 2.0 * w1536;
+    let w1538 = w1512 + w1537;
+    let w1539 = w1538 - w1535;
+    let w1541 = w1539 - w1535;
+    let w1542 = w68 + w1541;
+    let w1543 = m7 + w1505;
+    let w1545 = o7_x * o7_x;
+    let w1547 = o7_y * o7_y;
+    let w1548 = w1545 + w1547;
+    let w1550 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1543), F64x4::from(w1548), F64x4::from(w1542));
+    let (w1558, w1552) = eomgen_core::trig::sin_cos(q6);
+    let w1554 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(c7_x), F64x4::from(w1523));
+    let w1556 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1505), F64x4::from(o8_x), F64x4::from(w1554));
+    let w1560 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(c7_y), F64x4::from(w1528));
+    let w1562 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1505), F64x4::from(o8_y), F64x4::from(w1560));
+    let w1563 = w1558 * w1562;
+    let w1564 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w1556), F64x4::from(w1563));
+    let w1565 = o7_x * w1564;
+    let w1567 = w1552 * w1562;
+    let w1568 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w1556), F64x4::from(w1567));
+    let w1569 = o7_y * w1568;
+    let w1570 = w1565 + w1569;
+    let w1574 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(c7_z), F64x4::from(w1534));
+    let w1576 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1505), F64x4::from(o8_z), F64x4::from(w1574));
+    let w1577 = o7_z * w1576;
+    let w1578 = w1570 + w1577;
+    let w1579 = 2.0 * w1578;
+    let w1580 = w1550 + w1579;
+    let w1581 = w1580 - w1577;
+    let w1583 = w1581 - w1577;
+    let w1584 = w59 + w1583;
+    let w1589 = c6_x * c6_z;
+    let w1591 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w1589), F64x4::from(I6_xz));
+    let w1593 = c7_x * c7_z;
+    let w1595 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w1593), F64x4::from(I7_xz));
+    let w1597 = w1238 * w1236;
+    let w1598 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1326), F64x4::from(w1597));
+    let w1601 = w1238 * w1399;
+    let w1602 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1500), F64x4::from(w1601));
+    let w1603 = w1602 * w1238;
+    let w1604 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1598), F64x4::from(w70), F64x4::from(w1603));
+    let w1605 = o8_x * o8_z;
+    let w1606 = w1505 * w1605;
+    let w1607 = w1604 - w1606;
+    let w1608 = o8_x * w1534;
+    let w1609 = w1607 - w1608;
+    let w1610 = w1523 * o8_z;
+    let w1611 = w1609 - w1610;
+    let w1612 = w1595 + w1611;
+    let w1615 = c7_y * c7_z;
+    let w1617 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w1615), F64x4::from(I7_yz));
+    let w1619 = c8_y * c8_z;
+    let w1621 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w1619), F64x4::from(I8_yz));
+    let w1623 = w1204 * w1316;
+    let w1624 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w1264), F64x4::from(w1623));
+    let w1625 = o9_y * o9_z;
+    let w1626 = w1195 * w1625;
+    let w1627 = w1624 - w1626;
+    let w1628 = o9_y * w1228;
+    let w1629 = w1627 - w1628;
+    let w1630 = w1220 * o9_z;
+    let w1631 = w1629 - w1630;
+    let w1632 = w1621 + w1631;
+    let w1635 = c8_y * c8_x;
+    let w1637 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w1635), F64x4::from(I8_xy));
+    let w1639 = w1204 * w1441;
+    let w1640 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w1425), F64x4::from(w1639));
+    let w1643 = w1204 * w1486;
+    let w1644 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w1458), F64x4::from(w1643));
+    let w1645 = w1644 * w1210;
+    let w1646 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1640), F64x4::from(w1204), F64x4::from(w1645));
+    let w1647 = o9_y * o9_x;
+    let w1648 = w1195 * w1647;
+    let w1649 = w1646 - w1648;
+    let w1650 = o9_y * w1216;
+    let w1651 = w1649 - w1650;
+    let w1652 = w1220 * o9_x;
+    let w1653 = w1651 - w1652;
+    let w1654 = w1637 + w1653;
+    let w1655 = w1654 * w1238;
+    let w1656 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w70), F64x4::from(w1655));
+    let w1657 = o8_y * o8_z;
+    let w1658 = w1505 * w1657;
+    let w1659 = w1656 - w1658;
+    let w1660 = o8_y * w1534;
+    let w1661 = w1659 - w1660;
+    let w1662 = w1528 * o8_z;
+    let w1663 = w1661 - w1662;
+    let w1664 = w1617 + w1663;
+    let w1665 = w1558 * w1664;
+    let w1666 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w1612), F64x4::from(w1665));
+    let w1667 = o7_x * o7_z;
+    let w1668 = w1543 * w1667;
+    let w1669 = w1666 - w1668;
+    let w1670 = o7_x * w1576;
+    let w1671 = w1669 - w1670;
+    let w1672 = w1564 * o7_z;
+    let w1673 = w1671 - w1672;
+    let w1674 = w1591 + w1673;
+    let w1675 = w1586 * w1674;
+    let w1676 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w1584), F64x4::from(w1675));
+    let w1685 = w1328 * w1238;
+    let w1686 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1502), F64x4::from(w70), F64x4::from(w1685));
+    let w1689 = w1686 - w1606;
+    let w1691 = w1689 - w1610;
+    let w1693 = w1691 - w1608;
+    let w1694 = w1595 + w1693;
+    let w1703 = w1389 * w1204;
+    let w1704 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1346), F64x4::from(w1210), F64x4::from(w1703));
+    let w1707 = w1704 - w1626;
+    let w1709 = w1707 - w1630;
+    let w1711 = w1709 - w1628;
+    let w1712 = w1621 + w1711;
+    let w1718 = w1488 * w1204;
+    let w1719 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1443), F64x4::from(w1210), F64x4::from(w1718));
+    let w1722 = w1719 - w1648;
+    let w1724 = w1722 - w1652;
+    let w1726 = w1724 - w1650;
+    let w1727 = w1637 + w1726;
+    let w1728 = w1238 * w1727;
+    let w1729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1712), F64x4::from(w1728));
+    let w1732 = w1729 - w1658;
+    let w1734 = w1732 - w1662;
+    let w1736 = w1734 - w1660;
+    let w1737 = w1617 + w1736;
+    let w1738 = w1737 * w1558;
+    let w1739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1694), F64x4::from(w1552), F64x4::from(w1738));
+    let w1742 = w1739 - w1668;
+    let w1744 = w1742 - w1672;
+    let w1746 = w1744 - w1670;
+    let w1747 = w1591 + w1746;
+    let w1750 = c6_z * c6_z;
+    let w1751 = w57 + w1750;
+    let w1752 = w1751 - w54;
+    let w1754 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w1752), F64x4::from(I6_xx));
+    let w1756 = c7_z * c7_z;
+    let w1757 = w66 + w1756;
+    let w1758 = w1757 - w63;
+    let w1760 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w1758), F64x4::from(I7_xx));
+    let w1762 = w1598 * w1238;
+    let w1763 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1602), F64x4::from(w70), F64x4::from(w1762));
+    let w1764 = o8_z * o8_z;
+    let w1765 = w1510 + w1764;
+    let w1766 = w1765 - w1507;
+    let w1768 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1505), F64x4::from(w1766), F64x4::from(w1763));
+    let w1769 = w1768 + w1537;
+    let w1770 = w1769 - w1524;
+    let w1772 = w1770 - w1524;
+    let w1773 = w1760 + w1772;
+    let w1776 = c7_y * c7_x;
+    let w1778 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w1776), F64x4::from(I7_xy));
+    let w1780 = w1632 * w1238;
+    let w1781 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1654), F64x4::from(w70), F64x4::from(w1780));
+    let w1782 = o8_y * o8_x;
+    let w1783 = w1505 * w1782;
+    let w1784 = w1781 - w1783;
+    let w1785 = o8_y * w1523;
+    let w1786 = w1784 - w1785;
+    let w1787 = w1528 * o8_x;
+    let w1788 = w1786 - w1787;
+    let w1789 = w1778 + w1788;
+    let w1790 = w1558 * w1789;
+    let w1791 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w1773), F64x4::from(w1790));
+    let w1797 = w1238 * w1712;
+    let w1798 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1727), F64x4::from(w1797));
+    let w1801 = w1798 - w1783;
+    let w1803 = w1801 - w1787;
+    let w1805 = w1803 - w1785;
+    let w1806 = w1778 + w1805;
+    let w1809 = w1757 - w65;
+    let w1811 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w1809), F64x4::from(I7_yy));
+    let w1813 = w1403 - w76;
+    let w1815 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w1813), F64x4::from(I8_yy));
+    let w1817 = w1644 * w1204;
+    let w1818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1640), F64x4::from(w1210), F64x4::from(w1817));
+    let w1819 = w1492 - w1199;
+    let w1821 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(w1819), F64x4::from(w1818));
+    let w1822 = w1821 + w1231;
+    let w1823 = w1822 - w1221;
+    let w1825 = w1823 - w1221;
+    let w1826 = w1815 + w1825;
+    let w1827 = w1765 - w1509;
+    let w1829 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1505), F64x4::from(w1827), F64x4::from(w1826));
+    let w1830 = w1829 + w1537;
+    let w1831 = w1830 - w1529;
+    let w1833 = w1831 - w1529;
+    let w1834 = w1811 + w1833;
+    let w1835 = w1558 * w1834;
+    let w1836 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w1806), F64x4::from(w1835));
+    let w1837 = w1836 * w1558;
+    let w1838 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1791), F64x4::from(w1552), F64x4::from(w1837));
+    let w1839 = o7_z * o7_z;
+    let w1840 = w1548 + w1839;
+    let w1841 = w1840 - w1545;
+    let w1843 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1543), F64x4::from(w1841), F64x4::from(w1838));
+    let w1844 = w1843 + w1579;
+    let w1845 = w1844 - w1565;
+    let w1847 = w1845 - w1565;
+    let w1848 = w1754 + w1847;
+    let w1849 = w1586 * w1848;
+    let w1850 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w1747), F64x4::from(w1849));
+    let w1851 = w1850 * w1586;
+    let w1852 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1676), F64x4::from(w50), F64x4::from(w1851));
+    let w1853 = m6 + w1543;
+    let w1855 = o6_x * o6_x;
+    let w1857 = o6_y * o6_y;
+    let w1858 = w1855 + w1857;
+    let w1860 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1853), F64x4::from(w1858), F64x4::from(w1852));
+    let w1862 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(c6_x), F64x4::from(w1564));
+    let w1864 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1543), F64x4::from(o7_x), F64x4::from(w1862));
+    let w1867 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(c6_z), F64x4::from(w1576));
+    let w1869 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1543), F64x4::from(o7_z), F64x4::from(w1867));
+    let w1870 = w1586 * w1869;
+    let w1871 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w1864), F64x4::from(w1870));
+    let w1872 = o6_x * w1871;
+    let w1874 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(c6_y), F64x4::from(w1568));
+    let w1876 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1543), F64x4::from(o7_y), F64x4::from(w1874));
+    let w1877 = o6_y * w1876;
+    let w1878 = w1872 + w1877;
+    let w1881 = w1586 * w1864;
+    let w1882 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w1869), F64x4::from(w1881));
+    let w1883 = o6_z * w1882;
+    let w1884 = w1878 + w1883;
+    let w1885 = 2.0 * w1884;
+    let w1886 = w1860 + w1885;
+    let w1887 = w1886 - w1883;
+    let w1889 = w1887 - w1883;
+    let w1890 = w48 + w1889;
+    let w1891 = m5 + w1853;
+    let w1893 = o5_x * o5_x;
+    let w1895 = o5_y * o5_y;
+    let w1896 = w1893 + w1895;
+    let w1898 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1891), F64x4::from(w1896), F64x4::from(w1890));
+    let (w1906, w1900) = eomgen_core::trig::sin_cos(q4);
+    let w1902 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(c5_x), F64x4::from(w1871));
+    let w1904 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1853), F64x4::from(o6_x), F64x4::from(w1902));
+    let w1908 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(c5_y), F64x4::from(w1876));
+    let w1910 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1853), F64x4::from(o6_y), F64x4::from(w1908));
+    let w1911 = w1906 * w1910;
+    let w1912 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w1904), F64x4::from(w1911));
+    let w1913 = o5_x * w1912;
+    let w1915 = w1900 * w1910;
+    let w1916 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w1904), F64x4::from(w1915));
+    let w1917 = o5_y * w1916;
+    let w1918 = w1913 + w1917;
+    let w1922 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(c5_z), F64x4::from(w1882));
+    let w1924 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1853), F64x4::from(o6_z), F64x4::from(w1922));
+    let w1925 = o5_z * w1924;
+    let w1926 = w1918 + w1925;
+    let w1927 = 2.0 * w1926;
+    let w1928 = w1898 + w1927;
+    let w1929 = w1928 - w1925;
+    let w1931 = w1929 - w1925;
+    let w1932 = w39 + w1931;
+    let w1937 = c4_x * c4_z;
+    let w1939 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w1937), F64x4::from(I4_xz));
+    let w1941 = c5_x * c5_z;
+    let w1943 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w1941), F64x4::from(I5_xz));
+    let w1945 = w1586 * w1584;
+    let w1946 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w1674), F64x4::from(w1945));
+    let w1949 = w1586 * w1747;
+    let w1950 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w1848), F64x4::from(w1949));
+    let w1951 = w1950 * w1586;
+    let w1952 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1946), F64x4::from(w50), F64x4::from(w1951));
+    let w1953 = o6_x * o6_z;
+    let w1954 = w1853 * w1953;
+    let w1955 = w1952 - w1954;
+    let w1956 = o6_x * w1882;
+    let w1957 = w1955 - w1956;
+    let w1958 = w1871 * o6_z;
+    let w1959 = w1957 - w1958;
+    let w1960 = w1943 + w1959;
+    let w1963 = c5_y * c5_z;
+    let w1965 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w1963), F64x4::from(I5_yz));
+    let w1967 = c6_y * c6_z;
+    let w1969 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w1967), F64x4::from(I6_yz));
+    let w1971 = w1552 * w1664;
+    let w1972 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w1612), F64x4::from(w1971));
+    let w1973 = o7_y * o7_z;
+    let w1974 = w1543 * w1973;
+    let w1975 = w1972 - w1974;
+    let w1976 = o7_y * w1576;
+    let w1977 = w1975 - w1976;
+    let w1978 = w1568 * o7_z;
+    let w1979 = w1977 - w1978;
+    let w1980 = w1969 + w1979;
+    let w1983 = c6_y * c6_x;
+    let w1985 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w1983), F64x4::from(I6_xy));
+    let w1987 = w1552 * w1789;
+    let w1988 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w1773), F64x4::from(w1987));
+    let w1991 = w1552 * w1834;
+    let w1992 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w1806), F64x4::from(w1991));
+    let w1993 = w1992 * w1558;
+    let w1994 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1988), F64x4::from(w1552), F64x4::from(w1993));
+    let w1995 = o7_y * o7_x;
+    let w1996 = w1543 * w1995;
+    let w1997 = w1994 - w1996;
+    let w1998 = o7_y * w1564;
+    let w1999 = w1997 - w1998;
+    let w2000 = w1568 * o7_x;
+    let w2001 = w1999 - w2000;
+    let w2002 = w1985 + w2001;
+    let w2003 = w2002 * w1586;
+    let w2004 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w50), F64x4::from(w2003));
+    let w2005 = o6_y * o6_z;
+    let w2006 = w1853 * w2005;
+    let w2007 = w2004 - w2006;
+    let w2008 = o6_y * w1882;
+    let w2009 = w2007 - w2008;
+    let w2010 = w1876 * o6_z;
+    let w2011 = w2009 - w2010;
+    let w2012 = w1965 + w2011;
+    let w2013 = w1906 * w2012;
+    let w2014 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w1960), F64x4::from(w2013));
+    let w2015 = o5_x * o5_z;
+    let w2016 = w1891 * w2015;
+    let w2017 = w2014 - w2016;
+    let w2018 = o5_x * w1924;
+    let w2019 = w2017 - w2018;
+    let w2020 = w1912 * o5_z;
+    let w2021 = w2019 - w2020;
+    let w2022 = w1939 + w2021;
+    let w2023 = w1934 * w2022;
+    let w2024 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1932), F64x4::from(w2023));
+    let w2033 = w1676 * w1586;
+    let w2034 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1850), F64x4::from(w50), F64x4::from(w2033));
+    let w2037 = w2034 - w1954;
+    let w2039 = w2037 - w1958;
+    let w2041 = w2039 - w1956;
+    let w2042 = w1943 + w2041;
+    let w2051 = w1737 * w1552;
+    let w2052 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1694), F64x4::from(w1558), F64x4::from(w2051));
+    let w2055 = w2052 - w1974;
+    let w2057 = w2055 - w1978;
+    let w2059 = w2057 - w1976;
+    let w2060 = w1969 + w2059;
+    let w2066 = w1836 * w1552;
+    let w2067 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1791), F64x4::from(w1558), F64x4::from(w2066));
+    let w2070 = w2067 - w1996;
+    let w2072 = w2070 - w2000;
+    let w2074 = w2072 - w1998;
+    let w2075 = w1985 + w2074;
+    let w2076 = w1586 * w2075;
+    let w2077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2060), F64x4::from(w2076));
+    let w2080 = w2077 - w2006;
+    let w2082 = w2080 - w2010;
+    let w2084 = w2082 - w2008;
+    let w2085 = w1965 + w2084;
+    let w2086 = w2085 * w1906;
+    let w2087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2042), F64x4::from(w1900), F64x4::from(w2086));
+    let w2090 = w2087 - w2016;
+    let w2092 = w2090 - w2020;
+    let w2094 = w2092 - w2018;
+    let w2095 = w1939 + w2094;
+    let w2098 = c4_z * c4_z;
+    let w2099 = w37 + w2098;
+    let w2100 = w2099 - w34;
+    let w2102 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w2100), F64x4::from(I4_xx));
+    let w2104 = c5_z * c5_z;
+    let w2105 = w46 + w2104;
+    let w2106 = w2105 - w43;
+    let w2108 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w2106), F64x4::from(I5_xx));
+    let w2110 = w1946 * w1586;
+    let w2111 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1950), F64x4::from(w50), F64x4::from(w2110));
+    let w2112 = o6_z * o6_z;
+    let w2113 = w1858 + w2112;
+    let w2114 = w2113 - w1855;
+    let w2116 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1853), F64x4::from(w2114), F64x4::from(w2111));
+    let w2117 = w2116 + w1885;
+    let w2118 = w2117 - w1872;
+    let w2120 = w2118 - w1872;
+    let w2121 = w2108 + w2120;
+    let w2124 = c5_y * c5_x;
+    let w2126 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w2124), F64x4::from(I5_xy));
+    let w2128 = w1980 * w1586;
+    let w2129 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2002), F64x4::from(w50), F64x4::from(w2128));
+    let w2130 = o6_y * o6_x;
+    let w2131 = w1853 * w2130;
+    let w2132 = w2129 - w2131;
+    let w2133 = o6_y * w1871;
+    let w2134 = w2132 - w2133;
+    let w2135 = w1876 * o6_x;
+    let w2136 = w2134 - w2135;
+    let w2137 = w2126 + w2136;
+    let w2138 = w1906 * w2137;
+    let w2139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w2121), F64x4::from(w2138));
+    let w2145 = w1586 * w2060;
+    let w2146 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2075), F64x4::from(w2145));
+    let w2149 = w2146 - w2131;
+    let w2151 = w2149 - w2135;
+    let w2153 = w2151 - w2133;
+    let w2154 = w2126 + w2153;
+    let w2157 = w2105 - w45;
+    let w2159 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w2157), F64x4::from(I5_yy));
+    let w2161 = w1751 - w56;
+    let w2163 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w2161), F64x4::from(I6_yy));
+    let w2165 = w1992 * w1552;
+    let w2166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1988), F64x4::from(w1558), F64x4::from(w2165));
+    let w2167 = w1840 - w1547;
+    let w2169 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1543), F64x4::from(w2167), F64x4::from(w2166));
+    let w2170 = w2169 + w1579;
+    let w2171 = w2170 - w1569;
+    let w2173 = w2171 - w1569;
+    let w2174 = w2163 + w2173;
+    let w2175 = w2113 - w1857;
+    let w2177 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1853), F64x4::from(w2175), F64x4::from(w2174));
+    let w2178 = w2177 + w1885;
+    let w2179 = w2178 - w1877;
+    let w2181 = w2179 - w1877;
+    let w2182 = w2159 + w2181;
+    let w2183 = w1906 * w2182;
+    let w2184 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w2154), F64x4::from(w2183));
+    let w2185 = w2184 * w1906;
+    let w2186 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2139), F64x4::from(w1900), F64x4::from(w2185));
+    let w2187 = o5_z * o5_z;
+    let w2188 = w1896 + w2187;
+    let w2189 = w2188 - w1893;
+    let w2191 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1891), F64x4::from(w2189), F64x4::from(w2186));
+    let w2192 = w2191 + w1927;
+    let w2193 = w2192 - w1913;
+    let w2195 = w2193 - w1913;
+    let w2196 = w2102 + w2195;
+    let w2197 = w1934 * w2196;
+    let w2198 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2095), F64x4::from(w2197));
+    let w2199 = w2198 * w1934;
+    let w2200 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2024), F64x4::from(w30), F64x4::from(w2199));
+    let w2201 = m4 + w1891;
+    let w2203 = o4_x * o4_x;
+    let w2205 = o4_y * o4_y;
+    let w2206 = w2203 + w2205;
+    let w2208 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w2206), F64x4::from(w2200));
+    let w2210 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(c4_x), F64x4::from(w1912));
+    let w2212 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1891), F64x4::from(o5_x), F64x4::from(w2210));
+    let w2215 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(c4_z), F64x4::from(w1924));
+    let w2217 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1891), F64x4::from(o5_z), F64x4::from(w2215));
+    let w2218 = w1934 * w2217;
+    let w2219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2212), F64x4::from(w2218));
+    let w2220 = o4_x * w2219;
+    let w2222 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(c4_y), F64x4::from(w1916));
+    let w2224 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1891), F64x4::from(o5_y), F64x4::from(w2222));
+    let w2225 = o4_y * w2224;
+    let w2226 = w2220 + w2225;
+    let w2229 = w1934 * w2212;
+    let w2230 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2217), F64x4::from(w2229));
+    let w2231 = o4_z * w2230;
+    let w2232 = w2226 + w2231;
+    let w2233 = 2.0 * w2232;
+    let w2234 = w2208 + w2233;
+    let w2235 = w2234 - w2231;
+    let w2237 = w2235 - w2231;
+    let w2238 = w28 + w2237;
+    let w2239 = m3 + w2201;
+    let w2241 = o3_x * o3_x;
+    let w2243 = o3_y * o3_y;
+    let w2244 = w2241 + w2243;
+    let w2246 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2239), F64x4::from(w2244), F64x4::from(w2238));
+    let (w2254, w2248) = eomgen_core::trig::sin_cos(q2);
+    let w2250 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(c3_x), F64x4::from(w2219));
+    let w2252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(o4_x), F64x4::from(w2250));
+    let w2256 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(c3_y), F64x4::from(w2224));
+    let w2258 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(o4_y), F64x4::from(w2256));
+    let w2259 = w2254 * w2258;
+    let w2260 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2252), F64x4::from(w2259));
+    let w2261 = o3_x * w2260;
+    let w2263 = w2248 * w2258;
+    let w2264 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2252), F64x4::from(w2263));
+    let w2265 = o3_y * w2264;
+    let w2266 = w2261 + w2265;
+    let w2270 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(c3_z), F64x4::from(w2230));
+    let w2272 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(o4_z), F64x4::from(w2270));
+    let w2273 = o3_z * w2272;
+    let w2274 = w2266 + w2273;
+    let w2275 = 2.0 * w2274;
+    let w2276 = w2246 + w2275;
+    let w2277 = w2276 - w2273;
+    let w2279 = w2277 - w2273;
+    let w2280 = w19 + w2279;
+    let w2285 = c2_x * c2_z;
+    let w2287 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w2285), F64x4::from(I2_xz));
+    let w2289 = c3_x * c3_z;
+    let w2291 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w2289), F64x4::from(I3_xz));
+    let w2293 = w1934 * w1932;
+    let w2294 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2022), F64x4::from(w2293));
+    let w2297 = w1934 * w2095;
+    let w2298 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2196), F64x4::from(w2297));
+    let w2299 = w2298 * w1934;
+    let w2300 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2294), F64x4::from(w30), F64x4::from(w2299));
+    let w2301 = o4_x * o4_z;
+    let w2302 = w2201 * w2301;
+    let w2303 = w2300 - w2302;
+    let w2304 = o4_x * w2230;
+    let w2305 = w2303 - w2304;
+    let w2306 = w2219 * o4_z;
+    let w2307 = w2305 - w2306;
+    let w2308 = w2291 + w2307;
+    let w2311 = c3_y * c3_z;
+    let w2313 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w2311), F64x4::from(I3_yz));
+    let w2315 = c4_y * c4_z;
+    let w2317 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w2315), F64x4::from(I4_yz));
+    let w2319 = w1900 * w2012;
+    let w2320 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w1960), F64x4::from(w2319));
+    let w2321 = o5_y * o5_z;
+    let w2322 = w1891 * w2321;
+    let w2323 = w2320 - w2322;
+    let w2324 = o5_y * w1924;
+    let w2325 = w2323 - w2324;
+    let w2326 = w1916 * o5_z;
+    let w2327 = w2325 - w2326;
+    let w2328 = w2317 + w2327;
+    let w2331 = c4_y * c4_x;
+    let w2333 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w2331), F64x4::from(I4_xy));
+    let w2335 = w1900 * w2137;
+    let w2336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w2121), F64x4::from(w2335));
+    let w2339 = w1900 * w2182;
+    let w2340 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w2154), F64x4::from(w2339));
+    let w2341 = w2340 * w1906;
+    let w2342 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2336), F64x4::from(w1900), F64x4::from(w2341));
+    let w2343 = o5_y * o5_x;
+    let w2344 = w1891 * w2343;
+    let w2345 = w2342 - w2344;
+    let w2346 = o5_y * w1912;
+    let w2347 = w2345 - w2346;
+    let w2348 = w1916 * o5_x;
+    let w2349 = w2347 - w2348;
+    let w2350 = w2333 + w2349;
+    let w2351 = w2350 * w1934;
+    let w2352 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w30), F64x4::from(w2351));
+    let w2353 = o4_y * o4_z;
+    let w2354 = w2201 * w2353;
+    let w2355 = w2352 - w2354;
+    let w2356 = o4_y * w2230;
+    let w2357 = w2355 - w2356;
+    let w2358 = w2224 * o4_z;
+    let w2359 = w2357 - w2358;
+    let w2360 = w2313 + w2359;
+    let w2361 = w2254 * w2360;
+    let w2362 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2308), F64x4::from(w2361));
+    let w2363 = o3_x * o3_z;
+    let w2364 = w2239 * w2363;
+    let w2365 = w2362 - w2364;
+    let w2366 = o3_x * w2272;
+    let w2367 = w2365 - w2366;
+    let w2368 = w2260 * o3_z;
+    let w2369 = w2367 - w2368;
+    let w2370 = w2287 + w2369;
+    let w2371 = w2282 * w2370;
+    let w2372 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2280), F64x4::from(w2371));
+    let w2381 = w2024 * w1934;
+    let w2382 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2198), F64x4::from(w30), F64x4::from(w2381));
+    let w2385 = w2382 - w2302;
+    let w2387 = w2385 - w2306;
+    let w2389 = w2387 - w2304;
+    let w2390 = w2291 + w2389;
+    let w2399 = w2085 * w1900;
+    let w2400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2042), F64x4::from(w1906), F64x4::from(w2399));
+    let w2403 = w2400 - w2322;
+    let w2405 = w2403 - w2326;
+    let w2407 = w2405 - w2324;
+    let w2408 = w2317 + w2407;
+    let w2414 = w2184 * w1900;
+    let w2415 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2139), F64x4::from(w1906), F64x4::from(w2414));
+    let w2418 = w2415 - w2344;
+    let w2420 = w2418 - w2348;
+    let w2422 = w2420 - w2346;
+    let w2423 = w2333 + w2422;
+    let w2424 = w1934 * w2423;
+    let w2425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2408), F64x4::from(w2424));
+    let w2428 = w2425 - w2354;
+    let w2430 = w2428 - w2358;
+    let w2432 = w2430 - w2356;
+    let w2433 = w2313 + w2432;
+    let w2434 = w2433 * w2254;
+    let w2435 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2390), F64x4::from(w2248), F64x4::from(w2434));
+    let w2438 = w2435 - w2364;
+    let w2440 = w2438 - w2368;
+    let w2442 = w2440 - w2366;
+    let w2443 = w2287 + w2442;
+    let w2446 = c2_z * c2_z;
+    let w2447 = w17 + w2446;
+    let w2448 = w2447 - w14;
+    let w2450 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w2448), F64x4::from(I2_xx));
+    let w2452 = c3_z * c3_z;
+    let w2453 = w26 + w2452;
+    let w2454 = w2453 - w23;
+    let w2456 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w2454), F64x4::from(I3_xx));
+    let w2458 = w2294 * w1934;
+    let w2459 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2298), F64x4::from(w30), F64x4::from(w2458));
+    let w2460 = o4_z * o4_z;
+    let w2461 = w2206 + w2460;
+    let w2462 = w2461 - w2203;
+    let w2464 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w2462), F64x4::from(w2459));
+    let w2465 = w2464 + w2233;
+    let w2466 = w2465 - w2220;
+    let w2468 = w2466 - w2220;
+    let w2469 = w2456 + w2468;
+    let w2472 = c3_y * c3_x;
+    let w2474 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w2472), F64x4::from(I3_xy));
+    let w2476 = w2328 * w1934;
+    let w2477 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2350), F64x4::from(w30), F64x4::from(w2476));
+    let w2478 = o4_y * o4_x;
+    let w2479 = w2201 * w2478;
+    let w2480 = w2477 - w2479;
+    let w2481 = o4_y * w2219;
+    let w2482 = w2480 - w2481;
+    let w2483 = w2224 * o4_x;
+    let w2484 = w2482 - w2483;
+    let w2485 = w2474 + w2484;
+    let w2486 = w2254 * w2485;
+    let w2487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2469), F64x4::from(w2486));
+    let w2493 = w1934 * w2408;
+    let w2494 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2423), F64x4::from(w2493));
+    let w2497 = w2494 - w2479;
+    let w2499 = w2497 - w2483;
+    let w2501 = w2499 - w2481;
+    let w2502 = w2474 + w2501;
+    let w2505 = w2453 - w25;
+    let w2507 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w2505), F64x4::from(I3_yy));
+    let w2509 = w2099 - w36;
+    let w2511 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w2509), F64x4::from(I4_yy));
+    let w2513 = w2340 * w1900;
+    let w2514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2336), F64x4::from(w1906), F64x4::from(w2513));
+    let w2515 = w2188 - w1895;
+    let w2517 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1891), F64x4::from(w2515), F64x4::from(w2514));
+    let w2518 = w2517 + w1927;
+    let w2519 = w2518 - w1917;
+    let w2521 = w2519 - w1917;
+    let w2522 = w2511 + w2521;
+    let w2523 = w2461 - w2205;
+    let w2525 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w2523), F64x4::from(w2522));
+    let w2526 = w2525 + w2233;
+    let w2527 = w2526 - w2225;
+    let w2529 = w2527 - w2225;
+    let w2530 = w2507 + w2529;
+    let w2531 = w2254 * w2530;
+    let w2532 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2502), F64x4::from(w2531));
+    let w2533 = w2532 * w2254;
+    let w2534 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2487), F64x4::from(w2248), F64x4::from(w2533));
+    let w2535 = o3_z * o3_z;
+    let w2536 = w2244 + w2535;
+    let w2537 = w2536 - w2241;
+    let w2539 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2239), F64x4::from(w2537), F64x4::from(w2534));
+    let w2540 = w2539 + w2275;
+    let w2541 = w2540 - w2261;
+    let w2543 = w2541 - w2261;
+    let w2544 = w2450 + w2543;
+    let w2545 = w2282 * w2544;
+    let w2546 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2443), F64x4::from(w2545));
+    let w2547 = w2546 * w2282;
+    let w2548 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2372), F64x4::from(w10), F64x4::from(w2547));
+    let w2549 = m2 + w2239;
+    let w2551 = o2_x * o2_x;
+    let w2553 = o2_y * o2_y;
+    let w2554 = w2551 + w2553;
+    let w2556 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2549), F64x4::from(w2554), F64x4::from(w2548));
+    let w2558 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(c2_x), F64x4::from(w2260));
+    let w2560 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2239), F64x4::from(o3_x), F64x4::from(w2558));
+    let w2563 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(c2_z), F64x4::from(w2272));
+    let w2565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2239), F64x4::from(o3_z), F64x4::from(w2563));
+    let w2566 = w2282 * w2565;
+    let w2567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2560), F64x4::from(w2566));
+    let w2570 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(c2_y), F64x4::from(w2264));
+    let w2572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2239), F64x4::from(o3_y), F64x4::from(w2570));
+    let w2573 = o2_y * w2572;
+    let w2574 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w2567), F64x4::from(w2573));
+    let w2577 = w2282 * w2560;
+    let w2578 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2565), F64x4::from(w2577));
+    let w2579 = o2_z * w2578;
+    let w2580 = w2574 + w2579;
+    let w2581 = 2.0 * w2580;
+    let w2582 = w2556 + w2581;
+    let w2583 = w2582 - w2579;
+    let w2585 = w2583 - w2579;
+    let w2586 = w8 + w2585;
+    let w2588 = c2_z * c2_y;
+    let w2590 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w2588), F64x4::from(I2_yz));
+    let w2592 = w2433 * w2248;
+    let w2593 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2390), F64x4::from(w2254), F64x4::from(w2592));
+    let w2594 = o3_z * o3_y;
+    let w2596 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w2239), F64x4::from(w2594), F64x4::from(w2593));
+    let w2597 = o3_z * w2264;
+    let w2598 = w2596 - w2597;
+    let w2600 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w2272), F64x4::from(o3_y), F64x4::from(w2598));
+    let w2601 = w2590 + w2600;
+    let w2604 = c2_x * c2_y;
+    let w2606 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w2604), F64x4::from(I2_xy));
+    let w2608 = w2532 * w2248;
+    let w2609 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2487), F64x4::from(w2254), F64x4::from(w2608));
+    let w2610 = o3_x * o3_y;
+    let w2612 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w2239), F64x4::from(w2610), F64x4::from(w2609));
+    let w2614 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w2264), F64x4::from(w2612));
+    let w2616 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w2260), F64x4::from(o3_y), F64x4::from(w2614));
+    let w2617 = w2606 + w2616;
+    let w2618 = w2282 * w2617;
+    let w2619 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2601), F64x4::from(w2618));
+    let w2621 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(o2_y), F64x4::from(w2578), F64x4::from(w2619));
+    let w2625 = w2238 + w2266;
+    let w2627 = w2362 - w2368;
+    let w2628 = w2282 * w2627;
+    let w2629 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2625), F64x4::from(w2628));
+    let w2631 = w10 * w2264;
+    let w2632 = o2_y * w2631;
+    let w2633 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w2260), F64x4::from(w2632));
+    let w2634 = w2629 + w2633;
+    let w2635 = w2425 - w2356;
+    let w2636 = w2254 * w2230;
+    let w2638 = w2248 * w2230;
+    let w2639 = o3_y * w2638;
+    let w2640 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w2636), F64x4::from(w2639));
+    let w2641 = w2635 + w2640;
+    let w2645 = w2494 - w2481;
+    let w2648 = w2231 + w2220;
+    let w2649 = w2522 + w2648;
+    let w2650 = w2254 * w2649;
+    let w2651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2645), F64x4::from(w2650));
+    let w2653 = o3_z * w2636;
+    let w2654 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w2219), F64x4::from(w2653));
+    let w2655 = w2651 - w2654;
+    let w2656 = w2282 * w2655;
+    let w2657 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2641), F64x4::from(w2656));
+    let w2660 = w2282 * w2219;
+    let w2661 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2638), F64x4::from(w2660));
+    let w2662 = o2_y * w2661;
+    let w2663 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w2636), F64x4::from(w2662));
+    let w2664 = w2657 + w2663;
+    let w2668 = w1890 + w1918;
+    let w2670 = w2014 - w2020;
+    let w2671 = w1934 * w2670;
+    let w2672 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2668), F64x4::from(w2671));
+    let w2674 = w30 * w1916;
+    let w2675 = o4_y * w2674;
+    let w2676 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w1912), F64x4::from(w2675));
+    let w2677 = w2672 + w2676;
+    let w2679 = w2254 * w2674;
+    let w2680 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w1912), F64x4::from(w2679));
+    let w2683 = w2254 * w1912;
+    let w2684 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2674), F64x4::from(w2683));
+    let w2685 = o3_y * w2684;
+    let w2686 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w2680), F64x4::from(w2685));
+    let w2687 = w2677 + w2686;
+    let w2690 = w1934 * w2668;
+    let w2691 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2670), F64x4::from(w2690));
+    let w2692 = w1934 * w1916;
+    let w2694 = o4_z * w1912;
+    let w2695 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w2692), F64x4::from(w2694));
+    let w2696 = w2691 + w2695;
+    let w2699 = w2320 - w2326;
+    let w2701 = o4_x * w2692;
+    let w2702 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w2674), F64x4::from(w2701));
+    let w2703 = w2699 - w2702;
+    let w2704 = w2254 * w2703;
+    let w2705 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2696), F64x4::from(w2704));
+    let w2707 = o3_z * w2680;
+    let w2708 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w2692), F64x4::from(w2707));
+    let w2709 = w2705 + w2708;
+    let w2710 = w2282 * w2709;
+    let w2711 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2687), F64x4::from(w2710));
+    let w2714 = w10 * w2684;
+    let w2715 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2282), F64x4::from(w2692), F64x4::from(w2714));
+    let w2716 = o2_y * w2715;
+    let w2717 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w2680), F64x4::from(w2716));
+    let w2718 = w2711 + w2717;
+    let w2719 = w2077 - w2008;
+    let w2720 = w1906 * w1882;
+    let w2722 = w1900 * w1882;
+    let w2723 = o5_y * w2722;
+    let w2724 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w2720), F64x4::from(w2723));
+    let w2725 = w2719 + w2724;
+    let w2729 = w2146 - w2133;
+    let w2732 = w1883 + w1872;
+    let w2733 = w2174 + w2732;
+    let w2734 = w1906 * w2733;
+    let w2735 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w2729), F64x4::from(w2734));
+    let w2737 = o5_z * w2720;
+    let w2738 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w1871), F64x4::from(w2737));
+    let w2739 = w2735 - w2738;
+    let w2740 = w1934 * w2739;
+    let w2741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2725), F64x4::from(w2740));
+    let w2744 = w1934 * w1871;
+    let w2745 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2722), F64x4::from(w2744));
+    let w2746 = o4_y * w2745;
+    let w2747 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w2720), F64x4::from(w2746));
+    let w2748 = w2741 + w2747;
+    let w2750 = w2248 * w2720;
+    let w2751 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2745), F64x4::from(w2750));
+    let w2754 = w2254 * w2720;
+    let w2755 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2745), F64x4::from(w2754));
+    let w2756 = o3_y * w2755;
+    let w2757 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w2751), F64x4::from(w2756));
+    let w2758 = w2748 + w2757;
+    let w2761 = w1934 * w2725;
+    let w2762 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2739), F64x4::from(w2761));
+    let w2764 = w30 * w1871;
+    let w2765 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1934), F64x4::from(w2722), F64x4::from(w2764));
+    let w2767 = o4_z * w2720;
+    let w2768 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w2765), F64x4::from(w2767));
+    let w2769 = w2762 - w2768;
+    let w2772 = w1900 * w2733;
+    let w2773 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w2729), F64x4::from(w2772));
+    let w2775 = o5_x * w1871;
+    let w2776 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w2722), F64x4::from(w2775));
+    let w2777 = w2773 + w2776;
+    let w2779 = o4_x * w2765;
+    let w2780 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w2745), F64x4::from(w2779));
+    let w2781 = w2777 + w2780;
+    let w2782 = w2254 * w2781;
+    let w2783 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2769), F64x4::from(w2782));
+    let w2785 = o3_z * w2751;
+    let w2786 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w2765), F64x4::from(w2785));
+    let w2787 = w2783 - w2786;
+    let w2788 = w2282 * w2787;
+    let w2789 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2758), F64x4::from(w2788));
+    let w2792 = w2282 * w2765;
+    let w2793 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2755), F64x4::from(w2792));
+    let w2794 = o2_y * w2793;
+    let w2795 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w2751), F64x4::from(w2794));
+    let w2796 = w2789 + w2795;
+    let w2800 = w1542 + w1570;
+    let w2802 = w1666 - w1672;
+    let w2803 = w1586 * w2802;
+    let w2804 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2800), F64x4::from(w2803));
+    let w2806 = w50 * w1568;
+    let w2807 = o6_y * w2806;
+    let w2808 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w1564), F64x4::from(w2807));
+    let w2809 = w2804 + w2808;
+    let w2811 = w1906 * w2806;
+    let w2812 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w1564), F64x4::from(w2811));
+    let w2815 = w1906 * w1564;
+    let w2816 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w2806), F64x4::from(w2815));
+    let w2817 = o5_y * w2816;
+    let w2818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w2812), F64x4::from(w2817));
+    let w2819 = w2809 + w2818;
+    let w2822 = w1586 * w2800;
+    let w2823 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2802), F64x4::from(w2822));
+    let w2824 = w1586 * w1568;
+    let w2826 = o6_z * w1564;
+    let w2827 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w2824), F64x4::from(w2826));
+    let w2828 = w2823 + w2827;
+    let w2831 = w1972 - w1978;
+    let w2833 = o6_x * w2824;
+    let w2834 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w2806), F64x4::from(w2833));
+    let w2835 = w2831 - w2834;
+    let w2836 = w1906 * w2835;
+    let w2837 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w2828), F64x4::from(w2836));
+    let w2839 = o5_z * w2812;
+    let w2840 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w2824), F64x4::from(w2839));
+    let w2841 = w2837 + w2840;
+    let w2842 = w1934 * w2841;
+    let w2843 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2819), F64x4::from(w2842));
+    let w2846 = w30 * w2816;
+    let w2847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1934), F64x4::from(w2824), F64x4::from(w2846));
+    let w2848 = o4_y * w2847;
+    let w2849 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w2812), F64x4::from(w2848));
+    let w2850 = w2843 + w2849;
+    let w2852 = w2248 * w2812;
+    let w2853 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2847), F64x4::from(w2852));
+    let w2856 = w2254 * w2812;
+    let w2857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2847), F64x4::from(w2856));
+    let w2858 = o3_y * w2857;
+    let w2859 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w2853), F64x4::from(w2858));
+    let w2860 = w2850 + w2859;
+    let w2863 = w1934 * w2819;
+    let w2864 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2841), F64x4::from(w2863));
+    let w2866 = w30 * w2824;
+    let w2867 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1934), F64x4::from(w2816), F64x4::from(w2866));
+    let w2869 = o4_z * w2812;
+    let w2870 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w2867), F64x4::from(w2869));
+    let w2871 = w2864 + w2870;
+    let w2874 = w1900 * w2835;
+    let w2875 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w2828), F64x4::from(w2874));
+    let w2877 = o5_x * w2824;
+    let w2878 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w2816), F64x4::from(w2877));
+    let w2879 = w2875 - w2878;
+    let w2881 = o4_x * w2867;
+    let w2882 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w2847), F64x4::from(w2881));
+    let w2883 = w2879 + w2882;
+    let w2884 = w2254 * w2883;
+    let w2885 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2871), F64x4::from(w2884));
+    let w2887 = o3_z * w2853;
+    let w2888 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w2867), F64x4::from(w2887));
+    let w2889 = w2885 + w2888;
+    let w2890 = w2282 * w2889;
+    let w2891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2860), F64x4::from(w2890));
+    let w2894 = w2282 * w2867;
+    let w2895 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2857), F64x4::from(w2894));
+    let w2896 = o2_y * w2895;
+    let w2897 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w2853), F64x4::from(w2896));
+    let w2898 = w2891 + w2897;
+    let w2899 = w1729 - w1660;
+    let w2900 = w1558 * w1534;
+    let w2902 = w1552 * w1534;
+    let w2903 = o7_y * w2902;
+    let w2904 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w2900), F64x4::from(w2903));
+    let w2905 = w2899 + w2904;
+    let w2909 = w1798 - w1785;
+    let w2912 = w1535 + w1524;
+    let w2913 = w1826 + w2912;
+    let w2914 = w1558 * w2913;
+    let w2915 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w2909), F64x4::from(w2914));
+    let w2917 = o7_z * w2900;
+    let w2918 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w1523), F64x4::from(w2917));
+    let w2919 = w2915 - w2918;
+    let w2920 = w1586 * w2919;
+    let w2921 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2905), F64x4::from(w2920));
+    let w2924 = w1586 * w1523;
+    let w2925 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2902), F64x4::from(w2924));
+    let w2926 = o6_y * w2925;
+    let w2927 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w2900), F64x4::from(w2926));
+    let w2928 = w2921 + w2927;
+    let w2930 = w1900 * w2900;
+    let w2931 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w2925), F64x4::from(w2930));
+    let w2934 = w1906 * w2900;
+    let w2935 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w2925), F64x4::from(w2934));
+    let w2936 = o5_y * w2935;
+    let w2937 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w2931), F64x4::from(w2936));
+    let w2938 = w2928 + w2937;
+    let w2941 = w1586 * w2905;
+    let w2942 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w2919), F64x4::from(w2941));
+    let w2944 = w50 * w1523;
+    let w2945 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1586), F64x4::from(w2902), F64x4::from(w2944));
+    let w2947 = o6_z * w2900;
+    let w2948 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w2945), F64x4::from(w2947));
+    let w2949 = w2942 - w2948;
+    let w2952 = w1552 * w2913;
+    let w2953 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w2909), F64x4::from(w2952));
+    let w2955 = o7_x * w1523;
+    let w2956 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w2902), F64x4::from(w2955));
+    let w2957 = w2953 + w2956;
+    let w2959 = o6_x * w2945;
+    let w2960 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w2925), F64x4::from(w2959));
+    let w2961 = w2957 + w2960;
+    let w2962 = w1906 * w2961;
+    let w2963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w2949), F64x4::from(w2962));
+    let w2965 = o5_z * w2931;
+    let w2966 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w2945), F64x4::from(w2965));
+    let w2967 = w2963 - w2966;
+    let w2968 = w1934 * w2967;
+    let w2969 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2938), F64x4::from(w2968));
+    let w2972 = w1934 * w2945;
+    let w2973 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2935), F64x4::from(w2972));
+    let w2974 = o4_y * w2973;
+    let w2975 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w2931), F64x4::from(w2974));
+    let w2976 = w2969 + w2975;
+    let w2978 = w2248 * w2931;
+    let w2979 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2973), F64x4::from(w2978));
+    let w2982 = w2254 * w2931;
+    let w2983 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2973), F64x4::from(w2982));
+    let w2984 = o3_y * w2983;
+    let w2985 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w2979), F64x4::from(w2984));
+    let w2986 = w2976 + w2985;
+    let w2989 = w1934 * w2938;
+    let w2990 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w2967), F64x4::from(w2989));
+    let w2992 = w30 * w2945;
+    let w2993 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1934), F64x4::from(w2935), F64x4::from(w2992));
+    let w2995 = o4_z * w2931;
+    let w2996 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w2993), F64x4::from(w2995));
+    let w2997 = w2990 - w2996;
+    let w3000 = w1900 * w2961;
+    let w3001 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w2949), F64x4::from(w3000));
+    let w3003 = o5_x * w2945;
+    let w3004 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w2935), F64x4::from(w3003));
+    let w3005 = w3001 + w3004;
+    let w3007 = o4_x * w2993;
+    let w3008 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w2973), F64x4::from(w3007));
+    let w3009 = w3005 + w3008;
+    let w3010 = w2254 * w3009;
+    let w3011 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w2997), F64x4::from(w3010));
+    let w3013 = o3_z * w2979;
+    let w3014 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w2993), F64x4::from(w3013));
+    let w3015 = w3011 - w3014;
+    let w3016 = w2282 * w3015;
+    let w3017 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2986), F64x4::from(w3016));
+    let w3020 = w2282 * w2993;
+    let w3021 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2983), F64x4::from(w3020));
+    let w3022 = o2_y * w3021;
+    let w3023 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w2979), F64x4::from(w3022));
+    let w3024 = w3017 + w3023;
+    let w3028 = w1194 + w1222;
+    let w3030 = w1318 - w1324;
+    let w3031 = w1238 * w3030;
+    let w3032 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3028), F64x4::from(w3031));
+    let w3034 = w70 * w1220;
+    let w3035 = o8_y * w3034;
+    let w3036 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w1216), F64x4::from(w3035));
+    let w3037 = w3032 + w3036;
+    let w3039 = w1558 * w3034;
+    let w3040 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w1216), F64x4::from(w3039));
+    let w3043 = w1558 * w1216;
+    let w3044 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w3034), F64x4::from(w3043));
+    let w3045 = o7_y * w3044;
+    let w3046 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w3040), F64x4::from(w3045));
+    let w3047 = w3037 + w3046;
+    let w3050 = w1238 * w3028;
+    let w3051 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3030), F64x4::from(w3050));
+    let w3052 = w1238 * w1220;
+    let w3054 = o8_z * w1216;
+    let w3055 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w3052), F64x4::from(w3054));
+    let w3056 = w3051 + w3055;
+    let w3059 = w1624 - w1630;
+    let w3061 = o8_x * w3052;
+    let w3062 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w3034), F64x4::from(w3061));
+    let w3063 = w3059 - w3062;
+    let w3064 = w1558 * w3063;
+    let w3065 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w3056), F64x4::from(w3064));
+    let w3067 = o7_z * w3040;
+    let w3068 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w3052), F64x4::from(w3067));
+    let w3069 = w3065 + w3068;
+    let w3070 = w1586 * w3069;
+    let w3071 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3047), F64x4::from(w3070));
+    let w3074 = w50 * w3044;
+    let w3075 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1586), F64x4::from(w3052), F64x4::from(w3074));
+    let w3076 = o6_y * w3075;
+    let w3077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w3040), F64x4::from(w3076));
+    let w3078 = w3071 + w3077;
+    let w3080 = w1900 * w3040;
+    let w3081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w3075), F64x4::from(w3080));
+    let w3084 = w1906 * w3040;
+    let w3085 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w3075), F64x4::from(w3084));
+    let w3086 = o5_y * w3085;
+    let w3087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w3081), F64x4::from(w3086));
+    let w3088 = w3078 + w3087;
+    let w3091 = w1586 * w3047;
+    let w3092 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3069), F64x4::from(w3091));
+    let w3094 = w50 * w3052;
+    let w3095 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1586), F64x4::from(w3044), F64x4::from(w3094));
+    let w3097 = o6_z * w3040;
+    let w3098 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w3095), F64x4::from(w3097));
+    let w3099 = w3092 + w3098;
+    let w3102 = w1552 * w3063;
+    let w3103 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w3056), F64x4::from(w3102));
+    let w3105 = o7_x * w3052;
+    let w3106 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w3044), F64x4::from(w3105));
+    let w3107 = w3103 - w3106;
+    let w3109 = o6_x * w3095;
+    let w3110 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w3075), F64x4::from(w3109));
+    let w3111 = w3107 + w3110;
+    let w3112 = w1906 * w3111;
+    let w3113 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w3099), F64x4::from(w3112));
+    let w3115 = o5_z * w3081;
+    let w3116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w3095), F64x4::from(w3115));
+    let w3117 = w3113 + w3116;
+    let w3118 = w1934 * w3117;
+    let w3119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3088), F64x4::from(w3118));
+    let w3122 = w1934 * w3095;
+    let w3123 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3085), F64x4::from(w3122));
+    let w3124 = o4_y * w3123;
+    let w3125 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w3081), F64x4::from(w3124));
+    let w3126 = w3119 + w3125;
+    let w3128 = w2248 * w3081;
+    let w3129 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3123), F64x4::from(w3128));
+    let w3132 = w2254 * w3081;
+    let w3133 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w3123), F64x4::from(w3132));
+    let w3134 = o3_y * w3133;
+    let w3135 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w3129), F64x4::from(w3134));
+    let w3136 = w3126 + w3135;
+    let w3139 = w1934 * w3088;
+    let w3140 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3117), F64x4::from(w3139));
+    let w3142 = w1934 * w3085;
+    let w3143 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3095), F64x4::from(w3142));
+    let w3145 = o4_z * w3081;
+    let w3146 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w3143), F64x4::from(w3145));
+    let w3147 = w3140 + w3146;
+    let w3150 = w1900 * w3111;
+    let w3151 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w3099), F64x4::from(w3150));
+    let w3153 = o5_x * w3095;
+    let w3154 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w3085), F64x4::from(w3153));
+    let w3155 = w3151 + w3154;
+    let w3157 = o4_x * w3143;
+    let w3158 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w3123), F64x4::from(w3157));
+    let w3159 = w3155 + w3158;
+    let w3160 = w2254 * w3159;
+    let w3161 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w3147), F64x4::from(w3160));
+    let w3163 = o3_z * w3129;
+    let w3164 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w3143), F64x4::from(w3163));
+    let w3165 = w3161 + w3164;
+    let w3166 = w2282 * w3165;
+    let w3167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3136), F64x4::from(w3166));
+    let w3170 = w2282 * w3143;
+    let w3171 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3133), F64x4::from(w3170));
+    let w3172 = o2_y * w3171;
+    let w3173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w3129), F64x4::from(w3172));
+    let w3174 = w3167 + w3173;
+    let w3175 = w1381 - w1312;
+    let w3176 = w1210 * w1186;
+    let w3178 = w1204 * w1186;
+    let w3179 = o9_y * w3178;
+    let w3180 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w3176), F64x4::from(w3179));
+    let w3181 = w3175 + w3180;
+    let w3185 = w1450 - w1437;
+    let w3188 = w1187 + w1176;
+    let w3189 = w1478 + w3188;
+    let w3190 = w1210 * w3189;
+    let w3191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w3185), F64x4::from(w3190));
+    let w3193 = o9_z * w3176;
+    let w3194 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w1175), F64x4::from(w3193));
+    let w3195 = w3191 - w3194;
+    let w3196 = w1238 * w3195;
+    let w3197 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3181), F64x4::from(w3196));
+    let w3200 = w1238 * w1175;
+    let w3201 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3178), F64x4::from(w3200));
+    let w3202 = o8_y * w3201;
+    let w3203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w3176), F64x4::from(w3202));
+    let w3204 = w3197 + w3203;
+    let w3206 = w1552 * w3176;
+    let w3207 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w3201), F64x4::from(w3206));
+    let w3210 = w1558 * w3176;
+    let w3211 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w3201), F64x4::from(w3210));
+    let w3212 = o7_y * w3211;
+    let w3213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w3207), F64x4::from(w3212));
+    let w3214 = w3204 + w3213;
+    let w3217 = w1238 * w3181;
+    let w3218 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3195), F64x4::from(w3217));
+    let w3220 = w70 * w1175;
+    let w3221 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1238), F64x4::from(w3178), F64x4::from(w3220));
+    let w3223 = o8_z * w3176;
+    let w3224 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w3221), F64x4::from(w3223));
+    let w3225 = w3218 - w3224;
+    let w3228 = w1204 * w3189;
+    let w3229 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w3185), F64x4::from(w3228));
+    let w3231 = o9_x * w1175;
+    let w3232 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w3178), F64x4::from(w3231));
+    let w3233 = w3229 + w3232;
+    let w3235 = o8_x * w3221;
+    let w3236 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w3201), F64x4::from(w3235));
+    let w3237 = w3233 + w3236;
+    let w3238 = w1558 * w3237;
+    let w3239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w3225), F64x4::from(w3238));
+    let w3241 = o7_z * w3207;
+    let w3242 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w3221), F64x4::from(w3241));
+    let w3243 = w3239 - w3242;
+    let w3244 = w1586 * w3243;
+    let w3245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3214), F64x4::from(w3244));
+    let w3248 = w1586 * w3221;
+    let w3249 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3211), F64x4::from(w3248));
+    let w3250 = o6_y * w3249;
+    let w3251 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w3207), F64x4::from(w3250));
+    let w3252 = w3245 + w3251;
+    let w3254 = w1900 * w3207;
+    let w3255 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w3249), F64x4::from(w3254));
+    let w3258 = w1906 * w3207;
+    let w3259 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w3249), F64x4::from(w3258));
+    let w3260 = o5_y * w3259;
+    let w3261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w3255), F64x4::from(w3260));
+    let w3262 = w3252 + w3261;
+    let w3265 = w1586 * w3214;
+    let w3266 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3243), F64x4::from(w3265));
+    let w3268 = w50 * w3221;
+    let w3269 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1586), F64x4::from(w3211), F64x4::from(w3268));
+    let w3271 = o6_z * w3207;
+    let w3272 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w3269), F64x4::from(w3271));
+    let w3273 = w3266 - w3272;
+    let w3276 = w1552 * w3237;
+    let w3277 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w3225), F64x4::from(w3276));
+    let w3279 = o7_x * w3221;
+    let w3280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w3211), F64x4::from(w3279));
+    let w3281 = w3277 + w3280;
+    let w3283 = o6_x * w3269;
+    let w3284 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w3249), F64x4::from(w3283));
+    let w3285 = w3281 + w3284;
+    let w3286 = w1906 * w3285;
+    let w3287 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w3273), F64x4::from(w3286));
+    let w3289 = o5_z * w3255;
+    let w3290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w3269), F64x4::from(w3289));
+    let w3291 = w3287 - w3290;
+    let w3292 = w1934 * w3291;
+    let w3293 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3262), F64x4::from(w3292));
+    let w3296 = w1934 * w3269;
+    let w3297 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3259), F64x4::from(w3296));
+    let w3298 = o4_y * w3297;
+    let w3299 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w3255), F64x4::from(w3298));
+    let w3300 = w3293 + w3299;
+    let w3302 = w2248 * w3255;
+    let w3303 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3297), F64x4::from(w3302));
+    let w3306 = w2254 * w3255;
+    let w3307 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w3297), F64x4::from(w3306));
+    let w3308 = o3_y * w3307;
+    let w3309 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w3303), F64x4::from(w3308));
+    let w3310 = w3300 + w3309;
+    let w3313 = w1934 * w3262;
+    let w3314 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3291), F64x4::from(w3313));
+    let w3316 = w30 * w3269;
+    let w3317 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1934), F64x4::from(w3259), F64x4::from(w3316));
+    let w3319 = o4_z * w3255;
+    let w3320 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w3317), F64x4::from(w3319));
+    let w3321 = w3314 - w3320;
+    let w3324 = w1900 * w3285;
+    let w3325 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w3273), F64x4::from(w3324));
+    let w3327 = o5_x * w3269;
+    let w3328 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w3259), F64x4::from(w3327));
+    let w3329 = w3325 + w3328;
+    let w3331 = o4_x * w3317;
+    let w3332 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w3297), F64x4::from(w3331));
+    let w3333 = w3329 + w3332;
+    let w3334 = w2254 * w3333;
+    let w3335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w3321), F64x4::from(w3334));
+    let w3337 = o3_z * w3303;
+    let w3338 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w3317), F64x4::from(w3337));
+    let w3339 = w3335 - w3338;
+    let w3340 = w2282 * w3339;
+    let w3341 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3310), F64x4::from(w3340));
+    let w3344 = w2282 * w3317;
+    let w3345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3307), F64x4::from(w3344));
+    let w3346 = o2_y * w3345;
+    let w3347 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w3303), F64x4::from(w3346));
+    let w3348 = w3341 + w3347;
+    let w3352 = w846 + w874;
+    let w3354 = w970 - w976;
+    let w3355 = w890 * w3354;
+    let w3356 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w3352), F64x4::from(w3355));
+    let w3358 = w90 * w872;
+    let w3359 = o10_y * w3358;
+    let w3360 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w868), F64x4::from(w3359));
+    let w3361 = w3356 + w3360;
+    let w3363 = w1210 * w3358;
+    let w3364 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w868), F64x4::from(w3363));
+    let w3367 = w1210 * w868;
+    let w3368 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w3358), F64x4::from(w3367));
+    let w3369 = o9_y * w3368;
+    let w3370 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w3364), F64x4::from(w3369));
+    let w3371 = w3361 + w3370;
+    let w3374 = w890 * w3352;
+    let w3375 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w3354), F64x4::from(w3374));
+    let w3376 = w890 * w872;
+    let w3378 = o10_z * w868;
+    let w3379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w3376), F64x4::from(w3378));
+    let w3380 = w3375 + w3379;
+    let w3383 = w1276 - w1282;
+    let w3385 = o10_x * w3376;
+    let w3386 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w3358), F64x4::from(w3385));
+    let w3387 = w3383 - w3386;
+    let w3388 = w1210 * w3387;
+    let w3389 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w3380), F64x4::from(w3388));
+    let w3391 = o9_z * w3364;
+    let w3392 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w3376), F64x4::from(w3391));
+    let w3393 = w3389 + w3392;
+    let w3394 = w1238 * w3393;
+    let w3395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3371), F64x4::from(w3394));
+    let w3398 = w70 * w3368;
+    let w3399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1238), F64x4::from(w3376), F64x4::from(w3398));
+    let w3400 = o8_y * w3399;
+    let w3401 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w3364), F64x4::from(w3400));
+    let w3402 = w3395 + w3401;
+    let w3404 = w1552 * w3364;
+    let w3405 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w3399), F64x4::from(w3404));
+    let w3408 = w1558 * w3364;
+    let w3409 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w3399), F64x4::from(w3408));
+    let w3410 = o7_y * w3409;
+    let w3411 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w3405), F64x4::from(w3410));
+    let w3412 = w3402 + w3411;
+    let w3415 = w1238 * w3371;
+    let w3416 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3393), F64x4::from(w3415));
+    let w3418 = w70 * w3376;
+    let w3419 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1238), F64x4::from(w3368), F64x4::from(w3418));
+    let w3421 = o8_z * w3364;
+    let w3422 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w3419), F64x4::from(w3421));
+    let w3423 = w3416 + w3422;
+    let w3426 = w1204 * w3387;
+    let w3427 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w3380), F64x4::from(w3426));
+    let w3429 = o9_x * w3376;
+    let w3430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w3368), F64x4::from(w3429));
+    let w3431 = w3427 - w3430;
+    let w3433 = o8_x * w3419;
+    let w3434 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w3399), F64x4::from(w3433));
+    let w3435 = w3431 + w3434;
+    let w3436 = w1558 * w3435;
+    let w3437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w3423), F64x4::from(w3436));
+    let w3439 = o7_z * w3405;
+    let w3440 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w3419), F64x4::from(w3439));
+    let w3441 = w3437 + w3440;
+    let w3442 = w1586 * w3441;
+    let w3443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3412), F64x4::from(w3442));
+    let w3446 = w1586 * w3419;
+    let w3447 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3409), F64x4::from(w3446));
+    let w3448 = o6_y * w3447;
+    let w3449 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w3405), F64x4::from(w3448));
+    let w3450 = w3443 + w3449;
+    let w3452 = w1900 * w3405;
+    let w3453 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w3447), F64x4::from(w3452));
+    let w3456 = w1906 * w3405;
+    let w3457 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w3447), F64x4::from(w3456));
+    let w3458 = o5_y * w3457;
+    let w3459 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w3453), F64x4::from(w3458));
+    let w3460 = w3450 + w3459;
+    let w3463 = w1586 * w3412;
+    let w3464 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3441), F64x4::from(w3463));
+    let w3466 = w1586 * w3409;
+    let w3467 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3419), F64x4::from(w3466));
+    let w3469 = o6_z * w3405;
+    let w3470 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w3467), F64x4::from(w3469));
+    let w3471 = w3464 + w3470;
+    let w3474 = w1552 * w3435;
+    let w3475 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w3423), F64x4::from(w3474));
+    let w3477 = o7_x * w3419;
+    let w3478 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w3409), F64x4::from(w3477));
+    let w3479 = w3475 + w3478;
+    let w3481 = o6_x * w3467;
+    let w3482 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w3447), F64x4::from(w3481));
+    let w3483 = w3479 + w3482;
+    let w3484 = w1906 * w3483;
+    let w3485 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w3471), F64x4::from(w3484));
+    let w3487 = o5_z * w3453;
+    let w3488 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w3467), F64x4::from(w3487));
+    let w3489 = w3485 + w3488;
+    let w3490 = w1934 * w3489;
+    let w3491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3460), F64x4::from(w3490));
+    let w3494 = w1934 * w3467;
+    let w3495 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3457), F64x4::from(w3494));
+    let w3496 = o4_y * w3495;
+    let w3497 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w3453), F64x4::from(w3496));
+    let w3498 = w3491 + w3497;
+    let w3500 = w2248 * w3453;
+    let w3501 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3495), F64x4::from(w3500));
+    let w3504 = w2254 * w3453;
+    let w3505 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w3495), F64x4::from(w3504));
+    let w3506 = o3_y * w3505;
+    let w3507 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w3501), F64x4::from(w3506));
+    let w3508 = w3498 + w3507;
+    let w3511 = w1934 * w3460;
+    let w3512 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3489), F64x4::from(w3511));
+    let w3514 = w1934 * w3457;
+    let w3515 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3467), F64x4::from(w3514));
+    let w3517 = o4_z * w3453;
+    let w3518 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w3515), F64x4::from(w3517));
+    let w3519 = w3512 + w3518;
+    let w3522 = w1900 * w3483;
+    let w3523 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w3471), F64x4::from(w3522));
+    let w3525 = o5_x * w3467;
+    let w3526 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w3457), F64x4::from(w3525));
+    let w3527 = w3523 + w3526;
+    let w3529 = o4_x * w3515;
+    let w3530 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w3495), F64x4::from(w3529));
+    let w3531 = w3527 + w3530;
+    let w3532 = w2254 * w3531;
+    let w3533 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w3519), F64x4::from(w3532));
+    let w3535 = o3_z * w3501;
+    let w3536 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w3515), F64x4::from(w3535));
+    let w3537 = w3533 + w3536;
+    let w3538 = w2282 * w3537;
+    let w3539 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3508), F64x4::from(w3538));
+    let w3542 = w2282 * w3515;
+    let w3543 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3505), F64x4::from(w3542));
+    let w3544 = o2_y * w3543;
+    let w3545 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w3501), F64x4::from(w3544));
+    let w3546 = w3539 + w3545;
+    let w3547 = w1033 - w964;
+    let w3548 = w862 * w838;
+    let w3550 = w856 * w838;
+    let w3551 = o11_y * w3550;
+    let w3552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w3548), F64x4::from(w3551));
+    let w3553 = w3547 + w3552;
+    let w3557 = w1102 - w1089;
+    let w3560 = w839 + w828;
+    let w3561 = w1130 + w3560;
+    let w3562 = w862 * w3561;
+    let w3563 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w3557), F64x4::from(w3562));
+    let w3565 = o11_z * w3548;
+    let w3566 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w827), F64x4::from(w3565));
+    let w3567 = w3563 - w3566;
+    let w3568 = w890 * w3567;
+    let w3569 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w3553), F64x4::from(w3568));
+    let w3572 = w890 * w827;
+    let w3573 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w3550), F64x4::from(w3572));
+    let w3574 = o10_y * w3573;
+    let w3575 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w3548), F64x4::from(w3574));
+    let w3576 = w3569 + w3575;
+    let w3578 = w1204 * w3548;
+    let w3579 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w3573), F64x4::from(w3578));
+    let w3582 = w1210 * w3548;
+    let w3583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w3573), F64x4::from(w3582));
+    let w3584 = o9_y * w3583;
+    let w3585 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w3579), F64x4::from(w3584));
+    let w3586 = w3576 + w3585;
+    let w3589 = w890 * w3553;
+    let w3590 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w3567), F64x4::from(w3589));
+    let w3592 = w90 * w827;
+    let w3593 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w890), F64x4::from(w3550), F64x4::from(w3592));
+    let w3595 = o10_z * w3548;
+    let w3596 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w3593), F64x4::from(w3595));
+    let w3597 = w3590 - w3596;
+    let w3600 = w856 * w3561;
+    let w3601 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w3557), F64x4::from(w3600));
+    let w3603 = o11_x * w827;
+    let w3604 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w3550), F64x4::from(w3603));
+    let w3605 = w3601 + w3604;
+    let w3607 = o10_x * w3593;
+    let w3608 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w3573), F64x4::from(w3607));
+    let w3609 = w3605 + w3608;
+    let w3610 = w1210 * w3609;
+    let w3611 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w3597), F64x4::from(w3610));
+    let w3613 = o9_z * w3579;
+    let w3614 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w3593), F64x4::from(w3613));
+    let w3615 = w3611 - w3614;
+    let w3616 = w1238 * w3615;
+    let w3617 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3586), F64x4::from(w3616));
+    let w3620 = w1238 * w3593;
+    let w3621 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3583), F64x4::from(w3620));
+    let w3622 = o8_y * w3621;
+    let w3623 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w3579), F64x4::from(w3622));
+    let w3624 = w3617 + w3623;
+    let w3626 = w1552 * w3579;
+    let w3627 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w3621), F64x4::from(w3626));
+    let w3630 = w1558 * w3579;
+    let w3631 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w3621), F64x4::from(w3630));
+    let w3632 = o7_y * w3631;
+    let w3633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w3627), F64x4::from(w3632));
+    let w3634 = w3624 + w3633;
+    let w3637 = w1238 * w3586;
+    let w3638 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3615), F64x4::from(w3637));
+    let w3640 = w70 * w3593;
+    let w3641 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1238), F64x4::from(w3583), F64x4::from(w3640));
+    let w3643 = o8_z * w3579;
+    let w3644 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w3641), F64x4::from(w3643));
+    let w3645 = w3638 - w3644;
+    let w3648 = w1204 * w3609;
+    let w3649 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w3597), F64x4::from(w3648));
+    let w3651 = o9_x * w3593;
+    let w3652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w3583), F64x4::from(w3651));
+    let w3653 = w3649 + w3652;
+    let w3655 = o8_x * w3641;
+    let w3656 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w3621), F64x4::from(w3655));
+    let w3657 = w3653 + w3656;
+    let w3658 = w1558 * w3657;
+    let w3659 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w3645), F64x4::from(w3658));
+    let w3661 = o7_z * w3627;
+    let w3662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w3641), F64x4::from(w3661));
+    let w3663 = w3659 - w3662;
+    let w3664 = w1586 * w3663;
+    let w3665 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3634), F64x4::from(w3664));
+    let w3668 = w1586 * w3641;
+    let w3669 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3631), F64x4::from(w3668));
+    let w3670 = o6_y * w3669;
+    let w3671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w3627), F64x4::from(w3670));
+    let w3672 = w3665 + w3671;
+    let w3674 = w1900 * w3627;
+    let w3675 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w3669), F64x4::from(w3674));
+    let w3678 = w1906 * w3627;
+    let w3679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w3669), F64x4::from(w3678));
+    let w3680 = o5_y * w3679;
+    let w3681 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w3675), F64x4::from(w3680));
+    let w3682 = w3672 + w3681;
+    let w3685 = w1586 * w3634;
+    let w3686 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3663), F64x4::from(w3685));
+    let w3688 = w50 * w3641;
+    let w3689 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1586), F64x4::from(w3631), F64x4::from(w3688));
+    let w3691 = o6_z * w3627;
+    let w3692 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w3689), F64x4::from(w3691));
+    let w3693 = w3686 - w3692;
+    let w3696 = w1552 * w3657;
+    let w3697 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w3645), F64x4::from(w3696));
+    let w3699 = o7_x * w3641;
+    let w3700 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w3631), F64x4::from(w3699));
+    let w3701 = w3697 + w3700;
+    let w3703 = o6_x * w3689;
+    let w3704 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w3669), F64x4::from(w3703));
+    let w3705 = w3701 + w3704;
+    let w3706 = w1906 * w3705;
+    let w3707 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w3693), F64x4::from(w3706));
+    let w3709 = o5_z * w3675;
+    let w3710 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w3689), F64x4::from(w3709));
+    let w3711 = w3707 - w3710;
+    let w3712 = w1934 * w3711;
+    let w3713 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3682), F64x4::from(w3712));
+    let w3716 = w1934 * w3689;
+    let w3717 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3679), F64x4::from(w3716));
+    let w3718 = o4_y * w3717;
+    let w3719 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w3675), F64x4::from(w3718));
+    let w3720 = w3713 + w3719;
+    let w3722 = w2248 * w3675;
+    let w3723 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3717), F64x4::from(w3722));
+    let w3726 = w2254 * w3675;
+    let w3727 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w3717), F64x4::from(w3726));
+    let w3728 = o3_y * w3727;
+    let w3729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w3723), F64x4::from(w3728));
+    let w3730 = w3720 + w3729;
+    let w3733 = w1934 * w3682;
+    let w3734 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3711), F64x4::from(w3733));
+    let w3736 = w30 * w3689;
+    let w3737 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1934), F64x4::from(w3679), F64x4::from(w3736));
+    let w3739 = o4_z * w3675;
+    let w3740 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w3737), F64x4::from(w3739));
+    let w3741 = w3734 - w3740;
+    let w3744 = w1900 * w3705;
+    let w3745 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w3693), F64x4::from(w3744));
+    let w3747 = o5_x * w3689;
+    let w3748 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w3679), F64x4::from(w3747));
+    let w3749 = w3745 + w3748;
+    let w3751 = o4_x * w3737;
+    let w3752 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w3717), F64x4::from(w3751));
+    let w3753 = w3749 + w3752;
+    let w3754 = w2254 * w3753;
+    let w3755 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w3741), F64x4::from(w3754));
+    let w3757 = o3_z * w3723;
+    let w3758 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w3737), F64x4::from(w3757));
+    let w3759 = w3755 - w3758;
+    let w3760 = w2282 * w3759;
+    let w3761 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3730), F64x4::from(w3760));
+    let w3764 = w2282 * w3737;
+    let w3765 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3727), F64x4::from(w3764));
+    let w3766 = o2_y * w3765;
+    let w3767 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w3723), F64x4::from(w3766));
+    let w3768 = w3761 + w3767;
+    let w3772 = w498 + w526;
+    let w3774 = w622 - w628;
+    let w3775 = w542 * w3774;
+    let w3776 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w3772), F64x4::from(w3775));
+    let w3778 = w110 * w524;
+    let w3779 = o12_y * w3778;
+    let w3780 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w520), F64x4::from(w3779));
+    let w3781 = w3776 + w3780;
+    let w3783 = w862 * w3778;
+    let w3784 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w520), F64x4::from(w3783));
+    let w3787 = w862 * w520;
+    let w3788 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w3778), F64x4::from(w3787));
+    let w3789 = o11_y * w3788;
+    let w3790 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w3784), F64x4::from(w3789));
+    let w3791 = w3781 + w3790;
+    let w3794 = w542 * w3772;
+    let w3795 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w3774), F64x4::from(w3794));
+    let w3796 = w542 * w524;
+    let w3798 = o12_z * w520;
+    let w3799 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w3796), F64x4::from(w3798));
+    let w3800 = w3795 + w3799;
+    let w3803 = w928 - w934;
+    let w3805 = o12_x * w3796;
+    let w3806 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w3778), F64x4::from(w3805));
+    let w3807 = w3803 - w3806;
+    let w3808 = w862 * w3807;
+    let w3809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w3800), F64x4::from(w3808));
+    let w3811 = o11_z * w3784;
+    let w3812 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w3796), F64x4::from(w3811));
+    let w3813 = w3809 + w3812;
+    let w3814 = w890 * w3813;
+    let w3815 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w3791), F64x4::from(w3814));
+    let w3818 = w90 * w3788;
+    let w3819 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w890), F64x4::from(w3796), F64x4::from(w3818));
+    let w3820 = o10_y * w3819;
+    let w3821 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w3784), F64x4::from(w3820));
+    let w3822 = w3815 + w3821;
+    let w3824 = w1204 * w3784;
+    let w3825 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w3819), F64x4::from(w3824));
+    let w3828 = w1210 * w3784;
+    let w3829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w3819), F64x4::from(w3828));
+    let w3830 = o9_y * w3829;
+    let w3831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w3825), F64x4::from(w3830));
+    let w3832 = w3822 + w3831;
+    let w3835 = w890 * w3791;
+    let w3836 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w3813), F64x4::from(w3835));
+    let w3838 = w90 * w3796;
+    let w3839 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w890), F64x4::from(w3788), F64x4::from(w3838));
+    let w3841 = o10_z * w3784;
+    let w3842 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w3839), F64x4::from(w3841));
+    let w3843 = w3836 + w3842;
+    let w3846 = w856 * w3807;
+    let w3847 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w3800), F64x4::from(w3846));
+    let w3849 = o11_x * w3796;
+    let w3850 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w3788), F64x4::from(w3849));
+    let w3851 = w3847 - w3850;
+    let w3853 = o10_x * w3839;
+    let w3854 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w3819), F64x4::from(w3853));
+    let w3855 = w3851 + w3854;
+    let w3856 = w1210 * w3855;
+    let w3857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w3843), F64x4::from(w3856));
+    let w3859 = o9_z * w3825;
+    let w3860 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w3839), F64x4::from(w3859));
+    let w3861 = w3857 + w3860;
+    let w3862 = w1238 * w3861;
+    let w3863 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3832), F64x4::from(w3862));
+    let w3866 = w1238 * w3839;
+    let w3867 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3829), F64x4::from(w3866));
+    let w3868 = o8_y * w3867;
+    let w3869 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w3825), F64x4::from(w3868));
+    let w3870 = w3863 + w3869;
+    let w3872 = w1552 * w3825;
+    let w3873 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w3867), F64x4::from(w3872));
+    let w3876 = w1558 * w3825;
+    let w3877 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w3867), F64x4::from(w3876));
+    let w3878 = o7_y * w3877;
+    let w3879 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w3873), F64x4::from(w3878));
+    let w3880 = w3870 + w3879;
+    let w3883 = w1238 * w3832;
+    let w3884 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3861), F64x4::from(w3883));
+    let w3886 = w1238 * w3829;
+    let w3887 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3839), F64x4::from(w3886));
+    let w3889 = o8_z * w3825;
+    let w3890 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w3887), F64x4::from(w3889));
+    let w3891 = w3884 + w3890;
+    let w3894 = w1204 * w3855;
+    let w3895 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w3843), F64x4::from(w3894));
+    let w3897 = o9_x * w3839;
+    let w3898 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w3829), F64x4::from(w3897));
+    let w3899 = w3895 + w3898;
+    let w3901 = o8_x * w3887;
+    let w3902 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w3867), F64x4::from(w3901));
+    let w3903 = w3899 + w3902;
+    let w3904 = w1558 * w3903;
+    let w3905 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w3891), F64x4::from(w3904));
+    let w3907 = o7_z * w3873;
+    let w3908 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w3887), F64x4::from(w3907));
+    let w3909 = w3905 + w3908;
+    let w3910 = w1586 * w3909;
+    let w3911 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3880), F64x4::from(w3910));
+    let w3914 = w1586 * w3887;
+    let w3915 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3877), F64x4::from(w3914));
+    let w3916 = o6_y * w3915;
+    let w3917 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w3873), F64x4::from(w3916));
+    let w3918 = w3911 + w3917;
+    let w3920 = w1900 * w3873;
+    let w3921 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w3915), F64x4::from(w3920));
+    let w3924 = w1906 * w3873;
+    let w3925 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w3915), F64x4::from(w3924));
+    let w3926 = o5_y * w3925;
+    let w3927 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w3921), F64x4::from(w3926));
+    let w3928 = w3918 + w3927;
+    let w3931 = w1586 * w3880;
+    let w3932 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3909), F64x4::from(w3931));
+    let w3934 = w1586 * w3877;
+    let w3935 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3887), F64x4::from(w3934));
+    let w3937 = o6_z * w3873;
+    let w3938 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w3935), F64x4::from(w3937));
+    let w3939 = w3932 + w3938;
+    let w3942 = w1552 * w3903;
+    let w3943 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w3891), F64x4::from(w3942));
+    let w3945 = o7_x * w3887;
+    let w3946 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w3877), F64x4::from(w3945));
+    let w3947 = w3943 + w3946;
+    let w3949 = o6_x * w3935;
+    let w3950 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w3915), F64x4::from(w3949));
+    let w3951 = w3947 + w3950;
+    let w3952 = w1906 * w3951;
+    let w3953 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w3939), F64x4::from(w3952));
+    let w3955 = o5_z * w3921;
+    let w3956 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w3935), F64x4::from(w3955));
+    let w3957 = w3953 + w3956;
+    let w3958 = w1934 * w3957;
+    let w3959 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3928), F64x4::from(w3958));
+    let w3962 = w1934 * w3935;
+    let w3963 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3925), F64x4::from(w3962));
+    let w3964 = o4_y * w3963;
+    let w3965 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w3921), F64x4::from(w3964));
+    let w3966 = w3959 + w3965;
+    let w3968 = w2248 * w3921;
+    let w3969 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3963), F64x4::from(w3968));
+    let w3972 = w2254 * w3921;
+    let w3973 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w3963), F64x4::from(w3972));
+    let w3974 = o3_y * w3973;
+    let w3975 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w3969), F64x4::from(w3974));
+    let w3976 = w3966 + w3975;
+    let w3979 = w1934 * w3928;
+    let w3980 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3957), F64x4::from(w3979));
+    let w3982 = w1934 * w3925;
+    let w3983 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3935), F64x4::from(w3982));
+    let w3985 = o4_z * w3921;
+    let w3986 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w3983), F64x4::from(w3985));
+    let w3987 = w3980 + w3986;
+    let w3990 = w1900 * w3951;
+    let w3991 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w3939), F64x4::from(w3990));
+    let w3993 = o5_x * w3935;
+    let w3994 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w3925), F64x4::from(w3993));
+    let w3995 = w3991 + w3994;
+    let w3997 = o4_x * w3983;
+    let w3998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w3963), F64x4::from(w3997));
+    let w3999 = w3995 + w3998;
+    let w4000 = w2254 * w3999;
+    let w4001 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w3987), F64x4::from(w4000));
+    let w4003 = o3_z * w3969;
+    let w4004 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w3983), F64x4::from(w4003));
+    let w4005 = w4001 + w4004;
+    let w4006 = w2282 * w4005;
+    let w4007 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3976), F64x4::from(w4006));
+    let w4010 = w2282 * w3983;
+    let w4011 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3973), F64x4::from(w4010));
+    let w4012 = o2_y * w4011;
+    let w4013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w3969), F64x4::from(w4012));
+    let w4014 = w4007 + w4013;
+    let w4015 = w685 - w616;
+    let w4016 = w514 * w490;
+    let w4018 = w508 * w490;
+    let w4019 = o13_y * w4018;
+    let w4020 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w4016), F64x4::from(w4019));
+    let w4021 = w4015 + w4020;
+    let w4025 = w754 - w741;
+    let w4028 = w491 + w480;
+    let w4029 = w782 + w4028;
+    let w4030 = w514 * w4029;
+    let w4031 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w4025), F64x4::from(w4030));
+    let w4033 = o13_z * w4016;
+    let w4034 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w479), F64x4::from(w4033));
+    let w4035 = w4031 - w4034;
+    let w4036 = w542 * w4035;
+    let w4037 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w4021), F64x4::from(w4036));
+    let w4040 = w542 * w479;
+    let w4041 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w4018), F64x4::from(w4040));
+    let w4042 = o12_y * w4041;
+    let w4043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w4016), F64x4::from(w4042));
+    let w4044 = w4037 + w4043;
+    let w4046 = w856 * w4016;
+    let w4047 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w4041), F64x4::from(w4046));
+    let w4050 = w862 * w4016;
+    let w4051 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w4041), F64x4::from(w4050));
+    let w4052 = o11_y * w4051;
+    let w4053 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w4047), F64x4::from(w4052));
+    let w4054 = w4044 + w4053;
+    let w4057 = w542 * w4021;
+    let w4058 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w4035), F64x4::from(w4057));
+    let w4060 = w110 * w479;
+    let w4061 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w542), F64x4::from(w4018), F64x4::from(w4060));
+    let w4063 = o12_z * w4016;
+    let w4064 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w4061), F64x4::from(w4063));
+    let w4065 = w4058 - w4064;
+    let w4068 = w508 * w4029;
+    let w4069 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w4025), F64x4::from(w4068));
+    let w4071 = o13_x * w479;
+    let w4072 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w4018), F64x4::from(w4071));
+    let w4073 = w4069 + w4072;
+    let w4075 = o12_x * w4061;
+    let w4076 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w4041), F64x4::from(w4075));
+    let w4077 = w4073 + w4076;
+    let w4078 = w862 * w4077;
+    let w4079 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w4065), F64x4::from(w4078));
+    let w4081 = o11_z * w4047;
+    let w4082 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w4061), F64x4::from(w4081));
+    let w4083 = w4079 - w4082;
+    let w4084 = w890 * w4083;
+    let w4085 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w4054), F64x4::from(w4084));
+    let w4088 = w890 * w4061;
+    let w4089 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w4051), F64x4::from(w4088));
+    let w4090 = o10_y * w4089;
+    let w4091 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w4047), F64x4::from(w4090));
+    let w4092 = w4085 + w4091;
+    let w4094 = w1204 * w4047;
+    let w4095 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w4089), F64x4::from(w4094));
+    let w4098 = w1210 * w4047;
+    let w4099 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w4089), F64x4::from(w4098));
+    let w4100 = o9_y * w4099;
+    let w4101 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w4095), F64x4::from(w4100));
+    let w4102 = w4092 + w4101;
+    let w4105 = w890 * w4054;
+    let w4106 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w4083), F64x4::from(w4105));
+    let w4108 = w90 * w4061;
+    let w4109 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w890), F64x4::from(w4051), F64x4::from(w4108));
+    let w4111 = o10_z * w4047;
+    let w4112 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w4109), F64x4::from(w4111));
+    let w4113 = w4106 - w4112;
+    let w4116 = w856 * w4077;
+    let w4117 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w4065), F64x4::from(w4116));
+    let w4119 = o11_x * w4061;
+    let w4120 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w4051), F64x4::from(w4119));
+    let w4121 = w4117 + w4120;
+    let w4123 = o10_x * w4109;
+    let w4124 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w4089), F64x4::from(w4123));
+    let w4125 = w4121 + w4124;
+    let w4126 = w1210 * w4125;
+    let w4127 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w4113), F64x4::from(w4126));
+    let w4129 = o9_z * w4095;
+    let w4130 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w4109), F64x4::from(w4129));
+    let w4131 = w4127 - w4130;
+    let w4132 = w1238 * w4131;
+    let w4133 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4102), F64x4::from(w4132));
+    let w4136 = w1238 * w4109;
+    let w4137 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4099), F64x4::from(w4136));
+    let w4138 = o8_y * w4137;
+    let w4139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w4095), F64x4::from(w4138));
+    let w4140 = w4133 + w4139;
+    let w4142 = w1552 * w4095;
+    let w4143 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w4137), F64x4::from(w4142));
+    let w4146 = w1558 * w4095;
+    let w4147 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w4137), F64x4::from(w4146));
+    let w4148 = o7_y * w4147;
+    let w4149 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w4143), F64x4::from(w4148));
+    let w4150 = w4140 + w4149;
+    let w4153 = w1238 * w4102;
+    let w4154 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4131), F64x4::from(w4153));
+    let w4156 = w70 * w4109;
+    let w4157 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1238), F64x4::from(w4099), F64x4::from(w4156));
+    let w4159 = o8_z * w4095;
+    let w4160 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w4157), F64x4::from(w4159));
+    let w4161 = w4154 - w4160;
+    let w4164 = w1204 * w4125;
+    let w4165 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w4113), F64x4::from(w4164));
+    let w4167 = o9_x * w4109;
+    let w4168 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w4099), F64x4::from(w4167));
+    let w4169 = w4165 + w4168;
+    let w4171 = o8_x * w4157;
+    let w4172 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w4137), F64x4::from(w4171));
+    let w4173 = w4169 + w4172;
+    let w4174 = w1558 * w4173;
+    let w4175 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w4161), F64x4::from(w4174));
+    let w4177 = o7_z * w4143;
+    let w4178 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w4157), F64x4::from(w4177));
+    let w4179 = w4175 - w4178;
+    let w4180 = w1586 * w4179;
+    let w4181 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4150), F64x4::from(w4180));
+    let w4184 = w1586 * w4157;
+    let w4185 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4147), F64x4::from(w4184));
+    let w4186 = o6_y * w4185;
+    let w4187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w4143), F64x4::from(w4186));
+    let w4188 = w4181 + w4187;
+    let w4190 = w1900 * w4143;
+    let w4191 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w4185), F64x4::from(w4190));
+    let w4194 = w1906 * w4143;
+    let w4195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w4185), F64x4::from(w4194));
+    let w4196 = o5_y * w4195;
+    let w4197 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w4191), F64x4::from(w4196));
+    let w4198 = w4188 + w4197;
+    let w4201 = w1586 * w4150;
+    let w4202 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4179), F64x4::from(w4201));
+    let w4204 = w50 * w4157;
+    let w4205 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1586), F64x4::from(w4147), F64x4::from(w4204));
+    let w4207 = o6_z * w4143;
+    let w4208 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w4205), F64x4::from(w4207));
+    let w4209 = w4202 - w4208;
+    let w4212 = w1552 * w4173;
+    let w4213 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w4161), F64x4::from(w4212));
+    let w4215 = o7_x * w4157;
+    let w4216 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w4147), F64x4::from(w4215));
+    let w4217 = w4213 + w4216;
+    let w4219 = o6_x * w4205;
+    let w4220 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w4185), F64x4::from(w4219));
+    let w4221 = w4217 + w4220;
+    let w4222 = w1906 * w4221;
+    let w4223 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w4209), F64x4::from(w4222));
+    let w4225 = o5_z * w4191;
+    let w4226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w4205), F64x4::from(w4225));
+    let w4227 = w4223 - w4226;
+    let w4228 = w1934 * w4227;
+    let w4229 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4198), F64x4::from(w4228));
+    let w4232 = w1934 * w4205;
+    let w4233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4195), F64x4::from(w4232));
+    let w4234 = o4_y * w4233;
+    let w4235 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w4191), F64x4::from(w4234));
+    let w4236 = w4229 + w4235;
+    let w4238 = w2248 * w4191;
+    let w4239 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w4233), F64x4::from(w4238));
+    let w4242 = w2254 * w4191;
+    let w4243 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w4233), F64x4::from(w4242));
+    let w4244 = o3_y * w4243;
+    let w4245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w4239), F64x4::from(w4244));
+    let w4246 = w4236 + w4245;
+    let w4249 = w1934 * w4198;
+    let w4250 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4227), F64x4::from(w4249));
+    let w4252 = w30 * w4205;
+    let w4253 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1934), F64x4::from(w4195), F64x4::from(w4252));
+    let w4255 = o4_z * w4191;
+    let w4256 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w4253), F64x4::from(w4255));
+    let w4257 = w4250 - w4256;
+    let w4260 = w1900 * w4221;
+    let w4261 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w4209), F64x4::from(w4260));
+    let w4263 = o5_x * w4205;
+    let w4264 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w4195), F64x4::from(w4263));
+    let w4265 = w4261 + w4264;
+    let w4267 = o4_x * w4253;
+    let w4268 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w4233), F64x4::from(w4267));
+    let w4269 = w4265 + w4268;
+    let w4270 = w2254 * w4269;
+    let w4271 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w4257), F64x4::from(w4270));
+    let w4273 = o3_z * w4239;
+    let w4274 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w4253), F64x4::from(w4273));
+    let w4275 = w4271 - w4274;
+    let w4276 = w2282 * w4275;
+    let w4277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4246), F64x4::from(w4276));
+    let w4280 = w2282 * w4253;
+    let w4281 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4243), F64x4::from(w4280));
+    let w4282 = o2_y * w4281;
+    let w4283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w4239), F64x4::from(w4282));
+    let w4284 = w4277 + w4283;
+    let w4288 = w211 + w239;
+    let w4290 = w307 - w313;
+    let w4291 = w255 * w4290;
+    let w4292 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w4288), F64x4::from(w4291));
+    let w4294 = w130 * w237;
+    let w4295 = o14_y * w4294;
+    let w4296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w233), F64x4::from(w4295));
+    let w4297 = w4292 + w4296;
+    let w4299 = w514 * w4294;
+    let w4300 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w233), F64x4::from(w4299));
+    let w4303 = w514 * w233;
+    let w4304 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w4294), F64x4::from(w4303));
+    let w4305 = o13_y * w4304;
+    let w4306 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w4300), F64x4::from(w4305));
+    let w4307 = w4297 + w4306;
+    let w4310 = w255 * w4288;
+    let w4311 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w4290), F64x4::from(w4310));
+    let w4312 = w255 * w237;
+    let w4314 = o14_z * w233;
+    let w4315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w4312), F64x4::from(w4314));
+    let w4316 = w4311 + w4315;
+    let w4319 = w580 - w586;
+    let w4321 = o14_x * w4312;
+    let w4322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w4294), F64x4::from(w4321));
+    let w4323 = w4319 - w4322;
+    let w4324 = w514 * w4323;
+    let w4325 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w4316), F64x4::from(w4324));
+    let w4327 = o13_z * w4300;
+    let w4328 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w4312), F64x4::from(w4327));
+    let w4329 = w4325 + w4328;
+    let w4330 = w542 * w4329;
+    let w4331 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w4307), F64x4::from(w4330));
+    let w4334 = w110 * w4304;
+    let w4335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w542), F64x4::from(w4312), F64x4::from(w4334));
+    let w4336 = o12_y * w4335;
+    let w4337 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w4300), F64x4::from(w4336));
+    let w4338 = w4331 + w4337;
+    let w4340 = w856 * w4300;
+    let w4341 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w4335), F64x4::from(w4340));
+    let w4344 = w862 * w4300;
+    let w4345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w4335), F64x4::from(w4344));
+    let w4346 = o11_y * w4345;
+    let w4347 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w4341), F64x4::from(w4346));
+    let w4348 = w4338 + w4347;
+    let w4351 = w542 * w4307;
+    let w4352 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w4329), F64x4::from(w4351));
+    let w4354 = w110 * w4312;
+    let w4355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w542), F64x4::from(w4304), F64x4::from(w4354));
+    let w4357 = o12_z * w4300;
+    let w4358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w4355), F64x4::from(w4357));
+    let w4359 = w4352 + w4358;
+    let w4362 = w508 * w4323;
+    let w4363 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w4316), F64x4::from(w4362));
+    let w4365 = o13_x * w4312;
+    let w4366 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w4304), F64x4::from(w4365));
+    let w4367 = w4363 - w4366;
+    let w4369 = o12_x * w4355;
+    let w4370 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w4335), F64x4::from(w4369));
+    let w4371 = w4367 + w4370;
+    let w4372 = w862 * w4371;
+    let w4373 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w4359), F64x4::from(w4372));
+    let w4375 = o11_z * w4341;
+    let w4376 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w4355), F64x4::from(w4375));
+    let w4377 = w4373 + w4376;
+    let w4378 = w890 * w4377;
+    let w4379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w4348), F64x4::from(w4378));
+    let w4382 = w890 * w4355;
+    let w4383 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w4345), F64x4::from(w4382));
+    let w4384 = o10_y * w4383;
+    let w4385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w4341), F64x4::from(w4384));
+    let w4386 = w4379 + w4385;
+    let w4388 = w1204 * w4341;
+    let w4389 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w4383), F64x4::from(w4388));
+    let w4392 = w1210 * w4341;
+    let w4393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w4383), F64x4::from(w4392));
+    let w4394 = o9_y * w4393;
+    let w4395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w4389), F64x4::from(w4394));
+    let w4396 = w4386 + w4395;
+    let w4399 = w890 * w4348;
+    let w4400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w4377), F64x4::from(w4399));
+    let w4402 = w890 * w4345;
+    let w4403 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w4355), F64x4::from(w4402));
+    let w4405 = o10_z * w4341;
+    let w4406 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w4403), F64x4::from(w4405));
+    let w4407 = w4400 + w4406;
+    let w4410 = w856 * w4371;
+    let w4411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w4359), F64x4::from(w4410));
+    let w4413 = o11_x * w4355;
+    let w4414 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w4345), F64x4::from(w4413));
+    let w4415 = w4411 + w4414;
+    let w4417 = o10_x * w4403;
+    let w4418 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w4383), F64x4::from(w4417));
+    let w4419 = w4415 + w4418;
+    let w4420 = w1210 * w4419;
+    let w4421 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w4407), F64x4::from(w4420));
+    let w4423 = o9_z * w4389;
+    let w4424 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w4403), F64x4::from(w4423));
+    let w4425 = w4421 + w4424;
+    let w4426 = w1238 * w4425;
+    let w4427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4396), F64x4::from(w4426));
+    let w4430 = w1238 * w4403;
+    let w4431 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4393), F64x4::from(w4430));
+    let w4432 = o8_y * w4431;
+    let w4433 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w4389), F64x4::from(w4432));
+    let w4434 = w4427 + w4433;
+    let w4436 = w1552 * w4389;
+    let w4437 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w4431), F64x4::from(w4436));
+    let w4440 = w1558 * w4389;
+    let w4441 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w4431), F64x4::from(w4440));
+    let w4442 = o7_y * w4441;
+    let w4443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w4437), F64x4::from(w4442));
+    let w4444 = w4434 + w4443;
+    let w4447 = w1238 * w4396;
+    let w4448 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4425), F64x4::from(w4447));
+    let w4450 = w1238 * w4393;
+    let w4451 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4403), F64x4::from(w4450));
+    let w4453 = o8_z * w4389;
+    let w4454 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w4451), F64x4::from(w4453));
+    let w4455 = w4448 + w4454;
+    let w4458 = w1204 * w4419;
+    let w4459 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w4407), F64x4::from(w4458));
+    let w4461 = o9_x * w4403;
+    let w4462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w4393), F64x4::from(w4461));
+    let w4463 = w4459 + w4462;
+    let w4465 = o8_x * w4451;
+    let w4466 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w4431), F64x4::from(w4465));
+    let w4467 = w4463 + w4466;
+    let w4468 = w1558 * w4467;
+    let w4469 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w4455), F64x4::from(w4468));
+    let w4471 = o7_z * w4437;
+    let w4472 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w4451), F64x4::from(w4471));
+    let w4473 = w4469 + w4472;
+    let w4474 = w1586 * w4473;
+    let w4475 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4444), F64x4::from(w4474));
+    let w4478 = w1586 * w4451;
+    let w4479 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4441), F64x4::from(w4478));
+    let w4480 = o6_y * w4479;
+    let w4481 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w4437), F64x4::from(w4480));
+    let w4482 = w4475 + w4481;
+    let w4484 = w1900 * w4437;
+    let w4485 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w4479), F64x4::from(w4484));
+    let w4488 = w1906 * w4437;
+    let w4489 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w4479), F64x4::from(w4488));
+    let w4490 = o5_y * w4489;
+    let w4491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w4485), F64x4::from(w4490));
+    let w4492 = w4482 + w4491;
+    let w4495 = w1586 * w4444;
+    let w4496 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4473), F64x4::from(w4495));
+    let w4498 = w1586 * w4441;
+    let w4499 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4451), F64x4::from(w4498));
+    let w4501 = o6_z * w4437;
+    let w4502 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w4499), F64x4::from(w4501));
+    let w4503 = w4496 + w4502;
+    let w4506 = w1552 * w4467;
+    let w4507 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w4455), F64x4::from(w4506));
+    let w4509 = o7_x * w4451;
+    let w4510 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w4441), F64x4::from(w4509));
+    let w4511 = w4507 + w4510;
+    let w4513 = o6_x * w4499;
+    let w4514 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w4479), F64x4::from(w4513));
+    let w4515 = w4511 + w4514;
+    let w4516 = w1906 * w4515;
+    let w4517 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w4503), F64x4::from(w4516));
+    let w4519 = o5_z * w4485;
+    let w4520 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w4499), F64x4::from(w4519));
+    let w4521 = w4517 + w4520;
+    let w4522 = w1934 * w4521;
+    let w4523 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4492), F64x4::from(w4522));
+    let w4526 = w1934 * w4499;
+    let w4527 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4489), F64x4::from(w4526));
+    let w4528 = o4_y * w4527;
+    let w4529 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w4485), F64x4::from(w4528));
+    let w4530 = w4523 + w4529;
+    let w4532 = w2248 * w4485;
+    let w4533 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w4527), F64x4::from(w4532));
+    let w4536 = w2254 * w4485;
+    let w4537 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w4527), F64x4::from(w4536));
+    let w4538 = o3_y * w4537;
+    let w4539 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w4533), F64x4::from(w4538));
+    let w4540 = w4530 + w4539;
+    let w4543 = w1934 * w4492;
+    let w4544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4521), F64x4::from(w4543));
+    let w4546 = w1934 * w4489;
+    let w4547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4499), F64x4::from(w4546));
+    let w4549 = o4_z * w4485;
+    let w4550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w4547), F64x4::from(w4549));
+    let w4551 = w4544 + w4550;
+    let w4554 = w1900 * w4515;
+    let w4555 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w4503), F64x4::from(w4554));
+    let w4557 = o5_x * w4499;
+    let w4558 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w4489), F64x4::from(w4557));
+    let w4559 = w4555 + w4558;
+    let w4561 = o4_x * w4547;
+    let w4562 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w4527), F64x4::from(w4561));
+    let w4563 = w4559 + w4562;
+    let w4564 = w2254 * w4563;
+    let w4565 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w4551), F64x4::from(w4564));
+    let w4567 = o3_z * w4533;
+    let w4568 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w4547), F64x4::from(w4567));
+    let w4569 = w4565 + w4568;
+    let w4570 = w2282 * w4569;
+    let w4571 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4540), F64x4::from(w4570));
+    let w4574 = w2282 * w4547;
+    let w4575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4537), F64x4::from(w4574));
+    let w4576 = o2_y * w4575;
+    let w4577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w4533), F64x4::from(w4576));
+    let w4578 = w4571 + w4577;
+    let w4579 = w297 - w301;
+    let w4580 = w227 * w203;
+    let w4582 = w221 * w203;
+    let w4583 = o15_y * w4582;
+    let w4584 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_x), F64x4::from(w4580), F64x4::from(w4583));
+    let w4585 = w4579 + w4584;
+    let w4589 = w400 - w404;
+    let w4592 = w204 + w196;
+    let w4593 = w434 + w4592;
+    let w4594 = w227 * w4593;
+    let w4595 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w4589), F64x4::from(w4594));
+    let w4597 = o15_z * w4580;
+    let w4598 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_y), F64x4::from(w195), F64x4::from(w4597));
+    let w4599 = w4595 - w4598;
+    let w4600 = w255 * w4599;
+    let w4601 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w4585), F64x4::from(w4600));
+    let w4604 = w255 * w195;
+    let w4605 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w4582), F64x4::from(w4604));
+    let w4606 = o14_y * w4605;
+    let w4607 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w4580), F64x4::from(w4606));
+    let w4608 = w4601 + w4607;
+    let w4610 = w508 * w4580;
+    let w4611 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w4605), F64x4::from(w4610));
+    let w4614 = w514 * w4580;
+    let w4615 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w4605), F64x4::from(w4614));
+    let w4616 = o13_y * w4615;
+    let w4617 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w4611), F64x4::from(w4616));
+    let w4618 = w4608 + w4617;
+    let w4621 = w255 * w4585;
+    let w4622 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w4599), F64x4::from(w4621));
+    let w4624 = w130 * w195;
+    let w4625 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w4582), F64x4::from(w4624));
+    let w4627 = o14_z * w4580;
+    let w4628 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w4625), F64x4::from(w4627));
+    let w4629 = w4622 - w4628;
+    let w4632 = w221 * w4593;
+    let w4633 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w227), F64x4::from(w4589), F64x4::from(w4632));
+    let w4635 = o15_x * w195;
+    let w4636 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_z), F64x4::from(w4582), F64x4::from(w4635));
+    let w4637 = w4633 + w4636;
+    let w4639 = o14_x * w4625;
+    let w4640 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w4605), F64x4::from(w4639));
+    let w4641 = w4637 + w4640;
+    let w4642 = w514 * w4641;
+    let w4643 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w4629), F64x4::from(w4642));
+    let w4645 = o13_z * w4611;
+    let w4646 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w4625), F64x4::from(w4645));
+    let w4647 = w4643 - w4646;
+    let w4648 = w542 * w4647;
+    let w4649 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w4618), F64x4::from(w4648));
+    let w4652 = w542 * w4625;
+    let w4653 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w4615), F64x4::from(w4652));
+    let w4654 = o12_y * w4653;
+    let w4655 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w4611), F64x4::from(w4654));
+    let w4656 = w4649 + w4655;
+    let w4658 = w856 * w4611;
+    let w4659 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w4653), F64x4::from(w4658));
+    let w4662 = w862 * w4611;
+    let w4663 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w4653), F64x4::from(w4662));
+    let w4664 = o11_y * w4663;
+    let w4665 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w4659), F64x4::from(w4664));
+    let w4666 = w4656 + w4665;
+    let w4669 = w542 * w4618;
+    let w4670 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w4647), F64x4::from(w4669));
+    let w4672 = w110 * w4625;
+    let w4673 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w542), F64x4::from(w4615), F64x4::from(w4672));
+    let w4675 = o12_z * w4611;
+    let w4676 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w4673), F64x4::from(w4675));
+    let w4677 = w4670 - w4676;
+    let w4680 = w508 * w4641;
+    let w4681 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w4629), F64x4::from(w4680));
+    let w4683 = o13_x * w4625;
+    let w4684 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w4615), F64x4::from(w4683));
+    let w4685 = w4681 + w4684;
+    let w4687 = o12_x * w4673;
+    let w4688 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w4653), F64x4::from(w4687));
+    let w4689 = w4685 + w4688;
+    let w4690 = w862 * w4689;
+    let w4691 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w4677), F64x4::from(w4690));
+    let w4693 = o11_z * w4659;
+    let w4694 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w4673), F64x4::from(w4693));
+    let w4695 = w4691 - w4694;
+    let w4696 = w890 * w4695;
+    let w4697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w4666), F64x4::from(w4696));
+    let w4700 = w890 * w4673;
+    let w4701 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w4663), F64x4::from(w4700));
+    let w4702 = o10_y * w4701;
+    let w4703 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w4659), F64x4::from(w4702));
+    let w4704 = w4697 + w4703;
+    let w4706 = w1204 * w4659;
+    let w4707 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w4701), F64x4::from(w4706));
+    let w4710 = w1210 * w4659;
+    let w4711 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w4701), F64x4::from(w4710));
+    let w4712 = o9_y * w4711;
+    let w4713 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w4707), F64x4::from(w4712));
+    let w4714 = w4704 + w4713;
+    let w4717 = w890 * w4666;
+    let w4718 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w4695), F64x4::from(w4717));
+    let w4720 = w90 * w4673;
+    let w4721 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w890), F64x4::from(w4663), F64x4::from(w4720));
+    let w4723 = o10_z * w4659;
+    let w4724 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w4721), F64x4::from(w4723));
+    let w4725 = w4718 - w4724;
+    let w4728 = w856 * w4689;
+    let w4729 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w4677), F64x4::from(w4728));
+    let w4731 = o11_x * w4673;
+    let w4732 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w4663), F64x4::from(w4731));
+    let w4733 = w4729 + w4732;
+    let w4735 = o10_x * w4721;
+    let w4736 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w4701), F64x4::from(w4735));
+    let w4737 = w4733 + w4736;
+    let w4738 = w1210 * w4737;
+    let w4739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w4725), F64x4::from(w4738));
+    let w4741 = o9_z * w4707;
+    let w4742 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w4721), F64x4::from(w4741));
+    let w4743 = w4739 - w4742;
+    let w4744 = w1238 * w4743;
+    let w4745 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4714), F64x4::from(w4744));
+    let w4748 = w1238 * w4721;
+    let w4749 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4711), F64x4::from(w4748));
+    let w4750 = o8_y * w4749;
+    let w4751 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w4707), F64x4::from(w4750));
+    let w4752 = w4745 + w4751;
+    let w4754 = w1552 * w4707;
+    let w4755 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w4749), F64x4::from(w4754));
+    let w4758 = w1558 * w4707;
+    let w4759 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w4749), F64x4::from(w4758));
+    let w4760 = o7_y * w4759;
+    let w4761 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w4755), F64x4::from(w4760));
+    let w4762 = w4752 + w4761;
+    let w4765 = w1238 * w4714;
+    let w4766 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4743), F64x4::from(w4765));
+    let w4768 = w70 * w4721;
+    let w4769 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1238), F64x4::from(w4711), F64x4::from(w4768));
+    let w4771 = o8_z * w4707;
+    let w4772 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w4769), F64x4::from(w4771));
+    let w4773 = w4766 - w4772;
+    let w4776 = w1204 * w4737;
+    let w4777 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w4725), F64x4::from(w4776));
+    let w4779 = o9_x * w4721;
+    let w4780 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w4711), F64x4::from(w4779));
+    let w4781 = w4777 + w4780;
+    let w4783 = o8_x * w4769;
+    let w4784 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w4749), F64x4::from(w4783));
+    let w4785 = w4781 + w4784;
+    let w4786 = w1558 * w4785;
+    let w4787 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w4773), F64x4::from(w4786));
+    let w4789 = o7_z * w4755;
+    let w4790 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w4769), F64x4::from(w4789));
+    let w4791 = w4787 - w4790;
+    let w4792 = w1586 * w4791;
+    let w4793 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4762), F64x4::from(w4792));
+    let w4796 = w1586 * w4769;
+    let w4797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4759), F64x4::from(w4796));
+    let w4798 = o6_y * w4797;
+    let w4799 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w4755), F64x4::from(w4798));
+    let w4800 = w4793 + w4799;
+    let w4802 = w1900 * w4755;
+    let w4803 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w4797), F64x4::from(w4802));
+    let w4806 = w1906 * w4755;
+    let w4807 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w4797), F64x4::from(w4806));
+    let w4808 = o5_y * w4807;
+    let w4809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w4803), F64x4::from(w4808));
+    let w4810 = w4800 + w4809;
+    let w4813 = w1586 * w4762;
+    let w4814 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4791), F64x4::from(w4813));
+    let w4816 = w50 * w4769;
+    let w4817 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1586), F64x4::from(w4759), F64x4::from(w4816));
+    let w4819 = o6_z * w4755;
+    let w4820 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w4817), F64x4::from(w4819));
+    let w4821 = w4814 - w4820;
+    let w4824 = w1552 * w4785;
+    let w4825 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w4773), F64x4::from(w4824));
+    let w4827 = o7_x * w4769;
+    let w4828 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w4759), F64x4::from(w4827));
+    let w4829 = w4825 + w4828;
+    let w4831 = o6_x * w4817;
+    let w4832 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w4797), F64x4::from(w4831));
+    let w4833 = w4829 + w4832;
+    let w4834 = w1906 * w4833;
+    let w4835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w4821), F64x4::from(w4834));
+    let w4837 = o5_z * w4803;
+    let w4838 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w4817), F64x4::from(w4837));
+    let w4839 = w4835 - w4838;
+    let w4840 = w1934 * w4839;
+    let w4841 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4810), F64x4::from(w4840));
+    let w4844 = w1934 * w4817;
+    let w4845 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4807), F64x4::from(w4844));
+    let w4846 = o4_y * w4845;
+    let w4847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w4803), F64x4::from(w4846));
+    let w4848 = w4841 + w4847;
+    let w4850 = w2248 * w4803;
+    let w4851 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w4845), F64x4::from(w4850));
+    let w4854 = w2254 * w4803;
+    let w4855 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w4845), F64x4::from(w4854));
+    let w4856 = o3_y * w4855;
+    let w4857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w4851), F64x4::from(w4856));
+    let w4858 = w4848 + w4857;
+    let w4861 = w1934 * w4810;
+    let w4862 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4839), F64x4::from(w4861));
+    let w4864 = w30 * w4817;
+    let w4865 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1934), F64x4::from(w4807), F64x4::from(w4864));
+    let w4867 = o4_z * w4803;
+    let w4868 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w4865), F64x4::from(w4867));
+    let w4869 = w4862 - w4868;
+    let w4872 = w1900 * w4833;
+    let w4873 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w4821), F64x4::from(w4872));
+    let w4875 = o5_x * w4817;
+    let w4876 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w4807), F64x4::from(w4875));
+    let w4877 = w4873 + w4876;
+    let w4879 = o4_x * w4865;
+    let w4880 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w4845), F64x4::from(w4879));
+    let w4881 = w4877 + w4880;
+    let w4882 = w2254 * w4881;
+    let w4883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w4869), F64x4::from(w4882));
+    let w4885 = o3_z * w4851;
+    let w4886 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w4865), F64x4::from(w4885));
+    let w4887 = w4883 - w4886;
+    let w4888 = w2282 * w4887;
+    let w4889 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4858), F64x4::from(w4888));
+    let w4892 = w2282 * w4865;
+    let w4893 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4855), F64x4::from(w4892));
+    let w4894 = o2_y * w4893;
+    let w4895 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w4851), F64x4::from(w4894));
+    let w4896 = w4889 + w4895;
+    let w4898 = w2447 - w16;
+    let w4900 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w4898), F64x4::from(I2_yy));
+    let w4902 = w2248 * w2485;
+    let w4903 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2469), F64x4::from(w4902));
+    let w4906 = w2248 * w2530;
+    let w4907 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2502), F64x4::from(w4906));
+    let w4908 = w4907 * w2248;
+    let w4909 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4903), F64x4::from(w2254), F64x4::from(w4908));
+    let w4910 = w2536 - w2243;
+    let w4912 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2239), F64x4::from(w4910), F64x4::from(w4909));
+    let w4913 = w4912 + w2275;
+    let w4914 = w4913 - w2265;
+    let w4916 = w4914 - w2265;
+    let w4917 = w4900 + w4916;
+    let w4919 = w2248 * w2360;
+    let w4920 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2308), F64x4::from(w4919));
+    let w4922 = w4920 - w2597;
+    let w4924 = w2248 * w2649;
+    let w4925 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2645), F64x4::from(w4924));
+    let w4927 = o3_x * w2219;
+    let w4928 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w2638), F64x4::from(w4927));
+    let w4929 = w4925 + w4928;
+    let w4931 = w2248 * w2703;
+    let w4932 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2696), F64x4::from(w4931));
+    let w4934 = o3_x * w2692;
+    let w4935 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w2684), F64x4::from(w4934));
+    let w4936 = w4932 - w4935;
+    let w4938 = w2248 * w2781;
+    let w4939 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2769), F64x4::from(w4938));
+    let w4941 = o3_x * w2765;
+    let w4942 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w2755), F64x4::from(w4941));
+    let w4943 = w4939 + w4942;
+    let w4945 = w2248 * w2883;
+    let w4946 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2871), F64x4::from(w4945));
+    let w4948 = o3_x * w2867;
+    let w4949 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w2857), F64x4::from(w4948));
+    let w4950 = w4946 + w4949;
+    let w4952 = w2248 * w3009;
+    let w4953 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2997), F64x4::from(w4952));
+    let w4955 = o3_x * w2993;
+    let w4956 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w2983), F64x4::from(w4955));
+    let w4957 = w4953 + w4956;
+    let w4959 = w2248 * w3159;
+    let w4960 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3147), F64x4::from(w4959));
+    let w4962 = o3_x * w3143;
+    let w4963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w3133), F64x4::from(w4962));
+    let w4964 = w4960 + w4963;
+    let w4966 = w2248 * w3333;
+    let w4967 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3321), F64x4::from(w4966));
+    let w4969 = o3_x * w3317;
+    let w4970 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w3307), F64x4::from(w4969));
+    let w4971 = w4967 + w4970;
+    let w4973 = w2248 * w3531;
+    let w4974 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3519), F64x4::from(w4973));
+    let w4976 = o3_x * w3515;
+    let w4977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w3505), F64x4::from(w4976));
+    let w4978 = w4974 + w4977;
+    let w4980 = w2248 * w3753;
+    let w4981 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3741), F64x4::from(w4980));
+    let w4983 = o3_x * w3737;
+    let w4984 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w3727), F64x4::from(w4983));
+    let w4985 = w4981 + w4984;
+    let w4987 = w2248 * w3999;
+    let w4988 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3987), F64x4::from(w4987));
+    let w4990 = o3_x * w3983;
+    let w4991 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w3973), F64x4::from(w4990));
+    let w4992 = w4988 + w4991;
+    let w4994 = w2248 * w4269;
+    let w4995 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w4257), F64x4::from(w4994));
+    let w4997 = o3_x * w4253;
+    let w4998 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w4243), F64x4::from(w4997));
+    let w4999 = w4995 + w4998;
+    let w5001 = w2248 * w4563;
+    let w5002 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w4551), F64x4::from(w5001));
+    let w5004 = o3_x * w4547;
+    let w5005 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w4537), F64x4::from(w5004));
+    let w5006 = w5002 + w5005;
+    let w5008 = w2248 * w4881;
+    let w5009 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w4869), F64x4::from(w5008));
+    let w5011 = o3_x * w4865;
+    let w5012 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w4855), F64x4::from(w5011));
+    let w5013 = w5009 + w5012;
+    let (w5043, w5016) = eomgen_core::trig::sin_cos(q0);
+    let (w5025, w5018) = eomgen_core::trig::sin_cos(gamma);
+    let (w5029, w5020) = eomgen_core::trig::sin_cos(psi);
+    let w5021 = w5018 * w5020;
+    let w5027 = w5025 * gamma_dot;
+    let w5031 = w5029 * psi_dot;
+    let w5032 = w5018 * w5031;
+    let w5033 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5020), F64x4::from(w5027), F64x4::from(w5032));
+    let w5034 = delta_dot * w5033;
+    let w5035 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5021), F64x4::from(delta_ddot), F64x4::from(w5034));
+    let w5036 = w5018 * gamma_dot;
+    let w5039 = w5025 * psi_ddot;
+    let w5040 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w5036), F64x4::from(w5039));
+    let w5041 = w5035 - w5040;
+    let w5045 = w5020 * psi_dot;
+    let w5047 = w5029 * delta_ddot;
+    let w5048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w5045), F64x4::from(w5047));
+    let w5049 = gamma_ddot - w5048;
+    let w5050 = w5043 * w5049;
+    let w5051 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5016), F64x4::from(w5041), F64x4::from(w5050));
+    let w5053 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5029), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w5056 = w5025 * psi_dot;
+    let w5057 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5021), F64x4::from(delta_dot), F64x4::from(w5056));
+    let w5058 = w5043 * w5057;
+    let w5059 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5016), F64x4::from(w5053), F64x4::from(w5058));
+    let w5062 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5059), F64x4::from(qd0), F64x4::from(w5051));
+    let w5066 = w5043 * w5041;
+    let w5067 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5016), F64x4::from(w5049), F64x4::from(w5066));
+    let w5069 = w5043 * w5053;
+    let w5070 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5016), F64x4::from(w5057), F64x4::from(w5069));
+    let w5072 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5070), F64x4::from(qd0), F64x4::from(w5067));
+    let w5073 = I1_yz * w5072;
+    let w5074 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xz), F64x4::from(w5062), F64x4::from(w5073));
+    let w5076 = w5025 * w5031;
+    let w5077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5020), F64x4::from(w5036), F64x4::from(w5076));
+    let w5079 = w5025 * w5020;
+    let w5080 = w5079 * delta_ddot;
+    let w5081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w5077), F64x4::from(w5080));
+    let w5083 = psi_dot * w5027;
+    let w5084 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5018), F64x4::from(psi_ddot), F64x4::from(w5083));
+    let w5085 = w5081 + w5084;
+    let w5087 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_zz), F64x4::from(w5085), F64x4::from(w5074));
+    let w5091 = I1_yy * w5059;
+    let w5092 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xy), F64x4::from(w5070), F64x4::from(w5091));
+    let w5094 = w5018 * psi_dot;
+    let w5095 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5079), F64x4::from(delta_dot), F64x4::from(w5094));
+    let w5096 = w5095 + qd0;
+    let w5098 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_yz), F64x4::from(w5096), F64x4::from(w5092));
+    let w5102 = I1_xy * w5059;
+    let w5103 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xx), F64x4::from(w5070), F64x4::from(w5102));
+    let w5105 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xz), F64x4::from(w5096), F64x4::from(w5103));
+    let w5106 = w5059 * w5105;
+    let w5107 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5070), F64x4::from(w5098), F64x4::from(w5106));
+    let w5108 = w5087 + w5107;
+    let (w5117, w5110) = eomgen_core::trig::sin_cos(delta);
+    let w5111 = w5110 * w5020;
+    let w5115 = w5029 * a_a_x;
+    let w5116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5111), F64x4::from(a_a_y), F64x4::from(w5115));
+    let w5118 = w5117 * w5020;
+    let w5121 = a_a_z + g;
+    let w5123 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5118), F64x4::from(w5121), F64x4::from(w5116));
+    let w5127 = w5041 * o1_z;
+    let w5128 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5085), F64x4::from(o1_x), F64x4::from(w5127));
+    let w5129 = w5123 + w5128;
+    let w5132 = w5095 * o1_y;
+    let w5133 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5053), F64x4::from(o1_z), F64x4::from(w5132));
+    let w5136 = w5053 * o1_x;
+    let w5137 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5057), F64x4::from(o1_y), F64x4::from(w5136));
+    let w5138 = w5057 * w5137;
+    let w5139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5095), F64x4::from(w5133), F64x4::from(w5138));
+    let w5140 = w5129 + w5139;
+    let w5144 = w5110 * w5029;
+    let w5146 = w5117 * w5025;
+    let w5147 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5144), F64x4::from(w5018), F64x4::from(w5146));
+    let w5148 = w5147 * a_a_y;
+    let w5149 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5021), F64x4::from(a_a_x), F64x4::from(w5148));
+    let w5150 = w5117 * w5029;
+    let w5152 = w5110 * w5025;
+    let w5153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5150), F64x4::from(w5018), F64x4::from(w5152));
+    let w5155 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5153), F64x4::from(w5121), F64x4::from(w5149));
+    let w5157 = w5085 * o1_y;
+    let w5158 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5049), F64x4::from(o1_z), F64x4::from(w5157));
+    let w5159 = w5155 + w5158;
+    let w5162 = w5057 * o1_z;
+    let w5163 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5095), F64x4::from(o1_x), F64x4::from(w5162));
+    let w5164 = w5095 * w5163;
+    let w5165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5053), F64x4::from(w5137), F64x4::from(w5164));
+    let w5166 = w5159 + w5165;
+    let w5167 = w5043 * w5166;
+    let w5168 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5016), F64x4::from(w5140), F64x4::from(w5167));
+    let w5171 = w5062 * c1_z;
+    let w5172 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5085), F64x4::from(c1_x), F64x4::from(w5171));
+    let w5173 = w5168 + w5172;
+    let w5175 = w5096 * c1_y;
+    let w5176 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5059), F64x4::from(c1_z), F64x4::from(w5175));
+    let w5179 = w5059 * c1_x;
+    let w5180 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5070), F64x4::from(c1_y), F64x4::from(w5179));
+    let w5181 = w5070 * w5180;
+    let w5182 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5096), F64x4::from(w5176), F64x4::from(w5181));
+    let w5183 = w5173 + w5182;
+    let w5184 = m1 * w5183;
+    let w5187 = w5043 * w5140;
+    let w5188 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5016), F64x4::from(w5166), F64x4::from(w5187));
+    let w5190 = w5085 * c1_y;
+    let w5191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5072), F64x4::from(c1_z), F64x4::from(w5190));
+    let w5192 = w5188 + w5191;
+    let w5195 = w5070 * c1_z;
+    let w5196 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5096), F64x4::from(c1_x), F64x4::from(w5195));
+    let w5197 = w5096 * w5196;
+    let w5198 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5059), F64x4::from(w5180), F64x4::from(w5197));
+    let w5199 = w5192 + w5198;
+    let w5200 = m1 * w5199;
+    let w5201 = c1_y * w5200;
+    let w5202 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c1_x), F64x4::from(w5184), F64x4::from(w5201));
+    let w5203 = w5108 + w5202;
+    let w5205 = w2282 * w5085;
+    let w5206 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5062), F64x4::from(w5205));
+    let w5208 = w10 * w5096;
+    let w5209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2282), F64x4::from(w5070), F64x4::from(w5208));
+    let w5212 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5209), F64x4::from(qd1), F64x4::from(w5206));
+    let w5214 = I2_yz * w5072;
+    let w5215 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w5212), F64x4::from(w5214));
+    let w5217 = w10 * w5085;
+    let w5218 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2282), F64x4::from(w5062), F64x4::from(w5217));
+    let w5220 = w2282 * w5096;
+    let w5221 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5070), F64x4::from(w5220));
+    let w5223 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5221), F64x4::from(qd1), F64x4::from(w5218));
+    let w5225 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w5223), F64x4::from(w5215));
+    let w5227 = w5059 + qd1;
+    let w5228 = I2_yy * w5227;
+    let w5229 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xy), F64x4::from(w5221), F64x4::from(w5228));
+    let w5231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yz), F64x4::from(w5209), F64x4::from(w5229));
+    let w5234 = I2_xy * w5227;
+    let w5235 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w5221), F64x4::from(w5234));
+    let w5237 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w5209), F64x4::from(w5235));
+    let w5238 = w5227 * w5237;
+    let w5239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5221), F64x4::from(w5231), F64x4::from(w5238));
+    let w5240 = w5225 + w5239;
+    let w5242 = w5062 * o2_z;
+    let w5243 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5085), F64x4::from(o2_x), F64x4::from(w5242));
+    let w5244 = w5168 + w5243;
+    let w5246 = w5096 * o2_y;
+    let w5247 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5059), F64x4::from(o2_z), F64x4::from(w5246));
+    let w5250 = w5059 * o2_x;
+    let w5251 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5070), F64x4::from(o2_y), F64x4::from(w5250));
+    let w5252 = w5070 * w5251;
+    let w5253 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5096), F64x4::from(w5247), F64x4::from(w5252));
+    let w5254 = w5244 + w5253;
+    let w5256 = w5212 * c2_z;
+    let w5257 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5223), F64x4::from(c2_x), F64x4::from(w5256));
+    let w5258 = w5254 + w5257;
+    let w5260 = w5209 * c2_y;
+    let w5261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5227), F64x4::from(c2_z), F64x4::from(w5260));
+    let w5264 = w5227 * c2_x;
+    let w5265 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5221), F64x4::from(c2_y), F64x4::from(w5264));
+    let w5266 = w5221 * w5265;
+    let w5267 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5209), F64x4::from(w5261), F64x4::from(w5266));
+    let w5268 = w5258 + w5267;
+    let w5269 = m2 * w5268;
+    let w5272 = w5085 * o2_y;
+    let w5273 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5072), F64x4::from(o2_z), F64x4::from(w5272));
+    let w5274 = w5188 + w5273;
+    let w5277 = w5070 * o2_z;
+    let w5278 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5096), F64x4::from(o2_x), F64x4::from(w5277));
+    let w5279 = w5096 * w5278;
+    let w5280 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5059), F64x4::from(w5251), F64x4::from(w5279));
+    let w5281 = w5274 + w5280;
+    let w5286 = w5117 * w5018;
+    let w5287 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5144), F64x4::from(w5025), F64x4::from(w5286));
+    let w5288 = w5287 * a_a_y;
+    let w5289 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5079), F64x4::from(a_a_x), F64x4::from(w5288));
+    let w5291 = w5110 * w5018;
+    let w5292 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5150), F64x4::from(w5025), F64x4::from(w5291));
+    let w5294 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5292), F64x4::from(w5121), F64x4::from(w5289));
+    let w5296 = w5049 * o1_x;
+    let w5297 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5041), F64x4::from(o1_y), F64x4::from(w5296));
+    let w5298 = w5294 + w5297;
+    let w5300 = w5053 * w5133;
+    let w5301 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5057), F64x4::from(w5163), F64x4::from(w5300));
+    let w5302 = w5298 + w5301;
+    let w5304 = w5072 * o2_x;
+    let w5305 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5062), F64x4::from(o2_y), F64x4::from(w5304));
+    let w5306 = w5302 + w5305;
+    let w5308 = w5059 * w5247;
+    let w5309 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5070), F64x4::from(w5278), F64x4::from(w5308));
+    let w5310 = w5306 + w5309;
+    let w5311 = w2282 * w5310;
+    let w5312 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5281), F64x4::from(w5311));
+    let w5314 = w5223 * c2_y;
+    let w5315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5072), F64x4::from(c2_z), F64x4::from(w5314));
+    let w5316 = w5312 + w5315;
+    let w5319 = w5221 * c2_z;
+    let w5320 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5209), F64x4::from(c2_x), F64x4::from(w5319));
+    let w5321 = w5209 * w5320;
+    let w5322 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5227), F64x4::from(w5265), F64x4::from(w5321));
+    let w5323 = w5316 + w5322;
+    let w5324 = m2 * w5323;
+    let w5325 = c2_y * w5324;
+    let w5326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c2_x), F64x4::from(w5269), F64x4::from(w5325));
+    let w5327 = w5240 + w5326;
+    let w5329 = w2254 * w5072;
+    let w5330 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w5212), F64x4::from(w5329));
+    let w5332 = w2254 * w5221;
+    let w5333 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w5227), F64x4::from(w5332));
+    let w5336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5333), F64x4::from(qd2), F64x4::from(w5330));
+    let w5339 = w2254 * w5212;
+    let w5340 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w5072), F64x4::from(w5339));
+    let w5342 = w2254 * w5227;
+    let w5343 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w5221), F64x4::from(w5342));
+    let w5345 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5343), F64x4::from(qd2), F64x4::from(w5340));
+    let w5346 = I3_yz * w5345;
+    let w5347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w5336), F64x4::from(w5346));
+    let w5349 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_zz), F64x4::from(w5223), F64x4::from(w5347));
+    let w5351 = I3_yy * w5333;
+    let w5352 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xy), F64x4::from(w5343), F64x4::from(w5351));
+    let w5353 = w5209 + qd2;
+    let w5355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_yz), F64x4::from(w5353), F64x4::from(w5352));
+    let w5358 = I3_xy * w5333;
+    let w5359 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xx), F64x4::from(w5343), F64x4::from(w5358));
+    let w5361 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w5353), F64x4::from(w5359));
+    let w5362 = w5333 * w5361;
+    let w5363 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5343), F64x4::from(w5355), F64x4::from(w5362));
+    let w5364 = w5349 + w5363;
+    let w5366 = w5212 * o3_z;
+    let w5367 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5223), F64x4::from(o3_x), F64x4::from(w5366));
+    let w5368 = w5254 + w5367;
+    let w5370 = w5209 * o3_y;
+    let w5371 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5227), F64x4::from(o3_z), F64x4::from(w5370));
+    let w5374 = w5227 * o3_x;
+    let w5375 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5221), F64x4::from(o3_y), F64x4::from(w5374));
+    let w5376 = w5221 * w5375;
+    let w5377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5209), F64x4::from(w5371), F64x4::from(w5376));
+    let w5378 = w5368 + w5377;
+    let w5381 = w5223 * o3_y;
+    let w5382 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5072), F64x4::from(o3_z), F64x4::from(w5381));
+    let w5383 = w5312 + w5382;
+    let w5386 = w5221 * o3_z;
+    let w5387 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5209), F64x4::from(o3_x), F64x4::from(w5386));
+    let w5388 = w5209 * w5387;
+    let w5389 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5227), F64x4::from(w5375), F64x4::from(w5388));
+    let w5390 = w5383 + w5389;
+    let w5391 = w2254 * w5390;
+    let w5392 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w5378), F64x4::from(w5391));
+    let w5394 = w5336 * c3_z;
+    let w5395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5223), F64x4::from(c3_x), F64x4::from(w5394));
+    let w5396 = w5392 + w5395;
+    let w5398 = w5353 * c3_y;
+    let w5399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5333), F64x4::from(c3_z), F64x4::from(w5398));
+    let w5402 = w5333 * c3_x;
+    let w5403 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5343), F64x4::from(c3_y), F64x4::from(w5402));
+    let w5404 = w5343 * w5403;
+    let w5405 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5353), F64x4::from(w5399), F64x4::from(w5404));
+    let w5406 = w5396 + w5405;
+    let w5407 = m3 * w5406;
+    let w5410 = w2254 * w5378;
+    let w5411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w5390), F64x4::from(w5410));
+    let w5413 = w5223 * c3_y;
+    let w5414 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5345), F64x4::from(c3_z), F64x4::from(w5413));
+    let w5415 = w5411 + w5414;
+    let w5418 = w5343 * c3_z;
+    let w5419 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5353), F64x4::from(c3_x), F64x4::from(w5418));
+    let w5420 = w5353 * w5419;
+    let w5421 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5333), F64x4::from(w5403), F64x4::from(w5420));
+    let w5422 = w5415 + w5421;
+    let w5423 = m3 * w5422;
+    let w5424 = c3_y * w5423;
+    let w5425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c3_x), F64x4::from(w5407), F64x4::from(w5424));
+    let w5426 = w5364 + w5425;
+    let w5428 = w1934 * w5223;
+    let w5429 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5336), F64x4::from(w5428));
+    let w5431 = w30 * w5353;
+    let w5432 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1934), F64x4::from(w5343), F64x4::from(w5431));
+    let w5435 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5432), F64x4::from(qd3), F64x4::from(w5429));
+    let w5437 = I4_yz * w5345;
+    let w5438 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w5435), F64x4::from(w5437));
+    let w5440 = w30 * w5223;
+    let w5441 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1934), F64x4::from(w5336), F64x4::from(w5440));
+    let w5443 = w1934 * w5353;
+    let w5444 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5343), F64x4::from(w5443));
+    let w5446 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5444), F64x4::from(qd3), F64x4::from(w5441));
+    let w5448 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_zz), F64x4::from(w5446), F64x4::from(w5438));
+    let w5450 = w5333 + qd3;
+    let w5451 = I4_yy * w5450;
+    let w5452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xy), F64x4::from(w5444), F64x4::from(w5451));
+    let w5454 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_yz), F64x4::from(w5432), F64x4::from(w5452));
+    let w5457 = I4_xy * w5450;
+    let w5458 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xx), F64x4::from(w5444), F64x4::from(w5457));
+    let w5460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w5432), F64x4::from(w5458));
+    let w5461 = w5450 * w5460;
+    let w5462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5444), F64x4::from(w5454), F64x4::from(w5461));
+    let w5463 = w5448 + w5462;
+    let w5465 = w5336 * o4_z;
+    let w5466 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5223), F64x4::from(o4_x), F64x4::from(w5465));
+    let w5467 = w5392 + w5466;
+    let w5469 = w5353 * o4_y;
+    let w5470 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5333), F64x4::from(o4_z), F64x4::from(w5469));
+    let w5473 = w5333 * o4_x;
+    let w5474 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5343), F64x4::from(o4_y), F64x4::from(w5473));
+    let w5475 = w5343 * w5474;
+    let w5476 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5353), F64x4::from(w5470), F64x4::from(w5475));
+    let w5477 = w5467 + w5476;
+    let w5479 = w5435 * c4_z;
+    let w5480 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5446), F64x4::from(c4_x), F64x4::from(w5479));
+    let w5481 = w5477 + w5480;
+    let w5483 = w5432 * c4_y;
+    let w5484 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5450), F64x4::from(c4_z), F64x4::from(w5483));
+    let w5487 = w5450 * c4_x;
+    let w5488 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5444), F64x4::from(c4_y), F64x4::from(w5487));
+    let w5489 = w5444 * w5488;
+    let w5490 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5432), F64x4::from(w5484), F64x4::from(w5489));
+    let w5491 = w5481 + w5490;
+    let w5492 = m4 * w5491;
+    let w5495 = w5223 * o4_y;
+    let w5496 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5345), F64x4::from(o4_z), F64x4::from(w5495));
+    let w5497 = w5411 + w5496;
+    let w5500 = w5343 * o4_z;
+    let w5501 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5353), F64x4::from(o4_x), F64x4::from(w5500));
+    let w5502 = w5353 * w5501;
+    let w5503 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5333), F64x4::from(w5474), F64x4::from(w5502));
+    let w5504 = w5497 + w5503;
+    let w5507 = w10 * w5310;
+    let w5508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2282), F64x4::from(w5281), F64x4::from(w5507));
+    let w5510 = w5072 * o3_x;
+    let w5511 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5212), F64x4::from(o3_y), F64x4::from(w5510));
+    let w5512 = w5508 + w5511;
+    let w5514 = w5227 * w5371;
+    let w5515 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5221), F64x4::from(w5387), F64x4::from(w5514));
+    let w5516 = w5512 + w5515;
+    let w5518 = w5345 * o4_x;
+    let w5519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5336), F64x4::from(o4_y), F64x4::from(w5518));
+    let w5520 = w5516 + w5519;
+    let w5522 = w5333 * w5470;
+    let w5523 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5343), F64x4::from(w5501), F64x4::from(w5522));
+    let w5524 = w5520 + w5523;
+    let w5525 = w1934 * w5524;
+    let w5526 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5504), F64x4::from(w5525));
+    let w5528 = w5446 * c4_y;
+    let w5529 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5345), F64x4::from(c4_z), F64x4::from(w5528));
+    let w5530 = w5526 + w5529;
+    let w5533 = w5444 * c4_z;
+    let w5534 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5432), F64x4::from(c4_x), F64x4::from(w5533));
+    let w5535 = w5432 * w5534;
+    let w5536 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5450), F64x4::from(w5488), F64x4::from(w5535));
+    let w5537 = w5530 + w5536;
+    let w5538 = m4 * w5537;
+    let w5539 = c4_y * w5538;
+    let w5540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c4_x), F64x4::from(w5492), F64x4::from(w5539));
+    let w5541 = w5463 + w5540;
+    let w5543 = w1906 * w5345;
+    let w5544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w5435), F64x4::from(w5543));
+    let w5546 = w1906 * w5444;
+    let w5547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w5450), F64x4::from(w5546));
+    let w5550 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5547), F64x4::from(qd4), F64x4::from(w5544));
+    let w5553 = w1906 * w5435;
+    let w5554 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w5345), F64x4::from(w5553));
+    let w5556 = w1906 * w5450;
+    let w5557 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w5444), F64x4::from(w5556));
+    let w5559 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5557), F64x4::from(qd4), F64x4::from(w5554));
+    let w5560 = I5_yz * w5559;
+    let w5561 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xz), F64x4::from(w5550), F64x4::from(w5560));
+    let w5563 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_zz), F64x4::from(w5446), F64x4::from(w5561));
+    let w5565 = I5_yy * w5547;
+    let w5566 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xy), F64x4::from(w5557), F64x4::from(w5565));
+    let w5567 = w5432 + qd4;
+    let w5569 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_yz), F64x4::from(w5567), F64x4::from(w5566));
+    let w5572 = I5_xy * w5547;
+    let w5573 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xx), F64x4::from(w5557), F64x4::from(w5572));
+    let w5575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xz), F64x4::from(w5567), F64x4::from(w5573));
+    let w5576 = w5547 * w5575;
+    let w5577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5557), F64x4::from(w5569), F64x4::from(w5576));
+    let w5578 = w5563 + w5577;
+    let w5580 = w5435 * o5_z;
+    let w5581 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5446), F64x4::from(o5_x), F64x4::from(w5580));
+    let w5582 = w5477 + w5581;
+    let w5584 = w5432 * o5_y;
+    let w5585 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5450), F64x4::from(o5_z), F64x4::from(w5584));
+    let w5588 = w5450 * o5_x;
+    let w5589 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5444), F64x4::from(o5_y), F64x4::from(w5588));
+    let w5590 = w5444 * w5589;
+    let w5591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5432), F64x4::from(w5585), F64x4::from(w5590));
+    let w5592 = w5582 + w5591;
+    let w5595 = w5446 * o5_y;
+    let w5596 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5345), F64x4::from(o5_z), F64x4::from(w5595));
+    let w5597 = w5526 + w5596;
+    let w5600 = w5444 * o5_z;
+    let w5601 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5432), F64x4::from(o5_x), F64x4::from(w5600));
+    let w5602 = w5432 * w5601;
+    let w5603 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5450), F64x4::from(w5589), F64x4::from(w5602));
+    let w5604 = w5597 + w5603;
+    let w5605 = w1906 * w5604;
+    let w5606 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w5592), F64x4::from(w5605));
+    let w5608 = w5550 * c5_z;
+    let w5609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5446), F64x4::from(c5_x), F64x4::from(w5608));
+    let w5610 = w5606 + w5609;
+    let w5612 = w5567 * c5_y;
+    let w5613 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5547), F64x4::from(c5_z), F64x4::from(w5612));
+    let w5616 = w5547 * c5_x;
+    let w5617 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5557), F64x4::from(c5_y), F64x4::from(w5616));
+    let w5618 = w5557 * w5617;
+    let w5619 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5567), F64x4::from(w5613), F64x4::from(w5618));
+    let w5620 = w5610 + w5619;
+    let w5621 = m5 * w5620;
+    let w5624 = w1906 * w5592;
+    let w5625 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w5604), F64x4::from(w5624));
+    let w5627 = w5446 * c5_y;
+    let w5628 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5559), F64x4::from(c5_z), F64x4::from(w5627));
+    let w5629 = w5625 + w5628;
+    let w5632 = w5557 * c5_z;
+    let w5633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5567), F64x4::from(c5_x), F64x4::from(w5632));
+    let w5634 = w5567 * w5633;
+    let w5635 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5547), F64x4::from(w5617), F64x4::from(w5634));
+    let w5636 = w5629 + w5635;
+    let w5637 = m5 * w5636;
+    let w5638 = c5_y * w5637;
+    let w5639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c5_x), F64x4::from(w5621), F64x4::from(w5638));
+    let w5640 = w5578 + w5639;
+    let w5642 = w1586 * w5446;
+    let w5643 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5550), F64x4::from(w5642));
+    let w5645 = w50 * w5567;
+    let w5646 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1586), F64x4::from(w5557), F64x4::from(w5645));
+    let w5649 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5646), F64x4::from(qd5), F64x4::from(w5643));
+    let w5651 = I6_yz * w5559;
+    let w5652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xz), F64x4::from(w5649), F64x4::from(w5651));
+    let w5654 = w50 * w5446;
+    let w5655 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1586), F64x4::from(w5550), F64x4::from(w5654));
+    let w5657 = w1586 * w5567;
+    let w5658 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5557), F64x4::from(w5657));
+    let w5660 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5658), F64x4::from(qd5), F64x4::from(w5655));
+    let w5662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_zz), F64x4::from(w5660), F64x4::from(w5652));
+    let w5664 = w5547 + qd5;
+    let w5665 = I6_yy * w5664;
+    let w5666 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xy), F64x4::from(w5658), F64x4::from(w5665));
+    let w5668 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_yz), F64x4::from(w5646), F64x4::from(w5666));
+    let w5671 = I6_xy * w5664;
+    let w5672 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xx), F64x4::from(w5658), F64x4::from(w5671));
+    let w5674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xz), F64x4::from(w5646), F64x4::from(w5672));
+    let w5675 = w5664 * w5674;
+    let w5676 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5658), F64x4::from(w5668), F64x4::from(w5675));
+    let w5677 = w5662 + w5676;
+    let w5679 = w5550 * o6_z;
+    let w5680 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5446), F64x4::from(o6_x), F64x4::from(w5679));
+    let w5681 = w5606 + w5680;
+    let w5683 = w5567 * o6_y;
+    let w5684 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5547), F64x4::from(o6_z), F64x4::from(w5683));
+    let w5687 = w5547 * o6_x;
+    let w5688 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5557), F64x4::from(o6_y), F64x4::from(w5687));
+    let w5689 = w5557 * w5688;
+    let w5690 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5567), F64x4::from(w5684), F64x4::from(w5689));
+    let w5691 = w5681 + w5690;
+    let w5693 = w5649 * c6_z;
+    let w5694 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5660), F64x4::from(c6_x), F64x4::from(w5693));
+    let w5695 = w5691 + w5694;
+    let w5697 = w5646 * c6_y;
+    let w5698 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5664), F64x4::from(c6_z), F64x4::from(w5697));
+    let w5701 = w5664 * c6_x;
+    let w5702 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5658), F64x4::from(c6_y), F64x4::from(w5701));
+    let w5703 = w5658 * w5702;
+    let w5704 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5646), F64x4::from(w5698), F64x4::from(w5703));
+    let w5705 = w5695 + w5704;
+    let w5706 = m6 * w5705;
+    let w5709 = w5446 * o6_y;
+    let w5710 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5559), F64x4::from(o6_z), F64x4::from(w5709));
+    let w5711 = w5625 + w5710;
+    let w5714 = w5557 * o6_z;
+    let w5715 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5567), F64x4::from(o6_x), F64x4::from(w5714));
+    let w5716 = w5567 * w5715;
+    let w5717 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5547), F64x4::from(w5688), F64x4::from(w5716));
+    let w5718 = w5711 + w5717;
+    let w5721 = w30 * w5524;
+    let w5722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1934), F64x4::from(w5504), F64x4::from(w5721));
+    let w5724 = w5345 * o5_x;
+    let w5725 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5435), F64x4::from(o5_y), F64x4::from(w5724));
+    let w5726 = w5722 + w5725;
+    let w5728 = w5450 * w5585;
+    let w5729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5444), F64x4::from(w5601), F64x4::from(w5728));
+    let w5730 = w5726 + w5729;
+    let w5732 = w5559 * o6_x;
+    let w5733 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5550), F64x4::from(o6_y), F64x4::from(w5732));
+    let w5734 = w5730 + w5733;
+    let w5736 = w5547 * w5684;
+    let w5737 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5557), F64x4::from(w5715), F64x4::from(w5736));
+    let w5738 = w5734 + w5737;
+    let w5739 = w1586 * w5738;
+    let w5740 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5718), F64x4::from(w5739));
+    let w5742 = w5660 * c6_y;
+    let w5743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5559), F64x4::from(c6_z), F64x4::from(w5742));
+    let w5744 = w5740 + w5743;
+    let w5747 = w5658 * c6_z;
+    let w5748 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5646), F64x4::from(c6_x), F64x4::from(w5747));
+    let w5749 = w5646 * w5748;
+    let w5750 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5664), F64x4::from(w5702), F64x4::from(w5749));
+    let w5751 = w5744 + w5750;
+    let w5752 = m6 * w5751;
+    let w5753 = c6_y * w5752;
+    let w5754 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c6_x), F64x4::from(w5706), F64x4::from(w5753));
+    let w5755 = w5677 + w5754;
+    let w5757 = w1558 * w5559;
+    let w5758 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w5649), F64x4::from(w5757));
+    let w5760 = w1558 * w5658;
+    let w5761 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w5664), F64x4::from(w5760));
+    let w5764 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5761), F64x4::from(qd6), F64x4::from(w5758));
+    let w5767 = w1558 * w5649;
+    let w5768 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w5559), F64x4::from(w5767));
+    let w5770 = w1558 * w5664;
+    let w5771 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w5658), F64x4::from(w5770));
+    let w5773 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5771), F64x4::from(qd6), F64x4::from(w5768));
+    let w5774 = I7_yz * w5773;
+    let w5775 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xz), F64x4::from(w5764), F64x4::from(w5774));
+    let w5777 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_zz), F64x4::from(w5660), F64x4::from(w5775));
+    let w5779 = I7_yy * w5761;
+    let w5780 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xy), F64x4::from(w5771), F64x4::from(w5779));
+    let w5781 = w5646 + qd6;
+    let w5783 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_yz), F64x4::from(w5781), F64x4::from(w5780));
+    let w5786 = I7_xy * w5761;
+    let w5787 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xx), F64x4::from(w5771), F64x4::from(w5786));
+    let w5789 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xz), F64x4::from(w5781), F64x4::from(w5787));
+    let w5790 = w5761 * w5789;
+    let w5791 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5771), F64x4::from(w5783), F64x4::from(w5790));
+    let w5792 = w5777 + w5791;
+    let w5794 = w5649 * o7_z;
+    let w5795 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5660), F64x4::from(o7_x), F64x4::from(w5794));
+    let w5796 = w5691 + w5795;
+    let w5798 = w5646 * o7_y;
+    let w5799 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5664), F64x4::from(o7_z), F64x4::from(w5798));
+    let w5802 = w5664 * o7_x;
+    let w5803 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5658), F64x4::from(o7_y), F64x4::from(w5802));
+    let w5804 = w5658 * w5803;
+    let w5805 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5646), F64x4::from(w5799), F64x4::from(w5804));
+    let w5806 = w5796 + w5805;
+    let w5809 = w5660 * o7_y;
+    let w5810 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5559), F64x4::from(o7_z), F64x4::from(w5809));
+    let w5811 = w5740 + w5810;
+    let w5814 = w5658 * o7_z;
+    let w5815 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5646), F64x4::from(o7_x), F64x4::from(w5814));
+    let w5816 = w5646 * w5815;
+    let w5817 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5664), F64x4::from(w5803), F64x4::from(w5816));
+    let w5818 = w5811 + w5817;
+    let w5819 = w1558 * w5818;
+    let w5820 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w5806), F64x4::from(w5819));
+    let w5822 = w5764 * c7_z;
+    let w5823 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5660), F64x4::from(c7_x), F64x4::from(w5822));
+    let w5824 = w5820 + w5823;
+    let w5826 = w5781 * c7_y;
+    let w5827 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5761), F64x4::from(c7_z), F64x4::from(w5826));
+    let w5830 = w5761 * c7_x;
+    let w5831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5771), F64x4::from(c7_y), F64x4::from(w5830));
+    let w5832 = w5771 * w5831;
+    let w5833 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5781), F64x4::from(w5827), F64x4::from(w5832));
+    let w5834 = w5824 + w5833;
+    let w5835 = m7 * w5834;
+    let w5838 = w1558 * w5806;
+    let w5839 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w5818), F64x4::from(w5838));
+    let w5841 = w5660 * c7_y;
+    let w5842 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5773), F64x4::from(c7_z), F64x4::from(w5841));
+    let w5843 = w5839 + w5842;
+    let w5846 = w5771 * c7_z;
+    let w5847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5781), F64x4::from(c7_x), F64x4::from(w5846));
+    let w5848 = w5781 * w5847;
+    let w5849 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5761), F64x4::from(w5831), F64x4::from(w5848));
+    let w5850 = w5843 + w5849;
+    let w5851 = m7 * w5850;
+    let w5852 = c7_y * w5851;
+    let w5853 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c7_x), F64x4::from(w5835), F64x4::from(w5852));
+    let w5854 = w5792 + w5853;
+    let w5856 = w1238 * w5660;
+    let w5857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5764), F64x4::from(w5856));
+    let w5859 = w70 * w5781;
+    let w5860 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1238), F64x4::from(w5771), F64x4::from(w5859));
+    let w5863 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5860), F64x4::from(qd7), F64x4::from(w5857));
+    let w5865 = I8_yz * w5773;
+    let w5866 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xz), F64x4::from(w5863), F64x4::from(w5865));
+    let w5868 = w70 * w5660;
+    let w5869 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1238), F64x4::from(w5764), F64x4::from(w5868));
+    let w5871 = w1238 * w5781;
+    let w5872 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5771), F64x4::from(w5871));
+    let w5874 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5872), F64x4::from(qd7), F64x4::from(w5869));
+    let w5876 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_zz), F64x4::from(w5874), F64x4::from(w5866));
+    let w5878 = w5761 + qd7;
+    let w5879 = I8_yy * w5878;
+    let w5880 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xy), F64x4::from(w5872), F64x4::from(w5879));
+    let w5882 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_yz), F64x4::from(w5860), F64x4::from(w5880));
+    let w5885 = I8_xy * w5878;
+    let w5886 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xx), F64x4::from(w5872), F64x4::from(w5885));
+    let w5888 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xz), F64x4::from(w5860), F64x4::from(w5886));
+    let w5889 = w5878 * w5888;
+    let w5890 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5872), F64x4::from(w5882), F64x4::from(w5889));
+    let w5891 = w5876 + w5890;
+    let w5893 = w5764 * o8_z;
+    let w5894 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5660), F64x4::from(o8_x), F64x4::from(w5893));
+    let w5895 = w5820 + w5894;
+    let w5897 = w5781 * o8_y;
+    let w5898 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5761), F64x4::from(o8_z), F64x4::from(w5897));
+    let w5901 = w5761 * o8_x;
+    let w5902 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5771), F64x4::from(o8_y), F64x4::from(w5901));
+    let w5903 = w5771 * w5902;
+    let w5904 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5781), F64x4::from(w5898), F64x4::from(w5903));
+    let w5905 = w5895 + w5904;
+    let w5907 = w5863 * c8_z;
+    let w5908 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5874), F64x4::from(c8_x), F64x4::from(w5907));
+    let w5909 = w5905 + w5908;
+    let w5911 = w5860 * c8_y;
+    let w5912 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5878), F64x4::from(c8_z), F64x4::from(w5911));
+    let w5915 = w5878 * c8_x;
+    let w5916 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5872), F64x4::from(c8_y), F64x4::from(w5915));
+    let w5917 = w5872 * w5916;
+    let w5918 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5860), F64x4::from(w5912), F64x4::from(w5917));
+    let w5919 = w5909 + w5918;
+    let w5920 = m8 * w5919;
+    let w5923 = w5660 * o8_y;
+    let w5924 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5773), F64x4::from(o8_z), F64x4::from(w5923));
+    let w5925 = w5839 + w5924;
+    let w5928 = w5771 * o8_z;
+    let w5929 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5781), F64x4::from(o8_x), F64x4::from(w5928));
+    let w5930 = w5781 * w5929;
+    let w5931 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5761), F64x4::from(w5902), F64x4::from(w5930));
+    let w5932 = w5925 + w5931;
+    let w5935 = w50 * w5738;
+    let w5936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1586), F64x4::from(w5718), F64x4::from(w5935));
+    let w5938 = w5559 * o7_x;
+    let w5939 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5649), F64x4::from(o7_y), F64x4::from(w5938));
+    let w5940 = w5936 + w5939;
+    let w5942 = w5664 * w5799;
+    let w5943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5658), F64x4::from(w5815), F64x4::from(w5942));
+    let w5944 = w5940 + w5943;
+    let w5946 = w5773 * o8_x;
+    let w5947 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5764), F64x4::from(o8_y), F64x4::from(w5946));
+    let w5948 = w5944 + w5947;
+    let w5950 = w5761 * w5898;
+    let w5951 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5771), F64x4::from(w5929), F64x4::from(w5950));
+    let w5952 = w5948 + w5951;
+    let w5953 = w1238 * w5952;
+    let w5954 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5932), F64x4::from(w5953));
+    let w5956 = w5874 * c8_y;
+    let w5957 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5773), F64x4::from(c8_z), F64x4::from(w5956));
+    let w5958 = w5954 + w5957;
+    let w5961 = w5872 * c8_z;
+    let w5962 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5860), F64x4::from(c8_x), F64x4::from(w5961));
+    let w5963 = w5860 * w5962;
+    let w5964 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5878), F64x4::from(w5916), F64x4::from(w5963));
+    let w5965 = w5958 + w5964;
+    let w5966 = m8 * w5965;
+    let w5967 = c8_y * w5966;
+    let w5968 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c8_x), F64x4::from(w5920), F64x4::from(w5967));
+    let w5969 = w5891 + w5968;
+    let w5971 = w1210 * w5773;
+    let w5972 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w5863), F64x4::from(w5971));
+    let w5974 = w1210 * w5872;
+    let w5975 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w5878), F64x4::from(w5974));
+    let w5978 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5975), F64x4::from(qd8), F64x4::from(w5972));
+    let w5981 = w1210 * w5863;
+    let w5982 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w5773), F64x4::from(w5981));
+    let w5984 = w1210 * w5878;
+    let w5985 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w5872), F64x4::from(w5984));
+    let w5987 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5985), F64x4::from(qd8), F64x4::from(w5982));
+    let w5988 = I9_yz * w5987;
+    let w5989 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xz), F64x4::from(w5978), F64x4::from(w5988));
+    let w5991 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_zz), F64x4::from(w5874), F64x4::from(w5989));
+    let w5993 = I9_yy * w5975;
+    let w5994 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xy), F64x4::from(w5985), F64x4::from(w5993));
+    let w5995 = w5860 + qd8;
+    let w5997 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_yz), F64x4::from(w5995), F64x4::from(w5994));
+    let w6000 = I9_xy * w5975;
+    let w6001 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xx), F64x4::from(w5985), F64x4::from(w6000));
+    let w6003 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xz), F64x4::from(w5995), F64x4::from(w6001));
+    let w6004 = w5975 * w6003;
+    let w6005 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5985), F64x4::from(w5997), F64x4::from(w6004));
+    let w6006 = w5991 + w6005;
+    let w6008 = w5863 * o9_z;
+    let w6009 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5874), F64x4::from(o9_x), F64x4::from(w6008));
+    let w6010 = w5905 + w6009;
+    let w6012 = w5860 * o9_y;
+    let w6013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5878), F64x4::from(o9_z), F64x4::from(w6012));
+    let w6016 = w5878 * o9_x;
+    let w6017 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5872), F64x4::from(o9_y), F64x4::from(w6016));
+    let w6018 = w5872 * w6017;
+    let w6019 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5860), F64x4::from(w6013), F64x4::from(w6018));
+    let w6020 = w6010 + w6019;
+    let w6023 = w5874 * o9_y;
+    let w6024 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5773), F64x4::from(o9_z), F64x4::from(w6023));
+    let w6025 = w5954 + w6024;
+    let w6028 = w5872 * o9_z;
+    let w6029 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5860), F64x4::from(o9_x), F64x4::from(w6028));
+    let w6030 = w5860 * w6029;
+    let w6031 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5878), F64x4::from(w6017), F64x4::from(w6030));
+    let w6032 = w6025 + w6031;
+    let w6033 = w1210 * w6032;
+    let w6034 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w6020), F64x4::from(w6033));
+    let w6036 = w5978 * c9_z;
+    let w6037 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5874), F64x4::from(c9_x), F64x4::from(w6036));
+    let w6038 = w6034 + w6037;
+    let w6040 = w5995 * c9_y;
+    let w6041 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5975), F64x4::from(c9_z), F64x4::from(w6040));
+    let w6044 = w5975 * c9_x;
+    let w6045 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5985), F64x4::from(c9_y), F64x4::from(w6044));
+    let w6046 = w5985 * w6045;
+    let w6047 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5995), F64x4::from(w6041), F64x4::from(w6046));
+    let w6048 = w6038 + w6047;
+    let w6049 = m9 * w6048;
+    let w6052 = w1210 * w6020;
+    let w6053 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w6032), F64x4::from(w6052));
+    let w6055 = w5874 * c9_y;
+    let w6056 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5987), F64x4::from(c9_z), F64x4::from(w6055));
+    let w6057 = w6053 + w6056;
+    let w6060 = w5985 * c9_z;
+    let w6061 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5995), F64x4::from(c9_x), F64x4::from(w6060));
+    let w6062 = w5995 * w6061;
+    let w6063 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5975), F64x4::from(w6045), F64x4::from(w6062));
+    let w6064 = w6057 + w6063;
+    let w6065 = m9 * w6064;
+    let w6066 = c9_y * w6065;
+    let w6067 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c9_x), F64x4::from(w6049), F64x4::from(w6066));
+    let w6068 = w6006 + w6067;
+    let w6070 = w890 * w5874;
+    let w6071 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5978), F64x4::from(w6070));
+    let w6073 = w90 * w5995;
+    let w6074 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w890), F64x4::from(w5985), F64x4::from(w6073));
+    let w6077 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w6074), F64x4::from(qd9), F64x4::from(w6071));
+    let w6079 = I10_yz * w5987;
+    let w6080 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xz), F64x4::from(w6077), F64x4::from(w6079));
+    let w6082 = w90 * w5874;
+    let w6083 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w890), F64x4::from(w5978), F64x4::from(w6082));
+    let w6085 = w890 * w5995;
+    let w6086 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5985), F64x4::from(w6085));
+    let w6088 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6086), F64x4::from(qd9), F64x4::from(w6083));
+    let w6090 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_zz), F64x4::from(w6088), F64x4::from(w6080));
+    let w6092 = w5975 + qd9;
+    let w6093 = I10_yy * w6092;
+    let w6094 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xy), F64x4::from(w6086), F64x4::from(w6093));
+    let w6096 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_yz), F64x4::from(w6074), F64x4::from(w6094));
+    let w6099 = I10_xy * w6092;
+    let w6100 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xx), F64x4::from(w6086), F64x4::from(w6099));
+    let w6102 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xz), F64x4::from(w6074), F64x4::from(w6100));
+    let w6103 = w6092 * w6102;
+    let w6104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6086), F64x4::from(w6096), F64x4::from(w6103));
+    let w6105 = w6090 + w6104;
+    let w6107 = w5978 * o10_z;
+    let w6108 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5874), F64x4::from(o10_x), F64x4::from(w6107));
+    let w6109 = w6034 + w6108;
+    let w6111 = w5995 * o10_y;
+    let w6112 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5975), F64x4::from(o10_z), F64x4::from(w6111));
+    let w6115 = w5975 * o10_x;
+    let w6116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5985), F64x4::from(o10_y), F64x4::from(w6115));
+    let w6117 = w5985 * w6116;
+    let w6118 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5995), F64x4::from(w6112), F64x4::from(w6117));
+    let w6119 = w6109 + w6118;
+    let w6121 = w6077 * c10_z;
+    let w6122 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6088), F64x4::from(c10_x), F64x4::from(w6121));
+    let w6123 = w6119 + w6122;
+    let w6125 = w6074 * c10_y;
+    let w6126 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6092), F64x4::from(c10_z), F64x4::from(w6125));
+    let w6129 = w6092 * c10_x;
+    let w6130 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6086), F64x4::from(c10_y), F64x4::from(w6129));
+    let w6131 = w6086 * w6130;
+    let w6132 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6074), F64x4::from(w6126), F64x4::from(w6131));
+    let w6133 = w6123 + w6132;
+    let w6134 = m10 * w6133;
+    let w6137 = w5874 * o10_y;
+    let w6138 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5987), F64x4::from(o10_z), F64x4::from(w6137));
+    let w6139 = w6053 + w6138;
+    let w6142 = w5985 * o10_z;
+    let w6143 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5995), F64x4::from(o10_x), F64x4::from(w6142));
+    let w6144 = w5995 * w6143;
+    let w6145 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5975), F64x4::from(w6116), F64x4::from(w6144));
+    let w6146 = w6139 + w6145;
+    let w6149 = w70 * w5952;
+    let w6150 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1238), F64x4::from(w5932), F64x4::from(w6149));
+    let w6152 = w5773 * o9_x;
+    let w6153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5863), F64x4::from(o9_y), F64x4::from(w6152));
+    let w6154 = w6150 + w6153;
+    let w6156 = w5878 * w6013;
+    let w6157 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5872), F64x4::from(w6029), F64x4::from(w6156));
+    let w6158 = w6154 + w6157;
+    let w6160 = w5987 * o10_x;
+    let w6161 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5978), F64x4::from(o10_y), F64x4::from(w6160));
+    let w6162 = w6158 + w6161;
+    let w6164 = w5975 * w6112;
+    let w6165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5985), F64x4::from(w6143), F64x4::from(w6164));
+    let w6166 = w6162 + w6165;
+    let w6167 = w890 * w6166;
+    let w6168 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w6146), F64x4::from(w6167));
+    let w6170 = w6088 * c10_y;
+    let w6171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5987), F64x4::from(c10_z), F64x4::from(w6170));
+    let w6172 = w6168 + w6171;
+    let w6175 = w6086 * c10_z;
+    let w6176 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6074), F64x4::from(c10_x), F64x4::from(w6175));
+    let w6177 = w6074 * w6176;
+    let w6178 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6092), F64x4::from(w6130), F64x4::from(w6177));
+    let w6179 = w6172 + w6178;
+    let w6180 = m10 * w6179;
+    let w6181 = c10_y * w6180;
+    let w6182 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c10_x), F64x4::from(w6134), F64x4::from(w6181));
+    let w6183 = w6105 + w6182;
+    let w6185 = w862 * w5987;
+    let w6186 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w6077), F64x4::from(w6185));
+    let w6188 = w862 * w6086;
+    let w6189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w6092), F64x4::from(w6188));
+    let w6192 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6189), F64x4::from(qd10), F64x4::from(w6186));
+    let w6195 = w862 * w6077;
+    let w6196 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w5987), F64x4::from(w6195));
+    let w6198 = w862 * w6092;
+    let w6199 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w6086), F64x4::from(w6198));
+    let w6201 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w6199), F64x4::from(qd10), F64x4::from(w6196));
+    let w6202 = I11_yz * w6201;
+    let w6203 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xz), F64x4::from(w6192), F64x4::from(w6202));
+    let w6205 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_zz), F64x4::from(w6088), F64x4::from(w6203));
+    let w6207 = I11_yy * w6189;
+    let w6208 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xy), F64x4::from(w6199), F64x4::from(w6207));
+    let w6209 = w6074 + qd10;
+    let w6211 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_yz), F64x4::from(w6209), F64x4::from(w6208));
+    let w6214 = I11_xy * w6189;
+    let w6215 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xx), F64x4::from(w6199), F64x4::from(w6214));
+    let w6217 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xz), F64x4::from(w6209), F64x4::from(w6215));
+    let w6218 = w6189 * w6217;
+    let w6219 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6199), F64x4::from(w6211), F64x4::from(w6218));
+    let w6220 = w6205 + w6219;
+    let w6222 = w6077 * o11_z;
+    let w6223 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6088), F64x4::from(o11_x), F64x4::from(w6222));
+    let w6224 = w6119 + w6223;
+    let w6226 = w6074 * o11_y;
+    let w6227 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6092), F64x4::from(o11_z), F64x4::from(w6226));
+    let w6230 = w6092 * o11_x;
+    let w6231 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6086), F64x4::from(o11_y), F64x4::from(w6230));
+    let w6232 = w6086 * w6231;
+    let w6233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6074), F64x4::from(w6227), F64x4::from(w6232));
+    let w6234 = w6224 + w6233;
+    let w6237 = w6088 * o11_y;
+    let w6238 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5987), F64x4::from(o11_z), F64x4::from(w6237));
+    let w6239 = w6168 + w6238;
+    let w6242 = w6086 * o11_z;
+    let w6243 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6074), F64x4::from(o11_x), F64x4::from(w6242));
+    let w6244 = w6074 * w6243;
+    let w6245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6092), F64x4::from(w6231), F64x4::from(w6244));
+    let w6246 = w6239 + w6245;
+    let w6247 = w862 * w6246;
+    let w6248 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w6234), F64x4::from(w6247));
+    let w6250 = w6192 * c11_z;
+    let w6251 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6088), F64x4::from(c11_x), F64x4::from(w6250));
+    let w6252 = w6248 + w6251;
+    let w6254 = w6209 * c11_y;
+    let w6255 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6189), F64x4::from(c11_z), F64x4::from(w6254));
+    let w6258 = w6189 * c11_x;
+    let w6259 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6199), F64x4::from(c11_y), F64x4::from(w6258));
+    let w6260 = w6199 * w6259;
+    let w6261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6209), F64x4::from(w6255), F64x4::from(w6260));
+    let w6262 = w6252 + w6261;
+    let w6263 = m11 * w6262;
+    let w6266 = w862 * w6234;
+    let w6267 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w6246), F64x4::from(w6266));
+    let w6269 = w6088 * c11_y;
+    let w6270 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6201), F64x4::from(c11_z), F64x4::from(w6269));
+    let w6271 = w6267 + w6270;
+    let w6274 = w6199 * c11_z;
+    let w6275 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6209), F64x4::from(c11_x), F64x4::from(w6274));
+    let w6276 = w6209 * w6275;
+    let w6277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6189), F64x4::from(w6259), F64x4::from(w6276));
+    let w6278 = w6271 + w6277;
+    let w6279 = m11 * w6278;
+    let w6280 = c11_y * w6279;
+    let w6281 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c11_x), F64x4::from(w6263), F64x4::from(w6280));
+    let w6282 = w6220 + w6281;
+    let w6284 = w542 * w6088;
+    let w6285 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6192), F64x4::from(w6284));
+    let w6287 = w110 * w6209;
+    let w6288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w542), F64x4::from(w6199), F64x4::from(w6287));
+    let w6291 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w6288), F64x4::from(qd11), F64x4::from(w6285));
+    let w6293 = I12_yz * w6201;
+    let w6294 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xz), F64x4::from(w6291), F64x4::from(w6293));
+    let w6296 = w110 * w6088;
+    let w6297 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w542), F64x4::from(w6192), F64x4::from(w6296));
+    let w6299 = w542 * w6209;
+    let w6300 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6199), F64x4::from(w6299));
+    let w6302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6300), F64x4::from(qd11), F64x4::from(w6297));
+    let w6304 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_zz), F64x4::from(w6302), F64x4::from(w6294));
+    let w6306 = w6189 + qd11;
+    let w6307 = I12_yy * w6306;
+    let w6308 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xy), F64x4::from(w6300), F64x4::from(w6307));
+    let w6310 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_yz), F64x4::from(w6288), F64x4::from(w6308));
+    let w6313 = I12_xy * w6306;
+    let w6314 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xx), F64x4::from(w6300), F64x4::from(w6313));
+    let w6316 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xz), F64x4::from(w6288), F64x4::from(w6314));
+    let w6317 = w6306 * w6316;
+    let w6318 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6300), F64x4::from(w6310), F64x4::from(w6317));
+    let w6319 = w6304 + w6318;
+    let w6321 = w6192 * o12_z;
+    let w6322 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6088), F64x4::from(o12_x), F64x4::from(w6321));
+    let w6323 = w6248 + w6322;
+    let w6325 = w6209 * o12_y;
+    let w6326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6189), F64x4::from(o12_z), F64x4::from(w6325));
+    let w6329 = w6189 * o12_x;
+    let w6330 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6199), F64x4::from(o12_y), F64x4::from(w6329));
+    let w6331 = w6199 * w6330;
+    let w6332 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6209), F64x4::from(w6326), F64x4::from(w6331));
+    let w6333 = w6323 + w6332;
+    let w6335 = w6291 * c12_z;
+    let w6336 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6302), F64x4::from(c12_x), F64x4::from(w6335));
+    let w6337 = w6333 + w6336;
+    let w6339 = w6288 * c12_y;
+    let w6340 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6306), F64x4::from(c12_z), F64x4::from(w6339));
+    let w6343 = w6306 * c12_x;
+    let w6344 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6300), F64x4::from(c12_y), F64x4::from(w6343));
+    let w6345 = w6300 * w6344;
+    let w6346 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6288), F64x4::from(w6340), F64x4::from(w6345));
+    let w6347 = w6337 + w6346;
+    let w6348 = m12 * w6347;
+    let w6351 = w6088 * o12_y;
+    let w6352 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6201), F64x4::from(o12_z), F64x4::from(w6351));
+    let w6353 = w6267 + w6352;
+    let w6356 = w6199 * o12_z;
+    let w6357 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6209), F64x4::from(o12_x), F64x4::from(w6356));
+    let w6358 = w6209 * w6357;
+    let w6359 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6189), F64x4::from(w6330), F64x4::from(w6358));
+    let w6360 = w6353 + w6359;
+    let w6363 = w90 * w6166;
+    let w6364 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w890), F64x4::from(w6146), F64x4::from(w6363));
+    let w6366 = w5987 * o11_x;
+    let w6367 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6077), F64x4::from(o11_y), F64x4::from(w6366));
+    let w6368 = w6364 + w6367;
+    let w6370 = w6092 * w6227;
+    let w6371 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6086), F64x4::from(w6243), F64x4::from(w6370));
+    let w6372 = w6368 + w6371;
+    let w6374 = w6201 * o12_x;
+    let w6375 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6192), F64x4::from(o12_y), F64x4::from(w6374));
+    let w6376 = w6372 + w6375;
+    let w6378 = w6189 * w6326;
+    let w6379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6199), F64x4::from(w6357), F64x4::from(w6378));
+    let w6380 = w6376 + w6379;
+    let w6381 = w542 * w6380;
+    let w6382 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6360), F64x4::from(w6381));
+    let w6384 = w6302 * c12_y;
+    let w6385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6201), F64x4::from(c12_z), F64x4::from(w6384));
+    let w6386 = w6382 + w6385;
+    let w6389 = w6300 * c12_z;
+    let w6390 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6288), F64x4::from(c12_x), F64x4::from(w6389));
+    let w6391 = w6288 * w6390;
+    let w6392 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6306), F64x4::from(w6344), F64x4::from(w6391));
+    let w6393 = w6386 + w6392;
+    let w6394 = m12 * w6393;
+    let w6395 = c12_y * w6394;
+    let w6396 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c12_x), F64x4::from(w6348), F64x4::from(w6395));
+    let w6397 = w6319 + w6396;
+    let w6399 = w514 * w6201;
+    let w6400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w6291), F64x4::from(w6399));
+    let w6402 = w514 * w6300;
+    let w6403 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w6306), F64x4::from(w6402));
+    let w6406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6403), F64x4::from(qd12), F64x4::from(w6400));
+    let w6409 = w514 * w6291;
+    let w6410 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w6201), F64x4::from(w6409));
+    let w6412 = w514 * w6306;
+    let w6413 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w6300), F64x4::from(w6412));
+    let w6415 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w6413), F64x4::from(qd12), F64x4::from(w6410));
+    let w6416 = I13_yz * w6415;
+    let w6417 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xz), F64x4::from(w6406), F64x4::from(w6416));
+    let w6419 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_zz), F64x4::from(w6302), F64x4::from(w6417));
+    let w6421 = I13_yy * w6403;
+    let w6422 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xy), F64x4::from(w6413), F64x4::from(w6421));
+    let w6423 = w6288 + qd12;
+    let w6425 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_yz), F64x4::from(w6423), F64x4::from(w6422));
+    let w6428 = I13_xy * w6403;
+    let w6429 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xx), F64x4::from(w6413), F64x4::from(w6428));
+    let w6431 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xz), F64x4::from(w6423), F64x4::from(w6429));
+    let w6432 = w6403 * w6431;
+    let w6433 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6413), F64x4::from(w6425), F64x4::from(w6432));
+    let w6434 = w6419 + w6433;
+    let w6436 = w6291 * o13_z;
+    let w6437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6302), F64x4::from(o13_x), F64x4::from(w6436));
+    let w6438 = w6333 + w6437;
+    let w6440 = w6288 * o13_y;
+    let w6441 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6306), F64x4::from(o13_z), F64x4::from(w6440));
+    let w6444 = w6306 * o13_x;
+    let w6445 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6300), F64x4::from(o13_y), F64x4::from(w6444));
+    let w6446 = w6300 * w6445;
+    let w6447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6288), F64x4::from(w6441), F64x4::from(w6446));
+    let w6448 = w6438 + w6447;
+    let w6451 = w6302 * o13_y;
+    let w6452 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6201), F64x4::from(o13_z), F64x4::from(w6451));
+    let w6453 = w6382 + w6452;
+    let w6456 = w6300 * o13_z;
+    let w6457 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6288), F64x4::from(o13_x), F64x4::from(w6456));
+    let w6458 = w6288 * w6457;
+    let w6459 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6306), F64x4::from(w6445), F64x4::from(w6458));
+    let w6460 = w6453 + w6459;
+    let w6461 = w514 * w6460;
+    let w6462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w6448), F64x4::from(w6461));
+    let w6464 = w6406 * c13_z;
+    let w6465 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6302), F64x4::from(c13_x), F64x4::from(w6464));
+    let w6466 = w6462 + w6465;
+    let w6468 = w6423 * c13_y;
+    let w6469 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6403), F64x4::from(c13_z), F64x4::from(w6468));
+    let w6472 = w6403 * c13_x;
+    let w6473 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6413), F64x4::from(c13_y), F64x4::from(w6472));
+    let w6474 = w6413 * w6473;
+    let w6475 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6423), F64x4::from(w6469), F64x4::from(w6474));
+    let w6476 = w6466 + w6475;
+    let w6477 = m13 * w6476;
+    let w6480 = w514 * w6448;
+    let w6481 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w6460), F64x4::from(w6480));
+    let w6483 = w6302 * c13_y;
+    let w6484 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6415), F64x4::from(c13_z), F64x4::from(w6483));
+    let w6485 = w6481 + w6484;
+    let w6488 = w6413 * c13_z;
+    let w6489 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6423), F64x4::from(c13_x), F64x4::from(w6488));
+    let w6490 = w6423 * w6489;
+    let w6491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6403), F64x4::from(w6473), F64x4::from(w6490));
+    let w6492 = w6485 + w6491;
+    let w6493 = m13 * w6492;
+    let w6494 = c13_y * w6493;
+    let w6495 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c13_x), F64x4::from(w6477), F64x4::from(w6494));
+    let w6496 = w6434 + w6495;
+    let w6498 = w255 * w6302;
+    let w6499 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6406), F64x4::from(w6498));
+    let w6501 = w130 * w6423;
+    let w6502 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w6413), F64x4::from(w6501));
+    let w6505 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w6502), F64x4::from(qd13), F64x4::from(w6499));
+    let w6507 = I14_yz * w6415;
+    let w6508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xz), F64x4::from(w6505), F64x4::from(w6507));
+    let w6510 = w130 * w6302;
+    let w6511 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w6406), F64x4::from(w6510));
+    let w6513 = w255 * w6423;
+    let w6514 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6413), F64x4::from(w6513));
+    let w6516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6514), F64x4::from(qd13), F64x4::from(w6511));
+    let w6518 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_zz), F64x4::from(w6516), F64x4::from(w6508));
+    let w6520 = w6403 + qd13;
+    let w6521 = I14_yy * w6520;
+    let w6522 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xy), F64x4::from(w6514), F64x4::from(w6521));
+    let w6524 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_yz), F64x4::from(w6502), F64x4::from(w6522));
+    let w6527 = I14_xy * w6520;
+    let w6528 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xx), F64x4::from(w6514), F64x4::from(w6527));
+    let w6530 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xz), F64x4::from(w6502), F64x4::from(w6528));
+    let w6531 = w6520 * w6530;
+    let w6532 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6514), F64x4::from(w6524), F64x4::from(w6531));
+    let w6533 = w6518 + w6532;
+    let w6535 = w6406 * o14_z;
+    let w6536 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6302), F64x4::from(o14_x), F64x4::from(w6535));
+    let w6537 = w6462 + w6536;
+    let w6539 = w6423 * o14_y;
+    let w6540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6403), F64x4::from(o14_z), F64x4::from(w6539));
+    let w6543 = w6403 * o14_x;
+    let w6544 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6413), F64x4::from(o14_y), F64x4::from(w6543));
+    let w6545 = w6413 * w6544;
+    let w6546 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6423), F64x4::from(w6540), F64x4::from(w6545));
+    let w6547 = w6537 + w6546;
+    let w6549 = w6505 * c14_z;
+    let w6550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6516), F64x4::from(c14_x), F64x4::from(w6549));
+    let w6551 = w6547 + w6550;
+    let w6553 = w6502 * c14_y;
+    let w6554 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6520), F64x4::from(c14_z), F64x4::from(w6553));
+    let w6557 = w6520 * c14_x;
+    let w6558 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6514), F64x4::from(c14_y), F64x4::from(w6557));
+    let w6559 = w6514 * w6558;
+    let w6560 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6502), F64x4::from(w6554), F64x4::from(w6559));
+    let w6561 = w6551 + w6560;
+    let w6562 = m14 * w6561;
+    let w6565 = w6302 * o14_y;
+    let w6566 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6415), F64x4::from(o14_z), F64x4::from(w6565));
+    let w6567 = w6481 + w6566;
+    let w6570 = w6413 * o14_z;
+    let w6571 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6423), F64x4::from(o14_x), F64x4::from(w6570));
+    let w6572 = w6423 * w6571;
+    let w6573 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6403), F64x4::from(w6544), F64x4::from(w6572));
+    let w6574 = w6567 + w6573;
+    let w6577 = w110 * w6380;
+    let w6578 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w542), F64x4::from(w6360), F64x4::from(w6577));
+    let w6580 = w6201 * o13_x;
+    let w6581 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6291), F64x4::from(o13_y), F64x4::from(w6580));
+    let w6582 = w6578 + w6581;
+    let w6584 = w6306 * w6441;
+    let w6585 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6300), F64x4::from(w6457), F64x4::from(w6584));
+    let w6586 = w6582 + w6585;
+    let w6588 = w6415 * o14_x;
+    let w6589 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6406), F64x4::from(o14_y), F64x4::from(w6588));
+    let w6590 = w6586 + w6589;
+    let w6592 = w6403 * w6540;
+    let w6593 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6413), F64x4::from(w6571), F64x4::from(w6592));
+    let w6594 = w6590 + w6593;
+    let w6595 = w255 * w6594;
+    let w6596 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6574), F64x4::from(w6595));
+    let w6598 = w6516 * c14_y;
+    let w6599 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6415), F64x4::from(c14_z), F64x4::from(w6598));
+    let w6600 = w6596 + w6599;
+    let w6603 = w6514 * c14_z;
+    let w6604 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6502), F64x4::from(c14_x), F64x4::from(w6603));
+    let w6605 = w6502 * w6604;
+    let w6606 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6520), F64x4::from(w6558), F64x4::from(w6605));
+    let w6607 = w6600 + w6606;
+    let w6608 = m14 * w6607;
+    let w6609 = c14_y * w6608;
+    let w6610 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c14_x), F64x4::from(w6562), F64x4::from(w6609));
+    let w6611 = w6533 + w6610;
+    let w6613 = w227 * w6415;
+    let w6614 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w6505), F64x4::from(w6613));
+    let w6616 = w227 * w6514;
+    let w6617 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w6520), F64x4::from(w6616));
+    let w6620 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6617), F64x4::from(qd14), F64x4::from(w6614));
+    let w6623 = w227 * w6505;
+    let w6624 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w6415), F64x4::from(w6623));
+    let w6626 = w227 * w6520;
+    let w6627 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w6514), F64x4::from(w6626));
+    let w6629 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w6627), F64x4::from(qd14), F64x4::from(w6624));
+    let w6630 = I15_yz * w6629;
+    let w6631 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xz), F64x4::from(w6620), F64x4::from(w6630));
+    let w6633 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_zz), F64x4::from(w6516), F64x4::from(w6631));
+    let w6635 = I15_yy * w6617;
+    let w6636 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xy), F64x4::from(w6627), F64x4::from(w6635));
+    let w6637 = w6502 + qd14;
+    let w6639 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_yz), F64x4::from(w6637), F64x4::from(w6636));
+    let w6642 = I15_xy * w6617;
+    let w6643 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xx), F64x4::from(w6627), F64x4::from(w6642));
+    let w6645 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xz), F64x4::from(w6637), F64x4::from(w6643));
+    let w6646 = w6617 * w6645;
+    let w6647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6627), F64x4::from(w6639), F64x4::from(w6646));
+    let w6648 = w6633 + w6647;
+    let w6650 = w6505 * o15_z;
+    let w6651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6516), F64x4::from(o15_x), F64x4::from(w6650));
+    let w6652 = w6547 + w6651;
+    let w6654 = w6502 * o15_y;
+    let w6655 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6520), F64x4::from(o15_z), F64x4::from(w6654));
+    let w6658 = w6520 * o15_x;
+    let w6659 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6514), F64x4::from(o15_y), F64x4::from(w6658));
+    let w6660 = w6514 * w6659;
+    let w6661 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6502), F64x4::from(w6655), F64x4::from(w6660));
+    let w6662 = w6652 + w6661;
+    let w6665 = w6516 * o15_y;
+    let w6666 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6415), F64x4::from(o15_z), F64x4::from(w6665));
+    let w6667 = w6596 + w6666;
+    let w6670 = w6514 * o15_z;
+    let w6671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6502), F64x4::from(o15_x), F64x4::from(w6670));
+    let w6672 = w6502 * w6671;
+    let w6673 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6520), F64x4::from(w6659), F64x4::from(w6672));
+    let w6674 = w6667 + w6673;
+    let w6675 = w227 * w6674;
+    let w6676 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w6662), F64x4::from(w6675));
+    let w6678 = w6620 * c15_z;
+    let w6679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6516), F64x4::from(c15_x), F64x4::from(w6678));
+    let w6680 = w6676 + w6679;
+    let w6682 = w6637 * c15_y;
+    let w6683 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6617), F64x4::from(c15_z), F64x4::from(w6682));
+    let w6686 = w6617 * c15_x;
+    let w6687 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6627), F64x4::from(c15_y), F64x4::from(w6686));
+    let w6688 = w6627 * w6687;
+    let w6689 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6637), F64x4::from(w6683), F64x4::from(w6688));
+    let w6690 = w6680 + w6689;
+    let w6691 = m15 * w6690;
+    let w6694 = w227 * w6662;
+    let w6695 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w6674), F64x4::from(w6694));
+    let w6697 = w6516 * c15_y;
+    let w6698 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6629), F64x4::from(c15_z), F64x4::from(w6697));
+    let w6699 = w6695 + w6698;
+    let w6702 = w6627 * c15_z;
+    let w6703 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6637), F64x4::from(c15_x), F64x4::from(w6702));
+    let w6704 = w6637 * w6703;
+    let w6705 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6617), F64x4::from(w6687), F64x4::from(w6704));
+    let w6706 = w6699 + w6705;
+    let w6707 = m15 * w6706;
+    let w6708 = c15_y * w6707;
+    let w6709 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c15_x), F64x4::from(w6691), F64x4::from(w6708));
+    let w6710 = w6648 + w6709;
+    let w6712 = w161 * w6516;
+    let w6713 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w6620), F64x4::from(w6712));
+    let w6715 = w150 * w6637;
+    let w6716 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w161), F64x4::from(w6627), F64x4::from(w6715));
+    let w6719 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w6716), F64x4::from(qd15), F64x4::from(w6713));
+    let w6721 = I16_yz * w6629;
+    let w6722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xz), F64x4::from(w6719), F64x4::from(w6721));
+    let w6724 = w150 * w6516;
+    let w6725 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w161), F64x4::from(w6620), F64x4::from(w6724));
+    let w6727 = w161 * w6637;
+    let w6728 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w6627), F64x4::from(w6727));
+    let w6730 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6728), F64x4::from(qd15), F64x4::from(w6725));
+    let w6732 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_zz), F64x4::from(w6730), F64x4::from(w6722));
+    let w6734 = w6617 + qd15;
+    let w6735 = I16_yy * w6734;
+    let w6736 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xy), F64x4::from(w6728), F64x4::from(w6735));
+    let w6738 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_yz), F64x4::from(w6716), F64x4::from(w6736));
+    let w6741 = I16_xy * w6734;
+    let w6742 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xx), F64x4::from(w6728), F64x4::from(w6741));
+    let w6744 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xz), F64x4::from(w6716), F64x4::from(w6742));
+    let w6745 = w6734 * w6744;
+    let w6746 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6728), F64x4::from(w6738), F64x4::from(w6745));
+    let w6747 = w6732 + w6746;
+    let w6749 = w6620 * o16_z;
+    let w6750 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6516), F64x4::from(o16_x), F64x4::from(w6749));
+    let w6751 = w6676 + w6750;
+    let w6753 = w6637 * o16_y;
+    let w6754 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6617), F64x4::from(o16_z), F64x4::from(w6753));
+    let w6757 = w6617 * o16_x;
+    let w6758 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6627), F64x4::from(o16_y), F64x4::from(w6757));
+    let w6759 = w6627 * w6758;
+    let w6760 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6637), F64x4::from(w6754), F64x4::from(w6759));
+    let w6761 = w6751 + w6760;
+    let w6763 = w6719 * c16_z;
+    let w6764 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6730), F64x4::from(c16_x), F64x4::from(w6763));
+    let w6765 = w6761 + w6764;
+    let w6767 = w6716 * c16_y;
+    let w6768 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6734), F64x4::from(c16_z), F64x4::from(w6767));
+    let w6771 = w6734 * c16_x;
+    let w6772 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6728), F64x4::from(c16_y), F64x4::from(w6771));
+    let w6773 = w6728 * w6772;
+    let w6774 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6716), F64x4::from(w6768), F64x4::from(w6773));
+    let w6775 = w6765 + w6774;
+    let w6776 = m16 * w6775;
+    let w6779 = w6516 * o16_y;
+    let w6780 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6629), F64x4::from(o16_z), F64x4::from(w6779));
+    let w6781 = w6695 + w6780;
+    let w6784 = w6627 * o16_z;
+    let w6785 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6637), F64x4::from(o16_x), F64x4::from(w6784));
+    let w6786 = w6637 * w6785;
+    let w6787 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6617), F64x4::from(w6758), F64x4::from(w6786));
+    let w6788 = w6781 + w6787;
+    let w6791 = w130 * w6594;
+    let w6792 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w6574), F64x4::from(w6791));
+    let w6794 = w6415 * o15_x;
+    let w6795 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6505), F64x4::from(o15_y), F64x4::from(w6794));
+    let w6796 = w6792 + w6795;
+    let w6798 = w6520 * w6655;
+    let w6799 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6514), F64x4::from(w6671), F64x4::from(w6798));
+    let w6800 = w6796 + w6799;
+    let w6802 = w6629 * o16_x;
+    let w6803 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6620), F64x4::from(o16_y), F64x4::from(w6802));
+    let w6804 = w6800 + w6803;
+    let w6806 = w6617 * w6754;
+    let w6807 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6627), F64x4::from(w6785), F64x4::from(w6806));
+    let w6808 = w6804 + w6807;
+    let w6809 = w161 * w6808;
+    let w6810 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w6788), F64x4::from(w6809));
+    let w6812 = w6730 * c16_y;
+    let w6813 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6629), F64x4::from(c16_z), F64x4::from(w6812));
+    let w6814 = w6810 + w6813;
+    let w6817 = w6728 * c16_z;
+    let w6818 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6716), F64x4::from(c16_x), F64x4::from(w6817));
+    let w6819 = w6716 * w6818;
+    let w6820 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6734), F64x4::from(w6772), F64x4::from(w6819));
+    let w6821 = w6814 + w6820;
+    let w6822 = m16 * w6821;
+    let w6823 = c16_y * w6822;
+    let w6824 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c16_x), F64x4::from(w6776), F64x4::from(w6823));
+    let w6825 = w6747 + w6824;
+    let w6828 = I16_xy * w6629;
+    let w6829 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xx), F64x4::from(w6719), F64x4::from(w6828));
+    let w6831 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xz), F64x4::from(w6730), F64x4::from(w6829));
+    let w6833 = I16_yz * w6734;
+    let w6834 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xz), F64x4::from(w6728), F64x4::from(w6833));
+    let w6836 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_zz), F64x4::from(w6716), F64x4::from(w6834));
+    let w6838 = w6716 * w6738;
+    let w6839 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6734), F64x4::from(w6836), F64x4::from(w6838));
+    let w6840 = w6831 + w6839;
+    let w6842 = w150 * w6808;
+    let w6843 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w161), F64x4::from(w6788), F64x4::from(w6842));
+    let w6845 = w6629 * c16_x;
+    let w6846 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6719), F64x4::from(c16_y), F64x4::from(w6845));
+    let w6847 = w6843 + w6846;
+    let w6849 = w6734 * w6768;
+    let w6850 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6728), F64x4::from(w6818), F64x4::from(w6849));
+    let w6851 = w6847 + w6850;
+    let w6852 = m16 * w6851;
+    let w6854 = c16_z * w6776;
+    let w6855 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c16_y), F64x4::from(w6852), F64x4::from(w6854));
+    let w6856 = w6840 + w6855;
+    let w6857 = w161 * w6856;
+    let w6858 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w6825), F64x4::from(w6857));
+    let w6859 = w6710 + w6858;
+    let w6862 = w161 * w6852;
+    let w6863 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w6822), F64x4::from(w6862));
+    let w6864 = o16_y * w6863;
+    let w6865 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_x), F64x4::from(w6776), F64x4::from(w6864));
+    let w6866 = w6859 + w6865;
+    let w6867 = w6611 + w6866;
+    let w6868 = w6707 + w6863;
+    let w6870 = w6691 + w6776;
+    let w6871 = w221 * w6870;
+    let w6872 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w227), F64x4::from(w6868), F64x4::from(w6871));
+    let w6875 = w227 * w6870;
+    let w6876 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w6868), F64x4::from(w6875));
+    let w6877 = o15_y * w6876;
+    let w6878 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_x), F64x4::from(w6872), F64x4::from(w6877));
+    let w6879 = w6867 + w6878;
+    let w6882 = I14_xy * w6415;
+    let w6883 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xx), F64x4::from(w6505), F64x4::from(w6882));
+    let w6885 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xz), F64x4::from(w6516), F64x4::from(w6883));
+    let w6887 = I14_yz * w6520;
+    let w6888 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xz), F64x4::from(w6514), F64x4::from(w6887));
+    let w6890 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_zz), F64x4::from(w6502), F64x4::from(w6888));
+    let w6892 = w6502 * w6524;
+    let w6893 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6520), F64x4::from(w6890), F64x4::from(w6892));
+    let w6894 = w6885 + w6893;
+    let w6896 = w6415 * c14_x;
+    let w6897 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6505), F64x4::from(c14_y), F64x4::from(w6896));
+    let w6898 = w6792 + w6897;
+    let w6900 = w6520 * w6554;
+    let w6901 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6514), F64x4::from(w6604), F64x4::from(w6900));
+    let w6902 = w6898 + w6901;
+    let w6903 = m14 * w6902;
+    let w6905 = c14_z * w6562;
+    let w6906 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c14_y), F64x4::from(w6903), F64x4::from(w6905));
+    let w6907 = w6894 + w6906;
+    let w6909 = I15_xy * w6629;
+    let w6910 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xx), F64x4::from(w6620), F64x4::from(w6909));
+    let w6912 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xz), F64x4::from(w6516), F64x4::from(w6910));
+    let w6914 = I15_yz * w6617;
+    let w6915 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xz), F64x4::from(w6627), F64x4::from(w6914));
+    let w6917 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_zz), F64x4::from(w6637), F64x4::from(w6915));
+    let w6919 = w6637 * w6639;
+    let w6920 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6617), F64x4::from(w6917), F64x4::from(w6919));
+    let w6921 = w6912 + w6920;
+    let w6923 = w6629 * c15_x;
+    let w6924 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6620), F64x4::from(c15_y), F64x4::from(w6923));
+    let w6925 = w6800 + w6924;
+    let w6927 = w6617 * w6683;
+    let w6928 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6627), F64x4::from(w6703), F64x4::from(w6927));
+    let w6929 = w6925 + w6928;
+    let w6930 = m15 * w6929;
+    let w6932 = c15_z * w6691;
+    let w6933 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c15_y), F64x4::from(w6930), F64x4::from(w6932));
+    let w6934 = w6921 + w6933;
+    let w6936 = w161 * w6825;
+    let w6937 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w6856), F64x4::from(w6936));
+    let w6938 = w6934 + w6937;
+    let w6940 = w161 * w6822;
+    let w6941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w6852), F64x4::from(w6940));
+    let w6943 = o16_z * w6776;
+    let w6944 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_y), F64x4::from(w6941), F64x4::from(w6943));
+    let w6945 = w6938 + w6944;
+    let w6948 = I15_yy * w6629;
+    let w6949 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xy), F64x4::from(w6620), F64x4::from(w6948));
+    let w6951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_yz), F64x4::from(w6516), F64x4::from(w6949));
+    let w6953 = w6627 * w6917;
+    let w6954 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6637), F64x4::from(w6645), F64x4::from(w6953));
+    let w6955 = w6951 + w6954;
+    let w6957 = c15_x * w6930;
+    let w6958 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c15_z), F64x4::from(w6707), F64x4::from(w6957));
+    let w6959 = w6955 + w6958;
+    let w6961 = I16_yy * w6629;
+    let w6962 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xy), F64x4::from(w6719), F64x4::from(w6961));
+    let w6964 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_yz), F64x4::from(w6730), F64x4::from(w6962));
+    let w6966 = w6728 * w6836;
+    let w6967 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6716), F64x4::from(w6744), F64x4::from(w6966));
+    let w6968 = w6964 + w6967;
+    let w6970 = c16_x * w6852;
+    let w6971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c16_z), F64x4::from(w6822), F64x4::from(w6970));
+    let w6972 = w6968 + w6971;
+    let w6973 = w6959 + w6972;
+    let w6975 = o16_x * w6941;
+    let w6976 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_z), F64x4::from(w6863), F64x4::from(w6975));
+    let w6977 = w6973 + w6976;
+    let w6978 = w227 * w6977;
+    let w6979 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w221), F64x4::from(w6945), F64x4::from(w6978));
+    let w6980 = w6907 + w6979;
+    let w6981 = w6930 + w6941;
+    let w6983 = o15_z * w6872;
+    let w6984 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_y), F64x4::from(w6981), F64x4::from(w6983));
+    let w6985 = w6980 + w6984;
+    let w6986 = w255 * w6985;
+    let w6987 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6879), F64x4::from(w6986));
+    let w6988 = w6496 + w6987;
+    let w6989 = w6562 + w6872;
+    let w6991 = w6608 + w6876;
+    let w6993 = w6903 + w6981;
+    let w6994 = w255 * w6993;
+    let w6995 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6991), F64x4::from(w6994));
+    let w6996 = o14_y * w6995;
+    let w6997 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w6989), F64x4::from(w6996));
+    let w6998 = w6988 + w6997;
+    let w6999 = w6397 + w6998;
+    let w7000 = w6493 + w6995;
+    let w7002 = w6477 + w6989;
+    let w7003 = w508 * w7002;
+    let w7004 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w7000), F64x4::from(w7003));
+    let w7007 = w514 * w7002;
+    let w7008 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w7000), F64x4::from(w7007));
+    let w7009 = o13_y * w7008;
+    let w7010 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w7004), F64x4::from(w7009));
+    let w7011 = w6999 + w7010;
+    let w7014 = I12_xy * w6201;
+    let w7015 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xx), F64x4::from(w6291), F64x4::from(w7014));
+    let w7017 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xz), F64x4::from(w6302), F64x4::from(w7015));
+    let w7019 = I12_yz * w6306;
+    let w7020 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xz), F64x4::from(w6300), F64x4::from(w7019));
+    let w7022 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_zz), F64x4::from(w6288), F64x4::from(w7020));
+    let w7024 = w6288 * w6310;
+    let w7025 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6306), F64x4::from(w7022), F64x4::from(w7024));
+    let w7026 = w7017 + w7025;
+    let w7028 = w6201 * c12_x;
+    let w7029 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6291), F64x4::from(c12_y), F64x4::from(w7028));
+    let w7030 = w6578 + w7029;
+    let w7032 = w6306 * w6340;
+    let w7033 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6300), F64x4::from(w6390), F64x4::from(w7032));
+    let w7034 = w7030 + w7033;
+    let w7035 = m12 * w7034;
+    let w7037 = c12_z * w6348;
+    let w7038 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c12_y), F64x4::from(w7035), F64x4::from(w7037));
+    let w7039 = w7026 + w7038;
+    let w7041 = I13_xy * w6415;
+    let w7042 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xx), F64x4::from(w6406), F64x4::from(w7041));
+    let w7044 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xz), F64x4::from(w6302), F64x4::from(w7042));
+    let w7046 = I13_yz * w6403;
+    let w7047 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xz), F64x4::from(w6413), F64x4::from(w7046));
+    let w7049 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_zz), F64x4::from(w6423), F64x4::from(w7047));
+    let w7051 = w6423 * w6425;
+    let w7052 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6403), F64x4::from(w7049), F64x4::from(w7051));
+    let w7053 = w7044 + w7052;
+    let w7055 = w6415 * c13_x;
+    let w7056 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6406), F64x4::from(c13_y), F64x4::from(w7055));
+    let w7057 = w6586 + w7056;
+    let w7059 = w6403 * w6469;
+    let w7060 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6413), F64x4::from(w6489), F64x4::from(w7059));
+    let w7061 = w7057 + w7060;
+    let w7062 = m13 * w7061;
+    let w7064 = c13_z * w6477;
+    let w7065 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c13_y), F64x4::from(w7062), F64x4::from(w7064));
+    let w7066 = w7053 + w7065;
+    let w7068 = w255 * w6879;
+    let w7069 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6985), F64x4::from(w7068));
+    let w7070 = w7066 + w7069;
+    let w7072 = w255 * w6991;
+    let w7073 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6993), F64x4::from(w7072));
+    let w7075 = o14_z * w6989;
+    let w7076 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w7073), F64x4::from(w7075));
+    let w7077 = w7070 + w7076;
+    let w7080 = I13_yy * w6415;
+    let w7081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xy), F64x4::from(w6406), F64x4::from(w7080));
+    let w7083 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_yz), F64x4::from(w6302), F64x4::from(w7081));
+    let w7085 = w6413 * w7049;
+    let w7086 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6423), F64x4::from(w6431), F64x4::from(w7085));
+    let w7087 = w7083 + w7086;
+    let w7089 = c13_x * w7062;
+    let w7090 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c13_z), F64x4::from(w6493), F64x4::from(w7089));
+    let w7091 = w7087 + w7090;
+    let w7093 = I14_yy * w6415;
+    let w7094 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xy), F64x4::from(w6505), F64x4::from(w7093));
+    let w7096 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_yz), F64x4::from(w6516), F64x4::from(w7094));
+    let w7098 = w6514 * w6890;
+    let w7099 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6502), F64x4::from(w6530), F64x4::from(w7098));
+    let w7100 = w7096 + w7099;
+    let w7102 = c14_x * w6903;
+    let w7103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c14_z), F64x4::from(w6608), F64x4::from(w7102));
+    let w7104 = w7100 + w7103;
+    let w7106 = w221 * w6977;
+    let w7107 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w227), F64x4::from(w6945), F64x4::from(w7106));
+    let w7108 = w7104 + w7107;
+    let w7110 = o15_x * w6981;
+    let w7111 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_z), F64x4::from(w6876), F64x4::from(w7110));
+    let w7112 = w7108 + w7111;
+    let w7113 = w7091 + w7112;
+    let w7115 = o14_x * w7073;
+    let w7116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w6995), F64x4::from(w7115));
+    let w7117 = w7113 + w7116;
+    let w7118 = w514 * w7117;
+    let w7119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w508), F64x4::from(w7077), F64x4::from(w7118));
+    let w7120 = w7039 + w7119;
+    let w7121 = w7062 + w7073;
+    let w7123 = o13_z * w7004;
+    let w7124 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w7121), F64x4::from(w7123));
+    let w7125 = w7120 + w7124;
+    let w7126 = w542 * w7125;
+    let w7127 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w7011), F64x4::from(w7126));
+    let w7128 = w6282 + w7127;
+    let w7129 = w6348 + w7004;
+    let w7131 = w6394 + w7008;
+    let w7133 = w7035 + w7121;
+    let w7134 = w542 * w7133;
+    let w7135 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w7131), F64x4::from(w7134));
+    let w7136 = o12_y * w7135;
+    let w7137 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w7129), F64x4::from(w7136));
+    let w7138 = w7128 + w7137;
+    let w7139 = w6183 + w7138;
+    let w7140 = w6279 + w7135;
+    let w7142 = w6263 + w7129;
+    let w7143 = w856 * w7142;
+    let w7144 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w7140), F64x4::from(w7143));
+    let w7147 = w862 * w7142;
+    let w7148 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w7140), F64x4::from(w7147));
+    let w7149 = o11_y * w7148;
+    let w7150 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w7144), F64x4::from(w7149));
+    let w7151 = w7139 + w7150;
+    let w7154 = I10_xy * w5987;
+    let w7155 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xx), F64x4::from(w6077), F64x4::from(w7154));
+    let w7157 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xz), F64x4::from(w6088), F64x4::from(w7155));
+    let w7159 = I10_yz * w6092;
+    let w7160 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xz), F64x4::from(w6086), F64x4::from(w7159));
+    let w7162 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_zz), F64x4::from(w6074), F64x4::from(w7160));
+    let w7164 = w6074 * w6096;
+    let w7165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6092), F64x4::from(w7162), F64x4::from(w7164));
+    let w7166 = w7157 + w7165;
+    let w7168 = w5987 * c10_x;
+    let w7169 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6077), F64x4::from(c10_y), F64x4::from(w7168));
+    let w7170 = w6364 + w7169;
+    let w7172 = w6092 * w6126;
+    let w7173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6086), F64x4::from(w6176), F64x4::from(w7172));
+    let w7174 = w7170 + w7173;
+    let w7175 = m10 * w7174;
+    let w7177 = c10_z * w6134;
+    let w7178 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c10_y), F64x4::from(w7175), F64x4::from(w7177));
+    let w7179 = w7166 + w7178;
+    let w7181 = I11_xy * w6201;
+    let w7182 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xx), F64x4::from(w6192), F64x4::from(w7181));
+    let w7184 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xz), F64x4::from(w6088), F64x4::from(w7182));
+    let w7186 = I11_yz * w6189;
+    let w7187 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xz), F64x4::from(w6199), F64x4::from(w7186));
+    let w7189 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_zz), F64x4::from(w6209), F64x4::from(w7187));
+    let w7191 = w6209 * w6211;
+    let w7192 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6189), F64x4::from(w7189), F64x4::from(w7191));
+    let w7193 = w7184 + w7192;
+    let w7195 = w6201 * c11_x;
+    let w7196 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6192), F64x4::from(c11_y), F64x4::from(w7195));
+    let w7197 = w6372 + w7196;
+    let w7199 = w6189 * w6255;
+    let w7200 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6199), F64x4::from(w6275), F64x4::from(w7199));
+    let w7201 = w7197 + w7200;
+    let w7202 = m11 * w7201;
+    let w7204 = c11_z * w6263;
+    let w7205 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c11_y), F64x4::from(w7202), F64x4::from(w7204));
+    let w7206 = w7193 + w7205;
+    let w7208 = w542 * w7011;
+    let w7209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w7125), F64x4::from(w7208));
+    let w7210 = w7206 + w7209;
+    let w7212 = w542 * w7131;
+    let w7213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w7133), F64x4::from(w7212));
+    let w7215 = o12_z * w7129;
+    let w7216 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w7213), F64x4::from(w7215));
+    let w7217 = w7210 + w7216;
+    let w7220 = I11_yy * w6201;
+    let w7221 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xy), F64x4::from(w6192), F64x4::from(w7220));
+    let w7223 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_yz), F64x4::from(w6088), F64x4::from(w7221));
+    let w7225 = w6199 * w7189;
+    let w7226 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6209), F64x4::from(w6217), F64x4::from(w7225));
+    let w7227 = w7223 + w7226;
+    let w7229 = c11_x * w7202;
+    let w7230 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c11_z), F64x4::from(w6279), F64x4::from(w7229));
+    let w7231 = w7227 + w7230;
+    let w7233 = I12_yy * w6201;
+    let w7234 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xy), F64x4::from(w6291), F64x4::from(w7233));
+    let w7236 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_yz), F64x4::from(w6302), F64x4::from(w7234));
+    let w7238 = w6300 * w7022;
+    let w7239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6288), F64x4::from(w6316), F64x4::from(w7238));
+    let w7240 = w7236 + w7239;
+    let w7242 = c12_x * w7035;
+    let w7243 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c12_z), F64x4::from(w6394), F64x4::from(w7242));
+    let w7244 = w7240 + w7243;
+    let w7246 = w508 * w7117;
+    let w7247 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w514), F64x4::from(w7077), F64x4::from(w7246));
+    let w7248 = w7244 + w7247;
+    let w7250 = o13_x * w7121;
+    let w7251 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w7008), F64x4::from(w7250));
+    let w7252 = w7248 + w7251;
+    let w7253 = w7231 + w7252;
+    let w7255 = o12_x * w7213;
+    let w7256 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w7135), F64x4::from(w7255));
+    let w7257 = w7253 + w7256;
+    let w7258 = w862 * w7257;
+    let w7259 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w856), F64x4::from(w7217), F64x4::from(w7258));
+    let w7260 = w7179 + w7259;
+    let w7261 = w7202 + w7213;
+    let w7263 = o11_z * w7144;
+    let w7264 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w7261), F64x4::from(w7263));
+    let w7265 = w7260 + w7264;
+    let w7266 = w890 * w7265;
+    let w7267 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w7151), F64x4::from(w7266));
+    let w7268 = w6068 + w7267;
+    let w7269 = w6134 + w7144;
+    let w7271 = w6180 + w7148;
+    let w7273 = w7175 + w7261;
+    let w7274 = w890 * w7273;
+    let w7275 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w7271), F64x4::from(w7274));
+    let w7276 = o10_y * w7275;
+    let w7277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w7269), F64x4::from(w7276));
+    let w7278 = w7268 + w7277;
+    let w7279 = w5969 + w7278;
+    let w7280 = w6065 + w7275;
+    let w7282 = w6049 + w7269;
+    let w7283 = w1204 * w7282;
+    let w7284 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w7280), F64x4::from(w7283));
+    let w7287 = w1210 * w7282;
+    let w7288 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w7280), F64x4::from(w7287));
+    let w7289 = o9_y * w7288;
+    let w7290 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w7284), F64x4::from(w7289));
+    let w7291 = w7279 + w7290;
+    let w7294 = I8_xy * w5773;
+    let w7295 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xx), F64x4::from(w5863), F64x4::from(w7294));
+    let w7297 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xz), F64x4::from(w5874), F64x4::from(w7295));
+    let w7299 = I8_yz * w5878;
+    let w7300 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xz), F64x4::from(w5872), F64x4::from(w7299));
+    let w7302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_zz), F64x4::from(w5860), F64x4::from(w7300));
+    let w7304 = w5860 * w5882;
+    let w7305 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5878), F64x4::from(w7302), F64x4::from(w7304));
+    let w7306 = w7297 + w7305;
+    let w7308 = w5773 * c8_x;
+    let w7309 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5863), F64x4::from(c8_y), F64x4::from(w7308));
+    let w7310 = w6150 + w7309;
+    let w7312 = w5878 * w5912;
+    let w7313 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5872), F64x4::from(w5962), F64x4::from(w7312));
+    let w7314 = w7310 + w7313;
+    let w7315 = m8 * w7314;
+    let w7317 = c8_z * w5920;
+    let w7318 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c8_y), F64x4::from(w7315), F64x4::from(w7317));
+    let w7319 = w7306 + w7318;
+    let w7321 = I9_xy * w5987;
+    let w7322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xx), F64x4::from(w5978), F64x4::from(w7321));
+    let w7324 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xz), F64x4::from(w5874), F64x4::from(w7322));
+    let w7326 = I9_yz * w5975;
+    let w7327 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xz), F64x4::from(w5985), F64x4::from(w7326));
+    let w7329 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_zz), F64x4::from(w5995), F64x4::from(w7327));
+    let w7331 = w5995 * w5997;
+    let w7332 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5975), F64x4::from(w7329), F64x4::from(w7331));
+    let w7333 = w7324 + w7332;
+    let w7335 = w5987 * c9_x;
+    let w7336 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5978), F64x4::from(c9_y), F64x4::from(w7335));
+    let w7337 = w6158 + w7336;
+    let w7339 = w5975 * w6041;
+    let w7340 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5985), F64x4::from(w6061), F64x4::from(w7339));
+    let w7341 = w7337 + w7340;
+    let w7342 = m9 * w7341;
+    let w7344 = c9_z * w6049;
+    let w7345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c9_y), F64x4::from(w7342), F64x4::from(w7344));
+    let w7346 = w7333 + w7345;
+    let w7348 = w890 * w7151;
+    let w7349 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w7265), F64x4::from(w7348));
+    let w7350 = w7346 + w7349;
+    let w7352 = w890 * w7271;
+    let w7353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w7273), F64x4::from(w7352));
+    let w7355 = o10_z * w7269;
+    let w7356 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w7353), F64x4::from(w7355));
+    let w7357 = w7350 + w7356;
+    let w7360 = I9_yy * w5987;
+    let w7361 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xy), F64x4::from(w5978), F64x4::from(w7360));
+    let w7363 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_yz), F64x4::from(w5874), F64x4::from(w7361));
+    let w7365 = w5985 * w7329;
+    let w7366 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5995), F64x4::from(w6003), F64x4::from(w7365));
+    let w7367 = w7363 + w7366;
+    let w7369 = c9_x * w7342;
+    let w7370 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c9_z), F64x4::from(w6065), F64x4::from(w7369));
+    let w7371 = w7367 + w7370;
+    let w7373 = I10_yy * w5987;
+    let w7374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xy), F64x4::from(w6077), F64x4::from(w7373));
+    let w7376 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_yz), F64x4::from(w6088), F64x4::from(w7374));
+    let w7378 = w6086 * w7162;
+    let w7379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6074), F64x4::from(w6102), F64x4::from(w7378));
+    let w7380 = w7376 + w7379;
+    let w7382 = c10_x * w7175;
+    let w7383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c10_z), F64x4::from(w6180), F64x4::from(w7382));
+    let w7384 = w7380 + w7383;
+    let w7386 = w856 * w7257;
+    let w7387 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w862), F64x4::from(w7217), F64x4::from(w7386));
+    let w7388 = w7384 + w7387;
+    let w7390 = o11_x * w7261;
+    let w7391 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w7148), F64x4::from(w7390));
+    let w7392 = w7388 + w7391;
+    let w7393 = w7371 + w7392;
+    let w7395 = o10_x * w7353;
+    let w7396 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w7275), F64x4::from(w7395));
+    let w7397 = w7393 + w7396;
+    let w7398 = w1210 * w7397;
+    let w7399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1204), F64x4::from(w7357), F64x4::from(w7398));
+    let w7400 = w7319 + w7399;
+    let w7401 = w7342 + w7353;
+    let w7403 = o9_z * w7284;
+    let w7404 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w7401), F64x4::from(w7403));
+    let w7405 = w7400 + w7404;
+    let w7406 = w1238 * w7405;
+    let w7407 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w7291), F64x4::from(w7406));
+    let w7408 = w5854 + w7407;
+    let w7409 = w5920 + w7284;
+    let w7411 = w5966 + w7288;
+    let w7413 = w7315 + w7401;
+    let w7414 = w1238 * w7413;
+    let w7415 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w7411), F64x4::from(w7414));
+    let w7416 = o8_y * w7415;
+    let w7417 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w7409), F64x4::from(w7416));
+    let w7418 = w7408 + w7417;
+    let w7419 = w5755 + w7418;
+    let w7420 = w5851 + w7415;
+    let w7422 = w5835 + w7409;
+    let w7423 = w1552 * w7422;
+    let w7424 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w7420), F64x4::from(w7423));
+    let w7427 = w1558 * w7422;
+    let w7428 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w7420), F64x4::from(w7427));
+    let w7429 = o7_y * w7428;
+    let w7430 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w7424), F64x4::from(w7429));
+    let w7431 = w7419 + w7430;
+    let w7434 = I6_xy * w5559;
+    let w7435 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xx), F64x4::from(w5649), F64x4::from(w7434));
+    let w7437 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xz), F64x4::from(w5660), F64x4::from(w7435));
+    let w7439 = I6_yz * w5664;
+    let w7440 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xz), F64x4::from(w5658), F64x4::from(w7439));
+    let w7442 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_zz), F64x4::from(w5646), F64x4::from(w7440));
+    let w7444 = w5646 * w5668;
+    let w7445 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5664), F64x4::from(w7442), F64x4::from(w7444));
+    let w7446 = w7437 + w7445;
+    let w7448 = w5559 * c6_x;
+    let w7449 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5649), F64x4::from(c6_y), F64x4::from(w7448));
+    let w7450 = w5936 + w7449;
+    let w7452 = w5664 * w5698;
+    let w7453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5658), F64x4::from(w5748), F64x4::from(w7452));
+    let w7454 = w7450 + w7453;
+    let w7455 = m6 * w7454;
+    let w7457 = c6_z * w5706;
+    let w7458 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c6_y), F64x4::from(w7455), F64x4::from(w7457));
+    let w7459 = w7446 + w7458;
+    let w7461 = I7_xy * w5773;
+    let w7462 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xx), F64x4::from(w5764), F64x4::from(w7461));
+    let w7464 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xz), F64x4::from(w5660), F64x4::from(w7462));
+    let w7466 = I7_yz * w5761;
+    let w7467 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xz), F64x4::from(w5771), F64x4::from(w7466));
+    let w7469 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_zz), F64x4::from(w5781), F64x4::from(w7467));
+    let w7471 = w5781 * w5783;
+    let w7472 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5761), F64x4::from(w7469), F64x4::from(w7471));
+    let w7473 = w7464 + w7472;
+    let w7475 = w5773 * c7_x;
+    let w7476 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5764), F64x4::from(c7_y), F64x4::from(w7475));
+    let w7477 = w5944 + w7476;
+    let w7479 = w5761 * w5827;
+    let w7480 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5771), F64x4::from(w5847), F64x4::from(w7479));
+    let w7481 = w7477 + w7480;
+    let w7482 = m7 * w7481;
+    let w7484 = c7_z * w5835;
+    let w7485 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c7_y), F64x4::from(w7482), F64x4::from(w7484));
+    let w7486 = w7473 + w7485;
+    let w7488 = w1238 * w7291;
+    let w7489 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w7405), F64x4::from(w7488));
+    let w7490 = w7486 + w7489;
+    let w7492 = w1238 * w7411;
+    let w7493 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w7413), F64x4::from(w7492));
+    let w7495 = o8_z * w7409;
+    let w7496 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w7493), F64x4::from(w7495));
+    let w7497 = w7490 + w7496;
+    let w7500 = I7_yy * w5773;
+    let w7501 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xy), F64x4::from(w5764), F64x4::from(w7500));
+    let w7503 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_yz), F64x4::from(w5660), F64x4::from(w7501));
+    let w7505 = w5771 * w7469;
+    let w7506 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5781), F64x4::from(w5789), F64x4::from(w7505));
+    let w7507 = w7503 + w7506;
+    let w7509 = c7_x * w7482;
+    let w7510 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c7_z), F64x4::from(w5851), F64x4::from(w7509));
+    let w7511 = w7507 + w7510;
+    let w7513 = I8_yy * w5773;
+    let w7514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xy), F64x4::from(w5863), F64x4::from(w7513));
+    let w7516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_yz), F64x4::from(w5874), F64x4::from(w7514));
+    let w7518 = w5872 * w7302;
+    let w7519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5860), F64x4::from(w5888), F64x4::from(w7518));
+    let w7520 = w7516 + w7519;
+    let w7522 = c8_x * w7315;
+    let w7523 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c8_z), F64x4::from(w5966), F64x4::from(w7522));
+    let w7524 = w7520 + w7523;
+    let w7526 = w1204 * w7397;
+    let w7527 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w7357), F64x4::from(w7526));
+    let w7528 = w7524 + w7527;
+    let w7530 = o9_x * w7401;
+    let w7531 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w7288), F64x4::from(w7530));
+    let w7532 = w7528 + w7531;
+    let w7533 = w7511 + w7532;
+    let w7535 = o8_x * w7493;
+    let w7536 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w7415), F64x4::from(w7535));
+    let w7537 = w7533 + w7536;
+    let w7538 = w1558 * w7537;
+    let w7539 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1552), F64x4::from(w7497), F64x4::from(w7538));
+    let w7540 = w7459 + w7539;
+    let w7541 = w7482 + w7493;
+    let w7543 = o7_z * w7424;
+    let w7544 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w7541), F64x4::from(w7543));
+    let w7545 = w7540 + w7544;
+    let w7546 = w1586 * w7545;
+    let w7547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w7431), F64x4::from(w7546));
+    let w7548 = w5640 + w7547;
+    let w7549 = w5706 + w7424;
+    let w7551 = w5752 + w7428;
+    let w7553 = w7455 + w7541;
+    let w7554 = w1586 * w7553;
+    let w7555 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w7551), F64x4::from(w7554));
+    let w7556 = o6_y * w7555;
+    let w7557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w7549), F64x4::from(w7556));
+    let w7558 = w7548 + w7557;
+    let w7559 = w5541 + w7558;
+    let w7560 = w5637 + w7555;
+    let w7562 = w5621 + w7549;
+    let w7563 = w1900 * w7562;
+    let w7564 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w7560), F64x4::from(w7563));
+    let w7567 = w1906 * w7562;
+    let w7568 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w7560), F64x4::from(w7567));
+    let w7569 = o5_y * w7568;
+    let w7570 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w7564), F64x4::from(w7569));
+    let w7571 = w7559 + w7570;
+    let w7574 = I4_xy * w5345;
+    let w7575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xx), F64x4::from(w5435), F64x4::from(w7574));
+    let w7577 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w5446), F64x4::from(w7575));
+    let w7579 = I4_yz * w5450;
+    let w7580 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w5444), F64x4::from(w7579));
+    let w7582 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_zz), F64x4::from(w5432), F64x4::from(w7580));
+    let w7584 = w5432 * w5454;
+    let w7585 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5450), F64x4::from(w7582), F64x4::from(w7584));
+    let w7586 = w7577 + w7585;
+    let w7588 = w5345 * c4_x;
+    let w7589 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5435), F64x4::from(c4_y), F64x4::from(w7588));
+    let w7590 = w5722 + w7589;
+    let w7592 = w5450 * w5484;
+    let w7593 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5444), F64x4::from(w5534), F64x4::from(w7592));
+    let w7594 = w7590 + w7593;
+    let w7595 = m4 * w7594;
+    let w7597 = c4_z * w5492;
+    let w7598 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c4_y), F64x4::from(w7595), F64x4::from(w7597));
+    let w7599 = w7586 + w7598;
+    let w7601 = I5_xy * w5559;
+    let w7602 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xx), F64x4::from(w5550), F64x4::from(w7601));
+    let w7604 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xz), F64x4::from(w5446), F64x4::from(w7602));
+    let w7606 = I5_yz * w5547;
+    let w7607 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xz), F64x4::from(w5557), F64x4::from(w7606));
+    let w7609 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_zz), F64x4::from(w5567), F64x4::from(w7607));
+    let w7611 = w5567 * w5569;
+    let w7612 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5547), F64x4::from(w7609), F64x4::from(w7611));
+    let w7613 = w7604 + w7612;
+    let w7615 = w5559 * c5_x;
+    let w7616 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5550), F64x4::from(c5_y), F64x4::from(w7615));
+    let w7617 = w5730 + w7616;
+    let w7619 = w5547 * w5613;
+    let w7620 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5557), F64x4::from(w5633), F64x4::from(w7619));
+    let w7621 = w7617 + w7620;
+    let w7622 = m5 * w7621;
+    let w7624 = c5_z * w5621;
+    let w7625 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c5_y), F64x4::from(w7622), F64x4::from(w7624));
+    let w7626 = w7613 + w7625;
+    let w7628 = w1586 * w7431;
+    let w7629 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w7545), F64x4::from(w7628));
+    let w7630 = w7626 + w7629;
+    let w7632 = w1586 * w7551;
+    let w7633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w7553), F64x4::from(w7632));
+    let w7635 = o6_z * w7549;
+    let w7636 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w7633), F64x4::from(w7635));
+    let w7637 = w7630 + w7636;
+    let w7640 = I5_yy * w5559;
+    let w7641 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xy), F64x4::from(w5550), F64x4::from(w7640));
+    let w7643 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_yz), F64x4::from(w5446), F64x4::from(w7641));
+    let w7645 = w5557 * w7609;
+    let w7646 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5567), F64x4::from(w5575), F64x4::from(w7645));
+    let w7647 = w7643 + w7646;
+    let w7649 = c5_x * w7622;
+    let w7650 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c5_z), F64x4::from(w5637), F64x4::from(w7649));
+    let w7651 = w7647 + w7650;
+    let w7653 = I6_yy * w5559;
+    let w7654 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xy), F64x4::from(w5649), F64x4::from(w7653));
+    let w7656 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_yz), F64x4::from(w5660), F64x4::from(w7654));
+    let w7658 = w5658 * w7442;
+    let w7659 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5646), F64x4::from(w5674), F64x4::from(w7658));
+    let w7660 = w7656 + w7659;
+    let w7662 = c6_x * w7455;
+    let w7663 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c6_z), F64x4::from(w5752), F64x4::from(w7662));
+    let w7664 = w7660 + w7663;
+    let w7666 = w1552 * w7537;
+    let w7667 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1558), F64x4::from(w7497), F64x4::from(w7666));
+    let w7668 = w7664 + w7667;
+    let w7670 = o7_x * w7541;
+    let w7671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w7428), F64x4::from(w7670));
+    let w7672 = w7668 + w7671;
+    let w7673 = w7651 + w7672;
+    let w7675 = o6_x * w7633;
+    let w7676 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w7555), F64x4::from(w7675));
+    let w7677 = w7673 + w7676;
+    let w7678 = w1906 * w7677;
+    let w7679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1900), F64x4::from(w7637), F64x4::from(w7678));
+    let w7680 = w7599 + w7679;
+    let w7681 = w7622 + w7633;
+    let w7683 = o5_z * w7564;
+    let w7684 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w7681), F64x4::from(w7683));
+    let w7685 = w7680 + w7684;
+    let w7686 = w1934 * w7685;
+    let w7687 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7571), F64x4::from(w7686));
+    let w7688 = w5426 + w7687;
+    let w7689 = w5492 + w7564;
+    let w7691 = w5538 + w7568;
+    let w7693 = w7595 + w7681;
+    let w7694 = w1934 * w7693;
+    let w7695 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7691), F64x4::from(w7694));
+    let w7696 = o4_y * w7695;
+    let w7697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w7689), F64x4::from(w7696));
+    let w7698 = w7688 + w7697;
+    let w7699 = w5327 + w7698;
+    let w7700 = w5423 + w7695;
+    let w7702 = w5407 + w7689;
+    let w7703 = w2248 * w7702;
+    let w7704 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w7700), F64x4::from(w7703));
+    let w7707 = w2254 * w7702;
+    let w7708 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w7700), F64x4::from(w7707));
+    let w7709 = o3_y * w7708;
+    let w7710 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w7704), F64x4::from(w7709));
+    let w7711 = w7699 + w7710;
+    let w7714 = I2_xy * w5072;
+    let w7715 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w5212), F64x4::from(w7714));
+    let w7717 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w5223), F64x4::from(w7715));
+    let w7719 = I2_yz * w5227;
+    let w7720 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w5221), F64x4::from(w7719));
+    let w7722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w5209), F64x4::from(w7720));
+    let w7724 = w5209 * w5231;
+    let w7725 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5227), F64x4::from(w7722), F64x4::from(w7724));
+    let w7726 = w7717 + w7725;
+    let w7728 = w5072 * c2_x;
+    let w7729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5212), F64x4::from(c2_y), F64x4::from(w7728));
+    let w7730 = w5508 + w7729;
+    let w7732 = w5227 * w5261;
+    let w7733 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5221), F64x4::from(w5320), F64x4::from(w7732));
+    let w7734 = w7730 + w7733;
+    let w7735 = m2 * w7734;
+    let w7737 = c2_z * w5269;
+    let w7738 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c2_y), F64x4::from(w7735), F64x4::from(w7737));
+    let w7739 = w7726 + w7738;
+    let w7741 = I3_xy * w5345;
+    let w7742 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xx), F64x4::from(w5336), F64x4::from(w7741));
+    let w7744 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w5223), F64x4::from(w7742));
+    let w7746 = I3_yz * w5333;
+    let w7747 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w5343), F64x4::from(w7746));
+    let w7749 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_zz), F64x4::from(w5353), F64x4::from(w7747));
+    let w7751 = w5353 * w5355;
+    let w7752 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5333), F64x4::from(w7749), F64x4::from(w7751));
+    let w7753 = w7744 + w7752;
+    let w7755 = w5345 * c3_x;
+    let w7756 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5336), F64x4::from(c3_y), F64x4::from(w7755));
+    let w7757 = w5516 + w7756;
+    let w7759 = w5333 * w5399;
+    let w7760 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5343), F64x4::from(w5419), F64x4::from(w7759));
+    let w7761 = w7757 + w7760;
+    let w7762 = m3 * w7761;
+    let w7764 = c3_z * w5407;
+    let w7765 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c3_y), F64x4::from(w7762), F64x4::from(w7764));
+    let w7766 = w7753 + w7765;
+    let w7768 = w1934 * w7571;
+    let w7769 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7685), F64x4::from(w7768));
+    let w7770 = w7766 + w7769;
+    let w7772 = w1934 * w7691;
+    let w7773 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7693), F64x4::from(w7772));
+    let w7775 = o4_z * w7689;
+    let w7776 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w7773), F64x4::from(w7775));
+    let w7777 = w7770 + w7776;
+    let w7780 = I3_yy * w5345;
+    let w7781 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xy), F64x4::from(w5336), F64x4::from(w7780));
+    let w7783 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_yz), F64x4::from(w5223), F64x4::from(w7781));
+    let w7785 = w5343 * w7749;
+    let w7786 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5353), F64x4::from(w5361), F64x4::from(w7785));
+    let w7787 = w7783 + w7786;
+    let w7789 = c3_x * w7762;
+    let w7790 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c3_z), F64x4::from(w5423), F64x4::from(w7789));
+    let w7791 = w7787 + w7790;
+    let w7793 = I4_yy * w5345;
+    let w7794 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xy), F64x4::from(w5435), F64x4::from(w7793));
+    let w7796 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_yz), F64x4::from(w5446), F64x4::from(w7794));
+    let w7798 = w5444 * w7582;
+    let w7799 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5432), F64x4::from(w5460), F64x4::from(w7798));
+    let w7800 = w7796 + w7799;
+    let w7802 = c4_x * w7595;
+    let w7803 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c4_z), F64x4::from(w5538), F64x4::from(w7802));
+    let w7804 = w7800 + w7803;
+    let w7806 = w1900 * w7677;
+    let w7807 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1906), F64x4::from(w7637), F64x4::from(w7806));
+    let w7808 = w7804 + w7807;
+    let w7810 = o5_x * w7681;
+    let w7811 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w7568), F64x4::from(w7810));
+    let w7812 = w7808 + w7811;
+    let w7813 = w7791 + w7812;
+    let w7815 = o4_x * w7773;
+    let w7816 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w7695), F64x4::from(w7815));
+    let w7817 = w7813 + w7816;
+    let w7818 = w2254 * w7817;
+    let w7819 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2248), F64x4::from(w7777), F64x4::from(w7818));
+    let w7820 = w7739 + w7819;
+    let w7821 = w7762 + w7773;
+    let w7823 = o3_z * w7704;
+    let w7824 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w7821), F64x4::from(w7823));
+    let w7825 = w7820 + w7824;
+    let w7826 = w2282 * w7825;
+    let w7827 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7711), F64x4::from(w7826));
+    let w7828 = w5203 + w7827;
+    let w7829 = w5269 + w7704;
+    let w7831 = w5324 + w7708;
+    let w7833 = w7735 + w7821;
+    let w7834 = w2282 * w7833;
+    let w7835 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7831), F64x4::from(w7834));
+    let w7836 = o2_y * w7835;
+    let w7837 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w7829), F64x4::from(w7836));
+    let w7838 = w7828 + w7837;
+    let w7839 = -w7838;
+    let w7841 = I2_yy * w5072;
+    let w7842 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xy), F64x4::from(w5212), F64x4::from(w7841));
+    let w7844 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yz), F64x4::from(w5223), F64x4::from(w7842));
+    let w7846 = w5221 * w7722;
+    let w7847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5209), F64x4::from(w5237), F64x4::from(w7846));
+    let w7848 = w7844 + w7847;
+    let w7850 = c2_x * w7735;
+    let w7851 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w5324), F64x4::from(w7850));
+    let w7852 = w7848 + w7851;
+    let w7854 = w2248 * w7817;
+    let w7855 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w7777), F64x4::from(w7854));
+    let w7856 = w7852 + w7855;
+    let w7858 = o3_x * w7821;
+    let w7859 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w7708), F64x4::from(w7858));
+    let w7860 = w7856 + w7859;
+    let w7861 = -w7860;
+    let w7862 = -w7698;
+    let w7863 = -w7812;
+    let w7864 = -w7558;
+    let w7865 = -w7672;
+    let w7866 = -w7418;
+    let w7867 = -w7532;
+    let w7868 = -w7278;
+    let w7869 = -w7392;
+    let w7870 = -w7138;
+    let w7871 = -w7252;
+    let w7872 = -w6998;
+    let w7873 = -w7112;
+    let w7874 = -w6866;
+    let w7875 = -w6972;
+    *mass_matrix = [
+        [
+            F64x4::from(w2586),
+            F64x4::from(w2621),
+            F64x4::from(w2634),
+            F64x4::from(w2664),
+            F64x4::from(w2718),
+            F64x4::from(w2796),
+            F64x4::from(w2898),
+            F64x4::from(w3024),
+            F64x4::from(w3174),
+            F64x4::from(w3348),
+            F64x4::from(w3546),
+            F64x4::from(w3768),
+            F64x4::from(w4014),
+            F64x4::from(w4284),
+            F64x4::from(w4578),
+            F64x4::from(w4896),
+        ],
+        [
+            F64x4::from(w2621),
+            F64x4::from(w4917),
+            F64x4::from(w4922),
+            F64x4::from(w4929),
+            F64x4::from(w4936),
+            F64x4::from(w4943),
+            F64x4::from(w4950),
+            F64x4::from(w4957),
+            F64x4::from(w4964),
+            F64x4::from(w4971),
+            F64x4::from(w4978),
+            F64x4::from(w4985),
+            F64x4::from(w4992),
+            F64x4::from(w4999),
+            F64x4::from(w5006),
+            F64x4::from(w5013),
+        ],
+        [
+            F64x4::from(w2634),
+            F64x4::from(w4922),
+            F64x4::from(w2238),
+            F64x4::from(w2635),
+            F64x4::from(w2677),
+            F64x4::from(w2748),
+            F64x4::from(w2850),
+            F64x4::from(w2976),
+            F64x4::from(w3126),
+            F64x4::from(w3300),
+            F64x4::from(w3498),
+            F64x4::from(w3720),
+            F64x4::from(w3966),
+            F64x4::from(w4236),
+            F64x4::from(w4530),
+            F64x4::from(w4848),
+        ],
+        [
+            F64x4::from(w2664),
+            F64x4::from(w4929),
+            F64x4::from(w2635),
+            F64x4::from(w2522),
+            F64x4::from(w2699),
+            F64x4::from(w2777),
+            F64x4::from(w2879),
+            F64x4::from(w3005),
+            F64x4::from(w3155),
+            F64x4::from(w3329),
+            F64x4::from(w3527),
+            F64x4::from(w3749),
+            F64x4::from(w3995),
+            F64x4::from(w4265),
+            F64x4::from(w4559),
+            F64x4::from(w4877),
+        ],
+        [
+            F64x4::from(w2718),
+            F64x4::from(w4936),
+            F64x4::from(w2677),
+            F64x4::from(w2699),
+            F64x4::from(w1890),
+            F64x4::from(w2719),
+            F64x4::from(w2809),
+            F64x4::from(w2928),
+            F64x4::from(w3078),
+            F64x4::from(w3252),
+            F64x4::from(w3450),
+            F64x4::from(w3672),
+            F64x4::from(w3918),
+            F64x4::from(w4188),
+            F64x4::from(w4482),
+            F64x4::from(w4800),
+        ],
+        [
+            F64x4::from(w2796),
+            F64x4::from(w4943),
+            F64x4::from(w2748),
+            F64x4::from(w2777),
+            F64x4::from(w2719),
+            F64x4::from(w2174),
+            F64x4::from(w2831),
+            F64x4::from(w2957),
+            F64x4::from(w3107),
+            F64x4::from(w3281),
+            F64x4::from(w3479),
+            F64x4::from(w3701),
+            F64x4::from(w3947),
+            F64x4::from(w4217),
+            F64x4::from(w4511),
+            F64x4::from(w4829),
+        ],
+        [
+            F64x4::from(w2898),
+            F64x4::from(w4950),
+            F64x4::from(w2850),
+            F64x4::from(w2879),
+            F64x4::from(w2809),
+            F64x4::from(w2831),
+            F64x4::from(w1542),
+            F64x4::from(w2899),
+            F64x4::from(w3037),
+            F64x4::from(w3204),
+            F64x4::from(w3402),
+            F64x4::from(w3624),
+            F64x4::from(w3870),
+            F64x4::from(w4140),
+            F64x4::from(w4434),
+            F64x4::from(w4752),
+        ],
+        [
+            F64x4::from(w3024),
+            F64x4::from(w4957),
+            F64x4::from(w2976),
+            F64x4::from(w3005),
+            F64x4::from(w2928),
+            F64x4::from(w2957),
+            F64x4::from(w2899),
+            F64x4::from(w1826),
+            F64x4::from(w3059),
+            F64x4::from(w3233),
+            F64x4::from(w3431),
+            F64x4::from(w3653),
+            F64x4::from(w3899),
+            F64x4::from(w4169),
+            F64x4::from(w4463),
+            F64x4::from(w4781),
+        ],
+        [
+            F64x4::from(w3174),
+            F64x4::from(w4964),
+            F64x4::from(w3126),
+            F64x4::from(w3155),
+            F64x4::from(w3078),
+            F64x4::from(w3107),
+            F64x4::from(w3037),
+            F64x4::from(w3059),
+            F64x4::from(w1194),
+            F64x4::from(w3175),
+            F64x4::from(w3361),
+            F64x4::from(w3576),
+            F64x4::from(w3822),
+            F64x4::from(w4092),
+            F64x4::from(w4386),
+            F64x4::from(w4704),
+        ],
+        [
+            F64x4::from(w3348),
+            F64x4::from(w4971),
+            F64x4::from(w3300),
+            F64x4::from(w3329),
+            F64x4::from(w3252),
+            F64x4::from(w3281),
+            F64x4::from(w3204),
+            F64x4::from(w3233),
+            F64x4::from(w3175),
+            F64x4::from(w1478),
+            F64x4::from(w3383),
+            F64x4::from(w3605),
+            F64x4::from(w3851),
+            F64x4::from(w4121),
+            F64x4::from(w4415),
+            F64x4::from(w4733),
+        ],
+        [
+            F64x4::from(w3546),
+            F64x4::from(w4978),
+            F64x4::from(w3498),
+            F64x4::from(w3527),
+            F64x4::from(w3450),
+            F64x4::from(w3479),
+            F64x4::from(w3402),
+            F64x4::from(w3431),
+            F64x4::from(w3361),
+            F64x4::from(w3383),
+            F64x4::from(w846),
+            F64x4::from(w3547),
+            F64x4::from(w3781),
+            F64x4::from(w4044),
+            F64x4::from(w4338),
+            F64x4::from(w4656),
+        ],
+        [
+            F64x4::from(w3768),
+            F64x4::from(w4985),
+            F64x4::from(w3720),
+            F64x4::from(w3749),
+            F64x4::from(w3672),
+            F64x4::from(w3701),
+            F64x4::from(w3624),
+            F64x4::from(w3653),
+            F64x4::from(w3576),
+            F64x4::from(w3605),
+            F64x4::from(w3547),
+            F64x4::from(w1130),
+            F64x4::from(w3803),
+            F64x4::from(w4073),
+            F64x4::from(w4367),
+            F64x4::from(w4685),
+        ],
+        [
+            F64x4::from(w4014),
+            F64x4::from(w4992),
+            F64x4::from(w3966),
+            F64x4::from(w3995),
+            F64x4::from(w3918),
+            F64x4::from(w3947),
+            F64x4::from(w3870),
+            F64x4::from(w3899),
+            F64x4::from(w3822),
+            F64x4::from(w3851),
+            F64x4::from(w3781),
+            F64x4::from(w3803),
+            F64x4::from(w498),
+            F64x4::from(w4015),
+            F64x4::from(w4297),
+            F64x4::from(w4608),
+        ],
+        [
+            F64x4::from(w4284),
+            F64x4::from(w4999),
+            F64x4::from(w4236),
+            F64x4::from(w4265),
+            F64x4::from(w4188),
+            F64x4::from(w4217),
+            F64x4::from(w4140),
+            F64x4::from(w4169),
+            F64x4::from(w4092),
+            F64x4::from(w4121),
+            F64x4::from(w4044),
+            F64x4::from(w4073),
+            F64x4::from(w4015),
+            F64x4::from(w782),
+            F64x4::from(w4319),
+            F64x4::from(w4637),
+        ],
+        [
+            F64x4::from(w4578),
+            F64x4::from(w5006),
+            F64x4::from(w4530),
+            F64x4::from(w4559),
+            F64x4::from(w4482),
+            F64x4::from(w4511),
+            F64x4::from(w4434),
+            F64x4::from(w4463),
+            F64x4::from(w4386),
+            F64x4::from(w4415),
+            F64x4::from(w4338),
+            F64x4::from(w4367),
+            F64x4::from(w4297),
+            F64x4::from(w4319),
+            F64x4::from(w211),
+            F64x4::from(w4579),
+        ],
+        [
+            F64x4::from(w4896),
+            F64x4::from(w5013),
+            F64x4::from(w4848),
+            F64x4::from(w4877),
+            F64x4::from(w4800),
+            F64x4::from(w4829),
+            F64x4::from(w4752),
+            F64x4::from(w4781),
+            F64x4::from(w4704),
+            F64x4::from(w4733),
+            F64x4::from(w4656),
+            F64x4::from(w4685),
+            F64x4::from(w4608),
+            F64x4::from(w4637),
+            F64x4::from(w4579),
+            F64x4::from(w434),
+        ],
+    ];
+    *bias = [
+        F64x4::from(w7839),
+        F64x4::from(w7861),
+        F64x4::from(w7862),
+        F64x4::from(w7863),
+        F64x4::from(w7864),
+        F64x4::from(w7865),
+        F64x4::from(w7866),
+        F64x4::from(w7867),
+        F64x4::from(w7868),
+        F64x4::from(w7869),
+        F64x4::from(w7870),
+        F64x4::from(w7871),
+        F64x4::from(w7872),
+        F64x4::from(w7873),
+        F64x4::from(w7874),
+        F64x4::from(w7875),
+    ];
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
@@ -14139,6 +23811,18 @@ impl EmittedModel<DOF> for Chain16 {
     }
     fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
         energies(&self.params, q, qd, base)
+    }
+    const HAS_FOUR_STATE_FUNCTION: bool = true;
+    const FOUR_STATE_FUNCTION_NEEDS_AVX512: bool = true;
+    fn mass_matrix_and_bias_x4(
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
+    ) {
+        mass_matrix_and_bias_x4(&self.params, q, qd, base, mass_matrix, bias)
     }
     const HAS_FORWARD_DYNAMICS: bool = true;
     fn forward_dynamics(

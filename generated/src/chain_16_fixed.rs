@@ -10,11 +10,12 @@
 //! - `energies`: 2027 (CasADi: 2029), of which 1274 in 637 multiply-adds
 //! - `forward_dynamics`: 6413 (CasADi: 6415), of which 3948 in 1974 multiply-adds
 //!
-//! No four-state function: above 5000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes.
+//! The four-state function runs its lanes in the AVX-512 variant only: above 5000 operations its AVX2 lanes spill and run slower than four scalar calls, which it makes there.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "chain_16";
@@ -5297,6 +5298,8651 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w7138,
         w7139,
         w7140,
+    ];
+}
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2 (`eomgen_core::fused::avx512_enabled`); elsewhere four calls of the scalar function, one per lane (with AVX2 only, this module's lanes spill and run slower than that).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if eomgen_core::fused::avx512_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_avx512(q, qd, base, mass_matrix, bias) };
+    }
+    eomgen_core::lanes::four_scalar_calls(
+        q,
+        qd,
+        base,
+        mass_matrix,
+        bias,
+        |q, qd, base, j, f| { mass_matrix_and_bias(q, qd, base, j, f) },
+    )
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for AVX-512F and VL, FMA and AVX2: 32 vector registers for its live lanes.
+///
+/// # Safety
+/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+pub unsafe fn mass_matrix_and_bias_x4_avx512(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
+}
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let (w1492, w2) = eomgen_core::trig::sin_cos(q1);
+    let (w1250, w6) = eomgen_core::trig::sin_cos(q3);
+    let (w1008, w10) = eomgen_core::trig::sin_cos(q5);
+    let (w766, w14) = eomgen_core::trig::sin_cos(q7);
+    let (w524, w18) = eomgen_core::trig::sin_cos(q9);
+    let (w282, w22) = eomgen_core::trig::sin_cos(q11);
+    let (w100, w26) = eomgen_core::trig::sin_cos(q13);
+    let (w34, w31) = eomgen_core::trig::sin_cos(q15);
+    let w35 = -8.738210424707397e-5 * w34;
+    let w36 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0028426874212484597), F64x4::from(w31), F64x4::from(w35));
+    let w38 = -8.738210424707397e-5 * w31;
+    let w41 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.002953336982802575), F64x4::from(w34), F64x4::from(w38));
+    let w42 = w41 * w34;
+    let w43 = F64x4::mul_sub::<A>(F64x4::from(w36), F64x4::from(w31), F64x4::from(w42));
+    let w45 = w43 + 0.06322197979659117;
+    let w50 = 0.018381955398 * w34;
+    let w51 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.02423185251), F64x4::from(w31), F64x4::from(w50));
+    let w52 = 0.236727 * w51;
+    let w54 = w52 + -0.00015044710129453816;
+    let w56 = 0.018381955398 * w31;
+    let w58 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.02423185251), F64x4::from(w34), F64x4::from(w56));
+    let w59 = -0.0236858 * w58;
+    let w60 = w54 + w59;
+    let w61 = 2.0 * w60;
+    let w62 = w45 + w61;
+    let w63 = w62 - w59;
+    let w64 = w63 - w59;
+    let w65 = 0.003496800798834283 + w64;
+    let w67 = w65 + 0.09376121036097403;
+    let (w77, w70) = eomgen_core::trig::sin_cos(q14);
+    let w72 = 0.035618364272800004 + w51;
+    let w74 = w72 + 0.26602670078999996;
+    let w75 = w70 * w74;
+    let w79 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.019748122495999998), F64x4::from(w77), F64x4::from(w75));
+    let w80 = 0.227127 * w79;
+    let w82 = w77 * w74;
+    let w84 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.019748122495999998), F64x4::from(w70), F64x4::from(w82));
+    let w85 = 0.0184573 * w84;
+    let w86 = w80 + w85;
+    let w89 = 0.00445184551112 + w58;
+    let w91 = w89 + -0.026617391466;
+    let w92 = 0.0119185 * w91;
+    let w93 = w86 + w92;
+    let w94 = 2.0 * w93;
+    let w95 = w67 + w94;
+    let w96 = w95 - w92;
+    let w97 = w96 - w92;
+    let w98 = 0.013499192475896692 + w97;
+    let w104 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0028426874212484597), F64x4::from(w34), F64x4::from(w38));
+    let w107 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.002953336982802575), F64x4::from(w31), F64x4::from(w35));
+    let w108 = w107 * w34;
+    let w109 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w104), F64x4::from(w31), F64x4::from(w108));
+    let w111 = w109 + 0.006301055229571782;
+    let w112 = 0.236727 * w58;
+    let w113 = w111 - w112;
+    let w114 = -0.0236858 * w51;
+    let w115 = w113 - w114;
+    let w116 = -0.0001701904250716821 + w115;
+    let w122 = 0.00018151493805549073 * w34;
+    let w123 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00031374392690493514), F64x4::from(w31), F64x4::from(w122));
+    let w125 = w123 + -0.0003940385397843708;
+    let w127 = -0.0148038 * w58;
+    let w128 = w125 - w127;
+    let w130 = w128 - -0.00024071251650536836;
+    let w131 = 7.143134470234193e-5 + w130;
+    let w132 = w77 * w131;
+    let w133 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w116), F64x4::from(w132));
+    let w135 = w133 + -0.0048878452040396385;
+    let w136 = 0.227127 * w91;
+    let w137 = w135 - w136;
+    let w138 = 0.0119185 * w79;
+    let w139 = w137 - w138;
+    let w140 = 8.443943186597902e-5 + w139;
+    let w141 = w100 * w140;
+    let w142 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w98), F64x4::from(w141));
+    let w145 = w36 * w34;
+    let w146 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w41), F64x4::from(w31), F64x4::from(w145));
+    let w147 = w146 + 0.006301055229571782;
+    let w148 = w147 - w114;
+    let w149 = w148 - w112;
+    let w150 = -0.0001701904250716821 + w149;
+    let w152 = w125 - -0.00024071251650536836;
+    let w153 = w152 - w127;
+    let w154 = 7.143134470234193e-5 + w153;
+    let w155 = w154 * w77;
+    let w156 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w70), F64x4::from(w155));
+    let w157 = w156 + -0.0048878452040396385;
+    let w158 = w157 - w138;
+    let w159 = w158 - w136;
+    let w160 = 8.443943186597902e-5 + w159;
+    let w165 = w104 * w34;
+    let w166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w107), F64x4::from(w31), F64x4::from(w165));
+    let w168 = w166 + 0.0008767312094622257;
+    let w169 = w168 + w61;
+    let w170 = w169 - w52;
+    let w171 = w170 - w52;
+    let w172 = 0.0010040402107133885 + w171;
+    let w176 = -0.00031374392690493514 * w34;
+    let w177 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00018151493805549073), F64x4::from(w31), F64x4::from(w176));
+    let w179 = w177 + 0.003938206073155002;
+    let w180 = -0.0148038 * w51;
+    let w181 = w179 - w180;
+    let w183 = w181 - 0.0024057938467253095;
+    let w184 = 0.0004710822485178614 + w183;
+    let w185 = w77 * w184;
+    let w186 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w172), F64x4::from(w185));
+    let w188 = w179 - 0.0024057938467253095;
+    let w189 = w188 - w180;
+    let w190 = 0.0004710822485178614 + w189;
+    let w194 = 0.06628423944160008 + w61;
+    let w195 = w194 - -0.00015044710129453816;
+    let w196 = w195 - -0.00015044710129453816;
+    let w197 = 0.0034909141429527403 + w196;
+    let w198 = w77 * w197;
+    let w199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w190), F64x4::from(w198));
+    let w200 = w199 * w77;
+    let w201 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w186), F64x4::from(w70), F64x4::from(w200));
+    let w203 = w201 + 0.0008716149669580344;
+    let w204 = w203 + w94;
+    let w205 = w204 - w80;
+    let w206 = w205 - w80;
+    let w207 = 0.00692455536936313 + w206;
+    let w208 = w100 * w207;
+    let w209 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w160), F64x4::from(w208));
+    let w210 = w209 * w100;
+    let w211 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w142), F64x4::from(w26), F64x4::from(w210));
+    let w213 = w211 + 0.021185368407671955;
+    let w216 = 0.09937375286 + w79;
+    let w218 = w216 + 0.410105735121;
+    let w221 = 0.006802870845 + w91;
+    let w223 = w221 + 0.0215203177255;
+    let w224 = w100 * w223;
+    let w225 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w218), F64x4::from(w224));
+    let w226 = 0.0822278 * w225;
+    let w229 = -0.00783721281 + w84;
+    let w231 = w229 + 0.0333269253979;
+    let w232 = -0.0056941 * w231;
+    let w233 = w226 + w232;
+    let w236 = w100 * w218;
+    let w237 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w223), F64x4::from(w236));
+    let w238 = 0.0169015 * w237;
+    let w239 = w233 + w238;
+    let w240 = 2.0 * w239;
+    let w241 = w213 + w240;
+    let w242 = w241 - w238;
+    let w243 = w242 - w238;
+    let w244 = 0.016613907669736295 + w243;
+    let w246 = w244 + 0.11051569603195106;
+    let (w255, w249) = eomgen_core::trig::sin_cos(q12);
+    let w251 = 0.13489219887 + w225;
+    let w253 = w251 + 0.2564128399794;
+    let w257 = -0.0077238541237 + w231;
+    let w259 = w257 + -0.0177560429943;
+    let w260 = w255 * w259;
+    let w261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w253), F64x4::from(w260));
+    let w262 = 0.158646 * w261;
+    let w265 = w249 * w259;
+    let w266 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w253), F64x4::from(w265));
+    let w267 = 0.0261133 * w266;
+    let w268 = w262 + w267;
+    let w271 = -0.0053683973915 + w237;
+    let w273 = w271 + 0.0527043361845;
+    let w274 = -0.0298107 * w273;
+    let w275 = w268 + w274;
+    let w276 = 2.0 * w275;
+    let w277 = w246 + w276;
+    let w278 = w277 - w274;
+    let w279 = w278 - w274;
+    let w280 = 0.008251938289878233 + w279;
+    let w286 = w100 * w98;
+    let w287 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w140), F64x4::from(w286));
+    let w290 = w100 * w160;
+    let w291 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w207), F64x4::from(w290));
+    let w292 = w291 * w100;
+    let w293 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w287), F64x4::from(w26), F64x4::from(w292));
+    let w295 = w293 + -0.00433376161491183;
+    let w296 = 0.0822278 * w237;
+    let w297 = w295 - w296;
+    let w298 = 0.0169015 * w225;
+    let w299 = w297 - w298;
+    let w300 = 0.0008537535042462915 + w299;
+    let w305 = w70 * w131;
+    let w306 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w77), F64x4::from(w116), F64x4::from(w305));
+    let w308 = w306 + -0.00039720696035487114;
+    let w309 = 0.0184573 * w91;
+    let w310 = w308 - w309;
+    let w311 = 0.0119185 * w84;
+    let w312 = w310 - w311;
+    let w313 = -0.00040790282019409653 + w312;
+    let w317 = w70 * w184;
+    let w318 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w77), F64x4::from(w172), F64x4::from(w317));
+    let w321 = w70 * w197;
+    let w322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w77), F64x4::from(w190), F64x4::from(w321));
+    let w323 = w322 * w77;
+    let w324 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w318), F64x4::from(w70), F64x4::from(w323));
+    let w326 = w324 + -0.007569444584848832;
+    let w327 = 0.0184573 * w79;
+    let w328 = w326 - w327;
+    let w329 = 0.227127 * w84;
+    let w330 = w328 - w329;
+    let w331 = 0.00019457111670005808 + w330;
+    let w332 = w331 * w100;
+    let w333 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w313), F64x4::from(w26), F64x4::from(w332));
+    let w335 = w333 + 0.00030010376066816146;
+    let w336 = -0.0056941 * w237;
+    let w337 = w335 - w336;
+    let w338 = 0.0169015 * w231;
+    let w339 = w337 - w338;
+    let w340 = -4.7192258868323666e-5 + w339;
+    let w341 = w255 * w340;
+    let w342 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w300), F64x4::from(w341));
+    let w344 = w342 + 0.02021887679887925;
+    let w345 = 0.158646 * w273;
+    let w346 = w344 - w345;
+    let w347 = -0.0298107 * w261;
+    let w348 = w346 - w347;
+    let w349 = 0.0014818837712855194 + w348;
+    let w350 = w282 * w349;
+    let w351 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w280), F64x4::from(w350));
+    let w354 = w142 * w100;
+    let w355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w209), F64x4::from(w26), F64x4::from(w354));
+    let w356 = w355 + -0.00433376161491183;
+    let w357 = w356 - w298;
+    let w358 = w357 - w296;
+    let w359 = 0.0008537535042462915 + w358;
+    let w362 = w154 * w70;
+    let w363 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w77), F64x4::from(w362));
+    let w364 = w363 + -0.00039720696035487114;
+    let w365 = w364 - w311;
+    let w366 = w365 - w309;
+    let w367 = -0.00040790282019409653 + w366;
+    let w370 = w199 * w70;
+    let w371 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w186), F64x4::from(w77), F64x4::from(w370));
+    let w372 = w371 + -0.007569444584848832;
+    let w373 = w372 - w329;
+    let w374 = w373 - w327;
+    let w375 = 0.00019457111670005808 + w374;
+    let w376 = w100 * w375;
+    let w377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w367), F64x4::from(w376));
+    let w378 = w377 + 0.00030010376066816146;
+    let w379 = w378 - w338;
+    let w380 = w379 - w336;
+    let w381 = -4.7192258868323666e-5 + w380;
+    let w382 = w381 * w255;
+    let w383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w359), F64x4::from(w249), F64x4::from(w382));
+    let w384 = w383 + 0.02021887679887925;
+    let w385 = w384 - w347;
+    let w386 = w385 - w345;
+    let w387 = 0.0014818837712855194 + w386;
+    let w392 = w287 * w100;
+    let w393 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w291), F64x4::from(w26), F64x4::from(w392));
+    let w395 = w393 + 0.0009918870224361713;
+    let w396 = w395 + w240;
+    let w397 = w396 - w226;
+    let w398 = w397 - w226;
+    let w399 = 0.0015067501689708116 + w398;
+    let w403 = w313 * w100;
+    let w404 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w331), F64x4::from(w26), F64x4::from(w403));
+    let w406 = w404 + 0.0014600403521267016;
+    let w407 = -0.0056941 * w225;
+    let w408 = w406 - w407;
+    let w409 = 0.0822278 * w231;
+    let w410 = w408 - w409;
+    let w411 = 0.0008328466146775437 + w410;
+    let w412 = w255 * w411;
+    let w413 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w399), F64x4::from(w412));
+    let w416 = w100 * w367;
+    let w417 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w375), F64x4::from(w416));
+    let w418 = w417 + 0.0014600403521267016;
+    let w419 = w418 - w409;
+    let w420 = w419 - w407;
+    let w421 = 0.0008328466146775437 + w420;
+    let w426 = w322 * w70;
+    let w427 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w318), F64x4::from(w77), F64x4::from(w426));
+    let w429 = w427 + 0.09340257520763874;
+    let w430 = w429 + w94;
+    let w431 = w430 - w85;
+    let w432 = w431 - w85;
+    let w433 = 0.011644086821980735 + w432;
+    let w435 = w433 + 0.021975046061280437;
+    let w436 = w435 + w240;
+    let w437 = w436 - w232;
+    let w438 = w437 - w232;
+    let w439 = 0.016696244060116258 + w438;
+    let w440 = w255 * w439;
+    let w441 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w421), F64x4::from(w440));
+    let w442 = w441 * w255;
+    let w443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w413), F64x4::from(w249), F64x4::from(w442));
+    let w445 = w443 + 0.006714542332527873;
+    let w446 = w445 + w276;
+    let w447 = w446 - w262;
+    let w448 = w447 - w262;
+    let w449 = 0.004543842741115577 + w448;
+    let w450 = w282 * w449;
+    let w451 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w387), F64x4::from(w450));
+    let w452 = w451 * w282;
+    let w453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w351), F64x4::from(w22), F64x4::from(w452));
+    let w455 = w453 + 0.18819603354931855;
+    let w458 = 0.050959862566400005 + w261;
+    let w460 = w458 + 0.678242268678;
+    let w463 = -0.0086870058464 + w273;
+    let w465 = w463 + -0.1274464959651;
+    let w466 = w282 * w465;
+    let w467 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w460), F64x4::from(w466));
+    let w468 = 0.191744 * w467;
+    let w471 = 0.005953400058639999 + w266;
+    let w473 = w471 + 0.11163939736689998;
+    let w474 = 0.0216872 * w473;
+    let w475 = w468 + w474;
+    let w478 = w282 * w460;
+    let w479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w465), F64x4::from(w478));
+    let w480 = -0.0151238 * w479;
+    let w481 = w475 + w480;
+    let w482 = 2.0 * w481;
+    let w483 = w455 + w482;
+    let w484 = w483 - w480;
+    let w485 = w484 - w480;
+    let w486 = 0.0038460269445153147 + w485;
+    let w488 = w486 + 0.1658525548877503;
+    let (w497, w491) = eomgen_core::trig::sin_cos(q10);
+    let w493 = 0.0240175323594 + w467;
+    let w495 = w493 + 0.9690989109759999;
+    let w499 = 0.00136603399479 + w473;
+    let w501 = w499 + 0.10960990644879999;
+    let w502 = w497 * w501;
+    let w503 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w495), F64x4::from(w502));
+    let w504 = 0.170662 * w503;
+    let w507 = w491 * w501;
+    let w508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w495), F64x4::from(w507));
+    let w509 = -0.0163811 * w508;
+    let w510 = w504 + w509;
+    let w513 = 0.00580126904867 + w479;
+    let w515 = w513 + -0.0764376361702;
+    let w516 = -0.00235887 * w515;
+    let w517 = w510 + w516;
+    let w518 = 2.0 * w517;
+    let w519 = w488 + w518;
+    let w520 = w519 - w516;
+    let w521 = w520 - w516;
+    let w522 = 0.011039990991478628 + w521;
+    let w528 = w282 * w280;
+    let w529 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w349), F64x4::from(w528));
+    let w532 = w282 * w387;
+    let w533 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w449), F64x4::from(w532));
+    let w534 = w533 * w282;
+    let w535 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w529), F64x4::from(w22), F64x4::from(w534));
+    let w537 = w535 + 0.014656458109818827;
+    let w538 = 0.191744 * w479;
+    let w539 = w537 - w538;
+    let w540 = -0.0151238 * w467;
+    let w541 = w539 - w540;
+    let w542 = -0.00044123744992719167 + w541;
+    let w547 = w249 * w340;
+    let w548 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w300), F64x4::from(w547));
+    let w550 = w548 + 0.0033280485830854455;
+    let w551 = 0.0261133 * w273;
+    let w552 = w550 - w551;
+    let w553 = -0.0298107 * w266;
+    let w554 = w552 - w553;
+    let w555 = 0.0003628486988139767 + w554;
+    let w559 = w249 * w411;
+    let w560 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w399), F64x4::from(w559));
+    let w563 = w249 * w439;
+    let w564 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w421), F64x4::from(w563));
+    let w565 = w564 * w255;
+    let w566 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w560), F64x4::from(w249), F64x4::from(w565));
+    let w568 = w566 + -0.017711143834669218;
+    let w569 = 0.0261133 * w261;
+    let w570 = w568 - w569;
+    let w571 = 0.158646 * w266;
+    let w572 = w570 - w571;
+    let w573 = -0.0007446207199963696 + w572;
+    let w574 = w573 * w282;
+    let w575 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w555), F64x4::from(w22), F64x4::from(w574));
+    let w577 = w575 + 0.0016577183031503614;
+    let w578 = 0.0216872 * w479;
+    let w579 = w577 - w578;
+    let w580 = -0.0151238 * w473;
+    let w581 = w579 - w580;
+    let w582 = -1.27226507690832e-5 + w581;
+    let w583 = w497 * w582;
+    let w584 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w542), F64x4::from(w583));
+    let w586 = w584 + 0.002271466845002639;
+    let w587 = 0.170662 * w515;
+    let w588 = w586 - w587;
+    let w589 = -0.00235887 * w503;
+    let w590 = w588 - w589;
+    let w591 = 0.001872994133071985 + w590;
+    let w592 = w524 * w591;
+    let w593 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w522), F64x4::from(w592));
+    let w596 = w351 * w282;
+    let w597 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w451), F64x4::from(w22), F64x4::from(w596));
+    let w598 = w597 + 0.014656458109818827;
+    let w599 = w598 - w540;
+    let w600 = w599 - w538;
+    let w601 = -0.00044123744992719167 + w600;
+    let w604 = w381 * w249;
+    let w605 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w359), F64x4::from(w255), F64x4::from(w604));
+    let w606 = w605 + 0.0033280485830854455;
+    let w607 = w606 - w553;
+    let w608 = w607 - w551;
+    let w609 = 0.0003628486988139767 + w608;
+    let w612 = w441 * w249;
+    let w613 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w413), F64x4::from(w255), F64x4::from(w612));
+    let w614 = w613 + -0.017711143834669218;
+    let w615 = w614 - w571;
+    let w616 = w615 - w569;
+    let w617 = -0.0007446207199963696 + w616;
+    let w618 = w282 * w617;
+    let w619 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w609), F64x4::from(w618));
+    let w620 = w619 + 0.0016577183031503614;
+    let w621 = w620 - w580;
+    let w622 = w621 - w578;
+    let w623 = -1.27226507690832e-5 + w622;
+    let w624 = w623 * w497;
+    let w625 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w601), F64x4::from(w491), F64x4::from(w624));
+    let w626 = w625 + 0.002271466845002639;
+    let w627 = w626 - w589;
+    let w628 = w627 - w587;
+    let w629 = 0.001872994133071985 + w628;
+    let w634 = w529 * w282;
+    let w635 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w533), F64x4::from(w22), F64x4::from(w634));
+    let w637 = w635 + 0.0035331594850472607;
+    let w638 = w637 + w482;
+    let w639 = w638 - w468;
+    let w640 = w639 - w468;
+    let w641 = 0.0009946983882469763 + w640;
+    let w645 = w555 * w282;
+    let w646 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w573), F64x4::from(w22), F64x4::from(w645));
+    let w648 = w646 + -0.021017041902118706;
+    let w649 = 0.0216872 * w467;
+    let w650 = w648 - w649;
+    let w651 = 0.191744 * w473;
+    let w652 = w650 - w651;
+    let w653 = -0.0001466028306644976 + w652;
+    let w654 = w497 * w653;
+    let w655 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w641), F64x4::from(w654));
+    let w658 = w282 * w609;
+    let w659 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w617), F64x4::from(w658));
+    let w660 = w659 + -0.021017041902118706;
+    let w661 = w660 - w651;
+    let w662 = w661 - w649;
+    let w663 = -0.0001466028306644976 + w662;
+    let w668 = w564 * w249;
+    let w669 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w560), F64x4::from(w255), F64x4::from(w668));
+    let w671 = w669 + 0.1113996922139568;
+    let w672 = w671 + w276;
+    let w673 = w672 - w267;
+    let w674 = w673 - w267;
+    let w675 = 0.008987157476765439 + w674;
+    let w677 = w675 + 0.186974929108093;
+    let w678 = w677 + w482;
+    let w679 = w678 - w474;
+    let w680 = w679 - w474;
+    let w681 = 0.003907032388928446 + w680;
+    let w682 = w497 * w681;
+    let w683 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w663), F64x4::from(w682));
+    let w684 = w683 * w497;
+    let w685 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w655), F64x4::from(w491), F64x4::from(w684));
+    let w687 = w685 + 0.0015454859327573563;
+    let w688 = w687 + w518;
+    let w689 = w688 - w504;
+    let w690 = w689 - w504;
+    let w691 = 0.002670566279040516 + w690;
+    let w692 = w524 * w691;
+    let w693 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w629), F64x4::from(w692));
+    let w694 = w693 * w524;
+    let w695 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w593), F64x4::from(w18), F64x4::from(w694));
+    let w697 = w695 + 0.189332895970669;
+    let w700 = 0.10828919238200001 + w503;
+    let w702 = w700 + 0.9629470233640001;
+    let w705 = -0.01681767255 + w515;
+    let w707 = w705 + -0.01330973998314;
+    let w708 = w524 * w707;
+    let w709 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w702), F64x4::from(w708));
+    let w710 = 0.164141 * w709;
+    let w713 = 0.006893494832 + w508;
+    let w715 = w713 + -0.09242907902419999;
+    let w716 = -0.0279394 * w715;
+    let w717 = w710 + w716;
+    let w720 = w524 * w702;
+    let w721 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w707), F64x4::from(w720));
+    let w722 = 0.00758388 * w721;
+    let w723 = w717 + w722;
+    let w724 = 2.0 * w723;
+    let w725 = w697 + w724;
+    let w726 = w725 - w722;
+    let w727 = w726 - w722;
+    let w728 = 0.011495468303254937 + w727;
+    let w730 = w728 + 0.3372384298212076;
+    let (w739, w733) = eomgen_core::trig::sin_cos(q8);
+    let w735 = 0.07533272857199999 + w709;
+    let w737 = w735 + 1.120998004962;
+    let w741 = 0.008926563237 + w715;
+    let w743 = w741 + -0.19081162939079999;
+    let w744 = w739 * w743;
+    let w745 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w737), F64x4::from(w744));
+    let w746 = 0.211428 * w745;
+    let w749 = w733 * w743;
+    let w750 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w737), F64x4::from(w749));
+    let w751 = 0.0143955 * w750;
+    let w752 = w746 + w751;
+    let w755 = 0.00353494487752 + w721;
+    let w757 = w755 + 0.05179397195016;
+    let w758 = 0.0111514 * w757;
+    let w759 = w752 + w758;
+    let w760 = 2.0 * w759;
+    let w761 = w730 + w760;
+    let w762 = w761 - w758;
+    let w763 = w762 - w758;
+    let w764 = 0.006827378608163926 + w763;
+    let w770 = w524 * w522;
+    let w771 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w591), F64x4::from(w770));
+    let w774 = w524 * w629;
+    let w775 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w691), F64x4::from(w774));
+    let w776 = w775 * w524;
+    let w777 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w771), F64x4::from(w18), F64x4::from(w776));
+    let w779 = w777 + -0.008501514349871214;
+    let w780 = 0.164141 * w721;
+    let w781 = w779 - w780;
+    let w782 = 0.00758388 * w709;
+    let w783 = w781 - w782;
+    let w784 = -0.000505285962318971 + w783;
+    let w789 = w491 * w582;
+    let w790 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w542), F64x4::from(w789));
+    let w792 = w790 + -0.00021802818163781462;
+    let w793 = -0.0163811 * w515;
+    let w794 = w792 - w793;
+    let w795 = -0.00235887 * w508;
+    let w796 = w794 - w795;
+    let w797 = -0.00018182341196763997 + w796;
+    let w801 = w491 * w653;
+    let w802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w641), F64x4::from(w801));
+    let w805 = w491 * w681;
+    let w806 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w663), F64x4::from(w805));
+    let w807 = w806 * w497;
+    let w808 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w802), F64x4::from(w491), F64x4::from(w807));
+    let w810 = w808 + 0.015774131484428022;
+    let w811 = -0.0163811 * w503;
+    let w812 = w810 - w811;
+    let w813 = 0.170662 * w508;
+    let w814 = w812 - w813;
+    let w815 = -0.00035681999800075054 + w814;
+    let w816 = w815 * w524;
+    let w817 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w797), F64x4::from(w18), F64x4::from(w816));
+    let w819 = w817 + 0.0014470924999043003;
+    let w820 = -0.0279394 * w721;
+    let w821 = w819 - w820;
+    let w822 = 0.00758388 * w715;
+    let w823 = w821 - w822;
+    let w824 = -0.0007348480587693988 + w823;
+    let w825 = w739 * w824;
+    let w826 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w784), F64x4::from(w825));
+    let w828 = w826 + -0.017704973598090104;
+    let w829 = 0.211428 * w757;
+    let w830 = w828 - w829;
+    let w831 = 0.0111514 * w745;
+    let w832 = w830 - w831;
+    let w833 = 0.0017285723077584145 + w832;
+    let w834 = w766 * w833;
+    let w835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w764), F64x4::from(w834));
+    let w838 = w593 * w524;
+    let w839 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w693), F64x4::from(w18), F64x4::from(w838));
+    let w840 = w839 + -0.008501514349871214;
+    let w841 = w840 - w782;
+    let w842 = w841 - w780;
+    let w843 = -0.000505285962318971 + w842;
+    let w846 = w623 * w491;
+    let w847 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w601), F64x4::from(w497), F64x4::from(w846));
+    let w848 = w847 + -0.00021802818163781462;
+    let w849 = w848 - w795;
+    let w850 = w849 - w793;
+    let w851 = -0.00018182341196763997 + w850;
+    let w854 = w683 * w491;
+    let w855 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w655), F64x4::from(w497), F64x4::from(w854));
+    let w856 = w855 + 0.015774131484428022;
+    let w857 = w856 - w813;
+    let w858 = w857 - w811;
+    let w859 = -0.00035681999800075054 + w858;
+    let w860 = w524 * w859;
+    let w861 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w851), F64x4::from(w860));
+    let w862 = w861 + 0.0014470924999043003;
+    let w863 = w862 - w822;
+    let w864 = w863 - w820;
+    let w865 = -0.0007348480587693988 + w864;
+    let w866 = w865 * w739;
+    let w867 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w843), F64x4::from(w733), F64x4::from(w866));
+    let w868 = w867 + -0.017704973598090104;
+    let w869 = w868 - w831;
+    let w870 = w869 - w829;
+    let w871 = 0.0017285723077584145 + w870;
+    let w876 = w771 * w524;
+    let w877 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w775), F64x4::from(w18), F64x4::from(w876));
+    let w879 = w877 + 0.0057239617061947004;
+    let w880 = w879 + w724;
+    let w881 = w880 - w710;
+    let w882 = w881 - w710;
+    let w883 = 0.0028073506216207797 + w882;
+    let w887 = w797 * w524;
+    let w888 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w815), F64x4::from(w18), F64x4::from(w887));
+    let w890 = w888 + 0.0313200116598353;
+    let w891 = -0.0279394 * w709;
+    let w892 = w890 - w891;
+    let w893 = 0.164141 * w715;
+    let w894 = w892 - w893;
+    let w895 = -0.000556154059786074 + w894;
+    let w896 = w739 * w895;
+    let w897 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w883), F64x4::from(w896));
+    let w900 = w524 * w851;
+    let w901 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w859), F64x4::from(w900));
+    let w902 = w901 + 0.0313200116598353;
+    let w903 = w902 - w893;
+    let w904 = w903 - w891;
+    let w905 = -0.000556154059786074 + w904;
+    let w910 = w806 * w491;
+    let w911 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w802), F64x4::from(w497), F64x4::from(w910));
+    let w913 = w911 + 0.16436986084770103;
+    let w914 = w913 + w518;
+    let w915 = w914 - w509;
+    let w916 = w915 - w509;
+    let w917 = 0.012627893464142361 + w916;
+    let w919 = w917 + 0.18439453280046103;
+    let w920 = w919 + w724;
+    let w921 = w920 - w716;
+    let w922 = w921 - w716;
+    let w923 = 0.011864506300835331 + w922;
+    let w924 = w739 * w923;
+    let w925 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w905), F64x4::from(w924));
+    let w926 = w925 * w739;
+    let w927 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w897), F64x4::from(w733), F64x4::from(w926));
+    let w929 = w927 + 0.0024899873468191974;
+    let w930 = w929 + w760;
+    let w931 = w930 - w746;
+    let w932 = w931 - w746;
+    let w933 = 0.0073978603753233245 + w932;
+    let w934 = w766 * w933;
+    let w935 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w871), F64x4::from(w934));
+    let w936 = w935 * w766;
+    let w937 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w835), F64x4::from(w14), F64x4::from(w936));
+    let w939 = w937 + 0.48174203236548824;
+    let w942 = 0.059803097616 + w745;
+    let w944 = w942 + 1.587690657504;
+    let w947 = -0.0089199824016 + w757;
+    let w949 = w947 + 0.0837399663152;
+    let w950 = w766 * w949;
+    let w951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w944), F64x4::from(w950));
+    let w952 = 0.234563 * w951;
+    let w955 = -0.0077295611135999994 + w750;
+    let w957 = w955 + 0.108101107044;
+    let w958 = 0.0134433 * w957;
+    let w959 = w952 + w958;
+    let w962 = w766 * w944;
+    let w963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w949), F64x4::from(w962));
+    let w964 = -0.00538943 * w963;
+    let w965 = w959 + w964;
+    let w966 = 2.0 * w965;
+    let w967 = w939 + w966;
+    let w968 = w967 - w964;
+    let w969 = w968 - w964;
+    let w970 = 0.0034074574875629436 + w969;
+    let w972 = w970 + 0.09085222366867059;
+    let (w981, w975) = eomgen_core::trig::sin_cos(q6);
+    let w977 = 0.0197424292373 + w951;
+    let w979 = w977 + 2.0470613250639995;
+    let w983 = 7.6240123113e-5 + w957;
+    let w985 = w983 + 0.11732139984239998;
+    let w986 = w981 * w985;
+    let w987 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w979), F64x4::from(w986));
+    let w988 = 0.0975348 * w987;
+    let w991 = w975 * w985;
+    let w992 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w979), F64x4::from(w991));
+    let w993 = 0.0183753 * w992;
+    let w994 = w988 + w993;
+    let w997 = 0.0054223495095 + w963;
+    let w999 = w997 + -0.04703424545703999;
+    let w1000 = 0.0153946 * w999;
+    let w1001 = w994 + w1000;
+    let w1002 = 2.0 * w1001;
+    let w1003 = w972 + w1002;
+    let w1004 = w1003 - w1000;
+    let w1005 = w1004 - w1000;
+    let w1006 = 0.01015005743905947 + w1005;
+    let w1012 = w766 * w764;
+    let w1013 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w833), F64x4::from(w1012));
+    let w1016 = w766 * w871;
+    let w1017 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w933), F64x4::from(w1016));
+    let w1018 = w1017 * w766;
+    let w1019 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1013), F64x4::from(w14), F64x4::from(w1018));
+    let w1021 = w1019 + 0.011032493717139671;
+    let w1022 = 0.234563 * w963;
+    let w1023 = w1021 - w1022;
+    let w1024 = -0.00538943 * w951;
+    let w1025 = w1023 - w1024;
+    let w1026 = 0.0004635509226462685 + w1025;
+    let w1031 = w733 * w824;
+    let w1032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w784), F64x4::from(w1031));
+    let w1034 = w1032 + -0.0012054786850904616;
+    let w1035 = 0.0143955 * w757;
+    let w1036 = w1034 - w1035;
+    let w1037 = 0.0111514 * w750;
+    let w1038 = w1036 - w1037;
+    let w1039 = 0.00047343866050338025 + w1038;
+    let w1043 = w733 * w895;
+    let w1044 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w883), F64x4::from(w1043));
+    let w1047 = w733 * w923;
+    let w1048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w905), F64x4::from(w1047));
+    let w1049 = w1048 * w739;
+    let w1050 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1044), F64x4::from(w733), F64x4::from(w1049));
+    let w1052 = w1050 + -0.022855600860098833;
+    let w1053 = 0.0143955 * w745;
+    let w1054 = w1052 - w1053;
+    let w1055 = 0.211428 * w750;
+    let w1056 = w1054 - w1055;
+    let w1057 = 0.00016489578968389377 + w1056;
+    let w1058 = w1057 * w766;
+    let w1059 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1039), F64x4::from(w14), F64x4::from(w1058));
+    let w1061 = w1059 + 0.0006322954719526258;
+    let w1062 = 0.0134433 * w963;
+    let w1063 = w1061 - w1062;
+    let w1064 = -0.00538943 * w957;
+    let w1065 = w1063 - w1064;
+    let w1066 = -0.00028467180010642535 + w1065;
+    let w1067 = w981 * w1066;
+    let w1068 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w1026), F64x4::from(w1067));
+    let w1070 = w1068 + -0.013848316043336825;
+    let w1071 = 0.0975348 * w999;
+    let w1072 = w1070 - w1071;
+    let w1073 = 0.0153946 * w987;
+    let w1074 = w1072 - w1073;
+    let w1075 = -0.0001516051677164 + w1074;
+    let w1076 = w1008 * w1075;
+    let w1077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1006), F64x4::from(w1076));
+    let w1080 = w835 * w766;
+    let w1081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w935), F64x4::from(w14), F64x4::from(w1080));
+    let w1082 = w1081 + 0.011032493717139671;
+    let w1083 = w1082 - w1024;
+    let w1084 = w1083 - w1022;
+    let w1085 = 0.0004635509226462685 + w1084;
+    let w1088 = w865 * w733;
+    let w1089 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w843), F64x4::from(w739), F64x4::from(w1088));
+    let w1090 = w1089 + -0.0012054786850904616;
+    let w1091 = w1090 - w1037;
+    let w1092 = w1091 - w1035;
+    let w1093 = 0.00047343866050338025 + w1092;
+    let w1096 = w925 * w733;
+    let w1097 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w897), F64x4::from(w739), F64x4::from(w1096));
+    let w1098 = w1097 + -0.022855600860098833;
+    let w1099 = w1098 - w1055;
+    let w1100 = w1099 - w1053;
+    let w1101 = 0.00016489578968389377 + w1100;
+    let w1102 = w766 * w1101;
+    let w1103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1093), F64x4::from(w1102));
+    let w1104 = w1103 + 0.0006322954719526258;
+    let w1105 = w1104 - w1064;
+    let w1106 = w1105 - w1062;
+    let w1107 = -0.00028467180010642535 + w1106;
+    let w1108 = w1107 * w981;
+    let w1109 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1085), F64x4::from(w975), F64x4::from(w1108));
+    let w1110 = w1109 + -0.013848316043336825;
+    let w1111 = w1110 - w1073;
+    let w1112 = w1111 - w1071;
+    let w1113 = -0.0001516051677164 + w1112;
+    let w1118 = w1013 * w766;
+    let w1119 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1017), F64x4::from(w14), F64x4::from(w1118));
+    let w1121 = w1119 + 0.0018306745479948498;
+    let w1122 = w1121 + w966;
+    let w1123 = w1122 - w952;
+    let w1124 = w1123 - w952;
+    let w1125 = 0.0025139332489306178 + w1124;
+    let w1129 = w1039 * w766;
+    let w1130 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1057), F64x4::from(w14), F64x4::from(w1129));
+    let w1132 = w1130 + -0.027519259511232866;
+    let w1133 = 0.0134433 * w951;
+    let w1134 = w1132 - w1133;
+    let w1135 = 0.234563 * w957;
+    let w1136 = w1134 - w1135;
+    let w1137 = -0.0009140218130862489 + w1136;
+    let w1138 = w981 * w1137;
+    let w1139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w1125), F64x4::from(w1138));
+    let w1142 = w766 * w1093;
+    let w1143 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1101), F64x4::from(w1142));
+    let w1144 = w1143 + -0.027519259511232866;
+    let w1145 = w1144 - w1135;
+    let w1146 = w1145 - w1133;
+    let w1147 = -0.0009140218130862489 + w1146;
+    let w1152 = w1048 * w733;
+    let w1153 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1044), F64x4::from(w739), F64x4::from(w1152));
+    let w1155 = w1153 + 0.336616078195123;
+    let w1156 = w1155 + w760;
+    let w1157 = w1156 - w751;
+    let w1158 = w1157 - w751;
+    let w1159 = 0.01084620436942721 + w1158;
+    let w1161 = w1159 + 0.4804183333644805;
+    let w1162 = w1161 + w966;
+    let w1163 = w1162 - w958;
+    let w1164 = w1163 - w958;
+    let w1165 = 0.0037907972894536193 + w1164;
+    let w1166 = w981 * w1165;
+    let w1167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w1147), F64x4::from(w1166));
+    let w1168 = w1167 * w981;
+    let w1169 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1139), F64x4::from(w975), F64x4::from(w1168));
+    let w1171 = w1169 + 0.00529991449783296;
+    let w1172 = w1171 + w1002;
+    let w1173 = w1172 - w988;
+    let w1174 = w1173 - w988;
+    let w1175 = 0.003106175172850817 + w1174;
+    let w1176 = w1008 * w1175;
+    let w1177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1113), F64x4::from(w1176));
+    let w1178 = w1177 * w1008;
+    let w1179 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1077), F64x4::from(w10), F64x4::from(w1178));
+    let w1181 = w1179 + 0.4400435508898415;
+    let w1184 = 0.09430064700000002 + w987;
+    let w1186 = w1184 + 0.8995567304987999;
+    let w1189 = 0.002350190724 + w999;
+    let w1191 = w1189 + 0.14198333357259998;
+    let w1192 = w1008 * w1191;
+    let w1193 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1186), F64x4::from(w1192));
+    let w1194 = 0.205474 * w1193;
+    let w1197 = 0.019720695477 + w992;
+    let w1199 = w1197 + 0.16947412400429998;
+    let w1200 = -0.0122707 * w1199;
+    let w1201 = w1194 + w1200;
+    let w1204 = w1008 * w1186;
+    let w1205 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1191), F64x4::from(w1204));
+    let w1206 = -0.00314982 * w1205;
+    let w1207 = w1201 + w1206;
+    let w1208 = 2.0 * w1207;
+    let w1209 = w1181 + w1208;
+    let w1210 = w1209 - w1206;
+    let w1211 = w1210 - w1206;
+    let w1212 = 0.013203582476711176 + w1211;
+    let w1214 = w1212 + 0.677170293217335;
+    let (w1223, w1217) = eomgen_core::trig::sin_cos(q4);
+    let w1219 = 0.07893114524799999 + w1193;
+    let w1221 = w1219 + 2.1339915272739995;
+    let w1225 = 0.009703749328 + w1199;
+    let w1227 = w1225 + -0.1274398212607;
+    let w1228 = w1223 * w1227;
+    let w1229 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w1221), F64x4::from(w1228));
+    let w1230 = 0.247129 * w1229;
+    let w1233 = w1217 * w1227;
+    let w1234 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w1221), F64x4::from(w1233));
+    let w1235 = -0.00644703 * w1234;
+    let w1236 = w1230 + w1235;
+    let w1239 = 0.0110447750432 + w1205;
+    let w1241 = w1239 + -0.03271308872382;
+    let w1242 = 0.0150573 * w1241;
+    let w1243 = w1236 + w1242;
+    let w1244 = 2.0 * w1243;
+    let w1245 = w1214 + w1244;
+    let w1246 = w1245 - w1242;
+    let w1247 = w1246 - w1242;
+    let w1248 = 0.004170597307267618 + w1247;
+    let w1254 = w1008 * w1006;
+    let w1255 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1075), F64x4::from(w1254));
+    let w1258 = w1008 * w1113;
+    let w1259 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1175), F64x4::from(w1258));
+    let w1260 = w1259 * w1008;
+    let w1261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1255), F64x4::from(w10), F64x4::from(w1260));
+    let w1263 = w1261 + 0.00672168919243819;
+    let w1264 = 0.205474 * w1205;
+    let w1265 = w1263 - w1264;
+    let w1266 = -0.00314982 * w1193;
+    let w1267 = w1265 - w1266;
+    let w1268 = -0.0007093893851834273 + w1267;
+    let w1273 = w975 * w1066;
+    let w1274 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w1026), F64x4::from(w1273));
+    let w1276 = w1274 + -0.0026089863493965965;
+    let w1277 = 0.0183753 * w999;
+    let w1278 = w1276 - w1277;
+    let w1279 = 0.0153946 * w992;
+    let w1280 = w1278 - w1279;
+    let w1281 = 0.0003249755303018876 + w1280;
+    let w1285 = w975 * w1137;
+    let w1286 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w1125), F64x4::from(w1285));
+    let w1289 = w975 * w1165;
+    let w1290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w1147), F64x4::from(w1289));
+    let w1291 = w1290 * w981;
+    let w1292 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1286), F64x4::from(w975), F64x4::from(w1291));
+    let w1294 = w1292 + -0.0165296247899346;
+    let w1295 = 0.0183753 * w987;
+    let w1296 = w1294 - w1295;
+    let w1297 = 0.0975348 * w992;
+    let w1298 = w1296 - w1297;
+    let w1299 = -0.0018194354031847004 + w1298;
+    let w1300 = w1299 * w1008;
+    let w1301 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1281), F64x4::from(w10), F64x4::from(w1300));
+    let w1303 = w1301 + -0.0004014124978033781;
+    let w1304 = -0.0122707 * w1205;
+    let w1305 = w1303 - w1304;
+    let w1306 = -0.00314982 * w1199;
+    let w1307 = w1305 - w1306;
+    let w1308 = -4.848094019093919e-5 + w1307;
+    let w1309 = w1223 * w1308;
+    let w1310 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w1268), F64x4::from(w1309));
+    let w1312 = w1310 + -0.04123118555418226;
+    let w1313 = 0.247129 * w1241;
+    let w1314 = w1312 - w1313;
+    let w1315 = 0.0150573 * w1229;
+    let w1316 = w1314 - w1315;
+    let w1317 = -0.0005275894463150295 + w1316;
+    let w1318 = w1250 * w1317;
+    let w1319 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1248), F64x4::from(w1318));
+    let w1322 = w1077 * w1008;
+    let w1323 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1177), F64x4::from(w10), F64x4::from(w1322));
+    let w1324 = w1323 + 0.00672168919243819;
+    let w1325 = w1324 - w1266;
+    let w1326 = w1325 - w1264;
+    let w1327 = -0.0007093893851834273 + w1326;
+    let w1330 = w1107 * w975;
+    let w1331 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1085), F64x4::from(w981), F64x4::from(w1330));
+    let w1332 = w1331 + -0.0026089863493965965;
+    let w1333 = w1332 - w1279;
+    let w1334 = w1333 - w1277;
+    let w1335 = 0.0003249755303018876 + w1334;
+    let w1338 = w1167 * w975;
+    let w1339 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1139), F64x4::from(w981), F64x4::from(w1338));
+    let w1340 = w1339 + -0.0165296247899346;
+    let w1341 = w1340 - w1297;
+    let w1342 = w1341 - w1295;
+    let w1343 = -0.0018194354031847004 + w1342;
+    let w1344 = w1008 * w1343;
+    let w1345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1335), F64x4::from(w1344));
+    let w1346 = w1345 + -0.0004014124978033781;
+    let w1347 = w1346 - w1306;
+    let w1348 = w1347 - w1304;
+    let w1349 = -4.848094019093919e-5 + w1348;
+    let w1350 = w1349 * w1223;
+    let w1351 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1327), F64x4::from(w1217), F64x4::from(w1350));
+    let w1352 = w1351 + -0.04123118555418226;
+    let w1353 = w1352 - w1315;
+    let w1354 = w1353 - w1313;
+    let w1355 = -0.0005275894463150295 + w1354;
+    let w1360 = w1255 * w1008;
+    let w1361 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1259), F64x4::from(w10), F64x4::from(w1360));
+    let w1363 = w1361 + 0.0016668161558677727;
+    let w1364 = w1363 + w1208;
+    let w1365 = w1364 - w1194;
+    let w1366 = w1365 - w1194;
+    let w1367 = 0.0029434565964225005 + w1366;
+    let w1371 = w1281 * w1008;
+    let w1372 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1299), F64x4::from(w10), F64x4::from(w1371));
+    let w1374 = w1372 + 0.026185569833721067;
+    let w1375 = -0.0122707 * w1193;
+    let w1376 = w1374 - w1375;
+    let w1377 = 0.205474 * w1199;
+    let w1378 = w1376 - w1377;
+    let w1379 = -8.774970239668815e-5 + w1378;
+    let w1380 = w1223 * w1379;
+    let w1381 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w1367), F64x4::from(w1380));
+    let w1384 = w1008 * w1335;
+    let w1385 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1343), F64x4::from(w1384));
+    let w1386 = w1385 + 0.026185569833721067;
+    let w1387 = w1386 - w1377;
+    let w1388 = w1387 - w1375;
+    let w1389 = -8.774970239668815e-5 + w1388;
+    let w1394 = w1290 * w975;
+    let w1395 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1286), F64x4::from(w981), F64x4::from(w1394));
+    let w1397 = w1395 + 0.0899238624248711;
+    let w1398 = w1397 + w1002;
+    let w1399 = w1398 - w993;
+    let w1400 = w1399 - w993;
+    let w1401 = 0.00926700267719135 + w1400;
+    let w1403 = w1401 + 0.43858281541622185;
+    let w1404 = w1403 + w1208;
+    let w1405 = w1404 - w1200;
+    let w1406 = w1405 - w1200;
+    let w1407 = 0.01307187542815734 + w1406;
+    let w1408 = w1223 * w1407;
+    let w1409 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w1389), F64x4::from(w1408));
+    let w1410 = w1409 * w1223;
+    let w1411 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1381), F64x4::from(w1217), F64x4::from(w1410));
+    let w1413 = w1411 + 0.002972718551989182;
+    let w1414 = w1413 + w1244;
+    let w1415 = w1414 - w1230;
+    let w1416 = w1415 - w1230;
+    let w1417 = 0.0011413474106414397 + w1416;
+    let w1418 = w1250 * w1417;
+    let w1419 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1355), F64x4::from(w1418));
+    let w1420 = w1419 * w1250;
+    let w1421 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1319), F64x4::from(w6), F64x4::from(w1420));
+    let w1423 = w1421 + 0.7076301364182254;
+    let w1426 = 0.043328277315000004 + w1229;
+    let w1428 = w1426 + 2.7382854531809997;
+    let w1431 = 0.0092916641934 + w1241;
+    let w1433 = w1431 + 0.16684074128969997;
+    let w1434 = w1250 * w1433;
+    let w1435 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1428), F64x4::from(w1434));
+    let w1436 = 0.244359 * w1435;
+    let w1439 = -0.011193162487800001 + w1234;
+    let w1441 = w1439 + -0.07143560029467;
+    let w1442 = 0.0252935 * w1441;
+    let w1443 = w1436 + w1442;
+    let w1446 = w1250 * w1428;
+    let w1447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1433), F64x4::from(w1446));
+    let w1448 = -0.00514512 * w1447;
+    let w1449 = w1443 + w1448;
+    let w1450 = 2.0 * w1449;
+    let w1451 = w1423 + w1450;
+    let w1452 = w1451 - w1448;
+    let w1453 = w1452 - w1448;
+    let w1454 = 0.018986732729881488 + w1453;
+    let w1456 = w1454 + 0.41197241201386076;
+    let (w1465, w1459) = eomgen_core::trig::sin_cos(q2);
+    let w1461 = 0.179327738465 + w1435;
+    let w1463 = w1461 + 2.8651647444929997;
+    let w1467 = -0.0117861610863 + w1441;
+    let w1469 = w1467 + 0.2965720291245;
+    let w1470 = w1465 * w1469;
+    let w1471 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w1463), F64x4::from(w1470));
+    let w1472 = 0.170966 * w1471;
+    let w1475 = w1459 * w1469;
+    let w1476 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1463), F64x4::from(w1475));
+    let w1477 = -0.0284904 * w1476;
+    let w1478 = w1472 + w1477;
+    let w1481 = 0.012646884123 + w1447;
+    let w1483 = w1481 + -0.06032769994224;
+    let w1484 = -0.00130061 * w1483;
+    let w1485 = w1478 + w1484;
+    let w1486 = 2.0 * w1485;
+    let w1487 = w1456 + w1486;
+    let w1488 = w1487 - w1484;
+    let w1489 = w1488 - w1484;
+    let w1490 = 0.011585264793795054 + w1489;
+    let w1496 = w1250 * w1248;
+    let w1497 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1317), F64x4::from(w1496));
+    let w1500 = w1250 * w1355;
+    let w1501 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1417), F64x4::from(w1500));
+    let w1502 = w1501 * w1250;
+    let w1503 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1497), F64x4::from(w6), F64x4::from(w1502));
+    let w1505 = w1503 + 0.014741616430185824;
+    let w1506 = 0.244359 * w1447;
+    let w1507 = w1505 - w1506;
+    let w1508 = -0.00514512 * w1435;
+    let w1509 = w1507 - w1508;
+    let w1510 = -0.0021499782149589394 + w1509;
+    let w1515 = w1217 * w1308;
+    let w1516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w1268), F64x4::from(w1515));
+    let w1518 = w1516 + 0.0010756272643169344;
+    let w1519 = -0.00644703 * w1241;
+    let w1520 = w1518 - w1519;
+    let w1521 = 0.0150573 * w1234;
+    let w1522 = w1520 - w1521;
+    let w1523 = 0.0003059286362354566 + w1522;
+    let w1527 = w1217 * w1379;
+    let w1528 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w1367), F64x4::from(w1527));
+    let w1531 = w1217 * w1407;
+    let w1532 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w1389), F64x4::from(w1531));
+    let w1533 = w1532 * w1223;
+    let w1534 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1528), F64x4::from(w1217), F64x4::from(w1533));
+    let w1536 = w1534 + 0.0176538084652215;
+    let w1537 = -0.00644703 * w1229;
+    let w1538 = w1536 - w1537;
+    let w1539 = 0.247129 * w1234;
+    let w1540 = w1538 - w1539;
+    let w1541 = 0.0009954785704615015 + w1540;
+    let w1542 = w1541 * w1250;
+    let w1543 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1523), F64x4::from(w6), F64x4::from(w1542));
+    let w1545 = w1543 + 0.0015258986784890474;
+    let w1546 = 0.0252935 * w1447;
+    let w1547 = w1545 - w1546;
+    let w1548 = -0.00514512 * w1441;
+    let w1549 = w1547 - w1548;
+    let w1550 = 0.00023250352035719392 + w1549;
+    let w1551 = w1465 * w1550;
+    let w1552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w1510), F64x4::from(w1551));
+    let w1554 = w1552 + 0.0030493655473992384;
+    let w1555 = 0.170966 * w1483;
+    let w1556 = w1554 - w1555;
+    let w1557 = -0.00130061 * w1471;
+    let w1558 = w1556 - w1557;
+    let w1559 = -0.0015457612891064038 + w1558;
+    let w1560 = w1492 * w1559;
+    let w1561 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1490), F64x4::from(w1560));
+    let w1564 = w1319 * w1250;
+    let w1565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1419), F64x4::from(w6), F64x4::from(w1564));
+    let w1566 = w1565 + 0.014741616430185824;
+    let w1567 = w1566 - w1508;
+    let w1568 = w1567 - w1506;
+    let w1569 = -0.0021499782149589394 + w1568;
+    let w1572 = w1349 * w1217;
+    let w1573 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1327), F64x4::from(w1223), F64x4::from(w1572));
+    let w1574 = w1573 + 0.0010756272643169344;
+    let w1575 = w1574 - w1521;
+    let w1576 = w1575 - w1519;
+    let w1577 = 0.0003059286362354566 + w1576;
+    let w1580 = w1409 * w1217;
+    let w1581 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1381), F64x4::from(w1223), F64x4::from(w1580));
+    let w1582 = w1581 + 0.0176538084652215;
+    let w1583 = w1582 - w1539;
+    let w1584 = w1583 - w1537;
+    let w1585 = 0.0009954785704615015 + w1584;
+    let w1586 = w1250 * w1585;
+    let w1587 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1577), F64x4::from(w1586));
+    let w1588 = w1587 + 0.0015258986784890474;
+    let w1589 = w1588 - w1548;
+    let w1590 = w1589 - w1546;
+    let w1591 = 0.00023250352035719392 + w1590;
+    let w1592 = w1591 * w1465;
+    let w1593 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1569), F64x4::from(w1459), F64x4::from(w1592));
+    let w1594 = w1593 + 0.0030493655473992384;
+    let w1595 = w1594 - w1557;
+    let w1596 = w1595 - w1555;
+    let w1597 = -0.0015457612891064038 + w1596;
+    let w1602 = w1497 * w1250;
+    let w1603 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1501), F64x4::from(w6), F64x4::from(w1602));
+    let w1605 = w1603 + 0.007811737874187333;
+    let w1606 = w1605 + w1450;
+    let w1607 = w1606 - w1436;
+    let w1608 = w1607 - w1436;
+    let w1609 = 0.004415479621895285 + w1608;
+    let w1613 = w1523 * w1250;
+    let w1614 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1541), F64x4::from(w6), F64x4::from(w1613));
+    let w1616 = w1614 + -0.07247004446483368;
+    let w1617 = 0.0252935 * w1435;
+    let w1618 = w1616 - w1617;
+    let w1619 = 0.244359 * w1441;
+    let w1620 = w1618 - w1619;
+    let w1621 = 0.0006866466168095949 + w1620;
+    let w1622 = w1465 * w1621;
+    let w1623 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w1609), F64x4::from(w1622));
+    let w1626 = w1250 * w1577;
+    let w1627 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1585), F64x4::from(w1626));
+    let w1628 = w1627 + -0.07247004446483368;
+    let w1629 = w1628 - w1619;
+    let w1630 = w1629 - w1617;
+    let w1631 = 0.0006866466168095949 + w1630;
+    let w1636 = w1532 * w1217;
+    let w1637 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1528), F64x4::from(w1223), F64x4::from(w1636));
+    let w1639 = w1637 + 0.6792219168529886;
+    let w1640 = w1639 + w1244;
+    let w1641 = w1640 - w1235;
+    let w1642 = w1641 - w1235;
+    let w1643 = 0.004202121650350096 + w1642;
+    let w1645 = w1643 + 0.7004391850550916;
+    let w1646 = w1645 + w1450;
+    let w1647 = w1646 - w1442;
+    let w1648 = w1647 - w1442;
+    let w1649 = 0.01981588906216124 + w1648;
+    let w1650 = w1465 * w1649;
+    let w1651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w1631), F64x4::from(w1650));
+    let w1652 = w1651 * w1465;
+    let w1653 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1623), F64x4::from(w1459), F64x4::from(w1652));
+    let w1655 = w1653 + 0.011154596616393482;
+    let w1656 = w1655 + w1486;
+    let w1657 = w1656 - w1472;
+    let w1658 = w1657 - w1472;
+    let w1659 = 0.007372660676835269 + w1658;
+    let w1660 = w1492 * w1659;
+    let w1661 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1597), F64x4::from(w1660));
+    let w1662 = w1661 * w1492;
+    let w1663 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1561), F64x4::from(w2), F64x4::from(w1662));
+    let w1665 = w1663 + 0.7965396118150879;
+    let w1668 = 0.066264516799 + w1471;
+    let w1670 = w1668 + 2.344565663342;
+    let w1673 = 0.013862733037299999 + w1483;
+    let w1675 = w1673 + -0.01783609341857;
+    let w1676 = w1492 * w1675;
+    let w1677 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1670), F64x4::from(w1676));
+    let w1681 = -0.0059267538788 + w1476;
+    let w1683 = w1681 + -0.39070700358479993;
+    let w1684 = -0.023875 * w1683;
+    let w1685 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w1677), F64x4::from(w1684));
+    let w1688 = w1492 * w1670;
+    let w1689 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1675), F64x4::from(w1688));
+    let w1690 = -0.0180355 * w1689;
+    let w1691 = w1685 + w1690;
+    let w1692 = 2.0 * w1691;
+    let w1693 = w1665 + w1692;
+    let w1694 = w1693 - w1690;
+    let w1695 = w1694 - w1690;
+    let w1696 = 0.01190797054116594 + w1695;
+    let w1699 = w1591 * w1459;
+    let w1700 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1569), F64x4::from(w1465), F64x4::from(w1699));
+    let w1702 = w1700 + -0.0005081574359324266;
+    let w1703 = -0.00130061 * w1476;
+    let w1704 = w1702 - w1703;
+    let w1706 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w1483), F64x4::from(w1704));
+    let w1707 = -0.002771631733649926 + w1706;
+    let w1711 = w1651 * w1459;
+    let w1712 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1623), F64x4::from(w1465), F64x4::from(w1711));
+    let w1714 = w1712 + 0.06679761357487891;
+    let w1716 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w1476), F64x4::from(w1714));
+    let w1718 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w1471), F64x4::from(w1716));
+    let w1719 = 8.646420508496484e-5 + w1718;
+    let w1720 = w1492 * w1719;
+    let w1721 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1707), F64x4::from(w1720));
+    let w1723 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.023875), F64x4::from(w1689), F64x4::from(w1721));
+    let w1727 = w1454 + w1478;
+    let w1729 = w1552 - w1557;
+    let w1730 = w1492 * w1729;
+    let w1731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1727), F64x4::from(w1730));
+    let w1733 = w2 * w1476;
+    let w1734 = -0.023875 * w1733;
+    let w1735 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w1471), F64x4::from(w1734));
+    let w1736 = w1731 + w1735;
+    let w1737 = w1587 - w1546;
+    let w1738 = w1465 * w1447;
+    let w1740 = w1459 * w1447;
+    let w1741 = -0.0284904 * w1740;
+    let w1742 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w1738), F64x4::from(w1741));
+    let w1743 = w1737 + w1742;
+    let w1747 = w1627 - w1617;
+    let w1750 = w1448 + w1436;
+    let w1751 = w1643 + w1750;
+    let w1752 = w1465 * w1751;
+    let w1753 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w1747), F64x4::from(w1752));
+    let w1755 = -0.00130061 * w1738;
+    let w1756 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w1435), F64x4::from(w1755));
+    let w1757 = w1753 - w1756;
+    let w1758 = w1492 * w1757;
+    let w1759 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1743), F64x4::from(w1758));
+    let w1762 = w1492 * w1435;
+    let w1763 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1740), F64x4::from(w1762));
+    let w1764 = -0.023875 * w1763;
+    let w1765 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w1738), F64x4::from(w1764));
+    let w1766 = w1759 + w1765;
+    let w1770 = w1212 + w1236;
+    let w1772 = w1310 - w1315;
+    let w1773 = w1250 * w1772;
+    let w1774 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1770), F64x4::from(w1773));
+    let w1776 = w6 * w1234;
+    let w1777 = 0.0252935 * w1776;
+    let w1778 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w1229), F64x4::from(w1777));
+    let w1779 = w1774 + w1778;
+    let w1781 = w1465 * w1776;
+    let w1782 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w1229), F64x4::from(w1781));
+    let w1785 = w1465 * w1229;
+    let w1786 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w1776), F64x4::from(w1785));
+    let w1787 = -0.0284904 * w1786;
+    let w1788 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w1782), F64x4::from(w1787));
+    let w1789 = w1779 + w1788;
+    let w1792 = w1250 * w1770;
+    let w1793 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1772), F64x4::from(w1792));
+    let w1794 = w1250 * w1234;
+    let w1796 = -0.00514512 * w1229;
+    let w1797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w1794), F64x4::from(w1796));
+    let w1798 = w1793 + w1797;
+    let w1801 = w1516 - w1521;
+    let w1803 = 0.244359 * w1794;
+    let w1804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w1776), F64x4::from(w1803));
+    let w1805 = w1801 - w1804;
+    let w1806 = w1465 * w1805;
+    let w1807 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w1798), F64x4::from(w1806));
+    let w1809 = -0.00130061 * w1782;
+    let w1810 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w1794), F64x4::from(w1809));
+    let w1811 = w1807 + w1810;
+    let w1812 = w1492 * w1811;
+    let w1813 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1789), F64x4::from(w1812));
+    let w1816 = w2 * w1786;
+    let w1817 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1492), F64x4::from(w1794), F64x4::from(w1816));
+    let w1818 = -0.023875 * w1817;
+    let w1819 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w1782), F64x4::from(w1818));
+    let w1820 = w1813 + w1819;
+    let w1821 = w1345 - w1304;
+    let w1822 = w1223 * w1205;
+    let w1824 = w1217 * w1205;
+    let w1825 = -0.00644703 * w1824;
+    let w1826 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w1822), F64x4::from(w1825));
+    let w1827 = w1821 + w1826;
+    let w1831 = w1385 - w1375;
+    let w1834 = w1206 + w1194;
+    let w1835 = w1401 + w1834;
+    let w1836 = w1223 * w1835;
+    let w1837 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w1831), F64x4::from(w1836));
+    let w1839 = 0.0150573 * w1822;
+    let w1840 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w1193), F64x4::from(w1839));
+    let w1841 = w1837 - w1840;
+    let w1842 = w1250 * w1841;
+    let w1843 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1827), F64x4::from(w1842));
+    let w1846 = w1250 * w1193;
+    let w1847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1824), F64x4::from(w1846));
+    let w1848 = 0.0252935 * w1847;
+    let w1849 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w1822), F64x4::from(w1848));
+    let w1850 = w1843 + w1849;
+    let w1852 = w1459 * w1822;
+    let w1853 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1847), F64x4::from(w1852));
+    let w1856 = w1465 * w1822;
+    let w1857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w1847), F64x4::from(w1856));
+    let w1858 = -0.0284904 * w1857;
+    let w1859 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w1853), F64x4::from(w1858));
+    let w1860 = w1850 + w1859;
+    let w1863 = w1250 * w1827;
+    let w1864 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1841), F64x4::from(w1863));
+    let w1866 = w6 * w1193;
+    let w1867 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1250), F64x4::from(w1824), F64x4::from(w1866));
+    let w1869 = -0.00514512 * w1822;
+    let w1870 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w1867), F64x4::from(w1869));
+    let w1871 = w1864 - w1870;
+    let w1874 = w1217 * w1835;
+    let w1875 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w1831), F64x4::from(w1874));
+    let w1877 = 0.247129 * w1193;
+    let w1878 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w1824), F64x4::from(w1877));
+    let w1879 = w1875 + w1878;
+    let w1881 = 0.244359 * w1867;
+    let w1882 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w1847), F64x4::from(w1881));
+    let w1883 = w1879 + w1882;
+    let w1884 = w1465 * w1883;
+    let w1885 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w1871), F64x4::from(w1884));
+    let w1887 = -0.00130061 * w1853;
+    let w1888 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w1867), F64x4::from(w1887));
+    let w1889 = w1885 - w1888;
+    let w1890 = w1492 * w1889;
+    let w1891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1860), F64x4::from(w1890));
+    let w1894 = w1492 * w1867;
+    let w1895 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1857), F64x4::from(w1894));
+    let w1896 = -0.023875 * w1895;
+    let w1897 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w1853), F64x4::from(w1896));
+    let w1898 = w1891 + w1897;
+    let w1902 = w970 + w994;
+    let w1904 = w1068 - w1073;
+    let w1905 = w1008 * w1904;
+    let w1906 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1902), F64x4::from(w1905));
+    let w1908 = w10 * w992;
+    let w1909 = -0.0122707 * w1908;
+    let w1910 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w987), F64x4::from(w1909));
+    let w1911 = w1906 + w1910;
+    let w1913 = w1223 * w1908;
+    let w1914 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w987), F64x4::from(w1913));
+    let w1917 = w1223 * w987;
+    let w1918 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w1908), F64x4::from(w1917));
+    let w1919 = -0.00644703 * w1918;
+    let w1920 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w1914), F64x4::from(w1919));
+    let w1921 = w1911 + w1920;
+    let w1924 = w1008 * w1902;
+    let w1925 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1904), F64x4::from(w1924));
+    let w1926 = w1008 * w992;
+    let w1928 = -0.00314982 * w987;
+    let w1929 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w1926), F64x4::from(w1928));
+    let w1930 = w1925 + w1929;
+    let w1933 = w1274 - w1279;
+    let w1935 = 0.205474 * w1926;
+    let w1936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w1908), F64x4::from(w1935));
+    let w1937 = w1933 - w1936;
+    let w1938 = w1223 * w1937;
+    let w1939 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w1930), F64x4::from(w1938));
+    let w1941 = 0.0150573 * w1914;
+    let w1942 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w1926), F64x4::from(w1941));
+    let w1943 = w1939 + w1942;
+    let w1944 = w1250 * w1943;
+    let w1945 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1921), F64x4::from(w1944));
+    let w1948 = w6 * w1918;
+    let w1949 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1250), F64x4::from(w1926), F64x4::from(w1948));
+    let w1950 = 0.0252935 * w1949;
+    let w1951 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w1914), F64x4::from(w1950));
+    let w1952 = w1945 + w1951;
+    let w1954 = w1459 * w1914;
+    let w1955 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1949), F64x4::from(w1954));
+    let w1958 = w1465 * w1914;
+    let w1959 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w1949), F64x4::from(w1958));
+    let w1960 = -0.0284904 * w1959;
+    let w1961 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w1955), F64x4::from(w1960));
+    let w1962 = w1952 + w1961;
+    let w1965 = w1250 * w1921;
+    let w1966 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w1943), F64x4::from(w1965));
+    let w1968 = w6 * w1926;
+    let w1969 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1250), F64x4::from(w1918), F64x4::from(w1968));
+    let w1971 = -0.00514512 * w1914;
+    let w1972 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w1969), F64x4::from(w1971));
+    let w1973 = w1966 + w1972;
+    let w1976 = w1217 * w1937;
+    let w1977 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w1930), F64x4::from(w1976));
+    let w1979 = 0.247129 * w1926;
+    let w1980 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w1918), F64x4::from(w1979));
+    let w1981 = w1977 - w1980;
+    let w1983 = 0.244359 * w1969;
+    let w1984 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w1949), F64x4::from(w1983));
+    let w1985 = w1981 + w1984;
+    let w1986 = w1465 * w1985;
+    let w1987 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w1973), F64x4::from(w1986));
+    let w1989 = -0.00130061 * w1955;
+    let w1990 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w1969), F64x4::from(w1989));
+    let w1991 = w1987 + w1990;
+    let w1992 = w1492 * w1991;
+    let w1993 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1962), F64x4::from(w1992));
+    let w1996 = w1492 * w1969;
+    let w1997 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w1959), F64x4::from(w1996));
+    let w1998 = -0.023875 * w1997;
+    let w1999 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w1955), F64x4::from(w1998));
+    let w2000 = w1993 + w1999;
+    let w2001 = w1103 - w1062;
+    let w2002 = w981 * w963;
+    let w2004 = w975 * w963;
+    let w2005 = 0.0183753 * w2004;
+    let w2006 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0975348), F64x4::from(w2002), F64x4::from(w2005));
+    let w2007 = w2001 + w2006;
+    let w2011 = w1143 - w1133;
+    let w2014 = w964 + w952;
+    let w2015 = w1159 + w2014;
+    let w2016 = w981 * w2015;
+    let w2017 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w2011), F64x4::from(w2016));
+    let w2019 = 0.0153946 * w2002;
+    let w2020 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0183753), F64x4::from(w951), F64x4::from(w2019));
+    let w2021 = w2017 - w2020;
+    let w2022 = w1008 * w2021;
+    let w2023 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2007), F64x4::from(w2022));
+    let w2026 = w1008 * w951;
+    let w2027 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2004), F64x4::from(w2026));
+    let w2028 = -0.0122707 * w2027;
+    let w2029 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w2002), F64x4::from(w2028));
+    let w2030 = w2023 + w2029;
+    let w2032 = w1217 * w2002;
+    let w2033 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w2027), F64x4::from(w2032));
+    let w2036 = w1223 * w2002;
+    let w2037 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w2027), F64x4::from(w2036));
+    let w2038 = -0.00644703 * w2037;
+    let w2039 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w2033), F64x4::from(w2038));
+    let w2040 = w2030 + w2039;
+    let w2043 = w1008 * w2007;
+    let w2044 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2021), F64x4::from(w2043));
+    let w2046 = w10 * w951;
+    let w2047 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1008), F64x4::from(w2004), F64x4::from(w2046));
+    let w2049 = -0.00314982 * w2002;
+    let w2050 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w2047), F64x4::from(w2049));
+    let w2051 = w2044 - w2050;
+    let w2054 = w975 * w2015;
+    let w2055 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w2011), F64x4::from(w2054));
+    let w2057 = 0.0975348 * w951;
+    let w2058 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0153946), F64x4::from(w2004), F64x4::from(w2057));
+    let w2059 = w2055 + w2058;
+    let w2061 = 0.205474 * w2047;
+    let w2062 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w2027), F64x4::from(w2061));
+    let w2063 = w2059 + w2062;
+    let w2064 = w1223 * w2063;
+    let w2065 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w2051), F64x4::from(w2064));
+    let w2067 = 0.0150573 * w2033;
+    let w2068 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w2047), F64x4::from(w2067));
+    let w2069 = w2065 - w2068;
+    let w2070 = w1250 * w2069;
+    let w2071 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2040), F64x4::from(w2070));
+    let w2074 = w1250 * w2047;
+    let w2075 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2037), F64x4::from(w2074));
+    let w2076 = 0.0252935 * w2075;
+    let w2077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w2033), F64x4::from(w2076));
+    let w2078 = w2071 + w2077;
+    let w2080 = w1459 * w2033;
+    let w2081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2075), F64x4::from(w2080));
+    let w2084 = w1465 * w2033;
+    let w2085 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w2075), F64x4::from(w2084));
+    let w2086 = -0.0284904 * w2085;
+    let w2087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w2081), F64x4::from(w2086));
+    let w2088 = w2078 + w2087;
+    let w2091 = w1250 * w2040;
+    let w2092 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2069), F64x4::from(w2091));
+    let w2094 = w6 * w2047;
+    let w2095 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1250), F64x4::from(w2037), F64x4::from(w2094));
+    let w2097 = -0.00514512 * w2033;
+    let w2098 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w2095), F64x4::from(w2097));
+    let w2099 = w2092 - w2098;
+    let w2102 = w1217 * w2063;
+    let w2103 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w2051), F64x4::from(w2102));
+    let w2105 = 0.247129 * w2047;
+    let w2106 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w2037), F64x4::from(w2105));
+    let w2107 = w2103 + w2106;
+    let w2109 = 0.244359 * w2095;
+    let w2110 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w2075), F64x4::from(w2109));
+    let w2111 = w2107 + w2110;
+    let w2112 = w1465 * w2111;
+    let w2113 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w2099), F64x4::from(w2112));
+    let w2115 = -0.00130061 * w2081;
+    let w2116 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w2095), F64x4::from(w2115));
+    let w2117 = w2113 - w2116;
+    let w2118 = w1492 * w2117;
+    let w2119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2088), F64x4::from(w2118));
+    let w2122 = w1492 * w2095;
+    let w2123 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2085), F64x4::from(w2122));
+    let w2124 = -0.023875 * w2123;
+    let w2125 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w2081), F64x4::from(w2124));
+    let w2126 = w2119 + w2125;
+    let w2130 = w728 + w752;
+    let w2132 = w826 - w831;
+    let w2133 = w766 * w2132;
+    let w2134 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2130), F64x4::from(w2133));
+    let w2136 = w14 * w750;
+    let w2137 = 0.0134433 * w2136;
+    let w2138 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.234563), F64x4::from(w745), F64x4::from(w2137));
+    let w2139 = w2134 + w2138;
+    let w2141 = w981 * w2136;
+    let w2142 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w745), F64x4::from(w2141));
+    let w2145 = w981 * w745;
+    let w2146 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w2136), F64x4::from(w2145));
+    let w2147 = 0.0183753 * w2146;
+    let w2148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0975348), F64x4::from(w2142), F64x4::from(w2147));
+    let w2149 = w2139 + w2148;
+    let w2152 = w766 * w2130;
+    let w2153 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2132), F64x4::from(w2152));
+    let w2154 = w766 * w750;
+    let w2156 = -0.00538943 * w745;
+    let w2157 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0134433), F64x4::from(w2154), F64x4::from(w2156));
+    let w2158 = w2153 + w2157;
+    let w2161 = w1032 - w1037;
+    let w2163 = 0.234563 * w2154;
+    let w2164 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00538943), F64x4::from(w2136), F64x4::from(w2163));
+    let w2165 = w2161 - w2164;
+    let w2166 = w981 * w2165;
+    let w2167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w2158), F64x4::from(w2166));
+    let w2169 = 0.0153946 * w2142;
+    let w2170 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0183753), F64x4::from(w2154), F64x4::from(w2169));
+    let w2171 = w2167 + w2170;
+    let w2172 = w1008 * w2171;
+    let w2173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2149), F64x4::from(w2172));
+    let w2176 = w10 * w2146;
+    let w2177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1008), F64x4::from(w2154), F64x4::from(w2176));
+    let w2178 = -0.0122707 * w2177;
+    let w2179 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w2142), F64x4::from(w2178));
+    let w2180 = w2173 + w2179;
+    let w2182 = w1217 * w2142;
+    let w2183 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w2177), F64x4::from(w2182));
+    let w2186 = w1223 * w2142;
+    let w2187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w2177), F64x4::from(w2186));
+    let w2188 = -0.00644703 * w2187;
+    let w2189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w2183), F64x4::from(w2188));
+    let w2190 = w2180 + w2189;
+    let w2193 = w1008 * w2149;
+    let w2194 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2171), F64x4::from(w2193));
+    let w2196 = w10 * w2154;
+    let w2197 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1008), F64x4::from(w2146), F64x4::from(w2196));
+    let w2199 = -0.00314982 * w2142;
+    let w2200 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w2197), F64x4::from(w2199));
+    let w2201 = w2194 + w2200;
+    let w2204 = w975 * w2165;
+    let w2205 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w2158), F64x4::from(w2204));
+    let w2207 = 0.0975348 * w2154;
+    let w2208 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0153946), F64x4::from(w2146), F64x4::from(w2207));
+    let w2209 = w2205 - w2208;
+    let w2211 = 0.205474 * w2197;
+    let w2212 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w2177), F64x4::from(w2211));
+    let w2213 = w2209 + w2212;
+    let w2214 = w1223 * w2213;
+    let w2215 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w2201), F64x4::from(w2214));
+    let w2217 = 0.0150573 * w2183;
+    let w2218 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w2197), F64x4::from(w2217));
+    let w2219 = w2215 + w2218;
+    let w2220 = w1250 * w2219;
+    let w2221 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2190), F64x4::from(w2220));
+    let w2224 = w1250 * w2197;
+    let w2225 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2187), F64x4::from(w2224));
+    let w2226 = 0.0252935 * w2225;
+    let w2227 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w2183), F64x4::from(w2226));
+    let w2228 = w2221 + w2227;
+    let w2230 = w1459 * w2183;
+    let w2231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2225), F64x4::from(w2230));
+    let w2234 = w1465 * w2183;
+    let w2235 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w2225), F64x4::from(w2234));
+    let w2236 = -0.0284904 * w2235;
+    let w2237 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w2231), F64x4::from(w2236));
+    let w2238 = w2228 + w2237;
+    let w2241 = w1250 * w2190;
+    let w2242 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2219), F64x4::from(w2241));
+    let w2244 = w1250 * w2187;
+    let w2245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2197), F64x4::from(w2244));
+    let w2247 = -0.00514512 * w2183;
+    let w2248 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w2245), F64x4::from(w2247));
+    let w2249 = w2242 + w2248;
+    let w2252 = w1217 * w2213;
+    let w2253 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w2201), F64x4::from(w2252));
+    let w2255 = 0.247129 * w2197;
+    let w2256 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w2187), F64x4::from(w2255));
+    let w2257 = w2253 + w2256;
+    let w2259 = 0.244359 * w2245;
+    let w2260 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w2225), F64x4::from(w2259));
+    let w2261 = w2257 + w2260;
+    let w2262 = w1465 * w2261;
+    let w2263 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w2249), F64x4::from(w2262));
+    let w2265 = -0.00130061 * w2231;
+    let w2266 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w2245), F64x4::from(w2265));
+    let w2267 = w2263 + w2266;
+    let w2268 = w1492 * w2267;
+    let w2269 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2238), F64x4::from(w2268));
+    let w2272 = w1492 * w2245;
+    let w2273 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2235), F64x4::from(w2272));
+    let w2274 = -0.023875 * w2273;
+    let w2275 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w2231), F64x4::from(w2274));
+    let w2276 = w2269 + w2275;
+    let w2277 = w861 - w820;
+    let w2278 = w739 * w721;
+    let w2280 = w733 * w721;
+    let w2281 = 0.0143955 * w2280;
+    let w2282 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.211428), F64x4::from(w2278), F64x4::from(w2281));
+    let w2283 = w2277 + w2282;
+    let w2287 = w901 - w891;
+    let w2290 = w722 + w710;
+    let w2291 = w917 + w2290;
+    let w2292 = w739 * w2291;
+    let w2293 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w2287), F64x4::from(w2292));
+    let w2295 = 0.0111514 * w2278;
+    let w2296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0143955), F64x4::from(w709), F64x4::from(w2295));
+    let w2297 = w2293 - w2296;
+    let w2298 = w766 * w2297;
+    let w2299 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2283), F64x4::from(w2298));
+    let w2302 = w766 * w709;
+    let w2303 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2280), F64x4::from(w2302));
+    let w2304 = 0.0134433 * w2303;
+    let w2305 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234563), F64x4::from(w2278), F64x4::from(w2304));
+    let w2306 = w2299 + w2305;
+    let w2308 = w975 * w2278;
+    let w2309 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w2303), F64x4::from(w2308));
+    let w2312 = w981 * w2278;
+    let w2313 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w2303), F64x4::from(w2312));
+    let w2314 = 0.0183753 * w2313;
+    let w2315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0975348), F64x4::from(w2309), F64x4::from(w2314));
+    let w2316 = w2306 + w2315;
+    let w2319 = w766 * w2283;
+    let w2320 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2297), F64x4::from(w2319));
+    let w2322 = w14 * w709;
+    let w2323 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w766), F64x4::from(w2280), F64x4::from(w2322));
+    let w2325 = -0.00538943 * w2278;
+    let w2326 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0134433), F64x4::from(w2323), F64x4::from(w2325));
+    let w2327 = w2320 - w2326;
+    let w2330 = w733 * w2291;
+    let w2331 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w2287), F64x4::from(w2330));
+    let w2333 = 0.211428 * w709;
+    let w2334 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0111514), F64x4::from(w2280), F64x4::from(w2333));
+    let w2335 = w2331 + w2334;
+    let w2337 = 0.234563 * w2323;
+    let w2338 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00538943), F64x4::from(w2303), F64x4::from(w2337));
+    let w2339 = w2335 + w2338;
+    let w2340 = w981 * w2339;
+    let w2341 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w2327), F64x4::from(w2340));
+    let w2343 = 0.0153946 * w2309;
+    let w2344 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0183753), F64x4::from(w2323), F64x4::from(w2343));
+    let w2345 = w2341 - w2344;
+    let w2346 = w1008 * w2345;
+    let w2347 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2316), F64x4::from(w2346));
+    let w2350 = w1008 * w2323;
+    let w2351 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2313), F64x4::from(w2350));
+    let w2352 = -0.0122707 * w2351;
+    let w2353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w2309), F64x4::from(w2352));
+    let w2354 = w2347 + w2353;
+    let w2356 = w1217 * w2309;
+    let w2357 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w2351), F64x4::from(w2356));
+    let w2360 = w1223 * w2309;
+    let w2361 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w2351), F64x4::from(w2360));
+    let w2362 = -0.00644703 * w2361;
+    let w2363 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w2357), F64x4::from(w2362));
+    let w2364 = w2354 + w2363;
+    let w2367 = w1008 * w2316;
+    let w2368 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2345), F64x4::from(w2367));
+    let w2370 = w10 * w2323;
+    let w2371 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1008), F64x4::from(w2313), F64x4::from(w2370));
+    let w2373 = -0.00314982 * w2309;
+    let w2374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w2371), F64x4::from(w2373));
+    let w2375 = w2368 - w2374;
+    let w2378 = w975 * w2339;
+    let w2379 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w2327), F64x4::from(w2378));
+    let w2381 = 0.0975348 * w2323;
+    let w2382 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0153946), F64x4::from(w2313), F64x4::from(w2381));
+    let w2383 = w2379 + w2382;
+    let w2385 = 0.205474 * w2371;
+    let w2386 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w2351), F64x4::from(w2385));
+    let w2387 = w2383 + w2386;
+    let w2388 = w1223 * w2387;
+    let w2389 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w2375), F64x4::from(w2388));
+    let w2391 = 0.0150573 * w2357;
+    let w2392 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w2371), F64x4::from(w2391));
+    let w2393 = w2389 - w2392;
+    let w2394 = w1250 * w2393;
+    let w2395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2364), F64x4::from(w2394));
+    let w2398 = w1250 * w2371;
+    let w2399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2361), F64x4::from(w2398));
+    let w2400 = 0.0252935 * w2399;
+    let w2401 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w2357), F64x4::from(w2400));
+    let w2402 = w2395 + w2401;
+    let w2404 = w1459 * w2357;
+    let w2405 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2399), F64x4::from(w2404));
+    let w2408 = w1465 * w2357;
+    let w2409 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w2399), F64x4::from(w2408));
+    let w2410 = -0.0284904 * w2409;
+    let w2411 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w2405), F64x4::from(w2410));
+    let w2412 = w2402 + w2411;
+    let w2415 = w1250 * w2364;
+    let w2416 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2393), F64x4::from(w2415));
+    let w2418 = w6 * w2371;
+    let w2419 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1250), F64x4::from(w2361), F64x4::from(w2418));
+    let w2421 = -0.00514512 * w2357;
+    let w2422 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w2419), F64x4::from(w2421));
+    let w2423 = w2416 - w2422;
+    let w2426 = w1217 * w2387;
+    let w2427 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w2375), F64x4::from(w2426));
+    let w2429 = 0.247129 * w2371;
+    let w2430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w2361), F64x4::from(w2429));
+    let w2431 = w2427 + w2430;
+    let w2433 = 0.244359 * w2419;
+    let w2434 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w2399), F64x4::from(w2433));
+    let w2435 = w2431 + w2434;
+    let w2436 = w1465 * w2435;
+    let w2437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w2423), F64x4::from(w2436));
+    let w2439 = -0.00130061 * w2405;
+    let w2440 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w2419), F64x4::from(w2439));
+    let w2441 = w2437 - w2440;
+    let w2442 = w1492 * w2441;
+    let w2443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2412), F64x4::from(w2442));
+    let w2446 = w1492 * w2419;
+    let w2447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2409), F64x4::from(w2446));
+    let w2448 = -0.023875 * w2447;
+    let w2449 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w2405), F64x4::from(w2448));
+    let w2450 = w2443 + w2449;
+    let w2454 = w486 + w510;
+    let w2456 = w584 - w589;
+    let w2457 = w524 * w2456;
+    let w2458 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2454), F64x4::from(w2457));
+    let w2460 = w18 * w508;
+    let w2461 = -0.0279394 * w2460;
+    let w2462 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.164141), F64x4::from(w503), F64x4::from(w2461));
+    let w2463 = w2458 + w2462;
+    let w2465 = w739 * w2460;
+    let w2466 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w503), F64x4::from(w2465));
+    let w2469 = w739 * w503;
+    let w2470 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w2460), F64x4::from(w2469));
+    let w2471 = 0.0143955 * w2470;
+    let w2472 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.211428), F64x4::from(w2466), F64x4::from(w2471));
+    let w2473 = w2463 + w2472;
+    let w2476 = w524 * w2454;
+    let w2477 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2456), F64x4::from(w2476));
+    let w2478 = w524 * w508;
+    let w2480 = 0.00758388 * w503;
+    let w2481 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0279394), F64x4::from(w2478), F64x4::from(w2480));
+    let w2482 = w2477 + w2481;
+    let w2485 = w790 - w795;
+    let w2487 = 0.164141 * w2478;
+    let w2488 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00758388), F64x4::from(w2460), F64x4::from(w2487));
+    let w2489 = w2485 - w2488;
+    let w2490 = w739 * w2489;
+    let w2491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w2482), F64x4::from(w2490));
+    let w2493 = 0.0111514 * w2466;
+    let w2494 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0143955), F64x4::from(w2478), F64x4::from(w2493));
+    let w2495 = w2491 + w2494;
+    let w2496 = w766 * w2495;
+    let w2497 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2473), F64x4::from(w2496));
+    let w2500 = w14 * w2470;
+    let w2501 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w766), F64x4::from(w2478), F64x4::from(w2500));
+    let w2502 = 0.0134433 * w2501;
+    let w2503 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234563), F64x4::from(w2466), F64x4::from(w2502));
+    let w2504 = w2497 + w2503;
+    let w2506 = w975 * w2466;
+    let w2507 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w2501), F64x4::from(w2506));
+    let w2510 = w981 * w2466;
+    let w2511 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w2501), F64x4::from(w2510));
+    let w2512 = 0.0183753 * w2511;
+    let w2513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0975348), F64x4::from(w2507), F64x4::from(w2512));
+    let w2514 = w2504 + w2513;
+    let w2517 = w766 * w2473;
+    let w2518 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2495), F64x4::from(w2517));
+    let w2520 = w14 * w2478;
+    let w2521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w766), F64x4::from(w2470), F64x4::from(w2520));
+    let w2523 = -0.00538943 * w2466;
+    let w2524 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0134433), F64x4::from(w2521), F64x4::from(w2523));
+    let w2525 = w2518 + w2524;
+    let w2528 = w733 * w2489;
+    let w2529 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w2482), F64x4::from(w2528));
+    let w2531 = 0.211428 * w2478;
+    let w2532 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0111514), F64x4::from(w2470), F64x4::from(w2531));
+    let w2533 = w2529 - w2532;
+    let w2535 = 0.234563 * w2521;
+    let w2536 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00538943), F64x4::from(w2501), F64x4::from(w2535));
+    let w2537 = w2533 + w2536;
+    let w2538 = w981 * w2537;
+    let w2539 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w2525), F64x4::from(w2538));
+    let w2541 = 0.0153946 * w2507;
+    let w2542 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0183753), F64x4::from(w2521), F64x4::from(w2541));
+    let w2543 = w2539 + w2542;
+    let w2544 = w1008 * w2543;
+    let w2545 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2514), F64x4::from(w2544));
+    let w2548 = w1008 * w2521;
+    let w2549 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2511), F64x4::from(w2548));
+    let w2550 = -0.0122707 * w2549;
+    let w2551 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w2507), F64x4::from(w2550));
+    let w2552 = w2545 + w2551;
+    let w2554 = w1217 * w2507;
+    let w2555 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w2549), F64x4::from(w2554));
+    let w2558 = w1223 * w2507;
+    let w2559 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w2549), F64x4::from(w2558));
+    let w2560 = -0.00644703 * w2559;
+    let w2561 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w2555), F64x4::from(w2560));
+    let w2562 = w2552 + w2561;
+    let w2565 = w1008 * w2514;
+    let w2566 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2543), F64x4::from(w2565));
+    let w2568 = w1008 * w2511;
+    let w2569 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2521), F64x4::from(w2568));
+    let w2571 = -0.00314982 * w2507;
+    let w2572 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w2569), F64x4::from(w2571));
+    let w2573 = w2566 + w2572;
+    let w2576 = w975 * w2537;
+    let w2577 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w2525), F64x4::from(w2576));
+    let w2579 = 0.0975348 * w2521;
+    let w2580 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0153946), F64x4::from(w2511), F64x4::from(w2579));
+    let w2581 = w2577 + w2580;
+    let w2583 = 0.205474 * w2569;
+    let w2584 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w2549), F64x4::from(w2583));
+    let w2585 = w2581 + w2584;
+    let w2586 = w1223 * w2585;
+    let w2587 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w2573), F64x4::from(w2586));
+    let w2589 = 0.0150573 * w2555;
+    let w2590 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w2569), F64x4::from(w2589));
+    let w2591 = w2587 + w2590;
+    let w2592 = w1250 * w2591;
+    let w2593 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2562), F64x4::from(w2592));
+    let w2596 = w1250 * w2569;
+    let w2597 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2559), F64x4::from(w2596));
+    let w2598 = 0.0252935 * w2597;
+    let w2599 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w2555), F64x4::from(w2598));
+    let w2600 = w2593 + w2599;
+    let w2602 = w1459 * w2555;
+    let w2603 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2597), F64x4::from(w2602));
+    let w2606 = w1465 * w2555;
+    let w2607 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w2597), F64x4::from(w2606));
+    let w2608 = -0.0284904 * w2607;
+    let w2609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w2603), F64x4::from(w2608));
+    let w2610 = w2600 + w2609;
+    let w2613 = w1250 * w2562;
+    let w2614 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2591), F64x4::from(w2613));
+    let w2616 = w1250 * w2559;
+    let w2617 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2569), F64x4::from(w2616));
+    let w2619 = -0.00514512 * w2555;
+    let w2620 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w2617), F64x4::from(w2619));
+    let w2621 = w2614 + w2620;
+    let w2624 = w1217 * w2585;
+    let w2625 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w2573), F64x4::from(w2624));
+    let w2627 = 0.247129 * w2569;
+    let w2628 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w2559), F64x4::from(w2627));
+    let w2629 = w2625 + w2628;
+    let w2631 = 0.244359 * w2617;
+    let w2632 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w2597), F64x4::from(w2631));
+    let w2633 = w2629 + w2632;
+    let w2634 = w1465 * w2633;
+    let w2635 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w2621), F64x4::from(w2634));
+    let w2637 = -0.00130061 * w2603;
+    let w2638 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w2617), F64x4::from(w2637));
+    let w2639 = w2635 + w2638;
+    let w2640 = w1492 * w2639;
+    let w2641 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2610), F64x4::from(w2640));
+    let w2644 = w1492 * w2617;
+    let w2645 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2607), F64x4::from(w2644));
+    let w2646 = -0.023875 * w2645;
+    let w2647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w2603), F64x4::from(w2646));
+    let w2648 = w2641 + w2647;
+    let w2649 = w619 - w578;
+    let w2650 = w497 * w479;
+    let w2652 = w491 * w479;
+    let w2653 = -0.0163811 * w2652;
+    let w2654 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170662), F64x4::from(w2650), F64x4::from(w2653));
+    let w2655 = w2649 + w2654;
+    let w2659 = w659 - w649;
+    let w2662 = w480 + w468;
+    let w2663 = w675 + w2662;
+    let w2664 = w497 * w2663;
+    let w2665 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w2659), F64x4::from(w2664));
+    let w2667 = -0.00235887 * w2650;
+    let w2668 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0163811), F64x4::from(w467), F64x4::from(w2667));
+    let w2669 = w2665 - w2668;
+    let w2670 = w524 * w2669;
+    let w2671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2655), F64x4::from(w2670));
+    let w2674 = w524 * w467;
+    let w2675 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2652), F64x4::from(w2674));
+    let w2676 = -0.0279394 * w2675;
+    let w2677 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.164141), F64x4::from(w2650), F64x4::from(w2676));
+    let w2678 = w2671 + w2677;
+    let w2680 = w733 * w2650;
+    let w2681 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w2675), F64x4::from(w2680));
+    let w2684 = w739 * w2650;
+    let w2685 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w2675), F64x4::from(w2684));
+    let w2686 = 0.0143955 * w2685;
+    let w2687 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.211428), F64x4::from(w2681), F64x4::from(w2686));
+    let w2688 = w2678 + w2687;
+    let w2691 = w524 * w2655;
+    let w2692 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2669), F64x4::from(w2691));
+    let w2694 = w18 * w467;
+    let w2695 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w524), F64x4::from(w2652), F64x4::from(w2694));
+    let w2697 = 0.00758388 * w2650;
+    let w2698 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0279394), F64x4::from(w2695), F64x4::from(w2697));
+    let w2699 = w2692 - w2698;
+    let w2702 = w491 * w2663;
+    let w2703 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w2659), F64x4::from(w2702));
+    let w2705 = 0.170662 * w467;
+    let w2706 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00235887), F64x4::from(w2652), F64x4::from(w2705));
+    let w2707 = w2703 + w2706;
+    let w2709 = 0.164141 * w2695;
+    let w2710 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00758388), F64x4::from(w2675), F64x4::from(w2709));
+    let w2711 = w2707 + w2710;
+    let w2712 = w739 * w2711;
+    let w2713 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w2699), F64x4::from(w2712));
+    let w2715 = 0.0111514 * w2681;
+    let w2716 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0143955), F64x4::from(w2695), F64x4::from(w2715));
+    let w2717 = w2713 - w2716;
+    let w2718 = w766 * w2717;
+    let w2719 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2688), F64x4::from(w2718));
+    let w2722 = w766 * w2695;
+    let w2723 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2685), F64x4::from(w2722));
+    let w2724 = 0.0134433 * w2723;
+    let w2725 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234563), F64x4::from(w2681), F64x4::from(w2724));
+    let w2726 = w2719 + w2725;
+    let w2728 = w975 * w2681;
+    let w2729 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w2723), F64x4::from(w2728));
+    let w2732 = w981 * w2681;
+    let w2733 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w2723), F64x4::from(w2732));
+    let w2734 = 0.0183753 * w2733;
+    let w2735 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0975348), F64x4::from(w2729), F64x4::from(w2734));
+    let w2736 = w2726 + w2735;
+    let w2739 = w766 * w2688;
+    let w2740 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2717), F64x4::from(w2739));
+    let w2742 = w14 * w2695;
+    let w2743 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w766), F64x4::from(w2685), F64x4::from(w2742));
+    let w2745 = -0.00538943 * w2681;
+    let w2746 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0134433), F64x4::from(w2743), F64x4::from(w2745));
+    let w2747 = w2740 - w2746;
+    let w2750 = w733 * w2711;
+    let w2751 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w2699), F64x4::from(w2750));
+    let w2753 = 0.211428 * w2695;
+    let w2754 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0111514), F64x4::from(w2685), F64x4::from(w2753));
+    let w2755 = w2751 + w2754;
+    let w2757 = 0.234563 * w2743;
+    let w2758 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00538943), F64x4::from(w2723), F64x4::from(w2757));
+    let w2759 = w2755 + w2758;
+    let w2760 = w981 * w2759;
+    let w2761 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w2747), F64x4::from(w2760));
+    let w2763 = 0.0153946 * w2729;
+    let w2764 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0183753), F64x4::from(w2743), F64x4::from(w2763));
+    let w2765 = w2761 - w2764;
+    let w2766 = w1008 * w2765;
+    let w2767 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2736), F64x4::from(w2766));
+    let w2770 = w1008 * w2743;
+    let w2771 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2733), F64x4::from(w2770));
+    let w2772 = -0.0122707 * w2771;
+    let w2773 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w2729), F64x4::from(w2772));
+    let w2774 = w2767 + w2773;
+    let w2776 = w1217 * w2729;
+    let w2777 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w2771), F64x4::from(w2776));
+    let w2780 = w1223 * w2729;
+    let w2781 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w2771), F64x4::from(w2780));
+    let w2782 = -0.00644703 * w2781;
+    let w2783 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w2777), F64x4::from(w2782));
+    let w2784 = w2774 + w2783;
+    let w2787 = w1008 * w2736;
+    let w2788 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2765), F64x4::from(w2787));
+    let w2790 = w10 * w2743;
+    let w2791 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1008), F64x4::from(w2733), F64x4::from(w2790));
+    let w2793 = -0.00314982 * w2729;
+    let w2794 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w2791), F64x4::from(w2793));
+    let w2795 = w2788 - w2794;
+    let w2798 = w975 * w2759;
+    let w2799 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w2747), F64x4::from(w2798));
+    let w2801 = 0.0975348 * w2743;
+    let w2802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0153946), F64x4::from(w2733), F64x4::from(w2801));
+    let w2803 = w2799 + w2802;
+    let w2805 = 0.205474 * w2791;
+    let w2806 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w2771), F64x4::from(w2805));
+    let w2807 = w2803 + w2806;
+    let w2808 = w1223 * w2807;
+    let w2809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w2795), F64x4::from(w2808));
+    let w2811 = 0.0150573 * w2777;
+    let w2812 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w2791), F64x4::from(w2811));
+    let w2813 = w2809 - w2812;
+    let w2814 = w1250 * w2813;
+    let w2815 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2784), F64x4::from(w2814));
+    let w2818 = w1250 * w2791;
+    let w2819 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2781), F64x4::from(w2818));
+    let w2820 = 0.0252935 * w2819;
+    let w2821 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w2777), F64x4::from(w2820));
+    let w2822 = w2815 + w2821;
+    let w2824 = w1459 * w2777;
+    let w2825 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2819), F64x4::from(w2824));
+    let w2828 = w1465 * w2777;
+    let w2829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w2819), F64x4::from(w2828));
+    let w2830 = -0.0284904 * w2829;
+    let w2831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w2825), F64x4::from(w2830));
+    let w2832 = w2822 + w2831;
+    let w2835 = w1250 * w2784;
+    let w2836 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2813), F64x4::from(w2835));
+    let w2838 = w6 * w2791;
+    let w2839 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1250), F64x4::from(w2781), F64x4::from(w2838));
+    let w2841 = -0.00514512 * w2777;
+    let w2842 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w2839), F64x4::from(w2841));
+    let w2843 = w2836 - w2842;
+    let w2846 = w1217 * w2807;
+    let w2847 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w2795), F64x4::from(w2846));
+    let w2849 = 0.247129 * w2791;
+    let w2850 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w2781), F64x4::from(w2849));
+    let w2851 = w2847 + w2850;
+    let w2853 = 0.244359 * w2839;
+    let w2854 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w2819), F64x4::from(w2853));
+    let w2855 = w2851 + w2854;
+    let w2856 = w1465 * w2855;
+    let w2857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w2843), F64x4::from(w2856));
+    let w2859 = -0.00130061 * w2825;
+    let w2860 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w2839), F64x4::from(w2859));
+    let w2861 = w2857 - w2860;
+    let w2862 = w1492 * w2861;
+    let w2863 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2832), F64x4::from(w2862));
+    let w2866 = w1492 * w2839;
+    let w2867 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2829), F64x4::from(w2866));
+    let w2868 = -0.023875 * w2867;
+    let w2869 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w2825), F64x4::from(w2868));
+    let w2870 = w2863 + w2869;
+    let w2874 = w244 + w268;
+    let w2876 = w342 - w347;
+    let w2877 = w282 * w2876;
+    let w2878 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2874), F64x4::from(w2877));
+    let w2880 = w22 * w266;
+    let w2881 = 0.0216872 * w2880;
+    let w2882 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.191744), F64x4::from(w261), F64x4::from(w2881));
+    let w2883 = w2878 + w2882;
+    let w2885 = w497 * w2880;
+    let w2886 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w261), F64x4::from(w2885));
+    let w2889 = w497 * w261;
+    let w2890 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w2880), F64x4::from(w2889));
+    let w2891 = -0.0163811 * w2890;
+    let w2892 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.170662), F64x4::from(w2886), F64x4::from(w2891));
+    let w2893 = w2883 + w2892;
+    let w2896 = w282 * w2874;
+    let w2897 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w2876), F64x4::from(w2896));
+    let w2898 = w282 * w266;
+    let w2900 = -0.0151238 * w261;
+    let w2901 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0216872), F64x4::from(w2898), F64x4::from(w2900));
+    let w2902 = w2897 + w2901;
+    let w2905 = w548 - w553;
+    let w2907 = 0.191744 * w2898;
+    let w2908 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0151238), F64x4::from(w2880), F64x4::from(w2907));
+    let w2909 = w2905 - w2908;
+    let w2910 = w497 * w2909;
+    let w2911 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w2902), F64x4::from(w2910));
+    let w2913 = -0.00235887 * w2886;
+    let w2914 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0163811), F64x4::from(w2898), F64x4::from(w2913));
+    let w2915 = w2911 + w2914;
+    let w2916 = w524 * w2915;
+    let w2917 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2893), F64x4::from(w2916));
+    let w2920 = w18 * w2890;
+    let w2921 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w524), F64x4::from(w2898), F64x4::from(w2920));
+    let w2922 = -0.0279394 * w2921;
+    let w2923 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.164141), F64x4::from(w2886), F64x4::from(w2922));
+    let w2924 = w2917 + w2923;
+    let w2926 = w733 * w2886;
+    let w2927 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w2921), F64x4::from(w2926));
+    let w2930 = w739 * w2886;
+    let w2931 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w2921), F64x4::from(w2930));
+    let w2932 = 0.0143955 * w2931;
+    let w2933 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.211428), F64x4::from(w2927), F64x4::from(w2932));
+    let w2934 = w2924 + w2933;
+    let w2937 = w524 * w2893;
+    let w2938 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w2915), F64x4::from(w2937));
+    let w2940 = w18 * w2898;
+    let w2941 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w524), F64x4::from(w2890), F64x4::from(w2940));
+    let w2943 = 0.00758388 * w2886;
+    let w2944 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0279394), F64x4::from(w2941), F64x4::from(w2943));
+    let w2945 = w2938 + w2944;
+    let w2948 = w491 * w2909;
+    let w2949 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w2902), F64x4::from(w2948));
+    let w2951 = 0.170662 * w2898;
+    let w2952 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00235887), F64x4::from(w2890), F64x4::from(w2951));
+    let w2953 = w2949 - w2952;
+    let w2955 = 0.164141 * w2941;
+    let w2956 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00758388), F64x4::from(w2921), F64x4::from(w2955));
+    let w2957 = w2953 + w2956;
+    let w2958 = w739 * w2957;
+    let w2959 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w2945), F64x4::from(w2958));
+    let w2961 = 0.0111514 * w2927;
+    let w2962 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0143955), F64x4::from(w2941), F64x4::from(w2961));
+    let w2963 = w2959 + w2962;
+    let w2964 = w766 * w2963;
+    let w2965 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2934), F64x4::from(w2964));
+    let w2968 = w766 * w2941;
+    let w2969 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2931), F64x4::from(w2968));
+    let w2970 = 0.0134433 * w2969;
+    let w2971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234563), F64x4::from(w2927), F64x4::from(w2970));
+    let w2972 = w2965 + w2971;
+    let w2974 = w975 * w2927;
+    let w2975 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w2969), F64x4::from(w2974));
+    let w2978 = w981 * w2927;
+    let w2979 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w2969), F64x4::from(w2978));
+    let w2980 = 0.0183753 * w2979;
+    let w2981 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0975348), F64x4::from(w2975), F64x4::from(w2980));
+    let w2982 = w2972 + w2981;
+    let w2985 = w766 * w2934;
+    let w2986 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2963), F64x4::from(w2985));
+    let w2988 = w766 * w2931;
+    let w2989 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2941), F64x4::from(w2988));
+    let w2991 = -0.00538943 * w2927;
+    let w2992 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0134433), F64x4::from(w2989), F64x4::from(w2991));
+    let w2993 = w2986 + w2992;
+    let w2996 = w733 * w2957;
+    let w2997 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w2945), F64x4::from(w2996));
+    let w2999 = 0.211428 * w2941;
+    let w3000 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0111514), F64x4::from(w2931), F64x4::from(w2999));
+    let w3001 = w2997 + w3000;
+    let w3003 = 0.234563 * w2989;
+    let w3004 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00538943), F64x4::from(w2969), F64x4::from(w3003));
+    let w3005 = w3001 + w3004;
+    let w3006 = w981 * w3005;
+    let w3007 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w2993), F64x4::from(w3006));
+    let w3009 = 0.0153946 * w2975;
+    let w3010 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0183753), F64x4::from(w2989), F64x4::from(w3009));
+    let w3011 = w3007 + w3010;
+    let w3012 = w1008 * w3011;
+    let w3013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2982), F64x4::from(w3012));
+    let w3016 = w1008 * w2989;
+    let w3017 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2979), F64x4::from(w3016));
+    let w3018 = -0.0122707 * w3017;
+    let w3019 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w2975), F64x4::from(w3018));
+    let w3020 = w3013 + w3019;
+    let w3022 = w1217 * w2975;
+    let w3023 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w3017), F64x4::from(w3022));
+    let w3026 = w1223 * w2975;
+    let w3027 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w3017), F64x4::from(w3026));
+    let w3028 = -0.00644703 * w3027;
+    let w3029 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w3023), F64x4::from(w3028));
+    let w3030 = w3020 + w3029;
+    let w3033 = w1008 * w2982;
+    let w3034 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3011), F64x4::from(w3033));
+    let w3036 = w1008 * w2979;
+    let w3037 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2989), F64x4::from(w3036));
+    let w3039 = -0.00314982 * w2975;
+    let w3040 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w3037), F64x4::from(w3039));
+    let w3041 = w3034 + w3040;
+    let w3044 = w975 * w3005;
+    let w3045 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w2993), F64x4::from(w3044));
+    let w3047 = 0.0975348 * w2989;
+    let w3048 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0153946), F64x4::from(w2979), F64x4::from(w3047));
+    let w3049 = w3045 + w3048;
+    let w3051 = 0.205474 * w3037;
+    let w3052 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w3017), F64x4::from(w3051));
+    let w3053 = w3049 + w3052;
+    let w3054 = w1223 * w3053;
+    let w3055 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w3041), F64x4::from(w3054));
+    let w3057 = 0.0150573 * w3023;
+    let w3058 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w3037), F64x4::from(w3057));
+    let w3059 = w3055 + w3058;
+    let w3060 = w1250 * w3059;
+    let w3061 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3030), F64x4::from(w3060));
+    let w3064 = w1250 * w3037;
+    let w3065 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3027), F64x4::from(w3064));
+    let w3066 = 0.0252935 * w3065;
+    let w3067 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w3023), F64x4::from(w3066));
+    let w3068 = w3061 + w3067;
+    let w3070 = w1459 * w3023;
+    let w3071 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w3065), F64x4::from(w3070));
+    let w3074 = w1465 * w3023;
+    let w3075 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w3065), F64x4::from(w3074));
+    let w3076 = -0.0284904 * w3075;
+    let w3077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w3071), F64x4::from(w3076));
+    let w3078 = w3068 + w3077;
+    let w3081 = w1250 * w3030;
+    let w3082 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3059), F64x4::from(w3081));
+    let w3084 = w1250 * w3027;
+    let w3085 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3037), F64x4::from(w3084));
+    let w3087 = -0.00514512 * w3023;
+    let w3088 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w3085), F64x4::from(w3087));
+    let w3089 = w3082 + w3088;
+    let w3092 = w1217 * w3053;
+    let w3093 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w3041), F64x4::from(w3092));
+    let w3095 = 0.247129 * w3037;
+    let w3096 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w3027), F64x4::from(w3095));
+    let w3097 = w3093 + w3096;
+    let w3099 = 0.244359 * w3085;
+    let w3100 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w3065), F64x4::from(w3099));
+    let w3101 = w3097 + w3100;
+    let w3102 = w1465 * w3101;
+    let w3103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w3089), F64x4::from(w3102));
+    let w3105 = -0.00130061 * w3071;
+    let w3106 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w3085), F64x4::from(w3105));
+    let w3107 = w3103 + w3106;
+    let w3108 = w1492 * w3107;
+    let w3109 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3078), F64x4::from(w3108));
+    let w3112 = w1492 * w3085;
+    let w3113 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3075), F64x4::from(w3112));
+    let w3114 = -0.023875 * w3113;
+    let w3115 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w3071), F64x4::from(w3114));
+    let w3116 = w3109 + w3115;
+    let w3117 = w377 - w336;
+    let w3118 = w255 * w237;
+    let w3120 = w249 * w237;
+    let w3121 = 0.0261133 * w3120;
+    let w3122 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.158646), F64x4::from(w3118), F64x4::from(w3121));
+    let w3123 = w3117 + w3122;
+    let w3127 = w417 - w407;
+    let w3130 = w238 + w226;
+    let w3131 = w433 + w3130;
+    let w3132 = w255 * w3131;
+    let w3133 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w3127), F64x4::from(w3132));
+    let w3135 = -0.0298107 * w3118;
+    let w3136 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0261133), F64x4::from(w225), F64x4::from(w3135));
+    let w3137 = w3133 - w3136;
+    let w3138 = w282 * w3137;
+    let w3139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3123), F64x4::from(w3138));
+    let w3142 = w282 * w225;
+    let w3143 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3120), F64x4::from(w3142));
+    let w3144 = 0.0216872 * w3143;
+    let w3145 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.191744), F64x4::from(w3118), F64x4::from(w3144));
+    let w3146 = w3139 + w3145;
+    let w3148 = w491 * w3118;
+    let w3149 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w3143), F64x4::from(w3148));
+    let w3152 = w497 * w3118;
+    let w3153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w3143), F64x4::from(w3152));
+    let w3154 = -0.0163811 * w3153;
+    let w3155 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170662), F64x4::from(w3149), F64x4::from(w3154));
+    let w3156 = w3146 + w3155;
+    let w3159 = w282 * w3123;
+    let w3160 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3137), F64x4::from(w3159));
+    let w3162 = w22 * w225;
+    let w3163 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w282), F64x4::from(w3120), F64x4::from(w3162));
+    let w3165 = -0.0151238 * w3118;
+    let w3166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0216872), F64x4::from(w3163), F64x4::from(w3165));
+    let w3167 = w3160 - w3166;
+    let w3170 = w249 * w3131;
+    let w3171 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w3127), F64x4::from(w3170));
+    let w3173 = 0.158646 * w225;
+    let w3174 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0298107), F64x4::from(w3120), F64x4::from(w3173));
+    let w3175 = w3171 + w3174;
+    let w3177 = 0.191744 * w3163;
+    let w3178 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0151238), F64x4::from(w3143), F64x4::from(w3177));
+    let w3179 = w3175 + w3178;
+    let w3180 = w497 * w3179;
+    let w3181 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w3167), F64x4::from(w3180));
+    let w3183 = -0.00235887 * w3149;
+    let w3184 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0163811), F64x4::from(w3163), F64x4::from(w3183));
+    let w3185 = w3181 - w3184;
+    let w3186 = w524 * w3185;
+    let w3187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3156), F64x4::from(w3186));
+    let w3190 = w524 * w3163;
+    let w3191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3153), F64x4::from(w3190));
+    let w3192 = -0.0279394 * w3191;
+    let w3193 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.164141), F64x4::from(w3149), F64x4::from(w3192));
+    let w3194 = w3187 + w3193;
+    let w3196 = w733 * w3149;
+    let w3197 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w3191), F64x4::from(w3196));
+    let w3200 = w739 * w3149;
+    let w3201 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w3191), F64x4::from(w3200));
+    let w3202 = 0.0143955 * w3201;
+    let w3203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.211428), F64x4::from(w3197), F64x4::from(w3202));
+    let w3204 = w3194 + w3203;
+    let w3207 = w524 * w3156;
+    let w3208 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3185), F64x4::from(w3207));
+    let w3210 = w18 * w3163;
+    let w3211 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w524), F64x4::from(w3153), F64x4::from(w3210));
+    let w3213 = 0.00758388 * w3149;
+    let w3214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0279394), F64x4::from(w3211), F64x4::from(w3213));
+    let w3215 = w3208 - w3214;
+    let w3218 = w491 * w3179;
+    let w3219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w3167), F64x4::from(w3218));
+    let w3221 = 0.170662 * w3163;
+    let w3222 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00235887), F64x4::from(w3153), F64x4::from(w3221));
+    let w3223 = w3219 + w3222;
+    let w3225 = 0.164141 * w3211;
+    let w3226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00758388), F64x4::from(w3191), F64x4::from(w3225));
+    let w3227 = w3223 + w3226;
+    let w3228 = w739 * w3227;
+    let w3229 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w3215), F64x4::from(w3228));
+    let w3231 = 0.0111514 * w3197;
+    let w3232 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0143955), F64x4::from(w3211), F64x4::from(w3231));
+    let w3233 = w3229 - w3232;
+    let w3234 = w766 * w3233;
+    let w3235 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3204), F64x4::from(w3234));
+    let w3238 = w766 * w3211;
+    let w3239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3201), F64x4::from(w3238));
+    let w3240 = 0.0134433 * w3239;
+    let w3241 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234563), F64x4::from(w3197), F64x4::from(w3240));
+    let w3242 = w3235 + w3241;
+    let w3244 = w975 * w3197;
+    let w3245 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w3239), F64x4::from(w3244));
+    let w3248 = w981 * w3197;
+    let w3249 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w3239), F64x4::from(w3248));
+    let w3250 = 0.0183753 * w3249;
+    let w3251 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0975348), F64x4::from(w3245), F64x4::from(w3250));
+    let w3252 = w3242 + w3251;
+    let w3255 = w766 * w3204;
+    let w3256 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3233), F64x4::from(w3255));
+    let w3258 = w14 * w3211;
+    let w3259 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w766), F64x4::from(w3201), F64x4::from(w3258));
+    let w3261 = -0.00538943 * w3197;
+    let w3262 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0134433), F64x4::from(w3259), F64x4::from(w3261));
+    let w3263 = w3256 - w3262;
+    let w3266 = w733 * w3227;
+    let w3267 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w3215), F64x4::from(w3266));
+    let w3269 = 0.211428 * w3211;
+    let w3270 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0111514), F64x4::from(w3201), F64x4::from(w3269));
+    let w3271 = w3267 + w3270;
+    let w3273 = 0.234563 * w3259;
+    let w3274 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00538943), F64x4::from(w3239), F64x4::from(w3273));
+    let w3275 = w3271 + w3274;
+    let w3276 = w981 * w3275;
+    let w3277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w3263), F64x4::from(w3276));
+    let w3279 = 0.0153946 * w3245;
+    let w3280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0183753), F64x4::from(w3259), F64x4::from(w3279));
+    let w3281 = w3277 - w3280;
+    let w3282 = w1008 * w3281;
+    let w3283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3252), F64x4::from(w3282));
+    let w3286 = w1008 * w3259;
+    let w3287 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3249), F64x4::from(w3286));
+    let w3288 = -0.0122707 * w3287;
+    let w3289 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w3245), F64x4::from(w3288));
+    let w3290 = w3283 + w3289;
+    let w3292 = w1217 * w3245;
+    let w3293 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w3287), F64x4::from(w3292));
+    let w3296 = w1223 * w3245;
+    let w3297 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w3287), F64x4::from(w3296));
+    let w3298 = -0.00644703 * w3297;
+    let w3299 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w3293), F64x4::from(w3298));
+    let w3300 = w3290 + w3299;
+    let w3303 = w1008 * w3252;
+    let w3304 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3281), F64x4::from(w3303));
+    let w3306 = w10 * w3259;
+    let w3307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1008), F64x4::from(w3249), F64x4::from(w3306));
+    let w3309 = -0.00314982 * w3245;
+    let w3310 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w3307), F64x4::from(w3309));
+    let w3311 = w3304 - w3310;
+    let w3314 = w975 * w3275;
+    let w3315 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w3263), F64x4::from(w3314));
+    let w3317 = 0.0975348 * w3259;
+    let w3318 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0153946), F64x4::from(w3249), F64x4::from(w3317));
+    let w3319 = w3315 + w3318;
+    let w3321 = 0.205474 * w3307;
+    let w3322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w3287), F64x4::from(w3321));
+    let w3323 = w3319 + w3322;
+    let w3324 = w1223 * w3323;
+    let w3325 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w3311), F64x4::from(w3324));
+    let w3327 = 0.0150573 * w3293;
+    let w3328 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w3307), F64x4::from(w3327));
+    let w3329 = w3325 - w3328;
+    let w3330 = w1250 * w3329;
+    let w3331 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3300), F64x4::from(w3330));
+    let w3334 = w1250 * w3307;
+    let w3335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3297), F64x4::from(w3334));
+    let w3336 = 0.0252935 * w3335;
+    let w3337 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w3293), F64x4::from(w3336));
+    let w3338 = w3331 + w3337;
+    let w3340 = w1459 * w3293;
+    let w3341 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w3335), F64x4::from(w3340));
+    let w3344 = w1465 * w3293;
+    let w3345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w3335), F64x4::from(w3344));
+    let w3346 = -0.0284904 * w3345;
+    let w3347 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w3341), F64x4::from(w3346));
+    let w3348 = w3338 + w3347;
+    let w3351 = w1250 * w3300;
+    let w3352 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3329), F64x4::from(w3351));
+    let w3354 = w6 * w3307;
+    let w3355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1250), F64x4::from(w3297), F64x4::from(w3354));
+    let w3357 = -0.00514512 * w3293;
+    let w3358 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w3355), F64x4::from(w3357));
+    let w3359 = w3352 - w3358;
+    let w3362 = w1217 * w3323;
+    let w3363 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w3311), F64x4::from(w3362));
+    let w3365 = 0.247129 * w3307;
+    let w3366 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w3297), F64x4::from(w3365));
+    let w3367 = w3363 + w3366;
+    let w3369 = 0.244359 * w3355;
+    let w3370 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w3335), F64x4::from(w3369));
+    let w3371 = w3367 + w3370;
+    let w3372 = w1465 * w3371;
+    let w3373 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w3359), F64x4::from(w3372));
+    let w3375 = -0.00130061 * w3341;
+    let w3376 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w3355), F64x4::from(w3375));
+    let w3377 = w3373 - w3376;
+    let w3378 = w1492 * w3377;
+    let w3379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3348), F64x4::from(w3378));
+    let w3382 = w1492 * w3355;
+    let w3383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3345), F64x4::from(w3382));
+    let w3384 = -0.023875 * w3383;
+    let w3385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w3341), F64x4::from(w3384));
+    let w3386 = w3379 + w3385;
+    let w3389 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.019748122495999998), F64x4::from(w77), F64x4::from(w75));
+    let w3392 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.019748122495999998), F64x4::from(w70), F64x4::from(w82));
+    let w3393 = 0.0184573 * w3392;
+    let w3394 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.227127), F64x4::from(w3389), F64x4::from(w3393));
+    let w3395 = w65 + w3394;
+    let w3398 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.0119185), F64x4::from(w3389), F64x4::from(w133));
+    let w3399 = w100 * w3398;
+    let w3400 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3395), F64x4::from(w3399));
+    let w3402 = w26 * w3392;
+    let w3403 = -0.0056941 * w3402;
+    let w3404 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0822278), F64x4::from(w3389), F64x4::from(w3403));
+    let w3405 = w3400 + w3404;
+    let w3407 = w249 * w3389;
+    let w3408 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w3402), F64x4::from(w3407));
+    let w3411 = w255 * w3389;
+    let w3412 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w3402), F64x4::from(w3411));
+    let w3413 = 0.0261133 * w3412;
+    let w3414 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.158646), F64x4::from(w3408), F64x4::from(w3413));
+    let w3415 = w3405 + w3414;
+    let w3418 = w100 * w3395;
+    let w3419 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3398), F64x4::from(w3418));
+    let w3420 = w100 * w3392;
+    let w3422 = 0.0169015 * w3389;
+    let w3423 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0056941), F64x4::from(w3420), F64x4::from(w3422));
+    let w3424 = w3419 - w3423;
+    let w3427 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0119185), F64x4::from(w3392), F64x4::from(w306));
+    let w3429 = 0.0822278 * w3420;
+    let w3430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0169015), F64x4::from(w3402), F64x4::from(w3429));
+    let w3431 = w3427 + w3430;
+    let w3432 = w255 * w3431;
+    let w3433 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w3424), F64x4::from(w3432));
+    let w3435 = -0.0298107 * w3408;
+    let w3436 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0261133), F64x4::from(w3420), F64x4::from(w3435));
+    let w3437 = w3433 - w3436;
+    let w3438 = w282 * w3437;
+    let w3439 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3415), F64x4::from(w3438));
+    let w3442 = w282 * w3420;
+    let w3443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3412), F64x4::from(w3442));
+    let w3444 = 0.0216872 * w3443;
+    let w3445 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.191744), F64x4::from(w3408), F64x4::from(w3444));
+    let w3446 = w3439 + w3445;
+    let w3448 = w491 * w3408;
+    let w3449 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w3443), F64x4::from(w3448));
+    let w3452 = w497 * w3408;
+    let w3453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w3443), F64x4::from(w3452));
+    let w3454 = -0.0163811 * w3453;
+    let w3455 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170662), F64x4::from(w3449), F64x4::from(w3454));
+    let w3456 = w3446 + w3455;
+    let w3459 = w282 * w3415;
+    let w3460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3437), F64x4::from(w3459));
+    let w3462 = w22 * w3420;
+    let w3463 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w282), F64x4::from(w3412), F64x4::from(w3462));
+    let w3465 = -0.0151238 * w3408;
+    let w3466 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0216872), F64x4::from(w3463), F64x4::from(w3465));
+    let w3467 = w3460 - w3466;
+    let w3470 = w249 * w3431;
+    let w3471 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w3424), F64x4::from(w3470));
+    let w3473 = 0.158646 * w3420;
+    let w3474 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0298107), F64x4::from(w3412), F64x4::from(w3473));
+    let w3475 = w3471 + w3474;
+    let w3477 = 0.191744 * w3463;
+    let w3478 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0151238), F64x4::from(w3443), F64x4::from(w3477));
+    let w3479 = w3475 + w3478;
+    let w3480 = w497 * w3479;
+    let w3481 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w3467), F64x4::from(w3480));
+    let w3483 = -0.00235887 * w3449;
+    let w3484 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0163811), F64x4::from(w3463), F64x4::from(w3483));
+    let w3485 = w3481 - w3484;
+    let w3486 = w524 * w3485;
+    let w3487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3456), F64x4::from(w3486));
+    let w3490 = w524 * w3463;
+    let w3491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3453), F64x4::from(w3490));
+    let w3492 = -0.0279394 * w3491;
+    let w3493 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.164141), F64x4::from(w3449), F64x4::from(w3492));
+    let w3494 = w3487 + w3493;
+    let w3496 = w733 * w3449;
+    let w3497 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w3491), F64x4::from(w3496));
+    let w3500 = w739 * w3449;
+    let w3501 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w3491), F64x4::from(w3500));
+    let w3502 = 0.0143955 * w3501;
+    let w3503 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.211428), F64x4::from(w3497), F64x4::from(w3502));
+    let w3504 = w3494 + w3503;
+    let w3507 = w524 * w3456;
+    let w3508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3485), F64x4::from(w3507));
+    let w3510 = w18 * w3463;
+    let w3511 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w524), F64x4::from(w3453), F64x4::from(w3510));
+    let w3513 = 0.00758388 * w3449;
+    let w3514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0279394), F64x4::from(w3511), F64x4::from(w3513));
+    let w3515 = w3508 - w3514;
+    let w3518 = w491 * w3479;
+    let w3519 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w3467), F64x4::from(w3518));
+    let w3521 = 0.170662 * w3463;
+    let w3522 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00235887), F64x4::from(w3453), F64x4::from(w3521));
+    let w3523 = w3519 + w3522;
+    let w3525 = 0.164141 * w3511;
+    let w3526 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00758388), F64x4::from(w3491), F64x4::from(w3525));
+    let w3527 = w3523 + w3526;
+    let w3528 = w739 * w3527;
+    let w3529 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w3515), F64x4::from(w3528));
+    let w3531 = 0.0111514 * w3497;
+    let w3532 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0143955), F64x4::from(w3511), F64x4::from(w3531));
+    let w3533 = w3529 - w3532;
+    let w3534 = w766 * w3533;
+    let w3535 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3504), F64x4::from(w3534));
+    let w3538 = w766 * w3511;
+    let w3539 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3501), F64x4::from(w3538));
+    let w3540 = 0.0134433 * w3539;
+    let w3541 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234563), F64x4::from(w3497), F64x4::from(w3540));
+    let w3542 = w3535 + w3541;
+    let w3544 = w975 * w3497;
+    let w3545 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w3539), F64x4::from(w3544));
+    let w3548 = w981 * w3497;
+    let w3549 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w3539), F64x4::from(w3548));
+    let w3550 = 0.0183753 * w3549;
+    let w3551 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0975348), F64x4::from(w3545), F64x4::from(w3550));
+    let w3552 = w3542 + w3551;
+    let w3555 = w766 * w3504;
+    let w3556 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3533), F64x4::from(w3555));
+    let w3558 = w14 * w3511;
+    let w3559 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w766), F64x4::from(w3501), F64x4::from(w3558));
+    let w3561 = -0.00538943 * w3497;
+    let w3562 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0134433), F64x4::from(w3559), F64x4::from(w3561));
+    let w3563 = w3556 - w3562;
+    let w3566 = w733 * w3527;
+    let w3567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w3515), F64x4::from(w3566));
+    let w3569 = 0.211428 * w3511;
+    let w3570 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0111514), F64x4::from(w3501), F64x4::from(w3569));
+    let w3571 = w3567 + w3570;
+    let w3573 = 0.234563 * w3559;
+    let w3574 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00538943), F64x4::from(w3539), F64x4::from(w3573));
+    let w3575 = w3571 + w3574;
+    let w3576 = w981 * w3575;
+    let w3577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w3563), F64x4::from(w3576));
+    let w3579 = 0.0153946 * w3545;
+    let w3580 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0183753), F64x4::from(w3559), F64x4::from(w3579));
+    let w3581 = w3577 - w3580;
+    let w3582 = w1008 * w3581;
+    let w3583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3552), F64x4::from(w3582));
+    let w3586 = w1008 * w3559;
+    let w3587 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3549), F64x4::from(w3586));
+    let w3588 = -0.0122707 * w3587;
+    let w3589 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w3545), F64x4::from(w3588));
+    let w3590 = w3583 + w3589;
+    let w3592 = w1217 * w3545;
+    let w3593 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w3587), F64x4::from(w3592));
+    let w3596 = w1223 * w3545;
+    let w3597 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w3587), F64x4::from(w3596));
+    let w3598 = -0.00644703 * w3597;
+    let w3599 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w3593), F64x4::from(w3598));
+    let w3600 = w3590 + w3599;
+    let w3603 = w1008 * w3552;
+    let w3604 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3581), F64x4::from(w3603));
+    let w3606 = w10 * w3559;
+    let w3607 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1008), F64x4::from(w3549), F64x4::from(w3606));
+    let w3609 = -0.00314982 * w3545;
+    let w3610 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w3607), F64x4::from(w3609));
+    let w3611 = w3604 - w3610;
+    let w3614 = w975 * w3575;
+    let w3615 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w3563), F64x4::from(w3614));
+    let w3617 = 0.0975348 * w3559;
+    let w3618 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0153946), F64x4::from(w3549), F64x4::from(w3617));
+    let w3619 = w3615 + w3618;
+    let w3621 = 0.205474 * w3607;
+    let w3622 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w3587), F64x4::from(w3621));
+    let w3623 = w3619 + w3622;
+    let w3624 = w1223 * w3623;
+    let w3625 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w3611), F64x4::from(w3624));
+    let w3627 = 0.0150573 * w3593;
+    let w3628 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w3607), F64x4::from(w3627));
+    let w3629 = w3625 - w3628;
+    let w3630 = w1250 * w3629;
+    let w3631 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3600), F64x4::from(w3630));
+    let w3634 = w1250 * w3607;
+    let w3635 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3597), F64x4::from(w3634));
+    let w3636 = 0.0252935 * w3635;
+    let w3637 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w3593), F64x4::from(w3636));
+    let w3638 = w3631 + w3637;
+    let w3640 = w1459 * w3593;
+    let w3641 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w3635), F64x4::from(w3640));
+    let w3644 = w1465 * w3593;
+    let w3645 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w3635), F64x4::from(w3644));
+    let w3646 = -0.0284904 * w3645;
+    let w3647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w3641), F64x4::from(w3646));
+    let w3648 = w3638 + w3647;
+    let w3651 = w1250 * w3600;
+    let w3652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3629), F64x4::from(w3651));
+    let w3654 = w6 * w3607;
+    let w3655 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1250), F64x4::from(w3597), F64x4::from(w3654));
+    let w3657 = -0.00514512 * w3593;
+    let w3658 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w3655), F64x4::from(w3657));
+    let w3659 = w3652 - w3658;
+    let w3662 = w1217 * w3623;
+    let w3663 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w3611), F64x4::from(w3662));
+    let w3665 = 0.247129 * w3607;
+    let w3666 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w3597), F64x4::from(w3665));
+    let w3667 = w3663 + w3666;
+    let w3669 = 0.244359 * w3655;
+    let w3670 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w3635), F64x4::from(w3669));
+    let w3671 = w3667 + w3670;
+    let w3672 = w1465 * w3671;
+    let w3673 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w3659), F64x4::from(w3672));
+    let w3675 = -0.00130061 * w3641;
+    let w3676 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w3655), F64x4::from(w3675));
+    let w3677 = w3673 - w3676;
+    let w3678 = w1492 * w3677;
+    let w3679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3648), F64x4::from(w3678));
+    let w3682 = w1492 * w3655;
+    let w3683 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3645), F64x4::from(w3682));
+    let w3684 = -0.023875 * w3683;
+    let w3685 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w3641), F64x4::from(w3684));
+    let w3686 = w3679 + w3685;
+    let w3689 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.02423185251), F64x4::from(w34), F64x4::from(w56));
+    let w3691 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0148038), F64x4::from(w3689), F64x4::from(w123));
+    let w3692 = w77 * w3689;
+    let w3694 = w70 * w3689;
+    let w3695 = 0.0184573 * w3694;
+    let w3696 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.227127), F64x4::from(w3692), F64x4::from(w3695));
+    let w3697 = w3691 + w3696;
+    let w3700 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.02423185251), F64x4::from(w31), F64x4::from(w50));
+    let w3702 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0148038), F64x4::from(w3700), F64x4::from(w177));
+    let w3706 = 0.236727 * w3700;
+    let w3707 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0236858), F64x4::from(w3689), F64x4::from(w3706));
+    let w3708 = 0.0026780824329003753 + w3707;
+    let w3709 = w77 * w3708;
+    let w3710 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3702), F64x4::from(w3709));
+    let w3712 = 0.0119185 * w3692;
+    let w3713 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0184573), F64x4::from(w3700), F64x4::from(w3712));
+    let w3714 = w3710 + w3713;
+    let w3715 = w100 * w3714;
+    let w3716 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3697), F64x4::from(w3715));
+    let w3719 = w100 * w3700;
+    let w3720 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3694), F64x4::from(w3719));
+    let w3721 = -0.0056941 * w3720;
+    let w3722 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0822278), F64x4::from(w3692), F64x4::from(w3721));
+    let w3723 = w3716 + w3722;
+    let w3725 = w249 * w3692;
+    let w3726 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w3720), F64x4::from(w3725));
+    let w3729 = w255 * w3692;
+    let w3730 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w3720), F64x4::from(w3729));
+    let w3731 = 0.0261133 * w3730;
+    let w3732 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.158646), F64x4::from(w3726), F64x4::from(w3731));
+    let w3733 = w3723 + w3732;
+    let w3736 = w100 * w3697;
+    let w3737 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3714), F64x4::from(w3736));
+    let w3739 = w100 * w3694;
+    let w3740 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w3700), F64x4::from(w3739));
+    let w3742 = 0.0169015 * w3692;
+    let w3743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0056941), F64x4::from(w3740), F64x4::from(w3742));
+    let w3744 = w3737 + w3743;
+    let w3747 = w70 * w3708;
+    let w3748 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w77), F64x4::from(w3702), F64x4::from(w3747));
+    let w3750 = 0.227127 * w3700;
+    let w3751 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0119185), F64x4::from(w3694), F64x4::from(w3750));
+    let w3752 = w3748 + w3751;
+    let w3754 = 0.0822278 * w3740;
+    let w3755 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0169015), F64x4::from(w3720), F64x4::from(w3754));
+    let w3756 = w3752 + w3755;
+    let w3757 = w255 * w3756;
+    let w3758 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w3744), F64x4::from(w3757));
+    let w3760 = -0.0298107 * w3726;
+    let w3761 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0261133), F64x4::from(w3740), F64x4::from(w3760));
+    let w3762 = w3758 + w3761;
+    let w3763 = w282 * w3762;
+    let w3764 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3733), F64x4::from(w3763));
+    let w3767 = w282 * w3740;
+    let w3768 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3730), F64x4::from(w3767));
+    let w3769 = 0.0216872 * w3768;
+    let w3770 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.191744), F64x4::from(w3726), F64x4::from(w3769));
+    let w3771 = w3764 + w3770;
+    let w3773 = w491 * w3726;
+    let w3774 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w3768), F64x4::from(w3773));
+    let w3777 = w497 * w3726;
+    let w3778 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w3768), F64x4::from(w3777));
+    let w3779 = -0.0163811 * w3778;
+    let w3780 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170662), F64x4::from(w3774), F64x4::from(w3779));
+    let w3781 = w3771 + w3780;
+    let w3784 = w282 * w3733;
+    let w3785 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3762), F64x4::from(w3784));
+    let w3787 = w282 * w3730;
+    let w3788 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3740), F64x4::from(w3787));
+    let w3790 = -0.0151238 * w3726;
+    let w3791 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0216872), F64x4::from(w3788), F64x4::from(w3790));
+    let w3792 = w3785 + w3791;
+    let w3795 = w249 * w3756;
+    let w3796 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w3744), F64x4::from(w3795));
+    let w3798 = 0.158646 * w3740;
+    let w3799 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0298107), F64x4::from(w3730), F64x4::from(w3798));
+    let w3800 = w3796 + w3799;
+    let w3802 = 0.191744 * w3788;
+    let w3803 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0151238), F64x4::from(w3768), F64x4::from(w3802));
+    let w3804 = w3800 + w3803;
+    let w3805 = w497 * w3804;
+    let w3806 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w3792), F64x4::from(w3805));
+    let w3808 = -0.00235887 * w3774;
+    let w3809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0163811), F64x4::from(w3788), F64x4::from(w3808));
+    let w3810 = w3806 + w3809;
+    let w3811 = w524 * w3810;
+    let w3812 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3781), F64x4::from(w3811));
+    let w3815 = w524 * w3788;
+    let w3816 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3778), F64x4::from(w3815));
+    let w3817 = -0.0279394 * w3816;
+    let w3818 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.164141), F64x4::from(w3774), F64x4::from(w3817));
+    let w3819 = w3812 + w3818;
+    let w3821 = w733 * w3774;
+    let w3822 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w3816), F64x4::from(w3821));
+    let w3825 = w739 * w3774;
+    let w3826 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w3816), F64x4::from(w3825));
+    let w3827 = 0.0143955 * w3826;
+    let w3828 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.211428), F64x4::from(w3822), F64x4::from(w3827));
+    let w3829 = w3819 + w3828;
+    let w3832 = w524 * w3781;
+    let w3833 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3810), F64x4::from(w3832));
+    let w3835 = w524 * w3778;
+    let w3836 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3788), F64x4::from(w3835));
+    let w3838 = 0.00758388 * w3774;
+    let w3839 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0279394), F64x4::from(w3836), F64x4::from(w3838));
+    let w3840 = w3833 + w3839;
+    let w3843 = w491 * w3804;
+    let w3844 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w3792), F64x4::from(w3843));
+    let w3846 = 0.170662 * w3788;
+    let w3847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00235887), F64x4::from(w3778), F64x4::from(w3846));
+    let w3848 = w3844 + w3847;
+    let w3850 = 0.164141 * w3836;
+    let w3851 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00758388), F64x4::from(w3816), F64x4::from(w3850));
+    let w3852 = w3848 + w3851;
+    let w3853 = w739 * w3852;
+    let w3854 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w3840), F64x4::from(w3853));
+    let w3856 = 0.0111514 * w3822;
+    let w3857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0143955), F64x4::from(w3836), F64x4::from(w3856));
+    let w3858 = w3854 + w3857;
+    let w3859 = w766 * w3858;
+    let w3860 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3829), F64x4::from(w3859));
+    let w3863 = w766 * w3836;
+    let w3864 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3826), F64x4::from(w3863));
+    let w3865 = 0.0134433 * w3864;
+    let w3866 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234563), F64x4::from(w3822), F64x4::from(w3865));
+    let w3867 = w3860 + w3866;
+    let w3869 = w975 * w3822;
+    let w3870 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w3864), F64x4::from(w3869));
+    let w3873 = w981 * w3822;
+    let w3874 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w3864), F64x4::from(w3873));
+    let w3875 = 0.0183753 * w3874;
+    let w3876 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0975348), F64x4::from(w3870), F64x4::from(w3875));
+    let w3877 = w3867 + w3876;
+    let w3880 = w766 * w3829;
+    let w3881 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3858), F64x4::from(w3880));
+    let w3883 = w766 * w3826;
+    let w3884 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3836), F64x4::from(w3883));
+    let w3886 = -0.00538943 * w3822;
+    let w3887 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0134433), F64x4::from(w3884), F64x4::from(w3886));
+    let w3888 = w3881 + w3887;
+    let w3891 = w733 * w3852;
+    let w3892 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w3840), F64x4::from(w3891));
+    let w3894 = 0.211428 * w3836;
+    let w3895 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0111514), F64x4::from(w3826), F64x4::from(w3894));
+    let w3896 = w3892 + w3895;
+    let w3898 = 0.234563 * w3884;
+    let w3899 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00538943), F64x4::from(w3864), F64x4::from(w3898));
+    let w3900 = w3896 + w3899;
+    let w3901 = w981 * w3900;
+    let w3902 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w3888), F64x4::from(w3901));
+    let w3904 = 0.0153946 * w3870;
+    let w3905 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0183753), F64x4::from(w3884), F64x4::from(w3904));
+    let w3906 = w3902 + w3905;
+    let w3907 = w1008 * w3906;
+    let w3908 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3877), F64x4::from(w3907));
+    let w3911 = w1008 * w3884;
+    let w3912 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3874), F64x4::from(w3911));
+    let w3913 = -0.0122707 * w3912;
+    let w3914 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w3870), F64x4::from(w3913));
+    let w3915 = w3908 + w3914;
+    let w3917 = w1217 * w3870;
+    let w3918 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w3912), F64x4::from(w3917));
+    let w3921 = w1223 * w3870;
+    let w3922 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w3912), F64x4::from(w3921));
+    let w3923 = -0.00644703 * w3922;
+    let w3924 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w3918), F64x4::from(w3923));
+    let w3925 = w3915 + w3924;
+    let w3928 = w1008 * w3877;
+    let w3929 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3906), F64x4::from(w3928));
+    let w3931 = w1008 * w3874;
+    let w3932 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3884), F64x4::from(w3931));
+    let w3934 = -0.00314982 * w3870;
+    let w3935 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w3932), F64x4::from(w3934));
+    let w3936 = w3929 + w3935;
+    let w3939 = w975 * w3900;
+    let w3940 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w3888), F64x4::from(w3939));
+    let w3942 = 0.0975348 * w3884;
+    let w3943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0153946), F64x4::from(w3874), F64x4::from(w3942));
+    let w3944 = w3940 + w3943;
+    let w3946 = 0.205474 * w3932;
+    let w3947 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w3912), F64x4::from(w3946));
+    let w3948 = w3944 + w3947;
+    let w3949 = w1223 * w3948;
+    let w3950 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w3936), F64x4::from(w3949));
+    let w3952 = 0.0150573 * w3918;
+    let w3953 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w3932), F64x4::from(w3952));
+    let w3954 = w3950 + w3953;
+    let w3955 = w1250 * w3954;
+    let w3956 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3925), F64x4::from(w3955));
+    let w3959 = w1250 * w3932;
+    let w3960 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3922), F64x4::from(w3959));
+    let w3961 = 0.0252935 * w3960;
+    let w3962 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w3918), F64x4::from(w3961));
+    let w3963 = w3956 + w3962;
+    let w3965 = w1459 * w3918;
+    let w3966 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w3960), F64x4::from(w3965));
+    let w3969 = w1465 * w3918;
+    let w3970 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w3960), F64x4::from(w3969));
+    let w3971 = -0.0284904 * w3970;
+    let w3972 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w3966), F64x4::from(w3971));
+    let w3973 = w3963 + w3972;
+    let w3976 = w1250 * w3925;
+    let w3977 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3954), F64x4::from(w3976));
+    let w3979 = w1250 * w3922;
+    let w3980 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3932), F64x4::from(w3979));
+    let w3982 = -0.00514512 * w3918;
+    let w3983 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w3980), F64x4::from(w3982));
+    let w3984 = w3977 + w3983;
+    let w3987 = w1217 * w3948;
+    let w3988 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w3936), F64x4::from(w3987));
+    let w3990 = 0.247129 * w3932;
+    let w3991 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w3922), F64x4::from(w3990));
+    let w3992 = w3988 + w3991;
+    let w3994 = 0.244359 * w3980;
+    let w3995 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w3960), F64x4::from(w3994));
+    let w3996 = w3992 + w3995;
+    let w3997 = w1465 * w3996;
+    let w3998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w3984), F64x4::from(w3997));
+    let w4000 = -0.00130061 * w3966;
+    let w4001 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w3980), F64x4::from(w4000));
+    let w4002 = w3998 + w4001;
+    let w4003 = w1492 * w4002;
+    let w4004 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3973), F64x4::from(w4003));
+    let w4007 = w1492 * w3980;
+    let w4008 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3970), F64x4::from(w4007));
+    let w4009 = -0.023875 * w4008;
+    let w4010 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w3966), F64x4::from(w4009));
+    let w4011 = w4004 + w4010;
+    let w4014 = w1459 * w1621;
+    let w4015 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1609), F64x4::from(w4014));
+    let w4018 = w1459 * w1649;
+    let w4019 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1631), F64x4::from(w4018));
+    let w4020 = w4019 * w1459;
+    let w4021 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4015), F64x4::from(w1465), F64x4::from(w4020));
+    let w4023 = w4021 + 0.4008642110003895;
+    let w4024 = w4023 + w1486;
+    let w4025 = w4024 - w1477;
+    let w4026 = w4025 - w1477;
+    let w4027 = 0.008313571561584496 + w4026;
+    let w4029 = w1459 * w1550;
+    let w4030 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1510), F64x4::from(w4029));
+    let w4032 = w4030 - w1703;
+    let w4034 = w1459 * w1751;
+    let w4035 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1747), F64x4::from(w4034));
+    let w4037 = 0.170966 * w1435;
+    let w4038 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w1740), F64x4::from(w4037));
+    let w4039 = w4035 + w4038;
+    let w4041 = w1459 * w1805;
+    let w4042 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1798), F64x4::from(w4041));
+    let w4044 = 0.170966 * w1794;
+    let w4045 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w1786), F64x4::from(w4044));
+    let w4046 = w4042 - w4045;
+    let w4048 = w1459 * w1883;
+    let w4049 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1871), F64x4::from(w4048));
+    let w4051 = 0.170966 * w1867;
+    let w4052 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w1857), F64x4::from(w4051));
+    let w4053 = w4049 + w4052;
+    let w4055 = w1459 * w1985;
+    let w4056 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1973), F64x4::from(w4055));
+    let w4058 = 0.170966 * w1969;
+    let w4059 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w1959), F64x4::from(w4058));
+    let w4060 = w4056 + w4059;
+    let w4062 = w1459 * w2111;
+    let w4063 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2099), F64x4::from(w4062));
+    let w4065 = 0.170966 * w2095;
+    let w4066 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w2085), F64x4::from(w4065));
+    let w4067 = w4063 + w4066;
+    let w4069 = w1459 * w2261;
+    let w4070 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2249), F64x4::from(w4069));
+    let w4072 = 0.170966 * w2245;
+    let w4073 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w2235), F64x4::from(w4072));
+    let w4074 = w4070 + w4073;
+    let w4076 = w1459 * w2435;
+    let w4077 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2423), F64x4::from(w4076));
+    let w4079 = 0.170966 * w2419;
+    let w4080 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w2409), F64x4::from(w4079));
+    let w4081 = w4077 + w4080;
+    let w4083 = w1459 * w2633;
+    let w4084 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2621), F64x4::from(w4083));
+    let w4086 = 0.170966 * w2617;
+    let w4087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w2607), F64x4::from(w4086));
+    let w4088 = w4084 + w4087;
+    let w4090 = w1459 * w2855;
+    let w4091 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2843), F64x4::from(w4090));
+    let w4093 = 0.170966 * w2839;
+    let w4094 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w2829), F64x4::from(w4093));
+    let w4095 = w4091 + w4094;
+    let w4097 = w1459 * w3101;
+    let w4098 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w3089), F64x4::from(w4097));
+    let w4100 = 0.170966 * w3085;
+    let w4101 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w3075), F64x4::from(w4100));
+    let w4102 = w4098 + w4101;
+    let w4104 = w1459 * w3371;
+    let w4105 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w3359), F64x4::from(w4104));
+    let w4107 = 0.170966 * w3355;
+    let w4108 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w3345), F64x4::from(w4107));
+    let w4109 = w4105 + w4108;
+    let w4111 = w1459 * w3671;
+    let w4112 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w3659), F64x4::from(w4111));
+    let w4114 = 0.170966 * w3655;
+    let w4115 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w3645), F64x4::from(w4114));
+    let w4116 = w4112 + w4115;
+    let w4118 = w1459 * w3996;
+    let w4119 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w3984), F64x4::from(w4118));
+    let w4121 = 0.170966 * w3980;
+    let w4122 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w3970), F64x4::from(w4121));
+    let w4123 = w4119 + w4122;
+    let (w4153, w4126) = eomgen_core::trig::sin_cos(q0);
+    let (w4135, w4128) = eomgen_core::trig::sin_cos(gamma);
+    let (w4139, w4130) = eomgen_core::trig::sin_cos(psi);
+    let w4131 = w4128 * w4130;
+    let w4137 = w4135 * gamma_dot;
+    let w4141 = w4139 * psi_dot;
+    let w4142 = w4128 * w4141;
+    let w4143 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4130), F64x4::from(w4137), F64x4::from(w4142));
+    let w4144 = delta_dot * w4143;
+    let w4145 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4131), F64x4::from(delta_ddot), F64x4::from(w4144));
+    let w4146 = w4128 * gamma_dot;
+    let w4149 = w4135 * psi_ddot;
+    let w4150 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w4146), F64x4::from(w4149));
+    let w4151 = w4145 - w4150;
+    let w4155 = w4130 * psi_dot;
+    let w4157 = w4139 * delta_ddot;
+    let w4158 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w4155), F64x4::from(w4157));
+    let w4159 = gamma_ddot - w4158;
+    let w4160 = w4153 * w4159;
+    let w4161 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4126), F64x4::from(w4151), F64x4::from(w4160));
+    let w4163 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w4139), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w4166 = w4135 * psi_dot;
+    let w4167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4131), F64x4::from(delta_dot), F64x4::from(w4166));
+    let w4168 = w4153 * w4167;
+    let w4169 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4126), F64x4::from(w4163), F64x4::from(w4168));
+    let w4172 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4169), F64x4::from(qd0), F64x4::from(w4161));
+    let w4176 = w4153 * w4151;
+    let w4177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4126), F64x4::from(w4159), F64x4::from(w4176));
+    let w4179 = w4153 * w4163;
+    let w4180 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4126), F64x4::from(w4167), F64x4::from(w4179));
+    let w4182 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w4180), F64x4::from(qd0), F64x4::from(w4177));
+    let w4183 = 0.00118068 * w4182;
+    let w4184 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00143211), F64x4::from(w4172), F64x4::from(w4183));
+    let w4187 = w4135 * w4141;
+    let w4188 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4130), F64x4::from(w4146), F64x4::from(w4187));
+    let w4190 = w4135 * w4130;
+    let w4191 = w4190 * delta_ddot;
+    let w4192 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w4188), F64x4::from(w4191));
+    let w4194 = psi_dot * w4137;
+    let w4195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4128), F64x4::from(psi_ddot), F64x4::from(w4194));
+    let w4196 = w4192 + w4195;
+    let w4198 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00886783), F64x4::from(w4196), F64x4::from(w4184));
+    let w4202 = 0.00767239 * w4169;
+    let w4203 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00185883), F64x4::from(w4180), F64x4::from(w4202));
+    let w4205 = w4128 * psi_dot;
+    let w4206 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4190), F64x4::from(delta_dot), F64x4::from(w4205));
+    let w4207 = w4206 + qd0;
+    let w4209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00118068), F64x4::from(w4207), F64x4::from(w4203));
+    let w4213 = -0.00185883 * w4169;
+    let w4214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00800992), F64x4::from(w4180), F64x4::from(w4213));
+    let w4216 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00143211), F64x4::from(w4207), F64x4::from(w4214));
+    let w4217 = w4169 * w4216;
+    let w4218 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4180), F64x4::from(w4209), F64x4::from(w4217));
+    let w4219 = w4198 + w4218;
+    let (w4229, w4222) = eomgen_core::trig::sin_cos(delta);
+    let w4223 = w4222 * w4130;
+    let w4227 = w4139 * a_a_x;
+    let w4228 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4223), F64x4::from(a_a_y), F64x4::from(w4227));
+    let w4230 = w4229 * w4130;
+    let w4233 = a_a_z + 9.81;
+    let w4235 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4230), F64x4::from(w4233), F64x4::from(w4228));
+    let w4239 = 0.078606 * w4151;
+    let w4240 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0190917), F64x4::from(w4196), F64x4::from(w4239));
+    let w4241 = w4235 + w4240;
+    let w4244 = 0.012818 * w4206;
+    let w4245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.078606), F64x4::from(w4163), F64x4::from(w4244));
+    let w4248 = 0.0190917 * w4163;
+    let w4249 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012818), F64x4::from(w4167), F64x4::from(w4248));
+    let w4250 = w4167 * w4249;
+    let w4251 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4206), F64x4::from(w4245), F64x4::from(w4250));
+    let w4252 = w4241 + w4251;
+    let w4256 = w4222 * w4139;
+    let w4258 = w4229 * w4135;
+    let w4259 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4256), F64x4::from(w4128), F64x4::from(w4258));
+    let w4260 = w4259 * a_a_y;
+    let w4261 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4131), F64x4::from(a_a_x), F64x4::from(w4260));
+    let w4262 = w4229 * w4139;
+    let w4264 = w4222 * w4135;
+    let w4265 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4262), F64x4::from(w4128), F64x4::from(w4264));
+    let w4267 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4265), F64x4::from(w4233), F64x4::from(w4261));
+    let w4269 = 0.012818 * w4196;
+    let w4270 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.078606), F64x4::from(w4159), F64x4::from(w4269));
+    let w4271 = w4267 + w4270;
+    let w4274 = 0.078606 * w4167;
+    let w4275 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0190917), F64x4::from(w4206), F64x4::from(w4274));
+    let w4276 = w4206 * w4275;
+    let w4277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4163), F64x4::from(w4249), F64x4::from(w4276));
+    let w4278 = w4271 + w4277;
+    let w4279 = w4153 * w4278;
+    let w4280 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4126), F64x4::from(w4252), F64x4::from(w4279));
+    let w4284 = -0.00670095 * w4172;
+    let w4285 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0364086), F64x4::from(w4196), F64x4::from(w4284));
+    let w4286 = w4280 + w4285;
+    let w4289 = 0.019579 * w4207;
+    let w4290 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00670095), F64x4::from(w4169), F64x4::from(w4289));
+    let w4293 = 0.0364086 * w4169;
+    let w4294 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.019579), F64x4::from(w4180), F64x4::from(w4293));
+    let w4295 = w4180 * w4294;
+    let w4296 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4207), F64x4::from(w4290), F64x4::from(w4295));
+    let w4297 = w4286 + w4296;
+    let w4301 = w4153 * w4252;
+    let w4302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4126), F64x4::from(w4278), F64x4::from(w4301));
+    let w4304 = 0.019579 * w4196;
+    let w4305 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00670095), F64x4::from(w4182), F64x4::from(w4304));
+    let w4306 = w4302 + w4305;
+    let w4309 = -0.00670095 * w4180;
+    let w4310 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0364086), F64x4::from(w4207), F64x4::from(w4309));
+    let w4311 = w4207 * w4310;
+    let w4312 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4169), F64x4::from(w4294), F64x4::from(w4311));
+    let w4313 = w4306 + w4312;
+    let w4314 = 0.03483064942 * w4313;
+    let w4315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.064770171228), F64x4::from(w4297), F64x4::from(w4314));
+    let w4316 = w4219 + w4315;
+    let w4319 = w1492 * w4196;
+    let w4320 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w4172), F64x4::from(w4319));
+    let w4322 = w2 * w4207;
+    let w4323 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1492), F64x4::from(w4180), F64x4::from(w4322));
+    let w4326 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w4323), F64x4::from(qd1), F64x4::from(w4320));
+    let w4329 = -0.00282879 * w4182;
+    let w4330 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000906699), F64x4::from(w4326), F64x4::from(w4329));
+    let w4333 = w2 * w4196;
+    let w4334 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1492), F64x4::from(w4172), F64x4::from(w4333));
+    let w4336 = w1492 * w4207;
+    let w4337 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w4180), F64x4::from(w4336));
+    let w4339 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4337), F64x4::from(qd1), F64x4::from(w4334));
+    let w4341 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00850608), F64x4::from(w4339), F64x4::from(w4330));
+    let w4345 = w4169 + qd1;
+    let w4346 = 0.00512513 * w4345;
+    let w4347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000186755), F64x4::from(w4337), F64x4::from(w4346));
+    let w4349 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00282879), F64x4::from(w4323), F64x4::from(w4347));
+    let w4353 = -0.000186755 * w4345;
+    let w4354 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00721453), F64x4::from(w4337), F64x4::from(w4353));
+    let w4356 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000906699), F64x4::from(w4323), F64x4::from(w4354));
+    let w4357 = w4345 * w4356;
+    let w4358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4337), F64x4::from(w4349), F64x4::from(w4357));
+    let w4359 = w4341 + w4358;
+    let w4361 = -0.0180355 * w4172;
+    let w4362 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w4196), F64x4::from(w4361));
+    let w4363 = w4280 + w4362;
+    let w4365 = -0.023875 * w4207;
+    let w4366 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0180355), F64x4::from(w4169), F64x4::from(w4365));
+    let w4369 = 0.228042 * w4169;
+    let w4370 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.023875), F64x4::from(w4180), F64x4::from(w4369));
+    let w4371 = w4180 * w4370;
+    let w4372 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4207), F64x4::from(w4366), F64x4::from(w4371));
+    let w4373 = w4363 + w4372;
+    let w4377 = 0.00964411 * w4326;
+    let w4378 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0460993), F64x4::from(w4339), F64x4::from(w4377));
+    let w4379 = w4373 + w4378;
+    let w4382 = -0.00412316 * w4323;
+    let w4383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00964411), F64x4::from(w4345), F64x4::from(w4382));
+    let w4386 = 0.0460993 * w4345;
+    let w4387 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00412316), F64x4::from(w4337), F64x4::from(w4386));
+    let w4388 = w4337 * w4387;
+    let w4389 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4323), F64x4::from(w4383), F64x4::from(w4388));
+    let w4390 = w4379 + w4389;
+    let w4393 = -0.023875 * w4196;
+    let w4394 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0180355), F64x4::from(w4182), F64x4::from(w4393));
+    let w4395 = w4302 + w4394;
+    let w4398 = -0.0180355 * w4180;
+    let w4399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w4207), F64x4::from(w4398));
+    let w4400 = w4207 * w4399;
+    let w4401 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4169), F64x4::from(w4370), F64x4::from(w4400));
+    let w4402 = w4395 + w4401;
+    let w4407 = w4229 * w4128;
+    let w4408 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4256), F64x4::from(w4135), F64x4::from(w4407));
+    let w4409 = w4408 * a_a_y;
+    let w4410 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4190), F64x4::from(a_a_x), F64x4::from(w4409));
+    let w4412 = w4222 * w4128;
+    let w4413 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4262), F64x4::from(w4135), F64x4::from(w4412));
+    let w4415 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4413), F64x4::from(w4233), F64x4::from(w4410));
+    let w4417 = 0.0190917 * w4159;
+    let w4418 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012818), F64x4::from(w4151), F64x4::from(w4417));
+    let w4419 = w4415 + w4418;
+    let w4421 = w4163 * w4245;
+    let w4422 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4167), F64x4::from(w4275), F64x4::from(w4421));
+    let w4423 = w4419 + w4422;
+    let w4425 = 0.228042 * w4182;
+    let w4426 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.023875), F64x4::from(w4172), F64x4::from(w4425));
+    let w4427 = w4423 + w4426;
+    let w4429 = w4169 * w4366;
+    let w4430 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4180), F64x4::from(w4399), F64x4::from(w4429));
+    let w4431 = w4427 + w4430;
+    let w4432 = w1492 * w4431;
+    let w4433 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w4402), F64x4::from(w4432));
+    let w4435 = -0.00412316 * w4339;
+    let w4436 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00964411), F64x4::from(w4182), F64x4::from(w4435));
+    let w4437 = w4433 + w4436;
+    let w4440 = 0.00964411 * w4337;
+    let w4441 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0460993), F64x4::from(w4323), F64x4::from(w4440));
+    let w4442 = w4323 * w4441;
+    let w4443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4345), F64x4::from(w4387), F64x4::from(w4442));
+    let w4444 = w4437 + w4443;
+    let w4445 = -0.0059267538788 * w4444;
+    let w4446 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.066264516799), F64x4::from(w4390), F64x4::from(w4445));
+    let w4447 = w4359 + w4446;
+    let w4450 = w1465 * w4182;
+    let w4451 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w4326), F64x4::from(w4450));
+    let w4453 = w1465 * w4337;
+    let w4454 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w4345), F64x4::from(w4453));
+    let w4457 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4454), F64x4::from(qd2), F64x4::from(w4451));
+    let w4461 = w1465 * w4326;
+    let w4462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w4182), F64x4::from(w4461));
+    let w4464 = w1465 * w4345;
+    let w4465 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w4337), F64x4::from(w4464));
+    let w4467 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w4465), F64x4::from(qd2), F64x4::from(w4462));
+    let w4468 = 0.00015754 * w4467;
+    let w4469 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010094), F64x4::from(w4457), F64x4::from(w4468));
+    let w4472 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00274393), F64x4::from(w4339), F64x4::from(w4469));
+    let w4476 = 0.00356251 * w4454;
+    let w4477 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000376306), F64x4::from(w4465), F64x4::from(w4476));
+    let w4478 = w4323 + qd2;
+    let w4480 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00015754), F64x4::from(w4478), F64x4::from(w4477));
+    let w4484 = -0.000376306 * w4454;
+    let w4485 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00426518), F64x4::from(w4465), F64x4::from(w4484));
+    let w4487 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010094), F64x4::from(w4478), F64x4::from(w4485));
+    let w4488 = w4454 * w4487;
+    let w4489 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4465), F64x4::from(w4480), F64x4::from(w4488));
+    let w4490 = w4472 + w4489;
+    let w4492 = -0.00130061 * w4326;
+    let w4493 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w4339), F64x4::from(w4492));
+    let w4494 = w4373 + w4493;
+    let w4496 = -0.0284904 * w4323;
+    let w4497 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w4345), F64x4::from(w4496));
+    let w4500 = 0.170966 * w4345;
+    let w4501 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w4337), F64x4::from(w4500));
+    let w4502 = w4337 * w4501;
+    let w4503 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4323), F64x4::from(w4497), F64x4::from(w4502));
+    let w4504 = w4494 + w4503;
+    let w4507 = -0.0284904 * w4339;
+    let w4508 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w4182), F64x4::from(w4507));
+    let w4509 = w4433 + w4508;
+    let w4512 = -0.00130061 * w4337;
+    let w4513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w4323), F64x4::from(w4512));
+    let w4514 = w4323 * w4513;
+    let w4515 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4345), F64x4::from(w4501), F64x4::from(w4514));
+    let w4516 = w4509 + w4515;
+    let w4517 = w1465 * w4516;
+    let w4518 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w4504), F64x4::from(w4517));
+    let w4522 = 0.0063603 * w4457;
+    let w4523 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0901865), F64x4::from(w4339), F64x4::from(w4522));
+    let w4524 = w4518 + w4523;
+    let w4527 = -0.00592743 * w4478;
+    let w4528 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0063603), F64x4::from(w4454), F64x4::from(w4527));
+    let w4531 = 0.0901865 * w4454;
+    let w4532 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00592743), F64x4::from(w4465), F64x4::from(w4531));
+    let w4533 = w4465 * w4532;
+    let w4534 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4478), F64x4::from(w4528), F64x4::from(w4533));
+    let w4535 = w4524 + w4534;
+    let w4538 = w1465 * w4504;
+    let w4539 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w4516), F64x4::from(w4538));
+    let w4541 = -0.00592743 * w4339;
+    let w4542 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0063603), F64x4::from(w4467), F64x4::from(w4541));
+    let w4543 = w4539 + w4542;
+    let w4546 = 0.0063603 * w4465;
+    let w4547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0901865), F64x4::from(w4478), F64x4::from(w4546));
+    let w4548 = w4478 * w4547;
+    let w4549 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4454), F64x4::from(w4532), F64x4::from(w4548));
+    let w4550 = w4543 + w4549;
+    let w4551 = -0.0117861610863 * w4550;
+    let w4552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.179327738465), F64x4::from(w4535), F64x4::from(w4551));
+    let w4553 = w4490 + w4552;
+    let w4556 = w1250 * w4339;
+    let w4557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4457), F64x4::from(w4556));
+    let w4559 = w6 * w4478;
+    let w4560 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1250), F64x4::from(w4465), F64x4::from(w4559));
+    let w4563 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w4560), F64x4::from(qd3), F64x4::from(w4557));
+    let w4566 = 0.000144643 * w4467;
+    let w4567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.67407e-5), F64x4::from(w4563), F64x4::from(w4566));
+    let w4570 = w6 * w4339;
+    let w4571 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1250), F64x4::from(w4457), F64x4::from(w4570));
+    let w4573 = w1250 * w4478;
+    let w4574 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4465), F64x4::from(w4573));
+    let w4576 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4574), F64x4::from(qd3), F64x4::from(w4571));
+    let w4578 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00106497), F64x4::from(w4576), F64x4::from(w4567));
+    let w4582 = w4454 + qd3;
+    let w4583 = 0.0011569 * w4582;
+    let w4584 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000243382), F64x4::from(w4574), F64x4::from(w4583));
+    let w4586 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000144643), F64x4::from(w4560), F64x4::from(w4584));
+    let w4590 = 0.000243382 * w4582;
+    let w4591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000813169), F64x4::from(w4574), F64x4::from(w4590));
+    let w4593 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.67407e-5), F64x4::from(w4560), F64x4::from(w4591));
+    let w4594 = w4582 * w4593;
+    let w4595 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4574), F64x4::from(w4586), F64x4::from(w4594));
+    let w4596 = w4578 + w4595;
+    let w4598 = -0.00514512 * w4457;
+    let w4599 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w4339), F64x4::from(w4598));
+    let w4600 = w4518 + w4599;
+    let w4602 = 0.0252935 * w4478;
+    let w4603 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w4454), F64x4::from(w4602));
+    let w4606 = 0.244359 * w4454;
+    let w4607 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w4465), F64x4::from(w4606));
+    let w4608 = w4465 * w4607;
+    let w4609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4478), F64x4::from(w4603), F64x4::from(w4608));
+    let w4610 = w4600 + w4609;
+    let w4614 = 0.0144093 * w4563;
+    let w4615 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0671925), F64x4::from(w4576), F64x4::from(w4614));
+    let w4616 = w4610 + w4615;
+    let w4619 = -0.0173581 * w4560;
+    let w4620 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0144093), F64x4::from(w4582), F64x4::from(w4619));
+    let w4623 = 0.0671925 * w4582;
+    let w4624 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0173581), F64x4::from(w4574), F64x4::from(w4623));
+    let w4625 = w4574 * w4624;
+    let w4626 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4560), F64x4::from(w4620), F64x4::from(w4625));
+    let w4627 = w4616 + w4626;
+    let w4630 = 0.0252935 * w4339;
+    let w4631 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w4467), F64x4::from(w4630));
+    let w4632 = w4539 + w4631;
+    let w4635 = -0.00514512 * w4465;
+    let w4636 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w4478), F64x4::from(w4635));
+    let w4637 = w4478 * w4636;
+    let w4638 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4454), F64x4::from(w4607), F64x4::from(w4637));
+    let w4639 = w4632 + w4638;
+    let w4642 = w2 * w4431;
+    let w4643 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1492), F64x4::from(w4402), F64x4::from(w4642));
+    let w4645 = 0.170966 * w4182;
+    let w4646 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w4326), F64x4::from(w4645));
+    let w4647 = w4643 + w4646;
+    let w4649 = w4345 * w4497;
+    let w4650 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4337), F64x4::from(w4513), F64x4::from(w4649));
+    let w4651 = w4647 + w4650;
+    let w4653 = 0.244359 * w4467;
+    let w4654 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w4457), F64x4::from(w4653));
+    let w4655 = w4651 + w4654;
+    let w4657 = w4454 * w4603;
+    let w4658 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4465), F64x4::from(w4636), F64x4::from(w4657));
+    let w4659 = w4655 + w4658;
+    let w4660 = w1250 * w4659;
+    let w4661 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4639), F64x4::from(w4660));
+    let w4663 = -0.0173581 * w4576;
+    let w4664 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0144093), F64x4::from(w4467), F64x4::from(w4663));
+    let w4665 = w4661 + w4664;
+    let w4668 = 0.0144093 * w4574;
+    let w4669 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0671925), F64x4::from(w4560), F64x4::from(w4668));
+    let w4670 = w4560 * w4669;
+    let w4671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4582), F64x4::from(w4624), F64x4::from(w4670));
+    let w4672 = w4665 + w4671;
+    let w4673 = -0.011193162487800001 * w4672;
+    let w4674 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.043328277315000004), F64x4::from(w4627), F64x4::from(w4673));
+    let w4675 = w4596 + w4674;
+    let w4678 = w1223 * w4467;
+    let w4679 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w4563), F64x4::from(w4678));
+    let w4681 = w1223 * w4574;
+    let w4682 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w4582), F64x4::from(w4681));
+    let w4685 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4682), F64x4::from(qd4), F64x4::from(w4679));
+    let w4689 = w1223 * w4563;
+    let w4690 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w4467), F64x4::from(w4689));
+    let w4692 = w1223 * w4582;
+    let w4693 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w4574), F64x4::from(w4692));
+    let w4695 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w4693), F64x4::from(qd4), F64x4::from(w4690));
+    let w4696 = 0.000105798 * w4695;
+    let w4697 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000545529), F64x4::from(w4685), F64x4::from(w4696));
+    let w4700 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0040998), F64x4::from(w4576), F64x4::from(w4697));
+    let w4704 = 0.00392804 * w4682;
+    let w4705 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0010148), F64x4::from(w4693), F64x4::from(w4704));
+    let w4706 = w4560 + qd4;
+    let w4708 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000105798), F64x4::from(w4706), F64x4::from(w4705));
+    let w4712 = 0.0010148 * w4682;
+    let w4713 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00263231), F64x4::from(w4693), F64x4::from(w4712));
+    let w4715 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000545529), F64x4::from(w4706), F64x4::from(w4713));
+    let w4716 = w4682 * w4715;
+    let w4717 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4693), F64x4::from(w4708), F64x4::from(w4716));
+    let w4718 = w4700 + w4717;
+    let w4720 = 0.0150573 * w4563;
+    let w4721 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w4576), F64x4::from(w4720));
+    let w4722 = w4610 + w4721;
+    let w4724 = -0.00644703 * w4560;
+    let w4725 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w4582), F64x4::from(w4724));
+    let w4728 = 0.247129 * w4582;
+    let w4729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w4574), F64x4::from(w4728));
+    let w4730 = w4574 * w4729;
+    let w4731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4560), F64x4::from(w4725), F64x4::from(w4730));
+    let w4732 = w4722 + w4731;
+    let w4735 = -0.00644703 * w4576;
+    let w4736 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w4467), F64x4::from(w4735));
+    let w4737 = w4661 + w4736;
+    let w4740 = 0.0150573 * w4574;
+    let w4741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w4560), F64x4::from(w4740));
+    let w4742 = w4560 * w4741;
+    let w4743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4582), F64x4::from(w4729), F64x4::from(w4742));
+    let w4744 = w4737 + w4743;
+    let w4745 = w1223 * w4744;
+    let w4746 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w4732), F64x4::from(w4745));
+    let w4750 = 0.0158989 * w4685;
+    let w4751 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.113621), F64x4::from(w4576), F64x4::from(w4750));
+    let w4752 = w4746 + w4751;
+    let w4755 = 0.0139685 * w4706;
+    let w4756 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0158989), F64x4::from(w4682), F64x4::from(w4755));
+    let w4759 = 0.113621 * w4682;
+    let w4760 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0139685), F64x4::from(w4693), F64x4::from(w4759));
+    let w4761 = w4693 * w4760;
+    let w4762 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4706), F64x4::from(w4756), F64x4::from(w4761));
+    let w4763 = w4752 + w4762;
+    let w4766 = w1223 * w4732;
+    let w4767 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w4744), F64x4::from(w4766));
+    let w4769 = 0.0139685 * w4576;
+    let w4770 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0158989), F64x4::from(w4695), F64x4::from(w4769));
+    let w4771 = w4767 + w4770;
+    let w4774 = 0.0158989 * w4693;
+    let w4775 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.113621), F64x4::from(w4706), F64x4::from(w4774));
+    let w4776 = w4706 * w4775;
+    let w4777 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4682), F64x4::from(w4760), F64x4::from(w4776));
+    let w4778 = w4771 + w4777;
+    let w4779 = 0.009703749328 * w4778;
+    let w4780 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.07893114524799999), F64x4::from(w4763), F64x4::from(w4779));
+    let w4781 = w4718 + w4780;
+    let w4784 = w1008 * w4576;
+    let w4785 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4685), F64x4::from(w4784));
+    let w4787 = w10 * w4706;
+    let w4788 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1008), F64x4::from(w4693), F64x4::from(w4787));
+    let w4791 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w4788), F64x4::from(qd5), F64x4::from(w4785));
+    let w4794 = 0.000364835 * w4695;
+    let w4795 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(3.89953e-5), F64x4::from(w4791), F64x4::from(w4794));
+    let w4798 = w10 * w4576;
+    let w4799 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1008), F64x4::from(w4685), F64x4::from(w4798));
+    let w4801 = w1008 * w4706;
+    let w4802 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4693), F64x4::from(w4801));
+    let w4804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4802), F64x4::from(qd5), F64x4::from(w4799));
+    let w4806 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00216781), F64x4::from(w4804), F64x4::from(w4795));
+    let w4810 = w4682 + qd5;
+    let w4811 = 0.00161447 * w4810;
+    let w4812 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000220087), F64x4::from(w4802), F64x4::from(w4811));
+    let w4814 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000364835), F64x4::from(w4788), F64x4::from(w4812));
+    let w4818 = -0.000220087 * w4810;
+    let w4819 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00276696), F64x4::from(w4802), F64x4::from(w4818));
+    let w4821 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(3.89953e-5), F64x4::from(w4788), F64x4::from(w4819));
+    let w4822 = w4810 * w4821;
+    let w4823 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4802), F64x4::from(w4814), F64x4::from(w4822));
+    let w4824 = w4806 + w4823;
+    let w4826 = -0.00314982 * w4685;
+    let w4827 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w4576), F64x4::from(w4826));
+    let w4828 = w4746 + w4827;
+    let w4830 = -0.0122707 * w4706;
+    let w4831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w4682), F64x4::from(w4830));
+    let w4834 = 0.205474 * w4682;
+    let w4835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w4693), F64x4::from(w4834));
+    let w4836 = w4693 * w4835;
+    let w4837 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4706), F64x4::from(w4831), F64x4::from(w4836));
+    let w4838 = w4828 + w4837;
+    let w4842 = 0.0020212 * w4791;
+    let w4843 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0811), F64x4::from(w4804), F64x4::from(w4842));
+    let w4844 = w4838 + w4843;
+    let w4847 = 0.0169601 * w4788;
+    let w4848 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0020212), F64x4::from(w4810), F64x4::from(w4847));
+    let w4851 = 0.0811 * w4810;
+    let w4852 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0169601), F64x4::from(w4802), F64x4::from(w4851));
+    let w4853 = w4802 * w4852;
+    let w4854 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4788), F64x4::from(w4848), F64x4::from(w4853));
+    let w4855 = w4844 + w4854;
+    let w4858 = -0.0122707 * w4576;
+    let w4859 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w4695), F64x4::from(w4858));
+    let w4860 = w4767 + w4859;
+    let w4863 = -0.00314982 * w4693;
+    let w4864 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w4706), F64x4::from(w4863));
+    let w4865 = w4706 * w4864;
+    let w4866 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4682), F64x4::from(w4835), F64x4::from(w4865));
+    let w4867 = w4860 + w4866;
+    let w4870 = w6 * w4659;
+    let w4871 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1250), F64x4::from(w4639), F64x4::from(w4870));
+    let w4873 = 0.247129 * w4467;
+    let w4874 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w4563), F64x4::from(w4873));
+    let w4875 = w4871 + w4874;
+    let w4877 = w4582 * w4725;
+    let w4878 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4574), F64x4::from(w4741), F64x4::from(w4877));
+    let w4879 = w4875 + w4878;
+    let w4881 = 0.205474 * w4695;
+    let w4882 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w4685), F64x4::from(w4881));
+    let w4883 = w4879 + w4882;
+    let w4885 = w4682 * w4831;
+    let w4886 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4693), F64x4::from(w4864), F64x4::from(w4885));
+    let w4887 = w4883 + w4886;
+    let w4888 = w1008 * w4887;
+    let w4889 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4867), F64x4::from(w4888));
+    let w4891 = 0.0169601 * w4804;
+    let w4892 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0020212), F64x4::from(w4695), F64x4::from(w4891));
+    let w4893 = w4889 + w4892;
+    let w4896 = 0.0020212 * w4802;
+    let w4897 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0811), F64x4::from(w4788), F64x4::from(w4896));
+    let w4898 = w4788 * w4897;
+    let w4899 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4810), F64x4::from(w4852), F64x4::from(w4898));
+    let w4900 = w4893 + w4899;
+    let w4901 = 0.019720695477 * w4900;
+    let w4902 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.09430064700000002), F64x4::from(w4855), F64x4::from(w4901));
+    let w4903 = w4824 + w4902;
+    let w4906 = w981 * w4695;
+    let w4907 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w4791), F64x4::from(w4906));
+    let w4909 = w981 * w4802;
+    let w4910 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w4810), F64x4::from(w4909));
+    let w4913 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4910), F64x4::from(qd6), F64x4::from(w4907));
+    let w4917 = w981 * w4791;
+    let w4918 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w4695), F64x4::from(w4917));
+    let w4920 = w981 * w4810;
+    let w4921 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w4802), F64x4::from(w4920));
+    let w4923 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w4921), F64x4::from(qd6), F64x4::from(w4918));
+    let w4924 = -0.000283838 * w4923;
+    let w4925 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000679464), F64x4::from(w4913), F64x4::from(w4924));
+    let w4928 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00262132), F64x4::from(w4804), F64x4::from(w4925));
+    let w4932 = 0.00294537 * w4910;
+    let w4933 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000910986), F64x4::from(w4921), F64x4::from(w4932));
+    let w4934 = w4788 + qd6;
+    let w4936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000283838), F64x4::from(w4934), F64x4::from(w4933));
+    let w4940 = -0.000910986 * w4910;
+    let w4941 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00245462), F64x4::from(w4921), F64x4::from(w4940));
+    let w4943 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000679464), F64x4::from(w4934), F64x4::from(w4941));
+    let w4944 = w4910 * w4943;
+    let w4945 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4921), F64x4::from(w4936), F64x4::from(w4944));
+    let w4946 = w4928 + w4945;
+    let w4948 = 0.0153946 * w4791;
+    let w4949 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0975348), F64x4::from(w4804), F64x4::from(w4948));
+    let w4950 = w4838 + w4949;
+    let w4952 = 0.0183753 * w4788;
+    let w4953 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0153946), F64x4::from(w4810), F64x4::from(w4952));
+    let w4956 = 0.0975348 * w4810;
+    let w4957 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0183753), F64x4::from(w4802), F64x4::from(w4956));
+    let w4958 = w4802 * w4957;
+    let w4959 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4788), F64x4::from(w4953), F64x4::from(w4958));
+    let w4960 = w4950 + w4959;
+    let w4963 = 0.0183753 * w4804;
+    let w4964 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0153946), F64x4::from(w4695), F64x4::from(w4963));
+    let w4965 = w4889 + w4964;
+    let w4968 = 0.0153946 * w4802;
+    let w4969 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0975348), F64x4::from(w4788), F64x4::from(w4968));
+    let w4970 = w4788 * w4969;
+    let w4971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4810), F64x4::from(w4957), F64x4::from(w4970));
+    let w4972 = w4965 + w4971;
+    let w4973 = w981 * w4972;
+    let w4974 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w4960), F64x4::from(w4973));
+    let w4978 = 0.0109365 * w4913;
+    let w4979 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0398191), F64x4::from(w4804), F64x4::from(w4978));
+    let w4980 = w4974 + w4979;
+    let w4983 = 0.000153771 * w4934;
+    let w4984 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0109365), F64x4::from(w4910), F64x4::from(w4983));
+    let w4987 = 0.0398191 * w4910;
+    let w4988 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.000153771), F64x4::from(w4921), F64x4::from(w4987));
+    let w4989 = w4921 * w4988;
+    let w4990 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4934), F64x4::from(w4984), F64x4::from(w4989));
+    let w4991 = w4980 + w4990;
+    let w4994 = w981 * w4960;
+    let w4995 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w4972), F64x4::from(w4994));
+    let w4997 = 0.000153771 * w4804;
+    let w4998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0109365), F64x4::from(w4923), F64x4::from(w4997));
+    let w4999 = w4995 + w4998;
+    let w5002 = 0.0109365 * w4921;
+    let w5003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0398191), F64x4::from(w4934), F64x4::from(w5002));
+    let w5004 = w4934 * w5003;
+    let w5005 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4910), F64x4::from(w4988), F64x4::from(w5004));
+    let w5006 = w4999 + w5005;
+    let w5007 = 7.6240123113e-5 * w5006;
+    let w5008 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0197424292373), F64x4::from(w4991), F64x4::from(w5007));
+    let w5009 = w4946 + w5008;
+    let w5012 = w766 * w4804;
+    let w5013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4913), F64x4::from(w5012));
+    let w5015 = w14 * w4934;
+    let w5016 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w766), F64x4::from(w4921), F64x4::from(w5015));
+    let w5019 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5016), F64x4::from(qd7), F64x4::from(w5013));
+    let w5022 = 0.000530057 * w4923;
+    let w5023 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00129052), F64x4::from(w5019), F64x4::from(w5022));
+    let w5026 = w14 * w4804;
+    let w5027 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w766), F64x4::from(w4913), F64x4::from(w5026));
+    let w5029 = w766 * w4934;
+    let w5030 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4921), F64x4::from(w5029));
+    let w5032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5030), F64x4::from(qd7), F64x4::from(w5027));
+    let w5034 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00384144), F64x4::from(w5032), F64x4::from(w5023));
+    let w5038 = w4910 + qd7;
+    let w5039 = 0.00784399 * w5038;
+    let w5040 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000214696), F64x4::from(w5030), F64x4::from(w5039));
+    let w5042 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000530057), F64x4::from(w5016), F64x4::from(w5040));
+    let w5046 = -0.000214696 * w5038;
+    let w5047 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00728346), F64x4::from(w5030), F64x4::from(w5046));
+    let w5049 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00129052), F64x4::from(w5016), F64x4::from(w5047));
+    let w5050 = w5038 * w5049;
+    let w5051 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5030), F64x4::from(w5042), F64x4::from(w5050));
+    let w5052 = w5034 + w5051;
+    let w5054 = -0.00538943 * w4913;
+    let w5055 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234563), F64x4::from(w4804), F64x4::from(w5054));
+    let w5056 = w4974 + w5055;
+    let w5058 = 0.0134433 * w4934;
+    let w5059 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00538943), F64x4::from(w4910), F64x4::from(w5058));
+    let w5062 = 0.234563 * w4910;
+    let w5063 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0134433), F64x4::from(w4921), F64x4::from(w5062));
+    let w5064 = w4921 * w5063;
+    let w5065 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4934), F64x4::from(w5059), F64x4::from(w5064));
+    let w5066 = w5056 + w5065;
+    let w5070 = -0.00732491 * w5019;
+    let w5071 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0491091), F64x4::from(w5032), F64x4::from(w5070));
+    let w5072 = w5066 + w5071;
+    let w5075 = -0.00634736 * w5016;
+    let w5076 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00732491), F64x4::from(w5038), F64x4::from(w5075));
+    let w5079 = 0.0491091 * w5038;
+    let w5080 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00634736), F64x4::from(w5030), F64x4::from(w5079));
+    let w5081 = w5030 * w5080;
+    let w5082 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5016), F64x4::from(w5076), F64x4::from(w5081));
+    let w5083 = w5072 + w5082;
+    let w5086 = 0.0134433 * w4804;
+    let w5087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00538943), F64x4::from(w4923), F64x4::from(w5086));
+    let w5088 = w4995 + w5087;
+    let w5091 = -0.00538943 * w4921;
+    let w5092 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234563), F64x4::from(w4934), F64x4::from(w5091));
+    let w5093 = w4934 * w5092;
+    let w5094 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4910), F64x4::from(w5063), F64x4::from(w5093));
+    let w5095 = w5088 + w5094;
+    let w5098 = w10 * w4887;
+    let w5099 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1008), F64x4::from(w4867), F64x4::from(w5098));
+    let w5101 = 0.0975348 * w4695;
+    let w5102 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0183753), F64x4::from(w4791), F64x4::from(w5101));
+    let w5103 = w5099 + w5102;
+    let w5105 = w4810 * w4953;
+    let w5106 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4802), F64x4::from(w4969), F64x4::from(w5105));
+    let w5107 = w5103 + w5106;
+    let w5109 = 0.234563 * w4923;
+    let w5110 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0134433), F64x4::from(w4913), F64x4::from(w5109));
+    let w5111 = w5107 + w5110;
+    let w5113 = w4910 * w5059;
+    let w5114 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4921), F64x4::from(w5092), F64x4::from(w5113));
+    let w5115 = w5111 + w5114;
+    let w5116 = w766 * w5115;
+    let w5117 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w5095), F64x4::from(w5116));
+    let w5119 = -0.00634736 * w5032;
+    let w5120 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00732491), F64x4::from(w4923), F64x4::from(w5119));
+    let w5121 = w5117 + w5120;
+    let w5124 = -0.00732491 * w5030;
+    let w5125 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0491091), F64x4::from(w5016), F64x4::from(w5124));
+    let w5126 = w5016 * w5125;
+    let w5127 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5038), F64x4::from(w5080), F64x4::from(w5126));
+    let w5128 = w5121 + w5127;
+    let w5129 = -0.0077295611135999994 * w5128;
+    let w5130 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.059803097616), F64x4::from(w5083), F64x4::from(w5129));
+    let w5131 = w5052 + w5130;
+    let w5134 = w739 * w4923;
+    let w5135 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w5019), F64x4::from(w5134));
+    let w5137 = w739 * w5030;
+    let w5138 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w5038), F64x4::from(w5137));
+    let w5141 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5138), F64x4::from(qd8), F64x4::from(w5135));
+    let w5145 = w739 * w5019;
+    let w5146 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w4923), F64x4::from(w5145));
+    let w5148 = w739 * w5038;
+    let w5149 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w5030), F64x4::from(w5148));
+    let w5151 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5149), F64x4::from(qd8), F64x4::from(w5146));
+    let w5152 = -0.000688436 * w5151;
+    let w5153 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000113607), F64x4::from(w5141), F64x4::from(w5152));
+    let w5156 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00303125), F64x4::from(w5032), F64x4::from(w5153));
+    let w5160 = 0.00349911 * w5138;
+    let w5161 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000432927), F64x4::from(w5149), F64x4::from(w5160));
+    let w5162 = w5016 + qd8;
+    let w5164 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000688436), F64x4::from(w5162), F64x4::from(w5161));
+    let w5168 = 0.000432927 * w5138;
+    let w5169 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00267177), F64x4::from(w5149), F64x4::from(w5168));
+    let w5171 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000113607), F64x4::from(w5162), F64x4::from(w5169));
+    let w5172 = w5138 * w5171;
+    let w5173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5149), F64x4::from(w5164), F64x4::from(w5172));
+    let w5174 = w5156 + w5173;
+    let w5176 = 0.0111514 * w5019;
+    let w5177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.211428), F64x4::from(w5032), F64x4::from(w5176));
+    let w5178 = w5066 + w5177;
+    let w5180 = 0.0143955 * w5016;
+    let w5181 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0111514), F64x4::from(w5038), F64x4::from(w5180));
+    let w5184 = 0.211428 * w5038;
+    let w5185 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0143955), F64x4::from(w5030), F64x4::from(w5184));
+    let w5186 = w5030 * w5185;
+    let w5187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5016), F64x4::from(w5181), F64x4::from(w5186));
+    let w5188 = w5178 + w5187;
+    let w5191 = 0.0143955 * w5032;
+    let w5192 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0111514), F64x4::from(w4923), F64x4::from(w5191));
+    let w5193 = w5117 + w5192;
+    let w5196 = 0.0111514 * w5030;
+    let w5197 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.211428), F64x4::from(w5016), F64x4::from(w5196));
+    let w5198 = w5016 * w5197;
+    let w5199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5038), F64x4::from(w5185), F64x4::from(w5198));
+    let w5200 = w5193 + w5199;
+    let w5201 = w739 * w5200;
+    let w5202 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w5188), F64x4::from(w5201));
+    let w5206 = 0.00519932 * w5141;
+    let w5207 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.110802), F64x4::from(w5032), F64x4::from(w5206));
+    let w5208 = w5202 + w5207;
+    let w5211 = 0.0131295 * w5162;
+    let w5212 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00519932), F64x4::from(w5138), F64x4::from(w5211));
+    let w5215 = 0.110802 * w5138;
+    let w5216 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0131295), F64x4::from(w5149), F64x4::from(w5215));
+    let w5217 = w5149 * w5216;
+    let w5218 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5162), F64x4::from(w5212), F64x4::from(w5217));
+    let w5219 = w5208 + w5218;
+    let w5222 = w739 * w5188;
+    let w5223 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w5200), F64x4::from(w5222));
+    let w5225 = 0.0131295 * w5032;
+    let w5226 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00519932), F64x4::from(w5151), F64x4::from(w5225));
+    let w5227 = w5223 + w5226;
+    let w5230 = 0.00519932 * w5149;
+    let w5231 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.110802), F64x4::from(w5162), F64x4::from(w5230));
+    let w5232 = w5162 * w5231;
+    let w5233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5138), F64x4::from(w5216), F64x4::from(w5232));
+    let w5234 = w5227 + w5233;
+    let w5235 = 0.008926563237 * w5234;
+    let w5236 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.07533272857199999), F64x4::from(w5219), F64x4::from(w5235));
+    let w5237 = w5174 + w5236;
+    let w5240 = w524 * w5032;
+    let w5241 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5141), F64x4::from(w5240));
+    let w5243 = w18 * w5162;
+    let w5244 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w524), F64x4::from(w5149), F64x4::from(w5243));
+    let w5247 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5244), F64x4::from(qd9), F64x4::from(w5241));
+    let w5250 = -0.000279487 * w5151;
+    let w5251 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000338807), F64x4::from(w5247), F64x4::from(w5250));
+    let w5254 = w18 * w5032;
+    let w5255 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w524), F64x4::from(w5141), F64x4::from(w5254));
+    let w5257 = w524 * w5162;
+    let w5258 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5149), F64x4::from(w5257));
+    let w5260 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5258), F64x4::from(qd9), F64x4::from(w5255));
+    let w5262 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00112131), F64x4::from(w5260), F64x4::from(w5251));
+    let w5266 = w5138 + qd9;
+    let w5267 = 0.00251098 * w5266;
+    let w5268 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000272037), F64x4::from(w5258), F64x4::from(w5267));
+    let w5270 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000279487), F64x4::from(w5244), F64x4::from(w5268));
+    let w5274 = 0.000272037 * w5266;
+    let w5275 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00239227), F64x4::from(w5258), F64x4::from(w5274));
+    let w5277 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000338807), F64x4::from(w5244), F64x4::from(w5275));
+    let w5278 = w5266 * w5277;
+    let w5279 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5258), F64x4::from(w5270), F64x4::from(w5278));
+    let w5280 = w5262 + w5279;
+    let w5282 = 0.00758388 * w5141;
+    let w5283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.164141), F64x4::from(w5032), F64x4::from(w5282));
+    let w5284 = w5202 + w5283;
+    let w5286 = -0.0279394 * w5162;
+    let w5287 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00758388), F64x4::from(w5138), F64x4::from(w5286));
+    let w5290 = 0.164141 * w5138;
+    let w5291 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0279394), F64x4::from(w5149), F64x4::from(w5290));
+    let w5292 = w5149 * w5291;
+    let w5293 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5162), F64x4::from(w5287), F64x4::from(w5292));
+    let w5294 = w5284 + w5293;
+    let w5298 = -0.0141675 * w5247;
+    let w5299 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0912247), F64x4::from(w5260), F64x4::from(w5298));
+    let w5300 = w5294 + w5299;
+    let w5303 = 0.0058072 * w5244;
+    let w5304 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0141675), F64x4::from(w5266), F64x4::from(w5303));
+    let w5307 = 0.0912247 * w5266;
+    let w5308 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0058072), F64x4::from(w5258), F64x4::from(w5307));
+    let w5309 = w5258 * w5308;
+    let w5310 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5244), F64x4::from(w5304), F64x4::from(w5309));
+    let w5311 = w5300 + w5310;
+    let w5314 = -0.0279394 * w5032;
+    let w5315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00758388), F64x4::from(w5151), F64x4::from(w5314));
+    let w5316 = w5223 + w5315;
+    let w5319 = 0.00758388 * w5149;
+    let w5320 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.164141), F64x4::from(w5162), F64x4::from(w5319));
+    let w5321 = w5162 * w5320;
+    let w5322 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5138), F64x4::from(w5291), F64x4::from(w5321));
+    let w5323 = w5316 + w5322;
+    let w5326 = w14 * w5115;
+    let w5327 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w766), F64x4::from(w5095), F64x4::from(w5326));
+    let w5329 = 0.211428 * w4923;
+    let w5330 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0143955), F64x4::from(w5019), F64x4::from(w5329));
+    let w5331 = w5327 + w5330;
+    let w5333 = w5038 * w5181;
+    let w5334 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5030), F64x4::from(w5197), F64x4::from(w5333));
+    let w5335 = w5331 + w5334;
+    let w5337 = 0.164141 * w5151;
+    let w5338 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0279394), F64x4::from(w5141), F64x4::from(w5337));
+    let w5339 = w5335 + w5338;
+    let w5341 = w5138 * w5287;
+    let w5342 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5149), F64x4::from(w5320), F64x4::from(w5341));
+    let w5343 = w5339 + w5342;
+    let w5344 = w524 * w5343;
+    let w5345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5323), F64x4::from(w5344));
+    let w5347 = 0.0058072 * w5260;
+    let w5348 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0141675), F64x4::from(w5151), F64x4::from(w5347));
+    let w5349 = w5345 + w5348;
+    let w5352 = -0.0141675 * w5258;
+    let w5353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0912247), F64x4::from(w5244), F64x4::from(w5352));
+    let w5354 = w5244 * w5353;
+    let w5355 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5266), F64x4::from(w5308), F64x4::from(w5354));
+    let w5356 = w5349 + w5355;
+    let w5357 = 0.006893494832 * w5356;
+    let w5358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.10828919238200001), F64x4::from(w5311), F64x4::from(w5357));
+    let w5359 = w5280 + w5358;
+    let w5362 = w497 * w5151;
+    let w5363 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w5247), F64x4::from(w5362));
+    let w5365 = w497 * w5258;
+    let w5366 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w5266), F64x4::from(w5365));
+    let w5369 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5366), F64x4::from(qd10), F64x4::from(w5363));
+    let w5373 = w497 * w5247;
+    let w5374 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w5151), F64x4::from(w5373));
+    let w5376 = w497 * w5266;
+    let w5377 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w5258), F64x4::from(w5376));
+    let w5379 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5377), F64x4::from(qd10), F64x4::from(w5374));
+    let w5380 = 7.4807e-7 * w5379;
+    let w5381 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000204396), F64x4::from(w5369), F64x4::from(w5380));
+    let w5384 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00286232), F64x4::from(w5260), F64x4::from(w5381));
+    let w5388 = 0.00286929 * w5366;
+    let w5389 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-9.08334e-5), F64x4::from(w5377), F64x4::from(w5388));
+    let w5390 = w5244 + qd10;
+    let w5392 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(7.4807e-7), F64x4::from(w5390), F64x4::from(w5389));
+    let w5396 = -9.08334e-5 * w5366;
+    let w5397 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000934319), F64x4::from(w5377), F64x4::from(w5396));
+    let w5399 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000204396), F64x4::from(w5390), F64x4::from(w5397));
+    let w5400 = w5366 * w5399;
+    let w5401 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5377), F64x4::from(w5392), F64x4::from(w5400));
+    let w5402 = w5384 + w5401;
+    let w5404 = -0.00235887 * w5247;
+    let w5405 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170662), F64x4::from(w5260), F64x4::from(w5404));
+    let w5406 = w5294 + w5405;
+    let w5408 = -0.0163811 * w5244;
+    let w5409 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00235887), F64x4::from(w5266), F64x4::from(w5408));
+    let w5412 = 0.170662 * w5266;
+    let w5413 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0163811), F64x4::from(w5258), F64x4::from(w5412));
+    let w5414 = w5258 * w5413;
+    let w5415 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5244), F64x4::from(w5409), F64x4::from(w5414));
+    let w5416 = w5406 + w5415;
+    let w5419 = -0.0163811 * w5260;
+    let w5420 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00235887), F64x4::from(w5151), F64x4::from(w5419));
+    let w5421 = w5345 + w5420;
+    let w5424 = -0.00235887 * w5258;
+    let w5425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170662), F64x4::from(w5244), F64x4::from(w5424));
+    let w5426 = w5244 * w5425;
+    let w5427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5266), F64x4::from(w5413), F64x4::from(w5426));
+    let w5428 = w5421 + w5427;
+    let w5429 = w497 * w5428;
+    let w5430 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w5416), F64x4::from(w5429));
+    let w5434 = 0.00986119 * w5369;
+    let w5435 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0408258), F64x4::from(w5260), F64x4::from(w5434));
+    let w5436 = w5430 + w5435;
+    let w5439 = 0.00232203 * w5390;
+    let w5440 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00986119), F64x4::from(w5366), F64x4::from(w5439));
+    let w5443 = 0.0408258 * w5366;
+    let w5444 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00232203), F64x4::from(w5377), F64x4::from(w5443));
+    let w5445 = w5377 * w5444;
+    let w5446 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5390), F64x4::from(w5440), F64x4::from(w5445));
+    let w5447 = w5436 + w5446;
+    let w5450 = w497 * w5416;
+    let w5451 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w5428), F64x4::from(w5450));
+    let w5453 = 0.00232203 * w5260;
+    let w5454 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00986119), F64x4::from(w5379), F64x4::from(w5453));
+    let w5455 = w5451 + w5454;
+    let w5458 = 0.00986119 * w5377;
+    let w5459 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0408258), F64x4::from(w5390), F64x4::from(w5458));
+    let w5460 = w5390 * w5459;
+    let w5461 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5366), F64x4::from(w5444), F64x4::from(w5460));
+    let w5462 = w5455 + w5461;
+    let w5463 = 0.00136603399479 * w5462;
+    let w5464 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0240175323594), F64x4::from(w5447), F64x4::from(w5463));
+    let w5465 = w5402 + w5464;
+    let w5468 = w282 * w5260;
+    let w5469 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5369), F64x4::from(w5468));
+    let w5471 = w22 * w5390;
+    let w5472 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w282), F64x4::from(w5377), F64x4::from(w5471));
+    let w5475 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5472), F64x4::from(qd11), F64x4::from(w5469));
+    let w5478 = 0.000296454 * w5379;
+    let w5479 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000913559), F64x4::from(w5475), F64x4::from(w5478));
+    let w5482 = w22 * w5260;
+    let w5483 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w282), F64x4::from(w5369), F64x4::from(w5482));
+    let w5485 = w282 * w5390;
+    let w5486 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5377), F64x4::from(w5485));
+    let w5488 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5486), F64x4::from(qd11), F64x4::from(w5483));
+    let w5490 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00487252), F64x4::from(w5488), F64x4::from(w5479));
+    let w5494 = w5366 + qd11;
+    let w5495 = 0.00555636 * w5494;
+    let w5496 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000355135), F64x4::from(w5486), F64x4::from(w5495));
+    let w5498 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000296454), F64x4::from(w5472), F64x4::from(w5496));
+    let w5502 = -0.000355135 * w5494;
+    let w5503 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00440146), F64x4::from(w5486), F64x4::from(w5502));
+    let w5505 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000913559), F64x4::from(w5472), F64x4::from(w5503));
+    let w5506 = w5494 * w5505;
+    let w5507 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5486), F64x4::from(w5498), F64x4::from(w5506));
+    let w5508 = w5490 + w5507;
+    let w5510 = -0.0151238 * w5369;
+    let w5511 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.191744), F64x4::from(w5260), F64x4::from(w5510));
+    let w5512 = w5430 + w5511;
+    let w5514 = 0.0216872 * w5390;
+    let w5515 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0151238), F64x4::from(w5366), F64x4::from(w5514));
+    let w5518 = 0.191744 * w5366;
+    let w5519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0216872), F64x4::from(w5377), F64x4::from(w5518));
+    let w5520 = w5377 * w5519;
+    let w5521 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5390), F64x4::from(w5515), F64x4::from(w5520));
+    let w5522 = w5512 + w5521;
+    let w5526 = -0.0111524 * w5475;
+    let w5527 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0654224), F64x4::from(w5488), F64x4::from(w5526));
+    let w5528 = w5522 + w5527;
+    let w5531 = 0.00764299 * w5472;
+    let w5532 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0111524), F64x4::from(w5494), F64x4::from(w5531));
+    let w5535 = 0.0654224 * w5494;
+    let w5536 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00764299), F64x4::from(w5486), F64x4::from(w5535));
+    let w5537 = w5486 * w5536;
+    let w5538 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5472), F64x4::from(w5532), F64x4::from(w5537));
+    let w5539 = w5528 + w5538;
+    let w5542 = 0.0216872 * w5260;
+    let w5543 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0151238), F64x4::from(w5379), F64x4::from(w5542));
+    let w5544 = w5451 + w5543;
+    let w5547 = -0.0151238 * w5377;
+    let w5548 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.191744), F64x4::from(w5390), F64x4::from(w5547));
+    let w5549 = w5390 * w5548;
+    let w5550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5366), F64x4::from(w5519), F64x4::from(w5549));
+    let w5551 = w5544 + w5550;
+    let w5554 = w18 * w5343;
+    let w5555 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w524), F64x4::from(w5323), F64x4::from(w5554));
+    let w5557 = 0.170662 * w5151;
+    let w5558 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0163811), F64x4::from(w5247), F64x4::from(w5557));
+    let w5559 = w5555 + w5558;
+    let w5561 = w5266 * w5409;
+    let w5562 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5258), F64x4::from(w5425), F64x4::from(w5561));
+    let w5563 = w5559 + w5562;
+    let w5565 = 0.191744 * w5379;
+    let w5566 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0216872), F64x4::from(w5369), F64x4::from(w5565));
+    let w5567 = w5563 + w5566;
+    let w5569 = w5366 * w5515;
+    let w5570 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5377), F64x4::from(w5548), F64x4::from(w5569));
+    let w5571 = w5567 + w5570;
+    let w5572 = w282 * w5571;
+    let w5573 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5551), F64x4::from(w5572));
+    let w5575 = 0.00764299 * w5488;
+    let w5576 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0111524), F64x4::from(w5379), F64x4::from(w5575));
+    let w5577 = w5573 + w5576;
+    let w5580 = -0.0111524 * w5486;
+    let w5581 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0654224), F64x4::from(w5472), F64x4::from(w5580));
+    let w5582 = w5472 * w5581;
+    let w5583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5494), F64x4::from(w5536), F64x4::from(w5582));
+    let w5584 = w5577 + w5583;
+    let w5585 = 0.005953400058639999 * w5584;
+    let w5586 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.050959862566400005), F64x4::from(w5539), F64x4::from(w5585));
+    let w5587 = w5508 + w5586;
+    let w5590 = w255 * w5379;
+    let w5591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w5475), F64x4::from(w5590));
+    let w5593 = w255 * w5486;
+    let w5594 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w5494), F64x4::from(w5593));
+    let w5597 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5594), F64x4::from(qd12), F64x4::from(w5591));
+    let w5601 = w255 * w5475;
+    let w5602 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w5379), F64x4::from(w5601));
+    let w5604 = w255 * w5494;
+    let w5605 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w5486), F64x4::from(w5604));
+    let w5607 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5605), F64x4::from(qd12), F64x4::from(w5602));
+    let w5608 = -1.13501e-5 * w5607;
+    let w5609 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000227793), F64x4::from(w5597), F64x4::from(w5608));
+    let w5612 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000833774), F64x4::from(w5488), F64x4::from(w5609));
+    let w5616 = 0.000942767 * w5594;
+    let w5617 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-6.77625e-5), F64x4::from(w5605), F64x4::from(w5616));
+    let w5618 = w5472 + qd12;
+    let w5620 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.13501e-5), F64x4::from(w5618), F64x4::from(w5617));
+    let w5624 = -6.77625e-5 * w5594;
+    let w5625 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00143027), F64x4::from(w5605), F64x4::from(w5624));
+    let w5627 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000227793), F64x4::from(w5618), F64x4::from(w5625));
+    let w5628 = w5594 * w5627;
+    let w5629 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5605), F64x4::from(w5620), F64x4::from(w5628));
+    let w5630 = w5612 + w5629;
+    let w5632 = -0.0298107 * w5475;
+    let w5633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.158646), F64x4::from(w5488), F64x4::from(w5632));
+    let w5634 = w5522 + w5633;
+    let w5636 = 0.0261133 * w5472;
+    let w5637 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0298107), F64x4::from(w5494), F64x4::from(w5636));
+    let w5640 = 0.158646 * w5494;
+    let w5641 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0261133), F64x4::from(w5486), F64x4::from(w5640));
+    let w5642 = w5486 * w5641;
+    let w5643 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5472), F64x4::from(w5637), F64x4::from(w5642));
+    let w5644 = w5634 + w5643;
+    let w5647 = 0.0261133 * w5488;
+    let w5648 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0298107), F64x4::from(w5379), F64x4::from(w5647));
+    let w5649 = w5573 + w5648;
+    let w5652 = -0.0298107 * w5486;
+    let w5653 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.158646), F64x4::from(w5472), F64x4::from(w5652));
+    let w5654 = w5472 * w5653;
+    let w5655 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5494), F64x4::from(w5641), F64x4::from(w5654));
+    let w5656 = w5649 + w5655;
+    let w5657 = w255 * w5656;
+    let w5658 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w5644), F64x4::from(w5657));
+    let w5662 = -0.00464045 * w5597;
+    let w5663 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.116601), F64x4::from(w5488), F64x4::from(w5662));
+    let w5664 = w5658 + w5663;
+    let w5667 = -0.00667651 * w5618;
+    let w5668 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00464045), F64x4::from(w5594), F64x4::from(w5667));
+    let w5671 = 0.116601 * w5594;
+    let w5672 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00667651), F64x4::from(w5605), F64x4::from(w5671));
+    let w5673 = w5605 * w5672;
+    let w5674 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5618), F64x4::from(w5668), F64x4::from(w5673));
+    let w5675 = w5664 + w5674;
+    let w5678 = w255 * w5644;
+    let w5679 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w5656), F64x4::from(w5678));
+    let w5681 = -0.00667651 * w5488;
+    let w5682 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00464045), F64x4::from(w5607), F64x4::from(w5681));
+    let w5683 = w5679 + w5682;
+    let w5686 = -0.00464045 * w5605;
+    let w5687 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.116601), F64x4::from(w5618), F64x4::from(w5686));
+    let w5688 = w5618 * w5687;
+    let w5689 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5594), F64x4::from(w5672), F64x4::from(w5688));
+    let w5690 = w5683 + w5689;
+    let w5691 = -0.0077238541237 * w5690;
+    let w5692 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.13489219887), F64x4::from(w5675), F64x4::from(w5691));
+    let w5693 = w5630 + w5692;
+    let w5696 = w100 * w5488;
+    let w5697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w5597), F64x4::from(w5696));
+    let w5699 = w26 * w5618;
+    let w5700 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w100), F64x4::from(w5605), F64x4::from(w5699));
+    let w5703 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5700), F64x4::from(qd13), F64x4::from(w5697));
+    let w5706 = -0.000448518 * w5607;
+    let w5707 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000599429), F64x4::from(w5703), F64x4::from(w5706));
+    let w5710 = w26 * w5488;
+    let w5711 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w100), F64x4::from(w5597), F64x4::from(w5710));
+    let w5713 = w100 * w5618;
+    let w5714 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w5605), F64x4::from(w5713));
+    let w5716 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5714), F64x4::from(qd13), F64x4::from(w5711));
+    let w5718 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00592963), F64x4::from(w5716), F64x4::from(w5707));
+    let w5722 = w5594 + qd13;
+    let w5723 = 0.00408606 * w5722;
+    let w5724 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00039872), F64x4::from(w5714), F64x4::from(w5723));
+    let w5726 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000448518), F64x4::from(w5700), F64x4::from(w5724));
+    let w5730 = -0.00039872 * w5722;
+    let w5731 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00684251), F64x4::from(w5714), F64x4::from(w5730));
+    let w5733 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000599429), F64x4::from(w5700), F64x4::from(w5731));
+    let w5734 = w5722 * w5733;
+    let w5735 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5714), F64x4::from(w5726), F64x4::from(w5734));
+    let w5736 = w5718 + w5735;
+    let w5738 = 0.0169015 * w5597;
+    let w5739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0822278), F64x4::from(w5488), F64x4::from(w5738));
+    let w5740 = w5658 + w5739;
+    let w5742 = -0.0056941 * w5618;
+    let w5743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0169015), F64x4::from(w5594), F64x4::from(w5742));
+    let w5746 = 0.0822278 * w5594;
+    let w5747 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0056941), F64x4::from(w5605), F64x4::from(w5746));
+    let w5748 = w5605 * w5747;
+    let w5749 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5618), F64x4::from(w5743), F64x4::from(w5748));
+    let w5750 = w5740 + w5749;
+    let w5754 = 0.00518235 * w5703;
+    let w5755 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0757018), F64x4::from(w5716), F64x4::from(w5754));
+    let w5756 = w5750 + w5755;
+    let w5759 = -0.0059703 * w5700;
+    let w5760 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00518235), F64x4::from(w5722), F64x4::from(w5759));
+    let w5763 = 0.0757018 * w5722;
+    let w5764 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0059703), F64x4::from(w5714), F64x4::from(w5763));
+    let w5765 = w5714 * w5764;
+    let w5766 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5700), F64x4::from(w5760), F64x4::from(w5765));
+    let w5767 = w5756 + w5766;
+    let w5770 = -0.0056941 * w5488;
+    let w5771 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0169015), F64x4::from(w5607), F64x4::from(w5770));
+    let w5772 = w5679 + w5771;
+    let w5775 = 0.0169015 * w5605;
+    let w5776 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0822278), F64x4::from(w5618), F64x4::from(w5775));
+    let w5777 = w5618 * w5776;
+    let w5778 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5594), F64x4::from(w5747), F64x4::from(w5777));
+    let w5779 = w5772 + w5778;
+    let w5782 = w22 * w5571;
+    let w5783 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w282), F64x4::from(w5551), F64x4::from(w5782));
+    let w5785 = 0.158646 * w5379;
+    let w5786 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0261133), F64x4::from(w5475), F64x4::from(w5785));
+    let w5787 = w5783 + w5786;
+    let w5789 = w5494 * w5637;
+    let w5790 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5486), F64x4::from(w5653), F64x4::from(w5789));
+    let w5791 = w5787 + w5790;
+    let w5793 = 0.0822278 * w5607;
+    let w5794 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0056941), F64x4::from(w5597), F64x4::from(w5793));
+    let w5795 = w5791 + w5794;
+    let w5797 = w5594 * w5743;
+    let w5798 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5605), F64x4::from(w5776), F64x4::from(w5797));
+    let w5799 = w5795 + w5798;
+    let w5800 = w100 * w5799;
+    let w5801 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w5779), F64x4::from(w5800));
+    let w5803 = -0.0059703 * w5716;
+    let w5804 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00518235), F64x4::from(w5607), F64x4::from(w5803));
+    let w5805 = w5801 + w5804;
+    let w5808 = 0.00518235 * w5714;
+    let w5809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0757018), F64x4::from(w5700), F64x4::from(w5808));
+    let w5810 = w5700 * w5809;
+    let w5811 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5722), F64x4::from(w5764), F64x4::from(w5810));
+    let w5812 = w5805 + w5811;
+    let w5813 = -0.00783721281 * w5812;
+    let w5814 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.09937375286), F64x4::from(w5767), F64x4::from(w5813));
+    let w5815 = w5736 + w5814;
+    let w5818 = w77 * w5607;
+    let w5819 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5703), F64x4::from(w5818));
+    let w5821 = w77 * w5714;
+    let w5822 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5722), F64x4::from(w5821));
+    let w5825 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5822), F64x4::from(qd14), F64x4::from(w5819));
+    let w5829 = w77 * w5703;
+    let w5830 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5607), F64x4::from(w5829));
+    let w5832 = w77 * w5722;
+    let w5833 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5714), F64x4::from(w5832));
+    let w5835 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5833), F64x4::from(qd14), F64x4::from(w5830));
+    let w5836 = -1.52403e-5 * w5835;
+    let w5837 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(6.23633e-5), F64x4::from(w5825), F64x4::from(w5836));
+    let w5840 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00137774), F64x4::from(w5716), F64x4::from(w5837));
+    let w5844 = 0.00160123 * w5822;
+    let w5845 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000222361), F64x4::from(w5833), F64x4::from(w5844));
+    let w5846 = w5700 + qd14;
+    let w5848 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.52403e-5), F64x4::from(w5846), F64x4::from(w5845));
+    let w5852 = -0.000222361 * w5822;
+    let w5853 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000716531), F64x4::from(w5833), F64x4::from(w5852));
+    let w5855 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(6.23633e-5), F64x4::from(w5846), F64x4::from(w5853));
+    let w5856 = w5822 * w5855;
+    let w5857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5833), F64x4::from(w5848), F64x4::from(w5856));
+    let w5858 = w5840 + w5857;
+    let w5860 = 0.0119185 * w5703;
+    let w5861 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.227127), F64x4::from(w5716), F64x4::from(w5860));
+    let w5862 = w5750 + w5861;
+    let w5864 = 0.0184573 * w5700;
+    let w5865 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0119185), F64x4::from(w5722), F64x4::from(w5864));
+    let w5868 = 0.227127 * w5722;
+    let w5869 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0184573), F64x4::from(w5714), F64x4::from(w5868));
+    let w5870 = w5714 * w5869;
+    let w5871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5700), F64x4::from(w5865), F64x4::from(w5870));
+    let w5872 = w5862 + w5871;
+    let w5875 = 0.0184573 * w5716;
+    let w5876 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0119185), F64x4::from(w5607), F64x4::from(w5875));
+    let w5877 = w5801 + w5876;
+    let w5880 = 0.0119185 * w5714;
+    let w5881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.227127), F64x4::from(w5700), F64x4::from(w5880));
+    let w5882 = w5700 * w5881;
+    let w5883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5722), F64x4::from(w5869), F64x4::from(w5882));
+    let w5884 = w5877 + w5883;
+    let w5885 = w77 * w5884;
+    let w5886 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5872), F64x4::from(w5885));
+    let w5890 = 0.00652904 * w5825;
+    let w5891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0522376), F64x4::from(w5716), F64x4::from(w5890));
+    let w5892 = w5886 + w5891;
+    let w5895 = -0.0194687 * w5846;
+    let w5896 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00652904), F64x4::from(w5822), F64x4::from(w5895));
+    let w5899 = 0.0522376 * w5822;
+    let w5900 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0194687), F64x4::from(w5833), F64x4::from(w5899));
+    let w5901 = w5833 * w5900;
+    let w5902 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5846), F64x4::from(w5896), F64x4::from(w5901));
+    let w5903 = w5892 + w5902;
+    let w5907 = w77 * w5872;
+    let w5908 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5884), F64x4::from(w5907));
+    let w5910 = -0.0194687 * w5716;
+    let w5911 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00652904), F64x4::from(w5835), F64x4::from(w5910));
+    let w5912 = w5908 + w5911;
+    let w5915 = 0.00652904 * w5833;
+    let w5916 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0522376), F64x4::from(w5846), F64x4::from(w5915));
+    let w5917 = w5846 * w5916;
+    let w5918 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5822), F64x4::from(w5900), F64x4::from(w5917));
+    let w5919 = w5912 + w5918;
+    let w5920 = -0.0132747915011 * w5919;
+    let w5921 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.035618364272800004), F64x4::from(w5903), F64x4::from(w5920));
+    let w5922 = w5858 + w5921;
+    let w5925 = w34 * w5716;
+    let w5926 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w31), F64x4::from(w5825), F64x4::from(w5925));
+    let w5928 = w31 * w5846;
+    let w5929 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w5833), F64x4::from(w5928));
+    let w5932 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w5929), F64x4::from(qd15), F64x4::from(w5926));
+    let w5935 = -0.000147508 * w5835;
+    let w5936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000308988), F64x4::from(w5932), F64x4::from(w5935));
+    let w5939 = w31 * w5716;
+    let w5940 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w5825), F64x4::from(w5939));
+    let w5942 = w34 * w5846;
+    let w5943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w31), F64x4::from(w5833), F64x4::from(w5942));
+    let w5945 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w5943), F64x4::from(qd15), F64x4::from(w5940));
+    let w5947 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00222827), F64x4::from(w5945), F64x4::from(w5936));
+    let w5951 = w5822 + qd15;
+    let w5952 = 0.00185489 * w5951;
+    let w5953 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000400654), F64x4::from(w5943), F64x4::from(w5952));
+    let w5955 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000147508), F64x4::from(w5929), F64x4::from(w5953));
+    let w5959 = 0.000400654 * w5951;
+    let w5960 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00256075), F64x4::from(w5943), F64x4::from(w5959));
+    let w5962 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000308988), F64x4::from(w5929), F64x4::from(w5960));
+    let w5963 = w5951 * w5962;
+    let w5964 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5943), F64x4::from(w5955), F64x4::from(w5963));
+    let w5965 = w5947 + w5964;
+    let w5967 = -0.0236858 * w5825;
+    let w5968 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.236727), F64x4::from(w5716), F64x4::from(w5967));
+    let w5969 = w5886 + w5968;
+    let w5971 = -0.0148038 * w5846;
+    let w5972 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0236858), F64x4::from(w5822), F64x4::from(w5971));
+    let w5975 = 0.236727 * w5822;
+    let w5976 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0148038), F64x4::from(w5833), F64x4::from(w5975));
+    let w5977 = w5833 * w5976;
+    let w5978 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5846), F64x4::from(w5972), F64x4::from(w5977));
+    let w5979 = w5969 + w5978;
+    let w5983 = 0.0163574 * w5932;
+    let w5984 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.021563), F64x4::from(w5945), F64x4::from(w5983));
+    let w5985 = w5979 + w5984;
+    let w5988 = 0.00904343 * w5929;
+    let w5989 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0163574), F64x4::from(w5951), F64x4::from(w5988));
+    let w5992 = 0.021563 * w5951;
+    let w5993 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00904343), F64x4::from(w5943), F64x4::from(w5992));
+    let w5994 = w5943 * w5993;
+    let w5995 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5929), F64x4::from(w5989), F64x4::from(w5994));
+    let w5996 = w5985 + w5995;
+    let w6000 = -0.0148038 * w5716;
+    let w6001 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0236858), F64x4::from(w5835), F64x4::from(w6000));
+    let w6002 = w5908 + w6001;
+    let w6005 = -0.0236858 * w5833;
+    let w6006 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.236727), F64x4::from(w5846), F64x4::from(w6005));
+    let w6007 = w5846 * w6006;
+    let w6008 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5822), F64x4::from(w5976), F64x4::from(w6007));
+    let w6009 = w6002 + w6008;
+    let w6012 = w26 * w5799;
+    let w6013 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w100), F64x4::from(w5779), F64x4::from(w6012));
+    let w6015 = 0.227127 * w5607;
+    let w6016 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0184573), F64x4::from(w5703), F64x4::from(w6015));
+    let w6017 = w6013 + w6016;
+    let w6019 = w5722 * w5865;
+    let w6020 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5714), F64x4::from(w5881), F64x4::from(w6019));
+    let w6021 = w6017 + w6020;
+    let w6023 = 0.236727 * w5835;
+    let w6024 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0148038), F64x4::from(w5825), F64x4::from(w6023));
+    let w6025 = w6021 + w6024;
+    let w6027 = w5822 * w5972;
+    let w6028 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5833), F64x4::from(w6006), F64x4::from(w6027));
+    let w6029 = w6025 + w6028;
+    let w6030 = w34 * w6029;
+    let w6031 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w31), F64x4::from(w6009), F64x4::from(w6030));
+    let w6033 = 0.00904343 * w5945;
+    let w6034 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0163574), F64x4::from(w5835), F64x4::from(w6033));
+    let w6035 = w6031 + w6034;
+    let w6038 = 0.0163574 * w5943;
+    let w6039 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.021563), F64x4::from(w5929), F64x4::from(w6038));
+    let w6040 = w5929 * w6039;
+    let w6041 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5951), F64x4::from(w5993), F64x4::from(w6040));
+    let w6042 = w6035 + w6041;
+    let w6043 = 0.010162735331099999 * w6042;
+    let w6044 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.02423185251), F64x4::from(w5996), F64x4::from(w6043));
+    let w6045 = w5965 + w6044;
+    let w6048 = 0.000400654 * w5835;
+    let w6049 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00256075), F64x4::from(w5932), F64x4::from(w6048));
+    let w6051 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000308988), F64x4::from(w5945), F64x4::from(w6049));
+    let w6053 = -0.000147508 * w5951;
+    let w6054 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000308988), F64x4::from(w5943), F64x4::from(w6053));
+    let w6056 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00222827), F64x4::from(w5929), F64x4::from(w6054));
+    let w6058 = w5929 * w5955;
+    let w6059 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5951), F64x4::from(w6056), F64x4::from(w6058));
+    let w6060 = w6051 + w6059;
+    let w6062 = w31 * w6029;
+    let w6063 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w6009), F64x4::from(w6062));
+    let w6065 = 0.021563 * w5835;
+    let w6066 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00904343), F64x4::from(w5932), F64x4::from(w6065));
+    let w6067 = w6063 + w6066;
+    let w6069 = w5951 * w5989;
+    let w6070 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5943), F64x4::from(w6039), F64x4::from(w6069));
+    let w6071 = w6067 + w6070;
+    let w6073 = 0.018381955398 * w5996;
+    let w6074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.010162735331099999), F64x4::from(w6071), F64x4::from(w6073));
+    let w6075 = w6060 + w6074;
+    let w6076 = w34 * w6075;
+    let w6077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w31), F64x4::from(w6045), F64x4::from(w6076));
+    let w6078 = w5922 + w6077;
+    let w6081 = 1.12377 * w6042;
+    let w6083 = 1.12377 * w6071;
+    let w6084 = w34 * w6083;
+    let w6085 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w31), F64x4::from(w6081), F64x4::from(w6084));
+    let w6086 = -0.0148038 * w6085;
+    let w6087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.26602670078999996), F64x4::from(w5996), F64x4::from(w6086));
+    let w6088 = w6078 + w6087;
+    let w6089 = w5815 + w6088;
+    let w6092 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.681853), F64x4::from(w5919), F64x4::from(w6085));
+    let w6095 = 1.12377 * w5996;
+    let w6096 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.681853), F64x4::from(w5903), F64x4::from(w6095));
+    let w6097 = w70 * w6096;
+    let w6098 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w77), F64x4::from(w6092), F64x4::from(w6097));
+    let w6101 = w77 * w6096;
+    let w6102 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w6092), F64x4::from(w6101));
+    let w6103 = 0.0184573 * w6102;
+    let w6104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.227127), F64x4::from(w6098), F64x4::from(w6103));
+    let w6105 = w6089 + w6104;
+    let w6108 = -0.00039872 * w5607;
+    let w6109 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00684251), F64x4::from(w5703), F64x4::from(w6108));
+    let w6111 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000599429), F64x4::from(w5716), F64x4::from(w6109));
+    let w6113 = -0.000448518 * w5722;
+    let w6114 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000599429), F64x4::from(w5714), F64x4::from(w6113));
+    let w6116 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00592963), F64x4::from(w5700), F64x4::from(w6114));
+    let w6118 = w5700 * w5726;
+    let w6119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5722), F64x4::from(w6116), F64x4::from(w6118));
+    let w6120 = w6111 + w6119;
+    let w6122 = 0.0757018 * w5607;
+    let w6123 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0059703), F64x4::from(w5703), F64x4::from(w6122));
+    let w6124 = w6013 + w6123;
+    let w6126 = w5722 * w5760;
+    let w6127 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5714), F64x4::from(w5809), F64x4::from(w6126));
+    let w6128 = w6124 + w6127;
+    let w6130 = 0.006802870845 * w5767;
+    let w6131 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00783721281), F64x4::from(w6128), F64x4::from(w6130));
+    let w6132 = w6120 + w6131;
+    let w6134 = -0.000222361 * w5835;
+    let w6135 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000716531), F64x4::from(w5825), F64x4::from(w6134));
+    let w6137 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(6.23633e-5), F64x4::from(w5716), F64x4::from(w6135));
+    let w6139 = -1.52403e-5 * w5822;
+    let w6140 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(6.23633e-5), F64x4::from(w5833), F64x4::from(w6139));
+    let w6142 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00137774), F64x4::from(w5846), F64x4::from(w6140));
+    let w6144 = w5846 * w5848;
+    let w6145 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5822), F64x4::from(w6142), F64x4::from(w6144));
+    let w6146 = w6137 + w6145;
+    let w6148 = 0.0522376 * w5835;
+    let w6149 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0194687), F64x4::from(w5825), F64x4::from(w6148));
+    let w6150 = w6021 + w6149;
+    let w6152 = w5822 * w5896;
+    let w6153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5833), F64x4::from(w5916), F64x4::from(w6152));
+    let w6154 = w6150 + w6153;
+    let w6156 = 0.00445184551112 * w5903;
+    let w6157 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0132747915011), F64x4::from(w6154), F64x4::from(w6156));
+    let w6158 = w6146 + w6157;
+    let w6160 = w34 * w6045;
+    let w6161 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w31), F64x4::from(w6075), F64x4::from(w6160));
+    let w6162 = w6158 + w6161;
+    let w6164 = w34 * w6081;
+    let w6165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w31), F64x4::from(w6083), F64x4::from(w6164));
+    let w6167 = -0.026617391466 * w5996;
+    let w6168 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0148038), F64x4::from(w6165), F64x4::from(w6167));
+    let w6169 = w6162 + w6168;
+    let w6172 = 0.00160123 * w5835;
+    let w6173 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000222361), F64x4::from(w5825), F64x4::from(w6172));
+    let w6175 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.52403e-5), F64x4::from(w5716), F64x4::from(w6173));
+    let w6177 = w5833 * w6142;
+    let w6178 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5846), F64x4::from(w5855), F64x4::from(w6177));
+    let w6179 = w6175 + w6178;
+    let w6181 = 0.035618364272800004 * w6154;
+    let w6182 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00445184551112), F64x4::from(w5919), F64x4::from(w6181));
+    let w6183 = w6179 + w6182;
+    let w6185 = 0.00185489 * w5835;
+    let w6186 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000400654), F64x4::from(w5932), F64x4::from(w6185));
+    let w6188 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000147508), F64x4::from(w5945), F64x4::from(w6186));
+    let w6190 = w5943 * w6056;
+    let w6191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5929), F64x4::from(w5962), F64x4::from(w6190));
+    let w6192 = w6188 + w6191;
+    let w6194 = 0.02423185251 * w6071;
+    let w6195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.018381955398), F64x4::from(w6042), F64x4::from(w6194));
+    let w6196 = w6192 + w6195;
+    let w6197 = w6183 + w6196;
+    let w6199 = 0.236727 * w6165;
+    let w6200 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0236858), F64x4::from(w6085), F64x4::from(w6199));
+    let w6201 = w6197 + w6200;
+    let w6202 = w77 * w6201;
+    let w6203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w6169), F64x4::from(w6202));
+    let w6204 = w6132 + w6203;
+    let w6206 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.681853), F64x4::from(w6154), F64x4::from(w6165));
+    let w6208 = 0.0119185 * w6098;
+    let w6209 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0184573), F64x4::from(w6206), F64x4::from(w6208));
+    let w6210 = w6204 + w6209;
+    let w6211 = w100 * w6210;
+    let w6212 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w6105), F64x4::from(w6211));
+    let w6213 = w5693 + w6212;
+    let w6216 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.3127), F64x4::from(w5767), F64x4::from(w6098));
+    let w6219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.3127), F64x4::from(w5812), F64x4::from(w6102));
+    let w6222 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.3127), F64x4::from(w6128), F64x4::from(w6206));
+    let w6223 = w100 * w6222;
+    let w6224 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w6219), F64x4::from(w6223));
+    let w6225 = -0.0056941 * w6224;
+    let w6226 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0822278), F64x4::from(w6216), F64x4::from(w6225));
+    let w6227 = w6213 + w6226;
+    let w6228 = w5587 + w6227;
+    let w6231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.15687), F64x4::from(w5690), F64x4::from(w6224));
+    let w6234 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.15687), F64x4::from(w5675), F64x4::from(w6216));
+    let w6235 = w249 * w6234;
+    let w6236 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w6231), F64x4::from(w6235));
+    let w6239 = w255 * w6234;
+    let w6240 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w6231), F64x4::from(w6239));
+    let w6241 = 0.0261133 * w6240;
+    let w6242 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.158646), F64x4::from(w6236), F64x4::from(w6241));
+    let w6243 = w6228 + w6242;
+    let w6246 = -0.000355135 * w5379;
+    let w6247 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00440146), F64x4::from(w5475), F64x4::from(w6246));
+    let w6249 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000913559), F64x4::from(w5488), F64x4::from(w6247));
+    let w6251 = 0.000296454 * w5494;
+    let w6252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000913559), F64x4::from(w5486), F64x4::from(w6251));
+    let w6254 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00487252), F64x4::from(w5472), F64x4::from(w6252));
+    let w6256 = w5472 * w5498;
+    let w6257 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5494), F64x4::from(w6254), F64x4::from(w6256));
+    let w6258 = w6249 + w6257;
+    let w6260 = 0.0654224 * w5379;
+    let w6261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00764299), F64x4::from(w5475), F64x4::from(w6260));
+    let w6262 = w5783 + w6261;
+    let w6264 = w5494 * w5532;
+    let w6265 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5486), F64x4::from(w5581), F64x4::from(w6264));
+    let w6266 = w6262 + w6265;
+    let w6268 = -0.0086870058464 * w5539;
+    let w6269 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.005953400058639999), F64x4::from(w6266), F64x4::from(w6268));
+    let w6270 = w6258 + w6269;
+    let w6272 = -6.77625e-5 * w5607;
+    let w6273 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00143027), F64x4::from(w5597), F64x4::from(w6272));
+    let w6275 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000227793), F64x4::from(w5488), F64x4::from(w6273));
+    let w6277 = -1.13501e-5 * w5594;
+    let w6278 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000227793), F64x4::from(w5605), F64x4::from(w6277));
+    let w6280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000833774), F64x4::from(w5618), F64x4::from(w6278));
+    let w6282 = w5618 * w5620;
+    let w6283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5594), F64x4::from(w6280), F64x4::from(w6282));
+    let w6284 = w6275 + w6283;
+    let w6286 = 0.116601 * w5607;
+    let w6287 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00667651), F64x4::from(w5597), F64x4::from(w6286));
+    let w6288 = w5791 + w6287;
+    let w6290 = w5594 * w5668;
+    let w6291 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5605), F64x4::from(w5687), F64x4::from(w6290));
+    let w6292 = w6288 + w6291;
+    let w6294 = -0.0053683973915 * w5675;
+    let w6295 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0077238541237), F64x4::from(w6292), F64x4::from(w6294));
+    let w6296 = w6284 + w6295;
+    let w6298 = w100 * w6105;
+    let w6299 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w6210), F64x4::from(w6298));
+    let w6300 = w6296 + w6299;
+    let w6302 = w100 * w6219;
+    let w6303 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w6222), F64x4::from(w6302));
+    let w6305 = 0.0169015 * w6216;
+    let w6306 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0056941), F64x4::from(w6303), F64x4::from(w6305));
+    let w6307 = w6300 + w6306;
+    let w6310 = 0.000942767 * w5607;
+    let w6311 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-6.77625e-5), F64x4::from(w5597), F64x4::from(w6310));
+    let w6313 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.13501e-5), F64x4::from(w5488), F64x4::from(w6311));
+    let w6315 = w5605 * w6280;
+    let w6316 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5618), F64x4::from(w5627), F64x4::from(w6315));
+    let w6317 = w6313 + w6316;
+    let w6319 = 0.13489219887 * w6292;
+    let w6320 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0053683973915), F64x4::from(w5690), F64x4::from(w6319));
+    let w6321 = w6317 + w6320;
+    let w6323 = 0.00408606 * w5607;
+    let w6324 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00039872), F64x4::from(w5703), F64x4::from(w6323));
+    let w6326 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000448518), F64x4::from(w5716), F64x4::from(w6324));
+    let w6328 = w5714 * w6116;
+    let w6329 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5700), F64x4::from(w5733), F64x4::from(w6328));
+    let w6330 = w6326 + w6329;
+    let w6332 = 0.09937375286 * w6128;
+    let w6333 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.006802870845), F64x4::from(w5812), F64x4::from(w6332));
+    let w6334 = w6330 + w6333;
+    let w6336 = w70 * w6201;
+    let w6337 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w77), F64x4::from(w6169), F64x4::from(w6336));
+    let w6338 = w6334 + w6337;
+    let w6340 = 0.227127 * w6206;
+    let w6341 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0119185), F64x4::from(w6102), F64x4::from(w6340));
+    let w6342 = w6338 + w6341;
+    let w6343 = w6321 + w6342;
+    let w6345 = 0.0822278 * w6303;
+    let w6346 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0169015), F64x4::from(w6224), F64x4::from(w6345));
+    let w6347 = w6343 + w6346;
+    let w6348 = w255 * w6347;
+    let w6349 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w249), F64x4::from(w6307), F64x4::from(w6348));
+    let w6350 = w6270 + w6349;
+    let w6352 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.15687), F64x4::from(w6292), F64x4::from(w6303));
+    let w6354 = -0.0298107 * w6236;
+    let w6355 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0261133), F64x4::from(w6352), F64x4::from(w6354));
+    let w6356 = w6350 + w6355;
+    let w6357 = w282 * w6356;
+    let w6358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w6243), F64x4::from(w6357));
+    let w6359 = w5465 + w6358;
+    let w6362 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.778936), F64x4::from(w5539), F64x4::from(w6236));
+    let w6365 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.778936), F64x4::from(w5584), F64x4::from(w6240));
+    let w6368 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.778936), F64x4::from(w6266), F64x4::from(w6352));
+    let w6369 = w282 * w6368;
+    let w6370 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w6365), F64x4::from(w6369));
+    let w6371 = 0.0216872 * w6370;
+    let w6372 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.191744), F64x4::from(w6362), F64x4::from(w6371));
+    let w6373 = w6359 + w6372;
+    let w6374 = w5359 + w6373;
+    let w6377 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.588293), F64x4::from(w5462), F64x4::from(w6370));
+    let w6380 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.588293), F64x4::from(w5447), F64x4::from(w6362));
+    let w6381 = w491 * w6380;
+    let w6382 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w6377), F64x4::from(w6381));
+    let w6385 = w497 * w6380;
+    let w6386 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w6377), F64x4::from(w6385));
+    let w6387 = -0.0163811 * w6386;
+    let w6388 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170662), F64x4::from(w6382), F64x4::from(w6387));
+    let w6389 = w6374 + w6388;
+    let w6392 = 0.000272037 * w5151;
+    let w6393 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00239227), F64x4::from(w5247), F64x4::from(w6392));
+    let w6395 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000338807), F64x4::from(w5260), F64x4::from(w6393));
+    let w6397 = -0.000279487 * w5266;
+    let w6398 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000338807), F64x4::from(w5258), F64x4::from(w6397));
+    let w6400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00112131), F64x4::from(w5244), F64x4::from(w6398));
+    let w6402 = w5244 * w5270;
+    let w6403 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5266), F64x4::from(w6400), F64x4::from(w6402));
+    let w6404 = w6395 + w6403;
+    let w6406 = 0.0912247 * w5151;
+    let w6407 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0058072), F64x4::from(w5247), F64x4::from(w6406));
+    let w6408 = w5555 + w6407;
+    let w6410 = w5266 * w5304;
+    let w6411 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5258), F64x4::from(w5353), F64x4::from(w6410));
+    let w6412 = w6408 + w6411;
+    let w6414 = -0.01681767255 * w5311;
+    let w6415 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.006893494832), F64x4::from(w6412), F64x4::from(w6414));
+    let w6416 = w6404 + w6415;
+    let w6418 = -9.08334e-5 * w5379;
+    let w6419 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000934319), F64x4::from(w5369), F64x4::from(w6418));
+    let w6421 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000204396), F64x4::from(w5260), F64x4::from(w6419));
+    let w6423 = 7.4807e-7 * w5366;
+    let w6424 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000204396), F64x4::from(w5377), F64x4::from(w6423));
+    let w6426 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00286232), F64x4::from(w5390), F64x4::from(w6424));
+    let w6428 = w5390 * w5392;
+    let w6429 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5366), F64x4::from(w6426), F64x4::from(w6428));
+    let w6430 = w6421 + w6429;
+    let w6432 = 0.0408258 * w5379;
+    let w6433 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00232203), F64x4::from(w5369), F64x4::from(w6432));
+    let w6434 = w5563 + w6433;
+    let w6436 = w5366 * w5440;
+    let w6437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5377), F64x4::from(w5459), F64x4::from(w6436));
+    let w6438 = w6434 + w6437;
+    let w6440 = 0.00580126904867 * w5447;
+    let w6441 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00136603399479), F64x4::from(w6438), F64x4::from(w6440));
+    let w6442 = w6430 + w6441;
+    let w6444 = w282 * w6243;
+    let w6445 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w6356), F64x4::from(w6444));
+    let w6446 = w6442 + w6445;
+    let w6448 = w282 * w6365;
+    let w6449 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w6368), F64x4::from(w6448));
+    let w6451 = -0.0151238 * w6362;
+    let w6452 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0216872), F64x4::from(w6449), F64x4::from(w6451));
+    let w6453 = w6446 + w6452;
+    let w6456 = 0.00286929 * w5379;
+    let w6457 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-9.08334e-5), F64x4::from(w5369), F64x4::from(w6456));
+    let w6459 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(7.4807e-7), F64x4::from(w5260), F64x4::from(w6457));
+    let w6461 = w5377 * w6426;
+    let w6462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5390), F64x4::from(w5399), F64x4::from(w6461));
+    let w6463 = w6459 + w6462;
+    let w6465 = 0.0240175323594 * w6438;
+    let w6466 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00580126904867), F64x4::from(w5462), F64x4::from(w6465));
+    let w6467 = w6463 + w6466;
+    let w6469 = 0.00555636 * w5379;
+    let w6470 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000355135), F64x4::from(w5475), F64x4::from(w6469));
+    let w6472 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000296454), F64x4::from(w5488), F64x4::from(w6470));
+    let w6474 = w5486 * w6254;
+    let w6475 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5472), F64x4::from(w5505), F64x4::from(w6474));
+    let w6476 = w6472 + w6475;
+    let w6478 = 0.050959862566400005 * w6266;
+    let w6479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0086870058464), F64x4::from(w5584), F64x4::from(w6478));
+    let w6480 = w6476 + w6479;
+    let w6482 = w249 * w6347;
+    let w6483 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w255), F64x4::from(w6307), F64x4::from(w6482));
+    let w6484 = w6480 + w6483;
+    let w6486 = 0.158646 * w6352;
+    let w6487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0298107), F64x4::from(w6240), F64x4::from(w6486));
+    let w6488 = w6484 + w6487;
+    let w6489 = w6467 + w6488;
+    let w6491 = 0.191744 * w6449;
+    let w6492 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0151238), F64x4::from(w6370), F64x4::from(w6491));
+    let w6493 = w6489 + w6492;
+    let w6494 = w497 * w6493;
+    let w6495 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w6453), F64x4::from(w6494));
+    let w6496 = w6416 + w6495;
+    let w6498 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.588293), F64x4::from(w6438), F64x4::from(w6449));
+    let w6500 = -0.00235887 * w6382;
+    let w6501 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0163811), F64x4::from(w6498), F64x4::from(w6500));
+    let w6502 = w6496 + w6501;
+    let w6503 = w524 * w6502;
+    let w6504 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w6389), F64x4::from(w6503));
+    let w6505 = w5237 + w6504;
+    let w6508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.18706), F64x4::from(w5311), F64x4::from(w6382));
+    let w6511 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.18706), F64x4::from(w5356), F64x4::from(w6386));
+    let w6514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.18706), F64x4::from(w6412), F64x4::from(w6498));
+    let w6515 = w524 * w6514;
+    let w6516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w6511), F64x4::from(w6515));
+    let w6517 = -0.0279394 * w6516;
+    let w6518 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.164141), F64x4::from(w6508), F64x4::from(w6517));
+    let w6519 = w6505 + w6518;
+    let w6520 = w5131 + w6519;
+    let w6523 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.679886), F64x4::from(w5234), F64x4::from(w6516));
+    let w6526 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.679886), F64x4::from(w5219), F64x4::from(w6508));
+    let w6527 = w733 * w6526;
+    let w6528 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w6523), F64x4::from(w6527));
+    let w6531 = w739 * w6526;
+    let w6532 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w6523), F64x4::from(w6531));
+    let w6533 = 0.0143955 * w6532;
+    let w6534 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.211428), F64x4::from(w6528), F64x4::from(w6533));
+    let w6535 = w6520 + w6534;
+    let w6538 = -0.000214696 * w4923;
+    let w6539 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00728346), F64x4::from(w5019), F64x4::from(w6538));
+    let w6541 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00129052), F64x4::from(w5032), F64x4::from(w6539));
+    let w6543 = 0.000530057 * w5038;
+    let w6544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00129052), F64x4::from(w5030), F64x4::from(w6543));
+    let w6546 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00384144), F64x4::from(w5016), F64x4::from(w6544));
+    let w6548 = w5016 * w5042;
+    let w6549 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5038), F64x4::from(w6546), F64x4::from(w6548));
+    let w6550 = w6541 + w6549;
+    let w6552 = 0.0491091 * w4923;
+    let w6553 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00634736), F64x4::from(w5019), F64x4::from(w6552));
+    let w6554 = w5327 + w6553;
+    let w6556 = w5038 * w5076;
+    let w6557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5030), F64x4::from(w5125), F64x4::from(w6556));
+    let w6558 = w6554 + w6557;
+    let w6560 = -0.0089199824016 * w5083;
+    let w6561 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0077295611135999994), F64x4::from(w6558), F64x4::from(w6560));
+    let w6562 = w6550 + w6561;
+    let w6564 = 0.000432927 * w5151;
+    let w6565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00267177), F64x4::from(w5141), F64x4::from(w6564));
+    let w6567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000113607), F64x4::from(w5032), F64x4::from(w6565));
+    let w6569 = -0.000688436 * w5138;
+    let w6570 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000113607), F64x4::from(w5149), F64x4::from(w6569));
+    let w6572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00303125), F64x4::from(w5162), F64x4::from(w6570));
+    let w6574 = w5162 * w5164;
+    let w6575 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5138), F64x4::from(w6572), F64x4::from(w6574));
+    let w6576 = w6567 + w6575;
+    let w6578 = 0.110802 * w5151;
+    let w6579 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0131295), F64x4::from(w5141), F64x4::from(w6578));
+    let w6580 = w5335 + w6579;
+    let w6582 = w5138 * w5212;
+    let w6583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5149), F64x4::from(w5231), F64x4::from(w6582));
+    let w6584 = w6580 + w6583;
+    let w6586 = 0.00353494487752 * w5219;
+    let w6587 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.008926563237), F64x4::from(w6584), F64x4::from(w6586));
+    let w6588 = w6576 + w6587;
+    let w6590 = w524 * w6389;
+    let w6591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w6502), F64x4::from(w6590));
+    let w6592 = w6588 + w6591;
+    let w6594 = w524 * w6511;
+    let w6595 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w6514), F64x4::from(w6594));
+    let w6597 = 0.00758388 * w6508;
+    let w6598 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0279394), F64x4::from(w6595), F64x4::from(w6597));
+    let w6599 = w6592 + w6598;
+    let w6602 = 0.00349911 * w5151;
+    let w6603 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000432927), F64x4::from(w5141), F64x4::from(w6602));
+    let w6605 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000688436), F64x4::from(w5032), F64x4::from(w6603));
+    let w6607 = w5149 * w6572;
+    let w6608 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5162), F64x4::from(w5171), F64x4::from(w6607));
+    let w6609 = w6605 + w6608;
+    let w6611 = 0.07533272857199999 * w6584;
+    let w6612 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00353494487752), F64x4::from(w5234), F64x4::from(w6611));
+    let w6613 = w6609 + w6612;
+    let w6615 = 0.00251098 * w5151;
+    let w6616 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000272037), F64x4::from(w5247), F64x4::from(w6615));
+    let w6618 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000279487), F64x4::from(w5260), F64x4::from(w6616));
+    let w6620 = w5258 * w6400;
+    let w6621 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5244), F64x4::from(w5277), F64x4::from(w6620));
+    let w6622 = w6618 + w6621;
+    let w6624 = 0.10828919238200001 * w6412;
+    let w6625 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.01681767255), F64x4::from(w5356), F64x4::from(w6624));
+    let w6626 = w6622 + w6625;
+    let w6628 = w491 * w6493;
+    let w6629 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w497), F64x4::from(w6453), F64x4::from(w6628));
+    let w6630 = w6626 + w6629;
+    let w6632 = 0.170662 * w6498;
+    let w6633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00235887), F64x4::from(w6386), F64x4::from(w6632));
+    let w6634 = w6630 + w6633;
+    let w6635 = w6613 + w6634;
+    let w6637 = 0.164141 * w6595;
+    let w6638 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00758388), F64x4::from(w6516), F64x4::from(w6637));
+    let w6639 = w6635 + w6638;
+    let w6640 = w739 * w6639;
+    let w6641 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w733), F64x4::from(w6599), F64x4::from(w6640));
+    let w6642 = w6562 + w6641;
+    let w6644 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.679886), F64x4::from(w6584), F64x4::from(w6595));
+    let w6646 = 0.0111514 * w6528;
+    let w6647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0143955), F64x4::from(w6644), F64x4::from(w6646));
+    let w6648 = w6642 + w6647;
+    let w6649 = w766 * w6648;
+    let w6650 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w6535), F64x4::from(w6649));
+    let w6651 = w5009 + w6650;
+    let w6654 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.21776), F64x4::from(w5083), F64x4::from(w6528));
+    let w6657 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.21776), F64x4::from(w5128), F64x4::from(w6532));
+    let w6660 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.21776), F64x4::from(w6558), F64x4::from(w6644));
+    let w6661 = w766 * w6660;
+    let w6662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w6657), F64x4::from(w6661));
+    let w6663 = 0.0134433 * w6662;
+    let w6664 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234563), F64x4::from(w6654), F64x4::from(w6663));
+    let w6665 = w6651 + w6664;
+    let w6666 = w4903 + w6665;
+    let w6669 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.495803), F64x4::from(w5006), F64x4::from(w6662));
+    let w6672 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.495803), F64x4::from(w4991), F64x4::from(w6654));
+    let w6673 = w975 * w6672;
+    let w6674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w6669), F64x4::from(w6673));
+    let w6677 = w981 * w6672;
+    let w6678 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w6669), F64x4::from(w6677));
+    let w6679 = 0.0183753 * w6678;
+    let w6680 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0975348), F64x4::from(w6674), F64x4::from(w6679));
+    let w6681 = w6666 + w6680;
+    let w6684 = -0.000220087 * w4695;
+    let w6685 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00276696), F64x4::from(w4791), F64x4::from(w6684));
+    let w6687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(3.89953e-5), F64x4::from(w4804), F64x4::from(w6685));
+    let w6689 = 0.000364835 * w4810;
+    let w6690 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(3.89953e-5), F64x4::from(w4802), F64x4::from(w6689));
+    let w6692 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00216781), F64x4::from(w4788), F64x4::from(w6690));
+    let w6694 = w4788 * w4814;
+    let w6695 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4810), F64x4::from(w6692), F64x4::from(w6694));
+    let w6696 = w6687 + w6695;
+    let w6698 = 0.0811 * w4695;
+    let w6699 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0169601), F64x4::from(w4791), F64x4::from(w6698));
+    let w6700 = w5099 + w6699;
+    let w6702 = w4810 * w4848;
+    let w6703 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4802), F64x4::from(w4897), F64x4::from(w6702));
+    let w6704 = w6700 + w6703;
+    let w6706 = 0.002350190724 * w4855;
+    let w6707 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.019720695477), F64x4::from(w6704), F64x4::from(w6706));
+    let w6708 = w6696 + w6707;
+    let w6710 = -0.000910986 * w4923;
+    let w6711 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00245462), F64x4::from(w4913), F64x4::from(w6710));
+    let w6713 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000679464), F64x4::from(w4804), F64x4::from(w6711));
+    let w6715 = -0.000283838 * w4910;
+    let w6716 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000679464), F64x4::from(w4921), F64x4::from(w6715));
+    let w6718 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00262132), F64x4::from(w4934), F64x4::from(w6716));
+    let w6720 = w4934 * w4936;
+    let w6721 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4910), F64x4::from(w6718), F64x4::from(w6720));
+    let w6722 = w6713 + w6721;
+    let w6724 = 0.0398191 * w4923;
+    let w6725 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.000153771), F64x4::from(w4913), F64x4::from(w6724));
+    let w6726 = w5107 + w6725;
+    let w6728 = w4910 * w4984;
+    let w6729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4921), F64x4::from(w5003), F64x4::from(w6728));
+    let w6730 = w6726 + w6729;
+    let w6732 = 0.0054223495095 * w4991;
+    let w6733 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(7.6240123113e-5), F64x4::from(w6730), F64x4::from(w6732));
+    let w6734 = w6722 + w6733;
+    let w6736 = w766 * w6535;
+    let w6737 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w6648), F64x4::from(w6736));
+    let w6738 = w6734 + w6737;
+    let w6740 = w766 * w6657;
+    let w6741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w6660), F64x4::from(w6740));
+    let w6743 = -0.00538943 * w6654;
+    let w6744 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0134433), F64x4::from(w6741), F64x4::from(w6743));
+    let w6745 = w6738 + w6744;
+    let w6748 = 0.00294537 * w4923;
+    let w6749 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000910986), F64x4::from(w4913), F64x4::from(w6748));
+    let w6751 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000283838), F64x4::from(w4804), F64x4::from(w6749));
+    let w6753 = w4921 * w6718;
+    let w6754 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4934), F64x4::from(w4943), F64x4::from(w6753));
+    let w6755 = w6751 + w6754;
+    let w6757 = 0.0197424292373 * w6730;
+    let w6758 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0054223495095), F64x4::from(w5006), F64x4::from(w6757));
+    let w6759 = w6755 + w6758;
+    let w6761 = 0.00784399 * w4923;
+    let w6762 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000214696), F64x4::from(w5019), F64x4::from(w6761));
+    let w6764 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000530057), F64x4::from(w5032), F64x4::from(w6762));
+    let w6766 = w5030 * w6546;
+    let w6767 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w5016), F64x4::from(w5049), F64x4::from(w6766));
+    let w6768 = w6764 + w6767;
+    let w6770 = 0.059803097616 * w6558;
+    let w6771 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0089199824016), F64x4::from(w5128), F64x4::from(w6770));
+    let w6772 = w6768 + w6771;
+    let w6774 = w733 * w6639;
+    let w6775 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w6599), F64x4::from(w6774));
+    let w6776 = w6772 + w6775;
+    let w6778 = 0.211428 * w6644;
+    let w6779 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0111514), F64x4::from(w6532), F64x4::from(w6778));
+    let w6780 = w6776 + w6779;
+    let w6781 = w6759 + w6780;
+    let w6783 = 0.234563 * w6741;
+    let w6784 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00538943), F64x4::from(w6662), F64x4::from(w6783));
+    let w6785 = w6781 + w6784;
+    let w6786 = w981 * w6785;
+    let w6787 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w975), F64x4::from(w6745), F64x4::from(w6786));
+    let w6788 = w6708 + w6787;
+    let w6790 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.495803), F64x4::from(w6730), F64x4::from(w6741));
+    let w6792 = 0.0153946 * w6674;
+    let w6793 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0183753), F64x4::from(w6790), F64x4::from(w6792));
+    let w6794 = w6788 + w6793;
+    let w6795 = w1008 * w6794;
+    let w6796 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6681), F64x4::from(w6795));
+    let w6797 = w4781 + w6796;
+    let w6800 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.16277), F64x4::from(w4855), F64x4::from(w6674));
+    let w6803 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.16277), F64x4::from(w4900), F64x4::from(w6678));
+    let w6806 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.16277), F64x4::from(w6704), F64x4::from(w6790));
+    let w6807 = w1008 * w6806;
+    let w6808 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6803), F64x4::from(w6807));
+    let w6809 = -0.0122707 * w6808;
+    let w6810 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.205474), F64x4::from(w6800), F64x4::from(w6809));
+    let w6811 = w6797 + w6810;
+    let w6812 = w4675 + w6811;
+    let w6815 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.694688), F64x4::from(w4778), F64x4::from(w6808));
+    let w6818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.694688), F64x4::from(w4763), F64x4::from(w6800));
+    let w6819 = w1217 * w6818;
+    let w6820 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w6815), F64x4::from(w6819));
+    let w6823 = w1223 * w6818;
+    let w6824 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w6815), F64x4::from(w6823));
+    let w6825 = -0.00644703 * w6824;
+    let w6826 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.247129), F64x4::from(w6820), F64x4::from(w6825));
+    let w6827 = w6812 + w6826;
+    let w6830 = 0.000243382 * w4467;
+    let w6831 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000813169), F64x4::from(w4563), F64x4::from(w6830));
+    let w6833 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.67407e-5), F64x4::from(w4576), F64x4::from(w6831));
+    let w6835 = 0.000144643 * w4582;
+    let w6836 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.67407e-5), F64x4::from(w4574), F64x4::from(w6835));
+    let w6838 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00106497), F64x4::from(w4560), F64x4::from(w6836));
+    let w6840 = w4560 * w4586;
+    let w6841 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4582), F64x4::from(w6838), F64x4::from(w6840));
+    let w6842 = w6833 + w6841;
+    let w6844 = 0.0671925 * w4467;
+    let w6845 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0173581), F64x4::from(w4563), F64x4::from(w6844));
+    let w6846 = w4871 + w6845;
+    let w6848 = w4582 * w4620;
+    let w6849 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4574), F64x4::from(w4669), F64x4::from(w6848));
+    let w6850 = w6846 + w6849;
+    let w6852 = 0.0092916641934 * w4627;
+    let w6853 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.011193162487800001), F64x4::from(w6850), F64x4::from(w6852));
+    let w6854 = w6842 + w6853;
+    let w6856 = 0.0010148 * w4695;
+    let w6857 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00263231), F64x4::from(w4685), F64x4::from(w6856));
+    let w6859 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000545529), F64x4::from(w4576), F64x4::from(w6857));
+    let w6861 = 0.000105798 * w4682;
+    let w6862 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000545529), F64x4::from(w4693), F64x4::from(w6861));
+    let w6864 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0040998), F64x4::from(w4706), F64x4::from(w6862));
+    let w6866 = w4706 * w4708;
+    let w6867 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4682), F64x4::from(w6864), F64x4::from(w6866));
+    let w6868 = w6859 + w6867;
+    let w6870 = 0.113621 * w4695;
+    let w6871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0139685), F64x4::from(w4685), F64x4::from(w6870));
+    let w6872 = w4879 + w6871;
+    let w6874 = w4682 * w4756;
+    let w6875 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4693), F64x4::from(w4775), F64x4::from(w6874));
+    let w6876 = w6872 + w6875;
+    let w6878 = 0.0110447750432 * w4763;
+    let w6879 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.009703749328), F64x4::from(w6876), F64x4::from(w6878));
+    let w6880 = w6868 + w6879;
+    let w6882 = w1008 * w6681;
+    let w6883 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6794), F64x4::from(w6882));
+    let w6884 = w6880 + w6883;
+    let w6886 = w1008 * w6803;
+    let w6887 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6806), F64x4::from(w6886));
+    let w6889 = -0.00314982 * w6800;
+    let w6890 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0122707), F64x4::from(w6887), F64x4::from(w6889));
+    let w6891 = w6884 + w6890;
+    let w6894 = 0.00392804 * w4695;
+    let w6895 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0010148), F64x4::from(w4685), F64x4::from(w6894));
+    let w6897 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000105798), F64x4::from(w4576), F64x4::from(w6895));
+    let w6899 = w4693 * w6864;
+    let w6900 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4706), F64x4::from(w4715), F64x4::from(w6899));
+    let w6901 = w6897 + w6900;
+    let w6903 = 0.07893114524799999 * w6876;
+    let w6904 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0110447750432), F64x4::from(w4778), F64x4::from(w6903));
+    let w6905 = w6901 + w6904;
+    let w6907 = 0.00161447 * w4695;
+    let w6908 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000220087), F64x4::from(w4791), F64x4::from(w6907));
+    let w6910 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000364835), F64x4::from(w4804), F64x4::from(w6908));
+    let w6912 = w4802 * w6692;
+    let w6913 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4788), F64x4::from(w4821), F64x4::from(w6912));
+    let w6914 = w6910 + w6913;
+    let w6916 = 0.09430064700000002 * w6704;
+    let w6917 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.002350190724), F64x4::from(w4900), F64x4::from(w6916));
+    let w6918 = w6914 + w6917;
+    let w6920 = w975 * w6785;
+    let w6921 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w981), F64x4::from(w6745), F64x4::from(w6920));
+    let w6922 = w6918 + w6921;
+    let w6924 = 0.0975348 * w6790;
+    let w6925 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0153946), F64x4::from(w6678), F64x4::from(w6924));
+    let w6926 = w6922 + w6925;
+    let w6927 = w6905 + w6926;
+    let w6929 = 0.205474 * w6887;
+    let w6930 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00314982), F64x4::from(w6808), F64x4::from(w6929));
+    let w6931 = w6927 + w6930;
+    let w6932 = w1223 * w6931;
+    let w6933 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1217), F64x4::from(w6891), F64x4::from(w6932));
+    let w6934 = w6854 + w6933;
+    let w6936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.694688), F64x4::from(w6876), F64x4::from(w6887));
+    let w6938 = 0.0150573 * w6820;
+    let w6939 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00644703), F64x4::from(w6936), F64x4::from(w6938));
+    let w6940 = w6934 + w6939;
+    let w6941 = w1250 * w6940;
+    let w6942 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6827), F64x4::from(w6941));
+    let w6943 = w4553 + w6942;
+    let w6946 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.644838), F64x4::from(w4627), F64x4::from(w6820));
+    let w6949 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.644838), F64x4::from(w4672), F64x4::from(w6824));
+    let w6952 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.644838), F64x4::from(w6850), F64x4::from(w6936));
+    let w6953 = w1250 * w6952;
+    let w6954 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6949), F64x4::from(w6953));
+    let w6955 = 0.0252935 * w6954;
+    let w6956 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.244359), F64x4::from(w6946), F64x4::from(w6955));
+    let w6957 = w6943 + w6956;
+    let w6958 = w4447 + w6957;
+    let w6961 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.98841), F64x4::from(w4550), F64x4::from(w6954));
+    let w6964 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.98841), F64x4::from(w4535), F64x4::from(w6946));
+    let w6965 = w1459 * w6964;
+    let w6966 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w6961), F64x4::from(w6965));
+    let w6969 = w1465 * w6964;
+    let w6970 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w6961), F64x4::from(w6969));
+    let w6971 = -0.0284904 * w6970;
+    let w6972 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.170966), F64x4::from(w6966), F64x4::from(w6971));
+    let w6973 = w6958 + w6972;
+    let w6976 = -0.000186755 * w4182;
+    let w6977 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00721453), F64x4::from(w4326), F64x4::from(w6976));
+    let w6979 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000906699), F64x4::from(w4339), F64x4::from(w6977));
+    let w6981 = -0.00282879 * w4345;
+    let w6982 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000906699), F64x4::from(w4337), F64x4::from(w6981));
+    let w6984 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00850608), F64x4::from(w4323), F64x4::from(w6982));
+    let w6986 = w4323 * w4349;
+    let w6987 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4345), F64x4::from(w6984), F64x4::from(w6986));
+    let w6988 = w6979 + w6987;
+    let w6990 = 0.0460993 * w4182;
+    let w6991 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00412316), F64x4::from(w4326), F64x4::from(w6990));
+    let w6992 = w4643 + w6991;
+    let w6994 = w4345 * w4383;
+    let w6995 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4337), F64x4::from(w4441), F64x4::from(w6994));
+    let w6996 = w6992 + w6995;
+    let w6998 = 0.013862733037299999 * w4390;
+    let w6999 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0059267538788), F64x4::from(w6996), F64x4::from(w6998));
+    let w7000 = w6988 + w6999;
+    let w7002 = -0.000376306 * w4467;
+    let w7003 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00426518), F64x4::from(w4457), F64x4::from(w7002));
+    let w7005 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010094), F64x4::from(w4339), F64x4::from(w7003));
+    let w7007 = 0.00015754 * w4454;
+    let w7008 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0010094), F64x4::from(w4465), F64x4::from(w7007));
+    let w7010 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00274393), F64x4::from(w4478), F64x4::from(w7008));
+    let w7012 = w4478 * w4480;
+    let w7013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4454), F64x4::from(w7010), F64x4::from(w7012));
+    let w7014 = w7005 + w7013;
+    let w7016 = 0.0901865 * w4467;
+    let w7017 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00592743), F64x4::from(w4457), F64x4::from(w7016));
+    let w7018 = w4651 + w7017;
+    let w7020 = w4454 * w4528;
+    let w7021 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4465), F64x4::from(w4547), F64x4::from(w7020));
+    let w7022 = w7018 + w7021;
+    let w7024 = 0.012646884123 * w4535;
+    let w7025 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0117861610863), F64x4::from(w7022), F64x4::from(w7024));
+    let w7026 = w7014 + w7025;
+    let w7028 = w1250 * w6827;
+    let w7029 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6940), F64x4::from(w7028));
+    let w7030 = w7026 + w7029;
+    let w7032 = w1250 * w6949;
+    let w7033 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6952), F64x4::from(w7032));
+    let w7035 = -0.00514512 * w6946;
+    let w7036 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0252935), F64x4::from(w7033), F64x4::from(w7035));
+    let w7037 = w7030 + w7036;
+    let w7040 = 0.00356251 * w4467;
+    let w7041 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000376306), F64x4::from(w4457), F64x4::from(w7040));
+    let w7043 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00015754), F64x4::from(w4339), F64x4::from(w7041));
+    let w7045 = w4465 * w7010;
+    let w7046 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4478), F64x4::from(w4487), F64x4::from(w7045));
+    let w7047 = w7043 + w7046;
+    let w7049 = 0.179327738465 * w7022;
+    let w7050 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012646884123), F64x4::from(w4550), F64x4::from(w7049));
+    let w7051 = w7047 + w7050;
+    let w7053 = 0.0011569 * w4467;
+    let w7054 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000243382), F64x4::from(w4563), F64x4::from(w7053));
+    let w7056 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000144643), F64x4::from(w4576), F64x4::from(w7054));
+    let w7058 = w4574 * w6838;
+    let w7059 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4560), F64x4::from(w4593), F64x4::from(w7058));
+    let w7060 = w7056 + w7059;
+    let w7062 = 0.043328277315000004 * w6850;
+    let w7063 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0092916641934), F64x4::from(w4672), F64x4::from(w7062));
+    let w7064 = w7060 + w7063;
+    let w7066 = w1217 * w6931;
+    let w7067 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1223), F64x4::from(w6891), F64x4::from(w7066));
+    let w7068 = w7064 + w7067;
+    let w7070 = 0.247129 * w6936;
+    let w7071 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0150573), F64x4::from(w6824), F64x4::from(w7070));
+    let w7072 = w7068 + w7071;
+    let w7073 = w7051 + w7072;
+    let w7075 = 0.244359 * w7033;
+    let w7076 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00514512), F64x4::from(w6954), F64x4::from(w7075));
+    let w7077 = w7073 + w7076;
+    let w7078 = w1465 * w7077;
+    let w7079 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1459), F64x4::from(w7037), F64x4::from(w7078));
+    let w7080 = w7000 + w7079;
+    let w7082 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.98841), F64x4::from(w7022), F64x4::from(w7033));
+    let w7084 = -0.00130061 * w6966;
+    let w7085 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0284904), F64x4::from(w7082), F64x4::from(w7084));
+    let w7086 = w7080 + w7085;
+    let w7087 = w1492 * w7086;
+    let w7088 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w6973), F64x4::from(w7087));
+    let w7089 = w4316 + w7088;
+    let w7092 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.43743), F64x4::from(w4390), F64x4::from(w6966));
+    let w7095 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.43743), F64x4::from(w4444), F64x4::from(w6970));
+    let w7098 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.43743), F64x4::from(w6996), F64x4::from(w7082));
+    let w7099 = w1492 * w7098;
+    let w7100 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w7095), F64x4::from(w7099));
+    let w7101 = -0.023875 * w7100;
+    let w7102 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.228042), F64x4::from(w7092), F64x4::from(w7101));
+    let w7103 = w7089 + w7102;
+    let w7104 = -w7103;
+    let w7106 = 0.00512513 * w4182;
+    let w7107 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000186755), F64x4::from(w4326), F64x4::from(w7106));
+    let w7109 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00282879), F64x4::from(w4339), F64x4::from(w7107));
+    let w7111 = w4337 * w6984;
+    let w7112 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w4323), F64x4::from(w4356), F64x4::from(w7111));
+    let w7113 = w7109 + w7112;
+    let w7115 = 0.066264516799 * w6996;
+    let w7116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.013862733037299999), F64x4::from(w4444), F64x4::from(w7115));
+    let w7117 = w7113 + w7116;
+    let w7119 = w1459 * w7077;
+    let w7120 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w7037), F64x4::from(w7119));
+    let w7121 = w7117 + w7120;
+    let w7123 = 0.170966 * w7082;
+    let w7124 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w6970), F64x4::from(w7123));
+    let w7125 = w7121 + w7124;
+    let w7126 = -w7125;
+    let w7127 = -w6957;
+    let w7128 = -w7072;
+    let w7129 = -w6811;
+    let w7130 = -w6926;
+    let w7131 = -w6665;
+    let w7132 = -w6780;
+    let w7133 = -w6519;
+    let w7134 = -w6634;
+    let w7135 = -w6373;
+    let w7136 = -w6488;
+    let w7137 = -w6227;
+    let w7138 = -w6342;
+    let w7139 = -w6088;
+    let w7140 = -w6196;
+    *mass_matrix = [
+        [
+            F64x4::from(w1696),
+            F64x4::from(w1723),
+            F64x4::from(w1736),
+            F64x4::from(w1766),
+            F64x4::from(w1820),
+            F64x4::from(w1898),
+            F64x4::from(w2000),
+            F64x4::from(w2126),
+            F64x4::from(w2276),
+            F64x4::from(w2450),
+            F64x4::from(w2648),
+            F64x4::from(w2870),
+            F64x4::from(w3116),
+            F64x4::from(w3386),
+            F64x4::from(w3686),
+            F64x4::from(w4011),
+        ],
+        [
+            F64x4::from(w1723),
+            F64x4::from(w4027),
+            F64x4::from(w4032),
+            F64x4::from(w4039),
+            F64x4::from(w4046),
+            F64x4::from(w4053),
+            F64x4::from(w4060),
+            F64x4::from(w4067),
+            F64x4::from(w4074),
+            F64x4::from(w4081),
+            F64x4::from(w4088),
+            F64x4::from(w4095),
+            F64x4::from(w4102),
+            F64x4::from(w4109),
+            F64x4::from(w4116),
+            F64x4::from(w4123),
+        ],
+        [
+            F64x4::from(w1736),
+            F64x4::from(w4032),
+            F64x4::from(w1454),
+            F64x4::from(w1737),
+            F64x4::from(w1779),
+            F64x4::from(w1850),
+            F64x4::from(w1952),
+            F64x4::from(w2078),
+            F64x4::from(w2228),
+            F64x4::from(w2402),
+            F64x4::from(w2600),
+            F64x4::from(w2822),
+            F64x4::from(w3068),
+            F64x4::from(w3338),
+            F64x4::from(w3638),
+            F64x4::from(w3963),
+        ],
+        [
+            F64x4::from(w1766),
+            F64x4::from(w4039),
+            F64x4::from(w1737),
+            F64x4::from(w1643),
+            F64x4::from(w1801),
+            F64x4::from(w1879),
+            F64x4::from(w1981),
+            F64x4::from(w2107),
+            F64x4::from(w2257),
+            F64x4::from(w2431),
+            F64x4::from(w2629),
+            F64x4::from(w2851),
+            F64x4::from(w3097),
+            F64x4::from(w3367),
+            F64x4::from(w3667),
+            F64x4::from(w3992),
+        ],
+        [
+            F64x4::from(w1820),
+            F64x4::from(w4046),
+            F64x4::from(w1779),
+            F64x4::from(w1801),
+            F64x4::from(w1212),
+            F64x4::from(w1821),
+            F64x4::from(w1911),
+            F64x4::from(w2030),
+            F64x4::from(w2180),
+            F64x4::from(w2354),
+            F64x4::from(w2552),
+            F64x4::from(w2774),
+            F64x4::from(w3020),
+            F64x4::from(w3290),
+            F64x4::from(w3590),
+            F64x4::from(w3915),
+        ],
+        [
+            F64x4::from(w1898),
+            F64x4::from(w4053),
+            F64x4::from(w1850),
+            F64x4::from(w1879),
+            F64x4::from(w1821),
+            F64x4::from(w1401),
+            F64x4::from(w1933),
+            F64x4::from(w2059),
+            F64x4::from(w2209),
+            F64x4::from(w2383),
+            F64x4::from(w2581),
+            F64x4::from(w2803),
+            F64x4::from(w3049),
+            F64x4::from(w3319),
+            F64x4::from(w3619),
+            F64x4::from(w3944),
+        ],
+        [
+            F64x4::from(w2000),
+            F64x4::from(w4060),
+            F64x4::from(w1952),
+            F64x4::from(w1981),
+            F64x4::from(w1911),
+            F64x4::from(w1933),
+            F64x4::from(w970),
+            F64x4::from(w2001),
+            F64x4::from(w2139),
+            F64x4::from(w2306),
+            F64x4::from(w2504),
+            F64x4::from(w2726),
+            F64x4::from(w2972),
+            F64x4::from(w3242),
+            F64x4::from(w3542),
+            F64x4::from(w3867),
+        ],
+        [
+            F64x4::from(w2126),
+            F64x4::from(w4067),
+            F64x4::from(w2078),
+            F64x4::from(w2107),
+            F64x4::from(w2030),
+            F64x4::from(w2059),
+            F64x4::from(w2001),
+            F64x4::from(w1159),
+            F64x4::from(w2161),
+            F64x4::from(w2335),
+            F64x4::from(w2533),
+            F64x4::from(w2755),
+            F64x4::from(w3001),
+            F64x4::from(w3271),
+            F64x4::from(w3571),
+            F64x4::from(w3896),
+        ],
+        [
+            F64x4::from(w2276),
+            F64x4::from(w4074),
+            F64x4::from(w2228),
+            F64x4::from(w2257),
+            F64x4::from(w2180),
+            F64x4::from(w2209),
+            F64x4::from(w2139),
+            F64x4::from(w2161),
+            F64x4::from(w728),
+            F64x4::from(w2277),
+            F64x4::from(w2463),
+            F64x4::from(w2678),
+            F64x4::from(w2924),
+            F64x4::from(w3194),
+            F64x4::from(w3494),
+            F64x4::from(w3819),
+        ],
+        [
+            F64x4::from(w2450),
+            F64x4::from(w4081),
+            F64x4::from(w2402),
+            F64x4::from(w2431),
+            F64x4::from(w2354),
+            F64x4::from(w2383),
+            F64x4::from(w2306),
+            F64x4::from(w2335),
+            F64x4::from(w2277),
+            F64x4::from(w917),
+            F64x4::from(w2485),
+            F64x4::from(w2707),
+            F64x4::from(w2953),
+            F64x4::from(w3223),
+            F64x4::from(w3523),
+            F64x4::from(w3848),
+        ],
+        [
+            F64x4::from(w2648),
+            F64x4::from(w4088),
+            F64x4::from(w2600),
+            F64x4::from(w2629),
+            F64x4::from(w2552),
+            F64x4::from(w2581),
+            F64x4::from(w2504),
+            F64x4::from(w2533),
+            F64x4::from(w2463),
+            F64x4::from(w2485),
+            F64x4::from(w486),
+            F64x4::from(w2649),
+            F64x4::from(w2883),
+            F64x4::from(w3146),
+            F64x4::from(w3446),
+            F64x4::from(w3771),
+        ],
+        [
+            F64x4::from(w2870),
+            F64x4::from(w4095),
+            F64x4::from(w2822),
+            F64x4::from(w2851),
+            F64x4::from(w2774),
+            F64x4::from(w2803),
+            F64x4::from(w2726),
+            F64x4::from(w2755),
+            F64x4::from(w2678),
+            F64x4::from(w2707),
+            F64x4::from(w2649),
+            F64x4::from(w675),
+            F64x4::from(w2905),
+            F64x4::from(w3175),
+            F64x4::from(w3475),
+            F64x4::from(w3800),
+        ],
+        [
+            F64x4::from(w3116),
+            F64x4::from(w4102),
+            F64x4::from(w3068),
+            F64x4::from(w3097),
+            F64x4::from(w3020),
+            F64x4::from(w3049),
+            F64x4::from(w2972),
+            F64x4::from(w3001),
+            F64x4::from(w2924),
+            F64x4::from(w2953),
+            F64x4::from(w2883),
+            F64x4::from(w2905),
+            F64x4::from(w244),
+            F64x4::from(w3117),
+            F64x4::from(w3405),
+            F64x4::from(w3723),
+        ],
+        [
+            F64x4::from(w3386),
+            F64x4::from(w4109),
+            F64x4::from(w3338),
+            F64x4::from(w3367),
+            F64x4::from(w3290),
+            F64x4::from(w3319),
+            F64x4::from(w3242),
+            F64x4::from(w3271),
+            F64x4::from(w3194),
+            F64x4::from(w3223),
+            F64x4::from(w3146),
+            F64x4::from(w3175),
+            F64x4::from(w3117),
+            F64x4::from(w433),
+            F64x4::from(w3427),
+            F64x4::from(w3752),
+        ],
+        [
+            F64x4::from(w3686),
+            F64x4::from(w4116),
+            F64x4::from(w3638),
+            F64x4::from(w3667),
+            F64x4::from(w3590),
+            F64x4::from(w3619),
+            F64x4::from(w3542),
+            F64x4::from(w3571),
+            F64x4::from(w3494),
+            F64x4::from(w3523),
+            F64x4::from(w3446),
+            F64x4::from(w3475),
+            F64x4::from(w3405),
+            F64x4::from(w3427),
+            F64x4::from(w65),
+            F64x4::from(w3691),
+        ],
+        [
+            F64x4::from(w4011),
+            F64x4::from(w4123),
+            F64x4::from(w3963),
+            F64x4::from(w3992),
+            F64x4::from(w3915),
+            F64x4::from(w3944),
+            F64x4::from(w3867),
+            F64x4::from(w3896),
+            F64x4::from(w3819),
+            F64x4::from(w3848),
+            F64x4::from(w3771),
+            F64x4::from(w3800),
+            F64x4::from(w3723),
+            F64x4::from(w3752),
+            F64x4::from(w3691),
+            F64x4::from(0.0026780824329003753),
+        ],
+    ];
+    *bias = [
+        F64x4::from(w7104),
+        F64x4::from(w7126),
+        F64x4::from(w7127),
+        F64x4::from(w7128),
+        F64x4::from(w7129),
+        F64x4::from(w7130),
+        F64x4::from(w7131),
+        F64x4::from(w7132),
+        F64x4::from(w7133),
+        F64x4::from(w7134),
+        F64x4::from(w7135),
+        F64x4::from(w7136),
+        F64x4::from(w7137),
+        F64x4::from(w7138),
+        F64x4::from(w7139),
+        F64x4::from(w7140),
     ];
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
@@ -11312,6 +19958,18 @@ impl EmittedModel<DOF> for Chain16Fixed {
     }
     fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
         energies(q, qd, base)
+    }
+    const HAS_FOUR_STATE_FUNCTION: bool = true;
+    const FOUR_STATE_FUNCTION_NEEDS_AVX512: bool = true;
+    fn mass_matrix_and_bias_x4(
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
+    ) {
+        mass_matrix_and_bias_x4(q, qd, base, mass_matrix, bias)
     }
     const HAS_FORWARD_DYNAMICS: bool = true;
     fn forward_dynamics(

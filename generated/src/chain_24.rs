@@ -10,7 +10,7 @@
 //! - `energies`: 3107 (CasADi: 3109), of which 1930 in 965 multiply-adds
 //! - `forward_dynamics`: 10406 (CasADi: 10408), of which 6102 in 3051 multiply-adds
 //!
-//! No four-state function: above 5000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes.
+//! No four-state function: above 8000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::{Fused, FusedAvx512};

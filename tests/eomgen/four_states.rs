@@ -72,18 +72,49 @@ fn four_states_per_call_equal_four_scalar_calls_bit_for_bit_in_every_module() {
     }
 }
 
-/// The flag by which `Emitted` picks the lanes or four scalar calls in place: set exactly in
-/// the modules that have the emitted four-state function (the gimbal's, chain_8's), not in the
-/// long chains (none above the emitter's operation limit). Checked when the tests compile.
+/// The flags by which `Emitted` picks the lanes or four scalar calls in place: the four-state
+/// function in every variant in the modules up to the emitter's limit (the gimbal's, chain_8's),
+/// in its AVX-512 variant alone up to the second limit (chain_16's: `Emitted` takes its lanes only
+/// where that variant runs), none in chain_24. Checked when the tests compile.
 #[test]
-fn the_four_state_flag_is_set_where_the_function_is_emitted() {
+fn the_four_state_flags_are_set_where_the_function_is_emitted() {
     use eomgen::runtime::EmittedModel;
-    use eomgen_generated::{chain_8, chain_16, chain_24_fixed};
+    use eomgen_generated::{chain_8, chain_16, chain_16_fixed, chain_24_fixed};
     const {
         assert!(<gimbal::Gimbal as EmittedModel<4>>::HAS_FOUR_STATE_FUNCTION);
+        assert!(!<gimbal::Gimbal as EmittedModel<4>>::FOUR_STATE_FUNCTION_NEEDS_AVX512);
         assert!(<chain_8::Chain8 as EmittedModel<8>>::HAS_FOUR_STATE_FUNCTION);
-        assert!(!<chain_16::Chain16 as EmittedModel<16>>::HAS_FOUR_STATE_FUNCTION);
+        assert!(!<chain_8::Chain8 as EmittedModel<8>>::FOUR_STATE_FUNCTION_NEEDS_AVX512);
+        assert!(<chain_16::Chain16 as EmittedModel<16>>::HAS_FOUR_STATE_FUNCTION);
+        assert!(<chain_16::Chain16 as EmittedModel<16>>::FOUR_STATE_FUNCTION_NEEDS_AVX512);
+        assert!(
+            <chain_16_fixed::Chain16Fixed as EmittedModel<16>>::FOUR_STATE_FUNCTION_NEEDS_AVX512
+        );
         assert!(!<chain_24_fixed::Chain24Fixed as EmittedModel<24>>::HAS_FOUR_STATE_FUNCTION);
+    }
+}
+
+/// chain_16's public four-state function, whichever branch this CPU takes (its AVX-512 lanes, or
+/// four scalar calls without AVX-512), against its public scalar function, lane by lane.
+#[test]
+fn an_avx512_only_four_state_function_gives_every_lane_the_scalar_bits() {
+    use eomgen_generated::chain_16_fixed::{DOF, mass_matrix_and_bias, mass_matrix_and_bias_x4};
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    for _ in 0..20 {
+        let (q, qd, base) = random_group(&mut rng, DOF);
+        let (mut j4, mut f4) = ([[F64x4::ZERO; DOF]; DOF], [F64x4::ZERO; DOF]);
+        let lanes = (F64x4::gather(&q), F64x4::gather(&qd));
+        let base4 = BaseMotionX4::from_motions(&base);
+        mass_matrix_and_bias_x4(&lanes.0, &lanes.1, &base4, &mut j4, &mut f4);
+        for k in 0..4 {
+            let (mut j, mut f) = ([[0.0; DOF]; DOF], [0.0; DOF]);
+            let state = |v: &[f64]| -> [f64; DOF] { v[DOF * k..DOF * (k + 1)].try_into().unwrap() };
+            mass_matrix_and_bias(&state(&q), &state(&qd), &base[k], &mut j, &mut f);
+            let lane_j: Vec<f64> = j4.as_flattened().iter().map(|x| x.0[k]).collect();
+            let lane_f: Vec<f64> = f4.iter().map(|x| x.0[k]).collect();
+            assert_same_bits(&format!("J lane {k}"), &lane_j, j.as_flattened());
+            assert_same_bits(&format!("f lane {k}"), &lane_f, &f);
+        }
     }
 }
 

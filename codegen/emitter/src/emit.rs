@@ -708,20 +708,89 @@ pub fn emit_module(ir: &IrFile) -> Result<EmittedModule, EmitError> {
     })
 }
 
-/// Operations of `mass_matrix_and_bias` above which no four-state function is emitted: measured
-/// (benches/README.md, "Four states per call"), the four-lane form gives 2.2–2.5 times the
-/// scalar throughput on the gimbal and chain_4, chain_8 (517–2746 operations) and is slower than
-/// four scalar calls on chain_16 and chain_24 (6575–13250: its live lanes spill). Above it the
-/// module's `EmittedModel` keeps the default four-state method (four scalar calls, the same
-/// bits), and the emitted module is about a third shorter.
+/// Operations of `mass_matrix_and_bias` up to which the four-state function is emitted in every
+/// variant: measured (benches/README.md, "Four states per call"), the four-lane form gives 2.2–2.5
+/// times the scalar throughput on the gimbal and chain_4, chain_8 (517–2746 operations) and is
+/// slower than four scalar calls with AVX2 on chain_16 and chain_24 (6575–13250: its live lanes
+/// spill).
 pub const FOUR_STATE_OP_LIMIT: usize = 5000;
 
-/// Whether a module gets the emitted four-state function ([`FOUR_STATE_OP_LIMIT`]).
-fn four_state_function(counts: &[OpCount]) -> bool {
-    counts
-        .iter()
-        .find(|c| c.function == "mass_matrix_and_bias")
-        .is_some_and(|c| c.emitted <= FOUR_STATE_OP_LIMIT)
+/// Operations of `mass_matrix_and_bias` up to which the four-state function is emitted in its
+/// AVX-512 variant alone, above [`FOUR_STATE_OP_LIMIT`]: with 32 vector registers chain_16's
+/// (6575 operations fixed) took 0.54 of the time of four AVX-512 scalar calls, chain_24's
+/// (12 235) 1.23 (benches/README.md, "Four states in the AVX-512 variant up to 8000 operations").
+/// Where that variant does not run, the function makes four scalar calls. Above this limit the
+/// module's `EmittedModel` keeps the default four-state method (four scalar calls, the same
+/// bits), and the emitted module is about a third shorter.
+pub const AVX512_FOUR_STATE_OP_LIMIT: usize = 8000;
+
+/// Which four-state function a module gets ([`FOUR_STATE_OP_LIMIT`],
+/// [`AVX512_FOUR_STATE_OP_LIMIT`]).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum FourState {
+    /// Every variant: portable, fused and AVX-512.
+    Every,
+    /// The AVX-512 variant's lanes, else four scalar calls.
+    Avx512Only,
+    /// None: `EmittedModel`'s default of four scalar calls.
+    None,
+}
+
+fn four_state(counts: &[OpCount]) -> FourState {
+    match counts.iter().find(|c| c.function == "mass_matrix_and_bias") {
+        Some(c) if c.emitted <= FOUR_STATE_OP_LIMIT => FourState::Every,
+        Some(c) if c.emitted <= AVX512_FOUR_STATE_OP_LIMIT => FourState::Avx512Only,
+        _ => FourState::None,
+    }
+}
+
+/// The four-state function of a module between the two limits: `name` runs `name_avx512` where
+/// the AVX-512 variant runs (`eomgen_core::fused::avx512_enabled`), else `fallback` (four scalar
+/// calls); the generic body compiled for x86-64 only, where that variant exists.
+fn avx512_only_variant(
+    doc_text: &str,
+    name: &str,
+    params: &TokenStream,
+    args: &TokenStream,
+    body: &TokenStream,
+    fallback: &TokenStream,
+) -> TokenStream {
+    let ident = Ident::new(name, Span::call_site());
+    let wide = format_ident!("{name}_avx512");
+    let with = format_ident!("{name}_with");
+    let d = doc(&format!(
+        "{doc_text} Runs [`{name}_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2 (`eomgen_core::fused::avx512_enabled`); elsewhere four calls of the scalar function, one per lane (with AVX2 only, this module's lanes spill and run slower than that)."
+    ));
+    let wide_doc = doc(&format!(
+        "[`{name}`] with each multiply-add rounded once, compiled for AVX-512F and VL, FMA and AVX2: 32 vector registers for its live lanes."
+    ));
+    quote! {
+        #d
+        #[inline]
+        pub fn #ident(#params) {
+            #[cfg(target_arch = "x86_64")]
+            if eomgen_core::fused::avx512_enabled() {
+                // SAFETY: `avx512_enabled` is true only when the CPU has AVX-512F, VL, FMA and
+                // AVX2.
+                return unsafe { #wide(#args) };
+            }
+            #fallback
+        }
+
+        #wide_doc
+        ///
+        /// # Safety
+        /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+        pub unsafe fn #wide(#params) {
+            #with::<FusedAvx512>(#args)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[inline(always)]
+        fn #with<A: MulAdd>(#params) #body
+    }
 }
 
 fn doc(text: &str) -> TokenStream {
@@ -761,9 +830,11 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     .chain(counts.iter().map(|c| {
         format!("- `{}`: {} (CasADi: {}), of which {} in {} multiply-adds", c.function, c.emitted, c.casadi, 2 * c.fused_mul_add, c.fused_mul_add)
     }))
-    .chain((!four_state_function(counts)).then(|| {
-        [String::new(), format!("No four-state function: above {FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes.")]
-    }).into_iter().flatten())
+    .chain(match four_state(counts) {
+        FourState::Every => None,
+        FourState::Avx512Only => Some(format!("The four-state function runs its lanes in the AVX-512 variant only: above {FOUR_STATE_OP_LIMIT} operations its AVX2 lanes spill and run slower than four scalar calls, which it makes there.")),
+        FourState::None => Some(format!("No four-state function: above {AVX512_FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes.")),
+    }.map(|line| [String::new(), line]).into_iter().flatten())
     .map(|line| {
         let line = if line.is_empty() { line } else { format!(" {line}") };
         quote!(#![doc = #line])
@@ -900,6 +971,21 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
             quote!([#(#row),*])
         });
         let f_entries = f_entries.iter().map(wrap);
+        let params = quote!(#p_arg q: &[#scalar; DOF], qd: &[#scalar; DOF], base: &#base, mass_matrix: &mut [[#scalar; DOF]; DOF], bias: &mut [#scalar; DOF],);
+        let args = quote!(#p_names q, qd, base, mass_matrix, bias);
+        let body = quote!({
+            #statements
+            *mass_matrix = [#(#j_rows),*];
+            *bias = [#(#f_entries),*];
+        });
+        if lanes && four_state(counts) == FourState::Avx512Only {
+            let fallback = quote! {
+                eomgen_core::lanes::four_scalar_calls(q, qd, base, mass_matrix, bias, |q, qd, base, j, f| {
+                    mass_matrix_and_bias(#p_names q, qd, base, j, f)
+                })
+            };
+            return avx512_only_variant(doc_text, name, &params, &args, &body, &fallback);
+        }
         variants(
             doc_text,
             name,
@@ -908,22 +994,25 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
             // variant for AVX-512"), 0.92-0.96 of its time on the gimbal, chain_4, chain_8 and
             // the UR5, and, since the eight-lane sines, 0.94-0.98 on chain_16 and chain_24 too.
             true,
-            &quote!(#p_arg q: &[#scalar; DOF], qd: &[#scalar; DOF], base: &#base, mass_matrix: &mut [[#scalar; DOF]; DOF], bias: &mut [#scalar; DOF],),
-            &quote!(#p_names q, qd, base, mass_matrix, bias),
+            &params,
+            &args,
             &TokenStream::new(),
-            &quote!({
-                #statements
-                *mass_matrix = [#(#j_rows),*];
-                *bias = [#(#f_entries),*];
-            }),
+            &body,
         )
     };
     let mass_matrix_and_bias_items = mass_matrix_and_bias_variants(false);
-    let (mass_matrix_and_bias_x4_items, x4_impl, x4_use) = if four_state_function(counts) {
+    let four = four_state(counts);
+    let (mass_matrix_and_bias_x4_items, x4_impl, x4_use) = if four != FourState::None {
+        let needs_avx512 = (four == FourState::Avx512Only).then(|| {
+            quote!(
+                const FOUR_STATE_FUNCTION_NEEDS_AVX512: bool = true;
+            )
+        });
         (
             mass_matrix_and_bias_variants(true),
             quote! {
                 const HAS_FOUR_STATE_FUNCTION: bool = true;
+                #needs_avx512
 
                 fn mass_matrix_and_bias_x4(&self, q: &[F64x4; DOF], qd: &[F64x4; DOF], base: &BaseMotionX4, mass_matrix: &mut [[F64x4; DOF]; DOF], bias: &mut [F64x4; DOF]) {
                     mass_matrix_and_bias_x4(#p_pass q, qd, base, mass_matrix, bias)
