@@ -10,7 +10,7 @@
 //! - `energies`: 3107 (CasADi: 3109), of which 1930 in 965 multiply-adds
 //! - `forward_dynamics`: 10406 (CasADi: 10408), of which 6102 in 3051 multiply-adds
 //!
-//! No four-state function: above 8000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes.
+//! No four-state function: above 8000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: no faster than the AVX2 one there.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::{Fused, FusedAvx512};
@@ -1985,7 +1985,7 @@ impl Params {
         ]
     }
 }
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias(
     p: &Params,
@@ -1996,16 +1996,8 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    match eomgen_core::fused::variant() {
-        eomgen_core::fused::Variant::FusedAvx512 => {
-            return unsafe {
-                mass_matrix_and_bias_avx512(p, q, qd, base, mass_matrix, bias)
-            };
-        }
-        eomgen_core::fused::Variant::Fused => {
-            return unsafe { mass_matrix_and_bias_fma(p, q, qd, base, mass_matrix, bias) };
-        }
-        eomgen_core::fused::Variant::Portable => {}
+    if eomgen_core::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_portable(p, q, qd, base, mass_matrix, bias)
 }
@@ -2035,22 +2027,6 @@ pub unsafe fn mass_matrix_and_bias_fma(
     bias: &mut [f64; DOF],
 ) {
     mass_matrix_and_bias_with::<Fused>(p, q, qd, base, mass_matrix, bias)
-}
-/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
-///
-/// # Safety
-/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-pub unsafe fn mass_matrix_and_bias_avx512(
-    p: &Params,
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    mass_matrix: &mut [[f64; DOF]; DOF],
-    bias: &mut [f64; DOF],
-) {
-    mass_matrix_and_bias_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(

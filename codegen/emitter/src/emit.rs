@@ -724,6 +724,18 @@ pub const FOUR_STATE_OP_LIMIT: usize = 5000;
 /// bits), and the emitted module is about a third shorter.
 pub const AVX512_FOUR_STATE_OP_LIMIT: usize = 8000;
 
+/// Whether `mass_matrix_and_bias` (and its four-state function, where emitted) get the
+/// `_avx512` variant: up to [`AVX512_FOUR_STATE_OP_LIMIT`]. Measured against the AVX2 variant
+/// (benches/README.md, "A third variant for AVX-512" and "AVX-512 `J + f` on the long chains
+/// too"): 0.92-0.96 of its time on the gimbal, chain_4, chain_8 and the UR5, 0.94-0.99 on
+/// chain_16 (since the eight-lane sines); on chain_24 (12 235-13 250 operations) 0.94-1.04, a
+/// wash that is not worth the compile time of its two largest functions (CI's build of the
+/// generated crate, about a minute each). `forward_dynamics`, one deep recursion, gets it on
+/// every module (0.90-0.93 on chain_16 and chain_24, 0.98-1.01 on the gimbal and pendulum_t3).
+fn avx512_variant(counts: &[OpCount]) -> bool {
+    four_state(counts) != FourState::None
+}
+
 /// Which four-state function a module gets ([`FOUR_STATE_OP_LIMIT`],
 /// [`AVX512_FOUR_STATE_OP_LIMIT`]).
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -833,7 +845,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     .chain(match four_state(counts) {
         FourState::Every => None,
         FourState::Avx512Only => Some(format!("The four-state function runs its lanes in the AVX-512 variant only: above {FOUR_STATE_OP_LIMIT} operations its AVX2 lanes spill and run slower than four scalar calls, which it makes there.")),
-        FourState::None => Some(format!("No four-state function: above {AVX512_FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes.")),
+        FourState::None => Some(format!("No four-state function: above {AVX512_FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: no faster than the AVX2 one there.")),
     }.map(|line| [String::new(), line]).into_iter().flatten())
     .map(|line| {
         let line = if line.is_empty() { line } else { format!(" {line}") };
@@ -989,11 +1001,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         variants(
             doc_text,
             name,
-            // The `_avx512` variant on every module, the four-state function included where it
-            // is emitted: measured against the AVX2 variant (benches/README.md, "A third
-            // variant for AVX-512"), 0.92-0.96 of its time on the gimbal, chain_4, chain_8 and
-            // the UR5, and, since the eight-lane sines, 0.94-0.98 on chain_16 and chain_24 too.
-            true,
+            avx512_variant(counts),
             &params,
             &args,
             &TokenStream::new(),
@@ -1049,9 +1057,15 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let (load_items, load_impl) = load_items(&optional);
     let (derivative_items, derivative_impl) = derivative_items(&optional);
     let (forward_dynamics_items, forward_dynamics_impl) = forward_dynamics_items(&optional);
-    let fused_use = quote!(
-        use eomgen_core::fused::{Fused, FusedAvx512};
-    );
+    let fused_use = if avx512_variant(counts) || ir.forward_dynamics {
+        quote!(
+            use eomgen_core::fused::{Fused, FusedAvx512};
+        )
+    } else {
+        quote!(
+            use eomgen_core::fused::Fused;
+        )
+    };
 
     quote! {
         #(#module_doc)*
