@@ -729,8 +729,8 @@ pub const AVX512_FOUR_STATE_OP_LIMIT: usize = 8000;
 /// (benches/README.md, "A third variant for AVX-512" and "AVX-512 `J + f` on the long chains
 /// too"): 0.92-0.96 of its time on the gimbal, chain_4, chain_8 and the UR5, 0.94-0.99 on
 /// chain_16 (since the eight-lane sines); on chain_24 (12 235-13 250 operations) 0.94-1.04, a
-/// wash that is not worth the compile time of its two largest functions (CI's build of the
-/// generated crate, about a minute each). `forward_dynamics`, one deep recursion, gets it on
+/// wash that is not worth the compile time of its two largest functions (the generated crate
+/// built in 3 min 47 s with them, 3 min 21 s without). `forward_dynamics`, one deep recursion, gets it on
 /// every module (0.90-0.93 on chain_16 and chain_24, 0.98-1.01 on the gimbal and pendulum_t3).
 fn avx512_variant(counts: &[OpCount]) -> bool {
     four_state(counts) != FourState::None
