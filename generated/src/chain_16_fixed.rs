@@ -10,7 +10,7 @@
 //! - `energies`: 2027 (CasADi: 2029), of which 1274 in 637 multiply-adds
 //! - `forward_dynamics`: 6413 (CasADi: 6415), of which 3948 in 1974 multiply-adds
 //!
-//! The four-state function runs its lanes in the AVX-512 variant only: above 5000 operations its AVX2 lanes spill and run slower than four scalar calls, which it makes there.
+//! The four-state function runs its lanes in the AVX-512 variant only, whose 32 vector registers hold them: above 5000 operations, four-lane bodies compiled for AVX2 spill (docs/ir.md, "Four states per call"), so elsewhere it makes four scalar calls.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::{Fused, FusedAvx512};
@@ -5300,7 +5300,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w7140,
     ];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2 (`eomgen_core::fused::avx512_enabled`); elsewhere four calls of the scalar function, one per lane (with AVX2 only, this module's lanes spill and run slower than that).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2 (`eomgen_core::fused::avx512_enabled`); elsewhere four calls of the scalar function, one per lane (above the emitter's limit for every variant, four-lane bodies compiled for AVX2 spill).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],

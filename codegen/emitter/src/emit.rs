@@ -717,8 +717,9 @@ pub const FOUR_STATE_OP_LIMIT: usize = 5000;
 
 /// Operations of `mass_matrix_and_bias` up to which the four-state function is emitted in its
 /// AVX-512 variant alone, above [`FOUR_STATE_OP_LIMIT`]: with 32 vector registers chain_16's
-/// (6575 operations fixed) took 0.54 of the time of four AVX-512 scalar calls, chain_24's
-/// (12 235) 1.23 (benches/README.md, "Four states in the AVX-512 variant up to 8000 operations").
+/// took 0.46-0.54 (fixed, 6575 operations) and 0.74 (parametric, 7230) of the time of four
+/// AVX-512 scalar calls, chain_24_fixed's (12 235) 1.23 (benches/README.md, "Four states in the
+/// AVX-512 variant up to 8000 operations").
 /// Where that variant does not run, the function makes four scalar calls. Above this limit the
 /// module's `EmittedModel` keeps the default four-state method (four scalar calls, the same
 /// bits), and the emitted module is about a third shorter.
@@ -730,8 +731,9 @@ pub const AVX512_FOUR_STATE_OP_LIMIT: usize = 8000;
 /// too"): 0.92-0.96 of its time on the gimbal, chain_4, chain_8 and the UR5, 0.94-0.99 on
 /// chain_16 (since the eight-lane sines); on chain_24 (12 235-13 250 operations) 0.94-1.04, a
 /// wash that is not worth the compile time of its two largest functions (the generated crate
-/// built in 3 min 47 s with them, 3 min 21 s without). `forward_dynamics`, one deep recursion, gets it on
-/// every module (0.90-0.93 on chain_16 and chain_24, 0.98-1.01 on the gimbal and pendulum_t3).
+/// built in 3 min 47 s with them, 3 min 21 s without). `forward_dynamics`, one deep recursion,
+/// gets it on every module (0.90-0.93 on chain_16 and chain_24, 0.98-1.01 on the gimbal and
+/// pendulum_t3).
 fn avx512_variant(counts: &[OpCount]) -> bool {
     four_state(counts) != FourState::None
 }
@@ -771,7 +773,7 @@ fn avx512_only_variant(
     let wide = format_ident!("{name}_avx512");
     let with = format_ident!("{name}_with");
     let d = doc(&format!(
-        "{doc_text} Runs [`{name}_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2 (`eomgen_core::fused::avx512_enabled`); elsewhere four calls of the scalar function, one per lane (with AVX2 only, this module's lanes spill and run slower than that)."
+        "{doc_text} Runs [`{name}_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2 (`eomgen_core::fused::avx512_enabled`); elsewhere four calls of the scalar function, one per lane (above the emitter's limit for every variant, four-lane bodies compiled for AVX2 spill)."
     ));
     let wide_doc = doc(&format!(
         "[`{name}`] with each multiply-add rounded once, compiled for AVX-512F and VL, FMA and AVX2: 32 vector registers for its live lanes."
@@ -844,7 +846,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     }))
     .chain(match four_state(counts) {
         FourState::Every => None,
-        FourState::Avx512Only => Some(format!("The four-state function runs its lanes in the AVX-512 variant only: above {FOUR_STATE_OP_LIMIT} operations its AVX2 lanes spill and run slower than four scalar calls, which it makes there.")),
+        FourState::Avx512Only => Some(format!("The four-state function runs its lanes in the AVX-512 variant only, whose 32 vector registers hold them: above {FOUR_STATE_OP_LIMIT} operations, four-lane bodies compiled for AVX2 spill (docs/ir.md, \"Four states per call\"), so elsewhere it makes four scalar calls.")),
         FourState::None => Some(format!("No four-state function: above {AVX512_FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: no faster than the AVX2 one there.")),
     }.map(|line| [String::new(), line]).into_iter().flatten())
     .map(|line| {
