@@ -191,18 +191,32 @@ impl Variant {
             Variant::FusedAvx512 => "fused (FMA, AVX-512)",
         }
     }
+
+    /// The code [`CHOICE`] stores for this variant once decided (never [`UNDECIDED`]).
+    const fn code(self) -> u8 {
+        match self {
+            Variant::Portable => 1,
+            Variant::Fused => 2,
+            Variant::FusedAvx512 => 3,
+        }
+    }
+
+    /// The variant [`Variant::code`] gave `code`; `None` for [`UNDECIDED`] (and any other).
+    #[inline]
+    const fn decoded(code: u8) -> Option<Variant> {
+        match code {
+            1 => Some(Variant::Portable),
+            2 => Some(Variant::Fused),
+            3 => Some(Variant::FusedAvx512),
+            _ => None,
+        }
+    }
 }
 
-/// [`CHOICE`] before the first call of [`variant`]; after it, the chosen [`Variant`] as `u8`
-/// (its discriminant plus one, [`Variant::ALL`]).
+/// [`CHOICE`] before the first call of [`variant`]; after it, [`Variant::code`] of the choice.
 const UNDECIDED: u8 = 0;
 
 static CHOICE: AtomicU8 = AtomicU8::new(UNDECIDED);
-
-impl Variant {
-    /// Every variant, in the order of their codes in [`CHOICE`] (index + 1).
-    const ALL: [Variant; 3] = [Variant::Portable, Variant::Fused, Variant::FusedAvx512];
-}
 
 /// Whether the CPU has FMA and AVX2 (x86-64 only; `false` elsewhere).
 pub fn cpu_has_fma() -> bool {
@@ -235,10 +249,7 @@ pub fn cpu_has_avx512() -> bool {
 /// and environment, decided at the first call. One atomic load after it.
 #[inline]
 pub fn variant() -> Variant {
-    match CHOICE.load(Ordering::Relaxed) {
-        UNDECIDED => decide(),
-        code => Variant::ALL[usize::from(code) - 1],
-    }
+    Variant::decoded(CHOICE.load(Ordering::Relaxed)).unwrap_or_else(decide)
 }
 
 #[cold]
@@ -250,7 +261,7 @@ fn decide() -> Variant {
         set(PORTABLE_VARIABLE),
         set(NO_AVX512_VARIABLE),
     );
-    CHOICE.store(chosen as u8 + 1, Ordering::Relaxed);
+    CHOICE.store(chosen.code(), Ordering::Relaxed);
     chosen
 }
 
@@ -374,8 +385,10 @@ mod tests {
         }
         assert_eq!(FusedAvx512.name(), "fused (FMA, AVX-512)");
         // the codes `variant` stores decode to the variants stored
-        for v in Variant::ALL {
-            assert_eq!(Variant::ALL[usize::from(v as u8)], v);
+        assert_eq!(Variant::decoded(UNDECIDED), None);
+        for v in [Portable, Fused, FusedAvx512] {
+            assert_ne!(v.code(), UNDECIDED);
+            assert_eq!(Variant::decoded(v.code()), Some(v));
         }
     }
 }
