@@ -415,17 +415,7 @@ fn variants(
         let wide_doc = doc(&format!(
             "[`{name}_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits."
         ));
-        quote! {
-            #wide_doc
-            ///
-            /// # Safety
-            /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-            pub unsafe fn #wide(#params) #ret {
-                #with::<FusedAvx512>(#args)
-            }
-        }
+        avx512_item(wide_doc, &wide, &with, params, args, ret)
     } else {
         TokenStream::new()
     };
@@ -778,6 +768,7 @@ fn avx512_only_variant(
     let wide_doc = doc(&format!(
         "[`{name}`] with each multiply-add rounded once, compiled for AVX-512F and VL, FMA and AVX2: 32 vector registers for its live lanes."
     ));
+    let wide_item = avx512_item(wide_doc, &wide, &with, params, args, &TokenStream::new());
     quote! {
         #d
         #[inline]
@@ -791,19 +782,35 @@ fn avx512_only_variant(
             #fallback
         }
 
+        #wide_item
+
+        #[cfg(target_arch = "x86_64")]
+        #[inline(always)]
+        fn #with<A: MulAdd>(#params) #body
+    }
+}
+
+/// The `_avx512` item of a function: `wide` runs its generic body `with` compiled for AVX-512F
+/// and VL, FMA and AVX2, under `wide_doc` and the safety contract (`ret` its return type, empty
+/// for none).
+fn avx512_item(
+    wide_doc: TokenStream,
+    wide: &Ident,
+    with: &Ident,
+    params: &TokenStream,
+    args: &TokenStream,
+    ret: &TokenStream,
+) -> TokenStream {
+    quote! {
         #wide_doc
         ///
         /// # Safety
         /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-        pub unsafe fn #wide(#params) {
+        pub unsafe fn #wide(#params) #ret {
             #with::<FusedAvx512>(#args)
         }
-
-        #[cfg(target_arch = "x86_64")]
-        #[inline(always)]
-        fn #with<A: MulAdd>(#params) #body
     }
 }
 
