@@ -43,6 +43,12 @@ const ROUNDS: usize = 41;
 /// Target length of one batch.
 const BATCH: Duration = Duration::from_micros(500);
 
+/// Untimed calls of every backend of a group before its calibration and rounds. Without it the
+/// first group of a run after an idle pause sometimes timed its reference, CasADi's C gimbal, at
+/// 1.4–4× its usual time in most rounds while no other backend slowed (benches/README.md, "The
+/// bench runs of the fourteenth session").
+const WARM_UP: Duration = Duration::from_millis(50);
+
 /// A backend under test: runs `calls` evaluations on the bench's states.
 trait Timed {
     fn name(&self) -> &str;
@@ -101,6 +107,12 @@ struct Summary {
 
 /// Times every backend of a group in ABBA rounds; the first backend is the reference.
 fn run_group(backends: &mut [Box<dyn Timed>]) -> Vec<Summary> {
+    for b in backends.iter_mut() {
+        let start = Instant::now();
+        while start.elapsed() < WARM_UP {
+            b.run(16);
+        }
+    }
     let calls: Vec<usize> = backends.iter_mut().map(|b| calibrate(b.as_mut())).collect();
     let mut per_call: Vec<Vec<f64>> = vec![Vec::with_capacity(ROUNDS); backends.len()];
     for _ in 0..ROUNDS {
