@@ -618,18 +618,17 @@ fn main_job_split() -> (&'static str, Vec<Box<dyn Timed>>) {
     let mut scenario = eomgen_runtime::Scenario::from_file(path).unwrap();
     scenario.duration = MAIN_JOB_STRETCH;
     let for_setup = scenario.clone();
-    let run = move |direct: bool, avx2: bool| {
+    let run = move |direct: bool| {
         let mut simulation = Simulation::new(&scenario, Emitted(GimbalFixed)).unwrap();
         simulation.system_mut().set_direct_forward_dynamics(direct);
-        simulation.system_mut().set_compiled_for_avx2(avx2);
         let sink = |row: &[f64]| {
             black_box(row);
             Ok(())
         };
         simulation.run(sink, |_| {}).unwrap()
     };
-    let evaluations = run(true, true).stats.rhs_evaluations as usize;
-    let (without, baseline) = (run.clone(), run.clone());
+    let evaluations = run(true).stats.rhs_evaluations as usize;
+    let without = run.clone();
     let s = states::<N>(0x5eed ^ N as u64);
     let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
     let list: Vec<Box<dyn Timed>> = vec![
@@ -647,13 +646,10 @@ fn main_job_split() -> (&'static str, Vec<Box<dyn Timed>>) {
             }
         }),
         backend("main job", move |_| {
-            black_box(run(true, true));
+            black_box(run(true));
         }),
         backend("main job, direct route off", move |_| {
-            black_box(without(false, true));
-        }),
-        backend("main job, right-hand side for baseline x86-64", move |_| {
-            black_box(baseline(true, false));
+            black_box(without(false));
         }),
         backend("its setup alone", move |_| {
             black_box(Simulation::new(&for_setup, Emitted(GimbalFixed)).unwrap());

@@ -63,7 +63,6 @@ impl ForwardDynamics {
 
     /// Solves `J y = b` in place: `rhs` holds `b` on entry and `y` on return. Reads only the
     /// lower triangle of `J`. No heap allocation when `J` is positive definite.
-    #[inline(always)]
     pub fn solve_in_place(
         &mut self,
         mass_matrix: &DMatrix<f64>,
@@ -95,7 +94,6 @@ impl ForwardDynamics {
 /// factorization, and the substitutions divided once more per row, twice; here one division
 /// per row, none in the substitutions (`perf` put the 4 × 4 factorization and solve of the
 /// gimbal at 70 % of its `J + f`).
-#[inline(always)]
 pub(crate) fn factorize(j: &[f64], n: usize, l: &mut [f64]) -> bool {
     with_constant_size!(n, |n| factorize_n(j, n, l))
 }
@@ -130,7 +128,6 @@ fn factorize_n(j: &[f64], n: usize, l: &mut [f64]) -> bool {
 
 /// Solves `L D Lᵀ y = b` in place: forward substitution with `L`, the scaling by `D⁻¹`, back
 /// substitution with `Lᵀ`.
-#[inline(always)]
 pub(crate) fn substitute(l: &[f64], n: usize, b: &mut [f64]) {
     with_constant_size!(n, |n| substitute_n(l, n, n, b))
 }
@@ -138,7 +135,6 @@ pub(crate) fn substitute(l: &[f64], n: usize, b: &mut [f64]) {
 /// Solves `L_m D_m L_mᵀ y = b` in place for the leading `m × m` blocks of the n × n factor `l`
 /// (row-major, stride `n`), `b` of length `m`: the factors of a leading principal submatrix of
 /// `J` are the leading blocks of `J`'s own.
-#[inline(always)]
 pub(crate) fn substitute_leading(l: &[f64], n: usize, m: usize, b: &mut [f64]) {
     assert!(m <= n && l.len() >= n * n && b.len() >= m);
     with_constant_size!(m, |m| substitute_n(l, n, m, b))

@@ -152,9 +152,6 @@ pub struct DriveSystem<D: Dynamics> {
     /// [`Dynamics::forward_dynamics`] (`J` neither formed nor factored; on where the backend
     /// has it, [`DriveSystem::set_direct_forward_dynamics`]).
     direct: bool,
-    /// The integrator's evaluations run the right-hand side compiled for AVX2 and FMA
-    /// ([`DriveSystem::set_compiled_for_avx2`]): where the emitted code runs its fused variants.
-    avx2: bool,
     pub(super) layout: StateLayout,
     /// The name of each state component ([`StateLayout::names`]).
     pub(super) state_names: Vec<String>,
@@ -247,7 +244,6 @@ impl<D: Dynamics> DriveSystem<D> {
             base,
             external_is_zero: external.is_zero(),
             direct,
-            avx2: crate::fused::fma_enabled(),
             external,
             layout,
             state_names,
@@ -355,23 +351,6 @@ impl<D: Dynamics> DriveSystem<D> {
     pub fn set_direct_forward_dynamics(&mut self, on: bool) -> bool {
         self.direct = on && has_forward_dynamics(&mut self.dynamics);
         self.direct
-    }
-
-    /// Whether the integrator's right-hand side runs its compilation for AVX2 and FMA (on: on
-    /// where [`crate::fused::fma_enabled`], as the emitted code's fused variants; off: the
-    /// baseline x86-64 compilation, which a bench compares it with). Both compile the same
-    /// operations in the same order, with no multiply-add contracted (Rust never contracts), so
-    /// they give the same bits (`runtime/tests/rhs_compilations.rs`); only the instructions
-    /// differ (three-operand VEX forms, 256-bit vectors for the loops over coordinates). Asking
-    /// for it where the CPU lacks FMA or AVX2 leaves it off. Returns whether it is on.
-    pub fn set_compiled_for_avx2(&mut self, on: bool) -> bool {
-        self.avx2 = on && crate::fused::cpu_has_fma();
-        self.avx2
-    }
-
-    /// Whether the right-hand side runs its AVX2 compilation ([`DriveSystem::set_compiled_for_avx2`]).
-    pub fn compiled_for_avx2(&self) -> bool {
-        self.avx2
     }
 
     /// Whether the direct route is on ([`DriveSystem::set_direct_forward_dynamics`]).
@@ -499,7 +478,6 @@ impl<D: Dynamics> DriveSystem<D> {
 
     /// [`DriveSystem::evaluate`] by `route`; [`Route::Direct`]: `q̈` from the mechanism's forward
     /// dynamics, `J` and `f` not formed (`out.bias` keeps its last value).
-    #[inline(always)]
     fn evaluate_by(&mut self, t: f64, x: &[f64], route: Route) -> Result<(), RhsError> {
         if let Some(k) = first_non_finite(x) {
             return Err(RhsError::NonFinite(format!(
@@ -531,7 +509,6 @@ impl<D: Dynamics> DriveSystem<D> {
     }
 
     /// `J` and `f` at `(q, q̇)` and the base motion at `t` (2.54).
-    #[inline(always)]
     fn mechanism(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), RhsError> {
         let base = self.base_cache.get(self.base.as_ref(), t);
         let start = self
@@ -557,7 +534,6 @@ impl<D: Dynamics> DriveSystem<D> {
     /// `T_ext` at `t`, plus the end loads' generalized force and the joint control torques at
     /// `(q, q̇)`; every per-coordinate torque reset, `Ξ` starting from them; `f` copied into the
     /// outputs when `with_bias` (formed by [`DriveSystem::mechanism`]).
-    #[inline(always)]
     fn external_torques(
         &mut self,
         t: f64,
@@ -602,7 +578,6 @@ impl<D: Dynamics> DriveSystem<D> {
     }
 
     /// The motors (2.59)-(2.69): `T_ele` added to `Ξ`, `di/dt`.
-    #[inline(always)]
     fn motor_torques(&mut self, currents: &[f64], qd: &[f64]) {
         let out = &mut self.out;
         for (k, motor) in self.drivetrain.motors.iter().enumerate() {
@@ -626,7 +601,6 @@ impl<D: Dynamics> DriveSystem<D> {
     }
 
     /// The gears (2.74)-(2.93): `T_E`, `θ̇_b`, the coupling torques `T_acopl`.
-    #[inline(always)]
     fn gear_torques(&mut self, q: &[f64], qd: &[f64], backlash: &[f64]) {
         let out = &mut self.out;
         for (k, gear) in self.drivetrain.gears.iter().enumerate() {
@@ -649,7 +623,6 @@ impl<D: Dynamics> DriveSystem<D> {
 
     /// Viscous friction (2.94)-(2.97), the slipping joints' dry friction (2.98), the elastic
     /// joints' springs.
-    #[inline(always)]
     fn friction_and_spring_torques(&mut self, q: &[f64], qd: &[f64]) {
         let out = &mut self.out;
         for friction in &self.drivetrain.friction {
@@ -667,7 +640,6 @@ impl<D: Dynamics> DriveSystem<D> {
     /// `Ξ` summed and `q̈ = J⁻¹ (Ξ + f)` (2.121) by an `L D Lᵀ` solve (`J` is symmetric
     /// positive definite); with stuck joints (`any_stuck`), their `T_outros` and `T_as` first
     /// ([`StuckSolver::accelerations`], (2.99)-(2.106)).
-    #[inline(always)]
     fn accelerations(&mut self, t: f64, qd: &[f64], any_stuck: bool) -> Result<(), RhsError> {
         let n = self.layout.dof();
         let out = &mut self.out;
@@ -709,7 +681,6 @@ impl<D: Dynamics> DriveSystem<D> {
     /// `Ξ` summed and `q̈` of `J q̈ = Ξ + f` (2.121) from the mechanism's forward dynamics
     /// ([`Dynamics::forward_dynamics`]): no joint is stuck, so `Ξ` is the whole right-hand side
     /// but `f`, which the recursion adds itself. Timed as the `J + f` call it replaces.
-    #[inline(always)]
     fn direct_accelerations(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), RhsError> {
         let n = self.layout.dof();
         let out = &mut self.out;
@@ -818,38 +789,7 @@ impl<D: Dynamics> DriveSystem<D> {
         &self.timing
     }
 
-    /// [`DriveSystem::derivative_body`] in the compilation [`DriveSystem::set_compiled_for_avx2`]
-    /// chose.
     fn derivative_untimed(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
-        #[cfg(target_arch = "x86_64")]
-        if self.avx2 {
-            // SAFETY: `avx2` is only set where the CPU has FMA and AVX2 (`cpu_has_fma`).
-            return unsafe { self.derivative_avx2(t, x, dx) };
-        }
-        self.derivative_body(t, x, dx)
-    }
-
-    /// [`DriveSystem::derivative_body`] compiled for AVX2 and FMA: every function of the
-    /// evaluation down to the solves is inlined into it (`#[inline(always)]`), the mechanism's
-    /// own calls dispatch as they always do.
-    ///
-    /// # Safety
-    /// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn derivative_avx2(
-        &mut self,
-        t: f64,
-        x: &[f64],
-        dx: &mut [f64],
-    ) -> Result<(), RhsError> {
-        self.derivative_body(t, x, dx)
-    }
-
-    /// `dx` at `(t, x)`: [`DriveSystem::evaluate_by`] on the route of the current stuck set,
-    /// its rates gathered in state order and checked finite.
-    #[inline(always)]
-    fn derivative_body(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RhsError> {
         self.evaluate_by(t, x, self.route(self.direct))?;
         let layout = self.layout;
         let acceleration = &self.out.acceleration;

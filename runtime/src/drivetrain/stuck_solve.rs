@@ -81,7 +81,6 @@ impl StuckSolver {
     /// `J` is factored in every call, so that a `J` that is not positive definite is always
     /// reported. No allocation.
     #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
     pub fn accelerations(
         &mut self,
         mass_matrix: &DMatrix<f64>,
