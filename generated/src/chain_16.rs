@@ -1420,120 +1420,33 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
+    let mut shared = [0.0f64; 139];
+    mass_matrix_and_bias_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_1::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_2::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_3::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_4::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_5::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_shared<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &mut [f64; 139],
+) {
     let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
-    qd15] = *qd;
+    let _ = qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
     let Params {
-        g,
-        m1,
-        I1_xx,
-        I1_yy,
-        I1_zz,
-        I1_xy,
-        I1_xz,
-        I1_yz,
-        c1_x,
-        c1_y,
-        c1_z,
-        o1_x,
-        o1_y,
-        o1_z,
-        m2,
-        I2_xx,
-        I2_yy,
-        I2_zz,
-        I2_xy,
-        I2_xz,
-        I2_yz,
-        c2_x,
-        c2_y,
-        c2_z,
-        o2_x,
-        o2_y,
-        o2_z,
-        m3,
-        I3_xx,
-        I3_yy,
-        I3_zz,
-        I3_xy,
-        I3_xz,
-        I3_yz,
-        c3_x,
-        c3_y,
-        c3_z,
-        o3_x,
-        o3_y,
-        o3_z,
-        m4,
-        I4_xx,
-        I4_yy,
-        I4_zz,
-        I4_xy,
-        I4_xz,
-        I4_yz,
-        c4_x,
-        c4_y,
-        c4_z,
-        o4_x,
-        o4_y,
-        o4_z,
-        m5,
-        I5_xx,
-        I5_yy,
-        I5_zz,
-        I5_xy,
-        I5_xz,
-        I5_yz,
-        c5_x,
-        c5_y,
-        c5_z,
-        o5_x,
-        o5_y,
-        o5_z,
-        m6,
-        I6_xx,
-        I6_yy,
-        I6_zz,
-        I6_xy,
-        I6_xz,
-        I6_yz,
-        c6_x,
-        c6_y,
-        c6_z,
-        o6_x,
-        o6_y,
-        o6_z,
-        m7,
-        I7_xx,
-        I7_yy,
-        I7_zz,
-        I7_xy,
-        I7_xz,
-        I7_yz,
-        c7_x,
-        c7_y,
-        c7_z,
-        o7_x,
-        o7_y,
-        o7_z,
         m8,
-        I8_xx,
         I8_yy,
-        I8_zz,
         I8_xy,
-        I8_xz,
         I8_yz,
         c8_x,
         c8_y,
@@ -1690,38 +1603,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let ([w5025, w5029, w5117, _], [w5018, w5020, w5110, _]) = unsafe {
         A::sin_cos_x4([gamma, psi, delta, 0.0])
     };
-    let w3 = c1_x * c1_x;
-    let w5 = c1_y * c1_y;
-    let w6 = w3 + w5;
-    let w8 = A::mul_add(m1, w6, I1_zz);
-    let w14 = c2_x * c2_x;
-    let w16 = c2_y * c2_y;
-    let w17 = w14 + w16;
-    let w19 = A::mul_add(m2, w17, I2_zz);
-    let w23 = c3_x * c3_x;
-    let w25 = c3_y * c3_y;
-    let w26 = w23 + w25;
-    let w28 = A::mul_add(m3, w26, I3_zz);
-    let w34 = c4_x * c4_x;
-    let w36 = c4_y * c4_y;
-    let w37 = w34 + w36;
-    let w39 = A::mul_add(m4, w37, I4_zz);
-    let w43 = c5_x * c5_x;
-    let w45 = c5_y * c5_y;
-    let w46 = w43 + w45;
-    let w48 = A::mul_add(m5, w46, I5_zz);
-    let w54 = c6_x * c6_x;
-    let w56 = c6_y * c6_y;
-    let w57 = w54 + w56;
-    let w59 = A::mul_add(m6, w57, I6_zz);
-    let w63 = c7_x * c7_x;
-    let w65 = c7_y * c7_y;
-    let w66 = w63 + w65;
-    let w68 = A::mul_add(m7, w66, I7_zz);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
-    let w79 = A::mul_add(m8, w77, I8_zz);
     let w83 = c9_x * c9_x;
     let w85 = c9_y * c9_y;
     let w86 = w83 + w85;
@@ -2403,7 +2287,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1197 = o9_x * o9_x;
     let w1199 = o9_y * o9_y;
     let w1200 = w1197 + w1199;
-    let w1202 = A::mul_add(w1195, w1200, w1194);
     let w1206 = A::mul_add(m9, c9_x, w1175);
     let w1208 = A::mul_add(w1157, o10_x, w1206);
     let w1212 = A::mul_add(m9, c9_y, w1180);
@@ -2420,12 +2303,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1229 = o9_z * w1228;
     let w1230 = w1222 + w1229;
     let w1231 = 2.0 * w1230;
-    let w1232 = w1202 + w1231;
-    let w1233 = w1232 - w1229;
-    let w1235 = w1233 - w1229;
-    let w1236 = w79 + w1235;
-    let w1241 = c8_x * c8_z;
-    let w1243 = A::neg_mul_add(m8, w1241, I8_xz);
     let w1245 = c9_x * c9_z;
     let w1247 = A::neg_mul_add(m9, w1245, I9_xz);
     let w1249 = w890 * w888;
@@ -2484,16 +2361,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1316 = w1269 + w1315;
     let w1317 = w1210 * w1316;
     let w1318 = A::mul_sub(w1204, w1264, w1317);
-    let w1319 = o9_x * o9_z;
-    let w1320 = w1195 * w1319;
-    let w1321 = w1318 - w1320;
-    let w1322 = o9_x * w1228;
-    let w1323 = w1321 - w1322;
     let w1324 = w1216 * o9_z;
-    let w1325 = w1323 - w1324;
-    let w1326 = w1243 + w1325;
-    let w1327 = w1238 * w1326;
-    let w1328 = A::mul_sub(w70, w1236, w1327);
     let w1337 = w980 * w890;
     let w1338 = A::mul_add(w1154, w90, w1337);
     let w1341 = w1338 - w1258;
@@ -2518,16 +2386,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1386 = w1384 - w1314;
     let w1388 = w1386 - w1312;
     let w1389 = w1269 + w1388;
-    let w1390 = w1389 * w1210;
-    let w1391 = A::mul_sub(w1346, w1204, w1390);
-    let w1394 = w1391 - w1320;
-    let w1396 = w1394 - w1324;
-    let w1398 = w1396 - w1322;
-    let w1399 = w1243 + w1398;
     let w1402 = c8_z * c8_z;
     let w1403 = w77 + w1402;
-    let w1404 = w1403 - w74;
-    let w1406 = A::mul_add(m8, w1404, I8_xx);
     let w1408 = c9_z * c9_z;
     let w1409 = w86 + w1408;
     let w1410 = w1409 - w83;
@@ -2582,10 +2442,425 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1486 = w1463 + w1485;
     let w1487 = w1210 * w1486;
     let w1488 = A::mul_sub(w1204, w1458, w1487);
-    let w1489 = w1488 * w1210;
-    let w1490 = A::mul_sub(w1443, w1204, w1489);
     let w1491 = o9_z * o9_z;
     let w1492 = w1200 + w1491;
+    let w1514 = A::mul_add(m8, c8_x, w1216);
+    let w1516 = A::mul_add(w1195, o9_x, w1514);
+    let w1519 = A::mul_add(m8, c8_z, w1228);
+    let w1521 = A::mul_add(w1195, o9_z, w1519);
+    let w1522 = w1238 * w1521;
+    let w1523 = A::mul_add(w70, w1516, w1522);
+    let w1524 = o8_x * w1523;
+    let w1533 = w1238 * w1516;
+    let w1534 = A::mul_sub(w70, w1521, w1533);
+    let w1535 = o8_z * w1534;
+    let w1619 = c8_y * c8_z;
+    let w1621 = A::neg_mul_add(m8, w1619, I8_yz);
+    let w1623 = w1204 * w1316;
+    let w1624 = A::mul_add(w1210, w1264, w1623);
+    let w1625 = o9_y * o9_z;
+    let w1626 = w1195 * w1625;
+    let w1628 = o9_y * w1228;
+    let w1630 = w1220 * o9_z;
+    let w1635 = c8_y * c8_x;
+    let w1637 = A::neg_mul_add(m8, w1635, I8_xy);
+    let w1639 = w1204 * w1441;
+    let w1640 = A::mul_add(w1210, w1425, w1639);
+    let w1643 = w1204 * w1486;
+    let w1644 = A::mul_add(w1210, w1458, w1643);
+    let w1647 = o9_y * o9_x;
+    let w1648 = w1195 * w1647;
+    let w1650 = o9_y * w1216;
+    let w1652 = w1220 * o9_x;
+    let w1660 = o8_y * w1534;
+    let w1703 = w1389 * w1204;
+    let w1704 = A::mul_add(w1346, w1210, w1703);
+    let w1707 = w1704 - w1626;
+    let w1709 = w1707 - w1630;
+    let w1711 = w1709 - w1628;
+    let w1712 = w1621 + w1711;
+    let w1718 = w1488 * w1204;
+    let w1719 = A::mul_add(w1443, w1210, w1718);
+    let w1722 = w1719 - w1648;
+    let w1724 = w1722 - w1652;
+    let w1726 = w1724 - w1650;
+    let w1727 = w1637 + w1726;
+    let w1728 = w1238 * w1727;
+    let w1729 = A::mul_sub(w70, w1712, w1728);
+    let w1785 = o8_y * w1523;
+    let w1797 = w1238 * w1712;
+    let w1798 = A::mul_add(w70, w1727, w1797);
+    let w1813 = w1403 - w76;
+    let w1815 = A::mul_add(m8, w1813, I8_yy);
+    let w1817 = w1644 * w1204;
+    let w1818 = A::mul_add(w1640, w1210, w1817);
+    let w1819 = w1492 - w1199;
+    let w1821 = A::mul_add(w1195, w1819, w1818);
+    let w1822 = w1821 + w1231;
+    let w1823 = w1822 - w1221;
+    let w1825 = w1823 - w1221;
+    let w1826 = w1815 + w1825;
+    shared[0] = w2282;
+    shared[1] = w10;
+    shared[2] = w1934;
+    shared[3] = w30;
+    shared[4] = w1586;
+    shared[5] = w50;
+    shared[6] = w1238;
+    shared[7] = w70;
+    shared[8] = w890;
+    shared[9] = w90;
+    shared[10] = w542;
+    shared[11] = w110;
+    shared[12] = w255;
+    shared[13] = w130;
+    shared[14] = w161;
+    shared[15] = w150;
+    shared[16] = w227;
+    shared[17] = w221;
+    shared[18] = w514;
+    shared[19] = w508;
+    shared[20] = w862;
+    shared[21] = w856;
+    shared[22] = w1210;
+    shared[23] = w1204;
+    shared[24] = w1558;
+    shared[25] = w1552;
+    shared[26] = w1906;
+    shared[27] = w1900;
+    shared[28] = w2254;
+    shared[29] = w2248;
+    shared[30] = w5043;
+    shared[31] = w5016;
+    shared[32] = w5025;
+    shared[33] = w5018;
+    shared[34] = w5029;
+    shared[35] = w5020;
+    shared[36] = w5117;
+    shared[37] = w5110;
+    shared[38] = w74;
+    shared[39] = w77;
+    shared[40] = w195;
+    shared[41] = w196;
+    shared[42] = w203;
+    shared[43] = w204;
+    shared[44] = w211;
+    shared[45] = w233;
+    shared[46] = w237;
+    shared[47] = w239;
+    shared[48] = w297;
+    shared[49] = w301;
+    shared[50] = w307;
+    shared[51] = w313;
+    shared[52] = w400;
+    shared[53] = w404;
+    shared[54] = w434;
+    shared[55] = w479;
+    shared[56] = w480;
+    shared[57] = w490;
+    shared[58] = w491;
+    shared[59] = w498;
+    shared[60] = w520;
+    shared[61] = w524;
+    shared[62] = w526;
+    shared[63] = w580;
+    shared[64] = w586;
+    shared[65] = w616;
+    shared[66] = w622;
+    shared[67] = w628;
+    shared[68] = w685;
+    shared[69] = w741;
+    shared[70] = w754;
+    shared[71] = w782;
+    shared[72] = w827;
+    shared[73] = w828;
+    shared[74] = w838;
+    shared[75] = w839;
+    shared[76] = w846;
+    shared[77] = w868;
+    shared[78] = w872;
+    shared[79] = w874;
+    shared[80] = w928;
+    shared[81] = w934;
+    shared[82] = w964;
+    shared[83] = w970;
+    shared[84] = w976;
+    shared[85] = w1033;
+    shared[86] = w1089;
+    shared[87] = w1102;
+    shared[88] = w1130;
+    shared[89] = w1175;
+    shared[90] = w1176;
+    shared[91] = w1186;
+    shared[92] = w1187;
+    shared[93] = w1194;
+    shared[94] = w1195;
+    shared[95] = w1197;
+    shared[96] = w1200;
+    shared[97] = w1216;
+    shared[98] = w1217;
+    shared[99] = w1220;
+    shared[100] = w1222;
+    shared[101] = w1228;
+    shared[102] = w1229;
+    shared[103] = w1231;
+    shared[104] = w1276;
+    shared[105] = w1282;
+    shared[106] = w1312;
+    shared[107] = w1318;
+    shared[108] = w1324;
+    shared[109] = w1346;
+    shared[110] = w1381;
+    shared[111] = w1389;
+    shared[112] = w1403;
+    shared[113] = w1437;
+    shared[114] = w1443;
+    shared[115] = w1450;
+    shared[116] = w1478;
+    shared[117] = w1488;
+    shared[118] = w1492;
+    shared[119] = w1523;
+    shared[120] = w1524;
+    shared[121] = w1534;
+    shared[122] = w1535;
+    shared[123] = w1621;
+    shared[124] = w1624;
+    shared[125] = w1626;
+    shared[126] = w1628;
+    shared[127] = w1630;
+    shared[128] = w1637;
+    shared[129] = w1640;
+    shared[130] = w1644;
+    shared[131] = w1648;
+    shared[132] = w1650;
+    shared[133] = w1652;
+    shared[134] = w1660;
+    shared[135] = w1729;
+    shared[136] = w1785;
+    shared[137] = w1798;
+    shared[138] = w1826;
+}
+/// [`mass_matrix_and_bias`], cluster 0: columns 0..7 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 139],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        m1,
+        I1_zz,
+        c1_x,
+        c1_y,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        m5,
+        I5_xx,
+        I5_yy,
+        I5_zz,
+        I5_xy,
+        I5_xz,
+        I5_yz,
+        c5_x,
+        c5_y,
+        c5_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        m6,
+        I6_xx,
+        I6_yy,
+        I6_zz,
+        I6_xy,
+        I6_xz,
+        I6_yz,
+        c6_x,
+        c6_y,
+        c6_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        m7,
+        I7_xx,
+        I7_yy,
+        I7_zz,
+        I7_xy,
+        I7_xz,
+        I7_yz,
+        c7_x,
+        c7_y,
+        c7_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        m8,
+        I8_xx,
+        I8_zz,
+        I8_xz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        ..
+    } = *p;
+    let w2282 = shared[0];
+    let w10 = shared[1];
+    let w1934 = shared[2];
+    let w30 = shared[3];
+    let w1586 = shared[4];
+    let w50 = shared[5];
+    let w1238 = shared[6];
+    let w70 = shared[7];
+    let w1210 = shared[22];
+    let w1204 = shared[23];
+    let w1558 = shared[24];
+    let w1552 = shared[25];
+    let w1906 = shared[26];
+    let w1900 = shared[27];
+    let w2254 = shared[28];
+    let w2248 = shared[29];
+    let w74 = shared[38];
+    let w77 = shared[39];
+    let w1194 = shared[93];
+    let w1195 = shared[94];
+    let w1197 = shared[95];
+    let w1200 = shared[96];
+    let w1217 = shared[98];
+    let w1220 = shared[99];
+    let w1228 = shared[101];
+    let w1229 = shared[102];
+    let w1231 = shared[103];
+    let w1318 = shared[107];
+    let w1324 = shared[108];
+    let w1346 = shared[109];
+    let w1389 = shared[111];
+    let w1403 = shared[112];
+    let w1443 = shared[114];
+    let w1488 = shared[117];
+    let w1492 = shared[118];
+    let w1523 = shared[119];
+    let w1524 = shared[120];
+    let w1534 = shared[121];
+    let w1535 = shared[122];
+    let w1621 = shared[123];
+    let w1624 = shared[124];
+    let w1626 = shared[125];
+    let w1628 = shared[126];
+    let w1630 = shared[127];
+    let w1637 = shared[128];
+    let w1640 = shared[129];
+    let w1644 = shared[130];
+    let w1648 = shared[131];
+    let w1650 = shared[132];
+    let w1652 = shared[133];
+    let w1660 = shared[134];
+    let w1729 = shared[135];
+    let w1785 = shared[136];
+    let w1798 = shared[137];
+    let w1826 = shared[138];
+    let w3 = c1_x * c1_x;
+    let w5 = c1_y * c1_y;
+    let w6 = w3 + w5;
+    let w8 = A::mul_add(m1, w6, I1_zz);
+    let w14 = c2_x * c2_x;
+    let w16 = c2_y * c2_y;
+    let w17 = w14 + w16;
+    let w19 = A::mul_add(m2, w17, I2_zz);
+    let w23 = c3_x * c3_x;
+    let w25 = c3_y * c3_y;
+    let w26 = w23 + w25;
+    let w28 = A::mul_add(m3, w26, I3_zz);
+    let w34 = c4_x * c4_x;
+    let w36 = c4_y * c4_y;
+    let w37 = w34 + w36;
+    let w39 = A::mul_add(m4, w37, I4_zz);
+    let w43 = c5_x * c5_x;
+    let w45 = c5_y * c5_y;
+    let w46 = w43 + w45;
+    let w48 = A::mul_add(m5, w46, I5_zz);
+    let w54 = c6_x * c6_x;
+    let w56 = c6_y * c6_y;
+    let w57 = w54 + w56;
+    let w59 = A::mul_add(m6, w57, I6_zz);
+    let w63 = c7_x * c7_x;
+    let w65 = c7_y * c7_y;
+    let w66 = w63 + w65;
+    let w68 = A::mul_add(m7, w66, I7_zz);
+    let w79 = A::mul_add(m8, w77, I8_zz);
+    let w1202 = A::mul_add(w1195, w1200, w1194);
+    let w1232 = w1202 + w1231;
+    let w1233 = w1232 - w1229;
+    let w1235 = w1233 - w1229;
+    let w1236 = w79 + w1235;
+    let w1241 = c8_x * c8_z;
+    let w1243 = A::neg_mul_add(m8, w1241, I8_xz);
+    let w1319 = o9_x * o9_z;
+    let w1320 = w1195 * w1319;
+    let w1321 = w1318 - w1320;
+    let w1322 = o9_x * w1228;
+    let w1323 = w1321 - w1322;
+    let w1325 = w1323 - w1324;
+    let w1326 = w1243 + w1325;
+    let w1327 = w1238 * w1326;
+    let w1328 = A::mul_sub(w70, w1236, w1327);
+    let w1390 = w1389 * w1210;
+    let w1391 = A::mul_sub(w1346, w1204, w1390);
+    let w1394 = w1391 - w1320;
+    let w1396 = w1394 - w1324;
+    let w1398 = w1396 - w1322;
+    let w1399 = w1243 + w1398;
+    let w1404 = w1403 - w74;
+    let w1406 = A::mul_add(m8, w1404, I8_xx);
+    let w1489 = w1488 * w1210;
+    let w1490 = A::mul_sub(w1443, w1204, w1489);
     let w1493 = w1492 - w1197;
     let w1495 = A::mul_add(w1195, w1493, w1490);
     let w1496 = w1495 + w1231;
@@ -2601,20 +2876,10 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1509 = o8_y * o8_y;
     let w1510 = w1507 + w1509;
     let w1512 = A::mul_add(w1505, w1510, w1504);
-    let w1514 = A::mul_add(m8, c8_x, w1216);
-    let w1516 = A::mul_add(w1195, o9_x, w1514);
-    let w1519 = A::mul_add(m8, c8_z, w1228);
-    let w1521 = A::mul_add(w1195, o9_z, w1519);
-    let w1522 = w1238 * w1521;
-    let w1523 = A::mul_add(w70, w1516, w1522);
-    let w1524 = o8_x * w1523;
     let w1526 = A::mul_add(m8, c8_y, w1220);
     let w1528 = A::mul_add(w1195, o9_y, w1526);
     let w1529 = o8_y * w1528;
     let w1530 = w1524 + w1529;
-    let w1533 = w1238 * w1516;
-    let w1534 = A::mul_sub(w70, w1521, w1533);
-    let w1535 = o8_z * w1534;
     let w1536 = w1530 + w1535;
     let w1537 = 2.0 * w1536;
     let w1538 = w1512 + w1537;
@@ -2666,32 +2931,14 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1612 = w1595 + w1611;
     let w1615 = c7_y * c7_z;
     let w1617 = A::neg_mul_add(m7, w1615, I7_yz);
-    let w1619 = c8_y * c8_z;
-    let w1621 = A::neg_mul_add(m8, w1619, I8_yz);
-    let w1623 = w1204 * w1316;
-    let w1624 = A::mul_add(w1210, w1264, w1623);
-    let w1625 = o9_y * o9_z;
-    let w1626 = w1195 * w1625;
     let w1627 = w1624 - w1626;
-    let w1628 = o9_y * w1228;
     let w1629 = w1627 - w1628;
-    let w1630 = w1220 * o9_z;
     let w1631 = w1629 - w1630;
     let w1632 = w1621 + w1631;
-    let w1635 = c8_y * c8_x;
-    let w1637 = A::neg_mul_add(m8, w1635, I8_xy);
-    let w1639 = w1204 * w1441;
-    let w1640 = A::mul_add(w1210, w1425, w1639);
-    let w1643 = w1204 * w1486;
-    let w1644 = A::mul_add(w1210, w1458, w1643);
     let w1645 = w1644 * w1210;
     let w1646 = A::mul_sub(w1640, w1204, w1645);
-    let w1647 = o9_y * o9_x;
-    let w1648 = w1195 * w1647;
     let w1649 = w1646 - w1648;
-    let w1650 = o9_y * w1216;
     let w1651 = w1649 - w1650;
-    let w1652 = w1220 * o9_x;
     let w1653 = w1651 - w1652;
     let w1654 = w1637 + w1653;
     let w1655 = w1654 * w1238;
@@ -2699,7 +2946,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1657 = o8_y * o8_z;
     let w1658 = w1505 * w1657;
     let w1659 = w1656 - w1658;
-    let w1660 = o8_y * w1534;
     let w1661 = w1659 - w1660;
     let w1662 = w1528 * o8_z;
     let w1663 = w1661 - w1662;
@@ -2722,20 +2968,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1691 = w1689 - w1610;
     let w1693 = w1691 - w1608;
     let w1694 = w1595 + w1693;
-    let w1703 = w1389 * w1204;
-    let w1704 = A::mul_add(w1346, w1210, w1703);
-    let w1707 = w1704 - w1626;
-    let w1709 = w1707 - w1630;
-    let w1711 = w1709 - w1628;
-    let w1712 = w1621 + w1711;
-    let w1718 = w1488 * w1204;
-    let w1719 = A::mul_add(w1443, w1210, w1718);
-    let w1722 = w1719 - w1648;
-    let w1724 = w1722 - w1652;
-    let w1726 = w1724 - w1650;
-    let w1727 = w1637 + w1726;
-    let w1728 = w1238 * w1727;
-    let w1729 = A::mul_sub(w70, w1712, w1728);
     let w1732 = w1729 - w1658;
     let w1734 = w1732 - w1662;
     let w1736 = w1734 - w1660;
@@ -2771,31 +3003,18 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1782 = o8_y * o8_x;
     let w1783 = w1505 * w1782;
     let w1784 = w1781 - w1783;
-    let w1785 = o8_y * w1523;
     let w1786 = w1784 - w1785;
     let w1787 = w1528 * o8_x;
     let w1788 = w1786 - w1787;
     let w1789 = w1778 + w1788;
     let w1790 = w1558 * w1789;
     let w1791 = A::mul_sub(w1552, w1773, w1790);
-    let w1797 = w1238 * w1712;
-    let w1798 = A::mul_add(w70, w1727, w1797);
     let w1801 = w1798 - w1783;
     let w1803 = w1801 - w1787;
     let w1805 = w1803 - w1785;
     let w1806 = w1778 + w1805;
     let w1809 = w1757 - w65;
     let w1811 = A::mul_add(m7, w1809, I7_yy);
-    let w1813 = w1403 - w76;
-    let w1815 = A::mul_add(m8, w1813, I8_yy);
-    let w1817 = w1644 * w1204;
-    let w1818 = A::mul_add(w1640, w1210, w1817);
-    let w1819 = w1492 - w1199;
-    let w1821 = A::mul_add(w1195, w1819, w1818);
-    let w1822 = w1821 + w1231;
-    let w1823 = w1822 - w1221;
-    let w1825 = w1823 - w1221;
-    let w1826 = w1815 + w1825;
     let w1827 = w1765 - w1509;
     let w1829 = A::mul_add(w1505, w1827, w1826);
     let w1830 = w1829 + w1537;
@@ -3500,6 +3719,174 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2896 = o2_y * w2895;
     let w2897 = A::mul_sub(o2_x, w2853, w2896);
     let w2898 = w2891 + w2897;
+    let w4898 = w2447 - w16;
+    let w4900 = A::mul_add(m2, w4898, I2_yy);
+    let w4902 = w2248 * w2485;
+    let w4903 = A::mul_add(w2254, w2469, w4902);
+    let w4906 = w2248 * w2530;
+    let w4907 = A::mul_add(w2254, w2502, w4906);
+    let w4908 = w4907 * w2248;
+    let w4909 = A::mul_add(w4903, w2254, w4908);
+    let w4910 = w2536 - w2243;
+    let w4912 = A::mul_add(w2239, w4910, w4909);
+    let w4913 = w4912 + w2275;
+    let w4914 = w4913 - w2265;
+    let w4916 = w4914 - w2265;
+    let w4917 = w4900 + w4916;
+    let w4919 = w2248 * w2360;
+    let w4920 = A::mul_add(w2254, w2308, w4919);
+    let w4922 = w4920 - w2597;
+    let w4924 = w2248 * w2649;
+    let w4925 = A::mul_add(w2254, w2645, w4924);
+    let w4927 = o3_x * w2219;
+    let w4928 = A::mul_add(o3_z, w2638, w4927);
+    let w4929 = w4925 + w4928;
+    let w4931 = w2248 * w2703;
+    let w4932 = A::mul_add(w2254, w2696, w4931);
+    let w4934 = o3_x * w2692;
+    let w4935 = A::mul_add(o3_z, w2684, w4934);
+    let w4936 = w4932 - w4935;
+    let w4938 = w2248 * w2781;
+    let w4939 = A::mul_add(w2254, w2769, w4938);
+    let w4941 = o3_x * w2765;
+    let w4942 = A::mul_add(o3_z, w2755, w4941);
+    let w4943 = w4939 + w4942;
+    let w4945 = w2248 * w2883;
+    let w4946 = A::mul_add(w2254, w2871, w4945);
+    let w4948 = o3_x * w2867;
+    let w4949 = A::mul_sub(o3_z, w2857, w4948);
+    let w4950 = w4946 + w4949;
+    mass_matrix[0][0] = w2586;
+    mass_matrix[0][1] = w2621;
+    mass_matrix[0][2] = w2634;
+    mass_matrix[0][3] = w2664;
+    mass_matrix[0][4] = w2718;
+    mass_matrix[0][5] = w2796;
+    mass_matrix[0][6] = w2898;
+    mass_matrix[1][0] = w2621;
+    mass_matrix[1][1] = w4917;
+    mass_matrix[1][2] = w4922;
+    mass_matrix[1][3] = w4929;
+    mass_matrix[1][4] = w4936;
+    mass_matrix[1][5] = w4943;
+    mass_matrix[1][6] = w4950;
+    mass_matrix[2][0] = w2634;
+    mass_matrix[2][1] = w4922;
+    mass_matrix[2][2] = w2238;
+    mass_matrix[2][3] = w2635;
+    mass_matrix[2][4] = w2677;
+    mass_matrix[2][5] = w2748;
+    mass_matrix[2][6] = w2850;
+    mass_matrix[3][0] = w2664;
+    mass_matrix[3][1] = w4929;
+    mass_matrix[3][2] = w2635;
+    mass_matrix[3][3] = w2522;
+    mass_matrix[3][4] = w2699;
+    mass_matrix[3][5] = w2777;
+    mass_matrix[3][6] = w2879;
+    mass_matrix[4][0] = w2718;
+    mass_matrix[4][1] = w4936;
+    mass_matrix[4][2] = w2677;
+    mass_matrix[4][3] = w2699;
+    mass_matrix[4][4] = w1890;
+    mass_matrix[4][5] = w2719;
+    mass_matrix[4][6] = w2809;
+    mass_matrix[5][0] = w2796;
+    mass_matrix[5][1] = w4943;
+    mass_matrix[5][2] = w2748;
+    mass_matrix[5][3] = w2777;
+    mass_matrix[5][4] = w2719;
+    mass_matrix[5][5] = w2174;
+    mass_matrix[5][6] = w2831;
+    mass_matrix[6][0] = w2898;
+    mass_matrix[6][1] = w4950;
+    mass_matrix[6][2] = w2850;
+    mass_matrix[6][3] = w2879;
+    mass_matrix[6][4] = w2809;
+    mass_matrix[6][5] = w2831;
+    mass_matrix[6][6] = w1542;
+}
+/// [`mass_matrix_and_bias`], cluster 1: columns 7..10 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 139],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        ..
+    } = *p;
+    let w2282 = shared[0];
+    let w10 = shared[1];
+    let w1934 = shared[2];
+    let w30 = shared[3];
+    let w1586 = shared[4];
+    let w50 = shared[5];
+    let w1238 = shared[6];
+    let w70 = shared[7];
+    let w1210 = shared[22];
+    let w1204 = shared[23];
+    let w1558 = shared[24];
+    let w1552 = shared[25];
+    let w1906 = shared[26];
+    let w1900 = shared[27];
+    let w2254 = shared[28];
+    let w2248 = shared[29];
+    let w1175 = shared[89];
+    let w1176 = shared[90];
+    let w1186 = shared[91];
+    let w1187 = shared[92];
+    let w1194 = shared[93];
+    let w1216 = shared[97];
+    let w1220 = shared[99];
+    let w1222 = shared[100];
+    let w1312 = shared[106];
+    let w1318 = shared[107];
+    let w1324 = shared[108];
+    let w1381 = shared[110];
+    let w1437 = shared[113];
+    let w1450 = shared[115];
+    let w1478 = shared[116];
+    let w1523 = shared[119];
+    let w1524 = shared[120];
+    let w1534 = shared[121];
+    let w1535 = shared[122];
+    let w1624 = shared[124];
+    let w1630 = shared[127];
+    let w1660 = shared[134];
+    let w1729 = shared[135];
+    let w1785 = shared[136];
+    let w1798 = shared[137];
+    let w1826 = shared[138];
     let w2899 = w1729 - w1660;
     let w2900 = w1558 * w1534;
     let w2902 = w1552 * w1534;
@@ -3817,6 +4204,155 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3346 = o2_y * w3345;
     let w3347 = A::mul_sub(o2_x, w3303, w3346);
     let w3348 = w3341 + w3347;
+    let w4952 = w2248 * w3009;
+    let w4953 = A::mul_add(w2254, w2997, w4952);
+    let w4955 = o3_x * w2993;
+    let w4956 = A::mul_add(o3_z, w2983, w4955);
+    let w4957 = w4953 + w4956;
+    let w4959 = w2248 * w3159;
+    let w4960 = A::mul_add(w2254, w3147, w4959);
+    let w4962 = o3_x * w3143;
+    let w4963 = A::mul_sub(o3_z, w3133, w4962);
+    let w4964 = w4960 + w4963;
+    let w4966 = w2248 * w3333;
+    let w4967 = A::mul_add(w2254, w3321, w4966);
+    let w4969 = o3_x * w3317;
+    let w4970 = A::mul_add(o3_z, w3307, w4969);
+    let w4971 = w4967 + w4970;
+    mass_matrix[0][7] = w3024;
+    mass_matrix[0][8] = w3174;
+    mass_matrix[0][9] = w3348;
+    mass_matrix[1][7] = w4957;
+    mass_matrix[1][8] = w4964;
+    mass_matrix[1][9] = w4971;
+    mass_matrix[2][7] = w2976;
+    mass_matrix[2][8] = w3126;
+    mass_matrix[2][9] = w3300;
+    mass_matrix[3][7] = w3005;
+    mass_matrix[3][8] = w3155;
+    mass_matrix[3][9] = w3329;
+    mass_matrix[4][7] = w2928;
+    mass_matrix[4][8] = w3078;
+    mass_matrix[4][9] = w3252;
+    mass_matrix[5][7] = w2957;
+    mass_matrix[5][8] = w3107;
+    mass_matrix[5][9] = w3281;
+    mass_matrix[6][7] = w2899;
+    mass_matrix[6][8] = w3037;
+    mass_matrix[6][9] = w3204;
+    mass_matrix[7][0] = w3024;
+    mass_matrix[7][1] = w4957;
+    mass_matrix[7][2] = w2976;
+    mass_matrix[7][3] = w3005;
+    mass_matrix[7][4] = w2928;
+    mass_matrix[7][5] = w2957;
+    mass_matrix[7][6] = w2899;
+    mass_matrix[7][7] = w1826;
+    mass_matrix[7][8] = w3059;
+    mass_matrix[7][9] = w3233;
+    mass_matrix[8][0] = w3174;
+    mass_matrix[8][1] = w4964;
+    mass_matrix[8][2] = w3126;
+    mass_matrix[8][3] = w3155;
+    mass_matrix[8][4] = w3078;
+    mass_matrix[8][5] = w3107;
+    mass_matrix[8][6] = w3037;
+    mass_matrix[8][7] = w3059;
+    mass_matrix[8][8] = w1194;
+    mass_matrix[8][9] = w3175;
+    mass_matrix[9][0] = w3348;
+    mass_matrix[9][1] = w4971;
+    mass_matrix[9][2] = w3300;
+    mass_matrix[9][3] = w3329;
+    mass_matrix[9][4] = w3252;
+    mass_matrix[9][5] = w3281;
+    mass_matrix[9][6] = w3204;
+    mass_matrix[9][7] = w3233;
+    mass_matrix[9][8] = w3175;
+    mass_matrix[9][9] = w1478;
+}
+/// [`mass_matrix_and_bias`], cluster 2: columns 10..12 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_2<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 139],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        ..
+    } = *p;
+    let w2282 = shared[0];
+    let w10 = shared[1];
+    let w1934 = shared[2];
+    let w30 = shared[3];
+    let w1586 = shared[4];
+    let w50 = shared[5];
+    let w1238 = shared[6];
+    let w70 = shared[7];
+    let w890 = shared[8];
+    let w90 = shared[9];
+    let w862 = shared[20];
+    let w856 = shared[21];
+    let w1210 = shared[22];
+    let w1204 = shared[23];
+    let w1558 = shared[24];
+    let w1552 = shared[25];
+    let w1906 = shared[26];
+    let w1900 = shared[27];
+    let w2254 = shared[28];
+    let w2248 = shared[29];
+    let w827 = shared[72];
+    let w828 = shared[73];
+    let w838 = shared[74];
+    let w839 = shared[75];
+    let w846 = shared[76];
+    let w868 = shared[77];
+    let w872 = shared[78];
+    let w874 = shared[79];
+    let w964 = shared[82];
+    let w970 = shared[83];
+    let w976 = shared[84];
+    let w1033 = shared[85];
+    let w1089 = shared[86];
+    let w1102 = shared[87];
+    let w1130 = shared[88];
+    let w1276 = shared[104];
+    let w1282 = shared[105];
     let w3352 = w846 + w874;
     let w3354 = w970 - w976;
     let w3355 = w890 * w3354;
@@ -4113,6 +4649,153 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3766 = o2_y * w3765;
     let w3767 = A::mul_sub(o2_x, w3723, w3766);
     let w3768 = w3761 + w3767;
+    let w4973 = w2248 * w3531;
+    let w4974 = A::mul_add(w2254, w3519, w4973);
+    let w4976 = o3_x * w3515;
+    let w4977 = A::mul_sub(o3_z, w3505, w4976);
+    let w4978 = w4974 + w4977;
+    let w4980 = w2248 * w3753;
+    let w4981 = A::mul_add(w2254, w3741, w4980);
+    let w4983 = o3_x * w3737;
+    let w4984 = A::mul_add(o3_z, w3727, w4983);
+    let w4985 = w4981 + w4984;
+    mass_matrix[0][10] = w3546;
+    mass_matrix[0][11] = w3768;
+    mass_matrix[1][10] = w4978;
+    mass_matrix[1][11] = w4985;
+    mass_matrix[2][10] = w3498;
+    mass_matrix[2][11] = w3720;
+    mass_matrix[3][10] = w3527;
+    mass_matrix[3][11] = w3749;
+    mass_matrix[4][10] = w3450;
+    mass_matrix[4][11] = w3672;
+    mass_matrix[5][10] = w3479;
+    mass_matrix[5][11] = w3701;
+    mass_matrix[6][10] = w3402;
+    mass_matrix[6][11] = w3624;
+    mass_matrix[7][10] = w3431;
+    mass_matrix[7][11] = w3653;
+    mass_matrix[8][10] = w3361;
+    mass_matrix[8][11] = w3576;
+    mass_matrix[9][10] = w3383;
+    mass_matrix[9][11] = w3605;
+    mass_matrix[10][0] = w3546;
+    mass_matrix[10][1] = w4978;
+    mass_matrix[10][2] = w3498;
+    mass_matrix[10][3] = w3527;
+    mass_matrix[10][4] = w3450;
+    mass_matrix[10][5] = w3479;
+    mass_matrix[10][6] = w3402;
+    mass_matrix[10][7] = w3431;
+    mass_matrix[10][8] = w3361;
+    mass_matrix[10][9] = w3383;
+    mass_matrix[10][10] = w846;
+    mass_matrix[10][11] = w3547;
+    mass_matrix[11][0] = w3768;
+    mass_matrix[11][1] = w4985;
+    mass_matrix[11][2] = w3720;
+    mass_matrix[11][3] = w3749;
+    mass_matrix[11][4] = w3672;
+    mass_matrix[11][5] = w3701;
+    mass_matrix[11][6] = w3624;
+    mass_matrix[11][7] = w3653;
+    mass_matrix[11][8] = w3576;
+    mass_matrix[11][9] = w3605;
+    mass_matrix[11][10] = w3547;
+    mass_matrix[11][11] = w1130;
+}
+/// [`mass_matrix_and_bias`], cluster 3: columns 12..14 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_3<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 139],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        ..
+    } = *p;
+    let w2282 = shared[0];
+    let w10 = shared[1];
+    let w1934 = shared[2];
+    let w30 = shared[3];
+    let w1586 = shared[4];
+    let w50 = shared[5];
+    let w1238 = shared[6];
+    let w70 = shared[7];
+    let w890 = shared[8];
+    let w90 = shared[9];
+    let w542 = shared[10];
+    let w110 = shared[11];
+    let w514 = shared[18];
+    let w508 = shared[19];
+    let w862 = shared[20];
+    let w856 = shared[21];
+    let w1210 = shared[22];
+    let w1204 = shared[23];
+    let w1558 = shared[24];
+    let w1552 = shared[25];
+    let w1906 = shared[26];
+    let w1900 = shared[27];
+    let w2254 = shared[28];
+    let w2248 = shared[29];
+    let w479 = shared[55];
+    let w480 = shared[56];
+    let w490 = shared[57];
+    let w491 = shared[58];
+    let w498 = shared[59];
+    let w520 = shared[60];
+    let w524 = shared[61];
+    let w526 = shared[62];
+    let w616 = shared[65];
+    let w622 = shared[66];
+    let w628 = shared[67];
+    let w685 = shared[68];
+    let w741 = shared[69];
+    let w754 = shared[70];
+    let w782 = shared[71];
+    let w928 = shared[80];
+    let w934 = shared[81];
     let w3772 = w498 + w526;
     let w3774 = w622 - w628;
     let w3775 = w542 * w3774;
@@ -4477,6 +5160,171 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w4282 = o2_y * w4281;
     let w4283 = A::mul_sub(o2_x, w4239, w4282);
     let w4284 = w4277 + w4283;
+    let w4987 = w2248 * w3999;
+    let w4988 = A::mul_add(w2254, w3987, w4987);
+    let w4990 = o3_x * w3983;
+    let w4991 = A::mul_sub(o3_z, w3973, w4990);
+    let w4992 = w4988 + w4991;
+    let w4994 = w2248 * w4269;
+    let w4995 = A::mul_add(w2254, w4257, w4994);
+    let w4997 = o3_x * w4253;
+    let w4998 = A::mul_add(o3_z, w4243, w4997);
+    let w4999 = w4995 + w4998;
+    mass_matrix[0][12] = w4014;
+    mass_matrix[0][13] = w4284;
+    mass_matrix[1][12] = w4992;
+    mass_matrix[1][13] = w4999;
+    mass_matrix[2][12] = w3966;
+    mass_matrix[2][13] = w4236;
+    mass_matrix[3][12] = w3995;
+    mass_matrix[3][13] = w4265;
+    mass_matrix[4][12] = w3918;
+    mass_matrix[4][13] = w4188;
+    mass_matrix[5][12] = w3947;
+    mass_matrix[5][13] = w4217;
+    mass_matrix[6][12] = w3870;
+    mass_matrix[6][13] = w4140;
+    mass_matrix[7][12] = w3899;
+    mass_matrix[7][13] = w4169;
+    mass_matrix[8][12] = w3822;
+    mass_matrix[8][13] = w4092;
+    mass_matrix[9][12] = w3851;
+    mass_matrix[9][13] = w4121;
+    mass_matrix[10][12] = w3781;
+    mass_matrix[10][13] = w4044;
+    mass_matrix[11][12] = w3803;
+    mass_matrix[11][13] = w4073;
+    mass_matrix[12][0] = w4014;
+    mass_matrix[12][1] = w4992;
+    mass_matrix[12][2] = w3966;
+    mass_matrix[12][3] = w3995;
+    mass_matrix[12][4] = w3918;
+    mass_matrix[12][5] = w3947;
+    mass_matrix[12][6] = w3870;
+    mass_matrix[12][7] = w3899;
+    mass_matrix[12][8] = w3822;
+    mass_matrix[12][9] = w3851;
+    mass_matrix[12][10] = w3781;
+    mass_matrix[12][11] = w3803;
+    mass_matrix[12][12] = w498;
+    mass_matrix[12][13] = w4015;
+    mass_matrix[13][0] = w4284;
+    mass_matrix[13][1] = w4999;
+    mass_matrix[13][2] = w4236;
+    mass_matrix[13][3] = w4265;
+    mass_matrix[13][4] = w4188;
+    mass_matrix[13][5] = w4217;
+    mass_matrix[13][6] = w4140;
+    mass_matrix[13][7] = w4169;
+    mass_matrix[13][8] = w4092;
+    mass_matrix[13][9] = w4121;
+    mass_matrix[13][10] = w4044;
+    mass_matrix[13][11] = w4073;
+    mass_matrix[13][12] = w4015;
+    mass_matrix[13][13] = w782;
+}
+/// [`mass_matrix_and_bias`], cluster 4: columns 14..16 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_4<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 139],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        ..
+    } = *p;
+    let w2282 = shared[0];
+    let w10 = shared[1];
+    let w1934 = shared[2];
+    let w30 = shared[3];
+    let w1586 = shared[4];
+    let w50 = shared[5];
+    let w1238 = shared[6];
+    let w70 = shared[7];
+    let w890 = shared[8];
+    let w90 = shared[9];
+    let w542 = shared[10];
+    let w110 = shared[11];
+    let w255 = shared[12];
+    let w130 = shared[13];
+    let w227 = shared[16];
+    let w221 = shared[17];
+    let w514 = shared[18];
+    let w508 = shared[19];
+    let w862 = shared[20];
+    let w856 = shared[21];
+    let w1210 = shared[22];
+    let w1204 = shared[23];
+    let w1558 = shared[24];
+    let w1552 = shared[25];
+    let w1906 = shared[26];
+    let w1900 = shared[27];
+    let w2254 = shared[28];
+    let w2248 = shared[29];
+    let w195 = shared[40];
+    let w196 = shared[41];
+    let w203 = shared[42];
+    let w204 = shared[43];
+    let w211 = shared[44];
+    let w233 = shared[45];
+    let w237 = shared[46];
+    let w239 = shared[47];
+    let w297 = shared[48];
+    let w301 = shared[49];
+    let w307 = shared[50];
+    let w313 = shared[51];
+    let w400 = shared[52];
+    let w404 = shared[53];
+    let w434 = shared[54];
+    let w580 = shared[63];
+    let w586 = shared[64];
     let w4288 = w211 + w239;
     let w4290 = w307 - w313;
     let w4291 = w255 * w4290;
@@ -4909,78 +5757,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w4894 = o2_y * w4893;
     let w4895 = A::mul_sub(o2_x, w4851, w4894);
     let w4896 = w4889 + w4895;
-    let w4898 = w2447 - w16;
-    let w4900 = A::mul_add(m2, w4898, I2_yy);
-    let w4902 = w2248 * w2485;
-    let w4903 = A::mul_add(w2254, w2469, w4902);
-    let w4906 = w2248 * w2530;
-    let w4907 = A::mul_add(w2254, w2502, w4906);
-    let w4908 = w4907 * w2248;
-    let w4909 = A::mul_add(w4903, w2254, w4908);
-    let w4910 = w2536 - w2243;
-    let w4912 = A::mul_add(w2239, w4910, w4909);
-    let w4913 = w4912 + w2275;
-    let w4914 = w4913 - w2265;
-    let w4916 = w4914 - w2265;
-    let w4917 = w4900 + w4916;
-    let w4919 = w2248 * w2360;
-    let w4920 = A::mul_add(w2254, w2308, w4919);
-    let w4922 = w4920 - w2597;
-    let w4924 = w2248 * w2649;
-    let w4925 = A::mul_add(w2254, w2645, w4924);
-    let w4927 = o3_x * w2219;
-    let w4928 = A::mul_add(o3_z, w2638, w4927);
-    let w4929 = w4925 + w4928;
-    let w4931 = w2248 * w2703;
-    let w4932 = A::mul_add(w2254, w2696, w4931);
-    let w4934 = o3_x * w2692;
-    let w4935 = A::mul_add(o3_z, w2684, w4934);
-    let w4936 = w4932 - w4935;
-    let w4938 = w2248 * w2781;
-    let w4939 = A::mul_add(w2254, w2769, w4938);
-    let w4941 = o3_x * w2765;
-    let w4942 = A::mul_add(o3_z, w2755, w4941);
-    let w4943 = w4939 + w4942;
-    let w4945 = w2248 * w2883;
-    let w4946 = A::mul_add(w2254, w2871, w4945);
-    let w4948 = o3_x * w2867;
-    let w4949 = A::mul_sub(o3_z, w2857, w4948);
-    let w4950 = w4946 + w4949;
-    let w4952 = w2248 * w3009;
-    let w4953 = A::mul_add(w2254, w2997, w4952);
-    let w4955 = o3_x * w2993;
-    let w4956 = A::mul_add(o3_z, w2983, w4955);
-    let w4957 = w4953 + w4956;
-    let w4959 = w2248 * w3159;
-    let w4960 = A::mul_add(w2254, w3147, w4959);
-    let w4962 = o3_x * w3143;
-    let w4963 = A::mul_sub(o3_z, w3133, w4962);
-    let w4964 = w4960 + w4963;
-    let w4966 = w2248 * w3333;
-    let w4967 = A::mul_add(w2254, w3321, w4966);
-    let w4969 = o3_x * w3317;
-    let w4970 = A::mul_add(o3_z, w3307, w4969);
-    let w4971 = w4967 + w4970;
-    let w4973 = w2248 * w3531;
-    let w4974 = A::mul_add(w2254, w3519, w4973);
-    let w4976 = o3_x * w3515;
-    let w4977 = A::mul_sub(o3_z, w3505, w4976);
-    let w4978 = w4974 + w4977;
-    let w4980 = w2248 * w3753;
-    let w4981 = A::mul_add(w2254, w3741, w4980);
-    let w4983 = o3_x * w3737;
-    let w4984 = A::mul_add(o3_z, w3727, w4983);
-    let w4985 = w4981 + w4984;
-    let w4987 = w2248 * w3999;
-    let w4988 = A::mul_add(w2254, w3987, w4987);
-    let w4990 = o3_x * w3983;
-    let w4991 = A::mul_sub(o3_z, w3973, w4990);
-    let w4992 = w4988 + w4991;
-    let w4994 = w2248 * w4269;
-    let w4995 = A::mul_add(w2254, w4257, w4994);
-    let w4997 = o3_x * w4253;
-    let w4998 = A::mul_add(o3_z, w4243, w4997);
-    let w4999 = w4995 + w4998;
     let w5001 = w2248 * w4563;
     let w5002 = A::mul_add(w2254, w4551, w5001);
     let w5004 = o3_x * w4547;
@@ -4991,6 +5767,339 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5011 = o3_x * w4865;
     let w5012 = A::mul_add(o3_z, w4855, w5011);
     let w5013 = w5009 + w5012;
+    mass_matrix[0][14] = w4578;
+    mass_matrix[0][15] = w4896;
+    mass_matrix[1][14] = w5006;
+    mass_matrix[1][15] = w5013;
+    mass_matrix[2][14] = w4530;
+    mass_matrix[2][15] = w4848;
+    mass_matrix[3][14] = w4559;
+    mass_matrix[3][15] = w4877;
+    mass_matrix[4][14] = w4482;
+    mass_matrix[4][15] = w4800;
+    mass_matrix[5][14] = w4511;
+    mass_matrix[5][15] = w4829;
+    mass_matrix[6][14] = w4434;
+    mass_matrix[6][15] = w4752;
+    mass_matrix[7][14] = w4463;
+    mass_matrix[7][15] = w4781;
+    mass_matrix[8][14] = w4386;
+    mass_matrix[8][15] = w4704;
+    mass_matrix[9][14] = w4415;
+    mass_matrix[9][15] = w4733;
+    mass_matrix[10][14] = w4338;
+    mass_matrix[10][15] = w4656;
+    mass_matrix[11][14] = w4367;
+    mass_matrix[11][15] = w4685;
+    mass_matrix[12][14] = w4297;
+    mass_matrix[12][15] = w4608;
+    mass_matrix[13][14] = w4319;
+    mass_matrix[13][15] = w4637;
+    mass_matrix[14][0] = w4578;
+    mass_matrix[14][1] = w5006;
+    mass_matrix[14][2] = w4530;
+    mass_matrix[14][3] = w4559;
+    mass_matrix[14][4] = w4482;
+    mass_matrix[14][5] = w4511;
+    mass_matrix[14][6] = w4434;
+    mass_matrix[14][7] = w4463;
+    mass_matrix[14][8] = w4386;
+    mass_matrix[14][9] = w4415;
+    mass_matrix[14][10] = w4338;
+    mass_matrix[14][11] = w4367;
+    mass_matrix[14][12] = w4297;
+    mass_matrix[14][13] = w4319;
+    mass_matrix[14][14] = w211;
+    mass_matrix[14][15] = w4579;
+    mass_matrix[15][0] = w4896;
+    mass_matrix[15][1] = w5013;
+    mass_matrix[15][2] = w4848;
+    mass_matrix[15][3] = w4877;
+    mass_matrix[15][4] = w4800;
+    mass_matrix[15][5] = w4829;
+    mass_matrix[15][6] = w4752;
+    mass_matrix[15][7] = w4781;
+    mass_matrix[15][8] = w4704;
+    mass_matrix[15][9] = w4733;
+    mass_matrix[15][10] = w4656;
+    mass_matrix[15][11] = w4685;
+    mass_matrix[15][12] = w4608;
+    mass_matrix[15][13] = w4637;
+    mass_matrix[15][14] = w4579;
+    mass_matrix[15][15] = w434;
+}
+/// [`mass_matrix_and_bias`], cluster 5: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_5<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 139],
+    bias: &mut [f64; DOF],
+) {
+    let _ = q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15] = *qd;
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        c1_x,
+        c1_y,
+        c1_z,
+        o1_x,
+        o1_y,
+        o1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        m5,
+        I5_xx,
+        I5_yy,
+        I5_zz,
+        I5_xy,
+        I5_xz,
+        I5_yz,
+        c5_x,
+        c5_y,
+        c5_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        m6,
+        I6_xx,
+        I6_yy,
+        I6_zz,
+        I6_xy,
+        I6_xz,
+        I6_yz,
+        c6_x,
+        c6_y,
+        c6_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        m7,
+        I7_xx,
+        I7_yy,
+        I7_zz,
+        I7_xy,
+        I7_xz,
+        I7_yz,
+        c7_x,
+        c7_y,
+        c7_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        m8,
+        I8_xx,
+        I8_yy,
+        I8_zz,
+        I8_xy,
+        I8_xz,
+        I8_yz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        m9,
+        I9_xx,
+        I9_yy,
+        I9_zz,
+        I9_xy,
+        I9_xz,
+        I9_yz,
+        c9_x,
+        c9_y,
+        c9_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        m10,
+        I10_xx,
+        I10_yy,
+        I10_zz,
+        I10_xy,
+        I10_xz,
+        I10_yz,
+        c10_x,
+        c10_y,
+        c10_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        m11,
+        I11_xx,
+        I11_yy,
+        I11_zz,
+        I11_xy,
+        I11_xz,
+        I11_yz,
+        c11_x,
+        c11_y,
+        c11_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        m12,
+        I12_xx,
+        I12_yy,
+        I12_zz,
+        I12_xy,
+        I12_xz,
+        I12_yz,
+        c12_x,
+        c12_y,
+        c12_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        m13,
+        I13_xx,
+        I13_yy,
+        I13_zz,
+        I13_xy,
+        I13_xz,
+        I13_yz,
+        c13_x,
+        c13_y,
+        c13_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        m14,
+        I14_xx,
+        I14_yy,
+        I14_zz,
+        I14_xy,
+        I14_xz,
+        I14_yz,
+        c14_x,
+        c14_y,
+        c14_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        m15,
+        I15_xx,
+        I15_yy,
+        I15_zz,
+        I15_xy,
+        I15_xz,
+        I15_yz,
+        c15_x,
+        c15_y,
+        c15_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        m16,
+        I16_xx,
+        I16_yy,
+        I16_zz,
+        I16_xy,
+        I16_xz,
+        I16_yz,
+        c16_x,
+        c16_y,
+        c16_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        ..
+    } = *p;
+    let w2282 = shared[0];
+    let w10 = shared[1];
+    let w1934 = shared[2];
+    let w30 = shared[3];
+    let w1586 = shared[4];
+    let w50 = shared[5];
+    let w1238 = shared[6];
+    let w70 = shared[7];
+    let w890 = shared[8];
+    let w90 = shared[9];
+    let w542 = shared[10];
+    let w110 = shared[11];
+    let w255 = shared[12];
+    let w130 = shared[13];
+    let w161 = shared[14];
+    let w150 = shared[15];
+    let w227 = shared[16];
+    let w221 = shared[17];
+    let w514 = shared[18];
+    let w508 = shared[19];
+    let w862 = shared[20];
+    let w856 = shared[21];
+    let w1210 = shared[22];
+    let w1204 = shared[23];
+    let w1558 = shared[24];
+    let w1552 = shared[25];
+    let w1906 = shared[26];
+    let w1900 = shared[27];
+    let w2254 = shared[28];
+    let w2248 = shared[29];
+    let w5043 = shared[30];
+    let w5016 = shared[31];
+    let w5025 = shared[32];
+    let w5018 = shared[33];
+    let w5029 = shared[34];
+    let w5020 = shared[35];
+    let w5117 = shared[36];
+    let w5110 = shared[37];
     let w5021 = w5018 * w5020;
     let w5027 = w5025 * gamma_dot;
     let w5031 = w5029 * psi_dot;
@@ -6991,314 +8100,22 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w7873 = -w7112;
     let w7874 = -w6866;
     let w7875 = -w6972;
-    *mass_matrix = [
-        [
-            w2586,
-            w2621,
-            w2634,
-            w2664,
-            w2718,
-            w2796,
-            w2898,
-            w3024,
-            w3174,
-            w3348,
-            w3546,
-            w3768,
-            w4014,
-            w4284,
-            w4578,
-            w4896,
-        ],
-        [
-            w2621,
-            w4917,
-            w4922,
-            w4929,
-            w4936,
-            w4943,
-            w4950,
-            w4957,
-            w4964,
-            w4971,
-            w4978,
-            w4985,
-            w4992,
-            w4999,
-            w5006,
-            w5013,
-        ],
-        [
-            w2634,
-            w4922,
-            w2238,
-            w2635,
-            w2677,
-            w2748,
-            w2850,
-            w2976,
-            w3126,
-            w3300,
-            w3498,
-            w3720,
-            w3966,
-            w4236,
-            w4530,
-            w4848,
-        ],
-        [
-            w2664,
-            w4929,
-            w2635,
-            w2522,
-            w2699,
-            w2777,
-            w2879,
-            w3005,
-            w3155,
-            w3329,
-            w3527,
-            w3749,
-            w3995,
-            w4265,
-            w4559,
-            w4877,
-        ],
-        [
-            w2718,
-            w4936,
-            w2677,
-            w2699,
-            w1890,
-            w2719,
-            w2809,
-            w2928,
-            w3078,
-            w3252,
-            w3450,
-            w3672,
-            w3918,
-            w4188,
-            w4482,
-            w4800,
-        ],
-        [
-            w2796,
-            w4943,
-            w2748,
-            w2777,
-            w2719,
-            w2174,
-            w2831,
-            w2957,
-            w3107,
-            w3281,
-            w3479,
-            w3701,
-            w3947,
-            w4217,
-            w4511,
-            w4829,
-        ],
-        [
-            w2898,
-            w4950,
-            w2850,
-            w2879,
-            w2809,
-            w2831,
-            w1542,
-            w2899,
-            w3037,
-            w3204,
-            w3402,
-            w3624,
-            w3870,
-            w4140,
-            w4434,
-            w4752,
-        ],
-        [
-            w3024,
-            w4957,
-            w2976,
-            w3005,
-            w2928,
-            w2957,
-            w2899,
-            w1826,
-            w3059,
-            w3233,
-            w3431,
-            w3653,
-            w3899,
-            w4169,
-            w4463,
-            w4781,
-        ],
-        [
-            w3174,
-            w4964,
-            w3126,
-            w3155,
-            w3078,
-            w3107,
-            w3037,
-            w3059,
-            w1194,
-            w3175,
-            w3361,
-            w3576,
-            w3822,
-            w4092,
-            w4386,
-            w4704,
-        ],
-        [
-            w3348,
-            w4971,
-            w3300,
-            w3329,
-            w3252,
-            w3281,
-            w3204,
-            w3233,
-            w3175,
-            w1478,
-            w3383,
-            w3605,
-            w3851,
-            w4121,
-            w4415,
-            w4733,
-        ],
-        [
-            w3546,
-            w4978,
-            w3498,
-            w3527,
-            w3450,
-            w3479,
-            w3402,
-            w3431,
-            w3361,
-            w3383,
-            w846,
-            w3547,
-            w3781,
-            w4044,
-            w4338,
-            w4656,
-        ],
-        [
-            w3768,
-            w4985,
-            w3720,
-            w3749,
-            w3672,
-            w3701,
-            w3624,
-            w3653,
-            w3576,
-            w3605,
-            w3547,
-            w1130,
-            w3803,
-            w4073,
-            w4367,
-            w4685,
-        ],
-        [
-            w4014,
-            w4992,
-            w3966,
-            w3995,
-            w3918,
-            w3947,
-            w3870,
-            w3899,
-            w3822,
-            w3851,
-            w3781,
-            w3803,
-            w498,
-            w4015,
-            w4297,
-            w4608,
-        ],
-        [
-            w4284,
-            w4999,
-            w4236,
-            w4265,
-            w4188,
-            w4217,
-            w4140,
-            w4169,
-            w4092,
-            w4121,
-            w4044,
-            w4073,
-            w4015,
-            w782,
-            w4319,
-            w4637,
-        ],
-        [
-            w4578,
-            w5006,
-            w4530,
-            w4559,
-            w4482,
-            w4511,
-            w4434,
-            w4463,
-            w4386,
-            w4415,
-            w4338,
-            w4367,
-            w4297,
-            w4319,
-            w211,
-            w4579,
-        ],
-        [
-            w4896,
-            w5013,
-            w4848,
-            w4877,
-            w4800,
-            w4829,
-            w4752,
-            w4781,
-            w4704,
-            w4733,
-            w4656,
-            w4685,
-            w4608,
-            w4637,
-            w4579,
-            w434,
-        ],
-    ];
-    *bias = [
-        w7839,
-        w7861,
-        w7862,
-        w7863,
-        w7864,
-        w7865,
-        w7866,
-        w7867,
-        w7868,
-        w7869,
-        w7870,
-        w7871,
-        w7872,
-        w7873,
-        w7874,
-        w7875,
-    ];
+    bias[0] = w7839;
+    bias[1] = w7861;
+    bias[2] = w7862;
+    bias[3] = w7863;
+    bias[4] = w7864;
+    bias[5] = w7865;
+    bias[6] = w7866;
+    bias[7] = w7867;
+    bias[8] = w7868;
+    bias[9] = w7869;
+    bias[10] = w7870;
+    bias[11] = w7871;
+    bias[12] = w7872;
+    bias[13] = w7873;
+    bias[14] = w7874;
+    bias[15] = w7875;
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2 (`eomgen_core::fused::avx512_enabled`); elsewhere four calls of the scalar function, one per lane (above the emitter's limit for every variant, four-lane bodies compiled for AVX2 spill).
 #[inline]

@@ -2037,121 +2037,41 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
+    let mut shared = [0.0f64; 223];
+    mass_matrix_and_bias_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_1::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_2::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_3::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_4::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_5::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_6::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_7::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_8::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_9::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_10::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_11::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_12::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_shared<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &mut [f64; 223],
+) {
     let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
     q18, q19, q20, q21, q22, q23] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
-    qd15, qd16, qd17, qd18, qd19, qd20, qd21, qd22, qd23] = *qd;
+    let _ = qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
     let Params {
-        g,
-        m1,
-        I1_xx,
-        I1_yy,
-        I1_zz,
-        I1_xy,
-        I1_xz,
-        I1_yz,
-        c1_x,
-        c1_y,
-        c1_z,
-        o1_x,
-        o1_y,
-        o1_z,
-        m2,
-        I2_xx,
-        I2_yy,
-        I2_zz,
-        I2_xy,
-        I2_xz,
-        I2_yz,
-        c2_x,
-        c2_y,
-        c2_z,
-        o2_x,
-        o2_y,
-        o2_z,
-        m3,
-        I3_xx,
-        I3_yy,
-        I3_zz,
-        I3_xy,
-        I3_xz,
-        I3_yz,
-        c3_x,
-        c3_y,
-        c3_z,
-        o3_x,
-        o3_y,
-        o3_z,
-        m4,
-        I4_xx,
-        I4_yy,
-        I4_zz,
-        I4_xy,
-        I4_xz,
-        I4_yz,
-        c4_x,
-        c4_y,
-        c4_z,
-        o4_x,
-        o4_y,
-        o4_z,
-        m5,
-        I5_xx,
-        I5_yy,
-        I5_zz,
-        I5_xy,
-        I5_xz,
-        I5_yz,
-        c5_x,
-        c5_y,
-        c5_z,
-        o5_x,
-        o5_y,
-        o5_z,
-        m6,
-        I6_xx,
-        I6_yy,
-        I6_zz,
-        I6_xy,
-        I6_xz,
-        I6_yz,
-        c6_x,
-        c6_y,
-        c6_z,
-        o6_x,
-        o6_y,
-        o6_z,
-        m7,
-        I7_xx,
-        I7_yy,
-        I7_zz,
-        I7_xy,
-        I7_xz,
-        I7_yz,
-        c7_x,
-        c7_y,
-        c7_z,
-        o7_x,
-        o7_y,
-        o7_z,
         m8,
-        I8_xx,
         I8_yy,
-        I8_zz,
         I8_xy,
-        I8_xz,
         I8_yz,
         c8_x,
         c8_y,
@@ -2432,38 +2352,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let ([w9961, w9965, w10053, _], [w9954, w9956, w10046, _]) = unsafe {
         A::sin_cos_x4([gamma, psi, delta, 0.0])
     };
-    let w3 = c1_x * c1_x;
-    let w5 = c1_y * c1_y;
-    let w6 = w3 + w5;
-    let w8 = A::mul_add(m1, w6, I1_zz);
-    let w14 = c2_x * c2_x;
-    let w16 = c2_y * c2_y;
-    let w17 = w14 + w16;
-    let w19 = A::mul_add(m2, w17, I2_zz);
-    let w23 = c3_x * c3_x;
-    let w25 = c3_y * c3_y;
-    let w26 = w23 + w25;
-    let w28 = A::mul_add(m3, w26, I3_zz);
-    let w34 = c4_x * c4_x;
-    let w36 = c4_y * c4_y;
-    let w37 = w34 + w36;
-    let w39 = A::mul_add(m4, w37, I4_zz);
-    let w43 = c5_x * c5_x;
-    let w45 = c5_y * c5_y;
-    let w46 = w43 + w45;
-    let w48 = A::mul_add(m5, w46, I5_zz);
-    let w54 = c6_x * c6_x;
-    let w56 = c6_y * c6_y;
-    let w57 = w54 + w56;
-    let w59 = A::mul_add(m6, w57, I6_zz);
-    let w63 = c7_x * c7_x;
-    let w65 = c7_y * c7_y;
-    let w66 = w63 + w65;
-    let w68 = A::mul_add(m7, w66, I7_zz);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
-    let w79 = A::mul_add(m8, w77, I8_zz);
     let w83 = c9_x * c9_x;
     let w85 = c9_y * c9_y;
     let w86 = w83 + w85;
@@ -4065,7 +3956,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2669 = o9_x * o9_x;
     let w2671 = o9_y * o9_y;
     let w2672 = w2669 + w2671;
-    let w2674 = A::mul_add(w2667, w2672, w2666);
     let w2678 = A::mul_add(m9, c9_x, w2647);
     let w2680 = A::mul_add(w2629, o10_x, w2678);
     let w2684 = A::mul_add(m9, c9_y, w2652);
@@ -4082,12 +3972,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2701 = o9_z * w2700;
     let w2702 = w2694 + w2701;
     let w2703 = 2.0 * w2702;
-    let w2704 = w2674 + w2703;
-    let w2705 = w2704 - w2701;
-    let w2707 = w2705 - w2701;
-    let w2708 = w79 + w2707;
-    let w2713 = c8_x * c8_z;
-    let w2715 = A::neg_mul_add(m8, w2713, I8_xz);
     let w2717 = c9_x * c9_z;
     let w2719 = A::neg_mul_add(m9, w2717, I9_xz);
     let w2721 = w2362 * w2360;
@@ -4146,16 +4030,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2788 = w2741 + w2787;
     let w2789 = w2682 * w2788;
     let w2790 = A::mul_sub(w2676, w2736, w2789);
-    let w2791 = o9_x * o9_z;
-    let w2792 = w2667 * w2791;
-    let w2793 = w2790 - w2792;
-    let w2794 = o9_x * w2700;
-    let w2795 = w2793 - w2794;
     let w2796 = w2688 * o9_z;
-    let w2797 = w2795 - w2796;
-    let w2798 = w2715 + w2797;
-    let w2799 = w2710 * w2798;
-    let w2800 = A::mul_sub(w70, w2708, w2799);
     let w2809 = w2452 * w2362;
     let w2810 = A::mul_add(w2626, w90, w2809);
     let w2813 = w2810 - w2730;
@@ -4180,16 +4055,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2858 = w2856 - w2786;
     let w2860 = w2858 - w2784;
     let w2861 = w2741 + w2860;
-    let w2862 = w2861 * w2682;
-    let w2863 = A::mul_sub(w2818, w2676, w2862);
-    let w2866 = w2863 - w2792;
-    let w2868 = w2866 - w2796;
-    let w2870 = w2868 - w2794;
-    let w2871 = w2715 + w2870;
     let w2874 = c8_z * c8_z;
     let w2875 = w77 + w2874;
-    let w2876 = w2875 - w74;
-    let w2878 = A::mul_add(m8, w2876, I8_xx);
     let w2880 = c9_z * c9_z;
     let w2881 = w86 + w2880;
     let w2882 = w2881 - w83;
@@ -4244,10 +4111,509 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2958 = w2935 + w2957;
     let w2959 = w2682 * w2958;
     let w2960 = A::mul_sub(w2676, w2930, w2959);
-    let w2961 = w2960 * w2682;
-    let w2962 = A::mul_sub(w2915, w2676, w2961);
     let w2963 = o9_z * o9_z;
     let w2964 = w2672 + w2963;
+    let w2986 = A::mul_add(m8, c8_x, w2688);
+    let w2988 = A::mul_add(w2667, o9_x, w2986);
+    let w2991 = A::mul_add(m8, c8_z, w2700);
+    let w2993 = A::mul_add(w2667, o9_z, w2991);
+    let w2994 = w2710 * w2993;
+    let w2995 = A::mul_add(w70, w2988, w2994);
+    let w2996 = o8_x * w2995;
+    let w3005 = w2710 * w2988;
+    let w3006 = A::mul_sub(w70, w2993, w3005);
+    let w3007 = o8_z * w3006;
+    let w3091 = c8_y * c8_z;
+    let w3093 = A::neg_mul_add(m8, w3091, I8_yz);
+    let w3095 = w2676 * w2788;
+    let w3096 = A::mul_add(w2682, w2736, w3095);
+    let w3097 = o9_y * o9_z;
+    let w3098 = w2667 * w3097;
+    let w3100 = o9_y * w2700;
+    let w3102 = w2692 * o9_z;
+    let w3107 = c8_y * c8_x;
+    let w3109 = A::neg_mul_add(m8, w3107, I8_xy);
+    let w3111 = w2676 * w2913;
+    let w3112 = A::mul_add(w2682, w2897, w3111);
+    let w3115 = w2676 * w2958;
+    let w3116 = A::mul_add(w2682, w2930, w3115);
+    let w3119 = o9_y * o9_x;
+    let w3120 = w2667 * w3119;
+    let w3122 = o9_y * w2688;
+    let w3124 = w2692 * o9_x;
+    let w3132 = o8_y * w3006;
+    let w3175 = w2861 * w2676;
+    let w3176 = A::mul_add(w2818, w2682, w3175);
+    let w3179 = w3176 - w3098;
+    let w3181 = w3179 - w3102;
+    let w3183 = w3181 - w3100;
+    let w3184 = w3093 + w3183;
+    let w3190 = w2960 * w2676;
+    let w3191 = A::mul_add(w2915, w2682, w3190);
+    let w3194 = w3191 - w3120;
+    let w3196 = w3194 - w3124;
+    let w3198 = w3196 - w3122;
+    let w3199 = w3109 + w3198;
+    let w3200 = w2710 * w3199;
+    let w3201 = A::mul_sub(w70, w3184, w3200);
+    let w3257 = o8_y * w2995;
+    let w3269 = w2710 * w3184;
+    let w3270 = A::mul_add(w70, w3199, w3269);
+    let w3285 = w2875 - w76;
+    let w3287 = A::mul_add(m8, w3285, I8_yy);
+    let w3289 = w3116 * w2676;
+    let w3290 = A::mul_add(w3112, w2682, w3289);
+    let w3291 = w2964 - w2671;
+    let w3293 = A::mul_add(w2667, w3291, w3290);
+    let w3294 = w3293 + w2703;
+    let w3295 = w3294 - w2693;
+    let w3297 = w3295 - w2693;
+    let w3298 = w3287 + w3297;
+    shared[0] = w3754;
+    shared[1] = w10;
+    shared[2] = w3406;
+    shared[3] = w30;
+    shared[4] = w3058;
+    shared[5] = w50;
+    shared[6] = w2710;
+    shared[7] = w70;
+    shared[8] = w2362;
+    shared[9] = w90;
+    shared[10] = w2014;
+    shared[11] = w110;
+    shared[12] = w1666;
+    shared[13] = w130;
+    shared[14] = w1318;
+    shared[15] = w150;
+    shared[16] = w970;
+    shared[17] = w170;
+    shared[18] = w622;
+    shared[19] = w190;
+    shared[20] = w335;
+    shared[21] = w210;
+    shared[22] = w241;
+    shared[23] = w230;
+    shared[24] = w307;
+    shared[25] = w301;
+    shared[26] = w594;
+    shared[27] = w588;
+    shared[28] = w942;
+    shared[29] = w936;
+    shared[30] = w1290;
+    shared[31] = w1284;
+    shared[32] = w1638;
+    shared[33] = w1632;
+    shared[34] = w1986;
+    shared[35] = w1980;
+    shared[36] = w2334;
+    shared[37] = w2328;
+    shared[38] = w2682;
+    shared[39] = w2676;
+    shared[40] = w3030;
+    shared[41] = w3024;
+    shared[42] = w3378;
+    shared[43] = w3372;
+    shared[44] = w3726;
+    shared[45] = w3720;
+    shared[46] = w9979;
+    shared[47] = w9952;
+    shared[48] = w9961;
+    shared[49] = w9954;
+    shared[50] = w9965;
+    shared[51] = w9956;
+    shared[52] = w10053;
+    shared[53] = w10046;
+    shared[54] = w74;
+    shared[55] = w77;
+    shared[56] = w275;
+    shared[57] = w276;
+    shared[58] = w283;
+    shared[59] = w284;
+    shared[60] = w291;
+    shared[61] = w313;
+    shared[62] = w317;
+    shared[63] = w319;
+    shared[64] = w377;
+    shared[65] = w381;
+    shared[66] = w387;
+    shared[67] = w393;
+    shared[68] = w480;
+    shared[69] = w484;
+    shared[70] = w514;
+    shared[71] = w559;
+    shared[72] = w560;
+    shared[73] = w570;
+    shared[74] = w571;
+    shared[75] = w578;
+    shared[76] = w600;
+    shared[77] = w604;
+    shared[78] = w606;
+    shared[79] = w660;
+    shared[80] = w666;
+    shared[81] = w696;
+    shared[82] = w702;
+    shared[83] = w708;
+    shared[84] = w765;
+    shared[85] = w821;
+    shared[86] = w834;
+    shared[87] = w862;
+    shared[88] = w907;
+    shared[89] = w908;
+    shared[90] = w918;
+    shared[91] = w919;
+    shared[92] = w926;
+    shared[93] = w948;
+    shared[94] = w952;
+    shared[95] = w954;
+    shared[96] = w1008;
+    shared[97] = w1014;
+    shared[98] = w1044;
+    shared[99] = w1050;
+    shared[100] = w1056;
+    shared[101] = w1113;
+    shared[102] = w1169;
+    shared[103] = w1182;
+    shared[104] = w1210;
+    shared[105] = w1255;
+    shared[106] = w1256;
+    shared[107] = w1266;
+    shared[108] = w1267;
+    shared[109] = w1274;
+    shared[110] = w1296;
+    shared[111] = w1300;
+    shared[112] = w1302;
+    shared[113] = w1356;
+    shared[114] = w1362;
+    shared[115] = w1392;
+    shared[116] = w1398;
+    shared[117] = w1404;
+    shared[118] = w1461;
+    shared[119] = w1517;
+    shared[120] = w1530;
+    shared[121] = w1558;
+    shared[122] = w1603;
+    shared[123] = w1604;
+    shared[124] = w1614;
+    shared[125] = w1615;
+    shared[126] = w1622;
+    shared[127] = w1644;
+    shared[128] = w1648;
+    shared[129] = w1650;
+    shared[130] = w1704;
+    shared[131] = w1710;
+    shared[132] = w1740;
+    shared[133] = w1746;
+    shared[134] = w1752;
+    shared[135] = w1809;
+    shared[136] = w1865;
+    shared[137] = w1878;
+    shared[138] = w1906;
+    shared[139] = w1951;
+    shared[140] = w1952;
+    shared[141] = w1962;
+    shared[142] = w1963;
+    shared[143] = w1970;
+    shared[144] = w1992;
+    shared[145] = w1996;
+    shared[146] = w1998;
+    shared[147] = w2052;
+    shared[148] = w2058;
+    shared[149] = w2088;
+    shared[150] = w2094;
+    shared[151] = w2100;
+    shared[152] = w2157;
+    shared[153] = w2213;
+    shared[154] = w2226;
+    shared[155] = w2254;
+    shared[156] = w2299;
+    shared[157] = w2300;
+    shared[158] = w2310;
+    shared[159] = w2311;
+    shared[160] = w2318;
+    shared[161] = w2340;
+    shared[162] = w2344;
+    shared[163] = w2346;
+    shared[164] = w2400;
+    shared[165] = w2406;
+    shared[166] = w2436;
+    shared[167] = w2442;
+    shared[168] = w2448;
+    shared[169] = w2505;
+    shared[170] = w2561;
+    shared[171] = w2574;
+    shared[172] = w2602;
+    shared[173] = w2647;
+    shared[174] = w2648;
+    shared[175] = w2658;
+    shared[176] = w2659;
+    shared[177] = w2666;
+    shared[178] = w2667;
+    shared[179] = w2669;
+    shared[180] = w2672;
+    shared[181] = w2688;
+    shared[182] = w2689;
+    shared[183] = w2692;
+    shared[184] = w2694;
+    shared[185] = w2700;
+    shared[186] = w2701;
+    shared[187] = w2703;
+    shared[188] = w2748;
+    shared[189] = w2754;
+    shared[190] = w2784;
+    shared[191] = w2790;
+    shared[192] = w2796;
+    shared[193] = w2818;
+    shared[194] = w2853;
+    shared[195] = w2861;
+    shared[196] = w2875;
+    shared[197] = w2909;
+    shared[198] = w2915;
+    shared[199] = w2922;
+    shared[200] = w2950;
+    shared[201] = w2960;
+    shared[202] = w2964;
+    shared[203] = w2995;
+    shared[204] = w2996;
+    shared[205] = w3006;
+    shared[206] = w3007;
+    shared[207] = w3093;
+    shared[208] = w3096;
+    shared[209] = w3098;
+    shared[210] = w3100;
+    shared[211] = w3102;
+    shared[212] = w3109;
+    shared[213] = w3112;
+    shared[214] = w3116;
+    shared[215] = w3120;
+    shared[216] = w3122;
+    shared[217] = w3124;
+    shared[218] = w3132;
+    shared[219] = w3201;
+    shared[220] = w3257;
+    shared[221] = w3270;
+    shared[222] = w3298;
+}
+/// [`mass_matrix_and_bias`], cluster 0: columns 0..7 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        m1,
+        I1_zz,
+        c1_x,
+        c1_y,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        m5,
+        I5_xx,
+        I5_yy,
+        I5_zz,
+        I5_xy,
+        I5_xz,
+        I5_yz,
+        c5_x,
+        c5_y,
+        c5_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        m6,
+        I6_xx,
+        I6_yy,
+        I6_zz,
+        I6_xy,
+        I6_xz,
+        I6_yz,
+        c6_x,
+        c6_y,
+        c6_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        m7,
+        I7_xx,
+        I7_yy,
+        I7_zz,
+        I7_xy,
+        I7_xz,
+        I7_yz,
+        c7_x,
+        c7_y,
+        c7_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        m8,
+        I8_xx,
+        I8_zz,
+        I8_xz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w74 = shared[54];
+    let w77 = shared[55];
+    let w2666 = shared[177];
+    let w2667 = shared[178];
+    let w2669 = shared[179];
+    let w2672 = shared[180];
+    let w2689 = shared[182];
+    let w2692 = shared[183];
+    let w2700 = shared[185];
+    let w2701 = shared[186];
+    let w2703 = shared[187];
+    let w2790 = shared[191];
+    let w2796 = shared[192];
+    let w2818 = shared[193];
+    let w2861 = shared[195];
+    let w2875 = shared[196];
+    let w2915 = shared[198];
+    let w2960 = shared[201];
+    let w2964 = shared[202];
+    let w2995 = shared[203];
+    let w2996 = shared[204];
+    let w3006 = shared[205];
+    let w3007 = shared[206];
+    let w3093 = shared[207];
+    let w3096 = shared[208];
+    let w3098 = shared[209];
+    let w3100 = shared[210];
+    let w3102 = shared[211];
+    let w3109 = shared[212];
+    let w3112 = shared[213];
+    let w3116 = shared[214];
+    let w3120 = shared[215];
+    let w3122 = shared[216];
+    let w3124 = shared[217];
+    let w3132 = shared[218];
+    let w3201 = shared[219];
+    let w3257 = shared[220];
+    let w3270 = shared[221];
+    let w3298 = shared[222];
+    let w3 = c1_x * c1_x;
+    let w5 = c1_y * c1_y;
+    let w6 = w3 + w5;
+    let w8 = A::mul_add(m1, w6, I1_zz);
+    let w14 = c2_x * c2_x;
+    let w16 = c2_y * c2_y;
+    let w17 = w14 + w16;
+    let w19 = A::mul_add(m2, w17, I2_zz);
+    let w23 = c3_x * c3_x;
+    let w25 = c3_y * c3_y;
+    let w26 = w23 + w25;
+    let w28 = A::mul_add(m3, w26, I3_zz);
+    let w34 = c4_x * c4_x;
+    let w36 = c4_y * c4_y;
+    let w37 = w34 + w36;
+    let w39 = A::mul_add(m4, w37, I4_zz);
+    let w43 = c5_x * c5_x;
+    let w45 = c5_y * c5_y;
+    let w46 = w43 + w45;
+    let w48 = A::mul_add(m5, w46, I5_zz);
+    let w54 = c6_x * c6_x;
+    let w56 = c6_y * c6_y;
+    let w57 = w54 + w56;
+    let w59 = A::mul_add(m6, w57, I6_zz);
+    let w63 = c7_x * c7_x;
+    let w65 = c7_y * c7_y;
+    let w66 = w63 + w65;
+    let w68 = A::mul_add(m7, w66, I7_zz);
+    let w79 = A::mul_add(m8, w77, I8_zz);
+    let w2674 = A::mul_add(w2667, w2672, w2666);
+    let w2704 = w2674 + w2703;
+    let w2705 = w2704 - w2701;
+    let w2707 = w2705 - w2701;
+    let w2708 = w79 + w2707;
+    let w2713 = c8_x * c8_z;
+    let w2715 = A::neg_mul_add(m8, w2713, I8_xz);
+    let w2791 = o9_x * o9_z;
+    let w2792 = w2667 * w2791;
+    let w2793 = w2790 - w2792;
+    let w2794 = o9_x * w2700;
+    let w2795 = w2793 - w2794;
+    let w2797 = w2795 - w2796;
+    let w2798 = w2715 + w2797;
+    let w2799 = w2710 * w2798;
+    let w2800 = A::mul_sub(w70, w2708, w2799);
+    let w2862 = w2861 * w2682;
+    let w2863 = A::mul_sub(w2818, w2676, w2862);
+    let w2866 = w2863 - w2792;
+    let w2868 = w2866 - w2796;
+    let w2870 = w2868 - w2794;
+    let w2871 = w2715 + w2870;
+    let w2876 = w2875 - w74;
+    let w2878 = A::mul_add(m8, w2876, I8_xx);
+    let w2961 = w2960 * w2682;
+    let w2962 = A::mul_sub(w2915, w2676, w2961);
     let w2965 = w2964 - w2669;
     let w2967 = A::mul_add(w2667, w2965, w2962);
     let w2968 = w2967 + w2703;
@@ -4263,20 +4629,10 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2981 = o8_y * o8_y;
     let w2982 = w2979 + w2981;
     let w2984 = A::mul_add(w2977, w2982, w2976);
-    let w2986 = A::mul_add(m8, c8_x, w2688);
-    let w2988 = A::mul_add(w2667, o9_x, w2986);
-    let w2991 = A::mul_add(m8, c8_z, w2700);
-    let w2993 = A::mul_add(w2667, o9_z, w2991);
-    let w2994 = w2710 * w2993;
-    let w2995 = A::mul_add(w70, w2988, w2994);
-    let w2996 = o8_x * w2995;
     let w2998 = A::mul_add(m8, c8_y, w2692);
     let w3000 = A::mul_add(w2667, o9_y, w2998);
     let w3001 = o8_y * w3000;
     let w3002 = w2996 + w3001;
-    let w3005 = w2710 * w2988;
-    let w3006 = A::mul_sub(w70, w2993, w3005);
-    let w3007 = o8_z * w3006;
     let w3008 = w3002 + w3007;
     let w3009 = 2.0 * w3008;
     let w3010 = w2984 + w3009;
@@ -4328,32 +4684,14 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3084 = w3067 + w3083;
     let w3087 = c7_y * c7_z;
     let w3089 = A::neg_mul_add(m7, w3087, I7_yz);
-    let w3091 = c8_y * c8_z;
-    let w3093 = A::neg_mul_add(m8, w3091, I8_yz);
-    let w3095 = w2676 * w2788;
-    let w3096 = A::mul_add(w2682, w2736, w3095);
-    let w3097 = o9_y * o9_z;
-    let w3098 = w2667 * w3097;
     let w3099 = w3096 - w3098;
-    let w3100 = o9_y * w2700;
     let w3101 = w3099 - w3100;
-    let w3102 = w2692 * o9_z;
     let w3103 = w3101 - w3102;
     let w3104 = w3093 + w3103;
-    let w3107 = c8_y * c8_x;
-    let w3109 = A::neg_mul_add(m8, w3107, I8_xy);
-    let w3111 = w2676 * w2913;
-    let w3112 = A::mul_add(w2682, w2897, w3111);
-    let w3115 = w2676 * w2958;
-    let w3116 = A::mul_add(w2682, w2930, w3115);
     let w3117 = w3116 * w2682;
     let w3118 = A::mul_sub(w3112, w2676, w3117);
-    let w3119 = o9_y * o9_x;
-    let w3120 = w2667 * w3119;
     let w3121 = w3118 - w3120;
-    let w3122 = o9_y * w2688;
     let w3123 = w3121 - w3122;
-    let w3124 = w2692 * o9_x;
     let w3125 = w3123 - w3124;
     let w3126 = w3109 + w3125;
     let w3127 = w3126 * w2710;
@@ -4361,7 +4699,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3129 = o8_y * o8_z;
     let w3130 = w2977 * w3129;
     let w3131 = w3128 - w3130;
-    let w3132 = o8_y * w3006;
     let w3133 = w3131 - w3132;
     let w3134 = w3000 * o8_z;
     let w3135 = w3133 - w3134;
@@ -4384,20 +4721,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3163 = w3161 - w3082;
     let w3165 = w3163 - w3080;
     let w3166 = w3067 + w3165;
-    let w3175 = w2861 * w2676;
-    let w3176 = A::mul_add(w2818, w2682, w3175);
-    let w3179 = w3176 - w3098;
-    let w3181 = w3179 - w3102;
-    let w3183 = w3181 - w3100;
-    let w3184 = w3093 + w3183;
-    let w3190 = w2960 * w2676;
-    let w3191 = A::mul_add(w2915, w2682, w3190);
-    let w3194 = w3191 - w3120;
-    let w3196 = w3194 - w3124;
-    let w3198 = w3196 - w3122;
-    let w3199 = w3109 + w3198;
-    let w3200 = w2710 * w3199;
-    let w3201 = A::mul_sub(w70, w3184, w3200);
     let w3204 = w3201 - w3130;
     let w3206 = w3204 - w3134;
     let w3208 = w3206 - w3132;
@@ -4433,31 +4756,18 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3254 = o8_y * o8_x;
     let w3255 = w2977 * w3254;
     let w3256 = w3253 - w3255;
-    let w3257 = o8_y * w2995;
     let w3258 = w3256 - w3257;
     let w3259 = w3000 * o8_x;
     let w3260 = w3258 - w3259;
     let w3261 = w3250 + w3260;
     let w3262 = w3030 * w3261;
     let w3263 = A::mul_sub(w3024, w3245, w3262);
-    let w3269 = w2710 * w3184;
-    let w3270 = A::mul_add(w70, w3199, w3269);
     let w3273 = w3270 - w3255;
     let w3275 = w3273 - w3259;
     let w3277 = w3275 - w3257;
     let w3278 = w3250 + w3277;
     let w3281 = w3229 - w65;
     let w3283 = A::mul_add(m7, w3281, I7_yy);
-    let w3285 = w2875 - w76;
-    let w3287 = A::mul_add(m8, w3285, I8_yy);
-    let w3289 = w3116 * w2676;
-    let w3290 = A::mul_add(w3112, w2682, w3289);
-    let w3291 = w2964 - w2671;
-    let w3293 = A::mul_add(w2667, w3291, w3290);
-    let w3294 = w3293 + w2703;
-    let w3295 = w3294 - w2693;
-    let w3297 = w3295 - w2693;
-    let w3298 = w3287 + w3297;
     let w3299 = w3237 - w2981;
     let w3301 = A::mul_add(w2977, w3299, w3298);
     let w3302 = w3301 + w3009;
@@ -5162,6 +5472,174 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w4368 = o2_y * w4367;
     let w4369 = A::mul_sub(o2_x, w4325, w4368);
     let w4370 = w4363 + w4369;
+    let w9778 = w3919 - w16;
+    let w9780 = A::mul_add(m2, w9778, I2_yy);
+    let w9782 = w3720 * w3957;
+    let w9783 = A::mul_add(w3726, w3941, w9782);
+    let w9786 = w3720 * w4002;
+    let w9787 = A::mul_add(w3726, w3974, w9786);
+    let w9788 = w9787 * w3720;
+    let w9789 = A::mul_add(w9783, w3726, w9788);
+    let w9790 = w4008 - w3715;
+    let w9792 = A::mul_add(w3711, w9790, w9789);
+    let w9793 = w9792 + w3747;
+    let w9794 = w9793 - w3737;
+    let w9796 = w9794 - w3737;
+    let w9797 = w9780 + w9796;
+    let w9799 = w3720 * w3832;
+    let w9800 = A::mul_add(w3726, w3780, w9799);
+    let w9802 = w9800 - w4069;
+    let w9804 = w3720 * w4121;
+    let w9805 = A::mul_add(w3726, w4117, w9804);
+    let w9807 = o3_x * w3691;
+    let w9808 = A::mul_add(o3_z, w4110, w9807);
+    let w9809 = w9805 + w9808;
+    let w9811 = w3720 * w4175;
+    let w9812 = A::mul_add(w3726, w4168, w9811);
+    let w9814 = o3_x * w4164;
+    let w9815 = A::mul_add(o3_z, w4156, w9814);
+    let w9816 = w9812 - w9815;
+    let w9818 = w3720 * w4253;
+    let w9819 = A::mul_add(w3726, w4241, w9818);
+    let w9821 = o3_x * w4237;
+    let w9822 = A::mul_add(o3_z, w4227, w9821);
+    let w9823 = w9819 + w9822;
+    let w9825 = w3720 * w4355;
+    let w9826 = A::mul_add(w3726, w4343, w9825);
+    let w9828 = o3_x * w4339;
+    let w9829 = A::mul_sub(o3_z, w4329, w9828);
+    let w9830 = w9826 + w9829;
+    mass_matrix[0][0] = w4058;
+    mass_matrix[0][1] = w4093;
+    mass_matrix[0][2] = w4106;
+    mass_matrix[0][3] = w4136;
+    mass_matrix[0][4] = w4190;
+    mass_matrix[0][5] = w4268;
+    mass_matrix[0][6] = w4370;
+    mass_matrix[1][0] = w4093;
+    mass_matrix[1][1] = w9797;
+    mass_matrix[1][2] = w9802;
+    mass_matrix[1][3] = w9809;
+    mass_matrix[1][4] = w9816;
+    mass_matrix[1][5] = w9823;
+    mass_matrix[1][6] = w9830;
+    mass_matrix[2][0] = w4106;
+    mass_matrix[2][1] = w9802;
+    mass_matrix[2][2] = w3710;
+    mass_matrix[2][3] = w4107;
+    mass_matrix[2][4] = w4149;
+    mass_matrix[2][5] = w4220;
+    mass_matrix[2][6] = w4322;
+    mass_matrix[3][0] = w4136;
+    mass_matrix[3][1] = w9809;
+    mass_matrix[3][2] = w4107;
+    mass_matrix[3][3] = w3994;
+    mass_matrix[3][4] = w4171;
+    mass_matrix[3][5] = w4249;
+    mass_matrix[3][6] = w4351;
+    mass_matrix[4][0] = w4190;
+    mass_matrix[4][1] = w9816;
+    mass_matrix[4][2] = w4149;
+    mass_matrix[4][3] = w4171;
+    mass_matrix[4][4] = w3362;
+    mass_matrix[4][5] = w4191;
+    mass_matrix[4][6] = w4281;
+    mass_matrix[5][0] = w4268;
+    mass_matrix[5][1] = w9823;
+    mass_matrix[5][2] = w4220;
+    mass_matrix[5][3] = w4249;
+    mass_matrix[5][4] = w4191;
+    mass_matrix[5][5] = w3646;
+    mass_matrix[5][6] = w4303;
+    mass_matrix[6][0] = w4370;
+    mass_matrix[6][1] = w9830;
+    mass_matrix[6][2] = w4322;
+    mass_matrix[6][3] = w4351;
+    mass_matrix[6][4] = w4281;
+    mass_matrix[6][5] = w4303;
+    mass_matrix[6][6] = w3014;
+}
+/// [`mass_matrix_and_bias`], cluster 1: columns 7..10 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w2647 = shared[173];
+    let w2648 = shared[174];
+    let w2658 = shared[175];
+    let w2659 = shared[176];
+    let w2666 = shared[177];
+    let w2688 = shared[181];
+    let w2692 = shared[183];
+    let w2694 = shared[184];
+    let w2784 = shared[190];
+    let w2790 = shared[191];
+    let w2796 = shared[192];
+    let w2853 = shared[194];
+    let w2909 = shared[197];
+    let w2922 = shared[199];
+    let w2950 = shared[200];
+    let w2995 = shared[203];
+    let w2996 = shared[204];
+    let w3006 = shared[205];
+    let w3007 = shared[206];
+    let w3096 = shared[208];
+    let w3102 = shared[211];
+    let w3132 = shared[218];
+    let w3201 = shared[219];
+    let w3257 = shared[220];
+    let w3270 = shared[221];
+    let w3298 = shared[222];
     let w4371 = w3201 - w3132;
     let w4372 = w3030 * w3006;
     let w4374 = w3024 * w3006;
@@ -5479,6 +5957,155 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w4818 = o2_y * w4817;
     let w4819 = A::mul_sub(o2_x, w4775, w4818);
     let w4820 = w4813 + w4819;
+    let w9832 = w3720 * w4481;
+    let w9833 = A::mul_add(w3726, w4469, w9832);
+    let w9835 = o3_x * w4465;
+    let w9836 = A::mul_add(o3_z, w4455, w9835);
+    let w9837 = w9833 + w9836;
+    let w9839 = w3720 * w4631;
+    let w9840 = A::mul_add(w3726, w4619, w9839);
+    let w9842 = o3_x * w4615;
+    let w9843 = A::mul_sub(o3_z, w4605, w9842);
+    let w9844 = w9840 + w9843;
+    let w9846 = w3720 * w4805;
+    let w9847 = A::mul_add(w3726, w4793, w9846);
+    let w9849 = o3_x * w4789;
+    let w9850 = A::mul_add(o3_z, w4779, w9849);
+    let w9851 = w9847 + w9850;
+    mass_matrix[0][7] = w4496;
+    mass_matrix[0][8] = w4646;
+    mass_matrix[0][9] = w4820;
+    mass_matrix[1][7] = w9837;
+    mass_matrix[1][8] = w9844;
+    mass_matrix[1][9] = w9851;
+    mass_matrix[2][7] = w4448;
+    mass_matrix[2][8] = w4598;
+    mass_matrix[2][9] = w4772;
+    mass_matrix[3][7] = w4477;
+    mass_matrix[3][8] = w4627;
+    mass_matrix[3][9] = w4801;
+    mass_matrix[4][7] = w4400;
+    mass_matrix[4][8] = w4550;
+    mass_matrix[4][9] = w4724;
+    mass_matrix[5][7] = w4429;
+    mass_matrix[5][8] = w4579;
+    mass_matrix[5][9] = w4753;
+    mass_matrix[6][7] = w4371;
+    mass_matrix[6][8] = w4509;
+    mass_matrix[6][9] = w4676;
+    mass_matrix[7][0] = w4496;
+    mass_matrix[7][1] = w9837;
+    mass_matrix[7][2] = w4448;
+    mass_matrix[7][3] = w4477;
+    mass_matrix[7][4] = w4400;
+    mass_matrix[7][5] = w4429;
+    mass_matrix[7][6] = w4371;
+    mass_matrix[7][7] = w3298;
+    mass_matrix[7][8] = w4531;
+    mass_matrix[7][9] = w4705;
+    mass_matrix[8][0] = w4646;
+    mass_matrix[8][1] = w9844;
+    mass_matrix[8][2] = w4598;
+    mass_matrix[8][3] = w4627;
+    mass_matrix[8][4] = w4550;
+    mass_matrix[8][5] = w4579;
+    mass_matrix[8][6] = w4509;
+    mass_matrix[8][7] = w4531;
+    mass_matrix[8][8] = w2666;
+    mass_matrix[8][9] = w4647;
+    mass_matrix[9][0] = w4820;
+    mass_matrix[9][1] = w9851;
+    mass_matrix[9][2] = w4772;
+    mass_matrix[9][3] = w4801;
+    mass_matrix[9][4] = w4724;
+    mass_matrix[9][5] = w4753;
+    mass_matrix[9][6] = w4676;
+    mass_matrix[9][7] = w4705;
+    mass_matrix[9][8] = w4647;
+    mass_matrix[9][9] = w2950;
+}
+/// [`mass_matrix_and_bias`], cluster 2: columns 10..12 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_2<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[8];
+    let w90 = shared[9];
+    let w2334 = shared[36];
+    let w2328 = shared[37];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w2299 = shared[156];
+    let w2300 = shared[157];
+    let w2310 = shared[158];
+    let w2311 = shared[159];
+    let w2318 = shared[160];
+    let w2340 = shared[161];
+    let w2344 = shared[162];
+    let w2346 = shared[163];
+    let w2436 = shared[166];
+    let w2442 = shared[167];
+    let w2448 = shared[168];
+    let w2505 = shared[169];
+    let w2561 = shared[170];
+    let w2574 = shared[171];
+    let w2602 = shared[172];
+    let w2748 = shared[188];
+    let w2754 = shared[189];
     let w4824 = w2318 + w2346;
     let w4826 = w2442 - w2448;
     let w4827 = w2362 * w4826;
@@ -5775,6 +6402,153 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5238 = o2_y * w5237;
     let w5239 = A::mul_sub(o2_x, w5195, w5238);
     let w5240 = w5233 + w5239;
+    let w9853 = w3720 * w5003;
+    let w9854 = A::mul_add(w3726, w4991, w9853);
+    let w9856 = o3_x * w4987;
+    let w9857 = A::mul_sub(o3_z, w4977, w9856);
+    let w9858 = w9854 + w9857;
+    let w9860 = w3720 * w5225;
+    let w9861 = A::mul_add(w3726, w5213, w9860);
+    let w9863 = o3_x * w5209;
+    let w9864 = A::mul_add(o3_z, w5199, w9863);
+    let w9865 = w9861 + w9864;
+    mass_matrix[0][10] = w5018;
+    mass_matrix[0][11] = w5240;
+    mass_matrix[1][10] = w9858;
+    mass_matrix[1][11] = w9865;
+    mass_matrix[2][10] = w4970;
+    mass_matrix[2][11] = w5192;
+    mass_matrix[3][10] = w4999;
+    mass_matrix[3][11] = w5221;
+    mass_matrix[4][10] = w4922;
+    mass_matrix[4][11] = w5144;
+    mass_matrix[5][10] = w4951;
+    mass_matrix[5][11] = w5173;
+    mass_matrix[6][10] = w4874;
+    mass_matrix[6][11] = w5096;
+    mass_matrix[7][10] = w4903;
+    mass_matrix[7][11] = w5125;
+    mass_matrix[8][10] = w4833;
+    mass_matrix[8][11] = w5048;
+    mass_matrix[9][10] = w4855;
+    mass_matrix[9][11] = w5077;
+    mass_matrix[10][0] = w5018;
+    mass_matrix[10][1] = w9858;
+    mass_matrix[10][2] = w4970;
+    mass_matrix[10][3] = w4999;
+    mass_matrix[10][4] = w4922;
+    mass_matrix[10][5] = w4951;
+    mass_matrix[10][6] = w4874;
+    mass_matrix[10][7] = w4903;
+    mass_matrix[10][8] = w4833;
+    mass_matrix[10][9] = w4855;
+    mass_matrix[10][10] = w2318;
+    mass_matrix[10][11] = w5019;
+    mass_matrix[11][0] = w5240;
+    mass_matrix[11][1] = w9865;
+    mass_matrix[11][2] = w5192;
+    mass_matrix[11][3] = w5221;
+    mass_matrix[11][4] = w5144;
+    mass_matrix[11][5] = w5173;
+    mass_matrix[11][6] = w5096;
+    mass_matrix[11][7] = w5125;
+    mass_matrix[11][8] = w5048;
+    mass_matrix[11][9] = w5077;
+    mass_matrix[11][10] = w5019;
+    mass_matrix[11][11] = w2602;
+}
+/// [`mass_matrix_and_bias`], cluster 3: columns 12..14 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_3<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[8];
+    let w90 = shared[9];
+    let w2014 = shared[10];
+    let w110 = shared[11];
+    let w1986 = shared[34];
+    let w1980 = shared[35];
+    let w2334 = shared[36];
+    let w2328 = shared[37];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w1951 = shared[139];
+    let w1952 = shared[140];
+    let w1962 = shared[141];
+    let w1963 = shared[142];
+    let w1970 = shared[143];
+    let w1992 = shared[144];
+    let w1996 = shared[145];
+    let w1998 = shared[146];
+    let w2088 = shared[149];
+    let w2094 = shared[150];
+    let w2100 = shared[151];
+    let w2157 = shared[152];
+    let w2213 = shared[153];
+    let w2226 = shared[154];
+    let w2254 = shared[155];
+    let w2400 = shared[164];
+    let w2406 = shared[165];
     let w5244 = w1970 + w1998;
     let w5246 = w2094 - w2100;
     let w5247 = w2014 * w5246;
@@ -6139,6 +6913,171 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5754 = o2_y * w5753;
     let w5755 = A::mul_sub(o2_x, w5711, w5754);
     let w5756 = w5749 + w5755;
+    let w9867 = w3720 * w5471;
+    let w9868 = A::mul_add(w3726, w5459, w9867);
+    let w9870 = o3_x * w5455;
+    let w9871 = A::mul_sub(o3_z, w5445, w9870);
+    let w9872 = w9868 + w9871;
+    let w9874 = w3720 * w5741;
+    let w9875 = A::mul_add(w3726, w5729, w9874);
+    let w9877 = o3_x * w5725;
+    let w9878 = A::mul_add(o3_z, w5715, w9877);
+    let w9879 = w9875 + w9878;
+    mass_matrix[0][12] = w5486;
+    mass_matrix[0][13] = w5756;
+    mass_matrix[1][12] = w9872;
+    mass_matrix[1][13] = w9879;
+    mass_matrix[2][12] = w5438;
+    mass_matrix[2][13] = w5708;
+    mass_matrix[3][12] = w5467;
+    mass_matrix[3][13] = w5737;
+    mass_matrix[4][12] = w5390;
+    mass_matrix[4][13] = w5660;
+    mass_matrix[5][12] = w5419;
+    mass_matrix[5][13] = w5689;
+    mass_matrix[6][12] = w5342;
+    mass_matrix[6][13] = w5612;
+    mass_matrix[7][12] = w5371;
+    mass_matrix[7][13] = w5641;
+    mass_matrix[8][12] = w5294;
+    mass_matrix[8][13] = w5564;
+    mass_matrix[9][12] = w5323;
+    mass_matrix[9][13] = w5593;
+    mass_matrix[10][12] = w5253;
+    mass_matrix[10][13] = w5516;
+    mass_matrix[11][12] = w5275;
+    mass_matrix[11][13] = w5545;
+    mass_matrix[12][0] = w5486;
+    mass_matrix[12][1] = w9872;
+    mass_matrix[12][2] = w5438;
+    mass_matrix[12][3] = w5467;
+    mass_matrix[12][4] = w5390;
+    mass_matrix[12][5] = w5419;
+    mass_matrix[12][6] = w5342;
+    mass_matrix[12][7] = w5371;
+    mass_matrix[12][8] = w5294;
+    mass_matrix[12][9] = w5323;
+    mass_matrix[12][10] = w5253;
+    mass_matrix[12][11] = w5275;
+    mass_matrix[12][12] = w1970;
+    mass_matrix[12][13] = w5487;
+    mass_matrix[13][0] = w5756;
+    mass_matrix[13][1] = w9879;
+    mass_matrix[13][2] = w5708;
+    mass_matrix[13][3] = w5737;
+    mass_matrix[13][4] = w5660;
+    mass_matrix[13][5] = w5689;
+    mass_matrix[13][6] = w5612;
+    mass_matrix[13][7] = w5641;
+    mass_matrix[13][8] = w5564;
+    mass_matrix[13][9] = w5593;
+    mass_matrix[13][10] = w5516;
+    mass_matrix[13][11] = w5545;
+    mass_matrix[13][12] = w5487;
+    mass_matrix[13][13] = w2254;
+}
+/// [`mass_matrix_and_bias`], cluster 4: columns 14..16 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_4<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[8];
+    let w90 = shared[9];
+    let w2014 = shared[10];
+    let w110 = shared[11];
+    let w1666 = shared[12];
+    let w130 = shared[13];
+    let w1638 = shared[32];
+    let w1632 = shared[33];
+    let w1986 = shared[34];
+    let w1980 = shared[35];
+    let w2334 = shared[36];
+    let w2328 = shared[37];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w1603 = shared[122];
+    let w1604 = shared[123];
+    let w1614 = shared[124];
+    let w1615 = shared[125];
+    let w1622 = shared[126];
+    let w1644 = shared[127];
+    let w1648 = shared[128];
+    let w1650 = shared[129];
+    let w1740 = shared[132];
+    let w1746 = shared[133];
+    let w1752 = shared[134];
+    let w1809 = shared[135];
+    let w1865 = shared[136];
+    let w1878 = shared[137];
+    let w1906 = shared[138];
+    let w2052 = shared[147];
+    let w2058 = shared[148];
     let w5760 = w1622 + w1650;
     let w5762 = w1746 - w1752;
     let w5763 = w1666 * w5762;
@@ -6571,6 +7510,189 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w6366 = o2_y * w6365;
     let w6367 = A::mul_sub(o2_x, w6323, w6366);
     let w6368 = w6361 + w6367;
+    let w9881 = w3720 * w6035;
+    let w9882 = A::mul_add(w3726, w6023, w9881);
+    let w9884 = o3_x * w6019;
+    let w9885 = A::mul_sub(o3_z, w6009, w9884);
+    let w9886 = w9882 + w9885;
+    let w9888 = w3720 * w6353;
+    let w9889 = A::mul_add(w3726, w6341, w9888);
+    let w9891 = o3_x * w6337;
+    let w9892 = A::mul_add(o3_z, w6327, w9891);
+    let w9893 = w9889 + w9892;
+    mass_matrix[0][14] = w6050;
+    mass_matrix[0][15] = w6368;
+    mass_matrix[1][14] = w9886;
+    mass_matrix[1][15] = w9893;
+    mass_matrix[2][14] = w6002;
+    mass_matrix[2][15] = w6320;
+    mass_matrix[3][14] = w6031;
+    mass_matrix[3][15] = w6349;
+    mass_matrix[4][14] = w5954;
+    mass_matrix[4][15] = w6272;
+    mass_matrix[5][14] = w5983;
+    mass_matrix[5][15] = w6301;
+    mass_matrix[6][14] = w5906;
+    mass_matrix[6][15] = w6224;
+    mass_matrix[7][14] = w5935;
+    mass_matrix[7][15] = w6253;
+    mass_matrix[8][14] = w5858;
+    mass_matrix[8][15] = w6176;
+    mass_matrix[9][14] = w5887;
+    mass_matrix[9][15] = w6205;
+    mass_matrix[10][14] = w5810;
+    mass_matrix[10][15] = w6128;
+    mass_matrix[11][14] = w5839;
+    mass_matrix[11][15] = w6157;
+    mass_matrix[12][14] = w5769;
+    mass_matrix[12][15] = w6080;
+    mass_matrix[13][14] = w5791;
+    mass_matrix[13][15] = w6109;
+    mass_matrix[14][0] = w6050;
+    mass_matrix[14][1] = w9886;
+    mass_matrix[14][2] = w6002;
+    mass_matrix[14][3] = w6031;
+    mass_matrix[14][4] = w5954;
+    mass_matrix[14][5] = w5983;
+    mass_matrix[14][6] = w5906;
+    mass_matrix[14][7] = w5935;
+    mass_matrix[14][8] = w5858;
+    mass_matrix[14][9] = w5887;
+    mass_matrix[14][10] = w5810;
+    mass_matrix[14][11] = w5839;
+    mass_matrix[14][12] = w5769;
+    mass_matrix[14][13] = w5791;
+    mass_matrix[14][14] = w1622;
+    mass_matrix[14][15] = w6051;
+    mass_matrix[15][0] = w6368;
+    mass_matrix[15][1] = w9893;
+    mass_matrix[15][2] = w6320;
+    mass_matrix[15][3] = w6349;
+    mass_matrix[15][4] = w6272;
+    mass_matrix[15][5] = w6301;
+    mass_matrix[15][6] = w6224;
+    mass_matrix[15][7] = w6253;
+    mass_matrix[15][8] = w6176;
+    mass_matrix[15][9] = w6205;
+    mass_matrix[15][10] = w6128;
+    mass_matrix[15][11] = w6157;
+    mass_matrix[15][12] = w6080;
+    mass_matrix[15][13] = w6109;
+    mass_matrix[15][14] = w6051;
+    mass_matrix[15][15] = w1906;
+}
+/// [`mass_matrix_and_bias`], cluster 5: columns 16..18 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_5<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[8];
+    let w90 = shared[9];
+    let w2014 = shared[10];
+    let w110 = shared[11];
+    let w1666 = shared[12];
+    let w130 = shared[13];
+    let w1318 = shared[14];
+    let w150 = shared[15];
+    let w1290 = shared[30];
+    let w1284 = shared[31];
+    let w1638 = shared[32];
+    let w1632 = shared[33];
+    let w1986 = shared[34];
+    let w1980 = shared[35];
+    let w2334 = shared[36];
+    let w2328 = shared[37];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w1255 = shared[105];
+    let w1256 = shared[106];
+    let w1266 = shared[107];
+    let w1267 = shared[108];
+    let w1274 = shared[109];
+    let w1296 = shared[110];
+    let w1300 = shared[111];
+    let w1302 = shared[112];
+    let w1392 = shared[115];
+    let w1398 = shared[116];
+    let w1404 = shared[117];
+    let w1461 = shared[118];
+    let w1517 = shared[119];
+    let w1530 = shared[120];
+    let w1558 = shared[121];
+    let w1704 = shared[130];
+    let w1710 = shared[131];
     let w6372 = w1274 + w1302;
     let w6374 = w1398 - w1404;
     let w6375 = w1318 * w6374;
@@ -7071,6 +8193,193 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w7074 = o2_y * w7073;
     let w7075 = A::mul_sub(o2_x, w7031, w7074);
     let w7076 = w7069 + w7075;
+    let w9895 = w3720 * w6695;
+    let w9896 = A::mul_add(w3726, w6683, w9895);
+    let w9898 = o3_x * w6679;
+    let w9899 = A::mul_sub(o3_z, w6669, w9898);
+    let w9900 = w9896 + w9899;
+    let w9902 = w3720 * w7061;
+    let w9903 = A::mul_add(w3726, w7049, w9902);
+    let w9905 = o3_x * w7045;
+    let w9906 = A::mul_add(o3_z, w7035, w9905);
+    let w9907 = w9903 + w9906;
+    mass_matrix[0][16] = w6710;
+    mass_matrix[0][17] = w7076;
+    mass_matrix[1][16] = w9900;
+    mass_matrix[1][17] = w9907;
+    mass_matrix[2][16] = w6662;
+    mass_matrix[2][17] = w7028;
+    mass_matrix[3][16] = w6691;
+    mass_matrix[3][17] = w7057;
+    mass_matrix[4][16] = w6614;
+    mass_matrix[4][17] = w6980;
+    mass_matrix[5][16] = w6643;
+    mass_matrix[5][17] = w7009;
+    mass_matrix[6][16] = w6566;
+    mass_matrix[6][17] = w6932;
+    mass_matrix[7][16] = w6595;
+    mass_matrix[7][17] = w6961;
+    mass_matrix[8][16] = w6518;
+    mass_matrix[8][17] = w6884;
+    mass_matrix[9][16] = w6547;
+    mass_matrix[9][17] = w6913;
+    mass_matrix[10][16] = w6470;
+    mass_matrix[10][17] = w6836;
+    mass_matrix[11][16] = w6499;
+    mass_matrix[11][17] = w6865;
+    mass_matrix[12][16] = w6422;
+    mass_matrix[12][17] = w6788;
+    mass_matrix[13][16] = w6451;
+    mass_matrix[13][17] = w6817;
+    mass_matrix[14][16] = w6381;
+    mass_matrix[14][17] = w6740;
+    mass_matrix[15][16] = w6403;
+    mass_matrix[15][17] = w6769;
+    mass_matrix[16][0] = w6710;
+    mass_matrix[16][1] = w9900;
+    mass_matrix[16][2] = w6662;
+    mass_matrix[16][3] = w6691;
+    mass_matrix[16][4] = w6614;
+    mass_matrix[16][5] = w6643;
+    mass_matrix[16][6] = w6566;
+    mass_matrix[16][7] = w6595;
+    mass_matrix[16][8] = w6518;
+    mass_matrix[16][9] = w6547;
+    mass_matrix[16][10] = w6470;
+    mass_matrix[16][11] = w6499;
+    mass_matrix[16][12] = w6422;
+    mass_matrix[16][13] = w6451;
+    mass_matrix[16][14] = w6381;
+    mass_matrix[16][15] = w6403;
+    mass_matrix[16][16] = w1274;
+    mass_matrix[16][17] = w6711;
+    mass_matrix[17][0] = w7076;
+    mass_matrix[17][1] = w9907;
+    mass_matrix[17][2] = w7028;
+    mass_matrix[17][3] = w7057;
+    mass_matrix[17][4] = w6980;
+    mass_matrix[17][5] = w7009;
+    mass_matrix[17][6] = w6932;
+    mass_matrix[17][7] = w6961;
+    mass_matrix[17][8] = w6884;
+    mass_matrix[17][9] = w6913;
+    mass_matrix[17][10] = w6836;
+    mass_matrix[17][11] = w6865;
+    mass_matrix[17][12] = w6788;
+    mass_matrix[17][13] = w6817;
+    mass_matrix[17][14] = w6740;
+    mass_matrix[17][15] = w6769;
+    mass_matrix[17][16] = w6711;
+    mass_matrix[17][17] = w1558;
+}
+/// [`mass_matrix_and_bias`], cluster 6: columns 18..19 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_6<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[8];
+    let w90 = shared[9];
+    let w2014 = shared[10];
+    let w110 = shared[11];
+    let w1666 = shared[12];
+    let w130 = shared[13];
+    let w1318 = shared[14];
+    let w150 = shared[15];
+    let w970 = shared[16];
+    let w170 = shared[17];
+    let w1290 = shared[30];
+    let w1284 = shared[31];
+    let w1638 = shared[32];
+    let w1632 = shared[33];
+    let w1986 = shared[34];
+    let w1980 = shared[35];
+    let w2334 = shared[36];
+    let w2328 = shared[37];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w926 = shared[92];
+    let w948 = shared[93];
+    let w952 = shared[94];
+    let w954 = shared[95];
+    let w1050 = shared[99];
+    let w1056 = shared[100];
+    let w1356 = shared[113];
+    let w1362 = shared[114];
     let w7080 = w926 + w954;
     let w7082 = w1050 - w1056;
     let w7083 = w970 * w7082;
@@ -7346,6 +8655,163 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w7464 = o2_y * w7463;
     let w7465 = A::mul_sub(o2_x, w7421, w7464);
     let w7466 = w7459 + w7465;
+    let w9909 = w3720 * w7451;
+    let w9910 = A::mul_add(w3726, w7439, w9909);
+    let w9912 = o3_x * w7435;
+    let w9913 = A::mul_sub(o3_z, w7425, w9912);
+    let w9914 = w9910 + w9913;
+    mass_matrix[0][18] = w7466;
+    mass_matrix[1][18] = w9914;
+    mass_matrix[2][18] = w7418;
+    mass_matrix[3][18] = w7447;
+    mass_matrix[4][18] = w7370;
+    mass_matrix[5][18] = w7399;
+    mass_matrix[6][18] = w7322;
+    mass_matrix[7][18] = w7351;
+    mass_matrix[8][18] = w7274;
+    mass_matrix[9][18] = w7303;
+    mass_matrix[10][18] = w7226;
+    mass_matrix[11][18] = w7255;
+    mass_matrix[12][18] = w7178;
+    mass_matrix[13][18] = w7207;
+    mass_matrix[14][18] = w7130;
+    mass_matrix[15][18] = w7159;
+    mass_matrix[16][18] = w7089;
+    mass_matrix[17][18] = w7111;
+    mass_matrix[18][0] = w7466;
+    mass_matrix[18][1] = w9914;
+    mass_matrix[18][2] = w7418;
+    mass_matrix[18][3] = w7447;
+    mass_matrix[18][4] = w7370;
+    mass_matrix[18][5] = w7399;
+    mass_matrix[18][6] = w7322;
+    mass_matrix[18][7] = w7351;
+    mass_matrix[18][8] = w7274;
+    mass_matrix[18][9] = w7303;
+    mass_matrix[18][10] = w7226;
+    mass_matrix[18][11] = w7255;
+    mass_matrix[18][12] = w7178;
+    mass_matrix[18][13] = w7207;
+    mass_matrix[18][14] = w7130;
+    mass_matrix[18][15] = w7159;
+    mass_matrix[18][16] = w7089;
+    mass_matrix[18][17] = w7111;
+    mass_matrix[18][18] = w926;
+}
+/// [`mass_matrix_and_bias`], cluster 7: columns 19..20 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_7<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[8];
+    let w90 = shared[9];
+    let w2014 = shared[10];
+    let w110 = shared[11];
+    let w1666 = shared[12];
+    let w130 = shared[13];
+    let w1318 = shared[14];
+    let w150 = shared[15];
+    let w970 = shared[16];
+    let w170 = shared[17];
+    let w942 = shared[28];
+    let w936 = shared[29];
+    let w1290 = shared[30];
+    let w1284 = shared[31];
+    let w1638 = shared[32];
+    let w1632 = shared[33];
+    let w1986 = shared[34];
+    let w1980 = shared[35];
+    let w2334 = shared[36];
+    let w2328 = shared[37];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w907 = shared[88];
+    let w908 = shared[89];
+    let w918 = shared[90];
+    let w919 = shared[91];
+    let w1044 = shared[98];
+    let w1113 = shared[101];
+    let w1169 = shared[102];
+    let w1182 = shared[103];
+    let w1210 = shared[104];
     let w7467 = w1113 - w1044;
     let w7468 = w942 * w918;
     let w7470 = w936 * w918;
@@ -7639,6 +9105,169 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w7878 = o2_y * w7877;
     let w7879 = A::mul_sub(o2_x, w7835, w7878);
     let w7880 = w7873 + w7879;
+    let w9916 = w3720 * w7865;
+    let w9917 = A::mul_add(w3726, w7853, w9916);
+    let w9919 = o3_x * w7849;
+    let w9920 = A::mul_add(o3_z, w7839, w9919);
+    let w9921 = w9917 + w9920;
+    mass_matrix[0][19] = w7880;
+    mass_matrix[1][19] = w9921;
+    mass_matrix[2][19] = w7832;
+    mass_matrix[3][19] = w7861;
+    mass_matrix[4][19] = w7784;
+    mass_matrix[5][19] = w7813;
+    mass_matrix[6][19] = w7736;
+    mass_matrix[7][19] = w7765;
+    mass_matrix[8][19] = w7688;
+    mass_matrix[9][19] = w7717;
+    mass_matrix[10][19] = w7640;
+    mass_matrix[11][19] = w7669;
+    mass_matrix[12][19] = w7592;
+    mass_matrix[13][19] = w7621;
+    mass_matrix[14][19] = w7544;
+    mass_matrix[15][19] = w7573;
+    mass_matrix[16][19] = w7496;
+    mass_matrix[17][19] = w7525;
+    mass_matrix[18][19] = w7467;
+    mass_matrix[19][0] = w7880;
+    mass_matrix[19][1] = w9921;
+    mass_matrix[19][2] = w7832;
+    mass_matrix[19][3] = w7861;
+    mass_matrix[19][4] = w7784;
+    mass_matrix[19][5] = w7813;
+    mass_matrix[19][6] = w7736;
+    mass_matrix[19][7] = w7765;
+    mass_matrix[19][8] = w7688;
+    mass_matrix[19][9] = w7717;
+    mass_matrix[19][10] = w7640;
+    mass_matrix[19][11] = w7669;
+    mass_matrix[19][12] = w7592;
+    mass_matrix[19][13] = w7621;
+    mass_matrix[19][14] = w7544;
+    mass_matrix[19][15] = w7573;
+    mass_matrix[19][16] = w7496;
+    mass_matrix[19][17] = w7525;
+    mass_matrix[19][18] = w7467;
+    mass_matrix[19][19] = w1210;
+}
+/// [`mass_matrix_and_bias`], cluster 8: columns 20..21 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_8<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        o20_x,
+        o20_y,
+        o20_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[8];
+    let w90 = shared[9];
+    let w2014 = shared[10];
+    let w110 = shared[11];
+    let w1666 = shared[12];
+    let w130 = shared[13];
+    let w1318 = shared[14];
+    let w150 = shared[15];
+    let w970 = shared[16];
+    let w170 = shared[17];
+    let w622 = shared[18];
+    let w190 = shared[19];
+    let w942 = shared[28];
+    let w936 = shared[29];
+    let w1290 = shared[30];
+    let w1284 = shared[31];
+    let w1638 = shared[32];
+    let w1632 = shared[33];
+    let w1986 = shared[34];
+    let w1980 = shared[35];
+    let w2334 = shared[36];
+    let w2328 = shared[37];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w578 = shared[75];
+    let w600 = shared[76];
+    let w604 = shared[77];
+    let w606 = shared[78];
+    let w702 = shared[82];
+    let w708 = shared[83];
+    let w1008 = shared[96];
+    let w1014 = shared[97];
     let w7884 = w578 + w606;
     let w7886 = w702 - w708;
     let w7887 = w622 * w7886;
@@ -7948,6 +9577,177 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w8316 = o2_y * w8315;
     let w8317 = A::mul_sub(o2_x, w8273, w8316);
     let w8318 = w8311 + w8317;
+    let w9923 = w3720 * w8303;
+    let w9924 = A::mul_add(w3726, w8291, w9923);
+    let w9926 = o3_x * w8287;
+    let w9927 = A::mul_sub(o3_z, w8277, w9926);
+    let w9928 = w9924 + w9927;
+    mass_matrix[0][20] = w8318;
+    mass_matrix[1][20] = w9928;
+    mass_matrix[2][20] = w8270;
+    mass_matrix[3][20] = w8299;
+    mass_matrix[4][20] = w8222;
+    mass_matrix[5][20] = w8251;
+    mass_matrix[6][20] = w8174;
+    mass_matrix[7][20] = w8203;
+    mass_matrix[8][20] = w8126;
+    mass_matrix[9][20] = w8155;
+    mass_matrix[10][20] = w8078;
+    mass_matrix[11][20] = w8107;
+    mass_matrix[12][20] = w8030;
+    mass_matrix[13][20] = w8059;
+    mass_matrix[14][20] = w7982;
+    mass_matrix[15][20] = w8011;
+    mass_matrix[16][20] = w7934;
+    mass_matrix[17][20] = w7963;
+    mass_matrix[18][20] = w7893;
+    mass_matrix[19][20] = w7915;
+    mass_matrix[20][0] = w8318;
+    mass_matrix[20][1] = w9928;
+    mass_matrix[20][2] = w8270;
+    mass_matrix[20][3] = w8299;
+    mass_matrix[20][4] = w8222;
+    mass_matrix[20][5] = w8251;
+    mass_matrix[20][6] = w8174;
+    mass_matrix[20][7] = w8203;
+    mass_matrix[20][8] = w8126;
+    mass_matrix[20][9] = w8155;
+    mass_matrix[20][10] = w8078;
+    mass_matrix[20][11] = w8107;
+    mass_matrix[20][12] = w8030;
+    mass_matrix[20][13] = w8059;
+    mass_matrix[20][14] = w7982;
+    mass_matrix[20][15] = w8011;
+    mass_matrix[20][16] = w7934;
+    mass_matrix[20][17] = w7963;
+    mass_matrix[20][18] = w7893;
+    mass_matrix[20][19] = w7915;
+    mass_matrix[20][20] = w578;
+}
+/// [`mass_matrix_and_bias`], cluster 9: columns 21..22 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_9<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        o20_x,
+        o20_y,
+        o20_z,
+        o21_x,
+        o21_y,
+        o21_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[8];
+    let w90 = shared[9];
+    let w2014 = shared[10];
+    let w110 = shared[11];
+    let w1666 = shared[12];
+    let w130 = shared[13];
+    let w1318 = shared[14];
+    let w150 = shared[15];
+    let w970 = shared[16];
+    let w170 = shared[17];
+    let w622 = shared[18];
+    let w190 = shared[19];
+    let w594 = shared[26];
+    let w588 = shared[27];
+    let w942 = shared[28];
+    let w936 = shared[29];
+    let w1290 = shared[30];
+    let w1284 = shared[31];
+    let w1638 = shared[32];
+    let w1632 = shared[33];
+    let w1986 = shared[34];
+    let w1980 = shared[35];
+    let w2334 = shared[36];
+    let w2328 = shared[37];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w559 = shared[71];
+    let w560 = shared[72];
+    let w570 = shared[73];
+    let w571 = shared[74];
+    let w696 = shared[81];
+    let w765 = shared[84];
+    let w821 = shared[85];
+    let w834 = shared[86];
+    let w862 = shared[87];
     let w8319 = w765 - w696;
     let w8320 = w594 * w570;
     let w8322 = w588 * w570;
@@ -8275,6 +10075,183 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w8778 = o2_y * w8777;
     let w8779 = A::mul_sub(o2_x, w8735, w8778);
     let w8780 = w8773 + w8779;
+    let w9930 = w3720 * w8765;
+    let w9931 = A::mul_add(w3726, w8753, w9930);
+    let w9933 = o3_x * w8749;
+    let w9934 = A::mul_add(o3_z, w8739, w9933);
+    let w9935 = w9931 + w9934;
+    mass_matrix[0][21] = w8780;
+    mass_matrix[1][21] = w9935;
+    mass_matrix[2][21] = w8732;
+    mass_matrix[3][21] = w8761;
+    mass_matrix[4][21] = w8684;
+    mass_matrix[5][21] = w8713;
+    mass_matrix[6][21] = w8636;
+    mass_matrix[7][21] = w8665;
+    mass_matrix[8][21] = w8588;
+    mass_matrix[9][21] = w8617;
+    mass_matrix[10][21] = w8540;
+    mass_matrix[11][21] = w8569;
+    mass_matrix[12][21] = w8492;
+    mass_matrix[13][21] = w8521;
+    mass_matrix[14][21] = w8444;
+    mass_matrix[15][21] = w8473;
+    mass_matrix[16][21] = w8396;
+    mass_matrix[17][21] = w8425;
+    mass_matrix[18][21] = w8348;
+    mass_matrix[19][21] = w8377;
+    mass_matrix[20][21] = w8319;
+    mass_matrix[21][0] = w8780;
+    mass_matrix[21][1] = w9935;
+    mass_matrix[21][2] = w8732;
+    mass_matrix[21][3] = w8761;
+    mass_matrix[21][4] = w8684;
+    mass_matrix[21][5] = w8713;
+    mass_matrix[21][6] = w8636;
+    mass_matrix[21][7] = w8665;
+    mass_matrix[21][8] = w8588;
+    mass_matrix[21][9] = w8617;
+    mass_matrix[21][10] = w8540;
+    mass_matrix[21][11] = w8569;
+    mass_matrix[21][12] = w8492;
+    mass_matrix[21][13] = w8521;
+    mass_matrix[21][14] = w8444;
+    mass_matrix[21][15] = w8473;
+    mass_matrix[21][16] = w8396;
+    mass_matrix[21][17] = w8425;
+    mass_matrix[21][18] = w8348;
+    mass_matrix[21][19] = w8377;
+    mass_matrix[21][20] = w8319;
+    mass_matrix[21][21] = w862;
+}
+/// [`mass_matrix_and_bias`], cluster 10: columns 22..23 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_10<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        o20_x,
+        o20_y,
+        o20_z,
+        o21_x,
+        o21_y,
+        o21_z,
+        o22_x,
+        o22_y,
+        o22_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[8];
+    let w90 = shared[9];
+    let w2014 = shared[10];
+    let w110 = shared[11];
+    let w1666 = shared[12];
+    let w130 = shared[13];
+    let w1318 = shared[14];
+    let w150 = shared[15];
+    let w970 = shared[16];
+    let w170 = shared[17];
+    let w622 = shared[18];
+    let w190 = shared[19];
+    let w335 = shared[20];
+    let w210 = shared[21];
+    let w594 = shared[26];
+    let w588 = shared[27];
+    let w942 = shared[28];
+    let w936 = shared[29];
+    let w1290 = shared[30];
+    let w1284 = shared[31];
+    let w1638 = shared[32];
+    let w1632 = shared[33];
+    let w1986 = shared[34];
+    let w1980 = shared[35];
+    let w2334 = shared[36];
+    let w2328 = shared[37];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w291 = shared[60];
+    let w313 = shared[61];
+    let w317 = shared[62];
+    let w319 = shared[63];
+    let w387 = shared[66];
+    let w393 = shared[67];
+    let w660 = shared[79];
+    let w666 = shared[80];
     let w8784 = w291 + w319;
     let w8786 = w387 - w393;
     let w8787 = w335 * w8786;
@@ -8618,6 +10595,191 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w9264 = o2_y * w9263;
     let w9265 = A::mul_sub(o2_x, w9221, w9264);
     let w9266 = w9259 + w9265;
+    let w9937 = w3720 * w9251;
+    let w9938 = A::mul_add(w3726, w9239, w9937);
+    let w9940 = o3_x * w9235;
+    let w9941 = A::mul_sub(o3_z, w9225, w9940);
+    let w9942 = w9938 + w9941;
+    mass_matrix[0][22] = w9266;
+    mass_matrix[1][22] = w9942;
+    mass_matrix[2][22] = w9218;
+    mass_matrix[3][22] = w9247;
+    mass_matrix[4][22] = w9170;
+    mass_matrix[5][22] = w9199;
+    mass_matrix[6][22] = w9122;
+    mass_matrix[7][22] = w9151;
+    mass_matrix[8][22] = w9074;
+    mass_matrix[9][22] = w9103;
+    mass_matrix[10][22] = w9026;
+    mass_matrix[11][22] = w9055;
+    mass_matrix[12][22] = w8978;
+    mass_matrix[13][22] = w9007;
+    mass_matrix[14][22] = w8930;
+    mass_matrix[15][22] = w8959;
+    mass_matrix[16][22] = w8882;
+    mass_matrix[17][22] = w8911;
+    mass_matrix[18][22] = w8834;
+    mass_matrix[19][22] = w8863;
+    mass_matrix[20][22] = w8793;
+    mass_matrix[21][22] = w8815;
+    mass_matrix[22][0] = w9266;
+    mass_matrix[22][1] = w9942;
+    mass_matrix[22][2] = w9218;
+    mass_matrix[22][3] = w9247;
+    mass_matrix[22][4] = w9170;
+    mass_matrix[22][5] = w9199;
+    mass_matrix[22][6] = w9122;
+    mass_matrix[22][7] = w9151;
+    mass_matrix[22][8] = w9074;
+    mass_matrix[22][9] = w9103;
+    mass_matrix[22][10] = w9026;
+    mass_matrix[22][11] = w9055;
+    mass_matrix[22][12] = w8978;
+    mass_matrix[22][13] = w9007;
+    mass_matrix[22][14] = w8930;
+    mass_matrix[22][15] = w8959;
+    mass_matrix[22][16] = w8882;
+    mass_matrix[22][17] = w8911;
+    mass_matrix[22][18] = w8834;
+    mass_matrix[22][19] = w8863;
+    mass_matrix[22][20] = w8793;
+    mass_matrix[22][21] = w8815;
+    mass_matrix[22][22] = w291;
+}
+/// [`mass_matrix_and_bias`], cluster 11: columns 23..24 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_11<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        o20_x,
+        o20_y,
+        o20_z,
+        o21_x,
+        o21_y,
+        o21_z,
+        o22_x,
+        o22_y,
+        o22_z,
+        o23_x,
+        o23_y,
+        o23_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[8];
+    let w90 = shared[9];
+    let w2014 = shared[10];
+    let w110 = shared[11];
+    let w1666 = shared[12];
+    let w130 = shared[13];
+    let w1318 = shared[14];
+    let w150 = shared[15];
+    let w970 = shared[16];
+    let w170 = shared[17];
+    let w622 = shared[18];
+    let w190 = shared[19];
+    let w335 = shared[20];
+    let w210 = shared[21];
+    let w307 = shared[24];
+    let w301 = shared[25];
+    let w594 = shared[26];
+    let w588 = shared[27];
+    let w942 = shared[28];
+    let w936 = shared[29];
+    let w1290 = shared[30];
+    let w1284 = shared[31];
+    let w1638 = shared[32];
+    let w1632 = shared[33];
+    let w1986 = shared[34];
+    let w1980 = shared[35];
+    let w2334 = shared[36];
+    let w2328 = shared[37];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w275 = shared[56];
+    let w276 = shared[57];
+    let w283 = shared[58];
+    let w284 = shared[59];
+    let w377 = shared[64];
+    let w381 = shared[65];
+    let w480 = shared[68];
+    let w484 = shared[69];
+    let w514 = shared[70];
     let w9267 = w377 - w381;
     let w9268 = w307 * w283;
     let w9270 = w301 * w283;
@@ -8979,128 +11141,451 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w9774 = o2_y * w9773;
     let w9775 = A::mul_sub(o2_x, w9731, w9774);
     let w9776 = w9769 + w9775;
-    let w9778 = w3919 - w16;
-    let w9780 = A::mul_add(m2, w9778, I2_yy);
-    let w9782 = w3720 * w3957;
-    let w9783 = A::mul_add(w3726, w3941, w9782);
-    let w9786 = w3720 * w4002;
-    let w9787 = A::mul_add(w3726, w3974, w9786);
-    let w9788 = w9787 * w3720;
-    let w9789 = A::mul_add(w9783, w3726, w9788);
-    let w9790 = w4008 - w3715;
-    let w9792 = A::mul_add(w3711, w9790, w9789);
-    let w9793 = w9792 + w3747;
-    let w9794 = w9793 - w3737;
-    let w9796 = w9794 - w3737;
-    let w9797 = w9780 + w9796;
-    let w9799 = w3720 * w3832;
-    let w9800 = A::mul_add(w3726, w3780, w9799);
-    let w9802 = w9800 - w4069;
-    let w9804 = w3720 * w4121;
-    let w9805 = A::mul_add(w3726, w4117, w9804);
-    let w9807 = o3_x * w3691;
-    let w9808 = A::mul_add(o3_z, w4110, w9807);
-    let w9809 = w9805 + w9808;
-    let w9811 = w3720 * w4175;
-    let w9812 = A::mul_add(w3726, w4168, w9811);
-    let w9814 = o3_x * w4164;
-    let w9815 = A::mul_add(o3_z, w4156, w9814);
-    let w9816 = w9812 - w9815;
-    let w9818 = w3720 * w4253;
-    let w9819 = A::mul_add(w3726, w4241, w9818);
-    let w9821 = o3_x * w4237;
-    let w9822 = A::mul_add(o3_z, w4227, w9821);
-    let w9823 = w9819 + w9822;
-    let w9825 = w3720 * w4355;
-    let w9826 = A::mul_add(w3726, w4343, w9825);
-    let w9828 = o3_x * w4339;
-    let w9829 = A::mul_sub(o3_z, w4329, w9828);
-    let w9830 = w9826 + w9829;
-    let w9832 = w3720 * w4481;
-    let w9833 = A::mul_add(w3726, w4469, w9832);
-    let w9835 = o3_x * w4465;
-    let w9836 = A::mul_add(o3_z, w4455, w9835);
-    let w9837 = w9833 + w9836;
-    let w9839 = w3720 * w4631;
-    let w9840 = A::mul_add(w3726, w4619, w9839);
-    let w9842 = o3_x * w4615;
-    let w9843 = A::mul_sub(o3_z, w4605, w9842);
-    let w9844 = w9840 + w9843;
-    let w9846 = w3720 * w4805;
-    let w9847 = A::mul_add(w3726, w4793, w9846);
-    let w9849 = o3_x * w4789;
-    let w9850 = A::mul_add(o3_z, w4779, w9849);
-    let w9851 = w9847 + w9850;
-    let w9853 = w3720 * w5003;
-    let w9854 = A::mul_add(w3726, w4991, w9853);
-    let w9856 = o3_x * w4987;
-    let w9857 = A::mul_sub(o3_z, w4977, w9856);
-    let w9858 = w9854 + w9857;
-    let w9860 = w3720 * w5225;
-    let w9861 = A::mul_add(w3726, w5213, w9860);
-    let w9863 = o3_x * w5209;
-    let w9864 = A::mul_add(o3_z, w5199, w9863);
-    let w9865 = w9861 + w9864;
-    let w9867 = w3720 * w5471;
-    let w9868 = A::mul_add(w3726, w5459, w9867);
-    let w9870 = o3_x * w5455;
-    let w9871 = A::mul_sub(o3_z, w5445, w9870);
-    let w9872 = w9868 + w9871;
-    let w9874 = w3720 * w5741;
-    let w9875 = A::mul_add(w3726, w5729, w9874);
-    let w9877 = o3_x * w5725;
-    let w9878 = A::mul_add(o3_z, w5715, w9877);
-    let w9879 = w9875 + w9878;
-    let w9881 = w3720 * w6035;
-    let w9882 = A::mul_add(w3726, w6023, w9881);
-    let w9884 = o3_x * w6019;
-    let w9885 = A::mul_sub(o3_z, w6009, w9884);
-    let w9886 = w9882 + w9885;
-    let w9888 = w3720 * w6353;
-    let w9889 = A::mul_add(w3726, w6341, w9888);
-    let w9891 = o3_x * w6337;
-    let w9892 = A::mul_add(o3_z, w6327, w9891);
-    let w9893 = w9889 + w9892;
-    let w9895 = w3720 * w6695;
-    let w9896 = A::mul_add(w3726, w6683, w9895);
-    let w9898 = o3_x * w6679;
-    let w9899 = A::mul_sub(o3_z, w6669, w9898);
-    let w9900 = w9896 + w9899;
-    let w9902 = w3720 * w7061;
-    let w9903 = A::mul_add(w3726, w7049, w9902);
-    let w9905 = o3_x * w7045;
-    let w9906 = A::mul_add(o3_z, w7035, w9905);
-    let w9907 = w9903 + w9906;
-    let w9909 = w3720 * w7451;
-    let w9910 = A::mul_add(w3726, w7439, w9909);
-    let w9912 = o3_x * w7435;
-    let w9913 = A::mul_sub(o3_z, w7425, w9912);
-    let w9914 = w9910 + w9913;
-    let w9916 = w3720 * w7865;
-    let w9917 = A::mul_add(w3726, w7853, w9916);
-    let w9919 = o3_x * w7849;
-    let w9920 = A::mul_add(o3_z, w7839, w9919);
-    let w9921 = w9917 + w9920;
-    let w9923 = w3720 * w8303;
-    let w9924 = A::mul_add(w3726, w8291, w9923);
-    let w9926 = o3_x * w8287;
-    let w9927 = A::mul_sub(o3_z, w8277, w9926);
-    let w9928 = w9924 + w9927;
-    let w9930 = w3720 * w8765;
-    let w9931 = A::mul_add(w3726, w8753, w9930);
-    let w9933 = o3_x * w8749;
-    let w9934 = A::mul_add(o3_z, w8739, w9933);
-    let w9935 = w9931 + w9934;
-    let w9937 = w3720 * w9251;
-    let w9938 = A::mul_add(w3726, w9239, w9937);
-    let w9940 = o3_x * w9235;
-    let w9941 = A::mul_sub(o3_z, w9225, w9940);
-    let w9942 = w9938 + w9941;
     let w9944 = w3720 * w9761;
     let w9945 = A::mul_add(w3726, w9749, w9944);
     let w9947 = o3_x * w9745;
     let w9948 = A::mul_add(o3_z, w9735, w9947);
     let w9949 = w9945 + w9948;
+    mass_matrix[0][23] = w9776;
+    mass_matrix[1][23] = w9949;
+    mass_matrix[2][23] = w9728;
+    mass_matrix[3][23] = w9757;
+    mass_matrix[4][23] = w9680;
+    mass_matrix[5][23] = w9709;
+    mass_matrix[6][23] = w9632;
+    mass_matrix[7][23] = w9661;
+    mass_matrix[8][23] = w9584;
+    mass_matrix[9][23] = w9613;
+    mass_matrix[10][23] = w9536;
+    mass_matrix[11][23] = w9565;
+    mass_matrix[12][23] = w9488;
+    mass_matrix[13][23] = w9517;
+    mass_matrix[14][23] = w9440;
+    mass_matrix[15][23] = w9469;
+    mass_matrix[16][23] = w9392;
+    mass_matrix[17][23] = w9421;
+    mass_matrix[18][23] = w9344;
+    mass_matrix[19][23] = w9373;
+    mass_matrix[20][23] = w9296;
+    mass_matrix[21][23] = w9325;
+    mass_matrix[22][23] = w9267;
+    mass_matrix[23][0] = w9776;
+    mass_matrix[23][1] = w9949;
+    mass_matrix[23][2] = w9728;
+    mass_matrix[23][3] = w9757;
+    mass_matrix[23][4] = w9680;
+    mass_matrix[23][5] = w9709;
+    mass_matrix[23][6] = w9632;
+    mass_matrix[23][7] = w9661;
+    mass_matrix[23][8] = w9584;
+    mass_matrix[23][9] = w9613;
+    mass_matrix[23][10] = w9536;
+    mass_matrix[23][11] = w9565;
+    mass_matrix[23][12] = w9488;
+    mass_matrix[23][13] = w9517;
+    mass_matrix[23][14] = w9440;
+    mass_matrix[23][15] = w9469;
+    mass_matrix[23][16] = w9392;
+    mass_matrix[23][17] = w9421;
+    mass_matrix[23][18] = w9344;
+    mass_matrix[23][19] = w9373;
+    mass_matrix[23][20] = w9296;
+    mass_matrix[23][21] = w9325;
+    mass_matrix[23][22] = w9267;
+    mass_matrix[23][23] = w514;
+}
+/// [`mass_matrix_and_bias`], cluster 12: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_12<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 223],
+    bias: &mut [f64; DOF],
+) {
+    let _ = q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15, qd16, qd17, qd18, qd19, qd20, qd21, qd22, qd23] = *qd;
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        c1_x,
+        c1_y,
+        c1_z,
+        o1_x,
+        o1_y,
+        o1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        m5,
+        I5_xx,
+        I5_yy,
+        I5_zz,
+        I5_xy,
+        I5_xz,
+        I5_yz,
+        c5_x,
+        c5_y,
+        c5_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        m6,
+        I6_xx,
+        I6_yy,
+        I6_zz,
+        I6_xy,
+        I6_xz,
+        I6_yz,
+        c6_x,
+        c6_y,
+        c6_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        m7,
+        I7_xx,
+        I7_yy,
+        I7_zz,
+        I7_xy,
+        I7_xz,
+        I7_yz,
+        c7_x,
+        c7_y,
+        c7_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        m8,
+        I8_xx,
+        I8_yy,
+        I8_zz,
+        I8_xy,
+        I8_xz,
+        I8_yz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        m9,
+        I9_xx,
+        I9_yy,
+        I9_zz,
+        I9_xy,
+        I9_xz,
+        I9_yz,
+        c9_x,
+        c9_y,
+        c9_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        m10,
+        I10_xx,
+        I10_yy,
+        I10_zz,
+        I10_xy,
+        I10_xz,
+        I10_yz,
+        c10_x,
+        c10_y,
+        c10_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        m11,
+        I11_xx,
+        I11_yy,
+        I11_zz,
+        I11_xy,
+        I11_xz,
+        I11_yz,
+        c11_x,
+        c11_y,
+        c11_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        m12,
+        I12_xx,
+        I12_yy,
+        I12_zz,
+        I12_xy,
+        I12_xz,
+        I12_yz,
+        c12_x,
+        c12_y,
+        c12_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        m13,
+        I13_xx,
+        I13_yy,
+        I13_zz,
+        I13_xy,
+        I13_xz,
+        I13_yz,
+        c13_x,
+        c13_y,
+        c13_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        m14,
+        I14_xx,
+        I14_yy,
+        I14_zz,
+        I14_xy,
+        I14_xz,
+        I14_yz,
+        c14_x,
+        c14_y,
+        c14_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        m15,
+        I15_xx,
+        I15_yy,
+        I15_zz,
+        I15_xy,
+        I15_xz,
+        I15_yz,
+        c15_x,
+        c15_y,
+        c15_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        m16,
+        I16_xx,
+        I16_yy,
+        I16_zz,
+        I16_xy,
+        I16_xz,
+        I16_yz,
+        c16_x,
+        c16_y,
+        c16_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        m17,
+        I17_xx,
+        I17_yy,
+        I17_zz,
+        I17_xy,
+        I17_xz,
+        I17_yz,
+        c17_x,
+        c17_y,
+        c17_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        m18,
+        I18_xx,
+        I18_yy,
+        I18_zz,
+        I18_xy,
+        I18_xz,
+        I18_yz,
+        c18_x,
+        c18_y,
+        c18_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        m19,
+        I19_xx,
+        I19_yy,
+        I19_zz,
+        I19_xy,
+        I19_xz,
+        I19_yz,
+        c19_x,
+        c19_y,
+        c19_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        m20,
+        I20_xx,
+        I20_yy,
+        I20_zz,
+        I20_xy,
+        I20_xz,
+        I20_yz,
+        c20_x,
+        c20_y,
+        c20_z,
+        o20_x,
+        o20_y,
+        o20_z,
+        m21,
+        I21_xx,
+        I21_yy,
+        I21_zz,
+        I21_xy,
+        I21_xz,
+        I21_yz,
+        c21_x,
+        c21_y,
+        c21_z,
+        o21_x,
+        o21_y,
+        o21_z,
+        m22,
+        I22_xx,
+        I22_yy,
+        I22_zz,
+        I22_xy,
+        I22_xz,
+        I22_yz,
+        c22_x,
+        c22_y,
+        c22_z,
+        o22_x,
+        o22_y,
+        o22_z,
+        m23,
+        I23_xx,
+        I23_yy,
+        I23_zz,
+        I23_xy,
+        I23_xz,
+        I23_yz,
+        c23_x,
+        c23_y,
+        c23_z,
+        o23_x,
+        o23_y,
+        o23_z,
+        m24,
+        I24_xx,
+        I24_yy,
+        I24_zz,
+        I24_xy,
+        I24_xz,
+        I24_yz,
+        c24_x,
+        c24_y,
+        c24_z,
+        o24_x,
+        o24_y,
+        o24_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[8];
+    let w90 = shared[9];
+    let w2014 = shared[10];
+    let w110 = shared[11];
+    let w1666 = shared[12];
+    let w130 = shared[13];
+    let w1318 = shared[14];
+    let w150 = shared[15];
+    let w970 = shared[16];
+    let w170 = shared[17];
+    let w622 = shared[18];
+    let w190 = shared[19];
+    let w335 = shared[20];
+    let w210 = shared[21];
+    let w241 = shared[22];
+    let w230 = shared[23];
+    let w307 = shared[24];
+    let w301 = shared[25];
+    let w594 = shared[26];
+    let w588 = shared[27];
+    let w942 = shared[28];
+    let w936 = shared[29];
+    let w1290 = shared[30];
+    let w1284 = shared[31];
+    let w1638 = shared[32];
+    let w1632 = shared[33];
+    let w1986 = shared[34];
+    let w1980 = shared[35];
+    let w2334 = shared[36];
+    let w2328 = shared[37];
+    let w2682 = shared[38];
+    let w2676 = shared[39];
+    let w3030 = shared[40];
+    let w3024 = shared[41];
+    let w3378 = shared[42];
+    let w3372 = shared[43];
+    let w3726 = shared[44];
+    let w3720 = shared[45];
+    let w9979 = shared[46];
+    let w9952 = shared[47];
+    let w9961 = shared[48];
+    let w9954 = shared[49];
+    let w9965 = shared[50];
+    let w9956 = shared[51];
+    let w10053 = shared[52];
+    let w10046 = shared[53];
     let w9957 = w9954 * w9956;
     let w9963 = w9961 * gamma_dot;
     let w9967 = w9965 * psi_dot;
@@ -12109,658 +14594,30 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w14233 = -w12904;
     let w14234 = -w12658;
     let w14235 = -w12764;
-    *mass_matrix = [
-        [
-            w4058,
-            w4093,
-            w4106,
-            w4136,
-            w4190,
-            w4268,
-            w4370,
-            w4496,
-            w4646,
-            w4820,
-            w5018,
-            w5240,
-            w5486,
-            w5756,
-            w6050,
-            w6368,
-            w6710,
-            w7076,
-            w7466,
-            w7880,
-            w8318,
-            w8780,
-            w9266,
-            w9776,
-        ],
-        [
-            w4093,
-            w9797,
-            w9802,
-            w9809,
-            w9816,
-            w9823,
-            w9830,
-            w9837,
-            w9844,
-            w9851,
-            w9858,
-            w9865,
-            w9872,
-            w9879,
-            w9886,
-            w9893,
-            w9900,
-            w9907,
-            w9914,
-            w9921,
-            w9928,
-            w9935,
-            w9942,
-            w9949,
-        ],
-        [
-            w4106,
-            w9802,
-            w3710,
-            w4107,
-            w4149,
-            w4220,
-            w4322,
-            w4448,
-            w4598,
-            w4772,
-            w4970,
-            w5192,
-            w5438,
-            w5708,
-            w6002,
-            w6320,
-            w6662,
-            w7028,
-            w7418,
-            w7832,
-            w8270,
-            w8732,
-            w9218,
-            w9728,
-        ],
-        [
-            w4136,
-            w9809,
-            w4107,
-            w3994,
-            w4171,
-            w4249,
-            w4351,
-            w4477,
-            w4627,
-            w4801,
-            w4999,
-            w5221,
-            w5467,
-            w5737,
-            w6031,
-            w6349,
-            w6691,
-            w7057,
-            w7447,
-            w7861,
-            w8299,
-            w8761,
-            w9247,
-            w9757,
-        ],
-        [
-            w4190,
-            w9816,
-            w4149,
-            w4171,
-            w3362,
-            w4191,
-            w4281,
-            w4400,
-            w4550,
-            w4724,
-            w4922,
-            w5144,
-            w5390,
-            w5660,
-            w5954,
-            w6272,
-            w6614,
-            w6980,
-            w7370,
-            w7784,
-            w8222,
-            w8684,
-            w9170,
-            w9680,
-        ],
-        [
-            w4268,
-            w9823,
-            w4220,
-            w4249,
-            w4191,
-            w3646,
-            w4303,
-            w4429,
-            w4579,
-            w4753,
-            w4951,
-            w5173,
-            w5419,
-            w5689,
-            w5983,
-            w6301,
-            w6643,
-            w7009,
-            w7399,
-            w7813,
-            w8251,
-            w8713,
-            w9199,
-            w9709,
-        ],
-        [
-            w4370,
-            w9830,
-            w4322,
-            w4351,
-            w4281,
-            w4303,
-            w3014,
-            w4371,
-            w4509,
-            w4676,
-            w4874,
-            w5096,
-            w5342,
-            w5612,
-            w5906,
-            w6224,
-            w6566,
-            w6932,
-            w7322,
-            w7736,
-            w8174,
-            w8636,
-            w9122,
-            w9632,
-        ],
-        [
-            w4496,
-            w9837,
-            w4448,
-            w4477,
-            w4400,
-            w4429,
-            w4371,
-            w3298,
-            w4531,
-            w4705,
-            w4903,
-            w5125,
-            w5371,
-            w5641,
-            w5935,
-            w6253,
-            w6595,
-            w6961,
-            w7351,
-            w7765,
-            w8203,
-            w8665,
-            w9151,
-            w9661,
-        ],
-        [
-            w4646,
-            w9844,
-            w4598,
-            w4627,
-            w4550,
-            w4579,
-            w4509,
-            w4531,
-            w2666,
-            w4647,
-            w4833,
-            w5048,
-            w5294,
-            w5564,
-            w5858,
-            w6176,
-            w6518,
-            w6884,
-            w7274,
-            w7688,
-            w8126,
-            w8588,
-            w9074,
-            w9584,
-        ],
-        [
-            w4820,
-            w9851,
-            w4772,
-            w4801,
-            w4724,
-            w4753,
-            w4676,
-            w4705,
-            w4647,
-            w2950,
-            w4855,
-            w5077,
-            w5323,
-            w5593,
-            w5887,
-            w6205,
-            w6547,
-            w6913,
-            w7303,
-            w7717,
-            w8155,
-            w8617,
-            w9103,
-            w9613,
-        ],
-        [
-            w5018,
-            w9858,
-            w4970,
-            w4999,
-            w4922,
-            w4951,
-            w4874,
-            w4903,
-            w4833,
-            w4855,
-            w2318,
-            w5019,
-            w5253,
-            w5516,
-            w5810,
-            w6128,
-            w6470,
-            w6836,
-            w7226,
-            w7640,
-            w8078,
-            w8540,
-            w9026,
-            w9536,
-        ],
-        [
-            w5240,
-            w9865,
-            w5192,
-            w5221,
-            w5144,
-            w5173,
-            w5096,
-            w5125,
-            w5048,
-            w5077,
-            w5019,
-            w2602,
-            w5275,
-            w5545,
-            w5839,
-            w6157,
-            w6499,
-            w6865,
-            w7255,
-            w7669,
-            w8107,
-            w8569,
-            w9055,
-            w9565,
-        ],
-        [
-            w5486,
-            w9872,
-            w5438,
-            w5467,
-            w5390,
-            w5419,
-            w5342,
-            w5371,
-            w5294,
-            w5323,
-            w5253,
-            w5275,
-            w1970,
-            w5487,
-            w5769,
-            w6080,
-            w6422,
-            w6788,
-            w7178,
-            w7592,
-            w8030,
-            w8492,
-            w8978,
-            w9488,
-        ],
-        [
-            w5756,
-            w9879,
-            w5708,
-            w5737,
-            w5660,
-            w5689,
-            w5612,
-            w5641,
-            w5564,
-            w5593,
-            w5516,
-            w5545,
-            w5487,
-            w2254,
-            w5791,
-            w6109,
-            w6451,
-            w6817,
-            w7207,
-            w7621,
-            w8059,
-            w8521,
-            w9007,
-            w9517,
-        ],
-        [
-            w6050,
-            w9886,
-            w6002,
-            w6031,
-            w5954,
-            w5983,
-            w5906,
-            w5935,
-            w5858,
-            w5887,
-            w5810,
-            w5839,
-            w5769,
-            w5791,
-            w1622,
-            w6051,
-            w6381,
-            w6740,
-            w7130,
-            w7544,
-            w7982,
-            w8444,
-            w8930,
-            w9440,
-        ],
-        [
-            w6368,
-            w9893,
-            w6320,
-            w6349,
-            w6272,
-            w6301,
-            w6224,
-            w6253,
-            w6176,
-            w6205,
-            w6128,
-            w6157,
-            w6080,
-            w6109,
-            w6051,
-            w1906,
-            w6403,
-            w6769,
-            w7159,
-            w7573,
-            w8011,
-            w8473,
-            w8959,
-            w9469,
-        ],
-        [
-            w6710,
-            w9900,
-            w6662,
-            w6691,
-            w6614,
-            w6643,
-            w6566,
-            w6595,
-            w6518,
-            w6547,
-            w6470,
-            w6499,
-            w6422,
-            w6451,
-            w6381,
-            w6403,
-            w1274,
-            w6711,
-            w7089,
-            w7496,
-            w7934,
-            w8396,
-            w8882,
-            w9392,
-        ],
-        [
-            w7076,
-            w9907,
-            w7028,
-            w7057,
-            w6980,
-            w7009,
-            w6932,
-            w6961,
-            w6884,
-            w6913,
-            w6836,
-            w6865,
-            w6788,
-            w6817,
-            w6740,
-            w6769,
-            w6711,
-            w1558,
-            w7111,
-            w7525,
-            w7963,
-            w8425,
-            w8911,
-            w9421,
-        ],
-        [
-            w7466,
-            w9914,
-            w7418,
-            w7447,
-            w7370,
-            w7399,
-            w7322,
-            w7351,
-            w7274,
-            w7303,
-            w7226,
-            w7255,
-            w7178,
-            w7207,
-            w7130,
-            w7159,
-            w7089,
-            w7111,
-            w926,
-            w7467,
-            w7893,
-            w8348,
-            w8834,
-            w9344,
-        ],
-        [
-            w7880,
-            w9921,
-            w7832,
-            w7861,
-            w7784,
-            w7813,
-            w7736,
-            w7765,
-            w7688,
-            w7717,
-            w7640,
-            w7669,
-            w7592,
-            w7621,
-            w7544,
-            w7573,
-            w7496,
-            w7525,
-            w7467,
-            w1210,
-            w7915,
-            w8377,
-            w8863,
-            w9373,
-        ],
-        [
-            w8318,
-            w9928,
-            w8270,
-            w8299,
-            w8222,
-            w8251,
-            w8174,
-            w8203,
-            w8126,
-            w8155,
-            w8078,
-            w8107,
-            w8030,
-            w8059,
-            w7982,
-            w8011,
-            w7934,
-            w7963,
-            w7893,
-            w7915,
-            w578,
-            w8319,
-            w8793,
-            w9296,
-        ],
-        [
-            w8780,
-            w9935,
-            w8732,
-            w8761,
-            w8684,
-            w8713,
-            w8636,
-            w8665,
-            w8588,
-            w8617,
-            w8540,
-            w8569,
-            w8492,
-            w8521,
-            w8444,
-            w8473,
-            w8396,
-            w8425,
-            w8348,
-            w8377,
-            w8319,
-            w862,
-            w8815,
-            w9325,
-        ],
-        [
-            w9266,
-            w9942,
-            w9218,
-            w9247,
-            w9170,
-            w9199,
-            w9122,
-            w9151,
-            w9074,
-            w9103,
-            w9026,
-            w9055,
-            w8978,
-            w9007,
-            w8930,
-            w8959,
-            w8882,
-            w8911,
-            w8834,
-            w8863,
-            w8793,
-            w8815,
-            w291,
-            w9267,
-        ],
-        [
-            w9776,
-            w9949,
-            w9728,
-            w9757,
-            w9680,
-            w9709,
-            w9632,
-            w9661,
-            w9584,
-            w9613,
-            w9536,
-            w9565,
-            w9488,
-            w9517,
-            w9440,
-            w9469,
-            w9392,
-            w9421,
-            w9344,
-            w9373,
-            w9296,
-            w9325,
-            w9267,
-            w514,
-        ],
-    ];
-    *bias = [
-        w14191,
-        w14213,
-        w14214,
-        w14215,
-        w14216,
-        w14217,
-        w14218,
-        w14219,
-        w14220,
-        w14221,
-        w14222,
-        w14223,
-        w14224,
-        w14225,
-        w14226,
-        w14227,
-        w14228,
-        w14229,
-        w14230,
-        w14231,
-        w14232,
-        w14233,
-        w14234,
-        w14235,
-    ];
+    bias[0] = w14191;
+    bias[1] = w14213;
+    bias[2] = w14214;
+    bias[3] = w14215;
+    bias[4] = w14216;
+    bias[5] = w14217;
+    bias[6] = w14218;
+    bias[7] = w14219;
+    bias[8] = w14220;
+    bias[9] = w14221;
+    bias[10] = w14222;
+    bias[11] = w14223;
+    bias[12] = w14224;
+    bias[13] = w14225;
+    bias[14] = w14226;
+    bias[15] = w14227;
+    bias[16] = w14228;
+    bias[17] = w14229;
+    bias[18] = w14230;
+    bias[19] = w14231;
+    bias[20] = w14232;
+    bias[21] = w14233;
+    bias[22] = w14234;
+    bias[23] = w14235;
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]

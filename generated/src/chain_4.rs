@@ -450,35 +450,79 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
+    let mut shared = [0.0f64; 14];
+    mass_matrix_and_bias_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_1::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_shared<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &mut [f64; 14],
+) {
     let [q0, q1, q2, q3] = *q;
-    let [qd0, qd1, qd2, qd3] = *qd;
+    let _ = qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
+    let _ = p;
+    let (
+        [w135,
+        w41,
+        w107,
+        w519,
+        w501,
+        w505,
+        w593,
+        _,
+        ],
+        [w10,
+        w30,
+        w101,
+        w492,
+        w494,
+        w496,
+        w586,
+        _,
+        ],
+    ) = unsafe { A::sin_cos_x8([q1, q3, q2, q0, gamma, psi, delta, 0.0]) };
+    shared[0] = w135;
+    shared[1] = w10;
+    shared[2] = w41;
+    shared[3] = w30;
+    shared[4] = w107;
+    shared[5] = w101;
+    shared[6] = w519;
+    shared[7] = w492;
+    shared[8] = w501;
+    shared[9] = w494;
+    shared[10] = w505;
+    shared[11] = w496;
+    shared[12] = w593;
+    shared[13] = w586;
+}
+/// [`mass_matrix_and_bias`], cluster 0: columns 0..4 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 14],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
     let Params {
-        g,
         m1,
-        I1_xx,
-        I1_yy,
         I1_zz,
-        I1_xy,
-        I1_xz,
-        I1_yz,
         c1_x,
         c1_y,
-        c1_z,
-        o1_x,
-        o1_y,
-        o1_z,
         m2,
         I2_xx,
         I2_yy,
@@ -520,26 +564,12 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         o4_z,
         ..
     } = *p;
-    let (
-        [w135,
-        w41,
-        w107,
-        w519,
-        w501,
-        w505,
-        w593,
-        _,
-        ],
-        [w10,
-        w30,
-        w101,
-        w492,
-        w494,
-        w496,
-        w586,
-        _,
-        ],
-    ) = unsafe { A::sin_cos_x8([q1, q3, q2, q0, gamma, psi, delta, 0.0]) };
+    let w135 = shared[0];
+    let w10 = shared[1];
+    let w41 = shared[2];
+    let w30 = shared[3];
+    let w107 = shared[4];
+    let w101 = shared[5];
     let w3 = c1_x * c1_x;
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
@@ -829,6 +859,114 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w487 = o3_x * w75;
     let w488 = A::mul_add(o3_z, w430, w487);
     let w489 = w485 + w488;
+    mass_matrix[0][0] = w378;
+    mass_matrix[0][1] = w413;
+    mass_matrix[0][2] = w426;
+    mass_matrix[0][3] = w456;
+    mass_matrix[1][0] = w413;
+    mass_matrix[1][1] = w477;
+    mass_matrix[1][2] = w482;
+    mass_matrix[1][3] = w489;
+    mass_matrix[2][0] = w426;
+    mass_matrix[2][1] = w482;
+    mass_matrix[2][2] = w91;
+    mass_matrix[2][3] = w427;
+    mass_matrix[3][0] = w456;
+    mass_matrix[3][1] = w489;
+    mass_matrix[3][2] = w427;
+    mass_matrix[3][3] = w314;
+}
+/// [`mass_matrix_and_bias`], cluster 1: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 14],
+    bias: &mut [f64; DOF],
+) {
+    let _ = q;
+    let [qd0, qd1, qd2, qd3] = *qd;
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        c1_x,
+        c1_y,
+        c1_z,
+        o1_x,
+        o1_y,
+        o1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        ..
+    } = *p;
+    let w135 = shared[0];
+    let w10 = shared[1];
+    let w41 = shared[2];
+    let w30 = shared[3];
+    let w107 = shared[4];
+    let w101 = shared[5];
+    let w519 = shared[6];
+    let w492 = shared[7];
+    let w501 = shared[8];
+    let w494 = shared[9];
+    let w505 = shared[10];
+    let w496 = shared[11];
+    let w593 = shared[12];
+    let w586 = shared[13];
     let w497 = w494 * w496;
     let w503 = w501 * gamma_dot;
     let w507 = w505 * psi_dot;
@@ -1317,13 +1455,10 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1213 = -w1212;
     let w1214 = -w1058;
     let w1215 = -w1164;
-    *mass_matrix = [
-        [w378, w413, w426, w456],
-        [w413, w477, w482, w489],
-        [w426, w482, w91, w427],
-        [w456, w489, w427, w314],
-    ];
-    *bias = [w1191, w1213, w1214, w1215];
+    bias[0] = w1191;
+    bias[1] = w1213;
+    bias[2] = w1214;
+    bias[3] = w1215;
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

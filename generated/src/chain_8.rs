@@ -768,35 +768,128 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
+    let mut shared = [0.0f64; 34];
+    mass_matrix_and_bias_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_1::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_2::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_shared<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &mut [f64; 34],
+) {
     let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let _ = qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
+    let Params { m8, I8_yy, I8_xy, I8_yz, c8_x, c8_y, c8_z, o8_x, o8_y, o8_z, .. } = *p;
+    let (
+        [w810,
+        w462,
+        w175,
+        w81,
+        w147,
+        w434,
+        w782,
+        w1643,
+        ],
+        [w10,
+        w30,
+        w50,
+        w70,
+        w141,
+        w428,
+        w776,
+        w1616,
+        ],
+    ) = unsafe { A::sin_cos_x8([q1, q3, q5, q7, q6, q4, q2, q0]) };
+    let ([w1625, w1629, w1717, _], [w1618, w1620, w1710, _]) = unsafe {
+        A::sin_cos_x4([gamma, psi, delta, 0.0])
+    };
+    let w74 = c8_x * c8_x;
+    let w76 = c8_y * c8_y;
+    let w77 = w74 + w76;
+    let w95 = c8_z * c8_z;
+    let w96 = w77 + w95;
+    let w111 = m8 * c8_x;
+    let w113 = m8 * c8_z;
+    let w114 = w81 * w113;
+    let w115 = A::mul_add(w70, w111, w114);
+    let w116 = o8_x * w115;
+    let w122 = w81 * w111;
+    let w123 = A::mul_sub(w70, w113, w122);
+    let w124 = o8_z * w123;
+    let w208 = c8_y * c8_z;
+    let w210 = A::neg_mul_add(m8, w208, I8_yz);
+    let w213 = c8_y * c8_x;
+    let w215 = A::neg_mul_add(m8, w213, I8_xy);
+    let w216 = w215 * w81;
+    let w217 = A::mul_sub(w210, w70, w216);
+    let w221 = o8_y * w123;
+    let w319 = w210 * w81;
+    let w320 = A::mul_add(w215, w70, w319);
+    let w324 = o8_y * w115;
+    let w352 = w96 - w76;
+    let w354 = A::mul_add(m8, w352, I8_yy);
+    shared[0] = w810;
+    shared[1] = w10;
+    shared[2] = w462;
+    shared[3] = w30;
+    shared[4] = w175;
+    shared[5] = w50;
+    shared[6] = w81;
+    shared[7] = w70;
+    shared[8] = w147;
+    shared[9] = w141;
+    shared[10] = w434;
+    shared[11] = w428;
+    shared[12] = w782;
+    shared[13] = w776;
+    shared[14] = w1643;
+    shared[15] = w1616;
+    shared[16] = w1625;
+    shared[17] = w1618;
+    shared[18] = w1629;
+    shared[19] = w1620;
+    shared[20] = w1717;
+    shared[21] = w1710;
+    shared[22] = w74;
+    shared[23] = w77;
+    shared[24] = w96;
+    shared[25] = w115;
+    shared[26] = w116;
+    shared[27] = w123;
+    shared[28] = w124;
+    shared[29] = w217;
+    shared[30] = w221;
+    shared[31] = w320;
+    shared[32] = w324;
+    shared[33] = w354;
+}
+/// [`mass_matrix_and_bias`], cluster 0: columns 0..7 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 34],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
     let Params {
-        g,
         m1,
-        I1_xx,
-        I1_yy,
         I1_zz,
-        I1_xy,
-        I1_xz,
-        I1_yz,
         c1_x,
         c1_y,
-        c1_z,
-        o1_x,
-        o1_y,
-        o1_z,
         m2,
         I2_xx,
         I2_yy,
@@ -877,11 +970,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         o7_z,
         m8,
         I8_xx,
-        I8_yy,
         I8_zz,
-        I8_xy,
         I8_xz,
-        I8_yz,
         c8_x,
         c8_y,
         c8_z,
@@ -890,29 +980,32 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         o8_z,
         ..
     } = *p;
-    let (
-        [w810,
-        w462,
-        w175,
-        w81,
-        w147,
-        w434,
-        w782,
-        w1643,
-        ],
-        [w10,
-        w30,
-        w50,
-        w70,
-        w141,
-        w428,
-        w776,
-        w1616,
-        ],
-    ) = unsafe { A::sin_cos_x8([q1, q3, q5, q7, q6, q4, q2, q0]) };
-    let ([w1625, w1629, w1717, _], [w1618, w1620, w1710, _]) = unsafe {
-        A::sin_cos_x4([gamma, psi, delta, 0.0])
-    };
+    let w810 = shared[0];
+    let w10 = shared[1];
+    let w462 = shared[2];
+    let w30 = shared[3];
+    let w175 = shared[4];
+    let w50 = shared[5];
+    let w81 = shared[6];
+    let w70 = shared[7];
+    let w147 = shared[8];
+    let w141 = shared[9];
+    let w434 = shared[10];
+    let w428 = shared[11];
+    let w782 = shared[12];
+    let w776 = shared[13];
+    let w74 = shared[22];
+    let w77 = shared[23];
+    let w96 = shared[24];
+    let w115 = shared[25];
+    let w116 = shared[26];
+    let w123 = shared[27];
+    let w124 = shared[28];
+    let w217 = shared[29];
+    let w221 = shared[30];
+    let w320 = shared[31];
+    let w324 = shared[32];
+    let w354 = shared[33];
     let w3 = c1_x * c1_x;
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
@@ -941,17 +1034,12 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w65 = c7_y * c7_y;
     let w66 = w63 + w65;
     let w68 = A::mul_add(m7, w66, I7_zz);
-    let w74 = c8_x * c8_x;
-    let w76 = c8_y * c8_y;
-    let w77 = w74 + w76;
     let w79 = A::mul_add(m8, w77, I8_zz);
     let w84 = c8_x * c8_z;
     let w86 = A::neg_mul_add(m8, w84, I8_xz);
     let w87 = w81 * w86;
     let w88 = A::mul_sub(w70, w79, w87);
     let w93 = w70 * w86;
-    let w95 = c8_z * c8_z;
-    let w96 = w77 + w95;
     let w97 = w96 - w74;
     let w99 = A::mul_add(m8, w97, I8_xx);
     let w101 = A::neg_mul_add(w81, w99, w93);
@@ -961,17 +1049,9 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w107 = o8_y * o8_y;
     let w108 = w105 + w107;
     let w110 = A::mul_add(m8, w108, w103);
-    let w111 = m8 * c8_x;
-    let w113 = m8 * c8_z;
-    let w114 = w81 * w113;
-    let w115 = A::mul_add(w70, w111, w114);
-    let w116 = o8_x * w115;
     let w117 = m8 * c8_y;
     let w118 = o8_y * w117;
     let w119 = w116 + w118;
-    let w122 = w81 * w111;
-    let w123 = A::mul_sub(w70, w113, w122);
-    let w124 = o8_z * w123;
     let w125 = w119 + w124;
     let w126 = 2.0 * w125;
     let w127 = w110 + w126;
@@ -1021,15 +1101,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w201 = w184 + w200;
     let w204 = c7_y * c7_z;
     let w206 = A::neg_mul_add(m7, w204, I7_yz);
-    let w208 = c8_y * c8_z;
-    let w210 = A::neg_mul_add(m8, w208, I8_yz);
-    let w213 = c8_y * c8_x;
-    let w215 = A::neg_mul_add(m8, w213, I8_xy);
-    let w216 = w215 * w81;
-    let w217 = A::mul_sub(w210, w70, w216);
     let w218 = o8_y * o8_z;
     let w220 = A::neg_mul_add(m8, w218, w217);
-    let w221 = o8_y * w123;
     let w222 = w220 - w221;
     let w223 = w117 * o8_z;
     let w224 = w222 - w223;
@@ -1081,11 +1154,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w312 = w299 + w311;
     let w315 = c7_y * c7_x;
     let w317 = A::neg_mul_add(m7, w315, I7_xy);
-    let w319 = w210 * w81;
-    let w320 = A::mul_add(w215, w70, w319);
     let w321 = o8_y * o8_x;
     let w323 = A::neg_mul_add(m8, w321, w320);
-    let w324 = o8_y * w115;
     let w325 = w323 - w324;
     let w326 = w117 * o8_x;
     let w327 = w325 - w326;
@@ -1097,8 +1167,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w345 = w317 + w344;
     let w348 = w296 - w65;
     let w350 = A::mul_add(m7, w348, I7_yy);
-    let w352 = w96 - w76;
-    let w354 = A::mul_add(m8, w352, I8_yy);
     let w355 = w304 - w107;
     let w357 = A::mul_add(m8, w355, w354);
     let w358 = w357 + w126;
@@ -1803,6 +1871,147 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1424 = o2_y * w1423;
     let w1425 = A::mul_sub(o2_x, w1381, w1424);
     let w1426 = w1419 + w1425;
+    let w1554 = w975 - w16;
+    let w1556 = A::mul_add(m2, w1554, I2_yy);
+    let w1558 = w776 * w1013;
+    let w1559 = A::mul_add(w782, w997, w1558);
+    let w1562 = w776 * w1058;
+    let w1563 = A::mul_add(w782, w1030, w1562);
+    let w1564 = w1563 * w776;
+    let w1565 = A::mul_add(w1559, w782, w1564);
+    let w1566 = w1064 - w771;
+    let w1568 = A::mul_add(w767, w1566, w1565);
+    let w1569 = w1568 + w803;
+    let w1570 = w1569 - w793;
+    let w1572 = w1570 - w793;
+    let w1573 = w1556 + w1572;
+    let w1575 = w776 * w888;
+    let w1576 = A::mul_add(w782, w836, w1575);
+    let w1578 = w1576 - w1125;
+    let w1580 = w776 * w1177;
+    let w1581 = A::mul_add(w782, w1173, w1580);
+    let w1583 = o3_x * w747;
+    let w1584 = A::mul_add(o3_z, w1166, w1583);
+    let w1585 = w1581 + w1584;
+    let w1587 = w776 * w1231;
+    let w1588 = A::mul_add(w782, w1224, w1587);
+    let w1590 = o3_x * w1220;
+    let w1591 = A::mul_add(o3_z, w1212, w1590);
+    let w1592 = w1588 - w1591;
+    let w1594 = w776 * w1309;
+    let w1595 = A::mul_add(w782, w1297, w1594);
+    let w1597 = o3_x * w1293;
+    let w1598 = A::mul_add(o3_z, w1283, w1597);
+    let w1599 = w1595 + w1598;
+    let w1601 = w776 * w1411;
+    let w1602 = A::mul_add(w782, w1399, w1601);
+    let w1604 = o3_x * w1395;
+    let w1605 = A::mul_sub(o3_z, w1385, w1604);
+    let w1606 = w1602 + w1605;
+    mass_matrix[0][0] = w1114;
+    mass_matrix[0][1] = w1149;
+    mass_matrix[0][2] = w1162;
+    mass_matrix[0][3] = w1192;
+    mass_matrix[0][4] = w1246;
+    mass_matrix[0][5] = w1324;
+    mass_matrix[0][6] = w1426;
+    mass_matrix[1][0] = w1149;
+    mass_matrix[1][1] = w1573;
+    mass_matrix[1][2] = w1578;
+    mass_matrix[1][3] = w1585;
+    mass_matrix[1][4] = w1592;
+    mass_matrix[1][5] = w1599;
+    mass_matrix[1][6] = w1606;
+    mass_matrix[2][0] = w1162;
+    mass_matrix[2][1] = w1578;
+    mass_matrix[2][2] = w766;
+    mass_matrix[2][3] = w1163;
+    mass_matrix[2][4] = w1205;
+    mass_matrix[2][5] = w1276;
+    mass_matrix[2][6] = w1378;
+    mass_matrix[3][0] = w1192;
+    mass_matrix[3][1] = w1585;
+    mass_matrix[3][2] = w1163;
+    mass_matrix[3][3] = w1050;
+    mass_matrix[3][4] = w1227;
+    mass_matrix[3][5] = w1305;
+    mass_matrix[3][6] = w1407;
+    mass_matrix[4][0] = w1246;
+    mass_matrix[4][1] = w1592;
+    mass_matrix[4][2] = w1205;
+    mass_matrix[4][3] = w1227;
+    mass_matrix[4][4] = w418;
+    mass_matrix[4][5] = w1247;
+    mass_matrix[4][6] = w1337;
+    mass_matrix[5][0] = w1324;
+    mass_matrix[5][1] = w1599;
+    mass_matrix[5][2] = w1276;
+    mass_matrix[5][3] = w1305;
+    mass_matrix[5][4] = w1247;
+    mass_matrix[5][5] = w702;
+    mass_matrix[5][6] = w1359;
+    mass_matrix[6][0] = w1426;
+    mass_matrix[6][1] = w1606;
+    mass_matrix[6][2] = w1378;
+    mass_matrix[6][3] = w1407;
+    mass_matrix[6][4] = w1337;
+    mass_matrix[6][5] = w1359;
+    mass_matrix[6][6] = w131;
+}
+/// [`mass_matrix_and_bias`], cluster 1: columns 7..8 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 34],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        ..
+    } = *p;
+    let w810 = shared[0];
+    let w10 = shared[1];
+    let w462 = shared[2];
+    let w30 = shared[3];
+    let w175 = shared[4];
+    let w50 = shared[5];
+    let w147 = shared[8];
+    let w141 = shared[9];
+    let w434 = shared[10];
+    let w428 = shared[11];
+    let w782 = shared[12];
+    let w776 = shared[13];
+    let w115 = shared[25];
+    let w116 = shared[26];
+    let w123 = shared[27];
+    let w124 = shared[28];
+    let w217 = shared[29];
+    let w221 = shared[30];
+    let w320 = shared[31];
+    let w324 = shared[32];
+    let w354 = shared[33];
     let w1427 = w217 - w221;
     let w1428 = w147 * w123;
     let w1430 = w141 * w123;
@@ -1892,48 +2101,178 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1550 = o2_y * w1549;
     let w1551 = A::mul_sub(o2_x, w1507, w1550);
     let w1552 = w1545 + w1551;
-    let w1554 = w975 - w16;
-    let w1556 = A::mul_add(m2, w1554, I2_yy);
-    let w1558 = w776 * w1013;
-    let w1559 = A::mul_add(w782, w997, w1558);
-    let w1562 = w776 * w1058;
-    let w1563 = A::mul_add(w782, w1030, w1562);
-    let w1564 = w1563 * w776;
-    let w1565 = A::mul_add(w1559, w782, w1564);
-    let w1566 = w1064 - w771;
-    let w1568 = A::mul_add(w767, w1566, w1565);
-    let w1569 = w1568 + w803;
-    let w1570 = w1569 - w793;
-    let w1572 = w1570 - w793;
-    let w1573 = w1556 + w1572;
-    let w1575 = w776 * w888;
-    let w1576 = A::mul_add(w782, w836, w1575);
-    let w1578 = w1576 - w1125;
-    let w1580 = w776 * w1177;
-    let w1581 = A::mul_add(w782, w1173, w1580);
-    let w1583 = o3_x * w747;
-    let w1584 = A::mul_add(o3_z, w1166, w1583);
-    let w1585 = w1581 + w1584;
-    let w1587 = w776 * w1231;
-    let w1588 = A::mul_add(w782, w1224, w1587);
-    let w1590 = o3_x * w1220;
-    let w1591 = A::mul_add(o3_z, w1212, w1590);
-    let w1592 = w1588 - w1591;
-    let w1594 = w776 * w1309;
-    let w1595 = A::mul_add(w782, w1297, w1594);
-    let w1597 = o3_x * w1293;
-    let w1598 = A::mul_add(o3_z, w1283, w1597);
-    let w1599 = w1595 + w1598;
-    let w1601 = w776 * w1411;
-    let w1602 = A::mul_add(w782, w1399, w1601);
-    let w1604 = o3_x * w1395;
-    let w1605 = A::mul_sub(o3_z, w1385, w1604);
-    let w1606 = w1602 + w1605;
     let w1608 = w776 * w1537;
     let w1609 = A::mul_add(w782, w1525, w1608);
     let w1611 = o3_x * w1521;
     let w1612 = A::mul_add(o3_z, w1511, w1611);
     let w1613 = w1609 + w1612;
+    mass_matrix[0][7] = w1552;
+    mass_matrix[1][7] = w1613;
+    mass_matrix[2][7] = w1504;
+    mass_matrix[3][7] = w1533;
+    mass_matrix[4][7] = w1456;
+    mass_matrix[5][7] = w1485;
+    mass_matrix[6][7] = w1427;
+    mass_matrix[7][0] = w1552;
+    mass_matrix[7][1] = w1613;
+    mass_matrix[7][2] = w1504;
+    mass_matrix[7][3] = w1533;
+    mass_matrix[7][4] = w1456;
+    mass_matrix[7][5] = w1485;
+    mass_matrix[7][6] = w1427;
+    mass_matrix[7][7] = w354;
+}
+/// [`mass_matrix_and_bias`], cluster 2: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_2<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 34],
+    bias: &mut [f64; DOF],
+) {
+    let _ = q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        c1_x,
+        c1_y,
+        c1_z,
+        o1_x,
+        o1_y,
+        o1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        m5,
+        I5_xx,
+        I5_yy,
+        I5_zz,
+        I5_xy,
+        I5_xz,
+        I5_yz,
+        c5_x,
+        c5_y,
+        c5_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        m6,
+        I6_xx,
+        I6_yy,
+        I6_zz,
+        I6_xy,
+        I6_xz,
+        I6_yz,
+        c6_x,
+        c6_y,
+        c6_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        m7,
+        I7_xx,
+        I7_yy,
+        I7_zz,
+        I7_xy,
+        I7_xz,
+        I7_yz,
+        c7_x,
+        c7_y,
+        c7_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        m8,
+        I8_xx,
+        I8_yy,
+        I8_zz,
+        I8_xy,
+        I8_xz,
+        I8_yz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        ..
+    } = *p;
+    let w810 = shared[0];
+    let w10 = shared[1];
+    let w462 = shared[2];
+    let w30 = shared[3];
+    let w175 = shared[4];
+    let w50 = shared[5];
+    let w81 = shared[6];
+    let w70 = shared[7];
+    let w147 = shared[8];
+    let w141 = shared[9];
+    let w434 = shared[10];
+    let w428 = shared[11];
+    let w782 = shared[12];
+    let w776 = shared[13];
+    let w1643 = shared[14];
+    let w1616 = shared[15];
+    let w1625 = shared[16];
+    let w1618 = shared[17];
+    let w1629 = shared[18];
+    let w1620 = shared[19];
+    let w1717 = shared[20];
+    let w1710 = shared[21];
     let w1621 = w1618 * w1620;
     let w1627 = w1625 * gamma_dot;
     let w1631 = w1629 * psi_dot;
@@ -2926,17 +3265,14 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3049 = -w2856;
     let w3050 = -w2610;
     let w3051 = -w2716;
-    *mass_matrix = [
-        [w1114, w1149, w1162, w1192, w1246, w1324, w1426, w1552],
-        [w1149, w1573, w1578, w1585, w1592, w1599, w1606, w1613],
-        [w1162, w1578, w766, w1163, w1205, w1276, w1378, w1504],
-        [w1192, w1585, w1163, w1050, w1227, w1305, w1407, w1533],
-        [w1246, w1592, w1205, w1227, w418, w1247, w1337, w1456],
-        [w1324, w1599, w1276, w1305, w1247, w702, w1359, w1485],
-        [w1426, w1606, w1378, w1407, w1337, w1359, w131, w1427],
-        [w1552, w1613, w1504, w1533, w1456, w1485, w1427, w354],
-    ];
-    *bias = [w3023, w3045, w3046, w3047, w3048, w3049, w3050, w3051];
+    bias[0] = w3023;
+    bias[1] = w3045;
+    bias[2] = w3046;
+    bias[3] = w3047;
+    bias[4] = w3048;
+    bias[5] = w3049;
+    bias[6] = w3050;
+    bias[7] = w3051;
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

@@ -400,67 +400,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
+    let mut shared = [0.0f64; 14];
+    mass_matrix_and_bias_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_1::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_shared<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &mut [f64; 14],
+) {
     let [q0, q1, q2, q3] = *q;
-    let [qd0, qd1, qd2, qd3] = *qd;
+    let _ = qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let Params {
-        m1,
-        m2,
-        mR1,
-        mR2,
-        I1_xx,
-        I1_yy,
-        I1_zz,
-        I1_xy,
-        I1_xz,
-        I1_yz,
-        I2_xx,
-        I2_yy,
-        I2_zz,
-        I2_xy,
-        I2_xz,
-        I2_yz,
-        IR1_xx,
-        IR1_yy,
-        IR1_zz,
-        IR1_xy,
-        IR1_xz,
-        IR1_yz,
-        IR2_xx,
-        IR2_yy,
-        IR2_zz,
-        IR2_xy,
-        IR2_xz,
-        IR2_yz,
-        d_b_x,
-        d_b_y,
-        d_b_z,
-        d_c_x,
-        d_c_y,
-        d_c_z,
-        d_d_x,
-        d_d_y,
-        d_d_z,
-        d_e_x,
-        d_e_y,
-        d_e_z,
-        d_f_x,
-        d_f_y,
-        d_f_z,
-        g,
-        ..
-    } = *p;
+    let _ = p;
     let (
         [w10,
         w46,
@@ -481,6 +440,69 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         _,
         ],
     ) = unsafe { A::sin_cos_x8([q3, q2, q0, gamma, psi, delta, q1, 0.0]) };
+    shared[0] = w10;
+    shared[1] = w25;
+    shared[2] = w46;
+    shared[3] = w61;
+    shared[4] = w149;
+    shared[5] = w122;
+    shared[6] = w131;
+    shared[7] = w124;
+    shared[8] = w135;
+    shared[9] = w126;
+    shared[10] = w223;
+    shared[11] = w216;
+    shared[12] = w545;
+    shared[13] = w543;
+}
+/// [`mass_matrix_and_bias`], cluster 0: columns 0..4 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 14],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        m1,
+        m2,
+        mR1,
+        mR2,
+        I1_zz,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        IR1_zz,
+        IR2_xx,
+        IR2_yy,
+        IR2_zz,
+        IR2_xy,
+        IR2_xz,
+        IR2_yz,
+        d_c_x,
+        d_c_y,
+        d_d_x,
+        d_d_y,
+        d_d_z,
+        d_e_x,
+        d_e_y,
+        d_f_x,
+        d_f_y,
+        d_f_z,
+        ..
+    } = *p;
+    let w10 = shared[0];
+    let w25 = shared[1];
+    let w46 = shared[2];
+    let w61 = shared[3];
     let w3 = d_c_x * d_c_x;
     let w5 = d_c_y * d_c_y;
     let w6 = w3 + w5;
@@ -539,6 +561,105 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w115 = A::mul_add(m2, w113, I2_xx);
     let w117 = w20 - w14;
     let w119 = A::mul_add(mR2, w117, IR2_xx);
+    mass_matrix[0][0] = w80;
+    mass_matrix[0][1] = 0.0;
+    mass_matrix[0][2] = w91;
+    mass_matrix[0][3] = w102;
+    mass_matrix[1][0] = 0.0;
+    mass_matrix[1][1] = w111;
+    mass_matrix[1][2] = 0.0;
+    mass_matrix[1][3] = 0.0;
+    mass_matrix[2][0] = w91;
+    mass_matrix[2][1] = 0.0;
+    mass_matrix[2][2] = w115;
+    mass_matrix[2][3] = 0.0;
+    mass_matrix[3][0] = w102;
+    mass_matrix[3][1] = 0.0;
+    mass_matrix[3][2] = 0.0;
+    mass_matrix[3][3] = w119;
+}
+/// [`mass_matrix_and_bias`], cluster 1: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 14],
+    bias: &mut [f64; DOF],
+) {
+    let _ = q;
+    let [qd0, qd1, qd2, qd3] = *qd;
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        m1,
+        m2,
+        mR1,
+        mR2,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        IR1_xx,
+        IR1_yy,
+        IR1_zz,
+        IR1_xy,
+        IR1_xz,
+        IR1_yz,
+        IR2_xx,
+        IR2_yy,
+        IR2_zz,
+        IR2_xy,
+        IR2_xz,
+        IR2_yz,
+        d_b_x,
+        d_b_y,
+        d_b_z,
+        d_c_x,
+        d_c_y,
+        d_c_z,
+        d_d_x,
+        d_d_y,
+        d_d_z,
+        d_e_x,
+        d_e_y,
+        d_e_z,
+        d_f_x,
+        d_f_y,
+        d_f_z,
+        g,
+        ..
+    } = *p;
+    let w10 = shared[0];
+    let w25 = shared[1];
+    let w46 = shared[2];
+    let w61 = shared[3];
+    let w149 = shared[4];
+    let w122 = shared[5];
+    let w131 = shared[6];
+    let w124 = shared[7];
+    let w135 = shared[8];
+    let w126 = shared[9];
+    let w223 = shared[10];
+    let w216 = shared[11];
+    let w545 = shared[12];
+    let w543 = shared[13];
     let w127 = w124 * w126;
     let w133 = w131 * gamma_dot;
     let w137 = w135 * psi_dot;
@@ -879,13 +1000,10 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w650 = A::mul_sub(d_f_y, w397, w649);
     let w651 = w647 + w650;
     let w652 = -w651;
-    *mass_matrix = [
-        [w80, 0.0, w91, w102],
-        [0.0, w111, 0.0, 0.0],
-        [w91, 0.0, w115, 0.0],
-        [w102, 0.0, 0.0, w119],
-    ];
-    *bias = [w540, w624, w638, w652];
+    bias[0] = w540;
+    bias[1] = w624;
+    bias[2] = w638;
+    bias[3] = w652;
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

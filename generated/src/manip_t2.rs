@@ -221,36 +221,25 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
+    let mut shared = [0.0f64; 24];
+    mass_matrix_and_bias_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_1::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_shared<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &mut [f64; 24],
+) {
     let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9] = *qd;
-    let delta = base.angles[0];
+    let _ = qd;
     let psi = base.angles[1];
     let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let Params {
-        g,
-        m1,
-        I1_xx,
-        I1_yy,
-        I1_zz,
-        c1_z,
-        l1_z,
-        m2,
-        I2_xx,
-        I2_yy,
-        I2_zz,
-        c2_z,
-        l2_z,
-        ..
-    } = *p;
+    let _ = p;
     let (
         [w25,
         w53,
@@ -271,19 +260,96 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w870,
         ],
     ) = unsafe { A::sin_cos_x8([q9, q7, q5, q4, q2, psi, q0, gamma]) };
+    let w7 = eomgen_core::trig::cos(q1);
+    let w9 = eomgen_core::trig::cos(q3);
+    let w17 = eomgen_core::trig::cos(q6);
+    let w19 = eomgen_core::trig::cos(q8);
+    let w22 = -q8;
+    let w23 = eomgen_core::trig::sin(w22);
+    let w50 = -q6;
+    let w51 = eomgen_core::trig::sin(w50);
+    let w161 = -q3;
+    let w162 = eomgen_core::trig::sin(w161);
+    let w332 = -q1;
+    let w333 = eomgen_core::trig::sin(w332);
+    shared[0] = w25;
+    shared[1] = w30;
+    shared[2] = w53;
+    shared[3] = w61;
+    shared[4] = w150;
+    shared[5] = w145;
+    shared[6] = w200;
+    shared[7] = w164;
+    shared[8] = w351;
+    shared[9] = w335;
+    shared[10] = w861;
+    shared[11] = w857;
+    shared[12] = w868;
+    shared[13] = w877;
+    shared[14] = w873;
+    shared[15] = w870;
+    shared[16] = w7;
+    shared[17] = w9;
+    shared[18] = w17;
+    shared[19] = w19;
+    shared[20] = w23;
+    shared[21] = w51;
+    shared[22] = w162;
+    shared[23] = w333;
+}
+/// [`mass_matrix_and_bias`], cluster 0: columns 0..10 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 24],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        c1_z,
+        l1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        c2_z,
+        l2_z,
+        ..
+    } = *p;
+    let w25 = shared[0];
+    let w30 = shared[1];
+    let w53 = shared[2];
+    let w61 = shared[3];
+    let w150 = shared[4];
+    let w145 = shared[5];
+    let w200 = shared[6];
+    let w164 = shared[7];
+    let w351 = shared[8];
+    let w335 = shared[9];
+    let w7 = shared[16];
+    let w9 = shared[17];
+    let w17 = shared[18];
+    let w19 = shared[19];
+    let w23 = shared[20];
+    let w51 = shared[21];
+    let w162 = shared[22];
+    let w333 = shared[23];
     let w3 = c1_z * c1_z;
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
-    let w7 = eomgen_core::trig::cos(q1);
-    let w9 = eomgen_core::trig::cos(q3);
     let w13 = c2_z * c2_z;
     let w14 = m2 * w13;
     let w15 = I2_yy + w14;
-    let w17 = eomgen_core::trig::cos(q6);
-    let w19 = eomgen_core::trig::cos(q8);
     let w20 = w19 * w15;
-    let w22 = -q8;
-    let w23 = eomgen_core::trig::sin(w22);
     let w27 = I2_xx + w14;
     let w28 = w25 * w27;
     let w32 = w30 * I2_zz;
@@ -302,8 +368,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w46 = 2.0 * w45;
     let w47 = w41 + w46;
     let w48 = w15 + w47;
-    let w50 = -q6;
-    let w51 = eomgen_core::trig::sin(w50);
     let w54 = w25 * I2_zz;
     let w56 = w30 * w27;
     let w57 = w56 * w25;
@@ -381,8 +445,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w157 = 2.0 * w156;
     let w158 = w143 + w157;
     let w159 = w5 + w158;
-    let w161 = -q3;
-    let w162 = eomgen_core::trig::sin(w161);
     let w166 = w17 * w71;
     let w167 = A::mul_add(w51, w48, w166);
     let w170 = w17 * w117;
@@ -501,8 +563,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w328 = 2.0 * w327;
     let w329 = w316 + w328;
     let w330 = w5 + w329;
-    let w332 = -q1;
-    let w333 = eomgen_core::trig::sin(w332);
     let w337 = w9 * w205;
     let w338 = A::mul_add(w162, w159, w337);
     let w341 = w9 * w309;
@@ -847,6 +907,169 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w851 = -w785;
     let w852 = -w182;
     let w853 = -w752;
+    mass_matrix[0][0] = w445;
+    mass_matrix[0][1] = w454;
+    mass_matrix[0][2] = w456;
+    mass_matrix[0][3] = w468;
+    mass_matrix[0][4] = w486;
+    mass_matrix[0][5] = w521;
+    mass_matrix[0][6] = w575;
+    mass_matrix[0][7] = w637;
+    mass_matrix[0][8] = w717;
+    mass_matrix[0][9] = w805;
+    mass_matrix[1][0] = w454;
+    mass_matrix[1][1] = w814;
+    mass_matrix[1][2] = w818;
+    mass_matrix[1][3] = w821;
+    mass_matrix[1][4] = w825;
+    mass_matrix[1][5] = w829;
+    mass_matrix[1][6] = w833;
+    mass_matrix[1][7] = w837;
+    mass_matrix[1][8] = w841;
+    mass_matrix[1][9] = w845;
+    mass_matrix[2][0] = w456;
+    mass_matrix[2][1] = w818;
+    mass_matrix[2][2] = w330;
+    mass_matrix[2][3] = w457;
+    mass_matrix[2][4] = w470;
+    mass_matrix[2][5] = w498;
+    mass_matrix[2][6] = w547;
+    mass_matrix[2][7] = w609;
+    mass_matrix[2][8] = w689;
+    mass_matrix[2][9] = w777;
+    mass_matrix[3][0] = w468;
+    mass_matrix[3][1] = w821;
+    mass_matrix[3][2] = w457;
+    mass_matrix[3][3] = w418;
+    mass_matrix[3][4] = w846;
+    mass_matrix[3][5] = w847;
+    mass_matrix[3][6] = w848;
+    mass_matrix[3][7] = w849;
+    mass_matrix[3][8] = w850;
+    mass_matrix[3][9] = w851;
+    mass_matrix[4][0] = w486;
+    mass_matrix[4][1] = w825;
+    mass_matrix[4][2] = w470;
+    mass_matrix[4][3] = w846;
+    mass_matrix[4][4] = w159;
+    mass_matrix[4][5] = w487;
+    mass_matrix[4][6] = w526;
+    mass_matrix[4][7] = w584;
+    mass_matrix[4][8] = w656;
+    mass_matrix[4][9] = w744;
+    mass_matrix[5][0] = w521;
+    mass_matrix[5][1] = w829;
+    mass_matrix[5][2] = w498;
+    mass_matrix[5][3] = w847;
+    mass_matrix[5][4] = w487;
+    mass_matrix[5][5] = w137;
+    mass_matrix[5][6] = w522;
+    mass_matrix[5][7] = w577;
+    mass_matrix[5][8] = w647;
+    mass_matrix[5][9] = w733;
+    mass_matrix[6][0] = w575;
+    mass_matrix[6][1] = w833;
+    mass_matrix[6][2] = w547;
+    mass_matrix[6][3] = w848;
+    mass_matrix[6][4] = w526;
+    mass_matrix[6][5] = w522;
+    mass_matrix[6][6] = w261;
+    mass_matrix[6][7] = w852;
+    mass_matrix[6][8] = w660;
+    mass_matrix[6][9] = w853;
+    mass_matrix[7][0] = w637;
+    mass_matrix[7][1] = w837;
+    mass_matrix[7][2] = w609;
+    mass_matrix[7][3] = w849;
+    mass_matrix[7][4] = w584;
+    mass_matrix[7][5] = w577;
+    mass_matrix[7][6] = w852;
+    mass_matrix[7][7] = w48;
+    mass_matrix[7][8] = w78;
+    mass_matrix[7][9] = w719;
+    mass_matrix[8][0] = w717;
+    mass_matrix[8][1] = w841;
+    mass_matrix[8][2] = w689;
+    mass_matrix[8][3] = w850;
+    mass_matrix[8][4] = w656;
+    mass_matrix[8][5] = w647;
+    mass_matrix[8][6] = w660;
+    mass_matrix[8][7] = w78;
+    mass_matrix[8][8] = w110;
+    mass_matrix[8][9] = 0.0;
+    mass_matrix[9][0] = w805;
+    mass_matrix[9][1] = w845;
+    mass_matrix[9][2] = w777;
+    mass_matrix[9][3] = w851;
+    mass_matrix[9][4] = w744;
+    mass_matrix[9][5] = w733;
+    mass_matrix[9][6] = w853;
+    mass_matrix[9][7] = w719;
+    mass_matrix[9][8] = 0.0;
+    mass_matrix[9][9] = w15;
+}
+/// [`mass_matrix_and_bias`], cluster 1: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 24],
+    bias: &mut [f64; DOF],
+) {
+    let _ = q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9] = *qd;
+    let delta = base.angles[0];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        c1_z,
+        l1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        c2_z,
+        l2_z,
+        ..
+    } = *p;
+    let w25 = shared[0];
+    let w30 = shared[1];
+    let w53 = shared[2];
+    let w61 = shared[3];
+    let w150 = shared[4];
+    let w145 = shared[5];
+    let w200 = shared[6];
+    let w164 = shared[7];
+    let w351 = shared[8];
+    let w335 = shared[9];
+    let w861 = shared[10];
+    let w857 = shared[11];
+    let w868 = shared[12];
+    let w877 = shared[13];
+    let w873 = shared[14];
+    let w870 = shared[15];
+    let w7 = shared[16];
+    let w9 = shared[17];
+    let w17 = shared[18];
+    let w19 = shared[19];
+    let w23 = shared[20];
+    let w51 = shared[21];
+    let w162 = shared[22];
+    let w333 = shared[23];
     let w859 = w857 * psi_dot;
     let w863 = w861 * delta_ddot;
     let w864 = A::mul_add(delta_dot, w859, w863);
@@ -1332,19 +1555,16 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1609 = -w1440;
     let w1610 = -w1383;
     let w1611 = -w1321;
-    *mass_matrix = [
-        [w445, w454, w456, w468, w486, w521, w575, w637, w717, w805],
-        [w454, w814, w818, w821, w825, w829, w833, w837, w841, w845],
-        [w456, w818, w330, w457, w470, w498, w547, w609, w689, w777],
-        [w468, w821, w457, w418, w846, w847, w848, w849, w850, w851],
-        [w486, w825, w470, w846, w159, w487, w526, w584, w656, w744],
-        [w521, w829, w498, w847, w487, w137, w522, w577, w647, w733],
-        [w575, w833, w547, w848, w526, w522, w261, w852, w660, w853],
-        [w637, w837, w609, w849, w584, w577, w852, w48, w78, w719],
-        [w717, w841, w689, w850, w656, w647, w660, w78, w110, 0.0],
-        [w805, w845, w777, w851, w744, w733, w853, w719, 0.0, w15],
-    ];
-    *bias = [w1603, w1606, w1607, w1572, w1608, w1609, w1494, w1610, w1411, w1611];
+    bias[0] = w1603;
+    bias[1] = w1606;
+    bias[2] = w1607;
+    bias[3] = w1572;
+    bias[4] = w1608;
+    bias[5] = w1609;
+    bias[6] = w1494;
+    bias[7] = w1610;
+    bias[8] = w1411;
+    bias[9] = w1611;
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

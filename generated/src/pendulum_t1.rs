@@ -219,35 +219,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
+    let mut shared = [0.0f64; 22];
+    mass_matrix_and_bias_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_1::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_shared<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &mut [f64; 22],
+) {
     let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let _ = qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let Params {
-        g,
-        m1,
-        I1_xx,
-        I1_yy,
-        I1_zz,
-        c1_z,
-        l1_z,
-        m2,
-        I2_xx,
-        I2_yy,
-        I2_zz,
-        c2_z,
-        l2_z,
-        ..
-    } = *p;
+    let _ = p;
     let (
         [w34,
         w33,
@@ -271,6 +262,57 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let ([w315, w320, w349, _], [w324, w317, w346, _]) = unsafe {
         A::sin_cos_x4([q0, gamma, delta, 0.0])
     };
+    shared[0] = w34;
+    shared[1] = w17;
+    shared[2] = w33;
+    shared[3] = w28;
+    shared[4] = w52;
+    shared[5] = w47;
+    shared[6] = w73;
+    shared[7] = w68;
+    shared[8] = w93;
+    shared[9] = w87;
+    shared[10] = w112;
+    shared[11] = w107;
+    shared[12] = w131;
+    shared[13] = w126;
+    shared[14] = w308;
+    shared[15] = w304;
+    shared[16] = w315;
+    shared[17] = w324;
+    shared[18] = w320;
+    shared[19] = w317;
+    shared[20] = w349;
+    shared[21] = w346;
+}
+/// [`mass_matrix_and_bias`], cluster 0: columns 0..8 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 22],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params { m1, I1_yy, c1_z, l1_z, m2, I2_yy, c2_z, l2_z, .. } = *p;
+    let w34 = shared[0];
+    let w17 = shared[1];
+    let w33 = shared[2];
+    let w28 = shared[3];
+    let w52 = shared[4];
+    let w47 = shared[5];
+    let w73 = shared[6];
+    let w68 = shared[7];
+    let w93 = shared[8];
+    let w87 = shared[9];
+    let w112 = shared[10];
+    let w107 = shared[11];
+    let w131 = shared[12];
+    let w126 = shared[13];
     let w3 = c1_z * c1_z;
     let w5 = A::mul_add(m1, w3, I1_yy);
     let w9 = c2_z * c2_z;
@@ -445,6 +487,129 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w297 = w131 * w296;
     let w298 = A::mul_sub(w126, w290, w297);
     let w300 = A::mul_add(l1_z, w298, w292);
+    mass_matrix[0][0] = w140;
+    mass_matrix[0][1] = w141;
+    mass_matrix[0][2] = w148;
+    mass_matrix[0][3] = w163;
+    mass_matrix[0][4] = w186;
+    mass_matrix[0][5] = w217;
+    mass_matrix[0][6] = w256;
+    mass_matrix[0][7] = w300;
+    mass_matrix[1][0] = w141;
+    mass_matrix[1][1] = w121;
+    mass_matrix[1][2] = w142;
+    mass_matrix[1][3] = w155;
+    mass_matrix[1][4] = w178;
+    mass_matrix[1][5] = w209;
+    mass_matrix[1][6] = w248;
+    mass_matrix[1][7] = w292;
+    mass_matrix[2][0] = w148;
+    mass_matrix[2][1] = w142;
+    mass_matrix[2][2] = w102;
+    mass_matrix[2][3] = w149;
+    mass_matrix[2][4] = w170;
+    mass_matrix[2][5] = w201;
+    mass_matrix[2][6] = w240;
+    mass_matrix[2][7] = w284;
+    mass_matrix[3][0] = w163;
+    mass_matrix[3][1] = w155;
+    mass_matrix[3][2] = w149;
+    mass_matrix[3][3] = w82;
+    mass_matrix[3][4] = w164;
+    mass_matrix[3][5] = w193;
+    mass_matrix[3][6] = w232;
+    mass_matrix[3][7] = w276;
+    mass_matrix[4][0] = w186;
+    mass_matrix[4][1] = w178;
+    mass_matrix[4][2] = w170;
+    mass_matrix[4][3] = w164;
+    mass_matrix[4][4] = w61;
+    mass_matrix[4][5] = w187;
+    mass_matrix[4][6] = w224;
+    mass_matrix[4][7] = w268;
+    mass_matrix[5][0] = w217;
+    mass_matrix[5][1] = w209;
+    mass_matrix[5][2] = w201;
+    mass_matrix[5][3] = w193;
+    mass_matrix[5][4] = w187;
+    mass_matrix[5][5] = w41;
+    mass_matrix[5][6] = w218;
+    mass_matrix[5][7] = w261;
+    mass_matrix[6][0] = w256;
+    mass_matrix[6][1] = w248;
+    mass_matrix[6][2] = w240;
+    mass_matrix[6][3] = w232;
+    mass_matrix[6][4] = w224;
+    mass_matrix[6][5] = w218;
+    mass_matrix[6][6] = w23;
+    mass_matrix[6][7] = w257;
+    mass_matrix[7][0] = w300;
+    mass_matrix[7][1] = w292;
+    mass_matrix[7][2] = w284;
+    mass_matrix[7][3] = w276;
+    mass_matrix[7][4] = w268;
+    mass_matrix[7][5] = w261;
+    mass_matrix[7][6] = w257;
+    mass_matrix[7][7] = w11;
+}
+/// [`mass_matrix_and_bias`], cluster 1: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 22],
+    bias: &mut [f64; DOF],
+) {
+    let _ = q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        c1_z,
+        l1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        c2_z,
+        l2_z,
+        ..
+    } = *p;
+    let w34 = shared[0];
+    let w17 = shared[1];
+    let w33 = shared[2];
+    let w28 = shared[3];
+    let w52 = shared[4];
+    let w47 = shared[5];
+    let w73 = shared[6];
+    let w68 = shared[7];
+    let w93 = shared[8];
+    let w87 = shared[9];
+    let w112 = shared[10];
+    let w107 = shared[11];
+    let w131 = shared[12];
+    let w126 = shared[13];
+    let w308 = shared[14];
+    let w304 = shared[15];
+    let w315 = shared[16];
+    let w324 = shared[17];
+    let w320 = shared[18];
+    let w317 = shared[19];
+    let w349 = shared[20];
+    let w346 = shared[21];
     let w306 = w304 * psi_dot;
     let w310 = w308 * delta_ddot;
     let w311 = A::mul_add(delta_dot, w306, w310);
@@ -769,17 +934,14 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w772 = -w681;
     let w773 = -w664;
     let w774 = -w647;
-    *mass_matrix = [
-        [w140, w141, w148, w163, w186, w217, w256, w300],
-        [w141, w121, w142, w155, w178, w209, w248, w292],
-        [w148, w142, w102, w149, w170, w201, w240, w284],
-        [w163, w155, w149, w82, w164, w193, w232, w276],
-        [w186, w178, w170, w164, w61, w187, w224, w268],
-        [w217, w209, w201, w193, w187, w41, w218, w261],
-        [w256, w248, w240, w232, w224, w218, w23, w257],
-        [w300, w292, w284, w276, w268, w261, w257, w11],
-    ];
-    *bias = [w767, w768, w769, w770, w771, w772, w773, w774];
+    bias[0] = w767;
+    bias[1] = w768;
+    bias[2] = w769;
+    bias[3] = w770;
+    bias[4] = w771;
+    bias[5] = w772;
+    bias[6] = w773;
+    bias[7] = w774;
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

@@ -231,38 +231,31 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
+    let mut shared = [0.0f64; 132];
+    mass_matrix_and_bias_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_1::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_2::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_3::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_4::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_5::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_shared<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &mut [f64; 132],
+) {
     let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
     q18, q19] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
-    qd15, qd16, qd17, qd18, qd19] = *qd;
+    let _ = qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let Params {
-        g,
-        m1,
-        I1_xx,
-        I1_yy,
-        I1_zz,
-        c1_z,
-        l1_z,
-        m2,
-        I2_xx,
-        I2_yy,
-        I2_zz,
-        c2_z,
-        l2_z,
-        ..
-    } = *p;
+    let Params { l1_z, m2, I2_xx, I2_yy, I2_zz, c2_z, l2_z, .. } = *p;
     let (
         [w793,
         w634,
@@ -286,12 +279,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let ([w3162, w3167, w3194, _], [w3171, w3164, w3191, _]) = unsafe {
         A::sin_cos_x4([q0, gamma, delta, 0.0])
     };
-    let w3 = c1_z * c1_z;
-    let w4 = m1 * w3;
-    let w5 = I1_yy + w4;
     let w7 = -q1;
     let w8 = eomgen_core::trig::sin(w7);
-    let w12 = I1_xx + w4;
     let w14 = eomgen_core::trig::cos(q4);
     let w18 = eomgen_core::trig::cos(q7);
     let w26 = c2_z * c2_z;
@@ -548,11 +537,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w379 = A::mul_sub(w367, w300, w378);
     let w380 = w298 * w379;
     let w381 = A::mul_sub(w30, w354, w380);
-    let w382 = w381 * w298;
-    let w383 = A::mul_sub(w336, w30, w382);
     let w385 = 3.0 * m2;
     let w386 = w385 * w84;
-    let w387 = w383 + w386;
     let w389 = w87 + w236;
     let w391 = A::mul_add(w225, l2_z, w389);
     let w393 = w242 * w266;
@@ -561,8 +547,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w396 = A::mul_add(w323, w316, w395);
     let w397 = l2_z * w396;
     let w398 = 2.0 * w397;
-    let w399 = w387 + w398;
-    let w400 = w28 + w399;
     let w404 = w300 * w332;
     let w405 = A::mul_add(w323, w320, w404);
     let w408 = w300 * w365;
@@ -571,8 +555,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w413 = A::mul_add(w323, w371, w412);
     let w414 = w413 * w323;
     let w415 = A::mul_sub(w409, w300, w414);
-    let w416 = w415 * w298;
-    let w417 = A::mul_sub(w405, w30, w416);
     let w419 = w242 * w391;
     let w420 = A::mul_add(w32, w266, w419);
     let w421 = w30 * w420;
@@ -581,20 +563,275 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w424 = w422 - w423;
     let w425 = w298 * w424;
     let w426 = w421 - w425;
-    let w427 = l2_z * w426;
-    let w428 = w417 - w427;
-    let w429 = w402 * w428;
-    let w430 = A::mul_add(w22, w400, w429);
     let w433 = w352 * w300;
     let w434 = A::mul_add(w348, w323, w433);
     let w435 = w30 * w434;
     let w437 = w377 * w300;
     let w438 = A::mul_add(w367, w323, w437);
     let w439 = w298 * w438;
-    let w440 = w435 - w439;
-    let w442 = w440 - w427;
     let w445 = w413 * w300;
     let w446 = A::mul_add(w409, w323, w445);
+    let w461 = w87 + w396;
+    let w463 = A::mul_add(w385, l2_z, w461);
+    let w465 = w402 * w426;
+    let w466 = A::mul_sub(w22, w463, w465);
+    let w467 = l1_z * w466;
+    let w483 = w402 * w463;
+    let w484 = A::mul_add(w22, w426, w483);
+    let w510 = -q7;
+    let w511 = eomgen_core::trig::sin(w510);
+    let w513 = eomgen_core::trig::cos(q8);
+    let w514 = w298 * w295;
+    let w516 = A::mul_add(w30, w334, w514);
+    let w519 = w30 * w379;
+    let w520 = A::mul_add(w298, w354, w519);
+    let w525 = w30 * w438;
+    let w526 = A::mul_add(w298, w434, w525);
+    let w528 = w30 * w424;
+    let w529 = A::mul_add(w298, w420, w528);
+    let w530 = w529 * l2_z;
+    let w543 = -q8;
+    let w544 = eomgen_core::trig::sin(w543);
+    let w560 = w381 * w30;
+    let w561 = A::mul_add(w336, w298, w560);
+    let w564 = w415 * w30;
+    let w565 = A::mul_add(w405, w298, w564);
+    let w567 = w565 - w530;
+    let w568 = w402 * w567;
+    let w569 = A::mul_add(w22, w561, w568);
+    let w570 = w20 * w569;
+    let w572 = w402 * w561;
+    let w573 = A::mul_sub(w22, w567, w572);
+    let w586 = w520 * w30;
+    let w587 = A::mul_add(w516, w298, w586);
+    let w588 = w587 + w386;
+    let w589 = w588 + w398;
+    let w590 = w70 + w589;
+    let w596 = w472 * w569;
+    let w625 = w472 * w484;
+    let w650 = w20 * w484;
+    let w689 = -q4;
+    let w690 = eomgen_core::trig::sin(w689);
+    let w692 = eomgen_core::trig::cos(q5);
+    let w714 = -q5;
+    let w715 = eomgen_core::trig::sin(w714);
+    let w848 = eomgen_core::trig::cos(q1);
+    let w850 = eomgen_core::trig::cos(q2);
+    let w872 = -q2;
+    let w873 = eomgen_core::trig::sin(w872);
+    shared[0] = w793;
+    shared[1] = w10;
+    shared[2] = w634;
+    shared[3] = w16;
+    shared[4] = w472;
+    shared[5] = w20;
+    shared[6] = w402;
+    shared[7] = w22;
+    shared[8] = w242;
+    shared[9] = w32;
+    shared[10] = w95;
+    shared[11] = w36;
+    shared[12] = w43;
+    shared[13] = w40;
+    shared[14] = w3155;
+    shared[15] = w3151;
+    shared[16] = w3162;
+    shared[17] = w3171;
+    shared[18] = w3167;
+    shared[19] = w3164;
+    shared[20] = w3194;
+    shared[21] = w3191;
+    shared[22] = w8;
+    shared[23] = w14;
+    shared[24] = w18;
+    shared[25] = w28;
+    shared[26] = w30;
+    shared[27] = w34;
+    shared[28] = w38;
+    shared[29] = w47;
+    shared[30] = w50;
+    shared[31] = w53;
+    shared[32] = w61;
+    shared[33] = w68;
+    shared[34] = w70;
+    shared[35] = w71;
+    shared[36] = w88;
+    shared[37] = w89;
+    shared[38] = w96;
+    shared[39] = w98;
+    shared[40] = w105;
+    shared[41] = w107;
+    shared[42] = w109;
+    shared[43] = w110;
+    shared[44] = w116;
+    shared[45] = w120;
+    shared[46] = w127;
+    shared[47] = w136;
+    shared[48] = w137;
+    shared[49] = w139;
+    shared[50] = w141;
+    shared[51] = w142;
+    shared[52] = w143;
+    shared[53] = w154;
+    shared[54] = w157;
+    shared[55] = w158;
+    shared[56] = w162;
+    shared[57] = w164;
+    shared[58] = w174;
+    shared[59] = w189;
+    shared[60] = w202;
+    shared[61] = w208;
+    shared[62] = w234;
+    shared[63] = w236;
+    shared[64] = w245;
+    shared[65] = w249;
+    shared[66] = w260;
+    shared[67] = w261;
+    shared[68] = w262;
+    shared[69] = w263;
+    shared[70] = w265;
+    shared[71] = w275;
+    shared[72] = w279;
+    shared[73] = w286;
+    shared[74] = w295;
+    shared[75] = w296;
+    shared[76] = w298;
+    shared[77] = w300;
+    shared[78] = w301;
+    shared[79] = w313;
+    shared[80] = w316;
+    shared[81] = w317;
+    shared[82] = w321;
+    shared[83] = w323;
+    shared[84] = w333;
+    shared[85] = w336;
+    shared[86] = w348;
+    shared[87] = w361;
+    shared[88] = w367;
+    shared[89] = w381;
+    shared[90] = w385;
+    shared[91] = w386;
+    shared[92] = w394;
+    shared[93] = w396;
+    shared[94] = w397;
+    shared[95] = w398;
+    shared[96] = w405;
+    shared[97] = w409;
+    shared[98] = w415;
+    shared[99] = w420;
+    shared[100] = w421;
+    shared[101] = w422;
+    shared[102] = w423;
+    shared[103] = w425;
+    shared[104] = w426;
+    shared[105] = w435;
+    shared[106] = w439;
+    shared[107] = w446;
+    shared[108] = w466;
+    shared[109] = w467;
+    shared[110] = w484;
+    shared[111] = w511;
+    shared[112] = w513;
+    shared[113] = w514;
+    shared[114] = w516;
+    shared[115] = w520;
+    shared[116] = w526;
+    shared[117] = w529;
+    shared[118] = w530;
+    shared[119] = w544;
+    shared[120] = w570;
+    shared[121] = w573;
+    shared[122] = w590;
+    shared[123] = w596;
+    shared[124] = w625;
+    shared[125] = w650;
+    shared[126] = w690;
+    shared[127] = w692;
+    shared[128] = w715;
+    shared[129] = w848;
+    shared[130] = w850;
+    shared[131] = w873;
+}
+/// [`mass_matrix_and_bias`], cluster 0: columns 0..10 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 132],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params { m1, I1_xx, I1_yy, I1_zz, c1_z, l1_z, m2, I2_zz, l2_z, .. } = *p;
+    let w793 = shared[0];
+    let w10 = shared[1];
+    let w634 = shared[2];
+    let w16 = shared[3];
+    let w472 = shared[4];
+    let w20 = shared[5];
+    let w402 = shared[6];
+    let w22 = shared[7];
+    let w8 = shared[22];
+    let w14 = shared[23];
+    let w18 = shared[24];
+    let w28 = shared[25];
+    let w30 = shared[26];
+    let w298 = shared[76];
+    let w336 = shared[85];
+    let w381 = shared[89];
+    let w385 = shared[90];
+    let w386 = shared[91];
+    let w397 = shared[94];
+    let w398 = shared[95];
+    let w405 = shared[96];
+    let w415 = shared[98];
+    let w426 = shared[104];
+    let w435 = shared[105];
+    let w439 = shared[106];
+    let w446 = shared[107];
+    let w466 = shared[108];
+    let w467 = shared[109];
+    let w484 = shared[110];
+    let w511 = shared[111];
+    let w513 = shared[112];
+    let w516 = shared[114];
+    let w520 = shared[115];
+    let w526 = shared[116];
+    let w529 = shared[117];
+    let w530 = shared[118];
+    let w544 = shared[119];
+    let w570 = shared[120];
+    let w573 = shared[121];
+    let w590 = shared[122];
+    let w596 = shared[123];
+    let w625 = shared[124];
+    let w650 = shared[125];
+    let w690 = shared[126];
+    let w692 = shared[127];
+    let w715 = shared[128];
+    let w848 = shared[129];
+    let w850 = shared[130];
+    let w873 = shared[131];
+    let w3 = c1_z * c1_z;
+    let w4 = m1 * w3;
+    let w5 = I1_yy + w4;
+    let w12 = I1_xx + w4;
+    let w382 = w381 * w298;
+    let w383 = A::mul_sub(w336, w30, w382);
+    let w387 = w383 + w386;
+    let w399 = w387 + w398;
+    let w400 = w28 + w399;
+    let w416 = w415 * w298;
+    let w417 = A::mul_sub(w405, w30, w416);
+    let w427 = l2_z * w426;
+    let w428 = w417 - w427;
+    let w429 = w402 * w428;
+    let w430 = A::mul_add(w22, w400, w429);
+    let w440 = w435 - w439;
+    let w442 = w440 - w427;
     let w447 = w446 + w398;
     let w448 = w447 - w397;
     let w450 = w448 - w397;
@@ -607,11 +844,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w458 = l1_z * l1_z;
     let w459 = w456 * w458;
     let w460 = w455 + w459;
-    let w461 = w87 + w396;
-    let w463 = A::mul_add(w385, l2_z, w461);
-    let w465 = w402 * w426;
-    let w466 = A::mul_sub(w22, w463, w465);
-    let w467 = l1_z * w466;
     let w468 = 2.0 * w467;
     let w469 = w460 + w468;
     let w470 = w12 + w469;
@@ -621,8 +853,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w479 = A::mul_sub(w22, w451, w478);
     let w480 = w479 * w402;
     let w481 = A::mul_add(w475, w22, w480);
-    let w483 = w402 * w463;
-    let w484 = A::mul_add(w22, w426, w483);
     let w485 = l1_z * w484;
     let w486 = w481 - w485;
     let w487 = w472 * w486;
@@ -641,20 +871,8 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w507 = w506 * w472;
     let w508 = A::mul_add(w488, w20, w507);
     let w509 = w18 * w508;
-    let w510 = -q7;
-    let w511 = eomgen_core::trig::sin(w510);
-    let w513 = eomgen_core::trig::cos(q8);
-    let w514 = w298 * w295;
-    let w516 = A::mul_add(w30, w334, w514);
-    let w519 = w30 * w379;
-    let w520 = A::mul_add(w298, w354, w519);
     let w521 = w520 * w298;
     let w522 = A::mul_sub(w516, w30, w521);
-    let w525 = w30 * w438;
-    let w526 = A::mul_add(w298, w434, w525);
-    let w528 = w30 * w424;
-    let w529 = A::mul_add(w298, w420, w528);
-    let w530 = w529 * l2_z;
     let w531 = w526 - w530;
     let w532 = w531 * w402;
     let w533 = A::mul_add(w522, w22, w532);
@@ -665,8 +883,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w540 = w539 * w472;
     let w541 = A::mul_add(w533, w20, w540);
     let w542 = w513 * w541;
-    let w543 = -q8;
-    let w544 = eomgen_core::trig::sin(w543);
     let w546 = w472 * w470;
     let w547 = A::mul_sub(w20, w486, w546);
     let w550 = w472 * w494;
@@ -676,31 +892,15 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w554 = w544 * w553;
     let w555 = w542 - w554;
     let w557 = A::neg_mul_add(w511, w555, w509);
-    let w560 = w381 * w30;
-    let w561 = A::mul_add(w336, w298, w560);
-    let w564 = w415 * w30;
-    let w565 = A::mul_add(w405, w298, w564);
-    let w567 = w565 - w530;
-    let w568 = w402 * w567;
-    let w569 = A::mul_add(w22, w561, w568);
-    let w570 = w20 * w569;
-    let w572 = w402 * w561;
-    let w573 = A::mul_sub(w22, w567, w572);
     let w575 = w573 - w538;
     let w577 = A::mul_add(w472, w575, w570);
     let w580 = w488 * w472;
     let w581 = A::mul_sub(w506, w20, w580);
     let w582 = w581 * w544;
     let w583 = A::mul_sub(w577, w513, w582);
-    let w586 = w520 * w30;
-    let w587 = A::mul_add(w516, w298, w586);
-    let w588 = w587 + w386;
-    let w589 = w588 + w398;
-    let w590 = w70 + w589;
     let w591 = w590 + w459;
     let w592 = w591 + w468;
     let w593 = w5 + w592;
-    let w596 = w472 * w569;
     let w597 = A::mul_sub(w20, w575, w596);
     let w598 = w544 * w597;
     let w599 = A::mul_sub(w513, w593, w598);
@@ -722,7 +922,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w620 = m1 * c1_z;
     let w621 = w620 + w466;
     let w623 = A::mul_add(w456, l1_z, w621);
-    let w625 = w472 * w484;
     let w626 = A::mul_sub(w20, w623, w625);
     let w627 = w513 * w626;
     let w628 = A::mul_add(w544, w529, w627);
@@ -740,7 +939,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w647 = A::mul_sub(w641, w513, w646);
     let w648 = w647 * w511;
     let w649 = A::mul_sub(w637, w18, w648);
-    let w650 = w20 * w484;
     let w652 = A::mul_add(w472, w623, w650);
     let w653 = w18 * w652;
     let w654 = w513 * w529;
@@ -771,9 +969,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w686 = w685 * w634;
     let w687 = A::mul_add(w662, w16, w686);
     let w688 = w14 * w687;
-    let w689 = -q4;
-    let w690 = eomgen_core::trig::sin(w689);
-    let w692 = eomgen_core::trig::cos(q5);
     let w693 = w511 * w508;
     let w695 = A::mul_add(w18, w555, w693);
     let w698 = w18 * w611;
@@ -789,8 +984,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w711 = w710 * w634;
     let w712 = A::mul_add(w701, w16, w711);
     let w713 = w692 * w712;
-    let w714 = -q5;
-    let w715 = eomgen_core::trig::sin(w714);
     let w717 = w634 * w632;
     let w718 = A::mul_sub(w16, w660, w717);
     let w721 = w634 * w674;
@@ -886,8 +1079,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w845 = w844 * w793;
     let w846 = A::mul_add(w821, w10, w845);
     let w847 = w8 * w846;
-    let w848 = eomgen_core::trig::cos(q1);
-    let w850 = eomgen_core::trig::cos(q2);
     let w851 = w690 * w687;
     let w853 = A::mul_add(w14, w726, w851);
     let w856 = w14 * w771;
@@ -903,8 +1094,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w869 = w868 * w793;
     let w870 = A::mul_add(w859, w10, w869);
     let w871 = w850 * w870;
-    let w872 = -q2;
-    let w873 = eomgen_core::trig::sin(w872);
     let w875 = w793 * w791;
     let w876 = A::mul_sub(w10, w819, w875);
     let w879 = w793 * w833;
@@ -1205,6 +1394,210 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1329 = w8 * w1328;
     let w1330 = A::mul_sub(w848, w1321, w1329);
     let w1332 = A::mul_add(l1_z, w1330, w1315);
+    let w2986 = w850 * w915;
+    let w2987 = A::mul_add(w873, w911, w2986);
+    let w2990 = w850 * w925;
+    let w2991 = A::mul_add(w873, w921, w2990);
+    let w2992 = w2991 * w850;
+    let w2993 = A::mul_add(w2987, w873, w2992);
+    let w2995 = w850 * w882;
+    let w2996 = A::mul_add(w873, w870, w2995);
+    let w2997 = -w2987;
+    let w2999 = w850 * w1001;
+    let w3000 = A::mul_sub(w873, w997, w2999);
+    let w3001 = -w3000;
+    let w3003 = w850 * w1031;
+    let w3004 = A::mul_add(w873, w1022, w3003);
+    let w3005 = -w3004;
+    let w3007 = w850 * w1080;
+    let w3008 = A::mul_add(w873, w1076, w3007);
+    let w3009 = -w3008;
+    let w3011 = w850 * w1147;
+    let w3012 = A::mul_add(w873, w1143, w3011);
+    let w3013 = -w3012;
+    let w3015 = w850 * w1226;
+    let w3016 = A::mul_add(w873, w1222, w3015);
+    let w3017 = -w3016;
+    let w3019 = w850 * w1311;
+    let w3020 = A::mul_add(w873, w1307, w3019);
+    let w3021 = -w3020;
+    let w3062 = -w898;
+    let w3063 = -w993;
+    let w3064 = -w1067;
+    let w3065 = -w1134;
+    let w3066 = -w1213;
+    let w3067 = -w1298;
+    let w3078 = -w800;
+    let w3079 = -w1132;
+    let w3080 = -w1186;
+    let w3081 = -w1296;
+    let w3092 = -w740;
+    let w3093 = -w1106;
+    let w3094 = -w1260;
+    let w3105 = -w641;
+    let w3116 = -w577;
+    mass_matrix[0][0] = w949;
+    mass_matrix[0][1] = w969;
+    mass_matrix[0][2] = w976;
+    mass_matrix[0][3] = w986;
+    mass_matrix[0][4] = w1015;
+    mass_matrix[0][5] = w1054;
+    mass_matrix[0][6] = w1099;
+    mass_matrix[0][7] = w1168;
+    mass_matrix[0][8] = w1247;
+    mass_matrix[0][9] = w1332;
+    mass_matrix[1][0] = w969;
+    mass_matrix[1][1] = w2993;
+    mass_matrix[1][2] = w2996;
+    mass_matrix[1][3] = w2997;
+    mass_matrix[1][4] = w3001;
+    mass_matrix[1][5] = w3005;
+    mass_matrix[1][6] = w3009;
+    mass_matrix[1][7] = w3013;
+    mass_matrix[1][8] = w3017;
+    mass_matrix[1][9] = w3021;
+    mass_matrix[2][0] = w976;
+    mass_matrix[2][1] = w2996;
+    mass_matrix[2][2] = w846;
+    mass_matrix[2][3] = w3062;
+    mass_matrix[2][4] = w3063;
+    mass_matrix[2][5] = w1037;
+    mass_matrix[2][6] = w3064;
+    mass_matrix[2][7] = w3065;
+    mass_matrix[2][8] = w3066;
+    mass_matrix[2][9] = w3067;
+    mass_matrix[3][0] = w986;
+    mass_matrix[3][1] = w2997;
+    mass_matrix[3][2] = w3062;
+    mass_matrix[3][3] = w911;
+    mass_matrix[3][4] = w997;
+    mass_matrix[3][5] = w1022;
+    mass_matrix[3][6] = w1076;
+    mass_matrix[3][7] = w1143;
+    mass_matrix[3][8] = w1222;
+    mass_matrix[3][9] = w1307;
+    mass_matrix[4][0] = w1015;
+    mass_matrix[4][1] = w3001;
+    mass_matrix[4][2] = w3063;
+    mass_matrix[4][3] = w997;
+    mass_matrix[4][4] = w837;
+    mass_matrix[4][5] = w796;
+    mass_matrix[4][6] = w3078;
+    mass_matrix[4][7] = w3079;
+    mass_matrix[4][8] = w3080;
+    mass_matrix[4][9] = w3081;
+    mass_matrix[5][0] = w1054;
+    mass_matrix[5][1] = w3005;
+    mass_matrix[5][2] = w1037;
+    mass_matrix[5][3] = w1022;
+    mass_matrix[5][4] = w796;
+    mass_matrix[5][5] = w687;
+    mass_matrix[5][6] = w3092;
+    mass_matrix[5][7] = w3093;
+    mass_matrix[5][8] = w1190;
+    mass_matrix[5][9] = w3094;
+    mass_matrix[6][0] = w1099;
+    mass_matrix[6][1] = w3009;
+    mass_matrix[6][2] = w3064;
+    mass_matrix[6][3] = w1076;
+    mass_matrix[6][4] = w3078;
+    mass_matrix[6][5] = w3092;
+    mass_matrix[6][6] = w753;
+    mass_matrix[6][7] = w1110;
+    mass_matrix[6][8] = w1175;
+    mass_matrix[6][9] = w1269;
+    mass_matrix[7][0] = w1168;
+    mass_matrix[7][1] = w3013;
+    mass_matrix[7][2] = w3065;
+    mass_matrix[7][3] = w1143;
+    mass_matrix[7][4] = w3079;
+    mass_matrix[7][5] = w3093;
+    mass_matrix[7][6] = w1110;
+    mass_matrix[7][7] = w678;
+    mass_matrix[7][8] = w637;
+    mass_matrix[7][9] = w3105;
+    mass_matrix[8][0] = w1247;
+    mass_matrix[8][1] = w3017;
+    mass_matrix[8][2] = w3066;
+    mass_matrix[8][3] = w1222;
+    mass_matrix[8][4] = w3080;
+    mass_matrix[8][5] = w1190;
+    mass_matrix[8][6] = w1175;
+    mass_matrix[8][7] = w637;
+    mass_matrix[8][8] = w508;
+    mass_matrix[8][9] = w3116;
+    mass_matrix[9][0] = w1332;
+    mass_matrix[9][1] = w3021;
+    mass_matrix[9][2] = w3067;
+    mass_matrix[9][3] = w1307;
+    mass_matrix[9][4] = w3081;
+    mass_matrix[9][5] = w3094;
+    mass_matrix[9][6] = w1269;
+    mass_matrix[9][7] = w3105;
+    mass_matrix[9][8] = w3116;
+    mass_matrix[9][9] = w593;
+}
+/// [`mass_matrix_and_bias`], cluster 1: columns 10..13 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 132],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params { l1_z, l2_z, .. } = *p;
+    let w793 = shared[0];
+    let w10 = shared[1];
+    let w634 = shared[2];
+    let w16 = shared[3];
+    let w472 = shared[4];
+    let w20 = shared[5];
+    let w402 = shared[6];
+    let w22 = shared[7];
+    let w8 = shared[22];
+    let w14 = shared[23];
+    let w18 = shared[24];
+    let w30 = shared[26];
+    let w295 = shared[74];
+    let w296 = shared[75];
+    let w298 = shared[76];
+    let w321 = shared[82];
+    let w333 = shared[84];
+    let w396 = shared[93];
+    let w405 = shared[96];
+    let w421 = shared[100];
+    let w422 = shared[101];
+    let w423 = shared[102];
+    let w425 = shared[103];
+    let w435 = shared[105];
+    let w439 = shared[106];
+    let w446 = shared[107];
+    let w466 = shared[108];
+    let w467 = shared[109];
+    let w511 = shared[111];
+    let w513 = shared[112];
+    let w514 = shared[113];
+    let w526 = shared[116];
+    let w529 = shared[117];
+    let w530 = shared[118];
+    let w544 = shared[119];
+    let w570 = shared[120];
+    let w573 = shared[121];
+    let w590 = shared[122];
+    let w596 = shared[123];
+    let w625 = shared[124];
+    let w650 = shared[125];
+    let w690 = shared[126];
+    let w692 = shared[127];
+    let w715 = shared[128];
+    let w848 = shared[129];
+    let w850 = shared[130];
+    let w873 = shared[131];
     let w1334 = A::mul_add(w472, w573, w570);
     let w1336 = w590 + w467;
     let w1339 = A::mul_sub(w20, w573, w596);
@@ -1437,6 +1830,165 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1691 = w8 * w1690;
     let w1692 = A::mul_sub(w848, w1683, w1691);
     let w1694 = A::mul_add(l1_z, w1692, w1677);
+    let w3023 = w850 * w1413;
+    let w3024 = A::mul_add(w873, w1409, w3023);
+    let w3025 = -w3024;
+    let w3027 = w850 * w1538;
+    let w3028 = A::mul_add(w873, w1534, w3027);
+    let w3029 = -w3028;
+    let w3031 = w850 * w1673;
+    let w3032 = A::mul_add(w873, w1669, w3031);
+    let w3033 = -w3032;
+    let w3068 = -w1400;
+    let w3069 = -w1525;
+    let w3070 = -w1660;
+    let w3082 = -w1398;
+    let w3083 = -w1523;
+    let w3084 = -w1658;
+    let w3095 = -w1362;
+    let w3096 = -w1485;
+    let w3097 = -w1620;
+    let w3106 = -w1360;
+    let w3107 = -w1483;
+    let w3108 = -w1618;
+    let w3117 = -w1334;
+    let w3118 = -w1449;
+    let w3119 = -w1577;
+    mass_matrix[0][10] = w1434;
+    mass_matrix[0][11] = w1559;
+    mass_matrix[0][12] = w1694;
+    mass_matrix[1][10] = w3025;
+    mass_matrix[1][11] = w3029;
+    mass_matrix[1][12] = w3033;
+    mass_matrix[2][10] = w3068;
+    mass_matrix[2][11] = w3069;
+    mass_matrix[2][12] = w3070;
+    mass_matrix[3][10] = w1409;
+    mass_matrix[3][11] = w1534;
+    mass_matrix[3][12] = w1669;
+    mass_matrix[4][10] = w3082;
+    mass_matrix[4][11] = w3083;
+    mass_matrix[4][12] = w3084;
+    mass_matrix[5][10] = w3095;
+    mass_matrix[5][11] = w3096;
+    mass_matrix[5][12] = w3097;
+    mass_matrix[6][10] = w1371;
+    mass_matrix[6][11] = w1494;
+    mass_matrix[6][12] = w1629;
+    mass_matrix[7][10] = w3106;
+    mass_matrix[7][11] = w3107;
+    mass_matrix[7][12] = w3108;
+    mass_matrix[8][10] = w3117;
+    mass_matrix[8][11] = w3118;
+    mass_matrix[8][12] = w3119;
+    mass_matrix[9][10] = w1336;
+    mass_matrix[9][11] = w1456;
+    mass_matrix[9][12] = w1589;
+    mass_matrix[10][0] = w1434;
+    mass_matrix[10][1] = w3025;
+    mass_matrix[10][2] = w3068;
+    mass_matrix[10][3] = w1409;
+    mass_matrix[10][4] = w3082;
+    mass_matrix[10][5] = w3095;
+    mass_matrix[10][6] = w1371;
+    mass_matrix[10][7] = w3106;
+    mass_matrix[10][8] = w3117;
+    mass_matrix[10][9] = w1336;
+    mass_matrix[10][10] = w590;
+    mass_matrix[10][11] = w1453;
+    mass_matrix[10][12] = w1583;
+    mass_matrix[11][0] = w1559;
+    mass_matrix[11][1] = w3029;
+    mass_matrix[11][2] = w3069;
+    mass_matrix[11][3] = w1534;
+    mass_matrix[11][4] = w3083;
+    mass_matrix[11][5] = w3096;
+    mass_matrix[11][6] = w1494;
+    mass_matrix[11][7] = w3107;
+    mass_matrix[11][8] = w3118;
+    mass_matrix[11][9] = w1456;
+    mass_matrix[11][10] = w1453;
+    mass_matrix[11][11] = w446;
+    mass_matrix[11][12] = w405;
+    mass_matrix[12][0] = w1694;
+    mass_matrix[12][1] = w3033;
+    mass_matrix[12][2] = w3070;
+    mass_matrix[12][3] = w1669;
+    mass_matrix[12][4] = w3084;
+    mass_matrix[12][5] = w3097;
+    mass_matrix[12][6] = w1629;
+    mass_matrix[12][7] = w3108;
+    mass_matrix[12][8] = w3119;
+    mass_matrix[12][9] = w1589;
+    mass_matrix[12][10] = w1583;
+    mass_matrix[12][11] = w405;
+    mass_matrix[12][12] = w295;
+}
+/// [`mass_matrix_and_bias`], cluster 2: columns 13..16 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_2<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 132],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params { l1_z, l2_z, .. } = *p;
+    let w793 = shared[0];
+    let w10 = shared[1];
+    let w634 = shared[2];
+    let w16 = shared[3];
+    let w472 = shared[4];
+    let w20 = shared[5];
+    let w402 = shared[6];
+    let w22 = shared[7];
+    let w242 = shared[8];
+    let w32 = shared[9];
+    let w8 = shared[22];
+    let w14 = shared[23];
+    let w18 = shared[24];
+    let w30 = shared[26];
+    let w34 = shared[27];
+    let w136 = shared[47];
+    let w137 = shared[48];
+    let w139 = shared[49];
+    let w162 = shared[56];
+    let w174 = shared[58];
+    let w236 = shared[63];
+    let w245 = shared[64];
+    let w261 = shared[67];
+    let w262 = shared[68];
+    let w263 = shared[69];
+    let w265 = shared[70];
+    let w275 = shared[71];
+    let w279 = shared[72];
+    let w286 = shared[73];
+    let w298 = shared[76];
+    let w300 = shared[77];
+    let w301 = shared[78];
+    let w313 = shared[79];
+    let w316 = shared[80];
+    let w317 = shared[81];
+    let w323 = shared[83];
+    let w348 = shared[86];
+    let w361 = shared[87];
+    let w367 = shared[88];
+    let w394 = shared[92];
+    let w409 = shared[97];
+    let w420 = shared[99];
+    let w511 = shared[111];
+    let w513 = shared[112];
+    let w544 = shared[119];
+    let w690 = shared[126];
+    let w692 = shared[127];
+    let w715 = shared[128];
+    let w848 = shared[129];
+    let w850 = shared[130];
+    let w873 = shared[131];
     let w1696 = w298 * w367;
     let w1697 = A::mul_sub(w30, w348, w1696);
     let w1700 = w323 * w420;
@@ -1748,6 +2300,183 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2172 = w8 * w2171;
     let w2173 = A::mul_sub(w848, w2164, w2172);
     let w2175 = A::mul_add(l1_z, w2173, w2158);
+    let w3035 = w850 * w1814;
+    let w3036 = A::mul_add(w873, w1810, w3035);
+    let w3037 = -w3036;
+    let w3039 = w850 * w1979;
+    let w3040 = A::mul_add(w873, w1975, w3039);
+    let w3041 = -w3040;
+    let w3043 = w850 * w2154;
+    let w3044 = A::mul_add(w873, w2150, w3043);
+    let w3045 = -w3044;
+    let w3071 = -w1801;
+    let w3072 = -w1966;
+    let w3073 = -w2141;
+    let w3085 = -w1799;
+    let w3086 = -w1964;
+    let w3087 = -w2139;
+    let w3098 = -w1761;
+    let w3099 = -w1926;
+    let w3100 = -w2101;
+    let w3109 = -w1759;
+    let w3110 = -w1924;
+    let w3111 = -w2099;
+    let w3120 = -w1715;
+    let w3121 = -w1878;
+    let w3122 = -w2053;
+    let w3127 = -w409;
+    let w3128 = -w1868;
+    let w3129 = -w2018;
+    let w3134 = -w348;
+    let w3135 = -w1842;
+    mass_matrix[0][13] = w1835;
+    mass_matrix[0][14] = w2000;
+    mass_matrix[0][15] = w2175;
+    mass_matrix[1][13] = w3037;
+    mass_matrix[1][14] = w3041;
+    mass_matrix[1][15] = w3045;
+    mass_matrix[2][13] = w3071;
+    mass_matrix[2][14] = w3072;
+    mass_matrix[2][15] = w3073;
+    mass_matrix[3][13] = w1810;
+    mass_matrix[3][14] = w1975;
+    mass_matrix[3][15] = w2150;
+    mass_matrix[4][13] = w3085;
+    mass_matrix[4][14] = w3086;
+    mass_matrix[4][15] = w3087;
+    mass_matrix[5][13] = w3098;
+    mass_matrix[5][14] = w3099;
+    mass_matrix[5][15] = w3100;
+    mass_matrix[6][13] = w1770;
+    mass_matrix[6][14] = w1935;
+    mass_matrix[6][15] = w2110;
+    mass_matrix[7][13] = w3109;
+    mass_matrix[7][14] = w3110;
+    mass_matrix[7][15] = w3111;
+    mass_matrix[8][13] = w3120;
+    mass_matrix[8][14] = w3121;
+    mass_matrix[8][15] = w3122;
+    mass_matrix[9][13] = w1730;
+    mass_matrix[9][14] = w1895;
+    mass_matrix[9][15] = w2070;
+    mass_matrix[10][13] = w1724;
+    mass_matrix[10][14] = w1887;
+    mass_matrix[10][15] = w2062;
+    mass_matrix[11][13] = w3127;
+    mass_matrix[11][14] = w3128;
+    mass_matrix[11][15] = w3129;
+    mass_matrix[12][13] = w3134;
+    mass_matrix[12][14] = w3135;
+    mass_matrix[12][15] = w2022;
+    mass_matrix[13][0] = w1835;
+    mass_matrix[13][1] = w3037;
+    mass_matrix[13][2] = w3071;
+    mass_matrix[13][3] = w1810;
+    mass_matrix[13][4] = w3085;
+    mass_matrix[13][5] = w3098;
+    mass_matrix[13][6] = w1770;
+    mass_matrix[13][7] = w3109;
+    mass_matrix[13][8] = w3120;
+    mass_matrix[13][9] = w1730;
+    mass_matrix[13][10] = w1724;
+    mass_matrix[13][11] = w3127;
+    mass_matrix[13][12] = w3134;
+    mass_matrix[13][13] = w361;
+    mass_matrix[13][14] = w1846;
+    mass_matrix[13][15] = w2007;
+    mass_matrix[14][0] = w2000;
+    mass_matrix[14][1] = w3041;
+    mass_matrix[14][2] = w3072;
+    mass_matrix[14][3] = w1975;
+    mass_matrix[14][4] = w3086;
+    mass_matrix[14][5] = w3099;
+    mass_matrix[14][6] = w1935;
+    mass_matrix[14][7] = w3110;
+    mass_matrix[14][8] = w3121;
+    mass_matrix[14][9] = w1895;
+    mass_matrix[14][10] = w1887;
+    mass_matrix[14][11] = w3128;
+    mass_matrix[14][12] = w3135;
+    mass_matrix[14][13] = w1846;
+    mass_matrix[14][14] = w286;
+    mass_matrix[14][15] = w245;
+    mass_matrix[15][0] = w2175;
+    mass_matrix[15][1] = w3045;
+    mass_matrix[15][2] = w3073;
+    mass_matrix[15][3] = w2150;
+    mass_matrix[15][4] = w3087;
+    mass_matrix[15][5] = w3100;
+    mass_matrix[15][6] = w2110;
+    mass_matrix[15][7] = w3111;
+    mass_matrix[15][8] = w3122;
+    mass_matrix[15][9] = w2070;
+    mass_matrix[15][10] = w2062;
+    mass_matrix[15][11] = w3129;
+    mass_matrix[15][12] = w2022;
+    mass_matrix[15][13] = w2007;
+    mass_matrix[15][14] = w245;
+    mass_matrix[15][15] = w136;
+}
+/// [`mass_matrix_and_bias`], cluster 3: columns 16..18 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_3<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 132],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params { l1_z, l2_z, .. } = *p;
+    let w793 = shared[0];
+    let w10 = shared[1];
+    let w634 = shared[2];
+    let w16 = shared[3];
+    let w472 = shared[4];
+    let w20 = shared[5];
+    let w402 = shared[6];
+    let w22 = shared[7];
+    let w242 = shared[8];
+    let w32 = shared[9];
+    let w95 = shared[10];
+    let w36 = shared[11];
+    let w8 = shared[22];
+    let w14 = shared[23];
+    let w18 = shared[24];
+    let w30 = shared[26];
+    let w34 = shared[27];
+    let w109 = shared[42];
+    let w110 = shared[43];
+    let w116 = shared[44];
+    let w120 = shared[45];
+    let w127 = shared[46];
+    let w139 = shared[49];
+    let w141 = shared[50];
+    let w154 = shared[53];
+    let w157 = shared[54];
+    let w158 = shared[55];
+    let w164 = shared[57];
+    let w189 = shared[59];
+    let w202 = shared[60];
+    let w208 = shared[61];
+    let w234 = shared[62];
+    let w249 = shared[65];
+    let w260 = shared[66];
+    let w298 = shared[76];
+    let w300 = shared[77];
+    let w323 = shared[83];
+    let w511 = shared[111];
+    let w513 = shared[112];
+    let w544 = shared[119];
+    let w690 = shared[126];
+    let w692 = shared[127];
+    let w715 = shared[128];
+    let w848 = shared[129];
+    let w850 = shared[130];
+    let w873 = shared[131];
     let w2177 = w139 * w208;
     let w2178 = A::mul_sub(w34, w189, w2177);
     let w2181 = w164 * w260;
@@ -1997,6 +2726,161 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2556 = w8 * w2555;
     let w2557 = A::mul_sub(w848, w2548, w2556);
     let w2559 = A::mul_add(l1_z, w2557, w2542);
+    let w3047 = w850 * w2335;
+    let w3048 = A::mul_add(w873, w2331, w3047);
+    let w3049 = -w3048;
+    let w3051 = w850 * w2538;
+    let w3052 = A::mul_add(w873, w2534, w3051);
+    let w3053 = -w3052;
+    let w3074 = -w2322;
+    let w3075 = -w2525;
+    let w3088 = -w2320;
+    let w3089 = -w2523;
+    let w3101 = -w2282;
+    let w3102 = -w2485;
+    let w3112 = -w2280;
+    let w3113 = -w2483;
+    let w3123 = -w2234;
+    let w3124 = -w2437;
+    let w3130 = -w2224;
+    let w3131 = -w2427;
+    let w3136 = -w2188;
+    let w3137 = -w2389;
+    let w3140 = -w249;
+    let w3141 = -w2387;
+    let w3144 = -w189;
+    let w3145 = -w2363;
+    mass_matrix[0][16] = w2356;
+    mass_matrix[0][17] = w2559;
+    mass_matrix[1][16] = w3049;
+    mass_matrix[1][17] = w3053;
+    mass_matrix[2][16] = w3074;
+    mass_matrix[2][17] = w3075;
+    mass_matrix[3][16] = w2331;
+    mass_matrix[3][17] = w2534;
+    mass_matrix[4][16] = w3088;
+    mass_matrix[4][17] = w3089;
+    mass_matrix[5][16] = w3101;
+    mass_matrix[5][17] = w3102;
+    mass_matrix[6][16] = w2291;
+    mass_matrix[6][17] = w2494;
+    mass_matrix[7][16] = w3112;
+    mass_matrix[7][17] = w3113;
+    mass_matrix[8][16] = w3123;
+    mass_matrix[8][17] = w3124;
+    mass_matrix[9][16] = w2251;
+    mass_matrix[9][17] = w2454;
+    mass_matrix[10][16] = w2243;
+    mass_matrix[10][17] = w2446;
+    mass_matrix[11][16] = w3130;
+    mass_matrix[11][17] = w3131;
+    mass_matrix[12][16] = w3136;
+    mass_matrix[12][17] = w3137;
+    mass_matrix[13][16] = w2197;
+    mass_matrix[13][17] = w2398;
+    mass_matrix[14][16] = w3140;
+    mass_matrix[14][17] = w3141;
+    mass_matrix[15][16] = w3144;
+    mass_matrix[15][17] = w3145;
+    mass_matrix[16][0] = w2356;
+    mass_matrix[16][1] = w3049;
+    mass_matrix[16][2] = w3074;
+    mass_matrix[16][3] = w2331;
+    mass_matrix[16][4] = w3088;
+    mass_matrix[16][5] = w3101;
+    mass_matrix[16][6] = w2291;
+    mass_matrix[16][7] = w3112;
+    mass_matrix[16][8] = w3123;
+    mass_matrix[16][9] = w2251;
+    mass_matrix[16][10] = w2243;
+    mass_matrix[16][11] = w3130;
+    mass_matrix[16][12] = w3136;
+    mass_matrix[16][13] = w2197;
+    mass_matrix[16][14] = w3140;
+    mass_matrix[16][15] = w3144;
+    mass_matrix[16][16] = w202;
+    mass_matrix[16][17] = w2365;
+    mass_matrix[17][0] = w2559;
+    mass_matrix[17][1] = w3053;
+    mass_matrix[17][2] = w3075;
+    mass_matrix[17][3] = w2534;
+    mass_matrix[17][4] = w3089;
+    mass_matrix[17][5] = w3102;
+    mass_matrix[17][6] = w2494;
+    mass_matrix[17][7] = w3113;
+    mass_matrix[17][8] = w3124;
+    mass_matrix[17][9] = w2454;
+    mass_matrix[17][10] = w2446;
+    mass_matrix[17][11] = w3131;
+    mass_matrix[17][12] = w3137;
+    mass_matrix[17][13] = w2398;
+    mass_matrix[17][14] = w3141;
+    mass_matrix[17][15] = w3145;
+    mass_matrix[17][16] = w2365;
+    mass_matrix[17][17] = w127;
+}
+/// [`mass_matrix_and_bias`], cluster 4: columns 18..20 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_4<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 132],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params { l1_z, l2_z, .. } = *p;
+    let w793 = shared[0];
+    let w10 = shared[1];
+    let w634 = shared[2];
+    let w16 = shared[3];
+    let w472 = shared[4];
+    let w20 = shared[5];
+    let w402 = shared[6];
+    let w22 = shared[7];
+    let w242 = shared[8];
+    let w32 = shared[9];
+    let w95 = shared[10];
+    let w36 = shared[11];
+    let w8 = shared[22];
+    let w14 = shared[23];
+    let w18 = shared[24];
+    let w30 = shared[26];
+    let w34 = shared[27];
+    let w38 = shared[28];
+    let w47 = shared[29];
+    let w50 = shared[30];
+    let w53 = shared[31];
+    let w61 = shared[32];
+    let w68 = shared[33];
+    let w70 = shared[34];
+    let w71 = shared[35];
+    let w88 = shared[36];
+    let w89 = shared[37];
+    let w96 = shared[38];
+    let w98 = shared[39];
+    let w105 = shared[40];
+    let w107 = shared[41];
+    let w139 = shared[49];
+    let w141 = shared[50];
+    let w142 = shared[51];
+    let w143 = shared[52];
+    let w164 = shared[57];
+    let w298 = shared[76];
+    let w300 = shared[77];
+    let w323 = shared[83];
+    let w511 = shared[111];
+    let w513 = shared[112];
+    let w544 = shared[119];
+    let w690 = shared[126];
+    let w692 = shared[127];
+    let w715 = shared[128];
+    let w848 = shared[129];
+    let w850 = shared[130];
+    let w873 = shared[131];
     let w2560 = w143 - w142;
     let w2561 = w50 * w89;
     let w2563 = A::neg_mul_add(l2_z, w2561, w2560);
@@ -2274,149 +3158,191 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2981 = w8 * w2980;
     let w2982 = A::mul_sub(w848, w2973, w2981);
     let w2984 = A::mul_add(l1_z, w2982, w2967);
-    let w2986 = w850 * w915;
-    let w2987 = A::mul_add(w873, w911, w2986);
-    let w2990 = w850 * w925;
-    let w2991 = A::mul_add(w873, w921, w2990);
-    let w2992 = w2991 * w850;
-    let w2993 = A::mul_add(w2987, w873, w2992);
-    let w2995 = w850 * w882;
-    let w2996 = A::mul_add(w873, w870, w2995);
-    let w2997 = -w2987;
-    let w2999 = w850 * w1001;
-    let w3000 = A::mul_sub(w873, w997, w2999);
-    let w3001 = -w3000;
-    let w3003 = w850 * w1031;
-    let w3004 = A::mul_add(w873, w1022, w3003);
-    let w3005 = -w3004;
-    let w3007 = w850 * w1080;
-    let w3008 = A::mul_add(w873, w1076, w3007);
-    let w3009 = -w3008;
-    let w3011 = w850 * w1147;
-    let w3012 = A::mul_add(w873, w1143, w3011);
-    let w3013 = -w3012;
-    let w3015 = w850 * w1226;
-    let w3016 = A::mul_add(w873, w1222, w3015);
-    let w3017 = -w3016;
-    let w3019 = w850 * w1311;
-    let w3020 = A::mul_add(w873, w1307, w3019);
-    let w3021 = -w3020;
-    let w3023 = w850 * w1413;
-    let w3024 = A::mul_add(w873, w1409, w3023);
-    let w3025 = -w3024;
-    let w3027 = w850 * w1538;
-    let w3028 = A::mul_add(w873, w1534, w3027);
-    let w3029 = -w3028;
-    let w3031 = w850 * w1673;
-    let w3032 = A::mul_add(w873, w1669, w3031);
-    let w3033 = -w3032;
-    let w3035 = w850 * w1814;
-    let w3036 = A::mul_add(w873, w1810, w3035);
-    let w3037 = -w3036;
-    let w3039 = w850 * w1979;
-    let w3040 = A::mul_add(w873, w1975, w3039);
-    let w3041 = -w3040;
-    let w3043 = w850 * w2154;
-    let w3044 = A::mul_add(w873, w2150, w3043);
-    let w3045 = -w3044;
-    let w3047 = w850 * w2335;
-    let w3048 = A::mul_add(w873, w2331, w3047);
-    let w3049 = -w3048;
-    let w3051 = w850 * w2538;
-    let w3052 = A::mul_add(w873, w2534, w3051);
-    let w3053 = -w3052;
     let w3055 = w850 * w2747;
     let w3056 = A::mul_add(w873, w2743, w3055);
     let w3057 = -w3056;
     let w3059 = w850 * w2963;
     let w3060 = A::mul_add(w873, w2959, w3059);
     let w3061 = -w3060;
-    let w3062 = -w898;
-    let w3063 = -w993;
-    let w3064 = -w1067;
-    let w3065 = -w1134;
-    let w3066 = -w1213;
-    let w3067 = -w1298;
-    let w3068 = -w1400;
-    let w3069 = -w1525;
-    let w3070 = -w1660;
-    let w3071 = -w1801;
-    let w3072 = -w1966;
-    let w3073 = -w2141;
-    let w3074 = -w2322;
-    let w3075 = -w2525;
     let w3076 = -w2734;
     let w3077 = -w2950;
-    let w3078 = -w800;
-    let w3079 = -w1132;
-    let w3080 = -w1186;
-    let w3081 = -w1296;
-    let w3082 = -w1398;
-    let w3083 = -w1523;
-    let w3084 = -w1658;
-    let w3085 = -w1799;
-    let w3086 = -w1964;
-    let w3087 = -w2139;
-    let w3088 = -w2320;
-    let w3089 = -w2523;
     let w3090 = -w2732;
     let w3091 = -w2948;
-    let w3092 = -w740;
-    let w3093 = -w1106;
-    let w3094 = -w1260;
-    let w3095 = -w1362;
-    let w3096 = -w1485;
-    let w3097 = -w1620;
-    let w3098 = -w1761;
-    let w3099 = -w1926;
-    let w3100 = -w2101;
-    let w3101 = -w2282;
-    let w3102 = -w2485;
     let w3103 = -w2694;
     let w3104 = -w2910;
-    let w3105 = -w641;
-    let w3106 = -w1360;
-    let w3107 = -w1483;
-    let w3108 = -w1618;
-    let w3109 = -w1759;
-    let w3110 = -w1924;
-    let w3111 = -w2099;
-    let w3112 = -w2280;
-    let w3113 = -w2483;
     let w3114 = -w2692;
     let w3115 = -w2908;
-    let w3116 = -w577;
-    let w3117 = -w1334;
-    let w3118 = -w1449;
-    let w3119 = -w1577;
-    let w3120 = -w1715;
-    let w3121 = -w1878;
-    let w3122 = -w2053;
-    let w3123 = -w2234;
-    let w3124 = -w2437;
     let w3125 = -w2646;
     let w3126 = -w2862;
-    let w3127 = -w409;
-    let w3128 = -w1868;
-    let w3129 = -w2018;
-    let w3130 = -w2224;
-    let w3131 = -w2427;
     let w3132 = -w2636;
     let w3133 = -w2852;
-    let w3134 = -w348;
-    let w3135 = -w1842;
-    let w3136 = -w2188;
-    let w3137 = -w2389;
     let w3138 = -w2598;
     let w3139 = -w2814;
-    let w3140 = -w249;
-    let w3141 = -w2387;
     let w3142 = -w2572;
     let w3143 = -w2812;
-    let w3144 = -w189;
-    let w3145 = -w2363;
     let w3146 = -w2778;
     let w3147 = -w98;
+    mass_matrix[0][18] = w2768;
+    mass_matrix[0][19] = w2984;
+    mass_matrix[1][18] = w3057;
+    mass_matrix[1][19] = w3061;
+    mass_matrix[2][18] = w3076;
+    mass_matrix[2][19] = w3077;
+    mass_matrix[3][18] = w2743;
+    mass_matrix[3][19] = w2959;
+    mass_matrix[4][18] = w3090;
+    mass_matrix[4][19] = w3091;
+    mass_matrix[5][18] = w3103;
+    mass_matrix[5][19] = w3104;
+    mass_matrix[6][18] = w2703;
+    mass_matrix[6][19] = w2919;
+    mass_matrix[7][18] = w3114;
+    mass_matrix[7][19] = w3115;
+    mass_matrix[8][18] = w3125;
+    mass_matrix[8][19] = w3126;
+    mass_matrix[9][18] = w2663;
+    mass_matrix[9][19] = w2879;
+    mass_matrix[10][18] = w2655;
+    mass_matrix[10][19] = w2871;
+    mass_matrix[11][18] = w3132;
+    mass_matrix[11][19] = w3133;
+    mass_matrix[12][18] = w3138;
+    mass_matrix[12][19] = w3139;
+    mass_matrix[13][18] = w2607;
+    mass_matrix[13][19] = w2823;
+    mass_matrix[14][18] = w3142;
+    mass_matrix[14][19] = w3143;
+    mass_matrix[15][18] = w2576;
+    mass_matrix[15][19] = w3146;
+    mass_matrix[16][18] = w2563;
+    mass_matrix[16][19] = w2785;
+    mass_matrix[17][18] = w96;
+    mass_matrix[17][19] = w3147;
+    mass_matrix[18][0] = w2768;
+    mass_matrix[18][1] = w3057;
+    mass_matrix[18][2] = w3076;
+    mass_matrix[18][3] = w2743;
+    mass_matrix[18][4] = w3090;
+    mass_matrix[18][5] = w3103;
+    mass_matrix[18][6] = w2703;
+    mass_matrix[18][7] = w3114;
+    mass_matrix[18][8] = w3125;
+    mass_matrix[18][9] = w2663;
+    mass_matrix[18][10] = w2655;
+    mass_matrix[18][11] = w3132;
+    mass_matrix[18][12] = w3138;
+    mass_matrix[18][13] = w2607;
+    mass_matrix[18][14] = w3142;
+    mass_matrix[18][15] = w2576;
+    mass_matrix[18][16] = w2563;
+    mass_matrix[18][17] = w96;
+    mass_matrix[18][18] = w47;
+    mass_matrix[18][19] = 0.0;
+    mass_matrix[19][0] = w2984;
+    mass_matrix[19][1] = w3061;
+    mass_matrix[19][2] = w3077;
+    mass_matrix[19][3] = w2959;
+    mass_matrix[19][4] = w3091;
+    mass_matrix[19][5] = w3104;
+    mass_matrix[19][6] = w2919;
+    mass_matrix[19][7] = w3115;
+    mass_matrix[19][8] = w3126;
+    mass_matrix[19][9] = w2879;
+    mass_matrix[19][10] = w2871;
+    mass_matrix[19][11] = w3133;
+    mass_matrix[19][12] = w3139;
+    mass_matrix[19][13] = w2823;
+    mass_matrix[19][14] = w3143;
+    mass_matrix[19][15] = w3146;
+    mass_matrix[19][16] = w2785;
+    mass_matrix[19][17] = w3147;
+    mass_matrix[19][18] = 0.0;
+    mass_matrix[19][19] = w70;
+}
+/// [`mass_matrix_and_bias`], cluster 5: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_5<A: MulAdd>(
+    p: &Params,
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 132],
+    bias: &mut [f64; DOF],
+) {
+    let _ = q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15, qd16, qd17, qd18, qd19] = *qd;
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        c1_z,
+        l1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        c2_z,
+        l2_z,
+        ..
+    } = *p;
+    let w793 = shared[0];
+    let w10 = shared[1];
+    let w634 = shared[2];
+    let w16 = shared[3];
+    let w472 = shared[4];
+    let w20 = shared[5];
+    let w402 = shared[6];
+    let w22 = shared[7];
+    let w242 = shared[8];
+    let w32 = shared[9];
+    let w95 = shared[10];
+    let w36 = shared[11];
+    let w43 = shared[12];
+    let w40 = shared[13];
+    let w3155 = shared[14];
+    let w3151 = shared[15];
+    let w3162 = shared[16];
+    let w3171 = shared[17];
+    let w3167 = shared[18];
+    let w3164 = shared[19];
+    let w3194 = shared[20];
+    let w3191 = shared[21];
+    let w8 = shared[22];
+    let w14 = shared[23];
+    let w18 = shared[24];
+    let w30 = shared[26];
+    let w34 = shared[27];
+    let w38 = shared[28];
+    let w50 = shared[30];
+    let w53 = shared[31];
+    let w68 = shared[33];
+    let w139 = shared[49];
+    let w141 = shared[50];
+    let w164 = shared[57];
+    let w298 = shared[76];
+    let w300 = shared[77];
+    let w323 = shared[83];
+    let w511 = shared[111];
+    let w513 = shared[112];
+    let w544 = shared[119];
+    let w690 = shared[126];
+    let w692 = shared[127];
+    let w715 = shared[128];
+    let w848 = shared[129];
+    let w850 = shared[130];
+    let w873 = shared[131];
     let w3153 = w3151 * psi_dot;
     let w3157 = w3155 * delta_ddot;
     let w3158 = A::mul_add(delta_dot, w3153, w3157);
@@ -3220,470 +4146,26 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w4395 = -w4096;
     let w4396 = -w4026;
     let w4397 = -w3959;
-    *mass_matrix = [
-        [
-            w949,
-            w969,
-            w976,
-            w986,
-            w1015,
-            w1054,
-            w1099,
-            w1168,
-            w1247,
-            w1332,
-            w1434,
-            w1559,
-            w1694,
-            w1835,
-            w2000,
-            w2175,
-            w2356,
-            w2559,
-            w2768,
-            w2984,
-        ],
-        [
-            w969,
-            w2993,
-            w2996,
-            w2997,
-            w3001,
-            w3005,
-            w3009,
-            w3013,
-            w3017,
-            w3021,
-            w3025,
-            w3029,
-            w3033,
-            w3037,
-            w3041,
-            w3045,
-            w3049,
-            w3053,
-            w3057,
-            w3061,
-        ],
-        [
-            w976,
-            w2996,
-            w846,
-            w3062,
-            w3063,
-            w1037,
-            w3064,
-            w3065,
-            w3066,
-            w3067,
-            w3068,
-            w3069,
-            w3070,
-            w3071,
-            w3072,
-            w3073,
-            w3074,
-            w3075,
-            w3076,
-            w3077,
-        ],
-        [
-            w986,
-            w2997,
-            w3062,
-            w911,
-            w997,
-            w1022,
-            w1076,
-            w1143,
-            w1222,
-            w1307,
-            w1409,
-            w1534,
-            w1669,
-            w1810,
-            w1975,
-            w2150,
-            w2331,
-            w2534,
-            w2743,
-            w2959,
-        ],
-        [
-            w1015,
-            w3001,
-            w3063,
-            w997,
-            w837,
-            w796,
-            w3078,
-            w3079,
-            w3080,
-            w3081,
-            w3082,
-            w3083,
-            w3084,
-            w3085,
-            w3086,
-            w3087,
-            w3088,
-            w3089,
-            w3090,
-            w3091,
-        ],
-        [
-            w1054,
-            w3005,
-            w1037,
-            w1022,
-            w796,
-            w687,
-            w3092,
-            w3093,
-            w1190,
-            w3094,
-            w3095,
-            w3096,
-            w3097,
-            w3098,
-            w3099,
-            w3100,
-            w3101,
-            w3102,
-            w3103,
-            w3104,
-        ],
-        [
-            w1099,
-            w3009,
-            w3064,
-            w1076,
-            w3078,
-            w3092,
-            w753,
-            w1110,
-            w1175,
-            w1269,
-            w1371,
-            w1494,
-            w1629,
-            w1770,
-            w1935,
-            w2110,
-            w2291,
-            w2494,
-            w2703,
-            w2919,
-        ],
-        [
-            w1168,
-            w3013,
-            w3065,
-            w1143,
-            w3079,
-            w3093,
-            w1110,
-            w678,
-            w637,
-            w3105,
-            w3106,
-            w3107,
-            w3108,
-            w3109,
-            w3110,
-            w3111,
-            w3112,
-            w3113,
-            w3114,
-            w3115,
-        ],
-        [
-            w1247,
-            w3017,
-            w3066,
-            w1222,
-            w3080,
-            w1190,
-            w1175,
-            w637,
-            w508,
-            w3116,
-            w3117,
-            w3118,
-            w3119,
-            w3120,
-            w3121,
-            w3122,
-            w3123,
-            w3124,
-            w3125,
-            w3126,
-        ],
-        [
-            w1332,
-            w3021,
-            w3067,
-            w1307,
-            w3081,
-            w3094,
-            w1269,
-            w3105,
-            w3116,
-            w593,
-            w1336,
-            w1456,
-            w1589,
-            w1730,
-            w1895,
-            w2070,
-            w2251,
-            w2454,
-            w2663,
-            w2879,
-        ],
-        [
-            w1434,
-            w3025,
-            w3068,
-            w1409,
-            w3082,
-            w3095,
-            w1371,
-            w3106,
-            w3117,
-            w1336,
-            w590,
-            w1453,
-            w1583,
-            w1724,
-            w1887,
-            w2062,
-            w2243,
-            w2446,
-            w2655,
-            w2871,
-        ],
-        [
-            w1559,
-            w3029,
-            w3069,
-            w1534,
-            w3083,
-            w3096,
-            w1494,
-            w3107,
-            w3118,
-            w1456,
-            w1453,
-            w446,
-            w405,
-            w3127,
-            w3128,
-            w3129,
-            w3130,
-            w3131,
-            w3132,
-            w3133,
-        ],
-        [
-            w1694,
-            w3033,
-            w3070,
-            w1669,
-            w3084,
-            w3097,
-            w1629,
-            w3108,
-            w3119,
-            w1589,
-            w1583,
-            w405,
-            w295,
-            w3134,
-            w3135,
-            w2022,
-            w3136,
-            w3137,
-            w3138,
-            w3139,
-        ],
-        [
-            w1835,
-            w3037,
-            w3071,
-            w1810,
-            w3085,
-            w3098,
-            w1770,
-            w3109,
-            w3120,
-            w1730,
-            w1724,
-            w3127,
-            w3134,
-            w361,
-            w1846,
-            w2007,
-            w2197,
-            w2398,
-            w2607,
-            w2823,
-        ],
-        [
-            w2000,
-            w3041,
-            w3072,
-            w1975,
-            w3086,
-            w3099,
-            w1935,
-            w3110,
-            w3121,
-            w1895,
-            w1887,
-            w3128,
-            w3135,
-            w1846,
-            w286,
-            w245,
-            w3140,
-            w3141,
-            w3142,
-            w3143,
-        ],
-        [
-            w2175,
-            w3045,
-            w3073,
-            w2150,
-            w3087,
-            w3100,
-            w2110,
-            w3111,
-            w3122,
-            w2070,
-            w2062,
-            w3129,
-            w2022,
-            w2007,
-            w245,
-            w136,
-            w3144,
-            w3145,
-            w2576,
-            w3146,
-        ],
-        [
-            w2356,
-            w3049,
-            w3074,
-            w2331,
-            w3088,
-            w3101,
-            w2291,
-            w3112,
-            w3123,
-            w2251,
-            w2243,
-            w3130,
-            w3136,
-            w2197,
-            w3140,
-            w3144,
-            w202,
-            w2365,
-            w2563,
-            w2785,
-        ],
-        [
-            w2559,
-            w3053,
-            w3075,
-            w2534,
-            w3089,
-            w3102,
-            w2494,
-            w3113,
-            w3124,
-            w2454,
-            w2446,
-            w3131,
-            w3137,
-            w2398,
-            w3141,
-            w3145,
-            w2365,
-            w127,
-            w96,
-            w3147,
-        ],
-        [
-            w2768,
-            w3057,
-            w3076,
-            w2743,
-            w3090,
-            w3103,
-            w2703,
-            w3114,
-            w3125,
-            w2663,
-            w2655,
-            w3132,
-            w3138,
-            w2607,
-            w3142,
-            w2576,
-            w2563,
-            w96,
-            w47,
-            0.0,
-        ],
-        [
-            w2984,
-            w3061,
-            w3077,
-            w2959,
-            w3091,
-            w3104,
-            w2919,
-            w3115,
-            w3126,
-            w2879,
-            w2871,
-            w3133,
-            w3139,
-            w2823,
-            w3143,
-            w3146,
-            w2785,
-            w3147,
-            0.0,
-            w70,
-        ],
-    ];
-    *bias = [
-        w4387,
-        w4390,
-        w4329,
-        w4391,
-        w4326,
-        w4259,
-        w4392,
-        w4256,
-        w4160,
-        w4393,
-        w4394,
-        w4140,
-        w4073,
-        w4395,
-        w4070,
-        w4003,
-        w4396,
-        w4000,
-        w3931,
-        w4397,
-    ];
+    bias[0] = w4387;
+    bias[1] = w4390;
+    bias[2] = w4329;
+    bias[3] = w4391;
+    bias[4] = w4326;
+    bias[5] = w4259;
+    bias[6] = w4392;
+    bias[7] = w4256;
+    bias[8] = w4160;
+    bias[9] = w4393;
+    bias[10] = w4394;
+    bias[11] = w4140;
+    bias[12] = w4073;
+    bias[13] = w4395;
+    bias[14] = w4070;
+    bias[15] = w4003;
+    bias[16] = w4396;
+    bias[17] = w4000;
+    bias[18] = w3931;
+    bias[19] = w4397;
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

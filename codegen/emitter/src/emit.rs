@@ -24,6 +24,7 @@ use std::fmt;
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{ToTokens, format_ident, quote};
 
+use crate::clusters::Clusters;
 use crate::interp::check_references;
 use crate::ir::{BinaryOp, Function, IrFile, Mode, UnaryOp};
 use crate::plan::{Operand, Plan, Stmt};
@@ -449,12 +450,12 @@ fn variants(
     }
 }
 
-/// `let [q0, _, q2] = *q;` and the like: each used input element read once.
-fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
+/// `let [q0, _, q2] = *q;` and the like: each input element that `used` flags read once.
+fn input_reads(ir: &IrFile, names: &Names, used_inputs: &[Vec<bool>]) -> TokenStream {
     let pattern = |input: usize, range: std::ops::Range<usize>| -> Vec<TokenStream> {
         range
             .map(|k| {
-                if plan.used_inputs[input][k] {
+                if used_inputs[input][k] {
                     let id = &names.inputs[input][k];
                     quote!(#id)
                 } else {
@@ -466,7 +467,7 @@ fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
     let mut out = TokenStream::new();
     let n = ir.dof();
     for (input, arg) in [(0usize, quote!(q)), (1, quote!(qd))] {
-        if plan.used_inputs[input].iter().any(|&u| u) {
+        if used_inputs[input].iter().any(|&u| u) {
             let elems = pattern(input, 0..n);
             out.extend(quote!(let [#(#elems),*] = *#arg;));
         } else {
@@ -481,7 +482,7 @@ fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
         "acceleration",
     ];
     let mut any_base = false;
-    for (k, &used) in plan.used_inputs[2].iter().enumerate() {
+    for (k, &used) in used_inputs[2].iter().enumerate() {
         if used {
             any_base = true;
             let field = Ident::new(fields[k / 3], Span::call_site());
@@ -493,7 +494,7 @@ fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
     if !any_base {
         out.extend(quote!(let _ = base;));
     }
-    if let Some(used) = plan.used_inputs.get(4) {
+    if let Some(used) = used_inputs.get(4) {
         let fifth = &names.fifth;
         if used.iter().any(|&u| u) {
             let elems = pattern(4, 0..used.len());
@@ -507,7 +508,7 @@ fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
             .parameters
             .iter()
             .enumerate()
-            .filter(|&(k, _)| plan.used_inputs[3][k])
+            .filter(|&(k, _)| used_inputs[3][k])
             .map(|(k, p)| {
                 let field = Ident::new(&p.name, Span::call_site());
                 let id = &names.inputs[3][k];
@@ -528,14 +529,22 @@ fn input_reads(ir: &IrFile, names: &Names, plan: &Plan) -> TokenStream {
 }
 
 fn body(ir: &IrFile, names: &Names, plan: &Plan, lanes: bool) -> TokenStream {
-    let reads = input_reads(ir, names, plan);
+    let reads = input_reads(ir, names, &plan.used_inputs);
     if lanes {
         let stmts = plan.stmts.iter().map(|s| statement(names, s, true));
         return quote!(#reads #(#stmts)*);
     }
     let (groups, rest) = input_sin_cos_groups(plan);
+    let calls = sin_cos_calls(names, &groups);
+    let stmts = rest.iter().map(|s| statement(names, s, false));
+    quote!(#reads #calls #(#stmts)*)
+}
+
+/// The calls of `A::sin_cos_x8` (two groups of four) and `A::sin_cos_x4` (a lone last group)
+/// of [`input_sin_cos_groups`].
+fn sin_cos_calls(names: &Names, groups: &[Vec<InputSinCos>]) -> TokenStream {
     // two groups of four to a call of eight, a lone last group of four on its own
-    let groups = groups.chunks(2).map(|pair| {
+    let calls = groups.chunks(2).map(|pair| {
         let lanes: Vec<Option<InputSinCos>> = pair
             .iter()
             .flat_map(|group| (0..LANES).map(|k| group.get(k).copied()))
@@ -556,8 +565,198 @@ fn body(ir: &IrFile, names: &Names, plan: &Plan, lanes: bool) -> TokenStream {
         // `_avx512` variant (`MulAdd::sin_cos_x4`, `MulAdd::sin_cos_x8`)
         quote!(let ([#(#sins),*], [#(#coss),*]) = unsafe { #call([#(#args),*]) };)
     });
-    let stmts = rest.iter().map(|s| statement(names, s, false));
-    quote!(#reads #(#groups)* #(#stmts)*)
+    quote!(#(#calls)*)
+}
+
+/// Marks in `used` (shaped as [`Plan::used_inputs`]) the inputs that `operands` read.
+fn mark_inputs(used: &mut [Vec<bool>], operands: impl IntoIterator<Item = Operand>) {
+    for o in operands {
+        if let Operand::Input { input, index } = o {
+            used[input][index] = true;
+        }
+    }
+}
+
+/// The operands a statement reads.
+fn stmt_operands(s: &Stmt) -> Vec<Operand> {
+    match *s {
+        Stmt::Unary { a, .. } | Stmt::SinCos { a, .. } => vec![a],
+        Stmt::Binary { a, b, .. } => vec![a, b],
+        Stmt::MulAdd { a, b, c, .. } => vec![a, b, c],
+    }
+}
+
+/// The scalar `J + f` in clusters of outputs ([`crate::clusters`]): the body of
+/// `mass_matrix_and_bias_with` (a local array of the shared values, then one call per
+/// function) and the functions themselves, `mass_matrix_and_bias_shared` and one
+/// `mass_matrix_and_bias_cluster_K` per cluster, all inlined into each variant.
+fn clustered_mass_matrix_and_bias(
+    ir: &IrFile,
+    names: &Names,
+    plan: &Plan,
+    mb: &Function,
+    (j, f): (usize, usize),
+    (p_arg, p_names): (&TokenStream, &TokenStream),
+) -> (TokenStream, TokenStream) {
+    let n = ir.dof();
+    let temps = mb.ops.len();
+    let (groups, rest) = input_sin_cos_groups(plan);
+    let given: Vec<usize> = groups
+        .iter()
+        .flatten()
+        .flat_map(|&(_, s, c)| [s, c])
+        .collect();
+    let dense = |o: usize, len: usize| {
+        let mut d = vec![Operand::Const(0.0); len];
+        for (k, &e) in plan.outputs[o].iter().enumerate() {
+            let (at, mirror) = mb.outputs[o].positions(k);
+            d[at] = e;
+            if let Some(m) = mirror {
+                d[m] = e;
+            }
+        }
+        d
+    };
+    let (jd, fd) = (dense(j, n * n), dense(f, n));
+    let temp_of = |o: &Operand| match *o {
+        Operand::Temp(t) => Some(t),
+        _ => None,
+    };
+    // the entries of column c: (r, c) and (c, r) for r ≤ c
+    let in_column = |c: usize| (0..=c).flat_map(move |r| [(r, c), (c, r)]);
+    let column_entries: Vec<Vec<usize>> = (0..n)
+        .map(|c| {
+            in_column(c)
+                .filter_map(|(r, k)| temp_of(&jd[r * n + k]))
+                .collect()
+        })
+        .collect();
+    let bias: Vec<usize> = fd.iter().filter_map(temp_of).collect();
+    let clusters = Clusters::of(&rest, n, &column_entries, &bias, temps);
+    let slots = clusters.slots(&rest, &given, &column_entries, &bias, temps);
+    let mut slot = vec![None; temps];
+    for (k, &t) in slots.iter().enumerate() {
+        slot[t] = Some(k);
+    }
+    let k_lit = proc_macro2::Literal::usize_unsuffixed(slots.len());
+    let unused = || -> Vec<Vec<bool>> {
+        plan.used_inputs
+            .iter()
+            .map(|u| vec![false; u.len()])
+            .collect()
+    };
+    let ins = quote!(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion,);
+    let mut items = TokenStream::new();
+    // the first function: the grouped sines and cosines, the shared statements, the slots
+    let mut used = unused();
+    mark_inputs(&mut used, groups.iter().flatten().map(|&(a, ..)| a));
+    mark_inputs(
+        &mut used,
+        clusters
+            .shared
+            .iter()
+            .flat_map(|&i| stmt_operands(&rest[i])),
+    );
+    let reads = input_reads(ir, names, &used);
+    let calls = sin_cos_calls(names, &groups);
+    let stmts = clusters
+        .shared
+        .iter()
+        .map(|&i| statement(names, &rest[i], false));
+    let stores = slots.iter().enumerate().map(|(k, &t)| {
+        let (k, w) = (proc_macro2::Literal::usize_unsuffixed(k), temp(t));
+        quote!(shared[#k] = #w;)
+    });
+    items.extend(quote! {
+        /// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
+        #[inline(always)]
+        fn mass_matrix_and_bias_shared<A: MulAdd>(#ins shared: &mut [f64; #k_lit]) {
+            #reads #calls #(#stmts)* #(#stores)*
+        }
+    });
+    let mut calls = Vec::new();
+    for (k, (own, columns)) in clusters.own.iter().zip(&clusters.columns).enumerate() {
+        let name = format_ident!("mass_matrix_and_bias_cluster_{k}");
+        let is_f = columns.is_empty();
+        let writes: Vec<(TokenStream, Operand)> = if is_f {
+            (0..n)
+                .map(|r| {
+                    let r_lit = proc_macro2::Literal::usize_unsuffixed(r);
+                    (quote!(bias[#r_lit]), fd[r])
+                })
+                .collect()
+        } else {
+            columns
+                .clone()
+                .flat_map(in_column)
+                .collect::<BTreeSet<_>>()
+                .into_iter()
+                .map(|(r, c)| {
+                    let (r_lit, c_lit) = (
+                        proc_macro2::Literal::usize_unsuffixed(r),
+                        proc_macro2::Literal::usize_unsuffixed(c),
+                    );
+                    (quote!(mass_matrix[#r_lit][#c_lit]), jd[r * n + c])
+                })
+                .collect()
+        };
+        let mut used = unused();
+        mark_inputs(&mut used, own.iter().flat_map(|&i| stmt_operands(&rest[i])));
+        mark_inputs(&mut used, writes.iter().map(|(_, o)| *o));
+        let reads = input_reads(ir, names, &used);
+        let mut from_shared = BTreeSet::new();
+        let read_temps = own
+            .iter()
+            .flat_map(|&i| stmt_operands(&rest[i]))
+            .chain(writes.iter().map(|(_, o)| *o));
+        for t in read_temps.filter_map(|o| temp_of(&o)) {
+            if let Some(k) = slot[t] {
+                from_shared.insert((k, t));
+            }
+        }
+        let loads = from_shared.iter().map(|&(k, t)| {
+            let (k, w) = (proc_macro2::Literal::usize_unsuffixed(k), temp(t));
+            quote!(let #w = shared[#k];)
+        });
+        let unread = from_shared.is_empty().then(|| quote!(let _ = shared;));
+        let stmts = own.iter().map(|&i| statement(names, &rest[i], false));
+        let stores = writes.iter().map(|(place, o)| {
+            let v = operand(names, *o);
+            quote!(#place = #v;)
+        });
+        let (out_param, out_arg, what) = if is_f {
+            (
+                quote!(bias: &mut [f64; DOF]),
+                quote!(bias),
+                "`f`".to_string(),
+            )
+        } else {
+            let what = format!(
+                "columns {}..{} of `J` and their mirrors",
+                columns.start, columns.end
+            );
+            (
+                quote!(mass_matrix: &mut [[f64; DOF]; DOF]),
+                quote!(mass_matrix),
+                what,
+            )
+        };
+        let d = doc(&format!("[`mass_matrix_and_bias`], cluster {k}: {what}."));
+        items.extend(quote! {
+            #d
+            #[inline(always)]
+            fn #name<A: MulAdd>(#ins shared: &[f64; #k_lit], #out_param) {
+                #reads #unread #(#loads)* #(#stmts)* #(#stores)*
+            }
+        });
+        calls.push(quote!(#name::<A>(#p_names q, qd, base, &shared, #out_arg);));
+    }
+    let body = quote!({
+        let mut shared = [0.0f64; #k_lit];
+        mass_matrix_and_bias_shared::<A>(#p_names q, qd, base, &mut shared);
+        #(#calls)*
+    });
+    (body, items)
 }
 
 /// Lanes of one `MulAdd::sin_cos_x4` call (`eomgen_core::trig::sin_cos_x4`).
@@ -943,7 +1142,6 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
 
     let mb = ir.mass_matrix_and_bias();
     let en = ir.energies();
-    let mb_body = body(ir, &names, &plans[0], false);
     let mb_body_x4 = body(ir, &names, &plans[0], true);
     let en_body = body(ir, &names, &plans[1], false);
     let j = mb.output_index("J").unwrap_or(0);
@@ -960,19 +1158,17 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     };
     // the scalar function and its four-state form: the same statements on `f64` or on lanes
     let mass_matrix_and_bias_variants = |lanes: bool| {
-        let (name, doc_text, scalar, statements) = if lanes {
+        let (name, doc_text, scalar) = if lanes {
             (
                 "mass_matrix_and_bias_x4",
                 "[`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`).",
                 quote!(F64x4),
-                &mb_body_x4,
             )
         } else {
             (
                 "mass_matrix_and_bias",
                 "Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion.",
                 quote!(f64),
-                &mb_body,
             )
         };
         let base = if lanes {
@@ -994,11 +1190,17 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         let f_entries = f_entries.iter().map(wrap);
         let params = quote!(#p_arg q: &[#scalar; DOF], qd: &[#scalar; DOF], base: &#base, mass_matrix: &mut [[#scalar; DOF]; DOF], bias: &mut [#scalar; DOF],);
         let args = quote!(#p_names q, qd, base, mass_matrix, bias);
-        let body = quote!({
-            #statements
-            *mass_matrix = [#(#j_rows),*];
-            *bias = [#(#f_entries),*];
-        });
+        // the scalar function in clusters of outputs, the four-state one in one piece
+        let (body, clusters) = if lanes {
+            let body = quote!({
+                #mb_body_x4
+                *mass_matrix = [#(#j_rows),*];
+                *bias = [#(#f_entries),*];
+            });
+            (body, TokenStream::new())
+        } else {
+            clustered_mass_matrix_and_bias(ir, &names, &plans[0], mb, (j, f), (&p_arg, &p_names))
+        };
         if lanes && four_state(counts) == FourState::Avx512Only {
             let fallback = quote! {
                 eomgen_core::lanes::four_scalar_calls(q, qd, base, mass_matrix, bias, |q, qd, base, j, f| {
@@ -1007,7 +1209,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
             };
             return avx512_only_variant(doc_text, name, &params, &args, &body, &fallback);
         }
-        variants(
+        let items = variants(
             doc_text,
             name,
             avx512_variant(counts),
@@ -1015,7 +1217,8 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
             &args,
             &TokenStream::new(),
             &body,
-        )
+        );
+        quote!(#items #clusters)
     };
     let mass_matrix_and_bias_items = mass_matrix_and_bias_variants(false);
     let four = four_state(counts);
@@ -1528,6 +1731,53 @@ mod tests {
         quote!(#e).to_string()
     }
 
+    /// The functions of the scalar `J + f` body: `mass_matrix_and_bias_with`, its
+    /// `_shared` function and its clusters (`crate::clusters`).
+    fn scalar_mass_matrix_and_bias(file: &syn::File) -> Vec<&syn::ItemFn> {
+        file.items
+            .iter()
+            .filter_map(|i| match i {
+                syn::Item::Fn(f) => {
+                    let name = f.sig.ident.to_string();
+                    let part = name == "mass_matrix_and_bias_with"
+                        || name == "mass_matrix_and_bias_shared"
+                        || name.starts_with("mass_matrix_and_bias_cluster_");
+                    part.then_some(f)
+                }
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// What the clusters write to `target[i][j]` (or `target[i]`), row-major, as strings; every
+    /// entry written exactly once.
+    fn written(fns: &[&syn::ItemFn], target: &str, len: usize, n: usize) -> Vec<String> {
+        let mut out: Vec<Option<String>> = vec![None; len];
+        for f in fns {
+            for s in &f.block.stmts {
+                let syn::Stmt::Expr(syn::Expr::Assign(a), _) = s else {
+                    continue;
+                };
+                let left = text(&a.left).replace(' ', "");
+                let Some(index) = left.strip_prefix(&format!("{target}[")) else {
+                    continue;
+                };
+                let k: Vec<usize> = index
+                    .trim_end_matches(']')
+                    .split("][")
+                    .map(|x| x.parse().unwrap())
+                    .collect();
+                let at = if k.len() == 2 { k[0] * n + k[1] } else { k[0] };
+                assert!(out[at].is_none(), "{target}{k:?} written twice");
+                out[at] = Some(text(&a.right));
+            }
+        }
+        out.into_iter()
+            .enumerate()
+            .map(|(k, e)| e.unwrap_or_else(|| panic!("{target} entry {k} not written")))
+            .collect()
+    }
+
     /// The right-hand side of `*<target> = [...]` in `f`, as the strings of its elements.
     fn assigned_array(f: &syn::ItemFn, target: &str) -> Vec<String> {
         for s in &f.block.stmts {
@@ -1560,13 +1810,14 @@ mod tests {
 
         // Op counts: the syntax tree holds exactly what the plan says, and no more than CasADi.
         let mut total = 0;
-        for (name, count) in [
-            ("mass_matrix_and_bias", &m.counts[0]),
-            ("energies", &m.counts[1]),
+        let scalar = scalar_mass_matrix_and_bias(&file);
+        for (fns, count) in [
+            (scalar.clone(), &m.counts[0]),
+            (vec![function(&file, "energies")], &m.counts[1]),
         ] {
             let mut c = Counter::default();
-            c.visit_item_fn(function(&file, name));
-            assert_eq!(c.ops, count.emitted, "{name}: {}", m.source);
+            fns.iter().for_each(|f| c.visit_item_fn(f));
+            assert_eq!(c.ops, count.emitted, "{}", m.source);
             assert!(count.emitted <= count.casadi);
             total += c.sin_cos;
         }
@@ -1603,26 +1854,41 @@ mod tests {
         assert_eq!(m.counts[0].ir, 17);
         assert_eq!(m.counts[0].emitted, 15, "{}", m.source);
 
-        let mb = function(&file, "mass_matrix_and_bias");
-        let j = assigned_array(mb, "mass_matrix");
-        assert_eq!(j.len(), 9);
+        // the scalar body writes each entry once, from the cluster that computes it
+        let j = written(&scalar, "mass_matrix", 9, 3);
         // The symmetric pair (0,1)/(1,0) is one temporary, defined once.
         assert_eq!(j[1], j[3]);
         assert!(j[1].starts_with('w'), "{j:?}");
-        let mb_text = quote!(#mb).to_string();
-        let defs = mb_text.matches(&format!("let {} =", j[1])).count();
+        let defs: usize = scalar
+            .iter()
+            .map(|f| {
+                quote!(#f)
+                    .to_string()
+                    .matches(&format!("let {} =", j[1]))
+                    .count()
+            })
+            .sum();
         assert_eq!(defs, 1, "{}", m.source);
         // Structural zeros are literals.
         for k in [2, 5, 6, 7] {
             assert_eq!(j[k], "0.0", "entry {k}: {j:?}");
         }
-        let f = assigned_array(mb, "bias");
+        // the four-state body assigns them in one piece, the same entries
+        let lanes = assigned_array(function(&file, "mass_matrix_and_bias_x4"), "mass_matrix");
+        assert_eq!(lanes.len(), 9);
+        let f = written(&scalar, "bias", 3, 3);
         assert_eq!(f.len(), 3);
-        // Each input element read once per body: q[1] (b) appears twice in the IR, once in the
-        // scalar body here and once in the four-state one.
+        // Each input element read once per function: q[1] (b) appears twice in the IR, once in
+        // the four-state body and at most once in each function of the scalar one.
         assert_eq!(
             m.source.matches("let [_, q1, _] = *q;").count(),
-            2,
+            1 + scalar
+                .iter()
+                .filter(|f| quote!(#f)
+                    .to_string()
+                    .replace(' ', "")
+                    .contains("let[_,q1,_]=*q;"))
+                .count(),
             "{}",
             m.source
         );
@@ -1641,8 +1907,9 @@ mod tests {
         let ir = IrFile::load(&path).unwrap();
         let m = emit_module(&ir).unwrap();
         let file: syn::File = syn::parse_str(&m.source).unwrap();
+        let fns = scalar_mass_matrix_and_bias(&file);
         let mut scalar = Counter::default();
-        scalar.visit_item_fn(function(&file, "mass_matrix_and_bias"));
+        fns.iter().for_each(|f| scalar.visit_item_fn(f));
         assert_eq!(
             (scalar.sin_cos, scalar.sin_cos_x4, scalar.sin_cos_x8),
             (7, 0, 1)
@@ -1654,12 +1921,48 @@ mod tests {
             (lanes.sin_cos, lanes.sin_cos_x4, lanes.sin_cos_x8),
             (7, 0, 0)
         );
-        let mb = function(&file, "mass_matrix_and_bias");
-        let text = quote!(#mb).to_string().replace(' ', "").replace(",]", "]");
+        // in the function of the shared values, which every cluster reads
+        let shared = fns
+            .iter()
+            .find(|f| f.sig.ident == "mass_matrix_and_bias_shared")
+            .unwrap();
+        let text = quote!(#shared)
+            .to_string()
+            .replace(' ', "")
+            .replace(",]", "]");
         assert!(
             text.contains("sin_cos_x8([q3,q2,q0,gamma,psi,delta,q1,0.0])"),
             "{text}"
         );
+    }
+
+    /// chain_24's `J + f` in clusters: several of consecutive columns covering all 24, then
+    /// `f`; every operation emitted once across the functions, every entry written once.
+    #[test]
+    fn a_long_chain_is_emitted_in_clusters_of_columns() {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../generated/ir/chain_24_fixed.json");
+        let ir = IrFile::load(&path).unwrap();
+        let m = emit_module(&ir).unwrap();
+        let file: syn::File = syn::parse_str(&m.source).unwrap();
+        let fns = scalar_mass_matrix_and_bias(&file);
+        let mut c = Counter::default();
+        fns.iter().for_each(|f| c.visit_item_fn(f));
+        assert_eq!(c.ops, m.counts[0].emitted);
+        let docs: Vec<String> = fns
+            .iter()
+            .filter(|f| {
+                f.sig
+                    .ident
+                    .to_string()
+                    .starts_with("mass_matrix_and_bias_cluster_")
+            })
+            .map(|f| quote!(#f).to_string())
+            .collect();
+        assert!(docs.len() > 4, "{} clusters", docs.len());
+        assert!(docs.last().unwrap().contains("`f`"));
+        written(&fns, "mass_matrix", 24 * 24, 24);
+        written(&fns, "bias", 24, 24);
     }
 
     #[test]
