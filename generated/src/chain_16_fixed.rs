@@ -117,28 +117,21 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    let mut shared = [0.0f64; 120];
-    mass_matrix_and_bias_shared::<A>(q, qd, base, &mut shared);
-    mass_matrix_and_bias_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_1::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_2::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_3::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_4::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_5::<A>(q, qd, base, &shared, bias);
-}
-/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
-#[inline(always)]
-fn mass_matrix_and_bias_shared<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &mut [f64; 120],
-) {
     let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15] = *q;
-    let _ = qd;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15] = *qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
     let (
         [w1492,
         w1250,
@@ -660,6 +653,7 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     let w726 = w725 - w722;
     let w727 = w726 - w722;
     let w728 = 0.011495468303254937 + w727;
+    let w730 = w728 + 0.3372384298212076;
     let w735 = 0.07533272857199999 + w709;
     let w737 = w735 + 1.120998004962;
     let w741 = 0.008926563237 + w715;
@@ -676,6 +670,10 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     let w758 = 0.0111514 * w757;
     let w759 = w752 + w758;
     let w760 = 2.0 * w759;
+    let w761 = w730 + w760;
+    let w762 = w761 - w758;
+    let w763 = w762 - w758;
+    let w764 = 0.006827378608163926 + w763;
     let w770 = w524 * w522;
     let w771 = A::mul_add(w18, w591, w770);
     let w774 = w524 * w629;
@@ -718,7 +716,14 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     let w824 = -0.0007348480587693988 + w823;
     let w825 = w739 * w824;
     let w826 = A::mul_sub(w733, w784, w825);
+    let w828 = w826 + -0.017704973598090104;
+    let w829 = 0.211428 * w757;
+    let w830 = w828 - w829;
     let w831 = 0.0111514 * w745;
+    let w832 = w830 - w831;
+    let w833 = 0.0017285723077584145 + w832;
+    let w834 = w766 * w833;
+    let w835 = A::mul_sub(w14, w764, w834);
     let w838 = w593 * w524;
     let w839 = A::mul_add(w693, w18, w838);
     let w840 = w839 + -0.008501514349871214;
@@ -743,6 +748,12 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     let w863 = w862 - w822;
     let w864 = w863 - w820;
     let w865 = -0.0007348480587693988 + w864;
+    let w866 = w865 * w739;
+    let w867 = A::mul_sub(w843, w733, w866);
+    let w868 = w867 + -0.017704973598090104;
+    let w869 = w868 - w831;
+    let w870 = w869 - w829;
+    let w871 = 0.0017285723077584145 + w870;
     let w876 = w771 * w524;
     let w877 = A::mul_add(w775, w18, w876);
     let w879 = w877 + 0.0057239617061947004;
@@ -780,246 +791,6 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     let w923 = 0.011864506300835331 + w922;
     let w924 = w739 * w923;
     let w925 = A::mul_sub(w733, w905, w924);
-    let w942 = 0.059803097616 + w745;
-    let w944 = w942 + 1.587690657504;
-    let w947 = -0.0089199824016 + w757;
-    let w949 = w947 + 0.0837399663152;
-    let w950 = w766 * w949;
-    let w951 = A::mul_add(w14, w944, w950);
-    let w952 = 0.234563 * w951;
-    let w962 = w766 * w944;
-    let w963 = A::mul_sub(w14, w949, w962);
-    let w964 = -0.00538943 * w963;
-    let w1031 = w733 * w824;
-    let w1032 = A::mul_add(w739, w784, w1031);
-    let w1035 = 0.0143955 * w757;
-    let w1037 = 0.0111514 * w750;
-    let w1043 = w733 * w895;
-    let w1044 = A::mul_add(w739, w883, w1043);
-    let w1047 = w733 * w923;
-    let w1048 = A::mul_add(w739, w905, w1047);
-    let w1053 = 0.0143955 * w745;
-    let w1055 = 0.211428 * w750;
-    let w1062 = 0.0134433 * w963;
-    let w1088 = w865 * w733;
-    let w1089 = A::mul_add(w843, w739, w1088);
-    let w1090 = w1089 + -0.0012054786850904616;
-    let w1091 = w1090 - w1037;
-    let w1092 = w1091 - w1035;
-    let w1093 = 0.00047343866050338025 + w1092;
-    let w1096 = w925 * w733;
-    let w1097 = A::mul_add(w897, w739, w1096);
-    let w1098 = w1097 + -0.022855600860098833;
-    let w1099 = w1098 - w1055;
-    let w1100 = w1099 - w1053;
-    let w1101 = 0.00016489578968389377 + w1100;
-    let w1102 = w766 * w1101;
-    let w1103 = A::mul_sub(w14, w1093, w1102);
-    let w1133 = 0.0134433 * w951;
-    let w1142 = w766 * w1093;
-    let w1143 = A::mul_add(w14, w1101, w1142);
-    let w1152 = w1048 * w733;
-    let w1153 = A::mul_add(w1044, w739, w1152);
-    let w1155 = w1153 + 0.336616078195123;
-    let w1156 = w1155 + w760;
-    let w1157 = w1156 - w751;
-    let w1158 = w1157 - w751;
-    let w1159 = 0.01084620436942721 + w1158;
-    shared[0] = w1492;
-    shared[1] = w2;
-    shared[2] = w1250;
-    shared[3] = w6;
-    shared[4] = w1008;
-    shared[5] = w10;
-    shared[6] = w766;
-    shared[7] = w14;
-    shared[8] = w524;
-    shared[9] = w18;
-    shared[10] = w282;
-    shared[11] = w22;
-    shared[12] = w100;
-    shared[13] = w26;
-    shared[14] = w34;
-    shared[15] = w31;
-    shared[16] = w77;
-    shared[17] = w70;
-    shared[18] = w255;
-    shared[19] = w249;
-    shared[20] = w497;
-    shared[21] = w491;
-    shared[22] = w739;
-    shared[23] = w733;
-    shared[24] = w981;
-    shared[25] = w975;
-    shared[26] = w1223;
-    shared[27] = w1217;
-    shared[28] = w1465;
-    shared[29] = w1459;
-    shared[30] = w4153;
-    shared[31] = w4126;
-    shared[32] = w4135;
-    shared[33] = w4128;
-    shared[34] = w4139;
-    shared[35] = w4130;
-    shared[36] = w4229;
-    shared[37] = w4222;
-    shared[38] = w50;
-    shared[39] = w56;
-    shared[40] = w65;
-    shared[41] = w75;
-    shared[42] = w82;
-    shared[43] = w123;
-    shared[44] = w133;
-    shared[45] = w177;
-    shared[46] = w225;
-    shared[47] = w226;
-    shared[48] = w237;
-    shared[49] = w238;
-    shared[50] = w244;
-    shared[51] = w261;
-    shared[52] = w266;
-    shared[53] = w268;
-    shared[54] = w306;
-    shared[55] = w336;
-    shared[56] = w342;
-    shared[57] = w347;
-    shared[58] = w377;
-    shared[59] = w407;
-    shared[60] = w417;
-    shared[61] = w433;
-    shared[62] = w467;
-    shared[63] = w468;
-    shared[64] = w479;
-    shared[65] = w480;
-    shared[66] = w486;
-    shared[67] = w503;
-    shared[68] = w508;
-    shared[69] = w510;
-    shared[70] = w548;
-    shared[71] = w553;
-    shared[72] = w578;
-    shared[73] = w584;
-    shared[74] = w589;
-    shared[75] = w619;
-    shared[76] = w649;
-    shared[77] = w659;
-    shared[78] = w675;
-    shared[79] = w709;
-    shared[80] = w710;
-    shared[81] = w721;
-    shared[82] = w722;
-    shared[83] = w728;
-    shared[84] = w745;
-    shared[85] = w746;
-    shared[86] = w750;
-    shared[87] = w752;
-    shared[88] = w757;
-    shared[89] = w758;
-    shared[90] = w760;
-    shared[91] = w790;
-    shared[92] = w795;
-    shared[93] = w820;
-    shared[94] = w826;
-    shared[95] = w831;
-    shared[96] = w843;
-    shared[97] = w861;
-    shared[98] = w865;
-    shared[99] = w891;
-    shared[100] = w897;
-    shared[101] = w901;
-    shared[102] = w917;
-    shared[103] = w925;
-    shared[104] = w951;
-    shared[105] = w952;
-    shared[106] = w963;
-    shared[107] = w964;
-    shared[108] = w1032;
-    shared[109] = w1035;
-    shared[110] = w1037;
-    shared[111] = w1044;
-    shared[112] = w1048;
-    shared[113] = w1053;
-    shared[114] = w1055;
-    shared[115] = w1062;
-    shared[116] = w1103;
-    shared[117] = w1133;
-    shared[118] = w1143;
-    shared[119] = w1159;
-}
-/// [`mass_matrix_and_bias`], cluster 0: columns 0..7 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 120],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w1492 = shared[0];
-    let w2 = shared[1];
-    let w1250 = shared[2];
-    let w6 = shared[3];
-    let w1008 = shared[4];
-    let w10 = shared[5];
-    let w766 = shared[6];
-    let w14 = shared[7];
-    let w739 = shared[22];
-    let w733 = shared[23];
-    let w981 = shared[24];
-    let w975 = shared[25];
-    let w1223 = shared[26];
-    let w1217 = shared[27];
-    let w1465 = shared[28];
-    let w1459 = shared[29];
-    let w728 = shared[83];
-    let w746 = shared[85];
-    let w750 = shared[86];
-    let w757 = shared[88];
-    let w758 = shared[89];
-    let w760 = shared[90];
-    let w826 = shared[94];
-    let w831 = shared[95];
-    let w843 = shared[96];
-    let w865 = shared[98];
-    let w897 = shared[100];
-    let w925 = shared[103];
-    let w951 = shared[104];
-    let w952 = shared[105];
-    let w963 = shared[106];
-    let w964 = shared[107];
-    let w1032 = shared[108];
-    let w1035 = shared[109];
-    let w1037 = shared[110];
-    let w1044 = shared[111];
-    let w1048 = shared[112];
-    let w1053 = shared[113];
-    let w1055 = shared[114];
-    let w1062 = shared[115];
-    let w1103 = shared[116];
-    let w1133 = shared[117];
-    let w1143 = shared[118];
-    let w1159 = shared[119];
-    let w730 = w728 + 0.3372384298212076;
-    let w761 = w730 + w760;
-    let w762 = w761 - w758;
-    let w763 = w762 - w758;
-    let w764 = 0.006827378608163926 + w763;
-    let w828 = w826 + -0.017704973598090104;
-    let w829 = 0.211428 * w757;
-    let w830 = w828 - w829;
-    let w832 = w830 - w831;
-    let w833 = 0.0017285723077584145 + w832;
-    let w834 = w766 * w833;
-    let w835 = A::mul_sub(w14, w764, w834);
-    let w866 = w865 * w739;
-    let w867 = A::mul_sub(w843, w733, w866);
-    let w868 = w867 + -0.017704973598090104;
-    let w869 = w868 - w831;
-    let w870 = w869 - w829;
-    let w871 = 0.0017285723077584145 + w870;
     let w926 = w925 * w739;
     let w927 = A::mul_sub(w897, w733, w926);
     let w929 = w927 + 0.0024899873468191974;
@@ -1032,10 +803,20 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w936 = w935 * w766;
     let w937 = A::mul_sub(w835, w14, w936);
     let w939 = w937 + 0.48174203236548824;
+    let w942 = 0.059803097616 + w745;
+    let w944 = w942 + 1.587690657504;
+    let w947 = -0.0089199824016 + w757;
+    let w949 = w947 + 0.0837399663152;
+    let w950 = w766 * w949;
+    let w951 = A::mul_add(w14, w944, w950);
+    let w952 = 0.234563 * w951;
     let w955 = -0.0077295611135999994 + w750;
     let w957 = w955 + 0.108101107044;
     let w958 = 0.0134433 * w957;
     let w959 = w952 + w958;
+    let w962 = w766 * w944;
+    let w963 = A::mul_sub(w14, w949, w962);
+    let w964 = -0.00538943 * w963;
     let w965 = w959 + w964;
     let w966 = 2.0 * w965;
     let w967 = w939 + w966;
@@ -1075,19 +856,30 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w1024 = -0.00538943 * w951;
     let w1025 = w1023 - w1024;
     let w1026 = 0.0004635509226462685 + w1025;
+    let w1031 = w733 * w824;
+    let w1032 = A::mul_add(w739, w784, w1031);
     let w1034 = w1032 + -0.0012054786850904616;
+    let w1035 = 0.0143955 * w757;
     let w1036 = w1034 - w1035;
+    let w1037 = 0.0111514 * w750;
     let w1038 = w1036 - w1037;
     let w1039 = 0.00047343866050338025 + w1038;
+    let w1043 = w733 * w895;
+    let w1044 = A::mul_add(w739, w883, w1043);
+    let w1047 = w733 * w923;
+    let w1048 = A::mul_add(w739, w905, w1047);
     let w1049 = w1048 * w739;
     let w1050 = A::mul_sub(w1044, w733, w1049);
     let w1052 = w1050 + -0.022855600860098833;
+    let w1053 = 0.0143955 * w745;
     let w1054 = w1052 - w1053;
+    let w1055 = 0.211428 * w750;
     let w1056 = w1054 - w1055;
     let w1057 = 0.00016489578968389377 + w1056;
     let w1058 = w1057 * w766;
     let w1059 = A::mul_sub(w1039, w14, w1058);
     let w1061 = w1059 + 0.0006322954719526258;
+    let w1062 = 0.0134433 * w963;
     let w1063 = w1061 - w1062;
     let w1064 = -0.00538943 * w957;
     let w1065 = w1063 - w1064;
@@ -1108,6 +900,20 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w1083 = w1082 - w1024;
     let w1084 = w1083 - w1022;
     let w1085 = 0.0004635509226462685 + w1084;
+    let w1088 = w865 * w733;
+    let w1089 = A::mul_add(w843, w739, w1088);
+    let w1090 = w1089 + -0.0012054786850904616;
+    let w1091 = w1090 - w1037;
+    let w1092 = w1091 - w1035;
+    let w1093 = 0.00047343866050338025 + w1092;
+    let w1096 = w925 * w733;
+    let w1097 = A::mul_add(w897, w739, w1096);
+    let w1098 = w1097 + -0.022855600860098833;
+    let w1099 = w1098 - w1055;
+    let w1100 = w1099 - w1053;
+    let w1101 = 0.00016489578968389377 + w1100;
+    let w1102 = w766 * w1101;
+    let w1103 = A::mul_sub(w14, w1093, w1102);
     let w1104 = w1103 + 0.0006322954719526258;
     let w1105 = w1104 - w1064;
     let w1106 = w1105 - w1062;
@@ -1128,16 +934,26 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w1129 = w1039 * w766;
     let w1130 = A::mul_add(w1057, w14, w1129);
     let w1132 = w1130 + -0.027519259511232866;
+    let w1133 = 0.0134433 * w951;
     let w1134 = w1132 - w1133;
     let w1135 = 0.234563 * w957;
     let w1136 = w1134 - w1135;
     let w1137 = -0.0009140218130862489 + w1136;
     let w1138 = w981 * w1137;
     let w1139 = A::mul_sub(w975, w1125, w1138);
+    let w1142 = w766 * w1093;
+    let w1143 = A::mul_add(w14, w1101, w1142);
     let w1144 = w1143 + -0.027519259511232866;
     let w1145 = w1144 - w1135;
     let w1146 = w1145 - w1133;
     let w1147 = -0.0009140218130862489 + w1146;
+    let w1152 = w1048 * w733;
+    let w1153 = A::mul_add(w1044, w739, w1152);
+    let w1155 = w1153 + 0.336616078195123;
+    let w1156 = w1155 + w760;
+    let w1157 = w1156 - w751;
+    let w1158 = w1157 - w751;
+    let w1159 = 0.01084620436942721 + w1158;
     let w1161 = w1159 + 0.4804183333644805;
     let w1162 = w1161 + w966;
     let w1163 = w1162 - w958;
@@ -1724,144 +1540,6 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w1998 = -0.023875 * w1997;
     let w1999 = A::mul_sub(0.228042, w1955, w1998);
     let w2000 = w1993 + w1999;
-    let w4014 = w1459 * w1621;
-    let w4015 = A::mul_add(w1465, w1609, w4014);
-    let w4018 = w1459 * w1649;
-    let w4019 = A::mul_add(w1465, w1631, w4018);
-    let w4020 = w4019 * w1459;
-    let w4021 = A::mul_add(w4015, w1465, w4020);
-    let w4023 = w4021 + 0.4008642110003895;
-    let w4024 = w4023 + w1486;
-    let w4025 = w4024 - w1477;
-    let w4026 = w4025 - w1477;
-    let w4027 = 0.008313571561584496 + w4026;
-    let w4029 = w1459 * w1550;
-    let w4030 = A::mul_add(w1465, w1510, w4029);
-    let w4032 = w4030 - w1703;
-    let w4034 = w1459 * w1751;
-    let w4035 = A::mul_add(w1465, w1747, w4034);
-    let w4037 = 0.170966 * w1435;
-    let w4038 = A::mul_add(-0.00130061, w1740, w4037);
-    let w4039 = w4035 + w4038;
-    let w4041 = w1459 * w1805;
-    let w4042 = A::mul_add(w1465, w1798, w4041);
-    let w4044 = 0.170966 * w1794;
-    let w4045 = A::mul_add(-0.00130061, w1786, w4044);
-    let w4046 = w4042 - w4045;
-    let w4048 = w1459 * w1883;
-    let w4049 = A::mul_add(w1465, w1871, w4048);
-    let w4051 = 0.170966 * w1867;
-    let w4052 = A::mul_add(-0.00130061, w1857, w4051);
-    let w4053 = w4049 + w4052;
-    let w4055 = w1459 * w1985;
-    let w4056 = A::mul_add(w1465, w1973, w4055);
-    let w4058 = 0.170966 * w1969;
-    let w4059 = A::mul_sub(-0.00130061, w1959, w4058);
-    let w4060 = w4056 + w4059;
-    mass_matrix[0][0] = w1696;
-    mass_matrix[0][1] = w1723;
-    mass_matrix[0][2] = w1736;
-    mass_matrix[0][3] = w1766;
-    mass_matrix[0][4] = w1820;
-    mass_matrix[0][5] = w1898;
-    mass_matrix[0][6] = w2000;
-    mass_matrix[1][0] = w1723;
-    mass_matrix[1][1] = w4027;
-    mass_matrix[1][2] = w4032;
-    mass_matrix[1][3] = w4039;
-    mass_matrix[1][4] = w4046;
-    mass_matrix[1][5] = w4053;
-    mass_matrix[1][6] = w4060;
-    mass_matrix[2][0] = w1736;
-    mass_matrix[2][1] = w4032;
-    mass_matrix[2][2] = w1454;
-    mass_matrix[2][3] = w1737;
-    mass_matrix[2][4] = w1779;
-    mass_matrix[2][5] = w1850;
-    mass_matrix[2][6] = w1952;
-    mass_matrix[3][0] = w1766;
-    mass_matrix[3][1] = w4039;
-    mass_matrix[3][2] = w1737;
-    mass_matrix[3][3] = w1643;
-    mass_matrix[3][4] = w1801;
-    mass_matrix[3][5] = w1879;
-    mass_matrix[3][6] = w1981;
-    mass_matrix[4][0] = w1820;
-    mass_matrix[4][1] = w4046;
-    mass_matrix[4][2] = w1779;
-    mass_matrix[4][3] = w1801;
-    mass_matrix[4][4] = w1212;
-    mass_matrix[4][5] = w1821;
-    mass_matrix[4][6] = w1911;
-    mass_matrix[5][0] = w1898;
-    mass_matrix[5][1] = w4053;
-    mass_matrix[5][2] = w1850;
-    mass_matrix[5][3] = w1879;
-    mass_matrix[5][4] = w1821;
-    mass_matrix[5][5] = w1401;
-    mass_matrix[5][6] = w1933;
-    mass_matrix[6][0] = w2000;
-    mass_matrix[6][1] = w4060;
-    mass_matrix[6][2] = w1952;
-    mass_matrix[6][3] = w1981;
-    mass_matrix[6][4] = w1911;
-    mass_matrix[6][5] = w1933;
-    mass_matrix[6][6] = w970;
-}
-/// [`mass_matrix_and_bias`], cluster 1: columns 7..10 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 120],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w1492 = shared[0];
-    let w2 = shared[1];
-    let w1250 = shared[2];
-    let w6 = shared[3];
-    let w1008 = shared[4];
-    let w10 = shared[5];
-    let w766 = shared[6];
-    let w14 = shared[7];
-    let w739 = shared[22];
-    let w733 = shared[23];
-    let w981 = shared[24];
-    let w975 = shared[25];
-    let w1223 = shared[26];
-    let w1217 = shared[27];
-    let w1465 = shared[28];
-    let w1459 = shared[29];
-    let w709 = shared[79];
-    let w710 = shared[80];
-    let w721 = shared[81];
-    let w722 = shared[82];
-    let w728 = shared[83];
-    let w745 = shared[84];
-    let w750 = shared[86];
-    let w752 = shared[87];
-    let w820 = shared[93];
-    let w826 = shared[94];
-    let w831 = shared[95];
-    let w861 = shared[97];
-    let w891 = shared[99];
-    let w901 = shared[101];
-    let w917 = shared[102];
-    let w951 = shared[104];
-    let w952 = shared[105];
-    let w963 = shared[106];
-    let w964 = shared[107];
-    let w1032 = shared[108];
-    let w1037 = shared[110];
-    let w1062 = shared[115];
-    let w1103 = shared[116];
-    let w1133 = shared[117];
-    let w1143 = shared[118];
-    let w1159 = shared[119];
     let w2001 = w1103 - w1062;
     let w2002 = w981 * w963;
     let w2004 = w975 * w963;
@@ -2179,122 +1857,6 @@ fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
     let w2448 = -0.023875 * w2447;
     let w2449 = A::mul_sub(0.228042, w2405, w2448);
     let w2450 = w2443 + w2449;
-    let w4062 = w1459 * w2111;
-    let w4063 = A::mul_add(w1465, w2099, w4062);
-    let w4065 = 0.170966 * w2095;
-    let w4066 = A::mul_add(-0.00130061, w2085, w4065);
-    let w4067 = w4063 + w4066;
-    let w4069 = w1459 * w2261;
-    let w4070 = A::mul_add(w1465, w2249, w4069);
-    let w4072 = 0.170966 * w2245;
-    let w4073 = A::mul_sub(-0.00130061, w2235, w4072);
-    let w4074 = w4070 + w4073;
-    let w4076 = w1459 * w2435;
-    let w4077 = A::mul_add(w1465, w2423, w4076);
-    let w4079 = 0.170966 * w2419;
-    let w4080 = A::mul_add(-0.00130061, w2409, w4079);
-    let w4081 = w4077 + w4080;
-    mass_matrix[0][7] = w2126;
-    mass_matrix[0][8] = w2276;
-    mass_matrix[0][9] = w2450;
-    mass_matrix[1][7] = w4067;
-    mass_matrix[1][8] = w4074;
-    mass_matrix[1][9] = w4081;
-    mass_matrix[2][7] = w2078;
-    mass_matrix[2][8] = w2228;
-    mass_matrix[2][9] = w2402;
-    mass_matrix[3][7] = w2107;
-    mass_matrix[3][8] = w2257;
-    mass_matrix[3][9] = w2431;
-    mass_matrix[4][7] = w2030;
-    mass_matrix[4][8] = w2180;
-    mass_matrix[4][9] = w2354;
-    mass_matrix[5][7] = w2059;
-    mass_matrix[5][8] = w2209;
-    mass_matrix[5][9] = w2383;
-    mass_matrix[6][7] = w2001;
-    mass_matrix[6][8] = w2139;
-    mass_matrix[6][9] = w2306;
-    mass_matrix[7][0] = w2126;
-    mass_matrix[7][1] = w4067;
-    mass_matrix[7][2] = w2078;
-    mass_matrix[7][3] = w2107;
-    mass_matrix[7][4] = w2030;
-    mass_matrix[7][5] = w2059;
-    mass_matrix[7][6] = w2001;
-    mass_matrix[7][7] = w1159;
-    mass_matrix[7][8] = w2161;
-    mass_matrix[7][9] = w2335;
-    mass_matrix[8][0] = w2276;
-    mass_matrix[8][1] = w4074;
-    mass_matrix[8][2] = w2228;
-    mass_matrix[8][3] = w2257;
-    mass_matrix[8][4] = w2180;
-    mass_matrix[8][5] = w2209;
-    mass_matrix[8][6] = w2139;
-    mass_matrix[8][7] = w2161;
-    mass_matrix[8][8] = w728;
-    mass_matrix[8][9] = w2277;
-    mass_matrix[9][0] = w2450;
-    mass_matrix[9][1] = w4081;
-    mass_matrix[9][2] = w2402;
-    mass_matrix[9][3] = w2431;
-    mass_matrix[9][4] = w2354;
-    mass_matrix[9][5] = w2383;
-    mass_matrix[9][6] = w2306;
-    mass_matrix[9][7] = w2335;
-    mass_matrix[9][8] = w2277;
-    mass_matrix[9][9] = w917;
-}
-/// [`mass_matrix_and_bias`], cluster 2: columns 10..12 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_2<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 120],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w1492 = shared[0];
-    let w2 = shared[1];
-    let w1250 = shared[2];
-    let w6 = shared[3];
-    let w1008 = shared[4];
-    let w10 = shared[5];
-    let w766 = shared[6];
-    let w14 = shared[7];
-    let w524 = shared[8];
-    let w18 = shared[9];
-    let w497 = shared[20];
-    let w491 = shared[21];
-    let w739 = shared[22];
-    let w733 = shared[23];
-    let w981 = shared[24];
-    let w975 = shared[25];
-    let w1223 = shared[26];
-    let w1217 = shared[27];
-    let w1465 = shared[28];
-    let w1459 = shared[29];
-    let w467 = shared[62];
-    let w468 = shared[63];
-    let w479 = shared[64];
-    let w480 = shared[65];
-    let w486 = shared[66];
-    let w503 = shared[67];
-    let w508 = shared[68];
-    let w510 = shared[69];
-    let w578 = shared[72];
-    let w584 = shared[73];
-    let w589 = shared[74];
-    let w619 = shared[75];
-    let w649 = shared[76];
-    let w659 = shared[77];
-    let w675 = shared[78];
-    let w790 = shared[91];
-    let w795 = shared[92];
     let w2454 = w486 + w510;
     let w2456 = w584 - w589;
     let w2457 = w524 * w2456;
@@ -2591,114 +2153,6 @@ fn mass_matrix_and_bias_cluster_2<A: MulAdd>(
     let w2868 = -0.023875 * w2867;
     let w2869 = A::mul_sub(0.228042, w2825, w2868);
     let w2870 = w2863 + w2869;
-    let w4083 = w1459 * w2633;
-    let w4084 = A::mul_add(w1465, w2621, w4083);
-    let w4086 = 0.170966 * w2617;
-    let w4087 = A::mul_sub(-0.00130061, w2607, w4086);
-    let w4088 = w4084 + w4087;
-    let w4090 = w1459 * w2855;
-    let w4091 = A::mul_add(w1465, w2843, w4090);
-    let w4093 = 0.170966 * w2839;
-    let w4094 = A::mul_add(-0.00130061, w2829, w4093);
-    let w4095 = w4091 + w4094;
-    mass_matrix[0][10] = w2648;
-    mass_matrix[0][11] = w2870;
-    mass_matrix[1][10] = w4088;
-    mass_matrix[1][11] = w4095;
-    mass_matrix[2][10] = w2600;
-    mass_matrix[2][11] = w2822;
-    mass_matrix[3][10] = w2629;
-    mass_matrix[3][11] = w2851;
-    mass_matrix[4][10] = w2552;
-    mass_matrix[4][11] = w2774;
-    mass_matrix[5][10] = w2581;
-    mass_matrix[5][11] = w2803;
-    mass_matrix[6][10] = w2504;
-    mass_matrix[6][11] = w2726;
-    mass_matrix[7][10] = w2533;
-    mass_matrix[7][11] = w2755;
-    mass_matrix[8][10] = w2463;
-    mass_matrix[8][11] = w2678;
-    mass_matrix[9][10] = w2485;
-    mass_matrix[9][11] = w2707;
-    mass_matrix[10][0] = w2648;
-    mass_matrix[10][1] = w4088;
-    mass_matrix[10][2] = w2600;
-    mass_matrix[10][3] = w2629;
-    mass_matrix[10][4] = w2552;
-    mass_matrix[10][5] = w2581;
-    mass_matrix[10][6] = w2504;
-    mass_matrix[10][7] = w2533;
-    mass_matrix[10][8] = w2463;
-    mass_matrix[10][9] = w2485;
-    mass_matrix[10][10] = w486;
-    mass_matrix[10][11] = w2649;
-    mass_matrix[11][0] = w2870;
-    mass_matrix[11][1] = w4095;
-    mass_matrix[11][2] = w2822;
-    mass_matrix[11][3] = w2851;
-    mass_matrix[11][4] = w2774;
-    mass_matrix[11][5] = w2803;
-    mass_matrix[11][6] = w2726;
-    mass_matrix[11][7] = w2755;
-    mass_matrix[11][8] = w2678;
-    mass_matrix[11][9] = w2707;
-    mass_matrix[11][10] = w2649;
-    mass_matrix[11][11] = w675;
-}
-/// [`mass_matrix_and_bias`], cluster 3: columns 12..14 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_3<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 120],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w1492 = shared[0];
-    let w2 = shared[1];
-    let w1250 = shared[2];
-    let w6 = shared[3];
-    let w1008 = shared[4];
-    let w10 = shared[5];
-    let w766 = shared[6];
-    let w14 = shared[7];
-    let w524 = shared[8];
-    let w18 = shared[9];
-    let w282 = shared[10];
-    let w22 = shared[11];
-    let w255 = shared[18];
-    let w249 = shared[19];
-    let w497 = shared[20];
-    let w491 = shared[21];
-    let w739 = shared[22];
-    let w733 = shared[23];
-    let w981 = shared[24];
-    let w975 = shared[25];
-    let w1223 = shared[26];
-    let w1217 = shared[27];
-    let w1465 = shared[28];
-    let w1459 = shared[29];
-    let w225 = shared[46];
-    let w226 = shared[47];
-    let w237 = shared[48];
-    let w238 = shared[49];
-    let w244 = shared[50];
-    let w261 = shared[51];
-    let w266 = shared[52];
-    let w268 = shared[53];
-    let w336 = shared[55];
-    let w342 = shared[56];
-    let w347 = shared[57];
-    let w377 = shared[58];
-    let w407 = shared[59];
-    let w417 = shared[60];
-    let w433 = shared[61];
-    let w548 = shared[70];
-    let w553 = shared[71];
     let w2874 = w244 + w268;
     let w2876 = w342 - w347;
     let w2877 = w282 * w2876;
@@ -3063,120 +2517,6 @@ fn mass_matrix_and_bias_cluster_3<A: MulAdd>(
     let w3384 = -0.023875 * w3383;
     let w3385 = A::mul_sub(0.228042, w3341, w3384);
     let w3386 = w3379 + w3385;
-    let w4097 = w1459 * w3101;
-    let w4098 = A::mul_add(w1465, w3089, w4097);
-    let w4100 = 0.170966 * w3085;
-    let w4101 = A::mul_sub(-0.00130061, w3075, w4100);
-    let w4102 = w4098 + w4101;
-    let w4104 = w1459 * w3371;
-    let w4105 = A::mul_add(w1465, w3359, w4104);
-    let w4107 = 0.170966 * w3355;
-    let w4108 = A::mul_add(-0.00130061, w3345, w4107);
-    let w4109 = w4105 + w4108;
-    mass_matrix[0][12] = w3116;
-    mass_matrix[0][13] = w3386;
-    mass_matrix[1][12] = w4102;
-    mass_matrix[1][13] = w4109;
-    mass_matrix[2][12] = w3068;
-    mass_matrix[2][13] = w3338;
-    mass_matrix[3][12] = w3097;
-    mass_matrix[3][13] = w3367;
-    mass_matrix[4][12] = w3020;
-    mass_matrix[4][13] = w3290;
-    mass_matrix[5][12] = w3049;
-    mass_matrix[5][13] = w3319;
-    mass_matrix[6][12] = w2972;
-    mass_matrix[6][13] = w3242;
-    mass_matrix[7][12] = w3001;
-    mass_matrix[7][13] = w3271;
-    mass_matrix[8][12] = w2924;
-    mass_matrix[8][13] = w3194;
-    mass_matrix[9][12] = w2953;
-    mass_matrix[9][13] = w3223;
-    mass_matrix[10][12] = w2883;
-    mass_matrix[10][13] = w3146;
-    mass_matrix[11][12] = w2905;
-    mass_matrix[11][13] = w3175;
-    mass_matrix[12][0] = w3116;
-    mass_matrix[12][1] = w4102;
-    mass_matrix[12][2] = w3068;
-    mass_matrix[12][3] = w3097;
-    mass_matrix[12][4] = w3020;
-    mass_matrix[12][5] = w3049;
-    mass_matrix[12][6] = w2972;
-    mass_matrix[12][7] = w3001;
-    mass_matrix[12][8] = w2924;
-    mass_matrix[12][9] = w2953;
-    mass_matrix[12][10] = w2883;
-    mass_matrix[12][11] = w2905;
-    mass_matrix[12][12] = w244;
-    mass_matrix[12][13] = w3117;
-    mass_matrix[13][0] = w3386;
-    mass_matrix[13][1] = w4109;
-    mass_matrix[13][2] = w3338;
-    mass_matrix[13][3] = w3367;
-    mass_matrix[13][4] = w3290;
-    mass_matrix[13][5] = w3319;
-    mass_matrix[13][6] = w3242;
-    mass_matrix[13][7] = w3271;
-    mass_matrix[13][8] = w3194;
-    mass_matrix[13][9] = w3223;
-    mass_matrix[13][10] = w3146;
-    mass_matrix[13][11] = w3175;
-    mass_matrix[13][12] = w3117;
-    mass_matrix[13][13] = w433;
-}
-/// [`mass_matrix_and_bias`], cluster 4: columns 14..16 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_4<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 120],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w1492 = shared[0];
-    let w2 = shared[1];
-    let w1250 = shared[2];
-    let w6 = shared[3];
-    let w1008 = shared[4];
-    let w10 = shared[5];
-    let w766 = shared[6];
-    let w14 = shared[7];
-    let w524 = shared[8];
-    let w18 = shared[9];
-    let w282 = shared[10];
-    let w22 = shared[11];
-    let w100 = shared[12];
-    let w26 = shared[13];
-    let w34 = shared[14];
-    let w31 = shared[15];
-    let w77 = shared[16];
-    let w70 = shared[17];
-    let w255 = shared[18];
-    let w249 = shared[19];
-    let w497 = shared[20];
-    let w491 = shared[21];
-    let w739 = shared[22];
-    let w733 = shared[23];
-    let w981 = shared[24];
-    let w975 = shared[25];
-    let w1223 = shared[26];
-    let w1217 = shared[27];
-    let w1465 = shared[28];
-    let w1459 = shared[29];
-    let w50 = shared[38];
-    let w56 = shared[39];
-    let w65 = shared[40];
-    let w75 = shared[41];
-    let w82 = shared[42];
-    let w123 = shared[43];
-    let w133 = shared[44];
-    let w177 = shared[45];
-    let w306 = shared[54];
     let w3389 = A::mul_add(0.019748122495999998, w77, w75);
     let w3392 = A::mul_sub(0.019748122495999998, w70, w82);
     let w3393 = 0.0184573 * w3392;
@@ -3616,6 +2956,75 @@ fn mass_matrix_and_bias_cluster_4<A: MulAdd>(
     let w4009 = -0.023875 * w4008;
     let w4010 = A::mul_sub(0.228042, w3966, w4009);
     let w4011 = w4004 + w4010;
+    let w4014 = w1459 * w1621;
+    let w4015 = A::mul_add(w1465, w1609, w4014);
+    let w4018 = w1459 * w1649;
+    let w4019 = A::mul_add(w1465, w1631, w4018);
+    let w4020 = w4019 * w1459;
+    let w4021 = A::mul_add(w4015, w1465, w4020);
+    let w4023 = w4021 + 0.4008642110003895;
+    let w4024 = w4023 + w1486;
+    let w4025 = w4024 - w1477;
+    let w4026 = w4025 - w1477;
+    let w4027 = 0.008313571561584496 + w4026;
+    let w4029 = w1459 * w1550;
+    let w4030 = A::mul_add(w1465, w1510, w4029);
+    let w4032 = w4030 - w1703;
+    let w4034 = w1459 * w1751;
+    let w4035 = A::mul_add(w1465, w1747, w4034);
+    let w4037 = 0.170966 * w1435;
+    let w4038 = A::mul_add(-0.00130061, w1740, w4037);
+    let w4039 = w4035 + w4038;
+    let w4041 = w1459 * w1805;
+    let w4042 = A::mul_add(w1465, w1798, w4041);
+    let w4044 = 0.170966 * w1794;
+    let w4045 = A::mul_add(-0.00130061, w1786, w4044);
+    let w4046 = w4042 - w4045;
+    let w4048 = w1459 * w1883;
+    let w4049 = A::mul_add(w1465, w1871, w4048);
+    let w4051 = 0.170966 * w1867;
+    let w4052 = A::mul_add(-0.00130061, w1857, w4051);
+    let w4053 = w4049 + w4052;
+    let w4055 = w1459 * w1985;
+    let w4056 = A::mul_add(w1465, w1973, w4055);
+    let w4058 = 0.170966 * w1969;
+    let w4059 = A::mul_sub(-0.00130061, w1959, w4058);
+    let w4060 = w4056 + w4059;
+    let w4062 = w1459 * w2111;
+    let w4063 = A::mul_add(w1465, w2099, w4062);
+    let w4065 = 0.170966 * w2095;
+    let w4066 = A::mul_add(-0.00130061, w2085, w4065);
+    let w4067 = w4063 + w4066;
+    let w4069 = w1459 * w2261;
+    let w4070 = A::mul_add(w1465, w2249, w4069);
+    let w4072 = 0.170966 * w2245;
+    let w4073 = A::mul_sub(-0.00130061, w2235, w4072);
+    let w4074 = w4070 + w4073;
+    let w4076 = w1459 * w2435;
+    let w4077 = A::mul_add(w1465, w2423, w4076);
+    let w4079 = 0.170966 * w2419;
+    let w4080 = A::mul_add(-0.00130061, w2409, w4079);
+    let w4081 = w4077 + w4080;
+    let w4083 = w1459 * w2633;
+    let w4084 = A::mul_add(w1465, w2621, w4083);
+    let w4086 = 0.170966 * w2617;
+    let w4087 = A::mul_sub(-0.00130061, w2607, w4086);
+    let w4088 = w4084 + w4087;
+    let w4090 = w1459 * w2855;
+    let w4091 = A::mul_add(w1465, w2843, w4090);
+    let w4093 = 0.170966 * w2839;
+    let w4094 = A::mul_add(-0.00130061, w2829, w4093);
+    let w4095 = w4091 + w4094;
+    let w4097 = w1459 * w3101;
+    let w4098 = A::mul_add(w1465, w3089, w4097);
+    let w4100 = 0.170966 * w3085;
+    let w4101 = A::mul_sub(-0.00130061, w3075, w4100);
+    let w4102 = w4098 + w4101;
+    let w4104 = w1459 * w3371;
+    let w4105 = A::mul_add(w1465, w3359, w4104);
+    let w4107 = 0.170966 * w3355;
+    let w4108 = A::mul_add(-0.00130061, w3345, w4107);
+    let w4109 = w4105 + w4108;
     let w4111 = w1459 * w3671;
     let w4112 = A::mul_add(w1465, w3659, w4111);
     let w4114 = 0.170966 * w3655;
@@ -3626,126 +3035,6 @@ fn mass_matrix_and_bias_cluster_4<A: MulAdd>(
     let w4121 = 0.170966 * w3980;
     let w4122 = A::mul_sub(-0.00130061, w3970, w4121);
     let w4123 = w4119 + w4122;
-    mass_matrix[0][14] = w3686;
-    mass_matrix[0][15] = w4011;
-    mass_matrix[1][14] = w4116;
-    mass_matrix[1][15] = w4123;
-    mass_matrix[2][14] = w3638;
-    mass_matrix[2][15] = w3963;
-    mass_matrix[3][14] = w3667;
-    mass_matrix[3][15] = w3992;
-    mass_matrix[4][14] = w3590;
-    mass_matrix[4][15] = w3915;
-    mass_matrix[5][14] = w3619;
-    mass_matrix[5][15] = w3944;
-    mass_matrix[6][14] = w3542;
-    mass_matrix[6][15] = w3867;
-    mass_matrix[7][14] = w3571;
-    mass_matrix[7][15] = w3896;
-    mass_matrix[8][14] = w3494;
-    mass_matrix[8][15] = w3819;
-    mass_matrix[9][14] = w3523;
-    mass_matrix[9][15] = w3848;
-    mass_matrix[10][14] = w3446;
-    mass_matrix[10][15] = w3771;
-    mass_matrix[11][14] = w3475;
-    mass_matrix[11][15] = w3800;
-    mass_matrix[12][14] = w3405;
-    mass_matrix[12][15] = w3723;
-    mass_matrix[13][14] = w3427;
-    mass_matrix[13][15] = w3752;
-    mass_matrix[14][0] = w3686;
-    mass_matrix[14][1] = w4116;
-    mass_matrix[14][2] = w3638;
-    mass_matrix[14][3] = w3667;
-    mass_matrix[14][4] = w3590;
-    mass_matrix[14][5] = w3619;
-    mass_matrix[14][6] = w3542;
-    mass_matrix[14][7] = w3571;
-    mass_matrix[14][8] = w3494;
-    mass_matrix[14][9] = w3523;
-    mass_matrix[14][10] = w3446;
-    mass_matrix[14][11] = w3475;
-    mass_matrix[14][12] = w3405;
-    mass_matrix[14][13] = w3427;
-    mass_matrix[14][14] = w65;
-    mass_matrix[14][15] = w3691;
-    mass_matrix[15][0] = w4011;
-    mass_matrix[15][1] = w4123;
-    mass_matrix[15][2] = w3963;
-    mass_matrix[15][3] = w3992;
-    mass_matrix[15][4] = w3915;
-    mass_matrix[15][5] = w3944;
-    mass_matrix[15][6] = w3867;
-    mass_matrix[15][7] = w3896;
-    mass_matrix[15][8] = w3819;
-    mass_matrix[15][9] = w3848;
-    mass_matrix[15][10] = w3771;
-    mass_matrix[15][11] = w3800;
-    mass_matrix[15][12] = w3723;
-    mass_matrix[15][13] = w3752;
-    mass_matrix[15][14] = w3691;
-    mass_matrix[15][15] = 0.0026780824329003753;
-}
-/// [`mass_matrix_and_bias`], cluster 5: `f`.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_5<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 120],
-    bias: &mut [f64; DOF],
-) {
-    let _ = q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
-    qd15] = *qd;
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let w1492 = shared[0];
-    let w2 = shared[1];
-    let w1250 = shared[2];
-    let w6 = shared[3];
-    let w1008 = shared[4];
-    let w10 = shared[5];
-    let w766 = shared[6];
-    let w14 = shared[7];
-    let w524 = shared[8];
-    let w18 = shared[9];
-    let w282 = shared[10];
-    let w22 = shared[11];
-    let w100 = shared[12];
-    let w26 = shared[13];
-    let w34 = shared[14];
-    let w31 = shared[15];
-    let w77 = shared[16];
-    let w70 = shared[17];
-    let w255 = shared[18];
-    let w249 = shared[19];
-    let w497 = shared[20];
-    let w491 = shared[21];
-    let w739 = shared[22];
-    let w733 = shared[23];
-    let w981 = shared[24];
-    let w975 = shared[25];
-    let w1223 = shared[26];
-    let w1217 = shared[27];
-    let w1465 = shared[28];
-    let w1459 = shared[29];
-    let w4153 = shared[30];
-    let w4126 = shared[31];
-    let w4135 = shared[32];
-    let w4128 = shared[33];
-    let w4139 = shared[34];
-    let w4130 = shared[35];
-    let w4229 = shared[36];
-    let w4222 = shared[37];
     let w4131 = w4128 * w4130;
     let w4137 = w4135 * gamma_dot;
     let w4141 = w4139 * psi_dot;
@@ -5702,22 +4991,314 @@ fn mass_matrix_and_bias_cluster_5<A: MulAdd>(
     let w7138 = -w6342;
     let w7139 = -w6088;
     let w7140 = -w6196;
-    bias[0] = w7104;
-    bias[1] = w7126;
-    bias[2] = w7127;
-    bias[3] = w7128;
-    bias[4] = w7129;
-    bias[5] = w7130;
-    bias[6] = w7131;
-    bias[7] = w7132;
-    bias[8] = w7133;
-    bias[9] = w7134;
-    bias[10] = w7135;
-    bias[11] = w7136;
-    bias[12] = w7137;
-    bias[13] = w7138;
-    bias[14] = w7139;
-    bias[15] = w7140;
+    *mass_matrix = [
+        [
+            w1696,
+            w1723,
+            w1736,
+            w1766,
+            w1820,
+            w1898,
+            w2000,
+            w2126,
+            w2276,
+            w2450,
+            w2648,
+            w2870,
+            w3116,
+            w3386,
+            w3686,
+            w4011,
+        ],
+        [
+            w1723,
+            w4027,
+            w4032,
+            w4039,
+            w4046,
+            w4053,
+            w4060,
+            w4067,
+            w4074,
+            w4081,
+            w4088,
+            w4095,
+            w4102,
+            w4109,
+            w4116,
+            w4123,
+        ],
+        [
+            w1736,
+            w4032,
+            w1454,
+            w1737,
+            w1779,
+            w1850,
+            w1952,
+            w2078,
+            w2228,
+            w2402,
+            w2600,
+            w2822,
+            w3068,
+            w3338,
+            w3638,
+            w3963,
+        ],
+        [
+            w1766,
+            w4039,
+            w1737,
+            w1643,
+            w1801,
+            w1879,
+            w1981,
+            w2107,
+            w2257,
+            w2431,
+            w2629,
+            w2851,
+            w3097,
+            w3367,
+            w3667,
+            w3992,
+        ],
+        [
+            w1820,
+            w4046,
+            w1779,
+            w1801,
+            w1212,
+            w1821,
+            w1911,
+            w2030,
+            w2180,
+            w2354,
+            w2552,
+            w2774,
+            w3020,
+            w3290,
+            w3590,
+            w3915,
+        ],
+        [
+            w1898,
+            w4053,
+            w1850,
+            w1879,
+            w1821,
+            w1401,
+            w1933,
+            w2059,
+            w2209,
+            w2383,
+            w2581,
+            w2803,
+            w3049,
+            w3319,
+            w3619,
+            w3944,
+        ],
+        [
+            w2000,
+            w4060,
+            w1952,
+            w1981,
+            w1911,
+            w1933,
+            w970,
+            w2001,
+            w2139,
+            w2306,
+            w2504,
+            w2726,
+            w2972,
+            w3242,
+            w3542,
+            w3867,
+        ],
+        [
+            w2126,
+            w4067,
+            w2078,
+            w2107,
+            w2030,
+            w2059,
+            w2001,
+            w1159,
+            w2161,
+            w2335,
+            w2533,
+            w2755,
+            w3001,
+            w3271,
+            w3571,
+            w3896,
+        ],
+        [
+            w2276,
+            w4074,
+            w2228,
+            w2257,
+            w2180,
+            w2209,
+            w2139,
+            w2161,
+            w728,
+            w2277,
+            w2463,
+            w2678,
+            w2924,
+            w3194,
+            w3494,
+            w3819,
+        ],
+        [
+            w2450,
+            w4081,
+            w2402,
+            w2431,
+            w2354,
+            w2383,
+            w2306,
+            w2335,
+            w2277,
+            w917,
+            w2485,
+            w2707,
+            w2953,
+            w3223,
+            w3523,
+            w3848,
+        ],
+        [
+            w2648,
+            w4088,
+            w2600,
+            w2629,
+            w2552,
+            w2581,
+            w2504,
+            w2533,
+            w2463,
+            w2485,
+            w486,
+            w2649,
+            w2883,
+            w3146,
+            w3446,
+            w3771,
+        ],
+        [
+            w2870,
+            w4095,
+            w2822,
+            w2851,
+            w2774,
+            w2803,
+            w2726,
+            w2755,
+            w2678,
+            w2707,
+            w2649,
+            w675,
+            w2905,
+            w3175,
+            w3475,
+            w3800,
+        ],
+        [
+            w3116,
+            w4102,
+            w3068,
+            w3097,
+            w3020,
+            w3049,
+            w2972,
+            w3001,
+            w2924,
+            w2953,
+            w2883,
+            w2905,
+            w244,
+            w3117,
+            w3405,
+            w3723,
+        ],
+        [
+            w3386,
+            w4109,
+            w3338,
+            w3367,
+            w3290,
+            w3319,
+            w3242,
+            w3271,
+            w3194,
+            w3223,
+            w3146,
+            w3175,
+            w3117,
+            w433,
+            w3427,
+            w3752,
+        ],
+        [
+            w3686,
+            w4116,
+            w3638,
+            w3667,
+            w3590,
+            w3619,
+            w3542,
+            w3571,
+            w3494,
+            w3523,
+            w3446,
+            w3475,
+            w3405,
+            w3427,
+            w65,
+            w3691,
+        ],
+        [
+            w4011,
+            w4123,
+            w3963,
+            w3992,
+            w3915,
+            w3944,
+            w3867,
+            w3896,
+            w3819,
+            w3848,
+            w3771,
+            w3800,
+            w3723,
+            w3752,
+            w3691,
+            0.0026780824329003753,
+        ],
+    ];
+    *bias = [
+        w7104,
+        w7126,
+        w7127,
+        w7128,
+        w7129,
+        w7130,
+        w7131,
+        w7132,
+        w7133,
+        w7134,
+        w7135,
+        w7136,
+        w7137,
+        w7138,
+        w7139,
+        w7140,
+    ];
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2 (`eomgen_core::fused::avx512_enabled`); elsewhere four calls of the scalar function, one per lane (above the emitter's limit for every variant, four-lane bodies compiled for AVX2 spill).
 #[inline]

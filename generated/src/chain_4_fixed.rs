@@ -96,24 +96,20 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    let mut shared = [0.0f64; 14];
-    mass_matrix_and_bias_shared::<A>(q, qd, base, &mut shared);
-    mass_matrix_and_bias_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_1::<A>(q, qd, base, &shared, bias);
-}
-/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
-#[inline(always)]
-fn mass_matrix_and_bias_shared<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &mut [f64; 14],
-) {
     let [q0, q1, q2, q3] = *q;
-    let _ = qd;
+    let [qd0, qd1, qd2, qd3] = *qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
     let (
         [w76,
         w10,
@@ -134,39 +130,6 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
         _,
         ],
     ) = unsafe { A::sin_cos_x8([q1, q3, q2, q0, gamma, psi, delta, 0.0]) };
-    shared[0] = w76;
-    shared[1] = w2;
-    shared[2] = w10;
-    shared[3] = w7;
-    shared[4] = w53;
-    shared[5] = w46;
-    shared[6] = w361;
-    shared[7] = w334;
-    shared[8] = w343;
-    shared[9] = w336;
-    shared[10] = w347;
-    shared[11] = w338;
-    shared[12] = w437;
-    shared[13] = w430;
-}
-/// [`mass_matrix_and_bias`], cluster 0: columns 0..4 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 14],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w76 = shared[0];
-    let w2 = shared[1];
-    let w10 = shared[2];
-    let w7 = shared[3];
-    let w53 = shared[4];
-    let w46 = shared[5];
     let w11 = 0.0021773890158817864 * w10;
     let w12 = A::mul_sub(0.01677080567513836, w7, w11);
     let w14 = 0.0021773890158817864 * w7;
@@ -374,57 +337,6 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w329 = 0.212328 * w280;
     let w330 = A::mul_sub(-0.0161931, w274, w329);
     let w331 = w327 + w330;
-    mass_matrix[0][0] = w220;
-    mass_matrix[0][1] = w247;
-    mass_matrix[0][2] = w266;
-    mass_matrix[0][3] = w303;
-    mass_matrix[1][0] = w247;
-    mass_matrix[1][1] = w319;
-    mass_matrix[1][2] = w324;
-    mass_matrix[1][3] = w331;
-    mass_matrix[2][0] = w266;
-    mass_matrix[2][1] = w324;
-    mass_matrix[2][2] = w41;
-    mass_matrix[2][3] = w271;
-    mass_matrix[3][0] = w303;
-    mass_matrix[3][1] = w331;
-    mass_matrix[3][2] = w271;
-    mass_matrix[3][3] = 0.017283169275344026;
-}
-/// [`mass_matrix_and_bias`], cluster 1: `f`.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 14],
-    bias: &mut [f64; DOF],
-) {
-    let _ = q;
-    let [qd0, qd1, qd2, qd3] = *qd;
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let w76 = shared[0];
-    let w2 = shared[1];
-    let w10 = shared[2];
-    let w7 = shared[3];
-    let w53 = shared[4];
-    let w46 = shared[5];
-    let w361 = shared[6];
-    let w334 = shared[7];
-    let w343 = shared[8];
-    let w336 = shared[9];
-    let w347 = shared[10];
-    let w338 = shared[11];
-    let w437 = shared[12];
-    let w430 = shared[13];
     let w339 = w336 * w338;
     let w345 = w343 * gamma_dot;
     let w349 = w347 * psi_dot;
@@ -905,10 +817,13 @@ fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
     let w1090 = -w1089;
     let w1091 = -w928;
     let w1092 = -w1036;
-    bias[0] = w1068;
-    bias[1] = w1090;
-    bias[2] = w1091;
-    bias[3] = w1092;
+    *mass_matrix = [
+        [w220, w247, w266, w303],
+        [w247, w319, w324, w331],
+        [w266, w324, w41, w271],
+        [w303, w331, w271, 0.017283169275344026],
+    ];
+    *bias = [w1068, w1090, w1091, w1092];
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

@@ -96,25 +96,20 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    let mut shared = [0.0f64; 26];
-    mass_matrix_and_bias_shared::<A>(q, qd, base, &mut shared);
-    mass_matrix_and_bias_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_1::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_2::<A>(q, qd, base, &shared, bias);
-}
-/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
-#[inline(always)]
-fn mass_matrix_and_bias_shared<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &mut [f64; 26],
-) {
     let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
-    let _ = qd;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
     let (
         [w508,
         w266,
@@ -138,69 +133,6 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     let ([w1223, w1227, w1317, _], [w1216, w1218, w1310, _]) = unsafe {
         A::sin_cos_x4([gamma, psi, delta, 0.0])
     };
-    let w34 = -0.00233342077029 * w18;
-    let w40 = -0.00233342077029 * w15;
-    let w106 = 0.001009087579321108 * w18;
-    let w107 = A::mul_sub(0.00033111277677344965, w15, w106);
-    let w160 = 0.00033111277677344965 * w18;
-    let w161 = A::mul_add(0.001009087579321108, w15, w160);
-    shared[0] = w508;
-    shared[1] = w2;
-    shared[2] = w266;
-    shared[3] = w6;
-    shared[4] = w84;
-    shared[5] = w10;
-    shared[6] = w18;
-    shared[7] = w15;
-    shared[8] = w61;
-    shared[9] = w54;
-    shared[10] = w239;
-    shared[11] = w233;
-    shared[12] = w481;
-    shared[13] = w475;
-    shared[14] = w1241;
-    shared[15] = w1214;
-    shared[16] = w1223;
-    shared[17] = w1216;
-    shared[18] = w1227;
-    shared[19] = w1218;
-    shared[20] = w1317;
-    shared[21] = w1310;
-    shared[22] = w34;
-    shared[23] = w40;
-    shared[24] = w107;
-    shared[25] = w161;
-}
-/// [`mass_matrix_and_bias`], cluster 0: columns 0..7 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 26],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w508 = shared[0];
-    let w2 = shared[1];
-    let w266 = shared[2];
-    let w6 = shared[3];
-    let w84 = shared[4];
-    let w10 = shared[5];
-    let w18 = shared[6];
-    let w15 = shared[7];
-    let w61 = shared[8];
-    let w54 = shared[9];
-    let w239 = shared[10];
-    let w233 = shared[11];
-    let w481 = shared[12];
-    let w475 = shared[13];
-    let w34 = shared[22];
-    let w40 = shared[23];
-    let w107 = shared[24];
-    let w161 = shared[25];
     let w19 = -0.0002390805406442464 * w18;
     let w20 = A::mul_sub(0.0029223545294420955, w15, w19);
     let w22 = -0.0002390805406442464 * w15;
@@ -208,9 +140,11 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w26 = w25 * w18;
     let w27 = A::mul_sub(w20, w15, w26);
     let w29 = w27 + 0.019956001255174646;
+    let w34 = -0.00233342077029 * w18;
     let w35 = A::mul_add(0.021127136436, w15, w34);
     let w36 = 0.192712 * w35;
     let w38 = w36 + -2.08073578098375e-5;
+    let w40 = -0.00233342077029 * w15;
     let w42 = A::neg_mul_add(0.021127136436, w18, w40);
     let w43 = -0.0191503 * w42;
     let w44 = w38 + w43;
@@ -248,6 +182,8 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w98 = -0.0191503 * w35;
     let w99 = w97 - w98;
     let w100 = 0.00019779588461656464 + w99;
+    let w106 = 0.001009087579321108 * w18;
+    let w107 = A::mul_sub(0.00033111277677344965, w15, w106);
     let w109 = w107 + 0.00015607800402104625;
     let w111 = 0.0152625 * w42;
     let w112 = w109 - w111;
@@ -285,6 +221,8 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w154 = w153 - w36;
     let w155 = w154 - w36;
     let w156 = 0.0035825159149616027 + w155;
+    let w160 = 0.00033111277677344965 * w18;
+    let w161 = A::mul_add(0.001009087579321108, w15, w160);
     let w163 = w161 + -0.0015706335833331;
     let w164 = 0.0152625 * w35;
     let w165 = w163 - w164;
@@ -884,120 +822,6 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w1020 = 0.00743383 * w1019;
     let w1021 = A::mul_sub(0.090997, w977, w1020);
     let w1022 = w1015 + w1021;
-    let w1158 = w475 * w637;
-    let w1159 = A::mul_add(w481, w625, w1158);
-    let w1162 = w475 * w665;
-    let w1163 = A::mul_add(w481, w647, w1162);
-    let w1164 = w1163 * w475;
-    let w1165 = A::mul_add(w1159, w481, w1164);
-    let w1167 = w1165 + 0.19605144433035043;
-    let w1168 = w1167 + w502;
-    let w1169 = w1168 - w493;
-    let w1170 = w1169 - w493;
-    let w1171 = 0.0015294237064317126 + w1170;
-    let w1173 = w475 * w566;
-    let w1174 = A::mul_add(w481, w526, w1173);
-    let w1176 = w1174 - w719;
-    let w1178 = w475 * w767;
-    let w1179 = A::mul_add(w481, w763, w1178);
-    let w1181 = 0.181965 * w451;
-    let w1182 = A::mul_add(-0.0213003, w756, w1181);
-    let w1183 = w1179 + w1182;
-    let w1185 = w475 * w821;
-    let w1186 = A::mul_add(w481, w814, w1185);
-    let w1188 = 0.181965 * w810;
-    let w1189 = A::mul_add(-0.0213003, w802, w1188);
-    let w1190 = w1186 - w1189;
-    let w1192 = w475 * w899;
-    let w1193 = A::mul_add(w481, w887, w1192);
-    let w1195 = 0.181965 * w883;
-    let w1196 = A::mul_add(-0.0213003, w873, w1195);
-    let w1197 = w1193 + w1196;
-    let w1199 = w475 * w1007;
-    let w1200 = A::mul_add(w481, w995, w1199);
-    let w1202 = 0.181965 * w991;
-    let w1203 = A::mul_add(-0.0213003, w981, w1202);
-    let w1204 = w1200 + w1203;
-    mass_matrix[0][0] = w712;
-    mass_matrix[0][1] = w739;
-    mass_matrix[0][2] = w752;
-    mass_matrix[0][3] = w782;
-    mass_matrix[0][4] = w836;
-    mass_matrix[0][5] = w914;
-    mass_matrix[0][6] = w1022;
-    mass_matrix[1][0] = w739;
-    mass_matrix[1][1] = w1171;
-    mass_matrix[1][2] = w1176;
-    mass_matrix[1][3] = w1183;
-    mass_matrix[1][4] = w1190;
-    mass_matrix[1][5] = w1197;
-    mass_matrix[1][6] = w1204;
-    mass_matrix[2][0] = w752;
-    mass_matrix[2][1] = w1176;
-    mass_matrix[2][2] = w470;
-    mass_matrix[2][3] = w753;
-    mass_matrix[2][4] = w795;
-    mass_matrix[2][5] = w866;
-    mass_matrix[2][6] = w974;
-    mass_matrix[3][0] = w782;
-    mass_matrix[3][1] = w1183;
-    mass_matrix[3][2] = w753;
-    mass_matrix[3][3] = w659;
-    mass_matrix[3][4] = w817;
-    mass_matrix[3][5] = w895;
-    mass_matrix[3][6] = w1003;
-    mass_matrix[4][0] = w836;
-    mass_matrix[4][1] = w1190;
-    mass_matrix[4][2] = w795;
-    mass_matrix[4][3] = w817;
-    mass_matrix[4][4] = w228;
-    mass_matrix[4][5] = w837;
-    mass_matrix[4][6] = w933;
-    mass_matrix[5][0] = w914;
-    mass_matrix[5][1] = w1197;
-    mass_matrix[5][2] = w866;
-    mass_matrix[5][3] = w895;
-    mass_matrix[5][4] = w837;
-    mass_matrix[5][5] = w417;
-    mass_matrix[5][6] = w955;
-    mass_matrix[6][0] = w1022;
-    mass_matrix[6][1] = w1204;
-    mass_matrix[6][2] = w974;
-    mass_matrix[6][3] = w1003;
-    mass_matrix[6][4] = w933;
-    mass_matrix[6][5] = w955;
-    mass_matrix[6][6] = w49;
-}
-/// [`mass_matrix_and_bias`], cluster 1: columns 7..8 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 26],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w508 = shared[0];
-    let w2 = shared[1];
-    let w266 = shared[2];
-    let w6 = shared[3];
-    let w84 = shared[4];
-    let w10 = shared[5];
-    let w18 = shared[6];
-    let w15 = shared[7];
-    let w61 = shared[8];
-    let w54 = shared[9];
-    let w239 = shared[10];
-    let w233 = shared[11];
-    let w481 = shared[12];
-    let w475 = shared[13];
-    let w34 = shared[22];
-    let w40 = shared[23];
-    let w107 = shared[24];
-    let w161 = shared[25];
     let w1025 = A::mul_add(-0.021127136436, w18, w40);
     let w1027 = A::neg_mul_add(0.0152625, w1025, w107);
     let w1028 = w61 * w1025;
@@ -1090,69 +914,45 @@ fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
     let w1153 = 0.00743383 * w1152;
     let w1154 = A::mul_sub(0.090997, w1110, w1153);
     let w1155 = w1148 + w1154;
+    let w1158 = w475 * w637;
+    let w1159 = A::mul_add(w481, w625, w1158);
+    let w1162 = w475 * w665;
+    let w1163 = A::mul_add(w481, w647, w1162);
+    let w1164 = w1163 * w475;
+    let w1165 = A::mul_add(w1159, w481, w1164);
+    let w1167 = w1165 + 0.19605144433035043;
+    let w1168 = w1167 + w502;
+    let w1169 = w1168 - w493;
+    let w1170 = w1169 - w493;
+    let w1171 = 0.0015294237064317126 + w1170;
+    let w1173 = w475 * w566;
+    let w1174 = A::mul_add(w481, w526, w1173);
+    let w1176 = w1174 - w719;
+    let w1178 = w475 * w767;
+    let w1179 = A::mul_add(w481, w763, w1178);
+    let w1181 = 0.181965 * w451;
+    let w1182 = A::mul_add(-0.0213003, w756, w1181);
+    let w1183 = w1179 + w1182;
+    let w1185 = w475 * w821;
+    let w1186 = A::mul_add(w481, w814, w1185);
+    let w1188 = 0.181965 * w810;
+    let w1189 = A::mul_add(-0.0213003, w802, w1188);
+    let w1190 = w1186 - w1189;
+    let w1192 = w475 * w899;
+    let w1193 = A::mul_add(w481, w887, w1192);
+    let w1195 = 0.181965 * w883;
+    let w1196 = A::mul_add(-0.0213003, w873, w1195);
+    let w1197 = w1193 + w1196;
+    let w1199 = w475 * w1007;
+    let w1200 = A::mul_add(w481, w995, w1199);
+    let w1202 = 0.181965 * w991;
+    let w1203 = A::mul_add(-0.0213003, w981, w1202);
+    let w1204 = w1200 + w1203;
     let w1206 = w475 * w1140;
     let w1207 = A::mul_add(w481, w1128, w1206);
     let w1209 = 0.181965 * w1124;
     let w1210 = A::mul_sub(-0.0213003, w1114, w1209);
     let w1211 = w1207 + w1210;
-    mass_matrix[0][7] = w1155;
-    mass_matrix[1][7] = w1211;
-    mass_matrix[2][7] = w1107;
-    mass_matrix[3][7] = w1136;
-    mass_matrix[4][7] = w1059;
-    mass_matrix[5][7] = w1088;
-    mass_matrix[6][7] = w1027;
-    mass_matrix[7][0] = w1155;
-    mass_matrix[7][1] = w1211;
-    mass_matrix[7][2] = w1107;
-    mass_matrix[7][3] = w1136;
-    mass_matrix[7][4] = w1059;
-    mass_matrix[7][5] = w1088;
-    mass_matrix[7][6] = w1027;
-    mass_matrix[7][7] = 0.002078980398028048;
-}
-/// [`mass_matrix_and_bias`], cluster 2: `f`.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_2<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 26],
-    bias: &mut [f64; DOF],
-) {
-    let _ = q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let w508 = shared[0];
-    let w2 = shared[1];
-    let w266 = shared[2];
-    let w6 = shared[3];
-    let w84 = shared[4];
-    let w10 = shared[5];
-    let w18 = shared[6];
-    let w15 = shared[7];
-    let w61 = shared[8];
-    let w54 = shared[9];
-    let w239 = shared[10];
-    let w233 = shared[11];
-    let w481 = shared[12];
-    let w475 = shared[13];
-    let w1241 = shared[14];
-    let w1214 = shared[15];
-    let w1223 = shared[16];
-    let w1216 = shared[17];
-    let w1227 = shared[18];
-    let w1218 = shared[19];
-    let w1317 = shared[20];
-    let w1310 = shared[21];
     let w1219 = w1216 * w1218;
     let w1225 = w1223 * gamma_dot;
     let w1229 = w1227 * psi_dot;
@@ -2125,14 +1925,17 @@ fn mass_matrix_and_bias_cluster_2<A: MulAdd>(
     let w2722 = -w2518;
     let w2723 = -w2264;
     let w2724 = -w2372;
-    bias[0] = w2696;
-    bias[1] = w2718;
-    bias[2] = w2719;
-    bias[3] = w2720;
-    bias[4] = w2721;
-    bias[5] = w2722;
-    bias[6] = w2723;
-    bias[7] = w2724;
+    *mass_matrix = [
+        [w712, w739, w752, w782, w836, w914, w1022, w1155],
+        [w739, w1171, w1176, w1183, w1190, w1197, w1204, w1211],
+        [w752, w1176, w470, w753, w795, w866, w974, w1107],
+        [w782, w1183, w753, w659, w817, w895, w1003, w1136],
+        [w836, w1190, w795, w817, w228, w837, w933, w1059],
+        [w914, w1197, w866, w895, w837, w417, w955, w1088],
+        [w1022, w1204, w974, w1003, w933, w955, w49, w1027],
+        [w1155, w1211, w1107, w1136, w1059, w1088, w1027, 0.002078980398028048],
+    ];
+    *bias = [w2696, w2718, w2719, w2720, w2721, w2722, w2723, w2724];
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

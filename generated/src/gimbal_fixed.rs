@@ -100,24 +100,20 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    let mut shared = [0.0f64; 14];
-    mass_matrix_and_bias_shared::<A>(q, qd, base, &mut shared);
-    mass_matrix_and_bias_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_1::<A>(q, qd, base, &shared, bias);
-}
-/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
-#[inline(always)]
-fn mass_matrix_and_bias_shared<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &mut [f64; 14],
-) {
     let [q0, q1, q2, q3] = *q;
-    let _ = qd;
+    let [qd0, qd1, qd2, qd3] = *qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
     let (
         [w3,
         w19,
@@ -138,37 +134,6 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
         _,
         ],
     ) = unsafe { A::sin_cos_x8([q3, q2, q0, gamma, psi, delta, q1, 0.0]) };
-    shared[0] = w3;
-    shared[1] = w6;
-    shared[2] = w19;
-    shared[3] = w22;
-    shared[4] = w75;
-    shared[5] = w48;
-    shared[6] = w57;
-    shared[7] = w50;
-    shared[8] = w61;
-    shared[9] = w52;
-    shared[10] = w151;
-    shared[11] = w144;
-    shared[12] = w488;
-    shared[13] = w486;
-}
-/// [`mass_matrix_and_bias`], cluster 0: columns 0..4 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 14],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w3 = shared[0];
-    let w6 = shared[1];
-    let w19 = shared[2];
-    let w22 = shared[3];
     let w7 = -9.28e-8 * w6;
     let w8 = A::mul_add(0.0006010048, w3, w7);
     let w12 = 0.0006010108000000001 * w6;
@@ -187,57 +152,6 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w37 = A::mul_add(-0.0001692, w19, w36);
     let w41 = 1.8800000000000002e-6 * w6;
     let w42 = A::mul_add(-2.4199999999999997e-6, w3, w41);
-    mass_matrix[0][0] = w32;
-    mass_matrix[0][1] = 0.0;
-    mass_matrix[0][2] = w37;
-    mass_matrix[0][3] = w42;
-    mass_matrix[1][0] = 0.0;
-    mass_matrix[1][1] = 2.8061500000000026e-5;
-    mass_matrix[1][2] = 0.0;
-    mass_matrix[1][3] = 0.0;
-    mass_matrix[2][0] = w37;
-    mass_matrix[2][1] = 0.0;
-    mass_matrix[2][2] = 0.004128;
-    mass_matrix[2][3] = 0.0;
-    mass_matrix[3][0] = w42;
-    mass_matrix[3][1] = 0.0;
-    mass_matrix[3][2] = 0.0;
-    mass_matrix[3][3] = 2.201560000000001e-5;
-}
-/// [`mass_matrix_and_bias`], cluster 1: `f`.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 14],
-    bias: &mut [f64; DOF],
-) {
-    let _ = q;
-    let [qd0, qd1, qd2, qd3] = *qd;
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let w3 = shared[0];
-    let w6 = shared[1];
-    let w19 = shared[2];
-    let w22 = shared[3];
-    let w75 = shared[4];
-    let w48 = shared[5];
-    let w57 = shared[6];
-    let w50 = shared[7];
-    let w61 = shared[8];
-    let w52 = shared[9];
-    let w151 = shared[10];
-    let w144 = shared[11];
-    let w488 = shared[12];
-    let w486 = shared[13];
     let w53 = w50 * w52;
     let w59 = w57 * gamma_dot;
     let w63 = w61 * psi_dot;
@@ -568,10 +482,13 @@ fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
     let w594 = A::mul_sub(3.5999999999999994e-5, w334, w593);
     let w595 = w591 + w594;
     let w596 = -w595;
-    bias[0] = w484;
-    bias[1] = w568;
-    bias[2] = w582;
-    bias[3] = w596;
+    *mass_matrix = [
+        [w32, 0.0, w37, w42],
+        [0.0, 2.8061500000000026e-5, 0.0, 0.0],
+        [w37, 0.0, 0.004128, 0.0],
+        [w42, 0.0, 0.0, 2.201560000000001e-5],
+    ];
+    *bias = [w484, w568, w582, w596];
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

@@ -110,23 +110,20 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    let mut shared = [0.0f64; 24];
-    mass_matrix_and_bias_shared::<A>(q, qd, base, &mut shared);
-    mass_matrix_and_bias_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_1::<A>(q, qd, base, &shared, bias);
-}
-/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
-#[inline(always)]
-fn mass_matrix_and_bias_shared<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &mut [f64; 24],
-) {
     let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9] = *q;
-    let _ = qd;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9] = *qd;
+    let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
     let (
         [w16,
         w40,
@@ -151,70 +148,9 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     let w4 = eomgen_core::trig::cos(q3);
     let w7 = eomgen_core::trig::cos(q6);
     let w9 = eomgen_core::trig::cos(q8);
+    let w10 = 7.202880000000001e-5 * w9;
     let w12 = -q8;
     let w13 = eomgen_core::trig::sin(w12);
-    let w37 = -q6;
-    let w38 = eomgen_core::trig::sin(w37);
-    let w142 = -q3;
-    let w143 = eomgen_core::trig::sin(w142);
-    let w306 = -q1;
-    let w307 = eomgen_core::trig::sin(w306);
-    shared[0] = w16;
-    shared[1] = w20;
-    shared[2] = w40;
-    shared[3] = w48;
-    shared[4] = w132;
-    shared[5] = w127;
-    shared[6] = w182;
-    shared[7] = w145;
-    shared[8] = w325;
-    shared[9] = w309;
-    shared[10] = w832;
-    shared[11] = w828;
-    shared[12] = w839;
-    shared[13] = w848;
-    shared[14] = w844;
-    shared[15] = w841;
-    shared[16] = w2;
-    shared[17] = w4;
-    shared[18] = w7;
-    shared[19] = w9;
-    shared[20] = w13;
-    shared[21] = w38;
-    shared[22] = w143;
-    shared[23] = w307;
-}
-/// [`mass_matrix_and_bias`], cluster 0: columns 0..10 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 24],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w16 = shared[0];
-    let w20 = shared[1];
-    let w40 = shared[2];
-    let w48 = shared[3];
-    let w132 = shared[4];
-    let w127 = shared[5];
-    let w182 = shared[6];
-    let w145 = shared[7];
-    let w325 = shared[8];
-    let w309 = shared[9];
-    let w2 = shared[16];
-    let w4 = shared[17];
-    let w7 = shared[18];
-    let w9 = shared[19];
-    let w13 = shared[20];
-    let w38 = shared[21];
-    let w143 = shared[22];
-    let w307 = shared[23];
-    let w10 = 7.202880000000001e-5 * w9;
     let w17 = 7.272000000000001e-5 * w16;
     let w21 = 7.488e-7 * w20;
     let w22 = w21 * w20;
@@ -228,6 +164,8 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w33 = -0.2 * w32;
     let w34 = w28 + w33;
     let w35 = 7.202880000000001e-5 + w34;
+    let w37 = -q6;
+    let w38 = eomgen_core::trig::sin(w37);
     let w41 = 7.488e-7 * w16;
     let w43 = 7.272000000000001e-5 * w20;
     let w44 = w43 * w16;
@@ -299,6 +237,8 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w138 = -0.266666666666 * w137;
     let w139 = w124 + w138;
     let w140 = 0.0007063361166195261 + w139;
+    let w142 = -q3;
+    let w143 = eomgen_core::trig::sin(w142);
     let w147 = w7 * w59;
     let w148 = A::mul_add(w38, w35, w147);
     let w151 = w7 * w103;
@@ -414,6 +354,8 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w302 = -0.266666666666 * w301;
     let w303 = w291 + w302;
     let w304 = 0.0007063361166195261 + w303;
+    let w306 = -q1;
+    let w307 = eomgen_core::trig::sin(w306);
     let w311 = w4 * w187;
     let w312 = A::mul_add(w143, w140, w311);
     let w315 = w4 * w285;
@@ -756,152 +698,6 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w821 = -w755;
     let w822 = -w163;
     let w823 = -w722;
-    mass_matrix[0][0] = w415;
-    mass_matrix[0][1] = w424;
-    mass_matrix[0][2] = w426;
-    mass_matrix[0][3] = w438;
-    mass_matrix[0][4] = w456;
-    mass_matrix[0][5] = w491;
-    mass_matrix[0][6] = w545;
-    mass_matrix[0][7] = w607;
-    mass_matrix[0][8] = w687;
-    mass_matrix[0][9] = w775;
-    mass_matrix[1][0] = w424;
-    mass_matrix[1][1] = w784;
-    mass_matrix[1][2] = w788;
-    mass_matrix[1][3] = w791;
-    mass_matrix[1][4] = w795;
-    mass_matrix[1][5] = w799;
-    mass_matrix[1][6] = w803;
-    mass_matrix[1][7] = w807;
-    mass_matrix[1][8] = w811;
-    mass_matrix[1][9] = w815;
-    mass_matrix[2][0] = w426;
-    mass_matrix[2][1] = w788;
-    mass_matrix[2][2] = w304;
-    mass_matrix[2][3] = w427;
-    mass_matrix[2][4] = w440;
-    mass_matrix[2][5] = w468;
-    mass_matrix[2][6] = w517;
-    mass_matrix[2][7] = w579;
-    mass_matrix[2][8] = w659;
-    mass_matrix[2][9] = w747;
-    mass_matrix[3][0] = w438;
-    mass_matrix[3][1] = w791;
-    mass_matrix[3][2] = w427;
-    mass_matrix[3][3] = w390;
-    mass_matrix[3][4] = w816;
-    mass_matrix[3][5] = w817;
-    mass_matrix[3][6] = w818;
-    mass_matrix[3][7] = w819;
-    mass_matrix[3][8] = w820;
-    mass_matrix[3][9] = w821;
-    mass_matrix[4][0] = w456;
-    mass_matrix[4][1] = w795;
-    mass_matrix[4][2] = w440;
-    mass_matrix[4][3] = w816;
-    mass_matrix[4][4] = w140;
-    mass_matrix[4][5] = w457;
-    mass_matrix[4][6] = w496;
-    mass_matrix[4][7] = w554;
-    mass_matrix[4][8] = w626;
-    mass_matrix[4][9] = w714;
-    mass_matrix[5][0] = w491;
-    mass_matrix[5][1] = w799;
-    mass_matrix[5][2] = w468;
-    mass_matrix[5][3] = w817;
-    mass_matrix[5][4] = w457;
-    mass_matrix[5][5] = w122;
-    mass_matrix[5][6] = w492;
-    mass_matrix[5][7] = w547;
-    mass_matrix[5][8] = w617;
-    mass_matrix[5][9] = w703;
-    mass_matrix[6][0] = w545;
-    mass_matrix[6][1] = w803;
-    mass_matrix[6][2] = w517;
-    mass_matrix[6][3] = w818;
-    mass_matrix[6][4] = w496;
-    mass_matrix[6][5] = w492;
-    mass_matrix[6][6] = w240;
-    mass_matrix[6][7] = w822;
-    mass_matrix[6][8] = w630;
-    mass_matrix[6][9] = w823;
-    mass_matrix[7][0] = w607;
-    mass_matrix[7][1] = w807;
-    mass_matrix[7][2] = w579;
-    mass_matrix[7][3] = w819;
-    mass_matrix[7][4] = w554;
-    mass_matrix[7][5] = w547;
-    mass_matrix[7][6] = w822;
-    mass_matrix[7][7] = w35;
-    mass_matrix[7][8] = w66;
-    mass_matrix[7][9] = w689;
-    mass_matrix[8][0] = w687;
-    mass_matrix[8][1] = w811;
-    mass_matrix[8][2] = w659;
-    mass_matrix[8][3] = w820;
-    mass_matrix[8][4] = w626;
-    mass_matrix[8][5] = w617;
-    mass_matrix[8][6] = w630;
-    mass_matrix[8][7] = w66;
-    mass_matrix[8][8] = w96;
-    mass_matrix[8][9] = 0.0;
-    mass_matrix[9][0] = w775;
-    mass_matrix[9][1] = w815;
-    mass_matrix[9][2] = w747;
-    mass_matrix[9][3] = w821;
-    mass_matrix[9][4] = w714;
-    mass_matrix[9][5] = w703;
-    mass_matrix[9][6] = w823;
-    mass_matrix[9][7] = w689;
-    mass_matrix[9][8] = 0.0;
-    mass_matrix[9][9] = 7.202880000000001e-5;
-}
-/// [`mass_matrix_and_bias`], cluster 1: `f`.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 24],
-    bias: &mut [f64; DOF],
-) {
-    let _ = q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9] = *qd;
-    let delta = base.angles[0];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let w16 = shared[0];
-    let w20 = shared[1];
-    let w40 = shared[2];
-    let w48 = shared[3];
-    let w132 = shared[4];
-    let w127 = shared[5];
-    let w182 = shared[6];
-    let w145 = shared[7];
-    let w325 = shared[8];
-    let w309 = shared[9];
-    let w832 = shared[10];
-    let w828 = shared[11];
-    let w839 = shared[12];
-    let w848 = shared[13];
-    let w844 = shared[14];
-    let w841 = shared[15];
-    let w2 = shared[16];
-    let w4 = shared[17];
-    let w7 = shared[18];
-    let w9 = shared[19];
-    let w13 = shared[20];
-    let w38 = shared[21];
-    let w143 = shared[22];
-    let w307 = shared[23];
     let w830 = w828 * psi_dot;
     let w834 = w832 * delta_ddot;
     let w835 = A::mul_add(delta_dot, w830, w834);
@@ -1378,16 +1174,19 @@ fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
     let w1584 = -w1411;
     let w1585 = -w1353;
     let w1586 = -w1290;
-    bias[0] = w1578;
-    bias[1] = w1581;
-    bias[2] = w1582;
-    bias[3] = w1545;
-    bias[4] = w1583;
-    bias[5] = w1584;
-    bias[6] = w1466;
-    bias[7] = w1585;
-    bias[8] = w1380;
-    bias[9] = w1586;
+    *mass_matrix = [
+        [w415, w424, w426, w438, w456, w491, w545, w607, w687, w775],
+        [w424, w784, w788, w791, w795, w799, w803, w807, w811, w815],
+        [w426, w788, w304, w427, w440, w468, w517, w579, w659, w747],
+        [w438, w791, w427, w390, w816, w817, w818, w819, w820, w821],
+        [w456, w795, w440, w816, w140, w457, w496, w554, w626, w714],
+        [w491, w799, w468, w817, w457, w122, w492, w547, w617, w703],
+        [w545, w803, w517, w818, w496, w492, w240, w822, w630, w823],
+        [w607, w807, w579, w819, w554, w547, w822, w35, w66, w689],
+        [w687, w811, w659, w820, w626, w617, w630, w66, w96, 0.0],
+        [w775, w815, w747, w821, w714, w703, w823, w689, 0.0, 7.202880000000001e-5],
+    ];
+    *bias = [w1578, w1581, w1582, w1545, w1583, w1584, w1466, w1585, w1380, w1586];
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

@@ -108,24 +108,19 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    let mut shared = [0.0f64; 22];
-    mass_matrix_and_bias_shared::<A>(q, qd, base, &mut shared);
-    mass_matrix_and_bias_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_1::<A>(q, qd, base, &shared, bias);
-}
-/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
-#[inline(always)]
-fn mass_matrix_and_bias_shared<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &mut [f64; 22],
-) {
     let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
-    let _ = qd;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
     let (
         [w20,
         w19,
@@ -149,55 +144,6 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     let ([w296, w301, w330, _], [w305, w298, w327, _]) = unsafe {
         A::sin_cos_x4([q0, gamma, delta, 0.0])
     };
-    shared[0] = w20;
-    shared[1] = w4;
-    shared[2] = w19;
-    shared[3] = w12;
-    shared[4] = w35;
-    shared[5] = w30;
-    shared[6] = w52;
-    shared[7] = w47;
-    shared[8] = w69;
-    shared[9] = w64;
-    shared[10] = w86;
-    shared[11] = w81;
-    shared[12] = w103;
-    shared[13] = w98;
-    shared[14] = w289;
-    shared[15] = w285;
-    shared[16] = w296;
-    shared[17] = w305;
-    shared[18] = w301;
-    shared[19] = w298;
-    shared[20] = w330;
-    shared[21] = w327;
-}
-/// [`mass_matrix_and_bias`], cluster 0: columns 0..8 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 22],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w20 = shared[0];
-    let w4 = shared[1];
-    let w19 = shared[2];
-    let w12 = shared[3];
-    let w35 = shared[4];
-    let w30 = shared[5];
-    let w52 = shared[6];
-    let w47 = shared[7];
-    let w69 = shared[8];
-    let w64 = shared[9];
-    let w86 = shared[10];
-    let w81 = shared[11];
-    let w103 = shared[12];
-    let w98 = shared[13];
     let w6 = A::mul_add(0.000263671875, w4, 0.000351568125);
     let w7 = 8.789625e-5 + w6;
     let w9 = w7 + 0.00052734375;
@@ -343,112 +289,6 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w277 = w103 * w276;
     let w278 = A::mul_sub(w98, w270, w277);
     let w280 = A::mul_add(-0.125, w278, w272);
-    mass_matrix[0][0] = w111;
-    mass_matrix[0][1] = w114;
-    mass_matrix[0][2] = w122;
-    mass_matrix[0][3] = w138;
-    mass_matrix[0][4] = w162;
-    mass_matrix[0][5] = w194;
-    mass_matrix[0][6] = w234;
-    mass_matrix[0][7] = w280;
-    mass_matrix[1][0] = w114;
-    mass_matrix[1][1] = w94;
-    mass_matrix[1][2] = w116;
-    mass_matrix[1][3] = w130;
-    mass_matrix[1][4] = w154;
-    mass_matrix[1][5] = w186;
-    mass_matrix[1][6] = w226;
-    mass_matrix[1][7] = w272;
-    mass_matrix[2][0] = w122;
-    mass_matrix[2][1] = w116;
-    mass_matrix[2][2] = w77;
-    mass_matrix[2][3] = w124;
-    mass_matrix[2][4] = w146;
-    mass_matrix[2][5] = w178;
-    mass_matrix[2][6] = w218;
-    mass_matrix[2][7] = w264;
-    mass_matrix[3][0] = w138;
-    mass_matrix[3][1] = w130;
-    mass_matrix[3][2] = w124;
-    mass_matrix[3][3] = w60;
-    mass_matrix[3][4] = w140;
-    mass_matrix[3][5] = w170;
-    mass_matrix[3][6] = w210;
-    mass_matrix[3][7] = w256;
-    mass_matrix[4][0] = w162;
-    mass_matrix[4][1] = w154;
-    mass_matrix[4][2] = w146;
-    mass_matrix[4][3] = w140;
-    mass_matrix[4][4] = w43;
-    mass_matrix[4][5] = w164;
-    mass_matrix[4][6] = w202;
-    mass_matrix[4][7] = w248;
-    mass_matrix[5][0] = w194;
-    mass_matrix[5][1] = w186;
-    mass_matrix[5][2] = w178;
-    mass_matrix[5][3] = w170;
-    mass_matrix[5][4] = w164;
-    mass_matrix[5][5] = w26;
-    mass_matrix[5][6] = w196;
-    mass_matrix[5][7] = w241;
-    mass_matrix[6][0] = w234;
-    mass_matrix[6][1] = w226;
-    mass_matrix[6][2] = w218;
-    mass_matrix[6][3] = w210;
-    mass_matrix[6][4] = w202;
-    mass_matrix[6][5] = w196;
-    mass_matrix[6][6] = w7;
-    mass_matrix[6][7] = w237;
-    mass_matrix[7][0] = w280;
-    mass_matrix[7][1] = w272;
-    mass_matrix[7][2] = w264;
-    mass_matrix[7][3] = w256;
-    mass_matrix[7][4] = w248;
-    mass_matrix[7][5] = w241;
-    mass_matrix[7][6] = w237;
-    mass_matrix[7][7] = 8.789625e-5;
-}
-/// [`mass_matrix_and_bias`], cluster 1: `f`.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 22],
-    bias: &mut [f64; DOF],
-) {
-    let _ = q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let w20 = shared[0];
-    let w4 = shared[1];
-    let w19 = shared[2];
-    let w12 = shared[3];
-    let w35 = shared[4];
-    let w30 = shared[5];
-    let w52 = shared[6];
-    let w47 = shared[7];
-    let w69 = shared[8];
-    let w64 = shared[9];
-    let w86 = shared[10];
-    let w81 = shared[11];
-    let w103 = shared[12];
-    let w98 = shared[13];
-    let w289 = shared[14];
-    let w285 = shared[15];
-    let w296 = shared[16];
-    let w305 = shared[17];
-    let w301 = shared[18];
-    let w298 = shared[19];
-    let w330 = shared[20];
-    let w327 = shared[21];
     let w287 = w285 * psi_dot;
     let w291 = w289 * delta_ddot;
     let w292 = A::mul_add(delta_dot, w287, w291);
@@ -763,14 +603,17 @@ fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
     let w749 = -w653;
     let w750 = -w635;
     let w751 = -w616;
-    bias[0] = w744;
-    bias[1] = w745;
-    bias[2] = w746;
-    bias[3] = w747;
-    bias[4] = w748;
-    bias[5] = w749;
-    bias[6] = w750;
-    bias[7] = w751;
+    *mass_matrix = [
+        [w111, w114, w122, w138, w162, w194, w234, w280],
+        [w114, w94, w116, w130, w154, w186, w226, w272],
+        [w122, w116, w77, w124, w146, w178, w218, w264],
+        [w138, w130, w124, w60, w140, w170, w210, w256],
+        [w162, w154, w146, w140, w43, w164, w202, w248],
+        [w194, w186, w178, w170, w164, w26, w196, w241],
+        [w234, w226, w218, w210, w202, w196, w7, w237],
+        [w280, w272, w264, w256, w248, w241, w237, 8.789625e-5],
+    ];
+    *bias = [w744, w745, w746, w747, w748, w749, w750, w751];
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

@@ -120,29 +120,22 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    let mut shared = [0.0f64; 127];
-    mass_matrix_and_bias_shared::<A>(q, qd, base, &mut shared);
-    mass_matrix_and_bias_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_1::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_2::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_3::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_4::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_5::<A>(q, qd, base, &shared, bias);
-}
-/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
-#[inline(always)]
-fn mass_matrix_and_bias_shared<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &mut [f64; 127],
-) {
     let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
     q18, q19] = *q;
-    let _ = qd;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15, qd16, qd17, qd18, qd19] = *qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
     let (
         [w752,
         w597,
@@ -415,6 +408,9 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     let w358 = A::mul_sub(w346, w280, w357);
     let w359 = w278 * w358;
     let w360 = A::mul_sub(w18, w333, w359);
+    let w361 = w360 * w278;
+    let w362 = A::mul_sub(w316, w18, w361);
+    let w364 = w362 + 0.000791015625;
     let w366 = -0.0010546875 + w218;
     let w368 = w366 + -0.00421875;
     let w370 = w223 * w247;
@@ -422,6 +418,8 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     let w372 = w280 * w371;
     let w373 = A::mul_add(w303, w296, w372);
     let w374 = -0.25 * w373;
+    let w375 = w364 + w374;
+    let w376 = 8.876953125000001e-5 + w375;
     let w380 = w280 * w312;
     let w381 = A::mul_add(w303, w300, w380);
     let w384 = w280 * w344;
@@ -430,6 +428,8 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     let w389 = A::mul_add(w303, w350, w388);
     let w390 = w389 * w303;
     let w391 = A::mul_sub(w385, w280, w390);
+    let w392 = w391 * w278;
+    let w393 = A::mul_sub(w381, w18, w392);
     let w395 = w223 * w368;
     let w396 = A::mul_add(w20, w247, w395);
     let w397 = w18 * w396;
@@ -438,261 +438,20 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     let w400 = w398 - w399;
     let w401 = w278 * w400;
     let w402 = w397 - w401;
+    let w403 = -0.125 * w402;
+    let w404 = w393 - w403;
+    let w405 = w378 * w404;
+    let w406 = A::mul_add(w16, w376, w405);
     let w409 = w331 * w280;
     let w410 = A::mul_add(w327, w303, w409);
     let w411 = w18 * w410;
     let w413 = w356 * w280;
     let w414 = A::mul_add(w346, w303, w413);
     let w415 = w278 * w414;
-    let w420 = w389 * w280;
-    let w421 = A::mul_add(w385, w303, w420);
-    let w433 = -0.0010546875 + w373;
-    let w435 = w433 + -0.006328125;
-    let w437 = w378 * w402;
-    let w438 = A::mul_sub(w16, w435, w437);
-    let w454 = w378 * w435;
-    let w455 = A::mul_add(w16, w402, w454);
-    let w470 = -0.125 * w438;
-    let w479 = -q7;
-    let w480 = eomgen_core::trig::sin(w479);
-    let w482 = eomgen_core::trig::cos(q8);
-    let w483 = w278 * w275;
-    let w485 = A::mul_add(w18, w314, w483);
-    let w488 = w18 * w358;
-    let w489 = A::mul_add(w278, w333, w488);
-    let w494 = w18 * w414;
-    let w495 = A::mul_add(w278, w410, w494);
-    let w497 = w18 * w400;
-    let w498 = A::mul_add(w278, w396, w497);
-    let w499 = -0.125 * w498;
-    let w511 = -q8;
-    let w512 = eomgen_core::trig::sin(w511);
-    let w528 = w360 * w18;
-    let w529 = A::mul_add(w316, w278, w528);
-    let w532 = w391 * w18;
-    let w533 = A::mul_add(w381, w278, w532);
-    let w534 = w533 - w499;
-    let w535 = w378 * w534;
-    let w536 = A::mul_add(w16, w529, w535);
-    let w537 = w14 * w536;
-    let w539 = w378 * w529;
-    let w540 = A::mul_sub(w16, w534, w539);
-    let w552 = w489 * w18;
-    let w553 = A::mul_add(w485, w278, w552);
-    let w554 = w553 + 0.000791015625;
-    let w555 = w554 + w374;
-    let w556 = 8.789625e-5 + w555;
-    let w562 = w443 * w536;
-    let w589 = w443 * w455;
-    let w613 = w14 * w455;
-    let w651 = -q4;
-    let w652 = eomgen_core::trig::sin(w651);
-    let w654 = eomgen_core::trig::cos(q5);
-    let w676 = -q5;
-    let w677 = eomgen_core::trig::sin(w676);
-    let w806 = eomgen_core::trig::cos(q1);
-    let w808 = eomgen_core::trig::cos(q2);
-    let w830 = -q2;
-    let w831 = eomgen_core::trig::sin(w830);
-    shared[0] = w752;
-    shared[1] = w5;
-    shared[2] = w597;
-    shared[3] = w10;
-    shared[4] = w443;
-    shared[5] = w14;
-    shared[6] = w378;
-    shared[7] = w16;
-    shared[8] = w223;
-    shared[9] = w20;
-    shared[10] = w79;
-    shared[11] = w24;
-    shared[12] = w32;
-    shared[13] = w28;
-    shared[14] = w3102;
-    shared[15] = w3098;
-    shared[16] = w3109;
-    shared[17] = w3118;
-    shared[18] = w3114;
-    shared[19] = w3111;
-    shared[20] = w3142;
-    shared[21] = w3139;
-    shared[22] = w3;
-    shared[23] = w8;
-    shared[24] = w12;
-    shared[25] = w18;
-    shared[26] = w22;
-    shared[27] = w26;
-    shared[28] = w35;
-    shared[29] = w38;
-    shared[30] = w41;
-    shared[31] = w49;
-    shared[32] = w56;
-    shared[33] = w57;
-    shared[34] = w73;
-    shared[35] = w74;
-    shared[36] = w80;
-    shared[37] = w82;
-    shared[38] = w90;
-    shared[39] = w92;
-    shared[40] = w94;
-    shared[41] = w95;
-    shared[42] = w101;
-    shared[43] = w105;
-    shared[44] = w111;
-    shared[45] = w120;
-    shared[46] = w121;
-    shared[47] = w123;
-    shared[48] = w125;
-    shared[49] = w126;
-    shared[50] = w127;
-    shared[51] = w138;
-    shared[52] = w141;
-    shared[53] = w142;
-    shared[54] = w146;
-    shared[55] = w148;
-    shared[56] = w158;
-    shared[57] = w172;
-    shared[58] = w185;
-    shared[59] = w191;
-    shared[60] = w216;
-    shared[61] = w218;
-    shared[62] = w226;
-    shared[63] = w230;
-    shared[64] = w241;
-    shared[65] = w242;
-    shared[66] = w243;
-    shared[67] = w244;
-    shared[68] = w246;
-    shared[69] = w256;
-    shared[70] = w260;
-    shared[71] = w266;
-    shared[72] = w275;
-    shared[73] = w276;
-    shared[74] = w278;
-    shared[75] = w280;
-    shared[76] = w281;
-    shared[77] = w293;
-    shared[78] = w296;
-    shared[79] = w297;
-    shared[80] = w301;
-    shared[81] = w303;
-    shared[82] = w313;
-    shared[83] = w316;
-    shared[84] = w327;
-    shared[85] = w340;
-    shared[86] = w346;
-    shared[87] = w360;
-    shared[88] = w371;
-    shared[89] = w373;
-    shared[90] = w374;
-    shared[91] = w381;
-    shared[92] = w385;
-    shared[93] = w391;
-    shared[94] = w396;
-    shared[95] = w397;
-    shared[96] = w398;
-    shared[97] = w399;
-    shared[98] = w401;
-    shared[99] = w402;
-    shared[100] = w411;
-    shared[101] = w415;
-    shared[102] = w421;
-    shared[103] = w438;
-    shared[104] = w455;
-    shared[105] = w470;
-    shared[106] = w480;
-    shared[107] = w482;
-    shared[108] = w483;
-    shared[109] = w485;
-    shared[110] = w489;
-    shared[111] = w495;
-    shared[112] = w498;
-    shared[113] = w499;
-    shared[114] = w512;
-    shared[115] = w537;
-    shared[116] = w540;
-    shared[117] = w556;
-    shared[118] = w562;
-    shared[119] = w589;
-    shared[120] = w613;
-    shared[121] = w652;
-    shared[122] = w654;
-    shared[123] = w677;
-    shared[124] = w806;
-    shared[125] = w808;
-    shared[126] = w831;
-}
-/// [`mass_matrix_and_bias`], cluster 0: columns 0..10 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 127],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w752 = shared[0];
-    let w5 = shared[1];
-    let w597 = shared[2];
-    let w10 = shared[3];
-    let w443 = shared[4];
-    let w14 = shared[5];
-    let w378 = shared[6];
-    let w16 = shared[7];
-    let w3 = shared[22];
-    let w8 = shared[23];
-    let w12 = shared[24];
-    let w18 = shared[25];
-    let w278 = shared[74];
-    let w316 = shared[83];
-    let w360 = shared[87];
-    let w373 = shared[89];
-    let w374 = shared[90];
-    let w381 = shared[91];
-    let w391 = shared[93];
-    let w402 = shared[99];
-    let w411 = shared[100];
-    let w415 = shared[101];
-    let w421 = shared[102];
-    let w438 = shared[103];
-    let w455 = shared[104];
-    let w470 = shared[105];
-    let w480 = shared[106];
-    let w482 = shared[107];
-    let w485 = shared[109];
-    let w489 = shared[110];
-    let w495 = shared[111];
-    let w498 = shared[112];
-    let w499 = shared[113];
-    let w512 = shared[114];
-    let w537 = shared[115];
-    let w540 = shared[116];
-    let w556 = shared[117];
-    let w562 = shared[118];
-    let w589 = shared[119];
-    let w613 = shared[120];
-    let w652 = shared[121];
-    let w654 = shared[122];
-    let w677 = shared[123];
-    let w806 = shared[124];
-    let w808 = shared[125];
-    let w831 = shared[126];
-    let w361 = w360 * w278;
-    let w362 = A::mul_sub(w316, w18, w361);
-    let w364 = w362 + 0.000791015625;
-    let w375 = w364 + w374;
-    let w376 = 8.876953125000001e-5 + w375;
-    let w392 = w391 * w278;
-    let w393 = A::mul_sub(w381, w18, w392);
-    let w403 = -0.125 * w402;
-    let w404 = w393 - w403;
-    let w405 = w378 * w404;
-    let w406 = A::mul_add(w16, w376, w405);
     let w416 = w411 - w415;
     let w417 = w416 - w403;
+    let w420 = w389 * w280;
+    let w421 = A::mul_add(w385, w303, w420);
     let w422 = w421 + w374;
     let w423 = -0.125 * w373;
     let w424 = w422 - w423;
@@ -703,6 +462,10 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w429 = w428 * w378;
     let w430 = A::mul_add(w406, w16, w429);
     let w432 = w430 + 0.0010546875;
+    let w433 = -0.0010546875 + w373;
+    let w435 = w433 + -0.006328125;
+    let w437 = w378 * w402;
+    let w438 = A::mul_sub(w16, w435, w437);
     let w439 = -0.25 * w438;
     let w440 = w432 + w439;
     let w441 = 8.876953125000001e-5 + w440;
@@ -712,6 +475,8 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w450 = A::mul_sub(w16, w426, w449);
     let w451 = w450 * w378;
     let w452 = A::mul_add(w446, w16, w451);
+    let w454 = w378 * w435;
+    let w455 = A::mul_add(w16, w402, w454);
     let w456 = -0.125 * w455;
     let w457 = w452 - w456;
     let w458 = w443 * w457;
@@ -722,6 +487,7 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w467 = w446 * w378;
     let w468 = A::mul_sub(w450, w16, w467);
     let w469 = w468 + w439;
+    let w470 = -0.125 * w438;
     let w471 = w469 - w470;
     let w472 = w471 - w470;
     let w473 = 8.8453125e-7 + w472;
@@ -730,8 +496,20 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w476 = w475 * w443;
     let w477 = A::mul_add(w459, w14, w476);
     let w478 = w12 * w477;
+    let w479 = -q7;
+    let w480 = eomgen_core::trig::sin(w479);
+    let w482 = eomgen_core::trig::cos(q8);
+    let w483 = w278 * w275;
+    let w485 = A::mul_add(w18, w314, w483);
+    let w488 = w18 * w358;
+    let w489 = A::mul_add(w278, w333, w488);
     let w490 = w489 * w278;
     let w491 = A::mul_sub(w485, w18, w490);
+    let w494 = w18 * w414;
+    let w495 = A::mul_add(w278, w410, w494);
+    let w497 = w18 * w400;
+    let w498 = A::mul_add(w278, w396, w497);
+    let w499 = -0.125 * w498;
     let w500 = w495 - w499;
     let w501 = w500 * w378;
     let w502 = A::mul_add(w491, w16, w501);
@@ -741,6 +519,8 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w508 = w507 * w443;
     let w509 = A::mul_add(w502, w14, w508);
     let w510 = w482 * w509;
+    let w511 = -q8;
+    let w512 = eomgen_core::trig::sin(w511);
     let w514 = w443 * w441;
     let w515 = A::mul_sub(w14, w457, w514);
     let w518 = w443 * w464;
@@ -750,15 +530,31 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w522 = w512 * w521;
     let w523 = w510 - w522;
     let w525 = A::neg_mul_add(w480, w523, w478);
+    let w528 = w360 * w18;
+    let w529 = A::mul_add(w316, w278, w528);
+    let w532 = w391 * w18;
+    let w533 = A::mul_add(w381, w278, w532);
+    let w534 = w533 - w499;
+    let w535 = w378 * w534;
+    let w536 = A::mul_add(w16, w529, w535);
+    let w537 = w14 * w536;
+    let w539 = w378 * w529;
+    let w540 = A::mul_sub(w16, w534, w539);
     let w541 = w540 - w499;
     let w543 = A::mul_add(w443, w541, w537);
     let w546 = w459 * w443;
     let w547 = A::mul_sub(w475, w14, w546);
     let w548 = w547 * w512;
     let w549 = A::mul_sub(w543, w482, w548);
+    let w552 = w489 * w18;
+    let w553 = A::mul_add(w485, w278, w552);
+    let w554 = w553 + 0.000791015625;
+    let w555 = w554 + w374;
+    let w556 = 8.789625e-5 + w555;
     let w557 = w556 + 0.0010546875;
     let w558 = w557 + w439;
     let w559 = 8.789625e-5 + w558;
+    let w562 = w443 * w536;
     let w563 = A::mul_sub(w14, w541, w562);
     let w564 = w512 * w563;
     let w565 = A::mul_sub(w482, w559, w564);
@@ -777,6 +573,7 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w583 = w581 + 0.001318359375;
     let w585 = -0.0010546875 + w438;
     let w587 = w585 + -0.0084375;
+    let w589 = w443 * w455;
     let w590 = A::mul_sub(w14, w587, w589);
     let w591 = w482 * w590;
     let w592 = A::mul_add(w512, w498, w591);
@@ -793,6 +590,7 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w610 = A::mul_sub(w604, w482, w609);
     let w611 = w610 * w480;
     let w612 = A::mul_sub(w600, w12, w611);
+    let w613 = w14 * w455;
     let w615 = A::mul_add(w443, w587, w613);
     let w616 = w12 * w615;
     let w617 = w482 * w498;
@@ -824,6 +622,9 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w648 = w647 * w597;
     let w649 = A::mul_add(w625, w10, w648);
     let w650 = w8 * w649;
+    let w651 = -q4;
+    let w652 = eomgen_core::trig::sin(w651);
+    let w654 = eomgen_core::trig::cos(q5);
     let w655 = w480 * w477;
     let w657 = A::mul_add(w12, w523, w655);
     let w660 = w12 * w577;
@@ -839,6 +640,8 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w673 = w672 * w597;
     let w674 = A::mul_add(w663, w10, w673);
     let w675 = w654 * w674;
+    let w676 = -q5;
+    let w677 = eomgen_core::trig::sin(w676);
     let w679 = w597 * w595;
     let w680 = A::mul_sub(w10, w623, w679);
     let w683 = w597 * w636;
@@ -932,6 +735,8 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w803 = w802 * w752;
     let w804 = A::mul_add(w780, w5, w803);
     let w805 = w3 * w804;
+    let w806 = eomgen_core::trig::cos(q1);
+    let w808 = eomgen_core::trig::cos(q2);
     let w809 = w652 * w649;
     let w811 = A::mul_add(w8, w688, w809);
     let w814 = w8 * w732;
@@ -947,6 +752,8 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w827 = w826 * w752;
     let w828 = A::mul_add(w817, w5, w827);
     let w829 = w808 * w828;
+    let w830 = -q2;
+    let w831 = eomgen_core::trig::sin(w830);
     let w833 = w752 * w750;
     let w834 = A::mul_sub(w5, w778, w833);
     let w837 = w752 * w791;
@@ -1244,208 +1051,6 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w1284 = w3 * w1283;
     let w1285 = A::mul_sub(w806, w1276, w1284);
     let w1287 = A::mul_add(-0.125, w1285, w1270);
-    let w2932 = w808 * w872;
-    let w2933 = A::mul_add(w831, w868, w2932);
-    let w2936 = w808 * w882;
-    let w2937 = A::mul_add(w831, w878, w2936);
-    let w2938 = w2937 * w808;
-    let w2939 = A::mul_add(w2933, w831, w2938);
-    let w2941 = w808 * w840;
-    let w2942 = A::mul_add(w831, w828, w2941);
-    let w2943 = -w2933;
-    let w2945 = w808 * w956;
-    let w2946 = A::mul_sub(w831, w952, w2945);
-    let w2947 = -w2946;
-    let w2949 = w808 * w986;
-    let w2950 = A::mul_add(w831, w977, w2949);
-    let w2951 = -w2950;
-    let w2953 = w808 * w1035;
-    let w2954 = A::mul_add(w831, w1031, w2953);
-    let w2955 = -w2954;
-    let w2957 = w808 * w1102;
-    let w2958 = A::mul_add(w831, w1098, w2957);
-    let w2959 = -w2958;
-    let w2961 = w808 * w1181;
-    let w2962 = A::mul_add(w831, w1177, w2961);
-    let w2963 = -w2962;
-    let w2965 = w808 * w1266;
-    let w2966 = A::mul_add(w831, w1262, w2965);
-    let w2967 = -w2966;
-    let w3008 = -w855;
-    let w3009 = -w948;
-    let w3010 = -w1022;
-    let w3011 = -w1089;
-    let w3012 = -w1168;
-    let w3013 = -w1253;
-    let w3024 = -w759;
-    let w3025 = -w1087;
-    let w3026 = -w1141;
-    let w3027 = -w1251;
-    let w3038 = -w701;
-    let w3039 = -w1061;
-    let w3040 = -w1215;
-    let w3051 = -w604;
-    let w3062 = -w543;
-    mass_matrix[0][0] = w904;
-    mass_matrix[0][1] = w924;
-    mass_matrix[0][2] = w931;
-    mass_matrix[0][3] = w941;
-    mass_matrix[0][4] = w970;
-    mass_matrix[0][5] = w1009;
-    mass_matrix[0][6] = w1054;
-    mass_matrix[0][7] = w1123;
-    mass_matrix[0][8] = w1202;
-    mass_matrix[0][9] = w1287;
-    mass_matrix[1][0] = w924;
-    mass_matrix[1][1] = w2939;
-    mass_matrix[1][2] = w2942;
-    mass_matrix[1][3] = w2943;
-    mass_matrix[1][4] = w2947;
-    mass_matrix[1][5] = w2951;
-    mass_matrix[1][6] = w2955;
-    mass_matrix[1][7] = w2959;
-    mass_matrix[1][8] = w2963;
-    mass_matrix[1][9] = w2967;
-    mass_matrix[2][0] = w931;
-    mass_matrix[2][1] = w2942;
-    mass_matrix[2][2] = w804;
-    mass_matrix[2][3] = w3008;
-    mass_matrix[2][4] = w3009;
-    mass_matrix[2][5] = w992;
-    mass_matrix[2][6] = w3010;
-    mass_matrix[2][7] = w3011;
-    mass_matrix[2][8] = w3012;
-    mass_matrix[2][9] = w3013;
-    mass_matrix[3][0] = w941;
-    mass_matrix[3][1] = w2943;
-    mass_matrix[3][2] = w3008;
-    mass_matrix[3][3] = w868;
-    mass_matrix[3][4] = w952;
-    mass_matrix[3][5] = w977;
-    mass_matrix[3][6] = w1031;
-    mass_matrix[3][7] = w1098;
-    mass_matrix[3][8] = w1177;
-    mass_matrix[3][9] = w1262;
-    mass_matrix[4][0] = w970;
-    mass_matrix[4][1] = w2947;
-    mass_matrix[4][2] = w3009;
-    mass_matrix[4][3] = w952;
-    mass_matrix[4][4] = w795;
-    mass_matrix[4][5] = w755;
-    mass_matrix[4][6] = w3024;
-    mass_matrix[4][7] = w3025;
-    mass_matrix[4][8] = w3026;
-    mass_matrix[4][9] = w3027;
-    mass_matrix[5][0] = w1009;
-    mass_matrix[5][1] = w2951;
-    mass_matrix[5][2] = w992;
-    mass_matrix[5][3] = w977;
-    mass_matrix[5][4] = w755;
-    mass_matrix[5][5] = w649;
-    mass_matrix[5][6] = w3038;
-    mass_matrix[5][7] = w3039;
-    mass_matrix[5][8] = w1145;
-    mass_matrix[5][9] = w3040;
-    mass_matrix[6][0] = w1054;
-    mass_matrix[6][1] = w2955;
-    mass_matrix[6][2] = w3010;
-    mass_matrix[6][3] = w1031;
-    mass_matrix[6][4] = w3024;
-    mass_matrix[6][5] = w3038;
-    mass_matrix[6][6] = w714;
-    mass_matrix[6][7] = w1065;
-    mass_matrix[6][8] = w1130;
-    mass_matrix[6][9] = w1224;
-    mass_matrix[7][0] = w1123;
-    mass_matrix[7][1] = w2959;
-    mass_matrix[7][2] = w3011;
-    mass_matrix[7][3] = w1098;
-    mass_matrix[7][4] = w3025;
-    mass_matrix[7][5] = w3039;
-    mass_matrix[7][6] = w1065;
-    mass_matrix[7][7] = w640;
-    mass_matrix[7][8] = w600;
-    mass_matrix[7][9] = w3051;
-    mass_matrix[8][0] = w1202;
-    mass_matrix[8][1] = w2963;
-    mass_matrix[8][2] = w3012;
-    mass_matrix[8][3] = w1177;
-    mass_matrix[8][4] = w3026;
-    mass_matrix[8][5] = w1145;
-    mass_matrix[8][6] = w1130;
-    mass_matrix[8][7] = w600;
-    mass_matrix[8][8] = w477;
-    mass_matrix[8][9] = w3062;
-    mass_matrix[9][0] = w1287;
-    mass_matrix[9][1] = w2967;
-    mass_matrix[9][2] = w3013;
-    mass_matrix[9][3] = w1262;
-    mass_matrix[9][4] = w3027;
-    mass_matrix[9][5] = w3040;
-    mass_matrix[9][6] = w1224;
-    mass_matrix[9][7] = w3051;
-    mass_matrix[9][8] = w3062;
-    mass_matrix[9][9] = w559;
-}
-/// [`mass_matrix_and_bias`], cluster 1: columns 10..13 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 127],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w752 = shared[0];
-    let w5 = shared[1];
-    let w597 = shared[2];
-    let w10 = shared[3];
-    let w443 = shared[4];
-    let w14 = shared[5];
-    let w378 = shared[6];
-    let w16 = shared[7];
-    let w3 = shared[22];
-    let w8 = shared[23];
-    let w12 = shared[24];
-    let w18 = shared[25];
-    let w275 = shared[72];
-    let w276 = shared[73];
-    let w278 = shared[74];
-    let w301 = shared[80];
-    let w313 = shared[82];
-    let w373 = shared[89];
-    let w381 = shared[91];
-    let w397 = shared[95];
-    let w398 = shared[96];
-    let w399 = shared[97];
-    let w401 = shared[98];
-    let w411 = shared[100];
-    let w415 = shared[101];
-    let w421 = shared[102];
-    let w438 = shared[103];
-    let w470 = shared[105];
-    let w480 = shared[106];
-    let w482 = shared[107];
-    let w483 = shared[108];
-    let w495 = shared[111];
-    let w498 = shared[112];
-    let w499 = shared[113];
-    let w512 = shared[114];
-    let w537 = shared[115];
-    let w540 = shared[116];
-    let w556 = shared[117];
-    let w562 = shared[118];
-    let w589 = shared[119];
-    let w613 = shared[120];
-    let w652 = shared[121];
-    let w654 = shared[122];
-    let w677 = shared[123];
-    let w806 = shared[124];
-    let w808 = shared[125];
-    let w831 = shared[126];
     let w1289 = A::mul_add(w443, w540, w537);
     let w1291 = w556 + w470;
     let w1294 = A::mul_sub(w14, w540, w562);
@@ -1680,163 +1285,6 @@ fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
     let w1644 = w3 * w1643;
     let w1645 = A::mul_sub(w806, w1636, w1644);
     let w1647 = A::mul_add(-0.125, w1645, w1630);
-    let w2969 = w808 * w1368;
-    let w2970 = A::mul_add(w831, w1364, w2969);
-    let w2971 = -w2970;
-    let w2973 = w808 * w1492;
-    let w2974 = A::mul_add(w831, w1488, w2973);
-    let w2975 = -w2974;
-    let w2977 = w808 * w1626;
-    let w2978 = A::mul_add(w831, w1622, w2977);
-    let w2979 = -w2978;
-    let w3014 = -w1355;
-    let w3015 = -w1479;
-    let w3016 = -w1613;
-    let w3028 = -w1353;
-    let w3029 = -w1477;
-    let w3030 = -w1611;
-    let w3041 = -w1317;
-    let w3042 = -w1439;
-    let w3043 = -w1573;
-    let w3052 = -w1315;
-    let w3053 = -w1437;
-    let w3054 = -w1571;
-    let w3063 = -w1289;
-    let w3064 = -w1403;
-    let w3065 = -w1530;
-    mass_matrix[0][10] = w1389;
-    mass_matrix[0][11] = w1513;
-    mass_matrix[0][12] = w1647;
-    mass_matrix[1][10] = w2971;
-    mass_matrix[1][11] = w2975;
-    mass_matrix[1][12] = w2979;
-    mass_matrix[2][10] = w3014;
-    mass_matrix[2][11] = w3015;
-    mass_matrix[2][12] = w3016;
-    mass_matrix[3][10] = w1364;
-    mass_matrix[3][11] = w1488;
-    mass_matrix[3][12] = w1622;
-    mass_matrix[4][10] = w3028;
-    mass_matrix[4][11] = w3029;
-    mass_matrix[4][12] = w3030;
-    mass_matrix[5][10] = w3041;
-    mass_matrix[5][11] = w3042;
-    mass_matrix[5][12] = w3043;
-    mass_matrix[6][10] = w1326;
-    mass_matrix[6][11] = w1448;
-    mass_matrix[6][12] = w1582;
-    mass_matrix[7][10] = w3052;
-    mass_matrix[7][11] = w3053;
-    mass_matrix[7][12] = w3054;
-    mass_matrix[8][10] = w3063;
-    mass_matrix[8][11] = w3064;
-    mass_matrix[8][12] = w3065;
-    mass_matrix[9][10] = w1291;
-    mass_matrix[9][11] = w1410;
-    mass_matrix[9][12] = w1542;
-    mass_matrix[10][0] = w1389;
-    mass_matrix[10][1] = w2971;
-    mass_matrix[10][2] = w3014;
-    mass_matrix[10][3] = w1364;
-    mass_matrix[10][4] = w3028;
-    mass_matrix[10][5] = w3041;
-    mass_matrix[10][6] = w1326;
-    mass_matrix[10][7] = w3052;
-    mass_matrix[10][8] = w3063;
-    mass_matrix[10][9] = w1291;
-    mass_matrix[10][10] = w556;
-    mass_matrix[10][11] = w1407;
-    mass_matrix[10][12] = w1536;
-    mass_matrix[11][0] = w1513;
-    mass_matrix[11][1] = w2975;
-    mass_matrix[11][2] = w3015;
-    mass_matrix[11][3] = w1488;
-    mass_matrix[11][4] = w3029;
-    mass_matrix[11][5] = w3042;
-    mass_matrix[11][6] = w1448;
-    mass_matrix[11][7] = w3053;
-    mass_matrix[11][8] = w3064;
-    mass_matrix[11][9] = w1410;
-    mass_matrix[11][10] = w1407;
-    mass_matrix[11][11] = w421;
-    mass_matrix[11][12] = w381;
-    mass_matrix[12][0] = w1647;
-    mass_matrix[12][1] = w2979;
-    mass_matrix[12][2] = w3016;
-    mass_matrix[12][3] = w1622;
-    mass_matrix[12][4] = w3030;
-    mass_matrix[12][5] = w3043;
-    mass_matrix[12][6] = w1582;
-    mass_matrix[12][7] = w3054;
-    mass_matrix[12][8] = w3065;
-    mass_matrix[12][9] = w1542;
-    mass_matrix[12][10] = w1536;
-    mass_matrix[12][11] = w381;
-    mass_matrix[12][12] = w275;
-}
-/// [`mass_matrix_and_bias`], cluster 2: columns 13..16 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_2<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 127],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w752 = shared[0];
-    let w5 = shared[1];
-    let w597 = shared[2];
-    let w10 = shared[3];
-    let w443 = shared[4];
-    let w14 = shared[5];
-    let w378 = shared[6];
-    let w16 = shared[7];
-    let w223 = shared[8];
-    let w20 = shared[9];
-    let w3 = shared[22];
-    let w8 = shared[23];
-    let w12 = shared[24];
-    let w18 = shared[25];
-    let w22 = shared[26];
-    let w120 = shared[45];
-    let w121 = shared[46];
-    let w123 = shared[47];
-    let w146 = shared[54];
-    let w158 = shared[56];
-    let w218 = shared[61];
-    let w226 = shared[62];
-    let w242 = shared[65];
-    let w243 = shared[66];
-    let w244 = shared[67];
-    let w246 = shared[68];
-    let w256 = shared[69];
-    let w260 = shared[70];
-    let w266 = shared[71];
-    let w278 = shared[74];
-    let w280 = shared[75];
-    let w281 = shared[76];
-    let w293 = shared[77];
-    let w296 = shared[78];
-    let w297 = shared[79];
-    let w303 = shared[81];
-    let w327 = shared[84];
-    let w340 = shared[85];
-    let w346 = shared[86];
-    let w371 = shared[88];
-    let w385 = shared[92];
-    let w396 = shared[94];
-    let w480 = shared[106];
-    let w482 = shared[107];
-    let w512 = shared[114];
-    let w652 = shared[121];
-    let w654 = shared[122];
-    let w677 = shared[123];
-    let w806 = shared[124];
-    let w808 = shared[125];
-    let w831 = shared[126];
     let w1649 = w278 * w346;
     let w1650 = A::mul_sub(w18, w327, w1649);
     let w1653 = w303 * w396;
@@ -2151,181 +1599,6 @@ fn mass_matrix_and_bias_cluster_2<A: MulAdd>(
     let w2122 = w3 * w2121;
     let w2123 = A::mul_sub(w806, w2114, w2122);
     let w2125 = A::mul_add(-0.125, w2123, w2108);
-    let w2981 = w808 * w1766;
-    let w2982 = A::mul_add(w831, w1762, w2981);
-    let w2983 = -w2982;
-    let w2985 = w808 * w1930;
-    let w2986 = A::mul_add(w831, w1926, w2985);
-    let w2987 = -w2986;
-    let w2989 = w808 * w2104;
-    let w2990 = A::mul_add(w831, w2100, w2989);
-    let w2991 = -w2990;
-    let w3017 = -w1753;
-    let w3018 = -w1917;
-    let w3019 = -w2091;
-    let w3031 = -w1751;
-    let w3032 = -w1915;
-    let w3033 = -w2089;
-    let w3044 = -w1713;
-    let w3045 = -w1877;
-    let w3046 = -w2051;
-    let w3055 = -w1711;
-    let w3056 = -w1875;
-    let w3057 = -w2049;
-    let w3066 = -w1667;
-    let w3067 = -w1829;
-    let w3068 = -w2003;
-    let w3073 = -w385;
-    let w3074 = -w1820;
-    let w3075 = -w1969;
-    let w3080 = -w327;
-    let w3081 = -w1794;
-    mass_matrix[0][13] = w1787;
-    mass_matrix[0][14] = w1951;
-    mass_matrix[0][15] = w2125;
-    mass_matrix[1][13] = w2983;
-    mass_matrix[1][14] = w2987;
-    mass_matrix[1][15] = w2991;
-    mass_matrix[2][13] = w3017;
-    mass_matrix[2][14] = w3018;
-    mass_matrix[2][15] = w3019;
-    mass_matrix[3][13] = w1762;
-    mass_matrix[3][14] = w1926;
-    mass_matrix[3][15] = w2100;
-    mass_matrix[4][13] = w3031;
-    mass_matrix[4][14] = w3032;
-    mass_matrix[4][15] = w3033;
-    mass_matrix[5][13] = w3044;
-    mass_matrix[5][14] = w3045;
-    mass_matrix[5][15] = w3046;
-    mass_matrix[6][13] = w1722;
-    mass_matrix[6][14] = w1886;
-    mass_matrix[6][15] = w2060;
-    mass_matrix[7][13] = w3055;
-    mass_matrix[7][14] = w3056;
-    mass_matrix[7][15] = w3057;
-    mass_matrix[8][13] = w3066;
-    mass_matrix[8][14] = w3067;
-    mass_matrix[8][15] = w3068;
-    mass_matrix[9][13] = w1682;
-    mass_matrix[9][14] = w1846;
-    mass_matrix[9][15] = w2020;
-    mass_matrix[10][13] = w1676;
-    mass_matrix[10][14] = w1838;
-    mass_matrix[10][15] = w2012;
-    mass_matrix[11][13] = w3073;
-    mass_matrix[11][14] = w3074;
-    mass_matrix[11][15] = w3075;
-    mass_matrix[12][13] = w3080;
-    mass_matrix[12][14] = w3081;
-    mass_matrix[12][15] = w1973;
-    mass_matrix[13][0] = w1787;
-    mass_matrix[13][1] = w2983;
-    mass_matrix[13][2] = w3017;
-    mass_matrix[13][3] = w1762;
-    mass_matrix[13][4] = w3031;
-    mass_matrix[13][5] = w3044;
-    mass_matrix[13][6] = w1722;
-    mass_matrix[13][7] = w3055;
-    mass_matrix[13][8] = w3066;
-    mass_matrix[13][9] = w1682;
-    mass_matrix[13][10] = w1676;
-    mass_matrix[13][11] = w3073;
-    mass_matrix[13][12] = w3080;
-    mass_matrix[13][13] = w340;
-    mass_matrix[13][14] = w1798;
-    mass_matrix[13][15] = w1958;
-    mass_matrix[14][0] = w1951;
-    mass_matrix[14][1] = w2987;
-    mass_matrix[14][2] = w3018;
-    mass_matrix[14][3] = w1926;
-    mass_matrix[14][4] = w3032;
-    mass_matrix[14][5] = w3045;
-    mass_matrix[14][6] = w1886;
-    mass_matrix[14][7] = w3056;
-    mass_matrix[14][8] = w3067;
-    mass_matrix[14][9] = w1846;
-    mass_matrix[14][10] = w1838;
-    mass_matrix[14][11] = w3074;
-    mass_matrix[14][12] = w3081;
-    mass_matrix[14][13] = w1798;
-    mass_matrix[14][14] = w266;
-    mass_matrix[14][15] = w226;
-    mass_matrix[15][0] = w2125;
-    mass_matrix[15][1] = w2991;
-    mass_matrix[15][2] = w3019;
-    mass_matrix[15][3] = w2100;
-    mass_matrix[15][4] = w3033;
-    mass_matrix[15][5] = w3046;
-    mass_matrix[15][6] = w2060;
-    mass_matrix[15][7] = w3057;
-    mass_matrix[15][8] = w3068;
-    mass_matrix[15][9] = w2020;
-    mass_matrix[15][10] = w2012;
-    mass_matrix[15][11] = w3075;
-    mass_matrix[15][12] = w1973;
-    mass_matrix[15][13] = w1958;
-    mass_matrix[15][14] = w226;
-    mass_matrix[15][15] = w120;
-}
-/// [`mass_matrix_and_bias`], cluster 3: columns 16..18 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_3<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 127],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w752 = shared[0];
-    let w5 = shared[1];
-    let w597 = shared[2];
-    let w10 = shared[3];
-    let w443 = shared[4];
-    let w14 = shared[5];
-    let w378 = shared[6];
-    let w16 = shared[7];
-    let w223 = shared[8];
-    let w20 = shared[9];
-    let w79 = shared[10];
-    let w24 = shared[11];
-    let w3 = shared[22];
-    let w8 = shared[23];
-    let w12 = shared[24];
-    let w18 = shared[25];
-    let w22 = shared[26];
-    let w94 = shared[40];
-    let w95 = shared[41];
-    let w101 = shared[42];
-    let w105 = shared[43];
-    let w111 = shared[44];
-    let w123 = shared[47];
-    let w125 = shared[48];
-    let w138 = shared[51];
-    let w141 = shared[52];
-    let w142 = shared[53];
-    let w148 = shared[55];
-    let w172 = shared[57];
-    let w185 = shared[58];
-    let w191 = shared[59];
-    let w216 = shared[60];
-    let w230 = shared[63];
-    let w241 = shared[64];
-    let w278 = shared[74];
-    let w280 = shared[75];
-    let w303 = shared[81];
-    let w480 = shared[106];
-    let w482 = shared[107];
-    let w512 = shared[114];
-    let w652 = shared[121];
-    let w654 = shared[122];
-    let w677 = shared[123];
-    let w806 = shared[124];
-    let w808 = shared[125];
-    let w831 = shared[126];
     let w2127 = w123 * w191;
     let w2128 = A::mul_sub(w22, w172, w2127);
     let w2131 = w148 * w241;
@@ -2577,158 +1850,6 @@ fn mass_matrix_and_bias_cluster_3<A: MulAdd>(
     let w2504 = w3 * w2503;
     let w2505 = A::mul_sub(w806, w2496, w2504);
     let w2507 = A::mul_add(-0.125, w2505, w2490);
-    let w2993 = w808 * w2284;
-    let w2994 = A::mul_add(w831, w2280, w2993);
-    let w2995 = -w2994;
-    let w2997 = w808 * w2486;
-    let w2998 = A::mul_add(w831, w2482, w2997);
-    let w2999 = -w2998;
-    let w3020 = -w2271;
-    let w3021 = -w2473;
-    let w3034 = -w2269;
-    let w3035 = -w2471;
-    let w3047 = -w2231;
-    let w3048 = -w2433;
-    let w3058 = -w2229;
-    let w3059 = -w2431;
-    let w3069 = -w2183;
-    let w3070 = -w2385;
-    let w3076 = -w2174;
-    let w3077 = -w2376;
-    let w3082 = -w2138;
-    let w3083 = -w2338;
-    let w3086 = -w230;
-    let w3087 = -w2336;
-    let w3090 = -w172;
-    let w3091 = -w2312;
-    mass_matrix[0][16] = w2305;
-    mass_matrix[0][17] = w2507;
-    mass_matrix[1][16] = w2995;
-    mass_matrix[1][17] = w2999;
-    mass_matrix[2][16] = w3020;
-    mass_matrix[2][17] = w3021;
-    mass_matrix[3][16] = w2280;
-    mass_matrix[3][17] = w2482;
-    mass_matrix[4][16] = w3034;
-    mass_matrix[4][17] = w3035;
-    mass_matrix[5][16] = w3047;
-    mass_matrix[5][17] = w3048;
-    mass_matrix[6][16] = w2240;
-    mass_matrix[6][17] = w2442;
-    mass_matrix[7][16] = w3058;
-    mass_matrix[7][17] = w3059;
-    mass_matrix[8][16] = w3069;
-    mass_matrix[8][17] = w3070;
-    mass_matrix[9][16] = w2200;
-    mass_matrix[9][17] = w2402;
-    mass_matrix[10][16] = w2192;
-    mass_matrix[10][17] = w2394;
-    mass_matrix[11][16] = w3076;
-    mass_matrix[11][17] = w3077;
-    mass_matrix[12][16] = w3082;
-    mass_matrix[12][17] = w3083;
-    mass_matrix[13][16] = w2147;
-    mass_matrix[13][17] = w2347;
-    mass_matrix[14][16] = w3086;
-    mass_matrix[14][17] = w3087;
-    mass_matrix[15][16] = w3090;
-    mass_matrix[15][17] = w3091;
-    mass_matrix[16][0] = w2305;
-    mass_matrix[16][1] = w2995;
-    mass_matrix[16][2] = w3020;
-    mass_matrix[16][3] = w2280;
-    mass_matrix[16][4] = w3034;
-    mass_matrix[16][5] = w3047;
-    mass_matrix[16][6] = w2240;
-    mass_matrix[16][7] = w3058;
-    mass_matrix[16][8] = w3069;
-    mass_matrix[16][9] = w2200;
-    mass_matrix[16][10] = w2192;
-    mass_matrix[16][11] = w3076;
-    mass_matrix[16][12] = w3082;
-    mass_matrix[16][13] = w2147;
-    mass_matrix[16][14] = w3086;
-    mass_matrix[16][15] = w3090;
-    mass_matrix[16][16] = w185;
-    mass_matrix[16][17] = w2314;
-    mass_matrix[17][0] = w2507;
-    mass_matrix[17][1] = w2999;
-    mass_matrix[17][2] = w3021;
-    mass_matrix[17][3] = w2482;
-    mass_matrix[17][4] = w3035;
-    mass_matrix[17][5] = w3048;
-    mass_matrix[17][6] = w2442;
-    mass_matrix[17][7] = w3059;
-    mass_matrix[17][8] = w3070;
-    mass_matrix[17][9] = w2402;
-    mass_matrix[17][10] = w2394;
-    mass_matrix[17][11] = w3077;
-    mass_matrix[17][12] = w3083;
-    mass_matrix[17][13] = w2347;
-    mass_matrix[17][14] = w3087;
-    mass_matrix[17][15] = w3091;
-    mass_matrix[17][16] = w2314;
-    mass_matrix[17][17] = w111;
-}
-/// [`mass_matrix_and_bias`], cluster 4: columns 18..20 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_4<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 127],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w752 = shared[0];
-    let w5 = shared[1];
-    let w597 = shared[2];
-    let w10 = shared[3];
-    let w443 = shared[4];
-    let w14 = shared[5];
-    let w378 = shared[6];
-    let w16 = shared[7];
-    let w223 = shared[8];
-    let w20 = shared[9];
-    let w79 = shared[10];
-    let w24 = shared[11];
-    let w3 = shared[22];
-    let w8 = shared[23];
-    let w12 = shared[24];
-    let w18 = shared[25];
-    let w22 = shared[26];
-    let w26 = shared[27];
-    let w35 = shared[28];
-    let w38 = shared[29];
-    let w41 = shared[30];
-    let w49 = shared[31];
-    let w56 = shared[32];
-    let w57 = shared[33];
-    let w73 = shared[34];
-    let w74 = shared[35];
-    let w80 = shared[36];
-    let w82 = shared[37];
-    let w90 = shared[38];
-    let w92 = shared[39];
-    let w123 = shared[47];
-    let w125 = shared[48];
-    let w126 = shared[49];
-    let w127 = shared[50];
-    let w148 = shared[55];
-    let w278 = shared[74];
-    let w280 = shared[75];
-    let w303 = shared[81];
-    let w480 = shared[106];
-    let w482 = shared[107];
-    let w512 = shared[114];
-    let w652 = shared[121];
-    let w654 = shared[122];
-    let w677 = shared[123];
-    let w806 = shared[124];
-    let w808 = shared[125];
-    let w831 = shared[126];
     let w2508 = w127 - w126;
     let w2509 = w38 * w74;
     let w2511 = A::neg_mul_add(-0.125, w2509, w2508);
@@ -3008,174 +2129,149 @@ fn mass_matrix_and_bias_cluster_4<A: MulAdd>(
     let w2927 = w3 * w2926;
     let w2928 = A::mul_sub(w806, w2919, w2927);
     let w2930 = A::mul_add(-0.125, w2928, w2913);
+    let w2932 = w808 * w872;
+    let w2933 = A::mul_add(w831, w868, w2932);
+    let w2936 = w808 * w882;
+    let w2937 = A::mul_add(w831, w878, w2936);
+    let w2938 = w2937 * w808;
+    let w2939 = A::mul_add(w2933, w831, w2938);
+    let w2941 = w808 * w840;
+    let w2942 = A::mul_add(w831, w828, w2941);
+    let w2943 = -w2933;
+    let w2945 = w808 * w956;
+    let w2946 = A::mul_sub(w831, w952, w2945);
+    let w2947 = -w2946;
+    let w2949 = w808 * w986;
+    let w2950 = A::mul_add(w831, w977, w2949);
+    let w2951 = -w2950;
+    let w2953 = w808 * w1035;
+    let w2954 = A::mul_add(w831, w1031, w2953);
+    let w2955 = -w2954;
+    let w2957 = w808 * w1102;
+    let w2958 = A::mul_add(w831, w1098, w2957);
+    let w2959 = -w2958;
+    let w2961 = w808 * w1181;
+    let w2962 = A::mul_add(w831, w1177, w2961);
+    let w2963 = -w2962;
+    let w2965 = w808 * w1266;
+    let w2966 = A::mul_add(w831, w1262, w2965);
+    let w2967 = -w2966;
+    let w2969 = w808 * w1368;
+    let w2970 = A::mul_add(w831, w1364, w2969);
+    let w2971 = -w2970;
+    let w2973 = w808 * w1492;
+    let w2974 = A::mul_add(w831, w1488, w2973);
+    let w2975 = -w2974;
+    let w2977 = w808 * w1626;
+    let w2978 = A::mul_add(w831, w1622, w2977);
+    let w2979 = -w2978;
+    let w2981 = w808 * w1766;
+    let w2982 = A::mul_add(w831, w1762, w2981);
+    let w2983 = -w2982;
+    let w2985 = w808 * w1930;
+    let w2986 = A::mul_add(w831, w1926, w2985);
+    let w2987 = -w2986;
+    let w2989 = w808 * w2104;
+    let w2990 = A::mul_add(w831, w2100, w2989);
+    let w2991 = -w2990;
+    let w2993 = w808 * w2284;
+    let w2994 = A::mul_add(w831, w2280, w2993);
+    let w2995 = -w2994;
+    let w2997 = w808 * w2486;
+    let w2998 = A::mul_add(w831, w2482, w2997);
+    let w2999 = -w2998;
     let w3001 = w808 * w2694;
     let w3002 = A::mul_add(w831, w2690, w3001);
     let w3003 = -w3002;
     let w3005 = w808 * w2909;
     let w3006 = A::mul_add(w831, w2905, w3005);
     let w3007 = -w3006;
+    let w3008 = -w855;
+    let w3009 = -w948;
+    let w3010 = -w1022;
+    let w3011 = -w1089;
+    let w3012 = -w1168;
+    let w3013 = -w1253;
+    let w3014 = -w1355;
+    let w3015 = -w1479;
+    let w3016 = -w1613;
+    let w3017 = -w1753;
+    let w3018 = -w1917;
+    let w3019 = -w2091;
+    let w3020 = -w2271;
+    let w3021 = -w2473;
     let w3022 = -w2681;
     let w3023 = -w2896;
+    let w3024 = -w759;
+    let w3025 = -w1087;
+    let w3026 = -w1141;
+    let w3027 = -w1251;
+    let w3028 = -w1353;
+    let w3029 = -w1477;
+    let w3030 = -w1611;
+    let w3031 = -w1751;
+    let w3032 = -w1915;
+    let w3033 = -w2089;
+    let w3034 = -w2269;
+    let w3035 = -w2471;
     let w3036 = -w2679;
     let w3037 = -w2894;
+    let w3038 = -w701;
+    let w3039 = -w1061;
+    let w3040 = -w1215;
+    let w3041 = -w1317;
+    let w3042 = -w1439;
+    let w3043 = -w1573;
+    let w3044 = -w1713;
+    let w3045 = -w1877;
+    let w3046 = -w2051;
+    let w3047 = -w2231;
+    let w3048 = -w2433;
     let w3049 = -w2641;
     let w3050 = -w2856;
+    let w3051 = -w604;
+    let w3052 = -w1315;
+    let w3053 = -w1437;
+    let w3054 = -w1571;
+    let w3055 = -w1711;
+    let w3056 = -w1875;
+    let w3057 = -w2049;
+    let w3058 = -w2229;
+    let w3059 = -w2431;
     let w3060 = -w2639;
     let w3061 = -w2854;
+    let w3062 = -w543;
+    let w3063 = -w1289;
+    let w3064 = -w1403;
+    let w3065 = -w1530;
+    let w3066 = -w1667;
+    let w3067 = -w1829;
+    let w3068 = -w2003;
+    let w3069 = -w2183;
+    let w3070 = -w2385;
     let w3071 = -w2593;
     let w3072 = -w2808;
+    let w3073 = -w385;
+    let w3074 = -w1820;
+    let w3075 = -w1969;
+    let w3076 = -w2174;
+    let w3077 = -w2376;
     let w3078 = -w2584;
     let w3079 = -w2799;
+    let w3080 = -w327;
+    let w3081 = -w1794;
+    let w3082 = -w2138;
+    let w3083 = -w2338;
     let w3084 = -w2546;
     let w3085 = -w2761;
+    let w3086 = -w230;
+    let w3087 = -w2336;
     let w3088 = -w2520;
     let w3089 = -w2759;
+    let w3090 = -w172;
+    let w3091 = -w2312;
     let w3092 = -w2725;
     let w3093 = -w82;
-    mass_matrix[0][18] = w2715;
-    mass_matrix[0][19] = w2930;
-    mass_matrix[1][18] = w3003;
-    mass_matrix[1][19] = w3007;
-    mass_matrix[2][18] = w3022;
-    mass_matrix[2][19] = w3023;
-    mass_matrix[3][18] = w2690;
-    mass_matrix[3][19] = w2905;
-    mass_matrix[4][18] = w3036;
-    mass_matrix[4][19] = w3037;
-    mass_matrix[5][18] = w3049;
-    mass_matrix[5][19] = w3050;
-    mass_matrix[6][18] = w2650;
-    mass_matrix[6][19] = w2865;
-    mass_matrix[7][18] = w3060;
-    mass_matrix[7][19] = w3061;
-    mass_matrix[8][18] = w3071;
-    mass_matrix[8][19] = w3072;
-    mass_matrix[9][18] = w2610;
-    mass_matrix[9][19] = w2825;
-    mass_matrix[10][18] = w2602;
-    mass_matrix[10][19] = w2817;
-    mass_matrix[11][18] = w3078;
-    mass_matrix[11][19] = w3079;
-    mass_matrix[12][18] = w3084;
-    mass_matrix[12][19] = w3085;
-    mass_matrix[13][18] = w2555;
-    mass_matrix[13][19] = w2770;
-    mass_matrix[14][18] = w3088;
-    mass_matrix[14][19] = w3089;
-    mass_matrix[15][18] = w2524;
-    mass_matrix[15][19] = w3092;
-    mass_matrix[16][18] = w2511;
-    mass_matrix[16][19] = w2732;
-    mass_matrix[17][18] = w80;
-    mass_matrix[17][19] = w3093;
-    mass_matrix[18][0] = w2715;
-    mass_matrix[18][1] = w3003;
-    mass_matrix[18][2] = w3022;
-    mass_matrix[18][3] = w2690;
-    mass_matrix[18][4] = w3036;
-    mass_matrix[18][5] = w3049;
-    mass_matrix[18][6] = w2650;
-    mass_matrix[18][7] = w3060;
-    mass_matrix[18][8] = w3071;
-    mass_matrix[18][9] = w2610;
-    mass_matrix[18][10] = w2602;
-    mass_matrix[18][11] = w3078;
-    mass_matrix[18][12] = w3084;
-    mass_matrix[18][13] = w2555;
-    mass_matrix[18][14] = w3088;
-    mass_matrix[18][15] = w2524;
-    mass_matrix[18][16] = w2511;
-    mass_matrix[18][17] = w80;
-    mass_matrix[18][18] = w35;
-    mass_matrix[18][19] = 0.0;
-    mass_matrix[19][0] = w2930;
-    mass_matrix[19][1] = w3007;
-    mass_matrix[19][2] = w3023;
-    mass_matrix[19][3] = w2905;
-    mass_matrix[19][4] = w3037;
-    mass_matrix[19][5] = w3050;
-    mass_matrix[19][6] = w2865;
-    mass_matrix[19][7] = w3061;
-    mass_matrix[19][8] = w3072;
-    mass_matrix[19][9] = w2825;
-    mass_matrix[19][10] = w2817;
-    mass_matrix[19][11] = w3079;
-    mass_matrix[19][12] = w3085;
-    mass_matrix[19][13] = w2770;
-    mass_matrix[19][14] = w3089;
-    mass_matrix[19][15] = w3092;
-    mass_matrix[19][16] = w2732;
-    mass_matrix[19][17] = w3093;
-    mass_matrix[19][18] = 0.0;
-    mass_matrix[19][19] = 8.789625e-5;
-}
-/// [`mass_matrix_and_bias`], cluster 5: `f`.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_5<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 127],
-    bias: &mut [f64; DOF],
-) {
-    let _ = q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
-    qd15, qd16, qd17, qd18, qd19] = *qd;
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let w752 = shared[0];
-    let w5 = shared[1];
-    let w597 = shared[2];
-    let w10 = shared[3];
-    let w443 = shared[4];
-    let w14 = shared[5];
-    let w378 = shared[6];
-    let w16 = shared[7];
-    let w223 = shared[8];
-    let w20 = shared[9];
-    let w79 = shared[10];
-    let w24 = shared[11];
-    let w32 = shared[12];
-    let w28 = shared[13];
-    let w3102 = shared[14];
-    let w3098 = shared[15];
-    let w3109 = shared[16];
-    let w3118 = shared[17];
-    let w3114 = shared[18];
-    let w3111 = shared[19];
-    let w3142 = shared[20];
-    let w3139 = shared[21];
-    let w3 = shared[22];
-    let w8 = shared[23];
-    let w12 = shared[24];
-    let w18 = shared[25];
-    let w22 = shared[26];
-    let w26 = shared[27];
-    let w38 = shared[29];
-    let w41 = shared[30];
-    let w56 = shared[32];
-    let w123 = shared[47];
-    let w125 = shared[48];
-    let w148 = shared[55];
-    let w278 = shared[74];
-    let w280 = shared[75];
-    let w303 = shared[81];
-    let w480 = shared[106];
-    let w482 = shared[107];
-    let w512 = shared[114];
-    let w652 = shared[121];
-    let w654 = shared[122];
-    let w677 = shared[123];
-    let w806 = shared[124];
-    let w808 = shared[125];
-    let w831 = shared[126];
     let w3100 = w3098 * psi_dot;
     let w3104 = w3102 * delta_ddot;
     let w3105 = A::mul_add(delta_dot, w3100, w3104);
@@ -3969,26 +3065,470 @@ fn mass_matrix_and_bias_cluster_5<A: MulAdd>(
     let w4341 = -w4038;
     let w4342 = -w3967;
     let w4343 = -w3898;
-    bias[0] = w4333;
-    bias[1] = w4336;
-    bias[2] = w4274;
-    bias[3] = w4337;
-    bias[4] = w4271;
-    bias[5] = w4203;
-    bias[6] = w4338;
-    bias[7] = w4200;
-    bias[8] = w4105;
-    bias[9] = w4339;
-    bias[10] = w4340;
-    bias[11] = w4084;
-    bias[12] = w4016;
-    bias[13] = w4341;
-    bias[14] = w4013;
-    bias[15] = w3945;
-    bias[16] = w4342;
-    bias[17] = w3942;
-    bias[18] = w3871;
-    bias[19] = w4343;
+    *mass_matrix = [
+        [
+            w904,
+            w924,
+            w931,
+            w941,
+            w970,
+            w1009,
+            w1054,
+            w1123,
+            w1202,
+            w1287,
+            w1389,
+            w1513,
+            w1647,
+            w1787,
+            w1951,
+            w2125,
+            w2305,
+            w2507,
+            w2715,
+            w2930,
+        ],
+        [
+            w924,
+            w2939,
+            w2942,
+            w2943,
+            w2947,
+            w2951,
+            w2955,
+            w2959,
+            w2963,
+            w2967,
+            w2971,
+            w2975,
+            w2979,
+            w2983,
+            w2987,
+            w2991,
+            w2995,
+            w2999,
+            w3003,
+            w3007,
+        ],
+        [
+            w931,
+            w2942,
+            w804,
+            w3008,
+            w3009,
+            w992,
+            w3010,
+            w3011,
+            w3012,
+            w3013,
+            w3014,
+            w3015,
+            w3016,
+            w3017,
+            w3018,
+            w3019,
+            w3020,
+            w3021,
+            w3022,
+            w3023,
+        ],
+        [
+            w941,
+            w2943,
+            w3008,
+            w868,
+            w952,
+            w977,
+            w1031,
+            w1098,
+            w1177,
+            w1262,
+            w1364,
+            w1488,
+            w1622,
+            w1762,
+            w1926,
+            w2100,
+            w2280,
+            w2482,
+            w2690,
+            w2905,
+        ],
+        [
+            w970,
+            w2947,
+            w3009,
+            w952,
+            w795,
+            w755,
+            w3024,
+            w3025,
+            w3026,
+            w3027,
+            w3028,
+            w3029,
+            w3030,
+            w3031,
+            w3032,
+            w3033,
+            w3034,
+            w3035,
+            w3036,
+            w3037,
+        ],
+        [
+            w1009,
+            w2951,
+            w992,
+            w977,
+            w755,
+            w649,
+            w3038,
+            w3039,
+            w1145,
+            w3040,
+            w3041,
+            w3042,
+            w3043,
+            w3044,
+            w3045,
+            w3046,
+            w3047,
+            w3048,
+            w3049,
+            w3050,
+        ],
+        [
+            w1054,
+            w2955,
+            w3010,
+            w1031,
+            w3024,
+            w3038,
+            w714,
+            w1065,
+            w1130,
+            w1224,
+            w1326,
+            w1448,
+            w1582,
+            w1722,
+            w1886,
+            w2060,
+            w2240,
+            w2442,
+            w2650,
+            w2865,
+        ],
+        [
+            w1123,
+            w2959,
+            w3011,
+            w1098,
+            w3025,
+            w3039,
+            w1065,
+            w640,
+            w600,
+            w3051,
+            w3052,
+            w3053,
+            w3054,
+            w3055,
+            w3056,
+            w3057,
+            w3058,
+            w3059,
+            w3060,
+            w3061,
+        ],
+        [
+            w1202,
+            w2963,
+            w3012,
+            w1177,
+            w3026,
+            w1145,
+            w1130,
+            w600,
+            w477,
+            w3062,
+            w3063,
+            w3064,
+            w3065,
+            w3066,
+            w3067,
+            w3068,
+            w3069,
+            w3070,
+            w3071,
+            w3072,
+        ],
+        [
+            w1287,
+            w2967,
+            w3013,
+            w1262,
+            w3027,
+            w3040,
+            w1224,
+            w3051,
+            w3062,
+            w559,
+            w1291,
+            w1410,
+            w1542,
+            w1682,
+            w1846,
+            w2020,
+            w2200,
+            w2402,
+            w2610,
+            w2825,
+        ],
+        [
+            w1389,
+            w2971,
+            w3014,
+            w1364,
+            w3028,
+            w3041,
+            w1326,
+            w3052,
+            w3063,
+            w1291,
+            w556,
+            w1407,
+            w1536,
+            w1676,
+            w1838,
+            w2012,
+            w2192,
+            w2394,
+            w2602,
+            w2817,
+        ],
+        [
+            w1513,
+            w2975,
+            w3015,
+            w1488,
+            w3029,
+            w3042,
+            w1448,
+            w3053,
+            w3064,
+            w1410,
+            w1407,
+            w421,
+            w381,
+            w3073,
+            w3074,
+            w3075,
+            w3076,
+            w3077,
+            w3078,
+            w3079,
+        ],
+        [
+            w1647,
+            w2979,
+            w3016,
+            w1622,
+            w3030,
+            w3043,
+            w1582,
+            w3054,
+            w3065,
+            w1542,
+            w1536,
+            w381,
+            w275,
+            w3080,
+            w3081,
+            w1973,
+            w3082,
+            w3083,
+            w3084,
+            w3085,
+        ],
+        [
+            w1787,
+            w2983,
+            w3017,
+            w1762,
+            w3031,
+            w3044,
+            w1722,
+            w3055,
+            w3066,
+            w1682,
+            w1676,
+            w3073,
+            w3080,
+            w340,
+            w1798,
+            w1958,
+            w2147,
+            w2347,
+            w2555,
+            w2770,
+        ],
+        [
+            w1951,
+            w2987,
+            w3018,
+            w1926,
+            w3032,
+            w3045,
+            w1886,
+            w3056,
+            w3067,
+            w1846,
+            w1838,
+            w3074,
+            w3081,
+            w1798,
+            w266,
+            w226,
+            w3086,
+            w3087,
+            w3088,
+            w3089,
+        ],
+        [
+            w2125,
+            w2991,
+            w3019,
+            w2100,
+            w3033,
+            w3046,
+            w2060,
+            w3057,
+            w3068,
+            w2020,
+            w2012,
+            w3075,
+            w1973,
+            w1958,
+            w226,
+            w120,
+            w3090,
+            w3091,
+            w2524,
+            w3092,
+        ],
+        [
+            w2305,
+            w2995,
+            w3020,
+            w2280,
+            w3034,
+            w3047,
+            w2240,
+            w3058,
+            w3069,
+            w2200,
+            w2192,
+            w3076,
+            w3082,
+            w2147,
+            w3086,
+            w3090,
+            w185,
+            w2314,
+            w2511,
+            w2732,
+        ],
+        [
+            w2507,
+            w2999,
+            w3021,
+            w2482,
+            w3035,
+            w3048,
+            w2442,
+            w3059,
+            w3070,
+            w2402,
+            w2394,
+            w3077,
+            w3083,
+            w2347,
+            w3087,
+            w3091,
+            w2314,
+            w111,
+            w80,
+            w3093,
+        ],
+        [
+            w2715,
+            w3003,
+            w3022,
+            w2690,
+            w3036,
+            w3049,
+            w2650,
+            w3060,
+            w3071,
+            w2610,
+            w2602,
+            w3078,
+            w3084,
+            w2555,
+            w3088,
+            w2524,
+            w2511,
+            w80,
+            w35,
+            0.0,
+        ],
+        [
+            w2930,
+            w3007,
+            w3023,
+            w2905,
+            w3037,
+            w3050,
+            w2865,
+            w3061,
+            w3072,
+            w2825,
+            w2817,
+            w3079,
+            w3085,
+            w2770,
+            w3089,
+            w3092,
+            w2732,
+            w3093,
+            0.0,
+            8.789625e-5,
+        ],
+    ];
+    *bias = [
+        w4333,
+        w4336,
+        w4274,
+        w4337,
+        w4271,
+        w4203,
+        w4338,
+        w4200,
+        w4105,
+        w4339,
+        w4340,
+        w4084,
+        w4016,
+        w4341,
+        w4013,
+        w3945,
+        w4342,
+        w3942,
+        w3871,
+        w4343,
+    ];
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

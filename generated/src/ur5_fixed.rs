@@ -103,23 +103,20 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
-    let mut shared = [0.0f64; 16];
-    mass_matrix_and_bias_shared::<A>(q, qd, base, &mut shared);
-    mass_matrix_and_bias_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
-    mass_matrix_and_bias_cluster_1::<A>(q, qd, base, &shared, bias);
-}
-/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
-#[inline(always)]
-fn mass_matrix_and_bias_shared<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &mut [f64; 16],
-) {
     let [q0, q1, q2, q3, q4, q5] = *q;
-    let _ = qd;
+    let [qd0, qd1, qd2, qd3, qd4, qd5] = *qd;
+    let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
     let (
         [w5,
         w79,
@@ -142,47 +139,6 @@ fn mass_matrix_and_bias_shared<A: MulAdd>(
     ) = unsafe { A::sin_cos_x8([q1, q2, q3, q5, q4, psi, gamma, q0]) };
     let w6 = A::mul_sub(4.8965888601467475e-12, w3, w5);
     let w15 = A::mul_sub(4.8965888601467475e-12, w12, w14);
-    let w33 = A::mul_add(4.8965888601467475e-12, w14, w12);
-    let w135 = A::mul_add(4.8965888601467475e-12, w5, w3);
-    shared[0] = w79;
-    shared[1] = w9;
-    shared[2] = w19;
-    shared[3] = w23;
-    shared[4] = w60;
-    shared[5] = w35;
-    shared[6] = w308;
-    shared[7] = w301;
-    shared[8] = w307;
-    shared[9] = w303;
-    shared[10] = w332;
-    shared[11] = w326;
-    shared[12] = w6;
-    shared[13] = w15;
-    shared[14] = w33;
-    shared[15] = w135;
-}
-/// [`mass_matrix_and_bias`], cluster 0: columns 0..6 of `J` and their mirrors.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 16],
-    mass_matrix: &mut [[f64; DOF]; DOF],
-) {
-    let _ = q;
-    let _ = qd;
-    let _ = base;
-    let w79 = shared[0];
-    let w9 = shared[1];
-    let w19 = shared[2];
-    let w23 = shared[3];
-    let w60 = shared[4];
-    let w35 = shared[5];
-    let w6 = shared[12];
-    let w15 = shared[13];
-    let w33 = shared[14];
-    let w135 = shared[15];
     let w20 = 0.0171364731454 * w19;
     let w24 = 0.033822 * w23;
     let w25 = w24 * w23;
@@ -190,6 +146,7 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w27 = 0.21942 + w26;
     let w29 = w27 + 0.0121682781;
     let w30 = 0.21942 + w29;
+    let w33 = A::mul_add(4.8965888601467475e-12, w14, w12);
     let w36 = 0.033822 * w19;
     let w38 = 0.0171364731454 * w23;
     let w39 = w38 * w19;
@@ -256,6 +213,7 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w130 = w129 - w126;
     let w131 = w130 - w126;
     let w132 = 0.0151074 + w131;
+    let w135 = A::mul_add(4.8965888601467475e-12, w5, w3);
     let w137 = w79 * w77;
     let w138 = A::mul_add(w9, w91, w137);
     let w141 = w79 * w98;
@@ -357,80 +315,6 @@ fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
     let w296 = A::mul_add(0.425, w235, w294);
     let w297 = w60 * w40;
     let w298 = 0.0171364731454 * w35;
-    mass_matrix[0][0] = w174;
-    mass_matrix[0][1] = w217;
-    mass_matrix[0][2] = w229;
-    mass_matrix[0][3] = w252;
-    mass_matrix[0][4] = w265;
-    mass_matrix[0][5] = w277;
-    mass_matrix[1][0] = w217;
-    mass_matrix[1][1] = w292;
-    mass_matrix[1][2] = w293;
-    mass_matrix[1][3] = w296;
-    mass_matrix[1][4] = w297;
-    mass_matrix[1][5] = w298;
-    mass_matrix[2][0] = w229;
-    mass_matrix[2][1] = w293;
-    mass_matrix[2][2] = w286;
-    mass_matrix[2][3] = w294;
-    mass_matrix[2][4] = w297;
-    mass_matrix[2][5] = w298;
-    mass_matrix[3][0] = w252;
-    mass_matrix[3][1] = w296;
-    mass_matrix[3][2] = w294;
-    mass_matrix[3][3] = w283;
-    mass_matrix[3][4] = w297;
-    mass_matrix[3][5] = w298;
-    mass_matrix[4][0] = w265;
-    mass_matrix[4][1] = w297;
-    mass_matrix[4][2] = w297;
-    mass_matrix[4][3] = w297;
-    mass_matrix[4][4] = w27;
-    mass_matrix[4][5] = 0.0;
-    mass_matrix[5][0] = w277;
-    mass_matrix[5][1] = w298;
-    mass_matrix[5][2] = w298;
-    mass_matrix[5][3] = w298;
-    mass_matrix[5][4] = 0.0;
-    mass_matrix[5][5] = 0.0171364731454;
-}
-/// [`mass_matrix_and_bias`], cluster 1: `f`.
-#[inline(always)]
-fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
-    q: &[f64; DOF],
-    qd: &[f64; DOF],
-    base: &BaseMotion,
-    shared: &[f64; 16],
-    bias: &mut [f64; DOF],
-) {
-    let _ = q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5] = *qd;
-    let delta = base.angles[0];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let w79 = shared[0];
-    let w9 = shared[1];
-    let w19 = shared[2];
-    let w23 = shared[3];
-    let w60 = shared[4];
-    let w35 = shared[5];
-    let w308 = shared[6];
-    let w301 = shared[7];
-    let w307 = shared[8];
-    let w303 = shared[9];
-    let w332 = shared[10];
-    let w326 = shared[11];
-    let w6 = shared[12];
-    let w15 = shared[13];
-    let w33 = shared[14];
-    let w135 = shared[15];
     let w305 = w303 * gamma_dot;
     let w310 = w308 * psi_dot;
     let w311 = w307 * w310;
@@ -804,12 +688,15 @@ fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
     let w894 = -w885;
     let w895 = -w508;
     let w896 = -w737;
-    bias[0] = w862;
-    bias[1] = w892;
-    bias[2] = w893;
-    bias[3] = w894;
-    bias[4] = w895;
-    bias[5] = w896;
+    *mass_matrix = [
+        [w174, w217, w229, w252, w265, w277],
+        [w217, w292, w293, w296, w297, w298],
+        [w229, w293, w286, w294, w297, w298],
+        [w252, w296, w294, w283, w297, w298],
+        [w265, w297, w297, w297, w27, 0.0],
+        [w277, w298, w298, w298, 0.0, 0.0171364731454],
+    ];
+    *bias = [w862, w892, w893, w894, w895, w896];
 }
 /// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]

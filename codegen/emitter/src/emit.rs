@@ -586,7 +586,7 @@ fn stmt_operands(s: &Stmt) -> Vec<Operand> {
     }
 }
 
-/// The scalar `J + f` in clusters of outputs ([`crate::clusters`]): the body of
+/// A parametric module's scalar `J + f` in clusters of outputs ([`crate::clusters`]): the body of
 /// `mass_matrix_and_bias_with` (a local array of the shared values, then one call per
 /// function) and the functions themselves, `mass_matrix_and_bias_shared` and one
 /// `mass_matrix_and_bias_cluster_K` per cluster, all inlined into each variant.
@@ -1143,6 +1143,9 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let mb = ir.mass_matrix_and_bias();
     let en = ir.energies();
     let mb_body_x4 = body(ir, &names, &plans[0], true);
+    // the scalar `J + f` of a parametric module in clusters (docs/ir.md, "`J + f` in clusters"),
+    // of a fixed one in one piece, like the four-state body
+    let mb_body = (!parametric).then(|| body(ir, &names, &plans[0], false));
     let en_body = body(ir, &names, &plans[1], false);
     let j = mb.output_index("J").unwrap_or(0);
     let f = mb.output_index("f").unwrap_or(1);
@@ -1190,16 +1193,28 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         let f_entries = f_entries.iter().map(wrap);
         let params = quote!(#p_arg q: &[#scalar; DOF], qd: &[#scalar; DOF], base: &#base, mass_matrix: &mut [[#scalar; DOF]; DOF], bias: &mut [#scalar; DOF],);
         let args = quote!(#p_names q, qd, base, mass_matrix, bias);
-        // the scalar function in clusters of outputs, the four-state one in one piece
-        let (body, clusters) = if lanes {
-            let body = quote!({
-                #mb_body_x4
-                *mass_matrix = [#(#j_rows),*];
-                *bias = [#(#f_entries),*];
-            });
-            (body, TokenStream::new())
+        let one_piece = if lanes {
+            Some(&mb_body_x4)
         } else {
-            clustered_mass_matrix_and_bias(ir, &names, &plans[0], mb, (j, f), (&p_arg, &p_names))
+            mb_body.as_ref()
+        };
+        let (body, clusters) = match one_piece {
+            Some(statements) => {
+                let body = quote!({
+                    #statements
+                    *mass_matrix = [#(#j_rows),*];
+                    *bias = [#(#f_entries),*];
+                });
+                (body, TokenStream::new())
+            }
+            None => clustered_mass_matrix_and_bias(
+                ir,
+                &names,
+                &plans[0],
+                mb,
+                (j, f),
+                (&p_arg, &p_names),
+            ),
         };
         if lanes && four_state(counts) == FourState::Avx512Only {
             let fallback = quote! {
@@ -1902,8 +1917,7 @@ mod tests {
     /// the plan's op count.
     #[test]
     fn sines_and_cosines_of_inputs_are_taken_eight_at_a_time() {
-        let path =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../generated/ir/gimbal_fixed.json");
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../generated/ir/gimbal.json");
         let ir = IrFile::load(&path).unwrap();
         let m = emit_module(&ir).unwrap();
         let file: syn::File = syn::parse_str(&m.source).unwrap();
@@ -1936,12 +1950,12 @@ mod tests {
         );
     }
 
-    /// chain_24's `J + f` in clusters: several of consecutive columns covering all 24, then
-    /// `f`; every operation emitted once across the functions, every entry written once.
+    /// chain_24's (parametric) `J + f` in clusters: several of consecutive columns covering all
+    /// 24, then `f`; every operation emitted once across the functions, every entry written
+    /// once. Its fixed module's `J + f` is one piece.
     #[test]
     fn a_long_chain_is_emitted_in_clusters_of_columns() {
-        let path =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../generated/ir/chain_24_fixed.json");
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../generated/ir/chain_24.json");
         let ir = IrFile::load(&path).unwrap();
         let m = emit_module(&ir).unwrap();
         let file: syn::File = syn::parse_str(&m.source).unwrap();
@@ -1963,6 +1977,11 @@ mod tests {
         assert!(docs.last().unwrap().contains("`f`"));
         written(&fns, "mass_matrix", 24 * 24, 24);
         written(&fns, "bias", 24, 24);
+        let fixed =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../generated/ir/chain_24_fixed.json");
+        let fixed = emit_module(&IrFile::load(&fixed).unwrap()).unwrap();
+        assert!(!fixed.source.contains("fn mass_matrix_and_bias_cluster_"));
+        assert!(fixed.source.contains("*mass_matrix = ["));
     }
 
     #[test]
