@@ -45,17 +45,27 @@ fn defined(s: &Stmt) -> [Option<usize>; 2] {
     }
 }
 
-/// The temporaries a statement reads.
-fn read(s: &Stmt) -> impl Iterator<Item = usize> {
+/// The operands a statement reads.
+pub fn operands(s: &Stmt) -> impl Iterator<Item = Operand> {
     let operands: [Option<Operand>; 3] = match *s {
         Stmt::Unary { a, .. } | Stmt::SinCos { a, .. } => [Some(a), None, None],
         Stmt::Binary { a, b, .. } => [Some(a), Some(b), None],
         Stmt::MulAdd { a, b, c, .. } => [Some(a), Some(b), Some(c)],
     };
-    operands.into_iter().flatten().filter_map(|o| match o {
+    operands.into_iter().flatten()
+}
+
+/// The temporary an operand is, if it is one.
+pub fn temp_of(o: Operand) -> Option<usize> {
+    match o {
         Operand::Temp(t) => Some(t),
         _ => None,
-    })
+    }
+}
+
+/// The temporaries a statement reads.
+fn read(s: &Stmt) -> impl Iterator<Item = usize> {
+    operands(s).filter_map(temp_of)
 }
 
 /// The placement of a `J + f` body's statements.

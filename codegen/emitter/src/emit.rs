@@ -24,7 +24,7 @@ use std::fmt;
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{ToTokens, format_ident, quote};
 
-use crate::clusters::Clusters;
+use crate::clusters::{Clusters, operands, temp_of};
 use crate::interp::check_references;
 use crate::ir::{BinaryOp, Function, IrFile, Mode, UnaryOp};
 use crate::plan::{Operand, Plan, Stmt};
@@ -577,15 +577,6 @@ fn mark_inputs(used: &mut [Vec<bool>], operands: impl IntoIterator<Item = Operan
     }
 }
 
-/// The operands a statement reads.
-fn stmt_operands(s: &Stmt) -> Vec<Operand> {
-    match *s {
-        Stmt::Unary { a, .. } | Stmt::SinCos { a, .. } => vec![a],
-        Stmt::Binary { a, b, .. } => vec![a, b],
-        Stmt::MulAdd { a, b, c, .. } => vec![a, b, c],
-    }
-}
-
 /// A parametric module's scalar `J + f` in clusters of outputs ([`crate::clusters`]): the body of
 /// `mass_matrix_and_bias_with` (a local array of the shared values, then one call per
 /// function) and the functions themselves, `mass_matrix_and_bias_shared` and one
@@ -606,32 +597,17 @@ fn clustered_mass_matrix_and_bias(
         .flatten()
         .flat_map(|&(_, s, c)| [s, c])
         .collect();
-    let dense = |o: usize, len: usize| {
-        let mut d = vec![Operand::Const(0.0); len];
-        for (k, &e) in plan.outputs[o].iter().enumerate() {
-            let (at, mirror) = mb.outputs[o].positions(k);
-            d[at] = e;
-            if let Some(m) = mirror {
-                d[m] = e;
-            }
-        }
-        d
-    };
-    let (jd, fd) = (dense(j, n * n), dense(f, n));
-    let temp_of = |o: &Operand| match *o {
-        Operand::Temp(t) => Some(t),
-        _ => None,
-    };
+    let (jd, fd) = (dense_operands(mb, plan, j), dense_operands(mb, plan, f));
     // the entries of column c: (r, c) and (c, r) for r ≤ c
     let in_column = |c: usize| (0..=c).flat_map(move |r| [(r, c), (c, r)]);
     let column_entries: Vec<Vec<usize>> = (0..n)
         .map(|c| {
             in_column(c)
-                .filter_map(|(r, k)| temp_of(&jd[r * n + k]))
+                .filter_map(|(r, k)| temp_of(jd[r * n + k]))
                 .collect()
         })
         .collect();
-    let bias: Vec<usize> = fd.iter().filter_map(temp_of).collect();
+    let bias: Vec<usize> = fd.iter().copied().filter_map(temp_of).collect();
     let clusters = Clusters::of(&rest, n, &column_entries, &bias, temps);
     let slots = clusters.slots(&rest, &given, &column_entries, &bias, temps);
     let mut slot = vec![None; temps];
@@ -652,10 +628,7 @@ fn clustered_mass_matrix_and_bias(
     mark_inputs(&mut used, groups.iter().flatten().map(|&(a, ..)| a));
     mark_inputs(
         &mut used,
-        clusters
-            .shared
-            .iter()
-            .flat_map(|&i| stmt_operands(&rest[i])),
+        clusters.shared.iter().flat_map(|&i| operands(&rest[i])),
     );
     let reads = input_reads(ir, names, &used);
     let calls = sin_cos_calls(names, &groups);
@@ -701,15 +674,15 @@ fn clustered_mass_matrix_and_bias(
                 .collect()
         };
         let mut used = unused();
-        mark_inputs(&mut used, own.iter().flat_map(|&i| stmt_operands(&rest[i])));
+        mark_inputs(&mut used, own.iter().flat_map(|&i| operands(&rest[i])));
         mark_inputs(&mut used, writes.iter().map(|(_, o)| *o));
         let reads = input_reads(ir, names, &used);
         let mut from_shared = BTreeSet::new();
         let read_temps = own
             .iter()
-            .flat_map(|&i| stmt_operands(&rest[i]))
+            .flat_map(|&i| operands(&rest[i]))
             .chain(writes.iter().map(|(_, o)| *o));
-        for t in read_temps.filter_map(|o| temp_of(&o)) {
+        for t in read_temps.filter_map(temp_of) {
             if let Some(k) = slot[t] {
                 from_shared.insert((k, t));
             }
@@ -797,19 +770,25 @@ fn input_sin_cos_groups(plan: &Plan) -> (Vec<Vec<InputSinCos>>, Vec<Stmt>) {
     (grouped.chunks(LANES).map(<[_]>::to_vec).collect(), rest)
 }
 
-/// Dense entries of output `o`: the operand of each listed entry (and of its mirror), `0.0`
+/// Dense operands of output `o`: the operand of each listed entry (and of its mirror), `0.0`
 /// for every structural zero.
-fn dense_entries(f: &Function, plan: &Plan, names: &Names, o: usize) -> Vec<TokenStream> {
+fn dense_operands(f: &Function, plan: &Plan, o: usize) -> Vec<Operand> {
     let spec = &f.outputs[o];
-    let mut entries: Vec<TokenStream> = vec![quote!(0.0); spec.len().max(1)];
+    let mut entries = vec![Operand::Const(0.0); spec.len().max(1)];
     for (k, &e) in plan.outputs[o].iter().enumerate() {
         let (at, mirror) = spec.positions(k);
-        entries[at] = operand(names, e);
+        entries[at] = e;
         if let Some(m) = mirror {
-            entries[m] = operand(names, e);
+            entries[m] = e;
         }
     }
     entries
+}
+
+/// [`dense_operands`] as the emitted expressions.
+fn dense_entries(f: &Function, plan: &Plan, names: &Names, o: usize) -> Vec<TokenStream> {
+    let operands = dense_operands(f, plan, o);
+    operands.into_iter().map(|e| operand(names, e)).collect()
 }
 
 /// Checks the interpreter (the IR as written) and the plan (what is emitted) against CasADi.
@@ -1915,22 +1894,33 @@ mod tests {
     /// the scalar body one `sin_cos_x8` of a group of four and one of three padded, no scalar
     /// call; the four-state body keeps its seven four-lane calls; the syntax tree still holds
     /// the plan's op count.
+    /// The shipped module `generated/ir/<module>.json` emitted, and its syntax tree.
+    fn emitted(module: &str) -> (EmittedModule, syn::File) {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../generated/ir/{module}.json"));
+        let m = emit_module(&IrFile::load(&path).unwrap()).unwrap();
+        let file = syn::parse_str(&m.source).unwrap();
+        (m, file)
+    }
+
+    /// The operations counted over `fns`.
+    fn count(fns: &[&syn::ItemFn]) -> Counter {
+        let mut c = Counter::default();
+        fns.iter().for_each(|f| c.visit_item_fn(f));
+        c
+    }
+
     #[test]
     fn sines_and_cosines_of_inputs_are_taken_eight_at_a_time() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../generated/ir/gimbal.json");
-        let ir = IrFile::load(&path).unwrap();
-        let m = emit_module(&ir).unwrap();
-        let file: syn::File = syn::parse_str(&m.source).unwrap();
+        let (m, file) = emitted("gimbal");
         let fns = scalar_mass_matrix_and_bias(&file);
-        let mut scalar = Counter::default();
-        fns.iter().for_each(|f| scalar.visit_item_fn(f));
+        let scalar = count(&fns);
         assert_eq!(
             (scalar.sin_cos, scalar.sin_cos_x4, scalar.sin_cos_x8),
             (7, 0, 1)
         );
         assert_eq!(scalar.ops, m.counts[0].emitted);
-        let mut lanes = Counter::default();
-        lanes.visit_item_fn(function(&file, "mass_matrix_and_bias_x4"));
+        let lanes = count(&[function(&file, "mass_matrix_and_bias_x4")]);
         assert_eq!(
             (lanes.sin_cos, lanes.sin_cos_x4, lanes.sin_cos_x8),
             (7, 0, 0)
@@ -1955,14 +1945,9 @@ mod tests {
     /// once. Its fixed module's `J + f` is one piece.
     #[test]
     fn a_long_chain_is_emitted_in_clusters_of_columns() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../generated/ir/chain_24.json");
-        let ir = IrFile::load(&path).unwrap();
-        let m = emit_module(&ir).unwrap();
-        let file: syn::File = syn::parse_str(&m.source).unwrap();
+        let (m, file) = emitted("chain_24");
         let fns = scalar_mass_matrix_and_bias(&file);
-        let mut c = Counter::default();
-        fns.iter().for_each(|f| c.visit_item_fn(f));
-        assert_eq!(c.ops, m.counts[0].emitted);
+        assert_eq!(count(&fns).ops, m.counts[0].emitted);
         let docs: Vec<String> = fns
             .iter()
             .filter(|f| {
@@ -1977,9 +1962,7 @@ mod tests {
         assert!(docs.last().unwrap().contains("`f`"));
         written(&fns, "mass_matrix", 24 * 24, 24);
         written(&fns, "bias", 24, 24);
-        let fixed =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../generated/ir/chain_24_fixed.json");
-        let fixed = emit_module(&IrFile::load(&fixed).unwrap()).unwrap();
+        let (fixed, _) = emitted("chain_24_fixed");
         assert!(!fixed.source.contains("fn mass_matrix_and_bias_cluster_"));
         assert!(fixed.source.contains("*mass_matrix = ["));
     }
