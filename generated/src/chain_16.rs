@@ -8168,120 +8168,31 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
-    qd15] = *qd;
-    let delta = base.angles[0];
-    let psi = base.angles[1];
-    let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
+    let mut shared = [F64x4::from(0.0f64); 131];
+    mass_matrix_and_bias_x4_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_2::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_3::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_4::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_5::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 131],
+) {
+    let [_, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15] = *q;
+    let _ = qd;
+    let _ = base;
     let Params {
-        g,
-        m1,
-        I1_xx,
-        I1_yy,
-        I1_zz,
-        I1_xy,
-        I1_xz,
-        I1_yz,
-        c1_x,
-        c1_y,
-        c1_z,
-        o1_x,
-        o1_y,
-        o1_z,
-        m2,
-        I2_xx,
-        I2_yy,
-        I2_zz,
-        I2_xy,
-        I2_xz,
-        I2_yz,
-        c2_x,
-        c2_y,
-        c2_z,
-        o2_x,
-        o2_y,
-        o2_z,
-        m3,
-        I3_xx,
-        I3_yy,
-        I3_zz,
-        I3_xy,
-        I3_xz,
-        I3_yz,
-        c3_x,
-        c3_y,
-        c3_z,
-        o3_x,
-        o3_y,
-        o3_z,
-        m4,
-        I4_xx,
-        I4_yy,
-        I4_zz,
-        I4_xy,
-        I4_xz,
-        I4_yz,
-        c4_x,
-        c4_y,
-        c4_z,
-        o4_x,
-        o4_y,
-        o4_z,
-        m5,
-        I5_xx,
-        I5_yy,
-        I5_zz,
-        I5_xy,
-        I5_xz,
-        I5_yz,
-        c5_x,
-        c5_y,
-        c5_z,
-        o5_x,
-        o5_y,
-        o5_z,
-        m6,
-        I6_xx,
-        I6_yy,
-        I6_zz,
-        I6_xy,
-        I6_xz,
-        I6_yz,
-        c6_x,
-        c6_y,
-        c6_z,
-        o6_x,
-        o6_y,
-        o6_z,
-        m7,
-        I7_xx,
-        I7_yy,
-        I7_zz,
-        I7_xy,
-        I7_xz,
-        I7_yz,
-        c7_x,
-        c7_y,
-        c7_z,
-        o7_x,
-        o7_y,
-        o7_z,
         m8,
-        I8_xx,
         I8_yy,
-        I8_zz,
         I8_xy,
-        I8_xz,
         I8_yz,
         c8_x,
         c8_y,
@@ -8395,42 +8306,13 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         o16_z,
         ..
     } = *p;
-    let w3 = c1_x * c1_x;
-    let w5 = c1_y * c1_y;
-    let w6 = w3 + w5;
-    let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
     let (w2282, w10) = eomgen_core::trig::sin_cos(q1);
-    let w14 = c2_x * c2_x;
-    let w16 = c2_y * c2_y;
-    let w17 = w14 + w16;
-    let w19 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w17), F64x4::from(I2_zz));
-    let w23 = c3_x * c3_x;
-    let w25 = c3_y * c3_y;
-    let w26 = w23 + w25;
-    let w28 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(w26), F64x4::from(I3_zz));
     let (w1934, w30) = eomgen_core::trig::sin_cos(q3);
-    let w34 = c4_x * c4_x;
-    let w36 = c4_y * c4_y;
-    let w37 = w34 + w36;
-    let w39 = F64x4::mul_add::<A>(F64x4::from(m4), F64x4::from(w37), F64x4::from(I4_zz));
-    let w43 = c5_x * c5_x;
-    let w45 = c5_y * c5_y;
-    let w46 = w43 + w45;
-    let w48 = F64x4::mul_add::<A>(F64x4::from(m5), F64x4::from(w46), F64x4::from(I5_zz));
     let (w1586, w50) = eomgen_core::trig::sin_cos(q5);
-    let w54 = c6_x * c6_x;
-    let w56 = c6_y * c6_y;
-    let w57 = w54 + w56;
-    let w59 = F64x4::mul_add::<A>(F64x4::from(m6), F64x4::from(w57), F64x4::from(I6_zz));
-    let w63 = c7_x * c7_x;
-    let w65 = c7_y * c7_y;
-    let w66 = w63 + w65;
-    let w68 = F64x4::mul_add::<A>(F64x4::from(m7), F64x4::from(w66), F64x4::from(I7_zz));
     let (w1238, w70) = eomgen_core::trig::sin_cos(q7);
     let w74 = c8_x * c8_x;
     let w76 = c8_y * c8_y;
     let w77 = w74 + w76;
-    let w79 = F64x4::mul_add::<A>(F64x4::from(m8), F64x4::from(w77), F64x4::from(I8_zz));
     let w83 = c9_x * c9_x;
     let w85 = c9_y * c9_y;
     let w86 = w83 + w85;
@@ -9469,9 +9351,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1197 = o9_x * o9_x;
     let w1199 = o9_y * o9_y;
     let w1200 = w1197 + w1199;
-    let w1202 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1195), F64x4::from(w1200), F64x4::from(w1194));
     let (w1210, w1204) = eomgen_core::trig::sin_cos(q8);
     let w1206 = F64x4::mul_add::<
         A,
@@ -9505,14 +9384,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1229 = o9_z * w1228;
     let w1230 = w1222 + w1229;
     let w1231 = 2.0 * w1230;
-    let w1232 = w1202 + w1231;
-    let w1233 = w1232 - w1229;
-    let w1235 = w1233 - w1229;
-    let w1236 = w79 + w1235;
-    let w1241 = c8_x * c8_z;
-    let w1243 = F64x4::neg_mul_add::<
-        A,
-    >(F64x4::from(m8), F64x4::from(w1241), F64x4::from(I8_xz));
     let w1245 = c9_x * c9_z;
     let w1247 = F64x4::neg_mul_add::<
         A,
@@ -9597,18 +9468,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1318 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w1204), F64x4::from(w1264), F64x4::from(w1317));
-    let w1319 = o9_x * o9_z;
-    let w1320 = w1195 * w1319;
-    let w1321 = w1318 - w1320;
-    let w1322 = o9_x * w1228;
-    let w1323 = w1321 - w1322;
     let w1324 = w1216 * o9_z;
-    let w1325 = w1323 - w1324;
-    let w1326 = w1243 + w1325;
-    let w1327 = w1238 * w1326;
-    let w1328 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w70), F64x4::from(w1236), F64x4::from(w1327));
     let w1337 = w980 * w890;
     let w1338 = F64x4::mul_add::<
         A,
@@ -9641,20 +9501,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1386 = w1384 - w1314;
     let w1388 = w1386 - w1312;
     let w1389 = w1269 + w1388;
-    let w1390 = w1389 * w1210;
-    let w1391 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w1346), F64x4::from(w1204), F64x4::from(w1390));
-    let w1394 = w1391 - w1320;
-    let w1396 = w1394 - w1324;
-    let w1398 = w1396 - w1322;
-    let w1399 = w1243 + w1398;
     let w1402 = c8_z * c8_z;
     let w1403 = w77 + w1402;
-    let w1404 = w1403 - w74;
-    let w1406 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(m8), F64x4::from(w1404), F64x4::from(I8_xx));
     let w1408 = c9_z * c9_z;
     let w1409 = w86 + w1408;
     let w1410 = w1409 - w83;
@@ -9735,12 +9583,468 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1488 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w1204), F64x4::from(w1458), F64x4::from(w1487));
+    let w1491 = o9_z * o9_z;
+    let w1492 = w1200 + w1491;
+    let w1514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(c8_x), F64x4::from(w1216));
+    let w1516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(o9_x), F64x4::from(w1514));
+    let w1519 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(c8_z), F64x4::from(w1228));
+    let w1521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(o9_z), F64x4::from(w1519));
+    let w1522 = w1238 * w1521;
+    let w1523 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1516), F64x4::from(w1522));
+    let w1524 = o8_x * w1523;
+    let w1533 = w1238 * w1516;
+    let w1534 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1521), F64x4::from(w1533));
+    let w1535 = o8_z * w1534;
+    let (w1558, w1552) = eomgen_core::trig::sin_cos(q6);
+    let w1619 = c8_y * c8_z;
+    let w1621 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w1619), F64x4::from(I8_yz));
+    let w1623 = w1204 * w1316;
+    let w1624 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w1264), F64x4::from(w1623));
+    let w1625 = o9_y * o9_z;
+    let w1626 = w1195 * w1625;
+    let w1628 = o9_y * w1228;
+    let w1630 = w1220 * o9_z;
+    let w1635 = c8_y * c8_x;
+    let w1637 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w1635), F64x4::from(I8_xy));
+    let w1639 = w1204 * w1441;
+    let w1640 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w1425), F64x4::from(w1639));
+    let w1643 = w1204 * w1486;
+    let w1644 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1210), F64x4::from(w1458), F64x4::from(w1643));
+    let w1647 = o9_y * o9_x;
+    let w1648 = w1195 * w1647;
+    let w1650 = o9_y * w1216;
+    let w1652 = w1220 * o9_x;
+    let w1660 = o8_y * w1534;
+    let w1703 = w1389 * w1204;
+    let w1704 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1346), F64x4::from(w1210), F64x4::from(w1703));
+    let w1707 = w1704 - w1626;
+    let w1709 = w1707 - w1630;
+    let w1711 = w1709 - w1628;
+    let w1712 = w1621 + w1711;
+    let w1718 = w1488 * w1204;
+    let w1719 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1443), F64x4::from(w1210), F64x4::from(w1718));
+    let w1722 = w1719 - w1648;
+    let w1724 = w1722 - w1652;
+    let w1726 = w1724 - w1650;
+    let w1727 = w1637 + w1726;
+    let w1728 = w1238 * w1727;
+    let w1729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1712), F64x4::from(w1728));
+    let w1785 = o8_y * w1523;
+    let w1797 = w1238 * w1712;
+    let w1798 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1727), F64x4::from(w1797));
+    let w1813 = w1403 - w76;
+    let w1815 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w1813), F64x4::from(I8_yy));
+    let w1817 = w1644 * w1204;
+    let w1818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1640), F64x4::from(w1210), F64x4::from(w1817));
+    let w1819 = w1492 - w1199;
+    let w1821 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(w1819), F64x4::from(w1818));
+    let w1822 = w1821 + w1231;
+    let w1823 = w1822 - w1221;
+    let w1825 = w1823 - w1221;
+    let w1826 = w1815 + w1825;
+    let (w1906, w1900) = eomgen_core::trig::sin_cos(q4);
+    let (w2254, w2248) = eomgen_core::trig::sin_cos(q2);
+    shared[0] = F64x4::from(w2282);
+    shared[1] = F64x4::from(w10);
+    shared[2] = F64x4::from(w1934);
+    shared[3] = F64x4::from(w30);
+    shared[4] = F64x4::from(w1586);
+    shared[5] = F64x4::from(w50);
+    shared[6] = F64x4::from(w1238);
+    shared[7] = F64x4::from(w70);
+    shared[8] = F64x4::from(w74);
+    shared[9] = F64x4::from(w77);
+    shared[10] = F64x4::from(w890);
+    shared[11] = F64x4::from(w90);
+    shared[12] = F64x4::from(w542);
+    shared[13] = F64x4::from(w110);
+    shared[14] = F64x4::from(w255);
+    shared[15] = F64x4::from(w130);
+    shared[16] = F64x4::from(w161);
+    shared[17] = F64x4::from(w150);
+    shared[18] = F64x4::from(w195);
+    shared[19] = F64x4::from(w196);
+    shared[20] = F64x4::from(w203);
+    shared[21] = F64x4::from(w204);
+    shared[22] = F64x4::from(w211);
+    shared[23] = F64x4::from(w227);
+    shared[24] = F64x4::from(w221);
+    shared[25] = F64x4::from(w233);
+    shared[26] = F64x4::from(w237);
+    shared[27] = F64x4::from(w239);
+    shared[28] = F64x4::from(w297);
+    shared[29] = F64x4::from(w301);
+    shared[30] = F64x4::from(w307);
+    shared[31] = F64x4::from(w313);
+    shared[32] = F64x4::from(w400);
+    shared[33] = F64x4::from(w404);
+    shared[34] = F64x4::from(w434);
+    shared[35] = F64x4::from(w479);
+    shared[36] = F64x4::from(w480);
+    shared[37] = F64x4::from(w490);
+    shared[38] = F64x4::from(w491);
+    shared[39] = F64x4::from(w498);
+    shared[40] = F64x4::from(w514);
+    shared[41] = F64x4::from(w508);
+    shared[42] = F64x4::from(w520);
+    shared[43] = F64x4::from(w524);
+    shared[44] = F64x4::from(w526);
+    shared[45] = F64x4::from(w580);
+    shared[46] = F64x4::from(w586);
+    shared[47] = F64x4::from(w616);
+    shared[48] = F64x4::from(w622);
+    shared[49] = F64x4::from(w628);
+    shared[50] = F64x4::from(w685);
+    shared[51] = F64x4::from(w741);
+    shared[52] = F64x4::from(w754);
+    shared[53] = F64x4::from(w782);
+    shared[54] = F64x4::from(w827);
+    shared[55] = F64x4::from(w828);
+    shared[56] = F64x4::from(w838);
+    shared[57] = F64x4::from(w839);
+    shared[58] = F64x4::from(w846);
+    shared[59] = F64x4::from(w862);
+    shared[60] = F64x4::from(w856);
+    shared[61] = F64x4::from(w868);
+    shared[62] = F64x4::from(w872);
+    shared[63] = F64x4::from(w874);
+    shared[64] = F64x4::from(w928);
+    shared[65] = F64x4::from(w934);
+    shared[66] = F64x4::from(w964);
+    shared[67] = F64x4::from(w970);
+    shared[68] = F64x4::from(w976);
+    shared[69] = F64x4::from(w1033);
+    shared[70] = F64x4::from(w1089);
+    shared[71] = F64x4::from(w1102);
+    shared[72] = F64x4::from(w1130);
+    shared[73] = F64x4::from(w1175);
+    shared[74] = F64x4::from(w1176);
+    shared[75] = F64x4::from(w1186);
+    shared[76] = F64x4::from(w1187);
+    shared[77] = F64x4::from(w1194);
+    shared[78] = F64x4::from(w1195);
+    shared[79] = F64x4::from(w1197);
+    shared[80] = F64x4::from(w1200);
+    shared[81] = F64x4::from(w1210);
+    shared[82] = F64x4::from(w1204);
+    shared[83] = F64x4::from(w1216);
+    shared[84] = F64x4::from(w1217);
+    shared[85] = F64x4::from(w1220);
+    shared[86] = F64x4::from(w1222);
+    shared[87] = F64x4::from(w1228);
+    shared[88] = F64x4::from(w1229);
+    shared[89] = F64x4::from(w1231);
+    shared[90] = F64x4::from(w1276);
+    shared[91] = F64x4::from(w1282);
+    shared[92] = F64x4::from(w1312);
+    shared[93] = F64x4::from(w1318);
+    shared[94] = F64x4::from(w1324);
+    shared[95] = F64x4::from(w1346);
+    shared[96] = F64x4::from(w1381);
+    shared[97] = F64x4::from(w1389);
+    shared[98] = F64x4::from(w1403);
+    shared[99] = F64x4::from(w1437);
+    shared[100] = F64x4::from(w1443);
+    shared[101] = F64x4::from(w1450);
+    shared[102] = F64x4::from(w1478);
+    shared[103] = F64x4::from(w1488);
+    shared[104] = F64x4::from(w1492);
+    shared[105] = F64x4::from(w1523);
+    shared[106] = F64x4::from(w1524);
+    shared[107] = F64x4::from(w1534);
+    shared[108] = F64x4::from(w1535);
+    shared[109] = F64x4::from(w1558);
+    shared[110] = F64x4::from(w1552);
+    shared[111] = F64x4::from(w1621);
+    shared[112] = F64x4::from(w1624);
+    shared[113] = F64x4::from(w1626);
+    shared[114] = F64x4::from(w1628);
+    shared[115] = F64x4::from(w1630);
+    shared[116] = F64x4::from(w1637);
+    shared[117] = F64x4::from(w1640);
+    shared[118] = F64x4::from(w1644);
+    shared[119] = F64x4::from(w1648);
+    shared[120] = F64x4::from(w1650);
+    shared[121] = F64x4::from(w1652);
+    shared[122] = F64x4::from(w1660);
+    shared[123] = F64x4::from(w1729);
+    shared[124] = F64x4::from(w1785);
+    shared[125] = F64x4::from(w1798);
+    shared[126] = F64x4::from(w1826);
+    shared[127] = F64x4::from(w1906);
+    shared[128] = F64x4::from(w1900);
+    shared[129] = F64x4::from(w2254);
+    shared[130] = F64x4::from(w2248);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..7 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 131],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        m1,
+        I1_zz,
+        c1_x,
+        c1_y,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        m5,
+        I5_xx,
+        I5_yy,
+        I5_zz,
+        I5_xy,
+        I5_xz,
+        I5_yz,
+        c5_x,
+        c5_y,
+        c5_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        m6,
+        I6_xx,
+        I6_yy,
+        I6_zz,
+        I6_xy,
+        I6_xz,
+        I6_yz,
+        c6_x,
+        c6_y,
+        c6_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        m7,
+        I7_xx,
+        I7_yy,
+        I7_zz,
+        I7_xy,
+        I7_xz,
+        I7_yz,
+        c7_x,
+        c7_y,
+        c7_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        m8,
+        I8_xx,
+        I8_zz,
+        I8_xz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        ..
+    } = *p;
+    let w2282 = shared[0];
+    let w10 = shared[1];
+    let w1934 = shared[2];
+    let w30 = shared[3];
+    let w1586 = shared[4];
+    let w50 = shared[5];
+    let w1238 = shared[6];
+    let w70 = shared[7];
+    let w74 = shared[8];
+    let w77 = shared[9];
+    let w1194 = shared[77];
+    let w1195 = shared[78];
+    let w1197 = shared[79];
+    let w1200 = shared[80];
+    let w1210 = shared[81];
+    let w1204 = shared[82];
+    let w1217 = shared[84];
+    let w1220 = shared[85];
+    let w1228 = shared[87];
+    let w1229 = shared[88];
+    let w1231 = shared[89];
+    let w1318 = shared[93];
+    let w1324 = shared[94];
+    let w1346 = shared[95];
+    let w1389 = shared[97];
+    let w1403 = shared[98];
+    let w1443 = shared[100];
+    let w1488 = shared[103];
+    let w1492 = shared[104];
+    let w1523 = shared[105];
+    let w1524 = shared[106];
+    let w1534 = shared[107];
+    let w1535 = shared[108];
+    let w1558 = shared[109];
+    let w1552 = shared[110];
+    let w1621 = shared[111];
+    let w1624 = shared[112];
+    let w1626 = shared[113];
+    let w1628 = shared[114];
+    let w1630 = shared[115];
+    let w1637 = shared[116];
+    let w1640 = shared[117];
+    let w1644 = shared[118];
+    let w1648 = shared[119];
+    let w1650 = shared[120];
+    let w1652 = shared[121];
+    let w1660 = shared[122];
+    let w1729 = shared[123];
+    let w1785 = shared[124];
+    let w1798 = shared[125];
+    let w1826 = shared[126];
+    let w1906 = shared[127];
+    let w1900 = shared[128];
+    let w2254 = shared[129];
+    let w2248 = shared[130];
+    let w3 = c1_x * c1_x;
+    let w5 = c1_y * c1_y;
+    let w6 = w3 + w5;
+    let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
+    let w14 = c2_x * c2_x;
+    let w16 = c2_y * c2_y;
+    let w17 = w14 + w16;
+    let w19 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w17), F64x4::from(I2_zz));
+    let w23 = c3_x * c3_x;
+    let w25 = c3_y * c3_y;
+    let w26 = w23 + w25;
+    let w28 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(w26), F64x4::from(I3_zz));
+    let w34 = c4_x * c4_x;
+    let w36 = c4_y * c4_y;
+    let w37 = w34 + w36;
+    let w39 = F64x4::mul_add::<A>(F64x4::from(m4), F64x4::from(w37), F64x4::from(I4_zz));
+    let w43 = c5_x * c5_x;
+    let w45 = c5_y * c5_y;
+    let w46 = w43 + w45;
+    let w48 = F64x4::mul_add::<A>(F64x4::from(m5), F64x4::from(w46), F64x4::from(I5_zz));
+    let w54 = c6_x * c6_x;
+    let w56 = c6_y * c6_y;
+    let w57 = w54 + w56;
+    let w59 = F64x4::mul_add::<A>(F64x4::from(m6), F64x4::from(w57), F64x4::from(I6_zz));
+    let w63 = c7_x * c7_x;
+    let w65 = c7_y * c7_y;
+    let w66 = w63 + w65;
+    let w68 = F64x4::mul_add::<A>(F64x4::from(m7), F64x4::from(w66), F64x4::from(I7_zz));
+    let w79 = F64x4::mul_add::<A>(F64x4::from(m8), F64x4::from(w77), F64x4::from(I8_zz));
+    let w1202 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1195), F64x4::from(w1200), F64x4::from(w1194));
+    let w1232 = w1202 + w1231;
+    let w1233 = w1232 - w1229;
+    let w1235 = w1233 - w1229;
+    let w1236 = w79 + w1235;
+    let w1241 = c8_x * c8_z;
+    let w1243 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w1241), F64x4::from(I8_xz));
+    let w1319 = o9_x * o9_z;
+    let w1320 = w1195 * w1319;
+    let w1321 = w1318 - w1320;
+    let w1322 = o9_x * w1228;
+    let w1323 = w1321 - w1322;
+    let w1325 = w1323 - w1324;
+    let w1326 = w1243 + w1325;
+    let w1327 = w1238 * w1326;
+    let w1328 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w1236), F64x4::from(w1327));
+    let w1390 = w1389 * w1210;
+    let w1391 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1346), F64x4::from(w1204), F64x4::from(w1390));
+    let w1394 = w1391 - w1320;
+    let w1396 = w1394 - w1324;
+    let w1398 = w1396 - w1322;
+    let w1399 = w1243 + w1398;
+    let w1404 = w1403 - w74;
+    let w1406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w1404), F64x4::from(I8_xx));
     let w1489 = w1488 * w1210;
     let w1490 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w1443), F64x4::from(w1204), F64x4::from(w1489));
-    let w1491 = o9_z * o9_z;
-    let w1492 = w1200 + w1491;
     let w1493 = w1492 - w1197;
     let w1495 = F64x4::mul_add::<
         A,
@@ -9764,23 +10068,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1512 = F64x4::mul_add::<
         A,
     >(F64x4::from(w1505), F64x4::from(w1510), F64x4::from(w1504));
-    let w1514 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(m8), F64x4::from(c8_x), F64x4::from(w1216));
-    let w1516 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1195), F64x4::from(o9_x), F64x4::from(w1514));
-    let w1519 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(m8), F64x4::from(c8_z), F64x4::from(w1228));
-    let w1521 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1195), F64x4::from(o9_z), F64x4::from(w1519));
-    let w1522 = w1238 * w1521;
-    let w1523 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w70), F64x4::from(w1516), F64x4::from(w1522));
-    let w1524 = o8_x * w1523;
     let w1526 = F64x4::mul_add::<
         A,
     >(F64x4::from(m8), F64x4::from(c8_y), F64x4::from(w1220));
@@ -9789,11 +10076,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w1195), F64x4::from(o9_y), F64x4::from(w1526));
     let w1529 = o8_y * w1528;
     let w1530 = w1524 + w1529;
-    let w1533 = w1238 * w1516;
-    let w1534 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w70), F64x4::from(w1521), F64x4::from(w1533));
-    let w1535 = o8_z * w1534;
     let w1536 = w1530 + w1535;
     let w1537 = 2.0 * w1536;
     let w1538 = w1512 + w1537;
@@ -9807,7 +10089,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1550 = F64x4::mul_add::<
         A,
     >(F64x4::from(w1543), F64x4::from(w1548), F64x4::from(w1542));
-    let (w1558, w1552) = eomgen_core::trig::sin_cos(q6);
     let w1554 = F64x4::mul_add::<
         A,
     >(F64x4::from(m7), F64x4::from(c7_x), F64x4::from(w1523));
@@ -9876,44 +10157,16 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1617 = F64x4::neg_mul_add::<
         A,
     >(F64x4::from(m7), F64x4::from(w1615), F64x4::from(I7_yz));
-    let w1619 = c8_y * c8_z;
-    let w1621 = F64x4::neg_mul_add::<
-        A,
-    >(F64x4::from(m8), F64x4::from(w1619), F64x4::from(I8_yz));
-    let w1623 = w1204 * w1316;
-    let w1624 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1210), F64x4::from(w1264), F64x4::from(w1623));
-    let w1625 = o9_y * o9_z;
-    let w1626 = w1195 * w1625;
     let w1627 = w1624 - w1626;
-    let w1628 = o9_y * w1228;
     let w1629 = w1627 - w1628;
-    let w1630 = w1220 * o9_z;
     let w1631 = w1629 - w1630;
     let w1632 = w1621 + w1631;
-    let w1635 = c8_y * c8_x;
-    let w1637 = F64x4::neg_mul_add::<
-        A,
-    >(F64x4::from(m8), F64x4::from(w1635), F64x4::from(I8_xy));
-    let w1639 = w1204 * w1441;
-    let w1640 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1210), F64x4::from(w1425), F64x4::from(w1639));
-    let w1643 = w1204 * w1486;
-    let w1644 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1210), F64x4::from(w1458), F64x4::from(w1643));
     let w1645 = w1644 * w1210;
     let w1646 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w1640), F64x4::from(w1204), F64x4::from(w1645));
-    let w1647 = o9_y * o9_x;
-    let w1648 = w1195 * w1647;
     let w1649 = w1646 - w1648;
-    let w1650 = o9_y * w1216;
     let w1651 = w1649 - w1650;
-    let w1652 = w1220 * o9_x;
     let w1653 = w1651 - w1652;
     let w1654 = w1637 + w1653;
     let w1655 = w1654 * w1238;
@@ -9923,7 +10176,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1657 = o8_y * o8_z;
     let w1658 = w1505 * w1657;
     let w1659 = w1656 - w1658;
-    let w1660 = o8_y * w1534;
     let w1661 = w1659 - w1660;
     let w1662 = w1528 * o8_z;
     let w1663 = w1661 - w1662;
@@ -9952,26 +10204,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1691 = w1689 - w1610;
     let w1693 = w1691 - w1608;
     let w1694 = w1595 + w1693;
-    let w1703 = w1389 * w1204;
-    let w1704 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1346), F64x4::from(w1210), F64x4::from(w1703));
-    let w1707 = w1704 - w1626;
-    let w1709 = w1707 - w1630;
-    let w1711 = w1709 - w1628;
-    let w1712 = w1621 + w1711;
-    let w1718 = w1488 * w1204;
-    let w1719 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1443), F64x4::from(w1210), F64x4::from(w1718));
-    let w1722 = w1719 - w1648;
-    let w1724 = w1722 - w1652;
-    let w1726 = w1724 - w1650;
-    let w1727 = w1637 + w1726;
-    let w1728 = w1238 * w1727;
-    let w1729 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w70), F64x4::from(w1712), F64x4::from(w1728));
     let w1732 = w1729 - w1658;
     let w1734 = w1732 - w1662;
     let w1736 = w1734 - w1660;
@@ -10021,7 +10253,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1782 = o8_y * o8_x;
     let w1783 = w1505 * w1782;
     let w1784 = w1781 - w1783;
-    let w1785 = o8_y * w1523;
     let w1786 = w1784 - w1785;
     let w1787 = w1528 * o8_x;
     let w1788 = w1786 - w1787;
@@ -10030,10 +10261,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1791 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w1552), F64x4::from(w1773), F64x4::from(w1790));
-    let w1797 = w1238 * w1712;
-    let w1798 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w70), F64x4::from(w1727), F64x4::from(w1797));
     let w1801 = w1798 - w1783;
     let w1803 = w1801 - w1787;
     let w1805 = w1803 - w1785;
@@ -10042,22 +10269,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1811 = F64x4::mul_add::<
         A,
     >(F64x4::from(m7), F64x4::from(w1809), F64x4::from(I7_yy));
-    let w1813 = w1403 - w76;
-    let w1815 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(m8), F64x4::from(w1813), F64x4::from(I8_yy));
-    let w1817 = w1644 * w1204;
-    let w1818 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1640), F64x4::from(w1210), F64x4::from(w1817));
-    let w1819 = w1492 - w1199;
-    let w1821 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1195), F64x4::from(w1819), F64x4::from(w1818));
-    let w1822 = w1821 + w1231;
-    let w1823 = w1822 - w1221;
-    let w1825 = w1823 - w1221;
-    let w1826 = w1815 + w1825;
     let w1827 = w1765 - w1509;
     let w1829 = F64x4::mul_add::<
         A,
@@ -10142,7 +10353,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1898 = F64x4::mul_add::<
         A,
     >(F64x4::from(w1891), F64x4::from(w1896), F64x4::from(w1890));
-    let (w1906, w1900) = eomgen_core::trig::sin_cos(q4);
     let w1902 = F64x4::mul_add::<
         A,
     >(F64x4::from(m5), F64x4::from(c5_x), F64x4::from(w1871));
@@ -10477,7 +10687,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w2246 = F64x4::mul_add::<
         A,
     >(F64x4::from(w2239), F64x4::from(w2244), F64x4::from(w2238));
-    let (w2254, w2248) = eomgen_core::trig::sin_cos(q2);
     let w2250 = F64x4::mul_add::<
         A,
     >(F64x4::from(m3), F64x4::from(c3_x), F64x4::from(w2219));
@@ -11178,6 +11387,202 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o2_x), F64x4::from(w2853), F64x4::from(w2896));
     let w2898 = w2891 + w2897;
+    let w4898 = w2447 - w16;
+    let w4900 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w4898), F64x4::from(I2_yy));
+    let w4902 = w2248 * w2485;
+    let w4903 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2469), F64x4::from(w4902));
+    let w4906 = w2248 * w2530;
+    let w4907 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2502), F64x4::from(w4906));
+    let w4908 = w4907 * w2248;
+    let w4909 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4903), F64x4::from(w2254), F64x4::from(w4908));
+    let w4910 = w2536 - w2243;
+    let w4912 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2239), F64x4::from(w4910), F64x4::from(w4909));
+    let w4913 = w4912 + w2275;
+    let w4914 = w4913 - w2265;
+    let w4916 = w4914 - w2265;
+    let w4917 = w4900 + w4916;
+    let w4919 = w2248 * w2360;
+    let w4920 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2308), F64x4::from(w4919));
+    let w4922 = w4920 - w2597;
+    let w4924 = w2248 * w2649;
+    let w4925 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2645), F64x4::from(w4924));
+    let w4927 = o3_x * w2219;
+    let w4928 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w2638), F64x4::from(w4927));
+    let w4929 = w4925 + w4928;
+    let w4931 = w2248 * w2703;
+    let w4932 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2696), F64x4::from(w4931));
+    let w4934 = o3_x * w2692;
+    let w4935 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w2684), F64x4::from(w4934));
+    let w4936 = w4932 - w4935;
+    let w4938 = w2248 * w2781;
+    let w4939 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2769), F64x4::from(w4938));
+    let w4941 = o3_x * w2765;
+    let w4942 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w2755), F64x4::from(w4941));
+    let w4943 = w4939 + w4942;
+    let w4945 = w2248 * w2883;
+    let w4946 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2871), F64x4::from(w4945));
+    let w4948 = o3_x * w2867;
+    let w4949 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w2857), F64x4::from(w4948));
+    let w4950 = w4946 + w4949;
+    mass_matrix[0][0] = F64x4::from(w2586);
+    mass_matrix[0][1] = F64x4::from(w2621);
+    mass_matrix[0][2] = F64x4::from(w2634);
+    mass_matrix[0][3] = F64x4::from(w2664);
+    mass_matrix[0][4] = F64x4::from(w2718);
+    mass_matrix[0][5] = F64x4::from(w2796);
+    mass_matrix[0][6] = F64x4::from(w2898);
+    mass_matrix[1][0] = F64x4::from(w2621);
+    mass_matrix[1][1] = F64x4::from(w4917);
+    mass_matrix[1][2] = F64x4::from(w4922);
+    mass_matrix[1][3] = F64x4::from(w4929);
+    mass_matrix[1][4] = F64x4::from(w4936);
+    mass_matrix[1][5] = F64x4::from(w4943);
+    mass_matrix[1][6] = F64x4::from(w4950);
+    mass_matrix[2][0] = F64x4::from(w2634);
+    mass_matrix[2][1] = F64x4::from(w4922);
+    mass_matrix[2][2] = F64x4::from(w2238);
+    mass_matrix[2][3] = F64x4::from(w2635);
+    mass_matrix[2][4] = F64x4::from(w2677);
+    mass_matrix[2][5] = F64x4::from(w2748);
+    mass_matrix[2][6] = F64x4::from(w2850);
+    mass_matrix[3][0] = F64x4::from(w2664);
+    mass_matrix[3][1] = F64x4::from(w4929);
+    mass_matrix[3][2] = F64x4::from(w2635);
+    mass_matrix[3][3] = F64x4::from(w2522);
+    mass_matrix[3][4] = F64x4::from(w2699);
+    mass_matrix[3][5] = F64x4::from(w2777);
+    mass_matrix[3][6] = F64x4::from(w2879);
+    mass_matrix[4][0] = F64x4::from(w2718);
+    mass_matrix[4][1] = F64x4::from(w4936);
+    mass_matrix[4][2] = F64x4::from(w2677);
+    mass_matrix[4][3] = F64x4::from(w2699);
+    mass_matrix[4][4] = F64x4::from(w1890);
+    mass_matrix[4][5] = F64x4::from(w2719);
+    mass_matrix[4][6] = F64x4::from(w2809);
+    mass_matrix[5][0] = F64x4::from(w2796);
+    mass_matrix[5][1] = F64x4::from(w4943);
+    mass_matrix[5][2] = F64x4::from(w2748);
+    mass_matrix[5][3] = F64x4::from(w2777);
+    mass_matrix[5][4] = F64x4::from(w2719);
+    mass_matrix[5][5] = F64x4::from(w2174);
+    mass_matrix[5][6] = F64x4::from(w2831);
+    mass_matrix[6][0] = F64x4::from(w2898);
+    mass_matrix[6][1] = F64x4::from(w4950);
+    mass_matrix[6][2] = F64x4::from(w2850);
+    mass_matrix[6][3] = F64x4::from(w2879);
+    mass_matrix[6][4] = F64x4::from(w2809);
+    mass_matrix[6][5] = F64x4::from(w2831);
+    mass_matrix[6][6] = F64x4::from(w1542);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: columns 7..10 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 131],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        ..
+    } = *p;
+    let w2282 = shared[0];
+    let w10 = shared[1];
+    let w1934 = shared[2];
+    let w30 = shared[3];
+    let w1586 = shared[4];
+    let w50 = shared[5];
+    let w1238 = shared[6];
+    let w70 = shared[7];
+    let w1175 = shared[73];
+    let w1176 = shared[74];
+    let w1186 = shared[75];
+    let w1187 = shared[76];
+    let w1194 = shared[77];
+    let w1210 = shared[81];
+    let w1204 = shared[82];
+    let w1216 = shared[83];
+    let w1220 = shared[85];
+    let w1222 = shared[86];
+    let w1312 = shared[92];
+    let w1318 = shared[93];
+    let w1324 = shared[94];
+    let w1381 = shared[96];
+    let w1437 = shared[99];
+    let w1450 = shared[101];
+    let w1478 = shared[102];
+    let w1523 = shared[105];
+    let w1524 = shared[106];
+    let w1534 = shared[107];
+    let w1535 = shared[108];
+    let w1558 = shared[109];
+    let w1552 = shared[110];
+    let w1624 = shared[112];
+    let w1630 = shared[115];
+    let w1660 = shared[122];
+    let w1729 = shared[123];
+    let w1785 = shared[124];
+    let w1798 = shared[125];
+    let w1826 = shared[126];
+    let w1906 = shared[127];
+    let w1900 = shared[128];
+    let w2254 = shared[129];
+    let w2248 = shared[130];
     let w2899 = w1729 - w1660;
     let w2900 = w1558 * w1534;
     let w2902 = w1552 * w1534;
@@ -11741,6 +12146,167 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o2_x), F64x4::from(w3303), F64x4::from(w3346));
     let w3348 = w3341 + w3347;
+    let w4952 = w2248 * w3009;
+    let w4953 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w2997), F64x4::from(w4952));
+    let w4955 = o3_x * w2993;
+    let w4956 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w2983), F64x4::from(w4955));
+    let w4957 = w4953 + w4956;
+    let w4959 = w2248 * w3159;
+    let w4960 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3147), F64x4::from(w4959));
+    let w4962 = o3_x * w3143;
+    let w4963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w3133), F64x4::from(w4962));
+    let w4964 = w4960 + w4963;
+    let w4966 = w2248 * w3333;
+    let w4967 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3321), F64x4::from(w4966));
+    let w4969 = o3_x * w3317;
+    let w4970 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w3307), F64x4::from(w4969));
+    let w4971 = w4967 + w4970;
+    mass_matrix[0][7] = F64x4::from(w3024);
+    mass_matrix[0][8] = F64x4::from(w3174);
+    mass_matrix[0][9] = F64x4::from(w3348);
+    mass_matrix[1][7] = F64x4::from(w4957);
+    mass_matrix[1][8] = F64x4::from(w4964);
+    mass_matrix[1][9] = F64x4::from(w4971);
+    mass_matrix[2][7] = F64x4::from(w2976);
+    mass_matrix[2][8] = F64x4::from(w3126);
+    mass_matrix[2][9] = F64x4::from(w3300);
+    mass_matrix[3][7] = F64x4::from(w3005);
+    mass_matrix[3][8] = F64x4::from(w3155);
+    mass_matrix[3][9] = F64x4::from(w3329);
+    mass_matrix[4][7] = F64x4::from(w2928);
+    mass_matrix[4][8] = F64x4::from(w3078);
+    mass_matrix[4][9] = F64x4::from(w3252);
+    mass_matrix[5][7] = F64x4::from(w2957);
+    mass_matrix[5][8] = F64x4::from(w3107);
+    mass_matrix[5][9] = F64x4::from(w3281);
+    mass_matrix[6][7] = F64x4::from(w2899);
+    mass_matrix[6][8] = F64x4::from(w3037);
+    mass_matrix[6][9] = F64x4::from(w3204);
+    mass_matrix[7][0] = F64x4::from(w3024);
+    mass_matrix[7][1] = F64x4::from(w4957);
+    mass_matrix[7][2] = F64x4::from(w2976);
+    mass_matrix[7][3] = F64x4::from(w3005);
+    mass_matrix[7][4] = F64x4::from(w2928);
+    mass_matrix[7][5] = F64x4::from(w2957);
+    mass_matrix[7][6] = F64x4::from(w2899);
+    mass_matrix[7][7] = F64x4::from(w1826);
+    mass_matrix[7][8] = F64x4::from(w3059);
+    mass_matrix[7][9] = F64x4::from(w3233);
+    mass_matrix[8][0] = F64x4::from(w3174);
+    mass_matrix[8][1] = F64x4::from(w4964);
+    mass_matrix[8][2] = F64x4::from(w3126);
+    mass_matrix[8][3] = F64x4::from(w3155);
+    mass_matrix[8][4] = F64x4::from(w3078);
+    mass_matrix[8][5] = F64x4::from(w3107);
+    mass_matrix[8][6] = F64x4::from(w3037);
+    mass_matrix[8][7] = F64x4::from(w3059);
+    mass_matrix[8][8] = F64x4::from(w1194);
+    mass_matrix[8][9] = F64x4::from(w3175);
+    mass_matrix[9][0] = F64x4::from(w3348);
+    mass_matrix[9][1] = F64x4::from(w4971);
+    mass_matrix[9][2] = F64x4::from(w3300);
+    mass_matrix[9][3] = F64x4::from(w3329);
+    mass_matrix[9][4] = F64x4::from(w3252);
+    mass_matrix[9][5] = F64x4::from(w3281);
+    mass_matrix[9][6] = F64x4::from(w3204);
+    mass_matrix[9][7] = F64x4::from(w3233);
+    mass_matrix[9][8] = F64x4::from(w3175);
+    mass_matrix[9][9] = F64x4::from(w1478);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 2: columns 10..12 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_2<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 131],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        ..
+    } = *p;
+    let w2282 = shared[0];
+    let w10 = shared[1];
+    let w1934 = shared[2];
+    let w30 = shared[3];
+    let w1586 = shared[4];
+    let w50 = shared[5];
+    let w1238 = shared[6];
+    let w70 = shared[7];
+    let w890 = shared[10];
+    let w90 = shared[11];
+    let w827 = shared[54];
+    let w828 = shared[55];
+    let w838 = shared[56];
+    let w839 = shared[57];
+    let w846 = shared[58];
+    let w862 = shared[59];
+    let w856 = shared[60];
+    let w868 = shared[61];
+    let w872 = shared[62];
+    let w874 = shared[63];
+    let w964 = shared[66];
+    let w970 = shared[67];
+    let w976 = shared[68];
+    let w1033 = shared[69];
+    let w1089 = shared[70];
+    let w1102 = shared[71];
+    let w1130 = shared[72];
+    let w1210 = shared[81];
+    let w1204 = shared[82];
+    let w1276 = shared[90];
+    let w1282 = shared[91];
+    let w1558 = shared[109];
+    let w1552 = shared[110];
+    let w1906 = shared[127];
+    let w1900 = shared[128];
+    let w2254 = shared[129];
+    let w2248 = shared[130];
     let w3352 = w846 + w874;
     let w3354 = w970 - w976;
     let w3355 = w890 * w3354;
@@ -12271,6 +12837,161 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o2_x), F64x4::from(w3723), F64x4::from(w3766));
     let w3768 = w3761 + w3767;
+    let w4973 = w2248 * w3531;
+    let w4974 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3519), F64x4::from(w4973));
+    let w4976 = o3_x * w3515;
+    let w4977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w3505), F64x4::from(w4976));
+    let w4978 = w4974 + w4977;
+    let w4980 = w2248 * w3753;
+    let w4981 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3741), F64x4::from(w4980));
+    let w4983 = o3_x * w3737;
+    let w4984 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w3727), F64x4::from(w4983));
+    let w4985 = w4981 + w4984;
+    mass_matrix[0][10] = F64x4::from(w3546);
+    mass_matrix[0][11] = F64x4::from(w3768);
+    mass_matrix[1][10] = F64x4::from(w4978);
+    mass_matrix[1][11] = F64x4::from(w4985);
+    mass_matrix[2][10] = F64x4::from(w3498);
+    mass_matrix[2][11] = F64x4::from(w3720);
+    mass_matrix[3][10] = F64x4::from(w3527);
+    mass_matrix[3][11] = F64x4::from(w3749);
+    mass_matrix[4][10] = F64x4::from(w3450);
+    mass_matrix[4][11] = F64x4::from(w3672);
+    mass_matrix[5][10] = F64x4::from(w3479);
+    mass_matrix[5][11] = F64x4::from(w3701);
+    mass_matrix[6][10] = F64x4::from(w3402);
+    mass_matrix[6][11] = F64x4::from(w3624);
+    mass_matrix[7][10] = F64x4::from(w3431);
+    mass_matrix[7][11] = F64x4::from(w3653);
+    mass_matrix[8][10] = F64x4::from(w3361);
+    mass_matrix[8][11] = F64x4::from(w3576);
+    mass_matrix[9][10] = F64x4::from(w3383);
+    mass_matrix[9][11] = F64x4::from(w3605);
+    mass_matrix[10][0] = F64x4::from(w3546);
+    mass_matrix[10][1] = F64x4::from(w4978);
+    mass_matrix[10][2] = F64x4::from(w3498);
+    mass_matrix[10][3] = F64x4::from(w3527);
+    mass_matrix[10][4] = F64x4::from(w3450);
+    mass_matrix[10][5] = F64x4::from(w3479);
+    mass_matrix[10][6] = F64x4::from(w3402);
+    mass_matrix[10][7] = F64x4::from(w3431);
+    mass_matrix[10][8] = F64x4::from(w3361);
+    mass_matrix[10][9] = F64x4::from(w3383);
+    mass_matrix[10][10] = F64x4::from(w846);
+    mass_matrix[10][11] = F64x4::from(w3547);
+    mass_matrix[11][0] = F64x4::from(w3768);
+    mass_matrix[11][1] = F64x4::from(w4985);
+    mass_matrix[11][2] = F64x4::from(w3720);
+    mass_matrix[11][3] = F64x4::from(w3749);
+    mass_matrix[11][4] = F64x4::from(w3672);
+    mass_matrix[11][5] = F64x4::from(w3701);
+    mass_matrix[11][6] = F64x4::from(w3624);
+    mass_matrix[11][7] = F64x4::from(w3653);
+    mass_matrix[11][8] = F64x4::from(w3576);
+    mass_matrix[11][9] = F64x4::from(w3605);
+    mass_matrix[11][10] = F64x4::from(w3547);
+    mass_matrix[11][11] = F64x4::from(w1130);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 3: columns 12..14 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_3<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 131],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        ..
+    } = *p;
+    let w2282 = shared[0];
+    let w10 = shared[1];
+    let w1934 = shared[2];
+    let w30 = shared[3];
+    let w1586 = shared[4];
+    let w50 = shared[5];
+    let w1238 = shared[6];
+    let w70 = shared[7];
+    let w890 = shared[10];
+    let w90 = shared[11];
+    let w542 = shared[12];
+    let w110 = shared[13];
+    let w479 = shared[35];
+    let w480 = shared[36];
+    let w490 = shared[37];
+    let w491 = shared[38];
+    let w498 = shared[39];
+    let w514 = shared[40];
+    let w508 = shared[41];
+    let w520 = shared[42];
+    let w524 = shared[43];
+    let w526 = shared[44];
+    let w616 = shared[47];
+    let w622 = shared[48];
+    let w628 = shared[49];
+    let w685 = shared[50];
+    let w741 = shared[51];
+    let w754 = shared[52];
+    let w782 = shared[53];
+    let w862 = shared[59];
+    let w856 = shared[60];
+    let w928 = shared[64];
+    let w934 = shared[65];
+    let w1210 = shared[81];
+    let w1204 = shared[82];
+    let w1558 = shared[109];
+    let w1552 = shared[110];
+    let w1906 = shared[127];
+    let w1900 = shared[128];
+    let w2254 = shared[129];
+    let w2248 = shared[130];
     let w3772 = w498 + w526;
     let w3774 = w622 - w628;
     let w3775 = w542 * w3774;
@@ -12925,6 +13646,179 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o2_x), F64x4::from(w4239), F64x4::from(w4282));
     let w4284 = w4277 + w4283;
+    let w4987 = w2248 * w3999;
+    let w4988 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w3987), F64x4::from(w4987));
+    let w4990 = o3_x * w3983;
+    let w4991 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w3973), F64x4::from(w4990));
+    let w4992 = w4988 + w4991;
+    let w4994 = w2248 * w4269;
+    let w4995 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2254), F64x4::from(w4257), F64x4::from(w4994));
+    let w4997 = o3_x * w4253;
+    let w4998 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w4243), F64x4::from(w4997));
+    let w4999 = w4995 + w4998;
+    mass_matrix[0][12] = F64x4::from(w4014);
+    mass_matrix[0][13] = F64x4::from(w4284);
+    mass_matrix[1][12] = F64x4::from(w4992);
+    mass_matrix[1][13] = F64x4::from(w4999);
+    mass_matrix[2][12] = F64x4::from(w3966);
+    mass_matrix[2][13] = F64x4::from(w4236);
+    mass_matrix[3][12] = F64x4::from(w3995);
+    mass_matrix[3][13] = F64x4::from(w4265);
+    mass_matrix[4][12] = F64x4::from(w3918);
+    mass_matrix[4][13] = F64x4::from(w4188);
+    mass_matrix[5][12] = F64x4::from(w3947);
+    mass_matrix[5][13] = F64x4::from(w4217);
+    mass_matrix[6][12] = F64x4::from(w3870);
+    mass_matrix[6][13] = F64x4::from(w4140);
+    mass_matrix[7][12] = F64x4::from(w3899);
+    mass_matrix[7][13] = F64x4::from(w4169);
+    mass_matrix[8][12] = F64x4::from(w3822);
+    mass_matrix[8][13] = F64x4::from(w4092);
+    mass_matrix[9][12] = F64x4::from(w3851);
+    mass_matrix[9][13] = F64x4::from(w4121);
+    mass_matrix[10][12] = F64x4::from(w3781);
+    mass_matrix[10][13] = F64x4::from(w4044);
+    mass_matrix[11][12] = F64x4::from(w3803);
+    mass_matrix[11][13] = F64x4::from(w4073);
+    mass_matrix[12][0] = F64x4::from(w4014);
+    mass_matrix[12][1] = F64x4::from(w4992);
+    mass_matrix[12][2] = F64x4::from(w3966);
+    mass_matrix[12][3] = F64x4::from(w3995);
+    mass_matrix[12][4] = F64x4::from(w3918);
+    mass_matrix[12][5] = F64x4::from(w3947);
+    mass_matrix[12][6] = F64x4::from(w3870);
+    mass_matrix[12][7] = F64x4::from(w3899);
+    mass_matrix[12][8] = F64x4::from(w3822);
+    mass_matrix[12][9] = F64x4::from(w3851);
+    mass_matrix[12][10] = F64x4::from(w3781);
+    mass_matrix[12][11] = F64x4::from(w3803);
+    mass_matrix[12][12] = F64x4::from(w498);
+    mass_matrix[12][13] = F64x4::from(w4015);
+    mass_matrix[13][0] = F64x4::from(w4284);
+    mass_matrix[13][1] = F64x4::from(w4999);
+    mass_matrix[13][2] = F64x4::from(w4236);
+    mass_matrix[13][3] = F64x4::from(w4265);
+    mass_matrix[13][4] = F64x4::from(w4188);
+    mass_matrix[13][5] = F64x4::from(w4217);
+    mass_matrix[13][6] = F64x4::from(w4140);
+    mass_matrix[13][7] = F64x4::from(w4169);
+    mass_matrix[13][8] = F64x4::from(w4092);
+    mass_matrix[13][9] = F64x4::from(w4121);
+    mass_matrix[13][10] = F64x4::from(w4044);
+    mass_matrix[13][11] = F64x4::from(w4073);
+    mass_matrix[13][12] = F64x4::from(w4015);
+    mass_matrix[13][13] = F64x4::from(w782);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 4: columns 14..16 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_4<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 131],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        ..
+    } = *p;
+    let w2282 = shared[0];
+    let w10 = shared[1];
+    let w1934 = shared[2];
+    let w30 = shared[3];
+    let w1586 = shared[4];
+    let w50 = shared[5];
+    let w1238 = shared[6];
+    let w70 = shared[7];
+    let w890 = shared[10];
+    let w90 = shared[11];
+    let w542 = shared[12];
+    let w110 = shared[13];
+    let w255 = shared[14];
+    let w130 = shared[15];
+    let w195 = shared[18];
+    let w196 = shared[19];
+    let w203 = shared[20];
+    let w204 = shared[21];
+    let w211 = shared[22];
+    let w227 = shared[23];
+    let w221 = shared[24];
+    let w233 = shared[25];
+    let w237 = shared[26];
+    let w239 = shared[27];
+    let w297 = shared[28];
+    let w301 = shared[29];
+    let w307 = shared[30];
+    let w313 = shared[31];
+    let w400 = shared[32];
+    let w404 = shared[33];
+    let w434 = shared[34];
+    let w514 = shared[40];
+    let w508 = shared[41];
+    let w580 = shared[45];
+    let w586 = shared[46];
+    let w862 = shared[59];
+    let w856 = shared[60];
+    let w1210 = shared[81];
+    let w1204 = shared[82];
+    let w1558 = shared[109];
+    let w1552 = shared[110];
+    let w1906 = shared[127];
+    let w1900 = shared[128];
+    let w2254 = shared[129];
+    let w2248 = shared[130];
     let w4288 = w211 + w239;
     let w4290 = w307 - w313;
     let w4291 = w255 * w4290;
@@ -13703,134 +14597,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o2_x), F64x4::from(w4851), F64x4::from(w4894));
     let w4896 = w4889 + w4895;
-    let w4898 = w2447 - w16;
-    let w4900 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(m2), F64x4::from(w4898), F64x4::from(I2_yy));
-    let w4902 = w2248 * w2485;
-    let w4903 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w2469), F64x4::from(w4902));
-    let w4906 = w2248 * w2530;
-    let w4907 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w2502), F64x4::from(w4906));
-    let w4908 = w4907 * w2248;
-    let w4909 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w4903), F64x4::from(w2254), F64x4::from(w4908));
-    let w4910 = w2536 - w2243;
-    let w4912 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2239), F64x4::from(w4910), F64x4::from(w4909));
-    let w4913 = w4912 + w2275;
-    let w4914 = w4913 - w2265;
-    let w4916 = w4914 - w2265;
-    let w4917 = w4900 + w4916;
-    let w4919 = w2248 * w2360;
-    let w4920 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w2308), F64x4::from(w4919));
-    let w4922 = w4920 - w2597;
-    let w4924 = w2248 * w2649;
-    let w4925 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w2645), F64x4::from(w4924));
-    let w4927 = o3_x * w2219;
-    let w4928 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w2638), F64x4::from(w4927));
-    let w4929 = w4925 + w4928;
-    let w4931 = w2248 * w2703;
-    let w4932 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w2696), F64x4::from(w4931));
-    let w4934 = o3_x * w2692;
-    let w4935 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w2684), F64x4::from(w4934));
-    let w4936 = w4932 - w4935;
-    let w4938 = w2248 * w2781;
-    let w4939 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w2769), F64x4::from(w4938));
-    let w4941 = o3_x * w2765;
-    let w4942 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w2755), F64x4::from(w4941));
-    let w4943 = w4939 + w4942;
-    let w4945 = w2248 * w2883;
-    let w4946 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w2871), F64x4::from(w4945));
-    let w4948 = o3_x * w2867;
-    let w4949 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w2857), F64x4::from(w4948));
-    let w4950 = w4946 + w4949;
-    let w4952 = w2248 * w3009;
-    let w4953 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w2997), F64x4::from(w4952));
-    let w4955 = o3_x * w2993;
-    let w4956 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w2983), F64x4::from(w4955));
-    let w4957 = w4953 + w4956;
-    let w4959 = w2248 * w3159;
-    let w4960 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w3147), F64x4::from(w4959));
-    let w4962 = o3_x * w3143;
-    let w4963 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w3133), F64x4::from(w4962));
-    let w4964 = w4960 + w4963;
-    let w4966 = w2248 * w3333;
-    let w4967 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w3321), F64x4::from(w4966));
-    let w4969 = o3_x * w3317;
-    let w4970 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w3307), F64x4::from(w4969));
-    let w4971 = w4967 + w4970;
-    let w4973 = w2248 * w3531;
-    let w4974 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w3519), F64x4::from(w4973));
-    let w4976 = o3_x * w3515;
-    let w4977 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w3505), F64x4::from(w4976));
-    let w4978 = w4974 + w4977;
-    let w4980 = w2248 * w3753;
-    let w4981 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w3741), F64x4::from(w4980));
-    let w4983 = o3_x * w3737;
-    let w4984 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w3727), F64x4::from(w4983));
-    let w4985 = w4981 + w4984;
-    let w4987 = w2248 * w3999;
-    let w4988 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w3987), F64x4::from(w4987));
-    let w4990 = o3_x * w3983;
-    let w4991 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w3973), F64x4::from(w4990));
-    let w4992 = w4988 + w4991;
-    let w4994 = w2248 * w4269;
-    let w4995 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2254), F64x4::from(w4257), F64x4::from(w4994));
-    let w4997 = o3_x * w4253;
-    let w4998 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w4243), F64x4::from(w4997));
-    let w4999 = w4995 + w4998;
     let w5001 = w2248 * w4563;
     let w5002 = F64x4::mul_add::<
         A,
@@ -13849,6 +14615,334 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o3_z), F64x4::from(w4855), F64x4::from(w5011));
     let w5013 = w5009 + w5012;
+    mass_matrix[0][14] = F64x4::from(w4578);
+    mass_matrix[0][15] = F64x4::from(w4896);
+    mass_matrix[1][14] = F64x4::from(w5006);
+    mass_matrix[1][15] = F64x4::from(w5013);
+    mass_matrix[2][14] = F64x4::from(w4530);
+    mass_matrix[2][15] = F64x4::from(w4848);
+    mass_matrix[3][14] = F64x4::from(w4559);
+    mass_matrix[3][15] = F64x4::from(w4877);
+    mass_matrix[4][14] = F64x4::from(w4482);
+    mass_matrix[4][15] = F64x4::from(w4800);
+    mass_matrix[5][14] = F64x4::from(w4511);
+    mass_matrix[5][15] = F64x4::from(w4829);
+    mass_matrix[6][14] = F64x4::from(w4434);
+    mass_matrix[6][15] = F64x4::from(w4752);
+    mass_matrix[7][14] = F64x4::from(w4463);
+    mass_matrix[7][15] = F64x4::from(w4781);
+    mass_matrix[8][14] = F64x4::from(w4386);
+    mass_matrix[8][15] = F64x4::from(w4704);
+    mass_matrix[9][14] = F64x4::from(w4415);
+    mass_matrix[9][15] = F64x4::from(w4733);
+    mass_matrix[10][14] = F64x4::from(w4338);
+    mass_matrix[10][15] = F64x4::from(w4656);
+    mass_matrix[11][14] = F64x4::from(w4367);
+    mass_matrix[11][15] = F64x4::from(w4685);
+    mass_matrix[12][14] = F64x4::from(w4297);
+    mass_matrix[12][15] = F64x4::from(w4608);
+    mass_matrix[13][14] = F64x4::from(w4319);
+    mass_matrix[13][15] = F64x4::from(w4637);
+    mass_matrix[14][0] = F64x4::from(w4578);
+    mass_matrix[14][1] = F64x4::from(w5006);
+    mass_matrix[14][2] = F64x4::from(w4530);
+    mass_matrix[14][3] = F64x4::from(w4559);
+    mass_matrix[14][4] = F64x4::from(w4482);
+    mass_matrix[14][5] = F64x4::from(w4511);
+    mass_matrix[14][6] = F64x4::from(w4434);
+    mass_matrix[14][7] = F64x4::from(w4463);
+    mass_matrix[14][8] = F64x4::from(w4386);
+    mass_matrix[14][9] = F64x4::from(w4415);
+    mass_matrix[14][10] = F64x4::from(w4338);
+    mass_matrix[14][11] = F64x4::from(w4367);
+    mass_matrix[14][12] = F64x4::from(w4297);
+    mass_matrix[14][13] = F64x4::from(w4319);
+    mass_matrix[14][14] = F64x4::from(w211);
+    mass_matrix[14][15] = F64x4::from(w4579);
+    mass_matrix[15][0] = F64x4::from(w4896);
+    mass_matrix[15][1] = F64x4::from(w5013);
+    mass_matrix[15][2] = F64x4::from(w4848);
+    mass_matrix[15][3] = F64x4::from(w4877);
+    mass_matrix[15][4] = F64x4::from(w4800);
+    mass_matrix[15][5] = F64x4::from(w4829);
+    mass_matrix[15][6] = F64x4::from(w4752);
+    mass_matrix[15][7] = F64x4::from(w4781);
+    mass_matrix[15][8] = F64x4::from(w4704);
+    mass_matrix[15][9] = F64x4::from(w4733);
+    mass_matrix[15][10] = F64x4::from(w4656);
+    mass_matrix[15][11] = F64x4::from(w4685);
+    mass_matrix[15][12] = F64x4::from(w4608);
+    mass_matrix[15][13] = F64x4::from(w4637);
+    mass_matrix[15][14] = F64x4::from(w4579);
+    mass_matrix[15][15] = F64x4::from(w434);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 5: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_5<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 131],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        c1_x,
+        c1_y,
+        c1_z,
+        o1_x,
+        o1_y,
+        o1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        m5,
+        I5_xx,
+        I5_yy,
+        I5_zz,
+        I5_xy,
+        I5_xz,
+        I5_yz,
+        c5_x,
+        c5_y,
+        c5_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        m6,
+        I6_xx,
+        I6_yy,
+        I6_zz,
+        I6_xy,
+        I6_xz,
+        I6_yz,
+        c6_x,
+        c6_y,
+        c6_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        m7,
+        I7_xx,
+        I7_yy,
+        I7_zz,
+        I7_xy,
+        I7_xz,
+        I7_yz,
+        c7_x,
+        c7_y,
+        c7_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        m8,
+        I8_xx,
+        I8_yy,
+        I8_zz,
+        I8_xy,
+        I8_xz,
+        I8_yz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        m9,
+        I9_xx,
+        I9_yy,
+        I9_zz,
+        I9_xy,
+        I9_xz,
+        I9_yz,
+        c9_x,
+        c9_y,
+        c9_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        m10,
+        I10_xx,
+        I10_yy,
+        I10_zz,
+        I10_xy,
+        I10_xz,
+        I10_yz,
+        c10_x,
+        c10_y,
+        c10_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        m11,
+        I11_xx,
+        I11_yy,
+        I11_zz,
+        I11_xy,
+        I11_xz,
+        I11_yz,
+        c11_x,
+        c11_y,
+        c11_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        m12,
+        I12_xx,
+        I12_yy,
+        I12_zz,
+        I12_xy,
+        I12_xz,
+        I12_yz,
+        c12_x,
+        c12_y,
+        c12_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        m13,
+        I13_xx,
+        I13_yy,
+        I13_zz,
+        I13_xy,
+        I13_xz,
+        I13_yz,
+        c13_x,
+        c13_y,
+        c13_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        m14,
+        I14_xx,
+        I14_yy,
+        I14_zz,
+        I14_xy,
+        I14_xz,
+        I14_yz,
+        c14_x,
+        c14_y,
+        c14_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        m15,
+        I15_xx,
+        I15_yy,
+        I15_zz,
+        I15_xy,
+        I15_xz,
+        I15_yz,
+        c15_x,
+        c15_y,
+        c15_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        m16,
+        I16_xx,
+        I16_yy,
+        I16_zz,
+        I16_xy,
+        I16_xz,
+        I16_yz,
+        c16_x,
+        c16_y,
+        c16_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        ..
+    } = *p;
+    let w2282 = shared[0];
+    let w10 = shared[1];
+    let w1934 = shared[2];
+    let w30 = shared[3];
+    let w1586 = shared[4];
+    let w50 = shared[5];
+    let w1238 = shared[6];
+    let w70 = shared[7];
+    let w890 = shared[10];
+    let w90 = shared[11];
+    let w542 = shared[12];
+    let w110 = shared[13];
+    let w255 = shared[14];
+    let w130 = shared[15];
+    let w161 = shared[16];
+    let w150 = shared[17];
+    let w227 = shared[23];
+    let w221 = shared[24];
+    let w514 = shared[40];
+    let w508 = shared[41];
+    let w862 = shared[59];
+    let w856 = shared[60];
+    let w1210 = shared[81];
+    let w1204 = shared[82];
+    let w1558 = shared[109];
+    let w1552 = shared[110];
+    let w1906 = shared[127];
+    let w1900 = shared[128];
+    let w2254 = shared[129];
+    let w2248 = shared[130];
     let (w5043, w5016) = eomgen_core::trig::sin_cos(q0);
     let (w5025, w5018) = eomgen_core::trig::sin_cos(gamma);
     let (w5029, w5020) = eomgen_core::trig::sin_cos(psi);
@@ -17479,314 +18573,22 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w7873 = -w7112;
     let w7874 = -w6866;
     let w7875 = -w6972;
-    *mass_matrix = [
-        [
-            F64x4::from(w2586),
-            F64x4::from(w2621),
-            F64x4::from(w2634),
-            F64x4::from(w2664),
-            F64x4::from(w2718),
-            F64x4::from(w2796),
-            F64x4::from(w2898),
-            F64x4::from(w3024),
-            F64x4::from(w3174),
-            F64x4::from(w3348),
-            F64x4::from(w3546),
-            F64x4::from(w3768),
-            F64x4::from(w4014),
-            F64x4::from(w4284),
-            F64x4::from(w4578),
-            F64x4::from(w4896),
-        ],
-        [
-            F64x4::from(w2621),
-            F64x4::from(w4917),
-            F64x4::from(w4922),
-            F64x4::from(w4929),
-            F64x4::from(w4936),
-            F64x4::from(w4943),
-            F64x4::from(w4950),
-            F64x4::from(w4957),
-            F64x4::from(w4964),
-            F64x4::from(w4971),
-            F64x4::from(w4978),
-            F64x4::from(w4985),
-            F64x4::from(w4992),
-            F64x4::from(w4999),
-            F64x4::from(w5006),
-            F64x4::from(w5013),
-        ],
-        [
-            F64x4::from(w2634),
-            F64x4::from(w4922),
-            F64x4::from(w2238),
-            F64x4::from(w2635),
-            F64x4::from(w2677),
-            F64x4::from(w2748),
-            F64x4::from(w2850),
-            F64x4::from(w2976),
-            F64x4::from(w3126),
-            F64x4::from(w3300),
-            F64x4::from(w3498),
-            F64x4::from(w3720),
-            F64x4::from(w3966),
-            F64x4::from(w4236),
-            F64x4::from(w4530),
-            F64x4::from(w4848),
-        ],
-        [
-            F64x4::from(w2664),
-            F64x4::from(w4929),
-            F64x4::from(w2635),
-            F64x4::from(w2522),
-            F64x4::from(w2699),
-            F64x4::from(w2777),
-            F64x4::from(w2879),
-            F64x4::from(w3005),
-            F64x4::from(w3155),
-            F64x4::from(w3329),
-            F64x4::from(w3527),
-            F64x4::from(w3749),
-            F64x4::from(w3995),
-            F64x4::from(w4265),
-            F64x4::from(w4559),
-            F64x4::from(w4877),
-        ],
-        [
-            F64x4::from(w2718),
-            F64x4::from(w4936),
-            F64x4::from(w2677),
-            F64x4::from(w2699),
-            F64x4::from(w1890),
-            F64x4::from(w2719),
-            F64x4::from(w2809),
-            F64x4::from(w2928),
-            F64x4::from(w3078),
-            F64x4::from(w3252),
-            F64x4::from(w3450),
-            F64x4::from(w3672),
-            F64x4::from(w3918),
-            F64x4::from(w4188),
-            F64x4::from(w4482),
-            F64x4::from(w4800),
-        ],
-        [
-            F64x4::from(w2796),
-            F64x4::from(w4943),
-            F64x4::from(w2748),
-            F64x4::from(w2777),
-            F64x4::from(w2719),
-            F64x4::from(w2174),
-            F64x4::from(w2831),
-            F64x4::from(w2957),
-            F64x4::from(w3107),
-            F64x4::from(w3281),
-            F64x4::from(w3479),
-            F64x4::from(w3701),
-            F64x4::from(w3947),
-            F64x4::from(w4217),
-            F64x4::from(w4511),
-            F64x4::from(w4829),
-        ],
-        [
-            F64x4::from(w2898),
-            F64x4::from(w4950),
-            F64x4::from(w2850),
-            F64x4::from(w2879),
-            F64x4::from(w2809),
-            F64x4::from(w2831),
-            F64x4::from(w1542),
-            F64x4::from(w2899),
-            F64x4::from(w3037),
-            F64x4::from(w3204),
-            F64x4::from(w3402),
-            F64x4::from(w3624),
-            F64x4::from(w3870),
-            F64x4::from(w4140),
-            F64x4::from(w4434),
-            F64x4::from(w4752),
-        ],
-        [
-            F64x4::from(w3024),
-            F64x4::from(w4957),
-            F64x4::from(w2976),
-            F64x4::from(w3005),
-            F64x4::from(w2928),
-            F64x4::from(w2957),
-            F64x4::from(w2899),
-            F64x4::from(w1826),
-            F64x4::from(w3059),
-            F64x4::from(w3233),
-            F64x4::from(w3431),
-            F64x4::from(w3653),
-            F64x4::from(w3899),
-            F64x4::from(w4169),
-            F64x4::from(w4463),
-            F64x4::from(w4781),
-        ],
-        [
-            F64x4::from(w3174),
-            F64x4::from(w4964),
-            F64x4::from(w3126),
-            F64x4::from(w3155),
-            F64x4::from(w3078),
-            F64x4::from(w3107),
-            F64x4::from(w3037),
-            F64x4::from(w3059),
-            F64x4::from(w1194),
-            F64x4::from(w3175),
-            F64x4::from(w3361),
-            F64x4::from(w3576),
-            F64x4::from(w3822),
-            F64x4::from(w4092),
-            F64x4::from(w4386),
-            F64x4::from(w4704),
-        ],
-        [
-            F64x4::from(w3348),
-            F64x4::from(w4971),
-            F64x4::from(w3300),
-            F64x4::from(w3329),
-            F64x4::from(w3252),
-            F64x4::from(w3281),
-            F64x4::from(w3204),
-            F64x4::from(w3233),
-            F64x4::from(w3175),
-            F64x4::from(w1478),
-            F64x4::from(w3383),
-            F64x4::from(w3605),
-            F64x4::from(w3851),
-            F64x4::from(w4121),
-            F64x4::from(w4415),
-            F64x4::from(w4733),
-        ],
-        [
-            F64x4::from(w3546),
-            F64x4::from(w4978),
-            F64x4::from(w3498),
-            F64x4::from(w3527),
-            F64x4::from(w3450),
-            F64x4::from(w3479),
-            F64x4::from(w3402),
-            F64x4::from(w3431),
-            F64x4::from(w3361),
-            F64x4::from(w3383),
-            F64x4::from(w846),
-            F64x4::from(w3547),
-            F64x4::from(w3781),
-            F64x4::from(w4044),
-            F64x4::from(w4338),
-            F64x4::from(w4656),
-        ],
-        [
-            F64x4::from(w3768),
-            F64x4::from(w4985),
-            F64x4::from(w3720),
-            F64x4::from(w3749),
-            F64x4::from(w3672),
-            F64x4::from(w3701),
-            F64x4::from(w3624),
-            F64x4::from(w3653),
-            F64x4::from(w3576),
-            F64x4::from(w3605),
-            F64x4::from(w3547),
-            F64x4::from(w1130),
-            F64x4::from(w3803),
-            F64x4::from(w4073),
-            F64x4::from(w4367),
-            F64x4::from(w4685),
-        ],
-        [
-            F64x4::from(w4014),
-            F64x4::from(w4992),
-            F64x4::from(w3966),
-            F64x4::from(w3995),
-            F64x4::from(w3918),
-            F64x4::from(w3947),
-            F64x4::from(w3870),
-            F64x4::from(w3899),
-            F64x4::from(w3822),
-            F64x4::from(w3851),
-            F64x4::from(w3781),
-            F64x4::from(w3803),
-            F64x4::from(w498),
-            F64x4::from(w4015),
-            F64x4::from(w4297),
-            F64x4::from(w4608),
-        ],
-        [
-            F64x4::from(w4284),
-            F64x4::from(w4999),
-            F64x4::from(w4236),
-            F64x4::from(w4265),
-            F64x4::from(w4188),
-            F64x4::from(w4217),
-            F64x4::from(w4140),
-            F64x4::from(w4169),
-            F64x4::from(w4092),
-            F64x4::from(w4121),
-            F64x4::from(w4044),
-            F64x4::from(w4073),
-            F64x4::from(w4015),
-            F64x4::from(w782),
-            F64x4::from(w4319),
-            F64x4::from(w4637),
-        ],
-        [
-            F64x4::from(w4578),
-            F64x4::from(w5006),
-            F64x4::from(w4530),
-            F64x4::from(w4559),
-            F64x4::from(w4482),
-            F64x4::from(w4511),
-            F64x4::from(w4434),
-            F64x4::from(w4463),
-            F64x4::from(w4386),
-            F64x4::from(w4415),
-            F64x4::from(w4338),
-            F64x4::from(w4367),
-            F64x4::from(w4297),
-            F64x4::from(w4319),
-            F64x4::from(w211),
-            F64x4::from(w4579),
-        ],
-        [
-            F64x4::from(w4896),
-            F64x4::from(w5013),
-            F64x4::from(w4848),
-            F64x4::from(w4877),
-            F64x4::from(w4800),
-            F64x4::from(w4829),
-            F64x4::from(w4752),
-            F64x4::from(w4781),
-            F64x4::from(w4704),
-            F64x4::from(w4733),
-            F64x4::from(w4656),
-            F64x4::from(w4685),
-            F64x4::from(w4608),
-            F64x4::from(w4637),
-            F64x4::from(w4579),
-            F64x4::from(w434),
-        ],
-    ];
-    *bias = [
-        F64x4::from(w7839),
-        F64x4::from(w7861),
-        F64x4::from(w7862),
-        F64x4::from(w7863),
-        F64x4::from(w7864),
-        F64x4::from(w7865),
-        F64x4::from(w7866),
-        F64x4::from(w7867),
-        F64x4::from(w7868),
-        F64x4::from(w7869),
-        F64x4::from(w7870),
-        F64x4::from(w7871),
-        F64x4::from(w7872),
-        F64x4::from(w7873),
-        F64x4::from(w7874),
-        F64x4::from(w7875),
-    ];
+    bias[0] = F64x4::from(w7839);
+    bias[1] = F64x4::from(w7861);
+    bias[2] = F64x4::from(w7862);
+    bias[3] = F64x4::from(w7863);
+    bias[4] = F64x4::from(w7864);
+    bias[5] = F64x4::from(w7865);
+    bias[6] = F64x4::from(w7866);
+    bias[7] = F64x4::from(w7867);
+    bias[8] = F64x4::from(w7868);
+    bias[9] = F64x4::from(w7869);
+    bias[10] = F64x4::from(w7870);
+    bias[11] = F64x4::from(w7871);
+    bias[12] = F64x4::from(w7872);
+    bias[13] = F64x4::from(w7873);
+    bias[14] = F64x4::from(w7874);
+    bias[15] = F64x4::from(w7875);
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]

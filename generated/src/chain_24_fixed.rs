@@ -10,7 +10,7 @@
 //! - `energies`: 3059 (CasADi: 3061), of which 1930 in 965 multiply-adds
 //! - `forward_dynamics`: 9865 (CasADi: 9867), of which 6080 in 3040 multiply-adds
 //!
-//! No four-state function: above 8000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: no faster than the AVX2 one there.
+//! No four-state function: above 8000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. `mass_matrix_and_bias` is in clusters (docs/ir.md, "`J + f` in clusters") and has an AVX-512 variant: the two together are faster than its AVX2 variant in one piece.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::{Fused, FusedAvx512};
@@ -55,7 +55,7 @@ pub const COORDINATES: [&str; DOF] = [
 pub const PARAMETER_COUNT: usize = 0;
 /// The runtime parameters, in IR order (empty in fixed mode).
 pub const PARAMETER_NAMES: [&str; PARAMETER_COUNT] = [];
-/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
+/// Mass matrix `J` and bias `f` of `J q̈ = Ξ + f`, (2.54), at `(q, q̇)` and the base motion. Runs [`mass_matrix_and_bias_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]
 pub fn mass_matrix_and_bias(
     q: &[f64; DOF],
@@ -65,8 +65,14 @@ pub fn mass_matrix_and_bias(
     bias: &mut [f64; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_core::fused::fma_enabled() {
-        return unsafe { mass_matrix_and_bias_fma(q, qd, base, mass_matrix, bias) };
+    match eomgen_core::fused::variant() {
+        eomgen_core::fused::Variant::FusedAvx512 => {
+            return unsafe { mass_matrix_and_bias_avx512(q, qd, base, mass_matrix, bias) };
+        }
+        eomgen_core::fused::Variant::Fused => {
+            return unsafe { mass_matrix_and_bias_fma(q, qd, base, mass_matrix, bias) };
+        }
+        eomgen_core::fused::Variant::Portable => {}
     }
     mass_matrix_and_bias_portable(q, qd, base, mass_matrix, bias)
 }
@@ -95,6 +101,21 @@ pub unsafe fn mass_matrix_and_bias_fma(
 ) {
     mass_matrix_and_bias_with::<Fused>(q, qd, base, mass_matrix, bias)
 }
+/// [`mass_matrix_and_bias_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
+///
+/// # Safety
+/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+pub unsafe fn mass_matrix_and_bias_avx512(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    mass_matrix: &mut [[f64; DOF]; DOF],
+    bias: &mut [f64; DOF],
+) {
+    mass_matrix_and_bias_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
+}
 #[inline(always)]
 fn mass_matrix_and_bias_with<A: MulAdd>(
     q: &[f64; DOF],
@@ -103,22 +124,36 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     mass_matrix: &mut [[f64; DOF]; DOF],
     bias: &mut [f64; DOF],
 ) {
+    let mut shared = [0.0f64; 204];
+    mass_matrix_and_bias_shared::<A>(q, qd, base, &mut shared);
+    mass_matrix_and_bias_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_1::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_2::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_3::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_4::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_5::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_6::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_7::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_8::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_9::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_10::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_11::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_cluster_12::<A>(q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_shared<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &mut [f64; 204],
+) {
     let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
     q18, q19, q20, q21, q22, q23] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
-    qd15, qd16, qd17, qd18, qd19, qd20, qd21, qd22, qd23] = *qd;
+    let _ = qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
     let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
     let (
         [w2476,
         w2234,
@@ -1340,7 +1375,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1710 = w1709 - w1706;
     let w1711 = w1710 - w1706;
     let w1712 = 0.008280764786847812 + w1711;
-    let w1714 = w1712 + 0.3657188036982685;
     let w1719 = 0.0520959265857 + w1693;
     let w1721 = w1719 + 1.89361099877;
     let w1725 = 4.07088553176e-5 + w1699;
@@ -1357,10 +1391,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1742 = 0.00922228 * w1741;
     let w1743 = w1736 + w1742;
     let w1744 = 2.0 * w1743;
-    let w1745 = w1714 + w1744;
-    let w1746 = w1745 - w1742;
-    let w1747 = w1746 - w1742;
-    let w1748 = 0.017490176112403225 + w1747;
     let w1754 = w1508 * w1506;
     let w1755 = A::mul_add(w18, w1575, w1754);
     let w1758 = w1508 * w1613;
@@ -1403,14 +1433,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1808 = 0.00017566237343435198 + w1807;
     let w1809 = w1723 * w1808;
     let w1810 = A::mul_sub(w1717, w1768, w1809);
-    let w1812 = w1810 + -0.024563800340499844;
-    let w1813 = 0.135388 * w1741;
-    let w1814 = w1812 - w1813;
     let w1815 = 0.00922228 * w1729;
-    let w1816 = w1814 - w1815;
-    let w1817 = 0.0007202473236866572 + w1816;
-    let w1818 = w1750 * w1817;
-    let w1819 = A::mul_sub(w14, w1748, w1818);
     let w1822 = w1577 * w1508;
     let w1823 = A::mul_add(w1677, w18, w1822);
     let w1824 = w1823 + -0.015835416657764063;
@@ -1435,12 +1458,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1847 = w1846 - w1806;
     let w1848 = w1847 - w1804;
     let w1849 = 0.00017566237343435198 + w1848;
-    let w1850 = w1849 * w1723;
-    let w1851 = A::mul_sub(w1827, w1717, w1850);
-    let w1852 = w1851 + -0.024563800340499844;
-    let w1853 = w1852 - w1815;
-    let w1854 = w1853 - w1813;
-    let w1855 = 0.0007202473236866572 + w1854;
     let w1860 = w1755 * w1508;
     let w1861 = A::mul_add(w1759, w18, w1860);
     let w1863 = w1861 + 0.013054877790262237;
@@ -1478,6 +1495,330 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1907 = 0.008440218524602243 + w1906;
     let w1908 = w1723 * w1907;
     let w1909 = A::mul_sub(w1717, w1889, w1908);
+    let w1926 = 0.11584639250999999 + w1729;
+    let w1928 = w1926 + 2.6635279280720003;
+    let w1931 = -0.0068184408906 + w1741;
+    let w1933 = w1931 + 0.18143262579032002;
+    let w1934 = w1750 * w1933;
+    let w1935 = A::mul_add(w14, w1928, w1934);
+    let w1936 = 0.136904 * w1935;
+    let w1946 = w1750 * w1928;
+    let w1947 = A::mul_sub(w14, w1933, w1946);
+    let w1948 = -0.00318781 * w1947;
+    let w2015 = w1717 * w1808;
+    let w2016 = A::mul_add(w1723, w1768, w2015);
+    let w2019 = 0.0161151 * w1741;
+    let w2021 = 0.00922228 * w1734;
+    let w2027 = w1717 * w1879;
+    let w2028 = A::mul_add(w1723, w1867, w2027);
+    let w2031 = w1717 * w1907;
+    let w2032 = A::mul_add(w1723, w1889, w2031);
+    let w2037 = 0.0161151 * w1729;
+    let w2039 = 0.135388 * w1734;
+    let w2046 = 0.0249713 * w1947;
+    let w2072 = w1849 * w1717;
+    let w2073 = A::mul_add(w1827, w1723, w2072);
+    let w2074 = w2073 + -0.002923804907873586;
+    let w2075 = w2074 - w2021;
+    let w2076 = w2075 - w2019;
+    let w2077 = 0.00036764327578068666 + w2076;
+    let w2080 = w1909 * w1717;
+    let w2081 = A::mul_add(w1881, w1723, w2080);
+    let w2082 = w2081 + -0.042923018913673096;
+    let w2083 = w2082 - w2039;
+    let w2084 = w2083 - w2037;
+    let w2085 = -0.002086606727790578 + w2084;
+    let w2086 = w1750 * w2085;
+    let w2087 = A::mul_sub(w14, w2077, w2086);
+    let w2117 = 0.0249713 * w1935;
+    let w2126 = w1750 * w2077;
+    let w2127 = A::mul_add(w14, w2085, w2126);
+    let w2136 = w2032 * w1717;
+    let w2137 = A::mul_add(w2028, w1723, w2136);
+    let w2139 = w2137 + 0.3622829416019856;
+    let w2140 = w2139 + w1744;
+    let w2141 = w2140 - w1735;
+    let w2142 = w2141 - w1735;
+    let w2143 = 0.014589299477041844 + w2142;
+    shared[0] = w2476;
+    shared[1] = w2;
+    shared[2] = w2234;
+    shared[3] = w6;
+    shared[4] = w1992;
+    shared[5] = w10;
+    shared[6] = w1750;
+    shared[7] = w14;
+    shared[8] = w1508;
+    shared[9] = w18;
+    shared[10] = w1266;
+    shared[11] = w22;
+    shared[12] = w1024;
+    shared[13] = w26;
+    shared[14] = w782;
+    shared[15] = w30;
+    shared[16] = w540;
+    shared[17] = w34;
+    shared[18] = w298;
+    shared[19] = w38;
+    shared[20] = w116;
+    shared[21] = w42;
+    shared[22] = w50;
+    shared[23] = w47;
+    shared[24] = w93;
+    shared[25] = w86;
+    shared[26] = w271;
+    shared[27] = w265;
+    shared[28] = w513;
+    shared[29] = w507;
+    shared[30] = w755;
+    shared[31] = w749;
+    shared[32] = w997;
+    shared[33] = w991;
+    shared[34] = w1239;
+    shared[35] = w1233;
+    shared[36] = w1481;
+    shared[37] = w1475;
+    shared[38] = w1723;
+    shared[39] = w1717;
+    shared[40] = w1965;
+    shared[41] = w1959;
+    shared[42] = w2207;
+    shared[43] = w2201;
+    shared[44] = w2449;
+    shared[45] = w2443;
+    shared[46] = w8601;
+    shared[47] = w8574;
+    shared[48] = w8583;
+    shared[49] = w8576;
+    shared[50] = w8587;
+    shared[51] = w8578;
+    shared[52] = w8677;
+    shared[53] = w8670;
+    shared[54] = w66;
+    shared[55] = w72;
+    shared[56] = w81;
+    shared[57] = w91;
+    shared[58] = w98;
+    shared[59] = w139;
+    shared[60] = w149;
+    shared[61] = w193;
+    shared[62] = w241;
+    shared[63] = w242;
+    shared[64] = w253;
+    shared[65] = w254;
+    shared[66] = w260;
+    shared[67] = w277;
+    shared[68] = w282;
+    shared[69] = w284;
+    shared[70] = w322;
+    shared[71] = w352;
+    shared[72] = w358;
+    shared[73] = w363;
+    shared[74] = w393;
+    shared[75] = w423;
+    shared[76] = w433;
+    shared[77] = w449;
+    shared[78] = w483;
+    shared[79] = w484;
+    shared[80] = w495;
+    shared[81] = w496;
+    shared[82] = w502;
+    shared[83] = w519;
+    shared[84] = w524;
+    shared[85] = w526;
+    shared[86] = w564;
+    shared[87] = w569;
+    shared[88] = w594;
+    shared[89] = w600;
+    shared[90] = w605;
+    shared[91] = w635;
+    shared[92] = w665;
+    shared[93] = w675;
+    shared[94] = w691;
+    shared[95] = w725;
+    shared[96] = w726;
+    shared[97] = w737;
+    shared[98] = w738;
+    shared[99] = w744;
+    shared[100] = w761;
+    shared[101] = w766;
+    shared[102] = w768;
+    shared[103] = w806;
+    shared[104] = w811;
+    shared[105] = w836;
+    shared[106] = w842;
+    shared[107] = w847;
+    shared[108] = w877;
+    shared[109] = w907;
+    shared[110] = w917;
+    shared[111] = w933;
+    shared[112] = w967;
+    shared[113] = w968;
+    shared[114] = w979;
+    shared[115] = w980;
+    shared[116] = w986;
+    shared[117] = w1003;
+    shared[118] = w1008;
+    shared[119] = w1010;
+    shared[120] = w1048;
+    shared[121] = w1053;
+    shared[122] = w1078;
+    shared[123] = w1084;
+    shared[124] = w1089;
+    shared[125] = w1119;
+    shared[126] = w1149;
+    shared[127] = w1159;
+    shared[128] = w1175;
+    shared[129] = w1209;
+    shared[130] = w1210;
+    shared[131] = w1221;
+    shared[132] = w1222;
+    shared[133] = w1228;
+    shared[134] = w1245;
+    shared[135] = w1250;
+    shared[136] = w1252;
+    shared[137] = w1290;
+    shared[138] = w1295;
+    shared[139] = w1320;
+    shared[140] = w1326;
+    shared[141] = w1331;
+    shared[142] = w1361;
+    shared[143] = w1391;
+    shared[144] = w1401;
+    shared[145] = w1417;
+    shared[146] = w1451;
+    shared[147] = w1452;
+    shared[148] = w1463;
+    shared[149] = w1464;
+    shared[150] = w1470;
+    shared[151] = w1487;
+    shared[152] = w1492;
+    shared[153] = w1494;
+    shared[154] = w1532;
+    shared[155] = w1537;
+    shared[156] = w1562;
+    shared[157] = w1568;
+    shared[158] = w1573;
+    shared[159] = w1603;
+    shared[160] = w1633;
+    shared[161] = w1643;
+    shared[162] = w1659;
+    shared[163] = w1693;
+    shared[164] = w1694;
+    shared[165] = w1705;
+    shared[166] = w1706;
+    shared[167] = w1712;
+    shared[168] = w1729;
+    shared[169] = w1730;
+    shared[170] = w1734;
+    shared[171] = w1736;
+    shared[172] = w1741;
+    shared[173] = w1742;
+    shared[174] = w1744;
+    shared[175] = w1774;
+    shared[176] = w1779;
+    shared[177] = w1804;
+    shared[178] = w1810;
+    shared[179] = w1815;
+    shared[180] = w1827;
+    shared[181] = w1845;
+    shared[182] = w1849;
+    shared[183] = w1875;
+    shared[184] = w1881;
+    shared[185] = w1885;
+    shared[186] = w1901;
+    shared[187] = w1909;
+    shared[188] = w1935;
+    shared[189] = w1936;
+    shared[190] = w1947;
+    shared[191] = w1948;
+    shared[192] = w2016;
+    shared[193] = w2019;
+    shared[194] = w2021;
+    shared[195] = w2028;
+    shared[196] = w2032;
+    shared[197] = w2037;
+    shared[198] = w2039;
+    shared[199] = w2046;
+    shared[200] = w2087;
+    shared[201] = w2117;
+    shared[202] = w2127;
+    shared[203] = w2143;
+}
+/// [`mass_matrix_and_bias`], cluster 0: columns 0..7 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_0<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w1712 = shared[167];
+    let w1730 = shared[169];
+    let w1734 = shared[170];
+    let w1741 = shared[172];
+    let w1742 = shared[173];
+    let w1744 = shared[174];
+    let w1810 = shared[178];
+    let w1815 = shared[179];
+    let w1827 = shared[180];
+    let w1849 = shared[182];
+    let w1881 = shared[184];
+    let w1909 = shared[187];
+    let w1935 = shared[188];
+    let w1936 = shared[189];
+    let w1947 = shared[190];
+    let w1948 = shared[191];
+    let w2016 = shared[192];
+    let w2019 = shared[193];
+    let w2021 = shared[194];
+    let w2028 = shared[195];
+    let w2032 = shared[196];
+    let w2037 = shared[197];
+    let w2039 = shared[198];
+    let w2046 = shared[199];
+    let w2087 = shared[200];
+    let w2117 = shared[201];
+    let w2127 = shared[202];
+    let w2143 = shared[203];
+    let w1714 = w1712 + 0.3657188036982685;
+    let w1745 = w1714 + w1744;
+    let w1746 = w1745 - w1742;
+    let w1747 = w1746 - w1742;
+    let w1748 = 0.017490176112403225 + w1747;
+    let w1812 = w1810 + -0.024563800340499844;
+    let w1813 = 0.135388 * w1741;
+    let w1814 = w1812 - w1813;
+    let w1816 = w1814 - w1815;
+    let w1817 = 0.0007202473236866572 + w1816;
+    let w1818 = w1750 * w1817;
+    let w1819 = A::mul_sub(w14, w1748, w1818);
+    let w1850 = w1849 * w1723;
+    let w1851 = A::mul_sub(w1827, w1717, w1850);
+    let w1852 = w1851 + -0.024563800340499844;
+    let w1853 = w1852 - w1815;
+    let w1854 = w1853 - w1813;
+    let w1855 = 0.0007202473236866572 + w1854;
     let w1910 = w1909 * w1723;
     let w1911 = A::mul_sub(w1881, w1717, w1910);
     let w1913 = w1911 + 0.006782307048630043;
@@ -1490,20 +1831,10 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w1920 = w1919 * w1750;
     let w1921 = A::mul_sub(w1819, w14, w1920);
     let w1923 = w1921 + 0.412640119448415;
-    let w1926 = 0.11584639250999999 + w1729;
-    let w1928 = w1926 + 2.6635279280720003;
-    let w1931 = -0.0068184408906 + w1741;
-    let w1933 = w1931 + 0.18143262579032002;
-    let w1934 = w1750 * w1933;
-    let w1935 = A::mul_add(w14, w1928, w1934);
-    let w1936 = 0.136904 * w1935;
     let w1939 = 0.029258838108000004 + w1734;
     let w1941 = w1939 + 0.31703710013940006;
     let w1942 = 0.0249713 * w1941;
     let w1943 = w1936 + w1942;
-    let w1946 = w1750 * w1928;
-    let w1947 = A::mul_sub(w14, w1933, w1946);
-    let w1948 = -0.00318781 * w1947;
     let w1949 = w1943 + w1948;
     let w1950 = 2.0 * w1949;
     let w1951 = w1923 + w1950;
@@ -1543,30 +1874,19 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2008 = -0.00318781 * w1935;
     let w2009 = w2007 - w2008;
     let w2010 = -0.0008673574307567458 + w2009;
-    let w2015 = w1717 * w1808;
-    let w2016 = A::mul_add(w1723, w1768, w2015);
     let w2018 = w2016 + -0.002923804907873586;
-    let w2019 = 0.0161151 * w1741;
     let w2020 = w2018 - w2019;
-    let w2021 = 0.00922228 * w1734;
     let w2022 = w2020 - w2021;
     let w2023 = 0.00036764327578068666 + w2022;
-    let w2027 = w1717 * w1879;
-    let w2028 = A::mul_add(w1723, w1867, w2027);
-    let w2031 = w1717 * w1907;
-    let w2032 = A::mul_add(w1723, w1889, w2031);
     let w2033 = w2032 * w1723;
     let w2034 = A::mul_sub(w2028, w1717, w2033);
     let w2036 = w2034 + -0.042923018913673096;
-    let w2037 = 0.0161151 * w1729;
     let w2038 = w2036 - w2037;
-    let w2039 = 0.135388 * w1734;
     let w2040 = w2038 - w2039;
     let w2041 = -0.002086606727790578 + w2040;
     let w2042 = w2041 * w1750;
     let w2043 = A::mul_sub(w2023, w14, w2042);
     let w2045 = w2043 + 0.0016961295701668883;
-    let w2046 = 0.0249713 * w1947;
     let w2047 = w2045 - w2046;
     let w2048 = -0.00318781 * w1941;
     let w2049 = w2047 - w2048;
@@ -1587,20 +1907,6 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2067 = w2066 - w2008;
     let w2068 = w2067 - w2006;
     let w2069 = -0.0008673574307567458 + w2068;
-    let w2072 = w1849 * w1717;
-    let w2073 = A::mul_add(w1827, w1723, w2072);
-    let w2074 = w2073 + -0.002923804907873586;
-    let w2075 = w2074 - w2021;
-    let w2076 = w2075 - w2019;
-    let w2077 = 0.00036764327578068666 + w2076;
-    let w2080 = w1909 * w1717;
-    let w2081 = A::mul_add(w1881, w1723, w2080);
-    let w2082 = w2081 + -0.042923018913673096;
-    let w2083 = w2082 - w2039;
-    let w2084 = w2083 - w2037;
-    let w2085 = -0.002086606727790578 + w2084;
-    let w2086 = w1750 * w2085;
-    let w2087 = A::mul_sub(w14, w2077, w2086);
     let w2088 = w2087 + 0.0016961295701668883;
     let w2089 = w2088 - w2048;
     let w2090 = w2089 - w2046;
@@ -1621,26 +1927,16 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2113 = w2023 * w1750;
     let w2114 = A::mul_add(w2041, w14, w2113);
     let w2116 = w2114 + -0.0728421463870581;
-    let w2117 = 0.0249713 * w1935;
     let w2118 = w2116 - w2117;
     let w2119 = 0.136904 * w1941;
     let w2120 = w2118 - w2119;
     let w2121 = 0.0013679851319787204 + w2120;
     let w2122 = w1965 * w2121;
     let w2123 = A::mul_sub(w1959, w2109, w2122);
-    let w2126 = w1750 * w2077;
-    let w2127 = A::mul_add(w14, w2085, w2126);
     let w2128 = w2127 + -0.0728421463870581;
     let w2129 = w2128 - w2119;
     let w2130 = w2129 - w2117;
     let w2131 = 0.0013679851319787204 + w2130;
-    let w2136 = w2032 * w1717;
-    let w2137 = A::mul_add(w2028, w1723, w2136);
-    let w2139 = w2137 + 0.3622829416019856;
-    let w2140 = w2139 + w1744;
-    let w2141 = w2140 - w1735;
-    let w2142 = w2141 - w1735;
-    let w2143 = 0.014589299477041844 + w2142;
     let w2145 = w2143 + 0.3995702325381088;
     let w2146 = w2145 + w1950;
     let w2147 = w2146 - w1942;
@@ -2227,6 +2523,144 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w2982 = 0.0057151 * w2981;
     let w2983 = A::mul_sub(0.131685, w2939, w2982);
     let w2984 = w2977 + w2983;
+    let w8406 = w2443 * w2605;
+    let w8407 = A::mul_add(w2449, w2593, w8406);
+    let w8410 = w2443 * w2633;
+    let w8411 = A::mul_add(w2449, w2615, w8410);
+    let w8412 = w8411 * w2443;
+    let w8413 = A::mul_add(w8407, w2449, w8412);
+    let w8415 = w8413 + 0.41967896100452273;
+    let w8416 = w8415 + w2470;
+    let w8417 = w8416 - w2461;
+    let w8418 = w8417 - w2461;
+    let w8419 = 0.01393226104707564 + w8418;
+    let w8421 = w2443 * w2534;
+    let w8422 = A::mul_add(w2449, w2494, w8421);
+    let w8424 = w8422 - w2687;
+    let w8426 = w2443 * w2735;
+    let w8427 = A::mul_add(w2449, w2731, w8426);
+    let w8429 = 0.125801 * w2419;
+    let w8430 = A::mul_add(0.0297123, w2724, w8429);
+    let w8431 = w8427 + w8430;
+    let w8433 = w2443 * w2789;
+    let w8434 = A::mul_add(w2449, w2782, w8433);
+    let w8436 = 0.125801 * w2778;
+    let w8437 = A::mul_add(0.0297123, w2770, w8436);
+    let w8438 = w8434 - w8437;
+    let w8440 = w2443 * w2867;
+    let w8441 = A::mul_add(w2449, w2855, w8440);
+    let w8443 = 0.125801 * w2851;
+    let w8444 = A::mul_add(0.0297123, w2841, w8443);
+    let w8445 = w8441 + w8444;
+    let w8447 = w2443 * w2969;
+    let w8448 = A::mul_add(w2449, w2957, w8447);
+    let w8450 = 0.125801 * w2953;
+    let w8451 = A::mul_sub(0.0297123, w2943, w8450);
+    let w8452 = w8448 + w8451;
+    mass_matrix[0][0] = w2680;
+    mass_matrix[0][1] = w2707;
+    mass_matrix[0][2] = w2720;
+    mass_matrix[0][3] = w2750;
+    mass_matrix[0][4] = w2804;
+    mass_matrix[0][5] = w2882;
+    mass_matrix[0][6] = w2984;
+    mass_matrix[1][0] = w2707;
+    mass_matrix[1][1] = w8419;
+    mass_matrix[1][2] = w8424;
+    mass_matrix[1][3] = w8431;
+    mass_matrix[1][4] = w8438;
+    mass_matrix[1][5] = w8445;
+    mass_matrix[1][6] = w8452;
+    mass_matrix[2][0] = w2720;
+    mass_matrix[2][1] = w8424;
+    mass_matrix[2][2] = w2438;
+    mass_matrix[2][3] = w2721;
+    mass_matrix[2][4] = w2763;
+    mass_matrix[2][5] = w2834;
+    mass_matrix[2][6] = w2936;
+    mass_matrix[3][0] = w2750;
+    mass_matrix[3][1] = w8431;
+    mass_matrix[3][2] = w2721;
+    mass_matrix[3][3] = w2627;
+    mass_matrix[3][4] = w2785;
+    mass_matrix[3][5] = w2863;
+    mass_matrix[3][6] = w2965;
+    mass_matrix[4][0] = w2804;
+    mass_matrix[4][1] = w8438;
+    mass_matrix[4][2] = w2763;
+    mass_matrix[4][3] = w2785;
+    mass_matrix[4][4] = w2196;
+    mass_matrix[4][5] = w2805;
+    mass_matrix[4][6] = w2895;
+    mass_matrix[5][0] = w2882;
+    mass_matrix[5][1] = w8445;
+    mass_matrix[5][2] = w2834;
+    mass_matrix[5][3] = w2863;
+    mass_matrix[5][4] = w2805;
+    mass_matrix[5][5] = w2385;
+    mass_matrix[5][6] = w2917;
+    mass_matrix[6][0] = w2984;
+    mass_matrix[6][1] = w8452;
+    mass_matrix[6][2] = w2936;
+    mass_matrix[6][3] = w2965;
+    mass_matrix[6][4] = w2895;
+    mass_matrix[6][5] = w2917;
+    mass_matrix[6][6] = w1954;
+}
+/// [`mass_matrix_and_bias`], cluster 1: columns 7..10 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w1693 = shared[163];
+    let w1694 = shared[164];
+    let w1705 = shared[165];
+    let w1706 = shared[166];
+    let w1712 = shared[167];
+    let w1729 = shared[168];
+    let w1734 = shared[170];
+    let w1736 = shared[171];
+    let w1804 = shared[177];
+    let w1810 = shared[178];
+    let w1815 = shared[179];
+    let w1845 = shared[181];
+    let w1875 = shared[183];
+    let w1885 = shared[185];
+    let w1901 = shared[186];
+    let w1935 = shared[188];
+    let w1936 = shared[189];
+    let w1947 = shared[190];
+    let w1948 = shared[191];
+    let w2016 = shared[192];
+    let w2021 = shared[194];
+    let w2046 = shared[199];
+    let w2087 = shared[200];
+    let w2117 = shared[201];
+    let w2127 = shared[202];
+    let w2143 = shared[203];
     let w2985 = w2087 - w2046;
     let w2986 = w1965 * w1947;
     let w2988 = w1959 * w1947;
@@ -2544,6 +2978,122 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3432 = 0.0057151 * w3431;
     let w3433 = A::mul_sub(0.131685, w3389, w3432);
     let w3434 = w3427 + w3433;
+    let w8454 = w2443 * w3095;
+    let w8455 = A::mul_add(w2449, w3083, w8454);
+    let w8457 = 0.125801 * w3079;
+    let w8458 = A::mul_add(0.0297123, w3069, w8457);
+    let w8459 = w8455 + w8458;
+    let w8461 = w2443 * w3245;
+    let w8462 = A::mul_add(w2449, w3233, w8461);
+    let w8464 = 0.125801 * w3229;
+    let w8465 = A::mul_sub(0.0297123, w3219, w8464);
+    let w8466 = w8462 + w8465;
+    let w8468 = w2443 * w3419;
+    let w8469 = A::mul_add(w2449, w3407, w8468);
+    let w8471 = 0.125801 * w3403;
+    let w8472 = A::mul_add(0.0297123, w3393, w8471);
+    let w8473 = w8469 + w8472;
+    mass_matrix[0][7] = w3110;
+    mass_matrix[0][8] = w3260;
+    mass_matrix[0][9] = w3434;
+    mass_matrix[1][7] = w8459;
+    mass_matrix[1][8] = w8466;
+    mass_matrix[1][9] = w8473;
+    mass_matrix[2][7] = w3062;
+    mass_matrix[2][8] = w3212;
+    mass_matrix[2][9] = w3386;
+    mass_matrix[3][7] = w3091;
+    mass_matrix[3][8] = w3241;
+    mass_matrix[3][9] = w3415;
+    mass_matrix[4][7] = w3014;
+    mass_matrix[4][8] = w3164;
+    mass_matrix[4][9] = w3338;
+    mass_matrix[5][7] = w3043;
+    mass_matrix[5][8] = w3193;
+    mass_matrix[5][9] = w3367;
+    mass_matrix[6][7] = w2985;
+    mass_matrix[6][8] = w3123;
+    mass_matrix[6][9] = w3290;
+    mass_matrix[7][0] = w3110;
+    mass_matrix[7][1] = w8459;
+    mass_matrix[7][2] = w3062;
+    mass_matrix[7][3] = w3091;
+    mass_matrix[7][4] = w3014;
+    mass_matrix[7][5] = w3043;
+    mass_matrix[7][6] = w2985;
+    mass_matrix[7][7] = w2143;
+    mass_matrix[7][8] = w3145;
+    mass_matrix[7][9] = w3319;
+    mass_matrix[8][0] = w3260;
+    mass_matrix[8][1] = w8466;
+    mass_matrix[8][2] = w3212;
+    mass_matrix[8][3] = w3241;
+    mass_matrix[8][4] = w3164;
+    mass_matrix[8][5] = w3193;
+    mass_matrix[8][6] = w3123;
+    mass_matrix[8][7] = w3145;
+    mass_matrix[8][8] = w1712;
+    mass_matrix[8][9] = w3261;
+    mass_matrix[9][0] = w3434;
+    mass_matrix[9][1] = w8473;
+    mass_matrix[9][2] = w3386;
+    mass_matrix[9][3] = w3415;
+    mass_matrix[9][4] = w3338;
+    mass_matrix[9][5] = w3367;
+    mass_matrix[9][6] = w3290;
+    mass_matrix[9][7] = w3319;
+    mass_matrix[9][8] = w3261;
+    mass_matrix[9][9] = w1901;
+}
+/// [`mass_matrix_and_bias`], cluster 2: columns 10..12 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_2<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1481 = shared[36];
+    let w1475 = shared[37];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w1451 = shared[146];
+    let w1452 = shared[147];
+    let w1463 = shared[148];
+    let w1464 = shared[149];
+    let w1470 = shared[150];
+    let w1487 = shared[151];
+    let w1492 = shared[152];
+    let w1494 = shared[153];
+    let w1562 = shared[156];
+    let w1568 = shared[157];
+    let w1573 = shared[158];
+    let w1603 = shared[159];
+    let w1633 = shared[160];
+    let w1643 = shared[161];
+    let w1659 = shared[162];
+    let w1774 = shared[175];
+    let w1779 = shared[176];
     let w3438 = w1470 + w1494;
     let w3440 = w1568 - w1573;
     let w3441 = w1508 * w3440;
@@ -2840,6 +3390,114 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w3852 = 0.0057151 * w3851;
     let w3853 = A::mul_sub(0.131685, w3809, w3852);
     let w3854 = w3847 + w3853;
+    let w8475 = w2443 * w3617;
+    let w8476 = A::mul_add(w2449, w3605, w8475);
+    let w8478 = 0.125801 * w3601;
+    let w8479 = A::mul_sub(0.0297123, w3591, w8478);
+    let w8480 = w8476 + w8479;
+    let w8482 = w2443 * w3839;
+    let w8483 = A::mul_add(w2449, w3827, w8482);
+    let w8485 = 0.125801 * w3823;
+    let w8486 = A::mul_add(0.0297123, w3813, w8485);
+    let w8487 = w8483 + w8486;
+    mass_matrix[0][10] = w3632;
+    mass_matrix[0][11] = w3854;
+    mass_matrix[1][10] = w8480;
+    mass_matrix[1][11] = w8487;
+    mass_matrix[2][10] = w3584;
+    mass_matrix[2][11] = w3806;
+    mass_matrix[3][10] = w3613;
+    mass_matrix[3][11] = w3835;
+    mass_matrix[4][10] = w3536;
+    mass_matrix[4][11] = w3758;
+    mass_matrix[5][10] = w3565;
+    mass_matrix[5][11] = w3787;
+    mass_matrix[6][10] = w3488;
+    mass_matrix[6][11] = w3710;
+    mass_matrix[7][10] = w3517;
+    mass_matrix[7][11] = w3739;
+    mass_matrix[8][10] = w3447;
+    mass_matrix[8][11] = w3662;
+    mass_matrix[9][10] = w3469;
+    mass_matrix[9][11] = w3691;
+    mass_matrix[10][0] = w3632;
+    mass_matrix[10][1] = w8480;
+    mass_matrix[10][2] = w3584;
+    mass_matrix[10][3] = w3613;
+    mass_matrix[10][4] = w3536;
+    mass_matrix[10][5] = w3565;
+    mass_matrix[10][6] = w3488;
+    mass_matrix[10][7] = w3517;
+    mass_matrix[10][8] = w3447;
+    mass_matrix[10][9] = w3469;
+    mass_matrix[10][10] = w1470;
+    mass_matrix[10][11] = w3633;
+    mass_matrix[11][0] = w3854;
+    mass_matrix[11][1] = w8487;
+    mass_matrix[11][2] = w3806;
+    mass_matrix[11][3] = w3835;
+    mass_matrix[11][4] = w3758;
+    mass_matrix[11][5] = w3787;
+    mass_matrix[11][6] = w3710;
+    mass_matrix[11][7] = w3739;
+    mass_matrix[11][8] = w3662;
+    mass_matrix[11][9] = w3691;
+    mass_matrix[11][10] = w3633;
+    mass_matrix[11][11] = w1659;
+}
+/// [`mass_matrix_and_bias`], cluster 3: columns 12..14 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_3<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1239 = shared[34];
+    let w1233 = shared[35];
+    let w1481 = shared[36];
+    let w1475 = shared[37];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w1209 = shared[129];
+    let w1210 = shared[130];
+    let w1221 = shared[131];
+    let w1222 = shared[132];
+    let w1228 = shared[133];
+    let w1245 = shared[134];
+    let w1250 = shared[135];
+    let w1252 = shared[136];
+    let w1320 = shared[139];
+    let w1326 = shared[140];
+    let w1331 = shared[141];
+    let w1361 = shared[142];
+    let w1391 = shared[143];
+    let w1401 = shared[144];
+    let w1417 = shared[145];
+    let w1532 = shared[154];
+    let w1537 = shared[155];
     let w3858 = w1228 + w1252;
     let w3860 = w1326 - w1331;
     let w3861 = w1266 * w3860;
@@ -3204,6 +3862,126 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w4368 = 0.0057151 * w4367;
     let w4369 = A::mul_sub(0.131685, w4325, w4368);
     let w4370 = w4363 + w4369;
+    let w8489 = w2443 * w4085;
+    let w8490 = A::mul_add(w2449, w4073, w8489);
+    let w8492 = 0.125801 * w4069;
+    let w8493 = A::mul_sub(0.0297123, w4059, w8492);
+    let w8494 = w8490 + w8493;
+    let w8496 = w2443 * w4355;
+    let w8497 = A::mul_add(w2449, w4343, w8496);
+    let w8499 = 0.125801 * w4339;
+    let w8500 = A::mul_add(0.0297123, w4329, w8499);
+    let w8501 = w8497 + w8500;
+    mass_matrix[0][12] = w4100;
+    mass_matrix[0][13] = w4370;
+    mass_matrix[1][12] = w8494;
+    mass_matrix[1][13] = w8501;
+    mass_matrix[2][12] = w4052;
+    mass_matrix[2][13] = w4322;
+    mass_matrix[3][12] = w4081;
+    mass_matrix[3][13] = w4351;
+    mass_matrix[4][12] = w4004;
+    mass_matrix[4][13] = w4274;
+    mass_matrix[5][12] = w4033;
+    mass_matrix[5][13] = w4303;
+    mass_matrix[6][12] = w3956;
+    mass_matrix[6][13] = w4226;
+    mass_matrix[7][12] = w3985;
+    mass_matrix[7][13] = w4255;
+    mass_matrix[8][12] = w3908;
+    mass_matrix[8][13] = w4178;
+    mass_matrix[9][12] = w3937;
+    mass_matrix[9][13] = w4207;
+    mass_matrix[10][12] = w3867;
+    mass_matrix[10][13] = w4130;
+    mass_matrix[11][12] = w3889;
+    mass_matrix[11][13] = w4159;
+    mass_matrix[12][0] = w4100;
+    mass_matrix[12][1] = w8494;
+    mass_matrix[12][2] = w4052;
+    mass_matrix[12][3] = w4081;
+    mass_matrix[12][4] = w4004;
+    mass_matrix[12][5] = w4033;
+    mass_matrix[12][6] = w3956;
+    mass_matrix[12][7] = w3985;
+    mass_matrix[12][8] = w3908;
+    mass_matrix[12][9] = w3937;
+    mass_matrix[12][10] = w3867;
+    mass_matrix[12][11] = w3889;
+    mass_matrix[12][12] = w1228;
+    mass_matrix[12][13] = w4101;
+    mass_matrix[13][0] = w4370;
+    mass_matrix[13][1] = w8501;
+    mass_matrix[13][2] = w4322;
+    mass_matrix[13][3] = w4351;
+    mass_matrix[13][4] = w4274;
+    mass_matrix[13][5] = w4303;
+    mass_matrix[13][6] = w4226;
+    mass_matrix[13][7] = w4255;
+    mass_matrix[13][8] = w4178;
+    mass_matrix[13][9] = w4207;
+    mass_matrix[13][10] = w4130;
+    mass_matrix[13][11] = w4159;
+    mass_matrix[13][12] = w4101;
+    mass_matrix[13][13] = w1417;
+}
+/// [`mass_matrix_and_bias`], cluster 4: columns 14..16 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_4<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w997 = shared[32];
+    let w991 = shared[33];
+    let w1239 = shared[34];
+    let w1233 = shared[35];
+    let w1481 = shared[36];
+    let w1475 = shared[37];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w967 = shared[112];
+    let w968 = shared[113];
+    let w979 = shared[114];
+    let w980 = shared[115];
+    let w986 = shared[116];
+    let w1003 = shared[117];
+    let w1008 = shared[118];
+    let w1010 = shared[119];
+    let w1078 = shared[122];
+    let w1084 = shared[123];
+    let w1089 = shared[124];
+    let w1119 = shared[125];
+    let w1149 = shared[126];
+    let w1159 = shared[127];
+    let w1175 = shared[128];
+    let w1290 = shared[137];
+    let w1295 = shared[138];
     let w4374 = w986 + w1010;
     let w4376 = w1084 - w1089;
     let w4377 = w1024 * w4376;
@@ -3636,6 +4414,138 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w4980 = 0.0057151 * w4979;
     let w4981 = A::mul_sub(0.131685, w4937, w4980);
     let w4982 = w4975 + w4981;
+    let w8503 = w2443 * w4649;
+    let w8504 = A::mul_add(w2449, w4637, w8503);
+    let w8506 = 0.125801 * w4633;
+    let w8507 = A::mul_sub(0.0297123, w4623, w8506);
+    let w8508 = w8504 + w8507;
+    let w8510 = w2443 * w4967;
+    let w8511 = A::mul_add(w2449, w4955, w8510);
+    let w8513 = 0.125801 * w4951;
+    let w8514 = A::mul_add(0.0297123, w4941, w8513);
+    let w8515 = w8511 + w8514;
+    mass_matrix[0][14] = w4664;
+    mass_matrix[0][15] = w4982;
+    mass_matrix[1][14] = w8508;
+    mass_matrix[1][15] = w8515;
+    mass_matrix[2][14] = w4616;
+    mass_matrix[2][15] = w4934;
+    mass_matrix[3][14] = w4645;
+    mass_matrix[3][15] = w4963;
+    mass_matrix[4][14] = w4568;
+    mass_matrix[4][15] = w4886;
+    mass_matrix[5][14] = w4597;
+    mass_matrix[5][15] = w4915;
+    mass_matrix[6][14] = w4520;
+    mass_matrix[6][15] = w4838;
+    mass_matrix[7][14] = w4549;
+    mass_matrix[7][15] = w4867;
+    mass_matrix[8][14] = w4472;
+    mass_matrix[8][15] = w4790;
+    mass_matrix[9][14] = w4501;
+    mass_matrix[9][15] = w4819;
+    mass_matrix[10][14] = w4424;
+    mass_matrix[10][15] = w4742;
+    mass_matrix[11][14] = w4453;
+    mass_matrix[11][15] = w4771;
+    mass_matrix[12][14] = w4383;
+    mass_matrix[12][15] = w4694;
+    mass_matrix[13][14] = w4405;
+    mass_matrix[13][15] = w4723;
+    mass_matrix[14][0] = w4664;
+    mass_matrix[14][1] = w8508;
+    mass_matrix[14][2] = w4616;
+    mass_matrix[14][3] = w4645;
+    mass_matrix[14][4] = w4568;
+    mass_matrix[14][5] = w4597;
+    mass_matrix[14][6] = w4520;
+    mass_matrix[14][7] = w4549;
+    mass_matrix[14][8] = w4472;
+    mass_matrix[14][9] = w4501;
+    mass_matrix[14][10] = w4424;
+    mass_matrix[14][11] = w4453;
+    mass_matrix[14][12] = w4383;
+    mass_matrix[14][13] = w4405;
+    mass_matrix[14][14] = w986;
+    mass_matrix[14][15] = w4665;
+    mass_matrix[15][0] = w4982;
+    mass_matrix[15][1] = w8515;
+    mass_matrix[15][2] = w4934;
+    mass_matrix[15][3] = w4963;
+    mass_matrix[15][4] = w4886;
+    mass_matrix[15][5] = w4915;
+    mass_matrix[15][6] = w4838;
+    mass_matrix[15][7] = w4867;
+    mass_matrix[15][8] = w4790;
+    mass_matrix[15][9] = w4819;
+    mass_matrix[15][10] = w4742;
+    mass_matrix[15][11] = w4771;
+    mass_matrix[15][12] = w4694;
+    mass_matrix[15][13] = w4723;
+    mass_matrix[15][14] = w4665;
+    mass_matrix[15][15] = w1175;
+}
+/// [`mass_matrix_and_bias`], cluster 5: columns 16..18 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_5<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w755 = shared[30];
+    let w749 = shared[31];
+    let w997 = shared[32];
+    let w991 = shared[33];
+    let w1239 = shared[34];
+    let w1233 = shared[35];
+    let w1481 = shared[36];
+    let w1475 = shared[37];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w725 = shared[95];
+    let w726 = shared[96];
+    let w737 = shared[97];
+    let w738 = shared[98];
+    let w744 = shared[99];
+    let w761 = shared[100];
+    let w766 = shared[101];
+    let w768 = shared[102];
+    let w836 = shared[105];
+    let w842 = shared[106];
+    let w847 = shared[107];
+    let w877 = shared[108];
+    let w907 = shared[109];
+    let w917 = shared[110];
+    let w933 = shared[111];
+    let w1048 = shared[120];
+    let w1053 = shared[121];
     let w4986 = w744 + w768;
     let w4988 = w842 - w847;
     let w4989 = w782 * w4988;
@@ -4136,6 +5046,139 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w5688 = 0.0057151 * w5687;
     let w5689 = A::mul_sub(0.131685, w5645, w5688);
     let w5690 = w5683 + w5689;
+    let w8517 = w2443 * w5309;
+    let w8518 = A::mul_add(w2449, w5297, w8517);
+    let w8520 = 0.125801 * w5293;
+    let w8521 = A::mul_sub(0.0297123, w5283, w8520);
+    let w8522 = w8518 + w8521;
+    let w8524 = w2443 * w5675;
+    let w8525 = A::mul_add(w2449, w5663, w8524);
+    let w8527 = 0.125801 * w5659;
+    let w8528 = A::mul_add(0.0297123, w5649, w8527);
+    let w8529 = w8525 + w8528;
+    mass_matrix[0][16] = w5324;
+    mass_matrix[0][17] = w5690;
+    mass_matrix[1][16] = w8522;
+    mass_matrix[1][17] = w8529;
+    mass_matrix[2][16] = w5276;
+    mass_matrix[2][17] = w5642;
+    mass_matrix[3][16] = w5305;
+    mass_matrix[3][17] = w5671;
+    mass_matrix[4][16] = w5228;
+    mass_matrix[4][17] = w5594;
+    mass_matrix[5][16] = w5257;
+    mass_matrix[5][17] = w5623;
+    mass_matrix[6][16] = w5180;
+    mass_matrix[6][17] = w5546;
+    mass_matrix[7][16] = w5209;
+    mass_matrix[7][17] = w5575;
+    mass_matrix[8][16] = w5132;
+    mass_matrix[8][17] = w5498;
+    mass_matrix[9][16] = w5161;
+    mass_matrix[9][17] = w5527;
+    mass_matrix[10][16] = w5084;
+    mass_matrix[10][17] = w5450;
+    mass_matrix[11][16] = w5113;
+    mass_matrix[11][17] = w5479;
+    mass_matrix[12][16] = w5036;
+    mass_matrix[12][17] = w5402;
+    mass_matrix[13][16] = w5065;
+    mass_matrix[13][17] = w5431;
+    mass_matrix[14][16] = w4995;
+    mass_matrix[14][17] = w5354;
+    mass_matrix[15][16] = w5017;
+    mass_matrix[15][17] = w5383;
+    mass_matrix[16][0] = w5324;
+    mass_matrix[16][1] = w8522;
+    mass_matrix[16][2] = w5276;
+    mass_matrix[16][3] = w5305;
+    mass_matrix[16][4] = w5228;
+    mass_matrix[16][5] = w5257;
+    mass_matrix[16][6] = w5180;
+    mass_matrix[16][7] = w5209;
+    mass_matrix[16][8] = w5132;
+    mass_matrix[16][9] = w5161;
+    mass_matrix[16][10] = w5084;
+    mass_matrix[16][11] = w5113;
+    mass_matrix[16][12] = w5036;
+    mass_matrix[16][13] = w5065;
+    mass_matrix[16][14] = w4995;
+    mass_matrix[16][15] = w5017;
+    mass_matrix[16][16] = w744;
+    mass_matrix[16][17] = w5325;
+    mass_matrix[17][0] = w5690;
+    mass_matrix[17][1] = w8529;
+    mass_matrix[17][2] = w5642;
+    mass_matrix[17][3] = w5671;
+    mass_matrix[17][4] = w5594;
+    mass_matrix[17][5] = w5623;
+    mass_matrix[17][6] = w5546;
+    mass_matrix[17][7] = w5575;
+    mass_matrix[17][8] = w5498;
+    mass_matrix[17][9] = w5527;
+    mass_matrix[17][10] = w5450;
+    mass_matrix[17][11] = w5479;
+    mass_matrix[17][12] = w5402;
+    mass_matrix[17][13] = w5431;
+    mass_matrix[17][14] = w5354;
+    mass_matrix[17][15] = w5383;
+    mass_matrix[17][16] = w5325;
+    mass_matrix[17][17] = w933;
+}
+/// [`mass_matrix_and_bias`], cluster 6: columns 18..19 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_6<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w755 = shared[30];
+    let w749 = shared[31];
+    let w997 = shared[32];
+    let w991 = shared[33];
+    let w1239 = shared[34];
+    let w1233 = shared[35];
+    let w1481 = shared[36];
+    let w1475 = shared[37];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w502 = shared[82];
+    let w519 = shared[83];
+    let w524 = shared[84];
+    let w526 = shared[85];
+    let w600 = shared[89];
+    let w605 = shared[90];
+    let w806 = shared[103];
+    let w811 = shared[104];
     let w5694 = w502 + w526;
     let w5696 = w600 - w605;
     let w5697 = w540 * w5696;
@@ -4411,6 +5454,106 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w6078 = 0.0057151 * w6077;
     let w6079 = A::mul_sub(0.131685, w6035, w6078);
     let w6080 = w6073 + w6079;
+    let w8531 = w2443 * w6065;
+    let w8532 = A::mul_add(w2449, w6053, w8531);
+    let w8534 = 0.125801 * w6049;
+    let w8535 = A::mul_sub(0.0297123, w6039, w8534);
+    let w8536 = w8532 + w8535;
+    mass_matrix[0][18] = w6080;
+    mass_matrix[1][18] = w8536;
+    mass_matrix[2][18] = w6032;
+    mass_matrix[3][18] = w6061;
+    mass_matrix[4][18] = w5984;
+    mass_matrix[5][18] = w6013;
+    mass_matrix[6][18] = w5936;
+    mass_matrix[7][18] = w5965;
+    mass_matrix[8][18] = w5888;
+    mass_matrix[9][18] = w5917;
+    mass_matrix[10][18] = w5840;
+    mass_matrix[11][18] = w5869;
+    mass_matrix[12][18] = w5792;
+    mass_matrix[13][18] = w5821;
+    mass_matrix[14][18] = w5744;
+    mass_matrix[15][18] = w5773;
+    mass_matrix[16][18] = w5703;
+    mass_matrix[17][18] = w5725;
+    mass_matrix[18][0] = w6080;
+    mass_matrix[18][1] = w8536;
+    mass_matrix[18][2] = w6032;
+    mass_matrix[18][3] = w6061;
+    mass_matrix[18][4] = w5984;
+    mass_matrix[18][5] = w6013;
+    mass_matrix[18][6] = w5936;
+    mass_matrix[18][7] = w5965;
+    mass_matrix[18][8] = w5888;
+    mass_matrix[18][9] = w5917;
+    mass_matrix[18][10] = w5840;
+    mass_matrix[18][11] = w5869;
+    mass_matrix[18][12] = w5792;
+    mass_matrix[18][13] = w5821;
+    mass_matrix[18][14] = w5744;
+    mass_matrix[18][15] = w5773;
+    mass_matrix[18][16] = w5703;
+    mass_matrix[18][17] = w5725;
+    mass_matrix[18][18] = w502;
+}
+/// [`mass_matrix_and_bias`], cluster 7: columns 19..20 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_7<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w513 = shared[28];
+    let w507 = shared[29];
+    let w755 = shared[30];
+    let w749 = shared[31];
+    let w997 = shared[32];
+    let w991 = shared[33];
+    let w1239 = shared[34];
+    let w1233 = shared[35];
+    let w1481 = shared[36];
+    let w1475 = shared[37];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w483 = shared[78];
+    let w484 = shared[79];
+    let w495 = shared[80];
+    let w496 = shared[81];
+    let w594 = shared[88];
+    let w635 = shared[91];
+    let w665 = shared[92];
+    let w675 = shared[93];
+    let w691 = shared[94];
     let w6081 = w635 - w594;
     let w6082 = w513 * w495;
     let w6084 = w507 * w495;
@@ -4704,6 +5847,109 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w6492 = 0.0057151 * w6491;
     let w6493 = A::mul_sub(0.131685, w6449, w6492);
     let w6494 = w6487 + w6493;
+    let w8538 = w2443 * w6479;
+    let w8539 = A::mul_add(w2449, w6467, w8538);
+    let w8541 = 0.125801 * w6463;
+    let w8542 = A::mul_add(0.0297123, w6453, w8541);
+    let w8543 = w8539 + w8542;
+    mass_matrix[0][19] = w6494;
+    mass_matrix[1][19] = w8543;
+    mass_matrix[2][19] = w6446;
+    mass_matrix[3][19] = w6475;
+    mass_matrix[4][19] = w6398;
+    mass_matrix[5][19] = w6427;
+    mass_matrix[6][19] = w6350;
+    mass_matrix[7][19] = w6379;
+    mass_matrix[8][19] = w6302;
+    mass_matrix[9][19] = w6331;
+    mass_matrix[10][19] = w6254;
+    mass_matrix[11][19] = w6283;
+    mass_matrix[12][19] = w6206;
+    mass_matrix[13][19] = w6235;
+    mass_matrix[14][19] = w6158;
+    mass_matrix[15][19] = w6187;
+    mass_matrix[16][19] = w6110;
+    mass_matrix[17][19] = w6139;
+    mass_matrix[18][19] = w6081;
+    mass_matrix[19][0] = w6494;
+    mass_matrix[19][1] = w8543;
+    mass_matrix[19][2] = w6446;
+    mass_matrix[19][3] = w6475;
+    mass_matrix[19][4] = w6398;
+    mass_matrix[19][5] = w6427;
+    mass_matrix[19][6] = w6350;
+    mass_matrix[19][7] = w6379;
+    mass_matrix[19][8] = w6302;
+    mass_matrix[19][9] = w6331;
+    mass_matrix[19][10] = w6254;
+    mass_matrix[19][11] = w6283;
+    mass_matrix[19][12] = w6206;
+    mass_matrix[19][13] = w6235;
+    mass_matrix[19][14] = w6158;
+    mass_matrix[19][15] = w6187;
+    mass_matrix[19][16] = w6110;
+    mass_matrix[19][17] = w6139;
+    mass_matrix[19][18] = w6081;
+    mass_matrix[19][19] = w691;
+}
+/// [`mass_matrix_and_bias`], cluster 8: columns 20..21 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_8<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w298 = shared[18];
+    let w38 = shared[19];
+    let w513 = shared[28];
+    let w507 = shared[29];
+    let w755 = shared[30];
+    let w749 = shared[31];
+    let w997 = shared[32];
+    let w991 = shared[33];
+    let w1239 = shared[34];
+    let w1233 = shared[35];
+    let w1481 = shared[36];
+    let w1475 = shared[37];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w260 = shared[66];
+    let w277 = shared[67];
+    let w282 = shared[68];
+    let w284 = shared[69];
+    let w358 = shared[72];
+    let w363 = shared[73];
+    let w564 = shared[86];
+    let w569 = shared[87];
     let w6498 = w260 + w284;
     let w6500 = w358 - w363;
     let w6501 = w298 * w6500;
@@ -5013,6 +6259,114 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w6930 = 0.0057151 * w6929;
     let w6931 = A::mul_sub(0.131685, w6887, w6930);
     let w6932 = w6925 + w6931;
+    let w8545 = w2443 * w6917;
+    let w8546 = A::mul_add(w2449, w6905, w8545);
+    let w8548 = 0.125801 * w6901;
+    let w8549 = A::mul_sub(0.0297123, w6891, w8548);
+    let w8550 = w8546 + w8549;
+    mass_matrix[0][20] = w6932;
+    mass_matrix[1][20] = w8550;
+    mass_matrix[2][20] = w6884;
+    mass_matrix[3][20] = w6913;
+    mass_matrix[4][20] = w6836;
+    mass_matrix[5][20] = w6865;
+    mass_matrix[6][20] = w6788;
+    mass_matrix[7][20] = w6817;
+    mass_matrix[8][20] = w6740;
+    mass_matrix[9][20] = w6769;
+    mass_matrix[10][20] = w6692;
+    mass_matrix[11][20] = w6721;
+    mass_matrix[12][20] = w6644;
+    mass_matrix[13][20] = w6673;
+    mass_matrix[14][20] = w6596;
+    mass_matrix[15][20] = w6625;
+    mass_matrix[16][20] = w6548;
+    mass_matrix[17][20] = w6577;
+    mass_matrix[18][20] = w6507;
+    mass_matrix[19][20] = w6529;
+    mass_matrix[20][0] = w6932;
+    mass_matrix[20][1] = w8550;
+    mass_matrix[20][2] = w6884;
+    mass_matrix[20][3] = w6913;
+    mass_matrix[20][4] = w6836;
+    mass_matrix[20][5] = w6865;
+    mass_matrix[20][6] = w6788;
+    mass_matrix[20][7] = w6817;
+    mass_matrix[20][8] = w6740;
+    mass_matrix[20][9] = w6769;
+    mass_matrix[20][10] = w6692;
+    mass_matrix[20][11] = w6721;
+    mass_matrix[20][12] = w6644;
+    mass_matrix[20][13] = w6673;
+    mass_matrix[20][14] = w6596;
+    mass_matrix[20][15] = w6625;
+    mass_matrix[20][16] = w6548;
+    mass_matrix[20][17] = w6577;
+    mass_matrix[20][18] = w6507;
+    mass_matrix[20][19] = w6529;
+    mass_matrix[20][20] = w260;
+}
+/// [`mass_matrix_and_bias`], cluster 9: columns 21..22 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_9<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w298 = shared[18];
+    let w38 = shared[19];
+    let w271 = shared[26];
+    let w265 = shared[27];
+    let w513 = shared[28];
+    let w507 = shared[29];
+    let w755 = shared[30];
+    let w749 = shared[31];
+    let w997 = shared[32];
+    let w991 = shared[33];
+    let w1239 = shared[34];
+    let w1233 = shared[35];
+    let w1481 = shared[36];
+    let w1475 = shared[37];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w241 = shared[62];
+    let w242 = shared[63];
+    let w253 = shared[64];
+    let w254 = shared[65];
+    let w352 = shared[71];
+    let w393 = shared[74];
+    let w423 = shared[75];
+    let w433 = shared[76];
+    let w449 = shared[77];
     let w6933 = w393 - w352;
     let w6934 = w271 * w253;
     let w6936 = w265 * w253;
@@ -5340,6 +6694,116 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w7392 = 0.0057151 * w7391;
     let w7393 = A::mul_sub(0.131685, w7349, w7392);
     let w7394 = w7387 + w7393;
+    let w8552 = w2443 * w7379;
+    let w8553 = A::mul_add(w2449, w7367, w8552);
+    let w8555 = 0.125801 * w7363;
+    let w8556 = A::mul_add(0.0297123, w7353, w8555);
+    let w8557 = w8553 + w8556;
+    mass_matrix[0][21] = w7394;
+    mass_matrix[1][21] = w8557;
+    mass_matrix[2][21] = w7346;
+    mass_matrix[3][21] = w7375;
+    mass_matrix[4][21] = w7298;
+    mass_matrix[5][21] = w7327;
+    mass_matrix[6][21] = w7250;
+    mass_matrix[7][21] = w7279;
+    mass_matrix[8][21] = w7202;
+    mass_matrix[9][21] = w7231;
+    mass_matrix[10][21] = w7154;
+    mass_matrix[11][21] = w7183;
+    mass_matrix[12][21] = w7106;
+    mass_matrix[13][21] = w7135;
+    mass_matrix[14][21] = w7058;
+    mass_matrix[15][21] = w7087;
+    mass_matrix[16][21] = w7010;
+    mass_matrix[17][21] = w7039;
+    mass_matrix[18][21] = w6962;
+    mass_matrix[19][21] = w6991;
+    mass_matrix[20][21] = w6933;
+    mass_matrix[21][0] = w7394;
+    mass_matrix[21][1] = w8557;
+    mass_matrix[21][2] = w7346;
+    mass_matrix[21][3] = w7375;
+    mass_matrix[21][4] = w7298;
+    mass_matrix[21][5] = w7327;
+    mass_matrix[21][6] = w7250;
+    mass_matrix[21][7] = w7279;
+    mass_matrix[21][8] = w7202;
+    mass_matrix[21][9] = w7231;
+    mass_matrix[21][10] = w7154;
+    mass_matrix[21][11] = w7183;
+    mass_matrix[21][12] = w7106;
+    mass_matrix[21][13] = w7135;
+    mass_matrix[21][14] = w7058;
+    mass_matrix[21][15] = w7087;
+    mass_matrix[21][16] = w7010;
+    mass_matrix[21][17] = w7039;
+    mass_matrix[21][18] = w6962;
+    mass_matrix[21][19] = w6991;
+    mass_matrix[21][20] = w6933;
+    mass_matrix[21][21] = w449;
+}
+/// [`mass_matrix_and_bias`], cluster 10: columns 22..23 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_10<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w298 = shared[18];
+    let w38 = shared[19];
+    let w116 = shared[20];
+    let w42 = shared[21];
+    let w93 = shared[24];
+    let w86 = shared[25];
+    let w271 = shared[26];
+    let w265 = shared[27];
+    let w513 = shared[28];
+    let w507 = shared[29];
+    let w755 = shared[30];
+    let w749 = shared[31];
+    let w997 = shared[32];
+    let w991 = shared[33];
+    let w1239 = shared[34];
+    let w1233 = shared[35];
+    let w1481 = shared[36];
+    let w1475 = shared[37];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w81 = shared[56];
+    let w91 = shared[57];
+    let w98 = shared[58];
+    let w149 = shared[60];
+    let w322 = shared[70];
     let w7397 = A::mul_add(-0.0247101199295, w93, w91);
     let w7400 = A::mul_sub(-0.0247101199295, w86, w98);
     let w7401 = 0.00425429 * w7400;
@@ -5687,6 +7151,119 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w7884 = 0.0057151 * w7883;
     let w7885 = A::mul_sub(0.131685, w7841, w7884);
     let w7886 = w7879 + w7885;
+    let w8559 = w2443 * w7871;
+    let w8560 = A::mul_add(w2449, w7859, w8559);
+    let w8562 = 0.125801 * w7855;
+    let w8563 = A::mul_add(0.0297123, w7845, w8562);
+    let w8564 = w8560 + w8563;
+    mass_matrix[0][22] = w7886;
+    mass_matrix[1][22] = w8564;
+    mass_matrix[2][22] = w7838;
+    mass_matrix[3][22] = w7867;
+    mass_matrix[4][22] = w7790;
+    mass_matrix[5][22] = w7819;
+    mass_matrix[6][22] = w7742;
+    mass_matrix[7][22] = w7771;
+    mass_matrix[8][22] = w7694;
+    mass_matrix[9][22] = w7723;
+    mass_matrix[10][22] = w7646;
+    mass_matrix[11][22] = w7675;
+    mass_matrix[12][22] = w7598;
+    mass_matrix[13][22] = w7627;
+    mass_matrix[14][22] = w7550;
+    mass_matrix[15][22] = w7579;
+    mass_matrix[16][22] = w7502;
+    mass_matrix[17][22] = w7531;
+    mass_matrix[18][22] = w7454;
+    mass_matrix[19][22] = w7483;
+    mass_matrix[20][22] = w7413;
+    mass_matrix[21][22] = w7435;
+    mass_matrix[22][0] = w7886;
+    mass_matrix[22][1] = w8564;
+    mass_matrix[22][2] = w7838;
+    mass_matrix[22][3] = w7867;
+    mass_matrix[22][4] = w7790;
+    mass_matrix[22][5] = w7819;
+    mass_matrix[22][6] = w7742;
+    mass_matrix[22][7] = w7771;
+    mass_matrix[22][8] = w7694;
+    mass_matrix[22][9] = w7723;
+    mass_matrix[22][10] = w7646;
+    mass_matrix[22][11] = w7675;
+    mass_matrix[22][12] = w7598;
+    mass_matrix[22][13] = w7627;
+    mass_matrix[22][14] = w7550;
+    mass_matrix[22][15] = w7579;
+    mass_matrix[22][16] = w7502;
+    mass_matrix[22][17] = w7531;
+    mass_matrix[22][18] = w7454;
+    mass_matrix[22][19] = w7483;
+    mass_matrix[22][20] = w7413;
+    mass_matrix[22][21] = w7435;
+    mass_matrix[22][22] = w81;
+}
+/// [`mass_matrix_and_bias`], cluster 11: columns 23..24 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_11<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    mass_matrix: &mut [[f64; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w298 = shared[18];
+    let w38 = shared[19];
+    let w116 = shared[20];
+    let w42 = shared[21];
+    let w50 = shared[22];
+    let w47 = shared[23];
+    let w93 = shared[24];
+    let w86 = shared[25];
+    let w271 = shared[26];
+    let w265 = shared[27];
+    let w513 = shared[28];
+    let w507 = shared[29];
+    let w755 = shared[30];
+    let w749 = shared[31];
+    let w997 = shared[32];
+    let w991 = shared[33];
+    let w1239 = shared[34];
+    let w1233 = shared[35];
+    let w1481 = shared[36];
+    let w1475 = shared[37];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w66 = shared[54];
+    let w72 = shared[55];
+    let w139 = shared[59];
+    let w193 = shared[61];
     let w7889 = A::mul_add(-0.015326220660699998, w50, w72);
     let w7891 = A::neg_mul_add(-0.0182458, w7889, w139);
     let w7892 = w93 * w7889;
@@ -6051,125 +7628,134 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w8401 = 0.0057151 * w8400;
     let w8402 = A::mul_sub(0.131685, w8358, w8401);
     let w8403 = w8396 + w8402;
-    let w8406 = w2443 * w2605;
-    let w8407 = A::mul_add(w2449, w2593, w8406);
-    let w8410 = w2443 * w2633;
-    let w8411 = A::mul_add(w2449, w2615, w8410);
-    let w8412 = w8411 * w2443;
-    let w8413 = A::mul_add(w8407, w2449, w8412);
-    let w8415 = w8413 + 0.41967896100452273;
-    let w8416 = w8415 + w2470;
-    let w8417 = w8416 - w2461;
-    let w8418 = w8417 - w2461;
-    let w8419 = 0.01393226104707564 + w8418;
-    let w8421 = w2443 * w2534;
-    let w8422 = A::mul_add(w2449, w2494, w8421);
-    let w8424 = w8422 - w2687;
-    let w8426 = w2443 * w2735;
-    let w8427 = A::mul_add(w2449, w2731, w8426);
-    let w8429 = 0.125801 * w2419;
-    let w8430 = A::mul_add(0.0297123, w2724, w8429);
-    let w8431 = w8427 + w8430;
-    let w8433 = w2443 * w2789;
-    let w8434 = A::mul_add(w2449, w2782, w8433);
-    let w8436 = 0.125801 * w2778;
-    let w8437 = A::mul_add(0.0297123, w2770, w8436);
-    let w8438 = w8434 - w8437;
-    let w8440 = w2443 * w2867;
-    let w8441 = A::mul_add(w2449, w2855, w8440);
-    let w8443 = 0.125801 * w2851;
-    let w8444 = A::mul_add(0.0297123, w2841, w8443);
-    let w8445 = w8441 + w8444;
-    let w8447 = w2443 * w2969;
-    let w8448 = A::mul_add(w2449, w2957, w8447);
-    let w8450 = 0.125801 * w2953;
-    let w8451 = A::mul_sub(0.0297123, w2943, w8450);
-    let w8452 = w8448 + w8451;
-    let w8454 = w2443 * w3095;
-    let w8455 = A::mul_add(w2449, w3083, w8454);
-    let w8457 = 0.125801 * w3079;
-    let w8458 = A::mul_add(0.0297123, w3069, w8457);
-    let w8459 = w8455 + w8458;
-    let w8461 = w2443 * w3245;
-    let w8462 = A::mul_add(w2449, w3233, w8461);
-    let w8464 = 0.125801 * w3229;
-    let w8465 = A::mul_sub(0.0297123, w3219, w8464);
-    let w8466 = w8462 + w8465;
-    let w8468 = w2443 * w3419;
-    let w8469 = A::mul_add(w2449, w3407, w8468);
-    let w8471 = 0.125801 * w3403;
-    let w8472 = A::mul_add(0.0297123, w3393, w8471);
-    let w8473 = w8469 + w8472;
-    let w8475 = w2443 * w3617;
-    let w8476 = A::mul_add(w2449, w3605, w8475);
-    let w8478 = 0.125801 * w3601;
-    let w8479 = A::mul_sub(0.0297123, w3591, w8478);
-    let w8480 = w8476 + w8479;
-    let w8482 = w2443 * w3839;
-    let w8483 = A::mul_add(w2449, w3827, w8482);
-    let w8485 = 0.125801 * w3823;
-    let w8486 = A::mul_add(0.0297123, w3813, w8485);
-    let w8487 = w8483 + w8486;
-    let w8489 = w2443 * w4085;
-    let w8490 = A::mul_add(w2449, w4073, w8489);
-    let w8492 = 0.125801 * w4069;
-    let w8493 = A::mul_sub(0.0297123, w4059, w8492);
-    let w8494 = w8490 + w8493;
-    let w8496 = w2443 * w4355;
-    let w8497 = A::mul_add(w2449, w4343, w8496);
-    let w8499 = 0.125801 * w4339;
-    let w8500 = A::mul_add(0.0297123, w4329, w8499);
-    let w8501 = w8497 + w8500;
-    let w8503 = w2443 * w4649;
-    let w8504 = A::mul_add(w2449, w4637, w8503);
-    let w8506 = 0.125801 * w4633;
-    let w8507 = A::mul_sub(0.0297123, w4623, w8506);
-    let w8508 = w8504 + w8507;
-    let w8510 = w2443 * w4967;
-    let w8511 = A::mul_add(w2449, w4955, w8510);
-    let w8513 = 0.125801 * w4951;
-    let w8514 = A::mul_add(0.0297123, w4941, w8513);
-    let w8515 = w8511 + w8514;
-    let w8517 = w2443 * w5309;
-    let w8518 = A::mul_add(w2449, w5297, w8517);
-    let w8520 = 0.125801 * w5293;
-    let w8521 = A::mul_sub(0.0297123, w5283, w8520);
-    let w8522 = w8518 + w8521;
-    let w8524 = w2443 * w5675;
-    let w8525 = A::mul_add(w2449, w5663, w8524);
-    let w8527 = 0.125801 * w5659;
-    let w8528 = A::mul_add(0.0297123, w5649, w8527);
-    let w8529 = w8525 + w8528;
-    let w8531 = w2443 * w6065;
-    let w8532 = A::mul_add(w2449, w6053, w8531);
-    let w8534 = 0.125801 * w6049;
-    let w8535 = A::mul_sub(0.0297123, w6039, w8534);
-    let w8536 = w8532 + w8535;
-    let w8538 = w2443 * w6479;
-    let w8539 = A::mul_add(w2449, w6467, w8538);
-    let w8541 = 0.125801 * w6463;
-    let w8542 = A::mul_add(0.0297123, w6453, w8541);
-    let w8543 = w8539 + w8542;
-    let w8545 = w2443 * w6917;
-    let w8546 = A::mul_add(w2449, w6905, w8545);
-    let w8548 = 0.125801 * w6901;
-    let w8549 = A::mul_sub(0.0297123, w6891, w8548);
-    let w8550 = w8546 + w8549;
-    let w8552 = w2443 * w7379;
-    let w8553 = A::mul_add(w2449, w7367, w8552);
-    let w8555 = 0.125801 * w7363;
-    let w8556 = A::mul_add(0.0297123, w7353, w8555);
-    let w8557 = w8553 + w8556;
-    let w8559 = w2443 * w7871;
-    let w8560 = A::mul_add(w2449, w7859, w8559);
-    let w8562 = 0.125801 * w7855;
-    let w8563 = A::mul_add(0.0297123, w7845, w8562);
-    let w8564 = w8560 + w8563;
     let w8566 = w2443 * w8388;
     let w8567 = A::mul_add(w2449, w8376, w8566);
     let w8569 = 0.125801 * w8372;
     let w8570 = A::mul_sub(0.0297123, w8362, w8569);
     let w8571 = w8567 + w8570;
+    mass_matrix[0][23] = w8403;
+    mass_matrix[1][23] = w8571;
+    mass_matrix[2][23] = w8355;
+    mass_matrix[3][23] = w8384;
+    mass_matrix[4][23] = w8307;
+    mass_matrix[5][23] = w8336;
+    mass_matrix[6][23] = w8259;
+    mass_matrix[7][23] = w8288;
+    mass_matrix[8][23] = w8211;
+    mass_matrix[9][23] = w8240;
+    mass_matrix[10][23] = w8163;
+    mass_matrix[11][23] = w8192;
+    mass_matrix[12][23] = w8115;
+    mass_matrix[13][23] = w8144;
+    mass_matrix[14][23] = w8067;
+    mass_matrix[15][23] = w8096;
+    mass_matrix[16][23] = w8019;
+    mass_matrix[17][23] = w8048;
+    mass_matrix[18][23] = w7971;
+    mass_matrix[19][23] = w8000;
+    mass_matrix[20][23] = w7923;
+    mass_matrix[21][23] = w7952;
+    mass_matrix[22][23] = w7891;
+    mass_matrix[23][0] = w8403;
+    mass_matrix[23][1] = w8571;
+    mass_matrix[23][2] = w8355;
+    mass_matrix[23][3] = w8384;
+    mass_matrix[23][4] = w8307;
+    mass_matrix[23][5] = w8336;
+    mass_matrix[23][6] = w8259;
+    mass_matrix[23][7] = w8288;
+    mass_matrix[23][8] = w8211;
+    mass_matrix[23][9] = w8240;
+    mass_matrix[23][10] = w8163;
+    mass_matrix[23][11] = w8192;
+    mass_matrix[23][12] = w8115;
+    mass_matrix[23][13] = w8144;
+    mass_matrix[23][14] = w8067;
+    mass_matrix[23][15] = w8096;
+    mass_matrix[23][16] = w8019;
+    mass_matrix[23][17] = w8048;
+    mass_matrix[23][18] = w7971;
+    mass_matrix[23][19] = w8000;
+    mass_matrix[23][20] = w7923;
+    mass_matrix[23][21] = w7952;
+    mass_matrix[23][22] = w7891;
+    mass_matrix[23][23] = 0.0013331716408102202;
+}
+/// [`mass_matrix_and_bias`], cluster 12: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_cluster_12<A: MulAdd>(
+    q: &[f64; DOF],
+    qd: &[f64; DOF],
+    base: &BaseMotion,
+    shared: &[f64; 204],
+    bias: &mut [f64; DOF],
+) {
+    let _ = q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15, qd16, qd17, qd18, qd19, qd20, qd21, qd22, qd23] = *qd;
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w298 = shared[18];
+    let w38 = shared[19];
+    let w116 = shared[20];
+    let w42 = shared[21];
+    let w50 = shared[22];
+    let w47 = shared[23];
+    let w93 = shared[24];
+    let w86 = shared[25];
+    let w271 = shared[26];
+    let w265 = shared[27];
+    let w513 = shared[28];
+    let w507 = shared[29];
+    let w755 = shared[30];
+    let w749 = shared[31];
+    let w997 = shared[32];
+    let w991 = shared[33];
+    let w1239 = shared[34];
+    let w1233 = shared[35];
+    let w1481 = shared[36];
+    let w1475 = shared[37];
+    let w1723 = shared[38];
+    let w1717 = shared[39];
+    let w1965 = shared[40];
+    let w1959 = shared[41];
+    let w2207 = shared[42];
+    let w2201 = shared[43];
+    let w2449 = shared[44];
+    let w2443 = shared[45];
+    let w8601 = shared[46];
+    let w8574 = shared[47];
+    let w8583 = shared[48];
+    let w8576 = shared[49];
+    let w8587 = shared[50];
+    let w8578 = shared[51];
+    let w8677 = shared[52];
+    let w8670 = shared[53];
     let w8579 = w8576 * w8578;
     let w8585 = w8583 * gamma_dot;
     let w8589 = w8587 * psi_dot;
@@ -9110,658 +10696,30 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
     let w13090 = -w11702;
     let w13091 = -w11448;
     let w13092 = -w11556;
-    *mass_matrix = [
-        [
-            w2680,
-            w2707,
-            w2720,
-            w2750,
-            w2804,
-            w2882,
-            w2984,
-            w3110,
-            w3260,
-            w3434,
-            w3632,
-            w3854,
-            w4100,
-            w4370,
-            w4664,
-            w4982,
-            w5324,
-            w5690,
-            w6080,
-            w6494,
-            w6932,
-            w7394,
-            w7886,
-            w8403,
-        ],
-        [
-            w2707,
-            w8419,
-            w8424,
-            w8431,
-            w8438,
-            w8445,
-            w8452,
-            w8459,
-            w8466,
-            w8473,
-            w8480,
-            w8487,
-            w8494,
-            w8501,
-            w8508,
-            w8515,
-            w8522,
-            w8529,
-            w8536,
-            w8543,
-            w8550,
-            w8557,
-            w8564,
-            w8571,
-        ],
-        [
-            w2720,
-            w8424,
-            w2438,
-            w2721,
-            w2763,
-            w2834,
-            w2936,
-            w3062,
-            w3212,
-            w3386,
-            w3584,
-            w3806,
-            w4052,
-            w4322,
-            w4616,
-            w4934,
-            w5276,
-            w5642,
-            w6032,
-            w6446,
-            w6884,
-            w7346,
-            w7838,
-            w8355,
-        ],
-        [
-            w2750,
-            w8431,
-            w2721,
-            w2627,
-            w2785,
-            w2863,
-            w2965,
-            w3091,
-            w3241,
-            w3415,
-            w3613,
-            w3835,
-            w4081,
-            w4351,
-            w4645,
-            w4963,
-            w5305,
-            w5671,
-            w6061,
-            w6475,
-            w6913,
-            w7375,
-            w7867,
-            w8384,
-        ],
-        [
-            w2804,
-            w8438,
-            w2763,
-            w2785,
-            w2196,
-            w2805,
-            w2895,
-            w3014,
-            w3164,
-            w3338,
-            w3536,
-            w3758,
-            w4004,
-            w4274,
-            w4568,
-            w4886,
-            w5228,
-            w5594,
-            w5984,
-            w6398,
-            w6836,
-            w7298,
-            w7790,
-            w8307,
-        ],
-        [
-            w2882,
-            w8445,
-            w2834,
-            w2863,
-            w2805,
-            w2385,
-            w2917,
-            w3043,
-            w3193,
-            w3367,
-            w3565,
-            w3787,
-            w4033,
-            w4303,
-            w4597,
-            w4915,
-            w5257,
-            w5623,
-            w6013,
-            w6427,
-            w6865,
-            w7327,
-            w7819,
-            w8336,
-        ],
-        [
-            w2984,
-            w8452,
-            w2936,
-            w2965,
-            w2895,
-            w2917,
-            w1954,
-            w2985,
-            w3123,
-            w3290,
-            w3488,
-            w3710,
-            w3956,
-            w4226,
-            w4520,
-            w4838,
-            w5180,
-            w5546,
-            w5936,
-            w6350,
-            w6788,
-            w7250,
-            w7742,
-            w8259,
-        ],
-        [
-            w3110,
-            w8459,
-            w3062,
-            w3091,
-            w3014,
-            w3043,
-            w2985,
-            w2143,
-            w3145,
-            w3319,
-            w3517,
-            w3739,
-            w3985,
-            w4255,
-            w4549,
-            w4867,
-            w5209,
-            w5575,
-            w5965,
-            w6379,
-            w6817,
-            w7279,
-            w7771,
-            w8288,
-        ],
-        [
-            w3260,
-            w8466,
-            w3212,
-            w3241,
-            w3164,
-            w3193,
-            w3123,
-            w3145,
-            w1712,
-            w3261,
-            w3447,
-            w3662,
-            w3908,
-            w4178,
-            w4472,
-            w4790,
-            w5132,
-            w5498,
-            w5888,
-            w6302,
-            w6740,
-            w7202,
-            w7694,
-            w8211,
-        ],
-        [
-            w3434,
-            w8473,
-            w3386,
-            w3415,
-            w3338,
-            w3367,
-            w3290,
-            w3319,
-            w3261,
-            w1901,
-            w3469,
-            w3691,
-            w3937,
-            w4207,
-            w4501,
-            w4819,
-            w5161,
-            w5527,
-            w5917,
-            w6331,
-            w6769,
-            w7231,
-            w7723,
-            w8240,
-        ],
-        [
-            w3632,
-            w8480,
-            w3584,
-            w3613,
-            w3536,
-            w3565,
-            w3488,
-            w3517,
-            w3447,
-            w3469,
-            w1470,
-            w3633,
-            w3867,
-            w4130,
-            w4424,
-            w4742,
-            w5084,
-            w5450,
-            w5840,
-            w6254,
-            w6692,
-            w7154,
-            w7646,
-            w8163,
-        ],
-        [
-            w3854,
-            w8487,
-            w3806,
-            w3835,
-            w3758,
-            w3787,
-            w3710,
-            w3739,
-            w3662,
-            w3691,
-            w3633,
-            w1659,
-            w3889,
-            w4159,
-            w4453,
-            w4771,
-            w5113,
-            w5479,
-            w5869,
-            w6283,
-            w6721,
-            w7183,
-            w7675,
-            w8192,
-        ],
-        [
-            w4100,
-            w8494,
-            w4052,
-            w4081,
-            w4004,
-            w4033,
-            w3956,
-            w3985,
-            w3908,
-            w3937,
-            w3867,
-            w3889,
-            w1228,
-            w4101,
-            w4383,
-            w4694,
-            w5036,
-            w5402,
-            w5792,
-            w6206,
-            w6644,
-            w7106,
-            w7598,
-            w8115,
-        ],
-        [
-            w4370,
-            w8501,
-            w4322,
-            w4351,
-            w4274,
-            w4303,
-            w4226,
-            w4255,
-            w4178,
-            w4207,
-            w4130,
-            w4159,
-            w4101,
-            w1417,
-            w4405,
-            w4723,
-            w5065,
-            w5431,
-            w5821,
-            w6235,
-            w6673,
-            w7135,
-            w7627,
-            w8144,
-        ],
-        [
-            w4664,
-            w8508,
-            w4616,
-            w4645,
-            w4568,
-            w4597,
-            w4520,
-            w4549,
-            w4472,
-            w4501,
-            w4424,
-            w4453,
-            w4383,
-            w4405,
-            w986,
-            w4665,
-            w4995,
-            w5354,
-            w5744,
-            w6158,
-            w6596,
-            w7058,
-            w7550,
-            w8067,
-        ],
-        [
-            w4982,
-            w8515,
-            w4934,
-            w4963,
-            w4886,
-            w4915,
-            w4838,
-            w4867,
-            w4790,
-            w4819,
-            w4742,
-            w4771,
-            w4694,
-            w4723,
-            w4665,
-            w1175,
-            w5017,
-            w5383,
-            w5773,
-            w6187,
-            w6625,
-            w7087,
-            w7579,
-            w8096,
-        ],
-        [
-            w5324,
-            w8522,
-            w5276,
-            w5305,
-            w5228,
-            w5257,
-            w5180,
-            w5209,
-            w5132,
-            w5161,
-            w5084,
-            w5113,
-            w5036,
-            w5065,
-            w4995,
-            w5017,
-            w744,
-            w5325,
-            w5703,
-            w6110,
-            w6548,
-            w7010,
-            w7502,
-            w8019,
-        ],
-        [
-            w5690,
-            w8529,
-            w5642,
-            w5671,
-            w5594,
-            w5623,
-            w5546,
-            w5575,
-            w5498,
-            w5527,
-            w5450,
-            w5479,
-            w5402,
-            w5431,
-            w5354,
-            w5383,
-            w5325,
-            w933,
-            w5725,
-            w6139,
-            w6577,
-            w7039,
-            w7531,
-            w8048,
-        ],
-        [
-            w6080,
-            w8536,
-            w6032,
-            w6061,
-            w5984,
-            w6013,
-            w5936,
-            w5965,
-            w5888,
-            w5917,
-            w5840,
-            w5869,
-            w5792,
-            w5821,
-            w5744,
-            w5773,
-            w5703,
-            w5725,
-            w502,
-            w6081,
-            w6507,
-            w6962,
-            w7454,
-            w7971,
-        ],
-        [
-            w6494,
-            w8543,
-            w6446,
-            w6475,
-            w6398,
-            w6427,
-            w6350,
-            w6379,
-            w6302,
-            w6331,
-            w6254,
-            w6283,
-            w6206,
-            w6235,
-            w6158,
-            w6187,
-            w6110,
-            w6139,
-            w6081,
-            w691,
-            w6529,
-            w6991,
-            w7483,
-            w8000,
-        ],
-        [
-            w6932,
-            w8550,
-            w6884,
-            w6913,
-            w6836,
-            w6865,
-            w6788,
-            w6817,
-            w6740,
-            w6769,
-            w6692,
-            w6721,
-            w6644,
-            w6673,
-            w6596,
-            w6625,
-            w6548,
-            w6577,
-            w6507,
-            w6529,
-            w260,
-            w6933,
-            w7413,
-            w7923,
-        ],
-        [
-            w7394,
-            w8557,
-            w7346,
-            w7375,
-            w7298,
-            w7327,
-            w7250,
-            w7279,
-            w7202,
-            w7231,
-            w7154,
-            w7183,
-            w7106,
-            w7135,
-            w7058,
-            w7087,
-            w7010,
-            w7039,
-            w6962,
-            w6991,
-            w6933,
-            w449,
-            w7435,
-            w7952,
-        ],
-        [
-            w7886,
-            w8564,
-            w7838,
-            w7867,
-            w7790,
-            w7819,
-            w7742,
-            w7771,
-            w7694,
-            w7723,
-            w7646,
-            w7675,
-            w7598,
-            w7627,
-            w7550,
-            w7579,
-            w7502,
-            w7531,
-            w7454,
-            w7483,
-            w7413,
-            w7435,
-            w81,
-            w7891,
-        ],
-        [
-            w8403,
-            w8571,
-            w8355,
-            w8384,
-            w8307,
-            w8336,
-            w8259,
-            w8288,
-            w8211,
-            w8240,
-            w8163,
-            w8192,
-            w8115,
-            w8144,
-            w8067,
-            w8096,
-            w8019,
-            w8048,
-            w7971,
-            w8000,
-            w7923,
-            w7952,
-            w7891,
-            0.0013331716408102202,
-        ],
-    ];
-    *bias = [
-        w13048,
-        w13070,
-        w13071,
-        w13072,
-        w13073,
-        w13074,
-        w13075,
-        w13076,
-        w13077,
-        w13078,
-        w13079,
-        w13080,
-        w13081,
-        w13082,
-        w13083,
-        w13084,
-        w13085,
-        w13086,
-        w13087,
-        w13088,
-        w13089,
-        w13090,
-        w13091,
-        w13092,
-    ];
+    bias[0] = w13048;
+    bias[1] = w13070;
+    bias[2] = w13071;
+    bias[3] = w13072;
+    bias[4] = w13073;
+    bias[5] = w13074;
+    bias[6] = w13075;
+    bias[7] = w13076;
+    bias[8] = w13077;
+    bias[9] = w13078;
+    bias[10] = w13079;
+    bias[11] = w13080;
+    bias[12] = w13081;
+    bias[13] = w13082;
+    bias[14] = w13083;
+    bias[15] = w13084;
+    bias[16] = w13085;
+    bias[17] = w13086;
+    bias[18] = w13087;
+    bias[19] = w13088;
+    bias[20] = w13089;
+    bias[21] = w13090;
+    bias[22] = w13091;
+    bias[23] = w13092;
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]

@@ -1538,35 +1538,52 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    let [q0, q1, q2, q3] = *q;
-    let [qd0, qd1, qd2, qd3] = *qd;
-    let delta = base.angles[0];
-    let psi = base.angles[1];
-    let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
+    let mut shared = [F64x4::from(0.0f64); 6];
+    mass_matrix_and_bias_x4_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 6],
+) {
+    let [_, q1, q2, q3] = *q;
+    let _ = qd;
+    let _ = base;
+    let _ = p;
+    let (w135, w10) = eomgen_core::trig::sin_cos(q1);
+    let (w41, w30) = eomgen_core::trig::sin_cos(q3);
+    let (w107, w101) = eomgen_core::trig::sin_cos(q2);
+    shared[0] = F64x4::from(w135);
+    shared[1] = F64x4::from(w10);
+    shared[2] = F64x4::from(w41);
+    shared[3] = F64x4::from(w30);
+    shared[4] = F64x4::from(w107);
+    shared[5] = F64x4::from(w101);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..4 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 6],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
     let Params {
-        g,
         m1,
-        I1_xx,
-        I1_yy,
         I1_zz,
-        I1_xy,
-        I1_xz,
-        I1_yz,
         c1_x,
         c1_y,
-        c1_z,
-        o1_x,
-        o1_y,
-        o1_z,
         m2,
         I2_xx,
         I2_yy,
@@ -1608,11 +1625,16 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         o4_z,
         ..
     } = *p;
+    let w135 = shared[0];
+    let w10 = shared[1];
+    let w41 = shared[2];
+    let w30 = shared[3];
+    let w107 = shared[4];
+    let w101 = shared[5];
     let w3 = c1_x * c1_x;
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
-    let (w135, w10) = eomgen_core::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -1621,7 +1643,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(w26), F64x4::from(I3_zz));
-    let (w41, w30) = eomgen_core::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -1668,7 +1689,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w96 = o3_y * o3_y;
     let w97 = w94 + w96;
     let w99 = F64x4::mul_add::<A>(F64x4::from(w92), F64x4::from(w97), F64x4::from(w91));
-    let (w107, w101) = eomgen_core::trig::sin_cos(q2);
     let w103 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(c3_x), F64x4::from(w75));
     let w105 = F64x4::mul_add::<
         A,
@@ -2044,6 +2064,109 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o3_z), F64x4::from(w430), F64x4::from(w487));
     let w489 = w485 + w488;
+    mass_matrix[0][0] = F64x4::from(w378);
+    mass_matrix[0][1] = F64x4::from(w413);
+    mass_matrix[0][2] = F64x4::from(w426);
+    mass_matrix[0][3] = F64x4::from(w456);
+    mass_matrix[1][0] = F64x4::from(w413);
+    mass_matrix[1][1] = F64x4::from(w477);
+    mass_matrix[1][2] = F64x4::from(w482);
+    mass_matrix[1][3] = F64x4::from(w489);
+    mass_matrix[2][0] = F64x4::from(w426);
+    mass_matrix[2][1] = F64x4::from(w482);
+    mass_matrix[2][2] = F64x4::from(w91);
+    mass_matrix[2][3] = F64x4::from(w427);
+    mass_matrix[3][0] = F64x4::from(w456);
+    mass_matrix[3][1] = F64x4::from(w489);
+    mass_matrix[3][2] = F64x4::from(w427);
+    mass_matrix[3][3] = F64x4::from(w314);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 6],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, _, _, _] = *q;
+    let [qd0, qd1, qd2, qd3] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        c1_x,
+        c1_y,
+        c1_z,
+        o1_x,
+        o1_y,
+        o1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        ..
+    } = *p;
+    let w135 = shared[0];
+    let w10 = shared[1];
+    let w41 = shared[2];
+    let w30 = shared[3];
+    let w107 = shared[4];
+    let w101 = shared[5];
     let (w519, w492) = eomgen_core::trig::sin_cos(q0);
     let (w501, w494) = eomgen_core::trig::sin_cos(gamma);
     let (w505, w496) = eomgen_core::trig::sin_cos(psi);
@@ -2938,18 +3061,10 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1213 = -w1212;
     let w1214 = -w1058;
     let w1215 = -w1164;
-    *mass_matrix = [
-        [F64x4::from(w378), F64x4::from(w413), F64x4::from(w426), F64x4::from(w456)],
-        [F64x4::from(w413), F64x4::from(w477), F64x4::from(w482), F64x4::from(w489)],
-        [F64x4::from(w426), F64x4::from(w482), F64x4::from(w91), F64x4::from(w427)],
-        [F64x4::from(w456), F64x4::from(w489), F64x4::from(w427), F64x4::from(w314)],
-    ];
-    *bias = [
-        F64x4::from(w1191),
-        F64x4::from(w1213),
-        F64x4::from(w1214),
-        F64x4::from(w1215),
-    ];
+    bias[0] = F64x4::from(w1191);
+    bias[1] = F64x4::from(w1213);
+    bias[2] = F64x4::from(w1214);
+    bias[3] = F64x4::from(w1215);
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]

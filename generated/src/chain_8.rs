@@ -3352,35 +3352,116 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
-    let delta = base.angles[0];
-    let psi = base.angles[1];
-    let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
+    let mut shared = [F64x4::from(0.0f64); 26];
+    mass_matrix_and_bias_x4_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_2::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 26],
+) {
+    let [_, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let _ = qd;
+    let _ = base;
+    let Params { m8, I8_yy, I8_xy, I8_yz, c8_x, c8_y, c8_z, o8_x, o8_y, o8_z, .. } = *p;
+    let (w810, w10) = eomgen_core::trig::sin_cos(q1);
+    let (w462, w30) = eomgen_core::trig::sin_cos(q3);
+    let (w175, w50) = eomgen_core::trig::sin_cos(q5);
+    let (w81, w70) = eomgen_core::trig::sin_cos(q7);
+    let w74 = c8_x * c8_x;
+    let w76 = c8_y * c8_y;
+    let w77 = w74 + w76;
+    let w95 = c8_z * c8_z;
+    let w96 = w77 + w95;
+    let w111 = m8 * c8_x;
+    let w113 = m8 * c8_z;
+    let w114 = w81 * w113;
+    let w115 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w111), F64x4::from(w114));
+    let w116 = o8_x * w115;
+    let w122 = w81 * w111;
+    let w123 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w113), F64x4::from(w122));
+    let w124 = o8_z * w123;
+    let (w147, w141) = eomgen_core::trig::sin_cos(q6);
+    let w208 = c8_y * c8_z;
+    let w210 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w208), F64x4::from(I8_yz));
+    let w213 = c8_y * c8_x;
+    let w215 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w213), F64x4::from(I8_xy));
+    let w216 = w215 * w81;
+    let w217 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w70), F64x4::from(w216));
+    let w221 = o8_y * w123;
+    let w319 = w210 * w81;
+    let w320 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w215), F64x4::from(w70), F64x4::from(w319));
+    let w324 = o8_y * w115;
+    let w352 = w96 - w76;
+    let w354 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w352), F64x4::from(I8_yy));
+    let (w434, w428) = eomgen_core::trig::sin_cos(q4);
+    let (w782, w776) = eomgen_core::trig::sin_cos(q2);
+    shared[0] = F64x4::from(w810);
+    shared[1] = F64x4::from(w10);
+    shared[2] = F64x4::from(w462);
+    shared[3] = F64x4::from(w30);
+    shared[4] = F64x4::from(w175);
+    shared[5] = F64x4::from(w50);
+    shared[6] = F64x4::from(w81);
+    shared[7] = F64x4::from(w70);
+    shared[8] = F64x4::from(w74);
+    shared[9] = F64x4::from(w77);
+    shared[10] = F64x4::from(w96);
+    shared[11] = F64x4::from(w115);
+    shared[12] = F64x4::from(w116);
+    shared[13] = F64x4::from(w123);
+    shared[14] = F64x4::from(w124);
+    shared[15] = F64x4::from(w147);
+    shared[16] = F64x4::from(w141);
+    shared[17] = F64x4::from(w217);
+    shared[18] = F64x4::from(w221);
+    shared[19] = F64x4::from(w320);
+    shared[20] = F64x4::from(w324);
+    shared[21] = F64x4::from(w354);
+    shared[22] = F64x4::from(w434);
+    shared[23] = F64x4::from(w428);
+    shared[24] = F64x4::from(w782);
+    shared[25] = F64x4::from(w776);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..7 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 26],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
     let Params {
-        g,
         m1,
-        I1_xx,
-        I1_yy,
         I1_zz,
-        I1_xy,
-        I1_xz,
-        I1_yz,
         c1_x,
         c1_y,
-        c1_z,
-        o1_x,
-        o1_y,
-        o1_z,
         m2,
         I2_xx,
         I2_yy,
@@ -3461,11 +3542,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         o7_z,
         m8,
         I8_xx,
-        I8_yy,
         I8_zz,
-        I8_xy,
         I8_xz,
-        I8_yz,
         c8_x,
         c8_y,
         c8_z,
@@ -3474,11 +3552,36 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         o8_z,
         ..
     } = *p;
+    let w810 = shared[0];
+    let w10 = shared[1];
+    let w462 = shared[2];
+    let w30 = shared[3];
+    let w175 = shared[4];
+    let w50 = shared[5];
+    let w81 = shared[6];
+    let w70 = shared[7];
+    let w74 = shared[8];
+    let w77 = shared[9];
+    let w96 = shared[10];
+    let w115 = shared[11];
+    let w116 = shared[12];
+    let w123 = shared[13];
+    let w124 = shared[14];
+    let w147 = shared[15];
+    let w141 = shared[16];
+    let w217 = shared[17];
+    let w221 = shared[18];
+    let w320 = shared[19];
+    let w324 = shared[20];
+    let w354 = shared[21];
+    let w434 = shared[22];
+    let w428 = shared[23];
+    let w782 = shared[24];
+    let w776 = shared[25];
     let w3 = c1_x * c1_x;
     let w5 = c1_y * c1_y;
     let w6 = w3 + w5;
     let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
-    let (w810, w10) = eomgen_core::trig::sin_cos(q1);
     let w14 = c2_x * c2_x;
     let w16 = c2_y * c2_y;
     let w17 = w14 + w16;
@@ -3487,7 +3590,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w25 = c3_y * c3_y;
     let w26 = w23 + w25;
     let w28 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(w26), F64x4::from(I3_zz));
-    let (w462, w30) = eomgen_core::trig::sin_cos(q3);
     let w34 = c4_x * c4_x;
     let w36 = c4_y * c4_y;
     let w37 = w34 + w36;
@@ -3496,7 +3598,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w45 = c5_y * c5_y;
     let w46 = w43 + w45;
     let w48 = F64x4::mul_add::<A>(F64x4::from(m5), F64x4::from(w46), F64x4::from(I5_zz));
-    let (w175, w50) = eomgen_core::trig::sin_cos(q5);
     let w54 = c6_x * c6_x;
     let w56 = c6_y * c6_y;
     let w57 = w54 + w56;
@@ -3505,10 +3606,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w65 = c7_y * c7_y;
     let w66 = w63 + w65;
     let w68 = F64x4::mul_add::<A>(F64x4::from(m7), F64x4::from(w66), F64x4::from(I7_zz));
-    let (w81, w70) = eomgen_core::trig::sin_cos(q7);
-    let w74 = c8_x * c8_x;
-    let w76 = c8_y * c8_y;
-    let w77 = w74 + w76;
     let w79 = F64x4::mul_add::<A>(F64x4::from(m8), F64x4::from(w77), F64x4::from(I8_zz));
     let w84 = c8_x * c8_z;
     let w86 = F64x4::neg_mul_add::<
@@ -3517,8 +3614,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w87 = w81 * w86;
     let w88 = F64x4::mul_sub::<A>(F64x4::from(w70), F64x4::from(w79), F64x4::from(w87));
     let w93 = w70 * w86;
-    let w95 = c8_z * c8_z;
-    let w96 = w77 + w95;
     let w97 = w96 - w74;
     let w99 = F64x4::mul_add::<A>(F64x4::from(m8), F64x4::from(w97), F64x4::from(I8_xx));
     let w101 = F64x4::neg_mul_add::<
@@ -3534,21 +3629,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w110 = F64x4::mul_add::<
         A,
     >(F64x4::from(m8), F64x4::from(w108), F64x4::from(w103));
-    let w111 = m8 * c8_x;
-    let w113 = m8 * c8_z;
-    let w114 = w81 * w113;
-    let w115 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w70), F64x4::from(w111), F64x4::from(w114));
-    let w116 = o8_x * w115;
     let w117 = m8 * c8_y;
     let w118 = o8_y * w117;
     let w119 = w116 + w118;
-    let w122 = w81 * w111;
-    let w123 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w70), F64x4::from(w113), F64x4::from(w122));
-    let w124 = o8_z * w123;
     let w125 = w119 + w124;
     let w126 = 2.0 * w125;
     let w127 = w110 + w126;
@@ -3562,7 +3645,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w139 = F64x4::mul_add::<
         A,
     >(F64x4::from(w132), F64x4::from(w137), F64x4::from(w131));
-    let (w147, w141) = eomgen_core::trig::sin_cos(q6);
     let w143 = F64x4::mul_add::<
         A,
     >(F64x4::from(m7), F64x4::from(c7_x), F64x4::from(w115));
@@ -3625,23 +3707,10 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w206 = F64x4::neg_mul_add::<
         A,
     >(F64x4::from(m7), F64x4::from(w204), F64x4::from(I7_yz));
-    let w208 = c8_y * c8_z;
-    let w210 = F64x4::neg_mul_add::<
-        A,
-    >(F64x4::from(m8), F64x4::from(w208), F64x4::from(I8_yz));
-    let w213 = c8_y * c8_x;
-    let w215 = F64x4::neg_mul_add::<
-        A,
-    >(F64x4::from(m8), F64x4::from(w213), F64x4::from(I8_xy));
-    let w216 = w215 * w81;
-    let w217 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w210), F64x4::from(w70), F64x4::from(w216));
     let w218 = o8_y * o8_z;
     let w220 = F64x4::neg_mul_add::<
         A,
     >(F64x4::from(m8), F64x4::from(w218), F64x4::from(w217));
-    let w221 = o8_y * w123;
     let w222 = w220 - w221;
     let w223 = w117 * o8_z;
     let w224 = w222 - w223;
@@ -3711,15 +3780,10 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w317 = F64x4::neg_mul_add::<
         A,
     >(F64x4::from(m7), F64x4::from(w315), F64x4::from(I7_xy));
-    let w319 = w210 * w81;
-    let w320 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w215), F64x4::from(w70), F64x4::from(w319));
     let w321 = o8_y * o8_x;
     let w323 = F64x4::neg_mul_add::<
         A,
     >(F64x4::from(m8), F64x4::from(w321), F64x4::from(w320));
-    let w324 = o8_y * w115;
     let w325 = w323 - w324;
     let w326 = w117 * o8_x;
     let w327 = w325 - w326;
@@ -3735,10 +3799,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w350 = F64x4::mul_add::<
         A,
     >(F64x4::from(m7), F64x4::from(w348), F64x4::from(I7_yy));
-    let w352 = w96 - w76;
-    let w354 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(m8), F64x4::from(w352), F64x4::from(I8_yy));
     let w355 = w304 - w107;
     let w357 = F64x4::mul_add::<
         A,
@@ -3823,7 +3883,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w426 = F64x4::mul_add::<
         A,
     >(F64x4::from(w419), F64x4::from(w424), F64x4::from(w418));
-    let (w434, w428) = eomgen_core::trig::sin_cos(q4);
     let w430 = F64x4::mul_add::<
         A,
     >(F64x4::from(m5), F64x4::from(c5_x), F64x4::from(w399));
@@ -4158,7 +4217,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w774 = F64x4::mul_add::<
         A,
     >(F64x4::from(w767), F64x4::from(w772), F64x4::from(w766));
-    let (w782, w776) = eomgen_core::trig::sin_cos(q2);
     let w778 = F64x4::mul_add::<
         A,
     >(F64x4::from(m3), F64x4::from(c3_x), F64x4::from(w747));
@@ -4859,6 +4917,175 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o2_x), F64x4::from(w1381), F64x4::from(w1424));
     let w1426 = w1419 + w1425;
+    let w1554 = w975 - w16;
+    let w1556 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w1554), F64x4::from(I2_yy));
+    let w1558 = w776 * w1013;
+    let w1559 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w997), F64x4::from(w1558));
+    let w1562 = w776 * w1058;
+    let w1563 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1030), F64x4::from(w1562));
+    let w1564 = w1563 * w776;
+    let w1565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1559), F64x4::from(w782), F64x4::from(w1564));
+    let w1566 = w1064 - w771;
+    let w1568 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w767), F64x4::from(w1566), F64x4::from(w1565));
+    let w1569 = w1568 + w803;
+    let w1570 = w1569 - w793;
+    let w1572 = w1570 - w793;
+    let w1573 = w1556 + w1572;
+    let w1575 = w776 * w888;
+    let w1576 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w836), F64x4::from(w1575));
+    let w1578 = w1576 - w1125;
+    let w1580 = w776 * w1177;
+    let w1581 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1173), F64x4::from(w1580));
+    let w1583 = o3_x * w747;
+    let w1584 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w1166), F64x4::from(w1583));
+    let w1585 = w1581 + w1584;
+    let w1587 = w776 * w1231;
+    let w1588 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1224), F64x4::from(w1587));
+    let w1590 = o3_x * w1220;
+    let w1591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w1212), F64x4::from(w1590));
+    let w1592 = w1588 - w1591;
+    let w1594 = w776 * w1309;
+    let w1595 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1297), F64x4::from(w1594));
+    let w1597 = o3_x * w1293;
+    let w1598 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w1283), F64x4::from(w1597));
+    let w1599 = w1595 + w1598;
+    let w1601 = w776 * w1411;
+    let w1602 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w1399), F64x4::from(w1601));
+    let w1604 = o3_x * w1395;
+    let w1605 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w1385), F64x4::from(w1604));
+    let w1606 = w1602 + w1605;
+    mass_matrix[0][0] = F64x4::from(w1114);
+    mass_matrix[0][1] = F64x4::from(w1149);
+    mass_matrix[0][2] = F64x4::from(w1162);
+    mass_matrix[0][3] = F64x4::from(w1192);
+    mass_matrix[0][4] = F64x4::from(w1246);
+    mass_matrix[0][5] = F64x4::from(w1324);
+    mass_matrix[0][6] = F64x4::from(w1426);
+    mass_matrix[1][0] = F64x4::from(w1149);
+    mass_matrix[1][1] = F64x4::from(w1573);
+    mass_matrix[1][2] = F64x4::from(w1578);
+    mass_matrix[1][3] = F64x4::from(w1585);
+    mass_matrix[1][4] = F64x4::from(w1592);
+    mass_matrix[1][5] = F64x4::from(w1599);
+    mass_matrix[1][6] = F64x4::from(w1606);
+    mass_matrix[2][0] = F64x4::from(w1162);
+    mass_matrix[2][1] = F64x4::from(w1578);
+    mass_matrix[2][2] = F64x4::from(w766);
+    mass_matrix[2][3] = F64x4::from(w1163);
+    mass_matrix[2][4] = F64x4::from(w1205);
+    mass_matrix[2][5] = F64x4::from(w1276);
+    mass_matrix[2][6] = F64x4::from(w1378);
+    mass_matrix[3][0] = F64x4::from(w1192);
+    mass_matrix[3][1] = F64x4::from(w1585);
+    mass_matrix[3][2] = F64x4::from(w1163);
+    mass_matrix[3][3] = F64x4::from(w1050);
+    mass_matrix[3][4] = F64x4::from(w1227);
+    mass_matrix[3][5] = F64x4::from(w1305);
+    mass_matrix[3][6] = F64x4::from(w1407);
+    mass_matrix[4][0] = F64x4::from(w1246);
+    mass_matrix[4][1] = F64x4::from(w1592);
+    mass_matrix[4][2] = F64x4::from(w1205);
+    mass_matrix[4][3] = F64x4::from(w1227);
+    mass_matrix[4][4] = F64x4::from(w418);
+    mass_matrix[4][5] = F64x4::from(w1247);
+    mass_matrix[4][6] = F64x4::from(w1337);
+    mass_matrix[5][0] = F64x4::from(w1324);
+    mass_matrix[5][1] = F64x4::from(w1599);
+    mass_matrix[5][2] = F64x4::from(w1276);
+    mass_matrix[5][3] = F64x4::from(w1305);
+    mass_matrix[5][4] = F64x4::from(w1247);
+    mass_matrix[5][5] = F64x4::from(w702);
+    mass_matrix[5][6] = F64x4::from(w1359);
+    mass_matrix[6][0] = F64x4::from(w1426);
+    mass_matrix[6][1] = F64x4::from(w1606);
+    mass_matrix[6][2] = F64x4::from(w1378);
+    mass_matrix[6][3] = F64x4::from(w1407);
+    mass_matrix[6][4] = F64x4::from(w1337);
+    mass_matrix[6][5] = F64x4::from(w1359);
+    mass_matrix[6][6] = F64x4::from(w131);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: columns 7..8 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 26],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        ..
+    } = *p;
+    let w810 = shared[0];
+    let w10 = shared[1];
+    let w462 = shared[2];
+    let w30 = shared[3];
+    let w175 = shared[4];
+    let w50 = shared[5];
+    let w115 = shared[11];
+    let w116 = shared[12];
+    let w123 = shared[13];
+    let w124 = shared[14];
+    let w147 = shared[15];
+    let w141 = shared[16];
+    let w217 = shared[17];
+    let w221 = shared[18];
+    let w320 = shared[19];
+    let w324 = shared[20];
+    let w354 = shared[21];
+    let w434 = shared[22];
+    let w428 = shared[23];
+    let w782 = shared[24];
+    let w776 = shared[25];
     let w1427 = w217 - w221;
     let w1428 = w147 * w123;
     let w1430 = w141 * w123;
@@ -5016,71 +5243,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o2_x), F64x4::from(w1507), F64x4::from(w1550));
     let w1552 = w1545 + w1551;
-    let w1554 = w975 - w16;
-    let w1556 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(m2), F64x4::from(w1554), F64x4::from(I2_yy));
-    let w1558 = w776 * w1013;
-    let w1559 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w782), F64x4::from(w997), F64x4::from(w1558));
-    let w1562 = w776 * w1058;
-    let w1563 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w782), F64x4::from(w1030), F64x4::from(w1562));
-    let w1564 = w1563 * w776;
-    let w1565 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1559), F64x4::from(w782), F64x4::from(w1564));
-    let w1566 = w1064 - w771;
-    let w1568 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w767), F64x4::from(w1566), F64x4::from(w1565));
-    let w1569 = w1568 + w803;
-    let w1570 = w1569 - w793;
-    let w1572 = w1570 - w793;
-    let w1573 = w1556 + w1572;
-    let w1575 = w776 * w888;
-    let w1576 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w782), F64x4::from(w836), F64x4::from(w1575));
-    let w1578 = w1576 - w1125;
-    let w1580 = w776 * w1177;
-    let w1581 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w782), F64x4::from(w1173), F64x4::from(w1580));
-    let w1583 = o3_x * w747;
-    let w1584 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w1166), F64x4::from(w1583));
-    let w1585 = w1581 + w1584;
-    let w1587 = w776 * w1231;
-    let w1588 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w782), F64x4::from(w1224), F64x4::from(w1587));
-    let w1590 = o3_x * w1220;
-    let w1591 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w1212), F64x4::from(w1590));
-    let w1592 = w1588 - w1591;
-    let w1594 = w776 * w1309;
-    let w1595 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w782), F64x4::from(w1297), F64x4::from(w1594));
-    let w1597 = o3_x * w1293;
-    let w1598 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w1283), F64x4::from(w1597));
-    let w1599 = w1595 + w1598;
-    let w1601 = w776 * w1411;
-    let w1602 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w782), F64x4::from(w1399), F64x4::from(w1601));
-    let w1604 = o3_x * w1395;
-    let w1605 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(o3_z), F64x4::from(w1385), F64x4::from(w1604));
-    let w1606 = w1602 + w1605;
     let w1608 = w776 * w1537;
     let w1609 = F64x4::mul_add::<
         A,
@@ -5090,6 +5252,168 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(o3_z), F64x4::from(w1511), F64x4::from(w1611));
     let w1613 = w1609 + w1612;
+    mass_matrix[0][7] = F64x4::from(w1552);
+    mass_matrix[1][7] = F64x4::from(w1613);
+    mass_matrix[2][7] = F64x4::from(w1504);
+    mass_matrix[3][7] = F64x4::from(w1533);
+    mass_matrix[4][7] = F64x4::from(w1456);
+    mass_matrix[5][7] = F64x4::from(w1485);
+    mass_matrix[6][7] = F64x4::from(w1427);
+    mass_matrix[7][0] = F64x4::from(w1552);
+    mass_matrix[7][1] = F64x4::from(w1613);
+    mass_matrix[7][2] = F64x4::from(w1504);
+    mass_matrix[7][3] = F64x4::from(w1533);
+    mass_matrix[7][4] = F64x4::from(w1456);
+    mass_matrix[7][5] = F64x4::from(w1485);
+    mass_matrix[7][6] = F64x4::from(w1427);
+    mass_matrix[7][7] = F64x4::from(w354);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 2: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_2<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 26],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, _, _, _, _, _, _, _] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        c1_x,
+        c1_y,
+        c1_z,
+        o1_x,
+        o1_y,
+        o1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        m5,
+        I5_xx,
+        I5_yy,
+        I5_zz,
+        I5_xy,
+        I5_xz,
+        I5_yz,
+        c5_x,
+        c5_y,
+        c5_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        m6,
+        I6_xx,
+        I6_yy,
+        I6_zz,
+        I6_xy,
+        I6_xz,
+        I6_yz,
+        c6_x,
+        c6_y,
+        c6_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        m7,
+        I7_xx,
+        I7_yy,
+        I7_zz,
+        I7_xy,
+        I7_xz,
+        I7_yz,
+        c7_x,
+        c7_y,
+        c7_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        m8,
+        I8_xx,
+        I8_yy,
+        I8_zz,
+        I8_xy,
+        I8_xz,
+        I8_yz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        ..
+    } = *p;
+    let w810 = shared[0];
+    let w10 = shared[1];
+    let w462 = shared[2];
+    let w30 = shared[3];
+    let w175 = shared[4];
+    let w50 = shared[5];
+    let w81 = shared[6];
+    let w70 = shared[7];
+    let w147 = shared[15];
+    let w141 = shared[16];
+    let w434 = shared[22];
+    let w428 = shared[23];
+    let w782 = shared[24];
+    let w776 = shared[25];
     let (w1643, w1616) = eomgen_core::trig::sin_cos(q0);
     let (w1625, w1618) = eomgen_core::trig::sin_cos(gamma);
     let (w1629, w1620) = eomgen_core::trig::sin_cos(psi);
@@ -6896,98 +7220,14 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w3049 = -w2856;
     let w3050 = -w2610;
     let w3051 = -w2716;
-    *mass_matrix = [
-        [
-            F64x4::from(w1114),
-            F64x4::from(w1149),
-            F64x4::from(w1162),
-            F64x4::from(w1192),
-            F64x4::from(w1246),
-            F64x4::from(w1324),
-            F64x4::from(w1426),
-            F64x4::from(w1552),
-        ],
-        [
-            F64x4::from(w1149),
-            F64x4::from(w1573),
-            F64x4::from(w1578),
-            F64x4::from(w1585),
-            F64x4::from(w1592),
-            F64x4::from(w1599),
-            F64x4::from(w1606),
-            F64x4::from(w1613),
-        ],
-        [
-            F64x4::from(w1162),
-            F64x4::from(w1578),
-            F64x4::from(w766),
-            F64x4::from(w1163),
-            F64x4::from(w1205),
-            F64x4::from(w1276),
-            F64x4::from(w1378),
-            F64x4::from(w1504),
-        ],
-        [
-            F64x4::from(w1192),
-            F64x4::from(w1585),
-            F64x4::from(w1163),
-            F64x4::from(w1050),
-            F64x4::from(w1227),
-            F64x4::from(w1305),
-            F64x4::from(w1407),
-            F64x4::from(w1533),
-        ],
-        [
-            F64x4::from(w1246),
-            F64x4::from(w1592),
-            F64x4::from(w1205),
-            F64x4::from(w1227),
-            F64x4::from(w418),
-            F64x4::from(w1247),
-            F64x4::from(w1337),
-            F64x4::from(w1456),
-        ],
-        [
-            F64x4::from(w1324),
-            F64x4::from(w1599),
-            F64x4::from(w1276),
-            F64x4::from(w1305),
-            F64x4::from(w1247),
-            F64x4::from(w702),
-            F64x4::from(w1359),
-            F64x4::from(w1485),
-        ],
-        [
-            F64x4::from(w1426),
-            F64x4::from(w1606),
-            F64x4::from(w1378),
-            F64x4::from(w1407),
-            F64x4::from(w1337),
-            F64x4::from(w1359),
-            F64x4::from(w131),
-            F64x4::from(w1427),
-        ],
-        [
-            F64x4::from(w1552),
-            F64x4::from(w1613),
-            F64x4::from(w1504),
-            F64x4::from(w1533),
-            F64x4::from(w1456),
-            F64x4::from(w1485),
-            F64x4::from(w1427),
-            F64x4::from(w354),
-        ],
-    ];
-    *bias = [
-        F64x4::from(w3023),
-        F64x4::from(w3045),
-        F64x4::from(w3046),
-        F64x4::from(w3047),
-        F64x4::from(w3048),
-        F64x4::from(w3049),
-        F64x4::from(w3050),
-        F64x4::from(w3051),
-    ];
+    bias[0] = F64x4::from(w3023);
+    bias[1] = F64x4::from(w3045);
+    bias[2] = F64x4::from(w3046);
+    bias[3] = F64x4::from(w3047);
+    bias[4] = F64x4::from(w3048);
+    bias[5] = F64x4::from(w3049);
+    bias[6] = F64x4::from(w3050);
+    bias[7] = F64x4::from(w3051);
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]

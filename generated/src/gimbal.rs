@@ -1083,7 +1083,189 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    let [q0, q1, q2, q3] = *q;
+    let mut shared = [F64x4::from(0.0f64); 4];
+    mass_matrix_and_bias_x4_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 4],
+) {
+    let [_, _, q2, q3] = *q;
+    let _ = qd;
+    let _ = base;
+    let _ = p;
+    let (w10, w25) = eomgen_core::trig::sin_cos(q3);
+    let (w46, w61) = eomgen_core::trig::sin_cos(q2);
+    shared[0] = F64x4::from(w10);
+    shared[1] = F64x4::from(w25);
+    shared[2] = F64x4::from(w46);
+    shared[3] = F64x4::from(w61);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..4 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 4],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        m1,
+        m2,
+        mR1,
+        mR2,
+        I1_zz,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        IR1_zz,
+        IR2_xx,
+        IR2_yy,
+        IR2_zz,
+        IR2_xy,
+        IR2_xz,
+        IR2_yz,
+        d_c_x,
+        d_c_y,
+        d_d_x,
+        d_d_y,
+        d_d_z,
+        d_e_x,
+        d_e_y,
+        d_f_x,
+        d_f_y,
+        d_f_z,
+        ..
+    } = *p;
+    let w10 = shared[0];
+    let w25 = shared[1];
+    let w46 = shared[2];
+    let w61 = shared[3];
+    let w3 = d_c_x * d_c_x;
+    let w5 = d_c_y * d_c_y;
+    let w6 = w3 + w5;
+    let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
+    let w14 = d_f_x * d_f_x;
+    let w16 = d_f_y * d_f_y;
+    let w17 = w14 + w16;
+    let w19 = d_f_z * d_f_z;
+    let w20 = w17 + w19;
+    let w21 = w20 - w16;
+    let w23 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(mR2), F64x4::from(w21), F64x4::from(IR2_yy));
+    let w27 = d_f_z * d_f_y;
+    let w29 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(mR2), F64x4::from(w27), F64x4::from(IR2_yz));
+    let w30 = w25 * w29;
+    let w31 = F64x4::mul_add::<A>(F64x4::from(w10), F64x4::from(w23), F64x4::from(w30));
+    let w39 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(mR2), F64x4::from(w17), F64x4::from(IR2_zz));
+    let w40 = w25 * w39;
+    let w41 = F64x4::mul_add::<A>(F64x4::from(w10), F64x4::from(w29), F64x4::from(w40));
+    let w42 = w41 * w25;
+    let w43 = F64x4::mul_add::<A>(F64x4::from(w31), F64x4::from(w10), F64x4::from(w42));
+    let w44 = w8 + w43;
+    let w50 = d_d_x * d_d_x;
+    let w52 = d_d_y * d_d_y;
+    let w53 = w50 + w52;
+    let w55 = d_d_z * d_d_z;
+    let w56 = w53 + w55;
+    let w57 = w56 - w52;
+    let w59 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w57), F64x4::from(I2_yy));
+    let w63 = d_d_z * d_d_y;
+    let w65 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w63), F64x4::from(I2_yz));
+    let w66 = w61 * w65;
+    let w67 = F64x4::mul_add::<A>(F64x4::from(w46), F64x4::from(w59), F64x4::from(w66));
+    let w75 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w53), F64x4::from(I2_zz));
+    let w76 = w61 * w75;
+    let w77 = F64x4::mul_add::<A>(F64x4::from(w46), F64x4::from(w65), F64x4::from(w76));
+    let w78 = w77 * w61;
+    let w79 = F64x4::mul_add::<A>(F64x4::from(w67), F64x4::from(w46), F64x4::from(w78));
+    let w80 = w44 + w79;
+    let w82 = d_d_y * d_d_x;
+    let w84 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w82), F64x4::from(I2_xy));
+    let w87 = d_d_z * d_d_x;
+    let w89 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w87), F64x4::from(I2_xz));
+    let w90 = w61 * w89;
+    let w91 = F64x4::mul_add::<A>(F64x4::from(w46), F64x4::from(w84), F64x4::from(w90));
+    let w93 = d_f_y * d_f_x;
+    let w95 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(mR2), F64x4::from(w93), F64x4::from(IR2_xy));
+    let w98 = d_f_z * d_f_x;
+    let w100 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(mR2), F64x4::from(w98), F64x4::from(IR2_xz));
+    let w101 = w25 * w100;
+    let w102 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w95), F64x4::from(w101));
+    let w106 = d_e_x * d_e_x;
+    let w108 = d_e_y * d_e_y;
+    let w109 = w106 + w108;
+    let w111 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(mR1), F64x4::from(w109), F64x4::from(IR1_zz));
+    let w113 = w56 - w50;
+    let w115 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w113), F64x4::from(I2_xx));
+    let w117 = w20 - w14;
+    let w119 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(mR2), F64x4::from(w117), F64x4::from(IR2_xx));
+    mass_matrix[0][0] = F64x4::from(w80);
+    mass_matrix[0][1] = F64x4::from(0.0);
+    mass_matrix[0][2] = F64x4::from(w91);
+    mass_matrix[0][3] = F64x4::from(w102);
+    mass_matrix[1][0] = F64x4::from(0.0);
+    mass_matrix[1][1] = F64x4::from(w111);
+    mass_matrix[1][2] = F64x4::from(0.0);
+    mass_matrix[1][3] = F64x4::from(0.0);
+    mass_matrix[2][0] = F64x4::from(w91);
+    mass_matrix[2][1] = F64x4::from(0.0);
+    mass_matrix[2][2] = F64x4::from(w115);
+    mass_matrix[2][3] = F64x4::from(0.0);
+    mass_matrix[3][0] = F64x4::from(w102);
+    mass_matrix[3][1] = F64x4::from(0.0);
+    mass_matrix[3][2] = F64x4::from(0.0);
+    mass_matrix[3][3] = F64x4::from(w119);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 4],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, q1, _, _] = *q;
     let [qd0, qd1, qd2, qd3] = *qd;
     let delta = base.angles[0];
     let psi = base.angles[1];
@@ -1144,90 +1326,10 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         g,
         ..
     } = *p;
-    let w3 = d_c_x * d_c_x;
-    let w5 = d_c_y * d_c_y;
-    let w6 = w3 + w5;
-    let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
-    let (w10, w25) = eomgen_core::trig::sin_cos(q3);
-    let w14 = d_f_x * d_f_x;
-    let w16 = d_f_y * d_f_y;
-    let w17 = w14 + w16;
-    let w19 = d_f_z * d_f_z;
-    let w20 = w17 + w19;
-    let w21 = w20 - w16;
-    let w23 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(mR2), F64x4::from(w21), F64x4::from(IR2_yy));
-    let w27 = d_f_z * d_f_y;
-    let w29 = F64x4::neg_mul_add::<
-        A,
-    >(F64x4::from(mR2), F64x4::from(w27), F64x4::from(IR2_yz));
-    let w30 = w25 * w29;
-    let w31 = F64x4::mul_add::<A>(F64x4::from(w10), F64x4::from(w23), F64x4::from(w30));
-    let w39 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(mR2), F64x4::from(w17), F64x4::from(IR2_zz));
-    let w40 = w25 * w39;
-    let w41 = F64x4::mul_add::<A>(F64x4::from(w10), F64x4::from(w29), F64x4::from(w40));
-    let w42 = w41 * w25;
-    let w43 = F64x4::mul_add::<A>(F64x4::from(w31), F64x4::from(w10), F64x4::from(w42));
-    let w44 = w8 + w43;
-    let (w46, w61) = eomgen_core::trig::sin_cos(q2);
-    let w50 = d_d_x * d_d_x;
-    let w52 = d_d_y * d_d_y;
-    let w53 = w50 + w52;
-    let w55 = d_d_z * d_d_z;
-    let w56 = w53 + w55;
-    let w57 = w56 - w52;
-    let w59 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w57), F64x4::from(I2_yy));
-    let w63 = d_d_z * d_d_y;
-    let w65 = F64x4::neg_mul_add::<
-        A,
-    >(F64x4::from(m2), F64x4::from(w63), F64x4::from(I2_yz));
-    let w66 = w61 * w65;
-    let w67 = F64x4::mul_add::<A>(F64x4::from(w46), F64x4::from(w59), F64x4::from(w66));
-    let w75 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w53), F64x4::from(I2_zz));
-    let w76 = w61 * w75;
-    let w77 = F64x4::mul_add::<A>(F64x4::from(w46), F64x4::from(w65), F64x4::from(w76));
-    let w78 = w77 * w61;
-    let w79 = F64x4::mul_add::<A>(F64x4::from(w67), F64x4::from(w46), F64x4::from(w78));
-    let w80 = w44 + w79;
-    let w82 = d_d_y * d_d_x;
-    let w84 = F64x4::neg_mul_add::<
-        A,
-    >(F64x4::from(m2), F64x4::from(w82), F64x4::from(I2_xy));
-    let w87 = d_d_z * d_d_x;
-    let w89 = F64x4::neg_mul_add::<
-        A,
-    >(F64x4::from(m2), F64x4::from(w87), F64x4::from(I2_xz));
-    let w90 = w61 * w89;
-    let w91 = F64x4::mul_add::<A>(F64x4::from(w46), F64x4::from(w84), F64x4::from(w90));
-    let w93 = d_f_y * d_f_x;
-    let w95 = F64x4::neg_mul_add::<
-        A,
-    >(F64x4::from(mR2), F64x4::from(w93), F64x4::from(IR2_xy));
-    let w98 = d_f_z * d_f_x;
-    let w100 = F64x4::neg_mul_add::<
-        A,
-    >(F64x4::from(mR2), F64x4::from(w98), F64x4::from(IR2_xz));
-    let w101 = w25 * w100;
-    let w102 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w10), F64x4::from(w95), F64x4::from(w101));
-    let w106 = d_e_x * d_e_x;
-    let w108 = d_e_y * d_e_y;
-    let w109 = w106 + w108;
-    let w111 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(mR1), F64x4::from(w109), F64x4::from(IR1_zz));
-    let w113 = w56 - w50;
-    let w115 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(m2), F64x4::from(w113), F64x4::from(I2_xx));
-    let w117 = w20 - w14;
-    let w119 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(mR2), F64x4::from(w117), F64x4::from(IR2_xx));
+    let w10 = shared[0];
+    let w25 = shared[1];
+    let w46 = shared[2];
+    let w61 = shared[3];
     let (w149, w122) = eomgen_core::trig::sin_cos(q0);
     let (w131, w124) = eomgen_core::trig::sin_cos(gamma);
     let (w135, w126) = eomgen_core::trig::sin_cos(psi);
@@ -1867,13 +1969,10 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(d_f_y), F64x4::from(w397), F64x4::from(w649));
     let w651 = w647 + w650;
     let w652 = -w651;
-    *mass_matrix = [
-        [F64x4::from(w80), F64x4::from(0.0), F64x4::from(w91), F64x4::from(w102)],
-        [F64x4::from(0.0), F64x4::from(w111), F64x4::from(0.0), F64x4::from(0.0)],
-        [F64x4::from(w91), F64x4::from(0.0), F64x4::from(w115), F64x4::from(0.0)],
-        [F64x4::from(w102), F64x4::from(0.0), F64x4::from(0.0), F64x4::from(w119)],
-    ];
-    *bias = [F64x4::from(w540), F64x4::from(w624), F64x4::from(w638), F64x4::from(w652)];
+    bias[0] = F64x4::from(w540);
+    bias[1] = F64x4::from(w624);
+    bias[2] = F64x4::from(w638);
+    bias[3] = F64x4::from(w652);
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]

@@ -1644,22 +1644,74 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9] = *qd;
-    let delta = base.angles[0];
-    let psi = base.angles[1];
-    let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
+    let mut shared = [F64x4::from(0.0f64); 18];
+    mass_matrix_and_bias_x4_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 18],
+) {
+    let [_, q1, q2, q3, q4, q5, q6, q7, q8, q9] = *q;
+    let _ = qd;
+    let _ = base;
+    let _ = p;
+    let w7 = eomgen_core::trig::cos(q1);
+    let w9 = eomgen_core::trig::cos(q3);
+    let w17 = eomgen_core::trig::cos(q6);
+    let w19 = eomgen_core::trig::cos(q8);
+    let w22 = -q8;
+    let w23 = eomgen_core::trig::sin(w22);
+    let (w25, w30) = eomgen_core::trig::sin_cos(q9);
+    let w50 = -q6;
+    let w51 = eomgen_core::trig::sin(w50);
+    let (w53, w61) = eomgen_core::trig::sin_cos(q7);
+    let (w150, w145) = eomgen_core::trig::sin_cos(q5);
+    let w161 = -q3;
+    let w162 = eomgen_core::trig::sin(w161);
+    let (w200, w164) = eomgen_core::trig::sin_cos(q4);
+    let w332 = -q1;
+    let w333 = eomgen_core::trig::sin(w332);
+    let (w351, w335) = eomgen_core::trig::sin_cos(q2);
+    shared[0] = F64x4::from(w7);
+    shared[1] = F64x4::from(w9);
+    shared[2] = F64x4::from(w17);
+    shared[3] = F64x4::from(w19);
+    shared[4] = F64x4::from(w23);
+    shared[5] = F64x4::from(w25);
+    shared[6] = F64x4::from(w30);
+    shared[7] = F64x4::from(w51);
+    shared[8] = F64x4::from(w53);
+    shared[9] = F64x4::from(w61);
+    shared[10] = F64x4::from(w150);
+    shared[11] = F64x4::from(w145);
+    shared[12] = F64x4::from(w162);
+    shared[13] = F64x4::from(w200);
+    shared[14] = F64x4::from(w164);
+    shared[15] = F64x4::from(w333);
+    shared[16] = F64x4::from(w351);
+    shared[17] = F64x4::from(w335);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..10 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 18],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
     let Params {
-        g,
         m1,
         I1_xx,
         I1_yy,
@@ -1674,20 +1726,31 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         l2_z,
         ..
     } = *p;
+    let w7 = shared[0];
+    let w9 = shared[1];
+    let w17 = shared[2];
+    let w19 = shared[3];
+    let w23 = shared[4];
+    let w25 = shared[5];
+    let w30 = shared[6];
+    let w51 = shared[7];
+    let w53 = shared[8];
+    let w61 = shared[9];
+    let w150 = shared[10];
+    let w145 = shared[11];
+    let w162 = shared[12];
+    let w200 = shared[13];
+    let w164 = shared[14];
+    let w333 = shared[15];
+    let w351 = shared[16];
+    let w335 = shared[17];
     let w3 = c1_z * c1_z;
     let w4 = m1 * w3;
     let w5 = I1_yy + w4;
-    let w7 = eomgen_core::trig::cos(q1);
-    let w9 = eomgen_core::trig::cos(q3);
     let w13 = c2_z * c2_z;
     let w14 = m2 * w13;
     let w15 = I2_yy + w14;
-    let w17 = eomgen_core::trig::cos(q6);
-    let w19 = eomgen_core::trig::cos(q8);
     let w20 = w19 * w15;
-    let w22 = -q8;
-    let w23 = eomgen_core::trig::sin(w22);
-    let (w25, w30) = eomgen_core::trig::sin_cos(q9);
     let w27 = I2_xx + w14;
     let w28 = w25 * w27;
     let w32 = w30 * I2_zz;
@@ -1706,9 +1769,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w46 = 2.0 * w45;
     let w47 = w41 + w46;
     let w48 = w15 + w47;
-    let w50 = -q6;
-    let w51 = eomgen_core::trig::sin(w50);
-    let (w53, w61) = eomgen_core::trig::sin_cos(q7);
     let w54 = w25 * I2_zz;
     let w56 = w30 * w27;
     let w57 = w56 * w25;
@@ -1794,7 +1854,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w141 = l1_z * l1_z;
     let w142 = w139 * w141;
     let w143 = w137 + w142;
-    let (w150, w145) = eomgen_core::trig::sin_cos(q5);
     let w146 = w42 + w133;
     let w148 = F64x4::mul_add::<
         A,
@@ -1811,9 +1870,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w157 = 2.0 * w156;
     let w158 = w143 + w157;
     let w159 = w5 + w158;
-    let w161 = -q3;
-    let w162 = eomgen_core::trig::sin(w161);
-    let (w200, w164) = eomgen_core::trig::sin_cos(q4);
     let w166 = w17 * w71;
     let w167 = F64x4::mul_add::<
         A,
@@ -2012,9 +2068,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w328 = 2.0 * w327;
     let w329 = w316 + w328;
     let w330 = w5 + w329;
-    let w332 = -q1;
-    let w333 = eomgen_core::trig::sin(w332);
-    let (w351, w335) = eomgen_core::trig::sin_cos(q2);
     let w337 = w9 * w205;
     let w338 = F64x4::mul_add::<
         A,
@@ -2687,6 +2740,165 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w851 = -w785;
     let w852 = -w182;
     let w853 = -w752;
+    mass_matrix[0][0] = F64x4::from(w445);
+    mass_matrix[0][1] = F64x4::from(w454);
+    mass_matrix[0][2] = F64x4::from(w456);
+    mass_matrix[0][3] = F64x4::from(w468);
+    mass_matrix[0][4] = F64x4::from(w486);
+    mass_matrix[0][5] = F64x4::from(w521);
+    mass_matrix[0][6] = F64x4::from(w575);
+    mass_matrix[0][7] = F64x4::from(w637);
+    mass_matrix[0][8] = F64x4::from(w717);
+    mass_matrix[0][9] = F64x4::from(w805);
+    mass_matrix[1][0] = F64x4::from(w454);
+    mass_matrix[1][1] = F64x4::from(w814);
+    mass_matrix[1][2] = F64x4::from(w818);
+    mass_matrix[1][3] = F64x4::from(w821);
+    mass_matrix[1][4] = F64x4::from(w825);
+    mass_matrix[1][5] = F64x4::from(w829);
+    mass_matrix[1][6] = F64x4::from(w833);
+    mass_matrix[1][7] = F64x4::from(w837);
+    mass_matrix[1][8] = F64x4::from(w841);
+    mass_matrix[1][9] = F64x4::from(w845);
+    mass_matrix[2][0] = F64x4::from(w456);
+    mass_matrix[2][1] = F64x4::from(w818);
+    mass_matrix[2][2] = F64x4::from(w330);
+    mass_matrix[2][3] = F64x4::from(w457);
+    mass_matrix[2][4] = F64x4::from(w470);
+    mass_matrix[2][5] = F64x4::from(w498);
+    mass_matrix[2][6] = F64x4::from(w547);
+    mass_matrix[2][7] = F64x4::from(w609);
+    mass_matrix[2][8] = F64x4::from(w689);
+    mass_matrix[2][9] = F64x4::from(w777);
+    mass_matrix[3][0] = F64x4::from(w468);
+    mass_matrix[3][1] = F64x4::from(w821);
+    mass_matrix[3][2] = F64x4::from(w457);
+    mass_matrix[3][3] = F64x4::from(w418);
+    mass_matrix[3][4] = F64x4::from(w846);
+    mass_matrix[3][5] = F64x4::from(w847);
+    mass_matrix[3][6] = F64x4::from(w848);
+    mass_matrix[3][7] = F64x4::from(w849);
+    mass_matrix[3][8] = F64x4::from(w850);
+    mass_matrix[3][9] = F64x4::from(w851);
+    mass_matrix[4][0] = F64x4::from(w486);
+    mass_matrix[4][1] = F64x4::from(w825);
+    mass_matrix[4][2] = F64x4::from(w470);
+    mass_matrix[4][3] = F64x4::from(w846);
+    mass_matrix[4][4] = F64x4::from(w159);
+    mass_matrix[4][5] = F64x4::from(w487);
+    mass_matrix[4][6] = F64x4::from(w526);
+    mass_matrix[4][7] = F64x4::from(w584);
+    mass_matrix[4][8] = F64x4::from(w656);
+    mass_matrix[4][9] = F64x4::from(w744);
+    mass_matrix[5][0] = F64x4::from(w521);
+    mass_matrix[5][1] = F64x4::from(w829);
+    mass_matrix[5][2] = F64x4::from(w498);
+    mass_matrix[5][3] = F64x4::from(w847);
+    mass_matrix[5][4] = F64x4::from(w487);
+    mass_matrix[5][5] = F64x4::from(w137);
+    mass_matrix[5][6] = F64x4::from(w522);
+    mass_matrix[5][7] = F64x4::from(w577);
+    mass_matrix[5][8] = F64x4::from(w647);
+    mass_matrix[5][9] = F64x4::from(w733);
+    mass_matrix[6][0] = F64x4::from(w575);
+    mass_matrix[6][1] = F64x4::from(w833);
+    mass_matrix[6][2] = F64x4::from(w547);
+    mass_matrix[6][3] = F64x4::from(w848);
+    mass_matrix[6][4] = F64x4::from(w526);
+    mass_matrix[6][5] = F64x4::from(w522);
+    mass_matrix[6][6] = F64x4::from(w261);
+    mass_matrix[6][7] = F64x4::from(w852);
+    mass_matrix[6][8] = F64x4::from(w660);
+    mass_matrix[6][9] = F64x4::from(w853);
+    mass_matrix[7][0] = F64x4::from(w637);
+    mass_matrix[7][1] = F64x4::from(w837);
+    mass_matrix[7][2] = F64x4::from(w609);
+    mass_matrix[7][3] = F64x4::from(w849);
+    mass_matrix[7][4] = F64x4::from(w584);
+    mass_matrix[7][5] = F64x4::from(w577);
+    mass_matrix[7][6] = F64x4::from(w852);
+    mass_matrix[7][7] = F64x4::from(w48);
+    mass_matrix[7][8] = F64x4::from(w78);
+    mass_matrix[7][9] = F64x4::from(w719);
+    mass_matrix[8][0] = F64x4::from(w717);
+    mass_matrix[8][1] = F64x4::from(w841);
+    mass_matrix[8][2] = F64x4::from(w689);
+    mass_matrix[8][3] = F64x4::from(w850);
+    mass_matrix[8][4] = F64x4::from(w656);
+    mass_matrix[8][5] = F64x4::from(w647);
+    mass_matrix[8][6] = F64x4::from(w660);
+    mass_matrix[8][7] = F64x4::from(w78);
+    mass_matrix[8][8] = F64x4::from(w110);
+    mass_matrix[8][9] = F64x4::from(0.0);
+    mass_matrix[9][0] = F64x4::from(w805);
+    mass_matrix[9][1] = F64x4::from(w845);
+    mass_matrix[9][2] = F64x4::from(w777);
+    mass_matrix[9][3] = F64x4::from(w851);
+    mass_matrix[9][4] = F64x4::from(w744);
+    mass_matrix[9][5] = F64x4::from(w733);
+    mass_matrix[9][6] = F64x4::from(w853);
+    mass_matrix[9][7] = F64x4::from(w719);
+    mass_matrix[9][8] = F64x4::from(0.0);
+    mass_matrix[9][9] = F64x4::from(w15);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 18],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, _, _, _, _, _, _, _, _, _] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        c1_z,
+        l1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        c2_z,
+        l2_z,
+        ..
+    } = *p;
+    let w7 = shared[0];
+    let w9 = shared[1];
+    let w17 = shared[2];
+    let w19 = shared[3];
+    let w23 = shared[4];
+    let w25 = shared[5];
+    let w30 = shared[6];
+    let w51 = shared[7];
+    let w53 = shared[8];
+    let w61 = shared[9];
+    let w150 = shared[10];
+    let w145 = shared[11];
+    let w162 = shared[12];
+    let w200 = shared[13];
+    let w164 = shared[14];
+    let w333 = shared[15];
+    let w351 = shared[16];
+    let w335 = shared[17];
     let (w861, w857) = eomgen_core::trig::sin_cos(psi);
     let w859 = w857 * psi_dot;
     let w863 = w861 * delta_ddot;
@@ -3655,140 +3867,16 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1609 = -w1440;
     let w1610 = -w1383;
     let w1611 = -w1321;
-    *mass_matrix = [
-        [
-            F64x4::from(w445),
-            F64x4::from(w454),
-            F64x4::from(w456),
-            F64x4::from(w468),
-            F64x4::from(w486),
-            F64x4::from(w521),
-            F64x4::from(w575),
-            F64x4::from(w637),
-            F64x4::from(w717),
-            F64x4::from(w805),
-        ],
-        [
-            F64x4::from(w454),
-            F64x4::from(w814),
-            F64x4::from(w818),
-            F64x4::from(w821),
-            F64x4::from(w825),
-            F64x4::from(w829),
-            F64x4::from(w833),
-            F64x4::from(w837),
-            F64x4::from(w841),
-            F64x4::from(w845),
-        ],
-        [
-            F64x4::from(w456),
-            F64x4::from(w818),
-            F64x4::from(w330),
-            F64x4::from(w457),
-            F64x4::from(w470),
-            F64x4::from(w498),
-            F64x4::from(w547),
-            F64x4::from(w609),
-            F64x4::from(w689),
-            F64x4::from(w777),
-        ],
-        [
-            F64x4::from(w468),
-            F64x4::from(w821),
-            F64x4::from(w457),
-            F64x4::from(w418),
-            F64x4::from(w846),
-            F64x4::from(w847),
-            F64x4::from(w848),
-            F64x4::from(w849),
-            F64x4::from(w850),
-            F64x4::from(w851),
-        ],
-        [
-            F64x4::from(w486),
-            F64x4::from(w825),
-            F64x4::from(w470),
-            F64x4::from(w846),
-            F64x4::from(w159),
-            F64x4::from(w487),
-            F64x4::from(w526),
-            F64x4::from(w584),
-            F64x4::from(w656),
-            F64x4::from(w744),
-        ],
-        [
-            F64x4::from(w521),
-            F64x4::from(w829),
-            F64x4::from(w498),
-            F64x4::from(w847),
-            F64x4::from(w487),
-            F64x4::from(w137),
-            F64x4::from(w522),
-            F64x4::from(w577),
-            F64x4::from(w647),
-            F64x4::from(w733),
-        ],
-        [
-            F64x4::from(w575),
-            F64x4::from(w833),
-            F64x4::from(w547),
-            F64x4::from(w848),
-            F64x4::from(w526),
-            F64x4::from(w522),
-            F64x4::from(w261),
-            F64x4::from(w852),
-            F64x4::from(w660),
-            F64x4::from(w853),
-        ],
-        [
-            F64x4::from(w637),
-            F64x4::from(w837),
-            F64x4::from(w609),
-            F64x4::from(w849),
-            F64x4::from(w584),
-            F64x4::from(w577),
-            F64x4::from(w852),
-            F64x4::from(w48),
-            F64x4::from(w78),
-            F64x4::from(w719),
-        ],
-        [
-            F64x4::from(w717),
-            F64x4::from(w841),
-            F64x4::from(w689),
-            F64x4::from(w850),
-            F64x4::from(w656),
-            F64x4::from(w647),
-            F64x4::from(w660),
-            F64x4::from(w78),
-            F64x4::from(w110),
-            F64x4::from(0.0),
-        ],
-        [
-            F64x4::from(w805),
-            F64x4::from(w845),
-            F64x4::from(w777),
-            F64x4::from(w851),
-            F64x4::from(w744),
-            F64x4::from(w733),
-            F64x4::from(w853),
-            F64x4::from(w719),
-            F64x4::from(0.0),
-            F64x4::from(w15),
-        ],
-    ];
-    *bias = [
-        F64x4::from(w1603),
-        F64x4::from(w1606),
-        F64x4::from(w1607),
-        F64x4::from(w1572),
-        F64x4::from(w1608),
-        F64x4::from(w1609),
-        F64x4::from(w1494),
-        F64x4::from(w1610),
-        F64x4::from(w1411),
-        F64x4::from(w1611),
-    ];
+    bias[0] = F64x4::from(w1603);
+    bias[1] = F64x4::from(w1606);
+    bias[2] = F64x4::from(w1607);
+    bias[3] = F64x4::from(w1572);
+    bias[4] = F64x4::from(w1608);
+    bias[5] = F64x4::from(w1609);
+    bias[6] = F64x4::from(w1494);
+    bias[7] = F64x4::from(w1610);
+    bias[8] = F64x4::from(w1411);
+    bias[9] = F64x4::from(w1611);
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]

@@ -1021,42 +1021,80 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
-    let delta = base.angles[0];
-    let psi = base.angles[1];
-    let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let Params {
-        g,
-        m1,
-        I1_xx,
-        I1_yy,
-        I1_zz,
-        c1_z,
-        l1_z,
-        m2,
-        I2_xx,
-        I2_yy,
-        I2_zz,
-        c2_z,
-        l2_z,
-        ..
-    } = *p;
+    let mut shared = [F64x4::from(0.0f64); 14];
+    mass_matrix_and_bias_x4_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 14],
+) {
+    let [_, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let _ = qd;
+    let _ = base;
+    let _ = p;
+    let (w34, w17) = eomgen_core::trig::sin_cos(q7);
+    let (w33, w28) = eomgen_core::trig::sin_cos(q6);
+    let (w52, w47) = eomgen_core::trig::sin_cos(q5);
+    let (w73, w68) = eomgen_core::trig::sin_cos(q4);
+    let (w93, w87) = eomgen_core::trig::sin_cos(q3);
+    let (w112, w107) = eomgen_core::trig::sin_cos(q2);
+    let (w131, w126) = eomgen_core::trig::sin_cos(q1);
+    shared[0] = F64x4::from(w34);
+    shared[1] = F64x4::from(w17);
+    shared[2] = F64x4::from(w33);
+    shared[3] = F64x4::from(w28);
+    shared[4] = F64x4::from(w52);
+    shared[5] = F64x4::from(w47);
+    shared[6] = F64x4::from(w73);
+    shared[7] = F64x4::from(w68);
+    shared[8] = F64x4::from(w93);
+    shared[9] = F64x4::from(w87);
+    shared[10] = F64x4::from(w112);
+    shared[11] = F64x4::from(w107);
+    shared[12] = F64x4::from(w131);
+    shared[13] = F64x4::from(w126);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..8 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 14],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params { m1, I1_yy, c1_z, l1_z, m2, I2_yy, c2_z, l2_z, .. } = *p;
+    let w34 = shared[0];
+    let w17 = shared[1];
+    let w33 = shared[2];
+    let w28 = shared[3];
+    let w52 = shared[4];
+    let w47 = shared[5];
+    let w73 = shared[6];
+    let w68 = shared[7];
+    let w93 = shared[8];
+    let w87 = shared[9];
+    let w112 = shared[10];
+    let w107 = shared[11];
+    let w131 = shared[12];
+    let w126 = shared[13];
     let w3 = c1_z * c1_z;
     let w5 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w3), F64x4::from(I1_yy));
     let w9 = c2_z * c2_z;
     let w11 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w9), F64x4::from(I2_yy));
     let w13 = l2_z * l2_z;
     let w15 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w13), F64x4::from(w11));
-    let (w34, w17) = eomgen_core::trig::sin_cos(q7);
     let w18 = m2 * c2_z;
     let w19 = w17 * w18;
     let w20 = l2_z * w19;
@@ -1065,7 +1103,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w23 = w11 + w22;
     let w24 = 2.0 * m2;
     let w26 = F64x4::mul_add::<A>(F64x4::from(w24), F64x4::from(w13), F64x4::from(w23));
-    let (w33, w28) = eomgen_core::trig::sin_cos(q6);
     let w29 = w18 + w19;
     let w31 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(l2_z), F64x4::from(w29));
     let w35 = w34 * w18;
@@ -1077,7 +1114,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w41 = w11 + w40;
     let w43 = 3.0 * m2;
     let w45 = F64x4::mul_add::<A>(F64x4::from(w43), F64x4::from(w13), F64x4::from(w41));
-    let (w52, w47) = eomgen_core::trig::sin_cos(q5);
     let w48 = w18 + w37;
     let w50 = F64x4::mul_add::<A>(F64x4::from(w24), F64x4::from(l2_z), F64x4::from(w48));
     let w53 = w28 * w35;
@@ -1091,7 +1127,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w62 = m2 + w43;
     let w64 = l1_z * l1_z;
     let w66 = F64x4::mul_add::<A>(F64x4::from(w62), F64x4::from(w64), F64x4::from(w61));
-    let (w73, w68) = eomgen_core::trig::sin_cos(q4);
     let w69 = w18 + w57;
     let w71 = F64x4::mul_add::<A>(F64x4::from(w43), F64x4::from(l2_z), F64x4::from(w69));
     let w74 = w47 * w55;
@@ -1104,7 +1139,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w82 = w5 + w81;
     let w83 = m1 + w62;
     let w85 = F64x4::mul_add::<A>(F64x4::from(w83), F64x4::from(w64), F64x4::from(w82));
-    let (w93, w87) = eomgen_core::trig::sin_cos(q3);
     let w88 = m1 * c1_z;
     let w89 = w88 + w78;
     let w91 = F64x4::mul_add::<A>(F64x4::from(w62), F64x4::from(l1_z), F64x4::from(w89));
@@ -1120,7 +1154,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w105 = F64x4::mul_add::<
         A,
     >(F64x4::from(w103), F64x4::from(w64), F64x4::from(w102));
-    let (w112, w107) = eomgen_core::trig::sin_cos(q2);
     let w108 = w88 + w98;
     let w110 = F64x4::mul_add::<
         A,
@@ -1141,7 +1174,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w124 = F64x4::mul_add::<
         A,
     >(F64x4::from(w122), F64x4::from(w64), F64x4::from(w121));
-    let (w131, w126) = eomgen_core::trig::sin_cos(q1);
     let w127 = w88 + w117;
     let w129 = F64x4::mul_add::<
         A,
@@ -1347,6 +1379,124 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w300 = F64x4::mul_add::<
         A,
     >(F64x4::from(l1_z), F64x4::from(w298), F64x4::from(w292));
+    mass_matrix[0][0] = F64x4::from(w140);
+    mass_matrix[0][1] = F64x4::from(w141);
+    mass_matrix[0][2] = F64x4::from(w148);
+    mass_matrix[0][3] = F64x4::from(w163);
+    mass_matrix[0][4] = F64x4::from(w186);
+    mass_matrix[0][5] = F64x4::from(w217);
+    mass_matrix[0][6] = F64x4::from(w256);
+    mass_matrix[0][7] = F64x4::from(w300);
+    mass_matrix[1][0] = F64x4::from(w141);
+    mass_matrix[1][1] = F64x4::from(w121);
+    mass_matrix[1][2] = F64x4::from(w142);
+    mass_matrix[1][3] = F64x4::from(w155);
+    mass_matrix[1][4] = F64x4::from(w178);
+    mass_matrix[1][5] = F64x4::from(w209);
+    mass_matrix[1][6] = F64x4::from(w248);
+    mass_matrix[1][7] = F64x4::from(w292);
+    mass_matrix[2][0] = F64x4::from(w148);
+    mass_matrix[2][1] = F64x4::from(w142);
+    mass_matrix[2][2] = F64x4::from(w102);
+    mass_matrix[2][3] = F64x4::from(w149);
+    mass_matrix[2][4] = F64x4::from(w170);
+    mass_matrix[2][5] = F64x4::from(w201);
+    mass_matrix[2][6] = F64x4::from(w240);
+    mass_matrix[2][7] = F64x4::from(w284);
+    mass_matrix[3][0] = F64x4::from(w163);
+    mass_matrix[3][1] = F64x4::from(w155);
+    mass_matrix[3][2] = F64x4::from(w149);
+    mass_matrix[3][3] = F64x4::from(w82);
+    mass_matrix[3][4] = F64x4::from(w164);
+    mass_matrix[3][5] = F64x4::from(w193);
+    mass_matrix[3][6] = F64x4::from(w232);
+    mass_matrix[3][7] = F64x4::from(w276);
+    mass_matrix[4][0] = F64x4::from(w186);
+    mass_matrix[4][1] = F64x4::from(w178);
+    mass_matrix[4][2] = F64x4::from(w170);
+    mass_matrix[4][3] = F64x4::from(w164);
+    mass_matrix[4][4] = F64x4::from(w61);
+    mass_matrix[4][5] = F64x4::from(w187);
+    mass_matrix[4][6] = F64x4::from(w224);
+    mass_matrix[4][7] = F64x4::from(w268);
+    mass_matrix[5][0] = F64x4::from(w217);
+    mass_matrix[5][1] = F64x4::from(w209);
+    mass_matrix[5][2] = F64x4::from(w201);
+    mass_matrix[5][3] = F64x4::from(w193);
+    mass_matrix[5][4] = F64x4::from(w187);
+    mass_matrix[5][5] = F64x4::from(w41);
+    mass_matrix[5][6] = F64x4::from(w218);
+    mass_matrix[5][7] = F64x4::from(w261);
+    mass_matrix[6][0] = F64x4::from(w256);
+    mass_matrix[6][1] = F64x4::from(w248);
+    mass_matrix[6][2] = F64x4::from(w240);
+    mass_matrix[6][3] = F64x4::from(w232);
+    mass_matrix[6][4] = F64x4::from(w224);
+    mass_matrix[6][5] = F64x4::from(w218);
+    mass_matrix[6][6] = F64x4::from(w23);
+    mass_matrix[6][7] = F64x4::from(w257);
+    mass_matrix[7][0] = F64x4::from(w300);
+    mass_matrix[7][1] = F64x4::from(w292);
+    mass_matrix[7][2] = F64x4::from(w284);
+    mass_matrix[7][3] = F64x4::from(w276);
+    mass_matrix[7][4] = F64x4::from(w268);
+    mass_matrix[7][5] = F64x4::from(w261);
+    mass_matrix[7][6] = F64x4::from(w257);
+    mass_matrix[7][7] = F64x4::from(w11);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 14],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, _, _, _, _, _, _, _] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        c1_z,
+        l1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        c2_z,
+        l2_z,
+        ..
+    } = *p;
+    let w34 = shared[0];
+    let w17 = shared[1];
+    let w33 = shared[2];
+    let w28 = shared[3];
+    let w52 = shared[4];
+    let w47 = shared[5];
+    let w73 = shared[6];
+    let w68 = shared[7];
+    let w93 = shared[8];
+    let w87 = shared[9];
+    let w112 = shared[10];
+    let w107 = shared[11];
+    let w131 = shared[12];
+    let w126 = shared[13];
     let (w308, w304) = eomgen_core::trig::sin_cos(psi);
     let w306 = w304 * psi_dot;
     let w310 = w308 * delta_ddot;
@@ -1905,98 +2055,14 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w772 = -w681;
     let w773 = -w664;
     let w774 = -w647;
-    *mass_matrix = [
-        [
-            F64x4::from(w140),
-            F64x4::from(w141),
-            F64x4::from(w148),
-            F64x4::from(w163),
-            F64x4::from(w186),
-            F64x4::from(w217),
-            F64x4::from(w256),
-            F64x4::from(w300),
-        ],
-        [
-            F64x4::from(w141),
-            F64x4::from(w121),
-            F64x4::from(w142),
-            F64x4::from(w155),
-            F64x4::from(w178),
-            F64x4::from(w209),
-            F64x4::from(w248),
-            F64x4::from(w292),
-        ],
-        [
-            F64x4::from(w148),
-            F64x4::from(w142),
-            F64x4::from(w102),
-            F64x4::from(w149),
-            F64x4::from(w170),
-            F64x4::from(w201),
-            F64x4::from(w240),
-            F64x4::from(w284),
-        ],
-        [
-            F64x4::from(w163),
-            F64x4::from(w155),
-            F64x4::from(w149),
-            F64x4::from(w82),
-            F64x4::from(w164),
-            F64x4::from(w193),
-            F64x4::from(w232),
-            F64x4::from(w276),
-        ],
-        [
-            F64x4::from(w186),
-            F64x4::from(w178),
-            F64x4::from(w170),
-            F64x4::from(w164),
-            F64x4::from(w61),
-            F64x4::from(w187),
-            F64x4::from(w224),
-            F64x4::from(w268),
-        ],
-        [
-            F64x4::from(w217),
-            F64x4::from(w209),
-            F64x4::from(w201),
-            F64x4::from(w193),
-            F64x4::from(w187),
-            F64x4::from(w41),
-            F64x4::from(w218),
-            F64x4::from(w261),
-        ],
-        [
-            F64x4::from(w256),
-            F64x4::from(w248),
-            F64x4::from(w240),
-            F64x4::from(w232),
-            F64x4::from(w224),
-            F64x4::from(w218),
-            F64x4::from(w23),
-            F64x4::from(w257),
-        ],
-        [
-            F64x4::from(w300),
-            F64x4::from(w292),
-            F64x4::from(w284),
-            F64x4::from(w276),
-            F64x4::from(w268),
-            F64x4::from(w261),
-            F64x4::from(w257),
-            F64x4::from(w11),
-        ],
-    ];
-    *bias = [
-        F64x4::from(w767),
-        F64x4::from(w768),
-        F64x4::from(w769),
-        F64x4::from(w770),
-        F64x4::from(w771),
-        F64x4::from(w772),
-        F64x4::from(w773),
-        F64x4::from(w774),
-    ];
+    bias[0] = F64x4::from(w767);
+    bias[1] = F64x4::from(w768);
+    bias[2] = F64x4::from(w769);
+    bias[3] = F64x4::from(w770);
+    bias[4] = F64x4::from(w771);
+    bias[5] = F64x4::from(w772);
+    bias[6] = F64x4::from(w773);
+    bias[7] = F64x4::from(w774);
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]

@@ -4245,45 +4245,32 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
+    let mut shared = [F64x4::from(0.0f64); 124];
+    mass_matrix_and_bias_x4_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_2::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_3::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_4::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_5::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 124],
+) {
+    let [_, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
     q18, q19] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
-    qd15, qd16, qd17, qd18, qd19] = *qd;
-    let delta = base.angles[0];
-    let psi = base.angles[1];
-    let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
-    let Params {
-        g,
-        m1,
-        I1_xx,
-        I1_yy,
-        I1_zz,
-        c1_z,
-        l1_z,
-        m2,
-        I2_xx,
-        I2_yy,
-        I2_zz,
-        c2_z,
-        l2_z,
-        ..
-    } = *p;
-    let w3 = c1_z * c1_z;
-    let w4 = m1 * w3;
-    let w5 = I1_yy + w4;
+    let _ = qd;
+    let _ = base;
+    let Params { l1_z, m2, I2_xx, I2_yy, I2_zz, c2_z, l2_z, .. } = *p;
     let w7 = -q1;
     let w8 = eomgen_core::trig::sin(w7);
     let (w793, w10) = eomgen_core::trig::sin_cos(q3);
-    let w12 = I1_xx + w4;
     let w14 = eomgen_core::trig::cos(q4);
     let (w634, w16) = eomgen_core::trig::sin_cos(q6);
     let w18 = eomgen_core::trig::cos(q7);
@@ -4684,13 +4671,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w381 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w30), F64x4::from(w354), F64x4::from(w380));
-    let w382 = w381 * w298;
-    let w383 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w336), F64x4::from(w30), F64x4::from(w382));
     let w385 = 3.0 * m2;
     let w386 = w385 * w84;
-    let w387 = w383 + w386;
     let w389 = w87 + w236;
     let w391 = F64x4::mul_add::<
         A,
@@ -4705,8 +4687,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(w323), F64x4::from(w316), F64x4::from(w395));
     let w397 = l2_z * w396;
     let w398 = 2.0 * w397;
-    let w399 = w387 + w398;
-    let w400 = w28 + w399;
     let w404 = w300 * w332;
     let w405 = F64x4::mul_add::<
         A,
@@ -4723,10 +4703,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w415 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w409), F64x4::from(w300), F64x4::from(w414));
-    let w416 = w415 * w298;
-    let w417 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w405), F64x4::from(w30), F64x4::from(w416));
     let w419 = w242 * w391;
     let w420 = F64x4::mul_add::<
         A,
@@ -4737,12 +4713,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w424 = w422 - w423;
     let w425 = w298 * w424;
     let w426 = w421 - w425;
-    let w427 = l2_z * w426;
-    let w428 = w417 - w427;
-    let w429 = w402 * w428;
-    let w430 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w22), F64x4::from(w400), F64x4::from(w429));
     let w433 = w352 * w300;
     let w434 = F64x4::mul_add::<
         A,
@@ -4753,12 +4723,293 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w367), F64x4::from(w323), F64x4::from(w437));
     let w439 = w298 * w438;
-    let w440 = w435 - w439;
-    let w442 = w440 - w427;
     let w445 = w413 * w300;
     let w446 = F64x4::mul_add::<
         A,
     >(F64x4::from(w409), F64x4::from(w323), F64x4::from(w445));
+    let w461 = w87 + w396;
+    let w463 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w385), F64x4::from(l2_z), F64x4::from(w461));
+    let w465 = w402 * w426;
+    let w466 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w463), F64x4::from(w465));
+    let w467 = l1_z * w466;
+    let w483 = w402 * w463;
+    let w484 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w426), F64x4::from(w483));
+    let w510 = -q7;
+    let w511 = eomgen_core::trig::sin(w510);
+    let w513 = eomgen_core::trig::cos(q8);
+    let w514 = w298 * w295;
+    let w516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w334), F64x4::from(w514));
+    let w519 = w30 * w379;
+    let w520 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w354), F64x4::from(w519));
+    let w525 = w30 * w438;
+    let w526 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w434), F64x4::from(w525));
+    let w528 = w30 * w424;
+    let w529 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w420), F64x4::from(w528));
+    let w530 = w529 * l2_z;
+    let w543 = -q8;
+    let w544 = eomgen_core::trig::sin(w543);
+    let w560 = w381 * w30;
+    let w561 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w336), F64x4::from(w298), F64x4::from(w560));
+    let w564 = w415 * w30;
+    let w565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w405), F64x4::from(w298), F64x4::from(w564));
+    let w567 = w565 - w530;
+    let w568 = w402 * w567;
+    let w569 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w561), F64x4::from(w568));
+    let w570 = w20 * w569;
+    let w572 = w402 * w561;
+    let w573 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w567), F64x4::from(w572));
+    let w586 = w520 * w30;
+    let w587 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w516), F64x4::from(w298), F64x4::from(w586));
+    let w588 = w587 + w386;
+    let w589 = w588 + w398;
+    let w590 = w70 + w589;
+    let w596 = w472 * w569;
+    let w625 = w472 * w484;
+    let w650 = w20 * w484;
+    let w689 = -q4;
+    let w690 = eomgen_core::trig::sin(w689);
+    let w692 = eomgen_core::trig::cos(q5);
+    let w714 = -q5;
+    let w715 = eomgen_core::trig::sin(w714);
+    let w848 = eomgen_core::trig::cos(q1);
+    let w850 = eomgen_core::trig::cos(q2);
+    let w872 = -q2;
+    let w873 = eomgen_core::trig::sin(w872);
+    shared[0] = F64x4::from(w8);
+    shared[1] = F64x4::from(w793);
+    shared[2] = F64x4::from(w10);
+    shared[3] = F64x4::from(w14);
+    shared[4] = F64x4::from(w634);
+    shared[5] = F64x4::from(w16);
+    shared[6] = F64x4::from(w18);
+    shared[7] = F64x4::from(w472);
+    shared[8] = F64x4::from(w20);
+    shared[9] = F64x4::from(w402);
+    shared[10] = F64x4::from(w22);
+    shared[11] = F64x4::from(w28);
+    shared[12] = F64x4::from(w30);
+    shared[13] = F64x4::from(w242);
+    shared[14] = F64x4::from(w32);
+    shared[15] = F64x4::from(w34);
+    shared[16] = F64x4::from(w95);
+    shared[17] = F64x4::from(w36);
+    shared[18] = F64x4::from(w38);
+    shared[19] = F64x4::from(w43);
+    shared[20] = F64x4::from(w40);
+    shared[21] = F64x4::from(w47);
+    shared[22] = F64x4::from(w50);
+    shared[23] = F64x4::from(w53);
+    shared[24] = F64x4::from(w61);
+    shared[25] = F64x4::from(w68);
+    shared[26] = F64x4::from(w70);
+    shared[27] = F64x4::from(w71);
+    shared[28] = F64x4::from(w88);
+    shared[29] = F64x4::from(w89);
+    shared[30] = F64x4::from(w96);
+    shared[31] = F64x4::from(w98);
+    shared[32] = F64x4::from(w105);
+    shared[33] = F64x4::from(w107);
+    shared[34] = F64x4::from(w109);
+    shared[35] = F64x4::from(w110);
+    shared[36] = F64x4::from(w116);
+    shared[37] = F64x4::from(w120);
+    shared[38] = F64x4::from(w127);
+    shared[39] = F64x4::from(w136);
+    shared[40] = F64x4::from(w137);
+    shared[41] = F64x4::from(w139);
+    shared[42] = F64x4::from(w141);
+    shared[43] = F64x4::from(w142);
+    shared[44] = F64x4::from(w143);
+    shared[45] = F64x4::from(w154);
+    shared[46] = F64x4::from(w157);
+    shared[47] = F64x4::from(w158);
+    shared[48] = F64x4::from(w162);
+    shared[49] = F64x4::from(w164);
+    shared[50] = F64x4::from(w174);
+    shared[51] = F64x4::from(w189);
+    shared[52] = F64x4::from(w202);
+    shared[53] = F64x4::from(w208);
+    shared[54] = F64x4::from(w234);
+    shared[55] = F64x4::from(w236);
+    shared[56] = F64x4::from(w245);
+    shared[57] = F64x4::from(w249);
+    shared[58] = F64x4::from(w260);
+    shared[59] = F64x4::from(w261);
+    shared[60] = F64x4::from(w262);
+    shared[61] = F64x4::from(w263);
+    shared[62] = F64x4::from(w265);
+    shared[63] = F64x4::from(w275);
+    shared[64] = F64x4::from(w279);
+    shared[65] = F64x4::from(w286);
+    shared[66] = F64x4::from(w295);
+    shared[67] = F64x4::from(w296);
+    shared[68] = F64x4::from(w298);
+    shared[69] = F64x4::from(w300);
+    shared[70] = F64x4::from(w301);
+    shared[71] = F64x4::from(w313);
+    shared[72] = F64x4::from(w316);
+    shared[73] = F64x4::from(w317);
+    shared[74] = F64x4::from(w321);
+    shared[75] = F64x4::from(w323);
+    shared[76] = F64x4::from(w333);
+    shared[77] = F64x4::from(w336);
+    shared[78] = F64x4::from(w348);
+    shared[79] = F64x4::from(w361);
+    shared[80] = F64x4::from(w367);
+    shared[81] = F64x4::from(w381);
+    shared[82] = F64x4::from(w385);
+    shared[83] = F64x4::from(w386);
+    shared[84] = F64x4::from(w394);
+    shared[85] = F64x4::from(w396);
+    shared[86] = F64x4::from(w397);
+    shared[87] = F64x4::from(w398);
+    shared[88] = F64x4::from(w405);
+    shared[89] = F64x4::from(w409);
+    shared[90] = F64x4::from(w415);
+    shared[91] = F64x4::from(w420);
+    shared[92] = F64x4::from(w421);
+    shared[93] = F64x4::from(w422);
+    shared[94] = F64x4::from(w423);
+    shared[95] = F64x4::from(w425);
+    shared[96] = F64x4::from(w426);
+    shared[97] = F64x4::from(w435);
+    shared[98] = F64x4::from(w439);
+    shared[99] = F64x4::from(w446);
+    shared[100] = F64x4::from(w466);
+    shared[101] = F64x4::from(w467);
+    shared[102] = F64x4::from(w484);
+    shared[103] = F64x4::from(w511);
+    shared[104] = F64x4::from(w513);
+    shared[105] = F64x4::from(w514);
+    shared[106] = F64x4::from(w516);
+    shared[107] = F64x4::from(w520);
+    shared[108] = F64x4::from(w526);
+    shared[109] = F64x4::from(w529);
+    shared[110] = F64x4::from(w530);
+    shared[111] = F64x4::from(w544);
+    shared[112] = F64x4::from(w570);
+    shared[113] = F64x4::from(w573);
+    shared[114] = F64x4::from(w590);
+    shared[115] = F64x4::from(w596);
+    shared[116] = F64x4::from(w625);
+    shared[117] = F64x4::from(w650);
+    shared[118] = F64x4::from(w690);
+    shared[119] = F64x4::from(w692);
+    shared[120] = F64x4::from(w715);
+    shared[121] = F64x4::from(w848);
+    shared[122] = F64x4::from(w850);
+    shared[123] = F64x4::from(w873);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..10 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 124],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params { m1, I1_xx, I1_yy, I1_zz, c1_z, l1_z, m2, I2_zz, l2_z, .. } = *p;
+    let w8 = shared[0];
+    let w793 = shared[1];
+    let w10 = shared[2];
+    let w14 = shared[3];
+    let w634 = shared[4];
+    let w16 = shared[5];
+    let w18 = shared[6];
+    let w472 = shared[7];
+    let w20 = shared[8];
+    let w402 = shared[9];
+    let w22 = shared[10];
+    let w28 = shared[11];
+    let w30 = shared[12];
+    let w298 = shared[68];
+    let w336 = shared[77];
+    let w381 = shared[81];
+    let w385 = shared[82];
+    let w386 = shared[83];
+    let w397 = shared[86];
+    let w398 = shared[87];
+    let w405 = shared[88];
+    let w415 = shared[90];
+    let w426 = shared[96];
+    let w435 = shared[97];
+    let w439 = shared[98];
+    let w446 = shared[99];
+    let w466 = shared[100];
+    let w467 = shared[101];
+    let w484 = shared[102];
+    let w511 = shared[103];
+    let w513 = shared[104];
+    let w516 = shared[106];
+    let w520 = shared[107];
+    let w526 = shared[108];
+    let w529 = shared[109];
+    let w530 = shared[110];
+    let w544 = shared[111];
+    let w570 = shared[112];
+    let w573 = shared[113];
+    let w590 = shared[114];
+    let w596 = shared[115];
+    let w625 = shared[116];
+    let w650 = shared[117];
+    let w690 = shared[118];
+    let w692 = shared[119];
+    let w715 = shared[120];
+    let w848 = shared[121];
+    let w850 = shared[122];
+    let w873 = shared[123];
+    let w3 = c1_z * c1_z;
+    let w4 = m1 * w3;
+    let w5 = I1_yy + w4;
+    let w12 = I1_xx + w4;
+    let w382 = w381 * w298;
+    let w383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w336), F64x4::from(w30), F64x4::from(w382));
+    let w387 = w383 + w386;
+    let w399 = w387 + w398;
+    let w400 = w28 + w399;
+    let w416 = w415 * w298;
+    let w417 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w405), F64x4::from(w30), F64x4::from(w416));
+    let w427 = l2_z * w426;
+    let w428 = w417 - w427;
+    let w429 = w402 * w428;
+    let w430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w400), F64x4::from(w429));
+    let w440 = w435 - w439;
+    let w442 = w440 - w427;
     let w447 = w446 + w398;
     let w448 = w447 - w397;
     let w450 = w448 - w397;
@@ -4775,15 +5026,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w458 = l1_z * l1_z;
     let w459 = w456 * w458;
     let w460 = w455 + w459;
-    let w461 = w87 + w396;
-    let w463 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w385), F64x4::from(l2_z), F64x4::from(w461));
-    let w465 = w402 * w426;
-    let w466 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w22), F64x4::from(w463), F64x4::from(w465));
-    let w467 = l1_z * w466;
     let w468 = 2.0 * w467;
     let w469 = w460 + w468;
     let w470 = w12 + w469;
@@ -4799,10 +5041,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w481 = F64x4::mul_add::<
         A,
     >(F64x4::from(w475), F64x4::from(w22), F64x4::from(w480));
-    let w483 = w402 * w463;
-    let w484 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w22), F64x4::from(w426), F64x4::from(w483));
     let w485 = l1_z * w484;
     let w486 = w481 - w485;
     let w487 = w472 * w486;
@@ -4831,30 +5069,10 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w488), F64x4::from(w20), F64x4::from(w507));
     let w509 = w18 * w508;
-    let w510 = -q7;
-    let w511 = eomgen_core::trig::sin(w510);
-    let w513 = eomgen_core::trig::cos(q8);
-    let w514 = w298 * w295;
-    let w516 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w30), F64x4::from(w334), F64x4::from(w514));
-    let w519 = w30 * w379;
-    let w520 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w298), F64x4::from(w354), F64x4::from(w519));
     let w521 = w520 * w298;
     let w522 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w516), F64x4::from(w30), F64x4::from(w521));
-    let w525 = w30 * w438;
-    let w526 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w298), F64x4::from(w434), F64x4::from(w525));
-    let w528 = w30 * w424;
-    let w529 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w298), F64x4::from(w420), F64x4::from(w528));
-    let w530 = w529 * l2_z;
     let w531 = w526 - w530;
     let w532 = w531 * w402;
     let w533 = F64x4::mul_add::<
@@ -4871,8 +5089,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w533), F64x4::from(w20), F64x4::from(w540));
     let w542 = w513 * w541;
-    let w543 = -q8;
-    let w544 = eomgen_core::trig::sin(w543);
     let w546 = w472 * w470;
     let w547 = F64x4::mul_sub::<
         A,
@@ -4890,24 +5106,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w557 = F64x4::neg_mul_add::<
         A,
     >(F64x4::from(w511), F64x4::from(w555), F64x4::from(w509));
-    let w560 = w381 * w30;
-    let w561 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w336), F64x4::from(w298), F64x4::from(w560));
-    let w564 = w415 * w30;
-    let w565 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w405), F64x4::from(w298), F64x4::from(w564));
-    let w567 = w565 - w530;
-    let w568 = w402 * w567;
-    let w569 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w22), F64x4::from(w561), F64x4::from(w568));
-    let w570 = w20 * w569;
-    let w572 = w402 * w561;
-    let w573 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w22), F64x4::from(w567), F64x4::from(w572));
     let w575 = w573 - w538;
     let w577 = F64x4::mul_add::<
         A,
@@ -4920,17 +5118,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w583 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w577), F64x4::from(w513), F64x4::from(w582));
-    let w586 = w520 * w30;
-    let w587 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w516), F64x4::from(w298), F64x4::from(w586));
-    let w588 = w587 + w386;
-    let w589 = w588 + w398;
-    let w590 = w70 + w589;
     let w591 = w590 + w459;
     let w592 = w591 + w468;
     let w593 = w5 + w592;
-    let w596 = w472 * w569;
     let w597 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w20), F64x4::from(w575), F64x4::from(w596));
@@ -4970,7 +5160,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w623 = F64x4::mul_add::<
         A,
     >(F64x4::from(w456), F64x4::from(l1_z), F64x4::from(w621));
-    let w625 = w472 * w484;
     let w626 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w20), F64x4::from(w623), F64x4::from(w625));
@@ -5002,7 +5191,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w649 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w637), F64x4::from(w18), F64x4::from(w648));
-    let w650 = w20 * w484;
     let w652 = F64x4::mul_add::<
         A,
     >(F64x4::from(w472), F64x4::from(w623), F64x4::from(w650));
@@ -5047,9 +5235,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w662), F64x4::from(w16), F64x4::from(w686));
     let w688 = w14 * w687;
-    let w689 = -q4;
-    let w690 = eomgen_core::trig::sin(w689);
-    let w692 = eomgen_core::trig::cos(q5);
     let w693 = w511 * w508;
     let w695 = F64x4::mul_add::<
         A,
@@ -5077,8 +5262,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w701), F64x4::from(w16), F64x4::from(w711));
     let w713 = w692 * w712;
-    let w714 = -q5;
-    let w715 = eomgen_core::trig::sin(w714);
     let w717 = w634 * w632;
     let w718 = F64x4::mul_sub::<
         A,
@@ -5240,8 +5423,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w821), F64x4::from(w10), F64x4::from(w845));
     let w847 = w8 * w846;
-    let w848 = eomgen_core::trig::cos(q1);
-    let w850 = eomgen_core::trig::cos(q2);
     let w851 = w690 * w687;
     let w853 = F64x4::mul_add::<
         A,
@@ -5269,8 +5450,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w859), F64x4::from(w10), F64x4::from(w869));
     let w871 = w850 * w870;
-    let w872 = -q2;
-    let w873 = eomgen_core::trig::sin(w872);
     let w875 = w793 * w791;
     let w876 = F64x4::mul_sub::<
         A,
@@ -5867,6 +6046,230 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1332 = F64x4::mul_add::<
         A,
     >(F64x4::from(l1_z), F64x4::from(w1330), F64x4::from(w1315));
+    let w2986 = w850 * w915;
+    let w2987 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w911), F64x4::from(w2986));
+    let w2990 = w850 * w925;
+    let w2991 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w921), F64x4::from(w2990));
+    let w2992 = w2991 * w850;
+    let w2993 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2987), F64x4::from(w873), F64x4::from(w2992));
+    let w2995 = w850 * w882;
+    let w2996 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w870), F64x4::from(w2995));
+    let w2997 = -w2987;
+    let w2999 = w850 * w1001;
+    let w3000 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w997), F64x4::from(w2999));
+    let w3001 = -w3000;
+    let w3003 = w850 * w1031;
+    let w3004 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1022), F64x4::from(w3003));
+    let w3005 = -w3004;
+    let w3007 = w850 * w1080;
+    let w3008 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1076), F64x4::from(w3007));
+    let w3009 = -w3008;
+    let w3011 = w850 * w1147;
+    let w3012 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1143), F64x4::from(w3011));
+    let w3013 = -w3012;
+    let w3015 = w850 * w1226;
+    let w3016 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1222), F64x4::from(w3015));
+    let w3017 = -w3016;
+    let w3019 = w850 * w1311;
+    let w3020 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1307), F64x4::from(w3019));
+    let w3021 = -w3020;
+    let w3062 = -w898;
+    let w3063 = -w993;
+    let w3064 = -w1067;
+    let w3065 = -w1134;
+    let w3066 = -w1213;
+    let w3067 = -w1298;
+    let w3078 = -w800;
+    let w3079 = -w1132;
+    let w3080 = -w1186;
+    let w3081 = -w1296;
+    let w3092 = -w740;
+    let w3093 = -w1106;
+    let w3094 = -w1260;
+    let w3105 = -w641;
+    let w3116 = -w577;
+    mass_matrix[0][0] = F64x4::from(w949);
+    mass_matrix[0][1] = F64x4::from(w969);
+    mass_matrix[0][2] = F64x4::from(w976);
+    mass_matrix[0][3] = F64x4::from(w986);
+    mass_matrix[0][4] = F64x4::from(w1015);
+    mass_matrix[0][5] = F64x4::from(w1054);
+    mass_matrix[0][6] = F64x4::from(w1099);
+    mass_matrix[0][7] = F64x4::from(w1168);
+    mass_matrix[0][8] = F64x4::from(w1247);
+    mass_matrix[0][9] = F64x4::from(w1332);
+    mass_matrix[1][0] = F64x4::from(w969);
+    mass_matrix[1][1] = F64x4::from(w2993);
+    mass_matrix[1][2] = F64x4::from(w2996);
+    mass_matrix[1][3] = F64x4::from(w2997);
+    mass_matrix[1][4] = F64x4::from(w3001);
+    mass_matrix[1][5] = F64x4::from(w3005);
+    mass_matrix[1][6] = F64x4::from(w3009);
+    mass_matrix[1][7] = F64x4::from(w3013);
+    mass_matrix[1][8] = F64x4::from(w3017);
+    mass_matrix[1][9] = F64x4::from(w3021);
+    mass_matrix[2][0] = F64x4::from(w976);
+    mass_matrix[2][1] = F64x4::from(w2996);
+    mass_matrix[2][2] = F64x4::from(w846);
+    mass_matrix[2][3] = F64x4::from(w3062);
+    mass_matrix[2][4] = F64x4::from(w3063);
+    mass_matrix[2][5] = F64x4::from(w1037);
+    mass_matrix[2][6] = F64x4::from(w3064);
+    mass_matrix[2][7] = F64x4::from(w3065);
+    mass_matrix[2][8] = F64x4::from(w3066);
+    mass_matrix[2][9] = F64x4::from(w3067);
+    mass_matrix[3][0] = F64x4::from(w986);
+    mass_matrix[3][1] = F64x4::from(w2997);
+    mass_matrix[3][2] = F64x4::from(w3062);
+    mass_matrix[3][3] = F64x4::from(w911);
+    mass_matrix[3][4] = F64x4::from(w997);
+    mass_matrix[3][5] = F64x4::from(w1022);
+    mass_matrix[3][6] = F64x4::from(w1076);
+    mass_matrix[3][7] = F64x4::from(w1143);
+    mass_matrix[3][8] = F64x4::from(w1222);
+    mass_matrix[3][9] = F64x4::from(w1307);
+    mass_matrix[4][0] = F64x4::from(w1015);
+    mass_matrix[4][1] = F64x4::from(w3001);
+    mass_matrix[4][2] = F64x4::from(w3063);
+    mass_matrix[4][3] = F64x4::from(w997);
+    mass_matrix[4][4] = F64x4::from(w837);
+    mass_matrix[4][5] = F64x4::from(w796);
+    mass_matrix[4][6] = F64x4::from(w3078);
+    mass_matrix[4][7] = F64x4::from(w3079);
+    mass_matrix[4][8] = F64x4::from(w3080);
+    mass_matrix[4][9] = F64x4::from(w3081);
+    mass_matrix[5][0] = F64x4::from(w1054);
+    mass_matrix[5][1] = F64x4::from(w3005);
+    mass_matrix[5][2] = F64x4::from(w1037);
+    mass_matrix[5][3] = F64x4::from(w1022);
+    mass_matrix[5][4] = F64x4::from(w796);
+    mass_matrix[5][5] = F64x4::from(w687);
+    mass_matrix[5][6] = F64x4::from(w3092);
+    mass_matrix[5][7] = F64x4::from(w3093);
+    mass_matrix[5][8] = F64x4::from(w1190);
+    mass_matrix[5][9] = F64x4::from(w3094);
+    mass_matrix[6][0] = F64x4::from(w1099);
+    mass_matrix[6][1] = F64x4::from(w3009);
+    mass_matrix[6][2] = F64x4::from(w3064);
+    mass_matrix[6][3] = F64x4::from(w1076);
+    mass_matrix[6][4] = F64x4::from(w3078);
+    mass_matrix[6][5] = F64x4::from(w3092);
+    mass_matrix[6][6] = F64x4::from(w753);
+    mass_matrix[6][7] = F64x4::from(w1110);
+    mass_matrix[6][8] = F64x4::from(w1175);
+    mass_matrix[6][9] = F64x4::from(w1269);
+    mass_matrix[7][0] = F64x4::from(w1168);
+    mass_matrix[7][1] = F64x4::from(w3013);
+    mass_matrix[7][2] = F64x4::from(w3065);
+    mass_matrix[7][3] = F64x4::from(w1143);
+    mass_matrix[7][4] = F64x4::from(w3079);
+    mass_matrix[7][5] = F64x4::from(w3093);
+    mass_matrix[7][6] = F64x4::from(w1110);
+    mass_matrix[7][7] = F64x4::from(w678);
+    mass_matrix[7][8] = F64x4::from(w637);
+    mass_matrix[7][9] = F64x4::from(w3105);
+    mass_matrix[8][0] = F64x4::from(w1247);
+    mass_matrix[8][1] = F64x4::from(w3017);
+    mass_matrix[8][2] = F64x4::from(w3066);
+    mass_matrix[8][3] = F64x4::from(w1222);
+    mass_matrix[8][4] = F64x4::from(w3080);
+    mass_matrix[8][5] = F64x4::from(w1190);
+    mass_matrix[8][6] = F64x4::from(w1175);
+    mass_matrix[8][7] = F64x4::from(w637);
+    mass_matrix[8][8] = F64x4::from(w508);
+    mass_matrix[8][9] = F64x4::from(w3116);
+    mass_matrix[9][0] = F64x4::from(w1332);
+    mass_matrix[9][1] = F64x4::from(w3021);
+    mass_matrix[9][2] = F64x4::from(w3067);
+    mass_matrix[9][3] = F64x4::from(w1307);
+    mass_matrix[9][4] = F64x4::from(w3081);
+    mass_matrix[9][5] = F64x4::from(w3094);
+    mass_matrix[9][6] = F64x4::from(w1269);
+    mass_matrix[9][7] = F64x4::from(w3105);
+    mass_matrix[9][8] = F64x4::from(w3116);
+    mass_matrix[9][9] = F64x4::from(w593);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: columns 10..13 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 124],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params { l1_z, l2_z, .. } = *p;
+    let w8 = shared[0];
+    let w793 = shared[1];
+    let w10 = shared[2];
+    let w14 = shared[3];
+    let w634 = shared[4];
+    let w16 = shared[5];
+    let w18 = shared[6];
+    let w472 = shared[7];
+    let w20 = shared[8];
+    let w402 = shared[9];
+    let w22 = shared[10];
+    let w30 = shared[12];
+    let w295 = shared[66];
+    let w296 = shared[67];
+    let w298 = shared[68];
+    let w321 = shared[74];
+    let w333 = shared[76];
+    let w396 = shared[85];
+    let w405 = shared[88];
+    let w421 = shared[92];
+    let w422 = shared[93];
+    let w423 = shared[94];
+    let w425 = shared[95];
+    let w435 = shared[97];
+    let w439 = shared[98];
+    let w446 = shared[99];
+    let w466 = shared[100];
+    let w467 = shared[101];
+    let w511 = shared[103];
+    let w513 = shared[104];
+    let w514 = shared[105];
+    let w526 = shared[108];
+    let w529 = shared[109];
+    let w530 = shared[110];
+    let w544 = shared[111];
+    let w570 = shared[112];
+    let w573 = shared[113];
+    let w590 = shared[114];
+    let w596 = shared[115];
+    let w625 = shared[116];
+    let w650 = shared[117];
+    let w690 = shared[118];
+    let w692 = shared[119];
+    let w715 = shared[120];
+    let w848 = shared[121];
+    let w850 = shared[122];
+    let w873 = shared[123];
     let w1334 = F64x4::mul_add::<
         A,
     >(F64x4::from(w472), F64x4::from(w573), F64x4::from(w570));
@@ -6347,6 +6750,171 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1694 = F64x4::mul_add::<
         A,
     >(F64x4::from(l1_z), F64x4::from(w1692), F64x4::from(w1677));
+    let w3023 = w850 * w1413;
+    let w3024 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1409), F64x4::from(w3023));
+    let w3025 = -w3024;
+    let w3027 = w850 * w1538;
+    let w3028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1534), F64x4::from(w3027));
+    let w3029 = -w3028;
+    let w3031 = w850 * w1673;
+    let w3032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1669), F64x4::from(w3031));
+    let w3033 = -w3032;
+    let w3068 = -w1400;
+    let w3069 = -w1525;
+    let w3070 = -w1660;
+    let w3082 = -w1398;
+    let w3083 = -w1523;
+    let w3084 = -w1658;
+    let w3095 = -w1362;
+    let w3096 = -w1485;
+    let w3097 = -w1620;
+    let w3106 = -w1360;
+    let w3107 = -w1483;
+    let w3108 = -w1618;
+    let w3117 = -w1334;
+    let w3118 = -w1449;
+    let w3119 = -w1577;
+    mass_matrix[0][10] = F64x4::from(w1434);
+    mass_matrix[0][11] = F64x4::from(w1559);
+    mass_matrix[0][12] = F64x4::from(w1694);
+    mass_matrix[1][10] = F64x4::from(w3025);
+    mass_matrix[1][11] = F64x4::from(w3029);
+    mass_matrix[1][12] = F64x4::from(w3033);
+    mass_matrix[2][10] = F64x4::from(w3068);
+    mass_matrix[2][11] = F64x4::from(w3069);
+    mass_matrix[2][12] = F64x4::from(w3070);
+    mass_matrix[3][10] = F64x4::from(w1409);
+    mass_matrix[3][11] = F64x4::from(w1534);
+    mass_matrix[3][12] = F64x4::from(w1669);
+    mass_matrix[4][10] = F64x4::from(w3082);
+    mass_matrix[4][11] = F64x4::from(w3083);
+    mass_matrix[4][12] = F64x4::from(w3084);
+    mass_matrix[5][10] = F64x4::from(w3095);
+    mass_matrix[5][11] = F64x4::from(w3096);
+    mass_matrix[5][12] = F64x4::from(w3097);
+    mass_matrix[6][10] = F64x4::from(w1371);
+    mass_matrix[6][11] = F64x4::from(w1494);
+    mass_matrix[6][12] = F64x4::from(w1629);
+    mass_matrix[7][10] = F64x4::from(w3106);
+    mass_matrix[7][11] = F64x4::from(w3107);
+    mass_matrix[7][12] = F64x4::from(w3108);
+    mass_matrix[8][10] = F64x4::from(w3117);
+    mass_matrix[8][11] = F64x4::from(w3118);
+    mass_matrix[8][12] = F64x4::from(w3119);
+    mass_matrix[9][10] = F64x4::from(w1336);
+    mass_matrix[9][11] = F64x4::from(w1456);
+    mass_matrix[9][12] = F64x4::from(w1589);
+    mass_matrix[10][0] = F64x4::from(w1434);
+    mass_matrix[10][1] = F64x4::from(w3025);
+    mass_matrix[10][2] = F64x4::from(w3068);
+    mass_matrix[10][3] = F64x4::from(w1409);
+    mass_matrix[10][4] = F64x4::from(w3082);
+    mass_matrix[10][5] = F64x4::from(w3095);
+    mass_matrix[10][6] = F64x4::from(w1371);
+    mass_matrix[10][7] = F64x4::from(w3106);
+    mass_matrix[10][8] = F64x4::from(w3117);
+    mass_matrix[10][9] = F64x4::from(w1336);
+    mass_matrix[10][10] = F64x4::from(w590);
+    mass_matrix[10][11] = F64x4::from(w1453);
+    mass_matrix[10][12] = F64x4::from(w1583);
+    mass_matrix[11][0] = F64x4::from(w1559);
+    mass_matrix[11][1] = F64x4::from(w3029);
+    mass_matrix[11][2] = F64x4::from(w3069);
+    mass_matrix[11][3] = F64x4::from(w1534);
+    mass_matrix[11][4] = F64x4::from(w3083);
+    mass_matrix[11][5] = F64x4::from(w3096);
+    mass_matrix[11][6] = F64x4::from(w1494);
+    mass_matrix[11][7] = F64x4::from(w3107);
+    mass_matrix[11][8] = F64x4::from(w3118);
+    mass_matrix[11][9] = F64x4::from(w1456);
+    mass_matrix[11][10] = F64x4::from(w1453);
+    mass_matrix[11][11] = F64x4::from(w446);
+    mass_matrix[11][12] = F64x4::from(w405);
+    mass_matrix[12][0] = F64x4::from(w1694);
+    mass_matrix[12][1] = F64x4::from(w3033);
+    mass_matrix[12][2] = F64x4::from(w3070);
+    mass_matrix[12][3] = F64x4::from(w1669);
+    mass_matrix[12][4] = F64x4::from(w3084);
+    mass_matrix[12][5] = F64x4::from(w3097);
+    mass_matrix[12][6] = F64x4::from(w1629);
+    mass_matrix[12][7] = F64x4::from(w3108);
+    mass_matrix[12][8] = F64x4::from(w3119);
+    mass_matrix[12][9] = F64x4::from(w1589);
+    mass_matrix[12][10] = F64x4::from(w1583);
+    mass_matrix[12][11] = F64x4::from(w405);
+    mass_matrix[12][12] = F64x4::from(w295);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 2: columns 13..16 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_2<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 124],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params { l1_z, l2_z, .. } = *p;
+    let w8 = shared[0];
+    let w793 = shared[1];
+    let w10 = shared[2];
+    let w14 = shared[3];
+    let w634 = shared[4];
+    let w16 = shared[5];
+    let w18 = shared[6];
+    let w472 = shared[7];
+    let w20 = shared[8];
+    let w402 = shared[9];
+    let w22 = shared[10];
+    let w30 = shared[12];
+    let w242 = shared[13];
+    let w32 = shared[14];
+    let w34 = shared[15];
+    let w136 = shared[39];
+    let w137 = shared[40];
+    let w139 = shared[41];
+    let w162 = shared[48];
+    let w174 = shared[50];
+    let w236 = shared[55];
+    let w245 = shared[56];
+    let w261 = shared[59];
+    let w262 = shared[60];
+    let w263 = shared[61];
+    let w265 = shared[62];
+    let w275 = shared[63];
+    let w279 = shared[64];
+    let w286 = shared[65];
+    let w298 = shared[68];
+    let w300 = shared[69];
+    let w301 = shared[70];
+    let w313 = shared[71];
+    let w316 = shared[72];
+    let w317 = shared[73];
+    let w323 = shared[75];
+    let w348 = shared[78];
+    let w361 = shared[79];
+    let w367 = shared[80];
+    let w394 = shared[84];
+    let w409 = shared[89];
+    let w420 = shared[91];
+    let w511 = shared[103];
+    let w513 = shared[104];
+    let w544 = shared[111];
+    let w690 = shared[118];
+    let w692 = shared[119];
+    let w715 = shared[120];
+    let w848 = shared[121];
+    let w850 = shared[122];
+    let w873 = shared[123];
     let w1696 = w298 * w367;
     let w1697 = F64x4::mul_sub::<
         A,
@@ -6990,6 +7558,189 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w2175 = F64x4::mul_add::<
         A,
     >(F64x4::from(l1_z), F64x4::from(w2173), F64x4::from(w2158));
+    let w3035 = w850 * w1814;
+    let w3036 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1810), F64x4::from(w3035));
+    let w3037 = -w3036;
+    let w3039 = w850 * w1979;
+    let w3040 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w1975), F64x4::from(w3039));
+    let w3041 = -w3040;
+    let w3043 = w850 * w2154;
+    let w3044 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w2150), F64x4::from(w3043));
+    let w3045 = -w3044;
+    let w3071 = -w1801;
+    let w3072 = -w1966;
+    let w3073 = -w2141;
+    let w3085 = -w1799;
+    let w3086 = -w1964;
+    let w3087 = -w2139;
+    let w3098 = -w1761;
+    let w3099 = -w1926;
+    let w3100 = -w2101;
+    let w3109 = -w1759;
+    let w3110 = -w1924;
+    let w3111 = -w2099;
+    let w3120 = -w1715;
+    let w3121 = -w1878;
+    let w3122 = -w2053;
+    let w3127 = -w409;
+    let w3128 = -w1868;
+    let w3129 = -w2018;
+    let w3134 = -w348;
+    let w3135 = -w1842;
+    mass_matrix[0][13] = F64x4::from(w1835);
+    mass_matrix[0][14] = F64x4::from(w2000);
+    mass_matrix[0][15] = F64x4::from(w2175);
+    mass_matrix[1][13] = F64x4::from(w3037);
+    mass_matrix[1][14] = F64x4::from(w3041);
+    mass_matrix[1][15] = F64x4::from(w3045);
+    mass_matrix[2][13] = F64x4::from(w3071);
+    mass_matrix[2][14] = F64x4::from(w3072);
+    mass_matrix[2][15] = F64x4::from(w3073);
+    mass_matrix[3][13] = F64x4::from(w1810);
+    mass_matrix[3][14] = F64x4::from(w1975);
+    mass_matrix[3][15] = F64x4::from(w2150);
+    mass_matrix[4][13] = F64x4::from(w3085);
+    mass_matrix[4][14] = F64x4::from(w3086);
+    mass_matrix[4][15] = F64x4::from(w3087);
+    mass_matrix[5][13] = F64x4::from(w3098);
+    mass_matrix[5][14] = F64x4::from(w3099);
+    mass_matrix[5][15] = F64x4::from(w3100);
+    mass_matrix[6][13] = F64x4::from(w1770);
+    mass_matrix[6][14] = F64x4::from(w1935);
+    mass_matrix[6][15] = F64x4::from(w2110);
+    mass_matrix[7][13] = F64x4::from(w3109);
+    mass_matrix[7][14] = F64x4::from(w3110);
+    mass_matrix[7][15] = F64x4::from(w3111);
+    mass_matrix[8][13] = F64x4::from(w3120);
+    mass_matrix[8][14] = F64x4::from(w3121);
+    mass_matrix[8][15] = F64x4::from(w3122);
+    mass_matrix[9][13] = F64x4::from(w1730);
+    mass_matrix[9][14] = F64x4::from(w1895);
+    mass_matrix[9][15] = F64x4::from(w2070);
+    mass_matrix[10][13] = F64x4::from(w1724);
+    mass_matrix[10][14] = F64x4::from(w1887);
+    mass_matrix[10][15] = F64x4::from(w2062);
+    mass_matrix[11][13] = F64x4::from(w3127);
+    mass_matrix[11][14] = F64x4::from(w3128);
+    mass_matrix[11][15] = F64x4::from(w3129);
+    mass_matrix[12][13] = F64x4::from(w3134);
+    mass_matrix[12][14] = F64x4::from(w3135);
+    mass_matrix[12][15] = F64x4::from(w2022);
+    mass_matrix[13][0] = F64x4::from(w1835);
+    mass_matrix[13][1] = F64x4::from(w3037);
+    mass_matrix[13][2] = F64x4::from(w3071);
+    mass_matrix[13][3] = F64x4::from(w1810);
+    mass_matrix[13][4] = F64x4::from(w3085);
+    mass_matrix[13][5] = F64x4::from(w3098);
+    mass_matrix[13][6] = F64x4::from(w1770);
+    mass_matrix[13][7] = F64x4::from(w3109);
+    mass_matrix[13][8] = F64x4::from(w3120);
+    mass_matrix[13][9] = F64x4::from(w1730);
+    mass_matrix[13][10] = F64x4::from(w1724);
+    mass_matrix[13][11] = F64x4::from(w3127);
+    mass_matrix[13][12] = F64x4::from(w3134);
+    mass_matrix[13][13] = F64x4::from(w361);
+    mass_matrix[13][14] = F64x4::from(w1846);
+    mass_matrix[13][15] = F64x4::from(w2007);
+    mass_matrix[14][0] = F64x4::from(w2000);
+    mass_matrix[14][1] = F64x4::from(w3041);
+    mass_matrix[14][2] = F64x4::from(w3072);
+    mass_matrix[14][3] = F64x4::from(w1975);
+    mass_matrix[14][4] = F64x4::from(w3086);
+    mass_matrix[14][5] = F64x4::from(w3099);
+    mass_matrix[14][6] = F64x4::from(w1935);
+    mass_matrix[14][7] = F64x4::from(w3110);
+    mass_matrix[14][8] = F64x4::from(w3121);
+    mass_matrix[14][9] = F64x4::from(w1895);
+    mass_matrix[14][10] = F64x4::from(w1887);
+    mass_matrix[14][11] = F64x4::from(w3128);
+    mass_matrix[14][12] = F64x4::from(w3135);
+    mass_matrix[14][13] = F64x4::from(w1846);
+    mass_matrix[14][14] = F64x4::from(w286);
+    mass_matrix[14][15] = F64x4::from(w245);
+    mass_matrix[15][0] = F64x4::from(w2175);
+    mass_matrix[15][1] = F64x4::from(w3045);
+    mass_matrix[15][2] = F64x4::from(w3073);
+    mass_matrix[15][3] = F64x4::from(w2150);
+    mass_matrix[15][4] = F64x4::from(w3087);
+    mass_matrix[15][5] = F64x4::from(w3100);
+    mass_matrix[15][6] = F64x4::from(w2110);
+    mass_matrix[15][7] = F64x4::from(w3111);
+    mass_matrix[15][8] = F64x4::from(w3122);
+    mass_matrix[15][9] = F64x4::from(w2070);
+    mass_matrix[15][10] = F64x4::from(w2062);
+    mass_matrix[15][11] = F64x4::from(w3129);
+    mass_matrix[15][12] = F64x4::from(w2022);
+    mass_matrix[15][13] = F64x4::from(w2007);
+    mass_matrix[15][14] = F64x4::from(w245);
+    mass_matrix[15][15] = F64x4::from(w136);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 3: columns 16..18 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_3<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 124],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params { l1_z, l2_z, .. } = *p;
+    let w8 = shared[0];
+    let w793 = shared[1];
+    let w10 = shared[2];
+    let w14 = shared[3];
+    let w634 = shared[4];
+    let w16 = shared[5];
+    let w18 = shared[6];
+    let w472 = shared[7];
+    let w20 = shared[8];
+    let w402 = shared[9];
+    let w22 = shared[10];
+    let w30 = shared[12];
+    let w242 = shared[13];
+    let w32 = shared[14];
+    let w34 = shared[15];
+    let w95 = shared[16];
+    let w36 = shared[17];
+    let w109 = shared[34];
+    let w110 = shared[35];
+    let w116 = shared[36];
+    let w120 = shared[37];
+    let w127 = shared[38];
+    let w139 = shared[41];
+    let w141 = shared[42];
+    let w154 = shared[45];
+    let w157 = shared[46];
+    let w158 = shared[47];
+    let w164 = shared[49];
+    let w189 = shared[51];
+    let w202 = shared[52];
+    let w208 = shared[53];
+    let w234 = shared[54];
+    let w249 = shared[57];
+    let w260 = shared[58];
+    let w298 = shared[68];
+    let w300 = shared[69];
+    let w323 = shared[75];
+    let w511 = shared[103];
+    let w513 = shared[104];
+    let w544 = shared[111];
+    let w690 = shared[118];
+    let w692 = shared[119];
+    let w715 = shared[120];
+    let w848 = shared[121];
+    let w850 = shared[122];
+    let w873 = shared[123];
     let w2177 = w139 * w208;
     let w2178 = F64x4::mul_sub::<
         A,
@@ -7503,6 +8254,165 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w2559 = F64x4::mul_add::<
         A,
     >(F64x4::from(l1_z), F64x4::from(w2557), F64x4::from(w2542));
+    let w3047 = w850 * w2335;
+    let w3048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w2331), F64x4::from(w3047));
+    let w3049 = -w3048;
+    let w3051 = w850 * w2538;
+    let w3052 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w873), F64x4::from(w2534), F64x4::from(w3051));
+    let w3053 = -w3052;
+    let w3074 = -w2322;
+    let w3075 = -w2525;
+    let w3088 = -w2320;
+    let w3089 = -w2523;
+    let w3101 = -w2282;
+    let w3102 = -w2485;
+    let w3112 = -w2280;
+    let w3113 = -w2483;
+    let w3123 = -w2234;
+    let w3124 = -w2437;
+    let w3130 = -w2224;
+    let w3131 = -w2427;
+    let w3136 = -w2188;
+    let w3137 = -w2389;
+    let w3140 = -w249;
+    let w3141 = -w2387;
+    let w3144 = -w189;
+    let w3145 = -w2363;
+    mass_matrix[0][16] = F64x4::from(w2356);
+    mass_matrix[0][17] = F64x4::from(w2559);
+    mass_matrix[1][16] = F64x4::from(w3049);
+    mass_matrix[1][17] = F64x4::from(w3053);
+    mass_matrix[2][16] = F64x4::from(w3074);
+    mass_matrix[2][17] = F64x4::from(w3075);
+    mass_matrix[3][16] = F64x4::from(w2331);
+    mass_matrix[3][17] = F64x4::from(w2534);
+    mass_matrix[4][16] = F64x4::from(w3088);
+    mass_matrix[4][17] = F64x4::from(w3089);
+    mass_matrix[5][16] = F64x4::from(w3101);
+    mass_matrix[5][17] = F64x4::from(w3102);
+    mass_matrix[6][16] = F64x4::from(w2291);
+    mass_matrix[6][17] = F64x4::from(w2494);
+    mass_matrix[7][16] = F64x4::from(w3112);
+    mass_matrix[7][17] = F64x4::from(w3113);
+    mass_matrix[8][16] = F64x4::from(w3123);
+    mass_matrix[8][17] = F64x4::from(w3124);
+    mass_matrix[9][16] = F64x4::from(w2251);
+    mass_matrix[9][17] = F64x4::from(w2454);
+    mass_matrix[10][16] = F64x4::from(w2243);
+    mass_matrix[10][17] = F64x4::from(w2446);
+    mass_matrix[11][16] = F64x4::from(w3130);
+    mass_matrix[11][17] = F64x4::from(w3131);
+    mass_matrix[12][16] = F64x4::from(w3136);
+    mass_matrix[12][17] = F64x4::from(w3137);
+    mass_matrix[13][16] = F64x4::from(w2197);
+    mass_matrix[13][17] = F64x4::from(w2398);
+    mass_matrix[14][16] = F64x4::from(w3140);
+    mass_matrix[14][17] = F64x4::from(w3141);
+    mass_matrix[15][16] = F64x4::from(w3144);
+    mass_matrix[15][17] = F64x4::from(w3145);
+    mass_matrix[16][0] = F64x4::from(w2356);
+    mass_matrix[16][1] = F64x4::from(w3049);
+    mass_matrix[16][2] = F64x4::from(w3074);
+    mass_matrix[16][3] = F64x4::from(w2331);
+    mass_matrix[16][4] = F64x4::from(w3088);
+    mass_matrix[16][5] = F64x4::from(w3101);
+    mass_matrix[16][6] = F64x4::from(w2291);
+    mass_matrix[16][7] = F64x4::from(w3112);
+    mass_matrix[16][8] = F64x4::from(w3123);
+    mass_matrix[16][9] = F64x4::from(w2251);
+    mass_matrix[16][10] = F64x4::from(w2243);
+    mass_matrix[16][11] = F64x4::from(w3130);
+    mass_matrix[16][12] = F64x4::from(w3136);
+    mass_matrix[16][13] = F64x4::from(w2197);
+    mass_matrix[16][14] = F64x4::from(w3140);
+    mass_matrix[16][15] = F64x4::from(w3144);
+    mass_matrix[16][16] = F64x4::from(w202);
+    mass_matrix[16][17] = F64x4::from(w2365);
+    mass_matrix[17][0] = F64x4::from(w2559);
+    mass_matrix[17][1] = F64x4::from(w3053);
+    mass_matrix[17][2] = F64x4::from(w3075);
+    mass_matrix[17][3] = F64x4::from(w2534);
+    mass_matrix[17][4] = F64x4::from(w3089);
+    mass_matrix[17][5] = F64x4::from(w3102);
+    mass_matrix[17][6] = F64x4::from(w2494);
+    mass_matrix[17][7] = F64x4::from(w3113);
+    mass_matrix[17][8] = F64x4::from(w3124);
+    mass_matrix[17][9] = F64x4::from(w2454);
+    mass_matrix[17][10] = F64x4::from(w2446);
+    mass_matrix[17][11] = F64x4::from(w3131);
+    mass_matrix[17][12] = F64x4::from(w3137);
+    mass_matrix[17][13] = F64x4::from(w2398);
+    mass_matrix[17][14] = F64x4::from(w3141);
+    mass_matrix[17][15] = F64x4::from(w3145);
+    mass_matrix[17][16] = F64x4::from(w2365);
+    mass_matrix[17][17] = F64x4::from(w127);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 4: columns 18..20 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_4<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 124],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params { l1_z, l2_z, .. } = *p;
+    let w8 = shared[0];
+    let w793 = shared[1];
+    let w10 = shared[2];
+    let w14 = shared[3];
+    let w634 = shared[4];
+    let w16 = shared[5];
+    let w18 = shared[6];
+    let w472 = shared[7];
+    let w20 = shared[8];
+    let w402 = shared[9];
+    let w22 = shared[10];
+    let w30 = shared[12];
+    let w242 = shared[13];
+    let w32 = shared[14];
+    let w34 = shared[15];
+    let w95 = shared[16];
+    let w36 = shared[17];
+    let w38 = shared[18];
+    let w47 = shared[21];
+    let w50 = shared[22];
+    let w53 = shared[23];
+    let w61 = shared[24];
+    let w68 = shared[25];
+    let w70 = shared[26];
+    let w71 = shared[27];
+    let w88 = shared[28];
+    let w89 = shared[29];
+    let w96 = shared[30];
+    let w98 = shared[31];
+    let w105 = shared[32];
+    let w107 = shared[33];
+    let w139 = shared[41];
+    let w141 = shared[42];
+    let w142 = shared[43];
+    let w143 = shared[44];
+    let w164 = shared[49];
+    let w298 = shared[68];
+    let w300 = shared[69];
+    let w323 = shared[75];
+    let w511 = shared[103];
+    let w513 = shared[104];
+    let w544 = shared[111];
+    let w690 = shared[118];
+    let w692 = shared[119];
+    let w715 = shared[120];
+    let w848 = shared[121];
+    let w850 = shared[122];
+    let w873 = shared[123];
     let w2560 = w143 - w142;
     let w2561 = w50 * w89;
     let w2563 = F64x4::neg_mul_add::<
@@ -8076,93 +8986,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w2984 = F64x4::mul_add::<
         A,
     >(F64x4::from(l1_z), F64x4::from(w2982), F64x4::from(w2967));
-    let w2986 = w850 * w915;
-    let w2987 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w911), F64x4::from(w2986));
-    let w2990 = w850 * w925;
-    let w2991 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w921), F64x4::from(w2990));
-    let w2992 = w2991 * w850;
-    let w2993 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2987), F64x4::from(w873), F64x4::from(w2992));
-    let w2995 = w850 * w882;
-    let w2996 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w870), F64x4::from(w2995));
-    let w2997 = -w2987;
-    let w2999 = w850 * w1001;
-    let w3000 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w997), F64x4::from(w2999));
-    let w3001 = -w3000;
-    let w3003 = w850 * w1031;
-    let w3004 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w1022), F64x4::from(w3003));
-    let w3005 = -w3004;
-    let w3007 = w850 * w1080;
-    let w3008 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w1076), F64x4::from(w3007));
-    let w3009 = -w3008;
-    let w3011 = w850 * w1147;
-    let w3012 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w1143), F64x4::from(w3011));
-    let w3013 = -w3012;
-    let w3015 = w850 * w1226;
-    let w3016 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w1222), F64x4::from(w3015));
-    let w3017 = -w3016;
-    let w3019 = w850 * w1311;
-    let w3020 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w1307), F64x4::from(w3019));
-    let w3021 = -w3020;
-    let w3023 = w850 * w1413;
-    let w3024 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w1409), F64x4::from(w3023));
-    let w3025 = -w3024;
-    let w3027 = w850 * w1538;
-    let w3028 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w1534), F64x4::from(w3027));
-    let w3029 = -w3028;
-    let w3031 = w850 * w1673;
-    let w3032 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w1669), F64x4::from(w3031));
-    let w3033 = -w3032;
-    let w3035 = w850 * w1814;
-    let w3036 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w1810), F64x4::from(w3035));
-    let w3037 = -w3036;
-    let w3039 = w850 * w1979;
-    let w3040 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w1975), F64x4::from(w3039));
-    let w3041 = -w3040;
-    let w3043 = w850 * w2154;
-    let w3044 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w2150), F64x4::from(w3043));
-    let w3045 = -w3044;
-    let w3047 = w850 * w2335;
-    let w3048 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w2331), F64x4::from(w3047));
-    let w3049 = -w3048;
-    let w3051 = w850 * w2538;
-    let w3052 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w873), F64x4::from(w2534), F64x4::from(w3051));
-    let w3053 = -w3052;
     let w3055 = w850 * w2747;
     let w3056 = F64x4::mul_add::<
         A,
@@ -8173,92 +8996,180 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w873), F64x4::from(w2959), F64x4::from(w3059));
     let w3061 = -w3060;
-    let w3062 = -w898;
-    let w3063 = -w993;
-    let w3064 = -w1067;
-    let w3065 = -w1134;
-    let w3066 = -w1213;
-    let w3067 = -w1298;
-    let w3068 = -w1400;
-    let w3069 = -w1525;
-    let w3070 = -w1660;
-    let w3071 = -w1801;
-    let w3072 = -w1966;
-    let w3073 = -w2141;
-    let w3074 = -w2322;
-    let w3075 = -w2525;
     let w3076 = -w2734;
     let w3077 = -w2950;
-    let w3078 = -w800;
-    let w3079 = -w1132;
-    let w3080 = -w1186;
-    let w3081 = -w1296;
-    let w3082 = -w1398;
-    let w3083 = -w1523;
-    let w3084 = -w1658;
-    let w3085 = -w1799;
-    let w3086 = -w1964;
-    let w3087 = -w2139;
-    let w3088 = -w2320;
-    let w3089 = -w2523;
     let w3090 = -w2732;
     let w3091 = -w2948;
-    let w3092 = -w740;
-    let w3093 = -w1106;
-    let w3094 = -w1260;
-    let w3095 = -w1362;
-    let w3096 = -w1485;
-    let w3097 = -w1620;
-    let w3098 = -w1761;
-    let w3099 = -w1926;
-    let w3100 = -w2101;
-    let w3101 = -w2282;
-    let w3102 = -w2485;
     let w3103 = -w2694;
     let w3104 = -w2910;
-    let w3105 = -w641;
-    let w3106 = -w1360;
-    let w3107 = -w1483;
-    let w3108 = -w1618;
-    let w3109 = -w1759;
-    let w3110 = -w1924;
-    let w3111 = -w2099;
-    let w3112 = -w2280;
-    let w3113 = -w2483;
     let w3114 = -w2692;
     let w3115 = -w2908;
-    let w3116 = -w577;
-    let w3117 = -w1334;
-    let w3118 = -w1449;
-    let w3119 = -w1577;
-    let w3120 = -w1715;
-    let w3121 = -w1878;
-    let w3122 = -w2053;
-    let w3123 = -w2234;
-    let w3124 = -w2437;
     let w3125 = -w2646;
     let w3126 = -w2862;
-    let w3127 = -w409;
-    let w3128 = -w1868;
-    let w3129 = -w2018;
-    let w3130 = -w2224;
-    let w3131 = -w2427;
     let w3132 = -w2636;
     let w3133 = -w2852;
-    let w3134 = -w348;
-    let w3135 = -w1842;
-    let w3136 = -w2188;
-    let w3137 = -w2389;
     let w3138 = -w2598;
     let w3139 = -w2814;
-    let w3140 = -w249;
-    let w3141 = -w2387;
     let w3142 = -w2572;
     let w3143 = -w2812;
-    let w3144 = -w189;
-    let w3145 = -w2363;
     let w3146 = -w2778;
     let w3147 = -w98;
+    mass_matrix[0][18] = F64x4::from(w2768);
+    mass_matrix[0][19] = F64x4::from(w2984);
+    mass_matrix[1][18] = F64x4::from(w3057);
+    mass_matrix[1][19] = F64x4::from(w3061);
+    mass_matrix[2][18] = F64x4::from(w3076);
+    mass_matrix[2][19] = F64x4::from(w3077);
+    mass_matrix[3][18] = F64x4::from(w2743);
+    mass_matrix[3][19] = F64x4::from(w2959);
+    mass_matrix[4][18] = F64x4::from(w3090);
+    mass_matrix[4][19] = F64x4::from(w3091);
+    mass_matrix[5][18] = F64x4::from(w3103);
+    mass_matrix[5][19] = F64x4::from(w3104);
+    mass_matrix[6][18] = F64x4::from(w2703);
+    mass_matrix[6][19] = F64x4::from(w2919);
+    mass_matrix[7][18] = F64x4::from(w3114);
+    mass_matrix[7][19] = F64x4::from(w3115);
+    mass_matrix[8][18] = F64x4::from(w3125);
+    mass_matrix[8][19] = F64x4::from(w3126);
+    mass_matrix[9][18] = F64x4::from(w2663);
+    mass_matrix[9][19] = F64x4::from(w2879);
+    mass_matrix[10][18] = F64x4::from(w2655);
+    mass_matrix[10][19] = F64x4::from(w2871);
+    mass_matrix[11][18] = F64x4::from(w3132);
+    mass_matrix[11][19] = F64x4::from(w3133);
+    mass_matrix[12][18] = F64x4::from(w3138);
+    mass_matrix[12][19] = F64x4::from(w3139);
+    mass_matrix[13][18] = F64x4::from(w2607);
+    mass_matrix[13][19] = F64x4::from(w2823);
+    mass_matrix[14][18] = F64x4::from(w3142);
+    mass_matrix[14][19] = F64x4::from(w3143);
+    mass_matrix[15][18] = F64x4::from(w2576);
+    mass_matrix[15][19] = F64x4::from(w3146);
+    mass_matrix[16][18] = F64x4::from(w2563);
+    mass_matrix[16][19] = F64x4::from(w2785);
+    mass_matrix[17][18] = F64x4::from(w96);
+    mass_matrix[17][19] = F64x4::from(w3147);
+    mass_matrix[18][0] = F64x4::from(w2768);
+    mass_matrix[18][1] = F64x4::from(w3057);
+    mass_matrix[18][2] = F64x4::from(w3076);
+    mass_matrix[18][3] = F64x4::from(w2743);
+    mass_matrix[18][4] = F64x4::from(w3090);
+    mass_matrix[18][5] = F64x4::from(w3103);
+    mass_matrix[18][6] = F64x4::from(w2703);
+    mass_matrix[18][7] = F64x4::from(w3114);
+    mass_matrix[18][8] = F64x4::from(w3125);
+    mass_matrix[18][9] = F64x4::from(w2663);
+    mass_matrix[18][10] = F64x4::from(w2655);
+    mass_matrix[18][11] = F64x4::from(w3132);
+    mass_matrix[18][12] = F64x4::from(w3138);
+    mass_matrix[18][13] = F64x4::from(w2607);
+    mass_matrix[18][14] = F64x4::from(w3142);
+    mass_matrix[18][15] = F64x4::from(w2576);
+    mass_matrix[18][16] = F64x4::from(w2563);
+    mass_matrix[18][17] = F64x4::from(w96);
+    mass_matrix[18][18] = F64x4::from(w47);
+    mass_matrix[18][19] = F64x4::from(0.0);
+    mass_matrix[19][0] = F64x4::from(w2984);
+    mass_matrix[19][1] = F64x4::from(w3061);
+    mass_matrix[19][2] = F64x4::from(w3077);
+    mass_matrix[19][3] = F64x4::from(w2959);
+    mass_matrix[19][4] = F64x4::from(w3091);
+    mass_matrix[19][5] = F64x4::from(w3104);
+    mass_matrix[19][6] = F64x4::from(w2919);
+    mass_matrix[19][7] = F64x4::from(w3115);
+    mass_matrix[19][8] = F64x4::from(w3126);
+    mass_matrix[19][9] = F64x4::from(w2879);
+    mass_matrix[19][10] = F64x4::from(w2871);
+    mass_matrix[19][11] = F64x4::from(w3133);
+    mass_matrix[19][12] = F64x4::from(w3139);
+    mass_matrix[19][13] = F64x4::from(w2823);
+    mass_matrix[19][14] = F64x4::from(w3143);
+    mass_matrix[19][15] = F64x4::from(w3146);
+    mass_matrix[19][16] = F64x4::from(w2785);
+    mass_matrix[19][17] = F64x4::from(w3147);
+    mass_matrix[19][18] = F64x4::from(0.0);
+    mass_matrix[19][19] = F64x4::from(w70);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 5: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_5<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 124],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15, qd16, qd17, qd18, qd19] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        c1_z,
+        l1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        c2_z,
+        l2_z,
+        ..
+    } = *p;
+    let w8 = shared[0];
+    let w793 = shared[1];
+    let w10 = shared[2];
+    let w14 = shared[3];
+    let w634 = shared[4];
+    let w16 = shared[5];
+    let w18 = shared[6];
+    let w472 = shared[7];
+    let w20 = shared[8];
+    let w402 = shared[9];
+    let w22 = shared[10];
+    let w30 = shared[12];
+    let w242 = shared[13];
+    let w32 = shared[14];
+    let w34 = shared[15];
+    let w95 = shared[16];
+    let w36 = shared[17];
+    let w38 = shared[18];
+    let w43 = shared[19];
+    let w40 = shared[20];
+    let w50 = shared[22];
+    let w53 = shared[23];
+    let w68 = shared[25];
+    let w139 = shared[41];
+    let w141 = shared[42];
+    let w164 = shared[49];
+    let w298 = shared[68];
+    let w300 = shared[69];
+    let w323 = shared[75];
+    let w511 = shared[103];
+    let w513 = shared[104];
+    let w544 = shared[111];
+    let w690 = shared[118];
+    let w692 = shared[119];
+    let w715 = shared[120];
+    let w848 = shared[121];
+    let w850 = shared[122];
+    let w873 = shared[123];
     let (w3155, w3151) = eomgen_core::trig::sin_cos(psi);
     let w3153 = w3151 * psi_dot;
     let w3157 = w3155 * delta_ddot;
@@ -9872,470 +10783,26 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w4395 = -w4096;
     let w4396 = -w4026;
     let w4397 = -w3959;
-    *mass_matrix = [
-        [
-            F64x4::from(w949),
-            F64x4::from(w969),
-            F64x4::from(w976),
-            F64x4::from(w986),
-            F64x4::from(w1015),
-            F64x4::from(w1054),
-            F64x4::from(w1099),
-            F64x4::from(w1168),
-            F64x4::from(w1247),
-            F64x4::from(w1332),
-            F64x4::from(w1434),
-            F64x4::from(w1559),
-            F64x4::from(w1694),
-            F64x4::from(w1835),
-            F64x4::from(w2000),
-            F64x4::from(w2175),
-            F64x4::from(w2356),
-            F64x4::from(w2559),
-            F64x4::from(w2768),
-            F64x4::from(w2984),
-        ],
-        [
-            F64x4::from(w969),
-            F64x4::from(w2993),
-            F64x4::from(w2996),
-            F64x4::from(w2997),
-            F64x4::from(w3001),
-            F64x4::from(w3005),
-            F64x4::from(w3009),
-            F64x4::from(w3013),
-            F64x4::from(w3017),
-            F64x4::from(w3021),
-            F64x4::from(w3025),
-            F64x4::from(w3029),
-            F64x4::from(w3033),
-            F64x4::from(w3037),
-            F64x4::from(w3041),
-            F64x4::from(w3045),
-            F64x4::from(w3049),
-            F64x4::from(w3053),
-            F64x4::from(w3057),
-            F64x4::from(w3061),
-        ],
-        [
-            F64x4::from(w976),
-            F64x4::from(w2996),
-            F64x4::from(w846),
-            F64x4::from(w3062),
-            F64x4::from(w3063),
-            F64x4::from(w1037),
-            F64x4::from(w3064),
-            F64x4::from(w3065),
-            F64x4::from(w3066),
-            F64x4::from(w3067),
-            F64x4::from(w3068),
-            F64x4::from(w3069),
-            F64x4::from(w3070),
-            F64x4::from(w3071),
-            F64x4::from(w3072),
-            F64x4::from(w3073),
-            F64x4::from(w3074),
-            F64x4::from(w3075),
-            F64x4::from(w3076),
-            F64x4::from(w3077),
-        ],
-        [
-            F64x4::from(w986),
-            F64x4::from(w2997),
-            F64x4::from(w3062),
-            F64x4::from(w911),
-            F64x4::from(w997),
-            F64x4::from(w1022),
-            F64x4::from(w1076),
-            F64x4::from(w1143),
-            F64x4::from(w1222),
-            F64x4::from(w1307),
-            F64x4::from(w1409),
-            F64x4::from(w1534),
-            F64x4::from(w1669),
-            F64x4::from(w1810),
-            F64x4::from(w1975),
-            F64x4::from(w2150),
-            F64x4::from(w2331),
-            F64x4::from(w2534),
-            F64x4::from(w2743),
-            F64x4::from(w2959),
-        ],
-        [
-            F64x4::from(w1015),
-            F64x4::from(w3001),
-            F64x4::from(w3063),
-            F64x4::from(w997),
-            F64x4::from(w837),
-            F64x4::from(w796),
-            F64x4::from(w3078),
-            F64x4::from(w3079),
-            F64x4::from(w3080),
-            F64x4::from(w3081),
-            F64x4::from(w3082),
-            F64x4::from(w3083),
-            F64x4::from(w3084),
-            F64x4::from(w3085),
-            F64x4::from(w3086),
-            F64x4::from(w3087),
-            F64x4::from(w3088),
-            F64x4::from(w3089),
-            F64x4::from(w3090),
-            F64x4::from(w3091),
-        ],
-        [
-            F64x4::from(w1054),
-            F64x4::from(w3005),
-            F64x4::from(w1037),
-            F64x4::from(w1022),
-            F64x4::from(w796),
-            F64x4::from(w687),
-            F64x4::from(w3092),
-            F64x4::from(w3093),
-            F64x4::from(w1190),
-            F64x4::from(w3094),
-            F64x4::from(w3095),
-            F64x4::from(w3096),
-            F64x4::from(w3097),
-            F64x4::from(w3098),
-            F64x4::from(w3099),
-            F64x4::from(w3100),
-            F64x4::from(w3101),
-            F64x4::from(w3102),
-            F64x4::from(w3103),
-            F64x4::from(w3104),
-        ],
-        [
-            F64x4::from(w1099),
-            F64x4::from(w3009),
-            F64x4::from(w3064),
-            F64x4::from(w1076),
-            F64x4::from(w3078),
-            F64x4::from(w3092),
-            F64x4::from(w753),
-            F64x4::from(w1110),
-            F64x4::from(w1175),
-            F64x4::from(w1269),
-            F64x4::from(w1371),
-            F64x4::from(w1494),
-            F64x4::from(w1629),
-            F64x4::from(w1770),
-            F64x4::from(w1935),
-            F64x4::from(w2110),
-            F64x4::from(w2291),
-            F64x4::from(w2494),
-            F64x4::from(w2703),
-            F64x4::from(w2919),
-        ],
-        [
-            F64x4::from(w1168),
-            F64x4::from(w3013),
-            F64x4::from(w3065),
-            F64x4::from(w1143),
-            F64x4::from(w3079),
-            F64x4::from(w3093),
-            F64x4::from(w1110),
-            F64x4::from(w678),
-            F64x4::from(w637),
-            F64x4::from(w3105),
-            F64x4::from(w3106),
-            F64x4::from(w3107),
-            F64x4::from(w3108),
-            F64x4::from(w3109),
-            F64x4::from(w3110),
-            F64x4::from(w3111),
-            F64x4::from(w3112),
-            F64x4::from(w3113),
-            F64x4::from(w3114),
-            F64x4::from(w3115),
-        ],
-        [
-            F64x4::from(w1247),
-            F64x4::from(w3017),
-            F64x4::from(w3066),
-            F64x4::from(w1222),
-            F64x4::from(w3080),
-            F64x4::from(w1190),
-            F64x4::from(w1175),
-            F64x4::from(w637),
-            F64x4::from(w508),
-            F64x4::from(w3116),
-            F64x4::from(w3117),
-            F64x4::from(w3118),
-            F64x4::from(w3119),
-            F64x4::from(w3120),
-            F64x4::from(w3121),
-            F64x4::from(w3122),
-            F64x4::from(w3123),
-            F64x4::from(w3124),
-            F64x4::from(w3125),
-            F64x4::from(w3126),
-        ],
-        [
-            F64x4::from(w1332),
-            F64x4::from(w3021),
-            F64x4::from(w3067),
-            F64x4::from(w1307),
-            F64x4::from(w3081),
-            F64x4::from(w3094),
-            F64x4::from(w1269),
-            F64x4::from(w3105),
-            F64x4::from(w3116),
-            F64x4::from(w593),
-            F64x4::from(w1336),
-            F64x4::from(w1456),
-            F64x4::from(w1589),
-            F64x4::from(w1730),
-            F64x4::from(w1895),
-            F64x4::from(w2070),
-            F64x4::from(w2251),
-            F64x4::from(w2454),
-            F64x4::from(w2663),
-            F64x4::from(w2879),
-        ],
-        [
-            F64x4::from(w1434),
-            F64x4::from(w3025),
-            F64x4::from(w3068),
-            F64x4::from(w1409),
-            F64x4::from(w3082),
-            F64x4::from(w3095),
-            F64x4::from(w1371),
-            F64x4::from(w3106),
-            F64x4::from(w3117),
-            F64x4::from(w1336),
-            F64x4::from(w590),
-            F64x4::from(w1453),
-            F64x4::from(w1583),
-            F64x4::from(w1724),
-            F64x4::from(w1887),
-            F64x4::from(w2062),
-            F64x4::from(w2243),
-            F64x4::from(w2446),
-            F64x4::from(w2655),
-            F64x4::from(w2871),
-        ],
-        [
-            F64x4::from(w1559),
-            F64x4::from(w3029),
-            F64x4::from(w3069),
-            F64x4::from(w1534),
-            F64x4::from(w3083),
-            F64x4::from(w3096),
-            F64x4::from(w1494),
-            F64x4::from(w3107),
-            F64x4::from(w3118),
-            F64x4::from(w1456),
-            F64x4::from(w1453),
-            F64x4::from(w446),
-            F64x4::from(w405),
-            F64x4::from(w3127),
-            F64x4::from(w3128),
-            F64x4::from(w3129),
-            F64x4::from(w3130),
-            F64x4::from(w3131),
-            F64x4::from(w3132),
-            F64x4::from(w3133),
-        ],
-        [
-            F64x4::from(w1694),
-            F64x4::from(w3033),
-            F64x4::from(w3070),
-            F64x4::from(w1669),
-            F64x4::from(w3084),
-            F64x4::from(w3097),
-            F64x4::from(w1629),
-            F64x4::from(w3108),
-            F64x4::from(w3119),
-            F64x4::from(w1589),
-            F64x4::from(w1583),
-            F64x4::from(w405),
-            F64x4::from(w295),
-            F64x4::from(w3134),
-            F64x4::from(w3135),
-            F64x4::from(w2022),
-            F64x4::from(w3136),
-            F64x4::from(w3137),
-            F64x4::from(w3138),
-            F64x4::from(w3139),
-        ],
-        [
-            F64x4::from(w1835),
-            F64x4::from(w3037),
-            F64x4::from(w3071),
-            F64x4::from(w1810),
-            F64x4::from(w3085),
-            F64x4::from(w3098),
-            F64x4::from(w1770),
-            F64x4::from(w3109),
-            F64x4::from(w3120),
-            F64x4::from(w1730),
-            F64x4::from(w1724),
-            F64x4::from(w3127),
-            F64x4::from(w3134),
-            F64x4::from(w361),
-            F64x4::from(w1846),
-            F64x4::from(w2007),
-            F64x4::from(w2197),
-            F64x4::from(w2398),
-            F64x4::from(w2607),
-            F64x4::from(w2823),
-        ],
-        [
-            F64x4::from(w2000),
-            F64x4::from(w3041),
-            F64x4::from(w3072),
-            F64x4::from(w1975),
-            F64x4::from(w3086),
-            F64x4::from(w3099),
-            F64x4::from(w1935),
-            F64x4::from(w3110),
-            F64x4::from(w3121),
-            F64x4::from(w1895),
-            F64x4::from(w1887),
-            F64x4::from(w3128),
-            F64x4::from(w3135),
-            F64x4::from(w1846),
-            F64x4::from(w286),
-            F64x4::from(w245),
-            F64x4::from(w3140),
-            F64x4::from(w3141),
-            F64x4::from(w3142),
-            F64x4::from(w3143),
-        ],
-        [
-            F64x4::from(w2175),
-            F64x4::from(w3045),
-            F64x4::from(w3073),
-            F64x4::from(w2150),
-            F64x4::from(w3087),
-            F64x4::from(w3100),
-            F64x4::from(w2110),
-            F64x4::from(w3111),
-            F64x4::from(w3122),
-            F64x4::from(w2070),
-            F64x4::from(w2062),
-            F64x4::from(w3129),
-            F64x4::from(w2022),
-            F64x4::from(w2007),
-            F64x4::from(w245),
-            F64x4::from(w136),
-            F64x4::from(w3144),
-            F64x4::from(w3145),
-            F64x4::from(w2576),
-            F64x4::from(w3146),
-        ],
-        [
-            F64x4::from(w2356),
-            F64x4::from(w3049),
-            F64x4::from(w3074),
-            F64x4::from(w2331),
-            F64x4::from(w3088),
-            F64x4::from(w3101),
-            F64x4::from(w2291),
-            F64x4::from(w3112),
-            F64x4::from(w3123),
-            F64x4::from(w2251),
-            F64x4::from(w2243),
-            F64x4::from(w3130),
-            F64x4::from(w3136),
-            F64x4::from(w2197),
-            F64x4::from(w3140),
-            F64x4::from(w3144),
-            F64x4::from(w202),
-            F64x4::from(w2365),
-            F64x4::from(w2563),
-            F64x4::from(w2785),
-        ],
-        [
-            F64x4::from(w2559),
-            F64x4::from(w3053),
-            F64x4::from(w3075),
-            F64x4::from(w2534),
-            F64x4::from(w3089),
-            F64x4::from(w3102),
-            F64x4::from(w2494),
-            F64x4::from(w3113),
-            F64x4::from(w3124),
-            F64x4::from(w2454),
-            F64x4::from(w2446),
-            F64x4::from(w3131),
-            F64x4::from(w3137),
-            F64x4::from(w2398),
-            F64x4::from(w3141),
-            F64x4::from(w3145),
-            F64x4::from(w2365),
-            F64x4::from(w127),
-            F64x4::from(w96),
-            F64x4::from(w3147),
-        ],
-        [
-            F64x4::from(w2768),
-            F64x4::from(w3057),
-            F64x4::from(w3076),
-            F64x4::from(w2743),
-            F64x4::from(w3090),
-            F64x4::from(w3103),
-            F64x4::from(w2703),
-            F64x4::from(w3114),
-            F64x4::from(w3125),
-            F64x4::from(w2663),
-            F64x4::from(w2655),
-            F64x4::from(w3132),
-            F64x4::from(w3138),
-            F64x4::from(w2607),
-            F64x4::from(w3142),
-            F64x4::from(w2576),
-            F64x4::from(w2563),
-            F64x4::from(w96),
-            F64x4::from(w47),
-            F64x4::from(0.0),
-        ],
-        [
-            F64x4::from(w2984),
-            F64x4::from(w3061),
-            F64x4::from(w3077),
-            F64x4::from(w2959),
-            F64x4::from(w3091),
-            F64x4::from(w3104),
-            F64x4::from(w2919),
-            F64x4::from(w3115),
-            F64x4::from(w3126),
-            F64x4::from(w2879),
-            F64x4::from(w2871),
-            F64x4::from(w3133),
-            F64x4::from(w3139),
-            F64x4::from(w2823),
-            F64x4::from(w3143),
-            F64x4::from(w3146),
-            F64x4::from(w2785),
-            F64x4::from(w3147),
-            F64x4::from(0.0),
-            F64x4::from(w70),
-        ],
-    ];
-    *bias = [
-        F64x4::from(w4387),
-        F64x4::from(w4390),
-        F64x4::from(w4329),
-        F64x4::from(w4391),
-        F64x4::from(w4326),
-        F64x4::from(w4259),
-        F64x4::from(w4392),
-        F64x4::from(w4256),
-        F64x4::from(w4160),
-        F64x4::from(w4393),
-        F64x4::from(w4394),
-        F64x4::from(w4140),
-        F64x4::from(w4073),
-        F64x4::from(w4395),
-        F64x4::from(w4070),
-        F64x4::from(w4003),
-        F64x4::from(w4396),
-        F64x4::from(w4000),
-        F64x4::from(w3931),
-        F64x4::from(w4397),
-    ];
+    bias[0] = F64x4::from(w4387);
+    bias[1] = F64x4::from(w4390);
+    bias[2] = F64x4::from(w4329);
+    bias[3] = F64x4::from(w4391);
+    bias[4] = F64x4::from(w4326);
+    bias[5] = F64x4::from(w4259);
+    bias[6] = F64x4::from(w4392);
+    bias[7] = F64x4::from(w4256);
+    bias[8] = F64x4::from(w4160);
+    bias[9] = F64x4::from(w4393);
+    bias[10] = F64x4::from(w4394);
+    bias[11] = F64x4::from(w4140);
+    bias[12] = F64x4::from(w4073);
+    bias[13] = F64x4::from(w4395);
+    bias[14] = F64x4::from(w4070);
+    bias[15] = F64x4::from(w4003);
+    bias[16] = F64x4::from(w4396);
+    bias[17] = F64x4::from(w4000);
+    bias[18] = F64x4::from(w3931);
+    bias[19] = F64x4::from(w4397);
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]

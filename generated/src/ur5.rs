@@ -922,20 +922,23 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    let [q0, q1, q2, q3, q4, q5] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5] = *qd;
-    let delta = base.angles[0];
-    let psi = base.angles[1];
-    let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
+    let mut shared = [F64x4::from(0.0f64); 10];
+    mass_matrix_and_bias_x4_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 10],
+) {
+    let [_, q1, q2, q3, q4, q5] = *q;
+    let _ = qd;
+    let _ = base;
     let _ = p;
     let (w5, w3) = eomgen_core::trig::sin_cos(q1);
     let w6 = F64x4::mul_sub::<
@@ -947,6 +950,48 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(4.8965888601467475e-12), F64x4::from(w12), F64x4::from(w14));
     let (w19, w23) = eomgen_core::trig::sin_cos(q5);
+    let w33 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(4.8965888601467475e-12), F64x4::from(w14), F64x4::from(w12));
+    let (w60, w35) = eomgen_core::trig::sin_cos(q4);
+    let w135 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(4.8965888601467475e-12), F64x4::from(w5), F64x4::from(w3));
+    shared[0] = F64x4::from(w6);
+    shared[1] = F64x4::from(w79);
+    shared[2] = F64x4::from(w9);
+    shared[3] = F64x4::from(w15);
+    shared[4] = F64x4::from(w19);
+    shared[5] = F64x4::from(w23);
+    shared[6] = F64x4::from(w33);
+    shared[7] = F64x4::from(w60);
+    shared[8] = F64x4::from(w35);
+    shared[9] = F64x4::from(w135);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..6 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 10],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let _ = p;
+    let w6 = shared[0];
+    let w79 = shared[1];
+    let w9 = shared[2];
+    let w15 = shared[3];
+    let w19 = shared[4];
+    let w23 = shared[5];
+    let w33 = shared[6];
+    let w60 = shared[7];
+    let w35 = shared[8];
+    let w135 = shared[9];
     let w20 = 0.0171364731454 * w19;
     let w24 = 0.033822 * w23;
     let w25 = w24 * w23;
@@ -954,10 +999,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w27 = 0.21942 + w26;
     let w29 = w27 + 0.0121682781;
     let w30 = 0.21942 + w29;
-    let w33 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(4.8965888601467475e-12), F64x4::from(w14), F64x4::from(w12));
-    let (w60, w35) = eomgen_core::trig::sin_cos(q4);
     let w36 = 0.033822 * w19;
     let w38 = 0.0171364731454 * w23;
     let w39 = w38 * w19;
@@ -1028,9 +1069,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w130 = w129 - w126;
     let w131 = w130 - w126;
     let w132 = 0.0151074 + w131;
-    let w135 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(4.8965888601467475e-12), F64x4::from(w5), F64x4::from(w3));
     let w137 = w79 * w77;
     let w138 = F64x4::mul_add::<A>(F64x4::from(w9), F64x4::from(w91), F64x4::from(w137));
     let w141 = w79 * w98;
@@ -1208,6 +1246,78 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     >(F64x4::from(0.425), F64x4::from(w235), F64x4::from(w294));
     let w297 = w60 * w40;
     let w298 = 0.0171364731454 * w35;
+    mass_matrix[0][0] = F64x4::from(w174);
+    mass_matrix[0][1] = F64x4::from(w217);
+    mass_matrix[0][2] = F64x4::from(w229);
+    mass_matrix[0][3] = F64x4::from(w252);
+    mass_matrix[0][4] = F64x4::from(w265);
+    mass_matrix[0][5] = F64x4::from(w277);
+    mass_matrix[1][0] = F64x4::from(w217);
+    mass_matrix[1][1] = F64x4::from(w292);
+    mass_matrix[1][2] = F64x4::from(w293);
+    mass_matrix[1][3] = F64x4::from(w296);
+    mass_matrix[1][4] = F64x4::from(w297);
+    mass_matrix[1][5] = F64x4::from(w298);
+    mass_matrix[2][0] = F64x4::from(w229);
+    mass_matrix[2][1] = F64x4::from(w293);
+    mass_matrix[2][2] = F64x4::from(w286);
+    mass_matrix[2][3] = F64x4::from(w294);
+    mass_matrix[2][4] = F64x4::from(w297);
+    mass_matrix[2][5] = F64x4::from(w298);
+    mass_matrix[3][0] = F64x4::from(w252);
+    mass_matrix[3][1] = F64x4::from(w296);
+    mass_matrix[3][2] = F64x4::from(w294);
+    mass_matrix[3][3] = F64x4::from(w283);
+    mass_matrix[3][4] = F64x4::from(w297);
+    mass_matrix[3][5] = F64x4::from(w298);
+    mass_matrix[4][0] = F64x4::from(w265);
+    mass_matrix[4][1] = F64x4::from(w297);
+    mass_matrix[4][2] = F64x4::from(w297);
+    mass_matrix[4][3] = F64x4::from(w297);
+    mass_matrix[4][4] = F64x4::from(w27);
+    mass_matrix[4][5] = F64x4::from(0.0);
+    mass_matrix[5][0] = F64x4::from(w277);
+    mass_matrix[5][1] = F64x4::from(w298);
+    mass_matrix[5][2] = F64x4::from(w298);
+    mass_matrix[5][3] = F64x4::from(w298);
+    mass_matrix[5][4] = F64x4::from(0.0);
+    mass_matrix[5][5] = F64x4::from(0.0171364731454);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 10],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, _, _, _, _, _] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let _ = p;
+    let w6 = shared[0];
+    let w79 = shared[1];
+    let w9 = shared[2];
+    let w15 = shared[3];
+    let w19 = shared[4];
+    let w23 = shared[5];
+    let w33 = shared[6];
+    let w60 = shared[7];
+    let w35 = shared[8];
+    let w135 = shared[9];
     let (w308, w301) = eomgen_core::trig::sin_cos(psi);
     let (w307, w303) = eomgen_core::trig::sin_cos(gamma);
     let w305 = w303 * gamma_dot;
@@ -1950,64 +2060,12 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w894 = -w885;
     let w895 = -w508;
     let w896 = -w737;
-    *mass_matrix = [
-        [
-            F64x4::from(w174),
-            F64x4::from(w217),
-            F64x4::from(w229),
-            F64x4::from(w252),
-            F64x4::from(w265),
-            F64x4::from(w277),
-        ],
-        [
-            F64x4::from(w217),
-            F64x4::from(w292),
-            F64x4::from(w293),
-            F64x4::from(w296),
-            F64x4::from(w297),
-            F64x4::from(w298),
-        ],
-        [
-            F64x4::from(w229),
-            F64x4::from(w293),
-            F64x4::from(w286),
-            F64x4::from(w294),
-            F64x4::from(w297),
-            F64x4::from(w298),
-        ],
-        [
-            F64x4::from(w252),
-            F64x4::from(w296),
-            F64x4::from(w294),
-            F64x4::from(w283),
-            F64x4::from(w297),
-            F64x4::from(w298),
-        ],
-        [
-            F64x4::from(w265),
-            F64x4::from(w297),
-            F64x4::from(w297),
-            F64x4::from(w297),
-            F64x4::from(w27),
-            F64x4::from(0.0),
-        ],
-        [
-            F64x4::from(w277),
-            F64x4::from(w298),
-            F64x4::from(w298),
-            F64x4::from(w298),
-            F64x4::from(0.0),
-            F64x4::from(0.0171364731454),
-        ],
-    ];
-    *bias = [
-        F64x4::from(w862),
-        F64x4::from(w892),
-        F64x4::from(w893),
-        F64x4::from(w894),
-        F64x4::from(w895),
-        F64x4::from(w896),
-    ];
+    bias[0] = F64x4::from(w862);
+    bias[1] = F64x4::from(w892);
+    bias[2] = F64x4::from(w893);
+    bias[3] = F64x4::from(w894);
+    bias[4] = F64x4::from(w895);
+    bias[5] = F64x4::from(w896);
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]

@@ -577,10 +577,11 @@ fn mark_inputs(used: &mut [Vec<bool>], operands: impl IntoIterator<Item = Operan
     }
 }
 
-/// A parametric module's scalar `J + f` in clusters of outputs ([`crate::clusters`]): the body of
-/// `mass_matrix_and_bias_with` (a local array of the shared values, then one call per
-/// function) and the functions themselves, `mass_matrix_and_bias_shared` and one
-/// `mass_matrix_and_bias_cluster_K` per cluster, all inlined into each variant.
+/// `J + f` in clusters of outputs ([`crate::clusters`]), scalar or with `lanes` the four-state
+/// body: the body of `mass_matrix_and_bias_with` (or `_x4_with`: a local array of the shared
+/// values, then one call per function) and the functions themselves,
+/// `mass_matrix_and_bias_shared` and one `mass_matrix_and_bias_cluster_K` per cluster (`_x4_`
+/// in their names for lanes), all inlined into each variant.
 fn clustered_mass_matrix_and_bias(
     ir: &IrFile,
     names: &Names,
@@ -588,10 +589,30 @@ fn clustered_mass_matrix_and_bias(
     mb: &Function,
     (j, f): (usize, usize),
     (p_arg, p_names): (&TokenStream, &TokenStream),
+    lanes: bool,
 ) -> (TokenStream, TokenStream) {
     let n = ir.dof();
     let temps = mb.ops.len();
-    let (groups, rest) = input_sin_cos_groups(plan);
+    // the four-state body has no grouped sines: each `sin_cos` is four lanes already (pairs of
+    // them in one call of `A::sin_cos_x8` measured no faster: benches/README.md)
+    let (groups, rest) = if lanes {
+        (Vec::new(), plan.stmts.clone())
+    } else {
+        input_sin_cos_groups(plan)
+    };
+    let prefix = if lanes {
+        "mass_matrix_and_bias_x4"
+    } else {
+        "mass_matrix_and_bias"
+    };
+    let (scalar, base_type) = if lanes {
+        (quote!(F64x4), quote!(BaseMotionX4))
+    } else {
+        (quote!(f64), quote!(BaseMotion))
+    };
+    // lanes: a value of the parameters and literals alone is an `f64`, splatted where it is
+    // stored into the shared array or the outputs (the same bits in every lane)
+    let lane = |v: TokenStream| if lanes { quote!(F64x4::from(#v)) } else { v };
     let given: Vec<usize> = groups
         .iter()
         .flatten()
@@ -621,7 +642,7 @@ fn clustered_mass_matrix_and_bias(
             .map(|u| vec![false; u.len()])
             .collect()
     };
-    let ins = quote!(#p_arg q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion,);
+    let ins = quote!(#p_arg q: &[#scalar; DOF], qd: &[#scalar; DOF], base: &#base_type,);
     let mut items = TokenStream::new();
     // the first function: the grouped sines and cosines, the shared statements, the slots
     let mut used = unused();
@@ -635,21 +656,26 @@ fn clustered_mass_matrix_and_bias(
     let stmts = clusters
         .shared
         .iter()
-        .map(|&i| statement(names, &rest[i], false));
+        .map(|&i| statement(names, &rest[i], lanes));
     let stores = slots.iter().enumerate().map(|(k, &t)| {
         let (k, w) = (proc_macro2::Literal::usize_unsuffixed(k), temp(t));
+        let w = lane(quote!(#w));
         quote!(shared[#k] = #w;)
     });
+    let shared_name = format_ident!("{prefix}_shared");
+    let d = doc(&format!(
+        "[`{prefix}`]: the values that two of its clusters read, into `shared`."
+    ));
     items.extend(quote! {
-        /// [`mass_matrix_and_bias`]: the values that two of its clusters read, into `shared`.
+        #d
         #[inline(always)]
-        fn mass_matrix_and_bias_shared<A: MulAdd>(#ins shared: &mut [f64; #k_lit]) {
+        fn #shared_name<A: MulAdd>(#ins shared: &mut [#scalar; #k_lit]) {
             #reads #calls #(#stmts)* #(#stores)*
         }
     });
     let mut calls = Vec::new();
     for (k, (own, columns)) in clusters.own.iter().zip(&clusters.columns).enumerate() {
-        let name = format_ident!("mass_matrix_and_bias_cluster_{k}");
+        let name = format_ident!("{prefix}_cluster_{k}");
         let is_f = columns.is_empty();
         let writes: Vec<(TokenStream, Operand)> = if is_f {
             (0..n)
@@ -692,14 +718,14 @@ fn clustered_mass_matrix_and_bias(
             quote!(let #w = shared[#k];)
         });
         let unread = from_shared.is_empty().then(|| quote!(let _ = shared;));
-        let stmts = own.iter().map(|&i| statement(names, &rest[i], false));
+        let stmts = own.iter().map(|&i| statement(names, &rest[i], lanes));
         let stores = writes.iter().map(|(place, o)| {
-            let v = operand(names, *o);
+            let v = lane(operand(names, *o));
             quote!(#place = #v;)
         });
         let (out_param, out_arg, what) = if is_f {
             (
-                quote!(bias: &mut [f64; DOF]),
+                quote!(bias: &mut [#scalar; DOF]),
                 quote!(bias),
                 "`f`".to_string(),
             )
@@ -709,24 +735,25 @@ fn clustered_mass_matrix_and_bias(
                 columns.start, columns.end
             );
             (
-                quote!(mass_matrix: &mut [[f64; DOF]; DOF]),
+                quote!(mass_matrix: &mut [[#scalar; DOF]; DOF]),
                 quote!(mass_matrix),
                 what,
             )
         };
-        let d = doc(&format!("[`mass_matrix_and_bias`], cluster {k}: {what}."));
+        let d = doc(&format!("[`{prefix}`], cluster {k}: {what}."));
         items.extend(quote! {
             #d
             #[inline(always)]
-            fn #name<A: MulAdd>(#ins shared: &[f64; #k_lit], #out_param) {
+            fn #name<A: MulAdd>(#ins shared: &[#scalar; #k_lit], #out_param) {
                 #reads #unread #(#loads)* #(#stmts)* #(#stores)*
             }
         });
         calls.push(quote!(#name::<A>(#p_names q, qd, base, &shared, #out_arg);));
     }
+    let zero = lane(quote!(0.0f64));
     let body = quote!({
-        let mut shared = [0.0f64; #k_lit];
-        mass_matrix_and_bias_shared::<A>(#p_names q, qd, base, &mut shared);
+        let mut shared = [#zero; #k_lit];
+        #shared_name::<A>(#p_names q, qd, base, &mut shared);
         #(#calls)*
     });
     (body, items)
@@ -899,9 +926,11 @@ pub const AVX512_FOUR_STATE_OP_LIMIT: usize = 8000;
 /// too"): 0.92-0.96 of its time on the gimbal, chain_4, chain_8 and the UR5, 0.94-0.99 on
 /// chain_16 (since the eight-lane sines); on chain_24 (12 235-13 250 operations) 0.94-1.04, a
 /// wash that is not worth the compile time of its two largest functions (the generated crate
-/// built in 3 min 47 s with them, 3 min 21 s without). `forward_dynamics`, one deep recursion,
-/// gets it on every module (0.90-0.93 on chain_16 and chain_24, 0.98-1.01 on the gimbal and
-/// pendulum_t3).
+/// built in 3 min 47 s with them, 3 min 21 s without). The scalar `J + f` of a fixed module
+/// above that limit (chain_24_fixed) gets it all the same, with its body in clusters: the two
+/// together took 0.93-0.98 of the AVX2 one-piece time (benches/README.md, "chain_24_fixed in
+/// clusters and AVX-512"). `forward_dynamics`, one deep recursion, gets it on every module
+/// (0.90-0.93 on chain_16 and chain_24, 0.98-1.01 on the gimbal and pendulum_t3).
 fn avx512_variant(counts: &[OpCount]) -> bool {
     four_state(counts) != FourState::None
 }
@@ -1032,7 +1061,8 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     .chain(match four_state(counts) {
         FourState::Every => None,
         FourState::Avx512Only => Some(format!("The four-state function runs its lanes in the AVX-512 variant only, whose 32 vector registers hold them: above {FOUR_STATE_OP_LIMIT} operations, four-lane bodies compiled for AVX2 spill (docs/ir.md, \"Four states per call\"), so elsewhere it makes four scalar calls.")),
-        FourState::None => Some(format!("No four-state function: above {AVX512_FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: no faster than the AVX2 one there.")),
+        FourState::None if parametric => Some(format!("No four-state function: above {AVX512_FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: no faster than the AVX2 one there.")),
+        FourState::None => Some(format!("No four-state function: above {AVX512_FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. `mass_matrix_and_bias` is in clusters (docs/ir.md, \"`J + f` in clusters\") and has an AVX-512 variant: the two together are faster than its AVX2 variant in one piece.")),
     }.map(|line| [String::new(), line]).into_iter().flatten())
     .map(|line| {
         let line = if line.is_empty() { line } else { format!(" {line}") };
@@ -1121,10 +1151,12 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
 
     let mb = ir.mass_matrix_and_bias();
     let en = ir.energies();
-    let mb_body_x4 = body(ir, &names, &plans[0], true);
-    // the scalar `J + f` of a parametric module in clusters (docs/ir.md, "`J + f` in clusters"),
-    // of a fixed one in one piece, like the four-state body
-    let mb_body = (!parametric).then(|| body(ir, &names, &plans[0], false));
+    // `J + f` in clusters (docs/ir.md, "`J + f` in clusters"): a parametric module's, scalar and
+    // four-state, and the scalar one of a fixed module too long for a four-state function
+    // (chain_24_fixed), which also gets an AVX-512 variant; the other fixed modules' in one piece
+    let large_fixed = !parametric && four_state(counts) == FourState::None;
+    let mb_body_x4 = (!parametric).then(|| body(ir, &names, &plans[0], true));
+    let mb_body = (!parametric && !large_fixed).then(|| body(ir, &names, &plans[0], false));
     let en_body = body(ir, &names, &plans[1], false);
     let j = mb.output_index("J").unwrap_or(0);
     let f = mb.output_index("f").unwrap_or(1);
@@ -1173,7 +1205,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         let params = quote!(#p_arg q: &[#scalar; DOF], qd: &[#scalar; DOF], base: &#base, mass_matrix: &mut [[#scalar; DOF]; DOF], bias: &mut [#scalar; DOF],);
         let args = quote!(#p_names q, qd, base, mass_matrix, bias);
         let one_piece = if lanes {
-            Some(&mb_body_x4)
+            mb_body_x4.as_ref()
         } else {
             mb_body.as_ref()
         };
@@ -1193,6 +1225,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
                 mb,
                 (j, f),
                 (&p_arg, &p_names),
+                lanes,
             ),
         };
         if lanes && four_state(counts) == FourState::Avx512Only {
@@ -1201,12 +1234,13 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
                     mass_matrix_and_bias(#p_names q, qd, base, j, f)
                 })
             };
-            return avx512_only_variant(doc_text, name, &params, &args, &body, &fallback);
+            let items = avx512_only_variant(doc_text, name, &params, &args, &body, &fallback);
+            return quote!(#items #clusters);
         }
         let items = variants(
             doc_text,
             name,
-            avx512_variant(counts),
+            avx512_variant(counts) || (!lanes && large_fixed),
             &params,
             &args,
             &TokenStream::new(),
@@ -1637,7 +1671,7 @@ mod tests {
 
     /// Counts arithmetic in function bodies the way [`Plan::op_count`] claims to: each binary
     /// `+ - * /`, each unary `-` on a non-literal, each math method call and `trig` call,
-    /// `sin_cos` twice.
+    /// `sin_cos` and each multiply-add (scalar or of lanes) twice.
     #[derive(Default)]
     struct Counter {
         ops: usize,
@@ -1665,7 +1699,13 @@ mod tests {
         }
         fn visit_expr_call(&mut self, e: &'ast syn::ExprCall) {
             let f = text(&e.func);
-            if ["A :: mul_add", "A :: mul_sub", "A :: neg_mul_add"].contains(&f.as_str()) {
+            // the scalar bodies' `A::mul_add(..)`, the four-state ones' `F64x4::mul_add::<A>(..)`
+            // (which prettyplease may break as `::<\n A,\n>`)
+            let path = f.replace(' ', "").replace(",>", ">");
+            let fused = ["mul_add", "mul_sub", "neg_mul_add"]
+                .iter()
+                .any(|h| path == format!("A::{h}") || path == format!("F64x4::{h}::<A>"));
+            if fused {
                 self.ops += 2;
                 self.mul_add += 1;
             } else if f == "eomgen_core :: trig :: sin_cos" {
@@ -1728,14 +1768,25 @@ mod tests {
     /// The functions of the scalar `J + f` body: `mass_matrix_and_bias_with`, its
     /// `_shared` function and its clusters (`crate::clusters`).
     fn scalar_mass_matrix_and_bias(file: &syn::File) -> Vec<&syn::ItemFn> {
+        pieces(file, "mass_matrix_and_bias")
+    }
+
+    /// The functions of the body of `prefix` (`mass_matrix_and_bias` or its four-state
+    /// `mass_matrix_and_bias_x4`): `{prefix}_with`, and in clusters also `{prefix}_shared` and
+    /// `{prefix}_cluster_K`.
+    fn pieces<'a>(file: &'a syn::File, prefix: &str) -> Vec<&'a syn::ItemFn> {
         file.items
             .iter()
             .filter_map(|i| match i {
                 syn::Item::Fn(f) => {
                     let name = f.sig.ident.to_string();
-                    let part = name == "mass_matrix_and_bias_with"
-                        || name == "mass_matrix_and_bias_shared"
-                        || name.starts_with("mass_matrix_and_bias_cluster_");
+                    let part = name.strip_prefix(prefix).is_some_and(|rest| {
+                        rest == "_with"
+                            || rest == "_shared"
+                            || rest.strip_prefix("_cluster_").is_some_and(|k| {
+                                !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit())
+                            })
+                    });
                     part.then_some(f)
                 }
                 _ => None,
@@ -1772,26 +1823,6 @@ mod tests {
             .collect()
     }
 
-    /// The right-hand side of `*<target> = [...]` in `f`, as the strings of its elements.
-    fn assigned_array(f: &syn::ItemFn, target: &str) -> Vec<String> {
-        for s in &f.block.stmts {
-            if let syn::Stmt::Expr(syn::Expr::Assign(a), _) = s
-                && text(&a.left).replace(' ', "") == format!("*{target}")
-                && let syn::Expr::Array(arr) = &*a.right
-            {
-                return arr
-                    .elems
-                    .iter()
-                    .flat_map(|e| match e {
-                        syn::Expr::Array(row) => row.elems.iter().map(text).collect::<Vec<_>>(),
-                        other => vec![text(other)],
-                    })
-                    .collect();
-            }
-        }
-        panic!("no assignment to *{target}");
-    }
-
     #[test]
     fn emitted_tiny_module_parses_and_is_optimized() {
         let ir = tiny();
@@ -1815,6 +1846,8 @@ mod tests {
             assert!(count.emitted <= count.casadi);
             total += c.sin_cos;
         }
+        let lanes = count(&pieces(&file, "mass_matrix_and_bias_x4"));
+        assert_eq!(lanes.ops, m.counts[0].emitted, "{}", m.source);
         // sin b and cos b fused once; the duplicate cos (op 21) merged, the dead tan (op 17) gone.
         assert_eq!(total, 1, "{}", m.source);
         assert_eq!(m.counts[0].fused_sin_cos, 1);
@@ -1867,9 +1900,15 @@ mod tests {
         for k in [2, 5, 6, 7] {
             assert_eq!(j[k], "0.0", "entry {k}: {j:?}");
         }
-        // the four-state body assigns them in one piece, the same entries
-        let lanes = assigned_array(function(&file, "mass_matrix_and_bias_x4"), "mass_matrix");
-        assert_eq!(lanes.len(), 9);
+        // the four-state body, in clusters too, writes the same entries, the literals splatted
+        let lanes = written(
+            &pieces(&file, "mass_matrix_and_bias_x4"),
+            "mass_matrix",
+            9,
+            3,
+        );
+        assert_eq!(lanes[1], format!("F64x4 :: from ({})", j[1]));
+        assert_eq!(lanes[5], "F64x4 :: from (0.0)");
         let f = written(&scalar, "bias", 3, 3);
         assert_eq!(f.len(), 3);
         // Each input element read once per function: q[1] (b) appears twice in the IR, once in
@@ -1920,11 +1959,12 @@ mod tests {
             (7, 0, 1)
         );
         assert_eq!(scalar.ops, m.counts[0].emitted);
-        let lanes = count(&[function(&file, "mass_matrix_and_bias_x4")]);
+        let lanes = count(&pieces(&file, "mass_matrix_and_bias_x4"));
         assert_eq!(
             (lanes.sin_cos, lanes.sin_cos_x4, lanes.sin_cos_x8),
             (7, 0, 0)
         );
+        assert_eq!(lanes.ops, m.counts[0].emitted);
         // in the function of the shared values, which every cluster reads
         let shared = fns
             .iter()
@@ -1940,30 +1980,42 @@ mod tests {
         );
     }
 
-    /// chain_24's (parametric) `J + f` in clusters: several of consecutive columns covering all
-    /// 24, then `f`; every operation emitted once across the functions, every entry written
-    /// once. Its fixed module's `J + f` is one piece.
+    /// chain_24's `J + f` in clusters, parametric and fixed (the one fixed module above
+    /// `AVX512_FOUR_STATE_OP_LIMIT`): several of consecutive columns covering all 24, then `f`;
+    /// every operation emitted once across the functions, every entry written once. The fixed
+    /// module's runs in an AVX-512 variant too, the parametric one's does not; chain_16_fixed's
+    /// is one piece.
     #[test]
     fn a_long_chain_is_emitted_in_clusters_of_columns() {
-        let (m, file) = emitted("chain_24");
-        let fns = scalar_mass_matrix_and_bias(&file);
-        assert_eq!(count(&fns).ops, m.counts[0].emitted);
-        let docs: Vec<String> = fns
-            .iter()
-            .filter(|f| {
-                f.sig
-                    .ident
-                    .to_string()
-                    .starts_with("mass_matrix_and_bias_cluster_")
-            })
-            .map(|f| quote!(#f).to_string())
-            .collect();
-        assert!(docs.len() > 4, "{} clusters", docs.len());
-        assert!(docs.last().unwrap().contains("`f`"));
-        written(&fns, "mass_matrix", 24 * 24, 24);
-        written(&fns, "bias", 24, 24);
-        let (fixed, _) = emitted("chain_24_fixed");
+        for (module, avx512) in [("chain_24", false), ("chain_24_fixed", true)] {
+            let (m, file) = emitted(module);
+            let fns = scalar_mass_matrix_and_bias(&file);
+            assert_eq!(count(&fns).ops, m.counts[0].emitted, "{module}");
+            let docs: Vec<String> = fns
+                .iter()
+                .filter(|f| {
+                    f.sig
+                        .ident
+                        .to_string()
+                        .starts_with("mass_matrix_and_bias_cluster_")
+                })
+                .map(|f| quote!(#f).to_string())
+                .collect();
+            assert!(docs.len() > 4, "{module}: {} clusters", docs.len());
+            assert!(docs.last().unwrap().contains("`f`"), "{module}");
+            written(&fns, "mass_matrix", 24 * 24, 24);
+            written(&fns, "bias", 24, 24);
+            assert_eq!(
+                m.source
+                    .contains("pub unsafe fn mass_matrix_and_bias_avx512("),
+                avx512,
+                "{module}"
+            );
+            assert!(!m.source.contains("fn mass_matrix_and_bias_x4"), "{module}");
+        }
+        let (fixed, _) = emitted("chain_16_fixed");
         assert!(!fixed.source.contains("fn mass_matrix_and_bias_cluster_"));
+        assert!(!fixed.source.contains("fn mass_matrix_and_bias_x4_cluster_"));
         assert!(fixed.source.contains("*mass_matrix = ["));
     }
 
