@@ -9,8 +9,6 @@
 //! - `mass_matrix_and_bias`: 7230 (CasADi: 7623), of which 3782 in 1891 multiply-adds
 //! - `energies`: 2059 (CasADi: 2061), of which 1274 in 637 multiply-adds
 //! - `forward_dynamics`: 6782 (CasADi: 6784), of which 3974 in 1987 multiply-adds
-//!
-//! The four-state function runs its lanes in the AVX-512 variant only, whose 32 vector registers hold them: above 5000 operations, four-lane bodies compiled for AVX2 spill (docs/ir.md, "Four states per call"), so elsewhere it makes four scalar calls.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::{Fused, FusedAvx512};
@@ -8117,7 +8115,7 @@ fn mass_matrix_and_bias_cluster_5<A: MulAdd>(
     bias[14] = w7874;
     bias[15] = w7875;
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2 (`eomgen_core::fused::avx512_enabled`); elsewhere four calls of the scalar function, one per lane (above the emitter's limit for every variant, four-lane bodies compiled for AVX2 spill).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -8128,21 +8126,49 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_core::fused::avx512_enabled() {
-        return unsafe {
-            mass_matrix_and_bias_x4_avx512(p, q, qd, base, mass_matrix, bias)
-        };
+    match eomgen_core::fused::variant() {
+        eomgen_core::fused::Variant::FusedAvx512 => {
+            return unsafe {
+                mass_matrix_and_bias_x4_avx512(p, q, qd, base, mass_matrix, bias)
+            };
+        }
+        eomgen_core::fused::Variant::Fused => {
+            return unsafe {
+                mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias)
+            };
+        }
+        eomgen_core::fused::Variant::Portable => {}
     }
-    eomgen_core::lanes::four_scalar_calls(
-        q,
-        qd,
-        base,
-        mass_matrix,
-        bias,
-        |q, qd, base, j, f| { mass_matrix_and_bias(p, q, qd, base, j, f) },
-    )
+    mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for AVX-512F and VL, FMA and AVX2: 32 vector registers for its live lanes.
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -8158,7 +8184,6 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
 ) {
     mass_matrix_and_bias_x4_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     p: &Params,
@@ -25432,7 +25457,6 @@ impl EmittedModel<DOF> for Chain16 {
         energies(&self.params, q, qd, base)
     }
     const HAS_FOUR_STATE_FUNCTION: bool = true;
-    const FOUR_STATE_FUNCTION_NEEDS_AVX512: bool = true;
     fn mass_matrix_and_bias_x4(
         &self,
         q: &[F64x4; DOF],

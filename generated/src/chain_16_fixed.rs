@@ -9,8 +9,6 @@
 //! - `mass_matrix_and_bias`: 6575 (CasADi: 6619), of which 3442 in 1721 multiply-adds
 //! - `energies`: 2027 (CasADi: 2029), of which 1274 in 637 multiply-adds
 //! - `forward_dynamics`: 6413 (CasADi: 6415), of which 3948 in 1974 multiply-adds
-//!
-//! The four-state function runs its lanes in the AVX-512 variant only, whose 32 vector registers hold them: above 5000 operations, four-lane bodies compiled for AVX2 spill (docs/ir.md, "Four states per call"), so elsewhere it makes four scalar calls.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::{Fused, FusedAvx512};
@@ -5300,7 +5298,7 @@ fn mass_matrix_and_bias_with<A: MulAdd>(
         w7140,
     ];
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2 (`eomgen_core::fused::avx512_enabled`); elsewhere four calls of the scalar function, one per lane (above the emitter's limit for every variant, four-lane bodies compiled for AVX2 spill).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     q: &[F64x4; DOF],
@@ -5310,19 +5308,45 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if eomgen_core::fused::avx512_enabled() {
-        return unsafe { mass_matrix_and_bias_x4_avx512(q, qd, base, mass_matrix, bias) };
+    match eomgen_core::fused::variant() {
+        eomgen_core::fused::Variant::FusedAvx512 => {
+            return unsafe {
+                mass_matrix_and_bias_x4_avx512(q, qd, base, mass_matrix, bias)
+            };
+        }
+        eomgen_core::fused::Variant::Fused => {
+            return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
+        }
+        eomgen_core::fused::Variant::Portable => {}
     }
-    eomgen_core::lanes::four_scalar_calls(
-        q,
-        qd,
-        base,
-        mass_matrix,
-        bias,
-        |q, qd, base, j, f| { mass_matrix_and_bias(q, qd, base, j, f) },
-    )
+    mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
 }
-/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for AVX-512F and VL, FMA and AVX2: 32 vector registers for its live lanes.
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
@@ -5337,7 +5361,6 @@ pub unsafe fn mass_matrix_and_bias_x4_avx512(
 ) {
     mass_matrix_and_bias_x4_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
 }
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     q: &[F64x4; DOF],
@@ -5346,21 +5369,26 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
-    qd15] = *qd;
-    let delta = base.angles[0];
-    let psi = base.angles[1];
-    let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
+    let mut shared = [F64x4::from(0.0f64); 112];
+    mass_matrix_and_bias_x4_shared::<A>(q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_2::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_3::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_4::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_5::<A>(q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 112],
+) {
+    let [_, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15] = *q;
+    let _ = qd;
+    let _ = base;
     let (w1492, w2) = eomgen_core::trig::sin_cos(q1);
     let (w1250, w6) = eomgen_core::trig::sin_cos(q3);
     let (w1008, w10) = eomgen_core::trig::sin_cos(q5);
@@ -6008,7 +6036,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w726 = w725 - w722;
     let w727 = w726 - w722;
     let w728 = 0.011495468303254937 + w727;
-    let w730 = w728 + 0.3372384298212076;
     let (w739, w733) = eomgen_core::trig::sin_cos(q8);
     let w735 = 0.07533272857199999 + w709;
     let w737 = w735 + 1.120998004962;
@@ -6030,10 +6057,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w758 = 0.0111514 * w757;
     let w759 = w752 + w758;
     let w760 = 2.0 * w759;
-    let w761 = w730 + w760;
-    let w762 = w761 - w758;
-    let w763 = w762 - w758;
-    let w764 = 0.006827378608163926 + w763;
     let w770 = w524 * w522;
     let w771 = F64x4::mul_add::<
         A,
@@ -6094,16 +6117,7 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w826 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w733), F64x4::from(w784), F64x4::from(w825));
-    let w828 = w826 + -0.017704973598090104;
-    let w829 = 0.211428 * w757;
-    let w830 = w828 - w829;
     let w831 = 0.0111514 * w745;
-    let w832 = w830 - w831;
-    let w833 = 0.0017285723077584145 + w832;
-    let w834 = w766 * w833;
-    let w835 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w14), F64x4::from(w764), F64x4::from(w834));
     let w838 = w593 * w524;
     let w839 = F64x4::mul_add::<
         A,
@@ -6136,14 +6150,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w863 = w862 - w822;
     let w864 = w863 - w820;
     let w865 = -0.0007348480587693988 + w864;
-    let w866 = w865 * w739;
-    let w867 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w843), F64x4::from(w733), F64x4::from(w866));
-    let w868 = w867 + -0.017704973598090104;
-    let w869 = w868 - w831;
-    let w870 = w869 - w829;
-    let w871 = 0.0017285723077584145 + w870;
     let w876 = w771 * w524;
     let w877 = F64x4::mul_add::<
         A,
@@ -6193,6 +6199,265 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w925 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w733), F64x4::from(w905), F64x4::from(w924));
+    let w942 = 0.059803097616 + w745;
+    let w944 = w942 + 1.587690657504;
+    let w947 = -0.0089199824016 + w757;
+    let w949 = w947 + 0.0837399663152;
+    let w950 = w766 * w949;
+    let w951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w944), F64x4::from(w950));
+    let w952 = 0.234563 * w951;
+    let w962 = w766 * w944;
+    let w963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w949), F64x4::from(w962));
+    let w964 = -0.00538943 * w963;
+    let (w981, w975) = eomgen_core::trig::sin_cos(q6);
+    let w1031 = w733 * w824;
+    let w1032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w784), F64x4::from(w1031));
+    let w1035 = 0.0143955 * w757;
+    let w1037 = 0.0111514 * w750;
+    let w1043 = w733 * w895;
+    let w1044 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w883), F64x4::from(w1043));
+    let w1047 = w733 * w923;
+    let w1048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w739), F64x4::from(w905), F64x4::from(w1047));
+    let w1053 = 0.0143955 * w745;
+    let w1055 = 0.211428 * w750;
+    let w1062 = 0.0134433 * w963;
+    let w1088 = w865 * w733;
+    let w1089 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w843), F64x4::from(w739), F64x4::from(w1088));
+    let w1090 = w1089 + -0.0012054786850904616;
+    let w1091 = w1090 - w1037;
+    let w1092 = w1091 - w1035;
+    let w1093 = 0.00047343866050338025 + w1092;
+    let w1096 = w925 * w733;
+    let w1097 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w897), F64x4::from(w739), F64x4::from(w1096));
+    let w1098 = w1097 + -0.022855600860098833;
+    let w1099 = w1098 - w1055;
+    let w1100 = w1099 - w1053;
+    let w1101 = 0.00016489578968389377 + w1100;
+    let w1102 = w766 * w1101;
+    let w1103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1093), F64x4::from(w1102));
+    let w1133 = 0.0134433 * w951;
+    let w1142 = w766 * w1093;
+    let w1143 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1101), F64x4::from(w1142));
+    let w1152 = w1048 * w733;
+    let w1153 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1044), F64x4::from(w739), F64x4::from(w1152));
+    let w1155 = w1153 + 0.336616078195123;
+    let w1156 = w1155 + w760;
+    let w1157 = w1156 - w751;
+    let w1158 = w1157 - w751;
+    let w1159 = 0.01084620436942721 + w1158;
+    let (w1223, w1217) = eomgen_core::trig::sin_cos(q4);
+    let (w1465, w1459) = eomgen_core::trig::sin_cos(q2);
+    shared[0] = F64x4::from(w1492);
+    shared[1] = F64x4::from(w2);
+    shared[2] = F64x4::from(w1250);
+    shared[3] = F64x4::from(w6);
+    shared[4] = F64x4::from(w1008);
+    shared[5] = F64x4::from(w10);
+    shared[6] = F64x4::from(w766);
+    shared[7] = F64x4::from(w14);
+    shared[8] = F64x4::from(w524);
+    shared[9] = F64x4::from(w18);
+    shared[10] = F64x4::from(w282);
+    shared[11] = F64x4::from(w22);
+    shared[12] = F64x4::from(w100);
+    shared[13] = F64x4::from(w26);
+    shared[14] = F64x4::from(w34);
+    shared[15] = F64x4::from(w31);
+    shared[16] = F64x4::from(w50);
+    shared[17] = F64x4::from(w56);
+    shared[18] = F64x4::from(w65);
+    shared[19] = F64x4::from(w77);
+    shared[20] = F64x4::from(w70);
+    shared[21] = F64x4::from(w75);
+    shared[22] = F64x4::from(w82);
+    shared[23] = F64x4::from(w123);
+    shared[24] = F64x4::from(w133);
+    shared[25] = F64x4::from(w177);
+    shared[26] = F64x4::from(w225);
+    shared[27] = F64x4::from(w226);
+    shared[28] = F64x4::from(w237);
+    shared[29] = F64x4::from(w238);
+    shared[30] = F64x4::from(w244);
+    shared[31] = F64x4::from(w255);
+    shared[32] = F64x4::from(w249);
+    shared[33] = F64x4::from(w261);
+    shared[34] = F64x4::from(w266);
+    shared[35] = F64x4::from(w268);
+    shared[36] = F64x4::from(w306);
+    shared[37] = F64x4::from(w336);
+    shared[38] = F64x4::from(w342);
+    shared[39] = F64x4::from(w347);
+    shared[40] = F64x4::from(w377);
+    shared[41] = F64x4::from(w407);
+    shared[42] = F64x4::from(w417);
+    shared[43] = F64x4::from(w433);
+    shared[44] = F64x4::from(w467);
+    shared[45] = F64x4::from(w468);
+    shared[46] = F64x4::from(w479);
+    shared[47] = F64x4::from(w480);
+    shared[48] = F64x4::from(w486);
+    shared[49] = F64x4::from(w497);
+    shared[50] = F64x4::from(w491);
+    shared[51] = F64x4::from(w503);
+    shared[52] = F64x4::from(w508);
+    shared[53] = F64x4::from(w510);
+    shared[54] = F64x4::from(w548);
+    shared[55] = F64x4::from(w553);
+    shared[56] = F64x4::from(w578);
+    shared[57] = F64x4::from(w584);
+    shared[58] = F64x4::from(w589);
+    shared[59] = F64x4::from(w619);
+    shared[60] = F64x4::from(w649);
+    shared[61] = F64x4::from(w659);
+    shared[62] = F64x4::from(w675);
+    shared[63] = F64x4::from(w709);
+    shared[64] = F64x4::from(w710);
+    shared[65] = F64x4::from(w721);
+    shared[66] = F64x4::from(w722);
+    shared[67] = F64x4::from(w728);
+    shared[68] = F64x4::from(w739);
+    shared[69] = F64x4::from(w733);
+    shared[70] = F64x4::from(w745);
+    shared[71] = F64x4::from(w746);
+    shared[72] = F64x4::from(w750);
+    shared[73] = F64x4::from(w752);
+    shared[74] = F64x4::from(w757);
+    shared[75] = F64x4::from(w758);
+    shared[76] = F64x4::from(w760);
+    shared[77] = F64x4::from(w790);
+    shared[78] = F64x4::from(w795);
+    shared[79] = F64x4::from(w820);
+    shared[80] = F64x4::from(w826);
+    shared[81] = F64x4::from(w831);
+    shared[82] = F64x4::from(w843);
+    shared[83] = F64x4::from(w861);
+    shared[84] = F64x4::from(w865);
+    shared[85] = F64x4::from(w891);
+    shared[86] = F64x4::from(w897);
+    shared[87] = F64x4::from(w901);
+    shared[88] = F64x4::from(w917);
+    shared[89] = F64x4::from(w925);
+    shared[90] = F64x4::from(w951);
+    shared[91] = F64x4::from(w952);
+    shared[92] = F64x4::from(w963);
+    shared[93] = F64x4::from(w964);
+    shared[94] = F64x4::from(w981);
+    shared[95] = F64x4::from(w975);
+    shared[96] = F64x4::from(w1032);
+    shared[97] = F64x4::from(w1035);
+    shared[98] = F64x4::from(w1037);
+    shared[99] = F64x4::from(w1044);
+    shared[100] = F64x4::from(w1048);
+    shared[101] = F64x4::from(w1053);
+    shared[102] = F64x4::from(w1055);
+    shared[103] = F64x4::from(w1062);
+    shared[104] = F64x4::from(w1103);
+    shared[105] = F64x4::from(w1133);
+    shared[106] = F64x4::from(w1143);
+    shared[107] = F64x4::from(w1159);
+    shared[108] = F64x4::from(w1223);
+    shared[109] = F64x4::from(w1217);
+    shared[110] = F64x4::from(w1465);
+    shared[111] = F64x4::from(w1459);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..7 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 112],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w1492 = shared[0];
+    let w2 = shared[1];
+    let w1250 = shared[2];
+    let w6 = shared[3];
+    let w1008 = shared[4];
+    let w10 = shared[5];
+    let w766 = shared[6];
+    let w14 = shared[7];
+    let w728 = shared[67];
+    let w739 = shared[68];
+    let w733 = shared[69];
+    let w746 = shared[71];
+    let w750 = shared[72];
+    let w757 = shared[74];
+    let w758 = shared[75];
+    let w760 = shared[76];
+    let w826 = shared[80];
+    let w831 = shared[81];
+    let w843 = shared[82];
+    let w865 = shared[84];
+    let w897 = shared[86];
+    let w925 = shared[89];
+    let w951 = shared[90];
+    let w952 = shared[91];
+    let w963 = shared[92];
+    let w964 = shared[93];
+    let w981 = shared[94];
+    let w975 = shared[95];
+    let w1032 = shared[96];
+    let w1035 = shared[97];
+    let w1037 = shared[98];
+    let w1044 = shared[99];
+    let w1048 = shared[100];
+    let w1053 = shared[101];
+    let w1055 = shared[102];
+    let w1062 = shared[103];
+    let w1103 = shared[104];
+    let w1133 = shared[105];
+    let w1143 = shared[106];
+    let w1159 = shared[107];
+    let w1223 = shared[108];
+    let w1217 = shared[109];
+    let w1465 = shared[110];
+    let w1459 = shared[111];
+    let w730 = w728 + 0.3372384298212076;
+    let w761 = w730 + w760;
+    let w762 = w761 - w758;
+    let w763 = w762 - w758;
+    let w764 = 0.006827378608163926 + w763;
+    let w828 = w826 + -0.017704973598090104;
+    let w829 = 0.211428 * w757;
+    let w830 = w828 - w829;
+    let w832 = w830 - w831;
+    let w833 = 0.0017285723077584145 + w832;
+    let w834 = w766 * w833;
+    let w835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w764), F64x4::from(w834));
+    let w866 = w865 * w739;
+    let w867 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w843), F64x4::from(w733), F64x4::from(w866));
+    let w868 = w867 + -0.017704973598090104;
+    let w869 = w868 - w831;
+    let w870 = w869 - w829;
+    let w871 = 0.0017285723077584145 + w870;
     let w926 = w925 * w739;
     let w927 = F64x4::mul_sub::<
         A,
@@ -6211,24 +6476,10 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w835), F64x4::from(w14), F64x4::from(w936));
     let w939 = w937 + 0.48174203236548824;
-    let w942 = 0.059803097616 + w745;
-    let w944 = w942 + 1.587690657504;
-    let w947 = -0.0089199824016 + w757;
-    let w949 = w947 + 0.0837399663152;
-    let w950 = w766 * w949;
-    let w951 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w14), F64x4::from(w944), F64x4::from(w950));
-    let w952 = 0.234563 * w951;
     let w955 = -0.0077295611135999994 + w750;
     let w957 = w955 + 0.108101107044;
     let w958 = 0.0134433 * w957;
     let w959 = w952 + w958;
-    let w962 = w766 * w944;
-    let w963 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w14), F64x4::from(w949), F64x4::from(w962));
-    let w964 = -0.00538943 * w963;
     let w965 = w959 + w964;
     let w966 = 2.0 * w965;
     let w967 = w939 + w966;
@@ -6236,7 +6487,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w969 = w968 - w964;
     let w970 = 0.0034074574875629436 + w969;
     let w972 = w970 + 0.09085222366867059;
-    let (w981, w975) = eomgen_core::trig::sin_cos(q6);
     let w977 = 0.0197424292373 + w951;
     let w979 = w977 + 2.0470613250639995;
     let w983 = 7.6240123113e-5 + w957;
@@ -6279,32 +6529,16 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1024 = -0.00538943 * w951;
     let w1025 = w1023 - w1024;
     let w1026 = 0.0004635509226462685 + w1025;
-    let w1031 = w733 * w824;
-    let w1032 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w739), F64x4::from(w784), F64x4::from(w1031));
     let w1034 = w1032 + -0.0012054786850904616;
-    let w1035 = 0.0143955 * w757;
     let w1036 = w1034 - w1035;
-    let w1037 = 0.0111514 * w750;
     let w1038 = w1036 - w1037;
     let w1039 = 0.00047343866050338025 + w1038;
-    let w1043 = w733 * w895;
-    let w1044 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w739), F64x4::from(w883), F64x4::from(w1043));
-    let w1047 = w733 * w923;
-    let w1048 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w739), F64x4::from(w905), F64x4::from(w1047));
     let w1049 = w1048 * w739;
     let w1050 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w1044), F64x4::from(w733), F64x4::from(w1049));
     let w1052 = w1050 + -0.022855600860098833;
-    let w1053 = 0.0143955 * w745;
     let w1054 = w1052 - w1053;
-    let w1055 = 0.211428 * w750;
     let w1056 = w1054 - w1055;
     let w1057 = 0.00016489578968389377 + w1056;
     let w1058 = w1057 * w766;
@@ -6312,7 +6546,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w1039), F64x4::from(w14), F64x4::from(w1058));
     let w1061 = w1059 + 0.0006322954719526258;
-    let w1062 = 0.0134433 * w963;
     let w1063 = w1061 - w1062;
     let w1064 = -0.00538943 * w957;
     let w1065 = w1063 - w1064;
@@ -6339,26 +6572,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1083 = w1082 - w1024;
     let w1084 = w1083 - w1022;
     let w1085 = 0.0004635509226462685 + w1084;
-    let w1088 = w865 * w733;
-    let w1089 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w843), F64x4::from(w739), F64x4::from(w1088));
-    let w1090 = w1089 + -0.0012054786850904616;
-    let w1091 = w1090 - w1037;
-    let w1092 = w1091 - w1035;
-    let w1093 = 0.00047343866050338025 + w1092;
-    let w1096 = w925 * w733;
-    let w1097 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w897), F64x4::from(w739), F64x4::from(w1096));
-    let w1098 = w1097 + -0.022855600860098833;
-    let w1099 = w1098 - w1055;
-    let w1100 = w1099 - w1053;
-    let w1101 = 0.00016489578968389377 + w1100;
-    let w1102 = w766 * w1101;
-    let w1103 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w14), F64x4::from(w1093), F64x4::from(w1102));
     let w1104 = w1103 + 0.0006322954719526258;
     let w1105 = w1104 - w1064;
     let w1106 = w1105 - w1062;
@@ -6385,7 +6598,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w1057), F64x4::from(w14), F64x4::from(w1129));
     let w1132 = w1130 + -0.027519259511232866;
-    let w1133 = 0.0134433 * w951;
     let w1134 = w1132 - w1133;
     let w1135 = 0.234563 * w957;
     let w1136 = w1134 - w1135;
@@ -6394,23 +6606,10 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1139 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w975), F64x4::from(w1125), F64x4::from(w1138));
-    let w1142 = w766 * w1093;
-    let w1143 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w14), F64x4::from(w1101), F64x4::from(w1142));
     let w1144 = w1143 + -0.027519259511232866;
     let w1145 = w1144 - w1135;
     let w1146 = w1145 - w1133;
     let w1147 = -0.0009140218130862489 + w1146;
-    let w1152 = w1048 * w733;
-    let w1153 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1044), F64x4::from(w739), F64x4::from(w1152));
-    let w1155 = w1153 + 0.336616078195123;
-    let w1156 = w1155 + w760;
-    let w1157 = w1156 - w751;
-    let w1158 = w1157 - w751;
-    let w1159 = 0.01084620436942721 + w1158;
     let w1161 = w1159 + 0.4804183333644805;
     let w1162 = w1161 + w966;
     let w1163 = w1162 - w958;
@@ -6463,7 +6662,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1211 = w1210 - w1206;
     let w1212 = 0.013203582476711176 + w1211;
     let w1214 = w1212 + 0.677170293217335;
-    let (w1223, w1217) = eomgen_core::trig::sin_cos(q4);
     let w1219 = 0.07893114524799999 + w1193;
     let w1221 = w1219 + 2.1339915272739995;
     let w1225 = 0.009703749328 + w1199;
@@ -6690,7 +6888,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1453 = w1452 - w1448;
     let w1454 = 0.018986732729881488 + w1453;
     let w1456 = w1454 + 0.41197241201386076;
-    let (w1465, w1459) = eomgen_core::trig::sin_cos(q2);
     let w1461 = 0.179327738465 + w1435;
     let w1463 = w1461 + 2.8651647444929997;
     let w1467 = -0.0117861610863 + w1441;
@@ -7275,6 +7472,168 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(0.228042), F64x4::from(w1955), F64x4::from(w1998));
     let w2000 = w1993 + w1999;
+    let w4014 = w1459 * w1621;
+    let w4015 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1609), F64x4::from(w4014));
+    let w4018 = w1459 * w1649;
+    let w4019 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1631), F64x4::from(w4018));
+    let w4020 = w4019 * w1459;
+    let w4021 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4015), F64x4::from(w1465), F64x4::from(w4020));
+    let w4023 = w4021 + 0.4008642110003895;
+    let w4024 = w4023 + w1486;
+    let w4025 = w4024 - w1477;
+    let w4026 = w4025 - w1477;
+    let w4027 = 0.008313571561584496 + w4026;
+    let w4029 = w1459 * w1550;
+    let w4030 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1510), F64x4::from(w4029));
+    let w4032 = w4030 - w1703;
+    let w4034 = w1459 * w1751;
+    let w4035 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1747), F64x4::from(w4034));
+    let w4037 = 0.170966 * w1435;
+    let w4038 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w1740), F64x4::from(w4037));
+    let w4039 = w4035 + w4038;
+    let w4041 = w1459 * w1805;
+    let w4042 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1798), F64x4::from(w4041));
+    let w4044 = 0.170966 * w1794;
+    let w4045 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w1786), F64x4::from(w4044));
+    let w4046 = w4042 - w4045;
+    let w4048 = w1459 * w1883;
+    let w4049 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1871), F64x4::from(w4048));
+    let w4051 = 0.170966 * w1867;
+    let w4052 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w1857), F64x4::from(w4051));
+    let w4053 = w4049 + w4052;
+    let w4055 = w1459 * w1985;
+    let w4056 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w1973), F64x4::from(w4055));
+    let w4058 = 0.170966 * w1969;
+    let w4059 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w1959), F64x4::from(w4058));
+    let w4060 = w4056 + w4059;
+    mass_matrix[0][0] = F64x4::from(w1696);
+    mass_matrix[0][1] = F64x4::from(w1723);
+    mass_matrix[0][2] = F64x4::from(w1736);
+    mass_matrix[0][3] = F64x4::from(w1766);
+    mass_matrix[0][4] = F64x4::from(w1820);
+    mass_matrix[0][5] = F64x4::from(w1898);
+    mass_matrix[0][6] = F64x4::from(w2000);
+    mass_matrix[1][0] = F64x4::from(w1723);
+    mass_matrix[1][1] = F64x4::from(w4027);
+    mass_matrix[1][2] = F64x4::from(w4032);
+    mass_matrix[1][3] = F64x4::from(w4039);
+    mass_matrix[1][4] = F64x4::from(w4046);
+    mass_matrix[1][5] = F64x4::from(w4053);
+    mass_matrix[1][6] = F64x4::from(w4060);
+    mass_matrix[2][0] = F64x4::from(w1736);
+    mass_matrix[2][1] = F64x4::from(w4032);
+    mass_matrix[2][2] = F64x4::from(w1454);
+    mass_matrix[2][3] = F64x4::from(w1737);
+    mass_matrix[2][4] = F64x4::from(w1779);
+    mass_matrix[2][5] = F64x4::from(w1850);
+    mass_matrix[2][6] = F64x4::from(w1952);
+    mass_matrix[3][0] = F64x4::from(w1766);
+    mass_matrix[3][1] = F64x4::from(w4039);
+    mass_matrix[3][2] = F64x4::from(w1737);
+    mass_matrix[3][3] = F64x4::from(w1643);
+    mass_matrix[3][4] = F64x4::from(w1801);
+    mass_matrix[3][5] = F64x4::from(w1879);
+    mass_matrix[3][6] = F64x4::from(w1981);
+    mass_matrix[4][0] = F64x4::from(w1820);
+    mass_matrix[4][1] = F64x4::from(w4046);
+    mass_matrix[4][2] = F64x4::from(w1779);
+    mass_matrix[4][3] = F64x4::from(w1801);
+    mass_matrix[4][4] = F64x4::from(w1212);
+    mass_matrix[4][5] = F64x4::from(w1821);
+    mass_matrix[4][6] = F64x4::from(w1911);
+    mass_matrix[5][0] = F64x4::from(w1898);
+    mass_matrix[5][1] = F64x4::from(w4053);
+    mass_matrix[5][2] = F64x4::from(w1850);
+    mass_matrix[5][3] = F64x4::from(w1879);
+    mass_matrix[5][4] = F64x4::from(w1821);
+    mass_matrix[5][5] = F64x4::from(w1401);
+    mass_matrix[5][6] = F64x4::from(w1933);
+    mass_matrix[6][0] = F64x4::from(w2000);
+    mass_matrix[6][1] = F64x4::from(w4060);
+    mass_matrix[6][2] = F64x4::from(w1952);
+    mass_matrix[6][3] = F64x4::from(w1981);
+    mass_matrix[6][4] = F64x4::from(w1911);
+    mass_matrix[6][5] = F64x4::from(w1933);
+    mass_matrix[6][6] = F64x4::from(w970);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: columns 7..10 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 112],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w1492 = shared[0];
+    let w2 = shared[1];
+    let w1250 = shared[2];
+    let w6 = shared[3];
+    let w1008 = shared[4];
+    let w10 = shared[5];
+    let w766 = shared[6];
+    let w14 = shared[7];
+    let w709 = shared[63];
+    let w710 = shared[64];
+    let w721 = shared[65];
+    let w722 = shared[66];
+    let w728 = shared[67];
+    let w739 = shared[68];
+    let w733 = shared[69];
+    let w745 = shared[70];
+    let w750 = shared[72];
+    let w752 = shared[73];
+    let w820 = shared[79];
+    let w826 = shared[80];
+    let w831 = shared[81];
+    let w861 = shared[83];
+    let w891 = shared[85];
+    let w901 = shared[87];
+    let w917 = shared[88];
+    let w951 = shared[90];
+    let w952 = shared[91];
+    let w963 = shared[92];
+    let w964 = shared[93];
+    let w981 = shared[94];
+    let w975 = shared[95];
+    let w1032 = shared[96];
+    let w1037 = shared[98];
+    let w1062 = shared[103];
+    let w1103 = shared[104];
+    let w1133 = shared[105];
+    let w1143 = shared[106];
+    let w1159 = shared[107];
+    let w1223 = shared[108];
+    let w1217 = shared[109];
+    let w1465 = shared[110];
+    let w1459 = shared[111];
     let w2001 = w1103 - w1062;
     let w2002 = w981 * w963;
     let w2004 = w975 * w963;
@@ -7838,6 +8197,134 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(0.228042), F64x4::from(w2405), F64x4::from(w2448));
     let w2450 = w2443 + w2449;
+    let w4062 = w1459 * w2111;
+    let w4063 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2099), F64x4::from(w4062));
+    let w4065 = 0.170966 * w2095;
+    let w4066 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w2085), F64x4::from(w4065));
+    let w4067 = w4063 + w4066;
+    let w4069 = w1459 * w2261;
+    let w4070 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2249), F64x4::from(w4069));
+    let w4072 = 0.170966 * w2245;
+    let w4073 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w2235), F64x4::from(w4072));
+    let w4074 = w4070 + w4073;
+    let w4076 = w1459 * w2435;
+    let w4077 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2423), F64x4::from(w4076));
+    let w4079 = 0.170966 * w2419;
+    let w4080 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w2409), F64x4::from(w4079));
+    let w4081 = w4077 + w4080;
+    mass_matrix[0][7] = F64x4::from(w2126);
+    mass_matrix[0][8] = F64x4::from(w2276);
+    mass_matrix[0][9] = F64x4::from(w2450);
+    mass_matrix[1][7] = F64x4::from(w4067);
+    mass_matrix[1][8] = F64x4::from(w4074);
+    mass_matrix[1][9] = F64x4::from(w4081);
+    mass_matrix[2][7] = F64x4::from(w2078);
+    mass_matrix[2][8] = F64x4::from(w2228);
+    mass_matrix[2][9] = F64x4::from(w2402);
+    mass_matrix[3][7] = F64x4::from(w2107);
+    mass_matrix[3][8] = F64x4::from(w2257);
+    mass_matrix[3][9] = F64x4::from(w2431);
+    mass_matrix[4][7] = F64x4::from(w2030);
+    mass_matrix[4][8] = F64x4::from(w2180);
+    mass_matrix[4][9] = F64x4::from(w2354);
+    mass_matrix[5][7] = F64x4::from(w2059);
+    mass_matrix[5][8] = F64x4::from(w2209);
+    mass_matrix[5][9] = F64x4::from(w2383);
+    mass_matrix[6][7] = F64x4::from(w2001);
+    mass_matrix[6][8] = F64x4::from(w2139);
+    mass_matrix[6][9] = F64x4::from(w2306);
+    mass_matrix[7][0] = F64x4::from(w2126);
+    mass_matrix[7][1] = F64x4::from(w4067);
+    mass_matrix[7][2] = F64x4::from(w2078);
+    mass_matrix[7][3] = F64x4::from(w2107);
+    mass_matrix[7][4] = F64x4::from(w2030);
+    mass_matrix[7][5] = F64x4::from(w2059);
+    mass_matrix[7][6] = F64x4::from(w2001);
+    mass_matrix[7][7] = F64x4::from(w1159);
+    mass_matrix[7][8] = F64x4::from(w2161);
+    mass_matrix[7][9] = F64x4::from(w2335);
+    mass_matrix[8][0] = F64x4::from(w2276);
+    mass_matrix[8][1] = F64x4::from(w4074);
+    mass_matrix[8][2] = F64x4::from(w2228);
+    mass_matrix[8][3] = F64x4::from(w2257);
+    mass_matrix[8][4] = F64x4::from(w2180);
+    mass_matrix[8][5] = F64x4::from(w2209);
+    mass_matrix[8][6] = F64x4::from(w2139);
+    mass_matrix[8][7] = F64x4::from(w2161);
+    mass_matrix[8][8] = F64x4::from(w728);
+    mass_matrix[8][9] = F64x4::from(w2277);
+    mass_matrix[9][0] = F64x4::from(w2450);
+    mass_matrix[9][1] = F64x4::from(w4081);
+    mass_matrix[9][2] = F64x4::from(w2402);
+    mass_matrix[9][3] = F64x4::from(w2431);
+    mass_matrix[9][4] = F64x4::from(w2354);
+    mass_matrix[9][5] = F64x4::from(w2383);
+    mass_matrix[9][6] = F64x4::from(w2306);
+    mass_matrix[9][7] = F64x4::from(w2335);
+    mass_matrix[9][8] = F64x4::from(w2277);
+    mass_matrix[9][9] = F64x4::from(w917);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 2: columns 10..12 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_2<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 112],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w1492 = shared[0];
+    let w2 = shared[1];
+    let w1250 = shared[2];
+    let w6 = shared[3];
+    let w1008 = shared[4];
+    let w10 = shared[5];
+    let w766 = shared[6];
+    let w14 = shared[7];
+    let w524 = shared[8];
+    let w18 = shared[9];
+    let w467 = shared[44];
+    let w468 = shared[45];
+    let w479 = shared[46];
+    let w480 = shared[47];
+    let w486 = shared[48];
+    let w497 = shared[49];
+    let w491 = shared[50];
+    let w503 = shared[51];
+    let w508 = shared[52];
+    let w510 = shared[53];
+    let w578 = shared[56];
+    let w584 = shared[57];
+    let w589 = shared[58];
+    let w619 = shared[59];
+    let w649 = shared[60];
+    let w659 = shared[61];
+    let w675 = shared[62];
+    let w739 = shared[68];
+    let w733 = shared[69];
+    let w790 = shared[77];
+    let w795 = shared[78];
+    let w981 = shared[94];
+    let w975 = shared[95];
+    let w1223 = shared[108];
+    let w1217 = shared[109];
+    let w1465 = shared[110];
+    let w1459 = shared[111];
     let w2454 = w486 + w510;
     let w2456 = w584 - w589;
     let w2457 = w524 * w2456;
@@ -8368,6 +8855,122 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(0.228042), F64x4::from(w2825), F64x4::from(w2868));
     let w2870 = w2863 + w2869;
+    let w4083 = w1459 * w2633;
+    let w4084 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2621), F64x4::from(w4083));
+    let w4086 = 0.170966 * w2617;
+    let w4087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w2607), F64x4::from(w4086));
+    let w4088 = w4084 + w4087;
+    let w4090 = w1459 * w2855;
+    let w4091 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w2843), F64x4::from(w4090));
+    let w4093 = 0.170966 * w2839;
+    let w4094 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w2829), F64x4::from(w4093));
+    let w4095 = w4091 + w4094;
+    mass_matrix[0][10] = F64x4::from(w2648);
+    mass_matrix[0][11] = F64x4::from(w2870);
+    mass_matrix[1][10] = F64x4::from(w4088);
+    mass_matrix[1][11] = F64x4::from(w4095);
+    mass_matrix[2][10] = F64x4::from(w2600);
+    mass_matrix[2][11] = F64x4::from(w2822);
+    mass_matrix[3][10] = F64x4::from(w2629);
+    mass_matrix[3][11] = F64x4::from(w2851);
+    mass_matrix[4][10] = F64x4::from(w2552);
+    mass_matrix[4][11] = F64x4::from(w2774);
+    mass_matrix[5][10] = F64x4::from(w2581);
+    mass_matrix[5][11] = F64x4::from(w2803);
+    mass_matrix[6][10] = F64x4::from(w2504);
+    mass_matrix[6][11] = F64x4::from(w2726);
+    mass_matrix[7][10] = F64x4::from(w2533);
+    mass_matrix[7][11] = F64x4::from(w2755);
+    mass_matrix[8][10] = F64x4::from(w2463);
+    mass_matrix[8][11] = F64x4::from(w2678);
+    mass_matrix[9][10] = F64x4::from(w2485);
+    mass_matrix[9][11] = F64x4::from(w2707);
+    mass_matrix[10][0] = F64x4::from(w2648);
+    mass_matrix[10][1] = F64x4::from(w4088);
+    mass_matrix[10][2] = F64x4::from(w2600);
+    mass_matrix[10][3] = F64x4::from(w2629);
+    mass_matrix[10][4] = F64x4::from(w2552);
+    mass_matrix[10][5] = F64x4::from(w2581);
+    mass_matrix[10][6] = F64x4::from(w2504);
+    mass_matrix[10][7] = F64x4::from(w2533);
+    mass_matrix[10][8] = F64x4::from(w2463);
+    mass_matrix[10][9] = F64x4::from(w2485);
+    mass_matrix[10][10] = F64x4::from(w486);
+    mass_matrix[10][11] = F64x4::from(w2649);
+    mass_matrix[11][0] = F64x4::from(w2870);
+    mass_matrix[11][1] = F64x4::from(w4095);
+    mass_matrix[11][2] = F64x4::from(w2822);
+    mass_matrix[11][3] = F64x4::from(w2851);
+    mass_matrix[11][4] = F64x4::from(w2774);
+    mass_matrix[11][5] = F64x4::from(w2803);
+    mass_matrix[11][6] = F64x4::from(w2726);
+    mass_matrix[11][7] = F64x4::from(w2755);
+    mass_matrix[11][8] = F64x4::from(w2678);
+    mass_matrix[11][9] = F64x4::from(w2707);
+    mass_matrix[11][10] = F64x4::from(w2649);
+    mass_matrix[11][11] = F64x4::from(w675);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 3: columns 12..14 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_3<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 112],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w1492 = shared[0];
+    let w2 = shared[1];
+    let w1250 = shared[2];
+    let w6 = shared[3];
+    let w1008 = shared[4];
+    let w10 = shared[5];
+    let w766 = shared[6];
+    let w14 = shared[7];
+    let w524 = shared[8];
+    let w18 = shared[9];
+    let w282 = shared[10];
+    let w22 = shared[11];
+    let w225 = shared[26];
+    let w226 = shared[27];
+    let w237 = shared[28];
+    let w238 = shared[29];
+    let w244 = shared[30];
+    let w255 = shared[31];
+    let w249 = shared[32];
+    let w261 = shared[33];
+    let w266 = shared[34];
+    let w268 = shared[35];
+    let w336 = shared[37];
+    let w342 = shared[38];
+    let w347 = shared[39];
+    let w377 = shared[40];
+    let w407 = shared[41];
+    let w417 = shared[42];
+    let w433 = shared[43];
+    let w497 = shared[49];
+    let w491 = shared[50];
+    let w548 = shared[54];
+    let w553 = shared[55];
+    let w739 = shared[68];
+    let w733 = shared[69];
+    let w981 = shared[94];
+    let w975 = shared[95];
+    let w1223 = shared[108];
+    let w1217 = shared[109];
+    let w1465 = shared[110];
+    let w1459 = shared[111];
     let w2874 = w244 + w268;
     let w2876 = w342 - w347;
     let w2877 = w282 * w2876;
@@ -9022,6 +9625,128 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(0.228042), F64x4::from(w3341), F64x4::from(w3384));
     let w3386 = w3379 + w3385;
+    let w4097 = w1459 * w3101;
+    let w4098 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w3089), F64x4::from(w4097));
+    let w4100 = 0.170966 * w3085;
+    let w4101 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w3075), F64x4::from(w4100));
+    let w4102 = w4098 + w4101;
+    let w4104 = w1459 * w3371;
+    let w4105 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1465), F64x4::from(w3359), F64x4::from(w4104));
+    let w4107 = 0.170966 * w3355;
+    let w4108 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00130061), F64x4::from(w3345), F64x4::from(w4107));
+    let w4109 = w4105 + w4108;
+    mass_matrix[0][12] = F64x4::from(w3116);
+    mass_matrix[0][13] = F64x4::from(w3386);
+    mass_matrix[1][12] = F64x4::from(w4102);
+    mass_matrix[1][13] = F64x4::from(w4109);
+    mass_matrix[2][12] = F64x4::from(w3068);
+    mass_matrix[2][13] = F64x4::from(w3338);
+    mass_matrix[3][12] = F64x4::from(w3097);
+    mass_matrix[3][13] = F64x4::from(w3367);
+    mass_matrix[4][12] = F64x4::from(w3020);
+    mass_matrix[4][13] = F64x4::from(w3290);
+    mass_matrix[5][12] = F64x4::from(w3049);
+    mass_matrix[5][13] = F64x4::from(w3319);
+    mass_matrix[6][12] = F64x4::from(w2972);
+    mass_matrix[6][13] = F64x4::from(w3242);
+    mass_matrix[7][12] = F64x4::from(w3001);
+    mass_matrix[7][13] = F64x4::from(w3271);
+    mass_matrix[8][12] = F64x4::from(w2924);
+    mass_matrix[8][13] = F64x4::from(w3194);
+    mass_matrix[9][12] = F64x4::from(w2953);
+    mass_matrix[9][13] = F64x4::from(w3223);
+    mass_matrix[10][12] = F64x4::from(w2883);
+    mass_matrix[10][13] = F64x4::from(w3146);
+    mass_matrix[11][12] = F64x4::from(w2905);
+    mass_matrix[11][13] = F64x4::from(w3175);
+    mass_matrix[12][0] = F64x4::from(w3116);
+    mass_matrix[12][1] = F64x4::from(w4102);
+    mass_matrix[12][2] = F64x4::from(w3068);
+    mass_matrix[12][3] = F64x4::from(w3097);
+    mass_matrix[12][4] = F64x4::from(w3020);
+    mass_matrix[12][5] = F64x4::from(w3049);
+    mass_matrix[12][6] = F64x4::from(w2972);
+    mass_matrix[12][7] = F64x4::from(w3001);
+    mass_matrix[12][8] = F64x4::from(w2924);
+    mass_matrix[12][9] = F64x4::from(w2953);
+    mass_matrix[12][10] = F64x4::from(w2883);
+    mass_matrix[12][11] = F64x4::from(w2905);
+    mass_matrix[12][12] = F64x4::from(w244);
+    mass_matrix[12][13] = F64x4::from(w3117);
+    mass_matrix[13][0] = F64x4::from(w3386);
+    mass_matrix[13][1] = F64x4::from(w4109);
+    mass_matrix[13][2] = F64x4::from(w3338);
+    mass_matrix[13][3] = F64x4::from(w3367);
+    mass_matrix[13][4] = F64x4::from(w3290);
+    mass_matrix[13][5] = F64x4::from(w3319);
+    mass_matrix[13][6] = F64x4::from(w3242);
+    mass_matrix[13][7] = F64x4::from(w3271);
+    mass_matrix[13][8] = F64x4::from(w3194);
+    mass_matrix[13][9] = F64x4::from(w3223);
+    mass_matrix[13][10] = F64x4::from(w3146);
+    mass_matrix[13][11] = F64x4::from(w3175);
+    mass_matrix[13][12] = F64x4::from(w3117);
+    mass_matrix[13][13] = F64x4::from(w433);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 4: columns 14..16 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_4<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 112],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w1492 = shared[0];
+    let w2 = shared[1];
+    let w1250 = shared[2];
+    let w6 = shared[3];
+    let w1008 = shared[4];
+    let w10 = shared[5];
+    let w766 = shared[6];
+    let w14 = shared[7];
+    let w524 = shared[8];
+    let w18 = shared[9];
+    let w282 = shared[10];
+    let w22 = shared[11];
+    let w100 = shared[12];
+    let w26 = shared[13];
+    let w34 = shared[14];
+    let w31 = shared[15];
+    let w50 = shared[16];
+    let w56 = shared[17];
+    let w65 = shared[18];
+    let w77 = shared[19];
+    let w70 = shared[20];
+    let w75 = shared[21];
+    let w82 = shared[22];
+    let w123 = shared[23];
+    let w133 = shared[24];
+    let w177 = shared[25];
+    let w255 = shared[31];
+    let w249 = shared[32];
+    let w306 = shared[36];
+    let w497 = shared[49];
+    let w491 = shared[50];
+    let w739 = shared[68];
+    let w733 = shared[69];
+    let w981 = shared[94];
+    let w975 = shared[95];
+    let w1223 = shared[108];
+    let w1217 = shared[109];
+    let w1465 = shared[110];
+    let w1459 = shared[111];
     let w3389 = F64x4::mul_add::<
         A,
     >(F64x4::from(0.019748122495999998), F64x4::from(w77), F64x4::from(w75));
@@ -9827,127 +10552,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(0.228042), F64x4::from(w3966), F64x4::from(w4009));
     let w4011 = w4004 + w4010;
-    let w4014 = w1459 * w1621;
-    let w4015 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w1609), F64x4::from(w4014));
-    let w4018 = w1459 * w1649;
-    let w4019 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w1631), F64x4::from(w4018));
-    let w4020 = w4019 * w1459;
-    let w4021 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w4015), F64x4::from(w1465), F64x4::from(w4020));
-    let w4023 = w4021 + 0.4008642110003895;
-    let w4024 = w4023 + w1486;
-    let w4025 = w4024 - w1477;
-    let w4026 = w4025 - w1477;
-    let w4027 = 0.008313571561584496 + w4026;
-    let w4029 = w1459 * w1550;
-    let w4030 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w1510), F64x4::from(w4029));
-    let w4032 = w4030 - w1703;
-    let w4034 = w1459 * w1751;
-    let w4035 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w1747), F64x4::from(w4034));
-    let w4037 = 0.170966 * w1435;
-    let w4038 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(-0.00130061), F64x4::from(w1740), F64x4::from(w4037));
-    let w4039 = w4035 + w4038;
-    let w4041 = w1459 * w1805;
-    let w4042 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w1798), F64x4::from(w4041));
-    let w4044 = 0.170966 * w1794;
-    let w4045 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(-0.00130061), F64x4::from(w1786), F64x4::from(w4044));
-    let w4046 = w4042 - w4045;
-    let w4048 = w1459 * w1883;
-    let w4049 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w1871), F64x4::from(w4048));
-    let w4051 = 0.170966 * w1867;
-    let w4052 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(-0.00130061), F64x4::from(w1857), F64x4::from(w4051));
-    let w4053 = w4049 + w4052;
-    let w4055 = w1459 * w1985;
-    let w4056 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w1973), F64x4::from(w4055));
-    let w4058 = 0.170966 * w1969;
-    let w4059 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(-0.00130061), F64x4::from(w1959), F64x4::from(w4058));
-    let w4060 = w4056 + w4059;
-    let w4062 = w1459 * w2111;
-    let w4063 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w2099), F64x4::from(w4062));
-    let w4065 = 0.170966 * w2095;
-    let w4066 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(-0.00130061), F64x4::from(w2085), F64x4::from(w4065));
-    let w4067 = w4063 + w4066;
-    let w4069 = w1459 * w2261;
-    let w4070 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w2249), F64x4::from(w4069));
-    let w4072 = 0.170966 * w2245;
-    let w4073 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(-0.00130061), F64x4::from(w2235), F64x4::from(w4072));
-    let w4074 = w4070 + w4073;
-    let w4076 = w1459 * w2435;
-    let w4077 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w2423), F64x4::from(w4076));
-    let w4079 = 0.170966 * w2419;
-    let w4080 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(-0.00130061), F64x4::from(w2409), F64x4::from(w4079));
-    let w4081 = w4077 + w4080;
-    let w4083 = w1459 * w2633;
-    let w4084 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w2621), F64x4::from(w4083));
-    let w4086 = 0.170966 * w2617;
-    let w4087 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(-0.00130061), F64x4::from(w2607), F64x4::from(w4086));
-    let w4088 = w4084 + w4087;
-    let w4090 = w1459 * w2855;
-    let w4091 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w2843), F64x4::from(w4090));
-    let w4093 = 0.170966 * w2839;
-    let w4094 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(-0.00130061), F64x4::from(w2829), F64x4::from(w4093));
-    let w4095 = w4091 + w4094;
-    let w4097 = w1459 * w3101;
-    let w4098 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w3089), F64x4::from(w4097));
-    let w4100 = 0.170966 * w3085;
-    let w4101 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(-0.00130061), F64x4::from(w3075), F64x4::from(w4100));
-    let w4102 = w4098 + w4101;
-    let w4104 = w1459 * w3371;
-    let w4105 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1465), F64x4::from(w3359), F64x4::from(w4104));
-    let w4107 = 0.170966 * w3355;
-    let w4108 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(-0.00130061), F64x4::from(w3345), F64x4::from(w4107));
-    let w4109 = w4105 + w4108;
     let w4111 = w1459 * w3671;
     let w4112 = F64x4::mul_add::<
         A,
@@ -9966,6 +10570,121 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(-0.00130061), F64x4::from(w3970), F64x4::from(w4121));
     let w4123 = w4119 + w4122;
+    mass_matrix[0][14] = F64x4::from(w3686);
+    mass_matrix[0][15] = F64x4::from(w4011);
+    mass_matrix[1][14] = F64x4::from(w4116);
+    mass_matrix[1][15] = F64x4::from(w4123);
+    mass_matrix[2][14] = F64x4::from(w3638);
+    mass_matrix[2][15] = F64x4::from(w3963);
+    mass_matrix[3][14] = F64x4::from(w3667);
+    mass_matrix[3][15] = F64x4::from(w3992);
+    mass_matrix[4][14] = F64x4::from(w3590);
+    mass_matrix[4][15] = F64x4::from(w3915);
+    mass_matrix[5][14] = F64x4::from(w3619);
+    mass_matrix[5][15] = F64x4::from(w3944);
+    mass_matrix[6][14] = F64x4::from(w3542);
+    mass_matrix[6][15] = F64x4::from(w3867);
+    mass_matrix[7][14] = F64x4::from(w3571);
+    mass_matrix[7][15] = F64x4::from(w3896);
+    mass_matrix[8][14] = F64x4::from(w3494);
+    mass_matrix[8][15] = F64x4::from(w3819);
+    mass_matrix[9][14] = F64x4::from(w3523);
+    mass_matrix[9][15] = F64x4::from(w3848);
+    mass_matrix[10][14] = F64x4::from(w3446);
+    mass_matrix[10][15] = F64x4::from(w3771);
+    mass_matrix[11][14] = F64x4::from(w3475);
+    mass_matrix[11][15] = F64x4::from(w3800);
+    mass_matrix[12][14] = F64x4::from(w3405);
+    mass_matrix[12][15] = F64x4::from(w3723);
+    mass_matrix[13][14] = F64x4::from(w3427);
+    mass_matrix[13][15] = F64x4::from(w3752);
+    mass_matrix[14][0] = F64x4::from(w3686);
+    mass_matrix[14][1] = F64x4::from(w4116);
+    mass_matrix[14][2] = F64x4::from(w3638);
+    mass_matrix[14][3] = F64x4::from(w3667);
+    mass_matrix[14][4] = F64x4::from(w3590);
+    mass_matrix[14][5] = F64x4::from(w3619);
+    mass_matrix[14][6] = F64x4::from(w3542);
+    mass_matrix[14][7] = F64x4::from(w3571);
+    mass_matrix[14][8] = F64x4::from(w3494);
+    mass_matrix[14][9] = F64x4::from(w3523);
+    mass_matrix[14][10] = F64x4::from(w3446);
+    mass_matrix[14][11] = F64x4::from(w3475);
+    mass_matrix[14][12] = F64x4::from(w3405);
+    mass_matrix[14][13] = F64x4::from(w3427);
+    mass_matrix[14][14] = F64x4::from(w65);
+    mass_matrix[14][15] = F64x4::from(w3691);
+    mass_matrix[15][0] = F64x4::from(w4011);
+    mass_matrix[15][1] = F64x4::from(w4123);
+    mass_matrix[15][2] = F64x4::from(w3963);
+    mass_matrix[15][3] = F64x4::from(w3992);
+    mass_matrix[15][4] = F64x4::from(w3915);
+    mass_matrix[15][5] = F64x4::from(w3944);
+    mass_matrix[15][6] = F64x4::from(w3867);
+    mass_matrix[15][7] = F64x4::from(w3896);
+    mass_matrix[15][8] = F64x4::from(w3819);
+    mass_matrix[15][9] = F64x4::from(w3848);
+    mass_matrix[15][10] = F64x4::from(w3771);
+    mass_matrix[15][11] = F64x4::from(w3800);
+    mass_matrix[15][12] = F64x4::from(w3723);
+    mass_matrix[15][13] = F64x4::from(w3752);
+    mass_matrix[15][14] = F64x4::from(w3691);
+    mass_matrix[15][15] = F64x4::from(0.0026780824329003753);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 5: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_5<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 112],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let w1492 = shared[0];
+    let w2 = shared[1];
+    let w1250 = shared[2];
+    let w6 = shared[3];
+    let w1008 = shared[4];
+    let w10 = shared[5];
+    let w766 = shared[6];
+    let w14 = shared[7];
+    let w524 = shared[8];
+    let w18 = shared[9];
+    let w282 = shared[10];
+    let w22 = shared[11];
+    let w100 = shared[12];
+    let w26 = shared[13];
+    let w34 = shared[14];
+    let w31 = shared[15];
+    let w77 = shared[19];
+    let w70 = shared[20];
+    let w255 = shared[31];
+    let w249 = shared[32];
+    let w497 = shared[49];
+    let w491 = shared[50];
+    let w739 = shared[68];
+    let w733 = shared[69];
+    let w981 = shared[94];
+    let w975 = shared[95];
+    let w1223 = shared[108];
+    let w1217 = shared[109];
+    let w1465 = shared[110];
+    let w1459 = shared[111];
     let (w4153, w4126) = eomgen_core::trig::sin_cos(q0);
     let (w4135, w4128) = eomgen_core::trig::sin_cos(gamma);
     let (w4139, w4130) = eomgen_core::trig::sin_cos(psi);
@@ -13636,314 +14355,22 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w7138 = -w6342;
     let w7139 = -w6088;
     let w7140 = -w6196;
-    *mass_matrix = [
-        [
-            F64x4::from(w1696),
-            F64x4::from(w1723),
-            F64x4::from(w1736),
-            F64x4::from(w1766),
-            F64x4::from(w1820),
-            F64x4::from(w1898),
-            F64x4::from(w2000),
-            F64x4::from(w2126),
-            F64x4::from(w2276),
-            F64x4::from(w2450),
-            F64x4::from(w2648),
-            F64x4::from(w2870),
-            F64x4::from(w3116),
-            F64x4::from(w3386),
-            F64x4::from(w3686),
-            F64x4::from(w4011),
-        ],
-        [
-            F64x4::from(w1723),
-            F64x4::from(w4027),
-            F64x4::from(w4032),
-            F64x4::from(w4039),
-            F64x4::from(w4046),
-            F64x4::from(w4053),
-            F64x4::from(w4060),
-            F64x4::from(w4067),
-            F64x4::from(w4074),
-            F64x4::from(w4081),
-            F64x4::from(w4088),
-            F64x4::from(w4095),
-            F64x4::from(w4102),
-            F64x4::from(w4109),
-            F64x4::from(w4116),
-            F64x4::from(w4123),
-        ],
-        [
-            F64x4::from(w1736),
-            F64x4::from(w4032),
-            F64x4::from(w1454),
-            F64x4::from(w1737),
-            F64x4::from(w1779),
-            F64x4::from(w1850),
-            F64x4::from(w1952),
-            F64x4::from(w2078),
-            F64x4::from(w2228),
-            F64x4::from(w2402),
-            F64x4::from(w2600),
-            F64x4::from(w2822),
-            F64x4::from(w3068),
-            F64x4::from(w3338),
-            F64x4::from(w3638),
-            F64x4::from(w3963),
-        ],
-        [
-            F64x4::from(w1766),
-            F64x4::from(w4039),
-            F64x4::from(w1737),
-            F64x4::from(w1643),
-            F64x4::from(w1801),
-            F64x4::from(w1879),
-            F64x4::from(w1981),
-            F64x4::from(w2107),
-            F64x4::from(w2257),
-            F64x4::from(w2431),
-            F64x4::from(w2629),
-            F64x4::from(w2851),
-            F64x4::from(w3097),
-            F64x4::from(w3367),
-            F64x4::from(w3667),
-            F64x4::from(w3992),
-        ],
-        [
-            F64x4::from(w1820),
-            F64x4::from(w4046),
-            F64x4::from(w1779),
-            F64x4::from(w1801),
-            F64x4::from(w1212),
-            F64x4::from(w1821),
-            F64x4::from(w1911),
-            F64x4::from(w2030),
-            F64x4::from(w2180),
-            F64x4::from(w2354),
-            F64x4::from(w2552),
-            F64x4::from(w2774),
-            F64x4::from(w3020),
-            F64x4::from(w3290),
-            F64x4::from(w3590),
-            F64x4::from(w3915),
-        ],
-        [
-            F64x4::from(w1898),
-            F64x4::from(w4053),
-            F64x4::from(w1850),
-            F64x4::from(w1879),
-            F64x4::from(w1821),
-            F64x4::from(w1401),
-            F64x4::from(w1933),
-            F64x4::from(w2059),
-            F64x4::from(w2209),
-            F64x4::from(w2383),
-            F64x4::from(w2581),
-            F64x4::from(w2803),
-            F64x4::from(w3049),
-            F64x4::from(w3319),
-            F64x4::from(w3619),
-            F64x4::from(w3944),
-        ],
-        [
-            F64x4::from(w2000),
-            F64x4::from(w4060),
-            F64x4::from(w1952),
-            F64x4::from(w1981),
-            F64x4::from(w1911),
-            F64x4::from(w1933),
-            F64x4::from(w970),
-            F64x4::from(w2001),
-            F64x4::from(w2139),
-            F64x4::from(w2306),
-            F64x4::from(w2504),
-            F64x4::from(w2726),
-            F64x4::from(w2972),
-            F64x4::from(w3242),
-            F64x4::from(w3542),
-            F64x4::from(w3867),
-        ],
-        [
-            F64x4::from(w2126),
-            F64x4::from(w4067),
-            F64x4::from(w2078),
-            F64x4::from(w2107),
-            F64x4::from(w2030),
-            F64x4::from(w2059),
-            F64x4::from(w2001),
-            F64x4::from(w1159),
-            F64x4::from(w2161),
-            F64x4::from(w2335),
-            F64x4::from(w2533),
-            F64x4::from(w2755),
-            F64x4::from(w3001),
-            F64x4::from(w3271),
-            F64x4::from(w3571),
-            F64x4::from(w3896),
-        ],
-        [
-            F64x4::from(w2276),
-            F64x4::from(w4074),
-            F64x4::from(w2228),
-            F64x4::from(w2257),
-            F64x4::from(w2180),
-            F64x4::from(w2209),
-            F64x4::from(w2139),
-            F64x4::from(w2161),
-            F64x4::from(w728),
-            F64x4::from(w2277),
-            F64x4::from(w2463),
-            F64x4::from(w2678),
-            F64x4::from(w2924),
-            F64x4::from(w3194),
-            F64x4::from(w3494),
-            F64x4::from(w3819),
-        ],
-        [
-            F64x4::from(w2450),
-            F64x4::from(w4081),
-            F64x4::from(w2402),
-            F64x4::from(w2431),
-            F64x4::from(w2354),
-            F64x4::from(w2383),
-            F64x4::from(w2306),
-            F64x4::from(w2335),
-            F64x4::from(w2277),
-            F64x4::from(w917),
-            F64x4::from(w2485),
-            F64x4::from(w2707),
-            F64x4::from(w2953),
-            F64x4::from(w3223),
-            F64x4::from(w3523),
-            F64x4::from(w3848),
-        ],
-        [
-            F64x4::from(w2648),
-            F64x4::from(w4088),
-            F64x4::from(w2600),
-            F64x4::from(w2629),
-            F64x4::from(w2552),
-            F64x4::from(w2581),
-            F64x4::from(w2504),
-            F64x4::from(w2533),
-            F64x4::from(w2463),
-            F64x4::from(w2485),
-            F64x4::from(w486),
-            F64x4::from(w2649),
-            F64x4::from(w2883),
-            F64x4::from(w3146),
-            F64x4::from(w3446),
-            F64x4::from(w3771),
-        ],
-        [
-            F64x4::from(w2870),
-            F64x4::from(w4095),
-            F64x4::from(w2822),
-            F64x4::from(w2851),
-            F64x4::from(w2774),
-            F64x4::from(w2803),
-            F64x4::from(w2726),
-            F64x4::from(w2755),
-            F64x4::from(w2678),
-            F64x4::from(w2707),
-            F64x4::from(w2649),
-            F64x4::from(w675),
-            F64x4::from(w2905),
-            F64x4::from(w3175),
-            F64x4::from(w3475),
-            F64x4::from(w3800),
-        ],
-        [
-            F64x4::from(w3116),
-            F64x4::from(w4102),
-            F64x4::from(w3068),
-            F64x4::from(w3097),
-            F64x4::from(w3020),
-            F64x4::from(w3049),
-            F64x4::from(w2972),
-            F64x4::from(w3001),
-            F64x4::from(w2924),
-            F64x4::from(w2953),
-            F64x4::from(w2883),
-            F64x4::from(w2905),
-            F64x4::from(w244),
-            F64x4::from(w3117),
-            F64x4::from(w3405),
-            F64x4::from(w3723),
-        ],
-        [
-            F64x4::from(w3386),
-            F64x4::from(w4109),
-            F64x4::from(w3338),
-            F64x4::from(w3367),
-            F64x4::from(w3290),
-            F64x4::from(w3319),
-            F64x4::from(w3242),
-            F64x4::from(w3271),
-            F64x4::from(w3194),
-            F64x4::from(w3223),
-            F64x4::from(w3146),
-            F64x4::from(w3175),
-            F64x4::from(w3117),
-            F64x4::from(w433),
-            F64x4::from(w3427),
-            F64x4::from(w3752),
-        ],
-        [
-            F64x4::from(w3686),
-            F64x4::from(w4116),
-            F64x4::from(w3638),
-            F64x4::from(w3667),
-            F64x4::from(w3590),
-            F64x4::from(w3619),
-            F64x4::from(w3542),
-            F64x4::from(w3571),
-            F64x4::from(w3494),
-            F64x4::from(w3523),
-            F64x4::from(w3446),
-            F64x4::from(w3475),
-            F64x4::from(w3405),
-            F64x4::from(w3427),
-            F64x4::from(w65),
-            F64x4::from(w3691),
-        ],
-        [
-            F64x4::from(w4011),
-            F64x4::from(w4123),
-            F64x4::from(w3963),
-            F64x4::from(w3992),
-            F64x4::from(w3915),
-            F64x4::from(w3944),
-            F64x4::from(w3867),
-            F64x4::from(w3896),
-            F64x4::from(w3819),
-            F64x4::from(w3848),
-            F64x4::from(w3771),
-            F64x4::from(w3800),
-            F64x4::from(w3723),
-            F64x4::from(w3752),
-            F64x4::from(w3691),
-            F64x4::from(0.0026780824329003753),
-        ],
-    ];
-    *bias = [
-        F64x4::from(w7104),
-        F64x4::from(w7126),
-        F64x4::from(w7127),
-        F64x4::from(w7128),
-        F64x4::from(w7129),
-        F64x4::from(w7130),
-        F64x4::from(w7131),
-        F64x4::from(w7132),
-        F64x4::from(w7133),
-        F64x4::from(w7134),
-        F64x4::from(w7135),
-        F64x4::from(w7136),
-        F64x4::from(w7137),
-        F64x4::from(w7138),
-        F64x4::from(w7139),
-        F64x4::from(w7140),
-    ];
+    bias[0] = F64x4::from(w7104);
+    bias[1] = F64x4::from(w7126);
+    bias[2] = F64x4::from(w7127);
+    bias[3] = F64x4::from(w7128);
+    bias[4] = F64x4::from(w7129);
+    bias[5] = F64x4::from(w7130);
+    bias[6] = F64x4::from(w7131);
+    bias[7] = F64x4::from(w7132);
+    bias[8] = F64x4::from(w7133);
+    bias[9] = F64x4::from(w7134);
+    bias[10] = F64x4::from(w7135);
+    bias[11] = F64x4::from(w7136);
+    bias[12] = F64x4::from(w7137);
+    bias[13] = F64x4::from(w7138);
+    bias[14] = F64x4::from(w7139);
+    bias[15] = F64x4::from(w7140);
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
@@ -19960,7 +20387,6 @@ impl EmittedModel<DOF> for Chain16Fixed {
         energies(q, qd, base)
     }
     const HAS_FOUR_STATE_FUNCTION: bool = true;
-    const FOUR_STATE_FUNCTION_NEEDS_AVX512: bool = true;
     fn mass_matrix_and_bias_x4(
         &self,
         q: &[F64x4; DOF],

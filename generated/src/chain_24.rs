@@ -9,12 +9,11 @@
 //! - `mass_matrix_and_bias`: 13250 (CasADi: 13863), of which 7038 in 3519 multiply-adds
 //! - `energies`: 3107 (CasADi: 3109), of which 1930 in 965 multiply-adds
 //! - `forward_dynamics`: 10406 (CasADi: 10408), of which 6102 in 3051 multiply-adds
-//!
-//! No four-state function: above 8000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: no faster than the AVX2 one there.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "chain_24";
@@ -14619,6 +14618,19635 @@ fn mass_matrix_and_bias_cluster_12<A: MulAdd>(
     bias[22] = w14234;
     bias[23] = w14235;
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    match eomgen_core::fused::variant() {
+        eomgen_core::fused::Variant::FusedAvx512 => {
+            return unsafe {
+                mass_matrix_and_bias_x4_avx512(p, q, qd, base, mass_matrix, bias)
+            };
+        }
+        eomgen_core::fused::Variant::Fused => {
+            return unsafe {
+                mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias)
+            };
+        }
+        eomgen_core::fused::Variant::Portable => {}
+    }
+    mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
+///
+/// # Safety
+/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+pub unsafe fn mass_matrix_and_bias_x4_avx512(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let mut shared = [F64x4::from(0.0f64); 215];
+    mass_matrix_and_bias_x4_shared::<A>(p, q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_2::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_3::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_4::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_5::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_6::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_7::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_8::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_9::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_10::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_11::<A>(p, q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_12::<A>(p, q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 215],
+) {
+    let [_, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
+    q18, q19, q20, q21, q22, q23] = *q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        m8,
+        I8_yy,
+        I8_xy,
+        I8_yz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        m9,
+        I9_xx,
+        I9_yy,
+        I9_zz,
+        I9_xy,
+        I9_xz,
+        I9_yz,
+        c9_x,
+        c9_y,
+        c9_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        m10,
+        I10_xx,
+        I10_yy,
+        I10_zz,
+        I10_xy,
+        I10_xz,
+        I10_yz,
+        c10_x,
+        c10_y,
+        c10_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        m11,
+        I11_xx,
+        I11_yy,
+        I11_zz,
+        I11_xy,
+        I11_xz,
+        I11_yz,
+        c11_x,
+        c11_y,
+        c11_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        m12,
+        I12_xx,
+        I12_yy,
+        I12_zz,
+        I12_xy,
+        I12_xz,
+        I12_yz,
+        c12_x,
+        c12_y,
+        c12_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        m13,
+        I13_xx,
+        I13_yy,
+        I13_zz,
+        I13_xy,
+        I13_xz,
+        I13_yz,
+        c13_x,
+        c13_y,
+        c13_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        m14,
+        I14_xx,
+        I14_yy,
+        I14_zz,
+        I14_xy,
+        I14_xz,
+        I14_yz,
+        c14_x,
+        c14_y,
+        c14_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        m15,
+        I15_xx,
+        I15_yy,
+        I15_zz,
+        I15_xy,
+        I15_xz,
+        I15_yz,
+        c15_x,
+        c15_y,
+        c15_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        m16,
+        I16_xx,
+        I16_yy,
+        I16_zz,
+        I16_xy,
+        I16_xz,
+        I16_yz,
+        c16_x,
+        c16_y,
+        c16_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        m17,
+        I17_xx,
+        I17_yy,
+        I17_zz,
+        I17_xy,
+        I17_xz,
+        I17_yz,
+        c17_x,
+        c17_y,
+        c17_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        m18,
+        I18_xx,
+        I18_yy,
+        I18_zz,
+        I18_xy,
+        I18_xz,
+        I18_yz,
+        c18_x,
+        c18_y,
+        c18_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        m19,
+        I19_xx,
+        I19_yy,
+        I19_zz,
+        I19_xy,
+        I19_xz,
+        I19_yz,
+        c19_x,
+        c19_y,
+        c19_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        m20,
+        I20_xx,
+        I20_yy,
+        I20_zz,
+        I20_xy,
+        I20_xz,
+        I20_yz,
+        c20_x,
+        c20_y,
+        c20_z,
+        o20_x,
+        o20_y,
+        o20_z,
+        m21,
+        I21_xx,
+        I21_yy,
+        I21_zz,
+        I21_xy,
+        I21_xz,
+        I21_yz,
+        c21_x,
+        c21_y,
+        c21_z,
+        o21_x,
+        o21_y,
+        o21_z,
+        m22,
+        I22_xx,
+        I22_yy,
+        I22_zz,
+        I22_xy,
+        I22_xz,
+        I22_yz,
+        c22_x,
+        c22_y,
+        c22_z,
+        o22_x,
+        o22_y,
+        o22_z,
+        m23,
+        I23_xx,
+        I23_yy,
+        I23_zz,
+        I23_xy,
+        I23_xz,
+        I23_yz,
+        c23_x,
+        c23_y,
+        c23_z,
+        o23_x,
+        o23_y,
+        o23_z,
+        m24,
+        I24_xx,
+        I24_yy,
+        I24_zz,
+        I24_xy,
+        I24_xz,
+        I24_yz,
+        c24_x,
+        c24_y,
+        c24_z,
+        o24_x,
+        o24_y,
+        o24_z,
+        ..
+    } = *p;
+    let (w3754, w10) = eomgen_core::trig::sin_cos(q1);
+    let (w3406, w30) = eomgen_core::trig::sin_cos(q3);
+    let (w3058, w50) = eomgen_core::trig::sin_cos(q5);
+    let (w2710, w70) = eomgen_core::trig::sin_cos(q7);
+    let w74 = c8_x * c8_x;
+    let w76 = c8_y * c8_y;
+    let w77 = w74 + w76;
+    let w83 = c9_x * c9_x;
+    let w85 = c9_y * c9_y;
+    let w86 = w83 + w85;
+    let w88 = F64x4::mul_add::<A>(F64x4::from(m9), F64x4::from(w86), F64x4::from(I9_zz));
+    let (w2362, w90) = eomgen_core::trig::sin_cos(q9);
+    let w94 = c10_x * c10_x;
+    let w96 = c10_y * c10_y;
+    let w97 = w94 + w96;
+    let w99 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(w97), F64x4::from(I10_zz));
+    let w103 = c11_x * c11_x;
+    let w105 = c11_y * c11_y;
+    let w106 = w103 + w105;
+    let w108 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(w106), F64x4::from(I11_zz));
+    let (w2014, w110) = eomgen_core::trig::sin_cos(q11);
+    let w114 = c12_x * c12_x;
+    let w116 = c12_y * c12_y;
+    let w117 = w114 + w116;
+    let w119 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(w117), F64x4::from(I12_zz));
+    let w123 = c13_x * c13_x;
+    let w125 = c13_y * c13_y;
+    let w126 = w123 + w125;
+    let w128 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(w126), F64x4::from(I13_zz));
+    let (w1666, w130) = eomgen_core::trig::sin_cos(q13);
+    let w134 = c14_x * c14_x;
+    let w136 = c14_y * c14_y;
+    let w137 = w134 + w136;
+    let w139 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(w137), F64x4::from(I14_zz));
+    let w143 = c15_x * c15_x;
+    let w145 = c15_y * c15_y;
+    let w146 = w143 + w145;
+    let w148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(w146), F64x4::from(I15_zz));
+    let (w1318, w150) = eomgen_core::trig::sin_cos(q15);
+    let w154 = c16_x * c16_x;
+    let w156 = c16_y * c16_y;
+    let w157 = w154 + w156;
+    let w159 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w157), F64x4::from(I16_zz));
+    let w163 = c17_x * c17_x;
+    let w165 = c17_y * c17_y;
+    let w166 = w163 + w165;
+    let w168 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m17), F64x4::from(w166), F64x4::from(I17_zz));
+    let (w970, w170) = eomgen_core::trig::sin_cos(q17);
+    let w174 = c18_x * c18_x;
+    let w176 = c18_y * c18_y;
+    let w177 = w174 + w176;
+    let w179 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m18), F64x4::from(w177), F64x4::from(I18_zz));
+    let w183 = c19_x * c19_x;
+    let w185 = c19_y * c19_y;
+    let w186 = w183 + w185;
+    let w188 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m19), F64x4::from(w186), F64x4::from(I19_zz));
+    let (w622, w190) = eomgen_core::trig::sin_cos(q19);
+    let w194 = c20_x * c20_x;
+    let w196 = c20_y * c20_y;
+    let w197 = w194 + w196;
+    let w199 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m20), F64x4::from(w197), F64x4::from(I20_zz));
+    let w203 = c21_x * c21_x;
+    let w205 = c21_y * c21_y;
+    let w206 = w203 + w205;
+    let w208 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m21), F64x4::from(w206), F64x4::from(I21_zz));
+    let (w335, w210) = eomgen_core::trig::sin_cos(q21);
+    let w214 = c22_x * c22_x;
+    let w216 = c22_y * c22_y;
+    let w217 = w214 + w216;
+    let w219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m22), F64x4::from(w217), F64x4::from(I22_zz));
+    let w223 = c23_x * c23_x;
+    let w225 = c23_y * c23_y;
+    let w226 = w223 + w225;
+    let w228 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m23), F64x4::from(w226), F64x4::from(I23_zz));
+    let (w241, w230) = eomgen_core::trig::sin_cos(q23);
+    let w234 = c24_x * c24_x;
+    let w236 = c24_y * c24_y;
+    let w237 = w234 + w236;
+    let w239 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(w237), F64x4::from(I24_zz));
+    let w244 = c24_x * c24_z;
+    let w246 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(w244), F64x4::from(I24_xz));
+    let w247 = w241 * w246;
+    let w248 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w239), F64x4::from(w247));
+    let w253 = w230 * w246;
+    let w255 = c24_z * c24_z;
+    let w256 = w237 + w255;
+    let w257 = w256 - w234;
+    let w259 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(w257), F64x4::from(I24_xx));
+    let w261 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w241), F64x4::from(w259), F64x4::from(w253));
+    let w262 = w261 * w241;
+    let w263 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w248), F64x4::from(w230), F64x4::from(w262));
+    let w265 = o24_x * o24_x;
+    let w267 = o24_y * o24_y;
+    let w268 = w265 + w267;
+    let w270 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(w268), F64x4::from(w263));
+    let w271 = m24 * c24_x;
+    let w273 = m24 * c24_z;
+    let w274 = w241 * w273;
+    let w275 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w271), F64x4::from(w274));
+    let w276 = o24_x * w275;
+    let w277 = m24 * c24_y;
+    let w278 = o24_y * w277;
+    let w279 = w276 + w278;
+    let w282 = w241 * w271;
+    let w283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w273), F64x4::from(w282));
+    let w284 = o24_z * w283;
+    let w285 = w279 + w284;
+    let w286 = 2.0 * w285;
+    let w287 = w270 + w286;
+    let w288 = w287 - w284;
+    let w290 = w288 - w284;
+    let w291 = w228 + w290;
+    let w292 = m23 + m24;
+    let w294 = o23_x * o23_x;
+    let w296 = o23_y * o23_y;
+    let w297 = w294 + w296;
+    let w299 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w292), F64x4::from(w297), F64x4::from(w291));
+    let (w307, w301) = eomgen_core::trig::sin_cos(q22);
+    let w303 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m23), F64x4::from(c23_x), F64x4::from(w275));
+    let w305 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(o24_x), F64x4::from(w303));
+    let w309 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m23), F64x4::from(c23_y), F64x4::from(w277));
+    let w311 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(o24_y), F64x4::from(w309));
+    let w312 = w307 * w311;
+    let w313 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w305), F64x4::from(w312));
+    let w314 = o23_x * w313;
+    let w316 = w301 * w311;
+    let w317 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w307), F64x4::from(w305), F64x4::from(w316));
+    let w318 = o23_y * w317;
+    let w319 = w314 + w318;
+    let w323 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m23), F64x4::from(c23_z), F64x4::from(w283));
+    let w325 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(o24_z), F64x4::from(w323));
+    let w326 = o23_z * w325;
+    let w327 = w319 + w326;
+    let w328 = 2.0 * w327;
+    let w329 = w299 + w328;
+    let w330 = w329 - w326;
+    let w332 = w330 - w326;
+    let w333 = w219 + w332;
+    let w338 = c22_x * c22_z;
+    let w340 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m22), F64x4::from(w338), F64x4::from(I22_xz));
+    let w342 = c23_x * c23_z;
+    let w344 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m23), F64x4::from(w342), F64x4::from(I23_xz));
+    let w347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w241), F64x4::from(w239), F64x4::from(w253));
+    let w351 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w259), F64x4::from(w247));
+    let w352 = w351 * w241;
+    let w353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w347), F64x4::from(w230), F64x4::from(w352));
+    let w354 = o24_x * o24_z;
+    let w355 = m24 * w354;
+    let w356 = w353 - w355;
+    let w357 = o24_x * w283;
+    let w358 = w356 - w357;
+    let w359 = w275 * o24_z;
+    let w360 = w358 - w359;
+    let w361 = w344 + w360;
+    let w364 = c23_y * c23_z;
+    let w366 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m23), F64x4::from(w364), F64x4::from(I23_yz));
+    let w368 = c24_y * c24_z;
+    let w370 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(w368), F64x4::from(I24_yz));
+    let w373 = c24_y * c24_x;
+    let w375 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(w373), F64x4::from(I24_xy));
+    let w376 = w375 * w241;
+    let w377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w370), F64x4::from(w230), F64x4::from(w376));
+    let w378 = o24_y * o24_z;
+    let w380 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(w378), F64x4::from(w377));
+    let w381 = o24_y * w283;
+    let w382 = w380 - w381;
+    let w383 = w277 * o24_z;
+    let w384 = w382 - w383;
+    let w385 = w366 + w384;
+    let w386 = w307 * w385;
+    let w387 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w361), F64x4::from(w386));
+    let w388 = o23_x * o23_z;
+    let w389 = w292 * w388;
+    let w390 = w387 - w389;
+    let w391 = o23_x * w325;
+    let w392 = w390 - w391;
+    let w393 = w313 * o23_z;
+    let w394 = w392 - w393;
+    let w395 = w340 + w394;
+    let w396 = w335 * w395;
+    let w397 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w333), F64x4::from(w396));
+    let w406 = w248 * w241;
+    let w407 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w261), F64x4::from(w230), F64x4::from(w406));
+    let w410 = w407 - w355;
+    let w412 = w410 - w359;
+    let w414 = w412 - w357;
+    let w415 = w344 + w414;
+    let w433 = w380 - w383;
+    let w435 = w433 - w381;
+    let w436 = w366 + w435;
+    let w437 = w436 * w307;
+    let w438 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w415), F64x4::from(w301), F64x4::from(w437));
+    let w441 = w438 - w389;
+    let w443 = w441 - w393;
+    let w445 = w443 - w391;
+    let w446 = w340 + w445;
+    let w449 = c22_z * c22_z;
+    let w450 = w217 + w449;
+    let w451 = w450 - w214;
+    let w453 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m22), F64x4::from(w451), F64x4::from(I22_xx));
+    let w455 = c23_z * c23_z;
+    let w456 = w226 + w455;
+    let w457 = w456 - w223;
+    let w459 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m23), F64x4::from(w457), F64x4::from(I23_xx));
+    let w461 = w347 * w241;
+    let w462 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w351), F64x4::from(w230), F64x4::from(w461));
+    let w463 = o24_z * o24_z;
+    let w464 = w268 + w463;
+    let w465 = w464 - w265;
+    let w467 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(w465), F64x4::from(w462));
+    let w468 = w467 + w286;
+    let w469 = w468 - w276;
+    let w471 = w469 - w276;
+    let w472 = w459 + w471;
+    let w475 = c23_y * c23_x;
+    let w477 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m23), F64x4::from(w475), F64x4::from(I23_xy));
+    let w479 = w370 * w241;
+    let w480 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w375), F64x4::from(w230), F64x4::from(w479));
+    let w481 = o24_y * o24_x;
+    let w483 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(w481), F64x4::from(w480));
+    let w484 = o24_y * w275;
+    let w485 = w483 - w484;
+    let w486 = w277 * o24_x;
+    let w487 = w485 - w486;
+    let w488 = w477 + w487;
+    let w489 = w307 * w488;
+    let w490 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w472), F64x4::from(w489));
+    let w502 = w483 - w486;
+    let w504 = w502 - w484;
+    let w505 = w477 + w504;
+    let w508 = w456 - w225;
+    let w510 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m23), F64x4::from(w508), F64x4::from(I23_yy));
+    let w512 = w256 - w236;
+    let w514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(w512), F64x4::from(I24_yy));
+    let w515 = w464 - w267;
+    let w517 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m24), F64x4::from(w515), F64x4::from(w514));
+    let w518 = w517 + w286;
+    let w519 = w518 - w278;
+    let w521 = w519 - w278;
+    let w522 = w510 + w521;
+    let w523 = w307 * w522;
+    let w524 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w505), F64x4::from(w523));
+    let w525 = w524 * w307;
+    let w526 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w490), F64x4::from(w301), F64x4::from(w525));
+    let w527 = o23_z * o23_z;
+    let w528 = w297 + w527;
+    let w529 = w528 - w294;
+    let w531 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w292), F64x4::from(w529), F64x4::from(w526));
+    let w532 = w531 + w328;
+    let w533 = w532 - w314;
+    let w535 = w533 - w314;
+    let w536 = w453 + w535;
+    let w537 = w335 * w536;
+    let w538 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w446), F64x4::from(w537));
+    let w539 = w538 * w335;
+    let w540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w397), F64x4::from(w210), F64x4::from(w539));
+    let w541 = m22 + w292;
+    let w543 = o22_x * o22_x;
+    let w545 = o22_y * o22_y;
+    let w546 = w543 + w545;
+    let w548 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w541), F64x4::from(w546), F64x4::from(w540));
+    let w550 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m22), F64x4::from(c22_x), F64x4::from(w313));
+    let w552 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w292), F64x4::from(o23_x), F64x4::from(w550));
+    let w555 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m22), F64x4::from(c22_z), F64x4::from(w325));
+    let w557 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w292), F64x4::from(o23_z), F64x4::from(w555));
+    let w558 = w335 * w557;
+    let w559 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w552), F64x4::from(w558));
+    let w560 = o22_x * w559;
+    let w562 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m22), F64x4::from(c22_y), F64x4::from(w317));
+    let w564 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w292), F64x4::from(o23_y), F64x4::from(w562));
+    let w565 = o22_y * w564;
+    let w566 = w560 + w565;
+    let w569 = w335 * w552;
+    let w570 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w557), F64x4::from(w569));
+    let w571 = o22_z * w570;
+    let w572 = w566 + w571;
+    let w573 = 2.0 * w572;
+    let w574 = w548 + w573;
+    let w575 = w574 - w571;
+    let w577 = w575 - w571;
+    let w578 = w208 + w577;
+    let w579 = m21 + w541;
+    let w581 = o21_x * o21_x;
+    let w583 = o21_y * o21_y;
+    let w584 = w581 + w583;
+    let w586 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w579), F64x4::from(w584), F64x4::from(w578));
+    let (w594, w588) = eomgen_core::trig::sin_cos(q20);
+    let w590 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m21), F64x4::from(c21_x), F64x4::from(w559));
+    let w592 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w541), F64x4::from(o22_x), F64x4::from(w590));
+    let w596 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m21), F64x4::from(c21_y), F64x4::from(w564));
+    let w598 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w541), F64x4::from(o22_y), F64x4::from(w596));
+    let w599 = w594 * w598;
+    let w600 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w592), F64x4::from(w599));
+    let w601 = o21_x * w600;
+    let w603 = w588 * w598;
+    let w604 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w594), F64x4::from(w592), F64x4::from(w603));
+    let w605 = o21_y * w604;
+    let w606 = w601 + w605;
+    let w610 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m21), F64x4::from(c21_z), F64x4::from(w570));
+    let w612 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w541), F64x4::from(o22_z), F64x4::from(w610));
+    let w613 = o21_z * w612;
+    let w614 = w606 + w613;
+    let w615 = 2.0 * w614;
+    let w616 = w586 + w615;
+    let w617 = w616 - w613;
+    let w619 = w617 - w613;
+    let w620 = w199 + w619;
+    let w625 = c20_x * c20_z;
+    let w627 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m20), F64x4::from(w625), F64x4::from(I20_xz));
+    let w629 = c21_x * c21_z;
+    let w631 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m21), F64x4::from(w629), F64x4::from(I21_xz));
+    let w633 = w335 * w333;
+    let w634 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w395), F64x4::from(w633));
+    let w637 = w335 * w446;
+    let w638 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w536), F64x4::from(w637));
+    let w639 = w638 * w335;
+    let w640 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w634), F64x4::from(w210), F64x4::from(w639));
+    let w641 = o22_x * o22_z;
+    let w642 = w541 * w641;
+    let w643 = w640 - w642;
+    let w644 = o22_x * w570;
+    let w645 = w643 - w644;
+    let w646 = w559 * o22_z;
+    let w647 = w645 - w646;
+    let w648 = w631 + w647;
+    let w651 = c21_y * c21_z;
+    let w653 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m21), F64x4::from(w651), F64x4::from(I21_yz));
+    let w655 = c22_y * c22_z;
+    let w657 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m22), F64x4::from(w655), F64x4::from(I22_yz));
+    let w659 = w301 * w385;
+    let w660 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w307), F64x4::from(w361), F64x4::from(w659));
+    let w661 = o23_y * o23_z;
+    let w662 = w292 * w661;
+    let w663 = w660 - w662;
+    let w664 = o23_y * w325;
+    let w665 = w663 - w664;
+    let w666 = w317 * o23_z;
+    let w667 = w665 - w666;
+    let w668 = w657 + w667;
+    let w671 = c22_y * c22_x;
+    let w673 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m22), F64x4::from(w671), F64x4::from(I22_xy));
+    let w675 = w301 * w488;
+    let w676 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w307), F64x4::from(w472), F64x4::from(w675));
+    let w679 = w301 * w522;
+    let w680 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w307), F64x4::from(w505), F64x4::from(w679));
+    let w681 = w680 * w307;
+    let w682 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w676), F64x4::from(w301), F64x4::from(w681));
+    let w683 = o23_y * o23_x;
+    let w684 = w292 * w683;
+    let w685 = w682 - w684;
+    let w686 = o23_y * w313;
+    let w687 = w685 - w686;
+    let w688 = w317 * o23_x;
+    let w689 = w687 - w688;
+    let w690 = w673 + w689;
+    let w691 = w690 * w335;
+    let w692 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w668), F64x4::from(w210), F64x4::from(w691));
+    let w693 = o22_y * o22_z;
+    let w694 = w541 * w693;
+    let w695 = w692 - w694;
+    let w696 = o22_y * w570;
+    let w697 = w695 - w696;
+    let w698 = w564 * o22_z;
+    let w699 = w697 - w698;
+    let w700 = w653 + w699;
+    let w701 = w594 * w700;
+    let w702 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w648), F64x4::from(w701));
+    let w703 = o21_x * o21_z;
+    let w704 = w579 * w703;
+    let w705 = w702 - w704;
+    let w706 = o21_x * w612;
+    let w707 = w705 - w706;
+    let w708 = w600 * o21_z;
+    let w709 = w707 - w708;
+    let w710 = w627 + w709;
+    let w711 = w622 * w710;
+    let w712 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w620), F64x4::from(w711));
+    let w721 = w397 * w335;
+    let w722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w538), F64x4::from(w210), F64x4::from(w721));
+    let w725 = w722 - w642;
+    let w727 = w725 - w646;
+    let w729 = w727 - w644;
+    let w730 = w631 + w729;
+    let w739 = w436 * w301;
+    let w740 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w415), F64x4::from(w307), F64x4::from(w739));
+    let w743 = w740 - w662;
+    let w745 = w743 - w666;
+    let w747 = w745 - w664;
+    let w748 = w657 + w747;
+    let w754 = w524 * w301;
+    let w755 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w490), F64x4::from(w307), F64x4::from(w754));
+    let w758 = w755 - w684;
+    let w760 = w758 - w688;
+    let w762 = w760 - w686;
+    let w763 = w673 + w762;
+    let w764 = w335 * w763;
+    let w765 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w748), F64x4::from(w764));
+    let w768 = w765 - w694;
+    let w770 = w768 - w698;
+    let w772 = w770 - w696;
+    let w773 = w653 + w772;
+    let w774 = w773 * w594;
+    let w775 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w730), F64x4::from(w588), F64x4::from(w774));
+    let w778 = w775 - w704;
+    let w780 = w778 - w708;
+    let w782 = w780 - w706;
+    let w783 = w627 + w782;
+    let w786 = c20_z * c20_z;
+    let w787 = w197 + w786;
+    let w788 = w787 - w194;
+    let w790 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m20), F64x4::from(w788), F64x4::from(I20_xx));
+    let w792 = c21_z * c21_z;
+    let w793 = w206 + w792;
+    let w794 = w793 - w203;
+    let w796 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m21), F64x4::from(w794), F64x4::from(I21_xx));
+    let w798 = w634 * w335;
+    let w799 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w638), F64x4::from(w210), F64x4::from(w798));
+    let w800 = o22_z * o22_z;
+    let w801 = w546 + w800;
+    let w802 = w801 - w543;
+    let w804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w541), F64x4::from(w802), F64x4::from(w799));
+    let w805 = w804 + w573;
+    let w806 = w805 - w560;
+    let w808 = w806 - w560;
+    let w809 = w796 + w808;
+    let w812 = c21_y * c21_x;
+    let w814 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m21), F64x4::from(w812), F64x4::from(I21_xy));
+    let w816 = w668 * w335;
+    let w817 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w690), F64x4::from(w210), F64x4::from(w816));
+    let w818 = o22_y * o22_x;
+    let w819 = w541 * w818;
+    let w820 = w817 - w819;
+    let w821 = o22_y * w559;
+    let w822 = w820 - w821;
+    let w823 = w564 * o22_x;
+    let w824 = w822 - w823;
+    let w825 = w814 + w824;
+    let w826 = w594 * w825;
+    let w827 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w809), F64x4::from(w826));
+    let w833 = w335 * w748;
+    let w834 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w763), F64x4::from(w833));
+    let w837 = w834 - w819;
+    let w839 = w837 - w823;
+    let w841 = w839 - w821;
+    let w842 = w814 + w841;
+    let w845 = w793 - w205;
+    let w847 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m21), F64x4::from(w845), F64x4::from(I21_yy));
+    let w849 = w450 - w216;
+    let w851 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m22), F64x4::from(w849), F64x4::from(I22_yy));
+    let w853 = w680 * w301;
+    let w854 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w676), F64x4::from(w307), F64x4::from(w853));
+    let w855 = w528 - w296;
+    let w857 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w292), F64x4::from(w855), F64x4::from(w854));
+    let w858 = w857 + w328;
+    let w859 = w858 - w318;
+    let w861 = w859 - w318;
+    let w862 = w851 + w861;
+    let w863 = w801 - w545;
+    let w865 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w541), F64x4::from(w863), F64x4::from(w862));
+    let w866 = w865 + w573;
+    let w867 = w866 - w565;
+    let w869 = w867 - w565;
+    let w870 = w847 + w869;
+    let w871 = w594 * w870;
+    let w872 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w842), F64x4::from(w871));
+    let w873 = w872 * w594;
+    let w874 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w827), F64x4::from(w588), F64x4::from(w873));
+    let w875 = o21_z * o21_z;
+    let w876 = w584 + w875;
+    let w877 = w876 - w581;
+    let w879 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w579), F64x4::from(w877), F64x4::from(w874));
+    let w880 = w879 + w615;
+    let w881 = w880 - w601;
+    let w883 = w881 - w601;
+    let w884 = w790 + w883;
+    let w885 = w622 * w884;
+    let w886 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w783), F64x4::from(w885));
+    let w887 = w886 * w622;
+    let w888 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w712), F64x4::from(w190), F64x4::from(w887));
+    let w889 = m20 + w579;
+    let w891 = o20_x * o20_x;
+    let w893 = o20_y * o20_y;
+    let w894 = w891 + w893;
+    let w896 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w889), F64x4::from(w894), F64x4::from(w888));
+    let w898 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m20), F64x4::from(c20_x), F64x4::from(w600));
+    let w900 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w579), F64x4::from(o21_x), F64x4::from(w898));
+    let w903 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m20), F64x4::from(c20_z), F64x4::from(w612));
+    let w905 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w579), F64x4::from(o21_z), F64x4::from(w903));
+    let w906 = w622 * w905;
+    let w907 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w900), F64x4::from(w906));
+    let w908 = o20_x * w907;
+    let w910 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m20), F64x4::from(c20_y), F64x4::from(w604));
+    let w912 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w579), F64x4::from(o21_y), F64x4::from(w910));
+    let w913 = o20_y * w912;
+    let w914 = w908 + w913;
+    let w917 = w622 * w900;
+    let w918 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w905), F64x4::from(w917));
+    let w919 = o20_z * w918;
+    let w920 = w914 + w919;
+    let w921 = 2.0 * w920;
+    let w922 = w896 + w921;
+    let w923 = w922 - w919;
+    let w925 = w923 - w919;
+    let w926 = w188 + w925;
+    let w927 = m19 + w889;
+    let w929 = o19_x * o19_x;
+    let w931 = o19_y * o19_y;
+    let w932 = w929 + w931;
+    let w934 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w927), F64x4::from(w932), F64x4::from(w926));
+    let (w942, w936) = eomgen_core::trig::sin_cos(q18);
+    let w938 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m19), F64x4::from(c19_x), F64x4::from(w907));
+    let w940 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w889), F64x4::from(o20_x), F64x4::from(w938));
+    let w944 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m19), F64x4::from(c19_y), F64x4::from(w912));
+    let w946 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w889), F64x4::from(o20_y), F64x4::from(w944));
+    let w947 = w942 * w946;
+    let w948 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w940), F64x4::from(w947));
+    let w949 = o19_x * w948;
+    let w951 = w936 * w946;
+    let w952 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w940), F64x4::from(w951));
+    let w953 = o19_y * w952;
+    let w954 = w949 + w953;
+    let w958 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m19), F64x4::from(c19_z), F64x4::from(w918));
+    let w960 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w889), F64x4::from(o20_z), F64x4::from(w958));
+    let w961 = o19_z * w960;
+    let w962 = w954 + w961;
+    let w963 = 2.0 * w962;
+    let w964 = w934 + w963;
+    let w965 = w964 - w961;
+    let w967 = w965 - w961;
+    let w968 = w179 + w967;
+    let w973 = c18_x * c18_z;
+    let w975 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m18), F64x4::from(w973), F64x4::from(I18_xz));
+    let w977 = c19_x * c19_z;
+    let w979 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m19), F64x4::from(w977), F64x4::from(I19_xz));
+    let w981 = w622 * w620;
+    let w982 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w710), F64x4::from(w981));
+    let w985 = w622 * w783;
+    let w986 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w884), F64x4::from(w985));
+    let w987 = w986 * w622;
+    let w988 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w982), F64x4::from(w190), F64x4::from(w987));
+    let w989 = o20_x * o20_z;
+    let w990 = w889 * w989;
+    let w991 = w988 - w990;
+    let w992 = o20_x * w918;
+    let w993 = w991 - w992;
+    let w994 = w907 * o20_z;
+    let w995 = w993 - w994;
+    let w996 = w979 + w995;
+    let w999 = c19_y * c19_z;
+    let w1001 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m19), F64x4::from(w999), F64x4::from(I19_yz));
+    let w1003 = c20_y * c20_z;
+    let w1005 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m20), F64x4::from(w1003), F64x4::from(I20_yz));
+    let w1007 = w588 * w700;
+    let w1008 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w594), F64x4::from(w648), F64x4::from(w1007));
+    let w1009 = o21_y * o21_z;
+    let w1010 = w579 * w1009;
+    let w1011 = w1008 - w1010;
+    let w1012 = o21_y * w612;
+    let w1013 = w1011 - w1012;
+    let w1014 = w604 * o21_z;
+    let w1015 = w1013 - w1014;
+    let w1016 = w1005 + w1015;
+    let w1019 = c20_y * c20_x;
+    let w1021 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m20), F64x4::from(w1019), F64x4::from(I20_xy));
+    let w1023 = w588 * w825;
+    let w1024 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w594), F64x4::from(w809), F64x4::from(w1023));
+    let w1027 = w588 * w870;
+    let w1028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w594), F64x4::from(w842), F64x4::from(w1027));
+    let w1029 = w1028 * w594;
+    let w1030 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1024), F64x4::from(w588), F64x4::from(w1029));
+    let w1031 = o21_y * o21_x;
+    let w1032 = w579 * w1031;
+    let w1033 = w1030 - w1032;
+    let w1034 = o21_y * w600;
+    let w1035 = w1033 - w1034;
+    let w1036 = w604 * o21_x;
+    let w1037 = w1035 - w1036;
+    let w1038 = w1021 + w1037;
+    let w1039 = w1038 * w622;
+    let w1040 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1016), F64x4::from(w190), F64x4::from(w1039));
+    let w1041 = o20_y * o20_z;
+    let w1042 = w889 * w1041;
+    let w1043 = w1040 - w1042;
+    let w1044 = o20_y * w918;
+    let w1045 = w1043 - w1044;
+    let w1046 = w912 * o20_z;
+    let w1047 = w1045 - w1046;
+    let w1048 = w1001 + w1047;
+    let w1049 = w942 * w1048;
+    let w1050 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w996), F64x4::from(w1049));
+    let w1051 = o19_x * o19_z;
+    let w1052 = w927 * w1051;
+    let w1053 = w1050 - w1052;
+    let w1054 = o19_x * w960;
+    let w1055 = w1053 - w1054;
+    let w1056 = w948 * o19_z;
+    let w1057 = w1055 - w1056;
+    let w1058 = w975 + w1057;
+    let w1059 = w970 * w1058;
+    let w1060 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w968), F64x4::from(w1059));
+    let w1069 = w712 * w622;
+    let w1070 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w886), F64x4::from(w190), F64x4::from(w1069));
+    let w1073 = w1070 - w990;
+    let w1075 = w1073 - w994;
+    let w1077 = w1075 - w992;
+    let w1078 = w979 + w1077;
+    let w1087 = w773 * w588;
+    let w1088 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w730), F64x4::from(w594), F64x4::from(w1087));
+    let w1091 = w1088 - w1010;
+    let w1093 = w1091 - w1014;
+    let w1095 = w1093 - w1012;
+    let w1096 = w1005 + w1095;
+    let w1102 = w872 * w588;
+    let w1103 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w827), F64x4::from(w594), F64x4::from(w1102));
+    let w1106 = w1103 - w1032;
+    let w1108 = w1106 - w1036;
+    let w1110 = w1108 - w1034;
+    let w1111 = w1021 + w1110;
+    let w1112 = w622 * w1111;
+    let w1113 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w1096), F64x4::from(w1112));
+    let w1116 = w1113 - w1042;
+    let w1118 = w1116 - w1046;
+    let w1120 = w1118 - w1044;
+    let w1121 = w1001 + w1120;
+    let w1122 = w1121 * w942;
+    let w1123 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1078), F64x4::from(w936), F64x4::from(w1122));
+    let w1126 = w1123 - w1052;
+    let w1128 = w1126 - w1056;
+    let w1130 = w1128 - w1054;
+    let w1131 = w975 + w1130;
+    let w1134 = c18_z * c18_z;
+    let w1135 = w177 + w1134;
+    let w1136 = w1135 - w174;
+    let w1138 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m18), F64x4::from(w1136), F64x4::from(I18_xx));
+    let w1140 = c19_z * c19_z;
+    let w1141 = w186 + w1140;
+    let w1142 = w1141 - w183;
+    let w1144 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m19), F64x4::from(w1142), F64x4::from(I19_xx));
+    let w1146 = w982 * w622;
+    let w1147 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w986), F64x4::from(w190), F64x4::from(w1146));
+    let w1148 = o20_z * o20_z;
+    let w1149 = w894 + w1148;
+    let w1150 = w1149 - w891;
+    let w1152 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w889), F64x4::from(w1150), F64x4::from(w1147));
+    let w1153 = w1152 + w921;
+    let w1154 = w1153 - w908;
+    let w1156 = w1154 - w908;
+    let w1157 = w1144 + w1156;
+    let w1160 = c19_y * c19_x;
+    let w1162 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m19), F64x4::from(w1160), F64x4::from(I19_xy));
+    let w1164 = w1016 * w622;
+    let w1165 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1038), F64x4::from(w190), F64x4::from(w1164));
+    let w1166 = o20_y * o20_x;
+    let w1167 = w889 * w1166;
+    let w1168 = w1165 - w1167;
+    let w1169 = o20_y * w907;
+    let w1170 = w1168 - w1169;
+    let w1171 = w912 * o20_x;
+    let w1172 = w1170 - w1171;
+    let w1173 = w1162 + w1172;
+    let w1174 = w942 * w1173;
+    let w1175 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w1157), F64x4::from(w1174));
+    let w1181 = w622 * w1096;
+    let w1182 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w1111), F64x4::from(w1181));
+    let w1185 = w1182 - w1167;
+    let w1187 = w1185 - w1171;
+    let w1189 = w1187 - w1169;
+    let w1190 = w1162 + w1189;
+    let w1193 = w1141 - w185;
+    let w1195 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m19), F64x4::from(w1193), F64x4::from(I19_yy));
+    let w1197 = w787 - w196;
+    let w1199 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m20), F64x4::from(w1197), F64x4::from(I20_yy));
+    let w1201 = w1028 * w588;
+    let w1202 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1024), F64x4::from(w594), F64x4::from(w1201));
+    let w1203 = w876 - w583;
+    let w1205 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w579), F64x4::from(w1203), F64x4::from(w1202));
+    let w1206 = w1205 + w615;
+    let w1207 = w1206 - w605;
+    let w1209 = w1207 - w605;
+    let w1210 = w1199 + w1209;
+    let w1211 = w1149 - w893;
+    let w1213 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w889), F64x4::from(w1211), F64x4::from(w1210));
+    let w1214 = w1213 + w921;
+    let w1215 = w1214 - w913;
+    let w1217 = w1215 - w913;
+    let w1218 = w1195 + w1217;
+    let w1219 = w942 * w1218;
+    let w1220 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w1190), F64x4::from(w1219));
+    let w1221 = w1220 * w942;
+    let w1222 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1175), F64x4::from(w936), F64x4::from(w1221));
+    let w1223 = o19_z * o19_z;
+    let w1224 = w932 + w1223;
+    let w1225 = w1224 - w929;
+    let w1227 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w927), F64x4::from(w1225), F64x4::from(w1222));
+    let w1228 = w1227 + w963;
+    let w1229 = w1228 - w949;
+    let w1231 = w1229 - w949;
+    let w1232 = w1138 + w1231;
+    let w1233 = w970 * w1232;
+    let w1234 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w1131), F64x4::from(w1233));
+    let w1235 = w1234 * w970;
+    let w1236 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1060), F64x4::from(w170), F64x4::from(w1235));
+    let w1237 = m18 + w927;
+    let w1239 = o18_x * o18_x;
+    let w1241 = o18_y * o18_y;
+    let w1242 = w1239 + w1241;
+    let w1244 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1237), F64x4::from(w1242), F64x4::from(w1236));
+    let w1246 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m18), F64x4::from(c18_x), F64x4::from(w948));
+    let w1248 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w927), F64x4::from(o19_x), F64x4::from(w1246));
+    let w1251 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m18), F64x4::from(c18_z), F64x4::from(w960));
+    let w1253 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w927), F64x4::from(o19_z), F64x4::from(w1251));
+    let w1254 = w970 * w1253;
+    let w1255 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w1248), F64x4::from(w1254));
+    let w1256 = o18_x * w1255;
+    let w1258 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m18), F64x4::from(c18_y), F64x4::from(w952));
+    let w1260 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w927), F64x4::from(o19_y), F64x4::from(w1258));
+    let w1261 = o18_y * w1260;
+    let w1262 = w1256 + w1261;
+    let w1265 = w970 * w1248;
+    let w1266 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w1253), F64x4::from(w1265));
+    let w1267 = o18_z * w1266;
+    let w1268 = w1262 + w1267;
+    let w1269 = 2.0 * w1268;
+    let w1270 = w1244 + w1269;
+    let w1271 = w1270 - w1267;
+    let w1273 = w1271 - w1267;
+    let w1274 = w168 + w1273;
+    let w1275 = m17 + w1237;
+    let w1277 = o17_x * o17_x;
+    let w1279 = o17_y * o17_y;
+    let w1280 = w1277 + w1279;
+    let w1282 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1275), F64x4::from(w1280), F64x4::from(w1274));
+    let (w1290, w1284) = eomgen_core::trig::sin_cos(q16);
+    let w1286 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m17), F64x4::from(c17_x), F64x4::from(w1255));
+    let w1288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1237), F64x4::from(o18_x), F64x4::from(w1286));
+    let w1292 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m17), F64x4::from(c17_y), F64x4::from(w1260));
+    let w1294 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1237), F64x4::from(o18_y), F64x4::from(w1292));
+    let w1295 = w1290 * w1294;
+    let w1296 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w1288), F64x4::from(w1295));
+    let w1297 = o17_x * w1296;
+    let w1299 = w1284 * w1294;
+    let w1300 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w1288), F64x4::from(w1299));
+    let w1301 = o17_y * w1300;
+    let w1302 = w1297 + w1301;
+    let w1306 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m17), F64x4::from(c17_z), F64x4::from(w1266));
+    let w1308 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1237), F64x4::from(o18_z), F64x4::from(w1306));
+    let w1309 = o17_z * w1308;
+    let w1310 = w1302 + w1309;
+    let w1311 = 2.0 * w1310;
+    let w1312 = w1282 + w1311;
+    let w1313 = w1312 - w1309;
+    let w1315 = w1313 - w1309;
+    let w1316 = w159 + w1315;
+    let w1321 = c16_x * c16_z;
+    let w1323 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w1321), F64x4::from(I16_xz));
+    let w1325 = c17_x * c17_z;
+    let w1327 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m17), F64x4::from(w1325), F64x4::from(I17_xz));
+    let w1329 = w970 * w968;
+    let w1330 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w1058), F64x4::from(w1329));
+    let w1333 = w970 * w1131;
+    let w1334 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w1232), F64x4::from(w1333));
+    let w1335 = w1334 * w970;
+    let w1336 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1330), F64x4::from(w170), F64x4::from(w1335));
+    let w1337 = o18_x * o18_z;
+    let w1338 = w1237 * w1337;
+    let w1339 = w1336 - w1338;
+    let w1340 = o18_x * w1266;
+    let w1341 = w1339 - w1340;
+    let w1342 = w1255 * o18_z;
+    let w1343 = w1341 - w1342;
+    let w1344 = w1327 + w1343;
+    let w1347 = c17_y * c17_z;
+    let w1349 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m17), F64x4::from(w1347), F64x4::from(I17_yz));
+    let w1351 = c18_y * c18_z;
+    let w1353 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m18), F64x4::from(w1351), F64x4::from(I18_yz));
+    let w1355 = w936 * w1048;
+    let w1356 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w996), F64x4::from(w1355));
+    let w1357 = o19_y * o19_z;
+    let w1358 = w927 * w1357;
+    let w1359 = w1356 - w1358;
+    let w1360 = o19_y * w960;
+    let w1361 = w1359 - w1360;
+    let w1362 = w952 * o19_z;
+    let w1363 = w1361 - w1362;
+    let w1364 = w1353 + w1363;
+    let w1367 = c18_y * c18_x;
+    let w1369 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m18), F64x4::from(w1367), F64x4::from(I18_xy));
+    let w1371 = w936 * w1173;
+    let w1372 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w1157), F64x4::from(w1371));
+    let w1375 = w936 * w1218;
+    let w1376 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w1190), F64x4::from(w1375));
+    let w1377 = w1376 * w942;
+    let w1378 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1372), F64x4::from(w936), F64x4::from(w1377));
+    let w1379 = o19_y * o19_x;
+    let w1380 = w927 * w1379;
+    let w1381 = w1378 - w1380;
+    let w1382 = o19_y * w948;
+    let w1383 = w1381 - w1382;
+    let w1384 = w952 * o19_x;
+    let w1385 = w1383 - w1384;
+    let w1386 = w1369 + w1385;
+    let w1387 = w1386 * w970;
+    let w1388 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1364), F64x4::from(w170), F64x4::from(w1387));
+    let w1389 = o18_y * o18_z;
+    let w1390 = w1237 * w1389;
+    let w1391 = w1388 - w1390;
+    let w1392 = o18_y * w1266;
+    let w1393 = w1391 - w1392;
+    let w1394 = w1260 * o18_z;
+    let w1395 = w1393 - w1394;
+    let w1396 = w1349 + w1395;
+    let w1397 = w1290 * w1396;
+    let w1398 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w1344), F64x4::from(w1397));
+    let w1399 = o17_x * o17_z;
+    let w1400 = w1275 * w1399;
+    let w1401 = w1398 - w1400;
+    let w1402 = o17_x * w1308;
+    let w1403 = w1401 - w1402;
+    let w1404 = w1296 * o17_z;
+    let w1405 = w1403 - w1404;
+    let w1406 = w1323 + w1405;
+    let w1407 = w1318 * w1406;
+    let w1408 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w1316), F64x4::from(w1407));
+    let w1417 = w1060 * w970;
+    let w1418 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1234), F64x4::from(w170), F64x4::from(w1417));
+    let w1421 = w1418 - w1338;
+    let w1423 = w1421 - w1342;
+    let w1425 = w1423 - w1340;
+    let w1426 = w1327 + w1425;
+    let w1435 = w1121 * w936;
+    let w1436 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1078), F64x4::from(w942), F64x4::from(w1435));
+    let w1439 = w1436 - w1358;
+    let w1441 = w1439 - w1362;
+    let w1443 = w1441 - w1360;
+    let w1444 = w1353 + w1443;
+    let w1450 = w1220 * w936;
+    let w1451 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1175), F64x4::from(w942), F64x4::from(w1450));
+    let w1454 = w1451 - w1380;
+    let w1456 = w1454 - w1384;
+    let w1458 = w1456 - w1382;
+    let w1459 = w1369 + w1458;
+    let w1460 = w970 * w1459;
+    let w1461 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w1444), F64x4::from(w1460));
+    let w1464 = w1461 - w1390;
+    let w1466 = w1464 - w1394;
+    let w1468 = w1466 - w1392;
+    let w1469 = w1349 + w1468;
+    let w1470 = w1469 * w1290;
+    let w1471 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1426), F64x4::from(w1284), F64x4::from(w1470));
+    let w1474 = w1471 - w1400;
+    let w1476 = w1474 - w1404;
+    let w1478 = w1476 - w1402;
+    let w1479 = w1323 + w1478;
+    let w1482 = c16_z * c16_z;
+    let w1483 = w157 + w1482;
+    let w1484 = w1483 - w154;
+    let w1486 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w1484), F64x4::from(I16_xx));
+    let w1488 = c17_z * c17_z;
+    let w1489 = w166 + w1488;
+    let w1490 = w1489 - w163;
+    let w1492 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m17), F64x4::from(w1490), F64x4::from(I17_xx));
+    let w1494 = w1330 * w970;
+    let w1495 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1334), F64x4::from(w170), F64x4::from(w1494));
+    let w1496 = o18_z * o18_z;
+    let w1497 = w1242 + w1496;
+    let w1498 = w1497 - w1239;
+    let w1500 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1237), F64x4::from(w1498), F64x4::from(w1495));
+    let w1501 = w1500 + w1269;
+    let w1502 = w1501 - w1256;
+    let w1504 = w1502 - w1256;
+    let w1505 = w1492 + w1504;
+    let w1508 = c17_y * c17_x;
+    let w1510 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m17), F64x4::from(w1508), F64x4::from(I17_xy));
+    let w1512 = w1364 * w970;
+    let w1513 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1386), F64x4::from(w170), F64x4::from(w1512));
+    let w1514 = o18_y * o18_x;
+    let w1515 = w1237 * w1514;
+    let w1516 = w1513 - w1515;
+    let w1517 = o18_y * w1255;
+    let w1518 = w1516 - w1517;
+    let w1519 = w1260 * o18_x;
+    let w1520 = w1518 - w1519;
+    let w1521 = w1510 + w1520;
+    let w1522 = w1290 * w1521;
+    let w1523 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w1505), F64x4::from(w1522));
+    let w1529 = w970 * w1444;
+    let w1530 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w1459), F64x4::from(w1529));
+    let w1533 = w1530 - w1515;
+    let w1535 = w1533 - w1519;
+    let w1537 = w1535 - w1517;
+    let w1538 = w1510 + w1537;
+    let w1541 = w1489 - w165;
+    let w1543 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m17), F64x4::from(w1541), F64x4::from(I17_yy));
+    let w1545 = w1135 - w176;
+    let w1547 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m18), F64x4::from(w1545), F64x4::from(I18_yy));
+    let w1549 = w1376 * w936;
+    let w1550 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1372), F64x4::from(w942), F64x4::from(w1549));
+    let w1551 = w1224 - w931;
+    let w1553 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w927), F64x4::from(w1551), F64x4::from(w1550));
+    let w1554 = w1553 + w963;
+    let w1555 = w1554 - w953;
+    let w1557 = w1555 - w953;
+    let w1558 = w1547 + w1557;
+    let w1559 = w1497 - w1241;
+    let w1561 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1237), F64x4::from(w1559), F64x4::from(w1558));
+    let w1562 = w1561 + w1269;
+    let w1563 = w1562 - w1261;
+    let w1565 = w1563 - w1261;
+    let w1566 = w1543 + w1565;
+    let w1567 = w1290 * w1566;
+    let w1568 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w1538), F64x4::from(w1567));
+    let w1569 = w1568 * w1290;
+    let w1570 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1523), F64x4::from(w1284), F64x4::from(w1569));
+    let w1571 = o17_z * o17_z;
+    let w1572 = w1280 + w1571;
+    let w1573 = w1572 - w1277;
+    let w1575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1275), F64x4::from(w1573), F64x4::from(w1570));
+    let w1576 = w1575 + w1311;
+    let w1577 = w1576 - w1297;
+    let w1579 = w1577 - w1297;
+    let w1580 = w1486 + w1579;
+    let w1581 = w1318 * w1580;
+    let w1582 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w1479), F64x4::from(w1581));
+    let w1583 = w1582 * w1318;
+    let w1584 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1408), F64x4::from(w150), F64x4::from(w1583));
+    let w1585 = m16 + w1275;
+    let w1587 = o16_x * o16_x;
+    let w1589 = o16_y * o16_y;
+    let w1590 = w1587 + w1589;
+    let w1592 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1585), F64x4::from(w1590), F64x4::from(w1584));
+    let w1594 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(c16_x), F64x4::from(w1296));
+    let w1596 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1275), F64x4::from(o17_x), F64x4::from(w1594));
+    let w1599 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(c16_z), F64x4::from(w1308));
+    let w1601 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1275), F64x4::from(o17_z), F64x4::from(w1599));
+    let w1602 = w1318 * w1601;
+    let w1603 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w1596), F64x4::from(w1602));
+    let w1604 = o16_x * w1603;
+    let w1606 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(c16_y), F64x4::from(w1300));
+    let w1608 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1275), F64x4::from(o17_y), F64x4::from(w1606));
+    let w1609 = o16_y * w1608;
+    let w1610 = w1604 + w1609;
+    let w1613 = w1318 * w1596;
+    let w1614 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w1601), F64x4::from(w1613));
+    let w1615 = o16_z * w1614;
+    let w1616 = w1610 + w1615;
+    let w1617 = 2.0 * w1616;
+    let w1618 = w1592 + w1617;
+    let w1619 = w1618 - w1615;
+    let w1621 = w1619 - w1615;
+    let w1622 = w148 + w1621;
+    let w1623 = m15 + w1585;
+    let w1625 = o15_x * o15_x;
+    let w1627 = o15_y * o15_y;
+    let w1628 = w1625 + w1627;
+    let w1630 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1623), F64x4::from(w1628), F64x4::from(w1622));
+    let (w1638, w1632) = eomgen_core::trig::sin_cos(q14);
+    let w1634 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(c15_x), F64x4::from(w1603));
+    let w1636 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1585), F64x4::from(o16_x), F64x4::from(w1634));
+    let w1640 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(c15_y), F64x4::from(w1608));
+    let w1642 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1585), F64x4::from(o16_y), F64x4::from(w1640));
+    let w1643 = w1638 * w1642;
+    let w1644 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w1636), F64x4::from(w1643));
+    let w1645 = o15_x * w1644;
+    let w1647 = w1632 * w1642;
+    let w1648 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w1636), F64x4::from(w1647));
+    let w1649 = o15_y * w1648;
+    let w1650 = w1645 + w1649;
+    let w1654 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(c15_z), F64x4::from(w1614));
+    let w1656 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1585), F64x4::from(o16_z), F64x4::from(w1654));
+    let w1657 = o15_z * w1656;
+    let w1658 = w1650 + w1657;
+    let w1659 = 2.0 * w1658;
+    let w1660 = w1630 + w1659;
+    let w1661 = w1660 - w1657;
+    let w1663 = w1661 - w1657;
+    let w1664 = w139 + w1663;
+    let w1669 = c14_x * c14_z;
+    let w1671 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(w1669), F64x4::from(I14_xz));
+    let w1673 = c15_x * c15_z;
+    let w1675 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(w1673), F64x4::from(I15_xz));
+    let w1677 = w1318 * w1316;
+    let w1678 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w1406), F64x4::from(w1677));
+    let w1681 = w1318 * w1479;
+    let w1682 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w1580), F64x4::from(w1681));
+    let w1683 = w1682 * w1318;
+    let w1684 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1678), F64x4::from(w150), F64x4::from(w1683));
+    let w1685 = o16_x * o16_z;
+    let w1686 = w1585 * w1685;
+    let w1687 = w1684 - w1686;
+    let w1688 = o16_x * w1614;
+    let w1689 = w1687 - w1688;
+    let w1690 = w1603 * o16_z;
+    let w1691 = w1689 - w1690;
+    let w1692 = w1675 + w1691;
+    let w1695 = c15_y * c15_z;
+    let w1697 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(w1695), F64x4::from(I15_yz));
+    let w1699 = c16_y * c16_z;
+    let w1701 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w1699), F64x4::from(I16_yz));
+    let w1703 = w1284 * w1396;
+    let w1704 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w1344), F64x4::from(w1703));
+    let w1705 = o17_y * o17_z;
+    let w1706 = w1275 * w1705;
+    let w1707 = w1704 - w1706;
+    let w1708 = o17_y * w1308;
+    let w1709 = w1707 - w1708;
+    let w1710 = w1300 * o17_z;
+    let w1711 = w1709 - w1710;
+    let w1712 = w1701 + w1711;
+    let w1715 = c16_y * c16_x;
+    let w1717 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w1715), F64x4::from(I16_xy));
+    let w1719 = w1284 * w1521;
+    let w1720 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w1505), F64x4::from(w1719));
+    let w1723 = w1284 * w1566;
+    let w1724 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w1538), F64x4::from(w1723));
+    let w1725 = w1724 * w1290;
+    let w1726 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1720), F64x4::from(w1284), F64x4::from(w1725));
+    let w1727 = o17_y * o17_x;
+    let w1728 = w1275 * w1727;
+    let w1729 = w1726 - w1728;
+    let w1730 = o17_y * w1296;
+    let w1731 = w1729 - w1730;
+    let w1732 = w1300 * o17_x;
+    let w1733 = w1731 - w1732;
+    let w1734 = w1717 + w1733;
+    let w1735 = w1734 * w1318;
+    let w1736 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1712), F64x4::from(w150), F64x4::from(w1735));
+    let w1737 = o16_y * o16_z;
+    let w1738 = w1585 * w1737;
+    let w1739 = w1736 - w1738;
+    let w1740 = o16_y * w1614;
+    let w1741 = w1739 - w1740;
+    let w1742 = w1608 * o16_z;
+    let w1743 = w1741 - w1742;
+    let w1744 = w1697 + w1743;
+    let w1745 = w1638 * w1744;
+    let w1746 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w1692), F64x4::from(w1745));
+    let w1747 = o15_x * o15_z;
+    let w1748 = w1623 * w1747;
+    let w1749 = w1746 - w1748;
+    let w1750 = o15_x * w1656;
+    let w1751 = w1749 - w1750;
+    let w1752 = w1644 * o15_z;
+    let w1753 = w1751 - w1752;
+    let w1754 = w1671 + w1753;
+    let w1755 = w1666 * w1754;
+    let w1756 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w1664), F64x4::from(w1755));
+    let w1765 = w1408 * w1318;
+    let w1766 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1582), F64x4::from(w150), F64x4::from(w1765));
+    let w1769 = w1766 - w1686;
+    let w1771 = w1769 - w1690;
+    let w1773 = w1771 - w1688;
+    let w1774 = w1675 + w1773;
+    let w1783 = w1469 * w1284;
+    let w1784 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1426), F64x4::from(w1290), F64x4::from(w1783));
+    let w1787 = w1784 - w1706;
+    let w1789 = w1787 - w1710;
+    let w1791 = w1789 - w1708;
+    let w1792 = w1701 + w1791;
+    let w1798 = w1568 * w1284;
+    let w1799 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1523), F64x4::from(w1290), F64x4::from(w1798));
+    let w1802 = w1799 - w1728;
+    let w1804 = w1802 - w1732;
+    let w1806 = w1804 - w1730;
+    let w1807 = w1717 + w1806;
+    let w1808 = w1318 * w1807;
+    let w1809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w1792), F64x4::from(w1808));
+    let w1812 = w1809 - w1738;
+    let w1814 = w1812 - w1742;
+    let w1816 = w1814 - w1740;
+    let w1817 = w1697 + w1816;
+    let w1818 = w1817 * w1638;
+    let w1819 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1774), F64x4::from(w1632), F64x4::from(w1818));
+    let w1822 = w1819 - w1748;
+    let w1824 = w1822 - w1752;
+    let w1826 = w1824 - w1750;
+    let w1827 = w1671 + w1826;
+    let w1830 = c14_z * c14_z;
+    let w1831 = w137 + w1830;
+    let w1832 = w1831 - w134;
+    let w1834 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(w1832), F64x4::from(I14_xx));
+    let w1836 = c15_z * c15_z;
+    let w1837 = w146 + w1836;
+    let w1838 = w1837 - w143;
+    let w1840 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(w1838), F64x4::from(I15_xx));
+    let w1842 = w1678 * w1318;
+    let w1843 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1682), F64x4::from(w150), F64x4::from(w1842));
+    let w1844 = o16_z * o16_z;
+    let w1845 = w1590 + w1844;
+    let w1846 = w1845 - w1587;
+    let w1848 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1585), F64x4::from(w1846), F64x4::from(w1843));
+    let w1849 = w1848 + w1617;
+    let w1850 = w1849 - w1604;
+    let w1852 = w1850 - w1604;
+    let w1853 = w1840 + w1852;
+    let w1856 = c15_y * c15_x;
+    let w1858 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(w1856), F64x4::from(I15_xy));
+    let w1860 = w1712 * w1318;
+    let w1861 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1734), F64x4::from(w150), F64x4::from(w1860));
+    let w1862 = o16_y * o16_x;
+    let w1863 = w1585 * w1862;
+    let w1864 = w1861 - w1863;
+    let w1865 = o16_y * w1603;
+    let w1866 = w1864 - w1865;
+    let w1867 = w1608 * o16_x;
+    let w1868 = w1866 - w1867;
+    let w1869 = w1858 + w1868;
+    let w1870 = w1638 * w1869;
+    let w1871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w1853), F64x4::from(w1870));
+    let w1877 = w1318 * w1792;
+    let w1878 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w1807), F64x4::from(w1877));
+    let w1881 = w1878 - w1863;
+    let w1883 = w1881 - w1867;
+    let w1885 = w1883 - w1865;
+    let w1886 = w1858 + w1885;
+    let w1889 = w1837 - w145;
+    let w1891 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m15), F64x4::from(w1889), F64x4::from(I15_yy));
+    let w1893 = w1483 - w156;
+    let w1895 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m16), F64x4::from(w1893), F64x4::from(I16_yy));
+    let w1897 = w1724 * w1284;
+    let w1898 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1720), F64x4::from(w1290), F64x4::from(w1897));
+    let w1899 = w1572 - w1279;
+    let w1901 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1275), F64x4::from(w1899), F64x4::from(w1898));
+    let w1902 = w1901 + w1311;
+    let w1903 = w1902 - w1301;
+    let w1905 = w1903 - w1301;
+    let w1906 = w1895 + w1905;
+    let w1907 = w1845 - w1589;
+    let w1909 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1585), F64x4::from(w1907), F64x4::from(w1906));
+    let w1910 = w1909 + w1617;
+    let w1911 = w1910 - w1609;
+    let w1913 = w1911 - w1609;
+    let w1914 = w1891 + w1913;
+    let w1915 = w1638 * w1914;
+    let w1916 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w1886), F64x4::from(w1915));
+    let w1917 = w1916 * w1638;
+    let w1918 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1871), F64x4::from(w1632), F64x4::from(w1917));
+    let w1919 = o15_z * o15_z;
+    let w1920 = w1628 + w1919;
+    let w1921 = w1920 - w1625;
+    let w1923 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1623), F64x4::from(w1921), F64x4::from(w1918));
+    let w1924 = w1923 + w1659;
+    let w1925 = w1924 - w1645;
+    let w1927 = w1925 - w1645;
+    let w1928 = w1834 + w1927;
+    let w1929 = w1666 * w1928;
+    let w1930 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w1827), F64x4::from(w1929));
+    let w1931 = w1930 * w1666;
+    let w1932 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1756), F64x4::from(w130), F64x4::from(w1931));
+    let w1933 = m14 + w1623;
+    let w1935 = o14_x * o14_x;
+    let w1937 = o14_y * o14_y;
+    let w1938 = w1935 + w1937;
+    let w1940 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1933), F64x4::from(w1938), F64x4::from(w1932));
+    let w1942 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(c14_x), F64x4::from(w1644));
+    let w1944 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1623), F64x4::from(o15_x), F64x4::from(w1942));
+    let w1947 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(c14_z), F64x4::from(w1656));
+    let w1949 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1623), F64x4::from(o15_z), F64x4::from(w1947));
+    let w1950 = w1666 * w1949;
+    let w1951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w1944), F64x4::from(w1950));
+    let w1952 = o14_x * w1951;
+    let w1954 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(c14_y), F64x4::from(w1648));
+    let w1956 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1623), F64x4::from(o15_y), F64x4::from(w1954));
+    let w1957 = o14_y * w1956;
+    let w1958 = w1952 + w1957;
+    let w1961 = w1666 * w1944;
+    let w1962 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w1949), F64x4::from(w1961));
+    let w1963 = o14_z * w1962;
+    let w1964 = w1958 + w1963;
+    let w1965 = 2.0 * w1964;
+    let w1966 = w1940 + w1965;
+    let w1967 = w1966 - w1963;
+    let w1969 = w1967 - w1963;
+    let w1970 = w128 + w1969;
+    let w1971 = m13 + w1933;
+    let w1973 = o13_x * o13_x;
+    let w1975 = o13_y * o13_y;
+    let w1976 = w1973 + w1975;
+    let w1978 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1971), F64x4::from(w1976), F64x4::from(w1970));
+    let (w1986, w1980) = eomgen_core::trig::sin_cos(q12);
+    let w1982 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(c13_x), F64x4::from(w1951));
+    let w1984 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1933), F64x4::from(o14_x), F64x4::from(w1982));
+    let w1988 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(c13_y), F64x4::from(w1956));
+    let w1990 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1933), F64x4::from(o14_y), F64x4::from(w1988));
+    let w1991 = w1986 * w1990;
+    let w1992 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w1984), F64x4::from(w1991));
+    let w1993 = o13_x * w1992;
+    let w1995 = w1980 * w1990;
+    let w1996 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w1984), F64x4::from(w1995));
+    let w1997 = o13_y * w1996;
+    let w1998 = w1993 + w1997;
+    let w2002 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(c13_z), F64x4::from(w1962));
+    let w2004 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1933), F64x4::from(o14_z), F64x4::from(w2002));
+    let w2005 = o13_z * w2004;
+    let w2006 = w1998 + w2005;
+    let w2007 = 2.0 * w2006;
+    let w2008 = w1978 + w2007;
+    let w2009 = w2008 - w2005;
+    let w2011 = w2009 - w2005;
+    let w2012 = w119 + w2011;
+    let w2017 = c12_x * c12_z;
+    let w2019 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(w2017), F64x4::from(I12_xz));
+    let w2021 = c13_x * c13_z;
+    let w2023 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(w2021), F64x4::from(I13_xz));
+    let w2025 = w1666 * w1664;
+    let w2026 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w1754), F64x4::from(w2025));
+    let w2029 = w1666 * w1827;
+    let w2030 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w1928), F64x4::from(w2029));
+    let w2031 = w2030 * w1666;
+    let w2032 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2026), F64x4::from(w130), F64x4::from(w2031));
+    let w2033 = o14_x * o14_z;
+    let w2034 = w1933 * w2033;
+    let w2035 = w2032 - w2034;
+    let w2036 = o14_x * w1962;
+    let w2037 = w2035 - w2036;
+    let w2038 = w1951 * o14_z;
+    let w2039 = w2037 - w2038;
+    let w2040 = w2023 + w2039;
+    let w2043 = c13_y * c13_z;
+    let w2045 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(w2043), F64x4::from(I13_yz));
+    let w2047 = c14_y * c14_z;
+    let w2049 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(w2047), F64x4::from(I14_yz));
+    let w2051 = w1632 * w1744;
+    let w2052 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w1692), F64x4::from(w2051));
+    let w2053 = o15_y * o15_z;
+    let w2054 = w1623 * w2053;
+    let w2055 = w2052 - w2054;
+    let w2056 = o15_y * w1656;
+    let w2057 = w2055 - w2056;
+    let w2058 = w1648 * o15_z;
+    let w2059 = w2057 - w2058;
+    let w2060 = w2049 + w2059;
+    let w2063 = c14_y * c14_x;
+    let w2065 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(w2063), F64x4::from(I14_xy));
+    let w2067 = w1632 * w1869;
+    let w2068 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w1853), F64x4::from(w2067));
+    let w2071 = w1632 * w1914;
+    let w2072 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w1886), F64x4::from(w2071));
+    let w2073 = w2072 * w1638;
+    let w2074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2068), F64x4::from(w1632), F64x4::from(w2073));
+    let w2075 = o15_y * o15_x;
+    let w2076 = w1623 * w2075;
+    let w2077 = w2074 - w2076;
+    let w2078 = o15_y * w1644;
+    let w2079 = w2077 - w2078;
+    let w2080 = w1648 * o15_x;
+    let w2081 = w2079 - w2080;
+    let w2082 = w2065 + w2081;
+    let w2083 = w2082 * w1666;
+    let w2084 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2060), F64x4::from(w130), F64x4::from(w2083));
+    let w2085 = o14_y * o14_z;
+    let w2086 = w1933 * w2085;
+    let w2087 = w2084 - w2086;
+    let w2088 = o14_y * w1962;
+    let w2089 = w2087 - w2088;
+    let w2090 = w1956 * o14_z;
+    let w2091 = w2089 - w2090;
+    let w2092 = w2045 + w2091;
+    let w2093 = w1986 * w2092;
+    let w2094 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w2040), F64x4::from(w2093));
+    let w2095 = o13_x * o13_z;
+    let w2096 = w1971 * w2095;
+    let w2097 = w2094 - w2096;
+    let w2098 = o13_x * w2004;
+    let w2099 = w2097 - w2098;
+    let w2100 = w1992 * o13_z;
+    let w2101 = w2099 - w2100;
+    let w2102 = w2019 + w2101;
+    let w2103 = w2014 * w2102;
+    let w2104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w2012), F64x4::from(w2103));
+    let w2113 = w1756 * w1666;
+    let w2114 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1930), F64x4::from(w130), F64x4::from(w2113));
+    let w2117 = w2114 - w2034;
+    let w2119 = w2117 - w2038;
+    let w2121 = w2119 - w2036;
+    let w2122 = w2023 + w2121;
+    let w2131 = w1817 * w1632;
+    let w2132 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1774), F64x4::from(w1638), F64x4::from(w2131));
+    let w2135 = w2132 - w2054;
+    let w2137 = w2135 - w2058;
+    let w2139 = w2137 - w2056;
+    let w2140 = w2049 + w2139;
+    let w2146 = w1916 * w1632;
+    let w2147 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1871), F64x4::from(w1638), F64x4::from(w2146));
+    let w2150 = w2147 - w2076;
+    let w2152 = w2150 - w2080;
+    let w2154 = w2152 - w2078;
+    let w2155 = w2065 + w2154;
+    let w2156 = w1666 * w2155;
+    let w2157 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w2140), F64x4::from(w2156));
+    let w2160 = w2157 - w2086;
+    let w2162 = w2160 - w2090;
+    let w2164 = w2162 - w2088;
+    let w2165 = w2045 + w2164;
+    let w2166 = w2165 * w1986;
+    let w2167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2122), F64x4::from(w1980), F64x4::from(w2166));
+    let w2170 = w2167 - w2096;
+    let w2172 = w2170 - w2100;
+    let w2174 = w2172 - w2098;
+    let w2175 = w2019 + w2174;
+    let w2178 = c12_z * c12_z;
+    let w2179 = w117 + w2178;
+    let w2180 = w2179 - w114;
+    let w2182 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(w2180), F64x4::from(I12_xx));
+    let w2184 = c13_z * c13_z;
+    let w2185 = w126 + w2184;
+    let w2186 = w2185 - w123;
+    let w2188 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(w2186), F64x4::from(I13_xx));
+    let w2190 = w2026 * w1666;
+    let w2191 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2030), F64x4::from(w130), F64x4::from(w2190));
+    let w2192 = o14_z * o14_z;
+    let w2193 = w1938 + w2192;
+    let w2194 = w2193 - w1935;
+    let w2196 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1933), F64x4::from(w2194), F64x4::from(w2191));
+    let w2197 = w2196 + w1965;
+    let w2198 = w2197 - w1952;
+    let w2200 = w2198 - w1952;
+    let w2201 = w2188 + w2200;
+    let w2204 = c13_y * c13_x;
+    let w2206 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(w2204), F64x4::from(I13_xy));
+    let w2208 = w2060 * w1666;
+    let w2209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2082), F64x4::from(w130), F64x4::from(w2208));
+    let w2210 = o14_y * o14_x;
+    let w2211 = w1933 * w2210;
+    let w2212 = w2209 - w2211;
+    let w2213 = o14_y * w1951;
+    let w2214 = w2212 - w2213;
+    let w2215 = w1956 * o14_x;
+    let w2216 = w2214 - w2215;
+    let w2217 = w2206 + w2216;
+    let w2218 = w1986 * w2217;
+    let w2219 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w2201), F64x4::from(w2218));
+    let w2225 = w1666 * w2140;
+    let w2226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w2155), F64x4::from(w2225));
+    let w2229 = w2226 - w2211;
+    let w2231 = w2229 - w2215;
+    let w2233 = w2231 - w2213;
+    let w2234 = w2206 + w2233;
+    let w2237 = w2185 - w125;
+    let w2239 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m13), F64x4::from(w2237), F64x4::from(I13_yy));
+    let w2241 = w1831 - w136;
+    let w2243 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m14), F64x4::from(w2241), F64x4::from(I14_yy));
+    let w2245 = w2072 * w1632;
+    let w2246 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2068), F64x4::from(w1638), F64x4::from(w2245));
+    let w2247 = w1920 - w1627;
+    let w2249 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1623), F64x4::from(w2247), F64x4::from(w2246));
+    let w2250 = w2249 + w1659;
+    let w2251 = w2250 - w1649;
+    let w2253 = w2251 - w1649;
+    let w2254 = w2243 + w2253;
+    let w2255 = w2193 - w1937;
+    let w2257 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1933), F64x4::from(w2255), F64x4::from(w2254));
+    let w2258 = w2257 + w1965;
+    let w2259 = w2258 - w1957;
+    let w2261 = w2259 - w1957;
+    let w2262 = w2239 + w2261;
+    let w2263 = w1986 * w2262;
+    let w2264 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w2234), F64x4::from(w2263));
+    let w2265 = w2264 * w1986;
+    let w2266 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2219), F64x4::from(w1980), F64x4::from(w2265));
+    let w2267 = o13_z * o13_z;
+    let w2268 = w1976 + w2267;
+    let w2269 = w2268 - w1973;
+    let w2271 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1971), F64x4::from(w2269), F64x4::from(w2266));
+    let w2272 = w2271 + w2007;
+    let w2273 = w2272 - w1993;
+    let w2275 = w2273 - w1993;
+    let w2276 = w2182 + w2275;
+    let w2277 = w2014 * w2276;
+    let w2278 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w2175), F64x4::from(w2277));
+    let w2279 = w2278 * w2014;
+    let w2280 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2104), F64x4::from(w110), F64x4::from(w2279));
+    let w2281 = m12 + w1971;
+    let w2283 = o12_x * o12_x;
+    let w2285 = o12_y * o12_y;
+    let w2286 = w2283 + w2285;
+    let w2288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2281), F64x4::from(w2286), F64x4::from(w2280));
+    let w2290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(c12_x), F64x4::from(w1992));
+    let w2292 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1971), F64x4::from(o13_x), F64x4::from(w2290));
+    let w2295 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(c12_z), F64x4::from(w2004));
+    let w2297 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1971), F64x4::from(o13_z), F64x4::from(w2295));
+    let w2298 = w2014 * w2297;
+    let w2299 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w2292), F64x4::from(w2298));
+    let w2300 = o12_x * w2299;
+    let w2302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(c12_y), F64x4::from(w1996));
+    let w2304 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1971), F64x4::from(o13_y), F64x4::from(w2302));
+    let w2305 = o12_y * w2304;
+    let w2306 = w2300 + w2305;
+    let w2309 = w2014 * w2292;
+    let w2310 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w2297), F64x4::from(w2309));
+    let w2311 = o12_z * w2310;
+    let w2312 = w2306 + w2311;
+    let w2313 = 2.0 * w2312;
+    let w2314 = w2288 + w2313;
+    let w2315 = w2314 - w2311;
+    let w2317 = w2315 - w2311;
+    let w2318 = w108 + w2317;
+    let w2319 = m11 + w2281;
+    let w2321 = o11_x * o11_x;
+    let w2323 = o11_y * o11_y;
+    let w2324 = w2321 + w2323;
+    let w2326 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2319), F64x4::from(w2324), F64x4::from(w2318));
+    let (w2334, w2328) = eomgen_core::trig::sin_cos(q10);
+    let w2330 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(c11_x), F64x4::from(w2299));
+    let w2332 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2281), F64x4::from(o12_x), F64x4::from(w2330));
+    let w2336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(c11_y), F64x4::from(w2304));
+    let w2338 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2281), F64x4::from(o12_y), F64x4::from(w2336));
+    let w2339 = w2334 * w2338;
+    let w2340 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w2332), F64x4::from(w2339));
+    let w2341 = o11_x * w2340;
+    let w2343 = w2328 * w2338;
+    let w2344 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w2332), F64x4::from(w2343));
+    let w2345 = o11_y * w2344;
+    let w2346 = w2341 + w2345;
+    let w2350 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(c11_z), F64x4::from(w2310));
+    let w2352 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2281), F64x4::from(o12_z), F64x4::from(w2350));
+    let w2353 = o11_z * w2352;
+    let w2354 = w2346 + w2353;
+    let w2355 = 2.0 * w2354;
+    let w2356 = w2326 + w2355;
+    let w2357 = w2356 - w2353;
+    let w2359 = w2357 - w2353;
+    let w2360 = w99 + w2359;
+    let w2365 = c10_x * c10_z;
+    let w2367 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(w2365), F64x4::from(I10_xz));
+    let w2369 = c11_x * c11_z;
+    let w2371 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(w2369), F64x4::from(I11_xz));
+    let w2373 = w2014 * w2012;
+    let w2374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w2102), F64x4::from(w2373));
+    let w2377 = w2014 * w2175;
+    let w2378 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w2276), F64x4::from(w2377));
+    let w2379 = w2378 * w2014;
+    let w2380 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2374), F64x4::from(w110), F64x4::from(w2379));
+    let w2381 = o12_x * o12_z;
+    let w2382 = w2281 * w2381;
+    let w2383 = w2380 - w2382;
+    let w2384 = o12_x * w2310;
+    let w2385 = w2383 - w2384;
+    let w2386 = w2299 * o12_z;
+    let w2387 = w2385 - w2386;
+    let w2388 = w2371 + w2387;
+    let w2391 = c11_y * c11_z;
+    let w2393 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(w2391), F64x4::from(I11_yz));
+    let w2395 = c12_y * c12_z;
+    let w2397 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(w2395), F64x4::from(I12_yz));
+    let w2399 = w1980 * w2092;
+    let w2400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w2040), F64x4::from(w2399));
+    let w2401 = o13_y * o13_z;
+    let w2402 = w1971 * w2401;
+    let w2403 = w2400 - w2402;
+    let w2404 = o13_y * w2004;
+    let w2405 = w2403 - w2404;
+    let w2406 = w1996 * o13_z;
+    let w2407 = w2405 - w2406;
+    let w2408 = w2397 + w2407;
+    let w2411 = c12_y * c12_x;
+    let w2413 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(w2411), F64x4::from(I12_xy));
+    let w2415 = w1980 * w2217;
+    let w2416 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w2201), F64x4::from(w2415));
+    let w2419 = w1980 * w2262;
+    let w2420 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w2234), F64x4::from(w2419));
+    let w2421 = w2420 * w1986;
+    let w2422 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2416), F64x4::from(w1980), F64x4::from(w2421));
+    let w2423 = o13_y * o13_x;
+    let w2424 = w1971 * w2423;
+    let w2425 = w2422 - w2424;
+    let w2426 = o13_y * w1992;
+    let w2427 = w2425 - w2426;
+    let w2428 = w1996 * o13_x;
+    let w2429 = w2427 - w2428;
+    let w2430 = w2413 + w2429;
+    let w2431 = w2430 * w2014;
+    let w2432 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2408), F64x4::from(w110), F64x4::from(w2431));
+    let w2433 = o12_y * o12_z;
+    let w2434 = w2281 * w2433;
+    let w2435 = w2432 - w2434;
+    let w2436 = o12_y * w2310;
+    let w2437 = w2435 - w2436;
+    let w2438 = w2304 * o12_z;
+    let w2439 = w2437 - w2438;
+    let w2440 = w2393 + w2439;
+    let w2441 = w2334 * w2440;
+    let w2442 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w2388), F64x4::from(w2441));
+    let w2443 = o11_x * o11_z;
+    let w2444 = w2319 * w2443;
+    let w2445 = w2442 - w2444;
+    let w2446 = o11_x * w2352;
+    let w2447 = w2445 - w2446;
+    let w2448 = w2340 * o11_z;
+    let w2449 = w2447 - w2448;
+    let w2450 = w2367 + w2449;
+    let w2451 = w2362 * w2450;
+    let w2452 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w2360), F64x4::from(w2451));
+    let w2461 = w2104 * w2014;
+    let w2462 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2278), F64x4::from(w110), F64x4::from(w2461));
+    let w2465 = w2462 - w2382;
+    let w2467 = w2465 - w2386;
+    let w2469 = w2467 - w2384;
+    let w2470 = w2371 + w2469;
+    let w2479 = w2165 * w1980;
+    let w2480 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2122), F64x4::from(w1986), F64x4::from(w2479));
+    let w2483 = w2480 - w2402;
+    let w2485 = w2483 - w2406;
+    let w2487 = w2485 - w2404;
+    let w2488 = w2397 + w2487;
+    let w2494 = w2264 * w1980;
+    let w2495 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2219), F64x4::from(w1986), F64x4::from(w2494));
+    let w2498 = w2495 - w2424;
+    let w2500 = w2498 - w2428;
+    let w2502 = w2500 - w2426;
+    let w2503 = w2413 + w2502;
+    let w2504 = w2014 * w2503;
+    let w2505 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w2488), F64x4::from(w2504));
+    let w2508 = w2505 - w2434;
+    let w2510 = w2508 - w2438;
+    let w2512 = w2510 - w2436;
+    let w2513 = w2393 + w2512;
+    let w2514 = w2513 * w2334;
+    let w2515 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2470), F64x4::from(w2328), F64x4::from(w2514));
+    let w2518 = w2515 - w2444;
+    let w2520 = w2518 - w2448;
+    let w2522 = w2520 - w2446;
+    let w2523 = w2367 + w2522;
+    let w2526 = c10_z * c10_z;
+    let w2527 = w97 + w2526;
+    let w2528 = w2527 - w94;
+    let w2530 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(w2528), F64x4::from(I10_xx));
+    let w2532 = c11_z * c11_z;
+    let w2533 = w106 + w2532;
+    let w2534 = w2533 - w103;
+    let w2536 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(w2534), F64x4::from(I11_xx));
+    let w2538 = w2374 * w2014;
+    let w2539 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2378), F64x4::from(w110), F64x4::from(w2538));
+    let w2540 = o12_z * o12_z;
+    let w2541 = w2286 + w2540;
+    let w2542 = w2541 - w2283;
+    let w2544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2281), F64x4::from(w2542), F64x4::from(w2539));
+    let w2545 = w2544 + w2313;
+    let w2546 = w2545 - w2300;
+    let w2548 = w2546 - w2300;
+    let w2549 = w2536 + w2548;
+    let w2552 = c11_y * c11_x;
+    let w2554 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(w2552), F64x4::from(I11_xy));
+    let w2556 = w2408 * w2014;
+    let w2557 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2430), F64x4::from(w110), F64x4::from(w2556));
+    let w2558 = o12_y * o12_x;
+    let w2559 = w2281 * w2558;
+    let w2560 = w2557 - w2559;
+    let w2561 = o12_y * w2299;
+    let w2562 = w2560 - w2561;
+    let w2563 = w2304 * o12_x;
+    let w2564 = w2562 - w2563;
+    let w2565 = w2554 + w2564;
+    let w2566 = w2334 * w2565;
+    let w2567 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w2549), F64x4::from(w2566));
+    let w2573 = w2014 * w2488;
+    let w2574 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w2503), F64x4::from(w2573));
+    let w2577 = w2574 - w2559;
+    let w2579 = w2577 - w2563;
+    let w2581 = w2579 - w2561;
+    let w2582 = w2554 + w2581;
+    let w2585 = w2533 - w105;
+    let w2587 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m11), F64x4::from(w2585), F64x4::from(I11_yy));
+    let w2589 = w2179 - w116;
+    let w2591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m12), F64x4::from(w2589), F64x4::from(I12_yy));
+    let w2593 = w2420 * w1980;
+    let w2594 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2416), F64x4::from(w1986), F64x4::from(w2593));
+    let w2595 = w2268 - w1975;
+    let w2597 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1971), F64x4::from(w2595), F64x4::from(w2594));
+    let w2598 = w2597 + w2007;
+    let w2599 = w2598 - w1997;
+    let w2601 = w2599 - w1997;
+    let w2602 = w2591 + w2601;
+    let w2603 = w2541 - w2285;
+    let w2605 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2281), F64x4::from(w2603), F64x4::from(w2602));
+    let w2606 = w2605 + w2313;
+    let w2607 = w2606 - w2305;
+    let w2609 = w2607 - w2305;
+    let w2610 = w2587 + w2609;
+    let w2611 = w2334 * w2610;
+    let w2612 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w2582), F64x4::from(w2611));
+    let w2613 = w2612 * w2334;
+    let w2614 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2567), F64x4::from(w2328), F64x4::from(w2613));
+    let w2615 = o11_z * o11_z;
+    let w2616 = w2324 + w2615;
+    let w2617 = w2616 - w2321;
+    let w2619 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2319), F64x4::from(w2617), F64x4::from(w2614));
+    let w2620 = w2619 + w2355;
+    let w2621 = w2620 - w2341;
+    let w2623 = w2621 - w2341;
+    let w2624 = w2530 + w2623;
+    let w2625 = w2362 * w2624;
+    let w2626 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w2523), F64x4::from(w2625));
+    let w2627 = w2626 * w2362;
+    let w2628 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2452), F64x4::from(w90), F64x4::from(w2627));
+    let w2629 = m10 + w2319;
+    let w2631 = o10_x * o10_x;
+    let w2633 = o10_y * o10_y;
+    let w2634 = w2631 + w2633;
+    let w2636 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2629), F64x4::from(w2634), F64x4::from(w2628));
+    let w2638 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(c10_x), F64x4::from(w2340));
+    let w2640 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2319), F64x4::from(o11_x), F64x4::from(w2638));
+    let w2643 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(c10_z), F64x4::from(w2352));
+    let w2645 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2319), F64x4::from(o11_z), F64x4::from(w2643));
+    let w2646 = w2362 * w2645;
+    let w2647 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w2640), F64x4::from(w2646));
+    let w2648 = o10_x * w2647;
+    let w2650 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(c10_y), F64x4::from(w2344));
+    let w2652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2319), F64x4::from(o11_y), F64x4::from(w2650));
+    let w2653 = o10_y * w2652;
+    let w2654 = w2648 + w2653;
+    let w2657 = w2362 * w2640;
+    let w2658 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w2645), F64x4::from(w2657));
+    let w2659 = o10_z * w2658;
+    let w2660 = w2654 + w2659;
+    let w2661 = 2.0 * w2660;
+    let w2662 = w2636 + w2661;
+    let w2663 = w2662 - w2659;
+    let w2665 = w2663 - w2659;
+    let w2666 = w88 + w2665;
+    let w2667 = m9 + w2629;
+    let w2669 = o9_x * o9_x;
+    let w2671 = o9_y * o9_y;
+    let w2672 = w2669 + w2671;
+    let (w2682, w2676) = eomgen_core::trig::sin_cos(q8);
+    let w2678 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(c9_x), F64x4::from(w2647));
+    let w2680 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2629), F64x4::from(o10_x), F64x4::from(w2678));
+    let w2684 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(c9_y), F64x4::from(w2652));
+    let w2686 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2629), F64x4::from(o10_y), F64x4::from(w2684));
+    let w2687 = w2682 * w2686;
+    let w2688 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w2680), F64x4::from(w2687));
+    let w2689 = o9_x * w2688;
+    let w2691 = w2676 * w2686;
+    let w2692 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w2680), F64x4::from(w2691));
+    let w2693 = o9_y * w2692;
+    let w2694 = w2689 + w2693;
+    let w2698 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(c9_z), F64x4::from(w2658));
+    let w2700 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2629), F64x4::from(o10_z), F64x4::from(w2698));
+    let w2701 = o9_z * w2700;
+    let w2702 = w2694 + w2701;
+    let w2703 = 2.0 * w2702;
+    let w2717 = c9_x * c9_z;
+    let w2719 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(w2717), F64x4::from(I9_xz));
+    let w2721 = w2362 * w2360;
+    let w2722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w2450), F64x4::from(w2721));
+    let w2725 = w2362 * w2523;
+    let w2726 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w2624), F64x4::from(w2725));
+    let w2727 = w2726 * w2362;
+    let w2728 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2722), F64x4::from(w90), F64x4::from(w2727));
+    let w2729 = o10_x * o10_z;
+    let w2730 = w2629 * w2729;
+    let w2731 = w2728 - w2730;
+    let w2732 = o10_x * w2658;
+    let w2733 = w2731 - w2732;
+    let w2734 = w2647 * o10_z;
+    let w2735 = w2733 - w2734;
+    let w2736 = w2719 + w2735;
+    let w2739 = c9_y * c9_z;
+    let w2741 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(w2739), F64x4::from(I9_yz));
+    let w2743 = c10_y * c10_z;
+    let w2745 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(w2743), F64x4::from(I10_yz));
+    let w2747 = w2328 * w2440;
+    let w2748 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w2388), F64x4::from(w2747));
+    let w2749 = o11_y * o11_z;
+    let w2750 = w2319 * w2749;
+    let w2751 = w2748 - w2750;
+    let w2752 = o11_y * w2352;
+    let w2753 = w2751 - w2752;
+    let w2754 = w2344 * o11_z;
+    let w2755 = w2753 - w2754;
+    let w2756 = w2745 + w2755;
+    let w2759 = c10_y * c10_x;
+    let w2761 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(w2759), F64x4::from(I10_xy));
+    let w2763 = w2328 * w2565;
+    let w2764 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w2549), F64x4::from(w2763));
+    let w2767 = w2328 * w2610;
+    let w2768 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w2582), F64x4::from(w2767));
+    let w2769 = w2768 * w2334;
+    let w2770 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2764), F64x4::from(w2328), F64x4::from(w2769));
+    let w2771 = o11_y * o11_x;
+    let w2772 = w2319 * w2771;
+    let w2773 = w2770 - w2772;
+    let w2774 = o11_y * w2340;
+    let w2775 = w2773 - w2774;
+    let w2776 = w2344 * o11_x;
+    let w2777 = w2775 - w2776;
+    let w2778 = w2761 + w2777;
+    let w2779 = w2778 * w2362;
+    let w2780 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2756), F64x4::from(w90), F64x4::from(w2779));
+    let w2781 = o10_y * o10_z;
+    let w2782 = w2629 * w2781;
+    let w2783 = w2780 - w2782;
+    let w2784 = o10_y * w2658;
+    let w2785 = w2783 - w2784;
+    let w2786 = w2652 * o10_z;
+    let w2787 = w2785 - w2786;
+    let w2788 = w2741 + w2787;
+    let w2789 = w2682 * w2788;
+    let w2790 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w2736), F64x4::from(w2789));
+    let w2796 = w2688 * o9_z;
+    let w2809 = w2452 * w2362;
+    let w2810 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2626), F64x4::from(w90), F64x4::from(w2809));
+    let w2813 = w2810 - w2730;
+    let w2815 = w2813 - w2734;
+    let w2817 = w2815 - w2732;
+    let w2818 = w2719 + w2817;
+    let w2827 = w2513 * w2328;
+    let w2828 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2470), F64x4::from(w2334), F64x4::from(w2827));
+    let w2831 = w2828 - w2750;
+    let w2833 = w2831 - w2754;
+    let w2835 = w2833 - w2752;
+    let w2836 = w2745 + w2835;
+    let w2842 = w2612 * w2328;
+    let w2843 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2567), F64x4::from(w2334), F64x4::from(w2842));
+    let w2846 = w2843 - w2772;
+    let w2848 = w2846 - w2776;
+    let w2850 = w2848 - w2774;
+    let w2851 = w2761 + w2850;
+    let w2852 = w2362 * w2851;
+    let w2853 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w2836), F64x4::from(w2852));
+    let w2856 = w2853 - w2782;
+    let w2858 = w2856 - w2786;
+    let w2860 = w2858 - w2784;
+    let w2861 = w2741 + w2860;
+    let w2874 = c8_z * c8_z;
+    let w2875 = w77 + w2874;
+    let w2880 = c9_z * c9_z;
+    let w2881 = w86 + w2880;
+    let w2882 = w2881 - w83;
+    let w2884 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(w2882), F64x4::from(I9_xx));
+    let w2886 = w2722 * w2362;
+    let w2887 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2726), F64x4::from(w90), F64x4::from(w2886));
+    let w2888 = o10_z * o10_z;
+    let w2889 = w2634 + w2888;
+    let w2890 = w2889 - w2631;
+    let w2892 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2629), F64x4::from(w2890), F64x4::from(w2887));
+    let w2893 = w2892 + w2661;
+    let w2894 = w2893 - w2648;
+    let w2896 = w2894 - w2648;
+    let w2897 = w2884 + w2896;
+    let w2900 = c9_y * c9_x;
+    let w2902 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(w2900), F64x4::from(I9_xy));
+    let w2904 = w2756 * w2362;
+    let w2905 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2778), F64x4::from(w90), F64x4::from(w2904));
+    let w2906 = o10_y * o10_x;
+    let w2907 = w2629 * w2906;
+    let w2908 = w2905 - w2907;
+    let w2909 = o10_y * w2647;
+    let w2910 = w2908 - w2909;
+    let w2911 = w2652 * o10_x;
+    let w2912 = w2910 - w2911;
+    let w2913 = w2902 + w2912;
+    let w2914 = w2682 * w2913;
+    let w2915 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w2897), F64x4::from(w2914));
+    let w2921 = w2362 * w2836;
+    let w2922 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w2851), F64x4::from(w2921));
+    let w2925 = w2922 - w2907;
+    let w2927 = w2925 - w2911;
+    let w2929 = w2927 - w2909;
+    let w2930 = w2902 + w2929;
+    let w2933 = w2881 - w85;
+    let w2935 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m9), F64x4::from(w2933), F64x4::from(I9_yy));
+    let w2937 = w2527 - w96;
+    let w2939 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m10), F64x4::from(w2937), F64x4::from(I10_yy));
+    let w2941 = w2768 * w2328;
+    let w2942 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2764), F64x4::from(w2334), F64x4::from(w2941));
+    let w2943 = w2616 - w2323;
+    let w2945 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2319), F64x4::from(w2943), F64x4::from(w2942));
+    let w2946 = w2945 + w2355;
+    let w2947 = w2946 - w2345;
+    let w2949 = w2947 - w2345;
+    let w2950 = w2939 + w2949;
+    let w2951 = w2889 - w2633;
+    let w2953 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2629), F64x4::from(w2951), F64x4::from(w2950));
+    let w2954 = w2953 + w2661;
+    let w2955 = w2954 - w2653;
+    let w2957 = w2955 - w2653;
+    let w2958 = w2935 + w2957;
+    let w2959 = w2682 * w2958;
+    let w2960 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w2930), F64x4::from(w2959));
+    let w2963 = o9_z * o9_z;
+    let w2964 = w2672 + w2963;
+    let w2986 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(c8_x), F64x4::from(w2688));
+    let w2988 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2667), F64x4::from(o9_x), F64x4::from(w2986));
+    let w2991 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(c8_z), F64x4::from(w2700));
+    let w2993 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2667), F64x4::from(o9_z), F64x4::from(w2991));
+    let w2994 = w2710 * w2993;
+    let w2995 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2988), F64x4::from(w2994));
+    let w2996 = o8_x * w2995;
+    let w3005 = w2710 * w2988;
+    let w3006 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2993), F64x4::from(w3005));
+    let w3007 = o8_z * w3006;
+    let (w3030, w3024) = eomgen_core::trig::sin_cos(q6);
+    let w3091 = c8_y * c8_z;
+    let w3093 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w3091), F64x4::from(I8_yz));
+    let w3095 = w2676 * w2788;
+    let w3096 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w2736), F64x4::from(w3095));
+    let w3097 = o9_y * o9_z;
+    let w3098 = w2667 * w3097;
+    let w3100 = o9_y * w2700;
+    let w3102 = w2692 * o9_z;
+    let w3107 = c8_y * c8_x;
+    let w3109 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w3107), F64x4::from(I8_xy));
+    let w3111 = w2676 * w2913;
+    let w3112 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w2897), F64x4::from(w3111));
+    let w3115 = w2676 * w2958;
+    let w3116 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w2930), F64x4::from(w3115));
+    let w3119 = o9_y * o9_x;
+    let w3120 = w2667 * w3119;
+    let w3122 = o9_y * w2688;
+    let w3124 = w2692 * o9_x;
+    let w3132 = o8_y * w3006;
+    let w3175 = w2861 * w2676;
+    let w3176 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2818), F64x4::from(w2682), F64x4::from(w3175));
+    let w3179 = w3176 - w3098;
+    let w3181 = w3179 - w3102;
+    let w3183 = w3181 - w3100;
+    let w3184 = w3093 + w3183;
+    let w3190 = w2960 * w2676;
+    let w3191 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2915), F64x4::from(w2682), F64x4::from(w3190));
+    let w3194 = w3191 - w3120;
+    let w3196 = w3194 - w3124;
+    let w3198 = w3196 - w3122;
+    let w3199 = w3109 + w3198;
+    let w3200 = w2710 * w3199;
+    let w3201 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3184), F64x4::from(w3200));
+    let w3257 = o8_y * w2995;
+    let w3269 = w2710 * w3184;
+    let w3270 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w3199), F64x4::from(w3269));
+    let w3285 = w2875 - w76;
+    let w3287 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w3285), F64x4::from(I8_yy));
+    let w3289 = w3116 * w2676;
+    let w3290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3112), F64x4::from(w2682), F64x4::from(w3289));
+    let w3291 = w2964 - w2671;
+    let w3293 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2667), F64x4::from(w3291), F64x4::from(w3290));
+    let w3294 = w3293 + w2703;
+    let w3295 = w3294 - w2693;
+    let w3297 = w3295 - w2693;
+    let w3298 = w3287 + w3297;
+    let (w3378, w3372) = eomgen_core::trig::sin_cos(q4);
+    let (w3726, w3720) = eomgen_core::trig::sin_cos(q2);
+    shared[0] = F64x4::from(w3754);
+    shared[1] = F64x4::from(w10);
+    shared[2] = F64x4::from(w3406);
+    shared[3] = F64x4::from(w30);
+    shared[4] = F64x4::from(w3058);
+    shared[5] = F64x4::from(w50);
+    shared[6] = F64x4::from(w2710);
+    shared[7] = F64x4::from(w70);
+    shared[8] = F64x4::from(w74);
+    shared[9] = F64x4::from(w77);
+    shared[10] = F64x4::from(w2362);
+    shared[11] = F64x4::from(w90);
+    shared[12] = F64x4::from(w2014);
+    shared[13] = F64x4::from(w110);
+    shared[14] = F64x4::from(w1666);
+    shared[15] = F64x4::from(w130);
+    shared[16] = F64x4::from(w1318);
+    shared[17] = F64x4::from(w150);
+    shared[18] = F64x4::from(w970);
+    shared[19] = F64x4::from(w170);
+    shared[20] = F64x4::from(w622);
+    shared[21] = F64x4::from(w190);
+    shared[22] = F64x4::from(w335);
+    shared[23] = F64x4::from(w210);
+    shared[24] = F64x4::from(w241);
+    shared[25] = F64x4::from(w230);
+    shared[26] = F64x4::from(w275);
+    shared[27] = F64x4::from(w276);
+    shared[28] = F64x4::from(w283);
+    shared[29] = F64x4::from(w284);
+    shared[30] = F64x4::from(w291);
+    shared[31] = F64x4::from(w307);
+    shared[32] = F64x4::from(w301);
+    shared[33] = F64x4::from(w313);
+    shared[34] = F64x4::from(w317);
+    shared[35] = F64x4::from(w319);
+    shared[36] = F64x4::from(w377);
+    shared[37] = F64x4::from(w381);
+    shared[38] = F64x4::from(w387);
+    shared[39] = F64x4::from(w393);
+    shared[40] = F64x4::from(w480);
+    shared[41] = F64x4::from(w484);
+    shared[42] = F64x4::from(w514);
+    shared[43] = F64x4::from(w559);
+    shared[44] = F64x4::from(w560);
+    shared[45] = F64x4::from(w570);
+    shared[46] = F64x4::from(w571);
+    shared[47] = F64x4::from(w578);
+    shared[48] = F64x4::from(w594);
+    shared[49] = F64x4::from(w588);
+    shared[50] = F64x4::from(w600);
+    shared[51] = F64x4::from(w604);
+    shared[52] = F64x4::from(w606);
+    shared[53] = F64x4::from(w660);
+    shared[54] = F64x4::from(w666);
+    shared[55] = F64x4::from(w696);
+    shared[56] = F64x4::from(w702);
+    shared[57] = F64x4::from(w708);
+    shared[58] = F64x4::from(w765);
+    shared[59] = F64x4::from(w821);
+    shared[60] = F64x4::from(w834);
+    shared[61] = F64x4::from(w862);
+    shared[62] = F64x4::from(w907);
+    shared[63] = F64x4::from(w908);
+    shared[64] = F64x4::from(w918);
+    shared[65] = F64x4::from(w919);
+    shared[66] = F64x4::from(w926);
+    shared[67] = F64x4::from(w942);
+    shared[68] = F64x4::from(w936);
+    shared[69] = F64x4::from(w948);
+    shared[70] = F64x4::from(w952);
+    shared[71] = F64x4::from(w954);
+    shared[72] = F64x4::from(w1008);
+    shared[73] = F64x4::from(w1014);
+    shared[74] = F64x4::from(w1044);
+    shared[75] = F64x4::from(w1050);
+    shared[76] = F64x4::from(w1056);
+    shared[77] = F64x4::from(w1113);
+    shared[78] = F64x4::from(w1169);
+    shared[79] = F64x4::from(w1182);
+    shared[80] = F64x4::from(w1210);
+    shared[81] = F64x4::from(w1255);
+    shared[82] = F64x4::from(w1256);
+    shared[83] = F64x4::from(w1266);
+    shared[84] = F64x4::from(w1267);
+    shared[85] = F64x4::from(w1274);
+    shared[86] = F64x4::from(w1290);
+    shared[87] = F64x4::from(w1284);
+    shared[88] = F64x4::from(w1296);
+    shared[89] = F64x4::from(w1300);
+    shared[90] = F64x4::from(w1302);
+    shared[91] = F64x4::from(w1356);
+    shared[92] = F64x4::from(w1362);
+    shared[93] = F64x4::from(w1392);
+    shared[94] = F64x4::from(w1398);
+    shared[95] = F64x4::from(w1404);
+    shared[96] = F64x4::from(w1461);
+    shared[97] = F64x4::from(w1517);
+    shared[98] = F64x4::from(w1530);
+    shared[99] = F64x4::from(w1558);
+    shared[100] = F64x4::from(w1603);
+    shared[101] = F64x4::from(w1604);
+    shared[102] = F64x4::from(w1614);
+    shared[103] = F64x4::from(w1615);
+    shared[104] = F64x4::from(w1622);
+    shared[105] = F64x4::from(w1638);
+    shared[106] = F64x4::from(w1632);
+    shared[107] = F64x4::from(w1644);
+    shared[108] = F64x4::from(w1648);
+    shared[109] = F64x4::from(w1650);
+    shared[110] = F64x4::from(w1704);
+    shared[111] = F64x4::from(w1710);
+    shared[112] = F64x4::from(w1740);
+    shared[113] = F64x4::from(w1746);
+    shared[114] = F64x4::from(w1752);
+    shared[115] = F64x4::from(w1809);
+    shared[116] = F64x4::from(w1865);
+    shared[117] = F64x4::from(w1878);
+    shared[118] = F64x4::from(w1906);
+    shared[119] = F64x4::from(w1951);
+    shared[120] = F64x4::from(w1952);
+    shared[121] = F64x4::from(w1962);
+    shared[122] = F64x4::from(w1963);
+    shared[123] = F64x4::from(w1970);
+    shared[124] = F64x4::from(w1986);
+    shared[125] = F64x4::from(w1980);
+    shared[126] = F64x4::from(w1992);
+    shared[127] = F64x4::from(w1996);
+    shared[128] = F64x4::from(w1998);
+    shared[129] = F64x4::from(w2052);
+    shared[130] = F64x4::from(w2058);
+    shared[131] = F64x4::from(w2088);
+    shared[132] = F64x4::from(w2094);
+    shared[133] = F64x4::from(w2100);
+    shared[134] = F64x4::from(w2157);
+    shared[135] = F64x4::from(w2213);
+    shared[136] = F64x4::from(w2226);
+    shared[137] = F64x4::from(w2254);
+    shared[138] = F64x4::from(w2299);
+    shared[139] = F64x4::from(w2300);
+    shared[140] = F64x4::from(w2310);
+    shared[141] = F64x4::from(w2311);
+    shared[142] = F64x4::from(w2318);
+    shared[143] = F64x4::from(w2334);
+    shared[144] = F64x4::from(w2328);
+    shared[145] = F64x4::from(w2340);
+    shared[146] = F64x4::from(w2344);
+    shared[147] = F64x4::from(w2346);
+    shared[148] = F64x4::from(w2400);
+    shared[149] = F64x4::from(w2406);
+    shared[150] = F64x4::from(w2436);
+    shared[151] = F64x4::from(w2442);
+    shared[152] = F64x4::from(w2448);
+    shared[153] = F64x4::from(w2505);
+    shared[154] = F64x4::from(w2561);
+    shared[155] = F64x4::from(w2574);
+    shared[156] = F64x4::from(w2602);
+    shared[157] = F64x4::from(w2647);
+    shared[158] = F64x4::from(w2648);
+    shared[159] = F64x4::from(w2658);
+    shared[160] = F64x4::from(w2659);
+    shared[161] = F64x4::from(w2666);
+    shared[162] = F64x4::from(w2667);
+    shared[163] = F64x4::from(w2669);
+    shared[164] = F64x4::from(w2672);
+    shared[165] = F64x4::from(w2682);
+    shared[166] = F64x4::from(w2676);
+    shared[167] = F64x4::from(w2688);
+    shared[168] = F64x4::from(w2689);
+    shared[169] = F64x4::from(w2692);
+    shared[170] = F64x4::from(w2694);
+    shared[171] = F64x4::from(w2700);
+    shared[172] = F64x4::from(w2701);
+    shared[173] = F64x4::from(w2703);
+    shared[174] = F64x4::from(w2748);
+    shared[175] = F64x4::from(w2754);
+    shared[176] = F64x4::from(w2784);
+    shared[177] = F64x4::from(w2790);
+    shared[178] = F64x4::from(w2796);
+    shared[179] = F64x4::from(w2818);
+    shared[180] = F64x4::from(w2853);
+    shared[181] = F64x4::from(w2861);
+    shared[182] = F64x4::from(w2875);
+    shared[183] = F64x4::from(w2909);
+    shared[184] = F64x4::from(w2915);
+    shared[185] = F64x4::from(w2922);
+    shared[186] = F64x4::from(w2950);
+    shared[187] = F64x4::from(w2960);
+    shared[188] = F64x4::from(w2964);
+    shared[189] = F64x4::from(w2995);
+    shared[190] = F64x4::from(w2996);
+    shared[191] = F64x4::from(w3006);
+    shared[192] = F64x4::from(w3007);
+    shared[193] = F64x4::from(w3030);
+    shared[194] = F64x4::from(w3024);
+    shared[195] = F64x4::from(w3093);
+    shared[196] = F64x4::from(w3096);
+    shared[197] = F64x4::from(w3098);
+    shared[198] = F64x4::from(w3100);
+    shared[199] = F64x4::from(w3102);
+    shared[200] = F64x4::from(w3109);
+    shared[201] = F64x4::from(w3112);
+    shared[202] = F64x4::from(w3116);
+    shared[203] = F64x4::from(w3120);
+    shared[204] = F64x4::from(w3122);
+    shared[205] = F64x4::from(w3124);
+    shared[206] = F64x4::from(w3132);
+    shared[207] = F64x4::from(w3201);
+    shared[208] = F64x4::from(w3257);
+    shared[209] = F64x4::from(w3270);
+    shared[210] = F64x4::from(w3298);
+    shared[211] = F64x4::from(w3378);
+    shared[212] = F64x4::from(w3372);
+    shared[213] = F64x4::from(w3726);
+    shared[214] = F64x4::from(w3720);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..7 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        m1,
+        I1_zz,
+        c1_x,
+        c1_y,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        m5,
+        I5_xx,
+        I5_yy,
+        I5_zz,
+        I5_xy,
+        I5_xz,
+        I5_yz,
+        c5_x,
+        c5_y,
+        c5_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        m6,
+        I6_xx,
+        I6_yy,
+        I6_zz,
+        I6_xy,
+        I6_xz,
+        I6_yz,
+        c6_x,
+        c6_y,
+        c6_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        m7,
+        I7_xx,
+        I7_yy,
+        I7_zz,
+        I7_xy,
+        I7_xz,
+        I7_yz,
+        c7_x,
+        c7_y,
+        c7_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        m8,
+        I8_xx,
+        I8_zz,
+        I8_xz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w74 = shared[8];
+    let w77 = shared[9];
+    let w2666 = shared[161];
+    let w2667 = shared[162];
+    let w2669 = shared[163];
+    let w2672 = shared[164];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w2689 = shared[168];
+    let w2692 = shared[169];
+    let w2700 = shared[171];
+    let w2701 = shared[172];
+    let w2703 = shared[173];
+    let w2790 = shared[177];
+    let w2796 = shared[178];
+    let w2818 = shared[179];
+    let w2861 = shared[181];
+    let w2875 = shared[182];
+    let w2915 = shared[184];
+    let w2960 = shared[187];
+    let w2964 = shared[188];
+    let w2995 = shared[189];
+    let w2996 = shared[190];
+    let w3006 = shared[191];
+    let w3007 = shared[192];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3093 = shared[195];
+    let w3096 = shared[196];
+    let w3098 = shared[197];
+    let w3100 = shared[198];
+    let w3102 = shared[199];
+    let w3109 = shared[200];
+    let w3112 = shared[201];
+    let w3116 = shared[202];
+    let w3120 = shared[203];
+    let w3122 = shared[204];
+    let w3124 = shared[205];
+    let w3132 = shared[206];
+    let w3201 = shared[207];
+    let w3257 = shared[208];
+    let w3270 = shared[209];
+    let w3298 = shared[210];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let w3 = c1_x * c1_x;
+    let w5 = c1_y * c1_y;
+    let w6 = w3 + w5;
+    let w8 = F64x4::mul_add::<A>(F64x4::from(m1), F64x4::from(w6), F64x4::from(I1_zz));
+    let w14 = c2_x * c2_x;
+    let w16 = c2_y * c2_y;
+    let w17 = w14 + w16;
+    let w19 = F64x4::mul_add::<A>(F64x4::from(m2), F64x4::from(w17), F64x4::from(I2_zz));
+    let w23 = c3_x * c3_x;
+    let w25 = c3_y * c3_y;
+    let w26 = w23 + w25;
+    let w28 = F64x4::mul_add::<A>(F64x4::from(m3), F64x4::from(w26), F64x4::from(I3_zz));
+    let w34 = c4_x * c4_x;
+    let w36 = c4_y * c4_y;
+    let w37 = w34 + w36;
+    let w39 = F64x4::mul_add::<A>(F64x4::from(m4), F64x4::from(w37), F64x4::from(I4_zz));
+    let w43 = c5_x * c5_x;
+    let w45 = c5_y * c5_y;
+    let w46 = w43 + w45;
+    let w48 = F64x4::mul_add::<A>(F64x4::from(m5), F64x4::from(w46), F64x4::from(I5_zz));
+    let w54 = c6_x * c6_x;
+    let w56 = c6_y * c6_y;
+    let w57 = w54 + w56;
+    let w59 = F64x4::mul_add::<A>(F64x4::from(m6), F64x4::from(w57), F64x4::from(I6_zz));
+    let w63 = c7_x * c7_x;
+    let w65 = c7_y * c7_y;
+    let w66 = w63 + w65;
+    let w68 = F64x4::mul_add::<A>(F64x4::from(m7), F64x4::from(w66), F64x4::from(I7_zz));
+    let w79 = F64x4::mul_add::<A>(F64x4::from(m8), F64x4::from(w77), F64x4::from(I8_zz));
+    let w2674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2667), F64x4::from(w2672), F64x4::from(w2666));
+    let w2704 = w2674 + w2703;
+    let w2705 = w2704 - w2701;
+    let w2707 = w2705 - w2701;
+    let w2708 = w79 + w2707;
+    let w2713 = c8_x * c8_z;
+    let w2715 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w2713), F64x4::from(I8_xz));
+    let w2791 = o9_x * o9_z;
+    let w2792 = w2667 * w2791;
+    let w2793 = w2790 - w2792;
+    let w2794 = o9_x * w2700;
+    let w2795 = w2793 - w2794;
+    let w2797 = w2795 - w2796;
+    let w2798 = w2715 + w2797;
+    let w2799 = w2710 * w2798;
+    let w2800 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2708), F64x4::from(w2799));
+    let w2862 = w2861 * w2682;
+    let w2863 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2818), F64x4::from(w2676), F64x4::from(w2862));
+    let w2866 = w2863 - w2792;
+    let w2868 = w2866 - w2796;
+    let w2870 = w2868 - w2794;
+    let w2871 = w2715 + w2870;
+    let w2876 = w2875 - w74;
+    let w2878 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(w2876), F64x4::from(I8_xx));
+    let w2961 = w2960 * w2682;
+    let w2962 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2915), F64x4::from(w2676), F64x4::from(w2961));
+    let w2965 = w2964 - w2669;
+    let w2967 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2667), F64x4::from(w2965), F64x4::from(w2962));
+    let w2968 = w2967 + w2703;
+    let w2969 = w2968 - w2689;
+    let w2971 = w2969 - w2689;
+    let w2972 = w2878 + w2971;
+    let w2973 = w2710 * w2972;
+    let w2974 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2871), F64x4::from(w2973));
+    let w2975 = w2974 * w2710;
+    let w2976 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2800), F64x4::from(w70), F64x4::from(w2975));
+    let w2977 = m8 + w2667;
+    let w2979 = o8_x * o8_x;
+    let w2981 = o8_y * o8_y;
+    let w2982 = w2979 + w2981;
+    let w2984 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2977), F64x4::from(w2982), F64x4::from(w2976));
+    let w2998 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m8), F64x4::from(c8_y), F64x4::from(w2692));
+    let w3000 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2667), F64x4::from(o9_y), F64x4::from(w2998));
+    let w3001 = o8_y * w3000;
+    let w3002 = w2996 + w3001;
+    let w3008 = w3002 + w3007;
+    let w3009 = 2.0 * w3008;
+    let w3010 = w2984 + w3009;
+    let w3011 = w3010 - w3007;
+    let w3013 = w3011 - w3007;
+    let w3014 = w68 + w3013;
+    let w3015 = m7 + w2977;
+    let w3017 = o7_x * o7_x;
+    let w3019 = o7_y * o7_y;
+    let w3020 = w3017 + w3019;
+    let w3022 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3015), F64x4::from(w3020), F64x4::from(w3014));
+    let w3026 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(c7_x), F64x4::from(w2995));
+    let w3028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2977), F64x4::from(o8_x), F64x4::from(w3026));
+    let w3032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(c7_y), F64x4::from(w3000));
+    let w3034 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2977), F64x4::from(o8_y), F64x4::from(w3032));
+    let w3035 = w3030 * w3034;
+    let w3036 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w3028), F64x4::from(w3035));
+    let w3037 = o7_x * w3036;
+    let w3039 = w3024 * w3034;
+    let w3040 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w3028), F64x4::from(w3039));
+    let w3041 = o7_y * w3040;
+    let w3042 = w3037 + w3041;
+    let w3046 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(c7_z), F64x4::from(w3006));
+    let w3048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2977), F64x4::from(o8_z), F64x4::from(w3046));
+    let w3049 = o7_z * w3048;
+    let w3050 = w3042 + w3049;
+    let w3051 = 2.0 * w3050;
+    let w3052 = w3022 + w3051;
+    let w3053 = w3052 - w3049;
+    let w3055 = w3053 - w3049;
+    let w3056 = w59 + w3055;
+    let w3061 = c6_x * c6_z;
+    let w3063 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w3061), F64x4::from(I6_xz));
+    let w3065 = c7_x * c7_z;
+    let w3067 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w3065), F64x4::from(I7_xz));
+    let w3069 = w2710 * w2708;
+    let w3070 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2798), F64x4::from(w3069));
+    let w3073 = w2710 * w2871;
+    let w3074 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w2972), F64x4::from(w3073));
+    let w3075 = w3074 * w2710;
+    let w3076 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3070), F64x4::from(w70), F64x4::from(w3075));
+    let w3077 = o8_x * o8_z;
+    let w3078 = w2977 * w3077;
+    let w3079 = w3076 - w3078;
+    let w3080 = o8_x * w3006;
+    let w3081 = w3079 - w3080;
+    let w3082 = w2995 * o8_z;
+    let w3083 = w3081 - w3082;
+    let w3084 = w3067 + w3083;
+    let w3087 = c7_y * c7_z;
+    let w3089 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w3087), F64x4::from(I7_yz));
+    let w3099 = w3096 - w3098;
+    let w3101 = w3099 - w3100;
+    let w3103 = w3101 - w3102;
+    let w3104 = w3093 + w3103;
+    let w3117 = w3116 * w2682;
+    let w3118 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3112), F64x4::from(w2676), F64x4::from(w3117));
+    let w3121 = w3118 - w3120;
+    let w3123 = w3121 - w3122;
+    let w3125 = w3123 - w3124;
+    let w3126 = w3109 + w3125;
+    let w3127 = w3126 * w2710;
+    let w3128 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3104), F64x4::from(w70), F64x4::from(w3127));
+    let w3129 = o8_y * o8_z;
+    let w3130 = w2977 * w3129;
+    let w3131 = w3128 - w3130;
+    let w3133 = w3131 - w3132;
+    let w3134 = w3000 * o8_z;
+    let w3135 = w3133 - w3134;
+    let w3136 = w3089 + w3135;
+    let w3137 = w3030 * w3136;
+    let w3138 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w3084), F64x4::from(w3137));
+    let w3139 = o7_x * o7_z;
+    let w3140 = w3015 * w3139;
+    let w3141 = w3138 - w3140;
+    let w3142 = o7_x * w3048;
+    let w3143 = w3141 - w3142;
+    let w3144 = w3036 * o7_z;
+    let w3145 = w3143 - w3144;
+    let w3146 = w3063 + w3145;
+    let w3147 = w3058 * w3146;
+    let w3148 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3056), F64x4::from(w3147));
+    let w3157 = w2800 * w2710;
+    let w3158 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2974), F64x4::from(w70), F64x4::from(w3157));
+    let w3161 = w3158 - w3078;
+    let w3163 = w3161 - w3082;
+    let w3165 = w3163 - w3080;
+    let w3166 = w3067 + w3165;
+    let w3204 = w3201 - w3130;
+    let w3206 = w3204 - w3134;
+    let w3208 = w3206 - w3132;
+    let w3209 = w3089 + w3208;
+    let w3210 = w3209 * w3030;
+    let w3211 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3166), F64x4::from(w3024), F64x4::from(w3210));
+    let w3214 = w3211 - w3140;
+    let w3216 = w3214 - w3144;
+    let w3218 = w3216 - w3142;
+    let w3219 = w3063 + w3218;
+    let w3222 = c6_z * c6_z;
+    let w3223 = w57 + w3222;
+    let w3224 = w3223 - w54;
+    let w3226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w3224), F64x4::from(I6_xx));
+    let w3228 = c7_z * c7_z;
+    let w3229 = w66 + w3228;
+    let w3230 = w3229 - w63;
+    let w3232 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w3230), F64x4::from(I7_xx));
+    let w3234 = w3070 * w2710;
+    let w3235 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3074), F64x4::from(w70), F64x4::from(w3234));
+    let w3236 = o8_z * o8_z;
+    let w3237 = w2982 + w3236;
+    let w3238 = w3237 - w2979;
+    let w3240 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2977), F64x4::from(w3238), F64x4::from(w3235));
+    let w3241 = w3240 + w3009;
+    let w3242 = w3241 - w2996;
+    let w3244 = w3242 - w2996;
+    let w3245 = w3232 + w3244;
+    let w3248 = c7_y * c7_x;
+    let w3250 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w3248), F64x4::from(I7_xy));
+    let w3252 = w3104 * w2710;
+    let w3253 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3126), F64x4::from(w70), F64x4::from(w3252));
+    let w3254 = o8_y * o8_x;
+    let w3255 = w2977 * w3254;
+    let w3256 = w3253 - w3255;
+    let w3258 = w3256 - w3257;
+    let w3259 = w3000 * o8_x;
+    let w3260 = w3258 - w3259;
+    let w3261 = w3250 + w3260;
+    let w3262 = w3030 * w3261;
+    let w3263 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w3245), F64x4::from(w3262));
+    let w3273 = w3270 - w3255;
+    let w3275 = w3273 - w3259;
+    let w3277 = w3275 - w3257;
+    let w3278 = w3250 + w3277;
+    let w3281 = w3229 - w65;
+    let w3283 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m7), F64x4::from(w3281), F64x4::from(I7_yy));
+    let w3299 = w3237 - w2981;
+    let w3301 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2977), F64x4::from(w3299), F64x4::from(w3298));
+    let w3302 = w3301 + w3009;
+    let w3303 = w3302 - w3001;
+    let w3305 = w3303 - w3001;
+    let w3306 = w3283 + w3305;
+    let w3307 = w3030 * w3306;
+    let w3308 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w3278), F64x4::from(w3307));
+    let w3309 = w3308 * w3030;
+    let w3310 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3263), F64x4::from(w3024), F64x4::from(w3309));
+    let w3311 = o7_z * o7_z;
+    let w3312 = w3020 + w3311;
+    let w3313 = w3312 - w3017;
+    let w3315 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3015), F64x4::from(w3313), F64x4::from(w3310));
+    let w3316 = w3315 + w3051;
+    let w3317 = w3316 - w3037;
+    let w3319 = w3317 - w3037;
+    let w3320 = w3226 + w3319;
+    let w3321 = w3058 * w3320;
+    let w3322 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3219), F64x4::from(w3321));
+    let w3323 = w3322 * w3058;
+    let w3324 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3148), F64x4::from(w50), F64x4::from(w3323));
+    let w3325 = m6 + w3015;
+    let w3327 = o6_x * o6_x;
+    let w3329 = o6_y * o6_y;
+    let w3330 = w3327 + w3329;
+    let w3332 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3325), F64x4::from(w3330), F64x4::from(w3324));
+    let w3334 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(c6_x), F64x4::from(w3036));
+    let w3336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3015), F64x4::from(o7_x), F64x4::from(w3334));
+    let w3339 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(c6_z), F64x4::from(w3048));
+    let w3341 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3015), F64x4::from(o7_z), F64x4::from(w3339));
+    let w3342 = w3058 * w3341;
+    let w3343 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3336), F64x4::from(w3342));
+    let w3344 = o6_x * w3343;
+    let w3346 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(c6_y), F64x4::from(w3040));
+    let w3348 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3015), F64x4::from(o7_y), F64x4::from(w3346));
+    let w3349 = o6_y * w3348;
+    let w3350 = w3344 + w3349;
+    let w3353 = w3058 * w3336;
+    let w3354 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3341), F64x4::from(w3353));
+    let w3355 = o6_z * w3354;
+    let w3356 = w3350 + w3355;
+    let w3357 = 2.0 * w3356;
+    let w3358 = w3332 + w3357;
+    let w3359 = w3358 - w3355;
+    let w3361 = w3359 - w3355;
+    let w3362 = w48 + w3361;
+    let w3363 = m5 + w3325;
+    let w3365 = o5_x * o5_x;
+    let w3367 = o5_y * o5_y;
+    let w3368 = w3365 + w3367;
+    let w3370 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3363), F64x4::from(w3368), F64x4::from(w3362));
+    let w3374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(c5_x), F64x4::from(w3343));
+    let w3376 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3325), F64x4::from(o6_x), F64x4::from(w3374));
+    let w3380 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(c5_y), F64x4::from(w3348));
+    let w3382 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3325), F64x4::from(o6_y), F64x4::from(w3380));
+    let w3383 = w3378 * w3382;
+    let w3384 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w3376), F64x4::from(w3383));
+    let w3385 = o5_x * w3384;
+    let w3387 = w3372 * w3382;
+    let w3388 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w3376), F64x4::from(w3387));
+    let w3389 = o5_y * w3388;
+    let w3390 = w3385 + w3389;
+    let w3394 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(c5_z), F64x4::from(w3354));
+    let w3396 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3325), F64x4::from(o6_z), F64x4::from(w3394));
+    let w3397 = o5_z * w3396;
+    let w3398 = w3390 + w3397;
+    let w3399 = 2.0 * w3398;
+    let w3400 = w3370 + w3399;
+    let w3401 = w3400 - w3397;
+    let w3403 = w3401 - w3397;
+    let w3404 = w39 + w3403;
+    let w3409 = c4_x * c4_z;
+    let w3411 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w3409), F64x4::from(I4_xz));
+    let w3413 = c5_x * c5_z;
+    let w3415 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w3413), F64x4::from(I5_xz));
+    let w3417 = w3058 * w3056;
+    let w3418 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3146), F64x4::from(w3417));
+    let w3421 = w3058 * w3219;
+    let w3422 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3320), F64x4::from(w3421));
+    let w3423 = w3422 * w3058;
+    let w3424 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3418), F64x4::from(w50), F64x4::from(w3423));
+    let w3425 = o6_x * o6_z;
+    let w3426 = w3325 * w3425;
+    let w3427 = w3424 - w3426;
+    let w3428 = o6_x * w3354;
+    let w3429 = w3427 - w3428;
+    let w3430 = w3343 * o6_z;
+    let w3431 = w3429 - w3430;
+    let w3432 = w3415 + w3431;
+    let w3435 = c5_y * c5_z;
+    let w3437 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w3435), F64x4::from(I5_yz));
+    let w3439 = c6_y * c6_z;
+    let w3441 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w3439), F64x4::from(I6_yz));
+    let w3443 = w3024 * w3136;
+    let w3444 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w3084), F64x4::from(w3443));
+    let w3445 = o7_y * o7_z;
+    let w3446 = w3015 * w3445;
+    let w3447 = w3444 - w3446;
+    let w3448 = o7_y * w3048;
+    let w3449 = w3447 - w3448;
+    let w3450 = w3040 * o7_z;
+    let w3451 = w3449 - w3450;
+    let w3452 = w3441 + w3451;
+    let w3455 = c6_y * c6_x;
+    let w3457 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w3455), F64x4::from(I6_xy));
+    let w3459 = w3024 * w3261;
+    let w3460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w3245), F64x4::from(w3459));
+    let w3463 = w3024 * w3306;
+    let w3464 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w3278), F64x4::from(w3463));
+    let w3465 = w3464 * w3030;
+    let w3466 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3460), F64x4::from(w3024), F64x4::from(w3465));
+    let w3467 = o7_y * o7_x;
+    let w3468 = w3015 * w3467;
+    let w3469 = w3466 - w3468;
+    let w3470 = o7_y * w3036;
+    let w3471 = w3469 - w3470;
+    let w3472 = w3040 * o7_x;
+    let w3473 = w3471 - w3472;
+    let w3474 = w3457 + w3473;
+    let w3475 = w3474 * w3058;
+    let w3476 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3452), F64x4::from(w50), F64x4::from(w3475));
+    let w3477 = o6_y * o6_z;
+    let w3478 = w3325 * w3477;
+    let w3479 = w3476 - w3478;
+    let w3480 = o6_y * w3354;
+    let w3481 = w3479 - w3480;
+    let w3482 = w3348 * o6_z;
+    let w3483 = w3481 - w3482;
+    let w3484 = w3437 + w3483;
+    let w3485 = w3378 * w3484;
+    let w3486 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w3432), F64x4::from(w3485));
+    let w3487 = o5_x * o5_z;
+    let w3488 = w3363 * w3487;
+    let w3489 = w3486 - w3488;
+    let w3490 = o5_x * w3396;
+    let w3491 = w3489 - w3490;
+    let w3492 = w3384 * o5_z;
+    let w3493 = w3491 - w3492;
+    let w3494 = w3411 + w3493;
+    let w3495 = w3406 * w3494;
+    let w3496 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3404), F64x4::from(w3495));
+    let w3505 = w3148 * w3058;
+    let w3506 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3322), F64x4::from(w50), F64x4::from(w3505));
+    let w3509 = w3506 - w3426;
+    let w3511 = w3509 - w3430;
+    let w3513 = w3511 - w3428;
+    let w3514 = w3415 + w3513;
+    let w3523 = w3209 * w3024;
+    let w3524 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3166), F64x4::from(w3030), F64x4::from(w3523));
+    let w3527 = w3524 - w3446;
+    let w3529 = w3527 - w3450;
+    let w3531 = w3529 - w3448;
+    let w3532 = w3441 + w3531;
+    let w3538 = w3308 * w3024;
+    let w3539 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3263), F64x4::from(w3030), F64x4::from(w3538));
+    let w3542 = w3539 - w3468;
+    let w3544 = w3542 - w3472;
+    let w3546 = w3544 - w3470;
+    let w3547 = w3457 + w3546;
+    let w3548 = w3058 * w3547;
+    let w3549 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3532), F64x4::from(w3548));
+    let w3552 = w3549 - w3478;
+    let w3554 = w3552 - w3482;
+    let w3556 = w3554 - w3480;
+    let w3557 = w3437 + w3556;
+    let w3558 = w3557 * w3378;
+    let w3559 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3514), F64x4::from(w3372), F64x4::from(w3558));
+    let w3562 = w3559 - w3488;
+    let w3564 = w3562 - w3492;
+    let w3566 = w3564 - w3490;
+    let w3567 = w3411 + w3566;
+    let w3570 = c4_z * c4_z;
+    let w3571 = w37 + w3570;
+    let w3572 = w3571 - w34;
+    let w3574 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w3572), F64x4::from(I4_xx));
+    let w3576 = c5_z * c5_z;
+    let w3577 = w46 + w3576;
+    let w3578 = w3577 - w43;
+    let w3580 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w3578), F64x4::from(I5_xx));
+    let w3582 = w3418 * w3058;
+    let w3583 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3422), F64x4::from(w50), F64x4::from(w3582));
+    let w3584 = o6_z * o6_z;
+    let w3585 = w3330 + w3584;
+    let w3586 = w3585 - w3327;
+    let w3588 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3325), F64x4::from(w3586), F64x4::from(w3583));
+    let w3589 = w3588 + w3357;
+    let w3590 = w3589 - w3344;
+    let w3592 = w3590 - w3344;
+    let w3593 = w3580 + w3592;
+    let w3596 = c5_y * c5_x;
+    let w3598 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w3596), F64x4::from(I5_xy));
+    let w3600 = w3452 * w3058;
+    let w3601 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3474), F64x4::from(w50), F64x4::from(w3600));
+    let w3602 = o6_y * o6_x;
+    let w3603 = w3325 * w3602;
+    let w3604 = w3601 - w3603;
+    let w3605 = o6_y * w3343;
+    let w3606 = w3604 - w3605;
+    let w3607 = w3348 * o6_x;
+    let w3608 = w3606 - w3607;
+    let w3609 = w3598 + w3608;
+    let w3610 = w3378 * w3609;
+    let w3611 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w3593), F64x4::from(w3610));
+    let w3617 = w3058 * w3532;
+    let w3618 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w3547), F64x4::from(w3617));
+    let w3621 = w3618 - w3603;
+    let w3623 = w3621 - w3607;
+    let w3625 = w3623 - w3605;
+    let w3626 = w3598 + w3625;
+    let w3629 = w3577 - w45;
+    let w3631 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m5), F64x4::from(w3629), F64x4::from(I5_yy));
+    let w3633 = w3223 - w56;
+    let w3635 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m6), F64x4::from(w3633), F64x4::from(I6_yy));
+    let w3637 = w3464 * w3024;
+    let w3638 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3460), F64x4::from(w3030), F64x4::from(w3637));
+    let w3639 = w3312 - w3019;
+    let w3641 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3015), F64x4::from(w3639), F64x4::from(w3638));
+    let w3642 = w3641 + w3051;
+    let w3643 = w3642 - w3041;
+    let w3645 = w3643 - w3041;
+    let w3646 = w3635 + w3645;
+    let w3647 = w3585 - w3329;
+    let w3649 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3325), F64x4::from(w3647), F64x4::from(w3646));
+    let w3650 = w3649 + w3357;
+    let w3651 = w3650 - w3349;
+    let w3653 = w3651 - w3349;
+    let w3654 = w3631 + w3653;
+    let w3655 = w3378 * w3654;
+    let w3656 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w3626), F64x4::from(w3655));
+    let w3657 = w3656 * w3378;
+    let w3658 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3611), F64x4::from(w3372), F64x4::from(w3657));
+    let w3659 = o5_z * o5_z;
+    let w3660 = w3368 + w3659;
+    let w3661 = w3660 - w3365;
+    let w3663 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3363), F64x4::from(w3661), F64x4::from(w3658));
+    let w3664 = w3663 + w3399;
+    let w3665 = w3664 - w3385;
+    let w3667 = w3665 - w3385;
+    let w3668 = w3574 + w3667;
+    let w3669 = w3406 * w3668;
+    let w3670 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3567), F64x4::from(w3669));
+    let w3671 = w3670 * w3406;
+    let w3672 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3496), F64x4::from(w30), F64x4::from(w3671));
+    let w3673 = m4 + w3363;
+    let w3675 = o4_x * o4_x;
+    let w3677 = o4_y * o4_y;
+    let w3678 = w3675 + w3677;
+    let w3680 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3673), F64x4::from(w3678), F64x4::from(w3672));
+    let w3682 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(c4_x), F64x4::from(w3384));
+    let w3684 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3363), F64x4::from(o5_x), F64x4::from(w3682));
+    let w3687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(c4_z), F64x4::from(w3396));
+    let w3689 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3363), F64x4::from(o5_z), F64x4::from(w3687));
+    let w3690 = w3406 * w3689;
+    let w3691 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3684), F64x4::from(w3690));
+    let w3692 = o4_x * w3691;
+    let w3694 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(c4_y), F64x4::from(w3388));
+    let w3696 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3363), F64x4::from(o5_y), F64x4::from(w3694));
+    let w3697 = o4_y * w3696;
+    let w3698 = w3692 + w3697;
+    let w3701 = w3406 * w3684;
+    let w3702 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3689), F64x4::from(w3701));
+    let w3703 = o4_z * w3702;
+    let w3704 = w3698 + w3703;
+    let w3705 = 2.0 * w3704;
+    let w3706 = w3680 + w3705;
+    let w3707 = w3706 - w3703;
+    let w3709 = w3707 - w3703;
+    let w3710 = w28 + w3709;
+    let w3711 = m3 + w3673;
+    let w3713 = o3_x * o3_x;
+    let w3715 = o3_y * o3_y;
+    let w3716 = w3713 + w3715;
+    let w3718 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3711), F64x4::from(w3716), F64x4::from(w3710));
+    let w3722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(c3_x), F64x4::from(w3691));
+    let w3724 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3673), F64x4::from(o4_x), F64x4::from(w3722));
+    let w3728 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(c3_y), F64x4::from(w3696));
+    let w3730 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3673), F64x4::from(o4_y), F64x4::from(w3728));
+    let w3731 = w3726 * w3730;
+    let w3732 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w3724), F64x4::from(w3731));
+    let w3733 = o3_x * w3732;
+    let w3735 = w3720 * w3730;
+    let w3736 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w3724), F64x4::from(w3735));
+    let w3737 = o3_y * w3736;
+    let w3738 = w3733 + w3737;
+    let w3742 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(c3_z), F64x4::from(w3702));
+    let w3744 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3673), F64x4::from(o4_z), F64x4::from(w3742));
+    let w3745 = o3_z * w3744;
+    let w3746 = w3738 + w3745;
+    let w3747 = 2.0 * w3746;
+    let w3748 = w3718 + w3747;
+    let w3749 = w3748 - w3745;
+    let w3751 = w3749 - w3745;
+    let w3752 = w19 + w3751;
+    let w3757 = c2_x * c2_z;
+    let w3759 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w3757), F64x4::from(I2_xz));
+    let w3761 = c3_x * c3_z;
+    let w3763 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w3761), F64x4::from(I3_xz));
+    let w3765 = w3406 * w3404;
+    let w3766 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3494), F64x4::from(w3765));
+    let w3769 = w3406 * w3567;
+    let w3770 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3668), F64x4::from(w3769));
+    let w3771 = w3770 * w3406;
+    let w3772 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3766), F64x4::from(w30), F64x4::from(w3771));
+    let w3773 = o4_x * o4_z;
+    let w3774 = w3673 * w3773;
+    let w3775 = w3772 - w3774;
+    let w3776 = o4_x * w3702;
+    let w3777 = w3775 - w3776;
+    let w3778 = w3691 * o4_z;
+    let w3779 = w3777 - w3778;
+    let w3780 = w3763 + w3779;
+    let w3783 = c3_y * c3_z;
+    let w3785 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w3783), F64x4::from(I3_yz));
+    let w3787 = c4_y * c4_z;
+    let w3789 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w3787), F64x4::from(I4_yz));
+    let w3791 = w3372 * w3484;
+    let w3792 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w3432), F64x4::from(w3791));
+    let w3793 = o5_y * o5_z;
+    let w3794 = w3363 * w3793;
+    let w3795 = w3792 - w3794;
+    let w3796 = o5_y * w3396;
+    let w3797 = w3795 - w3796;
+    let w3798 = w3388 * o5_z;
+    let w3799 = w3797 - w3798;
+    let w3800 = w3789 + w3799;
+    let w3803 = c4_y * c4_x;
+    let w3805 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w3803), F64x4::from(I4_xy));
+    let w3807 = w3372 * w3609;
+    let w3808 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w3593), F64x4::from(w3807));
+    let w3811 = w3372 * w3654;
+    let w3812 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w3626), F64x4::from(w3811));
+    let w3813 = w3812 * w3378;
+    let w3814 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3808), F64x4::from(w3372), F64x4::from(w3813));
+    let w3815 = o5_y * o5_x;
+    let w3816 = w3363 * w3815;
+    let w3817 = w3814 - w3816;
+    let w3818 = o5_y * w3384;
+    let w3819 = w3817 - w3818;
+    let w3820 = w3388 * o5_x;
+    let w3821 = w3819 - w3820;
+    let w3822 = w3805 + w3821;
+    let w3823 = w3822 * w3406;
+    let w3824 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3800), F64x4::from(w30), F64x4::from(w3823));
+    let w3825 = o4_y * o4_z;
+    let w3826 = w3673 * w3825;
+    let w3827 = w3824 - w3826;
+    let w3828 = o4_y * w3702;
+    let w3829 = w3827 - w3828;
+    let w3830 = w3696 * o4_z;
+    let w3831 = w3829 - w3830;
+    let w3832 = w3785 + w3831;
+    let w3833 = w3726 * w3832;
+    let w3834 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w3780), F64x4::from(w3833));
+    let w3835 = o3_x * o3_z;
+    let w3836 = w3711 * w3835;
+    let w3837 = w3834 - w3836;
+    let w3838 = o3_x * w3744;
+    let w3839 = w3837 - w3838;
+    let w3840 = w3732 * o3_z;
+    let w3841 = w3839 - w3840;
+    let w3842 = w3759 + w3841;
+    let w3843 = w3754 * w3842;
+    let w3844 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3752), F64x4::from(w3843));
+    let w3853 = w3496 * w3406;
+    let w3854 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3670), F64x4::from(w30), F64x4::from(w3853));
+    let w3857 = w3854 - w3774;
+    let w3859 = w3857 - w3778;
+    let w3861 = w3859 - w3776;
+    let w3862 = w3763 + w3861;
+    let w3871 = w3557 * w3372;
+    let w3872 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3514), F64x4::from(w3378), F64x4::from(w3871));
+    let w3875 = w3872 - w3794;
+    let w3877 = w3875 - w3798;
+    let w3879 = w3877 - w3796;
+    let w3880 = w3789 + w3879;
+    let w3886 = w3656 * w3372;
+    let w3887 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3611), F64x4::from(w3378), F64x4::from(w3886));
+    let w3890 = w3887 - w3816;
+    let w3892 = w3890 - w3820;
+    let w3894 = w3892 - w3818;
+    let w3895 = w3805 + w3894;
+    let w3896 = w3406 * w3895;
+    let w3897 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3880), F64x4::from(w3896));
+    let w3900 = w3897 - w3826;
+    let w3902 = w3900 - w3830;
+    let w3904 = w3902 - w3828;
+    let w3905 = w3785 + w3904;
+    let w3906 = w3905 * w3726;
+    let w3907 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3862), F64x4::from(w3720), F64x4::from(w3906));
+    let w3910 = w3907 - w3836;
+    let w3912 = w3910 - w3840;
+    let w3914 = w3912 - w3838;
+    let w3915 = w3759 + w3914;
+    let w3918 = c2_z * c2_z;
+    let w3919 = w17 + w3918;
+    let w3920 = w3919 - w14;
+    let w3922 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w3920), F64x4::from(I2_xx));
+    let w3924 = c3_z * c3_z;
+    let w3925 = w26 + w3924;
+    let w3926 = w3925 - w23;
+    let w3928 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w3926), F64x4::from(I3_xx));
+    let w3930 = w3766 * w3406;
+    let w3931 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3770), F64x4::from(w30), F64x4::from(w3930));
+    let w3932 = o4_z * o4_z;
+    let w3933 = w3678 + w3932;
+    let w3934 = w3933 - w3675;
+    let w3936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3673), F64x4::from(w3934), F64x4::from(w3931));
+    let w3937 = w3936 + w3705;
+    let w3938 = w3937 - w3692;
+    let w3940 = w3938 - w3692;
+    let w3941 = w3928 + w3940;
+    let w3944 = c3_y * c3_x;
+    let w3946 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w3944), F64x4::from(I3_xy));
+    let w3948 = w3800 * w3406;
+    let w3949 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3822), F64x4::from(w30), F64x4::from(w3948));
+    let w3950 = o4_y * o4_x;
+    let w3951 = w3673 * w3950;
+    let w3952 = w3949 - w3951;
+    let w3953 = o4_y * w3691;
+    let w3954 = w3952 - w3953;
+    let w3955 = w3696 * o4_x;
+    let w3956 = w3954 - w3955;
+    let w3957 = w3946 + w3956;
+    let w3958 = w3726 * w3957;
+    let w3959 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w3941), F64x4::from(w3958));
+    let w3965 = w3406 * w3880;
+    let w3966 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w3895), F64x4::from(w3965));
+    let w3969 = w3966 - w3951;
+    let w3971 = w3969 - w3955;
+    let w3973 = w3971 - w3953;
+    let w3974 = w3946 + w3973;
+    let w3977 = w3925 - w25;
+    let w3979 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m3), F64x4::from(w3977), F64x4::from(I3_yy));
+    let w3981 = w3571 - w36;
+    let w3983 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m4), F64x4::from(w3981), F64x4::from(I4_yy));
+    let w3985 = w3812 * w3372;
+    let w3986 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3808), F64x4::from(w3378), F64x4::from(w3985));
+    let w3987 = w3660 - w3367;
+    let w3989 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3363), F64x4::from(w3987), F64x4::from(w3986));
+    let w3990 = w3989 + w3399;
+    let w3991 = w3990 - w3389;
+    let w3993 = w3991 - w3389;
+    let w3994 = w3983 + w3993;
+    let w3995 = w3933 - w3677;
+    let w3997 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3673), F64x4::from(w3995), F64x4::from(w3994));
+    let w3998 = w3997 + w3705;
+    let w3999 = w3998 - w3697;
+    let w4001 = w3999 - w3697;
+    let w4002 = w3979 + w4001;
+    let w4003 = w3726 * w4002;
+    let w4004 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w3974), F64x4::from(w4003));
+    let w4005 = w4004 * w3726;
+    let w4006 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3959), F64x4::from(w3720), F64x4::from(w4005));
+    let w4007 = o3_z * o3_z;
+    let w4008 = w3716 + w4007;
+    let w4009 = w4008 - w3713;
+    let w4011 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3711), F64x4::from(w4009), F64x4::from(w4006));
+    let w4012 = w4011 + w3747;
+    let w4013 = w4012 - w3733;
+    let w4015 = w4013 - w3733;
+    let w4016 = w3922 + w4015;
+    let w4017 = w3754 * w4016;
+    let w4018 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3915), F64x4::from(w4017));
+    let w4019 = w4018 * w3754;
+    let w4020 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3844), F64x4::from(w10), F64x4::from(w4019));
+    let w4021 = m2 + w3711;
+    let w4023 = o2_x * o2_x;
+    let w4025 = o2_y * o2_y;
+    let w4026 = w4023 + w4025;
+    let w4028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w4021), F64x4::from(w4026), F64x4::from(w4020));
+    let w4030 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(c2_x), F64x4::from(w3732));
+    let w4032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3711), F64x4::from(o3_x), F64x4::from(w4030));
+    let w4035 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(c2_z), F64x4::from(w3744));
+    let w4037 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3711), F64x4::from(o3_z), F64x4::from(w4035));
+    let w4038 = w3754 * w4037;
+    let w4039 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4032), F64x4::from(w4038));
+    let w4042 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(c2_y), F64x4::from(w3736));
+    let w4044 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3711), F64x4::from(o3_y), F64x4::from(w4042));
+    let w4045 = o2_y * w4044;
+    let w4046 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w4039), F64x4::from(w4045));
+    let w4049 = w3754 * w4032;
+    let w4050 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4037), F64x4::from(w4049));
+    let w4051 = o2_z * w4050;
+    let w4052 = w4046 + w4051;
+    let w4053 = 2.0 * w4052;
+    let w4054 = w4028 + w4053;
+    let w4055 = w4054 - w4051;
+    let w4057 = w4055 - w4051;
+    let w4058 = w8 + w4057;
+    let w4060 = c2_z * c2_y;
+    let w4062 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w4060), F64x4::from(I2_yz));
+    let w4064 = w3905 * w3720;
+    let w4065 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3862), F64x4::from(w3726), F64x4::from(w4064));
+    let w4066 = o3_z * o3_y;
+    let w4068 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3711), F64x4::from(w4066), F64x4::from(w4065));
+    let w4069 = o3_z * w3736;
+    let w4070 = w4068 - w4069;
+    let w4072 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3744), F64x4::from(o3_y), F64x4::from(w4070));
+    let w4073 = w4062 + w4072;
+    let w4076 = c2_x * c2_y;
+    let w4078 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w4076), F64x4::from(I2_xy));
+    let w4080 = w4004 * w3720;
+    let w4081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3959), F64x4::from(w3726), F64x4::from(w4080));
+    let w4082 = o3_x * o3_y;
+    let w4084 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3711), F64x4::from(w4082), F64x4::from(w4081));
+    let w4086 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w3736), F64x4::from(w4084));
+    let w4088 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w3732), F64x4::from(o3_y), F64x4::from(w4086));
+    let w4089 = w4078 + w4088;
+    let w4090 = w3754 * w4089;
+    let w4091 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4073), F64x4::from(w4090));
+    let w4093 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(o2_y), F64x4::from(w4050), F64x4::from(w4091));
+    let w4097 = w3710 + w3738;
+    let w4099 = w3834 - w3840;
+    let w4100 = w3754 * w4099;
+    let w4101 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4097), F64x4::from(w4100));
+    let w4103 = w10 * w3736;
+    let w4104 = o2_y * w4103;
+    let w4105 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w3732), F64x4::from(w4104));
+    let w4106 = w4101 + w4105;
+    let w4107 = w3897 - w3828;
+    let w4108 = w3726 * w3702;
+    let w4110 = w3720 * w3702;
+    let w4111 = o3_y * w4110;
+    let w4112 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w4108), F64x4::from(w4111));
+    let w4113 = w4107 + w4112;
+    let w4117 = w3966 - w3953;
+    let w4120 = w3703 + w3692;
+    let w4121 = w3994 + w4120;
+    let w4122 = w3726 * w4121;
+    let w4123 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4117), F64x4::from(w4122));
+    let w4125 = o3_z * w4108;
+    let w4126 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w3691), F64x4::from(w4125));
+    let w4127 = w4123 - w4126;
+    let w4128 = w3754 * w4127;
+    let w4129 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4113), F64x4::from(w4128));
+    let w4132 = w3754 * w3691;
+    let w4133 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4110), F64x4::from(w4132));
+    let w4134 = o2_y * w4133;
+    let w4135 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w4108), F64x4::from(w4134));
+    let w4136 = w4129 + w4135;
+    let w4140 = w3362 + w3390;
+    let w4142 = w3486 - w3492;
+    let w4143 = w3406 * w4142;
+    let w4144 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4140), F64x4::from(w4143));
+    let w4146 = w30 * w3388;
+    let w4147 = o4_y * w4146;
+    let w4148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w3384), F64x4::from(w4147));
+    let w4149 = w4144 + w4148;
+    let w4151 = w3726 * w4146;
+    let w4152 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w3384), F64x4::from(w4151));
+    let w4155 = w3726 * w3384;
+    let w4156 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4146), F64x4::from(w4155));
+    let w4157 = o3_y * w4156;
+    let w4158 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w4152), F64x4::from(w4157));
+    let w4159 = w4149 + w4158;
+    let w4162 = w3406 * w4140;
+    let w4163 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4142), F64x4::from(w4162));
+    let w4164 = w3406 * w3388;
+    let w4166 = o4_z * w3384;
+    let w4167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w4164), F64x4::from(w4166));
+    let w4168 = w4163 + w4167;
+    let w4171 = w3792 - w3798;
+    let w4173 = o4_x * w4164;
+    let w4174 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w4146), F64x4::from(w4173));
+    let w4175 = w4171 - w4174;
+    let w4176 = w3726 * w4175;
+    let w4177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4168), F64x4::from(w4176));
+    let w4179 = o3_z * w4152;
+    let w4180 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w4164), F64x4::from(w4179));
+    let w4181 = w4177 + w4180;
+    let w4182 = w3754 * w4181;
+    let w4183 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4159), F64x4::from(w4182));
+    let w4186 = w10 * w4156;
+    let w4187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3754), F64x4::from(w4164), F64x4::from(w4186));
+    let w4188 = o2_y * w4187;
+    let w4189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w4152), F64x4::from(w4188));
+    let w4190 = w4183 + w4189;
+    let w4191 = w3549 - w3480;
+    let w4192 = w3378 * w3354;
+    let w4194 = w3372 * w3354;
+    let w4195 = o5_y * w4194;
+    let w4196 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w4192), F64x4::from(w4195));
+    let w4197 = w4191 + w4196;
+    let w4201 = w3618 - w3605;
+    let w4204 = w3355 + w3344;
+    let w4205 = w3646 + w4204;
+    let w4206 = w3378 * w4205;
+    let w4207 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w4201), F64x4::from(w4206));
+    let w4209 = o5_z * w4192;
+    let w4210 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w3343), F64x4::from(w4209));
+    let w4211 = w4207 - w4210;
+    let w4212 = w3406 * w4211;
+    let w4213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4197), F64x4::from(w4212));
+    let w4216 = w3406 * w3343;
+    let w4217 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4194), F64x4::from(w4216));
+    let w4218 = o4_y * w4217;
+    let w4219 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w4192), F64x4::from(w4218));
+    let w4220 = w4213 + w4219;
+    let w4222 = w3720 * w4192;
+    let w4223 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4217), F64x4::from(w4222));
+    let w4226 = w3726 * w4192;
+    let w4227 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4217), F64x4::from(w4226));
+    let w4228 = o3_y * w4227;
+    let w4229 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w4223), F64x4::from(w4228));
+    let w4230 = w4220 + w4229;
+    let w4233 = w3406 * w4197;
+    let w4234 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4211), F64x4::from(w4233));
+    let w4236 = w30 * w3343;
+    let w4237 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w4194), F64x4::from(w4236));
+    let w4239 = o4_z * w4192;
+    let w4240 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w4237), F64x4::from(w4239));
+    let w4241 = w4234 - w4240;
+    let w4244 = w3372 * w4205;
+    let w4245 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w4201), F64x4::from(w4244));
+    let w4247 = o5_x * w3343;
+    let w4248 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w4194), F64x4::from(w4247));
+    let w4249 = w4245 + w4248;
+    let w4251 = o4_x * w4237;
+    let w4252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w4217), F64x4::from(w4251));
+    let w4253 = w4249 + w4252;
+    let w4254 = w3726 * w4253;
+    let w4255 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4241), F64x4::from(w4254));
+    let w4257 = o3_z * w4223;
+    let w4258 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w4237), F64x4::from(w4257));
+    let w4259 = w4255 - w4258;
+    let w4260 = w3754 * w4259;
+    let w4261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4230), F64x4::from(w4260));
+    let w4264 = w3754 * w4237;
+    let w4265 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4227), F64x4::from(w4264));
+    let w4266 = o2_y * w4265;
+    let w4267 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w4223), F64x4::from(w4266));
+    let w4268 = w4261 + w4267;
+    let w4272 = w3014 + w3042;
+    let w4274 = w3138 - w3144;
+    let w4275 = w3058 * w4274;
+    let w4276 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4272), F64x4::from(w4275));
+    let w4278 = w50 * w3040;
+    let w4279 = o6_y * w4278;
+    let w4280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w3036), F64x4::from(w4279));
+    let w4281 = w4276 + w4280;
+    let w4283 = w3378 * w4278;
+    let w4284 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w3036), F64x4::from(w4283));
+    let w4287 = w3378 * w3036;
+    let w4288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w4278), F64x4::from(w4287));
+    let w4289 = o5_y * w4288;
+    let w4290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w4284), F64x4::from(w4289));
+    let w4291 = w4281 + w4290;
+    let w4294 = w3058 * w4272;
+    let w4295 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4274), F64x4::from(w4294));
+    let w4296 = w3058 * w3040;
+    let w4298 = o6_z * w3036;
+    let w4299 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w4296), F64x4::from(w4298));
+    let w4300 = w4295 + w4299;
+    let w4303 = w3444 - w3450;
+    let w4305 = o6_x * w4296;
+    let w4306 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w4278), F64x4::from(w4305));
+    let w4307 = w4303 - w4306;
+    let w4308 = w3378 * w4307;
+    let w4309 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w4300), F64x4::from(w4308));
+    let w4311 = o5_z * w4284;
+    let w4312 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w4296), F64x4::from(w4311));
+    let w4313 = w4309 + w4312;
+    let w4314 = w3406 * w4313;
+    let w4315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4291), F64x4::from(w4314));
+    let w4318 = w30 * w4288;
+    let w4319 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w4296), F64x4::from(w4318));
+    let w4320 = o4_y * w4319;
+    let w4321 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w4284), F64x4::from(w4320));
+    let w4322 = w4315 + w4321;
+    let w4324 = w3720 * w4284;
+    let w4325 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4319), F64x4::from(w4324));
+    let w4328 = w3726 * w4284;
+    let w4329 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4319), F64x4::from(w4328));
+    let w4330 = o3_y * w4329;
+    let w4331 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w4325), F64x4::from(w4330));
+    let w4332 = w4322 + w4331;
+    let w4335 = w3406 * w4291;
+    let w4336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4313), F64x4::from(w4335));
+    let w4338 = w30 * w4296;
+    let w4339 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w4288), F64x4::from(w4338));
+    let w4341 = o4_z * w4284;
+    let w4342 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w4339), F64x4::from(w4341));
+    let w4343 = w4336 + w4342;
+    let w4346 = w3372 * w4307;
+    let w4347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w4300), F64x4::from(w4346));
+    let w4349 = o5_x * w4296;
+    let w4350 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w4288), F64x4::from(w4349));
+    let w4351 = w4347 - w4350;
+    let w4353 = o4_x * w4339;
+    let w4354 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w4319), F64x4::from(w4353));
+    let w4355 = w4351 + w4354;
+    let w4356 = w3726 * w4355;
+    let w4357 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4343), F64x4::from(w4356));
+    let w4359 = o3_z * w4325;
+    let w4360 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w4339), F64x4::from(w4359));
+    let w4361 = w4357 + w4360;
+    let w4362 = w3754 * w4361;
+    let w4363 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4332), F64x4::from(w4362));
+    let w4366 = w3754 * w4339;
+    let w4367 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4329), F64x4::from(w4366));
+    let w4368 = o2_y * w4367;
+    let w4369 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w4325), F64x4::from(w4368));
+    let w4370 = w4363 + w4369;
+    let w9778 = w3919 - w16;
+    let w9780 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(m2), F64x4::from(w9778), F64x4::from(I2_yy));
+    let w9782 = w3720 * w3957;
+    let w9783 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w3941), F64x4::from(w9782));
+    let w9786 = w3720 * w4002;
+    let w9787 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w3974), F64x4::from(w9786));
+    let w9788 = w9787 * w3720;
+    let w9789 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9783), F64x4::from(w3726), F64x4::from(w9788));
+    let w9790 = w4008 - w3715;
+    let w9792 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3711), F64x4::from(w9790), F64x4::from(w9789));
+    let w9793 = w9792 + w3747;
+    let w9794 = w9793 - w3737;
+    let w9796 = w9794 - w3737;
+    let w9797 = w9780 + w9796;
+    let w9799 = w3720 * w3832;
+    let w9800 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w3780), F64x4::from(w9799));
+    let w9802 = w9800 - w4069;
+    let w9804 = w3720 * w4121;
+    let w9805 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4117), F64x4::from(w9804));
+    let w9807 = o3_x * w3691;
+    let w9808 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w4110), F64x4::from(w9807));
+    let w9809 = w9805 + w9808;
+    let w9811 = w3720 * w4175;
+    let w9812 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4168), F64x4::from(w9811));
+    let w9814 = o3_x * w4164;
+    let w9815 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w4156), F64x4::from(w9814));
+    let w9816 = w9812 - w9815;
+    let w9818 = w3720 * w4253;
+    let w9819 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4241), F64x4::from(w9818));
+    let w9821 = o3_x * w4237;
+    let w9822 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w4227), F64x4::from(w9821));
+    let w9823 = w9819 + w9822;
+    let w9825 = w3720 * w4355;
+    let w9826 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4343), F64x4::from(w9825));
+    let w9828 = o3_x * w4339;
+    let w9829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w4329), F64x4::from(w9828));
+    let w9830 = w9826 + w9829;
+    mass_matrix[0][0] = F64x4::from(w4058);
+    mass_matrix[0][1] = F64x4::from(w4093);
+    mass_matrix[0][2] = F64x4::from(w4106);
+    mass_matrix[0][3] = F64x4::from(w4136);
+    mass_matrix[0][4] = F64x4::from(w4190);
+    mass_matrix[0][5] = F64x4::from(w4268);
+    mass_matrix[0][6] = F64x4::from(w4370);
+    mass_matrix[1][0] = F64x4::from(w4093);
+    mass_matrix[1][1] = F64x4::from(w9797);
+    mass_matrix[1][2] = F64x4::from(w9802);
+    mass_matrix[1][3] = F64x4::from(w9809);
+    mass_matrix[1][4] = F64x4::from(w9816);
+    mass_matrix[1][5] = F64x4::from(w9823);
+    mass_matrix[1][6] = F64x4::from(w9830);
+    mass_matrix[2][0] = F64x4::from(w4106);
+    mass_matrix[2][1] = F64x4::from(w9802);
+    mass_matrix[2][2] = F64x4::from(w3710);
+    mass_matrix[2][3] = F64x4::from(w4107);
+    mass_matrix[2][4] = F64x4::from(w4149);
+    mass_matrix[2][5] = F64x4::from(w4220);
+    mass_matrix[2][6] = F64x4::from(w4322);
+    mass_matrix[3][0] = F64x4::from(w4136);
+    mass_matrix[3][1] = F64x4::from(w9809);
+    mass_matrix[3][2] = F64x4::from(w4107);
+    mass_matrix[3][3] = F64x4::from(w3994);
+    mass_matrix[3][4] = F64x4::from(w4171);
+    mass_matrix[3][5] = F64x4::from(w4249);
+    mass_matrix[3][6] = F64x4::from(w4351);
+    mass_matrix[4][0] = F64x4::from(w4190);
+    mass_matrix[4][1] = F64x4::from(w9816);
+    mass_matrix[4][2] = F64x4::from(w4149);
+    mass_matrix[4][3] = F64x4::from(w4171);
+    mass_matrix[4][4] = F64x4::from(w3362);
+    mass_matrix[4][5] = F64x4::from(w4191);
+    mass_matrix[4][6] = F64x4::from(w4281);
+    mass_matrix[5][0] = F64x4::from(w4268);
+    mass_matrix[5][1] = F64x4::from(w9823);
+    mass_matrix[5][2] = F64x4::from(w4220);
+    mass_matrix[5][3] = F64x4::from(w4249);
+    mass_matrix[5][4] = F64x4::from(w4191);
+    mass_matrix[5][5] = F64x4::from(w3646);
+    mass_matrix[5][6] = F64x4::from(w4303);
+    mass_matrix[6][0] = F64x4::from(w4370);
+    mass_matrix[6][1] = F64x4::from(w9830);
+    mass_matrix[6][2] = F64x4::from(w4322);
+    mass_matrix[6][3] = F64x4::from(w4351);
+    mass_matrix[6][4] = F64x4::from(w4281);
+    mass_matrix[6][5] = F64x4::from(w4303);
+    mass_matrix[6][6] = F64x4::from(w3014);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: columns 7..10 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2647 = shared[157];
+    let w2648 = shared[158];
+    let w2658 = shared[159];
+    let w2659 = shared[160];
+    let w2666 = shared[161];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w2688 = shared[167];
+    let w2692 = shared[169];
+    let w2694 = shared[170];
+    let w2784 = shared[176];
+    let w2790 = shared[177];
+    let w2796 = shared[178];
+    let w2853 = shared[180];
+    let w2909 = shared[183];
+    let w2922 = shared[185];
+    let w2950 = shared[186];
+    let w2995 = shared[189];
+    let w2996 = shared[190];
+    let w3006 = shared[191];
+    let w3007 = shared[192];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3096 = shared[196];
+    let w3102 = shared[199];
+    let w3132 = shared[206];
+    let w3201 = shared[207];
+    let w3257 = shared[208];
+    let w3270 = shared[209];
+    let w3298 = shared[210];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let w4371 = w3201 - w3132;
+    let w4372 = w3030 * w3006;
+    let w4374 = w3024 * w3006;
+    let w4375 = o7_y * w4374;
+    let w4376 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w4372), F64x4::from(w4375));
+    let w4377 = w4371 + w4376;
+    let w4381 = w3270 - w3257;
+    let w4384 = w3007 + w2996;
+    let w4385 = w3298 + w4384;
+    let w4386 = w3030 * w4385;
+    let w4387 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w4381), F64x4::from(w4386));
+    let w4389 = o7_z * w4372;
+    let w4390 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w2995), F64x4::from(w4389));
+    let w4391 = w4387 - w4390;
+    let w4392 = w3058 * w4391;
+    let w4393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4377), F64x4::from(w4392));
+    let w4396 = w3058 * w2995;
+    let w4397 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4374), F64x4::from(w4396));
+    let w4398 = o6_y * w4397;
+    let w4399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w4372), F64x4::from(w4398));
+    let w4400 = w4393 + w4399;
+    let w4402 = w3372 * w4372;
+    let w4403 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w4397), F64x4::from(w4402));
+    let w4406 = w3378 * w4372;
+    let w4407 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w4397), F64x4::from(w4406));
+    let w4408 = o5_y * w4407;
+    let w4409 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w4403), F64x4::from(w4408));
+    let w4410 = w4400 + w4409;
+    let w4413 = w3058 * w4377;
+    let w4414 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4391), F64x4::from(w4413));
+    let w4416 = w50 * w2995;
+    let w4417 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w4374), F64x4::from(w4416));
+    let w4419 = o6_z * w4372;
+    let w4420 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w4417), F64x4::from(w4419));
+    let w4421 = w4414 - w4420;
+    let w4424 = w3024 * w4385;
+    let w4425 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w4381), F64x4::from(w4424));
+    let w4427 = o7_x * w2995;
+    let w4428 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w4374), F64x4::from(w4427));
+    let w4429 = w4425 + w4428;
+    let w4431 = o6_x * w4417;
+    let w4432 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w4397), F64x4::from(w4431));
+    let w4433 = w4429 + w4432;
+    let w4434 = w3378 * w4433;
+    let w4435 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w4421), F64x4::from(w4434));
+    let w4437 = o5_z * w4403;
+    let w4438 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w4417), F64x4::from(w4437));
+    let w4439 = w4435 - w4438;
+    let w4440 = w3406 * w4439;
+    let w4441 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4410), F64x4::from(w4440));
+    let w4444 = w3406 * w4417;
+    let w4445 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4407), F64x4::from(w4444));
+    let w4446 = o4_y * w4445;
+    let w4447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w4403), F64x4::from(w4446));
+    let w4448 = w4441 + w4447;
+    let w4450 = w3720 * w4403;
+    let w4451 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4445), F64x4::from(w4450));
+    let w4454 = w3726 * w4403;
+    let w4455 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4445), F64x4::from(w4454));
+    let w4456 = o3_y * w4455;
+    let w4457 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w4451), F64x4::from(w4456));
+    let w4458 = w4448 + w4457;
+    let w4461 = w3406 * w4410;
+    let w4462 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4439), F64x4::from(w4461));
+    let w4464 = w30 * w4417;
+    let w4465 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w4407), F64x4::from(w4464));
+    let w4467 = o4_z * w4403;
+    let w4468 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w4465), F64x4::from(w4467));
+    let w4469 = w4462 - w4468;
+    let w4472 = w3372 * w4433;
+    let w4473 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w4421), F64x4::from(w4472));
+    let w4475 = o5_x * w4417;
+    let w4476 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w4407), F64x4::from(w4475));
+    let w4477 = w4473 + w4476;
+    let w4479 = o4_x * w4465;
+    let w4480 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w4445), F64x4::from(w4479));
+    let w4481 = w4477 + w4480;
+    let w4482 = w3726 * w4481;
+    let w4483 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4469), F64x4::from(w4482));
+    let w4485 = o3_z * w4451;
+    let w4486 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w4465), F64x4::from(w4485));
+    let w4487 = w4483 - w4486;
+    let w4488 = w3754 * w4487;
+    let w4489 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4458), F64x4::from(w4488));
+    let w4492 = w3754 * w4465;
+    let w4493 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4455), F64x4::from(w4492));
+    let w4494 = o2_y * w4493;
+    let w4495 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w4451), F64x4::from(w4494));
+    let w4496 = w4489 + w4495;
+    let w4500 = w2666 + w2694;
+    let w4502 = w2790 - w2796;
+    let w4503 = w2710 * w4502;
+    let w4504 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4500), F64x4::from(w4503));
+    let w4506 = w70 * w2692;
+    let w4507 = o8_y * w4506;
+    let w4508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w2688), F64x4::from(w4507));
+    let w4509 = w4504 + w4508;
+    let w4511 = w3030 * w4506;
+    let w4512 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w2688), F64x4::from(w4511));
+    let w4515 = w3030 * w2688;
+    let w4516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w4506), F64x4::from(w4515));
+    let w4517 = o7_y * w4516;
+    let w4518 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w4512), F64x4::from(w4517));
+    let w4519 = w4509 + w4518;
+    let w4522 = w2710 * w4500;
+    let w4523 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4502), F64x4::from(w4522));
+    let w4524 = w2710 * w2692;
+    let w4526 = o8_z * w2688;
+    let w4527 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w4524), F64x4::from(w4526));
+    let w4528 = w4523 + w4527;
+    let w4531 = w3096 - w3102;
+    let w4533 = o8_x * w4524;
+    let w4534 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w4506), F64x4::from(w4533));
+    let w4535 = w4531 - w4534;
+    let w4536 = w3030 * w4535;
+    let w4537 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w4528), F64x4::from(w4536));
+    let w4539 = o7_z * w4512;
+    let w4540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w4524), F64x4::from(w4539));
+    let w4541 = w4537 + w4540;
+    let w4542 = w3058 * w4541;
+    let w4543 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4519), F64x4::from(w4542));
+    let w4546 = w50 * w4516;
+    let w4547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w4524), F64x4::from(w4546));
+    let w4548 = o6_y * w4547;
+    let w4549 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w4512), F64x4::from(w4548));
+    let w4550 = w4543 + w4549;
+    let w4552 = w3372 * w4512;
+    let w4553 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w4547), F64x4::from(w4552));
+    let w4556 = w3378 * w4512;
+    let w4557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w4547), F64x4::from(w4556));
+    let w4558 = o5_y * w4557;
+    let w4559 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w4553), F64x4::from(w4558));
+    let w4560 = w4550 + w4559;
+    let w4563 = w3058 * w4519;
+    let w4564 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4541), F64x4::from(w4563));
+    let w4566 = w50 * w4524;
+    let w4567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w4516), F64x4::from(w4566));
+    let w4569 = o6_z * w4512;
+    let w4570 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w4567), F64x4::from(w4569));
+    let w4571 = w4564 + w4570;
+    let w4574 = w3024 * w4535;
+    let w4575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w4528), F64x4::from(w4574));
+    let w4577 = o7_x * w4524;
+    let w4578 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w4516), F64x4::from(w4577));
+    let w4579 = w4575 - w4578;
+    let w4581 = o6_x * w4567;
+    let w4582 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w4547), F64x4::from(w4581));
+    let w4583 = w4579 + w4582;
+    let w4584 = w3378 * w4583;
+    let w4585 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w4571), F64x4::from(w4584));
+    let w4587 = o5_z * w4553;
+    let w4588 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w4567), F64x4::from(w4587));
+    let w4589 = w4585 + w4588;
+    let w4590 = w3406 * w4589;
+    let w4591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4560), F64x4::from(w4590));
+    let w4594 = w3406 * w4567;
+    let w4595 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4557), F64x4::from(w4594));
+    let w4596 = o4_y * w4595;
+    let w4597 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w4553), F64x4::from(w4596));
+    let w4598 = w4591 + w4597;
+    let w4600 = w3720 * w4553;
+    let w4601 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4595), F64x4::from(w4600));
+    let w4604 = w3726 * w4553;
+    let w4605 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4595), F64x4::from(w4604));
+    let w4606 = o3_y * w4605;
+    let w4607 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w4601), F64x4::from(w4606));
+    let w4608 = w4598 + w4607;
+    let w4611 = w3406 * w4560;
+    let w4612 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4589), F64x4::from(w4611));
+    let w4614 = w3406 * w4557;
+    let w4615 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4567), F64x4::from(w4614));
+    let w4617 = o4_z * w4553;
+    let w4618 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w4615), F64x4::from(w4617));
+    let w4619 = w4612 + w4618;
+    let w4622 = w3372 * w4583;
+    let w4623 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w4571), F64x4::from(w4622));
+    let w4625 = o5_x * w4567;
+    let w4626 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w4557), F64x4::from(w4625));
+    let w4627 = w4623 + w4626;
+    let w4629 = o4_x * w4615;
+    let w4630 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w4595), F64x4::from(w4629));
+    let w4631 = w4627 + w4630;
+    let w4632 = w3726 * w4631;
+    let w4633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4619), F64x4::from(w4632));
+    let w4635 = o3_z * w4601;
+    let w4636 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w4615), F64x4::from(w4635));
+    let w4637 = w4633 + w4636;
+    let w4638 = w3754 * w4637;
+    let w4639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4608), F64x4::from(w4638));
+    let w4642 = w3754 * w4615;
+    let w4643 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4605), F64x4::from(w4642));
+    let w4644 = o2_y * w4643;
+    let w4645 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w4601), F64x4::from(w4644));
+    let w4646 = w4639 + w4645;
+    let w4647 = w2853 - w2784;
+    let w4648 = w2682 * w2658;
+    let w4650 = w2676 * w2658;
+    let w4651 = o9_y * w4650;
+    let w4652 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w4648), F64x4::from(w4651));
+    let w4653 = w4647 + w4652;
+    let w4657 = w2922 - w2909;
+    let w4660 = w2659 + w2648;
+    let w4661 = w2950 + w4660;
+    let w4662 = w2682 * w4661;
+    let w4663 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w4657), F64x4::from(w4662));
+    let w4665 = o9_z * w4648;
+    let w4666 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w2647), F64x4::from(w4665));
+    let w4667 = w4663 - w4666;
+    let w4668 = w2710 * w4667;
+    let w4669 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4653), F64x4::from(w4668));
+    let w4672 = w2710 * w2647;
+    let w4673 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4650), F64x4::from(w4672));
+    let w4674 = o8_y * w4673;
+    let w4675 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w4648), F64x4::from(w4674));
+    let w4676 = w4669 + w4675;
+    let w4678 = w3024 * w4648;
+    let w4679 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w4673), F64x4::from(w4678));
+    let w4682 = w3030 * w4648;
+    let w4683 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w4673), F64x4::from(w4682));
+    let w4684 = o7_y * w4683;
+    let w4685 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w4679), F64x4::from(w4684));
+    let w4686 = w4676 + w4685;
+    let w4689 = w2710 * w4653;
+    let w4690 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4667), F64x4::from(w4689));
+    let w4692 = w70 * w2647;
+    let w4693 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w4650), F64x4::from(w4692));
+    let w4695 = o8_z * w4648;
+    let w4696 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w4693), F64x4::from(w4695));
+    let w4697 = w4690 - w4696;
+    let w4700 = w2676 * w4661;
+    let w4701 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w4657), F64x4::from(w4700));
+    let w4703 = o9_x * w2647;
+    let w4704 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w4650), F64x4::from(w4703));
+    let w4705 = w4701 + w4704;
+    let w4707 = o8_x * w4693;
+    let w4708 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w4673), F64x4::from(w4707));
+    let w4709 = w4705 + w4708;
+    let w4710 = w3030 * w4709;
+    let w4711 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w4697), F64x4::from(w4710));
+    let w4713 = o7_z * w4679;
+    let w4714 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w4693), F64x4::from(w4713));
+    let w4715 = w4711 - w4714;
+    let w4716 = w3058 * w4715;
+    let w4717 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4686), F64x4::from(w4716));
+    let w4720 = w3058 * w4693;
+    let w4721 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4683), F64x4::from(w4720));
+    let w4722 = o6_y * w4721;
+    let w4723 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w4679), F64x4::from(w4722));
+    let w4724 = w4717 + w4723;
+    let w4726 = w3372 * w4679;
+    let w4727 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w4721), F64x4::from(w4726));
+    let w4730 = w3378 * w4679;
+    let w4731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w4721), F64x4::from(w4730));
+    let w4732 = o5_y * w4731;
+    let w4733 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w4727), F64x4::from(w4732));
+    let w4734 = w4724 + w4733;
+    let w4737 = w3058 * w4686;
+    let w4738 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4715), F64x4::from(w4737));
+    let w4740 = w50 * w4693;
+    let w4741 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w4683), F64x4::from(w4740));
+    let w4743 = o6_z * w4679;
+    let w4744 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w4741), F64x4::from(w4743));
+    let w4745 = w4738 - w4744;
+    let w4748 = w3024 * w4709;
+    let w4749 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w4697), F64x4::from(w4748));
+    let w4751 = o7_x * w4693;
+    let w4752 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w4683), F64x4::from(w4751));
+    let w4753 = w4749 + w4752;
+    let w4755 = o6_x * w4741;
+    let w4756 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w4721), F64x4::from(w4755));
+    let w4757 = w4753 + w4756;
+    let w4758 = w3378 * w4757;
+    let w4759 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w4745), F64x4::from(w4758));
+    let w4761 = o5_z * w4727;
+    let w4762 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w4741), F64x4::from(w4761));
+    let w4763 = w4759 - w4762;
+    let w4764 = w3406 * w4763;
+    let w4765 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4734), F64x4::from(w4764));
+    let w4768 = w3406 * w4741;
+    let w4769 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4731), F64x4::from(w4768));
+    let w4770 = o4_y * w4769;
+    let w4771 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w4727), F64x4::from(w4770));
+    let w4772 = w4765 + w4771;
+    let w4774 = w3720 * w4727;
+    let w4775 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4769), F64x4::from(w4774));
+    let w4778 = w3726 * w4727;
+    let w4779 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4769), F64x4::from(w4778));
+    let w4780 = o3_y * w4779;
+    let w4781 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w4775), F64x4::from(w4780));
+    let w4782 = w4772 + w4781;
+    let w4785 = w3406 * w4734;
+    let w4786 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4763), F64x4::from(w4785));
+    let w4788 = w30 * w4741;
+    let w4789 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w4731), F64x4::from(w4788));
+    let w4791 = o4_z * w4727;
+    let w4792 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w4789), F64x4::from(w4791));
+    let w4793 = w4786 - w4792;
+    let w4796 = w3372 * w4757;
+    let w4797 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w4745), F64x4::from(w4796));
+    let w4799 = o5_x * w4741;
+    let w4800 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w4731), F64x4::from(w4799));
+    let w4801 = w4797 + w4800;
+    let w4803 = o4_x * w4789;
+    let w4804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w4769), F64x4::from(w4803));
+    let w4805 = w4801 + w4804;
+    let w4806 = w3726 * w4805;
+    let w4807 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4793), F64x4::from(w4806));
+    let w4809 = o3_z * w4775;
+    let w4810 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w4789), F64x4::from(w4809));
+    let w4811 = w4807 - w4810;
+    let w4812 = w3754 * w4811;
+    let w4813 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4782), F64x4::from(w4812));
+    let w4816 = w3754 * w4789;
+    let w4817 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4779), F64x4::from(w4816));
+    let w4818 = o2_y * w4817;
+    let w4819 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w4775), F64x4::from(w4818));
+    let w4820 = w4813 + w4819;
+    let w9832 = w3720 * w4481;
+    let w9833 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4469), F64x4::from(w9832));
+    let w9835 = o3_x * w4465;
+    let w9836 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w4455), F64x4::from(w9835));
+    let w9837 = w9833 + w9836;
+    let w9839 = w3720 * w4631;
+    let w9840 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4619), F64x4::from(w9839));
+    let w9842 = o3_x * w4615;
+    let w9843 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w4605), F64x4::from(w9842));
+    let w9844 = w9840 + w9843;
+    let w9846 = w3720 * w4805;
+    let w9847 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4793), F64x4::from(w9846));
+    let w9849 = o3_x * w4789;
+    let w9850 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w4779), F64x4::from(w9849));
+    let w9851 = w9847 + w9850;
+    mass_matrix[0][7] = F64x4::from(w4496);
+    mass_matrix[0][8] = F64x4::from(w4646);
+    mass_matrix[0][9] = F64x4::from(w4820);
+    mass_matrix[1][7] = F64x4::from(w9837);
+    mass_matrix[1][8] = F64x4::from(w9844);
+    mass_matrix[1][9] = F64x4::from(w9851);
+    mass_matrix[2][7] = F64x4::from(w4448);
+    mass_matrix[2][8] = F64x4::from(w4598);
+    mass_matrix[2][9] = F64x4::from(w4772);
+    mass_matrix[3][7] = F64x4::from(w4477);
+    mass_matrix[3][8] = F64x4::from(w4627);
+    mass_matrix[3][9] = F64x4::from(w4801);
+    mass_matrix[4][7] = F64x4::from(w4400);
+    mass_matrix[4][8] = F64x4::from(w4550);
+    mass_matrix[4][9] = F64x4::from(w4724);
+    mass_matrix[5][7] = F64x4::from(w4429);
+    mass_matrix[5][8] = F64x4::from(w4579);
+    mass_matrix[5][9] = F64x4::from(w4753);
+    mass_matrix[6][7] = F64x4::from(w4371);
+    mass_matrix[6][8] = F64x4::from(w4509);
+    mass_matrix[6][9] = F64x4::from(w4676);
+    mass_matrix[7][0] = F64x4::from(w4496);
+    mass_matrix[7][1] = F64x4::from(w9837);
+    mass_matrix[7][2] = F64x4::from(w4448);
+    mass_matrix[7][3] = F64x4::from(w4477);
+    mass_matrix[7][4] = F64x4::from(w4400);
+    mass_matrix[7][5] = F64x4::from(w4429);
+    mass_matrix[7][6] = F64x4::from(w4371);
+    mass_matrix[7][7] = F64x4::from(w3298);
+    mass_matrix[7][8] = F64x4::from(w4531);
+    mass_matrix[7][9] = F64x4::from(w4705);
+    mass_matrix[8][0] = F64x4::from(w4646);
+    mass_matrix[8][1] = F64x4::from(w9844);
+    mass_matrix[8][2] = F64x4::from(w4598);
+    mass_matrix[8][3] = F64x4::from(w4627);
+    mass_matrix[8][4] = F64x4::from(w4550);
+    mass_matrix[8][5] = F64x4::from(w4579);
+    mass_matrix[8][6] = F64x4::from(w4509);
+    mass_matrix[8][7] = F64x4::from(w4531);
+    mass_matrix[8][8] = F64x4::from(w2666);
+    mass_matrix[8][9] = F64x4::from(w4647);
+    mass_matrix[9][0] = F64x4::from(w4820);
+    mass_matrix[9][1] = F64x4::from(w9851);
+    mass_matrix[9][2] = F64x4::from(w4772);
+    mass_matrix[9][3] = F64x4::from(w4801);
+    mass_matrix[9][4] = F64x4::from(w4724);
+    mass_matrix[9][5] = F64x4::from(w4753);
+    mass_matrix[9][6] = F64x4::from(w4676);
+    mass_matrix[9][7] = F64x4::from(w4705);
+    mass_matrix[9][8] = F64x4::from(w4647);
+    mass_matrix[9][9] = F64x4::from(w2950);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 2: columns 10..12 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_2<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[10];
+    let w90 = shared[11];
+    let w2299 = shared[138];
+    let w2300 = shared[139];
+    let w2310 = shared[140];
+    let w2311 = shared[141];
+    let w2318 = shared[142];
+    let w2334 = shared[143];
+    let w2328 = shared[144];
+    let w2340 = shared[145];
+    let w2344 = shared[146];
+    let w2346 = shared[147];
+    let w2436 = shared[150];
+    let w2442 = shared[151];
+    let w2448 = shared[152];
+    let w2505 = shared[153];
+    let w2561 = shared[154];
+    let w2574 = shared[155];
+    let w2602 = shared[156];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w2748 = shared[174];
+    let w2754 = shared[175];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let w4824 = w2318 + w2346;
+    let w4826 = w2442 - w2448;
+    let w4827 = w2362 * w4826;
+    let w4828 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w4824), F64x4::from(w4827));
+    let w4830 = w90 * w2344;
+    let w4831 = o10_y * w4830;
+    let w4832 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w2340), F64x4::from(w4831));
+    let w4833 = w4828 + w4832;
+    let w4835 = w2682 * w4830;
+    let w4836 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w2340), F64x4::from(w4835));
+    let w4839 = w2682 * w2340;
+    let w4840 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w4830), F64x4::from(w4839));
+    let w4841 = o9_y * w4840;
+    let w4842 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w4836), F64x4::from(w4841));
+    let w4843 = w4833 + w4842;
+    let w4846 = w2362 * w4824;
+    let w4847 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w4826), F64x4::from(w4846));
+    let w4848 = w2362 * w2344;
+    let w4850 = o10_z * w2340;
+    let w4851 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w4848), F64x4::from(w4850));
+    let w4852 = w4847 + w4851;
+    let w4855 = w2748 - w2754;
+    let w4857 = o10_x * w4848;
+    let w4858 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w4830), F64x4::from(w4857));
+    let w4859 = w4855 - w4858;
+    let w4860 = w2682 * w4859;
+    let w4861 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w4852), F64x4::from(w4860));
+    let w4863 = o9_z * w4836;
+    let w4864 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w4848), F64x4::from(w4863));
+    let w4865 = w4861 + w4864;
+    let w4866 = w2710 * w4865;
+    let w4867 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4843), F64x4::from(w4866));
+    let w4870 = w70 * w4840;
+    let w4871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w4848), F64x4::from(w4870));
+    let w4872 = o8_y * w4871;
+    let w4873 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w4836), F64x4::from(w4872));
+    let w4874 = w4867 + w4873;
+    let w4876 = w3024 * w4836;
+    let w4877 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w4871), F64x4::from(w4876));
+    let w4880 = w3030 * w4836;
+    let w4881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w4871), F64x4::from(w4880));
+    let w4882 = o7_y * w4881;
+    let w4883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w4877), F64x4::from(w4882));
+    let w4884 = w4874 + w4883;
+    let w4887 = w2710 * w4843;
+    let w4888 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w4865), F64x4::from(w4887));
+    let w4890 = w70 * w4848;
+    let w4891 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w4840), F64x4::from(w4890));
+    let w4893 = o8_z * w4836;
+    let w4894 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w4891), F64x4::from(w4893));
+    let w4895 = w4888 + w4894;
+    let w4898 = w2676 * w4859;
+    let w4899 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w4852), F64x4::from(w4898));
+    let w4901 = o9_x * w4848;
+    let w4902 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w4840), F64x4::from(w4901));
+    let w4903 = w4899 - w4902;
+    let w4905 = o8_x * w4891;
+    let w4906 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w4871), F64x4::from(w4905));
+    let w4907 = w4903 + w4906;
+    let w4908 = w3030 * w4907;
+    let w4909 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w4895), F64x4::from(w4908));
+    let w4911 = o7_z * w4877;
+    let w4912 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w4891), F64x4::from(w4911));
+    let w4913 = w4909 + w4912;
+    let w4914 = w3058 * w4913;
+    let w4915 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4884), F64x4::from(w4914));
+    let w4918 = w3058 * w4891;
+    let w4919 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4881), F64x4::from(w4918));
+    let w4920 = o6_y * w4919;
+    let w4921 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w4877), F64x4::from(w4920));
+    let w4922 = w4915 + w4921;
+    let w4924 = w3372 * w4877;
+    let w4925 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w4919), F64x4::from(w4924));
+    let w4928 = w3378 * w4877;
+    let w4929 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w4919), F64x4::from(w4928));
+    let w4930 = o5_y * w4929;
+    let w4931 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w4925), F64x4::from(w4930));
+    let w4932 = w4922 + w4931;
+    let w4935 = w3058 * w4884;
+    let w4936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4913), F64x4::from(w4935));
+    let w4938 = w3058 * w4881;
+    let w4939 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w4891), F64x4::from(w4938));
+    let w4941 = o6_z * w4877;
+    let w4942 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w4939), F64x4::from(w4941));
+    let w4943 = w4936 + w4942;
+    let w4946 = w3024 * w4907;
+    let w4947 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w4895), F64x4::from(w4946));
+    let w4949 = o7_x * w4891;
+    let w4950 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w4881), F64x4::from(w4949));
+    let w4951 = w4947 + w4950;
+    let w4953 = o6_x * w4939;
+    let w4954 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w4919), F64x4::from(w4953));
+    let w4955 = w4951 + w4954;
+    let w4956 = w3378 * w4955;
+    let w4957 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w4943), F64x4::from(w4956));
+    let w4959 = o5_z * w4925;
+    let w4960 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w4939), F64x4::from(w4959));
+    let w4961 = w4957 + w4960;
+    let w4962 = w3406 * w4961;
+    let w4963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4932), F64x4::from(w4962));
+    let w4966 = w3406 * w4939;
+    let w4967 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4929), F64x4::from(w4966));
+    let w4968 = o4_y * w4967;
+    let w4969 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w4925), F64x4::from(w4968));
+    let w4970 = w4963 + w4969;
+    let w4972 = w3720 * w4925;
+    let w4973 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4967), F64x4::from(w4972));
+    let w4976 = w3726 * w4925;
+    let w4977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4967), F64x4::from(w4976));
+    let w4978 = o3_y * w4977;
+    let w4979 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w4973), F64x4::from(w4978));
+    let w4980 = w4970 + w4979;
+    let w4983 = w3406 * w4932;
+    let w4984 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4961), F64x4::from(w4983));
+    let w4986 = w3406 * w4929;
+    let w4987 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4939), F64x4::from(w4986));
+    let w4989 = o4_z * w4925;
+    let w4990 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w4987), F64x4::from(w4989));
+    let w4991 = w4984 + w4990;
+    let w4994 = w3372 * w4955;
+    let w4995 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w4943), F64x4::from(w4994));
+    let w4997 = o5_x * w4939;
+    let w4998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w4929), F64x4::from(w4997));
+    let w4999 = w4995 + w4998;
+    let w5001 = o4_x * w4987;
+    let w5002 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w4967), F64x4::from(w5001));
+    let w5003 = w4999 + w5002;
+    let w5004 = w3726 * w5003;
+    let w5005 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w4991), F64x4::from(w5004));
+    let w5007 = o3_z * w4973;
+    let w5008 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w4987), F64x4::from(w5007));
+    let w5009 = w5005 + w5008;
+    let w5010 = w3754 * w5009;
+    let w5011 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4980), F64x4::from(w5010));
+    let w5014 = w3754 * w4987;
+    let w5015 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4977), F64x4::from(w5014));
+    let w5016 = o2_y * w5015;
+    let w5017 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w4973), F64x4::from(w5016));
+    let w5018 = w5011 + w5017;
+    let w5019 = w2505 - w2436;
+    let w5020 = w2334 * w2310;
+    let w5022 = w2328 * w2310;
+    let w5023 = o11_y * w5022;
+    let w5024 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w5020), F64x4::from(w5023));
+    let w5025 = w5019 + w5024;
+    let w5029 = w2574 - w2561;
+    let w5032 = w2311 + w2300;
+    let w5033 = w2602 + w5032;
+    let w5034 = w2334 * w5033;
+    let w5035 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w5029), F64x4::from(w5034));
+    let w5037 = o11_z * w5020;
+    let w5038 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w2299), F64x4::from(w5037));
+    let w5039 = w5035 - w5038;
+    let w5040 = w2362 * w5039;
+    let w5041 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5025), F64x4::from(w5040));
+    let w5044 = w2362 * w2299;
+    let w5045 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5022), F64x4::from(w5044));
+    let w5046 = o10_y * w5045;
+    let w5047 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w5020), F64x4::from(w5046));
+    let w5048 = w5041 + w5047;
+    let w5050 = w2676 * w5020;
+    let w5051 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w5045), F64x4::from(w5050));
+    let w5054 = w2682 * w5020;
+    let w5055 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w5045), F64x4::from(w5054));
+    let w5056 = o9_y * w5055;
+    let w5057 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w5051), F64x4::from(w5056));
+    let w5058 = w5048 + w5057;
+    let w5061 = w2362 * w5025;
+    let w5062 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5039), F64x4::from(w5061));
+    let w5064 = w90 * w2299;
+    let w5065 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2362), F64x4::from(w5022), F64x4::from(w5064));
+    let w5067 = o10_z * w5020;
+    let w5068 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w5065), F64x4::from(w5067));
+    let w5069 = w5062 - w5068;
+    let w5072 = w2328 * w5033;
+    let w5073 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w5029), F64x4::from(w5072));
+    let w5075 = o11_x * w2299;
+    let w5076 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w5022), F64x4::from(w5075));
+    let w5077 = w5073 + w5076;
+    let w5079 = o10_x * w5065;
+    let w5080 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w5045), F64x4::from(w5079));
+    let w5081 = w5077 + w5080;
+    let w5082 = w2682 * w5081;
+    let w5083 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w5069), F64x4::from(w5082));
+    let w5085 = o9_z * w5051;
+    let w5086 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w5065), F64x4::from(w5085));
+    let w5087 = w5083 - w5086;
+    let w5088 = w2710 * w5087;
+    let w5089 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5058), F64x4::from(w5088));
+    let w5092 = w2710 * w5065;
+    let w5093 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5055), F64x4::from(w5092));
+    let w5094 = o8_y * w5093;
+    let w5095 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w5051), F64x4::from(w5094));
+    let w5096 = w5089 + w5095;
+    let w5098 = w3024 * w5051;
+    let w5099 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w5093), F64x4::from(w5098));
+    let w5102 = w3030 * w5051;
+    let w5103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w5093), F64x4::from(w5102));
+    let w5104 = o7_y * w5103;
+    let w5105 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w5099), F64x4::from(w5104));
+    let w5106 = w5096 + w5105;
+    let w5109 = w2710 * w5058;
+    let w5110 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5087), F64x4::from(w5109));
+    let w5112 = w70 * w5065;
+    let w5113 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w5055), F64x4::from(w5112));
+    let w5115 = o8_z * w5051;
+    let w5116 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w5113), F64x4::from(w5115));
+    let w5117 = w5110 - w5116;
+    let w5120 = w2676 * w5081;
+    let w5121 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w5069), F64x4::from(w5120));
+    let w5123 = o9_x * w5065;
+    let w5124 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w5055), F64x4::from(w5123));
+    let w5125 = w5121 + w5124;
+    let w5127 = o8_x * w5113;
+    let w5128 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w5093), F64x4::from(w5127));
+    let w5129 = w5125 + w5128;
+    let w5130 = w3030 * w5129;
+    let w5131 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w5117), F64x4::from(w5130));
+    let w5133 = o7_z * w5099;
+    let w5134 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w5113), F64x4::from(w5133));
+    let w5135 = w5131 - w5134;
+    let w5136 = w3058 * w5135;
+    let w5137 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5106), F64x4::from(w5136));
+    let w5140 = w3058 * w5113;
+    let w5141 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5103), F64x4::from(w5140));
+    let w5142 = o6_y * w5141;
+    let w5143 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w5099), F64x4::from(w5142));
+    let w5144 = w5137 + w5143;
+    let w5146 = w3372 * w5099;
+    let w5147 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w5141), F64x4::from(w5146));
+    let w5150 = w3378 * w5099;
+    let w5151 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w5141), F64x4::from(w5150));
+    let w5152 = o5_y * w5151;
+    let w5153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w5147), F64x4::from(w5152));
+    let w5154 = w5144 + w5153;
+    let w5157 = w3058 * w5106;
+    let w5158 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5135), F64x4::from(w5157));
+    let w5160 = w50 * w5113;
+    let w5161 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w5103), F64x4::from(w5160));
+    let w5163 = o6_z * w5099;
+    let w5164 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w5161), F64x4::from(w5163));
+    let w5165 = w5158 - w5164;
+    let w5168 = w3024 * w5129;
+    let w5169 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w5117), F64x4::from(w5168));
+    let w5171 = o7_x * w5113;
+    let w5172 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w5103), F64x4::from(w5171));
+    let w5173 = w5169 + w5172;
+    let w5175 = o6_x * w5161;
+    let w5176 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w5141), F64x4::from(w5175));
+    let w5177 = w5173 + w5176;
+    let w5178 = w3378 * w5177;
+    let w5179 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w5165), F64x4::from(w5178));
+    let w5181 = o5_z * w5147;
+    let w5182 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w5161), F64x4::from(w5181));
+    let w5183 = w5179 - w5182;
+    let w5184 = w3406 * w5183;
+    let w5185 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5154), F64x4::from(w5184));
+    let w5188 = w3406 * w5161;
+    let w5189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5151), F64x4::from(w5188));
+    let w5190 = o4_y * w5189;
+    let w5191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w5147), F64x4::from(w5190));
+    let w5192 = w5185 + w5191;
+    let w5194 = w3720 * w5147;
+    let w5195 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w5189), F64x4::from(w5194));
+    let w5198 = w3726 * w5147;
+    let w5199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w5189), F64x4::from(w5198));
+    let w5200 = o3_y * w5199;
+    let w5201 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w5195), F64x4::from(w5200));
+    let w5202 = w5192 + w5201;
+    let w5205 = w3406 * w5154;
+    let w5206 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5183), F64x4::from(w5205));
+    let w5208 = w30 * w5161;
+    let w5209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w5151), F64x4::from(w5208));
+    let w5211 = o4_z * w5147;
+    let w5212 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w5209), F64x4::from(w5211));
+    let w5213 = w5206 - w5212;
+    let w5216 = w3372 * w5177;
+    let w5217 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w5165), F64x4::from(w5216));
+    let w5219 = o5_x * w5161;
+    let w5220 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w5151), F64x4::from(w5219));
+    let w5221 = w5217 + w5220;
+    let w5223 = o4_x * w5209;
+    let w5224 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w5189), F64x4::from(w5223));
+    let w5225 = w5221 + w5224;
+    let w5226 = w3726 * w5225;
+    let w5227 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w5213), F64x4::from(w5226));
+    let w5229 = o3_z * w5195;
+    let w5230 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w5209), F64x4::from(w5229));
+    let w5231 = w5227 - w5230;
+    let w5232 = w3754 * w5231;
+    let w5233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5202), F64x4::from(w5232));
+    let w5236 = w3754 * w5209;
+    let w5237 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5199), F64x4::from(w5236));
+    let w5238 = o2_y * w5237;
+    let w5239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w5195), F64x4::from(w5238));
+    let w5240 = w5233 + w5239;
+    let w9853 = w3720 * w5003;
+    let w9854 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w4991), F64x4::from(w9853));
+    let w9856 = o3_x * w4987;
+    let w9857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w4977), F64x4::from(w9856));
+    let w9858 = w9854 + w9857;
+    let w9860 = w3720 * w5225;
+    let w9861 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w5213), F64x4::from(w9860));
+    let w9863 = o3_x * w5209;
+    let w9864 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w5199), F64x4::from(w9863));
+    let w9865 = w9861 + w9864;
+    mass_matrix[0][10] = F64x4::from(w5018);
+    mass_matrix[0][11] = F64x4::from(w5240);
+    mass_matrix[1][10] = F64x4::from(w9858);
+    mass_matrix[1][11] = F64x4::from(w9865);
+    mass_matrix[2][10] = F64x4::from(w4970);
+    mass_matrix[2][11] = F64x4::from(w5192);
+    mass_matrix[3][10] = F64x4::from(w4999);
+    mass_matrix[3][11] = F64x4::from(w5221);
+    mass_matrix[4][10] = F64x4::from(w4922);
+    mass_matrix[4][11] = F64x4::from(w5144);
+    mass_matrix[5][10] = F64x4::from(w4951);
+    mass_matrix[5][11] = F64x4::from(w5173);
+    mass_matrix[6][10] = F64x4::from(w4874);
+    mass_matrix[6][11] = F64x4::from(w5096);
+    mass_matrix[7][10] = F64x4::from(w4903);
+    mass_matrix[7][11] = F64x4::from(w5125);
+    mass_matrix[8][10] = F64x4::from(w4833);
+    mass_matrix[8][11] = F64x4::from(w5048);
+    mass_matrix[9][10] = F64x4::from(w4855);
+    mass_matrix[9][11] = F64x4::from(w5077);
+    mass_matrix[10][0] = F64x4::from(w5018);
+    mass_matrix[10][1] = F64x4::from(w9858);
+    mass_matrix[10][2] = F64x4::from(w4970);
+    mass_matrix[10][3] = F64x4::from(w4999);
+    mass_matrix[10][4] = F64x4::from(w4922);
+    mass_matrix[10][5] = F64x4::from(w4951);
+    mass_matrix[10][6] = F64x4::from(w4874);
+    mass_matrix[10][7] = F64x4::from(w4903);
+    mass_matrix[10][8] = F64x4::from(w4833);
+    mass_matrix[10][9] = F64x4::from(w4855);
+    mass_matrix[10][10] = F64x4::from(w2318);
+    mass_matrix[10][11] = F64x4::from(w5019);
+    mass_matrix[11][0] = F64x4::from(w5240);
+    mass_matrix[11][1] = F64x4::from(w9865);
+    mass_matrix[11][2] = F64x4::from(w5192);
+    mass_matrix[11][3] = F64x4::from(w5221);
+    mass_matrix[11][4] = F64x4::from(w5144);
+    mass_matrix[11][5] = F64x4::from(w5173);
+    mass_matrix[11][6] = F64x4::from(w5096);
+    mass_matrix[11][7] = F64x4::from(w5125);
+    mass_matrix[11][8] = F64x4::from(w5048);
+    mass_matrix[11][9] = F64x4::from(w5077);
+    mass_matrix[11][10] = F64x4::from(w5019);
+    mass_matrix[11][11] = F64x4::from(w2602);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 3: columns 12..14 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_3<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[10];
+    let w90 = shared[11];
+    let w2014 = shared[12];
+    let w110 = shared[13];
+    let w1951 = shared[119];
+    let w1952 = shared[120];
+    let w1962 = shared[121];
+    let w1963 = shared[122];
+    let w1970 = shared[123];
+    let w1986 = shared[124];
+    let w1980 = shared[125];
+    let w1992 = shared[126];
+    let w1996 = shared[127];
+    let w1998 = shared[128];
+    let w2088 = shared[131];
+    let w2094 = shared[132];
+    let w2100 = shared[133];
+    let w2157 = shared[134];
+    let w2213 = shared[135];
+    let w2226 = shared[136];
+    let w2254 = shared[137];
+    let w2334 = shared[143];
+    let w2328 = shared[144];
+    let w2400 = shared[148];
+    let w2406 = shared[149];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let w5244 = w1970 + w1998;
+    let w5246 = w2094 - w2100;
+    let w5247 = w2014 * w5246;
+    let w5248 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w5244), F64x4::from(w5247));
+    let w5250 = w110 * w1996;
+    let w5251 = o12_y * w5250;
+    let w5252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w1992), F64x4::from(w5251));
+    let w5253 = w5248 + w5252;
+    let w5255 = w2334 * w5250;
+    let w5256 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w1992), F64x4::from(w5255));
+    let w5259 = w2334 * w1992;
+    let w5260 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w5250), F64x4::from(w5259));
+    let w5261 = o11_y * w5260;
+    let w5262 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w5256), F64x4::from(w5261));
+    let w5263 = w5253 + w5262;
+    let w5266 = w2014 * w5244;
+    let w5267 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w5246), F64x4::from(w5266));
+    let w5268 = w2014 * w1996;
+    let w5270 = o12_z * w1992;
+    let w5271 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w5268), F64x4::from(w5270));
+    let w5272 = w5267 + w5271;
+    let w5275 = w2400 - w2406;
+    let w5277 = o12_x * w5268;
+    let w5278 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w5250), F64x4::from(w5277));
+    let w5279 = w5275 - w5278;
+    let w5280 = w2334 * w5279;
+    let w5281 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w5272), F64x4::from(w5280));
+    let w5283 = o11_z * w5256;
+    let w5284 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w5268), F64x4::from(w5283));
+    let w5285 = w5281 + w5284;
+    let w5286 = w2362 * w5285;
+    let w5287 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5263), F64x4::from(w5286));
+    let w5290 = w90 * w5260;
+    let w5291 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2362), F64x4::from(w5268), F64x4::from(w5290));
+    let w5292 = o10_y * w5291;
+    let w5293 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w5256), F64x4::from(w5292));
+    let w5294 = w5287 + w5293;
+    let w5296 = w2676 * w5256;
+    let w5297 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w5291), F64x4::from(w5296));
+    let w5300 = w2682 * w5256;
+    let w5301 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w5291), F64x4::from(w5300));
+    let w5302 = o9_y * w5301;
+    let w5303 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w5297), F64x4::from(w5302));
+    let w5304 = w5294 + w5303;
+    let w5307 = w2362 * w5263;
+    let w5308 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5285), F64x4::from(w5307));
+    let w5310 = w90 * w5268;
+    let w5311 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2362), F64x4::from(w5260), F64x4::from(w5310));
+    let w5313 = o10_z * w5256;
+    let w5314 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w5311), F64x4::from(w5313));
+    let w5315 = w5308 + w5314;
+    let w5318 = w2328 * w5279;
+    let w5319 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w5272), F64x4::from(w5318));
+    let w5321 = o11_x * w5268;
+    let w5322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w5260), F64x4::from(w5321));
+    let w5323 = w5319 - w5322;
+    let w5325 = o10_x * w5311;
+    let w5326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w5291), F64x4::from(w5325));
+    let w5327 = w5323 + w5326;
+    let w5328 = w2682 * w5327;
+    let w5329 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w5315), F64x4::from(w5328));
+    let w5331 = o9_z * w5297;
+    let w5332 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w5311), F64x4::from(w5331));
+    let w5333 = w5329 + w5332;
+    let w5334 = w2710 * w5333;
+    let w5335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5304), F64x4::from(w5334));
+    let w5338 = w2710 * w5311;
+    let w5339 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5301), F64x4::from(w5338));
+    let w5340 = o8_y * w5339;
+    let w5341 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w5297), F64x4::from(w5340));
+    let w5342 = w5335 + w5341;
+    let w5344 = w3024 * w5297;
+    let w5345 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w5339), F64x4::from(w5344));
+    let w5348 = w3030 * w5297;
+    let w5349 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w5339), F64x4::from(w5348));
+    let w5350 = o7_y * w5349;
+    let w5351 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w5345), F64x4::from(w5350));
+    let w5352 = w5342 + w5351;
+    let w5355 = w2710 * w5304;
+    let w5356 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5333), F64x4::from(w5355));
+    let w5358 = w2710 * w5301;
+    let w5359 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5311), F64x4::from(w5358));
+    let w5361 = o8_z * w5297;
+    let w5362 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w5359), F64x4::from(w5361));
+    let w5363 = w5356 + w5362;
+    let w5366 = w2676 * w5327;
+    let w5367 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w5315), F64x4::from(w5366));
+    let w5369 = o9_x * w5311;
+    let w5370 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w5301), F64x4::from(w5369));
+    let w5371 = w5367 + w5370;
+    let w5373 = o8_x * w5359;
+    let w5374 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w5339), F64x4::from(w5373));
+    let w5375 = w5371 + w5374;
+    let w5376 = w3030 * w5375;
+    let w5377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w5363), F64x4::from(w5376));
+    let w5379 = o7_z * w5345;
+    let w5380 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w5359), F64x4::from(w5379));
+    let w5381 = w5377 + w5380;
+    let w5382 = w3058 * w5381;
+    let w5383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5352), F64x4::from(w5382));
+    let w5386 = w3058 * w5359;
+    let w5387 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5349), F64x4::from(w5386));
+    let w5388 = o6_y * w5387;
+    let w5389 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w5345), F64x4::from(w5388));
+    let w5390 = w5383 + w5389;
+    let w5392 = w3372 * w5345;
+    let w5393 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w5387), F64x4::from(w5392));
+    let w5396 = w3378 * w5345;
+    let w5397 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w5387), F64x4::from(w5396));
+    let w5398 = o5_y * w5397;
+    let w5399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w5393), F64x4::from(w5398));
+    let w5400 = w5390 + w5399;
+    let w5403 = w3058 * w5352;
+    let w5404 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5381), F64x4::from(w5403));
+    let w5406 = w3058 * w5349;
+    let w5407 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5359), F64x4::from(w5406));
+    let w5409 = o6_z * w5345;
+    let w5410 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w5407), F64x4::from(w5409));
+    let w5411 = w5404 + w5410;
+    let w5414 = w3024 * w5375;
+    let w5415 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w5363), F64x4::from(w5414));
+    let w5417 = o7_x * w5359;
+    let w5418 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w5349), F64x4::from(w5417));
+    let w5419 = w5415 + w5418;
+    let w5421 = o6_x * w5407;
+    let w5422 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w5387), F64x4::from(w5421));
+    let w5423 = w5419 + w5422;
+    let w5424 = w3378 * w5423;
+    let w5425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w5411), F64x4::from(w5424));
+    let w5427 = o5_z * w5393;
+    let w5428 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w5407), F64x4::from(w5427));
+    let w5429 = w5425 + w5428;
+    let w5430 = w3406 * w5429;
+    let w5431 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5400), F64x4::from(w5430));
+    let w5434 = w3406 * w5407;
+    let w5435 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5397), F64x4::from(w5434));
+    let w5436 = o4_y * w5435;
+    let w5437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w5393), F64x4::from(w5436));
+    let w5438 = w5431 + w5437;
+    let w5440 = w3720 * w5393;
+    let w5441 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w5435), F64x4::from(w5440));
+    let w5444 = w3726 * w5393;
+    let w5445 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w5435), F64x4::from(w5444));
+    let w5446 = o3_y * w5445;
+    let w5447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w5441), F64x4::from(w5446));
+    let w5448 = w5438 + w5447;
+    let w5451 = w3406 * w5400;
+    let w5452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5429), F64x4::from(w5451));
+    let w5454 = w3406 * w5397;
+    let w5455 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5407), F64x4::from(w5454));
+    let w5457 = o4_z * w5393;
+    let w5458 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w5455), F64x4::from(w5457));
+    let w5459 = w5452 + w5458;
+    let w5462 = w3372 * w5423;
+    let w5463 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w5411), F64x4::from(w5462));
+    let w5465 = o5_x * w5407;
+    let w5466 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w5397), F64x4::from(w5465));
+    let w5467 = w5463 + w5466;
+    let w5469 = o4_x * w5455;
+    let w5470 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w5435), F64x4::from(w5469));
+    let w5471 = w5467 + w5470;
+    let w5472 = w3726 * w5471;
+    let w5473 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w5459), F64x4::from(w5472));
+    let w5475 = o3_z * w5441;
+    let w5476 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w5455), F64x4::from(w5475));
+    let w5477 = w5473 + w5476;
+    let w5478 = w3754 * w5477;
+    let w5479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5448), F64x4::from(w5478));
+    let w5482 = w3754 * w5455;
+    let w5483 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5445), F64x4::from(w5482));
+    let w5484 = o2_y * w5483;
+    let w5485 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w5441), F64x4::from(w5484));
+    let w5486 = w5479 + w5485;
+    let w5487 = w2157 - w2088;
+    let w5488 = w1986 * w1962;
+    let w5490 = w1980 * w1962;
+    let w5491 = o13_y * w5490;
+    let w5492 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w5488), F64x4::from(w5491));
+    let w5493 = w5487 + w5492;
+    let w5497 = w2226 - w2213;
+    let w5500 = w1963 + w1952;
+    let w5501 = w2254 + w5500;
+    let w5502 = w1986 * w5501;
+    let w5503 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w5497), F64x4::from(w5502));
+    let w5505 = o13_z * w5488;
+    let w5506 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w1951), F64x4::from(w5505));
+    let w5507 = w5503 - w5506;
+    let w5508 = w2014 * w5507;
+    let w5509 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w5493), F64x4::from(w5508));
+    let w5512 = w2014 * w1951;
+    let w5513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w5490), F64x4::from(w5512));
+    let w5514 = o12_y * w5513;
+    let w5515 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w5488), F64x4::from(w5514));
+    let w5516 = w5509 + w5515;
+    let w5518 = w2328 * w5488;
+    let w5519 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w5513), F64x4::from(w5518));
+    let w5522 = w2334 * w5488;
+    let w5523 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w5513), F64x4::from(w5522));
+    let w5524 = o11_y * w5523;
+    let w5525 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w5519), F64x4::from(w5524));
+    let w5526 = w5516 + w5525;
+    let w5529 = w2014 * w5493;
+    let w5530 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w5507), F64x4::from(w5529));
+    let w5532 = w110 * w1951;
+    let w5533 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2014), F64x4::from(w5490), F64x4::from(w5532));
+    let w5535 = o12_z * w5488;
+    let w5536 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w5533), F64x4::from(w5535));
+    let w5537 = w5530 - w5536;
+    let w5540 = w1980 * w5501;
+    let w5541 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w5497), F64x4::from(w5540));
+    let w5543 = o13_x * w1951;
+    let w5544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w5490), F64x4::from(w5543));
+    let w5545 = w5541 + w5544;
+    let w5547 = o12_x * w5533;
+    let w5548 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w5513), F64x4::from(w5547));
+    let w5549 = w5545 + w5548;
+    let w5550 = w2334 * w5549;
+    let w5551 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w5537), F64x4::from(w5550));
+    let w5553 = o11_z * w5519;
+    let w5554 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w5533), F64x4::from(w5553));
+    let w5555 = w5551 - w5554;
+    let w5556 = w2362 * w5555;
+    let w5557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5526), F64x4::from(w5556));
+    let w5560 = w2362 * w5533;
+    let w5561 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5523), F64x4::from(w5560));
+    let w5562 = o10_y * w5561;
+    let w5563 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w5519), F64x4::from(w5562));
+    let w5564 = w5557 + w5563;
+    let w5566 = w2676 * w5519;
+    let w5567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w5561), F64x4::from(w5566));
+    let w5570 = w2682 * w5519;
+    let w5571 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w5561), F64x4::from(w5570));
+    let w5572 = o9_y * w5571;
+    let w5573 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w5567), F64x4::from(w5572));
+    let w5574 = w5564 + w5573;
+    let w5577 = w2362 * w5526;
+    let w5578 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5555), F64x4::from(w5577));
+    let w5580 = w90 * w5533;
+    let w5581 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2362), F64x4::from(w5523), F64x4::from(w5580));
+    let w5583 = o10_z * w5519;
+    let w5584 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w5581), F64x4::from(w5583));
+    let w5585 = w5578 - w5584;
+    let w5588 = w2328 * w5549;
+    let w5589 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w5537), F64x4::from(w5588));
+    let w5591 = o11_x * w5533;
+    let w5592 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w5523), F64x4::from(w5591));
+    let w5593 = w5589 + w5592;
+    let w5595 = o10_x * w5581;
+    let w5596 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w5561), F64x4::from(w5595));
+    let w5597 = w5593 + w5596;
+    let w5598 = w2682 * w5597;
+    let w5599 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w5585), F64x4::from(w5598));
+    let w5601 = o9_z * w5567;
+    let w5602 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w5581), F64x4::from(w5601));
+    let w5603 = w5599 - w5602;
+    let w5604 = w2710 * w5603;
+    let w5605 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5574), F64x4::from(w5604));
+    let w5608 = w2710 * w5581;
+    let w5609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5571), F64x4::from(w5608));
+    let w5610 = o8_y * w5609;
+    let w5611 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w5567), F64x4::from(w5610));
+    let w5612 = w5605 + w5611;
+    let w5614 = w3024 * w5567;
+    let w5615 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w5609), F64x4::from(w5614));
+    let w5618 = w3030 * w5567;
+    let w5619 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w5609), F64x4::from(w5618));
+    let w5620 = o7_y * w5619;
+    let w5621 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w5615), F64x4::from(w5620));
+    let w5622 = w5612 + w5621;
+    let w5625 = w2710 * w5574;
+    let w5626 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5603), F64x4::from(w5625));
+    let w5628 = w70 * w5581;
+    let w5629 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w5571), F64x4::from(w5628));
+    let w5631 = o8_z * w5567;
+    let w5632 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w5629), F64x4::from(w5631));
+    let w5633 = w5626 - w5632;
+    let w5636 = w2676 * w5597;
+    let w5637 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w5585), F64x4::from(w5636));
+    let w5639 = o9_x * w5581;
+    let w5640 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w5571), F64x4::from(w5639));
+    let w5641 = w5637 + w5640;
+    let w5643 = o8_x * w5629;
+    let w5644 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w5609), F64x4::from(w5643));
+    let w5645 = w5641 + w5644;
+    let w5646 = w3030 * w5645;
+    let w5647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w5633), F64x4::from(w5646));
+    let w5649 = o7_z * w5615;
+    let w5650 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w5629), F64x4::from(w5649));
+    let w5651 = w5647 - w5650;
+    let w5652 = w3058 * w5651;
+    let w5653 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5622), F64x4::from(w5652));
+    let w5656 = w3058 * w5629;
+    let w5657 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5619), F64x4::from(w5656));
+    let w5658 = o6_y * w5657;
+    let w5659 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w5615), F64x4::from(w5658));
+    let w5660 = w5653 + w5659;
+    let w5662 = w3372 * w5615;
+    let w5663 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w5657), F64x4::from(w5662));
+    let w5666 = w3378 * w5615;
+    let w5667 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w5657), F64x4::from(w5666));
+    let w5668 = o5_y * w5667;
+    let w5669 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w5663), F64x4::from(w5668));
+    let w5670 = w5660 + w5669;
+    let w5673 = w3058 * w5622;
+    let w5674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5651), F64x4::from(w5673));
+    let w5676 = w50 * w5629;
+    let w5677 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w5619), F64x4::from(w5676));
+    let w5679 = o6_z * w5615;
+    let w5680 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w5677), F64x4::from(w5679));
+    let w5681 = w5674 - w5680;
+    let w5684 = w3024 * w5645;
+    let w5685 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w5633), F64x4::from(w5684));
+    let w5687 = o7_x * w5629;
+    let w5688 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w5619), F64x4::from(w5687));
+    let w5689 = w5685 + w5688;
+    let w5691 = o6_x * w5677;
+    let w5692 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w5657), F64x4::from(w5691));
+    let w5693 = w5689 + w5692;
+    let w5694 = w3378 * w5693;
+    let w5695 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w5681), F64x4::from(w5694));
+    let w5697 = o5_z * w5663;
+    let w5698 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w5677), F64x4::from(w5697));
+    let w5699 = w5695 - w5698;
+    let w5700 = w3406 * w5699;
+    let w5701 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5670), F64x4::from(w5700));
+    let w5704 = w3406 * w5677;
+    let w5705 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5667), F64x4::from(w5704));
+    let w5706 = o4_y * w5705;
+    let w5707 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w5663), F64x4::from(w5706));
+    let w5708 = w5701 + w5707;
+    let w5710 = w3720 * w5663;
+    let w5711 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w5705), F64x4::from(w5710));
+    let w5714 = w3726 * w5663;
+    let w5715 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w5705), F64x4::from(w5714));
+    let w5716 = o3_y * w5715;
+    let w5717 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w5711), F64x4::from(w5716));
+    let w5718 = w5708 + w5717;
+    let w5721 = w3406 * w5670;
+    let w5722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5699), F64x4::from(w5721));
+    let w5724 = w30 * w5677;
+    let w5725 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w5667), F64x4::from(w5724));
+    let w5727 = o4_z * w5663;
+    let w5728 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w5725), F64x4::from(w5727));
+    let w5729 = w5722 - w5728;
+    let w5732 = w3372 * w5693;
+    let w5733 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w5681), F64x4::from(w5732));
+    let w5735 = o5_x * w5677;
+    let w5736 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w5667), F64x4::from(w5735));
+    let w5737 = w5733 + w5736;
+    let w5739 = o4_x * w5725;
+    let w5740 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w5705), F64x4::from(w5739));
+    let w5741 = w5737 + w5740;
+    let w5742 = w3726 * w5741;
+    let w5743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w5729), F64x4::from(w5742));
+    let w5745 = o3_z * w5711;
+    let w5746 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w5725), F64x4::from(w5745));
+    let w5747 = w5743 - w5746;
+    let w5748 = w3754 * w5747;
+    let w5749 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5718), F64x4::from(w5748));
+    let w5752 = w3754 * w5725;
+    let w5753 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5715), F64x4::from(w5752));
+    let w5754 = o2_y * w5753;
+    let w5755 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w5711), F64x4::from(w5754));
+    let w5756 = w5749 + w5755;
+    let w9867 = w3720 * w5471;
+    let w9868 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w5459), F64x4::from(w9867));
+    let w9870 = o3_x * w5455;
+    let w9871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w5445), F64x4::from(w9870));
+    let w9872 = w9868 + w9871;
+    let w9874 = w3720 * w5741;
+    let w9875 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w5729), F64x4::from(w9874));
+    let w9877 = o3_x * w5725;
+    let w9878 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w5715), F64x4::from(w9877));
+    let w9879 = w9875 + w9878;
+    mass_matrix[0][12] = F64x4::from(w5486);
+    mass_matrix[0][13] = F64x4::from(w5756);
+    mass_matrix[1][12] = F64x4::from(w9872);
+    mass_matrix[1][13] = F64x4::from(w9879);
+    mass_matrix[2][12] = F64x4::from(w5438);
+    mass_matrix[2][13] = F64x4::from(w5708);
+    mass_matrix[3][12] = F64x4::from(w5467);
+    mass_matrix[3][13] = F64x4::from(w5737);
+    mass_matrix[4][12] = F64x4::from(w5390);
+    mass_matrix[4][13] = F64x4::from(w5660);
+    mass_matrix[5][12] = F64x4::from(w5419);
+    mass_matrix[5][13] = F64x4::from(w5689);
+    mass_matrix[6][12] = F64x4::from(w5342);
+    mass_matrix[6][13] = F64x4::from(w5612);
+    mass_matrix[7][12] = F64x4::from(w5371);
+    mass_matrix[7][13] = F64x4::from(w5641);
+    mass_matrix[8][12] = F64x4::from(w5294);
+    mass_matrix[8][13] = F64x4::from(w5564);
+    mass_matrix[9][12] = F64x4::from(w5323);
+    mass_matrix[9][13] = F64x4::from(w5593);
+    mass_matrix[10][12] = F64x4::from(w5253);
+    mass_matrix[10][13] = F64x4::from(w5516);
+    mass_matrix[11][12] = F64x4::from(w5275);
+    mass_matrix[11][13] = F64x4::from(w5545);
+    mass_matrix[12][0] = F64x4::from(w5486);
+    mass_matrix[12][1] = F64x4::from(w9872);
+    mass_matrix[12][2] = F64x4::from(w5438);
+    mass_matrix[12][3] = F64x4::from(w5467);
+    mass_matrix[12][4] = F64x4::from(w5390);
+    mass_matrix[12][5] = F64x4::from(w5419);
+    mass_matrix[12][6] = F64x4::from(w5342);
+    mass_matrix[12][7] = F64x4::from(w5371);
+    mass_matrix[12][8] = F64x4::from(w5294);
+    mass_matrix[12][9] = F64x4::from(w5323);
+    mass_matrix[12][10] = F64x4::from(w5253);
+    mass_matrix[12][11] = F64x4::from(w5275);
+    mass_matrix[12][12] = F64x4::from(w1970);
+    mass_matrix[12][13] = F64x4::from(w5487);
+    mass_matrix[13][0] = F64x4::from(w5756);
+    mass_matrix[13][1] = F64x4::from(w9879);
+    mass_matrix[13][2] = F64x4::from(w5708);
+    mass_matrix[13][3] = F64x4::from(w5737);
+    mass_matrix[13][4] = F64x4::from(w5660);
+    mass_matrix[13][5] = F64x4::from(w5689);
+    mass_matrix[13][6] = F64x4::from(w5612);
+    mass_matrix[13][7] = F64x4::from(w5641);
+    mass_matrix[13][8] = F64x4::from(w5564);
+    mass_matrix[13][9] = F64x4::from(w5593);
+    mass_matrix[13][10] = F64x4::from(w5516);
+    mass_matrix[13][11] = F64x4::from(w5545);
+    mass_matrix[13][12] = F64x4::from(w5487);
+    mass_matrix[13][13] = F64x4::from(w2254);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 4: columns 14..16 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_4<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[10];
+    let w90 = shared[11];
+    let w2014 = shared[12];
+    let w110 = shared[13];
+    let w1666 = shared[14];
+    let w130 = shared[15];
+    let w1603 = shared[100];
+    let w1604 = shared[101];
+    let w1614 = shared[102];
+    let w1615 = shared[103];
+    let w1622 = shared[104];
+    let w1638 = shared[105];
+    let w1632 = shared[106];
+    let w1644 = shared[107];
+    let w1648 = shared[108];
+    let w1650 = shared[109];
+    let w1740 = shared[112];
+    let w1746 = shared[113];
+    let w1752 = shared[114];
+    let w1809 = shared[115];
+    let w1865 = shared[116];
+    let w1878 = shared[117];
+    let w1906 = shared[118];
+    let w1986 = shared[124];
+    let w1980 = shared[125];
+    let w2052 = shared[129];
+    let w2058 = shared[130];
+    let w2334 = shared[143];
+    let w2328 = shared[144];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let w5760 = w1622 + w1650;
+    let w5762 = w1746 - w1752;
+    let w5763 = w1666 * w5762;
+    let w5764 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w5760), F64x4::from(w5763));
+    let w5766 = w130 * w1648;
+    let w5767 = o14_y * w5766;
+    let w5768 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w1644), F64x4::from(w5767));
+    let w5769 = w5764 + w5768;
+    let w5771 = w1986 * w5766;
+    let w5772 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w1644), F64x4::from(w5771));
+    let w5775 = w1986 * w1644;
+    let w5776 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w5766), F64x4::from(w5775));
+    let w5777 = o13_y * w5776;
+    let w5778 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w5772), F64x4::from(w5777));
+    let w5779 = w5769 + w5778;
+    let w5782 = w1666 * w5760;
+    let w5783 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w5762), F64x4::from(w5782));
+    let w5784 = w1666 * w1648;
+    let w5786 = o14_z * w1644;
+    let w5787 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w5784), F64x4::from(w5786));
+    let w5788 = w5783 + w5787;
+    let w5791 = w2052 - w2058;
+    let w5793 = o14_x * w5784;
+    let w5794 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w5766), F64x4::from(w5793));
+    let w5795 = w5791 - w5794;
+    let w5796 = w1986 * w5795;
+    let w5797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w5788), F64x4::from(w5796));
+    let w5799 = o13_z * w5772;
+    let w5800 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w5784), F64x4::from(w5799));
+    let w5801 = w5797 + w5800;
+    let w5802 = w2014 * w5801;
+    let w5803 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w5779), F64x4::from(w5802));
+    let w5806 = w110 * w5776;
+    let w5807 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2014), F64x4::from(w5784), F64x4::from(w5806));
+    let w5808 = o12_y * w5807;
+    let w5809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w5772), F64x4::from(w5808));
+    let w5810 = w5803 + w5809;
+    let w5812 = w2328 * w5772;
+    let w5813 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w5807), F64x4::from(w5812));
+    let w5816 = w2334 * w5772;
+    let w5817 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w5807), F64x4::from(w5816));
+    let w5818 = o11_y * w5817;
+    let w5819 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w5813), F64x4::from(w5818));
+    let w5820 = w5810 + w5819;
+    let w5823 = w2014 * w5779;
+    let w5824 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w5801), F64x4::from(w5823));
+    let w5826 = w110 * w5784;
+    let w5827 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2014), F64x4::from(w5776), F64x4::from(w5826));
+    let w5829 = o12_z * w5772;
+    let w5830 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w5827), F64x4::from(w5829));
+    let w5831 = w5824 + w5830;
+    let w5834 = w1980 * w5795;
+    let w5835 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w5788), F64x4::from(w5834));
+    let w5837 = o13_x * w5784;
+    let w5838 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w5776), F64x4::from(w5837));
+    let w5839 = w5835 - w5838;
+    let w5841 = o12_x * w5827;
+    let w5842 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w5807), F64x4::from(w5841));
+    let w5843 = w5839 + w5842;
+    let w5844 = w2334 * w5843;
+    let w5845 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w5831), F64x4::from(w5844));
+    let w5847 = o11_z * w5813;
+    let w5848 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w5827), F64x4::from(w5847));
+    let w5849 = w5845 + w5848;
+    let w5850 = w2362 * w5849;
+    let w5851 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5820), F64x4::from(w5850));
+    let w5854 = w2362 * w5827;
+    let w5855 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5817), F64x4::from(w5854));
+    let w5856 = o10_y * w5855;
+    let w5857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w5813), F64x4::from(w5856));
+    let w5858 = w5851 + w5857;
+    let w5860 = w2676 * w5813;
+    let w5861 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w5855), F64x4::from(w5860));
+    let w5864 = w2682 * w5813;
+    let w5865 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w5855), F64x4::from(w5864));
+    let w5866 = o9_y * w5865;
+    let w5867 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w5861), F64x4::from(w5866));
+    let w5868 = w5858 + w5867;
+    let w5871 = w2362 * w5820;
+    let w5872 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5849), F64x4::from(w5871));
+    let w5874 = w2362 * w5817;
+    let w5875 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w5827), F64x4::from(w5874));
+    let w5877 = o10_z * w5813;
+    let w5878 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w5875), F64x4::from(w5877));
+    let w5879 = w5872 + w5878;
+    let w5882 = w2328 * w5843;
+    let w5883 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w5831), F64x4::from(w5882));
+    let w5885 = o11_x * w5827;
+    let w5886 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w5817), F64x4::from(w5885));
+    let w5887 = w5883 + w5886;
+    let w5889 = o10_x * w5875;
+    let w5890 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w5855), F64x4::from(w5889));
+    let w5891 = w5887 + w5890;
+    let w5892 = w2682 * w5891;
+    let w5893 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w5879), F64x4::from(w5892));
+    let w5895 = o9_z * w5861;
+    let w5896 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w5875), F64x4::from(w5895));
+    let w5897 = w5893 + w5896;
+    let w5898 = w2710 * w5897;
+    let w5899 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5868), F64x4::from(w5898));
+    let w5902 = w2710 * w5875;
+    let w5903 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5865), F64x4::from(w5902));
+    let w5904 = o8_y * w5903;
+    let w5905 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w5861), F64x4::from(w5904));
+    let w5906 = w5899 + w5905;
+    let w5908 = w3024 * w5861;
+    let w5909 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w5903), F64x4::from(w5908));
+    let w5912 = w3030 * w5861;
+    let w5913 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w5903), F64x4::from(w5912));
+    let w5914 = o7_y * w5913;
+    let w5915 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w5909), F64x4::from(w5914));
+    let w5916 = w5906 + w5915;
+    let w5919 = w2710 * w5868;
+    let w5920 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5897), F64x4::from(w5919));
+    let w5922 = w2710 * w5865;
+    let w5923 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w5875), F64x4::from(w5922));
+    let w5925 = o8_z * w5861;
+    let w5926 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w5923), F64x4::from(w5925));
+    let w5927 = w5920 + w5926;
+    let w5930 = w2676 * w5891;
+    let w5931 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w5879), F64x4::from(w5930));
+    let w5933 = o9_x * w5875;
+    let w5934 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w5865), F64x4::from(w5933));
+    let w5935 = w5931 + w5934;
+    let w5937 = o8_x * w5923;
+    let w5938 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w5903), F64x4::from(w5937));
+    let w5939 = w5935 + w5938;
+    let w5940 = w3030 * w5939;
+    let w5941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w5927), F64x4::from(w5940));
+    let w5943 = o7_z * w5909;
+    let w5944 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w5923), F64x4::from(w5943));
+    let w5945 = w5941 + w5944;
+    let w5946 = w3058 * w5945;
+    let w5947 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5916), F64x4::from(w5946));
+    let w5950 = w3058 * w5923;
+    let w5951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5913), F64x4::from(w5950));
+    let w5952 = o6_y * w5951;
+    let w5953 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w5909), F64x4::from(w5952));
+    let w5954 = w5947 + w5953;
+    let w5956 = w3372 * w5909;
+    let w5957 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w5951), F64x4::from(w5956));
+    let w5960 = w3378 * w5909;
+    let w5961 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w5951), F64x4::from(w5960));
+    let w5962 = o5_y * w5961;
+    let w5963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w5957), F64x4::from(w5962));
+    let w5964 = w5954 + w5963;
+    let w5967 = w3058 * w5916;
+    let w5968 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5945), F64x4::from(w5967));
+    let w5970 = w3058 * w5913;
+    let w5971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w5923), F64x4::from(w5970));
+    let w5973 = o6_z * w5909;
+    let w5974 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w5971), F64x4::from(w5973));
+    let w5975 = w5968 + w5974;
+    let w5978 = w3024 * w5939;
+    let w5979 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w5927), F64x4::from(w5978));
+    let w5981 = o7_x * w5923;
+    let w5982 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w5913), F64x4::from(w5981));
+    let w5983 = w5979 + w5982;
+    let w5985 = o6_x * w5971;
+    let w5986 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w5951), F64x4::from(w5985));
+    let w5987 = w5983 + w5986;
+    let w5988 = w3378 * w5987;
+    let w5989 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w5975), F64x4::from(w5988));
+    let w5991 = o5_z * w5957;
+    let w5992 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w5971), F64x4::from(w5991));
+    let w5993 = w5989 + w5992;
+    let w5994 = w3406 * w5993;
+    let w5995 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5964), F64x4::from(w5994));
+    let w5998 = w3406 * w5971;
+    let w5999 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5961), F64x4::from(w5998));
+    let w6000 = o4_y * w5999;
+    let w6001 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w5957), F64x4::from(w6000));
+    let w6002 = w5995 + w6001;
+    let w6004 = w3720 * w5957;
+    let w6005 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w5999), F64x4::from(w6004));
+    let w6008 = w3726 * w5957;
+    let w6009 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w5999), F64x4::from(w6008));
+    let w6010 = o3_y * w6009;
+    let w6011 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w6005), F64x4::from(w6010));
+    let w6012 = w6002 + w6011;
+    let w6015 = w3406 * w5964;
+    let w6016 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5993), F64x4::from(w6015));
+    let w6018 = w3406 * w5961;
+    let w6019 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5971), F64x4::from(w6018));
+    let w6021 = o4_z * w5957;
+    let w6022 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w6019), F64x4::from(w6021));
+    let w6023 = w6016 + w6022;
+    let w6026 = w3372 * w5987;
+    let w6027 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w5975), F64x4::from(w6026));
+    let w6029 = o5_x * w5971;
+    let w6030 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w5961), F64x4::from(w6029));
+    let w6031 = w6027 + w6030;
+    let w6033 = o4_x * w6019;
+    let w6034 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w5999), F64x4::from(w6033));
+    let w6035 = w6031 + w6034;
+    let w6036 = w3726 * w6035;
+    let w6037 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w6023), F64x4::from(w6036));
+    let w6039 = o3_z * w6005;
+    let w6040 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w6019), F64x4::from(w6039));
+    let w6041 = w6037 + w6040;
+    let w6042 = w3754 * w6041;
+    let w6043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6012), F64x4::from(w6042));
+    let w6046 = w3754 * w6019;
+    let w6047 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6009), F64x4::from(w6046));
+    let w6048 = o2_y * w6047;
+    let w6049 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w6005), F64x4::from(w6048));
+    let w6050 = w6043 + w6049;
+    let w6051 = w1809 - w1740;
+    let w6052 = w1638 * w1614;
+    let w6054 = w1632 * w1614;
+    let w6055 = o15_y * w6054;
+    let w6056 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_x), F64x4::from(w6052), F64x4::from(w6055));
+    let w6057 = w6051 + w6056;
+    let w6061 = w1878 - w1865;
+    let w6064 = w1615 + w1604;
+    let w6065 = w1906 + w6064;
+    let w6066 = w1638 * w6065;
+    let w6067 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w6061), F64x4::from(w6066));
+    let w6069 = o15_z * w6052;
+    let w6070 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_y), F64x4::from(w1603), F64x4::from(w6069));
+    let w6071 = w6067 - w6070;
+    let w6072 = w1666 * w6071;
+    let w6073 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6057), F64x4::from(w6072));
+    let w6076 = w1666 * w1603;
+    let w6077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6054), F64x4::from(w6076));
+    let w6078 = o14_y * w6077;
+    let w6079 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w6052), F64x4::from(w6078));
+    let w6080 = w6073 + w6079;
+    let w6082 = w1980 * w6052;
+    let w6083 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w6077), F64x4::from(w6082));
+    let w6086 = w1986 * w6052;
+    let w6087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w6077), F64x4::from(w6086));
+    let w6088 = o13_y * w6087;
+    let w6089 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w6083), F64x4::from(w6088));
+    let w6090 = w6080 + w6089;
+    let w6093 = w1666 * w6057;
+    let w6094 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6071), F64x4::from(w6093));
+    let w6096 = w130 * w1603;
+    let w6097 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1666), F64x4::from(w6054), F64x4::from(w6096));
+    let w6099 = o14_z * w6052;
+    let w6100 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w6097), F64x4::from(w6099));
+    let w6101 = w6094 - w6100;
+    let w6104 = w1632 * w6065;
+    let w6105 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w6061), F64x4::from(w6104));
+    let w6107 = o15_x * w1603;
+    let w6108 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_z), F64x4::from(w6054), F64x4::from(w6107));
+    let w6109 = w6105 + w6108;
+    let w6111 = o14_x * w6097;
+    let w6112 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w6077), F64x4::from(w6111));
+    let w6113 = w6109 + w6112;
+    let w6114 = w1986 * w6113;
+    let w6115 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w6101), F64x4::from(w6114));
+    let w6117 = o13_z * w6083;
+    let w6118 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w6097), F64x4::from(w6117));
+    let w6119 = w6115 - w6118;
+    let w6120 = w2014 * w6119;
+    let w6121 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6090), F64x4::from(w6120));
+    let w6124 = w2014 * w6097;
+    let w6125 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6087), F64x4::from(w6124));
+    let w6126 = o12_y * w6125;
+    let w6127 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w6083), F64x4::from(w6126));
+    let w6128 = w6121 + w6127;
+    let w6130 = w2328 * w6083;
+    let w6131 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w6125), F64x4::from(w6130));
+    let w6134 = w2334 * w6083;
+    let w6135 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w6125), F64x4::from(w6134));
+    let w6136 = o11_y * w6135;
+    let w6137 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w6131), F64x4::from(w6136));
+    let w6138 = w6128 + w6137;
+    let w6141 = w2014 * w6090;
+    let w6142 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6119), F64x4::from(w6141));
+    let w6144 = w110 * w6097;
+    let w6145 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2014), F64x4::from(w6087), F64x4::from(w6144));
+    let w6147 = o12_z * w6083;
+    let w6148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w6145), F64x4::from(w6147));
+    let w6149 = w6142 - w6148;
+    let w6152 = w1980 * w6113;
+    let w6153 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w6101), F64x4::from(w6152));
+    let w6155 = o13_x * w6097;
+    let w6156 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w6087), F64x4::from(w6155));
+    let w6157 = w6153 + w6156;
+    let w6159 = o12_x * w6145;
+    let w6160 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w6125), F64x4::from(w6159));
+    let w6161 = w6157 + w6160;
+    let w6162 = w2334 * w6161;
+    let w6163 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w6149), F64x4::from(w6162));
+    let w6165 = o11_z * w6131;
+    let w6166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w6145), F64x4::from(w6165));
+    let w6167 = w6163 - w6166;
+    let w6168 = w2362 * w6167;
+    let w6169 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w6138), F64x4::from(w6168));
+    let w6172 = w2362 * w6145;
+    let w6173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w6135), F64x4::from(w6172));
+    let w6174 = o10_y * w6173;
+    let w6175 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w6131), F64x4::from(w6174));
+    let w6176 = w6169 + w6175;
+    let w6178 = w2676 * w6131;
+    let w6179 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w6173), F64x4::from(w6178));
+    let w6182 = w2682 * w6131;
+    let w6183 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w6173), F64x4::from(w6182));
+    let w6184 = o9_y * w6183;
+    let w6185 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w6179), F64x4::from(w6184));
+    let w6186 = w6176 + w6185;
+    let w6189 = w2362 * w6138;
+    let w6190 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w6167), F64x4::from(w6189));
+    let w6192 = w90 * w6145;
+    let w6193 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2362), F64x4::from(w6135), F64x4::from(w6192));
+    let w6195 = o10_z * w6131;
+    let w6196 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w6193), F64x4::from(w6195));
+    let w6197 = w6190 - w6196;
+    let w6200 = w2328 * w6161;
+    let w6201 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w6149), F64x4::from(w6200));
+    let w6203 = o11_x * w6145;
+    let w6204 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w6135), F64x4::from(w6203));
+    let w6205 = w6201 + w6204;
+    let w6207 = o10_x * w6193;
+    let w6208 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w6173), F64x4::from(w6207));
+    let w6209 = w6205 + w6208;
+    let w6210 = w2682 * w6209;
+    let w6211 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w6197), F64x4::from(w6210));
+    let w6213 = o9_z * w6179;
+    let w6214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w6193), F64x4::from(w6213));
+    let w6215 = w6211 - w6214;
+    let w6216 = w2710 * w6215;
+    let w6217 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w6186), F64x4::from(w6216));
+    let w6220 = w2710 * w6193;
+    let w6221 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w6183), F64x4::from(w6220));
+    let w6222 = o8_y * w6221;
+    let w6223 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w6179), F64x4::from(w6222));
+    let w6224 = w6217 + w6223;
+    let w6226 = w3024 * w6179;
+    let w6227 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w6221), F64x4::from(w6226));
+    let w6230 = w3030 * w6179;
+    let w6231 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w6221), F64x4::from(w6230));
+    let w6232 = o7_y * w6231;
+    let w6233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w6227), F64x4::from(w6232));
+    let w6234 = w6224 + w6233;
+    let w6237 = w2710 * w6186;
+    let w6238 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w6215), F64x4::from(w6237));
+    let w6240 = w70 * w6193;
+    let w6241 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w6183), F64x4::from(w6240));
+    let w6243 = o8_z * w6179;
+    let w6244 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w6241), F64x4::from(w6243));
+    let w6245 = w6238 - w6244;
+    let w6248 = w2676 * w6209;
+    let w6249 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w6197), F64x4::from(w6248));
+    let w6251 = o9_x * w6193;
+    let w6252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w6183), F64x4::from(w6251));
+    let w6253 = w6249 + w6252;
+    let w6255 = o8_x * w6241;
+    let w6256 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w6221), F64x4::from(w6255));
+    let w6257 = w6253 + w6256;
+    let w6258 = w3030 * w6257;
+    let w6259 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w6245), F64x4::from(w6258));
+    let w6261 = o7_z * w6227;
+    let w6262 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w6241), F64x4::from(w6261));
+    let w6263 = w6259 - w6262;
+    let w6264 = w3058 * w6263;
+    let w6265 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w6234), F64x4::from(w6264));
+    let w6268 = w3058 * w6241;
+    let w6269 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w6231), F64x4::from(w6268));
+    let w6270 = o6_y * w6269;
+    let w6271 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w6227), F64x4::from(w6270));
+    let w6272 = w6265 + w6271;
+    let w6274 = w3372 * w6227;
+    let w6275 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w6269), F64x4::from(w6274));
+    let w6278 = w3378 * w6227;
+    let w6279 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w6269), F64x4::from(w6278));
+    let w6280 = o5_y * w6279;
+    let w6281 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w6275), F64x4::from(w6280));
+    let w6282 = w6272 + w6281;
+    let w6285 = w3058 * w6234;
+    let w6286 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w6263), F64x4::from(w6285));
+    let w6288 = w50 * w6241;
+    let w6289 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w6231), F64x4::from(w6288));
+    let w6291 = o6_z * w6227;
+    let w6292 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w6289), F64x4::from(w6291));
+    let w6293 = w6286 - w6292;
+    let w6296 = w3024 * w6257;
+    let w6297 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w6245), F64x4::from(w6296));
+    let w6299 = o7_x * w6241;
+    let w6300 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w6231), F64x4::from(w6299));
+    let w6301 = w6297 + w6300;
+    let w6303 = o6_x * w6289;
+    let w6304 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w6269), F64x4::from(w6303));
+    let w6305 = w6301 + w6304;
+    let w6306 = w3378 * w6305;
+    let w6307 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w6293), F64x4::from(w6306));
+    let w6309 = o5_z * w6275;
+    let w6310 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w6289), F64x4::from(w6309));
+    let w6311 = w6307 - w6310;
+    let w6312 = w3406 * w6311;
+    let w6313 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6282), F64x4::from(w6312));
+    let w6316 = w3406 * w6289;
+    let w6317 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6279), F64x4::from(w6316));
+    let w6318 = o4_y * w6317;
+    let w6319 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w6275), F64x4::from(w6318));
+    let w6320 = w6313 + w6319;
+    let w6322 = w3720 * w6275;
+    let w6323 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w6317), F64x4::from(w6322));
+    let w6326 = w3726 * w6275;
+    let w6327 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w6317), F64x4::from(w6326));
+    let w6328 = o3_y * w6327;
+    let w6329 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w6323), F64x4::from(w6328));
+    let w6330 = w6320 + w6329;
+    let w6333 = w3406 * w6282;
+    let w6334 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6311), F64x4::from(w6333));
+    let w6336 = w30 * w6289;
+    let w6337 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w6279), F64x4::from(w6336));
+    let w6339 = o4_z * w6275;
+    let w6340 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w6337), F64x4::from(w6339));
+    let w6341 = w6334 - w6340;
+    let w6344 = w3372 * w6305;
+    let w6345 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w6293), F64x4::from(w6344));
+    let w6347 = o5_x * w6289;
+    let w6348 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w6279), F64x4::from(w6347));
+    let w6349 = w6345 + w6348;
+    let w6351 = o4_x * w6337;
+    let w6352 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w6317), F64x4::from(w6351));
+    let w6353 = w6349 + w6352;
+    let w6354 = w3726 * w6353;
+    let w6355 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w6341), F64x4::from(w6354));
+    let w6357 = o3_z * w6323;
+    let w6358 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w6337), F64x4::from(w6357));
+    let w6359 = w6355 - w6358;
+    let w6360 = w3754 * w6359;
+    let w6361 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6330), F64x4::from(w6360));
+    let w6364 = w3754 * w6337;
+    let w6365 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6327), F64x4::from(w6364));
+    let w6366 = o2_y * w6365;
+    let w6367 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w6323), F64x4::from(w6366));
+    let w6368 = w6361 + w6367;
+    let w9881 = w3720 * w6035;
+    let w9882 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w6023), F64x4::from(w9881));
+    let w9884 = o3_x * w6019;
+    let w9885 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w6009), F64x4::from(w9884));
+    let w9886 = w9882 + w9885;
+    let w9888 = w3720 * w6353;
+    let w9889 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w6341), F64x4::from(w9888));
+    let w9891 = o3_x * w6337;
+    let w9892 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w6327), F64x4::from(w9891));
+    let w9893 = w9889 + w9892;
+    mass_matrix[0][14] = F64x4::from(w6050);
+    mass_matrix[0][15] = F64x4::from(w6368);
+    mass_matrix[1][14] = F64x4::from(w9886);
+    mass_matrix[1][15] = F64x4::from(w9893);
+    mass_matrix[2][14] = F64x4::from(w6002);
+    mass_matrix[2][15] = F64x4::from(w6320);
+    mass_matrix[3][14] = F64x4::from(w6031);
+    mass_matrix[3][15] = F64x4::from(w6349);
+    mass_matrix[4][14] = F64x4::from(w5954);
+    mass_matrix[4][15] = F64x4::from(w6272);
+    mass_matrix[5][14] = F64x4::from(w5983);
+    mass_matrix[5][15] = F64x4::from(w6301);
+    mass_matrix[6][14] = F64x4::from(w5906);
+    mass_matrix[6][15] = F64x4::from(w6224);
+    mass_matrix[7][14] = F64x4::from(w5935);
+    mass_matrix[7][15] = F64x4::from(w6253);
+    mass_matrix[8][14] = F64x4::from(w5858);
+    mass_matrix[8][15] = F64x4::from(w6176);
+    mass_matrix[9][14] = F64x4::from(w5887);
+    mass_matrix[9][15] = F64x4::from(w6205);
+    mass_matrix[10][14] = F64x4::from(w5810);
+    mass_matrix[10][15] = F64x4::from(w6128);
+    mass_matrix[11][14] = F64x4::from(w5839);
+    mass_matrix[11][15] = F64x4::from(w6157);
+    mass_matrix[12][14] = F64x4::from(w5769);
+    mass_matrix[12][15] = F64x4::from(w6080);
+    mass_matrix[13][14] = F64x4::from(w5791);
+    mass_matrix[13][15] = F64x4::from(w6109);
+    mass_matrix[14][0] = F64x4::from(w6050);
+    mass_matrix[14][1] = F64x4::from(w9886);
+    mass_matrix[14][2] = F64x4::from(w6002);
+    mass_matrix[14][3] = F64x4::from(w6031);
+    mass_matrix[14][4] = F64x4::from(w5954);
+    mass_matrix[14][5] = F64x4::from(w5983);
+    mass_matrix[14][6] = F64x4::from(w5906);
+    mass_matrix[14][7] = F64x4::from(w5935);
+    mass_matrix[14][8] = F64x4::from(w5858);
+    mass_matrix[14][9] = F64x4::from(w5887);
+    mass_matrix[14][10] = F64x4::from(w5810);
+    mass_matrix[14][11] = F64x4::from(w5839);
+    mass_matrix[14][12] = F64x4::from(w5769);
+    mass_matrix[14][13] = F64x4::from(w5791);
+    mass_matrix[14][14] = F64x4::from(w1622);
+    mass_matrix[14][15] = F64x4::from(w6051);
+    mass_matrix[15][0] = F64x4::from(w6368);
+    mass_matrix[15][1] = F64x4::from(w9893);
+    mass_matrix[15][2] = F64x4::from(w6320);
+    mass_matrix[15][3] = F64x4::from(w6349);
+    mass_matrix[15][4] = F64x4::from(w6272);
+    mass_matrix[15][5] = F64x4::from(w6301);
+    mass_matrix[15][6] = F64x4::from(w6224);
+    mass_matrix[15][7] = F64x4::from(w6253);
+    mass_matrix[15][8] = F64x4::from(w6176);
+    mass_matrix[15][9] = F64x4::from(w6205);
+    mass_matrix[15][10] = F64x4::from(w6128);
+    mass_matrix[15][11] = F64x4::from(w6157);
+    mass_matrix[15][12] = F64x4::from(w6080);
+    mass_matrix[15][13] = F64x4::from(w6109);
+    mass_matrix[15][14] = F64x4::from(w6051);
+    mass_matrix[15][15] = F64x4::from(w1906);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 5: columns 16..18 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_5<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[10];
+    let w90 = shared[11];
+    let w2014 = shared[12];
+    let w110 = shared[13];
+    let w1666 = shared[14];
+    let w130 = shared[15];
+    let w1318 = shared[16];
+    let w150 = shared[17];
+    let w1255 = shared[81];
+    let w1256 = shared[82];
+    let w1266 = shared[83];
+    let w1267 = shared[84];
+    let w1274 = shared[85];
+    let w1290 = shared[86];
+    let w1284 = shared[87];
+    let w1296 = shared[88];
+    let w1300 = shared[89];
+    let w1302 = shared[90];
+    let w1392 = shared[93];
+    let w1398 = shared[94];
+    let w1404 = shared[95];
+    let w1461 = shared[96];
+    let w1517 = shared[97];
+    let w1530 = shared[98];
+    let w1558 = shared[99];
+    let w1638 = shared[105];
+    let w1632 = shared[106];
+    let w1704 = shared[110];
+    let w1710 = shared[111];
+    let w1986 = shared[124];
+    let w1980 = shared[125];
+    let w2334 = shared[143];
+    let w2328 = shared[144];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let w6372 = w1274 + w1302;
+    let w6374 = w1398 - w1404;
+    let w6375 = w1318 * w6374;
+    let w6376 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w6372), F64x4::from(w6375));
+    let w6378 = w150 * w1300;
+    let w6379 = o16_y * w6378;
+    let w6380 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o16_x), F64x4::from(w1296), F64x4::from(w6379));
+    let w6381 = w6376 + w6380;
+    let w6383 = w1638 * w6378;
+    let w6384 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w1296), F64x4::from(w6383));
+    let w6387 = w1638 * w1296;
+    let w6388 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w6378), F64x4::from(w6387));
+    let w6389 = o15_y * w6388;
+    let w6390 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_x), F64x4::from(w6384), F64x4::from(w6389));
+    let w6391 = w6381 + w6390;
+    let w6394 = w1318 * w6372;
+    let w6395 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w6374), F64x4::from(w6394));
+    let w6396 = w1318 * w1300;
+    let w6398 = o16_z * w1296;
+    let w6399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_y), F64x4::from(w6396), F64x4::from(w6398));
+    let w6400 = w6395 + w6399;
+    let w6403 = w1704 - w1710;
+    let w6405 = o16_x * w6396;
+    let w6406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o16_z), F64x4::from(w6378), F64x4::from(w6405));
+    let w6407 = w6403 - w6406;
+    let w6408 = w1638 * w6407;
+    let w6409 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w6400), F64x4::from(w6408));
+    let w6411 = o15_z * w6384;
+    let w6412 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_y), F64x4::from(w6396), F64x4::from(w6411));
+    let w6413 = w6409 + w6412;
+    let w6414 = w1666 * w6413;
+    let w6415 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6391), F64x4::from(w6414));
+    let w6418 = w130 * w6388;
+    let w6419 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1666), F64x4::from(w6396), F64x4::from(w6418));
+    let w6420 = o14_y * w6419;
+    let w6421 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w6384), F64x4::from(w6420));
+    let w6422 = w6415 + w6421;
+    let w6424 = w1980 * w6384;
+    let w6425 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w6419), F64x4::from(w6424));
+    let w6428 = w1986 * w6384;
+    let w6429 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w6419), F64x4::from(w6428));
+    let w6430 = o13_y * w6429;
+    let w6431 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w6425), F64x4::from(w6430));
+    let w6432 = w6422 + w6431;
+    let w6435 = w1666 * w6391;
+    let w6436 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6413), F64x4::from(w6435));
+    let w6438 = w130 * w6396;
+    let w6439 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1666), F64x4::from(w6388), F64x4::from(w6438));
+    let w6441 = o14_z * w6384;
+    let w6442 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w6439), F64x4::from(w6441));
+    let w6443 = w6436 + w6442;
+    let w6446 = w1632 * w6407;
+    let w6447 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w6400), F64x4::from(w6446));
+    let w6449 = o15_x * w6396;
+    let w6450 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_z), F64x4::from(w6388), F64x4::from(w6449));
+    let w6451 = w6447 - w6450;
+    let w6453 = o14_x * w6439;
+    let w6454 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w6419), F64x4::from(w6453));
+    let w6455 = w6451 + w6454;
+    let w6456 = w1986 * w6455;
+    let w6457 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w6443), F64x4::from(w6456));
+    let w6459 = o13_z * w6425;
+    let w6460 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w6439), F64x4::from(w6459));
+    let w6461 = w6457 + w6460;
+    let w6462 = w2014 * w6461;
+    let w6463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6432), F64x4::from(w6462));
+    let w6466 = w2014 * w6439;
+    let w6467 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6429), F64x4::from(w6466));
+    let w6468 = o12_y * w6467;
+    let w6469 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w6425), F64x4::from(w6468));
+    let w6470 = w6463 + w6469;
+    let w6472 = w2328 * w6425;
+    let w6473 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w6467), F64x4::from(w6472));
+    let w6476 = w2334 * w6425;
+    let w6477 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w6467), F64x4::from(w6476));
+    let w6478 = o11_y * w6477;
+    let w6479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w6473), F64x4::from(w6478));
+    let w6480 = w6470 + w6479;
+    let w6483 = w2014 * w6432;
+    let w6484 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6461), F64x4::from(w6483));
+    let w6486 = w2014 * w6429;
+    let w6487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6439), F64x4::from(w6486));
+    let w6489 = o12_z * w6425;
+    let w6490 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w6487), F64x4::from(w6489));
+    let w6491 = w6484 + w6490;
+    let w6494 = w1980 * w6455;
+    let w6495 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w6443), F64x4::from(w6494));
+    let w6497 = o13_x * w6439;
+    let w6498 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w6429), F64x4::from(w6497));
+    let w6499 = w6495 + w6498;
+    let w6501 = o12_x * w6487;
+    let w6502 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w6467), F64x4::from(w6501));
+    let w6503 = w6499 + w6502;
+    let w6504 = w2334 * w6503;
+    let w6505 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w6491), F64x4::from(w6504));
+    let w6507 = o11_z * w6473;
+    let w6508 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w6487), F64x4::from(w6507));
+    let w6509 = w6505 + w6508;
+    let w6510 = w2362 * w6509;
+    let w6511 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w6480), F64x4::from(w6510));
+    let w6514 = w2362 * w6487;
+    let w6515 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w6477), F64x4::from(w6514));
+    let w6516 = o10_y * w6515;
+    let w6517 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w6473), F64x4::from(w6516));
+    let w6518 = w6511 + w6517;
+    let w6520 = w2676 * w6473;
+    let w6521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w6515), F64x4::from(w6520));
+    let w6524 = w2682 * w6473;
+    let w6525 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w6515), F64x4::from(w6524));
+    let w6526 = o9_y * w6525;
+    let w6527 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w6521), F64x4::from(w6526));
+    let w6528 = w6518 + w6527;
+    let w6531 = w2362 * w6480;
+    let w6532 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w6509), F64x4::from(w6531));
+    let w6534 = w2362 * w6477;
+    let w6535 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w6487), F64x4::from(w6534));
+    let w6537 = o10_z * w6473;
+    let w6538 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w6535), F64x4::from(w6537));
+    let w6539 = w6532 + w6538;
+    let w6542 = w2328 * w6503;
+    let w6543 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w6491), F64x4::from(w6542));
+    let w6545 = o11_x * w6487;
+    let w6546 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w6477), F64x4::from(w6545));
+    let w6547 = w6543 + w6546;
+    let w6549 = o10_x * w6535;
+    let w6550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w6515), F64x4::from(w6549));
+    let w6551 = w6547 + w6550;
+    let w6552 = w2682 * w6551;
+    let w6553 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w6539), F64x4::from(w6552));
+    let w6555 = o9_z * w6521;
+    let w6556 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w6535), F64x4::from(w6555));
+    let w6557 = w6553 + w6556;
+    let w6558 = w2710 * w6557;
+    let w6559 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w6528), F64x4::from(w6558));
+    let w6562 = w2710 * w6535;
+    let w6563 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w6525), F64x4::from(w6562));
+    let w6564 = o8_y * w6563;
+    let w6565 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w6521), F64x4::from(w6564));
+    let w6566 = w6559 + w6565;
+    let w6568 = w3024 * w6521;
+    let w6569 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w6563), F64x4::from(w6568));
+    let w6572 = w3030 * w6521;
+    let w6573 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w6563), F64x4::from(w6572));
+    let w6574 = o7_y * w6573;
+    let w6575 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w6569), F64x4::from(w6574));
+    let w6576 = w6566 + w6575;
+    let w6579 = w2710 * w6528;
+    let w6580 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w6557), F64x4::from(w6579));
+    let w6582 = w2710 * w6525;
+    let w6583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w6535), F64x4::from(w6582));
+    let w6585 = o8_z * w6521;
+    let w6586 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w6583), F64x4::from(w6585));
+    let w6587 = w6580 + w6586;
+    let w6590 = w2676 * w6551;
+    let w6591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w6539), F64x4::from(w6590));
+    let w6593 = o9_x * w6535;
+    let w6594 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w6525), F64x4::from(w6593));
+    let w6595 = w6591 + w6594;
+    let w6597 = o8_x * w6583;
+    let w6598 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w6563), F64x4::from(w6597));
+    let w6599 = w6595 + w6598;
+    let w6600 = w3030 * w6599;
+    let w6601 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w6587), F64x4::from(w6600));
+    let w6603 = o7_z * w6569;
+    let w6604 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w6583), F64x4::from(w6603));
+    let w6605 = w6601 + w6604;
+    let w6606 = w3058 * w6605;
+    let w6607 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w6576), F64x4::from(w6606));
+    let w6610 = w3058 * w6583;
+    let w6611 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w6573), F64x4::from(w6610));
+    let w6612 = o6_y * w6611;
+    let w6613 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w6569), F64x4::from(w6612));
+    let w6614 = w6607 + w6613;
+    let w6616 = w3372 * w6569;
+    let w6617 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w6611), F64x4::from(w6616));
+    let w6620 = w3378 * w6569;
+    let w6621 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w6611), F64x4::from(w6620));
+    let w6622 = o5_y * w6621;
+    let w6623 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w6617), F64x4::from(w6622));
+    let w6624 = w6614 + w6623;
+    let w6627 = w3058 * w6576;
+    let w6628 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w6605), F64x4::from(w6627));
+    let w6630 = w3058 * w6573;
+    let w6631 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w6583), F64x4::from(w6630));
+    let w6633 = o6_z * w6569;
+    let w6634 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w6631), F64x4::from(w6633));
+    let w6635 = w6628 + w6634;
+    let w6638 = w3024 * w6599;
+    let w6639 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w6587), F64x4::from(w6638));
+    let w6641 = o7_x * w6583;
+    let w6642 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w6573), F64x4::from(w6641));
+    let w6643 = w6639 + w6642;
+    let w6645 = o6_x * w6631;
+    let w6646 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w6611), F64x4::from(w6645));
+    let w6647 = w6643 + w6646;
+    let w6648 = w3378 * w6647;
+    let w6649 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w6635), F64x4::from(w6648));
+    let w6651 = o5_z * w6617;
+    let w6652 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w6631), F64x4::from(w6651));
+    let w6653 = w6649 + w6652;
+    let w6654 = w3406 * w6653;
+    let w6655 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6624), F64x4::from(w6654));
+    let w6658 = w3406 * w6631;
+    let w6659 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6621), F64x4::from(w6658));
+    let w6660 = o4_y * w6659;
+    let w6661 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w6617), F64x4::from(w6660));
+    let w6662 = w6655 + w6661;
+    let w6664 = w3720 * w6617;
+    let w6665 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w6659), F64x4::from(w6664));
+    let w6668 = w3726 * w6617;
+    let w6669 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w6659), F64x4::from(w6668));
+    let w6670 = o3_y * w6669;
+    let w6671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w6665), F64x4::from(w6670));
+    let w6672 = w6662 + w6671;
+    let w6675 = w3406 * w6624;
+    let w6676 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6653), F64x4::from(w6675));
+    let w6678 = w3406 * w6621;
+    let w6679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6631), F64x4::from(w6678));
+    let w6681 = o4_z * w6617;
+    let w6682 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w6679), F64x4::from(w6681));
+    let w6683 = w6676 + w6682;
+    let w6686 = w3372 * w6647;
+    let w6687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w6635), F64x4::from(w6686));
+    let w6689 = o5_x * w6631;
+    let w6690 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w6621), F64x4::from(w6689));
+    let w6691 = w6687 + w6690;
+    let w6693 = o4_x * w6679;
+    let w6694 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w6659), F64x4::from(w6693));
+    let w6695 = w6691 + w6694;
+    let w6696 = w3726 * w6695;
+    let w6697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w6683), F64x4::from(w6696));
+    let w6699 = o3_z * w6665;
+    let w6700 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w6679), F64x4::from(w6699));
+    let w6701 = w6697 + w6700;
+    let w6702 = w3754 * w6701;
+    let w6703 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6672), F64x4::from(w6702));
+    let w6706 = w3754 * w6679;
+    let w6707 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6669), F64x4::from(w6706));
+    let w6708 = o2_y * w6707;
+    let w6709 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w6665), F64x4::from(w6708));
+    let w6710 = w6703 + w6709;
+    let w6711 = w1461 - w1392;
+    let w6712 = w1290 * w1266;
+    let w6714 = w1284 * w1266;
+    let w6715 = o17_y * w6714;
+    let w6716 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_x), F64x4::from(w6712), F64x4::from(w6715));
+    let w6717 = w6711 + w6716;
+    let w6721 = w1530 - w1517;
+    let w6724 = w1267 + w1256;
+    let w6725 = w1558 + w6724;
+    let w6726 = w1290 * w6725;
+    let w6727 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w6721), F64x4::from(w6726));
+    let w6729 = o17_z * w6712;
+    let w6730 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o17_y), F64x4::from(w1255), F64x4::from(w6729));
+    let w6731 = w6727 - w6730;
+    let w6732 = w1318 * w6731;
+    let w6733 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w6717), F64x4::from(w6732));
+    let w6736 = w1318 * w1255;
+    let w6737 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w6714), F64x4::from(w6736));
+    let w6738 = o16_y * w6737;
+    let w6739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_x), F64x4::from(w6712), F64x4::from(w6738));
+    let w6740 = w6733 + w6739;
+    let w6742 = w1632 * w6712;
+    let w6743 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w6737), F64x4::from(w6742));
+    let w6746 = w1638 * w6712;
+    let w6747 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w6737), F64x4::from(w6746));
+    let w6748 = o15_y * w6747;
+    let w6749 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_x), F64x4::from(w6743), F64x4::from(w6748));
+    let w6750 = w6740 + w6749;
+    let w6753 = w1318 * w6717;
+    let w6754 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w6731), F64x4::from(w6753));
+    let w6756 = w150 * w1255;
+    let w6757 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1318), F64x4::from(w6714), F64x4::from(w6756));
+    let w6759 = o16_z * w6712;
+    let w6760 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o16_y), F64x4::from(w6757), F64x4::from(w6759));
+    let w6761 = w6754 - w6760;
+    let w6764 = w1284 * w6725;
+    let w6765 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w6721), F64x4::from(w6764));
+    let w6767 = o17_x * w1255;
+    let w6768 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o17_z), F64x4::from(w6714), F64x4::from(w6767));
+    let w6769 = w6765 + w6768;
+    let w6771 = o16_x * w6757;
+    let w6772 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o16_z), F64x4::from(w6737), F64x4::from(w6771));
+    let w6773 = w6769 + w6772;
+    let w6774 = w1638 * w6773;
+    let w6775 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w6761), F64x4::from(w6774));
+    let w6777 = o15_z * w6743;
+    let w6778 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_y), F64x4::from(w6757), F64x4::from(w6777));
+    let w6779 = w6775 - w6778;
+    let w6780 = w1666 * w6779;
+    let w6781 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6750), F64x4::from(w6780));
+    let w6784 = w1666 * w6757;
+    let w6785 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6747), F64x4::from(w6784));
+    let w6786 = o14_y * w6785;
+    let w6787 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w6743), F64x4::from(w6786));
+    let w6788 = w6781 + w6787;
+    let w6790 = w1980 * w6743;
+    let w6791 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w6785), F64x4::from(w6790));
+    let w6794 = w1986 * w6743;
+    let w6795 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w6785), F64x4::from(w6794));
+    let w6796 = o13_y * w6795;
+    let w6797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w6791), F64x4::from(w6796));
+    let w6798 = w6788 + w6797;
+    let w6801 = w1666 * w6750;
+    let w6802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w6779), F64x4::from(w6801));
+    let w6804 = w130 * w6757;
+    let w6805 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1666), F64x4::from(w6747), F64x4::from(w6804));
+    let w6807 = o14_z * w6743;
+    let w6808 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w6805), F64x4::from(w6807));
+    let w6809 = w6802 - w6808;
+    let w6812 = w1632 * w6773;
+    let w6813 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w6761), F64x4::from(w6812));
+    let w6815 = o15_x * w6757;
+    let w6816 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_z), F64x4::from(w6747), F64x4::from(w6815));
+    let w6817 = w6813 + w6816;
+    let w6819 = o14_x * w6805;
+    let w6820 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w6785), F64x4::from(w6819));
+    let w6821 = w6817 + w6820;
+    let w6822 = w1986 * w6821;
+    let w6823 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w6809), F64x4::from(w6822));
+    let w6825 = o13_z * w6791;
+    let w6826 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w6805), F64x4::from(w6825));
+    let w6827 = w6823 - w6826;
+    let w6828 = w2014 * w6827;
+    let w6829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6798), F64x4::from(w6828));
+    let w6832 = w2014 * w6805;
+    let w6833 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6795), F64x4::from(w6832));
+    let w6834 = o12_y * w6833;
+    let w6835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w6791), F64x4::from(w6834));
+    let w6836 = w6829 + w6835;
+    let w6838 = w2328 * w6791;
+    let w6839 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w6833), F64x4::from(w6838));
+    let w6842 = w2334 * w6791;
+    let w6843 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w6833), F64x4::from(w6842));
+    let w6844 = o11_y * w6843;
+    let w6845 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w6839), F64x4::from(w6844));
+    let w6846 = w6836 + w6845;
+    let w6849 = w2014 * w6798;
+    let w6850 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w6827), F64x4::from(w6849));
+    let w6852 = w110 * w6805;
+    let w6853 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2014), F64x4::from(w6795), F64x4::from(w6852));
+    let w6855 = o12_z * w6791;
+    let w6856 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w6853), F64x4::from(w6855));
+    let w6857 = w6850 - w6856;
+    let w6860 = w1980 * w6821;
+    let w6861 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w6809), F64x4::from(w6860));
+    let w6863 = o13_x * w6805;
+    let w6864 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w6795), F64x4::from(w6863));
+    let w6865 = w6861 + w6864;
+    let w6867 = o12_x * w6853;
+    let w6868 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w6833), F64x4::from(w6867));
+    let w6869 = w6865 + w6868;
+    let w6870 = w2334 * w6869;
+    let w6871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w6857), F64x4::from(w6870));
+    let w6873 = o11_z * w6839;
+    let w6874 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w6853), F64x4::from(w6873));
+    let w6875 = w6871 - w6874;
+    let w6876 = w2362 * w6875;
+    let w6877 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w6846), F64x4::from(w6876));
+    let w6880 = w2362 * w6853;
+    let w6881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w6843), F64x4::from(w6880));
+    let w6882 = o10_y * w6881;
+    let w6883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w6839), F64x4::from(w6882));
+    let w6884 = w6877 + w6883;
+    let w6886 = w2676 * w6839;
+    let w6887 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w6881), F64x4::from(w6886));
+    let w6890 = w2682 * w6839;
+    let w6891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w6881), F64x4::from(w6890));
+    let w6892 = o9_y * w6891;
+    let w6893 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w6887), F64x4::from(w6892));
+    let w6894 = w6884 + w6893;
+    let w6897 = w2362 * w6846;
+    let w6898 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w6875), F64x4::from(w6897));
+    let w6900 = w90 * w6853;
+    let w6901 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2362), F64x4::from(w6843), F64x4::from(w6900));
+    let w6903 = o10_z * w6839;
+    let w6904 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w6901), F64x4::from(w6903));
+    let w6905 = w6898 - w6904;
+    let w6908 = w2328 * w6869;
+    let w6909 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w6857), F64x4::from(w6908));
+    let w6911 = o11_x * w6853;
+    let w6912 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w6843), F64x4::from(w6911));
+    let w6913 = w6909 + w6912;
+    let w6915 = o10_x * w6901;
+    let w6916 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w6881), F64x4::from(w6915));
+    let w6917 = w6913 + w6916;
+    let w6918 = w2682 * w6917;
+    let w6919 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w6905), F64x4::from(w6918));
+    let w6921 = o9_z * w6887;
+    let w6922 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w6901), F64x4::from(w6921));
+    let w6923 = w6919 - w6922;
+    let w6924 = w2710 * w6923;
+    let w6925 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w6894), F64x4::from(w6924));
+    let w6928 = w2710 * w6901;
+    let w6929 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w6891), F64x4::from(w6928));
+    let w6930 = o8_y * w6929;
+    let w6931 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w6887), F64x4::from(w6930));
+    let w6932 = w6925 + w6931;
+    let w6934 = w3024 * w6887;
+    let w6935 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w6929), F64x4::from(w6934));
+    let w6938 = w3030 * w6887;
+    let w6939 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w6929), F64x4::from(w6938));
+    let w6940 = o7_y * w6939;
+    let w6941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w6935), F64x4::from(w6940));
+    let w6942 = w6932 + w6941;
+    let w6945 = w2710 * w6894;
+    let w6946 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w6923), F64x4::from(w6945));
+    let w6948 = w70 * w6901;
+    let w6949 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w6891), F64x4::from(w6948));
+    let w6951 = o8_z * w6887;
+    let w6952 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w6949), F64x4::from(w6951));
+    let w6953 = w6946 - w6952;
+    let w6956 = w2676 * w6917;
+    let w6957 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w6905), F64x4::from(w6956));
+    let w6959 = o9_x * w6901;
+    let w6960 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w6891), F64x4::from(w6959));
+    let w6961 = w6957 + w6960;
+    let w6963 = o8_x * w6949;
+    let w6964 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w6929), F64x4::from(w6963));
+    let w6965 = w6961 + w6964;
+    let w6966 = w3030 * w6965;
+    let w6967 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w6953), F64x4::from(w6966));
+    let w6969 = o7_z * w6935;
+    let w6970 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w6949), F64x4::from(w6969));
+    let w6971 = w6967 - w6970;
+    let w6972 = w3058 * w6971;
+    let w6973 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w6942), F64x4::from(w6972));
+    let w6976 = w3058 * w6949;
+    let w6977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w6939), F64x4::from(w6976));
+    let w6978 = o6_y * w6977;
+    let w6979 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w6935), F64x4::from(w6978));
+    let w6980 = w6973 + w6979;
+    let w6982 = w3372 * w6935;
+    let w6983 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w6977), F64x4::from(w6982));
+    let w6986 = w3378 * w6935;
+    let w6987 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w6977), F64x4::from(w6986));
+    let w6988 = o5_y * w6987;
+    let w6989 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w6983), F64x4::from(w6988));
+    let w6990 = w6980 + w6989;
+    let w6993 = w3058 * w6942;
+    let w6994 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w6971), F64x4::from(w6993));
+    let w6996 = w50 * w6949;
+    let w6997 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w6939), F64x4::from(w6996));
+    let w6999 = o6_z * w6935;
+    let w7000 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w6997), F64x4::from(w6999));
+    let w7001 = w6994 - w7000;
+    let w7004 = w3024 * w6965;
+    let w7005 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w6953), F64x4::from(w7004));
+    let w7007 = o7_x * w6949;
+    let w7008 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w6939), F64x4::from(w7007));
+    let w7009 = w7005 + w7008;
+    let w7011 = o6_x * w6997;
+    let w7012 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w6977), F64x4::from(w7011));
+    let w7013 = w7009 + w7012;
+    let w7014 = w3378 * w7013;
+    let w7015 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w7001), F64x4::from(w7014));
+    let w7017 = o5_z * w6983;
+    let w7018 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w6997), F64x4::from(w7017));
+    let w7019 = w7015 - w7018;
+    let w7020 = w3406 * w7019;
+    let w7021 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6990), F64x4::from(w7020));
+    let w7024 = w3406 * w6997;
+    let w7025 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6987), F64x4::from(w7024));
+    let w7026 = o4_y * w7025;
+    let w7027 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w6983), F64x4::from(w7026));
+    let w7028 = w7021 + w7027;
+    let w7030 = w3720 * w6983;
+    let w7031 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w7025), F64x4::from(w7030));
+    let w7034 = w3726 * w6983;
+    let w7035 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w7025), F64x4::from(w7034));
+    let w7036 = o3_y * w7035;
+    let w7037 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w7031), F64x4::from(w7036));
+    let w7038 = w7028 + w7037;
+    let w7041 = w3406 * w6990;
+    let w7042 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7019), F64x4::from(w7041));
+    let w7044 = w30 * w6997;
+    let w7045 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w6987), F64x4::from(w7044));
+    let w7047 = o4_z * w6983;
+    let w7048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w7045), F64x4::from(w7047));
+    let w7049 = w7042 - w7048;
+    let w7052 = w3372 * w7013;
+    let w7053 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w7001), F64x4::from(w7052));
+    let w7055 = o5_x * w6997;
+    let w7056 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w6987), F64x4::from(w7055));
+    let w7057 = w7053 + w7056;
+    let w7059 = o4_x * w7045;
+    let w7060 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w7025), F64x4::from(w7059));
+    let w7061 = w7057 + w7060;
+    let w7062 = w3726 * w7061;
+    let w7063 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w7049), F64x4::from(w7062));
+    let w7065 = o3_z * w7031;
+    let w7066 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w7045), F64x4::from(w7065));
+    let w7067 = w7063 - w7066;
+    let w7068 = w3754 * w7067;
+    let w7069 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7038), F64x4::from(w7068));
+    let w7072 = w3754 * w7045;
+    let w7073 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7035), F64x4::from(w7072));
+    let w7074 = o2_y * w7073;
+    let w7075 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w7031), F64x4::from(w7074));
+    let w7076 = w7069 + w7075;
+    let w9895 = w3720 * w6695;
+    let w9896 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w6683), F64x4::from(w9895));
+    let w9898 = o3_x * w6679;
+    let w9899 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w6669), F64x4::from(w9898));
+    let w9900 = w9896 + w9899;
+    let w9902 = w3720 * w7061;
+    let w9903 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w7049), F64x4::from(w9902));
+    let w9905 = o3_x * w7045;
+    let w9906 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w7035), F64x4::from(w9905));
+    let w9907 = w9903 + w9906;
+    mass_matrix[0][16] = F64x4::from(w6710);
+    mass_matrix[0][17] = F64x4::from(w7076);
+    mass_matrix[1][16] = F64x4::from(w9900);
+    mass_matrix[1][17] = F64x4::from(w9907);
+    mass_matrix[2][16] = F64x4::from(w6662);
+    mass_matrix[2][17] = F64x4::from(w7028);
+    mass_matrix[3][16] = F64x4::from(w6691);
+    mass_matrix[3][17] = F64x4::from(w7057);
+    mass_matrix[4][16] = F64x4::from(w6614);
+    mass_matrix[4][17] = F64x4::from(w6980);
+    mass_matrix[5][16] = F64x4::from(w6643);
+    mass_matrix[5][17] = F64x4::from(w7009);
+    mass_matrix[6][16] = F64x4::from(w6566);
+    mass_matrix[6][17] = F64x4::from(w6932);
+    mass_matrix[7][16] = F64x4::from(w6595);
+    mass_matrix[7][17] = F64x4::from(w6961);
+    mass_matrix[8][16] = F64x4::from(w6518);
+    mass_matrix[8][17] = F64x4::from(w6884);
+    mass_matrix[9][16] = F64x4::from(w6547);
+    mass_matrix[9][17] = F64x4::from(w6913);
+    mass_matrix[10][16] = F64x4::from(w6470);
+    mass_matrix[10][17] = F64x4::from(w6836);
+    mass_matrix[11][16] = F64x4::from(w6499);
+    mass_matrix[11][17] = F64x4::from(w6865);
+    mass_matrix[12][16] = F64x4::from(w6422);
+    mass_matrix[12][17] = F64x4::from(w6788);
+    mass_matrix[13][16] = F64x4::from(w6451);
+    mass_matrix[13][17] = F64x4::from(w6817);
+    mass_matrix[14][16] = F64x4::from(w6381);
+    mass_matrix[14][17] = F64x4::from(w6740);
+    mass_matrix[15][16] = F64x4::from(w6403);
+    mass_matrix[15][17] = F64x4::from(w6769);
+    mass_matrix[16][0] = F64x4::from(w6710);
+    mass_matrix[16][1] = F64x4::from(w9900);
+    mass_matrix[16][2] = F64x4::from(w6662);
+    mass_matrix[16][3] = F64x4::from(w6691);
+    mass_matrix[16][4] = F64x4::from(w6614);
+    mass_matrix[16][5] = F64x4::from(w6643);
+    mass_matrix[16][6] = F64x4::from(w6566);
+    mass_matrix[16][7] = F64x4::from(w6595);
+    mass_matrix[16][8] = F64x4::from(w6518);
+    mass_matrix[16][9] = F64x4::from(w6547);
+    mass_matrix[16][10] = F64x4::from(w6470);
+    mass_matrix[16][11] = F64x4::from(w6499);
+    mass_matrix[16][12] = F64x4::from(w6422);
+    mass_matrix[16][13] = F64x4::from(w6451);
+    mass_matrix[16][14] = F64x4::from(w6381);
+    mass_matrix[16][15] = F64x4::from(w6403);
+    mass_matrix[16][16] = F64x4::from(w1274);
+    mass_matrix[16][17] = F64x4::from(w6711);
+    mass_matrix[17][0] = F64x4::from(w7076);
+    mass_matrix[17][1] = F64x4::from(w9907);
+    mass_matrix[17][2] = F64x4::from(w7028);
+    mass_matrix[17][3] = F64x4::from(w7057);
+    mass_matrix[17][4] = F64x4::from(w6980);
+    mass_matrix[17][5] = F64x4::from(w7009);
+    mass_matrix[17][6] = F64x4::from(w6932);
+    mass_matrix[17][7] = F64x4::from(w6961);
+    mass_matrix[17][8] = F64x4::from(w6884);
+    mass_matrix[17][9] = F64x4::from(w6913);
+    mass_matrix[17][10] = F64x4::from(w6836);
+    mass_matrix[17][11] = F64x4::from(w6865);
+    mass_matrix[17][12] = F64x4::from(w6788);
+    mass_matrix[17][13] = F64x4::from(w6817);
+    mass_matrix[17][14] = F64x4::from(w6740);
+    mass_matrix[17][15] = F64x4::from(w6769);
+    mass_matrix[17][16] = F64x4::from(w6711);
+    mass_matrix[17][17] = F64x4::from(w1558);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 6: columns 18..19 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_6<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[10];
+    let w90 = shared[11];
+    let w2014 = shared[12];
+    let w110 = shared[13];
+    let w1666 = shared[14];
+    let w130 = shared[15];
+    let w1318 = shared[16];
+    let w150 = shared[17];
+    let w970 = shared[18];
+    let w170 = shared[19];
+    let w926 = shared[66];
+    let w948 = shared[69];
+    let w952 = shared[70];
+    let w954 = shared[71];
+    let w1050 = shared[75];
+    let w1056 = shared[76];
+    let w1290 = shared[86];
+    let w1284 = shared[87];
+    let w1356 = shared[91];
+    let w1362 = shared[92];
+    let w1638 = shared[105];
+    let w1632 = shared[106];
+    let w1986 = shared[124];
+    let w1980 = shared[125];
+    let w2334 = shared[143];
+    let w2328 = shared[144];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let w7080 = w926 + w954;
+    let w7082 = w1050 - w1056;
+    let w7083 = w970 * w7082;
+    let w7084 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w7080), F64x4::from(w7083));
+    let w7086 = w170 * w952;
+    let w7087 = o18_y * w7086;
+    let w7088 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o18_x), F64x4::from(w948), F64x4::from(w7087));
+    let w7089 = w7084 + w7088;
+    let w7091 = w1290 * w7086;
+    let w7092 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w948), F64x4::from(w7091));
+    let w7095 = w1290 * w948;
+    let w7096 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w7086), F64x4::from(w7095));
+    let w7097 = o17_y * w7096;
+    let w7098 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o17_x), F64x4::from(w7092), F64x4::from(w7097));
+    let w7099 = w7089 + w7098;
+    let w7102 = w970 * w7080;
+    let w7103 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w7082), F64x4::from(w7102));
+    let w7104 = w970 * w952;
+    let w7106 = o18_z * w948;
+    let w7107 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_y), F64x4::from(w7104), F64x4::from(w7106));
+    let w7108 = w7103 + w7107;
+    let w7111 = w1356 - w1362;
+    let w7113 = o18_x * w7104;
+    let w7114 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o18_z), F64x4::from(w7086), F64x4::from(w7113));
+    let w7115 = w7111 - w7114;
+    let w7116 = w1290 * w7115;
+    let w7117 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w7108), F64x4::from(w7116));
+    let w7119 = o17_z * w7092;
+    let w7120 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_y), F64x4::from(w7104), F64x4::from(w7119));
+    let w7121 = w7117 + w7120;
+    let w7122 = w1318 * w7121;
+    let w7123 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w7099), F64x4::from(w7122));
+    let w7126 = w150 * w7096;
+    let w7127 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1318), F64x4::from(w7104), F64x4::from(w7126));
+    let w7128 = o16_y * w7127;
+    let w7129 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_x), F64x4::from(w7092), F64x4::from(w7128));
+    let w7130 = w7123 + w7129;
+    let w7132 = w1632 * w7092;
+    let w7133 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w7127), F64x4::from(w7132));
+    let w7136 = w1638 * w7092;
+    let w7137 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w7127), F64x4::from(w7136));
+    let w7138 = o15_y * w7137;
+    let w7139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_x), F64x4::from(w7133), F64x4::from(w7138));
+    let w7140 = w7130 + w7139;
+    let w7143 = w1318 * w7099;
+    let w7144 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w7121), F64x4::from(w7143));
+    let w7146 = w150 * w7104;
+    let w7147 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1318), F64x4::from(w7096), F64x4::from(w7146));
+    let w7149 = o16_z * w7092;
+    let w7150 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_y), F64x4::from(w7147), F64x4::from(w7149));
+    let w7151 = w7144 + w7150;
+    let w7154 = w1284 * w7115;
+    let w7155 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w7108), F64x4::from(w7154));
+    let w7157 = o17_x * w7104;
+    let w7158 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o17_z), F64x4::from(w7096), F64x4::from(w7157));
+    let w7159 = w7155 - w7158;
+    let w7161 = o16_x * w7147;
+    let w7162 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_z), F64x4::from(w7127), F64x4::from(w7161));
+    let w7163 = w7159 + w7162;
+    let w7164 = w1638 * w7163;
+    let w7165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w7151), F64x4::from(w7164));
+    let w7167 = o15_z * w7133;
+    let w7168 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_y), F64x4::from(w7147), F64x4::from(w7167));
+    let w7169 = w7165 + w7168;
+    let w7170 = w1666 * w7169;
+    let w7171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w7140), F64x4::from(w7170));
+    let w7174 = w1666 * w7147;
+    let w7175 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w7137), F64x4::from(w7174));
+    let w7176 = o14_y * w7175;
+    let w7177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w7133), F64x4::from(w7176));
+    let w7178 = w7171 + w7177;
+    let w7180 = w1980 * w7133;
+    let w7181 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w7175), F64x4::from(w7180));
+    let w7184 = w1986 * w7133;
+    let w7185 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w7175), F64x4::from(w7184));
+    let w7186 = o13_y * w7185;
+    let w7187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w7181), F64x4::from(w7186));
+    let w7188 = w7178 + w7187;
+    let w7191 = w1666 * w7140;
+    let w7192 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w7169), F64x4::from(w7191));
+    let w7194 = w1666 * w7137;
+    let w7195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w7147), F64x4::from(w7194));
+    let w7197 = o14_z * w7133;
+    let w7198 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w7195), F64x4::from(w7197));
+    let w7199 = w7192 + w7198;
+    let w7202 = w1632 * w7163;
+    let w7203 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w7151), F64x4::from(w7202));
+    let w7205 = o15_x * w7147;
+    let w7206 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_z), F64x4::from(w7137), F64x4::from(w7205));
+    let w7207 = w7203 + w7206;
+    let w7209 = o14_x * w7195;
+    let w7210 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w7175), F64x4::from(w7209));
+    let w7211 = w7207 + w7210;
+    let w7212 = w1986 * w7211;
+    let w7213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w7199), F64x4::from(w7212));
+    let w7215 = o13_z * w7181;
+    let w7216 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w7195), F64x4::from(w7215));
+    let w7217 = w7213 + w7216;
+    let w7218 = w2014 * w7217;
+    let w7219 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w7188), F64x4::from(w7218));
+    let w7222 = w2014 * w7195;
+    let w7223 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w7185), F64x4::from(w7222));
+    let w7224 = o12_y * w7223;
+    let w7225 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w7181), F64x4::from(w7224));
+    let w7226 = w7219 + w7225;
+    let w7228 = w2328 * w7181;
+    let w7229 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w7223), F64x4::from(w7228));
+    let w7232 = w2334 * w7181;
+    let w7233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w7223), F64x4::from(w7232));
+    let w7234 = o11_y * w7233;
+    let w7235 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w7229), F64x4::from(w7234));
+    let w7236 = w7226 + w7235;
+    let w7239 = w2014 * w7188;
+    let w7240 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w7217), F64x4::from(w7239));
+    let w7242 = w2014 * w7185;
+    let w7243 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w7195), F64x4::from(w7242));
+    let w7245 = o12_z * w7181;
+    let w7246 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w7243), F64x4::from(w7245));
+    let w7247 = w7240 + w7246;
+    let w7250 = w1980 * w7211;
+    let w7251 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w7199), F64x4::from(w7250));
+    let w7253 = o13_x * w7195;
+    let w7254 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w7185), F64x4::from(w7253));
+    let w7255 = w7251 + w7254;
+    let w7257 = o12_x * w7243;
+    let w7258 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w7223), F64x4::from(w7257));
+    let w7259 = w7255 + w7258;
+    let w7260 = w2334 * w7259;
+    let w7261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w7247), F64x4::from(w7260));
+    let w7263 = o11_z * w7229;
+    let w7264 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w7243), F64x4::from(w7263));
+    let w7265 = w7261 + w7264;
+    let w7266 = w2362 * w7265;
+    let w7267 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w7236), F64x4::from(w7266));
+    let w7270 = w2362 * w7243;
+    let w7271 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w7233), F64x4::from(w7270));
+    let w7272 = o10_y * w7271;
+    let w7273 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w7229), F64x4::from(w7272));
+    let w7274 = w7267 + w7273;
+    let w7276 = w2676 * w7229;
+    let w7277 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w7271), F64x4::from(w7276));
+    let w7280 = w2682 * w7229;
+    let w7281 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w7271), F64x4::from(w7280));
+    let w7282 = o9_y * w7281;
+    let w7283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w7277), F64x4::from(w7282));
+    let w7284 = w7274 + w7283;
+    let w7287 = w2362 * w7236;
+    let w7288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w7265), F64x4::from(w7287));
+    let w7290 = w2362 * w7233;
+    let w7291 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w7243), F64x4::from(w7290));
+    let w7293 = o10_z * w7229;
+    let w7294 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w7291), F64x4::from(w7293));
+    let w7295 = w7288 + w7294;
+    let w7298 = w2328 * w7259;
+    let w7299 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w7247), F64x4::from(w7298));
+    let w7301 = o11_x * w7243;
+    let w7302 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w7233), F64x4::from(w7301));
+    let w7303 = w7299 + w7302;
+    let w7305 = o10_x * w7291;
+    let w7306 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w7271), F64x4::from(w7305));
+    let w7307 = w7303 + w7306;
+    let w7308 = w2682 * w7307;
+    let w7309 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w7295), F64x4::from(w7308));
+    let w7311 = o9_z * w7277;
+    let w7312 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w7291), F64x4::from(w7311));
+    let w7313 = w7309 + w7312;
+    let w7314 = w2710 * w7313;
+    let w7315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w7284), F64x4::from(w7314));
+    let w7318 = w2710 * w7291;
+    let w7319 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w7281), F64x4::from(w7318));
+    let w7320 = o8_y * w7319;
+    let w7321 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w7277), F64x4::from(w7320));
+    let w7322 = w7315 + w7321;
+    let w7324 = w3024 * w7277;
+    let w7325 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w7319), F64x4::from(w7324));
+    let w7328 = w3030 * w7277;
+    let w7329 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w7319), F64x4::from(w7328));
+    let w7330 = o7_y * w7329;
+    let w7331 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w7325), F64x4::from(w7330));
+    let w7332 = w7322 + w7331;
+    let w7335 = w2710 * w7284;
+    let w7336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w7313), F64x4::from(w7335));
+    let w7338 = w2710 * w7281;
+    let w7339 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w7291), F64x4::from(w7338));
+    let w7341 = o8_z * w7277;
+    let w7342 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w7339), F64x4::from(w7341));
+    let w7343 = w7336 + w7342;
+    let w7346 = w2676 * w7307;
+    let w7347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w7295), F64x4::from(w7346));
+    let w7349 = o9_x * w7291;
+    let w7350 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w7281), F64x4::from(w7349));
+    let w7351 = w7347 + w7350;
+    let w7353 = o8_x * w7339;
+    let w7354 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w7319), F64x4::from(w7353));
+    let w7355 = w7351 + w7354;
+    let w7356 = w3030 * w7355;
+    let w7357 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w7343), F64x4::from(w7356));
+    let w7359 = o7_z * w7325;
+    let w7360 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w7339), F64x4::from(w7359));
+    let w7361 = w7357 + w7360;
+    let w7362 = w3058 * w7361;
+    let w7363 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w7332), F64x4::from(w7362));
+    let w7366 = w3058 * w7339;
+    let w7367 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w7329), F64x4::from(w7366));
+    let w7368 = o6_y * w7367;
+    let w7369 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w7325), F64x4::from(w7368));
+    let w7370 = w7363 + w7369;
+    let w7372 = w3372 * w7325;
+    let w7373 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w7367), F64x4::from(w7372));
+    let w7376 = w3378 * w7325;
+    let w7377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w7367), F64x4::from(w7376));
+    let w7378 = o5_y * w7377;
+    let w7379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w7373), F64x4::from(w7378));
+    let w7380 = w7370 + w7379;
+    let w7383 = w3058 * w7332;
+    let w7384 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w7361), F64x4::from(w7383));
+    let w7386 = w3058 * w7329;
+    let w7387 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w7339), F64x4::from(w7386));
+    let w7389 = o6_z * w7325;
+    let w7390 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w7387), F64x4::from(w7389));
+    let w7391 = w7384 + w7390;
+    let w7394 = w3024 * w7355;
+    let w7395 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w7343), F64x4::from(w7394));
+    let w7397 = o7_x * w7339;
+    let w7398 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w7329), F64x4::from(w7397));
+    let w7399 = w7395 + w7398;
+    let w7401 = o6_x * w7387;
+    let w7402 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w7367), F64x4::from(w7401));
+    let w7403 = w7399 + w7402;
+    let w7404 = w3378 * w7403;
+    let w7405 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w7391), F64x4::from(w7404));
+    let w7407 = o5_z * w7373;
+    let w7408 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w7387), F64x4::from(w7407));
+    let w7409 = w7405 + w7408;
+    let w7410 = w3406 * w7409;
+    let w7411 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7380), F64x4::from(w7410));
+    let w7414 = w3406 * w7387;
+    let w7415 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7377), F64x4::from(w7414));
+    let w7416 = o4_y * w7415;
+    let w7417 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w7373), F64x4::from(w7416));
+    let w7418 = w7411 + w7417;
+    let w7420 = w3720 * w7373;
+    let w7421 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w7415), F64x4::from(w7420));
+    let w7424 = w3726 * w7373;
+    let w7425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w7415), F64x4::from(w7424));
+    let w7426 = o3_y * w7425;
+    let w7427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w7421), F64x4::from(w7426));
+    let w7428 = w7418 + w7427;
+    let w7431 = w3406 * w7380;
+    let w7432 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7409), F64x4::from(w7431));
+    let w7434 = w3406 * w7377;
+    let w7435 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7387), F64x4::from(w7434));
+    let w7437 = o4_z * w7373;
+    let w7438 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w7435), F64x4::from(w7437));
+    let w7439 = w7432 + w7438;
+    let w7442 = w3372 * w7403;
+    let w7443 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w7391), F64x4::from(w7442));
+    let w7445 = o5_x * w7387;
+    let w7446 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w7377), F64x4::from(w7445));
+    let w7447 = w7443 + w7446;
+    let w7449 = o4_x * w7435;
+    let w7450 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w7415), F64x4::from(w7449));
+    let w7451 = w7447 + w7450;
+    let w7452 = w3726 * w7451;
+    let w7453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w7439), F64x4::from(w7452));
+    let w7455 = o3_z * w7421;
+    let w7456 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w7435), F64x4::from(w7455));
+    let w7457 = w7453 + w7456;
+    let w7458 = w3754 * w7457;
+    let w7459 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7428), F64x4::from(w7458));
+    let w7462 = w3754 * w7435;
+    let w7463 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7425), F64x4::from(w7462));
+    let w7464 = o2_y * w7463;
+    let w7465 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w7421), F64x4::from(w7464));
+    let w7466 = w7459 + w7465;
+    let w9909 = w3720 * w7451;
+    let w9910 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w7439), F64x4::from(w9909));
+    let w9912 = o3_x * w7435;
+    let w9913 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w7425), F64x4::from(w9912));
+    let w9914 = w9910 + w9913;
+    mass_matrix[0][18] = F64x4::from(w7466);
+    mass_matrix[1][18] = F64x4::from(w9914);
+    mass_matrix[2][18] = F64x4::from(w7418);
+    mass_matrix[3][18] = F64x4::from(w7447);
+    mass_matrix[4][18] = F64x4::from(w7370);
+    mass_matrix[5][18] = F64x4::from(w7399);
+    mass_matrix[6][18] = F64x4::from(w7322);
+    mass_matrix[7][18] = F64x4::from(w7351);
+    mass_matrix[8][18] = F64x4::from(w7274);
+    mass_matrix[9][18] = F64x4::from(w7303);
+    mass_matrix[10][18] = F64x4::from(w7226);
+    mass_matrix[11][18] = F64x4::from(w7255);
+    mass_matrix[12][18] = F64x4::from(w7178);
+    mass_matrix[13][18] = F64x4::from(w7207);
+    mass_matrix[14][18] = F64x4::from(w7130);
+    mass_matrix[15][18] = F64x4::from(w7159);
+    mass_matrix[16][18] = F64x4::from(w7089);
+    mass_matrix[17][18] = F64x4::from(w7111);
+    mass_matrix[18][0] = F64x4::from(w7466);
+    mass_matrix[18][1] = F64x4::from(w9914);
+    mass_matrix[18][2] = F64x4::from(w7418);
+    mass_matrix[18][3] = F64x4::from(w7447);
+    mass_matrix[18][4] = F64x4::from(w7370);
+    mass_matrix[18][5] = F64x4::from(w7399);
+    mass_matrix[18][6] = F64x4::from(w7322);
+    mass_matrix[18][7] = F64x4::from(w7351);
+    mass_matrix[18][8] = F64x4::from(w7274);
+    mass_matrix[18][9] = F64x4::from(w7303);
+    mass_matrix[18][10] = F64x4::from(w7226);
+    mass_matrix[18][11] = F64x4::from(w7255);
+    mass_matrix[18][12] = F64x4::from(w7178);
+    mass_matrix[18][13] = F64x4::from(w7207);
+    mass_matrix[18][14] = F64x4::from(w7130);
+    mass_matrix[18][15] = F64x4::from(w7159);
+    mass_matrix[18][16] = F64x4::from(w7089);
+    mass_matrix[18][17] = F64x4::from(w7111);
+    mass_matrix[18][18] = F64x4::from(w926);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 7: columns 19..20 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_7<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[10];
+    let w90 = shared[11];
+    let w2014 = shared[12];
+    let w110 = shared[13];
+    let w1666 = shared[14];
+    let w130 = shared[15];
+    let w1318 = shared[16];
+    let w150 = shared[17];
+    let w970 = shared[18];
+    let w170 = shared[19];
+    let w907 = shared[62];
+    let w908 = shared[63];
+    let w918 = shared[64];
+    let w919 = shared[65];
+    let w942 = shared[67];
+    let w936 = shared[68];
+    let w1044 = shared[74];
+    let w1113 = shared[77];
+    let w1169 = shared[78];
+    let w1182 = shared[79];
+    let w1210 = shared[80];
+    let w1290 = shared[86];
+    let w1284 = shared[87];
+    let w1638 = shared[105];
+    let w1632 = shared[106];
+    let w1986 = shared[124];
+    let w1980 = shared[125];
+    let w2334 = shared[143];
+    let w2328 = shared[144];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let w7467 = w1113 - w1044;
+    let w7468 = w942 * w918;
+    let w7470 = w936 * w918;
+    let w7471 = o19_y * w7470;
+    let w7472 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o19_x), F64x4::from(w7468), F64x4::from(w7471));
+    let w7473 = w7467 + w7472;
+    let w7477 = w1182 - w1169;
+    let w7480 = w919 + w908;
+    let w7481 = w1210 + w7480;
+    let w7482 = w942 * w7481;
+    let w7483 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w7477), F64x4::from(w7482));
+    let w7485 = o19_z * w7468;
+    let w7486 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o19_y), F64x4::from(w907), F64x4::from(w7485));
+    let w7487 = w7483 - w7486;
+    let w7488 = w970 * w7487;
+    let w7489 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w7473), F64x4::from(w7488));
+    let w7492 = w970 * w907;
+    let w7493 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w7470), F64x4::from(w7492));
+    let w7494 = o18_y * w7493;
+    let w7495 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_x), F64x4::from(w7468), F64x4::from(w7494));
+    let w7496 = w7489 + w7495;
+    let w7498 = w1284 * w7468;
+    let w7499 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w7493), F64x4::from(w7498));
+    let w7502 = w1290 * w7468;
+    let w7503 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w7493), F64x4::from(w7502));
+    let w7504 = o17_y * w7503;
+    let w7505 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_x), F64x4::from(w7499), F64x4::from(w7504));
+    let w7506 = w7496 + w7505;
+    let w7509 = w970 * w7473;
+    let w7510 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w7487), F64x4::from(w7509));
+    let w7512 = w170 * w907;
+    let w7513 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w970), F64x4::from(w7470), F64x4::from(w7512));
+    let w7515 = o18_z * w7468;
+    let w7516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o18_y), F64x4::from(w7513), F64x4::from(w7515));
+    let w7517 = w7510 - w7516;
+    let w7520 = w936 * w7481;
+    let w7521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w7477), F64x4::from(w7520));
+    let w7523 = o19_x * w907;
+    let w7524 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o19_z), F64x4::from(w7470), F64x4::from(w7523));
+    let w7525 = w7521 + w7524;
+    let w7527 = o18_x * w7513;
+    let w7528 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o18_z), F64x4::from(w7493), F64x4::from(w7527));
+    let w7529 = w7525 + w7528;
+    let w7530 = w1290 * w7529;
+    let w7531 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w7517), F64x4::from(w7530));
+    let w7533 = o17_z * w7499;
+    let w7534 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o17_y), F64x4::from(w7513), F64x4::from(w7533));
+    let w7535 = w7531 - w7534;
+    let w7536 = w1318 * w7535;
+    let w7537 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w7506), F64x4::from(w7536));
+    let w7540 = w1318 * w7513;
+    let w7541 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w7503), F64x4::from(w7540));
+    let w7542 = o16_y * w7541;
+    let w7543 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_x), F64x4::from(w7499), F64x4::from(w7542));
+    let w7544 = w7537 + w7543;
+    let w7546 = w1632 * w7499;
+    let w7547 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w7541), F64x4::from(w7546));
+    let w7550 = w1638 * w7499;
+    let w7551 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w7541), F64x4::from(w7550));
+    let w7552 = o15_y * w7551;
+    let w7553 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_x), F64x4::from(w7547), F64x4::from(w7552));
+    let w7554 = w7544 + w7553;
+    let w7557 = w1318 * w7506;
+    let w7558 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w7535), F64x4::from(w7557));
+    let w7560 = w150 * w7513;
+    let w7561 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1318), F64x4::from(w7503), F64x4::from(w7560));
+    let w7563 = o16_z * w7499;
+    let w7564 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o16_y), F64x4::from(w7561), F64x4::from(w7563));
+    let w7565 = w7558 - w7564;
+    let w7568 = w1284 * w7529;
+    let w7569 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w7517), F64x4::from(w7568));
+    let w7571 = o17_x * w7513;
+    let w7572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o17_z), F64x4::from(w7503), F64x4::from(w7571));
+    let w7573 = w7569 + w7572;
+    let w7575 = o16_x * w7561;
+    let w7576 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o16_z), F64x4::from(w7541), F64x4::from(w7575));
+    let w7577 = w7573 + w7576;
+    let w7578 = w1638 * w7577;
+    let w7579 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w7565), F64x4::from(w7578));
+    let w7581 = o15_z * w7547;
+    let w7582 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_y), F64x4::from(w7561), F64x4::from(w7581));
+    let w7583 = w7579 - w7582;
+    let w7584 = w1666 * w7583;
+    let w7585 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w7554), F64x4::from(w7584));
+    let w7588 = w1666 * w7561;
+    let w7589 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w7551), F64x4::from(w7588));
+    let w7590 = o14_y * w7589;
+    let w7591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w7547), F64x4::from(w7590));
+    let w7592 = w7585 + w7591;
+    let w7594 = w1980 * w7547;
+    let w7595 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w7589), F64x4::from(w7594));
+    let w7598 = w1986 * w7547;
+    let w7599 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w7589), F64x4::from(w7598));
+    let w7600 = o13_y * w7599;
+    let w7601 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w7595), F64x4::from(w7600));
+    let w7602 = w7592 + w7601;
+    let w7605 = w1666 * w7554;
+    let w7606 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w7583), F64x4::from(w7605));
+    let w7608 = w130 * w7561;
+    let w7609 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1666), F64x4::from(w7551), F64x4::from(w7608));
+    let w7611 = o14_z * w7547;
+    let w7612 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w7609), F64x4::from(w7611));
+    let w7613 = w7606 - w7612;
+    let w7616 = w1632 * w7577;
+    let w7617 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w7565), F64x4::from(w7616));
+    let w7619 = o15_x * w7561;
+    let w7620 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_z), F64x4::from(w7551), F64x4::from(w7619));
+    let w7621 = w7617 + w7620;
+    let w7623 = o14_x * w7609;
+    let w7624 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w7589), F64x4::from(w7623));
+    let w7625 = w7621 + w7624;
+    let w7626 = w1986 * w7625;
+    let w7627 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w7613), F64x4::from(w7626));
+    let w7629 = o13_z * w7595;
+    let w7630 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w7609), F64x4::from(w7629));
+    let w7631 = w7627 - w7630;
+    let w7632 = w2014 * w7631;
+    let w7633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w7602), F64x4::from(w7632));
+    let w7636 = w2014 * w7609;
+    let w7637 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w7599), F64x4::from(w7636));
+    let w7638 = o12_y * w7637;
+    let w7639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w7595), F64x4::from(w7638));
+    let w7640 = w7633 + w7639;
+    let w7642 = w2328 * w7595;
+    let w7643 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w7637), F64x4::from(w7642));
+    let w7646 = w2334 * w7595;
+    let w7647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w7637), F64x4::from(w7646));
+    let w7648 = o11_y * w7647;
+    let w7649 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w7643), F64x4::from(w7648));
+    let w7650 = w7640 + w7649;
+    let w7653 = w2014 * w7602;
+    let w7654 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w7631), F64x4::from(w7653));
+    let w7656 = w110 * w7609;
+    let w7657 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2014), F64x4::from(w7599), F64x4::from(w7656));
+    let w7659 = o12_z * w7595;
+    let w7660 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w7657), F64x4::from(w7659));
+    let w7661 = w7654 - w7660;
+    let w7664 = w1980 * w7625;
+    let w7665 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w7613), F64x4::from(w7664));
+    let w7667 = o13_x * w7609;
+    let w7668 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w7599), F64x4::from(w7667));
+    let w7669 = w7665 + w7668;
+    let w7671 = o12_x * w7657;
+    let w7672 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w7637), F64x4::from(w7671));
+    let w7673 = w7669 + w7672;
+    let w7674 = w2334 * w7673;
+    let w7675 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w7661), F64x4::from(w7674));
+    let w7677 = o11_z * w7643;
+    let w7678 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w7657), F64x4::from(w7677));
+    let w7679 = w7675 - w7678;
+    let w7680 = w2362 * w7679;
+    let w7681 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w7650), F64x4::from(w7680));
+    let w7684 = w2362 * w7657;
+    let w7685 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w7647), F64x4::from(w7684));
+    let w7686 = o10_y * w7685;
+    let w7687 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w7643), F64x4::from(w7686));
+    let w7688 = w7681 + w7687;
+    let w7690 = w2676 * w7643;
+    let w7691 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w7685), F64x4::from(w7690));
+    let w7694 = w2682 * w7643;
+    let w7695 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w7685), F64x4::from(w7694));
+    let w7696 = o9_y * w7695;
+    let w7697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w7691), F64x4::from(w7696));
+    let w7698 = w7688 + w7697;
+    let w7701 = w2362 * w7650;
+    let w7702 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w7679), F64x4::from(w7701));
+    let w7704 = w90 * w7657;
+    let w7705 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2362), F64x4::from(w7647), F64x4::from(w7704));
+    let w7707 = o10_z * w7643;
+    let w7708 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w7705), F64x4::from(w7707));
+    let w7709 = w7702 - w7708;
+    let w7712 = w2328 * w7673;
+    let w7713 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w7661), F64x4::from(w7712));
+    let w7715 = o11_x * w7657;
+    let w7716 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w7647), F64x4::from(w7715));
+    let w7717 = w7713 + w7716;
+    let w7719 = o10_x * w7705;
+    let w7720 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w7685), F64x4::from(w7719));
+    let w7721 = w7717 + w7720;
+    let w7722 = w2682 * w7721;
+    let w7723 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w7709), F64x4::from(w7722));
+    let w7725 = o9_z * w7691;
+    let w7726 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w7705), F64x4::from(w7725));
+    let w7727 = w7723 - w7726;
+    let w7728 = w2710 * w7727;
+    let w7729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w7698), F64x4::from(w7728));
+    let w7732 = w2710 * w7705;
+    let w7733 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w7695), F64x4::from(w7732));
+    let w7734 = o8_y * w7733;
+    let w7735 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w7691), F64x4::from(w7734));
+    let w7736 = w7729 + w7735;
+    let w7738 = w3024 * w7691;
+    let w7739 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w7733), F64x4::from(w7738));
+    let w7742 = w3030 * w7691;
+    let w7743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w7733), F64x4::from(w7742));
+    let w7744 = o7_y * w7743;
+    let w7745 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w7739), F64x4::from(w7744));
+    let w7746 = w7736 + w7745;
+    let w7749 = w2710 * w7698;
+    let w7750 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w7727), F64x4::from(w7749));
+    let w7752 = w70 * w7705;
+    let w7753 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w7695), F64x4::from(w7752));
+    let w7755 = o8_z * w7691;
+    let w7756 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w7753), F64x4::from(w7755));
+    let w7757 = w7750 - w7756;
+    let w7760 = w2676 * w7721;
+    let w7761 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w7709), F64x4::from(w7760));
+    let w7763 = o9_x * w7705;
+    let w7764 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w7695), F64x4::from(w7763));
+    let w7765 = w7761 + w7764;
+    let w7767 = o8_x * w7753;
+    let w7768 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w7733), F64x4::from(w7767));
+    let w7769 = w7765 + w7768;
+    let w7770 = w3030 * w7769;
+    let w7771 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w7757), F64x4::from(w7770));
+    let w7773 = o7_z * w7739;
+    let w7774 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w7753), F64x4::from(w7773));
+    let w7775 = w7771 - w7774;
+    let w7776 = w3058 * w7775;
+    let w7777 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w7746), F64x4::from(w7776));
+    let w7780 = w3058 * w7753;
+    let w7781 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w7743), F64x4::from(w7780));
+    let w7782 = o6_y * w7781;
+    let w7783 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w7739), F64x4::from(w7782));
+    let w7784 = w7777 + w7783;
+    let w7786 = w3372 * w7739;
+    let w7787 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w7781), F64x4::from(w7786));
+    let w7790 = w3378 * w7739;
+    let w7791 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w7781), F64x4::from(w7790));
+    let w7792 = o5_y * w7791;
+    let w7793 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w7787), F64x4::from(w7792));
+    let w7794 = w7784 + w7793;
+    let w7797 = w3058 * w7746;
+    let w7798 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w7775), F64x4::from(w7797));
+    let w7800 = w50 * w7753;
+    let w7801 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w7743), F64x4::from(w7800));
+    let w7803 = o6_z * w7739;
+    let w7804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w7801), F64x4::from(w7803));
+    let w7805 = w7798 - w7804;
+    let w7808 = w3024 * w7769;
+    let w7809 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w7757), F64x4::from(w7808));
+    let w7811 = o7_x * w7753;
+    let w7812 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w7743), F64x4::from(w7811));
+    let w7813 = w7809 + w7812;
+    let w7815 = o6_x * w7801;
+    let w7816 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w7781), F64x4::from(w7815));
+    let w7817 = w7813 + w7816;
+    let w7818 = w3378 * w7817;
+    let w7819 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w7805), F64x4::from(w7818));
+    let w7821 = o5_z * w7787;
+    let w7822 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w7801), F64x4::from(w7821));
+    let w7823 = w7819 - w7822;
+    let w7824 = w3406 * w7823;
+    let w7825 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7794), F64x4::from(w7824));
+    let w7828 = w3406 * w7801;
+    let w7829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7791), F64x4::from(w7828));
+    let w7830 = o4_y * w7829;
+    let w7831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w7787), F64x4::from(w7830));
+    let w7832 = w7825 + w7831;
+    let w7834 = w3720 * w7787;
+    let w7835 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w7829), F64x4::from(w7834));
+    let w7838 = w3726 * w7787;
+    let w7839 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w7829), F64x4::from(w7838));
+    let w7840 = o3_y * w7839;
+    let w7841 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w7835), F64x4::from(w7840));
+    let w7842 = w7832 + w7841;
+    let w7845 = w3406 * w7794;
+    let w7846 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7823), F64x4::from(w7845));
+    let w7848 = w30 * w7801;
+    let w7849 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w7791), F64x4::from(w7848));
+    let w7851 = o4_z * w7787;
+    let w7852 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w7849), F64x4::from(w7851));
+    let w7853 = w7846 - w7852;
+    let w7856 = w3372 * w7817;
+    let w7857 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w7805), F64x4::from(w7856));
+    let w7859 = o5_x * w7801;
+    let w7860 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w7791), F64x4::from(w7859));
+    let w7861 = w7857 + w7860;
+    let w7863 = o4_x * w7849;
+    let w7864 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w7829), F64x4::from(w7863));
+    let w7865 = w7861 + w7864;
+    let w7866 = w3726 * w7865;
+    let w7867 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w7853), F64x4::from(w7866));
+    let w7869 = o3_z * w7835;
+    let w7870 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w7849), F64x4::from(w7869));
+    let w7871 = w7867 - w7870;
+    let w7872 = w3754 * w7871;
+    let w7873 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7842), F64x4::from(w7872));
+    let w7876 = w3754 * w7849;
+    let w7877 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7839), F64x4::from(w7876));
+    let w7878 = o2_y * w7877;
+    let w7879 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w7835), F64x4::from(w7878));
+    let w7880 = w7873 + w7879;
+    let w9916 = w3720 * w7865;
+    let w9917 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w7853), F64x4::from(w9916));
+    let w9919 = o3_x * w7849;
+    let w9920 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w7839), F64x4::from(w9919));
+    let w9921 = w9917 + w9920;
+    mass_matrix[0][19] = F64x4::from(w7880);
+    mass_matrix[1][19] = F64x4::from(w9921);
+    mass_matrix[2][19] = F64x4::from(w7832);
+    mass_matrix[3][19] = F64x4::from(w7861);
+    mass_matrix[4][19] = F64x4::from(w7784);
+    mass_matrix[5][19] = F64x4::from(w7813);
+    mass_matrix[6][19] = F64x4::from(w7736);
+    mass_matrix[7][19] = F64x4::from(w7765);
+    mass_matrix[8][19] = F64x4::from(w7688);
+    mass_matrix[9][19] = F64x4::from(w7717);
+    mass_matrix[10][19] = F64x4::from(w7640);
+    mass_matrix[11][19] = F64x4::from(w7669);
+    mass_matrix[12][19] = F64x4::from(w7592);
+    mass_matrix[13][19] = F64x4::from(w7621);
+    mass_matrix[14][19] = F64x4::from(w7544);
+    mass_matrix[15][19] = F64x4::from(w7573);
+    mass_matrix[16][19] = F64x4::from(w7496);
+    mass_matrix[17][19] = F64x4::from(w7525);
+    mass_matrix[18][19] = F64x4::from(w7467);
+    mass_matrix[19][0] = F64x4::from(w7880);
+    mass_matrix[19][1] = F64x4::from(w9921);
+    mass_matrix[19][2] = F64x4::from(w7832);
+    mass_matrix[19][3] = F64x4::from(w7861);
+    mass_matrix[19][4] = F64x4::from(w7784);
+    mass_matrix[19][5] = F64x4::from(w7813);
+    mass_matrix[19][6] = F64x4::from(w7736);
+    mass_matrix[19][7] = F64x4::from(w7765);
+    mass_matrix[19][8] = F64x4::from(w7688);
+    mass_matrix[19][9] = F64x4::from(w7717);
+    mass_matrix[19][10] = F64x4::from(w7640);
+    mass_matrix[19][11] = F64x4::from(w7669);
+    mass_matrix[19][12] = F64x4::from(w7592);
+    mass_matrix[19][13] = F64x4::from(w7621);
+    mass_matrix[19][14] = F64x4::from(w7544);
+    mass_matrix[19][15] = F64x4::from(w7573);
+    mass_matrix[19][16] = F64x4::from(w7496);
+    mass_matrix[19][17] = F64x4::from(w7525);
+    mass_matrix[19][18] = F64x4::from(w7467);
+    mass_matrix[19][19] = F64x4::from(w1210);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 8: columns 20..21 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_8<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        o20_x,
+        o20_y,
+        o20_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[10];
+    let w90 = shared[11];
+    let w2014 = shared[12];
+    let w110 = shared[13];
+    let w1666 = shared[14];
+    let w130 = shared[15];
+    let w1318 = shared[16];
+    let w150 = shared[17];
+    let w970 = shared[18];
+    let w170 = shared[19];
+    let w622 = shared[20];
+    let w190 = shared[21];
+    let w578 = shared[47];
+    let w600 = shared[50];
+    let w604 = shared[51];
+    let w606 = shared[52];
+    let w702 = shared[56];
+    let w708 = shared[57];
+    let w942 = shared[67];
+    let w936 = shared[68];
+    let w1008 = shared[72];
+    let w1014 = shared[73];
+    let w1290 = shared[86];
+    let w1284 = shared[87];
+    let w1638 = shared[105];
+    let w1632 = shared[106];
+    let w1986 = shared[124];
+    let w1980 = shared[125];
+    let w2334 = shared[143];
+    let w2328 = shared[144];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let w7884 = w578 + w606;
+    let w7886 = w702 - w708;
+    let w7887 = w622 * w7886;
+    let w7888 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w7884), F64x4::from(w7887));
+    let w7890 = w190 * w604;
+    let w7891 = o20_y * w7890;
+    let w7892 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o20_x), F64x4::from(w600), F64x4::from(w7891));
+    let w7893 = w7888 + w7892;
+    let w7895 = w942 * w7890;
+    let w7896 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w600), F64x4::from(w7895));
+    let w7899 = w942 * w600;
+    let w7900 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w7890), F64x4::from(w7899));
+    let w7901 = o19_y * w7900;
+    let w7902 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o19_x), F64x4::from(w7896), F64x4::from(w7901));
+    let w7903 = w7893 + w7902;
+    let w7906 = w622 * w7884;
+    let w7907 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w7886), F64x4::from(w7906));
+    let w7908 = w622 * w604;
+    let w7910 = o20_z * w600;
+    let w7911 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o20_y), F64x4::from(w7908), F64x4::from(w7910));
+    let w7912 = w7907 + w7911;
+    let w7915 = w1008 - w1014;
+    let w7917 = o20_x * w7908;
+    let w7918 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o20_z), F64x4::from(w7890), F64x4::from(w7917));
+    let w7919 = w7915 - w7918;
+    let w7920 = w942 * w7919;
+    let w7921 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w7912), F64x4::from(w7920));
+    let w7923 = o19_z * w7896;
+    let w7924 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o19_y), F64x4::from(w7908), F64x4::from(w7923));
+    let w7925 = w7921 + w7924;
+    let w7926 = w970 * w7925;
+    let w7927 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w7903), F64x4::from(w7926));
+    let w7930 = w170 * w7900;
+    let w7931 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w970), F64x4::from(w7908), F64x4::from(w7930));
+    let w7932 = o18_y * w7931;
+    let w7933 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_x), F64x4::from(w7896), F64x4::from(w7932));
+    let w7934 = w7927 + w7933;
+    let w7936 = w1284 * w7896;
+    let w7937 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w7931), F64x4::from(w7936));
+    let w7940 = w1290 * w7896;
+    let w7941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w7931), F64x4::from(w7940));
+    let w7942 = o17_y * w7941;
+    let w7943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_x), F64x4::from(w7937), F64x4::from(w7942));
+    let w7944 = w7934 + w7943;
+    let w7947 = w970 * w7903;
+    let w7948 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w7925), F64x4::from(w7947));
+    let w7950 = w170 * w7908;
+    let w7951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w970), F64x4::from(w7900), F64x4::from(w7950));
+    let w7953 = o18_z * w7896;
+    let w7954 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_y), F64x4::from(w7951), F64x4::from(w7953));
+    let w7955 = w7948 + w7954;
+    let w7958 = w936 * w7919;
+    let w7959 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w7912), F64x4::from(w7958));
+    let w7961 = o19_x * w7908;
+    let w7962 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o19_z), F64x4::from(w7900), F64x4::from(w7961));
+    let w7963 = w7959 - w7962;
+    let w7965 = o18_x * w7951;
+    let w7966 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_z), F64x4::from(w7931), F64x4::from(w7965));
+    let w7967 = w7963 + w7966;
+    let w7968 = w1290 * w7967;
+    let w7969 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w7955), F64x4::from(w7968));
+    let w7971 = o17_z * w7937;
+    let w7972 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_y), F64x4::from(w7951), F64x4::from(w7971));
+    let w7973 = w7969 + w7972;
+    let w7974 = w1318 * w7973;
+    let w7975 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w7944), F64x4::from(w7974));
+    let w7978 = w1318 * w7951;
+    let w7979 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w7941), F64x4::from(w7978));
+    let w7980 = o16_y * w7979;
+    let w7981 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_x), F64x4::from(w7937), F64x4::from(w7980));
+    let w7982 = w7975 + w7981;
+    let w7984 = w1632 * w7937;
+    let w7985 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w7979), F64x4::from(w7984));
+    let w7988 = w1638 * w7937;
+    let w7989 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w7979), F64x4::from(w7988));
+    let w7990 = o15_y * w7989;
+    let w7991 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_x), F64x4::from(w7985), F64x4::from(w7990));
+    let w7992 = w7982 + w7991;
+    let w7995 = w1318 * w7944;
+    let w7996 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w7973), F64x4::from(w7995));
+    let w7998 = w1318 * w7941;
+    let w7999 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w7951), F64x4::from(w7998));
+    let w8001 = o16_z * w7937;
+    let w8002 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_y), F64x4::from(w7999), F64x4::from(w8001));
+    let w8003 = w7996 + w8002;
+    let w8006 = w1284 * w7967;
+    let w8007 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w7955), F64x4::from(w8006));
+    let w8009 = o17_x * w7951;
+    let w8010 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_z), F64x4::from(w7941), F64x4::from(w8009));
+    let w8011 = w8007 + w8010;
+    let w8013 = o16_x * w7999;
+    let w8014 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_z), F64x4::from(w7979), F64x4::from(w8013));
+    let w8015 = w8011 + w8014;
+    let w8016 = w1638 * w8015;
+    let w8017 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w8003), F64x4::from(w8016));
+    let w8019 = o15_z * w7985;
+    let w8020 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_y), F64x4::from(w7999), F64x4::from(w8019));
+    let w8021 = w8017 + w8020;
+    let w8022 = w1666 * w8021;
+    let w8023 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w7992), F64x4::from(w8022));
+    let w8026 = w1666 * w7999;
+    let w8027 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w7989), F64x4::from(w8026));
+    let w8028 = o14_y * w8027;
+    let w8029 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w7985), F64x4::from(w8028));
+    let w8030 = w8023 + w8029;
+    let w8032 = w1980 * w7985;
+    let w8033 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w8027), F64x4::from(w8032));
+    let w8036 = w1986 * w7985;
+    let w8037 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w8027), F64x4::from(w8036));
+    let w8038 = o13_y * w8037;
+    let w8039 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w8033), F64x4::from(w8038));
+    let w8040 = w8030 + w8039;
+    let w8043 = w1666 * w7992;
+    let w8044 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w8021), F64x4::from(w8043));
+    let w8046 = w1666 * w7989;
+    let w8047 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w7999), F64x4::from(w8046));
+    let w8049 = o14_z * w7985;
+    let w8050 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w8047), F64x4::from(w8049));
+    let w8051 = w8044 + w8050;
+    let w8054 = w1632 * w8015;
+    let w8055 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w8003), F64x4::from(w8054));
+    let w8057 = o15_x * w7999;
+    let w8058 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_z), F64x4::from(w7989), F64x4::from(w8057));
+    let w8059 = w8055 + w8058;
+    let w8061 = o14_x * w8047;
+    let w8062 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w8027), F64x4::from(w8061));
+    let w8063 = w8059 + w8062;
+    let w8064 = w1986 * w8063;
+    let w8065 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w8051), F64x4::from(w8064));
+    let w8067 = o13_z * w8033;
+    let w8068 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w8047), F64x4::from(w8067));
+    let w8069 = w8065 + w8068;
+    let w8070 = w2014 * w8069;
+    let w8071 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w8040), F64x4::from(w8070));
+    let w8074 = w2014 * w8047;
+    let w8075 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w8037), F64x4::from(w8074));
+    let w8076 = o12_y * w8075;
+    let w8077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w8033), F64x4::from(w8076));
+    let w8078 = w8071 + w8077;
+    let w8080 = w2328 * w8033;
+    let w8081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w8075), F64x4::from(w8080));
+    let w8084 = w2334 * w8033;
+    let w8085 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w8075), F64x4::from(w8084));
+    let w8086 = o11_y * w8085;
+    let w8087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w8081), F64x4::from(w8086));
+    let w8088 = w8078 + w8087;
+    let w8091 = w2014 * w8040;
+    let w8092 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w8069), F64x4::from(w8091));
+    let w8094 = w2014 * w8037;
+    let w8095 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w8047), F64x4::from(w8094));
+    let w8097 = o12_z * w8033;
+    let w8098 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w8095), F64x4::from(w8097));
+    let w8099 = w8092 + w8098;
+    let w8102 = w1980 * w8063;
+    let w8103 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w8051), F64x4::from(w8102));
+    let w8105 = o13_x * w8047;
+    let w8106 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w8037), F64x4::from(w8105));
+    let w8107 = w8103 + w8106;
+    let w8109 = o12_x * w8095;
+    let w8110 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w8075), F64x4::from(w8109));
+    let w8111 = w8107 + w8110;
+    let w8112 = w2334 * w8111;
+    let w8113 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w8099), F64x4::from(w8112));
+    let w8115 = o11_z * w8081;
+    let w8116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w8095), F64x4::from(w8115));
+    let w8117 = w8113 + w8116;
+    let w8118 = w2362 * w8117;
+    let w8119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w8088), F64x4::from(w8118));
+    let w8122 = w2362 * w8095;
+    let w8123 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w8085), F64x4::from(w8122));
+    let w8124 = o10_y * w8123;
+    let w8125 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w8081), F64x4::from(w8124));
+    let w8126 = w8119 + w8125;
+    let w8128 = w2676 * w8081;
+    let w8129 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w8123), F64x4::from(w8128));
+    let w8132 = w2682 * w8081;
+    let w8133 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w8123), F64x4::from(w8132));
+    let w8134 = o9_y * w8133;
+    let w8135 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w8129), F64x4::from(w8134));
+    let w8136 = w8126 + w8135;
+    let w8139 = w2362 * w8088;
+    let w8140 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w8117), F64x4::from(w8139));
+    let w8142 = w2362 * w8085;
+    let w8143 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w8095), F64x4::from(w8142));
+    let w8145 = o10_z * w8081;
+    let w8146 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w8143), F64x4::from(w8145));
+    let w8147 = w8140 + w8146;
+    let w8150 = w2328 * w8111;
+    let w8151 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w8099), F64x4::from(w8150));
+    let w8153 = o11_x * w8095;
+    let w8154 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w8085), F64x4::from(w8153));
+    let w8155 = w8151 + w8154;
+    let w8157 = o10_x * w8143;
+    let w8158 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w8123), F64x4::from(w8157));
+    let w8159 = w8155 + w8158;
+    let w8160 = w2682 * w8159;
+    let w8161 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w8147), F64x4::from(w8160));
+    let w8163 = o9_z * w8129;
+    let w8164 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w8143), F64x4::from(w8163));
+    let w8165 = w8161 + w8164;
+    let w8166 = w2710 * w8165;
+    let w8167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w8136), F64x4::from(w8166));
+    let w8170 = w2710 * w8143;
+    let w8171 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w8133), F64x4::from(w8170));
+    let w8172 = o8_y * w8171;
+    let w8173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w8129), F64x4::from(w8172));
+    let w8174 = w8167 + w8173;
+    let w8176 = w3024 * w8129;
+    let w8177 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w8171), F64x4::from(w8176));
+    let w8180 = w3030 * w8129;
+    let w8181 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w8171), F64x4::from(w8180));
+    let w8182 = o7_y * w8181;
+    let w8183 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w8177), F64x4::from(w8182));
+    let w8184 = w8174 + w8183;
+    let w8187 = w2710 * w8136;
+    let w8188 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w8165), F64x4::from(w8187));
+    let w8190 = w2710 * w8133;
+    let w8191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w8143), F64x4::from(w8190));
+    let w8193 = o8_z * w8129;
+    let w8194 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w8191), F64x4::from(w8193));
+    let w8195 = w8188 + w8194;
+    let w8198 = w2676 * w8159;
+    let w8199 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w8147), F64x4::from(w8198));
+    let w8201 = o9_x * w8143;
+    let w8202 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w8133), F64x4::from(w8201));
+    let w8203 = w8199 + w8202;
+    let w8205 = o8_x * w8191;
+    let w8206 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w8171), F64x4::from(w8205));
+    let w8207 = w8203 + w8206;
+    let w8208 = w3030 * w8207;
+    let w8209 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w8195), F64x4::from(w8208));
+    let w8211 = o7_z * w8177;
+    let w8212 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w8191), F64x4::from(w8211));
+    let w8213 = w8209 + w8212;
+    let w8214 = w3058 * w8213;
+    let w8215 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w8184), F64x4::from(w8214));
+    let w8218 = w3058 * w8191;
+    let w8219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w8181), F64x4::from(w8218));
+    let w8220 = o6_y * w8219;
+    let w8221 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w8177), F64x4::from(w8220));
+    let w8222 = w8215 + w8221;
+    let w8224 = w3372 * w8177;
+    let w8225 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w8219), F64x4::from(w8224));
+    let w8228 = w3378 * w8177;
+    let w8229 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w8219), F64x4::from(w8228));
+    let w8230 = o5_y * w8229;
+    let w8231 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w8225), F64x4::from(w8230));
+    let w8232 = w8222 + w8231;
+    let w8235 = w3058 * w8184;
+    let w8236 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w8213), F64x4::from(w8235));
+    let w8238 = w3058 * w8181;
+    let w8239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w8191), F64x4::from(w8238));
+    let w8241 = o6_z * w8177;
+    let w8242 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w8239), F64x4::from(w8241));
+    let w8243 = w8236 + w8242;
+    let w8246 = w3024 * w8207;
+    let w8247 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w8195), F64x4::from(w8246));
+    let w8249 = o7_x * w8191;
+    let w8250 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w8181), F64x4::from(w8249));
+    let w8251 = w8247 + w8250;
+    let w8253 = o6_x * w8239;
+    let w8254 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w8219), F64x4::from(w8253));
+    let w8255 = w8251 + w8254;
+    let w8256 = w3378 * w8255;
+    let w8257 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w8243), F64x4::from(w8256));
+    let w8259 = o5_z * w8225;
+    let w8260 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w8239), F64x4::from(w8259));
+    let w8261 = w8257 + w8260;
+    let w8262 = w3406 * w8261;
+    let w8263 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w8232), F64x4::from(w8262));
+    let w8266 = w3406 * w8239;
+    let w8267 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w8229), F64x4::from(w8266));
+    let w8268 = o4_y * w8267;
+    let w8269 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w8225), F64x4::from(w8268));
+    let w8270 = w8263 + w8269;
+    let w8272 = w3720 * w8225;
+    let w8273 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w8267), F64x4::from(w8272));
+    let w8276 = w3726 * w8225;
+    let w8277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w8267), F64x4::from(w8276));
+    let w8278 = o3_y * w8277;
+    let w8279 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w8273), F64x4::from(w8278));
+    let w8280 = w8270 + w8279;
+    let w8283 = w3406 * w8232;
+    let w8284 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w8261), F64x4::from(w8283));
+    let w8286 = w3406 * w8229;
+    let w8287 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w8239), F64x4::from(w8286));
+    let w8289 = o4_z * w8225;
+    let w8290 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w8287), F64x4::from(w8289));
+    let w8291 = w8284 + w8290;
+    let w8294 = w3372 * w8255;
+    let w8295 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w8243), F64x4::from(w8294));
+    let w8297 = o5_x * w8239;
+    let w8298 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w8229), F64x4::from(w8297));
+    let w8299 = w8295 + w8298;
+    let w8301 = o4_x * w8287;
+    let w8302 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w8267), F64x4::from(w8301));
+    let w8303 = w8299 + w8302;
+    let w8304 = w3726 * w8303;
+    let w8305 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w8291), F64x4::from(w8304));
+    let w8307 = o3_z * w8273;
+    let w8308 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w8287), F64x4::from(w8307));
+    let w8309 = w8305 + w8308;
+    let w8310 = w3754 * w8309;
+    let w8311 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w8280), F64x4::from(w8310));
+    let w8314 = w3754 * w8287;
+    let w8315 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w8277), F64x4::from(w8314));
+    let w8316 = o2_y * w8315;
+    let w8317 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w8273), F64x4::from(w8316));
+    let w8318 = w8311 + w8317;
+    let w9923 = w3720 * w8303;
+    let w9924 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w8291), F64x4::from(w9923));
+    let w9926 = o3_x * w8287;
+    let w9927 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w8277), F64x4::from(w9926));
+    let w9928 = w9924 + w9927;
+    mass_matrix[0][20] = F64x4::from(w8318);
+    mass_matrix[1][20] = F64x4::from(w9928);
+    mass_matrix[2][20] = F64x4::from(w8270);
+    mass_matrix[3][20] = F64x4::from(w8299);
+    mass_matrix[4][20] = F64x4::from(w8222);
+    mass_matrix[5][20] = F64x4::from(w8251);
+    mass_matrix[6][20] = F64x4::from(w8174);
+    mass_matrix[7][20] = F64x4::from(w8203);
+    mass_matrix[8][20] = F64x4::from(w8126);
+    mass_matrix[9][20] = F64x4::from(w8155);
+    mass_matrix[10][20] = F64x4::from(w8078);
+    mass_matrix[11][20] = F64x4::from(w8107);
+    mass_matrix[12][20] = F64x4::from(w8030);
+    mass_matrix[13][20] = F64x4::from(w8059);
+    mass_matrix[14][20] = F64x4::from(w7982);
+    mass_matrix[15][20] = F64x4::from(w8011);
+    mass_matrix[16][20] = F64x4::from(w7934);
+    mass_matrix[17][20] = F64x4::from(w7963);
+    mass_matrix[18][20] = F64x4::from(w7893);
+    mass_matrix[19][20] = F64x4::from(w7915);
+    mass_matrix[20][0] = F64x4::from(w8318);
+    mass_matrix[20][1] = F64x4::from(w9928);
+    mass_matrix[20][2] = F64x4::from(w8270);
+    mass_matrix[20][3] = F64x4::from(w8299);
+    mass_matrix[20][4] = F64x4::from(w8222);
+    mass_matrix[20][5] = F64x4::from(w8251);
+    mass_matrix[20][6] = F64x4::from(w8174);
+    mass_matrix[20][7] = F64x4::from(w8203);
+    mass_matrix[20][8] = F64x4::from(w8126);
+    mass_matrix[20][9] = F64x4::from(w8155);
+    mass_matrix[20][10] = F64x4::from(w8078);
+    mass_matrix[20][11] = F64x4::from(w8107);
+    mass_matrix[20][12] = F64x4::from(w8030);
+    mass_matrix[20][13] = F64x4::from(w8059);
+    mass_matrix[20][14] = F64x4::from(w7982);
+    mass_matrix[20][15] = F64x4::from(w8011);
+    mass_matrix[20][16] = F64x4::from(w7934);
+    mass_matrix[20][17] = F64x4::from(w7963);
+    mass_matrix[20][18] = F64x4::from(w7893);
+    mass_matrix[20][19] = F64x4::from(w7915);
+    mass_matrix[20][20] = F64x4::from(w578);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 9: columns 21..22 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_9<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        o20_x,
+        o20_y,
+        o20_z,
+        o21_x,
+        o21_y,
+        o21_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[10];
+    let w90 = shared[11];
+    let w2014 = shared[12];
+    let w110 = shared[13];
+    let w1666 = shared[14];
+    let w130 = shared[15];
+    let w1318 = shared[16];
+    let w150 = shared[17];
+    let w970 = shared[18];
+    let w170 = shared[19];
+    let w622 = shared[20];
+    let w190 = shared[21];
+    let w559 = shared[43];
+    let w560 = shared[44];
+    let w570 = shared[45];
+    let w571 = shared[46];
+    let w594 = shared[48];
+    let w588 = shared[49];
+    let w696 = shared[55];
+    let w765 = shared[58];
+    let w821 = shared[59];
+    let w834 = shared[60];
+    let w862 = shared[61];
+    let w942 = shared[67];
+    let w936 = shared[68];
+    let w1290 = shared[86];
+    let w1284 = shared[87];
+    let w1638 = shared[105];
+    let w1632 = shared[106];
+    let w1986 = shared[124];
+    let w1980 = shared[125];
+    let w2334 = shared[143];
+    let w2328 = shared[144];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let w8319 = w765 - w696;
+    let w8320 = w594 * w570;
+    let w8322 = w588 * w570;
+    let w8323 = o21_y * w8322;
+    let w8324 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o21_x), F64x4::from(w8320), F64x4::from(w8323));
+    let w8325 = w8319 + w8324;
+    let w8329 = w834 - w821;
+    let w8332 = w571 + w560;
+    let w8333 = w862 + w8332;
+    let w8334 = w594 * w8333;
+    let w8335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w8329), F64x4::from(w8334));
+    let w8337 = o21_z * w8320;
+    let w8338 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o21_y), F64x4::from(w559), F64x4::from(w8337));
+    let w8339 = w8335 - w8338;
+    let w8340 = w622 * w8339;
+    let w8341 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w8325), F64x4::from(w8340));
+    let w8344 = w622 * w559;
+    let w8345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w8322), F64x4::from(w8344));
+    let w8346 = o20_y * w8345;
+    let w8347 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o20_x), F64x4::from(w8320), F64x4::from(w8346));
+    let w8348 = w8341 + w8347;
+    let w8350 = w936 * w8320;
+    let w8351 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w8345), F64x4::from(w8350));
+    let w8354 = w942 * w8320;
+    let w8355 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w8345), F64x4::from(w8354));
+    let w8356 = o19_y * w8355;
+    let w8357 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o19_x), F64x4::from(w8351), F64x4::from(w8356));
+    let w8358 = w8348 + w8357;
+    let w8361 = w622 * w8325;
+    let w8362 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w8339), F64x4::from(w8361));
+    let w8364 = w190 * w559;
+    let w8365 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w622), F64x4::from(w8322), F64x4::from(w8364));
+    let w8367 = o20_z * w8320;
+    let w8368 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o20_y), F64x4::from(w8365), F64x4::from(w8367));
+    let w8369 = w8362 - w8368;
+    let w8372 = w588 * w8333;
+    let w8373 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w594), F64x4::from(w8329), F64x4::from(w8372));
+    let w8375 = o21_x * w559;
+    let w8376 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o21_z), F64x4::from(w8322), F64x4::from(w8375));
+    let w8377 = w8373 + w8376;
+    let w8379 = o20_x * w8365;
+    let w8380 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o20_z), F64x4::from(w8345), F64x4::from(w8379));
+    let w8381 = w8377 + w8380;
+    let w8382 = w942 * w8381;
+    let w8383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w8369), F64x4::from(w8382));
+    let w8385 = o19_z * w8351;
+    let w8386 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o19_y), F64x4::from(w8365), F64x4::from(w8385));
+    let w8387 = w8383 - w8386;
+    let w8388 = w970 * w8387;
+    let w8389 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w8358), F64x4::from(w8388));
+    let w8392 = w970 * w8365;
+    let w8393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w8355), F64x4::from(w8392));
+    let w8394 = o18_y * w8393;
+    let w8395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_x), F64x4::from(w8351), F64x4::from(w8394));
+    let w8396 = w8389 + w8395;
+    let w8398 = w1284 * w8351;
+    let w8399 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w8393), F64x4::from(w8398));
+    let w8402 = w1290 * w8351;
+    let w8403 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w8393), F64x4::from(w8402));
+    let w8404 = o17_y * w8403;
+    let w8405 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_x), F64x4::from(w8399), F64x4::from(w8404));
+    let w8406 = w8396 + w8405;
+    let w8409 = w970 * w8358;
+    let w8410 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w8387), F64x4::from(w8409));
+    let w8412 = w170 * w8365;
+    let w8413 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w970), F64x4::from(w8355), F64x4::from(w8412));
+    let w8415 = o18_z * w8351;
+    let w8416 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o18_y), F64x4::from(w8413), F64x4::from(w8415));
+    let w8417 = w8410 - w8416;
+    let w8420 = w936 * w8381;
+    let w8421 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w8369), F64x4::from(w8420));
+    let w8423 = o19_x * w8365;
+    let w8424 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o19_z), F64x4::from(w8355), F64x4::from(w8423));
+    let w8425 = w8421 + w8424;
+    let w8427 = o18_x * w8413;
+    let w8428 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o18_z), F64x4::from(w8393), F64x4::from(w8427));
+    let w8429 = w8425 + w8428;
+    let w8430 = w1290 * w8429;
+    let w8431 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w8417), F64x4::from(w8430));
+    let w8433 = o17_z * w8399;
+    let w8434 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o17_y), F64x4::from(w8413), F64x4::from(w8433));
+    let w8435 = w8431 - w8434;
+    let w8436 = w1318 * w8435;
+    let w8437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w8406), F64x4::from(w8436));
+    let w8440 = w1318 * w8413;
+    let w8441 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w8403), F64x4::from(w8440));
+    let w8442 = o16_y * w8441;
+    let w8443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_x), F64x4::from(w8399), F64x4::from(w8442));
+    let w8444 = w8437 + w8443;
+    let w8446 = w1632 * w8399;
+    let w8447 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w8441), F64x4::from(w8446));
+    let w8450 = w1638 * w8399;
+    let w8451 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w8441), F64x4::from(w8450));
+    let w8452 = o15_y * w8451;
+    let w8453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_x), F64x4::from(w8447), F64x4::from(w8452));
+    let w8454 = w8444 + w8453;
+    let w8457 = w1318 * w8406;
+    let w8458 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w8435), F64x4::from(w8457));
+    let w8460 = w150 * w8413;
+    let w8461 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1318), F64x4::from(w8403), F64x4::from(w8460));
+    let w8463 = o16_z * w8399;
+    let w8464 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o16_y), F64x4::from(w8461), F64x4::from(w8463));
+    let w8465 = w8458 - w8464;
+    let w8468 = w1284 * w8429;
+    let w8469 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w8417), F64x4::from(w8468));
+    let w8471 = o17_x * w8413;
+    let w8472 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o17_z), F64x4::from(w8403), F64x4::from(w8471));
+    let w8473 = w8469 + w8472;
+    let w8475 = o16_x * w8461;
+    let w8476 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o16_z), F64x4::from(w8441), F64x4::from(w8475));
+    let w8477 = w8473 + w8476;
+    let w8478 = w1638 * w8477;
+    let w8479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w8465), F64x4::from(w8478));
+    let w8481 = o15_z * w8447;
+    let w8482 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_y), F64x4::from(w8461), F64x4::from(w8481));
+    let w8483 = w8479 - w8482;
+    let w8484 = w1666 * w8483;
+    let w8485 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w8454), F64x4::from(w8484));
+    let w8488 = w1666 * w8461;
+    let w8489 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w8451), F64x4::from(w8488));
+    let w8490 = o14_y * w8489;
+    let w8491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w8447), F64x4::from(w8490));
+    let w8492 = w8485 + w8491;
+    let w8494 = w1980 * w8447;
+    let w8495 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w8489), F64x4::from(w8494));
+    let w8498 = w1986 * w8447;
+    let w8499 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w8489), F64x4::from(w8498));
+    let w8500 = o13_y * w8499;
+    let w8501 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w8495), F64x4::from(w8500));
+    let w8502 = w8492 + w8501;
+    let w8505 = w1666 * w8454;
+    let w8506 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w8483), F64x4::from(w8505));
+    let w8508 = w130 * w8461;
+    let w8509 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1666), F64x4::from(w8451), F64x4::from(w8508));
+    let w8511 = o14_z * w8447;
+    let w8512 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w8509), F64x4::from(w8511));
+    let w8513 = w8506 - w8512;
+    let w8516 = w1632 * w8477;
+    let w8517 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w8465), F64x4::from(w8516));
+    let w8519 = o15_x * w8461;
+    let w8520 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_z), F64x4::from(w8451), F64x4::from(w8519));
+    let w8521 = w8517 + w8520;
+    let w8523 = o14_x * w8509;
+    let w8524 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w8489), F64x4::from(w8523));
+    let w8525 = w8521 + w8524;
+    let w8526 = w1986 * w8525;
+    let w8527 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w8513), F64x4::from(w8526));
+    let w8529 = o13_z * w8495;
+    let w8530 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w8509), F64x4::from(w8529));
+    let w8531 = w8527 - w8530;
+    let w8532 = w2014 * w8531;
+    let w8533 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w8502), F64x4::from(w8532));
+    let w8536 = w2014 * w8509;
+    let w8537 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w8499), F64x4::from(w8536));
+    let w8538 = o12_y * w8537;
+    let w8539 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w8495), F64x4::from(w8538));
+    let w8540 = w8533 + w8539;
+    let w8542 = w2328 * w8495;
+    let w8543 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w8537), F64x4::from(w8542));
+    let w8546 = w2334 * w8495;
+    let w8547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w8537), F64x4::from(w8546));
+    let w8548 = o11_y * w8547;
+    let w8549 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w8543), F64x4::from(w8548));
+    let w8550 = w8540 + w8549;
+    let w8553 = w2014 * w8502;
+    let w8554 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w8531), F64x4::from(w8553));
+    let w8556 = w110 * w8509;
+    let w8557 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2014), F64x4::from(w8499), F64x4::from(w8556));
+    let w8559 = o12_z * w8495;
+    let w8560 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w8557), F64x4::from(w8559));
+    let w8561 = w8554 - w8560;
+    let w8564 = w1980 * w8525;
+    let w8565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w8513), F64x4::from(w8564));
+    let w8567 = o13_x * w8509;
+    let w8568 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w8499), F64x4::from(w8567));
+    let w8569 = w8565 + w8568;
+    let w8571 = o12_x * w8557;
+    let w8572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w8537), F64x4::from(w8571));
+    let w8573 = w8569 + w8572;
+    let w8574 = w2334 * w8573;
+    let w8575 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w8561), F64x4::from(w8574));
+    let w8577 = o11_z * w8543;
+    let w8578 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w8557), F64x4::from(w8577));
+    let w8579 = w8575 - w8578;
+    let w8580 = w2362 * w8579;
+    let w8581 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w8550), F64x4::from(w8580));
+    let w8584 = w2362 * w8557;
+    let w8585 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w8547), F64x4::from(w8584));
+    let w8586 = o10_y * w8585;
+    let w8587 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w8543), F64x4::from(w8586));
+    let w8588 = w8581 + w8587;
+    let w8590 = w2676 * w8543;
+    let w8591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w8585), F64x4::from(w8590));
+    let w8594 = w2682 * w8543;
+    let w8595 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w8585), F64x4::from(w8594));
+    let w8596 = o9_y * w8595;
+    let w8597 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w8591), F64x4::from(w8596));
+    let w8598 = w8588 + w8597;
+    let w8601 = w2362 * w8550;
+    let w8602 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w8579), F64x4::from(w8601));
+    let w8604 = w90 * w8557;
+    let w8605 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2362), F64x4::from(w8547), F64x4::from(w8604));
+    let w8607 = o10_z * w8543;
+    let w8608 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w8605), F64x4::from(w8607));
+    let w8609 = w8602 - w8608;
+    let w8612 = w2328 * w8573;
+    let w8613 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w8561), F64x4::from(w8612));
+    let w8615 = o11_x * w8557;
+    let w8616 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w8547), F64x4::from(w8615));
+    let w8617 = w8613 + w8616;
+    let w8619 = o10_x * w8605;
+    let w8620 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w8585), F64x4::from(w8619));
+    let w8621 = w8617 + w8620;
+    let w8622 = w2682 * w8621;
+    let w8623 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w8609), F64x4::from(w8622));
+    let w8625 = o9_z * w8591;
+    let w8626 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w8605), F64x4::from(w8625));
+    let w8627 = w8623 - w8626;
+    let w8628 = w2710 * w8627;
+    let w8629 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w8598), F64x4::from(w8628));
+    let w8632 = w2710 * w8605;
+    let w8633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w8595), F64x4::from(w8632));
+    let w8634 = o8_y * w8633;
+    let w8635 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w8591), F64x4::from(w8634));
+    let w8636 = w8629 + w8635;
+    let w8638 = w3024 * w8591;
+    let w8639 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w8633), F64x4::from(w8638));
+    let w8642 = w3030 * w8591;
+    let w8643 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w8633), F64x4::from(w8642));
+    let w8644 = o7_y * w8643;
+    let w8645 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w8639), F64x4::from(w8644));
+    let w8646 = w8636 + w8645;
+    let w8649 = w2710 * w8598;
+    let w8650 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w8627), F64x4::from(w8649));
+    let w8652 = w70 * w8605;
+    let w8653 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w8595), F64x4::from(w8652));
+    let w8655 = o8_z * w8591;
+    let w8656 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w8653), F64x4::from(w8655));
+    let w8657 = w8650 - w8656;
+    let w8660 = w2676 * w8621;
+    let w8661 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w8609), F64x4::from(w8660));
+    let w8663 = o9_x * w8605;
+    let w8664 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w8595), F64x4::from(w8663));
+    let w8665 = w8661 + w8664;
+    let w8667 = o8_x * w8653;
+    let w8668 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w8633), F64x4::from(w8667));
+    let w8669 = w8665 + w8668;
+    let w8670 = w3030 * w8669;
+    let w8671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w8657), F64x4::from(w8670));
+    let w8673 = o7_z * w8639;
+    let w8674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w8653), F64x4::from(w8673));
+    let w8675 = w8671 - w8674;
+    let w8676 = w3058 * w8675;
+    let w8677 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w8646), F64x4::from(w8676));
+    let w8680 = w3058 * w8653;
+    let w8681 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w8643), F64x4::from(w8680));
+    let w8682 = o6_y * w8681;
+    let w8683 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w8639), F64x4::from(w8682));
+    let w8684 = w8677 + w8683;
+    let w8686 = w3372 * w8639;
+    let w8687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w8681), F64x4::from(w8686));
+    let w8690 = w3378 * w8639;
+    let w8691 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w8681), F64x4::from(w8690));
+    let w8692 = o5_y * w8691;
+    let w8693 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w8687), F64x4::from(w8692));
+    let w8694 = w8684 + w8693;
+    let w8697 = w3058 * w8646;
+    let w8698 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w8675), F64x4::from(w8697));
+    let w8700 = w50 * w8653;
+    let w8701 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w8643), F64x4::from(w8700));
+    let w8703 = o6_z * w8639;
+    let w8704 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w8701), F64x4::from(w8703));
+    let w8705 = w8698 - w8704;
+    let w8708 = w3024 * w8669;
+    let w8709 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w8657), F64x4::from(w8708));
+    let w8711 = o7_x * w8653;
+    let w8712 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w8643), F64x4::from(w8711));
+    let w8713 = w8709 + w8712;
+    let w8715 = o6_x * w8701;
+    let w8716 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w8681), F64x4::from(w8715));
+    let w8717 = w8713 + w8716;
+    let w8718 = w3378 * w8717;
+    let w8719 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w8705), F64x4::from(w8718));
+    let w8721 = o5_z * w8687;
+    let w8722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w8701), F64x4::from(w8721));
+    let w8723 = w8719 - w8722;
+    let w8724 = w3406 * w8723;
+    let w8725 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w8694), F64x4::from(w8724));
+    let w8728 = w3406 * w8701;
+    let w8729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w8691), F64x4::from(w8728));
+    let w8730 = o4_y * w8729;
+    let w8731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w8687), F64x4::from(w8730));
+    let w8732 = w8725 + w8731;
+    let w8734 = w3720 * w8687;
+    let w8735 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w8729), F64x4::from(w8734));
+    let w8738 = w3726 * w8687;
+    let w8739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w8729), F64x4::from(w8738));
+    let w8740 = o3_y * w8739;
+    let w8741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w8735), F64x4::from(w8740));
+    let w8742 = w8732 + w8741;
+    let w8745 = w3406 * w8694;
+    let w8746 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w8723), F64x4::from(w8745));
+    let w8748 = w30 * w8701;
+    let w8749 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w8691), F64x4::from(w8748));
+    let w8751 = o4_z * w8687;
+    let w8752 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w8749), F64x4::from(w8751));
+    let w8753 = w8746 - w8752;
+    let w8756 = w3372 * w8717;
+    let w8757 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w8705), F64x4::from(w8756));
+    let w8759 = o5_x * w8701;
+    let w8760 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w8691), F64x4::from(w8759));
+    let w8761 = w8757 + w8760;
+    let w8763 = o4_x * w8749;
+    let w8764 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w8729), F64x4::from(w8763));
+    let w8765 = w8761 + w8764;
+    let w8766 = w3726 * w8765;
+    let w8767 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w8753), F64x4::from(w8766));
+    let w8769 = o3_z * w8735;
+    let w8770 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w8749), F64x4::from(w8769));
+    let w8771 = w8767 - w8770;
+    let w8772 = w3754 * w8771;
+    let w8773 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w8742), F64x4::from(w8772));
+    let w8776 = w3754 * w8749;
+    let w8777 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w8739), F64x4::from(w8776));
+    let w8778 = o2_y * w8777;
+    let w8779 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w8735), F64x4::from(w8778));
+    let w8780 = w8773 + w8779;
+    let w9930 = w3720 * w8765;
+    let w9931 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w8753), F64x4::from(w9930));
+    let w9933 = o3_x * w8749;
+    let w9934 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w8739), F64x4::from(w9933));
+    let w9935 = w9931 + w9934;
+    mass_matrix[0][21] = F64x4::from(w8780);
+    mass_matrix[1][21] = F64x4::from(w9935);
+    mass_matrix[2][21] = F64x4::from(w8732);
+    mass_matrix[3][21] = F64x4::from(w8761);
+    mass_matrix[4][21] = F64x4::from(w8684);
+    mass_matrix[5][21] = F64x4::from(w8713);
+    mass_matrix[6][21] = F64x4::from(w8636);
+    mass_matrix[7][21] = F64x4::from(w8665);
+    mass_matrix[8][21] = F64x4::from(w8588);
+    mass_matrix[9][21] = F64x4::from(w8617);
+    mass_matrix[10][21] = F64x4::from(w8540);
+    mass_matrix[11][21] = F64x4::from(w8569);
+    mass_matrix[12][21] = F64x4::from(w8492);
+    mass_matrix[13][21] = F64x4::from(w8521);
+    mass_matrix[14][21] = F64x4::from(w8444);
+    mass_matrix[15][21] = F64x4::from(w8473);
+    mass_matrix[16][21] = F64x4::from(w8396);
+    mass_matrix[17][21] = F64x4::from(w8425);
+    mass_matrix[18][21] = F64x4::from(w8348);
+    mass_matrix[19][21] = F64x4::from(w8377);
+    mass_matrix[20][21] = F64x4::from(w8319);
+    mass_matrix[21][0] = F64x4::from(w8780);
+    mass_matrix[21][1] = F64x4::from(w9935);
+    mass_matrix[21][2] = F64x4::from(w8732);
+    mass_matrix[21][3] = F64x4::from(w8761);
+    mass_matrix[21][4] = F64x4::from(w8684);
+    mass_matrix[21][5] = F64x4::from(w8713);
+    mass_matrix[21][6] = F64x4::from(w8636);
+    mass_matrix[21][7] = F64x4::from(w8665);
+    mass_matrix[21][8] = F64x4::from(w8588);
+    mass_matrix[21][9] = F64x4::from(w8617);
+    mass_matrix[21][10] = F64x4::from(w8540);
+    mass_matrix[21][11] = F64x4::from(w8569);
+    mass_matrix[21][12] = F64x4::from(w8492);
+    mass_matrix[21][13] = F64x4::from(w8521);
+    mass_matrix[21][14] = F64x4::from(w8444);
+    mass_matrix[21][15] = F64x4::from(w8473);
+    mass_matrix[21][16] = F64x4::from(w8396);
+    mass_matrix[21][17] = F64x4::from(w8425);
+    mass_matrix[21][18] = F64x4::from(w8348);
+    mass_matrix[21][19] = F64x4::from(w8377);
+    mass_matrix[21][20] = F64x4::from(w8319);
+    mass_matrix[21][21] = F64x4::from(w862);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 10: columns 22..23 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_10<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        o20_x,
+        o20_y,
+        o20_z,
+        o21_x,
+        o21_y,
+        o21_z,
+        o22_x,
+        o22_y,
+        o22_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[10];
+    let w90 = shared[11];
+    let w2014 = shared[12];
+    let w110 = shared[13];
+    let w1666 = shared[14];
+    let w130 = shared[15];
+    let w1318 = shared[16];
+    let w150 = shared[17];
+    let w970 = shared[18];
+    let w170 = shared[19];
+    let w622 = shared[20];
+    let w190 = shared[21];
+    let w335 = shared[22];
+    let w210 = shared[23];
+    let w291 = shared[30];
+    let w313 = shared[33];
+    let w317 = shared[34];
+    let w319 = shared[35];
+    let w387 = shared[38];
+    let w393 = shared[39];
+    let w594 = shared[48];
+    let w588 = shared[49];
+    let w660 = shared[53];
+    let w666 = shared[54];
+    let w942 = shared[67];
+    let w936 = shared[68];
+    let w1290 = shared[86];
+    let w1284 = shared[87];
+    let w1638 = shared[105];
+    let w1632 = shared[106];
+    let w1986 = shared[124];
+    let w1980 = shared[125];
+    let w2334 = shared[143];
+    let w2328 = shared[144];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let w8784 = w291 + w319;
+    let w8786 = w387 - w393;
+    let w8787 = w335 * w8786;
+    let w8788 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w8784), F64x4::from(w8787));
+    let w8790 = w210 * w317;
+    let w8791 = o22_y * w8790;
+    let w8792 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o22_x), F64x4::from(w313), F64x4::from(w8791));
+    let w8793 = w8788 + w8792;
+    let w8795 = w594 * w8790;
+    let w8796 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w313), F64x4::from(w8795));
+    let w8799 = w594 * w313;
+    let w8800 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w8790), F64x4::from(w8799));
+    let w8801 = o21_y * w8800;
+    let w8802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o21_x), F64x4::from(w8796), F64x4::from(w8801));
+    let w8803 = w8793 + w8802;
+    let w8806 = w335 * w8784;
+    let w8807 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w8786), F64x4::from(w8806));
+    let w8808 = w335 * w317;
+    let w8810 = o22_z * w313;
+    let w8811 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o22_y), F64x4::from(w8808), F64x4::from(w8810));
+    let w8812 = w8807 + w8811;
+    let w8815 = w660 - w666;
+    let w8817 = o22_x * w8808;
+    let w8818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o22_z), F64x4::from(w8790), F64x4::from(w8817));
+    let w8819 = w8815 - w8818;
+    let w8820 = w594 * w8819;
+    let w8821 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w8812), F64x4::from(w8820));
+    let w8823 = o21_z * w8796;
+    let w8824 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o21_y), F64x4::from(w8808), F64x4::from(w8823));
+    let w8825 = w8821 + w8824;
+    let w8826 = w622 * w8825;
+    let w8827 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w8803), F64x4::from(w8826));
+    let w8830 = w190 * w8800;
+    let w8831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w622), F64x4::from(w8808), F64x4::from(w8830));
+    let w8832 = o20_y * w8831;
+    let w8833 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o20_x), F64x4::from(w8796), F64x4::from(w8832));
+    let w8834 = w8827 + w8833;
+    let w8836 = w936 * w8796;
+    let w8837 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w8831), F64x4::from(w8836));
+    let w8840 = w942 * w8796;
+    let w8841 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w8831), F64x4::from(w8840));
+    let w8842 = o19_y * w8841;
+    let w8843 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o19_x), F64x4::from(w8837), F64x4::from(w8842));
+    let w8844 = w8834 + w8843;
+    let w8847 = w622 * w8803;
+    let w8848 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w8825), F64x4::from(w8847));
+    let w8850 = w190 * w8808;
+    let w8851 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w622), F64x4::from(w8800), F64x4::from(w8850));
+    let w8853 = o20_z * w8796;
+    let w8854 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o20_y), F64x4::from(w8851), F64x4::from(w8853));
+    let w8855 = w8848 + w8854;
+    let w8858 = w588 * w8819;
+    let w8859 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w594), F64x4::from(w8812), F64x4::from(w8858));
+    let w8861 = o21_x * w8808;
+    let w8862 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o21_z), F64x4::from(w8800), F64x4::from(w8861));
+    let w8863 = w8859 - w8862;
+    let w8865 = o20_x * w8851;
+    let w8866 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o20_z), F64x4::from(w8831), F64x4::from(w8865));
+    let w8867 = w8863 + w8866;
+    let w8868 = w942 * w8867;
+    let w8869 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w8855), F64x4::from(w8868));
+    let w8871 = o19_z * w8837;
+    let w8872 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o19_y), F64x4::from(w8851), F64x4::from(w8871));
+    let w8873 = w8869 + w8872;
+    let w8874 = w970 * w8873;
+    let w8875 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w8844), F64x4::from(w8874));
+    let w8878 = w970 * w8851;
+    let w8879 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w8841), F64x4::from(w8878));
+    let w8880 = o18_y * w8879;
+    let w8881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_x), F64x4::from(w8837), F64x4::from(w8880));
+    let w8882 = w8875 + w8881;
+    let w8884 = w1284 * w8837;
+    let w8885 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w8879), F64x4::from(w8884));
+    let w8888 = w1290 * w8837;
+    let w8889 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w8879), F64x4::from(w8888));
+    let w8890 = o17_y * w8889;
+    let w8891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_x), F64x4::from(w8885), F64x4::from(w8890));
+    let w8892 = w8882 + w8891;
+    let w8895 = w970 * w8844;
+    let w8896 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w8873), F64x4::from(w8895));
+    let w8898 = w970 * w8841;
+    let w8899 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w8851), F64x4::from(w8898));
+    let w8901 = o18_z * w8837;
+    let w8902 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_y), F64x4::from(w8899), F64x4::from(w8901));
+    let w8903 = w8896 + w8902;
+    let w8906 = w936 * w8867;
+    let w8907 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w8855), F64x4::from(w8906));
+    let w8909 = o19_x * w8851;
+    let w8910 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o19_z), F64x4::from(w8841), F64x4::from(w8909));
+    let w8911 = w8907 + w8910;
+    let w8913 = o18_x * w8899;
+    let w8914 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_z), F64x4::from(w8879), F64x4::from(w8913));
+    let w8915 = w8911 + w8914;
+    let w8916 = w1290 * w8915;
+    let w8917 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w8903), F64x4::from(w8916));
+    let w8919 = o17_z * w8885;
+    let w8920 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_y), F64x4::from(w8899), F64x4::from(w8919));
+    let w8921 = w8917 + w8920;
+    let w8922 = w1318 * w8921;
+    let w8923 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w8892), F64x4::from(w8922));
+    let w8926 = w1318 * w8899;
+    let w8927 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w8889), F64x4::from(w8926));
+    let w8928 = o16_y * w8927;
+    let w8929 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_x), F64x4::from(w8885), F64x4::from(w8928));
+    let w8930 = w8923 + w8929;
+    let w8932 = w1632 * w8885;
+    let w8933 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w8927), F64x4::from(w8932));
+    let w8936 = w1638 * w8885;
+    let w8937 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w8927), F64x4::from(w8936));
+    let w8938 = o15_y * w8937;
+    let w8939 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_x), F64x4::from(w8933), F64x4::from(w8938));
+    let w8940 = w8930 + w8939;
+    let w8943 = w1318 * w8892;
+    let w8944 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w8921), F64x4::from(w8943));
+    let w8946 = w1318 * w8889;
+    let w8947 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w8899), F64x4::from(w8946));
+    let w8949 = o16_z * w8885;
+    let w8950 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_y), F64x4::from(w8947), F64x4::from(w8949));
+    let w8951 = w8944 + w8950;
+    let w8954 = w1284 * w8915;
+    let w8955 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w8903), F64x4::from(w8954));
+    let w8957 = o17_x * w8899;
+    let w8958 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_z), F64x4::from(w8889), F64x4::from(w8957));
+    let w8959 = w8955 + w8958;
+    let w8961 = o16_x * w8947;
+    let w8962 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_z), F64x4::from(w8927), F64x4::from(w8961));
+    let w8963 = w8959 + w8962;
+    let w8964 = w1638 * w8963;
+    let w8965 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w8951), F64x4::from(w8964));
+    let w8967 = o15_z * w8933;
+    let w8968 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_y), F64x4::from(w8947), F64x4::from(w8967));
+    let w8969 = w8965 + w8968;
+    let w8970 = w1666 * w8969;
+    let w8971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w8940), F64x4::from(w8970));
+    let w8974 = w1666 * w8947;
+    let w8975 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w8937), F64x4::from(w8974));
+    let w8976 = o14_y * w8975;
+    let w8977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w8933), F64x4::from(w8976));
+    let w8978 = w8971 + w8977;
+    let w8980 = w1980 * w8933;
+    let w8981 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w8975), F64x4::from(w8980));
+    let w8984 = w1986 * w8933;
+    let w8985 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w8975), F64x4::from(w8984));
+    let w8986 = o13_y * w8985;
+    let w8987 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w8981), F64x4::from(w8986));
+    let w8988 = w8978 + w8987;
+    let w8991 = w1666 * w8940;
+    let w8992 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w8969), F64x4::from(w8991));
+    let w8994 = w1666 * w8937;
+    let w8995 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w8947), F64x4::from(w8994));
+    let w8997 = o14_z * w8933;
+    let w8998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w8995), F64x4::from(w8997));
+    let w8999 = w8992 + w8998;
+    let w9002 = w1632 * w8963;
+    let w9003 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w8951), F64x4::from(w9002));
+    let w9005 = o15_x * w8947;
+    let w9006 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_z), F64x4::from(w8937), F64x4::from(w9005));
+    let w9007 = w9003 + w9006;
+    let w9009 = o14_x * w8995;
+    let w9010 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w8975), F64x4::from(w9009));
+    let w9011 = w9007 + w9010;
+    let w9012 = w1986 * w9011;
+    let w9013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w8999), F64x4::from(w9012));
+    let w9015 = o13_z * w8981;
+    let w9016 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w8995), F64x4::from(w9015));
+    let w9017 = w9013 + w9016;
+    let w9018 = w2014 * w9017;
+    let w9019 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w8988), F64x4::from(w9018));
+    let w9022 = w2014 * w8995;
+    let w9023 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w8985), F64x4::from(w9022));
+    let w9024 = o12_y * w9023;
+    let w9025 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w8981), F64x4::from(w9024));
+    let w9026 = w9019 + w9025;
+    let w9028 = w2328 * w8981;
+    let w9029 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w9023), F64x4::from(w9028));
+    let w9032 = w2334 * w8981;
+    let w9033 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w9023), F64x4::from(w9032));
+    let w9034 = o11_y * w9033;
+    let w9035 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w9029), F64x4::from(w9034));
+    let w9036 = w9026 + w9035;
+    let w9039 = w2014 * w8988;
+    let w9040 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w9017), F64x4::from(w9039));
+    let w9042 = w2014 * w8985;
+    let w9043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w8995), F64x4::from(w9042));
+    let w9045 = o12_z * w8981;
+    let w9046 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w9043), F64x4::from(w9045));
+    let w9047 = w9040 + w9046;
+    let w9050 = w1980 * w9011;
+    let w9051 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w8999), F64x4::from(w9050));
+    let w9053 = o13_x * w8995;
+    let w9054 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w8985), F64x4::from(w9053));
+    let w9055 = w9051 + w9054;
+    let w9057 = o12_x * w9043;
+    let w9058 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w9023), F64x4::from(w9057));
+    let w9059 = w9055 + w9058;
+    let w9060 = w2334 * w9059;
+    let w9061 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w9047), F64x4::from(w9060));
+    let w9063 = o11_z * w9029;
+    let w9064 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w9043), F64x4::from(w9063));
+    let w9065 = w9061 + w9064;
+    let w9066 = w2362 * w9065;
+    let w9067 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w9036), F64x4::from(w9066));
+    let w9070 = w2362 * w9043;
+    let w9071 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w9033), F64x4::from(w9070));
+    let w9072 = o10_y * w9071;
+    let w9073 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w9029), F64x4::from(w9072));
+    let w9074 = w9067 + w9073;
+    let w9076 = w2676 * w9029;
+    let w9077 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w9071), F64x4::from(w9076));
+    let w9080 = w2682 * w9029;
+    let w9081 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w9071), F64x4::from(w9080));
+    let w9082 = o9_y * w9081;
+    let w9083 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w9077), F64x4::from(w9082));
+    let w9084 = w9074 + w9083;
+    let w9087 = w2362 * w9036;
+    let w9088 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w9065), F64x4::from(w9087));
+    let w9090 = w2362 * w9033;
+    let w9091 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w9043), F64x4::from(w9090));
+    let w9093 = o10_z * w9029;
+    let w9094 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w9091), F64x4::from(w9093));
+    let w9095 = w9088 + w9094;
+    let w9098 = w2328 * w9059;
+    let w9099 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w9047), F64x4::from(w9098));
+    let w9101 = o11_x * w9043;
+    let w9102 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w9033), F64x4::from(w9101));
+    let w9103 = w9099 + w9102;
+    let w9105 = o10_x * w9091;
+    let w9106 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w9071), F64x4::from(w9105));
+    let w9107 = w9103 + w9106;
+    let w9108 = w2682 * w9107;
+    let w9109 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w9095), F64x4::from(w9108));
+    let w9111 = o9_z * w9077;
+    let w9112 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w9091), F64x4::from(w9111));
+    let w9113 = w9109 + w9112;
+    let w9114 = w2710 * w9113;
+    let w9115 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w9084), F64x4::from(w9114));
+    let w9118 = w2710 * w9091;
+    let w9119 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w9081), F64x4::from(w9118));
+    let w9120 = o8_y * w9119;
+    let w9121 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w9077), F64x4::from(w9120));
+    let w9122 = w9115 + w9121;
+    let w9124 = w3024 * w9077;
+    let w9125 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w9119), F64x4::from(w9124));
+    let w9128 = w3030 * w9077;
+    let w9129 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w9119), F64x4::from(w9128));
+    let w9130 = o7_y * w9129;
+    let w9131 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w9125), F64x4::from(w9130));
+    let w9132 = w9122 + w9131;
+    let w9135 = w2710 * w9084;
+    let w9136 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w9113), F64x4::from(w9135));
+    let w9138 = w2710 * w9081;
+    let w9139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w9091), F64x4::from(w9138));
+    let w9141 = o8_z * w9077;
+    let w9142 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w9139), F64x4::from(w9141));
+    let w9143 = w9136 + w9142;
+    let w9146 = w2676 * w9107;
+    let w9147 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w9095), F64x4::from(w9146));
+    let w9149 = o9_x * w9091;
+    let w9150 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w9081), F64x4::from(w9149));
+    let w9151 = w9147 + w9150;
+    let w9153 = o8_x * w9139;
+    let w9154 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w9119), F64x4::from(w9153));
+    let w9155 = w9151 + w9154;
+    let w9156 = w3030 * w9155;
+    let w9157 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w9143), F64x4::from(w9156));
+    let w9159 = o7_z * w9125;
+    let w9160 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w9139), F64x4::from(w9159));
+    let w9161 = w9157 + w9160;
+    let w9162 = w3058 * w9161;
+    let w9163 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w9132), F64x4::from(w9162));
+    let w9166 = w3058 * w9139;
+    let w9167 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w9129), F64x4::from(w9166));
+    let w9168 = o6_y * w9167;
+    let w9169 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w9125), F64x4::from(w9168));
+    let w9170 = w9163 + w9169;
+    let w9172 = w3372 * w9125;
+    let w9173 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w9167), F64x4::from(w9172));
+    let w9176 = w3378 * w9125;
+    let w9177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w9167), F64x4::from(w9176));
+    let w9178 = o5_y * w9177;
+    let w9179 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w9173), F64x4::from(w9178));
+    let w9180 = w9170 + w9179;
+    let w9183 = w3058 * w9132;
+    let w9184 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w9161), F64x4::from(w9183));
+    let w9186 = w3058 * w9129;
+    let w9187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w9139), F64x4::from(w9186));
+    let w9189 = o6_z * w9125;
+    let w9190 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w9187), F64x4::from(w9189));
+    let w9191 = w9184 + w9190;
+    let w9194 = w3024 * w9155;
+    let w9195 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w9143), F64x4::from(w9194));
+    let w9197 = o7_x * w9139;
+    let w9198 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w9129), F64x4::from(w9197));
+    let w9199 = w9195 + w9198;
+    let w9201 = o6_x * w9187;
+    let w9202 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w9167), F64x4::from(w9201));
+    let w9203 = w9199 + w9202;
+    let w9204 = w3378 * w9203;
+    let w9205 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w9191), F64x4::from(w9204));
+    let w9207 = o5_z * w9173;
+    let w9208 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w9187), F64x4::from(w9207));
+    let w9209 = w9205 + w9208;
+    let w9210 = w3406 * w9209;
+    let w9211 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w9180), F64x4::from(w9210));
+    let w9214 = w3406 * w9187;
+    let w9215 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w9177), F64x4::from(w9214));
+    let w9216 = o4_y * w9215;
+    let w9217 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w9173), F64x4::from(w9216));
+    let w9218 = w9211 + w9217;
+    let w9220 = w3720 * w9173;
+    let w9221 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w9215), F64x4::from(w9220));
+    let w9224 = w3726 * w9173;
+    let w9225 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w9215), F64x4::from(w9224));
+    let w9226 = o3_y * w9225;
+    let w9227 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w9221), F64x4::from(w9226));
+    let w9228 = w9218 + w9227;
+    let w9231 = w3406 * w9180;
+    let w9232 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w9209), F64x4::from(w9231));
+    let w9234 = w3406 * w9177;
+    let w9235 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w9187), F64x4::from(w9234));
+    let w9237 = o4_z * w9173;
+    let w9238 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w9235), F64x4::from(w9237));
+    let w9239 = w9232 + w9238;
+    let w9242 = w3372 * w9203;
+    let w9243 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w9191), F64x4::from(w9242));
+    let w9245 = o5_x * w9187;
+    let w9246 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w9177), F64x4::from(w9245));
+    let w9247 = w9243 + w9246;
+    let w9249 = o4_x * w9235;
+    let w9250 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w9215), F64x4::from(w9249));
+    let w9251 = w9247 + w9250;
+    let w9252 = w3726 * w9251;
+    let w9253 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w9239), F64x4::from(w9252));
+    let w9255 = o3_z * w9221;
+    let w9256 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w9235), F64x4::from(w9255));
+    let w9257 = w9253 + w9256;
+    let w9258 = w3754 * w9257;
+    let w9259 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w9228), F64x4::from(w9258));
+    let w9262 = w3754 * w9235;
+    let w9263 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w9225), F64x4::from(w9262));
+    let w9264 = o2_y * w9263;
+    let w9265 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w9221), F64x4::from(w9264));
+    let w9266 = w9259 + w9265;
+    let w9937 = w3720 * w9251;
+    let w9938 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w9239), F64x4::from(w9937));
+    let w9940 = o3_x * w9235;
+    let w9941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w9225), F64x4::from(w9940));
+    let w9942 = w9938 + w9941;
+    mass_matrix[0][22] = F64x4::from(w9266);
+    mass_matrix[1][22] = F64x4::from(w9942);
+    mass_matrix[2][22] = F64x4::from(w9218);
+    mass_matrix[3][22] = F64x4::from(w9247);
+    mass_matrix[4][22] = F64x4::from(w9170);
+    mass_matrix[5][22] = F64x4::from(w9199);
+    mass_matrix[6][22] = F64x4::from(w9122);
+    mass_matrix[7][22] = F64x4::from(w9151);
+    mass_matrix[8][22] = F64x4::from(w9074);
+    mass_matrix[9][22] = F64x4::from(w9103);
+    mass_matrix[10][22] = F64x4::from(w9026);
+    mass_matrix[11][22] = F64x4::from(w9055);
+    mass_matrix[12][22] = F64x4::from(w8978);
+    mass_matrix[13][22] = F64x4::from(w9007);
+    mass_matrix[14][22] = F64x4::from(w8930);
+    mass_matrix[15][22] = F64x4::from(w8959);
+    mass_matrix[16][22] = F64x4::from(w8882);
+    mass_matrix[17][22] = F64x4::from(w8911);
+    mass_matrix[18][22] = F64x4::from(w8834);
+    mass_matrix[19][22] = F64x4::from(w8863);
+    mass_matrix[20][22] = F64x4::from(w8793);
+    mass_matrix[21][22] = F64x4::from(w8815);
+    mass_matrix[22][0] = F64x4::from(w9266);
+    mass_matrix[22][1] = F64x4::from(w9942);
+    mass_matrix[22][2] = F64x4::from(w9218);
+    mass_matrix[22][3] = F64x4::from(w9247);
+    mass_matrix[22][4] = F64x4::from(w9170);
+    mass_matrix[22][5] = F64x4::from(w9199);
+    mass_matrix[22][6] = F64x4::from(w9122);
+    mass_matrix[22][7] = F64x4::from(w9151);
+    mass_matrix[22][8] = F64x4::from(w9074);
+    mass_matrix[22][9] = F64x4::from(w9103);
+    mass_matrix[22][10] = F64x4::from(w9026);
+    mass_matrix[22][11] = F64x4::from(w9055);
+    mass_matrix[22][12] = F64x4::from(w8978);
+    mass_matrix[22][13] = F64x4::from(w9007);
+    mass_matrix[22][14] = F64x4::from(w8930);
+    mass_matrix[22][15] = F64x4::from(w8959);
+    mass_matrix[22][16] = F64x4::from(w8882);
+    mass_matrix[22][17] = F64x4::from(w8911);
+    mass_matrix[22][18] = F64x4::from(w8834);
+    mass_matrix[22][19] = F64x4::from(w8863);
+    mass_matrix[22][20] = F64x4::from(w8793);
+    mass_matrix[22][21] = F64x4::from(w8815);
+    mass_matrix[22][22] = F64x4::from(w291);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 11: columns 23..24 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_11<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let Params {
+        o2_x,
+        o2_y,
+        o3_x,
+        o3_y,
+        o3_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        o20_x,
+        o20_y,
+        o20_z,
+        o21_x,
+        o21_y,
+        o21_z,
+        o22_x,
+        o22_y,
+        o22_z,
+        o23_x,
+        o23_y,
+        o23_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[10];
+    let w90 = shared[11];
+    let w2014 = shared[12];
+    let w110 = shared[13];
+    let w1666 = shared[14];
+    let w130 = shared[15];
+    let w1318 = shared[16];
+    let w150 = shared[17];
+    let w970 = shared[18];
+    let w170 = shared[19];
+    let w622 = shared[20];
+    let w190 = shared[21];
+    let w335 = shared[22];
+    let w210 = shared[23];
+    let w275 = shared[26];
+    let w276 = shared[27];
+    let w283 = shared[28];
+    let w284 = shared[29];
+    let w307 = shared[31];
+    let w301 = shared[32];
+    let w377 = shared[36];
+    let w381 = shared[37];
+    let w480 = shared[40];
+    let w484 = shared[41];
+    let w514 = shared[42];
+    let w594 = shared[48];
+    let w588 = shared[49];
+    let w942 = shared[67];
+    let w936 = shared[68];
+    let w1290 = shared[86];
+    let w1284 = shared[87];
+    let w1638 = shared[105];
+    let w1632 = shared[106];
+    let w1986 = shared[124];
+    let w1980 = shared[125];
+    let w2334 = shared[143];
+    let w2328 = shared[144];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let w9267 = w377 - w381;
+    let w9268 = w307 * w283;
+    let w9270 = w301 * w283;
+    let w9271 = o23_y * w9270;
+    let w9272 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o23_x), F64x4::from(w9268), F64x4::from(w9271));
+    let w9273 = w9267 + w9272;
+    let w9277 = w480 - w484;
+    let w9280 = w284 + w276;
+    let w9281 = w514 + w9280;
+    let w9282 = w307 * w9281;
+    let w9283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w9277), F64x4::from(w9282));
+    let w9285 = o23_z * w9268;
+    let w9286 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o23_y), F64x4::from(w275), F64x4::from(w9285));
+    let w9287 = w9283 - w9286;
+    let w9288 = w335 * w9287;
+    let w9289 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w9273), F64x4::from(w9288));
+    let w9292 = w335 * w275;
+    let w9293 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w9270), F64x4::from(w9292));
+    let w9294 = o22_y * w9293;
+    let w9295 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o22_x), F64x4::from(w9268), F64x4::from(w9294));
+    let w9296 = w9289 + w9295;
+    let w9298 = w588 * w9268;
+    let w9299 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w594), F64x4::from(w9293), F64x4::from(w9298));
+    let w9302 = w594 * w9268;
+    let w9303 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w9293), F64x4::from(w9302));
+    let w9304 = o21_y * w9303;
+    let w9305 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o21_x), F64x4::from(w9299), F64x4::from(w9304));
+    let w9306 = w9296 + w9305;
+    let w9309 = w335 * w9273;
+    let w9310 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w9287), F64x4::from(w9309));
+    let w9312 = w210 * w275;
+    let w9313 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w9270), F64x4::from(w9312));
+    let w9315 = o22_z * w9268;
+    let w9316 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o22_y), F64x4::from(w9313), F64x4::from(w9315));
+    let w9317 = w9310 - w9316;
+    let w9320 = w301 * w9281;
+    let w9321 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w307), F64x4::from(w9277), F64x4::from(w9320));
+    let w9323 = o23_x * w275;
+    let w9324 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o23_z), F64x4::from(w9270), F64x4::from(w9323));
+    let w9325 = w9321 + w9324;
+    let w9327 = o22_x * w9313;
+    let w9328 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o22_z), F64x4::from(w9293), F64x4::from(w9327));
+    let w9329 = w9325 + w9328;
+    let w9330 = w594 * w9329;
+    let w9331 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w9317), F64x4::from(w9330));
+    let w9333 = o21_z * w9299;
+    let w9334 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o21_y), F64x4::from(w9313), F64x4::from(w9333));
+    let w9335 = w9331 - w9334;
+    let w9336 = w622 * w9335;
+    let w9337 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w9306), F64x4::from(w9336));
+    let w9340 = w622 * w9313;
+    let w9341 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w9303), F64x4::from(w9340));
+    let w9342 = o20_y * w9341;
+    let w9343 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o20_x), F64x4::from(w9299), F64x4::from(w9342));
+    let w9344 = w9337 + w9343;
+    let w9346 = w936 * w9299;
+    let w9347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w9341), F64x4::from(w9346));
+    let w9350 = w942 * w9299;
+    let w9351 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w9341), F64x4::from(w9350));
+    let w9352 = o19_y * w9351;
+    let w9353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o19_x), F64x4::from(w9347), F64x4::from(w9352));
+    let w9354 = w9344 + w9353;
+    let w9357 = w622 * w9306;
+    let w9358 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w9335), F64x4::from(w9357));
+    let w9360 = w190 * w9313;
+    let w9361 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w622), F64x4::from(w9303), F64x4::from(w9360));
+    let w9363 = o20_z * w9299;
+    let w9364 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o20_y), F64x4::from(w9361), F64x4::from(w9363));
+    let w9365 = w9358 - w9364;
+    let w9368 = w588 * w9329;
+    let w9369 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w594), F64x4::from(w9317), F64x4::from(w9368));
+    let w9371 = o21_x * w9313;
+    let w9372 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o21_z), F64x4::from(w9303), F64x4::from(w9371));
+    let w9373 = w9369 + w9372;
+    let w9375 = o20_x * w9361;
+    let w9376 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o20_z), F64x4::from(w9341), F64x4::from(w9375));
+    let w9377 = w9373 + w9376;
+    let w9378 = w942 * w9377;
+    let w9379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w9365), F64x4::from(w9378));
+    let w9381 = o19_z * w9347;
+    let w9382 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o19_y), F64x4::from(w9361), F64x4::from(w9381));
+    let w9383 = w9379 - w9382;
+    let w9384 = w970 * w9383;
+    let w9385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w9354), F64x4::from(w9384));
+    let w9388 = w970 * w9361;
+    let w9389 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w9351), F64x4::from(w9388));
+    let w9390 = o18_y * w9389;
+    let w9391 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_x), F64x4::from(w9347), F64x4::from(w9390));
+    let w9392 = w9385 + w9391;
+    let w9394 = w1284 * w9347;
+    let w9395 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w9389), F64x4::from(w9394));
+    let w9398 = w1290 * w9347;
+    let w9399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w9389), F64x4::from(w9398));
+    let w9400 = o17_y * w9399;
+    let w9401 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_x), F64x4::from(w9395), F64x4::from(w9400));
+    let w9402 = w9392 + w9401;
+    let w9405 = w970 * w9354;
+    let w9406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w9383), F64x4::from(w9405));
+    let w9408 = w170 * w9361;
+    let w9409 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w970), F64x4::from(w9351), F64x4::from(w9408));
+    let w9411 = o18_z * w9347;
+    let w9412 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o18_y), F64x4::from(w9409), F64x4::from(w9411));
+    let w9413 = w9406 - w9412;
+    let w9416 = w936 * w9377;
+    let w9417 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w9365), F64x4::from(w9416));
+    let w9419 = o19_x * w9361;
+    let w9420 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o19_z), F64x4::from(w9351), F64x4::from(w9419));
+    let w9421 = w9417 + w9420;
+    let w9423 = o18_x * w9409;
+    let w9424 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o18_z), F64x4::from(w9389), F64x4::from(w9423));
+    let w9425 = w9421 + w9424;
+    let w9426 = w1290 * w9425;
+    let w9427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w9413), F64x4::from(w9426));
+    let w9429 = o17_z * w9395;
+    let w9430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o17_y), F64x4::from(w9409), F64x4::from(w9429));
+    let w9431 = w9427 - w9430;
+    let w9432 = w1318 * w9431;
+    let w9433 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w9402), F64x4::from(w9432));
+    let w9436 = w1318 * w9409;
+    let w9437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w9399), F64x4::from(w9436));
+    let w9438 = o16_y * w9437;
+    let w9439 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_x), F64x4::from(w9395), F64x4::from(w9438));
+    let w9440 = w9433 + w9439;
+    let w9442 = w1632 * w9395;
+    let w9443 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w9437), F64x4::from(w9442));
+    let w9446 = w1638 * w9395;
+    let w9447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w9437), F64x4::from(w9446));
+    let w9448 = o15_y * w9447;
+    let w9449 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_x), F64x4::from(w9443), F64x4::from(w9448));
+    let w9450 = w9440 + w9449;
+    let w9453 = w1318 * w9402;
+    let w9454 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w9431), F64x4::from(w9453));
+    let w9456 = w150 * w9409;
+    let w9457 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1318), F64x4::from(w9399), F64x4::from(w9456));
+    let w9459 = o16_z * w9395;
+    let w9460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o16_y), F64x4::from(w9457), F64x4::from(w9459));
+    let w9461 = w9454 - w9460;
+    let w9464 = w1284 * w9425;
+    let w9465 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w9413), F64x4::from(w9464));
+    let w9467 = o17_x * w9409;
+    let w9468 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o17_z), F64x4::from(w9399), F64x4::from(w9467));
+    let w9469 = w9465 + w9468;
+    let w9471 = o16_x * w9457;
+    let w9472 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o16_z), F64x4::from(w9437), F64x4::from(w9471));
+    let w9473 = w9469 + w9472;
+    let w9474 = w1638 * w9473;
+    let w9475 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w9461), F64x4::from(w9474));
+    let w9477 = o15_z * w9443;
+    let w9478 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_y), F64x4::from(w9457), F64x4::from(w9477));
+    let w9479 = w9475 - w9478;
+    let w9480 = w1666 * w9479;
+    let w9481 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w9450), F64x4::from(w9480));
+    let w9484 = w1666 * w9457;
+    let w9485 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w9447), F64x4::from(w9484));
+    let w9486 = o14_y * w9485;
+    let w9487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w9443), F64x4::from(w9486));
+    let w9488 = w9481 + w9487;
+    let w9490 = w1980 * w9443;
+    let w9491 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w9485), F64x4::from(w9490));
+    let w9494 = w1986 * w9443;
+    let w9495 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w9485), F64x4::from(w9494));
+    let w9496 = o13_y * w9495;
+    let w9497 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w9491), F64x4::from(w9496));
+    let w9498 = w9488 + w9497;
+    let w9501 = w1666 * w9450;
+    let w9502 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w9479), F64x4::from(w9501));
+    let w9504 = w130 * w9457;
+    let w9505 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1666), F64x4::from(w9447), F64x4::from(w9504));
+    let w9507 = o14_z * w9443;
+    let w9508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w9505), F64x4::from(w9507));
+    let w9509 = w9502 - w9508;
+    let w9512 = w1632 * w9473;
+    let w9513 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w9461), F64x4::from(w9512));
+    let w9515 = o15_x * w9457;
+    let w9516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o15_z), F64x4::from(w9447), F64x4::from(w9515));
+    let w9517 = w9513 + w9516;
+    let w9519 = o14_x * w9505;
+    let w9520 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w9485), F64x4::from(w9519));
+    let w9521 = w9517 + w9520;
+    let w9522 = w1986 * w9521;
+    let w9523 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w9509), F64x4::from(w9522));
+    let w9525 = o13_z * w9491;
+    let w9526 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w9505), F64x4::from(w9525));
+    let w9527 = w9523 - w9526;
+    let w9528 = w2014 * w9527;
+    let w9529 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w9498), F64x4::from(w9528));
+    let w9532 = w2014 * w9505;
+    let w9533 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w9495), F64x4::from(w9532));
+    let w9534 = o12_y * w9533;
+    let w9535 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w9491), F64x4::from(w9534));
+    let w9536 = w9529 + w9535;
+    let w9538 = w2328 * w9491;
+    let w9539 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w9533), F64x4::from(w9538));
+    let w9542 = w2334 * w9491;
+    let w9543 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w9533), F64x4::from(w9542));
+    let w9544 = o11_y * w9543;
+    let w9545 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w9539), F64x4::from(w9544));
+    let w9546 = w9536 + w9545;
+    let w9549 = w2014 * w9498;
+    let w9550 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w9527), F64x4::from(w9549));
+    let w9552 = w110 * w9505;
+    let w9553 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2014), F64x4::from(w9495), F64x4::from(w9552));
+    let w9555 = o12_z * w9491;
+    let w9556 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w9553), F64x4::from(w9555));
+    let w9557 = w9550 - w9556;
+    let w9560 = w1980 * w9521;
+    let w9561 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w9509), F64x4::from(w9560));
+    let w9563 = o13_x * w9505;
+    let w9564 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w9495), F64x4::from(w9563));
+    let w9565 = w9561 + w9564;
+    let w9567 = o12_x * w9553;
+    let w9568 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w9533), F64x4::from(w9567));
+    let w9569 = w9565 + w9568;
+    let w9570 = w2334 * w9569;
+    let w9571 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w9557), F64x4::from(w9570));
+    let w9573 = o11_z * w9539;
+    let w9574 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w9553), F64x4::from(w9573));
+    let w9575 = w9571 - w9574;
+    let w9576 = w2362 * w9575;
+    let w9577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w9546), F64x4::from(w9576));
+    let w9580 = w2362 * w9553;
+    let w9581 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w9543), F64x4::from(w9580));
+    let w9582 = o10_y * w9581;
+    let w9583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w9539), F64x4::from(w9582));
+    let w9584 = w9577 + w9583;
+    let w9586 = w2676 * w9539;
+    let w9587 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w9581), F64x4::from(w9586));
+    let w9590 = w2682 * w9539;
+    let w9591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w9581), F64x4::from(w9590));
+    let w9592 = o9_y * w9591;
+    let w9593 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w9587), F64x4::from(w9592));
+    let w9594 = w9584 + w9593;
+    let w9597 = w2362 * w9546;
+    let w9598 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w9575), F64x4::from(w9597));
+    let w9600 = w90 * w9553;
+    let w9601 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2362), F64x4::from(w9543), F64x4::from(w9600));
+    let w9603 = o10_z * w9539;
+    let w9604 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w9601), F64x4::from(w9603));
+    let w9605 = w9598 - w9604;
+    let w9608 = w2328 * w9569;
+    let w9609 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w9557), F64x4::from(w9608));
+    let w9611 = o11_x * w9553;
+    let w9612 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w9543), F64x4::from(w9611));
+    let w9613 = w9609 + w9612;
+    let w9615 = o10_x * w9601;
+    let w9616 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w9581), F64x4::from(w9615));
+    let w9617 = w9613 + w9616;
+    let w9618 = w2682 * w9617;
+    let w9619 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w9605), F64x4::from(w9618));
+    let w9621 = o9_z * w9587;
+    let w9622 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w9601), F64x4::from(w9621));
+    let w9623 = w9619 - w9622;
+    let w9624 = w2710 * w9623;
+    let w9625 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w9594), F64x4::from(w9624));
+    let w9628 = w2710 * w9601;
+    let w9629 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w9591), F64x4::from(w9628));
+    let w9630 = o8_y * w9629;
+    let w9631 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w9587), F64x4::from(w9630));
+    let w9632 = w9625 + w9631;
+    let w9634 = w3024 * w9587;
+    let w9635 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w9629), F64x4::from(w9634));
+    let w9638 = w3030 * w9587;
+    let w9639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w9629), F64x4::from(w9638));
+    let w9640 = o7_y * w9639;
+    let w9641 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w9635), F64x4::from(w9640));
+    let w9642 = w9632 + w9641;
+    let w9645 = w2710 * w9594;
+    let w9646 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w9623), F64x4::from(w9645));
+    let w9648 = w70 * w9601;
+    let w9649 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w9591), F64x4::from(w9648));
+    let w9651 = o8_z * w9587;
+    let w9652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w9649), F64x4::from(w9651));
+    let w9653 = w9646 - w9652;
+    let w9656 = w2676 * w9617;
+    let w9657 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w9605), F64x4::from(w9656));
+    let w9659 = o9_x * w9601;
+    let w9660 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w9591), F64x4::from(w9659));
+    let w9661 = w9657 + w9660;
+    let w9663 = o8_x * w9649;
+    let w9664 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w9629), F64x4::from(w9663));
+    let w9665 = w9661 + w9664;
+    let w9666 = w3030 * w9665;
+    let w9667 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w9653), F64x4::from(w9666));
+    let w9669 = o7_z * w9635;
+    let w9670 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w9649), F64x4::from(w9669));
+    let w9671 = w9667 - w9670;
+    let w9672 = w3058 * w9671;
+    let w9673 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w9642), F64x4::from(w9672));
+    let w9676 = w3058 * w9649;
+    let w9677 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w9639), F64x4::from(w9676));
+    let w9678 = o6_y * w9677;
+    let w9679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w9635), F64x4::from(w9678));
+    let w9680 = w9673 + w9679;
+    let w9682 = w3372 * w9635;
+    let w9683 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w9677), F64x4::from(w9682));
+    let w9686 = w3378 * w9635;
+    let w9687 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w9677), F64x4::from(w9686));
+    let w9688 = o5_y * w9687;
+    let w9689 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w9683), F64x4::from(w9688));
+    let w9690 = w9680 + w9689;
+    let w9693 = w3058 * w9642;
+    let w9694 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w9671), F64x4::from(w9693));
+    let w9696 = w50 * w9649;
+    let w9697 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w9639), F64x4::from(w9696));
+    let w9699 = o6_z * w9635;
+    let w9700 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w9697), F64x4::from(w9699));
+    let w9701 = w9694 - w9700;
+    let w9704 = w3024 * w9665;
+    let w9705 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w9653), F64x4::from(w9704));
+    let w9707 = o7_x * w9649;
+    let w9708 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w9639), F64x4::from(w9707));
+    let w9709 = w9705 + w9708;
+    let w9711 = o6_x * w9697;
+    let w9712 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w9677), F64x4::from(w9711));
+    let w9713 = w9709 + w9712;
+    let w9714 = w3378 * w9713;
+    let w9715 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w9701), F64x4::from(w9714));
+    let w9717 = o5_z * w9683;
+    let w9718 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w9697), F64x4::from(w9717));
+    let w9719 = w9715 - w9718;
+    let w9720 = w3406 * w9719;
+    let w9721 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w9690), F64x4::from(w9720));
+    let w9724 = w3406 * w9697;
+    let w9725 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w9687), F64x4::from(w9724));
+    let w9726 = o4_y * w9725;
+    let w9727 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w9683), F64x4::from(w9726));
+    let w9728 = w9721 + w9727;
+    let w9730 = w3720 * w9683;
+    let w9731 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w9725), F64x4::from(w9730));
+    let w9734 = w3726 * w9683;
+    let w9735 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w9725), F64x4::from(w9734));
+    let w9736 = o3_y * w9735;
+    let w9737 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w9731), F64x4::from(w9736));
+    let w9738 = w9728 + w9737;
+    let w9741 = w3406 * w9690;
+    let w9742 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w9719), F64x4::from(w9741));
+    let w9744 = w30 * w9697;
+    let w9745 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w9687), F64x4::from(w9744));
+    let w9747 = o4_z * w9683;
+    let w9748 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w9745), F64x4::from(w9747));
+    let w9749 = w9742 - w9748;
+    let w9752 = w3372 * w9713;
+    let w9753 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w9701), F64x4::from(w9752));
+    let w9755 = o5_x * w9697;
+    let w9756 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w9687), F64x4::from(w9755));
+    let w9757 = w9753 + w9756;
+    let w9759 = o4_x * w9745;
+    let w9760 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w9725), F64x4::from(w9759));
+    let w9761 = w9757 + w9760;
+    let w9762 = w3726 * w9761;
+    let w9763 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w9749), F64x4::from(w9762));
+    let w9765 = o3_z * w9731;
+    let w9766 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w9745), F64x4::from(w9765));
+    let w9767 = w9763 - w9766;
+    let w9768 = w3754 * w9767;
+    let w9769 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w9738), F64x4::from(w9768));
+    let w9772 = w3754 * w9745;
+    let w9773 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w9735), F64x4::from(w9772));
+    let w9774 = o2_y * w9773;
+    let w9775 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w9731), F64x4::from(w9774));
+    let w9776 = w9769 + w9775;
+    let w9944 = w3720 * w9761;
+    let w9945 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w9749), F64x4::from(w9944));
+    let w9947 = o3_x * w9745;
+    let w9948 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w9735), F64x4::from(w9947));
+    let w9949 = w9945 + w9948;
+    mass_matrix[0][23] = F64x4::from(w9776);
+    mass_matrix[1][23] = F64x4::from(w9949);
+    mass_matrix[2][23] = F64x4::from(w9728);
+    mass_matrix[3][23] = F64x4::from(w9757);
+    mass_matrix[4][23] = F64x4::from(w9680);
+    mass_matrix[5][23] = F64x4::from(w9709);
+    mass_matrix[6][23] = F64x4::from(w9632);
+    mass_matrix[7][23] = F64x4::from(w9661);
+    mass_matrix[8][23] = F64x4::from(w9584);
+    mass_matrix[9][23] = F64x4::from(w9613);
+    mass_matrix[10][23] = F64x4::from(w9536);
+    mass_matrix[11][23] = F64x4::from(w9565);
+    mass_matrix[12][23] = F64x4::from(w9488);
+    mass_matrix[13][23] = F64x4::from(w9517);
+    mass_matrix[14][23] = F64x4::from(w9440);
+    mass_matrix[15][23] = F64x4::from(w9469);
+    mass_matrix[16][23] = F64x4::from(w9392);
+    mass_matrix[17][23] = F64x4::from(w9421);
+    mass_matrix[18][23] = F64x4::from(w9344);
+    mass_matrix[19][23] = F64x4::from(w9373);
+    mass_matrix[20][23] = F64x4::from(w9296);
+    mass_matrix[21][23] = F64x4::from(w9325);
+    mass_matrix[22][23] = F64x4::from(w9267);
+    mass_matrix[23][0] = F64x4::from(w9776);
+    mass_matrix[23][1] = F64x4::from(w9949);
+    mass_matrix[23][2] = F64x4::from(w9728);
+    mass_matrix[23][3] = F64x4::from(w9757);
+    mass_matrix[23][4] = F64x4::from(w9680);
+    mass_matrix[23][5] = F64x4::from(w9709);
+    mass_matrix[23][6] = F64x4::from(w9632);
+    mass_matrix[23][7] = F64x4::from(w9661);
+    mass_matrix[23][8] = F64x4::from(w9584);
+    mass_matrix[23][9] = F64x4::from(w9613);
+    mass_matrix[23][10] = F64x4::from(w9536);
+    mass_matrix[23][11] = F64x4::from(w9565);
+    mass_matrix[23][12] = F64x4::from(w9488);
+    mass_matrix[23][13] = F64x4::from(w9517);
+    mass_matrix[23][14] = F64x4::from(w9440);
+    mass_matrix[23][15] = F64x4::from(w9469);
+    mass_matrix[23][16] = F64x4::from(w9392);
+    mass_matrix[23][17] = F64x4::from(w9421);
+    mass_matrix[23][18] = F64x4::from(w9344);
+    mass_matrix[23][19] = F64x4::from(w9373);
+    mass_matrix[23][20] = F64x4::from(w9296);
+    mass_matrix[23][21] = F64x4::from(w9325);
+    mass_matrix[23][22] = F64x4::from(w9267);
+    mass_matrix[23][23] = F64x4::from(w514);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 12: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_12<A: MulAdd>(
+    p: &Params,
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 215],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15, qd16, qd17, qd18, qd19, qd20, qd21, qd22, qd23] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let Params {
+        g,
+        m1,
+        I1_xx,
+        I1_yy,
+        I1_zz,
+        I1_xy,
+        I1_xz,
+        I1_yz,
+        c1_x,
+        c1_y,
+        c1_z,
+        o1_x,
+        o1_y,
+        o1_z,
+        m2,
+        I2_xx,
+        I2_yy,
+        I2_zz,
+        I2_xy,
+        I2_xz,
+        I2_yz,
+        c2_x,
+        c2_y,
+        c2_z,
+        o2_x,
+        o2_y,
+        o2_z,
+        m3,
+        I3_xx,
+        I3_yy,
+        I3_zz,
+        I3_xy,
+        I3_xz,
+        I3_yz,
+        c3_x,
+        c3_y,
+        c3_z,
+        o3_x,
+        o3_y,
+        o3_z,
+        m4,
+        I4_xx,
+        I4_yy,
+        I4_zz,
+        I4_xy,
+        I4_xz,
+        I4_yz,
+        c4_x,
+        c4_y,
+        c4_z,
+        o4_x,
+        o4_y,
+        o4_z,
+        m5,
+        I5_xx,
+        I5_yy,
+        I5_zz,
+        I5_xy,
+        I5_xz,
+        I5_yz,
+        c5_x,
+        c5_y,
+        c5_z,
+        o5_x,
+        o5_y,
+        o5_z,
+        m6,
+        I6_xx,
+        I6_yy,
+        I6_zz,
+        I6_xy,
+        I6_xz,
+        I6_yz,
+        c6_x,
+        c6_y,
+        c6_z,
+        o6_x,
+        o6_y,
+        o6_z,
+        m7,
+        I7_xx,
+        I7_yy,
+        I7_zz,
+        I7_xy,
+        I7_xz,
+        I7_yz,
+        c7_x,
+        c7_y,
+        c7_z,
+        o7_x,
+        o7_y,
+        o7_z,
+        m8,
+        I8_xx,
+        I8_yy,
+        I8_zz,
+        I8_xy,
+        I8_xz,
+        I8_yz,
+        c8_x,
+        c8_y,
+        c8_z,
+        o8_x,
+        o8_y,
+        o8_z,
+        m9,
+        I9_xx,
+        I9_yy,
+        I9_zz,
+        I9_xy,
+        I9_xz,
+        I9_yz,
+        c9_x,
+        c9_y,
+        c9_z,
+        o9_x,
+        o9_y,
+        o9_z,
+        m10,
+        I10_xx,
+        I10_yy,
+        I10_zz,
+        I10_xy,
+        I10_xz,
+        I10_yz,
+        c10_x,
+        c10_y,
+        c10_z,
+        o10_x,
+        o10_y,
+        o10_z,
+        m11,
+        I11_xx,
+        I11_yy,
+        I11_zz,
+        I11_xy,
+        I11_xz,
+        I11_yz,
+        c11_x,
+        c11_y,
+        c11_z,
+        o11_x,
+        o11_y,
+        o11_z,
+        m12,
+        I12_xx,
+        I12_yy,
+        I12_zz,
+        I12_xy,
+        I12_xz,
+        I12_yz,
+        c12_x,
+        c12_y,
+        c12_z,
+        o12_x,
+        o12_y,
+        o12_z,
+        m13,
+        I13_xx,
+        I13_yy,
+        I13_zz,
+        I13_xy,
+        I13_xz,
+        I13_yz,
+        c13_x,
+        c13_y,
+        c13_z,
+        o13_x,
+        o13_y,
+        o13_z,
+        m14,
+        I14_xx,
+        I14_yy,
+        I14_zz,
+        I14_xy,
+        I14_xz,
+        I14_yz,
+        c14_x,
+        c14_y,
+        c14_z,
+        o14_x,
+        o14_y,
+        o14_z,
+        m15,
+        I15_xx,
+        I15_yy,
+        I15_zz,
+        I15_xy,
+        I15_xz,
+        I15_yz,
+        c15_x,
+        c15_y,
+        c15_z,
+        o15_x,
+        o15_y,
+        o15_z,
+        m16,
+        I16_xx,
+        I16_yy,
+        I16_zz,
+        I16_xy,
+        I16_xz,
+        I16_yz,
+        c16_x,
+        c16_y,
+        c16_z,
+        o16_x,
+        o16_y,
+        o16_z,
+        m17,
+        I17_xx,
+        I17_yy,
+        I17_zz,
+        I17_xy,
+        I17_xz,
+        I17_yz,
+        c17_x,
+        c17_y,
+        c17_z,
+        o17_x,
+        o17_y,
+        o17_z,
+        m18,
+        I18_xx,
+        I18_yy,
+        I18_zz,
+        I18_xy,
+        I18_xz,
+        I18_yz,
+        c18_x,
+        c18_y,
+        c18_z,
+        o18_x,
+        o18_y,
+        o18_z,
+        m19,
+        I19_xx,
+        I19_yy,
+        I19_zz,
+        I19_xy,
+        I19_xz,
+        I19_yz,
+        c19_x,
+        c19_y,
+        c19_z,
+        o19_x,
+        o19_y,
+        o19_z,
+        m20,
+        I20_xx,
+        I20_yy,
+        I20_zz,
+        I20_xy,
+        I20_xz,
+        I20_yz,
+        c20_x,
+        c20_y,
+        c20_z,
+        o20_x,
+        o20_y,
+        o20_z,
+        m21,
+        I21_xx,
+        I21_yy,
+        I21_zz,
+        I21_xy,
+        I21_xz,
+        I21_yz,
+        c21_x,
+        c21_y,
+        c21_z,
+        o21_x,
+        o21_y,
+        o21_z,
+        m22,
+        I22_xx,
+        I22_yy,
+        I22_zz,
+        I22_xy,
+        I22_xz,
+        I22_yz,
+        c22_x,
+        c22_y,
+        c22_z,
+        o22_x,
+        o22_y,
+        o22_z,
+        m23,
+        I23_xx,
+        I23_yy,
+        I23_zz,
+        I23_xy,
+        I23_xz,
+        I23_yz,
+        c23_x,
+        c23_y,
+        c23_z,
+        o23_x,
+        o23_y,
+        o23_z,
+        m24,
+        I24_xx,
+        I24_yy,
+        I24_zz,
+        I24_xy,
+        I24_xz,
+        I24_yz,
+        c24_x,
+        c24_y,
+        c24_z,
+        o24_x,
+        o24_y,
+        o24_z,
+        ..
+    } = *p;
+    let w3754 = shared[0];
+    let w10 = shared[1];
+    let w3406 = shared[2];
+    let w30 = shared[3];
+    let w3058 = shared[4];
+    let w50 = shared[5];
+    let w2710 = shared[6];
+    let w70 = shared[7];
+    let w2362 = shared[10];
+    let w90 = shared[11];
+    let w2014 = shared[12];
+    let w110 = shared[13];
+    let w1666 = shared[14];
+    let w130 = shared[15];
+    let w1318 = shared[16];
+    let w150 = shared[17];
+    let w970 = shared[18];
+    let w170 = shared[19];
+    let w622 = shared[20];
+    let w190 = shared[21];
+    let w335 = shared[22];
+    let w210 = shared[23];
+    let w241 = shared[24];
+    let w230 = shared[25];
+    let w307 = shared[31];
+    let w301 = shared[32];
+    let w594 = shared[48];
+    let w588 = shared[49];
+    let w942 = shared[67];
+    let w936 = shared[68];
+    let w1290 = shared[86];
+    let w1284 = shared[87];
+    let w1638 = shared[105];
+    let w1632 = shared[106];
+    let w1986 = shared[124];
+    let w1980 = shared[125];
+    let w2334 = shared[143];
+    let w2328 = shared[144];
+    let w2682 = shared[165];
+    let w2676 = shared[166];
+    let w3030 = shared[193];
+    let w3024 = shared[194];
+    let w3378 = shared[211];
+    let w3372 = shared[212];
+    let w3726 = shared[213];
+    let w3720 = shared[214];
+    let (w9979, w9952) = eomgen_core::trig::sin_cos(q0);
+    let (w9961, w9954) = eomgen_core::trig::sin_cos(gamma);
+    let (w9965, w9956) = eomgen_core::trig::sin_cos(psi);
+    let w9957 = w9954 * w9956;
+    let w9963 = w9961 * gamma_dot;
+    let w9967 = w9965 * psi_dot;
+    let w9968 = w9954 * w9967;
+    let w9969 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9956), F64x4::from(w9963), F64x4::from(w9968));
+    let w9970 = delta_dot * w9969;
+    let w9971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9957), F64x4::from(delta_ddot), F64x4::from(w9970));
+    let w9972 = w9954 * gamma_dot;
+    let w9975 = w9961 * psi_ddot;
+    let w9976 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w9972), F64x4::from(w9975));
+    let w9977 = w9971 - w9976;
+    let w9981 = w9956 * psi_dot;
+    let w9983 = w9965 * delta_ddot;
+    let w9984 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w9981), F64x4::from(w9983));
+    let w9985 = gamma_ddot - w9984;
+    let w9986 = w9979 * w9985;
+    let w9987 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9952), F64x4::from(w9977), F64x4::from(w9986));
+    let w9989 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w9965), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w9992 = w9961 * psi_dot;
+    let w9993 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9957), F64x4::from(delta_dot), F64x4::from(w9992));
+    let w9994 = w9979 * w9993;
+    let w9995 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9952), F64x4::from(w9989), F64x4::from(w9994));
+    let w9998 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9995), F64x4::from(qd0), F64x4::from(w9987));
+    let w10002 = w9979 * w9977;
+    let w10003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9952), F64x4::from(w9985), F64x4::from(w10002));
+    let w10005 = w9979 * w9989;
+    let w10006 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9952), F64x4::from(w9993), F64x4::from(w10005));
+    let w10008 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10006), F64x4::from(qd0), F64x4::from(w10003));
+    let w10009 = I1_yz * w10008;
+    let w10010 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xz), F64x4::from(w9998), F64x4::from(w10009));
+    let w10012 = w9961 * w9967;
+    let w10013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9956), F64x4::from(w9972), F64x4::from(w10012));
+    let w10015 = w9961 * w9956;
+    let w10016 = w10015 * delta_ddot;
+    let w10017 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w10013), F64x4::from(w10016));
+    let w10019 = psi_dot * w9963;
+    let w10020 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9954), F64x4::from(psi_ddot), F64x4::from(w10019));
+    let w10021 = w10017 + w10020;
+    let w10023 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_zz), F64x4::from(w10021), F64x4::from(w10010));
+    let w10027 = I1_yy * w9995;
+    let w10028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xy), F64x4::from(w10006), F64x4::from(w10027));
+    let w10030 = w9954 * psi_dot;
+    let w10031 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10015), F64x4::from(delta_dot), F64x4::from(w10030));
+    let w10032 = w10031 + qd0;
+    let w10034 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_yz), F64x4::from(w10032), F64x4::from(w10028));
+    let w10038 = I1_xy * w9995;
+    let w10039 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xx), F64x4::from(w10006), F64x4::from(w10038));
+    let w10041 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I1_xz), F64x4::from(w10032), F64x4::from(w10039));
+    let w10042 = w9995 * w10041;
+    let w10043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10006), F64x4::from(w10034), F64x4::from(w10042));
+    let w10044 = w10023 + w10043;
+    let (w10053, w10046) = eomgen_core::trig::sin_cos(delta);
+    let w10047 = w10046 * w9956;
+    let w10051 = w9965 * a_a_x;
+    let w10052 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10047), F64x4::from(a_a_y), F64x4::from(w10051));
+    let w10054 = w10053 * w9956;
+    let w10057 = a_a_z + g;
+    let w10059 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10054), F64x4::from(w10057), F64x4::from(w10052));
+    let w10063 = w9977 * o1_z;
+    let w10064 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10021), F64x4::from(o1_x), F64x4::from(w10063));
+    let w10065 = w10059 + w10064;
+    let w10068 = w10031 * o1_y;
+    let w10069 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9989), F64x4::from(o1_z), F64x4::from(w10068));
+    let w10072 = w9989 * o1_x;
+    let w10073 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9993), F64x4::from(o1_y), F64x4::from(w10072));
+    let w10074 = w9993 * w10073;
+    let w10075 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10031), F64x4::from(w10069), F64x4::from(w10074));
+    let w10076 = w10065 + w10075;
+    let w10080 = w10046 * w9965;
+    let w10082 = w10053 * w9961;
+    let w10083 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10080), F64x4::from(w9954), F64x4::from(w10082));
+    let w10084 = w10083 * a_a_y;
+    let w10085 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9957), F64x4::from(a_a_x), F64x4::from(w10084));
+    let w10086 = w10053 * w9965;
+    let w10088 = w10046 * w9961;
+    let w10089 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10086), F64x4::from(w9954), F64x4::from(w10088));
+    let w10091 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10089), F64x4::from(w10057), F64x4::from(w10085));
+    let w10093 = w10021 * o1_y;
+    let w10094 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9985), F64x4::from(o1_z), F64x4::from(w10093));
+    let w10095 = w10091 + w10094;
+    let w10098 = w9993 * o1_z;
+    let w10099 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10031), F64x4::from(o1_x), F64x4::from(w10098));
+    let w10100 = w10031 * w10099;
+    let w10101 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9989), F64x4::from(w10073), F64x4::from(w10100));
+    let w10102 = w10095 + w10101;
+    let w10103 = w9979 * w10102;
+    let w10104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9952), F64x4::from(w10076), F64x4::from(w10103));
+    let w10107 = w9998 * c1_z;
+    let w10108 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10021), F64x4::from(c1_x), F64x4::from(w10107));
+    let w10109 = w10104 + w10108;
+    let w10111 = w10032 * c1_y;
+    let w10112 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9995), F64x4::from(c1_z), F64x4::from(w10111));
+    let w10115 = w9995 * c1_x;
+    let w10116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10006), F64x4::from(c1_y), F64x4::from(w10115));
+    let w10117 = w10006 * w10116;
+    let w10118 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10032), F64x4::from(w10112), F64x4::from(w10117));
+    let w10119 = w10109 + w10118;
+    let w10120 = m1 * w10119;
+    let w10123 = w9979 * w10076;
+    let w10124 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9952), F64x4::from(w10102), F64x4::from(w10123));
+    let w10126 = w10021 * c1_y;
+    let w10127 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10008), F64x4::from(c1_z), F64x4::from(w10126));
+    let w10128 = w10124 + w10127;
+    let w10131 = w10006 * c1_z;
+    let w10132 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10032), F64x4::from(c1_x), F64x4::from(w10131));
+    let w10133 = w10032 * w10132;
+    let w10134 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9995), F64x4::from(w10116), F64x4::from(w10133));
+    let w10135 = w10128 + w10134;
+    let w10136 = m1 * w10135;
+    let w10137 = c1_y * w10136;
+    let w10138 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c1_x), F64x4::from(w10120), F64x4::from(w10137));
+    let w10139 = w10044 + w10138;
+    let w10141 = w3754 * w10021;
+    let w10142 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w9998), F64x4::from(w10141));
+    let w10144 = w10 * w10032;
+    let w10145 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3754), F64x4::from(w10006), F64x4::from(w10144));
+    let w10148 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10145), F64x4::from(qd1), F64x4::from(w10142));
+    let w10150 = I2_yz * w10008;
+    let w10151 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w10148), F64x4::from(w10150));
+    let w10153 = w10 * w10021;
+    let w10154 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3754), F64x4::from(w9998), F64x4::from(w10153));
+    let w10156 = w3754 * w10032;
+    let w10157 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w10006), F64x4::from(w10156));
+    let w10159 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10157), F64x4::from(qd1), F64x4::from(w10154));
+    let w10161 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w10159), F64x4::from(w10151));
+    let w10163 = w9995 + qd1;
+    let w10164 = I2_yy * w10163;
+    let w10165 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xy), F64x4::from(w10157), F64x4::from(w10164));
+    let w10167 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yz), F64x4::from(w10145), F64x4::from(w10165));
+    let w10170 = I2_xy * w10163;
+    let w10171 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w10157), F64x4::from(w10170));
+    let w10173 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w10145), F64x4::from(w10171));
+    let w10174 = w10163 * w10173;
+    let w10175 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10157), F64x4::from(w10167), F64x4::from(w10174));
+    let w10176 = w10161 + w10175;
+    let w10178 = w9998 * o2_z;
+    let w10179 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10021), F64x4::from(o2_x), F64x4::from(w10178));
+    let w10180 = w10104 + w10179;
+    let w10182 = w10032 * o2_y;
+    let w10183 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9995), F64x4::from(o2_z), F64x4::from(w10182));
+    let w10186 = w9995 * o2_x;
+    let w10187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10006), F64x4::from(o2_y), F64x4::from(w10186));
+    let w10188 = w10006 * w10187;
+    let w10189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10032), F64x4::from(w10183), F64x4::from(w10188));
+    let w10190 = w10180 + w10189;
+    let w10192 = w10148 * c2_z;
+    let w10193 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10159), F64x4::from(c2_x), F64x4::from(w10192));
+    let w10194 = w10190 + w10193;
+    let w10196 = w10145 * c2_y;
+    let w10197 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10163), F64x4::from(c2_z), F64x4::from(w10196));
+    let w10200 = w10163 * c2_x;
+    let w10201 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10157), F64x4::from(c2_y), F64x4::from(w10200));
+    let w10202 = w10157 * w10201;
+    let w10203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10145), F64x4::from(w10197), F64x4::from(w10202));
+    let w10204 = w10194 + w10203;
+    let w10205 = m2 * w10204;
+    let w10208 = w10021 * o2_y;
+    let w10209 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10008), F64x4::from(o2_z), F64x4::from(w10208));
+    let w10210 = w10124 + w10209;
+    let w10213 = w10006 * o2_z;
+    let w10214 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10032), F64x4::from(o2_x), F64x4::from(w10213));
+    let w10215 = w10032 * w10214;
+    let w10216 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9995), F64x4::from(w10187), F64x4::from(w10215));
+    let w10217 = w10210 + w10216;
+    let w10222 = w10053 * w9954;
+    let w10223 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10080), F64x4::from(w9961), F64x4::from(w10222));
+    let w10224 = w10223 * a_a_y;
+    let w10225 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10015), F64x4::from(a_a_x), F64x4::from(w10224));
+    let w10227 = w10046 * w9954;
+    let w10228 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10086), F64x4::from(w9961), F64x4::from(w10227));
+    let w10230 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10228), F64x4::from(w10057), F64x4::from(w10225));
+    let w10232 = w9985 * o1_x;
+    let w10233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9977), F64x4::from(o1_y), F64x4::from(w10232));
+    let w10234 = w10230 + w10233;
+    let w10236 = w9989 * w10069;
+    let w10237 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9993), F64x4::from(w10099), F64x4::from(w10236));
+    let w10238 = w10234 + w10237;
+    let w10240 = w10008 * o2_x;
+    let w10241 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9998), F64x4::from(o2_y), F64x4::from(w10240));
+    let w10242 = w10238 + w10241;
+    let w10244 = w9995 * w10183;
+    let w10245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10006), F64x4::from(w10214), F64x4::from(w10244));
+    let w10246 = w10242 + w10245;
+    let w10247 = w3754 * w10246;
+    let w10248 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w10217), F64x4::from(w10247));
+    let w10250 = w10159 * c2_y;
+    let w10251 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10008), F64x4::from(c2_z), F64x4::from(w10250));
+    let w10252 = w10248 + w10251;
+    let w10255 = w10157 * c2_z;
+    let w10256 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10145), F64x4::from(c2_x), F64x4::from(w10255));
+    let w10257 = w10145 * w10256;
+    let w10258 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10163), F64x4::from(w10201), F64x4::from(w10257));
+    let w10259 = w10252 + w10258;
+    let w10260 = m2 * w10259;
+    let w10261 = c2_y * w10260;
+    let w10262 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c2_x), F64x4::from(w10205), F64x4::from(w10261));
+    let w10263 = w10176 + w10262;
+    let w10265 = w3726 * w10008;
+    let w10266 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w10148), F64x4::from(w10265));
+    let w10268 = w3726 * w10157;
+    let w10269 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w10163), F64x4::from(w10268));
+    let w10272 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10269), F64x4::from(qd2), F64x4::from(w10266));
+    let w10275 = w3726 * w10148;
+    let w10276 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w10008), F64x4::from(w10275));
+    let w10278 = w3726 * w10163;
+    let w10279 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w10157), F64x4::from(w10278));
+    let w10281 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10279), F64x4::from(qd2), F64x4::from(w10276));
+    let w10282 = I3_yz * w10281;
+    let w10283 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w10272), F64x4::from(w10282));
+    let w10285 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_zz), F64x4::from(w10159), F64x4::from(w10283));
+    let w10287 = I3_yy * w10269;
+    let w10288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xy), F64x4::from(w10279), F64x4::from(w10287));
+    let w10289 = w10145 + qd2;
+    let w10291 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_yz), F64x4::from(w10289), F64x4::from(w10288));
+    let w10294 = I3_xy * w10269;
+    let w10295 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xx), F64x4::from(w10279), F64x4::from(w10294));
+    let w10297 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w10289), F64x4::from(w10295));
+    let w10298 = w10269 * w10297;
+    let w10299 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10279), F64x4::from(w10291), F64x4::from(w10298));
+    let w10300 = w10285 + w10299;
+    let w10302 = w10148 * o3_z;
+    let w10303 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10159), F64x4::from(o3_x), F64x4::from(w10302));
+    let w10304 = w10190 + w10303;
+    let w10306 = w10145 * o3_y;
+    let w10307 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10163), F64x4::from(o3_z), F64x4::from(w10306));
+    let w10310 = w10163 * o3_x;
+    let w10311 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10157), F64x4::from(o3_y), F64x4::from(w10310));
+    let w10312 = w10157 * w10311;
+    let w10313 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10145), F64x4::from(w10307), F64x4::from(w10312));
+    let w10314 = w10304 + w10313;
+    let w10317 = w10159 * o3_y;
+    let w10318 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10008), F64x4::from(o3_z), F64x4::from(w10317));
+    let w10319 = w10248 + w10318;
+    let w10322 = w10157 * o3_z;
+    let w10323 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10145), F64x4::from(o3_x), F64x4::from(w10322));
+    let w10324 = w10145 * w10323;
+    let w10325 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10163), F64x4::from(w10311), F64x4::from(w10324));
+    let w10326 = w10319 + w10325;
+    let w10327 = w3726 * w10326;
+    let w10328 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w10314), F64x4::from(w10327));
+    let w10330 = w10272 * c3_z;
+    let w10331 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10159), F64x4::from(c3_x), F64x4::from(w10330));
+    let w10332 = w10328 + w10331;
+    let w10334 = w10289 * c3_y;
+    let w10335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10269), F64x4::from(c3_z), F64x4::from(w10334));
+    let w10338 = w10269 * c3_x;
+    let w10339 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10279), F64x4::from(c3_y), F64x4::from(w10338));
+    let w10340 = w10279 * w10339;
+    let w10341 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10289), F64x4::from(w10335), F64x4::from(w10340));
+    let w10342 = w10332 + w10341;
+    let w10343 = m3 * w10342;
+    let w10346 = w3726 * w10314;
+    let w10347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w10326), F64x4::from(w10346));
+    let w10349 = w10159 * c3_y;
+    let w10350 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10281), F64x4::from(c3_z), F64x4::from(w10349));
+    let w10351 = w10347 + w10350;
+    let w10354 = w10279 * c3_z;
+    let w10355 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10289), F64x4::from(c3_x), F64x4::from(w10354));
+    let w10356 = w10289 * w10355;
+    let w10357 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10269), F64x4::from(w10339), F64x4::from(w10356));
+    let w10358 = w10351 + w10357;
+    let w10359 = m3 * w10358;
+    let w10360 = c3_y * w10359;
+    let w10361 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c3_x), F64x4::from(w10343), F64x4::from(w10360));
+    let w10362 = w10300 + w10361;
+    let w10364 = w3406 * w10159;
+    let w10365 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w10272), F64x4::from(w10364));
+    let w10367 = w30 * w10289;
+    let w10368 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w10279), F64x4::from(w10367));
+    let w10371 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10368), F64x4::from(qd3), F64x4::from(w10365));
+    let w10373 = I4_yz * w10281;
+    let w10374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w10371), F64x4::from(w10373));
+    let w10376 = w30 * w10159;
+    let w10377 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w10272), F64x4::from(w10376));
+    let w10379 = w3406 * w10289;
+    let w10380 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w10279), F64x4::from(w10379));
+    let w10382 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10380), F64x4::from(qd3), F64x4::from(w10377));
+    let w10384 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_zz), F64x4::from(w10382), F64x4::from(w10374));
+    let w10386 = w10269 + qd3;
+    let w10387 = I4_yy * w10386;
+    let w10388 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xy), F64x4::from(w10380), F64x4::from(w10387));
+    let w10390 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_yz), F64x4::from(w10368), F64x4::from(w10388));
+    let w10393 = I4_xy * w10386;
+    let w10394 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xx), F64x4::from(w10380), F64x4::from(w10393));
+    let w10396 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w10368), F64x4::from(w10394));
+    let w10397 = w10386 * w10396;
+    let w10398 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10380), F64x4::from(w10390), F64x4::from(w10397));
+    let w10399 = w10384 + w10398;
+    let w10401 = w10272 * o4_z;
+    let w10402 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10159), F64x4::from(o4_x), F64x4::from(w10401));
+    let w10403 = w10328 + w10402;
+    let w10405 = w10289 * o4_y;
+    let w10406 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10269), F64x4::from(o4_z), F64x4::from(w10405));
+    let w10409 = w10269 * o4_x;
+    let w10410 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10279), F64x4::from(o4_y), F64x4::from(w10409));
+    let w10411 = w10279 * w10410;
+    let w10412 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10289), F64x4::from(w10406), F64x4::from(w10411));
+    let w10413 = w10403 + w10412;
+    let w10415 = w10371 * c4_z;
+    let w10416 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10382), F64x4::from(c4_x), F64x4::from(w10415));
+    let w10417 = w10413 + w10416;
+    let w10419 = w10368 * c4_y;
+    let w10420 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10386), F64x4::from(c4_z), F64x4::from(w10419));
+    let w10423 = w10386 * c4_x;
+    let w10424 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10380), F64x4::from(c4_y), F64x4::from(w10423));
+    let w10425 = w10380 * w10424;
+    let w10426 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10368), F64x4::from(w10420), F64x4::from(w10425));
+    let w10427 = w10417 + w10426;
+    let w10428 = m4 * w10427;
+    let w10431 = w10159 * o4_y;
+    let w10432 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10281), F64x4::from(o4_z), F64x4::from(w10431));
+    let w10433 = w10347 + w10432;
+    let w10436 = w10279 * o4_z;
+    let w10437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10289), F64x4::from(o4_x), F64x4::from(w10436));
+    let w10438 = w10289 * w10437;
+    let w10439 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10269), F64x4::from(w10410), F64x4::from(w10438));
+    let w10440 = w10433 + w10439;
+    let w10443 = w10 * w10246;
+    let w10444 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3754), F64x4::from(w10217), F64x4::from(w10443));
+    let w10446 = w10008 * o3_x;
+    let w10447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10148), F64x4::from(o3_y), F64x4::from(w10446));
+    let w10448 = w10444 + w10447;
+    let w10450 = w10163 * w10307;
+    let w10451 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10157), F64x4::from(w10323), F64x4::from(w10450));
+    let w10452 = w10448 + w10451;
+    let w10454 = w10281 * o4_x;
+    let w10455 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10272), F64x4::from(o4_y), F64x4::from(w10454));
+    let w10456 = w10452 + w10455;
+    let w10458 = w10269 * w10406;
+    let w10459 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10279), F64x4::from(w10437), F64x4::from(w10458));
+    let w10460 = w10456 + w10459;
+    let w10461 = w3406 * w10460;
+    let w10462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w10440), F64x4::from(w10461));
+    let w10464 = w10382 * c4_y;
+    let w10465 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10281), F64x4::from(c4_z), F64x4::from(w10464));
+    let w10466 = w10462 + w10465;
+    let w10469 = w10380 * c4_z;
+    let w10470 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10368), F64x4::from(c4_x), F64x4::from(w10469));
+    let w10471 = w10368 * w10470;
+    let w10472 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10386), F64x4::from(w10424), F64x4::from(w10471));
+    let w10473 = w10466 + w10472;
+    let w10474 = m4 * w10473;
+    let w10475 = c4_y * w10474;
+    let w10476 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c4_x), F64x4::from(w10428), F64x4::from(w10475));
+    let w10477 = w10399 + w10476;
+    let w10479 = w3378 * w10281;
+    let w10480 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w10371), F64x4::from(w10479));
+    let w10482 = w3378 * w10380;
+    let w10483 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w10386), F64x4::from(w10482));
+    let w10486 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10483), F64x4::from(qd4), F64x4::from(w10480));
+    let w10489 = w3378 * w10371;
+    let w10490 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w10281), F64x4::from(w10489));
+    let w10492 = w3378 * w10386;
+    let w10493 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w10380), F64x4::from(w10492));
+    let w10495 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10493), F64x4::from(qd4), F64x4::from(w10490));
+    let w10496 = I5_yz * w10495;
+    let w10497 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xz), F64x4::from(w10486), F64x4::from(w10496));
+    let w10499 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_zz), F64x4::from(w10382), F64x4::from(w10497));
+    let w10501 = I5_yy * w10483;
+    let w10502 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xy), F64x4::from(w10493), F64x4::from(w10501));
+    let w10503 = w10368 + qd4;
+    let w10505 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_yz), F64x4::from(w10503), F64x4::from(w10502));
+    let w10508 = I5_xy * w10483;
+    let w10509 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xx), F64x4::from(w10493), F64x4::from(w10508));
+    let w10511 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xz), F64x4::from(w10503), F64x4::from(w10509));
+    let w10512 = w10483 * w10511;
+    let w10513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10493), F64x4::from(w10505), F64x4::from(w10512));
+    let w10514 = w10499 + w10513;
+    let w10516 = w10371 * o5_z;
+    let w10517 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10382), F64x4::from(o5_x), F64x4::from(w10516));
+    let w10518 = w10413 + w10517;
+    let w10520 = w10368 * o5_y;
+    let w10521 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10386), F64x4::from(o5_z), F64x4::from(w10520));
+    let w10524 = w10386 * o5_x;
+    let w10525 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10380), F64x4::from(o5_y), F64x4::from(w10524));
+    let w10526 = w10380 * w10525;
+    let w10527 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10368), F64x4::from(w10521), F64x4::from(w10526));
+    let w10528 = w10518 + w10527;
+    let w10531 = w10382 * o5_y;
+    let w10532 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10281), F64x4::from(o5_z), F64x4::from(w10531));
+    let w10533 = w10462 + w10532;
+    let w10536 = w10380 * o5_z;
+    let w10537 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10368), F64x4::from(o5_x), F64x4::from(w10536));
+    let w10538 = w10368 * w10537;
+    let w10539 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10386), F64x4::from(w10525), F64x4::from(w10538));
+    let w10540 = w10533 + w10539;
+    let w10541 = w3378 * w10540;
+    let w10542 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w10528), F64x4::from(w10541));
+    let w10544 = w10486 * c5_z;
+    let w10545 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10382), F64x4::from(c5_x), F64x4::from(w10544));
+    let w10546 = w10542 + w10545;
+    let w10548 = w10503 * c5_y;
+    let w10549 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10483), F64x4::from(c5_z), F64x4::from(w10548));
+    let w10552 = w10483 * c5_x;
+    let w10553 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10493), F64x4::from(c5_y), F64x4::from(w10552));
+    let w10554 = w10493 * w10553;
+    let w10555 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10503), F64x4::from(w10549), F64x4::from(w10554));
+    let w10556 = w10546 + w10555;
+    let w10557 = m5 * w10556;
+    let w10560 = w3378 * w10528;
+    let w10561 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w10540), F64x4::from(w10560));
+    let w10563 = w10382 * c5_y;
+    let w10564 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10495), F64x4::from(c5_z), F64x4::from(w10563));
+    let w10565 = w10561 + w10564;
+    let w10568 = w10493 * c5_z;
+    let w10569 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10503), F64x4::from(c5_x), F64x4::from(w10568));
+    let w10570 = w10503 * w10569;
+    let w10571 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10483), F64x4::from(w10553), F64x4::from(w10570));
+    let w10572 = w10565 + w10571;
+    let w10573 = m5 * w10572;
+    let w10574 = c5_y * w10573;
+    let w10575 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c5_x), F64x4::from(w10557), F64x4::from(w10574));
+    let w10576 = w10514 + w10575;
+    let w10578 = w3058 * w10382;
+    let w10579 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w10486), F64x4::from(w10578));
+    let w10581 = w50 * w10503;
+    let w10582 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w10493), F64x4::from(w10581));
+    let w10585 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10582), F64x4::from(qd5), F64x4::from(w10579));
+    let w10587 = I6_yz * w10495;
+    let w10588 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xz), F64x4::from(w10585), F64x4::from(w10587));
+    let w10590 = w50 * w10382;
+    let w10591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w10486), F64x4::from(w10590));
+    let w10593 = w3058 * w10503;
+    let w10594 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w10493), F64x4::from(w10593));
+    let w10596 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10594), F64x4::from(qd5), F64x4::from(w10591));
+    let w10598 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_zz), F64x4::from(w10596), F64x4::from(w10588));
+    let w10600 = w10483 + qd5;
+    let w10601 = I6_yy * w10600;
+    let w10602 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xy), F64x4::from(w10594), F64x4::from(w10601));
+    let w10604 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_yz), F64x4::from(w10582), F64x4::from(w10602));
+    let w10607 = I6_xy * w10600;
+    let w10608 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xx), F64x4::from(w10594), F64x4::from(w10607));
+    let w10610 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xz), F64x4::from(w10582), F64x4::from(w10608));
+    let w10611 = w10600 * w10610;
+    let w10612 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10594), F64x4::from(w10604), F64x4::from(w10611));
+    let w10613 = w10598 + w10612;
+    let w10615 = w10486 * o6_z;
+    let w10616 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10382), F64x4::from(o6_x), F64x4::from(w10615));
+    let w10617 = w10542 + w10616;
+    let w10619 = w10503 * o6_y;
+    let w10620 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10483), F64x4::from(o6_z), F64x4::from(w10619));
+    let w10623 = w10483 * o6_x;
+    let w10624 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10493), F64x4::from(o6_y), F64x4::from(w10623));
+    let w10625 = w10493 * w10624;
+    let w10626 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10503), F64x4::from(w10620), F64x4::from(w10625));
+    let w10627 = w10617 + w10626;
+    let w10629 = w10585 * c6_z;
+    let w10630 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10596), F64x4::from(c6_x), F64x4::from(w10629));
+    let w10631 = w10627 + w10630;
+    let w10633 = w10582 * c6_y;
+    let w10634 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10600), F64x4::from(c6_z), F64x4::from(w10633));
+    let w10637 = w10600 * c6_x;
+    let w10638 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10594), F64x4::from(c6_y), F64x4::from(w10637));
+    let w10639 = w10594 * w10638;
+    let w10640 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10582), F64x4::from(w10634), F64x4::from(w10639));
+    let w10641 = w10631 + w10640;
+    let w10642 = m6 * w10641;
+    let w10645 = w10382 * o6_y;
+    let w10646 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10495), F64x4::from(o6_z), F64x4::from(w10645));
+    let w10647 = w10561 + w10646;
+    let w10650 = w10493 * o6_z;
+    let w10651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10503), F64x4::from(o6_x), F64x4::from(w10650));
+    let w10652 = w10503 * w10651;
+    let w10653 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10483), F64x4::from(w10624), F64x4::from(w10652));
+    let w10654 = w10647 + w10653;
+    let w10657 = w30 * w10460;
+    let w10658 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3406), F64x4::from(w10440), F64x4::from(w10657));
+    let w10660 = w10281 * o5_x;
+    let w10661 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10371), F64x4::from(o5_y), F64x4::from(w10660));
+    let w10662 = w10658 + w10661;
+    let w10664 = w10386 * w10521;
+    let w10665 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10380), F64x4::from(w10537), F64x4::from(w10664));
+    let w10666 = w10662 + w10665;
+    let w10668 = w10495 * o6_x;
+    let w10669 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10486), F64x4::from(o6_y), F64x4::from(w10668));
+    let w10670 = w10666 + w10669;
+    let w10672 = w10483 * w10620;
+    let w10673 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10493), F64x4::from(w10651), F64x4::from(w10672));
+    let w10674 = w10670 + w10673;
+    let w10675 = w3058 * w10674;
+    let w10676 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w10654), F64x4::from(w10675));
+    let w10678 = w10596 * c6_y;
+    let w10679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10495), F64x4::from(c6_z), F64x4::from(w10678));
+    let w10680 = w10676 + w10679;
+    let w10683 = w10594 * c6_z;
+    let w10684 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10582), F64x4::from(c6_x), F64x4::from(w10683));
+    let w10685 = w10582 * w10684;
+    let w10686 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10600), F64x4::from(w10638), F64x4::from(w10685));
+    let w10687 = w10680 + w10686;
+    let w10688 = m6 * w10687;
+    let w10689 = c6_y * w10688;
+    let w10690 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c6_x), F64x4::from(w10642), F64x4::from(w10689));
+    let w10691 = w10613 + w10690;
+    let w10693 = w3030 * w10495;
+    let w10694 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w10585), F64x4::from(w10693));
+    let w10696 = w3030 * w10594;
+    let w10697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w10600), F64x4::from(w10696));
+    let w10700 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10697), F64x4::from(qd6), F64x4::from(w10694));
+    let w10703 = w3030 * w10585;
+    let w10704 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w10495), F64x4::from(w10703));
+    let w10706 = w3030 * w10600;
+    let w10707 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w10594), F64x4::from(w10706));
+    let w10709 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10707), F64x4::from(qd6), F64x4::from(w10704));
+    let w10710 = I7_yz * w10709;
+    let w10711 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xz), F64x4::from(w10700), F64x4::from(w10710));
+    let w10713 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_zz), F64x4::from(w10596), F64x4::from(w10711));
+    let w10715 = I7_yy * w10697;
+    let w10716 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xy), F64x4::from(w10707), F64x4::from(w10715));
+    let w10717 = w10582 + qd6;
+    let w10719 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_yz), F64x4::from(w10717), F64x4::from(w10716));
+    let w10722 = I7_xy * w10697;
+    let w10723 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xx), F64x4::from(w10707), F64x4::from(w10722));
+    let w10725 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xz), F64x4::from(w10717), F64x4::from(w10723));
+    let w10726 = w10697 * w10725;
+    let w10727 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10707), F64x4::from(w10719), F64x4::from(w10726));
+    let w10728 = w10713 + w10727;
+    let w10730 = w10585 * o7_z;
+    let w10731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10596), F64x4::from(o7_x), F64x4::from(w10730));
+    let w10732 = w10627 + w10731;
+    let w10734 = w10582 * o7_y;
+    let w10735 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10600), F64x4::from(o7_z), F64x4::from(w10734));
+    let w10738 = w10600 * o7_x;
+    let w10739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10594), F64x4::from(o7_y), F64x4::from(w10738));
+    let w10740 = w10594 * w10739;
+    let w10741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10582), F64x4::from(w10735), F64x4::from(w10740));
+    let w10742 = w10732 + w10741;
+    let w10745 = w10596 * o7_y;
+    let w10746 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10495), F64x4::from(o7_z), F64x4::from(w10745));
+    let w10747 = w10676 + w10746;
+    let w10750 = w10594 * o7_z;
+    let w10751 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10582), F64x4::from(o7_x), F64x4::from(w10750));
+    let w10752 = w10582 * w10751;
+    let w10753 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10600), F64x4::from(w10739), F64x4::from(w10752));
+    let w10754 = w10747 + w10753;
+    let w10755 = w3030 * w10754;
+    let w10756 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w10742), F64x4::from(w10755));
+    let w10758 = w10700 * c7_z;
+    let w10759 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10596), F64x4::from(c7_x), F64x4::from(w10758));
+    let w10760 = w10756 + w10759;
+    let w10762 = w10717 * c7_y;
+    let w10763 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10697), F64x4::from(c7_z), F64x4::from(w10762));
+    let w10766 = w10697 * c7_x;
+    let w10767 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10707), F64x4::from(c7_y), F64x4::from(w10766));
+    let w10768 = w10707 * w10767;
+    let w10769 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10717), F64x4::from(w10763), F64x4::from(w10768));
+    let w10770 = w10760 + w10769;
+    let w10771 = m7 * w10770;
+    let w10774 = w3030 * w10742;
+    let w10775 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w10754), F64x4::from(w10774));
+    let w10777 = w10596 * c7_y;
+    let w10778 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10709), F64x4::from(c7_z), F64x4::from(w10777));
+    let w10779 = w10775 + w10778;
+    let w10782 = w10707 * c7_z;
+    let w10783 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10717), F64x4::from(c7_x), F64x4::from(w10782));
+    let w10784 = w10717 * w10783;
+    let w10785 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10697), F64x4::from(w10767), F64x4::from(w10784));
+    let w10786 = w10779 + w10785;
+    let w10787 = m7 * w10786;
+    let w10788 = c7_y * w10787;
+    let w10789 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c7_x), F64x4::from(w10771), F64x4::from(w10788));
+    let w10790 = w10728 + w10789;
+    let w10792 = w2710 * w10596;
+    let w10793 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w10700), F64x4::from(w10792));
+    let w10795 = w70 * w10717;
+    let w10796 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w10707), F64x4::from(w10795));
+    let w10799 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10796), F64x4::from(qd7), F64x4::from(w10793));
+    let w10801 = I8_yz * w10709;
+    let w10802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xz), F64x4::from(w10799), F64x4::from(w10801));
+    let w10804 = w70 * w10596;
+    let w10805 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w10700), F64x4::from(w10804));
+    let w10807 = w2710 * w10717;
+    let w10808 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w10707), F64x4::from(w10807));
+    let w10810 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10808), F64x4::from(qd7), F64x4::from(w10805));
+    let w10812 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_zz), F64x4::from(w10810), F64x4::from(w10802));
+    let w10814 = w10697 + qd7;
+    let w10815 = I8_yy * w10814;
+    let w10816 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xy), F64x4::from(w10808), F64x4::from(w10815));
+    let w10818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_yz), F64x4::from(w10796), F64x4::from(w10816));
+    let w10821 = I8_xy * w10814;
+    let w10822 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xx), F64x4::from(w10808), F64x4::from(w10821));
+    let w10824 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xz), F64x4::from(w10796), F64x4::from(w10822));
+    let w10825 = w10814 * w10824;
+    let w10826 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10808), F64x4::from(w10818), F64x4::from(w10825));
+    let w10827 = w10812 + w10826;
+    let w10829 = w10700 * o8_z;
+    let w10830 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10596), F64x4::from(o8_x), F64x4::from(w10829));
+    let w10831 = w10756 + w10830;
+    let w10833 = w10717 * o8_y;
+    let w10834 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10697), F64x4::from(o8_z), F64x4::from(w10833));
+    let w10837 = w10697 * o8_x;
+    let w10838 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10707), F64x4::from(o8_y), F64x4::from(w10837));
+    let w10839 = w10707 * w10838;
+    let w10840 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10717), F64x4::from(w10834), F64x4::from(w10839));
+    let w10841 = w10831 + w10840;
+    let w10843 = w10799 * c8_z;
+    let w10844 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10810), F64x4::from(c8_x), F64x4::from(w10843));
+    let w10845 = w10841 + w10844;
+    let w10847 = w10796 * c8_y;
+    let w10848 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10814), F64x4::from(c8_z), F64x4::from(w10847));
+    let w10851 = w10814 * c8_x;
+    let w10852 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10808), F64x4::from(c8_y), F64x4::from(w10851));
+    let w10853 = w10808 * w10852;
+    let w10854 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10796), F64x4::from(w10848), F64x4::from(w10853));
+    let w10855 = w10845 + w10854;
+    let w10856 = m8 * w10855;
+    let w10859 = w10596 * o8_y;
+    let w10860 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10709), F64x4::from(o8_z), F64x4::from(w10859));
+    let w10861 = w10775 + w10860;
+    let w10864 = w10707 * o8_z;
+    let w10865 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10717), F64x4::from(o8_x), F64x4::from(w10864));
+    let w10866 = w10717 * w10865;
+    let w10867 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10697), F64x4::from(w10838), F64x4::from(w10866));
+    let w10868 = w10861 + w10867;
+    let w10871 = w50 * w10674;
+    let w10872 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3058), F64x4::from(w10654), F64x4::from(w10871));
+    let w10874 = w10495 * o7_x;
+    let w10875 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10585), F64x4::from(o7_y), F64x4::from(w10874));
+    let w10876 = w10872 + w10875;
+    let w10878 = w10600 * w10735;
+    let w10879 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10594), F64x4::from(w10751), F64x4::from(w10878));
+    let w10880 = w10876 + w10879;
+    let w10882 = w10709 * o8_x;
+    let w10883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10700), F64x4::from(o8_y), F64x4::from(w10882));
+    let w10884 = w10880 + w10883;
+    let w10886 = w10697 * w10834;
+    let w10887 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10707), F64x4::from(w10865), F64x4::from(w10886));
+    let w10888 = w10884 + w10887;
+    let w10889 = w2710 * w10888;
+    let w10890 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w10868), F64x4::from(w10889));
+    let w10892 = w10810 * c8_y;
+    let w10893 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10709), F64x4::from(c8_z), F64x4::from(w10892));
+    let w10894 = w10890 + w10893;
+    let w10897 = w10808 * c8_z;
+    let w10898 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10796), F64x4::from(c8_x), F64x4::from(w10897));
+    let w10899 = w10796 * w10898;
+    let w10900 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10814), F64x4::from(w10852), F64x4::from(w10899));
+    let w10901 = w10894 + w10900;
+    let w10902 = m8 * w10901;
+    let w10903 = c8_y * w10902;
+    let w10904 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c8_x), F64x4::from(w10856), F64x4::from(w10903));
+    let w10905 = w10827 + w10904;
+    let w10907 = w2682 * w10709;
+    let w10908 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w10799), F64x4::from(w10907));
+    let w10910 = w2682 * w10808;
+    let w10911 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w10814), F64x4::from(w10910));
+    let w10914 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10911), F64x4::from(qd8), F64x4::from(w10908));
+    let w10917 = w2682 * w10799;
+    let w10918 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w10709), F64x4::from(w10917));
+    let w10920 = w2682 * w10814;
+    let w10921 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w10808), F64x4::from(w10920));
+    let w10923 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10921), F64x4::from(qd8), F64x4::from(w10918));
+    let w10924 = I9_yz * w10923;
+    let w10925 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xz), F64x4::from(w10914), F64x4::from(w10924));
+    let w10927 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_zz), F64x4::from(w10810), F64x4::from(w10925));
+    let w10929 = I9_yy * w10911;
+    let w10930 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xy), F64x4::from(w10921), F64x4::from(w10929));
+    let w10931 = w10796 + qd8;
+    let w10933 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_yz), F64x4::from(w10931), F64x4::from(w10930));
+    let w10936 = I9_xy * w10911;
+    let w10937 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xx), F64x4::from(w10921), F64x4::from(w10936));
+    let w10939 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xz), F64x4::from(w10931), F64x4::from(w10937));
+    let w10940 = w10911 * w10939;
+    let w10941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10921), F64x4::from(w10933), F64x4::from(w10940));
+    let w10942 = w10927 + w10941;
+    let w10944 = w10799 * o9_z;
+    let w10945 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10810), F64x4::from(o9_x), F64x4::from(w10944));
+    let w10946 = w10841 + w10945;
+    let w10948 = w10796 * o9_y;
+    let w10949 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10814), F64x4::from(o9_z), F64x4::from(w10948));
+    let w10952 = w10814 * o9_x;
+    let w10953 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10808), F64x4::from(o9_y), F64x4::from(w10952));
+    let w10954 = w10808 * w10953;
+    let w10955 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10796), F64x4::from(w10949), F64x4::from(w10954));
+    let w10956 = w10946 + w10955;
+    let w10959 = w10810 * o9_y;
+    let w10960 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10709), F64x4::from(o9_z), F64x4::from(w10959));
+    let w10961 = w10890 + w10960;
+    let w10964 = w10808 * o9_z;
+    let w10965 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10796), F64x4::from(o9_x), F64x4::from(w10964));
+    let w10966 = w10796 * w10965;
+    let w10967 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10814), F64x4::from(w10953), F64x4::from(w10966));
+    let w10968 = w10961 + w10967;
+    let w10969 = w2682 * w10968;
+    let w10970 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w10956), F64x4::from(w10969));
+    let w10972 = w10914 * c9_z;
+    let w10973 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10810), F64x4::from(c9_x), F64x4::from(w10972));
+    let w10974 = w10970 + w10973;
+    let w10976 = w10931 * c9_y;
+    let w10977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10911), F64x4::from(c9_z), F64x4::from(w10976));
+    let w10980 = w10911 * c9_x;
+    let w10981 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10921), F64x4::from(c9_y), F64x4::from(w10980));
+    let w10982 = w10921 * w10981;
+    let w10983 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10931), F64x4::from(w10977), F64x4::from(w10982));
+    let w10984 = w10974 + w10983;
+    let w10985 = m9 * w10984;
+    let w10988 = w2682 * w10956;
+    let w10989 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w10968), F64x4::from(w10988));
+    let w10991 = w10810 * c9_y;
+    let w10992 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10923), F64x4::from(c9_z), F64x4::from(w10991));
+    let w10993 = w10989 + w10992;
+    let w10996 = w10921 * c9_z;
+    let w10997 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10931), F64x4::from(c9_x), F64x4::from(w10996));
+    let w10998 = w10931 * w10997;
+    let w10999 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10911), F64x4::from(w10981), F64x4::from(w10998));
+    let w11000 = w10993 + w10999;
+    let w11001 = m9 * w11000;
+    let w11002 = c9_y * w11001;
+    let w11003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c9_x), F64x4::from(w10985), F64x4::from(w11002));
+    let w11004 = w10942 + w11003;
+    let w11006 = w2362 * w10810;
+    let w11007 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w10914), F64x4::from(w11006));
+    let w11009 = w90 * w10931;
+    let w11010 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2362), F64x4::from(w10921), F64x4::from(w11009));
+    let w11013 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11010), F64x4::from(qd9), F64x4::from(w11007));
+    let w11015 = I10_yz * w10923;
+    let w11016 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xz), F64x4::from(w11013), F64x4::from(w11015));
+    let w11018 = w90 * w10810;
+    let w11019 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2362), F64x4::from(w10914), F64x4::from(w11018));
+    let w11021 = w2362 * w10931;
+    let w11022 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w10921), F64x4::from(w11021));
+    let w11024 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11022), F64x4::from(qd9), F64x4::from(w11019));
+    let w11026 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_zz), F64x4::from(w11024), F64x4::from(w11016));
+    let w11028 = w10911 + qd9;
+    let w11029 = I10_yy * w11028;
+    let w11030 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xy), F64x4::from(w11022), F64x4::from(w11029));
+    let w11032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_yz), F64x4::from(w11010), F64x4::from(w11030));
+    let w11035 = I10_xy * w11028;
+    let w11036 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xx), F64x4::from(w11022), F64x4::from(w11035));
+    let w11038 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xz), F64x4::from(w11010), F64x4::from(w11036));
+    let w11039 = w11028 * w11038;
+    let w11040 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11022), F64x4::from(w11032), F64x4::from(w11039));
+    let w11041 = w11026 + w11040;
+    let w11043 = w10914 * o10_z;
+    let w11044 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10810), F64x4::from(o10_x), F64x4::from(w11043));
+    let w11045 = w10970 + w11044;
+    let w11047 = w10931 * o10_y;
+    let w11048 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10911), F64x4::from(o10_z), F64x4::from(w11047));
+    let w11051 = w10911 * o10_x;
+    let w11052 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10921), F64x4::from(o10_y), F64x4::from(w11051));
+    let w11053 = w10921 * w11052;
+    let w11054 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10931), F64x4::from(w11048), F64x4::from(w11053));
+    let w11055 = w11045 + w11054;
+    let w11057 = w11013 * c10_z;
+    let w11058 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11024), F64x4::from(c10_x), F64x4::from(w11057));
+    let w11059 = w11055 + w11058;
+    let w11061 = w11010 * c10_y;
+    let w11062 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11028), F64x4::from(c10_z), F64x4::from(w11061));
+    let w11065 = w11028 * c10_x;
+    let w11066 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11022), F64x4::from(c10_y), F64x4::from(w11065));
+    let w11067 = w11022 * w11066;
+    let w11068 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11010), F64x4::from(w11062), F64x4::from(w11067));
+    let w11069 = w11059 + w11068;
+    let w11070 = m10 * w11069;
+    let w11073 = w10810 * o10_y;
+    let w11074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10923), F64x4::from(o10_z), F64x4::from(w11073));
+    let w11075 = w10989 + w11074;
+    let w11078 = w10921 * o10_z;
+    let w11079 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10931), F64x4::from(o10_x), F64x4::from(w11078));
+    let w11080 = w10931 * w11079;
+    let w11081 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10911), F64x4::from(w11052), F64x4::from(w11080));
+    let w11082 = w11075 + w11081;
+    let w11085 = w70 * w10888;
+    let w11086 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2710), F64x4::from(w10868), F64x4::from(w11085));
+    let w11088 = w10709 * o9_x;
+    let w11089 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10799), F64x4::from(o9_y), F64x4::from(w11088));
+    let w11090 = w11086 + w11089;
+    let w11092 = w10814 * w10949;
+    let w11093 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10808), F64x4::from(w10965), F64x4::from(w11092));
+    let w11094 = w11090 + w11093;
+    let w11096 = w10923 * o10_x;
+    let w11097 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10914), F64x4::from(o10_y), F64x4::from(w11096));
+    let w11098 = w11094 + w11097;
+    let w11100 = w10911 * w11048;
+    let w11101 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10921), F64x4::from(w11079), F64x4::from(w11100));
+    let w11102 = w11098 + w11101;
+    let w11103 = w2362 * w11102;
+    let w11104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w11082), F64x4::from(w11103));
+    let w11106 = w11024 * c10_y;
+    let w11107 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10923), F64x4::from(c10_z), F64x4::from(w11106));
+    let w11108 = w11104 + w11107;
+    let w11111 = w11022 * c10_z;
+    let w11112 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11010), F64x4::from(c10_x), F64x4::from(w11111));
+    let w11113 = w11010 * w11112;
+    let w11114 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11028), F64x4::from(w11066), F64x4::from(w11113));
+    let w11115 = w11108 + w11114;
+    let w11116 = m10 * w11115;
+    let w11117 = c10_y * w11116;
+    let w11118 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c10_x), F64x4::from(w11070), F64x4::from(w11117));
+    let w11119 = w11041 + w11118;
+    let w11121 = w2334 * w10923;
+    let w11122 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w11013), F64x4::from(w11121));
+    let w11124 = w2334 * w11022;
+    let w11125 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w11028), F64x4::from(w11124));
+    let w11128 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11125), F64x4::from(qd10), F64x4::from(w11122));
+    let w11131 = w2334 * w11013;
+    let w11132 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w10923), F64x4::from(w11131));
+    let w11134 = w2334 * w11028;
+    let w11135 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w11022), F64x4::from(w11134));
+    let w11137 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11135), F64x4::from(qd10), F64x4::from(w11132));
+    let w11138 = I11_yz * w11137;
+    let w11139 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xz), F64x4::from(w11128), F64x4::from(w11138));
+    let w11141 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_zz), F64x4::from(w11024), F64x4::from(w11139));
+    let w11143 = I11_yy * w11125;
+    let w11144 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xy), F64x4::from(w11135), F64x4::from(w11143));
+    let w11145 = w11010 + qd10;
+    let w11147 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_yz), F64x4::from(w11145), F64x4::from(w11144));
+    let w11150 = I11_xy * w11125;
+    let w11151 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xx), F64x4::from(w11135), F64x4::from(w11150));
+    let w11153 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xz), F64x4::from(w11145), F64x4::from(w11151));
+    let w11154 = w11125 * w11153;
+    let w11155 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11135), F64x4::from(w11147), F64x4::from(w11154));
+    let w11156 = w11141 + w11155;
+    let w11158 = w11013 * o11_z;
+    let w11159 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11024), F64x4::from(o11_x), F64x4::from(w11158));
+    let w11160 = w11055 + w11159;
+    let w11162 = w11010 * o11_y;
+    let w11163 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11028), F64x4::from(o11_z), F64x4::from(w11162));
+    let w11166 = w11028 * o11_x;
+    let w11167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11022), F64x4::from(o11_y), F64x4::from(w11166));
+    let w11168 = w11022 * w11167;
+    let w11169 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11010), F64x4::from(w11163), F64x4::from(w11168));
+    let w11170 = w11160 + w11169;
+    let w11173 = w11024 * o11_y;
+    let w11174 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10923), F64x4::from(o11_z), F64x4::from(w11173));
+    let w11175 = w11104 + w11174;
+    let w11178 = w11022 * o11_z;
+    let w11179 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11010), F64x4::from(o11_x), F64x4::from(w11178));
+    let w11180 = w11010 * w11179;
+    let w11181 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11028), F64x4::from(w11167), F64x4::from(w11180));
+    let w11182 = w11175 + w11181;
+    let w11183 = w2334 * w11182;
+    let w11184 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w11170), F64x4::from(w11183));
+    let w11186 = w11128 * c11_z;
+    let w11187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11024), F64x4::from(c11_x), F64x4::from(w11186));
+    let w11188 = w11184 + w11187;
+    let w11190 = w11145 * c11_y;
+    let w11191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11125), F64x4::from(c11_z), F64x4::from(w11190));
+    let w11194 = w11125 * c11_x;
+    let w11195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11135), F64x4::from(c11_y), F64x4::from(w11194));
+    let w11196 = w11135 * w11195;
+    let w11197 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11145), F64x4::from(w11191), F64x4::from(w11196));
+    let w11198 = w11188 + w11197;
+    let w11199 = m11 * w11198;
+    let w11202 = w2334 * w11170;
+    let w11203 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w11182), F64x4::from(w11202));
+    let w11205 = w11024 * c11_y;
+    let w11206 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11137), F64x4::from(c11_z), F64x4::from(w11205));
+    let w11207 = w11203 + w11206;
+    let w11210 = w11135 * c11_z;
+    let w11211 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11145), F64x4::from(c11_x), F64x4::from(w11210));
+    let w11212 = w11145 * w11211;
+    let w11213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11125), F64x4::from(w11195), F64x4::from(w11212));
+    let w11214 = w11207 + w11213;
+    let w11215 = m11 * w11214;
+    let w11216 = c11_y * w11215;
+    let w11217 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c11_x), F64x4::from(w11199), F64x4::from(w11216));
+    let w11218 = w11156 + w11217;
+    let w11220 = w2014 * w11024;
+    let w11221 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w11128), F64x4::from(w11220));
+    let w11223 = w110 * w11145;
+    let w11224 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2014), F64x4::from(w11135), F64x4::from(w11223));
+    let w11227 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11224), F64x4::from(qd11), F64x4::from(w11221));
+    let w11229 = I12_yz * w11137;
+    let w11230 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xz), F64x4::from(w11227), F64x4::from(w11229));
+    let w11232 = w110 * w11024;
+    let w11233 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2014), F64x4::from(w11128), F64x4::from(w11232));
+    let w11235 = w2014 * w11145;
+    let w11236 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w11135), F64x4::from(w11235));
+    let w11238 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11236), F64x4::from(qd11), F64x4::from(w11233));
+    let w11240 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_zz), F64x4::from(w11238), F64x4::from(w11230));
+    let w11242 = w11125 + qd11;
+    let w11243 = I12_yy * w11242;
+    let w11244 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xy), F64x4::from(w11236), F64x4::from(w11243));
+    let w11246 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_yz), F64x4::from(w11224), F64x4::from(w11244));
+    let w11249 = I12_xy * w11242;
+    let w11250 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xx), F64x4::from(w11236), F64x4::from(w11249));
+    let w11252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xz), F64x4::from(w11224), F64x4::from(w11250));
+    let w11253 = w11242 * w11252;
+    let w11254 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11236), F64x4::from(w11246), F64x4::from(w11253));
+    let w11255 = w11240 + w11254;
+    let w11257 = w11128 * o12_z;
+    let w11258 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11024), F64x4::from(o12_x), F64x4::from(w11257));
+    let w11259 = w11184 + w11258;
+    let w11261 = w11145 * o12_y;
+    let w11262 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11125), F64x4::from(o12_z), F64x4::from(w11261));
+    let w11265 = w11125 * o12_x;
+    let w11266 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11135), F64x4::from(o12_y), F64x4::from(w11265));
+    let w11267 = w11135 * w11266;
+    let w11268 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11145), F64x4::from(w11262), F64x4::from(w11267));
+    let w11269 = w11259 + w11268;
+    let w11271 = w11227 * c12_z;
+    let w11272 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11238), F64x4::from(c12_x), F64x4::from(w11271));
+    let w11273 = w11269 + w11272;
+    let w11275 = w11224 * c12_y;
+    let w11276 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11242), F64x4::from(c12_z), F64x4::from(w11275));
+    let w11279 = w11242 * c12_x;
+    let w11280 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11236), F64x4::from(c12_y), F64x4::from(w11279));
+    let w11281 = w11236 * w11280;
+    let w11282 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11224), F64x4::from(w11276), F64x4::from(w11281));
+    let w11283 = w11273 + w11282;
+    let w11284 = m12 * w11283;
+    let w11287 = w11024 * o12_y;
+    let w11288 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11137), F64x4::from(o12_z), F64x4::from(w11287));
+    let w11289 = w11203 + w11288;
+    let w11292 = w11135 * o12_z;
+    let w11293 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11145), F64x4::from(o12_x), F64x4::from(w11292));
+    let w11294 = w11145 * w11293;
+    let w11295 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11125), F64x4::from(w11266), F64x4::from(w11294));
+    let w11296 = w11289 + w11295;
+    let w11299 = w90 * w11102;
+    let w11300 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2362), F64x4::from(w11082), F64x4::from(w11299));
+    let w11302 = w10923 * o11_x;
+    let w11303 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11013), F64x4::from(o11_y), F64x4::from(w11302));
+    let w11304 = w11300 + w11303;
+    let w11306 = w11028 * w11163;
+    let w11307 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11022), F64x4::from(w11179), F64x4::from(w11306));
+    let w11308 = w11304 + w11307;
+    let w11310 = w11137 * o12_x;
+    let w11311 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11128), F64x4::from(o12_y), F64x4::from(w11310));
+    let w11312 = w11308 + w11311;
+    let w11314 = w11125 * w11262;
+    let w11315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11135), F64x4::from(w11293), F64x4::from(w11314));
+    let w11316 = w11312 + w11315;
+    let w11317 = w2014 * w11316;
+    let w11318 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w11296), F64x4::from(w11317));
+    let w11320 = w11238 * c12_y;
+    let w11321 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11137), F64x4::from(c12_z), F64x4::from(w11320));
+    let w11322 = w11318 + w11321;
+    let w11325 = w11236 * c12_z;
+    let w11326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11224), F64x4::from(c12_x), F64x4::from(w11325));
+    let w11327 = w11224 * w11326;
+    let w11328 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11242), F64x4::from(w11280), F64x4::from(w11327));
+    let w11329 = w11322 + w11328;
+    let w11330 = m12 * w11329;
+    let w11331 = c12_y * w11330;
+    let w11332 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c12_x), F64x4::from(w11284), F64x4::from(w11331));
+    let w11333 = w11255 + w11332;
+    let w11335 = w1986 * w11137;
+    let w11336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w11227), F64x4::from(w11335));
+    let w11338 = w1986 * w11236;
+    let w11339 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w11242), F64x4::from(w11338));
+    let w11342 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11339), F64x4::from(qd12), F64x4::from(w11336));
+    let w11345 = w1986 * w11227;
+    let w11346 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w11137), F64x4::from(w11345));
+    let w11348 = w1986 * w11242;
+    let w11349 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w11236), F64x4::from(w11348));
+    let w11351 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11349), F64x4::from(qd12), F64x4::from(w11346));
+    let w11352 = I13_yz * w11351;
+    let w11353 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xz), F64x4::from(w11342), F64x4::from(w11352));
+    let w11355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_zz), F64x4::from(w11238), F64x4::from(w11353));
+    let w11357 = I13_yy * w11339;
+    let w11358 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xy), F64x4::from(w11349), F64x4::from(w11357));
+    let w11359 = w11224 + qd12;
+    let w11361 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_yz), F64x4::from(w11359), F64x4::from(w11358));
+    let w11364 = I13_xy * w11339;
+    let w11365 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xx), F64x4::from(w11349), F64x4::from(w11364));
+    let w11367 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xz), F64x4::from(w11359), F64x4::from(w11365));
+    let w11368 = w11339 * w11367;
+    let w11369 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11349), F64x4::from(w11361), F64x4::from(w11368));
+    let w11370 = w11355 + w11369;
+    let w11372 = w11227 * o13_z;
+    let w11373 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11238), F64x4::from(o13_x), F64x4::from(w11372));
+    let w11374 = w11269 + w11373;
+    let w11376 = w11224 * o13_y;
+    let w11377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11242), F64x4::from(o13_z), F64x4::from(w11376));
+    let w11380 = w11242 * o13_x;
+    let w11381 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11236), F64x4::from(o13_y), F64x4::from(w11380));
+    let w11382 = w11236 * w11381;
+    let w11383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11224), F64x4::from(w11377), F64x4::from(w11382));
+    let w11384 = w11374 + w11383;
+    let w11387 = w11238 * o13_y;
+    let w11388 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11137), F64x4::from(o13_z), F64x4::from(w11387));
+    let w11389 = w11318 + w11388;
+    let w11392 = w11236 * o13_z;
+    let w11393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11224), F64x4::from(o13_x), F64x4::from(w11392));
+    let w11394 = w11224 * w11393;
+    let w11395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11242), F64x4::from(w11381), F64x4::from(w11394));
+    let w11396 = w11389 + w11395;
+    let w11397 = w1986 * w11396;
+    let w11398 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w11384), F64x4::from(w11397));
+    let w11400 = w11342 * c13_z;
+    let w11401 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11238), F64x4::from(c13_x), F64x4::from(w11400));
+    let w11402 = w11398 + w11401;
+    let w11404 = w11359 * c13_y;
+    let w11405 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11339), F64x4::from(c13_z), F64x4::from(w11404));
+    let w11408 = w11339 * c13_x;
+    let w11409 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11349), F64x4::from(c13_y), F64x4::from(w11408));
+    let w11410 = w11349 * w11409;
+    let w11411 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11359), F64x4::from(w11405), F64x4::from(w11410));
+    let w11412 = w11402 + w11411;
+    let w11413 = m13 * w11412;
+    let w11416 = w1986 * w11384;
+    let w11417 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w11396), F64x4::from(w11416));
+    let w11419 = w11238 * c13_y;
+    let w11420 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11351), F64x4::from(c13_z), F64x4::from(w11419));
+    let w11421 = w11417 + w11420;
+    let w11424 = w11349 * c13_z;
+    let w11425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11359), F64x4::from(c13_x), F64x4::from(w11424));
+    let w11426 = w11359 * w11425;
+    let w11427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11339), F64x4::from(w11409), F64x4::from(w11426));
+    let w11428 = w11421 + w11427;
+    let w11429 = m13 * w11428;
+    let w11430 = c13_y * w11429;
+    let w11431 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c13_x), F64x4::from(w11413), F64x4::from(w11430));
+    let w11432 = w11370 + w11431;
+    let w11434 = w1666 * w11238;
+    let w11435 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w11342), F64x4::from(w11434));
+    let w11437 = w130 * w11359;
+    let w11438 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1666), F64x4::from(w11349), F64x4::from(w11437));
+    let w11441 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11438), F64x4::from(qd13), F64x4::from(w11435));
+    let w11443 = I14_yz * w11351;
+    let w11444 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xz), F64x4::from(w11441), F64x4::from(w11443));
+    let w11446 = w130 * w11238;
+    let w11447 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1666), F64x4::from(w11342), F64x4::from(w11446));
+    let w11449 = w1666 * w11359;
+    let w11450 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w11349), F64x4::from(w11449));
+    let w11452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11450), F64x4::from(qd13), F64x4::from(w11447));
+    let w11454 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_zz), F64x4::from(w11452), F64x4::from(w11444));
+    let w11456 = w11339 + qd13;
+    let w11457 = I14_yy * w11456;
+    let w11458 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xy), F64x4::from(w11450), F64x4::from(w11457));
+    let w11460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_yz), F64x4::from(w11438), F64x4::from(w11458));
+    let w11463 = I14_xy * w11456;
+    let w11464 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xx), F64x4::from(w11450), F64x4::from(w11463));
+    let w11466 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xz), F64x4::from(w11438), F64x4::from(w11464));
+    let w11467 = w11456 * w11466;
+    let w11468 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11450), F64x4::from(w11460), F64x4::from(w11467));
+    let w11469 = w11454 + w11468;
+    let w11471 = w11342 * o14_z;
+    let w11472 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11238), F64x4::from(o14_x), F64x4::from(w11471));
+    let w11473 = w11398 + w11472;
+    let w11475 = w11359 * o14_y;
+    let w11476 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11339), F64x4::from(o14_z), F64x4::from(w11475));
+    let w11479 = w11339 * o14_x;
+    let w11480 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11349), F64x4::from(o14_y), F64x4::from(w11479));
+    let w11481 = w11349 * w11480;
+    let w11482 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11359), F64x4::from(w11476), F64x4::from(w11481));
+    let w11483 = w11473 + w11482;
+    let w11485 = w11441 * c14_z;
+    let w11486 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11452), F64x4::from(c14_x), F64x4::from(w11485));
+    let w11487 = w11483 + w11486;
+    let w11489 = w11438 * c14_y;
+    let w11490 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11456), F64x4::from(c14_z), F64x4::from(w11489));
+    let w11493 = w11456 * c14_x;
+    let w11494 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11450), F64x4::from(c14_y), F64x4::from(w11493));
+    let w11495 = w11450 * w11494;
+    let w11496 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11438), F64x4::from(w11490), F64x4::from(w11495));
+    let w11497 = w11487 + w11496;
+    let w11498 = m14 * w11497;
+    let w11501 = w11238 * o14_y;
+    let w11502 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11351), F64x4::from(o14_z), F64x4::from(w11501));
+    let w11503 = w11417 + w11502;
+    let w11506 = w11349 * o14_z;
+    let w11507 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11359), F64x4::from(o14_x), F64x4::from(w11506));
+    let w11508 = w11359 * w11507;
+    let w11509 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11339), F64x4::from(w11480), F64x4::from(w11508));
+    let w11510 = w11503 + w11509;
+    let w11513 = w110 * w11316;
+    let w11514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2014), F64x4::from(w11296), F64x4::from(w11513));
+    let w11516 = w11137 * o13_x;
+    let w11517 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11227), F64x4::from(o13_y), F64x4::from(w11516));
+    let w11518 = w11514 + w11517;
+    let w11520 = w11242 * w11377;
+    let w11521 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11236), F64x4::from(w11393), F64x4::from(w11520));
+    let w11522 = w11518 + w11521;
+    let w11524 = w11351 * o14_x;
+    let w11525 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11342), F64x4::from(o14_y), F64x4::from(w11524));
+    let w11526 = w11522 + w11525;
+    let w11528 = w11339 * w11476;
+    let w11529 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11349), F64x4::from(w11507), F64x4::from(w11528));
+    let w11530 = w11526 + w11529;
+    let w11531 = w1666 * w11530;
+    let w11532 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w11510), F64x4::from(w11531));
+    let w11534 = w11452 * c14_y;
+    let w11535 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11351), F64x4::from(c14_z), F64x4::from(w11534));
+    let w11536 = w11532 + w11535;
+    let w11539 = w11450 * c14_z;
+    let w11540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11438), F64x4::from(c14_x), F64x4::from(w11539));
+    let w11541 = w11438 * w11540;
+    let w11542 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11456), F64x4::from(w11494), F64x4::from(w11541));
+    let w11543 = w11536 + w11542;
+    let w11544 = m14 * w11543;
+    let w11545 = c14_y * w11544;
+    let w11546 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c14_x), F64x4::from(w11498), F64x4::from(w11545));
+    let w11547 = w11469 + w11546;
+    let w11549 = w1638 * w11351;
+    let w11550 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w11441), F64x4::from(w11549));
+    let w11552 = w1638 * w11450;
+    let w11553 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w11456), F64x4::from(w11552));
+    let w11556 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11553), F64x4::from(qd14), F64x4::from(w11550));
+    let w11559 = w1638 * w11441;
+    let w11560 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w11351), F64x4::from(w11559));
+    let w11562 = w1638 * w11456;
+    let w11563 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w11450), F64x4::from(w11562));
+    let w11565 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11563), F64x4::from(qd14), F64x4::from(w11560));
+    let w11566 = I15_yz * w11565;
+    let w11567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xz), F64x4::from(w11556), F64x4::from(w11566));
+    let w11569 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_zz), F64x4::from(w11452), F64x4::from(w11567));
+    let w11571 = I15_yy * w11553;
+    let w11572 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xy), F64x4::from(w11563), F64x4::from(w11571));
+    let w11573 = w11438 + qd14;
+    let w11575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_yz), F64x4::from(w11573), F64x4::from(w11572));
+    let w11578 = I15_xy * w11553;
+    let w11579 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xx), F64x4::from(w11563), F64x4::from(w11578));
+    let w11581 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xz), F64x4::from(w11573), F64x4::from(w11579));
+    let w11582 = w11553 * w11581;
+    let w11583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11563), F64x4::from(w11575), F64x4::from(w11582));
+    let w11584 = w11569 + w11583;
+    let w11586 = w11441 * o15_z;
+    let w11587 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11452), F64x4::from(o15_x), F64x4::from(w11586));
+    let w11588 = w11483 + w11587;
+    let w11590 = w11438 * o15_y;
+    let w11591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11456), F64x4::from(o15_z), F64x4::from(w11590));
+    let w11594 = w11456 * o15_x;
+    let w11595 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11450), F64x4::from(o15_y), F64x4::from(w11594));
+    let w11596 = w11450 * w11595;
+    let w11597 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11438), F64x4::from(w11591), F64x4::from(w11596));
+    let w11598 = w11588 + w11597;
+    let w11601 = w11452 * o15_y;
+    let w11602 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11351), F64x4::from(o15_z), F64x4::from(w11601));
+    let w11603 = w11532 + w11602;
+    let w11606 = w11450 * o15_z;
+    let w11607 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11438), F64x4::from(o15_x), F64x4::from(w11606));
+    let w11608 = w11438 * w11607;
+    let w11609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11456), F64x4::from(w11595), F64x4::from(w11608));
+    let w11610 = w11603 + w11609;
+    let w11611 = w1638 * w11610;
+    let w11612 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w11598), F64x4::from(w11611));
+    let w11614 = w11556 * c15_z;
+    let w11615 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11452), F64x4::from(c15_x), F64x4::from(w11614));
+    let w11616 = w11612 + w11615;
+    let w11618 = w11573 * c15_y;
+    let w11619 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11553), F64x4::from(c15_z), F64x4::from(w11618));
+    let w11622 = w11553 * c15_x;
+    let w11623 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11563), F64x4::from(c15_y), F64x4::from(w11622));
+    let w11624 = w11563 * w11623;
+    let w11625 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11573), F64x4::from(w11619), F64x4::from(w11624));
+    let w11626 = w11616 + w11625;
+    let w11627 = m15 * w11626;
+    let w11630 = w1638 * w11598;
+    let w11631 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w11610), F64x4::from(w11630));
+    let w11633 = w11452 * c15_y;
+    let w11634 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11565), F64x4::from(c15_z), F64x4::from(w11633));
+    let w11635 = w11631 + w11634;
+    let w11638 = w11563 * c15_z;
+    let w11639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11573), F64x4::from(c15_x), F64x4::from(w11638));
+    let w11640 = w11573 * w11639;
+    let w11641 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11553), F64x4::from(w11623), F64x4::from(w11640));
+    let w11642 = w11635 + w11641;
+    let w11643 = m15 * w11642;
+    let w11644 = c15_y * w11643;
+    let w11645 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c15_x), F64x4::from(w11627), F64x4::from(w11644));
+    let w11646 = w11584 + w11645;
+    let w11648 = w1318 * w11452;
+    let w11649 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w11556), F64x4::from(w11648));
+    let w11651 = w150 * w11573;
+    let w11652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1318), F64x4::from(w11563), F64x4::from(w11651));
+    let w11655 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11652), F64x4::from(qd15), F64x4::from(w11649));
+    let w11657 = I16_yz * w11565;
+    let w11658 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xz), F64x4::from(w11655), F64x4::from(w11657));
+    let w11660 = w150 * w11452;
+    let w11661 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1318), F64x4::from(w11556), F64x4::from(w11660));
+    let w11663 = w1318 * w11573;
+    let w11664 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w11563), F64x4::from(w11663));
+    let w11666 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11664), F64x4::from(qd15), F64x4::from(w11661));
+    let w11668 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_zz), F64x4::from(w11666), F64x4::from(w11658));
+    let w11670 = w11553 + qd15;
+    let w11671 = I16_yy * w11670;
+    let w11672 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xy), F64x4::from(w11664), F64x4::from(w11671));
+    let w11674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_yz), F64x4::from(w11652), F64x4::from(w11672));
+    let w11677 = I16_xy * w11670;
+    let w11678 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xx), F64x4::from(w11664), F64x4::from(w11677));
+    let w11680 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xz), F64x4::from(w11652), F64x4::from(w11678));
+    let w11681 = w11670 * w11680;
+    let w11682 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11664), F64x4::from(w11674), F64x4::from(w11681));
+    let w11683 = w11668 + w11682;
+    let w11685 = w11556 * o16_z;
+    let w11686 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11452), F64x4::from(o16_x), F64x4::from(w11685));
+    let w11687 = w11612 + w11686;
+    let w11689 = w11573 * o16_y;
+    let w11690 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11553), F64x4::from(o16_z), F64x4::from(w11689));
+    let w11693 = w11553 * o16_x;
+    let w11694 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11563), F64x4::from(o16_y), F64x4::from(w11693));
+    let w11695 = w11563 * w11694;
+    let w11696 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11573), F64x4::from(w11690), F64x4::from(w11695));
+    let w11697 = w11687 + w11696;
+    let w11699 = w11655 * c16_z;
+    let w11700 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11666), F64x4::from(c16_x), F64x4::from(w11699));
+    let w11701 = w11697 + w11700;
+    let w11703 = w11652 * c16_y;
+    let w11704 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11670), F64x4::from(c16_z), F64x4::from(w11703));
+    let w11707 = w11670 * c16_x;
+    let w11708 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11664), F64x4::from(c16_y), F64x4::from(w11707));
+    let w11709 = w11664 * w11708;
+    let w11710 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11652), F64x4::from(w11704), F64x4::from(w11709));
+    let w11711 = w11701 + w11710;
+    let w11712 = m16 * w11711;
+    let w11715 = w11452 * o16_y;
+    let w11716 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11565), F64x4::from(o16_z), F64x4::from(w11715));
+    let w11717 = w11631 + w11716;
+    let w11720 = w11563 * o16_z;
+    let w11721 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11573), F64x4::from(o16_x), F64x4::from(w11720));
+    let w11722 = w11573 * w11721;
+    let w11723 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11553), F64x4::from(w11694), F64x4::from(w11722));
+    let w11724 = w11717 + w11723;
+    let w11727 = w130 * w11530;
+    let w11728 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1666), F64x4::from(w11510), F64x4::from(w11727));
+    let w11730 = w11351 * o15_x;
+    let w11731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11441), F64x4::from(o15_y), F64x4::from(w11730));
+    let w11732 = w11728 + w11731;
+    let w11734 = w11456 * w11591;
+    let w11735 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11450), F64x4::from(w11607), F64x4::from(w11734));
+    let w11736 = w11732 + w11735;
+    let w11738 = w11565 * o16_x;
+    let w11739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11556), F64x4::from(o16_y), F64x4::from(w11738));
+    let w11740 = w11736 + w11739;
+    let w11742 = w11553 * w11690;
+    let w11743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11563), F64x4::from(w11721), F64x4::from(w11742));
+    let w11744 = w11740 + w11743;
+    let w11745 = w1318 * w11744;
+    let w11746 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w11724), F64x4::from(w11745));
+    let w11748 = w11666 * c16_y;
+    let w11749 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11565), F64x4::from(c16_z), F64x4::from(w11748));
+    let w11750 = w11746 + w11749;
+    let w11753 = w11664 * c16_z;
+    let w11754 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11652), F64x4::from(c16_x), F64x4::from(w11753));
+    let w11755 = w11652 * w11754;
+    let w11756 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11670), F64x4::from(w11708), F64x4::from(w11755));
+    let w11757 = w11750 + w11756;
+    let w11758 = m16 * w11757;
+    let w11759 = c16_y * w11758;
+    let w11760 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c16_x), F64x4::from(w11712), F64x4::from(w11759));
+    let w11761 = w11683 + w11760;
+    let w11763 = w1290 * w11565;
+    let w11764 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w11655), F64x4::from(w11763));
+    let w11766 = w1290 * w11664;
+    let w11767 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w11670), F64x4::from(w11766));
+    let w11770 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11767), F64x4::from(qd16), F64x4::from(w11764));
+    let w11773 = w1290 * w11655;
+    let w11774 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w11565), F64x4::from(w11773));
+    let w11776 = w1290 * w11670;
+    let w11777 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w11664), F64x4::from(w11776));
+    let w11779 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11777), F64x4::from(qd16), F64x4::from(w11774));
+    let w11780 = I17_yz * w11779;
+    let w11781 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I17_xz), F64x4::from(w11770), F64x4::from(w11780));
+    let w11783 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I17_zz), F64x4::from(w11666), F64x4::from(w11781));
+    let w11785 = I17_yy * w11767;
+    let w11786 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I17_xy), F64x4::from(w11777), F64x4::from(w11785));
+    let w11787 = w11652 + qd16;
+    let w11789 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I17_yz), F64x4::from(w11787), F64x4::from(w11786));
+    let w11792 = I17_xy * w11767;
+    let w11793 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I17_xx), F64x4::from(w11777), F64x4::from(w11792));
+    let w11795 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I17_xz), F64x4::from(w11787), F64x4::from(w11793));
+    let w11796 = w11767 * w11795;
+    let w11797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11777), F64x4::from(w11789), F64x4::from(w11796));
+    let w11798 = w11783 + w11797;
+    let w11800 = w11655 * o17_z;
+    let w11801 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11666), F64x4::from(o17_x), F64x4::from(w11800));
+    let w11802 = w11697 + w11801;
+    let w11804 = w11652 * o17_y;
+    let w11805 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11670), F64x4::from(o17_z), F64x4::from(w11804));
+    let w11808 = w11670 * o17_x;
+    let w11809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11664), F64x4::from(o17_y), F64x4::from(w11808));
+    let w11810 = w11664 * w11809;
+    let w11811 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11652), F64x4::from(w11805), F64x4::from(w11810));
+    let w11812 = w11802 + w11811;
+    let w11815 = w11666 * o17_y;
+    let w11816 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11565), F64x4::from(o17_z), F64x4::from(w11815));
+    let w11817 = w11746 + w11816;
+    let w11820 = w11664 * o17_z;
+    let w11821 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11652), F64x4::from(o17_x), F64x4::from(w11820));
+    let w11822 = w11652 * w11821;
+    let w11823 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11670), F64x4::from(w11809), F64x4::from(w11822));
+    let w11824 = w11817 + w11823;
+    let w11825 = w1290 * w11824;
+    let w11826 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w11812), F64x4::from(w11825));
+    let w11828 = w11770 * c17_z;
+    let w11829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11666), F64x4::from(c17_x), F64x4::from(w11828));
+    let w11830 = w11826 + w11829;
+    let w11832 = w11787 * c17_y;
+    let w11833 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11767), F64x4::from(c17_z), F64x4::from(w11832));
+    let w11836 = w11767 * c17_x;
+    let w11837 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11777), F64x4::from(c17_y), F64x4::from(w11836));
+    let w11838 = w11777 * w11837;
+    let w11839 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11787), F64x4::from(w11833), F64x4::from(w11838));
+    let w11840 = w11830 + w11839;
+    let w11841 = m17 * w11840;
+    let w11844 = w1290 * w11812;
+    let w11845 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w11824), F64x4::from(w11844));
+    let w11847 = w11666 * c17_y;
+    let w11848 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11779), F64x4::from(c17_z), F64x4::from(w11847));
+    let w11849 = w11845 + w11848;
+    let w11852 = w11777 * c17_z;
+    let w11853 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11787), F64x4::from(c17_x), F64x4::from(w11852));
+    let w11854 = w11787 * w11853;
+    let w11855 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11767), F64x4::from(w11837), F64x4::from(w11854));
+    let w11856 = w11849 + w11855;
+    let w11857 = m17 * w11856;
+    let w11858 = c17_y * w11857;
+    let w11859 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c17_x), F64x4::from(w11841), F64x4::from(w11858));
+    let w11860 = w11798 + w11859;
+    let w11862 = w970 * w11666;
+    let w11863 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w11770), F64x4::from(w11862));
+    let w11865 = w170 * w11787;
+    let w11866 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w970), F64x4::from(w11777), F64x4::from(w11865));
+    let w11869 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11866), F64x4::from(qd17), F64x4::from(w11863));
+    let w11871 = I18_yz * w11779;
+    let w11872 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I18_xz), F64x4::from(w11869), F64x4::from(w11871));
+    let w11874 = w170 * w11666;
+    let w11875 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w970), F64x4::from(w11770), F64x4::from(w11874));
+    let w11877 = w970 * w11787;
+    let w11878 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w11777), F64x4::from(w11877));
+    let w11880 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11878), F64x4::from(qd17), F64x4::from(w11875));
+    let w11882 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I18_zz), F64x4::from(w11880), F64x4::from(w11872));
+    let w11884 = w11767 + qd17;
+    let w11885 = I18_yy * w11884;
+    let w11886 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I18_xy), F64x4::from(w11878), F64x4::from(w11885));
+    let w11888 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I18_yz), F64x4::from(w11866), F64x4::from(w11886));
+    let w11891 = I18_xy * w11884;
+    let w11892 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I18_xx), F64x4::from(w11878), F64x4::from(w11891));
+    let w11894 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I18_xz), F64x4::from(w11866), F64x4::from(w11892));
+    let w11895 = w11884 * w11894;
+    let w11896 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11878), F64x4::from(w11888), F64x4::from(w11895));
+    let w11897 = w11882 + w11896;
+    let w11899 = w11770 * o18_z;
+    let w11900 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11666), F64x4::from(o18_x), F64x4::from(w11899));
+    let w11901 = w11826 + w11900;
+    let w11903 = w11787 * o18_y;
+    let w11904 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11767), F64x4::from(o18_z), F64x4::from(w11903));
+    let w11907 = w11767 * o18_x;
+    let w11908 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11777), F64x4::from(o18_y), F64x4::from(w11907));
+    let w11909 = w11777 * w11908;
+    let w11910 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11787), F64x4::from(w11904), F64x4::from(w11909));
+    let w11911 = w11901 + w11910;
+    let w11913 = w11869 * c18_z;
+    let w11914 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11880), F64x4::from(c18_x), F64x4::from(w11913));
+    let w11915 = w11911 + w11914;
+    let w11917 = w11866 * c18_y;
+    let w11918 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11884), F64x4::from(c18_z), F64x4::from(w11917));
+    let w11921 = w11884 * c18_x;
+    let w11922 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11878), F64x4::from(c18_y), F64x4::from(w11921));
+    let w11923 = w11878 * w11922;
+    let w11924 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11866), F64x4::from(w11918), F64x4::from(w11923));
+    let w11925 = w11915 + w11924;
+    let w11926 = m18 * w11925;
+    let w11929 = w11666 * o18_y;
+    let w11930 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11779), F64x4::from(o18_z), F64x4::from(w11929));
+    let w11931 = w11845 + w11930;
+    let w11934 = w11777 * o18_z;
+    let w11935 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11787), F64x4::from(o18_x), F64x4::from(w11934));
+    let w11936 = w11787 * w11935;
+    let w11937 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11767), F64x4::from(w11908), F64x4::from(w11936));
+    let w11938 = w11931 + w11937;
+    let w11941 = w150 * w11744;
+    let w11942 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1318), F64x4::from(w11724), F64x4::from(w11941));
+    let w11944 = w11565 * o17_x;
+    let w11945 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11655), F64x4::from(o17_y), F64x4::from(w11944));
+    let w11946 = w11942 + w11945;
+    let w11948 = w11670 * w11805;
+    let w11949 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11664), F64x4::from(w11821), F64x4::from(w11948));
+    let w11950 = w11946 + w11949;
+    let w11952 = w11779 * o18_x;
+    let w11953 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11770), F64x4::from(o18_y), F64x4::from(w11952));
+    let w11954 = w11950 + w11953;
+    let w11956 = w11767 * w11904;
+    let w11957 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11777), F64x4::from(w11935), F64x4::from(w11956));
+    let w11958 = w11954 + w11957;
+    let w11959 = w970 * w11958;
+    let w11960 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w11938), F64x4::from(w11959));
+    let w11962 = w11880 * c18_y;
+    let w11963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11779), F64x4::from(c18_z), F64x4::from(w11962));
+    let w11964 = w11960 + w11963;
+    let w11967 = w11878 * c18_z;
+    let w11968 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11866), F64x4::from(c18_x), F64x4::from(w11967));
+    let w11969 = w11866 * w11968;
+    let w11970 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11884), F64x4::from(w11922), F64x4::from(w11969));
+    let w11971 = w11964 + w11970;
+    let w11972 = m18 * w11971;
+    let w11973 = c18_y * w11972;
+    let w11974 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c18_x), F64x4::from(w11926), F64x4::from(w11973));
+    let w11975 = w11897 + w11974;
+    let w11977 = w942 * w11779;
+    let w11978 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w11869), F64x4::from(w11977));
+    let w11980 = w942 * w11878;
+    let w11981 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w11884), F64x4::from(w11980));
+    let w11984 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11981), F64x4::from(qd18), F64x4::from(w11978));
+    let w11987 = w942 * w11869;
+    let w11988 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w11779), F64x4::from(w11987));
+    let w11990 = w942 * w11884;
+    let w11991 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w11878), F64x4::from(w11990));
+    let w11993 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11991), F64x4::from(qd18), F64x4::from(w11988));
+    let w11994 = I19_yz * w11993;
+    let w11995 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I19_xz), F64x4::from(w11984), F64x4::from(w11994));
+    let w11997 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I19_zz), F64x4::from(w11880), F64x4::from(w11995));
+    let w11999 = I19_yy * w11981;
+    let w12000 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I19_xy), F64x4::from(w11991), F64x4::from(w11999));
+    let w12001 = w11866 + qd18;
+    let w12003 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I19_yz), F64x4::from(w12001), F64x4::from(w12000));
+    let w12006 = I19_xy * w11981;
+    let w12007 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I19_xx), F64x4::from(w11991), F64x4::from(w12006));
+    let w12009 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I19_xz), F64x4::from(w12001), F64x4::from(w12007));
+    let w12010 = w11981 * w12009;
+    let w12011 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11991), F64x4::from(w12003), F64x4::from(w12010));
+    let w12012 = w11997 + w12011;
+    let w12014 = w11869 * o19_z;
+    let w12015 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11880), F64x4::from(o19_x), F64x4::from(w12014));
+    let w12016 = w11911 + w12015;
+    let w12018 = w11866 * o19_y;
+    let w12019 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11884), F64x4::from(o19_z), F64x4::from(w12018));
+    let w12022 = w11884 * o19_x;
+    let w12023 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11878), F64x4::from(o19_y), F64x4::from(w12022));
+    let w12024 = w11878 * w12023;
+    let w12025 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11866), F64x4::from(w12019), F64x4::from(w12024));
+    let w12026 = w12016 + w12025;
+    let w12029 = w11880 * o19_y;
+    let w12030 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11779), F64x4::from(o19_z), F64x4::from(w12029));
+    let w12031 = w11960 + w12030;
+    let w12034 = w11878 * o19_z;
+    let w12035 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11866), F64x4::from(o19_x), F64x4::from(w12034));
+    let w12036 = w11866 * w12035;
+    let w12037 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11884), F64x4::from(w12023), F64x4::from(w12036));
+    let w12038 = w12031 + w12037;
+    let w12039 = w942 * w12038;
+    let w12040 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w12026), F64x4::from(w12039));
+    let w12042 = w11984 * c19_z;
+    let w12043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11880), F64x4::from(c19_x), F64x4::from(w12042));
+    let w12044 = w12040 + w12043;
+    let w12046 = w12001 * c19_y;
+    let w12047 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11981), F64x4::from(c19_z), F64x4::from(w12046));
+    let w12050 = w11981 * c19_x;
+    let w12051 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11991), F64x4::from(c19_y), F64x4::from(w12050));
+    let w12052 = w11991 * w12051;
+    let w12053 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12001), F64x4::from(w12047), F64x4::from(w12052));
+    let w12054 = w12044 + w12053;
+    let w12055 = m19 * w12054;
+    let w12058 = w942 * w12026;
+    let w12059 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w12038), F64x4::from(w12058));
+    let w12061 = w11880 * c19_y;
+    let w12062 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11993), F64x4::from(c19_z), F64x4::from(w12061));
+    let w12063 = w12059 + w12062;
+    let w12066 = w11991 * c19_z;
+    let w12067 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12001), F64x4::from(c19_x), F64x4::from(w12066));
+    let w12068 = w12001 * w12067;
+    let w12069 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11981), F64x4::from(w12051), F64x4::from(w12068));
+    let w12070 = w12063 + w12069;
+    let w12071 = m19 * w12070;
+    let w12072 = c19_y * w12071;
+    let w12073 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c19_x), F64x4::from(w12055), F64x4::from(w12072));
+    let w12074 = w12012 + w12073;
+    let w12076 = w622 * w11880;
+    let w12077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w11984), F64x4::from(w12076));
+    let w12079 = w190 * w12001;
+    let w12080 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w622), F64x4::from(w11991), F64x4::from(w12079));
+    let w12083 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w12080), F64x4::from(qd19), F64x4::from(w12077));
+    let w12085 = I20_yz * w11993;
+    let w12086 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I20_xz), F64x4::from(w12083), F64x4::from(w12085));
+    let w12088 = w190 * w11880;
+    let w12089 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w622), F64x4::from(w11984), F64x4::from(w12088));
+    let w12091 = w622 * w12001;
+    let w12092 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w11991), F64x4::from(w12091));
+    let w12094 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w12092), F64x4::from(qd19), F64x4::from(w12089));
+    let w12096 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I20_zz), F64x4::from(w12094), F64x4::from(w12086));
+    let w12098 = w11981 + qd19;
+    let w12099 = I20_yy * w12098;
+    let w12100 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I20_xy), F64x4::from(w12092), F64x4::from(w12099));
+    let w12102 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I20_yz), F64x4::from(w12080), F64x4::from(w12100));
+    let w12105 = I20_xy * w12098;
+    let w12106 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I20_xx), F64x4::from(w12092), F64x4::from(w12105));
+    let w12108 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I20_xz), F64x4::from(w12080), F64x4::from(w12106));
+    let w12109 = w12098 * w12108;
+    let w12110 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12092), F64x4::from(w12102), F64x4::from(w12109));
+    let w12111 = w12096 + w12110;
+    let w12113 = w11984 * o20_z;
+    let w12114 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11880), F64x4::from(o20_x), F64x4::from(w12113));
+    let w12115 = w12040 + w12114;
+    let w12117 = w12001 * o20_y;
+    let w12118 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11981), F64x4::from(o20_z), F64x4::from(w12117));
+    let w12121 = w11981 * o20_x;
+    let w12122 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11991), F64x4::from(o20_y), F64x4::from(w12121));
+    let w12123 = w11991 * w12122;
+    let w12124 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12001), F64x4::from(w12118), F64x4::from(w12123));
+    let w12125 = w12115 + w12124;
+    let w12127 = w12083 * c20_z;
+    let w12128 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12094), F64x4::from(c20_x), F64x4::from(w12127));
+    let w12129 = w12125 + w12128;
+    let w12131 = w12080 * c20_y;
+    let w12132 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12098), F64x4::from(c20_z), F64x4::from(w12131));
+    let w12135 = w12098 * c20_x;
+    let w12136 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12092), F64x4::from(c20_y), F64x4::from(w12135));
+    let w12137 = w12092 * w12136;
+    let w12138 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12080), F64x4::from(w12132), F64x4::from(w12137));
+    let w12139 = w12129 + w12138;
+    let w12140 = m20 * w12139;
+    let w12143 = w11880 * o20_y;
+    let w12144 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11993), F64x4::from(o20_z), F64x4::from(w12143));
+    let w12145 = w12059 + w12144;
+    let w12148 = w11991 * o20_z;
+    let w12149 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12001), F64x4::from(o20_x), F64x4::from(w12148));
+    let w12150 = w12001 * w12149;
+    let w12151 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11981), F64x4::from(w12122), F64x4::from(w12150));
+    let w12152 = w12145 + w12151;
+    let w12155 = w170 * w11958;
+    let w12156 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w970), F64x4::from(w11938), F64x4::from(w12155));
+    let w12158 = w11779 * o19_x;
+    let w12159 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11869), F64x4::from(o19_y), F64x4::from(w12158));
+    let w12160 = w12156 + w12159;
+    let w12162 = w11884 * w12019;
+    let w12163 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11878), F64x4::from(w12035), F64x4::from(w12162));
+    let w12164 = w12160 + w12163;
+    let w12166 = w11993 * o20_x;
+    let w12167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11984), F64x4::from(o20_y), F64x4::from(w12166));
+    let w12168 = w12164 + w12167;
+    let w12170 = w11981 * w12118;
+    let w12171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11991), F64x4::from(w12149), F64x4::from(w12170));
+    let w12172 = w12168 + w12171;
+    let w12173 = w622 * w12172;
+    let w12174 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w12152), F64x4::from(w12173));
+    let w12176 = w12094 * c20_y;
+    let w12177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11993), F64x4::from(c20_z), F64x4::from(w12176));
+    let w12178 = w12174 + w12177;
+    let w12181 = w12092 * c20_z;
+    let w12182 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12080), F64x4::from(c20_x), F64x4::from(w12181));
+    let w12183 = w12080 * w12182;
+    let w12184 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12098), F64x4::from(w12136), F64x4::from(w12183));
+    let w12185 = w12178 + w12184;
+    let w12186 = m20 * w12185;
+    let w12187 = c20_y * w12186;
+    let w12188 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c20_x), F64x4::from(w12140), F64x4::from(w12187));
+    let w12189 = w12111 + w12188;
+    let w12191 = w594 * w11993;
+    let w12192 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w12083), F64x4::from(w12191));
+    let w12194 = w594 * w12092;
+    let w12195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w12098), F64x4::from(w12194));
+    let w12198 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w12195), F64x4::from(qd20), F64x4::from(w12192));
+    let w12201 = w594 * w12083;
+    let w12202 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w11993), F64x4::from(w12201));
+    let w12204 = w594 * w12098;
+    let w12205 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w12092), F64x4::from(w12204));
+    let w12207 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w12205), F64x4::from(qd20), F64x4::from(w12202));
+    let w12208 = I21_yz * w12207;
+    let w12209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I21_xz), F64x4::from(w12198), F64x4::from(w12208));
+    let w12211 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I21_zz), F64x4::from(w12094), F64x4::from(w12209));
+    let w12213 = I21_yy * w12195;
+    let w12214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I21_xy), F64x4::from(w12205), F64x4::from(w12213));
+    let w12215 = w12080 + qd20;
+    let w12217 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I21_yz), F64x4::from(w12215), F64x4::from(w12214));
+    let w12220 = I21_xy * w12195;
+    let w12221 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I21_xx), F64x4::from(w12205), F64x4::from(w12220));
+    let w12223 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I21_xz), F64x4::from(w12215), F64x4::from(w12221));
+    let w12224 = w12195 * w12223;
+    let w12225 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12205), F64x4::from(w12217), F64x4::from(w12224));
+    let w12226 = w12211 + w12225;
+    let w12228 = w12083 * o21_z;
+    let w12229 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12094), F64x4::from(o21_x), F64x4::from(w12228));
+    let w12230 = w12125 + w12229;
+    let w12232 = w12080 * o21_y;
+    let w12233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12098), F64x4::from(o21_z), F64x4::from(w12232));
+    let w12236 = w12098 * o21_x;
+    let w12237 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12092), F64x4::from(o21_y), F64x4::from(w12236));
+    let w12238 = w12092 * w12237;
+    let w12239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12080), F64x4::from(w12233), F64x4::from(w12238));
+    let w12240 = w12230 + w12239;
+    let w12243 = w12094 * o21_y;
+    let w12244 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11993), F64x4::from(o21_z), F64x4::from(w12243));
+    let w12245 = w12174 + w12244;
+    let w12248 = w12092 * o21_z;
+    let w12249 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12080), F64x4::from(o21_x), F64x4::from(w12248));
+    let w12250 = w12080 * w12249;
+    let w12251 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12098), F64x4::from(w12237), F64x4::from(w12250));
+    let w12252 = w12245 + w12251;
+    let w12253 = w594 * w12252;
+    let w12254 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w12240), F64x4::from(w12253));
+    let w12256 = w12198 * c21_z;
+    let w12257 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12094), F64x4::from(c21_x), F64x4::from(w12256));
+    let w12258 = w12254 + w12257;
+    let w12260 = w12215 * c21_y;
+    let w12261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12195), F64x4::from(c21_z), F64x4::from(w12260));
+    let w12264 = w12195 * c21_x;
+    let w12265 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12205), F64x4::from(c21_y), F64x4::from(w12264));
+    let w12266 = w12205 * w12265;
+    let w12267 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12215), F64x4::from(w12261), F64x4::from(w12266));
+    let w12268 = w12258 + w12267;
+    let w12269 = m21 * w12268;
+    let w12272 = w594 * w12240;
+    let w12273 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w12252), F64x4::from(w12272));
+    let w12275 = w12094 * c21_y;
+    let w12276 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12207), F64x4::from(c21_z), F64x4::from(w12275));
+    let w12277 = w12273 + w12276;
+    let w12280 = w12205 * c21_z;
+    let w12281 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12215), F64x4::from(c21_x), F64x4::from(w12280));
+    let w12282 = w12215 * w12281;
+    let w12283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12195), F64x4::from(w12265), F64x4::from(w12282));
+    let w12284 = w12277 + w12283;
+    let w12285 = m21 * w12284;
+    let w12286 = c21_y * w12285;
+    let w12287 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c21_x), F64x4::from(w12269), F64x4::from(w12286));
+    let w12288 = w12226 + w12287;
+    let w12290 = w335 * w12094;
+    let w12291 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w12198), F64x4::from(w12290));
+    let w12293 = w210 * w12215;
+    let w12294 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w12205), F64x4::from(w12293));
+    let w12297 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w12294), F64x4::from(qd21), F64x4::from(w12291));
+    let w12299 = I22_yz * w12207;
+    let w12300 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I22_xz), F64x4::from(w12297), F64x4::from(w12299));
+    let w12302 = w210 * w12094;
+    let w12303 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w12198), F64x4::from(w12302));
+    let w12305 = w335 * w12215;
+    let w12306 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w12205), F64x4::from(w12305));
+    let w12308 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w12306), F64x4::from(qd21), F64x4::from(w12303));
+    let w12310 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I22_zz), F64x4::from(w12308), F64x4::from(w12300));
+    let w12312 = w12195 + qd21;
+    let w12313 = I22_yy * w12312;
+    let w12314 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I22_xy), F64x4::from(w12306), F64x4::from(w12313));
+    let w12316 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I22_yz), F64x4::from(w12294), F64x4::from(w12314));
+    let w12319 = I22_xy * w12312;
+    let w12320 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I22_xx), F64x4::from(w12306), F64x4::from(w12319));
+    let w12322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I22_xz), F64x4::from(w12294), F64x4::from(w12320));
+    let w12323 = w12312 * w12322;
+    let w12324 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12306), F64x4::from(w12316), F64x4::from(w12323));
+    let w12325 = w12310 + w12324;
+    let w12327 = w12198 * o22_z;
+    let w12328 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12094), F64x4::from(o22_x), F64x4::from(w12327));
+    let w12329 = w12254 + w12328;
+    let w12331 = w12215 * o22_y;
+    let w12332 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12195), F64x4::from(o22_z), F64x4::from(w12331));
+    let w12335 = w12195 * o22_x;
+    let w12336 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12205), F64x4::from(o22_y), F64x4::from(w12335));
+    let w12337 = w12205 * w12336;
+    let w12338 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12215), F64x4::from(w12332), F64x4::from(w12337));
+    let w12339 = w12329 + w12338;
+    let w12341 = w12297 * c22_z;
+    let w12342 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12308), F64x4::from(c22_x), F64x4::from(w12341));
+    let w12343 = w12339 + w12342;
+    let w12345 = w12294 * c22_y;
+    let w12346 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12312), F64x4::from(c22_z), F64x4::from(w12345));
+    let w12349 = w12312 * c22_x;
+    let w12350 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12306), F64x4::from(c22_y), F64x4::from(w12349));
+    let w12351 = w12306 * w12350;
+    let w12352 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12294), F64x4::from(w12346), F64x4::from(w12351));
+    let w12353 = w12343 + w12352;
+    let w12354 = m22 * w12353;
+    let w12357 = w12094 * o22_y;
+    let w12358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12207), F64x4::from(o22_z), F64x4::from(w12357));
+    let w12359 = w12273 + w12358;
+    let w12362 = w12205 * o22_z;
+    let w12363 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12215), F64x4::from(o22_x), F64x4::from(w12362));
+    let w12364 = w12215 * w12363;
+    let w12365 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12195), F64x4::from(w12336), F64x4::from(w12364));
+    let w12366 = w12359 + w12365;
+    let w12369 = w190 * w12172;
+    let w12370 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w622), F64x4::from(w12152), F64x4::from(w12369));
+    let w12372 = w11993 * o21_x;
+    let w12373 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12083), F64x4::from(o21_y), F64x4::from(w12372));
+    let w12374 = w12370 + w12373;
+    let w12376 = w12098 * w12233;
+    let w12377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12092), F64x4::from(w12249), F64x4::from(w12376));
+    let w12378 = w12374 + w12377;
+    let w12380 = w12207 * o22_x;
+    let w12381 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12198), F64x4::from(o22_y), F64x4::from(w12380));
+    let w12382 = w12378 + w12381;
+    let w12384 = w12195 * w12332;
+    let w12385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12205), F64x4::from(w12363), F64x4::from(w12384));
+    let w12386 = w12382 + w12385;
+    let w12387 = w335 * w12386;
+    let w12388 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w12366), F64x4::from(w12387));
+    let w12390 = w12308 * c22_y;
+    let w12391 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12207), F64x4::from(c22_z), F64x4::from(w12390));
+    let w12392 = w12388 + w12391;
+    let w12395 = w12306 * c22_z;
+    let w12396 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12294), F64x4::from(c22_x), F64x4::from(w12395));
+    let w12397 = w12294 * w12396;
+    let w12398 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12312), F64x4::from(w12350), F64x4::from(w12397));
+    let w12399 = w12392 + w12398;
+    let w12400 = m22 * w12399;
+    let w12401 = c22_y * w12400;
+    let w12402 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c22_x), F64x4::from(w12354), F64x4::from(w12401));
+    let w12403 = w12325 + w12402;
+    let w12405 = w307 * w12207;
+    let w12406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w12297), F64x4::from(w12405));
+    let w12408 = w307 * w12306;
+    let w12409 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w12312), F64x4::from(w12408));
+    let w12412 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w12409), F64x4::from(qd22), F64x4::from(w12406));
+    let w12415 = w307 * w12297;
+    let w12416 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w12207), F64x4::from(w12415));
+    let w12418 = w307 * w12312;
+    let w12419 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w12306), F64x4::from(w12418));
+    let w12421 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w12419), F64x4::from(qd22), F64x4::from(w12416));
+    let w12422 = I23_yz * w12421;
+    let w12423 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I23_xz), F64x4::from(w12412), F64x4::from(w12422));
+    let w12425 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I23_zz), F64x4::from(w12308), F64x4::from(w12423));
+    let w12427 = I23_yy * w12409;
+    let w12428 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I23_xy), F64x4::from(w12419), F64x4::from(w12427));
+    let w12429 = w12294 + qd22;
+    let w12431 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I23_yz), F64x4::from(w12429), F64x4::from(w12428));
+    let w12434 = I23_xy * w12409;
+    let w12435 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I23_xx), F64x4::from(w12419), F64x4::from(w12434));
+    let w12437 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I23_xz), F64x4::from(w12429), F64x4::from(w12435));
+    let w12438 = w12409 * w12437;
+    let w12439 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12419), F64x4::from(w12431), F64x4::from(w12438));
+    let w12440 = w12425 + w12439;
+    let w12442 = w12297 * o23_z;
+    let w12443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12308), F64x4::from(o23_x), F64x4::from(w12442));
+    let w12444 = w12339 + w12443;
+    let w12446 = w12294 * o23_y;
+    let w12447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12312), F64x4::from(o23_z), F64x4::from(w12446));
+    let w12450 = w12312 * o23_x;
+    let w12451 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12306), F64x4::from(o23_y), F64x4::from(w12450));
+    let w12452 = w12306 * w12451;
+    let w12453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12294), F64x4::from(w12447), F64x4::from(w12452));
+    let w12454 = w12444 + w12453;
+    let w12457 = w12308 * o23_y;
+    let w12458 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12207), F64x4::from(o23_z), F64x4::from(w12457));
+    let w12459 = w12388 + w12458;
+    let w12462 = w12306 * o23_z;
+    let w12463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12294), F64x4::from(o23_x), F64x4::from(w12462));
+    let w12464 = w12294 * w12463;
+    let w12465 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12312), F64x4::from(w12451), F64x4::from(w12464));
+    let w12466 = w12459 + w12465;
+    let w12467 = w307 * w12466;
+    let w12468 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w12454), F64x4::from(w12467));
+    let w12470 = w12412 * c23_z;
+    let w12471 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12308), F64x4::from(c23_x), F64x4::from(w12470));
+    let w12472 = w12468 + w12471;
+    let w12474 = w12429 * c23_y;
+    let w12475 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12409), F64x4::from(c23_z), F64x4::from(w12474));
+    let w12478 = w12409 * c23_x;
+    let w12479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12419), F64x4::from(c23_y), F64x4::from(w12478));
+    let w12480 = w12419 * w12479;
+    let w12481 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12429), F64x4::from(w12475), F64x4::from(w12480));
+    let w12482 = w12472 + w12481;
+    let w12483 = m23 * w12482;
+    let w12486 = w307 * w12454;
+    let w12487 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w12466), F64x4::from(w12486));
+    let w12489 = w12308 * c23_y;
+    let w12490 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12421), F64x4::from(c23_z), F64x4::from(w12489));
+    let w12491 = w12487 + w12490;
+    let w12494 = w12419 * c23_z;
+    let w12495 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12429), F64x4::from(c23_x), F64x4::from(w12494));
+    let w12496 = w12429 * w12495;
+    let w12497 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12409), F64x4::from(w12479), F64x4::from(w12496));
+    let w12498 = w12491 + w12497;
+    let w12499 = m23 * w12498;
+    let w12500 = c23_y * w12499;
+    let w12501 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c23_x), F64x4::from(w12483), F64x4::from(w12500));
+    let w12502 = w12440 + w12501;
+    let w12504 = w241 * w12308;
+    let w12505 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w12412), F64x4::from(w12504));
+    let w12507 = w230 * w12429;
+    let w12508 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w241), F64x4::from(w12419), F64x4::from(w12507));
+    let w12511 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w12508), F64x4::from(qd23), F64x4::from(w12505));
+    let w12513 = I24_yz * w12421;
+    let w12514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I24_xz), F64x4::from(w12511), F64x4::from(w12513));
+    let w12516 = w230 * w12308;
+    let w12517 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w241), F64x4::from(w12412), F64x4::from(w12516));
+    let w12519 = w241 * w12429;
+    let w12520 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w12419), F64x4::from(w12519));
+    let w12522 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w12520), F64x4::from(qd23), F64x4::from(w12517));
+    let w12524 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I24_zz), F64x4::from(w12522), F64x4::from(w12514));
+    let w12526 = w12409 + qd23;
+    let w12527 = I24_yy * w12526;
+    let w12528 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I24_xy), F64x4::from(w12520), F64x4::from(w12527));
+    let w12530 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I24_yz), F64x4::from(w12508), F64x4::from(w12528));
+    let w12533 = I24_xy * w12526;
+    let w12534 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I24_xx), F64x4::from(w12520), F64x4::from(w12533));
+    let w12536 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I24_xz), F64x4::from(w12508), F64x4::from(w12534));
+    let w12537 = w12526 * w12536;
+    let w12538 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12520), F64x4::from(w12530), F64x4::from(w12537));
+    let w12539 = w12524 + w12538;
+    let w12541 = w12412 * o24_z;
+    let w12542 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12308), F64x4::from(o24_x), F64x4::from(w12541));
+    let w12543 = w12468 + w12542;
+    let w12545 = w12429 * o24_y;
+    let w12546 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12409), F64x4::from(o24_z), F64x4::from(w12545));
+    let w12549 = w12409 * o24_x;
+    let w12550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12419), F64x4::from(o24_y), F64x4::from(w12549));
+    let w12551 = w12419 * w12550;
+    let w12552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12429), F64x4::from(w12546), F64x4::from(w12551));
+    let w12553 = w12543 + w12552;
+    let w12555 = w12511 * c24_z;
+    let w12556 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12522), F64x4::from(c24_x), F64x4::from(w12555));
+    let w12557 = w12553 + w12556;
+    let w12559 = w12508 * c24_y;
+    let w12560 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12526), F64x4::from(c24_z), F64x4::from(w12559));
+    let w12563 = w12526 * c24_x;
+    let w12564 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12520), F64x4::from(c24_y), F64x4::from(w12563));
+    let w12565 = w12520 * w12564;
+    let w12566 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12508), F64x4::from(w12560), F64x4::from(w12565));
+    let w12567 = w12557 + w12566;
+    let w12568 = m24 * w12567;
+    let w12571 = w12308 * o24_y;
+    let w12572 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12421), F64x4::from(o24_z), F64x4::from(w12571));
+    let w12573 = w12487 + w12572;
+    let w12576 = w12419 * o24_z;
+    let w12577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12429), F64x4::from(o24_x), F64x4::from(w12576));
+    let w12578 = w12429 * w12577;
+    let w12579 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12409), F64x4::from(w12550), F64x4::from(w12578));
+    let w12580 = w12573 + w12579;
+    let w12583 = w210 * w12386;
+    let w12584 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w335), F64x4::from(w12366), F64x4::from(w12583));
+    let w12586 = w12207 * o23_x;
+    let w12587 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12297), F64x4::from(o23_y), F64x4::from(w12586));
+    let w12588 = w12584 + w12587;
+    let w12590 = w12312 * w12447;
+    let w12591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12306), F64x4::from(w12463), F64x4::from(w12590));
+    let w12592 = w12588 + w12591;
+    let w12594 = w12421 * o24_x;
+    let w12595 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12412), F64x4::from(o24_y), F64x4::from(w12594));
+    let w12596 = w12592 + w12595;
+    let w12598 = w12409 * w12546;
+    let w12599 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12419), F64x4::from(w12577), F64x4::from(w12598));
+    let w12600 = w12596 + w12599;
+    let w12601 = w241 * w12600;
+    let w12602 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w12580), F64x4::from(w12601));
+    let w12604 = w12522 * c24_y;
+    let w12605 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12421), F64x4::from(c24_z), F64x4::from(w12604));
+    let w12606 = w12602 + w12605;
+    let w12609 = w12520 * c24_z;
+    let w12610 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12508), F64x4::from(c24_x), F64x4::from(w12609));
+    let w12611 = w12508 * w12610;
+    let w12612 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12526), F64x4::from(w12564), F64x4::from(w12611));
+    let w12613 = w12606 + w12612;
+    let w12614 = m24 * w12613;
+    let w12615 = c24_y * w12614;
+    let w12616 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c24_x), F64x4::from(w12568), F64x4::from(w12615));
+    let w12617 = w12539 + w12616;
+    let w12620 = I24_xy * w12421;
+    let w12621 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I24_xx), F64x4::from(w12511), F64x4::from(w12620));
+    let w12623 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I24_xz), F64x4::from(w12522), F64x4::from(w12621));
+    let w12625 = I24_yz * w12526;
+    let w12626 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I24_xz), F64x4::from(w12520), F64x4::from(w12625));
+    let w12628 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I24_zz), F64x4::from(w12508), F64x4::from(w12626));
+    let w12630 = w12508 * w12530;
+    let w12631 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12526), F64x4::from(w12628), F64x4::from(w12630));
+    let w12632 = w12623 + w12631;
+    let w12634 = w230 * w12600;
+    let w12635 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w241), F64x4::from(w12580), F64x4::from(w12634));
+    let w12637 = w12421 * c24_x;
+    let w12638 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12511), F64x4::from(c24_y), F64x4::from(w12637));
+    let w12639 = w12635 + w12638;
+    let w12641 = w12526 * w12560;
+    let w12642 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12520), F64x4::from(w12610), F64x4::from(w12641));
+    let w12643 = w12639 + w12642;
+    let w12644 = m24 * w12643;
+    let w12646 = c24_z * w12568;
+    let w12647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c24_y), F64x4::from(w12644), F64x4::from(w12646));
+    let w12648 = w12632 + w12647;
+    let w12649 = w241 * w12648;
+    let w12650 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w12617), F64x4::from(w12649));
+    let w12651 = w12502 + w12650;
+    let w12654 = w241 * w12644;
+    let w12655 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w12614), F64x4::from(w12654));
+    let w12656 = o24_y * w12655;
+    let w12657 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o24_x), F64x4::from(w12568), F64x4::from(w12656));
+    let w12658 = w12651 + w12657;
+    let w12659 = w12403 + w12658;
+    let w12660 = w12499 + w12655;
+    let w12662 = w12483 + w12568;
+    let w12663 = w301 * w12662;
+    let w12664 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w307), F64x4::from(w12660), F64x4::from(w12663));
+    let w12667 = w307 * w12662;
+    let w12668 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w12660), F64x4::from(w12667));
+    let w12669 = o23_y * w12668;
+    let w12670 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o23_x), F64x4::from(w12664), F64x4::from(w12669));
+    let w12671 = w12659 + w12670;
+    let w12674 = I22_xy * w12207;
+    let w12675 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I22_xx), F64x4::from(w12297), F64x4::from(w12674));
+    let w12677 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I22_xz), F64x4::from(w12308), F64x4::from(w12675));
+    let w12679 = I22_yz * w12312;
+    let w12680 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I22_xz), F64x4::from(w12306), F64x4::from(w12679));
+    let w12682 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I22_zz), F64x4::from(w12294), F64x4::from(w12680));
+    let w12684 = w12294 * w12316;
+    let w12685 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12312), F64x4::from(w12682), F64x4::from(w12684));
+    let w12686 = w12677 + w12685;
+    let w12688 = w12207 * c22_x;
+    let w12689 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12297), F64x4::from(c22_y), F64x4::from(w12688));
+    let w12690 = w12584 + w12689;
+    let w12692 = w12312 * w12346;
+    let w12693 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12306), F64x4::from(w12396), F64x4::from(w12692));
+    let w12694 = w12690 + w12693;
+    let w12695 = m22 * w12694;
+    let w12697 = c22_z * w12354;
+    let w12698 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c22_y), F64x4::from(w12695), F64x4::from(w12697));
+    let w12699 = w12686 + w12698;
+    let w12701 = I23_xy * w12421;
+    let w12702 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I23_xx), F64x4::from(w12412), F64x4::from(w12701));
+    let w12704 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I23_xz), F64x4::from(w12308), F64x4::from(w12702));
+    let w12706 = I23_yz * w12409;
+    let w12707 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I23_xz), F64x4::from(w12419), F64x4::from(w12706));
+    let w12709 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I23_zz), F64x4::from(w12429), F64x4::from(w12707));
+    let w12711 = w12429 * w12431;
+    let w12712 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12409), F64x4::from(w12709), F64x4::from(w12711));
+    let w12713 = w12704 + w12712;
+    let w12715 = w12421 * c23_x;
+    let w12716 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12412), F64x4::from(c23_y), F64x4::from(w12715));
+    let w12717 = w12592 + w12716;
+    let w12719 = w12409 * w12475;
+    let w12720 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12419), F64x4::from(w12495), F64x4::from(w12719));
+    let w12721 = w12717 + w12720;
+    let w12722 = m23 * w12721;
+    let w12724 = c23_z * w12483;
+    let w12725 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c23_y), F64x4::from(w12722), F64x4::from(w12724));
+    let w12726 = w12713 + w12725;
+    let w12728 = w241 * w12617;
+    let w12729 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w12648), F64x4::from(w12728));
+    let w12730 = w12726 + w12729;
+    let w12732 = w241 * w12614;
+    let w12733 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w230), F64x4::from(w12644), F64x4::from(w12732));
+    let w12735 = o24_z * w12568;
+    let w12736 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o24_y), F64x4::from(w12733), F64x4::from(w12735));
+    let w12737 = w12730 + w12736;
+    let w12740 = I23_yy * w12421;
+    let w12741 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I23_xy), F64x4::from(w12412), F64x4::from(w12740));
+    let w12743 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I23_yz), F64x4::from(w12308), F64x4::from(w12741));
+    let w12745 = w12419 * w12709;
+    let w12746 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12429), F64x4::from(w12437), F64x4::from(w12745));
+    let w12747 = w12743 + w12746;
+    let w12749 = c23_x * w12722;
+    let w12750 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c23_z), F64x4::from(w12499), F64x4::from(w12749));
+    let w12751 = w12747 + w12750;
+    let w12753 = I24_yy * w12421;
+    let w12754 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I24_xy), F64x4::from(w12511), F64x4::from(w12753));
+    let w12756 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I24_yz), F64x4::from(w12522), F64x4::from(w12754));
+    let w12758 = w12520 * w12628;
+    let w12759 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12508), F64x4::from(w12536), F64x4::from(w12758));
+    let w12760 = w12756 + w12759;
+    let w12762 = c24_x * w12644;
+    let w12763 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c24_z), F64x4::from(w12614), F64x4::from(w12762));
+    let w12764 = w12760 + w12763;
+    let w12765 = w12751 + w12764;
+    let w12767 = o24_x * w12733;
+    let w12768 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o24_z), F64x4::from(w12655), F64x4::from(w12767));
+    let w12769 = w12765 + w12768;
+    let w12770 = w307 * w12769;
+    let w12771 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w301), F64x4::from(w12737), F64x4::from(w12770));
+    let w12772 = w12699 + w12771;
+    let w12773 = w12722 + w12733;
+    let w12775 = o23_z * w12664;
+    let w12776 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o23_y), F64x4::from(w12773), F64x4::from(w12775));
+    let w12777 = w12772 + w12776;
+    let w12778 = w335 * w12777;
+    let w12779 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w12671), F64x4::from(w12778));
+    let w12780 = w12288 + w12779;
+    let w12781 = w12354 + w12664;
+    let w12783 = w12400 + w12668;
+    let w12785 = w12695 + w12773;
+    let w12786 = w335 * w12785;
+    let w12787 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w12783), F64x4::from(w12786));
+    let w12788 = o22_y * w12787;
+    let w12789 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o22_x), F64x4::from(w12781), F64x4::from(w12788));
+    let w12790 = w12780 + w12789;
+    let w12791 = w12189 + w12790;
+    let w12792 = w12285 + w12787;
+    let w12794 = w12269 + w12781;
+    let w12795 = w588 * w12794;
+    let w12796 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w594), F64x4::from(w12792), F64x4::from(w12795));
+    let w12799 = w594 * w12794;
+    let w12800 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w12792), F64x4::from(w12799));
+    let w12801 = o21_y * w12800;
+    let w12802 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o21_x), F64x4::from(w12796), F64x4::from(w12801));
+    let w12803 = w12791 + w12802;
+    let w12806 = I20_xy * w11993;
+    let w12807 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I20_xx), F64x4::from(w12083), F64x4::from(w12806));
+    let w12809 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I20_xz), F64x4::from(w12094), F64x4::from(w12807));
+    let w12811 = I20_yz * w12098;
+    let w12812 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I20_xz), F64x4::from(w12092), F64x4::from(w12811));
+    let w12814 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I20_zz), F64x4::from(w12080), F64x4::from(w12812));
+    let w12816 = w12080 * w12102;
+    let w12817 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12098), F64x4::from(w12814), F64x4::from(w12816));
+    let w12818 = w12809 + w12817;
+    let w12820 = w11993 * c20_x;
+    let w12821 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12083), F64x4::from(c20_y), F64x4::from(w12820));
+    let w12822 = w12370 + w12821;
+    let w12824 = w12098 * w12132;
+    let w12825 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12092), F64x4::from(w12182), F64x4::from(w12824));
+    let w12826 = w12822 + w12825;
+    let w12827 = m20 * w12826;
+    let w12829 = c20_z * w12140;
+    let w12830 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c20_y), F64x4::from(w12827), F64x4::from(w12829));
+    let w12831 = w12818 + w12830;
+    let w12833 = I21_xy * w12207;
+    let w12834 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I21_xx), F64x4::from(w12198), F64x4::from(w12833));
+    let w12836 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I21_xz), F64x4::from(w12094), F64x4::from(w12834));
+    let w12838 = I21_yz * w12195;
+    let w12839 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I21_xz), F64x4::from(w12205), F64x4::from(w12838));
+    let w12841 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I21_zz), F64x4::from(w12215), F64x4::from(w12839));
+    let w12843 = w12215 * w12217;
+    let w12844 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12195), F64x4::from(w12841), F64x4::from(w12843));
+    let w12845 = w12836 + w12844;
+    let w12847 = w12207 * c21_x;
+    let w12848 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12198), F64x4::from(c21_y), F64x4::from(w12847));
+    let w12849 = w12378 + w12848;
+    let w12851 = w12195 * w12261;
+    let w12852 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12205), F64x4::from(w12281), F64x4::from(w12851));
+    let w12853 = w12849 + w12852;
+    let w12854 = m21 * w12853;
+    let w12856 = c21_z * w12269;
+    let w12857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c21_y), F64x4::from(w12854), F64x4::from(w12856));
+    let w12858 = w12845 + w12857;
+    let w12860 = w335 * w12671;
+    let w12861 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w12777), F64x4::from(w12860));
+    let w12862 = w12858 + w12861;
+    let w12864 = w335 * w12783;
+    let w12865 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w210), F64x4::from(w12785), F64x4::from(w12864));
+    let w12867 = o22_z * w12781;
+    let w12868 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o22_y), F64x4::from(w12865), F64x4::from(w12867));
+    let w12869 = w12862 + w12868;
+    let w12872 = I21_yy * w12207;
+    let w12873 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I21_xy), F64x4::from(w12198), F64x4::from(w12872));
+    let w12875 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I21_yz), F64x4::from(w12094), F64x4::from(w12873));
+    let w12877 = w12205 * w12841;
+    let w12878 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12215), F64x4::from(w12223), F64x4::from(w12877));
+    let w12879 = w12875 + w12878;
+    let w12881 = c21_x * w12854;
+    let w12882 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c21_z), F64x4::from(w12285), F64x4::from(w12881));
+    let w12883 = w12879 + w12882;
+    let w12885 = I22_yy * w12207;
+    let w12886 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I22_xy), F64x4::from(w12297), F64x4::from(w12885));
+    let w12888 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I22_yz), F64x4::from(w12308), F64x4::from(w12886));
+    let w12890 = w12306 * w12682;
+    let w12891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12294), F64x4::from(w12322), F64x4::from(w12890));
+    let w12892 = w12888 + w12891;
+    let w12894 = c22_x * w12695;
+    let w12895 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c22_z), F64x4::from(w12400), F64x4::from(w12894));
+    let w12896 = w12892 + w12895;
+    let w12898 = w301 * w12769;
+    let w12899 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w307), F64x4::from(w12737), F64x4::from(w12898));
+    let w12900 = w12896 + w12899;
+    let w12902 = o23_x * w12773;
+    let w12903 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o23_z), F64x4::from(w12668), F64x4::from(w12902));
+    let w12904 = w12900 + w12903;
+    let w12905 = w12883 + w12904;
+    let w12907 = o22_x * w12865;
+    let w12908 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o22_z), F64x4::from(w12787), F64x4::from(w12907));
+    let w12909 = w12905 + w12908;
+    let w12910 = w594 * w12909;
+    let w12911 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w588), F64x4::from(w12869), F64x4::from(w12910));
+    let w12912 = w12831 + w12911;
+    let w12913 = w12854 + w12865;
+    let w12915 = o21_z * w12796;
+    let w12916 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o21_y), F64x4::from(w12913), F64x4::from(w12915));
+    let w12917 = w12912 + w12916;
+    let w12918 = w622 * w12917;
+    let w12919 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w12803), F64x4::from(w12918));
+    let w12920 = w12074 + w12919;
+    let w12921 = w12140 + w12796;
+    let w12923 = w12186 + w12800;
+    let w12925 = w12827 + w12913;
+    let w12926 = w622 * w12925;
+    let w12927 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w12923), F64x4::from(w12926));
+    let w12928 = o20_y * w12927;
+    let w12929 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o20_x), F64x4::from(w12921), F64x4::from(w12928));
+    let w12930 = w12920 + w12929;
+    let w12931 = w11975 + w12930;
+    let w12932 = w12071 + w12927;
+    let w12934 = w12055 + w12921;
+    let w12935 = w936 * w12934;
+    let w12936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w12932), F64x4::from(w12935));
+    let w12939 = w942 * w12934;
+    let w12940 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w12932), F64x4::from(w12939));
+    let w12941 = o19_y * w12940;
+    let w12942 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o19_x), F64x4::from(w12936), F64x4::from(w12941));
+    let w12943 = w12931 + w12942;
+    let w12946 = I18_xy * w11779;
+    let w12947 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I18_xx), F64x4::from(w11869), F64x4::from(w12946));
+    let w12949 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I18_xz), F64x4::from(w11880), F64x4::from(w12947));
+    let w12951 = I18_yz * w11884;
+    let w12952 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I18_xz), F64x4::from(w11878), F64x4::from(w12951));
+    let w12954 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I18_zz), F64x4::from(w11866), F64x4::from(w12952));
+    let w12956 = w11866 * w11888;
+    let w12957 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11884), F64x4::from(w12954), F64x4::from(w12956));
+    let w12958 = w12949 + w12957;
+    let w12960 = w11779 * c18_x;
+    let w12961 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11869), F64x4::from(c18_y), F64x4::from(w12960));
+    let w12962 = w12156 + w12961;
+    let w12964 = w11884 * w11918;
+    let w12965 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11878), F64x4::from(w11968), F64x4::from(w12964));
+    let w12966 = w12962 + w12965;
+    let w12967 = m18 * w12966;
+    let w12969 = c18_z * w11926;
+    let w12970 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c18_y), F64x4::from(w12967), F64x4::from(w12969));
+    let w12971 = w12958 + w12970;
+    let w12973 = I19_xy * w11993;
+    let w12974 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I19_xx), F64x4::from(w11984), F64x4::from(w12973));
+    let w12976 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I19_xz), F64x4::from(w11880), F64x4::from(w12974));
+    let w12978 = I19_yz * w11981;
+    let w12979 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I19_xz), F64x4::from(w11991), F64x4::from(w12978));
+    let w12981 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I19_zz), F64x4::from(w12001), F64x4::from(w12979));
+    let w12983 = w12001 * w12003;
+    let w12984 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11981), F64x4::from(w12981), F64x4::from(w12983));
+    let w12985 = w12976 + w12984;
+    let w12987 = w11993 * c19_x;
+    let w12988 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11984), F64x4::from(c19_y), F64x4::from(w12987));
+    let w12989 = w12164 + w12988;
+    let w12991 = w11981 * w12047;
+    let w12992 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11991), F64x4::from(w12067), F64x4::from(w12991));
+    let w12993 = w12989 + w12992;
+    let w12994 = m19 * w12993;
+    let w12996 = c19_z * w12055;
+    let w12997 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c19_y), F64x4::from(w12994), F64x4::from(w12996));
+    let w12998 = w12985 + w12997;
+    let w13000 = w622 * w12803;
+    let w13001 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w12917), F64x4::from(w13000));
+    let w13002 = w12998 + w13001;
+    let w13004 = w622 * w12923;
+    let w13005 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w190), F64x4::from(w12925), F64x4::from(w13004));
+    let w13007 = o20_z * w12921;
+    let w13008 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o20_y), F64x4::from(w13005), F64x4::from(w13007));
+    let w13009 = w13002 + w13008;
+    let w13012 = I19_yy * w11993;
+    let w13013 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I19_xy), F64x4::from(w11984), F64x4::from(w13012));
+    let w13015 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I19_yz), F64x4::from(w11880), F64x4::from(w13013));
+    let w13017 = w11991 * w12981;
+    let w13018 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12001), F64x4::from(w12009), F64x4::from(w13017));
+    let w13019 = w13015 + w13018;
+    let w13021 = c19_x * w12994;
+    let w13022 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c19_z), F64x4::from(w12071), F64x4::from(w13021));
+    let w13023 = w13019 + w13022;
+    let w13025 = I20_yy * w11993;
+    let w13026 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I20_xy), F64x4::from(w12083), F64x4::from(w13025));
+    let w13028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I20_yz), F64x4::from(w12094), F64x4::from(w13026));
+    let w13030 = w12092 * w12814;
+    let w13031 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w12080), F64x4::from(w12108), F64x4::from(w13030));
+    let w13032 = w13028 + w13031;
+    let w13034 = c20_x * w12827;
+    let w13035 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c20_z), F64x4::from(w12186), F64x4::from(w13034));
+    let w13036 = w13032 + w13035;
+    let w13038 = w588 * w12909;
+    let w13039 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w594), F64x4::from(w12869), F64x4::from(w13038));
+    let w13040 = w13036 + w13039;
+    let w13042 = o21_x * w12913;
+    let w13043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o21_z), F64x4::from(w12800), F64x4::from(w13042));
+    let w13044 = w13040 + w13043;
+    let w13045 = w13023 + w13044;
+    let w13047 = o20_x * w13005;
+    let w13048 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o20_z), F64x4::from(w12927), F64x4::from(w13047));
+    let w13049 = w13045 + w13048;
+    let w13050 = w942 * w13049;
+    let w13051 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w936), F64x4::from(w13009), F64x4::from(w13050));
+    let w13052 = w12971 + w13051;
+    let w13053 = w12994 + w13005;
+    let w13055 = o19_z * w12936;
+    let w13056 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o19_y), F64x4::from(w13053), F64x4::from(w13055));
+    let w13057 = w13052 + w13056;
+    let w13058 = w970 * w13057;
+    let w13059 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w12943), F64x4::from(w13058));
+    let w13060 = w11860 + w13059;
+    let w13061 = w11926 + w12936;
+    let w13063 = w11972 + w12940;
+    let w13065 = w12967 + w13053;
+    let w13066 = w970 * w13065;
+    let w13067 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w13063), F64x4::from(w13066));
+    let w13068 = o18_y * w13067;
+    let w13069 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_x), F64x4::from(w13061), F64x4::from(w13068));
+    let w13070 = w13060 + w13069;
+    let w13071 = w11761 + w13070;
+    let w13072 = w11857 + w13067;
+    let w13074 = w11841 + w13061;
+    let w13075 = w1284 * w13074;
+    let w13076 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w13072), F64x4::from(w13075));
+    let w13079 = w1290 * w13074;
+    let w13080 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w13072), F64x4::from(w13079));
+    let w13081 = o17_y * w13080;
+    let w13082 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_x), F64x4::from(w13076), F64x4::from(w13081));
+    let w13083 = w13071 + w13082;
+    let w13086 = I16_xy * w11565;
+    let w13087 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xx), F64x4::from(w11655), F64x4::from(w13086));
+    let w13089 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xz), F64x4::from(w11666), F64x4::from(w13087));
+    let w13091 = I16_yz * w11670;
+    let w13092 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xz), F64x4::from(w11664), F64x4::from(w13091));
+    let w13094 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_zz), F64x4::from(w11652), F64x4::from(w13092));
+    let w13096 = w11652 * w11674;
+    let w13097 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11670), F64x4::from(w13094), F64x4::from(w13096));
+    let w13098 = w13089 + w13097;
+    let w13100 = w11565 * c16_x;
+    let w13101 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11655), F64x4::from(c16_y), F64x4::from(w13100));
+    let w13102 = w11942 + w13101;
+    let w13104 = w11670 * w11704;
+    let w13105 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11664), F64x4::from(w11754), F64x4::from(w13104));
+    let w13106 = w13102 + w13105;
+    let w13107 = m16 * w13106;
+    let w13109 = c16_z * w11712;
+    let w13110 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c16_y), F64x4::from(w13107), F64x4::from(w13109));
+    let w13111 = w13098 + w13110;
+    let w13113 = I17_xy * w11779;
+    let w13114 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I17_xx), F64x4::from(w11770), F64x4::from(w13113));
+    let w13116 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I17_xz), F64x4::from(w11666), F64x4::from(w13114));
+    let w13118 = I17_yz * w11767;
+    let w13119 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I17_xz), F64x4::from(w11777), F64x4::from(w13118));
+    let w13121 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I17_zz), F64x4::from(w11787), F64x4::from(w13119));
+    let w13123 = w11787 * w11789;
+    let w13124 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11767), F64x4::from(w13121), F64x4::from(w13123));
+    let w13125 = w13116 + w13124;
+    let w13127 = w11779 * c17_x;
+    let w13128 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11770), F64x4::from(c17_y), F64x4::from(w13127));
+    let w13129 = w11950 + w13128;
+    let w13131 = w11767 * w11833;
+    let w13132 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11777), F64x4::from(w11853), F64x4::from(w13131));
+    let w13133 = w13129 + w13132;
+    let w13134 = m17 * w13133;
+    let w13136 = c17_z * w11841;
+    let w13137 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c17_y), F64x4::from(w13134), F64x4::from(w13136));
+    let w13138 = w13125 + w13137;
+    let w13140 = w970 * w12943;
+    let w13141 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w13057), F64x4::from(w13140));
+    let w13142 = w13138 + w13141;
+    let w13144 = w970 * w13063;
+    let w13145 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w170), F64x4::from(w13065), F64x4::from(w13144));
+    let w13147 = o18_z * w13061;
+    let w13148 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_y), F64x4::from(w13145), F64x4::from(w13147));
+    let w13149 = w13142 + w13148;
+    let w13152 = I17_yy * w11779;
+    let w13153 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I17_xy), F64x4::from(w11770), F64x4::from(w13152));
+    let w13155 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I17_yz), F64x4::from(w11666), F64x4::from(w13153));
+    let w13157 = w11777 * w13121;
+    let w13158 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11787), F64x4::from(w11795), F64x4::from(w13157));
+    let w13159 = w13155 + w13158;
+    let w13161 = c17_x * w13134;
+    let w13162 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c17_z), F64x4::from(w11857), F64x4::from(w13161));
+    let w13163 = w13159 + w13162;
+    let w13165 = I18_yy * w11779;
+    let w13166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I18_xy), F64x4::from(w11869), F64x4::from(w13165));
+    let w13168 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I18_yz), F64x4::from(w11880), F64x4::from(w13166));
+    let w13170 = w11878 * w12954;
+    let w13171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11866), F64x4::from(w11894), F64x4::from(w13170));
+    let w13172 = w13168 + w13171;
+    let w13174 = c18_x * w12967;
+    let w13175 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c18_z), F64x4::from(w11972), F64x4::from(w13174));
+    let w13176 = w13172 + w13175;
+    let w13178 = w936 * w13049;
+    let w13179 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w942), F64x4::from(w13009), F64x4::from(w13178));
+    let w13180 = w13176 + w13179;
+    let w13182 = o19_x * w13053;
+    let w13183 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o19_z), F64x4::from(w12940), F64x4::from(w13182));
+    let w13184 = w13180 + w13183;
+    let w13185 = w13163 + w13184;
+    let w13187 = o18_x * w13145;
+    let w13188 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o18_z), F64x4::from(w13067), F64x4::from(w13187));
+    let w13189 = w13185 + w13188;
+    let w13190 = w1290 * w13189;
+    let w13191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1284), F64x4::from(w13149), F64x4::from(w13190));
+    let w13192 = w13111 + w13191;
+    let w13193 = w13134 + w13145;
+    let w13195 = o17_z * w13076;
+    let w13196 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_y), F64x4::from(w13193), F64x4::from(w13195));
+    let w13197 = w13192 + w13196;
+    let w13198 = w1318 * w13197;
+    let w13199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w13083), F64x4::from(w13198));
+    let w13200 = w11646 + w13199;
+    let w13201 = w11712 + w13076;
+    let w13203 = w11758 + w13080;
+    let w13205 = w13107 + w13193;
+    let w13206 = w1318 * w13205;
+    let w13207 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w13203), F64x4::from(w13206));
+    let w13208 = o16_y * w13207;
+    let w13209 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_x), F64x4::from(w13201), F64x4::from(w13208));
+    let w13210 = w13200 + w13209;
+    let w13211 = w11547 + w13210;
+    let w13212 = w11643 + w13207;
+    let w13214 = w11627 + w13201;
+    let w13215 = w1632 * w13214;
+    let w13216 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w13212), F64x4::from(w13215));
+    let w13219 = w1638 * w13214;
+    let w13220 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w13212), F64x4::from(w13219));
+    let w13221 = o15_y * w13220;
+    let w13222 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_x), F64x4::from(w13216), F64x4::from(w13221));
+    let w13223 = w13211 + w13222;
+    let w13226 = I14_xy * w11351;
+    let w13227 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xx), F64x4::from(w11441), F64x4::from(w13226));
+    let w13229 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xz), F64x4::from(w11452), F64x4::from(w13227));
+    let w13231 = I14_yz * w11456;
+    let w13232 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xz), F64x4::from(w11450), F64x4::from(w13231));
+    let w13234 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_zz), F64x4::from(w11438), F64x4::from(w13232));
+    let w13236 = w11438 * w11460;
+    let w13237 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11456), F64x4::from(w13234), F64x4::from(w13236));
+    let w13238 = w13229 + w13237;
+    let w13240 = w11351 * c14_x;
+    let w13241 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11441), F64x4::from(c14_y), F64x4::from(w13240));
+    let w13242 = w11728 + w13241;
+    let w13244 = w11456 * w11490;
+    let w13245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11450), F64x4::from(w11540), F64x4::from(w13244));
+    let w13246 = w13242 + w13245;
+    let w13247 = m14 * w13246;
+    let w13249 = c14_z * w11498;
+    let w13250 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c14_y), F64x4::from(w13247), F64x4::from(w13249));
+    let w13251 = w13238 + w13250;
+    let w13253 = I15_xy * w11565;
+    let w13254 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xx), F64x4::from(w11556), F64x4::from(w13253));
+    let w13256 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xz), F64x4::from(w11452), F64x4::from(w13254));
+    let w13258 = I15_yz * w11553;
+    let w13259 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xz), F64x4::from(w11563), F64x4::from(w13258));
+    let w13261 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_zz), F64x4::from(w11573), F64x4::from(w13259));
+    let w13263 = w11573 * w11575;
+    let w13264 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11553), F64x4::from(w13261), F64x4::from(w13263));
+    let w13265 = w13256 + w13264;
+    let w13267 = w11565 * c15_x;
+    let w13268 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11556), F64x4::from(c15_y), F64x4::from(w13267));
+    let w13269 = w11736 + w13268;
+    let w13271 = w11553 * w11619;
+    let w13272 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11563), F64x4::from(w11639), F64x4::from(w13271));
+    let w13273 = w13269 + w13272;
+    let w13274 = m15 * w13273;
+    let w13276 = c15_z * w11627;
+    let w13277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c15_y), F64x4::from(w13274), F64x4::from(w13276));
+    let w13278 = w13265 + w13277;
+    let w13280 = w1318 * w13083;
+    let w13281 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w13197), F64x4::from(w13280));
+    let w13282 = w13278 + w13281;
+    let w13284 = w1318 * w13203;
+    let w13285 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w150), F64x4::from(w13205), F64x4::from(w13284));
+    let w13287 = o16_z * w13201;
+    let w13288 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_y), F64x4::from(w13285), F64x4::from(w13287));
+    let w13289 = w13282 + w13288;
+    let w13292 = I15_yy * w11565;
+    let w13293 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_xy), F64x4::from(w11556), F64x4::from(w13292));
+    let w13295 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I15_yz), F64x4::from(w11452), F64x4::from(w13293));
+    let w13297 = w11563 * w13261;
+    let w13298 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11573), F64x4::from(w11581), F64x4::from(w13297));
+    let w13299 = w13295 + w13298;
+    let w13301 = c15_x * w13274;
+    let w13302 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c15_z), F64x4::from(w11643), F64x4::from(w13301));
+    let w13303 = w13299 + w13302;
+    let w13305 = I16_yy * w11565;
+    let w13306 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_xy), F64x4::from(w11655), F64x4::from(w13305));
+    let w13308 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I16_yz), F64x4::from(w11666), F64x4::from(w13306));
+    let w13310 = w11664 * w13094;
+    let w13311 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11652), F64x4::from(w11680), F64x4::from(w13310));
+    let w13312 = w13308 + w13311;
+    let w13314 = c16_x * w13107;
+    let w13315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c16_z), F64x4::from(w11758), F64x4::from(w13314));
+    let w13316 = w13312 + w13315;
+    let w13318 = w1284 * w13189;
+    let w13319 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1290), F64x4::from(w13149), F64x4::from(w13318));
+    let w13320 = w13316 + w13319;
+    let w13322 = o17_x * w13193;
+    let w13323 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o17_z), F64x4::from(w13080), F64x4::from(w13322));
+    let w13324 = w13320 + w13323;
+    let w13325 = w13303 + w13324;
+    let w13327 = o16_x * w13285;
+    let w13328 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o16_z), F64x4::from(w13207), F64x4::from(w13327));
+    let w13329 = w13325 + w13328;
+    let w13330 = w1638 * w13329;
+    let w13331 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1632), F64x4::from(w13289), F64x4::from(w13330));
+    let w13332 = w13251 + w13331;
+    let w13333 = w13274 + w13285;
+    let w13335 = o15_z * w13216;
+    let w13336 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_y), F64x4::from(w13333), F64x4::from(w13335));
+    let w13337 = w13332 + w13336;
+    let w13338 = w1666 * w13337;
+    let w13339 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w13223), F64x4::from(w13338));
+    let w13340 = w11432 + w13339;
+    let w13341 = w11498 + w13216;
+    let w13343 = w11544 + w13220;
+    let w13345 = w13247 + w13333;
+    let w13346 = w1666 * w13345;
+    let w13347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w13343), F64x4::from(w13346));
+    let w13348 = o14_y * w13347;
+    let w13349 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_x), F64x4::from(w13341), F64x4::from(w13348));
+    let w13350 = w13340 + w13349;
+    let w13351 = w11333 + w13350;
+    let w13352 = w11429 + w13347;
+    let w13354 = w11413 + w13341;
+    let w13355 = w1980 * w13354;
+    let w13356 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w13352), F64x4::from(w13355));
+    let w13359 = w1986 * w13354;
+    let w13360 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w13352), F64x4::from(w13359));
+    let w13361 = o13_y * w13360;
+    let w13362 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_x), F64x4::from(w13356), F64x4::from(w13361));
+    let w13363 = w13351 + w13362;
+    let w13366 = I12_xy * w11137;
+    let w13367 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xx), F64x4::from(w11227), F64x4::from(w13366));
+    let w13369 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xz), F64x4::from(w11238), F64x4::from(w13367));
+    let w13371 = I12_yz * w11242;
+    let w13372 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xz), F64x4::from(w11236), F64x4::from(w13371));
+    let w13374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_zz), F64x4::from(w11224), F64x4::from(w13372));
+    let w13376 = w11224 * w11246;
+    let w13377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11242), F64x4::from(w13374), F64x4::from(w13376));
+    let w13378 = w13369 + w13377;
+    let w13380 = w11137 * c12_x;
+    let w13381 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11227), F64x4::from(c12_y), F64x4::from(w13380));
+    let w13382 = w11514 + w13381;
+    let w13384 = w11242 * w11276;
+    let w13385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11236), F64x4::from(w11326), F64x4::from(w13384));
+    let w13386 = w13382 + w13385;
+    let w13387 = m12 * w13386;
+    let w13389 = c12_z * w11284;
+    let w13390 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c12_y), F64x4::from(w13387), F64x4::from(w13389));
+    let w13391 = w13378 + w13390;
+    let w13393 = I13_xy * w11351;
+    let w13394 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xx), F64x4::from(w11342), F64x4::from(w13393));
+    let w13396 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xz), F64x4::from(w11238), F64x4::from(w13394));
+    let w13398 = I13_yz * w11339;
+    let w13399 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xz), F64x4::from(w11349), F64x4::from(w13398));
+    let w13401 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_zz), F64x4::from(w11359), F64x4::from(w13399));
+    let w13403 = w11359 * w11361;
+    let w13404 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11339), F64x4::from(w13401), F64x4::from(w13403));
+    let w13405 = w13396 + w13404;
+    let w13407 = w11351 * c13_x;
+    let w13408 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11342), F64x4::from(c13_y), F64x4::from(w13407));
+    let w13409 = w11522 + w13408;
+    let w13411 = w11339 * w11405;
+    let w13412 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11349), F64x4::from(w11425), F64x4::from(w13411));
+    let w13413 = w13409 + w13412;
+    let w13414 = m13 * w13413;
+    let w13416 = c13_z * w11413;
+    let w13417 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c13_y), F64x4::from(w13414), F64x4::from(w13416));
+    let w13418 = w13405 + w13417;
+    let w13420 = w1666 * w13223;
+    let w13421 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w13337), F64x4::from(w13420));
+    let w13422 = w13418 + w13421;
+    let w13424 = w1666 * w13343;
+    let w13425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w130), F64x4::from(w13345), F64x4::from(w13424));
+    let w13427 = o14_z * w13341;
+    let w13428 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_y), F64x4::from(w13425), F64x4::from(w13427));
+    let w13429 = w13422 + w13428;
+    let w13432 = I13_yy * w11351;
+    let w13433 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_xy), F64x4::from(w11342), F64x4::from(w13432));
+    let w13435 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I13_yz), F64x4::from(w11238), F64x4::from(w13433));
+    let w13437 = w11349 * w13401;
+    let w13438 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11359), F64x4::from(w11367), F64x4::from(w13437));
+    let w13439 = w13435 + w13438;
+    let w13441 = c13_x * w13414;
+    let w13442 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c13_z), F64x4::from(w11429), F64x4::from(w13441));
+    let w13443 = w13439 + w13442;
+    let w13445 = I14_yy * w11351;
+    let w13446 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_xy), F64x4::from(w11441), F64x4::from(w13445));
+    let w13448 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I14_yz), F64x4::from(w11452), F64x4::from(w13446));
+    let w13450 = w11450 * w13234;
+    let w13451 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11438), F64x4::from(w11466), F64x4::from(w13450));
+    let w13452 = w13448 + w13451;
+    let w13454 = c14_x * w13247;
+    let w13455 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c14_z), F64x4::from(w11544), F64x4::from(w13454));
+    let w13456 = w13452 + w13455;
+    let w13458 = w1632 * w13329;
+    let w13459 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1638), F64x4::from(w13289), F64x4::from(w13458));
+    let w13460 = w13456 + w13459;
+    let w13462 = o15_x * w13333;
+    let w13463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o15_z), F64x4::from(w13220), F64x4::from(w13462));
+    let w13464 = w13460 + w13463;
+    let w13465 = w13443 + w13464;
+    let w13467 = o14_x * w13425;
+    let w13468 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o14_z), F64x4::from(w13347), F64x4::from(w13467));
+    let w13469 = w13465 + w13468;
+    let w13470 = w1986 * w13469;
+    let w13471 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1980), F64x4::from(w13429), F64x4::from(w13470));
+    let w13472 = w13391 + w13471;
+    let w13473 = w13414 + w13425;
+    let w13475 = o13_z * w13356;
+    let w13476 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_y), F64x4::from(w13473), F64x4::from(w13475));
+    let w13477 = w13472 + w13476;
+    let w13478 = w2014 * w13477;
+    let w13479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w13363), F64x4::from(w13478));
+    let w13480 = w11218 + w13479;
+    let w13481 = w11284 + w13356;
+    let w13483 = w11330 + w13360;
+    let w13485 = w13387 + w13473;
+    let w13486 = w2014 * w13485;
+    let w13487 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w13483), F64x4::from(w13486));
+    let w13488 = o12_y * w13487;
+    let w13489 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_x), F64x4::from(w13481), F64x4::from(w13488));
+    let w13490 = w13480 + w13489;
+    let w13491 = w11119 + w13490;
+    let w13492 = w11215 + w13487;
+    let w13494 = w11199 + w13481;
+    let w13495 = w2328 * w13494;
+    let w13496 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w13492), F64x4::from(w13495));
+    let w13499 = w2334 * w13494;
+    let w13500 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w13492), F64x4::from(w13499));
+    let w13501 = o11_y * w13500;
+    let w13502 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_x), F64x4::from(w13496), F64x4::from(w13501));
+    let w13503 = w13491 + w13502;
+    let w13506 = I10_xy * w10923;
+    let w13507 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xx), F64x4::from(w11013), F64x4::from(w13506));
+    let w13509 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xz), F64x4::from(w11024), F64x4::from(w13507));
+    let w13511 = I10_yz * w11028;
+    let w13512 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xz), F64x4::from(w11022), F64x4::from(w13511));
+    let w13514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_zz), F64x4::from(w11010), F64x4::from(w13512));
+    let w13516 = w11010 * w11032;
+    let w13517 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11028), F64x4::from(w13514), F64x4::from(w13516));
+    let w13518 = w13509 + w13517;
+    let w13520 = w10923 * c10_x;
+    let w13521 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11013), F64x4::from(c10_y), F64x4::from(w13520));
+    let w13522 = w11300 + w13521;
+    let w13524 = w11028 * w11062;
+    let w13525 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11022), F64x4::from(w11112), F64x4::from(w13524));
+    let w13526 = w13522 + w13525;
+    let w13527 = m10 * w13526;
+    let w13529 = c10_z * w11070;
+    let w13530 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c10_y), F64x4::from(w13527), F64x4::from(w13529));
+    let w13531 = w13518 + w13530;
+    let w13533 = I11_xy * w11137;
+    let w13534 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xx), F64x4::from(w11128), F64x4::from(w13533));
+    let w13536 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xz), F64x4::from(w11024), F64x4::from(w13534));
+    let w13538 = I11_yz * w11125;
+    let w13539 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xz), F64x4::from(w11135), F64x4::from(w13538));
+    let w13541 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_zz), F64x4::from(w11145), F64x4::from(w13539));
+    let w13543 = w11145 * w11147;
+    let w13544 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11125), F64x4::from(w13541), F64x4::from(w13543));
+    let w13545 = w13536 + w13544;
+    let w13547 = w11137 * c11_x;
+    let w13548 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11128), F64x4::from(c11_y), F64x4::from(w13547));
+    let w13549 = w11308 + w13548;
+    let w13551 = w11125 * w11191;
+    let w13552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11135), F64x4::from(w11211), F64x4::from(w13551));
+    let w13553 = w13549 + w13552;
+    let w13554 = m11 * w13553;
+    let w13556 = c11_z * w11199;
+    let w13557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c11_y), F64x4::from(w13554), F64x4::from(w13556));
+    let w13558 = w13545 + w13557;
+    let w13560 = w2014 * w13363;
+    let w13561 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w13477), F64x4::from(w13560));
+    let w13562 = w13558 + w13561;
+    let w13564 = w2014 * w13483;
+    let w13565 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w110), F64x4::from(w13485), F64x4::from(w13564));
+    let w13567 = o12_z * w13481;
+    let w13568 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_y), F64x4::from(w13565), F64x4::from(w13567));
+    let w13569 = w13562 + w13568;
+    let w13572 = I11_yy * w11137;
+    let w13573 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_xy), F64x4::from(w11128), F64x4::from(w13572));
+    let w13575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I11_yz), F64x4::from(w11024), F64x4::from(w13573));
+    let w13577 = w11135 * w13541;
+    let w13578 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11145), F64x4::from(w11153), F64x4::from(w13577));
+    let w13579 = w13575 + w13578;
+    let w13581 = c11_x * w13554;
+    let w13582 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c11_z), F64x4::from(w11215), F64x4::from(w13581));
+    let w13583 = w13579 + w13582;
+    let w13585 = I12_yy * w11137;
+    let w13586 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_xy), F64x4::from(w11227), F64x4::from(w13585));
+    let w13588 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I12_yz), F64x4::from(w11238), F64x4::from(w13586));
+    let w13590 = w11236 * w13374;
+    let w13591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11224), F64x4::from(w11252), F64x4::from(w13590));
+    let w13592 = w13588 + w13591;
+    let w13594 = c12_x * w13387;
+    let w13595 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c12_z), F64x4::from(w11330), F64x4::from(w13594));
+    let w13596 = w13592 + w13595;
+    let w13598 = w1980 * w13469;
+    let w13599 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1986), F64x4::from(w13429), F64x4::from(w13598));
+    let w13600 = w13596 + w13599;
+    let w13602 = o13_x * w13473;
+    let w13603 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o13_z), F64x4::from(w13360), F64x4::from(w13602));
+    let w13604 = w13600 + w13603;
+    let w13605 = w13583 + w13604;
+    let w13607 = o12_x * w13565;
+    let w13608 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o12_z), F64x4::from(w13487), F64x4::from(w13607));
+    let w13609 = w13605 + w13608;
+    let w13610 = w2334 * w13609;
+    let w13611 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2328), F64x4::from(w13569), F64x4::from(w13610));
+    let w13612 = w13531 + w13611;
+    let w13613 = w13554 + w13565;
+    let w13615 = o11_z * w13496;
+    let w13616 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_y), F64x4::from(w13613), F64x4::from(w13615));
+    let w13617 = w13612 + w13616;
+    let w13618 = w2362 * w13617;
+    let w13619 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w13503), F64x4::from(w13618));
+    let w13620 = w11004 + w13619;
+    let w13621 = w11070 + w13496;
+    let w13623 = w11116 + w13500;
+    let w13625 = w13527 + w13613;
+    let w13626 = w2362 * w13625;
+    let w13627 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w13623), F64x4::from(w13626));
+    let w13628 = o10_y * w13627;
+    let w13629 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_x), F64x4::from(w13621), F64x4::from(w13628));
+    let w13630 = w13620 + w13629;
+    let w13631 = w10905 + w13630;
+    let w13632 = w11001 + w13627;
+    let w13634 = w10985 + w13621;
+    let w13635 = w2676 * w13634;
+    let w13636 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w13632), F64x4::from(w13635));
+    let w13639 = w2682 * w13634;
+    let w13640 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w13632), F64x4::from(w13639));
+    let w13641 = o9_y * w13640;
+    let w13642 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_x), F64x4::from(w13636), F64x4::from(w13641));
+    let w13643 = w13631 + w13642;
+    let w13646 = I8_xy * w10709;
+    let w13647 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xx), F64x4::from(w10799), F64x4::from(w13646));
+    let w13649 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xz), F64x4::from(w10810), F64x4::from(w13647));
+    let w13651 = I8_yz * w10814;
+    let w13652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xz), F64x4::from(w10808), F64x4::from(w13651));
+    let w13654 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_zz), F64x4::from(w10796), F64x4::from(w13652));
+    let w13656 = w10796 * w10818;
+    let w13657 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10814), F64x4::from(w13654), F64x4::from(w13656));
+    let w13658 = w13649 + w13657;
+    let w13660 = w10709 * c8_x;
+    let w13661 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10799), F64x4::from(c8_y), F64x4::from(w13660));
+    let w13662 = w11086 + w13661;
+    let w13664 = w10814 * w10848;
+    let w13665 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10808), F64x4::from(w10898), F64x4::from(w13664));
+    let w13666 = w13662 + w13665;
+    let w13667 = m8 * w13666;
+    let w13669 = c8_z * w10856;
+    let w13670 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c8_y), F64x4::from(w13667), F64x4::from(w13669));
+    let w13671 = w13658 + w13670;
+    let w13673 = I9_xy * w10923;
+    let w13674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xx), F64x4::from(w10914), F64x4::from(w13673));
+    let w13676 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xz), F64x4::from(w10810), F64x4::from(w13674));
+    let w13678 = I9_yz * w10911;
+    let w13679 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xz), F64x4::from(w10921), F64x4::from(w13678));
+    let w13681 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_zz), F64x4::from(w10931), F64x4::from(w13679));
+    let w13683 = w10931 * w10933;
+    let w13684 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10911), F64x4::from(w13681), F64x4::from(w13683));
+    let w13685 = w13676 + w13684;
+    let w13687 = w10923 * c9_x;
+    let w13688 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10914), F64x4::from(c9_y), F64x4::from(w13687));
+    let w13689 = w11094 + w13688;
+    let w13691 = w10911 * w10977;
+    let w13692 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10921), F64x4::from(w10997), F64x4::from(w13691));
+    let w13693 = w13689 + w13692;
+    let w13694 = m9 * w13693;
+    let w13696 = c9_z * w10985;
+    let w13697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c9_y), F64x4::from(w13694), F64x4::from(w13696));
+    let w13698 = w13685 + w13697;
+    let w13700 = w2362 * w13503;
+    let w13701 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w13617), F64x4::from(w13700));
+    let w13702 = w13698 + w13701;
+    let w13704 = w2362 * w13623;
+    let w13705 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w90), F64x4::from(w13625), F64x4::from(w13704));
+    let w13707 = o10_z * w13621;
+    let w13708 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_y), F64x4::from(w13705), F64x4::from(w13707));
+    let w13709 = w13702 + w13708;
+    let w13712 = I9_yy * w10923;
+    let w13713 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_xy), F64x4::from(w10914), F64x4::from(w13712));
+    let w13715 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I9_yz), F64x4::from(w10810), F64x4::from(w13713));
+    let w13717 = w10921 * w13681;
+    let w13718 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10931), F64x4::from(w10939), F64x4::from(w13717));
+    let w13719 = w13715 + w13718;
+    let w13721 = c9_x * w13694;
+    let w13722 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c9_z), F64x4::from(w11001), F64x4::from(w13721));
+    let w13723 = w13719 + w13722;
+    let w13725 = I10_yy * w10923;
+    let w13726 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_xy), F64x4::from(w11013), F64x4::from(w13725));
+    let w13728 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I10_yz), F64x4::from(w11024), F64x4::from(w13726));
+    let w13730 = w11022 * w13514;
+    let w13731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11010), F64x4::from(w11038), F64x4::from(w13730));
+    let w13732 = w13728 + w13731;
+    let w13734 = c10_x * w13527;
+    let w13735 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c10_z), F64x4::from(w11116), F64x4::from(w13734));
+    let w13736 = w13732 + w13735;
+    let w13738 = w2328 * w13609;
+    let w13739 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2334), F64x4::from(w13569), F64x4::from(w13738));
+    let w13740 = w13736 + w13739;
+    let w13742 = o11_x * w13613;
+    let w13743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o11_z), F64x4::from(w13500), F64x4::from(w13742));
+    let w13744 = w13740 + w13743;
+    let w13745 = w13723 + w13744;
+    let w13747 = o10_x * w13705;
+    let w13748 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o10_z), F64x4::from(w13627), F64x4::from(w13747));
+    let w13749 = w13745 + w13748;
+    let w13750 = w2682 * w13749;
+    let w13751 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2676), F64x4::from(w13709), F64x4::from(w13750));
+    let w13752 = w13671 + w13751;
+    let w13753 = w13694 + w13705;
+    let w13755 = o9_z * w13636;
+    let w13756 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_y), F64x4::from(w13753), F64x4::from(w13755));
+    let w13757 = w13752 + w13756;
+    let w13758 = w2710 * w13757;
+    let w13759 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w13643), F64x4::from(w13758));
+    let w13760 = w10790 + w13759;
+    let w13761 = w10856 + w13636;
+    let w13763 = w10902 + w13640;
+    let w13765 = w13667 + w13753;
+    let w13766 = w2710 * w13765;
+    let w13767 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w13763), F64x4::from(w13766));
+    let w13768 = o8_y * w13767;
+    let w13769 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_x), F64x4::from(w13761), F64x4::from(w13768));
+    let w13770 = w13760 + w13769;
+    let w13771 = w10691 + w13770;
+    let w13772 = w10787 + w13767;
+    let w13774 = w10771 + w13761;
+    let w13775 = w3024 * w13774;
+    let w13776 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w13772), F64x4::from(w13775));
+    let w13779 = w3030 * w13774;
+    let w13780 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w13772), F64x4::from(w13779));
+    let w13781 = o7_y * w13780;
+    let w13782 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_x), F64x4::from(w13776), F64x4::from(w13781));
+    let w13783 = w13771 + w13782;
+    let w13786 = I6_xy * w10495;
+    let w13787 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xx), F64x4::from(w10585), F64x4::from(w13786));
+    let w13789 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xz), F64x4::from(w10596), F64x4::from(w13787));
+    let w13791 = I6_yz * w10600;
+    let w13792 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xz), F64x4::from(w10594), F64x4::from(w13791));
+    let w13794 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_zz), F64x4::from(w10582), F64x4::from(w13792));
+    let w13796 = w10582 * w10604;
+    let w13797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10600), F64x4::from(w13794), F64x4::from(w13796));
+    let w13798 = w13789 + w13797;
+    let w13800 = w10495 * c6_x;
+    let w13801 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10585), F64x4::from(c6_y), F64x4::from(w13800));
+    let w13802 = w10872 + w13801;
+    let w13804 = w10600 * w10634;
+    let w13805 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10594), F64x4::from(w10684), F64x4::from(w13804));
+    let w13806 = w13802 + w13805;
+    let w13807 = m6 * w13806;
+    let w13809 = c6_z * w10642;
+    let w13810 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c6_y), F64x4::from(w13807), F64x4::from(w13809));
+    let w13811 = w13798 + w13810;
+    let w13813 = I7_xy * w10709;
+    let w13814 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xx), F64x4::from(w10700), F64x4::from(w13813));
+    let w13816 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xz), F64x4::from(w10596), F64x4::from(w13814));
+    let w13818 = I7_yz * w10697;
+    let w13819 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xz), F64x4::from(w10707), F64x4::from(w13818));
+    let w13821 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_zz), F64x4::from(w10717), F64x4::from(w13819));
+    let w13823 = w10717 * w10719;
+    let w13824 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10697), F64x4::from(w13821), F64x4::from(w13823));
+    let w13825 = w13816 + w13824;
+    let w13827 = w10709 * c7_x;
+    let w13828 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10700), F64x4::from(c7_y), F64x4::from(w13827));
+    let w13829 = w10880 + w13828;
+    let w13831 = w10697 * w10763;
+    let w13832 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10707), F64x4::from(w10783), F64x4::from(w13831));
+    let w13833 = w13829 + w13832;
+    let w13834 = m7 * w13833;
+    let w13836 = c7_z * w10771;
+    let w13837 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c7_y), F64x4::from(w13834), F64x4::from(w13836));
+    let w13838 = w13825 + w13837;
+    let w13840 = w2710 * w13643;
+    let w13841 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w13757), F64x4::from(w13840));
+    let w13842 = w13838 + w13841;
+    let w13844 = w2710 * w13763;
+    let w13845 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w70), F64x4::from(w13765), F64x4::from(w13844));
+    let w13847 = o8_z * w13761;
+    let w13848 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_y), F64x4::from(w13845), F64x4::from(w13847));
+    let w13849 = w13842 + w13848;
+    let w13852 = I7_yy * w10709;
+    let w13853 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_xy), F64x4::from(w10700), F64x4::from(w13852));
+    let w13855 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I7_yz), F64x4::from(w10596), F64x4::from(w13853));
+    let w13857 = w10707 * w13821;
+    let w13858 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10717), F64x4::from(w10725), F64x4::from(w13857));
+    let w13859 = w13855 + w13858;
+    let w13861 = c7_x * w13834;
+    let w13862 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c7_z), F64x4::from(w10787), F64x4::from(w13861));
+    let w13863 = w13859 + w13862;
+    let w13865 = I8_yy * w10709;
+    let w13866 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_xy), F64x4::from(w10799), F64x4::from(w13865));
+    let w13868 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I8_yz), F64x4::from(w10810), F64x4::from(w13866));
+    let w13870 = w10808 * w13654;
+    let w13871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10796), F64x4::from(w10824), F64x4::from(w13870));
+    let w13872 = w13868 + w13871;
+    let w13874 = c8_x * w13667;
+    let w13875 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c8_z), F64x4::from(w10902), F64x4::from(w13874));
+    let w13876 = w13872 + w13875;
+    let w13878 = w2676 * w13749;
+    let w13879 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2682), F64x4::from(w13709), F64x4::from(w13878));
+    let w13880 = w13876 + w13879;
+    let w13882 = o9_x * w13753;
+    let w13883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o9_z), F64x4::from(w13640), F64x4::from(w13882));
+    let w13884 = w13880 + w13883;
+    let w13885 = w13863 + w13884;
+    let w13887 = o8_x * w13845;
+    let w13888 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o8_z), F64x4::from(w13767), F64x4::from(w13887));
+    let w13889 = w13885 + w13888;
+    let w13890 = w3030 * w13889;
+    let w13891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3024), F64x4::from(w13849), F64x4::from(w13890));
+    let w13892 = w13811 + w13891;
+    let w13893 = w13834 + w13845;
+    let w13895 = o7_z * w13776;
+    let w13896 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_y), F64x4::from(w13893), F64x4::from(w13895));
+    let w13897 = w13892 + w13896;
+    let w13898 = w3058 * w13897;
+    let w13899 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w13783), F64x4::from(w13898));
+    let w13900 = w10576 + w13899;
+    let w13901 = w10642 + w13776;
+    let w13903 = w10688 + w13780;
+    let w13905 = w13807 + w13893;
+    let w13906 = w3058 * w13905;
+    let w13907 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w13903), F64x4::from(w13906));
+    let w13908 = o6_y * w13907;
+    let w13909 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_x), F64x4::from(w13901), F64x4::from(w13908));
+    let w13910 = w13900 + w13909;
+    let w13911 = w10477 + w13910;
+    let w13912 = w10573 + w13907;
+    let w13914 = w10557 + w13901;
+    let w13915 = w3372 * w13914;
+    let w13916 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w13912), F64x4::from(w13915));
+    let w13919 = w3378 * w13914;
+    let w13920 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w13912), F64x4::from(w13919));
+    let w13921 = o5_y * w13920;
+    let w13922 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_x), F64x4::from(w13916), F64x4::from(w13921));
+    let w13923 = w13911 + w13922;
+    let w13926 = I4_xy * w10281;
+    let w13927 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xx), F64x4::from(w10371), F64x4::from(w13926));
+    let w13929 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w10382), F64x4::from(w13927));
+    let w13931 = I4_yz * w10386;
+    let w13932 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xz), F64x4::from(w10380), F64x4::from(w13931));
+    let w13934 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_zz), F64x4::from(w10368), F64x4::from(w13932));
+    let w13936 = w10368 * w10390;
+    let w13937 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10386), F64x4::from(w13934), F64x4::from(w13936));
+    let w13938 = w13929 + w13937;
+    let w13940 = w10281 * c4_x;
+    let w13941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10371), F64x4::from(c4_y), F64x4::from(w13940));
+    let w13942 = w10658 + w13941;
+    let w13944 = w10386 * w10420;
+    let w13945 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10380), F64x4::from(w10470), F64x4::from(w13944));
+    let w13946 = w13942 + w13945;
+    let w13947 = m4 * w13946;
+    let w13949 = c4_z * w10428;
+    let w13950 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c4_y), F64x4::from(w13947), F64x4::from(w13949));
+    let w13951 = w13938 + w13950;
+    let w13953 = I5_xy * w10495;
+    let w13954 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xx), F64x4::from(w10486), F64x4::from(w13953));
+    let w13956 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xz), F64x4::from(w10382), F64x4::from(w13954));
+    let w13958 = I5_yz * w10483;
+    let w13959 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xz), F64x4::from(w10493), F64x4::from(w13958));
+    let w13961 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_zz), F64x4::from(w10503), F64x4::from(w13959));
+    let w13963 = w10503 * w10505;
+    let w13964 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10483), F64x4::from(w13961), F64x4::from(w13963));
+    let w13965 = w13956 + w13964;
+    let w13967 = w10495 * c5_x;
+    let w13968 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10486), F64x4::from(c5_y), F64x4::from(w13967));
+    let w13969 = w10666 + w13968;
+    let w13971 = w10483 * w10549;
+    let w13972 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10493), F64x4::from(w10569), F64x4::from(w13971));
+    let w13973 = w13969 + w13972;
+    let w13974 = m5 * w13973;
+    let w13976 = c5_z * w10557;
+    let w13977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c5_y), F64x4::from(w13974), F64x4::from(w13976));
+    let w13978 = w13965 + w13977;
+    let w13980 = w3058 * w13783;
+    let w13981 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w13897), F64x4::from(w13980));
+    let w13982 = w13978 + w13981;
+    let w13984 = w3058 * w13903;
+    let w13985 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w13905), F64x4::from(w13984));
+    let w13987 = o6_z * w13901;
+    let w13988 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_y), F64x4::from(w13985), F64x4::from(w13987));
+    let w13989 = w13982 + w13988;
+    let w13992 = I5_yy * w10495;
+    let w13993 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_xy), F64x4::from(w10486), F64x4::from(w13992));
+    let w13995 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I5_yz), F64x4::from(w10382), F64x4::from(w13993));
+    let w13997 = w10493 * w13961;
+    let w13998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10503), F64x4::from(w10511), F64x4::from(w13997));
+    let w13999 = w13995 + w13998;
+    let w14001 = c5_x * w13974;
+    let w14002 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c5_z), F64x4::from(w10573), F64x4::from(w14001));
+    let w14003 = w13999 + w14002;
+    let w14005 = I6_yy * w10495;
+    let w14006 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_xy), F64x4::from(w10585), F64x4::from(w14005));
+    let w14008 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I6_yz), F64x4::from(w10596), F64x4::from(w14006));
+    let w14010 = w10594 * w13794;
+    let w14011 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10582), F64x4::from(w10610), F64x4::from(w14010));
+    let w14012 = w14008 + w14011;
+    let w14014 = c6_x * w13807;
+    let w14015 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c6_z), F64x4::from(w10688), F64x4::from(w14014));
+    let w14016 = w14012 + w14015;
+    let w14018 = w3024 * w13889;
+    let w14019 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3030), F64x4::from(w13849), F64x4::from(w14018));
+    let w14020 = w14016 + w14019;
+    let w14022 = o7_x * w13893;
+    let w14023 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o7_z), F64x4::from(w13780), F64x4::from(w14022));
+    let w14024 = w14020 + w14023;
+    let w14025 = w14003 + w14024;
+    let w14027 = o6_x * w13985;
+    let w14028 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o6_z), F64x4::from(w13907), F64x4::from(w14027));
+    let w14029 = w14025 + w14028;
+    let w14030 = w3378 * w14029;
+    let w14031 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3372), F64x4::from(w13989), F64x4::from(w14030));
+    let w14032 = w13951 + w14031;
+    let w14033 = w13974 + w13985;
+    let w14035 = o5_z * w13916;
+    let w14036 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_y), F64x4::from(w14033), F64x4::from(w14035));
+    let w14037 = w14032 + w14036;
+    let w14038 = w3406 * w14037;
+    let w14039 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w13923), F64x4::from(w14038));
+    let w14040 = w10362 + w14039;
+    let w14041 = w10428 + w13916;
+    let w14043 = w10474 + w13920;
+    let w14045 = w13947 + w14033;
+    let w14046 = w3406 * w14045;
+    let w14047 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w14043), F64x4::from(w14046));
+    let w14048 = o4_y * w14047;
+    let w14049 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_x), F64x4::from(w14041), F64x4::from(w14048));
+    let w14050 = w14040 + w14049;
+    let w14051 = w10263 + w14050;
+    let w14052 = w10359 + w14047;
+    let w14054 = w10343 + w14041;
+    let w14055 = w3720 * w14054;
+    let w14056 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w14052), F64x4::from(w14055));
+    let w14059 = w3726 * w14054;
+    let w14060 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w14052), F64x4::from(w14059));
+    let w14061 = o3_y * w14060;
+    let w14062 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_x), F64x4::from(w14056), F64x4::from(w14061));
+    let w14063 = w14051 + w14062;
+    let w14066 = I2_xy * w10008;
+    let w14067 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xx), F64x4::from(w10148), F64x4::from(w14066));
+    let w14069 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w10159), F64x4::from(w14067));
+    let w14071 = I2_yz * w10163;
+    let w14072 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xz), F64x4::from(w10157), F64x4::from(w14071));
+    let w14074 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_zz), F64x4::from(w10145), F64x4::from(w14072));
+    let w14076 = w10145 * w10167;
+    let w14077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10163), F64x4::from(w14074), F64x4::from(w14076));
+    let w14078 = w14069 + w14077;
+    let w14080 = w10008 * c2_x;
+    let w14081 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10148), F64x4::from(c2_y), F64x4::from(w14080));
+    let w14082 = w10444 + w14081;
+    let w14084 = w10163 * w10197;
+    let w14085 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10157), F64x4::from(w10256), F64x4::from(w14084));
+    let w14086 = w14082 + w14085;
+    let w14087 = m2 * w14086;
+    let w14089 = c2_z * w10205;
+    let w14090 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c2_y), F64x4::from(w14087), F64x4::from(w14089));
+    let w14091 = w14078 + w14090;
+    let w14093 = I3_xy * w10281;
+    let w14094 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xx), F64x4::from(w10272), F64x4::from(w14093));
+    let w14096 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w10159), F64x4::from(w14094));
+    let w14098 = I3_yz * w10269;
+    let w14099 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xz), F64x4::from(w10279), F64x4::from(w14098));
+    let w14101 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_zz), F64x4::from(w10289), F64x4::from(w14099));
+    let w14103 = w10289 * w10291;
+    let w14104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10269), F64x4::from(w14101), F64x4::from(w14103));
+    let w14105 = w14096 + w14104;
+    let w14107 = w10281 * c3_x;
+    let w14108 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10272), F64x4::from(c3_y), F64x4::from(w14107));
+    let w14109 = w10452 + w14108;
+    let w14111 = w10269 * w10335;
+    let w14112 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10279), F64x4::from(w10355), F64x4::from(w14111));
+    let w14113 = w14109 + w14112;
+    let w14114 = m3 * w14113;
+    let w14116 = c3_z * w10343;
+    let w14117 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c3_y), F64x4::from(w14114), F64x4::from(w14116));
+    let w14118 = w14105 + w14117;
+    let w14120 = w3406 * w13923;
+    let w14121 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w14037), F64x4::from(w14120));
+    let w14122 = w14118 + w14121;
+    let w14124 = w3406 * w14043;
+    let w14125 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w14045), F64x4::from(w14124));
+    let w14127 = o4_z * w14041;
+    let w14128 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_y), F64x4::from(w14125), F64x4::from(w14127));
+    let w14129 = w14122 + w14128;
+    let w14132 = I3_yy * w10281;
+    let w14133 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_xy), F64x4::from(w10272), F64x4::from(w14132));
+    let w14135 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I3_yz), F64x4::from(w10159), F64x4::from(w14133));
+    let w14137 = w10279 * w14101;
+    let w14138 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10289), F64x4::from(w10297), F64x4::from(w14137));
+    let w14139 = w14135 + w14138;
+    let w14141 = c3_x * w14114;
+    let w14142 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c3_z), F64x4::from(w10359), F64x4::from(w14141));
+    let w14143 = w14139 + w14142;
+    let w14145 = I4_yy * w10281;
+    let w14146 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_xy), F64x4::from(w10371), F64x4::from(w14145));
+    let w14148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I4_yz), F64x4::from(w10382), F64x4::from(w14146));
+    let w14150 = w10380 * w13934;
+    let w14151 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10368), F64x4::from(w10396), F64x4::from(w14150));
+    let w14152 = w14148 + w14151;
+    let w14154 = c4_x * w13947;
+    let w14155 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c4_z), F64x4::from(w10474), F64x4::from(w14154));
+    let w14156 = w14152 + w14155;
+    let w14158 = w3372 * w14029;
+    let w14159 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3378), F64x4::from(w13989), F64x4::from(w14158));
+    let w14160 = w14156 + w14159;
+    let w14162 = o5_x * w14033;
+    let w14163 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o5_z), F64x4::from(w13920), F64x4::from(w14162));
+    let w14164 = w14160 + w14163;
+    let w14165 = w14143 + w14164;
+    let w14167 = o4_x * w14125;
+    let w14168 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o4_z), F64x4::from(w14047), F64x4::from(w14167));
+    let w14169 = w14165 + w14168;
+    let w14170 = w3726 * w14169;
+    let w14171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w3720), F64x4::from(w14129), F64x4::from(w14170));
+    let w14172 = w14091 + w14171;
+    let w14173 = w14114 + w14125;
+    let w14175 = o3_z * w14056;
+    let w14176 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_y), F64x4::from(w14173), F64x4::from(w14175));
+    let w14177 = w14172 + w14176;
+    let w14178 = w3754 * w14177;
+    let w14179 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w14063), F64x4::from(w14178));
+    let w14180 = w10139 + w14179;
+    let w14181 = w10205 + w14056;
+    let w14183 = w10260 + w14060;
+    let w14185 = w14087 + w14173;
+    let w14186 = w3754 * w14185;
+    let w14187 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w14183), F64x4::from(w14186));
+    let w14188 = o2_y * w14187;
+    let w14189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o2_x), F64x4::from(w14181), F64x4::from(w14188));
+    let w14190 = w14180 + w14189;
+    let w14191 = -w14190;
+    let w14193 = I2_yy * w10008;
+    let w14194 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_xy), F64x4::from(w10148), F64x4::from(w14193));
+    let w14196 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(I2_yz), F64x4::from(w10159), F64x4::from(w14194));
+    let w14198 = w10157 * w14074;
+    let w14199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10145), F64x4::from(w10173), F64x4::from(w14198));
+    let w14200 = w14196 + w14199;
+    let w14202 = c2_x * w14087;
+    let w14203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(c2_z), F64x4::from(w10260), F64x4::from(w14202));
+    let w14204 = w14200 + w14203;
+    let w14206 = w3720 * w14169;
+    let w14207 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w3726), F64x4::from(w14129), F64x4::from(w14206));
+    let w14208 = w14204 + w14207;
+    let w14210 = o3_x * w14173;
+    let w14211 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(o3_z), F64x4::from(w14060), F64x4::from(w14210));
+    let w14212 = w14208 + w14211;
+    let w14213 = -w14212;
+    let w14214 = -w14050;
+    let w14215 = -w14164;
+    let w14216 = -w13910;
+    let w14217 = -w14024;
+    let w14218 = -w13770;
+    let w14219 = -w13884;
+    let w14220 = -w13630;
+    let w14221 = -w13744;
+    let w14222 = -w13490;
+    let w14223 = -w13604;
+    let w14224 = -w13350;
+    let w14225 = -w13464;
+    let w14226 = -w13210;
+    let w14227 = -w13324;
+    let w14228 = -w13070;
+    let w14229 = -w13184;
+    let w14230 = -w12930;
+    let w14231 = -w13044;
+    let w14232 = -w12790;
+    let w14233 = -w12904;
+    let w14234 = -w12658;
+    let w14235 = -w12764;
+    bias[0] = F64x4::from(w14191);
+    bias[1] = F64x4::from(w14213);
+    bias[2] = F64x4::from(w14214);
+    bias[3] = F64x4::from(w14215);
+    bias[4] = F64x4::from(w14216);
+    bias[5] = F64x4::from(w14217);
+    bias[6] = F64x4::from(w14218);
+    bias[7] = F64x4::from(w14219);
+    bias[8] = F64x4::from(w14220);
+    bias[9] = F64x4::from(w14221);
+    bias[10] = F64x4::from(w14222);
+    bias[11] = F64x4::from(w14223);
+    bias[12] = F64x4::from(w14224);
+    bias[13] = F64x4::from(w14225);
+    bias[14] = F64x4::from(w14226);
+    bias[15] = F64x4::from(w14227);
+    bias[16] = F64x4::from(w14228);
+    bias[17] = F64x4::from(w14229);
+    bias[18] = F64x4::from(w14230);
+    bias[19] = F64x4::from(w14231);
+    bias[20] = F64x4::from(w14232);
+    bias[21] = F64x4::from(w14233);
+    bias[22] = F64x4::from(w14234);
+    bias[23] = F64x4::from(w14235);
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(
@@ -24965,6 +44593,17 @@ impl EmittedModel<DOF> for Chain24 {
     }
     fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
         energies(&self.params, q, qd, base)
+    }
+    const HAS_FOUR_STATE_FUNCTION: bool = true;
+    fn mass_matrix_and_bias_x4(
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
+    ) {
+        mass_matrix_and_bias_x4(&self.params, q, qd, base, mass_matrix, bias)
     }
     const HAS_FORWARD_DYNAMICS: bool = true;
     fn forward_dynamics(

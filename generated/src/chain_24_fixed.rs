@@ -9,12 +9,11 @@
 //! - `mass_matrix_and_bias`: 12235 (CasADi: 12307), of which 6506 in 3253 multiply-adds
 //! - `energies`: 3059 (CasADi: 3061), of which 1930 in 965 multiply-adds
 //! - `forward_dynamics`: 9865 (CasADi: 9867), of which 6080 in 3040 multiply-adds
-//!
-//! No four-state function: above 8000 operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. `mass_matrix_and_bias` is in clusters (docs/ir.md, "`J + f` in clusters") and has an AVX-512 variant: the two together are faster than its AVX2 variant in one piece.
 #![allow(non_snake_case, clippy::all)]
 #[cfg(target_arch = "x86_64")]
 use eomgen_core::fused::{Fused, FusedAvx512};
 use eomgen_core::fused::{MulAdd, Unfused};
+use eomgen_core::lanes::{BaseMotionX4, F64x4};
 use eomgen_core::{BaseMotion, EmittedModel, Energies};
 /// The model's name.
 pub const MODEL_NAME: &str = "chain_24";
@@ -10721,6 +10720,17127 @@ fn mass_matrix_and_bias_cluster_12<A: MulAdd>(
     bias[22] = w13091;
     bias[23] = w13092;
 }
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
+#[inline]
+pub fn mass_matrix_and_bias_x4(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    #[cfg(target_arch = "x86_64")]
+    match eomgen_core::fused::variant() {
+        eomgen_core::fused::Variant::FusedAvx512 => {
+            return unsafe {
+                mass_matrix_and_bias_x4_avx512(q, qd, base, mass_matrix, bias)
+            };
+        }
+        eomgen_core::fused::Variant::Fused => {
+            return unsafe { mass_matrix_and_bias_x4_fma(q, qd, base, mass_matrix, bias) };
+        }
+        eomgen_core::fused::Variant::Portable => {}
+    }
+    mass_matrix_and_bias_x4_portable(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded twice (product, then sum): the IR's value, the same bits on every machine and build.
+pub fn mass_matrix_and_bias_x4_portable(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Unfused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4`] with each multiply-add rounded once, compiled for FMA and AVX2.
+///
+/// # Safety
+/// The CPU must have FMA and AVX2 (`eomgen_core::fused::cpu_has_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn mass_matrix_and_bias_x4_fma(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<Fused>(q, qd, base, mass_matrix, bias)
+}
+/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
+///
+/// # Safety
+/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+pub unsafe fn mass_matrix_and_bias_x4_avx512(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    mass_matrix_and_bias_x4_with::<FusedAvx512>(q, qd, base, mass_matrix, bias)
+}
+#[inline(always)]
+fn mass_matrix_and_bias_x4_with<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+    bias: &mut [F64x4; DOF],
+) {
+    let mut shared = [F64x4::from(0.0f64); 196];
+    mass_matrix_and_bias_x4_shared::<A>(q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_2::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_3::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_4::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_5::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_6::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_7::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_8::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_9::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_10::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_11::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_12::<A>(q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 196],
+) {
+    let [_, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
+    q18, q19, q20, q21, q22, q23] = *q;
+    let _ = qd;
+    let _ = base;
+    let (w2476, w2) = eomgen_core::trig::sin_cos(q1);
+    let (w2234, w6) = eomgen_core::trig::sin_cos(q3);
+    let (w1992, w10) = eomgen_core::trig::sin_cos(q5);
+    let (w1750, w14) = eomgen_core::trig::sin_cos(q7);
+    let (w1508, w18) = eomgen_core::trig::sin_cos(q9);
+    let (w1266, w22) = eomgen_core::trig::sin_cos(q11);
+    let (w1024, w26) = eomgen_core::trig::sin_cos(q13);
+    let (w782, w30) = eomgen_core::trig::sin_cos(q15);
+    let (w540, w34) = eomgen_core::trig::sin_cos(q17);
+    let (w298, w38) = eomgen_core::trig::sin_cos(q19);
+    let (w116, w42) = eomgen_core::trig::sin_cos(q21);
+    let (w50, w47) = eomgen_core::trig::sin_cos(q23);
+    let w51 = -4.7320726638109533e-5 * w50;
+    let w52 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0017469687419871195), F64x4::from(w47), F64x4::from(w51));
+    let w54 = -4.7320726638109533e-5 * w47;
+    let w57 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.0007923810490658838), F64x4::from(w50), F64x4::from(w54));
+    let w58 = w57 * w50;
+    let w59 = F64x4::mul_sub::<A>(F64x4::from(w52), F64x4::from(w47), F64x4::from(w58));
+    let w61 = w59 + 0.0033469147546384124;
+    let w66 = 0.00074779047328 * w50;
+    let w67 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.015326220660699998), F64x4::from(w47), F64x4::from(w66));
+    let w68 = 0.0807841 * w67;
+    let w70 = w68 + -0.00011803290792619072;
+    let w72 = 0.00074779047328 * w47;
+    let w74 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.015326220660699998), F64x4::from(w50), F64x4::from(w72));
+    let w75 = 0.0101966 * w74;
+    let w76 = w70 + w75;
+    let w77 = 2.0 * w76;
+    let w78 = w61 + w77;
+    let w79 = w78 - w75;
+    let w80 = w79 - w75;
+    let w81 = 0.014255434879946913 + w80;
+    let w83 = w81 + 0.052324886968074295;
+    let (w93, w86) = eomgen_core::trig::sin_cos(q22);
+    let w88 = 0.11064554312699999 + w67;
+    let w90 = w88 + 0.039419490220099995;
+    let w91 = w86 * w90;
+    let w95 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.0247101199295), F64x4::from(w93), F64x4::from(w91));
+    let w96 = 0.147473 * w95;
+    let w98 = w93 * w90;
+    let w100 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0247101199295), F64x4::from(w86), F64x4::from(w98));
+    let w101 = 0.00425429 * w100;
+    let w102 = w96 + w101;
+    let w105 = -0.007988253721 + w74;
+    let w107 = w105 + 0.0049755431326;
+    let w108 = -0.0199054 * w107;
+    let w109 = w102 + w108;
+    let w110 = 2.0 * w109;
+    let w111 = w83 + w110;
+    let w112 = w111 - w108;
+    let w113 = w112 - w108;
+    let w114 = 0.007364197400835982 + w113;
+    let w120 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0017469687419871195), F64x4::from(w50), F64x4::from(w54));
+    let w123 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0007923810490658838), F64x4::from(w47), F64x4::from(w51));
+    let w124 = w123 * w50;
+    let w125 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w120), F64x4::from(w47), F64x4::from(w124));
+    let w127 = w125 + -0.0004019447739782716;
+    let w128 = 0.0807841 * w74;
+    let w129 = w127 - w128;
+    let w130 = 0.0101966 * w67;
+    let w131 = w129 - w130;
+    let w132 = 0.0007023174629594011 + w131;
+    let w138 = -0.00021738840516509809 * w50;
+    let w139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00020430931735858506), F64x4::from(w47), F64x4::from(w138));
+    let w141 = w139 + 9.078276488879308e-5;
+    let w143 = -0.0182458 * w74;
+    let w144 = w141 - w143;
+    let w146 = w144 - 6.596226797181797e-5;
+    let w147 = 0.0016441027857668955 + w146;
+    let w148 = w93 * w147;
+    let w149 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w132), F64x4::from(w148));
+    let w151 = w149 + 0.007056761216172059;
+    let w152 = 0.147473 * w107;
+    let w153 = w151 - w152;
+    let w154 = -0.0199054 * w95;
+    let w155 = w153 - w154;
+    let w156 = 0.001188992540433421 + w155;
+    let w157 = w116 * w156;
+    let w158 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w114), F64x4::from(w157));
+    let w161 = w52 * w50;
+    let w162 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w57), F64x4::from(w47), F64x4::from(w161));
+    let w163 = w162 + -0.0004019447739782716;
+    let w164 = w163 - w130;
+    let w165 = w164 - w128;
+    let w166 = 0.0007023174629594011 + w165;
+    let w168 = w141 - 6.596226797181797e-5;
+    let w169 = w168 - w143;
+    let w170 = 0.0016441027857668955 + w169;
+    let w171 = w170 * w93;
+    let w172 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w166), F64x4::from(w86), F64x4::from(w171));
+    let w173 = w172 + 0.007056761216172059;
+    let w174 = w173 - w154;
+    let w175 = w174 - w152;
+    let w176 = 0.001188992540433421 + w175;
+    let w181 = w120 * w50;
+    let w182 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w123), F64x4::from(w47), F64x4::from(w181));
+    let w184 = w182 + 0.00021318033785470096;
+    let w185 = w184 + w77;
+    let w186 = w185 - w68;
+    let w187 = w186 - w68;
+    let w188 = 0.007818179771590442 + w187;
+    let w192 = 0.00020430931735858506 * w50;
+    let w193 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00021738840516509809), F64x4::from(w47), F64x4::from(w192));
+    let w195 = w193 + 0.0007192401346579005;
+    let w196 = -0.0182458 * w67;
+    let w197 = w195 - w196;
+    let w199 = w197 - 0.0005225960076949317;
+    let w200 = -0.00445598966769746 + w199;
+    let w201 = w93 * w200;
+    let w202 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w188), F64x4::from(w201));
+    let w204 = w195 - 0.0005225960076949317;
+    let w205 = w204 - w196;
+    let w206 = -0.00445598966769746 + w205;
+    let w210 = 0.0045683733038056696 + w77;
+    let w211 = w210 - -0.00011803290792619072;
+    let w212 = w211 - -0.00011803290792619072;
+    let w213 = 0.011466345960834401 + w212;
+    let w214 = w93 * w213;
+    let w215 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w206), F64x4::from(w214));
+    let w216 = w215 * w93;
+    let w217 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w202), F64x4::from(w86), F64x4::from(w216));
+    let w219 = w217 + 0.0009960061455327495;
+    let w220 = w219 + w110;
+    let w221 = w220 - w96;
+    let w222 = w221 - w96;
+    let w223 = 0.004051041699498229 + w222;
+    let w224 = w116 * w223;
+    let w225 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w176), F64x4::from(w224));
+    let w226 = w225 * w116;
+    let w227 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w158), F64x4::from(w42), F64x4::from(w226));
+    let w229 = w227 + 0.1701392963010387;
+    let w232 = 0.031491736452 + w95;
+    let w234 = w232 + 0.354514916363;
+    let w237 = 0.018179253792 + w107;
+    let w239 = w237 + -0.0478512081274;
+    let w240 = w116 * w239;
+    let w241 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w234), F64x4::from(w240));
+    let w242 = 0.21982 * w241;
+    let w245 = -0.015008326851 + w100;
+    let w247 = w245 + 0.01022701961399;
+    let w248 = -0.00725673 * w247;
+    let w249 = w242 + w248;
+    let w252 = w116 * w234;
+    let w253 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w239), F64x4::from(w252));
+    let w254 = -0.00935591 * w253;
+    let w255 = w249 + w254;
+    let w256 = 2.0 * w255;
+    let w257 = w229 + w256;
+    let w258 = w257 - w254;
+    let w259 = w258 - w254;
+    let w260 = 0.003304697477031498 + w259;
+    let w262 = w260 + 0.06830519792904319;
+    let (w271, w265) = eomgen_core::trig::sin_cos(q20);
+    let w267 = 0.022446123924 + w241;
+    let w269 = w267 + 0.77315112382;
+    let w273 = -0.007361705928000001 + w247;
+    let w275 = w273 + -0.02552337801273;
+    let w276 = w271 * w275;
+    let w277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w269), F64x4::from(w276));
+    let w278 = 0.130654 * w277;
+    let w281 = w265 * w275;
+    let w282 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w269), F64x4::from(w281));
+    let w283 = -0.0137205 * w282;
+    let w284 = w278 + w283;
+    let w287 = -0.00351623064 + w253;
+    let w289 = w287 + -0.03290661600791;
+    let w290 = -0.00610162 * w289;
+    let w291 = w284 + w290;
+    let w292 = 2.0 * w291;
+    let w293 = w262 + w292;
+    let w294 = w293 - w290;
+    let w295 = w294 - w290;
+    let w296 = 0.02211214551410464 + w295;
+    let w302 = w116 * w114;
+    let w303 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w156), F64x4::from(w302));
+    let w306 = w116 * w176;
+    let w307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w223), F64x4::from(w306));
+    let w308 = w307 * w116;
+    let w309 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w303), F64x4::from(w42), F64x4::from(w308));
+    let w311 = w309 + 0.007233532330858776;
+    let w312 = 0.21982 * w253;
+    let w313 = w311 - w312;
+    let w314 = -0.00935591 * w241;
+    let w315 = w313 - w314;
+    let w316 = 0.000286492961161368 + w315;
+    let w321 = w86 * w147;
+    let w322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w132), F64x4::from(w321));
+    let w324 = w322 + 0.00020357291622431653;
+    let w325 = 0.00425429 * w107;
+    let w326 = w324 - w325;
+    let w327 = -0.0199054 * w100;
+    let w328 = w326 - w327;
+    let w329 = 0.0006794069741460896 + w328;
+    let w333 = w86 * w200;
+    let w334 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w188), F64x4::from(w333));
+    let w337 = w86 * w213;
+    let w338 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w206), F64x4::from(w337));
+    let w339 = w338 * w93;
+    let w340 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w334), F64x4::from(w86), F64x4::from(w339));
+    let w342 = w340 + -0.0015082092635339472;
+    let w343 = 0.00425429 * w95;
+    let w344 = w342 - w343;
+    let w345 = 0.147473 * w100;
+    let w346 = w344 - w345;
+    let w347 = 0.0011960505466303475 + w346;
+    let w348 = w347 * w116;
+    let w349 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w329), F64x4::from(w42), F64x4::from(w348));
+    let w351 = w349 + -0.00023879442758308072;
+    let w352 = -0.00725673 * w253;
+    let w353 = w351 - w352;
+    let w354 = -0.00935591 * w247;
+    let w355 = w353 - w354;
+    let w356 = -0.000554368136717296 + w355;
+    let w357 = w271 * w356;
+    let w358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w316), F64x4::from(w357));
+    let w360 = w358 + 0.0031550993743262455;
+    let w361 = 0.130654 * w289;
+    let w362 = w360 - w361;
+    let w363 = -0.00610162 * w277;
+    let w364 = w362 - w363;
+    let w365 = 0.003039598146128418 + w364;
+    let w366 = w298 * w365;
+    let w367 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w296), F64x4::from(w366));
+    let w370 = w158 * w116;
+    let w371 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w225), F64x4::from(w42), F64x4::from(w370));
+    let w372 = w371 + 0.007233532330858776;
+    let w373 = w372 - w314;
+    let w374 = w373 - w312;
+    let w375 = 0.000286492961161368 + w374;
+    let w378 = w170 * w86;
+    let w379 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w166), F64x4::from(w93), F64x4::from(w378));
+    let w380 = w379 + 0.00020357291622431653;
+    let w381 = w380 - w327;
+    let w382 = w381 - w325;
+    let w383 = 0.0006794069741460896 + w382;
+    let w386 = w215 * w86;
+    let w387 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w202), F64x4::from(w93), F64x4::from(w386));
+    let w388 = w387 + -0.0015082092635339472;
+    let w389 = w388 - w345;
+    let w390 = w389 - w343;
+    let w391 = 0.0011960505466303475 + w390;
+    let w392 = w116 * w391;
+    let w393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w383), F64x4::from(w392));
+    let w394 = w393 + -0.00023879442758308072;
+    let w395 = w394 - w354;
+    let w396 = w395 - w352;
+    let w397 = -0.000554368136717296 + w396;
+    let w398 = w397 * w271;
+    let w399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w375), F64x4::from(w265), F64x4::from(w398));
+    let w400 = w399 + 0.0031550993743262455;
+    let w401 = w400 - w363;
+    let w402 = w401 - w361;
+    let w403 = 0.003039598146128418 + w402;
+    let w408 = w303 * w116;
+    let w409 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w307), F64x4::from(w42), F64x4::from(w408));
+    let w411 = w409 + 0.0004930876007008798;
+    let w412 = w411 + w256;
+    let w413 = w412 - w242;
+    let w414 = w413 - w242;
+    let w415 = 0.002644480965413659 + w414;
+    let w419 = w329 * w116;
+    let w420 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w347), F64x4::from(w42), F64x4::from(w419));
+    let w422 = w420 + 0.005610548954758309;
+    let w423 = -0.00725673 * w241;
+    let w424 = w422 - w423;
+    let w425 = 0.21982 * w247;
+    let w426 = w424 - w425;
+    let w427 = 0.0007575461553435336 + w426;
+    let w428 = w271 * w427;
+    let w429 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w415), F64x4::from(w428));
+    let w432 = w116 * w383;
+    let w433 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w391), F64x4::from(w432));
+    let w434 = w433 + 0.005610548954758309;
+    let w435 = w434 - w425;
+    let w436 = w435 - w423;
+    let w437 = 0.0007575461553435336 + w436;
+    let w442 = w338 * w86;
+    let w443 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w334), F64x4::from(w93), F64x4::from(w442));
+    let w445 = w443 + 0.053233875699059845;
+    let w446 = w445 + w110;
+    let w447 = w446 - w101;
+    let w448 = w447 - w101;
+    let w449 = 0.007475805586781439 + w448;
+    let w451 = w449 + 0.17026195137588696;
+    let w452 = w451 + w256;
+    let w453 = w452 - w248;
+    let w454 = w453 - w248;
+    let w455 = 0.002461779617554799 + w454;
+    let w456 = w271 * w455;
+    let w457 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w437), F64x4::from(w456));
+    let w458 = w457 * w271;
+    let w459 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w429), F64x4::from(w265), F64x4::from(w458));
+    let w461 = w459 + 0.000892394398802437;
+    let w462 = w461 + w292;
+    let w463 = w462 - w278;
+    let w464 = w463 - w278;
+    let w465 = 0.013425615336129593 + w464;
+    let w466 = w298 * w465;
+    let w467 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w403), F64x4::from(w466));
+    let w468 = w467 * w298;
+    let w469 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w367), F64x4::from(w38), F64x4::from(w468));
+    let w471 = w469 + 0.23882310605454293;
+    let w474 = 0.132405455151 + w277;
+    let w476 = w474 + 0.517092079534;
+    let w479 = -0.021518757997 + w289;
+    let w481 = w479 + -0.024148509608020004;
+    let w482 = w298 * w481;
+    let w483 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w476), F64x4::from(w482));
+    let w484 = 0.206803 * w483;
+    let w487 = -0.0068724949226999996 + w282;
+    let w489 = w487 + -0.0543019109805;
+    let w490 = -0.0134183 * w489;
+    let w491 = w484 + w490;
+    let w494 = w298 * w476;
+    let w495 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w481), F64x4::from(w494));
+    let w496 = 0.00465531 * w495;
+    let w497 = w491 + w496;
+    let w498 = 2.0 * w497;
+    let w499 = w471 + w498;
+    let w500 = w499 - w496;
+    let w501 = w500 - w496;
+    let w502 = 0.017338745813747017 + w501;
+    let w504 = w502 + 0.13488739374896025;
+    let (w513, w507) = eomgen_core::trig::sin_cos(q18);
+    let w509 = 0.084509664473 + w483;
+    let w511 = w509 + 1.149992397233;
+    let w515 = 0.010245062768200001 + w489;
+    let w517 = w515 + -0.0746166302413;
+    let w518 = w513 * w517;
+    let w519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w511), F64x4::from(w518));
+    let w520 = 0.133945 * w519;
+    let w523 = w507 * w517;
+    let w524 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w511), F64x4::from(w523));
+    let w525 = -0.00117294 * w524;
+    let w526 = w520 + w525;
+    let w529 = 0.016199096282200003 + w495;
+    let w531 = w529 + 0.02588729905641;
+    let w532 = 0.0269038 * w531;
+    let w533 = w526 + w532;
+    let w534 = 2.0 * w533;
+    let w535 = w504 + w534;
+    let w536 = w535 - w532;
+    let w537 = w536 - w532;
+    let w538 = 0.008823013166635264 + w537;
+    let w544 = w298 * w296;
+    let w545 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w365), F64x4::from(w544));
+    let w548 = w298 * w403;
+    let w549 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w465), F64x4::from(w548));
+    let w550 = w549 * w298;
+    let w551 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w545), F64x4::from(w38), F64x4::from(w550));
+    let w553 = w551 + -0.005353571106762757;
+    let w554 = 0.206803 * w495;
+    let w555 = w553 - w554;
+    let w556 = 0.00465531 * w483;
+    let w557 = w555 - w556;
+    let w558 = 0.0015008306876857953 + w557;
+    let w563 = w265 * w356;
+    let w564 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w316), F64x4::from(w563));
+    let w566 = w564 + -0.00033132962607683843;
+    let w567 = -0.0137205 * w289;
+    let w568 = w566 - w567;
+    let w569 = -0.00610162 * w282;
+    let w570 = w568 - w569;
+    let w571 = 0.001412918438904121 + w570;
+    let w575 = w265 * w427;
+    let w576 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w415), F64x4::from(w575));
+    let w579 = w265 * w455;
+    let w580 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w437), F64x4::from(w579));
+    let w581 = w580 * w271;
+    let w582 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w576), F64x4::from(w265), F64x4::from(w581));
+    let w584 = w582 + 0.007094761877246247;
+    let w585 = -0.0137205 * w277;
+    let w586 = w584 - w585;
+    let w587 = 0.130654 * w282;
+    let w588 = w586 - w587;
+    let w589 = 0.0004444141583959914 + w588;
+    let w590 = w589 * w298;
+    let w591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w571), F64x4::from(w38), F64x4::from(w590));
+    let w593 = w591 + 0.0003473635449286263;
+    let w594 = -0.0134183 * w495;
+    let w595 = w593 - w594;
+    let w596 = 0.00465531 * w489;
+    let w597 = w595 - w596;
+    let w598 = -0.001107318424693904 + w597;
+    let w599 = w513 * w598;
+    let w600 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w558), F64x4::from(w599));
+    let w602 = w600 + -0.027091009028120193;
+    let w603 = 0.133945 * w531;
+    let w604 = w602 - w603;
+    let w605 = 0.0269038 * w519;
+    let w606 = w604 - w605;
+    let w607 = 0.0005971603973812809 + w606;
+    let w608 = w540 * w607;
+    let w609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w538), F64x4::from(w608));
+    let w612 = w367 * w298;
+    let w613 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w467), F64x4::from(w38), F64x4::from(w612));
+    let w614 = w613 + -0.005353571106762757;
+    let w615 = w614 - w556;
+    let w616 = w615 - w554;
+    let w617 = 0.0015008306876857953 + w616;
+    let w620 = w397 * w265;
+    let w621 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w375), F64x4::from(w271), F64x4::from(w620));
+    let w622 = w621 + -0.00033132962607683843;
+    let w623 = w622 - w569;
+    let w624 = w623 - w567;
+    let w625 = 0.001412918438904121 + w624;
+    let w628 = w457 * w265;
+    let w629 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w429), F64x4::from(w271), F64x4::from(w628));
+    let w630 = w629 + 0.007094761877246247;
+    let w631 = w630 - w587;
+    let w632 = w631 - w585;
+    let w633 = 0.0004444141583959914 + w632;
+    let w634 = w298 * w633;
+    let w635 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w625), F64x4::from(w634));
+    let w636 = w635 + 0.0003473635449286263;
+    let w637 = w636 - w596;
+    let w638 = w637 - w594;
+    let w639 = -0.001107318424693904 + w638;
+    let w640 = w639 * w513;
+    let w641 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w617), F64x4::from(w507), F64x4::from(w640));
+    let w642 = w641 + -0.027091009028120193;
+    let w643 = w642 - w605;
+    let w644 = w643 - w603;
+    let w645 = 0.0005971603973812809 + w644;
+    let w650 = w545 * w298;
+    let w651 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w549), F64x4::from(w38), F64x4::from(w650));
+    let w653 = w651 + 0.0011217417317371267;
+    let w654 = w653 + w498;
+    let w655 = w654 - w484;
+    let w656 = w655 - w484;
+    let w657 = 0.014095432591757506 + w656;
+    let w661 = w571 * w298;
+    let w662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w589), F64x4::from(w38), F64x4::from(w661));
+    let w664 = w662 + 0.015430942983791562;
+    let w665 = -0.0134183 * w483;
+    let w666 = w664 - w665;
+    let w667 = 0.206803 * w489;
+    let w668 = w666 - w667;
+    let w669 = -0.002102360207188655 + w668;
+    let w670 = w513 * w669;
+    let w671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w657), F64x4::from(w670));
+    let w674 = w298 * w625;
+    let w675 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w633), F64x4::from(w674));
+    let w676 = w675 + 0.015430942983791562;
+    let w677 = w676 - w667;
+    let w678 = w677 - w665;
+    let w679 = -0.002102360207188655 + w678;
+    let w684 = w580 * w265;
+    let w685 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w576), F64x4::from(w271), F64x4::from(w684));
+    let w687 = w685 + 0.06770749358862972;
+    let w688 = w687 + w292;
+    let w689 = w688 - w283;
+    let w690 = w689 - w283;
+    let w691 = 0.021998835666417308 + w690;
+    let w693 = w691 + 0.23794239112714638;
+    let w694 = w693 + w498;
+    let w695 = w694 - w490;
+    let w696 = w695 - w490;
+    let w697 = 0.015774204812073762 + w696;
+    let w698 = w513 * w697;
+    let w699 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w679), F64x4::from(w698));
+    let w700 = w699 * w513;
+    let w701 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w671), F64x4::from(w507), F64x4::from(w700));
+    let w703 = w701 + 0.005451763412612739;
+    let w704 = w703 + w534;
+    let w705 = w704 - w520;
+    let w706 = w705 - w520;
+    let w707 = 0.0017764955757523895 + w706;
+    let w708 = w540 * w707;
+    let w709 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w645), F64x4::from(w708));
+    let w710 = w709 * w540;
+    let w711 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w609), F64x4::from(w34), F64x4::from(w710));
+    let w713 = w711 + 0.14471319776466882;
+    let w716 = 0.06874757744999999 + w519;
+    let w718 = w716 + 1.0069584604450001;
+    let w721 = -0.00580516837972 + w531;
+    let w723 = w721 + 0.2022547241638;
+    let w724 = w540 * w723;
+    let w725 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w718), F64x4::from(w724));
+    let w726 = 0.131155 * w725;
+    let w729 = -0.011540229199799999 + w524;
+    let w731 = w729 + -0.00881781221094;
+    let w732 = -0.0233316 * w731;
+    let w733 = w726 + w732;
+    let w736 = w540 * w718;
+    let w737 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w723), F64x4::from(w736));
+    let w738 = -0.0221675 * w737;
+    let w739 = w733 + w738;
+    let w740 = 2.0 * w739;
+    let w741 = w713 + w740;
+    let w742 = w741 - w738;
+    let w743 = w742 - w738;
+    let w744 = 0.0034851784309665214 + w743;
+    let w746 = w744 + 0.1258019465849532;
+    let (w755, w749) = eomgen_core::trig::sin_cos(q16);
+    let w751 = 0.0337104806874 + w725;
+    let w753 = w751 + 1.069529022725;
+    let w757 = 0.0048691241826 + w731;
+    let w759 = w757 + -0.19026208186200003;
+    let w760 = w755 * w759;
+    let w761 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w753), F64x4::from(w760));
+    let w762 = 0.118048 * w761;
+    let w765 = w749 * w759;
+    let w766 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w753), F64x4::from(w765));
+    let w767 = 0.0291811 * w766;
+    let w768 = w762 + w767;
+    let w771 = -0.004414937096400001 + w737;
+    let w773 = w771 + -0.1807692014125;
+    let w774 = -0.0286815 * w773;
+    let w775 = w768 + w774;
+    let w776 = 2.0 * w775;
+    let w777 = w746 + w776;
+    let w778 = w777 - w774;
+    let w779 = w778 - w774;
+    let w780 = 0.00999097951983457 + w779;
+    let w786 = w540 * w538;
+    let w787 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w607), F64x4::from(w786));
+    let w790 = w540 * w645;
+    let w791 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w707), F64x4::from(w790));
+    let w792 = w791 * w540;
+    let w793 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w787), F64x4::from(w34), F64x4::from(w792));
+    let w795 = w793 + 0.023708784611256434;
+    let w796 = 0.131155 * w737;
+    let w797 = w795 - w796;
+    let w798 = -0.0221675 * w725;
+    let w799 = w797 - w798;
+    let w800 = 0.0004088445661495868 + w799;
+    let w805 = w507 * w598;
+    let w806 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w558), F64x4::from(w805));
+    let w808 = w806 + 0.00023723265616068753;
+    let w809 = -0.00117294 * w531;
+    let w810 = w808 - w809;
+    let w811 = 0.0269038 * w524;
+    let w812 = w810 - w811;
+    let w813 = -0.0001920303939848733 + w812;
+    let w817 = w507 * w669;
+    let w818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w657), F64x4::from(w817));
+    let w821 = w507 * w697;
+    let w822 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w679), F64x4::from(w821));
+    let w823 = w822 * w513;
+    let w824 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w818), F64x4::from(w507), F64x4::from(w823));
+    let w826 = w824 + 0.0011811018565943583;
+    let w827 = -0.00117294 * w519;
+    let w828 = w826 - w827;
+    let w829 = 0.133945 * w524;
+    let w830 = w828 - w829;
+    let w831 = 0.0009663722363884148 + w830;
+    let w832 = w831 * w540;
+    let w833 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w813), F64x4::from(w34), F64x4::from(w832));
+    let w835 = w833 + -0.004217634699675885;
+    let w836 = -0.0233316 * w737;
+    let w837 = w835 - w836;
+    let w838 = -0.0221675 * w731;
+    let w839 = w837 - w838;
+    let w840 = 5.212013380145124e-5 + w839;
+    let w841 = w755 * w840;
+    let w842 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w800), F64x4::from(w841));
+    let w844 = w842 + 0.02880525283350187;
+    let w845 = 0.118048 * w773;
+    let w846 = w844 - w845;
+    let w847 = -0.0286815 * w761;
+    let w848 = w846 - w847;
+    let w849 = -0.0010357503756101235 + w848;
+    let w850 = w782 * w849;
+    let w851 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w780), F64x4::from(w850));
+    let w854 = w609 * w540;
+    let w855 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w709), F64x4::from(w34), F64x4::from(w854));
+    let w856 = w855 + 0.023708784611256434;
+    let w857 = w856 - w798;
+    let w858 = w857 - w796;
+    let w859 = 0.0004088445661495868 + w858;
+    let w862 = w639 * w507;
+    let w863 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w617), F64x4::from(w513), F64x4::from(w862));
+    let w864 = w863 + 0.00023723265616068753;
+    let w865 = w864 - w811;
+    let w866 = w865 - w809;
+    let w867 = -0.0001920303939848733 + w866;
+    let w870 = w699 * w507;
+    let w871 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w671), F64x4::from(w513), F64x4::from(w870));
+    let w872 = w871 + 0.0011811018565943583;
+    let w873 = w872 - w829;
+    let w874 = w873 - w827;
+    let w875 = 0.0009663722363884148 + w874;
+    let w876 = w540 * w875;
+    let w877 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w867), F64x4::from(w876));
+    let w878 = w877 + -0.004217634699675885;
+    let w879 = w878 - w838;
+    let w880 = w879 - w836;
+    let w881 = 5.212013380145124e-5 + w880;
+    let w882 = w881 * w755;
+    let w883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w859), F64x4::from(w749), F64x4::from(w882));
+    let w884 = w883 + 0.02880525283350187;
+    let w885 = w884 - w847;
+    let w886 = w885 - w845;
+    let w887 = -0.0010357503756101235 + w886;
+    let w892 = w787 * w540;
+    let w893 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w791), F64x4::from(w34), F64x4::from(w892));
+    let w895 = w893 + 0.008446320061483043;
+    let w896 = w895 + w740;
+    let w897 = w896 - w726;
+    let w898 = w897 - w726;
+    let w899 = 0.00029587357012671634 + w898;
+    let w903 = w813 * w540;
+    let w904 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w34), F64x4::from(w903));
+    let w906 = w904 + 0.024953823346610608;
+    let w907 = -0.0233316 * w725;
+    let w908 = w906 - w907;
+    let w909 = 0.131155 * w731;
+    let w910 = w908 - w909;
+    let w911 = -0.0004514627416500644 + w910;
+    let w912 = w755 * w911;
+    let w913 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w899), F64x4::from(w912));
+    let w916 = w540 * w867;
+    let w917 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w875), F64x4::from(w916));
+    let w918 = w917 + 0.024953823346610608;
+    let w919 = w918 - w909;
+    let w920 = w919 - w907;
+    let w921 = -0.0004514627416500644 + w920;
+    let w926 = w822 * w507;
+    let w927 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w818), F64x4::from(w513), F64x4::from(w926));
+    let w929 = w927 + 0.14031847163226357;
+    let w930 = w929 + w534;
+    let w931 = w930 - w525;
+    let w932 = w931 - w525;
+    let w933 = 0.00850985700169962 + w932;
+    let w935 = w933 + 0.14428128024780898;
+    let w936 = w935 + w740;
+    let w937 = w936 - w732;
+    let w938 = w937 - w732;
+    let w939 = 0.003443150629318832 + w938;
+    let w940 = w755 * w939;
+    let w941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w921), F64x4::from(w940));
+    let w942 = w941 * w755;
+    let w943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w913), F64x4::from(w749), F64x4::from(w942));
+    let w945 = w943 + 0.014243262097078088;
+    let w946 = w945 + w776;
+    let w947 = w946 - w762;
+    let w948 = w947 - w762;
+    let w949 = 0.009296908729238634 + w948;
+    let w950 = w782 * w949;
+    let w951 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w887), F64x4::from(w950));
+    let w952 = w951 * w782;
+    let w953 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w851), F64x4::from(w30), F64x4::from(w952));
+    let w955 = w953 + 0.3666222969050792;
+    let w958 = 0.059526429985 + w761;
+    let w960 = w958 + 1.004314726688;
+    let w963 = 0.007903712019499999 + w773;
+    let w965 = w963 + -0.2440130526015;
+    let w966 = w782 * w965;
+    let w967 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w960), F64x4::from(w966));
+    let w968 = 0.189295 * w967;
+    let w971 = 0.015132368790000001 + w766;
+    let w973 = w971 + 0.2482634900291;
+    let w974 = 0.013724 * w973;
+    let w975 = w968 + w974;
+    let w978 = w782 * w960;
+    let w979 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w965), F64x4::from(w978));
+    let w980 = 0.0270345 * w979;
+    let w981 = w975 + w980;
+    let w982 = 2.0 * w981;
+    let w983 = w955 + w982;
+    let w984 = w983 - w980;
+    let w985 = w984 - w980;
+    let w986 = 0.02556236034891205 + w985;
+    let w988 = w986 + 0.08845426467337823;
+    let (w997, w991) = eomgen_core::trig::sin_cos(q14);
+    let w993 = 0.13509952092 + w967;
+    let w995 = w993 + 1.926650378145;
+    let w999 = -0.0060290927928 + w973;
+    let w1001 = w999 + 0.13968329744400002;
+    let w1002 = w997 * w1001;
+    let w1003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w995), F64x4::from(w1002));
+    let w1004 = 0.0865072 * w1003;
+    let w1007 = w991 * w1001;
+    let w1008 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w995), F64x4::from(w1007));
+    let w1009 = 0.0164163 * w1008;
+    let w1010 = w1004 + w1009;
+    let w1013 = -2.6671525523999998e-5 + w979;
+    let w1015 = w1013 + 0.2751579790695;
+    let w1016 = -0.00054322 * w1015;
+    let w1017 = w1010 + w1016;
+    let w1018 = 2.0 * w1017;
+    let w1019 = w988 + w1018;
+    let w1020 = w1019 - w1016;
+    let w1021 = w1020 - w1016;
+    let w1022 = 0.004068872048913991 + w1021;
+    let w1028 = w782 * w780;
+    let w1029 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w849), F64x4::from(w1028));
+    let w1032 = w782 * w887;
+    let w1033 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w949), F64x4::from(w1032));
+    let w1034 = w1033 * w782;
+    let w1035 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1029), F64x4::from(w30), F64x4::from(w1034));
+    let w1037 = w1035 + -0.052086029647960996;
+    let w1038 = 0.189295 * w979;
+    let w1039 = w1037 - w1038;
+    let w1040 = 0.0270345 * w967;
+    let w1041 = w1039 - w1040;
+    let w1042 = -0.001705612906759843 + w1041;
+    let w1047 = w749 * w840;
+    let w1048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w800), F64x4::from(w1047));
+    let w1050 = w1048 + 0.007120569289269632;
+    let w1051 = 0.0291811 * w773;
+    let w1052 = w1050 - w1051;
+    let w1053 = -0.0286815 * w766;
+    let w1054 = w1052 - w1053;
+    let w1055 = -0.0002261088886694583 + w1054;
+    let w1059 = w749 * w911;
+    let w1060 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w899), F64x4::from(w1059));
+    let w1063 = w749 * w939;
+    let w1064 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w921), F64x4::from(w1063));
+    let w1065 = w1064 * w755;
+    let w1066 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1060), F64x4::from(w749), F64x4::from(w1065));
+    let w1068 = w1066 + -0.029307008470955197;
+    let w1069 = 0.0291811 * w761;
+    let w1070 = w1068 - w1069;
+    let w1071 = 0.118048 * w766;
+    let w1072 = w1070 - w1071;
+    let w1073 = -0.000188387739806109 + w1072;
+    let w1074 = w1073 * w782;
+    let w1075 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1055), F64x4::from(w30), F64x4::from(w1074));
+    let w1077 = w1075 + -0.0037762681047498184;
+    let w1078 = 0.013724 * w979;
+    let w1079 = w1077 - w1078;
+    let w1080 = 0.0270345 * w973;
+    let w1081 = w1079 - w1080;
+    let w1082 = -0.0009274066275302673 + w1081;
+    let w1083 = w997 * w1082;
+    let w1084 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w1042), F64x4::from(w1083));
+    let w1086 = w1084 + 0.0005361391580827565;
+    let w1087 = 0.0865072 * w1015;
+    let w1088 = w1086 - w1087;
+    let w1089 = -0.00054322 * w1003;
+    let w1090 = w1088 - w1089;
+    let w1091 = 2.3855610528925302e-5 + w1090;
+    let w1092 = w1024 * w1091;
+    let w1093 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w1022), F64x4::from(w1092));
+    let w1096 = w851 * w782;
+    let w1097 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w951), F64x4::from(w30), F64x4::from(w1096));
+    let w1098 = w1097 + -0.052086029647960996;
+    let w1099 = w1098 - w1040;
+    let w1100 = w1099 - w1038;
+    let w1101 = -0.001705612906759843 + w1100;
+    let w1104 = w881 * w749;
+    let w1105 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w859), F64x4::from(w755), F64x4::from(w1104));
+    let w1106 = w1105 + 0.007120569289269632;
+    let w1107 = w1106 - w1053;
+    let w1108 = w1107 - w1051;
+    let w1109 = -0.0002261088886694583 + w1108;
+    let w1112 = w941 * w749;
+    let w1113 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w913), F64x4::from(w755), F64x4::from(w1112));
+    let w1114 = w1113 + -0.029307008470955197;
+    let w1115 = w1114 - w1071;
+    let w1116 = w1115 - w1069;
+    let w1117 = -0.000188387739806109 + w1116;
+    let w1118 = w782 * w1117;
+    let w1119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1109), F64x4::from(w1118));
+    let w1120 = w1119 + -0.0037762681047498184;
+    let w1121 = w1120 - w1080;
+    let w1122 = w1121 - w1078;
+    let w1123 = -0.0009274066275302673 + w1122;
+    let w1124 = w1123 * w997;
+    let w1125 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1101), F64x4::from(w991), F64x4::from(w1124));
+    let w1126 = w1125 + 0.0005361391580827565;
+    let w1127 = w1126 - w1089;
+    let w1128 = w1127 - w1087;
+    let w1129 = 2.3855610528925302e-5 + w1128;
+    let w1134 = w1029 * w782;
+    let w1135 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1033), F64x4::from(w30), F64x4::from(w1134));
+    let w1137 = w1135 + 0.009355771959275836;
+    let w1138 = w1137 + w982;
+    let w1139 = w1138 - w968;
+    let w1140 = w1139 - w968;
+    let w1141 = 0.006586378903896336 + w1140;
+    let w1145 = w1055 * w782;
+    let w1146 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1073), F64x4::from(w30), F64x4::from(w1145));
+    let w1148 = w1146 + -0.02644134978966198;
+    let w1149 = 0.013724 * w967;
+    let w1150 = w1148 - w1149;
+    let w1151 = 0.189295 * w973;
+    let w1152 = w1150 - w1151;
+    let w1153 = 0.0009274268176386288 + w1152;
+    let w1154 = w997 * w1153;
+    let w1155 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w1141), F64x4::from(w1154));
+    let w1158 = w782 * w1109;
+    let w1159 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w1117), F64x4::from(w1158));
+    let w1160 = w1159 + -0.02644134978966198;
+    let w1161 = w1160 - w1151;
+    let w1162 = w1161 - w1149;
+    let w1163 = 0.0009274268176386288 + w1162;
+    let w1168 = w1064 * w749;
+    let w1169 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1060), F64x4::from(w755), F64x4::from(w1168));
+    let w1171 = w1169 + 0.12555600522425495;
+    let w1172 = w1171 + w776;
+    let w1173 = w1172 - w767;
+    let w1174 = w1173 - w767;
+    let w1175 = 0.009477327885440954 + w1174;
+    let w1177 = w1175 + 0.37214404171611215;
+    let w1178 = w1177 + w982;
+    let w1179 = w1178 - w974;
+    let w1180 = w1179 - w974;
+    let w1181 = 0.020836642600756926 + w1180;
+    let w1182 = w997 * w1181;
+    let w1183 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w1163), F64x4::from(w1182));
+    let w1184 = w1183 * w997;
+    let w1185 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1155), F64x4::from(w991), F64x4::from(w1184));
+    let w1187 = w1185 + 0.0030780477969383603;
+    let w1188 = w1187 + w1018;
+    let w1189 = w1188 - w1004;
+    let w1190 = w1189 - w1004;
+    let w1191 = 0.00411485765355969 + w1190;
+    let w1192 = w1024 * w1191;
+    let w1193 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w1129), F64x4::from(w1192));
+    let w1194 = w1193 * w1024;
+    let w1195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1093), F64x4::from(w26), F64x4::from(w1194));
+    let w1197 = w1195 + 0.30937703354471335;
+    let w1200 = 0.045821403271 + w1003;
+    let w1202 = w1200 + 0.9869650566672002;
+    let w1205 = -0.028505784937 + w1015;
+    let w1207 = w1205 + -0.006197624684220001;
+    let w1208 = w1024 * w1207;
+    let w1209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w1202), F64x4::from(w1208));
+    let w1210 = 0.152417 * w1209;
+    let w1213 = -0.021327465061 + w1008;
+    let w1215 = w1213 + 0.18729440393130004;
+    let w1216 = -0.0187155 * w1215;
+    let w1217 = w1210 + w1216;
+    let w1220 = w1024 * w1202;
+    let w1221 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w1207), F64x4::from(w1220));
+    let w1222 = -0.028269 * w1221;
+    let w1223 = w1217 + w1222;
+    let w1224 = 2.0 * w1223;
+    let w1225 = w1197 + w1224;
+    let w1226 = w1225 - w1222;
+    let w1227 = w1226 - w1222;
+    let w1228 = 0.009414342339019853 + w1227;
+    let w1230 = w1228 + 0.41541305772296666;
+    let (w1239, w1233) = eomgen_core::trig::sin_cos(q12);
+    let w1235 = 0.10094133940799999 + w1209;
+    let w1237 = w1235 + 1.999656322297;
+    let w1241 = -0.0169681083858 + w1215;
+    let w1243 = w1241 + -0.24554064113550003;
+    let w1244 = w1239 * w1243;
+    let w1245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w1237), F64x4::from(w1244));
+    let w1246 = 0.165981 * w1245;
+    let w1249 = w1233 * w1243;
+    let w1250 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w1237), F64x4::from(w1249));
+    let w1251 = 0.00638797 * w1250;
+    let w1252 = w1246 + w1251;
+    let w1255 = -0.0007732724960999999 + w1221;
+    let w1257 = w1255 + -0.37087913142900003;
+    let w1258 = -0.0197775 * w1257;
+    let w1259 = w1252 + w1258;
+    let w1260 = 2.0 * w1259;
+    let w1261 = w1230 + w1260;
+    let w1262 = w1261 - w1258;
+    let w1263 = w1262 - w1258;
+    let w1264 = 0.0013514789332713412 + w1263;
+    let w1270 = w1024 * w1022;
+    let w1271 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w1091), F64x4::from(w1270));
+    let w1274 = w1024 * w1129;
+    let w1275 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w1191), F64x4::from(w1274));
+    let w1276 = w1275 * w1024;
+    let w1277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1271), F64x4::from(w26), F64x4::from(w1276));
+    let w1279 = w1277 + 0.056528284575013896;
+    let w1280 = 0.152417 * w1221;
+    let w1281 = w1279 - w1280;
+    let w1282 = -0.028269 * w1209;
+    let w1283 = w1281 - w1282;
+    let w1284 = 0.0002627833438787351 + w1283;
+    let w1289 = w991 * w1082;
+    let w1290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w1042), F64x4::from(w1289));
+    let w1292 = w1290 + 0.0001017420661035608;
+    let w1293 = 0.0164163 * w1015;
+    let w1294 = w1292 - w1293;
+    let w1295 = -0.00054322 * w1008;
+    let w1296 = w1294 - w1295;
+    let w1297 = -0.0007168852760160223 + w1296;
+    let w1301 = w991 * w1153;
+    let w1302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w1141), F64x4::from(w1301));
+    let w1305 = w991 * w1181;
+    let w1306 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w1163), F64x4::from(w1305));
+    let w1307 = w1306 * w997;
+    let w1308 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1302), F64x4::from(w991), F64x4::from(w1307));
+    let w1310 = w1308 + -0.01620231445976576;
+    let w1311 = 0.0164163 * w1003;
+    let w1312 = w1310 - w1311;
+    let w1313 = 0.0865072 * w1008;
+    let w1314 = w1312 - w1313;
+    let w1315 = -0.00022311832615749913 + w1314;
+    let w1316 = w1315 * w1024;
+    let w1317 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1297), F64x4::from(w26), F64x4::from(w1316));
+    let w1319 = w1317 + -0.006941188384259451;
+    let w1320 = -0.0187155 * w1221;
+    let w1321 = w1319 - w1320;
+    let w1322 = -0.028269 * w1215;
+    let w1323 = w1321 - w1322;
+    let w1324 = -0.00017938277179465646 + w1323;
+    let w1325 = w1239 * w1324;
+    let w1326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w1284), F64x4::from(w1325));
+    let w1328 = w1326 + 0.04942541971383568;
+    let w1329 = 0.165981 * w1257;
+    let w1330 = w1328 - w1329;
+    let w1331 = -0.0197775 * w1245;
+    let w1332 = w1330 - w1331;
+    let w1333 = 0.0002934466592503377 + w1332;
+    let w1334 = w1266 * w1333;
+    let w1335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1264), F64x4::from(w1334));
+    let w1338 = w1093 * w1024;
+    let w1339 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1193), F64x4::from(w26), F64x4::from(w1338));
+    let w1340 = w1339 + 0.056528284575013896;
+    let w1341 = w1340 - w1282;
+    let w1342 = w1341 - w1280;
+    let w1343 = 0.0002627833438787351 + w1342;
+    let w1346 = w1123 * w991;
+    let w1347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1101), F64x4::from(w997), F64x4::from(w1346));
+    let w1348 = w1347 + 0.0001017420661035608;
+    let w1349 = w1348 - w1295;
+    let w1350 = w1349 - w1293;
+    let w1351 = -0.0007168852760160223 + w1350;
+    let w1354 = w1183 * w991;
+    let w1355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1155), F64x4::from(w997), F64x4::from(w1354));
+    let w1356 = w1355 + -0.01620231445976576;
+    let w1357 = w1356 - w1313;
+    let w1358 = w1357 - w1311;
+    let w1359 = -0.00022311832615749913 + w1358;
+    let w1360 = w1024 * w1359;
+    let w1361 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w1351), F64x4::from(w1360));
+    let w1362 = w1361 + -0.006941188384259451;
+    let w1363 = w1362 - w1322;
+    let w1364 = w1363 - w1320;
+    let w1365 = -0.00017938277179465646 + w1364;
+    let w1366 = w1365 * w1239;
+    let w1367 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1343), F64x4::from(w1233), F64x4::from(w1366));
+    let w1368 = w1367 + 0.04942541971383568;
+    let w1369 = w1368 - w1331;
+    let w1370 = w1369 - w1329;
+    let w1371 = 0.0002934466592503377 + w1370;
+    let w1376 = w1271 * w1024;
+    let w1377 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1275), F64x4::from(w26), F64x4::from(w1376));
+    let w1379 = w1377 + 0.015079798035537844;
+    let w1380 = w1379 + w1224;
+    let w1381 = w1380 - w1210;
+    let w1382 = w1381 - w1210;
+    let w1383 = 0.004204699222789574 + w1382;
+    let w1387 = w1297 * w1024;
+    let w1388 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1315), F64x4::from(w26), F64x4::from(w1387));
+    let w1390 = w1388 + 0.0374245678999495;
+    let w1391 = -0.0187155 * w1209;
+    let w1392 = w1390 - w1391;
+    let w1393 = 0.152417 * w1215;
+    let w1394 = w1392 - w1393;
+    let w1395 = 0.0009951212345811874 + w1394;
+    let w1396 = w1239 * w1395;
+    let w1397 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w1383), F64x4::from(w1396));
+    let w1400 = w1024 * w1351;
+    let w1401 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w1359), F64x4::from(w1400));
+    let w1402 = w1401 + 0.0374245678999495;
+    let w1403 = w1402 - w1393;
+    let w1404 = w1403 - w1391;
+    let w1405 = 0.0009951212345811874 + w1404;
+    let w1410 = w1306 * w991;
+    let w1411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1302), F64x4::from(w997), F64x4::from(w1410));
+    let w1413 = w1411 + 0.08538295022380178;
+    let w1414 = w1413 + w1018;
+    let w1415 = w1414 - w1009;
+    let w1416 = w1415 - w1009;
+    let w1417 = 0.004053562299205599 + w1416;
+    let w1419 = w1417 + 0.3152659998419083;
+    let w1420 = w1419 + w1224;
+    let w1421 = w1420 - w1216;
+    let w1422 = w1421 - w1216;
+    let w1423 = 0.010016570597516587 + w1422;
+    let w1424 = w1239 * w1423;
+    let w1425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w1405), F64x4::from(w1424));
+    let w1426 = w1425 * w1239;
+    let w1427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1397), F64x4::from(w1233), F64x4::from(w1426));
+    let w1429 = w1427 + 0.006503689097022985;
+    let w1430 = w1429 + w1260;
+    let w1431 = w1430 - w1246;
+    let w1432 = w1431 - w1246;
+    let w1433 = 0.0010657137136981796 + w1432;
+    let w1434 = w1266 * w1433;
+    let w1435 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1371), F64x4::from(w1434));
+    let w1436 = w1435 * w1266;
+    let w1437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1335), F64x4::from(w22), F64x4::from(w1436));
+    let w1439 = w1437 + 0.11660056721028433;
+    let w1442 = 0.017407274193000002 + w1245;
+    let w1444 = w1442 + 2.499073174761;
+    let w1447 = -0.0061251387666 + w1257;
+    let w1449 = w1447 + -0.29777757522750004;
+    let w1450 = w1266 * w1449;
+    let w1451 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1444), F64x4::from(w1450));
+    let w1452 = 0.0864278 * w1451;
+    let w1455 = 5.321309417320001e-5 + w1250;
+    let w1457 = w1455 + 0.09617971013657;
+    let w1458 = 0.00136557 * w1457;
+    let w1459 = w1452 + w1458;
+    let w1462 = w1266 * w1444;
+    let w1463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1449), F64x4::from(w1462));
+    let w1464 = 0.0211146 * w1463;
+    let w1465 = w1459 + w1464;
+    let w1466 = 2.0 * w1465;
+    let w1467 = w1439 + w1466;
+    let w1468 = w1467 - w1464;
+    let w1469 = w1468 - w1464;
+    let w1470 = 0.009613648361443836 + w1469;
+    let w1472 = w1470 + 0.9586333172926108;
+    let (w1481, w1475) = eomgen_core::trig::sin_cos(q10);
+    let w1477 = 0.044884905835 + w1451;
+    let w1479 = w1477 + 1.3487728005450002;
+    let w1483 = 0.006230935242000001 + w1457;
+    let w1485 = w1483 + 0.02131077816675;
+    let w1486 = w1481 * w1485;
+    let w1487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w1479), F64x4::from(w1486));
+    let w1488 = 0.234111 * w1487;
+    let w1491 = w1475 * w1485;
+    let w1492 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w1479), F64x4::from(w1491));
+    let w1493 = 0.0243559 * w1492;
+    let w1494 = w1488 + w1493;
+    let w1497 = -0.00106276985542 + w1463;
+    let w1499 = w1497 + 0.32950969681500003;
+    let w1500 = 0.0268581 * w1499;
+    let w1501 = w1494 + w1500;
+    let w1502 = 2.0 * w1501;
+    let w1503 = w1472 + w1502;
+    let w1504 = w1503 - w1500;
+    let w1505 = w1504 - w1500;
+    let w1506 = 0.02645305298475473 + w1505;
+    let w1512 = w1266 * w1264;
+    let w1513 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1333), F64x4::from(w1512));
+    let w1516 = w1266 * w1371;
+    let w1517 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1433), F64x4::from(w1516));
+    let w1518 = w1517 * w1266;
+    let w1519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1513), F64x4::from(w22), F64x4::from(w1518));
+    let w1521 = w1519 + -0.028478798174387462;
+    let w1522 = 0.0864278 * w1463;
+    let w1523 = w1521 - w1522;
+    let w1524 = 0.0211146 * w1451;
+    let w1525 = w1523 - w1524;
+    let w1526 = -0.0003474839591774783 + w1525;
+    let w1531 = w1233 * w1324;
+    let w1532 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w1284), F64x4::from(w1531));
+    let w1534 = w1532 + 0.0019021942172260133;
+    let w1535 = 0.00638797 * w1257;
+    let w1536 = w1534 - w1535;
+    let w1537 = -0.0197775 * w1250;
+    let w1538 = w1536 - w1537;
+    let w1539 = 5.1719267465627585e-5 + w1538;
+    let w1543 = w1233 * w1395;
+    let w1544 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w1383), F64x4::from(w1543));
+    let w1547 = w1233 * w1423;
+    let w1548 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w1405), F64x4::from(w1547));
+    let w1549 = w1548 * w1239;
+    let w1550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1544), F64x4::from(w1233), F64x4::from(w1549));
+    let w1552 = w1550 + -0.015964004468178028;
+    let w1553 = 0.00638797 * w1245;
+    let w1554 = w1552 - w1553;
+    let w1555 = 0.165981 * w1250;
+    let w1556 = w1554 - w1555;
+    let w1557 = 7.832536971766925e-5 + w1556;
+    let w1558 = w1557 * w1266;
+    let w1559 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1539), F64x4::from(w22), F64x4::from(w1558));
+    let w1561 = w1559 + -0.0004499685566796596;
+    let w1562 = 0.00136557 * w1463;
+    let w1563 = w1561 - w1562;
+    let w1564 = 0.0211146 * w1457;
+    let w1565 = w1563 - w1564;
+    let w1566 = -0.0008321484220766374 + w1565;
+    let w1567 = w1481 * w1566;
+    let w1568 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w1526), F64x4::from(w1567));
+    let w1570 = w1568 + -0.10880044893105213;
+    let w1571 = 0.234111 * w1499;
+    let w1572 = w1570 - w1571;
+    let w1573 = 0.0268581 * w1487;
+    let w1574 = w1572 - w1573;
+    let w1575 = -0.0006715371432292959 + w1574;
+    let w1576 = w1508 * w1575;
+    let w1577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1506), F64x4::from(w1576));
+    let w1580 = w1335 * w1266;
+    let w1581 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1435), F64x4::from(w22), F64x4::from(w1580));
+    let w1582 = w1581 + -0.028478798174387462;
+    let w1583 = w1582 - w1524;
+    let w1584 = w1583 - w1522;
+    let w1585 = -0.0003474839591774783 + w1584;
+    let w1588 = w1365 * w1233;
+    let w1589 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1343), F64x4::from(w1239), F64x4::from(w1588));
+    let w1590 = w1589 + 0.0019021942172260133;
+    let w1591 = w1590 - w1537;
+    let w1592 = w1591 - w1535;
+    let w1593 = 5.1719267465627585e-5 + w1592;
+    let w1596 = w1425 * w1233;
+    let w1597 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1397), F64x4::from(w1239), F64x4::from(w1596));
+    let w1598 = w1597 + -0.015964004468178028;
+    let w1599 = w1598 - w1555;
+    let w1600 = w1599 - w1553;
+    let w1601 = 7.832536971766925e-5 + w1600;
+    let w1602 = w1266 * w1601;
+    let w1603 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1593), F64x4::from(w1602));
+    let w1604 = w1603 + -0.0004499685566796596;
+    let w1605 = w1604 - w1564;
+    let w1606 = w1605 - w1562;
+    let w1607 = -0.0008321484220766374 + w1606;
+    let w1608 = w1607 * w1481;
+    let w1609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1585), F64x4::from(w1475), F64x4::from(w1608));
+    let w1610 = w1609 + -0.10880044893105213;
+    let w1611 = w1610 - w1573;
+    let w1612 = w1611 - w1571;
+    let w1613 = -0.0006715371432292959 + w1612;
+    let w1618 = w1513 * w1266;
+    let w1619 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1517), F64x4::from(w22), F64x4::from(w1618));
+    let w1621 = w1619 + 0.006986566803711179;
+    let w1622 = w1621 + w1466;
+    let w1623 = w1622 - w1452;
+    let w1624 = w1623 - w1452;
+    let w1625 = 0.006995644074580221 + w1624;
+    let w1629 = w1539 * w1266;
+    let w1630 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1557), F64x4::from(w22), F64x4::from(w1629));
+    let w1632 = w1630 + -0.0018418436732402356;
+    let w1633 = 0.00136557 * w1451;
+    let w1634 = w1632 - w1633;
+    let w1635 = 0.0864278 * w1457;
+    let w1636 = w1634 - w1635;
+    let w1637 = 0.001285333418604383 + w1636;
+    let w1638 = w1481 * w1637;
+    let w1639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w1625), F64x4::from(w1638));
+    let w1642 = w1266 * w1593;
+    let w1643 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w1601), F64x4::from(w1642));
+    let w1644 = w1643 + -0.0018418436732402356;
+    let w1645 = w1644 - w1635;
+    let w1646 = w1645 - w1633;
+    let w1647 = 0.001285333418604383 + w1646;
+    let w1652 = w1548 * w1233;
+    let w1653 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1544), F64x4::from(w1239), F64x4::from(w1652));
+    let w1655 = w1653 + 0.42068796061406744;
+    let w1656 = w1655 + w1260;
+    let w1657 = w1656 - w1251;
+    let w1658 = w1657 - w1251;
+    let w1659 = 0.0016615493387630554 + w1658;
+    let w1661 = w1659 + 0.12352893129531317;
+    let w1662 = w1661 + w1466;
+    let w1663 = w1662 - w1458;
+    let w1664 = w1663 - w1458;
+    let w1665 = 0.00835191487897368 + w1664;
+    let w1666 = w1481 * w1665;
+    let w1667 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w1647), F64x4::from(w1666));
+    let w1668 = w1667 * w1481;
+    let w1669 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1639), F64x4::from(w1475), F64x4::from(w1668));
+    let w1671 = w1669 + 0.02274659729465644;
+    let w1672 = w1671 + w1502;
+    let w1673 = w1672 - w1488;
+    let w1674 = w1673 - w1488;
+    let w1675 = 0.00813080561405051 + w1674;
+    let w1676 = w1508 * w1675;
+    let w1677 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1613), F64x4::from(w1676));
+    let w1678 = w1677 * w1508;
+    let w1679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1577), F64x4::from(w18), F64x4::from(w1678));
+    let w1681 = w1679 + 0.19942351540225842;
+    let w1684 = 0.19063565976 + w1487;
+    let w1686 = w1684 + 4.050936176835001;
+    let w1689 = -0.028445610596 + w1499;
+    let w1691 = w1689 + 0.46473873047850006;
+    let w1692 = w1508 * w1691;
+    let w1693 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1686), F64x4::from(w1692));
+    let w1694 = 0.0991252 * w1693;
+    let w1697 = -0.012430210265799999 + w1492;
+    let w1699 = w1697 + 0.42144195031150006;
+    let w1700 = 0.024768 * w1699;
+    let w1701 = w1694 + w1700;
+    let w1704 = w1508 * w1686;
+    let w1705 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1691), F64x4::from(w1704));
+    let w1706 = 0.00836255 * w1705;
+    let w1707 = w1701 + w1706;
+    let w1708 = 2.0 * w1707;
+    let w1709 = w1681 + w1708;
+    let w1710 = w1709 - w1706;
+    let w1711 = w1710 - w1706;
+    let w1712 = 0.008280764786847812 + w1711;
+    let (w1723, w1717) = eomgen_core::trig::sin_cos(q8);
+    let w1719 = 0.0520959265857 + w1693;
+    let w1721 = w1719 + 1.89361099877;
+    let w1725 = 4.07088553176e-5 + w1699;
+    let w1727 = w1725 + 0.4731486768;
+    let w1728 = w1723 * w1727;
+    let w1729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w1721), F64x4::from(w1728));
+    let w1730 = 0.135388 * w1729;
+    let w1733 = w1717 * w1727;
+    let w1734 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w1721), F64x4::from(w1733));
+    let w1735 = 0.0161151 * w1734;
+    let w1736 = w1730 + w1735;
+    let w1739 = -0.007805213727300001 + w1705;
+    let w1741 = w1739 + 0.15975167422375;
+    let w1742 = 0.00922228 * w1741;
+    let w1743 = w1736 + w1742;
+    let w1744 = 2.0 * w1743;
+    let w1754 = w1508 * w1506;
+    let w1755 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1575), F64x4::from(w1754));
+    let w1758 = w1508 * w1613;
+    let w1759 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1675), F64x4::from(w1758));
+    let w1760 = w1759 * w1508;
+    let w1761 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1755), F64x4::from(w18), F64x4::from(w1760));
+    let w1763 = w1761 + -0.015835416657764063;
+    let w1764 = 0.0991252 * w1705;
+    let w1765 = w1763 - w1764;
+    let w1766 = 0.00836255 * w1693;
+    let w1767 = w1765 - w1766;
+    let w1768 = 0.00046244379803342866 + w1767;
+    let w1773 = w1475 * w1566;
+    let w1774 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w1526), F64x4::from(w1773));
+    let w1776 = w1774 + -0.0113191300456613;
+    let w1777 = 0.0243559 * w1499;
+    let w1778 = w1776 - w1777;
+    let w1779 = 0.0268581 * w1492;
+    let w1780 = w1778 - w1779;
+    let w1781 = 0.00023066855466492468 + w1780;
+    let w1785 = w1475 * w1637;
+    let w1786 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w1625), F64x4::from(w1785));
+    let w1789 = w1475 * w1665;
+    let w1790 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w1647), F64x4::from(w1789));
+    let w1791 = w1790 * w1481;
+    let w1792 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1786), F64x4::from(w1475), F64x4::from(w1791));
+    let w1794 = w1792 + -0.0986641964293756;
+    let w1795 = 0.0243559 * w1487;
+    let w1796 = w1794 - w1795;
+    let w1797 = 0.234111 * w1492;
+    let w1798 = w1796 - w1797;
+    let w1799 = 0.0023196075921945994 + w1798;
+    let w1800 = w1799 * w1508;
+    let w1801 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1781), F64x4::from(w18), F64x4::from(w1800));
+    let w1803 = w1801 + -0.00395672946717384;
+    let w1804 = 0.024768 * w1705;
+    let w1805 = w1803 - w1804;
+    let w1806 = 0.00836255 * w1699;
+    let w1807 = w1805 - w1806;
+    let w1808 = 0.00017566237343435198 + w1807;
+    let w1809 = w1723 * w1808;
+    let w1810 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w1768), F64x4::from(w1809));
+    let w1815 = 0.00922228 * w1729;
+    let w1822 = w1577 * w1508;
+    let w1823 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1677), F64x4::from(w18), F64x4::from(w1822));
+    let w1824 = w1823 + -0.015835416657764063;
+    let w1825 = w1824 - w1766;
+    let w1826 = w1825 - w1764;
+    let w1827 = 0.00046244379803342866 + w1826;
+    let w1830 = w1607 * w1475;
+    let w1831 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1585), F64x4::from(w1481), F64x4::from(w1830));
+    let w1832 = w1831 + -0.0113191300456613;
+    let w1833 = w1832 - w1779;
+    let w1834 = w1833 - w1777;
+    let w1835 = 0.00023066855466492468 + w1834;
+    let w1838 = w1667 * w1475;
+    let w1839 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1639), F64x4::from(w1481), F64x4::from(w1838));
+    let w1840 = w1839 + -0.0986641964293756;
+    let w1841 = w1840 - w1797;
+    let w1842 = w1841 - w1795;
+    let w1843 = 0.0023196075921945994 + w1842;
+    let w1844 = w1508 * w1843;
+    let w1845 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1835), F64x4::from(w1844));
+    let w1846 = w1845 + -0.00395672946717384;
+    let w1847 = w1846 - w1806;
+    let w1848 = w1847 - w1804;
+    let w1849 = 0.00017566237343435198 + w1848;
+    let w1860 = w1755 * w1508;
+    let w1861 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1759), F64x4::from(w18), F64x4::from(w1860));
+    let w1863 = w1861 + 0.013054877790262237;
+    let w1864 = w1863 + w1708;
+    let w1865 = w1864 - w1694;
+    let w1866 = w1865 - w1694;
+    let w1867 = 0.0027482595518257156 + w1866;
+    let w1871 = w1781 * w1508;
+    let w1872 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1799), F64x4::from(w18), F64x4::from(w1871));
+    let w1874 = w1872 + -0.04690095721753536;
+    let w1875 = 0.024768 * w1693;
+    let w1876 = w1874 - w1875;
+    let w1877 = 0.0991252 * w1699;
+    let w1878 = w1876 - w1877;
+    let w1879 = -0.00025648719095585547 + w1878;
+    let w1880 = w1723 * w1879;
+    let w1881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w1867), F64x4::from(w1880));
+    let w1884 = w1508 * w1835;
+    let w1885 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w1843), F64x4::from(w1884));
+    let w1886 = w1885 + -0.04690095721753536;
+    let w1887 = w1886 - w1877;
+    let w1888 = w1887 - w1875;
+    let w1889 = -0.00025648719095585547 + w1888;
+    let w1894 = w1790 * w1475;
+    let w1895 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1786), F64x4::from(w1481), F64x4::from(w1894));
+    let w1897 = w1895 + 0.9608507185920835;
+    let w1898 = w1897 + w1502;
+    let w1899 = w1898 - w1493;
+    let w1900 = w1899 - w1493;
+    let w1901 = 0.03054635587813226 + w1900;
+    let w1903 = w1901 + 0.18904050033855585;
+    let w1904 = w1903 + w1708;
+    let w1905 = w1904 - w1700;
+    let w1906 = w1905 - w1700;
+    let w1907 = 0.008440218524602243 + w1906;
+    let w1908 = w1723 * w1907;
+    let w1909 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w1889), F64x4::from(w1908));
+    let w1926 = 0.11584639250999999 + w1729;
+    let w1928 = w1926 + 2.6635279280720003;
+    let w1931 = -0.0068184408906 + w1741;
+    let w1933 = w1931 + 0.18143262579032002;
+    let w1934 = w1750 * w1933;
+    let w1935 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1928), F64x4::from(w1934));
+    let w1936 = 0.136904 * w1935;
+    let w1946 = w1750 * w1928;
+    let w1947 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1933), F64x4::from(w1946));
+    let w1948 = -0.00318781 * w1947;
+    let (w1965, w1959) = eomgen_core::trig::sin_cos(q6);
+    let w2015 = w1717 * w1808;
+    let w2016 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w1768), F64x4::from(w2015));
+    let w2019 = 0.0161151 * w1741;
+    let w2021 = 0.00922228 * w1734;
+    let w2027 = w1717 * w1879;
+    let w2028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w1867), F64x4::from(w2027));
+    let w2031 = w1717 * w1907;
+    let w2032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w1889), F64x4::from(w2031));
+    let w2037 = 0.0161151 * w1729;
+    let w2039 = 0.135388 * w1734;
+    let w2046 = 0.0249713 * w1947;
+    let w2072 = w1849 * w1717;
+    let w2073 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1827), F64x4::from(w1723), F64x4::from(w2072));
+    let w2074 = w2073 + -0.002923804907873586;
+    let w2075 = w2074 - w2021;
+    let w2076 = w2075 - w2019;
+    let w2077 = 0.00036764327578068666 + w2076;
+    let w2080 = w1909 * w1717;
+    let w2081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1881), F64x4::from(w1723), F64x4::from(w2080));
+    let w2082 = w2081 + -0.042923018913673096;
+    let w2083 = w2082 - w2039;
+    let w2084 = w2083 - w2037;
+    let w2085 = -0.002086606727790578 + w2084;
+    let w2086 = w1750 * w2085;
+    let w2087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2077), F64x4::from(w2086));
+    let w2117 = 0.0249713 * w1935;
+    let w2126 = w1750 * w2077;
+    let w2127 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w2085), F64x4::from(w2126));
+    let w2136 = w2032 * w1717;
+    let w2137 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2028), F64x4::from(w1723), F64x4::from(w2136));
+    let w2139 = w2137 + 0.3622829416019856;
+    let w2140 = w2139 + w1744;
+    let w2141 = w2140 - w1735;
+    let w2142 = w2141 - w1735;
+    let w2143 = 0.014589299477041844 + w2142;
+    let (w2207, w2201) = eomgen_core::trig::sin_cos(q4);
+    let (w2449, w2443) = eomgen_core::trig::sin_cos(q2);
+    shared[0] = F64x4::from(w2476);
+    shared[1] = F64x4::from(w2);
+    shared[2] = F64x4::from(w2234);
+    shared[3] = F64x4::from(w6);
+    shared[4] = F64x4::from(w1992);
+    shared[5] = F64x4::from(w10);
+    shared[6] = F64x4::from(w1750);
+    shared[7] = F64x4::from(w14);
+    shared[8] = F64x4::from(w1508);
+    shared[9] = F64x4::from(w18);
+    shared[10] = F64x4::from(w1266);
+    shared[11] = F64x4::from(w22);
+    shared[12] = F64x4::from(w1024);
+    shared[13] = F64x4::from(w26);
+    shared[14] = F64x4::from(w782);
+    shared[15] = F64x4::from(w30);
+    shared[16] = F64x4::from(w540);
+    shared[17] = F64x4::from(w34);
+    shared[18] = F64x4::from(w298);
+    shared[19] = F64x4::from(w38);
+    shared[20] = F64x4::from(w116);
+    shared[21] = F64x4::from(w42);
+    shared[22] = F64x4::from(w50);
+    shared[23] = F64x4::from(w47);
+    shared[24] = F64x4::from(w66);
+    shared[25] = F64x4::from(w72);
+    shared[26] = F64x4::from(w81);
+    shared[27] = F64x4::from(w93);
+    shared[28] = F64x4::from(w86);
+    shared[29] = F64x4::from(w91);
+    shared[30] = F64x4::from(w98);
+    shared[31] = F64x4::from(w139);
+    shared[32] = F64x4::from(w149);
+    shared[33] = F64x4::from(w193);
+    shared[34] = F64x4::from(w241);
+    shared[35] = F64x4::from(w242);
+    shared[36] = F64x4::from(w253);
+    shared[37] = F64x4::from(w254);
+    shared[38] = F64x4::from(w260);
+    shared[39] = F64x4::from(w271);
+    shared[40] = F64x4::from(w265);
+    shared[41] = F64x4::from(w277);
+    shared[42] = F64x4::from(w282);
+    shared[43] = F64x4::from(w284);
+    shared[44] = F64x4::from(w322);
+    shared[45] = F64x4::from(w352);
+    shared[46] = F64x4::from(w358);
+    shared[47] = F64x4::from(w363);
+    shared[48] = F64x4::from(w393);
+    shared[49] = F64x4::from(w423);
+    shared[50] = F64x4::from(w433);
+    shared[51] = F64x4::from(w449);
+    shared[52] = F64x4::from(w483);
+    shared[53] = F64x4::from(w484);
+    shared[54] = F64x4::from(w495);
+    shared[55] = F64x4::from(w496);
+    shared[56] = F64x4::from(w502);
+    shared[57] = F64x4::from(w513);
+    shared[58] = F64x4::from(w507);
+    shared[59] = F64x4::from(w519);
+    shared[60] = F64x4::from(w524);
+    shared[61] = F64x4::from(w526);
+    shared[62] = F64x4::from(w564);
+    shared[63] = F64x4::from(w569);
+    shared[64] = F64x4::from(w594);
+    shared[65] = F64x4::from(w600);
+    shared[66] = F64x4::from(w605);
+    shared[67] = F64x4::from(w635);
+    shared[68] = F64x4::from(w665);
+    shared[69] = F64x4::from(w675);
+    shared[70] = F64x4::from(w691);
+    shared[71] = F64x4::from(w725);
+    shared[72] = F64x4::from(w726);
+    shared[73] = F64x4::from(w737);
+    shared[74] = F64x4::from(w738);
+    shared[75] = F64x4::from(w744);
+    shared[76] = F64x4::from(w755);
+    shared[77] = F64x4::from(w749);
+    shared[78] = F64x4::from(w761);
+    shared[79] = F64x4::from(w766);
+    shared[80] = F64x4::from(w768);
+    shared[81] = F64x4::from(w806);
+    shared[82] = F64x4::from(w811);
+    shared[83] = F64x4::from(w836);
+    shared[84] = F64x4::from(w842);
+    shared[85] = F64x4::from(w847);
+    shared[86] = F64x4::from(w877);
+    shared[87] = F64x4::from(w907);
+    shared[88] = F64x4::from(w917);
+    shared[89] = F64x4::from(w933);
+    shared[90] = F64x4::from(w967);
+    shared[91] = F64x4::from(w968);
+    shared[92] = F64x4::from(w979);
+    shared[93] = F64x4::from(w980);
+    shared[94] = F64x4::from(w986);
+    shared[95] = F64x4::from(w997);
+    shared[96] = F64x4::from(w991);
+    shared[97] = F64x4::from(w1003);
+    shared[98] = F64x4::from(w1008);
+    shared[99] = F64x4::from(w1010);
+    shared[100] = F64x4::from(w1048);
+    shared[101] = F64x4::from(w1053);
+    shared[102] = F64x4::from(w1078);
+    shared[103] = F64x4::from(w1084);
+    shared[104] = F64x4::from(w1089);
+    shared[105] = F64x4::from(w1119);
+    shared[106] = F64x4::from(w1149);
+    shared[107] = F64x4::from(w1159);
+    shared[108] = F64x4::from(w1175);
+    shared[109] = F64x4::from(w1209);
+    shared[110] = F64x4::from(w1210);
+    shared[111] = F64x4::from(w1221);
+    shared[112] = F64x4::from(w1222);
+    shared[113] = F64x4::from(w1228);
+    shared[114] = F64x4::from(w1239);
+    shared[115] = F64x4::from(w1233);
+    shared[116] = F64x4::from(w1245);
+    shared[117] = F64x4::from(w1250);
+    shared[118] = F64x4::from(w1252);
+    shared[119] = F64x4::from(w1290);
+    shared[120] = F64x4::from(w1295);
+    shared[121] = F64x4::from(w1320);
+    shared[122] = F64x4::from(w1326);
+    shared[123] = F64x4::from(w1331);
+    shared[124] = F64x4::from(w1361);
+    shared[125] = F64x4::from(w1391);
+    shared[126] = F64x4::from(w1401);
+    shared[127] = F64x4::from(w1417);
+    shared[128] = F64x4::from(w1451);
+    shared[129] = F64x4::from(w1452);
+    shared[130] = F64x4::from(w1463);
+    shared[131] = F64x4::from(w1464);
+    shared[132] = F64x4::from(w1470);
+    shared[133] = F64x4::from(w1481);
+    shared[134] = F64x4::from(w1475);
+    shared[135] = F64x4::from(w1487);
+    shared[136] = F64x4::from(w1492);
+    shared[137] = F64x4::from(w1494);
+    shared[138] = F64x4::from(w1532);
+    shared[139] = F64x4::from(w1537);
+    shared[140] = F64x4::from(w1562);
+    shared[141] = F64x4::from(w1568);
+    shared[142] = F64x4::from(w1573);
+    shared[143] = F64x4::from(w1603);
+    shared[144] = F64x4::from(w1633);
+    shared[145] = F64x4::from(w1643);
+    shared[146] = F64x4::from(w1659);
+    shared[147] = F64x4::from(w1693);
+    shared[148] = F64x4::from(w1694);
+    shared[149] = F64x4::from(w1705);
+    shared[150] = F64x4::from(w1706);
+    shared[151] = F64x4::from(w1712);
+    shared[152] = F64x4::from(w1723);
+    shared[153] = F64x4::from(w1717);
+    shared[154] = F64x4::from(w1729);
+    shared[155] = F64x4::from(w1730);
+    shared[156] = F64x4::from(w1734);
+    shared[157] = F64x4::from(w1736);
+    shared[158] = F64x4::from(w1741);
+    shared[159] = F64x4::from(w1742);
+    shared[160] = F64x4::from(w1744);
+    shared[161] = F64x4::from(w1774);
+    shared[162] = F64x4::from(w1779);
+    shared[163] = F64x4::from(w1804);
+    shared[164] = F64x4::from(w1810);
+    shared[165] = F64x4::from(w1815);
+    shared[166] = F64x4::from(w1827);
+    shared[167] = F64x4::from(w1845);
+    shared[168] = F64x4::from(w1849);
+    shared[169] = F64x4::from(w1875);
+    shared[170] = F64x4::from(w1881);
+    shared[171] = F64x4::from(w1885);
+    shared[172] = F64x4::from(w1901);
+    shared[173] = F64x4::from(w1909);
+    shared[174] = F64x4::from(w1935);
+    shared[175] = F64x4::from(w1936);
+    shared[176] = F64x4::from(w1947);
+    shared[177] = F64x4::from(w1948);
+    shared[178] = F64x4::from(w1965);
+    shared[179] = F64x4::from(w1959);
+    shared[180] = F64x4::from(w2016);
+    shared[181] = F64x4::from(w2019);
+    shared[182] = F64x4::from(w2021);
+    shared[183] = F64x4::from(w2028);
+    shared[184] = F64x4::from(w2032);
+    shared[185] = F64x4::from(w2037);
+    shared[186] = F64x4::from(w2039);
+    shared[187] = F64x4::from(w2046);
+    shared[188] = F64x4::from(w2087);
+    shared[189] = F64x4::from(w2117);
+    shared[190] = F64x4::from(w2127);
+    shared[191] = F64x4::from(w2143);
+    shared[192] = F64x4::from(w2207);
+    shared[193] = F64x4::from(w2201);
+    shared[194] = F64x4::from(w2449);
+    shared[195] = F64x4::from(w2443);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..7 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1712 = shared[151];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1730 = shared[155];
+    let w1734 = shared[156];
+    let w1741 = shared[158];
+    let w1742 = shared[159];
+    let w1744 = shared[160];
+    let w1810 = shared[164];
+    let w1815 = shared[165];
+    let w1827 = shared[166];
+    let w1849 = shared[168];
+    let w1881 = shared[170];
+    let w1909 = shared[173];
+    let w1935 = shared[174];
+    let w1936 = shared[175];
+    let w1947 = shared[176];
+    let w1948 = shared[177];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2016 = shared[180];
+    let w2019 = shared[181];
+    let w2021 = shared[182];
+    let w2028 = shared[183];
+    let w2032 = shared[184];
+    let w2037 = shared[185];
+    let w2039 = shared[186];
+    let w2046 = shared[187];
+    let w2087 = shared[188];
+    let w2117 = shared[189];
+    let w2127 = shared[190];
+    let w2143 = shared[191];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let w1714 = w1712 + 0.3657188036982685;
+    let w1745 = w1714 + w1744;
+    let w1746 = w1745 - w1742;
+    let w1747 = w1746 - w1742;
+    let w1748 = 0.017490176112403225 + w1747;
+    let w1812 = w1810 + -0.024563800340499844;
+    let w1813 = 0.135388 * w1741;
+    let w1814 = w1812 - w1813;
+    let w1816 = w1814 - w1815;
+    let w1817 = 0.0007202473236866572 + w1816;
+    let w1818 = w1750 * w1817;
+    let w1819 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1748), F64x4::from(w1818));
+    let w1850 = w1849 * w1723;
+    let w1851 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1827), F64x4::from(w1717), F64x4::from(w1850));
+    let w1852 = w1851 + -0.024563800340499844;
+    let w1853 = w1852 - w1815;
+    let w1854 = w1853 - w1813;
+    let w1855 = 0.0007202473236866572 + w1854;
+    let w1910 = w1909 * w1723;
+    let w1911 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1881), F64x4::from(w1717), F64x4::from(w1910));
+    let w1913 = w1911 + 0.006782307048630043;
+    let w1914 = w1913 + w1744;
+    let w1915 = w1914 - w1730;
+    let w1916 = w1915 - w1730;
+    let w1917 = 0.008163306206779504 + w1916;
+    let w1918 = w1750 * w1917;
+    let w1919 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1855), F64x4::from(w1918));
+    let w1920 = w1919 * w1750;
+    let w1921 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1819), F64x4::from(w14), F64x4::from(w1920));
+    let w1923 = w1921 + 0.412640119448415;
+    let w1939 = 0.029258838108000004 + w1734;
+    let w1941 = w1939 + 0.31703710013940006;
+    let w1942 = 0.0249713 * w1941;
+    let w1943 = w1936 + w1942;
+    let w1949 = w1943 + w1948;
+    let w1950 = 2.0 * w1949;
+    let w1951 = w1923 + w1950;
+    let w1952 = w1951 - w1948;
+    let w1953 = w1952 - w1948;
+    let w1954 = 0.006552901245891498 + w1953;
+    let w1956 = w1954 + 1.0338637770682713;
+    let w1961 = 0.0443619709596 + w1935;
+    let w1963 = w1961 + 2.917034611216;
+    let w1967 = -0.010649120177699999 + w1941;
+    let w1969 = w1967 + 0.5320673346802;
+    let w1970 = w1965 * w1969;
+    let w1971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w1963), F64x4::from(w1970));
+    let w1972 = 0.216542 * w1971;
+    let w1975 = w1959 * w1969;
+    let w1976 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w1963), F64x4::from(w1975));
+    let w1977 = 0.00435101 * w1976;
+    let w1978 = w1972 + w1977;
+    let w1981 = 0.0097820494191 + w1947;
+    let w1983 = w1981 + -0.06792315859274001;
+    let w1984 = 0.00863536 * w1983;
+    let w1985 = w1978 + w1984;
+    let w1986 = 2.0 * w1985;
+    let w1987 = w1956 + w1986;
+    let w1988 = w1987 - w1984;
+    let w1989 = w1988 - w1984;
+    let w1990 = 0.003449636286572079 + w1989;
+    let w1996 = w1750 * w1748;
+    let w1997 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1817), F64x4::from(w1996));
+    let w2000 = w1750 * w1855;
+    let w2001 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w1917), F64x4::from(w2000));
+    let w2002 = w2001 * w1750;
+    let w2003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1997), F64x4::from(w14), F64x4::from(w2002));
+    let w2005 = w2003 + 0.009298952103980478;
+    let w2006 = 0.136904 * w1947;
+    let w2007 = w2005 - w2006;
+    let w2008 = -0.00318781 * w1935;
+    let w2009 = w2007 - w2008;
+    let w2010 = -0.0008673574307567458 + w2009;
+    let w2018 = w2016 + -0.002923804907873586;
+    let w2020 = w2018 - w2019;
+    let w2022 = w2020 - w2021;
+    let w2023 = 0.00036764327578068666 + w2022;
+    let w2033 = w2032 * w1723;
+    let w2034 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2028), F64x4::from(w1717), F64x4::from(w2033));
+    let w2036 = w2034 + -0.042923018913673096;
+    let w2038 = w2036 - w2037;
+    let w2040 = w2038 - w2039;
+    let w2041 = -0.002086606727790578 + w2040;
+    let w2042 = w2041 * w1750;
+    let w2043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2023), F64x4::from(w14), F64x4::from(w2042));
+    let w2045 = w2043 + 0.0016961295701668883;
+    let w2047 = w2045 - w2046;
+    let w2048 = -0.00318781 * w1941;
+    let w2049 = w2047 - w2048;
+    let w2050 = -0.0004603438052907632 + w2049;
+    let w2051 = w1965 * w2050;
+    let w2052 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w2010), F64x4::from(w2051));
+    let w2054 = w2052 + -0.04121224938031288;
+    let w2055 = 0.216542 * w1983;
+    let w2056 = w2054 - w2055;
+    let w2057 = 0.00863536 * w1971;
+    let w2058 = w2056 - w2057;
+    let w2059 = -0.00035368841783413004 + w2058;
+    let w2060 = w1992 * w2059;
+    let w2061 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w1990), F64x4::from(w2060));
+    let w2064 = w1819 * w1750;
+    let w2065 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1919), F64x4::from(w14), F64x4::from(w2064));
+    let w2066 = w2065 + 0.009298952103980478;
+    let w2067 = w2066 - w2008;
+    let w2068 = w2067 - w2006;
+    let w2069 = -0.0008673574307567458 + w2068;
+    let w2088 = w2087 + 0.0016961295701668883;
+    let w2089 = w2088 - w2048;
+    let w2090 = w2089 - w2046;
+    let w2091 = -0.0004603438052907632 + w2090;
+    let w2092 = w2091 * w1965;
+    let w2093 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2069), F64x4::from(w1959), F64x4::from(w2092));
+    let w2094 = w2093 + -0.04121224938031288;
+    let w2095 = w2094 - w2057;
+    let w2096 = w2095 - w2055;
+    let w2097 = -0.00035368841783413004 + w2096;
+    let w2102 = w1997 * w1750;
+    let w2103 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2001), F64x4::from(w14), F64x4::from(w2102));
+    let w2105 = w2103 + 0.01350293915869319;
+    let w2106 = w2105 + w1950;
+    let w2107 = w2106 - w1936;
+    let w2108 = w2107 - w1936;
+    let w2109 = 0.002307690827782504 + w2108;
+    let w2113 = w2023 * w1750;
+    let w2114 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2041), F64x4::from(w14), F64x4::from(w2113));
+    let w2116 = w2114 + -0.0728421463870581;
+    let w2118 = w2116 - w2117;
+    let w2119 = 0.136904 * w1941;
+    let w2120 = w2118 - w2119;
+    let w2121 = 0.0013679851319787204 + w2120;
+    let w2122 = w1965 * w2121;
+    let w2123 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w2109), F64x4::from(w2122));
+    let w2128 = w2127 + -0.0728421463870581;
+    let w2129 = w2128 - w2119;
+    let w2130 = w2129 - w2117;
+    let w2131 = 0.0013679851319787204 + w2130;
+    let w2145 = w2143 + 0.3995702325381088;
+    let w2146 = w2145 + w1950;
+    let w2147 = w2146 - w1942;
+    let w2148 = w2147 - w1942;
+    let w2149 = 0.006738194827322807 + w2148;
+    let w2150 = w1965 * w2149;
+    let w2151 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w2131), F64x4::from(w2150));
+    let w2152 = w2151 * w1965;
+    let w2153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2123), F64x4::from(w1959), F64x4::from(w2152));
+    let w2155 = w2153 + 0.002060718790115994;
+    let w2156 = w2155 + w1986;
+    let w2157 = w2156 - w1972;
+    let w2158 = w2157 - w1972;
+    let w2159 = 0.002100816137965298 + w2158;
+    let w2160 = w1992 * w2159;
+    let w2161 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2097), F64x4::from(w2160));
+    let w2162 = w2161 * w1992;
+    let w2163 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2061), F64x4::from(w10), F64x4::from(w2162));
+    let w2165 = w2163 + 0.36216063529229664;
+    let w2168 = 0.022809420049999998 + w1971;
+    let w2170 = w2168 + 4.772499279742001;
+    let w2173 = 0.003944266815000001 + w1983;
+    let w2175 = w2173 + 0.19031988889136;
+    let w2176 = w1992 * w2175;
+    let w2177 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2170), F64x4::from(w2176));
+    let w2178 = 0.126532 * w2177;
+    let w2181 = 3.33622781575e-6 + w1976;
+    let w2183 = w2181 + 0.09589452434701;
+    let w2184 = 0.012454 * w2183;
+    let w2185 = w2178 + w2184;
+    let w2188 = w1992 * w2170;
+    let w2189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2175), F64x4::from(w2188));
+    let w2190 = 0.012198 * w2189;
+    let w2191 = w2185 + w2190;
+    let w2192 = 2.0 * w2191;
+    let w2193 = w2165 + w2192;
+    let w2194 = w2193 - w2190;
+    let w2195 = w2194 - w2190;
+    let w2196 = 0.009073894930065437 + w2195;
+    let w2198 = w2196 + 1.354296864480061;
+    let w2203 = 0.07687272394500001 + w2177;
+    let w2205 = w2203 + 2.8347439720320002;
+    let w2209 = 0.015423269145 + w2183;
+    let w2211 = w2209 + 0.27901164470400003;
+    let w2212 = w2207 * w2211;
+    let w2213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w2205), F64x4::from(w2212));
+    let w2214 = 0.239596 * w2213;
+    let w2217 = w2201 * w2211;
+    let w2218 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w2205), F64x4::from(w2217));
+    let w2219 = -0.00364211 * w2218;
+    let w2220 = w2214 + w2219;
+    let w2223 = -0.023559527019 + w2189;
+    let w2225 = w2223 + 0.273276380448;
+    let w2226 = -0.00212636 * w2225;
+    let w2227 = w2220 + w2226;
+    let w2228 = 2.0 * w2227;
+    let w2229 = w2198 + w2228;
+    let w2230 = w2229 - w2226;
+    let w2231 = w2230 - w2226;
+    let w2232 = 0.011298135204770353 + w2231;
+    let w2238 = w1992 * w1990;
+    let w2239 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2059), F64x4::from(w2238));
+    let w2242 = w1992 * w2097;
+    let w2243 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2159), F64x4::from(w2242));
+    let w2244 = w2243 * w1992;
+    let w2245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2239), F64x4::from(w10), F64x4::from(w2244));
+    let w2247 = w2245 + -0.03457820697084634;
+    let w2248 = 0.126532 * w2189;
+    let w2249 = w2247 - w2248;
+    let w2250 = 0.012198 * w2177;
+    let w2251 = w2249 - w2250;
+    let w2252 = 0.0015355941555255286 + w2251;
+    let w2257 = w1959 * w2050;
+    let w2258 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w2010), F64x4::from(w2257));
+    let w2260 = w2258 + -0.0008280837397651962;
+    let w2261 = 0.00435101 * w1983;
+    let w2262 = w2260 - w2261;
+    let w2263 = 0.00863536 * w1976;
+    let w2264 = w2262 - w2263;
+    let w2265 = 0.0002914988266162849 + w2264;
+    let w2269 = w1959 * w2121;
+    let w2270 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w2109), F64x4::from(w2269));
+    let w2273 = w1959 * w2149;
+    let w2274 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w2131), F64x4::from(w2273));
+    let w2275 = w2274 * w1965;
+    let w2276 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2270), F64x4::from(w1959), F64x4::from(w2275));
+    let w2278 = w2276 + -0.020765192091150242;
+    let w2279 = 0.00435101 * w1971;
+    let w2280 = w2278 - w2279;
+    let w2281 = 0.216542 * w1976;
+    let w2282 = w2280 - w2281;
+    let w2283 = -0.0006343941881565031 + w2282;
+    let w2284 = w2283 * w1992;
+    let w2285 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2265), F64x4::from(w10), F64x4::from(w2284));
+    let w2287 = w2285 + -0.0034033840420993923;
+    let w2288 = 0.012454 * w2189;
+    let w2289 = w2287 - w2288;
+    let w2290 = 0.012198 * w2183;
+    let w2291 = w2289 - w2290;
+    let w2292 = 0.0004556825716182885 + w2291;
+    let w2293 = w2207 * w2292;
+    let w2294 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w2252), F64x4::from(w2293));
+    let w2296 = w2294 + 0.012016299987112263;
+    let w2297 = 0.239596 * w2225;
+    let w2298 = w2296 - w2297;
+    let w2299 = -0.00212636 * w2213;
+    let w2300 = w2298 - w2299;
+    let w2301 = -0.0004889163830972268 + w2300;
+    let w2302 = w2234 * w2301;
+    let w2303 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2232), F64x4::from(w2302));
+    let w2306 = w2061 * w1992;
+    let w2307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2161), F64x4::from(w10), F64x4::from(w2306));
+    let w2308 = w2307 + -0.03457820697084634;
+    let w2309 = w2308 - w2250;
+    let w2310 = w2309 - w2248;
+    let w2311 = 0.0015355941555255286 + w2310;
+    let w2314 = w2091 * w1959;
+    let w2315 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2069), F64x4::from(w1965), F64x4::from(w2314));
+    let w2316 = w2315 + -0.0008280837397651962;
+    let w2317 = w2316 - w2263;
+    let w2318 = w2317 - w2261;
+    let w2319 = 0.0002914988266162849 + w2318;
+    let w2322 = w2151 * w1959;
+    let w2323 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2123), F64x4::from(w1965), F64x4::from(w2322));
+    let w2324 = w2323 + -0.020765192091150242;
+    let w2325 = w2324 - w2281;
+    let w2326 = w2325 - w2279;
+    let w2327 = -0.0006343941881565031 + w2326;
+    let w2328 = w1992 * w2327;
+    let w2329 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2319), F64x4::from(w2328));
+    let w2330 = w2329 + -0.0034033840420993923;
+    let w2331 = w2330 - w2290;
+    let w2332 = w2331 - w2288;
+    let w2333 = 0.0004556825716182885 + w2332;
+    let w2334 = w2333 * w2207;
+    let w2335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2311), F64x4::from(w2201), F64x4::from(w2334));
+    let w2336 = w2335 + 0.012016299987112263;
+    let w2337 = w2336 - w2299;
+    let w2338 = w2337 - w2297;
+    let w2339 = -0.0004889163830972268 + w2338;
+    let w2344 = w2239 * w1992;
+    let w2345 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2243), F64x4::from(w10), F64x4::from(w2344));
+    let w2347 = w2345 + 0.006808236311848281;
+    let w2348 = w2347 + w2192;
+    let w2349 = w2348 - w2178;
+    let w2350 = w2349 - w2178;
+    let w2351 = 0.004561948970158122 + w2350;
+    let w2355 = w2265 * w1992;
+    let w2356 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2283), F64x4::from(w10), F64x4::from(w2355));
+    let w2358 = w2356 + -0.03530390142768653;
+    let w2359 = 0.012454 * w2177;
+    let w2360 = w2358 - w2359;
+    let w2361 = 0.126532 * w2183;
+    let w2362 = w2360 - w2361;
+    let w2363 = -0.0011424476293287176 + w2362;
+    let w2364 = w2207 * w2363;
+    let w2365 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w2351), F64x4::from(w2364));
+    let w2368 = w1992 * w2319;
+    let w2369 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2327), F64x4::from(w2368));
+    let w2370 = w2369 + -0.03530390142768653;
+    let w2371 = w2370 - w2361;
+    let w2372 = w2371 - w2359;
+    let w2373 = -0.0011424476293287176 + w2372;
+    let w2378 = w2274 * w1959;
+    let w2379 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2270), F64x4::from(w1965), F64x4::from(w2378));
+    let w2381 = w2379 + 1.0350900197896291;
+    let w2382 = w2381 + w1986;
+    let w2383 = w2382 - w1977;
+    let w2384 = w2383 - w1977;
+    let w2385 = 0.003968512363343418 + w2384;
+    let w2387 = w2385 + 0.36201924955785775;
+    let w2388 = w2387 + w2192;
+    let w2389 = w2388 - w2184;
+    let w2390 = w2389 - w2184;
+    let w2391 = 0.005914542771114523 + w2390;
+    let w2392 = w2207 * w2391;
+    let w2393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w2373), F64x4::from(w2392));
+    let w2394 = w2393 * w2207;
+    let w2395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2365), F64x4::from(w2201), F64x4::from(w2394));
+    let w2397 = w2395 + 0.00041950947910898587;
+    let w2398 = w2397 + w2228;
+    let w2399 = w2398 - w2214;
+    let w2400 = w2399 - w2214;
+    let w2401 = 0.003534071438920204 + w2400;
+    let w2402 = w2234 * w2401;
+    let w2403 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2339), F64x4::from(w2402));
+    let w2404 = w2403 * w2234;
+    let w2405 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2303), F64x4::from(w6), F64x4::from(w2404));
+    let w2407 = w2405 + 1.3057348813321112;
+    let w2410 = 0.073377054765 + w2213;
+    let w2412 = w2410 + 5.6511126935760005;
+    let w2415 = 0.0087629080014 + w2225;
+    let w2417 = w2415 + -0.05015233971816;
+    let w2418 = w2234 * w2417;
+    let w2419 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2412), F64x4::from(w2418));
+    let w2420 = 0.232063 * w2419;
+    let w2423 = -0.0058134124024200005 + w2218;
+    let w2425 = w2423 + -0.08590282831266001;
+    let w2426 = 0.00388518 * w2425;
+    let w2427 = w2420 + w2426;
+    let w2430 = w2234 * w2412;
+    let w2431 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2417), F64x4::from(w2430));
+    let w2432 = 0.0218879 * w2431;
+    let w2433 = w2427 + w2432;
+    let w2434 = 2.0 * w2433;
+    let w2435 = w2407 + w2434;
+    let w2436 = w2435 - w2432;
+    let w2437 = w2436 - w2432;
+    let w2438 = 0.012502051367215421 + w2437;
+    let w2440 = w2438 + 0.3982672582685281;
+    let w2445 = 0.09625184823800001 + w2419;
+    let w2447 = w2445 + 5.6250630088769995;
+    let w2451 = 0.017551187859400002 + w2425;
+    let w2453 = w2451 + 0.09417435050322;
+    let w2454 = w2449 * w2453;
+    let w2455 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w2447), F64x4::from(w2454));
+    let w2456 = 0.125801 * w2455;
+    let w2459 = w2443 * w2453;
+    let w2460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w2447), F64x4::from(w2459));
+    let w2461 = 0.00550953 * w2460;
+    let w2462 = w2456 + w2461;
+    let w2465 = 0.0077295255382800005 + w2431;
+    let w2467 = w2465 + 0.5305491036140999;
+    let w2468 = 0.0297123 * w2467;
+    let w2469 = w2462 + w2468;
+    let w2470 = 2.0 * w2469;
+    let w2471 = w2440 + w2470;
+    let w2472 = w2471 - w2468;
+    let w2473 = w2472 - w2468;
+    let w2474 = 0.013252739648491031 + w2473;
+    let w2480 = w2234 * w2232;
+    let w2481 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2301), F64x4::from(w2480));
+    let w2484 = w2234 * w2339;
+    let w2485 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2401), F64x4::from(w2484));
+    let w2486 = w2485 * w2234;
+    let w2487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2481), F64x4::from(w6), F64x4::from(w2486));
+    let w2489 = w2487 + -0.12312081663199886;
+    let w2490 = 0.232063 * w2431;
+    let w2491 = w2489 - w2490;
+    let w2492 = 0.0218879 * w2419;
+    let w2493 = w2491 - w2492;
+    let w2494 = -0.0007040336961850216 + w2493;
+    let w2499 = w2201 * w2292;
+    let w2500 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w2252), F64x4::from(w2499));
+    let w2502 = w2500 + -0.00018266033801090772;
+    let w2503 = -0.00364211 * w2225;
+    let w2504 = w2502 - w2503;
+    let w2505 = -0.00212636 * w2218;
+    let w2506 = w2504 - w2505;
+    let w2507 = -0.00045637867554122345 + w2506;
+    let w2511 = w2201 * w2363;
+    let w2512 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w2351), F64x4::from(w2511));
+    let w2515 = w2201 * w2391;
+    let w2516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w2373), F64x4::from(w2515));
+    let w2517 = w2516 * w2207;
+    let w2518 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2512), F64x4::from(w2201), F64x4::from(w2517));
+    let w2520 = w2518 + 0.020581974052400087;
+    let w2521 = -0.00364211 * w2213;
+    let w2522 = w2520 - w2521;
+    let w2523 = 0.239596 * w2218;
+    let w2524 = w2522 - w2523;
+    let w2525 = -0.00020011772014622193 + w2524;
+    let w2526 = w2525 * w2234;
+    let w2527 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2507), F64x4::from(w6), F64x4::from(w2526));
+    let w2529 = w2527 + -0.002061278766379429;
+    let w2530 = 0.00388518 * w2431;
+    let w2531 = w2529 - w2530;
+    let w2532 = 0.0218879 * w2425;
+    let w2533 = w2531 - w2532;
+    let w2534 = -2.493398846277104e-5 + w2533;
+    let w2535 = w2449 * w2534;
+    let w2536 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w2494), F64x4::from(w2535));
+    let w2538 = w2536 + -0.0938846474558396;
+    let w2539 = 0.125801 * w2467;
+    let w2540 = w2538 - w2539;
+    let w2541 = 0.0297123 * w2455;
+    let w2542 = w2540 - w2541;
+    let w2543 = -0.000381996420053941 + w2542;
+    let w2544 = w2476 * w2543;
+    let w2545 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2474), F64x4::from(w2544));
+    let w2548 = w2303 * w2234;
+    let w2549 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2403), F64x4::from(w6), F64x4::from(w2548));
+    let w2550 = w2549 + -0.12312081663199886;
+    let w2551 = w2550 - w2492;
+    let w2552 = w2551 - w2490;
+    let w2553 = -0.0007040336961850216 + w2552;
+    let w2556 = w2333 * w2201;
+    let w2557 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2311), F64x4::from(w2207), F64x4::from(w2556));
+    let w2558 = w2557 + -0.00018266033801090772;
+    let w2559 = w2558 - w2505;
+    let w2560 = w2559 - w2503;
+    let w2561 = -0.00045637867554122345 + w2560;
+    let w2564 = w2393 * w2201;
+    let w2565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2365), F64x4::from(w2207), F64x4::from(w2564));
+    let w2566 = w2565 + 0.020581974052400087;
+    let w2567 = w2566 - w2523;
+    let w2568 = w2567 - w2521;
+    let w2569 = -0.00020011772014622193 + w2568;
+    let w2570 = w2234 * w2569;
+    let w2571 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2561), F64x4::from(w2570));
+    let w2572 = w2571 + -0.002061278766379429;
+    let w2573 = w2572 - w2532;
+    let w2574 = w2573 - w2530;
+    let w2575 = -2.493398846277104e-5 + w2574;
+    let w2576 = w2575 * w2449;
+    let w2577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2553), F64x4::from(w2443), F64x4::from(w2576));
+    let w2578 = w2577 + -0.0938846474558396;
+    let w2579 = w2578 - w2541;
+    let w2580 = w2579 - w2539;
+    let w2581 = -0.000381996420053941 + w2580;
+    let w2586 = w2481 * w2234;
+    let w2587 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2485), F64x4::from(w6), F64x4::from(w2586));
+    let w2589 = w2587 + 0.011978490028083148;
+    let w2590 = w2589 + w2434;
+    let w2591 = w2590 - w2420;
+    let w2592 = w2591 - w2420;
+    let w2593 = 0.0019400178060475048 + w2592;
+    let w2597 = w2507 * w2234;
+    let w2598 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2525), F64x4::from(w6), F64x4::from(w2597));
+    let w2600 = w2598 + -0.02185438230082874;
+    let w2601 = 0.00388518 * w2419;
+    let w2602 = w2600 - w2601;
+    let w2603 = 0.232063 * w2425;
+    let w2604 = w2602 - w2603;
+    let w2605 = -0.002406424071462444 + w2604;
+    let w2606 = w2449 * w2605;
+    let w2607 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w2593), F64x4::from(w2606));
+    let w2610 = w2234 * w2561;
+    let w2611 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2569), F64x4::from(w2610));
+    let w2612 = w2611 + -0.02185438230082874;
+    let w2613 = w2612 - w2603;
+    let w2614 = w2613 - w2601;
+    let w2615 = -0.002406424071462444 + w2614;
+    let w2620 = w2516 * w2201;
+    let w2621 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2512), F64x4::from(w2207), F64x4::from(w2620));
+    let w2623 = w2621 + 1.3540906388591185;
+    let w2624 = w2623 + w2228;
+    let w2625 = w2624 - w2219;
+    let w2626 = w2625 - w2219;
+    let w2627 = 0.0114306065049165 + w2626;
+    let w2629 = w2627 + 1.3169816027540182;
+    let w2630 = w2629 + w2434;
+    let w2631 = w2630 - w2426;
+    let w2632 = w2631 - w2426;
+    let w2633 = 0.011348356172406539 + w2632;
+    let w2634 = w2449 * w2633;
+    let w2635 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w2615), F64x4::from(w2634));
+    let w2636 = w2635 * w2449;
+    let w2637 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2607), F64x4::from(w2443), F64x4::from(w2636));
+    let w2639 = w2637 + 0.0229365744732826;
+    let w2640 = w2639 + w2470;
+    let w2641 = w2640 - w2456;
+    let w2642 = w2641 - w2456;
+    let w2643 = 0.003841162040820621 + w2642;
+    let w2644 = w2476 * w2643;
+    let w2645 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2581), F64x4::from(w2644));
+    let w2646 = w2645 * w2476;
+    let w2647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2545), F64x4::from(w2), F64x4::from(w2646));
+    let w2649 = w2647 + 0.4496565722424444;
+    let w2652 = 0.085557281425 + w2455;
+    let w2654 = w2652 + 3.159790640773;
+    let w2657 = -0.0010144934030000001 + w2467;
+    let w2659 = w2657 + 0.7462949217879;
+    let w2660 = w2476 * w2659;
+    let w2661 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2654), F64x4::from(w2660));
+    let w2665 = 0.013281084162500002 + w2460;
+    let w2667 = w2665 + 0.13838492006469;
+    let w2668 = 0.0057151 * w2667;
+    let w2669 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w2661), F64x4::from(w2668));
+    let w2672 = w2476 * w2654;
+    let w2673 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2659), F64x4::from(w2672));
+    let w2674 = 0.0228504 * w2673;
+    let w2675 = w2669 + w2674;
+    let w2676 = 2.0 * w2675;
+    let w2677 = w2649 + w2676;
+    let w2678 = w2677 - w2674;
+    let w2679 = w2678 - w2674;
+    let w2680 = 0.031036105596790056 + w2679;
+    let w2683 = w2575 * w2443;
+    let w2684 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2553), F64x4::from(w2449), F64x4::from(w2683));
+    let w2686 = w2684 + -0.004111734260438089;
+    let w2687 = 0.0297123 * w2460;
+    let w2688 = w2686 - w2687;
+    let w2690 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w2467), F64x4::from(w2688));
+    let w2691 = 0.0011277803736040356 + w2690;
+    let w2695 = w2635 * w2443;
+    let w2696 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2607), F64x4::from(w2449), F64x4::from(w2695));
+    let w2698 = w2696 + -0.017408961329058066;
+    let w2700 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w2460), F64x4::from(w2698));
+    let w2702 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w2455), F64x4::from(w2700));
+    let w2703 = -0.0018554682152443628 + w2702;
+    let w2704 = w2476 * w2703;
+    let w2705 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2691), F64x4::from(w2704));
+    let w2707 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(0.0057151), F64x4::from(w2673), F64x4::from(w2705));
+    let w2711 = w2438 + w2462;
+    let w2713 = w2536 - w2541;
+    let w2714 = w2476 * w2713;
+    let w2715 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2711), F64x4::from(w2714));
+    let w2717 = w2 * w2460;
+    let w2718 = 0.0057151 * w2717;
+    let w2719 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w2455), F64x4::from(w2718));
+    let w2720 = w2715 + w2719;
+    let w2721 = w2571 - w2530;
+    let w2722 = w2449 * w2431;
+    let w2724 = w2443 * w2431;
+    let w2725 = 0.00550953 * w2724;
+    let w2726 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w2722), F64x4::from(w2725));
+    let w2727 = w2721 + w2726;
+    let w2731 = w2611 - w2601;
+    let w2734 = w2432 + w2420;
+    let w2735 = w2627 + w2734;
+    let w2736 = w2449 * w2735;
+    let w2737 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w2731), F64x4::from(w2736));
+    let w2739 = 0.0297123 * w2722;
+    let w2740 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w2419), F64x4::from(w2739));
+    let w2741 = w2737 - w2740;
+    let w2742 = w2476 * w2741;
+    let w2743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2727), F64x4::from(w2742));
+    let w2746 = w2476 * w2419;
+    let w2747 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2724), F64x4::from(w2746));
+    let w2748 = 0.0057151 * w2747;
+    let w2749 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w2722), F64x4::from(w2748));
+    let w2750 = w2743 + w2749;
+    let w2754 = w2196 + w2220;
+    let w2756 = w2294 - w2299;
+    let w2757 = w2234 * w2756;
+    let w2758 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2754), F64x4::from(w2757));
+    let w2760 = w6 * w2218;
+    let w2761 = 0.00388518 * w2760;
+    let w2762 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w2213), F64x4::from(w2761));
+    let w2763 = w2758 + w2762;
+    let w2765 = w2449 * w2760;
+    let w2766 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w2213), F64x4::from(w2765));
+    let w2769 = w2449 * w2213;
+    let w2770 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w2760), F64x4::from(w2769));
+    let w2771 = 0.00550953 * w2770;
+    let w2772 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w2766), F64x4::from(w2771));
+    let w2773 = w2763 + w2772;
+    let w2776 = w2234 * w2754;
+    let w2777 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2756), F64x4::from(w2776));
+    let w2778 = w2234 * w2218;
+    let w2780 = 0.0218879 * w2213;
+    let w2781 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w2778), F64x4::from(w2780));
+    let w2782 = w2777 + w2781;
+    let w2785 = w2500 - w2505;
+    let w2787 = 0.232063 * w2778;
+    let w2788 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w2760), F64x4::from(w2787));
+    let w2789 = w2785 - w2788;
+    let w2790 = w2449 * w2789;
+    let w2791 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w2782), F64x4::from(w2790));
+    let w2793 = 0.0297123 * w2766;
+    let w2794 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w2778), F64x4::from(w2793));
+    let w2795 = w2791 + w2794;
+    let w2796 = w2476 * w2795;
+    let w2797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2773), F64x4::from(w2796));
+    let w2800 = w2 * w2770;
+    let w2801 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2476), F64x4::from(w2778), F64x4::from(w2800));
+    let w2802 = 0.0057151 * w2801;
+    let w2803 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w2766), F64x4::from(w2802));
+    let w2804 = w2797 + w2803;
+    let w2805 = w2329 - w2288;
+    let w2806 = w2207 * w2189;
+    let w2808 = w2201 * w2189;
+    let w2809 = -0.00364211 * w2808;
+    let w2810 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w2806), F64x4::from(w2809));
+    let w2811 = w2805 + w2810;
+    let w2815 = w2369 - w2359;
+    let w2818 = w2190 + w2178;
+    let w2819 = w2385 + w2818;
+    let w2820 = w2207 * w2819;
+    let w2821 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w2815), F64x4::from(w2820));
+    let w2823 = -0.00212636 * w2806;
+    let w2824 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w2177), F64x4::from(w2823));
+    let w2825 = w2821 - w2824;
+    let w2826 = w2234 * w2825;
+    let w2827 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2811), F64x4::from(w2826));
+    let w2830 = w2234 * w2177;
+    let w2831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2808), F64x4::from(w2830));
+    let w2832 = 0.00388518 * w2831;
+    let w2833 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w2806), F64x4::from(w2832));
+    let w2834 = w2827 + w2833;
+    let w2836 = w2443 * w2806;
+    let w2837 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w2831), F64x4::from(w2836));
+    let w2840 = w2449 * w2806;
+    let w2841 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w2831), F64x4::from(w2840));
+    let w2842 = 0.00550953 * w2841;
+    let w2843 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w2837), F64x4::from(w2842));
+    let w2844 = w2834 + w2843;
+    let w2847 = w2234 * w2811;
+    let w2848 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2825), F64x4::from(w2847));
+    let w2850 = w6 * w2177;
+    let w2851 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w2808), F64x4::from(w2850));
+    let w2853 = 0.0218879 * w2806;
+    let w2854 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w2851), F64x4::from(w2853));
+    let w2855 = w2848 - w2854;
+    let w2858 = w2201 * w2819;
+    let w2859 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w2815), F64x4::from(w2858));
+    let w2861 = 0.239596 * w2177;
+    let w2862 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w2808), F64x4::from(w2861));
+    let w2863 = w2859 + w2862;
+    let w2865 = 0.232063 * w2851;
+    let w2866 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w2831), F64x4::from(w2865));
+    let w2867 = w2863 + w2866;
+    let w2868 = w2449 * w2867;
+    let w2869 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w2855), F64x4::from(w2868));
+    let w2871 = 0.0297123 * w2837;
+    let w2872 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w2851), F64x4::from(w2871));
+    let w2873 = w2869 - w2872;
+    let w2874 = w2476 * w2873;
+    let w2875 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2844), F64x4::from(w2874));
+    let w2878 = w2476 * w2851;
+    let w2879 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2841), F64x4::from(w2878));
+    let w2880 = 0.0057151 * w2879;
+    let w2881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w2837), F64x4::from(w2880));
+    let w2882 = w2875 + w2881;
+    let w2886 = w1954 + w1978;
+    let w2888 = w2052 - w2057;
+    let w2889 = w1992 * w2888;
+    let w2890 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2886), F64x4::from(w2889));
+    let w2892 = w10 * w1976;
+    let w2893 = 0.012454 * w2892;
+    let w2894 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w1971), F64x4::from(w2893));
+    let w2895 = w2890 + w2894;
+    let w2897 = w2207 * w2892;
+    let w2898 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w1971), F64x4::from(w2897));
+    let w2901 = w2207 * w1971;
+    let w2902 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w2892), F64x4::from(w2901));
+    let w2903 = -0.00364211 * w2902;
+    let w2904 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w2898), F64x4::from(w2903));
+    let w2905 = w2895 + w2904;
+    let w2908 = w1992 * w2886;
+    let w2909 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2888), F64x4::from(w2908));
+    let w2910 = w1992 * w1976;
+    let w2912 = 0.012198 * w1971;
+    let w2913 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w2910), F64x4::from(w2912));
+    let w2914 = w2909 + w2913;
+    let w2917 = w2258 - w2263;
+    let w2919 = 0.126532 * w2910;
+    let w2920 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w2892), F64x4::from(w2919));
+    let w2921 = w2917 - w2920;
+    let w2922 = w2207 * w2921;
+    let w2923 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w2914), F64x4::from(w2922));
+    let w2925 = -0.00212636 * w2898;
+    let w2926 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w2910), F64x4::from(w2925));
+    let w2927 = w2923 + w2926;
+    let w2928 = w2234 * w2927;
+    let w2929 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2905), F64x4::from(w2928));
+    let w2932 = w6 * w2902;
+    let w2933 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w2910), F64x4::from(w2932));
+    let w2934 = 0.00388518 * w2933;
+    let w2935 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w2898), F64x4::from(w2934));
+    let w2936 = w2929 + w2935;
+    let w2938 = w2443 * w2898;
+    let w2939 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w2933), F64x4::from(w2938));
+    let w2942 = w2449 * w2898;
+    let w2943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w2933), F64x4::from(w2942));
+    let w2944 = 0.00550953 * w2943;
+    let w2945 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w2939), F64x4::from(w2944));
+    let w2946 = w2936 + w2945;
+    let w2949 = w2234 * w2905;
+    let w2950 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w2927), F64x4::from(w2949));
+    let w2952 = w6 * w2910;
+    let w2953 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w2902), F64x4::from(w2952));
+    let w2955 = 0.0218879 * w2898;
+    let w2956 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w2953), F64x4::from(w2955));
+    let w2957 = w2950 + w2956;
+    let w2960 = w2201 * w2921;
+    let w2961 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w2914), F64x4::from(w2960));
+    let w2963 = 0.239596 * w2910;
+    let w2964 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w2902), F64x4::from(w2963));
+    let w2965 = w2961 - w2964;
+    let w2967 = 0.232063 * w2953;
+    let w2968 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w2933), F64x4::from(w2967));
+    let w2969 = w2965 + w2968;
+    let w2970 = w2449 * w2969;
+    let w2971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w2957), F64x4::from(w2970));
+    let w2973 = 0.0297123 * w2939;
+    let w2974 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w2953), F64x4::from(w2973));
+    let w2975 = w2971 + w2974;
+    let w2976 = w2476 * w2975;
+    let w2977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2946), F64x4::from(w2976));
+    let w2980 = w2476 * w2953;
+    let w2981 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w2943), F64x4::from(w2980));
+    let w2982 = 0.0057151 * w2981;
+    let w2983 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w2939), F64x4::from(w2982));
+    let w2984 = w2977 + w2983;
+    let w8406 = w2443 * w2605;
+    let w8407 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w2593), F64x4::from(w8406));
+    let w8410 = w2443 * w2633;
+    let w8411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w2615), F64x4::from(w8410));
+    let w8412 = w8411 * w2443;
+    let w8413 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8407), F64x4::from(w2449), F64x4::from(w8412));
+    let w8415 = w8413 + 0.41967896100452273;
+    let w8416 = w8415 + w2470;
+    let w8417 = w8416 - w2461;
+    let w8418 = w8417 - w2461;
+    let w8419 = 0.01393226104707564 + w8418;
+    let w8421 = w2443 * w2534;
+    let w8422 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w2494), F64x4::from(w8421));
+    let w8424 = w8422 - w2687;
+    let w8426 = w2443 * w2735;
+    let w8427 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w2731), F64x4::from(w8426));
+    let w8429 = 0.125801 * w2419;
+    let w8430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w2724), F64x4::from(w8429));
+    let w8431 = w8427 + w8430;
+    let w8433 = w2443 * w2789;
+    let w8434 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w2782), F64x4::from(w8433));
+    let w8436 = 0.125801 * w2778;
+    let w8437 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w2770), F64x4::from(w8436));
+    let w8438 = w8434 - w8437;
+    let w8440 = w2443 * w2867;
+    let w8441 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w2855), F64x4::from(w8440));
+    let w8443 = 0.125801 * w2851;
+    let w8444 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w2841), F64x4::from(w8443));
+    let w8445 = w8441 + w8444;
+    let w8447 = w2443 * w2969;
+    let w8448 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w2957), F64x4::from(w8447));
+    let w8450 = 0.125801 * w2953;
+    let w8451 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w2943), F64x4::from(w8450));
+    let w8452 = w8448 + w8451;
+    mass_matrix[0][0] = F64x4::from(w2680);
+    mass_matrix[0][1] = F64x4::from(w2707);
+    mass_matrix[0][2] = F64x4::from(w2720);
+    mass_matrix[0][3] = F64x4::from(w2750);
+    mass_matrix[0][4] = F64x4::from(w2804);
+    mass_matrix[0][5] = F64x4::from(w2882);
+    mass_matrix[0][6] = F64x4::from(w2984);
+    mass_matrix[1][0] = F64x4::from(w2707);
+    mass_matrix[1][1] = F64x4::from(w8419);
+    mass_matrix[1][2] = F64x4::from(w8424);
+    mass_matrix[1][3] = F64x4::from(w8431);
+    mass_matrix[1][4] = F64x4::from(w8438);
+    mass_matrix[1][5] = F64x4::from(w8445);
+    mass_matrix[1][6] = F64x4::from(w8452);
+    mass_matrix[2][0] = F64x4::from(w2720);
+    mass_matrix[2][1] = F64x4::from(w8424);
+    mass_matrix[2][2] = F64x4::from(w2438);
+    mass_matrix[2][3] = F64x4::from(w2721);
+    mass_matrix[2][4] = F64x4::from(w2763);
+    mass_matrix[2][5] = F64x4::from(w2834);
+    mass_matrix[2][6] = F64x4::from(w2936);
+    mass_matrix[3][0] = F64x4::from(w2750);
+    mass_matrix[3][1] = F64x4::from(w8431);
+    mass_matrix[3][2] = F64x4::from(w2721);
+    mass_matrix[3][3] = F64x4::from(w2627);
+    mass_matrix[3][4] = F64x4::from(w2785);
+    mass_matrix[3][5] = F64x4::from(w2863);
+    mass_matrix[3][6] = F64x4::from(w2965);
+    mass_matrix[4][0] = F64x4::from(w2804);
+    mass_matrix[4][1] = F64x4::from(w8438);
+    mass_matrix[4][2] = F64x4::from(w2763);
+    mass_matrix[4][3] = F64x4::from(w2785);
+    mass_matrix[4][4] = F64x4::from(w2196);
+    mass_matrix[4][5] = F64x4::from(w2805);
+    mass_matrix[4][6] = F64x4::from(w2895);
+    mass_matrix[5][0] = F64x4::from(w2882);
+    mass_matrix[5][1] = F64x4::from(w8445);
+    mass_matrix[5][2] = F64x4::from(w2834);
+    mass_matrix[5][3] = F64x4::from(w2863);
+    mass_matrix[5][4] = F64x4::from(w2805);
+    mass_matrix[5][5] = F64x4::from(w2385);
+    mass_matrix[5][6] = F64x4::from(w2917);
+    mass_matrix[6][0] = F64x4::from(w2984);
+    mass_matrix[6][1] = F64x4::from(w8452);
+    mass_matrix[6][2] = F64x4::from(w2936);
+    mass_matrix[6][3] = F64x4::from(w2965);
+    mass_matrix[6][4] = F64x4::from(w2895);
+    mass_matrix[6][5] = F64x4::from(w2917);
+    mass_matrix[6][6] = F64x4::from(w1954);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: columns 7..10 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1693 = shared[147];
+    let w1694 = shared[148];
+    let w1705 = shared[149];
+    let w1706 = shared[150];
+    let w1712 = shared[151];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1729 = shared[154];
+    let w1734 = shared[156];
+    let w1736 = shared[157];
+    let w1804 = shared[163];
+    let w1810 = shared[164];
+    let w1815 = shared[165];
+    let w1845 = shared[167];
+    let w1875 = shared[169];
+    let w1885 = shared[171];
+    let w1901 = shared[172];
+    let w1935 = shared[174];
+    let w1936 = shared[175];
+    let w1947 = shared[176];
+    let w1948 = shared[177];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2016 = shared[180];
+    let w2021 = shared[182];
+    let w2046 = shared[187];
+    let w2087 = shared[188];
+    let w2117 = shared[189];
+    let w2127 = shared[190];
+    let w2143 = shared[191];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let w2985 = w2087 - w2046;
+    let w2986 = w1965 * w1947;
+    let w2988 = w1959 * w1947;
+    let w2989 = 0.00435101 * w2988;
+    let w2990 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w2986), F64x4::from(w2989));
+    let w2991 = w2985 + w2990;
+    let w2995 = w2127 - w2117;
+    let w2998 = w1948 + w1936;
+    let w2999 = w2143 + w2998;
+    let w3000 = w1965 * w2999;
+    let w3001 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w2995), F64x4::from(w3000));
+    let w3003 = 0.00863536 * w2986;
+    let w3004 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w1935), F64x4::from(w3003));
+    let w3005 = w3001 - w3004;
+    let w3006 = w1992 * w3005;
+    let w3007 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2991), F64x4::from(w3006));
+    let w3010 = w1992 * w1935;
+    let w3011 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w2988), F64x4::from(w3010));
+    let w3012 = 0.012454 * w3011;
+    let w3013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w2986), F64x4::from(w3012));
+    let w3014 = w3007 + w3013;
+    let w3016 = w2201 * w2986;
+    let w3017 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w3011), F64x4::from(w3016));
+    let w3020 = w2207 * w2986;
+    let w3021 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w3011), F64x4::from(w3020));
+    let w3022 = -0.00364211 * w3021;
+    let w3023 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w3017), F64x4::from(w3022));
+    let w3024 = w3014 + w3023;
+    let w3027 = w1992 * w2991;
+    let w3028 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3005), F64x4::from(w3027));
+    let w3030 = w10 * w1935;
+    let w3031 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w2988), F64x4::from(w3030));
+    let w3033 = 0.012198 * w2986;
+    let w3034 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w3031), F64x4::from(w3033));
+    let w3035 = w3028 - w3034;
+    let w3038 = w1959 * w2999;
+    let w3039 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w2995), F64x4::from(w3038));
+    let w3041 = 0.216542 * w1935;
+    let w3042 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w2988), F64x4::from(w3041));
+    let w3043 = w3039 + w3042;
+    let w3045 = 0.126532 * w3031;
+    let w3046 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w3011), F64x4::from(w3045));
+    let w3047 = w3043 + w3046;
+    let w3048 = w2207 * w3047;
+    let w3049 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w3035), F64x4::from(w3048));
+    let w3051 = -0.00212636 * w3017;
+    let w3052 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w3031), F64x4::from(w3051));
+    let w3053 = w3049 - w3052;
+    let w3054 = w2234 * w3053;
+    let w3055 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3024), F64x4::from(w3054));
+    let w3058 = w2234 * w3031;
+    let w3059 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3021), F64x4::from(w3058));
+    let w3060 = 0.00388518 * w3059;
+    let w3061 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w3017), F64x4::from(w3060));
+    let w3062 = w3055 + w3061;
+    let w3064 = w2443 * w3017;
+    let w3065 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w3059), F64x4::from(w3064));
+    let w3068 = w2449 * w3017;
+    let w3069 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w3059), F64x4::from(w3068));
+    let w3070 = 0.00550953 * w3069;
+    let w3071 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w3065), F64x4::from(w3070));
+    let w3072 = w3062 + w3071;
+    let w3075 = w2234 * w3024;
+    let w3076 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3053), F64x4::from(w3075));
+    let w3078 = w6 * w3031;
+    let w3079 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w3021), F64x4::from(w3078));
+    let w3081 = 0.0218879 * w3017;
+    let w3082 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w3079), F64x4::from(w3081));
+    let w3083 = w3076 - w3082;
+    let w3086 = w2201 * w3047;
+    let w3087 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w3035), F64x4::from(w3086));
+    let w3089 = 0.239596 * w3031;
+    let w3090 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w3021), F64x4::from(w3089));
+    let w3091 = w3087 + w3090;
+    let w3093 = 0.232063 * w3079;
+    let w3094 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w3059), F64x4::from(w3093));
+    let w3095 = w3091 + w3094;
+    let w3096 = w2449 * w3095;
+    let w3097 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w3083), F64x4::from(w3096));
+    let w3099 = 0.0297123 * w3065;
+    let w3100 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w3079), F64x4::from(w3099));
+    let w3101 = w3097 - w3100;
+    let w3102 = w2476 * w3101;
+    let w3103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3072), F64x4::from(w3102));
+    let w3106 = w2476 * w3079;
+    let w3107 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3069), F64x4::from(w3106));
+    let w3108 = 0.0057151 * w3107;
+    let w3109 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w3065), F64x4::from(w3108));
+    let w3110 = w3103 + w3109;
+    let w3114 = w1712 + w1736;
+    let w3116 = w1810 - w1815;
+    let w3117 = w1750 * w3116;
+    let w3118 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3114), F64x4::from(w3117));
+    let w3120 = w14 * w1734;
+    let w3121 = 0.0249713 * w3120;
+    let w3122 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w1729), F64x4::from(w3121));
+    let w3123 = w3118 + w3122;
+    let w3125 = w1965 * w3120;
+    let w3126 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w1729), F64x4::from(w3125));
+    let w3129 = w1965 * w1729;
+    let w3130 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w3120), F64x4::from(w3129));
+    let w3131 = 0.00435101 * w3130;
+    let w3132 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w3126), F64x4::from(w3131));
+    let w3133 = w3123 + w3132;
+    let w3136 = w1750 * w3114;
+    let w3137 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3116), F64x4::from(w3136));
+    let w3138 = w1750 * w1734;
+    let w3140 = -0.00318781 * w1729;
+    let w3141 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w3138), F64x4::from(w3140));
+    let w3142 = w3137 + w3141;
+    let w3145 = w2016 - w2021;
+    let w3147 = 0.136904 * w3138;
+    let w3148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w3120), F64x4::from(w3147));
+    let w3149 = w3145 - w3148;
+    let w3150 = w1965 * w3149;
+    let w3151 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w3142), F64x4::from(w3150));
+    let w3153 = 0.00863536 * w3126;
+    let w3154 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w3138), F64x4::from(w3153));
+    let w3155 = w3151 + w3154;
+    let w3156 = w1992 * w3155;
+    let w3157 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3133), F64x4::from(w3156));
+    let w3160 = w10 * w3130;
+    let w3161 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w3138), F64x4::from(w3160));
+    let w3162 = 0.012454 * w3161;
+    let w3163 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w3126), F64x4::from(w3162));
+    let w3164 = w3157 + w3163;
+    let w3166 = w2201 * w3126;
+    let w3167 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w3161), F64x4::from(w3166));
+    let w3170 = w2207 * w3126;
+    let w3171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w3161), F64x4::from(w3170));
+    let w3172 = -0.00364211 * w3171;
+    let w3173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w3167), F64x4::from(w3172));
+    let w3174 = w3164 + w3173;
+    let w3177 = w1992 * w3133;
+    let w3178 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3155), F64x4::from(w3177));
+    let w3180 = w10 * w3138;
+    let w3181 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w3130), F64x4::from(w3180));
+    let w3183 = 0.012198 * w3126;
+    let w3184 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w3181), F64x4::from(w3183));
+    let w3185 = w3178 + w3184;
+    let w3188 = w1959 * w3149;
+    let w3189 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w3142), F64x4::from(w3188));
+    let w3191 = 0.216542 * w3138;
+    let w3192 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w3130), F64x4::from(w3191));
+    let w3193 = w3189 - w3192;
+    let w3195 = 0.126532 * w3181;
+    let w3196 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w3161), F64x4::from(w3195));
+    let w3197 = w3193 + w3196;
+    let w3198 = w2207 * w3197;
+    let w3199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w3185), F64x4::from(w3198));
+    let w3201 = -0.00212636 * w3167;
+    let w3202 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w3181), F64x4::from(w3201));
+    let w3203 = w3199 + w3202;
+    let w3204 = w2234 * w3203;
+    let w3205 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3174), F64x4::from(w3204));
+    let w3208 = w2234 * w3181;
+    let w3209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3171), F64x4::from(w3208));
+    let w3210 = 0.00388518 * w3209;
+    let w3211 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w3167), F64x4::from(w3210));
+    let w3212 = w3205 + w3211;
+    let w3214 = w2443 * w3167;
+    let w3215 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w3209), F64x4::from(w3214));
+    let w3218 = w2449 * w3167;
+    let w3219 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w3209), F64x4::from(w3218));
+    let w3220 = 0.00550953 * w3219;
+    let w3221 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w3215), F64x4::from(w3220));
+    let w3222 = w3212 + w3221;
+    let w3225 = w2234 * w3174;
+    let w3226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3203), F64x4::from(w3225));
+    let w3228 = w2234 * w3171;
+    let w3229 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3181), F64x4::from(w3228));
+    let w3231 = 0.0218879 * w3167;
+    let w3232 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w3229), F64x4::from(w3231));
+    let w3233 = w3226 + w3232;
+    let w3236 = w2201 * w3197;
+    let w3237 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w3185), F64x4::from(w3236));
+    let w3239 = 0.239596 * w3181;
+    let w3240 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w3171), F64x4::from(w3239));
+    let w3241 = w3237 + w3240;
+    let w3243 = 0.232063 * w3229;
+    let w3244 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w3209), F64x4::from(w3243));
+    let w3245 = w3241 + w3244;
+    let w3246 = w2449 * w3245;
+    let w3247 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w3233), F64x4::from(w3246));
+    let w3249 = 0.0297123 * w3215;
+    let w3250 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w3229), F64x4::from(w3249));
+    let w3251 = w3247 + w3250;
+    let w3252 = w2476 * w3251;
+    let w3253 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3222), F64x4::from(w3252));
+    let w3256 = w2476 * w3229;
+    let w3257 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3219), F64x4::from(w3256));
+    let w3258 = 0.0057151 * w3257;
+    let w3259 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w3215), F64x4::from(w3258));
+    let w3260 = w3253 + w3259;
+    let w3261 = w1845 - w1804;
+    let w3262 = w1723 * w1705;
+    let w3264 = w1717 * w1705;
+    let w3265 = 0.0161151 * w3264;
+    let w3266 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w3262), F64x4::from(w3265));
+    let w3267 = w3261 + w3266;
+    let w3271 = w1885 - w1875;
+    let w3274 = w1706 + w1694;
+    let w3275 = w1901 + w3274;
+    let w3276 = w1723 * w3275;
+    let w3277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w3271), F64x4::from(w3276));
+    let w3279 = 0.00922228 * w3262;
+    let w3280 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w1693), F64x4::from(w3279));
+    let w3281 = w3277 - w3280;
+    let w3282 = w1750 * w3281;
+    let w3283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3267), F64x4::from(w3282));
+    let w3286 = w1750 * w1693;
+    let w3287 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3264), F64x4::from(w3286));
+    let w3288 = 0.0249713 * w3287;
+    let w3289 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w3262), F64x4::from(w3288));
+    let w3290 = w3283 + w3289;
+    let w3292 = w1959 * w3262;
+    let w3293 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w3287), F64x4::from(w3292));
+    let w3296 = w1965 * w3262;
+    let w3297 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w3287), F64x4::from(w3296));
+    let w3298 = 0.00435101 * w3297;
+    let w3299 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w3293), F64x4::from(w3298));
+    let w3300 = w3290 + w3299;
+    let w3303 = w1750 * w3267;
+    let w3304 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3281), F64x4::from(w3303));
+    let w3306 = w14 * w1693;
+    let w3307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w3264), F64x4::from(w3306));
+    let w3309 = -0.00318781 * w3262;
+    let w3310 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w3307), F64x4::from(w3309));
+    let w3311 = w3304 - w3310;
+    let w3314 = w1717 * w3275;
+    let w3315 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w3271), F64x4::from(w3314));
+    let w3317 = 0.135388 * w1693;
+    let w3318 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w3264), F64x4::from(w3317));
+    let w3319 = w3315 + w3318;
+    let w3321 = 0.136904 * w3307;
+    let w3322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w3287), F64x4::from(w3321));
+    let w3323 = w3319 + w3322;
+    let w3324 = w1965 * w3323;
+    let w3325 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w3311), F64x4::from(w3324));
+    let w3327 = 0.00863536 * w3293;
+    let w3328 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w3307), F64x4::from(w3327));
+    let w3329 = w3325 - w3328;
+    let w3330 = w1992 * w3329;
+    let w3331 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3300), F64x4::from(w3330));
+    let w3334 = w1992 * w3307;
+    let w3335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3297), F64x4::from(w3334));
+    let w3336 = 0.012454 * w3335;
+    let w3337 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w3293), F64x4::from(w3336));
+    let w3338 = w3331 + w3337;
+    let w3340 = w2201 * w3293;
+    let w3341 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w3335), F64x4::from(w3340));
+    let w3344 = w2207 * w3293;
+    let w3345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w3335), F64x4::from(w3344));
+    let w3346 = -0.00364211 * w3345;
+    let w3347 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w3341), F64x4::from(w3346));
+    let w3348 = w3338 + w3347;
+    let w3351 = w1992 * w3300;
+    let w3352 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3329), F64x4::from(w3351));
+    let w3354 = w10 * w3307;
+    let w3355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w3297), F64x4::from(w3354));
+    let w3357 = 0.012198 * w3293;
+    let w3358 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w3355), F64x4::from(w3357));
+    let w3359 = w3352 - w3358;
+    let w3362 = w1959 * w3323;
+    let w3363 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w3311), F64x4::from(w3362));
+    let w3365 = 0.216542 * w3307;
+    let w3366 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w3297), F64x4::from(w3365));
+    let w3367 = w3363 + w3366;
+    let w3369 = 0.126532 * w3355;
+    let w3370 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w3335), F64x4::from(w3369));
+    let w3371 = w3367 + w3370;
+    let w3372 = w2207 * w3371;
+    let w3373 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w3359), F64x4::from(w3372));
+    let w3375 = -0.00212636 * w3341;
+    let w3376 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w3355), F64x4::from(w3375));
+    let w3377 = w3373 - w3376;
+    let w3378 = w2234 * w3377;
+    let w3379 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3348), F64x4::from(w3378));
+    let w3382 = w2234 * w3355;
+    let w3383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3345), F64x4::from(w3382));
+    let w3384 = 0.00388518 * w3383;
+    let w3385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w3341), F64x4::from(w3384));
+    let w3386 = w3379 + w3385;
+    let w3388 = w2443 * w3341;
+    let w3389 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w3383), F64x4::from(w3388));
+    let w3392 = w2449 * w3341;
+    let w3393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w3383), F64x4::from(w3392));
+    let w3394 = 0.00550953 * w3393;
+    let w3395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w3389), F64x4::from(w3394));
+    let w3396 = w3386 + w3395;
+    let w3399 = w2234 * w3348;
+    let w3400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3377), F64x4::from(w3399));
+    let w3402 = w6 * w3355;
+    let w3403 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w3345), F64x4::from(w3402));
+    let w3405 = 0.0218879 * w3341;
+    let w3406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w3403), F64x4::from(w3405));
+    let w3407 = w3400 - w3406;
+    let w3410 = w2201 * w3371;
+    let w3411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w3359), F64x4::from(w3410));
+    let w3413 = 0.239596 * w3355;
+    let w3414 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w3345), F64x4::from(w3413));
+    let w3415 = w3411 + w3414;
+    let w3417 = 0.232063 * w3403;
+    let w3418 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w3383), F64x4::from(w3417));
+    let w3419 = w3415 + w3418;
+    let w3420 = w2449 * w3419;
+    let w3421 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w3407), F64x4::from(w3420));
+    let w3423 = 0.0297123 * w3389;
+    let w3424 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w3403), F64x4::from(w3423));
+    let w3425 = w3421 - w3424;
+    let w3426 = w2476 * w3425;
+    let w3427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3396), F64x4::from(w3426));
+    let w3430 = w2476 * w3403;
+    let w3431 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3393), F64x4::from(w3430));
+    let w3432 = 0.0057151 * w3431;
+    let w3433 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w3389), F64x4::from(w3432));
+    let w3434 = w3427 + w3433;
+    let w8454 = w2443 * w3095;
+    let w8455 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w3083), F64x4::from(w8454));
+    let w8457 = 0.125801 * w3079;
+    let w8458 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w3069), F64x4::from(w8457));
+    let w8459 = w8455 + w8458;
+    let w8461 = w2443 * w3245;
+    let w8462 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w3233), F64x4::from(w8461));
+    let w8464 = 0.125801 * w3229;
+    let w8465 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w3219), F64x4::from(w8464));
+    let w8466 = w8462 + w8465;
+    let w8468 = w2443 * w3419;
+    let w8469 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w3407), F64x4::from(w8468));
+    let w8471 = 0.125801 * w3403;
+    let w8472 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w3393), F64x4::from(w8471));
+    let w8473 = w8469 + w8472;
+    mass_matrix[0][7] = F64x4::from(w3110);
+    mass_matrix[0][8] = F64x4::from(w3260);
+    mass_matrix[0][9] = F64x4::from(w3434);
+    mass_matrix[1][7] = F64x4::from(w8459);
+    mass_matrix[1][8] = F64x4::from(w8466);
+    mass_matrix[1][9] = F64x4::from(w8473);
+    mass_matrix[2][7] = F64x4::from(w3062);
+    mass_matrix[2][8] = F64x4::from(w3212);
+    mass_matrix[2][9] = F64x4::from(w3386);
+    mass_matrix[3][7] = F64x4::from(w3091);
+    mass_matrix[3][8] = F64x4::from(w3241);
+    mass_matrix[3][9] = F64x4::from(w3415);
+    mass_matrix[4][7] = F64x4::from(w3014);
+    mass_matrix[4][8] = F64x4::from(w3164);
+    mass_matrix[4][9] = F64x4::from(w3338);
+    mass_matrix[5][7] = F64x4::from(w3043);
+    mass_matrix[5][8] = F64x4::from(w3193);
+    mass_matrix[5][9] = F64x4::from(w3367);
+    mass_matrix[6][7] = F64x4::from(w2985);
+    mass_matrix[6][8] = F64x4::from(w3123);
+    mass_matrix[6][9] = F64x4::from(w3290);
+    mass_matrix[7][0] = F64x4::from(w3110);
+    mass_matrix[7][1] = F64x4::from(w8459);
+    mass_matrix[7][2] = F64x4::from(w3062);
+    mass_matrix[7][3] = F64x4::from(w3091);
+    mass_matrix[7][4] = F64x4::from(w3014);
+    mass_matrix[7][5] = F64x4::from(w3043);
+    mass_matrix[7][6] = F64x4::from(w2985);
+    mass_matrix[7][7] = F64x4::from(w2143);
+    mass_matrix[7][8] = F64x4::from(w3145);
+    mass_matrix[7][9] = F64x4::from(w3319);
+    mass_matrix[8][0] = F64x4::from(w3260);
+    mass_matrix[8][1] = F64x4::from(w8466);
+    mass_matrix[8][2] = F64x4::from(w3212);
+    mass_matrix[8][3] = F64x4::from(w3241);
+    mass_matrix[8][4] = F64x4::from(w3164);
+    mass_matrix[8][5] = F64x4::from(w3193);
+    mass_matrix[8][6] = F64x4::from(w3123);
+    mass_matrix[8][7] = F64x4::from(w3145);
+    mass_matrix[8][8] = F64x4::from(w1712);
+    mass_matrix[8][9] = F64x4::from(w3261);
+    mass_matrix[9][0] = F64x4::from(w3434);
+    mass_matrix[9][1] = F64x4::from(w8473);
+    mass_matrix[9][2] = F64x4::from(w3386);
+    mass_matrix[9][3] = F64x4::from(w3415);
+    mass_matrix[9][4] = F64x4::from(w3338);
+    mass_matrix[9][5] = F64x4::from(w3367);
+    mass_matrix[9][6] = F64x4::from(w3290);
+    mass_matrix[9][7] = F64x4::from(w3319);
+    mass_matrix[9][8] = F64x4::from(w3261);
+    mass_matrix[9][9] = F64x4::from(w1901);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 2: columns 10..12 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_2<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1451 = shared[128];
+    let w1452 = shared[129];
+    let w1463 = shared[130];
+    let w1464 = shared[131];
+    let w1470 = shared[132];
+    let w1481 = shared[133];
+    let w1475 = shared[134];
+    let w1487 = shared[135];
+    let w1492 = shared[136];
+    let w1494 = shared[137];
+    let w1562 = shared[140];
+    let w1568 = shared[141];
+    let w1573 = shared[142];
+    let w1603 = shared[143];
+    let w1633 = shared[144];
+    let w1643 = shared[145];
+    let w1659 = shared[146];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1774 = shared[161];
+    let w1779 = shared[162];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let w3438 = w1470 + w1494;
+    let w3440 = w1568 - w1573;
+    let w3441 = w1508 * w3440;
+    let w3442 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3438), F64x4::from(w3441));
+    let w3444 = w18 * w1492;
+    let w3445 = 0.024768 * w3444;
+    let w3446 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w1487), F64x4::from(w3445));
+    let w3447 = w3442 + w3446;
+    let w3449 = w1723 * w3444;
+    let w3450 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w1487), F64x4::from(w3449));
+    let w3453 = w1723 * w1487;
+    let w3454 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w3444), F64x4::from(w3453));
+    let w3455 = 0.0161151 * w3454;
+    let w3456 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w3450), F64x4::from(w3455));
+    let w3457 = w3447 + w3456;
+    let w3460 = w1508 * w3438;
+    let w3461 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3440), F64x4::from(w3460));
+    let w3462 = w1508 * w1492;
+    let w3464 = 0.00836255 * w1487;
+    let w3465 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w3462), F64x4::from(w3464));
+    let w3466 = w3461 + w3465;
+    let w3469 = w1774 - w1779;
+    let w3471 = 0.0991252 * w3462;
+    let w3472 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w3444), F64x4::from(w3471));
+    let w3473 = w3469 - w3472;
+    let w3474 = w1723 * w3473;
+    let w3475 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w3466), F64x4::from(w3474));
+    let w3477 = 0.00922228 * w3450;
+    let w3478 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w3462), F64x4::from(w3477));
+    let w3479 = w3475 + w3478;
+    let w3480 = w1750 * w3479;
+    let w3481 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3457), F64x4::from(w3480));
+    let w3484 = w14 * w3454;
+    let w3485 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w3462), F64x4::from(w3484));
+    let w3486 = 0.0249713 * w3485;
+    let w3487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w3450), F64x4::from(w3486));
+    let w3488 = w3481 + w3487;
+    let w3490 = w1959 * w3450;
+    let w3491 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w3485), F64x4::from(w3490));
+    let w3494 = w1965 * w3450;
+    let w3495 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w3485), F64x4::from(w3494));
+    let w3496 = 0.00435101 * w3495;
+    let w3497 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w3491), F64x4::from(w3496));
+    let w3498 = w3488 + w3497;
+    let w3501 = w1750 * w3457;
+    let w3502 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3479), F64x4::from(w3501));
+    let w3504 = w14 * w3462;
+    let w3505 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w3454), F64x4::from(w3504));
+    let w3507 = -0.00318781 * w3450;
+    let w3508 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w3505), F64x4::from(w3507));
+    let w3509 = w3502 + w3508;
+    let w3512 = w1717 * w3473;
+    let w3513 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w3466), F64x4::from(w3512));
+    let w3515 = 0.135388 * w3462;
+    let w3516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w3454), F64x4::from(w3515));
+    let w3517 = w3513 - w3516;
+    let w3519 = 0.136904 * w3505;
+    let w3520 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w3485), F64x4::from(w3519));
+    let w3521 = w3517 + w3520;
+    let w3522 = w1965 * w3521;
+    let w3523 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w3509), F64x4::from(w3522));
+    let w3525 = 0.00863536 * w3491;
+    let w3526 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w3505), F64x4::from(w3525));
+    let w3527 = w3523 + w3526;
+    let w3528 = w1992 * w3527;
+    let w3529 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3498), F64x4::from(w3528));
+    let w3532 = w1992 * w3505;
+    let w3533 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3495), F64x4::from(w3532));
+    let w3534 = 0.012454 * w3533;
+    let w3535 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w3491), F64x4::from(w3534));
+    let w3536 = w3529 + w3535;
+    let w3538 = w2201 * w3491;
+    let w3539 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w3533), F64x4::from(w3538));
+    let w3542 = w2207 * w3491;
+    let w3543 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w3533), F64x4::from(w3542));
+    let w3544 = -0.00364211 * w3543;
+    let w3545 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w3539), F64x4::from(w3544));
+    let w3546 = w3536 + w3545;
+    let w3549 = w1992 * w3498;
+    let w3550 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3527), F64x4::from(w3549));
+    let w3552 = w1992 * w3495;
+    let w3553 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3505), F64x4::from(w3552));
+    let w3555 = 0.012198 * w3491;
+    let w3556 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w3553), F64x4::from(w3555));
+    let w3557 = w3550 + w3556;
+    let w3560 = w1959 * w3521;
+    let w3561 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w3509), F64x4::from(w3560));
+    let w3563 = 0.216542 * w3505;
+    let w3564 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w3495), F64x4::from(w3563));
+    let w3565 = w3561 + w3564;
+    let w3567 = 0.126532 * w3553;
+    let w3568 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w3533), F64x4::from(w3567));
+    let w3569 = w3565 + w3568;
+    let w3570 = w2207 * w3569;
+    let w3571 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w3557), F64x4::from(w3570));
+    let w3573 = -0.00212636 * w3539;
+    let w3574 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w3553), F64x4::from(w3573));
+    let w3575 = w3571 + w3574;
+    let w3576 = w2234 * w3575;
+    let w3577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3546), F64x4::from(w3576));
+    let w3580 = w2234 * w3553;
+    let w3581 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3543), F64x4::from(w3580));
+    let w3582 = 0.00388518 * w3581;
+    let w3583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w3539), F64x4::from(w3582));
+    let w3584 = w3577 + w3583;
+    let w3586 = w2443 * w3539;
+    let w3587 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w3581), F64x4::from(w3586));
+    let w3590 = w2449 * w3539;
+    let w3591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w3581), F64x4::from(w3590));
+    let w3592 = 0.00550953 * w3591;
+    let w3593 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w3587), F64x4::from(w3592));
+    let w3594 = w3584 + w3593;
+    let w3597 = w2234 * w3546;
+    let w3598 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3575), F64x4::from(w3597));
+    let w3600 = w2234 * w3543;
+    let w3601 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3553), F64x4::from(w3600));
+    let w3603 = 0.0218879 * w3539;
+    let w3604 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w3601), F64x4::from(w3603));
+    let w3605 = w3598 + w3604;
+    let w3608 = w2201 * w3569;
+    let w3609 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w3557), F64x4::from(w3608));
+    let w3611 = 0.239596 * w3553;
+    let w3612 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w3543), F64x4::from(w3611));
+    let w3613 = w3609 + w3612;
+    let w3615 = 0.232063 * w3601;
+    let w3616 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w3581), F64x4::from(w3615));
+    let w3617 = w3613 + w3616;
+    let w3618 = w2449 * w3617;
+    let w3619 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w3605), F64x4::from(w3618));
+    let w3621 = 0.0297123 * w3587;
+    let w3622 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w3601), F64x4::from(w3621));
+    let w3623 = w3619 + w3622;
+    let w3624 = w2476 * w3623;
+    let w3625 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3594), F64x4::from(w3624));
+    let w3628 = w2476 * w3601;
+    let w3629 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3591), F64x4::from(w3628));
+    let w3630 = 0.0057151 * w3629;
+    let w3631 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w3587), F64x4::from(w3630));
+    let w3632 = w3625 + w3631;
+    let w3633 = w1603 - w1562;
+    let w3634 = w1481 * w1463;
+    let w3636 = w1475 * w1463;
+    let w3637 = 0.0243559 * w3636;
+    let w3638 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w3634), F64x4::from(w3637));
+    let w3639 = w3633 + w3638;
+    let w3643 = w1643 - w1633;
+    let w3646 = w1464 + w1452;
+    let w3647 = w1659 + w3646;
+    let w3648 = w1481 * w3647;
+    let w3649 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w3643), F64x4::from(w3648));
+    let w3651 = 0.0268581 * w3634;
+    let w3652 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w1451), F64x4::from(w3651));
+    let w3653 = w3649 - w3652;
+    let w3654 = w1508 * w3653;
+    let w3655 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3639), F64x4::from(w3654));
+    let w3658 = w1508 * w1451;
+    let w3659 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3636), F64x4::from(w3658));
+    let w3660 = 0.024768 * w3659;
+    let w3661 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w3634), F64x4::from(w3660));
+    let w3662 = w3655 + w3661;
+    let w3664 = w1717 * w3634;
+    let w3665 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w3659), F64x4::from(w3664));
+    let w3668 = w1723 * w3634;
+    let w3669 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w3659), F64x4::from(w3668));
+    let w3670 = 0.0161151 * w3669;
+    let w3671 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w3665), F64x4::from(w3670));
+    let w3672 = w3662 + w3671;
+    let w3675 = w1508 * w3639;
+    let w3676 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3653), F64x4::from(w3675));
+    let w3678 = w18 * w1451;
+    let w3679 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1508), F64x4::from(w3636), F64x4::from(w3678));
+    let w3681 = 0.00836255 * w3634;
+    let w3682 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w3679), F64x4::from(w3681));
+    let w3683 = w3676 - w3682;
+    let w3686 = w1475 * w3647;
+    let w3687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w3643), F64x4::from(w3686));
+    let w3689 = 0.234111 * w1451;
+    let w3690 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w3636), F64x4::from(w3689));
+    let w3691 = w3687 + w3690;
+    let w3693 = 0.0991252 * w3679;
+    let w3694 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w3659), F64x4::from(w3693));
+    let w3695 = w3691 + w3694;
+    let w3696 = w1723 * w3695;
+    let w3697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w3683), F64x4::from(w3696));
+    let w3699 = 0.00922228 * w3665;
+    let w3700 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w3679), F64x4::from(w3699));
+    let w3701 = w3697 - w3700;
+    let w3702 = w1750 * w3701;
+    let w3703 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3672), F64x4::from(w3702));
+    let w3706 = w1750 * w3679;
+    let w3707 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3669), F64x4::from(w3706));
+    let w3708 = 0.0249713 * w3707;
+    let w3709 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w3665), F64x4::from(w3708));
+    let w3710 = w3703 + w3709;
+    let w3712 = w1959 * w3665;
+    let w3713 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w3707), F64x4::from(w3712));
+    let w3716 = w1965 * w3665;
+    let w3717 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w3707), F64x4::from(w3716));
+    let w3718 = 0.00435101 * w3717;
+    let w3719 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w3713), F64x4::from(w3718));
+    let w3720 = w3710 + w3719;
+    let w3723 = w1750 * w3672;
+    let w3724 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3701), F64x4::from(w3723));
+    let w3726 = w14 * w3679;
+    let w3727 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w3669), F64x4::from(w3726));
+    let w3729 = -0.00318781 * w3665;
+    let w3730 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w3727), F64x4::from(w3729));
+    let w3731 = w3724 - w3730;
+    let w3734 = w1717 * w3695;
+    let w3735 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w3683), F64x4::from(w3734));
+    let w3737 = 0.135388 * w3679;
+    let w3738 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w3669), F64x4::from(w3737));
+    let w3739 = w3735 + w3738;
+    let w3741 = 0.136904 * w3727;
+    let w3742 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w3707), F64x4::from(w3741));
+    let w3743 = w3739 + w3742;
+    let w3744 = w1965 * w3743;
+    let w3745 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w3731), F64x4::from(w3744));
+    let w3747 = 0.00863536 * w3713;
+    let w3748 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w3727), F64x4::from(w3747));
+    let w3749 = w3745 - w3748;
+    let w3750 = w1992 * w3749;
+    let w3751 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3720), F64x4::from(w3750));
+    let w3754 = w1992 * w3727;
+    let w3755 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3717), F64x4::from(w3754));
+    let w3756 = 0.012454 * w3755;
+    let w3757 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w3713), F64x4::from(w3756));
+    let w3758 = w3751 + w3757;
+    let w3760 = w2201 * w3713;
+    let w3761 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w3755), F64x4::from(w3760));
+    let w3764 = w2207 * w3713;
+    let w3765 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w3755), F64x4::from(w3764));
+    let w3766 = -0.00364211 * w3765;
+    let w3767 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w3761), F64x4::from(w3766));
+    let w3768 = w3758 + w3767;
+    let w3771 = w1992 * w3720;
+    let w3772 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3749), F64x4::from(w3771));
+    let w3774 = w10 * w3727;
+    let w3775 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w3717), F64x4::from(w3774));
+    let w3777 = 0.012198 * w3713;
+    let w3778 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w3775), F64x4::from(w3777));
+    let w3779 = w3772 - w3778;
+    let w3782 = w1959 * w3743;
+    let w3783 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w3731), F64x4::from(w3782));
+    let w3785 = 0.216542 * w3727;
+    let w3786 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w3717), F64x4::from(w3785));
+    let w3787 = w3783 + w3786;
+    let w3789 = 0.126532 * w3775;
+    let w3790 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w3755), F64x4::from(w3789));
+    let w3791 = w3787 + w3790;
+    let w3792 = w2207 * w3791;
+    let w3793 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w3779), F64x4::from(w3792));
+    let w3795 = -0.00212636 * w3761;
+    let w3796 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w3775), F64x4::from(w3795));
+    let w3797 = w3793 - w3796;
+    let w3798 = w2234 * w3797;
+    let w3799 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3768), F64x4::from(w3798));
+    let w3802 = w2234 * w3775;
+    let w3803 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3765), F64x4::from(w3802));
+    let w3804 = 0.00388518 * w3803;
+    let w3805 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w3761), F64x4::from(w3804));
+    let w3806 = w3799 + w3805;
+    let w3808 = w2443 * w3761;
+    let w3809 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w3803), F64x4::from(w3808));
+    let w3812 = w2449 * w3761;
+    let w3813 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w3803), F64x4::from(w3812));
+    let w3814 = 0.00550953 * w3813;
+    let w3815 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w3809), F64x4::from(w3814));
+    let w3816 = w3806 + w3815;
+    let w3819 = w2234 * w3768;
+    let w3820 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w3797), F64x4::from(w3819));
+    let w3822 = w6 * w3775;
+    let w3823 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w3765), F64x4::from(w3822));
+    let w3825 = 0.0218879 * w3761;
+    let w3826 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w3823), F64x4::from(w3825));
+    let w3827 = w3820 - w3826;
+    let w3830 = w2201 * w3791;
+    let w3831 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w3779), F64x4::from(w3830));
+    let w3833 = 0.239596 * w3775;
+    let w3834 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w3765), F64x4::from(w3833));
+    let w3835 = w3831 + w3834;
+    let w3837 = 0.232063 * w3823;
+    let w3838 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w3803), F64x4::from(w3837));
+    let w3839 = w3835 + w3838;
+    let w3840 = w2449 * w3839;
+    let w3841 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w3827), F64x4::from(w3840));
+    let w3843 = 0.0297123 * w3809;
+    let w3844 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w3823), F64x4::from(w3843));
+    let w3845 = w3841 - w3844;
+    let w3846 = w2476 * w3845;
+    let w3847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3816), F64x4::from(w3846));
+    let w3850 = w2476 * w3823;
+    let w3851 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w3813), F64x4::from(w3850));
+    let w3852 = 0.0057151 * w3851;
+    let w3853 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w3809), F64x4::from(w3852));
+    let w3854 = w3847 + w3853;
+    let w8475 = w2443 * w3617;
+    let w8476 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w3605), F64x4::from(w8475));
+    let w8478 = 0.125801 * w3601;
+    let w8479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w3591), F64x4::from(w8478));
+    let w8480 = w8476 + w8479;
+    let w8482 = w2443 * w3839;
+    let w8483 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w3827), F64x4::from(w8482));
+    let w8485 = 0.125801 * w3823;
+    let w8486 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w3813), F64x4::from(w8485));
+    let w8487 = w8483 + w8486;
+    mass_matrix[0][10] = F64x4::from(w3632);
+    mass_matrix[0][11] = F64x4::from(w3854);
+    mass_matrix[1][10] = F64x4::from(w8480);
+    mass_matrix[1][11] = F64x4::from(w8487);
+    mass_matrix[2][10] = F64x4::from(w3584);
+    mass_matrix[2][11] = F64x4::from(w3806);
+    mass_matrix[3][10] = F64x4::from(w3613);
+    mass_matrix[3][11] = F64x4::from(w3835);
+    mass_matrix[4][10] = F64x4::from(w3536);
+    mass_matrix[4][11] = F64x4::from(w3758);
+    mass_matrix[5][10] = F64x4::from(w3565);
+    mass_matrix[5][11] = F64x4::from(w3787);
+    mass_matrix[6][10] = F64x4::from(w3488);
+    mass_matrix[6][11] = F64x4::from(w3710);
+    mass_matrix[7][10] = F64x4::from(w3517);
+    mass_matrix[7][11] = F64x4::from(w3739);
+    mass_matrix[8][10] = F64x4::from(w3447);
+    mass_matrix[8][11] = F64x4::from(w3662);
+    mass_matrix[9][10] = F64x4::from(w3469);
+    mass_matrix[9][11] = F64x4::from(w3691);
+    mass_matrix[10][0] = F64x4::from(w3632);
+    mass_matrix[10][1] = F64x4::from(w8480);
+    mass_matrix[10][2] = F64x4::from(w3584);
+    mass_matrix[10][3] = F64x4::from(w3613);
+    mass_matrix[10][4] = F64x4::from(w3536);
+    mass_matrix[10][5] = F64x4::from(w3565);
+    mass_matrix[10][6] = F64x4::from(w3488);
+    mass_matrix[10][7] = F64x4::from(w3517);
+    mass_matrix[10][8] = F64x4::from(w3447);
+    mass_matrix[10][9] = F64x4::from(w3469);
+    mass_matrix[10][10] = F64x4::from(w1470);
+    mass_matrix[10][11] = F64x4::from(w3633);
+    mass_matrix[11][0] = F64x4::from(w3854);
+    mass_matrix[11][1] = F64x4::from(w8487);
+    mass_matrix[11][2] = F64x4::from(w3806);
+    mass_matrix[11][3] = F64x4::from(w3835);
+    mass_matrix[11][4] = F64x4::from(w3758);
+    mass_matrix[11][5] = F64x4::from(w3787);
+    mass_matrix[11][6] = F64x4::from(w3710);
+    mass_matrix[11][7] = F64x4::from(w3739);
+    mass_matrix[11][8] = F64x4::from(w3662);
+    mass_matrix[11][9] = F64x4::from(w3691);
+    mass_matrix[11][10] = F64x4::from(w3633);
+    mass_matrix[11][11] = F64x4::from(w1659);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 3: columns 12..14 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_3<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1209 = shared[109];
+    let w1210 = shared[110];
+    let w1221 = shared[111];
+    let w1222 = shared[112];
+    let w1228 = shared[113];
+    let w1239 = shared[114];
+    let w1233 = shared[115];
+    let w1245 = shared[116];
+    let w1250 = shared[117];
+    let w1252 = shared[118];
+    let w1320 = shared[121];
+    let w1326 = shared[122];
+    let w1331 = shared[123];
+    let w1361 = shared[124];
+    let w1391 = shared[125];
+    let w1401 = shared[126];
+    let w1417 = shared[127];
+    let w1481 = shared[133];
+    let w1475 = shared[134];
+    let w1532 = shared[138];
+    let w1537 = shared[139];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let w3858 = w1228 + w1252;
+    let w3860 = w1326 - w1331;
+    let w3861 = w1266 * w3860;
+    let w3862 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3858), F64x4::from(w3861));
+    let w3864 = w22 * w1250;
+    let w3865 = 0.00136557 * w3864;
+    let w3866 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w1245), F64x4::from(w3865));
+    let w3867 = w3862 + w3866;
+    let w3869 = w1481 * w3864;
+    let w3870 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w1245), F64x4::from(w3869));
+    let w3873 = w1481 * w1245;
+    let w3874 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w3864), F64x4::from(w3873));
+    let w3875 = 0.0243559 * w3874;
+    let w3876 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w3870), F64x4::from(w3875));
+    let w3877 = w3867 + w3876;
+    let w3880 = w1266 * w3858;
+    let w3881 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w3860), F64x4::from(w3880));
+    let w3882 = w1266 * w1250;
+    let w3884 = 0.0211146 * w1245;
+    let w3885 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w3882), F64x4::from(w3884));
+    let w3886 = w3881 + w3885;
+    let w3889 = w1532 - w1537;
+    let w3891 = 0.0864278 * w3882;
+    let w3892 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w3864), F64x4::from(w3891));
+    let w3893 = w3889 - w3892;
+    let w3894 = w1481 * w3893;
+    let w3895 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w3886), F64x4::from(w3894));
+    let w3897 = 0.0268581 * w3870;
+    let w3898 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w3882), F64x4::from(w3897));
+    let w3899 = w3895 + w3898;
+    let w3900 = w1508 * w3899;
+    let w3901 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3877), F64x4::from(w3900));
+    let w3904 = w18 * w3874;
+    let w3905 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1508), F64x4::from(w3882), F64x4::from(w3904));
+    let w3906 = 0.024768 * w3905;
+    let w3907 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w3870), F64x4::from(w3906));
+    let w3908 = w3901 + w3907;
+    let w3910 = w1717 * w3870;
+    let w3911 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w3905), F64x4::from(w3910));
+    let w3914 = w1723 * w3870;
+    let w3915 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w3905), F64x4::from(w3914));
+    let w3916 = 0.0161151 * w3915;
+    let w3917 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w3911), F64x4::from(w3916));
+    let w3918 = w3908 + w3917;
+    let w3921 = w1508 * w3877;
+    let w3922 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w3899), F64x4::from(w3921));
+    let w3924 = w18 * w3882;
+    let w3925 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1508), F64x4::from(w3874), F64x4::from(w3924));
+    let w3927 = 0.00836255 * w3870;
+    let w3928 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w3925), F64x4::from(w3927));
+    let w3929 = w3922 + w3928;
+    let w3932 = w1475 * w3893;
+    let w3933 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w3886), F64x4::from(w3932));
+    let w3935 = 0.234111 * w3882;
+    let w3936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w3874), F64x4::from(w3935));
+    let w3937 = w3933 - w3936;
+    let w3939 = 0.0991252 * w3925;
+    let w3940 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w3905), F64x4::from(w3939));
+    let w3941 = w3937 + w3940;
+    let w3942 = w1723 * w3941;
+    let w3943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w3929), F64x4::from(w3942));
+    let w3945 = 0.00922228 * w3911;
+    let w3946 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w3925), F64x4::from(w3945));
+    let w3947 = w3943 + w3946;
+    let w3948 = w1750 * w3947;
+    let w3949 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3918), F64x4::from(w3948));
+    let w3952 = w1750 * w3925;
+    let w3953 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3915), F64x4::from(w3952));
+    let w3954 = 0.0249713 * w3953;
+    let w3955 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w3911), F64x4::from(w3954));
+    let w3956 = w3949 + w3955;
+    let w3958 = w1959 * w3911;
+    let w3959 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w3953), F64x4::from(w3958));
+    let w3962 = w1965 * w3911;
+    let w3963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w3953), F64x4::from(w3962));
+    let w3964 = 0.00435101 * w3963;
+    let w3965 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w3959), F64x4::from(w3964));
+    let w3966 = w3956 + w3965;
+    let w3969 = w1750 * w3918;
+    let w3970 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3947), F64x4::from(w3969));
+    let w3972 = w1750 * w3915;
+    let w3973 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w3925), F64x4::from(w3972));
+    let w3975 = -0.00318781 * w3911;
+    let w3976 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w3973), F64x4::from(w3975));
+    let w3977 = w3970 + w3976;
+    let w3980 = w1717 * w3941;
+    let w3981 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w3929), F64x4::from(w3980));
+    let w3983 = 0.135388 * w3925;
+    let w3984 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w3915), F64x4::from(w3983));
+    let w3985 = w3981 + w3984;
+    let w3987 = 0.136904 * w3973;
+    let w3988 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w3953), F64x4::from(w3987));
+    let w3989 = w3985 + w3988;
+    let w3990 = w1965 * w3989;
+    let w3991 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w3977), F64x4::from(w3990));
+    let w3993 = 0.00863536 * w3959;
+    let w3994 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w3973), F64x4::from(w3993));
+    let w3995 = w3991 + w3994;
+    let w3996 = w1992 * w3995;
+    let w3997 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3966), F64x4::from(w3996));
+    let w4000 = w1992 * w3973;
+    let w4001 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3963), F64x4::from(w4000));
+    let w4002 = 0.012454 * w4001;
+    let w4003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w3959), F64x4::from(w4002));
+    let w4004 = w3997 + w4003;
+    let w4006 = w2201 * w3959;
+    let w4007 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w4001), F64x4::from(w4006));
+    let w4010 = w2207 * w3959;
+    let w4011 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w4001), F64x4::from(w4010));
+    let w4012 = -0.00364211 * w4011;
+    let w4013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w4007), F64x4::from(w4012));
+    let w4014 = w4004 + w4013;
+    let w4017 = w1992 * w3966;
+    let w4018 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3995), F64x4::from(w4017));
+    let w4020 = w1992 * w3963;
+    let w4021 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w3973), F64x4::from(w4020));
+    let w4023 = 0.012198 * w3959;
+    let w4024 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w4021), F64x4::from(w4023));
+    let w4025 = w4018 + w4024;
+    let w4028 = w1959 * w3989;
+    let w4029 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w3977), F64x4::from(w4028));
+    let w4031 = 0.216542 * w3973;
+    let w4032 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w3963), F64x4::from(w4031));
+    let w4033 = w4029 + w4032;
+    let w4035 = 0.126532 * w4021;
+    let w4036 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w4001), F64x4::from(w4035));
+    let w4037 = w4033 + w4036;
+    let w4038 = w2207 * w4037;
+    let w4039 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w4025), F64x4::from(w4038));
+    let w4041 = -0.00212636 * w4007;
+    let w4042 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w4021), F64x4::from(w4041));
+    let w4043 = w4039 + w4042;
+    let w4044 = w2234 * w4043;
+    let w4045 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4014), F64x4::from(w4044));
+    let w4048 = w2234 * w4021;
+    let w4049 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4011), F64x4::from(w4048));
+    let w4050 = 0.00388518 * w4049;
+    let w4051 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w4007), F64x4::from(w4050));
+    let w4052 = w4045 + w4051;
+    let w4054 = w2443 * w4007;
+    let w4055 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w4049), F64x4::from(w4054));
+    let w4058 = w2449 * w4007;
+    let w4059 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w4049), F64x4::from(w4058));
+    let w4060 = 0.00550953 * w4059;
+    let w4061 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w4055), F64x4::from(w4060));
+    let w4062 = w4052 + w4061;
+    let w4065 = w2234 * w4014;
+    let w4066 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4043), F64x4::from(w4065));
+    let w4068 = w2234 * w4011;
+    let w4069 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4021), F64x4::from(w4068));
+    let w4071 = 0.0218879 * w4007;
+    let w4072 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w4069), F64x4::from(w4071));
+    let w4073 = w4066 + w4072;
+    let w4076 = w2201 * w4037;
+    let w4077 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w4025), F64x4::from(w4076));
+    let w4079 = 0.239596 * w4021;
+    let w4080 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w4011), F64x4::from(w4079));
+    let w4081 = w4077 + w4080;
+    let w4083 = 0.232063 * w4069;
+    let w4084 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w4049), F64x4::from(w4083));
+    let w4085 = w4081 + w4084;
+    let w4086 = w2449 * w4085;
+    let w4087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w4073), F64x4::from(w4086));
+    let w4089 = 0.0297123 * w4055;
+    let w4090 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w4069), F64x4::from(w4089));
+    let w4091 = w4087 + w4090;
+    let w4092 = w2476 * w4091;
+    let w4093 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w4062), F64x4::from(w4092));
+    let w4096 = w2476 * w4069;
+    let w4097 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w4059), F64x4::from(w4096));
+    let w4098 = 0.0057151 * w4097;
+    let w4099 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w4055), F64x4::from(w4098));
+    let w4100 = w4093 + w4099;
+    let w4101 = w1361 - w1320;
+    let w4102 = w1239 * w1221;
+    let w4104 = w1233 * w1221;
+    let w4105 = 0.00638797 * w4104;
+    let w4106 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w4102), F64x4::from(w4105));
+    let w4107 = w4101 + w4106;
+    let w4111 = w1401 - w1391;
+    let w4114 = w1222 + w1210;
+    let w4115 = w1417 + w4114;
+    let w4116 = w1239 * w4115;
+    let w4117 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w4111), F64x4::from(w4116));
+    let w4119 = -0.0197775 * w4102;
+    let w4120 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w1209), F64x4::from(w4119));
+    let w4121 = w4117 - w4120;
+    let w4122 = w1266 * w4121;
+    let w4123 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w4107), F64x4::from(w4122));
+    let w4126 = w1266 * w1209;
+    let w4127 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w4104), F64x4::from(w4126));
+    let w4128 = 0.00136557 * w4127;
+    let w4129 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w4102), F64x4::from(w4128));
+    let w4130 = w4123 + w4129;
+    let w4132 = w1475 * w4102;
+    let w4133 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w4127), F64x4::from(w4132));
+    let w4136 = w1481 * w4102;
+    let w4137 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w4127), F64x4::from(w4136));
+    let w4138 = 0.0243559 * w4137;
+    let w4139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w4133), F64x4::from(w4138));
+    let w4140 = w4130 + w4139;
+    let w4143 = w1266 * w4107;
+    let w4144 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w4121), F64x4::from(w4143));
+    let w4146 = w22 * w1209;
+    let w4147 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1266), F64x4::from(w4104), F64x4::from(w4146));
+    let w4149 = 0.0211146 * w4102;
+    let w4150 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w4147), F64x4::from(w4149));
+    let w4151 = w4144 - w4150;
+    let w4154 = w1233 * w4115;
+    let w4155 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w4111), F64x4::from(w4154));
+    let w4157 = 0.165981 * w1209;
+    let w4158 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w4104), F64x4::from(w4157));
+    let w4159 = w4155 + w4158;
+    let w4161 = 0.0864278 * w4147;
+    let w4162 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w4127), F64x4::from(w4161));
+    let w4163 = w4159 + w4162;
+    let w4164 = w1481 * w4163;
+    let w4165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w4151), F64x4::from(w4164));
+    let w4167 = 0.0268581 * w4133;
+    let w4168 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w4147), F64x4::from(w4167));
+    let w4169 = w4165 - w4168;
+    let w4170 = w1508 * w4169;
+    let w4171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4140), F64x4::from(w4170));
+    let w4174 = w1508 * w4147;
+    let w4175 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4137), F64x4::from(w4174));
+    let w4176 = 0.024768 * w4175;
+    let w4177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w4133), F64x4::from(w4176));
+    let w4178 = w4171 + w4177;
+    let w4180 = w1717 * w4133;
+    let w4181 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w4175), F64x4::from(w4180));
+    let w4184 = w1723 * w4133;
+    let w4185 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w4175), F64x4::from(w4184));
+    let w4186 = 0.0161151 * w4185;
+    let w4187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w4181), F64x4::from(w4186));
+    let w4188 = w4178 + w4187;
+    let w4191 = w1508 * w4140;
+    let w4192 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4169), F64x4::from(w4191));
+    let w4194 = w18 * w4147;
+    let w4195 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1508), F64x4::from(w4137), F64x4::from(w4194));
+    let w4197 = 0.00836255 * w4133;
+    let w4198 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w4195), F64x4::from(w4197));
+    let w4199 = w4192 - w4198;
+    let w4202 = w1475 * w4163;
+    let w4203 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w4151), F64x4::from(w4202));
+    let w4205 = 0.234111 * w4147;
+    let w4206 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w4137), F64x4::from(w4205));
+    let w4207 = w4203 + w4206;
+    let w4209 = 0.0991252 * w4195;
+    let w4210 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w4175), F64x4::from(w4209));
+    let w4211 = w4207 + w4210;
+    let w4212 = w1723 * w4211;
+    let w4213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w4199), F64x4::from(w4212));
+    let w4215 = 0.00922228 * w4181;
+    let w4216 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w4195), F64x4::from(w4215));
+    let w4217 = w4213 - w4216;
+    let w4218 = w1750 * w4217;
+    let w4219 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4188), F64x4::from(w4218));
+    let w4222 = w1750 * w4195;
+    let w4223 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4185), F64x4::from(w4222));
+    let w4224 = 0.0249713 * w4223;
+    let w4225 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w4181), F64x4::from(w4224));
+    let w4226 = w4219 + w4225;
+    let w4228 = w1959 * w4181;
+    let w4229 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w4223), F64x4::from(w4228));
+    let w4232 = w1965 * w4181;
+    let w4233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w4223), F64x4::from(w4232));
+    let w4234 = 0.00435101 * w4233;
+    let w4235 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w4229), F64x4::from(w4234));
+    let w4236 = w4226 + w4235;
+    let w4239 = w1750 * w4188;
+    let w4240 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4217), F64x4::from(w4239));
+    let w4242 = w14 * w4195;
+    let w4243 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w4185), F64x4::from(w4242));
+    let w4245 = -0.00318781 * w4181;
+    let w4246 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w4243), F64x4::from(w4245));
+    let w4247 = w4240 - w4246;
+    let w4250 = w1717 * w4211;
+    let w4251 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w4199), F64x4::from(w4250));
+    let w4253 = 0.135388 * w4195;
+    let w4254 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w4185), F64x4::from(w4253));
+    let w4255 = w4251 + w4254;
+    let w4257 = 0.136904 * w4243;
+    let w4258 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w4223), F64x4::from(w4257));
+    let w4259 = w4255 + w4258;
+    let w4260 = w1965 * w4259;
+    let w4261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w4247), F64x4::from(w4260));
+    let w4263 = 0.00863536 * w4229;
+    let w4264 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w4243), F64x4::from(w4263));
+    let w4265 = w4261 - w4264;
+    let w4266 = w1992 * w4265;
+    let w4267 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4236), F64x4::from(w4266));
+    let w4270 = w1992 * w4243;
+    let w4271 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4233), F64x4::from(w4270));
+    let w4272 = 0.012454 * w4271;
+    let w4273 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w4229), F64x4::from(w4272));
+    let w4274 = w4267 + w4273;
+    let w4276 = w2201 * w4229;
+    let w4277 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w4271), F64x4::from(w4276));
+    let w4280 = w2207 * w4229;
+    let w4281 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w4271), F64x4::from(w4280));
+    let w4282 = -0.00364211 * w4281;
+    let w4283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w4277), F64x4::from(w4282));
+    let w4284 = w4274 + w4283;
+    let w4287 = w1992 * w4236;
+    let w4288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4265), F64x4::from(w4287));
+    let w4290 = w10 * w4243;
+    let w4291 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w4233), F64x4::from(w4290));
+    let w4293 = 0.012198 * w4229;
+    let w4294 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w4291), F64x4::from(w4293));
+    let w4295 = w4288 - w4294;
+    let w4298 = w1959 * w4259;
+    let w4299 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w4247), F64x4::from(w4298));
+    let w4301 = 0.216542 * w4243;
+    let w4302 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w4233), F64x4::from(w4301));
+    let w4303 = w4299 + w4302;
+    let w4305 = 0.126532 * w4291;
+    let w4306 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w4271), F64x4::from(w4305));
+    let w4307 = w4303 + w4306;
+    let w4308 = w2207 * w4307;
+    let w4309 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w4295), F64x4::from(w4308));
+    let w4311 = -0.00212636 * w4277;
+    let w4312 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w4291), F64x4::from(w4311));
+    let w4313 = w4309 - w4312;
+    let w4314 = w2234 * w4313;
+    let w4315 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4284), F64x4::from(w4314));
+    let w4318 = w2234 * w4291;
+    let w4319 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4281), F64x4::from(w4318));
+    let w4320 = 0.00388518 * w4319;
+    let w4321 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w4277), F64x4::from(w4320));
+    let w4322 = w4315 + w4321;
+    let w4324 = w2443 * w4277;
+    let w4325 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w4319), F64x4::from(w4324));
+    let w4328 = w2449 * w4277;
+    let w4329 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w4319), F64x4::from(w4328));
+    let w4330 = 0.00550953 * w4329;
+    let w4331 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w4325), F64x4::from(w4330));
+    let w4332 = w4322 + w4331;
+    let w4335 = w2234 * w4284;
+    let w4336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4313), F64x4::from(w4335));
+    let w4338 = w6 * w4291;
+    let w4339 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w4281), F64x4::from(w4338));
+    let w4341 = 0.0218879 * w4277;
+    let w4342 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w4339), F64x4::from(w4341));
+    let w4343 = w4336 - w4342;
+    let w4346 = w2201 * w4307;
+    let w4347 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w4295), F64x4::from(w4346));
+    let w4349 = 0.239596 * w4291;
+    let w4350 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w4281), F64x4::from(w4349));
+    let w4351 = w4347 + w4350;
+    let w4353 = 0.232063 * w4339;
+    let w4354 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w4319), F64x4::from(w4353));
+    let w4355 = w4351 + w4354;
+    let w4356 = w2449 * w4355;
+    let w4357 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w4343), F64x4::from(w4356));
+    let w4359 = 0.0297123 * w4325;
+    let w4360 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w4339), F64x4::from(w4359));
+    let w4361 = w4357 - w4360;
+    let w4362 = w2476 * w4361;
+    let w4363 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w4332), F64x4::from(w4362));
+    let w4366 = w2476 * w4339;
+    let w4367 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w4329), F64x4::from(w4366));
+    let w4368 = 0.0057151 * w4367;
+    let w4369 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w4325), F64x4::from(w4368));
+    let w4370 = w4363 + w4369;
+    let w8489 = w2443 * w4085;
+    let w8490 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w4073), F64x4::from(w8489));
+    let w8492 = 0.125801 * w4069;
+    let w8493 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w4059), F64x4::from(w8492));
+    let w8494 = w8490 + w8493;
+    let w8496 = w2443 * w4355;
+    let w8497 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w4343), F64x4::from(w8496));
+    let w8499 = 0.125801 * w4339;
+    let w8500 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w4329), F64x4::from(w8499));
+    let w8501 = w8497 + w8500;
+    mass_matrix[0][12] = F64x4::from(w4100);
+    mass_matrix[0][13] = F64x4::from(w4370);
+    mass_matrix[1][12] = F64x4::from(w8494);
+    mass_matrix[1][13] = F64x4::from(w8501);
+    mass_matrix[2][12] = F64x4::from(w4052);
+    mass_matrix[2][13] = F64x4::from(w4322);
+    mass_matrix[3][12] = F64x4::from(w4081);
+    mass_matrix[3][13] = F64x4::from(w4351);
+    mass_matrix[4][12] = F64x4::from(w4004);
+    mass_matrix[4][13] = F64x4::from(w4274);
+    mass_matrix[5][12] = F64x4::from(w4033);
+    mass_matrix[5][13] = F64x4::from(w4303);
+    mass_matrix[6][12] = F64x4::from(w3956);
+    mass_matrix[6][13] = F64x4::from(w4226);
+    mass_matrix[7][12] = F64x4::from(w3985);
+    mass_matrix[7][13] = F64x4::from(w4255);
+    mass_matrix[8][12] = F64x4::from(w3908);
+    mass_matrix[8][13] = F64x4::from(w4178);
+    mass_matrix[9][12] = F64x4::from(w3937);
+    mass_matrix[9][13] = F64x4::from(w4207);
+    mass_matrix[10][12] = F64x4::from(w3867);
+    mass_matrix[10][13] = F64x4::from(w4130);
+    mass_matrix[11][12] = F64x4::from(w3889);
+    mass_matrix[11][13] = F64x4::from(w4159);
+    mass_matrix[12][0] = F64x4::from(w4100);
+    mass_matrix[12][1] = F64x4::from(w8494);
+    mass_matrix[12][2] = F64x4::from(w4052);
+    mass_matrix[12][3] = F64x4::from(w4081);
+    mass_matrix[12][4] = F64x4::from(w4004);
+    mass_matrix[12][5] = F64x4::from(w4033);
+    mass_matrix[12][6] = F64x4::from(w3956);
+    mass_matrix[12][7] = F64x4::from(w3985);
+    mass_matrix[12][8] = F64x4::from(w3908);
+    mass_matrix[12][9] = F64x4::from(w3937);
+    mass_matrix[12][10] = F64x4::from(w3867);
+    mass_matrix[12][11] = F64x4::from(w3889);
+    mass_matrix[12][12] = F64x4::from(w1228);
+    mass_matrix[12][13] = F64x4::from(w4101);
+    mass_matrix[13][0] = F64x4::from(w4370);
+    mass_matrix[13][1] = F64x4::from(w8501);
+    mass_matrix[13][2] = F64x4::from(w4322);
+    mass_matrix[13][3] = F64x4::from(w4351);
+    mass_matrix[13][4] = F64x4::from(w4274);
+    mass_matrix[13][5] = F64x4::from(w4303);
+    mass_matrix[13][6] = F64x4::from(w4226);
+    mass_matrix[13][7] = F64x4::from(w4255);
+    mass_matrix[13][8] = F64x4::from(w4178);
+    mass_matrix[13][9] = F64x4::from(w4207);
+    mass_matrix[13][10] = F64x4::from(w4130);
+    mass_matrix[13][11] = F64x4::from(w4159);
+    mass_matrix[13][12] = F64x4::from(w4101);
+    mass_matrix[13][13] = F64x4::from(w1417);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 4: columns 14..16 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_4<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w967 = shared[90];
+    let w968 = shared[91];
+    let w979 = shared[92];
+    let w980 = shared[93];
+    let w986 = shared[94];
+    let w997 = shared[95];
+    let w991 = shared[96];
+    let w1003 = shared[97];
+    let w1008 = shared[98];
+    let w1010 = shared[99];
+    let w1078 = shared[102];
+    let w1084 = shared[103];
+    let w1089 = shared[104];
+    let w1119 = shared[105];
+    let w1149 = shared[106];
+    let w1159 = shared[107];
+    let w1175 = shared[108];
+    let w1239 = shared[114];
+    let w1233 = shared[115];
+    let w1290 = shared[119];
+    let w1295 = shared[120];
+    let w1481 = shared[133];
+    let w1475 = shared[134];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let w4374 = w986 + w1010;
+    let w4376 = w1084 - w1089;
+    let w4377 = w1024 * w4376;
+    let w4378 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w4374), F64x4::from(w4377));
+    let w4380 = w26 * w1008;
+    let w4381 = -0.0187155 * w4380;
+    let w4382 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w1003), F64x4::from(w4381));
+    let w4383 = w4378 + w4382;
+    let w4385 = w1239 * w4380;
+    let w4386 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w1003), F64x4::from(w4385));
+    let w4389 = w1239 * w1003;
+    let w4390 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w4380), F64x4::from(w4389));
+    let w4391 = 0.00638797 * w4390;
+    let w4392 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w4386), F64x4::from(w4391));
+    let w4393 = w4383 + w4392;
+    let w4396 = w1024 * w4374;
+    let w4397 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w4376), F64x4::from(w4396));
+    let w4398 = w1024 * w1008;
+    let w4400 = -0.028269 * w1003;
+    let w4401 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w4398), F64x4::from(w4400));
+    let w4402 = w4397 + w4401;
+    let w4405 = w1290 - w1295;
+    let w4407 = 0.152417 * w4398;
+    let w4408 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w4380), F64x4::from(w4407));
+    let w4409 = w4405 - w4408;
+    let w4410 = w1239 * w4409;
+    let w4411 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w4402), F64x4::from(w4410));
+    let w4413 = -0.0197775 * w4386;
+    let w4414 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w4398), F64x4::from(w4413));
+    let w4415 = w4411 + w4414;
+    let w4416 = w1266 * w4415;
+    let w4417 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w4393), F64x4::from(w4416));
+    let w4420 = w22 * w4390;
+    let w4421 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1266), F64x4::from(w4398), F64x4::from(w4420));
+    let w4422 = 0.00136557 * w4421;
+    let w4423 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w4386), F64x4::from(w4422));
+    let w4424 = w4417 + w4423;
+    let w4426 = w1475 * w4386;
+    let w4427 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w4421), F64x4::from(w4426));
+    let w4430 = w1481 * w4386;
+    let w4431 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w4421), F64x4::from(w4430));
+    let w4432 = 0.0243559 * w4431;
+    let w4433 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w4427), F64x4::from(w4432));
+    let w4434 = w4424 + w4433;
+    let w4437 = w1266 * w4393;
+    let w4438 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w4415), F64x4::from(w4437));
+    let w4440 = w22 * w4398;
+    let w4441 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1266), F64x4::from(w4390), F64x4::from(w4440));
+    let w4443 = 0.0211146 * w4386;
+    let w4444 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w4441), F64x4::from(w4443));
+    let w4445 = w4438 + w4444;
+    let w4448 = w1233 * w4409;
+    let w4449 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w4402), F64x4::from(w4448));
+    let w4451 = 0.165981 * w4398;
+    let w4452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w4390), F64x4::from(w4451));
+    let w4453 = w4449 - w4452;
+    let w4455 = 0.0864278 * w4441;
+    let w4456 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w4421), F64x4::from(w4455));
+    let w4457 = w4453 + w4456;
+    let w4458 = w1481 * w4457;
+    let w4459 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w4445), F64x4::from(w4458));
+    let w4461 = 0.0268581 * w4427;
+    let w4462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w4441), F64x4::from(w4461));
+    let w4463 = w4459 + w4462;
+    let w4464 = w1508 * w4463;
+    let w4465 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4434), F64x4::from(w4464));
+    let w4468 = w1508 * w4441;
+    let w4469 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4431), F64x4::from(w4468));
+    let w4470 = 0.024768 * w4469;
+    let w4471 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w4427), F64x4::from(w4470));
+    let w4472 = w4465 + w4471;
+    let w4474 = w1717 * w4427;
+    let w4475 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w4469), F64x4::from(w4474));
+    let w4478 = w1723 * w4427;
+    let w4479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w4469), F64x4::from(w4478));
+    let w4480 = 0.0161151 * w4479;
+    let w4481 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w4475), F64x4::from(w4480));
+    let w4482 = w4472 + w4481;
+    let w4485 = w1508 * w4434;
+    let w4486 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4463), F64x4::from(w4485));
+    let w4488 = w1508 * w4431;
+    let w4489 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4441), F64x4::from(w4488));
+    let w4491 = 0.00836255 * w4427;
+    let w4492 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w4489), F64x4::from(w4491));
+    let w4493 = w4486 + w4492;
+    let w4496 = w1475 * w4457;
+    let w4497 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w4445), F64x4::from(w4496));
+    let w4499 = 0.234111 * w4441;
+    let w4500 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w4431), F64x4::from(w4499));
+    let w4501 = w4497 + w4500;
+    let w4503 = 0.0991252 * w4489;
+    let w4504 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w4469), F64x4::from(w4503));
+    let w4505 = w4501 + w4504;
+    let w4506 = w1723 * w4505;
+    let w4507 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w4493), F64x4::from(w4506));
+    let w4509 = 0.00922228 * w4475;
+    let w4510 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w4489), F64x4::from(w4509));
+    let w4511 = w4507 + w4510;
+    let w4512 = w1750 * w4511;
+    let w4513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4482), F64x4::from(w4512));
+    let w4516 = w1750 * w4489;
+    let w4517 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4479), F64x4::from(w4516));
+    let w4518 = 0.0249713 * w4517;
+    let w4519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w4475), F64x4::from(w4518));
+    let w4520 = w4513 + w4519;
+    let w4522 = w1959 * w4475;
+    let w4523 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w4517), F64x4::from(w4522));
+    let w4526 = w1965 * w4475;
+    let w4527 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w4517), F64x4::from(w4526));
+    let w4528 = 0.00435101 * w4527;
+    let w4529 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w4523), F64x4::from(w4528));
+    let w4530 = w4520 + w4529;
+    let w4533 = w1750 * w4482;
+    let w4534 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4511), F64x4::from(w4533));
+    let w4536 = w1750 * w4479;
+    let w4537 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4489), F64x4::from(w4536));
+    let w4539 = -0.00318781 * w4475;
+    let w4540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w4537), F64x4::from(w4539));
+    let w4541 = w4534 + w4540;
+    let w4544 = w1717 * w4505;
+    let w4545 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w4493), F64x4::from(w4544));
+    let w4547 = 0.135388 * w4489;
+    let w4548 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w4479), F64x4::from(w4547));
+    let w4549 = w4545 + w4548;
+    let w4551 = 0.136904 * w4537;
+    let w4552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w4517), F64x4::from(w4551));
+    let w4553 = w4549 + w4552;
+    let w4554 = w1965 * w4553;
+    let w4555 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w4541), F64x4::from(w4554));
+    let w4557 = 0.00863536 * w4523;
+    let w4558 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w4537), F64x4::from(w4557));
+    let w4559 = w4555 + w4558;
+    let w4560 = w1992 * w4559;
+    let w4561 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4530), F64x4::from(w4560));
+    let w4564 = w1992 * w4537;
+    let w4565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4527), F64x4::from(w4564));
+    let w4566 = 0.012454 * w4565;
+    let w4567 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w4523), F64x4::from(w4566));
+    let w4568 = w4561 + w4567;
+    let w4570 = w2201 * w4523;
+    let w4571 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w4565), F64x4::from(w4570));
+    let w4574 = w2207 * w4523;
+    let w4575 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w4565), F64x4::from(w4574));
+    let w4576 = -0.00364211 * w4575;
+    let w4577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w4571), F64x4::from(w4576));
+    let w4578 = w4568 + w4577;
+    let w4581 = w1992 * w4530;
+    let w4582 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4559), F64x4::from(w4581));
+    let w4584 = w1992 * w4527;
+    let w4585 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4537), F64x4::from(w4584));
+    let w4587 = 0.012198 * w4523;
+    let w4588 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w4585), F64x4::from(w4587));
+    let w4589 = w4582 + w4588;
+    let w4592 = w1959 * w4553;
+    let w4593 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w4541), F64x4::from(w4592));
+    let w4595 = 0.216542 * w4537;
+    let w4596 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w4527), F64x4::from(w4595));
+    let w4597 = w4593 + w4596;
+    let w4599 = 0.126532 * w4585;
+    let w4600 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w4565), F64x4::from(w4599));
+    let w4601 = w4597 + w4600;
+    let w4602 = w2207 * w4601;
+    let w4603 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w4589), F64x4::from(w4602));
+    let w4605 = -0.00212636 * w4571;
+    let w4606 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w4585), F64x4::from(w4605));
+    let w4607 = w4603 + w4606;
+    let w4608 = w2234 * w4607;
+    let w4609 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4578), F64x4::from(w4608));
+    let w4612 = w2234 * w4585;
+    let w4613 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4575), F64x4::from(w4612));
+    let w4614 = 0.00388518 * w4613;
+    let w4615 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w4571), F64x4::from(w4614));
+    let w4616 = w4609 + w4615;
+    let w4618 = w2443 * w4571;
+    let w4619 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w4613), F64x4::from(w4618));
+    let w4622 = w2449 * w4571;
+    let w4623 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w4613), F64x4::from(w4622));
+    let w4624 = 0.00550953 * w4623;
+    let w4625 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w4619), F64x4::from(w4624));
+    let w4626 = w4616 + w4625;
+    let w4629 = w2234 * w4578;
+    let w4630 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4607), F64x4::from(w4629));
+    let w4632 = w2234 * w4575;
+    let w4633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4585), F64x4::from(w4632));
+    let w4635 = 0.0218879 * w4571;
+    let w4636 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w4633), F64x4::from(w4635));
+    let w4637 = w4630 + w4636;
+    let w4640 = w2201 * w4601;
+    let w4641 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w4589), F64x4::from(w4640));
+    let w4643 = 0.239596 * w4585;
+    let w4644 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w4575), F64x4::from(w4643));
+    let w4645 = w4641 + w4644;
+    let w4647 = 0.232063 * w4633;
+    let w4648 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w4613), F64x4::from(w4647));
+    let w4649 = w4645 + w4648;
+    let w4650 = w2449 * w4649;
+    let w4651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w4637), F64x4::from(w4650));
+    let w4653 = 0.0297123 * w4619;
+    let w4654 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w4633), F64x4::from(w4653));
+    let w4655 = w4651 + w4654;
+    let w4656 = w2476 * w4655;
+    let w4657 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w4626), F64x4::from(w4656));
+    let w4660 = w2476 * w4633;
+    let w4661 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w4623), F64x4::from(w4660));
+    let w4662 = 0.0057151 * w4661;
+    let w4663 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w4619), F64x4::from(w4662));
+    let w4664 = w4657 + w4663;
+    let w4665 = w1119 - w1078;
+    let w4666 = w997 * w979;
+    let w4668 = w991 * w979;
+    let w4669 = 0.0164163 * w4668;
+    let w4670 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0865072), F64x4::from(w4666), F64x4::from(w4669));
+    let w4671 = w4665 + w4670;
+    let w4675 = w1159 - w1149;
+    let w4678 = w980 + w968;
+    let w4679 = w1175 + w4678;
+    let w4680 = w997 * w4679;
+    let w4681 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w4675), F64x4::from(w4680));
+    let w4683 = -0.00054322 * w4666;
+    let w4684 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0164163), F64x4::from(w967), F64x4::from(w4683));
+    let w4685 = w4681 - w4684;
+    let w4686 = w1024 * w4685;
+    let w4687 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w4671), F64x4::from(w4686));
+    let w4690 = w1024 * w967;
+    let w4691 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w4668), F64x4::from(w4690));
+    let w4692 = -0.0187155 * w4691;
+    let w4693 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w4666), F64x4::from(w4692));
+    let w4694 = w4687 + w4693;
+    let w4696 = w1233 * w4666;
+    let w4697 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w4691), F64x4::from(w4696));
+    let w4700 = w1239 * w4666;
+    let w4701 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w4691), F64x4::from(w4700));
+    let w4702 = 0.00638797 * w4701;
+    let w4703 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w4697), F64x4::from(w4702));
+    let w4704 = w4694 + w4703;
+    let w4707 = w1024 * w4671;
+    let w4708 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w4685), F64x4::from(w4707));
+    let w4710 = w26 * w967;
+    let w4711 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1024), F64x4::from(w4668), F64x4::from(w4710));
+    let w4713 = -0.028269 * w4666;
+    let w4714 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w4711), F64x4::from(w4713));
+    let w4715 = w4708 - w4714;
+    let w4718 = w991 * w4679;
+    let w4719 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w4675), F64x4::from(w4718));
+    let w4721 = 0.0865072 * w967;
+    let w4722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00054322), F64x4::from(w4668), F64x4::from(w4721));
+    let w4723 = w4719 + w4722;
+    let w4725 = 0.152417 * w4711;
+    let w4726 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w4691), F64x4::from(w4725));
+    let w4727 = w4723 + w4726;
+    let w4728 = w1239 * w4727;
+    let w4729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w4715), F64x4::from(w4728));
+    let w4731 = -0.0197775 * w4697;
+    let w4732 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w4711), F64x4::from(w4731));
+    let w4733 = w4729 - w4732;
+    let w4734 = w1266 * w4733;
+    let w4735 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w4704), F64x4::from(w4734));
+    let w4738 = w1266 * w4711;
+    let w4739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w4701), F64x4::from(w4738));
+    let w4740 = 0.00136557 * w4739;
+    let w4741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w4697), F64x4::from(w4740));
+    let w4742 = w4735 + w4741;
+    let w4744 = w1475 * w4697;
+    let w4745 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w4739), F64x4::from(w4744));
+    let w4748 = w1481 * w4697;
+    let w4749 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w4739), F64x4::from(w4748));
+    let w4750 = 0.0243559 * w4749;
+    let w4751 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w4745), F64x4::from(w4750));
+    let w4752 = w4742 + w4751;
+    let w4755 = w1266 * w4704;
+    let w4756 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w4733), F64x4::from(w4755));
+    let w4758 = w22 * w4711;
+    let w4759 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1266), F64x4::from(w4701), F64x4::from(w4758));
+    let w4761 = 0.0211146 * w4697;
+    let w4762 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w4759), F64x4::from(w4761));
+    let w4763 = w4756 - w4762;
+    let w4766 = w1233 * w4727;
+    let w4767 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w4715), F64x4::from(w4766));
+    let w4769 = 0.165981 * w4711;
+    let w4770 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w4701), F64x4::from(w4769));
+    let w4771 = w4767 + w4770;
+    let w4773 = 0.0864278 * w4759;
+    let w4774 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w4739), F64x4::from(w4773));
+    let w4775 = w4771 + w4774;
+    let w4776 = w1481 * w4775;
+    let w4777 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w4763), F64x4::from(w4776));
+    let w4779 = 0.0268581 * w4745;
+    let w4780 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w4759), F64x4::from(w4779));
+    let w4781 = w4777 - w4780;
+    let w4782 = w1508 * w4781;
+    let w4783 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4752), F64x4::from(w4782));
+    let w4786 = w1508 * w4759;
+    let w4787 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4749), F64x4::from(w4786));
+    let w4788 = 0.024768 * w4787;
+    let w4789 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w4745), F64x4::from(w4788));
+    let w4790 = w4783 + w4789;
+    let w4792 = w1717 * w4745;
+    let w4793 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w4787), F64x4::from(w4792));
+    let w4796 = w1723 * w4745;
+    let w4797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w4787), F64x4::from(w4796));
+    let w4798 = 0.0161151 * w4797;
+    let w4799 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w4793), F64x4::from(w4798));
+    let w4800 = w4790 + w4799;
+    let w4803 = w1508 * w4752;
+    let w4804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w4781), F64x4::from(w4803));
+    let w4806 = w18 * w4759;
+    let w4807 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1508), F64x4::from(w4749), F64x4::from(w4806));
+    let w4809 = 0.00836255 * w4745;
+    let w4810 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w4807), F64x4::from(w4809));
+    let w4811 = w4804 - w4810;
+    let w4814 = w1475 * w4775;
+    let w4815 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w4763), F64x4::from(w4814));
+    let w4817 = 0.234111 * w4759;
+    let w4818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w4749), F64x4::from(w4817));
+    let w4819 = w4815 + w4818;
+    let w4821 = 0.0991252 * w4807;
+    let w4822 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w4787), F64x4::from(w4821));
+    let w4823 = w4819 + w4822;
+    let w4824 = w1723 * w4823;
+    let w4825 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w4811), F64x4::from(w4824));
+    let w4827 = 0.00922228 * w4793;
+    let w4828 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w4807), F64x4::from(w4827));
+    let w4829 = w4825 - w4828;
+    let w4830 = w1750 * w4829;
+    let w4831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4800), F64x4::from(w4830));
+    let w4834 = w1750 * w4807;
+    let w4835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4797), F64x4::from(w4834));
+    let w4836 = 0.0249713 * w4835;
+    let w4837 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w4793), F64x4::from(w4836));
+    let w4838 = w4831 + w4837;
+    let w4840 = w1959 * w4793;
+    let w4841 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w4835), F64x4::from(w4840));
+    let w4844 = w1965 * w4793;
+    let w4845 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w4835), F64x4::from(w4844));
+    let w4846 = 0.00435101 * w4845;
+    let w4847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w4841), F64x4::from(w4846));
+    let w4848 = w4838 + w4847;
+    let w4851 = w1750 * w4800;
+    let w4852 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w4829), F64x4::from(w4851));
+    let w4854 = w14 * w4807;
+    let w4855 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w4797), F64x4::from(w4854));
+    let w4857 = -0.00318781 * w4793;
+    let w4858 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w4855), F64x4::from(w4857));
+    let w4859 = w4852 - w4858;
+    let w4862 = w1717 * w4823;
+    let w4863 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w4811), F64x4::from(w4862));
+    let w4865 = 0.135388 * w4807;
+    let w4866 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w4797), F64x4::from(w4865));
+    let w4867 = w4863 + w4866;
+    let w4869 = 0.136904 * w4855;
+    let w4870 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w4835), F64x4::from(w4869));
+    let w4871 = w4867 + w4870;
+    let w4872 = w1965 * w4871;
+    let w4873 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w4859), F64x4::from(w4872));
+    let w4875 = 0.00863536 * w4841;
+    let w4876 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w4855), F64x4::from(w4875));
+    let w4877 = w4873 - w4876;
+    let w4878 = w1992 * w4877;
+    let w4879 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4848), F64x4::from(w4878));
+    let w4882 = w1992 * w4855;
+    let w4883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4845), F64x4::from(w4882));
+    let w4884 = 0.012454 * w4883;
+    let w4885 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w4841), F64x4::from(w4884));
+    let w4886 = w4879 + w4885;
+    let w4888 = w2201 * w4841;
+    let w4889 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w4883), F64x4::from(w4888));
+    let w4892 = w2207 * w4841;
+    let w4893 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w4883), F64x4::from(w4892));
+    let w4894 = -0.00364211 * w4893;
+    let w4895 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w4889), F64x4::from(w4894));
+    let w4896 = w4886 + w4895;
+    let w4899 = w1992 * w4848;
+    let w4900 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w4877), F64x4::from(w4899));
+    let w4902 = w10 * w4855;
+    let w4903 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w4845), F64x4::from(w4902));
+    let w4905 = 0.012198 * w4841;
+    let w4906 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w4903), F64x4::from(w4905));
+    let w4907 = w4900 - w4906;
+    let w4910 = w1959 * w4871;
+    let w4911 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w4859), F64x4::from(w4910));
+    let w4913 = 0.216542 * w4855;
+    let w4914 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w4845), F64x4::from(w4913));
+    let w4915 = w4911 + w4914;
+    let w4917 = 0.126532 * w4903;
+    let w4918 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w4883), F64x4::from(w4917));
+    let w4919 = w4915 + w4918;
+    let w4920 = w2207 * w4919;
+    let w4921 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w4907), F64x4::from(w4920));
+    let w4923 = -0.00212636 * w4889;
+    let w4924 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w4903), F64x4::from(w4923));
+    let w4925 = w4921 - w4924;
+    let w4926 = w2234 * w4925;
+    let w4927 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4896), F64x4::from(w4926));
+    let w4930 = w2234 * w4903;
+    let w4931 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4893), F64x4::from(w4930));
+    let w4932 = 0.00388518 * w4931;
+    let w4933 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w4889), F64x4::from(w4932));
+    let w4934 = w4927 + w4933;
+    let w4936 = w2443 * w4889;
+    let w4937 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w4931), F64x4::from(w4936));
+    let w4940 = w2449 * w4889;
+    let w4941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w4931), F64x4::from(w4940));
+    let w4942 = 0.00550953 * w4941;
+    let w4943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w4937), F64x4::from(w4942));
+    let w4944 = w4934 + w4943;
+    let w4947 = w2234 * w4896;
+    let w4948 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w4925), F64x4::from(w4947));
+    let w4950 = w6 * w4903;
+    let w4951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w4893), F64x4::from(w4950));
+    let w4953 = 0.0218879 * w4889;
+    let w4954 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w4951), F64x4::from(w4953));
+    let w4955 = w4948 - w4954;
+    let w4958 = w2201 * w4919;
+    let w4959 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w4907), F64x4::from(w4958));
+    let w4961 = 0.239596 * w4903;
+    let w4962 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w4893), F64x4::from(w4961));
+    let w4963 = w4959 + w4962;
+    let w4965 = 0.232063 * w4951;
+    let w4966 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w4931), F64x4::from(w4965));
+    let w4967 = w4963 + w4966;
+    let w4968 = w2449 * w4967;
+    let w4969 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w4955), F64x4::from(w4968));
+    let w4971 = 0.0297123 * w4937;
+    let w4972 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w4951), F64x4::from(w4971));
+    let w4973 = w4969 - w4972;
+    let w4974 = w2476 * w4973;
+    let w4975 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w4944), F64x4::from(w4974));
+    let w4978 = w2476 * w4951;
+    let w4979 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w4941), F64x4::from(w4978));
+    let w4980 = 0.0057151 * w4979;
+    let w4981 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w4937), F64x4::from(w4980));
+    let w4982 = w4975 + w4981;
+    let w8503 = w2443 * w4649;
+    let w8504 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w4637), F64x4::from(w8503));
+    let w8506 = 0.125801 * w4633;
+    let w8507 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w4623), F64x4::from(w8506));
+    let w8508 = w8504 + w8507;
+    let w8510 = w2443 * w4967;
+    let w8511 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w4955), F64x4::from(w8510));
+    let w8513 = 0.125801 * w4951;
+    let w8514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w4941), F64x4::from(w8513));
+    let w8515 = w8511 + w8514;
+    mass_matrix[0][14] = F64x4::from(w4664);
+    mass_matrix[0][15] = F64x4::from(w4982);
+    mass_matrix[1][14] = F64x4::from(w8508);
+    mass_matrix[1][15] = F64x4::from(w8515);
+    mass_matrix[2][14] = F64x4::from(w4616);
+    mass_matrix[2][15] = F64x4::from(w4934);
+    mass_matrix[3][14] = F64x4::from(w4645);
+    mass_matrix[3][15] = F64x4::from(w4963);
+    mass_matrix[4][14] = F64x4::from(w4568);
+    mass_matrix[4][15] = F64x4::from(w4886);
+    mass_matrix[5][14] = F64x4::from(w4597);
+    mass_matrix[5][15] = F64x4::from(w4915);
+    mass_matrix[6][14] = F64x4::from(w4520);
+    mass_matrix[6][15] = F64x4::from(w4838);
+    mass_matrix[7][14] = F64x4::from(w4549);
+    mass_matrix[7][15] = F64x4::from(w4867);
+    mass_matrix[8][14] = F64x4::from(w4472);
+    mass_matrix[8][15] = F64x4::from(w4790);
+    mass_matrix[9][14] = F64x4::from(w4501);
+    mass_matrix[9][15] = F64x4::from(w4819);
+    mass_matrix[10][14] = F64x4::from(w4424);
+    mass_matrix[10][15] = F64x4::from(w4742);
+    mass_matrix[11][14] = F64x4::from(w4453);
+    mass_matrix[11][15] = F64x4::from(w4771);
+    mass_matrix[12][14] = F64x4::from(w4383);
+    mass_matrix[12][15] = F64x4::from(w4694);
+    mass_matrix[13][14] = F64x4::from(w4405);
+    mass_matrix[13][15] = F64x4::from(w4723);
+    mass_matrix[14][0] = F64x4::from(w4664);
+    mass_matrix[14][1] = F64x4::from(w8508);
+    mass_matrix[14][2] = F64x4::from(w4616);
+    mass_matrix[14][3] = F64x4::from(w4645);
+    mass_matrix[14][4] = F64x4::from(w4568);
+    mass_matrix[14][5] = F64x4::from(w4597);
+    mass_matrix[14][6] = F64x4::from(w4520);
+    mass_matrix[14][7] = F64x4::from(w4549);
+    mass_matrix[14][8] = F64x4::from(w4472);
+    mass_matrix[14][9] = F64x4::from(w4501);
+    mass_matrix[14][10] = F64x4::from(w4424);
+    mass_matrix[14][11] = F64x4::from(w4453);
+    mass_matrix[14][12] = F64x4::from(w4383);
+    mass_matrix[14][13] = F64x4::from(w4405);
+    mass_matrix[14][14] = F64x4::from(w986);
+    mass_matrix[14][15] = F64x4::from(w4665);
+    mass_matrix[15][0] = F64x4::from(w4982);
+    mass_matrix[15][1] = F64x4::from(w8515);
+    mass_matrix[15][2] = F64x4::from(w4934);
+    mass_matrix[15][3] = F64x4::from(w4963);
+    mass_matrix[15][4] = F64x4::from(w4886);
+    mass_matrix[15][5] = F64x4::from(w4915);
+    mass_matrix[15][6] = F64x4::from(w4838);
+    mass_matrix[15][7] = F64x4::from(w4867);
+    mass_matrix[15][8] = F64x4::from(w4790);
+    mass_matrix[15][9] = F64x4::from(w4819);
+    mass_matrix[15][10] = F64x4::from(w4742);
+    mass_matrix[15][11] = F64x4::from(w4771);
+    mass_matrix[15][12] = F64x4::from(w4694);
+    mass_matrix[15][13] = F64x4::from(w4723);
+    mass_matrix[15][14] = F64x4::from(w4665);
+    mass_matrix[15][15] = F64x4::from(w1175);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 5: columns 16..18 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_5<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w725 = shared[71];
+    let w726 = shared[72];
+    let w737 = shared[73];
+    let w738 = shared[74];
+    let w744 = shared[75];
+    let w755 = shared[76];
+    let w749 = shared[77];
+    let w761 = shared[78];
+    let w766 = shared[79];
+    let w768 = shared[80];
+    let w836 = shared[83];
+    let w842 = shared[84];
+    let w847 = shared[85];
+    let w877 = shared[86];
+    let w907 = shared[87];
+    let w917 = shared[88];
+    let w933 = shared[89];
+    let w997 = shared[95];
+    let w991 = shared[96];
+    let w1048 = shared[100];
+    let w1053 = shared[101];
+    let w1239 = shared[114];
+    let w1233 = shared[115];
+    let w1481 = shared[133];
+    let w1475 = shared[134];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let w4986 = w744 + w768;
+    let w4988 = w842 - w847;
+    let w4989 = w782 * w4988;
+    let w4990 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4986), F64x4::from(w4989));
+    let w4992 = w30 * w766;
+    let w4993 = 0.013724 * w4992;
+    let w4994 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.189295), F64x4::from(w761), F64x4::from(w4993));
+    let w4995 = w4990 + w4994;
+    let w4997 = w997 * w4992;
+    let w4998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w761), F64x4::from(w4997));
+    let w5001 = w997 * w761;
+    let w5002 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w4992), F64x4::from(w5001));
+    let w5003 = 0.0164163 * w5002;
+    let w5004 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0865072), F64x4::from(w4998), F64x4::from(w5003));
+    let w5005 = w4995 + w5004;
+    let w5008 = w782 * w4986;
+    let w5009 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w4988), F64x4::from(w5008));
+    let w5010 = w782 * w766;
+    let w5012 = 0.0270345 * w761;
+    let w5013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.013724), F64x4::from(w5010), F64x4::from(w5012));
+    let w5014 = w5009 + w5013;
+    let w5017 = w1048 - w1053;
+    let w5019 = 0.189295 * w5010;
+    let w5020 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0270345), F64x4::from(w4992), F64x4::from(w5019));
+    let w5021 = w5017 - w5020;
+    let w5022 = w997 * w5021;
+    let w5023 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w5014), F64x4::from(w5022));
+    let w5025 = -0.00054322 * w4998;
+    let w5026 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0164163), F64x4::from(w5010), F64x4::from(w5025));
+    let w5027 = w5023 + w5026;
+    let w5028 = w1024 * w5027;
+    let w5029 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w5005), F64x4::from(w5028));
+    let w5032 = w26 * w5002;
+    let w5033 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1024), F64x4::from(w5010), F64x4::from(w5032));
+    let w5034 = -0.0187155 * w5033;
+    let w5035 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w4998), F64x4::from(w5034));
+    let w5036 = w5029 + w5035;
+    let w5038 = w1233 * w4998;
+    let w5039 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w5033), F64x4::from(w5038));
+    let w5042 = w1239 * w4998;
+    let w5043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w5033), F64x4::from(w5042));
+    let w5044 = 0.00638797 * w5043;
+    let w5045 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w5039), F64x4::from(w5044));
+    let w5046 = w5036 + w5045;
+    let w5049 = w1024 * w5005;
+    let w5050 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w5027), F64x4::from(w5049));
+    let w5052 = w26 * w5010;
+    let w5053 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1024), F64x4::from(w5002), F64x4::from(w5052));
+    let w5055 = -0.028269 * w4998;
+    let w5056 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w5053), F64x4::from(w5055));
+    let w5057 = w5050 + w5056;
+    let w5060 = w991 * w5021;
+    let w5061 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w5014), F64x4::from(w5060));
+    let w5063 = 0.0865072 * w5010;
+    let w5064 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00054322), F64x4::from(w5002), F64x4::from(w5063));
+    let w5065 = w5061 - w5064;
+    let w5067 = 0.152417 * w5053;
+    let w5068 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w5033), F64x4::from(w5067));
+    let w5069 = w5065 + w5068;
+    let w5070 = w1239 * w5069;
+    let w5071 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w5057), F64x4::from(w5070));
+    let w5073 = -0.0197775 * w5039;
+    let w5074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w5053), F64x4::from(w5073));
+    let w5075 = w5071 + w5074;
+    let w5076 = w1266 * w5075;
+    let w5077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5046), F64x4::from(w5076));
+    let w5080 = w1266 * w5053;
+    let w5081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5043), F64x4::from(w5080));
+    let w5082 = 0.00136557 * w5081;
+    let w5083 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w5039), F64x4::from(w5082));
+    let w5084 = w5077 + w5083;
+    let w5086 = w1475 * w5039;
+    let w5087 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w5081), F64x4::from(w5086));
+    let w5090 = w1481 * w5039;
+    let w5091 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w5081), F64x4::from(w5090));
+    let w5092 = 0.0243559 * w5091;
+    let w5093 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w5087), F64x4::from(w5092));
+    let w5094 = w5084 + w5093;
+    let w5097 = w1266 * w5046;
+    let w5098 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5075), F64x4::from(w5097));
+    let w5100 = w1266 * w5043;
+    let w5101 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5053), F64x4::from(w5100));
+    let w5103 = 0.0211146 * w5039;
+    let w5104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w5101), F64x4::from(w5103));
+    let w5105 = w5098 + w5104;
+    let w5108 = w1233 * w5069;
+    let w5109 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w5057), F64x4::from(w5108));
+    let w5111 = 0.165981 * w5053;
+    let w5112 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w5043), F64x4::from(w5111));
+    let w5113 = w5109 + w5112;
+    let w5115 = 0.0864278 * w5101;
+    let w5116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w5081), F64x4::from(w5115));
+    let w5117 = w5113 + w5116;
+    let w5118 = w1481 * w5117;
+    let w5119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w5105), F64x4::from(w5118));
+    let w5121 = 0.0268581 * w5087;
+    let w5122 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w5101), F64x4::from(w5121));
+    let w5123 = w5119 + w5122;
+    let w5124 = w1508 * w5123;
+    let w5125 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5094), F64x4::from(w5124));
+    let w5128 = w1508 * w5101;
+    let w5129 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5091), F64x4::from(w5128));
+    let w5130 = 0.024768 * w5129;
+    let w5131 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w5087), F64x4::from(w5130));
+    let w5132 = w5125 + w5131;
+    let w5134 = w1717 * w5087;
+    let w5135 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w5129), F64x4::from(w5134));
+    let w5138 = w1723 * w5087;
+    let w5139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w5129), F64x4::from(w5138));
+    let w5140 = 0.0161151 * w5139;
+    let w5141 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w5135), F64x4::from(w5140));
+    let w5142 = w5132 + w5141;
+    let w5145 = w1508 * w5094;
+    let w5146 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5123), F64x4::from(w5145));
+    let w5148 = w1508 * w5091;
+    let w5149 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5101), F64x4::from(w5148));
+    let w5151 = 0.00836255 * w5087;
+    let w5152 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w5149), F64x4::from(w5151));
+    let w5153 = w5146 + w5152;
+    let w5156 = w1475 * w5117;
+    let w5157 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w5105), F64x4::from(w5156));
+    let w5159 = 0.234111 * w5101;
+    let w5160 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w5091), F64x4::from(w5159));
+    let w5161 = w5157 + w5160;
+    let w5163 = 0.0991252 * w5149;
+    let w5164 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w5129), F64x4::from(w5163));
+    let w5165 = w5161 + w5164;
+    let w5166 = w1723 * w5165;
+    let w5167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w5153), F64x4::from(w5166));
+    let w5169 = 0.00922228 * w5135;
+    let w5170 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w5149), F64x4::from(w5169));
+    let w5171 = w5167 + w5170;
+    let w5172 = w1750 * w5171;
+    let w5173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w5142), F64x4::from(w5172));
+    let w5176 = w1750 * w5149;
+    let w5177 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w5139), F64x4::from(w5176));
+    let w5178 = 0.0249713 * w5177;
+    let w5179 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w5135), F64x4::from(w5178));
+    let w5180 = w5173 + w5179;
+    let w5182 = w1959 * w5135;
+    let w5183 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w5177), F64x4::from(w5182));
+    let w5186 = w1965 * w5135;
+    let w5187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w5177), F64x4::from(w5186));
+    let w5188 = 0.00435101 * w5187;
+    let w5189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w5183), F64x4::from(w5188));
+    let w5190 = w5180 + w5189;
+    let w5193 = w1750 * w5142;
+    let w5194 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w5171), F64x4::from(w5193));
+    let w5196 = w1750 * w5139;
+    let w5197 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w5149), F64x4::from(w5196));
+    let w5199 = -0.00318781 * w5135;
+    let w5200 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w5197), F64x4::from(w5199));
+    let w5201 = w5194 + w5200;
+    let w5204 = w1717 * w5165;
+    let w5205 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w5153), F64x4::from(w5204));
+    let w5207 = 0.135388 * w5149;
+    let w5208 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w5139), F64x4::from(w5207));
+    let w5209 = w5205 + w5208;
+    let w5211 = 0.136904 * w5197;
+    let w5212 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w5177), F64x4::from(w5211));
+    let w5213 = w5209 + w5212;
+    let w5214 = w1965 * w5213;
+    let w5215 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w5201), F64x4::from(w5214));
+    let w5217 = 0.00863536 * w5183;
+    let w5218 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w5197), F64x4::from(w5217));
+    let w5219 = w5215 + w5218;
+    let w5220 = w1992 * w5219;
+    let w5221 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5190), F64x4::from(w5220));
+    let w5224 = w1992 * w5197;
+    let w5225 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5187), F64x4::from(w5224));
+    let w5226 = 0.012454 * w5225;
+    let w5227 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w5183), F64x4::from(w5226));
+    let w5228 = w5221 + w5227;
+    let w5230 = w2201 * w5183;
+    let w5231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w5225), F64x4::from(w5230));
+    let w5234 = w2207 * w5183;
+    let w5235 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w5225), F64x4::from(w5234));
+    let w5236 = -0.00364211 * w5235;
+    let w5237 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w5231), F64x4::from(w5236));
+    let w5238 = w5228 + w5237;
+    let w5241 = w1992 * w5190;
+    let w5242 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5219), F64x4::from(w5241));
+    let w5244 = w1992 * w5187;
+    let w5245 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5197), F64x4::from(w5244));
+    let w5247 = 0.012198 * w5183;
+    let w5248 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w5245), F64x4::from(w5247));
+    let w5249 = w5242 + w5248;
+    let w5252 = w1959 * w5213;
+    let w5253 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w5201), F64x4::from(w5252));
+    let w5255 = 0.216542 * w5197;
+    let w5256 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w5187), F64x4::from(w5255));
+    let w5257 = w5253 + w5256;
+    let w5259 = 0.126532 * w5245;
+    let w5260 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w5225), F64x4::from(w5259));
+    let w5261 = w5257 + w5260;
+    let w5262 = w2207 * w5261;
+    let w5263 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w5249), F64x4::from(w5262));
+    let w5265 = -0.00212636 * w5231;
+    let w5266 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w5245), F64x4::from(w5265));
+    let w5267 = w5263 + w5266;
+    let w5268 = w2234 * w5267;
+    let w5269 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w5238), F64x4::from(w5268));
+    let w5272 = w2234 * w5245;
+    let w5273 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w5235), F64x4::from(w5272));
+    let w5274 = 0.00388518 * w5273;
+    let w5275 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w5231), F64x4::from(w5274));
+    let w5276 = w5269 + w5275;
+    let w5278 = w2443 * w5231;
+    let w5279 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w5273), F64x4::from(w5278));
+    let w5282 = w2449 * w5231;
+    let w5283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w5273), F64x4::from(w5282));
+    let w5284 = 0.00550953 * w5283;
+    let w5285 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w5279), F64x4::from(w5284));
+    let w5286 = w5276 + w5285;
+    let w5289 = w2234 * w5238;
+    let w5290 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w5267), F64x4::from(w5289));
+    let w5292 = w2234 * w5235;
+    let w5293 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w5245), F64x4::from(w5292));
+    let w5295 = 0.0218879 * w5231;
+    let w5296 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w5293), F64x4::from(w5295));
+    let w5297 = w5290 + w5296;
+    let w5300 = w2201 * w5261;
+    let w5301 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w5249), F64x4::from(w5300));
+    let w5303 = 0.239596 * w5245;
+    let w5304 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w5235), F64x4::from(w5303));
+    let w5305 = w5301 + w5304;
+    let w5307 = 0.232063 * w5293;
+    let w5308 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w5273), F64x4::from(w5307));
+    let w5309 = w5305 + w5308;
+    let w5310 = w2449 * w5309;
+    let w5311 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w5297), F64x4::from(w5310));
+    let w5313 = 0.0297123 * w5279;
+    let w5314 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w5293), F64x4::from(w5313));
+    let w5315 = w5311 + w5314;
+    let w5316 = w2476 * w5315;
+    let w5317 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w5286), F64x4::from(w5316));
+    let w5320 = w2476 * w5293;
+    let w5321 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w5283), F64x4::from(w5320));
+    let w5322 = 0.0057151 * w5321;
+    let w5323 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w5279), F64x4::from(w5322));
+    let w5324 = w5317 + w5323;
+    let w5325 = w877 - w836;
+    let w5326 = w755 * w737;
+    let w5328 = w749 * w737;
+    let w5329 = 0.0291811 * w5328;
+    let w5330 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.118048), F64x4::from(w5326), F64x4::from(w5329));
+    let w5331 = w5325 + w5330;
+    let w5335 = w917 - w907;
+    let w5338 = w738 + w726;
+    let w5339 = w933 + w5338;
+    let w5340 = w755 * w5339;
+    let w5341 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w5335), F64x4::from(w5340));
+    let w5343 = -0.0286815 * w5326;
+    let w5344 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0291811), F64x4::from(w725), F64x4::from(w5343));
+    let w5345 = w5341 - w5344;
+    let w5346 = w782 * w5345;
+    let w5347 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5331), F64x4::from(w5346));
+    let w5350 = w782 * w725;
+    let w5351 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5328), F64x4::from(w5350));
+    let w5352 = 0.013724 * w5351;
+    let w5353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.189295), F64x4::from(w5326), F64x4::from(w5352));
+    let w5354 = w5347 + w5353;
+    let w5356 = w991 * w5326;
+    let w5357 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w5351), F64x4::from(w5356));
+    let w5360 = w997 * w5326;
+    let w5361 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w5351), F64x4::from(w5360));
+    let w5362 = 0.0164163 * w5361;
+    let w5363 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0865072), F64x4::from(w5357), F64x4::from(w5362));
+    let w5364 = w5354 + w5363;
+    let w5367 = w782 * w5331;
+    let w5368 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5345), F64x4::from(w5367));
+    let w5370 = w30 * w725;
+    let w5371 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w5328), F64x4::from(w5370));
+    let w5373 = 0.0270345 * w5326;
+    let w5374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.013724), F64x4::from(w5371), F64x4::from(w5373));
+    let w5375 = w5368 - w5374;
+    let w5378 = w749 * w5339;
+    let w5379 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w5335), F64x4::from(w5378));
+    let w5381 = 0.118048 * w725;
+    let w5382 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0286815), F64x4::from(w5328), F64x4::from(w5381));
+    let w5383 = w5379 + w5382;
+    let w5385 = 0.189295 * w5371;
+    let w5386 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0270345), F64x4::from(w5351), F64x4::from(w5385));
+    let w5387 = w5383 + w5386;
+    let w5388 = w997 * w5387;
+    let w5389 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w5375), F64x4::from(w5388));
+    let w5391 = -0.00054322 * w5357;
+    let w5392 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0164163), F64x4::from(w5371), F64x4::from(w5391));
+    let w5393 = w5389 - w5392;
+    let w5394 = w1024 * w5393;
+    let w5395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w5364), F64x4::from(w5394));
+    let w5398 = w1024 * w5371;
+    let w5399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w5361), F64x4::from(w5398));
+    let w5400 = -0.0187155 * w5399;
+    let w5401 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w5357), F64x4::from(w5400));
+    let w5402 = w5395 + w5401;
+    let w5404 = w1233 * w5357;
+    let w5405 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w5399), F64x4::from(w5404));
+    let w5408 = w1239 * w5357;
+    let w5409 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w5399), F64x4::from(w5408));
+    let w5410 = 0.00638797 * w5409;
+    let w5411 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w5405), F64x4::from(w5410));
+    let w5412 = w5402 + w5411;
+    let w5415 = w1024 * w5364;
+    let w5416 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w5393), F64x4::from(w5415));
+    let w5418 = w26 * w5371;
+    let w5419 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1024), F64x4::from(w5361), F64x4::from(w5418));
+    let w5421 = -0.028269 * w5357;
+    let w5422 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w5419), F64x4::from(w5421));
+    let w5423 = w5416 - w5422;
+    let w5426 = w991 * w5387;
+    let w5427 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w5375), F64x4::from(w5426));
+    let w5429 = 0.0865072 * w5371;
+    let w5430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00054322), F64x4::from(w5361), F64x4::from(w5429));
+    let w5431 = w5427 + w5430;
+    let w5433 = 0.152417 * w5419;
+    let w5434 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w5399), F64x4::from(w5433));
+    let w5435 = w5431 + w5434;
+    let w5436 = w1239 * w5435;
+    let w5437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w5423), F64x4::from(w5436));
+    let w5439 = -0.0197775 * w5405;
+    let w5440 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w5419), F64x4::from(w5439));
+    let w5441 = w5437 - w5440;
+    let w5442 = w1266 * w5441;
+    let w5443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5412), F64x4::from(w5442));
+    let w5446 = w1266 * w5419;
+    let w5447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5409), F64x4::from(w5446));
+    let w5448 = 0.00136557 * w5447;
+    let w5449 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w5405), F64x4::from(w5448));
+    let w5450 = w5443 + w5449;
+    let w5452 = w1475 * w5405;
+    let w5453 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w5447), F64x4::from(w5452));
+    let w5456 = w1481 * w5405;
+    let w5457 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w5447), F64x4::from(w5456));
+    let w5458 = 0.0243559 * w5457;
+    let w5459 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w5453), F64x4::from(w5458));
+    let w5460 = w5450 + w5459;
+    let w5463 = w1266 * w5412;
+    let w5464 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5441), F64x4::from(w5463));
+    let w5466 = w22 * w5419;
+    let w5467 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1266), F64x4::from(w5409), F64x4::from(w5466));
+    let w5469 = 0.0211146 * w5405;
+    let w5470 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w5467), F64x4::from(w5469));
+    let w5471 = w5464 - w5470;
+    let w5474 = w1233 * w5435;
+    let w5475 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w5423), F64x4::from(w5474));
+    let w5477 = 0.165981 * w5419;
+    let w5478 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w5409), F64x4::from(w5477));
+    let w5479 = w5475 + w5478;
+    let w5481 = 0.0864278 * w5467;
+    let w5482 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w5447), F64x4::from(w5481));
+    let w5483 = w5479 + w5482;
+    let w5484 = w1481 * w5483;
+    let w5485 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w5471), F64x4::from(w5484));
+    let w5487 = 0.0268581 * w5453;
+    let w5488 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w5467), F64x4::from(w5487));
+    let w5489 = w5485 - w5488;
+    let w5490 = w1508 * w5489;
+    let w5491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5460), F64x4::from(w5490));
+    let w5494 = w1508 * w5467;
+    let w5495 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5457), F64x4::from(w5494));
+    let w5496 = 0.024768 * w5495;
+    let w5497 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w5453), F64x4::from(w5496));
+    let w5498 = w5491 + w5497;
+    let w5500 = w1717 * w5453;
+    let w5501 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w5495), F64x4::from(w5500));
+    let w5504 = w1723 * w5453;
+    let w5505 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w5495), F64x4::from(w5504));
+    let w5506 = 0.0161151 * w5505;
+    let w5507 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w5501), F64x4::from(w5506));
+    let w5508 = w5498 + w5507;
+    let w5511 = w1508 * w5460;
+    let w5512 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5489), F64x4::from(w5511));
+    let w5514 = w18 * w5467;
+    let w5515 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1508), F64x4::from(w5457), F64x4::from(w5514));
+    let w5517 = 0.00836255 * w5453;
+    let w5518 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w5515), F64x4::from(w5517));
+    let w5519 = w5512 - w5518;
+    let w5522 = w1475 * w5483;
+    let w5523 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w5471), F64x4::from(w5522));
+    let w5525 = 0.234111 * w5467;
+    let w5526 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w5457), F64x4::from(w5525));
+    let w5527 = w5523 + w5526;
+    let w5529 = 0.0991252 * w5515;
+    let w5530 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w5495), F64x4::from(w5529));
+    let w5531 = w5527 + w5530;
+    let w5532 = w1723 * w5531;
+    let w5533 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w5519), F64x4::from(w5532));
+    let w5535 = 0.00922228 * w5501;
+    let w5536 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w5515), F64x4::from(w5535));
+    let w5537 = w5533 - w5536;
+    let w5538 = w1750 * w5537;
+    let w5539 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w5508), F64x4::from(w5538));
+    let w5542 = w1750 * w5515;
+    let w5543 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w5505), F64x4::from(w5542));
+    let w5544 = 0.0249713 * w5543;
+    let w5545 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w5501), F64x4::from(w5544));
+    let w5546 = w5539 + w5545;
+    let w5548 = w1959 * w5501;
+    let w5549 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w5543), F64x4::from(w5548));
+    let w5552 = w1965 * w5501;
+    let w5553 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w5543), F64x4::from(w5552));
+    let w5554 = 0.00435101 * w5553;
+    let w5555 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w5549), F64x4::from(w5554));
+    let w5556 = w5546 + w5555;
+    let w5559 = w1750 * w5508;
+    let w5560 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w5537), F64x4::from(w5559));
+    let w5562 = w14 * w5515;
+    let w5563 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w5505), F64x4::from(w5562));
+    let w5565 = -0.00318781 * w5501;
+    let w5566 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w5563), F64x4::from(w5565));
+    let w5567 = w5560 - w5566;
+    let w5570 = w1717 * w5531;
+    let w5571 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w5519), F64x4::from(w5570));
+    let w5573 = 0.135388 * w5515;
+    let w5574 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w5505), F64x4::from(w5573));
+    let w5575 = w5571 + w5574;
+    let w5577 = 0.136904 * w5563;
+    let w5578 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w5543), F64x4::from(w5577));
+    let w5579 = w5575 + w5578;
+    let w5580 = w1965 * w5579;
+    let w5581 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w5567), F64x4::from(w5580));
+    let w5583 = 0.00863536 * w5549;
+    let w5584 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w5563), F64x4::from(w5583));
+    let w5585 = w5581 - w5584;
+    let w5586 = w1992 * w5585;
+    let w5587 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5556), F64x4::from(w5586));
+    let w5590 = w1992 * w5563;
+    let w5591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5553), F64x4::from(w5590));
+    let w5592 = 0.012454 * w5591;
+    let w5593 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w5549), F64x4::from(w5592));
+    let w5594 = w5587 + w5593;
+    let w5596 = w2201 * w5549;
+    let w5597 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w5591), F64x4::from(w5596));
+    let w5600 = w2207 * w5549;
+    let w5601 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w5591), F64x4::from(w5600));
+    let w5602 = -0.00364211 * w5601;
+    let w5603 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w5597), F64x4::from(w5602));
+    let w5604 = w5594 + w5603;
+    let w5607 = w1992 * w5556;
+    let w5608 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5585), F64x4::from(w5607));
+    let w5610 = w10 * w5563;
+    let w5611 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w5553), F64x4::from(w5610));
+    let w5613 = 0.012198 * w5549;
+    let w5614 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w5611), F64x4::from(w5613));
+    let w5615 = w5608 - w5614;
+    let w5618 = w1959 * w5579;
+    let w5619 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w5567), F64x4::from(w5618));
+    let w5621 = 0.216542 * w5563;
+    let w5622 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w5553), F64x4::from(w5621));
+    let w5623 = w5619 + w5622;
+    let w5625 = 0.126532 * w5611;
+    let w5626 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w5591), F64x4::from(w5625));
+    let w5627 = w5623 + w5626;
+    let w5628 = w2207 * w5627;
+    let w5629 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w5615), F64x4::from(w5628));
+    let w5631 = -0.00212636 * w5597;
+    let w5632 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w5611), F64x4::from(w5631));
+    let w5633 = w5629 - w5632;
+    let w5634 = w2234 * w5633;
+    let w5635 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w5604), F64x4::from(w5634));
+    let w5638 = w2234 * w5611;
+    let w5639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w5601), F64x4::from(w5638));
+    let w5640 = 0.00388518 * w5639;
+    let w5641 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w5597), F64x4::from(w5640));
+    let w5642 = w5635 + w5641;
+    let w5644 = w2443 * w5597;
+    let w5645 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w5639), F64x4::from(w5644));
+    let w5648 = w2449 * w5597;
+    let w5649 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w5639), F64x4::from(w5648));
+    let w5650 = 0.00550953 * w5649;
+    let w5651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w5645), F64x4::from(w5650));
+    let w5652 = w5642 + w5651;
+    let w5655 = w2234 * w5604;
+    let w5656 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w5633), F64x4::from(w5655));
+    let w5658 = w6 * w5611;
+    let w5659 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w5601), F64x4::from(w5658));
+    let w5661 = 0.0218879 * w5597;
+    let w5662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w5659), F64x4::from(w5661));
+    let w5663 = w5656 - w5662;
+    let w5666 = w2201 * w5627;
+    let w5667 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w5615), F64x4::from(w5666));
+    let w5669 = 0.239596 * w5611;
+    let w5670 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w5601), F64x4::from(w5669));
+    let w5671 = w5667 + w5670;
+    let w5673 = 0.232063 * w5659;
+    let w5674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w5639), F64x4::from(w5673));
+    let w5675 = w5671 + w5674;
+    let w5676 = w2449 * w5675;
+    let w5677 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w5663), F64x4::from(w5676));
+    let w5679 = 0.0297123 * w5645;
+    let w5680 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w5659), F64x4::from(w5679));
+    let w5681 = w5677 - w5680;
+    let w5682 = w2476 * w5681;
+    let w5683 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w5652), F64x4::from(w5682));
+    let w5686 = w2476 * w5659;
+    let w5687 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w5649), F64x4::from(w5686));
+    let w5688 = 0.0057151 * w5687;
+    let w5689 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w5645), F64x4::from(w5688));
+    let w5690 = w5683 + w5689;
+    let w8517 = w2443 * w5309;
+    let w8518 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w5297), F64x4::from(w8517));
+    let w8520 = 0.125801 * w5293;
+    let w8521 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w5283), F64x4::from(w8520));
+    let w8522 = w8518 + w8521;
+    let w8524 = w2443 * w5675;
+    let w8525 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w5663), F64x4::from(w8524));
+    let w8527 = 0.125801 * w5659;
+    let w8528 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w5649), F64x4::from(w8527));
+    let w8529 = w8525 + w8528;
+    mass_matrix[0][16] = F64x4::from(w5324);
+    mass_matrix[0][17] = F64x4::from(w5690);
+    mass_matrix[1][16] = F64x4::from(w8522);
+    mass_matrix[1][17] = F64x4::from(w8529);
+    mass_matrix[2][16] = F64x4::from(w5276);
+    mass_matrix[2][17] = F64x4::from(w5642);
+    mass_matrix[3][16] = F64x4::from(w5305);
+    mass_matrix[3][17] = F64x4::from(w5671);
+    mass_matrix[4][16] = F64x4::from(w5228);
+    mass_matrix[4][17] = F64x4::from(w5594);
+    mass_matrix[5][16] = F64x4::from(w5257);
+    mass_matrix[5][17] = F64x4::from(w5623);
+    mass_matrix[6][16] = F64x4::from(w5180);
+    mass_matrix[6][17] = F64x4::from(w5546);
+    mass_matrix[7][16] = F64x4::from(w5209);
+    mass_matrix[7][17] = F64x4::from(w5575);
+    mass_matrix[8][16] = F64x4::from(w5132);
+    mass_matrix[8][17] = F64x4::from(w5498);
+    mass_matrix[9][16] = F64x4::from(w5161);
+    mass_matrix[9][17] = F64x4::from(w5527);
+    mass_matrix[10][16] = F64x4::from(w5084);
+    mass_matrix[10][17] = F64x4::from(w5450);
+    mass_matrix[11][16] = F64x4::from(w5113);
+    mass_matrix[11][17] = F64x4::from(w5479);
+    mass_matrix[12][16] = F64x4::from(w5036);
+    mass_matrix[12][17] = F64x4::from(w5402);
+    mass_matrix[13][16] = F64x4::from(w5065);
+    mass_matrix[13][17] = F64x4::from(w5431);
+    mass_matrix[14][16] = F64x4::from(w4995);
+    mass_matrix[14][17] = F64x4::from(w5354);
+    mass_matrix[15][16] = F64x4::from(w5017);
+    mass_matrix[15][17] = F64x4::from(w5383);
+    mass_matrix[16][0] = F64x4::from(w5324);
+    mass_matrix[16][1] = F64x4::from(w8522);
+    mass_matrix[16][2] = F64x4::from(w5276);
+    mass_matrix[16][3] = F64x4::from(w5305);
+    mass_matrix[16][4] = F64x4::from(w5228);
+    mass_matrix[16][5] = F64x4::from(w5257);
+    mass_matrix[16][6] = F64x4::from(w5180);
+    mass_matrix[16][7] = F64x4::from(w5209);
+    mass_matrix[16][8] = F64x4::from(w5132);
+    mass_matrix[16][9] = F64x4::from(w5161);
+    mass_matrix[16][10] = F64x4::from(w5084);
+    mass_matrix[16][11] = F64x4::from(w5113);
+    mass_matrix[16][12] = F64x4::from(w5036);
+    mass_matrix[16][13] = F64x4::from(w5065);
+    mass_matrix[16][14] = F64x4::from(w4995);
+    mass_matrix[16][15] = F64x4::from(w5017);
+    mass_matrix[16][16] = F64x4::from(w744);
+    mass_matrix[16][17] = F64x4::from(w5325);
+    mass_matrix[17][0] = F64x4::from(w5690);
+    mass_matrix[17][1] = F64x4::from(w8529);
+    mass_matrix[17][2] = F64x4::from(w5642);
+    mass_matrix[17][3] = F64x4::from(w5671);
+    mass_matrix[17][4] = F64x4::from(w5594);
+    mass_matrix[17][5] = F64x4::from(w5623);
+    mass_matrix[17][6] = F64x4::from(w5546);
+    mass_matrix[17][7] = F64x4::from(w5575);
+    mass_matrix[17][8] = F64x4::from(w5498);
+    mass_matrix[17][9] = F64x4::from(w5527);
+    mass_matrix[17][10] = F64x4::from(w5450);
+    mass_matrix[17][11] = F64x4::from(w5479);
+    mass_matrix[17][12] = F64x4::from(w5402);
+    mass_matrix[17][13] = F64x4::from(w5431);
+    mass_matrix[17][14] = F64x4::from(w5354);
+    mass_matrix[17][15] = F64x4::from(w5383);
+    mass_matrix[17][16] = F64x4::from(w5325);
+    mass_matrix[17][17] = F64x4::from(w933);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 6: columns 18..19 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_6<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w502 = shared[56];
+    let w519 = shared[59];
+    let w524 = shared[60];
+    let w526 = shared[61];
+    let w600 = shared[65];
+    let w605 = shared[66];
+    let w755 = shared[76];
+    let w749 = shared[77];
+    let w806 = shared[81];
+    let w811 = shared[82];
+    let w997 = shared[95];
+    let w991 = shared[96];
+    let w1239 = shared[114];
+    let w1233 = shared[115];
+    let w1481 = shared[133];
+    let w1475 = shared[134];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let w5694 = w502 + w526;
+    let w5696 = w600 - w605;
+    let w5697 = w540 * w5696;
+    let w5698 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w5694), F64x4::from(w5697));
+    let w5700 = w34 * w524;
+    let w5701 = -0.0233316 * w5700;
+    let w5702 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.131155), F64x4::from(w519), F64x4::from(w5701));
+    let w5703 = w5698 + w5702;
+    let w5705 = w755 * w5700;
+    let w5706 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w519), F64x4::from(w5705));
+    let w5709 = w755 * w519;
+    let w5710 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w5700), F64x4::from(w5709));
+    let w5711 = 0.0291811 * w5710;
+    let w5712 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.118048), F64x4::from(w5706), F64x4::from(w5711));
+    let w5713 = w5703 + w5712;
+    let w5716 = w540 * w5694;
+    let w5717 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w5696), F64x4::from(w5716));
+    let w5718 = w540 * w524;
+    let w5720 = -0.0221675 * w519;
+    let w5721 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0233316), F64x4::from(w5718), F64x4::from(w5720));
+    let w5722 = w5717 + w5721;
+    let w5725 = w806 - w811;
+    let w5727 = 0.131155 * w5718;
+    let w5728 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0221675), F64x4::from(w5700), F64x4::from(w5727));
+    let w5729 = w5725 - w5728;
+    let w5730 = w755 * w5729;
+    let w5731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w5722), F64x4::from(w5730));
+    let w5733 = -0.0286815 * w5706;
+    let w5734 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0291811), F64x4::from(w5718), F64x4::from(w5733));
+    let w5735 = w5731 + w5734;
+    let w5736 = w782 * w5735;
+    let w5737 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5713), F64x4::from(w5736));
+    let w5740 = w30 * w5710;
+    let w5741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w5718), F64x4::from(w5740));
+    let w5742 = 0.013724 * w5741;
+    let w5743 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.189295), F64x4::from(w5706), F64x4::from(w5742));
+    let w5744 = w5737 + w5743;
+    let w5746 = w991 * w5706;
+    let w5747 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w5741), F64x4::from(w5746));
+    let w5750 = w997 * w5706;
+    let w5751 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w5741), F64x4::from(w5750));
+    let w5752 = 0.0164163 * w5751;
+    let w5753 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0865072), F64x4::from(w5747), F64x4::from(w5752));
+    let w5754 = w5744 + w5753;
+    let w5757 = w782 * w5713;
+    let w5758 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w5735), F64x4::from(w5757));
+    let w5760 = w30 * w5718;
+    let w5761 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w5710), F64x4::from(w5760));
+    let w5763 = 0.0270345 * w5706;
+    let w5764 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.013724), F64x4::from(w5761), F64x4::from(w5763));
+    let w5765 = w5758 + w5764;
+    let w5768 = w749 * w5729;
+    let w5769 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w5722), F64x4::from(w5768));
+    let w5771 = 0.118048 * w5718;
+    let w5772 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0286815), F64x4::from(w5710), F64x4::from(w5771));
+    let w5773 = w5769 - w5772;
+    let w5775 = 0.189295 * w5761;
+    let w5776 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0270345), F64x4::from(w5741), F64x4::from(w5775));
+    let w5777 = w5773 + w5776;
+    let w5778 = w997 * w5777;
+    let w5779 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w5765), F64x4::from(w5778));
+    let w5781 = -0.00054322 * w5747;
+    let w5782 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0164163), F64x4::from(w5761), F64x4::from(w5781));
+    let w5783 = w5779 + w5782;
+    let w5784 = w1024 * w5783;
+    let w5785 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w5754), F64x4::from(w5784));
+    let w5788 = w1024 * w5761;
+    let w5789 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w5751), F64x4::from(w5788));
+    let w5790 = -0.0187155 * w5789;
+    let w5791 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w5747), F64x4::from(w5790));
+    let w5792 = w5785 + w5791;
+    let w5794 = w1233 * w5747;
+    let w5795 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w5789), F64x4::from(w5794));
+    let w5798 = w1239 * w5747;
+    let w5799 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w5789), F64x4::from(w5798));
+    let w5800 = 0.00638797 * w5799;
+    let w5801 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w5795), F64x4::from(w5800));
+    let w5802 = w5792 + w5801;
+    let w5805 = w1024 * w5754;
+    let w5806 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w5783), F64x4::from(w5805));
+    let w5808 = w1024 * w5751;
+    let w5809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w5761), F64x4::from(w5808));
+    let w5811 = -0.028269 * w5747;
+    let w5812 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w5809), F64x4::from(w5811));
+    let w5813 = w5806 + w5812;
+    let w5816 = w991 * w5777;
+    let w5817 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w5765), F64x4::from(w5816));
+    let w5819 = 0.0865072 * w5761;
+    let w5820 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00054322), F64x4::from(w5751), F64x4::from(w5819));
+    let w5821 = w5817 + w5820;
+    let w5823 = 0.152417 * w5809;
+    let w5824 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w5789), F64x4::from(w5823));
+    let w5825 = w5821 + w5824;
+    let w5826 = w1239 * w5825;
+    let w5827 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w5813), F64x4::from(w5826));
+    let w5829 = -0.0197775 * w5795;
+    let w5830 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w5809), F64x4::from(w5829));
+    let w5831 = w5827 + w5830;
+    let w5832 = w1266 * w5831;
+    let w5833 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5802), F64x4::from(w5832));
+    let w5836 = w1266 * w5809;
+    let w5837 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5799), F64x4::from(w5836));
+    let w5838 = 0.00136557 * w5837;
+    let w5839 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w5795), F64x4::from(w5838));
+    let w5840 = w5833 + w5839;
+    let w5842 = w1475 * w5795;
+    let w5843 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w5837), F64x4::from(w5842));
+    let w5846 = w1481 * w5795;
+    let w5847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w5837), F64x4::from(w5846));
+    let w5848 = 0.0243559 * w5847;
+    let w5849 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w5843), F64x4::from(w5848));
+    let w5850 = w5840 + w5849;
+    let w5853 = w1266 * w5802;
+    let w5854 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5831), F64x4::from(w5853));
+    let w5856 = w1266 * w5799;
+    let w5857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w5809), F64x4::from(w5856));
+    let w5859 = 0.0211146 * w5795;
+    let w5860 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w5857), F64x4::from(w5859));
+    let w5861 = w5854 + w5860;
+    let w5864 = w1233 * w5825;
+    let w5865 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w5813), F64x4::from(w5864));
+    let w5867 = 0.165981 * w5809;
+    let w5868 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w5799), F64x4::from(w5867));
+    let w5869 = w5865 + w5868;
+    let w5871 = 0.0864278 * w5857;
+    let w5872 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w5837), F64x4::from(w5871));
+    let w5873 = w5869 + w5872;
+    let w5874 = w1481 * w5873;
+    let w5875 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w5861), F64x4::from(w5874));
+    let w5877 = 0.0268581 * w5843;
+    let w5878 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w5857), F64x4::from(w5877));
+    let w5879 = w5875 + w5878;
+    let w5880 = w1508 * w5879;
+    let w5881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5850), F64x4::from(w5880));
+    let w5884 = w1508 * w5857;
+    let w5885 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5847), F64x4::from(w5884));
+    let w5886 = 0.024768 * w5885;
+    let w5887 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w5843), F64x4::from(w5886));
+    let w5888 = w5881 + w5887;
+    let w5890 = w1717 * w5843;
+    let w5891 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w5885), F64x4::from(w5890));
+    let w5894 = w1723 * w5843;
+    let w5895 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w5885), F64x4::from(w5894));
+    let w5896 = 0.0161151 * w5895;
+    let w5897 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w5891), F64x4::from(w5896));
+    let w5898 = w5888 + w5897;
+    let w5901 = w1508 * w5850;
+    let w5902 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5879), F64x4::from(w5901));
+    let w5904 = w1508 * w5847;
+    let w5905 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w5857), F64x4::from(w5904));
+    let w5907 = 0.00836255 * w5843;
+    let w5908 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w5905), F64x4::from(w5907));
+    let w5909 = w5902 + w5908;
+    let w5912 = w1475 * w5873;
+    let w5913 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w5861), F64x4::from(w5912));
+    let w5915 = 0.234111 * w5857;
+    let w5916 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w5847), F64x4::from(w5915));
+    let w5917 = w5913 + w5916;
+    let w5919 = 0.0991252 * w5905;
+    let w5920 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w5885), F64x4::from(w5919));
+    let w5921 = w5917 + w5920;
+    let w5922 = w1723 * w5921;
+    let w5923 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w5909), F64x4::from(w5922));
+    let w5925 = 0.00922228 * w5891;
+    let w5926 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w5905), F64x4::from(w5925));
+    let w5927 = w5923 + w5926;
+    let w5928 = w1750 * w5927;
+    let w5929 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w5898), F64x4::from(w5928));
+    let w5932 = w1750 * w5905;
+    let w5933 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w5895), F64x4::from(w5932));
+    let w5934 = 0.0249713 * w5933;
+    let w5935 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w5891), F64x4::from(w5934));
+    let w5936 = w5929 + w5935;
+    let w5938 = w1959 * w5891;
+    let w5939 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w5933), F64x4::from(w5938));
+    let w5942 = w1965 * w5891;
+    let w5943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w5933), F64x4::from(w5942));
+    let w5944 = 0.00435101 * w5943;
+    let w5945 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w5939), F64x4::from(w5944));
+    let w5946 = w5936 + w5945;
+    let w5949 = w1750 * w5898;
+    let w5950 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w5927), F64x4::from(w5949));
+    let w5952 = w1750 * w5895;
+    let w5953 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w5905), F64x4::from(w5952));
+    let w5955 = -0.00318781 * w5891;
+    let w5956 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w5953), F64x4::from(w5955));
+    let w5957 = w5950 + w5956;
+    let w5960 = w1717 * w5921;
+    let w5961 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w5909), F64x4::from(w5960));
+    let w5963 = 0.135388 * w5905;
+    let w5964 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w5895), F64x4::from(w5963));
+    let w5965 = w5961 + w5964;
+    let w5967 = 0.136904 * w5953;
+    let w5968 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w5933), F64x4::from(w5967));
+    let w5969 = w5965 + w5968;
+    let w5970 = w1965 * w5969;
+    let w5971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w5957), F64x4::from(w5970));
+    let w5973 = 0.00863536 * w5939;
+    let w5974 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w5953), F64x4::from(w5973));
+    let w5975 = w5971 + w5974;
+    let w5976 = w1992 * w5975;
+    let w5977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5946), F64x4::from(w5976));
+    let w5980 = w1992 * w5953;
+    let w5981 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5943), F64x4::from(w5980));
+    let w5982 = 0.012454 * w5981;
+    let w5983 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w5939), F64x4::from(w5982));
+    let w5984 = w5977 + w5983;
+    let w5986 = w2201 * w5939;
+    let w5987 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w5981), F64x4::from(w5986));
+    let w5990 = w2207 * w5939;
+    let w5991 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w5981), F64x4::from(w5990));
+    let w5992 = -0.00364211 * w5991;
+    let w5993 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w5987), F64x4::from(w5992));
+    let w5994 = w5984 + w5993;
+    let w5997 = w1992 * w5946;
+    let w5998 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5975), F64x4::from(w5997));
+    let w6000 = w1992 * w5943;
+    let w6001 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w5953), F64x4::from(w6000));
+    let w6003 = 0.012198 * w5939;
+    let w6004 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w6001), F64x4::from(w6003));
+    let w6005 = w5998 + w6004;
+    let w6008 = w1959 * w5969;
+    let w6009 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w5957), F64x4::from(w6008));
+    let w6011 = 0.216542 * w5953;
+    let w6012 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w5943), F64x4::from(w6011));
+    let w6013 = w6009 + w6012;
+    let w6015 = 0.126532 * w6001;
+    let w6016 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w5981), F64x4::from(w6015));
+    let w6017 = w6013 + w6016;
+    let w6018 = w2207 * w6017;
+    let w6019 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w6005), F64x4::from(w6018));
+    let w6021 = -0.00212636 * w5987;
+    let w6022 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w6001), F64x4::from(w6021));
+    let w6023 = w6019 + w6022;
+    let w6024 = w2234 * w6023;
+    let w6025 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w5994), F64x4::from(w6024));
+    let w6028 = w2234 * w6001;
+    let w6029 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w5991), F64x4::from(w6028));
+    let w6030 = 0.00388518 * w6029;
+    let w6031 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w5987), F64x4::from(w6030));
+    let w6032 = w6025 + w6031;
+    let w6034 = w2443 * w5987;
+    let w6035 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w6029), F64x4::from(w6034));
+    let w6038 = w2449 * w5987;
+    let w6039 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w6029), F64x4::from(w6038));
+    let w6040 = 0.00550953 * w6039;
+    let w6041 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w6035), F64x4::from(w6040));
+    let w6042 = w6032 + w6041;
+    let w6045 = w2234 * w5994;
+    let w6046 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6023), F64x4::from(w6045));
+    let w6048 = w2234 * w5991;
+    let w6049 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6001), F64x4::from(w6048));
+    let w6051 = 0.0218879 * w5987;
+    let w6052 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w6049), F64x4::from(w6051));
+    let w6053 = w6046 + w6052;
+    let w6056 = w2201 * w6017;
+    let w6057 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w6005), F64x4::from(w6056));
+    let w6059 = 0.239596 * w6001;
+    let w6060 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w5991), F64x4::from(w6059));
+    let w6061 = w6057 + w6060;
+    let w6063 = 0.232063 * w6049;
+    let w6064 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w6029), F64x4::from(w6063));
+    let w6065 = w6061 + w6064;
+    let w6066 = w2449 * w6065;
+    let w6067 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w6053), F64x4::from(w6066));
+    let w6069 = 0.0297123 * w6035;
+    let w6070 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w6049), F64x4::from(w6069));
+    let w6071 = w6067 + w6070;
+    let w6072 = w2476 * w6071;
+    let w6073 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w6042), F64x4::from(w6072));
+    let w6076 = w2476 * w6049;
+    let w6077 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w6039), F64x4::from(w6076));
+    let w6078 = 0.0057151 * w6077;
+    let w6079 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w6035), F64x4::from(w6078));
+    let w6080 = w6073 + w6079;
+    let w8531 = w2443 * w6065;
+    let w8532 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w6053), F64x4::from(w8531));
+    let w8534 = 0.125801 * w6049;
+    let w8535 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w6039), F64x4::from(w8534));
+    let w8536 = w8532 + w8535;
+    mass_matrix[0][18] = F64x4::from(w6080);
+    mass_matrix[1][18] = F64x4::from(w8536);
+    mass_matrix[2][18] = F64x4::from(w6032);
+    mass_matrix[3][18] = F64x4::from(w6061);
+    mass_matrix[4][18] = F64x4::from(w5984);
+    mass_matrix[5][18] = F64x4::from(w6013);
+    mass_matrix[6][18] = F64x4::from(w5936);
+    mass_matrix[7][18] = F64x4::from(w5965);
+    mass_matrix[8][18] = F64x4::from(w5888);
+    mass_matrix[9][18] = F64x4::from(w5917);
+    mass_matrix[10][18] = F64x4::from(w5840);
+    mass_matrix[11][18] = F64x4::from(w5869);
+    mass_matrix[12][18] = F64x4::from(w5792);
+    mass_matrix[13][18] = F64x4::from(w5821);
+    mass_matrix[14][18] = F64x4::from(w5744);
+    mass_matrix[15][18] = F64x4::from(w5773);
+    mass_matrix[16][18] = F64x4::from(w5703);
+    mass_matrix[17][18] = F64x4::from(w5725);
+    mass_matrix[18][0] = F64x4::from(w6080);
+    mass_matrix[18][1] = F64x4::from(w8536);
+    mass_matrix[18][2] = F64x4::from(w6032);
+    mass_matrix[18][3] = F64x4::from(w6061);
+    mass_matrix[18][4] = F64x4::from(w5984);
+    mass_matrix[18][5] = F64x4::from(w6013);
+    mass_matrix[18][6] = F64x4::from(w5936);
+    mass_matrix[18][7] = F64x4::from(w5965);
+    mass_matrix[18][8] = F64x4::from(w5888);
+    mass_matrix[18][9] = F64x4::from(w5917);
+    mass_matrix[18][10] = F64x4::from(w5840);
+    mass_matrix[18][11] = F64x4::from(w5869);
+    mass_matrix[18][12] = F64x4::from(w5792);
+    mass_matrix[18][13] = F64x4::from(w5821);
+    mass_matrix[18][14] = F64x4::from(w5744);
+    mass_matrix[18][15] = F64x4::from(w5773);
+    mass_matrix[18][16] = F64x4::from(w5703);
+    mass_matrix[18][17] = F64x4::from(w5725);
+    mass_matrix[18][18] = F64x4::from(w502);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 7: columns 19..20 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_7<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w483 = shared[52];
+    let w484 = shared[53];
+    let w495 = shared[54];
+    let w496 = shared[55];
+    let w513 = shared[57];
+    let w507 = shared[58];
+    let w594 = shared[64];
+    let w635 = shared[67];
+    let w665 = shared[68];
+    let w675 = shared[69];
+    let w691 = shared[70];
+    let w755 = shared[76];
+    let w749 = shared[77];
+    let w997 = shared[95];
+    let w991 = shared[96];
+    let w1239 = shared[114];
+    let w1233 = shared[115];
+    let w1481 = shared[133];
+    let w1475 = shared[134];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let w6081 = w635 - w594;
+    let w6082 = w513 * w495;
+    let w6084 = w507 * w495;
+    let w6085 = -0.00117294 * w6084;
+    let w6086 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.133945), F64x4::from(w6082), F64x4::from(w6085));
+    let w6087 = w6081 + w6086;
+    let w6091 = w675 - w665;
+    let w6094 = w496 + w484;
+    let w6095 = w691 + w6094;
+    let w6096 = w513 * w6095;
+    let w6097 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w6091), F64x4::from(w6096));
+    let w6099 = 0.0269038 * w6082;
+    let w6100 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00117294), F64x4::from(w483), F64x4::from(w6099));
+    let w6101 = w6097 - w6100;
+    let w6102 = w540 * w6101;
+    let w6103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w6087), F64x4::from(w6102));
+    let w6106 = w540 * w483;
+    let w6107 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w6084), F64x4::from(w6106));
+    let w6108 = -0.0233316 * w6107;
+    let w6109 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131155), F64x4::from(w6082), F64x4::from(w6108));
+    let w6110 = w6103 + w6109;
+    let w6112 = w749 * w6082;
+    let w6113 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w6107), F64x4::from(w6112));
+    let w6116 = w755 * w6082;
+    let w6117 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w6107), F64x4::from(w6116));
+    let w6118 = 0.0291811 * w6117;
+    let w6119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.118048), F64x4::from(w6113), F64x4::from(w6118));
+    let w6120 = w6110 + w6119;
+    let w6123 = w540 * w6087;
+    let w6124 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w6101), F64x4::from(w6123));
+    let w6126 = w34 * w483;
+    let w6127 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w540), F64x4::from(w6084), F64x4::from(w6126));
+    let w6129 = -0.0221675 * w6082;
+    let w6130 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0233316), F64x4::from(w6127), F64x4::from(w6129));
+    let w6131 = w6124 - w6130;
+    let w6134 = w507 * w6095;
+    let w6135 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w6091), F64x4::from(w6134));
+    let w6137 = 0.133945 * w483;
+    let w6138 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0269038), F64x4::from(w6084), F64x4::from(w6137));
+    let w6139 = w6135 + w6138;
+    let w6141 = 0.131155 * w6127;
+    let w6142 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0221675), F64x4::from(w6107), F64x4::from(w6141));
+    let w6143 = w6139 + w6142;
+    let w6144 = w755 * w6143;
+    let w6145 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w6131), F64x4::from(w6144));
+    let w6147 = -0.0286815 * w6113;
+    let w6148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0291811), F64x4::from(w6127), F64x4::from(w6147));
+    let w6149 = w6145 - w6148;
+    let w6150 = w782 * w6149;
+    let w6151 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6120), F64x4::from(w6150));
+    let w6154 = w782 * w6127;
+    let w6155 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6117), F64x4::from(w6154));
+    let w6156 = 0.013724 * w6155;
+    let w6157 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.189295), F64x4::from(w6113), F64x4::from(w6156));
+    let w6158 = w6151 + w6157;
+    let w6160 = w991 * w6113;
+    let w6161 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w6155), F64x4::from(w6160));
+    let w6164 = w997 * w6113;
+    let w6165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w6155), F64x4::from(w6164));
+    let w6166 = 0.0164163 * w6165;
+    let w6167 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0865072), F64x4::from(w6161), F64x4::from(w6166));
+    let w6168 = w6158 + w6167;
+    let w6171 = w782 * w6120;
+    let w6172 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6149), F64x4::from(w6171));
+    let w6174 = w30 * w6127;
+    let w6175 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w6117), F64x4::from(w6174));
+    let w6177 = 0.0270345 * w6113;
+    let w6178 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.013724), F64x4::from(w6175), F64x4::from(w6177));
+    let w6179 = w6172 - w6178;
+    let w6182 = w749 * w6143;
+    let w6183 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w6131), F64x4::from(w6182));
+    let w6185 = 0.118048 * w6127;
+    let w6186 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0286815), F64x4::from(w6117), F64x4::from(w6185));
+    let w6187 = w6183 + w6186;
+    let w6189 = 0.189295 * w6175;
+    let w6190 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0270345), F64x4::from(w6155), F64x4::from(w6189));
+    let w6191 = w6187 + w6190;
+    let w6192 = w997 * w6191;
+    let w6193 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w6179), F64x4::from(w6192));
+    let w6195 = -0.00054322 * w6161;
+    let w6196 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0164163), F64x4::from(w6175), F64x4::from(w6195));
+    let w6197 = w6193 - w6196;
+    let w6198 = w1024 * w6197;
+    let w6199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w6168), F64x4::from(w6198));
+    let w6202 = w1024 * w6175;
+    let w6203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w6165), F64x4::from(w6202));
+    let w6204 = -0.0187155 * w6203;
+    let w6205 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w6161), F64x4::from(w6204));
+    let w6206 = w6199 + w6205;
+    let w6208 = w1233 * w6161;
+    let w6209 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w6203), F64x4::from(w6208));
+    let w6212 = w1239 * w6161;
+    let w6213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w6203), F64x4::from(w6212));
+    let w6214 = 0.00638797 * w6213;
+    let w6215 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w6209), F64x4::from(w6214));
+    let w6216 = w6206 + w6215;
+    let w6219 = w1024 * w6168;
+    let w6220 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w6197), F64x4::from(w6219));
+    let w6222 = w26 * w6175;
+    let w6223 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1024), F64x4::from(w6165), F64x4::from(w6222));
+    let w6225 = -0.028269 * w6161;
+    let w6226 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w6223), F64x4::from(w6225));
+    let w6227 = w6220 - w6226;
+    let w6230 = w991 * w6191;
+    let w6231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w6179), F64x4::from(w6230));
+    let w6233 = 0.0865072 * w6175;
+    let w6234 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00054322), F64x4::from(w6165), F64x4::from(w6233));
+    let w6235 = w6231 + w6234;
+    let w6237 = 0.152417 * w6223;
+    let w6238 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w6203), F64x4::from(w6237));
+    let w6239 = w6235 + w6238;
+    let w6240 = w1239 * w6239;
+    let w6241 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w6227), F64x4::from(w6240));
+    let w6243 = -0.0197775 * w6209;
+    let w6244 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w6223), F64x4::from(w6243));
+    let w6245 = w6241 - w6244;
+    let w6246 = w1266 * w6245;
+    let w6247 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w6216), F64x4::from(w6246));
+    let w6250 = w1266 * w6223;
+    let w6251 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w6213), F64x4::from(w6250));
+    let w6252 = 0.00136557 * w6251;
+    let w6253 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w6209), F64x4::from(w6252));
+    let w6254 = w6247 + w6253;
+    let w6256 = w1475 * w6209;
+    let w6257 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w6251), F64x4::from(w6256));
+    let w6260 = w1481 * w6209;
+    let w6261 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w6251), F64x4::from(w6260));
+    let w6262 = 0.0243559 * w6261;
+    let w6263 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w6257), F64x4::from(w6262));
+    let w6264 = w6254 + w6263;
+    let w6267 = w1266 * w6216;
+    let w6268 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w6245), F64x4::from(w6267));
+    let w6270 = w22 * w6223;
+    let w6271 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1266), F64x4::from(w6213), F64x4::from(w6270));
+    let w6273 = 0.0211146 * w6209;
+    let w6274 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w6271), F64x4::from(w6273));
+    let w6275 = w6268 - w6274;
+    let w6278 = w1233 * w6239;
+    let w6279 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w6227), F64x4::from(w6278));
+    let w6281 = 0.165981 * w6223;
+    let w6282 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w6213), F64x4::from(w6281));
+    let w6283 = w6279 + w6282;
+    let w6285 = 0.0864278 * w6271;
+    let w6286 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w6251), F64x4::from(w6285));
+    let w6287 = w6283 + w6286;
+    let w6288 = w1481 * w6287;
+    let w6289 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w6275), F64x4::from(w6288));
+    let w6291 = 0.0268581 * w6257;
+    let w6292 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w6271), F64x4::from(w6291));
+    let w6293 = w6289 - w6292;
+    let w6294 = w1508 * w6293;
+    let w6295 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w6264), F64x4::from(w6294));
+    let w6298 = w1508 * w6271;
+    let w6299 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w6261), F64x4::from(w6298));
+    let w6300 = 0.024768 * w6299;
+    let w6301 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w6257), F64x4::from(w6300));
+    let w6302 = w6295 + w6301;
+    let w6304 = w1717 * w6257;
+    let w6305 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w6299), F64x4::from(w6304));
+    let w6308 = w1723 * w6257;
+    let w6309 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w6299), F64x4::from(w6308));
+    let w6310 = 0.0161151 * w6309;
+    let w6311 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w6305), F64x4::from(w6310));
+    let w6312 = w6302 + w6311;
+    let w6315 = w1508 * w6264;
+    let w6316 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w6293), F64x4::from(w6315));
+    let w6318 = w18 * w6271;
+    let w6319 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1508), F64x4::from(w6261), F64x4::from(w6318));
+    let w6321 = 0.00836255 * w6257;
+    let w6322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w6319), F64x4::from(w6321));
+    let w6323 = w6316 - w6322;
+    let w6326 = w1475 * w6287;
+    let w6327 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w6275), F64x4::from(w6326));
+    let w6329 = 0.234111 * w6271;
+    let w6330 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w6261), F64x4::from(w6329));
+    let w6331 = w6327 + w6330;
+    let w6333 = 0.0991252 * w6319;
+    let w6334 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w6299), F64x4::from(w6333));
+    let w6335 = w6331 + w6334;
+    let w6336 = w1723 * w6335;
+    let w6337 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w6323), F64x4::from(w6336));
+    let w6339 = 0.00922228 * w6305;
+    let w6340 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w6319), F64x4::from(w6339));
+    let w6341 = w6337 - w6340;
+    let w6342 = w1750 * w6341;
+    let w6343 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w6312), F64x4::from(w6342));
+    let w6346 = w1750 * w6319;
+    let w6347 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w6309), F64x4::from(w6346));
+    let w6348 = 0.0249713 * w6347;
+    let w6349 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w6305), F64x4::from(w6348));
+    let w6350 = w6343 + w6349;
+    let w6352 = w1959 * w6305;
+    let w6353 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w6347), F64x4::from(w6352));
+    let w6356 = w1965 * w6305;
+    let w6357 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w6347), F64x4::from(w6356));
+    let w6358 = 0.00435101 * w6357;
+    let w6359 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w6353), F64x4::from(w6358));
+    let w6360 = w6350 + w6359;
+    let w6363 = w1750 * w6312;
+    let w6364 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w6341), F64x4::from(w6363));
+    let w6366 = w14 * w6319;
+    let w6367 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w6309), F64x4::from(w6366));
+    let w6369 = -0.00318781 * w6305;
+    let w6370 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w6367), F64x4::from(w6369));
+    let w6371 = w6364 - w6370;
+    let w6374 = w1717 * w6335;
+    let w6375 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w6323), F64x4::from(w6374));
+    let w6377 = 0.135388 * w6319;
+    let w6378 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w6309), F64x4::from(w6377));
+    let w6379 = w6375 + w6378;
+    let w6381 = 0.136904 * w6367;
+    let w6382 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w6347), F64x4::from(w6381));
+    let w6383 = w6379 + w6382;
+    let w6384 = w1965 * w6383;
+    let w6385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w6371), F64x4::from(w6384));
+    let w6387 = 0.00863536 * w6353;
+    let w6388 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w6367), F64x4::from(w6387));
+    let w6389 = w6385 - w6388;
+    let w6390 = w1992 * w6389;
+    let w6391 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6360), F64x4::from(w6390));
+    let w6394 = w1992 * w6367;
+    let w6395 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6357), F64x4::from(w6394));
+    let w6396 = 0.012454 * w6395;
+    let w6397 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w6353), F64x4::from(w6396));
+    let w6398 = w6391 + w6397;
+    let w6400 = w2201 * w6353;
+    let w6401 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w6395), F64x4::from(w6400));
+    let w6404 = w2207 * w6353;
+    let w6405 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w6395), F64x4::from(w6404));
+    let w6406 = -0.00364211 * w6405;
+    let w6407 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w6401), F64x4::from(w6406));
+    let w6408 = w6398 + w6407;
+    let w6411 = w1992 * w6360;
+    let w6412 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6389), F64x4::from(w6411));
+    let w6414 = w10 * w6367;
+    let w6415 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w6357), F64x4::from(w6414));
+    let w6417 = 0.012198 * w6353;
+    let w6418 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w6415), F64x4::from(w6417));
+    let w6419 = w6412 - w6418;
+    let w6422 = w1959 * w6383;
+    let w6423 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w6371), F64x4::from(w6422));
+    let w6425 = 0.216542 * w6367;
+    let w6426 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w6357), F64x4::from(w6425));
+    let w6427 = w6423 + w6426;
+    let w6429 = 0.126532 * w6415;
+    let w6430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w6395), F64x4::from(w6429));
+    let w6431 = w6427 + w6430;
+    let w6432 = w2207 * w6431;
+    let w6433 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w6419), F64x4::from(w6432));
+    let w6435 = -0.00212636 * w6401;
+    let w6436 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w6415), F64x4::from(w6435));
+    let w6437 = w6433 - w6436;
+    let w6438 = w2234 * w6437;
+    let w6439 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6408), F64x4::from(w6438));
+    let w6442 = w2234 * w6415;
+    let w6443 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6405), F64x4::from(w6442));
+    let w6444 = 0.00388518 * w6443;
+    let w6445 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w6401), F64x4::from(w6444));
+    let w6446 = w6439 + w6445;
+    let w6448 = w2443 * w6401;
+    let w6449 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w6443), F64x4::from(w6448));
+    let w6452 = w2449 * w6401;
+    let w6453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w6443), F64x4::from(w6452));
+    let w6454 = 0.00550953 * w6453;
+    let w6455 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w6449), F64x4::from(w6454));
+    let w6456 = w6446 + w6455;
+    let w6459 = w2234 * w6408;
+    let w6460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6437), F64x4::from(w6459));
+    let w6462 = w6 * w6415;
+    let w6463 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w6405), F64x4::from(w6462));
+    let w6465 = 0.0218879 * w6401;
+    let w6466 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w6463), F64x4::from(w6465));
+    let w6467 = w6460 - w6466;
+    let w6470 = w2201 * w6431;
+    let w6471 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w6419), F64x4::from(w6470));
+    let w6473 = 0.239596 * w6415;
+    let w6474 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w6405), F64x4::from(w6473));
+    let w6475 = w6471 + w6474;
+    let w6477 = 0.232063 * w6463;
+    let w6478 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w6443), F64x4::from(w6477));
+    let w6479 = w6475 + w6478;
+    let w6480 = w2449 * w6479;
+    let w6481 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w6467), F64x4::from(w6480));
+    let w6483 = 0.0297123 * w6449;
+    let w6484 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w6463), F64x4::from(w6483));
+    let w6485 = w6481 - w6484;
+    let w6486 = w2476 * w6485;
+    let w6487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w6456), F64x4::from(w6486));
+    let w6490 = w2476 * w6463;
+    let w6491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w6453), F64x4::from(w6490));
+    let w6492 = 0.0057151 * w6491;
+    let w6493 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w6449), F64x4::from(w6492));
+    let w6494 = w6487 + w6493;
+    let w8538 = w2443 * w6479;
+    let w8539 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w6467), F64x4::from(w8538));
+    let w8541 = 0.125801 * w6463;
+    let w8542 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w6453), F64x4::from(w8541));
+    let w8543 = w8539 + w8542;
+    mass_matrix[0][19] = F64x4::from(w6494);
+    mass_matrix[1][19] = F64x4::from(w8543);
+    mass_matrix[2][19] = F64x4::from(w6446);
+    mass_matrix[3][19] = F64x4::from(w6475);
+    mass_matrix[4][19] = F64x4::from(w6398);
+    mass_matrix[5][19] = F64x4::from(w6427);
+    mass_matrix[6][19] = F64x4::from(w6350);
+    mass_matrix[7][19] = F64x4::from(w6379);
+    mass_matrix[8][19] = F64x4::from(w6302);
+    mass_matrix[9][19] = F64x4::from(w6331);
+    mass_matrix[10][19] = F64x4::from(w6254);
+    mass_matrix[11][19] = F64x4::from(w6283);
+    mass_matrix[12][19] = F64x4::from(w6206);
+    mass_matrix[13][19] = F64x4::from(w6235);
+    mass_matrix[14][19] = F64x4::from(w6158);
+    mass_matrix[15][19] = F64x4::from(w6187);
+    mass_matrix[16][19] = F64x4::from(w6110);
+    mass_matrix[17][19] = F64x4::from(w6139);
+    mass_matrix[18][19] = F64x4::from(w6081);
+    mass_matrix[19][0] = F64x4::from(w6494);
+    mass_matrix[19][1] = F64x4::from(w8543);
+    mass_matrix[19][2] = F64x4::from(w6446);
+    mass_matrix[19][3] = F64x4::from(w6475);
+    mass_matrix[19][4] = F64x4::from(w6398);
+    mass_matrix[19][5] = F64x4::from(w6427);
+    mass_matrix[19][6] = F64x4::from(w6350);
+    mass_matrix[19][7] = F64x4::from(w6379);
+    mass_matrix[19][8] = F64x4::from(w6302);
+    mass_matrix[19][9] = F64x4::from(w6331);
+    mass_matrix[19][10] = F64x4::from(w6254);
+    mass_matrix[19][11] = F64x4::from(w6283);
+    mass_matrix[19][12] = F64x4::from(w6206);
+    mass_matrix[19][13] = F64x4::from(w6235);
+    mass_matrix[19][14] = F64x4::from(w6158);
+    mass_matrix[19][15] = F64x4::from(w6187);
+    mass_matrix[19][16] = F64x4::from(w6110);
+    mass_matrix[19][17] = F64x4::from(w6139);
+    mass_matrix[19][18] = F64x4::from(w6081);
+    mass_matrix[19][19] = F64x4::from(w691);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 8: columns 20..21 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_8<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w298 = shared[18];
+    let w38 = shared[19];
+    let w260 = shared[38];
+    let w277 = shared[41];
+    let w282 = shared[42];
+    let w284 = shared[43];
+    let w358 = shared[46];
+    let w363 = shared[47];
+    let w513 = shared[57];
+    let w507 = shared[58];
+    let w564 = shared[62];
+    let w569 = shared[63];
+    let w755 = shared[76];
+    let w749 = shared[77];
+    let w997 = shared[95];
+    let w991 = shared[96];
+    let w1239 = shared[114];
+    let w1233 = shared[115];
+    let w1481 = shared[133];
+    let w1475 = shared[134];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let w6498 = w260 + w284;
+    let w6500 = w358 - w363;
+    let w6501 = w298 * w6500;
+    let w6502 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w6498), F64x4::from(w6501));
+    let w6504 = w38 * w282;
+    let w6505 = -0.0134183 * w6504;
+    let w6506 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.206803), F64x4::from(w277), F64x4::from(w6505));
+    let w6507 = w6502 + w6506;
+    let w6509 = w513 * w6504;
+    let w6510 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w277), F64x4::from(w6509));
+    let w6513 = w513 * w277;
+    let w6514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w6504), F64x4::from(w6513));
+    let w6515 = -0.00117294 * w6514;
+    let w6516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.133945), F64x4::from(w6510), F64x4::from(w6515));
+    let w6517 = w6507 + w6516;
+    let w6520 = w298 * w6498;
+    let w6521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w6500), F64x4::from(w6520));
+    let w6522 = w298 * w282;
+    let w6524 = 0.00465531 * w277;
+    let w6525 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0134183), F64x4::from(w6522), F64x4::from(w6524));
+    let w6526 = w6521 + w6525;
+    let w6529 = w564 - w569;
+    let w6531 = 0.206803 * w6522;
+    let w6532 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00465531), F64x4::from(w6504), F64x4::from(w6531));
+    let w6533 = w6529 - w6532;
+    let w6534 = w513 * w6533;
+    let w6535 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w6526), F64x4::from(w6534));
+    let w6537 = 0.0269038 * w6510;
+    let w6538 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00117294), F64x4::from(w6522), F64x4::from(w6537));
+    let w6539 = w6535 + w6538;
+    let w6540 = w540 * w6539;
+    let w6541 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w6517), F64x4::from(w6540));
+    let w6544 = w34 * w6514;
+    let w6545 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w540), F64x4::from(w6522), F64x4::from(w6544));
+    let w6546 = -0.0233316 * w6545;
+    let w6547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131155), F64x4::from(w6510), F64x4::from(w6546));
+    let w6548 = w6541 + w6547;
+    let w6550 = w749 * w6510;
+    let w6551 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w6545), F64x4::from(w6550));
+    let w6554 = w755 * w6510;
+    let w6555 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w6545), F64x4::from(w6554));
+    let w6556 = 0.0291811 * w6555;
+    let w6557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.118048), F64x4::from(w6551), F64x4::from(w6556));
+    let w6558 = w6548 + w6557;
+    let w6561 = w540 * w6517;
+    let w6562 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w6539), F64x4::from(w6561));
+    let w6564 = w34 * w6522;
+    let w6565 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w540), F64x4::from(w6514), F64x4::from(w6564));
+    let w6567 = -0.0221675 * w6510;
+    let w6568 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0233316), F64x4::from(w6565), F64x4::from(w6567));
+    let w6569 = w6562 + w6568;
+    let w6572 = w507 * w6533;
+    let w6573 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w6526), F64x4::from(w6572));
+    let w6575 = 0.133945 * w6522;
+    let w6576 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0269038), F64x4::from(w6514), F64x4::from(w6575));
+    let w6577 = w6573 - w6576;
+    let w6579 = 0.131155 * w6565;
+    let w6580 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0221675), F64x4::from(w6545), F64x4::from(w6579));
+    let w6581 = w6577 + w6580;
+    let w6582 = w755 * w6581;
+    let w6583 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w6569), F64x4::from(w6582));
+    let w6585 = -0.0286815 * w6551;
+    let w6586 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0291811), F64x4::from(w6565), F64x4::from(w6585));
+    let w6587 = w6583 + w6586;
+    let w6588 = w782 * w6587;
+    let w6589 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6558), F64x4::from(w6588));
+    let w6592 = w782 * w6565;
+    let w6593 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6555), F64x4::from(w6592));
+    let w6594 = 0.013724 * w6593;
+    let w6595 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.189295), F64x4::from(w6551), F64x4::from(w6594));
+    let w6596 = w6589 + w6595;
+    let w6598 = w991 * w6551;
+    let w6599 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w6593), F64x4::from(w6598));
+    let w6602 = w997 * w6551;
+    let w6603 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w6593), F64x4::from(w6602));
+    let w6604 = 0.0164163 * w6603;
+    let w6605 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0865072), F64x4::from(w6599), F64x4::from(w6604));
+    let w6606 = w6596 + w6605;
+    let w6609 = w782 * w6558;
+    let w6610 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6587), F64x4::from(w6609));
+    let w6612 = w782 * w6555;
+    let w6613 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w6565), F64x4::from(w6612));
+    let w6615 = 0.0270345 * w6551;
+    let w6616 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.013724), F64x4::from(w6613), F64x4::from(w6615));
+    let w6617 = w6610 + w6616;
+    let w6620 = w749 * w6581;
+    let w6621 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w6569), F64x4::from(w6620));
+    let w6623 = 0.118048 * w6565;
+    let w6624 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0286815), F64x4::from(w6555), F64x4::from(w6623));
+    let w6625 = w6621 + w6624;
+    let w6627 = 0.189295 * w6613;
+    let w6628 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0270345), F64x4::from(w6593), F64x4::from(w6627));
+    let w6629 = w6625 + w6628;
+    let w6630 = w997 * w6629;
+    let w6631 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w6617), F64x4::from(w6630));
+    let w6633 = -0.00054322 * w6599;
+    let w6634 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0164163), F64x4::from(w6613), F64x4::from(w6633));
+    let w6635 = w6631 + w6634;
+    let w6636 = w1024 * w6635;
+    let w6637 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w6606), F64x4::from(w6636));
+    let w6640 = w1024 * w6613;
+    let w6641 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w6603), F64x4::from(w6640));
+    let w6642 = -0.0187155 * w6641;
+    let w6643 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w6599), F64x4::from(w6642));
+    let w6644 = w6637 + w6643;
+    let w6646 = w1233 * w6599;
+    let w6647 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w6641), F64x4::from(w6646));
+    let w6650 = w1239 * w6599;
+    let w6651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w6641), F64x4::from(w6650));
+    let w6652 = 0.00638797 * w6651;
+    let w6653 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w6647), F64x4::from(w6652));
+    let w6654 = w6644 + w6653;
+    let w6657 = w1024 * w6606;
+    let w6658 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w6635), F64x4::from(w6657));
+    let w6660 = w1024 * w6603;
+    let w6661 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w6613), F64x4::from(w6660));
+    let w6663 = -0.028269 * w6599;
+    let w6664 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w6661), F64x4::from(w6663));
+    let w6665 = w6658 + w6664;
+    let w6668 = w991 * w6629;
+    let w6669 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w6617), F64x4::from(w6668));
+    let w6671 = 0.0865072 * w6613;
+    let w6672 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00054322), F64x4::from(w6603), F64x4::from(w6671));
+    let w6673 = w6669 + w6672;
+    let w6675 = 0.152417 * w6661;
+    let w6676 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w6641), F64x4::from(w6675));
+    let w6677 = w6673 + w6676;
+    let w6678 = w1239 * w6677;
+    let w6679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w6665), F64x4::from(w6678));
+    let w6681 = -0.0197775 * w6647;
+    let w6682 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w6661), F64x4::from(w6681));
+    let w6683 = w6679 + w6682;
+    let w6684 = w1266 * w6683;
+    let w6685 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w6654), F64x4::from(w6684));
+    let w6688 = w1266 * w6661;
+    let w6689 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w6651), F64x4::from(w6688));
+    let w6690 = 0.00136557 * w6689;
+    let w6691 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w6647), F64x4::from(w6690));
+    let w6692 = w6685 + w6691;
+    let w6694 = w1475 * w6647;
+    let w6695 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w6689), F64x4::from(w6694));
+    let w6698 = w1481 * w6647;
+    let w6699 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w6689), F64x4::from(w6698));
+    let w6700 = 0.0243559 * w6699;
+    let w6701 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w6695), F64x4::from(w6700));
+    let w6702 = w6692 + w6701;
+    let w6705 = w1266 * w6654;
+    let w6706 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w6683), F64x4::from(w6705));
+    let w6708 = w1266 * w6651;
+    let w6709 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w6661), F64x4::from(w6708));
+    let w6711 = 0.0211146 * w6647;
+    let w6712 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w6709), F64x4::from(w6711));
+    let w6713 = w6706 + w6712;
+    let w6716 = w1233 * w6677;
+    let w6717 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w6665), F64x4::from(w6716));
+    let w6719 = 0.165981 * w6661;
+    let w6720 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w6651), F64x4::from(w6719));
+    let w6721 = w6717 + w6720;
+    let w6723 = 0.0864278 * w6709;
+    let w6724 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w6689), F64x4::from(w6723));
+    let w6725 = w6721 + w6724;
+    let w6726 = w1481 * w6725;
+    let w6727 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w6713), F64x4::from(w6726));
+    let w6729 = 0.0268581 * w6695;
+    let w6730 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w6709), F64x4::from(w6729));
+    let w6731 = w6727 + w6730;
+    let w6732 = w1508 * w6731;
+    let w6733 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w6702), F64x4::from(w6732));
+    let w6736 = w1508 * w6709;
+    let w6737 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w6699), F64x4::from(w6736));
+    let w6738 = 0.024768 * w6737;
+    let w6739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w6695), F64x4::from(w6738));
+    let w6740 = w6733 + w6739;
+    let w6742 = w1717 * w6695;
+    let w6743 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w6737), F64x4::from(w6742));
+    let w6746 = w1723 * w6695;
+    let w6747 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w6737), F64x4::from(w6746));
+    let w6748 = 0.0161151 * w6747;
+    let w6749 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w6743), F64x4::from(w6748));
+    let w6750 = w6740 + w6749;
+    let w6753 = w1508 * w6702;
+    let w6754 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w6731), F64x4::from(w6753));
+    let w6756 = w1508 * w6699;
+    let w6757 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w6709), F64x4::from(w6756));
+    let w6759 = 0.00836255 * w6695;
+    let w6760 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w6757), F64x4::from(w6759));
+    let w6761 = w6754 + w6760;
+    let w6764 = w1475 * w6725;
+    let w6765 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w6713), F64x4::from(w6764));
+    let w6767 = 0.234111 * w6709;
+    let w6768 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w6699), F64x4::from(w6767));
+    let w6769 = w6765 + w6768;
+    let w6771 = 0.0991252 * w6757;
+    let w6772 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w6737), F64x4::from(w6771));
+    let w6773 = w6769 + w6772;
+    let w6774 = w1723 * w6773;
+    let w6775 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w6761), F64x4::from(w6774));
+    let w6777 = 0.00922228 * w6743;
+    let w6778 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w6757), F64x4::from(w6777));
+    let w6779 = w6775 + w6778;
+    let w6780 = w1750 * w6779;
+    let w6781 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w6750), F64x4::from(w6780));
+    let w6784 = w1750 * w6757;
+    let w6785 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w6747), F64x4::from(w6784));
+    let w6786 = 0.0249713 * w6785;
+    let w6787 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w6743), F64x4::from(w6786));
+    let w6788 = w6781 + w6787;
+    let w6790 = w1959 * w6743;
+    let w6791 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w6785), F64x4::from(w6790));
+    let w6794 = w1965 * w6743;
+    let w6795 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w6785), F64x4::from(w6794));
+    let w6796 = 0.00435101 * w6795;
+    let w6797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w6791), F64x4::from(w6796));
+    let w6798 = w6788 + w6797;
+    let w6801 = w1750 * w6750;
+    let w6802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w6779), F64x4::from(w6801));
+    let w6804 = w1750 * w6747;
+    let w6805 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w6757), F64x4::from(w6804));
+    let w6807 = -0.00318781 * w6743;
+    let w6808 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w6805), F64x4::from(w6807));
+    let w6809 = w6802 + w6808;
+    let w6812 = w1717 * w6773;
+    let w6813 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w6761), F64x4::from(w6812));
+    let w6815 = 0.135388 * w6757;
+    let w6816 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w6747), F64x4::from(w6815));
+    let w6817 = w6813 + w6816;
+    let w6819 = 0.136904 * w6805;
+    let w6820 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w6785), F64x4::from(w6819));
+    let w6821 = w6817 + w6820;
+    let w6822 = w1965 * w6821;
+    let w6823 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w6809), F64x4::from(w6822));
+    let w6825 = 0.00863536 * w6791;
+    let w6826 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w6805), F64x4::from(w6825));
+    let w6827 = w6823 + w6826;
+    let w6828 = w1992 * w6827;
+    let w6829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6798), F64x4::from(w6828));
+    let w6832 = w1992 * w6805;
+    let w6833 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6795), F64x4::from(w6832));
+    let w6834 = 0.012454 * w6833;
+    let w6835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w6791), F64x4::from(w6834));
+    let w6836 = w6829 + w6835;
+    let w6838 = w2201 * w6791;
+    let w6839 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w6833), F64x4::from(w6838));
+    let w6842 = w2207 * w6791;
+    let w6843 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w6833), F64x4::from(w6842));
+    let w6844 = -0.00364211 * w6843;
+    let w6845 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w6839), F64x4::from(w6844));
+    let w6846 = w6836 + w6845;
+    let w6849 = w1992 * w6798;
+    let w6850 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6827), F64x4::from(w6849));
+    let w6852 = w1992 * w6795;
+    let w6853 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w6805), F64x4::from(w6852));
+    let w6855 = 0.012198 * w6791;
+    let w6856 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w6853), F64x4::from(w6855));
+    let w6857 = w6850 + w6856;
+    let w6860 = w1959 * w6821;
+    let w6861 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w6809), F64x4::from(w6860));
+    let w6863 = 0.216542 * w6805;
+    let w6864 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w6795), F64x4::from(w6863));
+    let w6865 = w6861 + w6864;
+    let w6867 = 0.126532 * w6853;
+    let w6868 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w6833), F64x4::from(w6867));
+    let w6869 = w6865 + w6868;
+    let w6870 = w2207 * w6869;
+    let w6871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w6857), F64x4::from(w6870));
+    let w6873 = -0.00212636 * w6839;
+    let w6874 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w6853), F64x4::from(w6873));
+    let w6875 = w6871 + w6874;
+    let w6876 = w2234 * w6875;
+    let w6877 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6846), F64x4::from(w6876));
+    let w6880 = w2234 * w6853;
+    let w6881 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6843), F64x4::from(w6880));
+    let w6882 = 0.00388518 * w6881;
+    let w6883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w6839), F64x4::from(w6882));
+    let w6884 = w6877 + w6883;
+    let w6886 = w2443 * w6839;
+    let w6887 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w6881), F64x4::from(w6886));
+    let w6890 = w2449 * w6839;
+    let w6891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w6881), F64x4::from(w6890));
+    let w6892 = 0.00550953 * w6891;
+    let w6893 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w6887), F64x4::from(w6892));
+    let w6894 = w6884 + w6893;
+    let w6897 = w2234 * w6846;
+    let w6898 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6875), F64x4::from(w6897));
+    let w6900 = w2234 * w6843;
+    let w6901 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w6853), F64x4::from(w6900));
+    let w6903 = 0.0218879 * w6839;
+    let w6904 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w6901), F64x4::from(w6903));
+    let w6905 = w6898 + w6904;
+    let w6908 = w2201 * w6869;
+    let w6909 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w6857), F64x4::from(w6908));
+    let w6911 = 0.239596 * w6853;
+    let w6912 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w6843), F64x4::from(w6911));
+    let w6913 = w6909 + w6912;
+    let w6915 = 0.232063 * w6901;
+    let w6916 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w6881), F64x4::from(w6915));
+    let w6917 = w6913 + w6916;
+    let w6918 = w2449 * w6917;
+    let w6919 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w6905), F64x4::from(w6918));
+    let w6921 = 0.0297123 * w6887;
+    let w6922 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w6901), F64x4::from(w6921));
+    let w6923 = w6919 + w6922;
+    let w6924 = w2476 * w6923;
+    let w6925 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w6894), F64x4::from(w6924));
+    let w6928 = w2476 * w6901;
+    let w6929 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w6891), F64x4::from(w6928));
+    let w6930 = 0.0057151 * w6929;
+    let w6931 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w6887), F64x4::from(w6930));
+    let w6932 = w6925 + w6931;
+    let w8545 = w2443 * w6917;
+    let w8546 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w6905), F64x4::from(w8545));
+    let w8548 = 0.125801 * w6901;
+    let w8549 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w6891), F64x4::from(w8548));
+    let w8550 = w8546 + w8549;
+    mass_matrix[0][20] = F64x4::from(w6932);
+    mass_matrix[1][20] = F64x4::from(w8550);
+    mass_matrix[2][20] = F64x4::from(w6884);
+    mass_matrix[3][20] = F64x4::from(w6913);
+    mass_matrix[4][20] = F64x4::from(w6836);
+    mass_matrix[5][20] = F64x4::from(w6865);
+    mass_matrix[6][20] = F64x4::from(w6788);
+    mass_matrix[7][20] = F64x4::from(w6817);
+    mass_matrix[8][20] = F64x4::from(w6740);
+    mass_matrix[9][20] = F64x4::from(w6769);
+    mass_matrix[10][20] = F64x4::from(w6692);
+    mass_matrix[11][20] = F64x4::from(w6721);
+    mass_matrix[12][20] = F64x4::from(w6644);
+    mass_matrix[13][20] = F64x4::from(w6673);
+    mass_matrix[14][20] = F64x4::from(w6596);
+    mass_matrix[15][20] = F64x4::from(w6625);
+    mass_matrix[16][20] = F64x4::from(w6548);
+    mass_matrix[17][20] = F64x4::from(w6577);
+    mass_matrix[18][20] = F64x4::from(w6507);
+    mass_matrix[19][20] = F64x4::from(w6529);
+    mass_matrix[20][0] = F64x4::from(w6932);
+    mass_matrix[20][1] = F64x4::from(w8550);
+    mass_matrix[20][2] = F64x4::from(w6884);
+    mass_matrix[20][3] = F64x4::from(w6913);
+    mass_matrix[20][4] = F64x4::from(w6836);
+    mass_matrix[20][5] = F64x4::from(w6865);
+    mass_matrix[20][6] = F64x4::from(w6788);
+    mass_matrix[20][7] = F64x4::from(w6817);
+    mass_matrix[20][8] = F64x4::from(w6740);
+    mass_matrix[20][9] = F64x4::from(w6769);
+    mass_matrix[20][10] = F64x4::from(w6692);
+    mass_matrix[20][11] = F64x4::from(w6721);
+    mass_matrix[20][12] = F64x4::from(w6644);
+    mass_matrix[20][13] = F64x4::from(w6673);
+    mass_matrix[20][14] = F64x4::from(w6596);
+    mass_matrix[20][15] = F64x4::from(w6625);
+    mass_matrix[20][16] = F64x4::from(w6548);
+    mass_matrix[20][17] = F64x4::from(w6577);
+    mass_matrix[20][18] = F64x4::from(w6507);
+    mass_matrix[20][19] = F64x4::from(w6529);
+    mass_matrix[20][20] = F64x4::from(w260);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 9: columns 21..22 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_9<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w298 = shared[18];
+    let w38 = shared[19];
+    let w241 = shared[34];
+    let w242 = shared[35];
+    let w253 = shared[36];
+    let w254 = shared[37];
+    let w271 = shared[39];
+    let w265 = shared[40];
+    let w352 = shared[45];
+    let w393 = shared[48];
+    let w423 = shared[49];
+    let w433 = shared[50];
+    let w449 = shared[51];
+    let w513 = shared[57];
+    let w507 = shared[58];
+    let w755 = shared[76];
+    let w749 = shared[77];
+    let w997 = shared[95];
+    let w991 = shared[96];
+    let w1239 = shared[114];
+    let w1233 = shared[115];
+    let w1481 = shared[133];
+    let w1475 = shared[134];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let w6933 = w393 - w352;
+    let w6934 = w271 * w253;
+    let w6936 = w265 * w253;
+    let w6937 = -0.0137205 * w6936;
+    let w6938 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.130654), F64x4::from(w6934), F64x4::from(w6937));
+    let w6939 = w6933 + w6938;
+    let w6943 = w433 - w423;
+    let w6946 = w254 + w242;
+    let w6947 = w449 + w6946;
+    let w6948 = w271 * w6947;
+    let w6949 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w6943), F64x4::from(w6948));
+    let w6951 = -0.00610162 * w6934;
+    let w6952 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0137205), F64x4::from(w241), F64x4::from(w6951));
+    let w6953 = w6949 - w6952;
+    let w6954 = w298 * w6953;
+    let w6955 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w6939), F64x4::from(w6954));
+    let w6958 = w298 * w241;
+    let w6959 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w6936), F64x4::from(w6958));
+    let w6960 = -0.0134183 * w6959;
+    let w6961 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.206803), F64x4::from(w6934), F64x4::from(w6960));
+    let w6962 = w6955 + w6961;
+    let w6964 = w507 * w6934;
+    let w6965 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w6959), F64x4::from(w6964));
+    let w6968 = w513 * w6934;
+    let w6969 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w6959), F64x4::from(w6968));
+    let w6970 = -0.00117294 * w6969;
+    let w6971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.133945), F64x4::from(w6965), F64x4::from(w6970));
+    let w6972 = w6962 + w6971;
+    let w6975 = w298 * w6939;
+    let w6976 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w6953), F64x4::from(w6975));
+    let w6978 = w38 * w241;
+    let w6979 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w6936), F64x4::from(w6978));
+    let w6981 = 0.00465531 * w6934;
+    let w6982 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0134183), F64x4::from(w6979), F64x4::from(w6981));
+    let w6983 = w6976 - w6982;
+    let w6986 = w265 * w6947;
+    let w6987 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w6943), F64x4::from(w6986));
+    let w6989 = 0.130654 * w241;
+    let w6990 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00610162), F64x4::from(w6936), F64x4::from(w6989));
+    let w6991 = w6987 + w6990;
+    let w6993 = 0.206803 * w6979;
+    let w6994 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00465531), F64x4::from(w6959), F64x4::from(w6993));
+    let w6995 = w6991 + w6994;
+    let w6996 = w513 * w6995;
+    let w6997 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w6983), F64x4::from(w6996));
+    let w6999 = 0.0269038 * w6965;
+    let w7000 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00117294), F64x4::from(w6979), F64x4::from(w6999));
+    let w7001 = w6997 - w7000;
+    let w7002 = w540 * w7001;
+    let w7003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w6972), F64x4::from(w7002));
+    let w7006 = w540 * w6979;
+    let w7007 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w6969), F64x4::from(w7006));
+    let w7008 = -0.0233316 * w7007;
+    let w7009 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131155), F64x4::from(w6965), F64x4::from(w7008));
+    let w7010 = w7003 + w7009;
+    let w7012 = w749 * w6965;
+    let w7013 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w7007), F64x4::from(w7012));
+    let w7016 = w755 * w6965;
+    let w7017 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w7007), F64x4::from(w7016));
+    let w7018 = 0.0291811 * w7017;
+    let w7019 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.118048), F64x4::from(w7013), F64x4::from(w7018));
+    let w7020 = w7010 + w7019;
+    let w7023 = w540 * w6972;
+    let w7024 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w7001), F64x4::from(w7023));
+    let w7026 = w34 * w6979;
+    let w7027 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w540), F64x4::from(w6969), F64x4::from(w7026));
+    let w7029 = -0.0221675 * w6965;
+    let w7030 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0233316), F64x4::from(w7027), F64x4::from(w7029));
+    let w7031 = w7024 - w7030;
+    let w7034 = w507 * w6995;
+    let w7035 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w6983), F64x4::from(w7034));
+    let w7037 = 0.133945 * w6979;
+    let w7038 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0269038), F64x4::from(w6969), F64x4::from(w7037));
+    let w7039 = w7035 + w7038;
+    let w7041 = 0.131155 * w7027;
+    let w7042 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0221675), F64x4::from(w7007), F64x4::from(w7041));
+    let w7043 = w7039 + w7042;
+    let w7044 = w755 * w7043;
+    let w7045 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w7031), F64x4::from(w7044));
+    let w7047 = -0.0286815 * w7013;
+    let w7048 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0291811), F64x4::from(w7027), F64x4::from(w7047));
+    let w7049 = w7045 - w7048;
+    let w7050 = w782 * w7049;
+    let w7051 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7020), F64x4::from(w7050));
+    let w7054 = w782 * w7027;
+    let w7055 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7017), F64x4::from(w7054));
+    let w7056 = 0.013724 * w7055;
+    let w7057 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.189295), F64x4::from(w7013), F64x4::from(w7056));
+    let w7058 = w7051 + w7057;
+    let w7060 = w991 * w7013;
+    let w7061 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w7055), F64x4::from(w7060));
+    let w7064 = w997 * w7013;
+    let w7065 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w7055), F64x4::from(w7064));
+    let w7066 = 0.0164163 * w7065;
+    let w7067 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0865072), F64x4::from(w7061), F64x4::from(w7066));
+    let w7068 = w7058 + w7067;
+    let w7071 = w782 * w7020;
+    let w7072 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7049), F64x4::from(w7071));
+    let w7074 = w30 * w7027;
+    let w7075 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w7017), F64x4::from(w7074));
+    let w7077 = 0.0270345 * w7013;
+    let w7078 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.013724), F64x4::from(w7075), F64x4::from(w7077));
+    let w7079 = w7072 - w7078;
+    let w7082 = w749 * w7043;
+    let w7083 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w7031), F64x4::from(w7082));
+    let w7085 = 0.118048 * w7027;
+    let w7086 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0286815), F64x4::from(w7017), F64x4::from(w7085));
+    let w7087 = w7083 + w7086;
+    let w7089 = 0.189295 * w7075;
+    let w7090 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0270345), F64x4::from(w7055), F64x4::from(w7089));
+    let w7091 = w7087 + w7090;
+    let w7092 = w997 * w7091;
+    let w7093 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w7079), F64x4::from(w7092));
+    let w7095 = -0.00054322 * w7061;
+    let w7096 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0164163), F64x4::from(w7075), F64x4::from(w7095));
+    let w7097 = w7093 - w7096;
+    let w7098 = w1024 * w7097;
+    let w7099 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w7068), F64x4::from(w7098));
+    let w7102 = w1024 * w7075;
+    let w7103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w7065), F64x4::from(w7102));
+    let w7104 = -0.0187155 * w7103;
+    let w7105 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w7061), F64x4::from(w7104));
+    let w7106 = w7099 + w7105;
+    let w7108 = w1233 * w7061;
+    let w7109 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w7103), F64x4::from(w7108));
+    let w7112 = w1239 * w7061;
+    let w7113 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w7103), F64x4::from(w7112));
+    let w7114 = 0.00638797 * w7113;
+    let w7115 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w7109), F64x4::from(w7114));
+    let w7116 = w7106 + w7115;
+    let w7119 = w1024 * w7068;
+    let w7120 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w7097), F64x4::from(w7119));
+    let w7122 = w26 * w7075;
+    let w7123 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1024), F64x4::from(w7065), F64x4::from(w7122));
+    let w7125 = -0.028269 * w7061;
+    let w7126 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w7123), F64x4::from(w7125));
+    let w7127 = w7120 - w7126;
+    let w7130 = w991 * w7091;
+    let w7131 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w7079), F64x4::from(w7130));
+    let w7133 = 0.0865072 * w7075;
+    let w7134 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00054322), F64x4::from(w7065), F64x4::from(w7133));
+    let w7135 = w7131 + w7134;
+    let w7137 = 0.152417 * w7123;
+    let w7138 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w7103), F64x4::from(w7137));
+    let w7139 = w7135 + w7138;
+    let w7140 = w1239 * w7139;
+    let w7141 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w7127), F64x4::from(w7140));
+    let w7143 = -0.0197775 * w7109;
+    let w7144 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w7123), F64x4::from(w7143));
+    let w7145 = w7141 - w7144;
+    let w7146 = w1266 * w7145;
+    let w7147 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w7116), F64x4::from(w7146));
+    let w7150 = w1266 * w7123;
+    let w7151 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w7113), F64x4::from(w7150));
+    let w7152 = 0.00136557 * w7151;
+    let w7153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w7109), F64x4::from(w7152));
+    let w7154 = w7147 + w7153;
+    let w7156 = w1475 * w7109;
+    let w7157 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w7151), F64x4::from(w7156));
+    let w7160 = w1481 * w7109;
+    let w7161 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w7151), F64x4::from(w7160));
+    let w7162 = 0.0243559 * w7161;
+    let w7163 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w7157), F64x4::from(w7162));
+    let w7164 = w7154 + w7163;
+    let w7167 = w1266 * w7116;
+    let w7168 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w7145), F64x4::from(w7167));
+    let w7170 = w22 * w7123;
+    let w7171 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1266), F64x4::from(w7113), F64x4::from(w7170));
+    let w7173 = 0.0211146 * w7109;
+    let w7174 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w7171), F64x4::from(w7173));
+    let w7175 = w7168 - w7174;
+    let w7178 = w1233 * w7139;
+    let w7179 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w7127), F64x4::from(w7178));
+    let w7181 = 0.165981 * w7123;
+    let w7182 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w7113), F64x4::from(w7181));
+    let w7183 = w7179 + w7182;
+    let w7185 = 0.0864278 * w7171;
+    let w7186 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w7151), F64x4::from(w7185));
+    let w7187 = w7183 + w7186;
+    let w7188 = w1481 * w7187;
+    let w7189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w7175), F64x4::from(w7188));
+    let w7191 = 0.0268581 * w7157;
+    let w7192 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w7171), F64x4::from(w7191));
+    let w7193 = w7189 - w7192;
+    let w7194 = w1508 * w7193;
+    let w7195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w7164), F64x4::from(w7194));
+    let w7198 = w1508 * w7171;
+    let w7199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w7161), F64x4::from(w7198));
+    let w7200 = 0.024768 * w7199;
+    let w7201 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w7157), F64x4::from(w7200));
+    let w7202 = w7195 + w7201;
+    let w7204 = w1717 * w7157;
+    let w7205 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w7199), F64x4::from(w7204));
+    let w7208 = w1723 * w7157;
+    let w7209 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w7199), F64x4::from(w7208));
+    let w7210 = 0.0161151 * w7209;
+    let w7211 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w7205), F64x4::from(w7210));
+    let w7212 = w7202 + w7211;
+    let w7215 = w1508 * w7164;
+    let w7216 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w7193), F64x4::from(w7215));
+    let w7218 = w18 * w7171;
+    let w7219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1508), F64x4::from(w7161), F64x4::from(w7218));
+    let w7221 = 0.00836255 * w7157;
+    let w7222 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w7219), F64x4::from(w7221));
+    let w7223 = w7216 - w7222;
+    let w7226 = w1475 * w7187;
+    let w7227 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w7175), F64x4::from(w7226));
+    let w7229 = 0.234111 * w7171;
+    let w7230 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w7161), F64x4::from(w7229));
+    let w7231 = w7227 + w7230;
+    let w7233 = 0.0991252 * w7219;
+    let w7234 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w7199), F64x4::from(w7233));
+    let w7235 = w7231 + w7234;
+    let w7236 = w1723 * w7235;
+    let w7237 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w7223), F64x4::from(w7236));
+    let w7239 = 0.00922228 * w7205;
+    let w7240 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w7219), F64x4::from(w7239));
+    let w7241 = w7237 - w7240;
+    let w7242 = w1750 * w7241;
+    let w7243 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w7212), F64x4::from(w7242));
+    let w7246 = w1750 * w7219;
+    let w7247 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w7209), F64x4::from(w7246));
+    let w7248 = 0.0249713 * w7247;
+    let w7249 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w7205), F64x4::from(w7248));
+    let w7250 = w7243 + w7249;
+    let w7252 = w1959 * w7205;
+    let w7253 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w7247), F64x4::from(w7252));
+    let w7256 = w1965 * w7205;
+    let w7257 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w7247), F64x4::from(w7256));
+    let w7258 = 0.00435101 * w7257;
+    let w7259 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w7253), F64x4::from(w7258));
+    let w7260 = w7250 + w7259;
+    let w7263 = w1750 * w7212;
+    let w7264 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w7241), F64x4::from(w7263));
+    let w7266 = w14 * w7219;
+    let w7267 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w7209), F64x4::from(w7266));
+    let w7269 = -0.00318781 * w7205;
+    let w7270 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w7267), F64x4::from(w7269));
+    let w7271 = w7264 - w7270;
+    let w7274 = w1717 * w7235;
+    let w7275 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w7223), F64x4::from(w7274));
+    let w7277 = 0.135388 * w7219;
+    let w7278 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w7209), F64x4::from(w7277));
+    let w7279 = w7275 + w7278;
+    let w7281 = 0.136904 * w7267;
+    let w7282 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w7247), F64x4::from(w7281));
+    let w7283 = w7279 + w7282;
+    let w7284 = w1965 * w7283;
+    let w7285 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w7271), F64x4::from(w7284));
+    let w7287 = 0.00863536 * w7253;
+    let w7288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w7267), F64x4::from(w7287));
+    let w7289 = w7285 - w7288;
+    let w7290 = w1992 * w7289;
+    let w7291 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7260), F64x4::from(w7290));
+    let w7294 = w1992 * w7267;
+    let w7295 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7257), F64x4::from(w7294));
+    let w7296 = 0.012454 * w7295;
+    let w7297 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w7253), F64x4::from(w7296));
+    let w7298 = w7291 + w7297;
+    let w7300 = w2201 * w7253;
+    let w7301 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w7295), F64x4::from(w7300));
+    let w7304 = w2207 * w7253;
+    let w7305 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w7295), F64x4::from(w7304));
+    let w7306 = -0.00364211 * w7305;
+    let w7307 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w7301), F64x4::from(w7306));
+    let w7308 = w7298 + w7307;
+    let w7311 = w1992 * w7260;
+    let w7312 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7289), F64x4::from(w7311));
+    let w7314 = w10 * w7267;
+    let w7315 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w7257), F64x4::from(w7314));
+    let w7317 = 0.012198 * w7253;
+    let w7318 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w7315), F64x4::from(w7317));
+    let w7319 = w7312 - w7318;
+    let w7322 = w1959 * w7283;
+    let w7323 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w7271), F64x4::from(w7322));
+    let w7325 = 0.216542 * w7267;
+    let w7326 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w7257), F64x4::from(w7325));
+    let w7327 = w7323 + w7326;
+    let w7329 = 0.126532 * w7315;
+    let w7330 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w7295), F64x4::from(w7329));
+    let w7331 = w7327 + w7330;
+    let w7332 = w2207 * w7331;
+    let w7333 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w7319), F64x4::from(w7332));
+    let w7335 = -0.00212636 * w7301;
+    let w7336 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w7315), F64x4::from(w7335));
+    let w7337 = w7333 - w7336;
+    let w7338 = w2234 * w7337;
+    let w7339 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w7308), F64x4::from(w7338));
+    let w7342 = w2234 * w7315;
+    let w7343 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w7305), F64x4::from(w7342));
+    let w7344 = 0.00388518 * w7343;
+    let w7345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w7301), F64x4::from(w7344));
+    let w7346 = w7339 + w7345;
+    let w7348 = w2443 * w7301;
+    let w7349 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w7343), F64x4::from(w7348));
+    let w7352 = w2449 * w7301;
+    let w7353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w7343), F64x4::from(w7352));
+    let w7354 = 0.00550953 * w7353;
+    let w7355 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w7349), F64x4::from(w7354));
+    let w7356 = w7346 + w7355;
+    let w7359 = w2234 * w7308;
+    let w7360 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w7337), F64x4::from(w7359));
+    let w7362 = w6 * w7315;
+    let w7363 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w7305), F64x4::from(w7362));
+    let w7365 = 0.0218879 * w7301;
+    let w7366 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w7363), F64x4::from(w7365));
+    let w7367 = w7360 - w7366;
+    let w7370 = w2201 * w7331;
+    let w7371 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w7319), F64x4::from(w7370));
+    let w7373 = 0.239596 * w7315;
+    let w7374 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w7305), F64x4::from(w7373));
+    let w7375 = w7371 + w7374;
+    let w7377 = 0.232063 * w7363;
+    let w7378 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w7343), F64x4::from(w7377));
+    let w7379 = w7375 + w7378;
+    let w7380 = w2449 * w7379;
+    let w7381 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w7367), F64x4::from(w7380));
+    let w7383 = 0.0297123 * w7349;
+    let w7384 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w7363), F64x4::from(w7383));
+    let w7385 = w7381 - w7384;
+    let w7386 = w2476 * w7385;
+    let w7387 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w7356), F64x4::from(w7386));
+    let w7390 = w2476 * w7363;
+    let w7391 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w7353), F64x4::from(w7390));
+    let w7392 = 0.0057151 * w7391;
+    let w7393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w7349), F64x4::from(w7392));
+    let w7394 = w7387 + w7393;
+    let w8552 = w2443 * w7379;
+    let w8553 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w7367), F64x4::from(w8552));
+    let w8555 = 0.125801 * w7363;
+    let w8556 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w7353), F64x4::from(w8555));
+    let w8557 = w8553 + w8556;
+    mass_matrix[0][21] = F64x4::from(w7394);
+    mass_matrix[1][21] = F64x4::from(w8557);
+    mass_matrix[2][21] = F64x4::from(w7346);
+    mass_matrix[3][21] = F64x4::from(w7375);
+    mass_matrix[4][21] = F64x4::from(w7298);
+    mass_matrix[5][21] = F64x4::from(w7327);
+    mass_matrix[6][21] = F64x4::from(w7250);
+    mass_matrix[7][21] = F64x4::from(w7279);
+    mass_matrix[8][21] = F64x4::from(w7202);
+    mass_matrix[9][21] = F64x4::from(w7231);
+    mass_matrix[10][21] = F64x4::from(w7154);
+    mass_matrix[11][21] = F64x4::from(w7183);
+    mass_matrix[12][21] = F64x4::from(w7106);
+    mass_matrix[13][21] = F64x4::from(w7135);
+    mass_matrix[14][21] = F64x4::from(w7058);
+    mass_matrix[15][21] = F64x4::from(w7087);
+    mass_matrix[16][21] = F64x4::from(w7010);
+    mass_matrix[17][21] = F64x4::from(w7039);
+    mass_matrix[18][21] = F64x4::from(w6962);
+    mass_matrix[19][21] = F64x4::from(w6991);
+    mass_matrix[20][21] = F64x4::from(w6933);
+    mass_matrix[21][0] = F64x4::from(w7394);
+    mass_matrix[21][1] = F64x4::from(w8557);
+    mass_matrix[21][2] = F64x4::from(w7346);
+    mass_matrix[21][3] = F64x4::from(w7375);
+    mass_matrix[21][4] = F64x4::from(w7298);
+    mass_matrix[21][5] = F64x4::from(w7327);
+    mass_matrix[21][6] = F64x4::from(w7250);
+    mass_matrix[21][7] = F64x4::from(w7279);
+    mass_matrix[21][8] = F64x4::from(w7202);
+    mass_matrix[21][9] = F64x4::from(w7231);
+    mass_matrix[21][10] = F64x4::from(w7154);
+    mass_matrix[21][11] = F64x4::from(w7183);
+    mass_matrix[21][12] = F64x4::from(w7106);
+    mass_matrix[21][13] = F64x4::from(w7135);
+    mass_matrix[21][14] = F64x4::from(w7058);
+    mass_matrix[21][15] = F64x4::from(w7087);
+    mass_matrix[21][16] = F64x4::from(w7010);
+    mass_matrix[21][17] = F64x4::from(w7039);
+    mass_matrix[21][18] = F64x4::from(w6962);
+    mass_matrix[21][19] = F64x4::from(w6991);
+    mass_matrix[21][20] = F64x4::from(w6933);
+    mass_matrix[21][21] = F64x4::from(w449);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 10: columns 22..23 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_10<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w298 = shared[18];
+    let w38 = shared[19];
+    let w116 = shared[20];
+    let w42 = shared[21];
+    let w81 = shared[26];
+    let w93 = shared[27];
+    let w86 = shared[28];
+    let w91 = shared[29];
+    let w98 = shared[30];
+    let w149 = shared[32];
+    let w271 = shared[39];
+    let w265 = shared[40];
+    let w322 = shared[44];
+    let w513 = shared[57];
+    let w507 = shared[58];
+    let w755 = shared[76];
+    let w749 = shared[77];
+    let w997 = shared[95];
+    let w991 = shared[96];
+    let w1239 = shared[114];
+    let w1233 = shared[115];
+    let w1481 = shared[133];
+    let w1475 = shared[134];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let w7397 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0247101199295), F64x4::from(w93), F64x4::from(w91));
+    let w7400 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0247101199295), F64x4::from(w86), F64x4::from(w98));
+    let w7401 = 0.00425429 * w7400;
+    let w7402 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.147473), F64x4::from(w7397), F64x4::from(w7401));
+    let w7403 = w81 + w7402;
+    let w7406 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0199054), F64x4::from(w7397), F64x4::from(w149));
+    let w7407 = w116 * w7406;
+    let w7408 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w7403), F64x4::from(w7407));
+    let w7410 = w42 * w7400;
+    let w7411 = -0.00725673 * w7410;
+    let w7412 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.21982), F64x4::from(w7397), F64x4::from(w7411));
+    let w7413 = w7408 + w7412;
+    let w7415 = w265 * w7397;
+    let w7416 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w7410), F64x4::from(w7415));
+    let w7419 = w271 * w7397;
+    let w7420 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w7410), F64x4::from(w7419));
+    let w7421 = -0.0137205 * w7420;
+    let w7422 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.130654), F64x4::from(w7416), F64x4::from(w7421));
+    let w7423 = w7413 + w7422;
+    let w7426 = w116 * w7403;
+    let w7427 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w7406), F64x4::from(w7426));
+    let w7428 = w116 * w7400;
+    let w7430 = -0.00935591 * w7397;
+    let w7431 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00725673), F64x4::from(w7428), F64x4::from(w7430));
+    let w7432 = w7427 - w7431;
+    let w7435 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0199054), F64x4::from(w7400), F64x4::from(w322));
+    let w7437 = 0.21982 * w7428;
+    let w7438 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00935591), F64x4::from(w7410), F64x4::from(w7437));
+    let w7439 = w7435 + w7438;
+    let w7440 = w271 * w7439;
+    let w7441 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w7432), F64x4::from(w7440));
+    let w7443 = -0.00610162 * w7416;
+    let w7444 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0137205), F64x4::from(w7428), F64x4::from(w7443));
+    let w7445 = w7441 - w7444;
+    let w7446 = w298 * w7445;
+    let w7447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w7423), F64x4::from(w7446));
+    let w7450 = w298 * w7428;
+    let w7451 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w7420), F64x4::from(w7450));
+    let w7452 = -0.0134183 * w7451;
+    let w7453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.206803), F64x4::from(w7416), F64x4::from(w7452));
+    let w7454 = w7447 + w7453;
+    let w7456 = w507 * w7416;
+    let w7457 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w7451), F64x4::from(w7456));
+    let w7460 = w513 * w7416;
+    let w7461 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w7451), F64x4::from(w7460));
+    let w7462 = -0.00117294 * w7461;
+    let w7463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.133945), F64x4::from(w7457), F64x4::from(w7462));
+    let w7464 = w7454 + w7463;
+    let w7467 = w298 * w7423;
+    let w7468 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w7445), F64x4::from(w7467));
+    let w7470 = w38 * w7428;
+    let w7471 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w7420), F64x4::from(w7470));
+    let w7473 = 0.00465531 * w7416;
+    let w7474 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0134183), F64x4::from(w7471), F64x4::from(w7473));
+    let w7475 = w7468 - w7474;
+    let w7478 = w265 * w7439;
+    let w7479 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w7432), F64x4::from(w7478));
+    let w7481 = 0.130654 * w7428;
+    let w7482 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00610162), F64x4::from(w7420), F64x4::from(w7481));
+    let w7483 = w7479 + w7482;
+    let w7485 = 0.206803 * w7471;
+    let w7486 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00465531), F64x4::from(w7451), F64x4::from(w7485));
+    let w7487 = w7483 + w7486;
+    let w7488 = w513 * w7487;
+    let w7489 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w7475), F64x4::from(w7488));
+    let w7491 = 0.0269038 * w7457;
+    let w7492 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00117294), F64x4::from(w7471), F64x4::from(w7491));
+    let w7493 = w7489 - w7492;
+    let w7494 = w540 * w7493;
+    let w7495 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w7464), F64x4::from(w7494));
+    let w7498 = w540 * w7471;
+    let w7499 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w7461), F64x4::from(w7498));
+    let w7500 = -0.0233316 * w7499;
+    let w7501 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131155), F64x4::from(w7457), F64x4::from(w7500));
+    let w7502 = w7495 + w7501;
+    let w7504 = w749 * w7457;
+    let w7505 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w7499), F64x4::from(w7504));
+    let w7508 = w755 * w7457;
+    let w7509 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w7499), F64x4::from(w7508));
+    let w7510 = 0.0291811 * w7509;
+    let w7511 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.118048), F64x4::from(w7505), F64x4::from(w7510));
+    let w7512 = w7502 + w7511;
+    let w7515 = w540 * w7464;
+    let w7516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w7493), F64x4::from(w7515));
+    let w7518 = w34 * w7471;
+    let w7519 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w540), F64x4::from(w7461), F64x4::from(w7518));
+    let w7521 = -0.0221675 * w7457;
+    let w7522 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0233316), F64x4::from(w7519), F64x4::from(w7521));
+    let w7523 = w7516 - w7522;
+    let w7526 = w507 * w7487;
+    let w7527 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w7475), F64x4::from(w7526));
+    let w7529 = 0.133945 * w7471;
+    let w7530 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0269038), F64x4::from(w7461), F64x4::from(w7529));
+    let w7531 = w7527 + w7530;
+    let w7533 = 0.131155 * w7519;
+    let w7534 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0221675), F64x4::from(w7499), F64x4::from(w7533));
+    let w7535 = w7531 + w7534;
+    let w7536 = w755 * w7535;
+    let w7537 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w7523), F64x4::from(w7536));
+    let w7539 = -0.0286815 * w7505;
+    let w7540 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0291811), F64x4::from(w7519), F64x4::from(w7539));
+    let w7541 = w7537 - w7540;
+    let w7542 = w782 * w7541;
+    let w7543 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7512), F64x4::from(w7542));
+    let w7546 = w782 * w7519;
+    let w7547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7509), F64x4::from(w7546));
+    let w7548 = 0.013724 * w7547;
+    let w7549 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.189295), F64x4::from(w7505), F64x4::from(w7548));
+    let w7550 = w7543 + w7549;
+    let w7552 = w991 * w7505;
+    let w7553 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w7547), F64x4::from(w7552));
+    let w7556 = w997 * w7505;
+    let w7557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w7547), F64x4::from(w7556));
+    let w7558 = 0.0164163 * w7557;
+    let w7559 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0865072), F64x4::from(w7553), F64x4::from(w7558));
+    let w7560 = w7550 + w7559;
+    let w7563 = w782 * w7512;
+    let w7564 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w7541), F64x4::from(w7563));
+    let w7566 = w30 * w7519;
+    let w7567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w7509), F64x4::from(w7566));
+    let w7569 = 0.0270345 * w7505;
+    let w7570 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.013724), F64x4::from(w7567), F64x4::from(w7569));
+    let w7571 = w7564 - w7570;
+    let w7574 = w749 * w7535;
+    let w7575 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w7523), F64x4::from(w7574));
+    let w7577 = 0.118048 * w7519;
+    let w7578 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0286815), F64x4::from(w7509), F64x4::from(w7577));
+    let w7579 = w7575 + w7578;
+    let w7581 = 0.189295 * w7567;
+    let w7582 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0270345), F64x4::from(w7547), F64x4::from(w7581));
+    let w7583 = w7579 + w7582;
+    let w7584 = w997 * w7583;
+    let w7585 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w7571), F64x4::from(w7584));
+    let w7587 = -0.00054322 * w7553;
+    let w7588 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0164163), F64x4::from(w7567), F64x4::from(w7587));
+    let w7589 = w7585 - w7588;
+    let w7590 = w1024 * w7589;
+    let w7591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w7560), F64x4::from(w7590));
+    let w7594 = w1024 * w7567;
+    let w7595 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w7557), F64x4::from(w7594));
+    let w7596 = -0.0187155 * w7595;
+    let w7597 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w7553), F64x4::from(w7596));
+    let w7598 = w7591 + w7597;
+    let w7600 = w1233 * w7553;
+    let w7601 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w7595), F64x4::from(w7600));
+    let w7604 = w1239 * w7553;
+    let w7605 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w7595), F64x4::from(w7604));
+    let w7606 = 0.00638797 * w7605;
+    let w7607 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w7601), F64x4::from(w7606));
+    let w7608 = w7598 + w7607;
+    let w7611 = w1024 * w7560;
+    let w7612 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w7589), F64x4::from(w7611));
+    let w7614 = w26 * w7567;
+    let w7615 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1024), F64x4::from(w7557), F64x4::from(w7614));
+    let w7617 = -0.028269 * w7553;
+    let w7618 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w7615), F64x4::from(w7617));
+    let w7619 = w7612 - w7618;
+    let w7622 = w991 * w7583;
+    let w7623 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w7571), F64x4::from(w7622));
+    let w7625 = 0.0865072 * w7567;
+    let w7626 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00054322), F64x4::from(w7557), F64x4::from(w7625));
+    let w7627 = w7623 + w7626;
+    let w7629 = 0.152417 * w7615;
+    let w7630 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w7595), F64x4::from(w7629));
+    let w7631 = w7627 + w7630;
+    let w7632 = w1239 * w7631;
+    let w7633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w7619), F64x4::from(w7632));
+    let w7635 = -0.0197775 * w7601;
+    let w7636 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w7615), F64x4::from(w7635));
+    let w7637 = w7633 - w7636;
+    let w7638 = w1266 * w7637;
+    let w7639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w7608), F64x4::from(w7638));
+    let w7642 = w1266 * w7615;
+    let w7643 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w7605), F64x4::from(w7642));
+    let w7644 = 0.00136557 * w7643;
+    let w7645 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w7601), F64x4::from(w7644));
+    let w7646 = w7639 + w7645;
+    let w7648 = w1475 * w7601;
+    let w7649 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w7643), F64x4::from(w7648));
+    let w7652 = w1481 * w7601;
+    let w7653 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w7643), F64x4::from(w7652));
+    let w7654 = 0.0243559 * w7653;
+    let w7655 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w7649), F64x4::from(w7654));
+    let w7656 = w7646 + w7655;
+    let w7659 = w1266 * w7608;
+    let w7660 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w7637), F64x4::from(w7659));
+    let w7662 = w22 * w7615;
+    let w7663 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1266), F64x4::from(w7605), F64x4::from(w7662));
+    let w7665 = 0.0211146 * w7601;
+    let w7666 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w7663), F64x4::from(w7665));
+    let w7667 = w7660 - w7666;
+    let w7670 = w1233 * w7631;
+    let w7671 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w7619), F64x4::from(w7670));
+    let w7673 = 0.165981 * w7615;
+    let w7674 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w7605), F64x4::from(w7673));
+    let w7675 = w7671 + w7674;
+    let w7677 = 0.0864278 * w7663;
+    let w7678 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w7643), F64x4::from(w7677));
+    let w7679 = w7675 + w7678;
+    let w7680 = w1481 * w7679;
+    let w7681 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w7667), F64x4::from(w7680));
+    let w7683 = 0.0268581 * w7649;
+    let w7684 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w7663), F64x4::from(w7683));
+    let w7685 = w7681 - w7684;
+    let w7686 = w1508 * w7685;
+    let w7687 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w7656), F64x4::from(w7686));
+    let w7690 = w1508 * w7663;
+    let w7691 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w7653), F64x4::from(w7690));
+    let w7692 = 0.024768 * w7691;
+    let w7693 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w7649), F64x4::from(w7692));
+    let w7694 = w7687 + w7693;
+    let w7696 = w1717 * w7649;
+    let w7697 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w7691), F64x4::from(w7696));
+    let w7700 = w1723 * w7649;
+    let w7701 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w7691), F64x4::from(w7700));
+    let w7702 = 0.0161151 * w7701;
+    let w7703 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w7697), F64x4::from(w7702));
+    let w7704 = w7694 + w7703;
+    let w7707 = w1508 * w7656;
+    let w7708 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w7685), F64x4::from(w7707));
+    let w7710 = w18 * w7663;
+    let w7711 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1508), F64x4::from(w7653), F64x4::from(w7710));
+    let w7713 = 0.00836255 * w7649;
+    let w7714 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w7711), F64x4::from(w7713));
+    let w7715 = w7708 - w7714;
+    let w7718 = w1475 * w7679;
+    let w7719 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w7667), F64x4::from(w7718));
+    let w7721 = 0.234111 * w7663;
+    let w7722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w7653), F64x4::from(w7721));
+    let w7723 = w7719 + w7722;
+    let w7725 = 0.0991252 * w7711;
+    let w7726 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w7691), F64x4::from(w7725));
+    let w7727 = w7723 + w7726;
+    let w7728 = w1723 * w7727;
+    let w7729 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w7715), F64x4::from(w7728));
+    let w7731 = 0.00922228 * w7697;
+    let w7732 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w7711), F64x4::from(w7731));
+    let w7733 = w7729 - w7732;
+    let w7734 = w1750 * w7733;
+    let w7735 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w7704), F64x4::from(w7734));
+    let w7738 = w1750 * w7711;
+    let w7739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w7701), F64x4::from(w7738));
+    let w7740 = 0.0249713 * w7739;
+    let w7741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w7697), F64x4::from(w7740));
+    let w7742 = w7735 + w7741;
+    let w7744 = w1959 * w7697;
+    let w7745 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w7739), F64x4::from(w7744));
+    let w7748 = w1965 * w7697;
+    let w7749 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w7739), F64x4::from(w7748));
+    let w7750 = 0.00435101 * w7749;
+    let w7751 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w7745), F64x4::from(w7750));
+    let w7752 = w7742 + w7751;
+    let w7755 = w1750 * w7704;
+    let w7756 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w7733), F64x4::from(w7755));
+    let w7758 = w14 * w7711;
+    let w7759 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w7701), F64x4::from(w7758));
+    let w7761 = -0.00318781 * w7697;
+    let w7762 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w7759), F64x4::from(w7761));
+    let w7763 = w7756 - w7762;
+    let w7766 = w1717 * w7727;
+    let w7767 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w7715), F64x4::from(w7766));
+    let w7769 = 0.135388 * w7711;
+    let w7770 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w7701), F64x4::from(w7769));
+    let w7771 = w7767 + w7770;
+    let w7773 = 0.136904 * w7759;
+    let w7774 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w7739), F64x4::from(w7773));
+    let w7775 = w7771 + w7774;
+    let w7776 = w1965 * w7775;
+    let w7777 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w7763), F64x4::from(w7776));
+    let w7779 = 0.00863536 * w7745;
+    let w7780 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w7759), F64x4::from(w7779));
+    let w7781 = w7777 - w7780;
+    let w7782 = w1992 * w7781;
+    let w7783 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7752), F64x4::from(w7782));
+    let w7786 = w1992 * w7759;
+    let w7787 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7749), F64x4::from(w7786));
+    let w7788 = 0.012454 * w7787;
+    let w7789 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w7745), F64x4::from(w7788));
+    let w7790 = w7783 + w7789;
+    let w7792 = w2201 * w7745;
+    let w7793 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w7787), F64x4::from(w7792));
+    let w7796 = w2207 * w7745;
+    let w7797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w7787), F64x4::from(w7796));
+    let w7798 = -0.00364211 * w7797;
+    let w7799 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w7793), F64x4::from(w7798));
+    let w7800 = w7790 + w7799;
+    let w7803 = w1992 * w7752;
+    let w7804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w7781), F64x4::from(w7803));
+    let w7806 = w10 * w7759;
+    let w7807 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w7749), F64x4::from(w7806));
+    let w7809 = 0.012198 * w7745;
+    let w7810 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w7807), F64x4::from(w7809));
+    let w7811 = w7804 - w7810;
+    let w7814 = w1959 * w7775;
+    let w7815 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w7763), F64x4::from(w7814));
+    let w7817 = 0.216542 * w7759;
+    let w7818 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w7749), F64x4::from(w7817));
+    let w7819 = w7815 + w7818;
+    let w7821 = 0.126532 * w7807;
+    let w7822 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w7787), F64x4::from(w7821));
+    let w7823 = w7819 + w7822;
+    let w7824 = w2207 * w7823;
+    let w7825 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w7811), F64x4::from(w7824));
+    let w7827 = -0.00212636 * w7793;
+    let w7828 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w7807), F64x4::from(w7827));
+    let w7829 = w7825 - w7828;
+    let w7830 = w2234 * w7829;
+    let w7831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w7800), F64x4::from(w7830));
+    let w7834 = w2234 * w7807;
+    let w7835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w7797), F64x4::from(w7834));
+    let w7836 = 0.00388518 * w7835;
+    let w7837 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w7793), F64x4::from(w7836));
+    let w7838 = w7831 + w7837;
+    let w7840 = w2443 * w7793;
+    let w7841 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w7835), F64x4::from(w7840));
+    let w7844 = w2449 * w7793;
+    let w7845 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w7835), F64x4::from(w7844));
+    let w7846 = 0.00550953 * w7845;
+    let w7847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w7841), F64x4::from(w7846));
+    let w7848 = w7838 + w7847;
+    let w7851 = w2234 * w7800;
+    let w7852 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w7829), F64x4::from(w7851));
+    let w7854 = w6 * w7807;
+    let w7855 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w7797), F64x4::from(w7854));
+    let w7857 = 0.0218879 * w7793;
+    let w7858 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w7855), F64x4::from(w7857));
+    let w7859 = w7852 - w7858;
+    let w7862 = w2201 * w7823;
+    let w7863 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w7811), F64x4::from(w7862));
+    let w7865 = 0.239596 * w7807;
+    let w7866 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w7797), F64x4::from(w7865));
+    let w7867 = w7863 + w7866;
+    let w7869 = 0.232063 * w7855;
+    let w7870 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w7835), F64x4::from(w7869));
+    let w7871 = w7867 + w7870;
+    let w7872 = w2449 * w7871;
+    let w7873 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w7859), F64x4::from(w7872));
+    let w7875 = 0.0297123 * w7841;
+    let w7876 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w7855), F64x4::from(w7875));
+    let w7877 = w7873 - w7876;
+    let w7878 = w2476 * w7877;
+    let w7879 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w7848), F64x4::from(w7878));
+    let w7882 = w2476 * w7855;
+    let w7883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w7845), F64x4::from(w7882));
+    let w7884 = 0.0057151 * w7883;
+    let w7885 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w7841), F64x4::from(w7884));
+    let w7886 = w7879 + w7885;
+    let w8559 = w2443 * w7871;
+    let w8560 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w7859), F64x4::from(w8559));
+    let w8562 = 0.125801 * w7855;
+    let w8563 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w7845), F64x4::from(w8562));
+    let w8564 = w8560 + w8563;
+    mass_matrix[0][22] = F64x4::from(w7886);
+    mass_matrix[1][22] = F64x4::from(w8564);
+    mass_matrix[2][22] = F64x4::from(w7838);
+    mass_matrix[3][22] = F64x4::from(w7867);
+    mass_matrix[4][22] = F64x4::from(w7790);
+    mass_matrix[5][22] = F64x4::from(w7819);
+    mass_matrix[6][22] = F64x4::from(w7742);
+    mass_matrix[7][22] = F64x4::from(w7771);
+    mass_matrix[8][22] = F64x4::from(w7694);
+    mass_matrix[9][22] = F64x4::from(w7723);
+    mass_matrix[10][22] = F64x4::from(w7646);
+    mass_matrix[11][22] = F64x4::from(w7675);
+    mass_matrix[12][22] = F64x4::from(w7598);
+    mass_matrix[13][22] = F64x4::from(w7627);
+    mass_matrix[14][22] = F64x4::from(w7550);
+    mass_matrix[15][22] = F64x4::from(w7579);
+    mass_matrix[16][22] = F64x4::from(w7502);
+    mass_matrix[17][22] = F64x4::from(w7531);
+    mass_matrix[18][22] = F64x4::from(w7454);
+    mass_matrix[19][22] = F64x4::from(w7483);
+    mass_matrix[20][22] = F64x4::from(w7413);
+    mass_matrix[21][22] = F64x4::from(w7435);
+    mass_matrix[22][0] = F64x4::from(w7886);
+    mass_matrix[22][1] = F64x4::from(w8564);
+    mass_matrix[22][2] = F64x4::from(w7838);
+    mass_matrix[22][3] = F64x4::from(w7867);
+    mass_matrix[22][4] = F64x4::from(w7790);
+    mass_matrix[22][5] = F64x4::from(w7819);
+    mass_matrix[22][6] = F64x4::from(w7742);
+    mass_matrix[22][7] = F64x4::from(w7771);
+    mass_matrix[22][8] = F64x4::from(w7694);
+    mass_matrix[22][9] = F64x4::from(w7723);
+    mass_matrix[22][10] = F64x4::from(w7646);
+    mass_matrix[22][11] = F64x4::from(w7675);
+    mass_matrix[22][12] = F64x4::from(w7598);
+    mass_matrix[22][13] = F64x4::from(w7627);
+    mass_matrix[22][14] = F64x4::from(w7550);
+    mass_matrix[22][15] = F64x4::from(w7579);
+    mass_matrix[22][16] = F64x4::from(w7502);
+    mass_matrix[22][17] = F64x4::from(w7531);
+    mass_matrix[22][18] = F64x4::from(w7454);
+    mass_matrix[22][19] = F64x4::from(w7483);
+    mass_matrix[22][20] = F64x4::from(w7413);
+    mass_matrix[22][21] = F64x4::from(w7435);
+    mass_matrix[22][22] = F64x4::from(w81);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 11: columns 23..24 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_11<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w298 = shared[18];
+    let w38 = shared[19];
+    let w116 = shared[20];
+    let w42 = shared[21];
+    let w50 = shared[22];
+    let w47 = shared[23];
+    let w66 = shared[24];
+    let w72 = shared[25];
+    let w93 = shared[27];
+    let w86 = shared[28];
+    let w139 = shared[31];
+    let w193 = shared[33];
+    let w271 = shared[39];
+    let w265 = shared[40];
+    let w513 = shared[57];
+    let w507 = shared[58];
+    let w755 = shared[76];
+    let w749 = shared[77];
+    let w997 = shared[95];
+    let w991 = shared[96];
+    let w1239 = shared[114];
+    let w1233 = shared[115];
+    let w1481 = shared[133];
+    let w1475 = shared[134];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let w7889 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.015326220660699998), F64x4::from(w50), F64x4::from(w72));
+    let w7891 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(-0.0182458), F64x4::from(w7889), F64x4::from(w139));
+    let w7892 = w93 * w7889;
+    let w7894 = w86 * w7889;
+    let w7895 = 0.00425429 * w7894;
+    let w7896 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.147473), F64x4::from(w7892), F64x4::from(w7895));
+    let w7897 = w7891 + w7896;
+    let w7900 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.015326220660699998), F64x4::from(w47), F64x4::from(w66));
+    let w7902 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0182458), F64x4::from(w7900), F64x4::from(w193));
+    let w7906 = 0.0807841 * w7900;
+    let w7907 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0101966), F64x4::from(w7889), F64x4::from(w7906));
+    let w7908 = 0.0013331716408102202 + w7907;
+    let w7909 = w93 * w7908;
+    let w7910 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w7902), F64x4::from(w7909));
+    let w7912 = -0.0199054 * w7892;
+    let w7913 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00425429), F64x4::from(w7900), F64x4::from(w7912));
+    let w7914 = w7910 + w7913;
+    let w7915 = w116 * w7914;
+    let w7916 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w7897), F64x4::from(w7915));
+    let w7919 = w116 * w7900;
+    let w7920 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w7894), F64x4::from(w7919));
+    let w7921 = -0.00725673 * w7920;
+    let w7922 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.21982), F64x4::from(w7892), F64x4::from(w7921));
+    let w7923 = w7916 + w7922;
+    let w7925 = w265 * w7892;
+    let w7926 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w7920), F64x4::from(w7925));
+    let w7929 = w271 * w7892;
+    let w7930 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w7920), F64x4::from(w7929));
+    let w7931 = -0.0137205 * w7930;
+    let w7932 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.130654), F64x4::from(w7926), F64x4::from(w7931));
+    let w7933 = w7923 + w7932;
+    let w7936 = w116 * w7897;
+    let w7937 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w7914), F64x4::from(w7936));
+    let w7939 = w116 * w7894;
+    let w7940 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w7900), F64x4::from(w7939));
+    let w7942 = -0.00935591 * w7892;
+    let w7943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00725673), F64x4::from(w7940), F64x4::from(w7942));
+    let w7944 = w7937 + w7943;
+    let w7947 = w86 * w7908;
+    let w7948 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w7902), F64x4::from(w7947));
+    let w7950 = 0.147473 * w7900;
+    let w7951 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0199054), F64x4::from(w7894), F64x4::from(w7950));
+    let w7952 = w7948 + w7951;
+    let w7954 = 0.21982 * w7940;
+    let w7955 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00935591), F64x4::from(w7920), F64x4::from(w7954));
+    let w7956 = w7952 + w7955;
+    let w7957 = w271 * w7956;
+    let w7958 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w7944), F64x4::from(w7957));
+    let w7960 = -0.00610162 * w7926;
+    let w7961 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0137205), F64x4::from(w7940), F64x4::from(w7960));
+    let w7962 = w7958 + w7961;
+    let w7963 = w298 * w7962;
+    let w7964 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w7933), F64x4::from(w7963));
+    let w7967 = w298 * w7940;
+    let w7968 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w7930), F64x4::from(w7967));
+    let w7969 = -0.0134183 * w7968;
+    let w7970 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.206803), F64x4::from(w7926), F64x4::from(w7969));
+    let w7971 = w7964 + w7970;
+    let w7973 = w507 * w7926;
+    let w7974 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w7968), F64x4::from(w7973));
+    let w7977 = w513 * w7926;
+    let w7978 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w7968), F64x4::from(w7977));
+    let w7979 = -0.00117294 * w7978;
+    let w7980 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.133945), F64x4::from(w7974), F64x4::from(w7979));
+    let w7981 = w7971 + w7980;
+    let w7984 = w298 * w7933;
+    let w7985 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w7962), F64x4::from(w7984));
+    let w7987 = w298 * w7930;
+    let w7988 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w7940), F64x4::from(w7987));
+    let w7990 = 0.00465531 * w7926;
+    let w7991 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0134183), F64x4::from(w7988), F64x4::from(w7990));
+    let w7992 = w7985 + w7991;
+    let w7995 = w265 * w7956;
+    let w7996 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w7944), F64x4::from(w7995));
+    let w7998 = 0.130654 * w7940;
+    let w7999 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00610162), F64x4::from(w7930), F64x4::from(w7998));
+    let w8000 = w7996 + w7999;
+    let w8002 = 0.206803 * w7988;
+    let w8003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00465531), F64x4::from(w7968), F64x4::from(w8002));
+    let w8004 = w8000 + w8003;
+    let w8005 = w513 * w8004;
+    let w8006 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w7992), F64x4::from(w8005));
+    let w8008 = 0.0269038 * w7974;
+    let w8009 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00117294), F64x4::from(w7988), F64x4::from(w8008));
+    let w8010 = w8006 + w8009;
+    let w8011 = w540 * w8010;
+    let w8012 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w7981), F64x4::from(w8011));
+    let w8015 = w540 * w7988;
+    let w8016 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w7978), F64x4::from(w8015));
+    let w8017 = -0.0233316 * w8016;
+    let w8018 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131155), F64x4::from(w7974), F64x4::from(w8017));
+    let w8019 = w8012 + w8018;
+    let w8021 = w749 * w7974;
+    let w8022 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w8016), F64x4::from(w8021));
+    let w8025 = w755 * w7974;
+    let w8026 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w8016), F64x4::from(w8025));
+    let w8027 = 0.0291811 * w8026;
+    let w8028 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.118048), F64x4::from(w8022), F64x4::from(w8027));
+    let w8029 = w8019 + w8028;
+    let w8032 = w540 * w7981;
+    let w8033 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w8010), F64x4::from(w8032));
+    let w8035 = w540 * w7978;
+    let w8036 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w7988), F64x4::from(w8035));
+    let w8038 = -0.0221675 * w7974;
+    let w8039 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0233316), F64x4::from(w8036), F64x4::from(w8038));
+    let w8040 = w8033 + w8039;
+    let w8043 = w507 * w8004;
+    let w8044 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w7992), F64x4::from(w8043));
+    let w8046 = 0.133945 * w7988;
+    let w8047 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0269038), F64x4::from(w7978), F64x4::from(w8046));
+    let w8048 = w8044 + w8047;
+    let w8050 = 0.131155 * w8036;
+    let w8051 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0221675), F64x4::from(w8016), F64x4::from(w8050));
+    let w8052 = w8048 + w8051;
+    let w8053 = w755 * w8052;
+    let w8054 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w8040), F64x4::from(w8053));
+    let w8056 = -0.0286815 * w8022;
+    let w8057 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0291811), F64x4::from(w8036), F64x4::from(w8056));
+    let w8058 = w8054 + w8057;
+    let w8059 = w782 * w8058;
+    let w8060 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w8029), F64x4::from(w8059));
+    let w8063 = w782 * w8036;
+    let w8064 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w8026), F64x4::from(w8063));
+    let w8065 = 0.013724 * w8064;
+    let w8066 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.189295), F64x4::from(w8022), F64x4::from(w8065));
+    let w8067 = w8060 + w8066;
+    let w8069 = w991 * w8022;
+    let w8070 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w8064), F64x4::from(w8069));
+    let w8073 = w997 * w8022;
+    let w8074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w8064), F64x4::from(w8073));
+    let w8075 = 0.0164163 * w8074;
+    let w8076 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0865072), F64x4::from(w8070), F64x4::from(w8075));
+    let w8077 = w8067 + w8076;
+    let w8080 = w782 * w8029;
+    let w8081 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w8058), F64x4::from(w8080));
+    let w8083 = w782 * w8026;
+    let w8084 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w8036), F64x4::from(w8083));
+    let w8086 = 0.0270345 * w8022;
+    let w8087 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.013724), F64x4::from(w8084), F64x4::from(w8086));
+    let w8088 = w8081 + w8087;
+    let w8091 = w749 * w8052;
+    let w8092 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w8040), F64x4::from(w8091));
+    let w8094 = 0.118048 * w8036;
+    let w8095 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0286815), F64x4::from(w8026), F64x4::from(w8094));
+    let w8096 = w8092 + w8095;
+    let w8098 = 0.189295 * w8084;
+    let w8099 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0270345), F64x4::from(w8064), F64x4::from(w8098));
+    let w8100 = w8096 + w8099;
+    let w8101 = w997 * w8100;
+    let w8102 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w8088), F64x4::from(w8101));
+    let w8104 = -0.00054322 * w8070;
+    let w8105 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0164163), F64x4::from(w8084), F64x4::from(w8104));
+    let w8106 = w8102 + w8105;
+    let w8107 = w1024 * w8106;
+    let w8108 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w8077), F64x4::from(w8107));
+    let w8111 = w1024 * w8084;
+    let w8112 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w8074), F64x4::from(w8111));
+    let w8113 = -0.0187155 * w8112;
+    let w8114 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w8070), F64x4::from(w8113));
+    let w8115 = w8108 + w8114;
+    let w8117 = w1233 * w8070;
+    let w8118 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w8112), F64x4::from(w8117));
+    let w8121 = w1239 * w8070;
+    let w8122 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w8112), F64x4::from(w8121));
+    let w8123 = 0.00638797 * w8122;
+    let w8124 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w8118), F64x4::from(w8123));
+    let w8125 = w8115 + w8124;
+    let w8128 = w1024 * w8077;
+    let w8129 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w8106), F64x4::from(w8128));
+    let w8131 = w1024 * w8074;
+    let w8132 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w8084), F64x4::from(w8131));
+    let w8134 = -0.028269 * w8070;
+    let w8135 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w8132), F64x4::from(w8134));
+    let w8136 = w8129 + w8135;
+    let w8139 = w991 * w8100;
+    let w8140 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w8088), F64x4::from(w8139));
+    let w8142 = 0.0865072 * w8084;
+    let w8143 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00054322), F64x4::from(w8074), F64x4::from(w8142));
+    let w8144 = w8140 + w8143;
+    let w8146 = 0.152417 * w8132;
+    let w8147 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w8112), F64x4::from(w8146));
+    let w8148 = w8144 + w8147;
+    let w8149 = w1239 * w8148;
+    let w8150 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w8136), F64x4::from(w8149));
+    let w8152 = -0.0197775 * w8118;
+    let w8153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w8132), F64x4::from(w8152));
+    let w8154 = w8150 + w8153;
+    let w8155 = w1266 * w8154;
+    let w8156 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w8125), F64x4::from(w8155));
+    let w8159 = w1266 * w8132;
+    let w8160 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w8122), F64x4::from(w8159));
+    let w8161 = 0.00136557 * w8160;
+    let w8162 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w8118), F64x4::from(w8161));
+    let w8163 = w8156 + w8162;
+    let w8165 = w1475 * w8118;
+    let w8166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w8160), F64x4::from(w8165));
+    let w8169 = w1481 * w8118;
+    let w8170 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w8160), F64x4::from(w8169));
+    let w8171 = 0.0243559 * w8170;
+    let w8172 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w8166), F64x4::from(w8171));
+    let w8173 = w8163 + w8172;
+    let w8176 = w1266 * w8125;
+    let w8177 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w8154), F64x4::from(w8176));
+    let w8179 = w1266 * w8122;
+    let w8180 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w8132), F64x4::from(w8179));
+    let w8182 = 0.0211146 * w8118;
+    let w8183 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w8180), F64x4::from(w8182));
+    let w8184 = w8177 + w8183;
+    let w8187 = w1233 * w8148;
+    let w8188 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w8136), F64x4::from(w8187));
+    let w8190 = 0.165981 * w8132;
+    let w8191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w8122), F64x4::from(w8190));
+    let w8192 = w8188 + w8191;
+    let w8194 = 0.0864278 * w8180;
+    let w8195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w8160), F64x4::from(w8194));
+    let w8196 = w8192 + w8195;
+    let w8197 = w1481 * w8196;
+    let w8198 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w8184), F64x4::from(w8197));
+    let w8200 = 0.0268581 * w8166;
+    let w8201 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w8180), F64x4::from(w8200));
+    let w8202 = w8198 + w8201;
+    let w8203 = w1508 * w8202;
+    let w8204 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w8173), F64x4::from(w8203));
+    let w8207 = w1508 * w8180;
+    let w8208 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w8170), F64x4::from(w8207));
+    let w8209 = 0.024768 * w8208;
+    let w8210 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w8166), F64x4::from(w8209));
+    let w8211 = w8204 + w8210;
+    let w8213 = w1717 * w8166;
+    let w8214 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w8208), F64x4::from(w8213));
+    let w8217 = w1723 * w8166;
+    let w8218 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w8208), F64x4::from(w8217));
+    let w8219 = 0.0161151 * w8218;
+    let w8220 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w8214), F64x4::from(w8219));
+    let w8221 = w8211 + w8220;
+    let w8224 = w1508 * w8173;
+    let w8225 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w8202), F64x4::from(w8224));
+    let w8227 = w1508 * w8170;
+    let w8228 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w8180), F64x4::from(w8227));
+    let w8230 = 0.00836255 * w8166;
+    let w8231 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w8228), F64x4::from(w8230));
+    let w8232 = w8225 + w8231;
+    let w8235 = w1475 * w8196;
+    let w8236 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w8184), F64x4::from(w8235));
+    let w8238 = 0.234111 * w8180;
+    let w8239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w8170), F64x4::from(w8238));
+    let w8240 = w8236 + w8239;
+    let w8242 = 0.0991252 * w8228;
+    let w8243 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w8208), F64x4::from(w8242));
+    let w8244 = w8240 + w8243;
+    let w8245 = w1723 * w8244;
+    let w8246 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w8232), F64x4::from(w8245));
+    let w8248 = 0.00922228 * w8214;
+    let w8249 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w8228), F64x4::from(w8248));
+    let w8250 = w8246 + w8249;
+    let w8251 = w1750 * w8250;
+    let w8252 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w8221), F64x4::from(w8251));
+    let w8255 = w1750 * w8228;
+    let w8256 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w8218), F64x4::from(w8255));
+    let w8257 = 0.0249713 * w8256;
+    let w8258 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w8214), F64x4::from(w8257));
+    let w8259 = w8252 + w8258;
+    let w8261 = w1959 * w8214;
+    let w8262 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w8256), F64x4::from(w8261));
+    let w8265 = w1965 * w8214;
+    let w8266 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w8256), F64x4::from(w8265));
+    let w8267 = 0.00435101 * w8266;
+    let w8268 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w8262), F64x4::from(w8267));
+    let w8269 = w8259 + w8268;
+    let w8272 = w1750 * w8221;
+    let w8273 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w8250), F64x4::from(w8272));
+    let w8275 = w1750 * w8218;
+    let w8276 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w8228), F64x4::from(w8275));
+    let w8278 = -0.00318781 * w8214;
+    let w8279 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w8276), F64x4::from(w8278));
+    let w8280 = w8273 + w8279;
+    let w8283 = w1717 * w8244;
+    let w8284 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w8232), F64x4::from(w8283));
+    let w8286 = 0.135388 * w8228;
+    let w8287 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w8218), F64x4::from(w8286));
+    let w8288 = w8284 + w8287;
+    let w8290 = 0.136904 * w8276;
+    let w8291 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w8256), F64x4::from(w8290));
+    let w8292 = w8288 + w8291;
+    let w8293 = w1965 * w8292;
+    let w8294 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w8280), F64x4::from(w8293));
+    let w8296 = 0.00863536 * w8262;
+    let w8297 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w8276), F64x4::from(w8296));
+    let w8298 = w8294 + w8297;
+    let w8299 = w1992 * w8298;
+    let w8300 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w8269), F64x4::from(w8299));
+    let w8303 = w1992 * w8276;
+    let w8304 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w8266), F64x4::from(w8303));
+    let w8305 = 0.012454 * w8304;
+    let w8306 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w8262), F64x4::from(w8305));
+    let w8307 = w8300 + w8306;
+    let w8309 = w2201 * w8262;
+    let w8310 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w8304), F64x4::from(w8309));
+    let w8313 = w2207 * w8262;
+    let w8314 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w8304), F64x4::from(w8313));
+    let w8315 = -0.00364211 * w8314;
+    let w8316 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w8310), F64x4::from(w8315));
+    let w8317 = w8307 + w8316;
+    let w8320 = w1992 * w8269;
+    let w8321 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w8298), F64x4::from(w8320));
+    let w8323 = w1992 * w8266;
+    let w8324 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w8276), F64x4::from(w8323));
+    let w8326 = 0.012198 * w8262;
+    let w8327 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w8324), F64x4::from(w8326));
+    let w8328 = w8321 + w8327;
+    let w8331 = w1959 * w8292;
+    let w8332 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w8280), F64x4::from(w8331));
+    let w8334 = 0.216542 * w8276;
+    let w8335 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w8266), F64x4::from(w8334));
+    let w8336 = w8332 + w8335;
+    let w8338 = 0.126532 * w8324;
+    let w8339 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w8304), F64x4::from(w8338));
+    let w8340 = w8336 + w8339;
+    let w8341 = w2207 * w8340;
+    let w8342 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w8328), F64x4::from(w8341));
+    let w8344 = -0.00212636 * w8310;
+    let w8345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w8324), F64x4::from(w8344));
+    let w8346 = w8342 + w8345;
+    let w8347 = w2234 * w8346;
+    let w8348 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w8317), F64x4::from(w8347));
+    let w8351 = w2234 * w8324;
+    let w8352 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w8314), F64x4::from(w8351));
+    let w8353 = 0.00388518 * w8352;
+    let w8354 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w8310), F64x4::from(w8353));
+    let w8355 = w8348 + w8354;
+    let w8357 = w2443 * w8310;
+    let w8358 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w8352), F64x4::from(w8357));
+    let w8361 = w2449 * w8310;
+    let w8362 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w8352), F64x4::from(w8361));
+    let w8363 = 0.00550953 * w8362;
+    let w8364 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w8358), F64x4::from(w8363));
+    let w8365 = w8355 + w8364;
+    let w8368 = w2234 * w8317;
+    let w8369 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w8346), F64x4::from(w8368));
+    let w8371 = w2234 * w8314;
+    let w8372 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w8324), F64x4::from(w8371));
+    let w8374 = 0.0218879 * w8310;
+    let w8375 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w8372), F64x4::from(w8374));
+    let w8376 = w8369 + w8375;
+    let w8379 = w2201 * w8340;
+    let w8380 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w8328), F64x4::from(w8379));
+    let w8382 = 0.239596 * w8324;
+    let w8383 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w8314), F64x4::from(w8382));
+    let w8384 = w8380 + w8383;
+    let w8386 = 0.232063 * w8372;
+    let w8387 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w8352), F64x4::from(w8386));
+    let w8388 = w8384 + w8387;
+    let w8389 = w2449 * w8388;
+    let w8390 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w8376), F64x4::from(w8389));
+    let w8392 = 0.0297123 * w8358;
+    let w8393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w8372), F64x4::from(w8392));
+    let w8394 = w8390 + w8393;
+    let w8395 = w2476 * w8394;
+    let w8396 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w8365), F64x4::from(w8395));
+    let w8399 = w2476 * w8372;
+    let w8400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w8362), F64x4::from(w8399));
+    let w8401 = 0.0057151 * w8400;
+    let w8402 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w8358), F64x4::from(w8401));
+    let w8403 = w8396 + w8402;
+    let w8566 = w2443 * w8388;
+    let w8567 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w8376), F64x4::from(w8566));
+    let w8569 = 0.125801 * w8372;
+    let w8570 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w8362), F64x4::from(w8569));
+    let w8571 = w8567 + w8570;
+    mass_matrix[0][23] = F64x4::from(w8403);
+    mass_matrix[1][23] = F64x4::from(w8571);
+    mass_matrix[2][23] = F64x4::from(w8355);
+    mass_matrix[3][23] = F64x4::from(w8384);
+    mass_matrix[4][23] = F64x4::from(w8307);
+    mass_matrix[5][23] = F64x4::from(w8336);
+    mass_matrix[6][23] = F64x4::from(w8259);
+    mass_matrix[7][23] = F64x4::from(w8288);
+    mass_matrix[8][23] = F64x4::from(w8211);
+    mass_matrix[9][23] = F64x4::from(w8240);
+    mass_matrix[10][23] = F64x4::from(w8163);
+    mass_matrix[11][23] = F64x4::from(w8192);
+    mass_matrix[12][23] = F64x4::from(w8115);
+    mass_matrix[13][23] = F64x4::from(w8144);
+    mass_matrix[14][23] = F64x4::from(w8067);
+    mass_matrix[15][23] = F64x4::from(w8096);
+    mass_matrix[16][23] = F64x4::from(w8019);
+    mass_matrix[17][23] = F64x4::from(w8048);
+    mass_matrix[18][23] = F64x4::from(w7971);
+    mass_matrix[19][23] = F64x4::from(w8000);
+    mass_matrix[20][23] = F64x4::from(w7923);
+    mass_matrix[21][23] = F64x4::from(w7952);
+    mass_matrix[22][23] = F64x4::from(w7891);
+    mass_matrix[23][0] = F64x4::from(w8403);
+    mass_matrix[23][1] = F64x4::from(w8571);
+    mass_matrix[23][2] = F64x4::from(w8355);
+    mass_matrix[23][3] = F64x4::from(w8384);
+    mass_matrix[23][4] = F64x4::from(w8307);
+    mass_matrix[23][5] = F64x4::from(w8336);
+    mass_matrix[23][6] = F64x4::from(w8259);
+    mass_matrix[23][7] = F64x4::from(w8288);
+    mass_matrix[23][8] = F64x4::from(w8211);
+    mass_matrix[23][9] = F64x4::from(w8240);
+    mass_matrix[23][10] = F64x4::from(w8163);
+    mass_matrix[23][11] = F64x4::from(w8192);
+    mass_matrix[23][12] = F64x4::from(w8115);
+    mass_matrix[23][13] = F64x4::from(w8144);
+    mass_matrix[23][14] = F64x4::from(w8067);
+    mass_matrix[23][15] = F64x4::from(w8096);
+    mass_matrix[23][16] = F64x4::from(w8019);
+    mass_matrix[23][17] = F64x4::from(w8048);
+    mass_matrix[23][18] = F64x4::from(w7971);
+    mass_matrix[23][19] = F64x4::from(w8000);
+    mass_matrix[23][20] = F64x4::from(w7923);
+    mass_matrix[23][21] = F64x4::from(w7952);
+    mass_matrix[23][22] = F64x4::from(w7891);
+    mass_matrix[23][23] = F64x4::from(0.0013331716408102202);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 12: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_12<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 196],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15, qd16, qd17, qd18, qd19, qd20, qd21, qd22, qd23] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let w2476 = shared[0];
+    let w2 = shared[1];
+    let w2234 = shared[2];
+    let w6 = shared[3];
+    let w1992 = shared[4];
+    let w10 = shared[5];
+    let w1750 = shared[6];
+    let w14 = shared[7];
+    let w1508 = shared[8];
+    let w18 = shared[9];
+    let w1266 = shared[10];
+    let w22 = shared[11];
+    let w1024 = shared[12];
+    let w26 = shared[13];
+    let w782 = shared[14];
+    let w30 = shared[15];
+    let w540 = shared[16];
+    let w34 = shared[17];
+    let w298 = shared[18];
+    let w38 = shared[19];
+    let w116 = shared[20];
+    let w42 = shared[21];
+    let w50 = shared[22];
+    let w47 = shared[23];
+    let w93 = shared[27];
+    let w86 = shared[28];
+    let w271 = shared[39];
+    let w265 = shared[40];
+    let w513 = shared[57];
+    let w507 = shared[58];
+    let w755 = shared[76];
+    let w749 = shared[77];
+    let w997 = shared[95];
+    let w991 = shared[96];
+    let w1239 = shared[114];
+    let w1233 = shared[115];
+    let w1481 = shared[133];
+    let w1475 = shared[134];
+    let w1723 = shared[152];
+    let w1717 = shared[153];
+    let w1965 = shared[178];
+    let w1959 = shared[179];
+    let w2207 = shared[192];
+    let w2201 = shared[193];
+    let w2449 = shared[194];
+    let w2443 = shared[195];
+    let (w8601, w8574) = eomgen_core::trig::sin_cos(q0);
+    let (w8583, w8576) = eomgen_core::trig::sin_cos(gamma);
+    let (w8587, w8578) = eomgen_core::trig::sin_cos(psi);
+    let w8579 = w8576 * w8578;
+    let w8585 = w8583 * gamma_dot;
+    let w8589 = w8587 * psi_dot;
+    let w8590 = w8576 * w8589;
+    let w8591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8578), F64x4::from(w8585), F64x4::from(w8590));
+    let w8592 = delta_dot * w8591;
+    let w8593 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8579), F64x4::from(delta_ddot), F64x4::from(w8592));
+    let w8594 = w8576 * gamma_dot;
+    let w8597 = w8583 * psi_ddot;
+    let w8598 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(psi_dot), F64x4::from(w8594), F64x4::from(w8597));
+    let w8599 = w8593 - w8598;
+    let w8603 = w8578 * psi_dot;
+    let w8605 = w8587 * delta_ddot;
+    let w8606 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w8603), F64x4::from(w8605));
+    let w8607 = gamma_ddot - w8606;
+    let w8608 = w8601 * w8607;
+    let w8609 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8574), F64x4::from(w8599), F64x4::from(w8608));
+    let w8611 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w8587), F64x4::from(delta_dot), F64x4::from(gamma_dot));
+    let w8614 = w8583 * psi_dot;
+    let w8615 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8579), F64x4::from(delta_dot), F64x4::from(w8614));
+    let w8616 = w8601 * w8615;
+    let w8617 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8574), F64x4::from(w8611), F64x4::from(w8616));
+    let w8620 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8617), F64x4::from(qd0), F64x4::from(w8609));
+    let w8624 = w8601 * w8599;
+    let w8625 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8574), F64x4::from(w8607), F64x4::from(w8624));
+    let w8627 = w8601 * w8611;
+    let w8628 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8574), F64x4::from(w8615), F64x4::from(w8627));
+    let w8630 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w8628), F64x4::from(qd0), F64x4::from(w8625));
+    let w8631 = 4.7827e-5 * w8630;
+    let w8632 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(3.58471e-5), F64x4::from(w8620), F64x4::from(w8631));
+    let w8635 = w8583 * w8589;
+    let w8636 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8578), F64x4::from(w8594), F64x4::from(w8635));
+    let w8638 = w8583 * w8578;
+    let w8639 = w8638 * delta_ddot;
+    let w8640 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(delta_dot), F64x4::from(w8636), F64x4::from(w8639));
+    let w8642 = psi_dot * w8585;
+    let w8643 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8576), F64x4::from(psi_ddot), F64x4::from(w8642));
+    let w8644 = w8640 + w8643;
+    let w8646 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.014001), F64x4::from(w8644), F64x4::from(w8632));
+    let w8650 = 0.0151066 * w8617;
+    let w8651 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000826881), F64x4::from(w8628), F64x4::from(w8650));
+    let w8653 = w8576 * psi_dot;
+    let w8654 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8638), F64x4::from(delta_dot), F64x4::from(w8653));
+    let w8655 = w8654 + qd0;
+    let w8657 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(4.7827e-5), F64x4::from(w8655), F64x4::from(w8651));
+    let w8661 = 0.000826881 * w8617;
+    let w8662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0146152), F64x4::from(w8628), F64x4::from(w8661));
+    let w8664 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(3.58471e-5), F64x4::from(w8655), F64x4::from(w8662));
+    let w8665 = w8617 * w8664;
+    let w8666 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8628), F64x4::from(w8657), F64x4::from(w8665));
+    let w8667 = w8646 + w8666;
+    let (w8677, w8670) = eomgen_core::trig::sin_cos(delta);
+    let w8671 = w8670 * w8578;
+    let w8675 = w8587 * a_a_x;
+    let w8676 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8671), F64x4::from(a_a_y), F64x4::from(w8675));
+    let w8678 = w8677 * w8578;
+    let w8681 = a_a_z + 9.81;
+    let w8683 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8678), F64x4::from(w8681), F64x4::from(w8676));
+    let w8687 = 0.0263216 * w8599;
+    let w8688 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0118877), F64x4::from(w8644), F64x4::from(w8687));
+    let w8689 = w8683 + w8688;
+    let w8692 = -0.0156998 * w8654;
+    let w8693 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0263216), F64x4::from(w8611), F64x4::from(w8692));
+    let w8696 = 0.0118877 * w8611;
+    let w8697 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0156998), F64x4::from(w8615), F64x4::from(w8696));
+    let w8698 = w8615 * w8697;
+    let w8699 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8654), F64x4::from(w8693), F64x4::from(w8698));
+    let w8700 = w8689 + w8699;
+    let w8704 = w8670 * w8587;
+    let w8706 = w8677 * w8583;
+    let w8707 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8704), F64x4::from(w8576), F64x4::from(w8706));
+    let w8708 = w8707 * a_a_y;
+    let w8709 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8579), F64x4::from(a_a_x), F64x4::from(w8708));
+    let w8710 = w8677 * w8587;
+    let w8712 = w8670 * w8583;
+    let w8713 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8710), F64x4::from(w8576), F64x4::from(w8712));
+    let w8715 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8713), F64x4::from(w8681), F64x4::from(w8709));
+    let w8717 = -0.0156998 * w8644;
+    let w8718 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0263216), F64x4::from(w8607), F64x4::from(w8717));
+    let w8719 = w8715 + w8718;
+    let w8722 = 0.0263216 * w8615;
+    let w8723 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0118877), F64x4::from(w8654), F64x4::from(w8722));
+    let w8724 = w8654 * w8723;
+    let w8725 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8611), F64x4::from(w8697), F64x4::from(w8724));
+    let w8726 = w8719 + w8725;
+    let w8727 = w8601 * w8726;
+    let w8728 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8574), F64x4::from(w8700), F64x4::from(w8727));
+    let w8732 = 0.00449059 * w8620;
+    let w8733 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.102454), F64x4::from(w8644), F64x4::from(w8732));
+    let w8734 = w8728 + w8733;
+    let w8737 = -0.0189151 * w8655;
+    let w8738 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00449059), F64x4::from(w8617), F64x4::from(w8737));
+    let w8741 = 0.102454 * w8617;
+    let w8742 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0189151), F64x4::from(w8628), F64x4::from(w8741));
+    let w8743 = w8628 * w8742;
+    let w8744 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8655), F64x4::from(w8738), F64x4::from(w8743));
+    let w8745 = w8734 + w8744;
+    let w8749 = w8601 * w8700;
+    let w8750 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8574), F64x4::from(w8726), F64x4::from(w8749));
+    let w8752 = -0.0189151 * w8644;
+    let w8753 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00449059), F64x4::from(w8630), F64x4::from(w8752));
+    let w8754 = w8750 + w8753;
+    let w8757 = 0.00449059 * w8628;
+    let w8758 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.102454), F64x4::from(w8655), F64x4::from(w8757));
+    let w8759 = w8655 * w8758;
+    let w8760 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8617), F64x4::from(w8742), F64x4::from(w8759));
+    let w8761 = w8754 + w8760;
+    let w8762 = -0.029685168789000002 * w8761;
+    let w8763 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.16079028306), F64x4::from(w8745), F64x4::from(w8762));
+    let w8764 = w8667 + w8763;
+    let w8767 = w2476 * w8644;
+    let w8768 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w8620), F64x4::from(w8767));
+    let w8770 = w2 * w8655;
+    let w8771 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2476), F64x4::from(w8628), F64x4::from(w8770));
+    let w8774 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w8771), F64x4::from(qd1), F64x4::from(w8768));
+    let w8777 = 0.00111015 * w8630;
+    let w8778 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000495572), F64x4::from(w8774), F64x4::from(w8777));
+    let w8781 = w2 * w8644;
+    let w8782 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2476), F64x4::from(w8620), F64x4::from(w8781));
+    let w8784 = w2476 * w8655;
+    let w8785 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w8628), F64x4::from(w8784));
+    let w8787 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8785), F64x4::from(qd1), F64x4::from(w8782));
+    let w8789 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00344354), F64x4::from(w8787), F64x4::from(w8778));
+    let w8793 = w8617 + qd1;
+    let w8794 = 0.00435252 * w8793;
+    let w8795 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000368611), F64x4::from(w8785), F64x4::from(w8794));
+    let w8797 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00111015), F64x4::from(w8771), F64x4::from(w8795));
+    let w8801 = -0.000368611 * w8793;
+    let w8802 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00360901), F64x4::from(w8785), F64x4::from(w8801));
+    let w8804 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000495572), F64x4::from(w8771), F64x4::from(w8802));
+    let w8805 = w8793 * w8804;
+    let w8806 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8785), F64x4::from(w8797), F64x4::from(w8805));
+    let w8807 = w8789 + w8806;
+    let w8809 = 0.0228504 * w8620;
+    let w8810 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w8644), F64x4::from(w8809));
+    let w8811 = w8728 + w8810;
+    let w8813 = 0.0057151 * w8655;
+    let w8814 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0228504), F64x4::from(w8617), F64x4::from(w8813));
+    let w8817 = 0.131685 * w8617;
+    let w8818 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0057151), F64x4::from(w8628), F64x4::from(w8817));
+    let w8819 = w8628 * w8818;
+    let w8820 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8655), F64x4::from(w8814), F64x4::from(w8819));
+    let w8821 = w8811 + w8820;
+    let w8825 = -0.00132748 * w8774;
+    let w8826 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.111953), F64x4::from(w8787), F64x4::from(w8825));
+    let w8827 = w8821 + w8826;
+    let w8830 = 0.0173785 * w8771;
+    let w8831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00132748), F64x4::from(w8793), F64x4::from(w8830));
+    let w8834 = 0.111953 * w8793;
+    let w8835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0173785), F64x4::from(w8785), F64x4::from(w8834));
+    let w8836 = w8785 * w8835;
+    let w8837 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8771), F64x4::from(w8831), F64x4::from(w8836));
+    let w8838 = w8827 + w8837;
+    let w8841 = 0.0057151 * w8644;
+    let w8842 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0228504), F64x4::from(w8630), F64x4::from(w8841));
+    let w8843 = w8750 + w8842;
+    let w8846 = 0.0228504 * w8628;
+    let w8847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w8655), F64x4::from(w8846));
+    let w8848 = w8655 * w8847;
+    let w8849 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8617), F64x4::from(w8818), F64x4::from(w8848));
+    let w8850 = w8843 + w8849;
+    let w8855 = w8677 * w8576;
+    let w8856 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8704), F64x4::from(w8583), F64x4::from(w8855));
+    let w8857 = w8856 * a_a_y;
+    let w8858 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8638), F64x4::from(a_a_x), F64x4::from(w8857));
+    let w8860 = w8670 * w8576;
+    let w8861 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8710), F64x4::from(w8583), F64x4::from(w8860));
+    let w8863 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8861), F64x4::from(w8681), F64x4::from(w8858));
+    let w8865 = 0.0118877 * w8607;
+    let w8866 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0156998), F64x4::from(w8599), F64x4::from(w8865));
+    let w8867 = w8863 + w8866;
+    let w8869 = w8611 * w8693;
+    let w8870 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8615), F64x4::from(w8723), F64x4::from(w8869));
+    let w8871 = w8867 + w8870;
+    let w8873 = 0.131685 * w8630;
+    let w8874 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0057151), F64x4::from(w8620), F64x4::from(w8873));
+    let w8875 = w8871 + w8874;
+    let w8877 = w8617 * w8814;
+    let w8878 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8628), F64x4::from(w8847), F64x4::from(w8877));
+    let w8879 = w8875 + w8878;
+    let w8880 = w2476 * w8879;
+    let w8881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w8850), F64x4::from(w8880));
+    let w8883 = 0.0173785 * w8787;
+    let w8884 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00132748), F64x4::from(w8630), F64x4::from(w8883));
+    let w8885 = w8881 + w8884;
+    let w8888 = -0.00132748 * w8785;
+    let w8889 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.111953), F64x4::from(w8771), F64x4::from(w8888));
+    let w8890 = w8771 * w8889;
+    let w8891 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8793), F64x4::from(w8835), F64x4::from(w8890));
+    let w8892 = w8885 + w8891;
+    let w8893 = 0.013281084162500002 * w8892;
+    let w8894 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.085557281425), F64x4::from(w8838), F64x4::from(w8893));
+    let w8895 = w8807 + w8894;
+    let w8898 = w2449 * w8630;
+    let w8899 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w8774), F64x4::from(w8898));
+    let w8901 = w2449 * w8785;
+    let w8902 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w8793), F64x4::from(w8901));
+    let w8905 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w8902), F64x4::from(qd2), F64x4::from(w8899));
+    let w8909 = w2449 * w8774;
+    let w8910 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w8630), F64x4::from(w8909));
+    let w8912 = w2449 * w8793;
+    let w8913 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w8785), F64x4::from(w8912));
+    let w8915 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w8913), F64x4::from(qd2), F64x4::from(w8910));
+    let w8916 = 0.00012958 * w8915;
+    let w8917 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000143331), F64x4::from(w8905), F64x4::from(w8916));
+    let w8920 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0015994), F64x4::from(w8787), F64x4::from(w8917));
+    let w8924 = 0.000728507 * w8902;
+    let w8925 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00048234), F64x4::from(w8913), F64x4::from(w8924));
+    let w8926 = w8771 + qd2;
+    let w8928 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00012958), F64x4::from(w8926), F64x4::from(w8925));
+    let w8932 = -0.00048234 * w8902;
+    let w8933 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00152112), F64x4::from(w8913), F64x4::from(w8932));
+    let w8935 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000143331), F64x4::from(w8926), F64x4::from(w8933));
+    let w8936 = w8902 * w8935;
+    let w8937 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8913), F64x4::from(w8928), F64x4::from(w8936));
+    let w8938 = w8920 + w8937;
+    let w8940 = 0.0297123 * w8774;
+    let w8941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w8787), F64x4::from(w8940));
+    let w8942 = w8821 + w8941;
+    let w8944 = 0.00550953 * w8771;
+    let w8945 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w8793), F64x4::from(w8944));
+    let w8948 = 0.125801 * w8793;
+    let w8949 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w8785), F64x4::from(w8948));
+    let w8950 = w8785 * w8949;
+    let w8951 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8771), F64x4::from(w8945), F64x4::from(w8950));
+    let w8952 = w8942 + w8951;
+    let w8955 = 0.00550953 * w8787;
+    let w8956 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w8630), F64x4::from(w8955));
+    let w8957 = w8881 + w8956;
+    let w8960 = 0.0297123 * w8785;
+    let w8961 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w8771), F64x4::from(w8960));
+    let w8962 = w8771 * w8961;
+    let w8963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8793), F64x4::from(w8949), F64x4::from(w8962));
+    let w8964 = w8957 + w8963;
+    let w8965 = w2449 * w8964;
+    let w8966 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w8952), F64x4::from(w8965));
+    let w8970 = 0.00880362 * w8905;
+    let w8971 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.109627), F64x4::from(w8787), F64x4::from(w8970));
+    let w8972 = w8966 + w8971;
+    let w8975 = 0.0199901 * w8926;
+    let w8976 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00880362), F64x4::from(w8902), F64x4::from(w8975));
+    let w8979 = 0.109627 * w8902;
+    let w8980 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0199901), F64x4::from(w8913), F64x4::from(w8979));
+    let w8981 = w8913 * w8980;
+    let w8982 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8926), F64x4::from(w8976), F64x4::from(w8981));
+    let w8983 = w8972 + w8982;
+    let w8986 = w2449 * w8952;
+    let w8987 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w8964), F64x4::from(w8986));
+    let w8989 = 0.0199901 * w8787;
+    let w8990 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00880362), F64x4::from(w8915), F64x4::from(w8989));
+    let w8991 = w8987 + w8990;
+    let w8994 = 0.00880362 * w8913;
+    let w8995 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.109627), F64x4::from(w8926), F64x4::from(w8994));
+    let w8996 = w8926 * w8995;
+    let w8997 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8902), F64x4::from(w8980), F64x4::from(w8996));
+    let w8998 = w8991 + w8997;
+    let w8999 = 0.017551187859400002 * w8998;
+    let w9000 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.09625184823800001), F64x4::from(w8983), F64x4::from(w8999));
+    let w9001 = w8938 + w9000;
+    let w9004 = w2234 * w8787;
+    let w9005 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w8905), F64x4::from(w9004));
+    let w9007 = w6 * w8926;
+    let w9008 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w8913), F64x4::from(w9007));
+    let w9011 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w9008), F64x4::from(qd3), F64x4::from(w9005));
+    let w9014 = -0.000534347 * w8915;
+    let w9015 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000495202), F64x4::from(w9011), F64x4::from(w9014));
+    let w9018 = w6 * w8787;
+    let w9019 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w8905), F64x4::from(w9018));
+    let w9021 = w2234 * w8926;
+    let w9022 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w8913), F64x4::from(w9021));
+    let w9024 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9022), F64x4::from(qd3), F64x4::from(w9019));
+    let w9026 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0030058), F64x4::from(w9024), F64x4::from(w9015));
+    let w9030 = w8902 + qd3;
+    let w9031 = 0.00307247 * w9030;
+    let w9032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000852993), F64x4::from(w9022), F64x4::from(w9031));
+    let w9034 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000534347), F64x4::from(w9008), F64x4::from(w9032));
+    let w9038 = -0.000852993 * w9030;
+    let w9039 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00336482), F64x4::from(w9022), F64x4::from(w9038));
+    let w9041 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000495202), F64x4::from(w9008), F64x4::from(w9039));
+    let w9042 = w9030 * w9041;
+    let w9043 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9022), F64x4::from(w9034), F64x4::from(w9042));
+    let w9044 = w9026 + w9043;
+    let w9046 = 0.0218879 * w8905;
+    let w9047 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w8787), F64x4::from(w9046));
+    let w9048 = w8966 + w9047;
+    let w9050 = 0.00388518 * w8926;
+    let w9051 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w8902), F64x4::from(w9050));
+    let w9054 = 0.232063 * w8902;
+    let w9055 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w8913), F64x4::from(w9054));
+    let w9056 = w8913 * w9055;
+    let w9057 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8926), F64x4::from(w9051), F64x4::from(w9056));
+    let w9058 = w9048 + w9057;
+    let w9062 = 0.0134118 * w9011;
+    let w9063 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.112305), F64x4::from(w9024), F64x4::from(w9062));
+    let w9064 = w9058 + w9063;
+    let w9067 = -0.00889754 * w9008;
+    let w9068 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0134118), F64x4::from(w9030), F64x4::from(w9067));
+    let w9071 = 0.112305 * w9030;
+    let w9072 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00889754), F64x4::from(w9022), F64x4::from(w9071));
+    let w9073 = w9022 * w9072;
+    let w9074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9008), F64x4::from(w9068), F64x4::from(w9073));
+    let w9075 = w9064 + w9074;
+    let w9078 = 0.00388518 * w8787;
+    let w9079 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w8915), F64x4::from(w9078));
+    let w9080 = w8987 + w9079;
+    let w9083 = 0.0218879 * w8913;
+    let w9084 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w8926), F64x4::from(w9083));
+    let w9085 = w8926 * w9084;
+    let w9086 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8902), F64x4::from(w9055), F64x4::from(w9085));
+    let w9087 = w9080 + w9086;
+    let w9090 = w2 * w8879;
+    let w9091 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2476), F64x4::from(w8850), F64x4::from(w9090));
+    let w9093 = 0.125801 * w8630;
+    let w9094 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w8774), F64x4::from(w9093));
+    let w9095 = w9091 + w9094;
+    let w9097 = w8793 * w8945;
+    let w9098 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8785), F64x4::from(w8961), F64x4::from(w9097));
+    let w9099 = w9095 + w9098;
+    let w9101 = 0.232063 * w8915;
+    let w9102 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w8905), F64x4::from(w9101));
+    let w9103 = w9099 + w9102;
+    let w9105 = w8902 * w9051;
+    let w9106 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8913), F64x4::from(w9084), F64x4::from(w9105));
+    let w9107 = w9103 + w9106;
+    let w9108 = w2234 * w9107;
+    let w9109 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w9087), F64x4::from(w9108));
+    let w9111 = -0.00889754 * w9024;
+    let w9112 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0134118), F64x4::from(w8915), F64x4::from(w9111));
+    let w9113 = w9109 + w9112;
+    let w9116 = 0.0134118 * w9022;
+    let w9117 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.112305), F64x4::from(w9008), F64x4::from(w9116));
+    let w9118 = w9008 * w9117;
+    let w9119 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9030), F64x4::from(w9072), F64x4::from(w9118));
+    let w9120 = w9113 + w9119;
+    let w9121 = -0.0058134124024200005 * w9120;
+    let w9122 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.073377054765), F64x4::from(w9075), F64x4::from(w9121));
+    let w9123 = w9044 + w9122;
+    let w9126 = w2207 * w8915;
+    let w9127 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w9011), F64x4::from(w9126));
+    let w9129 = w2207 * w9022;
+    let w9130 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w9030), F64x4::from(w9129));
+    let w9133 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9130), F64x4::from(qd4), F64x4::from(w9127));
+    let w9137 = w2207 * w9011;
+    let w9138 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w8915), F64x4::from(w9137));
+    let w9140 = w2207 * w9030;
+    let w9141 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w9022), F64x4::from(w9140));
+    let w9143 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w9141), F64x4::from(qd4), F64x4::from(w9138));
+    let w9144 = 0.000148431 * w9143;
+    let w9145 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(4.18956e-6), F64x4::from(w9133), F64x4::from(w9144));
+    let w9148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00387591), F64x4::from(w9024), F64x4::from(w9145));
+    let w9152 = 0.000448364 * w9130;
+    let w9153 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000139912), F64x4::from(w9141), F64x4::from(w9152));
+    let w9154 = w9008 + qd4;
+    let w9156 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000148431), F64x4::from(w9154), F64x4::from(w9153));
+    let w9160 = -0.000139912 * w9130;
+    let w9161 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00389147), F64x4::from(w9141), F64x4::from(w9160));
+    let w9163 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(4.18956e-6), F64x4::from(w9154), F64x4::from(w9161));
+    let w9164 = w9130 * w9163;
+    let w9165 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9141), F64x4::from(w9156), F64x4::from(w9164));
+    let w9166 = w9148 + w9165;
+    let w9168 = -0.00212636 * w9011;
+    let w9169 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w9024), F64x4::from(w9168));
+    let w9170 = w9058 + w9169;
+    let w9172 = -0.00364211 * w9008;
+    let w9173 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w9030), F64x4::from(w9172));
+    let w9176 = 0.239596 * w9030;
+    let w9177 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w9022), F64x4::from(w9176));
+    let w9178 = w9022 * w9177;
+    let w9179 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9008), F64x4::from(w9173), F64x4::from(w9178));
+    let w9180 = w9170 + w9179;
+    let w9183 = -0.00364211 * w9024;
+    let w9184 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w8915), F64x4::from(w9183));
+    let w9185 = w9109 + w9184;
+    let w9188 = -0.00212636 * w9022;
+    let w9189 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w9008), F64x4::from(w9188));
+    let w9190 = w9008 * w9189;
+    let w9191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9030), F64x4::from(w9177), F64x4::from(w9190));
+    let w9192 = w9185 + w9191;
+    let w9193 = w2207 * w9192;
+    let w9194 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w9180), F64x4::from(w9193));
+    let w9198 = -0.0199213 * w9133;
+    let w9199 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0650015), F64x4::from(w9024), F64x4::from(w9198));
+    let w9200 = w9194 + w9199;
+    let w9203 = 0.0130415 * w9154;
+    let w9204 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0199213), F64x4::from(w9130), F64x4::from(w9203));
+    let w9207 = 0.0650015 * w9130;
+    let w9208 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0130415), F64x4::from(w9141), F64x4::from(w9207));
+    let w9209 = w9141 * w9208;
+    let w9210 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9154), F64x4::from(w9204), F64x4::from(w9209));
+    let w9211 = w9200 + w9210;
+    let w9214 = w2207 * w9180;
+    let w9215 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w9192), F64x4::from(w9214));
+    let w9217 = 0.0130415 * w9024;
+    let w9218 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0199213), F64x4::from(w9143), F64x4::from(w9217));
+    let w9219 = w9215 + w9218;
+    let w9222 = -0.0199213 * w9141;
+    let w9223 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0650015), F64x4::from(w9154), F64x4::from(w9222));
+    let w9224 = w9154 * w9223;
+    let w9225 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9130), F64x4::from(w9208), F64x4::from(w9224));
+    let w9226 = w9219 + w9225;
+    let w9227 = 0.015423269145 * w9226;
+    let w9228 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.07687272394500001), F64x4::from(w9211), F64x4::from(w9227));
+    let w9229 = w9166 + w9228;
+    let w9232 = w1992 * w9024;
+    let w9233 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w9133), F64x4::from(w9232));
+    let w9235 = w10 * w9154;
+    let w9236 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w9141), F64x4::from(w9235));
+    let w9239 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w9236), F64x4::from(qd5), F64x4::from(w9233));
+    let w9242 = 0.000291535 * w9143;
+    let w9243 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000106375), F64x4::from(w9239), F64x4::from(w9242));
+    let w9246 = w10 * w9024;
+    let w9247 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w9133), F64x4::from(w9246));
+    let w9249 = w1992 * w9154;
+    let w9250 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w9141), F64x4::from(w9249));
+    let w9252 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9250), F64x4::from(qd5), F64x4::from(w9247));
+    let w9254 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00201944), F64x4::from(w9252), F64x4::from(w9243));
+    let w9258 = w9130 + qd5;
+    let w9259 = 0.00249555 * w9258;
+    let w9260 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000634185), F64x4::from(w9250), F64x4::from(w9259));
+    let w9262 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000291535), F64x4::from(w9236), F64x4::from(w9260));
+    let w9266 = -0.000634185 * w9258;
+    let w9267 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00205805), F64x4::from(w9250), F64x4::from(w9266));
+    let w9269 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000106375), F64x4::from(w9236), F64x4::from(w9267));
+    let w9270 = w9258 * w9269;
+    let w9271 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9250), F64x4::from(w9262), F64x4::from(w9270));
+    let w9272 = w9254 + w9271;
+    let w9274 = 0.012198 * w9133;
+    let w9275 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w9024), F64x4::from(w9274));
+    let w9276 = w9194 + w9275;
+    let w9278 = 0.012454 * w9154;
+    let w9279 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w9130), F64x4::from(w9278));
+    let w9282 = 0.126532 * w9130;
+    let w9283 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w9141), F64x4::from(w9282));
+    let w9284 = w9141 * w9283;
+    let w9285 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9154), F64x4::from(w9279), F64x4::from(w9284));
+    let w9286 = w9276 + w9285;
+    let w9290 = 0.0108426 * w9239;
+    let w9291 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.062702), F64x4::from(w9252), F64x4::from(w9290));
+    let w9292 = w9286 + w9291;
+    let w9295 = 9.17113e-6 * w9236;
+    let w9296 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0108426), F64x4::from(w9258), F64x4::from(w9295));
+    let w9299 = 0.062702 * w9258;
+    let w9300 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(9.17113e-6), F64x4::from(w9250), F64x4::from(w9299));
+    let w9301 = w9250 * w9300;
+    let w9302 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9236), F64x4::from(w9296), F64x4::from(w9301));
+    let w9303 = w9292 + w9302;
+    let w9306 = 0.012454 * w9024;
+    let w9307 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w9143), F64x4::from(w9306));
+    let w9308 = w9215 + w9307;
+    let w9311 = 0.012198 * w9141;
+    let w9312 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w9154), F64x4::from(w9311));
+    let w9313 = w9154 * w9312;
+    let w9314 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9130), F64x4::from(w9283), F64x4::from(w9313));
+    let w9315 = w9308 + w9314;
+    let w9318 = w6 * w9107;
+    let w9319 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2234), F64x4::from(w9087), F64x4::from(w9318));
+    let w9321 = 0.239596 * w8915;
+    let w9322 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w9011), F64x4::from(w9321));
+    let w9323 = w9319 + w9322;
+    let w9325 = w9030 * w9173;
+    let w9326 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9022), F64x4::from(w9189), F64x4::from(w9325));
+    let w9327 = w9323 + w9326;
+    let w9329 = 0.126532 * w9143;
+    let w9330 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w9133), F64x4::from(w9329));
+    let w9331 = w9327 + w9330;
+    let w9333 = w9130 * w9279;
+    let w9334 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9141), F64x4::from(w9312), F64x4::from(w9333));
+    let w9335 = w9331 + w9334;
+    let w9336 = w1992 * w9335;
+    let w9337 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w9315), F64x4::from(w9336));
+    let w9339 = 9.17113e-6 * w9252;
+    let w9340 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0108426), F64x4::from(w9143), F64x4::from(w9339));
+    let w9341 = w9337 + w9340;
+    let w9344 = 0.0108426 * w9250;
+    let w9345 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.062702), F64x4::from(w9236), F64x4::from(w9344));
+    let w9346 = w9236 * w9345;
+    let w9347 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9258), F64x4::from(w9300), F64x4::from(w9346));
+    let w9348 = w9341 + w9347;
+    let w9349 = 3.33622781575e-6 * w9348;
+    let w9350 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.022809420049999998), F64x4::from(w9303), F64x4::from(w9349));
+    let w9351 = w9272 + w9350;
+    let w9354 = w1965 * w9143;
+    let w9355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w9239), F64x4::from(w9354));
+    let w9357 = w1965 * w9250;
+    let w9358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w9258), F64x4::from(w9357));
+    let w9361 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9358), F64x4::from(qd6), F64x4::from(w9355));
+    let w9365 = w1965 * w9239;
+    let w9366 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w9143), F64x4::from(w9365));
+    let w9368 = w1965 * w9258;
+    let w9369 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w9250), F64x4::from(w9368));
+    let w9371 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w9369), F64x4::from(qd6), F64x4::from(w9366));
+    let w9372 = -0.000602566 * w9371;
+    let w9373 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00027489), F64x4::from(w9361), F64x4::from(w9372));
+    let w9376 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00371121), F64x4::from(w9252), F64x4::from(w9373));
+    let w9380 = 0.00392069 * w9358;
+    let w9381 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000723002), F64x4::from(w9369), F64x4::from(w9380));
+    let w9382 = w9236 + qd6;
+    let w9384 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000602566), F64x4::from(w9382), F64x4::from(w9381));
+    let w9388 = 0.000723002 * w9358;
+    let w9389 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00202222), F64x4::from(w9369), F64x4::from(w9388));
+    let w9391 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00027489), F64x4::from(w9382), F64x4::from(w9389));
+    let w9392 = w9358 * w9391;
+    let w9393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9369), F64x4::from(w9384), F64x4::from(w9392));
+    let w9394 = w9376 + w9393;
+    let w9396 = 0.00863536 * w9239;
+    let w9397 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w9252), F64x4::from(w9396));
+    let w9398 = w9286 + w9397;
+    let w9400 = 0.00435101 * w9236;
+    let w9401 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w9258), F64x4::from(w9400));
+    let w9404 = 0.216542 * w9258;
+    let w9405 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w9250), F64x4::from(w9404));
+    let w9406 = w9250 * w9405;
+    let w9407 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9236), F64x4::from(w9401), F64x4::from(w9406));
+    let w9408 = w9398 + w9407;
+    let w9411 = 0.00435101 * w9252;
+    let w9412 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w9143), F64x4::from(w9411));
+    let w9413 = w9337 + w9412;
+    let w9416 = 0.00863536 * w9250;
+    let w9417 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w9236), F64x4::from(w9416));
+    let w9418 = w9236 * w9417;
+    let w9419 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9258), F64x4::from(w9405), F64x4::from(w9418));
+    let w9420 = w9413 + w9419;
+    let w9421 = w1965 * w9420;
+    let w9422 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w9408), F64x4::from(w9421));
+    let w9426 = 0.0133553 * w9361;
+    let w9427 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0605668), F64x4::from(w9252), F64x4::from(w9426));
+    let w9428 = w9422 + w9427;
+    let w9431 = -0.0145391 * w9382;
+    let w9432 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0133553), F64x4::from(w9358), F64x4::from(w9431));
+    let w9435 = 0.0605668 * w9358;
+    let w9436 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0145391), F64x4::from(w9369), F64x4::from(w9435));
+    let w9437 = w9369 * w9436;
+    let w9438 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9382), F64x4::from(w9432), F64x4::from(w9437));
+    let w9439 = w9428 + w9438;
+    let w9442 = w1965 * w9408;
+    let w9443 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w9420), F64x4::from(w9442));
+    let w9445 = -0.0145391 * w9252;
+    let w9446 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0133553), F64x4::from(w9371), F64x4::from(w9445));
+    let w9447 = w9443 + w9446;
+    let w9450 = 0.0133553 * w9369;
+    let w9451 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0605668), F64x4::from(w9382), F64x4::from(w9450));
+    let w9452 = w9382 * w9451;
+    let w9453 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9358), F64x4::from(w9436), F64x4::from(w9452));
+    let w9454 = w9447 + w9453;
+    let w9455 = -0.010649120177699999 * w9454;
+    let w9456 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0443619709596), F64x4::from(w9439), F64x4::from(w9455));
+    let w9457 = w9394 + w9456;
+    let w9460 = w1750 * w9252;
+    let w9461 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w9361), F64x4::from(w9460));
+    let w9463 = w14 * w9382;
+    let w9464 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w9369), F64x4::from(w9463));
+    let w9467 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w9464), F64x4::from(qd7), F64x4::from(w9461));
+    let w9470 = 0.00024554 * w9371;
+    let w9471 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000236796), F64x4::from(w9467), F64x4::from(w9470));
+    let w9474 = w14 * w9252;
+    let w9475 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w9361), F64x4::from(w9474));
+    let w9477 = w1750 * w9382;
+    let w9478 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w9369), F64x4::from(w9477));
+    let w9480 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9478), F64x4::from(qd7), F64x4::from(w9475));
+    let w9482 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0087523), F64x4::from(w9480), F64x4::from(w9471));
+    let w9486 = w9358 + qd7;
+    let w9487 = 0.00634693 * w9486;
+    let w9488 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.20527e-5), F64x4::from(w9478), F64x4::from(w9487));
+    let w9490 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00024554), F64x4::from(w9464), F64x4::from(w9488));
+    let w9494 = -1.20527e-5 * w9486;
+    let w9495 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00761089), F64x4::from(w9478), F64x4::from(w9494));
+    let w9497 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000236796), F64x4::from(w9464), F64x4::from(w9495));
+    let w9498 = w9486 * w9497;
+    let w9499 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9478), F64x4::from(w9490), F64x4::from(w9498));
+    let w9500 = w9482 + w9499;
+    let w9502 = -0.00318781 * w9361;
+    let w9503 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w9252), F64x4::from(w9502));
+    let w9504 = w9422 + w9503;
+    let w9506 = 0.0249713 * w9382;
+    let w9507 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w9358), F64x4::from(w9506));
+    let w9510 = 0.136904 * w9358;
+    let w9511 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w9369), F64x4::from(w9510));
+    let w9512 = w9369 * w9511;
+    let w9513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9382), F64x4::from(w9507), F64x4::from(w9512));
+    let w9514 = w9504 + w9513;
+    let w9518 = -0.00417321 * w9467;
+    let w9519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0709035), F64x4::from(w9480), F64x4::from(w9518));
+    let w9520 = w9514 + w9519;
+    let w9523 = 0.0179078 * w9464;
+    let w9524 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00417321), F64x4::from(w9486), F64x4::from(w9523));
+    let w9527 = 0.0709035 * w9486;
+    let w9528 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0179078), F64x4::from(w9478), F64x4::from(w9527));
+    let w9529 = w9478 * w9528;
+    let w9530 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9464), F64x4::from(w9524), F64x4::from(w9529));
+    let w9531 = w9520 + w9530;
+    let w9534 = 0.0249713 * w9252;
+    let w9535 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w9371), F64x4::from(w9534));
+    let w9536 = w9443 + w9535;
+    let w9539 = -0.00318781 * w9369;
+    let w9540 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w9382), F64x4::from(w9539));
+    let w9541 = w9382 * w9540;
+    let w9542 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9358), F64x4::from(w9511), F64x4::from(w9541));
+    let w9543 = w9536 + w9542;
+    let w9546 = w10 * w9335;
+    let w9547 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1992), F64x4::from(w9315), F64x4::from(w9546));
+    let w9549 = 0.216542 * w9143;
+    let w9550 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w9239), F64x4::from(w9549));
+    let w9551 = w9547 + w9550;
+    let w9553 = w9258 * w9401;
+    let w9554 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9250), F64x4::from(w9417), F64x4::from(w9553));
+    let w9555 = w9551 + w9554;
+    let w9557 = 0.136904 * w9371;
+    let w9558 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w9361), F64x4::from(w9557));
+    let w9559 = w9555 + w9558;
+    let w9561 = w9358 * w9507;
+    let w9562 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9369), F64x4::from(w9540), F64x4::from(w9561));
+    let w9563 = w9559 + w9562;
+    let w9564 = w1750 * w9563;
+    let w9565 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w9543), F64x4::from(w9564));
+    let w9567 = 0.0179078 * w9480;
+    let w9568 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00417321), F64x4::from(w9371), F64x4::from(w9567));
+    let w9569 = w9565 + w9568;
+    let w9572 = -0.00417321 * w9478;
+    let w9573 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0709035), F64x4::from(w9464), F64x4::from(w9572));
+    let w9574 = w9464 * w9573;
+    let w9575 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9486), F64x4::from(w9528), F64x4::from(w9574));
+    let w9576 = w9569 + w9575;
+    let w9577 = 0.029258838108000004 * w9576;
+    let w9578 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.11584639250999999), F64x4::from(w9531), F64x4::from(w9577));
+    let w9579 = w9500 + w9578;
+    let w9582 = w1723 * w9371;
+    let w9583 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w9467), F64x4::from(w9582));
+    let w9585 = w1723 * w9478;
+    let w9586 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w9486), F64x4::from(w9585));
+    let w9589 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9586), F64x4::from(qd8), F64x4::from(w9583));
+    let w9593 = w1723 * w9467;
+    let w9594 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w9371), F64x4::from(w9593));
+    let w9596 = w1723 * w9486;
+    let w9597 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w9478), F64x4::from(w9596));
+    let w9599 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w9597), F64x4::from(qd8), F64x4::from(w9594));
+    let w9600 = 0.000175105 * w9599;
+    let w9601 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000250838), F64x4::from(w9589), F64x4::from(w9600));
+    let w9604 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00351996), F64x4::from(w9480), F64x4::from(w9601));
+    let w9608 = 0.00357255 * w9586;
+    let w9609 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000252767), F64x4::from(w9597), F64x4::from(w9608));
+    let w9610 = w9464 + qd8;
+    let w9612 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000175105), F64x4::from(w9610), F64x4::from(w9609));
+    let w9616 = -0.000252767 * w9586;
+    let w9617 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00264139), F64x4::from(w9597), F64x4::from(w9616));
+    let w9619 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000250838), F64x4::from(w9610), F64x4::from(w9617));
+    let w9620 = w9586 * w9619;
+    let w9621 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9597), F64x4::from(w9612), F64x4::from(w9620));
+    let w9622 = w9604 + w9621;
+    let w9624 = 0.00922228 * w9467;
+    let w9625 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w9480), F64x4::from(w9624));
+    let w9626 = w9514 + w9625;
+    let w9628 = 0.0161151 * w9464;
+    let w9629 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w9486), F64x4::from(w9628));
+    let w9632 = 0.135388 * w9486;
+    let w9633 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w9478), F64x4::from(w9632));
+    let w9634 = w9478 * w9633;
+    let w9635 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9464), F64x4::from(w9629), F64x4::from(w9634));
+    let w9636 = w9626 + w9635;
+    let w9639 = 0.0161151 * w9480;
+    let w9640 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w9371), F64x4::from(w9639));
+    let w9641 = w9565 + w9640;
+    let w9644 = 0.00922228 * w9478;
+    let w9645 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w9464), F64x4::from(w9644));
+    let w9646 = w9464 * w9645;
+    let w9647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9486), F64x4::from(w9633), F64x4::from(w9646));
+    let w9648 = w9641 + w9647;
+    let w9649 = w1723 * w9648;
+    let w9650 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w9636), F64x4::from(w9649));
+    let w9654 = -0.0136917 * w9589;
+    let w9655 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0913853), F64x4::from(w9480), F64x4::from(w9654));
+    let w9656 = w9650 + w9655;
+    let w9659 = 7.14104e-5 * w9610;
+    let w9660 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0136917), F64x4::from(w9586), F64x4::from(w9659));
+    let w9663 = 0.0913853 * w9586;
+    let w9664 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(7.14104e-5), F64x4::from(w9597), F64x4::from(w9663));
+    let w9665 = w9597 * w9664;
+    let w9666 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9610), F64x4::from(w9660), F64x4::from(w9665));
+    let w9667 = w9656 + w9666;
+    let w9670 = w1723 * w9636;
+    let w9671 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w9648), F64x4::from(w9670));
+    let w9673 = 7.14104e-5 * w9480;
+    let w9674 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0136917), F64x4::from(w9599), F64x4::from(w9673));
+    let w9675 = w9671 + w9674;
+    let w9678 = -0.0136917 * w9597;
+    let w9679 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0913853), F64x4::from(w9610), F64x4::from(w9678));
+    let w9680 = w9610 * w9679;
+    let w9681 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9586), F64x4::from(w9664), F64x4::from(w9680));
+    let w9682 = w9675 + w9681;
+    let w9683 = 4.07088553176e-5 * w9682;
+    let w9684 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0520959265857), F64x4::from(w9667), F64x4::from(w9683));
+    let w9685 = w9622 + w9684;
+    let w9688 = w1508 * w9480;
+    let w9689 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w9589), F64x4::from(w9688));
+    let w9691 = w18 * w9610;
+    let w9692 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1508), F64x4::from(w9597), F64x4::from(w9691));
+    let w9695 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w9692), F64x4::from(qd9), F64x4::from(w9689));
+    let w9698 = 0.000427133 * w9599;
+    let w9699 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00368461), F64x4::from(w9695), F64x4::from(w9698));
+    let w9702 = w18 * w9480;
+    let w9703 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1508), F64x4::from(w9589), F64x4::from(w9702));
+    let w9705 = w1508 * w9610;
+    let w9706 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w9597), F64x4::from(w9705));
+    let w9708 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9706), F64x4::from(qd9), F64x4::from(w9703));
+    let w9710 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00617431), F64x4::from(w9708), F64x4::from(w9699));
+    let w9714 = w9586 + qd9;
+    let w9715 = 0.00990387 * w9714;
+    let w9716 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00100295), F64x4::from(w9706), F64x4::from(w9715));
+    let w9718 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000427133), F64x4::from(w9692), F64x4::from(w9716));
+    let w9722 = 0.00100295 * w9714;
+    let w9723 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00759536), F64x4::from(w9706), F64x4::from(w9722));
+    let w9725 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00368461), F64x4::from(w9692), F64x4::from(w9723));
+    let w9726 = w9714 * w9725;
+    let w9727 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9706), F64x4::from(w9718), F64x4::from(w9726));
+    let w9728 = w9710 + w9727;
+    let w9730 = 0.00836255 * w9589;
+    let w9731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w9480), F64x4::from(w9730));
+    let w9732 = w9650 + w9731;
+    let w9734 = 0.024768 * w9610;
+    let w9735 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w9586), F64x4::from(w9734));
+    let w9738 = 0.0991252 * w9586;
+    let w9739 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w9597), F64x4::from(w9738));
+    let w9740 = w9597 * w9739;
+    let w9741 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9610), F64x4::from(w9735), F64x4::from(w9740));
+    let w9742 = w9732 + w9741;
+    let w9746 = -0.0158054 * w9695;
+    let w9747 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.105924), F64x4::from(w9708), F64x4::from(w9746));
+    let w9748 = w9742 + w9747;
+    let w9751 = -0.00690667 * w9692;
+    let w9752 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0158054), F64x4::from(w9714), F64x4::from(w9751));
+    let w9755 = 0.105924 * w9714;
+    let w9756 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00690667), F64x4::from(w9706), F64x4::from(w9755));
+    let w9757 = w9706 * w9756;
+    let w9758 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9692), F64x4::from(w9752), F64x4::from(w9757));
+    let w9759 = w9748 + w9758;
+    let w9762 = 0.024768 * w9480;
+    let w9763 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w9599), F64x4::from(w9762));
+    let w9764 = w9671 + w9763;
+    let w9767 = 0.00836255 * w9597;
+    let w9768 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w9610), F64x4::from(w9767));
+    let w9769 = w9610 * w9768;
+    let w9770 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9586), F64x4::from(w9739), F64x4::from(w9769));
+    let w9771 = w9764 + w9770;
+    let w9774 = w14 * w9563;
+    let w9775 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1750), F64x4::from(w9543), F64x4::from(w9774));
+    let w9777 = 0.135388 * w9371;
+    let w9778 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w9467), F64x4::from(w9777));
+    let w9779 = w9775 + w9778;
+    let w9781 = w9486 * w9629;
+    let w9782 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9478), F64x4::from(w9645), F64x4::from(w9781));
+    let w9783 = w9779 + w9782;
+    let w9785 = 0.0991252 * w9599;
+    let w9786 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w9589), F64x4::from(w9785));
+    let w9787 = w9783 + w9786;
+    let w9789 = w9586 * w9735;
+    let w9790 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9597), F64x4::from(w9768), F64x4::from(w9789));
+    let w9791 = w9787 + w9790;
+    let w9792 = w1508 * w9791;
+    let w9793 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w9771), F64x4::from(w9792));
+    let w9795 = -0.00690667 * w9708;
+    let w9796 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0158054), F64x4::from(w9599), F64x4::from(w9795));
+    let w9797 = w9793 + w9796;
+    let w9800 = -0.0158054 * w9706;
+    let w9801 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.105924), F64x4::from(w9692), F64x4::from(w9800));
+    let w9802 = w9692 * w9801;
+    let w9803 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9714), F64x4::from(w9756), F64x4::from(w9802));
+    let w9804 = w9797 + w9803;
+    let w9805 = -0.012430210265799999 * w9804;
+    let w9806 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.19063565976), F64x4::from(w9759), F64x4::from(w9805));
+    let w9807 = w9728 + w9806;
+    let w9810 = w1481 * w9599;
+    let w9811 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w9695), F64x4::from(w9810));
+    let w9813 = w1481 * w9706;
+    let w9814 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w9714), F64x4::from(w9813));
+    let w9817 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9814), F64x4::from(qd10), F64x4::from(w9811));
+    let w9821 = w1481 * w9695;
+    let w9822 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w9599), F64x4::from(w9821));
+    let w9824 = w1481 * w9714;
+    let w9825 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w9706), F64x4::from(w9824));
+    let w9827 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w9825), F64x4::from(qd10), F64x4::from(w9822));
+    let w9828 = -0.000836049 * w9827;
+    let w9829 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000375582), F64x4::from(w9817), F64x4::from(w9828));
+    let w9832 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00840409), F64x4::from(w9708), F64x4::from(w9829));
+    let w9836 = 0.00716456 * w9814;
+    let w9837 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00145007), F64x4::from(w9825), F64x4::from(w9836));
+    let w9838 = w9692 + qd10;
+    let w9840 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000836049), F64x4::from(w9838), F64x4::from(w9837));
+    let w9844 = 0.00145007 * w9814;
+    let w9845 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00697211), F64x4::from(w9825), F64x4::from(w9844));
+    let w9847 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000375582), F64x4::from(w9838), F64x4::from(w9845));
+    let w9848 = w9814 * w9847;
+    let w9849 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9825), F64x4::from(w9840), F64x4::from(w9848));
+    let w9850 = w9832 + w9849;
+    let w9852 = 0.0268581 * w9695;
+    let w9853 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w9708), F64x4::from(w9852));
+    let w9854 = w9742 + w9853;
+    let w9856 = 0.0243559 * w9692;
+    let w9857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w9714), F64x4::from(w9856));
+    let w9860 = 0.234111 * w9714;
+    let w9861 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w9706), F64x4::from(w9860));
+    let w9862 = w9706 * w9861;
+    let w9863 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9692), F64x4::from(w9857), F64x4::from(w9862));
+    let w9864 = w9854 + w9863;
+    let w9867 = 0.0243559 * w9708;
+    let w9868 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w9599), F64x4::from(w9867));
+    let w9869 = w9793 + w9868;
+    let w9872 = 0.0268581 * w9706;
+    let w9873 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w9692), F64x4::from(w9872));
+    let w9874 = w9692 * w9873;
+    let w9875 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9714), F64x4::from(w9861), F64x4::from(w9874));
+    let w9876 = w9869 + w9875;
+    let w9877 = w1481 * w9876;
+    let w9878 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w9864), F64x4::from(w9877));
+    let w9882 = -0.000626002 * w9817;
+    let w9883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0264385), F64x4::from(w9708), F64x4::from(w9882));
+    let w9884 = w9878 + w9883;
+    let w9887 = 0.0036702 * w9838;
+    let w9888 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.000626002), F64x4::from(w9814), F64x4::from(w9887));
+    let w9891 = 0.0264385 * w9814;
+    let w9892 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0036702), F64x4::from(w9825), F64x4::from(w9891));
+    let w9893 = w9825 * w9892;
+    let w9894 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9838), F64x4::from(w9888), F64x4::from(w9893));
+    let w9895 = w9884 + w9894;
+    let w9898 = w1481 * w9864;
+    let w9899 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w9876), F64x4::from(w9898));
+    let w9901 = 0.0036702 * w9708;
+    let w9902 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.000626002), F64x4::from(w9827), F64x4::from(w9901));
+    let w9903 = w9899 + w9902;
+    let w9906 = -0.000626002 * w9825;
+    let w9907 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0264385), F64x4::from(w9838), F64x4::from(w9906));
+    let w9908 = w9838 * w9907;
+    let w9909 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9814), F64x4::from(w9892), F64x4::from(w9908));
+    let w9910 = w9903 + w9909;
+    let w9911 = 0.006230935242000001 * w9910;
+    let w9912 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.044884905835), F64x4::from(w9895), F64x4::from(w9911));
+    let w9913 = w9850 + w9912;
+    let w9916 = w1266 * w9708;
+    let w9917 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w9817), F64x4::from(w9916));
+    let w9919 = w22 * w9838;
+    let w9920 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1266), F64x4::from(w9825), F64x4::from(w9919));
+    let w9923 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w9920), F64x4::from(qd11), F64x4::from(w9917));
+    let w9926 = 5.1126e-5 * w9827;
+    let w9927 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.93747e-5), F64x4::from(w9923), F64x4::from(w9926));
+    let w9930 = w22 * w9708;
+    let w9931 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1266), F64x4::from(w9817), F64x4::from(w9930));
+    let w9933 = w1266 * w9838;
+    let w9934 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w9825), F64x4::from(w9933));
+    let w9936 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w9934), F64x4::from(qd11), F64x4::from(w9931));
+    let w9938 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000799933), F64x4::from(w9936), F64x4::from(w9927));
+    let w9942 = w9814 + qd11;
+    let w9943 = 0.00104172 * w9942;
+    let w9944 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(8.00114e-5), F64x4::from(w9934), F64x4::from(w9943));
+    let w9946 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(5.1126e-5), F64x4::from(w9920), F64x4::from(w9944));
+    let w9950 = 8.00114e-5 * w9942;
+    let w9951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00099742), F64x4::from(w9934), F64x4::from(w9950));
+    let w9953 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.93747e-5), F64x4::from(w9920), F64x4::from(w9951));
+    let w9954 = w9942 * w9953;
+    let w9955 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9934), F64x4::from(w9946), F64x4::from(w9954));
+    let w9956 = w9938 + w9955;
+    let w9958 = 0.0211146 * w9817;
+    let w9959 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w9708), F64x4::from(w9958));
+    let w9960 = w9878 + w9959;
+    let w9962 = 0.00136557 * w9838;
+    let w9963 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w9814), F64x4::from(w9962));
+    let w9966 = 0.0864278 * w9814;
+    let w9967 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w9825), F64x4::from(w9966));
+    let w9968 = w9825 * w9967;
+    let w9969 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9838), F64x4::from(w9963), F64x4::from(w9968));
+    let w9970 = w9960 + w9969;
+    let w9974 = -0.0111489 * w9923;
+    let w9975 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0316845), F64x4::from(w9936), F64x4::from(w9974));
+    let w9976 = w9970 + w9975;
+    let w9979 = 9.68578e-5 * w9920;
+    let w9980 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0111489), F64x4::from(w9942), F64x4::from(w9979));
+    let w9983 = 0.0316845 * w9942;
+    let w9984 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(9.68578e-5), F64x4::from(w9934), F64x4::from(w9983));
+    let w9985 = w9934 * w9984;
+    let w9986 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9920), F64x4::from(w9980), F64x4::from(w9985));
+    let w9987 = w9976 + w9986;
+    let w9990 = 0.00136557 * w9708;
+    let w9991 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w9827), F64x4::from(w9990));
+    let w9992 = w9899 + w9991;
+    let w9995 = 0.0211146 * w9825;
+    let w9996 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w9838), F64x4::from(w9995));
+    let w9997 = w9838 * w9996;
+    let w9998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9814), F64x4::from(w9967), F64x4::from(w9997));
+    let w9999 = w9992 + w9998;
+    let w10002 = w18 * w9791;
+    let w10003 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1508), F64x4::from(w9771), F64x4::from(w10002));
+    let w10005 = 0.234111 * w9599;
+    let w10006 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w9695), F64x4::from(w10005));
+    let w10007 = w10003 + w10006;
+    let w10009 = w9714 * w9857;
+    let w10010 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9706), F64x4::from(w9873), F64x4::from(w10009));
+    let w10011 = w10007 + w10010;
+    let w10013 = 0.0864278 * w9827;
+    let w10014 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w9817), F64x4::from(w10013));
+    let w10015 = w10011 + w10014;
+    let w10017 = w9814 * w9963;
+    let w10018 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9825), F64x4::from(w9996), F64x4::from(w10017));
+    let w10019 = w10015 + w10018;
+    let w10020 = w1266 * w10019;
+    let w10021 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w9999), F64x4::from(w10020));
+    let w10023 = 9.68578e-5 * w9936;
+    let w10024 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0111489), F64x4::from(w9827), F64x4::from(w10023));
+    let w10025 = w10021 + w10024;
+    let w10028 = -0.0111489 * w9934;
+    let w10029 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0316845), F64x4::from(w9920), F64x4::from(w10028));
+    let w10030 = w9920 * w10029;
+    let w10031 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9942), F64x4::from(w9984), F64x4::from(w10030));
+    let w10032 = w10025 + w10031;
+    let w10033 = 5.321309417320001e-5 * w10032;
+    let w10034 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.017407274193000002), F64x4::from(w9987), F64x4::from(w10033));
+    let w10035 = w9956 + w10034;
+    let w10038 = w1239 * w9827;
+    let w10039 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w9923), F64x4::from(w10038));
+    let w10041 = w1239 * w9934;
+    let w10042 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w9942), F64x4::from(w10041));
+    let w10045 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10042), F64x4::from(qd12), F64x4::from(w10039));
+    let w10049 = w1239 * w9923;
+    let w10050 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w9827), F64x4::from(w10049));
+    let w10052 = w1239 * w9942;
+    let w10053 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w9934), F64x4::from(w10052));
+    let w10055 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10053), F64x4::from(qd12), F64x4::from(w10050));
+    let w10056 = -0.000172608 * w10055;
+    let w10057 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000222481), F64x4::from(w10045), F64x4::from(w10056));
+    let w10060 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0040047), F64x4::from(w9936), F64x4::from(w10057));
+    let w10064 = 0.00475528 * w10042;
+    let w10065 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000110757), F64x4::from(w10053), F64x4::from(w10064));
+    let w10066 = w9920 + qd12;
+    let w10068 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000172608), F64x4::from(w10066), F64x4::from(w10065));
+    let w10072 = 0.000110757 * w10042;
+    let w10073 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00405573), F64x4::from(w10053), F64x4::from(w10072));
+    let w10075 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000222481), F64x4::from(w10066), F64x4::from(w10073));
+    let w10076 = w10042 * w10075;
+    let w10077 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10053), F64x4::from(w10068), F64x4::from(w10076));
+    let w10078 = w10060 + w10077;
+    let w10080 = -0.0197775 * w9923;
+    let w10081 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w9936), F64x4::from(w10080));
+    let w10082 = w9970 + w10081;
+    let w10084 = 0.00638797 * w9920;
+    let w10085 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w9942), F64x4::from(w10084));
+    let w10088 = 0.165981 * w9942;
+    let w10089 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w9934), F64x4::from(w10088));
+    let w10090 = w9934 * w10089;
+    let w10091 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9920), F64x4::from(w10085), F64x4::from(w10090));
+    let w10092 = w10082 + w10091;
+    let w10095 = 0.00638797 * w9936;
+    let w10096 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w9827), F64x4::from(w10095));
+    let w10097 = w10021 + w10096;
+    let w10100 = -0.0197775 * w9934;
+    let w10101 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w9920), F64x4::from(w10100));
+    let w10102 = w9920 * w10101;
+    let w10103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9942), F64x4::from(w10089), F64x4::from(w10102));
+    let w10104 = w10097 + w10103;
+    let w10105 = w1239 * w10104;
+    let w10106 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w10092), F64x4::from(w10105));
+    let w10110 = -0.000399265 * w10045;
+    let w10111 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0521192), F64x4::from(w9936), F64x4::from(w10110));
+    let w10112 = w10106 + w10111;
+    let w10115 = -0.00876117 * w10066;
+    let w10116 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.000399265), F64x4::from(w10042), F64x4::from(w10115));
+    let w10119 = 0.0521192 * w10042;
+    let w10120 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00876117), F64x4::from(w10053), F64x4::from(w10119));
+    let w10121 = w10053 * w10120;
+    let w10122 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10066), F64x4::from(w10116), F64x4::from(w10121));
+    let w10123 = w10112 + w10122;
+    let w10126 = w1239 * w10092;
+    let w10127 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w10104), F64x4::from(w10126));
+    let w10129 = -0.00876117 * w9936;
+    let w10130 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.000399265), F64x4::from(w10055), F64x4::from(w10129));
+    let w10131 = w10127 + w10130;
+    let w10134 = -0.000399265 * w10053;
+    let w10135 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0521192), F64x4::from(w10066), F64x4::from(w10134));
+    let w10136 = w10066 * w10135;
+    let w10137 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10042), F64x4::from(w10120), F64x4::from(w10136));
+    let w10138 = w10131 + w10137;
+    let w10139 = -0.0169681083858 * w10138;
+    let w10140 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.10094133940799999), F64x4::from(w10123), F64x4::from(w10139));
+    let w10141 = w10078 + w10140;
+    let w10144 = w1024 * w9936;
+    let w10145 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w10045), F64x4::from(w10144));
+    let w10147 = w26 * w10066;
+    let w10148 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1024), F64x4::from(w10053), F64x4::from(w10147));
+    let w10151 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10148), F64x4::from(qd13), F64x4::from(w10145));
+    let w10154 = -0.000361478 * w10055;
+    let w10155 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000739726), F64x4::from(w10151), F64x4::from(w10154));
+    let w10158 = w26 * w9936;
+    let w10159 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1024), F64x4::from(w10045), F64x4::from(w10158));
+    let w10161 = w1024 * w10066;
+    let w10162 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w10053), F64x4::from(w10161));
+    let w10164 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10162), F64x4::from(qd13), F64x4::from(w10159));
+    let w10166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00257555), F64x4::from(w10164), F64x4::from(w10155));
+    let w10170 = w10042 + qd13;
+    let w10171 = 0.00235112 * w10170;
+    let w10172 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000794415), F64x4::from(w10162), F64x4::from(w10171));
+    let w10174 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000361478), F64x4::from(w10148), F64x4::from(w10172));
+    let w10178 = -0.000794415 * w10170;
+    let w10179 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00337392), F64x4::from(w10162), F64x4::from(w10178));
+    let w10181 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000739726), F64x4::from(w10148), F64x4::from(w10179));
+    let w10182 = w10170 * w10181;
+    let w10183 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10162), F64x4::from(w10174), F64x4::from(w10182));
+    let w10184 = w10166 + w10183;
+    let w10186 = -0.028269 * w10045;
+    let w10187 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w9936), F64x4::from(w10186));
+    let w10188 = w10106 + w10187;
+    let w10190 = -0.0187155 * w10066;
+    let w10191 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w10042), F64x4::from(w10190));
+    let w10194 = 0.152417 * w10042;
+    let w10195 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w10053), F64x4::from(w10194));
+    let w10196 = w10053 * w10195;
+    let w10197 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10066), F64x4::from(w10191), F64x4::from(w10196));
+    let w10198 = w10188 + w10197;
+    let w10202 = -0.0166643 * w10151;
+    let w10203 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0267869), F64x4::from(w10164), F64x4::from(w10202));
+    let w10204 = w10198 + w10203;
+    let w10207 = -0.0124679 * w10148;
+    let w10208 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0166643), F64x4::from(w10170), F64x4::from(w10207));
+    let w10211 = 0.0267869 * w10170;
+    let w10212 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0124679), F64x4::from(w10162), F64x4::from(w10211));
+    let w10213 = w10162 * w10212;
+    let w10214 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10148), F64x4::from(w10208), F64x4::from(w10213));
+    let w10215 = w10204 + w10214;
+    let w10218 = -0.0187155 * w9936;
+    let w10219 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w10055), F64x4::from(w10218));
+    let w10220 = w10127 + w10219;
+    let w10223 = -0.028269 * w10053;
+    let w10224 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w10066), F64x4::from(w10223));
+    let w10225 = w10066 * w10224;
+    let w10226 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10042), F64x4::from(w10195), F64x4::from(w10225));
+    let w10227 = w10220 + w10226;
+    let w10230 = w22 * w10019;
+    let w10231 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1266), F64x4::from(w9999), F64x4::from(w10230));
+    let w10233 = 0.165981 * w9827;
+    let w10234 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w9923), F64x4::from(w10233));
+    let w10235 = w10231 + w10234;
+    let w10237 = w9942 * w10085;
+    let w10238 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9934), F64x4::from(w10101), F64x4::from(w10237));
+    let w10239 = w10235 + w10238;
+    let w10241 = 0.152417 * w10055;
+    let w10242 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w10045), F64x4::from(w10241));
+    let w10243 = w10239 + w10242;
+    let w10245 = w10042 * w10191;
+    let w10246 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10053), F64x4::from(w10224), F64x4::from(w10245));
+    let w10247 = w10243 + w10246;
+    let w10248 = w1024 * w10247;
+    let w10249 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w10227), F64x4::from(w10248));
+    let w10251 = -0.0124679 * w10164;
+    let w10252 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0166643), F64x4::from(w10055), F64x4::from(w10251));
+    let w10253 = w10249 + w10252;
+    let w10256 = -0.0166643 * w10162;
+    let w10257 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0267869), F64x4::from(w10148), F64x4::from(w10256));
+    let w10258 = w10148 * w10257;
+    let w10259 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10170), F64x4::from(w10212), F64x4::from(w10258));
+    let w10260 = w10253 + w10259;
+    let w10261 = -0.021327465061 * w10260;
+    let w10262 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.045821403271), F64x4::from(w10215), F64x4::from(w10261));
+    let w10263 = w10184 + w10262;
+    let w10266 = w997 * w10055;
+    let w10267 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w10151), F64x4::from(w10266));
+    let w10269 = w997 * w10162;
+    let w10270 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w10170), F64x4::from(w10269));
+    let w10273 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10270), F64x4::from(qd14), F64x4::from(w10267));
+    let w10277 = w997 * w10151;
+    let w10278 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w10055), F64x4::from(w10277));
+    let w10280 = w997 * w10170;
+    let w10281 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w10162), F64x4::from(w10280));
+    let w10283 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10281), F64x4::from(qd14), F64x4::from(w10278));
+    let w10284 = -0.000927276 * w10283;
+    let w10285 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00170854), F64x4::from(w10273), F64x4::from(w10284));
+    let w10288 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0107062), F64x4::from(w10164), F64x4::from(w10285));
+    let w10292 = 0.00601001 * w10270;
+    let w10293 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000265758), F64x4::from(w10281), F64x4::from(w10292));
+    let w10294 = w10148 + qd14;
+    let w10296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000927276), F64x4::from(w10294), F64x4::from(w10293));
+    let w10300 = 0.000265758 * w10270;
+    let w10301 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00655685), F64x4::from(w10281), F64x4::from(w10300));
+    let w10303 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00170854), F64x4::from(w10294), F64x4::from(w10301));
+    let w10304 = w10270 * w10303;
+    let w10305 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10281), F64x4::from(w10296), F64x4::from(w10304));
+    let w10306 = w10288 + w10305;
+    let w10308 = -0.00054322 * w10151;
+    let w10309 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0865072), F64x4::from(w10164), F64x4::from(w10308));
+    let w10310 = w10198 + w10309;
+    let w10312 = 0.0164163 * w10148;
+    let w10313 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00054322), F64x4::from(w10170), F64x4::from(w10312));
+    let w10316 = 0.0865072 * w10170;
+    let w10317 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0164163), F64x4::from(w10162), F64x4::from(w10316));
+    let w10318 = w10162 * w10317;
+    let w10319 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10148), F64x4::from(w10313), F64x4::from(w10318));
+    let w10320 = w10310 + w10319;
+    let w10323 = 0.0164163 * w10164;
+    let w10324 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00054322), F64x4::from(w10055), F64x4::from(w10323));
+    let w10325 = w10249 + w10324;
+    let w10328 = -0.00054322 * w10162;
+    let w10329 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0865072), F64x4::from(w10148), F64x4::from(w10328));
+    let w10330 = w10148 * w10329;
+    let w10331 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10170), F64x4::from(w10317), F64x4::from(w10330));
+    let w10332 = w10325 + w10331;
+    let w10333 = w997 * w10332;
+    let w10334 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w10320), F64x4::from(w10333));
+    let w10338 = -2.16662e-5 * w10273;
+    let w10339 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.109746), F64x4::from(w10164), F64x4::from(w10338));
+    let w10340 = w10334 + w10339;
+    let w10343 = -0.00489764 * w10294;
+    let w10344 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-2.16662e-5), F64x4::from(w10270), F64x4::from(w10343));
+    let w10347 = 0.109746 * w10270;
+    let w10348 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00489764), F64x4::from(w10281), F64x4::from(w10347));
+    let w10349 = w10281 * w10348;
+    let w10350 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10294), F64x4::from(w10344), F64x4::from(w10349));
+    let w10351 = w10340 + w10350;
+    let w10354 = w997 * w10320;
+    let w10355 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w10332), F64x4::from(w10354));
+    let w10357 = -0.00489764 * w10164;
+    let w10358 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-2.16662e-5), F64x4::from(w10283), F64x4::from(w10357));
+    let w10359 = w10355 + w10358;
+    let w10362 = -2.16662e-5 * w10281;
+    let w10363 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.109746), F64x4::from(w10294), F64x4::from(w10362));
+    let w10364 = w10294 * w10363;
+    let w10365 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10270), F64x4::from(w10348), F64x4::from(w10364));
+    let w10366 = w10359 + w10365;
+    let w10367 = -0.0060290927928 * w10366;
+    let w10368 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.13509952092), F64x4::from(w10351), F64x4::from(w10367));
+    let w10369 = w10306 + w10368;
+    let w10372 = w782 * w10164;
+    let w10373 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w10273), F64x4::from(w10372));
+    let w10375 = w30 * w10294;
+    let w10376 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w10281), F64x4::from(w10375));
+    let w10379 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10376), F64x4::from(qd15), F64x4::from(w10373));
+    let w10382 = -0.000154506 * w10283;
+    let w10383 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000754085), F64x4::from(w10379), F64x4::from(w10382));
+    let w10386 = w30 * w10164;
+    let w10387 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w10273), F64x4::from(w10386));
+    let w10389 = w782 * w10294;
+    let w10390 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w10281), F64x4::from(w10389));
+    let w10392 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10390), F64x4::from(qd15), F64x4::from(w10387));
+    let w10394 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00773254), F64x4::from(w10392), F64x4::from(w10383));
+    let w10398 = w10270 + qd15;
+    let w10399 = 0.00731858 * w10398;
+    let w10400 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000350886), F64x4::from(w10390), F64x4::from(w10399));
+    let w10402 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000154506), F64x4::from(w10376), F64x4::from(w10400));
+    let w10406 = 0.000350886 * w10398;
+    let w10407 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00912242), F64x4::from(w10390), F64x4::from(w10406));
+    let w10409 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000754085), F64x4::from(w10376), F64x4::from(w10407));
+    let w10410 = w10398 * w10409;
+    let w10411 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10390), F64x4::from(w10402), F64x4::from(w10410));
+    let w10412 = w10394 + w10411;
+    let w10414 = 0.0270345 * w10273;
+    let w10415 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.189295), F64x4::from(w10164), F64x4::from(w10414));
+    let w10416 = w10334 + w10415;
+    let w10418 = 0.013724 * w10294;
+    let w10419 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0270345), F64x4::from(w10270), F64x4::from(w10418));
+    let w10422 = 0.189295 * w10270;
+    let w10423 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.013724), F64x4::from(w10281), F64x4::from(w10422));
+    let w10424 = w10281 * w10423;
+    let w10425 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10294), F64x4::from(w10419), F64x4::from(w10424));
+    let w10426 = w10416 + w10425;
+    let w10430 = 0.00473177 * w10379;
+    let w10431 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0356371), F64x4::from(w10392), F64x4::from(w10430));
+    let w10432 = w10426 + w10431;
+    let w10435 = 0.0090594 * w10376;
+    let w10436 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00473177), F64x4::from(w10398), F64x4::from(w10435));
+    let w10439 = 0.0356371 * w10398;
+    let w10440 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0090594), F64x4::from(w10390), F64x4::from(w10439));
+    let w10441 = w10390 * w10440;
+    let w10442 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10376), F64x4::from(w10436), F64x4::from(w10441));
+    let w10443 = w10432 + w10442;
+    let w10446 = 0.013724 * w10164;
+    let w10447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0270345), F64x4::from(w10283), F64x4::from(w10446));
+    let w10448 = w10355 + w10447;
+    let w10451 = 0.0270345 * w10281;
+    let w10452 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.189295), F64x4::from(w10294), F64x4::from(w10451));
+    let w10453 = w10294 * w10452;
+    let w10454 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10270), F64x4::from(w10423), F64x4::from(w10453));
+    let w10455 = w10448 + w10454;
+    let w10458 = w26 * w10247;
+    let w10459 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1024), F64x4::from(w10227), F64x4::from(w10458));
+    let w10461 = 0.0865072 * w10055;
+    let w10462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0164163), F64x4::from(w10151), F64x4::from(w10461));
+    let w10463 = w10459 + w10462;
+    let w10465 = w10170 * w10313;
+    let w10466 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10162), F64x4::from(w10329), F64x4::from(w10465));
+    let w10467 = w10463 + w10466;
+    let w10469 = 0.189295 * w10283;
+    let w10470 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.013724), F64x4::from(w10273), F64x4::from(w10469));
+    let w10471 = w10467 + w10470;
+    let w10473 = w10270 * w10419;
+    let w10474 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10281), F64x4::from(w10452), F64x4::from(w10473));
+    let w10475 = w10471 + w10474;
+    let w10476 = w782 * w10475;
+    let w10477 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w10455), F64x4::from(w10476));
+    let w10479 = 0.0090594 * w10392;
+    let w10480 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00473177), F64x4::from(w10283), F64x4::from(w10479));
+    let w10481 = w10477 + w10480;
+    let w10484 = 0.00473177 * w10390;
+    let w10485 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0356371), F64x4::from(w10376), F64x4::from(w10484));
+    let w10486 = w10376 * w10485;
+    let w10487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10398), F64x4::from(w10440), F64x4::from(w10486));
+    let w10488 = w10481 + w10487;
+    let w10489 = 0.015132368790000001 * w10488;
+    let w10490 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.059526429985), F64x4::from(w10443), F64x4::from(w10489));
+    let w10491 = w10412 + w10490;
+    let w10494 = w755 * w10283;
+    let w10495 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w10379), F64x4::from(w10494));
+    let w10497 = w755 * w10390;
+    let w10498 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w10398), F64x4::from(w10497));
+    let w10501 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10498), F64x4::from(qd16), F64x4::from(w10495));
+    let w10505 = w755 * w10379;
+    let w10506 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w10283), F64x4::from(w10505));
+    let w10508 = w755 * w10398;
+    let w10509 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w10390), F64x4::from(w10508));
+    let w10511 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10509), F64x4::from(qd16), F64x4::from(w10506));
+    let w10512 = -8.77995e-6 * w10511;
+    let w10513 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.27859e-5), F64x4::from(w10501), F64x4::from(w10512));
+    let w10516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000198632), F64x4::from(w10392), F64x4::from(w10513));
+    let w10520 = 0.00016855 * w10498;
+    let w10521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.3543e-5), F64x4::from(w10509), F64x4::from(w10520));
+    let w10522 = w10376 + qd16;
+    let w10524 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-8.77995e-6), F64x4::from(w10522), F64x4::from(w10521));
+    let w10528 = 1.3543e-5 * w10498;
+    let w10529 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000173489), F64x4::from(w10509), F64x4::from(w10528));
+    let w10531 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.27859e-5), F64x4::from(w10522), F64x4::from(w10529));
+    let w10532 = w10498 * w10531;
+    let w10533 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10509), F64x4::from(w10524), F64x4::from(w10532));
+    let w10534 = w10516 + w10533;
+    let w10536 = -0.0286815 * w10379;
+    let w10537 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.118048), F64x4::from(w10392), F64x4::from(w10536));
+    let w10538 = w10426 + w10537;
+    let w10540 = 0.0291811 * w10376;
+    let w10541 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0286815), F64x4::from(w10398), F64x4::from(w10540));
+    let w10544 = 0.118048 * w10398;
+    let w10545 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0291811), F64x4::from(w10390), F64x4::from(w10544));
+    let w10546 = w10390 * w10545;
+    let w10547 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10376), F64x4::from(w10541), F64x4::from(w10546));
+    let w10548 = w10538 + w10547;
+    let w10551 = 0.0291811 * w10392;
+    let w10552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0286815), F64x4::from(w10283), F64x4::from(w10551));
+    let w10553 = w10477 + w10552;
+    let w10556 = -0.0286815 * w10390;
+    let w10557 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.118048), F64x4::from(w10376), F64x4::from(w10556));
+    let w10558 = w10376 * w10557;
+    let w10559 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10398), F64x4::from(w10545), F64x4::from(w10558));
+    let w10560 = w10553 + w10559;
+    let w10561 = w755 * w10560;
+    let w10562 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w10548), F64x4::from(w10561));
+    let w10566 = -0.0125074 * w10501;
+    let w10567 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0955009), F64x4::from(w10392), F64x4::from(w10566));
+    let w10568 = w10562 + w10567;
+    let w10571 = 0.0137941 * w10522;
+    let w10572 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0125074), F64x4::from(w10498), F64x4::from(w10571));
+    let w10575 = 0.0955009 * w10498;
+    let w10576 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0137941), F64x4::from(w10509), F64x4::from(w10575));
+    let w10577 = w10509 * w10576;
+    let w10578 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10522), F64x4::from(w10572), F64x4::from(w10577));
+    let w10579 = w10568 + w10578;
+    let w10582 = w755 * w10548;
+    let w10583 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w10560), F64x4::from(w10582));
+    let w10585 = 0.0137941 * w10392;
+    let w10586 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0125074), F64x4::from(w10511), F64x4::from(w10585));
+    let w10587 = w10583 + w10586;
+    let w10590 = -0.0125074 * w10509;
+    let w10591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0955009), F64x4::from(w10522), F64x4::from(w10590));
+    let w10592 = w10522 * w10591;
+    let w10593 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10498), F64x4::from(w10576), F64x4::from(w10592));
+    let w10594 = w10587 + w10593;
+    let w10595 = 0.0048691241826 * w10594;
+    let w10596 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0337104806874), F64x4::from(w10579), F64x4::from(w10595));
+    let w10597 = w10534 + w10596;
+    let w10600 = w540 * w10392;
+    let w10601 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w10501), F64x4::from(w10600));
+    let w10603 = w34 * w10522;
+    let w10604 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w540), F64x4::from(w10509), F64x4::from(w10603));
+    let w10607 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10604), F64x4::from(qd17), F64x4::from(w10601));
+    let w10610 = -8.68599e-5 * w10511;
+    let w10611 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-2.93624e-5), F64x4::from(w10607), F64x4::from(w10610));
+    let w10614 = w34 * w10392;
+    let w10615 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w540), F64x4::from(w10501), F64x4::from(w10614));
+    let w10617 = w540 * w10522;
+    let w10618 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w10509), F64x4::from(w10617));
+    let w10620 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10618), F64x4::from(qd17), F64x4::from(w10615));
+    let w10622 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00119436), F64x4::from(w10620), F64x4::from(w10611));
+    let w10626 = w10498 + qd17;
+    let w10627 = 0.00103737 * w10626;
+    let w10628 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000279107), F64x4::from(w10618), F64x4::from(w10627));
+    let w10630 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-8.68599e-5), F64x4::from(w10604), F64x4::from(w10628));
+    let w10634 = -0.000279107 * w10626;
+    let w10635 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00151452), F64x4::from(w10618), F64x4::from(w10634));
+    let w10637 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-2.93624e-5), F64x4::from(w10604), F64x4::from(w10635));
+    let w10638 = w10626 * w10637;
+    let w10639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10618), F64x4::from(w10630), F64x4::from(w10638));
+    let w10640 = w10622 + w10639;
+    let w10642 = -0.0221675 * w10501;
+    let w10643 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131155), F64x4::from(w10392), F64x4::from(w10642));
+    let w10644 = w10562 + w10643;
+    let w10646 = -0.0233316 * w10522;
+    let w10647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0221675), F64x4::from(w10498), F64x4::from(w10646));
+    let w10650 = 0.131155 * w10498;
+    let w10651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0233316), F64x4::from(w10509), F64x4::from(w10650));
+    let w10652 = w10509 * w10651;
+    let w10653 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10522), F64x4::from(w10647), F64x4::from(w10652));
+    let w10654 = w10644 + w10653;
+    let w10658 = -0.00911338 * w10607;
+    let w10659 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.107925), F64x4::from(w10620), F64x4::from(w10658));
+    let w10660 = w10654 + w10659;
+    let w10663 = -0.0181167 * w10604;
+    let w10664 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00911338), F64x4::from(w10626), F64x4::from(w10663));
+    let w10667 = 0.107925 * w10626;
+    let w10668 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0181167), F64x4::from(w10618), F64x4::from(w10667));
+    let w10669 = w10618 * w10668;
+    let w10670 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10604), F64x4::from(w10664), F64x4::from(w10669));
+    let w10671 = w10660 + w10670;
+    let w10674 = -0.0233316 * w10392;
+    let w10675 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0221675), F64x4::from(w10511), F64x4::from(w10674));
+    let w10676 = w10583 + w10675;
+    let w10679 = -0.0221675 * w10509;
+    let w10680 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131155), F64x4::from(w10522), F64x4::from(w10679));
+    let w10681 = w10522 * w10680;
+    let w10682 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10498), F64x4::from(w10651), F64x4::from(w10681));
+    let w10683 = w10676 + w10682;
+    let w10686 = w30 * w10475;
+    let w10687 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w782), F64x4::from(w10455), F64x4::from(w10686));
+    let w10689 = 0.118048 * w10283;
+    let w10690 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0291811), F64x4::from(w10379), F64x4::from(w10689));
+    let w10691 = w10687 + w10690;
+    let w10693 = w10398 * w10541;
+    let w10694 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10390), F64x4::from(w10557), F64x4::from(w10693));
+    let w10695 = w10691 + w10694;
+    let w10697 = 0.131155 * w10511;
+    let w10698 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0233316), F64x4::from(w10501), F64x4::from(w10697));
+    let w10699 = w10695 + w10698;
+    let w10701 = w10498 * w10647;
+    let w10702 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10509), F64x4::from(w10680), F64x4::from(w10701));
+    let w10703 = w10699 + w10702;
+    let w10704 = w540 * w10703;
+    let w10705 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w10683), F64x4::from(w10704));
+    let w10707 = -0.0181167 * w10620;
+    let w10708 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00911338), F64x4::from(w10511), F64x4::from(w10707));
+    let w10709 = w10705 + w10708;
+    let w10712 = -0.00911338 * w10618;
+    let w10713 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.107925), F64x4::from(w10604), F64x4::from(w10712));
+    let w10714 = w10604 * w10713;
+    let w10715 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10626), F64x4::from(w10668), F64x4::from(w10714));
+    let w10716 = w10709 + w10715;
+    let w10717 = -0.011540229199799999 * w10716;
+    let w10718 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.06874757744999999), F64x4::from(w10671), F64x4::from(w10717));
+    let w10719 = w10640 + w10718;
+    let w10722 = w513 * w10511;
+    let w10723 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w10607), F64x4::from(w10722));
+    let w10725 = w513 * w10618;
+    let w10726 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w10626), F64x4::from(w10725));
+    let w10729 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10726), F64x4::from(qd18), F64x4::from(w10723));
+    let w10733 = w513 * w10607;
+    let w10734 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w10511), F64x4::from(w10733));
+    let w10736 = w513 * w10626;
+    let w10737 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w10618), F64x4::from(w10736));
+    let w10739 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10737), F64x4::from(qd18), F64x4::from(w10734));
+    let w10740 = -0.00102251 * w10739;
+    let w10741 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0022004), F64x4::from(w10729), F64x4::from(w10740));
+    let w10744 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0136355), F64x4::from(w10620), F64x4::from(w10741));
+    let w10748 = 0.0119905 * w10726;
+    let w10749 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00165992), F64x4::from(w10737), F64x4::from(w10748));
+    let w10750 = w10604 + qd18;
+    let w10752 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00102251), F64x4::from(w10750), F64x4::from(w10749));
+    let w10756 = -0.00165992 * w10726;
+    let w10757 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0139077), F64x4::from(w10737), F64x4::from(w10756));
+    let w10759 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0022004), F64x4::from(w10750), F64x4::from(w10757));
+    let w10760 = w10726 * w10759;
+    let w10761 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10737), F64x4::from(w10752), F64x4::from(w10760));
+    let w10762 = w10744 + w10761;
+    let w10764 = 0.0269038 * w10607;
+    let w10765 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.133945), F64x4::from(w10620), F64x4::from(w10764));
+    let w10766 = w10654 + w10765;
+    let w10768 = -0.00117294 * w10604;
+    let w10769 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0269038), F64x4::from(w10626), F64x4::from(w10768));
+    let w10772 = 0.133945 * w10626;
+    let w10773 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00117294), F64x4::from(w10618), F64x4::from(w10772));
+    let w10774 = w10618 * w10773;
+    let w10775 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10604), F64x4::from(w10769), F64x4::from(w10774));
+    let w10776 = w10766 + w10775;
+    let w10779 = -0.00117294 * w10620;
+    let w10780 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0269038), F64x4::from(w10511), F64x4::from(w10779));
+    let w10781 = w10705 + w10780;
+    let w10784 = 0.0269038 * w10618;
+    let w10785 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.133945), F64x4::from(w10604), F64x4::from(w10784));
+    let w10786 = w10604 * w10785;
+    let w10787 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10626), F64x4::from(w10773), F64x4::from(w10786));
+    let w10788 = w10781 + w10787;
+    let w10789 = w513 * w10788;
+    let w10790 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w10776), F64x4::from(w10789));
+    let w10794 = 0.00827798 * w10729;
+    let w10795 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0431857), F64x4::from(w10620), F64x4::from(w10794));
+    let w10796 = w10790 + w10795;
+    let w10799 = 0.00523538 * w10750;
+    let w10800 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00827798), F64x4::from(w10726), F64x4::from(w10799));
+    let w10803 = 0.0431857 * w10726;
+    let w10804 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00523538), F64x4::from(w10737), F64x4::from(w10803));
+    let w10805 = w10737 * w10804;
+    let w10806 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10750), F64x4::from(w10800), F64x4::from(w10805));
+    let w10807 = w10796 + w10806;
+    let w10810 = w513 * w10776;
+    let w10811 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w10788), F64x4::from(w10810));
+    let w10813 = 0.00523538 * w10620;
+    let w10814 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00827798), F64x4::from(w10739), F64x4::from(w10813));
+    let w10815 = w10811 + w10814;
+    let w10818 = 0.00827798 * w10737;
+    let w10819 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0431857), F64x4::from(w10750), F64x4::from(w10818));
+    let w10820 = w10750 * w10819;
+    let w10821 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10726), F64x4::from(w10804), F64x4::from(w10820));
+    let w10822 = w10815 + w10821;
+    let w10823 = 0.010245062768200001 * w10822;
+    let w10824 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.084509664473), F64x4::from(w10807), F64x4::from(w10823));
+    let w10825 = w10762 + w10824;
+    let w10828 = w298 * w10620;
+    let w10829 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w10729), F64x4::from(w10828));
+    let w10831 = w38 * w10750;
+    let w10832 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w10737), F64x4::from(w10831));
+    let w10835 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10832), F64x4::from(qd19), F64x4::from(w10829));
+    let w10838 = 0.00150517 * w10739;
+    let w10839 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00126228), F64x4::from(w10835), F64x4::from(w10838));
+    let w10842 = w38 * w10620;
+    let w10843 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w10729), F64x4::from(w10842));
+    let w10845 = w298 * w10750;
+    let w10846 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w10737), F64x4::from(w10845));
+    let w10848 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10846), F64x4::from(qd19), F64x4::from(w10843));
+    let w10850 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0111468), F64x4::from(w10848), F64x4::from(w10839));
+    let w10854 = w10726 + qd19;
+    let w10855 = 0.0107741 * w10854;
+    let w10856 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000123212), F64x4::from(w10846), F64x4::from(w10855));
+    let w10858 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00150517), F64x4::from(w10832), F64x4::from(w10856));
+    let w10862 = -0.000123212 * w10854;
+    let w10863 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0131073), F64x4::from(w10846), F64x4::from(w10862));
+    let w10865 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00126228), F64x4::from(w10832), F64x4::from(w10863));
+    let w10866 = w10854 * w10865;
+    let w10867 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10846), F64x4::from(w10858), F64x4::from(w10866));
+    let w10868 = w10850 + w10867;
+    let w10870 = 0.00465531 * w10729;
+    let w10871 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.206803), F64x4::from(w10620), F64x4::from(w10870));
+    let w10872 = w10790 + w10871;
+    let w10874 = -0.0134183 * w10750;
+    let w10875 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00465531), F64x4::from(w10726), F64x4::from(w10874));
+    let w10878 = 0.206803 * w10726;
+    let w10879 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0134183), F64x4::from(w10737), F64x4::from(w10878));
+    let w10880 = w10737 * w10879;
+    let w10881 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10750), F64x4::from(w10875), F64x4::from(w10880));
+    let w10882 = w10872 + w10881;
+    let w10886 = -0.0134233 * w10835;
+    let w10887 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0825939), F64x4::from(w10848), F64x4::from(w10886));
+    let w10888 = w10882 + w10887;
+    let w10891 = -0.00428703 * w10832;
+    let w10892 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0134233), F64x4::from(w10854), F64x4::from(w10891));
+    let w10895 = 0.0825939 * w10854;
+    let w10896 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00428703), F64x4::from(w10846), F64x4::from(w10895));
+    let w10897 = w10846 * w10896;
+    let w10898 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10832), F64x4::from(w10892), F64x4::from(w10897));
+    let w10899 = w10888 + w10898;
+    let w10902 = -0.0134183 * w10620;
+    let w10903 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00465531), F64x4::from(w10739), F64x4::from(w10902));
+    let w10904 = w10811 + w10903;
+    let w10907 = 0.00465531 * w10737;
+    let w10908 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.206803), F64x4::from(w10750), F64x4::from(w10907));
+    let w10909 = w10750 * w10908;
+    let w10910 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10726), F64x4::from(w10879), F64x4::from(w10909));
+    let w10911 = w10904 + w10910;
+    let w10914 = w34 * w10703;
+    let w10915 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w540), F64x4::from(w10683), F64x4::from(w10914));
+    let w10917 = 0.133945 * w10511;
+    let w10918 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00117294), F64x4::from(w10607), F64x4::from(w10917));
+    let w10919 = w10915 + w10918;
+    let w10921 = w10626 * w10769;
+    let w10922 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10618), F64x4::from(w10785), F64x4::from(w10921));
+    let w10923 = w10919 + w10922;
+    let w10925 = 0.206803 * w10739;
+    let w10926 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0134183), F64x4::from(w10729), F64x4::from(w10925));
+    let w10927 = w10923 + w10926;
+    let w10929 = w10726 * w10875;
+    let w10930 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10737), F64x4::from(w10908), F64x4::from(w10929));
+    let w10931 = w10927 + w10930;
+    let w10932 = w298 * w10931;
+    let w10933 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w10911), F64x4::from(w10932));
+    let w10935 = -0.00428703 * w10848;
+    let w10936 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0134233), F64x4::from(w10739), F64x4::from(w10935));
+    let w10937 = w10933 + w10936;
+    let w10940 = -0.0134233 * w10846;
+    let w10941 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0825939), F64x4::from(w10832), F64x4::from(w10940));
+    let w10942 = w10832 * w10941;
+    let w10943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10854), F64x4::from(w10896), F64x4::from(w10942));
+    let w10944 = w10937 + w10943;
+    let w10945 = -0.0068724949226999996 * w10944;
+    let w10946 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.132405455151), F64x4::from(w10899), F64x4::from(w10945));
+    let w10947 = w10868 + w10946;
+    let w10950 = w271 * w10739;
+    let w10951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w10835), F64x4::from(w10950));
+    let w10953 = w271 * w10846;
+    let w10954 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w10854), F64x4::from(w10953));
+    let w10957 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10954), F64x4::from(qd20), F64x4::from(w10951));
+    let w10961 = w271 * w10835;
+    let w10962 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w10739), F64x4::from(w10961));
+    let w10964 = w271 * w10854;
+    let w10965 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w10846), F64x4::from(w10964));
+    let w10967 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w10965), F64x4::from(qd20), F64x4::from(w10962));
+    let w10968 = -0.000495607 * w10967;
+    let w10969 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000107328), F64x4::from(w10957), F64x4::from(w10968));
+    let w10972 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00203796), F64x4::from(w10848), F64x4::from(w10969));
+    let w10976 = 0.00129 * w10954;
+    let w10977 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00038244), F64x4::from(w10965), F64x4::from(w10976));
+    let w10978 = w10832 + qd20;
+    let w10980 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000495607), F64x4::from(w10978), F64x4::from(w10977));
+    let w10984 = 0.00038244 * w10954;
+    let w10985 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00249339), F64x4::from(w10965), F64x4::from(w10984));
+    let w10987 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000107328), F64x4::from(w10978), F64x4::from(w10985));
+    let w10988 = w10954 * w10987;
+    let w10989 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10965), F64x4::from(w10980), F64x4::from(w10988));
+    let w10990 = w10972 + w10989;
+    let w10992 = -0.00610162 * w10835;
+    let w10993 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.130654), F64x4::from(w10848), F64x4::from(w10992));
+    let w10994 = w10882 + w10993;
+    let w10996 = -0.0137205 * w10832;
+    let w10997 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00610162), F64x4::from(w10854), F64x4::from(w10996));
+    let w11000 = 0.130654 * w10854;
+    let w11001 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0137205), F64x4::from(w10846), F64x4::from(w11000));
+    let w11002 = w10846 * w11001;
+    let w11003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10832), F64x4::from(w10997), F64x4::from(w11002));
+    let w11004 = w10994 + w11003;
+    let w11007 = -0.0137205 * w10848;
+    let w11008 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00610162), F64x4::from(w10739), F64x4::from(w11007));
+    let w11009 = w10933 + w11008;
+    let w11012 = -0.00610162 * w10846;
+    let w11013 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.130654), F64x4::from(w10832), F64x4::from(w11012));
+    let w11014 = w10832 * w11013;
+    let w11015 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10854), F64x4::from(w11001), F64x4::from(w11014));
+    let w11016 = w11009 + w11015;
+    let w11017 = w271 * w11016;
+    let w11018 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w11004), F64x4::from(w11017));
+    let w11022 = -0.007982 * w10957;
+    let w11023 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0509537), F64x4::from(w10848), F64x4::from(w11022));
+    let w11024 = w11018 + w11023;
+    let w11027 = -0.0167114 * w10978;
+    let w11028 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.007982), F64x4::from(w10954), F64x4::from(w11027));
+    let w11031 = 0.0509537 * w10954;
+    let w11032 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0167114), F64x4::from(w10965), F64x4::from(w11031));
+    let w11033 = w10965 * w11032;
+    let w11034 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10978), F64x4::from(w11028), F64x4::from(w11033));
+    let w11035 = w11024 + w11034;
+    let w11038 = w271 * w11004;
+    let w11039 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w11016), F64x4::from(w11038));
+    let w11041 = -0.0167114 * w10848;
+    let w11042 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.007982), F64x4::from(w10967), F64x4::from(w11041));
+    let w11043 = w11039 + w11042;
+    let w11046 = -0.007982 * w10965;
+    let w11047 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0509537), F64x4::from(w10978), F64x4::from(w11046));
+    let w11048 = w10978 * w11047;
+    let w11049 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10954), F64x4::from(w11032), F64x4::from(w11048));
+    let w11050 = w11043 + w11049;
+    let w11051 = -0.007361705928000001 * w11050;
+    let w11052 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.022446123924), F64x4::from(w11035), F64x4::from(w11051));
+    let w11053 = w10990 + w11052;
+    let w11056 = w116 * w10848;
+    let w11057 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w10957), F64x4::from(w11056));
+    let w11059 = w42 * w10978;
+    let w11060 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w116), F64x4::from(w10965), F64x4::from(w11059));
+    let w11063 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11060), F64x4::from(qd21), F64x4::from(w11057));
+    let w11066 = 0.000434327 * w10967;
+    let w11067 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00170324), F64x4::from(w11063), F64x4::from(w11066));
+    let w11070 = w42 * w10848;
+    let w11071 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w116), F64x4::from(w10957), F64x4::from(w11070));
+    let w11073 = w116 * w10978;
+    let w11074 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w10965), F64x4::from(w11073));
+    let w11076 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11074), F64x4::from(qd21), F64x4::from(w11071));
+    let w11078 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00627104), F64x4::from(w11076), F64x4::from(w11067));
+    let w11082 = w10954 + qd21;
+    let w11083 = 0.00628812 * w11082;
+    let w11084 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000771501), F64x4::from(w11074), F64x4::from(w11083));
+    let w11086 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000434327), F64x4::from(w11060), F64x4::from(w11084));
+    let w11090 = 0.000771501 * w11082;
+    let w11091 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00355185), F64x4::from(w11074), F64x4::from(w11090));
+    let w11093 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00170324), F64x4::from(w11060), F64x4::from(w11091));
+    let w11094 = w11082 * w11093;
+    let w11095 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11074), F64x4::from(w11086), F64x4::from(w11094));
+    let w11096 = w11078 + w11095;
+    let w11098 = -0.00935591 * w10957;
+    let w11099 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.21982), F64x4::from(w10848), F64x4::from(w11098));
+    let w11100 = w11018 + w11099;
+    let w11102 = -0.00725673 * w10978;
+    let w11103 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00935591), F64x4::from(w10954), F64x4::from(w11102));
+    let w11106 = 0.21982 * w10954;
+    let w11107 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00725673), F64x4::from(w10965), F64x4::from(w11106));
+    let w11108 = w10965 * w11107;
+    let w11109 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10978), F64x4::from(w11103), F64x4::from(w11108));
+    let w11110 = w11100 + w11109;
+    let w11114 = 0.0163296 * w11063;
+    let w11115 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0282876), F64x4::from(w11076), F64x4::from(w11114));
+    let w11116 = w11110 + w11115;
+    let w11119 = -0.0134813 * w11060;
+    let w11120 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0163296), F64x4::from(w11082), F64x4::from(w11119));
+    let w11123 = 0.0282876 * w11082;
+    let w11124 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0134813), F64x4::from(w11074), F64x4::from(w11123));
+    let w11125 = w11074 * w11124;
+    let w11126 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11060), F64x4::from(w11120), F64x4::from(w11125));
+    let w11127 = w11116 + w11126;
+    let w11130 = -0.00725673 * w10848;
+    let w11131 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00935591), F64x4::from(w10967), F64x4::from(w11130));
+    let w11132 = w11039 + w11131;
+    let w11135 = -0.00935591 * w10965;
+    let w11136 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.21982), F64x4::from(w10978), F64x4::from(w11135));
+    let w11137 = w10978 * w11136;
+    let w11138 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10954), F64x4::from(w11107), F64x4::from(w11137));
+    let w11139 = w11132 + w11138;
+    let w11142 = w38 * w10931;
+    let w11143 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w298), F64x4::from(w10911), F64x4::from(w11142));
+    let w11145 = 0.130654 * w10739;
+    let w11146 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0137205), F64x4::from(w10835), F64x4::from(w11145));
+    let w11147 = w11143 + w11146;
+    let w11149 = w10854 * w10997;
+    let w11150 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10846), F64x4::from(w11013), F64x4::from(w11149));
+    let w11151 = w11147 + w11150;
+    let w11153 = 0.21982 * w10967;
+    let w11154 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00725673), F64x4::from(w10957), F64x4::from(w11153));
+    let w11155 = w11151 + w11154;
+    let w11157 = w10954 * w11103;
+    let w11158 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10965), F64x4::from(w11136), F64x4::from(w11157));
+    let w11159 = w11155 + w11158;
+    let w11160 = w116 * w11159;
+    let w11161 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w11139), F64x4::from(w11160));
+    let w11163 = -0.0134813 * w11076;
+    let w11164 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0163296), F64x4::from(w10967), F64x4::from(w11163));
+    let w11165 = w11161 + w11164;
+    let w11168 = 0.0163296 * w11074;
+    let w11169 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0282876), F64x4::from(w11060), F64x4::from(w11168));
+    let w11170 = w11060 * w11169;
+    let w11171 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11082), F64x4::from(w11124), F64x4::from(w11170));
+    let w11172 = w11165 + w11171;
+    let w11173 = -0.015008326851 * w11172;
+    let w11174 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.031491736452), F64x4::from(w11127), F64x4::from(w11173));
+    let w11175 = w11096 + w11174;
+    let w11178 = w93 * w10967;
+    let w11179 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w11063), F64x4::from(w11178));
+    let w11181 = w93 * w11074;
+    let w11182 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w11082), F64x4::from(w11181));
+    let w11185 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11182), F64x4::from(qd22), F64x4::from(w11179));
+    let w11189 = w93 * w11063;
+    let w11190 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w10967), F64x4::from(w11189));
+    let w11192 = w93 * w11082;
+    let w11193 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w11074), F64x4::from(w11192));
+    let w11195 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11193), F64x4::from(qd22), F64x4::from(w11190));
+    let w11196 = 0.00153093 * w11195;
+    let w11197 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000241003), F64x4::from(w11185), F64x4::from(w11196));
+    let w11200 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00748119), F64x4::from(w11076), F64x4::from(w11197));
+    let w11204 = 0.00504336 * w11182;
+    let w11205 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00288843), F64x4::from(w11193), F64x4::from(w11204));
+    let w11206 = w11060 + qd22;
+    let w11208 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00153093), F64x4::from(w11206), F64x4::from(w11205));
+    let w11212 = -0.00288843 * w11182;
+    let w11213 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00740031), F64x4::from(w11193), F64x4::from(w11212));
+    let w11215 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000241003), F64x4::from(w11206), F64x4::from(w11213));
+    let w11216 = w11182 * w11215;
+    let w11217 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11193), F64x4::from(w11208), F64x4::from(w11216));
+    let w11218 = w11200 + w11217;
+    let w11220 = -0.0199054 * w11063;
+    let w11221 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.147473), F64x4::from(w11076), F64x4::from(w11220));
+    let w11222 = w11110 + w11221;
+    let w11224 = 0.00425429 * w11060;
+    let w11225 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0199054), F64x4::from(w11082), F64x4::from(w11224));
+    let w11228 = 0.147473 * w11082;
+    let w11229 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00425429), F64x4::from(w11074), F64x4::from(w11228));
+    let w11230 = w11074 * w11229;
+    let w11231 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11060), F64x4::from(w11225), F64x4::from(w11230));
+    let w11232 = w11222 + w11231;
+    let w11235 = 0.00425429 * w11076;
+    let w11236 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0199054), F64x4::from(w10967), F64x4::from(w11235));
+    let w11237 = w11161 + w11236;
+    let w11240 = -0.0199054 * w11074;
+    let w11241 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.147473), F64x4::from(w11060), F64x4::from(w11240));
+    let w11242 = w11060 * w11241;
+    let w11243 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11082), F64x4::from(w11229), F64x4::from(w11242));
+    let w11244 = w11237 + w11243;
+    let w11245 = w93 * w11244;
+    let w11246 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w11232), F64x4::from(w11245));
+    let w11250 = -0.0041693 * w11185;
+    let w11251 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0577491), F64x4::from(w11076), F64x4::from(w11250));
+    let w11252 = w11246 + w11251;
+    let w11255 = 0.0141674 * w11206;
+    let w11256 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0041693), F64x4::from(w11182), F64x4::from(w11255));
+    let w11259 = 0.0577491 * w11182;
+    let w11260 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0141674), F64x4::from(w11193), F64x4::from(w11259));
+    let w11261 = w11193 * w11260;
+    let w11262 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11206), F64x4::from(w11256), F64x4::from(w11261));
+    let w11263 = w11252 + w11262;
+    let w11267 = w93 * w11232;
+    let w11268 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w11244), F64x4::from(w11267));
+    let w11270 = 0.0141674 * w11076;
+    let w11271 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0041693), F64x4::from(w11195), F64x4::from(w11270));
+    let w11272 = w11268 + w11271;
+    let w11275 = -0.0041693 * w11193;
+    let w11276 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0577491), F64x4::from(w11206), F64x4::from(w11275));
+    let w11277 = w11206 * w11276;
+    let w11278 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11182), F64x4::from(w11260), F64x4::from(w11277));
+    let w11279 = w11272 + w11278;
+    let w11280 = 0.027144313378 * w11279;
+    let w11281 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.11064554312699999), F64x4::from(w11263), F64x4::from(w11280));
+    let w11282 = w11218 + w11281;
+    let w11285 = w50 * w11076;
+    let w11286 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w11185), F64x4::from(w11285));
+    let w11288 = w47 * w11206;
+    let w11289 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w11193), F64x4::from(w11288));
+    let w11292 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w11289), F64x4::from(qd23), F64x4::from(w11286));
+    let w11295 = 0.000214223 * w11195;
+    let w11296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-2.38336e-5), F64x4::from(w11292), F64x4::from(w11295));
+    let w11299 = w47 * w11076;
+    let w11300 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w11185), F64x4::from(w11299));
+    let w11302 = w50 * w11206;
+    let w11303 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w11193), F64x4::from(w11302));
+    let w11305 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w11303), F64x4::from(qd23), F64x4::from(w11300));
+    let w11307 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00117983), F64x4::from(w11305), F64x4::from(w11296));
+    let w11311 = w11182 + qd23;
+    let w11312 = 0.000850649 * w11311;
+    let w11313 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.42041e-5), F64x4::from(w11303), F64x4::from(w11312));
+    let w11315 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000214223), F64x4::from(w11289), F64x4::from(w11313));
+    let w11319 = -1.42041e-5 * w11311;
+    let w11320 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000705473), F64x4::from(w11303), F64x4::from(w11319));
+    let w11322 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-2.38336e-5), F64x4::from(w11289), F64x4::from(w11320));
+    let w11323 = w11311 * w11322;
+    let w11324 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11303), F64x4::from(w11315), F64x4::from(w11323));
+    let w11325 = w11307 + w11324;
+    let w11327 = 0.0101966 * w11185;
+    let w11328 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0807841), F64x4::from(w11076), F64x4::from(w11327));
+    let w11329 = w11246 + w11328;
+    let w11331 = -0.0182458 * w11206;
+    let w11332 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0101966), F64x4::from(w11182), F64x4::from(w11331));
+    let w11335 = 0.0807841 * w11182;
+    let w11336 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0182458), F64x4::from(w11193), F64x4::from(w11335));
+    let w11337 = w11193 * w11336;
+    let w11338 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11206), F64x4::from(w11332), F64x4::from(w11337));
+    let w11339 = w11329 + w11338;
+    let w11343 = 0.00153248 * w11292;
+    let w11344 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0314087), F64x4::from(w11305), F64x4::from(w11343));
+    let w11345 = w11339 + w11344;
+    let w11348 = 0.0132573 * w11289;
+    let w11349 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00153248), F64x4::from(w11311), F64x4::from(w11348));
+    let w11352 = 0.0314087 * w11311;
+    let w11353 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0132573), F64x4::from(w11303), F64x4::from(w11352));
+    let w11354 = w11303 * w11353;
+    let w11355 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11289), F64x4::from(w11349), F64x4::from(w11354));
+    let w11356 = w11345 + w11355;
+    let w11360 = -0.0182458 * w11076;
+    let w11361 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0101966), F64x4::from(w11195), F64x4::from(w11360));
+    let w11362 = w11268 + w11361;
+    let w11365 = 0.0101966 * w11193;
+    let w11366 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0807841), F64x4::from(w11206), F64x4::from(w11365));
+    let w11367 = w11206 * w11366;
+    let w11368 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11182), F64x4::from(w11336), F64x4::from(w11367));
+    let w11369 = w11362 + w11368;
+    let w11372 = w42 * w11159;
+    let w11373 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w116), F64x4::from(w11139), F64x4::from(w11372));
+    let w11375 = 0.147473 * w10967;
+    let w11376 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00425429), F64x4::from(w11063), F64x4::from(w11375));
+    let w11377 = w11373 + w11376;
+    let w11379 = w11082 * w11225;
+    let w11380 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11074), F64x4::from(w11241), F64x4::from(w11379));
+    let w11381 = w11377 + w11380;
+    let w11383 = 0.0807841 * w11195;
+    let w11384 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0182458), F64x4::from(w11185), F64x4::from(w11383));
+    let w11385 = w11381 + w11384;
+    let w11387 = w11182 * w11332;
+    let w11388 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11193), F64x4::from(w11366), F64x4::from(w11387));
+    let w11389 = w11385 + w11388;
+    let w11390 = w50 * w11389;
+    let w11391 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w11369), F64x4::from(w11390));
+    let w11393 = 0.0132573 * w11305;
+    let w11394 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00153248), F64x4::from(w11195), F64x4::from(w11393));
+    let w11395 = w11391 + w11394;
+    let w11398 = 0.00153248 * w11303;
+    let w11399 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0314087), F64x4::from(w11289), F64x4::from(w11398));
+    let w11400 = w11289 * w11399;
+    let w11401 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11311), F64x4::from(w11353), F64x4::from(w11400));
+    let w11402 = w11395 + w11401;
+    let w11403 = 0.006469045365299999 * w11402;
+    let w11404 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.015326220660699998), F64x4::from(w11356), F64x4::from(w11403));
+    let w11405 = w11325 + w11404;
+    let w11408 = -1.42041e-5 * w11195;
+    let w11409 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000705473), F64x4::from(w11292), F64x4::from(w11408));
+    let w11411 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-2.38336e-5), F64x4::from(w11305), F64x4::from(w11409));
+    let w11413 = 0.000214223 * w11311;
+    let w11414 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-2.38336e-5), F64x4::from(w11303), F64x4::from(w11413));
+    let w11416 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00117983), F64x4::from(w11289), F64x4::from(w11414));
+    let w11418 = w11289 * w11315;
+    let w11419 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11311), F64x4::from(w11416), F64x4::from(w11418));
+    let w11420 = w11411 + w11419;
+    let w11422 = w47 * w11389;
+    let w11423 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w50), F64x4::from(w11369), F64x4::from(w11422));
+    let w11425 = 0.0314087 * w11195;
+    let w11426 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0132573), F64x4::from(w11292), F64x4::from(w11425));
+    let w11427 = w11423 + w11426;
+    let w11429 = w11311 * w11349;
+    let w11430 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11303), F64x4::from(w11399), F64x4::from(w11429));
+    let w11431 = w11427 + w11430;
+    let w11433 = 0.00074779047328 * w11356;
+    let w11434 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.006469045365299999), F64x4::from(w11431), F64x4::from(w11433));
+    let w11435 = w11420 + w11434;
+    let w11436 = w50 * w11435;
+    let w11437 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w11405), F64x4::from(w11436));
+    let w11438 = w11282 + w11437;
+    let w11441 = 0.487961 * w11402;
+    let w11443 = 0.487961 * w11431;
+    let w11444 = w50 * w11443;
+    let w11445 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w11441), F64x4::from(w11444));
+    let w11446 = -0.0182458 * w11445;
+    let w11447 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.039419490220099995), F64x4::from(w11356), F64x4::from(w11446));
+    let w11448 = w11438 + w11447;
+    let w11449 = w11175 + w11448;
+    let w11452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.91597), F64x4::from(w11279), F64x4::from(w11445));
+    let w11455 = 0.487961 * w11356;
+    let w11456 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.91597), F64x4::from(w11263), F64x4::from(w11455));
+    let w11457 = w86 * w11456;
+    let w11458 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w11452), F64x4::from(w11457));
+    let w11461 = w93 * w11456;
+    let w11462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w11452), F64x4::from(w11461));
+    let w11463 = 0.00425429 * w11462;
+    let w11464 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.147473), F64x4::from(w11458), F64x4::from(w11463));
+    let w11465 = w11449 + w11464;
+    let w11468 = 0.000771501 * w10967;
+    let w11469 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00355185), F64x4::from(w11063), F64x4::from(w11468));
+    let w11471 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00170324), F64x4::from(w11076), F64x4::from(w11469));
+    let w11473 = 0.000434327 * w11082;
+    let w11474 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00170324), F64x4::from(w11074), F64x4::from(w11473));
+    let w11476 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00627104), F64x4::from(w11060), F64x4::from(w11474));
+    let w11478 = w11060 * w11086;
+    let w11479 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11082), F64x4::from(w11476), F64x4::from(w11478));
+    let w11480 = w11471 + w11479;
+    let w11482 = 0.0282876 * w10967;
+    let w11483 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0134813), F64x4::from(w11063), F64x4::from(w11482));
+    let w11484 = w11373 + w11483;
+    let w11486 = w11082 * w11120;
+    let w11487 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11074), F64x4::from(w11169), F64x4::from(w11486));
+    let w11488 = w11484 + w11487;
+    let w11490 = 0.018179253792 * w11127;
+    let w11491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.015008326851), F64x4::from(w11488), F64x4::from(w11490));
+    let w11492 = w11480 + w11491;
+    let w11494 = -0.00288843 * w11195;
+    let w11495 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00740031), F64x4::from(w11185), F64x4::from(w11494));
+    let w11497 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000241003), F64x4::from(w11076), F64x4::from(w11495));
+    let w11499 = 0.00153093 * w11182;
+    let w11500 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000241003), F64x4::from(w11193), F64x4::from(w11499));
+    let w11502 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00748119), F64x4::from(w11206), F64x4::from(w11500));
+    let w11504 = w11206 * w11208;
+    let w11505 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11182), F64x4::from(w11502), F64x4::from(w11504));
+    let w11506 = w11497 + w11505;
+    let w11508 = 0.0577491 * w11195;
+    let w11509 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0141674), F64x4::from(w11185), F64x4::from(w11508));
+    let w11510 = w11381 + w11509;
+    let w11512 = w11182 * w11256;
+    let w11513 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11193), F64x4::from(w11276), F64x4::from(w11512));
+    let w11514 = w11510 + w11513;
+    let w11516 = -0.007988253721 * w11263;
+    let w11517 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.027144313378), F64x4::from(w11514), F64x4::from(w11516));
+    let w11518 = w11506 + w11517;
+    let w11520 = w50 * w11405;
+    let w11521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w11435), F64x4::from(w11520));
+    let w11522 = w11518 + w11521;
+    let w11524 = w50 * w11441;
+    let w11525 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w47), F64x4::from(w11443), F64x4::from(w11524));
+    let w11527 = 0.0049755431326 * w11356;
+    let w11528 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0182458), F64x4::from(w11525), F64x4::from(w11527));
+    let w11529 = w11522 + w11528;
+    let w11532 = 0.00504336 * w11195;
+    let w11533 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00288843), F64x4::from(w11185), F64x4::from(w11532));
+    let w11535 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00153093), F64x4::from(w11076), F64x4::from(w11533));
+    let w11537 = w11193 * w11502;
+    let w11538 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11206), F64x4::from(w11215), F64x4::from(w11537));
+    let w11539 = w11535 + w11538;
+    let w11541 = 0.11064554312699999 * w11514;
+    let w11542 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.007988253721), F64x4::from(w11279), F64x4::from(w11541));
+    let w11543 = w11539 + w11542;
+    let w11545 = 0.000850649 * w11195;
+    let w11546 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.42041e-5), F64x4::from(w11292), F64x4::from(w11545));
+    let w11548 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000214223), F64x4::from(w11305), F64x4::from(w11546));
+    let w11550 = w11303 * w11416;
+    let w11551 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11289), F64x4::from(w11322), F64x4::from(w11550));
+    let w11552 = w11548 + w11551;
+    let w11554 = 0.015326220660699998 * w11431;
+    let w11555 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00074779047328), F64x4::from(w11402), F64x4::from(w11554));
+    let w11556 = w11552 + w11555;
+    let w11557 = w11543 + w11556;
+    let w11559 = 0.0807841 * w11525;
+    let w11560 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0101966), F64x4::from(w11445), F64x4::from(w11559));
+    let w11561 = w11557 + w11560;
+    let w11562 = w93 * w11561;
+    let w11563 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w86), F64x4::from(w11529), F64x4::from(w11562));
+    let w11564 = w11492 + w11563;
+    let w11566 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.91597), F64x4::from(w11514), F64x4::from(w11525));
+    let w11568 = -0.0199054 * w11458;
+    let w11569 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00425429), F64x4::from(w11566), F64x4::from(w11568));
+    let w11570 = w11564 + w11569;
+    let w11571 = w116 * w11570;
+    let w11572 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w11465), F64x4::from(w11571));
+    let w11573 = w11053 + w11572;
+    let w11576 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.11327), F64x4::from(w11127), F64x4::from(w11458));
+    let w11579 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.11327), F64x4::from(w11172), F64x4::from(w11462));
+    let w11582 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.11327), F64x4::from(w11488), F64x4::from(w11566));
+    let w11583 = w116 * w11582;
+    let w11584 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w11579), F64x4::from(w11583));
+    let w11585 = -0.00725673 * w11584;
+    let w11586 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.21982), F64x4::from(w11576), F64x4::from(w11585));
+    let w11587 = w11573 + w11586;
+    let w11588 = w10947 + w11587;
+    let w11591 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.44052), F64x4::from(w11050), F64x4::from(w11584));
+    let w11594 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.44052), F64x4::from(w11035), F64x4::from(w11576));
+    let w11595 = w265 * w11594;
+    let w11596 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w11591), F64x4::from(w11595));
+    let w11599 = w271 * w11594;
+    let w11600 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w11591), F64x4::from(w11599));
+    let w11601 = -0.0137205 * w11600;
+    let w11602 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.130654), F64x4::from(w11596), F64x4::from(w11601));
+    let w11603 = w11588 + w11602;
+    let w11606 = -0.000123212 * w10739;
+    let w11607 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0131073), F64x4::from(w10835), F64x4::from(w11606));
+    let w11609 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00126228), F64x4::from(w10848), F64x4::from(w11607));
+    let w11611 = 0.00150517 * w10854;
+    let w11612 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00126228), F64x4::from(w10846), F64x4::from(w11611));
+    let w11614 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0111468), F64x4::from(w10832), F64x4::from(w11612));
+    let w11616 = w10832 * w10858;
+    let w11617 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10854), F64x4::from(w11614), F64x4::from(w11616));
+    let w11618 = w11609 + w11617;
+    let w11620 = 0.0825939 * w10739;
+    let w11621 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00428703), F64x4::from(w10835), F64x4::from(w11620));
+    let w11622 = w11143 + w11621;
+    let w11624 = w10854 * w10892;
+    let w11625 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10846), F64x4::from(w10941), F64x4::from(w11624));
+    let w11626 = w11622 + w11625;
+    let w11628 = -0.021518757997 * w10899;
+    let w11629 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0068724949226999996), F64x4::from(w11626), F64x4::from(w11628));
+    let w11630 = w11618 + w11629;
+    let w11632 = 0.00038244 * w10967;
+    let w11633 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00249339), F64x4::from(w10957), F64x4::from(w11632));
+    let w11635 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000107328), F64x4::from(w10848), F64x4::from(w11633));
+    let w11637 = -0.000495607 * w10954;
+    let w11638 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000107328), F64x4::from(w10965), F64x4::from(w11637));
+    let w11640 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00203796), F64x4::from(w10978), F64x4::from(w11638));
+    let w11642 = w10978 * w10980;
+    let w11643 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10954), F64x4::from(w11640), F64x4::from(w11642));
+    let w11644 = w11635 + w11643;
+    let w11646 = 0.0509537 * w10967;
+    let w11647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0167114), F64x4::from(w10957), F64x4::from(w11646));
+    let w11648 = w11151 + w11647;
+    let w11650 = w10954 * w11028;
+    let w11651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10965), F64x4::from(w11047), F64x4::from(w11650));
+    let w11652 = w11648 + w11651;
+    let w11654 = -0.00351623064 * w11035;
+    let w11655 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.007361705928000001), F64x4::from(w11652), F64x4::from(w11654));
+    let w11656 = w11644 + w11655;
+    let w11658 = w116 * w11465;
+    let w11659 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w11570), F64x4::from(w11658));
+    let w11660 = w11656 + w11659;
+    let w11662 = w116 * w11579;
+    let w11663 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w42), F64x4::from(w11582), F64x4::from(w11662));
+    let w11665 = -0.00935591 * w11576;
+    let w11666 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00725673), F64x4::from(w11663), F64x4::from(w11665));
+    let w11667 = w11660 + w11666;
+    let w11670 = 0.00129 * w10967;
+    let w11671 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00038244), F64x4::from(w10957), F64x4::from(w11670));
+    let w11673 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000495607), F64x4::from(w10848), F64x4::from(w11671));
+    let w11675 = w10965 * w11640;
+    let w11676 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10978), F64x4::from(w10987), F64x4::from(w11675));
+    let w11677 = w11673 + w11676;
+    let w11679 = 0.022446123924 * w11652;
+    let w11680 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00351623064), F64x4::from(w11050), F64x4::from(w11679));
+    let w11681 = w11677 + w11680;
+    let w11683 = 0.00628812 * w10967;
+    let w11684 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000771501), F64x4::from(w11063), F64x4::from(w11683));
+    let w11686 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000434327), F64x4::from(w11076), F64x4::from(w11684));
+    let w11688 = w11074 * w11476;
+    let w11689 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w11060), F64x4::from(w11093), F64x4::from(w11688));
+    let w11690 = w11686 + w11689;
+    let w11692 = 0.031491736452 * w11488;
+    let w11693 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.018179253792), F64x4::from(w11172), F64x4::from(w11692));
+    let w11694 = w11690 + w11693;
+    let w11696 = w86 * w11561;
+    let w11697 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w93), F64x4::from(w11529), F64x4::from(w11696));
+    let w11698 = w11694 + w11697;
+    let w11700 = 0.147473 * w11566;
+    let w11701 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0199054), F64x4::from(w11462), F64x4::from(w11700));
+    let w11702 = w11698 + w11701;
+    let w11703 = w11681 + w11702;
+    let w11705 = 0.21982 * w11663;
+    let w11706 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00935591), F64x4::from(w11584), F64x4::from(w11705));
+    let w11707 = w11703 + w11706;
+    let w11708 = w271 * w11707;
+    let w11709 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w265), F64x4::from(w11667), F64x4::from(w11708));
+    let w11710 = w11630 + w11709;
+    let w11712 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.44052), F64x4::from(w11652), F64x4::from(w11663));
+    let w11714 = -0.00610162 * w11596;
+    let w11715 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0137205), F64x4::from(w11712), F64x4::from(w11714));
+    let w11716 = w11710 + w11715;
+    let w11717 = w298 * w11716;
+    let w11718 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w11603), F64x4::from(w11717));
+    let w11719 = w10825 + w11718;
+    let w11722 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.60309), F64x4::from(w10899), F64x4::from(w11596));
+    let w11725 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.60309), F64x4::from(w10944), F64x4::from(w11600));
+    let w11728 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.60309), F64x4::from(w11626), F64x4::from(w11712));
+    let w11729 = w298 * w11728;
+    let w11730 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w11725), F64x4::from(w11729));
+    let w11731 = -0.0134183 * w11730;
+    let w11732 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.206803), F64x4::from(w11722), F64x4::from(w11731));
+    let w11733 = w11719 + w11732;
+    let w11734 = w10719 + w11733;
+    let w11737 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.95689), F64x4::from(w10822), F64x4::from(w11730));
+    let w11740 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.95689), F64x4::from(w10807), F64x4::from(w11722));
+    let w11741 = w507 * w11740;
+    let w11742 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w11737), F64x4::from(w11741));
+    let w11745 = w513 * w11740;
+    let w11746 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w11737), F64x4::from(w11745));
+    let w11747 = -0.00117294 * w11746;
+    let w11748 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.133945), F64x4::from(w11742), F64x4::from(w11747));
+    let w11749 = w11734 + w11748;
+    let w11752 = -0.000279107 * w10511;
+    let w11753 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00151452), F64x4::from(w10607), F64x4::from(w11752));
+    let w11755 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-2.93624e-5), F64x4::from(w10620), F64x4::from(w11753));
+    let w11757 = -8.68599e-5 * w10626;
+    let w11758 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-2.93624e-5), F64x4::from(w10618), F64x4::from(w11757));
+    let w11760 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00119436), F64x4::from(w10604), F64x4::from(w11758));
+    let w11762 = w10604 * w10630;
+    let w11763 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10626), F64x4::from(w11760), F64x4::from(w11762));
+    let w11764 = w11755 + w11763;
+    let w11766 = 0.107925 * w10511;
+    let w11767 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0181167), F64x4::from(w10607), F64x4::from(w11766));
+    let w11768 = w10915 + w11767;
+    let w11770 = w10626 * w10664;
+    let w11771 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10618), F64x4::from(w10713), F64x4::from(w11770));
+    let w11772 = w11768 + w11771;
+    let w11774 = -0.00580516837972 * w10671;
+    let w11775 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.011540229199799999), F64x4::from(w11772), F64x4::from(w11774));
+    let w11776 = w11764 + w11775;
+    let w11778 = -0.00165992 * w10739;
+    let w11779 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0139077), F64x4::from(w10729), F64x4::from(w11778));
+    let w11781 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0022004), F64x4::from(w10620), F64x4::from(w11779));
+    let w11783 = -0.00102251 * w10726;
+    let w11784 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0022004), F64x4::from(w10737), F64x4::from(w11783));
+    let w11786 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0136355), F64x4::from(w10750), F64x4::from(w11784));
+    let w11788 = w10750 * w10752;
+    let w11789 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10726), F64x4::from(w11786), F64x4::from(w11788));
+    let w11790 = w11781 + w11789;
+    let w11792 = 0.0431857 * w10739;
+    let w11793 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00523538), F64x4::from(w10729), F64x4::from(w11792));
+    let w11794 = w10923 + w11793;
+    let w11796 = w10726 * w10800;
+    let w11797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10737), F64x4::from(w10819), F64x4::from(w11796));
+    let w11798 = w11794 + w11797;
+    let w11800 = 0.016199096282200003 * w10807;
+    let w11801 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.010245062768200001), F64x4::from(w11798), F64x4::from(w11800));
+    let w11802 = w11790 + w11801;
+    let w11804 = w298 * w11603;
+    let w11805 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w11716), F64x4::from(w11804));
+    let w11806 = w11802 + w11805;
+    let w11808 = w298 * w11725;
+    let w11809 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w38), F64x4::from(w11728), F64x4::from(w11808));
+    let w11811 = 0.00465531 * w11722;
+    let w11812 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0134183), F64x4::from(w11809), F64x4::from(w11811));
+    let w11813 = w11806 + w11812;
+    let w11816 = 0.0119905 * w10739;
+    let w11817 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00165992), F64x4::from(w10729), F64x4::from(w11816));
+    let w11819 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00102251), F64x4::from(w10620), F64x4::from(w11817));
+    let w11821 = w10737 * w11786;
+    let w11822 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10750), F64x4::from(w10759), F64x4::from(w11821));
+    let w11823 = w11819 + w11822;
+    let w11825 = 0.084509664473 * w11798;
+    let w11826 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.016199096282200003), F64x4::from(w10822), F64x4::from(w11825));
+    let w11827 = w11823 + w11826;
+    let w11829 = 0.0107741 * w10739;
+    let w11830 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000123212), F64x4::from(w10835), F64x4::from(w11829));
+    let w11832 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00150517), F64x4::from(w10848), F64x4::from(w11830));
+    let w11834 = w10846 * w11614;
+    let w11835 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10832), F64x4::from(w10865), F64x4::from(w11834));
+    let w11836 = w11832 + w11835;
+    let w11838 = 0.132405455151 * w11626;
+    let w11839 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.021518757997), F64x4::from(w10944), F64x4::from(w11838));
+    let w11840 = w11836 + w11839;
+    let w11842 = w265 * w11707;
+    let w11843 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w271), F64x4::from(w11667), F64x4::from(w11842));
+    let w11844 = w11840 + w11843;
+    let w11846 = 0.130654 * w11712;
+    let w11847 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00610162), F64x4::from(w11600), F64x4::from(w11846));
+    let w11848 = w11844 + w11847;
+    let w11849 = w11827 + w11848;
+    let w11851 = 0.206803 * w11809;
+    let w11852 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00465531), F64x4::from(w11730), F64x4::from(w11851));
+    let w11853 = w11849 + w11852;
+    let w11854 = w513 * w11853;
+    let w11855 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w507), F64x4::from(w11813), F64x4::from(w11854));
+    let w11856 = w11776 + w11855;
+    let w11858 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.95689), F64x4::from(w11798), F64x4::from(w11809));
+    let w11860 = 0.0269038 * w11742;
+    let w11861 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00117294), F64x4::from(w11858), F64x4::from(w11860));
+    let w11862 = w11856 + w11861;
+    let w11863 = w540 * w11862;
+    let w11864 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w11749), F64x4::from(w11863));
+    let w11865 = w10597 + w11864;
+    let w11868 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.636994), F64x4::from(w10671), F64x4::from(w11742));
+    let w11871 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.636994), F64x4::from(w10716), F64x4::from(w11746));
+    let w11874 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.636994), F64x4::from(w11772), F64x4::from(w11858));
+    let w11875 = w540 * w11874;
+    let w11876 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w11871), F64x4::from(w11875));
+    let w11877 = -0.0233316 * w11876;
+    let w11878 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131155), F64x4::from(w11868), F64x4::from(w11877));
+    let w11879 = w11865 + w11878;
+    let w11880 = w10491 + w11879;
+    let w11883 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.352986), F64x4::from(w10594), F64x4::from(w11876));
+    let w11886 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.352986), F64x4::from(w10579), F64x4::from(w11868));
+    let w11887 = w749 * w11886;
+    let w11888 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w11883), F64x4::from(w11887));
+    let w11891 = w755 * w11886;
+    let w11892 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w11883), F64x4::from(w11891));
+    let w11893 = 0.0291811 * w11892;
+    let w11894 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.118048), F64x4::from(w11888), F64x4::from(w11893));
+    let w11895 = w11880 + w11894;
+    let w11898 = 0.000350886 * w10283;
+    let w11899 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00912242), F64x4::from(w10379), F64x4::from(w11898));
+    let w11901 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000754085), F64x4::from(w10392), F64x4::from(w11899));
+    let w11903 = -0.000154506 * w10398;
+    let w11904 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000754085), F64x4::from(w10390), F64x4::from(w11903));
+    let w11906 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00773254), F64x4::from(w10376), F64x4::from(w11904));
+    let w11908 = w10376 * w10402;
+    let w11909 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10398), F64x4::from(w11906), F64x4::from(w11908));
+    let w11910 = w11901 + w11909;
+    let w11912 = 0.0356371 * w10283;
+    let w11913 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0090594), F64x4::from(w10379), F64x4::from(w11912));
+    let w11914 = w10687 + w11913;
+    let w11916 = w10398 * w10436;
+    let w11917 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10390), F64x4::from(w10485), F64x4::from(w11916));
+    let w11918 = w11914 + w11917;
+    let w11920 = 0.007903712019499999 * w10443;
+    let w11921 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.015132368790000001), F64x4::from(w11918), F64x4::from(w11920));
+    let w11922 = w11910 + w11921;
+    let w11924 = 1.3543e-5 * w10511;
+    let w11925 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000173489), F64x4::from(w10501), F64x4::from(w11924));
+    let w11927 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.27859e-5), F64x4::from(w10392), F64x4::from(w11925));
+    let w11929 = -8.77995e-6 * w10498;
+    let w11930 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.27859e-5), F64x4::from(w10509), F64x4::from(w11929));
+    let w11932 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000198632), F64x4::from(w10522), F64x4::from(w11930));
+    let w11934 = w10522 * w10524;
+    let w11935 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10498), F64x4::from(w11932), F64x4::from(w11934));
+    let w11936 = w11927 + w11935;
+    let w11938 = 0.0955009 * w10511;
+    let w11939 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0137941), F64x4::from(w10501), F64x4::from(w11938));
+    let w11940 = w10695 + w11939;
+    let w11942 = w10498 * w10572;
+    let w11943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10509), F64x4::from(w10591), F64x4::from(w11942));
+    let w11944 = w11940 + w11943;
+    let w11946 = -0.004414937096400001 * w10579;
+    let w11947 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0048691241826), F64x4::from(w11944), F64x4::from(w11946));
+    let w11948 = w11936 + w11947;
+    let w11950 = w540 * w11749;
+    let w11951 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w11862), F64x4::from(w11950));
+    let w11952 = w11948 + w11951;
+    let w11954 = w540 * w11871;
+    let w11955 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w34), F64x4::from(w11874), F64x4::from(w11954));
+    let w11957 = -0.0221675 * w11868;
+    let w11958 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0233316), F64x4::from(w11955), F64x4::from(w11957));
+    let w11959 = w11952 + w11958;
+    let w11962 = 0.00016855 * w10511;
+    let w11963 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.3543e-5), F64x4::from(w10501), F64x4::from(w11962));
+    let w11965 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-8.77995e-6), F64x4::from(w10392), F64x4::from(w11963));
+    let w11967 = w10509 * w11932;
+    let w11968 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10522), F64x4::from(w10531), F64x4::from(w11967));
+    let w11969 = w11965 + w11968;
+    let w11971 = 0.0337104806874 * w11944;
+    let w11972 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.004414937096400001), F64x4::from(w10594), F64x4::from(w11971));
+    let w11973 = w11969 + w11972;
+    let w11975 = 0.00103737 * w10511;
+    let w11976 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000279107), F64x4::from(w10607), F64x4::from(w11975));
+    let w11978 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-8.68599e-5), F64x4::from(w10620), F64x4::from(w11976));
+    let w11980 = w10618 * w11760;
+    let w11981 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10604), F64x4::from(w10637), F64x4::from(w11980));
+    let w11982 = w11978 + w11981;
+    let w11984 = 0.06874757744999999 * w11772;
+    let w11985 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00580516837972), F64x4::from(w10716), F64x4::from(w11984));
+    let w11986 = w11982 + w11985;
+    let w11988 = w507 * w11853;
+    let w11989 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w513), F64x4::from(w11813), F64x4::from(w11988));
+    let w11990 = w11986 + w11989;
+    let w11992 = 0.133945 * w11858;
+    let w11993 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0269038), F64x4::from(w11746), F64x4::from(w11992));
+    let w11994 = w11990 + w11993;
+    let w11995 = w11973 + w11994;
+    let w11997 = 0.131155 * w11955;
+    let w11998 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0221675), F64x4::from(w11876), F64x4::from(w11997));
+    let w11999 = w11995 + w11998;
+    let w12000 = w755 * w11999;
+    let w12001 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w749), F64x4::from(w11959), F64x4::from(w12000));
+    let w12002 = w11922 + w12001;
+    let w12004 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.352986), F64x4::from(w11944), F64x4::from(w11955));
+    let w12006 = -0.0286815 * w11888;
+    let w12007 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0291811), F64x4::from(w12004), F64x4::from(w12006));
+    let w12008 = w12002 + w12007;
+    let w12009 = w782 * w12008;
+    let w12010 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w11895), F64x4::from(w12009));
+    let w12011 = w10369 + w12010;
+    let w12014 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.67035), F64x4::from(w10443), F64x4::from(w11888));
+    let w12017 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.67035), F64x4::from(w10488), F64x4::from(w11892));
+    let w12020 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.67035), F64x4::from(w11918), F64x4::from(w12004));
+    let w12021 = w782 * w12020;
+    let w12022 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w12017), F64x4::from(w12021));
+    let w12023 = 0.013724 * w12022;
+    let w12024 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.189295), F64x4::from(w12014), F64x4::from(w12023));
+    let w12025 = w12011 + w12024;
+    let w12026 = w10263 + w12025;
+    let w12029 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.23102), F64x4::from(w10366), F64x4::from(w12022));
+    let w12032 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.23102), F64x4::from(w10351), F64x4::from(w12014));
+    let w12033 = w991 * w12032;
+    let w12034 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w12029), F64x4::from(w12033));
+    let w12037 = w997 * w12032;
+    let w12038 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w12029), F64x4::from(w12037));
+    let w12039 = 0.0164163 * w12038;
+    let w12040 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0865072), F64x4::from(w12034), F64x4::from(w12039));
+    let w12041 = w12026 + w12040;
+    let w12044 = -0.000794415 * w10055;
+    let w12045 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00337392), F64x4::from(w10151), F64x4::from(w12044));
+    let w12047 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000739726), F64x4::from(w10164), F64x4::from(w12045));
+    let w12049 = -0.000361478 * w10170;
+    let w12050 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000739726), F64x4::from(w10162), F64x4::from(w12049));
+    let w12052 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00257555), F64x4::from(w10148), F64x4::from(w12050));
+    let w12054 = w10148 * w10174;
+    let w12055 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10170), F64x4::from(w12052), F64x4::from(w12054));
+    let w12056 = w12047 + w12055;
+    let w12058 = 0.0267869 * w10055;
+    let w12059 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0124679), F64x4::from(w10151), F64x4::from(w12058));
+    let w12060 = w10459 + w12059;
+    let w12062 = w10170 * w10208;
+    let w12063 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10162), F64x4::from(w10257), F64x4::from(w12062));
+    let w12064 = w12060 + w12063;
+    let w12066 = -0.028505784937 * w10215;
+    let w12067 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.021327465061), F64x4::from(w12064), F64x4::from(w12066));
+    let w12068 = w12056 + w12067;
+    let w12070 = 0.000265758 * w10283;
+    let w12071 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00655685), F64x4::from(w10273), F64x4::from(w12070));
+    let w12073 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00170854), F64x4::from(w10164), F64x4::from(w12071));
+    let w12075 = -0.000927276 * w10270;
+    let w12076 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00170854), F64x4::from(w10281), F64x4::from(w12075));
+    let w12078 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0107062), F64x4::from(w10294), F64x4::from(w12076));
+    let w12080 = w10294 * w10296;
+    let w12081 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10270), F64x4::from(w12078), F64x4::from(w12080));
+    let w12082 = w12073 + w12081;
+    let w12084 = 0.109746 * w10283;
+    let w12085 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00489764), F64x4::from(w10273), F64x4::from(w12084));
+    let w12086 = w10467 + w12085;
+    let w12088 = w10270 * w10344;
+    let w12089 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10281), F64x4::from(w10363), F64x4::from(w12088));
+    let w12090 = w12086 + w12089;
+    let w12092 = -2.6671525523999998e-5 * w10351;
+    let w12093 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0060290927928), F64x4::from(w12090), F64x4::from(w12092));
+    let w12094 = w12082 + w12093;
+    let w12096 = w782 * w11895;
+    let w12097 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w12008), F64x4::from(w12096));
+    let w12098 = w12094 + w12097;
+    let w12100 = w782 * w12017;
+    let w12101 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w30), F64x4::from(w12020), F64x4::from(w12100));
+    let w12103 = 0.0270345 * w12014;
+    let w12104 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.013724), F64x4::from(w12101), F64x4::from(w12103));
+    let w12105 = w12098 + w12104;
+    let w12108 = 0.00601001 * w10283;
+    let w12109 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000265758), F64x4::from(w10273), F64x4::from(w12108));
+    let w12111 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000927276), F64x4::from(w10164), F64x4::from(w12109));
+    let w12113 = w10281 * w12078;
+    let w12114 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10294), F64x4::from(w10303), F64x4::from(w12113));
+    let w12115 = w12111 + w12114;
+    let w12117 = 0.13509952092 * w12090;
+    let w12118 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-2.6671525523999998e-5), F64x4::from(w10366), F64x4::from(w12117));
+    let w12119 = w12115 + w12118;
+    let w12121 = 0.00731858 * w10283;
+    let w12122 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000350886), F64x4::from(w10379), F64x4::from(w12121));
+    let w12124 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000154506), F64x4::from(w10392), F64x4::from(w12122));
+    let w12126 = w10390 * w11906;
+    let w12127 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10376), F64x4::from(w10409), F64x4::from(w12126));
+    let w12128 = w12124 + w12127;
+    let w12130 = 0.059526429985 * w11918;
+    let w12131 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.007903712019499999), F64x4::from(w10488), F64x4::from(w12130));
+    let w12132 = w12128 + w12131;
+    let w12134 = w749 * w11999;
+    let w12135 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w755), F64x4::from(w11959), F64x4::from(w12134));
+    let w12136 = w12132 + w12135;
+    let w12138 = 0.118048 * w12004;
+    let w12139 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0286815), F64x4::from(w11892), F64x4::from(w12138));
+    let w12140 = w12136 + w12139;
+    let w12141 = w12119 + w12140;
+    let w12143 = 0.189295 * w12101;
+    let w12144 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0270345), F64x4::from(w12022), F64x4::from(w12143));
+    let w12145 = w12141 + w12144;
+    let w12146 = w997 * w12145;
+    let w12147 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w991), F64x4::from(w12105), F64x4::from(w12146));
+    let w12148 = w12068 + w12147;
+    let w12150 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.23102), F64x4::from(w12090), F64x4::from(w12101));
+    let w12152 = -0.00054322 * w12034;
+    let w12153 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0164163), F64x4::from(w12150), F64x4::from(w12152));
+    let w12154 = w12148 + w12153;
+    let w12155 = w1024 * w12154;
+    let w12156 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w12041), F64x4::from(w12155));
+    let w12157 = w10141 + w12156;
+    let w12160 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.71059), F64x4::from(w10215), F64x4::from(w12034));
+    let w12163 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.71059), F64x4::from(w10260), F64x4::from(w12038));
+    let w12166 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.71059), F64x4::from(w12064), F64x4::from(w12150));
+    let w12167 = w1024 * w12166;
+    let w12168 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w12163), F64x4::from(w12167));
+    let w12169 = -0.0187155 * w12168;
+    let w12170 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.152417), F64x4::from(w12160), F64x4::from(w12169));
+    let w12171 = w12157 + w12170;
+    let w12172 = w10035 + w12171;
+    let w12175 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.93674), F64x4::from(w10138), F64x4::from(w12168));
+    let w12178 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.93674), F64x4::from(w10123), F64x4::from(w12160));
+    let w12179 = w1233 * w12178;
+    let w12180 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w12175), F64x4::from(w12179));
+    let w12183 = w1239 * w12178;
+    let w12184 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w12175), F64x4::from(w12183));
+    let w12185 = 0.00638797 * w12184;
+    let w12186 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.165981), F64x4::from(w12180), F64x4::from(w12185));
+    let w12187 = w12172 + w12186;
+    let w12190 = 8.00114e-5 * w9827;
+    let w12191 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00099742), F64x4::from(w9923), F64x4::from(w12190));
+    let w12193 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.93747e-5), F64x4::from(w9936), F64x4::from(w12191));
+    let w12195 = 5.1126e-5 * w9942;
+    let w12196 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(9.93747e-5), F64x4::from(w9934), F64x4::from(w12195));
+    let w12198 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000799933), F64x4::from(w9920), F64x4::from(w12196));
+    let w12200 = w9920 * w9946;
+    let w12201 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9942), F64x4::from(w12198), F64x4::from(w12200));
+    let w12202 = w12193 + w12201;
+    let w12204 = 0.0316845 * w9827;
+    let w12205 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(9.68578e-5), F64x4::from(w9923), F64x4::from(w12204));
+    let w12206 = w10231 + w12205;
+    let w12208 = w9942 * w9980;
+    let w12209 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9934), F64x4::from(w10029), F64x4::from(w12208));
+    let w12210 = w12206 + w12209;
+    let w12212 = -0.0061251387666 * w9987;
+    let w12213 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(5.321309417320001e-5), F64x4::from(w12210), F64x4::from(w12212));
+    let w12214 = w12202 + w12213;
+    let w12216 = 0.000110757 * w10055;
+    let w12217 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00405573), F64x4::from(w10045), F64x4::from(w12216));
+    let w12219 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000222481), F64x4::from(w9936), F64x4::from(w12217));
+    let w12221 = -0.000172608 * w10042;
+    let w12222 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000222481), F64x4::from(w10053), F64x4::from(w12221));
+    let w12224 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0040047), F64x4::from(w10066), F64x4::from(w12222));
+    let w12226 = w10066 * w10068;
+    let w12227 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10042), F64x4::from(w12224), F64x4::from(w12226));
+    let w12228 = w12219 + w12227;
+    let w12230 = 0.0521192 * w10055;
+    let w12231 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00876117), F64x4::from(w10045), F64x4::from(w12230));
+    let w12232 = w10239 + w12231;
+    let w12234 = w10042 * w10116;
+    let w12235 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10053), F64x4::from(w10135), F64x4::from(w12234));
+    let w12236 = w12232 + w12235;
+    let w12238 = -0.0007732724960999999 * w10123;
+    let w12239 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0169681083858), F64x4::from(w12236), F64x4::from(w12238));
+    let w12240 = w12228 + w12239;
+    let w12242 = w1024 * w12041;
+    let w12243 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w12154), F64x4::from(w12242));
+    let w12244 = w12240 + w12243;
+    let w12246 = w1024 * w12163;
+    let w12247 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w26), F64x4::from(w12166), F64x4::from(w12246));
+    let w12249 = -0.028269 * w12160;
+    let w12250 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0187155), F64x4::from(w12247), F64x4::from(w12249));
+    let w12251 = w12244 + w12250;
+    let w12254 = 0.00475528 * w10055;
+    let w12255 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000110757), F64x4::from(w10045), F64x4::from(w12254));
+    let w12257 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000172608), F64x4::from(w9936), F64x4::from(w12255));
+    let w12259 = w10053 * w12224;
+    let w12260 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10066), F64x4::from(w10075), F64x4::from(w12259));
+    let w12261 = w12257 + w12260;
+    let w12263 = 0.10094133940799999 * w12236;
+    let w12264 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0007732724960999999), F64x4::from(w10138), F64x4::from(w12263));
+    let w12265 = w12261 + w12264;
+    let w12267 = 0.00235112 * w10055;
+    let w12268 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000794415), F64x4::from(w10151), F64x4::from(w12267));
+    let w12270 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000361478), F64x4::from(w10164), F64x4::from(w12268));
+    let w12272 = w10162 * w12052;
+    let w12273 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10148), F64x4::from(w10181), F64x4::from(w12272));
+    let w12274 = w12270 + w12273;
+    let w12276 = 0.045821403271 * w12064;
+    let w12277 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.028505784937), F64x4::from(w10260), F64x4::from(w12276));
+    let w12278 = w12274 + w12277;
+    let w12280 = w991 * w12145;
+    let w12281 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w997), F64x4::from(w12105), F64x4::from(w12280));
+    let w12282 = w12278 + w12281;
+    let w12284 = 0.0865072 * w12150;
+    let w12285 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00054322), F64x4::from(w12038), F64x4::from(w12284));
+    let w12286 = w12282 + w12285;
+    let w12287 = w12265 + w12286;
+    let w12289 = 0.152417 * w12247;
+    let w12290 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.028269), F64x4::from(w12168), F64x4::from(w12289));
+    let w12291 = w12287 + w12290;
+    let w12292 = w1239 * w12291;
+    let w12293 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1233), F64x4::from(w12251), F64x4::from(w12292));
+    let w12294 = w12214 + w12293;
+    let w12296 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.93674), F64x4::from(w12236), F64x4::from(w12247));
+    let w12298 = -0.0197775 * w12180;
+    let w12299 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00638797), F64x4::from(w12296), F64x4::from(w12298));
+    let w12300 = w12294 + w12299;
+    let w12301 = w1266 * w12300;
+    let w12302 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w12187), F64x4::from(w12301));
+    let w12303 = w9913 + w12302;
+    let w12306 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.549394), F64x4::from(w9987), F64x4::from(w12180));
+    let w12309 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.549394), F64x4::from(w10032), F64x4::from(w12184));
+    let w12312 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.549394), F64x4::from(w12210), F64x4::from(w12296));
+    let w12313 = w1266 * w12312;
+    let w12314 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w12309), F64x4::from(w12313));
+    let w12315 = 0.00136557 * w12314;
+    let w12316 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0864278), F64x4::from(w12306), F64x4::from(w12315));
+    let w12317 = w12303 + w12316;
+    let w12318 = w9807 + w12317;
+    let w12321 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.69771), F64x4::from(w9910), F64x4::from(w12314));
+    let w12324 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.69771), F64x4::from(w9895), F64x4::from(w12306));
+    let w12325 = w1475 * w12324;
+    let w12326 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w12321), F64x4::from(w12325));
+    let w12329 = w1481 * w12324;
+    let w12330 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w12321), F64x4::from(w12329));
+    let w12331 = 0.0243559 * w12330;
+    let w12332 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.234111), F64x4::from(w12326), F64x4::from(w12331));
+    let w12333 = w12318 + w12332;
+    let w12336 = 0.00100295 * w9599;
+    let w12337 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00759536), F64x4::from(w9695), F64x4::from(w12336));
+    let w12339 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00368461), F64x4::from(w9708), F64x4::from(w12337));
+    let w12341 = 0.000427133 * w9714;
+    let w12342 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00368461), F64x4::from(w9706), F64x4::from(w12341));
+    let w12344 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00617431), F64x4::from(w9692), F64x4::from(w12342));
+    let w12346 = w9692 * w9718;
+    let w12347 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9714), F64x4::from(w12344), F64x4::from(w12346));
+    let w12348 = w12339 + w12347;
+    let w12350 = 0.105924 * w9599;
+    let w12351 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00690667), F64x4::from(w9695), F64x4::from(w12350));
+    let w12352 = w10003 + w12351;
+    let w12354 = w9714 * w9752;
+    let w12355 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9706), F64x4::from(w9801), F64x4::from(w12354));
+    let w12356 = w12352 + w12355;
+    let w12358 = -0.028445610596 * w9759;
+    let w12359 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.012430210265799999), F64x4::from(w12356), F64x4::from(w12358));
+    let w12360 = w12348 + w12359;
+    let w12362 = 0.00145007 * w9827;
+    let w12363 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00697211), F64x4::from(w9817), F64x4::from(w12362));
+    let w12365 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000375582), F64x4::from(w9708), F64x4::from(w12363));
+    let w12367 = -0.000836049 * w9814;
+    let w12368 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000375582), F64x4::from(w9825), F64x4::from(w12367));
+    let w12370 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00840409), F64x4::from(w9838), F64x4::from(w12368));
+    let w12372 = w9838 * w9840;
+    let w12373 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9814), F64x4::from(w12370), F64x4::from(w12372));
+    let w12374 = w12365 + w12373;
+    let w12376 = 0.0264385 * w9827;
+    let w12377 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0036702), F64x4::from(w9817), F64x4::from(w12376));
+    let w12378 = w10011 + w12377;
+    let w12380 = w9814 * w9888;
+    let w12381 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9825), F64x4::from(w9907), F64x4::from(w12380));
+    let w12382 = w12378 + w12381;
+    let w12384 = -0.00106276985542 * w9895;
+    let w12385 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.006230935242000001), F64x4::from(w12382), F64x4::from(w12384));
+    let w12386 = w12374 + w12385;
+    let w12388 = w1266 * w12187;
+    let w12389 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w12300), F64x4::from(w12388));
+    let w12390 = w12386 + w12389;
+    let w12392 = w1266 * w12309;
+    let w12393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w22), F64x4::from(w12312), F64x4::from(w12392));
+    let w12395 = 0.0211146 * w12306;
+    let w12396 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00136557), F64x4::from(w12393), F64x4::from(w12395));
+    let w12397 = w12390 + w12396;
+    let w12400 = 0.00716456 * w9827;
+    let w12401 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00145007), F64x4::from(w9817), F64x4::from(w12400));
+    let w12403 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000836049), F64x4::from(w9708), F64x4::from(w12401));
+    let w12405 = w9825 * w12370;
+    let w12406 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9838), F64x4::from(w9847), F64x4::from(w12405));
+    let w12407 = w12403 + w12406;
+    let w12409 = 0.044884905835 * w12382;
+    let w12410 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00106276985542), F64x4::from(w9910), F64x4::from(w12409));
+    let w12411 = w12407 + w12410;
+    let w12413 = 0.00104172 * w9827;
+    let w12414 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(8.00114e-5), F64x4::from(w9923), F64x4::from(w12413));
+    let w12416 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(5.1126e-5), F64x4::from(w9936), F64x4::from(w12414));
+    let w12418 = w9934 * w12198;
+    let w12419 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9920), F64x4::from(w9953), F64x4::from(w12418));
+    let w12420 = w12416 + w12419;
+    let w12422 = 0.017407274193000002 * w12210;
+    let w12423 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0061251387666), F64x4::from(w10032), F64x4::from(w12422));
+    let w12424 = w12420 + w12423;
+    let w12426 = w1233 * w12291;
+    let w12427 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1239), F64x4::from(w12251), F64x4::from(w12426));
+    let w12428 = w12424 + w12427;
+    let w12430 = 0.165981 * w12296;
+    let w12431 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0197775), F64x4::from(w12184), F64x4::from(w12430));
+    let w12432 = w12428 + w12431;
+    let w12433 = w12411 + w12432;
+    let w12435 = 0.0864278 * w12393;
+    let w12436 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0211146), F64x4::from(w12314), F64x4::from(w12435));
+    let w12437 = w12433 + w12436;
+    let w12438 = w1481 * w12437;
+    let w12439 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1475), F64x4::from(w12397), F64x4::from(w12438));
+    let w12440 = w12360 + w12439;
+    let w12442 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.69771), F64x4::from(w12382), F64x4::from(w12393));
+    let w12444 = 0.0268581 * w12326;
+    let w12445 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0243559), F64x4::from(w12442), F64x4::from(w12444));
+    let w12446 = w12440 + w12445;
+    let w12447 = w1508 * w12446;
+    let w12448 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w12333), F64x4::from(w12447));
+    let w12449 = w9685 + w12448;
+    let w12452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.79974), F64x4::from(w9759), F64x4::from(w12326));
+    let w12455 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.79974), F64x4::from(w9804), F64x4::from(w12330));
+    let w12458 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.79974), F64x4::from(w12356), F64x4::from(w12442));
+    let w12459 = w1508 * w12458;
+    let w12460 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w12455), F64x4::from(w12459));
+    let w12461 = 0.024768 * w12460;
+    let w12462 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0991252), F64x4::from(w12452), F64x4::from(w12461));
+    let w12463 = w12449 + w12462;
+    let w12464 = w9579 + w12463;
+    let w12467 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.570069), F64x4::from(w9682), F64x4::from(w12460));
+    let w12470 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.570069), F64x4::from(w9667), F64x4::from(w12452));
+    let w12471 = w1717 * w12470;
+    let w12472 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w12467), F64x4::from(w12471));
+    let w12475 = w1723 * w12470;
+    let w12476 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w12467), F64x4::from(w12475));
+    let w12477 = 0.0161151 * w12476;
+    let w12478 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.135388), F64x4::from(w12472), F64x4::from(w12477));
+    let w12479 = w12464 + w12478;
+    let w12482 = -1.20527e-5 * w9371;
+    let w12483 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00761089), F64x4::from(w9467), F64x4::from(w12482));
+    let w12485 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000236796), F64x4::from(w9480), F64x4::from(w12483));
+    let w12487 = 0.00024554 * w9486;
+    let w12488 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000236796), F64x4::from(w9478), F64x4::from(w12487));
+    let w12490 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0087523), F64x4::from(w9464), F64x4::from(w12488));
+    let w12492 = w9464 * w9490;
+    let w12493 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9486), F64x4::from(w12490), F64x4::from(w12492));
+    let w12494 = w12485 + w12493;
+    let w12496 = 0.0709035 * w9371;
+    let w12497 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0179078), F64x4::from(w9467), F64x4::from(w12496));
+    let w12498 = w9775 + w12497;
+    let w12500 = w9486 * w9524;
+    let w12501 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9478), F64x4::from(w9573), F64x4::from(w12500));
+    let w12502 = w12498 + w12501;
+    let w12504 = -0.0068184408906 * w9531;
+    let w12505 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.029258838108000004), F64x4::from(w12502), F64x4::from(w12504));
+    let w12506 = w12494 + w12505;
+    let w12508 = -0.000252767 * w9599;
+    let w12509 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00264139), F64x4::from(w9589), F64x4::from(w12508));
+    let w12511 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000250838), F64x4::from(w9480), F64x4::from(w12509));
+    let w12513 = 0.000175105 * w9586;
+    let w12514 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000250838), F64x4::from(w9597), F64x4::from(w12513));
+    let w12516 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00351996), F64x4::from(w9610), F64x4::from(w12514));
+    let w12518 = w9610 * w9612;
+    let w12519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9586), F64x4::from(w12516), F64x4::from(w12518));
+    let w12520 = w12511 + w12519;
+    let w12522 = 0.0913853 * w9599;
+    let w12523 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(7.14104e-5), F64x4::from(w9589), F64x4::from(w12522));
+    let w12524 = w9783 + w12523;
+    let w12526 = w9586 * w9660;
+    let w12527 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9597), F64x4::from(w9679), F64x4::from(w12526));
+    let w12528 = w12524 + w12527;
+    let w12530 = -0.007805213727300001 * w9667;
+    let w12531 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(4.07088553176e-5), F64x4::from(w12528), F64x4::from(w12530));
+    let w12532 = w12520 + w12531;
+    let w12534 = w1508 * w12333;
+    let w12535 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w12446), F64x4::from(w12534));
+    let w12536 = w12532 + w12535;
+    let w12538 = w1508 * w12455;
+    let w12539 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w18), F64x4::from(w12458), F64x4::from(w12538));
+    let w12541 = 0.00836255 * w12452;
+    let w12542 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.024768), F64x4::from(w12539), F64x4::from(w12541));
+    let w12543 = w12536 + w12542;
+    let w12546 = 0.00357255 * w9599;
+    let w12547 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000252767), F64x4::from(w9589), F64x4::from(w12546));
+    let w12549 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000175105), F64x4::from(w9480), F64x4::from(w12547));
+    let w12551 = w9597 * w12516;
+    let w12552 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9610), F64x4::from(w9619), F64x4::from(w12551));
+    let w12553 = w12549 + w12552;
+    let w12555 = 0.0520959265857 * w12528;
+    let w12556 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.007805213727300001), F64x4::from(w9682), F64x4::from(w12555));
+    let w12557 = w12553 + w12556;
+    let w12559 = 0.00990387 * w9599;
+    let w12560 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00100295), F64x4::from(w9695), F64x4::from(w12559));
+    let w12562 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000427133), F64x4::from(w9708), F64x4::from(w12560));
+    let w12564 = w9706 * w12344;
+    let w12565 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9692), F64x4::from(w9725), F64x4::from(w12564));
+    let w12566 = w12562 + w12565;
+    let w12568 = 0.19063565976 * w12356;
+    let w12569 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.028445610596), F64x4::from(w9804), F64x4::from(w12568));
+    let w12570 = w12566 + w12569;
+    let w12572 = w1475 * w12437;
+    let w12573 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1481), F64x4::from(w12397), F64x4::from(w12572));
+    let w12574 = w12570 + w12573;
+    let w12576 = 0.234111 * w12442;
+    let w12577 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0268581), F64x4::from(w12330), F64x4::from(w12576));
+    let w12578 = w12574 + w12577;
+    let w12579 = w12557 + w12578;
+    let w12581 = 0.0991252 * w12539;
+    let w12582 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00836255), F64x4::from(w12460), F64x4::from(w12581));
+    let w12583 = w12579 + w12582;
+    let w12584 = w1723 * w12583;
+    let w12585 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1717), F64x4::from(w12543), F64x4::from(w12584));
+    let w12586 = w12506 + w12585;
+    let w12588 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.570069), F64x4::from(w12528), F64x4::from(w12539));
+    let w12590 = 0.00922228 * w12472;
+    let w12591 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0161151), F64x4::from(w12588), F64x4::from(w12590));
+    let w12592 = w12586 + w12591;
+    let w12593 = w1750 * w12592;
+    let w12594 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w12479), F64x4::from(w12593));
+    let w12595 = w9457 + w12594;
+    let w12598 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.63386), F64x4::from(w9531), F64x4::from(w12472));
+    let w12601 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.63386), F64x4::from(w9576), F64x4::from(w12476));
+    let w12604 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.63386), F64x4::from(w12502), F64x4::from(w12588));
+    let w12605 = w1750 * w12604;
+    let w12606 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w12601), F64x4::from(w12605));
+    let w12607 = 0.0249713 * w12606;
+    let w12608 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.136904), F64x4::from(w12598), F64x4::from(w12607));
+    let w12609 = w12595 + w12608;
+    let w12610 = w9351 + w12609;
+    let w12613 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.732447), F64x4::from(w9454), F64x4::from(w12606));
+    let w12616 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.732447), F64x4::from(w9439), F64x4::from(w12598));
+    let w12617 = w1959 * w12616;
+    let w12618 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w12613), F64x4::from(w12617));
+    let w12621 = w1965 * w12616;
+    let w12622 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w12613), F64x4::from(w12621));
+    let w12623 = 0.00435101 * w12622;
+    let w12624 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.216542), F64x4::from(w12618), F64x4::from(w12623));
+    let w12625 = w12610 + w12624;
+    let w12628 = -0.000634185 * w9143;
+    let w12629 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00205805), F64x4::from(w9239), F64x4::from(w12628));
+    let w12631 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000106375), F64x4::from(w9252), F64x4::from(w12629));
+    let w12633 = 0.000291535 * w9258;
+    let w12634 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000106375), F64x4::from(w9250), F64x4::from(w12633));
+    let w12636 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00201944), F64x4::from(w9236), F64x4::from(w12634));
+    let w12638 = w9236 * w9262;
+    let w12639 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9258), F64x4::from(w12636), F64x4::from(w12638));
+    let w12640 = w12631 + w12639;
+    let w12642 = 0.062702 * w9143;
+    let w12643 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(9.17113e-6), F64x4::from(w9239), F64x4::from(w12642));
+    let w12644 = w9547 + w12643;
+    let w12646 = w9258 * w9296;
+    let w12647 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9250), F64x4::from(w9345), F64x4::from(w12646));
+    let w12648 = w12644 + w12647;
+    let w12650 = 0.003944266815000001 * w9303;
+    let w12651 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(3.33622781575e-6), F64x4::from(w12648), F64x4::from(w12650));
+    let w12652 = w12640 + w12651;
+    let w12654 = 0.000723002 * w9371;
+    let w12655 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00202222), F64x4::from(w9361), F64x4::from(w12654));
+    let w12657 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00027489), F64x4::from(w9252), F64x4::from(w12655));
+    let w12659 = -0.000602566 * w9358;
+    let w12660 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00027489), F64x4::from(w9369), F64x4::from(w12659));
+    let w12662 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00371121), F64x4::from(w9382), F64x4::from(w12660));
+    let w12664 = w9382 * w9384;
+    let w12665 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9358), F64x4::from(w12662), F64x4::from(w12664));
+    let w12666 = w12657 + w12665;
+    let w12668 = 0.0605668 * w9371;
+    let w12669 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0145391), F64x4::from(w9361), F64x4::from(w12668));
+    let w12670 = w9555 + w12669;
+    let w12672 = w9358 * w9432;
+    let w12673 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9369), F64x4::from(w9451), F64x4::from(w12672));
+    let w12674 = w12670 + w12673;
+    let w12676 = 0.0097820494191 * w9439;
+    let w12677 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.010649120177699999), F64x4::from(w12674), F64x4::from(w12676));
+    let w12678 = w12666 + w12677;
+    let w12680 = w1750 * w12479;
+    let w12681 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w12592), F64x4::from(w12680));
+    let w12682 = w12678 + w12681;
+    let w12684 = w1750 * w12601;
+    let w12685 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w12604), F64x4::from(w12684));
+    let w12687 = -0.00318781 * w12598;
+    let w12688 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0249713), F64x4::from(w12685), F64x4::from(w12687));
+    let w12689 = w12682 + w12688;
+    let w12692 = 0.00392069 * w9371;
+    let w12693 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000723002), F64x4::from(w9361), F64x4::from(w12692));
+    let w12695 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000602566), F64x4::from(w9252), F64x4::from(w12693));
+    let w12697 = w9369 * w12662;
+    let w12698 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9382), F64x4::from(w9391), F64x4::from(w12697));
+    let w12699 = w12695 + w12698;
+    let w12701 = 0.0443619709596 * w12674;
+    let w12702 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0097820494191), F64x4::from(w9454), F64x4::from(w12701));
+    let w12703 = w12699 + w12702;
+    let w12705 = 0.00634693 * w9371;
+    let w12706 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-1.20527e-5), F64x4::from(w9467), F64x4::from(w12705));
+    let w12708 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00024554), F64x4::from(w9480), F64x4::from(w12706));
+    let w12710 = w9478 * w12490;
+    let w12711 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9464), F64x4::from(w9497), F64x4::from(w12710));
+    let w12712 = w12708 + w12711;
+    let w12714 = 0.11584639250999999 * w12502;
+    let w12715 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0068184408906), F64x4::from(w9576), F64x4::from(w12714));
+    let w12716 = w12712 + w12715;
+    let w12718 = w1717 * w12583;
+    let w12719 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1723), F64x4::from(w12543), F64x4::from(w12718));
+    let w12720 = w12716 + w12719;
+    let w12722 = 0.135388 * w12588;
+    let w12723 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00922228), F64x4::from(w12476), F64x4::from(w12722));
+    let w12724 = w12720 + w12723;
+    let w12725 = w12703 + w12724;
+    let w12727 = 0.136904 * w12685;
+    let w12728 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00318781), F64x4::from(w12606), F64x4::from(w12727));
+    let w12729 = w12725 + w12728;
+    let w12730 = w1965 * w12729;
+    let w12731 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w1959), F64x4::from(w12689), F64x4::from(w12730));
+    let w12732 = w12652 + w12731;
+    let w12734 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.732447), F64x4::from(w12674), F64x4::from(w12685));
+    let w12736 = 0.00863536 * w12618;
+    let w12737 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00435101), F64x4::from(w12734), F64x4::from(w12736));
+    let w12738 = w12732 + w12737;
+    let w12739 = w1992 * w12738;
+    let w12740 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w12625), F64x4::from(w12739));
+    let w12741 = w9229 + w12740;
+    let w12744 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.363775), F64x4::from(w9303), F64x4::from(w12618));
+    let w12747 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.363775), F64x4::from(w9348), F64x4::from(w12622));
+    let w12750 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.363775), F64x4::from(w12648), F64x4::from(w12734));
+    let w12751 = w1992 * w12750;
+    let w12752 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w12747), F64x4::from(w12751));
+    let w12753 = 0.012454 * w12752;
+    let w12754 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.126532), F64x4::from(w12744), F64x4::from(w12753));
+    let w12755 = w12741 + w12754;
+    let w12756 = w9123 + w12755;
+    let w12759 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.18263), F64x4::from(w9226), F64x4::from(w12752));
+    let w12762 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.18263), F64x4::from(w9211), F64x4::from(w12744));
+    let w12763 = w2201 * w12762;
+    let w12764 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w12759), F64x4::from(w12763));
+    let w12767 = w2207 * w12762;
+    let w12768 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w12759), F64x4::from(w12767));
+    let w12769 = -0.00364211 * w12768;
+    let w12770 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.239596), F64x4::from(w12764), F64x4::from(w12769));
+    let w12771 = w12756 + w12770;
+    let w12774 = -0.000852993 * w8915;
+    let w12775 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00336482), F64x4::from(w9011), F64x4::from(w12774));
+    let w12777 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000495202), F64x4::from(w9024), F64x4::from(w12775));
+    let w12779 = -0.000534347 * w9030;
+    let w12780 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000495202), F64x4::from(w9022), F64x4::from(w12779));
+    let w12782 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0030058), F64x4::from(w9008), F64x4::from(w12780));
+    let w12784 = w9008 * w9034;
+    let w12785 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9030), F64x4::from(w12782), F64x4::from(w12784));
+    let w12786 = w12777 + w12785;
+    let w12788 = 0.112305 * w8915;
+    let w12789 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00889754), F64x4::from(w9011), F64x4::from(w12788));
+    let w12790 = w9319 + w12789;
+    let w12792 = w9030 * w9068;
+    let w12793 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9022), F64x4::from(w9117), F64x4::from(w12792));
+    let w12794 = w12790 + w12793;
+    let w12796 = 0.0087629080014 * w9075;
+    let w12797 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0058134124024200005), F64x4::from(w12794), F64x4::from(w12796));
+    let w12798 = w12786 + w12797;
+    let w12800 = -0.000139912 * w9143;
+    let w12801 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00389147), F64x4::from(w9133), F64x4::from(w12800));
+    let w12803 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(4.18956e-6), F64x4::from(w9024), F64x4::from(w12801));
+    let w12805 = 0.000148431 * w9130;
+    let w12806 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(4.18956e-6), F64x4::from(w9141), F64x4::from(w12805));
+    let w12808 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00387591), F64x4::from(w9154), F64x4::from(w12806));
+    let w12810 = w9154 * w9156;
+    let w12811 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9130), F64x4::from(w12808), F64x4::from(w12810));
+    let w12812 = w12803 + w12811;
+    let w12814 = 0.0650015 * w9143;
+    let w12815 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0130415), F64x4::from(w9133), F64x4::from(w12814));
+    let w12816 = w9327 + w12815;
+    let w12818 = w9130 * w9204;
+    let w12819 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9141), F64x4::from(w9223), F64x4::from(w12818));
+    let w12820 = w12816 + w12819;
+    let w12822 = -0.023559527019 * w9211;
+    let w12823 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.015423269145), F64x4::from(w12820), F64x4::from(w12822));
+    let w12824 = w12812 + w12823;
+    let w12826 = w1992 * w12625;
+    let w12827 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w12738), F64x4::from(w12826));
+    let w12828 = w12824 + w12827;
+    let w12830 = w1992 * w12747;
+    let w12831 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w10), F64x4::from(w12750), F64x4::from(w12830));
+    let w12833 = 0.012198 * w12744;
+    let w12834 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012454), F64x4::from(w12831), F64x4::from(w12833));
+    let w12835 = w12828 + w12834;
+    let w12838 = 0.000448364 * w9143;
+    let w12839 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000139912), F64x4::from(w9133), F64x4::from(w12838));
+    let w12841 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000148431), F64x4::from(w9024), F64x4::from(w12839));
+    let w12843 = w9141 * w12808;
+    let w12844 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9154), F64x4::from(w9163), F64x4::from(w12843));
+    let w12845 = w12841 + w12844;
+    let w12847 = 0.07687272394500001 * w12820;
+    let w12848 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.023559527019), F64x4::from(w9226), F64x4::from(w12847));
+    let w12849 = w12845 + w12848;
+    let w12851 = 0.00249555 * w9143;
+    let w12852 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000634185), F64x4::from(w9239), F64x4::from(w12851));
+    let w12854 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000291535), F64x4::from(w9252), F64x4::from(w12852));
+    let w12856 = w9250 * w12636;
+    let w12857 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9236), F64x4::from(w9269), F64x4::from(w12856));
+    let w12858 = w12854 + w12857;
+    let w12860 = 0.022809420049999998 * w12648;
+    let w12861 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.003944266815000001), F64x4::from(w9348), F64x4::from(w12860));
+    let w12862 = w12858 + w12861;
+    let w12864 = w1959 * w12729;
+    let w12865 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1965), F64x4::from(w12689), F64x4::from(w12864));
+    let w12866 = w12862 + w12865;
+    let w12868 = 0.216542 * w12734;
+    let w12869 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00863536), F64x4::from(w12622), F64x4::from(w12868));
+    let w12870 = w12866 + w12869;
+    let w12871 = w12849 + w12870;
+    let w12873 = 0.126532 * w12831;
+    let w12874 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.012198), F64x4::from(w12752), F64x4::from(w12873));
+    let w12875 = w12871 + w12874;
+    let w12876 = w2207 * w12875;
+    let w12877 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2201), F64x4::from(w12835), F64x4::from(w12876));
+    let w12878 = w12798 + w12877;
+    let w12880 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(1.18263), F64x4::from(w12820), F64x4::from(w12831));
+    let w12882 = -0.00212636 * w12764;
+    let w12883 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00364211), F64x4::from(w12880), F64x4::from(w12882));
+    let w12884 = w12878 + w12883;
+    let w12885 = w2234 * w12884;
+    let w12886 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w12771), F64x4::from(w12885));
+    let w12887 = w9001 + w12886;
+    let w12890 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.653373), F64x4::from(w9075), F64x4::from(w12764));
+    let w12893 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.653373), F64x4::from(w9120), F64x4::from(w12768));
+    let w12896 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.653373), F64x4::from(w12794), F64x4::from(w12880));
+    let w12897 = w2234 * w12896;
+    let w12898 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w12893), F64x4::from(w12897));
+    let w12899 = 0.00388518 * w12898;
+    let w12900 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.232063), F64x4::from(w12890), F64x4::from(w12899));
+    let w12901 = w12887 + w12900;
+    let w12902 = w8895 + w12901;
+    let w12905 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.877994), F64x4::from(w8998), F64x4::from(w12898));
+    let w12908 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.877994), F64x4::from(w8983), F64x4::from(w12890));
+    let w12909 = w2443 * w12908;
+    let w12910 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w12905), F64x4::from(w12909));
+    let w12913 = w2449 * w12908;
+    let w12914 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w12905), F64x4::from(w12913));
+    let w12915 = 0.00550953 * w12914;
+    let w12916 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.125801), F64x4::from(w12910), F64x4::from(w12915));
+    let w12917 = w12902 + w12916;
+    let w12920 = -0.000368611 * w8630;
+    let w12921 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00360901), F64x4::from(w8774), F64x4::from(w12920));
+    let w12923 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000495572), F64x4::from(w8787), F64x4::from(w12921));
+    let w12925 = 0.00111015 * w8793;
+    let w12926 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000495572), F64x4::from(w8785), F64x4::from(w12925));
+    let w12928 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00344354), F64x4::from(w8771), F64x4::from(w12926));
+    let w12930 = w8771 * w8797;
+    let w12931 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8793), F64x4::from(w12928), F64x4::from(w12930));
+    let w12932 = w12923 + w12931;
+    let w12934 = 0.111953 * w8630;
+    let w12935 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0173785), F64x4::from(w8774), F64x4::from(w12934));
+    let w12936 = w9091 + w12935;
+    let w12938 = w8793 * w8831;
+    let w12939 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8785), F64x4::from(w8889), F64x4::from(w12938));
+    let w12940 = w12936 + w12939;
+    let w12942 = -0.0010144934030000001 * w8838;
+    let w12943 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.013281084162500002), F64x4::from(w12940), F64x4::from(w12942));
+    let w12944 = w12932 + w12943;
+    let w12946 = -0.00048234 * w8915;
+    let w12947 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00152112), F64x4::from(w8905), F64x4::from(w12946));
+    let w12949 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000143331), F64x4::from(w8787), F64x4::from(w12947));
+    let w12951 = 0.00012958 * w8902;
+    let w12952 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.000143331), F64x4::from(w8913), F64x4::from(w12951));
+    let w12954 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.0015994), F64x4::from(w8926), F64x4::from(w12952));
+    let w12956 = w8926 * w8928;
+    let w12957 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8902), F64x4::from(w12954), F64x4::from(w12956));
+    let w12958 = w12949 + w12957;
+    let w12960 = 0.109627 * w8915;
+    let w12961 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0199901), F64x4::from(w8905), F64x4::from(w12960));
+    let w12962 = w9099 + w12961;
+    let w12964 = w8902 * w8976;
+    let w12965 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8913), F64x4::from(w8995), F64x4::from(w12964));
+    let w12966 = w12962 + w12965;
+    let w12968 = 0.0077295255382800005 * w8983;
+    let w12969 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.017551187859400002), F64x4::from(w12966), F64x4::from(w12968));
+    let w12970 = w12958 + w12969;
+    let w12972 = w2234 * w12771;
+    let w12973 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w12884), F64x4::from(w12972));
+    let w12974 = w12970 + w12973;
+    let w12976 = w2234 * w12893;
+    let w12977 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w6), F64x4::from(w12896), F64x4::from(w12976));
+    let w12979 = 0.0218879 * w12890;
+    let w12980 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00388518), F64x4::from(w12977), F64x4::from(w12979));
+    let w12981 = w12974 + w12980;
+    let w12984 = 0.000728507 * w8915;
+    let w12985 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.00048234), F64x4::from(w8905), F64x4::from(w12984));
+    let w12987 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00012958), F64x4::from(w8787), F64x4::from(w12985));
+    let w12989 = w8913 * w12954;
+    let w12990 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8926), F64x4::from(w8935), F64x4::from(w12989));
+    let w12991 = w12987 + w12990;
+    let w12993 = 0.09625184823800001 * w12966;
+    let w12994 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0077295255382800005), F64x4::from(w8998), F64x4::from(w12993));
+    let w12995 = w12991 + w12994;
+    let w12997 = 0.00307247 * w8915;
+    let w12998 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000852993), F64x4::from(w9011), F64x4::from(w12997));
+    let w13000 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000534347), F64x4::from(w9024), F64x4::from(w12998));
+    let w13002 = w9022 * w12782;
+    let w13003 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w9008), F64x4::from(w9041), F64x4::from(w13002));
+    let w13004 = w13000 + w13003;
+    let w13006 = 0.073377054765 * w12794;
+    let w13007 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0087629080014), F64x4::from(w9120), F64x4::from(w13006));
+    let w13008 = w13004 + w13007;
+    let w13010 = w2201 * w12875;
+    let w13011 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2207), F64x4::from(w12835), F64x4::from(w13010));
+    let w13012 = w13008 + w13011;
+    let w13014 = 0.239596 * w12880;
+    let w13015 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.00212636), F64x4::from(w12768), F64x4::from(w13014));
+    let w13016 = w13012 + w13015;
+    let w13017 = w12995 + w13016;
+    let w13019 = 0.232063 * w12977;
+    let w13020 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0218879), F64x4::from(w12898), F64x4::from(w13019));
+    let w13021 = w13017 + w13020;
+    let w13022 = w2449 * w13021;
+    let w13023 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2443), F64x4::from(w12981), F64x4::from(w13022));
+    let w13024 = w12944 + w13023;
+    let w13026 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.877994), F64x4::from(w12966), F64x4::from(w12977));
+    let w13028 = 0.0297123 * w12910;
+    let w13029 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00550953), F64x4::from(w13026), F64x4::from(w13028));
+    let w13030 = w13024 + w13029;
+    let w13031 = w2476 * w13030;
+    let w13032 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w12917), F64x4::from(w13031));
+    let w13033 = w8764 + w13032;
+    let w13036 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.764225), F64x4::from(w8838), F64x4::from(w12910));
+    let w13039 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.764225), F64x4::from(w8892), F64x4::from(w12914));
+    let w13042 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.764225), F64x4::from(w12940), F64x4::from(w13026));
+    let w13043 = w2476 * w13042;
+    let w13044 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2), F64x4::from(w13039), F64x4::from(w13043));
+    let w13045 = 0.0057151 * w13044;
+    let w13046 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.131685), F64x4::from(w13036), F64x4::from(w13045));
+    let w13047 = w13033 + w13046;
+    let w13048 = -w13047;
+    let w13050 = 0.00435252 * w8630;
+    let w13051 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.000368611), F64x4::from(w8774), F64x4::from(w13050));
+    let w13053 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.00111015), F64x4::from(w8787), F64x4::from(w13051));
+    let w13055 = w8785 * w12928;
+    let w13056 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w8771), F64x4::from(w8804), F64x4::from(w13055));
+    let w13057 = w13053 + w13056;
+    let w13059 = 0.085557281425 * w12940;
+    let w13060 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(-0.0010144934030000001), F64x4::from(w8892), F64x4::from(w13059));
+    let w13061 = w13057 + w13060;
+    let w13063 = w2443 * w13021;
+    let w13064 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2449), F64x4::from(w12981), F64x4::from(w13063));
+    let w13065 = w13061 + w13064;
+    let w13067 = 0.125801 * w13026;
+    let w13068 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.0297123), F64x4::from(w12914), F64x4::from(w13067));
+    let w13069 = w13065 + w13068;
+    let w13070 = -w13069;
+    let w13071 = -w12901;
+    let w13072 = -w13016;
+    let w13073 = -w12755;
+    let w13074 = -w12870;
+    let w13075 = -w12609;
+    let w13076 = -w12724;
+    let w13077 = -w12463;
+    let w13078 = -w12578;
+    let w13079 = -w12317;
+    let w13080 = -w12432;
+    let w13081 = -w12171;
+    let w13082 = -w12286;
+    let w13083 = -w12025;
+    let w13084 = -w12140;
+    let w13085 = -w11879;
+    let w13086 = -w11994;
+    let w13087 = -w11733;
+    let w13088 = -w11848;
+    let w13089 = -w11587;
+    let w13090 = -w11702;
+    let w13091 = -w11448;
+    let w13092 = -w11556;
+    bias[0] = F64x4::from(w13048);
+    bias[1] = F64x4::from(w13070);
+    bias[2] = F64x4::from(w13071);
+    bias[3] = F64x4::from(w13072);
+    bias[4] = F64x4::from(w13073);
+    bias[5] = F64x4::from(w13074);
+    bias[6] = F64x4::from(w13075);
+    bias[7] = F64x4::from(w13076);
+    bias[8] = F64x4::from(w13077);
+    bias[9] = F64x4::from(w13078);
+    bias[10] = F64x4::from(w13079);
+    bias[11] = F64x4::from(w13080);
+    bias[12] = F64x4::from(w13081);
+    bias[13] = F64x4::from(w13082);
+    bias[14] = F64x4::from(w13083);
+    bias[15] = F64x4::from(w13084);
+    bias[16] = F64x4::from(w13085);
+    bias[17] = F64x4::from(w13086);
+    bias[18] = F64x4::from(w13087);
+    bias[19] = F64x4::from(w13088);
+    bias[20] = F64x4::from(w13089);
+    bias[21] = F64x4::from(w13090);
+    bias[22] = F64x4::from(w13091);
+    bias[23] = F64x4::from(w13092);
+}
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn energies(q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
@@ -19842,6 +36962,17 @@ impl EmittedModel<DOF> for Chain24Fixed {
     }
     fn energies(&self, q: &[f64; DOF], qd: &[f64; DOF], base: &BaseMotion) -> Energies {
         energies(q, qd, base)
+    }
+    const HAS_FOUR_STATE_FUNCTION: bool = true;
+    fn mass_matrix_and_bias_x4(
+        &self,
+        q: &[F64x4; DOF],
+        qd: &[F64x4; DOF],
+        base: &BaseMotionX4,
+        mass_matrix: &mut [[F64x4; DOF]; DOF],
+        bias: &mut [F64x4; DOF],
+    ) {
+        mass_matrix_and_bias_x4(q, qd, base, mass_matrix, bias)
     }
     const HAS_FORWARD_DYNAMICS: bool = true;
     fn forward_dynamics(

@@ -2008,24 +2008,89 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    let [q0, q1, q2, q3, q4, q5, q6, q7] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
-    let delta = base.angles[0];
-    let psi = base.angles[1];
-    let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
+    let mut shared = [F64x4::from(0.0f64); 18];
+    mass_matrix_and_bias_x4_shared::<A>(q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_2::<A>(q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 18],
+) {
+    let [_, q1, q2, q3, q4, q5, q6, q7] = *q;
+    let _ = qd;
+    let _ = base;
     let (w508, w2) = eomgen_core::trig::sin_cos(q1);
     let (w266, w6) = eomgen_core::trig::sin_cos(q3);
     let (w84, w10) = eomgen_core::trig::sin_cos(q5);
     let (w18, w15) = eomgen_core::trig::sin_cos(q7);
+    let w34 = -0.00233342077029 * w18;
+    let w40 = -0.00233342077029 * w15;
+    let (w61, w54) = eomgen_core::trig::sin_cos(q6);
+    let w106 = 0.001009087579321108 * w18;
+    let w107 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(0.00033111277677344965), F64x4::from(w15), F64x4::from(w106));
+    let w160 = 0.00033111277677344965 * w18;
+    let w161 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(0.001009087579321108), F64x4::from(w15), F64x4::from(w160));
+    let (w239, w233) = eomgen_core::trig::sin_cos(q4);
+    let (w481, w475) = eomgen_core::trig::sin_cos(q2);
+    shared[0] = F64x4::from(w508);
+    shared[1] = F64x4::from(w2);
+    shared[2] = F64x4::from(w266);
+    shared[3] = F64x4::from(w6);
+    shared[4] = F64x4::from(w84);
+    shared[5] = F64x4::from(w10);
+    shared[6] = F64x4::from(w18);
+    shared[7] = F64x4::from(w15);
+    shared[8] = F64x4::from(w34);
+    shared[9] = F64x4::from(w40);
+    shared[10] = F64x4::from(w61);
+    shared[11] = F64x4::from(w54);
+    shared[12] = F64x4::from(w107);
+    shared[13] = F64x4::from(w161);
+    shared[14] = F64x4::from(w239);
+    shared[15] = F64x4::from(w233);
+    shared[16] = F64x4::from(w481);
+    shared[17] = F64x4::from(w475);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..7 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 18],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w508 = shared[0];
+    let w2 = shared[1];
+    let w266 = shared[2];
+    let w6 = shared[3];
+    let w84 = shared[4];
+    let w10 = shared[5];
+    let w18 = shared[6];
+    let w15 = shared[7];
+    let w34 = shared[8];
+    let w40 = shared[9];
+    let w61 = shared[10];
+    let w54 = shared[11];
+    let w107 = shared[12];
+    let w161 = shared[13];
+    let w239 = shared[14];
+    let w233 = shared[15];
+    let w481 = shared[16];
+    let w475 = shared[17];
     let w19 = -0.0002390805406442464 * w18;
     let w20 = F64x4::mul_sub::<
         A,
@@ -2037,13 +2102,11 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w26 = w25 * w18;
     let w27 = F64x4::mul_sub::<A>(F64x4::from(w20), F64x4::from(w15), F64x4::from(w26));
     let w29 = w27 + 0.019956001255174646;
-    let w34 = -0.00233342077029 * w18;
     let w35 = F64x4::mul_add::<
         A,
     >(F64x4::from(0.021127136436), F64x4::from(w15), F64x4::from(w34));
     let w36 = 0.192712 * w35;
     let w38 = w36 + -2.08073578098375e-5;
-    let w40 = -0.00233342077029 * w15;
     let w42 = F64x4::neg_mul_add::<
         A,
     >(F64x4::from(0.021127136436), F64x4::from(w18), F64x4::from(w40));
@@ -2055,7 +2118,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w48 = w47 - w43;
     let w49 = 0.01253708160065685 + w48;
     let w51 = w49 + 0.10242961303943436;
-    let (w61, w54) = eomgen_core::trig::sin_cos(q6);
     let w56 = 0.104496111672 + w35;
     let w58 = w56 + 0.10290801528799999;
     let w59 = w54 * w58;
@@ -2092,10 +2154,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w98 = -0.0191503 * w35;
     let w99 = w97 - w98;
     let w100 = 0.00019779588461656464 + w99;
-    let w106 = 0.001009087579321108 * w18;
-    let w107 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(0.00033111277677344965), F64x4::from(w15), F64x4::from(w106));
     let w109 = w107 + 0.00015607800402104625;
     let w111 = 0.0152625 * w42;
     let w112 = w109 - w111;
@@ -2143,10 +2201,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w154 = w153 - w36;
     let w155 = w154 - w36;
     let w156 = 0.0035825159149616027 + w155;
-    let w160 = 0.00033111277677344965 * w18;
-    let w161 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(0.001009087579321108), F64x4::from(w15), F64x4::from(w160));
     let w163 = w161 + -0.0015706335833331;
     let w164 = 0.0152625 * w35;
     let w165 = w163 - w164;
@@ -2210,7 +2264,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w227 = w226 - w222;
     let w228 = 0.004255280055998733 + w227;
     let w230 = w228 + 0.13090440628970504;
-    let (w239, w233) = eomgen_core::trig::sin_cos(q4);
     let w235 = 0.030845560159999997 + w209;
     let w237 = w235 + 0.486036297275;
     let w241 = 0.009691665952 + w215;
@@ -2437,7 +2490,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w469 = w468 - w464;
     let w470 = 0.0064683287567841915 + w469;
     let w472 = w470 + 0.19790658406769704;
-    let (w481, w475) = eomgen_core::trig::sin_cos(q2);
     let w477 = 0.047873648832 + w451;
     let w479 = w477 + 0.66609074415;
     let w483 = 0.015275487456 + w457;
@@ -3036,6 +3088,144 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(0.090997), F64x4::from(w977), F64x4::from(w1020));
     let w1022 = w1015 + w1021;
+    let w1158 = w475 * w637;
+    let w1159 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w625), F64x4::from(w1158));
+    let w1162 = w475 * w665;
+    let w1163 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w647), F64x4::from(w1162));
+    let w1164 = w1163 * w475;
+    let w1165 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w1159), F64x4::from(w481), F64x4::from(w1164));
+    let w1167 = w1165 + 0.19605144433035043;
+    let w1168 = w1167 + w502;
+    let w1169 = w1168 - w493;
+    let w1170 = w1169 - w493;
+    let w1171 = 0.0015294237064317126 + w1170;
+    let w1173 = w475 * w566;
+    let w1174 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w526), F64x4::from(w1173));
+    let w1176 = w1174 - w719;
+    let w1178 = w475 * w767;
+    let w1179 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w763), F64x4::from(w1178));
+    let w1181 = 0.181965 * w451;
+    let w1182 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0213003), F64x4::from(w756), F64x4::from(w1181));
+    let w1183 = w1179 + w1182;
+    let w1185 = w475 * w821;
+    let w1186 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w814), F64x4::from(w1185));
+    let w1188 = 0.181965 * w810;
+    let w1189 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0213003), F64x4::from(w802), F64x4::from(w1188));
+    let w1190 = w1186 - w1189;
+    let w1192 = w475 * w899;
+    let w1193 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w887), F64x4::from(w1192));
+    let w1195 = 0.181965 * w883;
+    let w1196 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0213003), F64x4::from(w873), F64x4::from(w1195));
+    let w1197 = w1193 + w1196;
+    let w1199 = w475 * w1007;
+    let w1200 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w481), F64x4::from(w995), F64x4::from(w1199));
+    let w1202 = 0.181965 * w991;
+    let w1203 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(-0.0213003), F64x4::from(w981), F64x4::from(w1202));
+    let w1204 = w1200 + w1203;
+    mass_matrix[0][0] = F64x4::from(w712);
+    mass_matrix[0][1] = F64x4::from(w739);
+    mass_matrix[0][2] = F64x4::from(w752);
+    mass_matrix[0][3] = F64x4::from(w782);
+    mass_matrix[0][4] = F64x4::from(w836);
+    mass_matrix[0][5] = F64x4::from(w914);
+    mass_matrix[0][6] = F64x4::from(w1022);
+    mass_matrix[1][0] = F64x4::from(w739);
+    mass_matrix[1][1] = F64x4::from(w1171);
+    mass_matrix[1][2] = F64x4::from(w1176);
+    mass_matrix[1][3] = F64x4::from(w1183);
+    mass_matrix[1][4] = F64x4::from(w1190);
+    mass_matrix[1][5] = F64x4::from(w1197);
+    mass_matrix[1][6] = F64x4::from(w1204);
+    mass_matrix[2][0] = F64x4::from(w752);
+    mass_matrix[2][1] = F64x4::from(w1176);
+    mass_matrix[2][2] = F64x4::from(w470);
+    mass_matrix[2][3] = F64x4::from(w753);
+    mass_matrix[2][4] = F64x4::from(w795);
+    mass_matrix[2][5] = F64x4::from(w866);
+    mass_matrix[2][6] = F64x4::from(w974);
+    mass_matrix[3][0] = F64x4::from(w782);
+    mass_matrix[3][1] = F64x4::from(w1183);
+    mass_matrix[3][2] = F64x4::from(w753);
+    mass_matrix[3][3] = F64x4::from(w659);
+    mass_matrix[3][4] = F64x4::from(w817);
+    mass_matrix[3][5] = F64x4::from(w895);
+    mass_matrix[3][6] = F64x4::from(w1003);
+    mass_matrix[4][0] = F64x4::from(w836);
+    mass_matrix[4][1] = F64x4::from(w1190);
+    mass_matrix[4][2] = F64x4::from(w795);
+    mass_matrix[4][3] = F64x4::from(w817);
+    mass_matrix[4][4] = F64x4::from(w228);
+    mass_matrix[4][5] = F64x4::from(w837);
+    mass_matrix[4][6] = F64x4::from(w933);
+    mass_matrix[5][0] = F64x4::from(w914);
+    mass_matrix[5][1] = F64x4::from(w1197);
+    mass_matrix[5][2] = F64x4::from(w866);
+    mass_matrix[5][3] = F64x4::from(w895);
+    mass_matrix[5][4] = F64x4::from(w837);
+    mass_matrix[5][5] = F64x4::from(w417);
+    mass_matrix[5][6] = F64x4::from(w955);
+    mass_matrix[6][0] = F64x4::from(w1022);
+    mass_matrix[6][1] = F64x4::from(w1204);
+    mass_matrix[6][2] = F64x4::from(w974);
+    mass_matrix[6][3] = F64x4::from(w1003);
+    mass_matrix[6][4] = F64x4::from(w933);
+    mass_matrix[6][5] = F64x4::from(w955);
+    mass_matrix[6][6] = F64x4::from(w49);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: columns 7..8 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 18],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w508 = shared[0];
+    let w2 = shared[1];
+    let w266 = shared[2];
+    let w6 = shared[3];
+    let w84 = shared[4];
+    let w10 = shared[5];
+    let w18 = shared[6];
+    let w15 = shared[7];
+    let w34 = shared[8];
+    let w40 = shared[9];
+    let w61 = shared[10];
+    let w54 = shared[11];
+    let w107 = shared[12];
+    let w161 = shared[13];
+    let w239 = shared[14];
+    let w233 = shared[15];
+    let w481 = shared[16];
+    let w475 = shared[17];
     let w1025 = F64x4::mul_add::<
         A,
     >(F64x4::from(-0.021127136436), F64x4::from(w18), F64x4::from(w40));
@@ -3206,64 +3396,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(0.090997), F64x4::from(w1110), F64x4::from(w1153));
     let w1155 = w1148 + w1154;
-    let w1158 = w475 * w637;
-    let w1159 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w481), F64x4::from(w625), F64x4::from(w1158));
-    let w1162 = w475 * w665;
-    let w1163 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w481), F64x4::from(w647), F64x4::from(w1162));
-    let w1164 = w1163 * w475;
-    let w1165 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w1159), F64x4::from(w481), F64x4::from(w1164));
-    let w1167 = w1165 + 0.19605144433035043;
-    let w1168 = w1167 + w502;
-    let w1169 = w1168 - w493;
-    let w1170 = w1169 - w493;
-    let w1171 = 0.0015294237064317126 + w1170;
-    let w1173 = w475 * w566;
-    let w1174 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w481), F64x4::from(w526), F64x4::from(w1173));
-    let w1176 = w1174 - w719;
-    let w1178 = w475 * w767;
-    let w1179 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w481), F64x4::from(w763), F64x4::from(w1178));
-    let w1181 = 0.181965 * w451;
-    let w1182 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(-0.0213003), F64x4::from(w756), F64x4::from(w1181));
-    let w1183 = w1179 + w1182;
-    let w1185 = w475 * w821;
-    let w1186 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w481), F64x4::from(w814), F64x4::from(w1185));
-    let w1188 = 0.181965 * w810;
-    let w1189 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(-0.0213003), F64x4::from(w802), F64x4::from(w1188));
-    let w1190 = w1186 - w1189;
-    let w1192 = w475 * w899;
-    let w1193 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w481), F64x4::from(w887), F64x4::from(w1192));
-    let w1195 = 0.181965 * w883;
-    let w1196 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(-0.0213003), F64x4::from(w873), F64x4::from(w1195));
-    let w1197 = w1193 + w1196;
-    let w1199 = w475 * w1007;
-    let w1200 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w481), F64x4::from(w995), F64x4::from(w1199));
-    let w1202 = 0.181965 * w991;
-    let w1203 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(-0.0213003), F64x4::from(w981), F64x4::from(w1202));
-    let w1204 = w1200 + w1203;
     let w1206 = w475 * w1140;
     let w1207 = F64x4::mul_add::<
         A,
@@ -3273,6 +3405,59 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(-0.0213003), F64x4::from(w1114), F64x4::from(w1209));
     let w1211 = w1207 + w1210;
+    mass_matrix[0][7] = F64x4::from(w1155);
+    mass_matrix[1][7] = F64x4::from(w1211);
+    mass_matrix[2][7] = F64x4::from(w1107);
+    mass_matrix[3][7] = F64x4::from(w1136);
+    mass_matrix[4][7] = F64x4::from(w1059);
+    mass_matrix[5][7] = F64x4::from(w1088);
+    mass_matrix[6][7] = F64x4::from(w1027);
+    mass_matrix[7][0] = F64x4::from(w1155);
+    mass_matrix[7][1] = F64x4::from(w1211);
+    mass_matrix[7][2] = F64x4::from(w1107);
+    mass_matrix[7][3] = F64x4::from(w1136);
+    mass_matrix[7][4] = F64x4::from(w1059);
+    mass_matrix[7][5] = F64x4::from(w1088);
+    mass_matrix[7][6] = F64x4::from(w1027);
+    mass_matrix[7][7] = F64x4::from(0.002078980398028048);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 2: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_2<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 18],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, _, _, _, _, _, _, _] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let w508 = shared[0];
+    let w2 = shared[1];
+    let w266 = shared[2];
+    let w6 = shared[3];
+    let w84 = shared[4];
+    let w10 = shared[5];
+    let w18 = shared[6];
+    let w15 = shared[7];
+    let w61 = shared[10];
+    let w54 = shared[11];
+    let w239 = shared[14];
+    let w233 = shared[15];
+    let w481 = shared[16];
+    let w475 = shared[17];
     let (w1241, w1214) = eomgen_core::trig::sin_cos(q0);
     let (w1223, w1216) = eomgen_core::trig::sin_cos(gamma);
     let (w1227, w1218) = eomgen_core::trig::sin_cos(psi);
@@ -5095,98 +5280,14 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w2722 = -w2518;
     let w2723 = -w2264;
     let w2724 = -w2372;
-    *mass_matrix = [
-        [
-            F64x4::from(w712),
-            F64x4::from(w739),
-            F64x4::from(w752),
-            F64x4::from(w782),
-            F64x4::from(w836),
-            F64x4::from(w914),
-            F64x4::from(w1022),
-            F64x4::from(w1155),
-        ],
-        [
-            F64x4::from(w739),
-            F64x4::from(w1171),
-            F64x4::from(w1176),
-            F64x4::from(w1183),
-            F64x4::from(w1190),
-            F64x4::from(w1197),
-            F64x4::from(w1204),
-            F64x4::from(w1211),
-        ],
-        [
-            F64x4::from(w752),
-            F64x4::from(w1176),
-            F64x4::from(w470),
-            F64x4::from(w753),
-            F64x4::from(w795),
-            F64x4::from(w866),
-            F64x4::from(w974),
-            F64x4::from(w1107),
-        ],
-        [
-            F64x4::from(w782),
-            F64x4::from(w1183),
-            F64x4::from(w753),
-            F64x4::from(w659),
-            F64x4::from(w817),
-            F64x4::from(w895),
-            F64x4::from(w1003),
-            F64x4::from(w1136),
-        ],
-        [
-            F64x4::from(w836),
-            F64x4::from(w1190),
-            F64x4::from(w795),
-            F64x4::from(w817),
-            F64x4::from(w228),
-            F64x4::from(w837),
-            F64x4::from(w933),
-            F64x4::from(w1059),
-        ],
-        [
-            F64x4::from(w914),
-            F64x4::from(w1197),
-            F64x4::from(w866),
-            F64x4::from(w895),
-            F64x4::from(w837),
-            F64x4::from(w417),
-            F64x4::from(w955),
-            F64x4::from(w1088),
-        ],
-        [
-            F64x4::from(w1022),
-            F64x4::from(w1204),
-            F64x4::from(w974),
-            F64x4::from(w1003),
-            F64x4::from(w933),
-            F64x4::from(w955),
-            F64x4::from(w49),
-            F64x4::from(w1027),
-        ],
-        [
-            F64x4::from(w1155),
-            F64x4::from(w1211),
-            F64x4::from(w1107),
-            F64x4::from(w1136),
-            F64x4::from(w1059),
-            F64x4::from(w1088),
-            F64x4::from(w1027),
-            F64x4::from(0.002078980398028048),
-        ],
-    ];
-    *bias = [
-        F64x4::from(w2696),
-        F64x4::from(w2718),
-        F64x4::from(w2719),
-        F64x4::from(w2720),
-        F64x4::from(w2721),
-        F64x4::from(w2722),
-        F64x4::from(w2723),
-        F64x4::from(w2724),
-    ];
+    bias[0] = F64x4::from(w2696);
+    bias[1] = F64x4::from(w2718);
+    bias[2] = F64x4::from(w2719);
+    bias[3] = F64x4::from(w2720);
+    bias[4] = F64x4::from(w2721);
+    bias[5] = F64x4::from(w2722);
+    bias[6] = F64x4::from(w2723);
+    bias[7] = F64x4::from(w2724);
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]

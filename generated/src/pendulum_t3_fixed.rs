@@ -3601,22 +3601,27 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     mass_matrix: &mut [[F64x4; DOF]; DOF],
     bias: &mut [F64x4; DOF],
 ) {
-    let [q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
+    let mut shared = [F64x4::from(0.0f64); 119];
+    mass_matrix_and_bias_x4_shared::<A>(q, qd, base, &mut shared);
+    mass_matrix_and_bias_x4_cluster_0::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_1::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_2::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_3::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_4::<A>(q, qd, base, &shared, mass_matrix);
+    mass_matrix_and_bias_x4_cluster_5::<A>(q, qd, base, &shared, bias);
+}
+/// [`mass_matrix_and_bias_x4`]: the values that two of its clusters read, into `shared`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_shared<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &mut [F64x4; 119],
+) {
+    let [_, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15, q16, q17,
     q18, q19] = *q;
-    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
-    qd15, qd16, qd17, qd18, qd19] = *qd;
-    let delta = base.angles[0];
-    let psi = base.angles[1];
-    let gamma = base.angles[2];
-    let delta_dot = base.rates[0];
-    let psi_dot = base.rates[1];
-    let gamma_dot = base.rates[2];
-    let delta_ddot = base.accelerations[0];
-    let psi_ddot = base.accelerations[1];
-    let gamma_ddot = base.accelerations[2];
-    let a_a_x = base.acceleration[0];
-    let a_a_y = base.acceleration[1];
-    let a_a_z = base.acceleration[2];
+    let _ = qd;
+    let _ = base;
     let w2 = -q1;
     let w3 = eomgen_core::trig::sin(w2);
     let (w752, w5) = eomgen_core::trig::sin_cos(q3);
@@ -4001,11 +4006,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w360 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w18), F64x4::from(w333), F64x4::from(w359));
-    let w361 = w360 * w278;
-    let w362 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w316), F64x4::from(w18), F64x4::from(w361));
-    let w364 = w362 + 0.000791015625;
     let w366 = -0.0010546875 + w218;
     let w368 = w366 + -0.00421875;
     let w370 = w223 * w247;
@@ -4017,8 +4017,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w303), F64x4::from(w296), F64x4::from(w372));
     let w374 = -0.25 * w373;
-    let w375 = w364 + w374;
-    let w376 = 8.876953125000001e-5 + w375;
     let w380 = w280 * w312;
     let w381 = F64x4::mul_add::<
         A,
@@ -4035,10 +4033,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w391 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w385), F64x4::from(w280), F64x4::from(w390));
-    let w392 = w391 * w278;
-    let w393 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w381), F64x4::from(w18), F64x4::from(w392));
     let w395 = w223 * w368;
     let w396 = F64x4::mul_add::<
         A,
@@ -4049,12 +4043,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w400 = w398 - w399;
     let w401 = w278 * w400;
     let w402 = w397 - w401;
-    let w403 = -0.125 * w402;
-    let w404 = w393 - w403;
-    let w405 = w378 * w404;
-    let w406 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w16), F64x4::from(w376), F64x4::from(w405));
     let w409 = w331 * w280;
     let w410 = F64x4::mul_add::<
         A,
@@ -4065,80 +4053,21 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w346), F64x4::from(w303), F64x4::from(w413));
     let w415 = w278 * w414;
-    let w416 = w411 - w415;
-    let w417 = w416 - w403;
     let w420 = w389 * w280;
     let w421 = F64x4::mul_add::<
         A,
     >(F64x4::from(w385), F64x4::from(w303), F64x4::from(w420));
-    let w422 = w421 + w374;
-    let w423 = -0.125 * w373;
-    let w424 = w422 - w423;
-    let w425 = w424 - w423;
-    let w426 = 8.8453125e-7 + w425;
-    let w427 = w378 * w426;
-    let w428 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w16), F64x4::from(w417), F64x4::from(w427));
-    let w429 = w428 * w378;
-    let w430 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w406), F64x4::from(w16), F64x4::from(w429));
-    let w432 = w430 + 0.0010546875;
     let w433 = -0.0010546875 + w373;
     let w435 = w433 + -0.006328125;
     let w437 = w378 * w402;
     let w438 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w16), F64x4::from(w435), F64x4::from(w437));
-    let w439 = -0.25 * w438;
-    let w440 = w432 + w439;
-    let w441 = 8.876953125000001e-5 + w440;
-    let w445 = w378 * w376;
-    let w446 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w16), F64x4::from(w404), F64x4::from(w445));
-    let w449 = w378 * w417;
-    let w450 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w16), F64x4::from(w426), F64x4::from(w449));
-    let w451 = w450 * w378;
-    let w452 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w446), F64x4::from(w16), F64x4::from(w451));
     let w454 = w378 * w435;
     let w455 = F64x4::mul_add::<
         A,
     >(F64x4::from(w16), F64x4::from(w402), F64x4::from(w454));
-    let w456 = -0.125 * w455;
-    let w457 = w452 - w456;
-    let w458 = w443 * w457;
-    let w459 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w14), F64x4::from(w441), F64x4::from(w458));
-    let w462 = w406 * w378;
-    let w463 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w428), F64x4::from(w16), F64x4::from(w462));
-    let w464 = w463 - w456;
-    let w467 = w446 * w378;
-    let w468 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w450), F64x4::from(w16), F64x4::from(w467));
-    let w469 = w468 + w439;
     let w470 = -0.125 * w438;
-    let w471 = w469 - w470;
-    let w472 = w471 - w470;
-    let w473 = 8.8453125e-7 + w472;
-    let w474 = w443 * w473;
-    let w475 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w14), F64x4::from(w464), F64x4::from(w474));
-    let w476 = w475 * w443;
-    let w477 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w459), F64x4::from(w14), F64x4::from(w476));
-    let w478 = w12 * w477;
     let w479 = -q7;
     let w480 = eomgen_core::trig::sin(w479);
     let w482 = eomgen_core::trig::cos(q8);
@@ -4150,10 +4079,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w489 = F64x4::mul_add::<
         A,
     >(F64x4::from(w278), F64x4::from(w333), F64x4::from(w488));
-    let w490 = w489 * w278;
-    let w491 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w485), F64x4::from(w18), F64x4::from(w490));
     let w494 = w18 * w414;
     let w495 = F64x4::mul_add::<
         A,
@@ -4163,40 +4088,8 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w278), F64x4::from(w396), F64x4::from(w497));
     let w499 = -0.125 * w498;
-    let w500 = w495 - w499;
-    let w501 = w500 * w378;
-    let w502 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w491), F64x4::from(w16), F64x4::from(w501));
-    let w505 = w491 * w378;
-    let w506 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w500), F64x4::from(w16), F64x4::from(w505));
-    let w507 = w506 - w499;
-    let w508 = w507 * w443;
-    let w509 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w502), F64x4::from(w14), F64x4::from(w508));
-    let w510 = w482 * w509;
     let w511 = -q8;
     let w512 = eomgen_core::trig::sin(w511);
-    let w514 = w443 * w441;
-    let w515 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w14), F64x4::from(w457), F64x4::from(w514));
-    let w518 = w443 * w464;
-    let w519 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w14), F64x4::from(w473), F64x4::from(w518));
-    let w520 = w519 * w443;
-    let w521 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w515), F64x4::from(w14), F64x4::from(w520));
-    let w522 = w512 * w521;
-    let w523 = w510 - w522;
-    let w525 = F64x4::neg_mul_add::<
-        A,
-    >(F64x4::from(w480), F64x4::from(w523), F64x4::from(w478));
     let w528 = w360 * w18;
     let w529 = F64x4::mul_add::<
         A,
@@ -4215,6 +4108,315 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w540 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w16), F64x4::from(w534), F64x4::from(w539));
+    let w552 = w489 * w18;
+    let w553 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w485), F64x4::from(w278), F64x4::from(w552));
+    let w554 = w553 + 0.000791015625;
+    let w555 = w554 + w374;
+    let w556 = 8.789625e-5 + w555;
+    let w562 = w443 * w536;
+    let w589 = w443 * w455;
+    let w613 = w14 * w455;
+    let w651 = -q4;
+    let w652 = eomgen_core::trig::sin(w651);
+    let w654 = eomgen_core::trig::cos(q5);
+    let w676 = -q5;
+    let w677 = eomgen_core::trig::sin(w676);
+    let w806 = eomgen_core::trig::cos(q1);
+    let w808 = eomgen_core::trig::cos(q2);
+    let w830 = -q2;
+    let w831 = eomgen_core::trig::sin(w830);
+    shared[0] = F64x4::from(w3);
+    shared[1] = F64x4::from(w752);
+    shared[2] = F64x4::from(w5);
+    shared[3] = F64x4::from(w8);
+    shared[4] = F64x4::from(w597);
+    shared[5] = F64x4::from(w10);
+    shared[6] = F64x4::from(w12);
+    shared[7] = F64x4::from(w443);
+    shared[8] = F64x4::from(w14);
+    shared[9] = F64x4::from(w378);
+    shared[10] = F64x4::from(w16);
+    shared[11] = F64x4::from(w18);
+    shared[12] = F64x4::from(w223);
+    shared[13] = F64x4::from(w20);
+    shared[14] = F64x4::from(w22);
+    shared[15] = F64x4::from(w79);
+    shared[16] = F64x4::from(w24);
+    shared[17] = F64x4::from(w26);
+    shared[18] = F64x4::from(w32);
+    shared[19] = F64x4::from(w28);
+    shared[20] = F64x4::from(w35);
+    shared[21] = F64x4::from(w38);
+    shared[22] = F64x4::from(w41);
+    shared[23] = F64x4::from(w49);
+    shared[24] = F64x4::from(w56);
+    shared[25] = F64x4::from(w57);
+    shared[26] = F64x4::from(w73);
+    shared[27] = F64x4::from(w74);
+    shared[28] = F64x4::from(w80);
+    shared[29] = F64x4::from(w82);
+    shared[30] = F64x4::from(w90);
+    shared[31] = F64x4::from(w92);
+    shared[32] = F64x4::from(w94);
+    shared[33] = F64x4::from(w95);
+    shared[34] = F64x4::from(w101);
+    shared[35] = F64x4::from(w105);
+    shared[36] = F64x4::from(w111);
+    shared[37] = F64x4::from(w120);
+    shared[38] = F64x4::from(w121);
+    shared[39] = F64x4::from(w123);
+    shared[40] = F64x4::from(w125);
+    shared[41] = F64x4::from(w126);
+    shared[42] = F64x4::from(w127);
+    shared[43] = F64x4::from(w138);
+    shared[44] = F64x4::from(w141);
+    shared[45] = F64x4::from(w142);
+    shared[46] = F64x4::from(w146);
+    shared[47] = F64x4::from(w148);
+    shared[48] = F64x4::from(w158);
+    shared[49] = F64x4::from(w172);
+    shared[50] = F64x4::from(w185);
+    shared[51] = F64x4::from(w191);
+    shared[52] = F64x4::from(w216);
+    shared[53] = F64x4::from(w218);
+    shared[54] = F64x4::from(w226);
+    shared[55] = F64x4::from(w230);
+    shared[56] = F64x4::from(w241);
+    shared[57] = F64x4::from(w242);
+    shared[58] = F64x4::from(w243);
+    shared[59] = F64x4::from(w244);
+    shared[60] = F64x4::from(w246);
+    shared[61] = F64x4::from(w256);
+    shared[62] = F64x4::from(w260);
+    shared[63] = F64x4::from(w266);
+    shared[64] = F64x4::from(w275);
+    shared[65] = F64x4::from(w276);
+    shared[66] = F64x4::from(w278);
+    shared[67] = F64x4::from(w280);
+    shared[68] = F64x4::from(w281);
+    shared[69] = F64x4::from(w293);
+    shared[70] = F64x4::from(w296);
+    shared[71] = F64x4::from(w297);
+    shared[72] = F64x4::from(w301);
+    shared[73] = F64x4::from(w303);
+    shared[74] = F64x4::from(w313);
+    shared[75] = F64x4::from(w316);
+    shared[76] = F64x4::from(w327);
+    shared[77] = F64x4::from(w340);
+    shared[78] = F64x4::from(w346);
+    shared[79] = F64x4::from(w360);
+    shared[80] = F64x4::from(w371);
+    shared[81] = F64x4::from(w373);
+    shared[82] = F64x4::from(w374);
+    shared[83] = F64x4::from(w381);
+    shared[84] = F64x4::from(w385);
+    shared[85] = F64x4::from(w391);
+    shared[86] = F64x4::from(w396);
+    shared[87] = F64x4::from(w397);
+    shared[88] = F64x4::from(w398);
+    shared[89] = F64x4::from(w399);
+    shared[90] = F64x4::from(w401);
+    shared[91] = F64x4::from(w402);
+    shared[92] = F64x4::from(w411);
+    shared[93] = F64x4::from(w415);
+    shared[94] = F64x4::from(w421);
+    shared[95] = F64x4::from(w438);
+    shared[96] = F64x4::from(w455);
+    shared[97] = F64x4::from(w470);
+    shared[98] = F64x4::from(w480);
+    shared[99] = F64x4::from(w482);
+    shared[100] = F64x4::from(w483);
+    shared[101] = F64x4::from(w485);
+    shared[102] = F64x4::from(w489);
+    shared[103] = F64x4::from(w495);
+    shared[104] = F64x4::from(w498);
+    shared[105] = F64x4::from(w499);
+    shared[106] = F64x4::from(w512);
+    shared[107] = F64x4::from(w537);
+    shared[108] = F64x4::from(w540);
+    shared[109] = F64x4::from(w556);
+    shared[110] = F64x4::from(w562);
+    shared[111] = F64x4::from(w589);
+    shared[112] = F64x4::from(w613);
+    shared[113] = F64x4::from(w652);
+    shared[114] = F64x4::from(w654);
+    shared[115] = F64x4::from(w677);
+    shared[116] = F64x4::from(w806);
+    shared[117] = F64x4::from(w808);
+    shared[118] = F64x4::from(w831);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 0: columns 0..10 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_0<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 119],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w3 = shared[0];
+    let w752 = shared[1];
+    let w5 = shared[2];
+    let w8 = shared[3];
+    let w597 = shared[4];
+    let w10 = shared[5];
+    let w12 = shared[6];
+    let w443 = shared[7];
+    let w14 = shared[8];
+    let w378 = shared[9];
+    let w16 = shared[10];
+    let w18 = shared[11];
+    let w278 = shared[66];
+    let w316 = shared[75];
+    let w360 = shared[79];
+    let w373 = shared[81];
+    let w374 = shared[82];
+    let w381 = shared[83];
+    let w391 = shared[85];
+    let w402 = shared[91];
+    let w411 = shared[92];
+    let w415 = shared[93];
+    let w421 = shared[94];
+    let w438 = shared[95];
+    let w455 = shared[96];
+    let w470 = shared[97];
+    let w480 = shared[98];
+    let w482 = shared[99];
+    let w485 = shared[101];
+    let w489 = shared[102];
+    let w495 = shared[103];
+    let w498 = shared[104];
+    let w499 = shared[105];
+    let w512 = shared[106];
+    let w537 = shared[107];
+    let w540 = shared[108];
+    let w556 = shared[109];
+    let w562 = shared[110];
+    let w589 = shared[111];
+    let w613 = shared[112];
+    let w652 = shared[113];
+    let w654 = shared[114];
+    let w677 = shared[115];
+    let w806 = shared[116];
+    let w808 = shared[117];
+    let w831 = shared[118];
+    let w361 = w360 * w278;
+    let w362 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w316), F64x4::from(w18), F64x4::from(w361));
+    let w364 = w362 + 0.000791015625;
+    let w375 = w364 + w374;
+    let w376 = 8.876953125000001e-5 + w375;
+    let w392 = w391 * w278;
+    let w393 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w381), F64x4::from(w18), F64x4::from(w392));
+    let w403 = -0.125 * w402;
+    let w404 = w393 - w403;
+    let w405 = w378 * w404;
+    let w406 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w376), F64x4::from(w405));
+    let w416 = w411 - w415;
+    let w417 = w416 - w403;
+    let w422 = w421 + w374;
+    let w423 = -0.125 * w373;
+    let w424 = w422 - w423;
+    let w425 = w424 - w423;
+    let w426 = 8.8453125e-7 + w425;
+    let w427 = w378 * w426;
+    let w428 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w417), F64x4::from(w427));
+    let w429 = w428 * w378;
+    let w430 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w406), F64x4::from(w16), F64x4::from(w429));
+    let w432 = w430 + 0.0010546875;
+    let w439 = -0.25 * w438;
+    let w440 = w432 + w439;
+    let w441 = 8.876953125000001e-5 + w440;
+    let w445 = w378 * w376;
+    let w446 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w404), F64x4::from(w445));
+    let w449 = w378 * w417;
+    let w450 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w16), F64x4::from(w426), F64x4::from(w449));
+    let w451 = w450 * w378;
+    let w452 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w446), F64x4::from(w16), F64x4::from(w451));
+    let w456 = -0.125 * w455;
+    let w457 = w452 - w456;
+    let w458 = w443 * w457;
+    let w459 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w441), F64x4::from(w458));
+    let w462 = w406 * w378;
+    let w463 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w428), F64x4::from(w16), F64x4::from(w462));
+    let w464 = w463 - w456;
+    let w467 = w446 * w378;
+    let w468 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w450), F64x4::from(w16), F64x4::from(w467));
+    let w469 = w468 + w439;
+    let w471 = w469 - w470;
+    let w472 = w471 - w470;
+    let w473 = 8.8453125e-7 + w472;
+    let w474 = w443 * w473;
+    let w475 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w464), F64x4::from(w474));
+    let w476 = w475 * w443;
+    let w477 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w459), F64x4::from(w14), F64x4::from(w476));
+    let w478 = w12 * w477;
+    let w490 = w489 * w278;
+    let w491 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w485), F64x4::from(w18), F64x4::from(w490));
+    let w500 = w495 - w499;
+    let w501 = w500 * w378;
+    let w502 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w491), F64x4::from(w16), F64x4::from(w501));
+    let w505 = w491 * w378;
+    let w506 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w500), F64x4::from(w16), F64x4::from(w505));
+    let w507 = w506 - w499;
+    let w508 = w507 * w443;
+    let w509 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w502), F64x4::from(w14), F64x4::from(w508));
+    let w510 = w482 * w509;
+    let w514 = w443 * w441;
+    let w515 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w457), F64x4::from(w514));
+    let w518 = w443 * w464;
+    let w519 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w14), F64x4::from(w473), F64x4::from(w518));
+    let w520 = w519 * w443;
+    let w521 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w515), F64x4::from(w14), F64x4::from(w520));
+    let w522 = w512 * w521;
+    let w523 = w510 - w522;
+    let w525 = F64x4::neg_mul_add::<
+        A,
+    >(F64x4::from(w480), F64x4::from(w523), F64x4::from(w478));
     let w541 = w540 - w499;
     let w543 = F64x4::mul_add::<
         A,
@@ -4227,17 +4429,9 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w549 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w543), F64x4::from(w482), F64x4::from(w548));
-    let w552 = w489 * w18;
-    let w553 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w485), F64x4::from(w278), F64x4::from(w552));
-    let w554 = w553 + 0.000791015625;
-    let w555 = w554 + w374;
-    let w556 = 8.789625e-5 + w555;
     let w557 = w556 + 0.0010546875;
     let w558 = w557 + w439;
     let w559 = 8.789625e-5 + w558;
-    let w562 = w443 * w536;
     let w563 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w14), F64x4::from(w541), F64x4::from(w562));
@@ -4272,7 +4466,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w583 = w581 + 0.001318359375;
     let w585 = -0.0010546875 + w438;
     let w587 = w585 + -0.0084375;
-    let w589 = w443 * w455;
     let w590 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w14), F64x4::from(w587), F64x4::from(w589));
@@ -4303,7 +4496,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w612 = F64x4::mul_sub::<
         A,
     >(F64x4::from(w600), F64x4::from(w12), F64x4::from(w611));
-    let w613 = w14 * w455;
     let w615 = F64x4::mul_add::<
         A,
     >(F64x4::from(w443), F64x4::from(w587), F64x4::from(w613));
@@ -4349,9 +4541,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w625), F64x4::from(w10), F64x4::from(w648));
     let w650 = w8 * w649;
-    let w651 = -q4;
-    let w652 = eomgen_core::trig::sin(w651);
-    let w654 = eomgen_core::trig::cos(q5);
     let w655 = w480 * w477;
     let w657 = F64x4::mul_add::<
         A,
@@ -4379,8 +4568,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w663), F64x4::from(w10), F64x4::from(w673));
     let w675 = w654 * w674;
-    let w676 = -q5;
-    let w677 = eomgen_core::trig::sin(w676);
     let w679 = w597 * w595;
     let w680 = F64x4::mul_sub::<
         A,
@@ -4538,8 +4725,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w780), F64x4::from(w5), F64x4::from(w803));
     let w805 = w3 * w804;
-    let w806 = eomgen_core::trig::cos(q1);
-    let w808 = eomgen_core::trig::cos(q2);
     let w809 = w652 * w649;
     let w811 = F64x4::mul_add::<
         A,
@@ -4567,8 +4752,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w817), F64x4::from(w5), F64x4::from(w827));
     let w829 = w808 * w828;
-    let w830 = -q2;
-    let w831 = eomgen_core::trig::sin(w830);
     let w833 = w752 * w750;
     let w834 = F64x4::mul_sub::<
         A,
@@ -5160,6 +5343,228 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1287 = F64x4::mul_add::<
         A,
     >(F64x4::from(-0.125), F64x4::from(w1285), F64x4::from(w1270));
+    let w2932 = w808 * w872;
+    let w2933 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w868), F64x4::from(w2932));
+    let w2936 = w808 * w882;
+    let w2937 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w878), F64x4::from(w2936));
+    let w2938 = w2937 * w808;
+    let w2939 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w2933), F64x4::from(w831), F64x4::from(w2938));
+    let w2941 = w808 * w840;
+    let w2942 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w828), F64x4::from(w2941));
+    let w2943 = -w2933;
+    let w2945 = w808 * w956;
+    let w2946 = F64x4::mul_sub::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w952), F64x4::from(w2945));
+    let w2947 = -w2946;
+    let w2949 = w808 * w986;
+    let w2950 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w977), F64x4::from(w2949));
+    let w2951 = -w2950;
+    let w2953 = w808 * w1035;
+    let w2954 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1031), F64x4::from(w2953));
+    let w2955 = -w2954;
+    let w2957 = w808 * w1102;
+    let w2958 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1098), F64x4::from(w2957));
+    let w2959 = -w2958;
+    let w2961 = w808 * w1181;
+    let w2962 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1177), F64x4::from(w2961));
+    let w2963 = -w2962;
+    let w2965 = w808 * w1266;
+    let w2966 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1262), F64x4::from(w2965));
+    let w2967 = -w2966;
+    let w3008 = -w855;
+    let w3009 = -w948;
+    let w3010 = -w1022;
+    let w3011 = -w1089;
+    let w3012 = -w1168;
+    let w3013 = -w1253;
+    let w3024 = -w759;
+    let w3025 = -w1087;
+    let w3026 = -w1141;
+    let w3027 = -w1251;
+    let w3038 = -w701;
+    let w3039 = -w1061;
+    let w3040 = -w1215;
+    let w3051 = -w604;
+    let w3062 = -w543;
+    mass_matrix[0][0] = F64x4::from(w904);
+    mass_matrix[0][1] = F64x4::from(w924);
+    mass_matrix[0][2] = F64x4::from(w931);
+    mass_matrix[0][3] = F64x4::from(w941);
+    mass_matrix[0][4] = F64x4::from(w970);
+    mass_matrix[0][5] = F64x4::from(w1009);
+    mass_matrix[0][6] = F64x4::from(w1054);
+    mass_matrix[0][7] = F64x4::from(w1123);
+    mass_matrix[0][8] = F64x4::from(w1202);
+    mass_matrix[0][9] = F64x4::from(w1287);
+    mass_matrix[1][0] = F64x4::from(w924);
+    mass_matrix[1][1] = F64x4::from(w2939);
+    mass_matrix[1][2] = F64x4::from(w2942);
+    mass_matrix[1][3] = F64x4::from(w2943);
+    mass_matrix[1][4] = F64x4::from(w2947);
+    mass_matrix[1][5] = F64x4::from(w2951);
+    mass_matrix[1][6] = F64x4::from(w2955);
+    mass_matrix[1][7] = F64x4::from(w2959);
+    mass_matrix[1][8] = F64x4::from(w2963);
+    mass_matrix[1][9] = F64x4::from(w2967);
+    mass_matrix[2][0] = F64x4::from(w931);
+    mass_matrix[2][1] = F64x4::from(w2942);
+    mass_matrix[2][2] = F64x4::from(w804);
+    mass_matrix[2][3] = F64x4::from(w3008);
+    mass_matrix[2][4] = F64x4::from(w3009);
+    mass_matrix[2][5] = F64x4::from(w992);
+    mass_matrix[2][6] = F64x4::from(w3010);
+    mass_matrix[2][7] = F64x4::from(w3011);
+    mass_matrix[2][8] = F64x4::from(w3012);
+    mass_matrix[2][9] = F64x4::from(w3013);
+    mass_matrix[3][0] = F64x4::from(w941);
+    mass_matrix[3][1] = F64x4::from(w2943);
+    mass_matrix[3][2] = F64x4::from(w3008);
+    mass_matrix[3][3] = F64x4::from(w868);
+    mass_matrix[3][4] = F64x4::from(w952);
+    mass_matrix[3][5] = F64x4::from(w977);
+    mass_matrix[3][6] = F64x4::from(w1031);
+    mass_matrix[3][7] = F64x4::from(w1098);
+    mass_matrix[3][8] = F64x4::from(w1177);
+    mass_matrix[3][9] = F64x4::from(w1262);
+    mass_matrix[4][0] = F64x4::from(w970);
+    mass_matrix[4][1] = F64x4::from(w2947);
+    mass_matrix[4][2] = F64x4::from(w3009);
+    mass_matrix[4][3] = F64x4::from(w952);
+    mass_matrix[4][4] = F64x4::from(w795);
+    mass_matrix[4][5] = F64x4::from(w755);
+    mass_matrix[4][6] = F64x4::from(w3024);
+    mass_matrix[4][7] = F64x4::from(w3025);
+    mass_matrix[4][8] = F64x4::from(w3026);
+    mass_matrix[4][9] = F64x4::from(w3027);
+    mass_matrix[5][0] = F64x4::from(w1009);
+    mass_matrix[5][1] = F64x4::from(w2951);
+    mass_matrix[5][2] = F64x4::from(w992);
+    mass_matrix[5][3] = F64x4::from(w977);
+    mass_matrix[5][4] = F64x4::from(w755);
+    mass_matrix[5][5] = F64x4::from(w649);
+    mass_matrix[5][6] = F64x4::from(w3038);
+    mass_matrix[5][7] = F64x4::from(w3039);
+    mass_matrix[5][8] = F64x4::from(w1145);
+    mass_matrix[5][9] = F64x4::from(w3040);
+    mass_matrix[6][0] = F64x4::from(w1054);
+    mass_matrix[6][1] = F64x4::from(w2955);
+    mass_matrix[6][2] = F64x4::from(w3010);
+    mass_matrix[6][3] = F64x4::from(w1031);
+    mass_matrix[6][4] = F64x4::from(w3024);
+    mass_matrix[6][5] = F64x4::from(w3038);
+    mass_matrix[6][6] = F64x4::from(w714);
+    mass_matrix[6][7] = F64x4::from(w1065);
+    mass_matrix[6][8] = F64x4::from(w1130);
+    mass_matrix[6][9] = F64x4::from(w1224);
+    mass_matrix[7][0] = F64x4::from(w1123);
+    mass_matrix[7][1] = F64x4::from(w2959);
+    mass_matrix[7][2] = F64x4::from(w3011);
+    mass_matrix[7][3] = F64x4::from(w1098);
+    mass_matrix[7][4] = F64x4::from(w3025);
+    mass_matrix[7][5] = F64x4::from(w3039);
+    mass_matrix[7][6] = F64x4::from(w1065);
+    mass_matrix[7][7] = F64x4::from(w640);
+    mass_matrix[7][8] = F64x4::from(w600);
+    mass_matrix[7][9] = F64x4::from(w3051);
+    mass_matrix[8][0] = F64x4::from(w1202);
+    mass_matrix[8][1] = F64x4::from(w2963);
+    mass_matrix[8][2] = F64x4::from(w3012);
+    mass_matrix[8][3] = F64x4::from(w1177);
+    mass_matrix[8][4] = F64x4::from(w3026);
+    mass_matrix[8][5] = F64x4::from(w1145);
+    mass_matrix[8][6] = F64x4::from(w1130);
+    mass_matrix[8][7] = F64x4::from(w600);
+    mass_matrix[8][8] = F64x4::from(w477);
+    mass_matrix[8][9] = F64x4::from(w3062);
+    mass_matrix[9][0] = F64x4::from(w1287);
+    mass_matrix[9][1] = F64x4::from(w2967);
+    mass_matrix[9][2] = F64x4::from(w3013);
+    mass_matrix[9][3] = F64x4::from(w1262);
+    mass_matrix[9][4] = F64x4::from(w3027);
+    mass_matrix[9][5] = F64x4::from(w3040);
+    mass_matrix[9][6] = F64x4::from(w1224);
+    mass_matrix[9][7] = F64x4::from(w3051);
+    mass_matrix[9][8] = F64x4::from(w3062);
+    mass_matrix[9][9] = F64x4::from(w559);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 1: columns 10..13 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_1<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 119],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w3 = shared[0];
+    let w752 = shared[1];
+    let w5 = shared[2];
+    let w8 = shared[3];
+    let w597 = shared[4];
+    let w10 = shared[5];
+    let w12 = shared[6];
+    let w443 = shared[7];
+    let w14 = shared[8];
+    let w378 = shared[9];
+    let w16 = shared[10];
+    let w18 = shared[11];
+    let w275 = shared[64];
+    let w276 = shared[65];
+    let w278 = shared[66];
+    let w301 = shared[72];
+    let w313 = shared[74];
+    let w373 = shared[81];
+    let w381 = shared[83];
+    let w397 = shared[87];
+    let w398 = shared[88];
+    let w399 = shared[89];
+    let w401 = shared[90];
+    let w411 = shared[92];
+    let w415 = shared[93];
+    let w421 = shared[94];
+    let w438 = shared[95];
+    let w470 = shared[97];
+    let w480 = shared[98];
+    let w482 = shared[99];
+    let w483 = shared[100];
+    let w495 = shared[103];
+    let w498 = shared[104];
+    let w499 = shared[105];
+    let w512 = shared[106];
+    let w537 = shared[107];
+    let w540 = shared[108];
+    let w556 = shared[109];
+    let w562 = shared[110];
+    let w589 = shared[111];
+    let w613 = shared[112];
+    let w652 = shared[113];
+    let w654 = shared[114];
+    let w677 = shared[115];
+    let w806 = shared[116];
+    let w808 = shared[117];
+    let w831 = shared[118];
     let w1289 = F64x4::mul_add::<
         A,
     >(F64x4::from(w443), F64x4::from(w540), F64x4::from(w537));
@@ -5634,6 +6039,169 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w1647 = F64x4::mul_add::<
         A,
     >(F64x4::from(-0.125), F64x4::from(w1645), F64x4::from(w1630));
+    let w2969 = w808 * w1368;
+    let w2970 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1364), F64x4::from(w2969));
+    let w2971 = -w2970;
+    let w2973 = w808 * w1492;
+    let w2974 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1488), F64x4::from(w2973));
+    let w2975 = -w2974;
+    let w2977 = w808 * w1626;
+    let w2978 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1622), F64x4::from(w2977));
+    let w2979 = -w2978;
+    let w3014 = -w1355;
+    let w3015 = -w1479;
+    let w3016 = -w1613;
+    let w3028 = -w1353;
+    let w3029 = -w1477;
+    let w3030 = -w1611;
+    let w3041 = -w1317;
+    let w3042 = -w1439;
+    let w3043 = -w1573;
+    let w3052 = -w1315;
+    let w3053 = -w1437;
+    let w3054 = -w1571;
+    let w3063 = -w1289;
+    let w3064 = -w1403;
+    let w3065 = -w1530;
+    mass_matrix[0][10] = F64x4::from(w1389);
+    mass_matrix[0][11] = F64x4::from(w1513);
+    mass_matrix[0][12] = F64x4::from(w1647);
+    mass_matrix[1][10] = F64x4::from(w2971);
+    mass_matrix[1][11] = F64x4::from(w2975);
+    mass_matrix[1][12] = F64x4::from(w2979);
+    mass_matrix[2][10] = F64x4::from(w3014);
+    mass_matrix[2][11] = F64x4::from(w3015);
+    mass_matrix[2][12] = F64x4::from(w3016);
+    mass_matrix[3][10] = F64x4::from(w1364);
+    mass_matrix[3][11] = F64x4::from(w1488);
+    mass_matrix[3][12] = F64x4::from(w1622);
+    mass_matrix[4][10] = F64x4::from(w3028);
+    mass_matrix[4][11] = F64x4::from(w3029);
+    mass_matrix[4][12] = F64x4::from(w3030);
+    mass_matrix[5][10] = F64x4::from(w3041);
+    mass_matrix[5][11] = F64x4::from(w3042);
+    mass_matrix[5][12] = F64x4::from(w3043);
+    mass_matrix[6][10] = F64x4::from(w1326);
+    mass_matrix[6][11] = F64x4::from(w1448);
+    mass_matrix[6][12] = F64x4::from(w1582);
+    mass_matrix[7][10] = F64x4::from(w3052);
+    mass_matrix[7][11] = F64x4::from(w3053);
+    mass_matrix[7][12] = F64x4::from(w3054);
+    mass_matrix[8][10] = F64x4::from(w3063);
+    mass_matrix[8][11] = F64x4::from(w3064);
+    mass_matrix[8][12] = F64x4::from(w3065);
+    mass_matrix[9][10] = F64x4::from(w1291);
+    mass_matrix[9][11] = F64x4::from(w1410);
+    mass_matrix[9][12] = F64x4::from(w1542);
+    mass_matrix[10][0] = F64x4::from(w1389);
+    mass_matrix[10][1] = F64x4::from(w2971);
+    mass_matrix[10][2] = F64x4::from(w3014);
+    mass_matrix[10][3] = F64x4::from(w1364);
+    mass_matrix[10][4] = F64x4::from(w3028);
+    mass_matrix[10][5] = F64x4::from(w3041);
+    mass_matrix[10][6] = F64x4::from(w1326);
+    mass_matrix[10][7] = F64x4::from(w3052);
+    mass_matrix[10][8] = F64x4::from(w3063);
+    mass_matrix[10][9] = F64x4::from(w1291);
+    mass_matrix[10][10] = F64x4::from(w556);
+    mass_matrix[10][11] = F64x4::from(w1407);
+    mass_matrix[10][12] = F64x4::from(w1536);
+    mass_matrix[11][0] = F64x4::from(w1513);
+    mass_matrix[11][1] = F64x4::from(w2975);
+    mass_matrix[11][2] = F64x4::from(w3015);
+    mass_matrix[11][3] = F64x4::from(w1488);
+    mass_matrix[11][4] = F64x4::from(w3029);
+    mass_matrix[11][5] = F64x4::from(w3042);
+    mass_matrix[11][6] = F64x4::from(w1448);
+    mass_matrix[11][7] = F64x4::from(w3053);
+    mass_matrix[11][8] = F64x4::from(w3064);
+    mass_matrix[11][9] = F64x4::from(w1410);
+    mass_matrix[11][10] = F64x4::from(w1407);
+    mass_matrix[11][11] = F64x4::from(w421);
+    mass_matrix[11][12] = F64x4::from(w381);
+    mass_matrix[12][0] = F64x4::from(w1647);
+    mass_matrix[12][1] = F64x4::from(w2979);
+    mass_matrix[12][2] = F64x4::from(w3016);
+    mass_matrix[12][3] = F64x4::from(w1622);
+    mass_matrix[12][4] = F64x4::from(w3030);
+    mass_matrix[12][5] = F64x4::from(w3043);
+    mass_matrix[12][6] = F64x4::from(w1582);
+    mass_matrix[12][7] = F64x4::from(w3054);
+    mass_matrix[12][8] = F64x4::from(w3065);
+    mass_matrix[12][9] = F64x4::from(w1542);
+    mass_matrix[12][10] = F64x4::from(w1536);
+    mass_matrix[12][11] = F64x4::from(w381);
+    mass_matrix[12][12] = F64x4::from(w275);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 2: columns 13..16 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_2<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 119],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w3 = shared[0];
+    let w752 = shared[1];
+    let w5 = shared[2];
+    let w8 = shared[3];
+    let w597 = shared[4];
+    let w10 = shared[5];
+    let w12 = shared[6];
+    let w443 = shared[7];
+    let w14 = shared[8];
+    let w378 = shared[9];
+    let w16 = shared[10];
+    let w18 = shared[11];
+    let w223 = shared[12];
+    let w20 = shared[13];
+    let w22 = shared[14];
+    let w120 = shared[37];
+    let w121 = shared[38];
+    let w123 = shared[39];
+    let w146 = shared[46];
+    let w158 = shared[48];
+    let w218 = shared[53];
+    let w226 = shared[54];
+    let w242 = shared[57];
+    let w243 = shared[58];
+    let w244 = shared[59];
+    let w246 = shared[60];
+    let w256 = shared[61];
+    let w260 = shared[62];
+    let w266 = shared[63];
+    let w278 = shared[66];
+    let w280 = shared[67];
+    let w281 = shared[68];
+    let w293 = shared[69];
+    let w296 = shared[70];
+    let w297 = shared[71];
+    let w303 = shared[73];
+    let w327 = shared[76];
+    let w340 = shared[77];
+    let w346 = shared[78];
+    let w371 = shared[80];
+    let w385 = shared[84];
+    let w396 = shared[86];
+    let w480 = shared[98];
+    let w482 = shared[99];
+    let w512 = shared[106];
+    let w652 = shared[113];
+    let w654 = shared[114];
+    let w677 = shared[115];
+    let w806 = shared[116];
+    let w808 = shared[117];
+    let w831 = shared[118];
     let w1649 = w278 * w346;
     let w1650 = F64x4::mul_sub::<
         A,
@@ -6268,6 +6836,187 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w2125 = F64x4::mul_add::<
         A,
     >(F64x4::from(-0.125), F64x4::from(w2123), F64x4::from(w2108));
+    let w2981 = w808 * w1766;
+    let w2982 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1762), F64x4::from(w2981));
+    let w2983 = -w2982;
+    let w2985 = w808 * w1930;
+    let w2986 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w1926), F64x4::from(w2985));
+    let w2987 = -w2986;
+    let w2989 = w808 * w2104;
+    let w2990 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w2100), F64x4::from(w2989));
+    let w2991 = -w2990;
+    let w3017 = -w1753;
+    let w3018 = -w1917;
+    let w3019 = -w2091;
+    let w3031 = -w1751;
+    let w3032 = -w1915;
+    let w3033 = -w2089;
+    let w3044 = -w1713;
+    let w3045 = -w1877;
+    let w3046 = -w2051;
+    let w3055 = -w1711;
+    let w3056 = -w1875;
+    let w3057 = -w2049;
+    let w3066 = -w1667;
+    let w3067 = -w1829;
+    let w3068 = -w2003;
+    let w3073 = -w385;
+    let w3074 = -w1820;
+    let w3075 = -w1969;
+    let w3080 = -w327;
+    let w3081 = -w1794;
+    mass_matrix[0][13] = F64x4::from(w1787);
+    mass_matrix[0][14] = F64x4::from(w1951);
+    mass_matrix[0][15] = F64x4::from(w2125);
+    mass_matrix[1][13] = F64x4::from(w2983);
+    mass_matrix[1][14] = F64x4::from(w2987);
+    mass_matrix[1][15] = F64x4::from(w2991);
+    mass_matrix[2][13] = F64x4::from(w3017);
+    mass_matrix[2][14] = F64x4::from(w3018);
+    mass_matrix[2][15] = F64x4::from(w3019);
+    mass_matrix[3][13] = F64x4::from(w1762);
+    mass_matrix[3][14] = F64x4::from(w1926);
+    mass_matrix[3][15] = F64x4::from(w2100);
+    mass_matrix[4][13] = F64x4::from(w3031);
+    mass_matrix[4][14] = F64x4::from(w3032);
+    mass_matrix[4][15] = F64x4::from(w3033);
+    mass_matrix[5][13] = F64x4::from(w3044);
+    mass_matrix[5][14] = F64x4::from(w3045);
+    mass_matrix[5][15] = F64x4::from(w3046);
+    mass_matrix[6][13] = F64x4::from(w1722);
+    mass_matrix[6][14] = F64x4::from(w1886);
+    mass_matrix[6][15] = F64x4::from(w2060);
+    mass_matrix[7][13] = F64x4::from(w3055);
+    mass_matrix[7][14] = F64x4::from(w3056);
+    mass_matrix[7][15] = F64x4::from(w3057);
+    mass_matrix[8][13] = F64x4::from(w3066);
+    mass_matrix[8][14] = F64x4::from(w3067);
+    mass_matrix[8][15] = F64x4::from(w3068);
+    mass_matrix[9][13] = F64x4::from(w1682);
+    mass_matrix[9][14] = F64x4::from(w1846);
+    mass_matrix[9][15] = F64x4::from(w2020);
+    mass_matrix[10][13] = F64x4::from(w1676);
+    mass_matrix[10][14] = F64x4::from(w1838);
+    mass_matrix[10][15] = F64x4::from(w2012);
+    mass_matrix[11][13] = F64x4::from(w3073);
+    mass_matrix[11][14] = F64x4::from(w3074);
+    mass_matrix[11][15] = F64x4::from(w3075);
+    mass_matrix[12][13] = F64x4::from(w3080);
+    mass_matrix[12][14] = F64x4::from(w3081);
+    mass_matrix[12][15] = F64x4::from(w1973);
+    mass_matrix[13][0] = F64x4::from(w1787);
+    mass_matrix[13][1] = F64x4::from(w2983);
+    mass_matrix[13][2] = F64x4::from(w3017);
+    mass_matrix[13][3] = F64x4::from(w1762);
+    mass_matrix[13][4] = F64x4::from(w3031);
+    mass_matrix[13][5] = F64x4::from(w3044);
+    mass_matrix[13][6] = F64x4::from(w1722);
+    mass_matrix[13][7] = F64x4::from(w3055);
+    mass_matrix[13][8] = F64x4::from(w3066);
+    mass_matrix[13][9] = F64x4::from(w1682);
+    mass_matrix[13][10] = F64x4::from(w1676);
+    mass_matrix[13][11] = F64x4::from(w3073);
+    mass_matrix[13][12] = F64x4::from(w3080);
+    mass_matrix[13][13] = F64x4::from(w340);
+    mass_matrix[13][14] = F64x4::from(w1798);
+    mass_matrix[13][15] = F64x4::from(w1958);
+    mass_matrix[14][0] = F64x4::from(w1951);
+    mass_matrix[14][1] = F64x4::from(w2987);
+    mass_matrix[14][2] = F64x4::from(w3018);
+    mass_matrix[14][3] = F64x4::from(w1926);
+    mass_matrix[14][4] = F64x4::from(w3032);
+    mass_matrix[14][5] = F64x4::from(w3045);
+    mass_matrix[14][6] = F64x4::from(w1886);
+    mass_matrix[14][7] = F64x4::from(w3056);
+    mass_matrix[14][8] = F64x4::from(w3067);
+    mass_matrix[14][9] = F64x4::from(w1846);
+    mass_matrix[14][10] = F64x4::from(w1838);
+    mass_matrix[14][11] = F64x4::from(w3074);
+    mass_matrix[14][12] = F64x4::from(w3081);
+    mass_matrix[14][13] = F64x4::from(w1798);
+    mass_matrix[14][14] = F64x4::from(w266);
+    mass_matrix[14][15] = F64x4::from(w226);
+    mass_matrix[15][0] = F64x4::from(w2125);
+    mass_matrix[15][1] = F64x4::from(w2991);
+    mass_matrix[15][2] = F64x4::from(w3019);
+    mass_matrix[15][3] = F64x4::from(w2100);
+    mass_matrix[15][4] = F64x4::from(w3033);
+    mass_matrix[15][5] = F64x4::from(w3046);
+    mass_matrix[15][6] = F64x4::from(w2060);
+    mass_matrix[15][7] = F64x4::from(w3057);
+    mass_matrix[15][8] = F64x4::from(w3068);
+    mass_matrix[15][9] = F64x4::from(w2020);
+    mass_matrix[15][10] = F64x4::from(w2012);
+    mass_matrix[15][11] = F64x4::from(w3075);
+    mass_matrix[15][12] = F64x4::from(w1973);
+    mass_matrix[15][13] = F64x4::from(w1958);
+    mass_matrix[15][14] = F64x4::from(w226);
+    mass_matrix[15][15] = F64x4::from(w120);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 3: columns 16..18 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_3<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 119],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w3 = shared[0];
+    let w752 = shared[1];
+    let w5 = shared[2];
+    let w8 = shared[3];
+    let w597 = shared[4];
+    let w10 = shared[5];
+    let w12 = shared[6];
+    let w443 = shared[7];
+    let w14 = shared[8];
+    let w378 = shared[9];
+    let w16 = shared[10];
+    let w18 = shared[11];
+    let w223 = shared[12];
+    let w20 = shared[13];
+    let w22 = shared[14];
+    let w79 = shared[15];
+    let w24 = shared[16];
+    let w94 = shared[32];
+    let w95 = shared[33];
+    let w101 = shared[34];
+    let w105 = shared[35];
+    let w111 = shared[36];
+    let w123 = shared[39];
+    let w125 = shared[40];
+    let w138 = shared[43];
+    let w141 = shared[44];
+    let w142 = shared[45];
+    let w148 = shared[47];
+    let w172 = shared[49];
+    let w185 = shared[50];
+    let w191 = shared[51];
+    let w216 = shared[52];
+    let w230 = shared[55];
+    let w241 = shared[56];
+    let w278 = shared[66];
+    let w280 = shared[67];
+    let w303 = shared[73];
+    let w480 = shared[98];
+    let w482 = shared[99];
+    let w512 = shared[106];
+    let w652 = shared[113];
+    let w654 = shared[114];
+    let w677 = shared[115];
+    let w806 = shared[116];
+    let w808 = shared[117];
+    let w831 = shared[118];
     let w2127 = w123 * w191;
     let w2128 = F64x4::mul_sub::<
         A,
@@ -6775,6 +7524,162 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w2507 = F64x4::mul_add::<
         A,
     >(F64x4::from(-0.125), F64x4::from(w2505), F64x4::from(w2490));
+    let w2993 = w808 * w2284;
+    let w2994 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w2280), F64x4::from(w2993));
+    let w2995 = -w2994;
+    let w2997 = w808 * w2486;
+    let w2998 = F64x4::mul_add::<
+        A,
+    >(F64x4::from(w831), F64x4::from(w2482), F64x4::from(w2997));
+    let w2999 = -w2998;
+    let w3020 = -w2271;
+    let w3021 = -w2473;
+    let w3034 = -w2269;
+    let w3035 = -w2471;
+    let w3047 = -w2231;
+    let w3048 = -w2433;
+    let w3058 = -w2229;
+    let w3059 = -w2431;
+    let w3069 = -w2183;
+    let w3070 = -w2385;
+    let w3076 = -w2174;
+    let w3077 = -w2376;
+    let w3082 = -w2138;
+    let w3083 = -w2338;
+    let w3086 = -w230;
+    let w3087 = -w2336;
+    let w3090 = -w172;
+    let w3091 = -w2312;
+    mass_matrix[0][16] = F64x4::from(w2305);
+    mass_matrix[0][17] = F64x4::from(w2507);
+    mass_matrix[1][16] = F64x4::from(w2995);
+    mass_matrix[1][17] = F64x4::from(w2999);
+    mass_matrix[2][16] = F64x4::from(w3020);
+    mass_matrix[2][17] = F64x4::from(w3021);
+    mass_matrix[3][16] = F64x4::from(w2280);
+    mass_matrix[3][17] = F64x4::from(w2482);
+    mass_matrix[4][16] = F64x4::from(w3034);
+    mass_matrix[4][17] = F64x4::from(w3035);
+    mass_matrix[5][16] = F64x4::from(w3047);
+    mass_matrix[5][17] = F64x4::from(w3048);
+    mass_matrix[6][16] = F64x4::from(w2240);
+    mass_matrix[6][17] = F64x4::from(w2442);
+    mass_matrix[7][16] = F64x4::from(w3058);
+    mass_matrix[7][17] = F64x4::from(w3059);
+    mass_matrix[8][16] = F64x4::from(w3069);
+    mass_matrix[8][17] = F64x4::from(w3070);
+    mass_matrix[9][16] = F64x4::from(w2200);
+    mass_matrix[9][17] = F64x4::from(w2402);
+    mass_matrix[10][16] = F64x4::from(w2192);
+    mass_matrix[10][17] = F64x4::from(w2394);
+    mass_matrix[11][16] = F64x4::from(w3076);
+    mass_matrix[11][17] = F64x4::from(w3077);
+    mass_matrix[12][16] = F64x4::from(w3082);
+    mass_matrix[12][17] = F64x4::from(w3083);
+    mass_matrix[13][16] = F64x4::from(w2147);
+    mass_matrix[13][17] = F64x4::from(w2347);
+    mass_matrix[14][16] = F64x4::from(w3086);
+    mass_matrix[14][17] = F64x4::from(w3087);
+    mass_matrix[15][16] = F64x4::from(w3090);
+    mass_matrix[15][17] = F64x4::from(w3091);
+    mass_matrix[16][0] = F64x4::from(w2305);
+    mass_matrix[16][1] = F64x4::from(w2995);
+    mass_matrix[16][2] = F64x4::from(w3020);
+    mass_matrix[16][3] = F64x4::from(w2280);
+    mass_matrix[16][4] = F64x4::from(w3034);
+    mass_matrix[16][5] = F64x4::from(w3047);
+    mass_matrix[16][6] = F64x4::from(w2240);
+    mass_matrix[16][7] = F64x4::from(w3058);
+    mass_matrix[16][8] = F64x4::from(w3069);
+    mass_matrix[16][9] = F64x4::from(w2200);
+    mass_matrix[16][10] = F64x4::from(w2192);
+    mass_matrix[16][11] = F64x4::from(w3076);
+    mass_matrix[16][12] = F64x4::from(w3082);
+    mass_matrix[16][13] = F64x4::from(w2147);
+    mass_matrix[16][14] = F64x4::from(w3086);
+    mass_matrix[16][15] = F64x4::from(w3090);
+    mass_matrix[16][16] = F64x4::from(w185);
+    mass_matrix[16][17] = F64x4::from(w2314);
+    mass_matrix[17][0] = F64x4::from(w2507);
+    mass_matrix[17][1] = F64x4::from(w2999);
+    mass_matrix[17][2] = F64x4::from(w3021);
+    mass_matrix[17][3] = F64x4::from(w2482);
+    mass_matrix[17][4] = F64x4::from(w3035);
+    mass_matrix[17][5] = F64x4::from(w3048);
+    mass_matrix[17][6] = F64x4::from(w2442);
+    mass_matrix[17][7] = F64x4::from(w3059);
+    mass_matrix[17][8] = F64x4::from(w3070);
+    mass_matrix[17][9] = F64x4::from(w2402);
+    mass_matrix[17][10] = F64x4::from(w2394);
+    mass_matrix[17][11] = F64x4::from(w3077);
+    mass_matrix[17][12] = F64x4::from(w3083);
+    mass_matrix[17][13] = F64x4::from(w2347);
+    mass_matrix[17][14] = F64x4::from(w3087);
+    mass_matrix[17][15] = F64x4::from(w3091);
+    mass_matrix[17][16] = F64x4::from(w2314);
+    mass_matrix[17][17] = F64x4::from(w111);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 4: columns 18..20 of `J` and their mirrors.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_4<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 119],
+    mass_matrix: &mut [[F64x4; DOF]; DOF],
+) {
+    let _ = q;
+    let _ = qd;
+    let _ = base;
+    let w3 = shared[0];
+    let w752 = shared[1];
+    let w5 = shared[2];
+    let w8 = shared[3];
+    let w597 = shared[4];
+    let w10 = shared[5];
+    let w12 = shared[6];
+    let w443 = shared[7];
+    let w14 = shared[8];
+    let w378 = shared[9];
+    let w16 = shared[10];
+    let w18 = shared[11];
+    let w223 = shared[12];
+    let w20 = shared[13];
+    let w22 = shared[14];
+    let w79 = shared[15];
+    let w24 = shared[16];
+    let w26 = shared[17];
+    let w35 = shared[20];
+    let w38 = shared[21];
+    let w41 = shared[22];
+    let w49 = shared[23];
+    let w56 = shared[24];
+    let w57 = shared[25];
+    let w73 = shared[26];
+    let w74 = shared[27];
+    let w80 = shared[28];
+    let w82 = shared[29];
+    let w90 = shared[30];
+    let w92 = shared[31];
+    let w123 = shared[39];
+    let w125 = shared[40];
+    let w126 = shared[41];
+    let w127 = shared[42];
+    let w148 = shared[47];
+    let w278 = shared[66];
+    let w280 = shared[67];
+    let w303 = shared[73];
+    let w480 = shared[98];
+    let w482 = shared[99];
+    let w512 = shared[106];
+    let w652 = shared[113];
+    let w654 = shared[114];
+    let w677 = shared[115];
+    let w806 = shared[116];
+    let w808 = shared[117];
+    let w831 = shared[118];
     let w2508 = w127 - w126;
     let w2509 = w38 * w74;
     let w2511 = F64x4::neg_mul_add::<
@@ -7342,93 +8247,6 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w2930 = F64x4::mul_add::<
         A,
     >(F64x4::from(-0.125), F64x4::from(w2928), F64x4::from(w2913));
-    let w2932 = w808 * w872;
-    let w2933 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w868), F64x4::from(w2932));
-    let w2936 = w808 * w882;
-    let w2937 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w878), F64x4::from(w2936));
-    let w2938 = w2937 * w808;
-    let w2939 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w2933), F64x4::from(w831), F64x4::from(w2938));
-    let w2941 = w808 * w840;
-    let w2942 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w828), F64x4::from(w2941));
-    let w2943 = -w2933;
-    let w2945 = w808 * w956;
-    let w2946 = F64x4::mul_sub::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w952), F64x4::from(w2945));
-    let w2947 = -w2946;
-    let w2949 = w808 * w986;
-    let w2950 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w977), F64x4::from(w2949));
-    let w2951 = -w2950;
-    let w2953 = w808 * w1035;
-    let w2954 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w1031), F64x4::from(w2953));
-    let w2955 = -w2954;
-    let w2957 = w808 * w1102;
-    let w2958 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w1098), F64x4::from(w2957));
-    let w2959 = -w2958;
-    let w2961 = w808 * w1181;
-    let w2962 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w1177), F64x4::from(w2961));
-    let w2963 = -w2962;
-    let w2965 = w808 * w1266;
-    let w2966 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w1262), F64x4::from(w2965));
-    let w2967 = -w2966;
-    let w2969 = w808 * w1368;
-    let w2970 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w1364), F64x4::from(w2969));
-    let w2971 = -w2970;
-    let w2973 = w808 * w1492;
-    let w2974 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w1488), F64x4::from(w2973));
-    let w2975 = -w2974;
-    let w2977 = w808 * w1626;
-    let w2978 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w1622), F64x4::from(w2977));
-    let w2979 = -w2978;
-    let w2981 = w808 * w1766;
-    let w2982 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w1762), F64x4::from(w2981));
-    let w2983 = -w2982;
-    let w2985 = w808 * w1930;
-    let w2986 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w1926), F64x4::from(w2985));
-    let w2987 = -w2986;
-    let w2989 = w808 * w2104;
-    let w2990 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w2100), F64x4::from(w2989));
-    let w2991 = -w2990;
-    let w2993 = w808 * w2284;
-    let w2994 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w2280), F64x4::from(w2993));
-    let w2995 = -w2994;
-    let w2997 = w808 * w2486;
-    let w2998 = F64x4::mul_add::<
-        A,
-    >(F64x4::from(w831), F64x4::from(w2482), F64x4::from(w2997));
-    let w2999 = -w2998;
     let w3001 = w808 * w2694;
     let w3002 = F64x4::mul_add::<
         A,
@@ -7439,92 +8257,163 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
         A,
     >(F64x4::from(w831), F64x4::from(w2905), F64x4::from(w3005));
     let w3007 = -w3006;
-    let w3008 = -w855;
-    let w3009 = -w948;
-    let w3010 = -w1022;
-    let w3011 = -w1089;
-    let w3012 = -w1168;
-    let w3013 = -w1253;
-    let w3014 = -w1355;
-    let w3015 = -w1479;
-    let w3016 = -w1613;
-    let w3017 = -w1753;
-    let w3018 = -w1917;
-    let w3019 = -w2091;
-    let w3020 = -w2271;
-    let w3021 = -w2473;
     let w3022 = -w2681;
     let w3023 = -w2896;
-    let w3024 = -w759;
-    let w3025 = -w1087;
-    let w3026 = -w1141;
-    let w3027 = -w1251;
-    let w3028 = -w1353;
-    let w3029 = -w1477;
-    let w3030 = -w1611;
-    let w3031 = -w1751;
-    let w3032 = -w1915;
-    let w3033 = -w2089;
-    let w3034 = -w2269;
-    let w3035 = -w2471;
     let w3036 = -w2679;
     let w3037 = -w2894;
-    let w3038 = -w701;
-    let w3039 = -w1061;
-    let w3040 = -w1215;
-    let w3041 = -w1317;
-    let w3042 = -w1439;
-    let w3043 = -w1573;
-    let w3044 = -w1713;
-    let w3045 = -w1877;
-    let w3046 = -w2051;
-    let w3047 = -w2231;
-    let w3048 = -w2433;
     let w3049 = -w2641;
     let w3050 = -w2856;
-    let w3051 = -w604;
-    let w3052 = -w1315;
-    let w3053 = -w1437;
-    let w3054 = -w1571;
-    let w3055 = -w1711;
-    let w3056 = -w1875;
-    let w3057 = -w2049;
-    let w3058 = -w2229;
-    let w3059 = -w2431;
     let w3060 = -w2639;
     let w3061 = -w2854;
-    let w3062 = -w543;
-    let w3063 = -w1289;
-    let w3064 = -w1403;
-    let w3065 = -w1530;
-    let w3066 = -w1667;
-    let w3067 = -w1829;
-    let w3068 = -w2003;
-    let w3069 = -w2183;
-    let w3070 = -w2385;
     let w3071 = -w2593;
     let w3072 = -w2808;
-    let w3073 = -w385;
-    let w3074 = -w1820;
-    let w3075 = -w1969;
-    let w3076 = -w2174;
-    let w3077 = -w2376;
     let w3078 = -w2584;
     let w3079 = -w2799;
-    let w3080 = -w327;
-    let w3081 = -w1794;
-    let w3082 = -w2138;
-    let w3083 = -w2338;
     let w3084 = -w2546;
     let w3085 = -w2761;
-    let w3086 = -w230;
-    let w3087 = -w2336;
     let w3088 = -w2520;
     let w3089 = -w2759;
-    let w3090 = -w172;
-    let w3091 = -w2312;
     let w3092 = -w2725;
     let w3093 = -w82;
+    mass_matrix[0][18] = F64x4::from(w2715);
+    mass_matrix[0][19] = F64x4::from(w2930);
+    mass_matrix[1][18] = F64x4::from(w3003);
+    mass_matrix[1][19] = F64x4::from(w3007);
+    mass_matrix[2][18] = F64x4::from(w3022);
+    mass_matrix[2][19] = F64x4::from(w3023);
+    mass_matrix[3][18] = F64x4::from(w2690);
+    mass_matrix[3][19] = F64x4::from(w2905);
+    mass_matrix[4][18] = F64x4::from(w3036);
+    mass_matrix[4][19] = F64x4::from(w3037);
+    mass_matrix[5][18] = F64x4::from(w3049);
+    mass_matrix[5][19] = F64x4::from(w3050);
+    mass_matrix[6][18] = F64x4::from(w2650);
+    mass_matrix[6][19] = F64x4::from(w2865);
+    mass_matrix[7][18] = F64x4::from(w3060);
+    mass_matrix[7][19] = F64x4::from(w3061);
+    mass_matrix[8][18] = F64x4::from(w3071);
+    mass_matrix[8][19] = F64x4::from(w3072);
+    mass_matrix[9][18] = F64x4::from(w2610);
+    mass_matrix[9][19] = F64x4::from(w2825);
+    mass_matrix[10][18] = F64x4::from(w2602);
+    mass_matrix[10][19] = F64x4::from(w2817);
+    mass_matrix[11][18] = F64x4::from(w3078);
+    mass_matrix[11][19] = F64x4::from(w3079);
+    mass_matrix[12][18] = F64x4::from(w3084);
+    mass_matrix[12][19] = F64x4::from(w3085);
+    mass_matrix[13][18] = F64x4::from(w2555);
+    mass_matrix[13][19] = F64x4::from(w2770);
+    mass_matrix[14][18] = F64x4::from(w3088);
+    mass_matrix[14][19] = F64x4::from(w3089);
+    mass_matrix[15][18] = F64x4::from(w2524);
+    mass_matrix[15][19] = F64x4::from(w3092);
+    mass_matrix[16][18] = F64x4::from(w2511);
+    mass_matrix[16][19] = F64x4::from(w2732);
+    mass_matrix[17][18] = F64x4::from(w80);
+    mass_matrix[17][19] = F64x4::from(w3093);
+    mass_matrix[18][0] = F64x4::from(w2715);
+    mass_matrix[18][1] = F64x4::from(w3003);
+    mass_matrix[18][2] = F64x4::from(w3022);
+    mass_matrix[18][3] = F64x4::from(w2690);
+    mass_matrix[18][4] = F64x4::from(w3036);
+    mass_matrix[18][5] = F64x4::from(w3049);
+    mass_matrix[18][6] = F64x4::from(w2650);
+    mass_matrix[18][7] = F64x4::from(w3060);
+    mass_matrix[18][8] = F64x4::from(w3071);
+    mass_matrix[18][9] = F64x4::from(w2610);
+    mass_matrix[18][10] = F64x4::from(w2602);
+    mass_matrix[18][11] = F64x4::from(w3078);
+    mass_matrix[18][12] = F64x4::from(w3084);
+    mass_matrix[18][13] = F64x4::from(w2555);
+    mass_matrix[18][14] = F64x4::from(w3088);
+    mass_matrix[18][15] = F64x4::from(w2524);
+    mass_matrix[18][16] = F64x4::from(w2511);
+    mass_matrix[18][17] = F64x4::from(w80);
+    mass_matrix[18][18] = F64x4::from(w35);
+    mass_matrix[18][19] = F64x4::from(0.0);
+    mass_matrix[19][0] = F64x4::from(w2930);
+    mass_matrix[19][1] = F64x4::from(w3007);
+    mass_matrix[19][2] = F64x4::from(w3023);
+    mass_matrix[19][3] = F64x4::from(w2905);
+    mass_matrix[19][4] = F64x4::from(w3037);
+    mass_matrix[19][5] = F64x4::from(w3050);
+    mass_matrix[19][6] = F64x4::from(w2865);
+    mass_matrix[19][7] = F64x4::from(w3061);
+    mass_matrix[19][8] = F64x4::from(w3072);
+    mass_matrix[19][9] = F64x4::from(w2825);
+    mass_matrix[19][10] = F64x4::from(w2817);
+    mass_matrix[19][11] = F64x4::from(w3079);
+    mass_matrix[19][12] = F64x4::from(w3085);
+    mass_matrix[19][13] = F64x4::from(w2770);
+    mass_matrix[19][14] = F64x4::from(w3089);
+    mass_matrix[19][15] = F64x4::from(w3092);
+    mass_matrix[19][16] = F64x4::from(w2732);
+    mass_matrix[19][17] = F64x4::from(w3093);
+    mass_matrix[19][18] = F64x4::from(0.0);
+    mass_matrix[19][19] = F64x4::from(8.789625e-5);
+}
+/// [`mass_matrix_and_bias_x4`], cluster 5: `f`.
+#[inline(always)]
+fn mass_matrix_and_bias_x4_cluster_5<A: MulAdd>(
+    q: &[F64x4; DOF],
+    qd: &[F64x4; DOF],
+    base: &BaseMotionX4,
+    shared: &[F64x4; 119],
+    bias: &mut [F64x4; DOF],
+) {
+    let [q0, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _, _] = *q;
+    let [qd0, qd1, qd2, qd3, qd4, qd5, qd6, qd7, qd8, qd9, qd10, qd11, qd12, qd13, qd14,
+    qd15, qd16, qd17, qd18, qd19] = *qd;
+    let delta = base.angles[0];
+    let psi = base.angles[1];
+    let gamma = base.angles[2];
+    let delta_dot = base.rates[0];
+    let psi_dot = base.rates[1];
+    let gamma_dot = base.rates[2];
+    let delta_ddot = base.accelerations[0];
+    let psi_ddot = base.accelerations[1];
+    let gamma_ddot = base.accelerations[2];
+    let a_a_x = base.acceleration[0];
+    let a_a_y = base.acceleration[1];
+    let a_a_z = base.acceleration[2];
+    let w3 = shared[0];
+    let w752 = shared[1];
+    let w5 = shared[2];
+    let w8 = shared[3];
+    let w597 = shared[4];
+    let w10 = shared[5];
+    let w12 = shared[6];
+    let w443 = shared[7];
+    let w14 = shared[8];
+    let w378 = shared[9];
+    let w16 = shared[10];
+    let w18 = shared[11];
+    let w223 = shared[12];
+    let w20 = shared[13];
+    let w22 = shared[14];
+    let w79 = shared[15];
+    let w24 = shared[16];
+    let w26 = shared[17];
+    let w32 = shared[18];
+    let w28 = shared[19];
+    let w38 = shared[21];
+    let w41 = shared[22];
+    let w56 = shared[24];
+    let w123 = shared[39];
+    let w125 = shared[40];
+    let w148 = shared[47];
+    let w278 = shared[66];
+    let w280 = shared[67];
+    let w303 = shared[73];
+    let w480 = shared[98];
+    let w482 = shared[99];
+    let w512 = shared[106];
+    let w652 = shared[113];
+    let w654 = shared[114];
+    let w677 = shared[115];
+    let w806 = shared[116];
+    let w808 = shared[117];
+    let w831 = shared[118];
     let (w3102, w3098) = eomgen_core::trig::sin_cos(psi);
     let w3100 = w3098 * psi_dot;
     let w3104 = w3102 * delta_ddot;
@@ -9140,470 +10029,26 @@ fn mass_matrix_and_bias_x4_with<A: MulAdd>(
     let w4341 = -w4038;
     let w4342 = -w3967;
     let w4343 = -w3898;
-    *mass_matrix = [
-        [
-            F64x4::from(w904),
-            F64x4::from(w924),
-            F64x4::from(w931),
-            F64x4::from(w941),
-            F64x4::from(w970),
-            F64x4::from(w1009),
-            F64x4::from(w1054),
-            F64x4::from(w1123),
-            F64x4::from(w1202),
-            F64x4::from(w1287),
-            F64x4::from(w1389),
-            F64x4::from(w1513),
-            F64x4::from(w1647),
-            F64x4::from(w1787),
-            F64x4::from(w1951),
-            F64x4::from(w2125),
-            F64x4::from(w2305),
-            F64x4::from(w2507),
-            F64x4::from(w2715),
-            F64x4::from(w2930),
-        ],
-        [
-            F64x4::from(w924),
-            F64x4::from(w2939),
-            F64x4::from(w2942),
-            F64x4::from(w2943),
-            F64x4::from(w2947),
-            F64x4::from(w2951),
-            F64x4::from(w2955),
-            F64x4::from(w2959),
-            F64x4::from(w2963),
-            F64x4::from(w2967),
-            F64x4::from(w2971),
-            F64x4::from(w2975),
-            F64x4::from(w2979),
-            F64x4::from(w2983),
-            F64x4::from(w2987),
-            F64x4::from(w2991),
-            F64x4::from(w2995),
-            F64x4::from(w2999),
-            F64x4::from(w3003),
-            F64x4::from(w3007),
-        ],
-        [
-            F64x4::from(w931),
-            F64x4::from(w2942),
-            F64x4::from(w804),
-            F64x4::from(w3008),
-            F64x4::from(w3009),
-            F64x4::from(w992),
-            F64x4::from(w3010),
-            F64x4::from(w3011),
-            F64x4::from(w3012),
-            F64x4::from(w3013),
-            F64x4::from(w3014),
-            F64x4::from(w3015),
-            F64x4::from(w3016),
-            F64x4::from(w3017),
-            F64x4::from(w3018),
-            F64x4::from(w3019),
-            F64x4::from(w3020),
-            F64x4::from(w3021),
-            F64x4::from(w3022),
-            F64x4::from(w3023),
-        ],
-        [
-            F64x4::from(w941),
-            F64x4::from(w2943),
-            F64x4::from(w3008),
-            F64x4::from(w868),
-            F64x4::from(w952),
-            F64x4::from(w977),
-            F64x4::from(w1031),
-            F64x4::from(w1098),
-            F64x4::from(w1177),
-            F64x4::from(w1262),
-            F64x4::from(w1364),
-            F64x4::from(w1488),
-            F64x4::from(w1622),
-            F64x4::from(w1762),
-            F64x4::from(w1926),
-            F64x4::from(w2100),
-            F64x4::from(w2280),
-            F64x4::from(w2482),
-            F64x4::from(w2690),
-            F64x4::from(w2905),
-        ],
-        [
-            F64x4::from(w970),
-            F64x4::from(w2947),
-            F64x4::from(w3009),
-            F64x4::from(w952),
-            F64x4::from(w795),
-            F64x4::from(w755),
-            F64x4::from(w3024),
-            F64x4::from(w3025),
-            F64x4::from(w3026),
-            F64x4::from(w3027),
-            F64x4::from(w3028),
-            F64x4::from(w3029),
-            F64x4::from(w3030),
-            F64x4::from(w3031),
-            F64x4::from(w3032),
-            F64x4::from(w3033),
-            F64x4::from(w3034),
-            F64x4::from(w3035),
-            F64x4::from(w3036),
-            F64x4::from(w3037),
-        ],
-        [
-            F64x4::from(w1009),
-            F64x4::from(w2951),
-            F64x4::from(w992),
-            F64x4::from(w977),
-            F64x4::from(w755),
-            F64x4::from(w649),
-            F64x4::from(w3038),
-            F64x4::from(w3039),
-            F64x4::from(w1145),
-            F64x4::from(w3040),
-            F64x4::from(w3041),
-            F64x4::from(w3042),
-            F64x4::from(w3043),
-            F64x4::from(w3044),
-            F64x4::from(w3045),
-            F64x4::from(w3046),
-            F64x4::from(w3047),
-            F64x4::from(w3048),
-            F64x4::from(w3049),
-            F64x4::from(w3050),
-        ],
-        [
-            F64x4::from(w1054),
-            F64x4::from(w2955),
-            F64x4::from(w3010),
-            F64x4::from(w1031),
-            F64x4::from(w3024),
-            F64x4::from(w3038),
-            F64x4::from(w714),
-            F64x4::from(w1065),
-            F64x4::from(w1130),
-            F64x4::from(w1224),
-            F64x4::from(w1326),
-            F64x4::from(w1448),
-            F64x4::from(w1582),
-            F64x4::from(w1722),
-            F64x4::from(w1886),
-            F64x4::from(w2060),
-            F64x4::from(w2240),
-            F64x4::from(w2442),
-            F64x4::from(w2650),
-            F64x4::from(w2865),
-        ],
-        [
-            F64x4::from(w1123),
-            F64x4::from(w2959),
-            F64x4::from(w3011),
-            F64x4::from(w1098),
-            F64x4::from(w3025),
-            F64x4::from(w3039),
-            F64x4::from(w1065),
-            F64x4::from(w640),
-            F64x4::from(w600),
-            F64x4::from(w3051),
-            F64x4::from(w3052),
-            F64x4::from(w3053),
-            F64x4::from(w3054),
-            F64x4::from(w3055),
-            F64x4::from(w3056),
-            F64x4::from(w3057),
-            F64x4::from(w3058),
-            F64x4::from(w3059),
-            F64x4::from(w3060),
-            F64x4::from(w3061),
-        ],
-        [
-            F64x4::from(w1202),
-            F64x4::from(w2963),
-            F64x4::from(w3012),
-            F64x4::from(w1177),
-            F64x4::from(w3026),
-            F64x4::from(w1145),
-            F64x4::from(w1130),
-            F64x4::from(w600),
-            F64x4::from(w477),
-            F64x4::from(w3062),
-            F64x4::from(w3063),
-            F64x4::from(w3064),
-            F64x4::from(w3065),
-            F64x4::from(w3066),
-            F64x4::from(w3067),
-            F64x4::from(w3068),
-            F64x4::from(w3069),
-            F64x4::from(w3070),
-            F64x4::from(w3071),
-            F64x4::from(w3072),
-        ],
-        [
-            F64x4::from(w1287),
-            F64x4::from(w2967),
-            F64x4::from(w3013),
-            F64x4::from(w1262),
-            F64x4::from(w3027),
-            F64x4::from(w3040),
-            F64x4::from(w1224),
-            F64x4::from(w3051),
-            F64x4::from(w3062),
-            F64x4::from(w559),
-            F64x4::from(w1291),
-            F64x4::from(w1410),
-            F64x4::from(w1542),
-            F64x4::from(w1682),
-            F64x4::from(w1846),
-            F64x4::from(w2020),
-            F64x4::from(w2200),
-            F64x4::from(w2402),
-            F64x4::from(w2610),
-            F64x4::from(w2825),
-        ],
-        [
-            F64x4::from(w1389),
-            F64x4::from(w2971),
-            F64x4::from(w3014),
-            F64x4::from(w1364),
-            F64x4::from(w3028),
-            F64x4::from(w3041),
-            F64x4::from(w1326),
-            F64x4::from(w3052),
-            F64x4::from(w3063),
-            F64x4::from(w1291),
-            F64x4::from(w556),
-            F64x4::from(w1407),
-            F64x4::from(w1536),
-            F64x4::from(w1676),
-            F64x4::from(w1838),
-            F64x4::from(w2012),
-            F64x4::from(w2192),
-            F64x4::from(w2394),
-            F64x4::from(w2602),
-            F64x4::from(w2817),
-        ],
-        [
-            F64x4::from(w1513),
-            F64x4::from(w2975),
-            F64x4::from(w3015),
-            F64x4::from(w1488),
-            F64x4::from(w3029),
-            F64x4::from(w3042),
-            F64x4::from(w1448),
-            F64x4::from(w3053),
-            F64x4::from(w3064),
-            F64x4::from(w1410),
-            F64x4::from(w1407),
-            F64x4::from(w421),
-            F64x4::from(w381),
-            F64x4::from(w3073),
-            F64x4::from(w3074),
-            F64x4::from(w3075),
-            F64x4::from(w3076),
-            F64x4::from(w3077),
-            F64x4::from(w3078),
-            F64x4::from(w3079),
-        ],
-        [
-            F64x4::from(w1647),
-            F64x4::from(w2979),
-            F64x4::from(w3016),
-            F64x4::from(w1622),
-            F64x4::from(w3030),
-            F64x4::from(w3043),
-            F64x4::from(w1582),
-            F64x4::from(w3054),
-            F64x4::from(w3065),
-            F64x4::from(w1542),
-            F64x4::from(w1536),
-            F64x4::from(w381),
-            F64x4::from(w275),
-            F64x4::from(w3080),
-            F64x4::from(w3081),
-            F64x4::from(w1973),
-            F64x4::from(w3082),
-            F64x4::from(w3083),
-            F64x4::from(w3084),
-            F64x4::from(w3085),
-        ],
-        [
-            F64x4::from(w1787),
-            F64x4::from(w2983),
-            F64x4::from(w3017),
-            F64x4::from(w1762),
-            F64x4::from(w3031),
-            F64x4::from(w3044),
-            F64x4::from(w1722),
-            F64x4::from(w3055),
-            F64x4::from(w3066),
-            F64x4::from(w1682),
-            F64x4::from(w1676),
-            F64x4::from(w3073),
-            F64x4::from(w3080),
-            F64x4::from(w340),
-            F64x4::from(w1798),
-            F64x4::from(w1958),
-            F64x4::from(w2147),
-            F64x4::from(w2347),
-            F64x4::from(w2555),
-            F64x4::from(w2770),
-        ],
-        [
-            F64x4::from(w1951),
-            F64x4::from(w2987),
-            F64x4::from(w3018),
-            F64x4::from(w1926),
-            F64x4::from(w3032),
-            F64x4::from(w3045),
-            F64x4::from(w1886),
-            F64x4::from(w3056),
-            F64x4::from(w3067),
-            F64x4::from(w1846),
-            F64x4::from(w1838),
-            F64x4::from(w3074),
-            F64x4::from(w3081),
-            F64x4::from(w1798),
-            F64x4::from(w266),
-            F64x4::from(w226),
-            F64x4::from(w3086),
-            F64x4::from(w3087),
-            F64x4::from(w3088),
-            F64x4::from(w3089),
-        ],
-        [
-            F64x4::from(w2125),
-            F64x4::from(w2991),
-            F64x4::from(w3019),
-            F64x4::from(w2100),
-            F64x4::from(w3033),
-            F64x4::from(w3046),
-            F64x4::from(w2060),
-            F64x4::from(w3057),
-            F64x4::from(w3068),
-            F64x4::from(w2020),
-            F64x4::from(w2012),
-            F64x4::from(w3075),
-            F64x4::from(w1973),
-            F64x4::from(w1958),
-            F64x4::from(w226),
-            F64x4::from(w120),
-            F64x4::from(w3090),
-            F64x4::from(w3091),
-            F64x4::from(w2524),
-            F64x4::from(w3092),
-        ],
-        [
-            F64x4::from(w2305),
-            F64x4::from(w2995),
-            F64x4::from(w3020),
-            F64x4::from(w2280),
-            F64x4::from(w3034),
-            F64x4::from(w3047),
-            F64x4::from(w2240),
-            F64x4::from(w3058),
-            F64x4::from(w3069),
-            F64x4::from(w2200),
-            F64x4::from(w2192),
-            F64x4::from(w3076),
-            F64x4::from(w3082),
-            F64x4::from(w2147),
-            F64x4::from(w3086),
-            F64x4::from(w3090),
-            F64x4::from(w185),
-            F64x4::from(w2314),
-            F64x4::from(w2511),
-            F64x4::from(w2732),
-        ],
-        [
-            F64x4::from(w2507),
-            F64x4::from(w2999),
-            F64x4::from(w3021),
-            F64x4::from(w2482),
-            F64x4::from(w3035),
-            F64x4::from(w3048),
-            F64x4::from(w2442),
-            F64x4::from(w3059),
-            F64x4::from(w3070),
-            F64x4::from(w2402),
-            F64x4::from(w2394),
-            F64x4::from(w3077),
-            F64x4::from(w3083),
-            F64x4::from(w2347),
-            F64x4::from(w3087),
-            F64x4::from(w3091),
-            F64x4::from(w2314),
-            F64x4::from(w111),
-            F64x4::from(w80),
-            F64x4::from(w3093),
-        ],
-        [
-            F64x4::from(w2715),
-            F64x4::from(w3003),
-            F64x4::from(w3022),
-            F64x4::from(w2690),
-            F64x4::from(w3036),
-            F64x4::from(w3049),
-            F64x4::from(w2650),
-            F64x4::from(w3060),
-            F64x4::from(w3071),
-            F64x4::from(w2610),
-            F64x4::from(w2602),
-            F64x4::from(w3078),
-            F64x4::from(w3084),
-            F64x4::from(w2555),
-            F64x4::from(w3088),
-            F64x4::from(w2524),
-            F64x4::from(w2511),
-            F64x4::from(w80),
-            F64x4::from(w35),
-            F64x4::from(0.0),
-        ],
-        [
-            F64x4::from(w2930),
-            F64x4::from(w3007),
-            F64x4::from(w3023),
-            F64x4::from(w2905),
-            F64x4::from(w3037),
-            F64x4::from(w3050),
-            F64x4::from(w2865),
-            F64x4::from(w3061),
-            F64x4::from(w3072),
-            F64x4::from(w2825),
-            F64x4::from(w2817),
-            F64x4::from(w3079),
-            F64x4::from(w3085),
-            F64x4::from(w2770),
-            F64x4::from(w3089),
-            F64x4::from(w3092),
-            F64x4::from(w2732),
-            F64x4::from(w3093),
-            F64x4::from(0.0),
-            F64x4::from(8.789625e-5),
-        ],
-    ];
-    *bias = [
-        F64x4::from(w4333),
-        F64x4::from(w4336),
-        F64x4::from(w4274),
-        F64x4::from(w4337),
-        F64x4::from(w4271),
-        F64x4::from(w4203),
-        F64x4::from(w4338),
-        F64x4::from(w4200),
-        F64x4::from(w4105),
-        F64x4::from(w4339),
-        F64x4::from(w4340),
-        F64x4::from(w4084),
-        F64x4::from(w4016),
-        F64x4::from(w4341),
-        F64x4::from(w4013),
-        F64x4::from(w3945),
-        F64x4::from(w4342),
-        F64x4::from(w3942),
-        F64x4::from(w3871),
-        F64x4::from(w4343),
-    ];
+    bias[0] = F64x4::from(w4333);
+    bias[1] = F64x4::from(w4336);
+    bias[2] = F64x4::from(w4274);
+    bias[3] = F64x4::from(w4337);
+    bias[4] = F64x4::from(w4271);
+    bias[5] = F64x4::from(w4203);
+    bias[6] = F64x4::from(w4338);
+    bias[7] = F64x4::from(w4200);
+    bias[8] = F64x4::from(w4105);
+    bias[9] = F64x4::from(w4339);
+    bias[10] = F64x4::from(w4340);
+    bias[11] = F64x4::from(w4084);
+    bias[12] = F64x4::from(w4016);
+    bias[13] = F64x4::from(w4341);
+    bias[14] = F64x4::from(w4013);
+    bias[15] = F64x4::from(w3945);
+    bias[16] = F64x4::from(w4342);
+    bias[17] = F64x4::from(w3942);
+    bias[18] = F64x4::from(w3871);
+    bias[19] = F64x4::from(w4343);
 }
 /// Kinetic and potential energy at `(q, q̇)` and the base motion. Runs [`energies_fma`] where the CPU has FMA and AVX2, else [`energies_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]

@@ -72,33 +72,35 @@ fn four_states_per_call_equal_four_scalar_calls_bit_for_bit_in_every_module() {
     }
 }
 
-/// The flags by which `Emitted` picks the lanes or four scalar calls in place: the four-state
-/// function in every variant in the modules up to the emitter's limit (the gimbal's, chain_8's),
-/// in its AVX-512 variant alone up to the second limit (chain_16's: `Emitted` takes its lanes only
-/// where that variant runs), none in chain_24. Checked when the tests compile.
+/// The flags by which `Emitted` picks the lanes or four scalar calls in place: since the
+/// four-state bodies are in clusters, every shipped module has the four-state function in every
+/// variant (the emitter's `FOUR_STATE_OP_LIMIT`, 14 000 operations, above chain_24's 13 250), so
+/// none needs AVX-512 for it. Checked when the tests compile.
 #[test]
 fn the_four_state_flags_are_set_where_the_function_is_emitted() {
     use eomgen::runtime::EmittedModel;
-    use eomgen_generated::{chain_8, chain_16, chain_16_fixed, chain_24_fixed};
+    use eomgen_generated::{chain_8, chain_16, chain_16_fixed, chain_24, chain_24_fixed};
     const {
         assert!(<gimbal::Gimbal as EmittedModel<4>>::HAS_FOUR_STATE_FUNCTION);
         assert!(!<gimbal::Gimbal as EmittedModel<4>>::FOUR_STATE_FUNCTION_NEEDS_AVX512);
         assert!(<chain_8::Chain8 as EmittedModel<8>>::HAS_FOUR_STATE_FUNCTION);
         assert!(!<chain_8::Chain8 as EmittedModel<8>>::FOUR_STATE_FUNCTION_NEEDS_AVX512);
         assert!(<chain_16::Chain16 as EmittedModel<16>>::HAS_FOUR_STATE_FUNCTION);
-        assert!(<chain_16::Chain16 as EmittedModel<16>>::FOUR_STATE_FUNCTION_NEEDS_AVX512);
+        assert!(!<chain_16::Chain16 as EmittedModel<16>>::FOUR_STATE_FUNCTION_NEEDS_AVX512);
         assert!(
-            <chain_16_fixed::Chain16Fixed as EmittedModel<16>>::FOUR_STATE_FUNCTION_NEEDS_AVX512
+            !<chain_16_fixed::Chain16Fixed as EmittedModel<16>>::FOUR_STATE_FUNCTION_NEEDS_AVX512
         );
-        assert!(!<chain_24_fixed::Chain24Fixed as EmittedModel<24>>::HAS_FOUR_STATE_FUNCTION);
+        assert!(<chain_24::Chain24 as EmittedModel<24>>::HAS_FOUR_STATE_FUNCTION);
+        assert!(!<chain_24::Chain24 as EmittedModel<24>>::FOUR_STATE_FUNCTION_NEEDS_AVX512);
+        assert!(<chain_24_fixed::Chain24Fixed as EmittedModel<24>>::HAS_FOUR_STATE_FUNCTION);
     }
 }
 
-/// chain_16's public four-state function, whichever branch this CPU takes (its AVX-512 lanes, or
-/// four scalar calls without AVX-512), against its public scalar function, lane by lane.
+/// chain_24_fixed's public four-state function, in clusters (whichever variant this CPU runs)
+/// against its public scalar function, in clusters too, lane by lane.
 #[test]
-fn an_avx512_only_four_state_function_gives_every_lane_the_scalar_bits() {
-    use eomgen_generated::chain_16_fixed::{DOF, mass_matrix_and_bias, mass_matrix_and_bias_x4};
+fn a_long_chain_four_state_function_gives_every_lane_the_scalar_bits() {
+    use eomgen_generated::chain_24_fixed::{DOF, mass_matrix_and_bias, mass_matrix_and_bias_x4};
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     for _ in 0..20 {
         let (q, qd, base) = random_group(&mut rng, DOF);

@@ -1,8 +1,7 @@
 //! A `J + f` body split by the outputs it computes: consecutive columns of `J` in clusters, `f`
 //! in one, each emitted as its own function after a first one that computes what two clusters
-//! read ([`Clusters::of`]). A parametric module's scalar and four-state bodies, and the scalar
-//! body of a fixed module too long for a four-state function (docs/ir.md, "`J + f` in clusters":
-//! why, and why not the other fixed modules).
+//! read ([`Clusters::of`]). A parametric module's scalar and four-state bodies, and a long fixed
+//! module's (docs/ir.md, "`J + f` in clusters": why, and why not the short fixed modules).
 //!
 //! The statements are the plan's, each emitted once and in the plan's order within its
 //! function, so the values are bit for bit those of the body in one piece; only their placement

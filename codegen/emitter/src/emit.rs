@@ -904,35 +904,56 @@ pub fn emit_module(ir: &IrFile) -> Result<EmittedModule, EmitError> {
 }
 
 /// Operations of `mass_matrix_and_bias` up to which the four-state function is emitted in every
-/// variant: measured (benches/README.md, "Four states per call"), the four-lane form gives 2.2–2.5
-/// times the scalar throughput on the gimbal and chain_4, chain_8 (517–2746 operations) and is
-/// slower than four scalar calls with AVX2 on chain_16 and chain_24 (6575–13250: its live lanes
-/// spill).
-pub const FOUR_STATE_OP_LIMIT: usize = 5000;
+/// variant. In one piece the four-lane form spilled on the long chains and ran slower than four
+/// scalar calls with AVX2 on chain_16 and chain_24 (6575-13 250 operations), hence a limit of
+/// 5000 until the sixteenth session; in clusters ("`J + f` in clusters" in docs/ir.md) it takes
+/// 0.27-0.35 of the time of four AVX2 scalar calls on chain_16 and chain_24, parametric and
+/// fixed, and 0.29-0.39 of four AVX-512 ones (benches/README.md, "Four states in clusters on the
+/// long chains"). Every shipped module is below this limit; above it nothing is measured.
+pub const FOUR_STATE_OP_LIMIT: usize = 14_000;
 
 /// Operations of `mass_matrix_and_bias` up to which the four-state function is emitted in its
-/// AVX-512 variant alone, above [`FOUR_STATE_OP_LIMIT`]: with 32 vector registers chain_16's
-/// took 0.46-0.54 (fixed, 6575 operations) and 0.74 (parametric, 7230) of the time of four
-/// AVX-512 scalar calls, chain_24_fixed's (12 235) 1.23 (benches/README.md, "Four states in the
-/// AVX-512 variant up to 8000 operations").
-/// Where that variant does not run, the function makes four scalar calls. Above this limit the
-/// module's `EmittedModel` keeps the default four-state method (four scalar calls, the same
-/// bits), and the emitted module is about a third shorter.
-pub const AVX512_FOUR_STATE_OP_LIMIT: usize = 8000;
+/// AVX-512 variant alone, above [`FOUR_STATE_OP_LIMIT`] (four scalar calls where that variant
+/// does not run). In one piece chain_16's took 0.46-0.54 (fixed) and 0.74 (parametric) of the
+/// time of four AVX-512 scalar calls (benches/README.md, "Four states in the AVX-512 variant up
+/// to 8000 operations"); since the clusters every module runs its lanes in every variant, so
+/// the band between the two limits is empty (the same limit). Above it the module's
+/// `EmittedModel` keeps the default four-state method (four scalar calls, the same bits).
+pub const AVX512_FOUR_STATE_OP_LIMIT: usize = FOUR_STATE_OP_LIMIT;
 
-/// Whether `mass_matrix_and_bias` (and its four-state function, where emitted) get the
-/// `_avx512` variant: up to [`AVX512_FOUR_STATE_OP_LIMIT`]. Measured against the AVX2 variant
-/// (benches/README.md, "A third variant for AVX-512" and "AVX-512 `J + f` on the long chains
-/// too"): 0.92-0.96 of its time on the gimbal, chain_4, chain_8 and the UR5, 0.94-0.99 on
-/// chain_16 (since the eight-lane sines); on chain_24 (12 235-13 250 operations) 0.94-1.04, a
-/// wash that is not worth the compile time of its two largest functions (the generated crate
-/// built in 3 min 47 s with them, 3 min 21 s without). The scalar `J + f` of a fixed module
-/// above that limit (chain_24_fixed) gets it all the same, with its body in clusters: the two
-/// together took 0.93-0.98 of the AVX2 one-piece time (benches/README.md, "chain_24_fixed in
-/// clusters and AVX-512"). `forward_dynamics`, one deep recursion, gets it on every module
-/// (0.90-0.93 on chain_16 and chain_24, 0.98-1.01 on the gimbal and pendulum_t3).
-fn avx512_variant(counts: &[OpCount]) -> bool {
-    four_state(counts) != FourState::None
+/// Operations of a parametric module's `mass_matrix_and_bias` up to which its scalar function
+/// gets the `_avx512` variant (a fixed module's always does; the four-state function, where
+/// emitted, always does). Measured against the AVX2 variant (benches/README.md, "A third variant
+/// for AVX-512" and "AVX-512 `J + f` on the long chains too"): 0.92-0.96 of its time on the
+/// gimbal, chain_4, chain_8 and the UR5, 0.94-0.99 on chain_16 (since the eight-lane sines); on
+/// chain_24 (12 235-13 250 operations) in one piece 0.94-1.04, a wash, and in clusters 1.01-1.03
+/// for the parametric module, not worth the compile time, while chain_24_fixed's clusters with
+/// it took 0.93-0.98 of its AVX2 one-piece time (benches/README.md, "Four-state clusters, and
+/// chain_24_fixed in clusters with AVX-512").
+pub const AVX512_PARAMETRIC_OP_LIMIT: usize = 8000;
+
+/// Operations of a fixed module's `mass_matrix_and_bias` above which its bodies are emitted in
+/// clusters: the scalar one above [`AVX512_PARAMETRIC_OP_LIMIT`] (chain_24_fixed: 0.93-0.98
+/// with its AVX-512 variant; below it the fixed modules gained nothing, 1.00-1.03), the
+/// four-state one above this limit: chain_8_fixed 0.87-0.92, chain_16_fixed 0.72, while
+/// gimbal_fixed (517) took 1.00-1.01 and chain_4_fixed (965) 0.97-1.13 (benches/README.md,
+/// "Four states in clusters on the long chains"). A parametric module's bodies are always in
+/// clusters.
+pub const FIXED_FOUR_STATE_CLUSTER_OPS: usize = 2000;
+
+/// The operations of `mass_matrix_and_bias`.
+fn mass_matrix_and_bias_ops(counts: &[OpCount]) -> usize {
+    counts
+        .iter()
+        .find(|c| c.function == "mass_matrix_and_bias")
+        .map_or(0, |c| c.emitted)
+}
+
+/// Whether the scalar `mass_matrix_and_bias` gets the `_avx512` variant
+/// ([`AVX512_PARAMETRIC_OP_LIMIT`]). `forward_dynamics`, one deep recursion, gets it on every
+/// module (0.90-0.93 on chain_16 and chain_24, 0.98-1.01 on the gimbal and pendulum_t3).
+fn avx512_variant(counts: &[OpCount], parametric: bool) -> bool {
+    !parametric || mass_matrix_and_bias_ops(counts) <= AVX512_PARAMETRIC_OP_LIMIT
 }
 
 /// Which four-state function a module gets ([`FOUR_STATE_OP_LIMIT`],
@@ -948,9 +969,9 @@ enum FourState {
 }
 
 fn four_state(counts: &[OpCount]) -> FourState {
-    match counts.iter().find(|c| c.function == "mass_matrix_and_bias") {
-        Some(c) if c.emitted <= FOUR_STATE_OP_LIMIT => FourState::Every,
-        Some(c) if c.emitted <= AVX512_FOUR_STATE_OP_LIMIT => FourState::Avx512Only,
+    match mass_matrix_and_bias_ops(counts) {
+        ops if ops <= FOUR_STATE_OP_LIMIT => FourState::Every,
+        ops if ops <= AVX512_FOUR_STATE_OP_LIMIT => FourState::Avx512Only,
         _ => FourState::None,
     }
 }
@@ -1152,11 +1173,13 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let mb = ir.mass_matrix_and_bias();
     let en = ir.energies();
     // `J + f` in clusters (docs/ir.md, "`J + f` in clusters"): a parametric module's, scalar and
-    // four-state, and the scalar one of a fixed module too long for a four-state function
-    // (chain_24_fixed), which also gets an AVX-512 variant; the other fixed modules' in one piece
-    let large_fixed = !parametric && four_state(counts) == FourState::None;
-    let mb_body_x4 = (!parametric).then(|| body(ir, &names, &plans[0], true));
-    let mb_body = (!parametric && !large_fixed).then(|| body(ir, &names, &plans[0], false));
+    // four-state; a fixed module's four-state body above `FIXED_FOUR_STATE_CLUSTER_OPS`, its
+    // scalar one above `AVX512_PARAMETRIC_OP_LIMIT` (chain_24_fixed); else in one piece
+    let ops = mass_matrix_and_bias_ops(counts);
+    let mb_body_x4 = (!parametric && ops <= FIXED_FOUR_STATE_CLUSTER_OPS)
+        .then(|| body(ir, &names, &plans[0], true));
+    let mb_body = (!parametric && ops <= AVX512_PARAMETRIC_OP_LIMIT)
+        .then(|| body(ir, &names, &plans[0], false));
     let en_body = body(ir, &names, &plans[1], false);
     let j = mb.output_index("J").unwrap_or(0);
     let f = mb.output_index("f").unwrap_or(1);
@@ -1240,7 +1263,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         let items = variants(
             doc_text,
             name,
-            avx512_variant(counts) || (!lanes && large_fixed),
+            lanes || avx512_variant(counts, parametric),
             &params,
             &args,
             &TokenStream::new(),
@@ -1297,7 +1320,10 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let (load_items, load_impl) = load_items(&optional);
     let (derivative_items, derivative_impl) = derivative_items(&optional);
     let (forward_dynamics_items, forward_dynamics_impl) = forward_dynamics_items(&optional);
-    let fused_use = if avx512_variant(counts) || ir.forward_dynamics {
+    let fused_use = if avx512_variant(counts, parametric)
+        || four_state(counts) != FourState::None
+        || ir.forward_dynamics
+    {
         quote!(
             use eomgen_core::fused::{Fused, FusedAvx512};
         )
@@ -1981,10 +2007,10 @@ mod tests {
     }
 
     /// chain_24's `J + f` in clusters, parametric and fixed (the one fixed module above
-    /// `AVX512_FOUR_STATE_OP_LIMIT`): several of consecutive columns covering all 24, then `f`;
-    /// every operation emitted once across the functions, every entry written once. The fixed
-    /// module's runs in an AVX-512 variant too, the parametric one's does not; chain_16_fixed's
-    /// is one piece.
+    /// `AVX512_PARAMETRIC_OP_LIMIT`), scalar and four-state: several of consecutive columns
+    /// covering all 24, then `f`; every operation emitted once across the functions, every entry
+    /// written once. The fixed module's scalar function has an AVX-512 variant, the parametric
+    /// one's does not.
     #[test]
     fn a_long_chain_is_emitted_in_clusters_of_columns() {
         for (module, avx512) in [("chain_24", false), ("chain_24_fixed", true)] {
@@ -2011,12 +2037,24 @@ mod tests {
                 avx512,
                 "{module}"
             );
-            assert!(!m.source.contains("fn mass_matrix_and_bias_x4"), "{module}");
+            let lanes = pieces(&file, "mass_matrix_and_bias_x4");
+            assert!(
+                lanes.len() > 4,
+                "{module}: {} four-state pieces",
+                lanes.len()
+            );
+            assert_eq!(count(&lanes).ops, m.counts[0].emitted, "{module}");
+            written(&lanes, "mass_matrix", 24 * 24, 24);
+            written(&lanes, "bias", 24, 24);
         }
+        // chain_16_fixed: the scalar body in one piece, the four-state one in clusters;
+        // gimbal_fixed: both in one piece
         let (fixed, _) = emitted("chain_16_fixed");
         assert!(!fixed.source.contains("fn mass_matrix_and_bias_cluster_"));
-        assert!(!fixed.source.contains("fn mass_matrix_and_bias_x4_cluster_"));
-        assert!(fixed.source.contains("*mass_matrix = ["));
+        assert!(fixed.source.contains("fn mass_matrix_and_bias_x4_cluster_"));
+        let (small, _) = emitted("gimbal_fixed");
+        assert!(!small.source.contains("_cluster_"));
+        assert_eq!(small.source.matches("*mass_matrix = [").count(), 2);
     }
 
     #[test]
