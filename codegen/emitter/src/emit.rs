@@ -907,7 +907,7 @@ pub fn emit_module(ir: &IrFile) -> Result<EmittedModule, EmitError> {
 /// variant. In one piece the four-lane form spilled on the long chains and ran slower than four
 /// scalar calls with AVX2 on chain_16 and chain_24 (6575-13 250 operations), hence a limit of
 /// 5000 until the sixteenth session; in clusters ("`J + f` in clusters" in docs/ir.md) it takes
-/// 0.27-0.35 of the time of four AVX2 scalar calls on chain_16 and chain_24, parametric and
+/// 0.27-0.36 of the time of four AVX2 scalar calls on chain_16 and chain_24, parametric and
 /// fixed, and 0.29-0.39 of four AVX-512 ones (benches/README.md, "Four states in clusters on the
 /// long chains"). Every shipped module is below this limit; above it nothing is measured.
 pub const FOUR_STATE_OP_LIMIT: usize = 14_000;
@@ -921,9 +921,12 @@ pub const FOUR_STATE_OP_LIMIT: usize = 14_000;
 /// `EmittedModel` keeps the default four-state method (four scalar calls, the same bits).
 pub const AVX512_FOUR_STATE_OP_LIMIT: usize = FOUR_STATE_OP_LIMIT;
 
-/// Operations of a parametric module's `mass_matrix_and_bias` up to which its scalar function
-/// gets the `_avx512` variant (a fixed module's always does; the four-state function, where
-/// emitted, always does). Measured against the AVX2 variant (benches/README.md, "A third variant
+/// Operations of `mass_matrix_and_bias` up to which a parametric module's scalar function and
+/// every module's four-state function get the `_avx512` variant (a fixed module's scalar
+/// function always does). The four-state lanes of chain_24 and chain_24_fixed in clusters took
+/// 0.41-0.53 of the time of four scalar calls in the AVX-512 variant and 0.29-0.39 in the AVX2
+/// one (scratch harness; benches/README.md, "Four states in clusters on the long chains").
+/// Measured against the AVX2 variant (benches/README.md, "A third variant
 /// for AVX-512" and "AVX-512 `J + f` on the long chains too"): 0.92-0.96 of its time on the
 /// gimbal, chain_4, chain_8 and the UR5, 0.94-0.99 on chain_16 (since the eight-lane sines); on
 /// chain_24 (12 235-13 250 operations) in one piece 0.94-1.04, a wash, and in clusters 1.01-1.03
@@ -949,11 +952,12 @@ fn mass_matrix_and_bias_ops(counts: &[OpCount]) -> usize {
         .map_or(0, |c| c.emitted)
 }
 
-/// Whether the scalar `mass_matrix_and_bias` gets the `_avx512` variant
-/// ([`AVX512_PARAMETRIC_OP_LIMIT`]). `forward_dynamics`, one deep recursion, gets it on every
-/// module (0.90-0.93 on chain_16 and chain_24, 0.98-1.01 on the gimbal and pendulum_t3).
-fn avx512_variant(counts: &[OpCount], parametric: bool) -> bool {
-    !parametric || mass_matrix_and_bias_ops(counts) <= AVX512_PARAMETRIC_OP_LIMIT
+/// Whether `mass_matrix_and_bias` gets the `_avx512` variant ([`AVX512_PARAMETRIC_OP_LIMIT`]):
+/// `limited` for a parametric module's scalar function and for every four-state function.
+/// `forward_dynamics`, one deep recursion, gets it on every module (0.90-0.93 on chain_16 and
+/// chain_24, 0.98-1.01 on the gimbal and pendulum_t3).
+fn avx512_variant(counts: &[OpCount], limited: bool) -> bool {
+    !limited || mass_matrix_and_bias_ops(counts) <= AVX512_PARAMETRIC_OP_LIMIT
 }
 
 /// Which four-state function a module gets ([`FOUR_STATE_OP_LIMIT`],
@@ -1082,8 +1086,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     .chain(match four_state(counts) {
         FourState::Every => None,
         FourState::Avx512Only => Some(format!("The four-state function runs its lanes in the AVX-512 variant only, whose 32 vector registers hold them: above {FOUR_STATE_OP_LIMIT} operations, four-lane bodies compiled for AVX2 spill (docs/ir.md, \"Four states per call\"), so elsewhere it makes four scalar calls.")),
-        FourState::None if parametric => Some(format!("No four-state function: above {AVX512_FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. Nor an AVX-512 variant of `mass_matrix_and_bias`: no faster than the AVX2 one there.")),
-        FourState::None => Some(format!("No four-state function: above {AVX512_FOUR_STATE_OP_LIMIT} operations its lanes spill and it runs slower than four scalar calls, which the `EmittedModel` default makes. `mass_matrix_and_bias` is in clusters (docs/ir.md, \"`J + f` in clusters\") and has an AVX-512 variant: the two together are faster than its AVX2 variant in one piece.")),
+        FourState::None => Some(format!("No four-state function: above {AVX512_FOUR_STATE_OP_LIMIT} operations, where no four-state body has been measured; the `EmittedModel` default makes four scalar calls (docs/ir.md, \"Four states per call\").")),
     }.map(|line| [String::new(), line]).into_iter().flatten())
     .map(|line| {
         let line = if line.is_empty() { line } else { format!(" {line}") };
@@ -1263,7 +1266,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         let items = variants(
             doc_text,
             name,
-            lanes || avx512_variant(counts, parametric),
+            avx512_variant(counts, parametric || lanes),
             &params,
             &args,
             &TokenStream::new(),
@@ -1320,18 +1323,21 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let (load_items, load_impl) = load_items(&optional);
     let (derivative_items, derivative_impl) = derivative_items(&optional);
     let (forward_dynamics_items, forward_dynamics_impl) = forward_dynamics_items(&optional);
-    let fused_use = if avx512_variant(counts, parametric)
-        || four_state(counts) != FourState::None
-        || ir.forward_dynamics
-    {
-        quote!(
-            use eomgen_core::fused::{Fused, FusedAvx512};
-        )
-    } else {
-        quote!(
-            use eomgen_core::fused::Fused;
-        )
+    let four_state_avx512 = match four_state(counts) {
+        FourState::Every => avx512_variant(counts, true),
+        FourState::Avx512Only => true,
+        FourState::None => false,
     };
+    let fused_use =
+        if avx512_variant(counts, parametric) || four_state_avx512 || ir.forward_dynamics {
+            quote!(
+                use eomgen_core::fused::{Fused, FusedAvx512};
+            )
+        } else {
+            quote!(
+                use eomgen_core::fused::Fused;
+            )
+        };
 
     quote! {
         #(#module_doc)*
