@@ -916,7 +916,7 @@ pub const FOUR_STATE_OP_LIMIT: usize = 14_000;
 /// AVX-512 variant alone, above [`FOUR_STATE_OP_LIMIT`] (four scalar calls where that variant
 /// does not run). In one piece chain_16's took 0.46-0.54 (fixed) and 0.74 (parametric) of the
 /// time of four AVX-512 scalar calls (benches/README.md, "Four states in the AVX-512 variant up
-/// to 8000 operations"); since the clusters every module runs its lanes in every variant, so
+/// to 8000 operations"); since the clusters no shipped module needs AVX-512 for its lanes, so
 /// the band between the two limits is empty (the same limit). Above it the module's
 /// `EmittedModel` keeps the default four-state method (four scalar calls, the same bits).
 pub const AVX512_FOUR_STATE_OP_LIMIT: usize = FOUR_STATE_OP_LIMIT;
