@@ -77,6 +77,27 @@ fn backend<F: FnMut(usize) + 'static>(name: &'static str, call: F) -> Box<dyn Ti
     Box::new(Backend { name, call })
 }
 
+/// The four states of one call of a four-state function: `q`, `q̇` and the base motion.
+type Lanes<const N: usize> = ([F64x4; N], [F64x4; N], BaseMotionX4);
+
+/// A four-state function `call` timed per state: every fourth call evaluates the group of four
+/// states it starts (the groups cycled).
+fn lanes_backend<const N: usize>(
+    name: &'static str,
+    groups: Vec<Lanes<N>>,
+    mut call: impl FnMut(&[F64x4; N], &[F64x4; N], &BaseMotionX4, &mut [[F64x4; N]; N], &mut [F64x4; N])
+    + 'static,
+) -> Box<dyn Timed> {
+    let (mut j, mut f) = ([[F64x4::ZERO; N]; N], [F64x4::ZERO; N]);
+    backend(name, move |i| {
+        if i % 4 == 0 {
+            let (q, qd, base) = &groups[(i / 4) % groups.len()];
+            call(black_box(q), black_box(qd), black_box(base), &mut j, &mut f);
+            black_box((&j, &f));
+        }
+    })
+}
+
 /// Calls per batch so that a batch of `b` lasts about [`BATCH`].
 fn calibrate(b: &mut dyn Timed) -> usize {
     let mut calls = 16;
@@ -289,22 +310,23 @@ macro_rules! mass_matrix_and_bias_backends {
                 (q, qd, base)
             })
             .collect();
-        let (mut j, mut f) = ([[F64x4::ZERO; N]; N], [F64x4::ZERO; N]);
+        let fixed_groups = groups.clone();
         let emitted = generated::$module::$model { params };
-        list.push(backend("generated_x4", move |i| {
-            if i % 4 == 0 {
-                let (q, qd, base) = &groups[(i / 4) % groups.len()];
-                EmittedModel::<N>::mass_matrix_and_bias_x4(
-                    black_box(&emitted),
-                    black_box(q),
-                    black_box(qd),
-                    black_box(base),
-                    &mut j,
-                    &mut f,
-                );
-                black_box((&j, &f));
-            }
-        }));
+        list.push(lanes_backend(
+            "generated_x4",
+            groups.clone(),
+            move |q, qd, b, j, f| {
+                EmittedModel::<N>::mass_matrix_and_bias_x4(black_box(&emitted), q, qd, b, j, f)
+            },
+        ));
+        // where the four-state function may run an AVX-512 variant, its AVX2 one beside it
+        if eomgen_runtime::fused::avx512_enabled() {
+            let call = move |q: &_, qd: &_, b: &_, j: &mut _, f: &mut _| {
+                // SAFETY: `avx512_enabled` implies a CPU with FMA and AVX2
+                unsafe { generated::$module::mass_matrix_and_bias_x4_fma(&params, q, qd, b, j, f) }
+            };
+            list.push(lanes_backend("generated_x4_avx2", groups, call));
+        }
         // the same four states through `Dynamics` (row-major buffers, as the Python package's
         // batched evaluation calls it): the module's lanes with their gathering and scattering,
         // or for a module without a four-state function four scalar calls in place
@@ -334,6 +356,21 @@ macro_rules! mass_matrix_and_bias_backends {
             }
         }));
         list.push(generated_fixed_backend!($fixed, s2));
+        // the fixed module's four-state function, and where it may run an AVX-512 variant its
+        // AVX2 one beside it
+        let fixed_x4 = generated::$fixed::mass_matrix_and_bias_x4;
+        list.push(lanes_backend(
+            "generated_fixed_x4",
+            fixed_groups.clone(),
+            fixed_x4,
+        ));
+        if eomgen_runtime::fused::avx512_enabled() {
+            let call = |q: &_, qd: &_, b: &_, j: &mut _, f: &mut _| {
+                // SAFETY: `avx512_enabled` implies a CPU with FMA and AVX2
+                unsafe { generated::$fixed::mass_matrix_and_bias_x4_fma(q, qd, b, j, f) }
+            };
+            list.push(lanes_backend("generated_fixed_x4_avx2", fixed_groups, call));
+        }
         let m = model($name);
         let ne = NewtonEuler::new(m.mechanism(&m.default_values()).unwrap());
         list.push(dynamics_backend("newton_euler", ne, s3));
@@ -376,6 +413,13 @@ macro_rules! pinocchio_backends {
                     let x = &s1[i % STATES];
                     pin.crba_rnea(black_box(&x.q), black_box(&x.qd));
                     black_box(&pin);
+                }));
+                let mut world = Pinocchio::new(&mechanism).unwrap();
+                let s4 = s.clone();
+                list.push(backend("pinocchio_crba_world_rnea", move |i| {
+                    let x = &s4[i % STATES];
+                    world.crba_world_rnea(black_box(&x.q), black_box(&x.qd));
+                    black_box(&world);
                 }));
                 let (s2, s3) = (s.clone(), s.clone());
                 let params = generated::$module::Params::default();

@@ -36,13 +36,6 @@ pub trait EmittedModel<const N: usize> {
     /// scatter.
     const HAS_FOUR_STATE_FUNCTION: bool = false;
 
-    /// Whether the emitted four-state function runs its lanes only where the AVX-512 variant
-    /// runs (`crate::fused::avx512_enabled`), four scalar calls elsewhere: the modules above the
-    /// emitter's four-state limit for every variant and within its AVX-512 one (docs/ir.md,
-    /// "Four states per call"). Where it does not run its lanes, [`Emitted`] makes the four
-    /// scalar calls into the caller's buffers directly, as for a module without the function.
-    const FOUR_STATE_FUNCTION_NEEDS_AVX512: bool = false;
-
     /// [`EmittedModel::mass_matrix_and_bias`] of four states, lane `k` of every value state
     /// `k`'s. Modules with an emitted four-state function forward to it; the default (modules
     /// without one: the long chains, whose four-lane form spills and runs slower than four
@@ -231,8 +224,7 @@ impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
         self.0.energies(array(q, "q"), array(qd, "q̇"), base)
     }
 
-    /// Through the module's four-state function where it has one (and, for a function that
-    /// needs it, the AVX-512 variant runs); else four scalar calls, each
+    /// Through the module's four-state function where it has one; else four scalar calls, each
     /// writing its state's rows in place (the bits of [`EmittedModel::mass_matrix_and_bias_x4`]'s
     /// default, which makes the same calls, without its lanes). Panics on lengths other than
     /// four states' (`q`, `qd`: 4 N, `mass_matrix`: 4 N², `bias`: 4 N).
@@ -244,9 +236,7 @@ impl<M: EmittedModel<N>, const N: usize> Dynamics for Emitted<M, N> {
         mass_matrix: &mut [f64],
         bias: &mut [f64],
     ) {
-        if !M::HAS_FOUR_STATE_FUNCTION
-            || (M::FOUR_STATE_FUNCTION_NEEDS_AVX512 && !crate::fused::avx512_enabled())
-        {
+        if !M::HAS_FOUR_STATE_FUNCTION {
             check_four_states(q, "q", N);
             check_four_states(qd, "q̇", N);
             check_four_states(mass_matrix, "J", N * N);

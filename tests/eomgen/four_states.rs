@@ -72,26 +72,19 @@ fn four_states_per_call_equal_four_scalar_calls_bit_for_bit_in_every_module() {
     }
 }
 
-/// The flags by which `Emitted` picks the lanes or four scalar calls in place: since the
+/// The flag by which `Emitted` picks the lanes or four scalar calls in place: since the
 /// four-state bodies are in clusters, every shipped module has the four-state function in every
-/// variant (the emitter's `FOUR_STATE_OP_LIMIT`, 14 000 operations, above chain_24's 13 250), so
-/// none needs AVX-512 for it. Checked when the tests compile.
+/// variant (the emitter's `FOUR_STATE_OP_LIMIT`, 14 000 operations, above chain_24's 13 250).
+/// Checked when the tests compile.
 #[test]
 fn the_four_state_flags_are_set_where_the_function_is_emitted() {
     use eomgen::runtime::EmittedModel;
-    use eomgen_generated::{chain_8, chain_16, chain_16_fixed, chain_24, chain_24_fixed};
+    use eomgen_generated::{chain_8, chain_16, chain_24, chain_24_fixed};
     const {
         assert!(<gimbal::Gimbal as EmittedModel<4>>::HAS_FOUR_STATE_FUNCTION);
-        assert!(!<gimbal::Gimbal as EmittedModel<4>>::FOUR_STATE_FUNCTION_NEEDS_AVX512);
         assert!(<chain_8::Chain8 as EmittedModel<8>>::HAS_FOUR_STATE_FUNCTION);
-        assert!(!<chain_8::Chain8 as EmittedModel<8>>::FOUR_STATE_FUNCTION_NEEDS_AVX512);
         assert!(<chain_16::Chain16 as EmittedModel<16>>::HAS_FOUR_STATE_FUNCTION);
-        assert!(!<chain_16::Chain16 as EmittedModel<16>>::FOUR_STATE_FUNCTION_NEEDS_AVX512);
-        assert!(
-            !<chain_16_fixed::Chain16Fixed as EmittedModel<16>>::FOUR_STATE_FUNCTION_NEEDS_AVX512
-        );
         assert!(<chain_24::Chain24 as EmittedModel<24>>::HAS_FOUR_STATE_FUNCTION);
-        assert!(!<chain_24::Chain24 as EmittedModel<24>>::FOUR_STATE_FUNCTION_NEEDS_AVX512);
         assert!(<chain_24_fixed::Chain24Fixed as EmittedModel<24>>::HAS_FOUR_STATE_FUNCTION);
     }
 }

@@ -63,6 +63,12 @@ mod ffi {
         ) -> i32;
         pub fn eomgen_pin_finish(h: *mut Handle) -> i32;
         pub fn eomgen_pin_crba_rnea(h: *mut Handle, q: *const f64, v: *const f64, zero: *const f64);
+        pub fn eomgen_pin_crba_world_rnea(
+            h: *mut Handle,
+            q: *const f64,
+            v: *const f64,
+            zero: *const f64,
+        );
         pub fn eomgen_pin_read(h: *const Handle, mass_matrix: *mut f64, tau: *mut f64);
         pub fn eomgen_pin_aba(
             h: *mut Handle,
@@ -128,7 +134,23 @@ impl Pinocchio {
         }
     }
 
-    /// The last [`Pinocchio::crba_rnea`]'s results: the mass matrix, row-major `dof × dof`
+    /// [`Pinocchio::crba_rnea`] with `crba`'s WORLD convention (composite inertias in the world
+    /// frame; the default is LOCAL): the same results, by Pinocchio's other formulation.
+    pub fn crba_world_rnea(&mut self, q: &[f64], qd: &[f64]) {
+        assert!(q.len() == self.dof && qd.len() == self.dof);
+        #[cfg(eomgen_pinocchio)]
+        // SAFETY: as in `crba_rnea`
+        unsafe {
+            ffi::eomgen_pin_crba_world_rnea(
+                self.handle,
+                q.as_ptr(),
+                qd.as_ptr(),
+                self.zero.as_ptr(),
+            );
+        }
+    }
+
+    /// The last [`Pinocchio::crba_rnea`]'s (or [`Pinocchio::crba_world_rnea`]'s) results: the mass matrix, row-major `dof × dof`
     /// (symmetric, the lower triangle from the upper one `crba` fills), and rnea's torques, `−f`.
     pub fn read(&self, mass_matrix: &mut [f64], tau: &mut [f64]) {
         assert!(mass_matrix.len() == self.dof * self.dof && tau.len() == self.dof);

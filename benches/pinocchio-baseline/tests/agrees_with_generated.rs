@@ -40,23 +40,34 @@ fn check(module: &str, seed: &mut u64) {
         let q: Vec<f64> = (0..n).map(|_| uniform(seed, -3.0, 3.0)).collect();
         let qd: Vec<f64> = (0..n).map(|_| uniform(seed, -2.0, 2.0)).collect();
         rust.mass_matrix_and_bias(&q, &qd, &BaseMotion::default(), &mut j, &mut f);
-        pin.crba_rnea(&q, &qd);
-        pin.read(&mut m, &mut tau);
         let scale = j.amax().max(f.amax());
-        for r in 0..n {
-            for c in 0..n {
-                let (p, g) = (m[r * n + c], j[(r, c)]);
+        // crba in its WORLD and LOCAL (default) conventions, both timed by the bench; WORLD
+        // first, so that it finds the workspace holding another state's results (the last
+        // case's), which it must overwrite
+        for (convention, run) in [
+            (
+                "WORLD",
+                Pinocchio::crba_world_rnea as fn(&mut Pinocchio, &[f64], &[f64]),
+            ),
+            ("LOCAL", Pinocchio::crba_rnea),
+        ] {
+            run(&mut pin, &q, &qd);
+            pin.read(&mut m, &mut tau);
+            for r in 0..n {
+                for c in 0..n {
+                    let (p, g) = (m[r * n + c], j[(r, c)]);
+                    assert!(
+                        (p - g).abs() <= 1e-10 * scale,
+                        "{module} case {case}: J[{r}][{c}] Pinocchio ({convention}) {p:e}, generated {g:e}"
+                    );
+                }
                 assert!(
-                    (p - g).abs() <= 1e-10 * scale,
-                    "{module} case {case}: J[{r}][{c}] Pinocchio {p:e}, generated {g:e}"
+                    (tau[r] + f[r]).abs() <= 1e-10 * scale,
+                    "{module} case {case}: f[{r}] -rnea {:e}, generated {:e}",
+                    -tau[r],
+                    f[r]
                 );
             }
-            assert!(
-                (tau[r] + f[r]).abs() <= 1e-10 * scale,
-                "{module} case {case}: f[{r}] -rnea {:e}, generated {:e}",
-                -tau[r],
-                f[r]
-            );
         }
         let torque: Vec<f64> = (0..n).map(|_| uniform(seed, -5.0, 5.0)).collect();
         pin.aba(&q, &qd, &torque, &mut qdd);

@@ -912,15 +912,6 @@ pub fn emit_module(ir: &IrFile) -> Result<EmittedModule, EmitError> {
 /// long chains"). Every shipped module is below this limit; above it nothing is measured.
 pub const FOUR_STATE_OP_LIMIT: usize = 14_000;
 
-/// Operations of `mass_matrix_and_bias` up to which the four-state function is emitted in its
-/// AVX-512 variant alone, above [`FOUR_STATE_OP_LIMIT`] (four scalar calls where that variant
-/// does not run). In one piece chain_16's took 0.46-0.54 (fixed) and 0.74 (parametric) of the
-/// time of four AVX-512 scalar calls (benches/README.md, "Four states in the AVX-512 variant up
-/// to 8000 operations"); since the clusters no shipped module needs AVX-512 for its lanes, so
-/// the band between the two limits is empty (the same limit). Above it the module's
-/// `EmittedModel` keeps the default four-state method (four scalar calls, the same bits).
-pub const AVX512_FOUR_STATE_OP_LIMIT: usize = FOUR_STATE_OP_LIMIT;
-
 /// Operations of `mass_matrix_and_bias` up to which a parametric module's scalar function and
 /// every module's four-state function get the `_avx512` variant (a fixed module's scalar
 /// function always does). The four-state lanes of chain_24 and chain_24_fixed in clusters took
@@ -960,66 +951,10 @@ fn avx512_variant(counts: &[OpCount], limited: bool) -> bool {
     !limited || mass_matrix_and_bias_ops(counts) <= AVX512_PARAMETRIC_OP_LIMIT
 }
 
-/// Which four-state function a module gets ([`FOUR_STATE_OP_LIMIT`],
-/// [`AVX512_FOUR_STATE_OP_LIMIT`]).
-#[derive(Clone, Copy, PartialEq, Eq, Debug)]
-enum FourState {
-    /// Every variant: portable, fused and AVX-512.
-    Every,
-    /// The AVX-512 variant's lanes, else four scalar calls.
-    Avx512Only,
-    /// None: `EmittedModel`'s default of four scalar calls.
-    None,
-}
-
-fn four_state(counts: &[OpCount]) -> FourState {
-    match mass_matrix_and_bias_ops(counts) {
-        ops if ops <= FOUR_STATE_OP_LIMIT => FourState::Every,
-        ops if ops <= AVX512_FOUR_STATE_OP_LIMIT => FourState::Avx512Only,
-        _ => FourState::None,
-    }
-}
-
-/// The four-state function of a module between the two limits: `name` runs `name_avx512` where
-/// the AVX-512 variant runs (`eomgen_core::fused::avx512_enabled`), else `fallback` (four scalar
-/// calls); the generic body compiled for x86-64 only, where that variant exists.
-fn avx512_only_variant(
-    doc_text: &str,
-    name: &str,
-    params: &TokenStream,
-    args: &TokenStream,
-    body: &TokenStream,
-    fallback: &TokenStream,
-) -> TokenStream {
-    let ident = Ident::new(name, Span::call_site());
-    let wide = format_ident!("{name}_avx512");
-    let with = format_ident!("{name}_with");
-    let d = doc(&format!(
-        "{doc_text} Runs [`{name}_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2 (`eomgen_core::fused::avx512_enabled`); elsewhere four calls of the scalar function, one per lane (above the emitter's limit for every variant, four-lane bodies compiled for AVX2 spill)."
-    ));
-    let wide_doc = doc(&format!(
-        "[`{name}`] with each multiply-add rounded once, compiled for AVX-512F and VL, FMA and AVX2: 32 vector registers for its live lanes."
-    ));
-    let wide_item = avx512_item(wide_doc, &wide, &with, params, args, &TokenStream::new());
-    quote! {
-        #d
-        #[inline]
-        pub fn #ident(#params) {
-            #[cfg(target_arch = "x86_64")]
-            if eomgen_core::fused::avx512_enabled() {
-                // SAFETY: `avx512_enabled` is true only when the CPU has AVX-512F, VL, FMA and
-                // AVX2.
-                return unsafe { #wide(#args) };
-            }
-            #fallback
-        }
-
-        #wide_item
-
-        #[cfg(target_arch = "x86_64")]
-        #[inline(always)]
-        fn #with<A: MulAdd>(#params) #body
-    }
+/// Whether a module gets the four-state function, in every variant ([`FOUR_STATE_OP_LIMIT`]);
+/// without it, `EmittedModel`'s default makes four scalar calls.
+fn has_four_state(counts: &[OpCount]) -> bool {
+    mass_matrix_and_bias_ops(counts) <= FOUR_STATE_OP_LIMIT
 }
 
 /// The `_avx512` item of a function: `wide` runs its generic body `with` compiled for AVX-512F
@@ -1083,11 +1018,9 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     .chain(counts.iter().map(|c| {
         format!("- `{}`: {} (CasADi: {}), of which {} in {} multiply-adds", c.function, c.emitted, c.casadi, 2 * c.fused_mul_add, c.fused_mul_add)
     }))
-    .chain(match four_state(counts) {
-        FourState::Every => None,
-        FourState::Avx512Only => Some(format!("The four-state function runs its lanes in the AVX-512 variant only, whose 32 vector registers hold them: above {FOUR_STATE_OP_LIMIT} operations, four-lane bodies compiled for AVX2 spill (docs/ir.md, \"Four states per call\"), so elsewhere it makes four scalar calls.")),
-        FourState::None => Some(format!("No four-state function: above {AVX512_FOUR_STATE_OP_LIMIT} operations, where no four-state body has been measured; the `EmittedModel` default makes four scalar calls (docs/ir.md, \"Four states per call\").")),
-    }.map(|line| [String::new(), line]).into_iter().flatten())
+    .chain((!has_four_state(counts)).then(|| {
+        [String::new(), format!("No four-state function: above {FOUR_STATE_OP_LIMIT} operations, where no four-state body has been measured; the `EmittedModel` default makes four scalar calls (docs/ir.md, \"Four states per call\").")]
+    }).into_iter().flatten())
     .map(|line| {
         let line = if line.is_empty() { line } else { format!(" {line}") };
         quote!(#![doc = #line])
@@ -1254,15 +1187,6 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
                 lanes,
             ),
         };
-        if lanes && four_state(counts) == FourState::Avx512Only {
-            let fallback = quote! {
-                eomgen_core::lanes::four_scalar_calls(q, qd, base, mass_matrix, bias, |q, qd, base, j, f| {
-                    mass_matrix_and_bias(#p_names q, qd, base, j, f)
-                })
-            };
-            let items = avx512_only_variant(doc_text, name, &params, &args, &body, &fallback);
-            return quote!(#items #clusters);
-        }
         let items = variants(
             doc_text,
             name,
@@ -1275,18 +1199,11 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         quote!(#items #clusters)
     };
     let mass_matrix_and_bias_items = mass_matrix_and_bias_variants(false);
-    let four = four_state(counts);
-    let (mass_matrix_and_bias_x4_items, x4_impl, x4_use) = if four != FourState::None {
-        let needs_avx512 = (four == FourState::Avx512Only).then(|| {
-            quote!(
-                const FOUR_STATE_FUNCTION_NEEDS_AVX512: bool = true;
-            )
-        });
+    let (mass_matrix_and_bias_x4_items, x4_impl, x4_use) = if has_four_state(counts) {
         (
             mass_matrix_and_bias_variants(true),
             quote! {
                 const HAS_FOUR_STATE_FUNCTION: bool = true;
-                #needs_avx512
 
                 fn mass_matrix_and_bias_x4(&self, q: &[F64x4; DOF], qd: &[F64x4; DOF], base: &BaseMotionX4, mass_matrix: &mut [[F64x4; DOF]; DOF], bias: &mut [F64x4; DOF]) {
                     mass_matrix_and_bias_x4(#p_pass q, qd, base, mass_matrix, bias)
@@ -1323,11 +1240,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let (load_items, load_impl) = load_items(&optional);
     let (derivative_items, derivative_impl) = derivative_items(&optional);
     let (forward_dynamics_items, forward_dynamics_impl) = forward_dynamics_items(&optional);
-    let four_state_avx512 = match four_state(counts) {
-        FourState::Every => avx512_variant(counts, true),
-        FourState::Avx512Only => true,
-        FourState::None => false,
-    };
+    let four_state_avx512 = has_four_state(counts) && avx512_variant(counts, true);
     let fused_use =
         if avx512_variant(counts, parametric) || four_state_avx512 || ir.forward_dynamics {
             quote!(
