@@ -1566,7 +1566,7 @@ fn mass_matrix_and_bias_cluster_1<A: MulAdd>(
     bias[8] = w1411;
     bias[9] = w1611;
 }
-/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_avx512`] where the CPU has AVX-512F and VL besides FMA and AVX2, [`mass_matrix_and_bias_x4_fma`] where it has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the last, `EOMGEN_NO_AVX512` the second).
+/// [`mass_matrix_and_bias`] of four states at once, lane `k` of every [`F64x4`] belonging to state `k`: each state gets the bits of [`mass_matrix_and_bias`] of the same variant (`eomgen_core::lanes`; the sines and cosines of the four lanes at once, by `eomgen_core::trig`). Runs [`mass_matrix_and_bias_x4_fma`] where the CPU has FMA and AVX2, else [`mass_matrix_and_bias_x4_portable`] (`eomgen_core::fused`; the environment variable `EOMGEN_PORTABLE` forces the latter).
 #[inline]
 pub fn mass_matrix_and_bias_x4(
     p: &Params,
@@ -1577,18 +1577,8 @@ pub fn mass_matrix_and_bias_x4(
     bias: &mut [F64x4; DOF],
 ) {
     #[cfg(target_arch = "x86_64")]
-    match eomgen_core::fused::variant() {
-        eomgen_core::fused::Variant::FusedAvx512 => {
-            return unsafe {
-                mass_matrix_and_bias_x4_avx512(p, q, qd, base, mass_matrix, bias)
-            };
-        }
-        eomgen_core::fused::Variant::Fused => {
-            return unsafe {
-                mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias)
-            };
-        }
-        eomgen_core::fused::Variant::Portable => {}
+    if eomgen_core::fused::fma_enabled() {
+        return unsafe { mass_matrix_and_bias_x4_fma(p, q, qd, base, mass_matrix, bias) };
     }
     mass_matrix_and_bias_x4_portable(p, q, qd, base, mass_matrix, bias)
 }
@@ -1618,22 +1608,6 @@ pub unsafe fn mass_matrix_and_bias_x4_fma(
     bias: &mut [F64x4; DOF],
 ) {
     mass_matrix_and_bias_x4_with::<Fused>(p, q, qd, base, mass_matrix, bias)
-}
-/// [`mass_matrix_and_bias_x4_fma`] compiled for AVX-512F and VL as well: 32 vector registers for its live values, the sines of eight inputs in one call, the same operations and bits.
-///
-/// # Safety
-/// The CPU must have AVX-512F, AVX-512VL, FMA and AVX2 (`eomgen_core::fused::cpu_has_avx512`).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-pub unsafe fn mass_matrix_and_bias_x4_avx512(
-    p: &Params,
-    q: &[F64x4; DOF],
-    qd: &[F64x4; DOF],
-    base: &BaseMotionX4,
-    mass_matrix: &mut [[F64x4; DOF]; DOF],
-    bias: &mut [F64x4; DOF],
-) {
-    mass_matrix_and_bias_x4_with::<FusedAvx512>(p, q, qd, base, mass_matrix, bias)
 }
 #[inline(always)]
 fn mass_matrix_and_bias_x4_with<A: MulAdd>(

@@ -943,12 +943,29 @@ fn mass_matrix_and_bias_ops(counts: &[OpCount]) -> usize {
         .map_or(0, |c| c.emitted)
 }
 
-/// Whether `mass_matrix_and_bias` gets the `_avx512` variant ([`AVX512_PARAMETRIC_OP_LIMIT`]):
-/// `limited` for a parametric module's scalar function and for every four-state function.
-/// `forward_dynamics`, one deep recursion, gets it on every module (0.90-0.93 on chain_16 and
-/// chain_24, 0.98-1.01 on the gimbal and pendulum_t3).
-fn avx512_variant(counts: &[OpCount], limited: bool) -> bool {
-    !limited || mass_matrix_and_bias_ops(counts) <= AVX512_PARAMETRIC_OP_LIMIT
+/// Operations of a parametric module's `mass_matrix_and_bias` up to which its four-state
+/// function gets the `_avx512` variant. Its AVX2 lanes against its AVX-512 ones, the bench's
+/// interleaved runs (benches/README.md, "The four-state functions' AVX2 and AVX-512 lanes"):
+/// the AVX-512 lanes took 0.94 of the AVX2 time on the gimbal (581 operations) and 0.94-0.97 on
+/// the UR5 (813), but 1.06-1.12 on chain_4 (1080), 1.46-1.55 on chain_8 (2746) and 1.22-1.23 on
+/// chain_16 (7230), while the fixed modules' AVX-512 lanes held up to chain_8_fixed (2451:
+/// 0.94-0.95) and broke even on chain_16_fixed (6575: 1.01-1.02). The fixed modules'
+/// four-state functions follow [`AVX512_PARAMETRIC_OP_LIMIT`].
+pub const AVX512_PARAMETRIC_FOUR_STATE_OP_LIMIT: usize = 1000;
+
+/// Whether `mass_matrix_and_bias` gets the `_avx512` variant: a fixed module's scalar function
+/// always; a parametric module's scalar function and a fixed module's four-state function up
+/// to [`AVX512_PARAMETRIC_OP_LIMIT`]; a parametric module's four-state function up to
+/// [`AVX512_PARAMETRIC_FOUR_STATE_OP_LIMIT`]. `forward_dynamics`, one deep recursion, gets it
+/// on every module (0.90-0.93 on chain_16 and chain_24, 0.98-1.01 on the gimbal and
+/// pendulum_t3).
+fn avx512_variant(counts: &[OpCount], parametric: bool, lanes: bool) -> bool {
+    let limit = match (parametric, lanes) {
+        (false, false) => return true,
+        (true, true) => AVX512_PARAMETRIC_FOUR_STATE_OP_LIMIT,
+        _ => AVX512_PARAMETRIC_OP_LIMIT,
+    };
+    mass_matrix_and_bias_ops(counts) <= limit
 }
 
 /// Whether a module gets the four-state function, in every variant ([`FOUR_STATE_OP_LIMIT`]);
@@ -1190,7 +1207,7 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
         let items = variants(
             doc_text,
             name,
-            avx512_variant(counts, parametric || lanes),
+            avx512_variant(counts, parametric, lanes),
             &params,
             &args,
             &TokenStream::new(),
@@ -1240,9 +1257,9 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let (load_items, load_impl) = load_items(&optional);
     let (derivative_items, derivative_impl) = derivative_items(&optional);
     let (forward_dynamics_items, forward_dynamics_impl) = forward_dynamics_items(&optional);
-    let four_state_avx512 = has_four_state(counts) && avx512_variant(counts, true);
+    let four_state_avx512 = has_four_state(counts) && avx512_variant(counts, parametric, true);
     let fused_use =
-        if avx512_variant(counts, parametric) || four_state_avx512 || ir.forward_dynamics {
+        if avx512_variant(counts, parametric, false) || four_state_avx512 || ir.forward_dynamics {
             quote!(
                 use eomgen_core::fused::{Fused, FusedAvx512};
             )
