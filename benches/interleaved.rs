@@ -190,24 +190,47 @@ macro_rules! generated_backend {
 }
 
 /// The fixed-mode generated `J + f` of module `$fixed` on the states `$states` (moved in), as the
-/// backend `generated_fixed`.
+/// backend `generated_fixed`; with `avx2`, its AVX2 variant as `generated_fixed_avx2` (only where
+/// the CPU has AVX2 and FMA).
 macro_rules! generated_fixed_backend {
-    ($fixed:ident, $states:expr) => {{
+    ($fixed:ident, $states:expr) => {
+        fixed_backend(
+            "generated_fixed",
+            $states,
+            generated::$fixed::mass_matrix_and_bias,
+        )
+    };
+    ($fixed:ident, $states:expr, avx2) => {{
         const N: usize = generated::$fixed::DOF;
-        let s = $states;
-        let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
-        backend("generated_fixed", move |i| {
-            let x = &s[i % STATES];
-            generated::$fixed::mass_matrix_and_bias(
-                black_box(&x.q),
-                black_box(&x.qd),
-                black_box(&x.base),
-                &mut j,
-                &mut f,
-            );
-            black_box((&j, &f));
-        })
+        let call = |q: &[f64; N], qd: &_, b: &_, j: &mut _, f: &mut _| {
+            // SAFETY: the caller checked that the CPU has FMA and AVX2
+            unsafe { generated::$fixed::mass_matrix_and_bias_fma(q, qd, b, j, f) }
+        };
+        fixed_backend("generated_fixed_avx2", $states, call)
     }};
+}
+
+/// A fixed module's `J + f`, `call`, on the states `s`.
+fn fixed_backend<const N: usize>(
+    name: &'static str,
+    s: Vec<State<N>>,
+    mut call: impl FnMut(&[f64; N], &[f64; N], &BaseMotion, &mut [[f64; N]; N], &mut [f64; N]) + 'static,
+) -> Box<dyn Timed> {
+    let (mut j, mut f) = ([[0.0; N]; N], [0.0; N]);
+    backend(name, move |i| {
+        call_at(&mut call, &s[i % STATES], &mut j, &mut f)
+    })
+}
+
+/// One call of an array-typed `J + f`, `call`, at `x`, its inputs and outputs opaque.
+fn call_at<const N: usize>(
+    call: &mut impl FnMut(&[f64; N], &[f64; N], &BaseMotion, &mut [[f64; N]; N], &mut [f64; N]),
+    x: &State<N>,
+    j: &mut [[f64; N]; N],
+    f: &mut [f64; N],
+) {
+    call(black_box(&x.q), black_box(&x.qd), black_box(&x.base), j, f);
+    black_box((&*j, &*f));
 }
 
 /// One `J + f` call of `dynamics` at `x` through the `Dynamics` trait, its inputs opaque.
@@ -355,7 +378,10 @@ macro_rules! mass_matrix_and_bias_backends {
                 black_box((&j4, &f4));
             }
         }));
-        list.push(generated_fixed_backend!($fixed, s2));
+        list.push(generated_fixed_backend!($fixed, s2.clone()));
+        if eomgen_runtime::fused::avx512_enabled() {
+            list.push(generated_fixed_backend!($fixed, s2, avx2));
+        }
         // the fixed module's four-state function, and where it may run an AVX-512 variant its
         // AVX2 one beside it
         let fixed_x4 = generated::$fixed::mass_matrix_and_bias_x4;
@@ -425,7 +451,10 @@ macro_rules! pinocchio_backends {
                 let params = generated::$module::Params::default();
                 let call = generated::$module::mass_matrix_and_bias;
                 list.push(generated_backend!("generated", call, params, s2));
-                list.push(generated_fixed_backend!($fixed, s3));
+                list.push(generated_fixed_backend!($fixed, s3.clone()));
+                if eomgen_runtime::fused::avx512_enabled() {
+                    list.push(generated_fixed_backend!($fixed, s3, avx2));
+                }
                 let g = generated::find(&m.sha256, generated::Mode::Fixed).unwrap();
                 list.extend(forward_dynamics_backends(&mechanism, g, &s, &torques));
                 let mut groups = vec![(concat!($name, " vs Pinocchio C++"), list)];
@@ -678,15 +707,7 @@ fn main_job_split() -> (&'static str, Vec<Box<dyn Timed>>) {
     let list: Vec<Box<dyn Timed>> = vec![
         backend("evaluations × J + f", move |_| {
             for k in 0..evaluations {
-                let x = &s[k % STATES];
-                mass_matrix_and_bias(
-                    black_box(&x.q),
-                    black_box(&x.qd),
-                    black_box(&x.base),
-                    &mut j,
-                    &mut f,
-                );
-                black_box((&j, &f));
+                call_at(&mut mass_matrix_and_bias, &s[k % STATES], &mut j, &mut f);
             }
         }),
         backend("main job", move |_| {

@@ -17,6 +17,14 @@ use crate::plan::{Operand, Stmt};
 /// chain, a handful for a short tree and hundreds for a long chain's last columns.
 pub const CLUSTER_STATEMENTS: usize = 256;
 
+/// [`CLUSTER_STATEMENTS`] for a fixed module's scalar body, which is in clusters above the
+/// emitter's `AVX512_PARAMETRIC_OP_LIMIT` (chain_24_fixed alone). chain_24_fixed's function
+/// in clusters of 128, 1024, 2048 and 4096 statements against 256, one binary, ABBA: 1.009-1.010,
+/// 0.966-0.973, 1.051 and 1.004-1.005; in the bench 0.287-0.293 of Pinocchio's `crba` + `rnea`
+/// with 1024 against 0.297-0.302 with 256 (benches/README.md, "chain_24_fixed's clusters").
+/// Not monotonic in the size: a measured choice for this module, not a rule.
+pub const FIXED_SCALAR_CLUSTER_STATEMENTS: usize = 1024;
+
 /// Who reads a statement's values.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Owner {
@@ -84,13 +92,15 @@ impl Clusters {
     /// The clusters of `stmts` (in the plan's order, temporaries numbered below `temps`) for
     /// `n` columns of `J`: `column_entries[c]` are the temporaries of column `c`'s entries and
     /// their mirrors, `bias` those of `f`'s. Consecutive columns are merged until a cluster has
-    /// [`CLUSTER_STATEMENTS`] statements of its own; `f` is the last cluster.
+    /// `statements` of its own ([`CLUSTER_STATEMENTS`], [`FIXED_SCALAR_CLUSTER_STATEMENTS`]);
+    /// `f` is the last cluster.
     pub fn of(
         stmts: &[Stmt],
         n: usize,
         column_entries: &[Vec<usize>],
         bias: &[usize],
         temps: usize,
+        statements: usize,
     ) -> Clusters {
         // one column per cluster first, to count each column's own statements
         let singles: Vec<std::ops::Range<usize>> = (0..n).map(|c| c..c + 1).collect();
@@ -99,7 +109,7 @@ impl Clusters {
         let (mut start, mut size) = (0, 0);
         for c in 0..n {
             size += own[c].len();
-            if size >= CLUSTER_STATEMENTS || c + 1 == n {
+            if size >= statements || c + 1 == n {
                 columns.push(start..c + 1);
                 (start, size) = (c + 1, 0);
             }
@@ -237,7 +247,7 @@ mod tests {
     #[test]
     fn small_columns_merge_into_one_cluster_and_the_slots_are_what_clusters_read() {
         let (stmts, columns, bias) = example();
-        let c = Clusters::of(&stmts, 2, &columns, &bias, 6);
+        let c = Clusters::of(&stmts, 2, &columns, &bias, 6, CLUSTER_STATEMENTS);
         // two columns of one statement each: far below CLUSTER_STATEMENTS, one cluster
         assert_eq!(c.columns, vec![0..2, 2..2]);
         assert_eq!(c.shared, vec![3]);

@@ -24,7 +24,9 @@ use std::fmt;
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{ToTokens, format_ident, quote};
 
-use crate::clusters::{Clusters, operands, temp_of};
+use crate::clusters::{
+    CLUSTER_STATEMENTS, Clusters, FIXED_SCALAR_CLUSTER_STATEMENTS, operands, temp_of,
+};
 use crate::interp::check_references;
 use crate::ir::{BinaryOp, Function, IrFile, Mode, UnaryOp};
 use crate::plan::{Operand, Plan, Stmt};
@@ -629,7 +631,13 @@ fn clustered_mass_matrix_and_bias(
         })
         .collect();
     let bias: Vec<usize> = fd.iter().copied().filter_map(temp_of).collect();
-    let clusters = Clusters::of(&rest, n, &column_entries, &bias, temps);
+    // a fixed module's scalar body (chain_24_fixed) in larger clusters than the rest
+    let statements = if ir.mode == Mode::Fixed && !lanes {
+        FIXED_SCALAR_CLUSTER_STATEMENTS
+    } else {
+        CLUSTER_STATEMENTS
+    };
+    let clusters = Clusters::of(&rest, n, &column_entries, &bias, temps, statements);
     let slots = clusters.slots(&rest, &given, &column_entries, &bias, temps);
     let mut slot = vec![None; temps];
     for (k, &t) in slots.iter().enumerate() {
