@@ -37,10 +37,10 @@ pub trait EmittedModel<const N: usize> {
     const HAS_FOUR_STATE_FUNCTION: bool = false;
 
     /// [`EmittedModel::mass_matrix_and_bias`] of four states, lane `k` of every value state
-    /// `k`'s. Modules with an emitted four-state function forward to it; the default (modules
-    /// without one: the long chains, whose four-lane form spills and runs slower than four
-    /// scalar calls) makes the four scalar calls, so each lane has the scalar function's bits
-    /// either way.
+    /// `k`'s. Modules with an emitted four-state function forward to it (every shipped module);
+    /// the default (a module above the emitter's `FOUR_STATE_OP_LIMIT`, where no four-state body
+    /// has been measured) makes the four scalar calls, so each lane has the scalar function's
+    /// bits either way.
     fn mass_matrix_and_bias_x4(
         &self,
         q: &[F64x4; N],

@@ -18,7 +18,7 @@ use crate::plan::{Operand, Stmt};
 pub const CLUSTER_STATEMENTS: usize = 256;
 
 /// [`CLUSTER_STATEMENTS`] for a fixed module's scalar body, which is in clusters above the
-/// emitter's `AVX512_PARAMETRIC_OP_LIMIT` (chain_24_fixed alone). chain_24_fixed's function
+/// emitter's `FIXED_SCALAR_CLUSTER_OPS` (chain_24_fixed alone). chain_24_fixed's function
 /// in clusters of 128, 1024, 2048 and 4096 statements against 256, one binary, ABBA: 1.009-1.010,
 /// 0.966-0.973, 1.051 and 1.004-1.005; in the bench 0.287-0.293 of Pinocchio's `crba` + `rnea`
 /// with 1024 against 0.297-0.302 with 256 (benches/README.md, "chain_24_fixed's clusters").

@@ -934,14 +934,19 @@ pub const FOUR_STATE_OP_LIMIT: usize = 14_000;
 /// chain_24_fixed in clusters with AVX-512").
 pub const AVX512_PARAMETRIC_OP_LIMIT: usize = 8000;
 
-/// Operations of a fixed module's `mass_matrix_and_bias` above which its bodies are emitted in
-/// clusters: the scalar one above [`AVX512_PARAMETRIC_OP_LIMIT`] (chain_24_fixed: 0.93-0.98
-/// with its AVX-512 variant; below it the fixed modules gained nothing, 1.00-1.03), the
-/// four-state one above this limit: chain_8_fixed 0.87-0.92, chain_16_fixed 0.72, while
-/// gimbal_fixed (517) took 1.00-1.01 and chain_4_fixed (965) 0.97-1.13 (benches/README.md,
+/// Operations of a fixed module's `mass_matrix_and_bias` above which its four-state body is
+/// emitted in clusters: chain_8_fixed 0.87-0.92 of its one-piece time, chain_16_fixed 0.72,
+/// while gimbal_fixed (517) took 1.00-1.01 and chain_4_fixed (965) 0.97-1.13 (benches/README.md,
 /// "Four states in clusters on the long chains"). A parametric module's bodies are always in
 /// clusters.
 pub const FIXED_FOUR_STATE_CLUSTER_OPS: usize = 2000;
+
+/// Operations of a fixed module's `mass_matrix_and_bias` above which its scalar body is emitted
+/// in clusters (of `clusters::FIXED_SCALAR_CLUSTER_STATEMENTS`): chain_24_fixed alone, whose
+/// clusters with its AVX-512 variant took 0.93-0.98 of its AVX2 one-piece time; below it the
+/// fixed modules gained nothing, 1.00-1.03 (benches/README.md, "Four-state clusters, and
+/// chain_24_fixed in clusters with AVX-512").
+pub const FIXED_SCALAR_CLUSTER_OPS: usize = 8000;
 
 /// The operations of `mass_matrix_and_bias`.
 fn mass_matrix_and_bias_ops(counts: &[OpCount]) -> usize {
@@ -1135,11 +1140,11 @@ fn module_tokens(ir: &IrFile, plans: &[Plan], counts: &[OpCount]) -> TokenStream
     let en = ir.energies();
     // `J + f` in clusters (docs/ir.md, "`J + f` in clusters"): a parametric module's, scalar and
     // four-state; a fixed module's four-state body above `FIXED_FOUR_STATE_CLUSTER_OPS`, its
-    // scalar one above `AVX512_PARAMETRIC_OP_LIMIT` (chain_24_fixed); else in one piece
+    // scalar one above `FIXED_SCALAR_CLUSTER_OPS` (chain_24_fixed); else in one piece
     let ops = mass_matrix_and_bias_ops(counts);
     let mb_body_x4 = (!parametric && ops <= FIXED_FOUR_STATE_CLUSTER_OPS)
         .then(|| body(ir, &names, &plans[0], true));
-    let mb_body = (!parametric && ops <= AVX512_PARAMETRIC_OP_LIMIT)
+    let mb_body = (!parametric && ops <= FIXED_SCALAR_CLUSTER_OPS)
         .then(|| body(ir, &names, &plans[0], false));
     let en_body = body(ir, &names, &plans[1], false);
     let j = mb.output_index("J").unwrap_or(0);
@@ -1950,8 +1955,34 @@ mod tests {
         );
     }
 
+    /// Which four-state functions get the AVX-512 variant: a parametric module's up to
+    /// `AVX512_PARAMETRIC_FOUR_STATE_OP_LIMIT` (the gimbal, 581 operations, but not chain_4,
+    /// 1080, nor chain_8), a fixed module's up to `AVX512_PARAMETRIC_OP_LIMIT` (chain_8_fixed,
+    /// chain_16_fixed, not chain_24_fixed); the scalar functions of all but chain_24 have it.
+    #[test]
+    fn the_avx512_variants_follow_the_limits() {
+        for (module, scalar, lanes) in [
+            ("gimbal", true, true),
+            ("chain_4", true, false),
+            ("chain_8", true, false),
+            ("chain_24", false, false),
+            ("chain_8_fixed", true, true),
+            ("chain_16_fixed", true, true),
+            ("chain_24_fixed", true, false),
+        ] {
+            let (m, _) = emitted(module);
+            let has = |name: &str| m.source.contains(&format!("pub unsafe fn {name}_avx512("));
+            assert_eq!(has("mass_matrix_and_bias"), scalar, "{module}: scalar");
+            assert_eq!(
+                has("mass_matrix_and_bias_x4"),
+                lanes,
+                "{module}: four states"
+            );
+        }
+    }
+
     /// chain_24's `J + f` in clusters, parametric and fixed (the one fixed module above
-    /// `AVX512_PARAMETRIC_OP_LIMIT`), scalar and four-state: several of consecutive columns
+    /// `FIXED_SCALAR_CLUSTER_OPS`), scalar and four-state: several of consecutive columns
     /// covering all 24, then `f`; every operation emitted once across the functions, every entry
     /// written once. The fixed module's scalar function has an AVX-512 variant, the parametric
     /// one's does not.
